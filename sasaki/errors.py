@@ -1,7 +1,10 @@
 """Exceptions of the sasaki runtime."""
 from __future__ import annotations
 
-__all__ = ["CompilationError", "BVPConvergenceError"]
+from collections.abc import Iterable
+from typing import Any
+
+__all__ = ["CompilationError", "BVPConvergenceError", "ScenarioError"]
 
 
 class CompilationError(RuntimeError):
@@ -15,7 +18,7 @@ class CompilationError(RuntimeError):
         The compiler's standard error.
     """
 
-    def __init__(self, command, stderr):
+    def __init__(self, command: Iterable[Any], stderr: str) -> None:
         self.command = list(command)
         self.stderr = stderr
         super().__init__(
@@ -35,8 +38,18 @@ class BVPConvergenceError(RuntimeError):
         What to try next.
     """
 
-    def __init__(self, message, residual_history=None, best_iterate=None, hint=""):
+    def __init__(
+        self,
+        message: str,
+        residual_history: Iterable[float] | None = None,
+        best_iterate: Any = None,
+        hint: str = "",
+    ) -> None:
         self.residual_history = list(residual_history or [])
         self.best_iterate = best_iterate
         self.hint = hint
         super().__init__(message + (f" (hint: {hint})" if hint else ""))
+
+
+class ScenarioError(ValueError):
+    """A scenario (boundary data, parameters, options) is invalid."""

@@ -1,0 +1,73 @@
+# sasaki: derivation, code generation, tests and the paper's experiment.
+#
+# Works on a fresh clone with only python3 and gcc: `make test` and
+# `make demo` create the virtual environment .venv themselves.
+#
+# Variables (override on the command line, e.g. `make test PYTHON=python3.12`):
+#   PYTHON  interpreter used to create the venv          (python3)
+#   VENV    virtual environment directory                (.venv)
+#   PY      interpreter that runs everything             ($(VENV)/bin/python)
+#   PYTEST_ARGS  extra arguments for every pytest run    (empty)
+
+SHELL := /bin/sh
+PYTHON ?= python3
+VENV ?= .venv
+PY ?= $(VENV)/bin/python
+PYTEST_ARGS ?=
+STAMP := $(VENV)/.stamp
+LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
+
+export PIP_DISABLE_PIP_VERSION_CHECK := 1
+export PIP_NO_INPUT := 1
+
+.PHONY: install derive check-generated test test-slow lint bench demo clean distclean
+
+install: $(STAMP)
+
+# Re-run only when pyproject.toml changes (dependencies or packaging).
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --upgrade pip
+	$(PY) -m pip install -e '.[dev,derive]'
+	touch $@
+
+derive: $(STAMP)
+	$(PY) -m sasaki.derive
+
+# Regenerates into a temporary directory and diffs against generated/.
+check-generated: $(STAMP)
+	@test -f derive/__main__.py || { \
+	  echo "check-generated: derive/__main__.py is missing (python -m sasaki.derive has no entry point yet)" >&2; \
+	  exit 1; }
+	$(PY) -m sasaki.derive --check
+
+# Full suite, the generated-code check, then the numpy_only tests again with
+# the pure-numpy backend and no C compiler (pytest exit 5 = nothing collected).
+test: $(STAMP)
+	$(PY) -m pytest -q $(PYTEST_ARGS)
+	$(MAKE) check-generated
+	SASAKI_BACKEND=numpy CC=/nonexistent $(PY) -m pytest -q -m 'numpy_only and not slow' $(PYTEST_ARGS) \
+	  || test $$? -eq 5
+
+test-slow: $(STAMP)
+	$(PY) -m pytest -q -m slow $(PYTEST_ARGS) || test $$? -eq 5
+
+lint: $(STAMP)
+	$(PY) -m ruff check $(LINT_PATHS)
+
+bench: $(STAMP)
+	@test -f benchmarks/run.py || { \
+	  echo "bench: benchmarks/run.py does not exist yet" >&2; exit 1; }
+	$(PY) benchmarks/run.py
+
+demo: $(STAMP)
+	$(PY) -m sasaki.cli paper --out results/paper
+
+# Build artefacts and caches; keeps .venv and results/.
+clean:
+	rm -rf build dist .pytest_cache .ruff_cache sasaki.egg-info
+	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -exec rm -rf {} +
+
+# Also the virtual environment and the experiment outputs.
+distclean: clean
+	rm -rf $(VENV) results

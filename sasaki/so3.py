@@ -1,0 +1,436 @@
+"""Numerical SO(3) utilities for the runtime (numpy only).
+
+Conventions are those of :mod:`sasaki.layouts` and are not redefined here:
+the hat map is ``hat([x, y, z]) = [[0, -z, y], [z, 0, -x], [-y, x, 0]]`` and
+``vee`` is its inverse; body (left-trivialised) velocities satisfy
+``Rdot = R hat(Omega)``.
+
+Every function is vectorised over leading axes: a vector argument has
+``shape=[..., 3]`` and a matrix argument ``shape=[..., 3, 3]``; leading axes
+broadcast where two arguments are taken.  All computations are in float64.
+
+Accuracy notes
+--------------
+* :func:`exp` uses Rodrigues' formula written as
+  ``cos(t) I + sinc(t) hat(x) + (1 - cos t)/t^2 x x^T`` with
+  ``(1 - cos t)/t^2 = 2 sin^2(t/2)/t^2``, which has no cancellation at any
+  angle; the ``sin(t)/t`` factor uses its Taylor series near ``t = 0``.
+* :func:`log` reads the angle as ``atan2(|w|, (tr R - 1)/2)`` with
+  ``w = vee((R - R^T)/2) = sin(t) n``, which is well conditioned at every
+  angle.  For angles up to ``pi/2`` the vector is ``t/sin(t) w``.  Beyond
+  ``pi/2`` it does *not* divide by ``sin(t)`` (that is what goes wrong near
+  ``pi``); the axis is read from the symmetric part,
+  ``(R + R^T)/2 - cos(t) I = (1 - cos t) n n^T``, using its column with the
+  largest diagonal entry, and only the sign of the axis is taken from ``w``.
+  At exactly ``pi`` the sign is arbitrary (both are correct logarithms).
+* The Jacobian coefficients ``(t - sin t)/t^3`` and
+  ``1/t^2 - (1 + cos t)/(2 t sin t)`` are evaluated by their Taylor series
+  for ``t < 1`` and ``t < 2`` respectively (truncation below 1e-17 relative)
+  and in closed form above, so they are accurate to about 2 ulp at every
+  angle where they are defined.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "hat",
+    "vee",
+    "exp",
+    "log",
+    "project_to_so3",
+    "distance",
+    "left_jacobian",
+    "left_jacobian_inv",
+    "right_jacobian",
+    "right_jacobian_inv",
+    "validate_rotation",
+]
+
+Array = NDArray[np.float64]
+
+_I3 = np.eye(3)
+
+# Taylor coefficients in t^2.
+#   sin(t)/t           = sum_k (-1)^k t^(2k) / (2k+1)!
+#   (t - sin t)/t^3    = sum_k (-1)^k t^(2k) / (2k+3)!
+#   1/t^2 - cot(t/2)/(2t) = sum_k _D_SERIES[k] t^(2k)   (Bernoulli numbers;
+#   coefficients from sympy.series, checked against mpmath in the tests)
+_SINC_SERIES = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(4))
+_C_SERIES = tuple((-1) ** k / math.factorial(2 * k + 3) for k in range(10))
+_D_SERIES = (
+    1 / 12,
+    1 / 720,
+    1 / 30240,
+    1 / 1209600,
+    1 / 47900160,
+    691 / 1307674368000,
+    1 / 74724249600,
+    3617 / 10670622842880000,
+    43867 / 5109094217170944000,
+    174611 / 802857662698291200000,
+    77683 / 14101100039391805440000,
+    236364091 / 1693824136731743669452800000,
+    657931 / 186134520519971831808000000,
+    3392780147 / 37893265687455865519472640000000,
+    1723168255201 / 759790291646040068357842010112000000,
+    7709321041217 / 134196726836183700385281186201600000000,
+    151628697551 / 104199811425742637946218332815360000000,
+    26315271553053477373 / 713925872841910517552409860896601407488000000000,
+)
+# Below these angles the series is used; the truncation error there is below
+# 1e-17 relative, and above them the closed forms lose at most ~2 ulp.
+_SINC_SMALL = 1e-3
+_C_SMALL = 1.0
+_D_SMALL = 2.0
+
+
+def _as_vec(x: ArrayLike, name: str) -> Array:
+    x = np.asarray(x, dtype=np.float64)
+    if x.ndim < 1 or x.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (..., 3); got shape {x.shape}")
+    return x
+
+
+def _as_mat(R: ArrayLike, name: str) -> Array:
+    R = np.asarray(R, dtype=np.float64)
+    if R.ndim < 2 or R.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {R.shape}")
+    return R
+
+
+def _horner(coeffs: tuple[float, ...], t2: Array) -> Array:
+    out = np.full_like(t2, coeffs[-1])
+    for c in coeffs[-2::-1]:
+        out = out * t2 + c
+    return out
+
+
+def _sinc(t: Array) -> Array:
+    """``sin(t)/t`` (1 at 0)."""
+    small = t < _SINC_SMALL
+    ts = np.where(small, 1.0, t)
+    return np.where(small, _horner(_SINC_SERIES, t * t), np.sin(ts) / ts)
+
+
+def _coef_b(t: Array) -> Array:
+    """``(1 - cos t)/t^2 = 1/2 sinc(t/2)^2`` (no cancellation)."""
+    s = _sinc(0.5 * t)
+    return 0.5 * s * s
+
+
+def _coef_c(t: Array) -> Array:
+    """``(t - sin t)/t^3``."""
+    small = t < _C_SMALL
+    ts = np.where(small, 1.0, t)
+    return np.where(small, _horner(_C_SERIES, t * t), (ts - np.sin(ts)) / ts**3)
+
+
+def _coef_d(t: Array) -> Array:
+    """``1/t^2 - (1 + cos t)/(2 t sin t) = (1 - (t/2) cot(t/2))/t^2`` (singular at 2 pi)."""
+    small = t < _D_SMALL
+    ts = np.where(small, 1.0, t)
+    h = 0.5 * ts
+    direct = (1.0 - h * np.cos(h) / np.sin(h)) / (ts * ts)
+    return np.where(small, _horner(_D_SERIES, t * t), direct)
+
+
+def _outer(x: Array) -> Array:
+    return x[..., :, None] * x[..., None, :]
+
+
+def _skew_vee(R: Array) -> Array:
+    """``vee((R - R^T)/2)``."""
+    return 0.5 * np.stack(
+        (R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]),
+        axis=-1,
+    )
+
+
+def _angle(R: Array) -> Array:
+    """Rotation angle in ``[0, pi]`` of ``R``, ``atan2(|w|, (tr R - 1)/2)``."""
+    s = np.linalg.norm(_skew_vee(R), axis=-1)
+    c = 0.5 * (np.trace(R, axis1=-2, axis2=-1) - 1.0)
+    return np.arctan2(s, c)
+
+
+def hat(x: ArrayLike) -> Array:
+    """The hat map of :mod:`sasaki.layouts`, ``R^3 -> so(3)``.
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``[[0, -x2, x1], [x2, 0, -x0], [-x1, x0, 0]]``, so ``hat(x) @ y = x x y``.
+    """
+    x = _as_vec(x, "x")
+    out = np.zeros(x.shape[:-1] + (3, 3))
+    out[..., 0, 1] = -x[..., 2]
+    out[..., 0, 2] = x[..., 1]
+    out[..., 1, 0] = x[..., 2]
+    out[..., 1, 2] = -x[..., 0]
+    out[..., 2, 0] = -x[..., 1]
+    out[..., 2, 1] = x[..., 0]
+    return out
+
+
+def vee(X: ArrayLike) -> Array:
+    """Inverse of :func:`hat`: the vector of the skew-symmetric part of ``X``.
+
+    Parameters
+    ----------
+    X : array_like, shape=[..., 3, 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3]
+        ``vee((X - X^T)/2)``; equals ``(X[2,1], X[0,2], X[1,0])`` when ``X`` is
+        skew-symmetric.
+    """
+    return _skew_vee(_as_mat(X, "X"))
+
+
+def exp(x: ArrayLike) -> Array:
+    """Exponential map ``so(3) -> SO(3)``, ``exp(hat(x))`` (Rodrigues).
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+        Rotation vectors (angle ``|x|``, axis ``x/|x|``, right-handed).
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``cos t I + sin(t)/t hat(x) + (1 - cos t)/t^2 x x^T`` with ``t = |x|``;
+        a Taylor series is used for ``sin(t)/t`` near 0, so tiny angles are
+        exact to rounding.
+    """
+    x = _as_vec(x, "x")
+    t = np.linalg.norm(x, axis=-1)
+    a = _sinc(t)[..., None, None]
+    b = _coef_b(t)[..., None, None]
+    c = np.cos(t)[..., None, None]
+    return c * _I3 + a * hat(x) + b * _outer(x)
+
+
+def log(R: ArrayLike) -> Array:
+    """Principal logarithm ``SO(3) -> so(3)``, returned as a rotation vector.
+
+    Parameters
+    ----------
+    R : array_like, shape=[..., 3, 3]
+        Rotation matrices (not validated; see :func:`validate_rotation`).
+
+    Returns
+    -------
+    ndarray, shape=[..., 3]
+        ``x`` with ``exp(x) = R`` and ``|x| <= pi``.  Stable at every angle:
+        near 0 it is exact to rounding, and near ``pi`` the axis comes from
+        the symmetric part of ``R`` (see the module notes), so the result is
+        accurate to a few ulp in absolute terms up to and including ``pi``.
+        At exactly ``pi`` the sign of the axis is arbitrary.
+    """
+    R = _as_mat(R, "R")
+    lead = R.shape[:-2]
+    Rf = R.reshape(-1, 3, 3)
+    w = _skew_vee(Rf)  # sin(t) n
+    s = np.linalg.norm(w, axis=-1)
+    c = 0.5 * (np.trace(Rf, axis1=-2, axis2=-1) - 1.0)
+    t = np.arctan2(s, c)
+    # t / sin(t) from the computed pair; 1 at the identity.
+    pos = s > 0
+    ratio = np.where(pos, t / np.where(pos, s, 1.0), 1.0)
+    out = ratio[:, None] * w
+    far = c < 0.0  # angle > pi/2: do not divide by sin(t)
+    if np.any(far):
+        Rs, cs, ws = Rf[far], c[far], w[far]
+        M = 0.5 * (Rs + np.swapaxes(Rs, -1, -2)) - cs[:, None, None] * _I3  # (1-c) n n^T
+        k = np.argmax(np.diagonal(M, axis1=-2, axis2=-1), axis=-1)
+        col = np.take_along_axis(M, k[:, None, None], axis=-1)[..., 0]  # (1-c) n_k n
+        nrm = np.linalg.norm(col, axis=-1)
+        n = col / np.where(nrm > 0, nrm, 1.0)[:, None]
+        sign = np.where(np.einsum("ij,ij->i", n, ws) < 0.0, -1.0, 1.0)
+        out[far] = (sign * t[far])[:, None] * n
+    return out.reshape(lead + (3,))
+
+
+def project_to_so3(M: ArrayLike) -> Array:
+    """Nearest rotation in the Frobenius norm (orthogonal polar factor, det fixed).
+
+    Parameters
+    ----------
+    M : array_like, shape=[..., 3, 3]
+        Finite matrices.
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``U diag(1, 1, det(U V^T)) V^T`` from the SVD ``M = U S V^T``.
+    """
+    M = _as_mat(M, "M")
+    if not np.all(np.isfinite(M)):
+        raise ValueError("M contains non-finite entries (NaN or inf)")
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    d = np.where(d == 0, 1.0, d)
+    U = U.copy()
+    U[..., :, 2] *= d[..., None]
+    return U @ Vt
+
+
+def distance(R1: ArrayLike, R2: ArrayLike) -> Array:
+    """Geodesic (bi-invariant) distance ``|log(R1^T R2)|``, in ``[0, pi]``.
+
+    Parameters
+    ----------
+    R1, R2 : array_like, shape=[..., 3, 3]
+        Rotations; leading axes broadcast.
+
+    Returns
+    -------
+    ndarray, shape=[...]
+        The rotation angle of ``R1^T R2``, computed as
+        ``atan2(|vee(skew)|, (tr - 1)/2)`` (accurate at every angle).
+    """
+    R1 = _as_mat(R1, "R1")
+    R2 = _as_mat(R2, "R2")
+    return _angle(np.einsum("...ji,...jk->...ik", R1, R2))
+
+
+def right_jacobian(x: ArrayLike) -> Array:
+    """Right Jacobian of :func:`exp`.
+
+    ``d/ds exp(x + s d) |_{s=0} = exp(x) hat(J_r(x) d)``.
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``J_r = I - (1 - cos t)/t^2 hat(x) + (t - sin t)/t^3 hat(x)^2``
+        ``= sin(t)/t I - (1 - cos t)/t^2 hat(x) + (t - sin t)/t^3 x x^T``.
+    """
+    x = _as_vec(x, "x")
+    t = np.linalg.norm(x, axis=-1)
+    a, b, c = (f(t)[..., None, None] for f in (_sinc, _coef_b, _coef_c))
+    return a * _I3 - b * hat(x) + c * _outer(x)
+
+
+def left_jacobian(x: ArrayLike) -> Array:
+    """Left Jacobian of :func:`exp`.
+
+    ``d/ds exp(x + s d) |_{s=0} = hat(J_l(x) d) exp(x)``; ``J_l(x) = J_r(-x)
+    = J_r(x)^T = exp(x) J_r(x)``.
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``I + (1 - cos t)/t^2 hat(x) + (t - sin t)/t^3 hat(x)^2``.
+    """
+    x = _as_vec(x, "x")
+    t = np.linalg.norm(x, axis=-1)
+    a, b, c = (f(t)[..., None, None] for f in (_sinc, _coef_b, _coef_c))
+    return a * _I3 + b * hat(x) + c * _outer(x)
+
+
+def right_jacobian_inv(x: ArrayLike) -> Array:
+    """Inverse of :func:`right_jacobian` (defined for ``|x| < 2 pi``).
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``I + 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    x = _as_vec(x, "x")
+    t = np.linalg.norm(x, axis=-1)
+    d = _coef_d(t)
+    e = (1.0 - d * t * t)[..., None, None]  # (t/2) cot(t/2)
+    return e * _I3 + 0.5 * hat(x) + d[..., None, None] * _outer(x)
+
+
+def left_jacobian_inv(x: ArrayLike) -> Array:
+    """Inverse of :func:`left_jacobian` (defined for ``|x| < 2 pi``).
+
+    Parameters
+    ----------
+    x : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``I - 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    x = _as_vec(x, "x")
+    t = np.linalg.norm(x, axis=-1)
+    d = _coef_d(t)
+    e = (1.0 - d * t * t)[..., None, None]
+    return e * _I3 - 0.5 * hat(x) + d[..., None, None] * _outer(x)
+
+
+def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
+    """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
+
+    Parameters
+    ----------
+    R : array_like, shape=[..., 3, 3]
+    name : str
+        Name used in error messages.
+    tol : float
+        Bound on ``||R^T R - I||_F`` and on ``|det R - 1|``.
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+
+    Raises
+    ------
+    ValueError
+        If the shape is not ``(..., 3, 3)`` (the message gives the shape), an
+        entry is not finite, or some matrix is not a rotation (the message
+        gives ``||R^T R - I||_F`` and ``det`` of the worst one, and its index).
+    """
+    try:
+        A = np.asarray(R, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
+    if A.ndim < 2 or A.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
+    finite = np.isfinite(A)
+    if not np.all(finite):
+        bad = int(np.count_nonzero(~finite))
+        entries = "entry" if bad == 1 else "entries"
+        raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
+    if A.size == 0:
+        return A
+    orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
+    det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
+    err = np.maximum(orth, np.abs(det - 1.0))
+    if np.all(err <= tol):
+        return A
+    flat = int(np.argmax(err))
+    idx = np.unravel_index(flat, err.shape) if err.ndim else ()
+    o, d = float(np.ravel(orth)[flat]), float(np.ravel(det)[flat])
+    where = f"{name}[{', '.join(map(str, idx))}]" if idx else name
+    nbad = int(np.count_nonzero(err > tol))
+    count = f" ({nbad} of {err.size} matrices fail)" if err.ndim else ""
+    what = " (a reflection, not a rotation)" if d < 0 else ""
+    raise ValueError(
+        f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
+        f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
+    )

@@ -1,0 +1,43 @@
+"""Shared pytest fixtures.
+
+Markers (registered in pyproject.toml):
+
+``slow``
+    exhaustive or network/build-heavy checks, run by ``make test-slow``
+    (deselected by default through ``addopts``).
+``numpy_only``
+    tests that must pass with the pure-numpy backend and no C compiler;
+    ``make test`` runs them a second time with ``SASAKI_BACKEND=numpy
+    CC=/nonexistent``.
+"""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    """A seeded generator, so every random test is reproducible."""
+    return np.random.default_rng(20240601)
+
+
+@pytest.fixture(scope="session")
+def repo_root() -> Path:
+    """The repository checkout the tests run from."""
+    return REPO_ROOT
+
+
+@pytest.fixture(scope="session")
+def clean_env() -> dict[str, str]:
+    """The environment without PYTHONPATH/PYTHONHOME, for subprocesses that
+    must not see the repository through the environment."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
+    env["PIP_NO_INPUT"] = "1"
+    return env
