@@ -1,0 +1,128 @@
+"""One backend per target: a config, a printer, and the context its templates get.
+
+A backend turns the target-independent :class:`~.core.CodegenData` into a
+jinja context (strings only; the templates do no symbolic work).  The same
+:class:`~.core.CodegenData` (hence the same CSE) feeds every backend.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .core import FUNCTIONS, CodegenData
+from .printers import SasakiC99Printer, SasakiNumPyPrinter
+
+__all__ = ["NumpyConfig", "CConfig", "NumpyBackend", "CBackend", "BACKENDS"]
+
+
+@dataclass(frozen=True)
+class NumpyConfig:
+    """numpy target: one module per system, ``numpy_<name>.py``."""
+
+    template: str = "numpy/system.py.jinja"
+    file_pattern: str = "numpy_{name}.py"
+
+
+@dataclass(frozen=True)
+class CConfig:
+    """C99 target: ``c_<name>.c`` (self-contained) and ``c_<name>.h``.
+
+    ``flags`` are recorded in the generated header as the flags the runtime
+    compiles with (:data:`sasaki.backends.build.DEFAULT_CFLAGS`).
+    """
+
+    templates: tuple[tuple[str, str], ...] = (
+        ("c/system.c.jinja", "c_{name}.c"),
+        ("c/system.h.jinja", "c_{name}.h"),
+    )
+
+
+def _state_reads(data: CodegenData, used) -> list[tuple[str, int]]:
+    return [(str(data.system.state[i]), i) for i in used]
+
+
+def _param_reads(data: CodegenData, used) -> list[tuple[str, str, int]]:
+    out = []
+    for s in used:
+        pname, a = data.param_slots[s]
+        out.append((str(s), pname, a))
+    return out
+
+
+def _packed_offsets(data: CodegenData) -> dict[str, int]:
+    """Offsets of each parameter in the packed parameter array of the C code."""
+    off, out = 0, {}
+    for p in data.system.params:
+        out[p.name] = off
+        size = 1
+        for d in p.shape:
+            size *= d
+        off += size
+    out["__size__"] = off
+    return out
+
+
+@dataclass
+class _Backend:
+    printer: object = None
+    config: object = None
+
+    def code(self, e: sp.Expr) -> str:
+        return self.printer.doprint(e)
+
+    def function_context(self, data: CodegenData, fname: str) -> dict:
+        f = data.functions[fname]
+        return {
+            "name": fname,
+            "shape": f.shape,
+            "size": f.size,
+            "state_reads": _state_reads(data, f.state_used),
+            "param_reads": _param_reads(data, f.params_used),
+            "replacements": [(str(s), self.code(e)) for s, e in f.replacements],
+            "outputs": [(a, self.code(e)) for a, e in f.outputs],
+            "nonzero": [a for a, _ in f.outputs],
+        }
+
+    def context(self, data: CodegenData) -> dict:
+        sysm = data.system
+        return {
+            "name": sysm.name,
+            "label": sysm.label,
+            "doc": sysm.doc,
+            "layout": [(f, s) for f, s in sysm.layout],
+            "params": [(p.name, tuple(p.shape)) for p in sysm.params],
+            "scalar_params": list(data.scalar_params),
+            "matrix_params": list(data.matrix_params),
+            "packed": _packed_offsets(data),
+            "n": data.n,
+            "n_triv": data.n_triv,
+            "n_stage": data.n_stage,
+            "rotations": [r for r, _ in sysm.rotations],
+            "rot_offsets": list(data.rot_offsets),
+            "rot_triv_offsets": list(data.rot_triv_offsets),
+            "vec_indices": list(data.vec_indices),
+            "vec_triv_indices": list(data.vec_triv_indices),
+            "functions": {fn: self.function_context(data, fn) for fn in FUNCTIONS},
+        }
+
+
+@dataclass
+class NumpyBackend(_Backend):
+    printer: object = field(default_factory=SasakiNumPyPrinter)
+    config: NumpyConfig = field(default_factory=NumpyConfig)
+
+    def files(self, name: str) -> list[tuple[str, str]]:
+        return [(self.config.template, self.config.file_pattern.format(name=name))]
+
+
+@dataclass
+class CBackend(_Backend):
+    printer: object = field(default_factory=SasakiC99Printer)
+    config: CConfig = field(default_factory=CConfig)
+
+    def files(self, name: str) -> list[tuple[str, str]]:
+        return [(t, pat.format(name=name)) for t, pat in self.config.templates]
+
+
+BACKENDS = {"numpy": NumpyBackend, "c": CBackend}

@@ -1,0 +1,232 @@
+"""Target-independent part of the code generators: Jacobians and the one CSE pass.
+
+:func:`prepare` turns a :class:`~sasaki.derive.system.FirstOrderSystem` into a
+:class:`CodegenData`: every output that any backend prints (the rhs, its
+Jacobian, the Lie-group "stage" map and its trivialised Jacobian) goes through
+ONE ``sympy.cse(..., order='canonical')`` call, whose replacements (``x0, x1,
+...``) and reduced outputs feed the numpy and the C printers alike.  Each
+generated function then evaluates only the replacements its outputs need
+(:meth:`CodegenData.function`).
+
+Functions (``n`` = state size, ``k`` = number of SO(3) fields,
+``n_triv = n - 6 k``, ``m = n - 9 k`` vector entries):
+
+``rhs``        ``f(y)``, length ``n``, layout of :mod:`sasaki.layouts`.
+``jac``        ``df/dy``, ``n x n`` row-major, exact (forward accumulation on
+               the expression DAG, never ``simplify``).
+``stage``      ``g(y) = (omega_1, ..., omega_k, f_vec(y))``, length
+               ``3 k + m``: the body angular velocities of the rotation fields
+               (``Rdot = R hat(omega)``), then the rhs of the vector entries in
+               storage order.  This is what the CF4 kernel evaluates per stage.
+``stage_jac``  ``dg/dy_triv``, ``(3k + m) x n_triv`` row-major: the derivative
+               of ``g`` in *left-trivialised* coordinates.  A perturbation of a
+               rotation field is ``R -> R exp(hat(theta))`` (3 coordinates
+               ``theta`` in place of the 9 entries of ``R``), so the column of
+               ``theta_c`` is ``sum_ij dg/dR_ij (R hat(e_c))_ij``; vector
+               entries keep their own columns.  Trivialised coordinates are
+               ordered as the layout with each ``R`` (9) replaced by its
+               ``theta`` (3).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from ..so3 import hat
+from ..system import FirstOrderSystem
+
+__all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian"]
+
+FUNCTIONS = ("rhs", "jac", "stage", "stage_jac")
+
+
+def forward_jacobian(exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]) -> sp.Matrix:
+    """Exact Jacobian ``d exprs / d wrt`` by forward accumulation on the CSE DAG.
+
+    Uses sympy's ``_forward_jacobian`` (sympy >= 1.13), which differentiates
+    each shared subexpression once; falls back to ``Matrix.jacobian``.
+    """
+    M = sp.Matrix(exprs)
+    try:
+        from sympy.simplify._cse_diff import _forward_jacobian
+    except ImportError:  # pragma: no cover - older sympy
+        return M.jacobian(wrt)
+    return sp.Matrix(_forward_jacobian(M, sp.Matrix(wrt)))
+
+
+@dataclass(frozen=True)
+class FunctionData:
+    """One generated function: its replacements and its outputs.
+
+    ``outputs`` are ``(flat index, reduced expression)``; for matrices only the
+    structurally nonzero entries are listed (the rest are zero).
+    """
+
+    name: str
+    shape: tuple[int, ...]
+    replacements: tuple[tuple[sp.Symbol, sp.Expr], ...]
+    outputs: tuple[tuple[int, sp.Expr], ...]
+    state_used: tuple[int, ...]  # indices into y that are read
+    params_used: tuple[sp.Symbol, ...]  # parameter symbols read (sorted by name)
+
+    @property
+    def size(self) -> int:
+        s = 1
+        for d in self.shape:
+            s *= d
+        return s
+
+
+@dataclass
+class CodegenData:
+    system: FirstOrderSystem
+    n: int
+    n_triv: int
+    n_stage: int
+    rot_offsets: tuple[int, ...]  # offset of each rotation field in y
+    rot_triv_offsets: tuple[int, ...]  # offset of its theta in y_triv
+    vec_indices: tuple[int, ...]  # indices in y of the vector entries
+    vec_triv_indices: tuple[int, ...]  # their indices in y_triv
+    #: parameter symbol -> (param name, flat index) of its first occurrence
+    param_slots: dict[sp.Symbol, tuple[str, int]]
+    replacements: list[tuple[sp.Symbol, sp.Expr]]
+    functions: dict[str, FunctionData] = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        return self.system.name
+
+    @property
+    def scalar_params(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.system.params if p.shape == ())
+
+    @property
+    def matrix_params(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.system.params if p.shape != ())
+
+
+def _prune(
+    replacements: list[tuple[sp.Symbol, sp.Expr]], outputs: list[sp.Expr]
+) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+    needed: set[sp.Symbol] = set()
+    for e in outputs:
+        needed |= e.free_symbols
+    keep = []
+    for s, e in reversed(replacements):
+        if s in needed:
+            keep.append((s, e))
+            needed |= e.free_symbols
+    keep.reverse()
+    return tuple(keep)
+
+
+def prepare(system: FirstOrderSystem) -> CodegenData:
+    """Jacobians, the single canonical CSE pass, and per-function pruning."""
+    state = tuple(system.state)
+    n = len(state)
+    index = {s: i for i, s in enumerate(state)}
+
+    # layout bookkeeping: rotation fields are the 9-entry fields
+    rot_names = [r for r, _ in system.rotations]
+    rot_offsets, rot_triv, vec_idx, vec_triv = [], [], [], []
+    i = it = 0
+    for f, size in system.layout:
+        if f in rot_names:
+            rot_offsets.append(i)
+            rot_triv.append(it)
+            it += 3
+        else:
+            vec_idx.extend(range(i, i + size))
+            vec_triv.extend(range(it, it + size))
+            it += size
+        i += size
+    n_triv = it
+    k = len(rot_offsets)
+    n_stage = 3 * k + len(vec_idx)
+
+    rhs = [sp.sympify(e) for e in system.rhs]
+    omegas = [sp.sympify(w) for _, om in system.rotations for w in om]
+    stage = omegas + [rhs[j] for j in vec_idx]
+
+    # exact Jacobian of (rhs, omegas) with respect to the full state
+    D = forward_jacobian(rhs + omegas, state)
+    jac = D[:n, :]
+    Dstage = sp.Matrix.vstack(D[n:, :], D[[j for j in vec_idx], :]) if vec_idx else D[n:, :]
+
+    # trivialised stage Jacobian: columns theta_c of each rotation, then vector entries
+    stage_jac = sp.zeros(n_stage, n_triv)
+    for r, (off, toff) in enumerate(zip(rot_offsets, rot_triv)):
+        Rm = sp.Matrix(3, 3, state[off : off + 9])
+        for c in range(3):
+            e = sp.zeros(3, 1)
+            e[c] = 1
+            dR = Rm * hat(e)  # d/dt R exp(t hat(e_c)) at t = 0
+            for row in range(n_stage):
+                acc = sp.S.Zero
+                for a in range(9):
+                    d = Dstage[row, off + a]
+                    if d != 0:
+                        acc += d * dR[a]
+                stage_jac[row, toff + c] = acc
+    for j, jt in zip(vec_idx, vec_triv):
+        for row in range(n_stage):
+            stage_jac[row, jt] = Dstage[row, j]
+
+    blocks = {
+        "rhs": ((n,), list(enumerate(rhs))),
+        "jac": ((n, n), [(a, e) for a, e in enumerate(jac) if e != 0]),
+        "stage": ((n_stage,), list(enumerate(stage))),
+        "stage_jac": ((n_stage, n_triv), [(a, e) for a, e in enumerate(stage_jac) if e != 0]),
+    }
+    flat: list[sp.Expr] = []
+    for fname in FUNCTIONS:
+        flat.extend(e for _, e in blocks[fname][1])
+
+    # THE one CSE pass over every output of every function
+    replacements, reduced = sp.cse(
+        flat, symbols=sp.numbered_symbols("x", real=True), order="canonical"
+    )
+
+    param_slots: dict[sp.Symbol, tuple[str, int]] = {}
+    for p in system.params:
+        for a, s in enumerate(p.symbols):
+            if isinstance(s, sp.Symbol) and s not in param_slots:
+                param_slots[s] = (p.name, a)
+
+    data = CodegenData(
+        system=system,
+        n=n,
+        n_triv=n_triv,
+        n_stage=n_stage,
+        rot_offsets=tuple(rot_offsets),
+        rot_triv_offsets=tuple(rot_triv),
+        vec_indices=tuple(vec_idx),
+        vec_triv_indices=tuple(vec_triv),
+        param_slots=param_slots,
+        replacements=replacements,
+    )
+    pos = 0
+    for fname in FUNCTIONS:
+        shape, entries = blocks[fname]
+        outs = tuple((a, reduced[pos + q]) for q, (a, _) in enumerate(entries))
+        pos += len(entries)
+        reps = _prune(replacements, [e for _, e in outs])
+        free: set[sp.Symbol] = set()
+        for _, e in reps:
+            free |= e.free_symbols
+        for _, e in outs:
+            free |= e.free_symbols
+        state_used = tuple(sorted(index[s] for s in free if s in index))
+        params_used = tuple(
+            sorted((s for s in free if s in param_slots), key=lambda s: s.name)
+        )
+        data.functions[fname] = FunctionData(
+            name=fname,
+            shape=shape,
+            replacements=reps,
+            outputs=outs,
+            state_used=state_used,
+            params_used=params_used,
+        )
+    return data

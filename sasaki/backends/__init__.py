@@ -1,0 +1,116 @@
+"""Runtime backends of the generated dynamics: numpy modules and C libraries.
+
+* :func:`load_numpy_module` imports ``numpy_<name>.py`` (the package
+  ``sasaki.generated`` by default, or any directory).
+* :func:`load_c_library` builds ``c_<name>.c`` through the cache of
+  :mod:`sasaki.backends.build` and loads it with ctypes
+  (:mod:`sasaki.backends.c_backend`).
+* :func:`resolve_backend` implements the choice ``"auto" | "c" | "numpy"``:
+  an explicit argument wins; ``"auto"`` reads ``$SASAKI_BACKEND``, and
+  otherwise picks C when a compiler runs, else numpy with exactly one
+  :class:`BackendFallbackWarning` per process.
+"""
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import os
+import sys
+import warnings
+from pathlib import Path
+
+from .build import have_compiler
+
+__all__ = [
+    "BackendFallbackWarning",
+    "generated_dir",
+    "load_numpy_module",
+    "load_c_library",
+    "resolve_backend",
+]
+
+BACKEND_CHOICES = ("auto", "c", "numpy")
+
+
+class BackendFallbackWarning(RuntimeWarning):
+    """No C compiler: the numpy backend is used instead."""
+
+
+_warned = False
+
+
+def generated_dir() -> Path:
+    """The directory of the ``sasaki.generated`` package."""
+    import sasaki.generated as g
+
+    return Path(g.__file__).resolve().parent
+
+
+def _is_default(directory) -> bool:
+    return directory is None or Path(directory).resolve() == generated_dir()
+
+
+def load_numpy_module(name: str, directory=None):
+    """Import ``numpy_<name>.py`` from ``directory`` (default: sasaki.generated)."""
+    if _is_default(directory):
+        return importlib.import_module(f"sasaki.generated.numpy_{name}")
+    path = Path(directory).resolve() / f"numpy_{name}.py"
+    if not path.exists():
+        raise FileNotFoundError(path)
+    tag = hashlib.sha256(str(path).encode() + path.read_bytes()).hexdigest()[:12]
+    modname = f"_sasaki_generated_{tag}_numpy_{name}"
+    if modname in sys.modules:
+        return sys.modules[modname]
+    spec = importlib.util.spec_from_file_location(modname, path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    sys.modules[modname] = mod
+    return mod
+
+
+_clib_cache: dict = {}
+
+
+def load_c_library(name: str, directory=None):
+    """Build (cached on disk) and load ``c_<name>.c`` from ``directory``."""
+    from .c_backend import load_c
+
+    d = generated_dir() if directory is None else Path(directory).resolve()
+    path = d / f"c_{name}.c"
+    if not path.exists():
+        raise FileNotFoundError(path)
+    st = path.stat()
+    key = (str(path), st.st_mtime_ns, st.st_size, os.environ.get("CC", "cc"))
+    lib = _clib_cache.get(key)
+    if lib is None:
+        lib = _clib_cache[key] = load_c(name, path)
+    return lib
+
+
+def resolve_backend(backend: str = "auto") -> str:
+    """``"c"`` or ``"numpy"`` for the requested ``backend`` (see module doc)."""
+    global _warned
+    if backend not in BACKEND_CHOICES:
+        raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
+    if backend == "auto":
+        env = os.environ.get("SASAKI_BACKEND", "auto").strip().lower() or "auto"
+        if env not in BACKEND_CHOICES:
+            raise ValueError(
+                f"SASAKI_BACKEND must be one of {BACKEND_CHOICES}, got {env!r}"
+            )
+        backend = env
+    if backend != "auto":
+        return backend
+    if have_compiler():
+        return "c"
+    if not _warned:
+        _warned = True
+        warnings.warn(
+            f"no C compiler ({os.environ.get('CC', 'cc')!r} is not runnable): using the "
+            "numpy backend; set CC or install gcc for the fast C backend "
+            "and the integrator kernels",
+            BackendFallbackWarning,
+            stacklevel=3,
+        )
+    return "numpy"

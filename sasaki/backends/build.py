@@ -1,0 +1,168 @@
+"""Build cache for the generated C: compile once per machine, safely.
+
+* Cache directory: ``$SASAKI_CACHE_DIR`` or ``~/.cache/sasaki``.
+* Key: sha256 of (source text, flags, compiler command, ``$CC --version``).
+  The library is ``<stem>-<key[:20]>.so``.
+* Concurrency: an exclusive ``fcntl.flock`` on ``<stem>-<key>.lock``; the
+  compiler writes a temporary file in the cache directory, which is then
+  ``os.replace``-d into place (atomic), so readers never see a partial file
+  and concurrent processes build once.
+* Compiler: ``$CC`` (default ``cc``).  Flags: :data:`DEFAULT_CFLAGS`
+  (``-O2``, C99, strict IEEE: never ``-ffast-math``; ``-ffp-contract=off`` so
+  no FMA contraction changes the rounding).  A failed compile raises
+  :class:`sasaki.errors.CompilationError` with the command and stderr.
+
+Source digests: a generated C file contains the line
+``#define SASAKI_SOURCE_SHA256 "<64 hex>"``; the digest is the sha256 of the
+file's text with those 64 characters replaced by zeros
+(:func:`source_digest`), and the library returns it from
+``<name>_source_sha256()``.
+"""
+from __future__ import annotations
+
+import fcntl
+import functools
+import hashlib
+import os
+import re
+import shlex
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+from sasaki.errors import CompilationError
+
+__all__ = [
+    "DEFAULT_CFLAGS",
+    "HASH_PLACEHOLDER",
+    "cache_dir",
+    "compiler",
+    "compiler_version",
+    "have_compiler",
+    "build_shared",
+    "source_digest",
+    "embedded_digest",
+    "embed_digest",
+]
+
+DEFAULT_CFLAGS: tuple[str, ...] = (
+    "-std=c99",
+    "-O2",
+    "-fPIC",
+    "-shared",
+    "-ffp-contract=off",
+    "-fno-strict-aliasing",
+)
+HASH_PLACEHOLDER = "0" * 64
+_DIGEST_RE = re.compile(r'#define SASAKI_SOURCE_SHA256 "([0-9a-f]{64})"')
+
+
+def source_digest(text: str) -> str:
+    """sha256 of a generated source with its embedded digest zeroed."""
+    m = _DIGEST_RE.search(text)
+    if m is None:
+        raise ValueError("source has no '#define SASAKI_SOURCE_SHA256' line")
+    normal = text[: m.start(1)] + HASH_PLACEHOLDER + text[m.end(1) :]
+    return hashlib.sha256(normal.encode()).hexdigest()
+
+
+def embedded_digest(text: str) -> str:
+    """The digest written into a generated source."""
+    m = _DIGEST_RE.search(text)
+    if m is None:
+        raise ValueError("source has no '#define SASAKI_SOURCE_SHA256' line")
+    return m.group(1)
+
+
+def embed_digest(text: str) -> str:
+    """Write :func:`source_digest` of ``text`` into its digest line."""
+    d = source_digest(text)
+    m = _DIGEST_RE.search(text)
+    return text[: m.start(1)] + d + text[m.end(1) :]
+
+
+def cache_dir() -> Path:
+    d = os.environ.get("SASAKI_CACHE_DIR")
+    p = Path(d) if d else Path.home() / ".cache" / "sasaki"
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def compiler() -> list[str]:
+    """The compiler command, from ``$CC`` (default ``cc``), split like a shell."""
+    return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
+
+
+@functools.lru_cache(maxsize=None)
+def _version(cmd: tuple[str, ...]) -> str | None:
+    exe = shutil.which(cmd[0])
+    if exe is None:
+        return None
+    try:
+        r = subprocess.run(
+            [*cmd, "--version"], capture_output=True, text=True, timeout=30
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    if r.returncode != 0:
+        return None
+    return exe + "\n" + r.stdout
+
+
+def compiler_version() -> str | None:
+    """``$CC --version`` output (with the resolved path), or None if no compiler."""
+    return _version(tuple(compiler()))
+
+
+def have_compiler() -> bool:
+    return compiler_version() is not None
+
+
+def build_shared(source: str, stem: str, flags: tuple[str, ...] = DEFAULT_CFLAGS) -> Path:
+    """Compile ``source`` (C text) to a cached shared library and return its path.
+
+    Raises :class:`~sasaki.errors.CompilationError` if there is no compiler or
+    the compile fails.
+    """
+    cmd = compiler()
+    version = compiler_version()
+    if version is None:
+        raise CompilationError(cmd, f"compiler {cmd[0]!r} not found or not runnable")
+    h = hashlib.sha256()
+    for part in (source, "\0".join(flags), "\0".join(cmd), version):
+        h.update(part.encode())
+        h.update(b"\x00\x01")
+    key = h.hexdigest()
+    cdir = cache_dir()
+    lib = cdir / f"{stem}-{key[:20]}.so"
+    if lib.exists():
+        return lib
+    lock_path = cdir / f"{stem}-{key[:20]}.lock"
+    with open(lock_path, "a+") as lock:
+        fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
+        try:
+            if lib.exists():  # another process built it while we waited
+                return lib
+            fd, src_tmp = tempfile.mkstemp(prefix=f".{stem}-", suffix=".c", dir=cdir)
+            with os.fdopen(fd, "w") as f:
+                f.write(source)
+            fd, lib_tmp = tempfile.mkstemp(prefix=f".{stem}-", suffix=".so", dir=cdir)
+            os.close(fd)
+            command = [*cmd, *flags, "-o", lib_tmp, src_tmp, "-lm"]
+            try:
+                r = subprocess.run(command, capture_output=True, text=True)
+                if r.returncode != 0:
+                    raise CompilationError(command, r.stderr)
+                os.replace(lib_tmp, lib)
+            except OSError as e:
+                raise CompilationError(command, str(e)) from e
+            finally:
+                for p in (src_tmp, lib_tmp):
+                    try:
+                        os.unlink(p)
+                    except FileNotFoundError:
+                        pass
+        finally:
+            fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
+    return lib

@@ -1,0 +1,91 @@
+"""ctypes loader of a generated C system (a plain shared library, no build deps).
+
+:func:`load_c` compiles ``c_<name>.c`` through the build cache
+(:mod:`sasaki.backends.build`) and loads it with ctypes.  Before use it
+checks the source digest three ways: the source's text hashes to the digest it
+embeds (else it was edited), and the library's ``<name>_source_sha256()``
+returns that digest (else it is stale): a mismatch raises
+:class:`StaleLibraryError`.
+
+All entry points take raw pointers (``argtypes`` are ``c_void_p`` /
+``c_long`` / ``c_double``, set once), so a call costs one ctypes dispatch.
+"""
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+from .build import build_shared, embedded_digest, source_digest
+
+__all__ = ["CLibrary", "StaleLibraryError", "load_c", "load_library"]
+
+_P = ctypes.c_void_p
+_L = ctypes.c_long
+_D = ctypes.c_double
+
+
+class StaleLibraryError(RuntimeError):
+    """A compiled library (or a source) does not match the generated source's digest."""
+
+
+class CLibrary:
+    """A loaded generated library: raw ctypes functions with argtypes set.
+
+    Attributes ``rhs_p, jac_p, stage_p, stage_jac_p`` take ``(y, P, out)``;
+    ``*_batch_p`` take ``(m, y, P, out)``; ``cf4_p`` takes
+    ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
+    ``(stm, stm_all)``.  Pointers are ints (``ndarray.ctypes.data``).
+    """
+
+    def __init__(self, name: str, lib_path: Path, digest: str):
+        self.name = name
+        self.path = Path(lib_path)
+        self.lib = ctypes.CDLL(str(self.path))
+        f = self._fn
+        sha = f("source_sha256", [], ctypes.c_char_p)
+        got = sha().decode()
+        if got != digest:
+            raise StaleLibraryError(
+                f"{self.path}: library was built from source {got[:16]}..., "
+                f"but the generated source is {digest[:16]}...; rebuild (delete the cache entry)"
+            )
+        self.digest = digest
+        self.n = f("state_size", [], ctypes.c_int)()
+        self.n_triv = f("triv_size", [], ctypes.c_int)()
+        self.n_packed = f("packed_size", [], ctypes.c_int)()
+        for fn in ("rhs", "jac", "stage", "stage_jac"):
+            setattr(self, fn + "_p", f(fn + "_p", [_P, _P, _P], None))
+            setattr(self, fn + "_batch_p", f(fn + "_batch_p", [_L, _P, _P, _P], None))
+        self.cf4_p = f("cf4_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)
+        self.cf4_sens_p = f("cf4_sens_p", [_P, _D, _D, _L, _P, _P, _P, _P], ctypes.c_int)
+
+    def _fn(self, suffix, argtypes, restype):
+        fn = getattr(self.lib, f"{self.name}_{suffix}")
+        fn.argtypes = argtypes
+        fn.restype = restype
+        return fn
+
+
+def _check_source(text: str, where: str) -> str:
+    digest = embedded_digest(text)
+    actual = source_digest(text)
+    if actual != digest:
+        raise StaleLibraryError(
+            f"{where}: the source hashes to {actual[:16]}... but embeds {digest[:16]}...: "
+            "it was edited by hand; regenerate it with `python -m sasaki.derive`"
+        )
+    return digest
+
+
+def load_library(name: str, source_text: str, lib_path: Path, where: str = "<source>") -> CLibrary:
+    """Load an existing library ``lib_path`` and verify it against ``source_text``."""
+    return CLibrary(name, lib_path, _check_source(source_text, where))
+
+
+def load_c(name: str, source_path: Path) -> CLibrary:
+    """Build (cached) and load ``source_path`` (``c_<name>.c``)."""
+    source_path = Path(source_path)
+    text = source_path.read_text()
+    digest = _check_source(text, str(source_path))
+    lib = build_shared(text, f"c_{name}")
+    return CLibrary(name, lib, digest)

@@ -1,0 +1,287 @@
+"""The runtime object of one generated system (:func:`sasaki.load_system`).
+
+Two layers:
+
+``System``  (what ``load_system`` returns) validates its keyword parameters
+    on every call: ``J`` (3, 3), finite, symmetric and positive definite
+    (Cholesky); ``Jinv`` optional (computed from ``J`` if omitted) and
+    ``J @ Jinv ≈ I``; scalars finite and ``>= 0``.  Bad values raise a
+    ``ValueError`` that names them.
+``BoundSystem``  (``System.bind(**params)``) validates once and then does no
+    checking at all: the fast path for inner loops.  ``rhs_into(y, out)`` on
+    preallocated C-contiguous float64 arrays is one ctypes call for C.
+
+Shapes: ``y`` is ``(n,)`` or ``(..., n)`` in the layout of
+:mod:`sasaki.layouts`; ``rhs`` returns the same shape, ``jacobian``
+``(..., n, n)``.  ``integrate_fixed(y0, t0, h, n_steps)`` returns the CF4
+states ``(n_steps+1, n)`` (row 0 is ``y0``); ``integrate_fixed_sens`` also
+returns the trivialised state-transition matrix ``(n_triv, n_triv)`` (or
+``(n_steps+1, n_triv, n_triv)`` with ``all_stm=True``): it maps a perturbation
+``(theta_0, dv_0)`` of ``y0`` (``R0 -> R0 exp(hat(theta_0))``, vector entries
+``+ dv_0``) to the resulting perturbation of the final state, in
+:attr:`System.triv_layout` order (each ``R`` replaced by 3 coordinates).
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+from sasaki.layouts import LAYOUTS, PARAMS
+
+from . import cf4 as _cf4
+
+__all__ = ["System", "BoundSystem", "check_params"]
+
+
+def check_params(name: str, params: dict) -> dict:
+    """Validate and normalise the parameters of system ``name``.
+
+    Returns a dict with float arrays ``J``, ``Jinv`` (C-contiguous (3, 3)) and
+    Python floats for the scalars.  Raises ``ValueError``/``TypeError``.
+    """
+    spec = dict(PARAMS[name])
+    unknown = set(params) - set(spec)
+    if unknown:
+        raise TypeError(
+            f"{name}: unknown parameter(s) {sorted(unknown)}; expected {list(spec)}"
+        )
+    out: dict = {}
+    if "J" not in params:
+        raise TypeError(f"{name}: missing parameter 'J' (3x3 SPD inertia)")
+    J = np.array(params["J"], dtype=float)
+    if J.shape != (3, 3):
+        raise ValueError(f"{name}: J must have shape (3, 3), got {J.shape}")
+    if not np.all(np.isfinite(J)):
+        raise ValueError(f"{name}: J has non-finite entries: {J.tolist()}")
+    scale = max(np.abs(J).max(), 1e-300)
+    asym = np.abs(J - J.T).max()
+    if asym > 1e-12 * scale:
+        raise ValueError(f"{name}: J is not symmetric (max |J - J^T| = {asym:.3g}): {J.tolist()}")
+    J = 0.5 * (J + J.T)
+    try:
+        np.linalg.cholesky(J)
+    except np.linalg.LinAlgError:
+        raise ValueError(
+            f"{name}: J is not positive definite (eigenvalues {np.linalg.eigvalsh(J).tolist()})"
+        ) from None
+    if params.get("Jinv") is None:
+        Jinv = np.linalg.inv(J)
+    else:
+        Jinv = np.array(params["Jinv"], dtype=float)
+        if Jinv.shape != (3, 3):
+            raise ValueError(f"{name}: Jinv must have shape (3, 3), got {Jinv.shape}")
+        err = np.abs(J @ Jinv - np.eye(3)).max()
+        if not err <= 1e-9:
+            raise ValueError(
+                f"{name}: Jinv is not the inverse of J (max |J Jinv - I| = {err:.3g}); "
+                "omit Jinv to have it computed"
+            )
+    out["J"] = np.ascontiguousarray(J)
+    out["Jinv"] = np.ascontiguousarray(Jinv)
+    for p, shape in spec.items():
+        if shape != ():
+            continue
+        if p not in params:
+            raise TypeError(f"{name}: missing scalar parameter {p!r}")
+        v = params[p]
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: {p} must be a real number, got {v!r}") from None
+        if not np.isfinite(v) or v < 0:
+            raise ValueError(f"{name}: {p} must be finite and >= 0, got {v!r}")
+        out[p] = v
+    return out
+
+
+def _check_rotations(sysm, y0):
+    for f, off in zip(sysm.rotations, sysm._rot_offsets):
+        R = y0[off : off + 9].reshape(3, 3)
+        err = np.abs(R.T @ R - np.eye(3)).max()
+        det = np.linalg.det(R)
+        if not (err <= 1e-8 and det > 0):
+            raise ValueError(
+                f"{sysm.name}: y0[{f}] is not a rotation (|R^T R - I| = {err:.3g}, det = {det:.6g})"
+            )
+
+
+class System:
+    """A generated system; see the module docstring."""
+
+    def __init__(self, name: str, backend: str, module, clib=None):
+        self.name = name
+        self.backend = backend
+        self.layout = [(f, s) for f, s in LAYOUTS[name]]
+        self.params = [(p, tuple(sh)) for p, sh in PARAMS[name]]
+        self.n = int(module.N)
+        self.n_triv = int(module.N_TRIV)
+        self.rotations = tuple(module.ROTATIONS)
+        self._rot_offsets = tuple(module.ROT_OFFSETS)
+        self.triv_layout = [(f, 3 if f in self.rotations else s) for f, s in self.layout]
+        if tuple(module.LAYOUT) != tuple(LAYOUTS[name]):
+            raise RuntimeError(f"{name}: generated layout {module.LAYOUT} != sasaki.layouts")
+        self.module = module
+        self.clib = clib
+        self._scalars = [p for p, sh in self.params if sh == ()]
+
+    def __repr__(self):
+        return f"<sasaki system {self.name!r} backend={self.backend!r} n={self.n}>"
+
+    def check_params(self, **params) -> dict:
+        return check_params(self.name, params)
+
+    def bind(self, **params) -> "BoundSystem":
+        """Validate ``params`` once; the result calls without any checking."""
+        return BoundSystem(self, self.check_params(**params))
+
+    def rhs(self, y, out=None, **params):
+        return self.bind(**params).rhs(y, out=out)
+
+    def jacobian(self, y, out=None, **params):
+        return self.bind(**params).jacobian(y, out=out)
+
+    def stage(self, y, **params):
+        return self.bind(**params).stage(y)
+
+    def stage_jacobian(self, y, **params):
+        return self.bind(**params).stage_jacobian(y)
+
+    def integrate_fixed(self, y0, t0, h, n_steps, **params):
+        b = self.bind(**params)
+        y0 = b._y0(y0)
+        _check_rotations(self, y0)
+        return b.integrate_fixed(y0, t0, h, n_steps)
+
+    def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False, **params):
+        b = self.bind(**params)
+        y0 = b._y0(y0)
+        _check_rotations(self, y0)
+        return b.integrate_fixed_sens(y0, t0, h, n_steps, all_stm=all_stm)
+
+
+class BoundSystem:
+    """A :class:`System` with validated parameters; no checks on calls."""
+
+    def __init__(self, system: System, params: dict):
+        self.system = system
+        self.params = params
+        self.n = system.n
+        self.n_triv = system.n_triv
+        m = system.module
+        self._args = tuple(params[p] for p, _ in system.params)
+        self._kw = dict(params)
+        clib = system.clib
+        self._ptrs: dict = {}
+        self._rhs_p = None
+        if clib is not None:
+            P = np.concatenate(
+                [params["J"].ravel(), params["Jinv"].ravel()]
+                + [np.array([params[s]]) for s in system._scalars]
+            )
+            self._P = np.ascontiguousarray(P)
+            self._Pp = ctypes.c_void_p(self._P.ctypes.data)
+            self._rhs_p = clib.rhs_p
+            n = self.n
+            self._shapes = {"rhs": (n,), "jac": (n, n)}
+        self._np = m
+
+    # -- evaluation ---------------------------------------------------------
+    def _ptr(self, a):
+        # ndarray.ctypes.data costs ~1 us; cache it per array object.  The
+        # cache holds a reference, so the id cannot be reused and numpy cannot
+        # reallocate the buffer (resize refuses while referenced).
+        hit = self._ptrs.get(id(a))
+        if hit is not None and hit[0] is a:
+            return hit[1]
+        if len(self._ptrs) >= 16:
+            self._ptrs.clear()
+        p = ctypes.c_void_p(a.ctypes.data)
+        self._ptrs[id(a)] = (a, p)
+        return p
+
+    def rhs_into(self, y, out):
+        """Fast path: ``out[:] = f(y)`` for ONE state, no checks at all.
+
+        ``y`` and ``out`` must be C-contiguous float64 arrays of shape
+        ``(n,)``; for C this is a single ctypes call on cached pointers
+        (reuse the same buffers across calls).  Returns ``out``.
+        """
+        if self._rhs_p is not None:
+            self._rhs_p(self._ptr(y), self._Pp, self._ptr(out))
+        else:
+            self._np.rhs(y, *self._args, out=out)
+        return out
+
+    def _call(self, fname, npfunc, y, shape, out):
+        clib = self.system.clib
+        if clib is None:
+            return npfunc(y, *self._args, out=out)
+        y = np.ascontiguousarray(y, dtype=float)
+        if y.shape[-1:] != (self.n,):
+            raise ValueError(f"{self.system.name}: y must have shape (..., {self.n}), got {y.shape}")
+        lead = y.shape[:-1]
+        res = out if out is not None else np.empty(lead + shape)
+        if not (res.flags.c_contiguous and res.dtype == np.float64 and res.shape == lead + shape):
+            raise ValueError(f"out must be a C-contiguous float64 array of shape {lead + shape}")
+        if y.ndim == 1:
+            getattr(clib, fname + "_p")(y.ctypes.data, self._Pp, res.ctypes.data)
+        else:
+            m = int(np.prod(lead))
+            getattr(clib, fname + "_batch_p")(m, y.ctypes.data, self._Pp, res.ctypes.data)
+        return res
+
+    def rhs(self, y, out=None):
+        return self._call("rhs", self._np.rhs, y, (self.n,), out)
+
+    def jacobian(self, y, out=None):
+        return self._call("jac", self._np.jacobian, y, (self.n, self.n), out)
+
+    def stage(self, y):
+        return self._call("stage", self._np.stage, y, (self._np.N_STAGE,), None)
+
+    def stage_jacobian(self, y):
+        return self._call(
+            "stage_jac", self._np.stage_jacobian, y, (self._np.N_STAGE, self.n_triv), None
+        )
+
+    # -- integration ---------------------------------------------------------
+    def _y0(self, y0):
+        y0 = np.ascontiguousarray(y0, dtype=float)
+        if y0.shape != (self.n,):
+            raise ValueError(f"{self.system.name}: y0 must have shape ({self.n},), got {y0.shape}")
+        return y0
+
+    def integrate_fixed(self, y0, t0, h, n_steps):
+        y0 = self._y0(y0)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        clib = self.system.clib
+        if clib is None:
+            return _cf4.cf4_integrate(self._np, y0, float(h), n_steps, self._kw)
+        states = np.empty((n_steps + 1, self.n))
+        clib.cf4_p(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, states.ctypes.data)
+        return states
+
+    def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False):
+        y0 = self._y0(y0)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        clib = self.system.clib
+        nt = self.n_triv
+        if clib is None:
+            states, stms = _cf4.cf4_integrate(self._np, y0, float(h), n_steps, self._kw, sens=True)
+            return states, (stms if all_stm else stms[-1].copy())
+        states = np.empty((n_steps + 1, self.n))
+        stm = np.empty((nt, nt))
+        allp = None
+        if all_stm:
+            stms = np.empty((n_steps + 1, nt, nt))
+            allp = stms.ctypes.data
+        clib.cf4_sens_p(
+            y0.ctypes.data, float(t0), float(h), n_steps, self._Pp,
+            states.ctypes.data, stm.ctypes.data, allp,
+        )
+        return states, (stms if all_stm else stm)
