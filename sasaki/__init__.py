@@ -1,2 +1,10 @@
 """sasaki: derive, check and run the dynamics of the generalized Sasaki metric on SO(3)."""
 __version__ = "0.1.0"
+
+
+def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
+    if name == "load_system":
+        from .systems import load_system
+
+        return load_system
+    raise AttributeError(f"module 'sasaki' has no attribute {name!r}")
