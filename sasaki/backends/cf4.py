@@ -112,6 +112,9 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
         ynew, Pnew = y.copy(), Phi.copy()
         rot_factor(ytmp, Ttmp, G, dG, _O2, ynew, Pnew)
         vec_update(y, Phi, G, dG, _OV, ynew, Pnew)
+        for r in range(nrot):  # one Newton-Schulz step, as the C kernel
+            R = ynew[rot[r] : rot[r] + 9].reshape(3, 3)
+            ynew[rot[r] : rot[r] + 9] = (R @ (1.5 * np.eye(3) - 0.5 * (R.T @ R))).ravel()
         states[k + 1] = ynew
         if sens:
             Phi = Pnew

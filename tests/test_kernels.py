@@ -1,0 +1,203 @@
+"""The CF4 integrator kernels: order, group structure, invariants, sensitivities."""
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+import _toy_systems as toys
+from sasaki.backends import build
+from sasaki.layouts import PARAMS
+from sasaki.systems import load_system
+
+HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
+needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
+PAPER_J = np.diag([0.082, 0.0845, 0.1377])
+
+
+def _source(name):
+    src = toys.source_for(name)
+    if src is None:
+        pytest.skip(toys.SKIP_REASON.format(name=name))
+    return src
+
+
+def _params(name, J, value=0.5):
+    p = {"J": J}
+    p.update({k: value for k, sh in PARAMS[name] if sh == ()})
+    return p
+
+
+def _y0(layout, rng, scale=1.0):
+    parts = []
+    for _, s in layout:
+        if s == 9:
+            parts.append(Rotation.from_rotvec(rng.normal(size=3)).as_matrix().ravel())
+        else:
+            parts.append(scale * rng.normal(size=s))
+    return np.concatenate(parts)
+
+
+def _log(R):
+    return Rotation.from_matrix(R).as_rotvec()
+
+
+def _distance(a, b):
+    """Group distance on R plus the max norm on the vector parts."""
+    dR = np.linalg.norm(_log(a[:9].reshape(3, 3).T @ b[:9].reshape(3, 3)))
+    return max(dR, np.abs(a[9:] - b[9:]).max())
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
+def test_cf4_order_four(name):
+    directory, system = _source(name)
+    s = load_system(name, "c", directory)
+    rng = np.random.default_rng(0)
+    y0 = _y0(system.layout, rng, scale=0.8)
+    p = _params(name, toys_random_spd(rng))
+    T = 1.0
+    steps = [10, 20, 40, 80, 160]
+    finals = [s.integrate_fixed(y0, 0.0, T / m, m, **p)[-1] for m in steps]
+    ref = s.integrate_fixed(y0, 0.0, T / 2560, 2560, **p)[-1]
+    errs = np.array([_distance(f, ref) for f in finals])
+    orders = np.log2(errs[:-1] / errs[1:])
+    assert np.all(np.abs(orders - 4.0) <= 0.3), (errs, orders)
+
+
+def toys_random_spd(rng):
+    A = rng.normal(size=(3, 3))
+    J = A @ A.T + 0.5 * np.eye(3)
+    return J / np.trace(J)
+
+
+@needs_cc
+def test_rotation_stays_orthogonal_over_1e5_steps():
+    # the free rigid body (W1 = W2 = 0) stays bounded over long times; it
+    # spins about 2 rad/s, so R sweeps the whole group many times
+    directory, system = _source("cubic_tension")
+    s = load_system("cubic_tension", "c", directory)
+    y0 = np.zeros(s.n)
+    y0[:9] = np.eye(3).ravel()
+    y0[9:12] = [1.2, -0.9, 1.3]
+    states = s.integrate_fixed(y0, 0.0, 1e-3, 100_000, J=PAPER_J, eps=0.3)
+    Rs = states[::1000, :9].reshape(-1, 3, 3)
+    err = np.abs(np.einsum("kji,kjl->kil", Rs, Rs) - np.eye(3)).max()
+    assert err <= 1e-13, err
+    assert np.all(np.isfinite(states))
+
+
+@needs_cc
+@pytest.mark.parametrize("Jkind", ["paper", "spd", "identity"])
+def test_geodesic_flow_conserves_rigid_body_invariants(Jkind):
+    """cubic_tension with W1 = W2 = 0 is the free rigid body J W0' = J W0 x W0."""
+    directory, system = _source("cubic_tension")
+    s = load_system("cubic_tension", "c", directory)
+    rng = np.random.default_rng(2)
+    J = {"paper": PAPER_J, "spd": toys_random_spd(rng), "identity": np.eye(3)}[Jkind]
+    y0 = np.zeros(s.n)
+    y0[:9] = Rotation.from_rotvec([0.3, -1.0, 2.0]).as_matrix().ravel()
+    y0[9:12] = [1.0, -0.7, 0.4]
+    drifts = []
+    for h in (0.01, 0.005):
+        m = int(round(20.0 / h))
+        st = s.integrate_fixed(y0, 0.0, h, m, J=J, eps=0.7)
+        assert np.all(st[:, 12:] == 0.0)  # W1, W2 stay exactly zero
+        W = st[:, 9:12]
+        R = st[:, :9].reshape(-1, 3, 3)
+        energy = 0.5 * np.einsum("ki,ij,kj->k", W, J, W)
+        momentum = np.einsum("kij,jl,kl->ki", R, J, W)
+        de = np.abs(energy - energy[0]).max() / energy[0]
+        dm = np.abs(momentum - momentum[0]).max() / np.linalg.norm(momentum[0])
+        drifts.append(max(de, dm))
+    assert drifts[1] <= 1e-6, drifts
+    # integration accuracy: the drift shrinks like h^4 (or is at round-off)
+    assert drifts[1] <= max(drifts[0] / 10.0, 1e-13), drifts
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
+def test_sensitivities_match_finite_differences(name):
+    directory, system = _source(name)
+    s = load_system(name, "c", directory)
+    rng = np.random.default_rng(3)
+    y0 = _y0(system.layout, rng, scale=0.7)
+    p = _params(name, toys_random_spd(rng), 0.3)
+    h, m = 0.01, 150
+    states, stm = s.integrate_fixed_sens(y0, 0.0, h, m, **p)
+    np.testing.assert_array_equal(states, s.integrate_fixed(y0, 0.0, h, m, **p))
+    nt = s.n_triv
+    assert stm.shape == (nt, nt)
+    yN = states[-1]
+    RN = yN[:9].reshape(3, 3)
+
+    def perturbed_final(vec, d):
+        y = y0.copy()
+        y[:9] = (y0[:9].reshape(3, 3) @ Rotation.from_rotvec(d * vec[:3]).as_matrix()).ravel()
+        y[9:] += d * vec[3:]
+        f = s.integrate_fixed(y, 0.0, h, m, **p)[-1]
+        return np.concatenate([_log(RN.T @ f[:9].reshape(3, 3)), f[9:] - yN[9:]])
+
+    fd = np.empty((nt, nt))
+    d = 1e-5
+    for j in range(nt):
+        e = np.zeros(nt)
+        e[j] = 1.0
+        fd[:, j] = (perturbed_final(e, d) - perturbed_final(e, -d)) / (2 * d)
+    scale = np.abs(stm).max()
+    assert np.abs(stm - fd).max() <= 1e-6 * scale, np.abs(stm - fd).max() / scale
+    # all_stm: one matrix per step, the last equals stm, the first is I
+    _, stms = s.integrate_fixed_sens(y0, 0.0, h, m, all_stm=True, **p)
+    assert stms.shape == (m + 1, nt, nt)
+    np.testing.assert_array_equal(stms[-1], stm)
+    np.testing.assert_array_equal(stms[0], np.eye(nt))
+
+
+@needs_cc
+@pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
+def test_c_kernel_matches_numpy_reference(name):
+    """The C kernel and the independent numpy CF4 (sasaki.backends.cf4) agree."""
+    directory, system = _source(name)
+    c = load_system(name, "c", directory)
+    n = load_system(name, "numpy", directory)
+    rng = np.random.default_rng(4)
+    y0 = _y0(system.layout, rng)
+    p = _params(name, toys_random_spd(rng), 0.4)
+    sc, mc = c.integrate_fixed_sens(y0, 0.0, 0.02, 25, **p)
+    sn, mn = n.integrate_fixed_sens(y0, 0.0, 0.02, 25, **p)
+    np.testing.assert_allclose(sc, sn, rtol=0, atol=1e-12 * np.abs(sn).max())
+    np.testing.assert_allclose(mc, mn, rtol=0, atol=1e-11 * np.abs(mn).max())
+
+
+@pytest.mark.numpy_only
+def test_numpy_fallback_integrates():
+    directory, system = _source("cubic_tension")
+    s = load_system("cubic_tension", "numpy", directory)
+    rng = np.random.default_rng(5)
+    y0 = _y0(system.layout, rng)
+    st = s.integrate_fixed(y0, 0.0, 0.05, 20, J=PAPER_J, eps=0.2)
+    assert st.shape == (21, s.n)
+    R = st[-1, :9].reshape(3, 3)
+    assert np.abs(R.T @ R - np.eye(3)).max() < 1e-14
+    st2, stm = s.integrate_fixed_sens(y0, 0.0, 0.05, 20, J=PAPER_J, eps=0.2)
+    np.testing.assert_array_equal(st, st2)
+    assert stm.shape == (s.n_triv, s.n_triv)
+
+
+@pytest.mark.parametrize("name", ["sasaki_tso3", "sasaki_t2so3"])
+def test_sasaki_energy_conserved(name):
+    """Geodesics of the Sasaki metric conserve <<Gamma', Gamma'>> (J = I: sum of |.|^2)."""
+    if not toys.generated_available(name):
+        pytest.skip(toys.SKIP_REASON.format(name=name))
+    if not HAVE_CC:
+        pytest.skip("no C compiler")
+    s = load_system(name, "c")
+    rng = np.random.default_rng(6)
+    y0 = _y0(s.layout, rng, scale=0.5)
+    st = s.integrate_fixed(y0, 0.0, 0.005, 2000, **_params(name, np.eye(3)))
+    sl = {f: slice(a, a + k) for (f, k), a in zip(s.layout, np.cumsum([0] + [k for _, k in s.layout]))}
+    vel = ["Omega", "Lambda"] + (["Upsilon"] if name == "sasaki_t2so3" else [])
+    energy = sum(np.einsum("ki,ki->k", st[:, sl[v]], st[:, sl[v]]) for v in vel)
+    assert np.abs(energy - energy[0]).max() <= 1e-9 * energy[0]
