@@ -112,6 +112,29 @@ class NumpyBackend(_Backend):
     printer: object = field(default_factory=SasakiNumPyPrinter)
     config: NumpyConfig = field(default_factory=NumpyConfig)
 
+    def function_context(self, data: CodegenData, fname: str) -> dict:
+        """Adds ``dels``: temporaries dead after each replacement line.
+
+        Deleting dead arrays keeps the working set of a batch block small
+        (in cache) instead of holding every CSE temporary until the return.
+        """
+        ctx = super().function_context(data, fname)
+        f = data.functions[fname]
+        needed_at_end: set = set()
+        for _, e in f.outputs:
+            needed_at_end |= e.free_symbols
+        last: dict = {}
+        for i, (_, e) in enumerate(f.replacements):
+            for s in e.free_symbols:
+                last[s] = i
+        rep_syms = {s for s, _ in f.replacements}
+        dels: list[list[str]] = [[] for _ in f.replacements]
+        for s, i in last.items():
+            if s in rep_syms and s not in needed_at_end:
+                dels[i].append(str(s))
+        ctx["dels"] = [sorted(d, key=lambda x: int(x[1:])) for d in dels]
+        return ctx
+
     def files(self, name: str) -> list[tuple[str, str]]:
         return [(self.config.template, self.config.file_pattern.format(name=name))]
 

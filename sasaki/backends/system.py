@@ -124,6 +124,7 @@ class System:
         self.module = module
         self.clib = clib
         self._scalars = [p for p, sh in self.params if sh == ()]
+        self._bound: dict = {}
 
     def __repr__(self):
         return f"<sasaki system {self.name!r} backend={self.backend!r} n={self.n}>"
@@ -132,8 +133,28 @@ class System:
         return check_params(self.name, params)
 
     def bind(self, **params) -> "BoundSystem":
-        """Validate ``params`` once; the result calls without any checking."""
-        return BoundSystem(self, self.check_params(**params))
+        """Validate ``params`` once; the result calls without any checking.
+
+        The last few validated parameter sets are cached by value, so the
+        validating methods (``rhs(y, **params)`` ...) stay cheap in loops.
+        """
+        try:
+            key = tuple(
+                (k, np.asarray(v, dtype=float).tobytes()) for k, v in sorted(params.items())
+                if v is not None
+            )
+        except (TypeError, ValueError):
+            key = None
+        if key is not None:
+            hit = self._bound.get(key)
+            if hit is not None:
+                return hit
+        b = BoundSystem(self, self.check_params(**params))
+        if key is not None:
+            if len(self._bound) >= 8:
+                self._bound.clear()
+            self._bound[key] = b
+        return b
 
     def rhs(self, y, out=None, **params):
         return self.bind(**params).rhs(y, out=out)
@@ -207,11 +228,38 @@ class BoundSystem:
         ``(n,)``; for C this is a single ctypes call on cached pointers
         (reuse the same buffers across calls).  Returns ``out``.
         """
-        if self._rhs_p is not None:
-            self._rhs_p(self._ptr(y), self._Pp, self._ptr(out))
+        f = self._rhs_p
+        if f is not None:
+            ptrs = self._ptrs
+            a = ptrs.get(id(y))
+            b = ptrs.get(id(out))
+            if a is None or a[0] is not y:
+                a = (y, self._ptr(y))
+            if b is None or b[0] is not out:
+                b = (out, self._ptr(out))
+            f(a[1], self._Pp, b[1])
         else:
             self._np.rhs(y, *self._args, out=out)
         return out
+
+    def rhs_caller(self, y, out):
+        """Fastest path: a zero-argument callable doing ``out[:] = f(y)``.
+
+        Binds the buffers once (``functools.partial`` over the raw ctypes
+        function and cached pointers): refill ``y`` in place, call, read
+        ``out``.  ``y``/``out``: C-contiguous float64 ``(n,)``; no checks.
+        """
+        import functools
+
+        if not (y.flags.c_contiguous and out.flags.c_contiguous and y.dtype == out.dtype == np.float64):
+            raise ValueError("y and out must be C-contiguous float64 arrays")
+        if y.shape != (self.n,) or out.shape != (self.n,):
+            raise ValueError(f"y and out must have shape ({self.n},)")
+        if self._rhs_p is None:
+            return functools.partial(self._np.rhs, y, *self._args, out=out)
+        call = functools.partial(self._rhs_p, self._ptr(y), self._Pp, self._ptr(out))
+        call.buffers = (y, out)  # keep them alive
+        return call
 
     def _call(self, fname, npfunc, y, shape, out):
         clib = self.system.clib
