@@ -129,7 +129,7 @@ def run():
     t_bound = _best(lambda: fast.rhs(y, out=out), 5_000) * 1e9
     t_valid = _best(lambda: c.rhs(y, **PARAMS), 1_000) * 1e9
     rows += [
-        ("Python->C bind().rhs_caller(y, out)() (bound buffers)", t_caller, "ns/call", "target <= 1000"),
+        ("Python->C bind().rhs_caller(y, out)()", t_caller, "ns/call", "target <= 1000"),
         ("Python->C bind().rhs_into(y, out) (no checks)", t_fast, "ns/call", "target <= 1000"),
         ("Python->C bind().rhs(y, out=out)", t_bound, "ns/call", ""),
         ("Python->C rhs(y, **params) (validating)", t_valid, "ns/call", ""),

@@ -18,11 +18,9 @@ from __future__ import annotations
 
 import functools
 
-import sympy as sp
-
+from sasaki.backends import generated_dir  # noqa: F401  (re-exported for tests)
 from sasaki.derive.so3 import identity_inertia, symbolic_inertia
 from sasaki.derive.system import build_system, param_symbols, state_symbols
-from sasaki.backends import generated_dir  # noqa: F401  (re-exported for tests)
 from sasaki.layouts import LAYOUTS
 
 TOY_NAMES = ("cubic", "cubic_tension", "quintic_tension")
@@ -75,7 +73,7 @@ def make_system(name: str, identity: bool = False):
     )
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def toy_system(name: str, identity: bool = False):
     return make_system(name, identity)
 
@@ -93,12 +91,11 @@ _TMP: dict = {}
 
 def generated_available(name: str) -> bool:
     """True if the lead's ``make derive`` has written ``generated/numpy_<name>.py``."""
-    from sasaki.backends import generated_dir
 
     return (generated_dir() / f"numpy_{name}.py").exists()
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def real_system(name: str):
     """The derived FirstOrderSystem of ``name`` from ``sasaki.derive.systems``."""
     from sasaki.derive.systems import all_systems
@@ -117,7 +114,7 @@ def _tmpdir() -> Path:
     return _TMP["dir"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def toy_directory(name: str, identity: bool = False) -> Path:
     """Render the toy ``name`` into a (process-wide) temporary directory."""
     from sasaki.derive.codegen import render

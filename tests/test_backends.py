@@ -12,10 +12,10 @@ import sys
 import textwrap
 from pathlib import Path
 
+import _toy_systems as toys
 import numpy as np
 import pytest
 
-import _toy_systems as toys
 from sasaki.backends import build
 from sasaki.layouts import PARAMS, SYSTEM_NAMES
 from sasaki.systems import load_system
@@ -54,12 +54,13 @@ def random_states(layout, rng, count=120):
     Y = np.empty((count, n))
     for k in range(count):
         parts = []
-        for f, s in layout:
+        for _, s in layout:
             if s == 9:
                 u = rng.normal(size=3)
                 u /= np.linalg.norm(u)
                 kind = k % 4
-                angle = {0: rng.uniform(0, np.pi), 1: np.pi - 1e-7, 2: np.pi, 3: rng.uniform(0, 1e-6)}[kind]
+                angles = (rng.uniform(0, np.pi), np.pi - 1e-7, np.pi, rng.uniform(0, 1e-6))
+                angle = angles[kind]
                 parts.append(_expm(angle * u).ravel())
             else:
                 scale = 1e-8 if k % 5 == 0 else rng.uniform(0.1, 3.0)
@@ -283,7 +284,8 @@ def test_no_compiler_falls_back_with_exactly_one_warning(tmp_path):
             raise SystemExit("backend='c' without a compiler did not raise")
         print("OK")
     """
-    r = _run(code, {"CC": "/nonexistent/cc", "SASAKI_BACKEND": "", "SASAKI_CACHE_DIR": str(tmp_path)})
+    env = {"CC": "/nonexistent/cc", "SASAKI_BACKEND": "", "SASAKI_CACHE_DIR": str(tmp_path)}
+    r = _run(code, env)
     assert r.returncode == 0 and "OK" in r.stdout, r.stdout + r.stderr
 
 
@@ -309,7 +311,8 @@ def test_stale_library_is_refused(tmp_path, monkeypatch):
     lib = build.build_shared(text, "c_cubic_tension")
     load_library("cubic_tension", text, lib)  # current: fine
     # a newer generated source (different code, correct digest) must refuse the old library
-    newer = build.embed_digest(text.replace("static int cf4_run", "/* changed */\nstatic int cf4_run"))
+    changed = text.replace("static int cf4_run", "/* changed */\nstatic int cf4_run")
+    newer = build.embed_digest(changed)
     with pytest.raises(StaleLibraryError, match="rebuild"):
         load_library("cubic_tension", newer, lib)
     # a hand-edited source (digest no longer matches its text) is refused too

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import os
 
+import _toy_systems as toys
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-import _toy_systems as toys
 from sasaki.backends import build
 from sasaki.layouts import PARAMS
 from sasaki.systems import load_system
@@ -197,7 +197,8 @@ def test_sasaki_energy_conserved(name):
     rng = np.random.default_rng(6)
     y0 = _y0(s.layout, rng, scale=0.5)
     st = s.integrate_fixed(y0, 0.0, 0.005, 2000, **_params(name, np.eye(3)))
-    sl = {f: slice(a, a + k) for (f, k), a in zip(s.layout, np.cumsum([0] + [k for _, k in s.layout]))}
+    starts = np.cumsum([0] + [k for _, k in s.layout])
+    sl = {f: slice(a, a + k) for (f, k), a in zip(s.layout, starts)}
     vel = ["Omega", "Lambda"] + (["Upsilon"] if name == "sasaki_t2so3" else [])
     energy = sum(np.einsum("ki,ki->k", st[:, sl[v]], st[:, sl[v]]) for v in vel)
     assert np.abs(energy - energy[0]).max() <= 1e-9 * energy[0]

@@ -30,7 +30,7 @@ import jinja2
 from sasaki.backends.build import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
 
 from ..system import FirstOrderSystem
-from .backends import BACKENDS, CBackend, NumpyBackend
+from .backends import BACKENDS
 from .core import CodegenData, prepare
 
 __all__ = ["render", "render_common", "prepare", "environment", "CodegenData"]

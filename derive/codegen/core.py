@@ -156,7 +156,7 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
 
     # trivialised stage Jacobian: columns theta_c of each rotation, then vector entries
     stage_jac = sp.zeros(n_stage, n_triv)
-    for r, (off, toff) in enumerate(zip(rot_offsets, rot_triv)):
+    for off, toff in zip(rot_offsets, rot_triv):
         Rm = sp.Matrix(3, 3, state[off : off + 9])
         for c in range(3):
             e = sp.zeros(3, 1)

@@ -94,7 +94,7 @@ def compiler() -> list[str]:
     return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _version(cmd: tuple[str, ...]) -> str | None:
     exe = shutil.which(cmd[0])
     if exe is None:

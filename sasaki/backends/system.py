@@ -132,7 +132,7 @@ class System:
     def check_params(self, **params) -> dict:
         return check_params(self.name, params)
 
-    def bind(self, **params) -> "BoundSystem":
+    def bind(self, **params) -> BoundSystem:
         """Validate ``params`` once; the result calls without any checking.
 
         The last few validated parameter sets are cached by value, so the
@@ -251,7 +251,8 @@ class BoundSystem:
         """
         import functools
 
-        if not (y.flags.c_contiguous and out.flags.c_contiguous and y.dtype == out.dtype == np.float64):
+        ok = y.flags.c_contiguous and out.flags.c_contiguous
+        if not (ok and y.dtype == out.dtype == np.float64):
             raise ValueError("y and out must be C-contiguous float64 arrays")
         if y.shape != (self.n,) or out.shape != (self.n,):
             raise ValueError(f"y and out must have shape ({self.n},)")
@@ -267,7 +268,9 @@ class BoundSystem:
             return npfunc(y, *self._args, out=out)
         y = np.ascontiguousarray(y, dtype=float)
         if y.shape[-1:] != (self.n,):
-            raise ValueError(f"{self.system.name}: y must have shape (..., {self.n}), got {y.shape}")
+            raise ValueError(
+                f"{self.system.name}: y must have shape (..., {self.n}), got {y.shape}"
+            )
         lead = y.shape[:-1]
         res = out if out is not None else np.empty(lead + shape)
         if not (res.flags.c_contiguous and res.dtype == np.float64 and res.shape == lead + shape):
