@@ -27,6 +27,7 @@ __all__ = [
     "vec",
     "symbolic_inertia",
     "identity_inertia",
+    "rational_inertia",
 ]
 
 
@@ -72,6 +73,11 @@ class Inertia:
     @property
     def is_identity(self) -> bool:
         return self.J == sp.eye(3) and self.Jinv == sp.eye(3)
+
+    @property
+    def is_numeric(self) -> bool:
+        """True for a concrete (rational) inertia, including ``J = I``."""
+        return not (self.J.free_symbols or self.Jinv.free_symbols)
 
     def inner(self, a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
         """``<a, b>_J = a^T J b``."""
@@ -127,6 +133,14 @@ def _symmetric(name: str) -> sp.Matrix:
 def symbolic_inertia() -> Inertia:
     """A general symmetric inertia: symbols ``J_ij`` and ``Jinv_ij`` (i <= j)."""
     return Inertia(_symmetric("J"), _symmetric("Jinv"))
+
+
+def rational_inertia(J: sp.Matrix) -> Inertia:
+    """A concrete inertia with exact rational entries; ``Jinv`` is its exact inverse."""
+    J = sp.Matrix(J).applyfunc(sp.nsimplify)
+    if J != J.T or not all(J[:k, :k].det() > 0 for k in (1, 2, 3)):  # Sylvester
+        raise ValueError(f"inertia must be symmetric positive definite, got {J.tolist()}")
+    return Inertia(J, J.inv())
 
 
 def identity_inertia() -> Inertia:

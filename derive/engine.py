@@ -1,0 +1,232 @@
+"""A generic reduced variational engine on SO(3).
+
+Given a Lagrangian ``L`` polynomial in the covariant jets of
+:mod:`sasaki.derive.jets`, the engine
+
+1. varies the curve by ``delta R = R hat(xi)``, which gives
+   ``delta Omega = xi' + Omega x xi`` and, through the recursion
+   ``W_{k+1} = W_k' + nabla_{W_0} W_k``,
+   ``delta W_{k+1} = (delta W_k)' + nabla_{delta W_0} W_k + nabla_{W_0} delta W_k``;
+2. varies each free field f (trivialised) either covariantly,
+   ``delta f = w - nabla_xi f`` with ``w`` the trivialised covariant variation
+   ``nabla_{d/ds} f`` (the paper's ``delta v``), or by components,
+   ``delta f = w``;
+3. writes ``delta L`` as a linear form ``sum_m c_m . xi^(m) + sum_m d_m . w^(m)``
+   (Euclidean dot products of components), and integrates by parts:
+
+       delta L = EL_xi . xi + EL_w . w + D( sum_j b_j . xi^(j) + ... ),
+       EL = c_0 - D(b_0),   b_j = c_{j+1} - D(b_{j+1}).
+
+The Euler-Lagrange equations ``EL = 0`` (one 3-vector per independent
+variation) and the boundary coefficients ``b_j`` are returned exactly.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import random
+from fractions import Fraction
+
+import sympy as sp
+
+from .exact import algebra_of, compile_exact, random_point
+from .jets import JetBase, JetSpace
+from .so3 import cross
+
+__all__ = ["Variational", "Solved", "solve_top_jets"]
+
+
+@dataclass
+class Variational:
+    """The first variation of ``int L dt`` and its integration by parts.
+
+    Parameters
+    ----------
+    space : JetSpace
+        Must already contain every field base used by ``L``.
+    L : sympy.Expr
+        Lagrangian in the jets of ``space``.
+    fields : list of str
+        Names of the free field bases (each gets its own variation).
+    covariant_fields : bool
+        Covariant field variations (default, the paper's convention) or
+        component variations.
+    variation_order : int
+        Jet order kept for the variations (must cover the highest jet in L + 1).
+    """
+
+    space: JetSpace
+    L: sp.Expr
+    fields: list[str]
+    covariant_fields: bool = True
+    variation_order: int = 4
+
+    def __post_init__(self) -> None:
+        sp_ = self.space
+        self.xi = sp_.add("xi", covariant=False, order=self.variation_order)
+        self.w = {
+            f: sp_.add(f"w{f}", covariant=False, order=self.variation_order) for f in self.fields
+        }
+        self.variations: dict[str, JetBase] = {"xi": self.xi, **{f"w{f}": b for f, b in self.w.items()}}
+        self._delta: dict[tuple[str, int], sp.Matrix] = {}
+
+    # -- step 1 and 2: variations of the jets -------------------------------------
+    def delta(self, base: str, k: int) -> sp.Matrix:
+        """Variation of jet ``base_k``, linear in the variation jets."""
+        key = (base, k)
+        if key in self._delta:
+            return self._delta[key]
+        sp_ = self.space
+        nab = sp_.inertia.nabla
+        W = sp_.W
+        b = sp_.bases[base]
+        if k == 0:
+            if base == "W":
+                out = self.xi[1] + cross(W[0], self.xi[0])
+            elif self.covariant_fields:
+                out = self.w[base][0] - nab(self.xi[0], b[0])
+            else:
+                out = self.w[base][0]
+        else:
+            prev = self.delta(base, k - 1)
+            out = sp_.D(prev) + nab(self.delta("W", 0), b[k - 1]) + nab(W[0], prev)
+        if sp_.expand:
+            out = out.applyfunc(sp.expand)
+        self._delta[key] = out
+        return out
+
+    def first_variation(self) -> sp.Expr:
+        """``delta L`` as an (unexpanded) expression linear in variation jets."""
+        if hasattr(self, "_dL"):
+            return self._dL
+        jet_of: dict[sp.Symbol, tuple[str, int, int]] = {}
+        for name, base in self.space.bases.items():
+            if name in self.variations:
+                continue
+            for k, vec in enumerate(base.jets):
+                for i in range(3):
+                    jet_of[vec[i]] = (name, k, i)
+        dL = sp.Integer(0)
+        for s in sorted(self.L.free_symbols, key=sp.default_sort_key):
+            if s not in jet_of:
+                continue  # parameter
+            name, k, i = jet_of[s]
+            dL += sp.diff(self.L, s) * self.delta(name, k)[i]
+        self._dL = sp.expand(dL) if self.space.expand else dL
+        return dL
+
+    # -- step 3: coefficients and integration by parts ----------------------------
+    def coefficients(self, var: str) -> list[sp.Matrix]:
+        """``c_m`` with ``delta L = sum_m c_m . var^(m)`` (exact, via derivatives)."""
+        dL = self.first_variation()
+        base = self.variations[var]
+        cs = [sp.Matrix([sp.diff(dL, base[m][i]) for i in range(3)]) for m in range(base.order + 1)]
+        while cs and all(c == 0 for c in cs[-1]):
+            cs.pop()
+        if len(cs) == base.order + 1:
+            raise ValueError(f"variation order {base.order} too small for {var}")
+        return cs
+
+    def boundary_coefficients(self, var: str) -> list[sp.Matrix]:
+        """``b_j``: the boundary term is ``[sum_j b_j . var^(j)]_0^T``."""
+        cs = self.coefficients(var)
+        M = len(cs) - 1
+        b: list[sp.Matrix] = [sp.zeros(3, 1)] * max(M, 0)
+        nxt = sp.zeros(3, 1)
+        for j in range(M - 1, -1, -1):
+            nxt = cs[j + 1] - self.space.D(nxt)
+            b[j] = nxt
+        return b
+
+    def euler_lagrange(self, var: str) -> sp.Matrix:
+        """The Euler-Lagrange expression of variation ``var`` (``= 0`` on critical curves)."""
+        cs = self.coefficients(var)
+        b = self.boundary_coefficients(var)
+        return cs[0] - (self.space.D(b[0]) if b else sp.zeros(3, 1))
+
+    def all_euler_lagrange(self) -> dict[str, sp.Matrix]:
+        return {v: self.euler_lagrange(v) for v in self.variations}
+
+
+@dataclass
+class Solved:
+    """Top jets solved from the Euler-Lagrange equations."""
+
+    solution: dict[sp.Symbol, sp.Expr]
+    order: list[tuple[str, str]]  # (equation, unknown) in the order solved
+    scale: dict[str, sp.Expr]  # unknown -> c with d EL / d top = c * J on J Jinv = I
+
+
+def _scale_on_constraint(
+    block: sp.Matrix, seed: int, inertia, points: int = 6
+) -> Fraction | None:
+    """c if ``block == c J`` wherever ``Jinv = J^-1`` (exact random evaluation), else None.
+
+    The separate ``Jinv`` symbols make ``J Jinv = I`` invisible to sympy, so
+    a block such as ``-J + A Jinv J B - A B`` (which is ``-J``) is decided by
+    evaluating at random rational points with consistent J, Jinv.
+    """
+    syms = sorted(block.free_symbols, key=sp.default_sort_key)
+    f = compile_exact(syms, list(block))
+    rng = random.Random(seed)
+    c = None
+    for _ in range(points):
+        alg, vals = random_point(rng, syms, alg=algebra_of(inertia, rng))
+        B = f(*[vals[s] for s in syms])
+        cc = B[0] / alg.J[0][0]
+        if c is None:
+            c = cc
+        if cc != c or any(B[3 * i + j] != c * alg.J[i][j] for i in range(3) for j in range(3)):
+            return None
+    return c if c != 0 else None
+
+
+def solve_top_jets(
+    eqs: dict[str, sp.Matrix],
+    pairing: dict[str, str],
+    tops: dict[str, sp.Matrix],
+    inertia,
+    seed: int = 0,
+) -> Solved:
+    """Solve ``eqs`` (affine in the ``tops``) by block elimination.
+
+    ``pairing`` names the top jet each equation is solved for.  An equation is
+    eliminated once its block ``d eq / d top`` equals ``c J`` on the
+    constraint ``J Jinv = I`` (decided exactly, see :func:`_scale_on_constraint`);
+    then ``top = -(1/c) Jinv rest`` keeps the solution polynomial.  Solved
+    tops are substituted into the remaining equations, which is what lets a
+    coupled system (E^(2): the xi-equation contains nabla Y, and the
+    zeta-equation is nabla Y = 0) reduce to blocks ``c J``.  Anything else
+    raises, so a system not of this form is reported, not mis-solved.
+    """
+    Jinv = inertia.Jinv
+    top_syms = {s for v in tops.values() for s in v}
+    for e in eqs:
+        for t in tops:
+            if eqs[e].jacobian(list(tops[t])).free_symbols & top_syms:
+                raise ValueError(f"equation {e} is not affine in the top jet {t}")
+    remaining = list(eqs)
+    solution: dict[sp.Symbol, sp.Expr] = {}
+    order, scale = [], {}
+    while remaining:
+        for e in remaining:
+            t = pairing[e]
+            expr = eqs[e].xreplace(solution)
+            c = _scale_on_constraint(expr.jacobian(list(tops[t])), seed, inertia)
+            if c is None:
+                continue
+            rest = expr.xreplace({s: 0 for s in tops[t]})
+            sol = -(Jinv * rest) / sp.Rational(c.numerator, c.denominator)
+            solution.update({tops[t][i]: sol[i] for i in range(3)})
+            # keep every stored solution free of tops solved later
+            solution = {k: v.xreplace({tops[t][i]: sol[i] for i in range(3)}) for k, v in solution.items()}
+            order.append((e, t))
+            scale[t] = sp.Rational(c.numerator, c.denominator)
+            remaining.remove(e)
+            break
+        else:
+            raise ValueError(f"cannot eliminate the top jets of equations {remaining}")
+    for v in solution.values():
+        if v.free_symbols & top_syms:
+            raise AssertionError("top jets left in the solution")
+    return Solved(solution, order, scale)

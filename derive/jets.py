@@ -1,0 +1,126 @@
+"""Covariant jet coordinates and the total time derivative on them.
+
+A curve R(t) on SO(3) and vector fields along it (trivialised, see
+:mod:`sasaki.layouts`) are described to order K by *covariant jets*:
+
+* ``W_k = Omega^(k) = (R^T nabla^k_Rdot Rdot)^vee`` for the curve,
+* ``f_k = (R^T nabla^k_Rdot f)^vee`` for a field f (``eta_1 = Lambda``).
+
+They are coordinates on the jet bundle (each ``W_k`` is ``d^k Omega/dt^k``
+plus terms of lower order), so every Lagrangian of the paper is a polynomial
+in them.  The total derivative acts by the paper's recursion
+``Omega^(k+1) = d/dt Omega^(k) + nabla_{Omega^(0)} Omega^(k)``:
+
+    D(W_k) = W_{k+1} - nabla_{W_0} W_k,      D(f_k) = f_{k+1} - nabla_{W_0} f_k,
+
+and variation jets ``xi^(m)`` (plain time derivatives) obey ``D(xi^(m)) = xi^(m+1)``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import sympy as sp
+
+from .so3 import Inertia
+
+__all__ = ["JetBase", "JetSpace"]
+
+
+@dataclass
+class JetBase:
+    """A 3-vector quantity with jets ``name_k`` for k = 0..order.
+
+    ``covariant=True``: jets are covariant derivatives (D acts with the
+    connection); ``covariant=False``: plain derivatives (variations).
+    """
+
+    name: str
+    order: int
+    covariant: bool
+    jets: list[sp.Matrix] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.jets = [
+            sp.Matrix(sp.symbols(f"{self.name}{k}_0:3", real=True)) for k in range(self.order + 1)
+        ]
+
+    def __getitem__(self, k: int) -> sp.Matrix:
+        return self.jets[k]
+
+
+class JetSpace:
+    """Jets of the curve (``W``), of free fields, and of variations.
+
+    Parameters
+    ----------
+    inertia : Inertia
+        The metric; its connection drives the total derivative.
+    order : int
+        Highest jet order kept for every covariant base.
+    """
+
+    def __init__(self, inertia: Inertia, order: int) -> None:
+        self.inertia = inertia
+        # With a concrete inertia every jet expression is a polynomial with
+        # rational coefficients: expanding keeps it short.  With symbolic J,
+        # Jinv expansion would blow up (J Jinv = I never cancels), so not then.
+        self.expand = inertia.is_numeric
+        self.order = order
+        self.bases: dict[str, JetBase] = {}
+        self.W = self.add("W", covariant=True)
+
+    def add(self, name: str, covariant: bool = True, order: int | None = None) -> JetBase:
+        base = JetBase(name, self.order if order is None else order, covariant)
+        self.bases[name] = base
+        return base
+
+    def _derivative_of(self, base: JetBase, k: int) -> sp.Matrix:
+        if k + 1 > base.order:
+            raise ValueError(
+                f"jet order of {base.name} exceeded: D({base.name}{k}) needs order {k + 1}, "
+                f"space has {base.order}; build the JetSpace with a higher order"
+            )
+        nxt = base[k + 1]
+        if base.covariant:
+            return nxt - self.inertia.nabla(self.W[0], base[k])
+        return nxt
+
+    def derivative_rules(self) -> dict[sp.Symbol, sp.Expr]:
+        """``symbol -> D(symbol)`` for every jet symbol below the top order."""
+        rules: dict[sp.Symbol, sp.Expr] = {}
+        for base in self.bases.values():
+            for k in range(base.order):
+                d = self._derivative_of(base, k)
+                for i in range(3):
+                    rules[base[k][i]] = d[i]
+        return rules
+
+    def D(self, expr):
+        """Total time derivative of a scalar or a Matrix of jet expressions."""
+        if isinstance(expr, sp.MatrixBase):
+            return expr.applyfunc(self.D)
+        rules = self._rules()
+        expr = sp.sympify(expr)
+        out = sp.Integer(0)
+        for s in expr.free_symbols:
+            d = rules.get(s)
+            if d is None:
+                if s in self._tops:
+                    raise ValueError(f"D({s}) needs a jet above the space's order")
+                continue  # a parameter: constant in time
+            out += sp.diff(expr, s) * d
+        return sp.expand(out) if self.expand else out
+
+    def Dk(self, expr, k: int):
+        for _ in range(k):
+            expr = self.D(expr)
+        return expr
+
+    def _rules(self) -> dict[sp.Symbol, sp.Expr]:
+        if getattr(self, "_cache_n", None) != len(self.bases):
+            self._cache = self.derivative_rules()
+            self._tops = {
+                b[b.order][i] for b in self.bases.values() for i in range(3)
+            }
+            self._cache_n = len(self.bases)
+        return self._cache

@@ -1,0 +1,269 @@
+"""Covariant normal forms: the derived equations rewritten in curvature terms.
+
+The engine's solved equations are exact but long: with ``J`` and ``Jinv``
+independent symbols, ``J Jinv = I`` never cancels.  Every equation of the
+paper is *tensorial*, so the covariant derivative of each state field,
+
+    D_t f = f' + nabla_{Omega} f,
+
+must be a combination, with rational coefficients, of tensorial terms in the
+state fields: the fields themselves, ``R(a, b) c`` and ``(nabla_d R)(a, b) c``,
+times even powers of the tension parameters.  Time rescaling ``t -> c t``
+leaves every functional homogeneous, which fixes a weight for each field and
+parameter (``W_k``: k+1, ``eta``, ``zeta``: 0, ``Lambda``, ``Upsilon``: 1,
+``eps``, ``eps2``: 1, ``eps1``: 2) and limits the candidate terms.
+
+:func:`fit` finds the coefficients by exact linear algebra on values at
+random rational points (:mod:`sasaki.derive.exact`) and then *verifies* the
+normal form against the raw derivation at fresh random points, exactly.  A
+library too small to represent the derivation therefore raises; it cannot
+produce a wrong normal form.  The normal forms feed the code generators (they
+are short) and the paper check (they read like the paper).
+"""
+from __future__ import annotations
+
+import itertools
+import random
+from dataclasses import dataclass
+from fractions import Fraction
+from typing import Callable
+
+import sympy as sp
+
+from .exact import ExactSO3, Vec, compile_exact, random_point
+from .so3 import Inertia
+
+__all__ = ["Atom", "Term", "NormalForm", "library", "fit"]
+
+
+@dataclass(frozen=True)
+class Atom:
+    """A state field as a building block: name, LaTeX, weight, symbols."""
+
+    name: str
+    latex: str
+    weight: int
+    symbols: tuple[sp.Symbol, ...]
+
+
+@dataclass(frozen=True)
+class Term:
+    """One tensorial term: ``kind`` in {"atom", "R", "dR"}, its atoms and eps monomial."""
+
+    kind: str
+    atoms: tuple[Atom, ...]
+    eps: tuple[tuple[sp.Symbol, int], ...]  # (symbol, power)
+
+    def eps_factor(self) -> sp.Expr:
+        return sp.Mul(*[s**p for s, p in self.eps])
+
+    def build(self, inertia: Inertia) -> sp.Matrix:
+        v = [sp.Matrix(a.symbols) for a in self.atoms]
+        if self.kind == "atom":
+            out = v[0]
+        elif self.kind == "R":
+            out = inertia.curvature(v[0], v[1], v[2])
+        else:
+            out = inertia.nabla_curvature(v[0], v[1], v[2], v[3])
+        return out * self.eps_factor()
+
+    def exact(self, alg: ExactSO3, vals: dict) -> Vec:
+        v = [tuple(vals[s] for s in a.symbols) for a in self.atoms]
+        if self.kind == "atom":
+            out = v[0]
+        elif self.kind == "R":
+            out = alg.curvature(*v)
+        else:
+            out = alg.nabla_curvature(*v)
+        e = Fraction(1)
+        for s, p in self.eps:
+            e *= vals[s] ** p
+        return alg.scale(e, out)
+
+    def latex(self) -> str:
+        eps = " ".join(
+            f"{sp.latex(s)}^{{{p}}}" if p != 1 else sp.latex(s) for s, p in self.eps
+        )
+        a = [x.latex for x in self.atoms]
+        if self.kind == "atom":
+            body = a[0]
+        elif self.kind == "R":
+            body = rf"\mathcal{{R}}({a[0]}, {a[1]}){a[2]}"
+        else:
+            body = rf"(\nabla_{{{a[0]}}}\mathcal{{R}})({a[1]}, {a[2]}){a[3]}"
+        return f"{eps} {body}".strip()
+
+
+def _eps_monomials(eps_weights: dict[sp.Symbol, int], max_weight: int):
+    """Even-power monomials in the tension parameters with weight <= max_weight."""
+    syms = sorted(eps_weights, key=lambda s: s.name)
+    ranges = [range(0, max_weight // eps_weights[s] + 1, 2) for s in syms]
+    for powers in itertools.product(*ranges):
+        w = sum(p * eps_weights[s] for s, p in zip(syms, powers))
+        if w <= max_weight:
+            yield w, tuple((s, p) for s, p in zip(syms, powers) if p)
+
+
+def library(atoms: list[Atom], weight: int, eps_weights: dict[sp.Symbol, int]) -> list[Term]:
+    """Every candidate term of total ``weight``, simplest first.
+
+    Antisymmetry ``R(a, b) = -R(b, a)`` is used to keep ``a < b``; other
+    dependencies (Bianchi identities) are left to the exact elimination.
+    """
+    out: list[Term] = []
+    idx = {a.name: i for i, a in enumerate(atoms)}
+    for we, eps in sorted(_eps_monomials(eps_weights, weight), key=lambda x: (x[0], x[1])):
+        w = weight - we
+        out += [Term("atom", (a,), eps) for a in atoms if a.weight == w]
+        for a, b in itertools.combinations(atoms, 2):
+            for c in atoms:
+                if a.weight + b.weight + c.weight == w:
+                    out.append(Term("R", (a, b, c), eps))
+        for d in atoms:
+            for a, b in itertools.combinations(atoms, 2):
+                for c in atoms:
+                    if d.weight + a.weight + b.weight + c.weight == w:
+                        out.append(Term("dR", (d, a, b, c), eps))
+    assert all(idx[t.atoms[1].name] < idx[t.atoms[2].name] for t in out if t.kind == "dR")
+    return out
+
+
+@dataclass
+class NormalForm:
+    """``target = sum_i coeff_i * term_i``, verified against the derivation."""
+
+    terms: list[tuple[Fraction, Term]]
+    checked_points: int
+
+    def build(self, inertia: Inertia) -> sp.Matrix:
+        out = sp.zeros(3, 1)
+        for c, t in self.terms:
+            out += sp.Rational(c.numerator, c.denominator) * t.build(inertia)
+        return out
+
+    def substitute(self, values: dict[sp.Symbol, sp.Expr]) -> NormalForm:
+        """Drop terms whose eps factor vanishes under ``values`` (special cases eps = 0)."""
+        keep = [(c, t) for c, t in self.terms if t.eps_factor().xreplace(values) != 0]
+        return NormalForm(keep, self.checked_points)
+
+    def latex(self) -> str:
+        if not self.terms:
+            return "0"
+        parts = []
+        for c, t in self.terms:
+            sign = "-" if c < 0 else "+"
+            a = abs(c)
+            coef = "" if a == 1 else (rf"\tfrac{{{a.numerator}}}{{{a.denominator}}}" if a.denominator != 1 else str(a.numerator))
+            parts.append(f"{sign} {coef}{t.latex()}")
+        s = " ".join(parts)
+        return s[2:] if s.startswith("+ ") else s
+
+
+def _rref_solve(rows: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
+    """A solution of ``rows x = rhs`` (free columns set to 0), or None if inconsistent."""
+    m = len(rows[0])
+    A = [r[:] + [b] for r, b in zip(rows, rhs)]
+    pivots: list[int] = []
+    r = 0
+    for col in range(m):
+        p = next((i for i in range(r, len(A)) if A[i][col] != 0), None)
+        if p is None:
+            continue
+        A[r], A[p] = A[p], A[r]
+        inv = 1 / A[r][col]
+        A[r] = [x * inv for x in A[r]]
+        for i in range(len(A)):
+            if i != r and A[i][col] != 0:
+                f = A[i][col]
+                Ai, Ar = A[i], A[r]
+                A[i] = [x - f * y for x, y in zip(Ai, Ar)]
+        pivots.append(col)
+        r += 1
+        if r == len(A):
+            break
+    if any(all(x == 0 for x in row[:m]) and row[m] != 0 for row in A[r:]):
+        return None
+    x = [Fraction(0)] * m
+    for i, col in enumerate(pivots):
+        x[col] = A[i][m]
+    return x
+
+
+def _value(nf: NormalForm, alg: ExactSO3, vals: dict) -> Vec:
+    z: Vec = (Fraction(0),) * 3  # type: ignore[assignment]
+    for c, t in nf.terms:
+        z = alg.add(z, alg.scale(c, t.exact(alg, vals)))
+    return z
+
+
+def _symbols(nf_terms: list[Term], target_symbols: list[sp.Symbol]) -> list[sp.Symbol]:
+    return sorted(
+        set(target_symbols)
+        | {s for t in nf_terms for a in t.atoms for s in a.symbols}
+        | {s for t in nf_terms for s, _ in t.eps},
+        key=sp.default_sort_key,
+    )
+
+
+def fit(
+    target: Callable[[dict], Vec],
+    target_symbols: list[sp.Symbol],
+    terms: list[Term],
+    alg: ExactSO3,
+    seed: int,
+    verify_points: int = 8,
+) -> NormalForm:
+    """Exact coefficients of ``target`` in ``terms`` for the inertia of ``alg``.
+
+    Raises if no combination reproduces the target at the fitting points, or
+    if the fitted combination fails at fresh points.
+    """
+    rng = random.Random(seed)
+    syms = _symbols(terms, target_symbols)
+    n_fit = len(terms) // 3 + 4
+    rows: list[list[Fraction]] = []
+    rhs: list[Fraction] = []
+    for _ in range(n_fit):
+        _, vals = random_point(rng, syms, alg=alg)
+        cols = [t.exact(alg, vals) for t in terms]
+        y = target(vals)
+        for i in range(3):
+            rows.append([c[i] for c in cols])
+            rhs.append(y[i])
+    x = _rref_solve(rows, rhs) if terms else [None]
+    if x is None or (not terms and any(v != 0 for v in rhs)):
+        raise ValueError("the term library cannot represent the derived equation")
+    nf = NormalForm([(c, t) for c, t in zip(x, terms) if c != 0], verify_points)
+    for _ in range(verify_points):
+        _, vals = random_point(rng, syms, alg=alg)
+        if tuple(target(vals)) != _value(nf, alg, vals):
+            raise ValueError("normal form fails verification at a fresh random point")
+    return nf
+
+
+def check(
+    nf: NormalForm,
+    target: Callable[[dict], Vec],
+    target_symbols: list[sp.Symbol],
+    inertia: Inertia,
+    seed: int,
+    points: int = 6,
+) -> None:
+    """Raise unless ``nf`` equals ``target`` at random exact points for ``inertia``."""
+    from .exact import algebra_of
+
+    rng = random.Random(seed)
+    syms = _symbols([t for _, t in nf.terms], target_symbols)
+    for _ in range(points):
+        alg = algebra_of(inertia, rng)
+        _, vals = random_point(rng, syms, alg=alg)
+        y, z = tuple(target(vals)), _value(nf, alg, vals)
+        if y != z:
+            raise ValueError(f"normal form differs from the derivation: {y} != {z}")
+
+
+def exact_target(expr: sp.Matrix) -> tuple[Callable[[dict], Vec], list[sp.Symbol]]:
+    """Exact evaluator ``vals -> Vec`` of a 3-vector expression, and its symbols."""
+    syms = sorted(expr.free_symbols, key=sp.default_sort_key)
+    f = compile_exact(syms, list(expr))
+    return (lambda vals: tuple(f(*[vals[s] for s in syms]))), syms

@@ -1,0 +1,243 @@
+"""From functionals to Euler-Lagrange equations to explicit first-order systems.
+
+``derive(name, inertia_key)`` runs the engine of :mod:`sasaki.derive.engine`
+on the functional ``name`` of :mod:`sasaki.derive.functionals` and returns a
+:class:`Derivation`: the Euler-Lagrange equations (one per variation), the
+boundary coefficients, the solved top jets and the first-order rhs in the
+state variables of :mod:`sasaki.layouts`.
+
+The inertia is one of
+
+* ``"symbolic"``: general symmetric ``J`` with independent ``Jinv`` symbols;
+* ``"identity"``: the bi-invariant metric;
+* ``"rational0"``, ``"rational1"``, ...: fixed full (non-diagonal) rational
+  SPD matrices, for which every expression is a short expanded polynomial.
+
+:func:`normal_forms` rewrites the derived equations covariantly
+(:mod:`sasaki.derive.normal_form`), fitting on one rational inertia and
+verifying exactly on the others, on ``J = I``, and on the symbolic
+derivation where it is cheap.  The first-order systems handed to the code
+generators are built from these verified normal forms with symbolic J.
+"""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+from functools import lru_cache
+
+import sympy as sp
+
+from sasaki.layouts import LAYOUTS, SYSTEM_NAMES, VELOCITY_FIELD
+
+from .engine import Solved, Variational, solve_top_jets
+from .exact import algebra_of, random_spd
+from .functionals import FUNCTIONALS, Functional, eps_symbols
+from .jets import JetSpace
+from .normal_form import Atom, NormalForm, exact_target, fit, library
+from .so3 import Inertia, identity_inertia, rational_inertia, symbolic_inertia
+from .system import FirstOrderSystem, build_system, state_symbols
+
+__all__ = [
+    "Derivation",
+    "derive",
+    "inertia_of",
+    "normal_forms",
+    "first_order_system",
+    "all_systems",
+    "functional_of",
+    "atoms_of",
+    "RATIONAL_KEYS",
+]
+
+RATIONAL_KEYS = ("rational0", "rational1", "rational2")
+
+#: Time-rescaling weights (see :mod:`sasaki.derive.normal_form`).
+FIELD_WEIGHTS = {"eta": 0, "zeta": 0, "Omega": 1, "Lambda": 1, "Upsilon": 1}
+EPS_WEIGHTS = {"eps": 1, "eps1": 2, "eps2": 1}
+FIELD_LATEX = {
+    "eta": r"\eta",
+    "zeta": r"\zeta",
+    "Omega": r"\Omega",
+    "Lambda": r"\Lambda",
+    "Upsilon": r"\Upsilon",
+}
+
+
+def field_weight(f: str) -> int:
+    return int(f[1:]) + 1 if f.startswith("W") else FIELD_WEIGHTS[f]
+
+
+def field_latex(f: str) -> str:
+    return rf"\Omega^{{({f[1:]})}}" if f.startswith("W") else FIELD_LATEX[f]
+
+
+@lru_cache(maxsize=None)
+def inertia_of(key: str) -> Inertia:
+    """The inertia named ``key`` (see module docstring)."""
+    if key == "symbolic":
+        return symbolic_inertia()
+    if key == "identity":
+        return identity_inertia()
+    if key in RATIONAL_KEYS:
+        J = random_spd(random.Random(1000 + RATIONAL_KEYS.index(key)))
+        return rational_inertia(sp.Matrix(3, 3, lambda i, j: sp.Rational(J[i][j].numerator, J[i][j].denominator)))
+    raise ValueError(f"unknown inertia {key!r}")
+
+
+@dataclass
+class Derivation:
+    functional: Functional
+    inertia_key: str
+    space: JetSpace
+    variational: Variational
+    euler_lagrange: dict[str, sp.Matrix]
+    solved: Solved
+    state_fields: dict[str, sp.Matrix]  # layout field -> state symbols
+    jet_to_state: dict[sp.Symbol, sp.Expr]
+    vector_rhs: dict[str, sp.Matrix]  # layout field -> rhs in state symbols
+
+    def top(self, base: str) -> sp.Matrix:
+        """The solved top jet of ``base``, in state variables."""
+        k = self.functional.tops[base]
+        v = self.space.bases[base][k]
+        return sp.Matrix([self.solved.solution[s] for s in v]).xreplace(self.jet_to_state)
+
+    def covariant_derivative(self, f: str) -> sp.Matrix:
+        """``D_t f = f' + nabla_Omega f`` for state field ``f``, in state variables."""
+        omega = self.state_fields[VELOCITY_FIELD[self.functional.name]]
+        return self.vector_rhs[f] + self.space.inertia.nabla(omega, self.state_fields[f])
+
+
+def functional_of(system: str) -> tuple[Functional, dict]:
+    """The functional behind ``system`` and the substitution of its special case."""
+    if system in FUNCTIONALS:
+        return FUNCTIONALS[system], {}
+    for f in FUNCTIONALS.values():
+        if f.special and system in f.special:
+            return f, f.special[system]
+    raise ValueError(f"unknown system {system!r}; expected one of {', '.join(SYSTEM_NAMES)}")
+
+
+def _jet_to_state(
+    space: JetSpace, state_exprs: dict[str, sp.Matrix], fields: dict[str, sp.Matrix]
+) -> dict[sp.Symbol, sp.Expr]:
+    """Invert the state map: express every jet used by the state in state symbols.
+
+    Each state expression must be one new jet plus terms in jets already
+    mapped (so ``Upsilon = zeta_1 + 1/2 R(eta, Omega) eta`` gives
+    ``zeta_1 = Upsilon - 1/2 R(eta, Omega) eta``); this is checked.
+    """
+    jet_syms = {s for b in space.bases.values() for v in b.jets for s in v}
+    mapping: dict[sp.Symbol, sp.Expr] = {}
+    pending = dict(state_exprs)
+    while pending:
+        for f, expr in list(pending.items()):
+            new = {s for s in expr.free_symbols if s in jet_syms and s not in mapping}
+            vecs = {tuple(v) for b in space.bases.values() for v in b.jets if set(v) & new}
+            if len(vecs) != 1:
+                continue
+            (jet,) = vecs
+            if new != set(jet):
+                continue
+            jet = sp.Matrix(jet)
+            if expr.jacobian(list(jet)) != sp.eye(3):
+                raise ValueError(f"state field {f} is not jet + lower terms")
+            lower = (expr - jet).xreplace(mapping)
+            inv = fields[f] - lower
+            for i in range(3):
+                mapping[jet[i]] = inv[i]
+            del pending[f]
+            break
+        else:
+            raise ValueError(f"cannot invert the state map for {sorted(pending)}")
+    return mapping
+
+
+@lru_cache(maxsize=None)
+def derive(name: str, inertia_key: str = "rational0") -> Derivation:
+    """Derive functional ``name`` (a key of FUNCTIONALS) for the inertia ``inertia_key``."""
+    fn = FUNCTIONALS[name]
+    inertia = inertia_of(inertia_key)
+    space = fn.space(inertia)
+    var = Variational(space, fn.lagrangian(space), list(fn.fields), True, fn.variation_order)
+    el = var.all_euler_lagrange()
+    eq_names = {"xi": "W", **{f"w{f}": f for f in fn.fields}}
+    tops = {b: space.bases[b][k] for b, k in fn.tops.items()}
+    solved = solve_top_jets(el, eq_names, tops, inertia)
+    layout = tuple(LAYOUTS[fn.name])
+    fields = state_symbols(layout)
+    state_exprs = fn.state(space)
+    j2s = _jet_to_state(space, state_exprs, fields)
+    all_jets = {s for b in space.bases.values() for v in b.jets for s in v}
+    state_syms = {s for M in fields.values() for s in M}
+    vector_rhs = {}
+    for f, expr in state_exprs.items():
+        d = space.D(expr).xreplace(solved.solution).xreplace(j2s)
+        if space.expand:
+            d = d.applyfunc(sp.expand)
+        leftover = (d.free_symbols & all_jets) - state_syms
+        if leftover:
+            raise AssertionError(f"rhs of {f} still has jets {sorted(map(str, leftover))}")
+        vector_rhs[f] = d
+    return Derivation(fn, inertia_key, space, var, el, solved, fields, j2s, vector_rhs)
+
+
+def atoms_of(name: str) -> list[Atom]:
+    """The state fields of functional ``name`` as normal-form atoms."""
+    fields = state_symbols(tuple(LAYOUTS[name]))
+    return [
+        Atom(f, field_latex(f), field_weight(f), tuple(fields[f]))
+        for f, size in LAYOUTS[name]
+        if size == 3
+    ]
+
+
+@lru_cache(maxsize=None)
+def normal_forms(name: str, verify_with: tuple[str, ...] = RATIONAL_KEYS[1:] + ("identity",)) -> dict[str, NormalForm]:
+    """Verified covariant normal form of ``D_t f`` for each state field of ``name``."""
+    fn = FUNCTIONALS[name]
+    atoms = atoms_of(name)
+    eps_w = {eps_symbols[p]: EPS_WEIGHTS[p] for p in fn.params}
+    fit_key = RATIONAL_KEYS[0]
+    d0 = derive(name, fit_key)
+    out: dict[str, NormalForm] = {}
+    for k, f in enumerate(a.name for a in atoms):
+        terms = library(atoms, field_weight(f) + 1, eps_w)
+        target, syms = exact_target(d0.covariant_derivative(f))
+        alg = algebra_of(d0.space.inertia, random.Random(0))
+        out[f] = fit(target, syms, terms, alg=alg, seed=17 + k)
+    for key in verify_with:
+        verify_normal_forms(name, out, key)
+    return out
+
+
+def verify_normal_forms(name: str, nfs: dict[str, NormalForm], key: str, points: int = 6) -> None:
+    """Raise unless every normal form equals the derivation for inertia ``key``, exactly."""
+    from .normal_form import check
+
+    d = derive(name, key)
+    for k, (f, nf) in enumerate(nfs.items()):
+        target, syms = exact_target(d.covariant_derivative(f))
+        check(nf, target, syms, d.space.inertia, seed=101 + k, points=points)
+
+
+def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
+    """The explicit first-order system ``system`` (a name of :data:`SYSTEM_NAMES`).
+
+    Built from the verified normal forms with symbolic J (or J = I):
+    ``f' = D_t f - nabla_Omega f``.
+    """
+    fn, special = functional_of(system)
+    inertia = inertia_of("identity" if identity else "symbolic")
+    nfs = normal_forms(fn.name)
+    fields = state_symbols(tuple(LAYOUTS[system]))
+    omega = fields[VELOCITY_FIELD[system]]
+    rhs = {}
+    for f, nf in nfs.items():
+        rhs[f] = nf.substitute(special).build(inertia) - inertia.nabla(omega, fields[f])
+    return build_system(system, inertia, rhs, fields, fn.label, fn.doc)
+
+
+def all_systems(identity: bool = False) -> list[FirstOrderSystem]:
+    """Every system of :data:`sasaki.layouts.SYSTEM_NAMES`, in that order."""
+    return [first_order_system(n, identity) for n in SYSTEM_NAMES]
