@@ -90,15 +90,11 @@ class Variational:
         else:
             prev = self.delta(base, k - 1)
             out = sp_.D(prev) + nab(self.delta("W", 0), b[k - 1]) + nab(W[0], prev)
-        if sp_.expand:
-            out = out.applyfunc(sp.expand)
+        out = sp_.canonical(out)
         self._delta[key] = out
         return out
 
-    def first_variation(self) -> sp.Expr:
-        """``delta L`` as an (unexpanded) expression linear in variation jets."""
-        if hasattr(self, "_dL"):
-            return self._dL
+    def _jet_index(self) -> dict[sp.Symbol, tuple[str, int, int]]:
         jet_of: dict[sp.Symbol, tuple[str, int, int]] = {}
         for name, base in self.space.bases.items():
             if name in self.variations:
@@ -106,43 +102,83 @@ class Variational:
             for k, vec in enumerate(base.jets):
                 for i in range(3):
                     jet_of[vec[i]] = (name, k, i)
-        dL = sp.Integer(0)
-        for s in sorted(self.L.free_symbols, key=sp.default_sort_key):
-            if s not in jet_of:
-                continue  # parameter
-            name, k, i = jet_of[s]
-            dL += sp.diff(self.L, s) * self.delta(name, k)[i]
-        self._dL = sp.expand(dL) if self.space.expand else dL
+        return jet_of
+
+    def first_variation(self):
+        """``delta L``, linear in variation jets.
+
+        An unexpanded sympy expression for symbolic J; for a concrete inertia a
+        sparse polynomial (element of the jet ring), where all of step 3 runs.
+        """
+        if hasattr(self, "_dL"):
+            return self._dL
+        jet_of = self._jet_index()
+        used = sorted((s for s in self.L.free_symbols if s in jet_of), key=sp.default_sort_key)
+        if self.space.expand:
+            ring, _ = self.space._ring_rules()
+            gen = dict(zip(ring.symbols, ring.gens))
+            pL = ring(self.L)
+            dL = ring.zero
+            for s in used:
+                name, k, i = jet_of[s]
+                dL += pL.diff(gen[s]) * ring(self.delta(name, k)[i])
+        else:
+            dL = sp.Integer(0)
+            for s in used:
+                name, k, i = jet_of[s]
+                dL += sp.diff(self.L, s) * self.delta(name, k)[i]
+        self._dL = dL
         return dL
 
     # -- step 3: coefficients and integration by parts ----------------------------
-    def coefficients(self, var: str) -> list[sp.Matrix]:
-        """``c_m`` with ``delta L = sum_m c_m . var^(m)`` (exact, via derivatives)."""
+    def _coefficients(self, var: str) -> list[list]:
         dL = self.first_variation()
         base = self.variations[var]
-        cs = [sp.Matrix([sp.diff(dL, base[m][i]) for i in range(3)]) for m in range(base.order + 1)]
+        if self.space.expand:
+            ring, _ = self.space._ring_rules()
+            gen = dict(zip(ring.symbols, ring.gens))
+            cs = [[dL.diff(gen[base[m][i]]) for i in range(3)] for m in range(base.order + 1)]
+        else:
+            cs = [[sp.diff(dL, base[m][i]) for i in range(3)] for m in range(base.order + 1)]
         while cs and all(c == 0 for c in cs[-1]):
             cs.pop()
         if len(cs) == base.order + 1:
             raise ValueError(f"variation order {base.order} too small for {var}")
         return cs
 
+    def _D(self, v: list) -> list:
+        return [self.space.D_poly(x) if self.space.expand else self.space.D(x) for x in v]
+
+    def _boundary(self, var: str) -> tuple[list[list], list[list]]:
+        key = ("_b", var)
+        if key not in self._delta:
+            cs = self._coefficients(var)
+            M = len(cs) - 1
+            b: list[list] = [[0, 0, 0]] * max(M, 0)
+            nxt = [0, 0, 0]
+            for j in range(M - 1, -1, -1):
+                d = self._D(nxt) if j < M - 1 else [0, 0, 0]
+                nxt = [c - x for c, x in zip(cs[j + 1], d)]
+                b[j] = nxt
+            self._delta[key] = (cs, b)  # type: ignore[assignment]
+        return self._delta[key]  # type: ignore[return-value]
+
+    def _as_matrix(self, v: list) -> sp.Matrix:
+        return sp.Matrix([x.as_expr() if hasattr(x, "as_expr") else sp.sympify(x) for x in v])
+
+    def coefficients(self, var: str) -> list[sp.Matrix]:
+        """``c_m`` with ``delta L = sum_m c_m . var^(m)`` (exact, via derivatives)."""
+        return [self._as_matrix(c) for c in self._boundary(var)[0]]
+
     def boundary_coefficients(self, var: str) -> list[sp.Matrix]:
         """``b_j``: the boundary term is ``[sum_j b_j . var^(j)]_0^T``."""
-        cs = self.coefficients(var)
-        M = len(cs) - 1
-        b: list[sp.Matrix] = [sp.zeros(3, 1)] * max(M, 0)
-        nxt = sp.zeros(3, 1)
-        for j in range(M - 1, -1, -1):
-            nxt = cs[j + 1] - self.space.D(nxt)
-            b[j] = nxt
-        return b
+        return [self._as_matrix(b) for b in self._boundary(var)[1]]
 
     def euler_lagrange(self, var: str) -> sp.Matrix:
         """The Euler-Lagrange expression of variation ``var`` (``= 0`` on critical curves)."""
-        cs = self.coefficients(var)
-        b = self.boundary_coefficients(var)
-        return cs[0] - (self.space.D(b[0]) if b else sp.zeros(3, 1))
+        cs, b = self._boundary(var)
+        d = self._D(b[0]) if b else [0, 0, 0]
+        return self._as_matrix([c - x for c, x in zip(cs[0], d)])
 
     def all_euler_lagrange(self) -> dict[str, sp.Matrix]:
         return {v: self.euler_lagrange(v) for v in self.variations}
@@ -187,6 +223,7 @@ def solve_top_jets(
     tops: dict[str, sp.Matrix],
     inertia,
     seed: int = 0,
+    canonical=lambda e: e,
 ) -> Solved:
     """Solve ``eqs`` (affine in the ``tops``) by block elimination.
 
@@ -211,15 +248,16 @@ def solve_top_jets(
     while remaining:
         for e in remaining:
             t = pairing[e]
-            expr = eqs[e].xreplace(solution)
+            expr = canonical(eqs[e].xreplace(solution))
             c = _scale_on_constraint(expr.jacobian(list(tops[t])), seed, inertia)
             if c is None:
                 continue
             rest = expr.xreplace({s: 0 for s in tops[t]})
-            sol = -(Jinv * rest) / sp.Rational(c.numerator, c.denominator)
+            sol = canonical(-(Jinv * rest) / sp.Rational(c.numerator, c.denominator))
             solution.update({tops[t][i]: sol[i] for i in range(3)})
             # keep every stored solution free of tops solved later
-            solution = {k: v.xreplace({tops[t][i]: sol[i] for i in range(3)}) for k, v in solution.items()}
+            now = {tops[t][i]: sol[i] for i in range(3)}
+            solution = {k: canonical(v.xreplace(now)) for k, v in solution.items()}
             order.append((e, t))
             scale[t] = sp.Rational(c.numerator, c.denominator)
             remaining.remove(e)

@@ -149,6 +149,7 @@ def random_point(
     symbols: Iterable[sp.Symbol],
     identity: bool = False,
     alg: ExactSO3 | None = None,
+    integers: bool = False,
 ) -> tuple[ExactSO3, dict[sp.Symbol, Fraction]]:
     """Random exact values: inertia (``J_ij``/``Jinv_ij`` symbols set consistently) and the rest.
 
@@ -166,7 +167,9 @@ def random_point(
         elif n.startswith("J_"):
             vals[s] = alg.J[int(n[2])][int(n[3])]
         elif n.startswith("eps"):
-            vals[s] = Fraction(rng.randint(1, 9), rng.randint(1, 5))
+            vals[s] = Fraction(rng.randint(1, 9), 1 if integers else rng.randint(1, 5))
+        elif integers:  # small integers keep exact arithmetic cheap when fitting
+            vals[s] = Fraction(rng.randint(-9, 9))
         else:
             vals[s] = Fraction(rng.randint(-20, 20), rng.randint(1, 9))
     return alg, vals

@@ -61,7 +61,9 @@ class Functional:
     special: dict | None = None  # name -> substitution giving a special case
 
     def space(self, inertia: Inertia) -> JetSpace:
-        return make_space(inertia, self.order, self.fields)
+        s = make_space(inertia, self.order, self.fields)
+        s.params = {eps_symbols[p] for p in self.params}
+        return s
 
 
 def make_space(inertia: Inertia, order: int, fields: tuple[str, ...]) -> JetSpace:

@@ -65,6 +65,7 @@ class JetSpace:
         # rational coefficients: expanding keeps it short.  With symbolic J,
         # Jinv expansion would blow up (J Jinv = I never cancels), so not then.
         self.expand = inertia.is_numeric
+        self.params: set[sp.Symbol] = set()  # constant symbols (tensions) in expressions
         self.order = order
         self.bases: dict[str, JetBase] = {}
         self.W = self.add("W", covariant=True)
@@ -101,6 +102,8 @@ class JetSpace:
             return expr.applyfunc(self.D)
         rules = self._rules()
         expr = sp.sympify(expr)
+        if self.expand:
+            return self._D_ring(expr)
         out = sp.Integer(0)
         for s in expr.free_symbols:
             d = rules.get(s)
@@ -115,6 +118,64 @@ class JetSpace:
         for _ in range(k):
             expr = self.D(expr)
         return expr
+
+    def _D_ring(self, expr: sp.Expr) -> sp.Expr:
+        """D on an expanded polynomial, computed in a sparse polynomial ring.
+
+        With a concrete inertia every jet expression is a polynomial with
+        rational coefficients; sympy's ring arithmetic is orders of magnitude
+        faster than expanding Expr trees.
+        """
+        ring, rules = self._ring_rules()
+        extra = expr.free_symbols - set(ring.symbols)
+        if extra:
+            raise ValueError(f"symbols outside the jet ring: {sorted(map(str, extra))}")
+        if expr.free_symbols & self._tops:
+            raise ValueError("D needs a jet above the space's order")
+        return self.D_poly(ring(expr)).as_expr()
+
+    def D_poly(self, p):
+        """D on an element of the jet ring (see :meth:`_D_ring`)."""
+        ring, rules = self._ring_rules()
+        if not hasattr(p, "diff"):
+            return ring.zero
+        if any(p.degree(g) > 0 for g in self._top_gens):
+            raise ValueError("D needs a jet above the space's order")
+        out = ring.zero
+        for i, r in rules:
+            d = p.diff(ring.gens[i])
+            if d:
+                out += d * r
+        return out
+
+    def canonical(self, expr):
+        """An expanded canonical form of a polynomial expression (via the ring).
+
+        Only meaningful with a concrete inertia; with symbolic J the expression
+        is returned unchanged (expansion would blow up, see ``expand``).
+        """
+        if isinstance(expr, sp.MatrixBase):
+            return expr.applyfunc(self.canonical)
+        if not self.expand:
+            return expr
+        ring, _ = self._ring_rules()
+        return ring(sp.sympify(expr)).as_expr()
+
+    def _ring_rules(self):
+        key = (len(self.bases), tuple(sorted(self.params, key=str)))
+        if getattr(self, "_ring_key", None) != key:
+            rules = self._rules()
+            syms = sorted(
+                {s for b in self.bases.values() for v in b.jets for s in v} | set(self.params),
+                key=sp.default_sort_key,
+            )
+            ring = sp.polys.rings.ring(syms, sp.QQ)[0]
+            index = {s: i for i, s in enumerate(syms)}
+            self._ring = ring
+            self._ring_r = [(index[s], ring(rules[s])) for s in sorted(rules, key=sp.default_sort_key)]
+            self._ring_key = key
+            self._top_gens = [ring.gens[index[s]] for s in sorted(self._tops, key=sp.default_sort_key)]
+        return self._ring, self._ring_r
 
     def _rules(self) -> dict[sp.Symbol, sp.Expr]:
         if getattr(self, "_cache_n", None) != len(self.bases):

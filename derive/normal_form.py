@@ -81,8 +81,9 @@ class Term:
         return alg.scale(e, out)
 
     def latex(self) -> str:
+        names = {"eps": r"\varepsilon", "eps1": r"\varepsilon_1", "eps2": r"\varepsilon_2"}
         eps = " ".join(
-            f"{sp.latex(s)}^{{{p}}}" if p != 1 else sp.latex(s) for s, p in self.eps
+            f"{names[s.name]}^{{{p}}}" if p != 1 else names[s.name] for s, p in self.eps
         )
         a = [x.latex for x in self.atoms]
         if self.kind == "atom":
@@ -112,11 +113,12 @@ def library(atoms: list[Atom], weight: int, eps_weights: dict[sp.Symbol, int]) -
     """
     out: list[Term] = []
     idx = {a.name: i for i, a in enumerate(atoms)}
-    for we, eps in sorted(_eps_monomials(eps_weights, weight), key=lambda x: (x[0], x[1])):
+    for we, eps in sorted(_eps_monomials(eps_weights, weight), key=lambda x: (x[0], [(s.name, p) for s, p in x[1]])):
         w = weight - we
         out += [Term("atom", (a,), eps) for a in atoms if a.weight == w]
-        for a, b in itertools.combinations(atoms, 2):
-            for c in atoms:
+        # R(., .)c with the lowest c first: the paper writes R(x, y) q' where it can
+        for c in atoms:
+            for a, b in itertools.combinations(atoms, 2):
                 if a.weight + b.weight + c.weight == w:
                     out.append(Term("R", (a, b, c), eps))
         for d in atoms:
@@ -159,31 +161,50 @@ class NormalForm:
         return s[2:] if s.startswith("+ ") else s
 
 
-def _rref_solve(rows: list[list[Fraction]], rhs: list[Fraction]) -> list[Fraction] | None:
-    """A solution of ``rows x = rhs`` (free columns set to 0), or None if inconsistent."""
+PRIME = 2**127 - 1  # a Mersenne prime: modular elimination, then rational reconstruction
+
+
+def _mod(x: Fraction) -> int:
+    return x.numerator % PRIME * pow(x.denominator, -1, PRIME) % PRIME
+
+
+def _reconstruct(a: int) -> Fraction | None:
+    """The rational n/d with |n|, d < sqrt(p/2) congruent to a mod p, if any."""
+    bound = int((PRIME // 2) ** 0.5)
+    r0, r1, s0, s1 = PRIME, a % PRIME, 0, 1
+    while r1 > bound:
+        q = r0 // r1
+        r0, r1, s0, s1 = r1, r0 - q * r1, s1, s0 - q * s1
+    if s1 == 0 or abs(s1) > bound:
+        return None
+    return Fraction(r1, s1)
+
+
+def _solve_mod(rows: list[list[int]], rhs: list[int]) -> list[int] | None:
+    """A solution mod p of ``rows x = rhs`` (free columns 0), or None if inconsistent."""
     m = len(rows[0])
     A = [r[:] + [b] for r, b in zip(rows, rhs)]
     pivots: list[int] = []
     r = 0
     for col in range(m):
-        p = next((i for i in range(r, len(A)) if A[i][col] != 0), None)
-        if p is None:
+        piv = next((i for i in range(r, len(A)) if A[i][col]), None)
+        if piv is None:
             continue
-        A[r], A[p] = A[p], A[r]
-        inv = 1 / A[r][col]
-        A[r] = [x * inv for x in A[r]]
+        A[r], A[piv] = A[piv], A[r]
+        inv = pow(A[r][col], -1, PRIME)
+        A[r] = [x * inv % PRIME for x in A[r]]
+        Ar = A[r]
         for i in range(len(A)):
-            if i != r and A[i][col] != 0:
-                f = A[i][col]
-                Ai, Ar = A[i], A[r]
-                A[i] = [x - f * y for x, y in zip(Ai, Ar)]
+            f = A[i][col]
+            if i != r and f:
+                A[i] = [(x - f * y) % PRIME for x, y in zip(A[i], Ar)]
         pivots.append(col)
         r += 1
         if r == len(A):
             break
-    if any(all(x == 0 for x in row[:m]) and row[m] != 0 for row in A[r:]):
+    if any(row[m] for row in A[r:]):
         return None
-    x = [Fraction(0)] * m
+    x = [0] * m
     for i, col in enumerate(pivots):
         x[col] = A[i][m]
     return x
@@ -221,18 +242,21 @@ def fit(
     rng = random.Random(seed)
     syms = _symbols(terms, target_symbols)
     n_fit = len(terms) // 3 + 4
-    rows: list[list[Fraction]] = []
-    rhs: list[Fraction] = []
+    rows: list[list[int]] = []
+    rhs: list[int] = []
     for _ in range(n_fit):
-        _, vals = random_point(rng, syms, alg=alg)
+        _, vals = random_point(rng, syms, alg=alg, integers=True)
         cols = [t.exact(alg, vals) for t in terms]
         y = target(vals)
         for i in range(3):
-            rows.append([c[i] for c in cols])
-            rhs.append(y[i])
-    x = _rref_solve(rows, rhs) if terms else [None]
-    if x is None or (not terms and any(v != 0 for v in rhs)):
+            rows.append([_mod(c[i]) for c in cols])
+            rhs.append(_mod(y[i]))
+    xm = _solve_mod(rows, rhs) if terms else []
+    if xm is None or (not terms and any(rhs)):
         raise ValueError("the term library cannot represent the derived equation")
+    x = [_reconstruct(v) for v in xm]
+    if any(v is None for v in x):
+        raise ValueError("normal-form coefficients are not small rationals")
     nf = NormalForm([(c, t) for c, t in zip(x, terms) if c != 0], verify_points)
     for _ in range(verify_points):
         _, vals = random_point(rng, syms, alg=alg)

@@ -78,6 +78,11 @@ def inertia_of(key: str) -> Inertia:
         return symbolic_inertia()
     if key == "identity":
         return identity_inertia()
+    if key == RATIONAL_KEYS[0]:
+        # J = A^T A with A unit upper triangular: full, SPD, det 1, so Jinv is an
+        # integer matrix too and the normal-form fit runs on small integers.
+        A = sp.Matrix([[1, 2, -1], [0, 1, 3], [0, 0, 1]])
+        return rational_inertia(A.T * A)
     if key in RATIONAL_KEYS:
         J = random_spd(random.Random(1000 + RATIONAL_KEYS.index(key)))
         return rational_inertia(sp.Matrix(3, 3, lambda i, j: sp.Rational(J[i][j].numerator, J[i][j].denominator)))
@@ -163,18 +168,30 @@ def derive(name: str, inertia_key: str = "rational0") -> Derivation:
     el = var.all_euler_lagrange()
     eq_names = {"xi": "W", **{f"w{f}": f for f in fn.fields}}
     tops = {b: space.bases[b][k] for b, k in fn.tops.items()}
-    solved = solve_top_jets(el, eq_names, tops, inertia)
+    solved = solve_top_jets(el, eq_names, tops, inertia, canonical=space.canonical)
     layout = tuple(LAYOUTS[fn.name])
     fields = state_symbols(layout)
     state_exprs = fn.state(space)
     j2s = _jet_to_state(space, state_exprs, fields)
     all_jets = {s for b in space.bases.values() for v in b.jets for s in v}
     state_syms = {s for M in fields.values() for s in M}
+    if space.expand:
+        # substitute jets -> state inside a polynomial ring: expanded, short, fast
+        ring = sp.polys.rings.ring(
+            sorted(all_jets | state_syms | space.params, key=sp.default_sort_key), sp.QQ
+        )[0]
+        sub = [(ring(j), ring(e)) for j, e in sorted(j2s.items(), key=lambda x: x[0].name)]
+
+        def to_state(m: sp.Matrix) -> sp.Matrix:
+            return m.applyfunc(lambda e: ring(e).compose(sub).as_expr())
+    else:
+
+        def to_state(m: sp.Matrix) -> sp.Matrix:
+            return m.xreplace(j2s)
+
     vector_rhs = {}
     for f, expr in state_exprs.items():
-        d = space.D(expr).xreplace(solved.solution).xreplace(j2s)
-        if space.expand:
-            d = d.applyfunc(sp.expand)
+        d = to_state(space.canonical(space.D(expr).xreplace(solved.solution)))
         leftover = (d.free_symbols & all_jets) - state_syms
         if leftover:
             raise AssertionError(f"rhs of {f} still has jets {sorted(map(str, leftover))}")
