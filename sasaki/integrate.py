@@ -1,0 +1,460 @@
+"""Lie-group integration of the generated systems, and trajectory objects.
+
+>>> import numpy as np, sasaki                                    # doctest: +SKIP
+>>> tr = sasaki.integrate("cubic", y0, 2.0, n_steps=400, J=J)     # fixed-step CF4 (C kernel)
+>>> tr = sasaki.integrate("cubic", y0, 2.0, rtol=1e-10, J=J)      # adaptive RKMK DOPRI5(4)
+>>> tr(0.37), tr(np.linspace(0, 2, 1001)), tr.field("W1", 0.5)   # doctest: +SKIP
+
+Two integrators, both on the group (``R`` stays a rotation, no chart):
+
+fixed step (:func:`integrate_fixed`)
+    The commutator-free Lie-group RK4 (CF4) of the generated kernels:
+    ``System.integrate_fixed`` (C, or the numpy reference
+    :mod:`sasaki.backends.cf4` without a compiler).  The trajectory keeps every
+    step state; ``tr(t)`` between two nodes is *one CF4 step of the partial
+    length* ``t - t_k`` from the node ``t_k`` below ``t`` -- the same method
+    at the same accuracy, not an interpolant of samples.  Partial steps are
+    evaluated vectorised over all requested times (:func:`cf4_step`).
+adaptive (:func:`integrate_adaptive`)
+    Runge--Kutta--Munthe-Kaas on the Dormand--Prince 5(4) pair: for a step
+    from ``(R_n, v_n)`` the algebra variable ``u`` with
+    ``R = R_n exp(hat(u))`` solves ``u' = dexp_u^{-1}(Omega) =
+    J_r(u)^{-1} Omega`` (the exact right-Jacobian inverse of
+    :mod:`sasaki.so3`), ``v' = f_v(R, v)``.  The error estimate covers both
+    ``u`` (absolute, radians) and ``v`` (mixed), and the dense output is the
+    DOPRI 4th-order continuous extension of ``(u, v)`` mapped back through
+    ``exp``; FSAL is used.  Per-step Python: accurate, not fast.
+
+Shapes: states are in the layout of ``load_system(name)`` (``R`` as 9
+row-major entries, then the vector fields); ``tr(t)`` is ``(n,)`` for scalar
+``t`` and ``(m, n)`` for an array of ``m`` times.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import so3
+
+__all__ = [
+    "Trajectory",
+    "integrate",
+    "integrate_fixed",
+    "integrate_adaptive",
+    "cf4_step",
+    "resolve_system",
+    "gauss_legendre",
+]
+
+
+def resolve_system(system, backend="auto", **params):
+    """``(System, BoundSystem)`` from a name, a ``System`` or a ``BoundSystem``."""
+    from .backends.system import BoundSystem, System
+
+    if isinstance(system, BoundSystem):
+        if params:
+            return system.system, system.system.bind(**params)
+        return system.system, system
+    if isinstance(system, str):
+        from .systems import load_system
+
+        system = load_system(system, backend=backend)
+    if not isinstance(system, System):
+        raise TypeError(f"system must be a name, a System or a BoundSystem, got {system!r}")
+    return system, system.bind(**params)
+
+
+def _geometry(sysm):
+    m = sysm.module
+    rot = tuple(m.ROT_OFFSETS)
+    vec = np.asarray(m.VEC_INDICES, dtype=np.intp)
+    return rot, vec
+
+
+# ---------------------------------------------------------------------------
+# CF4 partial steps, vectorised (the same scheme as the C kernel)
+# ---------------------------------------------------------------------------
+_S = np.array(
+    [
+        (0.5, 0.0, 0.0, 0.0),  # stage 2, from y
+        (0.0, 0.5, 0.0, 0.0),  # stage 3, from y
+        (-0.5, 0.0, 1.0, 0.0),  # stage 4 rotation, from stage 2
+        (0.0, 0.0, 1.0, 0.0),  # stage 4 vector, from y
+    ]
+)
+_O1 = np.array((3 / 12, 2 / 12, 2 / 12, -1 / 12))
+_O2 = np.array((-1 / 12, 2 / 12, 2 / 12, 3 / 12))
+_OV = np.array((1 / 6, 2 / 6, 2 / 6, 1 / 6))
+
+
+def cf4_step(bound, Y, h):
+    """One CF4 step of size ``h`` (scalar or ``(m,)``) from each row of ``Y`` ``(m, n)``.
+
+    The scheme (stage order, exponentials and the final Newton--Schulz
+    re-orthogonalisation) is that of the generated C kernel and of
+    :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with them to
+    rounding (tested).  Returns ``(m, n)``.
+    """
+    Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
+    m = Y.shape[0]
+    h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
+    rot, vec = _geometry(bound.system)
+    nr = len(rot)
+
+    def rots(Z):
+        return [Z[:, o : o + 9].reshape(m, 3, 3) for o in rot]
+
+    def combine(G, c, part):
+        acc = 0.0
+        for j in range(4):
+            if c[j]:
+                acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
+        return h * acc
+
+    def build(Rbase, v, a):
+        Z = np.empty_like(Y)
+        for r, o in enumerate(rot):
+            Z[:, o : o + 9] = (Rbase[r] @ so3.exp(a[:, 3 * r : 3 * r + 3])).reshape(m, 9)
+        Z[:, vec] = v
+        return Z
+
+    R0 = rots(Y)
+    v0 = Y[:, vec]
+    G = [bound.stage(Y)]
+    Y1 = build(R0, v0 + combine(G + [0, 0, 0], _S[0], "v"), combine(G + [0, 0, 0], _S[0], "r"))
+    G.append(bound.stage(Y1))
+    Gp = G + [0, 0]
+    Y2 = build(R0, v0 + combine(Gp, _S[1], "v"), combine(Gp, _S[1], "r"))
+    G.append(bound.stage(Y2))
+    Gp = G + [0]
+    Y3 = build(rots(Y1), v0 + combine(Gp, _S[3], "v"), combine(Gp, _S[2], "r"))
+    G.append(bound.stage(Y3))
+    Yt = build(R0, v0, combine(G, _O1, "r"))
+    Yn = build(rots(Yt), v0 + combine(G, _OV, "v"), combine(G, _O2, "r"))
+    for o in rot:
+        R = Yn[:, o : o + 9].reshape(m, 3, 3)
+        RtR = np.swapaxes(R, -1, -2) @ R
+        Yn[:, o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * RtR)).reshape(m, 9)
+    return Yn
+
+
+# ---------------------------------------------------------------------------
+# Trajectories
+# ---------------------------------------------------------------------------
+def gauss_legendre(order):
+    """Nodes in ``[0, 1]`` and weights (summing to 1) of the ``order``-point rule."""
+    x, w = np.polynomial.legendre.leggauss(int(order))
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+class Trajectory:
+    """A solution of a generated system on ``[t0, t1]``, exact to integration accuracy.
+
+    Attributes: ``t`` (node times, increasing), ``states`` (node states
+    ``(len(t), n)``), ``system`` (the ``System``), ``bound`` (its
+    ``BoundSystem``), ``method`` (``"cf4"`` or ``"dopri5"``), ``t0``, ``t1``.
+    Between nodes: ``cf4`` takes one CF4 step of the partial length from the
+    node below (the integrator itself, no fitting); ``dopri5`` uses the
+    method's continuous extension.  A node may be repeated (a segment
+    boundary of multiple shooting): the right-hand state is used from there on.
+    """
+
+    def __init__(self, bound, t, states, method="cf4", dense=None):
+        self.bound = bound
+        self.system = bound.system
+        self.t = np.asarray(t, dtype=float)
+        self.states = np.asarray(states, dtype=float)
+        if self.t.ndim != 1 or self.states.shape != (self.t.size, self.system.n):
+            raise ValueError(
+                f"t {self.t.shape} and states {self.states.shape} do not match "
+                f"(n = {self.system.n})"
+            )
+        if np.any(np.diff(self.t) < 0):
+            raise ValueError("trajectory node times must be non-decreasing")
+        self.method = method
+        self._dense = dense  # dopri5: list of (K (7, nt), h) per step
+        self.t0 = float(self.t[0])
+        self.t1 = float(self.t[-1])
+        self.n = self.system.n
+        self.layout = list(self.system.layout)
+        self._slices = {}
+        i = 0
+        for f, s in self.layout:
+            self._slices[f] = slice(i, i + s)
+            i += s
+
+    def __repr__(self):
+        return (
+            f"<Trajectory {self.system.name} on [{self.t0:g}, {self.t1:g}], "
+            f"{self.t.size - 1} {self.method} steps>"
+        )
+
+    @property
+    def y0(self):
+        return self.states[0].copy()
+
+    @property
+    def y1(self):
+        return self.states[-1].copy()
+
+    def _locate(self, t):
+        t = np.asarray(t, dtype=float)
+        span = self.t1 - self.t0
+        tol = 1e-12 * max(1.0, abs(self.t1), abs(self.t0))
+        if np.any(~np.isfinite(t)) or np.any(t < self.t0 - tol) or np.any(t > self.t1 + tol):
+            bad = t[(t < self.t0 - tol) | (t > self.t1 + tol) | ~np.isfinite(t)]
+            raise ValueError(
+                f"t = {bad.ravel()[:5].tolist()} outside the trajectory's range "
+                f"[{self.t0!r}, {self.t1!r}] (span {span:g})"
+            )
+        tc = np.clip(t, self.t0, self.t1)
+        # last node with t_k <= t, but never the final node (except a zero-length step)
+        k = np.searchsorted(self.t, tc, side="right") - 1
+        k = np.clip(k, 0, max(self.t.size - 2, 0))
+        return tc, k
+
+    def __call__(self, t):
+        """State(s) at ``t``: ``(n,)`` for a scalar, ``(*t.shape, n)`` for an array."""
+        tarr = np.asarray(t, dtype=float)
+        scalar = tarr.ndim == 0
+        tc, k = self._locate(tarr.ravel())
+        dt = tc - self.t[k]
+        out = self.states[k].copy()
+        if self.t.size > 1:
+            hk = self.t[k + 1] - self.t[k]
+            at_end = np.abs(dt - hk) <= 1e-14 * np.maximum(1.0, np.abs(tc))
+            out[at_end] = self.states[k[at_end] + 1]
+            todo = (np.abs(dt) > 1e-15 * np.maximum(1.0, np.abs(tc))) & ~at_end
+            if np.any(todo):
+                if self.method == "cf4":
+                    out[todo] = cf4_step(self.bound, self.states[k[todo]], dt[todo])
+                else:
+                    out[todo] = self._dopri_dense(k[todo], dt[todo])
+        if scalar:
+            return out[0]
+        return out.reshape(tarr.shape + (self.n,))
+
+    def field(self, name, t):
+        """One field at ``t``; ``"R"`` is returned as ``(..., 3, 3)`` matrices."""
+        if name not in self._slices:
+            raise ValueError(f"unknown field {name!r}; the layout is {[f for f, _ in self.layout]}")
+        y = self(t)[..., self._slices[name]]
+        if name in self.system.rotations:
+            return y.reshape(y.shape[:-1] + (3, 3))
+        return y
+
+    def R(self, t):
+        return self.field(self.system.rotations[0], t)
+
+    def quad(self, fun, order=4):
+        """``int_{t0}^{t1} fun(y(t)) dt`` by ``order``-point Gauss--Legendre on every step.
+
+        ``fun`` maps states ``(m, n)`` to values ``(m,)`` (or ``(m, k)``).
+        The states at the Gauss nodes are exact partial steps (see the class
+        notes), so the quadrature is as accurate as the trajectory.
+        """
+        x, w = gauss_legendre(order)
+        h = np.diff(self.t)
+        keep = h > 0
+        t0 = self.t[:-1][keep]
+        hk = h[keep]
+        ts = (t0[:, None] + hk[:, None] * x[None, :]).ravel()
+        ks = np.repeat(np.nonzero(keep)[0], order)
+        dt = ts - self.t[ks]
+        if self.method == "cf4":
+            Y = cf4_step(self.bound, self.states[ks], dt)
+        else:
+            Y = self._dopri_dense(ks, dt)
+        vals = np.asarray(fun(Y), dtype=float)
+        vals = vals.reshape((hk.size, order) + vals.shape[1:])
+        return np.einsum("s,sk...,k->...", hk, vals, w)
+
+    # -- dopri dense output ---------------------------------------------------
+    def _dopri_dense(self, ks, dts):
+        rot, vec = _geometry(self.system)
+        out = np.empty((len(ks), self.n))
+        for i, (k, dt) in enumerate(zip(ks, dts)):
+            K, h = self._dense[k]
+            th = dt / h
+            b = _P @ np.array([th, th**2, th**3, th**4])
+            inc = h * (b @ K)
+            y = self.states[k]
+            z = y.copy()
+            for r, o in enumerate(rot):
+                Rn = y[o : o + 9].reshape(3, 3)
+                z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
+            z[vec] = y[vec] + inc[3 * len(rot) :]
+            out[i] = z
+        return out
+
+
+# ---------------------------------------------------------------------------
+# Fixed step
+# ---------------------------------------------------------------------------
+def _check_y0(sysm, y0):
+    y0 = np.array(y0, dtype=float)
+    if y0.shape != (sysm.n,):
+        raise ValueError(f"{sysm.name}: y0 must have shape ({sysm.n},), got {y0.shape}")
+    if not np.all(np.isfinite(y0)):
+        raise ValueError(f"{sysm.name}: y0 has non-finite entries")
+    for f, o in zip(sysm.rotations, sysm._rot_offsets):
+        so3.validate_rotation(y0[o : o + 9].reshape(3, 3), name=f"y0[{f}]", tol=1e-8)
+    return y0
+
+
+def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", **params):
+    """CF4 with ``n_steps`` equal steps over ``[t0, t0 + T]``; returns a :class:`Trajectory`."""
+    sysm, bound = resolve_system(system, backend, **params)
+    y0 = _check_y0(sysm, y0)
+    T = float(T)
+    if not (np.isfinite(T) and T > 0):
+        raise ValueError(f"T must be finite and > 0, got {T!r}")
+    n_steps = int(n_steps)
+    if n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    h = T / n_steps
+    states = bound.integrate_fixed(y0, t0, h, n_steps)
+    t = t0 + h * np.arange(n_steps + 1)
+    t[-1] = t0 + T
+    return Trajectory(bound, t, states, "cf4")
+
+
+# ---------------------------------------------------------------------------
+# Adaptive RKMK Dormand--Prince 5(4)
+# ---------------------------------------------------------------------------
+_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
+_A = [
+    [],
+    [1 / 5],
+    [3 / 40, 9 / 40],
+    [44 / 45, -56 / 15, 32 / 9],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+]
+_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
+_E = np.array(
+    [-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40]
+)  # b - bhat
+# Dense output of Dormand--Prince (Hairer, Norsett & Wanner; the matrix used by
+# scipy's RK45): y(t_n + th h) = y_n + h * sum_j K_j * (P[j] . (th, th^2, th^3, th^4)).
+_P = np.array(
+    [
+        [1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 4.023133379230305, -6.249321565289, 2.675424484351598],
+        [0.0, -3.7324019615885042, 10.068970589843675, -5.685526961588504],
+        [0.0, 2.5548038301849423, -6.399112377351017, 3.5219323679207912],
+        [0.0, -1.3744241142186024, 3.272657752246729, -1.7672812570757455],
+        [0.0, 1.3824689317781436, -3.764937863556287, 2.382468931778144],
+    ]
+)
+
+
+def integrate_adaptive(
+    system, y0, T, rtol=1e-10, atol=None, t0=0.0, h0=None, max_steps=200000,
+    backend="auto", **params,
+):
+    """Adaptive RKMK DOPRI5(4) over ``[t0, t0 + T]``; returns a :class:`Trajectory`.
+
+    Error norm: RMS over components of ``err_i / (atol + rtol * scale_i)``,
+    where the algebra part (``u``, radians) uses ``scale = 1`` and the vector
+    part ``max(|v_n|, |v_{n+1}|)``; ``atol`` defaults to ``rtol``.
+    """
+    sysm, bound = resolve_system(system, backend, **params)
+    y = _check_y0(sysm, y0)
+    T = float(T)
+    if not (np.isfinite(T) and T > 0):
+        raise ValueError(f"T must be finite and > 0, got {T!r}")
+    rtol = float(rtol)
+    if not (rtol > 0 and np.isfinite(rtol)):
+        raise ValueError(f"rtol must be > 0, got {rtol!r}")
+    atol = rtol if atol is None else float(atol)
+    rot, vec = _geometry(sysm)
+    nr = len(rot)
+    nt = 3 * nr + vec.size
+    stage = bound.stage
+
+    def assemble(base, inc):
+        z = base.copy()
+        for r, o in enumerate(rot):
+            Rn = base[o : o + 9].reshape(3, 3)
+            z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
+        z[vec] = base[vec] + inc[3 * nr :]
+        return z
+
+    def deriv(z, inc):
+        g = stage(z)
+        if nr:
+            g = g.copy()
+            for r in range(nr):
+                u = inc[3 * r : 3 * r + 3]
+                g[3 * r : 3 * r + 3] = so3.right_jacobian_inv(u) @ g[3 * r : 3 * r + 3]
+        return g
+
+    t, t_end = float(t0), float(t0) + T
+    ts, states, dense = [t], [y.copy()], []
+    K = np.empty((7, nt))
+    K[0] = stage(y)
+    if h0 is None:
+        scale = np.linalg.norm(K[0]) + 1e-12
+        h = min(T, 0.01 * rtol ** (1 / 5) / scale * 100)
+    else:
+        h = float(h0)
+    h = max(min(h, T), 1e-14 * T)
+    order = 5
+    fac_min, fac_max, safety = 0.2, 5.0, 0.9
+    steps = 0
+    while t < t_end:
+        if steps >= max_steps:
+            raise RuntimeError(f"integrate_adaptive: more than {max_steps} steps")
+        h = min(h, t_end - t)
+        while True:
+            for s in range(1, 7):
+                inc = h * (np.asarray(_A[s]) @ K[:s])
+                K[s] = deriv(assemble(y, inc), inc)
+            inc5 = h * (_B @ K)
+            y_new = assemble(y, inc5)
+            err = h * (_E @ K)
+            sc = np.empty(nt)
+            sc[: 3 * nr] = atol + rtol
+            sc[3 * nr :] = atol + rtol * np.maximum(np.abs(y[vec]), np.abs(y_new[vec]))
+            en = math.sqrt(float(np.mean((err / sc) ** 2)))
+            if en <= 1.0:
+                break
+            h *= max(fac_min, safety * en ** (-1 / order))
+            if h < 1e-14 * max(1.0, abs(t)):
+                raise RuntimeError(f"integrate_adaptive: step size underflow at t = {t}")
+        dense.append((K.copy(), h))
+        t = t + h if t_end - (t + h) > 1e-14 * max(1.0, abs(t_end)) else t_end
+        # re-orthonormalise (Newton--Schulz) against drift in exp products
+        for o in rot:
+            R = y_new[o : o + 9].reshape(3, 3)
+            y_new[o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * R.T @ R)).ravel()
+        y = y_new
+        ts.append(t)
+        states.append(y.copy())
+        steps += 1
+        K[0] = K[6] if nr == 0 else stage(y)  # FSAL in v; u restarts at 0 (Jr_inv(0) = I)
+        fac = fac_max if en == 0 else min(fac_max, max(fac_min, safety * en ** (-1 / order)))
+        h *= fac
+    return Trajectory(bound, np.array(ts), np.array(states), "dopri5", dense)
+
+
+def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend="auto", **params):
+    """Integrate ``system`` (a name of ``sasaki.layouts.SYSTEM_NAMES``, or a loaded system).
+
+    Exactly one of ``n_steps`` (fixed-step CF4 through the generated kernel)
+    or ``rtol`` (adaptive RKMK DOPRI5(4), numpy) may be given; with neither,
+    ``rtol = 1e-10``.  ``params`` are the system's parameters (``J``, and
+    ``eps`` / ``eps1``, ``eps2``).  Returns a :class:`Trajectory`.
+    """
+    if n_steps is not None and rtol is not None:
+        raise ValueError("give n_steps (fixed step) or rtol (adaptive), not both")
+    if n_steps is not None:
+        return integrate_fixed(system, y0, T, n_steps, t0=t0, backend=backend, **params)
+    return integrate_adaptive(
+        system, y0, T, rtol=1e-10 if rtol is None else rtol, atol=atol, t0=t0,
+        backend=backend, **params,
+    )
