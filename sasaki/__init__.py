@@ -7,4 +7,12 @@ def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
         from .systems import load_system
 
         return load_system
+    if name == "solve_bvp":
+        from .bvp import solve_bvp
+
+        return solve_bvp
+    if name == "integrate":
+        from .integrate import integrate
+
+        return integrate
     raise AttributeError(f"module 'sasaki' has no attribute {name!r}")

@@ -1,0 +1,16 @@
+"""Boundary-value problems on SO(3): cubics, cubics in tension, quintics in tension.
+
+``solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=..., ...)`` (see
+:func:`sasaki.bvp.solve.solve_bvp`) returns a :class:`BVPSolution`.
+Modules: :mod:`.problems` (unknowns, residuals, cost of each problem),
+:mod:`.shooting` (multiple shooting with exact CF4 sensitivities, damped
+Newton, flat initial guess), :mod:`.solve` (validation, step-count control,
+continuation), :mod:`.solution` (the solution object, ``.npz`` save/load).
+"""
+from __future__ import annotations
+
+from .problems import PROBLEMS, get_problem
+from .solution import BVPSolution, load_solution
+from .solve import solve_bvp
+
+__all__ = ["solve_bvp", "BVPSolution", "load_solution", "PROBLEMS", "get_problem"]

@@ -1,0 +1,89 @@
+"""The four boundary-value problems: which system, which unknown jets, which residuals.
+
+Trivialised coordinates (``System.triv_layout``) of the jet systems: the
+rotation ``R`` as 3 (``R -> R exp(hat(theta))``), then ``W0, W1, ...`` as
+3-vectors.  ``TRIV[field]`` below is the slice of each field.
+
+=========================  =================  ================  ================
+problem                    system             unknown at t = 0  matched at t = T
+=========================  =================  ================  ================
+``cubic``                  ``cubic``          W1, W2            R, W0
+``cubic_tension``          ``cubic_tension``  W1, W2            R, W0
+``quintic_tension``        ``quintic_tension``  W2, W3, W4      R, W0, W1
+``natural_quintic_tension`` ``quintic_tension`` W1, W3, W4      R, W0, W2 (= 0)
+=========================  =================  ================  ================
+
+Known at t = 0: ``R0, W0 = Omega0`` and ``W1 = W1_0`` (quintic) or ``W2 = 0``
+(natural quintic).  The cost functionals (body components, ``|v|_J^2 = v^T J v``):
+
+* cubic: ``1/2 int |W1|_J^2``;  cubic in tension: ``1/2 int eps^2 |W0|_J^2 + |W1|_J^2``;
+* quintic in tension (both): ``1/2 int eps1^2 |W0|_J^2 + eps2^2 |W1|_J^2 + |W2|_J^2``
+  (the paper's optimal-control functional, with ``u = W2``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["ProblemSpec", "PROBLEMS", "get_problem"]
+
+# field -> triv slice, the same for every jet system (R first, then W0..)
+TRIV = {"R": slice(0, 3), **{f"W{k}": slice(3 + 3 * k, 6 + 3 * k) for k in range(5)}}
+STATE = {"R": slice(0, 9), **{f"W{k}": slice(9 + 3 * k, 12 + 3 * k) for k in range(5)}}
+
+
+@dataclass(frozen=True)
+class ProblemSpec:
+    name: str
+    system: str
+    order: int  # 2 (cubic: jets W0..W2) or 4 (quintic: W0..W4)
+    unknown: tuple[str, ...]  # jets unknown at t = 0
+    known0: tuple[str, ...]  # vector jets fixed at t = 0 (besides R)
+    matched: tuple[str, ...]  # vector jets matched at t = T (besides R)
+    scalars: tuple[str, ...]  # system scalar parameters
+
+    @property
+    def n(self):
+        return 9 + 3 * (self.order + 1)
+
+    @property
+    def n_triv(self):
+        return 3 + 3 * (self.order + 1)
+
+    def unknown_cols(self):
+        return np.concatenate([np.arange(18)[TRIV[f]] for f in self.unknown])
+
+    def cost_weights(self, params):
+        """Weights ``(w0, w1, w2)`` of ``|W0|_J^2, |W1|_J^2, |W2|_J^2`` (before the 1/2)."""
+        if self.name == "cubic":
+            return (0.0, 1.0, 0.0)
+        if self.name == "cubic_tension":
+            return (params["eps"] ** 2, 1.0, 0.0)
+        return (params["eps1"] ** 2, params["eps2"] ** 2, 1.0)
+
+
+PROBLEMS = {
+    "cubic": ProblemSpec("cubic", "cubic", 2, ("W1", "W2"), ("W0",), ("W0",), ()),
+    "cubic_tension": ProblemSpec(
+        "cubic_tension", "cubic_tension", 2, ("W1", "W2"), ("W0",), ("W0",), ("eps",)
+    ),
+    "quintic_tension": ProblemSpec(
+        "quintic_tension", "quintic_tension", 4, ("W2", "W3", "W4"), ("W0", "W1"),
+        ("W0", "W1"), ("eps1", "eps2"),
+    ),
+    "natural_quintic_tension": ProblemSpec(
+        "natural_quintic_tension", "quintic_tension", 4, ("W1", "W3", "W4"), ("W0", "W2"),
+        ("W0", "W2"), ("eps1", "eps2"),
+    ),
+}
+
+
+def get_problem(name) -> ProblemSpec:
+    try:
+        return PROBLEMS[name]
+    except KeyError:
+        raise ValueError(
+            f"unknown problem {name!r}; expected one of {', '.join(PROBLEMS)} "
+            "(the plain quintic is quintic_tension with eps1 = eps2 = 0)"
+        ) from None

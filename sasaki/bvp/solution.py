@@ -1,0 +1,181 @@
+"""The solution object of :func:`sasaki.solve_bvp`, with ``.npz`` save/load."""
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .problems import get_problem
+
+__all__ = ["BVPSolution", "load_solution"]
+
+_FORMAT = 1
+
+
+class BVPSolution:
+    """A converged boundary-value solution.
+
+    ``sol(t)``: the state at ``t`` (scalar -> ``(n,)``, array -> ``(..., n)``)
+    in the layout of ``load_system(sol.system_name)``, exact to the
+    integration accuracy of the fixed-step CF4 used by the solve (partial
+    steps, see :class:`sasaki.integrate.Trajectory`).  ``sol.y0`` is the
+    initial state, ``sol.cost`` the cost functional of the problem
+    (:mod:`sasaki.bvp.problems`) by 4-point Gauss--Legendre on every step,
+    ``sol.iterations`` the total Newton iterations (over all continuation
+    stages), ``sol.residual_history`` the inf-norm residuals, ``sol.info``
+    details (segments, steps, integration-error estimate, continuation).
+    """
+
+    def __init__(self, problem, params, data, trajectory, iterations, residual_history, info):
+        self.problem = problem
+        self.spec = get_problem(problem)
+        self.system_name = self.spec.system
+        self.params = dict(params)  # J (3,3), scalars
+        self.data = dict(data)  # T, R0, R1, Omega0, Omega1, W1_0, W1_T
+        self.trajectory = trajectory
+        self.iterations = int(iterations)
+        self.residual_history = [float(r) for r in residual_history]
+        self.info = dict(info)
+        self._cost = None
+
+    def __repr__(self):
+        return (
+            f"<BVPSolution {self.problem} T={self.T:g} cost={self.cost:.6g} "
+            f"iterations={self.iterations} residual={self.residual:.2e}>"
+        )
+
+    @property
+    def T(self):
+        return float(self.data["T"])
+
+    @property
+    def t(self):
+        return self.trajectory.t
+
+    @property
+    def residual(self):
+        return self.residual_history[-1] if self.residual_history else float("nan")
+
+    @property
+    def y0(self):
+        return self.trajectory.y0
+
+    @property
+    def y1(self):
+        return self.trajectory.y1
+
+    def __call__(self, t):
+        return self.trajectory(t)
+
+    def field(self, name, t):
+        return self.trajectory.field(name, t)
+
+    def R(self, t):
+        return self.trajectory.R(t)
+
+    def cost_integrand(self, Y):
+        """The integrand (without the 1/2) at states ``Y (m, n)``."""
+        J = np.asarray(self.params["J"], float)
+        w = self.spec.cost_weights(self.params)
+        out = np.zeros(Y.shape[0])
+        for k, wk in enumerate(w):
+            if wk:
+                W = Y[:, 9 + 3 * k : 12 + 3 * k]
+                out += wk * np.einsum("mi,ij,mj->m", W, J, W)
+        return out
+
+    @property
+    def cost(self):
+        if self._cost is None:
+            self._cost = 0.5 * float(self.trajectory.quad(self.cost_integrand, order=4))
+        return self._cost
+
+    # -- persistence -------------------------------------------------------------
+    def save(self, path):
+        """Write an ``.npz`` (temp file + ``os.replace``, so never half-written)."""
+        import sasaki
+
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        meta = {
+            "format": _FORMAT,
+            "kind": "sasaki.BVPSolution",
+            "problem": self.problem,
+            "system": self.system_name,
+            "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
+            "iterations": self.iterations,
+            "info": _jsonable(self.info),
+            "versions": {"sasaki": sasaki.__version__, "numpy": np.__version__},
+            "backend": getattr(self.trajectory.system, "backend", None),
+        }
+        arrays = {
+            "t": self.trajectory.t,
+            "states": self.trajectory.states,
+            "residual_history": np.asarray(self.residual_history, float),
+            "J": np.asarray(self.params["J"], float),
+        }
+        for k, v in self.data.items():
+            if v is not None:
+                arrays["data_" + k] = np.asarray(v, float)
+        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".npz.tmp")
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+    @classmethod
+    def load(cls, path, system=None, backend="auto"):
+        return load_solution(path, system=system, backend=backend)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
+
+
+def load_solution(path, system=None, backend="auto"):
+    """Load a :class:`BVPSolution` written by :meth:`BVPSolution.save`.
+
+    ``system``: a loaded ``System`` to use for evaluation (default
+    ``load_system(meta["system"], backend)``).
+    """
+    from sasaki.integrate import Trajectory
+
+    with np.load(path, allow_pickle=False) as z:
+        if "meta" not in z:
+            raise ValueError(f"{path}: not a sasaki BVP solution (no metadata)")
+        meta = json.loads(str(z["meta"]))
+        if meta.get("kind") != "sasaki.BVPSolution":
+            raise ValueError(f"{path}: not a sasaki BVP solution (kind {meta.get('kind')!r})")
+        if meta.get("format", 0) > _FORMAT:
+            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
+        arrays = {k: z[k] for k in z.files}
+    if system is None:
+        from sasaki.systems import load_system
+
+        system = load_system(meta["system"], backend=backend)
+    params = {"J": arrays["J"], **meta["scalars"]}
+    bound = system.bind(**params)
+    traj = Trajectory(bound, arrays["t"], arrays["states"], "cf4")
+    data = {k[5:]: (v if v.ndim else float(v)) for k, v in arrays.items() if k.startswith("data_")}
+    info = dict(meta.get("info", {}))
+    info["versions_saved"] = meta.get("versions")
+    return BVPSolution(
+        meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"], info
+    )

@@ -1,0 +1,335 @@
+"""``solve_bvp``: validation, initial guess, step-count control, continuation."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from sasaki import so3
+from sasaki.errors import BVPConvergenceError
+
+from .problems import STATE, get_problem
+from .shooting import Best, Iterate, Shooter, euclidean_guess
+from .solution import BVPSolution
+
+__all__ = ["solve_bvp"]
+
+
+def _vec3(v, name):
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real 3-vector, got {v!r}") from None
+    if a.shape != (3,):
+        raise ValueError(f"{name} must have shape (3,), got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} has non-finite entries: {a.tolist()}")
+    return a
+
+
+def _scalar(v, name):
+    try:
+        x = float(v)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {v!r}") from None
+    if not math.isfinite(x) or x < 0:
+        raise ValueError(f"{name} must be finite and >= 0, got {v!r}")
+    return x
+
+
+def _inertia(J):
+    if J is None:
+        raise ValueError("J (the 3x3 symmetric positive-definite inertia) is required")
+    try:
+        A = np.array(J, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"J must be a real 3x3 matrix, got {J!r}") from None
+    if A.shape != (3, 3):
+        raise ValueError(f"J must have shape (3, 3), got shape {A.shape}")
+    if not np.all(np.isfinite(A)):
+        raise ValueError(f"J has non-finite entries: {A.tolist()}")
+    asym = float(np.abs(A - A.T).max())
+    if asym > 1e-12 * max(1e-300, float(np.abs(A).max())):
+        raise ValueError(f"J is not symmetric (max |J - J^T| = {asym:.3g}): {A.tolist()}")
+    ev = np.linalg.eigvalsh(0.5 * (A + A.T))
+    if not ev.min() > 0:
+        raise ValueError(f"J is not positive definite (eigenvalues {ev.tolist()})")
+    return 0.5 * (A + A.T)
+
+
+def _params(spec, J, eps, eps1, eps2):
+    given = {"eps": eps, "eps1": eps1, "eps2": eps2}
+    out = {"J": _inertia(J)}
+    for k, v in given.items():
+        if k in spec.scalars:
+            out[k] = 0.0 if v is None else _scalar(v, k)
+        elif v is not None:
+            raise ValueError(
+                f"{k} is not a parameter of problem {spec.name!r} "
+                f"(its parameters: {', '.join(('J',) + spec.scalars)})"
+            )
+    return out
+
+
+def _frequency(spec, params, jets):
+    """A time-scale estimate 1/s from the guess jets and the tension parameters."""
+    lam = 1e-3
+    for k in range(jets.shape[1]):
+        mag = float(np.linalg.norm(jets[:, k], axis=-1).max())
+        lam = max(lam, mag ** (1.0 / (k + 1)))
+    for p in ("eps", "eps2"):
+        lam = max(lam, params.get(p, 0.0))
+    lam = max(lam, math.sqrt(params.get("eps1", 0.0)))
+    return lam
+
+
+class _Instance:
+    """Boundary data, possibly scaled by a continuation parameter s in (0, 1]."""
+
+    def __init__(self, spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s=1.0):
+        self.spec = spec
+        self.T = T
+        X = so3.log(R0.T @ R1)
+        self.R0 = R0
+        self.R1 = R1 if s == 1.0 else R0 @ so3.exp(s * X)
+        self.X = s * X
+        self.Om0, self.Om1 = s * Om0, s * Om1
+        self.jets0, self.jetsT = {}, {}
+        if spec.name == "quintic_tension":
+            self.jets0["W1"], self.jetsT["W1"] = s * W1_0, s * W1_T
+        elif spec.name == "natural_quintic_tension":
+            self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
+
+    def y0_known(self):
+        y = np.zeros(self.spec.n)
+        y[:9] = self.R0.ravel()
+        y[STATE["W0"]] = self.Om0
+        for f, v in self.jets0.items():
+            y[STATE[f]] = v
+        return y
+
+    def targets(self):
+        return {"W0": self.Om1, **self.jetsT}
+
+
+def _guess(spec, params, inst, M, shooter_cols):
+    times = np.linspace(0.0, inst.T, M + 1)
+    x, jets = euclidean_guess(
+        spec, params, inst.T, inst.X, inst.Om0, inst.Om1, inst.jets0, inst.jetsT, times
+    )
+    u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
+    nodes = []
+    for i in range(1, M):
+        y = np.empty(spec.n)
+        y[:9] = (inst.R0 @ so3.exp(x[i])).ravel()
+        y[9:] = jets[i].ravel()
+        nodes.append(y)
+    return Iterate(u0, nodes), jets
+
+
+def _auto_steps(spec, params, T, jets, M, steps_per_unit):
+    lam = _frequency(spec, params, jets)
+    total = max(8 * M, int(math.ceil(T * lam * steps_per_unit)))
+    return max(8, int(math.ceil(total / M)))
+
+
+def solve_bvp(
+    problem,
+    T,
+    R0,
+    R1,
+    Omega0,
+    Omega1,
+    J=None,
+    eps=None,
+    eps1=None,
+    eps2=None,
+    W1_0=None,
+    W1_T=None,
+    *,
+    segments=None,
+    steps=None,
+    tol=1e-10,
+    step_tol=1e-12,
+    max_iter=40,
+    continuation=True,
+    verify=True,
+    steps_per_unit=40.0,
+    system=None,
+    backend="auto",
+):
+    """Solve a boundary-value problem on SO(3) by multiple shooting with exact sensitivities.
+
+    Parameters
+    ----------
+    problem : ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"`` or
+        ``"natural_quintic_tension"`` (see :mod:`sasaki.bvp.problems`).
+    T : horizon ``> 0``.
+    R0, R1 : rotations ``(3, 3)`` at ``t = 0`` and ``t = T``.
+    Omega0, Omega1 : body angular velocities ``(3,)`` at both ends.
+    J : inertia (symmetric positive definite ``(3, 3)``).
+    eps : tension of ``cubic_tension`` (default 0); eps1, eps2 : tensions of
+        the quintics (default 0: the plain quintic).
+    W1_0, W1_T : covariant accelerations at both ends (``quintic_tension``
+        only; default 0).
+    segments : number of shooting segments (default ``ceil(T / 2)``).
+    steps : CF4 steps per segment (default from a time-scale estimate of
+        the initial guess; with ``verify`` the count is doubled until the
+        residual re-evaluated at twice the steps is ``<= tol / 10``).
+    tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
+        ``<= step_tol * max(1, |z|_inf)``.
+    continuation : on failure, continue in the boundary data
+        (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
+        from the flat guess) and then with doubled segments.
+    system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
+
+    Returns
+    -------
+    BVPSolution
+        Raises :class:`sasaki.errors.BVPConvergenceError` on failure (its
+        ``best_iterate`` is the initial state of the best iterate).
+    """
+    spec = get_problem(problem)
+    try:
+        T = float(T)
+    except (TypeError, ValueError):
+        raise ValueError(f"T must be a real number > 0, got {T!r}") from None
+    if not (math.isfinite(T) and T > 0):
+        raise ValueError(f"T must be finite and > 0, got {T!r}")
+    R0 = so3.validate_rotation(R0, name="R0").copy()
+    R1 = so3.validate_rotation(R1, name="R1").copy()
+    if R0.shape != (3, 3) or R1.shape != (3, 3):
+        raise ValueError(f"R0 and R1 must be single (3, 3) rotations, got {R0.shape}, {R1.shape}")
+    Om0, Om1 = _vec3(Omega0, "Omega0"), _vec3(Omega1, "Omega1")
+    if spec.name == "quintic_tension":
+        W1_0 = np.zeros(3) if W1_0 is None else _vec3(W1_0, "W1_0")
+        W1_T = np.zeros(3) if W1_T is None else _vec3(W1_T, "W1_T")
+    elif W1_0 is not None or W1_T is not None:
+        raise ValueError(
+            f"W1_0 / W1_T are boundary data of 'quintic_tension' only, not of {spec.name!r}"
+        )
+    params = _params(spec, J, eps, eps1, eps2)
+    if system is None:
+        from sasaki.systems import load_system
+
+        system = load_system(spec.system, backend=backend)
+    elif system.name != spec.system:
+        raise ValueError(f"problem {spec.name!r} needs system {spec.system!r}, got {system.name!r}")
+    bound = system.bind(**params)
+    M0 = int(segments) if segments is not None else max(1, int(math.ceil(T / 2.0)))
+    if M0 < 1:
+        raise ValueError(f"segments must be >= 1, got {segments!r}")
+
+    history: list[float] = []
+    best = Best()
+    stages: list[str] = []
+    total_iter = 0
+    full = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T)
+
+    def attempt(inst, it, M, n, tol, step_tol):
+        nonlocal total_iter
+        sh = Shooter(spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n)
+        ok, it, k, outs, F = sh.newton(
+            it, tol=tol, step_tol=step_tol, max_iter=max_iter, history=history, best=best
+        )
+        total_iter += k
+        return ok, it, sh, outs, F
+
+    def solve_at(inst, it, M, n, final):
+        """Coarse Newton at ``n`` steps, then the step count from a Richardson
+        estimate, Newton at that count, and (final) verification at twice it."""
+        if steps is not None:
+            ok, it, sh, outs, F = attempt(inst, it, M, n, tol, step_tol)
+            return ok, it, sh, outs, n, None
+        coarse_tol = max(tol, 1e-7)
+        ok, it, sh, outs, F = attempt(inst, it, M, n, coarse_tol, math.inf)
+        if not ok:
+            return False, it, sh, outs, n, None
+        for _ in range(6):
+            sh2 = Shooter(
+                spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, 2 * n
+            )
+            F2, _, _ = sh2.residual(it, jac=False)
+            err = float(np.abs(F2 - F).max())  # ~ integration error of F at n steps
+            if err <= 0.1 * tol and float(np.abs(F).max()) <= tol:
+                return True, it, sh, outs, n, err
+            if err > 0.1 * tol:
+                grow = max(1.5, (err / (0.03 * tol)) ** 0.25)
+                n = int(math.ceil(n * grow))
+            ok, it, sh, outs, F = attempt(inst, it, M, n, tol, step_tol)
+            if not ok:
+                return False, it, sh, outs, n, None
+        return False, it, sh, outs, n, None
+
+    M = M0
+    result = None
+    for _round in range(4 if continuation else 1):
+        it, jets = _guess(spec, params, full, M, None)
+        if steps is not None:
+            n = int(steps)
+        else:
+            n = _auto_steps(spec, params, T, jets, M, steps_per_unit)
+        stages.append(f"newton(M={M}, n={n})")
+        ok, it_f, sh, outs, n_f, err = solve_at(full, it, M, n, True)
+        if ok:
+            result = (it_f, sh, outs, n_f, err)
+            break
+        if not continuation:
+            break
+        # continuation in the boundary data
+        s, ds = 0.0, 0.25
+        it_s = None
+        while s < 1.0 and ds >= 1.0 / 64:
+            s_try = min(1.0, s + ds)
+            inst = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s_try)
+            start = it_s if it_s is not None else _guess(spec, params, inst, M, None)[0]
+            final = s_try == 1.0
+            ok, it_try, sh, outs, n_try, err = solve_at(inst, start, M, n, final)
+            stages.append(f"continuation(s={s_try:.4g}, M={M}): {'ok' if ok else 'fail'}")
+            if ok:
+                s, it_s, n = s_try, it_try, max(n, n_try)
+                ds = min(2 * ds, 0.5)
+                if final:
+                    result = (it_try, sh, outs, n_try, err)
+            else:
+                ds *= 0.5
+        if result is not None:
+            break
+        M *= 2
+    if result is None:
+        y0_best = None
+        if best.it is not None:
+            y0_best = full.y0_known()
+            cols = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.unknown])
+            y0_best[cols] = best.it.u0
+        raise BVPConvergenceError(
+            f"{spec.name}: no convergence to |F| <= {tol:g} (best {best.fn:.3e}; "
+            f"stages: {'; '.join(stages)})",
+            residual_history=history,
+            best_iterate=y0_best,
+            hint=(
+                "the boundary data may be too aggressive for the horizon: try more "
+                "segments=..., a longer T, or a smaller rotation/velocity; tension "
+                "parameters much larger than 1/T make the problem stiff"
+            ),
+        )
+    it, sh, outs, n, err = result
+    ts, states = [], []
+    for i in range(sh.M):
+        h = sh._h(i)
+        t = sh.t_nodes[i] + h * np.arange(n + 1)
+        t[-1] = sh.t_nodes[i + 1]
+        ts.append(t)
+        states.append(outs[i][0])
+    from sasaki.integrate import Trajectory
+
+    traj = Trajectory(bound, np.concatenate(ts), np.concatenate(states), "cf4")
+    data = {"T": T, "R0": R0, "R1": R1, "Omega0": Om0, "Omega1": Om1, "W1_0": W1_0, "W1_T": W1_T}
+    info = {
+        "segments": sh.M,
+        "steps_per_segment": n,
+        "integration_error_estimate": err,
+        "stages": stages,
+        "backend": system.backend,
+    }
+    return BVPSolution(spec.name, params, data, traj, total_iter, history, info)
