@@ -1,0 +1,359 @@
+"""Boundary-value solvers: closed forms, exact Jacobians, stationarity, minimality, API.
+
+Independent references: the closed forms solve the scalar linear ODEs by
+their characteristic roots (not the solver's matrix-exponential guess); the
+functionals are re-discretised from R(t) and Omega(t) alone by spectral
+differentiation (tests/_bvp_helpers.py), with the paper's connection formula.
+"""
+from __future__ import annotations
+
+import math
+
+import _bvp_helpers as H
+import numpy as np
+import pytest
+
+import sasaki
+from sasaki import so3
+from sasaki.bvp import load_solution, solve_bvp
+from sasaki.bvp.problems import STATE, get_problem
+from sasaki.bvp.shooting import Shooter
+from sasaki.bvp.solve import _guess, _Instance
+from sasaki.errors import BVPConvergenceError
+
+PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
+EPS = {
+    "cubic": {},
+    "cubic_tension": {"eps": 0.7},
+    "quintic_tension": {"eps1": 0.3, "eps2": 0.8},
+    "natural_quintic_tension": {"eps1": 0.3, "eps2": 0.5},  # complex characteristic roots
+}
+
+
+def solve(problem, **kw):
+    kw.setdefault("system", H.system(H.SYSTEM_OF[problem]))
+    return solve_bvp(problem, **kw)
+
+
+# ---------------------------------------------------------------------------
+# Closed form: J = I, motion about one fixed axis
+# ---------------------------------------------------------------------------
+def _char_poly(problem, p):
+    if problem == "cubic":
+        return [1, 0, 0, 0, 0]
+    if problem == "cubic_tension":
+        return [1, 0, -p["eps"] ** 2, 0, 0]
+    return [1, 0, -p["eps2"] ** 2, 0, p["eps1"] ** 2, 0, 0]
+
+
+def _basis(roots):
+    """(root, power) pairs: t^j e^{r t} for a root of multiplicity > j."""
+    out, seen = [], []
+    for r in roots:
+        j = sum(1 for q in seen if abs(q - r) < 1e-9)
+        seen.append(r)
+        out.append((r, j))
+    return out
+
+
+def _dk(r, j, k, t):
+    """d^k/dt^k of t^j e^{r t}."""
+    t = np.asarray(t, dtype=complex)
+    acc = 0.0
+    for i in range(0, min(j, k) + 1):
+        acc = acc + math.comb(k, i) * math.perm(j, i) * t ** (j - i) * r ** (k - i)
+    return acc * np.exp(r * t)
+
+
+def closed_form(problem, p, T, Theta, a, b, extra0=None, extraT=None):
+    """theta(t) solving the scalar linear BVP; returns f(k, t) = theta^(k)(t)."""
+    roots = np.roots(_char_poly(problem, p))
+    roots = np.where(np.abs(roots) < 1e-7, 0.0, roots)  # the double root at 0
+    basis = _basis(roots)
+    conds = [(0, 0.0, 0.0), (1, 0.0, a), (0, T, Theta), (1, T, b)]
+    if problem == "quintic_tension":
+        conds += [(2, 0.0, extra0), (2, T, extraT)]
+    if problem == "natural_quintic_tension":
+        conds += [(3, 0.0, 0.0), (3, T, 0.0)]
+    A = np.array([[_dk(r, j, k, t) for r, j in basis] for k, t, _ in conds])
+    c = np.linalg.solve(A, np.array([v for *_, v in conds], dtype=complex))
+
+    def f(k, t):
+        return np.real(sum(ci * _dk(r, j, k, t) for ci, (r, j) in zip(c, basis)))
+
+    return f
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_closed_form_single_axis(problem, rng):
+    p = EPS[problem]
+    T, Theta, a, b = 2.5, 2.2, 0.9, -0.6
+    w0, wT = 0.4, -0.3
+    n = rng.normal(size=3)
+    n /= np.linalg.norm(n)
+    R0 = so3.exp(rng.normal(size=3))
+    kw = {}
+    if problem == "quintic_tension":
+        kw = {"W1_0": w0 * n, "W1_T": wT * n}
+    sol = solve(
+        problem, T=T, R0=R0, R1=R0 @ so3.exp(Theta * n), Omega0=a * n, Omega1=b * n,
+        J=np.eye(3), **p, **kw,
+    )
+    th = closed_form(problem, p, T, Theta, a, b, w0, wT)
+    t = np.linspace(0, T, 41)
+    Y = sol(t)
+    R_ref = R0 @ so3.exp(th(0, t)[:, None] * n)
+    assert np.abs(so3.log(np.einsum("mji,mjk->mik", R_ref, Y[:, :9].reshape(-1, 3, 3)))).max() < 1e-9
+    order = get_problem(problem).order
+    for k in range(order + 1):
+        err = np.abs(Y[:, STATE[f"W{k}"]] - th(k + 1, t)[:, None] * n).max()
+        scale = max(1.0, np.abs(th(k + 1, t)).max())
+        assert err < 1e-9 * scale, (k, err)
+    # the cost against an independent quadrature of the closed form
+    from scipy.integrate import quad
+
+    wts = get_problem(problem).cost_weights({**p})
+    cost = 0.5 * sum(
+        wk * quad(lambda s, k=k: th(k + 1, s) ** 2, 0, T, epsabs=1e-14, epsrel=1e-13)[0]
+        for k, wk in enumerate(wts) if wk
+    )
+    assert abs(sol.cost - cost) < 1e-9 * max(1.0, cost)
+
+
+# ---------------------------------------------------------------------------
+# The Jacobian is the exact derivative of the discrete residual
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_jacobian_matches_finite_differences(problem, rng):
+    spec = get_problem(problem)
+    sysm = H.system(spec.system)
+    prm = {"J": H.PAPER_J, **EPS[problem]}
+    bound = sysm.bind(**prm)
+    d = H.random_problem(rng, J=H.PAPER_J)
+    T = 3.0
+    inst = _Instance(spec, T, d["R0"], d["R1"], d["Omega0"], d["Omega1"], 0.2 * np.ones(3),
+                     -0.1 * np.ones(3))
+    sh = Shooter(spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), 3, 60)
+    it, _ = _guess(spec, prm, inst, 3, None)
+    F, Jm, _ = sh.residual(it, jac=True)
+    h = 1e-6
+    for j in range(sh.n_unknowns):
+        e = np.zeros(sh.n_unknowns)
+        e[j] = h
+        Fp = sh.residual(sh.apply(it, e), False)[0]
+        Fm = sh.residual(sh.apply(it, -e), False)[0]
+        fd = (Fp - Fm) / (2 * h)
+        assert np.abs(fd - Jm[:, j]).max() < 1e-6 * max(1.0, np.abs(Jm[:, j]).max()), j
+
+
+# ---------------------------------------------------------------------------
+# Paper data: stationarity, minimality, step halving
+# ---------------------------------------------------------------------------
+PAPER = dict(
+    T=2.0, R0=np.eye(3),
+    R1=so3.exp([1.7138793021181438, -0.8569396510590719, 1.371103441694515]),
+    Omega0=np.array([0.8, -0.6, 0.4]), Omega1=np.array([-0.7, 1.1, -0.6]), J=H.PAPER_J,
+)
+CASES = {
+    "cubic": {},
+    "cubic_tension": {"eps": 0.8},
+    "quintic_tension": {"eps1": 0.01, "eps2": 0.5, "W1_0": [0.3, -0.2, 0.1],
+                        "W1_T": [-0.1, 0.4, 0.2]},
+    "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+}
+
+
+@pytest.fixture(scope="module")
+def paper_solutions():
+    return {p: solve(p, **PAPER, **CASES[p]) for p in PROBLEMS}
+
+
+def _weights(problem):
+    c = {k: v for k, v in CASES[problem].items() if k.startswith("eps")}
+    return get_problem(problem).cost_weights(c)
+
+
+def _dG(sol, weights, eta, base=None):
+    f = H.sol_eval(sol) if base is None else base
+    h = 1e-3
+
+    def G(s):
+        return H.functional_along(f, sol.T, H.PAPER_J, weights, eta, s)
+
+    return (8 * (G(h) - G(-h)) - (G(2 * h) - G(-2 * h))) / (12 * h)
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_cost_matches_independent_functional(problem, paper_solutions):
+    sol = paper_solutions[problem]
+    indep = H.functional_along(H.sol_eval(sol), sol.T, H.PAPER_J, _weights(problem))
+    assert abs(sol.cost - indep) < 1e-9 * max(1.0, indep)
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_stationarity(problem, paper_solutions):
+    sol = paper_solutions[problem]
+    T = sol.T
+    # variations vanishing with eta' at the ends (and eta'' for the quintic with W1 data);
+    # for the natural quintic eta'' != 0 at the ends: that checks W2(0) = W2(T) = 0.
+    power = 3 if problem == "quintic_tension" else 2
+    pert = H.bump(T, [0.3, -0.5, 0.4], 3)
+
+    def perturbed(t):
+        R, Om = H.sol_eval(sol)(t)
+        e, de = pert(t)
+        E = so3.exp(e)
+        Om = np.einsum("mji,mj->mi", E, Om) + np.einsum("mij,mj->mi", so3.right_jacobian(e), de)
+        return R @ E, Om
+
+    for c in ([1.0, 0.0, 0.0], [0.2, 0.7, -0.4], [-0.5, 0.1, 0.9]):
+        eta = H.bump(T, c, power)
+        d_sol = _dG(sol, _weights(problem), eta)
+        d_ref = _dG(sol, _weights(problem), eta, base=perturbed)
+        assert abs(d_sol) <= 1e-6 * abs(d_ref), (c, d_sol, d_ref)
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_minimality_against_perturbations(problem, paper_solutions):
+    sol = paper_solutions[problem]
+    power = 3 if problem == "quintic_tension" else 2
+    f = H.sol_eval(sol)
+    base = H.functional_along(f, sol.T, H.PAPER_J, _weights(problem))
+    for c in ([1.0, 0.0, 0.0], [0.0, -0.6, 0.8]):
+        for s in (-0.05, 0.05):
+            other = H.functional_along(
+                f, sol.T, H.PAPER_J, _weights(problem), H.bump(sol.T, c, power), s
+            )
+            assert other > base
+
+
+def test_minimality_across_problems(paper_solutions):
+    nat, cub = paper_solutions["natural_quintic_tension"], paper_solutions["cubic"]
+    wq, wc = _weights("natural_quintic_tension"), _weights("cubic")
+    # both curves share R and Omega at the ends, so each is admissible for the other's problem
+    assert nat.cost < H.functional_along(H.sol_eval(cub), 2.0, H.PAPER_J, wq)
+    assert cub.cost < H.functional_along(H.sol_eval(nat), 2.0, H.PAPER_J, wc)
+    # the natural quintic minimises over free end accelerations
+    q = paper_solutions["quintic_tension"]
+    assert nat.cost < H.functional_along(H.sol_eval(q), 2.0, H.PAPER_J, wq)
+
+
+@pytest.mark.parametrize("problem", ["cubic", "natural_quintic_tension"])
+def test_step_count_resolves_integration_error(problem, paper_solutions):
+    sol = paper_solutions[problem]
+    n = sol.info["steps_per_segment"]
+    fine = solve(problem, **PAPER, **CASES[problem], steps=2 * n, segments=sol.info["segments"])
+    t = np.linspace(0, 2, 33)
+    d = np.abs(fine(t) - sol(t)).max()
+    assert d < 1e-9, d
+    assert sol.residual_history[-1] <= 1e-10
+
+
+# ---------------------------------------------------------------------------
+# Long horizon (multiple shooting) and API
+# ---------------------------------------------------------------------------
+def test_long_horizon_multiple_shooting():
+    sol = solve("natural_quintic_tension", T=8.0, R0=np.eye(3), R1=so3.exp([2.5, -1.0, 0.8]),
+                Omega0=[1.5, -1.0, 0.5], Omega1=[-1.2, 0.4, 1.0], J=H.PAPER_J, eps1=0.01, eps2=0.5)
+    assert sol.info["segments"] >= 4
+    R = sol.R(8.0)
+    assert so3.distance(R, so3.exp([2.5, -1.0, 0.8])) < 1e-10
+    assert np.abs(sol(8.0)[STATE["W2"]]).max() < 1e-10
+
+
+def test_save_load_roundtrip(tmp_path, paper_solutions):
+    sol = paper_solutions["natural_quintic_tension"]
+    path = sol.save(tmp_path / "nat")
+    assert path.name == "nat.npz" and not list(tmp_path.glob("*.tmp"))
+    back = load_solution(path, system=H.system("quintic_tension"))
+    t = np.linspace(0, 2, 17)
+    assert np.array_equal(back(t), sol(t))
+    assert back.problem == sol.problem and back.iterations == sol.iterations
+    assert back.params["eps2"] == 0.5 and np.array_equal(back.params["J"], H.PAPER_J)
+    assert abs(back.cost - sol.cost) == 0.0
+    assert back.info["versions_saved"]["sasaki"] == sasaki.__version__
+
+
+def test_api_shapes(paper_solutions):
+    sol = paper_solutions["cubic"]
+    assert sol(0.3).shape == (18,) and sol(np.zeros((2, 5))).shape == (2, 5, 18)
+    assert np.allclose(sol.y0[:9], np.eye(3).ravel()) and np.allclose(sol.y0[9:12], PAPER["Omega0"])
+    assert sol.iterations >= 1 and sol.residual_history[-1] <= 1e-10
+    assert sasaki.solve_bvp is solve_bvp
+
+
+@pytest.mark.parametrize(
+    "change, match",
+    [
+        ({"T": -1.0}, "T must be"),
+        ({"R0": np.diag([1.0, 1.0, -1.0])}, "R0"),
+        ({"R1": np.ones((3, 3))}, "R1"),
+        ({"J": np.diag([1.0, -1.0, 1.0])}, "positive definite"),
+        ({"J": np.array([[1.0, 0.2, 0], [0, 1, 0], [0, 0, 1]])}, "symmetric"),
+        ({"Omega0": [1.0, 2.0]}, "Omega0"),
+        ({"eps": -0.1}, "eps must be"),
+        ({"eps1": 0.1}, "eps1 is not a parameter"),
+    ],
+)
+def test_input_validation(change, match):
+    kw = {**PAPER, "eps": 0.3, **change}
+    with pytest.raises(ValueError, match=match):
+        solve("cubic_tension", **kw)
+
+
+def test_unknown_problem():
+    with pytest.raises(ValueError, match="unknown problem"):
+        solve_bvp("septic", **PAPER)
+
+
+def test_failure_is_clean_error():
+    with pytest.raises(BVPConvergenceError) as ei:
+        solve("cubic", **PAPER, max_iter=1, continuation=False)
+    e = ei.value
+    assert e.residual_history and e.hint and e.best_iterate.shape == (18,)
+
+
+# ---------------------------------------------------------------------------
+# Robustness battery
+# ---------------------------------------------------------------------------
+BATTERY_EPS = {
+    "cubic": {},
+    "cubic_tension": {"eps": 0.5},
+    "quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+    "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+}
+
+
+def _battery(count, seed):
+    rng = np.random.default_rng(seed)
+    stats = {p: [0, 0] for p in PROBLEMS}
+    for _ in range(count):
+        d = H.random_problem(rng)
+        for p in PROBLEMS:
+            kw = dict(BATTERY_EPS[p])
+            if p == "quintic_tension":
+                kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
+            try:
+                sol = solve(p, **d, **kw)
+            except BVPConvergenceError as e:
+                assert e.residual_history and e.hint
+                stats[p][1] += 1
+                continue
+            assert sol.residual_history[-1] <= 1e-10
+            assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
+            stats[p][0] += 1
+    return stats
+
+
+def test_battery_subset():
+    stats = _battery(5, 11)
+    for p, (ok, bad) in stats.items():
+        assert bad == 0, (p, stats)
+
+
+@pytest.mark.slow
+def test_battery_full():
+    stats = _battery(200, 2024)
+    print(stats)
+    for p, (ok, bad) in stats.items():
+        assert ok >= 0.99 * (ok + bad), (p, stats)
