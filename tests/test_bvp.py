@@ -103,7 +103,8 @@ def test_closed_form_single_axis(problem, rng):
     t = np.linspace(0, T, 41)
     Y = sol(t)
     R_ref = R0 @ so3.exp(th(0, t)[:, None] * n)
-    assert np.abs(so3.log(np.einsum("mji,mjk->mik", R_ref, Y[:, :9].reshape(-1, 3, 3)))).max() < 1e-9
+    rel = np.einsum("mji,mjk->mik", R_ref, Y[:, :9].reshape(-1, 3, 3))
+    assert np.abs(so3.log(rel)).max() < 1e-9
     order = get_problem(problem).order
     for k in range(order + 1):
         err = np.abs(Y[:, STATE[f"W{k}"]] - th(k + 1, t)[:, None] * n).max()
@@ -324,11 +325,12 @@ BATTERY_EPS = {
 }
 
 
-def _battery(count, seed):
+def _battery(count, seed, T_max=8.0):
     rng = np.random.default_rng(seed)
     stats = {p: [0, 0] for p in PROBLEMS}
     for _ in range(count):
         d = H.random_problem(rng)
+        d["T"] = min(d["T"], T_max)
         for p in PROBLEMS:
             kw = dict(BATTERY_EPS[p])
             if p == "quintic_tension":
@@ -346,8 +348,10 @@ def _battery(count, seed):
 
 
 def test_battery_subset():
-    stats = _battery(5, 11)
-    for p, (ok, bad) in stats.items():
+    # 5 data sets x 4 problems; T capped at 3 to keep the default suite fast
+    # (the full battery below covers T in [1, 8])
+    stats = _battery(5, 11, T_max=3.0)
+    for p, (_ok, bad) in stats.items():
         assert bad == 0, (p, stats)
 
 
