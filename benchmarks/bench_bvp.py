@@ -68,7 +68,10 @@ def scipy_shooting(sysm, d, params, natural=True):
         call()
         return out.copy()
 
-    unk = [slice(12, 15), slice(18, 21), slice(21, 24)] if natural else [slice(12, 15), slice(15, 18)]
+    if natural:
+        unk = [slice(12, 15), slice(18, 21), slice(21, 24)]
+    else:
+        unk = [slice(12, 15), slice(15, 18)]
 
     def res(z):
         y0 = np.zeros(n)
@@ -136,18 +139,19 @@ def main(quiet=False):
     try:
         import casadi  # noqa: F401
 
-        rows.append(("A: CasADi", float("nan"), float("nan"), float("nan")))  # not implemented
+        label = "A: CasADi (installed; baseline not implemented)"
     except ImportError:
-        rows.append(("A: CasADi (not installed; optional)", float("nan"), float("nan"), float("nan")))
+        label = "A: CasADi (not installed; optional)"
+    rows.append((label, float("nan"), float("nan"), float("nan")))
     for name, sysm, snp, order, extra in (
         ("natural_quintic_tension", sq, sq_np, 4, {"eps1": 0.01, "eps2": 0.5}),
         ("cubic", sc, sc_np, 2, {}),
     ):
-        t_o = best_of(lambda: solve_bvp(name, **PAPER, **extra, system=sysm))
+        t_o = best_of(lambda n=name, e=extra, s=sysm: solve_bvp(n, **PAPER, **e, system=s))
         s = solve_bvp(name, **PAPER, **extra, system=sysm)
         prm = {"J": J, **extra}
         d = {k: v for k, v in PAPER.items() if k != "J"}
-        t_s = best_of(lambda: scipy_log_chart(snp, d, prm, order), repeat=1)
+        t_s = best_of(lambda a=(snp, d, prm, order): scipy_log_chart(*a), repeat=1)
         rows.append((f"paper {name}: sasaki", t_o, s.residual_history[-1], 1.0))
         rows.append((f"paper {name}: scipy solve_bvp tol 1e-3", t_s, float("nan"), t_s / t_o))
     if not quiet:

@@ -347,9 +347,18 @@ def _battery(count, seed, T_max=8.0):
     return stats
 
 
+def test_battery_smoke():
+    # default suite: one random data set x 4 problems
+    stats = _battery(1, 11, T_max=3.0)
+    for p, (_ok, bad) in stats.items():
+        assert bad == 0, (p, stats)
+
+
+@pytest.mark.slow
 def test_battery_subset():
-    # 5 data sets x 4 problems; T capped at 3 to keep the default suite fast
-    # (the full battery below covers T in [1, 8])
+    # 5 data sets x 4 problems = 20 solves.  Behind `slow` for now: with the
+    # current sensitivity kernel (~70 us/step for the quintic) aggressive data
+    # need minutes; move back to the default suite once the kernel is faster.
     stats = _battery(5, 11, T_max=3.0)
     for p, (_ok, bad) in stats.items():
         assert bad == 0, (p, stats)
