@@ -458,3 +458,14 @@ def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend
         system, y0, T, rtol=1e-10 if rtol is None else rtol, atol=atol, t0=t0,
         backend=backend, **params,
     )
+
+
+# ``sasaki.integrate`` is both this module and (lazy export) the function
+# :func:`integrate`: once the submodule is imported, Python binds the module
+# to the package attribute, so the module itself is made callable.
+class _CallableModule(__import__("types").ModuleType):
+    def __call__(self, *args, **kwargs):
+        return integrate(*args, **kwargs)
+
+
+__import__("sys").modules[__name__].__class__ = _CallableModule

@@ -1,4 +1,4 @@
-"""Shared helpers of tests/test_bvp*.py and test_integrate*.py (systems, independent functionals)."""
+"""Helpers of tests/test_bvp*.py and test_integrate*.py: systems, independent functionals."""
 from __future__ import annotations
 
 import functools

@@ -66,4 +66,4 @@ def test_range_shapes_and_quadrature(setup):
         return np.sum(Y[:, 15:18] ** 2, axis=1)
 
     assert abs(tr.quad(f) - fine.quad(f)) < 1e-8 * abs(fine.quad(f))
-    assert sasaki.integrate is integrate
+    assert np.array_equal(sasaki.integrate(s, y0, 2.0, n_steps=400, **P)(1.3), tr(1.3))

@@ -242,23 +242,26 @@ def solve_bvp(
             ok, it, sh, outs, F = attempt(inst, it, M, n, tol, step_tol)
             return ok, it, sh, outs, n, None
         coarse_tol = max(tol, 1e-7)
-        ok, it, sh, outs, F = attempt(inst, it, M, n, coarse_tol, math.inf)
-        if not ok:
-            return False, it, sh, outs, n, None
-        for _ in range(6):
+        level_tol = coarse_tol
+        for _ in range(10):
+            ok, it, sh, outs, F = attempt(inst, it, M, n, level_tol, math.inf if
+                                          level_tol > tol else step_tol)
+            if not ok:
+                return False, it, sh, outs, n, None
             sh2 = Shooter(
                 spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, 2 * n
             )
             F2, _, _ = sh2.residual(it, jac=False)
             err = float(np.abs(F2 - F).max())  # ~ integration error of F at n steps
-            if err <= 0.1 * tol and float(np.abs(F).max()) <= tol:
-                return True, it, sh, outs, n, err
-            if err > 0.1 * tol:
-                grow = max(1.5, (err / (0.03 * tol)) ** 0.25)
-                n = int(math.ceil(n * grow))
-            ok, it, sh, outs, F = attempt(inst, it, M, n, tol, step_tol)
-            if not ok:
-                return False, it, sh, outs, n, None
+            if err <= 0.1 * tol:
+                if level_tol <= tol:
+                    return True, it, sh, outs, n, err
+                level_tol = tol  # resolved: converge fully at this step count
+                continue
+            # CF4 is order 4; cap the growth while outside the asymptotic regime
+            grow = min(4.0, max(1.25, (err / (0.03 * tol)) ** 0.25))
+            n = int(math.ceil(n * grow))
+            level_tol = coarse_tol
         return False, it, sh, outs, n, None
 
     M = M0
