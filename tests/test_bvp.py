@@ -347,8 +347,10 @@ def _battery(count, seed, T_max=8.0):
     return stats
 
 
+@pytest.mark.slow
 def test_battery_smoke():
-    # default suite: one random data set x 4 problems
+    # one random data set x 4 problems; ~130 s with the current sensitivity
+    # kernel (the data need ~6000 CF4 steps per segment), hence slow for now
     stats = _battery(1, 11, T_max=3.0)
     for p, (_ok, bad) in stats.items():
         assert bad == 0, (p, stats)
