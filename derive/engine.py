@@ -20,11 +20,11 @@ Given a Lagrangian ``L`` polynomial in the covariant jets of
 The Euler-Lagrange equations ``EL = 0`` (one 3-vector per independent
 variation) and the boundary coefficients ``b_j`` are returned exactly.
 """
+
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import random
+from dataclasses import dataclass
 from fractions import Fraction
 
 import sympy as sp
@@ -67,7 +67,10 @@ class Variational:
         self.w = {
             f: sp_.add(f"w{f}", covariant=False, order=self.variation_order) for f in self.fields
         }
-        self.variations: dict[str, JetBase] = {"xi": self.xi, **{f"w{f}": b for f, b in self.w.items()}}
+        self.variations: dict[str, JetBase] = {
+            "xi": self.xi,
+            **{f"w{f}": b for f, b in self.w.items()},
+        }
         self._delta: dict[tuple[str, int], sp.Matrix] = {}
 
     # -- step 1 and 2: variations of the jets -------------------------------------
@@ -193,9 +196,7 @@ class Solved:
     scale: dict[str, sp.Expr]  # unknown -> c with d EL / d top = c * J on J Jinv = I
 
 
-def _scale_on_constraint(
-    block: sp.Matrix, seed: int, inertia, points: int = 6
-) -> Fraction | None:
+def _scale_on_constraint(block: sp.Matrix, seed: int, inertia, points: int = 6) -> Fraction | None:
     """c if ``block == c J`` wherever ``Jinv = J^-1`` (exact random evaluation), else None.
 
     The separate ``Jinv`` symbols make ``J Jinv = I`` invisible to sympy, so

@@ -13,11 +13,12 @@ is certain.  This module provides
 * :func:`random_point`: a seeded random rational SPD inertia, its exact
   inverse, and rational values for any list of symbols.
 """
+
 from __future__ import annotations
 
 import random
+from collections.abc import Callable, Iterable, Sequence
 from fractions import Fraction
-from typing import Callable, Iterable, Sequence
 
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
@@ -69,7 +70,10 @@ def random_spd(rng: random.Random, identity: bool = False) -> list[list[Fraction
         return [[Fraction(int(i == j)) for j in range(3)] for i in range(3)]
     A = [[Fraction(rng.randint(-9, 9), rng.randint(1, 7)) for _ in range(3)] for _ in range(3)]
     return [
-        [sum(A[i][k] * A[j][k] for k in range(3)) + (Fraction(1) if i == j else 0) for j in range(3)]
+        [
+            sum(A[i][k] * A[j][k] for k in range(3)) + (Fraction(1) if i == j else 0)
+            for j in range(3)
+        ]
         for i in range(3)
     ]
 
@@ -139,8 +143,12 @@ class ExactSO3:
 def algebra_of(inertia, rng: random.Random) -> ExactSO3:
     """The exact algebra of a concrete inertia, or of a random one if it is symbolic."""
     if inertia.is_numeric:
-        return ExactSO3([[Fraction(int(sp.fraction(x)[0]), int(sp.fraction(x)[1])) for x in row]
-                         for row in inertia.J.tolist()])
+        return ExactSO3(
+            [
+                [Fraction(int(sp.fraction(x)[0]), int(sp.fraction(x)[1])) for x in row]
+                for row in inertia.J.tolist()
+            ]
+        )
     return ExactSO3(random_spd(rng))
 
 

@@ -23,10 +23,11 @@ Paper references:
 Every Lagrangian carries the factor 1/2 of ``E^(1)``/``E^(2)``; constant
 factors change neither the equations nor the natural boundary conditions.
 """
+
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import sympy as sp
 
@@ -123,7 +124,10 @@ FUNCTIONALS: dict[str, Functional] = {
                 "Lambda": s.bases["eta"][1],
             },
             variation_order=2,
-            doc="Geodesics of the Sasaki metric on TSO(3): critical points of E^(1) with free (q, v).",
+            doc=(
+                "Geodesics of the Sasaki metric on TSO(3): "
+                "critical points of E^(1) with free (q, v)."
+            ),
         ),
         Functional(
             name="sasaki_t2so3",

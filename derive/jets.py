@@ -15,6 +15,7 @@ in them.  The total derivative acts by the paper's recursion
 
 and variation jets ``xi^(m)`` (plain time derivatives) obey ``D(xi^(m)) = xi^(m+1)``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field
@@ -172,16 +173,18 @@ class JetSpace:
             ring = sp.polys.rings.ring(syms, sp.QQ)[0]
             index = {s: i for i, s in enumerate(syms)}
             self._ring = ring
-            self._ring_r = [(index[s], ring(rules[s])) for s in sorted(rules, key=sp.default_sort_key)]
+            self._ring_r = [
+                (index[s], ring(rules[s])) for s in sorted(rules, key=sp.default_sort_key)
+            ]
             self._ring_key = key
-            self._top_gens = [ring.gens[index[s]] for s in sorted(self._tops, key=sp.default_sort_key)]
+            self._top_gens = [
+                ring.gens[index[s]] for s in sorted(self._tops, key=sp.default_sort_key)
+            ]
         return self._ring, self._ring_r
 
     def _rules(self) -> dict[sp.Symbol, sp.Expr]:
         if getattr(self, "_cache_n", None) != len(self.bases):
             self._cache = self.derivative_rules()
-            self._tops = {
-                b[b.order][i] for b in self.bases.values() for i in range(3)
-            }
+            self._tops = {b[b.order][i] for b in self.bases.values() for i in range(3)}
             self._cache_n = len(self.bases)
         return self._cache

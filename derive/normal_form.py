@@ -20,13 +20,14 @@ library too small to represent the derivation therefore raises; it cannot
 produce a wrong normal form.  The normal forms feed the code generators (they
 are short) and the paper check (they read like the paper).
 """
+
 from __future__ import annotations
 
 import itertools
 import random
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Callable
 
 import sympy as sp
 
@@ -75,16 +76,14 @@ class Term:
             out = alg.curvature(*v)
         else:
             out = alg.nabla_curvature(*v)
-        e = Fraction(1)
+        e = 1
         for s, p in self.eps:
             e *= vals[s] ** p
         return alg.scale(e, out)
 
     def latex(self) -> str:
         names = {"eps": r"\varepsilon", "eps1": r"\varepsilon_1", "eps2": r"\varepsilon_2"}
-        eps = " ".join(
-            f"{names[s.name]}^{{{p}}}" if p != 1 else names[s.name] for s, p in self.eps
-        )
+        eps = " ".join(f"{names[s.name]}^{{{p}}}" if p != 1 else names[s.name] for s, p in self.eps)
         a = [x.latex for x in self.atoms]
         if self.kind == "atom":
             body = a[0]
@@ -113,7 +112,9 @@ def library(atoms: list[Atom], weight: int, eps_weights: dict[sp.Symbol, int]) -
     """
     out: list[Term] = []
     idx = {a.name: i for i, a in enumerate(atoms)}
-    for we, eps in sorted(_eps_monomials(eps_weights, weight), key=lambda x: (x[0], [(s.name, p) for s, p in x[1]])):
+    for we, eps in sorted(
+        _eps_monomials(eps_weights, weight), key=lambda x: (x[0], [(s.name, p) for s, p in x[1]])
+    ):
         w = weight - we
         out += [Term("atom", (a,), eps) for a in atoms if a.weight == w]
         # R(., .)c with the lowest c first: the paper writes R(x, y) q' where it can
@@ -155,7 +156,15 @@ class NormalForm:
         for c, t in self.terms:
             sign = "-" if c < 0 else "+"
             a = abs(c)
-            coef = "" if a == 1 else (rf"\tfrac{{{a.numerator}}}{{{a.denominator}}}" if a.denominator != 1 else str(a.numerator))
+            coef = (
+                ""
+                if a == 1
+                else (
+                    rf"\tfrac{{{a.numerator}}}{{{a.denominator}}}"
+                    if a.denominator != 1
+                    else str(a.numerator)
+                )
+            )
             parts.append(f"{sign} {coef}{t.latex()}")
         s = " ".join(parts)
         return s[2:] if s.startswith("+ ") else s
@@ -166,6 +175,49 @@ PRIME = 2**127 - 1  # a Mersenne prime: modular elimination, then rational recon
 
 def _mod(x: Fraction) -> int:
     return x.numerator % PRIME * pow(x.denominator, -1, PRIME) % PRIME
+
+
+class _ModAlgebra(ExactSO3):
+    """:class:`ExactSO3` over the integers mod :data:`PRIME` (fast fitting).
+
+    Values are ints; ``scale`` accepts ints.  Used only to *find* candidate
+    coefficients; the normal form is then verified with exact Fractions.
+    """
+
+    def __init__(self, alg: ExactSO3):
+        self.J = [[_mod(x) for x in row] for row in alg.J]
+        self.Jinv = [[_mod(x) for x in row] for row in alg.Jinv]
+        self.half = pow(2, -1, PRIME)
+
+    @staticmethod
+    def cross(a, b):
+        p = PRIME
+        return (
+            (a[1] * b[2] - a[2] * b[1]) % p,
+            (a[2] * b[0] - a[0] * b[2]) % p,
+            (a[0] * b[1] - a[1] * b[0]) % p,
+        )
+
+    @staticmethod
+    def mul(M, a):
+        return tuple((M[i][0] * a[0] + M[i][1] * a[1] + M[i][2] * a[2]) % PRIME for i in range(3))
+
+    @staticmethod
+    def add(*vs):
+        return tuple(sum(v[i] for v in vs) % PRIME for i in range(3))
+
+    @staticmethod
+    def scale(c, a):
+        c = _mod(c) if isinstance(c, Fraction) else c
+        return tuple(c * x % PRIME for x in a)
+
+    def sub(self, a, b):
+        return tuple((x - y) % PRIME for x, y in zip(a, b))
+
+    def nabla(self, x, y):
+        c = self.cross
+        inner = self.add(c(self.mul(self.J, x), y), c(self.mul(self.J, y), x))
+        return self.scale(self.half, self.sub(c(x, y), self.mul(self.Jinv, inner)))
 
 
 def _reconstruct(a: int) -> Fraction | None:
@@ -244,12 +296,14 @@ def fit(
     n_fit = len(terms) // 3 + 4
     rows: list[list[int]] = []
     rhs: list[int] = []
+    malg = _ModAlgebra(alg)
     for _ in range(n_fit):
         _, vals = random_point(rng, syms, alg=alg, integers=True)
-        cols = [t.exact(alg, vals) for t in terms]
+        mvals = {k: _mod(v) for k, v in vals.items()}
+        cols = [t.exact(malg, mvals) for t in terms]
         y = target(vals)
         for i in range(3):
-            rows.append([_mod(c[i]) for c in cols])
+            rows.append([c[i] for c in cols])
             rhs.append(_mod(y[i]))
     xm = _solve_mod(rows, rhs) if terms else []
     if xm is None or (not terms and any(rhs)):

@@ -13,6 +13,7 @@ The connection and curvature implement the displays of the paper's section
 With ``J = I`` they reduce to ``1/2 xi x eta`` and ``-1/4 (xi x eta) x sigma``
 (the paper's bi-invariant identities), which the tests check.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -96,21 +97,14 @@ class Inertia:
         n = self.nabla
         return n(xi, n(eta, sigma)) - n(eta, n(xi, sigma)) - n(cross(xi, eta), sigma)
 
-    def nabla_curvature(
-        self, x: sp.Matrix, a: sp.Matrix, b: sp.Matrix, c: sp.Matrix
-    ) -> sp.Matrix:
+    def nabla_curvature(self, x: sp.Matrix, a: sp.Matrix, b: sp.Matrix, c: sp.Matrix) -> sp.Matrix:
         """``(nabla_x R)(a, b) c`` for left-invariant fields x, a, b, c.
 
         The covariant derivative of the (1,3) tensor R, by the Leibniz rule:
         ``nabla_x(R(a,b)c) - R(nabla_x a, b)c - R(a, nabla_x b)c - R(a,b)nabla_x c``.
         """
         n, Rm = self.nabla, self.curvature
-        return (
-            n(x, Rm(a, b, c))
-            - Rm(n(x, a), b, c)
-            - Rm(a, n(x, b), c)
-            - Rm(a, b, n(x, c))
-        )
+        return n(x, Rm(a, b, c)) - Rm(n(x, a), b, c) - Rm(a, n(x, b), c) - Rm(a, b, n(x, c))
 
     def substitute(self, J_value: sp.Matrix) -> dict[sp.Symbol, sp.Expr]:
         """Substitution dict sending the symbolic J, Jinv to ``J_value`` and its inverse."""
@@ -126,7 +120,11 @@ class Inertia:
 
 
 def _symmetric(name: str) -> sp.Matrix:
-    s = {(i, j): sp.Symbol(f"{name}_{min(i, j)}{max(i, j)}", real=True) for i in range(3) for j in range(3)}
+    s = {
+        (i, j): sp.Symbol(f"{name}_{min(i, j)}{max(i, j)}", real=True)
+        for i in range(3)
+        for j in range(3)
+    }
     return sp.Matrix(3, 3, lambda i, j: s[(i, j)])
 
 

@@ -6,6 +6,7 @@ fields are listed with their body angular velocity, ``Rdot = R hat(omega)``,
 so that Lie-group integrators can advance them with the exact SO(3)
 exponential; every other field is a vector part whose rhs is given.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, field

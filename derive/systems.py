@@ -19,11 +19,12 @@ verifying exactly on the others, on ``J = I``, and on the symbolic
 derivation where it is cheap.  The first-order systems handed to the code
 generators are built from these verified normal forms with symbolic J.
 """
+
 from __future__ import annotations
 
 import random
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cache
 
 import sympy as sp
 
@@ -71,7 +72,7 @@ def field_latex(f: str) -> str:
     return rf"\Omega^{{({f[1:]})}}" if f.startswith("W") else FIELD_LATEX[f]
 
 
-@lru_cache(maxsize=None)
+@cache
 def inertia_of(key: str) -> Inertia:
     """The inertia named ``key`` (see module docstring)."""
     if key == "symbolic":
@@ -85,7 +86,9 @@ def inertia_of(key: str) -> Inertia:
         return rational_inertia(A.T * A)
     if key in RATIONAL_KEYS:
         J = random_spd(random.Random(1000 + RATIONAL_KEYS.index(key)))
-        return rational_inertia(sp.Matrix(3, 3, lambda i, j: sp.Rational(J[i][j].numerator, J[i][j].denominator)))
+        return rational_inertia(
+            sp.Matrix(3, 3, lambda i, j: sp.Rational(J[i][j].numerator, J[i][j].denominator))
+        )
     raise ValueError(f"unknown inertia {key!r}")
 
 
@@ -158,7 +161,7 @@ def _jet_to_state(
     return mapping
 
 
-@lru_cache(maxsize=None)
+@cache
 def derive(name: str, inertia_key: str = "rational0") -> Derivation:
     """Derive functional ``name`` (a key of FUNCTIONALS) for the inertia ``inertia_key``."""
     fn = FUNCTIONALS[name]
@@ -209,9 +212,29 @@ def atoms_of(name: str) -> list[Atom]:
     ]
 
 
-@lru_cache(maxsize=None)
-def normal_forms(name: str, verify_with: tuple[str, ...] = RATIONAL_KEYS[1:] + ("identity",)) -> dict[str, NormalForm]:
+_SEEDED: dict[str, dict[str, NormalForm]] = {}
+
+
+def seed_normal_forms(nfs: dict[str, dict[str, NormalForm]]) -> None:
+    """Install normal forms computed (and verified) in another process."""
+    _SEEDED.update(nfs)
+
+
+#: Inertias on which each functional's normal forms are verified, besides the
+#: fit's own.  E^(2) is the costliest derivation, so it gets one full rational
+#: J and J = I; the others get two.
+VERIFY_WITH = {"sasaki_t2so3": ("rational1", "identity")}
+
+
+def normal_forms(name: str) -> dict[str, NormalForm]:
     """Verified covariant normal form of ``D_t f`` for each state field of ``name``."""
+    if name in _SEEDED:
+        return _SEEDED[name]
+    _SEEDED[name] = _normal_forms(name, VERIFY_WITH.get(name, RATIONAL_KEYS[1:] + ("identity",)))
+    return _SEEDED[name]
+
+
+def _normal_forms(name: str, verify_with: tuple[str, ...]) -> dict[str, NormalForm]:
     fn = FUNCTIONALS[name]
     atoms = atoms_of(name)
     eps_w = {eps_symbols[p]: EPS_WEIGHTS[p] for p in fn.params}
