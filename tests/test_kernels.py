@@ -188,7 +188,11 @@ def test_numpy_fallback_integrates():
 
 @pytest.mark.parametrize("name", ["sasaki_tso3", "sasaki_t2so3"])
 def test_sasaki_energy_conserved(name):
-    """Geodesics of the Sasaki metric conserve <<Gamma', Gamma'>> (J = I: sum of |.|^2)."""
+    """Geodesics of the Sasaki metric conserve <<Gamma', Gamma'>> = sum_v |v|_J^2.
+
+    With a full SPD J: the velocity fields Omega, Lambda (= K_1), Upsilon
+    (= K_2) are orthogonal components of Gamma' (paper, eq. Weighted_Sasaki_T2).
+    """
     if not toys.generated_available(name):
         pytest.skip(toys.SKIP_REASON.format(name=name))
     if not HAVE_CC:
@@ -196,9 +200,11 @@ def test_sasaki_energy_conserved(name):
     s = load_system(name, "c")
     rng = np.random.default_rng(6)
     y0 = _y0(s.layout, rng, scale=0.5)
-    st = s.integrate_fixed(y0, 0.0, 0.005, 2000, **_params(name, np.eye(3)))
+    A = rng.standard_normal((3, 3))
+    J = A @ A.T + 0.5 * np.eye(3)
+    st = s.integrate_fixed(y0, 0.0, 0.005, 2000, **_params(name, J))
     starts = np.cumsum([0] + [k for _, k in s.layout])
     sl = {f: slice(a, a + k) for (f, k), a in zip(s.layout, starts)}
     vel = ["Omega", "Lambda"] + (["Upsilon"] if name == "sasaki_t2so3" else [])
-    energy = sum(np.einsum("ki,ki->k", st[:, sl[v]], st[:, sl[v]]) for v in vel)
+    energy = sum(np.einsum("ki,ij,kj->k", st[:, sl[v]], J, st[:, sl[v]]) for v in vel)
     assert np.abs(energy - energy[0]).max() <= 1e-9 * energy[0]
