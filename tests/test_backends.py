@@ -264,6 +264,7 @@ def _run(code, env_extra, timeout=600):
 @pytest.mark.numpy_only
 def test_no_compiler_falls_back_with_exactly_one_warning(tmp_path):
     directory, _ = _source("cubic_tension")
+    d = "None" if directory is None else repr(str(directory))  # None: the generated package
     code = f"""
         import warnings
         warnings.simplefilter("always")
@@ -271,13 +272,13 @@ def test_no_compiler_falls_back_with_exactly_one_warning(tmp_path):
         from sasaki.errors import CompilationError
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
-            a = load_system("cubic_tension", directory={str(directory)!r})
-            b = load_system("cubic_tension", directory={str(directory)!r})
+            a = load_system("cubic_tension", directory={d})
+            b = load_system("cubic_tension", directory={d})
         assert a.backend == b.backend == "numpy", (a.backend, b.backend)
         msgs = [str(x.message) for x in w if "numpy backend" in str(x.message)]
         assert len(msgs) == 1, msgs
         try:
-            load_system("cubic_tension", backend="c", directory={str(directory)!r})
+            load_system("cubic_tension", backend="c", directory={d})
         except CompilationError as e:
             assert e.command and "nonexistent" in e.command[0]
         else:

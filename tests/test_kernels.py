@@ -202,9 +202,17 @@ def test_sasaki_energy_conserved(name):
     y0 = _y0(s.layout, rng, scale=0.5)
     A = rng.standard_normal((3, 3))
     J = A @ A.T + 0.5 * np.eye(3)
-    st = s.integrate_fixed(y0, 0.0, 0.005, 2000, **_params(name, J))
     starts = np.cumsum([0] + [k for _, k in s.layout])
     sl = {f: slice(a, a + k) for (f, k), a in zip(s.layout, starts)}
     vel = ["Omega", "Lambda"] + (["Upsilon"] if name == "sasaki_t2so3" else [])
-    energy = sum(np.einsum("ki,ij,kj->k", st[:, sl[v]], J, st[:, sl[v]]) for v in vel)
-    assert np.abs(energy - energy[0]).max() <= 1e-9 * energy[0]
+
+    def drift(h):
+        st = s.integrate_fixed(y0, 0.0, h, int(round(4.0 / h)), **_params(name, J))
+        energy = sum(np.einsum("ki,ij,kj->k", st[:, sl[v]], J, st[:, sl[v]]) for v in vel)
+        return np.abs(energy - energy[0]).max() / energy[0]
+
+    # "to integration accuracy": the drift is small and falls like h^4
+    # (ratio >= 12 on halving, i.e. observed order >= 3.6) until round-off.
+    d1, d2 = drift(0.004), drift(0.002)
+    assert d2 <= 1e-8
+    assert d2 <= d1 / 12 or d2 <= 1e-12, (d1, d2)
