@@ -20,7 +20,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated test test-slow lint bench demo clean distclean
+.PHONY: install derive check-generated test test-slow test-battery lint bench demo clean distclean
 
 install: $(STAMP)
 
@@ -50,7 +50,11 @@ test: $(STAMP)
 	  || test $$? -eq 5
 
 test-slow: $(STAMP)
-	$(PY) -m pytest -q -m slow $(PYTEST_ARGS) || test $$? -eq 5
+	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_ARGS) || test $$? -eq 5
+
+# The BVP robustness battery (issue 4): long; run by hand until it is fast.
+test-battery: $(STAMP)
+	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 
 lint: $(STAMP)
 	$(PY) -m ruff check $(LINT_PATHS)

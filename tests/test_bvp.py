@@ -348,6 +348,7 @@ def _battery(count, seed, T_max=8.0):
 
 
 @pytest.mark.slow
+@pytest.mark.battery
 def test_battery_smoke():
     # one random data set x 4 problems; ~130 s with the current sensitivity
     # kernel (the data need ~6000 CF4 steps per segment), hence slow for now
@@ -357,6 +358,7 @@ def test_battery_smoke():
 
 
 @pytest.mark.slow
+@pytest.mark.battery
 def test_battery_subset():
     # 5 data sets x 4 problems = 20 solves.  Behind `slow` for now: with the
     # current sensitivity kernel (~70 us/step for the quintic) aggressive data
@@ -367,6 +369,7 @@ def test_battery_subset():
 
 
 @pytest.mark.slow
+@pytest.mark.battery
 def test_battery_full():
     stats = _battery(200, 2024)
     print(stats)
