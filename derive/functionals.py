@@ -11,8 +11,9 @@ Paper references:
   (display before eq. ``sasaki_geodesic_TM``), free ``(q, v)``.
 * ``cubic_tension``: eq. ``cubic_in_tension_variational_principle``,
   ``int eps^2 |q'|^2 + |nabla_q' q'|^2``; ``cubic`` is ``eps = 0``.  It is the
-  weighted E^(1) on 1-jets (``v = q'``) times ``eps^2``, see
-  :func:`jet_lift_weighted_E1`.
+  weighted E^(1) (eq. ``weighted_Sasaki_metric``) on 1-jets (``v = q'``, so
+  ``Lambda = W_1``) times ``eps^2``; constant factors change nothing.  The
+  jet-lift substitution itself is not implemented as a separate step.
 * ``sasaki_t2so3``: ``E^(2)`` (display after eq. ``Weighted_Sasaki_T2``) with
   ``eps1 = eps2 = 1`` and free ``(q, v, y)``, ``y = R zeta^`` (see
   :mod:`sasaki.layouts`).
