@@ -64,7 +64,7 @@ def render_all(log=print, workers: int | None = None) -> dict[str, str]:
     import jinja2
     import sympy
 
-    from sasaki.layouts import SYSTEM_NAMES
+    from sasaki.layouts import NOMINAL_OF, SYSTEM_NAMES
 
     from . import codegen, equations, paper_check
     from .functionals import FUNCTIONALS
@@ -79,7 +79,9 @@ def render_all(log=print, workers: int | None = None) -> dict[str, str]:
         for fname in order:
             nfs = {fname: normal_forms(fname)}
             log(f"  derived and verified {fname} ({time.perf_counter() - t0:.1f} s)")
-            for name in SYSTEM_NAMES:
+            # tracking systems last among those of each functional: their
+            # closed loops are the costliest renders
+            for name in sorted(SYSTEM_NAMES, key=lambda n: n in NOMINAL_OF):
                 if functional_of(name)[0].name == fname:
                     rendered[name] = ex.submit(_render, name, nfs) if ex else _render(name, nfs)
         out: dict[str, str] = {}

@@ -15,7 +15,13 @@ from fractions import Fraction
 
 import sympy as sp
 
-from sasaki.layouts import LAYOUTS, VELOCITY_FIELD
+from sasaki.layouts import (
+    LAYOUTS,
+    NOMINAL_OF,
+    TRACKING_SYSTEMS,
+    VARIATIONAL_SYSTEMS,
+    VELOCITY_FIELD,
+)
 
 from .exact import algebra_of, compile_exact, random_point
 from .functionals import FUNCTIONALS
@@ -87,7 +93,7 @@ def natural_boundary_conditions(seed: int = 5) -> list[str]:
 def _systems() -> list[tuple[str, str, list[tuple[str, str]]]]:
     """(system, paper label, [(D_t f latex, normal form latex)]) for every layout."""
     out = []
-    for name in LAYOUTS:
+    for name in VARIATIONAL_SYSTEMS:
         fn, special = functional_of(name)
         nfs = normal_forms(fn.name)
         rows = [(f, nfs[f].substitute(special).latex()) for f in nfs]
@@ -146,10 +152,42 @@ def markdown() -> str:
     ]
     for name, label, rows in _systems():
         lines += _md_system(name, label, rows)
+    lines += TRACKING_MD
     lines += ["## Natural boundary conditions of the quintic in tension", ""]
     lines += [f"- {s}" for s in natural_boundary_conditions()]
     lines.append("")
     return "\n".join(lines)
+
+
+#: The closed loops of :mod:`sasaki.derive.tracking` (what is derived, not
+#: the expanded result, which is thousands of operations long).
+TRACKING_MD = [
+    "## Closed-loop tracking: " + ", ".join(f"`{n}`" for n in TRACKING_SYSTEMS),
+    "",
+    "Paper, section \"Rigid Body Actuation\" (eqs. `effective_control_dynamics`,"
+    " `control_design_M`), nominal " + ", ".join(f"`{NOMINAL_OF[n]}`" for n in TRACKING_SYSTEMS)
+    + " integrated alongside (its $R$ is $R_d$, $\\Omega_d = W_0$). Derived in"
+    " `derive/tracking.py` with symbolic $J$:",
+    "",
+    "$$",
+    r"\begin{aligned}",
+    r"\dot R &= R\hat\Omega, \quad J\dot\Omega = J\Omega\times\Omega + \tau, \quad"
+    r" C\dot\tau + \tau = K M, \quad \dot L_2 = (\|u\|_J^2, \|M\|_J^2) \\",
+    r"e_R &= \tfrac12 (R_d^TR - R^TR_d)^\vee, \quad e_\Omega = \Omega - R^TR_d\Omega_d,"
+    r" \quad e_\tau = \tau - \tau_d \\",
+    r"\tau_d &= -k_R e_R - k_\Omega e_\Omega + \Omega\times J\Omega"
+    r" - J(\hat\Omega R^TR_d\Omega_d - R^TR_d\dot\Omega_d) \\",
+    r"\dot\tau_d &= \textstyle\sum_s \frac{\partial\tau_d}{\partial s}\,\dot s"
+    r" \quad\text{(exact Lie derivative along the closed loop; needs } \ddot\Omega_d\text{)} \\",
+    r"M &= \operatorname{sat}_{M_{\max}}\big((\tau + C\dot\tau_d - Ck_\tau e_\tau)/K\big),"
+    r" \quad u = J^{-1}\dot\tau + \nabla^{so(3)}_\Omega J^{-1}\tau",
+    r"\end{aligned}",
+    "$$",
+    "",
+    "Without saturation this gives $\\dot e_\\tau = -k_\\tau e_\\tau$ exactly"
+    " (`tests/test_tracking.py` checks it on the generated code).",
+    "",
+]
 
 
 def latex() -> str:

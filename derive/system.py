@@ -9,6 +9,7 @@ exponential; every other field is a vector part whose rhs is given.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import sympy as sp
@@ -17,7 +18,14 @@ from sasaki.layouts import LAYOUTS, PARAMS, VELOCITY_FIELD
 
 from .so3 import Inertia, hat
 
-__all__ = ["FirstOrderSystem", "Param", "state_symbols", "param_symbols", "build_system"]
+__all__ = [
+    "FirstOrderSystem",
+    "Param",
+    "state_symbols",
+    "param_symbols",
+    "build_system",
+    "numeric",
+]
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,13 @@ class FirstOrderSystem:
         state); the rhs rows of that field equal ``R hat(omega)``.
     label : str
         The paper's equation this system implements.
+    intermediates : tuple of (sympy.Symbol, sympy.Expr)
+        (From ``extra["intermediates"]``, empty by default.)  Ordered
+        definitions of auxiliary symbols that ``rhs``, ``rotations`` and any
+        ``extra["outputs"]`` may read besides the state: each definition
+        reads the state, the parameters and earlier auxiliaries only.  The
+        code generators emit them as assignments and differentiate through
+        them; :func:`numeric` evaluates them in order.
     doc : str
         One-paragraph description for headers and docstrings.
     """
@@ -67,6 +82,10 @@ class FirstOrderSystem:
     def n(self) -> int:
         return len(self.state)
 
+    @property
+    def intermediates(self) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+        return tuple(self.extra.get("intermediates", ()))
+
     def field_symbols(self, name: str) -> tuple[sp.Symbol, ...]:
         i = 0
         for f, size in self.layout:
@@ -74,6 +93,40 @@ class FirstOrderSystem:
                 return self.state[i : i + size]
             i += size
         raise KeyError(name)
+
+
+def numeric(system: FirstOrderSystem, exprs) -> Callable[[Sequence[float], dict], list[float]]:
+    """A plain-float reference evaluator of ``exprs`` (in the state, the
+    parameters and the system's intermediates), via ``sympy.lambdify``.
+
+    Returns ``f(y, params) -> list of float`` with ``params`` a dict of
+    parameter name -> value (matrices row-major or 3x3).  The intermediates
+    are evaluated one at a time in their order, so nothing is expanded.
+    """
+    inputs = list(system.state)
+    slots: list[tuple[str, int]] = []
+    for p in system.params:
+        for a, s in enumerate(p.symbols):
+            if isinstance(s, sp.Symbol) and s not in inputs:
+                inputs.append(s)
+                slots.append((p.name, a))
+    steps = []
+    known = list(inputs)
+    for s, e in system.intermediates:
+        steps.append(sp.lambdify(known, e, modules="math", cse=True))
+        known.append(s)
+    final = sp.lambdify(known, list(exprs), modules="math", cse=True)
+
+    def f(y, params):
+        import numpy as np
+
+        vals = [float(v) for v in y]
+        vals += [float(np.ravel(params[name])[a]) for name, a in slots]
+        for step in steps:
+            vals.append(float(step(*vals)))
+        return [float(v) for v in final(*vals)]
+
+    return f
 
 
 def state_symbols(layout: tuple[tuple[str, int], ...]) -> dict[str, sp.Matrix]:

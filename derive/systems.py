@@ -28,7 +28,7 @@ from functools import cache
 
 import sympy as sp
 
-from sasaki.layouts import LAYOUTS, SYSTEM_NAMES, VELOCITY_FIELD
+from sasaki.layouts import LAYOUTS, NOMINAL_OF, SYSTEM_NAMES, VARIATIONAL_SYSTEMS, VELOCITY_FIELD
 
 from .engine import Solved, Variational, solve_top_jets
 from .exact import algebra_of, random_spd
@@ -117,7 +117,13 @@ class Derivation:
 
 
 def functional_of(system: str) -> tuple[Functional, dict]:
-    """The functional behind ``system`` and the substitution of its special case."""
+    """The functional behind ``system`` and the substitution of its special case.
+
+    For a tracking system: the functional of its nominal (whose normal forms
+    its closed loop is built from).
+    """
+    if system in NOMINAL_OF:
+        return functional_of(NOMINAL_OF[system])
     if system in FUNCTIONALS:
         return FUNCTIONALS[system], {}
     for f in FUNCTIONALS.values():
@@ -265,8 +271,15 @@ def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
     """The explicit first-order system ``system`` (a name of :data:`SYSTEM_NAMES`).
 
     Built from the verified normal forms with symbolic J (or J = I):
-    ``f' = D_t f - nabla_Omega f``.
+    ``f' = D_t f - nabla_Omega f``.  A tracking system (symbolic J only) is
+    built by :func:`sasaki.derive.tracking.tracking_system`.
     """
+    if system in NOMINAL_OF:
+        if identity:
+            raise ValueError(f"{system} is built with symbolic J only")
+        from .tracking import tracking_system
+
+        return tracking_system(system)
     fn, special = functional_of(system)
     inertia = inertia_of("identity" if identity else "symbolic")
     nfs = normal_forms(fn.name)
@@ -279,5 +292,5 @@ def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
 
 
 def all_systems(identity: bool = False) -> list[FirstOrderSystem]:
-    """Every system of :data:`sasaki.layouts.SYSTEM_NAMES`, in that order."""
-    return [first_order_system(n, identity) for n in SYSTEM_NAMES]
+    """Every variational system (:data:`sasaki.layouts.VARIATIONAL_SYSTEMS`), in order."""
+    return [first_order_system(n, identity) for n in VARIATIONAL_SYSTEMS]

@@ -1,7 +1,11 @@
 """Command line interface: ``sasaki <command>`` (also ``python -m sasaki.cli``).
 
-Minimal for now; subcommands that are not implemented yet say so and exit
-with status 2.
+Commands: ``paper`` (the paper's experiment end to end), ``simulate`` (any
+scenario file), ``plan`` (solve and save one nominal trajectory),
+``scenario show`` (print a built-in scenario as TOML), ``check`` (the paper
+check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
+success, 1 a failed run (bad scenario, solver failure; the message says
+which), 2 usage errors or a missing optional dependency.
 """
 from __future__ import annotations
 
@@ -14,11 +18,110 @@ from pathlib import Path
 __all__ = ["main", "build_parser"]
 
 NOT_IMPLEMENTED = 2
+FAILED = 1
 
 
-def _not_implemented(args: argparse.Namespace) -> int:
-    print(f"sasaki {args.command}: not implemented yet", file=sys.stderr)
-    return NOT_IMPLEMENTED
+def _fail(command: str, err: Exception) -> int:
+    print(f"sasaki {command}: {type(err).__name__}: {err}", file=sys.stderr)
+    return FAILED
+
+
+def _run_scenario(args: argparse.Namespace, scenario) -> int:
+    from .experiment import progress_printer, run
+
+    say = progress_printer(args.quiet)
+    summary = run(scenario, args.out, plots=not args.no_plots, backend=args.backend, progress=say)
+    if not args.quiet:
+        from .tracking import SUMMARY_KEYS
+
+        noms = list(scenario.nominals)
+        print(f"{'':16s}" + "".join(f"{n:>18s}" for n in noms))
+        for k in SUMMARY_KEYS:
+            print(f"{k:16s}" + "".join(f"{summary[n][k]:18.6g}" for n in noms))
+        for c in summary["paper_claims"]:
+            print(f"{'holds' if c['holds'] else 'FAILS'}: {c['claim']} ({c['numbers']})")
+        print(f"wrote {args.out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
+    return 0
+
+
+def _cmd_paper(args: argparse.Namespace) -> int:
+    from .errors import BVPConvergenceError
+    from .scenario import PAPER
+
+    try:
+        return _run_scenario(args, PAPER)
+    except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
+        return _fail("paper", e)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .errors import BVPConvergenceError, ScenarioError
+    from .scenario import load
+
+    try:
+        scenario = load(args.scenario)
+        return _run_scenario(args, scenario)
+    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
+        return _fail("simulate", e)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    from .errors import BVPConvergenceError, ScenarioError
+    from .experiment import plan
+    from .scenario import NOMINALS, load
+
+    try:
+        scenario = load(args.scenario)
+        sol = plan(scenario, args.nominal, args.backend)
+    except (ScenarioError, BVPConvergenceError) as e:
+        return _fail("plan", e)
+    out = Path(args.out or f"nominal_{args.nominal}.npz")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.stem}.tmp.npz")
+    sol.save(tmp)
+    import os
+
+    os.replace(tmp, out)
+    if not args.quiet:
+        print(
+            f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "
+            f"{sol.residual_history[-1]:.3g}, cost {sol.cost:.10g}; wrote {out}"
+        )
+    return 0
+
+
+def _cmd_build(args: argparse.Namespace) -> int:
+    """Compile every generated C system into the build cache (one-time cost)."""
+    import time
+
+    from .backends import build, load_c_library
+    from .errors import CompilationError
+    from .layouts import SYSTEM_NAMES
+
+    if not build.have_compiler():
+        print("sasaki build: no working C compiler; the numpy backend will be used",
+              file=sys.stderr)
+        return FAILED
+    for name in SYSTEM_NAMES:
+        t0 = time.perf_counter()
+        try:
+            load_c_library(name)
+        except CompilationError as e:
+            return _fail("build", e)
+        if not args.quiet:
+            print(f"{name}: ready ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def _cmd_scenario(args: argparse.Namespace) -> int:
+    from .errors import ScenarioError
+    from .scenario import load, to_toml
+
+    try:
+        sys.stdout.write(to_toml(load(args.name)))
+    except ScenarioError as e:
+        return _fail("scenario show", e)
+    return 0
 
 
 def _cmd_check(args: argparse.Namespace) -> int:
@@ -68,9 +171,76 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="print the paper check report (generated/paper_check.md)")
     p.set_defaults(func=_cmd_check)
 
-    p = sub.add_parser("paper", help="run the paper's experiment end to end (not implemented yet)")
-    p.add_argument("--out", default="results/paper", help="output directory")
-    p.set_defaults(func=_not_implemented)
+    def run_options(p):
+        p.add_argument("--out", default="results/paper", help="output directory (created)")
+        p.add_argument("--no-plots", action="store_true", help="skip the figures")
+        p.add_argument("--backend", choices=("auto", "c", "numpy"), default="auto",
+                       help="generated code to run (default: C if a compiler works)")
+        p.add_argument("--quiet", action="store_true",
+                       help="no progress and no table (progress is shown only on a terminal)")
+
+    p = sub.add_parser(
+        "paper",
+        help="run the paper's experiment end to end",
+        description=(
+            "Solve both nominal trajectories of the paper's scenario (natural quintic in "
+            "tension, Riemannian cubic), simulate tracking each with first-order actuator "
+            "dynamics, and write summary.json, summary.md, per-sample .npz/.csv, the nominal "
+            "solutions and the figures tracking_errors.{png,pdf}, weighted_L2.{png,pdf} "
+            "into --out.  The scenario is `sasaki scenario show paper`."
+        ),
+    )
+    run_options(p)
+    p.set_defaults(func=_cmd_paper)
+
+    p = sub.add_parser(
+        "simulate",
+        help="run a tracking scenario from a TOML file",
+        description=(
+            "Like `sasaki paper`, for any scenario: a TOML file with the fields of "
+            "`sasaki scenario show paper` (unknown keys are errors), or a built-in name."
+        ),
+    )
+    p.add_argument("--scenario", required=True, help="TOML file, or a built-in name (paper)")
+    run_options(p)
+    p.set_defaults(func=_cmd_simulate)
+
+    p = sub.add_parser(
+        "plan",
+        help="solve and save one nominal trajectory",
+        description=(
+            "Solve the boundary-value problem of one nominal of a scenario and save the "
+            "solution (.npz with metadata; sasaki.bvp.load_solution reads it)."
+        ),
+    )
+    p.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
+    p.add_argument("--nominal", choices=("quintic_tension", "cubic"), default="quintic_tension",
+                   help="which nominal (quintic_tension = natural quintic in tension)")
+    p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz)")
+    p.add_argument("--backend", choices=("auto", "c", "numpy"), default="auto")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser(
+        "build",
+        help="compile the generated C systems into the cache",
+        description=(
+            "Compile every generated C system once into the build cache "
+            "(~/.cache/sasaki, or $SASAKI_CACHE_DIR), so that later runs start at once."
+        ),
+    )
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_build)
+
+    p = sub.add_parser("scenario", help="scenario files: `scenario show NAME`")
+    ssub = p.add_subparsers(dest="scenario_command", metavar="action", required=True)
+    q = ssub.add_parser(
+        "show",
+        help="print a scenario as TOML",
+        description="Print a built-in scenario (or validate and re-print a file) as TOML.",
+    )
+    q.add_argument("name", help="built-in name (paper) or a TOML file")
+    q.set_defaults(func=_cmd_scenario)
     return parser
 
 

@@ -34,6 +34,20 @@ T^(2)SO(3) variables
 storage
     ``R`` is stored as its 9 entries in row-major order, each other field as
     a 3-vector, concatenated in the order listed below.
+tracking (closed loop of the paper's section "Rigid Body Actuation")
+    ``R``, ``Omega``, ``tau``: the plant's attitude, body angular velocity
+    and actuator torque (``Rdot = R hat(Omega)``, ``J Omegadot = J Omega x
+    Omega + tau``, ``C taudot + tau = K M``); ``L2 = (int |u|_J^2, int
+    |M|_J^2)``, the running integrals of the squared J-norms of the proxy
+    input and the actuator command; ``Rd`` and ``W0..Wk``: the nominal
+    trajectory (``Omega_d = W0``), integrated alongside the plant.  The
+    derived outputs (:data:`OUTPUTS`) are the Lee-Leok-McClamroch errors
+    ``eR = 1/2 (Rd^T R - R^T Rd)^vee``, ``eOmega = Omega - R^T Rd Omega_d``,
+    ``etau = tau - tau_d``, the desired torque ``tau_d`` and its exact time
+    derivative ``tau_d_dot`` along the closed-loop flow, the (saturated)
+    actuator command ``M``, the command before saturation ``M_raw`` (its
+    norm crossing ``M_max`` is the switching event) and the proxy input
+    ``u = J^-1 taudot + nabla_Omega (J^-1 tau)``.
 """
 from __future__ import annotations
 
@@ -45,7 +59,12 @@ __all__ = [
     "LAYOUTS",
     "PARAMS",
     "VELOCITY_FIELD",
+    "ROTATIONS",
+    "OUTPUTS",
+    "NOMINAL_OF",
     "SYSTEM_NAMES",
+    "VARIATIONAL_SYSTEMS",
+    "TRACKING_SYSTEMS",
     "layout",
     "slices",
     "state_size",
@@ -73,8 +92,46 @@ LAYOUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
         ("W3", 3),
         ("W4", 3),
     ),
+    "tracking_cubic": (
+        ("R", 9),
+        ("Omega", 3),
+        ("tau", 3),
+        ("L2", 2),
+        ("Rd", 9),
+        ("W0", 3),
+        ("W1", 3),
+        ("W2", 3),
+    ),
+    "tracking_quintic_tension": (
+        ("R", 9),
+        ("Omega", 3),
+        ("tau", 3),
+        ("L2", 2),
+        ("Rd", 9),
+        ("W0", 3),
+        ("W1", 3),
+        ("W2", 3),
+        ("W3", 3),
+        ("W4", 3),
+    ),
 }
 
+#: The nominal (variational) system whose trajectory each tracking system
+#: follows; its fields ``W0..Wk`` are the tracking system's, its ``R`` is ``Rd``.
+NOMINAL_OF: Mapping[str, str] = {
+    "tracking_cubic": "cubic",
+    "tracking_quintic_tension": "quintic_tension",
+}
+
+#: actuator C, K; gains k_R, k_Omega, k_tau; saturation radius M_max of |M|_2
+_TRACKING = (
+    ("C", ()),
+    ("K", ()),
+    ("k_R", ()),
+    ("k_Omega", ()),
+    ("k_tau", ()),
+    ("M_max", ()),
+)
 #: Runtime parameters of every system: name -> shape.  ``J`` and its inverse
 #: ``Jinv`` are both passed, so the generated code never inverts a matrix.
 _INERTIA = (("J", (3, 3)), ("Jinv", (3, 3)))
@@ -85,9 +142,12 @@ PARAMS: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]] = {
     "cubic_tension": _INERTIA + (("eps", ()),),
     "quintic": _INERTIA,
     "quintic_tension": _INERTIA + (("eps1", ()), ("eps2", ())),
+    "tracking_cubic": _INERTIA + _TRACKING,
+    "tracking_quintic_tension": _INERTIA + (("eps1", ()), ("eps2", ())) + _TRACKING,
 }
 
-#: The field that is the body angular velocity, Rdot = R hat(field).
+#: The field that is the body angular velocity, Rdot = R hat(field), of the
+#: variational systems (one rotation each).
 VELOCITY_FIELD: Mapping[str, str] = {
     "sasaki_tso3": "Omega",
     "sasaki_t2so3": "Omega",
@@ -97,7 +157,36 @@ VELOCITY_FIELD: Mapping[str, str] = {
     "quintic_tension": "W0",
 }
 
+#: Every rotation field of every system with the field that is its body
+#: angular velocity: ``Rdot = R hat(velocity)``.
+ROTATIONS: Mapping[str, tuple[tuple[str, str], ...]] = {
+    **{name: (("R", v),) for name, v in VELOCITY_FIELD.items()},
+    "tracking_cubic": (("R", "Omega"), ("Rd", "W0")),
+    "tracking_quintic_tension": (("R", "Omega"), ("Rd", "W0")),
+}
+
+#: Derived output vectors of the tracking systems (see "tracking" above), in
+#: storage order: name -> size.
+_TRACKING_OUTPUTS = (
+    ("eR", 3),
+    ("eOmega", 3),
+    ("etau", 3),
+    ("tau_d", 3),
+    ("tau_d_dot", 3),
+    ("M", 3),
+    ("M_raw", 3),
+    ("u", 3),
+)
+OUTPUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
+    "tracking_cubic": _TRACKING_OUTPUTS,
+    "tracking_quintic_tension": _TRACKING_OUTPUTS,
+}
+
 SYSTEM_NAMES: tuple[str, ...] = tuple(LAYOUTS)
+#: Systems derived from a functional of the paper (``sasaki.derive.functionals``).
+VARIATIONAL_SYSTEMS: tuple[str, ...] = tuple(VELOCITY_FIELD)
+#: Closed-loop tracking systems (``sasaki.derive.tracking``).
+TRACKING_SYSTEMS: tuple[str, ...] = tuple(NOMINAL_OF)
 
 
 @dataclass(frozen=True)

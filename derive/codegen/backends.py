@@ -10,7 +10,9 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from .core import FUNCTIONS, CodegenData
+from sasaki.layouts import OUTPUTS
+
+from .core import CodegenData
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
 
 __all__ = ["NumpyConfig", "CConfig", "NumpyBackend", "CBackend", "BACKENDS"]
@@ -103,7 +105,8 @@ class _Backend:
             "rot_triv_offsets": list(data.rot_triv_offsets),
             "vec_indices": list(data.vec_indices),
             "vec_triv_indices": list(data.vec_triv_indices),
-            "functions": {fn: self.function_context(data, fn) for fn in FUNCTIONS},
+            "functions": {fn: self.function_context(data, fn) for fn in data.function_names},
+            "outputs": [(f, size) for f, size in OUTPUTS.get(sysm.name, ())],
         }
 
 
@@ -132,7 +135,8 @@ class NumpyBackend(_Backend):
         for s, i in last.items():
             if s in rep_syms and s not in needed_at_end:
                 dels[i].append(str(s))
-        ctx["dels"] = [sorted(d, key=lambda x: int(x[1:])) for d in dels]
+        pos = {str(s): i for i, (s, _) in enumerate(f.replacements)}
+        ctx["dels"] = [sorted(d, key=pos.__getitem__) for d in dels]
         return ctx
 
     def files(self, name: str) -> list[tuple[str, str]]:

@@ -26,6 +26,10 @@ Functions (``n`` = state size, ``k`` = number of SO(3) fields,
                entries keep their own columns.  Trivialised coordinates are
                ordered as the layout with each ``R`` (9) replaced by its
                ``theta`` (3).
+``outputs``    only for systems that declare ``extra["outputs"]`` (the
+               tracking systems): the derived output vectors of
+               :data:`sasaki.layouts.OUTPUTS`, concatenated, length
+               ``sum of sizes``.  Part of the same CSE pass.
 """
 from __future__ import annotations
 
@@ -36,9 +40,14 @@ import sympy as sp
 from ..so3 import hat
 from ..system import FirstOrderSystem
 
-__all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian"]
+__all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names"]
 
 FUNCTIONS = ("rhs", "jac", "stage", "stage_jac")
+
+
+def function_names(system: FirstOrderSystem) -> tuple[str, ...]:
+    """The functions generated for ``system``, in print order."""
+    return FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
 
 
 def forward_jacobian(exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]) -> sp.Matrix:
@@ -98,12 +107,55 @@ class CodegenData:
         return self.system.name
 
     @property
+    def function_names(self) -> tuple[str, ...]:
+        return tuple(self.functions)
+
+    @property
     def scalar_params(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.system.params if p.shape == ())
 
     @property
     def matrix_params(self) -> tuple[str, ...]:
         return tuple(p.name for p in self.system.params if p.shape != ())
+
+
+def jacobian_through(
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]
+) -> sp.Matrix:
+    """Exact ``d exprs / d wrt`` when ``exprs`` also read ordered intermediates.
+
+    Forward accumulation with the intermediates as the DAG's nodes (sympy's
+    ``_forward_jacobian_cse``): the result reads ``wrt`` and the intermediate
+    symbols, which the generated code defines before use.
+    """
+    from sympy.simplify._cse_diff import _forward_jacobian_cse
+
+    _, jac, _ = _forward_jacobian_cse(list(intermediates), [sp.Matrix(exprs)], sp.Matrix(wrt))
+    return sp.Matrix(jac[0])
+
+
+def _toposort(items: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
+    """Definitions reordered so that each follows those it reads (stable DFS)."""
+    index = {s: i for i, (s, _) in enumerate(items)}
+    deps = [sorted(index[t] for t in e.free_symbols if t in index) for _, e in items]
+    done = [False] * len(items)
+    out: list[tuple[sp.Symbol, sp.Expr]] = []
+    for root in range(len(items)):
+        if done[root]:
+            continue
+        stack = [(root, iter(deps[root]))]
+        while stack:
+            node, it = stack[-1]
+            for d in it:
+                if not done[d]:
+                    stack.append((d, iter(deps[d])))
+                    break
+            else:
+                stack.pop()
+                if not done[node]:
+                    done[node] = True
+                    out.append(items[node])
+    return out
 
 
 def _prune(
@@ -150,7 +202,11 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
     stage = omegas + [rhs[j] for j in vec_idx]
 
     # exact Jacobian of (rhs, omegas) with respect to the full state
-    D = forward_jacobian(rhs + omegas, state)
+    inter = list(system.intermediates)
+    if inter:
+        D = jacobian_through(inter, rhs + omegas, state)
+    else:
+        D = forward_jacobian(rhs + omegas, state)
     jac = D[:n, :]
     Dstage = sp.Matrix.vstack(D[n:, :], D[[j for j in vec_idx], :]) if vec_idx else D[n:, :]
 
@@ -179,14 +235,25 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
         "stage": ((n_stage,), list(enumerate(stage))),
         "stage_jac": ((n_stage, n_triv), [(a, e) for a, e in enumerate(stage_jac) if e != 0]),
     }
+    names = function_names(system)
+    if "outputs" in names:
+        outs = [sp.sympify(e) for _, v in system.extra["outputs"] for e in v]
+        blocks["outputs"] = ((len(outs),), list(enumerate(outs)))
     flat: list[sp.Expr] = []
-    for fname in FUNCTIONS:
+    for fname in names:
         flat.extend(e for _, e in blocks[fname][1])
 
-    # THE one CSE pass over every output of every function
+    # THE one CSE pass over every output of every function (and over the
+    # definitions of the intermediates, which then join the replacements)
     replacements, reduced = sp.cse(
-        flat, symbols=sp.numbered_symbols("x", real=True), order="canonical"
+        [e for _, e in inter] + flat,
+        symbols=sp.numbered_symbols("x", real=True),
+        order="canonical",
     )
+    if inter:
+        defs = [(s, reduced[k]) for k, (s, _) in enumerate(inter)]
+        replacements = _toposort(list(replacements) + defs)
+        reduced = reduced[len(inter) :]
 
     param_slots: dict[sp.Symbol, tuple[str, int]] = {}
     for p in system.params:
@@ -207,7 +274,7 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
         replacements=replacements,
     )
     pos = 0
-    for fname in FUNCTIONS:
+    for fname in names:
         shape, entries = blocks[fname]
         outs = tuple((a, reduced[pos + q]) for q, (a, _) in enumerate(entries))
         pos += len(entries)

@@ -31,7 +31,8 @@ class StaleLibraryError(RuntimeError):
 class CLibrary:
     """A loaded generated library: raw ctypes functions with argtypes set.
 
-    Attributes ``rhs_p, jac_p, stage_p, stage_jac_p`` take ``(y, P, out)``;
+    Attributes ``rhs_p, jac_p, stage_p, stage_jac_p`` (and ``outputs_p`` for
+    systems with derived outputs) take ``(y, P, out)``;
     ``*_batch_p`` take ``(m, y, P, out)``; ``cf4_p`` takes
     ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
     ``(stm, stm_all)``.  Pointers are ints (``ndarray.ctypes.data``).
@@ -53,7 +54,10 @@ class CLibrary:
         self.n = f("state_size", [], ctypes.c_int)()
         self.n_triv = f("triv_size", [], ctypes.c_int)()
         self.n_packed = f("packed_size", [], ctypes.c_int)()
-        for fn in ("rhs", "jac", "stage", "stage_jac"):
+        fns = ["rhs", "jac", "stage", "stage_jac"]
+        if hasattr(self.lib, f"{name}_outputs_p"):  # tracking systems only
+            fns.append("outputs")
+        for fn in fns:
             setattr(self, fn + "_p", f(fn + "_p", [_P, _P, _P], None))
             setattr(self, fn + "_batch_p", f(fn + "_batch_p", [_L, _P, _P, _P], None))
         self.cf4_p = f("cf4_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)

@@ -27,7 +27,7 @@ import ctypes
 
 import numpy as np
 
-from sasaki.layouts import LAYOUTS, PARAMS
+from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS
 
 from . import cf4 as _cf4
 
@@ -125,6 +125,12 @@ class System:
         self.clib = clib
         self._scalars = [p for p, sh in self.params if sh == ()]
         self._bound: dict = {}
+        #: derived output name -> slice into ``outputs(y)`` (tracking systems)
+        self.output_slices: dict[str, slice] = {}
+        i = 0
+        for f, size in OUTPUTS.get(name, ()):
+            self.output_slices[f] = slice(i, i + size)
+            i += size
 
     def __repr__(self):
         return f"<sasaki system {self.name!r} backend={self.backend!r} n={self.n}>"
@@ -167,6 +173,9 @@ class System:
 
     def stage_jacobian(self, y, **params):
         return self.bind(**params).stage_jacobian(y)
+
+    def outputs(self, y, **params):
+        return self.bind(**params).outputs(y)
 
     def integrate_fixed(self, y0, t0, h, n_steps, **params):
         b = self.bind(**params)
@@ -295,6 +304,13 @@ class BoundSystem:
         return self._call(
             "stage_jac", self._np.stage_jacobian, y, (self._np.N_STAGE, self.n_triv), None
         )
+
+    def outputs(self, y):
+        """Derived outputs (tracking systems): ``(..., n_out)`` in the order of
+        :data:`sasaki.layouts.OUTPUTS`; see :meth:`System.output_slices`."""
+        if not hasattr(self._np, "outputs"):
+            raise AttributeError(f"{self.system.name} has no derived outputs")
+        return self._call("outputs", self._np.outputs, y, (self._np.N_OUT,), None)
 
     # -- integration ---------------------------------------------------------
     def _y0(self, y0):

@@ -1,0 +1,242 @@
+"""The closed-loop attitude tracking systems of the paper's "Rigid Body Actuation".
+
+``tracking_system(name)`` builds, symbolically and with a general symmetric
+``J``, the first-order system of the plant with first-order actuator
+dynamics (paper, eq. ``effective_control_dynamics``)::
+
+    Rdot = R hat(Omega),   J Omegadot = J Omega x Omega + tau,   C taudot + tau = K M,
+
+under the actuator feedback of eq. ``control_design_M``::
+
+    M = sat( (tau + C tau_d_dot - C k_tau e_tau) / K ),   e_tau = tau - tau_d,
+
+with ``tau_d`` the geometric tracking torque of Lee, Leok and McClamroch
+(2010) for the nominal ``(Rd, Omega_d)``, and ``sat`` the radial projection
+onto the ball ``|M|_2 <= M_max``.  The nominal trajectory is integrated
+alongside the plant with its own derived equations (:data:`NOMINAL_OF`), so
+``Omega_d = W0``, ``Omega_d_dot`` and ``Omega_d_ddot`` are exact functions
+of the state, and
+
+* ``tau_d_dot`` is the exact Lie derivative of ``tau_d`` along the
+  closed-loop vector field (chain rule on the state, never a difference
+  quotient).  It does not depend on ``M``, because ``tau_d`` depends on
+  ``tau`` only through ``Omegadot``, so there is no algebraic loop;
+* ``u = J^-1 taudot + nabla_Omega (J^-1 tau)`` is the paper's proxy input of
+  the triple integrator ``nabla^2_Rdot Rdot = R hat(u)``;
+* ``L2`` integrates ``|u|_J^2`` and ``|M|_J^2``, so the cumulative weighted
+  L2 norms come out of the integrator at its order, not from a quadrature of
+  samples.
+
+State layout, parameters and output names: :mod:`sasaki.layouts`.
+"""
+
+from __future__ import annotations
+
+import sympy as sp
+
+from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, ROTATIONS
+
+from .so3 import Inertia, cross, hat, symbolic_inertia, vee
+from .system import FirstOrderSystem, param_symbols, state_symbols
+
+__all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs", "tracking_exprs"]
+
+
+#: placeholder vectors, each defined in terms of the state and earlier ones
+_PLACEHOLDERS = ("Omega_dot", "Omega_d_dot", "Omega_d_ddot", "tau_d", "tau_d_dot", "M")
+
+
+def _lie_derivative(e: sp.Matrix, rates: list[tuple[sp.Matrix, sp.Matrix]]) -> sp.Matrix:
+    """``sum_s (d e / d s) sdot`` over the entries ``s`` of each ``(symbols, rates)``."""
+    pairs = [(s, v) for syms, vel in rates for s, v in zip(syms, vel)]
+    return e.applyfunc(lambda x: sp.Add(*(sp.diff(x, s) * v for s, v in pairs)))
+
+
+def lee_torque(
+    inertia: Inertia,
+    R: sp.Matrix,
+    Omega: sp.Matrix,
+    Rd: sp.Matrix,
+    Omega_d: sp.Matrix,
+    Omega_d_dot: sp.Matrix,
+    k_R: sp.Expr,
+    k_Omega: sp.Expr,
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """``(tau_d, e_R, e_Omega)`` of Lee, Leok and McClamroch (2010), eq. (11)-(13).
+
+    ``tau_d = -k_R e_R - k_Omega e_Omega + Omega x J Omega
+    - J (hat(Omega) R^T Rd Omega_d - R^T Rd Omega_d_dot)``.
+    """
+    J = inertia.J
+    Q = R.T * Rd
+    e_R = vee(Rd.T * R - R.T * Rd) / 2
+    e_Omega = Omega - Q * Omega_d
+    tau_d = (
+        -k_R * e_R
+        - k_Omega * e_Omega
+        + cross(Omega, J * Omega)
+        - J * (hat(Omega) * Q * Omega_d - Q * Omega_d_dot)
+    )
+    return tau_d, e_R, e_Omega
+
+
+def saturate(M: sp.Matrix, M_max: sp.Expr) -> sp.Matrix:
+    """Radial projection of ``M`` onto ``|M|_2 <= M_max``.
+
+    A ``Piecewise``, so that printers emit a branch and the exact Jacobian is
+    the one of the active piece (the map is Lipschitz, not C^1, on the sphere).
+    """
+    n2 = (M.T * M)[0, 0]
+    scale = sp.Piecewise((sp.S.One, n2 <= M_max**2), (M_max / sp.sqrt(n2), True))
+    return M * scale
+
+
+class TrackingExprs:
+    """Every expression of one closed-loop system, in the state symbols.
+
+    Attributes are column matrices in the state and the placeholder vectors
+    ``Omega_dot``, ``Omega_d_dot``, ``Omega_d_ddot``, ``tau_d``,
+    ``tau_d_dot`` and ``M`` (symbols ``i_<name>_<k>``, defined by
+    :meth:`intermediates`): ``e_R``,
+    ``e_Omega``, ``e_tau``, ``M_raw`` (before saturation), ``tau_dot``,
+    ``u``; plus ``fields`` (state symbols per field),
+    ``nominal_rhs`` (rhs of the nominal's ``W`` fields) and ``params``; all
+    with the symbolic inertia of :func:`~.so3.symbolic_inertia`.
+    """
+
+    def __init__(self, name: str, saturation: bool = True):
+        from .systems import first_order_system
+
+        inertia = symbolic_inertia()
+        self.name, self.inertia = name, inertia
+        layout = tuple(LAYOUTS[name])
+        self.fields = f = state_symbols(layout)
+        self.params = param_symbols(name, inertia)
+        p = {q.name: q.symbols[0] for q in self.params if q.shape == ()}
+        self.scalars = p
+
+        nominal = first_order_system(NOMINAL_OF[name])
+        if nominal.params != param_symbols(NOMINAL_OF[name], inertia):
+            raise AssertionError("the nominal's parameter symbols differ from the closed loop's")
+        nominal_rhs = {}
+        i = 0
+        for field, size in nominal.layout:
+            rows = sp.Matrix(nominal.rhs[i : i + size])
+            i += size
+            if field == "R":
+                continue
+            if rows.free_symbols & set(f["R"]):
+                raise AssertionError(f"nominal rhs of {field} depends on R (not left-invariant)")
+            nominal_rhs[field] = rows
+        self.nominal_rhs = nominal_rhs
+
+        J, Jinv = inertia.J, inertia.Jinv
+        R, Om, tau, Rd = f["R"], f["Omega"], f["tau"], f["Rd"]
+        W0 = f["W0"]
+        # Every quantity is built on placeholder vectors (Omegadot,
+        # Omega_d_dot, Omega_d_ddot, tau_d, tau_d_dot, M), each defined once
+        # (:meth:`intermediates`) and evaluated once by the generated code.
+        # Substituting them instead would make trees whose size multiplies
+        # with every chain-rule step (the cubic's closed loop took minutes to
+        # CSE); the code generators differentiate through the definitions.
+        ph = {k: sp.Matrix(sp.symbols(f"i_{k}_0:3", real=True)) for k in _PLACEHOLDERS}
+        self._ph = ph
+        defs: dict[str, sp.Matrix] = {}
+        defs["Omega_dot"] = Jinv * (cross(J * Om, Om) + tau)
+        defs["Omega_d_dot"] = nominal_rhs["W0"]
+        # Omega_d_ddot = d/dt Omega_d_dot along the nominal flow (it reads W0, W1)
+        defs["Omega_d_ddot"] = _lie_derivative(
+            nominal_rhs["W0"], [(f[k], nominal_rhs[k]) for k in ("W0", "W1")]
+        )
+        tau_d, self.e_R, self.e_Omega = lee_torque(
+            inertia, R, Om, Rd, W0, ph["Omega_d_dot"], p["k_R"], p["k_Omega"]
+        )
+        defs["tau_d"] = tau_d
+        # d tau_d / dt along the closed-loop flow, tau_d read as a function of
+        # (R, Omega, Rd, W0, Omega_d_dot)
+        defs["tau_d_dot"] = _lie_derivative(
+            tau_d,
+            [
+                (R, R * hat(Om)),
+                (Rd, Rd * hat(W0)),
+                (Om, ph["Omega_dot"]),
+                (W0, ph["Omega_d_dot"]),
+                (ph["Omega_d_dot"], ph["Omega_d_ddot"]),
+            ],
+        )
+        self.e_tau = tau - ph["tau_d"]
+        C, K, k_tau = p["C"], p["K"], p["k_tau"]
+        self.M_raw = (tau + C * ph["tau_d_dot"] - C * k_tau * self.e_tau) / K
+        defs["M"] = saturate(self.M_raw, p["M_max"]) if saturation else self.M_raw
+        self.tau_dot = (K * ph["M"] - tau) / C
+        self.u = Jinv * self.tau_dot + inertia.nabla(Om, Jinv * tau)
+        self._defs = defs
+        for k in _PLACEHOLDERS:
+            setattr(self, k, ph[k])
+
+    def intermediates(self) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
+        """Ordered ``(placeholder entry, definition)``: each definition reads the
+        state and earlier placeholders only (see :attr:`FirstOrderSystem.intermediates`)."""
+        return tuple(
+            (s, e) for k in _PLACEHOLDERS for s, e in zip(self._ph[k], self._defs[k])
+        )
+
+    def outputs(self) -> dict[str, sp.Matrix]:
+        """The derived outputs of :data:`sasaki.layouts.OUTPUTS`, by name."""
+        by_name = {
+            "eR": self.e_R,
+            "eOmega": self.e_Omega,
+            "etau": self.e_tau,
+            "tau_d": self.tau_d,
+            "tau_d_dot": self.tau_d_dot,
+            "M": self.M,
+            "M_raw": self.M_raw,
+            "u": self.u,
+        }
+        return {k: by_name[k] for k, _ in OUTPUTS[self.name]}
+
+    def vector_rhs(self) -> dict[str, sp.Matrix]:
+        """The rhs of every vector field (in the state and the placeholders)."""
+        J = self.inertia.J
+        L2 = sp.Matrix([(self.u.T * J * self.u)[0, 0], (self.M.T * J * self.M)[0, 0]])
+        return {"Omega": self.Omega_dot, "tau": self.tau_dot, "L2": L2, **self.nominal_rhs}
+
+
+def tracking_exprs(name: str, saturation: bool = True) -> TrackingExprs:
+    """:class:`TrackingExprs` of system ``name`` (symbolic ``J``)."""
+    return TrackingExprs(name, saturation)
+
+
+def tracking_system(name: str) -> FirstOrderSystem:
+    """The generated closed-loop system ``name`` with symbolic ``J``."""
+    x = TrackingExprs(name)
+    f = x.fields
+    vec = x.vector_rhs()
+    velocity = dict(ROTATIONS[name])
+    rhs: list[sp.Expr] = []
+    for field, size in LAYOUTS[name]:
+        if size == 9:
+            rhs.extend(list(f[field] * hat(f[velocity[field]])))
+        else:
+            rhs.extend(list(vec[field]))
+    state = tuple(s for field, _ in LAYOUTS[name] for s in f[field])
+    outs = x.outputs()
+    return FirstOrderSystem(
+        name=name,
+        layout=tuple(LAYOUTS[name]),
+        state=state,
+        params=x.params,
+        rhs=tuple(rhs),
+        rotations=tuple((r, tuple(f[v])) for r, v in ROTATIONS[name]),
+        label="eq. effective_control_dynamics with eq. control_design_M",
+        doc=(
+            "closed-loop attitude tracking with first-order actuator dynamics, "
+            "Lee-Leok-McClamroch torque and saturated actuator feedback, "
+            f"nominal {NOMINAL_OF[name]}"
+        ),
+        extra={
+            "source": "sasaki.derive.tracking",
+            "intermediates": x.intermediates(),
+            "outputs": tuple((k, tuple(outs[k])) for k, _ in OUTPUTS[name]),
+        },
+    )

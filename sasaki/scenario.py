@@ -1,0 +1,378 @@
+"""Tracking scenarios: the paper's experiment and any user's, as TOML.
+
+A scenario holds everything one run of :func:`sasaki.experiment.run` needs:
+the vehicle (``J``), the actuator (``C``, ``K``, ``M_max``), the gains, the
+boundary data of the nominal trajectories, the tension parameters, the
+initial tracking offset and the output grid.  :data:`PAPER` is the paper's
+section "Numerical Simulations" (values from the paper and its published
+scripts); ``sasaki scenario show paper`` prints it as TOML, which is also
+the template for a user's own file::
+
+    [vehicle]
+    J = [[0.082, 0.0, 0.0], [0.0, 0.0845, 0.0], [0.0, 0.0, 0.1377]]   # kg m^2, SPD
+
+Rotations (``maneuver.R0``, ``maneuver.RT``) are rotation vectors
+``r`` (rad, ``R = exp(hat(r))``) or 3x3 rotation matrices.  Validation
+errors (:class:`sasaki.errors.ScenarioError`) name the field and the form
+expected; an unknown table or key is an error, never ignored.
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import so3
+from .errors import ScenarioError
+
+__all__ = ["Scenario", "PAPER", "NOMINALS", "load", "loads", "builtin", "to_toml", "BUILTIN"]
+
+#: nominal trajectory name -> (BVP problem of :func:`sasaki.solve_bvp`,
+#: tracking system of :mod:`sasaki.layouts`)
+NOMINALS: dict[str, tuple[str, str]] = {
+    "quintic_tension": ("natural_quintic_tension", "tracking_quintic_tension"),
+    "cubic": ("cubic", "tracking_cubic"),
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One tracking experiment.  Arrays: ``J`` (3, 3); rotations (3, 3);
+    vectors (3,).  See :data:`SCHEMA` for each field's meaning and units."""
+
+    name: str
+    description: str
+    J: np.ndarray
+    C: float
+    K: float
+    M_max: float | None
+    k_R: float
+    k_Omega: float
+    k_tau: float
+    T: float
+    R0: np.ndarray
+    RT: np.ndarray
+    Omega0: np.ndarray
+    OmegaT: np.ndarray
+    nominals: tuple[str, ...]
+    eps1: float
+    eps2: float
+    offset_axis: np.ndarray
+    offset_angle_deg: float
+    offset_Omega: np.ndarray
+    tau0: np.ndarray
+    samples: int = 1001
+    steps_per_sample: int = 2
+    extra: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def offset_rotation(self) -> np.ndarray:
+        """``exp(hat(angle * axis))``, the body-frame attitude offset, (3, 3)."""
+        n = self.offset_axis / np.linalg.norm(self.offset_axis)
+        return so3.exp(math.radians(self.offset_angle_deg) * n)
+
+    @property
+    def n_steps(self) -> int:
+        return (self.samples - 1) * self.steps_per_sample
+
+    def with_(self, **changes: Any) -> Scenario:
+        """A copy with some fields (attribute names) changed, validated again."""
+        unknown = set(changes) - set(_LOCATION)
+        if unknown:
+            raise ScenarioError(f"unknown scenario field(s) {sorted(unknown)}")
+        doc = _to_tables(self, rotations_as_matrices=True)
+        for attr, v in changes.items():
+            table, key = _LOCATION[attr]
+            sub = doc if not table else doc[table]
+            if v is None:
+                sub.pop(key, None)
+            else:
+                sub[key] = v.tolist() if isinstance(v, np.ndarray) else v
+        return _from_tables(doc, f"{self.name} (modified)")
+
+    def to_dict(self) -> dict:
+        """Nested plain-Python form (the TOML tables), JSON-serialisable."""
+        return _to_tables(self)
+
+
+# table -> key -> (Scenario field, kind, help)
+SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
+    "": {
+        "name": ("name", "str", "short identifier"),
+        "description": ("description", "str", "one line"),
+    },
+    "vehicle": {"J": ("J", "spd", "inertia (kg m^2), symmetric positive definite 3x3")},
+    "actuator": {
+        "C": ("C", "pos", "time constant in C taudot + tau = K M (s), > 0"),
+        "K": ("K", "pos", "gain in C taudot + tau = K M, > 0"),
+        "M_max": ("M_max", "pos_or_none", "bound on |M|_2 (radial saturation), > 0; omit for none"),
+    },
+    "controller": {
+        "k_R": ("k_R", "pos", "attitude gain, > 0"),
+        "k_Omega": ("k_Omega", "pos", "angular-velocity gain, > 0"),
+        "k_tau": ("k_tau", "pos", "torque-error decay rate (1/s), > 0"),
+    },
+    "maneuver": {
+        "T": ("T", "pos", "horizon (s), > 0"),
+        "R0": ("R0", "rot", "R_d(0): rotation vector (rad) or 3x3 rotation matrix"),
+        "RT": ("RT", "rot", "R_d(T): rotation vector (rad) or 3x3 rotation matrix"),
+        "Omega0": ("Omega0", "vec", "Omega_d(0), body frame (rad/s)"),
+        "OmegaT": ("OmegaT", "vec", "Omega_d(T), body frame (rad/s)"),
+    },
+    "nominal": {
+        "trajectories": ("nominals", "nominals", f"list, a subset of {sorted(NOMINALS)}"),
+        "eps1": ("eps1", "nonneg", "tension on |Rdot| of the quintic in tension, >= 0"),
+        "eps2": ("eps2", "nonneg", "tension on |nabla Rdot| of the quintic in tension, >= 0"),
+    },
+    "initial_offset": {
+        "axis": ("offset_axis", "nonzero_vec", "body-frame axis of R_d(0)^T R(0), nonzero"),
+        "angle_deg": ("offset_angle_deg", "real", "angle of R_d(0)^T R(0) about axis (deg)"),
+        "Omega": ("offset_Omega", "vec", "Omega(0) - R(0)^T R_d(0) Omega_d(0) (rad/s)"),
+        "tau": ("tau0", "vec", "tau(0) (N m)"),
+    },
+    "output": {
+        "samples": ("samples", "int_ge2", "uniform output samples on [0, T], >= 2"),
+        "steps_per_sample": ("steps_per_sample", "int_ge1", "CF4 steps between samples, >= 1"),
+    },
+}
+_LOCATION = {attr: (t, k) for t, keys in SCHEMA.items() for k, (attr, _, _) in keys.items()}
+_DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description": ""}
+
+
+def _where(table: str, key: str) -> str:
+    return f"{table}.{key}" if table else key
+
+
+def _real(v: Any, where: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise ScenarioError(f"{where}: expected a real number, got {v!r}")
+    x = float(v)
+    if not math.isfinite(x):
+        raise ScenarioError(f"{where}: expected a finite number, got {v!r}")
+    return x
+
+
+def _vector(v: Any, where: str) -> np.ndarray:
+    if not (isinstance(v, (list, tuple, np.ndarray)) and len(v) == 3):
+        raise ScenarioError(f"{where}: expected a list of 3 real numbers, got {v!r}")
+    return np.array([_real(x, f"{where}[{i}]") for i, x in enumerate(v)])
+
+
+def _matrix(v: Any, where: str) -> np.ndarray:
+    if not (isinstance(v, (list, tuple, np.ndarray)) and len(v) == 3):
+        raise ScenarioError(f"{where}: expected a 3x3 matrix (list of 3 rows), got {v!r}")
+    return np.array([_vector(row, f"{where}[{i}]") for i, row in enumerate(v)])
+
+
+def _check(kind: str, v: Any, where: str) -> Any:
+    """Validate and convert one value of the given kind (see :data:`SCHEMA`)."""
+    if kind == "str":
+        if not isinstance(v, str):
+            raise ScenarioError(f"{where}: expected a string, got {v!r}")
+        return v
+    if kind in ("real", "pos", "nonneg", "pos_or_none"):
+        if kind == "pos_or_none" and v is None:
+            return None
+        x = _real(v, where)
+        if kind in ("pos", "pos_or_none") and not x > 0:
+            raise ScenarioError(f"{where}: expected a number > 0, got {v!r}")
+        if kind == "nonneg" and x < 0:
+            raise ScenarioError(f"{where}: expected a number >= 0, got {v!r}")
+        return x
+    if kind in ("int_ge1", "int_ge2"):
+        lo = int(kind[-1])
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
+            raise ScenarioError(f"{where}: expected an integer >= {lo}, got {v!r}")
+        return int(v)
+    if kind in ("vec", "nonzero_vec"):
+        a = _vector(v, where)
+        if kind == "nonzero_vec" and not np.linalg.norm(a) > 0:
+            raise ScenarioError(f"{where}: expected a nonzero 3-vector, got {v!r}")
+        return a
+    if kind == "spd":
+        A = _matrix(v, where)
+        asym = float(np.abs(A - A.T).max())
+        if asym > 1e-12 * float(np.abs(A).max() or 1.0):
+            raise ScenarioError(f"{where}: expected a symmetric matrix, |J - J^T| = {asym:.3g}")
+        ev = np.linalg.eigvalsh(A)
+        if not ev.min() > 0:
+            raise ScenarioError(
+                f"{where}: expected a positive-definite matrix, eigenvalues {ev.tolist()}"
+            )
+        return 0.5 * (A + A.T)
+    if kind == "rot":
+        if isinstance(v, np.ndarray) and v.shape == (3, 3):
+            v = v.tolist()
+        if isinstance(v, (list, tuple)) and len(v) == 3 and all(
+            isinstance(r, (list, tuple)) for r in v
+        ):
+            try:
+                return so3.validate_rotation(_matrix(v, where), where)
+            except ValueError as e:
+                raise ScenarioError(str(e)) from None
+        return so3.exp(_vector(v, where))
+    if kind == "nominals":
+        if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):
+            raise ScenarioError(f"{where}: expected a nonempty list of names, got {v!r}")
+        bad = [x for x in v if x not in NOMINALS]
+        if bad or len(set(v)) != len(v):
+            raise ScenarioError(
+                f"{where}: expected distinct names from {sorted(NOMINALS)}, got {list(v)!r}"
+            )
+        return tuple(v)
+    raise AssertionError(kind)  # pragma: no cover
+
+
+def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
+    if not isinstance(doc, dict):
+        raise ScenarioError(f"{source}: expected a table of tables, got {type(doc).__name__}")
+    values: dict[str, Any] = {}
+    for key, v in doc.items():
+        if key in SCHEMA and key:
+            if not isinstance(v, dict):
+                raise ScenarioError(f"{source}: [{key}] must be a table, got {v!r}")
+            continue
+        if key not in SCHEMA[""]:
+            raise ScenarioError(
+                f"{source}: unknown key {key!r}; expected {sorted(SCHEMA[''])} "
+                f"or tables {sorted(k for k in SCHEMA if k)}"
+            )
+    for table, keys in SCHEMA.items():
+        sub = doc if not table else doc.get(table, {})
+        if table:
+            unknown = sorted(set(sub) - set(keys))
+            if unknown:
+                raise ScenarioError(
+                    f"{source}: unknown key(s) {unknown} in [{table}]; expected {sorted(keys)}"
+                )
+        for key, (attr, kind, help_) in keys.items():
+            where = _where(table, key)
+            if key not in sub:
+                if attr in _DEFAULTS:
+                    values[attr] = _DEFAULTS[attr]
+                    continue
+                raise ScenarioError(f"{source}: missing {where} ({help_})")
+            values[attr] = _check(kind, sub[key], f"{source}: {where}")
+            if kind == "rot":  # printed back as given, not as log(exp(r))
+                values.setdefault("extra", {})[attr] = sub[key]
+    return Scenario(**values)
+
+
+def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
+    out: dict[str, Any] = {}
+    for table, keys in SCHEMA.items():
+        sub: dict[str, Any] = {}
+        for key, (attr, kind, _) in keys.items():
+            v = getattr(s, attr)
+            if v is None:
+                continue
+            if kind == "rot" and not rotations_as_matrices:
+                v = s.extra.get(attr, so3.log(v))
+            if isinstance(v, np.ndarray):
+                v = v.tolist()
+            elif isinstance(v, tuple):
+                v = list(v)
+            sub[key] = v
+        if table:
+            out[table] = sub
+        else:
+            out.update(sub)
+    return out
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)  # shortest round-trip form
+    if isinstance(v, list):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(v)  # pragma: no cover
+
+
+def to_toml(s: Scenario) -> str:
+    """The scenario as TOML with a comment per key; :func:`loads` reads it back exactly."""
+    d = _to_tables(s)
+    lines = [f"# sasaki tracking scenario {s.name!r} (see `sasaki scenario show --help`)"]
+    for table, keys in SCHEMA.items():
+        if table:
+            lines += ["", f"[{table}]"]
+        sub = d if not table else d[table]
+        for key, (_, _, help_) in keys.items():
+            if key not in sub:
+                lines.append(f"# {key} = ...  # {help_}")
+                continue
+            lines.append(f"{key} = {_toml_value(sub[key])}  # {help_}")
+    return "\n".join(lines) + "\n"
+
+
+def loads(text: str, source: str = "<string>") -> Scenario:
+    """Parse and validate a TOML scenario."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ScenarioError(f"{source}: not valid TOML: {e}") from None
+    return _from_tables(doc, source)
+
+
+def load(path: str | Path) -> Scenario:
+    """Read a TOML scenario file, or a built-in name (:data:`BUILTIN`)."""
+    if str(path) in BUILTIN:
+        return BUILTIN[str(path)]
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(
+            f"scenario {str(path)!r}: no such file, and not a built-in ({sorted(BUILTIN)})"
+        )
+    return loads(p.read_text(encoding="utf-8"), str(p))
+
+
+#: The paper's experiment (section "Numerical Simulations").
+PAPER = _from_tables(
+    {
+        "name": "paper",
+        "description": (
+            "Camarinha & Goodman, Numerical Simulations: natural quintic in tension vs "
+            "Riemannian cubic as nominal for tracking with first-order actuator dynamics"
+        ),
+        "vehicle": {"J": [[0.082, 0.0, 0.0], [0.0, 0.0845, 0.0], [0.0, 0.0, 0.1377]]},
+        "actuator": {"C": 0.75, "K": 0.15, "M_max": 8.0},
+        "controller": {"k_R": 2.3, "k_Omega": 2.1, "k_tau": 1.6},
+        "maneuver": {
+            "T": 2.0,
+            "R0": [0.0, 0.0, 0.0],
+            "RT": [1.7138793021181438, -0.8569396510590719, 1.371103441694515],
+            "Omega0": [0.8, -0.6, 0.4],
+            "OmegaT": [-0.7, 1.1, -0.6],
+        },
+        "nominal": {"trajectories": ["quintic_tension", "cubic"], "eps1": 0.01, "eps2": 0.5},
+        "initial_offset": {
+            "axis": [0.0, 1.0, 0.0],
+            "angle_deg": 25.0,
+            "Omega": [0.3, -0.2, 0.1],
+            "tau": [0.0, 0.0, 0.0],
+        },
+        "output": {"samples": 1001, "steps_per_sample": 2},
+    },
+    "built-in paper",
+)
+
+BUILTIN: dict[str, Scenario] = {"paper": PAPER}
+
+
+def builtin(name: str) -> Scenario:
+    """A built-in scenario by name."""
+    try:
+        return BUILTIN[name]
+    except KeyError:
+        raise ScenarioError(
+            f"unknown built-in scenario {name!r}; expected one of {sorted(BUILTIN)}"
+        ) from None

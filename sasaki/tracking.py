@@ -1,0 +1,258 @@
+"""Closed-loop attitude tracking with first-order actuator dynamics.
+
+Simulates the generated tracking systems (``tracking_<nominal>`` of
+:mod:`sasaki.layouts`, derived in :mod:`sasaki.derive.tracking`): the plant
+of the paper's eq. ``effective_control_dynamics`` under the actuator feedback
+of eq. ``control_design_M`` with the Lee-Leok-McClamroch desired torque,
+following a nominal trajectory that is integrated alongside the plant from
+the boundary-value solution's own initial state, so ``R_d``, ``Omega_d``,
+``Omega_d_dot`` and ``Omega_d_ddot`` are exact to integration accuracy
+(no interpolation of samples).  One fixed-step CF4 run in generated C does
+the whole horizon; the outputs (errors, ``tau_d``, ``tau_d_dot``, ``M``,
+``u``) are evaluated by generated code on the output samples.
+
+Every norm is the J-norm ``|v|_J = sqrt(v^T J v)``; the cumulative weighted
+L2 norms ``(int_0^t |u|_J^2 ds)^(1/2)`` and the same for ``M`` come from the
+integrated ``L2`` state, at the integrator's order.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import so3
+from .layouts import LAYOUTS, slices
+from .scenario import NOMINALS, Scenario
+
+__all__ = ["TrackingResult", "simulate", "initial_state", "SUMMARY_KEYS", "jnorm"]
+
+#: keys of :meth:`TrackingResult.summary`, in table order
+SUMMARY_KEYS = (
+    "u_L2_J",
+    "M_L2_J",
+    "max_eR_J",
+    "max_eOmega_J",
+    "max_etau_J",
+    "final_eR_J",
+    "final_eOmega_J",
+    "final_etau_J",
+)
+
+
+def jnorm(v: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """``sqrt(v^T J v)`` over the last axis: ``v`` shape=[..., 3] -> shape=[...]."""
+    return np.sqrt(np.einsum("...i,ij,...j->...", v, J, v))
+
+
+def tracking_params(scenario: Scenario, nominal: str) -> dict:
+    """The generated system's parameters for ``scenario`` and ``nominal``."""
+    p = {
+        "J": scenario.J,
+        "C": scenario.C,
+        "K": scenario.K,
+        "k_R": scenario.k_R,
+        "k_Omega": scenario.k_Omega,
+        "k_tau": scenario.k_tau,
+        # no saturation: a radius no command reaches (the generated branch
+        # then always takes the unsaturated piece)
+        "M_max": np.finfo(float).max if scenario.M_max is None else scenario.M_max,
+    }
+    if nominal == "quintic_tension":
+        p.update(eps1=scenario.eps1, eps2=scenario.eps2)
+    return p
+
+
+def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> np.ndarray:
+    """Closed-loop initial state from the nominal's initial state.
+
+    ``R(0) = R_d(0) exp(offset)``, ``Omega(0) = R(0)^T R_d(0) Omega_d(0) +
+    offset_Omega``, ``tau(0) = tau0``, ``L2(0) = 0``; ``y0_nominal`` has
+    shape=[n] in the layout of the nominal system (e.g. ``sol.y0``).
+    """
+    system = NOMINALS[nominal][1]
+    nom = slices(_nominal_system(nominal))
+    y0_nominal = np.asarray(y0_nominal, dtype=float)
+    if y0_nominal.shape != (sum(s for _, s in LAYOUTS[_nominal_system(nominal)]),):
+        raise ValueError(
+            f"y0_nominal must be a state of {_nominal_system(nominal)!r}, "
+            f"got shape {y0_nominal.shape}"
+        )
+    Rd0 = so3.validate_rotation(y0_nominal[nom["R"]].reshape(3, 3), "R_d(0)")
+    Wd0 = y0_nominal[nom["W0"]]
+    R0 = Rd0 @ scenario.offset_rotation
+    sl = slices(system)
+    y = np.zeros(sum(s for _, s in LAYOUTS[system]))
+    y[sl["R"]] = R0.ravel()
+    y[sl["Omega"]] = R0.T @ Rd0 @ Wd0 + scenario.offset_Omega
+    y[sl["tau"]] = scenario.tau0
+    y[sl["Rd"]] = Rd0.ravel()
+    for f, s in nom.items():
+        if f != "R":
+            y[sl[f]] = y0_nominal[s]
+    return y
+
+
+def _nominal_system(nominal: str) -> str:
+    from .layouts import NOMINAL_OF
+
+    return NOMINAL_OF[NOMINALS[nominal][1]]
+
+
+@dataclass
+class TrackingResult:
+    """One closed-loop simulation on the output grid.
+
+    Attributes
+    ----------
+    nominal : str
+        ``"quintic_tension"`` or ``"cubic"``.
+    t : ndarray, shape=[m]
+        Uniform output times on ``[0, T]``.
+    states : ndarray, shape=[m, n]
+        Closed-loop states (layout ``tracking_<nominal>``).
+    outputs : dict of str -> ndarray, shape=[m, 3]
+        ``eR, eOmega, etau, tau_d, tau_d_dot, M, u`` (:data:`sasaki.layouts.OUTPUTS`).
+    norms : dict of str -> ndarray, shape=[m]
+        J-norms of every output, and ``u_L2``/``M_L2``: the cumulative
+        weighted L2 norms.
+    switches : list of float
+        Times where the command enters or leaves saturation (located to
+        ~1e-14 of a step, see :func:`_integrate_located`).
+    """
+
+    nominal: str
+    scenario: Scenario
+    t: np.ndarray
+    states: np.ndarray
+    outputs: dict
+    norms: dict
+    switches: list
+
+    def field(self, name: str) -> np.ndarray:
+        """A state field over the grid, e.g. ``"R"`` -> shape=[m, 3, 3]."""
+        s = slices(NOMINALS[self.nominal][1])[name]
+        a = self.states[:, s]
+        return a.reshape(-1, 3, 3) if a.shape[1] == 9 else a
+
+    def summary(self) -> dict[str, float]:
+        """The experiment's table row (keys :data:`SUMMARY_KEYS`)."""
+        n = self.norms
+        return {
+            "u_L2_J": float(n["u_L2"][-1]),
+            "M_L2_J": float(n["M_L2"][-1]),
+            "max_eR_J": float(n["eR"].max()),
+            "max_eOmega_J": float(n["eOmega"].max()),
+            "max_etau_J": float(n["etau"].max()),
+            "final_eR_J": float(n["eR"][-1]),
+            "final_eOmega_J": float(n["eOmega"][-1]),
+            "final_etau_J": float(n["etau"][-1]),
+        }
+
+    def saturated(self) -> np.ndarray:
+        """shape=[m] bool: samples where the command sits on ``|M|_2 = M_max``."""
+        if self.scenario.M_max is None:
+            return np.zeros(len(self.t), dtype=bool)
+        nM = np.linalg.norm(self.outputs["M"], axis=-1)
+        return nM >= self.scenario.M_max * (1 - 1e-12)
+
+
+def simulate(
+    scenario: Scenario, nominal: str, y0_nominal: np.ndarray, backend: str = "auto"
+) -> TrackingResult:
+    """Simulate the closed loop of ``scenario`` tracking ``nominal``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    nominal : {"quintic_tension", "cubic"}
+    y0_nominal : ndarray, shape=[n_nominal]
+        The nominal's initial state (``BVPSolution.y0``).
+    backend : {"auto", "c", "numpy"}
+        Passed to :func:`sasaki.load_system`.
+    """
+    from .systems import load_system
+
+    if nominal not in NOMINALS:
+        raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
+    name = NOMINALS[nominal][1]
+    system = load_system(name, backend)
+    bound = system.bind(**tracking_params(scenario, nominal))
+    y0 = initial_state(scenario, nominal, y0_nominal)
+    h = scenario.T / scenario.n_steps
+    fine, events = _integrate_located(
+        bound, y0, h, scenario.n_steps, scenario.M_max, system.output_slices["M_raw"]
+    )
+    states = fine[:: scenario.steps_per_sample]
+    if not np.all(np.isfinite(states)):
+        bad = int(np.argmax(~np.all(np.isfinite(states), axis=1)))
+        t_bad = bad * scenario.T / (len(states) - 1)
+        raise FloatingPointError(
+            f"{name}: the closed loop left the finite range by t = {t_bad:.6g}; "
+            "check the gains and the actuator (C, K, M_max)"
+        )
+    t = np.linspace(0.0, scenario.T, scenario.samples)
+    out = bound.outputs(states)
+    outputs = {f: out[:, s] for f, s in system.output_slices.items()}
+    J = scenario.J
+    norms = {f: jnorm(v, J) for f, v in outputs.items()}
+    L2 = states[:, slices(name)["L2"]]
+    # the running integrals are nondecreasing in exact arithmetic; clip the
+    # round-off below zero at t = 0 before the square root
+    norms["u_L2"] = np.sqrt(np.maximum(L2[:, 0], 0.0))
+    norms["M_L2"] = np.sqrt(np.maximum(L2[:, 1], 0.0))
+    return TrackingResult(nominal, scenario, t, states, outputs, norms, events)
+
+
+#: more switches than this in one run means chattering on the saturation
+#: sphere, which fixed steps cannot resolve honestly
+MAX_SWITCHES = 1000
+
+
+def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
+    """CF4 on the uniform grid, with each saturation switch located exactly.
+
+    The closed loop is only Lipschitz where ``|M_raw|_2`` crosses ``M_max``
+    (the radial projection has a kink there), and a fixed step straddling the
+    switch loses the method's order (measured: first to second order in h
+    on the paper's scenario).  So each step whose end points lie on
+    different sides is redone as two steps, to the switch and from it, with
+    the switch time found by Brent's method on the step fraction; both parts
+    then see a smooth field and the run stays fourth order.
+
+    Returns the states, shape=[n_steps + 1, n], and the switch times.
+    """
+    from scipy.optimize import brentq
+
+    states = bound.integrate_fixed(y0, 0.0, h, n_steps)
+    if M_max is None:
+        return states, []
+
+    def g(Y):
+        m = bound.outputs(Y)[..., M_raw]
+        return np.einsum("...i,...i->...", m, m) - M_max**2
+
+    events: list[float] = []
+    k0 = 0
+    while True:
+        side = g(states[k0:]) > 0
+        flips = np.nonzero(side[1:] != side[:-1])[0]
+        if len(flips) == 0:
+            return states, events
+        if len(events) >= MAX_SWITCHES:
+            raise RuntimeError(
+                f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
+                "refine the step (output.steps_per_sample) or change the gains"
+            )
+        k = k0 + int(flips[0])
+        yk = states[k]
+
+        def part(theta, yk=yk):
+            return bound.integrate_fixed(yk, 0.0, theta * h, 1)[1]
+
+        theta = brentq(lambda th: g(part(th)), 0.0, 1.0, xtol=1e-14, rtol=1e-15)
+        ye = part(theta)
+        y1 = bound.integrate_fixed(ye, 0.0, (1.0 - theta) * h, 1)[1]
+        states[k + 1 :] = bound.integrate_fixed(y1, 0.0, h, n_steps - k - 1)
+        events.append((k + theta) * h)
+        k0 = k + 1

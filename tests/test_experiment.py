@@ -1,0 +1,146 @@
+"""``sasaki paper`` / ``simulate`` / ``plan`` / ``scenario show``: outputs and failures."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from sasaki import scenario as S
+from sasaki.cli import main
+from sasaki.tracking import SUMMARY_KEYS
+
+
+@pytest.fixture(scope="module")
+def paper_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("paper")
+    assert main(["paper", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_paper_writes_every_output(paper_dir):
+    names = {p.name for p in paper_dir.iterdir()}
+    for f in (
+        "summary.json",
+        "summary.md",
+        "tracking.npz",
+        "tracking_quintic_tension.csv",
+        "tracking_cubic.csv",
+        "nominal_quintic_tension.npz",
+        "nominal_cubic.npz",
+        "tracking_errors.png",
+        "tracking_errors.pdf",
+        "weighted_L2.png",
+        "weighted_L2.pdf",
+    ):
+        assert f in names, f
+    assert not [n for n in names if n.endswith(".tmp") or ".tmp." in n]
+    s = json.loads((paper_dir / "summary.json").read_text())
+    for nominal in ("quintic_tension", "cubic"):
+        assert set(SUMMARY_KEYS) <= set(s[nominal])
+        assert all(np.isfinite(s[nominal][k]) for k in SUMMARY_KEYS)
+    assert s["scenario"] == S.PAPER.to_dict()
+    assert {"sasaki", "numpy", "scipy", "python"} <= set(s["versions"])
+    assert all(c["holds"] for c in s["paper_claims"])
+    assert (paper_dir / "tracking_errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (paper_dir / "weighted_L2.pdf").read_bytes()[:5] == b"%PDF-"
+
+
+def test_csv_and_npz_agree_with_summary(paper_dir):
+    s = json.loads((paper_dir / "summary.json").read_text())
+    z = np.load(paper_dir / "tracking.npz")
+    for nominal in ("quintic_tension", "cubic"):
+        t = z[f"{nominal}/t"]
+        assert len(t) >= 1001 and t[0] == 0.0 and t[-1] == S.PAPER.T
+        assert np.allclose(np.diff(t), t[1] - t[0], rtol=1e-12)
+        data = np.genfromtxt(paper_dir / f"tracking_{nominal}.csv", delimiter=",", names=True)
+        assert data["u_L2_J"][-1] == s[nominal]["u_L2_J"]
+        assert data["M_L2_J"][-1] == s[nominal]["M_L2_J"]
+        assert data["eR_J"].max() == s[nominal]["max_eR_J"]
+        assert z[f"{nominal}/etau_J"][-1] == s[nominal]["final_etau_J"]
+
+
+def test_nominal_file_reloads(paper_dir):
+    from sasaki.bvp import load_solution
+
+    sol = load_solution(paper_dir / "nominal_quintic_tension.npz")
+    s = json.loads((paper_dir / "summary.json").read_text())
+    assert np.allclose(sol.y0, s["nominal_solutions"]["quintic_tension"]["y0"], rtol=0, atol=0)
+
+
+def test_simulate_a_scenario_file(tmp_path):
+    text = S.to_toml(S.PAPER).replace('trajectories = ["quintic_tension", "cubic"]',
+                                      'trajectories = ["cubic"]')
+    text = text.replace("samples = 1001", "samples = 201")
+    f = tmp_path / "mine.toml"
+    f.write_text(text)
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(f), "--out", str(out), "--no-plots", "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert "cubic" in s and "quintic_tension" not in s
+    assert s["paper_claims"] == []
+    assert not (out / "tracking_errors.png").exists()
+
+
+def test_bad_scenario_fails_cleanly(tmp_path, capsys):
+    f = tmp_path / "bad.toml"
+    f.write_text(S.to_toml(S.PAPER).replace("T = 2.0", "T = -2.0"))
+    assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "maneuver.T: expected a number > 0, got -2.0" in err
+    assert not (tmp_path / "o" / "summary.json").exists()
+
+
+def test_interrupted_run_leaves_no_summary(tmp_path, monkeypatch):
+    from sasaki import experiment, plot
+
+    def boom(*a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(plot, "figures", boom)
+    with pytest.raises(RuntimeError, match="disk full"):
+        experiment.run(S.PAPER.with_(nominals=["cubic"], samples=101), tmp_path)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert "summary.json" not in names and "summary.md" not in names
+    assert not [n for n in names if ".tmp" in n]
+
+
+def test_scenario_show_round_trips(capsys):
+    assert main(["scenario", "show", "paper"]) == 0
+    out = capsys.readouterr().out
+    assert S.loads(out).to_dict() == S.PAPER.to_dict()
+    assert main(["scenario", "show", "nope"]) == 1
+
+
+def test_plan_saves_a_solution(tmp_path):
+    out = tmp_path / "c.npz"
+    assert main(["plan", "--nominal", "cubic", "--out", str(out), "--quiet"]) == 0
+    from sasaki.bvp import load_solution
+
+    sol = load_solution(out)
+    assert sol.residual_history[-1] <= 1e-10
+
+
+def test_help_of_every_command():
+    for cmd in ("paper", "simulate", "plan", "check", "derive"):
+        r = subprocess.run([sys.executable, "-m", "sasaki.cli", cmd, "--help"],
+                           capture_output=True, text=True)
+        if cmd == "derive":  # --help is passed on to python -m sasaki.derive
+            continue
+        assert r.returncode == 0 and "usage: sasaki" in r.stdout, cmd
+    r = subprocess.run([sys.executable, "-m", "sasaki.cli", "scenario", "show", "--help"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0 and "TOML" in r.stdout
+
+
+def test_progress_only_on_a_terminal(tmp_path):
+    r = subprocess.run(
+        [sys.executable, "-m", "sasaki.cli", "simulate", "--scenario", "paper", "--out",
+         str(tmp_path), "--no-plots"],
+        capture_output=True, text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stderr == ""  # stderr is a pipe: no progress lines
+    assert "u_L2_J" in r.stdout

@@ -1,0 +1,107 @@
+"""Scenario files: exact round trip, and a clear error for every bad input."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sasaki import scenario as S
+from sasaki.errors import ScenarioError
+
+
+def test_paper_values_are_the_papers():
+    p = S.PAPER
+    assert np.array_equal(p.J, np.diag([0.082, 0.0845, 0.1377]))
+    assert (p.C, p.K, p.M_max) == (0.75, 0.15, 8.0)
+    assert (p.k_R, p.k_Omega, p.k_tau) == (2.3, 2.1, 1.6)
+    assert (p.eps1, p.eps2, p.T) == (0.01, 0.5, 2.0)
+    r = np.array([1.7138793021181438, -0.8569396510590719, 1.371103441694515])
+    assert np.abs(p.RT - S.so3.exp(r)).max() == 0.0
+    assert np.array_equal(p.R0, np.eye(3))
+    assert p.samples >= 1001
+    # 25 degrees about the body y axis
+    assert np.allclose(p.offset_rotation, S.so3.exp([0.0, np.radians(25.0), 0.0]), atol=1e-16)
+
+
+def test_toml_round_trip_is_exact():
+    text = S.to_toml(S.PAPER)
+    back = S.loads(text)
+    for f in ("J", "R0", "RT", "Omega0", "OmegaT", "offset_axis", "offset_Omega", "tau0"):
+        assert np.array_equal(getattr(back, f), getattr(S.PAPER, f)), f
+    assert back.to_dict() == S.PAPER.to_dict()
+    assert S.to_toml(back) == text
+
+
+def _with(table, key, value):
+    d = S.PAPER.to_dict()
+    if value is _DELETE:
+        (d[table] if table else d).pop(key)
+    else:
+        (d[table] if table else d)[key] = value
+    return d
+
+
+_DELETE = object()
+BAD = [
+    ("vehicle", "J", [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "vehicle.J: expected a positive-definite"),
+    ("vehicle", "J", [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]], "vehicle.J: expected a symmetric"),
+    ("vehicle", "J", [[1, 0], [0, 1]], "vehicle.J: expected a 3x3 matrix"),
+    ("vehicle", "J", [[1, 0], [0, 1], [0, 0]], "vehicle.J[0]: expected a list of 3"),
+    ("actuator", "C", -0.75, "actuator.C: expected a number > 0"),
+    ("actuator", "K", 0, "actuator.K: expected a number > 0"),
+    ("actuator", "M_max", "big", "actuator.M_max: expected a real number"),
+    ("controller", "k_tau", True, "controller.k_tau: expected a real number"),
+    ("maneuver", "T", 0.0, "maneuver.T: expected a number > 0"),
+    ("maneuver", "T", -2, "maneuver.T: expected a number > 0"),
+    ("maneuver", "RT", [[1, 0, 0], [0, 1, 0], [0, 0, -1]], "not a rotation"),
+    ("maneuver", "Omega0", [1, 2], "maneuver.Omega0: expected a list of 3"),
+    ("maneuver", "Omega0", _DELETE, "missing maneuver.Omega0"),
+    ("nominal", "trajectories", ["quintic"], "nominal.trajectories: expected distinct names"),
+    ("nominal", "eps2", -0.5, "nominal.eps2: expected a number >= 0"),
+    ("initial_offset", "axis", [0, 0, 0], "initial_offset.axis: expected a nonzero"),
+    ("output", "samples", 1.5, "output.samples: expected an integer >= 2"),
+    ("output", "colour", "red", "unknown key(s) ['colour'] in [output]"),
+    ("", "title", "x", "unknown key 'title'"),
+]
+
+
+@pytest.mark.parametrize("table,key,value,message", BAD)
+def test_bad_values_name_the_field(table, key, value, message):
+    from sasaki.scenario import _from_tables
+
+    with pytest.raises(ScenarioError) as e:
+        _from_tables(_with(table, key, value), "f.toml")
+    assert message in str(e.value)
+    assert "f.toml" in str(e.value)
+
+
+def test_rotation_error_reports_orthogonality_and_det():
+    from sasaki.scenario import _from_tables
+
+    d = _with("maneuver", "R0", [[1, 0, 0], [0, 1, 0], [0, 0, 2]])
+    with pytest.raises(ScenarioError, match=r"maneuver.R0.*R\^T R - I.*det"):
+        _from_tables(d, "f.toml")
+
+
+def test_malformed_toml_and_missing_file(tmp_path):
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        S.loads("[vehicle\nJ = 1")
+    with pytest.raises(ScenarioError, match="no such file"):
+        S.load(tmp_path / "nope.toml")
+    with pytest.raises(ScenarioError, match=r"\[actuator\] must be a table"):
+        S.loads("actuator = 3\n" + S.to_toml(S.PAPER).replace("[actuator]", "[old]"))
+
+
+def test_with_revalidates():
+    assert S.PAPER.with_(M_max=None).M_max is None
+    with pytest.raises(ScenarioError, match="maneuver.T"):
+        S.PAPER.with_(T=-1.0)
+    with pytest.raises(ScenarioError, match="unknown scenario field"):
+        S.PAPER.with_(gain=1.0)
+
+
+def test_rotation_matrix_form_is_accepted():
+    d = _with("maneuver", "RT", S.PAPER.RT.tolist())
+    from sasaki.scenario import _from_tables
+
+    s = _from_tables(d)
+    assert np.abs(s.RT - S.PAPER.RT).max() < 1e-15

@@ -1,0 +1,225 @@
+"""Closed-loop tracking (issue 5): the generated systems checked by independent routes.
+
+* ``tau_d_dot`` (derived symbolically as a Lie derivative) against finite
+  differences of ``tau_d`` along the simulated flow and along the vector
+  field at random states;
+* the paper's actuator-error claim e_tau(t) = e_tau(0) exp(-k_tau t);
+* zero offset: the errors stay at integration-error level;
+* the proxy input u against a finite difference of J^-1 tau (the triple
+  integrator nabla^2 Rdot = R hat(u));
+* the integrated cumulative L2 against a quadrature of the sampled norms;
+* the nominal carried by the closed loop against the BVP solution's own
+  trajectory;
+* step refinement, and the paper's qualitative claims.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sasaki import so3
+from sasaki.layouts import LAYOUTS, TRACKING_SYSTEMS, slices
+from sasaki.scenario import PAPER
+from sasaki.tracking import SUMMARY_KEYS, jnorm, simulate, tracking_params
+
+NOMINALS = ("quintic_tension", "cubic")
+
+
+@pytest.fixture(scope="module")
+def solutions():
+    from sasaki.experiment import plan
+
+    return {n: plan(PAPER, n) for n in NOMINALS}
+
+
+@pytest.fixture(scope="module")
+def paper_runs(solutions):
+    return {n: simulate(PAPER, n, solutions[n].y0) for n in NOMINALS}
+
+
+@pytest.fixture(scope="module")
+def fine_runs(solutions):
+    """Output every 2.5e-4 s: for difference quotients and quadratures of samples."""
+    sc = PAPER.with_(samples=8001, steps_per_sample=1)
+    return {n: simulate(sc, n, solutions[n].y0) for n in NOMINALS}
+
+
+def _fd_time(x, dt):
+    """4th-order central difference along axis 0 (interior points only)."""
+    return (x[:-4] - 8 * x[1:-3] + 8 * x[3:-1] - x[4:]) / (12 * dt)
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_tau_d_dot_matches_finite_differences_along_the_flow(paper_runs, nominal):
+    r = paper_runs[nominal]
+    dt = r.t[1] - r.t[0]
+    fd = _fd_time(r.outputs["tau_d"], dt)
+    exact = r.outputs["tau_d_dot"][2:-2]
+    # stencils that straddle a saturation switch see a kink in tau_d_dot's
+    # derivative; skip them (5-point stencil: 2 samples each side)
+    ok = np.ones(len(exact), dtype=bool)
+    for ts in r.switches:
+        ok &= np.abs(r.t[2:-2] - ts) > 3 * dt
+    scale = np.abs(exact).max()
+    err = np.abs(fd - exact)[ok].max() / scale
+    # truncation h^4 tau_d^(5) / 30 with h = 2e-3 is ~1e-10 relative here;
+    # 1e-7 leaves room for the CF4 error and round-off / h (~1e-13)
+    assert err < 1e-7, err
+    assert ok.sum() > 0.9 * len(ok)
+
+
+@pytest.mark.parametrize("name", TRACKING_SYSTEMS)
+def test_tau_d_dot_is_the_lie_derivative_at_random_states(name, rng):
+    """Directional derivative of tau_d along the closed-loop vector field in R^n.
+
+    tau_d is polynomial in the entries of R and Rd, so its derivative along
+    f(y) in R^n (which is tangent to SO(3) at rotations) is the Lie
+    derivative; central differences with step 1e-5 are accurate to ~1e-10.
+    """
+    from sasaki.systems import load_system
+
+    nominal = "cubic" if name == "tracking_cubic" else "quintic_tension"
+    s = load_system(name)
+    b = s.bind(**tracking_params(PAPER, nominal))
+    sl = s.output_slices
+    worst = 0.0
+    for _ in range(6):
+        y = _random_state(name, rng)
+        f = b.rhs(y)
+        d = 1e-5
+        tp, tm = (b.outputs(y + d * f)[sl["tau_d"]], b.outputs(y - d * f)[sl["tau_d"]])
+        fd = (tp - tm) / (2 * d)
+        ex = b.outputs(y)[sl["tau_d_dot"]]
+        worst = max(worst, np.abs(fd - ex).max() / np.abs(ex).max())
+    assert worst < 1e-8, worst
+
+
+def _random_state(name, rng):
+    sl = slices(name)
+    y = np.zeros(sum(n for _, n in LAYOUTS[name]))
+    for f, s in sl.items():
+        if s.stop - s.start == 9:
+            y[s] = so3.exp(rng.normal(size=3)).ravel()
+        elif f == "L2":
+            y[s] = rng.uniform(0, 1, size=2)
+        else:
+            y[s] = rng.normal(size=s.stop - s.start)
+    return y
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_torque_error_decays_exponentially_without_saturation(solutions, nominal):
+    """Paper: M of eq. control_design_M gives e_tau' = -k_tau e_tau exactly."""
+    sc = PAPER.with_(M_max=None)
+    r = simulate(sc, nominal, solutions[nominal].y0)
+    e0 = r.outputs["etau"][0]
+    expected = e0[None, :] * np.exp(-sc.k_tau * r.t)[:, None]
+    err = np.abs(r.outputs["etau"] - expected).max() / np.abs(e0).max()
+    # CF4 at h = 1e-3 on a rate k_tau = 1.6: (k h)^4 T / 5! ~ 1e-13; the
+    # other states' errors enter through tau_d only; 1e-9 is still tight
+    assert err < 1e-9, err
+    assert not r.saturated().any()
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_zero_offset_tracks_to_integration_error(solutions, nominal):
+    """R(0) = R_d(0), Omega(0) = Omega_d(0), tau(0) = tau_d(0): errors stay ~0."""
+    from sasaki.systems import load_system
+    from sasaki.tracking import initial_state
+
+    y0n = solutions[nominal].y0
+    sc0 = PAPER.with_(offset_angle_deg=0.0, offset_Omega=[0.0, 0.0, 0.0])
+    name = "tracking_cubic" if nominal == "cubic" else "tracking_quintic_tension"
+    s = load_system(name)
+    b = s.bind(**tracking_params(sc0, nominal))
+    tau_d0 = b.outputs(initial_state(sc0, nominal, y0n))[s.output_slices["tau_d"]]
+    sc = sc0.with_(tau0=tau_d0)
+    r = simulate(sc, nominal, y0n)
+    for k in ("eR", "eOmega", "etau"):
+        assert r.norms[k].max() < 1e-9, (k, r.norms[k].max())
+    # and the exact closed loop then needs no saturation of a bounded nominal
+    assert not r.saturated().any()
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_proxy_input_is_the_triple_integrator_input(fine_runs, nominal):
+    """u = d/dt (J^-1 tau) + nabla_Omega (J^-1 tau), by differences of the samples."""
+    r = fine_runs[nominal]
+    J = PAPER.J
+    Jinv = np.linalg.inv(J)
+    dt = r.t[1] - r.t[0]
+    a = r.field("tau") @ Jinv.T  # J^-1 tau, shape [m, 3]
+    Om = r.field("Omega")[2:-2]
+    ai = a[2:-2]
+    nabla = 0.5 * (
+        np.cross(Om, ai) + (np.cross(Om, ai @ J.T) + np.cross(ai, Om @ J.T)) @ Jinv.T
+    )
+    u_fd = _fd_time(a, dt) + nabla
+    ok = np.ones(len(u_fd), dtype=bool)
+    for ts in r.switches:
+        ok &= np.abs(r.t[2:-2] - ts) > 3 * dt
+    u = r.outputs["u"][2:-2]
+    err = np.abs(u_fd - u)[ok].max() / np.abs(u).max()
+    # h^4 |a^(5)| / 30 with h = 2.5e-4: 1.2e-7 was measured at h = 2e-3, so
+    # ~5e-10 here; round-off eps |a| / h ~ 1e-12
+    assert err < 5e-9, err
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_integrated_L2_matches_quadrature(paper_runs, fine_runs, nominal):
+    """The integrated L2 state against trapezoid sums of the sampled norms.
+
+    The trapezoid error is ~T h^2 max|f''| / 12; it must shrink like h^2 from
+    h = 2e-3 to 2.5e-4 (factor 64) towards the integrated value, whose own
+    error is the CF4's (~1e-9).
+    """
+    J = PAPER.J
+    for key, field in (("u_L2", "u"), ("M_L2", "M")):
+        errs = []
+        for r in (paper_runs[nominal], fine_runs[nominal]):
+            f = jnorm(r.outputs[field], J) ** 2
+            quad = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(r.t))])
+            errs.append(np.abs(np.sqrt(quad) - r.norms[key]).max() / r.norms[key][-1])
+        assert errs[1] < 2e-6, (key, errs)
+        assert errs[0] / errs[1] > 30, (key, errs)
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_nominal_in_the_loop_is_the_bvp_solution(solutions, paper_runs, nominal):
+    r = paper_runs[nominal]
+    sol = solutions[nominal]
+    ts = r.t[::50]
+    Y = sol(ts)
+    Rd = r.field("Rd")[::50]
+    err = so3.distance(Rd, Y[:, :9].reshape(-1, 3, 3)).max()
+    assert err < 1e-8, err
+    W0 = r.field("W0")[::50]
+    assert np.abs(W0 - Y[:, 9:12]).max() < 1e-8
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_refining_the_step_changes_the_summary_below_1e_6(solutions, paper_runs, nominal):
+    a = paper_runs[nominal].summary()
+    b = simulate(PAPER.with_(steps_per_sample=4), nominal, solutions[nominal].y0).summary()
+    rel = max(abs(a[k] - b[k]) / abs(b[k]) for k in SUMMARY_KEYS)
+    assert rel < 1e-6, rel
+
+
+def test_saturation_is_active_and_respected(paper_runs):
+    for r in paper_runs.values():
+        nM = np.linalg.norm(r.outputs["M"], axis=-1)
+        assert nM.max() <= PAPER.M_max * (1 + 1e-12)
+        assert r.saturated()[0] and not r.saturated()[-1]
+        assert len(r.switches) >= 1
+
+
+def test_the_papers_claims_hold(paper_runs):
+    """Paper: the quintic in tension has the smaller final cumulative L2 of u and M."""
+    from sasaki.experiment import paper_claims
+
+    summary = {n: r.summary() for n, r in paper_runs.items()}
+    q, c = summary["quintic_tension"], summary["cubic"]
+    assert q["u_L2_J"] < c["u_L2_J"] and q["M_L2_J"] < c["M_L2_J"]
+    assert all(ok for _, ok, _ in paper_claims(summary))
+    # the initial errors are the offset's: e_R(0) = sin(25 deg) e_y for R_d^T R = exp(25 deg e_y)
+    assert abs(q["max_eR_J"] - np.sqrt(PAPER.J[1, 1]) * np.sin(np.radians(25))) < 1e-12

@@ -1,0 +1,95 @@
+"""Generated tracking systems against the symbolic derivation (pydy-style).
+
+The generated numpy and C closed loops (rhs and derived outputs) must agree
+with a plain-float evaluation of the sympy expressions of
+:mod:`sasaki.derive.tracking` (:func:`sasaki.derive.system.numeric`, which
+evaluates the intermediates one at a time and shares no code with the
+printers), at random states, for the paper's inertia and a random SPD one,
+with the saturation both active and inactive.  The exact Jacobian is checked
+against central differences of the generated rhs.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sasaki import so3
+from sasaki.layouts import LAYOUTS, PARAMS, TRACKING_SYSTEMS, slices
+from sasaki.systems import load_system
+
+pytest.importorskip("sympy")
+
+
+@pytest.fixture(scope="module", params=TRACKING_SYSTEMS)
+def reference(request):
+    from sasaki.derive.system import numeric
+    from sasaki.derive.tracking import tracking_system
+
+    sysm = tracking_system(request.param)
+    outs = [e for _, v in sysm.extra["outputs"] for e in v]
+    return request.param, numeric(sysm, list(sysm.rhs)), numeric(sysm, outs)
+
+
+def _state(name, rng):
+    y = np.zeros(sum(n for _, n in LAYOUTS[name]))
+    for s in slices(name).values():
+        if s.stop - s.start == 9:
+            y[s] = so3.exp(rng.normal(size=3) * 1.2).ravel()
+        else:
+            y[s] = rng.normal(size=s.stop - s.start)
+    return y
+
+
+def _params(name, rng, J, M_max):
+    p = {"J": J, "Jinv": np.linalg.inv(J)}
+    for k, sh in PARAMS[name]:
+        if sh == ():
+            p[k] = float(rng.uniform(0.3, 2.5))
+    p["M_max"] = M_max
+    return p
+
+
+@pytest.mark.parametrize("backend", ["numpy", "c"])
+def test_generated_matches_symbolic(reference, backend, rng):
+    name, f_rhs, f_out = reference
+    if backend == "c":
+        from sasaki.backends import build
+
+        if not build.have_compiler():
+            pytest.skip("no C compiler")
+    s = load_system(name, backend)
+    A = rng.normal(size=(3, 3))
+    saturated = 0
+    for J in (np.diag([0.082, 0.0845, 0.1377]), A @ A.T + 0.3 * np.eye(3)):
+        for M_max in (1e100, 0.5):
+            p = _params(name, rng, J, M_max)
+            b = s.bind(**p)
+            for _ in range(5):
+                y = _state(name, rng)
+                ref_rhs = np.array(f_rhs(y, p))
+                ref_out = np.array(f_out(y, p))
+                got_rhs, got_out = b.rhs(y), b.outputs(y)
+                for got, ref, what in ((got_rhs, ref_rhs, "rhs"), (got_out, ref_out, "outputs")):
+                    err = np.abs(got - ref).max() / np.abs(ref).max()
+                    assert err < 1e-11, (what, err)
+                Mr = got_out[s.output_slices["M_raw"]]
+                saturated += np.linalg.norm(Mr) > M_max
+    assert saturated >= 5  # both branches of the saturation were exercised
+
+
+def test_jacobian_matches_differences(rng):
+    for name in TRACKING_SYSTEMS:
+        s = load_system(name)
+        J = np.diag([0.082, 0.0845, 0.1377])
+        b = s.bind(**_params(name, rng, J, 1e100))
+        for _ in range(3):
+            y = _state(name, rng)
+            Jac = b.jacobian(y)
+            d = 1e-6
+            fd = np.empty_like(Jac)
+            for i in range(len(y)):
+                e = np.zeros(len(y))
+                e[i] = d
+                fd[:, i] = (b.rhs(y + e) - b.rhs(y - e)) / (2 * d)
+            err = np.abs(fd - Jac).max() / np.abs(Jac).max()
+            assert err < 1e-7, (name, err)
