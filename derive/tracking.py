@@ -86,9 +86,11 @@ def saturate(M: sp.Matrix, M_max: sp.Expr) -> sp.Matrix:
     A ``Piecewise``, so that printers emit a branch and the exact Jacobian is
     the one of the active piece (the map is Lipschitz, not C^1, on the sphere).
     """
-    n2 = (M.T * M)[0, 0]
-    scale = sp.Piecewise((sp.S.One, n2 <= M_max**2), (M_max / sp.sqrt(n2), True))
-    return M * scale
+    norm = sp.sqrt((M.T * M)[0, 0])
+    # M_max / max(M_max, |M|): every division is by a number >= M_max, and
+    # norms are compared, not squares, so "no saturation" can be M_max =
+    # DBL_MAX without an overflow in either branch (numpy evaluates both)
+    return M * (M_max / sp.Piecewise((M_max, norm <= M_max), (norm, True)))
 
 
 class TrackingExprs:

@@ -92,29 +92,8 @@ LAYOUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
         ("W3", 3),
         ("W4", 3),
     ),
-    "tracking_cubic": (
-        ("R", 9),
-        ("Omega", 3),
-        ("tau", 3),
-        ("L2", 2),
-        ("Rd", 9),
-        ("W0", 3),
-        ("W1", 3),
-        ("W2", 3),
-    ),
-    "tracking_quintic_tension": (
-        ("R", 9),
-        ("Omega", 3),
-        ("tau", 3),
-        ("L2", 2),
-        ("Rd", 9),
-        ("W0", 3),
-        ("W1", 3),
-        ("W2", 3),
-        ("W3", 3),
-        ("W4", 3),
-    ),
 }
+
 
 #: The nominal (variational) system whose trajectory each tracking system
 #: follows; its fields ``W0..Wk`` are the tracking system's, its ``R`` is ``Rd``.
@@ -132,6 +111,13 @@ _TRACKING = (
     ("k_tau", ()),
     ("M_max", ()),
 )
+#: the closed loop's own fields (see "tracking" above), then the nominal's W0..Wk
+_PLANT = (("R", 9), ("Omega", 3), ("tau", 3), ("L2", 2), ("Rd", 9))
+LAYOUTS = {
+    **LAYOUTS,
+    **{t: _PLANT + tuple(f for f in LAYOUTS[n] if f[0] != "R") for t, n in NOMINAL_OF.items()},
+}
+
 #: Runtime parameters of every system: name -> shape.  ``J`` and its inverse
 #: ``Jinv`` are both passed, so the generated code never inverts a matrix.
 _INERTIA = (("J", (3, 3)), ("Jinv", (3, 3)))
@@ -142,9 +128,8 @@ PARAMS: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]] = {
     "cubic_tension": _INERTIA + (("eps", ()),),
     "quintic": _INERTIA,
     "quintic_tension": _INERTIA + (("eps1", ()), ("eps2", ())),
-    "tracking_cubic": _INERTIA + _TRACKING,
-    "tracking_quintic_tension": _INERTIA + (("eps1", ()), ("eps2", ())) + _TRACKING,
 }
+PARAMS = {**PARAMS, **{t: PARAMS[n] + _TRACKING for t, n in NOMINAL_OF.items()}}
 
 #: The field that is the body angular velocity, Rdot = R hat(field), of the
 #: variational systems (one rotation each).

@@ -144,3 +144,11 @@ def test_progress_only_on_a_terminal(tmp_path):
     assert r.returncode == 0, r.stderr
     assert r.stderr == ""  # stderr is a pipe: no progress lines
     assert "u_L2_J" in r.stdout
+
+
+def test_build_prepares_every_library():
+    from sasaki.backends import build
+
+    if not build.have_compiler():
+        pytest.skip("no C compiler")
+    assert main(["build", "--quiet"]) == 0

@@ -223,3 +223,42 @@ def test_the_papers_claims_hold(paper_runs):
     assert all(ok for _, ok, _ in paper_claims(summary))
     # the initial errors are the offset's: e_R(0) = sin(25 deg) e_y for R_d^T R = exp(25 deg e_y)
     assert abs(q["max_eR_J"] - np.sqrt(PAPER.J[1, 1]) * np.sin(np.radians(25))) < 1e-12
+
+
+def _any_nominal_y0(nominal):
+    """A nominal initial state that is not a BVP solution: the closed loop
+    tracks whatever trajectory the nominal system generates."""
+    from sasaki.layouts import NOMINAL_OF
+
+    name = NOMINAL_OF["tracking_cubic" if nominal == "cubic" else "tracking_quintic_tension"]
+    y = np.zeros(sum(n for _, n in LAYOUTS[name]))
+    sl = slices(name)
+    y[sl["R"]] = so3.exp([0.3, -0.2, 0.5]).ravel()
+    for k, f in enumerate(f for f in sl if f != "R"):
+        y[sl[f]] = np.array([0.8, -0.6, 0.4]) * (0.5 ** k) * (-1) ** k
+    return y
+
+
+@pytest.mark.numpy_only
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_numpy_backend_runs_the_closed_loop(nominal):
+    """The pure-numpy fallback (no compiler): same physics, e_tau decays exactly."""
+    sc = PAPER.with_(M_max=None, samples=101, steps_per_sample=2, T=0.5)
+    r = simulate(sc, nominal, _any_nominal_y0(nominal), backend="numpy")
+    e0 = r.outputs["etau"][0]
+    expected = e0[None, :] * np.exp(-sc.k_tau * r.t)[:, None]
+    assert np.abs(r.outputs["etau"] - expected).max() / np.abs(e0).max() < 1e-9
+
+
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_numpy_and_c_closed_loops_agree(nominal):
+    from sasaki.backends import build
+
+    if not build.have_compiler():
+        pytest.skip("no C compiler")
+    sc = PAPER.with_(samples=101, steps_per_sample=2, T=0.5)
+    y0 = _any_nominal_y0(nominal)
+    a = simulate(sc, nominal, y0, backend="numpy")
+    b = simulate(sc, nominal, y0, backend="c")
+    assert np.abs(a.states - b.states).max() < 1e-11
+    assert a.switches == pytest.approx(b.switches, abs=1e-12)
