@@ -21,6 +21,10 @@ SYSTEM_OF = {
 
 @functools.cache
 def _system(name):
+    # the generated package when `make derive` has run; toys.source_for would
+    # also re-derive the symbolic system (~75 s), which these tests never use
+    if toys.generated_available(name):
+        return load_system(name)
     src = toys.source_for(name)
     if src is None:
         return None
