@@ -20,7 +20,7 @@
 #include <math.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "fee75c3fd37dbd3d897003187aca859eade02daeec455387c7593c3e9d47effd"
+#define SASAKI_SOURCE_SHA256 "50e9a33804453ba9a69cbd712643a77ad3a2a2a875ebb50d355cd98378f80ce9"
 
 #define N 18
 #define NT 12
@@ -1689,6 +1689,16 @@ void cubic_tension_jac(const double* y, const double* J, const double* Jinv, dou
  * The state-transition matrix maps (theta_0, dv_0) to (theta_n, dv_n) in the
  * trivialised coordinates (layout order, each R replaced by its 3 thetas),
  * NT x NT row-major.
+ *
+ * One code path serves the plain step, the full STM and selected columns:
+ * the tangent is NT x nc (row-major, stride nc), started at the unit vectors
+ * cols[0..nc-1]; nc = 0 is the plain step (no stage Jacobian at all) and
+ * nc = NT with cols = 0..NT-1 the full STM.  Newton needs only some columns
+ * (9 of 18 for the first segment of a quintic; the theta columns of a
+ * left-invariant flow are known in closed form, see sasaki.bvp.kernel), so
+ * <name>_cf4_sens_cols_p propagates just those.  Inner loops run over the
+ * columns without branches: stage coefficients and structural zeros of the
+ * stage Jacobian are tested once per row, not once per entry.
  * ------------------------------------------------------------------------ */
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19):
@@ -1758,28 +1768,28 @@ static void so3_jr(const double* a, double s2, double s3, double* Jr)
 }
 
 typedef struct {
-    double y[N];       /* stage state */
-    double g[NG];      /* stage map: omegas, then vector rhs */
-    double T[NT * NT]; /* tangent of the stage state (trivialised), columns = directions */
-    double dg[NG * NT];
+    double y[N];        /* stage state */
+    double g[NG];       /* stage map: omegas, then vector rhs */
+    double T[NT * NT];  /* tangent of the stage state (trivialised), NT x nc */
+    double dg[NG * NT]; /* tangent of the stage map, NG x nc */
 } cf4_stage;
 
-static void cf4_eval(cf4_stage* s, const double* P, int sens, double* SJ)
+static void cf4_eval(cf4_stage* s, const double* P, int nc, double* SJ)
 {
     eval_stage(s->y, P, s->g);
-    if (!sens)
+    if (nc == 0)
         return;
     eval_stage_jac(s->y, P, SJ);
     for (int i = 0; i < NG; ++i) {
-        double* row = s->dg + i * NT;
-        for (int c = 0; c < NT; ++c)
+        double* row = s->dg + i * nc;
+        for (int c = 0; c < nc; ++c)
             row[c] = 0.0;
         for (int k = 0; k < NT; ++k) {
             const double a = SJ[i * NT + k];
-            if (a == 0.0)
+            if (a == 0.0) /* most of the stage Jacobian is structurally zero */
                 continue;
-            const double* Tk = s->T + k * NT;
-            for (int c = 0; c < NT; ++c)
+            const double* Tk = s->T + k * nc;
+            for (int c = 0; c < nc; ++c)
                 row[c] += a * Tk[c];
         }
     }
@@ -1787,10 +1797,10 @@ static void cf4_eval(cf4_stage* s, const double* P, int sens, double* SJ)
 
 /* rotations of ydst = rotations of ybase times exp(h sum_j c_j omega_j) */
 static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_stage* st,
-                           const double* c, double h, int sens, double* ydst, double* Tdst)
+                           const double* c, double h, int nc, double* ydst, double* Tdst)
 {
     for (int r = 0; r < NROT; ++r) {
-        double a[3] = {0.0, 0.0, 0.0}, s1, s2, s3, E[9], Rn[9];
+        double a[3] = {0.0, 0.0, 0.0}, s1, s2, s3, E[9], Rn[9], Jr[9];
         for (int j = 0; j < 4; ++j)
             if (c[j] != 0.0)
                 for (int q = 0; q < 3; ++q)
@@ -1804,31 +1814,36 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
             for (int k = 0; k < 3; ++k)
                 Rn[3 * i + k] = R[3 * i] * E[k] + R[3 * i + 1] * E[3 + k] + R[3 * i + 2] * E[6 + k];
         memcpy(ydst + ROT_OFF[r], Rn, sizeof Rn);
-        if (!sens)
+        if (nc == 0)
             continue;
-        double Jr[9];
         so3_jr(a, s2, s3, Jr);
-        const int t0 = ROT_TOFF[r];
-        for (int col = 0; col < NT; ++col) {
-            double th[3], dc[3] = {0.0, 0.0, 0.0};
-            for (int q = 0; q < 3; ++q)
-                th[q] = Tbase[(t0 + q) * NT + col];
-            for (int j = 0; j < 4; ++j)
-                if (c[j] != 0.0)
-                    for (int q = 0; q < 3; ++q)
-                        dc[q] += c[j] * st[j].dg[(3 * r + q) * NT + col];
-            for (int q = 0; q < 3; ++q)
-                dc[q] *= h;
-            for (int q = 0; q < 3; ++q)
-                Tdst[(t0 + q) * NT + col] = E[q] * th[0] + E[3 + q] * th[1] + E[6 + q] * th[2]
-                                          + Jr[3 * q] * dc[0] + Jr[3 * q + 1] * dc[1] + Jr[3 * q + 2] * dc[2];
+        /* dc = h sum_j c_j d(omega_j), 3 x nc */
+        double dc[3 * NT];
+        for (int q = 0; q < 3 * nc; ++q)
+            dc[q] = 0.0;
+        for (int j = 0; j < 4; ++j) {
+            if (c[j] == 0.0)
+                continue;
+            const double w = h * c[j];
+            const double* src = st[j].dg + 3 * r * nc;
+            for (int q = 0; q < 3 * nc; ++q)
+                dc[q] += w * src[q];
         }
+        /* theta' = E^T theta + Jr dc */
+        const double* th = Tbase + ROT_TOFF[r] * nc;
+        double* out = Tdst + ROT_TOFF[r] * nc;
+        for (int q = 0; q < 3; ++q)
+            for (int col = 0; col < nc; ++col)
+                out[q * nc + col] = E[q] * th[col] + E[3 + q] * th[nc + col]
+                                  + E[6 + q] * th[2 * nc + col]
+                                  + Jr[3 * q] * dc[col] + Jr[3 * q + 1] * dc[nc + col]
+                                  + Jr[3 * q + 2] * dc[2 * nc + col];
     }
 }
 
 /* vector entries of ydst = those of ybase + h sum_j c_j k_j */
 static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_stage* st,
-                           const double* c, double h, int sens, double* ydst, double* Tdst)
+                           const double* c, double h, int nc, double* ydst, double* Tdst)
 {
     for (int q = 0; q < NV; ++q) {
         double acc = 0.0;
@@ -1836,17 +1851,19 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
             if (c[j] != 0.0)
                 acc += c[j] * st[j].g[3 * NROT + q];
         ydst[VEC_IDX[q]] = ybase[VEC_IDX[q]] + h * acc;
-    }
-    if (!sens)
-        return;
-    for (int q = 0; q < NV; ++q) {
-        const int row = VEC_TIDX[q];
-        for (int col = 0; col < NT; ++col) {
-            double acc = 0.0;
-            for (int j = 0; j < 4; ++j)
-                if (c[j] != 0.0)
-                    acc += c[j] * st[j].dg[(3 * NROT + q) * NT + col];
-            Tdst[row * NT + col] = Tbase[row * NT + col] + h * acc;
+        if (nc == 0)
+            continue;
+        double* out = Tdst + VEC_TIDX[q] * nc;
+        const double* base = Tbase + VEC_TIDX[q] * nc;
+        for (int col = 0; col < nc; ++col)
+            out[col] = base[col];
+        for (int j = 0; j < 4; ++j) {
+            if (c[j] == 0.0)
+                continue;
+            const double w = h * c[j];
+            const double* src = st[j].dg + (3 * NROT + q) * nc;
+            for (int col = 0; col < nc; ++col)
+                out[col] += w * src[col];
         }
     }
 }
@@ -1878,65 +1895,93 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
-/* one step y -> ynew (and Phi -> Phinew if sens); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int sens,
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
     memcpy(st[0].y, y, sizeof(double) * N);
-    if (sens)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * NT);
-    cf4_eval(&st[0], P, sens, SJ);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
 
-    cf4_rot_factor(y, Phi, st, CF4_S2, h, sens, st[1].y, st[1].T);
-    cf4_vec_update(y, Phi, st, CF4_S2, h, sens, st[1].y, st[1].T);
-    cf4_eval(&st[1], P, sens, SJ);
+    cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
+    cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
+    cf4_eval(&st[1], P, nc, SJ);
 
-    cf4_rot_factor(y, Phi, st, CF4_S3, h, sens, st[2].y, st[2].T);
-    cf4_vec_update(y, Phi, st, CF4_S3, h, sens, st[2].y, st[2].T);
-    cf4_eval(&st[2], P, sens, SJ);
+    cf4_rot_factor(y, Phi, st, CF4_S3, h, nc, st[2].y, st[2].T);
+    cf4_vec_update(y, Phi, st, CF4_S3, h, nc, st[2].y, st[2].T);
+    cf4_eval(&st[2], P, nc, SJ);
 
-    cf4_rot_factor(st[1].y, st[1].T, st, CF4_S4R, h, sens, st[3].y, st[3].T);
-    cf4_vec_update(y, Phi, st, CF4_S4V, h, sens, st[3].y, st[3].T);
-    cf4_eval(&st[3], P, sens, SJ);
+    cf4_rot_factor(st[1].y, st[1].T, st, CF4_S4R, h, nc, st[3].y, st[3].T);
+    cf4_vec_update(y, Phi, st, CF4_S4V, h, nc, st[3].y, st[3].T);
+    cf4_eval(&st[3], P, nc, SJ);
 
-    cf4_rot_factor(y, Phi, st, CF4_O1, h, sens, st[4].y, st[4].T);
-    cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, sens, ynew, Phinew);
-    cf4_vec_update(y, Phi, st, CF4_OV, h, sens, ynew, Phinew);
+    cf4_rot_factor(y, Phi, st, CF4_O1, h, nc, st[4].y, st[4].T);
+    cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
+    cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
 }
 
+/* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
+ * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, or -1 if
+ * n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
+                        const int* cols, double* states, double* stm, double* stm_all)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return -1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return -1;
+    const size_t tb = sizeof(double) * NT * (size_t)nc;
+    cf4_stage st[5];
+    double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
+    memcpy(states, y0, sizeof(double) * N);
+    memset(Phi, 0, tb);
+    for (int c = 0; c < nc; ++c)
+        Phi[cols[c] * nc + c] = 1.0;
+    if (stm_all)
+        memcpy(stm_all, Phi, tb);
+    for (long k = 0; k < n_steps; ++k) {
+        cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
+        if (nc) {
+            memcpy(Phi, Phinew, tb);
+            if (stm_all)
+                memcpy(stm_all + (k + 1) * NT * nc, Phi, tb);
+        }
+    }
+    if (stm)
+        memcpy(stm, Phi, tb);
+    return 0;
+}
+
 /* states[(n_steps+1)*N] (row 0 = y0); stm (NT*NT, final) and stm_all
- * ((n_steps+1)*NT*NT) are optional (NULL); sensitivities are computed if
+ * ((n_steps+1)*NT*NT) are optional (NULL); the full STM is computed if
  * either is given.  t0 is unused (the systems are autonomous) and kept for
  * non-autonomous systems.  Returns 0, or -1 if n_steps < 0. */
 static int cf4_run(const double* y0, double t0, double h, long n_steps, const double* P,
                    double* states, double* stm, double* stm_all)
 {
     (void)t0;
-    if (n_steps < 0)
+    int all[NT];
+    for (int c = 0; c < NT; ++c)
+        all[c] = c;
+    const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
+    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
+}
+
+/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
+ * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+int cubic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
         return -1;
-    const int sens = (stm != 0 || stm_all != 0);
-    cf4_stage st[5];
-    double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
-    memcpy(states, y0, sizeof(double) * N);
-    if (sens) {
-        memset(Phi, 0, sizeof Phi);
-        for (int i = 0; i < NT; ++i)
-            Phi[i * NT + i] = 1.0;
-        if (stm_all)
-            memcpy(stm_all, Phi, sizeof Phi);
-    }
-    for (long k = 0; k < n_steps; ++k) {
-        cf4_step(states + k * N, Phi, h, P, sens, states + (k + 1) * N, Phinew, st, SJ);
-        if (sens) {
-            memcpy(Phi, Phinew, sizeof Phi);
-            if (stm_all)
-                memcpy(stm_all + (k + 1) * NT * NT, Phi, sizeof Phi);
-        }
-    }
-    if (stm)
-        memcpy(stm, Phi, sizeof Phi);
-    return 0;
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 
 int cubic_tension_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)
