@@ -28,6 +28,7 @@ import numpy as np
 
 from sasaki import so3
 
+from .kernel import SensKernel
 from .problems import STATE, TRIV
 
 __all__ = ["Iterate", "Shooter", "euclidean_guess"]
@@ -52,6 +53,26 @@ def _companion(spec, params):
     return A
 
 
+def _expm(A):
+    """``exp(A)`` of a small matrix: scaling and squaring of an 18-term Taylor sum.
+
+    ``scipy.linalg.expm`` costs milliseconds per call on a busy machine for
+    these 4x4 / 6x6 companion matrices; after scaling ``|A / 2^s|_1 <= 1/2``
+    the truncation is below ``0.5^19 / 19! ~ 1e-23``, far below rounding.
+    """
+    nrm = float(np.abs(A).sum(axis=0).max())
+    s = max(0, int(math.ceil(math.log2(nrm))) + 1) if nrm > 0.5 else 0
+    B = A / 2.0**s
+    E = np.eye(A.shape[0])
+    term = np.eye(A.shape[0])
+    for k in range(1, 19):
+        term = term @ B / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
+
+
 def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     """Jets ``W0..W_order`` at ``times`` of the flat problem ``R = R0 exp(hat(x))``.
 
@@ -60,11 +81,9 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     and the extra jet conditions (``W_k ~ x^(k+1)``).  Exact for ``J = I`` and
     motion about one fixed axis.  Returns ``(x (m, 3), jets (m, order+1, 3))``.
     """
-    from scipy.linalg import expm
-
     A = _companion(spec, params)
     d = A.shape[0]
-    E = expm(A * T)
+    E = _expm(A * T)
     known = {0: np.zeros(3), 1: np.asarray(Om0, float)}
     for f, v in jets0.items():
         known[int(f[1:]) + 1] = np.asarray(v, float)
@@ -80,11 +99,48 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     rhs = np.stack([endc[r] for r in rows]) - E[rows] @ Z0
     Z0[unk] = np.linalg.solve(M, rhs)
     times = np.asarray(times, float)
-    Zt = np.stack([expm(A * t) @ Z0 for t in times])  # (m, d, 3)
+    Zt = np.stack([_expm(A * t) @ Z0 for t in times])  # (m, d, 3)
     x = Zt[:, 0]
     jets = Zt[:, 1 : spec.order + 2].copy()
     jets[:, 0] = np.einsum("mij,mj->mi", so3.right_jacobian(x), jets[:, 0])
     return x, jets
+
+
+# ---------------------------------------------------------------------------
+# Single-matrix fast paths of so3.log / right_jacobian_inv / left_jacobian_inv
+# (the same formulas; numpy's per-call overhead dominates for one 3x3, and the
+# residual calls them once per segment and iteration)
+# ---------------------------------------------------------------------------
+def _log1(Q):
+    """``so3.log`` of one rotation ``(3, 3)``; angles > pi/2 go to ``so3.log``."""
+    q = Q.tolist()
+    c = 0.5 * (q[0][0] + q[1][1] + q[2][2] - 1.0)
+    if not c >= 0.0:  # far from the identity (or NaN): the general, stable-at-pi code
+        return so3.log(Q)
+    w0 = 0.5 * (q[2][1] - q[1][2])
+    w1 = 0.5 * (q[0][2] - q[2][0])
+    w2 = 0.5 * (q[1][0] - q[0][1])
+    s = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    r = math.atan2(s, c) / s if s > 0.0 else 1.0
+    return np.array([r * w0, r * w1, r * w2])
+
+
+def _jinv1(x, sign):
+    """``I + sign/2 hat(x) + d hat(x)^2``: ``J_r^{-1}`` (sign +1) or ``J_l^{-1}`` (-1)."""
+    a, b, c = float(x[0]), float(x[1]), float(x[2])
+    t2 = a * a + b * b + c * c
+    if t2 < 1e-4:  # series of d = 1/t^2 - (1 + cos t)/(2 t sin t); truncation < 1e-20
+        d = 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 / 1209600.0))
+    else:
+        t = math.sqrt(t2)
+        d = 1.0 / t2 - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t))
+    e = 1.0 - d * t2
+    h = 0.5 * sign
+    return np.array([
+        [e + d * a * a, -h * c + d * a * b, h * b + d * a * c],
+        [h * c + d * b * a, e + d * b * b, -h * a + d * b * c],
+        [-h * b + d * c * a, h * a + d * c * b, e + d * c * c],
+    ])
 
 
 # ---------------------------------------------------------------------------
@@ -105,9 +161,11 @@ class Iterate:
 class Shooter:
     """Residual, Jacobian and Newton for one problem instance (``M`` segments, ``n`` steps each)."""
 
-    def __init__(self, spec, bound, T, R0, R1, y0_known, targets, segments, steps):
+    def __init__(self, spec, bound, T, R0, R1, y0_known, targets, segments, steps, kernel=None):
         self.spec = spec
         self.bound = bound
+        self.kernel = kernel if kernel is not None else SensKernel(bound)
+        self.last_jac = None  # the last Jacobian computed (for chord iterations)
         self.T = float(T)
         self.R0 = R0
         self.R1 = R1
@@ -125,6 +183,7 @@ class Shooter:
         self.match_state = [STATE[f] for f in spec.matched]
         self.t_nodes = np.linspace(0.0, self.T, self.M + 1)
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
+        self.all_cols = np.arange(self.nt)
 
     # -- states ----------------------------------------------------------------
     def start_states(self, it: Iterate):
@@ -141,7 +200,9 @@ class Shooter:
         for i, y in enumerate(starts):
             h = self._h(i)
             if sens:
-                outs.append(self.bound.integrate_fixed_sens(y, self.t_nodes[i], h, self.steps))
+                # only the columns Newton uses: the unknown jets of the first segment
+                cols = self.ucols if i == 0 else self.all_cols
+                outs.append(self.kernel.run(y, self.t_nodes[i], h, self.steps, cols))
             else:
                 outs.append((self.bound.integrate_fixed(y, self.t_nodes[i], h, self.steps), None))
         return starts, outs
@@ -159,7 +220,7 @@ class Shooter:
             Rend = yend[:9].reshape(3, 3)
             last = i == M - 1
             Rref = self.R1 if last else starts[i + 1][:9].reshape(3, 3)
-            x = so3.log(Rref.T @ Rend)
+            x = _log1(Rref.T @ Rend)
             if last:
                 pairs = zip(self.match_state, self.spec.matched)
                 rv = [yend[s] - self.targets[f] for s, f in pairs]
@@ -171,12 +232,12 @@ class Shooter:
                 # columns of the segment's own start
                 if i == 0:
                     cols = slice(0, k0)
-                    S = stm[:, self.ucols]
+                    S = stm  # already the unknown columns
                 else:
                     c = k0 + (i - 1) * nt
                     cols = slice(c, c + nt)
                     S = stm
-                Jr_inv = so3.right_jacobian_inv(x)
+                Jr_inv = _jinv1(x, 1.0)
                 if last:
                     block = np.vstack([Jr_inv @ S[0:3]] + [S[s] for s in self.match_triv])
                 else:
@@ -184,7 +245,7 @@ class Shooter:
                 Jm[row : row + Fi.size, cols] = block
                 if not last:
                     c = k0 + i * nt
-                    Jm[row : row + 3, c : c + 3] = -so3.left_jacobian_inv(x)
+                    Jm[row : row + 3, c : c + 3] = -_jinv1(x, -1.0)
                     Jm[row + 3 : row + nt, c + 3 : c + nt] = -np.eye(nt - 3)
             row += Fi.size
         return F, Jm, outs
@@ -203,7 +264,8 @@ class Shooter:
         return max(1.0, float(np.abs(it.vector()).max()))
 
     # -- Newton ----------------------------------------------------------------
-    def newton(self, it, tol=1e-10, step_tol=1e-12, max_iter=40, history=None, best=None):
+    def newton(self, it, tol=1e-10, step_tol=1e-12, max_iter=40, history=None, best=None,
+               final_step=True):
         """Damped Newton from ``it``.  Returns ``(ok, iterate, iterations, outs, F)``.
 
         Every Jacobian is the exact derivative of the discrete residual at the
@@ -211,11 +273,14 @@ class Shooter:
         convergence test is first tried with the Jacobian of the previous
         iterate (no new sensitivity integration); if that step is not below
         ``step_tol`` the exact Jacobian is computed and Newton continues.
+        ``final_step=False`` (a coarse level) returns as soon as
+        ``|F|_inf <= tol``, without the step test.
         """
         history = [] if history is None else history
         F, Jm, outs = self.residual(it, jac=True)
+        self.last_jac = Jm
         fresh = True  # Jm is the Jacobian at it
-        fn = float(np.abs(F).max()) if np.all(np.isfinite(F)) else math.inf
+        fn = float(np.abs(F).max()) if np.isfinite(F).all() else math.inf
         history.append(fn)
         if best is not None:
             best.offer(fn, it)
@@ -223,14 +288,17 @@ class Shooter:
         while k < max_iter:
             if not math.isfinite(fn):
                 return False, it, k, outs, F
+            if fn <= tol and not final_step:
+                return True, it, k, outs, F  # a coarse level: no step test
             if not fresh and fn > tol:
                 F, Jm, outs = self.residual(it, jac=True)
+                self.last_jac = Jm
                 fresh = True
             try:
                 dz = -np.linalg.solve(Jm, F)
             except np.linalg.LinAlgError:
                 dz = -np.linalg.lstsq(Jm, F, rcond=None)[0]
-            if not np.all(np.isfinite(dz)):
+            if not np.isfinite(dz).all():
                 return False, it, k, outs, F
             step = float(np.abs(dz).max()) / self.scale(it)
             if fn <= tol:
@@ -241,6 +309,7 @@ class Shooter:
                     return True, it, k, outs, F
                 if not fresh:
                     F, Jm, outs = self.residual(it, jac=True)
+                    self.last_jac = Jm
                     fresh = True
                     continue
             k += 1
@@ -250,7 +319,7 @@ class Shooter:
             while True:
                 trial = self.apply(it, dz, alpha)
                 Ft, _, outs_t = self.residual(trial, jac=False)
-                ok = np.all(np.isfinite(Ft))
+                ok = np.isfinite(Ft).all()
                 if ok and float(Ft @ Ft) <= (1.0 - 1e-4 * alpha) * f2:
                     break
                 if ok and fn <= 1e3 * tol and float(Ft @ Ft) <= 4.0 * f2:
@@ -264,6 +333,56 @@ class Shooter:
             if best is not None:
                 best.offer(fn, it)
         return False, it, k, outs, F
+
+
+    def chord(self, it, Jm, tol=1e-10, step_tol=1e-12, max_iter=8, history=None, best=None):
+        """Simplified Newton with a fixed Jacobian ``Jm`` (LU factorised once).
+
+        ``Jm`` is the exact Jacobian of the same residual on a coarser step
+        count at a nearby iterate: it differs from this residual's Jacobian
+        by the coarse integration error (relative 1e-4 or less), so every
+        iteration contracts the residual by about that factor and costs one
+        plain integration, no sensitivities.  Convergence is the same test
+        as :meth:`newton` (``|F|_inf <= tol`` and step ``<= step_tol * scale``,
+        the step then applied).  Stops with ``ok = False`` as soon as a step
+        fails to halve ``|F|_inf`` (the caller then falls back to Newton with
+        exact Jacobians).  Returns ``(ok, iterate, iterations, outs, F)``.
+        """
+        from scipy.linalg import lu_factor, lu_solve
+
+        history = [] if history is None else history
+        try:
+            lu = lu_factor(Jm, check_finite=True)
+        except (ValueError, np.linalg.LinAlgError):
+            return False, it, 0, None, None
+        F, _, outs = self.residual(it, jac=False)
+        fn = float(np.abs(F).max()) if np.isfinite(F).all() else math.inf
+        history.append(fn)
+        for k in range(max_iter + 1):
+            if not math.isfinite(fn):
+                return False, it, k, outs, F
+            dz = -lu_solve(lu, F, check_finite=False)
+            if not np.isfinite(dz).all():
+                return False, it, k, outs, F
+            step = float(np.abs(dz).max()) / self.scale(it)
+            if fn <= tol and step <= step_tol:
+                it = self.apply(it, dz)
+                F, _, outs = self.residual(it, jac=False)
+                history.append(float(np.abs(F).max()))
+                return True, it, k, outs, F
+            if k == max_iter:
+                break
+            trial = self.apply(it, dz)
+            Ft, _, outs_t = self.residual(trial, jac=False)
+            ft = float(np.abs(Ft).max()) if np.isfinite(Ft).all() else math.inf
+            history.append(ft)
+            # contraction test; at rounding level (|F| ~ tol) a full step may not halve |F|
+            if not (ft <= 0.5 * fn or (fn <= 1e3 * tol and ft <= 4.0 * fn)):
+                return False, it, k, outs, F
+            it, F, outs, fn = trial, Ft, outs_t, ft
+            if best is not None:
+                best.offer(fn, it)
+        return False, it, max_iter, outs, F
 
 
 class Best:

@@ -8,6 +8,7 @@ import numpy as np
 from sasaki import so3
 from sasaki.errors import BVPConvergenceError
 
+from .kernel import SensKernel
 from .problems import STATE, get_problem
 from .shooting import Best, Iterate, Shooter, euclidean_guess
 from .solution import BVPSolution
@@ -22,7 +23,7 @@ def _vec3(v, name):
         raise ValueError(f"{name} must be a real 3-vector, got {v!r}") from None
     if a.shape != (3,):
         raise ValueError(f"{name} must have shape (3,), got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} has non-finite entries: {a.tolist()}")
     return a
 
@@ -46,7 +47,7 @@ def _inertia(J):
         raise ValueError(f"J must be a real 3x3 matrix, got {J!r}") from None
     if A.shape != (3, 3):
         raise ValueError(f"J must have shape (3, 3), got shape {A.shape}")
-    if not np.all(np.isfinite(A)):
+    if not np.isfinite(A).all():
         raise ValueError(f"J has non-finite entries: {A.tolist()}")
     asym = float(np.abs(A - A.T).max())
     if asym > 1e-12 * max(1e-300, float(np.abs(A).max())):
@@ -153,8 +154,9 @@ def solve_bvp(
     step_tol=1e-12,
     max_iter=40,
     continuation=True,
-    verify=True,
-    steps_per_unit=40.0,
+    int_tol=None,
+    coarse_tol=1e-4,
+    steps_per_unit=8.0,
     system=None,
     backend="auto",
 ):
@@ -173,14 +175,24 @@ def solve_bvp(
     W1_0, W1_T : covariant accelerations at both ends (``quintic_tension``
         only; default 0).
     segments : number of shooting segments (default ``ceil(T / 2)``).
-    steps : CF4 steps per segment (default from a time-scale estimate of
-        the initial guess; with ``verify`` the count is doubled until the
-        residual re-evaluated at twice the steps is ``<= tol / 10``).
+    steps : CF4 steps per segment of the final solve (default: chosen so
+        that the estimated integration error of the residual,
+        ``|F_{n/2} - F_n| / 15`` at the solution, is ``<= int_tol``).
     tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
-        ``<= step_tol * max(1, |z|_inf)``.
+        ``<= step_tol * max(1, |z|_inf)``, both at the final step count.
+    int_tol : integration-error target of the residual (default ``tol``),
+        so the returned curve meets the boundary data of the continuous
+        problem to about ``tol + int_tol``.
+    coarse_tol, steps_per_unit : the coarse level: Newton with exact
+        Jacobians on ``~ steps_per_unit * T * (time-scale of the guess)``
+        steps in total, to ``|F| <= coarse_tol``; its Jacobian then drives
+        chord iterations at the final step count (see ``solve_at`` below).
     continuation : on failure, continue in the boundary data
         (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
-        from the flat guess) and then with doubled segments.
+        from the flat guess), then in the data and the inertia together
+        (``J(s) = (1 - s) tr(J)/3 I + s J``), then the same with 4x and 8x
+        the segments.  Continuation steps are adaptive (halved on failure,
+        abandoned below 1/64).
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
 
     Returns
@@ -220,85 +232,160 @@ def solve_bvp(
     if M0 < 1:
         raise ValueError(f"segments must be >= 1, got {segments!r}")
 
+    int_tol = tol if int_tol is None else float(int_tol)
+    coarse_tol = max(float(coarse_tol), tol)
     history: list[float] = []
     best = Best()
     stages: list[str] = []
     total_iter = 0
     full = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T)
 
-    def attempt(inst, it, M, n, tol, step_tol):
+    Jbar = (np.trace(params["J"]) / 3.0) * np.eye(3)
+
+    def bound_at(sigma):
+        """The system with inertia ``(1 - sigma) tr(J)/3 I + sigma J`` (``sigma = 1``: J)."""
+        if sigma == 1.0:
+            return bound
+        Js = (1.0 - sigma) * Jbar + sigma * params["J"]
+        return system.bind(**{**params, "J": Js})
+
+    def shooter(inst, M, n):
+        b = inst.bound
+        return Shooter(
+            spec, b, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
+            SensKernel.of(b),
+        )
+
+    def solve_at(inst, it, M, n_c, final, iters=max_iter):
+        """Solve one instance; returns ``(ok, iterate, shooter, outs, n, err)``.
+
+        1. Damped Newton with exact Jacobians on ``n_c`` steps per segment
+           (cheap: the sensitivities are the expensive part) to
+           ``|F| <= coarse_tol``.  Not final (a continuation stage): done.
+        2. The step count ``n`` for the integration-error target ``int_tol``
+           from the order-4 law, ``e(n) = e(n_c) (n_c / n)^4``, with ``e(n_c)``
+           from the coarse residual at ``n_c`` and ``2 n_c`` steps.
+        3. Chord iterations at ``n`` with the last coarse Jacobian (plain
+           integrations only); if they stop contracting, Newton with exact
+           Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
+        4. Verification: ``e(n) ~ |F_{n/2} - F_n| / 15 <= int_tol`` at the
+           converged iterate, else ``n`` grows by the order-4 law and 3 repeats.
+        """
         nonlocal total_iter
-        sh = Shooter(spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n)
-        ok, it, k, outs, F = sh.newton(
-            it, tol=tol, step_tol=step_tol, max_iter=max_iter, history=history, best=best
+        sh_c = shooter(inst, M, n_c)
+        ok, it, k, outs, F = sh_c.newton(
+            it, tol=coarse_tol, step_tol=math.inf, max_iter=iters, history=history, best=best,
+            final_step=False,
         )
         total_iter += k
-        return ok, it, sh, outs, F
-
-    def solve_at(inst, it, M, n, final):
-        """Coarse Newton at ``n`` steps, then the step count from a Richardson
-        estimate, Newton at that count, and (final) verification at twice it."""
-        if steps is not None:
-            ok, it, sh, outs, F = attempt(inst, it, M, n, tol, step_tol)
-            return ok, it, sh, outs, n, None
-        coarse_tol = max(tol, 1e-7)
-        level_tol = coarse_tol
-        for _ in range(10):
-            ok, it, sh, outs, F = attempt(inst, it, M, n, level_tol, math.inf if
-                                          level_tol > tol else step_tol)
-            if not ok:
-                return False, it, sh, outs, n, None
-            sh2 = Shooter(
-                spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, 2 * n
-            )
-            F2, _, _ = sh2.residual(it, jac=False)
-            err = float(np.abs(F2 - F).max())  # ~ integration error of F at n steps
-            if err <= 0.1 * tol:
-                if level_tol <= tol:
-                    return True, it, sh, outs, n, err
-                level_tol = tol  # resolved: converge fully at this step count
-                continue
-            # CF4 is order 4; cap the growth while outside the asymptotic regime
-            grow = min(4.0, max(1.25, (err / (0.03 * tol)) ** 0.25))
-            n = int(math.ceil(n * grow))
-            level_tol = coarse_tol
-        return False, it, sh, outs, n, None
-
-    M = M0
-    result = None
-    for _round in range(4 if continuation else 1):
-        it, jets = _guess(spec, params, full, M, None)
+        if not ok or not final:
+            return ok, it, sh_c, outs, n_c, None
+        Jc = sh_c.last_jac
+        sh2 = shooter(inst, M, 2 * n_c)
+        F2, _, _ = sh2.residual(it, jac=False)
         if steps is not None:
             n = int(steps)
         else:
-            n = _auto_steps(spec, params, T, jets, M, steps_per_unit)
-        stages.append(f"newton(M={M}, n={n})")
+            e_c = float(np.abs(F2 - F).max()) * 16.0 / 15.0
+            n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * int_tol)) ** 0.25)))
+        # Newton step plus Richardson extrapolation: F_inf ~ F + (16/15)(F_{2 n_c} - F) is
+        # the residual of the undiscretised problem up to o(h^4), so the chord iterations
+        # at n steps start about an order closer than from the coarse solution.
+        try:
+            dz = -np.linalg.solve(Jc, F + (16.0 / 15.0) * (F2 - F))
+            if np.isfinite(dz).all():
+                it = sh2.apply(it, dz)
+        except np.linalg.LinAlgError:
+            pass
+        for _ in range(6):
+            n += n % 2
+            sh = shooter(inst, M, n)
+            ok, it_n, k, outs, F = sh.chord(
+                it, Jc, tol=tol, step_tol=step_tol, history=history, best=best
+            )
+            total_iter += k
+            if not ok and n > 4 * n_c:
+                # the coarse Jacobian is too far off: a fresh exact one at an intermediate
+                # step count (a quarter of the cost of one at n) usually restores contraction
+                sh_m = shooter(inst, M, 4 * n_c)
+                _, Jc, _ = sh_m.residual(it_n, jac=True)
+                ok, it_n, k, outs, F = sh.chord(
+                    it_n, Jc, tol=tol, step_tol=step_tol, history=history, best=best
+                )
+                total_iter += k
+            if not ok:  # exact Newton at this step count
+                stages.append(f"newton(M={M}, n={n})")
+                ok, it_n, k, outs, F = sh.newton(
+                    it_n, tol=tol, step_tol=step_tol, max_iter=max_iter, history=history,
+                    best=best,
+                )
+                total_iter += k
+                if not ok:
+                    return False, it_n, sh, outs, n, None
+                Jc = sh.last_jac
+            it = it_n
+            if steps is not None:
+                return True, it, sh, outs, n, None
+            Fh, _, _ = shooter(inst, M, n // 2).residual(it, jac=False)
+            err = float(np.abs(Fh - F).max()) / 15.0
+            if err <= int_tol:
+                return True, it, sh, outs, n, err
+            n = int(math.ceil(n * max(1.25, (err / (0.5 * int_tol)) ** 0.25)))
+        return False, it, sh, outs, n, None
+
+    def _continue(joint, M, n):
+        s, ds = 0.0, 0.25
+        it_s = None
+        label = "data+inertia" if joint else "data"
+        while s < 1.0 and ds >= 1.0 / 64:
+            s_try = min(1.0, s + ds)
+            inst = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s_try)
+            inst.bound = bound_at(s_try) if joint else bound
+            start = it_s if it_s is not None else _guess(spec, params, inst, M, None)[0]
+            final = s_try == 1.0
+            # a continuation step that needs more than 12 Newton iterations is too long
+            ok, it_try, sh, outs, n_try, err = solve_at(
+                inst, start, M, n, final, iters=min(max_iter, 12)
+            )
+            stages.append(f"continuation {label}(s={s_try:.4g}, M={M}): {'ok' if ok else 'fail'}")
+            if ok:
+                s, it_s = s_try, it_try
+                ds = min(2 * ds, 0.5)
+                if final:
+                    return (it_try, sh, outs, n_try, err)
+            else:
+                # a failed step to s = 1 was clipped: halve the step actually tried
+                ds = 0.5 * min(ds, 1.0 - s)
+        return None
+
+    full.bound = bound
+    M = M0
+    result = None
+    for _round in range(3 if continuation else 1):
+        it, jets = _guess(spec, params, full, M, None)
+        n = _auto_steps(spec, params, T, jets, M, steps_per_unit)  # coarse level
+        if steps is not None:
+            n = min(n, int(steps))
+        stages.append(f"newton(M={M}, n_coarse={n})")
         ok, it_f, sh, outs, n_f, err = solve_at(full, it, M, n, True)
         if ok:
             result = (it_f, sh, outs, n_f, err)
             break
         if not continuation:
             break
-        # continuation in the boundary data
-        s, ds = 0.0, 0.25
-        it_s = None
-        while s < 1.0 and ds >= 1.0 / 64:
-            s_try = min(1.0, s + ds)
-            inst = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s_try)
-            start = it_s if it_s is not None else _guess(spec, params, inst, M, None)[0]
-            final = s_try == 1.0
-            ok, it_try, sh, outs, n_try, err = solve_at(inst, start, M, n, final)
-            stages.append(f"continuation(s={s_try:.4g}, M={M}): {'ok' if ok else 'fail'}")
-            if ok:
-                s, it_s, n = s_try, it_try, max(n, n_try)
-                ds = min(2 * ds, 0.5)
-                if final:
-                    result = (it_try, sh, outs, n_try, err)
-            else:
-                ds *= 0.5
+        # continuation in the boundary data (s scales log(R0^T R1), Omega, W1), then in
+        # the data and the inertia together (J(s) from isotropic tr(J)/3 I to J): the
+        # anisotropy of J is the other source of nonlinearity, and a fold of the
+        # data-only path is often absent from the joint one
+        for joint in (False, True):
+            result = _continue(joint, M, n)
+            if result is not None:
+                break
         if result is not None:
             break
-        M *= 2
+        # more segments: the guess's nodes then hold the iterates near the flat curve
+        # (hard cubics with anisotropic J needed 4x); then 2x per further round
+        M *= 4 if _round == 0 else 2
     if result is None:
         y0_best = None
         if best.it is not None:
