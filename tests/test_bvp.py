@@ -338,32 +338,23 @@ def _battery(count, seed, T_max=8.0):
             try:
                 sol = solve(p, **d, **kw)
             except BVPConvergenceError as e:
-                assert e.residual_history and e.hint
+                assert e.residual_history and e.hint and e.best_iterate is not None
                 stats[p][1] += 1
                 continue
             assert sol.residual_history[-1] <= 1e-10
+            # the returned curve itself meets the data (continuous, not only discrete)
+            yT = sol(d["T"])
             assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
+            assert np.abs(yT[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
+            assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
             stats[p][0] += 1
     return stats
 
 
-@pytest.mark.slow
-@pytest.mark.battery
-def test_battery_smoke():
-    # one random data set x 4 problems; ~130 s with the current sensitivity
-    # kernel (the data need ~6000 CF4 steps per segment), hence slow for now
-    stats = _battery(1, 11, T_max=3.0)
-    for p, (_ok, bad) in stats.items():
-        assert bad == 0, (p, stats)
-
-
-@pytest.mark.slow
-@pytest.mark.battery
 def test_battery_subset():
-    # 5 data sets x 4 problems = 20 solves.  Behind `slow` for now: with the
-    # current sensitivity kernel (~70 us/step for the quintic) aggressive data
-    # need minutes; move back to the default suite once the kernel is faster.
-    stats = _battery(5, 11, T_max=3.0)
+    # 5 data sets of the full battery's distribution (T in [1, 8], rotations up to
+    # 170 deg, |Omega| <= 2) x 4 problems = 20 solves, a few seconds
+    stats = _battery(5, 11)
     for p, (_ok, bad) in stats.items():
         assert bad == 0, (p, stats)
 
@@ -371,7 +362,11 @@ def test_battery_subset():
 @pytest.mark.slow
 @pytest.mark.battery
 def test_battery_full():
+    import time
+
+    t0 = time.perf_counter()
     stats = _battery(200, 2024)
-    print(stats)
+    rate = 4 * 200 / (time.perf_counter() - t0)
+    print(stats, f"{rate:.2f} problems/s")
     for p, (ok, bad) in stats.items():
         assert ok >= 0.99 * (ok + bad), (p, stats)
