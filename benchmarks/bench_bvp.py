@@ -1,12 +1,14 @@
 """Boundary-value benchmarks (issue 4): sasaki.solve_bvp against the user's baselines, one run.
 
 Case A: natural quintic in tension, paper J, eps1 = 0.01, eps2 = 0.5, T = 3.
-Baselines: scipy.optimize.root(hybr) shooting over solve_ivp DOP853 (rtol
-1e-12) with the generated C rhs and with the numpy rhs; CasADi if installed
-(optional, never required).  Paper nominal trajectories (T = 2, natural
-quintic in tension and cubic): scipy.integrate.solve_bvp at tol 1e-3 with a
-numpy rhs in the logarithmic chart R = R0 exp(hat(x)) (the paper scripts'
-approach).  Prints seconds and ratios.  Without ``generated/`` (before
+Baselines: CasADi cvodes single shooting with rootfinder 'newton' (the
+optional ``bench`` extra), scipy.optimize.root(hybr) shooting over solve_ivp
+DOP853 (rtol 1e-12) with the generated C rhs (ctypes) and with the numpy
+rhs.  Paper nominal trajectories (T = 2, natural quintic in tension and
+cubic): scipy.integrate.solve_bvp at tol 1e-3 with a numpy rhs in the
+logarithmic chart R = R0 exp(hat(x)) (``benchmarks/logchart_bvp.py``, the
+paper scripts' approach).  Then the battery's throughput.  Prints seconds
+and ratios baseline / sasaki, all measured in this run.  Without ``generated/`` (before
 ``make derive``) it falls back to the test toys and says so.
 """
 from __future__ import annotations
@@ -23,6 +25,9 @@ sys.path.insert(0, str(REPO))
 from sasaki import so3  # noqa: E402
 from sasaki.bvp import solve_bvp  # noqa: E402
 from sasaki.systems import load_system  # noqa: E402
+
+sys.path.insert(0, str(REPO / "benchmarks"))
+from logchart_bvp import log_chart_bvp  # noqa: E402
 
 J = np.diag([0.082, 0.0845, 0.1377])
 CASE_A = dict(T=3.0, R0=np.eye(3), R1=so3.exp([0.9, 0.6, -0.7]), Omega0=np.array([1.0, -0.5, 0.3]),
@@ -44,13 +49,30 @@ def _system(name, backend):
 
 
 def best_of(f, repeat=5):
+    """Best wall time of ``repeat`` calls after one warm-up (``repeat = 0``: the single call)."""
+    t0 = time.perf_counter()
     f()
-    out = []
+    out = [time.perf_counter() - t0] if repeat == 0 else []
     for _ in range(repeat):
         t0 = time.perf_counter()
         f()
         out.append(time.perf_counter() - t0)
     return min(out)
+
+
+def flat_guess(sysm, d, params):
+    """sasaki's initial guess of the unknown jets (W1, W3, W4 at t = 0) of the natural quintic.
+
+    The flat (Euclidean, per-axis linear) problem in the log chart,
+    :func:`sasaki.bvp.shooting.euclidean_guess`; the baselines start from it too,
+    so the ratios compare the solvers, not the starting points.
+    """
+    from sasaki.bvp.problems import get_problem
+    from sasaki.bvp.solve import _guess, _Instance
+
+    spec = get_problem("natural_quintic_tension")
+    inst = _Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    return _guess(spec, params, inst, 1, None)[0].u0.copy()
 
 
 def scipy_shooting(sysm, d, params, natural=True):
@@ -85,45 +107,103 @@ def scipy_shooting(sysm, d, params, natural=True):
             r.append(yT[15:18])
         return np.concatenate(r)
 
-    sol = root(res, np.zeros(3 * len(unk)), method="hybr", options={"xtol": 1e-13})
+    sol = root(res, flat_guess(sysm, d, params), method="hybr", options={"xtol": 1e-13})
     return float(np.abs(res(sol.x)).max())
 
 
 def scipy_log_chart(sysm_np, d, params, order):
-    """scipy.integrate.solve_bvp at tol 1e-3 in x = log(R0^T R)."""
-    from scipy.integrate import solve_bvp as sp_bvp
+    """``scipy.integrate.solve_bvp`` at tol 1e-3 in the log chart (``logchart_bvp.py``)."""
+    return log_chart_bvp(sysm_np, d, params, order).status
 
-    b = sysm_np.bind(**params)
-    nj = order + 1
-    X = so3.log(d["R0"].T @ d["R1"])
 
-    def f(t, Y):
-        x = Y[:3].T
-        m = x.shape[0]
-        full = np.zeros((m, sysm_np.n))
-        full[:, :9] = (d["R0"] @ so3.exp(x)).reshape(m, 9)
-        full[:, 9:] = Y[3:].T
-        dv = b.rhs(full)[:, 9:]
-        dx = np.einsum("mij,mj->mi", so3.right_jacobian_inv(x), Y[3:6].T)
-        return np.vstack([dx.T, dv.T])
+def casadi_shooting(sysm, d, params):
+    """CasADi: cvodes at rtol = atol = 1e-12, single shooting, rootfinder 'newton'.
 
-    def bc(ya, yb):
-        r = [ya[:3], ya[3:6] - d["Omega0"], yb[:3] - X, yb[3:6] - d["Omega1"]]
-        if order == 4:
-            r += [ya[9:12], yb[9:12]]
-        return np.concatenate(r)
+    The RHS is the generated numpy core (``_rhs_core``) evaluated on CasADi
+    SX symbols, so both solvers integrate the same equations; the Newton
+    Jacobian comes from CasADi's forward sensitivities of cvodes (exact).
+    The rotation residual is ``vee(Q - Q^T) / 2`` with ``Q = R1^T R(T)``
+    (``log`` has a removable 0/0 at ``Q = I`` that SX cannot differentiate
+    there; both vanish exactly at the same ``Q`` and share the Jacobian
+    there).  Returns ``(solve, residual)``: ``solve()`` runs the rootfinder
+    from sasaki's own initial guess (:func:`flat_guess`; from zero unknowns
+    the undamped Newton diverges on case A), the construction is not timed;
+    ``residual(z)`` is the inf-norm residual with the group ``log``.
+    """
+    import casadi as ca
 
-    t = np.linspace(0, d["T"], 50)
-    Y = np.zeros((3 + 3 * nj, t.size))
-    Y[:3] = np.outer(X, t / d["T"])
-    s = sp_bvp(f, bc, t, Y, tol=1e-3)
-    return s.status
+    n = sysm.n
+    J = np.asarray(params["J"], float)
+    y = ca.SX.sym("y", n)
+    core = sysm.module._rhs_core
+    f = ca.vertcat(*core([y[i] for i in range(n)], J.tolist(), np.linalg.inv(J).tolist(),
+                         params["eps1"], params["eps2"]))
+    F = ca.integrator("F", "cvodes", {"x": y, "ode": f}, 0.0, float(d["T"]),
+                      {"abstol": 1e-12, "reltol": 1e-12})
+    z = ca.MX.sym("z", 9)
+    y0 = ca.vertcat(ca.DM(d["R0"].ravel()), ca.DM(d["Omega0"]), z[0:3], ca.DM.zeros(3), z[3:9])
+    yT = F(x0=y0)["xf"]
+    RT = ca.reshape(yT[0:9], 3, 3).T  # the state stores R row-major
+    Q = ca.mtimes(ca.DM(d["R1"].T), RT)
+    r = ca.vertcat(0.5 * (Q[2, 1] - Q[1, 2]), 0.5 * (Q[0, 2] - Q[2, 0]),
+                   0.5 * (Q[1, 0] - Q[0, 1]), yT[9:12] - ca.DM(d["Omega1"]), yT[15:18])
+    G = ca.Function("G", [z], [r])
+    rf = ca.rootfinder("rf", "newton", G, {"abstol": 1e-10, "abstolStep": 1e-12,
+                                           "max_iter": 50})
+    yTf = ca.Function("yT", [z], [yT])
+
+    z0 = flat_guess(sysm, d, params)
+
+    def solve():
+        return np.array(rf(z0)).ravel()
+
+    def residual(zv):
+        yt = np.array(yTf(zv)).ravel()
+        Rt = so3.project_to_so3(yt[:9].reshape(3, 3))
+        res = np.concatenate([so3.log(d["R1"].T @ Rt), yt[9:12] - d["Omega1"], yt[15:18]])
+        return float(np.abs(res).max())
+
+    return solve, residual
+
+
+def battery_throughput(sq, sc, sct, count=10, seed=7):
+    """Problems per second of the robustness battery's generator (tests/_bvp_helpers.py).
+
+    ``count`` seeded data sets, each solved as all four problems (the
+    battery's parameters).  Returns ``(problems/s, converged, total)``.
+    """
+    sys.path.insert(0, str(REPO / "tests"))
+    import _bvp_helpers as H
+
+    from sasaki.errors import BVPConvergenceError
+
+    systems = {"cubic": sc, "cubic_tension": sct, "quintic_tension": sq,
+               "natural_quintic_tension": sq}
+    eps = {"cubic": {}, "cubic_tension": {"eps": 0.5}, "quintic_tension": {"eps1": 0.01,
+           "eps2": 0.5}, "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5}}
+    rng = np.random.default_rng(seed)
+    ok = total = 0
+    t0 = time.perf_counter()
+    for _ in range(count):
+        d = H.random_problem(rng)
+        for p, s in systems.items():
+            kw = dict(eps[p])
+            if p == "quintic_tension":
+                kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
+            total += 1
+            try:
+                solve_bvp(p, **d, **kw, system=s)
+                ok += 1
+            except BVPConvergenceError:
+                pass
+    return total / (time.perf_counter() - t0), ok, total
 
 
 def main(quiet=False):
     rows = []
     sq, src = _system("quintic_tension", "auto")
     sc, _ = _system("cubic", "auto")
+    sct, _ = _system("cubic_tension", "auto")
     sq_np, _ = _system("quintic_tension", "numpy")
     sc_np, _ = _system("cubic", "numpy")
     print(f"systems: {src} ({sq.backend})")
@@ -132,17 +212,21 @@ def main(quiet=False):
     t_ours = best_of(lambda: solve_bvp("natural_quintic_tension", **CASE_A, system=sq))
     sol = solve_bvp("natural_quintic_tension", **CASE_A, system=sq)
     rows.append(("A: sasaki.solve_bvp natural quintic", t_ours, sol.residual_history[-1], 1.0))
-    t_c = best_of(lambda: scipy_shooting(sq, dA, pa), repeat=2)
-    rows.append(("A: scipy root+DOP853, C rhs", t_c, scipy_shooting(sq, dA, pa), t_c / t_ours))
-    t_n = best_of(lambda: scipy_shooting(sq_np, dA, pa), repeat=1)
-    rows.append(("A: scipy root+DOP853, numpy rhs", t_n, float("nan"), t_n / t_ours))
     try:
         import casadi  # noqa: F401
 
-        label = "A: CasADi (installed; baseline not implemented)"
+        solve_c, res_c = casadi_shooting(sq, dA, pa)
+        t_ca = best_of(solve_c, repeat=2)
+        rows.append(("A: CasADi cvodes 1e-12 + rootfinder newton", t_ca, res_c(solve_c()),
+                     t_ca / t_ours))
     except ImportError:
-        label = "A: CasADi (not installed; optional)"
-    rows.append((label, float("nan"), float("nan"), float("nan")))
+        rows.append(("A: CasADi (not installed: pip install -e '.[bench]')", float("nan"),
+                     float("nan"), float("nan")))
+    t_c = best_of(lambda: scipy_shooting(sq, dA, pa), repeat=2)
+    rows.append(("A: scipy root(hybr)+DOP853 1e-12, C rhs", t_c, scipy_shooting(sq, dA, pa),
+                 t_c / t_ours))
+    t_n = best_of(lambda: scipy_shooting(sq_np, dA, pa), repeat=0)
+    rows.append(("A: scipy root(hybr)+DOP853 1e-12, numpy rhs", t_n, float("nan"), t_n / t_ours))
     for name, sysm, snp, order, extra in (
         ("natural_quintic_tension", sq, sq_np, 4, {"eps1": 0.01, "eps2": 0.5}),
         ("cubic", sc, sc_np, 2, {}),
@@ -151,22 +235,33 @@ def main(quiet=False):
         s = solve_bvp(name, **PAPER, **extra, system=sysm)
         prm = {"J": J, **extra}
         d = {k: v for k, v in PAPER.items() if k != "J"}
-        t_s = best_of(lambda a=(snp, d, prm, order): scipy_log_chart(*a), repeat=1)
-        rows.append((f"paper {name}: sasaki", t_o, s.residual_history[-1], 1.0))
-        rows.append((f"paper {name}: scipy solve_bvp tol 1e-3", t_s, float("nan"), t_s / t_o))
+        t_s = best_of(lambda a=(snp, d, prm, order): scipy_log_chart(*a), repeat=2)
+        rows.append((f"paper {name}: sasaki.solve_bvp", t_o, s.residual_history[-1], 1.0))
+        rows.append((f"paper {name}: scipy solve_bvp tol 1e-3, log chart", t_s, float("nan"),
+                     t_s / t_o))
+    rate, ok, total = battery_throughput(sq, sc, sct)
+    rows.append((f"battery generator: {ok}/{total} converged, problems/s", rate, float("nan"),
+                 float("nan")))
     if not quiet:
-        print(f"{'case':56s} {'seconds':>10s} {'residual':>10s} {'ratio':>8s}")
+        print(f"{'case (ratio = baseline / sasaki)':62s} {'seconds':>10s} {'residual':>10s} "
+              f"{'ratio':>8s}")
         for r in rows:
-            print(f"{r[0]:56s} {r[1]:10.4f} {r[2]:10.1e} {r[3]:8.1f}")
+            print(f"{r[0]:62s} {r[1]:10.4f} {r[2]:10.1e} {r[3]:8.1f}")
     return rows
 
 
 def run():
-    """Rows for benchmarks/run.py: (name, seconds, unit, note with the ratio)."""
-    return [
-        (name, sec, "s", f"baseline/sasaki = {ratio:.2f}; residual {res:.1e}")
-        for name, sec, res, ratio in main(quiet=True)
-    ]
+    """Rows for benchmarks/run.py: (name, value, unit, note with the ratio)."""
+    out = []
+    for name, val, res, ratio in main(quiet=True):
+        if name.startswith("battery"):
+            out.append((name, val, "1/s", "seeded problems solved per second, all four problems"))
+        elif ratio == 1.0:
+            out.append((name, val, "s", f"residual {res:.1e}"))
+        else:
+            out.append((name, val, "s", f"baseline/sasaki = {ratio:.1f}"
+                        + (f"; residual {res:.1e}" if res == res else "")))
+    return out
 
 
 if __name__ == "__main__":
