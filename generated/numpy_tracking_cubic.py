@@ -741,7 +741,7 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x12, x15, x455
     x457 = -J_02*x178 - J_22*x348 - x456
     del x178, x348, x456
-    x458 = (1.0/(K*K))
+    x458 = (1.0/(K))
     x459 = -tau_0
     i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
     del x10, x171, x172
@@ -762,248 +762,249 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
     x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
     del x460, i_tau_d_dot_0
-    x463 = -tau_1
+    x463 = x458*x462
+    x464 = (1.0/(K*K))
+    x465 = -tau_1
     i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
     del x17, x175, x176
-    x464 = -i_tau_d_1 - x463
+    x466 = -i_tau_d_1 - x465
     del i_tau_d_1
     i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
     del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x465 = C*i_tau_d_dot_1 + tau_1 - x461*x464
-    del x464, i_tau_d_dot_1
-    x466 = -tau_2
+    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
+    del x466, i_tau_d_dot_1
+    x468 = -tau_2
     i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
     del x19, x160, x164, x168, x179, x180
-    x467 = -i_tau_d_2 - x466
+    x469 = -i_tau_d_2 - x468
     del i_tau_d_2
     i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
     del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x468 = C*i_tau_d_dot_2 + tau_2 - x461*x467
-    del x461, x467, i_tau_d_dot_2
-    x469 = x458*(x462*x462) + x458*(x465*x465) + x458*(x468*x468)
-    del x458
-    x470 = numpy.greater_equal((M_max*M_max), x469)
-    x471 = numpy.select([x470,True], [1.0,M_max/numpy.sqrt(x469)], default=numpy.nan)
-    del x469, x470
-    x472 = (1.0/(K))
-    x473 = x462*x472
-    del x462
-    x474 = x465*x472
-    del x465
-    x475 = x468*x472
-    del x468, x472
-    x476 = (1.0/(C))
-    i_M_0 = x471*x473
-    del x473
-    x477 = K*i_M_0 + x459
-    del x459
-    x478 = x476*x477
-    i_M_1 = x471*x474
-    del x474
-    x479 = K*i_M_1 + x463
+    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
+    del x461, x469, i_tau_d_dot_2
+    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
+    del x462, x464
+    x472 = numpy.sqrt(x471)
+    del x471
+    x473 = numpy.greater_equal(M_max, x472)
+    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
+    del x472, x473
+    x475 = x458*x467
+    del x467
+    x476 = x458*x470
+    del x458, x470
+    x477 = (1.0/(C))
+    i_M_0 = x463*x474
     del x463
-    x480 = x476*x479
-    i_M_2 = x471*x475
-    del x471, x475
-    x481 = K*i_M_2 + x466
-    del x466
-    x482 = x476*x481
-    x483 = Jinv_02*tau_0
-    x484 = Jinv_12*tau_1
-    x485 = Jinv_22*tau_2
-    x486 = x483 + x484 + x485
-    del x483, x484, x485
-    x487 = Jinv_01*tau_0
-    x488 = Jinv_11*tau_1
-    x489 = Jinv_12*tau_2
-    x490 = x487 + x488 + x489
-    del x487, x488, x489
-    x491 = Jinv_00*tau_0
-    x492 = Jinv_01*tau_1
-    x493 = Jinv_02*tau_2
-    x494 = x491 + x492 + x493
-    del x491, x492, x493
-    x495 = J_02*x494
-    x496 = J_12*x490
-    x497 = J_22*x486
-    x498 = x496 + x497
-    del x496, x497
-    x499 = x495 + x498
-    del x495, x498
-    x500 = J_01*x494
-    x501 = J_11*x490
-    x502 = J_12*x486
-    x503 = x501 + x502
-    del x501, x502
-    x504 = x500 + x503
-    del x500, x503
-    x505 = -Omega_1*x499 + Omega_2*x504 + x4*x486 - x490*x9
-    x506 = J_01*x490
-    x507 = J_00*x494
-    x508 = J_02*x486
-    x509 = x507 + x508
-    del x507, x508
-    x510 = x506 + x509
-    del x506, x509
-    x511 = Omega_0*x499 - Omega_2*x510 - x16*x486 + x494*x9
-    del x9, x499
-    x512 = -Omega_0*x504 + Omega_1*x510 + x16*x490 - x4*x494
-    del x4, x16, x504, x510
-    x513 = Jinv_00*x476*x477 + Jinv_01*x476*x479 + Jinv_02*x476*x481 + (0.5)*Omega_1*x486 - 0.5*Omega_2*x490 - x505*x57 - x511*x62 - x512*x66
-    x514 = Jinv_01*x476*x477 + Jinv_11*x476*x479 + Jinv_12*x476*x481 - 0.5*Omega_0*x486 + (0.5)*Omega_2*x494 - x114*x511 - x115*x512 - x505*x62
-    del x486
-    x515 = Jinv_02*x476*x477 + Jinv_12*x476*x479 + Jinv_22*x476*x481 + (0.5)*Omega_0*x490 - 0.5*Omega_1*x494 - x115*x511 - x124*x512 - x505*x66
-    del x476, x477, x479, x481, x490, x494, x505, x511, x512
-    x516 = J_00*x513 + J_01*x514 + J_02*x515
-    x517 = J_01*x513 + J_11*x514 + J_12*x515
-    x518 = J_02*x513 + J_12*x514 + J_22*x515
-    x519 = x513*x516 + x514*x517 + x515*x518
-    del x513, x514, x515, x516, x517, x518
-    x520 = J_00*i_M_0
-    x521 = J_01*i_M_1
-    x522 = J_02*i_M_2
-    x523 = J_01*i_M_0
-    x524 = J_11*i_M_1
-    x525 = J_12*i_M_2
-    x526 = J_02*i_M_0
-    x527 = J_12*i_M_1
-    x528 = J_22*i_M_2
-    x529 = i_M_0*(x520 + x521 + x522) + i_M_1*(x523 + x524 + x525) + i_M_2*(x526 + x527 + x528)
-    del i_M_0, i_M_1, i_M_2, x520, x521, x522, x523, x524, x525, x526, x527, x528
-    x530 = (0.5)*W0_1
-    x531 = (0.5)*W0_2
-    x532 = -x128 + x129
+    x478 = K*i_M_0 + x459
+    del x459
+    x479 = x477*x478
+    i_M_1 = x474*x475
+    del x475
+    x480 = K*i_M_1 + x465
+    del x465
+    x481 = x477*x480
+    i_M_2 = x474*x476
+    del x474, x476
+    x482 = K*i_M_2 + x468
+    del x468
+    x483 = x477*x482
+    x484 = Jinv_02*tau_0
+    x485 = Jinv_12*tau_1
+    x486 = Jinv_22*tau_2
+    x487 = x484 + x485 + x486
+    del x484, x485, x486
+    x488 = Jinv_01*tau_0
+    x489 = Jinv_11*tau_1
+    x490 = Jinv_12*tau_2
+    x491 = x488 + x489 + x490
+    del x488, x489, x490
+    x492 = Jinv_00*tau_0
+    x493 = Jinv_01*tau_1
+    x494 = Jinv_02*tau_2
+    x495 = x492 + x493 + x494
+    del x492, x493, x494
+    x496 = J_02*x495
+    x497 = J_12*x491
+    x498 = J_22*x487
+    x499 = x497 + x498
+    del x497, x498
+    x500 = x496 + x499
+    del x496, x499
+    x501 = J_01*x495
+    x502 = J_11*x491
+    x503 = J_12*x487
+    x504 = x502 + x503
+    del x502, x503
+    x505 = x501 + x504
+    del x501, x504
+    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
+    x507 = J_01*x491
+    x508 = J_00*x495
+    x509 = J_02*x487
+    x510 = x508 + x509
+    del x508, x509
+    x511 = x507 + x510
+    del x507, x510
+    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
+    del x9, x500
+    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
+    del x4, x16, x505, x511
+    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
+    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
+    del x487
+    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
+    del x477, x478, x480, x482, x491, x495, x506, x512, x513
+    x517 = J_00*x514 + J_01*x515 + J_02*x516
+    x518 = J_01*x514 + J_11*x515 + J_12*x516
+    x519 = J_02*x514 + J_12*x515 + J_22*x516
+    x520 = x514*x517 + x515*x518 + x516*x519
+    del x514, x515, x516, x517, x518, x519
+    x521 = J_00*i_M_0
+    x522 = J_01*i_M_1
+    x523 = J_02*i_M_2
+    x524 = J_01*i_M_0
+    x525 = J_11*i_M_1
+    x526 = J_12*i_M_2
+    x527 = J_02*i_M_0
+    x528 = J_12*i_M_1
+    x529 = J_22*i_M_2
+    x530 = i_M_0*(x521 + x522 + x523) + i_M_1*(x524 + x525 + x526) + i_M_2*(x527 + x528 + x529)
+    del i_M_0, i_M_1, i_M_2, x521, x522, x523, x524, x525, x526, x527, x528, x529
+    x531 = (0.5)*W0_1
+    x532 = (0.5)*W0_2
+    x533 = -x128 + x129
     del x128, x129
-    x533 = W0_2*W1_0 - x119
+    x534 = W0_2*W1_0 - x119
     del x119
-    x534 = J_02*W2_0
-    x535 = J_12*W2_1
-    x536 = J_22*W2_2
-    x537 = x535 + x536
-    del x535, x536
-    x538 = x534 + x537
-    del x534, x537
-    x539 = J_01*W2_0
-    x540 = J_11*W2_1
-    x541 = J_12*W2_2
-    x542 = x540 + x541
-    del x540, x541
-    x543 = x539 + x542
-    del x539, x542
-    x544 = -W0_1*x538 + W0_2*x543 - W2_1*x25 + W2_2*x31
-    x545 = J_01*W2_1
-    x546 = J_00*W2_0
-    x547 = J_02*W2_2
-    x548 = x546 + x547
-    del x546, x547
-    x549 = x545 + x548
-    del x545, x548
-    x550 = W0_0*x538 - W0_2*x549 + W2_0*x25 - W2_2*x39
-    del x538
-    x551 = -W0_0*x543 + W0_1*x549 - W2_0*x31 + W2_1*x39
-    del x543, x549
-    x552 = -x50
+    x535 = J_02*W2_0
+    x536 = J_12*W2_1
+    x537 = J_22*W2_2
+    x538 = x536 + x537
+    del x536, x537
+    x539 = x535 + x538
+    del x535, x538
+    x540 = J_01*W2_0
+    x541 = J_11*W2_1
+    x542 = J_12*W2_2
+    x543 = x541 + x542
+    del x541, x542
+    x544 = x540 + x543
+    del x540, x543
+    x545 = -W0_1*x539 + W0_2*x544 - W2_1*x25 + W2_2*x31
+    x546 = J_01*W2_1
+    x547 = J_00*W2_0
+    x548 = J_02*W2_2
+    x549 = x547 + x548
+    del x547, x548
+    x550 = x546 + x549
+    del x546, x549
+    x551 = W0_0*x539 - W0_2*x550 + W2_0*x25 - W2_2*x39
+    del x539
+    x552 = -W0_0*x544 + W0_1*x550 - W2_0*x31 + W2_1*x39
+    del x544, x550
+    x553 = -x50
     del x50
-    x553 = (0.5)*W1_1
-    x554 = -x48
+    x554 = (0.5)*W1_1
+    x555 = -x48
     del x48
-    x555 = (0.5)*W1_2
-    x556 = -x85 + x86
+    x556 = (0.5)*W1_2
+    x557 = -x85 + x86
     del x85, x86
-    x557 = J_02*x556
-    x558 = J_12*x533
-    x559 = J_22*x532
-    x560 = x558 + x559
-    del x558, x559
-    x561 = x557 + x560
-    del x557, x560
-    x562 = J_01*x556
-    x563 = J_11*x533
-    x564 = J_12*x532
-    x565 = x563 + x564
-    del x563, x564
-    x566 = x562 + x565
-    del x562, x565
-    x567 = -W0_1*x561 + W0_2*x566 - x25*x533 + x31*x532
-    x568 = J_01*x533
-    x569 = J_00*x556
-    x570 = J_02*x532
-    x571 = x569 + x570
-    del x569, x570
-    x572 = x568 + x571
-    del x568, x571
-    x573 = W0_0*x561 - W0_2*x572 + x25*x556 - x39*x532
-    del x561
-    x574 = -W0_0*x566 + W0_1*x572 - x31*x556 + x39*x533
-    del x566, x572
-    x575 = (0.5)*W0_1*W1_0 - x130 - x131
+    x558 = J_02*x557
+    x559 = J_12*x534
+    x560 = J_22*x533
+    x561 = x559 + x560
+    del x559, x560
+    x562 = x558 + x561
+    del x558, x561
+    x563 = J_01*x557
+    x564 = J_11*x534
+    x565 = J_12*x533
+    x566 = x564 + x565
+    del x564, x565
+    x567 = x563 + x566
+    del x563, x566
+    x568 = -W0_1*x562 + W0_2*x567 - x25*x534 + x31*x533
+    x569 = J_01*x534
+    x570 = J_00*x557
+    x571 = J_02*x533
+    x572 = x570 + x571
+    del x570, x571
+    x573 = x569 + x572
+    del x569, x572
+    x574 = W0_0*x562 - W0_2*x573 + x25*x557 - x39*x533
+    del x562
+    x575 = -W0_0*x567 + W0_1*x573 - x31*x557 + x39*x534
+    del x567, x573
+    x576 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x576 = (0.5)*W0_0*W1_2 - x121 - x122
+    x577 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x577 = -x46
+    x578 = -x46
     del x46
-    x578 = J_02*x577
-    x579 = J_12*x554
-    x580 = J_22*x552
-    x581 = x579 + x580
-    del x579, x580
-    x582 = x578 + x581
-    del x578, x581
-    x583 = J_01*x577
-    x584 = J_11*x554
-    x585 = J_12*x552
-    x586 = x584 + x585
-    del x584, x585
-    x587 = x583 + x586
-    del x583, x586
-    x588 = -W1_1*x582 + W1_2*x587 + x552*x98 - x554*x92
-    x589 = J_01*x554
-    x590 = J_00*x577
-    x591 = J_02*x552
-    x592 = x590 + x591
-    del x590, x591
-    x593 = x589 + x592
-    del x589, x592
-    x594 = W1_0*x582 - W1_2*x593 - x106*x552 + x577*x92
-    del x92, x582
-    x595 = -W1_0*x587 + W1_1*x593 + x106*x554 - x577*x98
-    del x98, x106, x587, x593
-    x596 = (0.5)*W0_2*W1_1 - x112 - x87
+    x579 = J_02*x578
+    x580 = J_12*x555
+    x581 = J_22*x553
+    x582 = x580 + x581
+    del x580, x581
+    x583 = x579 + x582
+    del x579, x582
+    x584 = J_01*x578
+    x585 = J_11*x555
+    x586 = J_12*x553
+    x587 = x585 + x586
+    del x585, x586
+    x588 = x584 + x587
+    del x584, x587
+    x589 = -W1_1*x583 + W1_2*x588 + x553*x98 - x555*x92
+    x590 = J_01*x555
+    x591 = J_00*x578
+    x592 = J_02*x553
+    x593 = x591 + x592
+    del x591, x592
+    x594 = x590 + x593
+    del x590, x593
+    x595 = W1_0*x583 - W1_2*x594 - x106*x553 + x578*x92
+    del x92, x583
+    x596 = -W1_0*x588 + W1_1*x594 + x106*x555 - x578*x98
+    del x98, x106, x588, x594
+    x597 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x597 = J_02*x596
-    x598 = J_12*x576
-    x599 = J_22*x575
-    x600 = x598 + x599
-    del x598, x599
-    x601 = x597 + x600
-    del x597, x600
-    x602 = J_01*x596
-    x603 = J_11*x576
-    x604 = J_12*x575
-    x605 = x603 + x604
-    del x603, x604
-    x606 = x602 + x605
-    del x602, x605
-    x607 = -W0_1*x601 + W0_2*x606 - x25*x576 + x31*x575
-    x608 = J_01*x576
-    x609 = J_00*x596
-    x610 = J_02*x575
-    x611 = x609 + x610
-    del x609, x610
-    x612 = x608 + x611
-    del x608, x611
-    x613 = W0_0*x601 - W0_2*x612 + x25*x596 - x39*x575
-    del x25, x601
-    x614 = -W0_0*x606 + W0_1*x612 - x31*x596 + x39*x576
-    del x31, x39, x606, x612
-    x615 = W2_1*x531 - W2_2*x530 + x530*x532 + x530*x575 - x531*x533 - x531*x576 + x544*x57 + x550*x62 + x551*x66 - x552*x553 + x554*x555 + x567*x57 + x57*x588 - x57*x607 + x573*x62 + x574*x66 + x594*x62 + x595*x66 - x613*x62 - x614*x66
+    x598 = J_02*x597
+    x599 = J_12*x577
+    x600 = J_22*x576
+    x601 = x599 + x600
+    del x599, x600
+    x602 = x598 + x601
+    del x598, x601
+    x603 = J_01*x597
+    x604 = J_11*x577
+    x605 = J_12*x576
+    x606 = x604 + x605
+    del x604, x605
+    x607 = x603 + x606
+    del x603, x606
+    x608 = -W0_1*x602 + W0_2*x607 - x25*x577 + x31*x576
+    x609 = J_01*x577
+    x610 = J_00*x597
+    x611 = J_02*x576
+    x612 = x610 + x611
+    del x610, x611
+    x613 = x609 + x612
+    del x609, x612
+    x614 = W0_0*x602 - W0_2*x613 + x25*x597 - x39*x576
+    del x25, x602
+    x615 = -W0_0*x607 + W0_1*x613 - x31*x597 + x39*x577
+    del x31, x39, x607, x613
+    x616 = W2_1*x532 - W2_2*x531 + x531*x533 + x531*x576 - x532*x534 - x532*x577 + x545*x57 + x551*x62 + x552*x66 - x553*x554 + x555*x556 + x568*x57 + x57*x589 - x57*x608 + x574*x62 + x575*x66 + x595*x62 + x596*x66 - x614*x62 - x615*x66
     del x57
-    x616 = (0.5)*W0_0
-    x617 = (0.5)*W1_0
-    x618 = -W2_0*x531 + W2_2*x616 + x114*x550 + x114*x573 + x114*x594 - x114*x613 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x531*x556 + x531*x596 - x532*x616 + x544*x62 + x552*x617 - x555*x577 + x567*x62 - x575*x616 + x588*x62 - x607*x62
-    del x62, x114, x531, x532, x552, x555, x575
-    x619 = W2_0*x530 - W2_1*x616 + x115*x550 + x115*x573 + x115*x594 - x115*x613 + x124*x551 + x124*x574 + x124*x595 - x124*x614 - x530*x556 - x530*x596 + x533*x616 + x544*x66 + x553*x577 - x554*x617 + x567*x66 + x576*x616 + x588*x66 - x607*x66
-    del x66, x115, x124, x530, x533, x544, x550, x551, x553, x554, x556, x567, x573, x574, x576, x577, x588, x594, x595, x596, x607, x613, x614, x616, x617
+    x617 = (0.5)*W0_0
+    x618 = (0.5)*W1_0
+    x619 = -W2_0*x532 + W2_2*x617 + x114*x551 + x114*x574 + x114*x595 - x114*x614 + x115*x552 + x115*x575 + x115*x596 - x115*x615 + x532*x557 + x532*x597 - x533*x617 + x545*x62 + x553*x618 - x556*x578 + x568*x62 - x576*x617 + x589*x62 - x608*x62
+    del x62, x114, x532, x533, x553, x556, x576
+    x620 = W2_0*x531 - W2_1*x617 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x124*x552 + x124*x575 + x124*x596 - x124*x615 - x531*x557 - x531*x597 + x534*x617 + x545*x66 + x554*x578 - x555*x618 + x568*x66 + x577*x617 + x589*x66 - x608*x66
+    del x66, x115, x124, x531, x534, x545, x551, x552, x554, x555, x557, x568, x574, x575, x577, x578, x589, x595, x596, x597, x608, x614, x615, x617, x618
     return (
         x308,
         x209,
@@ -1017,11 +1018,11 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x478,
-        x480,
-        x482,
-        x519,
-        x529,
+        x479,
+        x481,
+        x483,
+        x520,
+        x530,
         x251,
         x278,
         x272,
@@ -1037,9 +1038,9 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x113,
         x123,
         x132,
-        x615,
-        x618,
+        x616,
         x619,
+        x620,
     )
 
 
@@ -1619,7 +1620,7 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x15
     x457 = -J_02*x178 - J_22*x348 - x456
     del x178, x348
-    x458 = (1.0/(K*K))
+    x458 = (1.0/(K))
     x459 = -tau_0
     i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
     del x10, x171, x172
@@ -1639,1892 +1640,1900 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
     x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
     del x460, i_tau_d_dot_0
-    x463 = -tau_1
+    x463 = x458*x462
+    x464 = (1.0/(K*K))
+    x465 = -tau_1
     i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
     del x17, x175, x176
-    x464 = -i_tau_d_1 - x463
+    x466 = -i_tau_d_1 - x465
     del i_tau_d_1
     i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x465 = C*i_tau_d_dot_1 + tau_1 - x461*x464
-    del x464, i_tau_d_dot_1
-    x466 = -tau_2
+    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
+    del x466, i_tau_d_dot_1
+    x468 = -tau_2
     i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
     del x19, x160, x164, x168, x179, x180
-    x467 = -i_tau_d_2 - x466
+    x469 = -i_tau_d_2 - x468
     del i_tau_d_2
     i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x468 = C*i_tau_d_dot_2 + tau_2 - x461*x467
-    del x467, i_tau_d_dot_2
-    x469 = x458*(x462*x462) + x458*(x465*x465) + x458*(x468*x468)
-    x470 = numpy.greater_equal((M_max*M_max), x469)
-    x471 = numpy.select([x470,True], [1.0,M_max/numpy.sqrt(x469)], default=numpy.nan)
-    x472 = (1.0/(K))
-    x473 = x462*x472
-    x474 = x465*x472
-    x475 = x468*x472
-    x476 = (1.0/(C))
-    i_M_0 = x471*x473
-    x477 = K*i_M_0 + x459
+    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
+    del x469, i_tau_d_dot_2
+    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
+    x472 = numpy.sqrt(x471)
+    x473 = numpy.greater_equal(M_max, x472)
+    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
+    del x472
+    x475 = x458*x467
+    x476 = x458*x470
+    x477 = (1.0/(C))
+    i_M_0 = x463*x474
+    x478 = K*i_M_0 + x459
     del x459
-    i_M_1 = x471*x474
-    x479 = K*i_M_1 + x463
-    del x463
-    i_M_2 = x471*x475
-    x481 = K*i_M_2 + x466
-    del x466
-    x483 = Jinv_02*tau_0
-    x484 = Jinv_12*tau_1
-    x485 = Jinv_22*tau_2
-    x486 = x483 + x484 + x485
-    x487 = Jinv_01*tau_0
-    x488 = Jinv_11*tau_1
-    x489 = Jinv_12*tau_2
-    x490 = x487 + x488 + x489
-    x491 = Jinv_00*tau_0
-    x492 = Jinv_01*tau_1
-    x493 = Jinv_02*tau_2
-    x494 = x491 + x492 + x493
-    x495 = J_02*x494
-    x496 = J_12*x490
-    x497 = J_22*x486
-    x498 = x496 + x497
-    x499 = x495 + x498
-    x500 = J_01*x494
-    x501 = J_11*x490
-    x502 = J_12*x486
-    x503 = x501 + x502
-    x504 = x500 + x503
-    x505 = -Omega_1*x499 + Omega_2*x504 + x4*x486 - x490*x9
-    x506 = J_01*x490
-    x507 = J_00*x494
-    x508 = J_02*x486
-    x509 = x507 + x508
-    x510 = x506 + x509
-    x511 = Omega_0*x499 - Omega_2*x510 - x16*x486 + x494*x9
-    del x499
-    x512 = -Omega_0*x504 + Omega_1*x510 + x16*x490 - x4*x494
-    del x504, x510
-    x513 = Jinv_00*x476*x477 + Jinv_01*x476*x479 + Jinv_02*x476*x481 + (0.5)*Omega_1*x486 - 0.5*Omega_2*x490 - x505*x57 - x511*x62 - x512*x66
-    x514 = Jinv_01*x476*x477 + Jinv_11*x476*x479 + Jinv_12*x476*x481 - 0.5*Omega_0*x486 + (0.5)*Omega_2*x494 - x114*x511 - x115*x512 - x505*x62
-    x515 = Jinv_02*x476*x477 + Jinv_12*x476*x479 + Jinv_22*x476*x481 + (0.5)*Omega_0*x490 - 0.5*Omega_1*x494 - x115*x511 - x124*x512 - x505*x66
-    del x477, x479, x481, x505, x511, x512
-    x516 = J_00*x513 + J_01*x514 + J_02*x515
-    x517 = J_01*x513 + J_11*x514 + J_12*x515
-    x518 = J_02*x513 + J_12*x514 + J_22*x515
-    x520 = J_00*i_M_0
-    x521 = J_01*i_M_1
-    x522 = J_02*i_M_2
-    x523 = J_01*i_M_0
-    x524 = J_11*i_M_1
-    x525 = J_12*i_M_2
-    x526 = J_02*i_M_0
-    del i_M_0
-    x527 = J_12*i_M_1
-    del i_M_1
-    x528 = J_22*i_M_2
-    del i_M_2
-    x530 = (0.5)*W0_1
-    x531 = (0.5)*W0_2
-    x532 = -x128 + x129
-    x533 = W0_2*W1_0 - x119
-    x534 = J_02*W2_0
-    x535 = J_12*W2_1
-    x536 = J_22*W2_2
-    x537 = x535 + x536
-    x539 = J_01*W2_0
-    x540 = J_11*W2_1
-    x541 = J_12*W2_2
-    x542 = x540 + x541
-    x545 = J_01*W2_1
-    x546 = J_00*W2_0
-    x547 = J_02*W2_2
-    x548 = x546 + x547
-    x552 = -x50
-    del x50
-    x553 = (0.5)*W1_1
-    x554 = -x48
-    del x48
-    x555 = (0.5)*W1_2
-    x556 = -x85 + x86
-    x557 = J_02*x556
-    x558 = J_12*x533
-    x559 = J_22*x532
-    x560 = x558 + x559
-    x562 = J_01*x556
-    x563 = J_11*x533
-    x564 = J_12*x532
-    x565 = x563 + x564
-    x568 = J_01*x533
-    x569 = J_00*x556
-    x570 = J_02*x532
-    x571 = x569 + x570
-    x575 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x576 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x577 = -x46
-    del x46
-    x578 = J_02*x577
-    x579 = J_12*x554
-    x580 = J_22*x552
-    x581 = x579 + x580
-    x583 = J_01*x577
-    x584 = J_11*x554
-    x585 = J_12*x552
-    x586 = x584 + x585
-    x589 = J_01*x554
-    x590 = J_00*x577
-    x591 = J_02*x552
-    x592 = x590 + x591
-    x596 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x597 = J_02*x596
-    x598 = J_12*x576
-    x599 = J_22*x575
-    x600 = x598 + x599
-    x602 = J_01*x596
-    x603 = J_11*x576
-    x604 = J_12*x575
-    x605 = x603 + x604
-    x608 = J_01*x576
-    x609 = J_00*x596
-    x610 = J_02*x575
-    x611 = x609 + x610
-    x616 = (0.5)*W0_0
-    x617 = (0.5)*W1_0
-    x620 = -x3 + x452 - x453
-    del x3, x453
-    x621 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x620
-    x622 = -x327 - x434
-    del x434
-    x623 = x346 - x347 - x5 - x7
-    del x7, x347
-    x624 = Jinv_00*x623 + Jinv_01*x622 + Jinv_02*x456
-    x625 = -x405
-    del x405
-    x626 = Jinv_00*x352 + Jinv_01*x625 + Jinv_02*x435
-    x627 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x620
-    x628 = Jinv_01*x623 + Jinv_11*x622 + Jinv_12*x456
-    x629 = Jinv_01*x352 + Jinv_11*x625 + Jinv_12*x435
-    x630 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x620
-    del x329, x408, x620
-    x631 = Jinv_02*x623 + Jinv_12*x622 + Jinv_22*x456
-    del x456, x622, x623
-    x632 = Jinv_02*x352 + Jinv_12*x625 + Jinv_22*x435
-    del x352, x435, x625
-    x633 = M_max*x458/x469**(1.5)
-    del x458, x469
-    x634 = x461*x633
-    x635 = numpy.select([x470,True], [0.0,-x465*x634], default=numpy.nan)
-    x636 = x473*x635
-    x637 = numpy.select([x470,True], [0.0,-x468*x634], default=numpy.nan)
-    x638 = x473*x637
-    x639 = x471*x472
-    del x471, x472
-    x640 = x461*x639
-    x641 = numpy.select([x470,True], [0.0,-x462*x634], default=numpy.nan)
-    del x634
-    x642 = x473*x641 + x640
-    x643 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x644 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x645 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x646 = J_01*i_Omega_d_dot_2
-    x647 = -W0_2*x346 + W0_2*x6 + x198 + x646
-    x648 = J_01*i_Omega_d_dot_0
-    x649 = -W0_0*x346 + W0_0*x6 + x648
-    x650 = J_01*i_Omega_d_dot_1
-    x651 = -Omega_2*x29 + W0_1*x6 + x650
-    del x6
-    x652 = J_11*i_Omega_dot_2
-    x653 = J_12*i_Omega_dot_1
-    x654 = Rd_0*i_Omega_d_ddot_0
-    x655 = Rd_1*i_Omega_d_ddot_1
-    x656 = Rd_2*i_Omega_d_ddot_2
-    x657 = J_01*x654 + J_01*x655 + J_01*x656
-    x658 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x643 + i_Omega_d_dot_1*x644 + i_Omega_d_dot_2*x645 + x251*x649 + x272*x647 + x278*x651 - x309*x652 - x310*x653 + x657
-    x659 = C*x633
-    x660 = numpy.select([x470,True], [0.0,-x465*x659], default=numpy.nan)
-    x661 = x473*x660
-    x662 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x663 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x664 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x665 = J_02*i_Omega_d_dot_2
-    x666 = Omega_1*x23 - W0_2*x2 + x665
-    x667 = J_02*i_Omega_d_dot_0
-    x668 = -W0_0*x2 + W0_0*x351 + x667
-    x669 = -x198
-    x670 = J_02*i_Omega_d_dot_1
-    x671 = -W0_1*x2 + W0_1*x351 + x669 + x670
-    del x351
-    x672 = J_12*i_Omega_dot_2
-    x673 = J_22*i_Omega_dot_1
-    x674 = J_02*x654 + J_02*x655 + J_02*x656
-    x675 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x662 + i_Omega_d_dot_1*x663 + i_Omega_d_dot_2*x664 + x251*x668 + x272*x666 + x278*x671 - x309*x672 - x310*x673 + x674
-    x676 = numpy.select([x470,True], [0.0,-x468*x659], default=numpy.nan)
-    x677 = x473*x676
-    x678 = J_01*i_Omega_dot_2
-    x679 = Rd_0*k_Omega
-    x680 = Rd_0*x328
-    x681 = Rd_0*x327
-    x682 = x679 + x680 - x681
-    x683 = Rd_1*k_Omega
-    x684 = Rd_1*x328
-    x685 = Rd_1*x327
-    x686 = x683 + x684 - x685
-    x687 = Rd_2*k_Omega
-    x688 = Rd_2*x328
-    x689 = Rd_2*x327
-    x690 = x687 + x688 - x689
-    x691 = J_02*i_Omega_dot_1
-    x692 = W0_2*k_Omega
-    x693 = Omega_1*x36
-    x694 = W0_2*x327
-    x695 = J_00*i_Omega_d_dot_2 + x692 + x693 - x694
-    x696 = W0_1*k_Omega
-    x697 = W0_1*x328
-    x698 = Omega_2*x35
-    x699 = J_00*i_Omega_d_dot_1 + x696 + x697 - x698
-    x700 = W0_0*k_Omega
-    x701 = Omega_1*x21
-    x702 = Omega_2*x27
-    x703 = J_00*i_Omega_d_dot_0 + x700 + x701 - x702
-    x704 = J_00*x654 + J_00*x655 + J_00*x656 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x682 + i_Omega_d_dot_1*x686 + i_Omega_d_dot_2*x690 + x251*x703 + x272*x695 + x278*x699 - x309*x678 - x310*x691
-    x705 = C*x639
-    x706 = numpy.select([x470,True], [0.0,-x462*x659], default=numpy.nan)
-    del x659
-    x707 = x473*x706 + x705
-    x708 = x313*x642 + x369*x636 + x419*x638 + x658*x661 + x675*x677 + x704*x707
-    x709 = K*x476
-    x710 = x708*x709
-    x711 = Rd_0*x14 - Rd_0*x404
-    x712 = Rd_1*x14 - Rd_1*x404
-    x713 = Rd_2*x14 - Rd_2*x404
-    x714 = J_12*i_Omega_d_dot_2
-    x715 = -Omega_0*x23 + W0_2*x14 + x714
-    x716 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x717 = J_12*i_Omega_d_dot_1
-    x718 = W0_1*x14 - W0_1*x404 + x717
-    x719 = J_02*i_Omega_dot_2
-    x720 = J_22*i_Omega_dot_0
-    x721 = J_12*x654 + J_12*x655 + J_12*x656
-    x722 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x711 + i_Omega_d_dot_1*x712 + i_Omega_d_dot_2*x713 + x251*x716 + x272*x715 + x278*x718 - x309*x720 - x310*x719 + x721
-    x723 = J_12*i_Omega_dot_0
-    x724 = Rd_0*x387
-    x725 = x679 + x681 - x724
-    del x681
-    x726 = Rd_1*x387
-    x727 = x683 + x685 - x726
-    del x685
-    x728 = Rd_2*x387
-    x729 = x687 + x689 - x728
-    del x689
-    x730 = Omega_0*x28
-    x731 = J_11*i_Omega_d_dot_2 + x692 + x694 - x730
-    del x694
-    x732 = Omega_0*x22
-    x733 = J_11*i_Omega_d_dot_1 + x696 + x698 - x732
-    del x698
-    x734 = W0_0*x387
-    x735 = J_11*i_Omega_d_dot_0 + x700 + x702 - x734
-    del x702
-    x736 = J_11*x654 + J_11*x655 + J_11*x656 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x725 + i_Omega_d_dot_1*x727 + i_Omega_d_dot_2*x729 + x251*x735 + x272*x731 + x278*x733 - x309*x723 - x310*x678
-    x737 = Rd_0*x407 - Rd_0*x5
-    x738 = Rd_1*x407 - Rd_1*x5
-    x739 = Rd_2*x407 - Rd_2*x5
-    x740 = W0_2*x407 - W0_2*x5 + x646 + x669
-    del x646, x669
-    x741 = Omega_2*x37 - W0_0*x5 + x648
-    del x648
-    x742 = W0_1*x407 - W0_1*x5 + x650
-    del x650
-    x743 = J_00*i_Omega_dot_2
-    x744 = J_02*i_Omega_dot_0
-    x745 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x737 + i_Omega_d_dot_1*x738 + i_Omega_d_dot_2*x739 + x251*x741 + x272*x740 + x278*x742 - x309*x744 - x310*x743 + x657
-    del x657
-    x746 = x214*x642 + x384*x636 + x416*x638 + x661*x736 + x677*x722 + x707*x745
-    x747 = x709*x746
-    x748 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x749 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x750 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x751 = -W0_2*x12 + W0_2*x455 + x714
-    del x455, x714
-    x752 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x753 = Omega_0*x29 - W0_1*x12 + x717
-    del x717
-    x754 = J_01*i_Omega_dot_1
-    x755 = J_11*i_Omega_dot_0
-    x756 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x748 + i_Omega_d_dot_1*x749 + i_Omega_d_dot_2*x750 + x251*x752 + x272*x751 + x278*x753 - x309*x754 - x310*x755 + x721
-    del x721
-    x757 = x679 - x680 + x724
-    del x679, x680, x724
-    x758 = x683 - x684 + x726
-    del x683, x684, x726
-    x759 = x687 - x688 + x728
-    del x687, x688, x728
-    x760 = J_22*i_Omega_d_dot_2 + x692 - x693 + x730
-    del x692, x693, x730
-    x761 = J_22*i_Omega_d_dot_1 + x696 - x697 + x732
-    del x696, x697, x732
-    x762 = J_22*i_Omega_d_dot_0 + x700 - x701 + x734
-    del x700, x701, x734
-    x763 = J_22*x654 + J_22*x655 + J_22*x656 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x757 + i_Omega_d_dot_1*x758 + i_Omega_d_dot_2*x759 + x251*x762 + x272*x760 + x278*x761 - x309*x691 - x310*x723
-    del x654, x655, x656
-    x764 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x765 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x766 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x767 = W0_2*x0 - W0_2*x452 + x665
-    del x665
-    x768 = -Omega_1*x37 + W0_0*x0 + x667
-    del x667
-    x769 = W0_1*x0 - W0_1*x452 + x198 + x670
-    del x0, x198, x670
-    x770 = J_00*i_Omega_dot_1
-    x771 = J_01*i_Omega_dot_0
-    x772 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x764 + i_Omega_d_dot_1*x765 + i_Omega_d_dot_2*x766 + x251*x768 + x272*x767 + x278*x769 - x309*x770 - x310*x771 + x674
-    del x674
-    x773 = x208*x642 + x362*x636 + x431*x638 + x661*x756 + x677*x763 + x707*x772
-    x774 = x709*x773
-    x775 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x776 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x777 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x778 = Rd_3*i_Omega_d_ddot_0
-    x779 = Rd_4*i_Omega_d_ddot_1
-    x780 = Rd_5*i_Omega_d_ddot_2
-    x781 = J_01*x778 + J_01*x779 + J_01*x780
-    x782 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x775 + i_Omega_d_dot_1*x776 + i_Omega_d_dot_2*x777 + x258*x649 + x284*x647 + x290*x651 - x315*x652 - x316*x653 + x781
-    x783 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x784 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x785 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x786 = J_02*x778 + J_02*x779 + J_02*x780
-    x787 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x783 + i_Omega_d_dot_1*x784 + i_Omega_d_dot_2*x785 + x258*x668 + x284*x666 + x290*x671 - x315*x672 - x316*x673 + x786
-    x788 = Rd_3*k_Omega
-    x789 = Rd_3*x328
-    x790 = Rd_3*x327
-    x791 = x788 + x789 - x790
-    x792 = Rd_4*k_Omega
-    x793 = Rd_4*x328
-    x794 = Rd_4*x327
-    x795 = x792 + x793 - x794
-    x796 = Rd_5*k_Omega
-    x797 = Rd_5*x328
-    x798 = Rd_5*x327
-    x799 = x796 + x797 - x798
-    x800 = J_00*x778 + J_00*x779 + J_00*x780 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x791 + i_Omega_d_dot_1*x795 + i_Omega_d_dot_2*x799 + x258*x703 + x284*x695 + x290*x699 - x315*x678 - x316*x691
-    x801 = x319*x642 + x370*x636 + x420*x638 + x661*x782 + x677*x787 + x707*x800
-    x802 = x709*x801
-    x803 = Rd_3*x14 - Rd_3*x404
-    x804 = Rd_4*x14 - Rd_4*x404
-    x805 = Rd_5*x14 - Rd_5*x404
-    x806 = J_12*x778 + J_12*x779 + J_12*x780
-    x807 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x803 + i_Omega_d_dot_1*x804 + i_Omega_d_dot_2*x805 + x258*x716 + x284*x715 + x290*x718 - x315*x720 - x316*x719 + x806
-    x808 = Rd_3*x387
-    x809 = x788 + x790 - x808
-    del x790
-    x810 = Rd_4*x387
-    x811 = x792 + x794 - x810
-    del x794
-    x812 = Rd_5*x387
-    x813 = x796 + x798 - x812
-    del x798
-    x814 = J_11*x778 + J_11*x779 + J_11*x780 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x809 + i_Omega_d_dot_1*x811 + i_Omega_d_dot_2*x813 + x258*x735 + x284*x731 + x290*x733 - x315*x723 - x316*x678
-    x815 = Rd_3*x407 - Rd_3*x5
-    x816 = Rd_4*x407 - Rd_4*x5
-    x817 = Rd_5*x407 - Rd_5*x5
-    x818 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x815 + i_Omega_d_dot_1*x816 + i_Omega_d_dot_2*x817 + x258*x741 + x284*x740 + x290*x742 - x315*x744 - x316*x743 + x781
-    del x781
-    x819 = x232*x642 + x385*x636 + x417*x638 + x661*x814 + x677*x807 + x707*x818
-    x820 = x709*x819
-    x821 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x822 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x823 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x824 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x821 + i_Omega_d_dot_1*x822 + i_Omega_d_dot_2*x823 + x258*x752 + x284*x751 + x290*x753 - x315*x754 - x316*x755 + x806
-    del x806
-    x825 = x788 - x789 + x808
-    del x788, x789, x808
-    x826 = x792 - x793 + x810
-    del x792, x793, x810
-    x827 = x796 - x797 + x812
-    del x796, x797, x812
-    x828 = J_22*x778 + J_22*x779 + J_22*x780 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x825 + i_Omega_d_dot_1*x826 + i_Omega_d_dot_2*x827 + x258*x762 + x284*x760 + x290*x761 - x315*x691 - x316*x723
-    del x778, x779, x780
-    x829 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x830 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x831 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x832 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x829 + i_Omega_d_dot_1*x830 + i_Omega_d_dot_2*x831 + x258*x768 + x284*x767 + x290*x769 - x315*x770 - x316*x771 + x786
-    del x786
-    x833 = x226*x642 + x365*x636 + x432*x638 + x661*x824 + x677*x828 + x707*x832
-    x834 = x709*x833
-    x835 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x836 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x837 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    del x346
-    x838 = Rd_6*i_Omega_d_ddot_0
-    x839 = Rd_7*i_Omega_d_ddot_1
-    x840 = Rd_8*i_Omega_d_ddot_2
-    x841 = J_01*x838 + J_01*x839 + J_01*x840
-    x842 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x835 + i_Omega_d_dot_1*x836 + i_Omega_d_dot_2*x837 + x265*x649 + x296*x647 + x302*x651 - x321*x652 - x322*x653 + x841
-    del x652
-    x843 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x844 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x845 = J_22*Omega_1*Rd_8 - Rd_8*x2
-    del x2
-    x846 = J_02*x838 + J_02*x839 + J_02*x840
-    x847 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x843 + i_Omega_d_dot_1*x844 + i_Omega_d_dot_2*x845 + x265*x668 + x296*x666 + x302*x671 - x321*x672 - x322*x673 + x846
-    del x673
-    x848 = Rd_6*k_Omega
-    x849 = Rd_6*x328
-    x850 = Rd_6*x327
-    x851 = x848 + x849 - x850
-    x852 = Rd_7*k_Omega
-    x853 = Rd_7*x328
-    x854 = Rd_7*x327
-    x855 = x852 + x853 - x854
-    x856 = Rd_8*k_Omega
-    x857 = Rd_8*x328
-    del x328
-    x858 = Rd_8*x327
-    del x327
-    x859 = x856 + x857 - x858
-    x860 = J_00*x838 + J_00*x839 + J_00*x840 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x851 + i_Omega_d_dot_1*x855 + i_Omega_d_dot_2*x859 + x265*x703 + x296*x695 + x302*x699 - x321*x678 - x322*x691
-    x861 = x325*x642 + x371*x636 + x421*x638 + x661*x842 + x677*x847 + x707*x860
-    x862 = x709*x861
-    x863 = Rd_6*x14 - Rd_6*x404
-    x864 = Rd_7*x14 - Rd_7*x404
-    x865 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x866 = J_12*x838 + J_12*x839 + J_12*x840
-    x867 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x863 + i_Omega_d_dot_1*x864 + i_Omega_d_dot_2*x865 + x265*x716 + x296*x715 + x302*x718 - x321*x720 - x322*x719 + x866
-    del x720
-    x868 = Rd_6*x387
-    x869 = x848 + x850 - x868
-    del x850
-    x870 = Rd_7*x387
-    x871 = x852 + x854 - x870
-    del x854
-    x872 = Rd_8*x387
-    del x387
-    x873 = x856 + x858 - x872
-    del x858
-    x874 = J_11*x838 + J_11*x839 + J_11*x840 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x869 + i_Omega_d_dot_1*x871 + i_Omega_d_dot_2*x873 + x265*x735 + x296*x731 + x302*x733 - x321*x723 - x322*x678
-    x875 = Rd_6*x407 - Rd_6*x5
-    x876 = Rd_7*x407 - Rd_7*x5
-    x877 = Rd_8*x407 - Rd_8*x5
-    del x5, x407
-    x878 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x875 + i_Omega_d_dot_1*x876 + i_Omega_d_dot_2*x877 + x265*x741 + x296*x740 + x302*x742 - x321*x744 - x322*x743 + x841
-    del x743, x841
-    x879 = x250*x642 + x386*x636 + x418*x638 + x661*x874 + x677*x867 + x707*x878
-    x880 = x709*x879
-    x881 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x882 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x883 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x884 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x881 + i_Omega_d_dot_1*x882 + i_Omega_d_dot_2*x883 + x265*x752 + x296*x751 + x302*x753 - x321*x754 - x322*x755 + x866
-    del x755, x866
-    x885 = x848 - x849 + x868
-    del x848, x849, x868
-    x886 = x852 - x853 + x870
-    del x852, x853, x870
-    x887 = x856 - x857 + x872
-    del x856, x857, x872
-    x888 = J_22*x838 + J_22*x839 + J_22*x840 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x885 + i_Omega_d_dot_1*x886 + i_Omega_d_dot_2*x887 + x265*x762 + x296*x760 + x302*x761 - x321*x691 - x322*x723
-    del x838, x839, x840
-    x889 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x890 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x891 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    del x452
-    x892 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x889 + i_Omega_d_dot_1*x890 + i_Omega_d_dot_2*x891 + x265*x768 + x296*x767 + x302*x769 - x321*x770 - x322*x771 + x846
-    del x770, x846
-    x893 = x244*x642 + x368*x636 + x433*x638 + x661*x884 + x677*x888 + x707*x892
-    x894 = x709*x893
-    x895 = -J_00 + J_11
-    x896 = -R_1*x23 + R_2*x28
-    x897 = J_22*W0_1
-    x898 = -R_1*x897 + R_2*x22
-    x899 = J_12*R_2
-    x900 = J_22*W0_0
-    x901 = -R_1*x900 + W0_0*x899
-    x902 = -R_4*x23 + R_5*x28
-    x903 = -R_4*x897 + R_5*x22
-    x904 = J_12*R_5
-    x905 = -R_4*x900 + W0_0*x904
-    x906 = -R_7*x23 + R_8*x28
-    x907 = -R_7*x897 + R_8*x22
-    x908 = J_12*R_8
-    x909 = -R_7*x900 + W0_0*x908
-    del x900
-    x910 = x209*x309
-    x911 = x227*x315
-    x912 = x245*x321
-    x913 = x197*x310
-    x914 = x216*x316
-    x915 = x234*x322
-    x916 = -J_22*x146 - x354
-    del x354
-    x917 = -J_22*x152 - x356
-    del x356
-    x918 = -J_22*x158 - x358
-    del x358
-    x919 = -J_12*x913 - J_12*x914 - J_12*x915 - J_22*x910 - J_22*x911 - J_22*x912 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x916 + i_Omega_d_dot_1*x917 + i_Omega_d_dot_2*x918 + i_Omega_dot_1*x895 + x251*x901 + x258*x905 + x265*x909 + x272*x896 + x278*x898 + x284*x902 + x290*x903 + x296*x906 + x302*x907 + x436*x630 + x454*x621 + x457*x627 + x672 + 2.0*x771
-    x920 = -J_22
-    x921 = J_00 + x920
-    x922 = J_11*W0_2
-    x923 = -R_1*x28 + R_2*x922
-    x924 = -R_1*x22 + R_2*x29
-    x925 = J_11*W0_0
-    x926 = J_12*R_1
-    x927 = R_2*x925 - W0_0*x926
-    x928 = -R_4*x28 + R_5*x922
-    x929 = -R_4*x22 + R_5*x29
-    x930 = J_12*R_4
-    x931 = R_5*x925 - W0_0*x930
-    x932 = -R_7*x28 + R_8*x922
-    x933 = -R_7*x22 + R_8*x29
-    x934 = J_12*R_7
-    x935 = R_8*x925 - W0_0*x934
-    x936 = -J_11*x184 - J_12*x146
-    x937 = -J_11*x189 - J_12*x152
-    x938 = -J_11*x194 - J_12*x158
-    x939 = -J_11*x913 - J_11*x914 - J_11*x915 - J_12*x910 - J_12*x911 - J_12*x912 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x936 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x938 + i_Omega_dot_2*x921 + x251*x927 + x258*x931 + x265*x935 + x272*x923 + x278*x924 + x284*x928 + x290*x929 + x296*x932 + x302*x933 + x388*x627 + x406*x630 + x409*x621 - x653 - 2.0*x744
-    x940 = R_2*x52
-    x941 = R_1*x36
-    x942 = x940 - x941
-    x943 = R_2*x35
-    x944 = R_1*x54
-    x945 = x943 - x944
-    x946 = R_2*x27
-    x947 = R_1*x21
-    x948 = x946 - x947
-    x949 = R_5*x52
-    x950 = R_4*x36
-    x951 = x949 - x950
-    x952 = R_5*x35
-    x953 = R_4*x54
-    x954 = x952 - x953
-    x955 = R_5*x27
-    x956 = R_4*x21
-    x957 = x955 - x956
-    x958 = R_8*x52
-    x959 = R_7*x36
-    x960 = x958 - x959
-    x961 = R_8*x35
-    x962 = R_7*x54
-    x963 = x961 - x962
-    x964 = R_8*x27
-    x965 = R_7*x21
-    x966 = x964 - x965
-    x967 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x968 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x969 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x970 = -J_01*x913 - J_01*x914 - J_01*x915 - J_02*x910 - J_02*x911 - J_02*x912 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x967 + i_Omega_d_dot_1*x968 + i_Omega_d_dot_2*x969 + x251*x948 + x258*x957 + x265*x966 + x272*x942 + x278*x945 + x284*x951 + x290*x954 + x296*x960 + x302*x963 + x330*x621 + x349*x627 + x353*x630 - x678 + x691
-    del x910, x911, x912, x913, x914, x915
-    x971 = x330*x642 + x409*x636 + x454*x638 + x661*x939 + x677*x919 + x707*x970
-    x972 = x709*x971
-    x973 = -R_0*x28
-    x974 = -x940 - x973
-    del x940
-    x975 = -R_0*x22
-    x976 = -x943 - x975
-    del x943
-    x977 = -R_0*x68
-    x978 = -x946 - x977
-    del x946
-    x979 = -R_3*x28
-    x980 = -x949 - x979
-    del x949
-    x981 = -R_3*x22
-    x982 = -x952 - x981
-    del x952
-    x983 = -R_3*x68
-    x984 = -x955 - x983
-    del x955
-    x985 = -R_6*x28
-    x986 = -x958 - x985
-    del x958
-    x987 = -R_6*x22
-    x988 = -x961 - x987
-    del x961
-    x989 = -R_6*x68
-    x990 = -x964 - x989
-    del x964
-    x991 = x197*x309
-    x992 = x216*x315
-    x993 = x234*x321
-    x994 = x308*x310
-    x995 = x314*x316
-    x996 = x320*x322
-    x997 = -J_01*x142 - J_12*x181
-    x998 = -J_01*x151 - J_12*x186
-    x999 = -J_01*x154 - J_12*x191
-    x1000 = -J_01*x991 - J_01*x992 - J_01*x993 - J_12*x994 - J_12*x995 - J_12*x996 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x997 + i_Omega_d_dot_1*x998 + i_Omega_d_dot_2*x999 + x251*x978 + x258*x984 + x265*x990 + x272*x974 + x278*x976 + x284*x980 + x290*x982 + x296*x986 + x302*x988 + x388*x628 + x406*x631 + x409*x624 + x678 - x723
-    del x678
-    x1001 = J_22*R_0*W0_2 - R_2*x36
-    x1002 = J_02*R_2
-    x1003 = J_22*R_0*W0_1 - W0_1*x1002
-    x1004 = J_22*R_0*W0_0 - R_2*x21
-    x1005 = J_22*R_3*W0_2 - R_5*x36
-    x1006 = J_02*R_5
-    x1007 = J_22*R_3*W0_1 - W0_1*x1006
-    x1008 = J_22*R_3*W0_0 - R_5*x21
-    x1009 = J_22*R_6*W0_2 - R_8*x36
-    x1010 = J_02*R_8
-    x1011 = J_22*R_6*W0_1 - W0_1*x1010
-    x1012 = J_22*R_6*W0_0 - R_8*x21
-    x1013 = -J_02*x142 - J_22*x181
-    del x181
-    x1014 = -J_02*x151 - J_22*x186
-    del x186
-    x1015 = -J_02*x154 - J_22*x191
-    del x191
-    x1016 = -J_02*x991 - J_02*x992 - J_02*x993 - J_22*x994 - J_22*x995 - J_22*x996 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1013 + i_Omega_d_dot_1*x1014 + i_Omega_d_dot_2*x1015 + i_Omega_dot_0*x895 + x1001*x272 + x1003*x278 + x1004*x251 + x1005*x284 + x1007*x290 + x1008*x258 + x1009*x296 + x1011*x302 + x1012*x265 + x436*x631 + x454*x624 + x457*x628 - x719 - 2.0*x754
-    del x895
-    x1017 = -J_11 - x920
-    del x920
-    x1018 = J_00*W0_2
-    x1019 = J_02*R_0*W0_2 - R_2*x1018
-    x1020 = J_00*W0_1
-    x1021 = J_02*R_0*W0_1 - R_2*x1020
-    x1022 = J_02*R_0*W0_0 - R_2*x37
-    x1023 = J_02*R_3*W0_2 - R_5*x1018
-    x1024 = J_02*R_3*W0_1 - R_5*x1020
-    x1025 = J_02*R_3*W0_0 - R_5*x37
-    x1026 = J_02*R_6*W0_2 - R_8*x1018
-    x1027 = J_02*R_6*W0_1 - R_8*x1020
-    x1028 = J_02*R_6*W0_0 - R_8*x37
-    x1029 = -J_00*x142 - x410
-    del x142, x410
-    x1030 = -J_00*x151 - x412
-    del x151, x412
-    x1031 = -J_00*x154 - x414
-    del x154, x414
-    x1032 = -J_00*x991 - J_00*x992 - J_00*x993 - J_02*x994 - J_02*x995 - J_02*x996 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1029 + i_Omega_d_dot_1*x1030 + i_Omega_d_dot_2*x1031 + i_Omega_dot_2*x1017 + x1019*x272 + x1021*x278 + x1022*x251 + x1023*x284 + x1024*x290 + x1025*x258 + x1026*x296 + x1027*x302 + x1028*x265 + x330*x624 + x349*x628 + x353*x631 + 2.0*x653 + x744
-    del x653, x744, x991, x992, x993, x994, x995, x996
-    x1033 = x1000*x661 + x1016*x677 + x1032*x707 + x349*x642 + x388*x636 + x457*x638
-    x1034 = x1033*x709
-    x1035 = x941 + x973
-    del x941, x973
-    x1036 = x944 + x975
-    del x944, x975
-    x1037 = x947 + x977
-    del x947, x977
-    x1038 = x950 + x979
-    del x950, x979
-    x1039 = x953 + x981
-    del x953, x981
-    x1040 = x956 + x983
-    del x956, x983
-    x1041 = x959 + x985
-    del x959, x985
-    x1042 = x962 + x987
-    del x962, x987
-    x1043 = x965 + x989
-    del x965, x989
-    x1044 = x308*x309
-    del x309
-    x1045 = x314*x315
-    del x315
-    x1046 = x320*x321
-    del x321
-    x1047 = x209*x310
-    del x310
-    x1048 = x227*x316
-    del x316
-    x1049 = x245*x322
-    del x322
-    x1050 = -J_02*x182 - J_12*x133
-    x1051 = -J_02*x187 - J_12*x137
-    x1052 = -J_02*x192 - J_12*x141
-    x1053 = -J_02*x1047 - J_02*x1048 - J_02*x1049 - J_12*x1044 - J_12*x1045 - J_12*x1046 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1050 + i_Omega_d_dot_1*x1051 + i_Omega_d_dot_2*x1052 + x1035*x272 + x1036*x278 + x1037*x251 + x1038*x284 + x1039*x290 + x1040*x258 + x1041*x296 + x1042*x302 + x1043*x265 + x436*x632 + x454*x626 + x457*x629 - x691 + x723
-    del x691, x723
-    x1054 = J_01*R_1
-    x1055 = -R_0*x922 + W0_2*x1054
-    x1056 = -R_0*x29 + R_1*x35
-    x1057 = -R_0*x925 + R_1*x27
-    x1058 = J_01*R_4
-    x1059 = -R_3*x922 + W0_2*x1058
-    x1060 = -R_3*x29 + R_4*x35
-    x1061 = -R_3*x925 + R_4*x27
-    x1062 = J_01*R_7
-    x1063 = -R_6*x922 + W0_2*x1062
-    x1064 = -R_6*x29 + R_7*x35
-    x1065 = -R_6*x925 + R_7*x27
-    x1066 = -J_11*x133 - x183
-    del x183
-    x1067 = -J_11*x137 - x188
-    del x188
-    x1068 = -J_11*x141 - x193
-    del x193
-    x1069 = -J_01*x1047 - J_01*x1048 - J_01*x1049 - J_11*x1044 - J_11*x1045 - J_11*x1046 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1066 + i_Omega_d_dot_1*x1067 + i_Omega_d_dot_2*x1068 + i_Omega_dot_0*x921 + x1055*x272 + x1056*x278 + x1057*x251 + x1059*x284 + x1060*x290 + x1061*x258 + x1063*x296 + x1064*x302 + x1065*x265 + x388*x629 + x406*x632 + x409*x626 + 2.0*x719 + x754
-    del x719, x754, x921
-    x1070 = J_01*R_0
-    x1071 = R_1*x1018 - W0_2*x1070
-    x1072 = -R_0*x35 + R_1*x1020
-    x1073 = -R_0*x27 + R_1*x37
-    x1074 = J_01*R_3
-    x1075 = R_4*x1018 - W0_2*x1074
-    x1076 = -R_3*x35 + R_4*x1020
-    x1077 = -R_3*x27 + R_4*x37
-    x1078 = J_01*R_6
-    x1079 = R_7*x1018 - W0_2*x1078
-    x1080 = -R_6*x35 + R_7*x1020
-    x1081 = -R_6*x27 + R_7*x37
-    x1082 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1083 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1084 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1085 = -J_00*x1047 - J_00*x1048 - J_00*x1049 - J_01*x1044 - J_01*x1045 - J_01*x1046 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1082 + i_Omega_d_dot_1*x1083 + i_Omega_d_dot_2*x1084 + i_Omega_dot_1*x1017 + x1071*x272 + x1072*x278 + x1073*x251 + x1075*x284 + x1076*x290 + x1077*x258 + x1079*x296 + x1080*x302 + x1081*x265 + x330*x626 + x349*x629 + x353*x632 - 2.0*x672 - x771
-    del x672, x771, x1017, x1044, x1045, x1046, x1047, x1048, x1049
-    x1086 = x1053*x677 + x1069*x661 + x1085*x707 + x353*x642 + x406*x636 + x436*x638
-    x1087 = x1086*x709
-    x1088 = -x476
-    x1089 = x639*(1.0 - x461)
-    del x639
-    x1090 = (0.5)*x633*(2.0 - 2.0*x461)
-    del x461, x633
-    x1091 = numpy.select([x470,True], [0.0,-x1090*x462], default=numpy.nan)
-    del x462
-    x1092 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1093 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1094 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1095 = x1089 + x1091*x473 + x1092*x677 + x1093*x661 + x1094*x707
-    x1096 = x1088 + x1095*x709
-    x1097 = numpy.select([x470,True], [0.0,-x1090*x465], default=numpy.nan)
+    i_M_1 = x474*x475
+    x480 = K*i_M_1 + x465
     del x465
-    x1098 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1099 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1100 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1101 = x1097*x473 + x1098*x677 + x1099*x661 + x1100*x707
-    x1102 = x1101*x709
-    x1103 = numpy.select([x470,True], [0.0,-x1090*x468], default=numpy.nan)
-    del x468, x470, x1090
-    x1104 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1105 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1106 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1107 = x1103*x473 + x1104*x677 + x1105*x661 + x1106*x707
-    del x473
-    x1108 = x1107*x709
-    x1109 = J_02*R_0 + J_22*R_2 + x926
-    del x926
-    x1110 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1111 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1109 + i_Omega_d_dot_0*x1110 + i_Omega_dot_0*x901 + i_Omega_dot_1*x1004 + i_Omega_dot_2*x1037 + x197*x762 + x209*x716 + x308*x668
-    del x901, x1004, x1037
-    x1112 = J_11*R_1 + x1070 + x899
-    del x899, x1070
-    x1113 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1114 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1112 + i_Omega_d_dot_0*x1113 + i_Omega_dot_0*x927 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1057 + x197*x752 + x209*x735 + x308*x649
-    del x927, x978, x1057
-    x1115 = J_00*R_0 + x1002 + x1054
-    del x1002, x1054
-    x1116 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1117 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1115 + i_Omega_d_dot_0*x1116 + i_Omega_dot_0*x948 + i_Omega_dot_1*x1022 + i_Omega_dot_2*x1073 + x197*x768 + x209*x741 + x308*x703
-    del x948, x1022, x1073
-    x1118 = x1111*x677 + x1114*x661 + x1117*x707 + x257*x642 + x377*x636 + x426*x638
-    x1119 = x1118*x709
-    x1120 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1109 + i_Omega_d_dot_1*x1110 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1036 + x197*x761 + x209*x718 + x308*x671
-    del x898, x1003, x1036
-    x1121 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1112 + i_Omega_d_dot_1*x1113 + i_Omega_dot_0*x924 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1056 + x197*x753 + x209*x733 + x308*x651
-    del x924, x976, x1056
-    x1122 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1115 + i_Omega_d_dot_1*x1116 + i_Omega_dot_0*x945 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1072 + x197*x769 + x209*x742 + x308*x699
-    del x945, x1021, x1072
-    x1123 = x1120*x677 + x1121*x661 + x1122*x707 + x283*x642 + x372*x636 + x425*x638
-    x1124 = x1123*x709
-    x1125 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1112 + i_Omega_d_dot_2*x1113 + i_Omega_dot_0*x923 + i_Omega_dot_1*x974 + i_Omega_dot_2*x1055 + x197*x751 + x209*x731 + x308*x647
-    del x923, x974, x1055
-    x1126 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1109 + i_Omega_d_dot_2*x1110 + i_Omega_dot_0*x896 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1035 + x197*x760 + x209*x715 + x308*x666
-    del x896, x1001, x1035
-    x1127 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1115 + i_Omega_d_dot_2*x1116 + i_Omega_dot_0*x942 + i_Omega_dot_1*x1019 + i_Omega_dot_2*x1071 + x197*x767 + x209*x740 + x308*x695
-    del x942, x1019, x1071
-    x1128 = x1125*x661 + x1126*x677 + x1127*x707 + x277*x642 + x376*x636 + x422*x638
-    x1129 = x1128*x709
-    x1130 = J_02*R_3 + J_22*R_5 + x930
-    del x930
-    x1131 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1132 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1130 + i_Omega_d_dot_0*x1131 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1008 + i_Omega_dot_2*x1040 + x216*x762 + x227*x716 + x314*x668
-    del x905, x1008, x1040
-    x1133 = J_11*R_4 + x1074 + x904
-    del x904, x1074
-    x1134 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1135 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1133 + i_Omega_d_dot_0*x1134 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1061 + x216*x752 + x227*x735 + x314*x649
-    del x931, x984, x1061
-    x1136 = J_00*R_3 + x1006 + x1058
-    del x1006, x1058
-    x1137 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1138 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1136 + i_Omega_d_dot_0*x1137 + i_Omega_dot_0*x957 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x768 + x227*x741 + x314*x703
-    del x957, x1025, x1077
-    x1139 = x1132*x677 + x1135*x661 + x1138*x707 + x264*x642 + x380*x636 + x428*x638
-    x1140 = x1139*x709
-    x1141 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1130 + i_Omega_d_dot_1*x1131 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1039 + x216*x761 + x227*x718 + x314*x671
-    del x903, x1007, x1039
-    x1142 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1133 + i_Omega_d_dot_1*x1134 + i_Omega_dot_0*x929 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1060 + x216*x753 + x227*x733 + x314*x651
-    del x929, x982, x1060
-    x1143 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1136 + i_Omega_d_dot_1*x1137 + i_Omega_dot_0*x954 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1076 + x216*x769 + x227*x742 + x314*x699
-    del x954, x1024, x1076
-    x1144 = x1141*x677 + x1142*x661 + x1143*x707 + x295*x642 + x373*x636 + x427*x638
-    x1145 = x1144*x709
-    x1146 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1133 + i_Omega_d_dot_2*x1134 + i_Omega_dot_0*x928 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x216*x751 + x227*x731 + x314*x647
-    del x928, x980, x1059
-    x1147 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1130 + i_Omega_d_dot_2*x1131 + i_Omega_dot_0*x902 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x216*x760 + x227*x715 + x314*x666
-    del x902, x1005, x1038
-    x1148 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1136 + i_Omega_d_dot_2*x1137 + i_Omega_dot_0*x951 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1075 + x216*x767 + x227*x740 + x314*x695
-    del x951, x1023, x1075
-    x1149 = x1146*x661 + x1147*x677 + x1148*x707 + x289*x642 + x379*x636 + x423*x638
-    x1150 = x1149*x709
-    x1151 = J_02*R_6 + J_22*R_8 + x934
-    del x934
-    x1152 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1153 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1151 + i_Omega_d_dot_0*x1152 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1012 + i_Omega_dot_2*x1043 + x234*x762 + x245*x716 + x320*x668
-    del x668, x716, x762, x909, x1012, x1043
-    x1154 = J_11*R_7 + x1078 + x908
-    del x908, x1078
-    x1155 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1156 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1154 + i_Omega_d_dot_0*x1155 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1065 + x234*x752 + x245*x735 + x320*x649
-    del x649, x735, x752, x935, x990, x1065
-    x1157 = J_00*R_6 + x1010 + x1062
-    del x1010, x1062
-    x1158 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1159 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1157 + i_Omega_d_dot_0*x1158 + i_Omega_dot_0*x966 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x768 + x245*x741 + x320*x703
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x703, x741, x768, x966, x1028, x1081
-    x1160 = x1153*x677 + x1156*x661 + x1159*x707 + x271*x642 + x383*x636 + x430*x638
-    x1161 = x1160*x709
-    x1162 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1151 + i_Omega_d_dot_1*x1152 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1042 + x234*x761 + x245*x718 + x320*x671
-    del x671, x718, x761, x907, x1011, x1042
-    x1163 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1154 + i_Omega_d_dot_1*x1155 + i_Omega_dot_0*x933 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1064 + x234*x753 + x245*x733 + x320*x651
-    del x651, x733, x753, x933, x988, x1064
-    x1164 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1157 + i_Omega_d_dot_1*x1158 + i_Omega_dot_0*x963 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1080 + x234*x769 + x245*x742 + x320*x699
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x699, x742, x769, x963, x1027, x1080
-    x1165 = x1162*x677 + x1163*x661 + x1164*x707 + x307*x642 + x374*x636 + x429*x638
-    x1166 = x1165*x709
-    x1167 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1154 + i_Omega_d_dot_2*x1155 + i_Omega_dot_0*x932 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x234*x751 + x245*x731 + x320*x647
-    del x647, x731, x751, x932, x986, x1063
-    x1168 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1151 + i_Omega_d_dot_2*x1152 + i_Omega_dot_0*x906 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x234*x760 + x245*x715 + x320*x666
-    del x666, x715, x760, x906, x1009, x1041
-    x1169 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1157 + i_Omega_d_dot_2*x1158 + i_Omega_dot_0*x960 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1079 + x234*x767 + x245*x740 + x320*x695
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x695, x740, x767, x960, x1026, x1079
-    x1170 = x1167*x661 + x1168*x677 + x1169*x707 + x301*x642 + x382*x636 + x424*x638
-    x1171 = x1170*x709
-    x1172 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1173 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1174 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1175 = J_02*x308
-    x1176 = J_02*x314
-    x1177 = J_02*x320
-    x1178 = J_12*x209
-    x1179 = J_12*x227
-    x1180 = J_12*x245
-    x1181 = J_22*x197
-    x1182 = J_22*x216
-    x1183 = J_22*x234
-    x1184 = Rd_0*x1175 + Rd_0*x1178 + Rd_0*x1181 + Rd_3*x1176 + Rd_3*x1179 + Rd_3*x1182 + Rd_6*x1177 + Rd_6*x1180 + Rd_6*x1183 + x1109*x251 + x1130*x258 + x1151*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1185 = Rd_1*x1175 + Rd_1*x1178 + Rd_1*x1181 + Rd_4*x1176 + Rd_4*x1179 + Rd_4*x1182 + Rd_7*x1177 + Rd_7*x1180 + Rd_7*x1183 + x1109*x278 + x1130*x290 + x1151*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1186 = Rd_2*x1175 + Rd_2*x1178 + Rd_2*x1181 + Rd_5*x1176 + Rd_5*x1179 + Rd_5*x1182 + Rd_8*x1177 + Rd_8*x1180 + Rd_8*x1183 + x1109*x272 + x1130*x284 + x1151*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1109, x1130, x1151, x1175, x1176, x1177, x1178, x1179, x1180, x1181, x1182, x1183
-    x1187 = J_01*Jinv_02
-    x1188 = 2.0*x1187
-    x1189 = J_02*Jinv_01
-    x1190 = 2.0*x1189
-    x1191 = J_01*Jinv_00
-    x1192 = J_12*Jinv_02
-    x1193 = -x80
-    del x80
-    x1194 = -x1193 - x58
-    x1195 = x1191 - x1192 + x1194*x62
-    x1196 = J_12*Jinv_01
-    x1197 = J_02*Jinv_00
-    x1198 = x58 - x75
-    del x58
-    x1199 = x1196 - x1197 + x1198*x66
-    x1200 = x116*x77
-    x1201 = x125*x84
-    x1202 = J_01*W1_2
-    x1203 = J_02*W1_1
-    x1204 = x1202 - x1203
-    x1205 = J_00*W1_2
-    x1206 = -x1205 + 2.0*x88 + x91
-    del x91
-    x1207 = J_00*W1_1
-    x1208 = x1207 - 2.0*x94 - x97
-    del x97
-    x1209 = x1204*x57 + x1206*x62 + x1208*x66
-    x1210 = x1195*x51 + x1199*x49 + x1200 + x1201 + x1209 + x47*(-x1188 + x1190) + (x67*x67)
-    x1211 = J_01*Jinv_12
-    x1212 = 2.0*x1211
-    x1213 = 2.0*J_02*Jinv_11
-    x1214 = J_01*Jinv_01
-    x1215 = J_12*Jinv_12
-    x1216 = x114*x1194 + x1214 - x1215
-    x1217 = J_12*Jinv_11
-    x1218 = x115*x1198 - x1189 + x1217
-    x1219 = x114*x1206 + x115*x1208 + x1204*x62
-    x1220 = x1219 + x555
-    x1221 = x116*x117 + x116*x67 + x118*x125 + x1216*x51 + x1218*x49 + x1220 + x47*(-x1212 + x1213)
-    x1222 = 2.0*J_01*Jinv_22
-    x1223 = J_02*Jinv_12
-    x1224 = 2.0*x1223
-    x1225 = J_12*Jinv_22
-    x1226 = x115*x1194 + x1187 - x1225
-    del x1194
-    x1227 = J_02*Jinv_02
-    x1228 = x1198*x124 + x1215 - x1227
-    del x1198
-    x1229 = -x553
-    x1230 = x115*x1206 + x1204*x66 + x1208*x124
-    del x1206, x1208
-    x1231 = x1229 + x1230
-    x1232 = x116*x126 + x1226*x51 + x1228*x49 + x1231 + x125*x127 + x125*x67 + x47*(-x1222 + x1224)
-    x1233 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x916 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1050 + x1110*x251 + x1131*x258 + x1152*x265 + x116*x1185 + x1184*x67 + x1186*x125 + x1210*x411 + x1221*x413 + x1232*x415 + x197*x757 + x209*x711 + x216*x825 + x227*x803 + x234*x885 + x245*x863 + x308*x662 + x314*x783 + x320*x843
-    del x662, x711, x757, x783, x803, x825, x843, x863, x885, x916, x1013, x1050
-    x1234 = J_01*x308
-    x1235 = J_01*x314
-    x1236 = J_01*x320
-    x1237 = J_11*x209
-    x1238 = J_11*x227
-    x1239 = J_11*x245
-    x1240 = J_12*x197
-    x1241 = J_12*x216
-    x1242 = J_12*x234
-    x1243 = Rd_0*x1234 + Rd_0*x1237 + Rd_0*x1240 + Rd_3*x1235 + Rd_3*x1238 + Rd_3*x1241 + Rd_6*x1236 + Rd_6*x1239 + Rd_6*x1242 + x1112*x251 + x1133*x258 + x1154*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1244 = Rd_1*x1234 + Rd_1*x1237 + Rd_1*x1240 + Rd_4*x1235 + Rd_4*x1238 + Rd_4*x1241 + Rd_7*x1236 + Rd_7*x1239 + Rd_7*x1242 + x1112*x278 + x1133*x290 + x1154*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1245 = Rd_2*x1234 + Rd_2*x1237 + Rd_2*x1240 + Rd_5*x1235 + Rd_5*x1238 + Rd_5*x1241 + Rd_8*x1236 + Rd_8*x1239 + Rd_8*x1242 + x1112*x272 + x1133*x284 + x1154*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1112, x1133, x1154, x1234, x1235, x1236, x1237, x1238, x1239, x1240, x1241, x1242
-    x1246 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x936 + i_Omega_dot_1*x997 + i_Omega_dot_2*x1066 + x1113*x251 + x1134*x258 + x1155*x265 + x116*x1244 + x1210*x355 + x1221*x357 + x1232*x359 + x1243*x67 + x1245*x125 + x197*x748 + x209*x725 + x216*x821 + x227*x809 + x234*x881 + x245*x869 + x308*x643 + x314*x775 + x320*x835
-    del x643, x725, x748, x775, x809, x821, x835, x869, x881, x936, x997, x1066
-    x1247 = J_00*x308
-    x1248 = J_00*x314
-    x1249 = J_00*x320
-    x1250 = J_01*x209
-    x1251 = J_01*x227
-    x1252 = J_01*x245
-    x1253 = J_02*x197
-    x1254 = J_02*x216
-    x1255 = J_02*x234
-    x1256 = Rd_0*x1247 + Rd_0*x1250 + Rd_0*x1253 + Rd_3*x1248 + Rd_3*x1251 + Rd_3*x1254 + Rd_6*x1249 + Rd_6*x1252 + Rd_6*x1255 + x1115*x251 + x1136*x258 + x1157*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1257 = Rd_1*x1247 + Rd_1*x1250 + Rd_1*x1253 + Rd_4*x1248 + Rd_4*x1251 + Rd_4*x1254 + Rd_7*x1249 + Rd_7*x1252 + Rd_7*x1255 + x1115*x278 + x1136*x290 + x1157*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1258 = Rd_2*x1247 + Rd_2*x1250 + Rd_2*x1253 + Rd_5*x1248 + Rd_5*x1251 + Rd_5*x1254 + Rd_8*x1249 + Rd_8*x1252 + Rd_8*x1255 + x1115*x272 + x1136*x284 + x1157*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1115, x1136, x1157, x1247, x1248, x1249, x1250, x1251, x1252, x1253, x1254, x1255
-    x1259 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x967 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x1116*x251 + x1137*x258 + x1158*x265 + x116*x1257 + x1210*x185 + x1221*x190 + x1232*x195 + x125*x1258 + x1256*x67 + x197*x764 + x209*x737 + x216*x829 + x227*x815 + x234*x889 + x245*x875 + x308*x682 + x314*x791 + x320*x851
-    del x251, x258, x265, x682, x737, x764, x791, x815, x829, x851, x875, x889, x967, x1029, x1082, x1210, x1221, x1232
-    x1260 = x1172*x636 + x1173*x638 + x1174*x642 + x1233*x677 + x1246*x661 + x1259*x707
-    x1261 = x1260*x709
-    x1262 = x117*x357 + x126*x359 + x355*x77 - x398
-    del x398
-    x1263 = x117*x413 + x126*x415 + x411*x77 - x446
-    del x446
-    x1264 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1265 = -2.0*x1196
-    x1266 = J_01*Jinv_11
-    x1267 = x1193 + x75
-    del x75, x1193
-    x1268 = x1223 - x1266 + x1267*x62
-    x1269 = x118*x126
-    x1270 = -J_12*W1_0
-    x1271 = x1202 + x1270
-    del x1202
-    x1272 = -x1271
-    x1273 = -J_11*W1_0
-    x1274 = 2.0*x102 + x105 + x1273
-    del x105
-    x1275 = J_11*W1_2
-    x1276 = x1275 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1277 = x114*x1272 + x115*x1274 + x1276*x62
-    x1278 = (x117*x117) + x1200 + x1218*x47 + x1268*x51 + x1269 + x1277 + x49*(x1212 + x1265)
-    del x1200, x1212, x1218
-    x1279 = -2.0*J_12*Jinv_00
-    x1280 = -x1214 + x1227 + x1267*x57
-    x1281 = -x555
-    x1282 = x1272*x62 + x1274*x66 + x1276*x57
-    x1283 = x1281 + x1282
-    x1284 = x117*x77 + x1199*x47 + x126*x84 + x1280*x51 + x1283 + x49*(x1188 + x1279) + x67*x77
-    del x1188, x1199
-    x1285 = -2.0*x1192
-    x1286 = J_02*Jinv_22
-    x1287 = -x1211 + x1267*x66 + x1286
-    del x1267
-    x1288 = x115*x1272 + x124*x1274 + x1276*x66
-    del x1272, x1274, x1276
-    x1289 = x1288 + x617
-    x1290 = x117*x126 + x1228*x47 + x125*x77 + x126*x127 + x1287*x51 + x1289 + x49*(x1222 + x1285)
-    del x1222, x1228
-    x1291 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x917 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1051 + x1110*x278 + x1131*x290 + x1152*x302 + x117*x1185 + x1184*x77 + x1186*x126 + x1278*x413 + x1284*x411 + x1290*x415 + x197*x758 + x209*x712 + x216*x826 + x227*x804 + x234*x886 + x245*x864 + x308*x663 + x314*x784 + x320*x844
-    del x663, x712, x758, x784, x804, x826, x844, x864, x886, x917, x1014, x1051
-    x1292 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x937 + i_Omega_dot_1*x998 + i_Omega_dot_2*x1067 + x1113*x278 + x1134*x290 + x1155*x302 + x117*x1244 + x1243*x77 + x1245*x126 + x1278*x357 + x1284*x355 + x1290*x359 + x197*x749 + x209*x727 + x216*x822 + x227*x811 + x234*x882 + x245*x871 + x308*x644 + x314*x776 + x320*x836
-    del x644, x727, x749, x776, x811, x822, x836, x871, x882, x937, x998, x1067
-    x1293 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x1116*x278 + x1137*x290 + x1158*x302 + x117*x1257 + x1256*x77 + x1258*x126 + x1278*x190 + x1284*x185 + x1290*x195 + x197*x765 + x209*x738 + x216*x830 + x227*x816 + x234*x890 + x245*x876 + x308*x686 + x314*x795 + x320*x855
-    del x278, x290, x302, x686, x738, x765, x795, x816, x830, x855, x876, x890, x968, x1030, x1083, x1278, x1284, x1290
-    x1294 = x1262*x636 + x1263*x638 + x1264*x642 + x1291*x677 + x1292*x661 + x1293*x707
-    x1295 = x1294*x709
-    x1296 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1297 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1298 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1299 = x1203 + x1270
-    del x1203, x1270
-    x1300 = -J_22*W1_1
-    x1301 = x1300 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1302 = -J_22*W1_0
-    x1303 = -x102 - 2.0*x103 - x104 - x1302
-    del x104
-    x1304 = x115*x1303 + x124*x1299 + x1301*x66
-    x1305 = x1201 + x1226*x47 + x1269 + (x127*x127) + x1287*x49 + x1304 + x51*(-x1224 - x1285)
-    del x1201, x1224, x1226, x1269, x1285, x1287
-    x1306 = x1299*x66 + x1301*x57 + x1303*x62
-    x1307 = x1306 + x553
-    x1308 = x118*x77 + x1195*x47 + x127*x84 + x1280*x49 + x1307 + x51*(-x1190 - x1279) + x67*x84
-    del x1190, x1195, x1279, x1280
-    x1309 = -x617
-    x1310 = x114*x1303 + x115*x1299 + x1301*x62
-    del x1301, x1303
-    x1311 = x1309 + x1310
-    x1312 = x116*x84 + x117*x118 + x118*x127 + x1216*x47 + x1268*x49 + x1311 + x51*(-x1213 - x1265)
-    del x47, x49, x51, x1213, x1216, x1265, x1268
-    x1313 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1113*x272 + x1134*x284 + x1155*x296 + x118*x1244 + x1243*x84 + x1245*x127 + x1305*x359 + x1308*x355 + x1312*x357 + x197*x750 + x209*x729 + x216*x823 + x227*x813 + x234*x883 + x245*x873 + x308*x645 + x314*x777 + x320*x837
-    del x645, x729, x750, x777, x813, x823, x837, x873, x883, x938, x999, x1068, x1113, x1134, x1155
-    x1314 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1110*x272 + x1131*x284 + x1152*x296 + x118*x1185 + x1184*x84 + x1186*x127 + x1305*x415 + x1308*x411 + x1312*x413 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
-    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052, x1110, x1131, x1152
-    x1315 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1116*x272 + x1137*x284 + x1158*x296 + x118*x1257 + x1256*x84 + x1258*x127 + x1305*x195 + x1308*x185 + x1312*x190 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x690 + x314*x799 + x320*x859
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x690, x739, x766, x799, x817, x831, x859, x877, x891, x969, x1031, x1084, x1116, x1137, x1158, x1305, x1308, x1312
-    x1316 = x1296*x636 + x1297*x638 + x1298*x642 + x1313*x661 + x1314*x677 + x1315*x707
-    x1317 = x1316*x709
-    x1318 = x52 - x54
-    x1319 = -x1018 + x24 + x71
-    del x24, x71
-    x1320 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1321 = x1318*x57 + x1319*x62 + x1320*x66
-    x1322 = x1321 + x67
-    x1323 = -x531
-    x1324 = x114*x1319 + x115*x1320 + x1318*x62
-    x1325 = x1323 + x1324
-    x1326 = x116 + x1325
-    x1327 = x115*x1319 + x124*x1320 + x1318*x66
-    del x1319, x1320
-    x1328 = x1327 + x530
-    x1329 = x125 + x1328
-    x1330 = x1243 + x1322*x355 + x1326*x357 + x1329*x359
-    del x1243
-    x1331 = x1184 + x1322*x411 + x1326*x413 + x1329*x415
-    del x1184
-    x1332 = x1256 + x1322*x185 + x1326*x190 + x1329*x195
-    del x1256, x1322, x1326, x1329
-    x1333 = x1330*x661 + x1331*x677 + x1332*x707 + x185*x642 + x355*x636 + x411*x638
-    x1334 = x1333*x709
-    x1335 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1336 = -x68
-    del x68
-    x1337 = -x1336 - x52
-    del x52
-    x1338 = -x925
-    del x925
-    x1339 = x1338 + x38 + x82
-    del x38, x82
-    x1340 = x1335*x57 + x1337*x62 + x1339*x66
-    x1341 = x1340 + x531
-    x1342 = x1341 + x77
-    x1343 = x114*x1337 + x115*x1339 + x1335*x62
-    x1344 = x117 + x1343
-    x1345 = -x616
-    x1346 = x115*x1337 + x124*x1339 + x1335*x66
-    del x1335, x1339
-    x1347 = x1345 + x1346
-    x1348 = x126 + x1347
-    x1349 = x1244 + x1342*x355 + x1344*x357 + x1348*x359
-    del x1244
-    x1350 = x1185 + x1342*x411 + x1344*x413 + x1348*x415
-    del x1185
-    x1351 = x1257 + x1342*x185 + x1344*x190 + x1348*x195
-    del x1257, x1342, x1344, x1348
-    x1352 = x1349*x661 + x1350*x677 + x1351*x707 + x190*x642 + x357*x636 + x413*x638
-    x1353 = x1352*x709
-    x1354 = -x530
-    x1355 = -x897
-    del x897
-    x1356 = x1355 + x27 + x29 + x64
-    del x29, x64
-    x1357 = -J_22*W0_0
-    x1358 = -x1357 - x35 - x37 - x74
-    del x37, x74
-    x1359 = x1336 + x54
-    del x54, x1336
-    x1360 = x1356*x57 + x1358*x62 + x1359*x66
-    x1361 = x1354 + x1360
-    x1362 = x1361 + x84
-    x1363 = x114*x1358 + x115*x1359 + x1356*x62
-    x1364 = x1363 + x616
-    x1365 = x118 + x1364
-    x1366 = x115*x1358 + x124*x1359 + x1356*x66
-    del x1356, x1358
-    x1367 = x127 + x1366
-    x1368 = x1245 + x1362*x355 + x1365*x357 + x1367*x359
-    del x1245
-    x1369 = x1186 + x1362*x411 + x1365*x413 + x1367*x415
-    del x1186
-    x1370 = x1258 + x1362*x185 + x1365*x190 + x1367*x195
-    del x1258, x1362, x1365, x1367
-    x1371 = x1368*x661 + x1369*x677 + x1370*x707 + x195*x642 + x359*x636 + x415*x638
-    del x636, x638, x642
-    x1372 = x1371*x709
-    x1373 = x185*x707 + x355*x661 + x411*x677
-    x1374 = x1373*x709
-    x1375 = x190*x707 + x357*x661 + x413*x677
-    x1376 = x1375*x709
-    x1377 = x195*x707 + x359*x661 + x415*x677
-    del x661, x677, x707
-    x1378 = x1377*x709
-    x1379 = x474*x637
-    x1380 = x474*x641
-    x1381 = x474*x635 + x640
-    x1382 = x474*x676
-    x1383 = x474*x706
-    x1384 = x474*x660 + x705
-    x1385 = x1379*x419 + x1380*x313 + x1381*x369 + x1382*x675 + x1383*x704 + x1384*x658
-    x1386 = x1385*x709
-    x1387 = x1379*x416 + x1380*x214 + x1381*x384 + x1382*x722 + x1383*x745 + x1384*x736
-    x1388 = x1387*x709
-    x1389 = x1379*x431 + x1380*x208 + x1381*x362 + x1382*x763 + x1383*x772 + x1384*x756
-    x1390 = x1389*x709
-    x1391 = x1379*x420 + x1380*x319 + x1381*x370 + x1382*x787 + x1383*x800 + x1384*x782
-    x1392 = x1391*x709
-    x1393 = x1379*x417 + x1380*x232 + x1381*x385 + x1382*x807 + x1383*x818 + x1384*x814
-    x1394 = x1393*x709
-    x1395 = x1379*x432 + x1380*x226 + x1381*x365 + x1382*x828 + x1383*x832 + x1384*x824
-    x1396 = x1395*x709
-    x1397 = x1379*x421 + x1380*x325 + x1381*x371 + x1382*x847 + x1383*x860 + x1384*x842
-    x1398 = x1397*x709
-    x1399 = x1379*x418 + x1380*x250 + x1381*x386 + x1382*x867 + x1383*x878 + x1384*x874
-    x1400 = x1399*x709
-    x1401 = x1379*x433 + x1380*x244 + x1381*x368 + x1382*x888 + x1383*x892 + x1384*x884
-    x1402 = x1401*x709
-    x1403 = x1379*x454 + x1380*x330 + x1381*x409 + x1382*x919 + x1383*x970 + x1384*x939
-    x1404 = x1403*x709
-    x1405 = x1000*x1384 + x1016*x1382 + x1032*x1383 + x1379*x457 + x1380*x349 + x1381*x388
-    x1406 = x1405*x709
-    x1407 = x1053*x1382 + x1069*x1384 + x1085*x1383 + x1379*x436 + x1380*x353 + x1381*x406
-    x1408 = x1407*x709
-    x1409 = x1091*x474 + x1092*x1382 + x1093*x1384 + x1094*x1383
-    x1410 = x1409*x709
-    x1411 = x1089 + x1097*x474 + x1098*x1382 + x1099*x1384 + x1100*x1383
-    x1412 = x1088 + x1411*x709
-    x1413 = x1103*x474 + x1104*x1382 + x1105*x1384 + x1106*x1383
-    del x474
-    x1414 = x1413*x709
-    x1415 = x1111*x1382 + x1114*x1384 + x1117*x1383 + x1379*x426 + x1380*x257 + x1381*x377
-    x1416 = x1415*x709
-    x1417 = x1120*x1382 + x1121*x1384 + x1122*x1383 + x1379*x425 + x1380*x283 + x1381*x372
-    x1418 = x1417*x709
-    x1419 = x1125*x1384 + x1126*x1382 + x1127*x1383 + x1379*x422 + x1380*x277 + x1381*x376
-    x1420 = x1419*x709
-    x1421 = x1132*x1382 + x1135*x1384 + x1138*x1383 + x1379*x428 + x1380*x264 + x1381*x380
-    x1422 = x1421*x709
-    x1423 = x1141*x1382 + x1142*x1384 + x1143*x1383 + x1379*x427 + x1380*x295 + x1381*x373
-    x1424 = x1423*x709
-    x1425 = x1146*x1384 + x1147*x1382 + x1148*x1383 + x1379*x423 + x1380*x289 + x1381*x379
-    x1426 = x1425*x709
-    x1427 = x1153*x1382 + x1156*x1384 + x1159*x1383 + x1379*x430 + x1380*x271 + x1381*x383
-    x1428 = x1427*x709
-    x1429 = x1162*x1382 + x1163*x1384 + x1164*x1383 + x1379*x429 + x1380*x307 + x1381*x374
-    x1430 = x1429*x709
-    x1431 = x1167*x1384 + x1168*x1382 + x1169*x1383 + x1379*x424 + x1380*x301 + x1381*x382
-    x1432 = x1431*x709
-    x1433 = x1172*x1381 + x1173*x1379 + x1174*x1380 + x1233*x1382 + x1246*x1384 + x1259*x1383
-    x1434 = x1433*x709
-    x1435 = x1262*x1381 + x1263*x1379 + x1264*x1380 + x1291*x1382 + x1292*x1384 + x1293*x1383
-    x1436 = x1435*x709
-    x1437 = x1296*x1381 + x1297*x1379 + x1298*x1380 + x1313*x1384 + x1314*x1382 + x1315*x1383
-    x1438 = x1437*x709
-    x1439 = x1330*x1384 + x1331*x1382 + x1332*x1383 + x1379*x411 + x1380*x185 + x1381*x355
-    x1440 = x1439*x709
-    x1441 = x1349*x1384 + x1350*x1382 + x1351*x1383 + x1379*x413 + x1380*x190 + x1381*x357
-    x1442 = x1441*x709
-    x1443 = x1368*x1384 + x1369*x1382 + x1370*x1383 + x1379*x415 + x1380*x195 + x1381*x359
-    del x1379, x1380, x1381
-    x1444 = x1443*x709
-    x1445 = x1382*x411 + x1383*x185 + x1384*x355
-    x1446 = x1445*x709
-    x1447 = x1382*x413 + x1383*x190 + x1384*x357
-    x1448 = x1447*x709
-    x1449 = x1382*x415 + x1383*x195 + x1384*x359
-    del x1382, x1383, x1384
-    x1450 = x1449*x709
-    x1451 = x475*x635
+    i_M_2 = x474*x476
+    x482 = K*i_M_2 + x468
+    del x468
+    x484 = Jinv_02*tau_0
+    x485 = Jinv_12*tau_1
+    x486 = Jinv_22*tau_2
+    x487 = x484 + x485 + x486
+    x488 = Jinv_01*tau_0
+    x489 = Jinv_11*tau_1
+    x490 = Jinv_12*tau_2
+    x491 = x488 + x489 + x490
+    x492 = Jinv_00*tau_0
+    x493 = Jinv_01*tau_1
+    x494 = Jinv_02*tau_2
+    x495 = x492 + x493 + x494
+    x496 = J_02*x495
+    x497 = J_12*x491
+    x498 = J_22*x487
+    x499 = x497 + x498
+    x500 = x496 + x499
+    x501 = J_01*x495
+    x502 = J_11*x491
+    x503 = J_12*x487
+    x504 = x502 + x503
+    x505 = x501 + x504
+    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
+    x507 = J_01*x491
+    x508 = J_00*x495
+    x509 = J_02*x487
+    x510 = x508 + x509
+    x511 = x507 + x510
+    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
+    del x500
+    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
+    del x505, x511
+    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
+    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
+    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
+    del x478, x480, x482, x506, x512, x513
+    x517 = J_00*x514 + J_01*x515 + J_02*x516
+    x518 = J_01*x514 + J_11*x515 + J_12*x516
+    x519 = J_02*x514 + J_12*x515 + J_22*x516
+    x521 = J_00*i_M_0
+    x522 = J_01*i_M_1
+    x523 = J_02*i_M_2
+    x524 = J_01*i_M_0
+    x525 = J_11*i_M_1
+    x526 = J_12*i_M_2
+    x527 = J_02*i_M_0
+    del i_M_0
+    x528 = J_12*i_M_1
+    del i_M_1
+    x529 = J_22*i_M_2
+    del i_M_2
+    x531 = (0.5)*W0_1
+    x532 = (0.5)*W0_2
+    x533 = -x128 + x129
+    x534 = W0_2*W1_0 - x119
+    x535 = J_02*W2_0
+    x536 = J_12*W2_1
+    x537 = J_22*W2_2
+    x538 = x536 + x537
+    x540 = J_01*W2_0
+    x541 = J_11*W2_1
+    x542 = J_12*W2_2
+    x543 = x541 + x542
+    x546 = J_01*W2_1
+    x547 = J_00*W2_0
+    x548 = J_02*W2_2
+    x549 = x547 + x548
+    x553 = -x50
+    del x50
+    x554 = (0.5)*W1_1
+    x555 = -x48
+    del x48
+    x556 = (0.5)*W1_2
+    x557 = -x85 + x86
+    x558 = J_02*x557
+    x559 = J_12*x534
+    x560 = J_22*x533
+    x561 = x559 + x560
+    x563 = J_01*x557
+    x564 = J_11*x534
+    x565 = J_12*x533
+    x566 = x564 + x565
+    x569 = J_01*x534
+    x570 = J_00*x557
+    x571 = J_02*x533
+    x572 = x570 + x571
+    x576 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x577 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x578 = -x46
+    del x46
+    x579 = J_02*x578
+    x580 = J_12*x555
+    x581 = J_22*x553
+    x582 = x580 + x581
+    x584 = J_01*x578
+    x585 = J_11*x555
+    x586 = J_12*x553
+    x587 = x585 + x586
+    x590 = J_01*x555
+    x591 = J_00*x578
+    x592 = J_02*x553
+    x593 = x591 + x592
+    x597 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x598 = J_02*x597
+    x599 = J_12*x577
+    x600 = J_22*x576
+    x601 = x599 + x600
+    x603 = J_01*x597
+    x604 = J_11*x577
+    x605 = J_12*x576
+    x606 = x604 + x605
+    x609 = J_01*x577
+    x610 = J_00*x597
+    x611 = J_02*x576
+    x612 = x610 + x611
+    x617 = (0.5)*W0_0
+    x618 = (0.5)*W1_0
+    x621 = -x3 + x452 - x453
+    del x3, x453
+    x622 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x621
+    x623 = -x327 - x434
+    del x434
+    x624 = x346 - x347 - x5 - x7
+    del x7, x347
+    x625 = Jinv_00*x624 + Jinv_01*x623 + Jinv_02*x456
+    x626 = -x405
+    del x405
+    x627 = Jinv_00*x352 + Jinv_01*x626 + Jinv_02*x435
+    x628 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x621
+    x629 = Jinv_01*x624 + Jinv_11*x623 + Jinv_12*x456
+    x630 = Jinv_01*x352 + Jinv_11*x626 + Jinv_12*x435
+    x631 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x621
+    del x329, x408, x621
+    x632 = Jinv_02*x624 + Jinv_12*x623 + Jinv_22*x456
+    del x456, x623, x624
+    x633 = Jinv_02*x352 + Jinv_12*x626 + Jinv_22*x435
+    del x352, x435, x626
+    x634 = x464/x471**(1.5)
+    del x464, x471
+    x635 = x461*x634
+    x636 = numpy.select([x473,True], [0.0,-x467*x635], default=numpy.nan)
+    x637 = M_max*x463
+    del x463
+    x638 = x636*x637
+    x639 = numpy.select([x473,True], [0.0,-x470*x635], default=numpy.nan)
+    x640 = x637*x639
+    x641 = x458*x474
+    del x458, x474
+    x642 = x461*x641
+    x643 = numpy.select([x473,True], [0.0,-x462*x635], default=numpy.nan)
     del x635
-    x1452 = x475*x641
+    x644 = x637*x643 + x642
+    x645 = J_12*Omega_1*Rd_0 - Rd_0*x346
+    x646 = J_12*Omega_1*Rd_1 - Rd_1*x346
+    x647 = J_12*Omega_1*Rd_2 - Rd_2*x346
+    x648 = J_01*i_Omega_d_dot_2
+    x649 = -W0_2*x346 + W0_2*x6 + x198 + x648
+    x650 = J_01*i_Omega_d_dot_0
+    x651 = -W0_0*x346 + W0_0*x6 + x650
+    x652 = J_01*i_Omega_d_dot_1
+    x653 = -Omega_2*x29 + W0_1*x6 + x652
+    del x6
+    x654 = J_11*i_Omega_dot_2
+    x655 = J_12*i_Omega_dot_1
+    x656 = Rd_0*i_Omega_d_ddot_0
+    x657 = Rd_1*i_Omega_d_ddot_1
+    x658 = Rd_2*i_Omega_d_ddot_2
+    x659 = J_01*x656 + J_01*x657 + J_01*x658
+    x660 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x645 + i_Omega_d_dot_1*x646 + i_Omega_d_dot_2*x647 + x251*x651 + x272*x649 + x278*x653 - x309*x654 - x310*x655 + x659
+    x661 = C*x634
+    x662 = numpy.select([x473,True], [0.0,-x467*x661], default=numpy.nan)
+    x663 = x637*x662
+    x664 = J_22*Omega_1*Rd_0 - Rd_0*x2
+    x665 = J_22*Omega_1*Rd_1 - Rd_1*x2
+    x666 = J_22*Omega_1*Rd_2 - Rd_2*x2
+    x667 = J_02*i_Omega_d_dot_2
+    x668 = Omega_1*x23 - W0_2*x2 + x667
+    x669 = J_02*i_Omega_d_dot_0
+    x670 = -W0_0*x2 + W0_0*x351 + x669
+    x671 = -x198
+    x672 = J_02*i_Omega_d_dot_1
+    x673 = -W0_1*x2 + W0_1*x351 + x671 + x672
+    del x351
+    x674 = J_12*i_Omega_dot_2
+    x675 = J_22*i_Omega_dot_1
+    x676 = J_02*x656 + J_02*x657 + J_02*x658
+    x677 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x664 + i_Omega_d_dot_1*x665 + i_Omega_d_dot_2*x666 + x251*x670 + x272*x668 + x278*x673 - x309*x674 - x310*x675 + x676
+    x678 = numpy.select([x473,True], [0.0,-x470*x661], default=numpy.nan)
+    x679 = x637*x678
+    x680 = J_01*i_Omega_dot_2
+    x681 = Rd_0*k_Omega
+    x682 = Rd_0*x328
+    x683 = Rd_0*x327
+    x684 = x681 + x682 - x683
+    x685 = Rd_1*k_Omega
+    x686 = Rd_1*x328
+    x687 = Rd_1*x327
+    x688 = x685 + x686 - x687
+    x689 = Rd_2*k_Omega
+    x690 = Rd_2*x328
+    x691 = Rd_2*x327
+    x692 = x689 + x690 - x691
+    x693 = J_02*i_Omega_dot_1
+    x694 = W0_2*k_Omega
+    x695 = Omega_1*x36
+    x696 = W0_2*x327
+    x697 = J_00*i_Omega_d_dot_2 + x694 + x695 - x696
+    x698 = W0_1*k_Omega
+    x699 = W0_1*x328
+    x700 = Omega_2*x35
+    x701 = J_00*i_Omega_d_dot_1 + x698 + x699 - x700
+    x702 = W0_0*k_Omega
+    x703 = Omega_1*x21
+    x704 = Omega_2*x27
+    x705 = J_00*i_Omega_d_dot_0 + x702 + x703 - x704
+    x706 = J_00*x656 + J_00*x657 + J_00*x658 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x684 + i_Omega_d_dot_1*x688 + i_Omega_d_dot_2*x692 + x251*x705 + x272*x697 + x278*x701 - x309*x680 - x310*x693
+    x707 = C*x641
+    x708 = numpy.select([x473,True], [0.0,-x462*x661], default=numpy.nan)
+    del x661
+    x709 = x637*x708 + x707
+    x710 = x313*x644 + x369*x638 + x419*x640 + x660*x663 + x677*x679 + x706*x709
+    x711 = K*x477
+    x712 = x710*x711
+    x713 = Rd_0*x14 - Rd_0*x404
+    x714 = Rd_1*x14 - Rd_1*x404
+    x715 = Rd_2*x14 - Rd_2*x404
+    x716 = J_12*i_Omega_d_dot_2
+    x717 = -Omega_0*x23 + W0_2*x14 + x716
+    x718 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
+    x719 = J_12*i_Omega_d_dot_1
+    x720 = W0_1*x14 - W0_1*x404 + x719
+    x721 = J_02*i_Omega_dot_2
+    x722 = J_22*i_Omega_dot_0
+    x723 = J_12*x656 + J_12*x657 + J_12*x658
+    x724 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x713 + i_Omega_d_dot_1*x714 + i_Omega_d_dot_2*x715 + x251*x718 + x272*x717 + x278*x720 - x309*x722 - x310*x721 + x723
+    x725 = J_12*i_Omega_dot_0
+    x726 = Rd_0*x387
+    x727 = x681 + x683 - x726
+    del x683
+    x728 = Rd_1*x387
+    x729 = x685 + x687 - x728
+    del x687
+    x730 = Rd_2*x387
+    x731 = x689 + x691 - x730
+    del x691
+    x732 = Omega_0*x28
+    x733 = J_11*i_Omega_d_dot_2 + x694 + x696 - x732
+    del x696
+    x734 = Omega_0*x22
+    x735 = J_11*i_Omega_d_dot_1 + x698 + x700 - x734
+    del x700
+    x736 = W0_0*x387
+    x737 = J_11*i_Omega_d_dot_0 + x702 + x704 - x736
+    del x704
+    x738 = J_11*x656 + J_11*x657 + J_11*x658 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x727 + i_Omega_d_dot_1*x729 + i_Omega_d_dot_2*x731 + x251*x737 + x272*x733 + x278*x735 - x309*x725 - x310*x680
+    x739 = Rd_0*x407 - Rd_0*x5
+    x740 = Rd_1*x407 - Rd_1*x5
+    x741 = Rd_2*x407 - Rd_2*x5
+    x742 = W0_2*x407 - W0_2*x5 + x648 + x671
+    del x648, x671
+    x743 = Omega_2*x37 - W0_0*x5 + x650
+    del x650
+    x744 = W0_1*x407 - W0_1*x5 + x652
+    del x652
+    x745 = J_00*i_Omega_dot_2
+    x746 = J_02*i_Omega_dot_0
+    x747 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x739 + i_Omega_d_dot_1*x740 + i_Omega_d_dot_2*x741 + x251*x743 + x272*x742 + x278*x744 - x309*x746 - x310*x745 + x659
+    del x659
+    x748 = x214*x644 + x384*x638 + x416*x640 + x663*x738 + x679*x724 + x709*x747
+    x749 = x711*x748
+    x750 = J_11*Omega_0*Rd_0 - Rd_0*x12
+    x751 = J_11*Omega_0*Rd_1 - Rd_1*x12
+    x752 = J_11*Omega_0*Rd_2 - Rd_2*x12
+    x753 = -W0_2*x12 + W0_2*x455 + x716
+    del x455, x716
+    x754 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
+    x755 = Omega_0*x29 - W0_1*x12 + x719
+    del x719
+    x756 = J_01*i_Omega_dot_1
+    x757 = J_11*i_Omega_dot_0
+    x758 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x750 + i_Omega_d_dot_1*x751 + i_Omega_d_dot_2*x752 + x251*x754 + x272*x753 + x278*x755 - x309*x756 - x310*x757 + x723
+    del x723
+    x759 = x681 - x682 + x726
+    del x681, x682, x726
+    x760 = x685 - x686 + x728
+    del x685, x686, x728
+    x761 = x689 - x690 + x730
+    del x689, x690, x730
+    x762 = J_22*i_Omega_d_dot_2 + x694 - x695 + x732
+    del x694, x695, x732
+    x763 = J_22*i_Omega_d_dot_1 + x698 - x699 + x734
+    del x698, x699, x734
+    x764 = J_22*i_Omega_d_dot_0 + x702 - x703 + x736
+    del x702, x703, x736
+    x765 = J_22*x656 + J_22*x657 + J_22*x658 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x759 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x761 + x251*x764 + x272*x762 + x278*x763 - x309*x693 - x310*x725
+    del x656, x657, x658
+    x766 = J_01*Omega_0*Rd_0 - Rd_0*x452
+    x767 = J_01*Omega_0*Rd_1 - Rd_1*x452
+    x768 = J_01*Omega_0*Rd_2 - Rd_2*x452
+    x769 = W0_2*x0 - W0_2*x452 + x667
+    del x667
+    x770 = -Omega_1*x37 + W0_0*x0 + x669
+    del x669
+    x771 = W0_1*x0 - W0_1*x452 + x198 + x672
+    del x0, x198, x672
+    x772 = J_00*i_Omega_dot_1
+    x773 = J_01*i_Omega_dot_0
+    x774 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x766 + i_Omega_d_dot_1*x767 + i_Omega_d_dot_2*x768 + x251*x770 + x272*x769 + x278*x771 - x309*x772 - x310*x773 + x676
+    del x676
+    x775 = x208*x644 + x362*x638 + x431*x640 + x663*x758 + x679*x765 + x709*x774
+    x776 = x711*x775
+    x777 = J_12*Omega_1*Rd_3 - Rd_3*x346
+    x778 = J_12*Omega_1*Rd_4 - Rd_4*x346
+    x779 = J_12*Omega_1*Rd_5 - Rd_5*x346
+    x780 = Rd_3*i_Omega_d_ddot_0
+    x781 = Rd_4*i_Omega_d_ddot_1
+    x782 = Rd_5*i_Omega_d_ddot_2
+    x783 = J_01*x780 + J_01*x781 + J_01*x782
+    x784 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x777 + i_Omega_d_dot_1*x778 + i_Omega_d_dot_2*x779 + x258*x651 + x284*x649 + x290*x653 - x315*x654 - x316*x655 + x783
+    x785 = J_22*Omega_1*Rd_3 - Rd_3*x2
+    x786 = J_22*Omega_1*Rd_4 - Rd_4*x2
+    x787 = J_22*Omega_1*Rd_5 - Rd_5*x2
+    x788 = J_02*x780 + J_02*x781 + J_02*x782
+    x789 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x785 + i_Omega_d_dot_1*x786 + i_Omega_d_dot_2*x787 + x258*x670 + x284*x668 + x290*x673 - x315*x674 - x316*x675 + x788
+    x790 = Rd_3*k_Omega
+    x791 = Rd_3*x328
+    x792 = Rd_3*x327
+    x793 = x790 + x791 - x792
+    x794 = Rd_4*k_Omega
+    x795 = Rd_4*x328
+    x796 = Rd_4*x327
+    x797 = x794 + x795 - x796
+    x798 = Rd_5*k_Omega
+    x799 = Rd_5*x328
+    x800 = Rd_5*x327
+    x801 = x798 + x799 - x800
+    x802 = J_00*x780 + J_00*x781 + J_00*x782 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x793 + i_Omega_d_dot_1*x797 + i_Omega_d_dot_2*x801 + x258*x705 + x284*x697 + x290*x701 - x315*x680 - x316*x693
+    x803 = x319*x644 + x370*x638 + x420*x640 + x663*x784 + x679*x789 + x709*x802
+    x804 = x711*x803
+    x805 = Rd_3*x14 - Rd_3*x404
+    x806 = Rd_4*x14 - Rd_4*x404
+    x807 = Rd_5*x14 - Rd_5*x404
+    x808 = J_12*x780 + J_12*x781 + J_12*x782
+    x809 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x805 + i_Omega_d_dot_1*x806 + i_Omega_d_dot_2*x807 + x258*x718 + x284*x717 + x290*x720 - x315*x722 - x316*x721 + x808
+    x810 = Rd_3*x387
+    x811 = x790 + x792 - x810
+    del x792
+    x812 = Rd_4*x387
+    x813 = x794 + x796 - x812
+    del x796
+    x814 = Rd_5*x387
+    x815 = x798 + x800 - x814
+    del x800
+    x816 = J_11*x780 + J_11*x781 + J_11*x782 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x811 + i_Omega_d_dot_1*x813 + i_Omega_d_dot_2*x815 + x258*x737 + x284*x733 + x290*x735 - x315*x725 - x316*x680
+    x817 = Rd_3*x407 - Rd_3*x5
+    x818 = Rd_4*x407 - Rd_4*x5
+    x819 = Rd_5*x407 - Rd_5*x5
+    x820 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x817 + i_Omega_d_dot_1*x818 + i_Omega_d_dot_2*x819 + x258*x743 + x284*x742 + x290*x744 - x315*x746 - x316*x745 + x783
+    del x783
+    x821 = x232*x644 + x385*x638 + x417*x640 + x663*x816 + x679*x809 + x709*x820
+    x822 = x711*x821
+    x823 = J_11*Omega_0*Rd_3 - Rd_3*x12
+    x824 = J_11*Omega_0*Rd_4 - Rd_4*x12
+    x825 = J_11*Omega_0*Rd_5 - Rd_5*x12
+    x826 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x823 + i_Omega_d_dot_1*x824 + i_Omega_d_dot_2*x825 + x258*x754 + x284*x753 + x290*x755 - x315*x756 - x316*x757 + x808
+    del x808
+    x827 = x790 - x791 + x810
+    del x790, x791, x810
+    x828 = x794 - x795 + x812
+    del x794, x795, x812
+    x829 = x798 - x799 + x814
+    del x798, x799, x814
+    x830 = J_22*x780 + J_22*x781 + J_22*x782 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x827 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x829 + x258*x764 + x284*x762 + x290*x763 - x315*x693 - x316*x725
+    del x780, x781, x782
+    x831 = J_01*Omega_0*Rd_3 - Rd_3*x452
+    x832 = J_01*Omega_0*Rd_4 - Rd_4*x452
+    x833 = J_01*Omega_0*Rd_5 - Rd_5*x452
+    x834 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x831 + i_Omega_d_dot_1*x832 + i_Omega_d_dot_2*x833 + x258*x770 + x284*x769 + x290*x771 - x315*x772 - x316*x773 + x788
+    del x788
+    x835 = x226*x644 + x365*x638 + x432*x640 + x663*x826 + x679*x830 + x709*x834
+    x836 = x711*x835
+    x837 = J_12*Omega_1*Rd_6 - Rd_6*x346
+    x838 = J_12*Omega_1*Rd_7 - Rd_7*x346
+    x839 = J_12*Omega_1*Rd_8 - Rd_8*x346
+    del x346
+    x840 = Rd_6*i_Omega_d_ddot_0
+    x841 = Rd_7*i_Omega_d_ddot_1
+    x842 = Rd_8*i_Omega_d_ddot_2
+    x843 = J_01*x840 + J_01*x841 + J_01*x842
+    x844 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x837 + i_Omega_d_dot_1*x838 + i_Omega_d_dot_2*x839 + x265*x651 + x296*x649 + x302*x653 - x321*x654 - x322*x655 + x843
+    del x654
+    x845 = J_22*Omega_1*Rd_6 - Rd_6*x2
+    x846 = J_22*Omega_1*Rd_7 - Rd_7*x2
+    x847 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    del x2
+    x848 = J_02*x840 + J_02*x841 + J_02*x842
+    x849 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x845 + i_Omega_d_dot_1*x846 + i_Omega_d_dot_2*x847 + x265*x670 + x296*x668 + x302*x673 - x321*x674 - x322*x675 + x848
+    del x675
+    x850 = Rd_6*k_Omega
+    x851 = Rd_6*x328
+    x852 = Rd_6*x327
+    x853 = x850 + x851 - x852
+    x854 = Rd_7*k_Omega
+    x855 = Rd_7*x328
+    x856 = Rd_7*x327
+    x857 = x854 + x855 - x856
+    x858 = Rd_8*k_Omega
+    x859 = Rd_8*x328
+    del x328
+    x860 = Rd_8*x327
+    del x327
+    x861 = x858 + x859 - x860
+    x862 = J_00*x840 + J_00*x841 + J_00*x842 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x857 + i_Omega_d_dot_2*x861 + x265*x705 + x296*x697 + x302*x701 - x321*x680 - x322*x693
+    x863 = x325*x644 + x371*x638 + x421*x640 + x663*x844 + x679*x849 + x709*x862
+    x864 = x711*x863
+    x865 = Rd_6*x14 - Rd_6*x404
+    x866 = Rd_7*x14 - Rd_7*x404
+    x867 = Rd_8*x14 - Rd_8*x404
+    del x14, x404
+    x868 = J_12*x840 + J_12*x841 + J_12*x842
+    x869 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x865 + i_Omega_d_dot_1*x866 + i_Omega_d_dot_2*x867 + x265*x718 + x296*x717 + x302*x720 - x321*x722 - x322*x721 + x868
+    del x722
+    x870 = Rd_6*x387
+    x871 = x850 + x852 - x870
+    del x852
+    x872 = Rd_7*x387
+    x873 = x854 + x856 - x872
+    del x856
+    x874 = Rd_8*x387
+    del x387
+    x875 = x858 + x860 - x874
+    del x860
+    x876 = J_11*x840 + J_11*x841 + J_11*x842 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x871 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x875 + x265*x737 + x296*x733 + x302*x735 - x321*x725 - x322*x680
+    x877 = Rd_6*x407 - Rd_6*x5
+    x878 = Rd_7*x407 - Rd_7*x5
+    x879 = Rd_8*x407 - Rd_8*x5
+    del x5, x407
+    x880 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x877 + i_Omega_d_dot_1*x878 + i_Omega_d_dot_2*x879 + x265*x743 + x296*x742 + x302*x744 - x321*x746 - x322*x745 + x843
+    del x745, x843
+    x881 = x250*x644 + x386*x638 + x418*x640 + x663*x876 + x679*x869 + x709*x880
+    x882 = x711*x881
+    x883 = J_11*Omega_0*Rd_6 - Rd_6*x12
+    x884 = J_11*Omega_0*Rd_7 - Rd_7*x12
+    x885 = J_11*Omega_0*Rd_8 - Rd_8*x12
+    del x12
+    x886 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x883 + i_Omega_d_dot_1*x884 + i_Omega_d_dot_2*x885 + x265*x754 + x296*x753 + x302*x755 - x321*x756 - x322*x757 + x868
+    del x757, x868
+    x887 = x850 - x851 + x870
+    del x850, x851, x870
+    x888 = x854 - x855 + x872
+    del x854, x855, x872
+    x889 = x858 - x859 + x874
+    del x858, x859, x874
+    x890 = J_22*x840 + J_22*x841 + J_22*x842 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x887 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x889 + x265*x764 + x296*x762 + x302*x763 - x321*x693 - x322*x725
+    del x840, x841, x842
+    x891 = J_01*Omega_0*Rd_6 - Rd_6*x452
+    x892 = J_01*Omega_0*Rd_7 - Rd_7*x452
+    x893 = J_01*Omega_0*Rd_8 - Rd_8*x452
+    del x452
+    x894 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x891 + i_Omega_d_dot_1*x892 + i_Omega_d_dot_2*x893 + x265*x770 + x296*x769 + x302*x771 - x321*x772 - x322*x773 + x848
+    del x772, x848
+    x895 = x244*x644 + x368*x638 + x433*x640 + x663*x886 + x679*x890 + x709*x894
+    x896 = x711*x895
+    x897 = -J_00 + J_11
+    x898 = -R_1*x23 + R_2*x28
+    x899 = J_22*W0_1
+    x900 = -R_1*x899 + R_2*x22
+    x901 = J_12*R_2
+    x902 = J_22*W0_0
+    x903 = -R_1*x902 + W0_0*x901
+    x904 = -R_4*x23 + R_5*x28
+    x905 = -R_4*x899 + R_5*x22
+    x906 = J_12*R_5
+    x907 = -R_4*x902 + W0_0*x906
+    x908 = -R_7*x23 + R_8*x28
+    x909 = -R_7*x899 + R_8*x22
+    x910 = J_12*R_8
+    x911 = -R_7*x902 + W0_0*x910
+    del x902
+    x912 = x209*x309
+    x913 = x227*x315
+    x914 = x245*x321
+    x915 = x197*x310
+    x916 = x216*x316
+    x917 = x234*x322
+    x918 = -J_22*x146 - x354
+    del x354
+    x919 = -J_22*x152 - x356
+    del x356
+    x920 = -J_22*x158 - x358
+    del x358
+    x921 = -J_12*x915 - J_12*x916 - J_12*x917 - J_22*x912 - J_22*x913 - J_22*x914 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + i_Omega_dot_1*x897 + x251*x903 + x258*x907 + x265*x911 + x272*x898 + x278*x900 + x284*x904 + x290*x905 + x296*x908 + x302*x909 + x436*x631 + x454*x622 + x457*x628 + x674 + 2.0*x773
+    x922 = -J_22
+    x923 = J_00 + x922
+    x924 = J_11*W0_2
+    x925 = -R_1*x28 + R_2*x924
+    x926 = -R_1*x22 + R_2*x29
+    x927 = J_11*W0_0
+    x928 = J_12*R_1
+    x929 = R_2*x927 - W0_0*x928
+    x930 = -R_4*x28 + R_5*x924
+    x931 = -R_4*x22 + R_5*x29
+    x932 = J_12*R_4
+    x933 = R_5*x927 - W0_0*x932
+    x934 = -R_7*x28 + R_8*x924
+    x935 = -R_7*x22 + R_8*x29
+    x936 = J_12*R_7
+    x937 = R_8*x927 - W0_0*x936
+    x938 = -J_11*x184 - J_12*x146
+    x939 = -J_11*x189 - J_12*x152
+    x940 = -J_11*x194 - J_12*x158
+    x941 = -J_11*x915 - J_11*x916 - J_11*x917 - J_12*x912 - J_12*x913 - J_12*x914 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x938 + i_Omega_d_dot_1*x939 + i_Omega_d_dot_2*x940 + i_Omega_dot_2*x923 + x251*x929 + x258*x933 + x265*x937 + x272*x925 + x278*x926 + x284*x930 + x290*x931 + x296*x934 + x302*x935 + x388*x628 + x406*x631 + x409*x622 - x655 - 2.0*x746
+    x942 = R_2*x52
+    x943 = R_1*x36
+    x944 = x942 - x943
+    x945 = R_2*x35
+    x946 = R_1*x54
+    x947 = x945 - x946
+    x948 = R_2*x27
+    x949 = R_1*x21
+    x950 = x948 - x949
+    x951 = R_5*x52
+    x952 = R_4*x36
+    x953 = x951 - x952
+    x954 = R_5*x35
+    x955 = R_4*x54
+    x956 = x954 - x955
+    x957 = R_5*x27
+    x958 = R_4*x21
+    x959 = x957 - x958
+    x960 = R_8*x52
+    x961 = R_7*x36
+    x962 = x960 - x961
+    x963 = R_8*x35
+    x964 = R_7*x54
+    x965 = x963 - x964
+    x966 = R_8*x27
+    x967 = R_7*x21
+    x968 = x966 - x967
+    x969 = -J_01*x184 - J_02*x146
+    del x146, x184
+    x970 = -J_01*x189 - J_02*x152
+    del x152, x189
+    x971 = -J_01*x194 - J_02*x158
+    del x158, x194
+    x972 = -J_01*x915 - J_01*x916 - J_01*x917 - J_02*x912 - J_02*x913 - J_02*x914 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x969 + i_Omega_d_dot_1*x970 + i_Omega_d_dot_2*x971 + x251*x950 + x258*x959 + x265*x968 + x272*x944 + x278*x947 + x284*x953 + x290*x956 + x296*x962 + x302*x965 + x330*x622 + x349*x628 + x353*x631 - x680 + x693
+    del x912, x913, x914, x915, x916, x917
+    x973 = x330*x644 + x409*x638 + x454*x640 + x663*x941 + x679*x921 + x709*x972
+    x974 = x711*x973
+    x975 = -R_0*x28
+    x976 = -x942 - x975
+    del x942
+    x977 = -R_0*x22
+    x978 = -x945 - x977
+    del x945
+    x979 = -R_0*x68
+    x980 = -x948 - x979
+    del x948
+    x981 = -R_3*x28
+    x982 = -x951 - x981
+    del x951
+    x983 = -R_3*x22
+    x984 = -x954 - x983
+    del x954
+    x985 = -R_3*x68
+    x986 = -x957 - x985
+    del x957
+    x987 = -R_6*x28
+    x988 = -x960 - x987
+    del x960
+    x989 = -R_6*x22
+    x990 = -x963 - x989
+    del x963
+    x991 = -R_6*x68
+    x992 = -x966 - x991
+    del x966
+    x993 = x197*x309
+    x994 = x216*x315
+    x995 = x234*x321
+    x996 = x308*x310
+    x997 = x314*x316
+    x998 = x320*x322
+    x999 = -J_01*x142 - J_12*x181
+    x1000 = -J_01*x151 - J_12*x186
+    x1001 = -J_01*x154 - J_12*x191
+    x1002 = -J_01*x993 - J_01*x994 - J_01*x995 - J_12*x996 - J_12*x997 - J_12*x998 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x999 + i_Omega_d_dot_1*x1000 + i_Omega_d_dot_2*x1001 + x251*x980 + x258*x986 + x265*x992 + x272*x976 + x278*x978 + x284*x982 + x290*x984 + x296*x988 + x302*x990 + x388*x629 + x406*x632 + x409*x625 + x680 - x725
+    del x680
+    x1003 = J_22*R_0*W0_2 - R_2*x36
+    x1004 = J_02*R_2
+    x1005 = J_22*R_0*W0_1 - W0_1*x1004
+    x1006 = J_22*R_0*W0_0 - R_2*x21
+    x1007 = J_22*R_3*W0_2 - R_5*x36
+    x1008 = J_02*R_5
+    x1009 = J_22*R_3*W0_1 - W0_1*x1008
+    x1010 = J_22*R_3*W0_0 - R_5*x21
+    x1011 = J_22*R_6*W0_2 - R_8*x36
+    x1012 = J_02*R_8
+    x1013 = J_22*R_6*W0_1 - W0_1*x1012
+    x1014 = J_22*R_6*W0_0 - R_8*x21
+    x1015 = -J_02*x142 - J_22*x181
+    del x181
+    x1016 = -J_02*x151 - J_22*x186
+    del x186
+    x1017 = -J_02*x154 - J_22*x191
+    del x191
+    x1018 = -J_02*x993 - J_02*x994 - J_02*x995 - J_22*x996 - J_22*x997 - J_22*x998 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1015 + i_Omega_d_dot_1*x1016 + i_Omega_d_dot_2*x1017 + i_Omega_dot_0*x897 + x1003*x272 + x1005*x278 + x1006*x251 + x1007*x284 + x1009*x290 + x1010*x258 + x1011*x296 + x1013*x302 + x1014*x265 + x436*x632 + x454*x625 + x457*x629 - x721 - 2.0*x756
+    del x897
+    x1019 = -J_11 - x922
+    del x922
+    x1020 = J_00*W0_2
+    x1021 = J_02*R_0*W0_2 - R_2*x1020
+    x1022 = J_00*W0_1
+    x1023 = J_02*R_0*W0_1 - R_2*x1022
+    x1024 = J_02*R_0*W0_0 - R_2*x37
+    x1025 = J_02*R_3*W0_2 - R_5*x1020
+    x1026 = J_02*R_3*W0_1 - R_5*x1022
+    x1027 = J_02*R_3*W0_0 - R_5*x37
+    x1028 = J_02*R_6*W0_2 - R_8*x1020
+    x1029 = J_02*R_6*W0_1 - R_8*x1022
+    x1030 = J_02*R_6*W0_0 - R_8*x37
+    x1031 = -J_00*x142 - x410
+    del x142, x410
+    x1032 = -J_00*x151 - x412
+    del x151, x412
+    x1033 = -J_00*x154 - x414
+    del x154, x414
+    x1034 = -J_00*x993 - J_00*x994 - J_00*x995 - J_02*x996 - J_02*x997 - J_02*x998 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + i_Omega_dot_2*x1019 + x1021*x272 + x1023*x278 + x1024*x251 + x1025*x284 + x1026*x290 + x1027*x258 + x1028*x296 + x1029*x302 + x1030*x265 + x330*x625 + x349*x629 + x353*x632 + 2.0*x655 + x746
+    del x655, x746, x993, x994, x995, x996, x997, x998
+    x1035 = x1002*x663 + x1018*x679 + x1034*x709 + x349*x644 + x388*x638 + x457*x640
+    x1036 = x1035*x711
+    x1037 = x943 + x975
+    del x943, x975
+    x1038 = x946 + x977
+    del x946, x977
+    x1039 = x949 + x979
+    del x949, x979
+    x1040 = x952 + x981
+    del x952, x981
+    x1041 = x955 + x983
+    del x955, x983
+    x1042 = x958 + x985
+    del x958, x985
+    x1043 = x961 + x987
+    del x961, x987
+    x1044 = x964 + x989
+    del x964, x989
+    x1045 = x967 + x991
+    del x967, x991
+    x1046 = x308*x309
+    del x309
+    x1047 = x314*x315
+    del x315
+    x1048 = x320*x321
+    del x321
+    x1049 = x209*x310
+    del x310
+    x1050 = x227*x316
+    del x316
+    x1051 = x245*x322
+    del x322
+    x1052 = -J_02*x182 - J_12*x133
+    x1053 = -J_02*x187 - J_12*x137
+    x1054 = -J_02*x192 - J_12*x141
+    x1055 = -J_02*x1049 - J_02*x1050 - J_02*x1051 - J_12*x1046 - J_12*x1047 - J_12*x1048 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1052 + i_Omega_d_dot_1*x1053 + i_Omega_d_dot_2*x1054 + x1037*x272 + x1038*x278 + x1039*x251 + x1040*x284 + x1041*x290 + x1042*x258 + x1043*x296 + x1044*x302 + x1045*x265 + x436*x633 + x454*x627 + x457*x630 - x693 + x725
+    del x693, x725
+    x1056 = J_01*R_1
+    x1057 = -R_0*x924 + W0_2*x1056
+    x1058 = -R_0*x29 + R_1*x35
+    x1059 = -R_0*x927 + R_1*x27
+    x1060 = J_01*R_4
+    x1061 = -R_3*x924 + W0_2*x1060
+    x1062 = -R_3*x29 + R_4*x35
+    x1063 = -R_3*x927 + R_4*x27
+    x1064 = J_01*R_7
+    x1065 = -R_6*x924 + W0_2*x1064
+    x1066 = -R_6*x29 + R_7*x35
+    x1067 = -R_6*x927 + R_7*x27
+    x1068 = -J_11*x133 - x183
+    del x183
+    x1069 = -J_11*x137 - x188
+    del x188
+    x1070 = -J_11*x141 - x193
+    del x193
+    x1071 = -J_01*x1049 - J_01*x1050 - J_01*x1051 - J_11*x1046 - J_11*x1047 - J_11*x1048 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + i_Omega_dot_0*x923 + x1057*x272 + x1058*x278 + x1059*x251 + x1061*x284 + x1062*x290 + x1063*x258 + x1065*x296 + x1066*x302 + x1067*x265 + x388*x630 + x406*x633 + x409*x627 + 2.0*x721 + x756
+    del x721, x756, x923
+    x1072 = J_01*R_0
+    x1073 = R_1*x1020 - W0_2*x1072
+    x1074 = -R_0*x35 + R_1*x1022
+    x1075 = -R_0*x27 + R_1*x37
+    x1076 = J_01*R_3
+    x1077 = R_4*x1020 - W0_2*x1076
+    x1078 = -R_3*x35 + R_4*x1022
+    x1079 = -R_3*x27 + R_4*x37
+    x1080 = J_01*R_6
+    x1081 = R_7*x1020 - W0_2*x1080
+    x1082 = -R_6*x35 + R_7*x1022
+    x1083 = -R_6*x27 + R_7*x37
+    x1084 = -J_00*x182 - J_01*x133
+    del x133, x182
+    x1085 = -J_00*x187 - J_01*x137
+    del x137, x187
+    x1086 = -J_00*x192 - J_01*x141
+    del x141, x192
+    x1087 = -J_00*x1049 - J_00*x1050 - J_00*x1051 - J_01*x1046 - J_01*x1047 - J_01*x1048 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1084 + i_Omega_d_dot_1*x1085 + i_Omega_d_dot_2*x1086 + i_Omega_dot_1*x1019 + x1073*x272 + x1074*x278 + x1075*x251 + x1077*x284 + x1078*x290 + x1079*x258 + x1081*x296 + x1082*x302 + x1083*x265 + x330*x627 + x349*x630 + x353*x633 - 2.0*x674 - x773
+    del x674, x773, x1019, x1046, x1047, x1048, x1049, x1050, x1051
+    x1088 = x1055*x679 + x1071*x663 + x1087*x709 + x353*x644 + x406*x638 + x436*x640
+    x1089 = x1088*x711
+    x1090 = -x477
+    x1091 = x641*(1.0 - x461)
     del x641
-    x1453 = x475*x637 + x640
-    del x637, x640
-    x1454 = x475*x660
-    del x660
-    x1455 = x475*x706
-    del x706
-    x1456 = x475*x676 + x705
-    del x676, x705
-    x1457 = x1451*x369 + x1452*x313 + x1453*x419 + x1454*x658 + x1455*x704 + x1456*x675
-    del x313, x369, x419, x658, x675, x704
-    x1458 = x1457*x709
-    x1459 = x1451*x384 + x1452*x214 + x1453*x416 + x1454*x736 + x1455*x745 + x1456*x722
-    del x214, x384, x416, x722, x736, x745
-    x1460 = x1459*x709
-    x1461 = x1451*x362 + x1452*x208 + x1453*x431 + x1454*x756 + x1455*x772 + x1456*x763
-    del x208, x362, x431, x756, x763, x772
-    x1462 = x1461*x709
-    x1463 = x1451*x370 + x1452*x319 + x1453*x420 + x1454*x782 + x1455*x800 + x1456*x787
-    del x319, x370, x420, x782, x787, x800
-    x1464 = x1463*x709
-    x1465 = x1451*x385 + x1452*x232 + x1453*x417 + x1454*x814 + x1455*x818 + x1456*x807
-    del x232, x385, x417, x807, x814, x818
-    x1466 = x1465*x709
-    x1467 = x1451*x365 + x1452*x226 + x1453*x432 + x1454*x824 + x1455*x832 + x1456*x828
-    del x226, x365, x432, x824, x828, x832
-    x1468 = x1467*x709
-    x1469 = x1451*x371 + x1452*x325 + x1453*x421 + x1454*x842 + x1455*x860 + x1456*x847
-    del x325, x371, x421, x842, x847, x860
-    x1470 = x1469*x709
-    x1471 = x1451*x386 + x1452*x250 + x1453*x418 + x1454*x874 + x1455*x878 + x1456*x867
-    del x250, x386, x418, x867, x874, x878
-    x1472 = x1471*x709
-    x1473 = x1451*x368 + x1452*x244 + x1453*x433 + x1454*x884 + x1455*x892 + x1456*x888
-    del x244, x368, x433, x884, x888, x892
-    x1474 = x1473*x709
-    x1475 = x1451*x409 + x1452*x330 + x1453*x454 + x1454*x939 + x1455*x970 + x1456*x919
-    del x330, x409, x454, x919, x939, x970
-    x1476 = x1475*x709
-    x1477 = x1000*x1454 + x1016*x1456 + x1032*x1455 + x1451*x388 + x1452*x349 + x1453*x457
-    del x349, x388, x457, x1000, x1016, x1032
-    x1478 = x1477*x709
-    x1479 = x1053*x1456 + x1069*x1454 + x1085*x1455 + x1451*x406 + x1452*x353 + x1453*x436
-    del x353, x406, x436, x1053, x1069, x1085
-    x1480 = x1479*x709
-    x1481 = x1091*x475 + x1092*x1456 + x1093*x1454 + x1094*x1455
-    del x1091, x1092, x1093, x1094
-    x1482 = x1481*x709
-    x1483 = x1097*x475 + x1098*x1456 + x1099*x1454 + x1100*x1455
-    del x1097, x1098, x1099, x1100
-    x1484 = x1483*x709
-    x1485 = x1089 + x1103*x475 + x1104*x1456 + x1105*x1454 + x1106*x1455
-    del x475, x1089, x1103, x1104, x1105, x1106
-    x1486 = x1088 + x1485*x709
-    del x1088
-    x1487 = x1111*x1456 + x1114*x1454 + x1117*x1455 + x1451*x377 + x1452*x257 + x1453*x426
-    del x257, x377, x426, x1111, x1114, x1117
-    x1488 = x1487*x709
-    x1489 = x1120*x1456 + x1121*x1454 + x1122*x1455 + x1451*x372 + x1452*x283 + x1453*x425
-    del x283, x372, x425, x1120, x1121, x1122
-    x1490 = x1489*x709
-    x1491 = x1125*x1454 + x1126*x1456 + x1127*x1455 + x1451*x376 + x1452*x277 + x1453*x422
-    del x277, x376, x422, x1125, x1126, x1127
-    x1492 = x1491*x709
-    x1493 = x1132*x1456 + x1135*x1454 + x1138*x1455 + x1451*x380 + x1452*x264 + x1453*x428
-    del x264, x380, x428, x1132, x1135, x1138
-    x1494 = x1493*x709
-    x1495 = x1141*x1456 + x1142*x1454 + x1143*x1455 + x1451*x373 + x1452*x295 + x1453*x427
-    del x295, x373, x427, x1141, x1142, x1143
-    x1496 = x1495*x709
-    x1497 = x1146*x1454 + x1147*x1456 + x1148*x1455 + x1451*x379 + x1452*x289 + x1453*x423
-    del x289, x379, x423, x1146, x1147, x1148
-    x1498 = x1497*x709
-    x1499 = x1153*x1456 + x1156*x1454 + x1159*x1455 + x1451*x383 + x1452*x271 + x1453*x430
-    del x271, x383, x430, x1153, x1156, x1159
-    x1500 = x1499*x709
-    x1501 = x1162*x1456 + x1163*x1454 + x1164*x1455 + x1451*x374 + x1452*x307 + x1453*x429
-    del x307, x374, x429, x1162, x1163, x1164
-    x1502 = x1501*x709
-    x1503 = x1167*x1454 + x1168*x1456 + x1169*x1455 + x1451*x382 + x1452*x301 + x1453*x424
-    del x301, x382, x424, x1167, x1168, x1169
-    x1504 = x1503*x709
-    x1505 = x1172*x1451 + x1173*x1453 + x1174*x1452 + x1233*x1456 + x1246*x1454 + x1259*x1455
-    del x1172, x1173, x1174, x1233, x1246, x1259
-    x1506 = x1505*x709
-    x1507 = x1262*x1451 + x1263*x1453 + x1264*x1452 + x1291*x1456 + x1292*x1454 + x1293*x1455
-    del x1262, x1263, x1264, x1291, x1292, x1293
-    x1508 = x1507*x709
-    x1509 = x1296*x1451 + x1297*x1453 + x1298*x1452 + x1313*x1454 + x1314*x1456 + x1315*x1455
-    del x1296, x1297, x1298, x1313, x1314, x1315
-    x1510 = x1509*x709
-    x1511 = x1330*x1454 + x1331*x1456 + x1332*x1455 + x1451*x355 + x1452*x185 + x1453*x411
-    del x1330, x1331, x1332
-    x1512 = x1511*x709
-    x1513 = x1349*x1454 + x1350*x1456 + x1351*x1455 + x1451*x357 + x1452*x190 + x1453*x413
-    del x1349, x1350, x1351
-    x1514 = x1513*x709
-    x1515 = x1368*x1454 + x1369*x1456 + x1370*x1455 + x1451*x359 + x1452*x195 + x1453*x415
-    del x1368, x1369, x1370, x1451, x1452, x1453
-    x1516 = x1515*x709
-    x1517 = x1454*x355 + x1455*x185 + x1456*x411
-    del x185, x355, x411
-    x1518 = x1517*x709
-    x1519 = x1454*x357 + x1455*x190 + x1456*x413
-    del x190, x357, x413
-    x1520 = x1519*x709
-    x1521 = x1454*x359 + x1455*x195 + x1456*x415
-    del x195, x359, x415, x1454, x1455, x1456
-    x1522 = x1521*x709
-    x1523 = Jinv_00*x476
-    x1524 = K*x1523
-    x1525 = x1214*x709
-    x1526 = x1227*x709
-    x1527 = J_11*Jinv_01
-    x1528 = J_22*Jinv_02
-    x1529 = Jinv_01*x476
-    x1530 = K*x1529
-    x1531 = Jinv_02*x476
-    x1532 = K*x518
-    x1533 = x1524*x516 + x1530*x517 + x1531*x1532 + x513*(J_00*x1524 + x1525 + x1526) + x514*(x1191*x709 + x1192*x709 + x1527*x709) + x515*(x1196*x709 + x1197*x709 + x1528*x709)
-    del x1524
-    x1534 = J_11*Jinv_11
-    x1535 = x1215*x709
-    x1536 = J_22*Jinv_12
-    x1537 = Jinv_11*x476
-    x1538 = K*x517
-    x1539 = Jinv_12*x476
-    x1540 = x1530*x516 + x1532*x1539 + x1537*x1538 + x513*(J_00*x1530 + x1223*x709 + x1266*x709) + x514*(x1525 + x1534*x709 + x1535) + x515*(x1189*x709 + x1217*x709 + x1536*x709)
-    del x1525, x1530
-    x1541 = K*x1531
-    x1542 = J_22*Jinv_22
-    x1543 = Jinv_22*x476
-    del x476
-    x1544 = x1532*x1543 + x1538*x1539 + x1541*x516 + x513*(J_00*x1541 + x1211*x709 + x1286*x709) + x514*(J_11*K*x1539 + x1187*x709 + x1225*x709) + x515*(x1526 + x1535 + x1542*x709)
-    del x709, x1526, x1532, x1535, x1538, x1541
-    x1545 = x1385*x1540 + x1457*x1544 + x1533*x708
-    x1546 = x1387*x1540 + x1459*x1544 + x1533*x746
-    x1547 = x1389*x1540 + x1461*x1544 + x1533*x773
-    x1548 = x1391*x1540 + x1463*x1544 + x1533*x801
-    x1549 = x1393*x1540 + x1465*x1544 + x1533*x819
-    x1550 = x1395*x1540 + x1467*x1544 + x1533*x833
-    x1551 = x1397*x1540 + x1469*x1544 + x1533*x861
-    x1552 = x1399*x1540 + x1471*x1544 + x1533*x879
-    x1553 = x1401*x1540 + x1473*x1544 + x1533*x893
-    x1554 = J_01*x486
-    x1555 = J_02*x490
-    x1556 = x1554 - x1555
-    x1557 = -J_00*x486 + 2.0*x495 + x498
-    del x498
-    x1558 = J_00*x490 - 2.0*x500 - x503
-    del x503
-    x1559 = -x1556*x57 - x1557*x62 - x1558*x66
-    x1560 = (0.5)*x483
-    del x483
-    x1561 = (0.5)*x484
-    del x484
-    x1562 = (0.5)*x485
-    del x485
-    x1563 = -x114*x1557 - x115*x1558 - x1556*x62 - x1560 - x1561 - x1562
-    x1564 = (0.5)*x487 + (0.5)*x488 + (0.5)*x489
-    del x487, x488, x489
-    x1565 = -x115*x1557 - x124*x1558 - x1556*x66 + x1564
-    del x1556, x1557, x1558
-    x1566 = x1403*x1540 + x1475*x1544 + x1533*x971 + x1559*x516 + x1563*x517 + x1565*x518 + x513*(J_00*x1559 + J_01*x1563 + J_02*x1565) + x514*(J_01*x1559 + J_11*x1563 + J_12*x1565) + x515*(J_02*x1559 + J_12*x1563 + J_22*x1565)
-    del x1559, x1563, x1565
-    x1567 = -J_12*x494
-    x1568 = -x1554 - x1567
-    del x1554
-    x1569 = -J_11*x494 + 2.0*x506 + x509
-    del x509
-    x1570 = J_11*x486 - x495 - 2.0*x496 - x497
-    del x486, x495, x496, x497
-    x1571 = -x114*x1568 - x115*x1569 - x1570*x62
-    x1572 = x1560 + x1561 + x1562 - x1568*x62 - x1569*x66 - x1570*x57
-    del x1560, x1561, x1562
-    x1573 = (0.5)*x491 + (0.5)*x492 + (0.5)*x493
-    del x491, x492, x493
-    x1574 = -x115*x1568 - x124*x1569 - x1570*x66 - x1573
-    del x1568, x1569, x1570
-    x1575 = x1033*x1533 + x1405*x1540 + x1477*x1544 + x1571*x517 + x1572*x516 + x1574*x518 + x513*(J_00*x1572 + J_01*x1571 + J_02*x1574) + x514*(J_01*x1572 + J_11*x1571 + J_12*x1574) + x515*(J_02*x1572 + J_12*x1571 + J_22*x1574)
-    del x1571, x1572, x1574
-    x1576 = x1555 + x1567
-    del x1555, x1567
-    x1577 = -J_22*x490 + x500 + x501 + 2.0*x502
-    del x490, x500, x501, x502
-    x1578 = J_22*x494 - x506 - x507 - 2.0*x508
-    del x494, x506, x507, x508
-    x1579 = -x115*x1578 - x124*x1576 - x1577*x66
-    x1580 = -x1564 - x1576*x66 - x1577*x57 - x1578*x62
-    del x1564
-    x1581 = -x114*x1578 - x115*x1576 + x1573 - x1577*x62
-    del x1573, x1576, x1577, x1578
-    x1582 = x1086*x1533 + x1407*x1540 + x1479*x1544 + x1579*x518 + x1580*x516 + x1581*x517 + x513*(J_00*x1580 + J_01*x1581 + J_02*x1579) + x514*(J_01*x1580 + J_11*x1581 + J_12*x1579) + x515*(J_02*x1580 + J_12*x1581 + J_22*x1579)
-    del x1579, x1580, x1581
-    x1583 = Omega_2*x62
-    x1584 = Omega_1*x66
-    x1585 = Jinv_01*x9
-    x1586 = x1196 + x1197 + x1528
-    del x1196, x1197, x1528
-    x1587 = Jinv_02*x4
-    x1588 = x1191 + x1192 + x1527
-    del x1191, x1192, x1527
-    x1589 = -Omega_1*x1586 + Omega_2*x1588 - x1585 + x1587
-    x1590 = J_00*Jinv_00 + x1214 + x1227
-    x1591 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1586 - Omega_2*x1590
-    del x1586
-    x1592 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1588 + Omega_1*x1590
-    del x1588, x1590
-    x1593 = -x1523 - x1583 + x1584 - x1589*x57 - x1591*x62 - x1592*x66
-    del x1523
-    x1594 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1591 - x115*x1592 - x1529 - x1589*x62
-    x1595 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1591 - x124*x1592 - x1531 - x1589*x66
-    del x1589, x1591, x1592
-    x1596 = x1095*x1533 + x1409*x1540 + x1481*x1544 + x1593*x516 + x1594*x517 + x1595*x518 + x513*(J_00*x1593 + J_01*x1594 + J_02*x1595) + x514*(J_01*x1593 + J_11*x1594 + J_12*x1595) + x515*(J_02*x1593 + J_12*x1594 + J_22*x1595)
-    del x1593, x1594, x1595
-    x1597 = x1189 + x1217 + x1536
-    del x1189, x1217, x1536
-    x1598 = x1214 + x1215 + x1534
-    del x1214, x1534
-    x1599 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1597 + Omega_2*x1598
-    x1600 = -Jinv_12*x16
-    x1601 = J_00*Jinv_01 + x1223 + x1266
-    del x1223, x1266
-    x1602 = Omega_0*x1597 - Omega_2*x1601 + x1585 + x1600
-    del x1585, x1597
-    x1603 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1598 + Omega_1*x1601
-    del x1598, x1601
-    x1604 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1529 - x1599*x57 - x1602*x62 - x1603*x66
-    del x1529
-    x1605 = Omega_0*x115
-    x1606 = -x114*x1602 - x115*x1603 - x1537 + x1583 - x1599*x62 - x1605
-    del x1537, x1583
-    x1607 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1602 - x124*x1603 - x1539 - x1599*x66
-    del x1599, x1602, x1603
-    x1608 = x1101*x1533 + x1411*x1540 + x1483*x1544 + x1604*x516 + x1606*x517 + x1607*x518 + x513*(J_00*x1604 + J_01*x1606 + J_02*x1607) + x514*(J_01*x1604 + J_11*x1606 + J_12*x1607) + x515*(J_02*x1604 + J_12*x1606 + J_22*x1607)
-    del x1604, x1606, x1607
-    x1609 = x1215 + x1227 + x1542
-    del x1215, x1227, x1542
-    x1610 = J_11*Jinv_12 + x1187 + x1225
-    del x1187, x1225
-    x1611 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1609 + Omega_2*x1610
-    del x4
-    x1612 = J_00*Jinv_02 + x1211 + x1286
-    del x1211, x1286
-    x1613 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1609 - Omega_2*x1612
-    del x9, x16, x1609
-    x1614 = -Omega_0*x1610 + Omega_1*x1612 - x1587 - x1600
-    del x1587, x1600, x1610, x1612
-    x1615 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1531 - x1611*x57 - x1613*x62 - x1614*x66
-    del x1531
-    x1616 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1613 - x115*x1614 - x1539 - x1611*x62
-    del x1539
-    x1617 = -x115*x1613 - x124*x1614 - x1543 - x1584 + x1605 - x1611*x66
-    del x1543, x1584, x1605, x1611, x1613, x1614
-    x1618 = x1107*x1533 + x1413*x1540 + x1485*x1544 + x1615*x516 + x1616*x517 + x1617*x518 + x513*(J_00*x1615 + J_01*x1616 + J_02*x1617) + x514*(J_01*x1615 + J_11*x1616 + J_12*x1617) + x515*(J_02*x1615 + J_12*x1616 + J_22*x1617)
-    del x513, x514, x515, x516, x517, x518, x1615, x1616, x1617
-    x1619 = x1118*x1533 + x1415*x1540 + x1487*x1544
-    x1620 = x1123*x1533 + x1417*x1540 + x1489*x1544
-    x1621 = x1128*x1533 + x1419*x1540 + x1491*x1544
-    x1622 = x1139*x1533 + x1421*x1540 + x1493*x1544
-    x1623 = x1144*x1533 + x1423*x1540 + x1495*x1544
-    x1624 = x1149*x1533 + x1425*x1540 + x1497*x1544
-    x1625 = x1160*x1533 + x1427*x1540 + x1499*x1544
-    x1626 = x1165*x1533 + x1429*x1540 + x1501*x1544
-    x1627 = x1170*x1533 + x1431*x1540 + x1503*x1544
-    x1628 = x1260*x1533 + x1433*x1540 + x1505*x1544
-    x1629 = x1294*x1533 + x1435*x1540 + x1507*x1544
-    x1630 = x1316*x1533 + x1437*x1540 + x1509*x1544
-    x1631 = x1333*x1533 + x1439*x1540 + x1511*x1544
-    x1632 = x1352*x1533 + x1441*x1540 + x1513*x1544
-    x1633 = x1371*x1533 + x1443*x1540 + x1515*x1544
-    x1634 = x1373*x1533 + x1445*x1540 + x1517*x1544
-    x1635 = x1375*x1533 + x1447*x1540 + x1519*x1544
-    x1636 = x1377*x1533 + x1449*x1540 + x1521*x1544
-    del x1533, x1540, x1544
-    x1637 = 2.0*x520 + 2.0*x521 + 2.0*x522
-    del x520, x521, x522
-    x1638 = 2.0*x523 + 2.0*x524 + 2.0*x525
-    del x523, x524, x525
-    x1639 = 2.0*x526 + 2.0*x527 + 2.0*x528
-    del x526, x527, x528
-    x1640 = x1385*x1638 + x1457*x1639 + x1637*x708
-    del x708, x1385, x1457
-    x1641 = x1387*x1638 + x1459*x1639 + x1637*x746
-    del x746, x1387, x1459
-    x1642 = x1389*x1638 + x1461*x1639 + x1637*x773
-    del x773, x1389, x1461
-    x1643 = x1391*x1638 + x1463*x1639 + x1637*x801
-    del x801, x1391, x1463
-    x1644 = x1393*x1638 + x1465*x1639 + x1637*x819
-    del x819, x1393, x1465
-    x1645 = x1395*x1638 + x1467*x1639 + x1637*x833
-    del x833, x1395, x1467
-    x1646 = x1397*x1638 + x1469*x1639 + x1637*x861
-    del x861, x1397, x1469
-    x1647 = x1399*x1638 + x1471*x1639 + x1637*x879
-    del x879, x1399, x1471
-    x1648 = x1401*x1638 + x1473*x1639 + x1637*x893
-    del x893, x1401, x1473
-    x1649 = x1403*x1638 + x1475*x1639 + x1637*x971
-    del x971, x1403, x1475
-    x1650 = x1033*x1637 + x1405*x1638 + x1477*x1639
-    del x1033, x1405, x1477
-    x1651 = x1086*x1637 + x1407*x1638 + x1479*x1639
-    del x1086, x1407, x1479
-    x1652 = x1095*x1637 + x1409*x1638 + x1481*x1639
-    del x1095, x1409, x1481
-    x1653 = x1101*x1637 + x1411*x1638 + x1483*x1639
-    del x1101, x1411, x1483
-    x1654 = x1107*x1637 + x1413*x1638 + x1485*x1639
-    del x1107, x1413, x1485
-    x1655 = x1118*x1637 + x1415*x1638 + x1487*x1639
-    del x1118, x1415, x1487
-    x1656 = x1123*x1637 + x1417*x1638 + x1489*x1639
-    del x1123, x1417, x1489
-    x1657 = x1128*x1637 + x1419*x1638 + x1491*x1639
-    del x1128, x1419, x1491
-    x1658 = x1139*x1637 + x1421*x1638 + x1493*x1639
-    del x1139, x1421, x1493
-    x1659 = x1144*x1637 + x1423*x1638 + x1495*x1639
-    del x1144, x1423, x1495
-    x1660 = x1149*x1637 + x1425*x1638 + x1497*x1639
-    del x1149, x1425, x1497
-    x1661 = x1160*x1637 + x1427*x1638 + x1499*x1639
-    del x1160, x1427, x1499
-    x1662 = x1165*x1637 + x1429*x1638 + x1501*x1639
-    del x1165, x1429, x1501
-    x1663 = x1170*x1637 + x1431*x1638 + x1503*x1639
-    del x1170, x1431, x1503
-    x1664 = x1260*x1637 + x1433*x1638 + x1505*x1639
-    del x1260, x1433, x1505
-    x1665 = x1294*x1637 + x1435*x1638 + x1507*x1639
-    del x1294, x1435, x1507
-    x1666 = x1316*x1637 + x1437*x1638 + x1509*x1639
-    del x1316, x1437, x1509
-    x1667 = x1333*x1637 + x1439*x1638 + x1511*x1639
-    del x1333, x1439, x1511
-    x1668 = x1352*x1637 + x1441*x1638 + x1513*x1639
-    del x1352, x1441, x1513
-    x1669 = x1371*x1637 + x1443*x1638 + x1515*x1639
-    del x1371, x1443, x1515
-    x1670 = x1373*x1637 + x1445*x1638 + x1517*x1639
-    del x1373, x1445, x1517
-    x1671 = x1375*x1637 + x1447*x1638 + x1519*x1639
-    del x1375, x1447, x1519
-    x1672 = x1377*x1637 + x1449*x1638 + x1521*x1639
-    del x1377, x1449, x1521, x1637, x1638, x1639
-    x1673 = -W0_1
-    x1674 = -W0_2
-    x1675 = -W0_0
-    x1676 = W0_1*x553
-    x1677 = W0_2*x555
-    x1678 = J_01*W2_2
-    x1679 = J_02*W2_1
-    x1680 = x1678 - x1679
-    x1681 = -J_00*W2_2 + 2.0*x534 + x537
-    del x537
-    x1682 = J_00*W2_1 - 2.0*x539 - x542
-    del x542
-    x1683 = -x1230 - x553
-    del x1230
-    x1684 = -x1219 - x1281
-    del x1219, x1281
-    x1685 = -x125
-    x1686 = -x116
-    x1687 = J_01*x532
-    x1688 = J_12*W1_1 - x1275
-    del x1275
-    x1689 = J_02*x533
-    x1690 = -x1300 - x95
-    del x95, x1300
-    x1691 = W1_1*x31
-    x1692 = W1_2*x25
-    x1693 = -W0_1*x1690 + W0_2*x1688 + x1687 - x1689 + x1691 + x1692
-    x1694 = -x1204
+    x1092 = (0.5)*x634*(2.0 - 2.0*x461)
+    del x461, x634
+    x1093 = numpy.select([x473,True], [0.0,-x1092*x462], default=numpy.nan)
+    del x462
+    x1094 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
+    x1095 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
+    x1096 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
+    x1097 = x1091 + x1093*x637 + x1094*x679 + x1095*x663 + x1096*x709
+    x1098 = x1090 + x1097*x711
+    x1099 = numpy.select([x473,True], [0.0,-x1092*x467], default=numpy.nan)
+    del x467
+    x1100 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
+    x1101 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
+    x1102 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
+    x1103 = x1099*x637 + x1100*x679 + x1101*x663 + x1102*x709
+    x1104 = x1103*x711
+    x1105 = numpy.select([x473,True], [0.0,-x1092*x470], default=numpy.nan)
+    del x470, x473, x1092
+    x1106 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
+    x1107 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
+    x1108 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
+    x1109 = x1105*x637 + x1106*x679 + x1107*x663 + x1108*x709
+    del x637
+    x1110 = x1109*x711
+    x1111 = J_02*R_0 + J_22*R_2 + x928
+    del x928
+    x1112 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
+    x1113 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1111 + i_Omega_d_dot_0*x1112 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1006 + i_Omega_dot_2*x1039 + x197*x764 + x209*x718 + x308*x670
+    del x903, x1006, x1039
+    x1114 = J_11*R_1 + x1072 + x901
+    del x901, x1072
+    x1115 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
+    x1116 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1114 + i_Omega_d_dot_0*x1115 + i_Omega_dot_0*x929 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x197*x754 + x209*x737 + x308*x651
+    del x929, x980, x1059
+    x1117 = J_00*R_0 + x1004 + x1056
+    del x1004, x1056
+    x1118 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
+    del x196, x252, x254
+    x1119 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1117 + i_Omega_d_dot_0*x1118 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1075 + x197*x770 + x209*x743 + x308*x705
+    del x950, x1024, x1075
+    x1120 = x1113*x679 + x1116*x663 + x1119*x709 + x257*x644 + x377*x638 + x426*x640
+    x1121 = x1120*x711
+    x1122 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1111 + i_Omega_d_dot_1*x1112 + i_Omega_dot_0*x900 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x197*x763 + x209*x720 + x308*x673
+    del x900, x1005, x1038
+    x1123 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1114 + i_Omega_d_dot_1*x1115 + i_Omega_dot_0*x926 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1058 + x197*x755 + x209*x735 + x308*x653
+    del x926, x978, x1058
+    x1124 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1117 + i_Omega_d_dot_1*x1118 + i_Omega_dot_0*x947 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1074 + x197*x771 + x209*x744 + x308*x701
+    del x947, x1023, x1074
+    x1125 = x1122*x679 + x1123*x663 + x1124*x709 + x283*x644 + x372*x638 + x425*x640
+    x1126 = x1125*x711
+    x1127 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1114 + i_Omega_d_dot_2*x1115 + i_Omega_dot_0*x925 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1057 + x197*x753 + x209*x733 + x308*x649
+    del x925, x976, x1057
+    x1128 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1111 + i_Omega_d_dot_2*x1112 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1037 + x197*x762 + x209*x717 + x308*x668
+    del x898, x1003, x1037
+    x1129 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1117 + i_Omega_d_dot_2*x1118 + i_Omega_dot_0*x944 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1073 + x197*x769 + x209*x742 + x308*x697
+    del x944, x1021, x1073
+    x1130 = x1127*x663 + x1128*x679 + x1129*x709 + x277*x644 + x376*x638 + x422*x640
+    x1131 = x1130*x711
+    x1132 = J_02*R_3 + J_22*R_5 + x932
+    del x932
+    x1133 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
+    x1134 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1132 + i_Omega_d_dot_0*x1133 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1010 + i_Omega_dot_2*x1042 + x216*x764 + x227*x718 + x314*x670
+    del x907, x1010, x1042
+    x1135 = J_11*R_4 + x1076 + x906
+    del x906, x1076
+    x1136 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
+    x1137 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1135 + i_Omega_d_dot_0*x1136 + i_Omega_dot_0*x933 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x216*x754 + x227*x737 + x314*x651
+    del x933, x986, x1063
+    x1138 = J_00*R_3 + x1008 + x1060
+    del x1008, x1060
+    x1139 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
+    del x215, x259, x261
+    x1140 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1138 + i_Omega_d_dot_0*x1139 + i_Omega_dot_0*x959 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1079 + x216*x770 + x227*x743 + x314*x705
+    del x959, x1027, x1079
+    x1141 = x1134*x679 + x1137*x663 + x1140*x709 + x264*x644 + x380*x638 + x428*x640
+    x1142 = x1141*x711
+    x1143 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1132 + i_Omega_d_dot_1*x1133 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x216*x763 + x227*x720 + x314*x673
+    del x905, x1009, x1041
+    x1144 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1135 + i_Omega_d_dot_1*x1136 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1062 + x216*x755 + x227*x735 + x314*x653
+    del x931, x984, x1062
+    x1145 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1138 + i_Omega_d_dot_1*x1139 + i_Omega_dot_0*x956 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1078 + x216*x771 + x227*x744 + x314*x701
+    del x956, x1026, x1078
+    x1146 = x1143*x679 + x1144*x663 + x1145*x709 + x295*x644 + x373*x638 + x427*x640
+    x1147 = x1146*x711
+    x1148 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1135 + i_Omega_d_dot_2*x1136 + i_Omega_dot_0*x930 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1061 + x216*x753 + x227*x733 + x314*x649
+    del x930, x982, x1061
+    x1149 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1132 + i_Omega_d_dot_2*x1133 + i_Omega_dot_0*x904 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1040 + x216*x762 + x227*x717 + x314*x668
+    del x904, x1007, x1040
+    x1150 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1138 + i_Omega_d_dot_2*x1139 + i_Omega_dot_0*x953 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x769 + x227*x742 + x314*x697
+    del x953, x1025, x1077
+    x1151 = x1148*x663 + x1149*x679 + x1150*x709 + x289*x644 + x379*x638 + x423*x640
+    x1152 = x1151*x711
+    x1153 = J_02*R_6 + J_22*R_8 + x936
+    del x936
+    x1154 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
+    x1155 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1153 + i_Omega_d_dot_0*x1154 + i_Omega_dot_0*x911 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1045 + x234*x764 + x245*x718 + x320*x670
+    del x670, x718, x764, x911, x1014, x1045
+    x1156 = J_11*R_7 + x1080 + x910
+    del x910, x1080
+    x1157 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
+    x1158 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1156 + i_Omega_d_dot_0*x1157 + i_Omega_dot_0*x937 + i_Omega_dot_1*x992 + i_Omega_dot_2*x1067 + x234*x754 + x245*x737 + x320*x651
+    del x651, x737, x754, x937, x992, x1067
+    x1159 = J_00*R_6 + x1012 + x1064
+    del x1012, x1064
+    x1160 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
+    del x233, x266, x268
+    x1161 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1159 + i_Omega_d_dot_0*x1160 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x234*x770 + x245*x743 + x320*x705
+    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x705, x743, x770, x968, x1030, x1083
+    x1162 = x1155*x679 + x1158*x663 + x1161*x709 + x271*x644 + x383*x638 + x430*x640
+    x1163 = x1162*x711
+    x1164 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1153 + i_Omega_d_dot_1*x1154 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1044 + x234*x763 + x245*x720 + x320*x673
+    del x673, x720, x763, x909, x1013, x1044
+    x1165 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1156 + i_Omega_d_dot_1*x1157 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1066 + x234*x755 + x245*x735 + x320*x653
+    del x653, x735, x755, x935, x990, x1066
+    x1166 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1159 + i_Omega_d_dot_1*x1160 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x234*x771 + x245*x744 + x320*x701
+    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x701, x744, x771, x965, x1029, x1082
+    x1167 = x1164*x679 + x1165*x663 + x1166*x709 + x307*x644 + x374*x638 + x429*x640
+    x1168 = x1167*x711
+    x1169 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1156 + i_Omega_d_dot_2*x1157 + i_Omega_dot_0*x934 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1065 + x234*x753 + x245*x733 + x320*x649
+    del x649, x733, x753, x934, x988, x1065
+    x1170 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1153 + i_Omega_d_dot_2*x1154 + i_Omega_dot_0*x908 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1043 + x234*x762 + x245*x717 + x320*x668
+    del x668, x717, x762, x908, x1011, x1043
+    x1171 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1159 + i_Omega_d_dot_2*x1160 + i_Omega_dot_0*x962 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x769 + x245*x742 + x320*x697
+    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x697, x742, x769, x962, x1028, x1081
+    x1172 = x1169*x663 + x1170*x679 + x1171*x709 + x301*x644 + x382*x638 + x424*x640
+    x1173 = x1172*x711
+    x1174 = x116*x357 + x125*x359 + x355*x67 - x393
+    del x393
+    x1175 = x116*x413 + x125*x415 + x411*x67 - x441
+    del x441
+    x1176 = x116*x190 + x125*x195 + x185*x67 - x335
+    del x335
+    x1177 = J_02*x308
+    x1178 = J_02*x314
+    x1179 = J_02*x320
+    x1180 = J_12*x209
+    x1181 = J_12*x227
+    x1182 = J_12*x245
+    x1183 = J_22*x197
+    x1184 = J_22*x216
+    x1185 = J_22*x234
+    x1186 = Rd_0*x1177 + Rd_0*x1180 + Rd_0*x1183 + Rd_3*x1178 + Rd_3*x1181 + Rd_3*x1184 + Rd_6*x1179 + Rd_6*x1182 + Rd_6*x1185 + x1111*x251 + x1132*x258 + x1153*x265 - x437 - x438 - x439 - x440
+    del x437, x438, x439, x440
+    x1187 = Rd_1*x1177 + Rd_1*x1180 + Rd_1*x1183 + Rd_4*x1178 + Rd_4*x1181 + Rd_4*x1184 + Rd_7*x1179 + Rd_7*x1182 + Rd_7*x1185 + x1111*x278 + x1132*x290 + x1153*x302 - x442 - x443 - x444 - x445
+    del x442, x443, x444, x445
+    x1188 = Rd_2*x1177 + Rd_2*x1180 + Rd_2*x1183 + Rd_5*x1178 + Rd_5*x1181 + Rd_5*x1184 + Rd_8*x1179 + Rd_8*x1182 + Rd_8*x1185 + x1111*x272 + x1132*x284 + x1153*x296 - x447 - x448 - x449 - x450
+    del x447, x448, x449, x450, x1111, x1132, x1153, x1177, x1178, x1179, x1180, x1181, x1182, x1183, x1184, x1185
+    x1189 = J_01*Jinv_02
+    x1190 = 2.0*x1189
+    x1191 = J_02*Jinv_01
+    x1192 = 2.0*x1191
+    x1193 = J_01*Jinv_00
+    x1194 = J_12*Jinv_02
+    x1195 = -x80
+    del x80
+    x1196 = -x1195 - x58
+    x1197 = x1193 - x1194 + x1196*x62
+    x1198 = J_12*Jinv_01
+    x1199 = J_02*Jinv_00
+    x1200 = x58 - x75
+    del x58
+    x1201 = x1198 - x1199 + x1200*x66
+    x1202 = x116*x77
+    x1203 = x125*x84
+    x1204 = J_01*W1_2
+    x1205 = J_02*W1_1
+    x1206 = x1204 - x1205
+    x1207 = J_00*W1_2
+    x1208 = -x1207 + 2.0*x88 + x91
+    del x91
+    x1209 = J_00*W1_1
+    x1210 = x1209 - 2.0*x94 - x97
+    del x97
+    x1211 = x1206*x57 + x1208*x62 + x1210*x66
+    x1212 = x1197*x51 + x1201*x49 + x1202 + x1203 + x1211 + x47*(-x1190 + x1192) + (x67*x67)
+    x1213 = J_01*Jinv_12
+    x1214 = 2.0*x1213
+    x1215 = 2.0*J_02*Jinv_11
+    x1216 = J_01*Jinv_01
+    x1217 = J_12*Jinv_12
+    x1218 = x114*x1196 + x1216 - x1217
+    x1219 = J_12*Jinv_11
+    x1220 = x115*x1200 - x1191 + x1219
+    x1221 = x114*x1208 + x115*x1210 + x1206*x62
+    x1222 = x1221 + x556
+    x1223 = x116*x117 + x116*x67 + x118*x125 + x1218*x51 + x1220*x49 + x1222 + x47*(-x1214 + x1215)
+    x1224 = 2.0*J_01*Jinv_22
+    x1225 = J_02*Jinv_12
+    x1226 = 2.0*x1225
+    x1227 = J_12*Jinv_22
+    x1228 = x115*x1196 + x1189 - x1227
+    del x1196
+    x1229 = J_02*Jinv_02
+    x1230 = x1200*x124 + x1217 - x1229
+    del x1200
+    x1231 = -x554
+    x1232 = x115*x1208 + x1206*x66 + x1210*x124
+    del x1208, x1210
+    x1233 = x1231 + x1232
+    x1234 = x116*x126 + x1228*x51 + x1230*x49 + x1233 + x125*x127 + x125*x67 + x47*(-x1224 + x1226)
+    x1235 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1112*x251 + x1133*x258 + x1154*x265 + x116*x1187 + x1186*x67 + x1188*x125 + x1212*x411 + x1223*x413 + x1234*x415 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
+    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052
+    x1236 = J_01*x308
+    x1237 = J_01*x314
+    x1238 = J_01*x320
+    x1239 = J_11*x209
+    x1240 = J_11*x227
+    x1241 = J_11*x245
+    x1242 = J_12*x197
+    x1243 = J_12*x216
+    x1244 = J_12*x234
+    x1245 = Rd_0*x1236 + Rd_0*x1239 + Rd_0*x1242 + Rd_3*x1237 + Rd_3*x1240 + Rd_3*x1243 + Rd_6*x1238 + Rd_6*x1241 + Rd_6*x1244 + x1114*x251 + x1135*x258 + x1156*x265 - x389 - x390 - x391 - x392
+    del x389, x390, x391, x392
+    x1246 = Rd_1*x1236 + Rd_1*x1239 + Rd_1*x1242 + Rd_4*x1237 + Rd_4*x1240 + Rd_4*x1243 + Rd_7*x1238 + Rd_7*x1241 + Rd_7*x1244 + x1114*x278 + x1135*x290 + x1156*x302 - x394 - x395 - x396 - x397
+    del x394, x395, x396, x397
+    x1247 = Rd_2*x1236 + Rd_2*x1239 + Rd_2*x1242 + Rd_5*x1237 + Rd_5*x1240 + Rd_5*x1243 + Rd_8*x1238 + Rd_8*x1241 + Rd_8*x1244 + x1114*x272 + x1135*x284 + x1156*x296 - x399 - x400 - x401 - x402
+    del x399, x400, x401, x402, x1114, x1135, x1156, x1236, x1237, x1238, x1239, x1240, x1241, x1242, x1243, x1244
+    x1248 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1115*x251 + x1136*x258 + x1157*x265 + x116*x1246 + x1212*x355 + x1223*x357 + x1234*x359 + x1245*x67 + x1247*x125 + x197*x750 + x209*x727 + x216*x823 + x227*x811 + x234*x883 + x245*x871 + x308*x645 + x314*x777 + x320*x837
+    del x645, x727, x750, x777, x811, x823, x837, x871, x883, x938, x999, x1068
+    x1249 = J_00*x308
+    x1250 = J_00*x314
+    x1251 = J_00*x320
+    x1252 = J_01*x209
+    x1253 = J_01*x227
+    x1254 = J_01*x245
+    x1255 = J_02*x197
+    x1256 = J_02*x216
+    x1257 = J_02*x234
+    x1258 = Rd_0*x1249 + Rd_0*x1252 + Rd_0*x1255 + Rd_3*x1250 + Rd_3*x1253 + Rd_3*x1256 + Rd_6*x1251 + Rd_6*x1254 + Rd_6*x1257 + x1117*x251 + x1138*x258 + x1159*x265 - x331 - x332 - x333 - x334
+    del x331, x332, x333, x334
+    x1259 = Rd_1*x1249 + Rd_1*x1252 + Rd_1*x1255 + Rd_4*x1250 + Rd_4*x1253 + Rd_4*x1256 + Rd_7*x1251 + Rd_7*x1254 + Rd_7*x1257 + x1117*x278 + x1138*x290 + x1159*x302 - x336 - x337 - x338 - x339
+    del x336, x337, x338, x339
+    x1260 = Rd_2*x1249 + Rd_2*x1252 + Rd_2*x1255 + Rd_5*x1250 + Rd_5*x1253 + Rd_5*x1256 + Rd_8*x1251 + Rd_8*x1254 + Rd_8*x1257 + x1117*x272 + x1138*x284 + x1159*x296 - x341 - x342 - x343 - x344
+    del x341, x342, x343, x344, x1117, x1138, x1159, x1249, x1250, x1251, x1252, x1253, x1254, x1255, x1256, x1257
+    x1261 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1118*x251 + x1139*x258 + x116*x1259 + x1160*x265 + x1212*x185 + x1223*x190 + x1234*x195 + x125*x1260 + x1258*x67 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x684 + x314*x793 + x320*x853
+    del x251, x258, x265, x684, x739, x766, x793, x817, x831, x853, x877, x891, x969, x1031, x1084, x1212, x1223, x1234
+    x1262 = x1174*x638 + x1175*x640 + x1176*x644 + x1235*x679 + x1248*x663 + x1261*x709
+    x1263 = x1262*x711
+    x1264 = x117*x357 + x126*x359 + x355*x77 - x398
+    del x398
+    x1265 = x117*x413 + x126*x415 + x411*x77 - x446
+    del x446
+    x1266 = x117*x190 + x126*x195 + x185*x77 - x340
+    del x340
+    x1267 = -2.0*x1198
+    x1268 = J_01*Jinv_11
+    x1269 = x1195 + x75
+    del x75, x1195
+    x1270 = x1225 - x1268 + x1269*x62
+    x1271 = x118*x126
+    x1272 = -J_12*W1_0
+    x1273 = x1204 + x1272
     del x1204
-    x1695 = -J_00*x532 + W0_0*x1690 - W0_2*x1694 + x110 + 2.0*x557 + x560
-    del x110, x560, x1690
-    x1696 = J_00*x533 - W0_0*x1688 + W0_1*x1694 - x107 - 2.0*x562 - x565
-    del x107, x565, x1688, x1694
-    x1697 = -x67
-    x1698 = J_02*x1697 + J_12*x1686 + J_22*x1685
-    x1699 = J_01*x1697 + J_11*x1686 + J_12*x1685
-    x1700 = -W1_1*x1698 + W1_2*x1699 + x1685*x98 - x1686*x92
-    x1701 = J_00*x1697 + J_01*x1686 + J_02*x1685
-    x1702 = W1_0*x1698 - W1_2*x1701 - x106*x1685 + x1697*x92
-    del x1698
-    x1703 = -W1_0*x1699 + W1_1*x1701 + x106*x1686 - x1697*x98
-    del x1699, x1701
-    x1704 = -x1209
-    x1705 = J_01*x1704 + J_11*x1684 + J_12*x1683
-    x1706 = J_02*x1704 + J_12*x1684 + J_22*x1683
-    x1707 = J_01*x575
-    x1708 = J_02*x576
-    x1709 = -W0_1*x1706 + W0_2*x1705 + x1683*x31 - x1684*x25 + x1707 - x1708
-    x1710 = J_00*x1704 + J_01*x1684 + J_02*x1683
-    x1711 = -J_00*x575 + W0_0*x1706 - W0_2*x1710 - x1683*x39 + x1704*x25 + 2.0*x597 + x600
-    del x600, x1706
-    x1712 = J_00*x576 - W0_0*x1705 + W0_1*x1710 + x1684*x39 - x1704*x31 - 2.0*x602 - x605
-    del x605, x1705, x1710
-    x1713 = x1676 + x1677 + x1680*x57 + x1681*x62 + x1682*x66 + x1683*x530 - x1684*x531 - x1685*x553 + x1686*x555 + x1693*x57 + x1695*x62 + x1696*x66 + x1700*x57 + x1702*x62 + x1703*x66 - x1709*x57 - x1711*x62 - x1712*x66
-    x1714 = (0.5)*W2_2
-    x1715 = -J_12*W2_0
-    x1716 = -x1678 - x1715
-    del x1678
-    x1717 = -J_11*W2_0 + 2.0*x545 + x548
-    del x548
-    x1718 = J_11*W2_2 - x534 - 2.0*x535 - x536
-    del x534, x535, x536
-    x1719 = -x1277
-    x1720 = (0.25)*x100
+    x1274 = -x1273
+    x1275 = -J_11*W1_0
+    x1276 = 2.0*x102 + x105 + x1275
+    del x105
+    x1277 = J_11*W1_2
+    x1278 = x1277 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1279 = x114*x1274 + x115*x1276 + x1278*x62
+    x1280 = (x117*x117) + x1202 + x1220*x47 + x1270*x51 + x1271 + x1279 + x49*(x1214 + x1267)
+    del x1202, x1214, x1220
+    x1281 = -2.0*J_12*Jinv_00
+    x1282 = -x1216 + x1229 + x1269*x57
+    x1283 = -x556
+    x1284 = x1274*x62 + x1276*x66 + x1278*x57
+    x1285 = x1283 + x1284
+    x1286 = x117*x77 + x1201*x47 + x126*x84 + x1282*x51 + x1285 + x49*(x1190 + x1281) + x67*x77
+    del x1190, x1201
+    x1287 = -2.0*x1194
+    x1288 = J_02*Jinv_22
+    x1289 = -x1213 + x1269*x66 + x1288
+    del x1269
+    x1290 = x115*x1274 + x124*x1276 + x1278*x66
+    del x1274, x1276, x1278
+    x1291 = x1290 + x618
+    x1292 = x117*x126 + x1230*x47 + x125*x77 + x126*x127 + x1289*x51 + x1291 + x49*(x1224 + x1287)
+    del x1224, x1230
+    x1293 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x919 + i_Omega_dot_1*x1016 + i_Omega_dot_2*x1053 + x1112*x278 + x1133*x290 + x1154*x302 + x117*x1187 + x1186*x77 + x1188*x126 + x1280*x413 + x1286*x411 + x1292*x415 + x197*x760 + x209*x714 + x216*x828 + x227*x806 + x234*x888 + x245*x866 + x308*x665 + x314*x786 + x320*x846
+    del x665, x714, x760, x786, x806, x828, x846, x866, x888, x919, x1016, x1053
+    x1294 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1000 + i_Omega_dot_2*x1069 + x1115*x278 + x1136*x290 + x1157*x302 + x117*x1246 + x1245*x77 + x1247*x126 + x1280*x357 + x1286*x355 + x1292*x359 + x197*x751 + x209*x729 + x216*x824 + x227*x813 + x234*x884 + x245*x873 + x308*x646 + x314*x778 + x320*x838
+    del x646, x729, x751, x778, x813, x824, x838, x873, x884, x939, x1000, x1069
+    x1295 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1032 + i_Omega_dot_2*x1085 + x1118*x278 + x1139*x290 + x1160*x302 + x117*x1259 + x1258*x77 + x126*x1260 + x1280*x190 + x1286*x185 + x1292*x195 + x197*x767 + x209*x740 + x216*x832 + x227*x818 + x234*x892 + x245*x878 + x308*x688 + x314*x797 + x320*x857
+    del x278, x290, x302, x688, x740, x767, x797, x818, x832, x857, x878, x892, x970, x1032, x1085, x1280, x1286, x1292
+    x1296 = x1264*x638 + x1265*x640 + x1266*x644 + x1293*x679 + x1294*x663 + x1295*x709
+    x1297 = x1296*x711
+    x1298 = x118*x357 + x127*x359 + x355*x84 - x403
+    del x403
+    x1299 = x118*x413 + x127*x415 + x411*x84 - x451
+    del x451
+    x1300 = x118*x190 + x127*x195 + x185*x84 - x345
+    del x345
+    x1301 = x1205 + x1272
+    del x1205, x1272
+    x1302 = -J_22*W1_1
+    x1303 = x1302 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1304 = -J_22*W1_0
+    x1305 = -x102 - 2.0*x103 - x104 - x1304
+    del x104
+    x1306 = x115*x1305 + x124*x1301 + x1303*x66
+    x1307 = x1203 + x1228*x47 + (x127*x127) + x1271 + x1289*x49 + x1306 + x51*(-x1226 - x1287)
+    del x1203, x1226, x1228, x1271, x1287, x1289
+    x1308 = x1301*x66 + x1303*x57 + x1305*x62
+    x1309 = x1308 + x554
+    x1310 = x118*x77 + x1197*x47 + x127*x84 + x1282*x49 + x1309 + x51*(-x1192 - x1281) + x67*x84
+    del x1192, x1197, x1281, x1282
+    x1311 = -x618
+    x1312 = x114*x1305 + x115*x1301 + x1303*x62
+    del x1303, x1305
+    x1313 = x1311 + x1312
+    x1314 = x116*x84 + x117*x118 + x118*x127 + x1218*x47 + x1270*x49 + x1313 + x51*(-x1215 - x1267)
+    del x47, x49, x51, x1215, x1218, x1267, x1270
+    x1315 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1070 + x1115*x272 + x1136*x284 + x1157*x296 + x118*x1246 + x1245*x84 + x1247*x127 + x1307*x359 + x1310*x355 + x1314*x357 + x197*x752 + x209*x731 + x216*x825 + x227*x815 + x234*x885 + x245*x875 + x308*x647 + x314*x779 + x320*x839
+    del x647, x731, x752, x779, x815, x825, x839, x875, x885, x940, x1001, x1070, x1115, x1136, x1157
+    x1316 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x920 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1054 + x1112*x272 + x1133*x284 + x1154*x296 + x118*x1187 + x1186*x84 + x1188*x127 + x1307*x415 + x1310*x411 + x1314*x413 + x197*x761 + x209*x715 + x216*x829 + x227*x807 + x234*x889 + x245*x867 + x308*x666 + x314*x787 + x320*x847
+    del x666, x715, x761, x787, x807, x829, x847, x867, x889, x920, x1017, x1054, x1112, x1133, x1154
+    x1317 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x971 + i_Omega_dot_1*x1033 + i_Omega_dot_2*x1086 + x1118*x272 + x1139*x284 + x1160*x296 + x118*x1259 + x1258*x84 + x1260*x127 + x1307*x195 + x1310*x185 + x1314*x190 + x197*x768 + x209*x741 + x216*x833 + x227*x819 + x234*x893 + x245*x879 + x308*x692 + x314*x801 + x320*x861
+    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x692, x741, x768, x801, x819, x833, x861, x879, x893, x971, x1033, x1086, x1118, x1139, x1160, x1307, x1310, x1314
+    x1318 = x1298*x638 + x1299*x640 + x1300*x644 + x1315*x663 + x1316*x679 + x1317*x709
+    x1319 = x1318*x711
+    x1320 = x52 - x54
+    x1321 = -x1020 + x24 + x71
+    del x24, x71
+    x1322 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1323 = x1320*x57 + x1321*x62 + x1322*x66
+    x1324 = x1323 + x67
+    x1325 = -x532
+    x1326 = x114*x1321 + x115*x1322 + x1320*x62
+    x1327 = x1325 + x1326
+    x1328 = x116 + x1327
+    x1329 = x115*x1321 + x124*x1322 + x1320*x66
+    del x1321, x1322
+    x1330 = x1329 + x531
+    x1331 = x125 + x1330
+    x1332 = x1245 + x1324*x355 + x1328*x357 + x1331*x359
+    del x1245
+    x1333 = x1186 + x1324*x411 + x1328*x413 + x1331*x415
+    del x1186
+    x1334 = x1258 + x1324*x185 + x1328*x190 + x1331*x195
+    del x1258, x1324, x1328, x1331
+    x1335 = x1332*x663 + x1333*x679 + x1334*x709 + x185*x644 + x355*x638 + x411*x640
+    x1336 = x1335*x711
+    x1337 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1338 = -x68
+    del x68
+    x1339 = -x1338 - x52
+    del x52
+    x1340 = -x927
+    del x927
+    x1341 = x1340 + x38 + x82
+    del x38, x82
+    x1342 = x1337*x57 + x1339*x62 + x1341*x66
+    x1343 = x1342 + x532
+    x1344 = x1343 + x77
+    x1345 = x114*x1339 + x115*x1341 + x1337*x62
+    x1346 = x117 + x1345
+    x1347 = -x617
+    x1348 = x115*x1339 + x124*x1341 + x1337*x66
+    del x1337, x1341
+    x1349 = x1347 + x1348
+    x1350 = x126 + x1349
+    x1351 = x1246 + x1344*x355 + x1346*x357 + x1350*x359
+    del x1246
+    x1352 = x1187 + x1344*x411 + x1346*x413 + x1350*x415
+    del x1187
+    x1353 = x1259 + x1344*x185 + x1346*x190 + x1350*x195
+    del x1259, x1344, x1346, x1350
+    x1354 = x1351*x663 + x1352*x679 + x1353*x709 + x190*x644 + x357*x638 + x413*x640
+    x1355 = x1354*x711
+    x1356 = -x531
+    x1357 = -x899
+    del x899
+    x1358 = x1357 + x27 + x29 + x64
+    del x29, x64
+    x1359 = -J_22*W0_0
+    x1360 = -x1359 - x35 - x37 - x74
+    del x37, x74
+    x1361 = x1338 + x54
+    del x54, x1338
+    x1362 = x1358*x57 + x1360*x62 + x1361*x66
+    x1363 = x1356 + x1362
+    x1364 = x1363 + x84
+    x1365 = x114*x1360 + x115*x1361 + x1358*x62
+    x1366 = x1365 + x617
+    x1367 = x118 + x1366
+    x1368 = x115*x1360 + x124*x1361 + x1358*x66
+    del x1358, x1360
+    x1369 = x127 + x1368
+    x1370 = x1247 + x1364*x355 + x1367*x357 + x1369*x359
+    del x1247
+    x1371 = x1188 + x1364*x411 + x1367*x413 + x1369*x415
+    del x1188
+    x1372 = x1260 + x1364*x185 + x1367*x190 + x1369*x195
+    del x1260, x1364, x1367, x1369
+    x1373 = x1370*x663 + x1371*x679 + x1372*x709 + x195*x644 + x359*x638 + x415*x640
+    del x638, x640, x644
+    x1374 = x1373*x711
+    x1375 = x185*x709 + x355*x663 + x411*x679
+    x1376 = x1375*x711
+    x1377 = x190*x709 + x357*x663 + x413*x679
+    x1378 = x1377*x711
+    x1379 = x195*x709 + x359*x663 + x415*x679
+    del x663, x679, x709
+    x1380 = x1379*x711
+    x1381 = M_max*x475
+    del x475
+    x1382 = x1381*x639
+    x1383 = x1381*x643
+    x1384 = x1381*x636 + x642
+    x1385 = x1381*x678
+    x1386 = x1381*x708
+    x1387 = x1381*x662 + x707
+    x1388 = x1382*x419 + x1383*x313 + x1384*x369 + x1385*x677 + x1386*x706 + x1387*x660
+    x1389 = x1388*x711
+    x1390 = x1382*x416 + x1383*x214 + x1384*x384 + x1385*x724 + x1386*x747 + x1387*x738
+    x1391 = x1390*x711
+    x1392 = x1382*x431 + x1383*x208 + x1384*x362 + x1385*x765 + x1386*x774 + x1387*x758
+    x1393 = x1392*x711
+    x1394 = x1382*x420 + x1383*x319 + x1384*x370 + x1385*x789 + x1386*x802 + x1387*x784
+    x1395 = x1394*x711
+    x1396 = x1382*x417 + x1383*x232 + x1384*x385 + x1385*x809 + x1386*x820 + x1387*x816
+    x1397 = x1396*x711
+    x1398 = x1382*x432 + x1383*x226 + x1384*x365 + x1385*x830 + x1386*x834 + x1387*x826
+    x1399 = x1398*x711
+    x1400 = x1382*x421 + x1383*x325 + x1384*x371 + x1385*x849 + x1386*x862 + x1387*x844
+    x1401 = x1400*x711
+    x1402 = x1382*x418 + x1383*x250 + x1384*x386 + x1385*x869 + x1386*x880 + x1387*x876
+    x1403 = x1402*x711
+    x1404 = x1382*x433 + x1383*x244 + x1384*x368 + x1385*x890 + x1386*x894 + x1387*x886
+    x1405 = x1404*x711
+    x1406 = x1382*x454 + x1383*x330 + x1384*x409 + x1385*x921 + x1386*x972 + x1387*x941
+    x1407 = x1406*x711
+    x1408 = x1002*x1387 + x1018*x1385 + x1034*x1386 + x1382*x457 + x1383*x349 + x1384*x388
+    x1409 = x1408*x711
+    x1410 = x1055*x1385 + x1071*x1387 + x1087*x1386 + x1382*x436 + x1383*x353 + x1384*x406
+    x1411 = x1410*x711
+    x1412 = x1093*x1381 + x1094*x1385 + x1095*x1387 + x1096*x1386
+    x1413 = x1412*x711
+    x1414 = x1091 + x1099*x1381 + x1100*x1385 + x1101*x1387 + x1102*x1386
+    x1415 = x1090 + x1414*x711
+    x1416 = x1105*x1381 + x1106*x1385 + x1107*x1387 + x1108*x1386
+    del x1381
+    x1417 = x1416*x711
+    x1418 = x1113*x1385 + x1116*x1387 + x1119*x1386 + x1382*x426 + x1383*x257 + x1384*x377
+    x1419 = x1418*x711
+    x1420 = x1122*x1385 + x1123*x1387 + x1124*x1386 + x1382*x425 + x1383*x283 + x1384*x372
+    x1421 = x1420*x711
+    x1422 = x1127*x1387 + x1128*x1385 + x1129*x1386 + x1382*x422 + x1383*x277 + x1384*x376
+    x1423 = x1422*x711
+    x1424 = x1134*x1385 + x1137*x1387 + x1140*x1386 + x1382*x428 + x1383*x264 + x1384*x380
+    x1425 = x1424*x711
+    x1426 = x1143*x1385 + x1144*x1387 + x1145*x1386 + x1382*x427 + x1383*x295 + x1384*x373
+    x1427 = x1426*x711
+    x1428 = x1148*x1387 + x1149*x1385 + x1150*x1386 + x1382*x423 + x1383*x289 + x1384*x379
+    x1429 = x1428*x711
+    x1430 = x1155*x1385 + x1158*x1387 + x1161*x1386 + x1382*x430 + x1383*x271 + x1384*x383
+    x1431 = x1430*x711
+    x1432 = x1164*x1385 + x1165*x1387 + x1166*x1386 + x1382*x429 + x1383*x307 + x1384*x374
+    x1433 = x1432*x711
+    x1434 = x1169*x1387 + x1170*x1385 + x1171*x1386 + x1382*x424 + x1383*x301 + x1384*x382
+    x1435 = x1434*x711
+    x1436 = x1174*x1384 + x1175*x1382 + x1176*x1383 + x1235*x1385 + x1248*x1387 + x1261*x1386
+    x1437 = x1436*x711
+    x1438 = x1264*x1384 + x1265*x1382 + x1266*x1383 + x1293*x1385 + x1294*x1387 + x1295*x1386
+    x1439 = x1438*x711
+    x1440 = x1298*x1384 + x1299*x1382 + x1300*x1383 + x1315*x1387 + x1316*x1385 + x1317*x1386
+    x1441 = x1440*x711
+    x1442 = x1332*x1387 + x1333*x1385 + x1334*x1386 + x1382*x411 + x1383*x185 + x1384*x355
+    x1443 = x1442*x711
+    x1444 = x1351*x1387 + x1352*x1385 + x1353*x1386 + x1382*x413 + x1383*x190 + x1384*x357
+    x1445 = x1444*x711
+    x1446 = x1370*x1387 + x1371*x1385 + x1372*x1386 + x1382*x415 + x1383*x195 + x1384*x359
+    del x1382, x1383, x1384
+    x1447 = x1446*x711
+    x1448 = x1385*x411 + x1386*x185 + x1387*x355
+    x1449 = x1448*x711
+    x1450 = x1385*x413 + x1386*x190 + x1387*x357
+    x1451 = x1450*x711
+    x1452 = x1385*x415 + x1386*x195 + x1387*x359
+    del x1385, x1386, x1387
+    x1453 = x1452*x711
+    x1454 = M_max*x476
+    del x476
+    x1455 = x1454*x636
+    del x636
+    x1456 = x1454*x643
+    del x643
+    x1457 = x1454*x639 + x642
+    del x639, x642
+    x1458 = x1454*x662
+    del x662
+    x1459 = x1454*x708
+    del x708
+    x1460 = x1454*x678 + x707
+    del x678, x707
+    x1461 = x1455*x369 + x1456*x313 + x1457*x419 + x1458*x660 + x1459*x706 + x1460*x677
+    del x313, x369, x419, x660, x677, x706
+    x1462 = x1461*x711
+    x1463 = x1455*x384 + x1456*x214 + x1457*x416 + x1458*x738 + x1459*x747 + x1460*x724
+    del x214, x384, x416, x724, x738, x747
+    x1464 = x1463*x711
+    x1465 = x1455*x362 + x1456*x208 + x1457*x431 + x1458*x758 + x1459*x774 + x1460*x765
+    del x208, x362, x431, x758, x765, x774
+    x1466 = x1465*x711
+    x1467 = x1455*x370 + x1456*x319 + x1457*x420 + x1458*x784 + x1459*x802 + x1460*x789
+    del x319, x370, x420, x784, x789, x802
+    x1468 = x1467*x711
+    x1469 = x1455*x385 + x1456*x232 + x1457*x417 + x1458*x816 + x1459*x820 + x1460*x809
+    del x232, x385, x417, x809, x816, x820
+    x1470 = x1469*x711
+    x1471 = x1455*x365 + x1456*x226 + x1457*x432 + x1458*x826 + x1459*x834 + x1460*x830
+    del x226, x365, x432, x826, x830, x834
+    x1472 = x1471*x711
+    x1473 = x1455*x371 + x1456*x325 + x1457*x421 + x1458*x844 + x1459*x862 + x1460*x849
+    del x325, x371, x421, x844, x849, x862
+    x1474 = x1473*x711
+    x1475 = x1455*x386 + x1456*x250 + x1457*x418 + x1458*x876 + x1459*x880 + x1460*x869
+    del x250, x386, x418, x869, x876, x880
+    x1476 = x1475*x711
+    x1477 = x1455*x368 + x1456*x244 + x1457*x433 + x1458*x886 + x1459*x894 + x1460*x890
+    del x244, x368, x433, x886, x890, x894
+    x1478 = x1477*x711
+    x1479 = x1455*x409 + x1456*x330 + x1457*x454 + x1458*x941 + x1459*x972 + x1460*x921
+    del x330, x409, x454, x921, x941, x972
+    x1480 = x1479*x711
+    x1481 = x1002*x1458 + x1018*x1460 + x1034*x1459 + x1455*x388 + x1456*x349 + x1457*x457
+    del x349, x388, x457, x1002, x1018, x1034
+    x1482 = x1481*x711
+    x1483 = x1055*x1460 + x1071*x1458 + x1087*x1459 + x1455*x406 + x1456*x353 + x1457*x436
+    del x353, x406, x436, x1055, x1071, x1087
+    x1484 = x1483*x711
+    x1485 = x1093*x1454 + x1094*x1460 + x1095*x1458 + x1096*x1459
+    del x1093, x1094, x1095, x1096
+    x1486 = x1485*x711
+    x1487 = x1099*x1454 + x1100*x1460 + x1101*x1458 + x1102*x1459
+    del x1099, x1100, x1101, x1102
+    x1488 = x1487*x711
+    x1489 = x1091 + x1105*x1454 + x1106*x1460 + x1107*x1458 + x1108*x1459
+    del x1091, x1105, x1106, x1107, x1108, x1454
+    x1490 = x1090 + x1489*x711
+    del x1090
+    x1491 = x1113*x1460 + x1116*x1458 + x1119*x1459 + x1455*x377 + x1456*x257 + x1457*x426
+    del x257, x377, x426, x1113, x1116, x1119
+    x1492 = x1491*x711
+    x1493 = x1122*x1460 + x1123*x1458 + x1124*x1459 + x1455*x372 + x1456*x283 + x1457*x425
+    del x283, x372, x425, x1122, x1123, x1124
+    x1494 = x1493*x711
+    x1495 = x1127*x1458 + x1128*x1460 + x1129*x1459 + x1455*x376 + x1456*x277 + x1457*x422
+    del x277, x376, x422, x1127, x1128, x1129
+    x1496 = x1495*x711
+    x1497 = x1134*x1460 + x1137*x1458 + x1140*x1459 + x1455*x380 + x1456*x264 + x1457*x428
+    del x264, x380, x428, x1134, x1137, x1140
+    x1498 = x1497*x711
+    x1499 = x1143*x1460 + x1144*x1458 + x1145*x1459 + x1455*x373 + x1456*x295 + x1457*x427
+    del x295, x373, x427, x1143, x1144, x1145
+    x1500 = x1499*x711
+    x1501 = x1148*x1458 + x1149*x1460 + x1150*x1459 + x1455*x379 + x1456*x289 + x1457*x423
+    del x289, x379, x423, x1148, x1149, x1150
+    x1502 = x1501*x711
+    x1503 = x1155*x1460 + x1158*x1458 + x1161*x1459 + x1455*x383 + x1456*x271 + x1457*x430
+    del x271, x383, x430, x1155, x1158, x1161
+    x1504 = x1503*x711
+    x1505 = x1164*x1460 + x1165*x1458 + x1166*x1459 + x1455*x374 + x1456*x307 + x1457*x429
+    del x307, x374, x429, x1164, x1165, x1166
+    x1506 = x1505*x711
+    x1507 = x1169*x1458 + x1170*x1460 + x1171*x1459 + x1455*x382 + x1456*x301 + x1457*x424
+    del x301, x382, x424, x1169, x1170, x1171
+    x1508 = x1507*x711
+    x1509 = x1174*x1455 + x1175*x1457 + x1176*x1456 + x1235*x1460 + x1248*x1458 + x1261*x1459
+    del x1174, x1175, x1176, x1235, x1248, x1261
+    x1510 = x1509*x711
+    x1511 = x1264*x1455 + x1265*x1457 + x1266*x1456 + x1293*x1460 + x1294*x1458 + x1295*x1459
+    del x1264, x1265, x1266, x1293, x1294, x1295
+    x1512 = x1511*x711
+    x1513 = x1298*x1455 + x1299*x1457 + x1300*x1456 + x1315*x1458 + x1316*x1460 + x1317*x1459
+    del x1298, x1299, x1300, x1315, x1316, x1317
+    x1514 = x1513*x711
+    x1515 = x1332*x1458 + x1333*x1460 + x1334*x1459 + x1455*x355 + x1456*x185 + x1457*x411
+    del x1332, x1333, x1334
+    x1516 = x1515*x711
+    x1517 = x1351*x1458 + x1352*x1460 + x1353*x1459 + x1455*x357 + x1456*x190 + x1457*x413
+    del x1351, x1352, x1353
+    x1518 = x1517*x711
+    x1519 = x1370*x1458 + x1371*x1460 + x1372*x1459 + x1455*x359 + x1456*x195 + x1457*x415
+    del x1370, x1371, x1372, x1455, x1456, x1457
+    x1520 = x1519*x711
+    x1521 = x1458*x355 + x1459*x185 + x1460*x411
+    del x185, x355, x411
+    x1522 = x1521*x711
+    x1523 = x1458*x357 + x1459*x190 + x1460*x413
+    del x190, x357, x413
+    x1524 = x1523*x711
+    x1525 = x1458*x359 + x1459*x195 + x1460*x415
+    del x195, x359, x415, x1458, x1459, x1460
+    x1526 = x1525*x711
+    x1527 = Jinv_00*x477
+    x1528 = K*x1527
+    x1529 = x1216*x711
+    x1530 = x1229*x711
+    x1531 = J_11*Jinv_01
+    x1532 = J_22*Jinv_02
+    x1533 = Jinv_01*x477
+    x1534 = K*x1533
+    x1535 = Jinv_02*x477
+    x1536 = K*x519
+    x1537 = x1528*x517 + x1534*x518 + x1535*x1536 + x514*(J_00*x1528 + x1529 + x1530) + x515*(x1193*x711 + x1194*x711 + x1531*x711) + x516*(x1198*x711 + x1199*x711 + x1532*x711)
+    del x1528
+    x1538 = J_11*Jinv_11
+    x1539 = x1217*x711
+    x1540 = J_22*Jinv_12
+    x1541 = Jinv_11*x477
+    x1542 = K*x518
+    x1543 = Jinv_12*x477
+    x1544 = x1534*x517 + x1536*x1543 + x1541*x1542 + x514*(J_00*x1534 + x1225*x711 + x1268*x711) + x515*(x1529 + x1538*x711 + x1539) + x516*(x1191*x711 + x1219*x711 + x1540*x711)
+    del x1529, x1534
+    x1545 = K*x1535
+    x1546 = J_22*Jinv_22
+    x1547 = Jinv_22*x477
+    del x477
+    x1548 = x1536*x1547 + x1542*x1543 + x1545*x517 + x514*(J_00*x1545 + x1213*x711 + x1288*x711) + x515*(J_11*K*x1543 + x1189*x711 + x1227*x711) + x516*(x1530 + x1539 + x1546*x711)
+    del x711, x1530, x1536, x1539, x1542, x1545
+    x1549 = x1388*x1544 + x1461*x1548 + x1537*x710
+    x1550 = x1390*x1544 + x1463*x1548 + x1537*x748
+    x1551 = x1392*x1544 + x1465*x1548 + x1537*x775
+    x1552 = x1394*x1544 + x1467*x1548 + x1537*x803
+    x1553 = x1396*x1544 + x1469*x1548 + x1537*x821
+    x1554 = x1398*x1544 + x1471*x1548 + x1537*x835
+    x1555 = x1400*x1544 + x1473*x1548 + x1537*x863
+    x1556 = x1402*x1544 + x1475*x1548 + x1537*x881
+    x1557 = x1404*x1544 + x1477*x1548 + x1537*x895
+    x1558 = J_01*x487
+    x1559 = J_02*x491
+    x1560 = x1558 - x1559
+    x1561 = -J_00*x487 + 2.0*x496 + x499
+    del x499
+    x1562 = J_00*x491 - 2.0*x501 - x504
+    del x504
+    x1563 = -x1560*x57 - x1561*x62 - x1562*x66
+    x1564 = (0.5)*x484
+    del x484
+    x1565 = (0.5)*x485
+    del x485
+    x1566 = (0.5)*x486
+    del x486
+    x1567 = -x114*x1561 - x115*x1562 - x1560*x62 - x1564 - x1565 - x1566
+    x1568 = (0.5)*x488 + (0.5)*x489 + (0.5)*x490
+    del x488, x489, x490
+    x1569 = -x115*x1561 - x124*x1562 - x1560*x66 + x1568
+    del x1560, x1561, x1562
+    x1570 = x1406*x1544 + x1479*x1548 + x1537*x973 + x1563*x517 + x1567*x518 + x1569*x519 + x514*(J_00*x1563 + J_01*x1567 + J_02*x1569) + x515*(J_01*x1563 + J_11*x1567 + J_12*x1569) + x516*(J_02*x1563 + J_12*x1567 + J_22*x1569)
+    del x1563, x1567, x1569
+    x1571 = -J_12*x495
+    x1572 = -x1558 - x1571
+    del x1558
+    x1573 = -J_11*x495 + 2.0*x507 + x510
+    del x510
+    x1574 = J_11*x487 - x496 - 2.0*x497 - x498
+    del x487, x496, x497, x498
+    x1575 = -x114*x1572 - x115*x1573 - x1574*x62
+    x1576 = x1564 + x1565 + x1566 - x1572*x62 - x1573*x66 - x1574*x57
+    del x1564, x1565, x1566
+    x1577 = (0.5)*x492 + (0.5)*x493 + (0.5)*x494
+    del x492, x493, x494
+    x1578 = -x115*x1572 - x124*x1573 - x1574*x66 - x1577
+    del x1572, x1573, x1574
+    x1579 = x1035*x1537 + x1408*x1544 + x1481*x1548 + x1575*x518 + x1576*x517 + x1578*x519 + x514*(J_00*x1576 + J_01*x1575 + J_02*x1578) + x515*(J_01*x1576 + J_11*x1575 + J_12*x1578) + x516*(J_02*x1576 + J_12*x1575 + J_22*x1578)
+    del x1575, x1576, x1578
+    x1580 = x1559 + x1571
+    del x1559, x1571
+    x1581 = -J_22*x491 + x501 + x502 + 2.0*x503
+    del x491, x501, x502, x503
+    x1582 = J_22*x495 - x507 - x508 - 2.0*x509
+    del x495, x507, x508, x509
+    x1583 = -x115*x1582 - x124*x1580 - x1581*x66
+    x1584 = -x1568 - x1580*x66 - x1581*x57 - x1582*x62
+    del x1568
+    x1585 = -x114*x1582 - x115*x1580 + x1577 - x1581*x62
+    del x1577, x1580, x1581, x1582
+    x1586 = x1088*x1537 + x1410*x1544 + x1483*x1548 + x1583*x519 + x1584*x517 + x1585*x518 + x514*(J_00*x1584 + J_01*x1585 + J_02*x1583) + x515*(J_01*x1584 + J_11*x1585 + J_12*x1583) + x516*(J_02*x1584 + J_12*x1585 + J_22*x1583)
+    del x1583, x1584, x1585
+    x1587 = Omega_2*x62
+    x1588 = Omega_1*x66
+    x1589 = Jinv_01*x9
+    x1590 = x1198 + x1199 + x1532
+    del x1198, x1199, x1532
+    x1591 = Jinv_02*x4
+    x1592 = x1193 + x1194 + x1531
+    del x1193, x1194, x1531
+    x1593 = -Omega_1*x1590 + Omega_2*x1592 - x1589 + x1591
+    x1594 = J_00*Jinv_00 + x1216 + x1229
+    x1595 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1590 - Omega_2*x1594
+    del x1590
+    x1596 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1592 + Omega_1*x1594
+    del x1592, x1594
+    x1597 = -x1527 - x1587 + x1588 - x1593*x57 - x1595*x62 - x1596*x66
+    del x1527
+    x1598 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1595 - x115*x1596 - x1533 - x1593*x62
+    x1599 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1595 - x124*x1596 - x1535 - x1593*x66
+    del x1593, x1595, x1596
+    x1600 = x1097*x1537 + x1412*x1544 + x1485*x1548 + x1597*x517 + x1598*x518 + x1599*x519 + x514*(J_00*x1597 + J_01*x1598 + J_02*x1599) + x515*(J_01*x1597 + J_11*x1598 + J_12*x1599) + x516*(J_02*x1597 + J_12*x1598 + J_22*x1599)
+    del x1597, x1598, x1599
+    x1601 = x1191 + x1219 + x1540
+    del x1191, x1219, x1540
+    x1602 = x1216 + x1217 + x1538
+    del x1216, x1538
+    x1603 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1601 + Omega_2*x1602
+    x1604 = -Jinv_12*x16
+    x1605 = J_00*Jinv_01 + x1225 + x1268
+    del x1225, x1268
+    x1606 = Omega_0*x1601 - Omega_2*x1605 + x1589 + x1604
+    del x1589, x1601
+    x1607 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1602 + Omega_1*x1605
+    del x1602, x1605
+    x1608 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1533 - x1603*x57 - x1606*x62 - x1607*x66
+    del x1533
+    x1609 = Omega_0*x115
+    x1610 = -x114*x1606 - x115*x1607 - x1541 + x1587 - x1603*x62 - x1609
+    del x1541, x1587
+    x1611 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1606 - x124*x1607 - x1543 - x1603*x66
+    del x1603, x1606, x1607
+    x1612 = x1103*x1537 + x1414*x1544 + x1487*x1548 + x1608*x517 + x1610*x518 + x1611*x519 + x514*(J_00*x1608 + J_01*x1610 + J_02*x1611) + x515*(J_01*x1608 + J_11*x1610 + J_12*x1611) + x516*(J_02*x1608 + J_12*x1610 + J_22*x1611)
+    del x1608, x1610, x1611
+    x1613 = x1217 + x1229 + x1546
+    del x1217, x1229, x1546
+    x1614 = J_11*Jinv_12 + x1189 + x1227
+    del x1189, x1227
+    x1615 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1613 + Omega_2*x1614
+    del x4
+    x1616 = J_00*Jinv_02 + x1213 + x1288
+    del x1213, x1288
+    x1617 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1613 - Omega_2*x1616
+    del x9, x16, x1613
+    x1618 = -Omega_0*x1614 + Omega_1*x1616 - x1591 - x1604
+    del x1591, x1604, x1614, x1616
+    x1619 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1535 - x1615*x57 - x1617*x62 - x1618*x66
+    del x1535
+    x1620 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1617 - x115*x1618 - x1543 - x1615*x62
+    del x1543
+    x1621 = -x115*x1617 - x124*x1618 - x1547 - x1588 + x1609 - x1615*x66
+    del x1547, x1588, x1609, x1615, x1617, x1618
+    x1622 = x1109*x1537 + x1416*x1544 + x1489*x1548 + x1619*x517 + x1620*x518 + x1621*x519 + x514*(J_00*x1619 + J_01*x1620 + J_02*x1621) + x515*(J_01*x1619 + J_11*x1620 + J_12*x1621) + x516*(J_02*x1619 + J_12*x1620 + J_22*x1621)
+    del x514, x515, x516, x517, x518, x519, x1619, x1620, x1621
+    x1623 = x1120*x1537 + x1418*x1544 + x1491*x1548
+    x1624 = x1125*x1537 + x1420*x1544 + x1493*x1548
+    x1625 = x1130*x1537 + x1422*x1544 + x1495*x1548
+    x1626 = x1141*x1537 + x1424*x1544 + x1497*x1548
+    x1627 = x1146*x1537 + x1426*x1544 + x1499*x1548
+    x1628 = x1151*x1537 + x1428*x1544 + x1501*x1548
+    x1629 = x1162*x1537 + x1430*x1544 + x1503*x1548
+    x1630 = x1167*x1537 + x1432*x1544 + x1505*x1548
+    x1631 = x1172*x1537 + x1434*x1544 + x1507*x1548
+    x1632 = x1262*x1537 + x1436*x1544 + x1509*x1548
+    x1633 = x1296*x1537 + x1438*x1544 + x1511*x1548
+    x1634 = x1318*x1537 + x1440*x1544 + x1513*x1548
+    x1635 = x1335*x1537 + x1442*x1544 + x1515*x1548
+    x1636 = x1354*x1537 + x1444*x1544 + x1517*x1548
+    x1637 = x1373*x1537 + x1446*x1544 + x1519*x1548
+    x1638 = x1375*x1537 + x1448*x1544 + x1521*x1548
+    x1639 = x1377*x1537 + x1450*x1544 + x1523*x1548
+    x1640 = x1379*x1537 + x1452*x1544 + x1525*x1548
+    del x1537, x1544, x1548
+    x1641 = 2.0*x521 + 2.0*x522 + 2.0*x523
+    del x521, x522, x523
+    x1642 = 2.0*x524 + 2.0*x525 + 2.0*x526
+    del x524, x525, x526
+    x1643 = 2.0*x527 + 2.0*x528 + 2.0*x529
+    del x527, x528, x529
+    x1644 = x1388*x1642 + x1461*x1643 + x1641*x710
+    del x710, x1388, x1461
+    x1645 = x1390*x1642 + x1463*x1643 + x1641*x748
+    del x748, x1390, x1463
+    x1646 = x1392*x1642 + x1465*x1643 + x1641*x775
+    del x775, x1392, x1465
+    x1647 = x1394*x1642 + x1467*x1643 + x1641*x803
+    del x803, x1394, x1467
+    x1648 = x1396*x1642 + x1469*x1643 + x1641*x821
+    del x821, x1396, x1469
+    x1649 = x1398*x1642 + x1471*x1643 + x1641*x835
+    del x835, x1398, x1471
+    x1650 = x1400*x1642 + x1473*x1643 + x1641*x863
+    del x863, x1400, x1473
+    x1651 = x1402*x1642 + x1475*x1643 + x1641*x881
+    del x881, x1402, x1475
+    x1652 = x1404*x1642 + x1477*x1643 + x1641*x895
+    del x895, x1404, x1477
+    x1653 = x1406*x1642 + x1479*x1643 + x1641*x973
+    del x973, x1406, x1479
+    x1654 = x1035*x1641 + x1408*x1642 + x1481*x1643
+    del x1035, x1408, x1481
+    x1655 = x1088*x1641 + x1410*x1642 + x1483*x1643
+    del x1088, x1410, x1483
+    x1656 = x1097*x1641 + x1412*x1642 + x1485*x1643
+    del x1097, x1412, x1485
+    x1657 = x1103*x1641 + x1414*x1642 + x1487*x1643
+    del x1103, x1414, x1487
+    x1658 = x1109*x1641 + x1416*x1642 + x1489*x1643
+    del x1109, x1416, x1489
+    x1659 = x1120*x1641 + x1418*x1642 + x1491*x1643
+    del x1120, x1418, x1491
+    x1660 = x1125*x1641 + x1420*x1642 + x1493*x1643
+    del x1125, x1420, x1493
+    x1661 = x1130*x1641 + x1422*x1642 + x1495*x1643
+    del x1130, x1422, x1495
+    x1662 = x1141*x1641 + x1424*x1642 + x1497*x1643
+    del x1141, x1424, x1497
+    x1663 = x1146*x1641 + x1426*x1642 + x1499*x1643
+    del x1146, x1426, x1499
+    x1664 = x1151*x1641 + x1428*x1642 + x1501*x1643
+    del x1151, x1428, x1501
+    x1665 = x1162*x1641 + x1430*x1642 + x1503*x1643
+    del x1162, x1430, x1503
+    x1666 = x1167*x1641 + x1432*x1642 + x1505*x1643
+    del x1167, x1432, x1505
+    x1667 = x1172*x1641 + x1434*x1642 + x1507*x1643
+    del x1172, x1434, x1507
+    x1668 = x1262*x1641 + x1436*x1642 + x1509*x1643
+    del x1262, x1436, x1509
+    x1669 = x1296*x1641 + x1438*x1642 + x1511*x1643
+    del x1296, x1438, x1511
+    x1670 = x1318*x1641 + x1440*x1642 + x1513*x1643
+    del x1318, x1440, x1513
+    x1671 = x1335*x1641 + x1442*x1642 + x1515*x1643
+    del x1335, x1442, x1515
+    x1672 = x1354*x1641 + x1444*x1642 + x1517*x1643
+    del x1354, x1444, x1517
+    x1673 = x1373*x1641 + x1446*x1642 + x1519*x1643
+    del x1373, x1446, x1519
+    x1674 = x1375*x1641 + x1448*x1642 + x1521*x1643
+    del x1375, x1448, x1521
+    x1675 = x1377*x1641 + x1450*x1642 + x1523*x1643
+    del x1377, x1450, x1523
+    x1676 = x1379*x1641 + x1452*x1642 + x1525*x1643
+    del x1379, x1452, x1525, x1641, x1642, x1643
+    x1677 = -W0_1
+    x1678 = -W0_2
+    x1679 = -W0_0
+    x1680 = W0_1*x554
+    x1681 = W0_2*x556
+    x1682 = J_01*W2_2
+    x1683 = J_02*W2_1
+    x1684 = x1682 - x1683
+    x1685 = -J_00*W2_2 + 2.0*x535 + x538
+    del x538
+    x1686 = J_00*W2_1 - 2.0*x540 - x543
+    del x543
+    x1687 = -x1232 - x554
+    del x1232
+    x1688 = -x1221 - x1283
+    del x1221, x1283
+    x1689 = -x125
+    x1690 = -x116
+    x1691 = J_01*x533
+    x1692 = J_12*W1_1 - x1277
+    del x1277
+    x1693 = J_02*x534
+    x1694 = -x1302 - x95
+    del x95, x1302
+    x1695 = W1_1*x31
+    x1696 = W1_2*x25
+    x1697 = -W0_1*x1694 + W0_2*x1692 + x1691 - x1693 + x1695 + x1696
+    x1698 = -x1206
+    del x1206
+    x1699 = -J_00*x533 + W0_0*x1694 - W0_2*x1698 + x110 + 2.0*x558 + x561
+    del x110, x561, x1694
+    x1700 = J_00*x534 - W0_0*x1692 + W0_1*x1698 - x107 - 2.0*x563 - x566
+    del x107, x566, x1692, x1698
+    x1701 = -x67
+    x1702 = J_02*x1701 + J_12*x1690 + J_22*x1689
+    x1703 = J_01*x1701 + J_11*x1690 + J_12*x1689
+    x1704 = -W1_1*x1702 + W1_2*x1703 + x1689*x98 - x1690*x92
+    x1705 = J_00*x1701 + J_01*x1690 + J_02*x1689
+    x1706 = W1_0*x1702 - W1_2*x1705 - x106*x1689 + x1701*x92
+    del x1702
+    x1707 = -W1_0*x1703 + W1_1*x1705 + x106*x1690 - x1701*x98
+    del x1703, x1705
+    x1708 = -x1211
+    x1709 = J_01*x1708 + J_11*x1688 + J_12*x1687
+    x1710 = J_02*x1708 + J_12*x1688 + J_22*x1687
+    x1711 = J_01*x576
+    x1712 = J_02*x577
+    x1713 = -W0_1*x1710 + W0_2*x1709 + x1687*x31 - x1688*x25 + x1711 - x1712
+    x1714 = J_00*x1708 + J_01*x1688 + J_02*x1687
+    x1715 = -J_00*x576 + W0_0*x1710 - W0_2*x1714 - x1687*x39 + x1708*x25 + 2.0*x598 + x601
+    del x601, x1710
+    x1716 = J_00*x577 - W0_0*x1709 + W0_1*x1714 + x1688*x39 - x1708*x31 - 2.0*x603 - x606
+    del x606, x1709, x1714
+    x1717 = x1680 + x1681 + x1684*x57 + x1685*x62 + x1686*x66 + x1687*x531 - x1688*x532 - x1689*x554 + x1690*x556 + x1697*x57 + x1699*x62 + x1700*x66 + x1704*x57 + x1706*x62 + x1707*x66 - x1713*x57 - x1715*x62 - x1716*x66
+    x1718 = (0.5)*W2_2
+    x1719 = -J_12*W2_0
+    x1720 = -x1682 - x1719
+    del x1682
+    x1721 = -J_11*W2_0 + 2.0*x546 + x549
+    del x549
+    x1722 = J_11*W2_2 - x535 - 2.0*x536 - x537
+    del x535, x536, x537
+    x1723 = -x1279
+    x1724 = (0.25)*x100
     del x100
-    x1721 = Jinv_02*x1720
-    x1722 = (0.25)*x108
+    x1725 = Jinv_02*x1724
+    x1726 = (0.25)*x108
     del x108
-    x1723 = Jinv_12*x1722
-    x1724 = (0.25)*x111
+    x1727 = Jinv_12*x1726
+    x1728 = (0.25)*x111
     del x111
-    x1725 = Jinv_22*x1724
-    x1726 = -x1288 - x1309
-    del x1288, x1309
-    x1727 = -x126
-    x1728 = -x117
-    x1729 = J_12*x556
-    x1730 = x103 + x1302
-    del x103, x1302
-    x1731 = x1205 - x88
-    del x88, x1205
-    x1732 = W1_0*x39
-    x1733 = W0_0*x1730 - W0_2*x1731 - x1687 + x1692 + x1729 + x1732
-    del x1687, x1692
-    x1734 = -J_11*x556 - W0_0*x1271 + W0_1*x1731 + 2.0*x568 + x571 + x99
-    del x99, x571, x1731
-    x1735 = J_11*x532 - W0_1*x1730 + W0_2*x1271 - x109 - x557 - 2.0*x558 - x559
-    del x109, x532, x557, x558, x559, x1271, x1730
-    x1736 = -x77
-    x1737 = J_02*x1736 + J_12*x1728 + J_22*x1727
-    x1738 = J_01*x1736 + J_11*x1728 + J_12*x1727
-    x1739 = -W1_1*x1737 + W1_2*x1738 + x1727*x98 - x1728*x92
-    x1740 = J_00*x1736 + J_01*x1728 + J_02*x1727
-    x1741 = W1_0*x1737 - W1_2*x1740 - x106*x1727 + x1736*x92
-    del x1737
-    x1742 = -W1_0*x1738 + W1_1*x1740 + x106*x1728 - x1736*x98
-    del x1738, x1740
-    x1743 = -x1282 - x555
-    del x1282
-    x1744 = J_00*x1743 + J_01*x1719 + J_02*x1726
-    x1745 = J_02*x1743 + J_12*x1719 + J_22*x1726
-    x1746 = -J_12*x596
-    x1747 = W0_0*x1745 - W0_2*x1744 - x1707 - x1726*x39 + x1743*x25 - x1746
-    del x1707
-    x1748 = J_01*x1743 + J_11*x1719 + J_12*x1726
-    x1749 = -J_11*x596 - W0_0*x1748 + W0_1*x1744 + x1719*x39 - x1743*x31 + 2.0*x608 + x611
-    del x611, x1744
-    x1750 = J_11*x575 - W0_1*x1745 + W0_2*x1748 - x1719*x25 + x1726*x31 - x597 - 2.0*x598 - x599
-    del x575, x597, x598, x599, x1745, x1748
-    x1751 = -0.75*x128 + (0.25)*x129 - x1714 + x1716*x62 + x1717*x66 + x1718*x57 - x1719*x531 - x1721 - x1723 - x1725 + x1726*x530 - x1727*x553 + x1728*x555 + x1733*x62 + x1734*x66 + x1735*x57 + x1739*x57 + x1741*x62 + x1742*x66 - x1747*x62 - x1749*x66 - x1750*x57
-    x1752 = (0.5)*W2_1
-    x1753 = x1679 + x1715
-    del x1679, x1715
-    x1754 = -J_22*W2_1 + x539 + x540 + 2.0*x541
-    del x539, x540, x541
-    x1755 = J_22*W2_0 - x545 - x546 - 2.0*x547
-    del x545, x546, x547
-    x1756 = -x1304
-    x1757 = Jinv_01*x1720
-    x1758 = Jinv_11*x1722
-    x1759 = Jinv_12*x1724
-    x1760 = -x1310 - x617
-    del x1310
-    x1761 = -x127
-    x1762 = -x118
-    x1763 = J_01*W1_0 - x1207
-    del x1207
-    x1764 = -x102 - x1273
-    del x102, x1273
-    x1765 = -W0_0*x1764 + W0_1*x1763 + x1689 + x1691 - x1729 + x1732
-    del x1689, x1691, x1729, x1732
-    x1766 = -x1299
-    del x1299
-    x1767 = -J_22*x533 - W0_1*x1766 + W0_2*x1764 - x101 + x562 + x563 + 2.0*x564
-    del x101, x533, x562, x563, x564, x1764
-    x1768 = J_22*x556 + W0_0*x1766 - W0_2*x1763 - x568 - x569 - 2.0*x570 - x93
-    del x93, x556, x568, x569, x570, x1763, x1766
-    x1769 = -x84
-    x1770 = J_02*x1769 + J_12*x1762 + J_22*x1761
-    x1771 = J_01*x1769 + J_11*x1762 + J_12*x1761
-    x1772 = -W1_1*x1770 + W1_2*x1771 + x1761*x98 - x1762*x92
-    x1773 = J_00*x1769 + J_01*x1762 + J_02*x1761
-    x1774 = W1_0*x1770 - W1_2*x1773 - x106*x1761 + x1769*x92
-    del x92, x1770
-    x1775 = -W1_0*x1771 + W1_1*x1773 + x106*x1762 - x1769*x98
-    del x98, x106, x1771, x1773
-    x1776 = -x1229 - x1306
-    del x1229, x1306
-    x1777 = J_00*x1776 + J_01*x1760 + J_02*x1756
-    x1778 = J_01*x1776 + J_11*x1760 + J_12*x1756
-    x1779 = -W0_0*x1778 + W0_1*x1777 + x1708 + x1746 + x1760*x39 - x1776*x31
-    del x1708, x1746
-    x1780 = J_02*x1776 + J_12*x1760 + J_22*x1756
-    x1781 = -J_22*x576 - W0_1*x1780 + W0_2*x1778 + x1756*x31 - x1760*x25 + x602 + x603 + 2.0*x604
-    del x576, x602, x603, x604, x1778
-    x1782 = J_22*x596 + W0_0*x1780 - W0_2*x1777 - x1756*x39 + x1776*x25 - x608 - x609 - 2.0*x610
-    del x596, x608, x609, x610, x1777, x1780
-    x1783 = (0.25)*x119 - 0.75*x120 + x1752 + x1753*x66 + x1754*x57 + x1755*x62 + x1756*x530 + x1757 + x1758 + x1759 - x1760*x531 - x1761*x553 + x1762*x555 + x1765*x66 + x1767*x57 + x1768*x62 + x1772*x57 + x1774*x62 + x1775*x66 - x1779*x66 - x1781*x57 - x1782*x62
-    x1784 = -0.5*(W0_1*W0_1)
-    x1785 = -0.5*(W0_2*W0_2)
-    x1786 = x1355 + x28
-    del x28, x1355
-    x1787 = W0_0*x1786 + W0_1*x39 - W0_2*x1318
-    x1788 = -x22 + x922
-    del x22, x922
-    x1789 = -W0_0*x1788 + W0_1*x1318 + x40
-    del x40, x1318
-    x1790 = W0_1*x31
-    x1791 = W0_2*x25
-    x1792 = -W0_1*x1786 + W0_2*x1788 - x1790 - x1791
-    del x1786, x1788
-    x1793 = -x1327 - x1354
-    del x1327, x1354
-    x1794 = -x1324 - x531
-    del x1324
-    x1795 = J_01*x552
-    x1796 = J_02*x554
-    x1797 = x1795 - x1796
-    x1798 = -J_00*x552 + 2.0*x578 + x581
-    del x581
-    x1799 = J_00*x554 - 2.0*x583 - x586
-    del x586
-    x1800 = -x1321
-    x1801 = J_02*x1800 + J_12*x1794 + J_22*x1793
-    x1802 = J_00*x1800 + J_01*x1794 + J_02*x1793
-    x1803 = W0_0*x1801 - W0_2*x1802 - x1793*x39 + x1800*x25
-    x1804 = J_01*x1800 + J_11*x1794 + J_12*x1793
-    x1805 = -W0_0*x1804 + W0_1*x1802 + x1794*x39 - x1800*x31
-    del x1802
-    x1806 = -W0_1*x1801 + W0_2*x1804 + x1793*x31 - x1794*x25
-    del x1801, x1804
-    x1807 = x1784 + x1785 + x1787*x62 + x1789*x66 + x1792*x57 + x1793*x530 - x1794*x531 + x1797*x57 + x1798*x62 + x1799*x66 - x1803*x62 - x1805*x66 - x1806*x57
-    x1808 = W0_0*x530
-    x1809 = (0.25)*x32
+    x1729 = Jinv_22*x1728
+    x1730 = -x1290 - x1311
+    del x1290, x1311
+    x1731 = -x126
+    x1732 = -x117
+    x1733 = J_12*x557
+    x1734 = x103 + x1304
+    del x103, x1304
+    x1735 = x1207 - x88
+    del x88, x1207
+    x1736 = W1_0*x39
+    x1737 = W0_0*x1734 - W0_2*x1735 - x1691 + x1696 + x1733 + x1736
+    del x1691, x1696
+    x1738 = -J_11*x557 - W0_0*x1273 + W0_1*x1735 + 2.0*x569 + x572 + x99
+    del x99, x572, x1735
+    x1739 = J_11*x533 - W0_1*x1734 + W0_2*x1273 - x109 - x558 - 2.0*x559 - x560
+    del x109, x533, x558, x559, x560, x1273, x1734
+    x1740 = -x77
+    x1741 = J_02*x1740 + J_12*x1732 + J_22*x1731
+    x1742 = J_01*x1740 + J_11*x1732 + J_12*x1731
+    x1743 = -W1_1*x1741 + W1_2*x1742 + x1731*x98 - x1732*x92
+    x1744 = J_00*x1740 + J_01*x1732 + J_02*x1731
+    x1745 = W1_0*x1741 - W1_2*x1744 - x106*x1731 + x1740*x92
+    del x1741
+    x1746 = -W1_0*x1742 + W1_1*x1744 + x106*x1732 - x1740*x98
+    del x1742, x1744
+    x1747 = -x1284 - x556
+    del x1284
+    x1748 = J_00*x1747 + J_01*x1723 + J_02*x1730
+    x1749 = J_02*x1747 + J_12*x1723 + J_22*x1730
+    x1750 = -J_12*x597
+    x1751 = W0_0*x1749 - W0_2*x1748 - x1711 - x1730*x39 + x1747*x25 - x1750
+    del x1711
+    x1752 = J_01*x1747 + J_11*x1723 + J_12*x1730
+    x1753 = -J_11*x597 - W0_0*x1752 + W0_1*x1748 + x1723*x39 - x1747*x31 + 2.0*x609 + x612
+    del x612, x1748
+    x1754 = J_11*x576 - W0_1*x1749 + W0_2*x1752 - x1723*x25 + x1730*x31 - x598 - 2.0*x599 - x600
+    del x576, x598, x599, x600, x1749, x1752
+    x1755 = -0.75*x128 + (0.25)*x129 - x1718 + x1720*x62 + x1721*x66 + x1722*x57 - x1723*x532 - x1725 - x1727 - x1729 + x1730*x531 - x1731*x554 + x1732*x556 + x1737*x62 + x1738*x66 + x1739*x57 + x1743*x57 + x1745*x62 + x1746*x66 - x1751*x62 - x1753*x66 - x1754*x57
+    x1756 = (0.5)*W2_1
+    x1757 = x1683 + x1719
+    del x1683, x1719
+    x1758 = -J_22*W2_1 + x540 + x541 + 2.0*x542
+    del x540, x541, x542
+    x1759 = J_22*W2_0 - x546 - x547 - 2.0*x548
+    del x546, x547, x548
+    x1760 = -x1306
+    x1761 = Jinv_01*x1724
+    x1762 = Jinv_11*x1726
+    x1763 = Jinv_12*x1728
+    x1764 = -x1312 - x618
+    del x1312
+    x1765 = -x127
+    x1766 = -x118
+    x1767 = J_01*W1_0 - x1209
+    del x1209
+    x1768 = -x102 - x1275
+    del x102, x1275
+    x1769 = -W0_0*x1768 + W0_1*x1767 + x1693 + x1695 - x1733 + x1736
+    del x1693, x1695, x1733, x1736
+    x1770 = -x1301
+    del x1301
+    x1771 = -J_22*x534 - W0_1*x1770 + W0_2*x1768 - x101 + x563 + x564 + 2.0*x565
+    del x101, x534, x563, x564, x565, x1768
+    x1772 = J_22*x557 + W0_0*x1770 - W0_2*x1767 - x569 - x570 - 2.0*x571 - x93
+    del x93, x557, x569, x570, x571, x1767, x1770
+    x1773 = -x84
+    x1774 = J_02*x1773 + J_12*x1766 + J_22*x1765
+    x1775 = J_01*x1773 + J_11*x1766 + J_12*x1765
+    x1776 = -W1_1*x1774 + W1_2*x1775 + x1765*x98 - x1766*x92
+    x1777 = J_00*x1773 + J_01*x1766 + J_02*x1765
+    x1778 = W1_0*x1774 - W1_2*x1777 - x106*x1765 + x1773*x92
+    del x92, x1774
+    x1779 = -W1_0*x1775 + W1_1*x1777 + x106*x1766 - x1773*x98
+    del x98, x106, x1775, x1777
+    x1780 = -x1231 - x1308
+    del x1231, x1308
+    x1781 = J_00*x1780 + J_01*x1764 + J_02*x1760
+    x1782 = J_01*x1780 + J_11*x1764 + J_12*x1760
+    x1783 = -W0_0*x1782 + W0_1*x1781 + x1712 + x1750 + x1764*x39 - x1780*x31
+    del x1712, x1750
+    x1784 = J_02*x1780 + J_12*x1764 + J_22*x1760
+    x1785 = -J_22*x577 - W0_1*x1784 + W0_2*x1782 + x1760*x31 - x1764*x25 + x603 + x604 + 2.0*x605
+    del x577, x603, x604, x605, x1782
+    x1786 = J_22*x597 + W0_0*x1784 - W0_2*x1781 - x1760*x39 + x1780*x25 - x609 - x610 - 2.0*x611
+    del x597, x609, x610, x611, x1781, x1784
+    x1787 = (0.25)*x119 - 0.75*x120 + x1756 + x1757*x66 + x1758*x57 + x1759*x62 + x1760*x531 + x1761 + x1762 + x1763 - x1764*x532 - x1765*x554 + x1766*x556 + x1769*x66 + x1771*x57 + x1772*x62 + x1776*x57 + x1778*x62 + x1779*x66 - x1783*x66 - x1785*x57 - x1786*x62
+    x1788 = -0.5*(W0_1*W0_1)
+    x1789 = -0.5*(W0_2*W0_2)
+    x1790 = x1357 + x28
+    del x28, x1357
+    x1791 = W0_0*x1790 + W0_1*x39 - W0_2*x1320
+    x1792 = -x22 + x924
+    del x22, x924
+    x1793 = -W0_0*x1792 + W0_1*x1320 + x40
+    del x40, x1320
+    x1794 = W0_1*x31
+    x1795 = W0_2*x25
+    x1796 = -W0_1*x1790 + W0_2*x1792 - x1794 - x1795
+    del x1790, x1792
+    x1797 = -x1329 - x1356
+    del x1329, x1356
+    x1798 = -x1326 - x532
+    del x1326
+    x1799 = J_01*x553
+    x1800 = J_02*x555
+    x1801 = x1799 - x1800
+    x1802 = -J_00*x553 + 2.0*x579 + x582
+    del x582
+    x1803 = J_00*x555 - 2.0*x584 - x587
+    del x587
+    x1804 = -x1323
+    x1805 = J_02*x1804 + J_12*x1798 + J_22*x1797
+    x1806 = J_00*x1804 + J_01*x1798 + J_02*x1797
+    x1807 = W0_0*x1805 - W0_2*x1806 - x1797*x39 + x1804*x25
+    x1808 = J_01*x1804 + J_11*x1798 + J_12*x1797
+    x1809 = -W0_0*x1808 + W0_1*x1806 + x1798*x39 - x1804*x31
+    del x1806
+    x1810 = -W0_1*x1805 + W0_2*x1808 + x1797*x31 - x1798*x25
+    del x1805, x1808
+    x1811 = x1788 + x1789 + x1791*x62 + x1793*x66 + x1796*x57 + x1797*x531 - x1798*x532 + x1801*x57 + x1802*x62 + x1803*x66 - x1807*x62 - x1809*x66 - x1810*x57
+    x1812 = W0_0*x531
+    x1813 = (0.25)*x32
     del x32
-    x1810 = Jinv_02*x1809
-    x1811 = (0.25)*x41
+    x1814 = Jinv_02*x1813
+    x1815 = (0.25)*x41
     del x41
-    x1812 = Jinv_12*x1811
-    x1813 = (0.25)*x44
+    x1816 = Jinv_12*x1815
+    x1817 = (0.25)*x44
     del x44
-    x1814 = Jinv_22*x1813
-    x1815 = -x1357 - x36
-    del x36, x1357
-    x1816 = -W0_1*x1815 + W0_2*x1337 + x43
+    x1818 = Jinv_22*x1817
+    x1819 = -x1359 - x36
+    del x36, x1359
+    x1820 = -W0_1*x1819 + W0_2*x1339 + x43
     del x43
-    x1817 = -x1018 + x21
-    del x21, x1018
-    x1818 = -W0_0*x1337 + W0_1*x1817 + W0_2*x31
-    del x1337
-    x1819 = W0_0*x39
-    x1820 = W0_0*x1815 - W0_2*x1817 - x1791 - x1819
-    del x1791, x1815, x1817
-    x1821 = -x1343
-    x1822 = -x1346 - x616
-    del x1346
-    x1823 = -J_12*x577
-    x1824 = -x1795 - x1823
-    del x1795
-    x1825 = -J_11*x577 + 2.0*x589 + x592
-    del x592
-    x1826 = J_11*x552 - x578 - 2.0*x579 - x580
-    del x552, x578, x579, x580
-    x1827 = -x1323 - x1340
-    del x1323, x1340
-    x1828 = J_02*x1827 + J_12*x1821 + J_22*x1822
-    x1829 = J_01*x1827 + J_11*x1821 + J_12*x1822
-    x1830 = -W0_1*x1828 + W0_2*x1829 - x1821*x25 + x1822*x31
-    x1831 = J_00*x1827 + J_01*x1821 + J_02*x1822
-    x1832 = -W0_0*x1829 + W0_1*x1831 + x1821*x39 - x1827*x31
-    del x1829
-    x1833 = W0_0*x1828 - W0_2*x1831 - x1822*x39 + x1827*x25
-    del x1828, x1831
-    x1834 = x1808 + x1810 + x1812 + x1814 + x1816*x57 + x1818*x66 + x1820*x62 - x1821*x531 + x1822*x530 + x1824*x62 + x1825*x66 + x1826*x57 - x1830*x57 - x1832*x66 - x1833*x62
-    x1835 = W0_0*x531
-    x1836 = Jinv_01*x1809
-    x1837 = Jinv_11*x1811
-    x1838 = Jinv_12*x1813
-    x1839 = x1338 + x35
-    del x35, x1338
-    x1840 = -W0_1*x1359 + W0_2*x1839 + x34
+    x1821 = -x1020 + x21
+    del x21, x1020
+    x1822 = -W0_0*x1339 + W0_1*x1821 + W0_2*x31
+    del x1339
+    x1823 = W0_0*x39
+    x1824 = W0_0*x1819 - W0_2*x1821 - x1795 - x1823
+    del x1795, x1819, x1821
+    x1825 = -x1345
+    x1826 = -x1348 - x617
+    del x1348
+    x1827 = -J_12*x578
+    x1828 = -x1799 - x1827
+    del x1799
+    x1829 = -J_11*x578 + 2.0*x590 + x593
+    del x593
+    x1830 = J_11*x553 - x579 - 2.0*x580 - x581
+    del x553, x579, x580, x581
+    x1831 = -x1325 - x1342
+    del x1325, x1342
+    x1832 = J_02*x1831 + J_12*x1825 + J_22*x1826
+    x1833 = J_01*x1831 + J_11*x1825 + J_12*x1826
+    x1834 = -W0_1*x1832 + W0_2*x1833 - x1825*x25 + x1826*x31
+    x1835 = J_00*x1831 + J_01*x1825 + J_02*x1826
+    x1836 = -W0_0*x1833 + W0_1*x1835 + x1825*x39 - x1831*x31
+    del x1833
+    x1837 = W0_0*x1832 - W0_2*x1835 - x1826*x39 + x1831*x25
+    del x1832, x1835
+    x1838 = x1812 + x1814 + x1816 + x1818 + x1820*x57 + x1822*x66 + x1824*x62 - x1825*x532 + x1826*x531 + x1828*x62 + x1829*x66 + x1830*x57 - x1834*x57 - x1836*x66 - x1837*x62
+    x1839 = W0_0*x532
+    x1840 = Jinv_01*x1813
+    x1841 = Jinv_11*x1815
+    x1842 = Jinv_12*x1817
+    x1843 = x1340 + x35
+    del x35, x1340
+    x1844 = -W0_1*x1361 + W0_2*x1843 + x34
     del x34
-    x1841 = x1020 - x27
-    del x27, x1020
-    x1842 = W0_0*x1359 - W0_2*x1841 + x26
-    del x26, x1359
-    x1843 = -W0_0*x1839 + W0_1*x1841 - x1790 - x1819
-    del x1790, x1819, x1839, x1841
-    x1844 = -x1366
-    x1845 = -x1345 - x1363
-    del x1345, x1363
-    x1846 = x1796 + x1823
-    del x1796, x1823
-    x1847 = -J_22*x554 + x583 + x584 + 2.0*x585
-    del x554, x583, x584, x585
-    x1848 = J_22*x577 - x589 - x590 - 2.0*x591
-    del x577, x589, x590, x591
-    x1849 = -x1360 - x530
-    del x1360
-    x1850 = J_02*x1849 + J_12*x1845 + J_22*x1844
-    x1851 = J_01*x1849 + J_11*x1845 + J_12*x1844
-    x1852 = -W0_1*x1850 + W0_2*x1851 + x1844*x31 - x1845*x25
-    x1853 = J_00*x1849 + J_01*x1845 + J_02*x1844
-    x1854 = W0_0*x1850 - W0_2*x1853 - x1844*x39 + x1849*x25
-    del x25, x1850
-    x1855 = -W0_0*x1851 + W0_1*x1853 + x1845*x39 - x1849*x31
-    del x31, x39, x1851, x1853
-    x1856 = x1835 - x1836 - x1837 - x1838 + x1840*x57 + x1842*x62 + x1843*x66 + x1844*x530 - x1845*x531 + x1846*x66 + x1847*x57 + x1848*x62 - x1852*x57 - x1854*x62 - x1855*x66
+    x1845 = x1022 - x27
+    del x27, x1022
+    x1846 = W0_0*x1361 - W0_2*x1845 + x26
+    del x26, x1361
+    x1847 = -W0_0*x1843 + W0_1*x1845 - x1794 - x1823
+    del x1794, x1823, x1843, x1845
+    x1848 = -x1368
+    x1849 = -x1347 - x1365
+    del x1347, x1365
+    x1850 = x1800 + x1827
+    del x1800, x1827
+    x1851 = -J_22*x555 + x584 + x585 + 2.0*x586
+    del x555, x584, x585, x586
+    x1852 = J_22*x578 - x590 - x591 - 2.0*x592
+    del x578, x590, x591, x592
+    x1853 = -x1362 - x531
+    del x1362
+    x1854 = J_02*x1853 + J_12*x1849 + J_22*x1848
+    x1855 = J_01*x1853 + J_11*x1849 + J_12*x1848
+    x1856 = -W0_1*x1854 + W0_2*x1855 + x1848*x31 - x1849*x25
+    x1857 = J_00*x1853 + J_01*x1849 + J_02*x1848
+    x1858 = W0_0*x1854 - W0_2*x1857 - x1848*x39 + x1853*x25
+    del x25, x1854
+    x1859 = -W0_0*x1855 + W0_1*x1857 + x1849*x39 - x1853*x31
+    del x31, x39, x1855, x1857
+    x1860 = x1839 - x1840 - x1841 - x1842 + x1844*x57 + x1846*x62 + x1847*x66 + x1848*x531 - x1849*x532 + x1850*x66 + x1851*x57 + x1852*x62 - x1856*x57 - x1858*x62 - x1859*x66
     del x57
-    x1857 = x114*x1681 + x114*x1695 + x114*x1702 - x114*x1711 + x115*x1682 + x115*x1696 + x115*x1703 - x115*x1712 + (0.25)*x128 - 0.75*x129 + x1680*x62 - x1683*x616 + x1685*x617 + x1693*x62 - x1697*x555 + x1700*x62 + x1704*x531 - x1709*x62 + x1714 + x1721 + x1723 + x1725
-    del x128, x129, x1683, x1685, x1714, x1721, x1723, x1725
-    x1858 = W0_0*x617
-    x1859 = x114*x1716 + x114*x1733 + x114*x1741 - x114*x1747 + x115*x1717 + x115*x1734 + x115*x1742 - x115*x1749 + x1677 + x1718*x62 - x1726*x616 + x1727*x617 + x1735*x62 - x1736*x555 + x1739*x62 + x1743*x531 - x1750*x62 + x1858
-    del x1677, x1726, x1727
-    x1860 = (0.5)*W2_0
-    x1861 = Jinv_00*x1720
-    del x1720
-    x1862 = Jinv_01*x1722
-    del x1722
-    x1863 = Jinv_02*x1724
+    x1861 = x114*x1685 + x114*x1699 + x114*x1706 - x114*x1715 + x115*x1686 + x115*x1700 + x115*x1707 - x115*x1716 + (0.25)*x128 - 0.75*x129 + x1684*x62 - x1687*x617 + x1689*x618 + x1697*x62 - x1701*x556 + x1704*x62 + x1708*x532 - x1713*x62 + x1718 + x1725 + x1727 + x1729
+    del x128, x129, x1687, x1689, x1718, x1725, x1727, x1729
+    x1862 = W0_0*x618
+    x1863 = x114*x1720 + x114*x1737 + x114*x1745 - x114*x1751 + x115*x1721 + x115*x1738 + x115*x1746 - x115*x1753 + x1681 + x1722*x62 - x1730*x617 + x1731*x618 + x1739*x62 - x1740*x556 + x1743*x62 + x1747*x532 - x1754*x62 + x1862
+    del x1681, x1730, x1731
+    x1864 = (0.5)*W2_0
+    x1865 = Jinv_00*x1724
     del x1724
-    x1864 = x114*x1755 + x114*x1768 + x114*x1774 - x114*x1782 + x115*x1753 + x115*x1765 + x115*x1775 - x115*x1779 + x1754*x62 - x1756*x616 + x1761*x617 + x1767*x62 - x1769*x555 + x1772*x62 + x1776*x531 - x1781*x62 - x1860 - x1861 - x1862 - x1863 - 0.75*x85 + (0.25)*x86
-    del x555, x1756, x1761
-    x1865 = x114*x1787 + x114*x1798 - x114*x1803 + x115*x1789 + x115*x1799 - x115*x1805 + x1792*x62 - x1793*x616 + x1797*x62 + x1800*x531 - x1806*x62 + x1808 - x1810 - x1812 - x1814
-    del x1793, x1808, x1810, x1812, x1814
-    x1866 = -0.5*(W0_0*W0_0)
-    x1867 = x114*x1820 + x114*x1824 - x114*x1833 + x115*x1818 + x115*x1825 - x115*x1832 + x1785 + x1816*x62 - x1822*x616 + x1826*x62 + x1827*x531 - x1830*x62 + x1866
-    del x1785, x1822
-    x1868 = W0_1*x531
-    x1869 = Jinv_00*x1809
-    del x1809
-    x1870 = Jinv_01*x1811
-    del x1811
-    x1871 = Jinv_02*x1813
+    x1866 = Jinv_01*x1726
+    del x1726
+    x1867 = Jinv_02*x1728
+    del x1728
+    x1868 = x114*x1759 + x114*x1772 + x114*x1778 - x114*x1786 + x115*x1757 + x115*x1769 + x115*x1779 - x115*x1783 + x1758*x62 - x1760*x617 + x1765*x618 + x1771*x62 - x1773*x556 + x1776*x62 + x1780*x532 - x1785*x62 - x1864 - x1865 - x1866 - x1867 - 0.75*x85 + (0.25)*x86
+    del x556, x1760, x1765
+    x1869 = x114*x1791 + x114*x1802 - x114*x1807 + x115*x1793 + x115*x1803 - x115*x1809 + x1796*x62 - x1797*x617 + x1801*x62 + x1804*x532 - x1810*x62 + x1812 - x1814 - x1816 - x1818
+    del x1797, x1812, x1814, x1816, x1818
+    x1870 = -0.5*(W0_0*W0_0)
+    x1871 = x114*x1824 + x114*x1828 - x114*x1837 + x115*x1822 + x115*x1829 - x115*x1836 + x1789 + x1820*x62 - x1826*x617 + x1830*x62 + x1831*x532 - x1834*x62 + x1870
+    del x1789, x1826
+    x1872 = W0_1*x532
+    x1873 = Jinv_00*x1813
     del x1813
-    x1872 = x114*x1842 + x114*x1848 - x114*x1854 + x115*x1843 + x115*x1846 - x115*x1855 + x1840*x62 - x1844*x616 + x1847*x62 + x1849*x531 - x1852*x62 + x1868 + x1869 + x1870 + x1871
-    del x62, x114, x531, x1844
-    x1873 = x115*x1681 + x115*x1695 + x115*x1702 - x115*x1711 - 0.75*x119 + (0.25)*x120 + x124*x1682 + x124*x1696 + x124*x1703 - x124*x1712 + x1680*x66 + x1684*x616 - x1686*x617 + x1693*x66 + x1697*x553 + x1700*x66 - x1704*x530 - x1709*x66 - x1752 - x1757 - x1758 - x1759
-    del x119, x120, x1680, x1681, x1682, x1684, x1686, x1693, x1695, x1696, x1697, x1700, x1702, x1703, x1704, x1709, x1711, x1712, x1752, x1757, x1758, x1759
-    x1874 = x115*x1716 + x115*x1733 + x115*x1741 - x115*x1747 + x124*x1717 + x124*x1734 + x124*x1742 - x124*x1749 + x1718*x66 + x1719*x616 - x1728*x617 + x1735*x66 + x1736*x553 + x1739*x66 - x1743*x530 - x1750*x66 + x1860 + x1861 + x1862 + x1863 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1716, x1717, x1718, x1719, x1728, x1733, x1734, x1735, x1736, x1739, x1741, x1742, x1743, x1747, x1749, x1750, x1860, x1861, x1862, x1863
-    x1875 = x115*x1755 + x115*x1768 + x115*x1774 - x115*x1782 + x124*x1753 + x124*x1765 + x124*x1775 - x124*x1779 + x1676 + x1754*x66 + x1760*x616 - x1762*x617 + x1767*x66 + x1769*x553 + x1772*x66 - x1776*x530 - x1781*x66 + x1858
-    del x553, x617, x1676, x1753, x1754, x1755, x1760, x1762, x1765, x1767, x1768, x1769, x1772, x1774, x1775, x1776, x1779, x1781, x1782, x1858
-    x1876 = x115*x1787 + x115*x1798 - x115*x1803 + x124*x1789 + x124*x1799 - x124*x1805 + x1792*x66 + x1794*x616 + x1797*x66 - x1800*x530 - x1806*x66 + x1835 + x1836 + x1837 + x1838
-    del x1787, x1789, x1792, x1794, x1797, x1798, x1799, x1800, x1803, x1805, x1806, x1835, x1836, x1837, x1838
-    x1877 = x115*x1820 + x115*x1824 - x115*x1833 + x124*x1818 + x124*x1825 - x124*x1832 + x1816*x66 + x1821*x616 + x1826*x66 - x1827*x530 - x1830*x66 + x1868 - x1869 - x1870 - x1871
-    del x1816, x1818, x1820, x1821, x1824, x1825, x1826, x1827, x1830, x1832, x1833, x1868, x1869, x1870, x1871
-    x1878 = x115*x1842 + x115*x1848 - x115*x1854 + x124*x1843 + x124*x1846 - x124*x1855 + x1784 + x1840*x66 + x1845*x616 + x1847*x66 - x1849*x530 - x1852*x66 + x1866
-    del x66, x115, x124, x530, x616, x1784, x1840, x1842, x1843, x1845, x1846, x1847, x1848, x1849, x1852, x1854, x1855, x1866
+    x1874 = Jinv_01*x1815
+    del x1815
+    x1875 = Jinv_02*x1817
+    del x1817
+    x1876 = x114*x1846 + x114*x1852 - x114*x1858 + x115*x1847 + x115*x1850 - x115*x1859 + x1844*x62 - x1848*x617 + x1851*x62 + x1853*x532 - x1856*x62 + x1872 + x1873 + x1874 + x1875
+    del x62, x114, x532, x1848
+    x1877 = x115*x1685 + x115*x1699 + x115*x1706 - x115*x1715 - 0.75*x119 + (0.25)*x120 + x124*x1686 + x124*x1700 + x124*x1707 - x124*x1716 + x1684*x66 + x1688*x617 - x1690*x618 + x1697*x66 + x1701*x554 + x1704*x66 - x1708*x531 - x1713*x66 - x1756 - x1761 - x1762 - x1763
+    del x119, x120, x1684, x1685, x1686, x1688, x1690, x1697, x1699, x1700, x1701, x1704, x1706, x1707, x1708, x1713, x1715, x1716, x1756, x1761, x1762, x1763
+    x1878 = x115*x1720 + x115*x1737 + x115*x1745 - x115*x1751 + x124*x1721 + x124*x1738 + x124*x1746 - x124*x1753 + x1722*x66 + x1723*x617 - x1732*x618 + x1739*x66 + x1740*x554 + x1743*x66 - x1747*x531 - x1754*x66 + x1864 + x1865 + x1866 + x1867 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1720, x1721, x1722, x1723, x1732, x1737, x1738, x1739, x1740, x1743, x1745, x1746, x1747, x1751, x1753, x1754, x1864, x1865, x1866, x1867
+    x1879 = x115*x1759 + x115*x1772 + x115*x1778 - x115*x1786 + x124*x1757 + x124*x1769 + x124*x1779 - x124*x1783 + x1680 + x1758*x66 + x1764*x617 - x1766*x618 + x1771*x66 + x1773*x554 + x1776*x66 - x1780*x531 - x1785*x66 + x1862
+    del x554, x618, x1680, x1757, x1758, x1759, x1764, x1766, x1769, x1771, x1772, x1773, x1776, x1778, x1779, x1780, x1783, x1785, x1786, x1862
+    x1880 = x115*x1791 + x115*x1802 - x115*x1807 + x124*x1793 + x124*x1803 - x124*x1809 + x1796*x66 + x1798*x617 + x1801*x66 - x1804*x531 - x1810*x66 + x1839 + x1840 + x1841 + x1842
+    del x1791, x1793, x1796, x1798, x1801, x1802, x1803, x1804, x1807, x1809, x1810, x1839, x1840, x1841, x1842
+    x1881 = x115*x1824 + x115*x1828 - x115*x1837 + x124*x1822 + x124*x1829 - x124*x1836 + x1820*x66 + x1825*x617 + x1830*x66 - x1831*x531 - x1834*x66 + x1872 - x1873 - x1874 - x1875
+    del x1820, x1822, x1824, x1825, x1828, x1829, x1830, x1831, x1834, x1836, x1837, x1872, x1873, x1874, x1875
+    x1882 = x115*x1846 + x115*x1852 - x115*x1858 + x124*x1847 + x124*x1850 - x124*x1859 + x1788 + x1844*x66 + x1849*x617 + x1851*x66 - x1853*x531 - x1856*x66 + x1870
+    del x66, x115, x124, x531, x617, x1788, x1844, x1846, x1847, x1849, x1850, x1851, x1852, x1853, x1856, x1858, x1859, x1870
     return (
         Omega_2,
         x173,
@@ -3562,92 +3571,90 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x169,
         -R_7,
         R_6,
-        x621,
-        x624,
-        x626,
+        x622,
+        x625,
+        x627,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x627,
         x628,
         x629,
+        x630,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x630,
         x631,
         x632,
+        x633,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        x710,
-        x747,
-        x774,
-        x802,
-        x820,
-        x834,
-        x862,
-        x880,
-        x894,
-        x972,
-        x1034,
-        x1087,
-        x1096,
-        x1102,
-        x1108,
-        x1119,
-        x1124,
-        x1129,
-        x1140,
-        x1145,
-        x1150,
-        x1161,
-        x1166,
-        x1171,
-        x1261,
-        x1295,
-        x1317,
-        x1334,
-        x1353,
-        x1372,
+        x712,
+        x749,
+        x776,
+        x804,
+        x822,
+        x836,
+        x864,
+        x882,
+        x896,
+        x974,
+        x1036,
+        x1089,
+        x1098,
+        x1104,
+        x1110,
+        x1121,
+        x1126,
+        x1131,
+        x1142,
+        x1147,
+        x1152,
+        x1163,
+        x1168,
+        x1173,
+        x1263,
+        x1297,
+        x1319,
+        x1336,
+        x1355,
         x1374,
         x1376,
         x1378,
-        x1386,
-        x1388,
-        x1390,
-        x1392,
-        x1394,
-        x1396,
-        x1398,
-        x1400,
-        x1402,
-        x1404,
-        x1406,
-        x1408,
-        x1410,
-        x1412,
-        x1414,
-        x1416,
-        x1418,
-        x1420,
-        x1422,
-        x1424,
-        x1426,
-        x1428,
-        x1430,
-        x1432,
-        x1434,
-        x1436,
-        x1438,
-        x1440,
-        x1442,
-        x1444,
-        x1446,
-        x1448,
-        x1450,
-        x1458,
-        x1460,
+        x1380,
+        x1389,
+        x1391,
+        x1393,
+        x1395,
+        x1397,
+        x1399,
+        x1401,
+        x1403,
+        x1405,
+        x1407,
+        x1409,
+        x1411,
+        x1413,
+        x1415,
+        x1417,
+        x1419,
+        x1421,
+        x1423,
+        x1425,
+        x1427,
+        x1429,
+        x1431,
+        x1433,
+        x1435,
+        x1437,
+        x1439,
+        x1441,
+        x1443,
+        x1445,
+        x1447,
+        x1449,
+        x1451,
+        x1453,
         x1462,
         x1464,
         x1466,
@@ -3679,24 +3686,22 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x1518,
         x1520,
         x1522,
-        x1545,
-        x1546,
-        x1547,
-        x1548,
+        x1524,
+        x1526,
         x1549,
         x1550,
         x1551,
         x1552,
         x1553,
-        x1566,
-        x1575,
-        x1582,
-        x1596,
-        x1608,
-        x1618,
-        x1619,
-        x1620,
-        x1621,
+        x1554,
+        x1555,
+        x1556,
+        x1557,
+        x1570,
+        x1579,
+        x1586,
+        x1600,
+        x1612,
         x1622,
         x1623,
         x1624,
@@ -3712,10 +3717,10 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x1634,
         x1635,
         x1636,
+        x1637,
+        x1638,
+        x1639,
         x1640,
-        x1641,
-        x1642,
-        x1643,
         x1644,
         x1645,
         x1646,
@@ -3745,40 +3750,44 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x1670,
         x1671,
         x1672,
-        W0_2,
         x1673,
+        x1674,
+        x1675,
+        x1676,
+        W0_2,
+        x1677,
         -Rd_2,
         Rd_1,
-        x1674,
+        x1678,
         W0_0,
         Rd_2,
         -Rd_0,
         W0_1,
-        x1675,
+        x1679,
         -Rd_1,
         Rd_0,
         W0_2,
-        x1673,
+        x1677,
         -Rd_5,
         Rd_4,
-        x1674,
+        x1678,
         W0_0,
         Rd_5,
         -Rd_3,
         W0_1,
-        x1675,
+        x1679,
         -Rd_4,
         Rd_3,
         W0_2,
-        x1673,
+        x1677,
         -Rd_8,
         Rd_7,
-        x1674,
+        x1678,
         W0_0,
         Rd_8,
         -Rd_6,
         W0_1,
-        x1675,
+        x1679,
         -Rd_7,
         Rd_6,
         x67,
@@ -3793,54 +3802,54 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x126,
         x127,
         1.0,
-        x1209,
-        x1283,
-        x1307,
-        x1321,
-        x1341,
-        x1361,
-        1.0,
-        x1220,
-        x1277,
-        x1311,
-        x1325,
+        x1211,
+        x1285,
+        x1309,
+        x1323,
         x1343,
-        x1364,
+        x1363,
         1.0,
-        x1231,
-        x1289,
-        x1304,
-        x1328,
-        x1347,
+        x1222,
+        x1279,
+        x1313,
+        x1327,
+        x1345,
         x1366,
         1.0,
-        x1713,
-        x1751,
-        x1783,
-        x1807,
-        x1834,
-        x1856,
-        x1321,
-        x1341,
-        x1361,
-        x1857,
-        x1859,
-        x1864,
-        x1865,
-        x1867,
-        x1872,
-        x1325,
+        x1233,
+        x1291,
+        x1306,
+        x1330,
+        x1349,
+        x1368,
+        1.0,
+        x1717,
+        x1755,
+        x1787,
+        x1811,
+        x1838,
+        x1860,
+        x1323,
         x1343,
-        x1364,
-        x1873,
-        x1874,
-        x1875,
+        x1363,
+        x1861,
+        x1863,
+        x1868,
+        x1869,
+        x1871,
         x1876,
+        x1327,
+        x1345,
+        x1366,
         x1877,
         x1878,
-        x1328,
-        x1347,
-        x1366,
+        x1879,
+        x1880,
+        x1881,
+        x1882,
+        x1330,
+        x1349,
+        x1368,
     )
 
 
@@ -4515,7 +4524,7 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x12, x15, x455
     x457 = -J_02*x178 - J_22*x348 - x456
     del x178, x348, x456
-    x458 = (1.0/(K*K))
+    x458 = (1.0/(K))
     x459 = -tau_0
     i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
     del x10, x171, x172
@@ -4536,248 +4545,249 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
     x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
     del x460, i_tau_d_dot_0
-    x463 = -tau_1
+    x463 = x458*x462
+    x464 = (1.0/(K*K))
+    x465 = -tau_1
     i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
     del x17, x175, x176
-    x464 = -i_tau_d_1 - x463
+    x466 = -i_tau_d_1 - x465
     del i_tau_d_1
     i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
     del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x465 = C*i_tau_d_dot_1 + tau_1 - x461*x464
-    del x464, i_tau_d_dot_1
-    x466 = -tau_2
+    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
+    del x466, i_tau_d_dot_1
+    x468 = -tau_2
     i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
     del x19, x160, x164, x168, x179, x180
-    x467 = -i_tau_d_2 - x466
+    x469 = -i_tau_d_2 - x468
     del i_tau_d_2
     i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
     del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x468 = C*i_tau_d_dot_2 + tau_2 - x461*x467
-    del x461, x467, i_tau_d_dot_2
-    x469 = x458*(x462*x462) + x458*(x465*x465) + x458*(x468*x468)
-    del x458
-    x470 = numpy.greater_equal((M_max*M_max), x469)
-    x471 = numpy.select([x470,True], [1.0,M_max/numpy.sqrt(x469)], default=numpy.nan)
-    del x469, x470
-    x472 = (1.0/(K))
-    x473 = x462*x472
-    del x462
-    x474 = x465*x472
-    del x465
-    x475 = x468*x472
-    del x468, x472
-    x476 = (1.0/(C))
-    i_M_0 = x471*x473
-    del x473
-    x477 = K*i_M_0 + x459
-    del x459
-    x478 = x476*x477
-    i_M_1 = x471*x474
-    del x474
-    x479 = K*i_M_1 + x463
+    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
+    del x461, x469, i_tau_d_dot_2
+    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
+    del x462, x464
+    x472 = numpy.sqrt(x471)
+    del x471
+    x473 = numpy.greater_equal(M_max, x472)
+    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
+    del x472, x473
+    x475 = x458*x467
+    del x467
+    x476 = x458*x470
+    del x458, x470
+    x477 = (1.0/(C))
+    i_M_0 = x463*x474
     del x463
-    x480 = x476*x479
-    i_M_2 = x471*x475
-    del x471, x475
-    x481 = K*i_M_2 + x466
-    del x466
-    x482 = x476*x481
-    x483 = Jinv_02*tau_0
-    x484 = Jinv_12*tau_1
-    x485 = Jinv_22*tau_2
-    x486 = x483 + x484 + x485
-    del x483, x484, x485
-    x487 = Jinv_01*tau_0
-    x488 = Jinv_11*tau_1
-    x489 = Jinv_12*tau_2
-    x490 = x487 + x488 + x489
-    del x487, x488, x489
-    x491 = Jinv_00*tau_0
-    x492 = Jinv_01*tau_1
-    x493 = Jinv_02*tau_2
-    x494 = x491 + x492 + x493
-    del x491, x492, x493
-    x495 = J_02*x494
-    x496 = J_12*x490
-    x497 = J_22*x486
-    x498 = x496 + x497
-    del x496, x497
-    x499 = x495 + x498
-    del x495, x498
-    x500 = J_01*x494
-    x501 = J_11*x490
-    x502 = J_12*x486
-    x503 = x501 + x502
-    del x501, x502
-    x504 = x500 + x503
-    del x500, x503
-    x505 = -Omega_1*x499 + Omega_2*x504 + x4*x486 - x490*x9
-    x506 = J_01*x490
-    x507 = J_00*x494
-    x508 = J_02*x486
-    x509 = x507 + x508
-    del x507, x508
-    x510 = x506 + x509
-    del x506, x509
-    x511 = Omega_0*x499 - Omega_2*x510 - x16*x486 + x494*x9
-    del x9, x499
-    x512 = -Omega_0*x504 + Omega_1*x510 + x16*x490 - x4*x494
-    del x4, x16, x504, x510
-    x513 = Jinv_00*x476*x477 + Jinv_01*x476*x479 + Jinv_02*x476*x481 + (0.5)*Omega_1*x486 - 0.5*Omega_2*x490 - x505*x57 - x511*x62 - x512*x66
-    x514 = Jinv_01*x476*x477 + Jinv_11*x476*x479 + Jinv_12*x476*x481 - 0.5*Omega_0*x486 + (0.5)*Omega_2*x494 - x114*x511 - x115*x512 - x505*x62
-    del x486
-    x515 = Jinv_02*x476*x477 + Jinv_12*x476*x479 + Jinv_22*x476*x481 + (0.5)*Omega_0*x490 - 0.5*Omega_1*x494 - x115*x511 - x124*x512 - x505*x66
-    del x476, x477, x479, x481, x490, x494, x505, x511, x512
-    x516 = J_00*x513 + J_01*x514 + J_02*x515
-    x517 = J_01*x513 + J_11*x514 + J_12*x515
-    x518 = J_02*x513 + J_12*x514 + J_22*x515
-    x519 = x513*x516 + x514*x517 + x515*x518
-    del x513, x514, x515, x516, x517, x518
-    x520 = J_00*i_M_0
-    x521 = J_01*i_M_1
-    x522 = J_02*i_M_2
-    x523 = J_01*i_M_0
-    x524 = J_11*i_M_1
-    x525 = J_12*i_M_2
-    x526 = J_02*i_M_0
-    x527 = J_12*i_M_1
-    x528 = J_22*i_M_2
-    x529 = i_M_0*(x520 + x521 + x522) + i_M_1*(x523 + x524 + x525) + i_M_2*(x526 + x527 + x528)
-    del i_M_0, i_M_1, i_M_2, x520, x521, x522, x523, x524, x525, x526, x527, x528
-    x530 = (0.5)*W0_1
-    x531 = (0.5)*W0_2
-    x532 = -x128 + x129
+    x478 = K*i_M_0 + x459
+    del x459
+    x479 = x477*x478
+    i_M_1 = x474*x475
+    del x475
+    x480 = K*i_M_1 + x465
+    del x465
+    x481 = x477*x480
+    i_M_2 = x474*x476
+    del x474, x476
+    x482 = K*i_M_2 + x468
+    del x468
+    x483 = x477*x482
+    x484 = Jinv_02*tau_0
+    x485 = Jinv_12*tau_1
+    x486 = Jinv_22*tau_2
+    x487 = x484 + x485 + x486
+    del x484, x485, x486
+    x488 = Jinv_01*tau_0
+    x489 = Jinv_11*tau_1
+    x490 = Jinv_12*tau_2
+    x491 = x488 + x489 + x490
+    del x488, x489, x490
+    x492 = Jinv_00*tau_0
+    x493 = Jinv_01*tau_1
+    x494 = Jinv_02*tau_2
+    x495 = x492 + x493 + x494
+    del x492, x493, x494
+    x496 = J_02*x495
+    x497 = J_12*x491
+    x498 = J_22*x487
+    x499 = x497 + x498
+    del x497, x498
+    x500 = x496 + x499
+    del x496, x499
+    x501 = J_01*x495
+    x502 = J_11*x491
+    x503 = J_12*x487
+    x504 = x502 + x503
+    del x502, x503
+    x505 = x501 + x504
+    del x501, x504
+    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
+    x507 = J_01*x491
+    x508 = J_00*x495
+    x509 = J_02*x487
+    x510 = x508 + x509
+    del x508, x509
+    x511 = x507 + x510
+    del x507, x510
+    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
+    del x9, x500
+    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
+    del x4, x16, x505, x511
+    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
+    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
+    del x487
+    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
+    del x477, x478, x480, x482, x491, x495, x506, x512, x513
+    x517 = J_00*x514 + J_01*x515 + J_02*x516
+    x518 = J_01*x514 + J_11*x515 + J_12*x516
+    x519 = J_02*x514 + J_12*x515 + J_22*x516
+    x520 = x514*x517 + x515*x518 + x516*x519
+    del x514, x515, x516, x517, x518, x519
+    x521 = J_00*i_M_0
+    x522 = J_01*i_M_1
+    x523 = J_02*i_M_2
+    x524 = J_01*i_M_0
+    x525 = J_11*i_M_1
+    x526 = J_12*i_M_2
+    x527 = J_02*i_M_0
+    x528 = J_12*i_M_1
+    x529 = J_22*i_M_2
+    x530 = i_M_0*(x521 + x522 + x523) + i_M_1*(x524 + x525 + x526) + i_M_2*(x527 + x528 + x529)
+    del i_M_0, i_M_1, i_M_2, x521, x522, x523, x524, x525, x526, x527, x528, x529
+    x531 = (0.5)*W0_1
+    x532 = (0.5)*W0_2
+    x533 = -x128 + x129
     del x128, x129
-    x533 = W0_2*W1_0 - x119
+    x534 = W0_2*W1_0 - x119
     del x119
-    x534 = J_02*W2_0
-    x535 = J_12*W2_1
-    x536 = J_22*W2_2
-    x537 = x535 + x536
-    del x535, x536
-    x538 = x534 + x537
-    del x534, x537
-    x539 = J_01*W2_0
-    x540 = J_11*W2_1
-    x541 = J_12*W2_2
-    x542 = x540 + x541
-    del x540, x541
-    x543 = x539 + x542
-    del x539, x542
-    x544 = -W0_1*x538 + W0_2*x543 - W2_1*x25 + W2_2*x31
-    x545 = J_01*W2_1
-    x546 = J_00*W2_0
-    x547 = J_02*W2_2
-    x548 = x546 + x547
-    del x546, x547
-    x549 = x545 + x548
-    del x545, x548
-    x550 = W0_0*x538 - W0_2*x549 + W2_0*x25 - W2_2*x39
-    del x538
-    x551 = -W0_0*x543 + W0_1*x549 - W2_0*x31 + W2_1*x39
-    del x543, x549
-    x552 = -x50
+    x535 = J_02*W2_0
+    x536 = J_12*W2_1
+    x537 = J_22*W2_2
+    x538 = x536 + x537
+    del x536, x537
+    x539 = x535 + x538
+    del x535, x538
+    x540 = J_01*W2_0
+    x541 = J_11*W2_1
+    x542 = J_12*W2_2
+    x543 = x541 + x542
+    del x541, x542
+    x544 = x540 + x543
+    del x540, x543
+    x545 = -W0_1*x539 + W0_2*x544 - W2_1*x25 + W2_2*x31
+    x546 = J_01*W2_1
+    x547 = J_00*W2_0
+    x548 = J_02*W2_2
+    x549 = x547 + x548
+    del x547, x548
+    x550 = x546 + x549
+    del x546, x549
+    x551 = W0_0*x539 - W0_2*x550 + W2_0*x25 - W2_2*x39
+    del x539
+    x552 = -W0_0*x544 + W0_1*x550 - W2_0*x31 + W2_1*x39
+    del x544, x550
+    x553 = -x50
     del x50
-    x553 = (0.5)*W1_1
-    x554 = -x48
+    x554 = (0.5)*W1_1
+    x555 = -x48
     del x48
-    x555 = (0.5)*W1_2
-    x556 = -x85 + x86
+    x556 = (0.5)*W1_2
+    x557 = -x85 + x86
     del x85, x86
-    x557 = J_02*x556
-    x558 = J_12*x533
-    x559 = J_22*x532
-    x560 = x558 + x559
-    del x558, x559
-    x561 = x557 + x560
-    del x557, x560
-    x562 = J_01*x556
-    x563 = J_11*x533
-    x564 = J_12*x532
-    x565 = x563 + x564
-    del x563, x564
-    x566 = x562 + x565
-    del x562, x565
-    x567 = -W0_1*x561 + W0_2*x566 - x25*x533 + x31*x532
-    x568 = J_01*x533
-    x569 = J_00*x556
-    x570 = J_02*x532
-    x571 = x569 + x570
-    del x569, x570
-    x572 = x568 + x571
-    del x568, x571
-    x573 = W0_0*x561 - W0_2*x572 + x25*x556 - x39*x532
-    del x561
-    x574 = -W0_0*x566 + W0_1*x572 - x31*x556 + x39*x533
-    del x566, x572
-    x575 = (0.5)*W0_1*W1_0 - x130 - x131
+    x558 = J_02*x557
+    x559 = J_12*x534
+    x560 = J_22*x533
+    x561 = x559 + x560
+    del x559, x560
+    x562 = x558 + x561
+    del x558, x561
+    x563 = J_01*x557
+    x564 = J_11*x534
+    x565 = J_12*x533
+    x566 = x564 + x565
+    del x564, x565
+    x567 = x563 + x566
+    del x563, x566
+    x568 = -W0_1*x562 + W0_2*x567 - x25*x534 + x31*x533
+    x569 = J_01*x534
+    x570 = J_00*x557
+    x571 = J_02*x533
+    x572 = x570 + x571
+    del x570, x571
+    x573 = x569 + x572
+    del x569, x572
+    x574 = W0_0*x562 - W0_2*x573 + x25*x557 - x39*x533
+    del x562
+    x575 = -W0_0*x567 + W0_1*x573 - x31*x557 + x39*x534
+    del x567, x573
+    x576 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x576 = (0.5)*W0_0*W1_2 - x121 - x122
+    x577 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x577 = -x46
+    x578 = -x46
     del x46
-    x578 = J_02*x577
-    x579 = J_12*x554
-    x580 = J_22*x552
-    x581 = x579 + x580
-    del x579, x580
-    x582 = x578 + x581
-    del x578, x581
-    x583 = J_01*x577
-    x584 = J_11*x554
-    x585 = J_12*x552
-    x586 = x584 + x585
-    del x584, x585
-    x587 = x583 + x586
-    del x583, x586
-    x588 = -W1_1*x582 + W1_2*x587 + x552*x98 - x554*x92
-    x589 = J_01*x554
-    x590 = J_00*x577
-    x591 = J_02*x552
-    x592 = x590 + x591
-    del x590, x591
-    x593 = x589 + x592
-    del x589, x592
-    x594 = W1_0*x582 - W1_2*x593 - x106*x552 + x577*x92
-    del x92, x582
-    x595 = -W1_0*x587 + W1_1*x593 + x106*x554 - x577*x98
-    del x98, x106, x587, x593
-    x596 = (0.5)*W0_2*W1_1 - x112 - x87
+    x579 = J_02*x578
+    x580 = J_12*x555
+    x581 = J_22*x553
+    x582 = x580 + x581
+    del x580, x581
+    x583 = x579 + x582
+    del x579, x582
+    x584 = J_01*x578
+    x585 = J_11*x555
+    x586 = J_12*x553
+    x587 = x585 + x586
+    del x585, x586
+    x588 = x584 + x587
+    del x584, x587
+    x589 = -W1_1*x583 + W1_2*x588 + x553*x98 - x555*x92
+    x590 = J_01*x555
+    x591 = J_00*x578
+    x592 = J_02*x553
+    x593 = x591 + x592
+    del x591, x592
+    x594 = x590 + x593
+    del x590, x593
+    x595 = W1_0*x583 - W1_2*x594 - x106*x553 + x578*x92
+    del x92, x583
+    x596 = -W1_0*x588 + W1_1*x594 + x106*x555 - x578*x98
+    del x98, x106, x588, x594
+    x597 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x597 = J_02*x596
-    x598 = J_12*x576
-    x599 = J_22*x575
-    x600 = x598 + x599
-    del x598, x599
-    x601 = x597 + x600
-    del x597, x600
-    x602 = J_01*x596
-    x603 = J_11*x576
-    x604 = J_12*x575
-    x605 = x603 + x604
-    del x603, x604
-    x606 = x602 + x605
-    del x602, x605
-    x607 = -W0_1*x601 + W0_2*x606 - x25*x576 + x31*x575
-    x608 = J_01*x576
-    x609 = J_00*x596
-    x610 = J_02*x575
-    x611 = x609 + x610
-    del x609, x610
-    x612 = x608 + x611
-    del x608, x611
-    x613 = W0_0*x601 - W0_2*x612 + x25*x596 - x39*x575
-    del x25, x601
-    x614 = -W0_0*x606 + W0_1*x612 - x31*x596 + x39*x576
-    del x31, x39, x606, x612
-    x615 = W2_1*x531 - W2_2*x530 + x530*x532 + x530*x575 - x531*x533 - x531*x576 + x544*x57 + x550*x62 + x551*x66 - x552*x553 + x554*x555 + x567*x57 + x57*x588 - x57*x607 + x573*x62 + x574*x66 + x594*x62 + x595*x66 - x613*x62 - x614*x66
+    x598 = J_02*x597
+    x599 = J_12*x577
+    x600 = J_22*x576
+    x601 = x599 + x600
+    del x599, x600
+    x602 = x598 + x601
+    del x598, x601
+    x603 = J_01*x597
+    x604 = J_11*x577
+    x605 = J_12*x576
+    x606 = x604 + x605
+    del x604, x605
+    x607 = x603 + x606
+    del x603, x606
+    x608 = -W0_1*x602 + W0_2*x607 - x25*x577 + x31*x576
+    x609 = J_01*x577
+    x610 = J_00*x597
+    x611 = J_02*x576
+    x612 = x610 + x611
+    del x610, x611
+    x613 = x609 + x612
+    del x609, x612
+    x614 = W0_0*x602 - W0_2*x613 + x25*x597 - x39*x576
+    del x25, x602
+    x615 = -W0_0*x607 + W0_1*x613 - x31*x597 + x39*x577
+    del x31, x39, x607, x613
+    x616 = W2_1*x532 - W2_2*x531 + x531*x533 + x531*x576 - x532*x534 - x532*x577 + x545*x57 + x551*x62 + x552*x66 - x553*x554 + x555*x556 + x568*x57 + x57*x589 - x57*x608 + x574*x62 + x575*x66 + x595*x62 + x596*x66 - x614*x62 - x615*x66
     del x57
-    x616 = (0.5)*W0_0
-    x617 = (0.5)*W1_0
-    x618 = -W2_0*x531 + W2_2*x616 + x114*x550 + x114*x573 + x114*x594 - x114*x613 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x531*x556 + x531*x596 - x532*x616 + x544*x62 + x552*x617 - x555*x577 + x567*x62 - x575*x616 + x588*x62 - x607*x62
-    del x62, x114, x531, x532, x552, x555, x575
-    x619 = W2_0*x530 - W2_1*x616 + x115*x550 + x115*x573 + x115*x594 - x115*x613 + x124*x551 + x124*x574 + x124*x595 - x124*x614 - x530*x556 - x530*x596 + x533*x616 + x544*x66 + x553*x577 - x554*x617 + x567*x66 + x576*x616 + x588*x66 - x607*x66
-    del x66, x115, x124, x530, x533, x544, x550, x551, x553, x554, x556, x567, x573, x574, x576, x577, x588, x594, x595, x596, x607, x613, x614, x616, x617
+    x617 = (0.5)*W0_0
+    x618 = (0.5)*W1_0
+    x619 = -W2_0*x532 + W2_2*x617 + x114*x551 + x114*x574 + x114*x595 - x114*x614 + x115*x552 + x115*x575 + x115*x596 - x115*x615 + x532*x557 + x532*x597 - x533*x617 + x545*x62 + x553*x618 - x556*x578 + x568*x62 - x576*x617 + x589*x62 - x608*x62
+    del x62, x114, x532, x533, x553, x556, x576
+    x620 = W2_0*x531 - W2_1*x617 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x124*x552 + x124*x575 + x124*x596 - x124*x615 - x531*x557 - x531*x597 + x534*x617 + x545*x66 + x554*x578 - x555*x618 + x568*x66 + x577*x617 + x589*x66 - x608*x66
+    del x66, x115, x124, x531, x534, x545, x551, x552, x554, x555, x557, x568, x574, x575, x577, x578, x589, x595, x596, x597, x608, x614, x615, x617, x618
     return (
         Omega_0,
         Omega_1,
@@ -4788,20 +4798,20 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x478,
-        x480,
-        x482,
-        x519,
-        x529,
+        x479,
+        x481,
+        x483,
+        x520,
+        x530,
         x47,
         x49,
         x51,
         x113,
         x123,
         x132,
-        x615,
-        x618,
+        x616,
         x619,
+        x620,
     )
 
 
@@ -5384,7 +5394,7 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x15
     x457 = -J_02*x178 - J_22*x348 - x456
     del x178, x348
-    x458 = (1.0/(K*K))
+    x458 = (1.0/(K))
     x459 = -tau_0
     i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
     del x10, x171, x172
@@ -5404,1876 +5414,1884 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
     x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
     del x460, i_tau_d_dot_0
-    x463 = -tau_1
+    x463 = x458*x462
+    x464 = (1.0/(K*K))
+    x465 = -tau_1
     i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
     del x17, x175, x176
-    x464 = -i_tau_d_1 - x463
+    x466 = -i_tau_d_1 - x465
     del i_tau_d_1
     i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x465 = C*i_tau_d_dot_1 + tau_1 - x461*x464
-    del x464, i_tau_d_dot_1
-    x466 = -tau_2
+    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
+    del x466, i_tau_d_dot_1
+    x468 = -tau_2
     i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
     del x19, x160, x164, x168, x179, x180
-    x467 = -i_tau_d_2 - x466
+    x469 = -i_tau_d_2 - x468
     del i_tau_d_2
     i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x468 = C*i_tau_d_dot_2 + tau_2 - x461*x467
-    del x467, i_tau_d_dot_2
-    x469 = x458*(x462*x462) + x458*(x465*x465) + x458*(x468*x468)
-    x470 = numpy.greater_equal((M_max*M_max), x469)
-    x471 = numpy.select([x470,True], [1.0,M_max/numpy.sqrt(x469)], default=numpy.nan)
-    x472 = (1.0/(K))
-    x473 = x462*x472
-    x474 = x465*x472
-    x475 = x468*x472
-    x476 = (1.0/(C))
-    i_M_0 = x471*x473
-    x477 = K*i_M_0 + x459
+    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
+    del x469, i_tau_d_dot_2
+    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
+    x472 = numpy.sqrt(x471)
+    x473 = numpy.greater_equal(M_max, x472)
+    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
+    del x472
+    x475 = x458*x467
+    x476 = x458*x470
+    x477 = (1.0/(C))
+    i_M_0 = x463*x474
+    x478 = K*i_M_0 + x459
     del x459
-    i_M_1 = x471*x474
-    x479 = K*i_M_1 + x463
-    del x463
-    i_M_2 = x471*x475
-    x481 = K*i_M_2 + x466
-    del x466
-    x483 = Jinv_02*tau_0
-    x484 = Jinv_12*tau_1
-    x485 = Jinv_22*tau_2
-    x486 = x483 + x484 + x485
-    x487 = Jinv_01*tau_0
-    x488 = Jinv_11*tau_1
-    x489 = Jinv_12*tau_2
-    x490 = x487 + x488 + x489
-    x491 = Jinv_00*tau_0
-    x492 = Jinv_01*tau_1
-    x493 = Jinv_02*tau_2
-    x494 = x491 + x492 + x493
-    x495 = J_02*x494
-    x496 = J_12*x490
-    x497 = J_22*x486
-    x498 = x496 + x497
-    x499 = x495 + x498
-    x500 = J_01*x494
-    x501 = J_11*x490
-    x502 = J_12*x486
-    x503 = x501 + x502
-    x504 = x500 + x503
-    x505 = -Omega_1*x499 + Omega_2*x504 + x4*x486 - x490*x9
-    x506 = J_01*x490
-    x507 = J_00*x494
-    x508 = J_02*x486
-    x509 = x507 + x508
-    x510 = x506 + x509
-    x511 = Omega_0*x499 - Omega_2*x510 - x16*x486 + x494*x9
-    del x499
-    x512 = -Omega_0*x504 + Omega_1*x510 + x16*x490 - x4*x494
-    del x504, x510
-    x513 = Jinv_00*x476*x477 + Jinv_01*x476*x479 + Jinv_02*x476*x481 + (0.5)*Omega_1*x486 - 0.5*Omega_2*x490 - x505*x57 - x511*x62 - x512*x66
-    x514 = Jinv_01*x476*x477 + Jinv_11*x476*x479 + Jinv_12*x476*x481 - 0.5*Omega_0*x486 + (0.5)*Omega_2*x494 - x114*x511 - x115*x512 - x505*x62
-    x515 = Jinv_02*x476*x477 + Jinv_12*x476*x479 + Jinv_22*x476*x481 + (0.5)*Omega_0*x490 - 0.5*Omega_1*x494 - x115*x511 - x124*x512 - x505*x66
-    del x477, x479, x481, x505, x511, x512
-    x516 = J_00*x513 + J_01*x514 + J_02*x515
-    x517 = J_01*x513 + J_11*x514 + J_12*x515
-    x518 = J_02*x513 + J_12*x514 + J_22*x515
-    x520 = J_00*i_M_0
-    x521 = J_01*i_M_1
-    x522 = J_02*i_M_2
-    x523 = J_01*i_M_0
-    x524 = J_11*i_M_1
-    x525 = J_12*i_M_2
-    x526 = J_02*i_M_0
-    del i_M_0
-    x527 = J_12*i_M_1
-    del i_M_1
-    x528 = J_22*i_M_2
-    del i_M_2
-    x530 = (0.5)*W0_1
-    x531 = (0.5)*W0_2
-    x532 = -x128 + x129
-    x533 = W0_2*W1_0 - x119
-    x534 = J_02*W2_0
-    x535 = J_12*W2_1
-    x536 = J_22*W2_2
-    x537 = x535 + x536
-    x539 = J_01*W2_0
-    x540 = J_11*W2_1
-    x541 = J_12*W2_2
-    x542 = x540 + x541
-    x545 = J_01*W2_1
-    x546 = J_00*W2_0
-    x547 = J_02*W2_2
-    x548 = x546 + x547
-    x552 = -x50
-    del x50
-    x553 = (0.5)*W1_1
-    x554 = -x48
-    del x48
-    x555 = (0.5)*W1_2
-    x556 = -x85 + x86
-    x557 = J_02*x556
-    x558 = J_12*x533
-    x559 = J_22*x532
-    x560 = x558 + x559
-    x562 = J_01*x556
-    x563 = J_11*x533
-    x564 = J_12*x532
-    x565 = x563 + x564
-    x568 = J_01*x533
-    x569 = J_00*x556
-    x570 = J_02*x532
-    x571 = x569 + x570
-    x575 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x576 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x577 = -x46
-    del x46
-    x578 = J_02*x577
-    x579 = J_12*x554
-    x580 = J_22*x552
-    x581 = x579 + x580
-    x583 = J_01*x577
-    x584 = J_11*x554
-    x585 = J_12*x552
-    x586 = x584 + x585
-    x589 = J_01*x554
-    x590 = J_00*x577
-    x591 = J_02*x552
-    x592 = x590 + x591
-    x596 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x597 = J_02*x596
-    x598 = J_12*x576
-    x599 = J_22*x575
-    x600 = x598 + x599
-    x602 = J_01*x596
-    x603 = J_11*x576
-    x604 = J_12*x575
-    x605 = x603 + x604
-    x608 = J_01*x576
-    x609 = J_00*x596
-    x610 = J_02*x575
-    x611 = x609 + x610
-    x616 = (0.5)*W0_0
-    x617 = (0.5)*W1_0
-    x620 = -x3 + x452 - x453
-    del x3, x453
-    x621 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x620
-    x622 = -x327 - x434
-    del x434
-    x623 = x346 - x347 - x5 - x7
-    del x7, x347
-    x624 = Jinv_00*x623 + Jinv_01*x622 + Jinv_02*x456
-    x625 = -x405
-    del x405
-    x626 = Jinv_00*x352 + Jinv_01*x625 + Jinv_02*x435
-    x627 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x620
-    x628 = Jinv_01*x623 + Jinv_11*x622 + Jinv_12*x456
-    x629 = Jinv_01*x352 + Jinv_11*x625 + Jinv_12*x435
-    x630 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x620
-    del x329, x408, x620
-    x631 = Jinv_02*x623 + Jinv_12*x622 + Jinv_22*x456
-    del x456, x622, x623
-    x632 = Jinv_02*x352 + Jinv_12*x625 + Jinv_22*x435
-    del x352, x435, x625
-    x633 = M_max*x458/x469**(1.5)
-    del x458, x469
-    x634 = x461*x633
-    x635 = numpy.select([x470,True], [0.0,-x465*x634], default=numpy.nan)
-    x636 = x473*x635
-    x637 = numpy.select([x470,True], [0.0,-x468*x634], default=numpy.nan)
-    x638 = x473*x637
-    x639 = x471*x472
-    del x471, x472
-    x640 = x461*x639
-    x641 = numpy.select([x470,True], [0.0,-x462*x634], default=numpy.nan)
-    del x634
-    x642 = x473*x641 + x640
-    x643 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x644 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x645 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x646 = J_01*i_Omega_d_dot_2
-    x647 = -W0_2*x346 + W0_2*x6 + x198 + x646
-    x648 = J_01*i_Omega_d_dot_0
-    x649 = -W0_0*x346 + W0_0*x6 + x648
-    x650 = J_01*i_Omega_d_dot_1
-    x651 = -Omega_2*x29 + W0_1*x6 + x650
-    del x6
-    x652 = J_11*i_Omega_dot_2
-    x653 = J_12*i_Omega_dot_1
-    x654 = Rd_0*i_Omega_d_ddot_0
-    x655 = Rd_1*i_Omega_d_ddot_1
-    x656 = Rd_2*i_Omega_d_ddot_2
-    x657 = J_01*x654 + J_01*x655 + J_01*x656
-    x658 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x643 + i_Omega_d_dot_1*x644 + i_Omega_d_dot_2*x645 + x251*x649 + x272*x647 + x278*x651 - x309*x652 - x310*x653 + x657
-    x659 = C*x633
-    x660 = numpy.select([x470,True], [0.0,-x465*x659], default=numpy.nan)
-    x661 = x473*x660
-    x662 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x663 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x664 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x665 = J_02*i_Omega_d_dot_2
-    x666 = Omega_1*x23 - W0_2*x2 + x665
-    x667 = J_02*i_Omega_d_dot_0
-    x668 = -W0_0*x2 + W0_0*x351 + x667
-    x669 = -x198
-    x670 = J_02*i_Omega_d_dot_1
-    x671 = -W0_1*x2 + W0_1*x351 + x669 + x670
-    del x351
-    x672 = J_12*i_Omega_dot_2
-    x673 = J_22*i_Omega_dot_1
-    x674 = J_02*x654 + J_02*x655 + J_02*x656
-    x675 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x662 + i_Omega_d_dot_1*x663 + i_Omega_d_dot_2*x664 + x251*x668 + x272*x666 + x278*x671 - x309*x672 - x310*x673 + x674
-    x676 = numpy.select([x470,True], [0.0,-x468*x659], default=numpy.nan)
-    x677 = x473*x676
-    x678 = J_01*i_Omega_dot_2
-    x679 = Rd_0*k_Omega
-    x680 = Rd_0*x328
-    x681 = Rd_0*x327
-    x682 = x679 + x680 - x681
-    x683 = Rd_1*k_Omega
-    x684 = Rd_1*x328
-    x685 = Rd_1*x327
-    x686 = x683 + x684 - x685
-    x687 = Rd_2*k_Omega
-    x688 = Rd_2*x328
-    x689 = Rd_2*x327
-    x690 = x687 + x688 - x689
-    x691 = J_02*i_Omega_dot_1
-    x692 = W0_2*k_Omega
-    x693 = Omega_1*x36
-    x694 = W0_2*x327
-    x695 = J_00*i_Omega_d_dot_2 + x692 + x693 - x694
-    x696 = W0_1*k_Omega
-    x697 = W0_1*x328
-    x698 = Omega_2*x35
-    x699 = J_00*i_Omega_d_dot_1 + x696 + x697 - x698
-    x700 = W0_0*k_Omega
-    x701 = Omega_1*x21
-    x702 = Omega_2*x27
-    x703 = J_00*i_Omega_d_dot_0 + x700 + x701 - x702
-    x704 = J_00*x654 + J_00*x655 + J_00*x656 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x682 + i_Omega_d_dot_1*x686 + i_Omega_d_dot_2*x690 + x251*x703 + x272*x695 + x278*x699 - x309*x678 - x310*x691
-    x705 = C*x639
-    x706 = numpy.select([x470,True], [0.0,-x462*x659], default=numpy.nan)
-    del x659
-    x707 = x473*x706 + x705
-    x708 = x313*x642 + x369*x636 + x419*x638 + x658*x661 + x675*x677 + x704*x707
-    x709 = K*x476
-    x710 = x708*x709
-    x711 = Rd_0*x14 - Rd_0*x404
-    x712 = Rd_1*x14 - Rd_1*x404
-    x713 = Rd_2*x14 - Rd_2*x404
-    x714 = J_12*i_Omega_d_dot_2
-    x715 = -Omega_0*x23 + W0_2*x14 + x714
-    x716 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x717 = J_12*i_Omega_d_dot_1
-    x718 = W0_1*x14 - W0_1*x404 + x717
-    x719 = J_02*i_Omega_dot_2
-    x720 = J_22*i_Omega_dot_0
-    x721 = J_12*x654 + J_12*x655 + J_12*x656
-    x722 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x711 + i_Omega_d_dot_1*x712 + i_Omega_d_dot_2*x713 + x251*x716 + x272*x715 + x278*x718 - x309*x720 - x310*x719 + x721
-    x723 = J_12*i_Omega_dot_0
-    x724 = Rd_0*x387
-    x725 = x679 + x681 - x724
-    del x681
-    x726 = Rd_1*x387
-    x727 = x683 + x685 - x726
-    del x685
-    x728 = Rd_2*x387
-    x729 = x687 + x689 - x728
-    del x689
-    x730 = Omega_0*x28
-    x731 = J_11*i_Omega_d_dot_2 + x692 + x694 - x730
-    del x694
-    x732 = Omega_0*x22
-    x733 = J_11*i_Omega_d_dot_1 + x696 + x698 - x732
-    del x698
-    x734 = W0_0*x387
-    x735 = J_11*i_Omega_d_dot_0 + x700 + x702 - x734
-    del x702
-    x736 = J_11*x654 + J_11*x655 + J_11*x656 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x725 + i_Omega_d_dot_1*x727 + i_Omega_d_dot_2*x729 + x251*x735 + x272*x731 + x278*x733 - x309*x723 - x310*x678
-    x737 = Rd_0*x407 - Rd_0*x5
-    x738 = Rd_1*x407 - Rd_1*x5
-    x739 = Rd_2*x407 - Rd_2*x5
-    x740 = W0_2*x407 - W0_2*x5 + x646 + x669
-    del x646, x669
-    x741 = Omega_2*x37 - W0_0*x5 + x648
-    del x648
-    x742 = W0_1*x407 - W0_1*x5 + x650
-    del x650
-    x743 = J_00*i_Omega_dot_2
-    x744 = J_02*i_Omega_dot_0
-    x745 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x737 + i_Omega_d_dot_1*x738 + i_Omega_d_dot_2*x739 + x251*x741 + x272*x740 + x278*x742 - x309*x744 - x310*x743 + x657
-    del x657
-    x746 = x214*x642 + x384*x636 + x416*x638 + x661*x736 + x677*x722 + x707*x745
-    x747 = x709*x746
-    x748 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x749 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x750 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x751 = -W0_2*x12 + W0_2*x455 + x714
-    del x455, x714
-    x752 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x753 = Omega_0*x29 - W0_1*x12 + x717
-    del x717
-    x754 = J_01*i_Omega_dot_1
-    x755 = J_11*i_Omega_dot_0
-    x756 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x748 + i_Omega_d_dot_1*x749 + i_Omega_d_dot_2*x750 + x251*x752 + x272*x751 + x278*x753 - x309*x754 - x310*x755 + x721
-    del x721
-    x757 = x679 - x680 + x724
-    del x679, x680, x724
-    x758 = x683 - x684 + x726
-    del x683, x684, x726
-    x759 = x687 - x688 + x728
-    del x687, x688, x728
-    x760 = J_22*i_Omega_d_dot_2 + x692 - x693 + x730
-    del x692, x693, x730
-    x761 = J_22*i_Omega_d_dot_1 + x696 - x697 + x732
-    del x696, x697, x732
-    x762 = J_22*i_Omega_d_dot_0 + x700 - x701 + x734
-    del x700, x701, x734
-    x763 = J_22*x654 + J_22*x655 + J_22*x656 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x757 + i_Omega_d_dot_1*x758 + i_Omega_d_dot_2*x759 + x251*x762 + x272*x760 + x278*x761 - x309*x691 - x310*x723
-    del x654, x655, x656
-    x764 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x765 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x766 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x767 = W0_2*x0 - W0_2*x452 + x665
-    del x665
-    x768 = -Omega_1*x37 + W0_0*x0 + x667
-    del x667
-    x769 = W0_1*x0 - W0_1*x452 + x198 + x670
-    del x0, x198, x670
-    x770 = J_00*i_Omega_dot_1
-    x771 = J_01*i_Omega_dot_0
-    x772 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x764 + i_Omega_d_dot_1*x765 + i_Omega_d_dot_2*x766 + x251*x768 + x272*x767 + x278*x769 - x309*x770 - x310*x771 + x674
-    del x674
-    x773 = x208*x642 + x362*x636 + x431*x638 + x661*x756 + x677*x763 + x707*x772
-    x774 = x709*x773
-    x775 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x776 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x777 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x778 = Rd_3*i_Omega_d_ddot_0
-    x779 = Rd_4*i_Omega_d_ddot_1
-    x780 = Rd_5*i_Omega_d_ddot_2
-    x781 = J_01*x778 + J_01*x779 + J_01*x780
-    x782 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x775 + i_Omega_d_dot_1*x776 + i_Omega_d_dot_2*x777 + x258*x649 + x284*x647 + x290*x651 - x315*x652 - x316*x653 + x781
-    x783 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x784 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x785 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x786 = J_02*x778 + J_02*x779 + J_02*x780
-    x787 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x783 + i_Omega_d_dot_1*x784 + i_Omega_d_dot_2*x785 + x258*x668 + x284*x666 + x290*x671 - x315*x672 - x316*x673 + x786
-    x788 = Rd_3*k_Omega
-    x789 = Rd_3*x328
-    x790 = Rd_3*x327
-    x791 = x788 + x789 - x790
-    x792 = Rd_4*k_Omega
-    x793 = Rd_4*x328
-    x794 = Rd_4*x327
-    x795 = x792 + x793 - x794
-    x796 = Rd_5*k_Omega
-    x797 = Rd_5*x328
-    x798 = Rd_5*x327
-    x799 = x796 + x797 - x798
-    x800 = J_00*x778 + J_00*x779 + J_00*x780 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x791 + i_Omega_d_dot_1*x795 + i_Omega_d_dot_2*x799 + x258*x703 + x284*x695 + x290*x699 - x315*x678 - x316*x691
-    x801 = x319*x642 + x370*x636 + x420*x638 + x661*x782 + x677*x787 + x707*x800
-    x802 = x709*x801
-    x803 = Rd_3*x14 - Rd_3*x404
-    x804 = Rd_4*x14 - Rd_4*x404
-    x805 = Rd_5*x14 - Rd_5*x404
-    x806 = J_12*x778 + J_12*x779 + J_12*x780
-    x807 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x803 + i_Omega_d_dot_1*x804 + i_Omega_d_dot_2*x805 + x258*x716 + x284*x715 + x290*x718 - x315*x720 - x316*x719 + x806
-    x808 = Rd_3*x387
-    x809 = x788 + x790 - x808
-    del x790
-    x810 = Rd_4*x387
-    x811 = x792 + x794 - x810
-    del x794
-    x812 = Rd_5*x387
-    x813 = x796 + x798 - x812
-    del x798
-    x814 = J_11*x778 + J_11*x779 + J_11*x780 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x809 + i_Omega_d_dot_1*x811 + i_Omega_d_dot_2*x813 + x258*x735 + x284*x731 + x290*x733 - x315*x723 - x316*x678
-    x815 = Rd_3*x407 - Rd_3*x5
-    x816 = Rd_4*x407 - Rd_4*x5
-    x817 = Rd_5*x407 - Rd_5*x5
-    x818 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x815 + i_Omega_d_dot_1*x816 + i_Omega_d_dot_2*x817 + x258*x741 + x284*x740 + x290*x742 - x315*x744 - x316*x743 + x781
-    del x781
-    x819 = x232*x642 + x385*x636 + x417*x638 + x661*x814 + x677*x807 + x707*x818
-    x820 = x709*x819
-    x821 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x822 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x823 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x824 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x821 + i_Omega_d_dot_1*x822 + i_Omega_d_dot_2*x823 + x258*x752 + x284*x751 + x290*x753 - x315*x754 - x316*x755 + x806
-    del x806
-    x825 = x788 - x789 + x808
-    del x788, x789, x808
-    x826 = x792 - x793 + x810
-    del x792, x793, x810
-    x827 = x796 - x797 + x812
-    del x796, x797, x812
-    x828 = J_22*x778 + J_22*x779 + J_22*x780 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x825 + i_Omega_d_dot_1*x826 + i_Omega_d_dot_2*x827 + x258*x762 + x284*x760 + x290*x761 - x315*x691 - x316*x723
-    del x778, x779, x780
-    x829 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x830 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x831 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x832 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x829 + i_Omega_d_dot_1*x830 + i_Omega_d_dot_2*x831 + x258*x768 + x284*x767 + x290*x769 - x315*x770 - x316*x771 + x786
-    del x786
-    x833 = x226*x642 + x365*x636 + x432*x638 + x661*x824 + x677*x828 + x707*x832
-    x834 = x709*x833
-    x835 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x836 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x837 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    del x346
-    x838 = Rd_6*i_Omega_d_ddot_0
-    x839 = Rd_7*i_Omega_d_ddot_1
-    x840 = Rd_8*i_Omega_d_ddot_2
-    x841 = J_01*x838 + J_01*x839 + J_01*x840
-    x842 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x835 + i_Omega_d_dot_1*x836 + i_Omega_d_dot_2*x837 + x265*x649 + x296*x647 + x302*x651 - x321*x652 - x322*x653 + x841
-    del x652
-    x843 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x844 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x845 = J_22*Omega_1*Rd_8 - Rd_8*x2
-    del x2
-    x846 = J_02*x838 + J_02*x839 + J_02*x840
-    x847 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x843 + i_Omega_d_dot_1*x844 + i_Omega_d_dot_2*x845 + x265*x668 + x296*x666 + x302*x671 - x321*x672 - x322*x673 + x846
-    del x673
-    x848 = Rd_6*k_Omega
-    x849 = Rd_6*x328
-    x850 = Rd_6*x327
-    x851 = x848 + x849 - x850
-    x852 = Rd_7*k_Omega
-    x853 = Rd_7*x328
-    x854 = Rd_7*x327
-    x855 = x852 + x853 - x854
-    x856 = Rd_8*k_Omega
-    x857 = Rd_8*x328
-    del x328
-    x858 = Rd_8*x327
-    del x327
-    x859 = x856 + x857 - x858
-    x860 = J_00*x838 + J_00*x839 + J_00*x840 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x851 + i_Omega_d_dot_1*x855 + i_Omega_d_dot_2*x859 + x265*x703 + x296*x695 + x302*x699 - x321*x678 - x322*x691
-    x861 = x325*x642 + x371*x636 + x421*x638 + x661*x842 + x677*x847 + x707*x860
-    x862 = x709*x861
-    x863 = Rd_6*x14 - Rd_6*x404
-    x864 = Rd_7*x14 - Rd_7*x404
-    x865 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x866 = J_12*x838 + J_12*x839 + J_12*x840
-    x867 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x863 + i_Omega_d_dot_1*x864 + i_Omega_d_dot_2*x865 + x265*x716 + x296*x715 + x302*x718 - x321*x720 - x322*x719 + x866
-    del x720
-    x868 = Rd_6*x387
-    x869 = x848 + x850 - x868
-    del x850
-    x870 = Rd_7*x387
-    x871 = x852 + x854 - x870
-    del x854
-    x872 = Rd_8*x387
-    del x387
-    x873 = x856 + x858 - x872
-    del x858
-    x874 = J_11*x838 + J_11*x839 + J_11*x840 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x869 + i_Omega_d_dot_1*x871 + i_Omega_d_dot_2*x873 + x265*x735 + x296*x731 + x302*x733 - x321*x723 - x322*x678
-    x875 = Rd_6*x407 - Rd_6*x5
-    x876 = Rd_7*x407 - Rd_7*x5
-    x877 = Rd_8*x407 - Rd_8*x5
-    del x5, x407
-    x878 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x875 + i_Omega_d_dot_1*x876 + i_Omega_d_dot_2*x877 + x265*x741 + x296*x740 + x302*x742 - x321*x744 - x322*x743 + x841
-    del x743, x841
-    x879 = x250*x642 + x386*x636 + x418*x638 + x661*x874 + x677*x867 + x707*x878
-    x880 = x709*x879
-    x881 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x882 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x883 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x884 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x881 + i_Omega_d_dot_1*x882 + i_Omega_d_dot_2*x883 + x265*x752 + x296*x751 + x302*x753 - x321*x754 - x322*x755 + x866
-    del x755, x866
-    x885 = x848 - x849 + x868
-    del x848, x849, x868
-    x886 = x852 - x853 + x870
-    del x852, x853, x870
-    x887 = x856 - x857 + x872
-    del x856, x857, x872
-    x888 = J_22*x838 + J_22*x839 + J_22*x840 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x885 + i_Omega_d_dot_1*x886 + i_Omega_d_dot_2*x887 + x265*x762 + x296*x760 + x302*x761 - x321*x691 - x322*x723
-    del x838, x839, x840
-    x889 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x890 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x891 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    del x452
-    x892 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x889 + i_Omega_d_dot_1*x890 + i_Omega_d_dot_2*x891 + x265*x768 + x296*x767 + x302*x769 - x321*x770 - x322*x771 + x846
-    del x770, x846
-    x893 = x244*x642 + x368*x636 + x433*x638 + x661*x884 + x677*x888 + x707*x892
-    x894 = x709*x893
-    x895 = -J_00 + J_11
-    x896 = -R_1*x23 + R_2*x28
-    x897 = J_22*W0_1
-    x898 = -R_1*x897 + R_2*x22
-    x899 = J_12*R_2
-    x900 = J_22*W0_0
-    x901 = -R_1*x900 + W0_0*x899
-    x902 = -R_4*x23 + R_5*x28
-    x903 = -R_4*x897 + R_5*x22
-    x904 = J_12*R_5
-    x905 = -R_4*x900 + W0_0*x904
-    x906 = -R_7*x23 + R_8*x28
-    x907 = -R_7*x897 + R_8*x22
-    x908 = J_12*R_8
-    x909 = -R_7*x900 + W0_0*x908
-    del x900
-    x910 = x209*x309
-    x911 = x227*x315
-    x912 = x245*x321
-    x913 = x197*x310
-    x914 = x216*x316
-    x915 = x234*x322
-    x916 = -J_22*x146 - x354
-    del x354
-    x917 = -J_22*x152 - x356
-    del x356
-    x918 = -J_22*x158 - x358
-    del x358
-    x919 = -J_12*x913 - J_12*x914 - J_12*x915 - J_22*x910 - J_22*x911 - J_22*x912 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x916 + i_Omega_d_dot_1*x917 + i_Omega_d_dot_2*x918 + i_Omega_dot_1*x895 + x251*x901 + x258*x905 + x265*x909 + x272*x896 + x278*x898 + x284*x902 + x290*x903 + x296*x906 + x302*x907 + x436*x630 + x454*x621 + x457*x627 + x672 + 2.0*x771
-    x920 = -J_22
-    x921 = J_00 + x920
-    x922 = J_11*W0_2
-    x923 = -R_1*x28 + R_2*x922
-    x924 = -R_1*x22 + R_2*x29
-    x925 = J_11*W0_0
-    x926 = J_12*R_1
-    x927 = R_2*x925 - W0_0*x926
-    x928 = -R_4*x28 + R_5*x922
-    x929 = -R_4*x22 + R_5*x29
-    x930 = J_12*R_4
-    x931 = R_5*x925 - W0_0*x930
-    x932 = -R_7*x28 + R_8*x922
-    x933 = -R_7*x22 + R_8*x29
-    x934 = J_12*R_7
-    x935 = R_8*x925 - W0_0*x934
-    x936 = -J_11*x184 - J_12*x146
-    x937 = -J_11*x189 - J_12*x152
-    x938 = -J_11*x194 - J_12*x158
-    x939 = -J_11*x913 - J_11*x914 - J_11*x915 - J_12*x910 - J_12*x911 - J_12*x912 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x936 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x938 + i_Omega_dot_2*x921 + x251*x927 + x258*x931 + x265*x935 + x272*x923 + x278*x924 + x284*x928 + x290*x929 + x296*x932 + x302*x933 + x388*x627 + x406*x630 + x409*x621 - x653 - 2.0*x744
-    x940 = R_2*x52
-    x941 = R_1*x36
-    x942 = x940 - x941
-    x943 = R_2*x35
-    x944 = R_1*x54
-    x945 = x943 - x944
-    x946 = R_2*x27
-    x947 = R_1*x21
-    x948 = x946 - x947
-    x949 = R_5*x52
-    x950 = R_4*x36
-    x951 = x949 - x950
-    x952 = R_5*x35
-    x953 = R_4*x54
-    x954 = x952 - x953
-    x955 = R_5*x27
-    x956 = R_4*x21
-    x957 = x955 - x956
-    x958 = R_8*x52
-    x959 = R_7*x36
-    x960 = x958 - x959
-    x961 = R_8*x35
-    x962 = R_7*x54
-    x963 = x961 - x962
-    x964 = R_8*x27
-    x965 = R_7*x21
-    x966 = x964 - x965
-    x967 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x968 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x969 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x970 = -J_01*x913 - J_01*x914 - J_01*x915 - J_02*x910 - J_02*x911 - J_02*x912 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x967 + i_Omega_d_dot_1*x968 + i_Omega_d_dot_2*x969 + x251*x948 + x258*x957 + x265*x966 + x272*x942 + x278*x945 + x284*x951 + x290*x954 + x296*x960 + x302*x963 + x330*x621 + x349*x627 + x353*x630 - x678 + x691
-    del x910, x911, x912, x913, x914, x915
-    x971 = x330*x642 + x409*x636 + x454*x638 + x661*x939 + x677*x919 + x707*x970
-    x972 = x709*x971
-    x973 = -R_0*x28
-    x974 = -x940 - x973
-    del x940
-    x975 = -R_0*x22
-    x976 = -x943 - x975
-    del x943
-    x977 = -R_0*x68
-    x978 = -x946 - x977
-    del x946
-    x979 = -R_3*x28
-    x980 = -x949 - x979
-    del x949
-    x981 = -R_3*x22
-    x982 = -x952 - x981
-    del x952
-    x983 = -R_3*x68
-    x984 = -x955 - x983
-    del x955
-    x985 = -R_6*x28
-    x986 = -x958 - x985
-    del x958
-    x987 = -R_6*x22
-    x988 = -x961 - x987
-    del x961
-    x989 = -R_6*x68
-    x990 = -x964 - x989
-    del x964
-    x991 = x197*x309
-    x992 = x216*x315
-    x993 = x234*x321
-    x994 = x308*x310
-    x995 = x314*x316
-    x996 = x320*x322
-    x997 = -J_01*x142 - J_12*x181
-    x998 = -J_01*x151 - J_12*x186
-    x999 = -J_01*x154 - J_12*x191
-    x1000 = -J_01*x991 - J_01*x992 - J_01*x993 - J_12*x994 - J_12*x995 - J_12*x996 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x997 + i_Omega_d_dot_1*x998 + i_Omega_d_dot_2*x999 + x251*x978 + x258*x984 + x265*x990 + x272*x974 + x278*x976 + x284*x980 + x290*x982 + x296*x986 + x302*x988 + x388*x628 + x406*x631 + x409*x624 + x678 - x723
-    del x678
-    x1001 = J_22*R_0*W0_2 - R_2*x36
-    x1002 = J_02*R_2
-    x1003 = J_22*R_0*W0_1 - W0_1*x1002
-    x1004 = J_22*R_0*W0_0 - R_2*x21
-    x1005 = J_22*R_3*W0_2 - R_5*x36
-    x1006 = J_02*R_5
-    x1007 = J_22*R_3*W0_1 - W0_1*x1006
-    x1008 = J_22*R_3*W0_0 - R_5*x21
-    x1009 = J_22*R_6*W0_2 - R_8*x36
-    x1010 = J_02*R_8
-    x1011 = J_22*R_6*W0_1 - W0_1*x1010
-    x1012 = J_22*R_6*W0_0 - R_8*x21
-    x1013 = -J_02*x142 - J_22*x181
-    del x181
-    x1014 = -J_02*x151 - J_22*x186
-    del x186
-    x1015 = -J_02*x154 - J_22*x191
-    del x191
-    x1016 = -J_02*x991 - J_02*x992 - J_02*x993 - J_22*x994 - J_22*x995 - J_22*x996 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1013 + i_Omega_d_dot_1*x1014 + i_Omega_d_dot_2*x1015 + i_Omega_dot_0*x895 + x1001*x272 + x1003*x278 + x1004*x251 + x1005*x284 + x1007*x290 + x1008*x258 + x1009*x296 + x1011*x302 + x1012*x265 + x436*x631 + x454*x624 + x457*x628 - x719 - 2.0*x754
-    del x895
-    x1017 = -J_11 - x920
-    del x920
-    x1018 = J_00*W0_2
-    x1019 = J_02*R_0*W0_2 - R_2*x1018
-    x1020 = J_00*W0_1
-    x1021 = J_02*R_0*W0_1 - R_2*x1020
-    x1022 = J_02*R_0*W0_0 - R_2*x37
-    x1023 = J_02*R_3*W0_2 - R_5*x1018
-    x1024 = J_02*R_3*W0_1 - R_5*x1020
-    x1025 = J_02*R_3*W0_0 - R_5*x37
-    x1026 = J_02*R_6*W0_2 - R_8*x1018
-    x1027 = J_02*R_6*W0_1 - R_8*x1020
-    x1028 = J_02*R_6*W0_0 - R_8*x37
-    x1029 = -J_00*x142 - x410
-    del x142, x410
-    x1030 = -J_00*x151 - x412
-    del x151, x412
-    x1031 = -J_00*x154 - x414
-    del x154, x414
-    x1032 = -J_00*x991 - J_00*x992 - J_00*x993 - J_02*x994 - J_02*x995 - J_02*x996 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1029 + i_Omega_d_dot_1*x1030 + i_Omega_d_dot_2*x1031 + i_Omega_dot_2*x1017 + x1019*x272 + x1021*x278 + x1022*x251 + x1023*x284 + x1024*x290 + x1025*x258 + x1026*x296 + x1027*x302 + x1028*x265 + x330*x624 + x349*x628 + x353*x631 + 2.0*x653 + x744
-    del x653, x744, x991, x992, x993, x994, x995, x996
-    x1033 = x1000*x661 + x1016*x677 + x1032*x707 + x349*x642 + x388*x636 + x457*x638
-    x1034 = x1033*x709
-    x1035 = x941 + x973
-    del x941, x973
-    x1036 = x944 + x975
-    del x944, x975
-    x1037 = x947 + x977
-    del x947, x977
-    x1038 = x950 + x979
-    del x950, x979
-    x1039 = x953 + x981
-    del x953, x981
-    x1040 = x956 + x983
-    del x956, x983
-    x1041 = x959 + x985
-    del x959, x985
-    x1042 = x962 + x987
-    del x962, x987
-    x1043 = x965 + x989
-    del x965, x989
-    x1044 = x308*x309
-    del x309
-    x1045 = x314*x315
-    del x315
-    x1046 = x320*x321
-    del x321
-    x1047 = x209*x310
-    del x310
-    x1048 = x227*x316
-    del x316
-    x1049 = x245*x322
-    del x322
-    x1050 = -J_02*x182 - J_12*x133
-    x1051 = -J_02*x187 - J_12*x137
-    x1052 = -J_02*x192 - J_12*x141
-    x1053 = -J_02*x1047 - J_02*x1048 - J_02*x1049 - J_12*x1044 - J_12*x1045 - J_12*x1046 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1050 + i_Omega_d_dot_1*x1051 + i_Omega_d_dot_2*x1052 + x1035*x272 + x1036*x278 + x1037*x251 + x1038*x284 + x1039*x290 + x1040*x258 + x1041*x296 + x1042*x302 + x1043*x265 + x436*x632 + x454*x626 + x457*x629 - x691 + x723
-    del x691, x723
-    x1054 = J_01*R_1
-    x1055 = -R_0*x922 + W0_2*x1054
-    x1056 = -R_0*x29 + R_1*x35
-    x1057 = -R_0*x925 + R_1*x27
-    x1058 = J_01*R_4
-    x1059 = -R_3*x922 + W0_2*x1058
-    x1060 = -R_3*x29 + R_4*x35
-    x1061 = -R_3*x925 + R_4*x27
-    x1062 = J_01*R_7
-    x1063 = -R_6*x922 + W0_2*x1062
-    x1064 = -R_6*x29 + R_7*x35
-    x1065 = -R_6*x925 + R_7*x27
-    x1066 = -J_11*x133 - x183
-    del x183
-    x1067 = -J_11*x137 - x188
-    del x188
-    x1068 = -J_11*x141 - x193
-    del x193
-    x1069 = -J_01*x1047 - J_01*x1048 - J_01*x1049 - J_11*x1044 - J_11*x1045 - J_11*x1046 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1066 + i_Omega_d_dot_1*x1067 + i_Omega_d_dot_2*x1068 + i_Omega_dot_0*x921 + x1055*x272 + x1056*x278 + x1057*x251 + x1059*x284 + x1060*x290 + x1061*x258 + x1063*x296 + x1064*x302 + x1065*x265 + x388*x629 + x406*x632 + x409*x626 + 2.0*x719 + x754
-    del x719, x754, x921
-    x1070 = J_01*R_0
-    x1071 = R_1*x1018 - W0_2*x1070
-    x1072 = -R_0*x35 + R_1*x1020
-    x1073 = -R_0*x27 + R_1*x37
-    x1074 = J_01*R_3
-    x1075 = R_4*x1018 - W0_2*x1074
-    x1076 = -R_3*x35 + R_4*x1020
-    x1077 = -R_3*x27 + R_4*x37
-    x1078 = J_01*R_6
-    x1079 = R_7*x1018 - W0_2*x1078
-    x1080 = -R_6*x35 + R_7*x1020
-    x1081 = -R_6*x27 + R_7*x37
-    x1082 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1083 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1084 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1085 = -J_00*x1047 - J_00*x1048 - J_00*x1049 - J_01*x1044 - J_01*x1045 - J_01*x1046 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1082 + i_Omega_d_dot_1*x1083 + i_Omega_d_dot_2*x1084 + i_Omega_dot_1*x1017 + x1071*x272 + x1072*x278 + x1073*x251 + x1075*x284 + x1076*x290 + x1077*x258 + x1079*x296 + x1080*x302 + x1081*x265 + x330*x626 + x349*x629 + x353*x632 - 2.0*x672 - x771
-    del x672, x771, x1017, x1044, x1045, x1046, x1047, x1048, x1049
-    x1086 = x1053*x677 + x1069*x661 + x1085*x707 + x353*x642 + x406*x636 + x436*x638
-    x1087 = x1086*x709
-    x1088 = -x476
-    x1089 = x639*(1.0 - x461)
-    del x639
-    x1090 = (0.5)*x633*(2.0 - 2.0*x461)
-    del x461, x633
-    x1091 = numpy.select([x470,True], [0.0,-x1090*x462], default=numpy.nan)
-    del x462
-    x1092 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1093 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1094 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1095 = x1089 + x1091*x473 + x1092*x677 + x1093*x661 + x1094*x707
-    x1096 = x1088 + x1095*x709
-    x1097 = numpy.select([x470,True], [0.0,-x1090*x465], default=numpy.nan)
+    i_M_1 = x474*x475
+    x480 = K*i_M_1 + x465
     del x465
-    x1098 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1099 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1100 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1101 = x1097*x473 + x1098*x677 + x1099*x661 + x1100*x707
-    x1102 = x1101*x709
-    x1103 = numpy.select([x470,True], [0.0,-x1090*x468], default=numpy.nan)
-    del x468, x470, x1090
-    x1104 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1105 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1106 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1107 = x1103*x473 + x1104*x677 + x1105*x661 + x1106*x707
-    del x473
-    x1108 = x1107*x709
-    x1109 = J_02*R_0 + J_22*R_2 + x926
-    del x926
-    x1110 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1111 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1109 + i_Omega_d_dot_0*x1110 + i_Omega_dot_0*x901 + i_Omega_dot_1*x1004 + i_Omega_dot_2*x1037 + x197*x762 + x209*x716 + x308*x668
-    del x901, x1004, x1037
-    x1112 = J_11*R_1 + x1070 + x899
-    del x899, x1070
-    x1113 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1114 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1112 + i_Omega_d_dot_0*x1113 + i_Omega_dot_0*x927 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1057 + x197*x752 + x209*x735 + x308*x649
-    del x927, x978, x1057
-    x1115 = J_00*R_0 + x1002 + x1054
-    del x1002, x1054
-    x1116 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1117 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1115 + i_Omega_d_dot_0*x1116 + i_Omega_dot_0*x948 + i_Omega_dot_1*x1022 + i_Omega_dot_2*x1073 + x197*x768 + x209*x741 + x308*x703
-    del x948, x1022, x1073
-    x1118 = x1111*x677 + x1114*x661 + x1117*x707 + x257*x642 + x377*x636 + x426*x638
-    x1119 = x1118*x709
-    x1120 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1109 + i_Omega_d_dot_1*x1110 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1036 + x197*x761 + x209*x718 + x308*x671
-    del x898, x1003, x1036
-    x1121 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1112 + i_Omega_d_dot_1*x1113 + i_Omega_dot_0*x924 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1056 + x197*x753 + x209*x733 + x308*x651
-    del x924, x976, x1056
-    x1122 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1115 + i_Omega_d_dot_1*x1116 + i_Omega_dot_0*x945 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1072 + x197*x769 + x209*x742 + x308*x699
-    del x945, x1021, x1072
-    x1123 = x1120*x677 + x1121*x661 + x1122*x707 + x283*x642 + x372*x636 + x425*x638
-    x1124 = x1123*x709
-    x1125 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1112 + i_Omega_d_dot_2*x1113 + i_Omega_dot_0*x923 + i_Omega_dot_1*x974 + i_Omega_dot_2*x1055 + x197*x751 + x209*x731 + x308*x647
-    del x923, x974, x1055
-    x1126 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1109 + i_Omega_d_dot_2*x1110 + i_Omega_dot_0*x896 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1035 + x197*x760 + x209*x715 + x308*x666
-    del x896, x1001, x1035
-    x1127 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1115 + i_Omega_d_dot_2*x1116 + i_Omega_dot_0*x942 + i_Omega_dot_1*x1019 + i_Omega_dot_2*x1071 + x197*x767 + x209*x740 + x308*x695
-    del x942, x1019, x1071
-    x1128 = x1125*x661 + x1126*x677 + x1127*x707 + x277*x642 + x376*x636 + x422*x638
-    x1129 = x1128*x709
-    x1130 = J_02*R_3 + J_22*R_5 + x930
-    del x930
-    x1131 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1132 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1130 + i_Omega_d_dot_0*x1131 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1008 + i_Omega_dot_2*x1040 + x216*x762 + x227*x716 + x314*x668
-    del x905, x1008, x1040
-    x1133 = J_11*R_4 + x1074 + x904
-    del x904, x1074
-    x1134 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1135 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1133 + i_Omega_d_dot_0*x1134 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1061 + x216*x752 + x227*x735 + x314*x649
-    del x931, x984, x1061
-    x1136 = J_00*R_3 + x1006 + x1058
-    del x1006, x1058
-    x1137 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1138 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1136 + i_Omega_d_dot_0*x1137 + i_Omega_dot_0*x957 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x768 + x227*x741 + x314*x703
-    del x957, x1025, x1077
-    x1139 = x1132*x677 + x1135*x661 + x1138*x707 + x264*x642 + x380*x636 + x428*x638
-    x1140 = x1139*x709
-    x1141 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1130 + i_Omega_d_dot_1*x1131 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1039 + x216*x761 + x227*x718 + x314*x671
-    del x903, x1007, x1039
-    x1142 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1133 + i_Omega_d_dot_1*x1134 + i_Omega_dot_0*x929 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1060 + x216*x753 + x227*x733 + x314*x651
-    del x929, x982, x1060
-    x1143 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1136 + i_Omega_d_dot_1*x1137 + i_Omega_dot_0*x954 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1076 + x216*x769 + x227*x742 + x314*x699
-    del x954, x1024, x1076
-    x1144 = x1141*x677 + x1142*x661 + x1143*x707 + x295*x642 + x373*x636 + x427*x638
-    x1145 = x1144*x709
-    x1146 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1133 + i_Omega_d_dot_2*x1134 + i_Omega_dot_0*x928 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x216*x751 + x227*x731 + x314*x647
-    del x928, x980, x1059
-    x1147 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1130 + i_Omega_d_dot_2*x1131 + i_Omega_dot_0*x902 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x216*x760 + x227*x715 + x314*x666
-    del x902, x1005, x1038
-    x1148 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1136 + i_Omega_d_dot_2*x1137 + i_Omega_dot_0*x951 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1075 + x216*x767 + x227*x740 + x314*x695
-    del x951, x1023, x1075
-    x1149 = x1146*x661 + x1147*x677 + x1148*x707 + x289*x642 + x379*x636 + x423*x638
-    x1150 = x1149*x709
-    x1151 = J_02*R_6 + J_22*R_8 + x934
-    del x934
-    x1152 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1153 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1151 + i_Omega_d_dot_0*x1152 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1012 + i_Omega_dot_2*x1043 + x234*x762 + x245*x716 + x320*x668
-    del x668, x716, x762, x909, x1012, x1043
-    x1154 = J_11*R_7 + x1078 + x908
-    del x908, x1078
-    x1155 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1156 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1154 + i_Omega_d_dot_0*x1155 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1065 + x234*x752 + x245*x735 + x320*x649
-    del x649, x735, x752, x935, x990, x1065
-    x1157 = J_00*R_6 + x1010 + x1062
-    del x1010, x1062
-    x1158 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1159 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1157 + i_Omega_d_dot_0*x1158 + i_Omega_dot_0*x966 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x768 + x245*x741 + x320*x703
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x703, x741, x768, x966, x1028, x1081
-    x1160 = x1153*x677 + x1156*x661 + x1159*x707 + x271*x642 + x383*x636 + x430*x638
-    x1161 = x1160*x709
-    x1162 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1151 + i_Omega_d_dot_1*x1152 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1042 + x234*x761 + x245*x718 + x320*x671
-    del x671, x718, x761, x907, x1011, x1042
-    x1163 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1154 + i_Omega_d_dot_1*x1155 + i_Omega_dot_0*x933 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1064 + x234*x753 + x245*x733 + x320*x651
-    del x651, x733, x753, x933, x988, x1064
-    x1164 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1157 + i_Omega_d_dot_1*x1158 + i_Omega_dot_0*x963 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1080 + x234*x769 + x245*x742 + x320*x699
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x699, x742, x769, x963, x1027, x1080
-    x1165 = x1162*x677 + x1163*x661 + x1164*x707 + x307*x642 + x374*x636 + x429*x638
-    x1166 = x1165*x709
-    x1167 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1154 + i_Omega_d_dot_2*x1155 + i_Omega_dot_0*x932 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x234*x751 + x245*x731 + x320*x647
-    del x647, x731, x751, x932, x986, x1063
-    x1168 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1151 + i_Omega_d_dot_2*x1152 + i_Omega_dot_0*x906 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x234*x760 + x245*x715 + x320*x666
-    del x666, x715, x760, x906, x1009, x1041
-    x1169 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1157 + i_Omega_d_dot_2*x1158 + i_Omega_dot_0*x960 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1079 + x234*x767 + x245*x740 + x320*x695
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x695, x740, x767, x960, x1026, x1079
-    x1170 = x1167*x661 + x1168*x677 + x1169*x707 + x301*x642 + x382*x636 + x424*x638
-    x1171 = x1170*x709
-    x1172 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1173 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1174 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1175 = J_02*x308
-    x1176 = J_02*x314
-    x1177 = J_02*x320
-    x1178 = J_12*x209
-    x1179 = J_12*x227
-    x1180 = J_12*x245
-    x1181 = J_22*x197
-    x1182 = J_22*x216
-    x1183 = J_22*x234
-    x1184 = Rd_0*x1175 + Rd_0*x1178 + Rd_0*x1181 + Rd_3*x1176 + Rd_3*x1179 + Rd_3*x1182 + Rd_6*x1177 + Rd_6*x1180 + Rd_6*x1183 + x1109*x251 + x1130*x258 + x1151*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1185 = Rd_1*x1175 + Rd_1*x1178 + Rd_1*x1181 + Rd_4*x1176 + Rd_4*x1179 + Rd_4*x1182 + Rd_7*x1177 + Rd_7*x1180 + Rd_7*x1183 + x1109*x278 + x1130*x290 + x1151*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1186 = Rd_2*x1175 + Rd_2*x1178 + Rd_2*x1181 + Rd_5*x1176 + Rd_5*x1179 + Rd_5*x1182 + Rd_8*x1177 + Rd_8*x1180 + Rd_8*x1183 + x1109*x272 + x1130*x284 + x1151*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1109, x1130, x1151, x1175, x1176, x1177, x1178, x1179, x1180, x1181, x1182, x1183
-    x1187 = J_01*Jinv_02
-    x1188 = 2.0*x1187
-    x1189 = J_02*Jinv_01
-    x1190 = 2.0*x1189
-    x1191 = J_01*Jinv_00
-    x1192 = J_12*Jinv_02
-    x1193 = -x80
-    del x80
-    x1194 = -x1193 - x58
-    x1195 = x1191 - x1192 + x1194*x62
-    x1196 = J_12*Jinv_01
-    x1197 = J_02*Jinv_00
-    x1198 = x58 - x75
-    del x58
-    x1199 = x1196 - x1197 + x1198*x66
-    x1200 = x116*x77
-    x1201 = x125*x84
-    x1202 = J_01*W1_2
-    x1203 = J_02*W1_1
-    x1204 = x1202 - x1203
-    x1205 = J_00*W1_2
-    x1206 = -x1205 + 2.0*x88 + x91
-    del x91
-    x1207 = J_00*W1_1
-    x1208 = x1207 - 2.0*x94 - x97
-    del x97
-    x1209 = x1204*x57 + x1206*x62 + x1208*x66
-    x1210 = x1195*x51 + x1199*x49 + x1200 + x1201 + x1209 + x47*(-x1188 + x1190) + (x67*x67)
-    x1211 = J_01*Jinv_12
-    x1212 = 2.0*x1211
-    x1213 = 2.0*J_02*Jinv_11
-    x1214 = J_01*Jinv_01
-    x1215 = J_12*Jinv_12
-    x1216 = x114*x1194 + x1214 - x1215
-    x1217 = J_12*Jinv_11
-    x1218 = x115*x1198 - x1189 + x1217
-    x1219 = x114*x1206 + x115*x1208 + x1204*x62
-    x1220 = x1219 + x555
-    x1221 = x116*x117 + x116*x67 + x118*x125 + x1216*x51 + x1218*x49 + x1220 + x47*(-x1212 + x1213)
-    x1222 = 2.0*J_01*Jinv_22
-    x1223 = J_02*Jinv_12
-    x1224 = 2.0*x1223
-    x1225 = J_12*Jinv_22
-    x1226 = x115*x1194 + x1187 - x1225
-    del x1194
-    x1227 = J_02*Jinv_02
-    x1228 = x1198*x124 + x1215 - x1227
-    del x1198
-    x1229 = -x553
-    x1230 = x115*x1206 + x1204*x66 + x1208*x124
-    del x1206, x1208
-    x1231 = x1229 + x1230
-    x1232 = x116*x126 + x1226*x51 + x1228*x49 + x1231 + x125*x127 + x125*x67 + x47*(-x1222 + x1224)
-    x1233 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x916 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1050 + x1110*x251 + x1131*x258 + x1152*x265 + x116*x1185 + x1184*x67 + x1186*x125 + x1210*x411 + x1221*x413 + x1232*x415 + x197*x757 + x209*x711 + x216*x825 + x227*x803 + x234*x885 + x245*x863 + x308*x662 + x314*x783 + x320*x843
-    del x662, x711, x757, x783, x803, x825, x843, x863, x885, x916, x1013, x1050
-    x1234 = J_01*x308
-    x1235 = J_01*x314
-    x1236 = J_01*x320
-    x1237 = J_11*x209
-    x1238 = J_11*x227
-    x1239 = J_11*x245
-    x1240 = J_12*x197
-    x1241 = J_12*x216
-    x1242 = J_12*x234
-    x1243 = Rd_0*x1234 + Rd_0*x1237 + Rd_0*x1240 + Rd_3*x1235 + Rd_3*x1238 + Rd_3*x1241 + Rd_6*x1236 + Rd_6*x1239 + Rd_6*x1242 + x1112*x251 + x1133*x258 + x1154*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1244 = Rd_1*x1234 + Rd_1*x1237 + Rd_1*x1240 + Rd_4*x1235 + Rd_4*x1238 + Rd_4*x1241 + Rd_7*x1236 + Rd_7*x1239 + Rd_7*x1242 + x1112*x278 + x1133*x290 + x1154*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1245 = Rd_2*x1234 + Rd_2*x1237 + Rd_2*x1240 + Rd_5*x1235 + Rd_5*x1238 + Rd_5*x1241 + Rd_8*x1236 + Rd_8*x1239 + Rd_8*x1242 + x1112*x272 + x1133*x284 + x1154*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1112, x1133, x1154, x1234, x1235, x1236, x1237, x1238, x1239, x1240, x1241, x1242
-    x1246 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x936 + i_Omega_dot_1*x997 + i_Omega_dot_2*x1066 + x1113*x251 + x1134*x258 + x1155*x265 + x116*x1244 + x1210*x355 + x1221*x357 + x1232*x359 + x1243*x67 + x1245*x125 + x197*x748 + x209*x725 + x216*x821 + x227*x809 + x234*x881 + x245*x869 + x308*x643 + x314*x775 + x320*x835
-    del x643, x725, x748, x775, x809, x821, x835, x869, x881, x936, x997, x1066
-    x1247 = J_00*x308
-    x1248 = J_00*x314
-    x1249 = J_00*x320
-    x1250 = J_01*x209
-    x1251 = J_01*x227
-    x1252 = J_01*x245
-    x1253 = J_02*x197
-    x1254 = J_02*x216
-    x1255 = J_02*x234
-    x1256 = Rd_0*x1247 + Rd_0*x1250 + Rd_0*x1253 + Rd_3*x1248 + Rd_3*x1251 + Rd_3*x1254 + Rd_6*x1249 + Rd_6*x1252 + Rd_6*x1255 + x1115*x251 + x1136*x258 + x1157*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1257 = Rd_1*x1247 + Rd_1*x1250 + Rd_1*x1253 + Rd_4*x1248 + Rd_4*x1251 + Rd_4*x1254 + Rd_7*x1249 + Rd_7*x1252 + Rd_7*x1255 + x1115*x278 + x1136*x290 + x1157*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1258 = Rd_2*x1247 + Rd_2*x1250 + Rd_2*x1253 + Rd_5*x1248 + Rd_5*x1251 + Rd_5*x1254 + Rd_8*x1249 + Rd_8*x1252 + Rd_8*x1255 + x1115*x272 + x1136*x284 + x1157*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1115, x1136, x1157, x1247, x1248, x1249, x1250, x1251, x1252, x1253, x1254, x1255
-    x1259 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x967 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x1116*x251 + x1137*x258 + x1158*x265 + x116*x1257 + x1210*x185 + x1221*x190 + x1232*x195 + x125*x1258 + x1256*x67 + x197*x764 + x209*x737 + x216*x829 + x227*x815 + x234*x889 + x245*x875 + x308*x682 + x314*x791 + x320*x851
-    del x251, x258, x265, x682, x737, x764, x791, x815, x829, x851, x875, x889, x967, x1029, x1082, x1210, x1221, x1232
-    x1260 = x1172*x636 + x1173*x638 + x1174*x642 + x1233*x677 + x1246*x661 + x1259*x707
-    x1261 = x1260*x709
-    x1262 = x117*x357 + x126*x359 + x355*x77 - x398
-    del x398
-    x1263 = x117*x413 + x126*x415 + x411*x77 - x446
-    del x446
-    x1264 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1265 = -2.0*x1196
-    x1266 = J_01*Jinv_11
-    x1267 = x1193 + x75
-    del x75, x1193
-    x1268 = x1223 - x1266 + x1267*x62
-    x1269 = x118*x126
-    x1270 = -J_12*W1_0
-    x1271 = x1202 + x1270
-    del x1202
-    x1272 = -x1271
-    x1273 = -J_11*W1_0
-    x1274 = 2.0*x102 + x105 + x1273
-    del x105
-    x1275 = J_11*W1_2
-    x1276 = x1275 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1277 = x114*x1272 + x115*x1274 + x1276*x62
-    x1278 = (x117*x117) + x1200 + x1218*x47 + x1268*x51 + x1269 + x1277 + x49*(x1212 + x1265)
-    del x1200, x1212, x1218
-    x1279 = -2.0*J_12*Jinv_00
-    x1280 = -x1214 + x1227 + x1267*x57
-    x1281 = -x555
-    x1282 = x1272*x62 + x1274*x66 + x1276*x57
-    x1283 = x1281 + x1282
-    x1284 = x117*x77 + x1199*x47 + x126*x84 + x1280*x51 + x1283 + x49*(x1188 + x1279) + x67*x77
-    del x1188, x1199
-    x1285 = -2.0*x1192
-    x1286 = J_02*Jinv_22
-    x1287 = -x1211 + x1267*x66 + x1286
-    del x1267
-    x1288 = x115*x1272 + x124*x1274 + x1276*x66
-    del x1272, x1274, x1276
-    x1289 = x1288 + x617
-    x1290 = x117*x126 + x1228*x47 + x125*x77 + x126*x127 + x1287*x51 + x1289 + x49*(x1222 + x1285)
-    del x1222, x1228
-    x1291 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x917 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1051 + x1110*x278 + x1131*x290 + x1152*x302 + x117*x1185 + x1184*x77 + x1186*x126 + x1278*x413 + x1284*x411 + x1290*x415 + x197*x758 + x209*x712 + x216*x826 + x227*x804 + x234*x886 + x245*x864 + x308*x663 + x314*x784 + x320*x844
-    del x663, x712, x758, x784, x804, x826, x844, x864, x886, x917, x1014, x1051
-    x1292 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x937 + i_Omega_dot_1*x998 + i_Omega_dot_2*x1067 + x1113*x278 + x1134*x290 + x1155*x302 + x117*x1244 + x1243*x77 + x1245*x126 + x1278*x357 + x1284*x355 + x1290*x359 + x197*x749 + x209*x727 + x216*x822 + x227*x811 + x234*x882 + x245*x871 + x308*x644 + x314*x776 + x320*x836
-    del x644, x727, x749, x776, x811, x822, x836, x871, x882, x937, x998, x1067
-    x1293 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x1116*x278 + x1137*x290 + x1158*x302 + x117*x1257 + x1256*x77 + x1258*x126 + x1278*x190 + x1284*x185 + x1290*x195 + x197*x765 + x209*x738 + x216*x830 + x227*x816 + x234*x890 + x245*x876 + x308*x686 + x314*x795 + x320*x855
-    del x278, x290, x302, x686, x738, x765, x795, x816, x830, x855, x876, x890, x968, x1030, x1083, x1278, x1284, x1290
-    x1294 = x1262*x636 + x1263*x638 + x1264*x642 + x1291*x677 + x1292*x661 + x1293*x707
-    x1295 = x1294*x709
-    x1296 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1297 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1298 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1299 = x1203 + x1270
-    del x1203, x1270
-    x1300 = -J_22*W1_1
-    x1301 = x1300 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1302 = -J_22*W1_0
-    x1303 = -x102 - 2.0*x103 - x104 - x1302
-    del x104
-    x1304 = x115*x1303 + x124*x1299 + x1301*x66
-    x1305 = x1201 + x1226*x47 + x1269 + (x127*x127) + x1287*x49 + x1304 + x51*(-x1224 - x1285)
-    del x1201, x1224, x1226, x1269, x1285, x1287
-    x1306 = x1299*x66 + x1301*x57 + x1303*x62
-    x1307 = x1306 + x553
-    x1308 = x118*x77 + x1195*x47 + x127*x84 + x1280*x49 + x1307 + x51*(-x1190 - x1279) + x67*x84
-    del x1190, x1195, x1279, x1280
-    x1309 = -x617
-    x1310 = x114*x1303 + x115*x1299 + x1301*x62
-    del x1301, x1303
-    x1311 = x1309 + x1310
-    x1312 = x116*x84 + x117*x118 + x118*x127 + x1216*x47 + x1268*x49 + x1311 + x51*(-x1213 - x1265)
-    del x47, x49, x51, x1213, x1216, x1265, x1268
-    x1313 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1113*x272 + x1134*x284 + x1155*x296 + x118*x1244 + x1243*x84 + x1245*x127 + x1305*x359 + x1308*x355 + x1312*x357 + x197*x750 + x209*x729 + x216*x823 + x227*x813 + x234*x883 + x245*x873 + x308*x645 + x314*x777 + x320*x837
-    del x645, x729, x750, x777, x813, x823, x837, x873, x883, x938, x999, x1068, x1113, x1134, x1155
-    x1314 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1110*x272 + x1131*x284 + x1152*x296 + x118*x1185 + x1184*x84 + x1186*x127 + x1305*x415 + x1308*x411 + x1312*x413 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
-    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052, x1110, x1131, x1152
-    x1315 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1116*x272 + x1137*x284 + x1158*x296 + x118*x1257 + x1256*x84 + x1258*x127 + x1305*x195 + x1308*x185 + x1312*x190 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x690 + x314*x799 + x320*x859
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x690, x739, x766, x799, x817, x831, x859, x877, x891, x969, x1031, x1084, x1116, x1137, x1158, x1305, x1308, x1312
-    x1316 = x1296*x636 + x1297*x638 + x1298*x642 + x1313*x661 + x1314*x677 + x1315*x707
-    x1317 = x1316*x709
-    x1318 = x52 - x54
-    x1319 = -x1018 + x24 + x71
-    del x24, x71
-    x1320 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1321 = x1318*x57 + x1319*x62 + x1320*x66
-    x1322 = x1321 + x67
-    x1323 = -x531
-    x1324 = x114*x1319 + x115*x1320 + x1318*x62
-    x1325 = x1323 + x1324
-    x1326 = x116 + x1325
-    x1327 = x115*x1319 + x124*x1320 + x1318*x66
-    del x1319, x1320
-    x1328 = x1327 + x530
-    x1329 = x125 + x1328
-    x1330 = x1243 + x1322*x355 + x1326*x357 + x1329*x359
-    del x1243
-    x1331 = x1184 + x1322*x411 + x1326*x413 + x1329*x415
-    del x1184
-    x1332 = x1256 + x1322*x185 + x1326*x190 + x1329*x195
-    del x1256, x1322, x1326, x1329
-    x1333 = x1330*x661 + x1331*x677 + x1332*x707 + x185*x642 + x355*x636 + x411*x638
-    x1334 = x1333*x709
-    x1335 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1336 = -x68
-    del x68
-    x1337 = -x1336 - x52
-    del x52
-    x1338 = -x925
-    del x925
-    x1339 = x1338 + x38 + x82
-    del x38, x82
-    x1340 = x1335*x57 + x1337*x62 + x1339*x66
-    x1341 = x1340 + x531
-    x1342 = x1341 + x77
-    x1343 = x114*x1337 + x115*x1339 + x1335*x62
-    x1344 = x117 + x1343
-    x1345 = -x616
-    x1346 = x115*x1337 + x124*x1339 + x1335*x66
-    del x1335, x1339
-    x1347 = x1345 + x1346
-    x1348 = x126 + x1347
-    x1349 = x1244 + x1342*x355 + x1344*x357 + x1348*x359
-    del x1244
-    x1350 = x1185 + x1342*x411 + x1344*x413 + x1348*x415
-    del x1185
-    x1351 = x1257 + x1342*x185 + x1344*x190 + x1348*x195
-    del x1257, x1342, x1344, x1348
-    x1352 = x1349*x661 + x1350*x677 + x1351*x707 + x190*x642 + x357*x636 + x413*x638
-    x1353 = x1352*x709
-    x1354 = -x530
-    x1355 = -x897
-    del x897
-    x1356 = x1355 + x27 + x29 + x64
-    del x29, x64
-    x1357 = -J_22*W0_0
-    x1358 = -x1357 - x35 - x37 - x74
-    del x37, x74
-    x1359 = x1336 + x54
-    del x54, x1336
-    x1360 = x1356*x57 + x1358*x62 + x1359*x66
-    x1361 = x1354 + x1360
-    x1362 = x1361 + x84
-    x1363 = x114*x1358 + x115*x1359 + x1356*x62
-    x1364 = x1363 + x616
-    x1365 = x118 + x1364
-    x1366 = x115*x1358 + x124*x1359 + x1356*x66
-    del x1356, x1358
-    x1367 = x127 + x1366
-    x1368 = x1245 + x1362*x355 + x1365*x357 + x1367*x359
-    del x1245
-    x1369 = x1186 + x1362*x411 + x1365*x413 + x1367*x415
-    del x1186
-    x1370 = x1258 + x1362*x185 + x1365*x190 + x1367*x195
-    del x1258, x1362, x1365, x1367
-    x1371 = x1368*x661 + x1369*x677 + x1370*x707 + x195*x642 + x359*x636 + x415*x638
-    del x636, x638, x642
-    x1372 = x1371*x709
-    x1373 = x185*x707 + x355*x661 + x411*x677
-    x1374 = x1373*x709
-    x1375 = x190*x707 + x357*x661 + x413*x677
-    x1376 = x1375*x709
-    x1377 = x195*x707 + x359*x661 + x415*x677
-    del x661, x677, x707
-    x1378 = x1377*x709
-    x1379 = x474*x637
-    x1380 = x474*x641
-    x1381 = x474*x635 + x640
-    x1382 = x474*x676
-    x1383 = x474*x706
-    x1384 = x474*x660 + x705
-    x1385 = x1379*x419 + x1380*x313 + x1381*x369 + x1382*x675 + x1383*x704 + x1384*x658
-    x1386 = x1385*x709
-    x1387 = x1379*x416 + x1380*x214 + x1381*x384 + x1382*x722 + x1383*x745 + x1384*x736
-    x1388 = x1387*x709
-    x1389 = x1379*x431 + x1380*x208 + x1381*x362 + x1382*x763 + x1383*x772 + x1384*x756
-    x1390 = x1389*x709
-    x1391 = x1379*x420 + x1380*x319 + x1381*x370 + x1382*x787 + x1383*x800 + x1384*x782
-    x1392 = x1391*x709
-    x1393 = x1379*x417 + x1380*x232 + x1381*x385 + x1382*x807 + x1383*x818 + x1384*x814
-    x1394 = x1393*x709
-    x1395 = x1379*x432 + x1380*x226 + x1381*x365 + x1382*x828 + x1383*x832 + x1384*x824
-    x1396 = x1395*x709
-    x1397 = x1379*x421 + x1380*x325 + x1381*x371 + x1382*x847 + x1383*x860 + x1384*x842
-    x1398 = x1397*x709
-    x1399 = x1379*x418 + x1380*x250 + x1381*x386 + x1382*x867 + x1383*x878 + x1384*x874
-    x1400 = x1399*x709
-    x1401 = x1379*x433 + x1380*x244 + x1381*x368 + x1382*x888 + x1383*x892 + x1384*x884
-    x1402 = x1401*x709
-    x1403 = x1379*x454 + x1380*x330 + x1381*x409 + x1382*x919 + x1383*x970 + x1384*x939
-    x1404 = x1403*x709
-    x1405 = x1000*x1384 + x1016*x1382 + x1032*x1383 + x1379*x457 + x1380*x349 + x1381*x388
-    x1406 = x1405*x709
-    x1407 = x1053*x1382 + x1069*x1384 + x1085*x1383 + x1379*x436 + x1380*x353 + x1381*x406
-    x1408 = x1407*x709
-    x1409 = x1091*x474 + x1092*x1382 + x1093*x1384 + x1094*x1383
-    x1410 = x1409*x709
-    x1411 = x1089 + x1097*x474 + x1098*x1382 + x1099*x1384 + x1100*x1383
-    x1412 = x1088 + x1411*x709
-    x1413 = x1103*x474 + x1104*x1382 + x1105*x1384 + x1106*x1383
-    del x474
-    x1414 = x1413*x709
-    x1415 = x1111*x1382 + x1114*x1384 + x1117*x1383 + x1379*x426 + x1380*x257 + x1381*x377
-    x1416 = x1415*x709
-    x1417 = x1120*x1382 + x1121*x1384 + x1122*x1383 + x1379*x425 + x1380*x283 + x1381*x372
-    x1418 = x1417*x709
-    x1419 = x1125*x1384 + x1126*x1382 + x1127*x1383 + x1379*x422 + x1380*x277 + x1381*x376
-    x1420 = x1419*x709
-    x1421 = x1132*x1382 + x1135*x1384 + x1138*x1383 + x1379*x428 + x1380*x264 + x1381*x380
-    x1422 = x1421*x709
-    x1423 = x1141*x1382 + x1142*x1384 + x1143*x1383 + x1379*x427 + x1380*x295 + x1381*x373
-    x1424 = x1423*x709
-    x1425 = x1146*x1384 + x1147*x1382 + x1148*x1383 + x1379*x423 + x1380*x289 + x1381*x379
-    x1426 = x1425*x709
-    x1427 = x1153*x1382 + x1156*x1384 + x1159*x1383 + x1379*x430 + x1380*x271 + x1381*x383
-    x1428 = x1427*x709
-    x1429 = x1162*x1382 + x1163*x1384 + x1164*x1383 + x1379*x429 + x1380*x307 + x1381*x374
-    x1430 = x1429*x709
-    x1431 = x1167*x1384 + x1168*x1382 + x1169*x1383 + x1379*x424 + x1380*x301 + x1381*x382
-    x1432 = x1431*x709
-    x1433 = x1172*x1381 + x1173*x1379 + x1174*x1380 + x1233*x1382 + x1246*x1384 + x1259*x1383
-    x1434 = x1433*x709
-    x1435 = x1262*x1381 + x1263*x1379 + x1264*x1380 + x1291*x1382 + x1292*x1384 + x1293*x1383
-    x1436 = x1435*x709
-    x1437 = x1296*x1381 + x1297*x1379 + x1298*x1380 + x1313*x1384 + x1314*x1382 + x1315*x1383
-    x1438 = x1437*x709
-    x1439 = x1330*x1384 + x1331*x1382 + x1332*x1383 + x1379*x411 + x1380*x185 + x1381*x355
-    x1440 = x1439*x709
-    x1441 = x1349*x1384 + x1350*x1382 + x1351*x1383 + x1379*x413 + x1380*x190 + x1381*x357
-    x1442 = x1441*x709
-    x1443 = x1368*x1384 + x1369*x1382 + x1370*x1383 + x1379*x415 + x1380*x195 + x1381*x359
-    del x1379, x1380, x1381
-    x1444 = x1443*x709
-    x1445 = x1382*x411 + x1383*x185 + x1384*x355
-    x1446 = x1445*x709
-    x1447 = x1382*x413 + x1383*x190 + x1384*x357
-    x1448 = x1447*x709
-    x1449 = x1382*x415 + x1383*x195 + x1384*x359
-    del x1382, x1383, x1384
-    x1450 = x1449*x709
-    x1451 = x475*x635
+    i_M_2 = x474*x476
+    x482 = K*i_M_2 + x468
+    del x468
+    x484 = Jinv_02*tau_0
+    x485 = Jinv_12*tau_1
+    x486 = Jinv_22*tau_2
+    x487 = x484 + x485 + x486
+    x488 = Jinv_01*tau_0
+    x489 = Jinv_11*tau_1
+    x490 = Jinv_12*tau_2
+    x491 = x488 + x489 + x490
+    x492 = Jinv_00*tau_0
+    x493 = Jinv_01*tau_1
+    x494 = Jinv_02*tau_2
+    x495 = x492 + x493 + x494
+    x496 = J_02*x495
+    x497 = J_12*x491
+    x498 = J_22*x487
+    x499 = x497 + x498
+    x500 = x496 + x499
+    x501 = J_01*x495
+    x502 = J_11*x491
+    x503 = J_12*x487
+    x504 = x502 + x503
+    x505 = x501 + x504
+    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
+    x507 = J_01*x491
+    x508 = J_00*x495
+    x509 = J_02*x487
+    x510 = x508 + x509
+    x511 = x507 + x510
+    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
+    del x500
+    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
+    del x505, x511
+    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
+    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
+    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
+    del x478, x480, x482, x506, x512, x513
+    x517 = J_00*x514 + J_01*x515 + J_02*x516
+    x518 = J_01*x514 + J_11*x515 + J_12*x516
+    x519 = J_02*x514 + J_12*x515 + J_22*x516
+    x521 = J_00*i_M_0
+    x522 = J_01*i_M_1
+    x523 = J_02*i_M_2
+    x524 = J_01*i_M_0
+    x525 = J_11*i_M_1
+    x526 = J_12*i_M_2
+    x527 = J_02*i_M_0
+    del i_M_0
+    x528 = J_12*i_M_1
+    del i_M_1
+    x529 = J_22*i_M_2
+    del i_M_2
+    x531 = (0.5)*W0_1
+    x532 = (0.5)*W0_2
+    x533 = -x128 + x129
+    x534 = W0_2*W1_0 - x119
+    x535 = J_02*W2_0
+    x536 = J_12*W2_1
+    x537 = J_22*W2_2
+    x538 = x536 + x537
+    x540 = J_01*W2_0
+    x541 = J_11*W2_1
+    x542 = J_12*W2_2
+    x543 = x541 + x542
+    x546 = J_01*W2_1
+    x547 = J_00*W2_0
+    x548 = J_02*W2_2
+    x549 = x547 + x548
+    x553 = -x50
+    del x50
+    x554 = (0.5)*W1_1
+    x555 = -x48
+    del x48
+    x556 = (0.5)*W1_2
+    x557 = -x85 + x86
+    x558 = J_02*x557
+    x559 = J_12*x534
+    x560 = J_22*x533
+    x561 = x559 + x560
+    x563 = J_01*x557
+    x564 = J_11*x534
+    x565 = J_12*x533
+    x566 = x564 + x565
+    x569 = J_01*x534
+    x570 = J_00*x557
+    x571 = J_02*x533
+    x572 = x570 + x571
+    x576 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x577 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x578 = -x46
+    del x46
+    x579 = J_02*x578
+    x580 = J_12*x555
+    x581 = J_22*x553
+    x582 = x580 + x581
+    x584 = J_01*x578
+    x585 = J_11*x555
+    x586 = J_12*x553
+    x587 = x585 + x586
+    x590 = J_01*x555
+    x591 = J_00*x578
+    x592 = J_02*x553
+    x593 = x591 + x592
+    x597 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x598 = J_02*x597
+    x599 = J_12*x577
+    x600 = J_22*x576
+    x601 = x599 + x600
+    x603 = J_01*x597
+    x604 = J_11*x577
+    x605 = J_12*x576
+    x606 = x604 + x605
+    x609 = J_01*x577
+    x610 = J_00*x597
+    x611 = J_02*x576
+    x612 = x610 + x611
+    x617 = (0.5)*W0_0
+    x618 = (0.5)*W1_0
+    x621 = -x3 + x452 - x453
+    del x3, x453
+    x622 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x621
+    x623 = -x327 - x434
+    del x434
+    x624 = x346 - x347 - x5 - x7
+    del x7, x347
+    x625 = Jinv_00*x624 + Jinv_01*x623 + Jinv_02*x456
+    x626 = -x405
+    del x405
+    x627 = Jinv_00*x352 + Jinv_01*x626 + Jinv_02*x435
+    x628 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x621
+    x629 = Jinv_01*x624 + Jinv_11*x623 + Jinv_12*x456
+    x630 = Jinv_01*x352 + Jinv_11*x626 + Jinv_12*x435
+    x631 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x621
+    del x329, x408, x621
+    x632 = Jinv_02*x624 + Jinv_12*x623 + Jinv_22*x456
+    del x456, x623, x624
+    x633 = Jinv_02*x352 + Jinv_12*x626 + Jinv_22*x435
+    del x352, x435, x626
+    x634 = x464/x471**(1.5)
+    del x464, x471
+    x635 = x461*x634
+    x636 = numpy.select([x473,True], [0.0,-x467*x635], default=numpy.nan)
+    x637 = M_max*x463
+    del x463
+    x638 = x636*x637
+    x639 = numpy.select([x473,True], [0.0,-x470*x635], default=numpy.nan)
+    x640 = x637*x639
+    x641 = x458*x474
+    del x458, x474
+    x642 = x461*x641
+    x643 = numpy.select([x473,True], [0.0,-x462*x635], default=numpy.nan)
     del x635
-    x1452 = x475*x641
+    x644 = x637*x643 + x642
+    x645 = J_12*Omega_1*Rd_0 - Rd_0*x346
+    x646 = J_12*Omega_1*Rd_1 - Rd_1*x346
+    x647 = J_12*Omega_1*Rd_2 - Rd_2*x346
+    x648 = J_01*i_Omega_d_dot_2
+    x649 = -W0_2*x346 + W0_2*x6 + x198 + x648
+    x650 = J_01*i_Omega_d_dot_0
+    x651 = -W0_0*x346 + W0_0*x6 + x650
+    x652 = J_01*i_Omega_d_dot_1
+    x653 = -Omega_2*x29 + W0_1*x6 + x652
+    del x6
+    x654 = J_11*i_Omega_dot_2
+    x655 = J_12*i_Omega_dot_1
+    x656 = Rd_0*i_Omega_d_ddot_0
+    x657 = Rd_1*i_Omega_d_ddot_1
+    x658 = Rd_2*i_Omega_d_ddot_2
+    x659 = J_01*x656 + J_01*x657 + J_01*x658
+    x660 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x645 + i_Omega_d_dot_1*x646 + i_Omega_d_dot_2*x647 + x251*x651 + x272*x649 + x278*x653 - x309*x654 - x310*x655 + x659
+    x661 = C*x634
+    x662 = numpy.select([x473,True], [0.0,-x467*x661], default=numpy.nan)
+    x663 = x637*x662
+    x664 = J_22*Omega_1*Rd_0 - Rd_0*x2
+    x665 = J_22*Omega_1*Rd_1 - Rd_1*x2
+    x666 = J_22*Omega_1*Rd_2 - Rd_2*x2
+    x667 = J_02*i_Omega_d_dot_2
+    x668 = Omega_1*x23 - W0_2*x2 + x667
+    x669 = J_02*i_Omega_d_dot_0
+    x670 = -W0_0*x2 + W0_0*x351 + x669
+    x671 = -x198
+    x672 = J_02*i_Omega_d_dot_1
+    x673 = -W0_1*x2 + W0_1*x351 + x671 + x672
+    del x351
+    x674 = J_12*i_Omega_dot_2
+    x675 = J_22*i_Omega_dot_1
+    x676 = J_02*x656 + J_02*x657 + J_02*x658
+    x677 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x664 + i_Omega_d_dot_1*x665 + i_Omega_d_dot_2*x666 + x251*x670 + x272*x668 + x278*x673 - x309*x674 - x310*x675 + x676
+    x678 = numpy.select([x473,True], [0.0,-x470*x661], default=numpy.nan)
+    x679 = x637*x678
+    x680 = J_01*i_Omega_dot_2
+    x681 = Rd_0*k_Omega
+    x682 = Rd_0*x328
+    x683 = Rd_0*x327
+    x684 = x681 + x682 - x683
+    x685 = Rd_1*k_Omega
+    x686 = Rd_1*x328
+    x687 = Rd_1*x327
+    x688 = x685 + x686 - x687
+    x689 = Rd_2*k_Omega
+    x690 = Rd_2*x328
+    x691 = Rd_2*x327
+    x692 = x689 + x690 - x691
+    x693 = J_02*i_Omega_dot_1
+    x694 = W0_2*k_Omega
+    x695 = Omega_1*x36
+    x696 = W0_2*x327
+    x697 = J_00*i_Omega_d_dot_2 + x694 + x695 - x696
+    x698 = W0_1*k_Omega
+    x699 = W0_1*x328
+    x700 = Omega_2*x35
+    x701 = J_00*i_Omega_d_dot_1 + x698 + x699 - x700
+    x702 = W0_0*k_Omega
+    x703 = Omega_1*x21
+    x704 = Omega_2*x27
+    x705 = J_00*i_Omega_d_dot_0 + x702 + x703 - x704
+    x706 = J_00*x656 + J_00*x657 + J_00*x658 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x684 + i_Omega_d_dot_1*x688 + i_Omega_d_dot_2*x692 + x251*x705 + x272*x697 + x278*x701 - x309*x680 - x310*x693
+    x707 = C*x641
+    x708 = numpy.select([x473,True], [0.0,-x462*x661], default=numpy.nan)
+    del x661
+    x709 = x637*x708 + x707
+    x710 = x313*x644 + x369*x638 + x419*x640 + x660*x663 + x677*x679 + x706*x709
+    x711 = K*x477
+    x712 = x710*x711
+    x713 = Rd_0*x14 - Rd_0*x404
+    x714 = Rd_1*x14 - Rd_1*x404
+    x715 = Rd_2*x14 - Rd_2*x404
+    x716 = J_12*i_Omega_d_dot_2
+    x717 = -Omega_0*x23 + W0_2*x14 + x716
+    x718 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
+    x719 = J_12*i_Omega_d_dot_1
+    x720 = W0_1*x14 - W0_1*x404 + x719
+    x721 = J_02*i_Omega_dot_2
+    x722 = J_22*i_Omega_dot_0
+    x723 = J_12*x656 + J_12*x657 + J_12*x658
+    x724 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x713 + i_Omega_d_dot_1*x714 + i_Omega_d_dot_2*x715 + x251*x718 + x272*x717 + x278*x720 - x309*x722 - x310*x721 + x723
+    x725 = J_12*i_Omega_dot_0
+    x726 = Rd_0*x387
+    x727 = x681 + x683 - x726
+    del x683
+    x728 = Rd_1*x387
+    x729 = x685 + x687 - x728
+    del x687
+    x730 = Rd_2*x387
+    x731 = x689 + x691 - x730
+    del x691
+    x732 = Omega_0*x28
+    x733 = J_11*i_Omega_d_dot_2 + x694 + x696 - x732
+    del x696
+    x734 = Omega_0*x22
+    x735 = J_11*i_Omega_d_dot_1 + x698 + x700 - x734
+    del x700
+    x736 = W0_0*x387
+    x737 = J_11*i_Omega_d_dot_0 + x702 + x704 - x736
+    del x704
+    x738 = J_11*x656 + J_11*x657 + J_11*x658 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x727 + i_Omega_d_dot_1*x729 + i_Omega_d_dot_2*x731 + x251*x737 + x272*x733 + x278*x735 - x309*x725 - x310*x680
+    x739 = Rd_0*x407 - Rd_0*x5
+    x740 = Rd_1*x407 - Rd_1*x5
+    x741 = Rd_2*x407 - Rd_2*x5
+    x742 = W0_2*x407 - W0_2*x5 + x648 + x671
+    del x648, x671
+    x743 = Omega_2*x37 - W0_0*x5 + x650
+    del x650
+    x744 = W0_1*x407 - W0_1*x5 + x652
+    del x652
+    x745 = J_00*i_Omega_dot_2
+    x746 = J_02*i_Omega_dot_0
+    x747 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x739 + i_Omega_d_dot_1*x740 + i_Omega_d_dot_2*x741 + x251*x743 + x272*x742 + x278*x744 - x309*x746 - x310*x745 + x659
+    del x659
+    x748 = x214*x644 + x384*x638 + x416*x640 + x663*x738 + x679*x724 + x709*x747
+    x749 = x711*x748
+    x750 = J_11*Omega_0*Rd_0 - Rd_0*x12
+    x751 = J_11*Omega_0*Rd_1 - Rd_1*x12
+    x752 = J_11*Omega_0*Rd_2 - Rd_2*x12
+    x753 = -W0_2*x12 + W0_2*x455 + x716
+    del x455, x716
+    x754 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
+    x755 = Omega_0*x29 - W0_1*x12 + x719
+    del x719
+    x756 = J_01*i_Omega_dot_1
+    x757 = J_11*i_Omega_dot_0
+    x758 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x750 + i_Omega_d_dot_1*x751 + i_Omega_d_dot_2*x752 + x251*x754 + x272*x753 + x278*x755 - x309*x756 - x310*x757 + x723
+    del x723
+    x759 = x681 - x682 + x726
+    del x681, x682, x726
+    x760 = x685 - x686 + x728
+    del x685, x686, x728
+    x761 = x689 - x690 + x730
+    del x689, x690, x730
+    x762 = J_22*i_Omega_d_dot_2 + x694 - x695 + x732
+    del x694, x695, x732
+    x763 = J_22*i_Omega_d_dot_1 + x698 - x699 + x734
+    del x698, x699, x734
+    x764 = J_22*i_Omega_d_dot_0 + x702 - x703 + x736
+    del x702, x703, x736
+    x765 = J_22*x656 + J_22*x657 + J_22*x658 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x759 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x761 + x251*x764 + x272*x762 + x278*x763 - x309*x693 - x310*x725
+    del x656, x657, x658
+    x766 = J_01*Omega_0*Rd_0 - Rd_0*x452
+    x767 = J_01*Omega_0*Rd_1 - Rd_1*x452
+    x768 = J_01*Omega_0*Rd_2 - Rd_2*x452
+    x769 = W0_2*x0 - W0_2*x452 + x667
+    del x667
+    x770 = -Omega_1*x37 + W0_0*x0 + x669
+    del x669
+    x771 = W0_1*x0 - W0_1*x452 + x198 + x672
+    del x0, x198, x672
+    x772 = J_00*i_Omega_dot_1
+    x773 = J_01*i_Omega_dot_0
+    x774 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x766 + i_Omega_d_dot_1*x767 + i_Omega_d_dot_2*x768 + x251*x770 + x272*x769 + x278*x771 - x309*x772 - x310*x773 + x676
+    del x676
+    x775 = x208*x644 + x362*x638 + x431*x640 + x663*x758 + x679*x765 + x709*x774
+    x776 = x711*x775
+    x777 = J_12*Omega_1*Rd_3 - Rd_3*x346
+    x778 = J_12*Omega_1*Rd_4 - Rd_4*x346
+    x779 = J_12*Omega_1*Rd_5 - Rd_5*x346
+    x780 = Rd_3*i_Omega_d_ddot_0
+    x781 = Rd_4*i_Omega_d_ddot_1
+    x782 = Rd_5*i_Omega_d_ddot_2
+    x783 = J_01*x780 + J_01*x781 + J_01*x782
+    x784 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x777 + i_Omega_d_dot_1*x778 + i_Omega_d_dot_2*x779 + x258*x651 + x284*x649 + x290*x653 - x315*x654 - x316*x655 + x783
+    x785 = J_22*Omega_1*Rd_3 - Rd_3*x2
+    x786 = J_22*Omega_1*Rd_4 - Rd_4*x2
+    x787 = J_22*Omega_1*Rd_5 - Rd_5*x2
+    x788 = J_02*x780 + J_02*x781 + J_02*x782
+    x789 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x785 + i_Omega_d_dot_1*x786 + i_Omega_d_dot_2*x787 + x258*x670 + x284*x668 + x290*x673 - x315*x674 - x316*x675 + x788
+    x790 = Rd_3*k_Omega
+    x791 = Rd_3*x328
+    x792 = Rd_3*x327
+    x793 = x790 + x791 - x792
+    x794 = Rd_4*k_Omega
+    x795 = Rd_4*x328
+    x796 = Rd_4*x327
+    x797 = x794 + x795 - x796
+    x798 = Rd_5*k_Omega
+    x799 = Rd_5*x328
+    x800 = Rd_5*x327
+    x801 = x798 + x799 - x800
+    x802 = J_00*x780 + J_00*x781 + J_00*x782 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x793 + i_Omega_d_dot_1*x797 + i_Omega_d_dot_2*x801 + x258*x705 + x284*x697 + x290*x701 - x315*x680 - x316*x693
+    x803 = x319*x644 + x370*x638 + x420*x640 + x663*x784 + x679*x789 + x709*x802
+    x804 = x711*x803
+    x805 = Rd_3*x14 - Rd_3*x404
+    x806 = Rd_4*x14 - Rd_4*x404
+    x807 = Rd_5*x14 - Rd_5*x404
+    x808 = J_12*x780 + J_12*x781 + J_12*x782
+    x809 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x805 + i_Omega_d_dot_1*x806 + i_Omega_d_dot_2*x807 + x258*x718 + x284*x717 + x290*x720 - x315*x722 - x316*x721 + x808
+    x810 = Rd_3*x387
+    x811 = x790 + x792 - x810
+    del x792
+    x812 = Rd_4*x387
+    x813 = x794 + x796 - x812
+    del x796
+    x814 = Rd_5*x387
+    x815 = x798 + x800 - x814
+    del x800
+    x816 = J_11*x780 + J_11*x781 + J_11*x782 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x811 + i_Omega_d_dot_1*x813 + i_Omega_d_dot_2*x815 + x258*x737 + x284*x733 + x290*x735 - x315*x725 - x316*x680
+    x817 = Rd_3*x407 - Rd_3*x5
+    x818 = Rd_4*x407 - Rd_4*x5
+    x819 = Rd_5*x407 - Rd_5*x5
+    x820 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x817 + i_Omega_d_dot_1*x818 + i_Omega_d_dot_2*x819 + x258*x743 + x284*x742 + x290*x744 - x315*x746 - x316*x745 + x783
+    del x783
+    x821 = x232*x644 + x385*x638 + x417*x640 + x663*x816 + x679*x809 + x709*x820
+    x822 = x711*x821
+    x823 = J_11*Omega_0*Rd_3 - Rd_3*x12
+    x824 = J_11*Omega_0*Rd_4 - Rd_4*x12
+    x825 = J_11*Omega_0*Rd_5 - Rd_5*x12
+    x826 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x823 + i_Omega_d_dot_1*x824 + i_Omega_d_dot_2*x825 + x258*x754 + x284*x753 + x290*x755 - x315*x756 - x316*x757 + x808
+    del x808
+    x827 = x790 - x791 + x810
+    del x790, x791, x810
+    x828 = x794 - x795 + x812
+    del x794, x795, x812
+    x829 = x798 - x799 + x814
+    del x798, x799, x814
+    x830 = J_22*x780 + J_22*x781 + J_22*x782 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x827 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x829 + x258*x764 + x284*x762 + x290*x763 - x315*x693 - x316*x725
+    del x780, x781, x782
+    x831 = J_01*Omega_0*Rd_3 - Rd_3*x452
+    x832 = J_01*Omega_0*Rd_4 - Rd_4*x452
+    x833 = J_01*Omega_0*Rd_5 - Rd_5*x452
+    x834 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x831 + i_Omega_d_dot_1*x832 + i_Omega_d_dot_2*x833 + x258*x770 + x284*x769 + x290*x771 - x315*x772 - x316*x773 + x788
+    del x788
+    x835 = x226*x644 + x365*x638 + x432*x640 + x663*x826 + x679*x830 + x709*x834
+    x836 = x711*x835
+    x837 = J_12*Omega_1*Rd_6 - Rd_6*x346
+    x838 = J_12*Omega_1*Rd_7 - Rd_7*x346
+    x839 = J_12*Omega_1*Rd_8 - Rd_8*x346
+    del x346
+    x840 = Rd_6*i_Omega_d_ddot_0
+    x841 = Rd_7*i_Omega_d_ddot_1
+    x842 = Rd_8*i_Omega_d_ddot_2
+    x843 = J_01*x840 + J_01*x841 + J_01*x842
+    x844 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x837 + i_Omega_d_dot_1*x838 + i_Omega_d_dot_2*x839 + x265*x651 + x296*x649 + x302*x653 - x321*x654 - x322*x655 + x843
+    del x654
+    x845 = J_22*Omega_1*Rd_6 - Rd_6*x2
+    x846 = J_22*Omega_1*Rd_7 - Rd_7*x2
+    x847 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    del x2
+    x848 = J_02*x840 + J_02*x841 + J_02*x842
+    x849 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x845 + i_Omega_d_dot_1*x846 + i_Omega_d_dot_2*x847 + x265*x670 + x296*x668 + x302*x673 - x321*x674 - x322*x675 + x848
+    del x675
+    x850 = Rd_6*k_Omega
+    x851 = Rd_6*x328
+    x852 = Rd_6*x327
+    x853 = x850 + x851 - x852
+    x854 = Rd_7*k_Omega
+    x855 = Rd_7*x328
+    x856 = Rd_7*x327
+    x857 = x854 + x855 - x856
+    x858 = Rd_8*k_Omega
+    x859 = Rd_8*x328
+    del x328
+    x860 = Rd_8*x327
+    del x327
+    x861 = x858 + x859 - x860
+    x862 = J_00*x840 + J_00*x841 + J_00*x842 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x857 + i_Omega_d_dot_2*x861 + x265*x705 + x296*x697 + x302*x701 - x321*x680 - x322*x693
+    x863 = x325*x644 + x371*x638 + x421*x640 + x663*x844 + x679*x849 + x709*x862
+    x864 = x711*x863
+    x865 = Rd_6*x14 - Rd_6*x404
+    x866 = Rd_7*x14 - Rd_7*x404
+    x867 = Rd_8*x14 - Rd_8*x404
+    del x14, x404
+    x868 = J_12*x840 + J_12*x841 + J_12*x842
+    x869 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x865 + i_Omega_d_dot_1*x866 + i_Omega_d_dot_2*x867 + x265*x718 + x296*x717 + x302*x720 - x321*x722 - x322*x721 + x868
+    del x722
+    x870 = Rd_6*x387
+    x871 = x850 + x852 - x870
+    del x852
+    x872 = Rd_7*x387
+    x873 = x854 + x856 - x872
+    del x856
+    x874 = Rd_8*x387
+    del x387
+    x875 = x858 + x860 - x874
+    del x860
+    x876 = J_11*x840 + J_11*x841 + J_11*x842 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x871 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x875 + x265*x737 + x296*x733 + x302*x735 - x321*x725 - x322*x680
+    x877 = Rd_6*x407 - Rd_6*x5
+    x878 = Rd_7*x407 - Rd_7*x5
+    x879 = Rd_8*x407 - Rd_8*x5
+    del x5, x407
+    x880 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x877 + i_Omega_d_dot_1*x878 + i_Omega_d_dot_2*x879 + x265*x743 + x296*x742 + x302*x744 - x321*x746 - x322*x745 + x843
+    del x745, x843
+    x881 = x250*x644 + x386*x638 + x418*x640 + x663*x876 + x679*x869 + x709*x880
+    x882 = x711*x881
+    x883 = J_11*Omega_0*Rd_6 - Rd_6*x12
+    x884 = J_11*Omega_0*Rd_7 - Rd_7*x12
+    x885 = J_11*Omega_0*Rd_8 - Rd_8*x12
+    del x12
+    x886 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x883 + i_Omega_d_dot_1*x884 + i_Omega_d_dot_2*x885 + x265*x754 + x296*x753 + x302*x755 - x321*x756 - x322*x757 + x868
+    del x757, x868
+    x887 = x850 - x851 + x870
+    del x850, x851, x870
+    x888 = x854 - x855 + x872
+    del x854, x855, x872
+    x889 = x858 - x859 + x874
+    del x858, x859, x874
+    x890 = J_22*x840 + J_22*x841 + J_22*x842 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x887 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x889 + x265*x764 + x296*x762 + x302*x763 - x321*x693 - x322*x725
+    del x840, x841, x842
+    x891 = J_01*Omega_0*Rd_6 - Rd_6*x452
+    x892 = J_01*Omega_0*Rd_7 - Rd_7*x452
+    x893 = J_01*Omega_0*Rd_8 - Rd_8*x452
+    del x452
+    x894 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x891 + i_Omega_d_dot_1*x892 + i_Omega_d_dot_2*x893 + x265*x770 + x296*x769 + x302*x771 - x321*x772 - x322*x773 + x848
+    del x772, x848
+    x895 = x244*x644 + x368*x638 + x433*x640 + x663*x886 + x679*x890 + x709*x894
+    x896 = x711*x895
+    x897 = -J_00 + J_11
+    x898 = -R_1*x23 + R_2*x28
+    x899 = J_22*W0_1
+    x900 = -R_1*x899 + R_2*x22
+    x901 = J_12*R_2
+    x902 = J_22*W0_0
+    x903 = -R_1*x902 + W0_0*x901
+    x904 = -R_4*x23 + R_5*x28
+    x905 = -R_4*x899 + R_5*x22
+    x906 = J_12*R_5
+    x907 = -R_4*x902 + W0_0*x906
+    x908 = -R_7*x23 + R_8*x28
+    x909 = -R_7*x899 + R_8*x22
+    x910 = J_12*R_8
+    x911 = -R_7*x902 + W0_0*x910
+    del x902
+    x912 = x209*x309
+    x913 = x227*x315
+    x914 = x245*x321
+    x915 = x197*x310
+    x916 = x216*x316
+    x917 = x234*x322
+    x918 = -J_22*x146 - x354
+    del x354
+    x919 = -J_22*x152 - x356
+    del x356
+    x920 = -J_22*x158 - x358
+    del x358
+    x921 = -J_12*x915 - J_12*x916 - J_12*x917 - J_22*x912 - J_22*x913 - J_22*x914 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + i_Omega_dot_1*x897 + x251*x903 + x258*x907 + x265*x911 + x272*x898 + x278*x900 + x284*x904 + x290*x905 + x296*x908 + x302*x909 + x436*x631 + x454*x622 + x457*x628 + x674 + 2.0*x773
+    x922 = -J_22
+    x923 = J_00 + x922
+    x924 = J_11*W0_2
+    x925 = -R_1*x28 + R_2*x924
+    x926 = -R_1*x22 + R_2*x29
+    x927 = J_11*W0_0
+    x928 = J_12*R_1
+    x929 = R_2*x927 - W0_0*x928
+    x930 = -R_4*x28 + R_5*x924
+    x931 = -R_4*x22 + R_5*x29
+    x932 = J_12*R_4
+    x933 = R_5*x927 - W0_0*x932
+    x934 = -R_7*x28 + R_8*x924
+    x935 = -R_7*x22 + R_8*x29
+    x936 = J_12*R_7
+    x937 = R_8*x927 - W0_0*x936
+    x938 = -J_11*x184 - J_12*x146
+    x939 = -J_11*x189 - J_12*x152
+    x940 = -J_11*x194 - J_12*x158
+    x941 = -J_11*x915 - J_11*x916 - J_11*x917 - J_12*x912 - J_12*x913 - J_12*x914 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x938 + i_Omega_d_dot_1*x939 + i_Omega_d_dot_2*x940 + i_Omega_dot_2*x923 + x251*x929 + x258*x933 + x265*x937 + x272*x925 + x278*x926 + x284*x930 + x290*x931 + x296*x934 + x302*x935 + x388*x628 + x406*x631 + x409*x622 - x655 - 2.0*x746
+    x942 = R_2*x52
+    x943 = R_1*x36
+    x944 = x942 - x943
+    x945 = R_2*x35
+    x946 = R_1*x54
+    x947 = x945 - x946
+    x948 = R_2*x27
+    x949 = R_1*x21
+    x950 = x948 - x949
+    x951 = R_5*x52
+    x952 = R_4*x36
+    x953 = x951 - x952
+    x954 = R_5*x35
+    x955 = R_4*x54
+    x956 = x954 - x955
+    x957 = R_5*x27
+    x958 = R_4*x21
+    x959 = x957 - x958
+    x960 = R_8*x52
+    x961 = R_7*x36
+    x962 = x960 - x961
+    x963 = R_8*x35
+    x964 = R_7*x54
+    x965 = x963 - x964
+    x966 = R_8*x27
+    x967 = R_7*x21
+    x968 = x966 - x967
+    x969 = -J_01*x184 - J_02*x146
+    del x146, x184
+    x970 = -J_01*x189 - J_02*x152
+    del x152, x189
+    x971 = -J_01*x194 - J_02*x158
+    del x158, x194
+    x972 = -J_01*x915 - J_01*x916 - J_01*x917 - J_02*x912 - J_02*x913 - J_02*x914 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x969 + i_Omega_d_dot_1*x970 + i_Omega_d_dot_2*x971 + x251*x950 + x258*x959 + x265*x968 + x272*x944 + x278*x947 + x284*x953 + x290*x956 + x296*x962 + x302*x965 + x330*x622 + x349*x628 + x353*x631 - x680 + x693
+    del x912, x913, x914, x915, x916, x917
+    x973 = x330*x644 + x409*x638 + x454*x640 + x663*x941 + x679*x921 + x709*x972
+    x974 = x711*x973
+    x975 = -R_0*x28
+    x976 = -x942 - x975
+    del x942
+    x977 = -R_0*x22
+    x978 = -x945 - x977
+    del x945
+    x979 = -R_0*x68
+    x980 = -x948 - x979
+    del x948
+    x981 = -R_3*x28
+    x982 = -x951 - x981
+    del x951
+    x983 = -R_3*x22
+    x984 = -x954 - x983
+    del x954
+    x985 = -R_3*x68
+    x986 = -x957 - x985
+    del x957
+    x987 = -R_6*x28
+    x988 = -x960 - x987
+    del x960
+    x989 = -R_6*x22
+    x990 = -x963 - x989
+    del x963
+    x991 = -R_6*x68
+    x992 = -x966 - x991
+    del x966
+    x993 = x197*x309
+    x994 = x216*x315
+    x995 = x234*x321
+    x996 = x308*x310
+    x997 = x314*x316
+    x998 = x320*x322
+    x999 = -J_01*x142 - J_12*x181
+    x1000 = -J_01*x151 - J_12*x186
+    x1001 = -J_01*x154 - J_12*x191
+    x1002 = -J_01*x993 - J_01*x994 - J_01*x995 - J_12*x996 - J_12*x997 - J_12*x998 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x999 + i_Omega_d_dot_1*x1000 + i_Omega_d_dot_2*x1001 + x251*x980 + x258*x986 + x265*x992 + x272*x976 + x278*x978 + x284*x982 + x290*x984 + x296*x988 + x302*x990 + x388*x629 + x406*x632 + x409*x625 + x680 - x725
+    del x680
+    x1003 = J_22*R_0*W0_2 - R_2*x36
+    x1004 = J_02*R_2
+    x1005 = J_22*R_0*W0_1 - W0_1*x1004
+    x1006 = J_22*R_0*W0_0 - R_2*x21
+    x1007 = J_22*R_3*W0_2 - R_5*x36
+    x1008 = J_02*R_5
+    x1009 = J_22*R_3*W0_1 - W0_1*x1008
+    x1010 = J_22*R_3*W0_0 - R_5*x21
+    x1011 = J_22*R_6*W0_2 - R_8*x36
+    x1012 = J_02*R_8
+    x1013 = J_22*R_6*W0_1 - W0_1*x1012
+    x1014 = J_22*R_6*W0_0 - R_8*x21
+    x1015 = -J_02*x142 - J_22*x181
+    del x181
+    x1016 = -J_02*x151 - J_22*x186
+    del x186
+    x1017 = -J_02*x154 - J_22*x191
+    del x191
+    x1018 = -J_02*x993 - J_02*x994 - J_02*x995 - J_22*x996 - J_22*x997 - J_22*x998 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1015 + i_Omega_d_dot_1*x1016 + i_Omega_d_dot_2*x1017 + i_Omega_dot_0*x897 + x1003*x272 + x1005*x278 + x1006*x251 + x1007*x284 + x1009*x290 + x1010*x258 + x1011*x296 + x1013*x302 + x1014*x265 + x436*x632 + x454*x625 + x457*x629 - x721 - 2.0*x756
+    del x897
+    x1019 = -J_11 - x922
+    del x922
+    x1020 = J_00*W0_2
+    x1021 = J_02*R_0*W0_2 - R_2*x1020
+    x1022 = J_00*W0_1
+    x1023 = J_02*R_0*W0_1 - R_2*x1022
+    x1024 = J_02*R_0*W0_0 - R_2*x37
+    x1025 = J_02*R_3*W0_2 - R_5*x1020
+    x1026 = J_02*R_3*W0_1 - R_5*x1022
+    x1027 = J_02*R_3*W0_0 - R_5*x37
+    x1028 = J_02*R_6*W0_2 - R_8*x1020
+    x1029 = J_02*R_6*W0_1 - R_8*x1022
+    x1030 = J_02*R_6*W0_0 - R_8*x37
+    x1031 = -J_00*x142 - x410
+    del x142, x410
+    x1032 = -J_00*x151 - x412
+    del x151, x412
+    x1033 = -J_00*x154 - x414
+    del x154, x414
+    x1034 = -J_00*x993 - J_00*x994 - J_00*x995 - J_02*x996 - J_02*x997 - J_02*x998 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + i_Omega_dot_2*x1019 + x1021*x272 + x1023*x278 + x1024*x251 + x1025*x284 + x1026*x290 + x1027*x258 + x1028*x296 + x1029*x302 + x1030*x265 + x330*x625 + x349*x629 + x353*x632 + 2.0*x655 + x746
+    del x655, x746, x993, x994, x995, x996, x997, x998
+    x1035 = x1002*x663 + x1018*x679 + x1034*x709 + x349*x644 + x388*x638 + x457*x640
+    x1036 = x1035*x711
+    x1037 = x943 + x975
+    del x943, x975
+    x1038 = x946 + x977
+    del x946, x977
+    x1039 = x949 + x979
+    del x949, x979
+    x1040 = x952 + x981
+    del x952, x981
+    x1041 = x955 + x983
+    del x955, x983
+    x1042 = x958 + x985
+    del x958, x985
+    x1043 = x961 + x987
+    del x961, x987
+    x1044 = x964 + x989
+    del x964, x989
+    x1045 = x967 + x991
+    del x967, x991
+    x1046 = x308*x309
+    del x309
+    x1047 = x314*x315
+    del x315
+    x1048 = x320*x321
+    del x321
+    x1049 = x209*x310
+    del x310
+    x1050 = x227*x316
+    del x316
+    x1051 = x245*x322
+    del x322
+    x1052 = -J_02*x182 - J_12*x133
+    x1053 = -J_02*x187 - J_12*x137
+    x1054 = -J_02*x192 - J_12*x141
+    x1055 = -J_02*x1049 - J_02*x1050 - J_02*x1051 - J_12*x1046 - J_12*x1047 - J_12*x1048 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1052 + i_Omega_d_dot_1*x1053 + i_Omega_d_dot_2*x1054 + x1037*x272 + x1038*x278 + x1039*x251 + x1040*x284 + x1041*x290 + x1042*x258 + x1043*x296 + x1044*x302 + x1045*x265 + x436*x633 + x454*x627 + x457*x630 - x693 + x725
+    del x693, x725
+    x1056 = J_01*R_1
+    x1057 = -R_0*x924 + W0_2*x1056
+    x1058 = -R_0*x29 + R_1*x35
+    x1059 = -R_0*x927 + R_1*x27
+    x1060 = J_01*R_4
+    x1061 = -R_3*x924 + W0_2*x1060
+    x1062 = -R_3*x29 + R_4*x35
+    x1063 = -R_3*x927 + R_4*x27
+    x1064 = J_01*R_7
+    x1065 = -R_6*x924 + W0_2*x1064
+    x1066 = -R_6*x29 + R_7*x35
+    x1067 = -R_6*x927 + R_7*x27
+    x1068 = -J_11*x133 - x183
+    del x183
+    x1069 = -J_11*x137 - x188
+    del x188
+    x1070 = -J_11*x141 - x193
+    del x193
+    x1071 = -J_01*x1049 - J_01*x1050 - J_01*x1051 - J_11*x1046 - J_11*x1047 - J_11*x1048 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + i_Omega_dot_0*x923 + x1057*x272 + x1058*x278 + x1059*x251 + x1061*x284 + x1062*x290 + x1063*x258 + x1065*x296 + x1066*x302 + x1067*x265 + x388*x630 + x406*x633 + x409*x627 + 2.0*x721 + x756
+    del x721, x756, x923
+    x1072 = J_01*R_0
+    x1073 = R_1*x1020 - W0_2*x1072
+    x1074 = -R_0*x35 + R_1*x1022
+    x1075 = -R_0*x27 + R_1*x37
+    x1076 = J_01*R_3
+    x1077 = R_4*x1020 - W0_2*x1076
+    x1078 = -R_3*x35 + R_4*x1022
+    x1079 = -R_3*x27 + R_4*x37
+    x1080 = J_01*R_6
+    x1081 = R_7*x1020 - W0_2*x1080
+    x1082 = -R_6*x35 + R_7*x1022
+    x1083 = -R_6*x27 + R_7*x37
+    x1084 = -J_00*x182 - J_01*x133
+    del x133, x182
+    x1085 = -J_00*x187 - J_01*x137
+    del x137, x187
+    x1086 = -J_00*x192 - J_01*x141
+    del x141, x192
+    x1087 = -J_00*x1049 - J_00*x1050 - J_00*x1051 - J_01*x1046 - J_01*x1047 - J_01*x1048 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1084 + i_Omega_d_dot_1*x1085 + i_Omega_d_dot_2*x1086 + i_Omega_dot_1*x1019 + x1073*x272 + x1074*x278 + x1075*x251 + x1077*x284 + x1078*x290 + x1079*x258 + x1081*x296 + x1082*x302 + x1083*x265 + x330*x627 + x349*x630 + x353*x633 - 2.0*x674 - x773
+    del x674, x773, x1019, x1046, x1047, x1048, x1049, x1050, x1051
+    x1088 = x1055*x679 + x1071*x663 + x1087*x709 + x353*x644 + x406*x638 + x436*x640
+    x1089 = x1088*x711
+    x1090 = -x477
+    x1091 = x641*(1.0 - x461)
     del x641
-    x1453 = x475*x637 + x640
-    del x637, x640
-    x1454 = x475*x660
-    del x660
-    x1455 = x475*x706
-    del x706
-    x1456 = x475*x676 + x705
-    del x676, x705
-    x1457 = x1451*x369 + x1452*x313 + x1453*x419 + x1454*x658 + x1455*x704 + x1456*x675
-    del x313, x369, x419, x658, x675, x704
-    x1458 = x1457*x709
-    x1459 = x1451*x384 + x1452*x214 + x1453*x416 + x1454*x736 + x1455*x745 + x1456*x722
-    del x214, x384, x416, x722, x736, x745
-    x1460 = x1459*x709
-    x1461 = x1451*x362 + x1452*x208 + x1453*x431 + x1454*x756 + x1455*x772 + x1456*x763
-    del x208, x362, x431, x756, x763, x772
-    x1462 = x1461*x709
-    x1463 = x1451*x370 + x1452*x319 + x1453*x420 + x1454*x782 + x1455*x800 + x1456*x787
-    del x319, x370, x420, x782, x787, x800
-    x1464 = x1463*x709
-    x1465 = x1451*x385 + x1452*x232 + x1453*x417 + x1454*x814 + x1455*x818 + x1456*x807
-    del x232, x385, x417, x807, x814, x818
-    x1466 = x1465*x709
-    x1467 = x1451*x365 + x1452*x226 + x1453*x432 + x1454*x824 + x1455*x832 + x1456*x828
-    del x226, x365, x432, x824, x828, x832
-    x1468 = x1467*x709
-    x1469 = x1451*x371 + x1452*x325 + x1453*x421 + x1454*x842 + x1455*x860 + x1456*x847
-    del x325, x371, x421, x842, x847, x860
-    x1470 = x1469*x709
-    x1471 = x1451*x386 + x1452*x250 + x1453*x418 + x1454*x874 + x1455*x878 + x1456*x867
-    del x250, x386, x418, x867, x874, x878
-    x1472 = x1471*x709
-    x1473 = x1451*x368 + x1452*x244 + x1453*x433 + x1454*x884 + x1455*x892 + x1456*x888
-    del x244, x368, x433, x884, x888, x892
-    x1474 = x1473*x709
-    x1475 = x1451*x409 + x1452*x330 + x1453*x454 + x1454*x939 + x1455*x970 + x1456*x919
-    del x330, x409, x454, x919, x939, x970
-    x1476 = x1475*x709
-    x1477 = x1000*x1454 + x1016*x1456 + x1032*x1455 + x1451*x388 + x1452*x349 + x1453*x457
-    del x349, x388, x457, x1000, x1016, x1032
-    x1478 = x1477*x709
-    x1479 = x1053*x1456 + x1069*x1454 + x1085*x1455 + x1451*x406 + x1452*x353 + x1453*x436
-    del x353, x406, x436, x1053, x1069, x1085
-    x1480 = x1479*x709
-    x1481 = x1091*x475 + x1092*x1456 + x1093*x1454 + x1094*x1455
-    del x1091, x1092, x1093, x1094
-    x1482 = x1481*x709
-    x1483 = x1097*x475 + x1098*x1456 + x1099*x1454 + x1100*x1455
-    del x1097, x1098, x1099, x1100
-    x1484 = x1483*x709
-    x1485 = x1089 + x1103*x475 + x1104*x1456 + x1105*x1454 + x1106*x1455
-    del x475, x1089, x1103, x1104, x1105, x1106
-    x1486 = x1088 + x1485*x709
-    del x1088
-    x1487 = x1111*x1456 + x1114*x1454 + x1117*x1455 + x1451*x377 + x1452*x257 + x1453*x426
-    del x257, x377, x426, x1111, x1114, x1117
-    x1488 = x1487*x709
-    x1489 = x1120*x1456 + x1121*x1454 + x1122*x1455 + x1451*x372 + x1452*x283 + x1453*x425
-    del x283, x372, x425, x1120, x1121, x1122
-    x1490 = x1489*x709
-    x1491 = x1125*x1454 + x1126*x1456 + x1127*x1455 + x1451*x376 + x1452*x277 + x1453*x422
-    del x277, x376, x422, x1125, x1126, x1127
-    x1492 = x1491*x709
-    x1493 = x1132*x1456 + x1135*x1454 + x1138*x1455 + x1451*x380 + x1452*x264 + x1453*x428
-    del x264, x380, x428, x1132, x1135, x1138
-    x1494 = x1493*x709
-    x1495 = x1141*x1456 + x1142*x1454 + x1143*x1455 + x1451*x373 + x1452*x295 + x1453*x427
-    del x295, x373, x427, x1141, x1142, x1143
-    x1496 = x1495*x709
-    x1497 = x1146*x1454 + x1147*x1456 + x1148*x1455 + x1451*x379 + x1452*x289 + x1453*x423
-    del x289, x379, x423, x1146, x1147, x1148
-    x1498 = x1497*x709
-    x1499 = x1153*x1456 + x1156*x1454 + x1159*x1455 + x1451*x383 + x1452*x271 + x1453*x430
-    del x271, x383, x430, x1153, x1156, x1159
-    x1500 = x1499*x709
-    x1501 = x1162*x1456 + x1163*x1454 + x1164*x1455 + x1451*x374 + x1452*x307 + x1453*x429
-    del x307, x374, x429, x1162, x1163, x1164
-    x1502 = x1501*x709
-    x1503 = x1167*x1454 + x1168*x1456 + x1169*x1455 + x1451*x382 + x1452*x301 + x1453*x424
-    del x301, x382, x424, x1167, x1168, x1169
-    x1504 = x1503*x709
-    x1505 = x1172*x1451 + x1173*x1453 + x1174*x1452 + x1233*x1456 + x1246*x1454 + x1259*x1455
-    del x1172, x1173, x1174, x1233, x1246, x1259
-    x1506 = x1505*x709
-    x1507 = x1262*x1451 + x1263*x1453 + x1264*x1452 + x1291*x1456 + x1292*x1454 + x1293*x1455
-    del x1262, x1263, x1264, x1291, x1292, x1293
-    x1508 = x1507*x709
-    x1509 = x1296*x1451 + x1297*x1453 + x1298*x1452 + x1313*x1454 + x1314*x1456 + x1315*x1455
-    del x1296, x1297, x1298, x1313, x1314, x1315
-    x1510 = x1509*x709
-    x1511 = x1330*x1454 + x1331*x1456 + x1332*x1455 + x1451*x355 + x1452*x185 + x1453*x411
-    del x1330, x1331, x1332
-    x1512 = x1511*x709
-    x1513 = x1349*x1454 + x1350*x1456 + x1351*x1455 + x1451*x357 + x1452*x190 + x1453*x413
-    del x1349, x1350, x1351
-    x1514 = x1513*x709
-    x1515 = x1368*x1454 + x1369*x1456 + x1370*x1455 + x1451*x359 + x1452*x195 + x1453*x415
-    del x1368, x1369, x1370, x1451, x1452, x1453
-    x1516 = x1515*x709
-    x1517 = x1454*x355 + x1455*x185 + x1456*x411
-    del x185, x355, x411
-    x1518 = x1517*x709
-    x1519 = x1454*x357 + x1455*x190 + x1456*x413
-    del x190, x357, x413
-    x1520 = x1519*x709
-    x1521 = x1454*x359 + x1455*x195 + x1456*x415
-    del x195, x359, x415, x1454, x1455, x1456
-    x1522 = x1521*x709
-    x1523 = Jinv_00*x476
-    x1524 = K*x1523
-    x1525 = x1214*x709
-    x1526 = x1227*x709
-    x1527 = J_11*Jinv_01
-    x1528 = J_22*Jinv_02
-    x1529 = Jinv_01*x476
-    x1530 = K*x1529
-    x1531 = Jinv_02*x476
-    x1532 = K*x518
-    x1533 = x1524*x516 + x1530*x517 + x1531*x1532 + x513*(J_00*x1524 + x1525 + x1526) + x514*(x1191*x709 + x1192*x709 + x1527*x709) + x515*(x1196*x709 + x1197*x709 + x1528*x709)
-    del x1524
-    x1534 = J_11*Jinv_11
-    x1535 = x1215*x709
-    x1536 = J_22*Jinv_12
-    x1537 = Jinv_11*x476
-    x1538 = K*x517
-    x1539 = Jinv_12*x476
-    x1540 = x1530*x516 + x1532*x1539 + x1537*x1538 + x513*(J_00*x1530 + x1223*x709 + x1266*x709) + x514*(x1525 + x1534*x709 + x1535) + x515*(x1189*x709 + x1217*x709 + x1536*x709)
-    del x1525, x1530
-    x1541 = K*x1531
-    x1542 = J_22*Jinv_22
-    x1543 = Jinv_22*x476
-    x1544 = x1532*x1543 + x1538*x1539 + x1541*x516 + x513*(J_00*x1541 + x1211*x709 + x1286*x709) + x514*(J_11*K*x1539 + x1187*x709 + x1225*x709) + x515*(x1526 + x1535 + x1542*x709)
-    del x709, x1526, x1532, x1535, x1538, x1541
-    x1545 = x1385*x1540 + x1457*x1544 + x1533*x708
-    x1546 = x1387*x1540 + x1459*x1544 + x1533*x746
-    x1547 = x1389*x1540 + x1461*x1544 + x1533*x773
-    x1548 = x1391*x1540 + x1463*x1544 + x1533*x801
-    x1549 = x1393*x1540 + x1465*x1544 + x1533*x819
-    x1550 = x1395*x1540 + x1467*x1544 + x1533*x833
-    x1551 = x1397*x1540 + x1469*x1544 + x1533*x861
-    x1552 = x1399*x1540 + x1471*x1544 + x1533*x879
-    x1553 = x1401*x1540 + x1473*x1544 + x1533*x893
-    x1554 = J_01*x486
-    x1555 = J_02*x490
-    x1556 = x1554 - x1555
-    x1557 = -J_00*x486 + 2.0*x495 + x498
-    del x498
-    x1558 = J_00*x490 - 2.0*x500 - x503
-    del x503
-    x1559 = -x1556*x57 - x1557*x62 - x1558*x66
-    x1560 = (0.5)*x483
-    del x483
-    x1561 = (0.5)*x484
-    del x484
-    x1562 = (0.5)*x485
-    del x485
-    x1563 = -x114*x1557 - x115*x1558 - x1556*x62 - x1560 - x1561 - x1562
-    x1564 = (0.5)*x487 + (0.5)*x488 + (0.5)*x489
-    del x487, x488, x489
-    x1565 = -x115*x1557 - x124*x1558 - x1556*x66 + x1564
-    del x1556, x1557, x1558
-    x1566 = x1403*x1540 + x1475*x1544 + x1533*x971 + x1559*x516 + x1563*x517 + x1565*x518 + x513*(J_00*x1559 + J_01*x1563 + J_02*x1565) + x514*(J_01*x1559 + J_11*x1563 + J_12*x1565) + x515*(J_02*x1559 + J_12*x1563 + J_22*x1565)
-    del x1559, x1563, x1565
-    x1567 = -J_12*x494
-    x1568 = -x1554 - x1567
-    del x1554
-    x1569 = -J_11*x494 + 2.0*x506 + x509
-    del x509
-    x1570 = J_11*x486 - x495 - 2.0*x496 - x497
-    del x486, x495, x496, x497
-    x1571 = -x114*x1568 - x115*x1569 - x1570*x62
-    x1572 = x1560 + x1561 + x1562 - x1568*x62 - x1569*x66 - x1570*x57
-    del x1560, x1561, x1562
-    x1573 = (0.5)*x491 + (0.5)*x492 + (0.5)*x493
-    del x491, x492, x493
-    x1574 = -x115*x1568 - x124*x1569 - x1570*x66 - x1573
-    del x1568, x1569, x1570
-    x1575 = x1033*x1533 + x1405*x1540 + x1477*x1544 + x1571*x517 + x1572*x516 + x1574*x518 + x513*(J_00*x1572 + J_01*x1571 + J_02*x1574) + x514*(J_01*x1572 + J_11*x1571 + J_12*x1574) + x515*(J_02*x1572 + J_12*x1571 + J_22*x1574)
-    del x1571, x1572, x1574
-    x1576 = x1555 + x1567
-    del x1555, x1567
-    x1577 = -J_22*x490 + x500 + x501 + 2.0*x502
-    del x490, x500, x501, x502
-    x1578 = J_22*x494 - x506 - x507 - 2.0*x508
-    del x494, x506, x507, x508
-    x1579 = -x115*x1578 - x124*x1576 - x1577*x66
-    x1580 = -x1564 - x1576*x66 - x1577*x57 - x1578*x62
-    del x1564
-    x1581 = -x114*x1578 - x115*x1576 + x1573 - x1577*x62
-    del x1573, x1576, x1577, x1578
-    x1582 = x1086*x1533 + x1407*x1540 + x1479*x1544 + x1579*x518 + x1580*x516 + x1581*x517 + x513*(J_00*x1580 + J_01*x1581 + J_02*x1579) + x514*(J_01*x1580 + J_11*x1581 + J_12*x1579) + x515*(J_02*x1580 + J_12*x1581 + J_22*x1579)
-    del x1579, x1580, x1581
-    x1583 = Omega_2*x62
-    x1584 = Omega_1*x66
-    x1585 = Jinv_01*x9
-    x1586 = x1196 + x1197 + x1528
-    del x1196, x1197, x1528
-    x1587 = Jinv_02*x4
-    x1588 = x1191 + x1192 + x1527
-    del x1191, x1192, x1527
-    x1589 = -Omega_1*x1586 + Omega_2*x1588 - x1585 + x1587
-    x1590 = J_00*Jinv_00 + x1214 + x1227
-    x1591 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1586 - Omega_2*x1590
-    del x1586
-    x1592 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1588 + Omega_1*x1590
-    del x1588, x1590
-    x1593 = -x1523 - x1583 + x1584 - x1589*x57 - x1591*x62 - x1592*x66
-    del x1523
-    x1594 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1591 - x115*x1592 - x1529 - x1589*x62
-    x1595 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1591 - x124*x1592 - x1531 - x1589*x66
-    del x1589, x1591, x1592
-    x1596 = x1095*x1533 + x1409*x1540 + x1481*x1544 + x1593*x516 + x1594*x517 + x1595*x518 + x513*(J_00*x1593 + J_01*x1594 + J_02*x1595) + x514*(J_01*x1593 + J_11*x1594 + J_12*x1595) + x515*(J_02*x1593 + J_12*x1594 + J_22*x1595)
-    del x1593, x1594, x1595
-    x1597 = x1189 + x1217 + x1536
-    del x1189, x1217, x1536
-    x1598 = x1214 + x1215 + x1534
-    del x1214, x1534
-    x1599 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1597 + Omega_2*x1598
-    x1600 = -Jinv_12*x16
-    x1601 = J_00*Jinv_01 + x1223 + x1266
-    del x1223, x1266
-    x1602 = Omega_0*x1597 - Omega_2*x1601 + x1585 + x1600
-    del x1585, x1597
-    x1603 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1598 + Omega_1*x1601
-    del x1598, x1601
-    x1604 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1529 - x1599*x57 - x1602*x62 - x1603*x66
-    del x1529
-    x1605 = Omega_0*x115
-    x1606 = -x114*x1602 - x115*x1603 - x1537 + x1583 - x1599*x62 - x1605
-    del x1537, x1583
-    x1607 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1602 - x124*x1603 - x1539 - x1599*x66
-    del x1599, x1602, x1603
-    x1608 = x1101*x1533 + x1411*x1540 + x1483*x1544 + x1604*x516 + x1606*x517 + x1607*x518 + x513*(J_00*x1604 + J_01*x1606 + J_02*x1607) + x514*(J_01*x1604 + J_11*x1606 + J_12*x1607) + x515*(J_02*x1604 + J_12*x1606 + J_22*x1607)
-    del x1604, x1606, x1607
-    x1609 = x1215 + x1227 + x1542
-    del x1215, x1227, x1542
-    x1610 = J_11*Jinv_12 + x1187 + x1225
-    del x1187, x1225
-    x1611 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1609 + Omega_2*x1610
-    del x4
-    x1612 = J_00*Jinv_02 + x1211 + x1286
-    del x1211, x1286
-    x1613 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1609 - Omega_2*x1612
-    del x9, x16, x1609
-    x1614 = -Omega_0*x1610 + Omega_1*x1612 - x1587 - x1600
-    del x1587, x1600, x1610, x1612
-    x1615 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1531 - x1611*x57 - x1613*x62 - x1614*x66
-    del x1531
-    x1616 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1613 - x115*x1614 - x1539 - x1611*x62
-    del x1539
-    x1617 = -x115*x1613 - x124*x1614 - x1543 - x1584 + x1605 - x1611*x66
-    del x1543, x1584, x1605, x1611, x1613, x1614
-    x1618 = x1107*x1533 + x1413*x1540 + x1485*x1544 + x1615*x516 + x1616*x517 + x1617*x518 + x513*(J_00*x1615 + J_01*x1616 + J_02*x1617) + x514*(J_01*x1615 + J_11*x1616 + J_12*x1617) + x515*(J_02*x1615 + J_12*x1616 + J_22*x1617)
-    del x513, x514, x515, x516, x517, x518, x1615, x1616, x1617
-    x1619 = x1118*x1533 + x1415*x1540 + x1487*x1544
-    x1620 = x1123*x1533 + x1417*x1540 + x1489*x1544
-    x1621 = x1128*x1533 + x1419*x1540 + x1491*x1544
-    x1622 = x1139*x1533 + x1421*x1540 + x1493*x1544
-    x1623 = x1144*x1533 + x1423*x1540 + x1495*x1544
-    x1624 = x1149*x1533 + x1425*x1540 + x1497*x1544
-    x1625 = x1160*x1533 + x1427*x1540 + x1499*x1544
-    x1626 = x1165*x1533 + x1429*x1540 + x1501*x1544
-    x1627 = x1170*x1533 + x1431*x1540 + x1503*x1544
-    x1628 = x1260*x1533 + x1433*x1540 + x1505*x1544
-    x1629 = x1294*x1533 + x1435*x1540 + x1507*x1544
-    x1630 = x1316*x1533 + x1437*x1540 + x1509*x1544
-    x1631 = x1333*x1533 + x1439*x1540 + x1511*x1544
-    x1632 = x1352*x1533 + x1441*x1540 + x1513*x1544
-    x1633 = x1371*x1533 + x1443*x1540 + x1515*x1544
-    x1634 = x1373*x1533 + x1445*x1540 + x1517*x1544
-    x1635 = x1375*x1533 + x1447*x1540 + x1519*x1544
-    x1636 = x1377*x1533 + x1449*x1540 + x1521*x1544
-    del x1533, x1540, x1544
-    x1637 = 2.0*x520 + 2.0*x521 + 2.0*x522
-    del x520, x521, x522
-    x1638 = 2.0*x523 + 2.0*x524 + 2.0*x525
-    del x523, x524, x525
-    x1639 = 2.0*x526 + 2.0*x527 + 2.0*x528
-    del x526, x527, x528
-    x1640 = x1385*x1638 + x1457*x1639 + x1637*x708
-    x1641 = x1387*x1638 + x1459*x1639 + x1637*x746
-    x1642 = x1389*x1638 + x1461*x1639 + x1637*x773
-    del x773, x1389, x1461
-    x1643 = x1391*x1638 + x1463*x1639 + x1637*x801
-    x1644 = x1393*x1638 + x1465*x1639 + x1637*x819
-    x1645 = x1395*x1638 + x1467*x1639 + x1637*x833
-    del x833, x1395, x1467
-    x1646 = x1397*x1638 + x1469*x1639 + x1637*x861
-    x1647 = x1399*x1638 + x1471*x1639 + x1637*x879
-    x1648 = x1401*x1638 + x1473*x1639 + x1637*x893
-    del x893, x1401, x1473
-    x1649 = x1403*x1638 + x1475*x1639 + x1637*x971
-    del x971, x1403, x1475
-    x1650 = x1033*x1637 + x1405*x1638 + x1477*x1639
-    del x1033, x1405, x1477
-    x1651 = x1086*x1637 + x1407*x1638 + x1479*x1639
-    del x1086, x1407, x1479
-    x1652 = x1095*x1637 + x1409*x1638 + x1481*x1639
-    del x1095, x1409, x1481
-    x1653 = x1101*x1637 + x1411*x1638 + x1483*x1639
-    del x1101, x1411, x1483
-    x1654 = x1107*x1637 + x1413*x1638 + x1485*x1639
-    del x1107, x1413, x1485
-    x1655 = x1118*x1637 + x1415*x1638 + x1487*x1639
-    x1656 = x1123*x1637 + x1417*x1638 + x1489*x1639
-    x1657 = x1128*x1637 + x1419*x1638 + x1491*x1639
-    del x1128, x1419, x1491
-    x1658 = x1139*x1637 + x1421*x1638 + x1493*x1639
-    x1659 = x1144*x1637 + x1423*x1638 + x1495*x1639
-    x1660 = x1149*x1637 + x1425*x1638 + x1497*x1639
-    del x1149, x1425, x1497
-    x1661 = x1160*x1637 + x1427*x1638 + x1499*x1639
-    x1662 = x1165*x1637 + x1429*x1638 + x1501*x1639
-    x1663 = x1170*x1637 + x1431*x1638 + x1503*x1639
-    del x1170, x1431, x1503
-    x1664 = x1260*x1637 + x1433*x1638 + x1505*x1639
-    del x1260, x1433, x1505
-    x1665 = x1294*x1637 + x1435*x1638 + x1507*x1639
-    del x1294, x1435, x1507
-    x1666 = x1316*x1637 + x1437*x1638 + x1509*x1639
-    del x1316, x1437, x1509
-    x1667 = x1333*x1637 + x1439*x1638 + x1511*x1639
-    del x1333, x1439, x1511
-    x1668 = x1352*x1637 + x1441*x1638 + x1513*x1639
-    del x1352, x1441, x1513
-    x1669 = x1371*x1637 + x1443*x1638 + x1515*x1639
-    del x1371, x1443, x1515
-    x1670 = x1373*x1637 + x1445*x1638 + x1517*x1639
-    del x1373, x1445, x1517
-    x1671 = x1375*x1637 + x1447*x1638 + x1519*x1639
-    del x1375, x1447, x1519
-    x1672 = x1377*x1637 + x1449*x1638 + x1521*x1639
-    del x1377, x1449, x1521, x1637, x1638, x1639
-    x1676 = W0_1*x553
-    x1677 = W0_2*x555
-    x1678 = J_01*W2_2
-    x1679 = J_02*W2_1
-    x1680 = x1678 - x1679
-    x1681 = -J_00*W2_2 + 2.0*x534 + x537
-    del x537
-    x1682 = J_00*W2_1 - 2.0*x539 - x542
-    del x542
-    x1683 = -x1230 - x553
-    del x1230
-    x1684 = -x1219 - x1281
-    del x1219, x1281
-    x1685 = -x125
-    x1686 = -x116
-    x1687 = J_01*x532
-    x1688 = J_12*W1_1 - x1275
-    del x1275
-    x1689 = J_02*x533
-    x1690 = -x1300 - x95
-    del x95, x1300
-    x1691 = W1_1*x31
-    x1692 = W1_2*x25
-    x1693 = -W0_1*x1690 + W0_2*x1688 + x1687 - x1689 + x1691 + x1692
-    x1694 = -x1204
+    x1092 = (0.5)*x634*(2.0 - 2.0*x461)
+    del x461, x634
+    x1093 = numpy.select([x473,True], [0.0,-x1092*x462], default=numpy.nan)
+    del x462
+    x1094 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
+    x1095 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
+    x1096 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
+    x1097 = x1091 + x1093*x637 + x1094*x679 + x1095*x663 + x1096*x709
+    x1098 = x1090 + x1097*x711
+    x1099 = numpy.select([x473,True], [0.0,-x1092*x467], default=numpy.nan)
+    del x467
+    x1100 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
+    x1101 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
+    x1102 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
+    x1103 = x1099*x637 + x1100*x679 + x1101*x663 + x1102*x709
+    x1104 = x1103*x711
+    x1105 = numpy.select([x473,True], [0.0,-x1092*x470], default=numpy.nan)
+    del x470, x473, x1092
+    x1106 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
+    x1107 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
+    x1108 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
+    x1109 = x1105*x637 + x1106*x679 + x1107*x663 + x1108*x709
+    del x637
+    x1110 = x1109*x711
+    x1111 = J_02*R_0 + J_22*R_2 + x928
+    del x928
+    x1112 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
+    x1113 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1111 + i_Omega_d_dot_0*x1112 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1006 + i_Omega_dot_2*x1039 + x197*x764 + x209*x718 + x308*x670
+    del x903, x1006, x1039
+    x1114 = J_11*R_1 + x1072 + x901
+    del x901, x1072
+    x1115 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
+    x1116 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1114 + i_Omega_d_dot_0*x1115 + i_Omega_dot_0*x929 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x197*x754 + x209*x737 + x308*x651
+    del x929, x980, x1059
+    x1117 = J_00*R_0 + x1004 + x1056
+    del x1004, x1056
+    x1118 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
+    del x196, x252, x254
+    x1119 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1117 + i_Omega_d_dot_0*x1118 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1075 + x197*x770 + x209*x743 + x308*x705
+    del x950, x1024, x1075
+    x1120 = x1113*x679 + x1116*x663 + x1119*x709 + x257*x644 + x377*x638 + x426*x640
+    x1121 = x1120*x711
+    x1122 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1111 + i_Omega_d_dot_1*x1112 + i_Omega_dot_0*x900 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x197*x763 + x209*x720 + x308*x673
+    del x900, x1005, x1038
+    x1123 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1114 + i_Omega_d_dot_1*x1115 + i_Omega_dot_0*x926 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1058 + x197*x755 + x209*x735 + x308*x653
+    del x926, x978, x1058
+    x1124 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1117 + i_Omega_d_dot_1*x1118 + i_Omega_dot_0*x947 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1074 + x197*x771 + x209*x744 + x308*x701
+    del x947, x1023, x1074
+    x1125 = x1122*x679 + x1123*x663 + x1124*x709 + x283*x644 + x372*x638 + x425*x640
+    x1126 = x1125*x711
+    x1127 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1114 + i_Omega_d_dot_2*x1115 + i_Omega_dot_0*x925 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1057 + x197*x753 + x209*x733 + x308*x649
+    del x925, x976, x1057
+    x1128 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1111 + i_Omega_d_dot_2*x1112 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1037 + x197*x762 + x209*x717 + x308*x668
+    del x898, x1003, x1037
+    x1129 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1117 + i_Omega_d_dot_2*x1118 + i_Omega_dot_0*x944 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1073 + x197*x769 + x209*x742 + x308*x697
+    del x944, x1021, x1073
+    x1130 = x1127*x663 + x1128*x679 + x1129*x709 + x277*x644 + x376*x638 + x422*x640
+    x1131 = x1130*x711
+    x1132 = J_02*R_3 + J_22*R_5 + x932
+    del x932
+    x1133 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
+    x1134 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1132 + i_Omega_d_dot_0*x1133 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1010 + i_Omega_dot_2*x1042 + x216*x764 + x227*x718 + x314*x670
+    del x907, x1010, x1042
+    x1135 = J_11*R_4 + x1076 + x906
+    del x906, x1076
+    x1136 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
+    x1137 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1135 + i_Omega_d_dot_0*x1136 + i_Omega_dot_0*x933 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x216*x754 + x227*x737 + x314*x651
+    del x933, x986, x1063
+    x1138 = J_00*R_3 + x1008 + x1060
+    del x1008, x1060
+    x1139 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
+    del x215, x259, x261
+    x1140 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1138 + i_Omega_d_dot_0*x1139 + i_Omega_dot_0*x959 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1079 + x216*x770 + x227*x743 + x314*x705
+    del x959, x1027, x1079
+    x1141 = x1134*x679 + x1137*x663 + x1140*x709 + x264*x644 + x380*x638 + x428*x640
+    x1142 = x1141*x711
+    x1143 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1132 + i_Omega_d_dot_1*x1133 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x216*x763 + x227*x720 + x314*x673
+    del x905, x1009, x1041
+    x1144 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1135 + i_Omega_d_dot_1*x1136 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1062 + x216*x755 + x227*x735 + x314*x653
+    del x931, x984, x1062
+    x1145 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1138 + i_Omega_d_dot_1*x1139 + i_Omega_dot_0*x956 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1078 + x216*x771 + x227*x744 + x314*x701
+    del x956, x1026, x1078
+    x1146 = x1143*x679 + x1144*x663 + x1145*x709 + x295*x644 + x373*x638 + x427*x640
+    x1147 = x1146*x711
+    x1148 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1135 + i_Omega_d_dot_2*x1136 + i_Omega_dot_0*x930 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1061 + x216*x753 + x227*x733 + x314*x649
+    del x930, x982, x1061
+    x1149 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1132 + i_Omega_d_dot_2*x1133 + i_Omega_dot_0*x904 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1040 + x216*x762 + x227*x717 + x314*x668
+    del x904, x1007, x1040
+    x1150 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1138 + i_Omega_d_dot_2*x1139 + i_Omega_dot_0*x953 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x769 + x227*x742 + x314*x697
+    del x953, x1025, x1077
+    x1151 = x1148*x663 + x1149*x679 + x1150*x709 + x289*x644 + x379*x638 + x423*x640
+    x1152 = x1151*x711
+    x1153 = J_02*R_6 + J_22*R_8 + x936
+    del x936
+    x1154 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
+    x1155 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1153 + i_Omega_d_dot_0*x1154 + i_Omega_dot_0*x911 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1045 + x234*x764 + x245*x718 + x320*x670
+    del x670, x718, x764, x911, x1014, x1045
+    x1156 = J_11*R_7 + x1080 + x910
+    del x910, x1080
+    x1157 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
+    x1158 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1156 + i_Omega_d_dot_0*x1157 + i_Omega_dot_0*x937 + i_Omega_dot_1*x992 + i_Omega_dot_2*x1067 + x234*x754 + x245*x737 + x320*x651
+    del x651, x737, x754, x937, x992, x1067
+    x1159 = J_00*R_6 + x1012 + x1064
+    del x1012, x1064
+    x1160 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
+    del x233, x266, x268
+    x1161 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1159 + i_Omega_d_dot_0*x1160 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x234*x770 + x245*x743 + x320*x705
+    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x705, x743, x770, x968, x1030, x1083
+    x1162 = x1155*x679 + x1158*x663 + x1161*x709 + x271*x644 + x383*x638 + x430*x640
+    x1163 = x1162*x711
+    x1164 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1153 + i_Omega_d_dot_1*x1154 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1044 + x234*x763 + x245*x720 + x320*x673
+    del x673, x720, x763, x909, x1013, x1044
+    x1165 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1156 + i_Omega_d_dot_1*x1157 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1066 + x234*x755 + x245*x735 + x320*x653
+    del x653, x735, x755, x935, x990, x1066
+    x1166 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1159 + i_Omega_d_dot_1*x1160 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x234*x771 + x245*x744 + x320*x701
+    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x701, x744, x771, x965, x1029, x1082
+    x1167 = x1164*x679 + x1165*x663 + x1166*x709 + x307*x644 + x374*x638 + x429*x640
+    x1168 = x1167*x711
+    x1169 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1156 + i_Omega_d_dot_2*x1157 + i_Omega_dot_0*x934 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1065 + x234*x753 + x245*x733 + x320*x649
+    del x649, x733, x753, x934, x988, x1065
+    x1170 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1153 + i_Omega_d_dot_2*x1154 + i_Omega_dot_0*x908 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1043 + x234*x762 + x245*x717 + x320*x668
+    del x668, x717, x762, x908, x1011, x1043
+    x1171 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1159 + i_Omega_d_dot_2*x1160 + i_Omega_dot_0*x962 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x769 + x245*x742 + x320*x697
+    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x697, x742, x769, x962, x1028, x1081
+    x1172 = x1169*x663 + x1170*x679 + x1171*x709 + x301*x644 + x382*x638 + x424*x640
+    x1173 = x1172*x711
+    x1174 = x116*x357 + x125*x359 + x355*x67 - x393
+    del x393
+    x1175 = x116*x413 + x125*x415 + x411*x67 - x441
+    del x441
+    x1176 = x116*x190 + x125*x195 + x185*x67 - x335
+    del x335
+    x1177 = J_02*x308
+    x1178 = J_02*x314
+    x1179 = J_02*x320
+    x1180 = J_12*x209
+    x1181 = J_12*x227
+    x1182 = J_12*x245
+    x1183 = J_22*x197
+    x1184 = J_22*x216
+    x1185 = J_22*x234
+    x1186 = Rd_0*x1177 + Rd_0*x1180 + Rd_0*x1183 + Rd_3*x1178 + Rd_3*x1181 + Rd_3*x1184 + Rd_6*x1179 + Rd_6*x1182 + Rd_6*x1185 + x1111*x251 + x1132*x258 + x1153*x265 - x437 - x438 - x439 - x440
+    del x437, x438, x439, x440
+    x1187 = Rd_1*x1177 + Rd_1*x1180 + Rd_1*x1183 + Rd_4*x1178 + Rd_4*x1181 + Rd_4*x1184 + Rd_7*x1179 + Rd_7*x1182 + Rd_7*x1185 + x1111*x278 + x1132*x290 + x1153*x302 - x442 - x443 - x444 - x445
+    del x442, x443, x444, x445
+    x1188 = Rd_2*x1177 + Rd_2*x1180 + Rd_2*x1183 + Rd_5*x1178 + Rd_5*x1181 + Rd_5*x1184 + Rd_8*x1179 + Rd_8*x1182 + Rd_8*x1185 + x1111*x272 + x1132*x284 + x1153*x296 - x447 - x448 - x449 - x450
+    del x447, x448, x449, x450, x1111, x1132, x1153, x1177, x1178, x1179, x1180, x1181, x1182, x1183, x1184, x1185
+    x1189 = J_01*Jinv_02
+    x1190 = 2.0*x1189
+    x1191 = J_02*Jinv_01
+    x1192 = 2.0*x1191
+    x1193 = J_01*Jinv_00
+    x1194 = J_12*Jinv_02
+    x1195 = -x80
+    del x80
+    x1196 = -x1195 - x58
+    x1197 = x1193 - x1194 + x1196*x62
+    x1198 = J_12*Jinv_01
+    x1199 = J_02*Jinv_00
+    x1200 = x58 - x75
+    del x58
+    x1201 = x1198 - x1199 + x1200*x66
+    x1202 = x116*x77
+    x1203 = x125*x84
+    x1204 = J_01*W1_2
+    x1205 = J_02*W1_1
+    x1206 = x1204 - x1205
+    x1207 = J_00*W1_2
+    x1208 = -x1207 + 2.0*x88 + x91
+    del x91
+    x1209 = J_00*W1_1
+    x1210 = x1209 - 2.0*x94 - x97
+    del x97
+    x1211 = x1206*x57 + x1208*x62 + x1210*x66
+    x1212 = x1197*x51 + x1201*x49 + x1202 + x1203 + x1211 + x47*(-x1190 + x1192) + (x67*x67)
+    x1213 = J_01*Jinv_12
+    x1214 = 2.0*x1213
+    x1215 = 2.0*J_02*Jinv_11
+    x1216 = J_01*Jinv_01
+    x1217 = J_12*Jinv_12
+    x1218 = x114*x1196 + x1216 - x1217
+    x1219 = J_12*Jinv_11
+    x1220 = x115*x1200 - x1191 + x1219
+    x1221 = x114*x1208 + x115*x1210 + x1206*x62
+    x1222 = x1221 + x556
+    x1223 = x116*x117 + x116*x67 + x118*x125 + x1218*x51 + x1220*x49 + x1222 + x47*(-x1214 + x1215)
+    x1224 = 2.0*J_01*Jinv_22
+    x1225 = J_02*Jinv_12
+    x1226 = 2.0*x1225
+    x1227 = J_12*Jinv_22
+    x1228 = x115*x1196 + x1189 - x1227
+    del x1196
+    x1229 = J_02*Jinv_02
+    x1230 = x1200*x124 + x1217 - x1229
+    del x1200
+    x1231 = -x554
+    x1232 = x115*x1208 + x1206*x66 + x1210*x124
+    del x1208, x1210
+    x1233 = x1231 + x1232
+    x1234 = x116*x126 + x1228*x51 + x1230*x49 + x1233 + x125*x127 + x125*x67 + x47*(-x1224 + x1226)
+    x1235 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1112*x251 + x1133*x258 + x1154*x265 + x116*x1187 + x1186*x67 + x1188*x125 + x1212*x411 + x1223*x413 + x1234*x415 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
+    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052
+    x1236 = J_01*x308
+    x1237 = J_01*x314
+    x1238 = J_01*x320
+    x1239 = J_11*x209
+    x1240 = J_11*x227
+    x1241 = J_11*x245
+    x1242 = J_12*x197
+    x1243 = J_12*x216
+    x1244 = J_12*x234
+    x1245 = Rd_0*x1236 + Rd_0*x1239 + Rd_0*x1242 + Rd_3*x1237 + Rd_3*x1240 + Rd_3*x1243 + Rd_6*x1238 + Rd_6*x1241 + Rd_6*x1244 + x1114*x251 + x1135*x258 + x1156*x265 - x389 - x390 - x391 - x392
+    del x389, x390, x391, x392
+    x1246 = Rd_1*x1236 + Rd_1*x1239 + Rd_1*x1242 + Rd_4*x1237 + Rd_4*x1240 + Rd_4*x1243 + Rd_7*x1238 + Rd_7*x1241 + Rd_7*x1244 + x1114*x278 + x1135*x290 + x1156*x302 - x394 - x395 - x396 - x397
+    del x394, x395, x396, x397
+    x1247 = Rd_2*x1236 + Rd_2*x1239 + Rd_2*x1242 + Rd_5*x1237 + Rd_5*x1240 + Rd_5*x1243 + Rd_8*x1238 + Rd_8*x1241 + Rd_8*x1244 + x1114*x272 + x1135*x284 + x1156*x296 - x399 - x400 - x401 - x402
+    del x399, x400, x401, x402, x1114, x1135, x1156, x1236, x1237, x1238, x1239, x1240, x1241, x1242, x1243, x1244
+    x1248 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1115*x251 + x1136*x258 + x1157*x265 + x116*x1246 + x1212*x355 + x1223*x357 + x1234*x359 + x1245*x67 + x1247*x125 + x197*x750 + x209*x727 + x216*x823 + x227*x811 + x234*x883 + x245*x871 + x308*x645 + x314*x777 + x320*x837
+    del x645, x727, x750, x777, x811, x823, x837, x871, x883, x938, x999, x1068
+    x1249 = J_00*x308
+    x1250 = J_00*x314
+    x1251 = J_00*x320
+    x1252 = J_01*x209
+    x1253 = J_01*x227
+    x1254 = J_01*x245
+    x1255 = J_02*x197
+    x1256 = J_02*x216
+    x1257 = J_02*x234
+    x1258 = Rd_0*x1249 + Rd_0*x1252 + Rd_0*x1255 + Rd_3*x1250 + Rd_3*x1253 + Rd_3*x1256 + Rd_6*x1251 + Rd_6*x1254 + Rd_6*x1257 + x1117*x251 + x1138*x258 + x1159*x265 - x331 - x332 - x333 - x334
+    del x331, x332, x333, x334
+    x1259 = Rd_1*x1249 + Rd_1*x1252 + Rd_1*x1255 + Rd_4*x1250 + Rd_4*x1253 + Rd_4*x1256 + Rd_7*x1251 + Rd_7*x1254 + Rd_7*x1257 + x1117*x278 + x1138*x290 + x1159*x302 - x336 - x337 - x338 - x339
+    del x336, x337, x338, x339
+    x1260 = Rd_2*x1249 + Rd_2*x1252 + Rd_2*x1255 + Rd_5*x1250 + Rd_5*x1253 + Rd_5*x1256 + Rd_8*x1251 + Rd_8*x1254 + Rd_8*x1257 + x1117*x272 + x1138*x284 + x1159*x296 - x341 - x342 - x343 - x344
+    del x341, x342, x343, x344, x1117, x1138, x1159, x1249, x1250, x1251, x1252, x1253, x1254, x1255, x1256, x1257
+    x1261 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1118*x251 + x1139*x258 + x116*x1259 + x1160*x265 + x1212*x185 + x1223*x190 + x1234*x195 + x125*x1260 + x1258*x67 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x684 + x314*x793 + x320*x853
+    del x251, x258, x265, x684, x739, x766, x793, x817, x831, x853, x877, x891, x969, x1031, x1084, x1212, x1223, x1234
+    x1262 = x1174*x638 + x1175*x640 + x1176*x644 + x1235*x679 + x1248*x663 + x1261*x709
+    x1263 = x1262*x711
+    x1264 = x117*x357 + x126*x359 + x355*x77 - x398
+    del x398
+    x1265 = x117*x413 + x126*x415 + x411*x77 - x446
+    del x446
+    x1266 = x117*x190 + x126*x195 + x185*x77 - x340
+    del x340
+    x1267 = -2.0*x1198
+    x1268 = J_01*Jinv_11
+    x1269 = x1195 + x75
+    del x75, x1195
+    x1270 = x1225 - x1268 + x1269*x62
+    x1271 = x118*x126
+    x1272 = -J_12*W1_0
+    x1273 = x1204 + x1272
     del x1204
-    x1695 = -J_00*x532 + W0_0*x1690 - W0_2*x1694 + x110 + 2.0*x557 + x560
-    del x110, x560, x1690
-    x1696 = J_00*x533 - W0_0*x1688 + W0_1*x1694 - x107 - 2.0*x562 - x565
-    del x107, x565, x1688, x1694
-    x1697 = -x67
-    x1698 = J_02*x1697 + J_12*x1686 + J_22*x1685
-    x1699 = J_01*x1697 + J_11*x1686 + J_12*x1685
-    x1700 = -W1_1*x1698 + W1_2*x1699 + x1685*x98 - x1686*x92
-    x1701 = J_00*x1697 + J_01*x1686 + J_02*x1685
-    x1702 = W1_0*x1698 - W1_2*x1701 - x106*x1685 + x1697*x92
-    del x1698
-    x1703 = -W1_0*x1699 + W1_1*x1701 + x106*x1686 - x1697*x98
-    del x1699, x1701
-    x1704 = -x1209
-    x1705 = J_01*x1704 + J_11*x1684 + J_12*x1683
-    x1706 = J_02*x1704 + J_12*x1684 + J_22*x1683
-    x1707 = J_01*x575
-    x1708 = J_02*x576
-    x1709 = -W0_1*x1706 + W0_2*x1705 + x1683*x31 - x1684*x25 + x1707 - x1708
-    x1710 = J_00*x1704 + J_01*x1684 + J_02*x1683
-    x1711 = -J_00*x575 + W0_0*x1706 - W0_2*x1710 - x1683*x39 + x1704*x25 + 2.0*x597 + x600
-    del x600, x1706
-    x1712 = J_00*x576 - W0_0*x1705 + W0_1*x1710 + x1684*x39 - x1704*x31 - 2.0*x602 - x605
-    del x605, x1705, x1710
-    x1713 = x1676 + x1677 + x1680*x57 + x1681*x62 + x1682*x66 + x1683*x530 - x1684*x531 - x1685*x553 + x1686*x555 + x1693*x57 + x1695*x62 + x1696*x66 + x1700*x57 + x1702*x62 + x1703*x66 - x1709*x57 - x1711*x62 - x1712*x66
-    x1714 = (0.5)*W2_2
-    x1715 = -J_12*W2_0
-    x1716 = -x1678 - x1715
-    del x1678
-    x1717 = -J_11*W2_0 + 2.0*x545 + x548
-    del x548
-    x1718 = J_11*W2_2 - x534 - 2.0*x535 - x536
-    del x534, x535, x536
-    x1719 = -x1277
-    x1720 = (0.25)*x100
+    x1274 = -x1273
+    x1275 = -J_11*W1_0
+    x1276 = 2.0*x102 + x105 + x1275
+    del x105
+    x1277 = J_11*W1_2
+    x1278 = x1277 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1279 = x114*x1274 + x115*x1276 + x1278*x62
+    x1280 = (x117*x117) + x1202 + x1220*x47 + x1270*x51 + x1271 + x1279 + x49*(x1214 + x1267)
+    del x1202, x1214, x1220
+    x1281 = -2.0*J_12*Jinv_00
+    x1282 = -x1216 + x1229 + x1269*x57
+    x1283 = -x556
+    x1284 = x1274*x62 + x1276*x66 + x1278*x57
+    x1285 = x1283 + x1284
+    x1286 = x117*x77 + x1201*x47 + x126*x84 + x1282*x51 + x1285 + x49*(x1190 + x1281) + x67*x77
+    del x1190, x1201
+    x1287 = -2.0*x1194
+    x1288 = J_02*Jinv_22
+    x1289 = -x1213 + x1269*x66 + x1288
+    del x1269
+    x1290 = x115*x1274 + x124*x1276 + x1278*x66
+    del x1274, x1276, x1278
+    x1291 = x1290 + x618
+    x1292 = x117*x126 + x1230*x47 + x125*x77 + x126*x127 + x1289*x51 + x1291 + x49*(x1224 + x1287)
+    del x1224, x1230
+    x1293 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x919 + i_Omega_dot_1*x1016 + i_Omega_dot_2*x1053 + x1112*x278 + x1133*x290 + x1154*x302 + x117*x1187 + x1186*x77 + x1188*x126 + x1280*x413 + x1286*x411 + x1292*x415 + x197*x760 + x209*x714 + x216*x828 + x227*x806 + x234*x888 + x245*x866 + x308*x665 + x314*x786 + x320*x846
+    del x665, x714, x760, x786, x806, x828, x846, x866, x888, x919, x1016, x1053
+    x1294 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1000 + i_Omega_dot_2*x1069 + x1115*x278 + x1136*x290 + x1157*x302 + x117*x1246 + x1245*x77 + x1247*x126 + x1280*x357 + x1286*x355 + x1292*x359 + x197*x751 + x209*x729 + x216*x824 + x227*x813 + x234*x884 + x245*x873 + x308*x646 + x314*x778 + x320*x838
+    del x646, x729, x751, x778, x813, x824, x838, x873, x884, x939, x1000, x1069
+    x1295 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1032 + i_Omega_dot_2*x1085 + x1118*x278 + x1139*x290 + x1160*x302 + x117*x1259 + x1258*x77 + x126*x1260 + x1280*x190 + x1286*x185 + x1292*x195 + x197*x767 + x209*x740 + x216*x832 + x227*x818 + x234*x892 + x245*x878 + x308*x688 + x314*x797 + x320*x857
+    del x278, x290, x302, x688, x740, x767, x797, x818, x832, x857, x878, x892, x970, x1032, x1085, x1280, x1286, x1292
+    x1296 = x1264*x638 + x1265*x640 + x1266*x644 + x1293*x679 + x1294*x663 + x1295*x709
+    x1297 = x1296*x711
+    x1298 = x118*x357 + x127*x359 + x355*x84 - x403
+    del x403
+    x1299 = x118*x413 + x127*x415 + x411*x84 - x451
+    del x451
+    x1300 = x118*x190 + x127*x195 + x185*x84 - x345
+    del x345
+    x1301 = x1205 + x1272
+    del x1205, x1272
+    x1302 = -J_22*W1_1
+    x1303 = x1302 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1304 = -J_22*W1_0
+    x1305 = -x102 - 2.0*x103 - x104 - x1304
+    del x104
+    x1306 = x115*x1305 + x124*x1301 + x1303*x66
+    x1307 = x1203 + x1228*x47 + (x127*x127) + x1271 + x1289*x49 + x1306 + x51*(-x1226 - x1287)
+    del x1203, x1226, x1228, x1271, x1287, x1289
+    x1308 = x1301*x66 + x1303*x57 + x1305*x62
+    x1309 = x1308 + x554
+    x1310 = x118*x77 + x1197*x47 + x127*x84 + x1282*x49 + x1309 + x51*(-x1192 - x1281) + x67*x84
+    del x1192, x1197, x1281, x1282
+    x1311 = -x618
+    x1312 = x114*x1305 + x115*x1301 + x1303*x62
+    del x1303, x1305
+    x1313 = x1311 + x1312
+    x1314 = x116*x84 + x117*x118 + x118*x127 + x1218*x47 + x1270*x49 + x1313 + x51*(-x1215 - x1267)
+    del x47, x49, x51, x1215, x1218, x1267, x1270
+    x1315 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1070 + x1115*x272 + x1136*x284 + x1157*x296 + x118*x1246 + x1245*x84 + x1247*x127 + x1307*x359 + x1310*x355 + x1314*x357 + x197*x752 + x209*x731 + x216*x825 + x227*x815 + x234*x885 + x245*x875 + x308*x647 + x314*x779 + x320*x839
+    del x647, x731, x752, x779, x815, x825, x839, x875, x885, x940, x1001, x1070, x1115, x1136, x1157
+    x1316 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x920 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1054 + x1112*x272 + x1133*x284 + x1154*x296 + x118*x1187 + x1186*x84 + x1188*x127 + x1307*x415 + x1310*x411 + x1314*x413 + x197*x761 + x209*x715 + x216*x829 + x227*x807 + x234*x889 + x245*x867 + x308*x666 + x314*x787 + x320*x847
+    del x666, x715, x761, x787, x807, x829, x847, x867, x889, x920, x1017, x1054, x1112, x1133, x1154
+    x1317 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x971 + i_Omega_dot_1*x1033 + i_Omega_dot_2*x1086 + x1118*x272 + x1139*x284 + x1160*x296 + x118*x1259 + x1258*x84 + x1260*x127 + x1307*x195 + x1310*x185 + x1314*x190 + x197*x768 + x209*x741 + x216*x833 + x227*x819 + x234*x893 + x245*x879 + x308*x692 + x314*x801 + x320*x861
+    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x692, x741, x768, x801, x819, x833, x861, x879, x893, x971, x1033, x1086, x1118, x1139, x1160, x1307, x1310, x1314
+    x1318 = x1298*x638 + x1299*x640 + x1300*x644 + x1315*x663 + x1316*x679 + x1317*x709
+    x1319 = x1318*x711
+    x1320 = x52 - x54
+    x1321 = -x1020 + x24 + x71
+    del x24, x71
+    x1322 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1323 = x1320*x57 + x1321*x62 + x1322*x66
+    x1324 = x1323 + x67
+    x1325 = -x532
+    x1326 = x114*x1321 + x115*x1322 + x1320*x62
+    x1327 = x1325 + x1326
+    x1328 = x116 + x1327
+    x1329 = x115*x1321 + x124*x1322 + x1320*x66
+    del x1321, x1322
+    x1330 = x1329 + x531
+    x1331 = x125 + x1330
+    x1332 = x1245 + x1324*x355 + x1328*x357 + x1331*x359
+    del x1245
+    x1333 = x1186 + x1324*x411 + x1328*x413 + x1331*x415
+    del x1186
+    x1334 = x1258 + x1324*x185 + x1328*x190 + x1331*x195
+    del x1258, x1324, x1328, x1331
+    x1335 = x1332*x663 + x1333*x679 + x1334*x709 + x185*x644 + x355*x638 + x411*x640
+    x1336 = x1335*x711
+    x1337 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1338 = -x68
+    del x68
+    x1339 = -x1338 - x52
+    del x52
+    x1340 = -x927
+    del x927
+    x1341 = x1340 + x38 + x82
+    del x38, x82
+    x1342 = x1337*x57 + x1339*x62 + x1341*x66
+    x1343 = x1342 + x532
+    x1344 = x1343 + x77
+    x1345 = x114*x1339 + x115*x1341 + x1337*x62
+    x1346 = x117 + x1345
+    x1347 = -x617
+    x1348 = x115*x1339 + x124*x1341 + x1337*x66
+    del x1337, x1341
+    x1349 = x1347 + x1348
+    x1350 = x126 + x1349
+    x1351 = x1246 + x1344*x355 + x1346*x357 + x1350*x359
+    del x1246
+    x1352 = x1187 + x1344*x411 + x1346*x413 + x1350*x415
+    del x1187
+    x1353 = x1259 + x1344*x185 + x1346*x190 + x1350*x195
+    del x1259, x1344, x1346, x1350
+    x1354 = x1351*x663 + x1352*x679 + x1353*x709 + x190*x644 + x357*x638 + x413*x640
+    x1355 = x1354*x711
+    x1356 = -x531
+    x1357 = -x899
+    del x899
+    x1358 = x1357 + x27 + x29 + x64
+    del x29, x64
+    x1359 = -J_22*W0_0
+    x1360 = -x1359 - x35 - x37 - x74
+    del x37, x74
+    x1361 = x1338 + x54
+    del x54, x1338
+    x1362 = x1358*x57 + x1360*x62 + x1361*x66
+    x1363 = x1356 + x1362
+    x1364 = x1363 + x84
+    x1365 = x114*x1360 + x115*x1361 + x1358*x62
+    x1366 = x1365 + x617
+    x1367 = x118 + x1366
+    x1368 = x115*x1360 + x124*x1361 + x1358*x66
+    del x1358, x1360
+    x1369 = x127 + x1368
+    x1370 = x1247 + x1364*x355 + x1367*x357 + x1369*x359
+    del x1247
+    x1371 = x1188 + x1364*x411 + x1367*x413 + x1369*x415
+    del x1188
+    x1372 = x1260 + x1364*x185 + x1367*x190 + x1369*x195
+    del x1260, x1364, x1367, x1369
+    x1373 = x1370*x663 + x1371*x679 + x1372*x709 + x195*x644 + x359*x638 + x415*x640
+    del x638, x640, x644
+    x1374 = x1373*x711
+    x1375 = x185*x709 + x355*x663 + x411*x679
+    x1376 = x1375*x711
+    x1377 = x190*x709 + x357*x663 + x413*x679
+    x1378 = x1377*x711
+    x1379 = x195*x709 + x359*x663 + x415*x679
+    del x663, x679, x709
+    x1380 = x1379*x711
+    x1381 = M_max*x475
+    del x475
+    x1382 = x1381*x639
+    x1383 = x1381*x643
+    x1384 = x1381*x636 + x642
+    x1385 = x1381*x678
+    x1386 = x1381*x708
+    x1387 = x1381*x662 + x707
+    x1388 = x1382*x419 + x1383*x313 + x1384*x369 + x1385*x677 + x1386*x706 + x1387*x660
+    x1389 = x1388*x711
+    x1390 = x1382*x416 + x1383*x214 + x1384*x384 + x1385*x724 + x1386*x747 + x1387*x738
+    x1391 = x1390*x711
+    x1392 = x1382*x431 + x1383*x208 + x1384*x362 + x1385*x765 + x1386*x774 + x1387*x758
+    x1393 = x1392*x711
+    x1394 = x1382*x420 + x1383*x319 + x1384*x370 + x1385*x789 + x1386*x802 + x1387*x784
+    x1395 = x1394*x711
+    x1396 = x1382*x417 + x1383*x232 + x1384*x385 + x1385*x809 + x1386*x820 + x1387*x816
+    x1397 = x1396*x711
+    x1398 = x1382*x432 + x1383*x226 + x1384*x365 + x1385*x830 + x1386*x834 + x1387*x826
+    x1399 = x1398*x711
+    x1400 = x1382*x421 + x1383*x325 + x1384*x371 + x1385*x849 + x1386*x862 + x1387*x844
+    x1401 = x1400*x711
+    x1402 = x1382*x418 + x1383*x250 + x1384*x386 + x1385*x869 + x1386*x880 + x1387*x876
+    x1403 = x1402*x711
+    x1404 = x1382*x433 + x1383*x244 + x1384*x368 + x1385*x890 + x1386*x894 + x1387*x886
+    x1405 = x1404*x711
+    x1406 = x1382*x454 + x1383*x330 + x1384*x409 + x1385*x921 + x1386*x972 + x1387*x941
+    x1407 = x1406*x711
+    x1408 = x1002*x1387 + x1018*x1385 + x1034*x1386 + x1382*x457 + x1383*x349 + x1384*x388
+    x1409 = x1408*x711
+    x1410 = x1055*x1385 + x1071*x1387 + x1087*x1386 + x1382*x436 + x1383*x353 + x1384*x406
+    x1411 = x1410*x711
+    x1412 = x1093*x1381 + x1094*x1385 + x1095*x1387 + x1096*x1386
+    x1413 = x1412*x711
+    x1414 = x1091 + x1099*x1381 + x1100*x1385 + x1101*x1387 + x1102*x1386
+    x1415 = x1090 + x1414*x711
+    x1416 = x1105*x1381 + x1106*x1385 + x1107*x1387 + x1108*x1386
+    del x1381
+    x1417 = x1416*x711
+    x1418 = x1113*x1385 + x1116*x1387 + x1119*x1386 + x1382*x426 + x1383*x257 + x1384*x377
+    x1419 = x1418*x711
+    x1420 = x1122*x1385 + x1123*x1387 + x1124*x1386 + x1382*x425 + x1383*x283 + x1384*x372
+    x1421 = x1420*x711
+    x1422 = x1127*x1387 + x1128*x1385 + x1129*x1386 + x1382*x422 + x1383*x277 + x1384*x376
+    x1423 = x1422*x711
+    x1424 = x1134*x1385 + x1137*x1387 + x1140*x1386 + x1382*x428 + x1383*x264 + x1384*x380
+    x1425 = x1424*x711
+    x1426 = x1143*x1385 + x1144*x1387 + x1145*x1386 + x1382*x427 + x1383*x295 + x1384*x373
+    x1427 = x1426*x711
+    x1428 = x1148*x1387 + x1149*x1385 + x1150*x1386 + x1382*x423 + x1383*x289 + x1384*x379
+    x1429 = x1428*x711
+    x1430 = x1155*x1385 + x1158*x1387 + x1161*x1386 + x1382*x430 + x1383*x271 + x1384*x383
+    x1431 = x1430*x711
+    x1432 = x1164*x1385 + x1165*x1387 + x1166*x1386 + x1382*x429 + x1383*x307 + x1384*x374
+    x1433 = x1432*x711
+    x1434 = x1169*x1387 + x1170*x1385 + x1171*x1386 + x1382*x424 + x1383*x301 + x1384*x382
+    x1435 = x1434*x711
+    x1436 = x1174*x1384 + x1175*x1382 + x1176*x1383 + x1235*x1385 + x1248*x1387 + x1261*x1386
+    x1437 = x1436*x711
+    x1438 = x1264*x1384 + x1265*x1382 + x1266*x1383 + x1293*x1385 + x1294*x1387 + x1295*x1386
+    x1439 = x1438*x711
+    x1440 = x1298*x1384 + x1299*x1382 + x1300*x1383 + x1315*x1387 + x1316*x1385 + x1317*x1386
+    x1441 = x1440*x711
+    x1442 = x1332*x1387 + x1333*x1385 + x1334*x1386 + x1382*x411 + x1383*x185 + x1384*x355
+    x1443 = x1442*x711
+    x1444 = x1351*x1387 + x1352*x1385 + x1353*x1386 + x1382*x413 + x1383*x190 + x1384*x357
+    x1445 = x1444*x711
+    x1446 = x1370*x1387 + x1371*x1385 + x1372*x1386 + x1382*x415 + x1383*x195 + x1384*x359
+    del x1382, x1383, x1384
+    x1447 = x1446*x711
+    x1448 = x1385*x411 + x1386*x185 + x1387*x355
+    x1449 = x1448*x711
+    x1450 = x1385*x413 + x1386*x190 + x1387*x357
+    x1451 = x1450*x711
+    x1452 = x1385*x415 + x1386*x195 + x1387*x359
+    del x1385, x1386, x1387
+    x1453 = x1452*x711
+    x1454 = M_max*x476
+    del x476
+    x1455 = x1454*x636
+    del x636
+    x1456 = x1454*x643
+    del x643
+    x1457 = x1454*x639 + x642
+    del x639, x642
+    x1458 = x1454*x662
+    del x662
+    x1459 = x1454*x708
+    del x708
+    x1460 = x1454*x678 + x707
+    del x678, x707
+    x1461 = x1455*x369 + x1456*x313 + x1457*x419 + x1458*x660 + x1459*x706 + x1460*x677
+    del x313, x369, x419, x660, x677, x706
+    x1462 = x1461*x711
+    x1463 = x1455*x384 + x1456*x214 + x1457*x416 + x1458*x738 + x1459*x747 + x1460*x724
+    del x214, x384, x416, x724, x738, x747
+    x1464 = x1463*x711
+    x1465 = x1455*x362 + x1456*x208 + x1457*x431 + x1458*x758 + x1459*x774 + x1460*x765
+    del x208, x362, x431, x758, x765, x774
+    x1466 = x1465*x711
+    x1467 = x1455*x370 + x1456*x319 + x1457*x420 + x1458*x784 + x1459*x802 + x1460*x789
+    del x319, x370, x420, x784, x789, x802
+    x1468 = x1467*x711
+    x1469 = x1455*x385 + x1456*x232 + x1457*x417 + x1458*x816 + x1459*x820 + x1460*x809
+    del x232, x385, x417, x809, x816, x820
+    x1470 = x1469*x711
+    x1471 = x1455*x365 + x1456*x226 + x1457*x432 + x1458*x826 + x1459*x834 + x1460*x830
+    del x226, x365, x432, x826, x830, x834
+    x1472 = x1471*x711
+    x1473 = x1455*x371 + x1456*x325 + x1457*x421 + x1458*x844 + x1459*x862 + x1460*x849
+    del x325, x371, x421, x844, x849, x862
+    x1474 = x1473*x711
+    x1475 = x1455*x386 + x1456*x250 + x1457*x418 + x1458*x876 + x1459*x880 + x1460*x869
+    del x250, x386, x418, x869, x876, x880
+    x1476 = x1475*x711
+    x1477 = x1455*x368 + x1456*x244 + x1457*x433 + x1458*x886 + x1459*x894 + x1460*x890
+    del x244, x368, x433, x886, x890, x894
+    x1478 = x1477*x711
+    x1479 = x1455*x409 + x1456*x330 + x1457*x454 + x1458*x941 + x1459*x972 + x1460*x921
+    del x330, x409, x454, x921, x941, x972
+    x1480 = x1479*x711
+    x1481 = x1002*x1458 + x1018*x1460 + x1034*x1459 + x1455*x388 + x1456*x349 + x1457*x457
+    del x349, x388, x457, x1002, x1018, x1034
+    x1482 = x1481*x711
+    x1483 = x1055*x1460 + x1071*x1458 + x1087*x1459 + x1455*x406 + x1456*x353 + x1457*x436
+    del x353, x406, x436, x1055, x1071, x1087
+    x1484 = x1483*x711
+    x1485 = x1093*x1454 + x1094*x1460 + x1095*x1458 + x1096*x1459
+    del x1093, x1094, x1095, x1096
+    x1486 = x1485*x711
+    x1487 = x1099*x1454 + x1100*x1460 + x1101*x1458 + x1102*x1459
+    del x1099, x1100, x1101, x1102
+    x1488 = x1487*x711
+    x1489 = x1091 + x1105*x1454 + x1106*x1460 + x1107*x1458 + x1108*x1459
+    del x1091, x1105, x1106, x1107, x1108, x1454
+    x1490 = x1090 + x1489*x711
+    del x1090
+    x1491 = x1113*x1460 + x1116*x1458 + x1119*x1459 + x1455*x377 + x1456*x257 + x1457*x426
+    del x257, x377, x426, x1113, x1116, x1119
+    x1492 = x1491*x711
+    x1493 = x1122*x1460 + x1123*x1458 + x1124*x1459 + x1455*x372 + x1456*x283 + x1457*x425
+    del x283, x372, x425, x1122, x1123, x1124
+    x1494 = x1493*x711
+    x1495 = x1127*x1458 + x1128*x1460 + x1129*x1459 + x1455*x376 + x1456*x277 + x1457*x422
+    del x277, x376, x422, x1127, x1128, x1129
+    x1496 = x1495*x711
+    x1497 = x1134*x1460 + x1137*x1458 + x1140*x1459 + x1455*x380 + x1456*x264 + x1457*x428
+    del x264, x380, x428, x1134, x1137, x1140
+    x1498 = x1497*x711
+    x1499 = x1143*x1460 + x1144*x1458 + x1145*x1459 + x1455*x373 + x1456*x295 + x1457*x427
+    del x295, x373, x427, x1143, x1144, x1145
+    x1500 = x1499*x711
+    x1501 = x1148*x1458 + x1149*x1460 + x1150*x1459 + x1455*x379 + x1456*x289 + x1457*x423
+    del x289, x379, x423, x1148, x1149, x1150
+    x1502 = x1501*x711
+    x1503 = x1155*x1460 + x1158*x1458 + x1161*x1459 + x1455*x383 + x1456*x271 + x1457*x430
+    del x271, x383, x430, x1155, x1158, x1161
+    x1504 = x1503*x711
+    x1505 = x1164*x1460 + x1165*x1458 + x1166*x1459 + x1455*x374 + x1456*x307 + x1457*x429
+    del x307, x374, x429, x1164, x1165, x1166
+    x1506 = x1505*x711
+    x1507 = x1169*x1458 + x1170*x1460 + x1171*x1459 + x1455*x382 + x1456*x301 + x1457*x424
+    del x301, x382, x424, x1169, x1170, x1171
+    x1508 = x1507*x711
+    x1509 = x1174*x1455 + x1175*x1457 + x1176*x1456 + x1235*x1460 + x1248*x1458 + x1261*x1459
+    del x1174, x1175, x1176, x1235, x1248, x1261
+    x1510 = x1509*x711
+    x1511 = x1264*x1455 + x1265*x1457 + x1266*x1456 + x1293*x1460 + x1294*x1458 + x1295*x1459
+    del x1264, x1265, x1266, x1293, x1294, x1295
+    x1512 = x1511*x711
+    x1513 = x1298*x1455 + x1299*x1457 + x1300*x1456 + x1315*x1458 + x1316*x1460 + x1317*x1459
+    del x1298, x1299, x1300, x1315, x1316, x1317
+    x1514 = x1513*x711
+    x1515 = x1332*x1458 + x1333*x1460 + x1334*x1459 + x1455*x355 + x1456*x185 + x1457*x411
+    del x1332, x1333, x1334
+    x1516 = x1515*x711
+    x1517 = x1351*x1458 + x1352*x1460 + x1353*x1459 + x1455*x357 + x1456*x190 + x1457*x413
+    del x1351, x1352, x1353
+    x1518 = x1517*x711
+    x1519 = x1370*x1458 + x1371*x1460 + x1372*x1459 + x1455*x359 + x1456*x195 + x1457*x415
+    del x1370, x1371, x1372, x1455, x1456, x1457
+    x1520 = x1519*x711
+    x1521 = x1458*x355 + x1459*x185 + x1460*x411
+    del x185, x355, x411
+    x1522 = x1521*x711
+    x1523 = x1458*x357 + x1459*x190 + x1460*x413
+    del x190, x357, x413
+    x1524 = x1523*x711
+    x1525 = x1458*x359 + x1459*x195 + x1460*x415
+    del x195, x359, x415, x1458, x1459, x1460
+    x1526 = x1525*x711
+    x1527 = Jinv_00*x477
+    x1528 = K*x1527
+    x1529 = x1216*x711
+    x1530 = x1229*x711
+    x1531 = J_11*Jinv_01
+    x1532 = J_22*Jinv_02
+    x1533 = Jinv_01*x477
+    x1534 = K*x1533
+    x1535 = Jinv_02*x477
+    x1536 = K*x519
+    x1537 = x1528*x517 + x1534*x518 + x1535*x1536 + x514*(J_00*x1528 + x1529 + x1530) + x515*(x1193*x711 + x1194*x711 + x1531*x711) + x516*(x1198*x711 + x1199*x711 + x1532*x711)
+    del x1528
+    x1538 = J_11*Jinv_11
+    x1539 = x1217*x711
+    x1540 = J_22*Jinv_12
+    x1541 = Jinv_11*x477
+    x1542 = K*x518
+    x1543 = Jinv_12*x477
+    x1544 = x1534*x517 + x1536*x1543 + x1541*x1542 + x514*(J_00*x1534 + x1225*x711 + x1268*x711) + x515*(x1529 + x1538*x711 + x1539) + x516*(x1191*x711 + x1219*x711 + x1540*x711)
+    del x1529, x1534
+    x1545 = K*x1535
+    x1546 = J_22*Jinv_22
+    x1547 = Jinv_22*x477
+    x1548 = x1536*x1547 + x1542*x1543 + x1545*x517 + x514*(J_00*x1545 + x1213*x711 + x1288*x711) + x515*(J_11*K*x1543 + x1189*x711 + x1227*x711) + x516*(x1530 + x1539 + x1546*x711)
+    del x711, x1530, x1536, x1539, x1542, x1545
+    x1549 = x1388*x1544 + x1461*x1548 + x1537*x710
+    x1550 = x1390*x1544 + x1463*x1548 + x1537*x748
+    x1551 = x1392*x1544 + x1465*x1548 + x1537*x775
+    x1552 = x1394*x1544 + x1467*x1548 + x1537*x803
+    x1553 = x1396*x1544 + x1469*x1548 + x1537*x821
+    x1554 = x1398*x1544 + x1471*x1548 + x1537*x835
+    x1555 = x1400*x1544 + x1473*x1548 + x1537*x863
+    x1556 = x1402*x1544 + x1475*x1548 + x1537*x881
+    x1557 = x1404*x1544 + x1477*x1548 + x1537*x895
+    x1558 = J_01*x487
+    x1559 = J_02*x491
+    x1560 = x1558 - x1559
+    x1561 = -J_00*x487 + 2.0*x496 + x499
+    del x499
+    x1562 = J_00*x491 - 2.0*x501 - x504
+    del x504
+    x1563 = -x1560*x57 - x1561*x62 - x1562*x66
+    x1564 = (0.5)*x484
+    del x484
+    x1565 = (0.5)*x485
+    del x485
+    x1566 = (0.5)*x486
+    del x486
+    x1567 = -x114*x1561 - x115*x1562 - x1560*x62 - x1564 - x1565 - x1566
+    x1568 = (0.5)*x488 + (0.5)*x489 + (0.5)*x490
+    del x488, x489, x490
+    x1569 = -x115*x1561 - x124*x1562 - x1560*x66 + x1568
+    del x1560, x1561, x1562
+    x1570 = x1406*x1544 + x1479*x1548 + x1537*x973 + x1563*x517 + x1567*x518 + x1569*x519 + x514*(J_00*x1563 + J_01*x1567 + J_02*x1569) + x515*(J_01*x1563 + J_11*x1567 + J_12*x1569) + x516*(J_02*x1563 + J_12*x1567 + J_22*x1569)
+    del x1563, x1567, x1569
+    x1571 = -J_12*x495
+    x1572 = -x1558 - x1571
+    del x1558
+    x1573 = -J_11*x495 + 2.0*x507 + x510
+    del x510
+    x1574 = J_11*x487 - x496 - 2.0*x497 - x498
+    del x487, x496, x497, x498
+    x1575 = -x114*x1572 - x115*x1573 - x1574*x62
+    x1576 = x1564 + x1565 + x1566 - x1572*x62 - x1573*x66 - x1574*x57
+    del x1564, x1565, x1566
+    x1577 = (0.5)*x492 + (0.5)*x493 + (0.5)*x494
+    del x492, x493, x494
+    x1578 = -x115*x1572 - x124*x1573 - x1574*x66 - x1577
+    del x1572, x1573, x1574
+    x1579 = x1035*x1537 + x1408*x1544 + x1481*x1548 + x1575*x518 + x1576*x517 + x1578*x519 + x514*(J_00*x1576 + J_01*x1575 + J_02*x1578) + x515*(J_01*x1576 + J_11*x1575 + J_12*x1578) + x516*(J_02*x1576 + J_12*x1575 + J_22*x1578)
+    del x1575, x1576, x1578
+    x1580 = x1559 + x1571
+    del x1559, x1571
+    x1581 = -J_22*x491 + x501 + x502 + 2.0*x503
+    del x491, x501, x502, x503
+    x1582 = J_22*x495 - x507 - x508 - 2.0*x509
+    del x495, x507, x508, x509
+    x1583 = -x115*x1582 - x124*x1580 - x1581*x66
+    x1584 = -x1568 - x1580*x66 - x1581*x57 - x1582*x62
+    del x1568
+    x1585 = -x114*x1582 - x115*x1580 + x1577 - x1581*x62
+    del x1577, x1580, x1581, x1582
+    x1586 = x1088*x1537 + x1410*x1544 + x1483*x1548 + x1583*x519 + x1584*x517 + x1585*x518 + x514*(J_00*x1584 + J_01*x1585 + J_02*x1583) + x515*(J_01*x1584 + J_11*x1585 + J_12*x1583) + x516*(J_02*x1584 + J_12*x1585 + J_22*x1583)
+    del x1583, x1584, x1585
+    x1587 = Omega_2*x62
+    x1588 = Omega_1*x66
+    x1589 = Jinv_01*x9
+    x1590 = x1198 + x1199 + x1532
+    del x1198, x1199, x1532
+    x1591 = Jinv_02*x4
+    x1592 = x1193 + x1194 + x1531
+    del x1193, x1194, x1531
+    x1593 = -Omega_1*x1590 + Omega_2*x1592 - x1589 + x1591
+    x1594 = J_00*Jinv_00 + x1216 + x1229
+    x1595 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1590 - Omega_2*x1594
+    del x1590
+    x1596 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1592 + Omega_1*x1594
+    del x1592, x1594
+    x1597 = -x1527 - x1587 + x1588 - x1593*x57 - x1595*x62 - x1596*x66
+    del x1527
+    x1598 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1595 - x115*x1596 - x1533 - x1593*x62
+    x1599 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1595 - x124*x1596 - x1535 - x1593*x66
+    del x1593, x1595, x1596
+    x1600 = x1097*x1537 + x1412*x1544 + x1485*x1548 + x1597*x517 + x1598*x518 + x1599*x519 + x514*(J_00*x1597 + J_01*x1598 + J_02*x1599) + x515*(J_01*x1597 + J_11*x1598 + J_12*x1599) + x516*(J_02*x1597 + J_12*x1598 + J_22*x1599)
+    del x1597, x1598, x1599
+    x1601 = x1191 + x1219 + x1540
+    del x1191, x1219, x1540
+    x1602 = x1216 + x1217 + x1538
+    del x1216, x1538
+    x1603 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1601 + Omega_2*x1602
+    x1604 = -Jinv_12*x16
+    x1605 = J_00*Jinv_01 + x1225 + x1268
+    del x1225, x1268
+    x1606 = Omega_0*x1601 - Omega_2*x1605 + x1589 + x1604
+    del x1589, x1601
+    x1607 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1602 + Omega_1*x1605
+    del x1602, x1605
+    x1608 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1533 - x1603*x57 - x1606*x62 - x1607*x66
+    del x1533
+    x1609 = Omega_0*x115
+    x1610 = -x114*x1606 - x115*x1607 - x1541 + x1587 - x1603*x62 - x1609
+    del x1541, x1587
+    x1611 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1606 - x124*x1607 - x1543 - x1603*x66
+    del x1603, x1606, x1607
+    x1612 = x1103*x1537 + x1414*x1544 + x1487*x1548 + x1608*x517 + x1610*x518 + x1611*x519 + x514*(J_00*x1608 + J_01*x1610 + J_02*x1611) + x515*(J_01*x1608 + J_11*x1610 + J_12*x1611) + x516*(J_02*x1608 + J_12*x1610 + J_22*x1611)
+    del x1608, x1610, x1611
+    x1613 = x1217 + x1229 + x1546
+    del x1217, x1229, x1546
+    x1614 = J_11*Jinv_12 + x1189 + x1227
+    del x1189, x1227
+    x1615 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1613 + Omega_2*x1614
+    del x4
+    x1616 = J_00*Jinv_02 + x1213 + x1288
+    del x1213, x1288
+    x1617 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1613 - Omega_2*x1616
+    del x9, x16, x1613
+    x1618 = -Omega_0*x1614 + Omega_1*x1616 - x1591 - x1604
+    del x1591, x1604, x1614, x1616
+    x1619 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1535 - x1615*x57 - x1617*x62 - x1618*x66
+    del x1535
+    x1620 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1617 - x115*x1618 - x1543 - x1615*x62
+    del x1543
+    x1621 = -x115*x1617 - x124*x1618 - x1547 - x1588 + x1609 - x1615*x66
+    del x1547, x1588, x1609, x1615, x1617, x1618
+    x1622 = x1109*x1537 + x1416*x1544 + x1489*x1548 + x1619*x517 + x1620*x518 + x1621*x519 + x514*(J_00*x1619 + J_01*x1620 + J_02*x1621) + x515*(J_01*x1619 + J_11*x1620 + J_12*x1621) + x516*(J_02*x1619 + J_12*x1620 + J_22*x1621)
+    del x514, x515, x516, x517, x518, x519, x1619, x1620, x1621
+    x1623 = x1120*x1537 + x1418*x1544 + x1491*x1548
+    x1624 = x1125*x1537 + x1420*x1544 + x1493*x1548
+    x1625 = x1130*x1537 + x1422*x1544 + x1495*x1548
+    x1626 = x1141*x1537 + x1424*x1544 + x1497*x1548
+    x1627 = x1146*x1537 + x1426*x1544 + x1499*x1548
+    x1628 = x1151*x1537 + x1428*x1544 + x1501*x1548
+    x1629 = x1162*x1537 + x1430*x1544 + x1503*x1548
+    x1630 = x1167*x1537 + x1432*x1544 + x1505*x1548
+    x1631 = x1172*x1537 + x1434*x1544 + x1507*x1548
+    x1632 = x1262*x1537 + x1436*x1544 + x1509*x1548
+    x1633 = x1296*x1537 + x1438*x1544 + x1511*x1548
+    x1634 = x1318*x1537 + x1440*x1544 + x1513*x1548
+    x1635 = x1335*x1537 + x1442*x1544 + x1515*x1548
+    x1636 = x1354*x1537 + x1444*x1544 + x1517*x1548
+    x1637 = x1373*x1537 + x1446*x1544 + x1519*x1548
+    x1638 = x1375*x1537 + x1448*x1544 + x1521*x1548
+    x1639 = x1377*x1537 + x1450*x1544 + x1523*x1548
+    x1640 = x1379*x1537 + x1452*x1544 + x1525*x1548
+    del x1537, x1544, x1548
+    x1641 = 2.0*x521 + 2.0*x522 + 2.0*x523
+    del x521, x522, x523
+    x1642 = 2.0*x524 + 2.0*x525 + 2.0*x526
+    del x524, x525, x526
+    x1643 = 2.0*x527 + 2.0*x528 + 2.0*x529
+    del x527, x528, x529
+    x1644 = x1388*x1642 + x1461*x1643 + x1641*x710
+    x1645 = x1390*x1642 + x1463*x1643 + x1641*x748
+    x1646 = x1392*x1642 + x1465*x1643 + x1641*x775
+    del x775, x1392, x1465
+    x1647 = x1394*x1642 + x1467*x1643 + x1641*x803
+    x1648 = x1396*x1642 + x1469*x1643 + x1641*x821
+    x1649 = x1398*x1642 + x1471*x1643 + x1641*x835
+    del x835, x1398, x1471
+    x1650 = x1400*x1642 + x1473*x1643 + x1641*x863
+    x1651 = x1402*x1642 + x1475*x1643 + x1641*x881
+    x1652 = x1404*x1642 + x1477*x1643 + x1641*x895
+    del x895, x1404, x1477
+    x1653 = x1406*x1642 + x1479*x1643 + x1641*x973
+    del x973, x1406, x1479
+    x1654 = x1035*x1641 + x1408*x1642 + x1481*x1643
+    del x1035, x1408, x1481
+    x1655 = x1088*x1641 + x1410*x1642 + x1483*x1643
+    del x1088, x1410, x1483
+    x1656 = x1097*x1641 + x1412*x1642 + x1485*x1643
+    del x1097, x1412, x1485
+    x1657 = x1103*x1641 + x1414*x1642 + x1487*x1643
+    del x1103, x1414, x1487
+    x1658 = x1109*x1641 + x1416*x1642 + x1489*x1643
+    del x1109, x1416, x1489
+    x1659 = x1120*x1641 + x1418*x1642 + x1491*x1643
+    x1660 = x1125*x1641 + x1420*x1642 + x1493*x1643
+    x1661 = x1130*x1641 + x1422*x1642 + x1495*x1643
+    del x1130, x1422, x1495
+    x1662 = x1141*x1641 + x1424*x1642 + x1497*x1643
+    x1663 = x1146*x1641 + x1426*x1642 + x1499*x1643
+    x1664 = x1151*x1641 + x1428*x1642 + x1501*x1643
+    del x1151, x1428, x1501
+    x1665 = x1162*x1641 + x1430*x1642 + x1503*x1643
+    x1666 = x1167*x1641 + x1432*x1642 + x1505*x1643
+    x1667 = x1172*x1641 + x1434*x1642 + x1507*x1643
+    del x1172, x1434, x1507
+    x1668 = x1262*x1641 + x1436*x1642 + x1509*x1643
+    del x1262, x1436, x1509
+    x1669 = x1296*x1641 + x1438*x1642 + x1511*x1643
+    del x1296, x1438, x1511
+    x1670 = x1318*x1641 + x1440*x1642 + x1513*x1643
+    del x1318, x1440, x1513
+    x1671 = x1335*x1641 + x1442*x1642 + x1515*x1643
+    del x1335, x1442, x1515
+    x1672 = x1354*x1641 + x1444*x1642 + x1517*x1643
+    del x1354, x1444, x1517
+    x1673 = x1373*x1641 + x1446*x1642 + x1519*x1643
+    del x1373, x1446, x1519
+    x1674 = x1375*x1641 + x1448*x1642 + x1521*x1643
+    del x1375, x1448, x1521
+    x1675 = x1377*x1641 + x1450*x1642 + x1523*x1643
+    del x1377, x1450, x1523
+    x1676 = x1379*x1641 + x1452*x1642 + x1525*x1643
+    del x1379, x1452, x1525, x1641, x1642, x1643
+    x1680 = W0_1*x554
+    x1681 = W0_2*x556
+    x1682 = J_01*W2_2
+    x1683 = J_02*W2_1
+    x1684 = x1682 - x1683
+    x1685 = -J_00*W2_2 + 2.0*x535 + x538
+    del x538
+    x1686 = J_00*W2_1 - 2.0*x540 - x543
+    del x543
+    x1687 = -x1232 - x554
+    del x1232
+    x1688 = -x1221 - x1283
+    del x1221, x1283
+    x1689 = -x125
+    x1690 = -x116
+    x1691 = J_01*x533
+    x1692 = J_12*W1_1 - x1277
+    del x1277
+    x1693 = J_02*x534
+    x1694 = -x1302 - x95
+    del x95, x1302
+    x1695 = W1_1*x31
+    x1696 = W1_2*x25
+    x1697 = -W0_1*x1694 + W0_2*x1692 + x1691 - x1693 + x1695 + x1696
+    x1698 = -x1206
+    del x1206
+    x1699 = -J_00*x533 + W0_0*x1694 - W0_2*x1698 + x110 + 2.0*x558 + x561
+    del x110, x561, x1694
+    x1700 = J_00*x534 - W0_0*x1692 + W0_1*x1698 - x107 - 2.0*x563 - x566
+    del x107, x566, x1692, x1698
+    x1701 = -x67
+    x1702 = J_02*x1701 + J_12*x1690 + J_22*x1689
+    x1703 = J_01*x1701 + J_11*x1690 + J_12*x1689
+    x1704 = -W1_1*x1702 + W1_2*x1703 + x1689*x98 - x1690*x92
+    x1705 = J_00*x1701 + J_01*x1690 + J_02*x1689
+    x1706 = W1_0*x1702 - W1_2*x1705 - x106*x1689 + x1701*x92
+    del x1702
+    x1707 = -W1_0*x1703 + W1_1*x1705 + x106*x1690 - x1701*x98
+    del x1703, x1705
+    x1708 = -x1211
+    x1709 = J_01*x1708 + J_11*x1688 + J_12*x1687
+    x1710 = J_02*x1708 + J_12*x1688 + J_22*x1687
+    x1711 = J_01*x576
+    x1712 = J_02*x577
+    x1713 = -W0_1*x1710 + W0_2*x1709 + x1687*x31 - x1688*x25 + x1711 - x1712
+    x1714 = J_00*x1708 + J_01*x1688 + J_02*x1687
+    x1715 = -J_00*x576 + W0_0*x1710 - W0_2*x1714 - x1687*x39 + x1708*x25 + 2.0*x598 + x601
+    del x601, x1710
+    x1716 = J_00*x577 - W0_0*x1709 + W0_1*x1714 + x1688*x39 - x1708*x31 - 2.0*x603 - x606
+    del x606, x1709, x1714
+    x1717 = x1680 + x1681 + x1684*x57 + x1685*x62 + x1686*x66 + x1687*x531 - x1688*x532 - x1689*x554 + x1690*x556 + x1697*x57 + x1699*x62 + x1700*x66 + x1704*x57 + x1706*x62 + x1707*x66 - x1713*x57 - x1715*x62 - x1716*x66
+    x1718 = (0.5)*W2_2
+    x1719 = -J_12*W2_0
+    x1720 = -x1682 - x1719
+    del x1682
+    x1721 = -J_11*W2_0 + 2.0*x546 + x549
+    del x549
+    x1722 = J_11*W2_2 - x535 - 2.0*x536 - x537
+    del x535, x536, x537
+    x1723 = -x1279
+    x1724 = (0.25)*x100
     del x100
-    x1721 = Jinv_02*x1720
-    x1722 = (0.25)*x108
+    x1725 = Jinv_02*x1724
+    x1726 = (0.25)*x108
     del x108
-    x1723 = Jinv_12*x1722
-    x1724 = (0.25)*x111
+    x1727 = Jinv_12*x1726
+    x1728 = (0.25)*x111
     del x111
-    x1725 = Jinv_22*x1724
-    x1726 = -x1288 - x1309
-    del x1288, x1309
-    x1727 = -x126
-    x1728 = -x117
-    x1729 = J_12*x556
-    x1730 = x103 + x1302
-    del x103, x1302
-    x1731 = x1205 - x88
-    del x88, x1205
-    x1732 = W1_0*x39
-    x1733 = W0_0*x1730 - W0_2*x1731 - x1687 + x1692 + x1729 + x1732
-    del x1687, x1692
-    x1734 = -J_11*x556 - W0_0*x1271 + W0_1*x1731 + 2.0*x568 + x571 + x99
-    del x99, x571, x1731
-    x1735 = J_11*x532 - W0_1*x1730 + W0_2*x1271 - x109 - x557 - 2.0*x558 - x559
-    del x109, x532, x557, x558, x559, x1271, x1730
-    x1736 = -x77
-    x1737 = J_02*x1736 + J_12*x1728 + J_22*x1727
-    x1738 = J_01*x1736 + J_11*x1728 + J_12*x1727
-    x1739 = -W1_1*x1737 + W1_2*x1738 + x1727*x98 - x1728*x92
-    x1740 = J_00*x1736 + J_01*x1728 + J_02*x1727
-    x1741 = W1_0*x1737 - W1_2*x1740 - x106*x1727 + x1736*x92
-    del x1737
-    x1742 = -W1_0*x1738 + W1_1*x1740 + x106*x1728 - x1736*x98
-    del x1738, x1740
-    x1743 = -x1282 - x555
-    del x1282
-    x1744 = J_00*x1743 + J_01*x1719 + J_02*x1726
-    x1745 = J_02*x1743 + J_12*x1719 + J_22*x1726
-    x1746 = -J_12*x596
-    x1747 = W0_0*x1745 - W0_2*x1744 - x1707 - x1726*x39 + x1743*x25 - x1746
-    del x1707
-    x1748 = J_01*x1743 + J_11*x1719 + J_12*x1726
-    x1749 = -J_11*x596 - W0_0*x1748 + W0_1*x1744 + x1719*x39 - x1743*x31 + 2.0*x608 + x611
-    del x611, x1744
-    x1750 = J_11*x575 - W0_1*x1745 + W0_2*x1748 - x1719*x25 + x1726*x31 - x597 - 2.0*x598 - x599
-    del x575, x597, x598, x599, x1745, x1748
-    x1751 = -0.75*x128 + (0.25)*x129 - x1714 + x1716*x62 + x1717*x66 + x1718*x57 - x1719*x531 - x1721 - x1723 - x1725 + x1726*x530 - x1727*x553 + x1728*x555 + x1733*x62 + x1734*x66 + x1735*x57 + x1739*x57 + x1741*x62 + x1742*x66 - x1747*x62 - x1749*x66 - x1750*x57
-    x1752 = (0.5)*W2_1
-    x1753 = x1679 + x1715
-    del x1679, x1715
-    x1754 = -J_22*W2_1 + x539 + x540 + 2.0*x541
-    del x539, x540, x541
-    x1755 = J_22*W2_0 - x545 - x546 - 2.0*x547
-    del x545, x546, x547
-    x1756 = -x1304
-    x1757 = Jinv_01*x1720
-    x1758 = Jinv_11*x1722
-    x1759 = Jinv_12*x1724
-    x1760 = -x1310 - x617
-    del x1310
-    x1761 = -x127
-    x1762 = -x118
-    x1763 = J_01*W1_0 - x1207
-    del x1207
-    x1764 = -x102 - x1273
-    del x102, x1273
-    x1765 = -W0_0*x1764 + W0_1*x1763 + x1689 + x1691 - x1729 + x1732
-    del x1689, x1691, x1729, x1732
-    x1766 = -x1299
-    del x1299
-    x1767 = -J_22*x533 - W0_1*x1766 + W0_2*x1764 - x101 + x562 + x563 + 2.0*x564
-    del x101, x533, x562, x563, x564, x1764
-    x1768 = J_22*x556 + W0_0*x1766 - W0_2*x1763 - x568 - x569 - 2.0*x570 - x93
-    del x93, x556, x568, x569, x570, x1763, x1766
-    x1769 = -x84
-    x1770 = J_02*x1769 + J_12*x1762 + J_22*x1761
-    x1771 = J_01*x1769 + J_11*x1762 + J_12*x1761
-    x1772 = -W1_1*x1770 + W1_2*x1771 + x1761*x98 - x1762*x92
-    x1773 = J_00*x1769 + J_01*x1762 + J_02*x1761
-    x1774 = W1_0*x1770 - W1_2*x1773 - x106*x1761 + x1769*x92
-    del x92, x1770
-    x1775 = -W1_0*x1771 + W1_1*x1773 + x106*x1762 - x1769*x98
-    del x98, x106, x1771, x1773
-    x1776 = -x1229 - x1306
-    del x1229, x1306
-    x1777 = J_00*x1776 + J_01*x1760 + J_02*x1756
-    x1778 = J_01*x1776 + J_11*x1760 + J_12*x1756
-    x1779 = -W0_0*x1778 + W0_1*x1777 + x1708 + x1746 + x1760*x39 - x1776*x31
-    del x1708, x1746
-    x1780 = J_02*x1776 + J_12*x1760 + J_22*x1756
-    x1781 = -J_22*x576 - W0_1*x1780 + W0_2*x1778 + x1756*x31 - x1760*x25 + x602 + x603 + 2.0*x604
-    del x576, x602, x603, x604, x1778
-    x1782 = J_22*x596 + W0_0*x1780 - W0_2*x1777 - x1756*x39 + x1776*x25 - x608 - x609 - 2.0*x610
-    del x596, x608, x609, x610, x1777, x1780
-    x1783 = (0.25)*x119 - 0.75*x120 + x1752 + x1753*x66 + x1754*x57 + x1755*x62 + x1756*x530 + x1757 + x1758 + x1759 - x1760*x531 - x1761*x553 + x1762*x555 + x1765*x66 + x1767*x57 + x1768*x62 + x1772*x57 + x1774*x62 + x1775*x66 - x1779*x66 - x1781*x57 - x1782*x62
-    x1784 = -0.5*(W0_1*W0_1)
-    x1785 = -0.5*(W0_2*W0_2)
-    x1786 = x1355 + x28
-    del x28, x1355
-    x1787 = W0_0*x1786 + W0_1*x39 - W0_2*x1318
-    x1788 = -x22 + x922
-    del x22, x922
-    x1789 = -W0_0*x1788 + W0_1*x1318 + x40
-    del x40, x1318
-    x1790 = W0_1*x31
-    x1791 = W0_2*x25
-    x1792 = -W0_1*x1786 + W0_2*x1788 - x1790 - x1791
-    del x1786, x1788
-    x1793 = -x1327 - x1354
-    del x1327, x1354
-    x1794 = -x1324 - x531
-    del x1324
-    x1795 = J_01*x552
-    x1796 = J_02*x554
-    x1797 = x1795 - x1796
-    x1798 = -J_00*x552 + 2.0*x578 + x581
-    del x581
-    x1799 = J_00*x554 - 2.0*x583 - x586
-    del x586
-    x1800 = -x1321
-    x1801 = J_02*x1800 + J_12*x1794 + J_22*x1793
-    x1802 = J_00*x1800 + J_01*x1794 + J_02*x1793
-    x1803 = W0_0*x1801 - W0_2*x1802 - x1793*x39 + x1800*x25
-    x1804 = J_01*x1800 + J_11*x1794 + J_12*x1793
-    x1805 = -W0_0*x1804 + W0_1*x1802 + x1794*x39 - x1800*x31
-    del x1802
-    x1806 = -W0_1*x1801 + W0_2*x1804 + x1793*x31 - x1794*x25
-    del x1801, x1804
-    x1807 = x1784 + x1785 + x1787*x62 + x1789*x66 + x1792*x57 + x1793*x530 - x1794*x531 + x1797*x57 + x1798*x62 + x1799*x66 - x1803*x62 - x1805*x66 - x1806*x57
-    x1808 = W0_0*x530
-    x1809 = (0.25)*x32
+    x1729 = Jinv_22*x1728
+    x1730 = -x1290 - x1311
+    del x1290, x1311
+    x1731 = -x126
+    x1732 = -x117
+    x1733 = J_12*x557
+    x1734 = x103 + x1304
+    del x103, x1304
+    x1735 = x1207 - x88
+    del x88, x1207
+    x1736 = W1_0*x39
+    x1737 = W0_0*x1734 - W0_2*x1735 - x1691 + x1696 + x1733 + x1736
+    del x1691, x1696
+    x1738 = -J_11*x557 - W0_0*x1273 + W0_1*x1735 + 2.0*x569 + x572 + x99
+    del x99, x572, x1735
+    x1739 = J_11*x533 - W0_1*x1734 + W0_2*x1273 - x109 - x558 - 2.0*x559 - x560
+    del x109, x533, x558, x559, x560, x1273, x1734
+    x1740 = -x77
+    x1741 = J_02*x1740 + J_12*x1732 + J_22*x1731
+    x1742 = J_01*x1740 + J_11*x1732 + J_12*x1731
+    x1743 = -W1_1*x1741 + W1_2*x1742 + x1731*x98 - x1732*x92
+    x1744 = J_00*x1740 + J_01*x1732 + J_02*x1731
+    x1745 = W1_0*x1741 - W1_2*x1744 - x106*x1731 + x1740*x92
+    del x1741
+    x1746 = -W1_0*x1742 + W1_1*x1744 + x106*x1732 - x1740*x98
+    del x1742, x1744
+    x1747 = -x1284 - x556
+    del x1284
+    x1748 = J_00*x1747 + J_01*x1723 + J_02*x1730
+    x1749 = J_02*x1747 + J_12*x1723 + J_22*x1730
+    x1750 = -J_12*x597
+    x1751 = W0_0*x1749 - W0_2*x1748 - x1711 - x1730*x39 + x1747*x25 - x1750
+    del x1711
+    x1752 = J_01*x1747 + J_11*x1723 + J_12*x1730
+    x1753 = -J_11*x597 - W0_0*x1752 + W0_1*x1748 + x1723*x39 - x1747*x31 + 2.0*x609 + x612
+    del x612, x1748
+    x1754 = J_11*x576 - W0_1*x1749 + W0_2*x1752 - x1723*x25 + x1730*x31 - x598 - 2.0*x599 - x600
+    del x576, x598, x599, x600, x1749, x1752
+    x1755 = -0.75*x128 + (0.25)*x129 - x1718 + x1720*x62 + x1721*x66 + x1722*x57 - x1723*x532 - x1725 - x1727 - x1729 + x1730*x531 - x1731*x554 + x1732*x556 + x1737*x62 + x1738*x66 + x1739*x57 + x1743*x57 + x1745*x62 + x1746*x66 - x1751*x62 - x1753*x66 - x1754*x57
+    x1756 = (0.5)*W2_1
+    x1757 = x1683 + x1719
+    del x1683, x1719
+    x1758 = -J_22*W2_1 + x540 + x541 + 2.0*x542
+    del x540, x541, x542
+    x1759 = J_22*W2_0 - x546 - x547 - 2.0*x548
+    del x546, x547, x548
+    x1760 = -x1306
+    x1761 = Jinv_01*x1724
+    x1762 = Jinv_11*x1726
+    x1763 = Jinv_12*x1728
+    x1764 = -x1312 - x618
+    del x1312
+    x1765 = -x127
+    x1766 = -x118
+    x1767 = J_01*W1_0 - x1209
+    del x1209
+    x1768 = -x102 - x1275
+    del x102, x1275
+    x1769 = -W0_0*x1768 + W0_1*x1767 + x1693 + x1695 - x1733 + x1736
+    del x1693, x1695, x1733, x1736
+    x1770 = -x1301
+    del x1301
+    x1771 = -J_22*x534 - W0_1*x1770 + W0_2*x1768 - x101 + x563 + x564 + 2.0*x565
+    del x101, x534, x563, x564, x565, x1768
+    x1772 = J_22*x557 + W0_0*x1770 - W0_2*x1767 - x569 - x570 - 2.0*x571 - x93
+    del x93, x557, x569, x570, x571, x1767, x1770
+    x1773 = -x84
+    x1774 = J_02*x1773 + J_12*x1766 + J_22*x1765
+    x1775 = J_01*x1773 + J_11*x1766 + J_12*x1765
+    x1776 = -W1_1*x1774 + W1_2*x1775 + x1765*x98 - x1766*x92
+    x1777 = J_00*x1773 + J_01*x1766 + J_02*x1765
+    x1778 = W1_0*x1774 - W1_2*x1777 - x106*x1765 + x1773*x92
+    del x92, x1774
+    x1779 = -W1_0*x1775 + W1_1*x1777 + x106*x1766 - x1773*x98
+    del x98, x106, x1775, x1777
+    x1780 = -x1231 - x1308
+    del x1231, x1308
+    x1781 = J_00*x1780 + J_01*x1764 + J_02*x1760
+    x1782 = J_01*x1780 + J_11*x1764 + J_12*x1760
+    x1783 = -W0_0*x1782 + W0_1*x1781 + x1712 + x1750 + x1764*x39 - x1780*x31
+    del x1712, x1750
+    x1784 = J_02*x1780 + J_12*x1764 + J_22*x1760
+    x1785 = -J_22*x577 - W0_1*x1784 + W0_2*x1782 + x1760*x31 - x1764*x25 + x603 + x604 + 2.0*x605
+    del x577, x603, x604, x605, x1782
+    x1786 = J_22*x597 + W0_0*x1784 - W0_2*x1781 - x1760*x39 + x1780*x25 - x609 - x610 - 2.0*x611
+    del x597, x609, x610, x611, x1781, x1784
+    x1787 = (0.25)*x119 - 0.75*x120 + x1756 + x1757*x66 + x1758*x57 + x1759*x62 + x1760*x531 + x1761 + x1762 + x1763 - x1764*x532 - x1765*x554 + x1766*x556 + x1769*x66 + x1771*x57 + x1772*x62 + x1776*x57 + x1778*x62 + x1779*x66 - x1783*x66 - x1785*x57 - x1786*x62
+    x1788 = -0.5*(W0_1*W0_1)
+    x1789 = -0.5*(W0_2*W0_2)
+    x1790 = x1357 + x28
+    del x28, x1357
+    x1791 = W0_0*x1790 + W0_1*x39 - W0_2*x1320
+    x1792 = -x22 + x924
+    del x22, x924
+    x1793 = -W0_0*x1792 + W0_1*x1320 + x40
+    del x40, x1320
+    x1794 = W0_1*x31
+    x1795 = W0_2*x25
+    x1796 = -W0_1*x1790 + W0_2*x1792 - x1794 - x1795
+    del x1790, x1792
+    x1797 = -x1329 - x1356
+    del x1329, x1356
+    x1798 = -x1326 - x532
+    del x1326
+    x1799 = J_01*x553
+    x1800 = J_02*x555
+    x1801 = x1799 - x1800
+    x1802 = -J_00*x553 + 2.0*x579 + x582
+    del x582
+    x1803 = J_00*x555 - 2.0*x584 - x587
+    del x587
+    x1804 = -x1323
+    x1805 = J_02*x1804 + J_12*x1798 + J_22*x1797
+    x1806 = J_00*x1804 + J_01*x1798 + J_02*x1797
+    x1807 = W0_0*x1805 - W0_2*x1806 - x1797*x39 + x1804*x25
+    x1808 = J_01*x1804 + J_11*x1798 + J_12*x1797
+    x1809 = -W0_0*x1808 + W0_1*x1806 + x1798*x39 - x1804*x31
+    del x1806
+    x1810 = -W0_1*x1805 + W0_2*x1808 + x1797*x31 - x1798*x25
+    del x1805, x1808
+    x1811 = x1788 + x1789 + x1791*x62 + x1793*x66 + x1796*x57 + x1797*x531 - x1798*x532 + x1801*x57 + x1802*x62 + x1803*x66 - x1807*x62 - x1809*x66 - x1810*x57
+    x1812 = W0_0*x531
+    x1813 = (0.25)*x32
     del x32
-    x1810 = Jinv_02*x1809
-    x1811 = (0.25)*x41
+    x1814 = Jinv_02*x1813
+    x1815 = (0.25)*x41
     del x41
-    x1812 = Jinv_12*x1811
-    x1813 = (0.25)*x44
+    x1816 = Jinv_12*x1815
+    x1817 = (0.25)*x44
     del x44
-    x1814 = Jinv_22*x1813
-    x1815 = -x1357 - x36
-    del x36, x1357
-    x1816 = -W0_1*x1815 + W0_2*x1337 + x43
+    x1818 = Jinv_22*x1817
+    x1819 = -x1359 - x36
+    del x36, x1359
+    x1820 = -W0_1*x1819 + W0_2*x1339 + x43
     del x43
-    x1817 = -x1018 + x21
-    del x21, x1018
-    x1818 = -W0_0*x1337 + W0_1*x1817 + W0_2*x31
-    del x1337
-    x1819 = W0_0*x39
-    x1820 = W0_0*x1815 - W0_2*x1817 - x1791 - x1819
-    del x1791, x1815, x1817
-    x1821 = -x1343
-    x1822 = -x1346 - x616
-    del x1346
-    x1823 = -J_12*x577
-    x1824 = -x1795 - x1823
-    del x1795
-    x1825 = -J_11*x577 + 2.0*x589 + x592
-    del x592
-    x1826 = J_11*x552 - x578 - 2.0*x579 - x580
-    del x552, x578, x579, x580
-    x1827 = -x1323 - x1340
-    del x1323, x1340
-    x1828 = J_02*x1827 + J_12*x1821 + J_22*x1822
-    x1829 = J_01*x1827 + J_11*x1821 + J_12*x1822
-    x1830 = -W0_1*x1828 + W0_2*x1829 - x1821*x25 + x1822*x31
-    x1831 = J_00*x1827 + J_01*x1821 + J_02*x1822
-    x1832 = -W0_0*x1829 + W0_1*x1831 + x1821*x39 - x1827*x31
-    del x1829
-    x1833 = W0_0*x1828 - W0_2*x1831 - x1822*x39 + x1827*x25
-    del x1828, x1831
-    x1834 = x1808 + x1810 + x1812 + x1814 + x1816*x57 + x1818*x66 + x1820*x62 - x1821*x531 + x1822*x530 + x1824*x62 + x1825*x66 + x1826*x57 - x1830*x57 - x1832*x66 - x1833*x62
-    x1835 = W0_0*x531
-    x1836 = Jinv_01*x1809
-    x1837 = Jinv_11*x1811
-    x1838 = Jinv_12*x1813
-    x1839 = x1338 + x35
-    del x35, x1338
-    x1840 = -W0_1*x1359 + W0_2*x1839 + x34
+    x1821 = -x1020 + x21
+    del x21, x1020
+    x1822 = -W0_0*x1339 + W0_1*x1821 + W0_2*x31
+    del x1339
+    x1823 = W0_0*x39
+    x1824 = W0_0*x1819 - W0_2*x1821 - x1795 - x1823
+    del x1795, x1819, x1821
+    x1825 = -x1345
+    x1826 = -x1348 - x617
+    del x1348
+    x1827 = -J_12*x578
+    x1828 = -x1799 - x1827
+    del x1799
+    x1829 = -J_11*x578 + 2.0*x590 + x593
+    del x593
+    x1830 = J_11*x553 - x579 - 2.0*x580 - x581
+    del x553, x579, x580, x581
+    x1831 = -x1325 - x1342
+    del x1325, x1342
+    x1832 = J_02*x1831 + J_12*x1825 + J_22*x1826
+    x1833 = J_01*x1831 + J_11*x1825 + J_12*x1826
+    x1834 = -W0_1*x1832 + W0_2*x1833 - x1825*x25 + x1826*x31
+    x1835 = J_00*x1831 + J_01*x1825 + J_02*x1826
+    x1836 = -W0_0*x1833 + W0_1*x1835 + x1825*x39 - x1831*x31
+    del x1833
+    x1837 = W0_0*x1832 - W0_2*x1835 - x1826*x39 + x1831*x25
+    del x1832, x1835
+    x1838 = x1812 + x1814 + x1816 + x1818 + x1820*x57 + x1822*x66 + x1824*x62 - x1825*x532 + x1826*x531 + x1828*x62 + x1829*x66 + x1830*x57 - x1834*x57 - x1836*x66 - x1837*x62
+    x1839 = W0_0*x532
+    x1840 = Jinv_01*x1813
+    x1841 = Jinv_11*x1815
+    x1842 = Jinv_12*x1817
+    x1843 = x1340 + x35
+    del x35, x1340
+    x1844 = -W0_1*x1361 + W0_2*x1843 + x34
     del x34
-    x1841 = x1020 - x27
-    del x27, x1020
-    x1842 = W0_0*x1359 - W0_2*x1841 + x26
-    del x26, x1359
-    x1843 = -W0_0*x1839 + W0_1*x1841 - x1790 - x1819
-    del x1790, x1819, x1839, x1841
-    x1844 = -x1366
-    x1845 = -x1345 - x1363
-    del x1345, x1363
-    x1846 = x1796 + x1823
-    del x1796, x1823
-    x1847 = -J_22*x554 + x583 + x584 + 2.0*x585
-    del x554, x583, x584, x585
-    x1848 = J_22*x577 - x589 - x590 - 2.0*x591
-    del x577, x589, x590, x591
-    x1849 = -x1360 - x530
-    del x1360
-    x1850 = J_02*x1849 + J_12*x1845 + J_22*x1844
-    x1851 = J_01*x1849 + J_11*x1845 + J_12*x1844
-    x1852 = -W0_1*x1850 + W0_2*x1851 + x1844*x31 - x1845*x25
-    x1853 = J_00*x1849 + J_01*x1845 + J_02*x1844
-    x1854 = W0_0*x1850 - W0_2*x1853 - x1844*x39 + x1849*x25
-    del x25, x1850
-    x1855 = -W0_0*x1851 + W0_1*x1853 + x1845*x39 - x1849*x31
-    del x31, x39, x1851, x1853
-    x1856 = x1835 - x1836 - x1837 - x1838 + x1840*x57 + x1842*x62 + x1843*x66 + x1844*x530 - x1845*x531 + x1846*x66 + x1847*x57 + x1848*x62 - x1852*x57 - x1854*x62 - x1855*x66
+    x1845 = x1022 - x27
+    del x27, x1022
+    x1846 = W0_0*x1361 - W0_2*x1845 + x26
+    del x26, x1361
+    x1847 = -W0_0*x1843 + W0_1*x1845 - x1794 - x1823
+    del x1794, x1823, x1843, x1845
+    x1848 = -x1368
+    x1849 = -x1347 - x1365
+    del x1347, x1365
+    x1850 = x1800 + x1827
+    del x1800, x1827
+    x1851 = -J_22*x555 + x584 + x585 + 2.0*x586
+    del x555, x584, x585, x586
+    x1852 = J_22*x578 - x590 - x591 - 2.0*x592
+    del x578, x590, x591, x592
+    x1853 = -x1362 - x531
+    del x1362
+    x1854 = J_02*x1853 + J_12*x1849 + J_22*x1848
+    x1855 = J_01*x1853 + J_11*x1849 + J_12*x1848
+    x1856 = -W0_1*x1854 + W0_2*x1855 + x1848*x31 - x1849*x25
+    x1857 = J_00*x1853 + J_01*x1849 + J_02*x1848
+    x1858 = W0_0*x1854 - W0_2*x1857 - x1848*x39 + x1853*x25
+    del x25, x1854
+    x1859 = -W0_0*x1855 + W0_1*x1857 + x1849*x39 - x1853*x31
+    del x31, x39, x1855, x1857
+    x1860 = x1839 - x1840 - x1841 - x1842 + x1844*x57 + x1846*x62 + x1847*x66 + x1848*x531 - x1849*x532 + x1850*x66 + x1851*x57 + x1852*x62 - x1856*x57 - x1858*x62 - x1859*x66
     del x57
-    x1857 = x114*x1681 + x114*x1695 + x114*x1702 - x114*x1711 + x115*x1682 + x115*x1696 + x115*x1703 - x115*x1712 + (0.25)*x128 - 0.75*x129 + x1680*x62 - x1683*x616 + x1685*x617 + x1693*x62 - x1697*x555 + x1700*x62 + x1704*x531 - x1709*x62 + x1714 + x1721 + x1723 + x1725
-    del x128, x129, x1683, x1685, x1714, x1721, x1723, x1725
-    x1858 = W0_0*x617
-    x1859 = x114*x1716 + x114*x1733 + x114*x1741 - x114*x1747 + x115*x1717 + x115*x1734 + x115*x1742 - x115*x1749 + x1677 + x1718*x62 - x1726*x616 + x1727*x617 + x1735*x62 - x1736*x555 + x1739*x62 + x1743*x531 - x1750*x62 + x1858
-    del x1677, x1726, x1727
-    x1860 = (0.5)*W2_0
-    x1861 = Jinv_00*x1720
-    del x1720
-    x1862 = Jinv_01*x1722
-    del x1722
-    x1863 = Jinv_02*x1724
+    x1861 = x114*x1685 + x114*x1699 + x114*x1706 - x114*x1715 + x115*x1686 + x115*x1700 + x115*x1707 - x115*x1716 + (0.25)*x128 - 0.75*x129 + x1684*x62 - x1687*x617 + x1689*x618 + x1697*x62 - x1701*x556 + x1704*x62 + x1708*x532 - x1713*x62 + x1718 + x1725 + x1727 + x1729
+    del x128, x129, x1687, x1689, x1718, x1725, x1727, x1729
+    x1862 = W0_0*x618
+    x1863 = x114*x1720 + x114*x1737 + x114*x1745 - x114*x1751 + x115*x1721 + x115*x1738 + x115*x1746 - x115*x1753 + x1681 + x1722*x62 - x1730*x617 + x1731*x618 + x1739*x62 - x1740*x556 + x1743*x62 + x1747*x532 - x1754*x62 + x1862
+    del x1681, x1730, x1731
+    x1864 = (0.5)*W2_0
+    x1865 = Jinv_00*x1724
     del x1724
-    x1864 = x114*x1755 + x114*x1768 + x114*x1774 - x114*x1782 + x115*x1753 + x115*x1765 + x115*x1775 - x115*x1779 + x1754*x62 - x1756*x616 + x1761*x617 + x1767*x62 - x1769*x555 + x1772*x62 + x1776*x531 - x1781*x62 - x1860 - x1861 - x1862 - x1863 - 0.75*x85 + (0.25)*x86
-    del x555, x1756, x1761
-    x1865 = x114*x1787 + x114*x1798 - x114*x1803 + x115*x1789 + x115*x1799 - x115*x1805 + x1792*x62 - x1793*x616 + x1797*x62 + x1800*x531 - x1806*x62 + x1808 - x1810 - x1812 - x1814
-    del x1793, x1808, x1810, x1812, x1814
-    x1866 = -0.5*(W0_0*W0_0)
-    x1867 = x114*x1820 + x114*x1824 - x114*x1833 + x115*x1818 + x115*x1825 - x115*x1832 + x1785 + x1816*x62 - x1822*x616 + x1826*x62 + x1827*x531 - x1830*x62 + x1866
-    del x1785, x1822
-    x1868 = W0_1*x531
-    x1869 = Jinv_00*x1809
-    del x1809
-    x1870 = Jinv_01*x1811
-    del x1811
-    x1871 = Jinv_02*x1813
+    x1866 = Jinv_01*x1726
+    del x1726
+    x1867 = Jinv_02*x1728
+    del x1728
+    x1868 = x114*x1759 + x114*x1772 + x114*x1778 - x114*x1786 + x115*x1757 + x115*x1769 + x115*x1779 - x115*x1783 + x1758*x62 - x1760*x617 + x1765*x618 + x1771*x62 - x1773*x556 + x1776*x62 + x1780*x532 - x1785*x62 - x1864 - x1865 - x1866 - x1867 - 0.75*x85 + (0.25)*x86
+    del x556, x1760, x1765
+    x1869 = x114*x1791 + x114*x1802 - x114*x1807 + x115*x1793 + x115*x1803 - x115*x1809 + x1796*x62 - x1797*x617 + x1801*x62 + x1804*x532 - x1810*x62 + x1812 - x1814 - x1816 - x1818
+    del x1797, x1812, x1814, x1816, x1818
+    x1870 = -0.5*(W0_0*W0_0)
+    x1871 = x114*x1824 + x114*x1828 - x114*x1837 + x115*x1822 + x115*x1829 - x115*x1836 + x1789 + x1820*x62 - x1826*x617 + x1830*x62 + x1831*x532 - x1834*x62 + x1870
+    del x1789, x1826
+    x1872 = W0_1*x532
+    x1873 = Jinv_00*x1813
     del x1813
-    x1872 = x114*x1842 + x114*x1848 - x114*x1854 + x115*x1843 + x115*x1846 - x115*x1855 + x1840*x62 - x1844*x616 + x1847*x62 + x1849*x531 - x1852*x62 + x1868 + x1869 + x1870 + x1871
-    del x62, x114, x531, x1844
-    x1873 = x115*x1681 + x115*x1695 + x115*x1702 - x115*x1711 - 0.75*x119 + (0.25)*x120 + x124*x1682 + x124*x1696 + x124*x1703 - x124*x1712 + x1680*x66 + x1684*x616 - x1686*x617 + x1693*x66 + x1697*x553 + x1700*x66 - x1704*x530 - x1709*x66 - x1752 - x1757 - x1758 - x1759
-    del x119, x120, x1680, x1681, x1682, x1684, x1686, x1693, x1695, x1696, x1697, x1700, x1702, x1703, x1704, x1709, x1711, x1712, x1752, x1757, x1758, x1759
-    x1874 = x115*x1716 + x115*x1733 + x115*x1741 - x115*x1747 + x124*x1717 + x124*x1734 + x124*x1742 - x124*x1749 + x1718*x66 + x1719*x616 - x1728*x617 + x1735*x66 + x1736*x553 + x1739*x66 - x1743*x530 - x1750*x66 + x1860 + x1861 + x1862 + x1863 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1716, x1717, x1718, x1719, x1728, x1733, x1734, x1735, x1736, x1739, x1741, x1742, x1743, x1747, x1749, x1750, x1860, x1861, x1862, x1863
-    x1875 = x115*x1755 + x115*x1768 + x115*x1774 - x115*x1782 + x124*x1753 + x124*x1765 + x124*x1775 - x124*x1779 + x1676 + x1754*x66 + x1760*x616 - x1762*x617 + x1767*x66 + x1769*x553 + x1772*x66 - x1776*x530 - x1781*x66 + x1858
-    del x553, x617, x1676, x1753, x1754, x1755, x1760, x1762, x1765, x1767, x1768, x1769, x1772, x1774, x1775, x1776, x1779, x1781, x1782, x1858
-    x1876 = x115*x1787 + x115*x1798 - x115*x1803 + x124*x1789 + x124*x1799 - x124*x1805 + x1792*x66 + x1794*x616 + x1797*x66 - x1800*x530 - x1806*x66 + x1835 + x1836 + x1837 + x1838
-    del x1787, x1789, x1792, x1794, x1797, x1798, x1799, x1800, x1803, x1805, x1806, x1835, x1836, x1837, x1838
-    x1877 = x115*x1820 + x115*x1824 - x115*x1833 + x124*x1818 + x124*x1825 - x124*x1832 + x1816*x66 + x1821*x616 + x1826*x66 - x1827*x530 - x1830*x66 + x1868 - x1869 - x1870 - x1871
-    del x1816, x1818, x1820, x1821, x1824, x1825, x1826, x1827, x1830, x1832, x1833, x1868, x1869, x1870, x1871
-    x1878 = x115*x1842 + x115*x1848 - x115*x1854 + x124*x1843 + x124*x1846 - x124*x1855 + x1784 + x1840*x66 + x1845*x616 + x1847*x66 - x1849*x530 - x1852*x66 + x1866
-    del x66, x115, x124, x530, x616, x1784, x1840, x1842, x1843, x1845, x1846, x1847, x1848, x1849, x1852, x1854, x1855, x1866
+    x1874 = Jinv_01*x1815
+    del x1815
+    x1875 = Jinv_02*x1817
+    del x1817
+    x1876 = x114*x1846 + x114*x1852 - x114*x1858 + x115*x1847 + x115*x1850 - x115*x1859 + x1844*x62 - x1848*x617 + x1851*x62 + x1853*x532 - x1856*x62 + x1872 + x1873 + x1874 + x1875
+    del x62, x114, x532, x1848
+    x1877 = x115*x1685 + x115*x1699 + x115*x1706 - x115*x1715 - 0.75*x119 + (0.25)*x120 + x124*x1686 + x124*x1700 + x124*x1707 - x124*x1716 + x1684*x66 + x1688*x617 - x1690*x618 + x1697*x66 + x1701*x554 + x1704*x66 - x1708*x531 - x1713*x66 - x1756 - x1761 - x1762 - x1763
+    del x119, x120, x1684, x1685, x1686, x1688, x1690, x1697, x1699, x1700, x1701, x1704, x1706, x1707, x1708, x1713, x1715, x1716, x1756, x1761, x1762, x1763
+    x1878 = x115*x1720 + x115*x1737 + x115*x1745 - x115*x1751 + x124*x1721 + x124*x1738 + x124*x1746 - x124*x1753 + x1722*x66 + x1723*x617 - x1732*x618 + x1739*x66 + x1740*x554 + x1743*x66 - x1747*x531 - x1754*x66 + x1864 + x1865 + x1866 + x1867 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1720, x1721, x1722, x1723, x1732, x1737, x1738, x1739, x1740, x1743, x1745, x1746, x1747, x1751, x1753, x1754, x1864, x1865, x1866, x1867
+    x1879 = x115*x1759 + x115*x1772 + x115*x1778 - x115*x1786 + x124*x1757 + x124*x1769 + x124*x1779 - x124*x1783 + x1680 + x1758*x66 + x1764*x617 - x1766*x618 + x1771*x66 + x1773*x554 + x1776*x66 - x1780*x531 - x1785*x66 + x1862
+    del x554, x618, x1680, x1757, x1758, x1759, x1764, x1766, x1769, x1771, x1772, x1773, x1776, x1778, x1779, x1780, x1783, x1785, x1786, x1862
+    x1880 = x115*x1791 + x115*x1802 - x115*x1807 + x124*x1793 + x124*x1803 - x124*x1809 + x1796*x66 + x1798*x617 + x1801*x66 - x1804*x531 - x1810*x66 + x1839 + x1840 + x1841 + x1842
+    del x1791, x1793, x1796, x1798, x1801, x1802, x1803, x1804, x1807, x1809, x1810, x1839, x1840, x1841, x1842
+    x1881 = x115*x1824 + x115*x1828 - x115*x1837 + x124*x1822 + x124*x1829 - x124*x1836 + x1820*x66 + x1825*x617 + x1830*x66 - x1831*x531 - x1834*x66 + x1872 - x1873 - x1874 - x1875
+    del x1820, x1822, x1824, x1825, x1828, x1829, x1830, x1831, x1834, x1836, x1837, x1872, x1873, x1874, x1875
+    x1882 = x115*x1846 + x115*x1852 - x115*x1858 + x124*x1847 + x124*x1850 - x124*x1859 + x1788 + x1844*x66 + x1849*x617 + x1851*x66 - x1853*x531 - x1856*x66 + x1870
+    del x66, x115, x124, x531, x617, x1788, x1844, x1846, x1847, x1849, x1850, x1851, x1852, x1853, x1856, x1858, x1859, x1870
     return (
         1.0,
         1.0,
@@ -7281,80 +7299,78 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         1.0,
         1.0,
         1.0,
-        x621,
-        x624,
-        x626,
+        x622,
+        x625,
+        x627,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x627,
         x628,
         x629,
+        x630,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x630,
         x631,
         x632,
+        x633,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        K*R_2*x476*x746 + K*R_5*x476*x819 + K*R_8*x476*x879 - R_1*x774 - R_4*x834 - R_7*x894,
-        R_0*x774 - R_2*x710 + R_3*x834 - R_5*x802 + R_6*x894 - R_8*x862,
-        K*R_1*x476*x708 + K*R_4*x476*x801 + K*R_7*x476*x861 - R_0*x747 - R_3*x820 - R_6*x880,
-        x972,
-        x1034,
-        x1087,
-        x1096,
-        x1102,
-        x1108,
-        K*Rd_2*x1123*x476 + K*Rd_5*x1144*x476 + K*Rd_8*x1165*x476 - Rd_1*x1129 - Rd_4*x1150 - Rd_7*x1171,
-        Rd_0*x1129 - Rd_2*x1119 + Rd_3*x1150 - Rd_5*x1140 + Rd_6*x1171 - Rd_8*x1161,
-        K*Rd_1*x1118*x476 + K*Rd_4*x1139*x476 + K*Rd_7*x1160*x476 - Rd_0*x1124 - Rd_3*x1145 - Rd_6*x1166,
-        x1261,
-        x1295,
-        x1317,
-        x1334,
-        x1353,
-        x1372,
+        K*R_2*x477*x748 + K*R_5*x477*x821 + K*R_8*x477*x881 - R_1*x776 - R_4*x836 - R_7*x896,
+        R_0*x776 - R_2*x712 + R_3*x836 - R_5*x804 + R_6*x896 - R_8*x864,
+        K*R_1*x477*x710 + K*R_4*x477*x803 + K*R_7*x477*x863 - R_0*x749 - R_3*x822 - R_6*x882,
+        x974,
+        x1036,
+        x1089,
+        x1098,
+        x1104,
+        x1110,
+        K*Rd_2*x1125*x477 + K*Rd_5*x1146*x477 + K*Rd_8*x1167*x477 - Rd_1*x1131 - Rd_4*x1152 - Rd_7*x1173,
+        Rd_0*x1131 - Rd_2*x1121 + Rd_3*x1152 - Rd_5*x1142 + Rd_6*x1173 - Rd_8*x1163,
+        K*Rd_1*x1120*x477 + K*Rd_4*x1141*x477 + K*Rd_7*x1162*x477 - Rd_0*x1126 - Rd_3*x1147 - Rd_6*x1168,
+        x1263,
+        x1297,
+        x1319,
+        x1336,
+        x1355,
         x1374,
         x1376,
         x1378,
-        K*R_2*x1387*x476 + K*R_5*x1393*x476 + K*R_8*x1399*x476 - R_1*x1390 - R_4*x1396 - R_7*x1402,
-        R_0*x1390 - R_2*x1386 + R_3*x1396 - R_5*x1392 + R_6*x1402 - R_8*x1398,
-        K*R_1*x1385*x476 + K*R_4*x1391*x476 + K*R_7*x1397*x476 - R_0*x1388 - R_3*x1394 - R_6*x1400,
-        x1404,
-        x1406,
-        x1408,
-        x1410,
-        x1412,
-        x1414,
-        K*Rd_2*x1417*x476 + K*Rd_5*x1423*x476 + K*Rd_8*x1429*x476 - Rd_1*x1420 - Rd_4*x1426 - Rd_7*x1432,
-        Rd_0*x1420 - Rd_2*x1416 + Rd_3*x1426 - Rd_5*x1422 + Rd_6*x1432 - Rd_8*x1428,
-        K*Rd_1*x1415*x476 + K*Rd_4*x1421*x476 + K*Rd_7*x1427*x476 - Rd_0*x1418 - Rd_3*x1424 - Rd_6*x1430,
-        x1434,
-        x1436,
-        x1438,
-        x1440,
-        x1442,
-        x1444,
-        x1446,
-        x1448,
-        x1450,
-        K*R_2*x1459*x476 + K*R_5*x1465*x476 + K*R_8*x1471*x476 - R_1*x1462 - R_4*x1468 - R_7*x1474,
-        R_0*x1462 - R_2*x1458 + R_3*x1468 - R_5*x1464 + R_6*x1474 - R_8*x1470,
-        K*R_1*x1457*x476 + K*R_4*x1463*x476 + K*R_7*x1469*x476 - R_0*x1460 - R_3*x1466 - R_6*x1472,
-        x1476,
-        x1478,
+        x1380,
+        K*R_2*x1390*x477 + K*R_5*x1396*x477 + K*R_8*x1402*x477 - R_1*x1393 - R_4*x1399 - R_7*x1405,
+        R_0*x1393 - R_2*x1389 + R_3*x1399 - R_5*x1395 + R_6*x1405 - R_8*x1401,
+        K*R_1*x1388*x477 + K*R_4*x1394*x477 + K*R_7*x1400*x477 - R_0*x1391 - R_3*x1397 - R_6*x1403,
+        x1407,
+        x1409,
+        x1411,
+        x1413,
+        x1415,
+        x1417,
+        K*Rd_2*x1420*x477 + K*Rd_5*x1426*x477 + K*Rd_8*x1432*x477 - Rd_1*x1423 - Rd_4*x1429 - Rd_7*x1435,
+        Rd_0*x1423 - Rd_2*x1419 + Rd_3*x1429 - Rd_5*x1425 + Rd_6*x1435 - Rd_8*x1431,
+        K*Rd_1*x1418*x477 + K*Rd_4*x1424*x477 + K*Rd_7*x1430*x477 - Rd_0*x1421 - Rd_3*x1427 - Rd_6*x1433,
+        x1437,
+        x1439,
+        x1441,
+        x1443,
+        x1445,
+        x1447,
+        x1449,
+        x1451,
+        x1453,
+        K*R_2*x1463*x477 + K*R_5*x1469*x477 + K*R_8*x1475*x477 - R_1*x1466 - R_4*x1472 - R_7*x1478,
+        R_0*x1466 - R_2*x1462 + R_3*x1472 - R_5*x1468 + R_6*x1478 - R_8*x1474,
+        K*R_1*x1461*x477 + K*R_4*x1467*x477 + K*R_7*x1473*x477 - R_0*x1464 - R_3*x1470 - R_6*x1476,
         x1480,
         x1482,
         x1484,
         x1486,
-        K*Rd_2*x1489*x476 + K*Rd_5*x1495*x476 + K*Rd_8*x1501*x476 - Rd_1*x1492 - Rd_4*x1498 - Rd_7*x1504,
-        Rd_0*x1492 - Rd_2*x1488 + Rd_3*x1498 - Rd_5*x1494 + Rd_6*x1504 - Rd_8*x1500,
-        K*Rd_1*x1487*x476 + K*Rd_4*x1493*x476 + K*Rd_7*x1499*x476 - Rd_0*x1490 - Rd_3*x1496 - Rd_6*x1502,
-        x1506,
-        x1508,
+        x1488,
+        x1490,
+        K*Rd_2*x1493*x477 + K*Rd_5*x1499*x477 + K*Rd_8*x1505*x477 - Rd_1*x1496 - Rd_4*x1502 - Rd_7*x1508,
+        Rd_0*x1496 - Rd_2*x1492 + Rd_3*x1502 - Rd_5*x1498 + Rd_6*x1508 - Rd_8*x1504,
+        K*Rd_1*x1491*x477 + K*Rd_4*x1497*x477 + K*Rd_7*x1503*x477 - Rd_0*x1494 - Rd_3*x1500 - Rd_6*x1506,
         x1510,
         x1512,
         x1514,
@@ -7362,48 +7378,50 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x1518,
         x1520,
         x1522,
-        -R_1*x1547 + R_2*x1546 - R_4*x1550 + R_5*x1549 - R_7*x1553 + R_8*x1552,
-        R_0*x1547 - R_2*x1545 + R_3*x1550 - R_5*x1548 + R_6*x1553 - R_8*x1551,
-        -R_0*x1546 + R_1*x1545 - R_3*x1549 + R_4*x1548 - R_6*x1552 + R_7*x1551,
-        x1566,
-        x1575,
-        x1582,
-        x1596,
-        x1608,
-        x1618,
-        -Rd_1*x1621 + Rd_2*x1620 - Rd_4*x1624 + Rd_5*x1623 - Rd_7*x1627 + Rd_8*x1626,
-        Rd_0*x1621 - Rd_2*x1619 + Rd_3*x1624 - Rd_5*x1622 + Rd_6*x1627 - Rd_8*x1625,
-        -Rd_0*x1620 + Rd_1*x1619 - Rd_3*x1623 + Rd_4*x1622 - Rd_6*x1626 + Rd_7*x1625,
-        x1628,
-        x1629,
-        x1630,
-        x1631,
+        x1524,
+        x1526,
+        -R_1*x1551 + R_2*x1550 - R_4*x1554 + R_5*x1553 - R_7*x1557 + R_8*x1556,
+        R_0*x1551 - R_2*x1549 + R_3*x1554 - R_5*x1552 + R_6*x1557 - R_8*x1555,
+        -R_0*x1550 + R_1*x1549 - R_3*x1553 + R_4*x1552 - R_6*x1556 + R_7*x1555,
+        x1570,
+        x1579,
+        x1586,
+        x1600,
+        x1612,
+        x1622,
+        -Rd_1*x1625 + Rd_2*x1624 - Rd_4*x1628 + Rd_5*x1627 - Rd_7*x1631 + Rd_8*x1630,
+        Rd_0*x1625 - Rd_2*x1623 + Rd_3*x1628 - Rd_5*x1626 + Rd_6*x1631 - Rd_8*x1629,
+        -Rd_0*x1624 + Rd_1*x1623 - Rd_3*x1627 + Rd_4*x1626 - Rd_6*x1630 + Rd_7*x1629,
         x1632,
         x1633,
         x1634,
         x1635,
         x1636,
-        -R_1*x1642 + R_2*x1641 - R_4*x1645 + R_5*x1644 - R_7*x1648 + R_8*x1647,
-        R_0*x1642 - R_2*x1640 + R_3*x1645 - R_5*x1643 + R_6*x1648 - R_8*x1646,
-        -R_0*x1641 + R_1*x1640 - R_3*x1644 + R_4*x1643 - R_6*x1647 + R_7*x1646,
-        x1649,
-        x1650,
-        x1651,
-        x1652,
+        x1637,
+        x1638,
+        x1639,
+        x1640,
+        -R_1*x1646 + R_2*x1645 - R_4*x1649 + R_5*x1648 - R_7*x1652 + R_8*x1651,
+        R_0*x1646 - R_2*x1644 + R_3*x1649 - R_5*x1647 + R_6*x1652 - R_8*x1650,
+        -R_0*x1645 + R_1*x1644 - R_3*x1648 + R_4*x1647 - R_6*x1651 + R_7*x1650,
         x1653,
         x1654,
-        -Rd_1*x1657 + Rd_2*x1656 - Rd_4*x1660 + Rd_5*x1659 - Rd_7*x1663 + Rd_8*x1662,
-        Rd_0*x1657 - Rd_2*x1655 + Rd_3*x1660 - Rd_5*x1658 + Rd_6*x1663 - Rd_8*x1661,
-        -Rd_0*x1656 + Rd_1*x1655 - Rd_3*x1659 + Rd_4*x1658 - Rd_6*x1662 + Rd_7*x1661,
-        x1664,
-        x1665,
-        x1666,
-        x1667,
+        x1655,
+        x1656,
+        x1657,
+        x1658,
+        -Rd_1*x1661 + Rd_2*x1660 - Rd_4*x1664 + Rd_5*x1663 - Rd_7*x1667 + Rd_8*x1666,
+        Rd_0*x1661 - Rd_2*x1659 + Rd_3*x1664 - Rd_5*x1662 + Rd_6*x1667 - Rd_8*x1665,
+        -Rd_0*x1660 + Rd_1*x1659 - Rd_3*x1663 + Rd_4*x1662 - Rd_6*x1666 + Rd_7*x1665,
         x1668,
         x1669,
         x1670,
         x1671,
         x1672,
+        x1673,
+        x1674,
+        x1675,
+        x1676,
         x67,
         x77,
         x84,
@@ -7416,54 +7434,54 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x126,
         x127,
         1.0,
-        x1209,
-        x1283,
-        x1307,
-        x1321,
-        x1341,
-        x1361,
-        1.0,
-        x1220,
-        x1277,
-        x1311,
-        x1325,
+        x1211,
+        x1285,
+        x1309,
+        x1323,
         x1343,
-        x1364,
+        x1363,
         1.0,
-        x1231,
-        x1289,
-        x1304,
-        x1328,
-        x1347,
+        x1222,
+        x1279,
+        x1313,
+        x1327,
+        x1345,
         x1366,
         1.0,
-        x1713,
-        x1751,
-        x1783,
-        x1807,
-        x1834,
-        x1856,
-        x1321,
-        x1341,
-        x1361,
-        x1857,
-        x1859,
-        x1864,
-        x1865,
-        x1867,
-        x1872,
-        x1325,
+        x1233,
+        x1291,
+        x1306,
+        x1330,
+        x1349,
+        x1368,
+        1.0,
+        x1717,
+        x1755,
+        x1787,
+        x1811,
+        x1838,
+        x1860,
+        x1323,
         x1343,
-        x1364,
-        x1873,
-        x1874,
-        x1875,
+        x1363,
+        x1861,
+        x1863,
+        x1868,
+        x1869,
+        x1871,
         x1876,
+        x1327,
+        x1345,
+        x1366,
         x1877,
         x1878,
-        x1328,
-        x1347,
-        x1366,
+        x1879,
+        x1880,
+        x1881,
+        x1882,
+        x1330,
+        x1349,
+        x1368,
     )
 
 
@@ -8149,7 +8167,7 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x12, x15, x455
     x457 = -J_02*x178 - J_22*x348 - x456
     del x178, x348, x456
-    x458 = (1.0/(K*K))
+    x458 = (1.0/(K))
     x459 = -tau_0
     i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
     del x10
@@ -8168,91 +8186,92 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
     del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
     x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    x463 = -tau_1
+    x463 = x458*x462
+    x464 = (1.0/(K*K))
+    x465 = -tau_1
     i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
     del x17
-    x464 = -i_tau_d_1 - x463
+    x466 = -i_tau_d_1 - x465
     i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
     del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x465 = C*i_tau_d_dot_1 + tau_1 - x461*x464
-    x466 = -tau_2
+    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
+    x468 = -tau_2
     i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
     del x19, x160, x164, x168
-    x467 = -i_tau_d_2 - x466
+    x469 = -i_tau_d_2 - x468
     i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
     del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x468 = C*i_tau_d_dot_2 + tau_2 - x461*x467
+    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
     del x461
-    x469 = x458*(x462*x462) + x458*(x465*x465) + x458*(x468*x468)
-    del x458
-    x470 = numpy.greater_equal((M_max*M_max), x469)
-    x471 = numpy.select([x470,True], [1.0,M_max/numpy.sqrt(x469)], default=numpy.nan)
-    del x469, x470
-    x472 = (1.0/(K))
-    x473 = x462*x472
-    del x462
-    x474 = x465*x472
-    del x465
-    x475 = x468*x472
-    del x468, x472
-    x476 = (1.0/(C))
-    i_M_0 = x471*x473
-    x477 = K*i_M_0 + x459
-    del x459
-    i_M_1 = x471*x474
-    x479 = K*i_M_1 + x463
-    del x463
-    i_M_2 = x471*x475
+    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
+    del x462, x464
+    x472 = numpy.sqrt(x471)
     del x471
-    x481 = K*i_M_2 + x466
-    del x466
-    x483 = Jinv_02*tau_0
-    x484 = Jinv_12*tau_1
-    x485 = Jinv_22*tau_2
-    x486 = x483 + x484 + x485
-    del x483, x484, x485
-    x487 = Jinv_01*tau_0
-    x488 = Jinv_11*tau_1
-    x489 = Jinv_12*tau_2
-    x490 = x487 + x488 + x489
-    del x487, x488, x489
-    x491 = Jinv_00*tau_0
-    x492 = Jinv_01*tau_1
-    x493 = Jinv_02*tau_2
-    x494 = x491 + x492 + x493
-    del x491, x492, x493
-    x495 = J_02*x494
-    x496 = J_12*x490
-    x497 = J_22*x486
-    x498 = x496 + x497
-    del x496, x497
-    x499 = x495 + x498
-    del x495, x498
-    x500 = J_01*x494
-    x501 = J_11*x490
-    x502 = J_12*x486
-    x503 = x501 + x502
-    del x501, x502
-    x504 = x500 + x503
-    del x500, x503
-    x505 = -Omega_1*x499 + Omega_2*x504 + x4*x486 - x490*x9
-    x506 = J_01*x490
-    x507 = J_00*x494
-    x508 = J_02*x486
-    x509 = x507 + x508
-    del x507, x508
-    x510 = x506 + x509
-    del x506, x509
-    x511 = Omega_0*x499 - Omega_2*x510 - x16*x486 + x494*x9
-    del x9, x499
-    x512 = -Omega_0*x504 + Omega_1*x510 + x16*x490 - x4*x494
-    del x4, x16, x504, x510
-    x513 = Jinv_00*x476*x477 + Jinv_01*x476*x479 + Jinv_02*x476*x481 + (0.5)*Omega_1*x486 - 0.5*Omega_2*x490 - x505*x57 - x511*x62 - x512*x66
+    x473 = numpy.greater_equal(M_max, x472)
+    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
+    del x472, x473
+    x475 = x458*x467
+    del x467
+    x476 = x458*x470
+    del x458, x470
+    x477 = (1.0/(C))
+    i_M_0 = x463*x474
+    x478 = K*i_M_0 + x459
+    del x459
+    i_M_1 = x474*x475
+    x480 = K*i_M_1 + x465
+    del x465
+    i_M_2 = x474*x476
+    del x474
+    x482 = K*i_M_2 + x468
+    del x468
+    x484 = Jinv_02*tau_0
+    x485 = Jinv_12*tau_1
+    x486 = Jinv_22*tau_2
+    x487 = x484 + x485 + x486
+    del x484, x485, x486
+    x488 = Jinv_01*tau_0
+    x489 = Jinv_11*tau_1
+    x490 = Jinv_12*tau_2
+    x491 = x488 + x489 + x490
+    del x488, x489, x490
+    x492 = Jinv_00*tau_0
+    x493 = Jinv_01*tau_1
+    x494 = Jinv_02*tau_2
+    x495 = x492 + x493 + x494
+    del x492, x493, x494
+    x496 = J_02*x495
+    x497 = J_12*x491
+    x498 = J_22*x487
+    x499 = x497 + x498
+    del x497, x498
+    x500 = x496 + x499
+    del x496, x499
+    x501 = J_01*x495
+    x502 = J_11*x491
+    x503 = J_12*x487
+    x504 = x502 + x503
+    del x502, x503
+    x505 = x501 + x504
+    del x501, x504
+    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
+    x507 = J_01*x491
+    x508 = J_00*x495
+    x509 = J_02*x487
+    x510 = x508 + x509
+    del x508, x509
+    x511 = x507 + x510
+    del x507, x510
+    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
+    del x9, x500
+    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
+    del x4, x16, x505, x511
+    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
     del x57
-    x514 = Jinv_01*x476*x477 + Jinv_11*x476*x479 + Jinv_12*x476*x481 - 0.5*Omega_0*x486 + (0.5)*Omega_2*x494 - x114*x511 - x115*x512 - x505*x62
-    del x62, x114, x486
-    x515 = Jinv_02*x476*x477 + Jinv_12*x476*x479 + Jinv_22*x476*x481 + (0.5)*Omega_0*x490 - 0.5*Omega_1*x494 - x115*x511 - x124*x512 - x505*x66
-    del x66, x115, x124, x476, x477, x479, x481, x490, x494, x505, x511, x512
+    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
+    del x62, x114, x487
+    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
+    del x66, x115, x124, x477, x478, x480, x482, x491, x495, x506, x512, x513
     return (
         x172,
         x176,
@@ -8261,8 +8280,8 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x175,
         x179,
         x460,
-        x464,
-        x467,
+        x466,
+        x469,
         i_tau_d_0,
         i_tau_d_1,
         i_tau_d_2,
@@ -8272,12 +8291,12 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         i_M_0,
         i_M_1,
         i_M_2,
-        x473,
-        x474,
+        x463,
         x475,
-        x513,
+        x476,
         x514,
         x515,
+        x516,
     )
 
 
