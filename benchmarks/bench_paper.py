@@ -31,6 +31,7 @@ HERE = Path(__file__).resolve().parent
 def _baseline():
     spec = importlib.util.spec_from_file_location("paper_baseline", HERE / "paper_baseline.py")
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["paper_baseline"] = mod  # its dataclasses look their module up
     spec.loader.exec_module(mod)
     return mod
 

@@ -152,3 +152,24 @@ def test_build_prepares_every_library():
     if not build.have_compiler():
         pytest.skip("no C compiler")
     assert main(["build", "--quiet"]) == 0
+
+
+@pytest.mark.slow
+def test_summary_matches_the_independent_baseline(paper_dir):
+    """benchmarks/paper_baseline.py shares no code with sasaki (hand-written
+    equations, solve_bvp at tol 1e-3 in a log chart, spline nominal, CG4 at
+    dt = 2e-3): its summary must agree to its own accuracy, ~1e-4."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "paper_baseline.py"
+    spec = importlib.util.spec_from_file_location("paper_baseline", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["paper_baseline"] = mod
+    spec.loader.exec_module(mod)
+    ref = mod.run()
+    ours = json.loads((paper_dir / "summary.json").read_text())
+    for nominal in ("quintic_tension", "cubic"):
+        for k in SUMMARY_KEYS:
+            rel = abs(ours[nominal][k] - ref[nominal][k]) / abs(ref[nominal][k])
+            assert rel < 1e-4, (nominal, k, rel)
