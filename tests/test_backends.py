@@ -1,11 +1,28 @@
-"""Every backend against a sympy.lambdify reference (pydy-style), plus the loader.
+"""Every backend against a reference evaluation of the sympy expressions, plus the loader.
 
 Runs against the real generated code when ``generated/numpy_<name>.py``
 exists, else against toys rendered into a temporary directory
 (``tests/_toy_systems.py``), else skips with the reason.
+
+The reference (:func:`dag_reference`) evaluates the FirstOrderSystem's
+expressions node by node with numpy, each distinct subexpression once: the
+systems' expressions are DAGs with heavy sharing (``sasaki_t2so3`` has under
+2000 distinct nodes but prints to millions of characters), so this takes
+milliseconds where ``sympy.lambdify`` of the printed tree takes minutes.  It
+shares nothing with the code generators (no CSE, no printers, no templates).
+``test_dag_reference_matches_lambdify`` checks it against ``sympy.lambdify``
+(pydy-style) in the default suite; the ``slow`` test
+``test_every_backend_matches_lambdify_exhaustive`` runs the original
+lambdify comparison on every system.
+
+Only the reference tests need the derivation (``sasaki.derive.systems``,
+about a minute of sympy): every other test reads the layout from
+:mod:`sasaki.layouts` (:func:`_runtime_source`), so the ``numpy_only`` pass
+of ``make test`` exercises the runtime without rebuilding any sympy.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -17,7 +34,7 @@ import numpy as np
 import pytest
 
 from sasaki.backends import build
-from sasaki.layouts import PARAMS, SYSTEM_NAMES
+from sasaki.layouts import LAYOUTS, PARAMS, SYSTEM_NAMES, VELOCITY_FIELD
 from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
@@ -27,10 +44,20 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def _source(name):
+    """``(directory, FirstOrderSystem)``: derives the real system (sympy, slow)."""
     src = toys.source_for(name)
     if src is None:
         pytest.skip(toys.SKIP_REASON.format(name=name))
     return src
+
+
+def _runtime_source(name):
+    """``(directory, layout)`` of what :func:`_source` would test, without deriving."""
+    if toys.generated_available(name):
+        return None, tuple(LAYOUTS[name])
+    if name in toys.TOY_NAMES:
+        return toys.toy_directory(name), tuple(LAYOUTS[name])
+    pytest.skip(toys.SKIP_REASON.format(name=name))
 
 
 def _hat(a):
@@ -80,24 +107,74 @@ def param_sets(name, rng):
     return out
 
 
+def _free_params(system):
+    """``(param name, flat index, symbol)`` of every parameter symbol not in the state."""
+    import sympy as sp
+
+    seen = set(system.state)
+    out = []
+    for p in system.params:
+        for a, s in enumerate(p.symbols):
+            if isinstance(s, sp.Symbol) and s not in seen:
+                seen.add(s)
+                out.append((p.name, a, s))
+    return out
+
+
 def lambdify_reference(system):
     """rhs(y, params) -> array, straight from the FirstOrderSystem's expressions."""
     import sympy as sp
 
-    syms = list(system.state)
-    pnames = []
-    for p in system.params:
-        for a, s in enumerate(p.symbols):
-            if isinstance(s, sp.Symbol) and s not in syms:
-                syms.append(s)
-                pnames.append((p.name, a))
+    pnames = _free_params(system)
+    syms = list(system.state) + [s for _, _, s in pnames]
     f = sp.lambdify(syms, list(system.rhs), modules="math", cse=False)
 
     def rhs(y, params):
         vals = list(map(float, y))
-        for pn, a in pnames:
+        for pn, a, _ in pnames:
             vals.append(float(np.ravel(params[pn])[a]))
         return np.array(f(*vals), dtype=float)
+
+    return rhs
+
+
+def dag_reference(system):
+    """rhs(Y, params) -> (count, n): the system's expressions evaluated node by node.
+
+    Every distinct subexpression is evaluated once (memoised by sympy
+    equality) on all states at once; only Add, Mul, integer Pow, rationals and
+    symbols occur, anything else raises.
+    """
+    pnames = _free_params(system)
+
+    def rhs(Y, params):
+        Y = np.asarray(Y, dtype=float)
+        memo = {s: Y[:, i] for i, s in enumerate(system.state)}
+        for pn, a, s in pnames:
+            memo[s] = float(np.ravel(params[pn])[a])
+
+        def ev(e):
+            v = memo.get(e)
+            if v is not None:
+                return v
+            if e.is_Add or e.is_Mul:
+                args = [ev(t) for t in e.args]
+                v = args[0]
+                for t in args[1:]:
+                    v = v + t if e.is_Add else v * t
+            elif e.is_Pow and e.exp.is_Integer:
+                v = ev(e.base) ** int(e.exp)
+            elif e.is_Rational:
+                v = float(e)
+            else:
+                raise TypeError(f"dag_reference: unsupported node {e.func.__name__}: {e}")
+            memo[e] = v
+            return v
+
+        out = np.empty_like(Y)
+        for i, e in enumerate(system.rhs):
+            out[:, i] = ev(e)
+        return out
 
     return rhs
 
@@ -108,24 +185,24 @@ def _assert_close(a, b, what):
     assert err.max() <= 1e-12, f"{what}: max relative error {err.max():.3g}"
 
 
-@pytest.mark.numpy_only
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
-def test_every_backend_matches_lambdify(name):
-    """numpy, C (if a compiler runs) and lambdify agree to rtol 1e-12 on >= 100 states."""
+def _has_symbolic_J(system):
+    return any(not hasattr(s, "is_number") or not s.is_number for s in system.params[0].symbols)
+
+
+def _check_backends_against(name, reference):
+    """numpy, C (if a compiler runs) and ``reference`` agree to rtol 1e-12 on >= 100 states."""
     directory, system = _source(name)
     rng = np.random.default_rng(12345)
     backends = [load_system(name, "numpy", directory)]
     if HAVE_CC:
         backends.append(load_system(name, "c", directory))
-    ref = lambdify_reference(system)
+    ref = reference(system)
     Y = random_states(system.layout, rng)
     for label, params in param_sets(name, rng):
         # general symmetric J only when the system is built with a symbolic J
-        if label != "identity" and not any(
-            not hasattr(s, "is_number") or not s.is_number for s in system.params[0].symbols
-        ):
+        if label != "identity" and not _has_symbolic_J(system):
             continue
-        expect = np.array([ref(y, params) for y in Y])
+        expect = ref(Y, params)
         for b in backends:
             batch = b.rhs(Y, **params)
             _assert_close(batch, expect, f"{name} {b.backend} batch, J={label}")
@@ -136,13 +213,77 @@ def test_every_backend_matches_lambdify(name):
             np.testing.assert_allclose(ja, jb, rtol=1e-12, atol=1e-12 * np.abs(jb).max())
 
 
+def _lambdify_batch(system):
+    ref = lambdify_reference(system)
+    return lambda Y, params: np.array([ref(y, params) for y in Y])
+
+
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+def test_every_backend_matches_reference(name):
+    """numpy, C (if a compiler runs) and :func:`dag_reference` agree to rtol 1e-12."""
+    _check_backends_against(name, dag_reference)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+def test_every_backend_matches_lambdify_exhaustive(name):
+    """The same against ``sympy.lambdify`` of every system (minutes for sasaki_t2so3)."""
+    _check_backends_against(name, _lambdify_batch)
+
+
+@pytest.mark.parametrize("name", ["cubic_tension", "quintic"])
+def test_dag_reference_matches_lambdify(name):
+    """The DAG evaluator equals sympy.lambdify, and both see a one-coefficient change."""
+    import sympy as sp
+
+    _, system = _source(name)
+    rng = np.random.default_rng(99)
+    Y = random_states(system.layout, rng, count=40)
+    dag, lam = dag_reference(system), _lambdify_batch(system)
+    for _, params in param_sets(name, rng):
+        _assert_close(dag(Y, params), lam(Y, params), f"{name} dag vs lambdify")
+    # a corrupted system (one rhs row perturbed) is told apart by the reference
+    k = system.n - 1
+    bad = system.rhs[:k] + (system.rhs[k] * sp.Rational(1000001, 1000000),)
+    corrupt = dataclasses.replace(system, rhs=bad)
+    params = param_sets(name, rng)[-1][1]
+    err = np.abs(dag_reference(corrupt)(Y, params) - dag(Y, params)).max()
+    assert err > 1e-9 * np.abs(dag(Y, params)).max()
+
+
+@pytest.mark.numpy_only
+@pytest.mark.parametrize("name", SYSTEM_NAMES)
+def test_runtime_backends_evaluate_every_system(name):
+    """Every generated system loads and evaluates on the default backend (numpy in the
+    ``numpy_only`` pass, with no compiler): batch = single = ``out=``, finite, and the
+    rotation rows are ``R hat(omega)``.  Needs no sympy (values: the reference tests)."""
+    directory, layout = _runtime_source(name)
+    s = load_system(name, directory=directory)
+    if os.environ.get("SASAKI_BACKEND") == "numpy":
+        assert s.backend == "numpy"
+    rng = np.random.default_rng(12345)
+    Y = random_states(layout, rng, count=24)
+    for label, params in param_sets(name, rng):
+        batch = s.rhs(Y, **params)
+        assert batch.shape == Y.shape and np.all(np.isfinite(batch)), label
+        for y, row in zip(Y[:5], batch[:5]):
+            np.testing.assert_array_equal(s.rhs(y, **params), row)
+        starts = dict(zip((f for f, _ in layout), np.cumsum([0] + [k for _, k in layout])))
+        R = Y[:, starts["R"] : starts["R"] + 9].reshape(-1, 3, 3)
+        om = Y[:, starts[VELOCITY_FIELD[name]] : starts[VELOCITY_FIELD[name]] + 3]
+        Rdot = np.einsum("kij,kjl->kil", R, np.array([_hat(o) for o in om])).reshape(-1, 9)
+        _assert_close(batch[:, starts["R"] : starts["R"] + 9], Rdot, f"{name} R rows, J={label}")
+        jac = s.jacobian(Y[:3], **params)
+        assert jac.shape == (3, Y.shape[1], Y.shape[1]) and np.all(np.isfinite(jac))
+
+
 @pytest.mark.numpy_only
 @pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_jacobian_matches_central_differences(name):
-    directory, system = _source(name)
+    directory, layout = _runtime_source(name)
     rng = np.random.default_rng(7)
     s = load_system(name, "numpy", directory)
-    Y = random_states(system.layout, rng, count=8)
+    Y = random_states(layout, rng, count=8)
     for label, params in param_sets(name, rng):
         b = s.bind(**params)
         for y in Y:
@@ -163,10 +304,10 @@ def test_jacobian_matches_central_differences(name):
 @pytest.mark.numpy_only
 @pytest.mark.parametrize("name", ["cubic_tension"])
 def test_shapes_and_out(name):
-    directory, system = _source(name)
+    directory, layout = _runtime_source(name)
     s = load_system(name, "numpy", directory)
     rng = np.random.default_rng(1)
-    Y = random_states(system.layout, rng, count=6).reshape(2, 3, -1)
+    Y = random_states(layout, rng, count=6).reshape(2, 3, -1)
     p = {"J": PAPER_J, "eps": 0.3}
     n = s.n
     assert s.rhs(Y, **p).shape == (2, 3, n)
@@ -185,10 +326,10 @@ def test_shapes_and_out(name):
 @needs_cc
 @pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
 def test_c_fast_path_and_batch(name):
-    directory, system = _source(name)
+    directory, layout = _runtime_source(name)
     c = load_system(name, "c", directory)
     rng = np.random.default_rng(3)
-    Y = random_states(system.layout, rng, count=7)
+    Y = random_states(layout, rng, count=7)
     p = {"J": random_spd(rng)}
     p.update({k: 0.4 for k, sh in PARAMS[name] if sh == ()})
     fast = c.bind(**p)
@@ -205,7 +346,7 @@ def test_c_fast_path_and_batch(name):
 
 @pytest.mark.numpy_only
 def test_parameter_validation():
-    directory, _ = _source("cubic_tension")
+    directory, _ = _runtime_source("cubic_tension")
     s = load_system("cubic_tension", "numpy", directory)
     y = random_states(s.layout, np.random.default_rng(0), count=1)[0]
     good = {"J": PAPER_J, "eps": 0.1}
@@ -238,7 +379,7 @@ def test_parameter_validation():
 
 @pytest.mark.numpy_only
 def test_backend_choice_env(monkeypatch):
-    directory, _ = _source("cubic_tension")
+    directory, _ = _runtime_source("cubic_tension")
     monkeypatch.setenv("SASAKI_BACKEND", "numpy")
     assert load_system("cubic_tension", directory=directory).backend == "numpy"
     monkeypatch.setenv("SASAKI_BACKEND", "bogus")
@@ -263,7 +404,7 @@ def _run(code, env_extra, timeout=600):
 
 @pytest.mark.numpy_only
 def test_no_compiler_falls_back_with_exactly_one_warning(tmp_path):
-    directory, _ = _source("cubic_tension")
+    directory, _ = _runtime_source("cubic_tension")
     d = "None" if directory is None else repr(str(directory))  # None: the generated package
     code = f"""
         import warnings
@@ -306,7 +447,7 @@ def test_stale_library_is_refused(tmp_path, monkeypatch):
     from sasaki.backends.c_backend import StaleLibraryError, load_library
 
     monkeypatch.setenv("SASAKI_CACHE_DIR", str(tmp_path))
-    directory, _ = _source("cubic_tension")
+    directory, _ = _runtime_source("cubic_tension")
     d = directory if directory is not None else toys.generated_dir()
     text = (Path(d) / "c_cubic_tension.c").read_text()
     lib = build.build_shared(text, "c_cubic_tension")
@@ -351,3 +492,33 @@ def test_cache_concurrent_builds_compile_once(tmp_path):
     assert len(compiles) == 1, compiles
     assert len(list(cache.glob("*.so"))) == 1
     assert not [p for p in cache.iterdir() if p.name.startswith(".")], "temporaries left"
+
+
+@pytest.mark.numpy_only
+def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
+    """Every generated system loads and integrates on the numpy backend in a process
+    where ``import sympy`` fails and the compiler does not exist."""
+    names = [n for n in SYSTEM_NAMES if toys.generated_available(n)]
+    if not names:
+        pytest.skip("no generated systems (run `make derive`)")
+    code = f"""
+        import sys
+        sys.modules["sympy"] = None  # any import of sympy now fails
+        import numpy as np
+        from sasaki.layouts import PARAMS
+        from sasaki.systems import load_system
+        for name in {names!r}:
+            s = load_system(name, "numpy")
+            y = np.zeros(s.n)
+            y[:9] = np.eye(3).ravel()
+            y[9:] = 0.1 * np.arange(1, s.n - 8)
+            p = {{"J": np.diag([0.082, 0.0845, 0.1377])}}
+            p.update({{k: 0.3 for k, sh in PARAMS[name] if sh == ()}})
+            st = s.integrate_fixed(y, 0.0, 0.01, 5, **p)
+            assert st.shape == (6, s.n) and np.all(np.isfinite(st)), name
+        assert "sympy" not in [m.split(".")[0] for m in sys.modules if sys.modules[m]]
+        print("OK")
+    """
+    env = {"CC": "/nonexistent/cc", "SASAKI_BACKEND": "numpy", "SASAKI_CACHE_DIR": str(tmp_path)}
+    r = _run(code, env)
+    assert r.returncode == 0 and "OK" in r.stdout, r.stdout + r.stderr

@@ -1,4 +1,11 @@
-"""The code generators: render API, headers, determinism, printers, templates."""
+"""The code generators: render API, headers, determinism, printers, templates.
+
+The toy ``cubic_tension`` is prepared (one CSE) and rendered once per module
+(:func:`data`, :func:`files`, :func:`toy_dir`); the tests share it.  The
+``numpy_only`` ones here check that rendering needs no compiler; the
+hash-seed and CSE tests do not depend on the backend or the compiler and run
+once, in the default pass.
+"""
 from __future__ import annotations
 
 import hashlib
@@ -22,8 +29,22 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture(scope="module")
-def files():
-    return codegen.render(toys.toy_system("cubic_tension"))
+def data():
+    return codegen.prepare(toys.toy_system("cubic_tension"))
+
+
+@pytest.fixture(scope="module")
+def files(data):
+    return codegen.render(data.system, data)
+
+
+@pytest.fixture(scope="module")
+def toy_dir(files, tmp_path_factory):
+    """The rendered toy on disk (what ``toys.toy_directory`` writes)."""
+    d = tmp_path_factory.mktemp("toy_cubic_tension")
+    for fname, text in files.items():
+        (d / fname).write_text(text)
+    return d
 
 
 @pytest.mark.numpy_only
@@ -49,21 +70,23 @@ def test_no_timestamps_and_digest_embedded(files):
     assert embedded_digest(c) == source_digest(c)
 
 
-@pytest.mark.numpy_only
-def test_one_cse_feeds_both_printers():
-    data = codegen.prepare(toys.toy_system("cubic_tension"))
+def test_one_cse_feeds_both_printers(data, files):
     names = [str(s) for s, _ in data.replacements]
     assert names == [f"x{i}" for i in range(len(names))]
     for f in data.functions.values():  # every function uses a subset of the one CSE
         assert set(f.replacements) <= set(data.replacements)
-    out = codegen.render(data.system, data)
-    py, c = out["numpy_cubic_tension.py"], out["c_cubic_tension.c"]
+    py, c = files["numpy_cubic_tension.py"], files["c_cubic_tension.c"]
     for s, _ in data.functions["rhs"].replacements[:20]:
         assert f"    {s} = " in py and f"const double {s} = " in c
 
 
-@pytest.mark.numpy_only
-def test_render_is_byte_identical_across_hash_seeds():
+def test_render_is_byte_identical_across_hash_seeds(files):
+    """A fresh process with another hash seed renders the same bytes as this one.
+
+    This process (hash seed random, or $PYTHONHASHSEED) has rendered after
+    whatever ran before in the session; the subprocess renders from scratch
+    under a different fixed seed.
+    """
     code = textwrap.dedent(
         """
         import hashlib, json, sys
@@ -75,16 +98,13 @@ def test_render_is_byte_identical_across_hash_seeds():
         print(json.dumps(digests))
         """
     )
-    digests = []
-    for seed in ("0", "4242"):
-        env = dict(os.environ, PYTHONHASHSEED=seed)
-        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                           env=env, cwd=str(REPO), timeout=600)
-        assert r.returncode == 0, r.stderr
-        digests.append(json.loads(r.stdout.strip().splitlines()[-1]))
-    assert digests[0] == digests[1]
-    here = codegen.render(toys.toy_system("cubic_tension"))
-    assert {k: hashlib.sha256(v.encode()).hexdigest() for k, v in here.items()} == digests[0]
+    seed = "4242" if os.environ.get("PYTHONHASHSEED") == "0" else "0"
+    env = dict(os.environ, PYTHONHASHSEED=seed)
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       env=env, cwd=str(REPO), timeout=600)
+    assert r.returncode == 0, r.stderr
+    there = json.loads(r.stdout.strip().splitlines()[-1])
+    assert {k: hashlib.sha256(v.encode()).hexdigest() for k, v in files.items()} == there
 
 
 @pytest.mark.numpy_only
@@ -116,8 +136,8 @@ def test_templates_are_strict():
 
 
 @pytest.mark.numpy_only
-def test_generated_numpy_module_needs_no_sympy(tmp_path):
-    d = toys.toy_directory("cubic_tension")
+def test_generated_numpy_module_needs_no_sympy(toy_dir):
+    d = toy_dir
     code = textwrap.dedent(
         f"""
         import sys
@@ -134,12 +154,12 @@ def test_generated_numpy_module_needs_no_sympy(tmp_path):
     assert r.returncode == 0 and "(18,)" in r.stdout, r.stderr
 
 
-def test_c_source_compiles_without_warnings(tmp_path):
+def test_c_source_compiles_without_warnings(tmp_path, toy_dir):
     import shutil
 
     if shutil.which(os.environ.get("CC", "cc")) is None:
         pytest.skip("no C compiler")
-    d = toys.toy_directory("cubic_tension")
+    d = toy_dir
     r = subprocess.run(
         [os.environ.get("CC", "cc"), "-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic",
          "-fsyntax-only", str(d / "c_cubic_tension.c")],

@@ -9,7 +9,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sasaki.backends import build
-from sasaki.layouts import PARAMS
+from sasaki.layouts import LAYOUTS, PARAMS
 from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
@@ -18,10 +18,16 @@ PAPER_J = np.diag([0.082, 0.0845, 0.1377])
 
 
 def _source(name):
-    src = toys.source_for(name)
-    if src is None:
-        pytest.skip(toys.SKIP_REASON.format(name=name))
-    return src
+    """``(directory, layout)``: the generated code (else the toy), without deriving it.
+
+    Only the layout is needed here, so the sympy derivation that
+    ``toys.source_for`` runs for the real systems is skipped.
+    """
+    if toys.generated_available(name):
+        return None, tuple(LAYOUTS[name])
+    if name in toys.TOY_NAMES:
+        return toys.toy_directory(name), tuple(LAYOUTS[name])
+    pytest.skip(toys.SKIP_REASON.format(name=name))
 
 
 def _params(name, J, value=0.5):
@@ -53,10 +59,10 @@ def _distance(a, b):
 @needs_cc
 @pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
 def test_cf4_order_four(name):
-    directory, system = _source(name)
+    directory, layout = _source(name)
     s = load_system(name, "c", directory)
     rng = np.random.default_rng(0)
-    y0 = _y0(system.layout, rng, scale=0.8)
+    y0 = _y0(layout, rng, scale=0.8)
     p = _params(name, toys_random_spd(rng))
     T = 1.0
     steps = [10, 20, 40, 80, 160]
@@ -77,7 +83,7 @@ def toys_random_spd(rng):
 def test_rotation_stays_orthogonal_over_1e5_steps():
     # the free rigid body (W1 = W2 = 0) stays bounded over long times; it
     # spins about 2 rad/s, so R sweeps the whole group many times
-    directory, system = _source("cubic_tension")
+    directory, layout = _source("cubic_tension")
     s = load_system("cubic_tension", "c", directory)
     y0 = np.zeros(s.n)
     y0[:9] = np.eye(3).ravel()
@@ -93,7 +99,7 @@ def test_rotation_stays_orthogonal_over_1e5_steps():
 @pytest.mark.parametrize("Jkind", ["paper", "spd", "identity"])
 def test_geodesic_flow_conserves_rigid_body_invariants(Jkind):
     """cubic_tension with W1 = W2 = 0 is the free rigid body J W0' = J W0 x W0."""
-    directory, system = _source("cubic_tension")
+    directory, layout = _source("cubic_tension")
     s = load_system("cubic_tension", "c", directory)
     rng = np.random.default_rng(2)
     J = {"paper": PAPER_J, "spd": toys_random_spd(rng), "identity": np.eye(3)}[Jkind]
@@ -120,10 +126,10 @@ def test_geodesic_flow_conserves_rigid_body_invariants(Jkind):
 @needs_cc
 @pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
 def test_sensitivities_match_finite_differences(name):
-    directory, system = _source(name)
+    directory, layout = _source(name)
     s = load_system(name, "c", directory)
     rng = np.random.default_rng(3)
-    y0 = _y0(system.layout, rng, scale=0.7)
+    y0 = _y0(layout, rng, scale=0.7)
     p = _params(name, toys_random_spd(rng), 0.3)
     h, m = 0.01, 150
     states, stm = s.integrate_fixed_sens(y0, 0.0, h, m, **p)
@@ -159,11 +165,11 @@ def test_sensitivities_match_finite_differences(name):
 @pytest.mark.parametrize("name", ["cubic_tension", "quintic_tension"])
 def test_c_kernel_matches_numpy_reference(name):
     """The C kernel and the independent numpy CF4 (sasaki.backends.cf4) agree."""
-    directory, system = _source(name)
+    directory, layout = _source(name)
     c = load_system(name, "c", directory)
     n = load_system(name, "numpy", directory)
     rng = np.random.default_rng(4)
-    y0 = _y0(system.layout, rng)
+    y0 = _y0(layout, rng)
     p = _params(name, toys_random_spd(rng), 0.4)
     sc, mc = c.integrate_fixed_sens(y0, 0.0, 0.02, 25, **p)
     sn, mn = n.integrate_fixed_sens(y0, 0.0, 0.02, 25, **p)
@@ -173,10 +179,10 @@ def test_c_kernel_matches_numpy_reference(name):
 
 @pytest.mark.numpy_only
 def test_numpy_fallback_integrates():
-    directory, system = _source("cubic_tension")
+    directory, layout = _source("cubic_tension")
     s = load_system("cubic_tension", "numpy", directory)
     rng = np.random.default_rng(5)
-    y0 = _y0(system.layout, rng)
+    y0 = _y0(layout, rng)
     st = s.integrate_fixed(y0, 0.0, 0.05, 20, J=PAPER_J, eps=0.2)
     assert st.shape == (21, s.n)
     R = st[-1, :9].reshape(3, 3)
