@@ -8,12 +8,14 @@
 #   VENV    virtual environment directory                (.venv)
 #   PY      interpreter that runs everything             ($(VENV)/bin/python)
 #   PYTEST_ARGS  extra arguments for every pytest run    (empty)
+#   PYTEST_PAR   parallelism of the default pytest pass   (-n 2 --dist loadgroup)
 
 SHELL := /bin/sh
 PYTHON ?= python3
 VENV ?= .venv
 PY ?= $(VENV)/bin/python
 PYTEST_ARGS ?=
+PYTEST_PAR ?= -n 2 --dist loadgroup
 STAMP := $(VENV)/.stamp
 LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 
@@ -43,8 +45,24 @@ check-generated: $(STAMP)
 
 # Full suite, the generated-code check, then the numpy_only tests again with
 # the pure-numpy backend and no C compiler (pytest exit 5 = nothing collected).
+#
+# The default pass runs on two pytest-xdist workers; the tests that share the
+# sympy derivation caches stay in one of them (xdist_group "derive", see
+# tests/conftest.py).  Meanwhile a background job compiles the generated C
+# libraries the default tests use into the build cache (~/.cache/sasaki,
+# keyed by source hash; the tests build the same libraries through the same
+# call, and the cache's lock makes each build happen once), largest first, so
+# the compiles overlap the single-threaded sympy work.  Its exit status is
+# ignored: a build failure is reported by the tests.  (sasaki_t2so3's C, ~90 s
+# of gcc, is only used by `make test-slow`.)
+PREBUILD := $(PY) -c 'from sasaki.systems import load_system as L; \
+  [L(n, "c") for n in ("quintic_tension", "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
+
 test: $(STAMP)
-	$(PY) -m pytest -q $(PYTEST_ARGS)
+	pid=; if [ "$${SASAKI_BACKEND:-auto}" != numpy ] && command -v "$${CC:-cc}" >/dev/null 2>&1; then \
+	  $(PREBUILD) >/dev/null 2>&1 & pid=$$!; fi; \
+	$(PY) -m pytest -q $(PYTEST_PAR) $(PYTEST_ARGS); rc=$$?; \
+	if [ -n "$$pid" ]; then wait $$pid; fi; exit $$rc
 	$(MAKE) check-generated
 	SASAKI_BACKEND=numpy CC=/nonexistent $(PY) -m pytest -q -m 'numpy_only and not slow' $(PYTEST_ARGS) \
 	  || test $$? -eq 5

@@ -8,7 +8,15 @@ Markers (registered in pyproject.toml):
 ``numpy_only``
     tests that must pass with the pure-numpy backend and no C compiler;
     ``make test`` runs them a second time with ``SASAKI_BACKEND=numpy
-    CC=/nonexistent``.
+    CC=/nonexistent``.  They exercise the runtime, so they must not need the
+    sympy derivation (``toys.source_for`` / ``all_systems``): read layouts
+    from :mod:`sasaki.layouts` instead.
+
+Parallel runs: ``make test`` runs pytest with ``-n 2 --dist loadgroup``
+(pytest-xdist).  Tests that use the cached sympy derivations
+(``sasaki.derive.systems.derive``, ``normal_forms``, ``all_systems``, the
+paper check) carry ``pytest.mark.xdist_group("derive")``, so they run in one
+worker and share its caches instead of re-deriving in both.
 """
 from __future__ import annotations
 

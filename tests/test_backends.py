@@ -39,6 +39,10 @@ from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
+#: Systems whose generated C takes minutes to compile at -O2 (sasaki_t2so3: a
+#: 575 kB source, ~90 s of gcc): the default suite checks their numpy backend,
+#: the ``slow`` tests their C backend too.
+SLOW_COMPILE = ("sasaki_t2so3",)
 PAPER_J = np.diag([0.082, 0.0845, 0.1377])
 REPO = Path(__file__).resolve().parent.parent
 
@@ -189,12 +193,12 @@ def _has_symbolic_J(system):
     return any(not hasattr(s, "is_number") or not s.is_number for s in system.params[0].symbols)
 
 
-def _check_backends_against(name, reference):
+def _check_backends_against(name, reference, with_c=True):
     """numpy, C (if a compiler runs) and ``reference`` agree to rtol 1e-12 on >= 100 states."""
     directory, system = _source(name)
     rng = np.random.default_rng(12345)
     backends = [load_system(name, "numpy", directory)]
-    if HAVE_CC:
+    if HAVE_CC and with_c:
         backends.append(load_system(name, "c", directory))
     ref = reference(system)
     Y = random_states(system.layout, rng)
@@ -218,12 +222,24 @@ def _lambdify_batch(system):
     return lambda Y, params: np.array([ref(y, params) for y in Y])
 
 
+@pytest.mark.xdist_group("derive")  # the derivation caches
 @pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_every_backend_matches_reference(name):
-    """numpy, C (if a compiler runs) and :func:`dag_reference` agree to rtol 1e-12."""
+    """numpy, C (if a compiler runs; not for SLOW_COMPILE) and :func:`dag_reference`
+    agree to rtol 1e-12."""
+    _check_backends_against(name, dag_reference, with_c=name not in SLOW_COMPILE)
+
+
+@needs_cc
+@pytest.mark.slow
+@pytest.mark.xdist_group("derive")  # the derivation caches
+@pytest.mark.parametrize("name", SLOW_COMPILE)
+def test_slow_compile_c_backend_matches_reference(name):
+    """The C backend of the SLOW_COMPILE systems against :func:`dag_reference`."""
     _check_backends_against(name, dag_reference)
 
 
+@pytest.mark.xdist_group("derive")  # the derivation caches
 @pytest.mark.slow
 @pytest.mark.parametrize("name", SYSTEM_NAMES)
 def test_every_backend_matches_lambdify_exhaustive(name):
@@ -231,6 +247,7 @@ def test_every_backend_matches_lambdify_exhaustive(name):
     _check_backends_against(name, _lambdify_batch)
 
 
+@pytest.mark.xdist_group("derive")  # the derivation caches
 @pytest.mark.parametrize("name", ["cubic_tension", "quintic"])
 def test_dag_reference_matches_lambdify(name):
     """The DAG evaluator equals sympy.lambdify, and both see a one-coefficient change."""
@@ -258,7 +275,8 @@ def test_runtime_backends_evaluate_every_system(name):
     ``numpy_only`` pass, with no compiler): batch = single = ``out=``, finite, and the
     rotation rows are ``R hat(omega)``.  Needs no sympy (values: the reference tests)."""
     directory, layout = _runtime_source(name)
-    s = load_system(name, directory=directory)
+    # the default backend, but no minutes-long compile in the default suite
+    s = load_system(name, "numpy" if name in SLOW_COMPILE else "auto", directory=directory)
     if os.environ.get("SASAKI_BACKEND") == "numpy":
         assert s.backend == "numpy"
     rng = np.random.default_rng(12345)

@@ -289,22 +289,27 @@ def test_fixed_axis_reduction(name, rng):
 # ---------------------------------------------------------------------------
 
 
+@pytest.mark.xdist_group("derive")
 def test_cubic_tension_matches_engine():
     _compare_with_engine("cubic_tension")
 
 
+@pytest.mark.xdist_group("derive")
 def test_cubic_matches_engine():
     _compare_with_engine("cubic")
 
 
+@pytest.mark.xdist_group("derive")
 def test_cubic_tension_matches_engine_bi_invariant():
     _compare_with_engine("cubic_tension", identity=True)
 
 
+@pytest.mark.xdist_group("derive")
 def test_quintic_tension_matches_engine():
     _compare_with_engine("quintic_tension")
 
 
+@pytest.mark.xdist_group("derive")
 def test_quintic_matches_engine():
     _compare_with_engine("quintic")
 

@@ -20,6 +20,9 @@ from sasaki.derive.jets import JetSpace
 from sasaki.derive.so3 import cross, identity_inertia, symbolic_inertia, vec
 from sasaki.derive.systems import derive, normal_forms
 
+# shares the derivation caches with the other derive-heavy tests (conftest.py)
+pytestmark = pytest.mark.xdist_group("derive")
+
 
 def _zero_on_constraint(exprs, seed=0, points=5, identity=False):
     exprs = list(exprs)

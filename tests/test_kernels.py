@@ -192,8 +192,16 @@ def test_numpy_fallback_integrates():
     assert stm.shape == (s.n_triv, s.n_triv)
 
 
-@pytest.mark.parametrize("name", ["sasaki_tso3", "sasaki_t2so3"])
-def test_sasaki_energy_conserved(name):
+@pytest.mark.parametrize(
+    "name, backend",
+    [
+        ("sasaki_tso3", "c"),
+        ("sasaki_t2so3", "numpy"),
+        # its C source takes ~90 s to compile (test_backends.SLOW_COMPILE)
+        pytest.param("sasaki_t2so3", "c", marks=pytest.mark.slow),
+    ],
+)
+def test_sasaki_energy_conserved(name, backend):
     """Geodesics of the Sasaki metric conserve <<Gamma', Gamma'>> = sum_v |v|_J^2.
 
     With a full SPD J: the velocity fields Omega, Lambda (= K_1), Upsilon
@@ -201,9 +209,9 @@ def test_sasaki_energy_conserved(name):
     """
     if not toys.generated_available(name):
         pytest.skip(toys.SKIP_REASON.format(name=name))
-    if not HAVE_CC:
+    if backend == "c" and not HAVE_CC:
         pytest.skip("no C compiler")
-    s = load_system(name, "c")
+    s = load_system(name, backend)
     rng = np.random.default_rng(6)
     y0 = _y0(s.layout, rng, scale=0.5)
     A = rng.standard_normal((3, 3))

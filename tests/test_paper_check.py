@@ -22,6 +22,9 @@ from sasaki.derive import paper_check as pc  # noqa: E402
 from sasaki.derive.exact import ExactSO3  # noqa: E402
 from sasaki.derive.so3 import identity_inertia, rational_inertia  # noqa: E402
 
+# shares the derivation caches with the other derive-heavy tests (conftest.py)
+pytestmark = pytest.mark.xdist_group("derive")
+
 EXPECTED = {
     "eq: sasaki_geodesic_TM": "MATCHES",
     "sasaki_TSO3": "MATCHES",
