@@ -49,3 +49,17 @@ def clean_env() -> dict[str, str]:
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     env["PIP_NO_INPUT"] = "1"
     return env
+
+
+#: Test modules whose helpers derive the systems through ``toys.source_for``
+#: (``_bvp_helpers._system`` does, only for the directory): grouped with the
+#: derive-heavy tests so the ~70 s ``all_systems()`` runs in one worker, not
+#: in both.  Drop an entry once its helpers stop deriving.
+_DERIVING_MODULES = ("test_bvp.py", "test_integrate.py")
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's hook, which reads the groups
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in _DERIVING_MODULES and not list(item.iter_markers("xdist_group")):
+            item.add_marker(pytest.mark.xdist_group("derive"))
