@@ -8,7 +8,15 @@ Markers (registered in pyproject.toml):
 ``numpy_only``
     tests that must pass with the pure-numpy backend and no C compiler;
     ``make test`` runs them a second time with ``SASAKI_BACKEND=numpy
-    CC=/nonexistent``.
+    CC=/nonexistent``.  They exercise the runtime, so they must not need the
+    sympy derivation (``toys.source_for`` / ``all_systems``): read layouts
+    from :mod:`sasaki.layouts` instead.
+
+Parallel runs: ``make test`` runs pytest with ``-n 2 --dist loadgroup``
+(pytest-xdist).  Tests that use the cached sympy derivations
+(``sasaki.derive.systems.derive``, ``normal_forms``, ``all_systems``, the
+paper check) carry ``pytest.mark.xdist_group("derive")``, so they run in one
+worker and share its caches instead of re-deriving in both.
 """
 from __future__ import annotations
 
@@ -41,3 +49,17 @@ def clean_env() -> dict[str, str]:
     env["PIP_DISABLE_PIP_VERSION_CHECK"] = "1"
     env["PIP_NO_INPUT"] = "1"
     return env
+
+
+#: Test modules whose helpers derive the systems through ``toys.source_for``
+#: (``_bvp_helpers._system`` does, only for the directory): grouped with the
+#: derive-heavy tests so the ~70 s ``all_systems()`` runs in one worker, not
+#: in both.  Drop an entry once its helpers stop deriving.
+_DERIVING_MODULES = ("test_bvp.py", "test_integrate.py")
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's hook, which reads the groups
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.path.name in _DERIVING_MODULES and not list(item.iter_markers("xdist_group")):
+            item.add_marker(pytest.mark.xdist_group("derive"))
