@@ -22,7 +22,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated test test-slow test-battery lint bench demo clean distclean
+.PHONY: install derive check-generated test test-slow test-battery lint bench demo figures clean distclean
 
 install: $(STAMP)
 
@@ -56,7 +56,8 @@ check-generated: $(STAMP)
 # ignored: a build failure is reported by the tests.  (sasaki_t2so3's C, ~90 s
 # of gcc, is only used by `make test-slow`.)
 PREBUILD := $(PY) -c 'from sasaki.systems import load_system as L; \
-  [L(n, "c") for n in ("quintic_tension", "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
+  [L(n, "c") for n in ("tracking_quintic_tension", "tracking_cubic", "quintic_tension", \
+  "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
 
 test: $(STAMP)
 	pid=; if [ "$${SASAKI_BACKEND:-auto}" != numpy ] && command -v "$${CC:-cc}" >/dev/null 2>&1; then \
@@ -70,7 +71,8 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_ARGS) || test $$? -eq 5
 
-# The BVP robustness battery (issue 4): long; run by hand until it is fast.
+# The full BVP robustness battery (issue 4): 800 problems, ~30 min on 2 cores;
+# a 20-problem subset runs in the default suite.
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 
@@ -84,6 +86,10 @@ bench: $(STAMP)
 
 demo: $(STAMP)
 	$(PY) -m sasaki.cli paper --out results/paper
+
+# Refresh the README's copies of the figures from a demo run.
+figures: demo
+	cp results/paper/tracking_errors.png results/paper/weighted_L2.png docs/figures/
 
 # Build artefacts and caches; keeps .venv and results/.
 clean:

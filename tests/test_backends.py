@@ -34,7 +34,7 @@ import numpy as np
 import pytest
 
 from sasaki.backends import build
-from sasaki.layouts import LAYOUTS, PARAMS, SYSTEM_NAMES, VELOCITY_FIELD
+from sasaki.layouts import LAYOUTS, PARAMS, ROTATIONS, SYSTEM_NAMES, VARIATIONAL_SYSTEMS
 from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
@@ -223,10 +223,12 @@ def _lambdify_batch(system):
 
 
 @pytest.mark.xdist_group("derive")  # the derivation caches
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize("name", VARIATIONAL_SYSTEMS)
 def test_every_backend_matches_reference(name):
     """numpy, C (if a compiler runs; not for SLOW_COMPILE) and :func:`dag_reference`
-    agree to rtol 1e-12."""
+    agree to rtol 1e-12.  (The tracking systems, whose expressions read ordered
+    intermediates and a Piecewise, are checked the same way in
+    ``test_tracking_codegen.py``.)"""
     _check_backends_against(name, dag_reference, with_c=name not in SLOW_COMPILE)
 
 
@@ -241,7 +243,7 @@ def test_slow_compile_c_backend_matches_reference(name):
 
 @pytest.mark.xdist_group("derive")  # the derivation caches
 @pytest.mark.slow
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize("name", VARIATIONAL_SYSTEMS)
 def test_every_backend_matches_lambdify_exhaustive(name):
     """The same against ``sympy.lambdify`` of every system (minutes for sasaki_t2so3)."""
     _check_backends_against(name, _lambdify_batch)
@@ -287,16 +289,18 @@ def test_runtime_backends_evaluate_every_system(name):
         for y, row in zip(Y[:5], batch[:5]):
             np.testing.assert_array_equal(s.rhs(y, **params), row)
         starts = dict(zip((f for f, _ in layout), np.cumsum([0] + [k for _, k in layout])))
-        R = Y[:, starts["R"] : starts["R"] + 9].reshape(-1, 3, 3)
-        om = Y[:, starts[VELOCITY_FIELD[name]] : starts[VELOCITY_FIELD[name]] + 3]
-        Rdot = np.einsum("kij,kjl->kil", R, np.array([_hat(o) for o in om])).reshape(-1, 9)
-        _assert_close(batch[:, starts["R"] : starts["R"] + 9], Rdot, f"{name} R rows, J={label}")
+        for rot, vel in ROTATIONS[name]:
+            R = Y[:, starts[rot] : starts[rot] + 9].reshape(-1, 3, 3)
+            om = Y[:, starts[vel] : starts[vel] + 3]
+            Rdot = np.einsum("kij,kjl->kil", R, np.array([_hat(o) for o in om])).reshape(-1, 9)
+            rows = batch[:, starts[rot] : starts[rot] + 9]
+            _assert_close(rows, Rdot, f"{name} {rot} rows, J={label}")
         jac = s.jacobian(Y[:3], **params)
         assert jac.shape == (3, Y.shape[1], Y.shape[1]) and np.all(np.isfinite(jac))
 
 
 @pytest.mark.numpy_only
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize("name", VARIATIONAL_SYSTEMS)  # tracking: test_tracking_codegen.py
 def test_jacobian_matches_central_differences(name):
     directory, layout = _runtime_source(name)
     rng = np.random.default_rng(7)
@@ -523,13 +527,14 @@ def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
         import sys
         sys.modules["sympy"] = None  # any import of sympy now fails
         import numpy as np
-        from sasaki.layouts import PARAMS
+        from sasaki.layouts import PARAMS, slices
         from sasaki.systems import load_system
         for name in {names!r}:
             s = load_system(name, "numpy")
-            y = np.zeros(s.n)
-            y[:9] = np.eye(3).ravel()
-            y[9:] = 0.1 * np.arange(1, s.n - 8)
+            y = 0.1 * np.arange(1, s.n + 1)
+            for q in slices(name).values():
+                if q.stop - q.start == 9:
+                    y[q] = np.eye(3).ravel()
             p = {{"J": np.diag([0.082, 0.0845, 0.1377])}}
             p.update({{k: 0.3 for k, sh in PARAMS[name] if sh == ()}})
             st = s.integrate_fixed(y, 0.0, 0.01, 5, **p)
