@@ -46,6 +46,11 @@ check-generated: $(STAMP)
 # Full suite, the generated-code check, then the numpy_only tests again with
 # the pure-numpy backend and no C compiler (pytest exit 5 = nothing collected).
 #
+# The generated-code check (the same as `make check-generated`: a full
+# re-derivation diffed against generated/) runs alongside pytest at a lower
+# priority, so it uses the CPU time the pytest workers leave idle; make test
+# fails if either fails, and prints the check's log after pytest's.
+#
 # The default pass runs on two pytest-xdist workers; the tests that share the
 # sympy derivation caches stay in one of them (xdist_group "derive", see
 # tests/conftest.py).  Meanwhile a background job compiles the generated C
@@ -60,11 +65,16 @@ PREBUILD := $(PY) -c 'from sasaki.systems import load_system as L; \
   "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
 
 test: $(STAMP)
+	@rm -f .check-generated.log .check-generated.rc
+	( nice -n 10 $(PY) -m sasaki.derive --check >.check-generated.log 2>&1; \
+	  echo $$? >.check-generated.rc ) & cg=$$!; \
 	pid=; if [ "$${SASAKI_BACKEND:-auto}" != numpy ] && command -v "$${CC:-cc}" >/dev/null 2>&1; then \
 	  $(PREBUILD) >/dev/null 2>&1 & pid=$$!; fi; \
 	$(PY) -m pytest -q $(PYTEST_PAR) $(PYTEST_ARGS); rc=$$?; \
-	if [ -n "$$pid" ]; then wait $$pid; fi; exit $$rc
-	$(MAKE) check-generated
+	if [ -n "$$pid" ]; then wait $$pid; fi; \
+	echo "== check-generated (ran alongside pytest)"; wait $$cg; cat .check-generated.log; \
+	cgrc=$$(cat .check-generated.rc); rm -f .check-generated.log .check-generated.rc; \
+	test $$rc -eq 0 && test "$$cgrc" = 0
 	SASAKI_BACKEND=numpy CC=/nonexistent $(PY) -m pytest -q -m 'numpy_only and not slow' $(PYTEST_ARGS) \
 	  || test $$? -eq 5
 
