@@ -326,7 +326,19 @@ class Shooter:
                     break  # at rounding level: accept the full step
                 alpha *= 0.5
                 if alpha < 1.0 / 1024:
+                    trial = None
+                    break
+            if trial is None:
+                # the Newton direction does not descend (near-singular Jacobian or a
+                # narrow valley): Levenberg-Marquardt steps from the same exact Jacobian
+                if not fresh:
+                    F, Jm, outs = self.residual(it, jac=True)
+                    self.last_jac = Jm
+                    fresh = True
+                got = self._levenberg_marquardt(it, F, Jm)
+                if got is None:
                     return False, it, k, outs, F
+                trial, Ft, outs_t = got
             it, F, outs, fresh = trial, Ft, outs_t, False
             fn = float(np.abs(F).max())
             history.append(fn)
@@ -334,6 +346,33 @@ class Shooter:
                 best.offer(fn, it)
         return False, it, k, outs, F
 
+    def _levenberg_marquardt(self, it, F, Jm, tries=12):
+        """One accepted step of ``(Jm^T Jm + mu D) dz = -Jm^T F`` (``D`` the diagonal of
+        ``Jm^T Jm``), ``mu`` from ``1e-6`` up by 10x until ``|F|_2`` decreases.
+
+        A descent step only: convergence is still decided by :meth:`newton`'s own
+        test.  Returns ``(iterate, F, outs)`` or ``None``.
+        """
+        f2 = float(F @ F)
+        A = Jm.T @ Jm
+        g = Jm.T @ F
+        D = np.maximum(np.diag(A), 1e-12 * max(1.0, float(np.diag(A).max())))
+        mu = 1e-6
+        for _ in range(tries):
+            try:
+                dz = -np.linalg.solve(A + mu * np.diag(D), g)
+            except np.linalg.LinAlgError:
+                mu *= 10.0
+                continue
+            if np.isfinite(dz).all():
+                trial = self.apply(it, dz)
+                Ft, _, outs_t = self.residual(trial, jac=False)
+                with np.errstate(over="ignore"):
+                    f2t = float(Ft @ Ft) if np.isfinite(Ft).all() else math.inf
+                if f2t <= (1.0 - 1e-4) * f2:
+                    return trial, Ft, outs_t
+            mu *= 10.0
+        return None
 
     def chord(self, it, Jm, tol=1e-10, step_tol=1e-12, max_iter=8, history=None, best=None):
         """Simplified Newton with a fixed Jacobian ``Jm`` (LU factorised once).
