@@ -15,6 +15,24 @@ from .solution import BVPSolution
 
 __all__ = ["solve_bvp"]
 
+# smallest continuation step in the data parameter s before a path is abandoned, and the
+# number of failed steps after which it is abandoned anyway (a fold of the path: steps
+# shrink to nothing against it)
+_DS_MIN = 1.0 / 1024
+_MAX_FAILS = 6
+
+# continuation paths s in [0, 1] -> (rotation scale, velocity-data scale, inertia
+# parameter): data alone; data and inertia (J(s) from isotropic tr(J)/3 I to J); the
+# rotation first, then the velocities; the velocities first, then the rotation.  A
+# fold of one path (the s = 1 solution on another branch of its family) is often
+# absent from the others.
+_PATHS = {
+    "data": lambda s: (s, s, 1.0),
+    "data+inertia": lambda s: (s, s, s),
+    "rotation,velocity": lambda s: (min(1.0, 2.0 * s), max(0.0, 2.0 * s - 1.0), 1.0),
+    "velocity,rotation": lambda s: (max(0.0, 2.0 * s - 1.0), min(1.0, 2.0 * s), 1.0),
+}
+
 
 def _vec3(v, name):
     try:
@@ -87,17 +105,20 @@ def _frequency(spec, params, jets):
 class _Instance:
     """Boundary data, possibly scaled by a continuation parameter s in (0, 1]."""
 
-    def __init__(self, spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s=1.0):
+    def __init__(self, spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s=1.0, s_vel=None):
+        """``s`` scales the rotation ``log(R0^T R1)``; ``s_vel`` (default ``s``) the
+        velocity data (``Omega``, ``W1``)."""
         self.spec = spec
         self.T = T
         X = so3.log(R0.T @ R1)
+        sv = s if s_vel is None else s_vel
         self.R0 = R0
         self.R1 = R1 if s == 1.0 else R0 @ so3.exp(s * X)
         self.X = s * X
-        self.Om0, self.Om1 = s * Om0, s * Om1
+        self.Om0, self.Om1 = sv * Om0, sv * Om1
         self.jets0, self.jetsT = {}, {}
         if spec.name == "quintic_tension":
-            self.jets0["W1"], self.jetsT["W1"] = s * W1_0, s * W1_T
+            self.jets0["W1"], self.jetsT["W1"] = sv * W1_0, sv * W1_T
         elif spec.name == "natural_quintic_tension":
             self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
 
@@ -192,7 +213,7 @@ def solve_bvp(
         from the flat guess), then in the data and the inertia together
         (``J(s) = (1 - s) tr(J)/3 I + s J``), then the same with 4x and 8x
         the segments.  Continuation steps are adaptive (halved on failure,
-        abandoned below 1/64).
+        abandoned below 1/1024).
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
 
     Returns
@@ -333,27 +354,30 @@ def solve_bvp(
             n = int(math.ceil(n * max(1.25, (err / (0.5 * int_tol)) ** 0.25)))
         return False, it, sh, outs, n, None
 
-    def _continue(joint, M, n):
+    def _continue(path, M, n):
+        """Natural-parameter continuation along ``path``: ``s -> (s_rot, s_vel, s_J)``."""
         s, ds = 0.0, 0.25
         it_s = None
-        label = "data+inertia" if joint else "data"
-        while s < 1.0 and ds >= 1.0 / 64:
+        fails = 0
+        while s < 1.0 and ds >= _DS_MIN and fails < _MAX_FAILS:
             s_try = min(1.0, s + ds)
-            inst = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s_try)
-            inst.bound = bound_at(s_try) if joint else bound
+            s_rot, s_vel, s_J = _PATHS[path](s_try)
+            inst = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s_rot, s_vel)
+            inst.bound = bound_at(s_J)
             start = it_s if it_s is not None else _guess(spec, params, inst, M, None)[0]
             final = s_try == 1.0
             # a continuation step that needs more than 12 Newton iterations is too long
             ok, it_try, sh, outs, n_try, err = solve_at(
                 inst, start, M, n, final, iters=min(max_iter, 12)
             )
-            stages.append(f"continuation {label}(s={s_try:.4g}, M={M}): {'ok' if ok else 'fail'}")
+            stages.append(f"continuation {path}(s={s_try:.4g}, M={M}): {'ok' if ok else 'fail'}")
             if ok:
                 s, it_s = s_try, it_try
                 ds = min(2 * ds, 0.5)
                 if final:
                     return (it_try, sh, outs, n_try, err)
             else:
+                fails += 1
                 # a failed step to s = 1 was clipped: halve the step actually tried
                 ds = 0.5 * min(ds, 1.0 - s)
         return None
@@ -377,8 +401,8 @@ def solve_bvp(
         # the data and the inertia together (J(s) from isotropic tr(J)/3 I to J): the
         # anisotropy of J is the other source of nonlinearity, and a fold of the
         # data-only path is often absent from the joint one
-        for joint in (False, True):
-            result = _continue(joint, M, n)
+        for path in _PATHS:
+            result = _continue(path, M, n)
             if result is not None:
                 break
         if result is not None:
