@@ -211,9 +211,10 @@ def solve_bvp(
     continuation : on failure, continue in the boundary data
         (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
         from the flat guess), then in the data and the inertia together
-        (``J(s) = (1 - s) tr(J)/3 I + s J``), then the same with 4x and 8x
-        the segments.  Continuation steps are adaptive (halved on failure,
-        abandoned below 1/1024).
+        (``J(s) = (1 - s) tr(J)/3 I + s J``), then in the rotation first and
+        the velocities after, then the reverse; then all of it with 4x and 8x
+        the segments.  Continuation steps are adaptive (halved on failure;
+        a path is abandoned below 1/1024 or after 6 failed steps).
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
 
     Returns
@@ -397,10 +398,10 @@ def solve_bvp(
             break
         if not continuation:
             break
-        # continuation in the boundary data (s scales log(R0^T R1), Omega, W1), then in
-        # the data and the inertia together (J(s) from isotropic tr(J)/3 I to J): the
-        # anisotropy of J is the other source of nonlinearity, and a fold of the
-        # data-only path is often absent from the joint one
+        # continuation along the paths of _PATHS: the boundary data (s scales
+        # log(R0^T R1), Omega, W1), the data and the inertia together (the anisotropy
+        # of J is the other source of nonlinearity), the rotation and the velocities
+        # one after the other; a fold of one path is often absent from another
         for path in _PATHS:
             result = _continue(path, M, n)
             if result is not None:
