@@ -320,9 +320,11 @@ class Shooter:
                 trial = self.apply(it, dz, alpha)
                 Ft, _, outs_t = self.residual(trial, jac=False)
                 ok = np.isfinite(Ft).all()
-                if ok and float(Ft @ Ft) <= (1.0 - 1e-4 * alpha) * f2:
+                with np.errstate(over="ignore"):  # a far-off trial's |F|^2 may be inf: rejected
+                    ft2 = float(Ft @ Ft) if ok else np.inf
+                if ok and ft2 <= (1.0 - 1e-4 * alpha) * f2:
                     break
-                if ok and fn <= 1e3 * tol and float(Ft @ Ft) <= 4.0 * f2:
+                if ok and fn <= 1e3 * tol and ft2 <= 4.0 * f2:
                     break  # at rounding level: accept the full step
                 alpha *= 0.5
                 if alpha < 1.0 / 1024:
