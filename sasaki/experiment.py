@@ -155,7 +155,7 @@ def _markdown(scenario: Scenario, summary: dict, claims) -> str:
 def _csv(res: TrackingResult) -> str:
     cols = {"t": res.t}
     for k in ("eR", "eOmega", "etau", "u", "M", "u_L2", "M_L2"):
-        cols[f"{k}_J" if not k.endswith("L2") else f"{k}_J"] = res.norms[k]
+        cols[f"{k}_J"] = res.norms[k]
     for k in ("eR", "eOmega", "etau", "tau_d", "M", "u"):
         for i, ax in enumerate("xyz"):
             cols[f"{k}_{ax}"] = res.outputs[k][:, i]
@@ -224,7 +224,7 @@ def run(
         for k, v in r.outputs.items():
             arrays[f"{n}/{k}"] = v
         for k, v in r.norms.items():
-            arrays[f"{n}/{k}_J" if not k.endswith("L2") else f"{n}/{k}_J"] = v
+            arrays[f"{n}/{k}_J"] = v
         write_atomic(out / f"tracking_{n}.csv", _csv(r))
         tmp = out / f".nominal_{n}.{os.getpid()}.tmp.npz"
         solutions[n].save(tmp)
