@@ -1,0 +1,127 @@
+"""Butcher tableaux of the fixed-step Lie-group integrators, defined once.
+
+``DOP853``: the 12-stage, order-8 explicit Runge--Kutta method of Dormand and
+Prince (Hairer, Norsett and Wanner, *Solving Ordinary Differential Equations I*,
+2nd ed., sec. II.10; the 8th-order solution of ``dop853.f``, without its error
+estimators and dense output).  Applied by Munthe-Kaas's method with the exact
+``dexp^{-1}`` of SO(3) it keeps order 8 on the group (RKMK8, see
+``templates/c/rkmk_kernel.c.jinja`` and :mod:`sasaki.backends.rkmk`).
+
+The C kernel's tableau is printed from this module by ``make derive``;
+``tests/test_tableaux.py`` checks every order condition up to order 8 (the
+200 rooted trees) and that one of order 9 fails.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Tableau", "DOP853"]
+
+
+class Tableau:
+    """An explicit tableau: ``a`` (s, s) strictly lower triangular, ``b`` (s,), ``c = a @ 1``."""
+
+    def __init__(self, name: str, order: int, a, b):
+        self.name = name
+        self.order = order
+        self.a = np.array(a, dtype=float)
+        self.b = np.array(b, dtype=float)
+        self.c = self.a.sum(axis=1)
+        self.stages = self.b.size
+        if self.a.shape != (self.stages, self.stages) or np.triu(self.a).any():
+            raise ValueError(
+                f"{name}: a must be strictly lower triangular ({self.stages}, {self.stages})"
+            )
+
+
+# rows of a (the strictly lower part), then b; 17 significant digits
+_DOP853_A = [
+    [],
+    [0.05260015195876773],
+    [0.0197250569845379, 0.0591751709536137],
+    [0.02958758547680685, 0.0, 0.08876275643042054],
+    [0.2413651341592667, 0.0, -0.8845494793282861, 0.924834003261792],
+    [0.037037037037037035, 0.0, 0.0, 0.17082860872947386, 0.12546768756682242],
+    [0.037109375, 0.0, 0.0, 0.17025221101954405, 0.06021653898045596, -0.017578125],
+    [
+        0.03709200011850479,
+        0.0,
+        0.0,
+        0.17038392571223998,
+        0.10726203044637328,
+        -0.015319437748624402,
+        0.008273789163814023,
+    ],
+    [
+        0.6241109587160757,
+        0.0,
+        0.0,
+        -3.3608926294469414,
+        -0.868219346841726,
+        27.59209969944671,
+        20.154067550477894,
+        -43.48988418106996,
+    ],
+    [
+        0.47766253643826434,
+        0.0,
+        0.0,
+        -2.4881146199716677,
+        -0.590290826836843,
+        21.230051448181193,
+        15.279233632882423,
+        -33.28821096898486,
+        -0.020331201708508627,
+    ],
+    [
+        -0.9371424300859873,
+        0.0,
+        0.0,
+        5.186372428844064,
+        1.0914373489967295,
+        -8.149787010746927,
+        -18.52006565999696,
+        22.739487099350505,
+        2.4936055526796523,
+        -3.0467644718982196,
+    ],
+    [
+        2.273310147516538,
+        0.0,
+        0.0,
+        -10.53449546673725,
+        -2.0008720582248625,
+        -17.9589318631188,
+        27.94888452941996,
+        -2.8589982771350235,
+        -8.87285693353063,
+        12.360567175794303,
+        0.6433927460157636,
+    ],
+]
+_DOP853_B = [
+    0.054293734116568765,
+    0.0,
+    0.0,
+    0.0,
+    0.0,
+    4.450312892752409,
+    1.8915178993145003,
+    -5.801203960010585,
+    0.3111643669578199,
+    -0.1521609496625161,
+    0.20136540080403034,
+    0.04471061572777259,
+]
+
+
+def _lower(rows):
+    s = len(rows)
+    a = np.zeros((s, s))
+    for i, r in enumerate(rows):
+        a[i, : len(r)] = r
+    return a
+
+
+DOP853 = Tableau("DOP853", 8, _lower(_DOP853_A), _DOP853_B)
