@@ -35,7 +35,7 @@ def _sha(text: str) -> str:
 
 def _inputs() -> dict[str, str]:
     files = sorted((REPO / "derive").rglob("*.py")) + sorted((REPO / "templates").rglob("*.jinja"))
-    files.append(REPO / "sasaki" / "layouts.py")
+    files += [REPO / "sasaki" / "layouts.py", REPO / "sasaki" / "tableaux.py"]
     return {
         str(p.relative_to(REPO)): _sha(p.read_text()) for p in files if "__pycache__" not in p.parts
     }

@@ -18,9 +18,10 @@
  *   const char* sasaki_tso3_source_sha256(void)
  */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "0b48c6ee00aa771544c1d7785bec4efcc75ce4cabc7828fb30612c72305afbd8"
+#define SASAKI_SOURCE_SHA256 "f5a613eec71057c953251443ef1a0b083f02dff8c52a102f4fa20b4fc121f1c0"
 
 #define N 18
 #define NT 12
@@ -2261,6 +2262,1123 @@ int sasaki_tso3_cf4_sens_cols_p(const double* y0, double t0, double h, long n_st
     if (nc < 1)
         return -1;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+}
+
+/* ------------------------------------------------------------------------
+ * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-8 tableau DOP853
+ * (12 stages, sasaki/tableaux.py).  For one step from (R, v) every
+ * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
+ * exactly (the closed form of SO(3), no truncated commutator series), and
+ * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
+ *   u_i = h sum_j a_ij K_j,   R_i = R exp(hat(u_i)),   v_i = v + h sum_j a_ij k_j,
+ *   K_i = J_r(u_i)^{-1} omega(R_i, v_i),   k_i = f_v(R_i, v_i),
+ *   R' = R exp(h sum_j b_j K_j),   v' = v + h sum_j b_j k_j.
+ * The order is the tableau's (Munthe-Kaas 1998), and R stays on SO(3) to
+ * round-off (each step ends with the Newton-Schulz step of the CF4 kernel).
+ * At 1e-10 on the paper's nominal trajectories it needs about 30x fewer
+ * steps than CF4 (12x fewer stage evaluations).
+ *
+ * J_r(u)^{-1} = I + hat(u)/2 + d(s) hat(u)^2, s = |u|^2, with
+ *   d(s) = 1/s - cot(t/2)/(2t) = sum_{n>=1} |B_2n|/(2n)! s^(n-1)   (t = |u|).
+ *
+ * Sensitivities: the exact derivative of this discrete step map, forward
+ * mode, in the trivialised coordinates of the CF4 kernel (dR = R hat(theta)),
+ * for the columns cols[0..nc-1] (nc = 0: plain step).  For a stage
+ *   du_i = h sum_j a_ij dK_j,   theta_i = exp(hat(u_i))^T theta + J_r(u_i) du_i,
+ *   dK_i = J_r(u_i)^{-1} d(omega_i) + D(u_i, omega_i) du_i,
+ *   D(u, w) = d/du [J_r(u)^{-1} w]
+ *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
+ * and d(omega_i), dk_i from the generated stage Jacobian.
+ * ------------------------------------------------------------------------ */
+
+#define RK_S 12
+/* 1: the stage map reads no rotation (left-invariant), so the stages need only
+ * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
+#define RK_ROT_FREE 1
+
+/* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
+static const double SO3_JRINV_D[12] = {
+    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
+    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
+    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
+    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
+};
+
+/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage
+ * increments of any reasonable step, 6 terms already truncate below 1e-19 */
+static double so3_jrinv_d0(double s)
+{
+    const int top = s < 1e-2 ? 5 : 11;
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[top];
+        for (int k = top - 1; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        return p;
+    }
+    const double t = sqrt(s);
+    return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
+}
+
+/* d(s) and d'(s) of J_r(u)^{-1} (header); the closed form only for s >= 1,
+ * where its cancellation costs at most 3 digits of d' */
+static void so3_jrinv_d(double s, double* d, double* dd)
+{
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
+        for (int k = 10; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        for (int k = 10; k >= 1; --k)
+            q = k * SO3_JRINV_D[k] + s * q;
+        *d = p;
+        *dd = q;
+    } else {
+        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
+        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
+        *d = 1.0 / s - cot_h / (2.0 * t);
+        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
+    }
+}
+
+/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
+ * (row-major NG x NT; every other entry is exactly 0), unrolled */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
+{
+    dg[0] = SJ[6] * t[6];
+    dg[1] = SJ[19] * t[7];
+    dg[2] = SJ[32] * t[8];
+    dg[3] = SJ[39] * t[3] + SJ[40] * t[4] + SJ[41] * t[5] + SJ[42] * t[6] + SJ[43] * t[7] + SJ[44] * t[8] + SJ[45] * t[9];
+    dg[4] = SJ[51] * t[3] + SJ[52] * t[4] + SJ[53] * t[5] + SJ[54] * t[6] + SJ[55] * t[7] + SJ[56] * t[8] + SJ[58] * t[10];
+    dg[5] = SJ[63] * t[3] + SJ[64] * t[4] + SJ[65] * t[5] + SJ[66] * t[6] + SJ[67] * t[7] + SJ[68] * t[8] + SJ[71] * t[11];
+    dg[6] = SJ[75] * t[3] + SJ[76] * t[4] + SJ[77] * t[5] + SJ[78] * t[6] + SJ[79] * t[7] + SJ[80] * t[8] + SJ[81] * t[9] + SJ[82] * t[10] + SJ[83] * t[11];
+    dg[7] = SJ[87] * t[3] + SJ[88] * t[4] + SJ[89] * t[5] + SJ[90] * t[6] + SJ[91] * t[7] + SJ[92] * t[8] + SJ[93] * t[9] + SJ[94] * t[10] + SJ[95] * t[11];
+    dg[8] = SJ[99] * t[3] + SJ[100] * t[4] + SJ[101] * t[5] + SJ[102] * t[6] + SJ[103] * t[7] + SJ[104] * t[8] + SJ[105] * t[9] + SJ[106] * t[10] + SJ[107] * t[11];
+    dg[9] = SJ[114] * t[6] + SJ[115] * t[7] + SJ[116] * t[8] + SJ[117] * t[9] + SJ[118] * t[10] + SJ[119] * t[11];
+    dg[10] = SJ[126] * t[6] + SJ[127] * t[7] + SJ[128] * t[8] + SJ[129] * t[9] + SJ[130] * t[10] + SJ[131] * t[11];
+    dg[11] = SJ[138] * t[6] + SJ[139] * t[7] + SJ[140] * t[8] + SJ[141] * t[9] + SJ[142] * t[10] + SJ[143] * t[11];
+}
+
+/* Tangents are stored direction-major: direction c of a tangent X is the
+ * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
+typedef struct {
+    double y[N];             /* stage state */
+    double g[NG];            /* stage map: omegas, then vector rhs */
+    double u[3 * NROT];      /* algebra increments u_i of the rotations */
+    double T[NT * NT];       /* tangent of the stage state, nc x NT */
+    double du[NT * 3 * NROT]; /* tangent of u_i, nc x 3 NROT */
+} rk_stage;
+
+/* the stage slopes, contiguous (the combinations read them all, stage after stage):
+ * K[i] = J_r(u_i)^{-1} omega_i per rotation, then k_i; dK[i] its tangent, nc x NG */
+typedef struct {
+    double K[RK_S][NG];
+    double dK[RK_S][NT * NG];
+    rk_stage st[RK_S];
+} rk_work;
+
+/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
+ * fixed loop over contiguous slopes */
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
+        break;
+    }
+}
+
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
+        break;
+    }
+}
+
+/* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
+ * the step's weights b); with
+ * full = 0 the rotation entries of ydst and their tangents are not formed */
+static void rk_combine(const double* y, const double* Phi, const rk_work* wk, int stage, double h,
+                       int nc, int full, double* ydst, double* Tdst, double* u_out,
+                       double* du_out)
+{
+    double inc[NG], E[NROT][9], Jr[NROT][9];
+    rk_increment(wk, stage, h, inc);
+    for (int r = 0; r < NROT; ++r) {
+        const double* a = inc + 3 * r;
+        for (int q = 0; q < 3; ++q)
+            u_out[3 * r + q] = a[q];
+        if (!full)
+            continue;
+        double s1, s2, s3;
+        so3_coeffs(a, &s1, &s2, &s3);
+        so3_exp(a, s1, s2, E[r]);
+        if (nc)
+            so3_jr(a, s2, s3, Jr[r]);
+        const double* R = y + ROT_OFF[r];
+        double* Rn = ydst + ROT_OFF[r];
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                Rn[3 * i + k] = R[3 * i] * E[r][k] + R[3 * i + 1] * E[r][3 + k]
+                              + R[3 * i + 2] * E[r][6 + k];
+    }
+    for (int q = 0; q < NV; ++q)
+        ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[3 * NROT + q];
+    if (nc == 0)
+        return;
+    double dinc[NT * NG];
+    rk_dincrement(wk, stage, h, NG * nc, dinc);
+    for (int c = 0; c < nc; ++c) {
+        const double* dc = dinc + c * NG;
+        const double* base = Phi + c * NT;
+        double* out = Tdst + c * NT;
+        for (int r = 0; r < NROT; ++r) {
+            const double* du = dc + 3 * r;
+            for (int q = 0; q < 3; ++q)
+                du_out[c * 3 * NROT + 3 * r + q] = du[q];
+            if (!full)
+                continue;
+            const double* th = base + ROT_TOFF[r];
+            for (int q = 0; q < 3; ++q)
+                out[ROT_TOFF[r] + q] = E[r][q] * th[0] + E[r][3 + q] * th[1] + E[r][6 + q] * th[2]
+                                     + Jr[r][3 * q] * du[0] + Jr[r][3 * q + 1] * du[1]
+                                     + Jr[r][3 * q + 2] * du[2];
+        }
+        for (int q = 0; q < NV; ++q)
+            out[VEC_TIDX[q]] = base[VEC_TIDX[q]] + dc[3 * NROT + q];
+    }
+}
+
+/* the stage map at s->y, K = K_i, and (nc > 0) their tangents dK */
+static void rk_eval(rk_stage* s, double* K, double* dK, const double* P, int nc, double* SJ)
+{
+    eval_stage(s->y, P, s->g);
+    double dcoef[NROT], ddcoef[NROT];
+    for (int r = 0; r < NROT; ++r) {
+        const double* u = s->u + 3 * r;
+        const double* w = s->g + 3 * r;
+        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        double d, dd = 0.0;
+        if (nc)
+            so3_jrinv_d(uu, &d, &dd);
+        else
+            d = so3_jrinv_d0(uu);
+        const double w1[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                              u[0] * w[1] - u[1] * w[0]};
+        const double w2[3] = {u[1] * w1[2] - u[2] * w1[1], u[2] * w1[0] - u[0] * w1[2],
+                              u[0] * w1[1] - u[1] * w1[0]};
+        for (int q = 0; q < 3; ++q)
+            K[3 * r + q] = w[q] + 0.5 * w1[q] + d * w2[q];
+        dcoef[r] = d;
+        ddcoef[r] = dd;
+    }
+    for (int q = 3 * NROT; q < NG; ++q)
+        K[q] = s->g[q];
+    if (nc == 0)
+        return;
+    eval_stage_jac(s->y, P, SJ);
+    for (int c = 0; c < nc; ++c)
+        rk_sj_matvec(SJ, s->T + c * NT, dK + c * NG);
+    for (int r = 0; r < NROT; ++r) {
+        const double* u = s->u + 3 * r;
+        const double* w = s->g + 3 * r;
+        const double d = dcoef[r], dd = ddcoef[r];
+        const double uw = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        double w2[3], Ji[9], D[9];
+        for (int q = 0; q < 3; ++q)
+            w2[q] = u[q] * uw - w[q] * uu; /* u x (u x w) */
+        /* Ji = J_r(u)^{-1} = I + hat(u)/2 + d (u u^T - |u|^2 I) */
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                Ji[3 * i + k] = (i == k ? 1.0 - d * uu : 0.0) + d * u[i] * u[k];
+        Ji[1] -= 0.5 * u[2];
+        Ji[2] += 0.5 * u[1];
+        Ji[3] += 0.5 * u[2];
+        Ji[5] -= 0.5 * u[0];
+        Ji[6] -= 0.5 * u[1];
+        Ji[7] += 0.5 * u[0];
+        /* D (header) */
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                D[3 * i + k] = (i == k ? d * uw : 0.0) + d * (u[i] * w[k] - 2.0 * w[i] * u[k])
+                             + 2.0 * dd * w2[i] * u[k];
+        D[1] += 0.5 * w[2];
+        D[2] -= 0.5 * w[1];
+        D[3] -= 0.5 * w[2];
+        D[5] += 0.5 * w[0];
+        D[6] += 0.5 * w[1];
+        D[7] -= 0.5 * w[0];
+        for (int c = 0; c < nc; ++c) {
+            double* dw = dK + c * NG + 3 * r; /* holds d(omega_i) */
+            const double* du = s->du + c * 3 * NROT + 3 * r;
+            const double o0 = dw[0], o1 = dw[1], o2 = dw[2];
+            for (int q = 0; q < 3; ++q)
+                dw[q] = Ji[3 * q] * o0 + Ji[3 * q + 1] * o1 + Ji[3 * q + 2] * o2
+                      + D[3 * q] * du[0] + D[3 * q + 1] * du[1] + D[3 * q + 2] * du[2];
+        }
+    }
+}
+
+/* one RKMK step y -> ynew (and the NT x nc tangent Phi -> Phinew) */
+static void rk_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                    double* ynew, double* Phinew, rk_work* wk, double* SJ)
+{
+    double u[3 * NROT], du[NT * 3 * NROT];
+    for (int i = 0; i < RK_S; ++i) {
+        rk_stage* s = wk->st + i;
+        rk_combine(y, Phi, wk, i, h, nc, !RK_ROT_FREE, s->y, s->T, s->u, s->du);
+        rk_eval(s, wk->K[i], wk->dK[i], P, nc, SJ);
+    }
+    rk_combine(y, Phi, wk, RK_S, h, nc, 1, ynew, Phinew, u, du);
+    cf4_reorthogonalise(ynew);
+}
+
+/* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
+ * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
+ * or -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
+                       const int* cols, double* states, double* stm)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return -1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return -1;
+    const size_t tb = sizeof(double) * NT * (size_t)nc;
+    rk_work wk;
+    double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
+    memcpy(states, y0, sizeof(double) * N);
+    memset(Phi, 0, tb);
+    for (int c = 0; c < nc; ++c)
+        Phi[c * NT + cols[c]] = 1.0;
+    for (long k = 0; k < n_steps; ++k) {
+        rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
+        if (nc)
+            memcpy(Phi, Phinew, tb);
+    }
+    if (stm) /* to the row-major NT x nc of the interface */
+        for (int k = 0; k < NT; ++k)
+            for (int c = 0; c < nc; ++c)
+                stm[k * nc + c] = Phi[c * NT + k];
+    return 0;
+}
+
+/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
+ * Returns 0, or -1 if n_steps < 0. */
+int sasaki_tso3_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
+                     double* states)
+{
+    (void)t0;
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+}
+
+/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
+ * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
+ * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+int sasaki_tso3_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* ------------------------------------------------------------------------
+ * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
+ * and chord iterations of sasaki.bvp (sasaki/bvp/shooting.py states the map
+ * and is its reference implementation; the tests compare the two).  In C so
+ * that a solve makes one call per level instead of tens of Python-level
+ * iterations, each with a dozen small numpy operations.
+ *
+ * Problem (sasaki.bvp.shooting.Shooter, packed once per shooter):
+ *   ip = [method (0 CF4, 1 RKMK8), M, k0, n_match,
+ *         u_state[k0], u_triv[k0], match_state[n_match], match_triv[n_match]]
+ *   dp = [t_nodes[M+1], y0_known[N], R1[9], targets[n_match]]
+ * Unknowns z (nz = k0 + (M-1) N): the unknown initial jets u0 (state entries
+ * u_state of y0_known), then the M-1 interior node states.  Corrections dz
+ * and residual rows (nu = k0 + (M-1) NT): u0, then per node (theta, dv) with
+ * R_i <- R_i exp(hat(theta)).  Segment i ends at yend_i; its rows are
+ *   interior: [vee log(R_{i+1}^T Rend_i), vend_i - v_{i+1}]
+ *   last:     [vee log(R1^T Rend), yend[match_state] - targets]
+ * and the Jacobian composes the discrete flow's trivialised STM with
+ * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.
+ * ------------------------------------------------------------------------ */
+
+typedef struct {
+    const double* P;
+    int method, M, k0, nm, nz, nu;
+    long steps;
+    const int *u_state, *u_triv, *m_state, *m_triv;
+    const double *t, *y0k, *R1, *tgt;
+} sh_prob;
+
+static int sh_parse(const double* P, const int* ip, const double* dp, long steps, sh_prob* p)
+{
+    p->P = P;
+    p->method = ip[0];
+    p->M = ip[1];
+    p->k0 = ip[2];
+    p->nm = ip[3];
+    if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
+        || 3 + p->nm != p->k0 || steps < 1)
+        return -1;
+    p->u_state = ip + 4;
+    p->u_triv = p->u_state + p->k0;
+    p->m_state = p->u_triv + p->k0;
+    p->m_triv = p->m_state + p->nm;
+    for (int j = 0; j < p->k0; ++j)
+        if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
+            return -1;
+    for (int j = 0; j < p->nm; ++j)
+        if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
+            return -1;
+    p->t = dp;
+    p->y0k = dp + p->M + 1;
+    p->R1 = p->y0k + N;
+    p->tgt = p->R1 + 9;
+    p->steps = steps;
+    p->nz = p->k0 + (p->M - 1) * N;
+    p->nu = p->k0 + (p->M - 1) * NT;
+    return 0;
+}
+
+/* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
+ * everywhere; near pi (cos < -0.7, where the skew part vanishes) the axis
+ * from the largest column of the symmetric part, signed by the skew part */
+static void sh_log(const double* Q, double* x)
+{
+    double c = 0.5 * (Q[0] + Q[4] + Q[8] - 1.0);
+    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
+    const double w[3] = {0.5 * (Q[7] - Q[5]), 0.5 * (Q[2] - Q[6]), 0.5 * (Q[3] - Q[1])};
+    const double s = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    const double th = atan2(s, c);
+    if (c > -0.7) {
+        const double f = s > 0.0 ? th / s : 1.0;
+        for (int q = 0; q < 3; ++q)
+            x[q] = f * w[q];
+        return;
+    }
+    /* (Q + Q^T)/2 - c I = (1 - c) a a^T */
+    double B[9];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            B[3 * i + k] = 0.5 * (Q[3 * i + k] + Q[3 * k + i]) - (i == k ? c : 0.0);
+    int k = 0;
+    if (B[4] > B[3 * k + k])
+        k = 1;
+    if (B[8] > B[3 * k + k])
+        k = 2;
+    const double nrm = sqrt(B[3 * k + k] * (1.0 - c));
+    double a[3] = {B[k] / nrm, B[3 + k] / nrm, B[6 + k] / nrm};
+    if (a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0)
+        for (int q = 0; q < 3; ++q)
+            a[q] = -a[q];
+    for (int q = 0; q < 3; ++q)
+        x[q] = th * a[q];
+}
+
+/* I + sign/2 hat(x) + d hat(x)^2: J_r^{-1}(x) (sign +1) or J_l^{-1}(x) (sign -1) */
+static void sh_jinv(const double* x, double sign, double* Jm)
+{
+    const double t2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+    double d, dd;
+    so3_jrinv_d(t2, &d, &dd);
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            Jm[3 * i + k] = (i == k ? 1.0 - d * t2 : 0.0) + d * x[i] * x[k];
+    const double h = 0.5 * sign;
+    Jm[1] -= h * x[2];
+    Jm[2] += h * x[1];
+    Jm[3] += h * x[2];
+    Jm[5] -= h * x[0];
+    Jm[6] -= h * x[1];
+    Jm[7] += h * x[0];
+}
+
+static int sh_integrate(const sh_prob* p, const double* y, double h, int nc, const int* cols,
+                        double* states, double* S)
+{
+    if (p->method == 1)
+        return rk_run_cols(y, h, p->steps, p->P, nc, cols, states, S);
+    return cf4_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0);
+}
+
+typedef struct {
+    double* S;      /* NT x NT */
+    double* Sf;     /* NT x NT */
+    double* ystart; /* N */
+} sh_work;
+
+/* F (nu) at z and, with Jm != 0, the Jacobian (nu x nu, row-major); states
+ * receives every segment's states (M (steps+1) N).  Returns 0, or 1 if F is
+ * not finite. */
+static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm, double* states,
+                       sh_work* w)
+{
+    const int M = p->M, k0 = p->k0, nu = p->nu;
+    const long ns = p->steps + 1;
+    int allc[NT];
+    for (int c = 0; c < NT; ++c)
+        allc[c] = c;
+    if (Jm)
+        memset(Jm, 0, sizeof(double) * (size_t)nu * (size_t)nu);
+    int row = 0;
+    for (int i = 0; i < M; ++i) {
+        const double* y;
+        if (i == 0) {
+            memcpy(w->ystart, p->y0k, sizeof(double) * N);
+            for (int j = 0; j < k0; ++j)
+                w->ystart[p->u_state[j]] = z[j];
+            y = w->ystart;
+        } else {
+            y = z + k0 + (i - 1) * N;
+        }
+        const double h = (p->t[i + 1] - p->t[i]) / (double)p->steps;
+        double* st = states + (size_t)i * ns * N;
+        /* the theta columns of a left-invariant flow are known (sasaki.bvp.kernel) */
+        const int rot_cols = (i > 0 && RK_ROT_FREE) ? 3 : 0;
+        int nc = 0;
+        const int* cols = 0;
+        if (Jm) {
+            nc = i == 0 ? k0 : NT - rot_cols;
+            cols = i == 0 ? p->u_triv : allc + rot_cols;
+        }
+        sh_integrate(p, y, h, nc, cols, st, w->S);
+        const double* ye = st + p->steps * N;
+        const int last = i == M - 1;
+        const double* Rref = last ? p->R1 : z + k0 + i * N;
+        double Q[9], x[3];
+        for (int a = 0; a < 3; ++a)
+            for (int b = 0; b < 3; ++b)
+                Q[3 * a + b] = Rref[a] * ye[b] + Rref[3 + a] * ye[3 + b] + Rref[6 + a] * ye[6 + b];
+        sh_log(Q, x);
+        for (int q = 0; q < 3; ++q)
+            F[row + q] = x[q];
+        const int nr = last ? 3 + p->nm : NT;
+        if (last)
+            for (int m = 0; m < p->nm; ++m)
+                F[row + 3 + m] = ye[p->m_state[m]] - p->tgt[m];
+        else
+            for (int q = 0; q < N - 9; ++q)
+                F[row + 3 + q] = ye[9 + q] - Rref[9 + q];
+        if (Jm) {
+            const int ncs = i == 0 ? k0 : NT, col0 = i == 0 ? 0 : k0 + (i - 1) * NT;
+            /* Sf: the segment's STM columns (NT x ncs) */
+            for (int k = 0; k < NT; ++k)
+                for (int c = 0; c < ncs; ++c)
+                    w->Sf[k * ncs + c] = c < rot_cols ? 0.0 : w->S[k * nc + c - rot_cols];
+            if (rot_cols) /* theta block: Rend^T R_start */
+                for (int a = 0; a < 3; ++a)
+                    for (int b = 0; b < 3; ++b)
+                        w->Sf[a * ncs + b] = ye[a] * y[b] + ye[3 + a] * y[3 + b] + ye[6 + a] * y[6 + b];
+            double Ji[9];
+            sh_jinv(x, 1.0, Ji);
+            for (int a = 0; a < 3; ++a)
+                for (int c = 0; c < ncs; ++c)
+                    Jm[(size_t)(row + a) * nu + col0 + c] = Ji[3 * a] * w->Sf[c]
+                                                          + Ji[3 * a + 1] * w->Sf[ncs + c]
+                                                          + Ji[3 * a + 2] * w->Sf[2 * ncs + c];
+            for (int m = 0; m < nr - 3; ++m) {
+                const int src = last ? p->m_triv[m] : 3 + m;
+                for (int c = 0; c < ncs; ++c)
+                    Jm[(size_t)(row + 3 + m) * nu + col0 + c] = w->Sf[src * ncs + c];
+            }
+            if (!last) {
+                const int c = k0 + i * NT;
+                double Jl[9];
+                sh_jinv(x, -1.0, Jl);
+                for (int a = 0; a < 3; ++a)
+                    for (int b = 0; b < 3; ++b)
+                        Jm[(size_t)(row + a) * nu + c + b] = -Jl[3 * a + b];
+                for (int q = 0; q < NT - 3; ++q)
+                    Jm[(size_t)(row + 3 + q) * nu + c + 3 + q] = -1.0;
+            }
+        }
+        row += nr;
+    }
+    for (int q = 0; q < nu; ++q)
+        if (!isfinite(F[q]))
+            return 1;
+    return 0;
+}
+
+static double sh_inf(const double* v, int n)
+{
+    double m = 0.0;
+    for (int q = 0; q < n; ++q) {
+        if (!isfinite(v[q]))
+            return INFINITY;
+        m = fabs(v[q]) > m ? fabs(v[q]) : m;
+    }
+    return m;
+}
+
+static double sh_dot(const double* a, const double* b, int n)
+{
+    double s = 0.0;
+    for (int q = 0; q < n; ++q)
+        s += a[q] * b[q];
+    return s;
+}
+
+/* out = z updated by alpha dz (rotations on the group) */
+static void sh_apply(const sh_prob* p, const double* z, const double* dz, double alpha, double* out)
+{
+    for (int j = 0; j < p->k0; ++j)
+        out[j] = z[j] + alpha * dz[j];
+    for (int i = 0; i < p->M - 1; ++i) {
+        const double* zi = z + p->k0 + i * N;
+        const double* d = dz + p->k0 + i * NT;
+        double* o = out + p->k0 + i * N;
+        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, s3, E[9];
+        so3_coeffs(a, &s1, &s2, &s3);
+        so3_exp(a, s1, s2, E);
+        for (int r = 0; r < 3; ++r)
+            for (int k = 0; k < 3; ++k)
+                o[3 * r + k] = zi[3 * r] * E[k] + zi[3 * r + 1] * E[3 + k] + zi[3 * r + 2] * E[6 + k];
+        for (int q = 0; q < N - 9; ++q)
+            o[9 + q] = zi[9 + q] + alpha * d[3 + q];
+    }
+}
+
+static double sh_scale(const double* z, int nz)
+{
+    double m = 1.0;
+    for (int q = 0; q < nz; ++q)
+        m = fabs(z[q]) > m ? fabs(z[q]) : m;
+    return m;
+}
+
+/* LU with partial pivoting in place (n x n row-major); 1 if a pivot is 0 */
+static int sh_lu(double* A, int n, int* piv)
+{
+    for (int k = 0; k < n; ++k) {
+        int p = k;
+        for (int i = k + 1; i < n; ++i)
+            if (fabs(A[(size_t)i * n + k]) > fabs(A[(size_t)p * n + k]))
+                p = i;
+        piv[k] = p;
+        if (A[(size_t)p * n + k] == 0.0)
+            return 1;
+        if (p != k)
+            for (int j = 0; j < n; ++j) {
+                const double tmp = A[(size_t)k * n + j];
+                A[(size_t)k * n + j] = A[(size_t)p * n + j];
+                A[(size_t)p * n + j] = tmp;
+            }
+        const double inv = 1.0 / A[(size_t)k * n + k];
+        for (int i = k + 1; i < n; ++i) {
+            double* ri = A + (size_t)i * n;
+            const double f = ri[k] * inv;
+            ri[k] = f;
+            if (f == 0.0)
+                continue;
+            const double* rk = A + (size_t)k * n;
+            for (int j = k + 1; j < n; ++j)
+                ri[j] -= f * rk[j];
+        }
+    }
+    return 0;
+}
+
+static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
+{
+    for (int k = 0; k < n; ++k) {
+        const double tmp = b[k];
+        b[k] = b[piv[k]];
+        b[piv[k]] = tmp;
+    }
+    for (int i = 1; i < n; ++i)
+        for (int j = 0; j < i; ++j)
+            b[i] -= A[(size_t)i * n + j] * b[j];
+    for (int i = n - 1; i >= 0; --i) {
+        for (int j = i + 1; j < n; ++j)
+            b[i] -= A[(size_t)i * n + j] * b[j];
+        b[i] /= A[(size_t)i * n + i];
+    }
+}
+
+/* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
+ * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
+int sasaki_tso3_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps,
+                                const double* z, double* F, double* Jm, double* states)
+{
+    sh_prob p;
+    if (sh_parse(P, ip, dp, steps, &p))
+        return -1;
+    double S[NT * NT], Sf[NT * NT], ys[N];
+    sh_work w = {S, Sf, ys};
+    return sh_residual(&p, z, F, Jm, states, &w);
+}
+
+/* accepted |F|_inf values and the best iterate seen, across the levels of a solve */
+typedef struct {
+    double* hist;
+    int cap, n, nz;
+    double* z_best;
+    double* fn_best;
+} sh_log_t;
+
+static void sh_push(sh_log_t* L, double v)
+{
+    if (L->n < L->cap)
+        L->hist[L->n] = v;
+    ++L->n;
+}
+
+static void sh_best(sh_log_t* L, double v, const double* z)
+{
+    if (v < *L->fn_best) {
+        *L->fn_best = v;
+        memcpy(L->z_best, z, sizeof(double) * (size_t)L->nz);
+    }
+}
+
+/* scratch of one Newton / chord run */
+typedef struct {
+    double *LU, *dz, *Ft, *trial;
+    int* piv;
+    double* mem;
+} sh_scratch;
+
+static int sh_scratch_new(const sh_prob* p, sh_scratch* s)
+{
+    const size_t nn = (size_t)p->nu * (size_t)p->nu;
+    s->mem = malloc(sizeof(double) * (nn + 2 * (size_t)p->nu + (size_t)p->nz));
+    s->piv = malloc(sizeof(int) * (size_t)p->nu);
+    if (!s->mem || !s->piv) {
+        free(s->mem);
+        free(s->piv);
+        return -2;
+    }
+    s->LU = s->mem;
+    s->dz = s->LU + nn;
+    s->Ft = s->dz + p->nu;
+    s->trial = s->Ft + p->nu;
+    return 0;
+}
+
+static void sh_scratch_free(sh_scratch* s)
+{
+    free(s->mem);
+    free(s->piv);
+}
+
+/* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
+ * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
+ * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
+ * at the returned z.  Returns 0 converged, 1 not, 3 non-finite,
+ * 4 singular Jm, -2 out of memory. */
+static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, double* states,
+                    double tol, double step_tol, int max_iter, sh_log_t* L, int* iters, sh_work* w)
+{
+    const int nu = p->nu, nz = p->nz;
+    sh_scratch sc;
+    if (sh_scratch_new(p, &sc))
+        return -2;
+    int status = 1, k;
+    memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
+    if (sh_lu(sc.LU, nu, sc.piv)) {
+        *iters = 0;
+        sh_scratch_free(&sc);
+        return 4;
+    }
+    sh_residual(p, z, F, 0, states, w);
+    double fn = sh_inf(F, nu);
+    sh_push(L, fn);
+    for (k = 0; k <= max_iter; ++k) {
+        if (!isfinite(fn)) {
+            status = 3;
+            break;
+        }
+        for (int q = 0; q < nu; ++q)
+            sc.dz[q] = -F[q];
+        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
+        const double dn = sh_inf(sc.dz, nu);
+        if (!isfinite(dn)) {
+            status = 3;
+            break;
+        }
+        if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
+            sh_apply(p, z, sc.dz, 1.0, sc.trial);
+            memcpy(z, sc.trial, sizeof(double) * nz);
+            sh_residual(p, z, F, 0, states, w);
+            sh_push(L, sh_inf(F, nu));
+            status = 0;
+            break;
+        }
+        if (k == max_iter)
+            break;
+        sh_apply(p, z, sc.dz, 1.0, sc.trial);
+        sh_residual(p, sc.trial, sc.Ft, 0, states, w);
+        const double ft = sh_inf(sc.Ft, nu);
+        sh_push(L, ft);
+        if (!(ft <= 0.5 * fn || (fn <= 1e3 * tol && ft <= 4.0 * fn))) {
+            sh_residual(p, z, F, 0, states, w); /* states of the returned z, not the trial */
+            break;
+        }
+        memcpy(z, sc.trial, sizeof(double) * nz);
+        memcpy(F, sc.Ft, sizeof(double) * nu);
+        fn = ft;
+        sh_best(L, fn, z);
+    }
+    *iters = k > max_iter ? max_iter : k;
+    sh_scratch_free(&sc);
+    return status;
+}
+
+/* Damped Newton, as sasaki.bvp.shooting.Shooter.newton: the exact Jacobian at each
+ * iterate; backtracking on |F|_2 (halving down to 1/1024).  Once |F|_inf <= tol
+ * (final_step = 1) the Newton step must also be <= step_tol max(1, |z|_inf), with
+ * a fresh Jacobian; it is then applied.  final_step = 0 returns as soon as
+ * |F|_inf <= tol.  Jm: the last Jacobian computed.  Returns 0 converged; 1 not
+ * (max_iter); 2 the line search failed (the caller may continue with
+ * Levenberg-Marquardt); 3 non-finite; 4 singular; -2 out of memory. */
+static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double* states,
+                     double tol, double step_tol, int max_iter, int final_step, sh_log_t* L,
+                     int* iters, sh_work* w)
+{
+    const int nu = p->nu, nz = p->nz;
+    sh_scratch sc;
+    if (sh_scratch_new(p, &sc))
+        return -2;
+    int status = 1, k = 0, fresh = 1;
+    sh_residual(p, z, F, Jm, states, w);
+    double fn = sh_inf(F, nu);
+    sh_push(L, fn);
+    sh_best(L, fn, z);
+    while (k < max_iter) {
+        if (!isfinite(fn)) {
+            status = 3;
+            break;
+        }
+        if (fn <= tol && !final_step) {
+            status = 0;
+            break;
+        }
+        if (!fresh && fn > tol) {
+            sh_residual(p, z, F, Jm, states, w);
+            fresh = 1;
+        }
+        memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
+        if (sh_lu(sc.LU, nu, sc.piv)) {
+            status = 4;
+            break;
+        }
+        for (int q = 0; q < nu; ++q)
+            sc.dz[q] = -F[q];
+        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
+        const double dn = sh_inf(sc.dz, nu);
+        if (!isfinite(dn)) {
+            status = 3;
+            break;
+        }
+        if (fn <= tol) {
+            if (dn / sh_scale(z, nz) <= step_tol) {
+                sh_apply(p, z, sc.dz, 1.0, sc.trial);
+                memcpy(z, sc.trial, sizeof(double) * nz);
+                sh_residual(p, z, F, 0, states, w);
+                sh_push(L, sh_inf(F, nu));
+                status = 0;
+                break;
+            }
+            if (!fresh) {
+                sh_residual(p, z, F, Jm, states, w);
+                fresh = 1;
+                continue;
+            }
+        }
+        ++k;
+        const double f2 = sh_dot(F, F, nu);
+        double alpha = 1.0;
+        int accepted = 0;
+        while (alpha >= 1.0 / 1024) {
+            sh_apply(p, z, sc.dz, alpha, sc.trial);
+            const int bad = sh_residual(p, sc.trial, sc.Ft, 0, states, w);
+            const double ft2 = bad ? INFINITY : sh_dot(sc.Ft, sc.Ft, nu);
+            if (!bad && (ft2 <= (1.0 - 1e-4 * alpha) * f2 || (fn <= 1e3 * tol && ft2 <= 4.0 * f2))) {
+                accepted = 1;
+                break;
+            }
+            alpha *= 0.5;
+        }
+        if (!accepted) {
+            sh_residual(p, z, F, 0, states, w); /* F and states of z again */
+            status = 2;
+            break;
+        }
+        memcpy(z, sc.trial, sizeof(double) * nz);
+        memcpy(F, sc.Ft, sizeof(double) * nu);
+        fn = sh_inf(F, nu);
+        fresh = 0;
+        sh_push(L, fn);
+        sh_best(L, fn, z);
+    }
+    *iters = k;
+    sh_scratch_free(&sc);
+    return status;
+}
+
+/* Newton (mode 0, sh_newton) or chord (mode 1, sh_chord with the fixed Jm) from z
+ * (updated in place) at this step count.  F (nu): the residual at the returned z;
+ * states (M (steps+1) N): its segment states; hist: every accepted |F|_inf, at most
+ * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
+ * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
+ * sh_chord, or -1 for bad arguments. */
+int sasaki_tso3_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps,
+                              int mode, double tol, double step_tol, int max_iter,
+                              int final_step, double* z, double* Jm, double* F,
+                              double* states, double* hist, int hist_cap, int* info,
+                              double* z_best, double* fn_best)
+{
+    sh_prob p;
+    if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
+        return -1;
+    double S[NT * NT], Sf[NT * NT], ys[N];
+    sh_work w = {S, Sf, ys};
+    sh_log_t L = {hist, hist_cap, 0, p.nz, z_best, fn_best};
+    int k = 0;
+    const int status = mode == 0
+        ? sh_newton(&p, z, Jm, F, states, tol, step_tol, max_iter, final_step, &L, &k, &w)
+        : sh_chord(&p, z, Jm, F, states, tol, step_tol, max_iter, &L, &k, &w);
+    info[0] = L.n;
+    info[1] = k;
+    return status;
+}
+
+/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+ * level), in one call:
+ *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
+ *   2. the residual and Jacobian J at 2 n_c; the step count n from the order
+ *      law e(n) = e(n_c) (n_c / n)^order, e(n_c) ~ |F_{2n_c} - F_{n_c}| 2^p/(2^p-1)
+ *      (or n = n_fixed > 0), and a Newton step on the Richardson-extrapolated
+ *      residual F + 2^p/(2^p-1) (F_{2n_c} - F);
+ *   3. chord iterations at n with J; if they stall and n > 4 n_c, again with the
+ *      Jacobian at 4 n_c; then exact Newton at n;
+ *   4. verification: e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol, else n grows by
+ *      the order law and 3 repeats (at most 6 rounds).
+ * z: in/out; F and states (M (n+1) N, n <= n_cap) at the returned z; info =
+ * [hist entries, iterations, n, exact-Newton rounds, failed step (1-4 as above)];
+ * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
+ * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
+ * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
+int sasaki_tso3_shoot_solve_p(const double* P, const int* ip, const double* dp, long n_c,
+                             long n_fixed, long n_cap, int order, double coarse_tol, double tol,
+                             double step_tol, double int_tol, int max_iter, double* z, double* F,
+                             double* states, double* hist, int hist_cap, int* info, double* err,
+                             double* z_best, double* fn_best)
+{
+    sh_prob pc, pl;
+    if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)
+        return -1;
+    const int nu = pc.nu, nz = pc.nz, M = pc.M;
+    double S[NT * NT], Sf[NT * NT], ys[N];
+    sh_work w = {S, Sf, ys};
+    sh_log_t L = {hist, hist_cap, 0, nz, z_best, fn_best};
+    const double rich = ldexp(1.0, order) - 1.0;
+    long nscr = 4 * n_c > n_cap / 2 + 1 ? 4 * n_c : n_cap / 2 + 1;
+    double* mem = malloc(sizeof(double) * ((size_t)M * (size_t)(nscr + 1) * N + 2 * (size_t)nu * nu
+                                          + 3 * (size_t)nu));
+    int* piv = malloc(sizeof(int) * (size_t)nu);
+    if (!mem || !piv) {
+        free(mem);
+        free(piv);
+        return -2;
+    }
+    double *scr = mem, *J = scr + (size_t)M * (nscr + 1) * N, *LU = J + (size_t)nu * nu;
+    double *F2 = LU + (size_t)nu * nu, *Fh = F2 + nu, *dz = Fh + nu;
+    int status, k = 0, iters = 0, exact = 0, failed = 0;
+    long n = 0;
+    *err = NAN;
+    /* 1 */
+    status = sh_newton(&pc, z, J, F, scr, coarse_tol, INFINITY, max_iter, 0, &L, &k, &w);
+    iters += k;
+    if (status) {
+        failed = 1;
+        goto done;
+    }
+    /* 2 */
+    pl = pc;
+    pl.steps = 2 * n_c;
+    sh_residual(&pl, z, F2, J, scr, &w);
+    if (n_fixed > 0) {
+        n = n_fixed;
+    } else {
+        double ec = 0.0;
+        for (int q = 0; q < nu; ++q)
+            ec = fmax(ec, fabs(F2[q] - F[q]));
+        ec *= (rich + 1.0) / rich;
+        const double r = pow(ec / (0.5 * int_tol), 1.0 / order);
+        n = (long)ceil(n_c * r);
+        n = n < n_c ? n_c : n;
+    }
+    memcpy(LU, J, sizeof(double) * (size_t)nu * nu);
+    if (!sh_lu(LU, nu, piv)) {
+        for (int q = 0; q < nu; ++q)
+            dz[q] = -(F[q] + (rich + 1.0) / rich * (F2[q] - F[q]));
+        sh_lu_solve(LU, nu, piv, dz);
+        if (isfinite(sh_inf(dz, nu))) {
+            sh_apply(&pc, z, dz, 1.0, LU); /* LU is free again: the updated z */
+            memcpy(z, LU, sizeof(double) * nz);
+        }
+    }
+    for (int round = 0; round < 6; ++round) {
+        n += n % 2;
+        if (n > n_cap) {
+            status = 6;
+            goto done;
+        }
+        pl = pc;
+        pl.steps = n;
+        /* 3 */
+        status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
+        iters += k;
+        if (status && n > 4 * n_c) {
+            sh_prob pm = pc;
+            pm.steps = 4 * n_c;
+            sh_residual(&pm, z, Fh, J, scr, &w);
+            status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
+            iters += k;
+        }
+        if (status) {
+            ++exact;
+            status = sh_newton(&pl, z, J, F, states, tol, step_tol, max_iter, 1, &L, &k, &w);
+            iters += k;
+            if (status) {
+                failed = 3;
+                goto done;
+            }
+        }
+        if (n_fixed > 0)
+            goto done;
+        /* 4 */
+        sh_prob ph = pc;
+        ph.steps = n / 2;
+        sh_residual(&ph, z, Fh, 0, scr, &w);
+        double e = 0.0;
+        for (int q = 0; q < nu; ++q)
+            e = fmax(e, fabs(Fh[q] - F[q]));
+        e /= rich;
+        *err = e;
+        if (e <= int_tol)
+            goto done;
+        const double g = pow(e / (0.5 * int_tol), 1.0 / order);
+        n = (long)ceil(n * (g > 1.25 ? g : 1.25));
+    }
+    status = 5;
+    failed = 4;
+done:
+    info[0] = L.n;
+    info[1] = iters;
+    info[2] = (int)n;
+    info[3] = exact;
+    info[4] = failed;
+    free(mem);
+    free(piv);
+    return status;
 }
 
 int sasaki_tso3_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)

@@ -19,9 +19,10 @@
  *   const char* tracking_cubic_source_sha256(void)
  */
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "3293fccb62aef9b7b2ae9ad9292429683b3bdd37b79a535f87b038982bf31787"
+#define SASAKI_SOURCE_SHA256 "d145968e2db012055bbff6ee0267a12d9a256d1f0492ce8c75ced7c2856e91d8"
 
 #define N 35
 #define NT 23
@@ -6957,6 +6958,439 @@ int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n
     if (nc < 1)
         return -1;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+}
+
+/* ------------------------------------------------------------------------
+ * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-8 tableau DOP853
+ * (12 stages, sasaki/tableaux.py).  For one step from (R, v) every
+ * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
+ * exactly (the closed form of SO(3), no truncated commutator series), and
+ * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
+ *   u_i = h sum_j a_ij K_j,   R_i = R exp(hat(u_i)),   v_i = v + h sum_j a_ij k_j,
+ *   K_i = J_r(u_i)^{-1} omega(R_i, v_i),   k_i = f_v(R_i, v_i),
+ *   R' = R exp(h sum_j b_j K_j),   v' = v + h sum_j b_j k_j.
+ * The order is the tableau's (Munthe-Kaas 1998), and R stays on SO(3) to
+ * round-off (each step ends with the Newton-Schulz step of the CF4 kernel).
+ * At 1e-10 on the paper's nominal trajectories it needs about 30x fewer
+ * steps than CF4 (12x fewer stage evaluations).
+ *
+ * J_r(u)^{-1} = I + hat(u)/2 + d(s) hat(u)^2, s = |u|^2, with
+ *   d(s) = 1/s - cot(t/2)/(2t) = sum_{n>=1} |B_2n|/(2n)! s^(n-1)   (t = |u|).
+ *
+ * Sensitivities: the exact derivative of this discrete step map, forward
+ * mode, in the trivialised coordinates of the CF4 kernel (dR = R hat(theta)),
+ * for the columns cols[0..nc-1] (nc = 0: plain step).  For a stage
+ *   du_i = h sum_j a_ij dK_j,   theta_i = exp(hat(u_i))^T theta + J_r(u_i) du_i,
+ *   dK_i = J_r(u_i)^{-1} d(omega_i) + D(u_i, omega_i) du_i,
+ *   D(u, w) = d/du [J_r(u)^{-1} w]
+ *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
+ * and d(omega_i), dk_i from the generated stage Jacobian.
+ * ------------------------------------------------------------------------ */
+
+#define RK_S 12
+/* 1: the stage map reads no rotation (left-invariant), so the stages need only
+ * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
+#define RK_ROT_FREE 0
+
+/* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
+static const double SO3_JRINV_D[12] = {
+    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
+    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
+    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
+    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
+};
+
+/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage
+ * increments of any reasonable step, 6 terms already truncate below 1e-19 */
+static double so3_jrinv_d0(double s)
+{
+    const int top = s < 1e-2 ? 5 : 11;
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[top];
+        for (int k = top - 1; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        return p;
+    }
+    const double t = sqrt(s);
+    return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
+}
+
+/* d(s) and d'(s) of J_r(u)^{-1} (header); the closed form only for s >= 1,
+ * where its cancellation costs at most 3 digits of d' */
+static void so3_jrinv_d(double s, double* d, double* dd)
+{
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
+        for (int k = 10; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        for (int k = 10; k >= 1; --k)
+            q = k * SO3_JRINV_D[k] + s * q;
+        *d = p;
+        *dd = q;
+    } else {
+        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
+        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
+        *d = 1.0 / s - cot_h / (2.0 * t);
+        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
+    }
+}
+
+/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
+ * (row-major NG x NT; every other entry is exactly 0), unrolled */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
+{
+    dg[0] = SJ[3] * t[3];
+    dg[1] = SJ[27] * t[4];
+    dg[2] = SJ[51] * t[5];
+    dg[3] = SJ[83] * t[14];
+    dg[4] = SJ[107] * t[15];
+    dg[5] = SJ[131] * t[16];
+    dg[6] = SJ[141] * t[3] + SJ[142] * t[4] + SJ[143] * t[5] + SJ[144] * t[6] + SJ[145] * t[7] + SJ[146] * t[8];
+    dg[7] = SJ[164] * t[3] + SJ[165] * t[4] + SJ[166] * t[5] + SJ[167] * t[6] + SJ[168] * t[7] + SJ[169] * t[8];
+    dg[8] = SJ[187] * t[3] + SJ[188] * t[4] + SJ[189] * t[5] + SJ[190] * t[6] + SJ[191] * t[7] + SJ[192] * t[8];
+    dg[9] = SJ[207] * t[0] + SJ[208] * t[1] + SJ[209] * t[2] + SJ[210] * t[3] + SJ[211] * t[4] + SJ[212] * t[5] + SJ[213] * t[6] + SJ[214] * t[7] + SJ[215] * t[8] + SJ[218] * t[11] + SJ[219] * t[12] + SJ[220] * t[13] + SJ[221] * t[14] + SJ[222] * t[15] + SJ[223] * t[16] + SJ[224] * t[17] + SJ[225] * t[18] + SJ[226] * t[19] + SJ[227] * t[20] + SJ[228] * t[21] + SJ[229] * t[22];
+    dg[10] = SJ[230] * t[0] + SJ[231] * t[1] + SJ[232] * t[2] + SJ[233] * t[3] + SJ[234] * t[4] + SJ[235] * t[5] + SJ[236] * t[6] + SJ[237] * t[7] + SJ[238] * t[8] + SJ[241] * t[11] + SJ[242] * t[12] + SJ[243] * t[13] + SJ[244] * t[14] + SJ[245] * t[15] + SJ[246] * t[16] + SJ[247] * t[17] + SJ[248] * t[18] + SJ[249] * t[19] + SJ[250] * t[20] + SJ[251] * t[21] + SJ[252] * t[22];
+    dg[11] = SJ[253] * t[0] + SJ[254] * t[1] + SJ[255] * t[2] + SJ[256] * t[3] + SJ[257] * t[4] + SJ[258] * t[5] + SJ[259] * t[6] + SJ[260] * t[7] + SJ[261] * t[8] + SJ[264] * t[11] + SJ[265] * t[12] + SJ[266] * t[13] + SJ[267] * t[14] + SJ[268] * t[15] + SJ[269] * t[16] + SJ[270] * t[17] + SJ[271] * t[18] + SJ[272] * t[19] + SJ[273] * t[20] + SJ[274] * t[21] + SJ[275] * t[22];
+    dg[12] = SJ[276] * t[0] + SJ[277] * t[1] + SJ[278] * t[2] + SJ[279] * t[3] + SJ[280] * t[4] + SJ[281] * t[5] + SJ[282] * t[6] + SJ[283] * t[7] + SJ[284] * t[8] + SJ[287] * t[11] + SJ[288] * t[12] + SJ[289] * t[13] + SJ[290] * t[14] + SJ[291] * t[15] + SJ[292] * t[16] + SJ[293] * t[17] + SJ[294] * t[18] + SJ[295] * t[19] + SJ[296] * t[20] + SJ[297] * t[21] + SJ[298] * t[22];
+    dg[13] = SJ[299] * t[0] + SJ[300] * t[1] + SJ[301] * t[2] + SJ[302] * t[3] + SJ[303] * t[4] + SJ[304] * t[5] + SJ[305] * t[6] + SJ[306] * t[7] + SJ[307] * t[8] + SJ[310] * t[11] + SJ[311] * t[12] + SJ[312] * t[13] + SJ[313] * t[14] + SJ[314] * t[15] + SJ[315] * t[16] + SJ[316] * t[17] + SJ[317] * t[18] + SJ[318] * t[19] + SJ[319] * t[20] + SJ[320] * t[21] + SJ[321] * t[22];
+    dg[14] = SJ[336] * t[14] + SJ[337] * t[15] + SJ[338] * t[16] + SJ[339] * t[17];
+    dg[15] = SJ[359] * t[14] + SJ[360] * t[15] + SJ[361] * t[16] + SJ[363] * t[18];
+    dg[16] = SJ[382] * t[14] + SJ[383] * t[15] + SJ[384] * t[16] + SJ[387] * t[19];
+    dg[17] = SJ[405] * t[14] + SJ[406] * t[15] + SJ[407] * t[16] + SJ[408] * t[17] + SJ[409] * t[18] + SJ[410] * t[19] + SJ[411] * t[20];
+    dg[18] = SJ[428] * t[14] + SJ[429] * t[15] + SJ[430] * t[16] + SJ[431] * t[17] + SJ[432] * t[18] + SJ[433] * t[19] + SJ[435] * t[21];
+    dg[19] = SJ[451] * t[14] + SJ[452] * t[15] + SJ[453] * t[16] + SJ[454] * t[17] + SJ[455] * t[18] + SJ[456] * t[19] + SJ[459] * t[22];
+    dg[20] = SJ[474] * t[14] + SJ[475] * t[15] + SJ[476] * t[16] + SJ[477] * t[17] + SJ[478] * t[18] + SJ[479] * t[19] + SJ[480] * t[20] + SJ[481] * t[21] + SJ[482] * t[22];
+    dg[21] = SJ[497] * t[14] + SJ[498] * t[15] + SJ[499] * t[16] + SJ[500] * t[17] + SJ[501] * t[18] + SJ[502] * t[19] + SJ[503] * t[20] + SJ[504] * t[21] + SJ[505] * t[22];
+    dg[22] = SJ[520] * t[14] + SJ[521] * t[15] + SJ[522] * t[16] + SJ[523] * t[17] + SJ[524] * t[18] + SJ[525] * t[19] + SJ[526] * t[20] + SJ[527] * t[21] + SJ[528] * t[22];
+}
+
+/* Tangents are stored direction-major: direction c of a tangent X is the
+ * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
+typedef struct {
+    double y[N];             /* stage state */
+    double g[NG];            /* stage map: omegas, then vector rhs */
+    double u[3 * NROT];      /* algebra increments u_i of the rotations */
+    double T[NT * NT];       /* tangent of the stage state, nc x NT */
+    double du[NT * 3 * NROT]; /* tangent of u_i, nc x 3 NROT */
+} rk_stage;
+
+/* the stage slopes, contiguous (the combinations read them all, stage after stage):
+ * K[i] = J_r(u_i)^{-1} omega_i per rotation, then k_i; dK[i] its tangent, nc x NG */
+typedef struct {
+    double K[RK_S][NG];
+    double dK[RK_S][NT * NG];
+    rk_stage st[RK_S];
+} rk_work;
+
+/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
+ * fixed loop over contiguous slopes */
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
+        break;
+    }
+}
+
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
+        break;
+    }
+}
+
+/* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
+ * the step's weights b); with
+ * full = 0 the rotation entries of ydst and their tangents are not formed */
+static void rk_combine(const double* y, const double* Phi, const rk_work* wk, int stage, double h,
+                       int nc, int full, double* ydst, double* Tdst, double* u_out,
+                       double* du_out)
+{
+    double inc[NG], E[NROT][9], Jr[NROT][9];
+    rk_increment(wk, stage, h, inc);
+    for (int r = 0; r < NROT; ++r) {
+        const double* a = inc + 3 * r;
+        for (int q = 0; q < 3; ++q)
+            u_out[3 * r + q] = a[q];
+        if (!full)
+            continue;
+        double s1, s2, s3;
+        so3_coeffs(a, &s1, &s2, &s3);
+        so3_exp(a, s1, s2, E[r]);
+        if (nc)
+            so3_jr(a, s2, s3, Jr[r]);
+        const double* R = y + ROT_OFF[r];
+        double* Rn = ydst + ROT_OFF[r];
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                Rn[3 * i + k] = R[3 * i] * E[r][k] + R[3 * i + 1] * E[r][3 + k]
+                              + R[3 * i + 2] * E[r][6 + k];
+    }
+    for (int q = 0; q < NV; ++q)
+        ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[3 * NROT + q];
+    if (nc == 0)
+        return;
+    double dinc[NT * NG];
+    rk_dincrement(wk, stage, h, NG * nc, dinc);
+    for (int c = 0; c < nc; ++c) {
+        const double* dc = dinc + c * NG;
+        const double* base = Phi + c * NT;
+        double* out = Tdst + c * NT;
+        for (int r = 0; r < NROT; ++r) {
+            const double* du = dc + 3 * r;
+            for (int q = 0; q < 3; ++q)
+                du_out[c * 3 * NROT + 3 * r + q] = du[q];
+            if (!full)
+                continue;
+            const double* th = base + ROT_TOFF[r];
+            for (int q = 0; q < 3; ++q)
+                out[ROT_TOFF[r] + q] = E[r][q] * th[0] + E[r][3 + q] * th[1] + E[r][6 + q] * th[2]
+                                     + Jr[r][3 * q] * du[0] + Jr[r][3 * q + 1] * du[1]
+                                     + Jr[r][3 * q + 2] * du[2];
+        }
+        for (int q = 0; q < NV; ++q)
+            out[VEC_TIDX[q]] = base[VEC_TIDX[q]] + dc[3 * NROT + q];
+    }
+}
+
+/* the stage map at s->y, K = K_i, and (nc > 0) their tangents dK */
+static void rk_eval(rk_stage* s, double* K, double* dK, const double* P, int nc, double* SJ)
+{
+    eval_stage(s->y, P, s->g);
+    double dcoef[NROT], ddcoef[NROT];
+    for (int r = 0; r < NROT; ++r) {
+        const double* u = s->u + 3 * r;
+        const double* w = s->g + 3 * r;
+        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        double d, dd = 0.0;
+        if (nc)
+            so3_jrinv_d(uu, &d, &dd);
+        else
+            d = so3_jrinv_d0(uu);
+        const double w1[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                              u[0] * w[1] - u[1] * w[0]};
+        const double w2[3] = {u[1] * w1[2] - u[2] * w1[1], u[2] * w1[0] - u[0] * w1[2],
+                              u[0] * w1[1] - u[1] * w1[0]};
+        for (int q = 0; q < 3; ++q)
+            K[3 * r + q] = w[q] + 0.5 * w1[q] + d * w2[q];
+        dcoef[r] = d;
+        ddcoef[r] = dd;
+    }
+    for (int q = 3 * NROT; q < NG; ++q)
+        K[q] = s->g[q];
+    if (nc == 0)
+        return;
+    eval_stage_jac(s->y, P, SJ);
+    for (int c = 0; c < nc; ++c)
+        rk_sj_matvec(SJ, s->T + c * NT, dK + c * NG);
+    for (int r = 0; r < NROT; ++r) {
+        const double* u = s->u + 3 * r;
+        const double* w = s->g + 3 * r;
+        const double d = dcoef[r], dd = ddcoef[r];
+        const double uw = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+        double w2[3], Ji[9], D[9];
+        for (int q = 0; q < 3; ++q)
+            w2[q] = u[q] * uw - w[q] * uu; /* u x (u x w) */
+        /* Ji = J_r(u)^{-1} = I + hat(u)/2 + d (u u^T - |u|^2 I) */
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                Ji[3 * i + k] = (i == k ? 1.0 - d * uu : 0.0) + d * u[i] * u[k];
+        Ji[1] -= 0.5 * u[2];
+        Ji[2] += 0.5 * u[1];
+        Ji[3] += 0.5 * u[2];
+        Ji[5] -= 0.5 * u[0];
+        Ji[6] -= 0.5 * u[1];
+        Ji[7] += 0.5 * u[0];
+        /* D (header) */
+        for (int i = 0; i < 3; ++i)
+            for (int k = 0; k < 3; ++k)
+                D[3 * i + k] = (i == k ? d * uw : 0.0) + d * (u[i] * w[k] - 2.0 * w[i] * u[k])
+                             + 2.0 * dd * w2[i] * u[k];
+        D[1] += 0.5 * w[2];
+        D[2] -= 0.5 * w[1];
+        D[3] -= 0.5 * w[2];
+        D[5] += 0.5 * w[0];
+        D[6] += 0.5 * w[1];
+        D[7] -= 0.5 * w[0];
+        for (int c = 0; c < nc; ++c) {
+            double* dw = dK + c * NG + 3 * r; /* holds d(omega_i) */
+            const double* du = s->du + c * 3 * NROT + 3 * r;
+            const double o0 = dw[0], o1 = dw[1], o2 = dw[2];
+            for (int q = 0; q < 3; ++q)
+                dw[q] = Ji[3 * q] * o0 + Ji[3 * q + 1] * o1 + Ji[3 * q + 2] * o2
+                      + D[3 * q] * du[0] + D[3 * q + 1] * du[1] + D[3 * q + 2] * du[2];
+        }
+    }
+}
+
+/* one RKMK step y -> ynew (and the NT x nc tangent Phi -> Phinew) */
+static void rk_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                    double* ynew, double* Phinew, rk_work* wk, double* SJ)
+{
+    double u[3 * NROT], du[NT * 3 * NROT];
+    for (int i = 0; i < RK_S; ++i) {
+        rk_stage* s = wk->st + i;
+        rk_combine(y, Phi, wk, i, h, nc, !RK_ROT_FREE, s->y, s->T, s->u, s->du);
+        rk_eval(s, wk->K[i], wk->dK[i], P, nc, SJ);
+    }
+    rk_combine(y, Phi, wk, RK_S, h, nc, 1, ynew, Phinew, u, du);
+    cf4_reorthogonalise(ynew);
+}
+
+/* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
+ * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
+ * or -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
+                       const int* cols, double* states, double* stm)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return -1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return -1;
+    const size_t tb = sizeof(double) * NT * (size_t)nc;
+    rk_work wk;
+    double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
+    memcpy(states, y0, sizeof(double) * N);
+    memset(Phi, 0, tb);
+    for (int c = 0; c < nc; ++c)
+        Phi[c * NT + cols[c]] = 1.0;
+    for (long k = 0; k < n_steps; ++k) {
+        rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
+        if (nc)
+            memcpy(Phi, Phinew, tb);
+    }
+    if (stm) /* to the row-major NT x nc of the interface */
+        for (int k = 0; k < NT; ++k)
+            for (int c = 0; c < nc; ++c)
+                stm[k * nc + c] = Phi[c * NT + k];
+    return 0;
+}
+
+/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
+ * Returns 0, or -1 if n_steps < 0. */
+int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
+                     double* states)
+{
+    (void)t0;
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+}
+
+/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
+ * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
+ * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
 }
 
 int tracking_cubic_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)

@@ -26,5 +26,8 @@ void tracking_cubic_stage_jac_p(const double* y, const double* P, double* out);
 void tracking_cubic_stage_jac_batch_p(long m, const double* y, const double* P, double* out);
 int tracking_cubic_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states);
 int tracking_cubic_cf4_sens_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states, double* stm, double* stm_all);
+int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
+int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states);
+int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
 
 #endif

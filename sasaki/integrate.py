@@ -36,6 +36,7 @@ import math
 import numpy as np
 
 from . import so3
+from .backends import rkmk as _rkmk
 
 __all__ = [
     "Trajectory",
@@ -153,8 +154,9 @@ class Trajectory:
 
     Attributes: ``t`` (node times, increasing), ``states`` (node states
     ``(len(t), n)``), ``system`` (the ``System``), ``bound`` (its
-    ``BoundSystem``), ``method`` (``"cf4"`` or ``"dopri5"``), ``t0``, ``t1``.
-    Between nodes: ``cf4`` takes one CF4 step of the partial length from the
+    ``BoundSystem``), ``method`` (``"cf4"``, ``"rk8"`` or ``"dopri5"``), ``t0``,
+    ``t1``.  Between nodes: ``cf4`` and ``rk8`` (RKMK8,
+    :mod:`sasaki.backends.rkmk`) take one step of the partial length from the
     node below (the integrator itself, no fitting); ``dopri5`` uses the
     method's continuous extension.  A node may be repeated (a segment
     boundary of multiple shooting): the right-hand state is used from there on.
@@ -227,10 +229,7 @@ class Trajectory:
             out[at_end] = self.states[k[at_end] + 1]
             todo = (np.abs(dt) > 1e-15 * np.maximum(1.0, np.abs(tc))) & ~at_end
             if np.any(todo):
-                if self.method == "cf4":
-                    out[todo] = cf4_step(self.bound, self.states[k[todo]], dt[todo])
-                else:
-                    out[todo] = self._dopri_dense(k[todo], dt[todo])
+                out[todo] = self._partial(k[todo], dt[todo])
         if scalar:
             return out[0]
         return out.reshape(tarr.shape + (self.n,))
@@ -262,13 +261,19 @@ class Trajectory:
         ts = (t0[:, None] + hk[:, None] * x[None, :]).ravel()
         ks = np.repeat(np.nonzero(keep)[0], order)
         dt = ts - self.t[ks]
-        if self.method == "cf4":
-            Y = cf4_step(self.bound, self.states[ks], dt)
-        else:
-            Y = self._dopri_dense(ks, dt)
+        Y = self._partial(ks, dt)
         vals = np.asarray(fun(Y), dtype=float)
         vals = vals.reshape((hk.size, order) + vals.shape[1:])
         return np.einsum("s,sk...,k->...", hk, vals, w)
+
+    def _partial(self, ks, dts):
+        """States at ``t[ks] + dts``: a partial step of the method from node ``ks``."""
+        if self.method == "cf4":
+            return cf4_step(self.bound, self.states[ks], dts)
+        if self.method == "rk8":
+            rot, vec = _geometry(self.system)
+            return _rkmk.rkmk_step(self.bound.stage, self.states[ks], dts, rot, vec)
+        return self._dopri_dense(ks, dts)
 
     # -- dopri dense output ---------------------------------------------------
     def _dopri_dense(self, ks, dts):
@@ -303,8 +308,12 @@ def _check_y0(sysm, y0):
     return y0
 
 
-def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", **params):
-    """CF4 with ``n_steps`` equal steps over ``[t0, t0 + T]``; returns a :class:`Trajectory`."""
+def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4", **params):
+    """``n_steps`` equal steps over ``[t0, t0 + T]``; returns a :class:`Trajectory`.
+
+    ``method``: ``"cf4"`` (order 4, 4 stages per step) or ``"rk8"`` (RKMK on
+    DOP853, order 8, 12 stages per step; far fewer steps at tight accuracy).
+    """
     sysm, bound = resolve_system(system, backend, **params)
     y0 = _check_y0(sysm, y0)
     T = float(T)
@@ -314,10 +323,10 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", **params):
     if n_steps < 1:
         raise ValueError(f"n_steps must be >= 1, got {n_steps}")
     h = T / n_steps
-    states = bound.integrate_fixed(y0, t0, h, n_steps)
+    states = bound.integrate_fixed(y0, t0, h, n_steps, method=method)
     t = t0 + h * np.arange(n_steps + 1)
     t[-1] = t0 + T
-    return Trajectory(bound, t, states, "cf4")
+    return Trajectory(bound, t, states, method)
 
 
 # ---------------------------------------------------------------------------

@@ -237,6 +237,8 @@ def log(R: ArrayLike) -> Array:
         At exactly ``pi`` the sign of the axis is arbitrary.
     """
     R = _as_mat(R, "R")
+    if R.shape == (3, 3):  # one matrix: scalar arithmetic, ~20x less overhead than the arrays
+        return np.array(_log_one(R.tolist()))
     lead = R.shape[:-2]
     Rf = R.reshape(-1, 3, 3)
     w = _skew_vee(Rf)  # sin(t) n
@@ -383,6 +385,27 @@ def left_jacobian_inv(x: ArrayLike) -> Array:
     return e * _I3 - 0.5 * hat(x) + d[..., None, None] * _outer(x)
 
 
+def _log_one(q: list) -> list:
+    """:func:`log` of one rotation given as nested lists: the same formulas, in floats."""
+    w0 = 0.5 * (q[2][1] - q[1][2])
+    w1 = 0.5 * (q[0][2] - q[2][0])
+    w2 = 0.5 * (q[1][0] - q[0][1])
+    s = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+    c = 0.5 * (q[0][0] + q[1][1] + q[2][2] - 1.0)
+    t = math.atan2(s, c)
+    if not c < 0.0:
+        r = t / s if s > 0 else 1.0
+        return [r * w0, r * w1, r * w2]
+    # angle > pi/2: the axis from the symmetric part (1 - c) n n^T, signed by w
+    M = [[0.5 * (q[i][k] + q[k][i]) - (c if i == k else 0.0) for k in range(3)] for i in range(3)]
+    k = max(range(3), key=lambda i: M[i][i])
+    col = [M[0][k], M[1][k], M[2][k]]
+    nrm = math.sqrt(col[0] ** 2 + col[1] ** 2 + col[2] ** 2)
+    n = [x / nrm for x in col] if nrm > 0 else col
+    sign = -1.0 if n[0] * w0 + n[1] * w1 + n[2] * w2 < 0.0 else 1.0
+    return [sign * t * x for x in n]
+
+
 def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
     """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
 
@@ -418,6 +441,17 @@ def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array
         raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
     if A.size == 0:
         return A
+    if A.shape == (3, 3):  # one matrix: the same checks in floats
+        q = A.tolist()
+        o = math.sqrt(sum(
+            (q[0][i] * q[0][k] + q[1][i] * q[1][k] + q[2][i] * q[2][k] - (i == k)) ** 2
+            for i in range(3) for k in range(3)
+        ))
+        d = (q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1])
+             - q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0])
+             + q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]))
+        if o <= tol and abs(d - 1.0) <= tol:
+            return A
     orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
     det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
     err = np.maximum(orth, np.abs(det - 1.0))

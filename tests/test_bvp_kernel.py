@@ -1,8 +1,9 @@
 """The shooting Jacobian's kernel and the two-level Newton of sasaki.bvp.
 
 * ``SensKernel``: the column-selective C entry point and the closed-form
-  theta columns of a left-invariant flow reproduce the kernel's full STM
-  (``integrate_fixed_sens``), column by column.
+  theta columns of a left-invariant flow reproduce the kernel's full CF4 STM
+  (``integrate_fixed_sens``), column by column (the RKMK8 columns are checked
+  in tests/test_rkmk.py).
 * the two-level solve (coarse Newton, chord iterations at the final step
   count): the returned iterate passes the convergence test with the *exact*
   Jacobian of the final discretisation, i.e. it is what Newton with exact
@@ -39,34 +40,41 @@ def test_columns_match_full_stm(name, rng):
     k = SensKernel.of(b)
     assert k.left_invariant  # the jet systems' stage map does not read R
     if s.backend == "c":
-        assert k._cols_fn is not None
+        assert b.system.clib.cf4_sens_cols_p is not None
+        assert b.system.clib.rk8_sens_cols_p is not None
     y0 = _state(rng, s.n)
     states, full = b.integrate_fixed_sens(y0, 0.0, 0.02, 150)
     scale = np.abs(full).max()
     for cols in (np.arange(s.n_triv), np.array([0, 2, 7]), np.arange(3, s.n_triv),
                  get_problem("natural_quintic_tension" if s.n == 24 else name).unknown_cols()):
-        st, S = k.run(y0, 0.0, 0.02, 150, cols)
+        st, S = k.run(y0, 0.0, 0.02, 150, cols, method="cf4")
         assert S.shape == (s.n_triv, cols.size)
         assert np.array_equal(st, states)
         # the same derivative; summation order differs from the full kernel
         assert np.abs(S - full[:, cols]).max() <= 1e-13 * scale, cols
 
 
-def test_column_entry_point_rejects_bad_columns():
+@pytest.mark.parametrize("entry", ["cf4_sens_cols_p", "rk8_sens_cols_p"])
+def test_column_entry_point_rejects_bad_columns(entry):
     s = H.system("cubic")
     if s.backend != "c":
         pytest.skip("C backend only")
     b = s.bind(J=H.PAPER_J)
-    fn = SensKernel.of(b)._cols_fn
+    fn = getattr(s.clib, entry)
+    assert fn is not None
     y0 = _state(np.random.default_rng(0), s.n)
     out, stm = np.empty((3, s.n)), np.empty((s.n_triv, 1))
-    for cols in ([s.n_triv], [-1]):
+
+    def call(cols, nc):
         c = np.array(cols, dtype=np.intc)
-        assert fn(y0.ctypes.data, 0.0, 0.1, 2, b._Pp, 1, c.ctypes.data, out.ctypes.data,
-                  stm.ctypes.data) == -1
-    c = np.array([0], dtype=np.intc)
-    assert fn(y0.ctypes.data, 0.0, 0.1, 2, b._Pp, 0, c.ctypes.data, out.ctypes.data,
-              stm.ctypes.data) == -1
+        return fn(y0.ctypes.data, 0.0, 0.1, 2, b._Pp, nc, c.ctypes.data, out.ctypes.data,
+                  stm.ctypes.data)
+
+    # the same call with a valid column succeeds (so -1 below is the column check)
+    assert call([0], 1) == 0
+    for cols in ([s.n_triv], [-1]):
+        assert call(cols, 1) == -1
+    assert call([0], 0) == -1
 
 
 def _iterate_of(sol, spec, sh):

@@ -285,8 +285,10 @@ def test_vectorisation_shapes_and_values(rng, lead):
     for f in (so3.log, so3.vee):
         out = f(R)
         assert out.shape == lead + (3,)
-        np.testing.assert_array_equal(out, np.stack([f(Ri) for Ri in R.reshape(-1, 3, 3)])
-                                      .reshape(out.shape))
+        loop = np.stack([f(Ri) for Ri in R.reshape(-1, 3, 3)]).reshape(out.shape)
+        # one (3, 3) matrix takes log's float-arithmetic path: the same formulas, but
+        # sums in another order, so equal to rounding (a few ulp of |x| <= pi), not bitwise
+        np.testing.assert_allclose(out, loop, rtol=0, atol=4 * np.finfo(float).eps * np.pi)
     assert so3.distance(R, R).shape == lead
     assert so3.project_to_so3(R).shape == lead + (3, 3)
     assert so3.validate_rotation(R).shape == lead + (3, 3)

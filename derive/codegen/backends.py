@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import sympy as sp
 
 from sasaki.layouts import OUTPUTS
+from sasaki.tableaux import DOP853
 
 from .core import CodegenData
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
@@ -65,6 +66,36 @@ def _packed_offsets(data: CodegenData) -> dict[str, int]:
     return out
 
 
+def _tableau_context(tab) -> dict:
+    """The tableau as printed literals (``repr``: 17 digits, round-trip exact)."""
+    return {
+        "name": tab.name,
+        "order": tab.order,
+        "stages": tab.stages,
+        # per stage (then the weights b): the nonzero (j, a_ij), for the unrolled combinations
+        "nz": [[(j, repr(float(x))) for j, x in enumerate(row) if x != 0.0]
+               for row in list(tab.a) + [tab.b]],
+    }
+
+
+def _rows(outputs, n_rows: int, n_cols: int) -> list[tuple[int, list[tuple[int, int]]]]:
+    """Per row of a row-major ``n_rows x n_cols`` matrix: its nonzeros ``(flat index, column)``."""
+    rows: list[list[tuple[int, int]]] = [[] for _ in range(n_rows)]
+    for a, _ in outputs:
+        rows[a // n_cols].append((a, a % n_cols))
+    return [(i, sorted(r)) for i, r in enumerate(rows)]
+
+
+def _rotation_free(data: CodegenData) -> bool:
+    """True if the stage map reads no rotation entry (a left-invariant system).
+
+    The RKMK kernel then skips the stage rotations and their tangents: only
+    the algebra increments enter the stage map (``templates/c/rkmk_kernel.c.jinja``).
+    """
+    rot = {o + k for o in data.rot_offsets for k in range(9)}
+    return not any(i in rot for i in data.functions["stage"].state_used)
+
+
 @dataclass
 class _Backend:
     printer: object = None
@@ -107,6 +138,9 @@ class _Backend:
             "vec_triv_indices": list(data.vec_triv_indices),
             "functions": {fn: self.function_context(data, fn) for fn in data.function_names},
             "outputs": [(f, size) for f, size in OUTPUTS.get(sysm.name, ())],
+            "rk": _tableau_context(DOP853),
+            "rot_free": _rotation_free(data),
+            "stage_jac_rows": _rows(data.functions["stage_jac"].outputs, data.n_stage, data.n_triv),
         }
 
 

@@ -35,7 +35,9 @@ class CLibrary:
     systems with derived outputs) take ``(y, P, out)``;
     ``*_batch_p`` take ``(m, y, P, out)``; ``cf4_p`` takes
     ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
-    ``(stm, stm_all)``.  Pointers are ints (``ndarray.ctypes.data``).
+    ``(stm, stm_all)``; ``rk8_p`` (RKMK8) as ``cf4_p``; ``cf4_sens_cols_p`` and
+    ``rk8_sens_cols_p`` take ``(y0, t0, h, n_steps, P, nc, cols, states, stm)``.
+    Pointers are ints (``ndarray.ctypes.data``).
     """
 
     def __init__(self, name: str, lib_path: Path, digest: str):
@@ -62,6 +64,30 @@ class CLibrary:
             setattr(self, fn + "_batch_p", f(fn + "_batch_p", [_L, _P, _P, _P], None))
         self.cf4_p = f("cf4_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)
         self.cf4_sens_p = f("cf4_sens_p", [_P, _D, _D, _L, _P, _P, _P, _P], ctypes.c_int)
+        # column-selective tangents and the RKMK8 kernel (libraries generated before
+        # these entry points existed lack them: the attributes are then None)
+        cols = [_P, _D, _D, _L, _P, ctypes.c_int, _P, _P, _P]
+        self.cf4_sens_cols_p = self._opt("cf4_sens_cols_p", cols, ctypes.c_int)
+        self.rk8_p = self._opt("rk8_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)
+        self.rk8_sens_cols_p = self._opt("rk8_sens_cols_p", cols, ctypes.c_int)
+        # multiple shooting (single-rotation systems; sasaki.bvp.shooting._CShooter)
+        Int = ctypes.c_int
+        self.shoot_residual_p = self._opt("shoot_residual_p", [_P, _P, _P, _L, _P, _P, _P, _P], Int)
+        self.shoot_newton_p = self._opt(
+            "shoot_newton_p",
+            [_P, _P, _P, _L, Int, _D, _D, Int, Int, _P, _P, _P, _P, _P, Int, _P, _P, _P],
+            Int,
+        )
+        self.shoot_solve_p = self._opt(
+            "shoot_solve_p",
+            [_P, _P, _P, _L, _L, _L, Int, _D, _D, _D, _D, Int, _P, _P, _P, _P, Int, _P, _P, _P, _P],
+            Int,
+        )
+
+    def _opt(self, suffix, argtypes, restype):
+        if not hasattr(self.lib, f"{self.name}_{suffix}"):
+            return None
+        return self._fn(suffix, argtypes, restype)
 
     def _fn(self, suffix, argtypes, restype):
         fn = getattr(self.lib, f"{self.name}_{suffix}")

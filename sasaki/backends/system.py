@@ -30,6 +30,7 @@ import numpy as np
 from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS
 
 from . import cf4 as _cf4
+from . import rkmk as _rkmk
 
 __all__ = ["System", "BoundSystem", "check_params"]
 
@@ -177,11 +178,11 @@ class System:
     def outputs(self, y, **params):
         return self.bind(**params).outputs(y)
 
-    def integrate_fixed(self, y0, t0, h, n_steps, **params):
+    def integrate_fixed(self, y0, t0, h, n_steps, method="cf4", **params):
         b = self.bind(**params)
         y0 = b._y0(y0)
         _check_rotations(self, y0)
-        return b.integrate_fixed(y0, t0, h, n_steps)
+        return b.integrate_fixed(y0, t0, h, n_steps, method=method)
 
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False, **params):
         b = self.bind(**params)
@@ -319,17 +320,58 @@ class BoundSystem:
             raise ValueError(f"{self.system.name}: y0 must have shape ({self.n},), got {y0.shape}")
         return y0
 
-    def integrate_fixed(self, y0, t0, h, n_steps):
+    def integrate_fixed(self, y0, t0, h, n_steps, method="cf4"):
+        """Fixed steps of ``method``: ``"cf4"`` (order 4) or ``"rk8"`` (RKMK8).
+
+        Returns the states, ``shape=[n_steps + 1, n]`` (row 0 is ``y0``).
+        """
         y0 = self._y0(y0)
         n_steps = int(n_steps)
         if n_steps < 0:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
-        clib = self.system.clib
-        if clib is None:
+        fn = self._kernel(method, False)
+        if fn is None:
+            if method == "rk8":
+                return _rkmk.rkmk_integrate(self._np, y0, float(h), n_steps, self._kw)
             return _cf4.cf4_integrate(self._np, y0, float(h), n_steps, self._kw)
         states = np.empty((n_steps + 1, self.n))
-        clib.cf4_p(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, states.ctypes.data)
+        fn(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, states.ctypes.data)
         return states
+
+    def _kernel(self, method, cols):
+        """The C entry point of ``method`` (``cols``: the column-sensitivity one), or None."""
+        if method not in ("cf4", "rk8"):
+            raise ValueError(f"method must be 'cf4' or 'rk8', got {method!r}")
+        clib = self.system.clib
+        if clib is None:
+            return None
+        return getattr(clib, f"{method}_sens_cols_p" if cols else f"{method}_p")
+
+    def integrate_sens_cols(self, y0, t0, h, n_steps, cols, method="cf4"):
+        """States and the columns ``cols`` of the trivialised STM of the discrete flow.
+
+        Returns ``(states shape=[n_steps + 1, n], S shape=[n_triv, len(cols)])``;
+        ``S`` is the exact derivative of the final state (trivialised, see the
+        module docstring) along the unit directions ``cols``.
+        """
+        y0 = self._y0(y0)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        cols = np.ascontiguousarray(cols, dtype=np.intc)
+        if cols.ndim != 1 or cols.size == 0 or cols.min() < 0 or cols.max() >= self.n_triv:
+            raise ValueError(f"cols must be indices in 0..{self.n_triv - 1}, got {cols.tolist()}")
+        fn = self._kernel(method, True)
+        if fn is None:
+            if method == "rk8":
+                return _rkmk.rkmk_integrate(self._np, y0, float(h), n_steps, self._kw, cols=cols)
+            states, stm = self.integrate_fixed_sens(y0, t0, h, n_steps)
+            return states, stm[:, cols]
+        states = np.empty((n_steps + 1, self.n))
+        S = np.empty((self.n_triv, cols.size))
+        fn(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, int(cols.size),
+           cols.ctypes.data, states.ctypes.data, S.ctypes.data)
+        return states, S
 
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False):
         y0 = self._y0(y0)

@@ -3,7 +3,7 @@
 ``solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=..., ...)`` (see
 :func:`sasaki.bvp.solve.solve_bvp`) returns a :class:`BVPSolution`.
 Modules: :mod:`.problems` (unknowns, residuals, cost of each problem),
-:mod:`.shooting` (multiple shooting with exact CF4 sensitivities, damped
+:mod:`.shooting` (multiple shooting with exact RKMK8 sensitivities, damped
 Newton, flat initial guess), :mod:`.solve` (validation, step-count control,
 continuation), :mod:`.solution` (the solution object, ``.npz`` save/load).
 """

@@ -11,7 +11,7 @@ Residuals, all on the group:
 * end: ``[vee log(R1^T Rend_{M-1}), matched jets of vend_{M-1} - targets]``.
 
 Jacobian (exact): the discrete flow's trivialised STM from
-``integrate_fixed_sens`` (perturbation ``R -> R exp(hat(theta))``) composed
+``integrate_sens_cols`` (perturbation ``R -> R exp(hat(theta))``) composed
 with ``d log(A^T B exp(hat theta)) = J_r^{-1}(x) theta`` at the segment end and
 ``d log(exp(-hat delta) X) = -J_l^{-1}(x) delta`` at the node, ``x`` the
 current logarithm.  Newton steps are damped by a backtracking line search on
@@ -21,10 +21,15 @@ applied).
 """
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
+# module level: ``from scipy.linalg import ...`` inside a function costs ~1.5 ms per call
+# (scipy's lazy submodule loading), more than a whole solve
+from scipy.linalg import expm, lu_factor, lu_solve
 
 from sasaki import so3
 
@@ -38,39 +43,54 @@ __all__ = ["Iterate", "Shooter", "euclidean_guess"]
 # Initial guess: the Euclidean (flat, J = I) linear problem in the log chart
 # ---------------------------------------------------------------------------
 def _companion(spec, params):
+    """The per-axis flat ODE ``x^(d) = sum_i c_i x^(i)`` of the problem: ``(d, c)``."""
     if spec.order == 2:
-        d = 4
-        c = np.zeros(d)  # x'''' = eps^2 x''
-        c[2] = params.get("eps", 0.0) ** 2
-    else:
-        d = 6
-        c = np.zeros(d)  # x^(6) = eps2^2 x^(4) - eps1^2 x''
-        c[4] = params["eps2"] ** 2
-        c[2] = -params["eps1"] ** 2
+        return 4, [0.0, 0.0, params.get("eps", 0.0) ** 2, 0.0]  # x^(4) = eps^2 x^(2)
+    # x^(6) = eps2^2 x^(4) - eps1^2 x^(2)
+    return 6, [0.0, 0.0, -params["eps1"] ** 2, 0.0, params["eps2"] ** 2, 0.0]
+
+
+def _flow(d, c, t):
+    """``exp(A t)`` of the companion matrix ``A`` of ``(d, c)``, as nested lists.
+
+    Without tension (``c = 0``) ``A`` is nilpotent and the flow is the exact
+    polynomial ``E_ij = t^(j-i) / (j-i)!``; otherwise ``scipy.linalg.expm``.
+    """
+    if not any(c):
+        return [[t ** (k - i) / math.factorial(k - i) if k >= i else 0.0 for k in range(d)]
+                for i in range(d)]
     A = np.zeros((d, d))
     A[np.arange(d - 1), np.arange(1, d)] = 1.0
     A[d - 1] = c
-    return A
+    return expm(A * t).tolist()
 
 
-def _expm(A):
-    """``exp(A)`` of a small matrix: scaling and squaring of an 18-term Taylor sum.
+def _matmul(A, B):
+    """Small nested-list matrix product (the guess's d x d by d x 3 products)."""
+    cols = list(zip(*B))
+    return [[sum(a * b for a, b in zip(row, col)) for col in cols] for row in A]
 
-    ``scipy.linalg.expm`` costs milliseconds per call on a busy machine for
-    these 4x4 / 6x6 companion matrices; after scaling ``|A / 2^s|_1 <= 1/2``
-    the truncation is below ``0.5^19 / 19! ~ 1e-23``, far below rounding.
-    """
-    nrm = float(np.abs(A).sum(axis=0).max())
-    s = max(0, int(math.ceil(math.log2(nrm))) + 1) if nrm > 0.5 else 0
-    B = A / 2.0**s
-    E = np.eye(A.shape[0])
-    term = np.eye(A.shape[0])
-    for k in range(1, 19):
-        term = term @ B / k
-        E = E + term
-    for _ in range(s):
-        E = E @ E
-    return E
+
+def _solve_small(A, B):
+    """``A^{-1} B`` for a small nonsingular nested-list ``A`` (partial pivoting)."""
+    k = len(A)
+    M = [list(A[i]) + list(B[i]) for i in range(k)]
+    for j in range(k):
+        p = max(range(j, k), key=lambda i: abs(M[i][j]))
+        M[j], M[p] = M[p], M[j]
+        if M[j][j] == 0.0:
+            raise np.linalg.LinAlgError("singular flat boundary-value problem")
+        for i in range(j + 1, k):
+            f = M[i][j] / M[j][j]
+            if f:
+                M[i] = [a - f * b for a, b in zip(M[i], M[j])]
+    X = [None] * k
+    for i in range(k - 1, -1, -1):
+        row = M[i][k:]
+        for j in range(i + 1, k):
+            row = [r - M[i][j] * x for r, x in zip(row, X[j])]
+        X[i] = [r / M[i][i] for r in row]
+    return X
 
 
 def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
@@ -79,52 +99,73 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     ``x`` solves the linear Euclidean ODE of the problem (per axis) with
     ``x(0) = 0``, ``x(T) = X``, ``x'(0) = Omega0``, ``x'(T) = J_r(X)^{-1} Omega1``
     and the extra jet conditions (``W_k ~ x^(k+1)``).  Exact for ``J = I`` and
-    motion about one fixed axis.  Returns ``(x (m, 3), jets (m, order+1, 3))``.
+    motion about one fixed axis.  ``times`` are the shooting nodes (equally
+    spaced from 0), or any increasing times.  Returns
+    ``(x (m, 3), jets (m, order+1, 3))``.
+
+    In float arithmetic on nested lists: these are 4x4 / 6x6 problems, where
+    each numpy call costs more than the whole product.
     """
-    A = _companion(spec, params)
-    d = A.shape[0]
-    E = _expm(A * T)
-    known = {0: np.zeros(3), 1: np.asarray(Om0, float)}
+    d, c = _companion(spec, params)
+    E = _flow(d, c, T)
+    known = {0: [0.0, 0.0, 0.0], 1: [float(v) for v in Om0]}
     for f, v in jets0.items():
-        known[int(f[1:]) + 1] = np.asarray(v, float)
-    endc = {0: np.asarray(X, float), 1: so3.right_jacobian_inv(X) @ np.asarray(Om1, float)}
+        known[int(f[1:]) + 1] = [float(a) for a in v]
+    endc = {0: [float(v) for v in X], 1: (_jinv1(X, 1.0) @ np.asarray(Om1, float)).tolist()}
     for f, v in jetsT.items():
-        endc[int(f[1:]) + 1] = np.asarray(v, float)
+        endc[int(f[1:]) + 1] = [float(a) for a in v]
     unk = [i for i in range(d) if i not in known]
     rows = sorted(endc)
-    Z0 = np.zeros((d, 3))
-    for i, v in known.items():
-        Z0[i] = v
-    M = E[np.ix_(rows, unk)]
-    rhs = np.stack([endc[r] for r in rows]) - E[rows] @ Z0
-    Z0[unk] = np.linalg.solve(M, rhs)
-    times = np.asarray(times, float)
-    Zt = np.stack([_expm(A * t) @ Z0 for t in times])  # (m, d, 3)
+    # E[rows] (Z0_known + Z0_unknown) = endc, for the unknown rows of Z0
+    rhs = [[endc[r][q] - sum(E[r][i] * known[i][q] for i in known) for q in range(3)]
+           for r in rows]
+    sol = _solve_small([[E[r][i] for i in unk] for r in rows], rhs)
+    Z0 = [known[i] if i in known else sol[unk.index(i)] for i in range(d)]
+    tl = [float(t) for t in times]
+    m = len(tl)
+    h = tl[1] if m > 1 else 0.0
+    uniform = m > 1 and tl[0] == 0.0 and all(
+        abs(b - a - h) <= 1e-14 * max(1.0, abs(b)) for a, b in zip(tl, tl[1:])
+    )
+    if uniform:  # the shooting nodes: powers of one step's flow
+        Eh = E if m == 2 and tl[1] == T else _flow(d, c, h)
+        Zt = [Z0]
+        for _ in range(1, m):
+            Zt.append(_matmul(Eh, Zt[-1]))
+    else:
+        Zt = [_matmul(_flow(d, c, t), Z0) for t in tl]
+    Zt = np.array(Zt)  # (m, d, 3)
     x = Zt[:, 0]
     jets = Zt[:, 1 : spec.order + 2].copy()
-    jets[:, 0] = np.einsum("mij,mj->mi", so3.right_jacobian(x), jets[:, 0])
+    for i in range(m):  # W0 = J_r(x) x'
+        jets[i, 0] = _jr1(x[i]) @ jets[i, 0]
     return x, jets
 
 
-# ---------------------------------------------------------------------------
-# Single-matrix fast paths of so3.log / right_jacobian_inv / left_jacobian_inv
-# (the same formulas; numpy's per-call overhead dominates for one 3x3, and the
-# residual calls them once per segment and iteration)
-# ---------------------------------------------------------------------------
-def _log1(Q):
-    """``so3.log`` of one rotation ``(3, 3)``; angles > pi/2 go to ``so3.log``."""
-    q = Q.tolist()
-    c = 0.5 * (q[0][0] + q[1][1] + q[2][2] - 1.0)
-    if not c >= 0.0:  # far from the identity (or NaN): the general, stable-at-pi code
-        return so3.log(Q)
-    w0 = 0.5 * (q[2][1] - q[1][2])
-    w1 = 0.5 * (q[0][2] - q[2][0])
-    w2 = 0.5 * (q[1][0] - q[0][1])
-    s = math.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
-    r = math.atan2(s, c) / s if s > 0.0 else 1.0
-    return np.array([r * w0, r * w1, r * w2])
+def _jr1(x):
+    """``so3.right_jacobian`` of one 3-vector: ``I - b hat(x) + c hat(x)^2``."""
+    a, b_, c_ = float(x[0]), float(x[1]), float(x[2])
+    t2 = a * a + b_ * b_ + c_ * c_
+    if t2 < 1e-4:  # series of (1 - cos t)/t^2 and (t - sin t)/t^3; truncation < 1e-20
+        b = 0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0 - t2 / 40320.0))
+        c = 1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0 - t2 / 362880.0))
+    else:
+        t = math.sqrt(t2)
+        b = (1.0 - math.cos(t)) / t2
+        c = (t - math.sin(t)) / (t2 * t)
+    e = 1.0 - c * t2
+    return np.array([
+        [e + c * a * a, b * c_ + c * a * b_, -b * b_ + c * a * c_],
+        [-b * c_ + c * b_ * a, e + c * b_ * b_, b * a + c * b_ * c_],
+        [b * b_ + c * c_ * a, -b * a + c * c_ * b_, e + c * c_ * c_],
+    ])
 
 
+# ---------------------------------------------------------------------------
+# Single-matrix fast paths of right_jacobian_inv / left_jacobian_inv (the same
+# formulas; numpy's per-call overhead dominates for one 3x3, and the residual
+# calls them once per segment and iteration)
+# ---------------------------------------------------------------------------
 def _jinv1(x, sign):
     """``I + sign/2 hat(x) + d hat(x)^2``: ``J_r^{-1}`` (sign +1) or ``J_l^{-1}`` (-1)."""
     a, b, c = float(x[0]), float(x[1]), float(x[2])
@@ -161,8 +202,10 @@ class Iterate:
 class Shooter:
     """Residual, Jacobian and Newton for one problem instance (``M`` segments, ``n`` steps each)."""
 
-    def __init__(self, spec, bound, T, R0, R1, y0_known, targets, segments, steps, kernel=None):
+    def __init__(self, spec, bound, T, R0, R1, y0_known, targets, segments, steps, kernel=None,
+                 method="rk8", use_c=True):
         self.spec = spec
+        self.method = method  # the integrator: "rk8" (RKMK8) or "cf4"
         self.bound = bound
         self.kernel = kernel if kernel is not None else SensKernel(bound)
         self.last_jac = None  # the last Jacobian computed (for chord iterations)
@@ -184,6 +227,16 @@ class Shooter:
         self.t_nodes = np.linspace(0.0, self.T, self.M + 1)
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
+        self._c = _CShooter.of(self) if use_c else None
+
+    def with_steps(self, steps):
+        """The same problem at another step count (shares everything packed once)."""
+        new = copy.copy(self)
+        new.steps = int(steps)
+        new.last_jac = None
+        if self._c is not None:
+            new._c = self._c.with_shooter(new)
+        return new
 
     # -- states ----------------------------------------------------------------
     def start_states(self, it: Iterate):
@@ -202,13 +255,21 @@ class Shooter:
             if sens:
                 # only the columns Newton uses: the unknown jets of the first segment
                 cols = self.ucols if i == 0 else self.all_cols
-                outs.append(self.kernel.run(y, self.t_nodes[i], h, self.steps, cols))
+                outs.append(self.kernel.run(y, self.t_nodes[i], h, self.steps, cols, self.method))
             else:
-                outs.append((self.bound.integrate_fixed(y, self.t_nodes[i], h, self.steps), None))
+                states = self.bound.integrate_fixed(y, self.t_nodes[i], h, self.steps, self.method)
+                outs.append((states, None))
         return starts, outs
 
     # -- residual --------------------------------------------------------------
     def residual(self, it, jac=False):
+        """``(F, Jm or None, outs)`` at ``it``; ``outs[i] = (states of segment i, ...)``."""
+        if self._c is not None:
+            return self._c.residual(it, jac)
+        return self.residual_py(it, jac)
+
+    def residual_py(self, it, jac=False):
+        """The reference implementation of :meth:`residual` (the C kernel's is compared to it)."""
         starts, outs = self.integrate(it, jac)
         nt, k0, M = self.nt, self.k0, self.M
         F = np.empty(self.n_unknowns)
@@ -220,7 +281,7 @@ class Shooter:
             Rend = yend[:9].reshape(3, 3)
             last = i == M - 1
             Rref = self.R1 if last else starts[i + 1][:9].reshape(3, 3)
-            x = _log1(Rref.T @ Rend)
+            x = so3.log(Rref.T @ Rend)
             if last:
                 pairs = zip(self.match_state, self.spec.matched)
                 rv = [yend[s] - self.targets[f] for s, f in pairs]
@@ -269,14 +330,31 @@ class Shooter:
         """Damped Newton from ``it``.  Returns ``(ok, iterate, iterations, outs, F)``.
 
         Every Jacobian is the exact derivative of the discrete residual at the
-        iterate where it is taken.  Once ``|F|_inf <= tol`` the step for the
-        convergence test is first tried with the Jacobian of the previous
-        iterate (no new sensitivity integration); if that step is not below
-        ``step_tol`` the exact Jacobian is computed and Newton continues.
-        ``final_step=False`` (a coarse level) returns as soon as
-        ``|F|_inf <= tol``, without the step test.
+        iterate where it is taken.  Once ``|F|_inf <= tol``
+        the step for the convergence test is first tried with the Jacobian
+        of the previous iterate (no new sensitivity integration); if that
+        step is not below ``step_tol`` the exact Jacobian is computed and
+        Newton continues.  ``final_step=False`` (a coarse level) returns as
+        soon as ``|F|_inf <= tol``, without the step test.
+
+        With the generated C shooting kernel the loop runs there (the same
+        algorithm); a failed line search then continues here, with
+        Levenberg-Marquardt steps.
         """
         history = [] if history is None else history
+        if self._c is not None:
+            status, it, k, outs, F = self._c.solve(
+                it, 0, tol, step_tol, max_iter, final_step, None, history, best
+            )
+            if status not in (2, 4):  # converged, or failed for good
+                return status == 0, it, k, outs, F
+            ok, it, k2, outs, F = self._newton_py(
+                it, tol, step_tol, max_iter - k, history, best, final_step
+            )
+            return ok, it, k + k2, outs, F
+        return self._newton_py(it, tol, step_tol, max_iter, history, best, final_step)
+
+    def _newton_py(self, it, tol, step_tol, max_iter, history, best, final_step):
         F, Jm, outs = self.residual(it, jac=True)
         self.last_jac = Jm
         fresh = True  # Jm is the Jacobian at it
@@ -313,12 +391,14 @@ class Shooter:
                     fresh = True
                     continue
             k += 1
-            # backtracking on |F|_2
-            f2 = float(F @ F)
+            # backtracking on |F|_2 (far-off trials may overflow: they are rejected)
+            with np.errstate(over="ignore", invalid="ignore"):
+                f2 = float(F @ F)
             alpha = 1.0
             while True:
-                trial = self.apply(it, dz, alpha)
-                Ft, _, outs_t = self.residual(trial, jac=False)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    trial = self.apply(it, dz, alpha)
+                    Ft, _, outs_t = self.residual(trial, jac=False)
                 ok = np.isfinite(Ft).all()
                 with np.errstate(over="ignore"):  # a far-off trial's |F|^2 may be inf: rejected
                     ft2 = float(Ft @ Ft) if ok else np.inf
@@ -355,9 +435,12 @@ class Shooter:
         A descent step only: convergence is still decided by :meth:`newton`'s own
         test.  Returns ``(iterate, F, outs)`` or ``None``.
         """
-        f2 = float(F @ F)
-        A = Jm.T @ Jm
-        g = Jm.T @ F
+        with np.errstate(over="ignore", invalid="ignore"):  # far-off iterates: rejected below
+            f2 = float(F @ F)
+            A = Jm.T @ Jm
+            g = Jm.T @ F
+        if not (math.isfinite(f2) and np.isfinite(A).all() and np.isfinite(g).all()):
+            return None
         D = np.maximum(np.diag(A), 1e-12 * max(1.0, float(np.diag(A).max())))
         mu = 1e-6
         for _ in range(tries):
@@ -389,9 +472,12 @@ class Shooter:
         fails to halve ``|F|_inf`` (the caller then falls back to Newton with
         exact Jacobians).  Returns ``(ok, iterate, iterations, outs, F)``.
         """
-        from scipy.linalg import lu_factor, lu_solve
-
         history = [] if history is None else history
+        if self._c is not None:
+            status, it, k, outs, F = self._c.solve(
+                it, 1, tol, step_tol, max_iter, True, Jm, history, best
+            )
+            return status == 0, it, k, outs, F
         try:
             lu = lu_factor(Jm, check_finite=True)
         except (ValueError, np.linalg.LinAlgError):
@@ -424,6 +510,145 @@ class Shooter:
             if best is not None:
                 best.offer(fn, it)
         return False, it, max_iter, outs, F
+
+
+class _CShooter:
+    """The generated C shooting kernel (``templates/c/shoot_kernel.c.jinja``) for one shooter.
+
+    Packs the problem once (see the template's header for the layout) and
+    owns the output buffers; ``None`` from :meth:`of` when the library lacks
+    the kernel (numpy backend, or a system with more than one rotation).
+    """
+
+    _METHOD = {"cf4": 0, "rk8": 1}
+
+    @classmethod
+    def of(cls, sh):
+        clib = sh.bound.system.clib
+        if clib is None or getattr(clib, "shoot_newton_p", None) is None:
+            return None
+        return cls(sh, clib)
+
+    def __init__(self, sh, clib):
+        self.sh = sh
+        spec, n = sh.spec, sh.spec.n
+        m_state = np.concatenate([np.arange(n)[s] for s in sh.match_state])
+        m_triv = np.concatenate([np.arange(sh.nt)[s] for s in sh.match_triv])
+        self.ip = np.ascontiguousarray(np.concatenate([
+            [self._METHOD[sh.method], sh.M, sh.k0, m_state.size],
+            sh.ucols_state, sh.ucols, m_state, m_triv,
+        ]), dtype=np.intc)
+        targets = np.concatenate([sh.targets[f] for f in spec.matched])
+        self.dp = np.ascontiguousarray(np.concatenate(
+            [sh.t_nodes, sh.y0_known, np.asarray(sh.R1, float).ravel(), targets]
+        ))
+        self.nz = sh.k0 + (sh.M - 1) * n
+        self.nu = sh.n_unknowns
+        self.n = n
+        self.states = np.empty((sh.M, sh.steps + 1, n))
+        self.P = sh.bound._Pp
+        self._res = clib.shoot_residual_p
+        self._newton = clib.shoot_newton_p
+        self._solve = getattr(clib, "shoot_solve_p", None)
+
+    def with_shooter(self, sh):
+        new = copy.copy(self)
+        new.sh = sh
+        new.states = np.empty((sh.M, sh.steps + 1, self.n))
+        return new
+
+    def _z(self, it):
+        return np.array(it.vector(), dtype=float)  # a copy: the kernel updates z in place
+
+    def _iterate(self, z):
+        k0, n = self.sh.k0, self.n
+        return Iterate(z[:k0].copy(), [z[k0 + i * n : k0 + (i + 1) * n].copy()
+                                      for i in range(self.sh.M - 1)])
+
+    def _outs(self):
+        return [(self.states[i].copy(), None) for i in range(self.sh.M)]
+
+    def residual(self, it, jac=False):
+        z = self._z(it)
+        F = np.empty(self.nu)
+        Jm = np.empty((self.nu, self.nu)) if jac else None
+        rc = self._res(self.P, self.ip.ctypes.data, self.dp.ctypes.data, self.sh.steps,
+                       z.ctypes.data, F.ctypes.data, Jm.ctypes.data if jac else None,
+                       self.states.ctypes.data)
+        if rc < 0:
+            raise RuntimeError(f"shoot_residual_p rejected the problem description ({rc})")
+        if jac:
+            self.sh.last_jac = Jm
+        return F, Jm, self._outs()
+
+    def solve(self, it, mode, tol, step_tol, max_iter, final_step, Jm, history, best):
+        """One C Newton (mode 0) or chord (mode 1) run; ``(status, it, k, outs, F)``."""
+        z = self._z(it)
+        F = np.empty(self.nu)
+        J = np.ascontiguousarray(Jm, dtype=float) if mode == 1 else np.empty((self.nu, self.nu))
+        cap = 4 * max_iter + 16
+        hist = np.empty(cap)
+        info = np.zeros(2, dtype=np.intc)
+        zb = np.empty(self.nz)
+        fb = np.array([math.inf])
+        rc = self._newton(
+            self.P, self.ip.ctypes.data, self.dp.ctypes.data, self.sh.steps, mode, float(tol),
+            float(step_tol), int(max_iter), int(bool(final_step)), z.ctypes.data,
+            J.ctypes.data, F.ctypes.data, self.states.ctypes.data, hist.ctypes.data, cap,
+            info.ctypes.data, zb.ctypes.data, fb.ctypes.data,
+        )
+        if rc < 0:
+            raise RuntimeError(f"shoot_newton_p failed ({rc}: bad problem or out of memory)")
+        history.extend(hist[: min(int(info[0]), cap)].tolist())
+        if best is not None and fb[0] < best.fn:
+            best.offer(float(fb[0]), self._iterate(zb))
+        if mode == 0:
+            self.sh.last_jac = J
+        return rc, self._iterate(z), int(info[1]), self._outs(), F
+
+    # the largest final step count of solve_level (its states buffer)
+    N_CAP = 4096
+
+    def solve_level(self, it, n_c, n_fixed, order, coarse_tol, tol, step_tol, int_tol,
+                    max_iter, history, best):
+        """The whole final-level solve in one C call (``shoot_solve_p``; the steps of
+        :func:`sasaki.bvp.solve.solve_bvp`'s ``solve_at``).
+
+        ``self.sh`` must be the shooter at ``n_c`` steps.  Returns ``(status, it, iterations,
+        n, err, exact_rounds, outs, F)``; ``status`` 0 is converged (``outs`` the segment
+        states at ``n`` steps), anything else a reason to take the Python path.
+        """
+        fn = self._solve
+        if fn is None:
+            return -1, it, 0, 0, None, 0, None, None
+        z = self._z(it)
+        F = np.empty(self.nu)
+        states = np.empty(self.sh.M * (self.N_CAP + 1) * self.n)
+        cap = 16 * max_iter + 64
+        hist = np.empty(cap)
+        info = np.zeros(5, dtype=np.intc)
+        err = np.empty(1)
+        zb = np.empty(self.nz)
+        fb = np.array([math.inf])
+        rc = fn(
+            self.P, self.ip.ctypes.data, self.dp.ctypes.data, int(n_c), int(n_fixed), self.N_CAP,
+            int(order), float(coarse_tol), float(tol), float(step_tol), float(int_tol),
+            int(max_iter), z.ctypes.data, F.ctypes.data, states.ctypes.data, hist.ctypes.data, cap,
+            info.ctypes.data, err.ctypes.data, zb.ctypes.data, fb.ctypes.data,
+        )
+        if rc == -1 or rc == -2:
+            raise RuntimeError(f"shoot_solve_p failed ({rc}: bad problem or out of memory)")
+        history.extend(hist[: min(int(info[0]), cap)].tolist())
+        if best is not None and fb[0] < best.fn:
+            best.offer(float(fb[0]), self._iterate(zb))
+        n = int(info[2])
+        outs = None
+        if rc == 0:
+            st = states[: self.sh.M * (n + 1) * self.n].reshape(self.sh.M, n + 1, self.n)
+            outs = [(st[i], None) for i in range(self.sh.M)]
+        e = float(err[0])
+        return (rc, self._iterate(z), int(info[1]), n, e if math.isfinite(e) else None,
+                int(info[3]), outs, F)
 
 
 class Best:

@@ -20,10 +20,11 @@ class BVPSolution:
 
     ``sol(t)``: the state at ``t`` (scalar -> ``(n,)``, array -> ``(..., n)``)
     in the layout of ``load_system(sol.system_name)``, exact to the
-    integration accuracy of the fixed-step CF4 used by the solve (partial
-    steps, see :class:`sasaki.integrate.Trajectory`).  ``sol.y0`` is the
-    initial state, ``sol.cost`` the cost functional of the problem
-    (:mod:`sasaki.bvp.problems`) by 4-point Gauss--Legendre on every step,
+    integration accuracy of the fixed-step method used by the solve (RKMK8 by
+    default, or CF4; partial steps, see :class:`sasaki.integrate.Trajectory`).
+    ``sol.y0`` is the initial state, ``sol.cost`` the cost functional of the
+    problem (:mod:`sasaki.bvp.problems`) by Gauss--Legendre on every step (8
+    points for RKMK8, 4 for CF4),
     ``sol.iterations`` the total Newton iterations (over all continuation
     stages), ``sol.residual_history`` the inf-norm residuals, ``sol.info``
     details (segments, steps, integration-error estimate, continuation).
@@ -90,7 +91,10 @@ class BVPSolution:
     @property
     def cost(self):
         if self._cost is None:
-            self._cost = 0.5 * float(self.trajectory.quad(self.cost_integrand, order=4))
+            # Gauss-Legendre of at least the integrator's order per step (exact partial
+            # steps at the nodes), so the quadrature adds no error of its own
+            order = 8 if self.trajectory.method == "rk8" else 4
+            self._cost = 0.5 * float(self.trajectory.quad(self.cost_integrand, order=order))
         return self._cost
 
     # -- persistence -------------------------------------------------------------
@@ -108,6 +112,7 @@ class BVPSolution:
             "system": self.system_name,
             "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
             "iterations": self.iterations,
+            "method": self.trajectory.method,
             "info": _jsonable(self.info),
             "versions": {"sasaki": sasaki.__version__, "numpy": np.__version__},
             "backend": getattr(self.trajectory.system, "backend", None),
@@ -172,7 +177,8 @@ def load_solution(path, system=None, backend="auto"):
         system = load_system(meta["system"], backend=backend)
     params = {"J": arrays["J"], **meta["scalars"]}
     bound = system.bind(**params)
-    traj = Trajectory(bound, arrays["t"], arrays["states"], "cf4")
+    # files written before the RKMK8 solver hold CF4 steps
+    traj = Trajectory(bound, arrays["t"], arrays["states"], meta.get("method", "cf4"))
     data = {k[5:]: (v if v.ndim else float(v)) for k, v in arrays.items() if k.startswith("data_")}
     info = dict(meta.get("info", {}))
     info["versions_saved"] = meta.get("versions")

@@ -7,6 +7,7 @@ import numpy as np
 
 from sasaki import so3
 from sasaki.errors import BVPConvergenceError
+from sasaki.integrate import Trajectory
 
 from .kernel import SensKernel
 from .problems import STATE, get_problem
@@ -20,6 +21,15 @@ __all__ = ["solve_bvp"]
 # shrink to nothing against it)
 _DS_MIN = 1.0 / 1024
 _MAX_FAILS = 6
+
+# the integrators: order, and the coarse level's steps per unit of T * (time-scale) and
+# per segment at least.  The coarse level only has to be accurate enough for its
+# Jacobian to drive the chord iterations (relative error ~1e-3): two order-8 steps per
+# segment give that on the paper's problems, CF4 needs ~8; the fewer sensitivity steps,
+# the cheaper a solve (measured in benchmarks/bench_bvp.py)
+_ORDER = {"rk8": 8, "cf4": 4}
+_STEPS_PER_UNIT = {"rk8": 0.25, "cf4": 8.0}
+_MIN_STEPS = {"rk8": 2, "cf4": 8}
 
 # continuation paths s in [0, 1] -> (rotation scale, velocity-data scale, inertia
 # parameter): data alone; data and inertia (J(s) from isotropic tr(J)/3 I to J); the
@@ -65,15 +75,25 @@ def _inertia(J):
         raise ValueError(f"J must be a real 3x3 matrix, got {J!r}") from None
     if A.shape != (3, 3):
         raise ValueError(f"J must have shape (3, 3), got shape {A.shape}")
-    if not np.isfinite(A).all():
-        raise ValueError(f"J has non-finite entries: {A.tolist()}")
-    asym = float(np.abs(A - A.T).max())
-    if asym > 1e-12 * max(1e-300, float(np.abs(A).max())):
-        raise ValueError(f"J is not symmetric (max |J - J^T| = {asym:.3g}): {A.tolist()}")
-    ev = np.linalg.eigvalsh(0.5 * (A + A.T))
-    if not ev.min() > 0:
-        raise ValueError(f"J is not positive definite (eigenvalues {ev.tolist()})")
-    return 0.5 * (A + A.T)
+    q = A.tolist()  # 3x3: float arithmetic beats a dozen numpy calls
+    if not all(math.isfinite(x) for r in q for x in r):
+        raise ValueError(f"J has non-finite entries: {q}")
+    asym = max(abs(q[i][k] - q[k][i]) for i in range(3) for k in range(3))
+    if asym > 1e-12 * max(1e-300, max(abs(x) for r in q for x in r)):
+        raise ValueError(f"J is not symmetric (max |J - J^T| = {asym:.3g}): {q}")
+    S = 0.5 * (A + A.T)
+    # Sylvester: all leading principal minors > 0; eigenvalues only for the message
+    m2 = q[0][0] * q[1][1] - q[0][1] * q[1][0]
+    if not (q[0][0] > 0 and m2 > 0 and _det3(q) > 0):
+        ev = np.linalg.eigvalsh(S).tolist()
+        raise ValueError(f"J is not positive definite (eigenvalues {ev})")
+    return S
+
+
+def _det3(q):
+    return (q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1])
+            - q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0])
+            + q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]))
 
 
 def _params(spec, J, eps, eps1, eps2):
@@ -93,8 +113,9 @@ def _params(spec, J, eps, eps1, eps2):
 def _frequency(spec, params, jets):
     """A time-scale estimate 1/s from the guess jets and the tension parameters."""
     lam = 1e-3
+    rows = jets.tolist()  # (m, order + 1, 3): floats, no per-jet numpy calls
     for k in range(jets.shape[1]):
-        mag = float(np.linalg.norm(jets[:, k], axis=-1).max())
+        mag = max(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) for v in (r[k] for r in rows))
         lam = max(lam, mag ** (1.0 / (k + 1)))
     for p in ("eps", "eps2"):
         lam = max(lam, params.get(p, 0.0))
@@ -149,10 +170,10 @@ def _guess(spec, params, inst, M, shooter_cols):
     return Iterate(u0, nodes), jets
 
 
-def _auto_steps(spec, params, T, jets, M, steps_per_unit):
+def _auto_steps(spec, params, T, jets, M, steps_per_unit, min_steps):
     lam = _frequency(spec, params, jets)
-    total = max(8 * M, int(math.ceil(T * lam * steps_per_unit)))
-    return max(8, int(math.ceil(total / M)))
+    total = max(min_steps * M, int(math.ceil(T * lam * steps_per_unit)))
+    return max(min_steps, int(math.ceil(total / M)))
 
 
 def solve_bvp(
@@ -176,8 +197,9 @@ def solve_bvp(
     max_iter=40,
     continuation=True,
     int_tol=None,
-    coarse_tol=1e-4,
-    steps_per_unit=8.0,
+    coarse_tol=1e-3,
+    steps_per_unit=None,
+    method="rk8",
     system=None,
     backend="auto",
 ):
@@ -196,9 +218,10 @@ def solve_bvp(
     W1_0, W1_T : covariant accelerations at both ends (``quintic_tension``
         only; default 0).
     segments : number of shooting segments (default ``ceil(T / 2)``).
-    steps : CF4 steps per segment of the final solve (default: chosen so
-        that the estimated integration error of the residual,
-        ``|F_{n/2} - F_n| / 15`` at the solution, is ``<= int_tol``).
+    steps : integrator steps per segment of the final solve (default: chosen
+        so that the estimated integration error of the residual,
+        ``|F_{n/2} - F_n| / (2^p - 1)`` at the solution, ``p`` the method's
+        order, is ``<= int_tol``).
     tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
         ``<= step_tol * max(1, |z|_inf)``, both at the final step count.
     int_tol : integration-error target of the residual (default ``tol``),
@@ -206,8 +229,13 @@ def solve_bvp(
         problem to about ``tol + int_tol``.
     coarse_tol, steps_per_unit : the coarse level: Newton with exact
         Jacobians on ``~ steps_per_unit * T * (time-scale of the guess)``
-        steps in total, to ``|F| <= coarse_tol``; its Jacobian then drives
-        chord iterations at the final step count (see ``solve_at`` below).
+        steps in total (default 0.25 for ``rk8``, at least 2 per segment; 8
+        for ``cf4``), to
+        ``|F| <= coarse_tol``; its Jacobian then drives chord iterations at
+        the final step count (see ``solve_at`` below).
+    method : the integrator of the shooting, ``"rk8"`` (RKMK on DOP853,
+        order 8; default) or ``"cf4"`` (order 4); the returned trajectory's
+        partial steps use the same method.
     continuation : on failure, continue in the boundary data
         (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
         from the flat guess), then in the data and the inertia together
@@ -254,6 +282,12 @@ def solve_bvp(
     if M0 < 1:
         raise ValueError(f"segments must be >= 1, got {segments!r}")
 
+    if method not in _ORDER:
+        raise ValueError(f"method must be one of {sorted(_ORDER)}, got {method!r}")
+    p_ord = _ORDER[method]
+    rich = 2.0**p_ord - 1.0  # Richardson: e(n) ~ (F_{n/2} - F_n) / (2^p - 1)
+    if steps_per_unit is None:
+        steps_per_unit = _STEPS_PER_UNIT[method]
     int_tol = tol if int_tol is None else float(int_tol)
     coarse_tol = max(float(coarse_tol), tol)
     history: list[float] = []
@@ -262,21 +296,27 @@ def solve_bvp(
     total_iter = 0
     full = _Instance(spec, T, R0, R1, Om0, Om1, W1_0, W1_T)
 
-    Jbar = (np.trace(params["J"]) / 3.0) * np.eye(3)
-
     def bound_at(sigma):
         """The system with inertia ``(1 - sigma) tr(J)/3 I + sigma J`` (``sigma = 1``: J)."""
         if sigma == 1.0:
             return bound
+        Jbar = (np.trace(params["J"]) / 3.0) * np.eye(3)
         Js = (1.0 - sigma) * Jbar + sigma * params["J"]
         return system.bind(**{**params, "J": Js})
 
+    shooters: dict = {}  # (id(inst), M) -> (inst, Shooter): packed once per instance
+
     def shooter(inst, M, n):
-        b = inst.bound
-        return Shooter(
-            spec, b, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
-            SensKernel.of(b),
-        )
+        key = (id(inst), M)
+        if key not in shooters:
+            b = inst.bound
+            sh = Shooter(
+                spec, b, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
+                SensKernel.of(b), method,
+            )
+            shooters[key] = (inst, sh)
+            return sh
+        return shooters[key][1].with_steps(n)
 
     def solve_at(inst, it, M, n_c, final, iters=max_iter):
         """Solve one instance; returns ``(ok, iterate, shooter, outs, n, err)``.
@@ -285,16 +325,30 @@ def solve_bvp(
            (cheap: the sensitivities are the expensive part) to
            ``|F| <= coarse_tol``.  Not final (a continuation stage): done.
         2. The step count ``n`` for the integration-error target ``int_tol``
-           from the order-4 law, ``e(n) = e(n_c) (n_c / n)^4``, with ``e(n_c)``
-           from the coarse residual at ``n_c`` and ``2 n_c`` steps.
-        3. Chord iterations at ``n`` with the last coarse Jacobian (plain
+           from the order-p law, ``e(n) = e(n_c) (n_c / n)^p`` (p = 8 for
+           ``rk8``, 4 for ``cf4``), with ``e(n_c)`` from the coarse residual
+           at ``n_c`` and ``2 n_c`` steps.
+        3. Chord iterations at ``n`` with the Jacobian at ``2 n_c`` (plain
            integrations only); if they stop contracting, Newton with exact
            Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
-        4. Verification: ``e(n) ~ |F_{n/2} - F_n| / 15 <= int_tol`` at the
-           converged iterate, else ``n`` grows by the order-4 law and 3 repeats.
+        4. Verification: ``e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol`` at
+           the converged iterate, else ``n`` grows by the order-p law and 3
+           repeats.
         """
         nonlocal total_iter
         sh_c = shooter(inst, M, n_c)
+        if final and sh_c._c is not None:
+            # the same steps in one call of the generated C kernel; any failure there
+            # takes the path below from the same start (it adds Levenberg-Marquardt)
+            rc, it_c, k, n, err, exact, outs, F = sh_c._c.solve_level(
+                it, n_c, 0 if steps is None else int(steps), p_ord, coarse_tol, tol, step_tol,
+                int_tol, iters, history, best,
+            )
+            total_iter += k
+            stages.extend(f"newton(M={M}, n={n})" for _ in range(exact))
+            if rc == 0:
+                return True, it_c, sh_c.with_steps(n), outs, n, err
+            stages.append(f"C solve(M={M}): status {rc}, Python path")
         ok, it, k, outs, F = sh_c.newton(
             it, tol=coarse_tol, step_tol=math.inf, max_iter=iters, history=history, best=best,
             final_step=False,
@@ -302,19 +356,21 @@ def solve_bvp(
         total_iter += k
         if not ok or not final:
             return ok, it, sh_c, outs, n_c, None
-        Jc = sh_c.last_jac
+        # the residual at 2 n_c steps, with its Jacobian: that Jacobian's integration
+        # error is 2^p times smaller than the coarse one's, so the chord iterations below
+        # contract 2^p times faster (two fewer fine integrations for one Jacobian)
         sh2 = shooter(inst, M, 2 * n_c)
-        F2, _, _ = sh2.residual(it, jac=False)
+        F2, Jc, _ = sh2.residual(it, jac=True)
         if steps is not None:
             n = int(steps)
         else:
-            e_c = float(np.abs(F2 - F).max()) * 16.0 / 15.0
-            n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * int_tol)) ** 0.25)))
-        # Newton step plus Richardson extrapolation: F_inf ~ F + (16/15)(F_{2 n_c} - F) is
-        # the residual of the undiscretised problem up to o(h^4), so the chord iterations
+            e_c = float(np.abs(F2 - F).max()) * (rich + 1.0) / rich
+            n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * int_tol)) ** (1.0 / p_ord))))
+        # Newton step plus Richardson extrapolation: F_inf ~ F + (2^p/(2^p-1))(F_{2n_c} - F) is
+        # the residual of the undiscretised problem up to o(h^p), so the chord iterations
         # at n steps start about an order closer than from the coarse solution.
         try:
-            dz = -np.linalg.solve(Jc, F + (16.0 / 15.0) * (F2 - F))
+            dz = -np.linalg.solve(Jc, F + ((rich + 1.0) / rich) * (F2 - F))
             if np.isfinite(dz).all():
                 it = sh2.apply(it, dz)
         except np.linalg.LinAlgError:
@@ -349,10 +405,10 @@ def solve_bvp(
             if steps is not None:
                 return True, it, sh, outs, n, None
             Fh, _, _ = shooter(inst, M, n // 2).residual(it, jac=False)
-            err = float(np.abs(Fh - F).max()) / 15.0
+            err = float(np.abs(Fh - F).max()) / rich
             if err <= int_tol:
                 return True, it, sh, outs, n, err
-            n = int(math.ceil(n * max(1.25, (err / (0.5 * int_tol)) ** 0.25)))
+            n = int(math.ceil(n * max(1.25, (err / (0.5 * int_tol)) ** (1.0 / p_ord))))
         return False, it, sh, outs, n, None
 
     def _continue(path, M, n):
@@ -388,14 +444,21 @@ def solve_bvp(
     result = None
     for _round in range(3 if continuation else 1):
         it, jets = _guess(spec, params, full, M, None)
-        n = _auto_steps(spec, params, T, jets, M, steps_per_unit)  # coarse level
+        n = _auto_steps(spec, params, T, jets, M, steps_per_unit, _MIN_STEPS[method])  # coarse
         if steps is not None:
             n = min(n, int(steps))
-        stages.append(f"newton(M={M}, n_coarse={n})")
-        ok, it_f, sh, outs, n_f, err = solve_at(full, it, M, n, True)
+        # the guess's time scale ignores the inertia: with a strongly anisotropic J the
+        # coarse level can be too coarse for the dynamics (the coarse Newton diverges or
+        # stalls); once more with 4x the steps before any continuation
+        for n_try in (n, 4 * n) if continuation else (n,):
+            stages.append(f"newton(M={M}, n_coarse={n_try})")
+            ok, it_f, sh, outs, n_f, err = solve_at(full, it, M, n_try, True)
+            if ok:
+                break
         if ok:
             result = (it_f, sh, outs, n_f, err)
             break
+        n = n_try
         if not continuation:
             break
         # continuation along the paths of _PATHS: the boundary data (s scales
@@ -436,13 +499,12 @@ def solve_bvp(
         t[-1] = sh.t_nodes[i + 1]
         ts.append(t)
         states.append(outs[i][0])
-    from sasaki.integrate import Trajectory
-
-    traj = Trajectory(bound, np.concatenate(ts), np.concatenate(states), "cf4")
+    traj = Trajectory(bound, np.concatenate(ts), np.concatenate(states), method)
     data = {"T": T, "R0": R0, "R1": R1, "Omega0": Om0, "Omega1": Om1, "W1_0": W1_0, "W1_T": W1_T}
     info = {
         "segments": sh.M,
         "steps_per_segment": n,
+        "method": method,
         "integration_error_estimate": err,
         "stages": stages,
         "backend": system.backend,
