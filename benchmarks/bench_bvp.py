@@ -7,7 +7,10 @@ DOP853 (rtol 1e-12) with the generated C rhs (ctypes) and with the numpy
 rhs.  Paper nominal trajectories (T = 2, natural quintic in tension and
 cubic): scipy.integrate.solve_bvp at tol 1e-3 with a numpy rhs in the
 logarithmic chart R = R0 exp(hat(x)) (``benchmarks/logchart_bvp.py``, the
-paper scripts' approach).  Then the battery's throughput.  Prints seconds
+paper scripts' approach), and the published-style script of
+``benchmarks/paper_baseline.py`` (hand-written numpy rhs, 151-node mesh).
+Paper rows are timed interleaved with their baseline (:func:`paired`).  Then
+the battery's throughput.  Prints seconds
 and ratios baseline / sasaki, all measured in this run.  Without ``generated/`` (before
 ``make derive``) it falls back to the test toys and says so.
 """
@@ -58,6 +61,27 @@ def best_of(f, repeat=5):
         f()
         out.append(time.perf_counter() - t0)
     return min(out)
+
+
+def paired(f_ours, f_base, rounds=4, inner=25):
+    """Best wall times ``(ours, baseline)``, interleaved: ``rounds`` x (``inner`` calls of
+    ``f_ours``, one of ``f_base``), after a warm-up of each.
+
+    On a shared machine the load changes within seconds; alternating the two
+    keeps both minima from the same conditions, so their ratio is stable.
+    """
+    f_ours()
+    f_base()
+    bo = bb = float("inf")
+    for _ in range(rounds):
+        for _ in range(inner):
+            t0 = time.perf_counter()
+            f_ours()
+            bo = min(bo, time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        f_base()
+        bb = min(bb, time.perf_counter() - t0)
+    return bo, bb
 
 
 def flat_guess(sysm, d, params):
@@ -227,18 +251,25 @@ def main(quiet=False):
                  t_c / t_ours))
     t_n = best_of(lambda: scipy_shooting(sq_np, dA, pa), repeat=0)
     rows.append(("A: scipy root(hybr)+DOP853 1e-12, numpy rhs", t_n, float("nan"), t_n / t_ours))
+    import paper_baseline
+
     for name, sysm, snp, order, extra in (
         ("natural_quintic_tension", sq, sq_np, 4, {"eps1": 0.01, "eps2": 0.5}),
         ("cubic", sc, sc_np, 2, {}),
     ):
-        t_o = best_of(lambda n=name, e=extra, s=sysm: solve_bvp(n, **PAPER, **e, system=s))
         s = solve_bvp(name, **PAPER, **extra, system=sysm)
         prm = {"J": J, **extra}
         d = {k: v for k, v in PAPER.items() if k != "J"}
-        t_s = best_of(lambda a=(snp, d, prm, order): scipy_log_chart(*a), repeat=2)
-        rows.append((f"paper {name}: sasaki.solve_bvp", t_o, s.residual_history[-1], 1.0))
+        t_o, t_s = paired(lambda n=name, e=extra, s=sysm: solve_bvp(n, **PAPER, **e, system=s),
+                          lambda a=(snp, d, prm, order): scipy_log_chart(*a))
+        t_o2, t_p = paired(lambda n=name, e=extra, s=sysm: solve_bvp(n, **PAPER, **e, system=s),
+                           lambda n=name: paper_baseline.solve_nominal(n), rounds=2)
+        rows.append((f"paper {name}: sasaki.solve_bvp", min(t_o, t_o2), s.residual_history[-1],
+                     1.0))
         rows.append((f"paper {name}: scipy solve_bvp tol 1e-3, log chart", t_s, float("nan"),
                      t_s / t_o))
+        rows.append((f"paper {name}: published-style script (paper_baseline.py)", t_p,
+                     float("nan"), t_p / t_o2))
     rate, ok, total = battery_throughput(sq, sc, sct)
     rows.append((f"battery generator: {ok}/{total} converged, problems/s", rate, float("nan"),
                  float("nan")))

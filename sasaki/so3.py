@@ -434,6 +434,17 @@ def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array
         raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
     if A.ndim < 2 or A.shape[-2:] != (3, 3):
         raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
+    if A.shape == (3, 3):  # one matrix: the same checks in floats (NaN fails them too)
+        (a, b, c), (e, f, g), (h, i, j) = A.tolist()
+        o = math.sqrt(
+            (a * a + e * e + h * h - 1.0) ** 2 + (b * b + f * f + i * i - 1.0) ** 2
+            + (c * c + g * g + j * j - 1.0) ** 2
+            + 2.0 * ((a * b + e * f + h * i) ** 2 + (a * c + e * g + h * j) ** 2
+                     + (b * c + f * g + i * j) ** 2)
+        )
+        d = a * (f * j - g * i) - b * (e * j - g * h) + c * (e * i - f * h)
+        if o <= tol and abs(d - 1.0) <= tol:
+            return A
     finite = np.isfinite(A)
     if not np.all(finite):
         bad = int(np.count_nonzero(~finite))
@@ -441,17 +452,6 @@ def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array
         raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
     if A.size == 0:
         return A
-    if A.shape == (3, 3):  # one matrix: the same checks in floats
-        q = A.tolist()
-        o = math.sqrt(sum(
-            (q[0][i] * q[0][k] + q[1][i] * q[1][k] + q[2][i] * q[2][k] - (i == k)) ** 2
-            for i in range(3) for k in range(3)
-        ))
-        d = (q[0][0] * (q[1][1] * q[2][2] - q[1][2] * q[2][1])
-             - q[0][1] * (q[1][0] * q[2][2] - q[1][2] * q[2][0])
-             + q[0][2] * (q[1][0] * q[2][1] - q[1][1] * q[2][0]))
-        if o <= tol and abs(d - 1.0) <= tol:
-            return A
     orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
     det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
     err = np.maximum(orth, np.abs(det - 1.0))

@@ -22,6 +22,7 @@ applied).
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -66,9 +67,16 @@ def _flow(d, c, t):
 
 
 def _matmul(A, B):
-    """Small nested-list matrix product (the guess's d x d by d x 3 products)."""
-    cols = list(zip(*B))
-    return [[sum(a * b for a, b in zip(row, col)) for col in cols] for row in A]
+    """Small nested-list product of ``A (d x d)`` and ``B (d x 3)`` (the guess's products)."""
+    out = []
+    for row in A:
+        x = y = z = 0.0
+        for a, b in zip(row, B):
+            x += a * b[0]
+            y += a * b[1]
+            z += a * b[2]
+        out.append([x, y, z])
+    return out
 
 
 def _solve_small(A, B):
@@ -199,6 +207,23 @@ class Iterate:
         return np.concatenate([self.u0] + [y for y in self.nodes]) if self.nodes else self.u0
 
 
+@functools.cache
+def _unknown_indices(spec):
+    """The unknown jets' indices: trivialised and state layout (per problem, once)."""
+    ucols = spec.unknown_cols()
+    ustate = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.unknown])
+    ucols.flags.writeable = ustate.flags.writeable = False
+    return ucols, ustate
+
+
+@functools.cache
+def _matched_indices(spec):
+    """The matched end jets' indices: state and trivialised layout (per problem, once)."""
+    m_state = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.matched])
+    m_triv = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.matched])
+    return m_state, m_triv
+
+
 class Shooter:
     """Residual, Jacobian and Newton for one problem instance (``M`` segments, ``n`` steps each)."""
 
@@ -216,15 +241,12 @@ class Shooter:
         self.targets = targets  # dict field -> (3,) at t = T
         self.M = int(segments)
         self.steps = int(steps)
-        self.ucols = spec.unknown_cols()
+        self.ucols, self.ucols_state = _unknown_indices(spec)
         self.k0 = self.ucols.size
         self.nt = spec.n_triv
-        self.ucols_state = np.concatenate(
-            [np.arange(spec.n)[STATE[f]] for f in spec.unknown]
-        )
         self.match_triv = [TRIV[f] for f in spec.matched]
         self.match_state = [STATE[f] for f in spec.matched]
-        self.t_nodes = np.linspace(0.0, self.T, self.M + 1)
+        self.t_nodes = np.array([self.T * i / self.M for i in range(self.M + 1)])
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
         self._c = _CShooter.of(self) if use_c else None
@@ -532,8 +554,7 @@ class _CShooter:
     def __init__(self, sh, clib):
         self.sh = sh
         spec, n = sh.spec, sh.spec.n
-        m_state = np.concatenate([np.arange(n)[s] for s in sh.match_state])
-        m_triv = np.concatenate([np.arange(sh.nt)[s] for s in sh.match_triv])
+        m_state, m_triv = _matched_indices(spec)
         self.ip = np.ascontiguousarray(np.concatenate([
             [self._METHOD[sh.method], sh.M, sh.k0, m_state.size],
             sh.ucols_state, sh.ucols, m_state, m_triv,

@@ -76,10 +76,11 @@ def _inertia(J):
     if A.shape != (3, 3):
         raise ValueError(f"J must have shape (3, 3), got shape {A.shape}")
     q = A.tolist()  # 3x3: float arithmetic beats a dozen numpy calls
-    if not all(math.isfinite(x) for r in q for x in r):
+    flat = q[0] + q[1] + q[2]
+    if not math.isfinite(sum(flat)) or not all(map(math.isfinite, flat)):
         raise ValueError(f"J has non-finite entries: {q}")
-    asym = max(abs(q[i][k] - q[k][i]) for i in range(3) for k in range(3))
-    if asym > 1e-12 * max(1e-300, max(abs(x) for r in q for x in r)):
+    asym = max(abs(q[0][1] - q[1][0]), abs(q[0][2] - q[2][0]), abs(q[1][2] - q[2][1]))
+    if asym > 1e-12 * max(1e-300, max(map(abs, flat))):
         raise ValueError(f"J is not symmetric (max |J - J^T| = {asym:.3g}): {q}")
     S = 0.5 * (A + A.T)
     # Sylvester: all leading principal minors > 0; eigenvalues only for the message
@@ -113,10 +114,12 @@ def _params(spec, J, eps, eps1, eps2):
 def _frequency(spec, params, jets):
     """A time-scale estimate 1/s from the guess jets and the tension parameters."""
     lam = 1e-3
-    rows = jets.tolist()  # (m, order + 1, 3): floats, no per-jet numpy calls
-    for k in range(jets.shape[1]):
-        mag = max(math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) for v in (r[k] for r in rows))
-        lam = max(lam, mag ** (1.0 / (k + 1)))
+    mags = [0.0] * jets.shape[1]
+    for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
+        for k, (x, y, z) in enumerate(r):
+            mags[k] = max(mags[k], x * x + y * y + z * z)
+    for k, m2 in enumerate(mags):
+        lam = max(lam, m2 ** (0.5 / (k + 1)))
     for p in ("eps", "eps2"):
         lam = max(lam, params.get(p, 0.0))
     lam = max(lam, math.sqrt(params.get("eps1", 0.0)))
@@ -156,7 +159,7 @@ class _Instance:
 
 
 def _guess(spec, params, inst, M, shooter_cols):
-    times = np.linspace(0.0, inst.T, M + 1)
+    times = [inst.T * i / M for i in range(M + 1)]
     x, jets = euclidean_guess(
         spec, params, inst.T, inst.X, inst.Om0, inst.Om1, inst.jets0, inst.jetsT, times
     )
