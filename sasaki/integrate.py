@@ -2,19 +2,23 @@
 
 >>> import numpy as np, sasaki                                    # doctest: +SKIP
 >>> tr = sasaki.integrate("cubic", y0, 2.0, n_steps=400, J=J)     # fixed-step CF4 (C kernel)
+>>> tr = sasaki.integrate("cubic", y0, 2.0, n_steps=20, method="rk8", J=J)  # RKMK8 (C)
 >>> tr = sasaki.integrate("cubic", y0, 2.0, rtol=1e-10, J=J)      # adaptive RKMK DOPRI5(4)
 >>> tr(0.37), tr(np.linspace(0, 2, 1001)), tr.field("W1", 0.5)   # doctest: +SKIP
 
-Two integrators, both on the group (``R`` stays a rotation, no chart):
+The integrators, all on the group (``R`` stays a rotation, no chart):
 
 fixed step (:func:`integrate_fixed`)
-    The commutator-free Lie-group RK4 (CF4) of the generated kernels:
-    ``System.integrate_fixed`` (C, or the numpy reference
-    :mod:`sasaki.backends.cf4` without a compiler).  The trajectory keeps every
-    step state; ``tr(t)`` between two nodes is *one CF4 step of the partial
-    length* ``t - t_k`` from the node ``t_k`` below ``t`` -- the same method
-    at the same accuracy, not an interpolant of samples.  Partial steps are
-    evaluated vectorised over all requested times (:func:`cf4_step`).
+    ``method="cf4"``: the commutator-free Lie-group RK4 (CF4) of the generated
+    kernels; ``method="rk8"``: Runge--Kutta--Munthe-Kaas on the order-8
+    Dormand--Prince tableau (:mod:`sasaki.tableaux`), the boundary-value
+    solvers' integrator.  Both through ``System.integrate_fixed`` (C, or the
+    numpy references :mod:`sasaki.backends.cf4` and :mod:`sasaki.backends.rkmk`
+    without a compiler).  The trajectory keeps every step state; ``tr(t)``
+    between two nodes is *one step of the partial length* ``t - t_k`` from the
+    node ``t_k`` below ``t`` -- the same method at the same accuracy, not an
+    interpolant of samples.  Partial steps are evaluated vectorised over all
+    requested times (:func:`cf4_step`, :func:`sasaki.backends.rkmk.rkmk_step`).
 adaptive (:func:`integrate_adaptive`)
     Runge--Kutta--Munthe-Kaas on the Dormand--Prince 5(4) pair: for a step
     from ``(R_n, v_n)`` the algebra variable ``u`` with
@@ -451,18 +455,21 @@ def integrate_adaptive(
     return Trajectory(bound, np.array(ts), np.array(states), "dopri5", dense)
 
 
-def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend="auto", **params):
+def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend="auto",
+              method="cf4", **params):
     """Integrate ``system`` (a name of ``sasaki.layouts.SYSTEM_NAMES``, or a loaded system).
 
-    Exactly one of ``n_steps`` (fixed-step CF4 through the generated kernel)
-    or ``rtol`` (adaptive RKMK DOPRI5(4), numpy) may be given; with neither,
+    Exactly one of ``n_steps`` (fixed steps of ``method``, ``"cf4"`` or
+    ``"rk8"``, through the generated kernel) or ``rtol`` (adaptive RKMK
+    DOPRI5(4), numpy) may be given; with neither,
     ``rtol = 1e-10``.  ``params`` are the system's parameters (``J``, and
     ``eps`` / ``eps1``, ``eps2``).  Returns a :class:`Trajectory`.
     """
     if n_steps is not None and rtol is not None:
         raise ValueError("give n_steps (fixed step) or rtol (adaptive), not both")
     if n_steps is not None:
-        return integrate_fixed(system, y0, T, n_steps, t0=t0, backend=backend, **params)
+        return integrate_fixed(system, y0, T, n_steps, t0=t0, backend=backend, method=method,
+                               **params)
     return integrate_adaptive(
         system, y0, T, rtol=1e-10 if rtol is None else rtol, atol=atol, t0=t0,
         backend=backend, **params,
