@@ -370,3 +370,41 @@ def test_battery_full():
     print(stats, f"{rate:.2f} problems/s")
     for p, (ok, bad) in stats.items():
         assert ok >= 0.99 * (ok + bad), (p, stats)
+
+
+def _battery_problem(seed, index, problem):
+    """Problem ``index`` of ``problem`` in the battery's sequence of ``seed`` (as _battery)."""
+    rng = np.random.default_rng(seed)
+    for i in range(index + 1):
+        d = H.random_problem(rng)
+        d["T"] = min(d["T"], 8.0)
+        for p in PROBLEMS:
+            kw = dict(BATTERY_EPS[p])
+            if p == "quintic_tension":
+                kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
+            if i == index and p == problem:
+                return d, kw
+    raise AssertionError("unreachable")
+
+
+@pytest.mark.parametrize(
+    "seed, index, problem, stage",
+    [
+        # T = 6.9, |Omega0| = 1.6 rad/s, a 63 degree rotation: the curve turns once
+        # more than the flat guess through log(R0^T R1); damped Newton wanders from it
+        (7, 69, "cubic", "lift k="),
+        # J with eigenvalue ratio 36, T = 6.3, a 127 degree rotation: damped Newton
+        # wanders, Levenberg-Marquardt on twice the segments reaches the coarse tolerance
+        (7, 50, "cubic", "levenberg-marquardt"),
+    ],
+)
+def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
+    d, kw = _battery_problem(seed, index, problem)
+    sol = solve(problem, **d, **kw)
+    stages = sol.info["stages"]
+    hit = [s for s in stages if s.startswith(stage)]
+    assert hit, stages
+    assert not any(s.startswith("continuation") for s in stages), stages
+    assert sol.residual_history[-1] <= 1e-10
+    assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
+    assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9

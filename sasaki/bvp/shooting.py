@@ -450,6 +450,52 @@ class Shooter:
                 best.offer(fn, it)
         return False, it, k, outs, F
 
+    def levenberg_marquardt(self, it, tol, max_iter=150, history=None, best=None):
+        """Levenberg-Marquardt from ``it`` to ``|F|_inf <= tol``: ``(ok, iterate, iterations)``.
+
+        Steps ``(Jm^T Jm + mu D) dz = -Jm^T F`` with the exact Jacobian at every
+        accepted iterate (``D`` the diagonal of ``Jm^T Jm``); ``mu`` / 5 after an
+        accepted step, x 4 until ``|F|_2`` decreases.  Slower than Newton near a
+        solution but monotone in ``|F|_2`` from far away, where damped Newton can
+        wander (the flat guess for strongly anisotropic J and long horizons).
+        Stops at ``max_iter`` or when no ``mu`` up to ``1e12`` decreases ``|F|_2``.
+        """
+        history = [] if history is None else history
+        with np.errstate(over="ignore", invalid="ignore"):
+            F, Jm, _ = self.residual(it, jac=True)
+            f2 = float(F @ F)
+        if not math.isfinite(f2):
+            return False, it, 0
+        mu = 1e-3
+        for k in range(max_iter):
+            fn = float(np.abs(F).max())
+            history.append(fn)
+            if best is not None:
+                best.offer(fn, it)
+            if fn <= tol:
+                return True, it, k
+            A = Jm.T @ Jm
+            g = Jm.T @ F
+            D = np.maximum(np.diag(A), 1e-12 * max(1.0, float(np.diag(A).max())))
+            while mu <= 1e12:
+                try:
+                    dz = -np.linalg.solve(A + mu * np.diag(D), g)
+                except np.linalg.LinAlgError:
+                    mu *= 4.0
+                    continue
+                with np.errstate(over="ignore", invalid="ignore"):
+                    trial = self.apply(it, dz)
+                    Ft, Jt, _ = self.residual(trial, jac=True)
+                    ft2 = float(Ft @ Ft) if np.isfinite(Ft).all() else math.inf
+                if ft2 < f2:
+                    break
+                mu *= 4.0
+            else:
+                return False, it, k
+            it, F, Jm, f2 = trial, Ft, Jt, ft2
+            mu = max(mu / 5.0, 1e-12)
+        return float(np.abs(F).max()) <= tol, it, max_iter
+
     def _levenberg_marquardt(self, it, F, Jm, tries=12):
         """One accepted step of ``(Jm^T Jm + mu D) dz = -Jm^T F`` (``D`` the diagonal of
         ``Jm^T Jm``), ``mu`` from ``1e-6`` up by 10x until ``|F|_2`` decreases.

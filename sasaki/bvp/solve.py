@@ -1,6 +1,7 @@
 """``solve_bvp``: validation, initial guess, step-count control, continuation."""
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -30,6 +31,10 @@ _MAX_FAILS = 6
 _ORDER = {"rk8": 8, "cf4": 4}
 _STEPS_PER_UNIT = {"rk8": 0.25, "cf4": 8.0}
 _MIN_STEPS = {"rk8": 2, "cf4": 8}
+# statuses of the C level solve after which the Python path can do better: a failed
+# line search (it adds Levenberg-Marquardt), a singular Jacobian (least squares), a
+# step count beyond the C buffer
+_PYTHON_HELPS = (2, 4, 6)
 
 # continuation paths s in [0, 1] -> (rotation scale, velocity-data scale, inertia
 # parameter): data alone; data and inertia (J(s) from isotropic tr(J)/3 I to J); the
@@ -145,6 +150,21 @@ class _Instance:
             self.jets0["W1"], self.jetsT["W1"] = sv * W1_0, sv * W1_T
         elif spec.name == "natural_quintic_tension":
             self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
+
+    def lifted(self, k):
+        """The same data with the flat guess ending at another preimage of ``R0^T R1``:
+        ``X + 2 pi k n`` about the axis ``n`` of ``X`` (of ``Omega0 + Omega1`` when ``X``
+        is ~0), i.e. the flat curve turns ``k`` more times; ``(instance, sign)``, the
+        sign of ``(Omega0 + Omega1) . n`` (the winding the velocities prefer)."""
+        new = copy.copy(self)
+        ax = self.X
+        if float(np.linalg.norm(ax)) < 1e-6:
+            ax = self.Om0 + self.Om1
+            if float(np.linalg.norm(ax)) < 1e-12:
+                ax = np.array([0.0, 0.0, 1.0])
+        n = ax / np.linalg.norm(ax)
+        new.X = self.X + 2.0 * math.pi * k * n
+        return new, 1.0 if float((self.Om0 + self.Om1) @ n) >= 0.0 else -1.0
 
     def y0_known(self):
         y = np.zeros(self.spec.n)
@@ -351,6 +371,11 @@ def solve_bvp(
             stages.extend(f"newton(M={M}, n={n})" for _ in range(exact))
             if rc == 0:
                 return True, it_c, sh_c.with_steps(n), outs, n, err
+            if rc not in _PYTHON_HELPS:
+                # not converged, non-finite or unverified: the Python path would
+                # repeat the same iterations
+                stages.append(f"C solve(M={M}): status {rc}")
+                return False, it_c, sh_c, None, n_c, None
             stages.append(f"C solve(M={M}): status {rc}, Python path")
         ok, it, k, outs, F = sh_c.newton(
             it, tol=coarse_tol, step_tol=math.inf, max_iter=iters, history=history, best=best,
@@ -464,6 +489,36 @@ def solve_bvp(
         n = n_try
         if not continuation:
             break
+        # another homotopy class: long horizons with fast data wind the curve around, and
+        # the flat guess through log(R0^T R1) is then far from every solution; first the
+        # winding the velocities point to, then the other (any solution of the boundary-value
+        # problem is one: it is stationary and meets the data)
+        _, sign = full.lifted(1)
+        for k in (int(sign), -int(sign)):
+            inst_k, _ = full.lifted(k)
+            it_k, jets_k = _guess(spec, params, inst_k, M, None)
+            n_k = max(n, _auto_steps(spec, params, T, jets_k, M, steps_per_unit,
+                                     _MIN_STEPS[method]))
+            stages.append(f"lift k={k}: newton(M={M}, n_coarse={n_k})")
+            ok, it_f, sh, outs, n_f, err = solve_at(full, it_k, M, n_k, True)
+            if ok:
+                break
+        if ok:
+            result = (it_f, sh, outs, n_f, err)
+            break
+        # Levenberg-Marquardt on the coarse level with twice the segments: monotone in
+        # |F|_2 where damped Newton wanders from the flat guess
+        M2 = 2 * M
+        it2, _ = _guess(spec, params, full, M2, None)
+        sh_lm = shooter(full, M2, 2 * n)
+        ok_lm, it2, k = sh_lm.levenberg_marquardt(it2, coarse_tol, history=history, best=best)
+        total_iter += k
+        stages.append(f"levenberg-marquardt(M={M2}, n_coarse={2 * n}): {'ok' if ok_lm else 'fail'}")
+        if ok_lm:
+            ok, it_f, sh, outs, n_f, err = solve_at(full, it2, M2, 2 * n, True)
+            if ok:
+                result = (it_f, sh, outs, n_f, err)
+                break
         # continuation along the paths of _PATHS: the boundary data (s scales
         # log(R0^T R1), Omega, W1), the data and the inertia together (the anisotropy
         # of J is the other source of nonlinearity), the rotation and the velocities
