@@ -81,7 +81,7 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_ARGS) || test $$? -eq 5
 
-# The full BVP robustness battery (issue 4): 800 problems, ~6 min on 2 cores;
+# The full BVP robustness battery (issue 4): 800 problems, ~6-8 min on 2 cores;
 # a 20-problem subset runs in the default suite.
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
