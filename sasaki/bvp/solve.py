@@ -259,8 +259,12 @@ def solve_bvp(
     method : the integrator of the shooting, ``"rk8"`` (RKMK on DOP853,
         order 8; default) or ``"cf4"`` (order 4); the returned trajectory's
         partial steps use the same method.
-    continuation : on failure, continue in the boundary data
-        (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
+    continuation : on failure, first the coarse level with 4x the steps; then
+        the flat guess through another preimage of ``R0^T R1`` (the curve
+        winds once more, either way: the solution found is then a stationary
+        curve of another homotopy class, still meeting all the data); then
+        Levenberg-Marquardt on twice the segments; then continue in the
+        boundary data (``s * log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``, starting
         from the flat guess), then in the data and the inertia together
         (``J(s) = (1 - s) tr(J)/3 I + s J``), then in the rotation first and
         the velocities after, then the reverse; then all of it with 4x and 8x
