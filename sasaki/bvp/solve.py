@@ -365,8 +365,9 @@ def solve_bvp(
         nonlocal total_iter
         sh_c = shooter(inst, M, n_c)
         if final and sh_c._c is not None:
-            # the same steps in one call of the generated C kernel; any failure there
-            # takes the path below from the same start (it adds Levenberg-Marquardt)
+            # the same steps in one call of the generated C kernel; a failure the Python
+            # path can do better on (_PYTHON_HELPS) takes the path below from the same
+            # start (it adds Levenberg-Marquardt steps and least squares)
             rc, it_c, k, n, err, exact, outs, F = sh_c._c.solve_level(
                 it, n_c, 0 if steps is None else int(steps), p_ord, coarse_tol, tol, step_tol,
                 int_tol, iters, history, best,
