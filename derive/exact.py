@@ -93,10 +93,6 @@ def _inv3(M: list[list[Fraction]]) -> list[list[Fraction]]:
     return [[x / det for x in row] for row in adj]
 
 
-def random_vec(rng: random.Random) -> Vec:
-    return tuple(Fraction(rng.randint(-20, 20), rng.randint(1, 9)) for _ in range(3))  # type: ignore[return-value]
-
-
 class ExactSO3:
     """so(3) with metric J on exact rational 3-tuples (paper, "Rigid Body Actuation")."""
 

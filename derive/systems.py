@@ -279,7 +279,7 @@ def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
             raise ValueError(f"{system} is built with symbolic J only")
         from .tracking import tracking_system
 
-        return tracking_system(system)
+        return tracking_system(system, first_order_system(NOMINAL_OF[system]))
     fn, special = functional_of(system)
     inertia = inertia_of("identity" if identity else "symbolic")
     nfs = normal_forms(fn.name)

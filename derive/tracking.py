@@ -1,6 +1,6 @@
 """The closed-loop attitude tracking systems of the paper's "Rigid Body Actuation".
 
-``tracking_system(name)`` builds, symbolically and with a general symmetric
+``tracking_system(name, nominal)`` builds, symbolically and with a general symmetric
 ``J``, the first-order system of the plant with first-order actuator
 dynamics (paper, eq. ``effective_control_dynamics``)::
 
@@ -39,7 +39,7 @@ from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, ROTATIONS
 from .so3 import Inertia, cross, hat, symbolic_inertia, vee
 from .system import FirstOrderSystem, param_symbols, state_symbols
 
-__all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs", "tracking_exprs"]
+__all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs"]
 
 
 #: placeholder vectors, each defined in terms of the state and earlier ones
@@ -106,9 +106,7 @@ class TrackingExprs:
     with the symbolic inertia of :func:`~.so3.symbolic_inertia`.
     """
 
-    def __init__(self, name: str, saturation: bool = True):
-        from .systems import first_order_system
-
+    def __init__(self, name: str, nominal: FirstOrderSystem):
         inertia = symbolic_inertia()
         self.name, self.inertia = name, inertia
         layout = tuple(LAYOUTS[name])
@@ -117,7 +115,8 @@ class TrackingExprs:
         p = {q.name: q.symbols[0] for q in self.params if q.shape == ()}
         self.scalars = p
 
-        nominal = first_order_system(NOMINAL_OF[name])
+        if nominal.name != NOMINAL_OF[name]:
+            raise ValueError(f"{name} tracks {NOMINAL_OF[name]}, not {nominal.name}")
         if nominal.params != param_symbols(NOMINAL_OF[name], inertia):
             raise AssertionError("the nominal's parameter symbols differ from the closed loop's")
         nominal_rhs = {}
@@ -169,7 +168,7 @@ class TrackingExprs:
         self.e_tau = tau - ph["tau_d"]
         C, K, k_tau = p["C"], p["K"], p["k_tau"]
         self.M_raw = (tau + C * ph["tau_d_dot"] - C * k_tau * self.e_tau) / K
-        defs["M"] = saturate(self.M_raw, p["M_max"]) if saturation else self.M_raw
+        defs["M"] = saturate(self.M_raw, p["M_max"])
         self.tau_dot = (K * ph["M"] - tau) / C
         self.u = Jinv * self.tau_dot + inertia.nabla(Om, Jinv * tau)
         self._defs = defs
@@ -204,14 +203,13 @@ class TrackingExprs:
         return {"Omega": self.Omega_dot, "tau": self.tau_dot, "L2": L2, **self.nominal_rhs}
 
 
-def tracking_exprs(name: str, saturation: bool = True) -> TrackingExprs:
-    """:class:`TrackingExprs` of system ``name`` (symbolic ``J``)."""
-    return TrackingExprs(name, saturation)
+def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:
+    """The generated closed-loop system ``name`` with symbolic ``J``.
 
-
-def tracking_system(name: str) -> FirstOrderSystem:
-    """The generated closed-loop system ``name`` with symbolic ``J``."""
-    x = TrackingExprs(name)
+    ``nominal`` is the first-order system of the nominal trajectory
+    (``NOMINAL_OF[name]``, symbolic ``J``), integrated alongside the plant.
+    """
+    x = TrackingExprs(name, nominal)
     f = x.fields
     vec = x.vector_rhs()
     velocity = dict(ROTATIONS[name])

@@ -17,7 +17,9 @@ from pathlib import Path
 
 __all__ = ["main", "build_parser"]
 
-NOT_IMPLEMENTED = 2
+# Exit codes: argparse's 2 for a usage error or a missing requirement, 1 for a
+# command that ran and failed.
+USAGE_ERROR = 2
 FAILED = 1
 
 
@@ -149,7 +151,7 @@ def _cmd_derive(args: argparse.Namespace) -> int:
             "install them with: pip install 'sasaki[derive]'",
             file=sys.stderr,
         )
-        return NOT_IMPLEMENTED
+        return USAGE_ERROR
     cmd = [sys.executable, "-m", "sasaki.derive", *args.derive_args]
     return subprocess.call(cmd)
 
@@ -253,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     if args.command is None:
         parser.print_help(sys.stderr)
-        return NOT_IMPLEMENTED
+        return USAGE_ERROR
     return int(args.func(args))
 
 

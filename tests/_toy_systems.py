@@ -3,8 +3,8 @@
 They are assembled with :func:`sasaki.derive.system.build_system` and
 :mod:`sasaki.derive.so3` directly from the left-trivialised equations (jets
 ``W_{k+1} = W_k' + nabla_{W0} W_k`` of :mod:`sasaki.layouts`), so the code
-generators and backends can be built and tested before the lead's
-``sasaki.derive.systems`` lands.  Names and layouts are those of
+generators and backends are tested on small systems that do not need the
+variational engine (``sasaki.derive.systems``).  Names and layouts are those of
 :data:`sasaki.layouts.LAYOUTS`.
 
 * ``cubic_tension``:  W0' = W1 - nabla(W0,W0), W1' = W2 - nabla(W0,W1),
@@ -90,7 +90,7 @@ _TMP: dict = {}
 
 
 def generated_available(name: str) -> bool:
-    """True if the lead's ``make derive`` has written ``generated/numpy_<name>.py``."""
+    """True if ``make derive`` has written ``generated/numpy_<name>.py``."""
 
     return (generated_dir() / f"numpy_{name}.py").exists()
 

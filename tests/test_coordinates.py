@@ -1,4 +1,4 @@
-"""Issue 2, point 6: the engine agrees with a derivation in local coordinates.
+"""The engine agrees with a derivation in local coordinates.
 
 :mod:`sasaki.derive.coordinates` derives the cubic in tension (paper eq.
 ``cubic_in_tension_variational_principle``) and the quintic in tension (eq.
@@ -285,7 +285,7 @@ def test_fixed_axis_reduction(name, rng):
 
 
 # ---------------------------------------------------------------------------
-# the comparison with the engine (issue 2, point 6)
+# the comparison with the engine
 # ---------------------------------------------------------------------------
 
 

@@ -101,13 +101,15 @@ def test_euler_equation_from_kinetic_energy():
     assert (EL - (cross(I.J * Om, Om) - I.J * Omdot)).applyfunc(sp.expand) == sp.zeros(3, 1)
 
 
-@pytest.mark.parametrize("name", ["cubic_tension", "sasaki_tso3", "quintic_tension"])
+@pytest.mark.parametrize(
+    "name",
+    # the symbolic-J quintic derivation takes ~40 s: make test-slow
+    ["cubic_tension", "sasaki_tso3", pytest.param("quintic_tension", marks=pytest.mark.slow)],
+)
 def test_symbolic_J_derivation_matches_normal_form(name):
     """The fully symbolic-J derivation agrees with the verified normal forms."""
     from sasaki.derive.systems import verify_normal_forms
 
-    if name == "quintic_tension":
-        pytest.skip("symbolic-J quintic derivation takes ~40 s; covered by rational inertias")
     verify_normal_forms(name, normal_forms(name), "symbolic", points=3)
 
 

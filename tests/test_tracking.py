@@ -1,4 +1,4 @@
-"""Closed-loop tracking (issue 5): the generated systems checked by independent routes.
+"""Closed-loop tracking: the generated systems checked by independent routes.
 
 * ``tau_d_dot`` (derived symbolically as a Lie derivative) against finite
   differences of ``tau_d`` along the simulated flow and along the vector

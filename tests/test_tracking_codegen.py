@@ -23,9 +23,9 @@ pytest.importorskip("sympy")
 @pytest.fixture(scope="module", params=TRACKING_SYSTEMS)
 def reference(request):
     from sasaki.derive.system import numeric
-    from sasaki.derive.tracking import tracking_system
+    from sasaki.derive.systems import first_order_system
 
-    sysm = tracking_system(request.param)
+    sysm = first_order_system(request.param)
     outs = [e for _, v in sysm.extra["outputs"] for e in v]
     return request.param, numeric(sysm, list(sysm.rhs)), numeric(sysm, outs)
 
