@@ -110,6 +110,8 @@ def render_all(log=print, workers: int | None = None) -> dict[str, str]:
 
 
 def write(out: dict[str, str], folder: Path) -> None:
+    from sasaki.fileio import write_text
+
     folder.mkdir(parents=True, exist_ok=True)
     for old in folder.iterdir():
         if old.is_file() and old.name not in KEEP and old.name not in out:
@@ -118,9 +120,7 @@ def write(out: dict[str, str], folder: Path) -> None:
         path = folder / name
         if path.exists() and path.read_text() == text:
             continue
-        tmp = path.with_name(f".{name}.tmp")
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        write_text(path, text)
 
 
 def check(out: dict[str, str], folder: Path) -> list[str]:

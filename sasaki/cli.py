@@ -75,13 +75,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         sol = plan(scenario, args.nominal, args.backend)
     except (ScenarioError, BVPConvergenceError) as e:
         return _fail("plan", e)
-    out = Path(args.out or f"nominal_{args.nominal}.npz")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(f".{out.stem}.tmp.npz")
-    sol.save(tmp)
-    import os
-
-    os.replace(tmp, out)
+    out = sol.save(Path(args.out or f"nominal_{args.nominal}.npz"))
     if not args.quiet:
         print(
             f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "

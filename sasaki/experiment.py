@@ -17,14 +17,13 @@ For each nominal of the scenario: solve its boundary-value problem
 ``tracking_errors.{png,pdf}``, ``weighted_L2.{png,pdf}``
     The paper's figure (:mod:`sasaki.plot`).
 
-Every file is written to a temporary name in ``out`` and renamed into place,
-so an interrupted run never leaves a half-written file.
+Every file is written atomically (:mod:`sasaki.fileio`), so an interrupted
+run never leaves a half-written file.
 """
 from __future__ import annotations
 
 import io
 import json
-import os
 import platform
 import sys
 import time
@@ -33,23 +32,11 @@ from pathlib import Path
 
 import numpy as np
 
+from .fileio import write_text, write_via
 from .scenario import NOMINALS, Scenario
 from .tracking import SUMMARY_KEYS, TrackingResult, simulate
 
-__all__ = ["run", "plan", "write_atomic", "paper_claims", "versions"]
-
-
-def write_atomic(path: Path, data: bytes | str) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
+__all__ = ["run", "plan", "paper_claims", "versions"]
 
 
 def versions() -> dict[str, str]:
@@ -165,12 +152,6 @@ def _csv(res: TrackingResult) -> str:
     return buf.getvalue()
 
 
-def _npz_bytes(arrays: dict) -> bytes:
-    buf = io.BytesIO()
-    np.savez_compressed(buf, **arrays)
-    return buf.getvalue()
-
-
 def run(
     scenario: Scenario,
     out: str | Path | None,
@@ -225,19 +206,17 @@ def run(
             arrays[f"{n}/{k}"] = v
         for k, v in r.norms.items():
             arrays[f"{n}/{k}_J"] = v
-        write_atomic(out / f"tracking_{n}.csv", _csv(r))
-        tmp = out / f".nominal_{n}.{os.getpid()}.tmp.npz"
-        solutions[n].save(tmp)
-        os.replace(tmp, out / f"nominal_{n}.npz")
-    write_atomic(out / "tracking.npz", _npz_bytes(arrays))
+        write_text(out / f"tracking_{n}.csv", _csv(r))
+        solutions[n].save(out / f"nominal_{n}.npz")
+    write_via(out / "tracking.npz", lambda tmp: np.savez_compressed(tmp, **arrays))
     if plots:
         from . import plot
 
         say("plotting")
         plot.figures(results, out)
-    write_atomic(out / "summary.md", _markdown(scenario, summary, claims))
+    write_text(out / "summary.md", _markdown(scenario, summary, claims))
     # summary.json last: its presence means the run completed
-    write_atomic(out / "summary.json", json.dumps(summary, indent=2, sort_keys=False) + "\n")
+    write_text(out / "summary.json", json.dumps(summary, indent=2, sort_keys=False) + "\n")
     return summary
 
 

@@ -8,9 +8,10 @@ with the non-interactive Agg backend, so computing never needs a display.
 """
 from __future__ import annotations
 
-import io
+import functools
 from pathlib import Path
 
+from .fileio import write_via
 from .tracking import TrackingResult
 
 __all__ = ["figures", "LABELS"]
@@ -21,17 +22,13 @@ _STYLE = {"quintic_tension": {"color": "C0"}, "cubic": {"color": "C3", "linestyl
 
 
 def _save(fig, stem: Path) -> list[Path]:
-    from .experiment import write_atomic
-
     paths = []
     for ext in ("png", "pdf"):
-        buf = io.BytesIO()
         # fixed metadata: the same results give the same files
         meta = {"Software": None} if ext == "png" else {"Creator": None, "Producer": None,
                                                          "CreationDate": None}
-        fig.savefig(buf, format=ext, dpi=150, metadata=meta)
         p = stem.with_suffix("." + ext)
-        write_atomic(p, buf.getvalue())
+        write_via(p, functools.partial(fig.savefig, format=ext, dpi=150, metadata=meta))
         paths.append(p)
     return paths
 

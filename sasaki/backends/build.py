@@ -4,9 +4,10 @@
 * Key: sha256 of (source text, flags, compiler command, ``$CC --version``).
   The library is ``<stem>-<key[:20]>.so``.
 * Concurrency: an exclusive ``fcntl.flock`` on ``<stem>-<key>.lock``; the
-  compiler writes a temporary file in the cache directory, which is then
-  ``os.replace``-d into place (atomic), so readers never see a partial file
-  and concurrent processes build once.
+  compiler writes into a scratch directory inside the cache directory, and
+  the finished library is moved into place by :func:`sasaki.fileio.publish`
+  (fsync + atomic rename), so readers never see a partial file and concurrent
+  processes build once.
 * Compiler: ``$CC`` (default ``cc``).  Flags: :data:`DEFAULT_CFLAGS`
   (``-O2``, C99, strict IEEE: never ``-ffast-math``; ``-ffp-contract=off`` so
   no FMA contraction changes the rounding).  A failed compile raises
@@ -32,6 +33,7 @@ import tempfile
 from pathlib import Path
 
 from sasaki.errors import CompilationError
+from sasaki.fileio import publish
 
 __all__ = [
     "DEFAULT_CFLAGS",
@@ -144,25 +146,20 @@ def build_shared(source: str, stem: str, flags: tuple[str, ...] = DEFAULT_CFLAGS
         try:
             if lib.exists():  # another process built it while we waited
                 return lib
-            fd, src_tmp = tempfile.mkstemp(prefix=f".{stem}-", suffix=".c", dir=cdir)
-            with os.fdopen(fd, "w") as f:
-                f.write(source)
-            fd, lib_tmp = tempfile.mkstemp(prefix=f".{stem}-", suffix=".so", dir=cdir)
-            os.close(fd)
-            command = [*cmd, *flags, "-o", lib_tmp, src_tmp, "-lm"]
-            try:
-                r = subprocess.run(command, capture_output=True, text=True)
-                if r.returncode != 0:
-                    raise CompilationError(command, r.stderr)
-                os.replace(lib_tmp, lib)
-            except OSError as e:
-                raise CompilationError(command, str(e)) from e
-            finally:
-                for p in (src_tmp, lib_tmp):
-                    try:
-                        os.unlink(p)
-                    except FileNotFoundError:
-                        pass
+            # scratch source and output in the cache directory, so the
+            # finished library is published by a rename on one file system
+            with tempfile.TemporaryDirectory(prefix=f".{stem}-", dir=cdir) as scratch:
+                src_tmp = Path(scratch) / f"{stem}.c"
+                lib_tmp = Path(scratch) / f"{stem}.so"
+                src_tmp.write_text(source)
+                command = [*cmd, *flags, "-o", str(lib_tmp), str(src_tmp), "-lm"]
+                try:
+                    r = subprocess.run(command, capture_output=True, text=True)
+                    if r.returncode != 0:
+                        raise CompilationError(command, r.stderr)
+                    publish(lib_tmp, lib)
+                except OSError as e:
+                    raise CompilationError(command, str(e)) from e
         finally:
             fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
     return lib

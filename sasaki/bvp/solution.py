@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ..fileio import write_via
 from .problems import get_problem
 
 __all__ = ["BVPSolution", "load_solution"]
@@ -99,7 +98,7 @@ class BVPSolution:
 
     # -- persistence -------------------------------------------------------------
     def save(self, path):
-        """Write an ``.npz`` (temp file + ``os.replace``, so never half-written)."""
+        """Write an ``.npz`` atomically (:mod:`sasaki.fileio`); returns its path."""
         import sasaki
 
         path = Path(path)
@@ -126,16 +125,7 @@ class BVPSolution:
         for k, v in self.data.items():
             if v is not None:
                 arrays["data_" + k] = np.asarray(v, float)
-        fd, tmp = tempfile.mkstemp(dir=path.parent if str(path.parent) else ".", suffix=".npz.tmp")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, meta=np.array(json.dumps(meta)), **arrays)
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return write_via(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
 
     @classmethod
     def load(cls, path, system=None, backend="auto"):
