@@ -60,18 +60,7 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
     """
     from .bvp import solve_bvp
 
-    problem = NOMINALS[nominal][0]
-    kw = {"eps1": scenario.eps1, "eps2": scenario.eps2} if nominal == "quintic_tension" else {}
-    return solve_bvp(
-        problem,
-        scenario.T,
-        scenario.R0,
-        scenario.RT,
-        scenario.Omega0,
-        scenario.OmegaT,
-        J=scenario.J,
-        **kw,
-    )
+    return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal))
 
 
 def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:

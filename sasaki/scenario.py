@@ -79,6 +79,19 @@ class Scenario:
     def n_steps(self) -> int:
         return (self.samples - 1) * self.steps_per_sample
 
+    def bvp_data(self, nominal: str | None = None) -> dict[str, Any]:
+        """Keyword arguments of :func:`sasaki.solve_bvp` for this scenario's nominals.
+
+        ``T``, ``R0``, ``R1`` (= ``RT``), ``Omega0``, ``Omega1`` (= ``OmegaT``),
+        ``J``; for ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``.
+        Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).
+        """
+        d = {"T": self.T, "R0": self.R0, "R1": self.RT, "Omega0": self.Omega0,
+             "Omega1": self.OmegaT, "J": self.J}
+        if nominal == "quintic_tension":
+            d.update(eps1=self.eps1, eps2=self.eps2)
+        return d
+
     def with_(self, **changes: Any) -> Scenario:
         """A copy with some fields (attribute names) changed, validated again."""
         unknown = set(changes) - set(_LOCATION)
@@ -335,7 +348,41 @@ def load(path: str | Path) -> Scenario:
     return loads(p.read_text(encoding="utf-8"), str(p))
 
 
-#: The paper's experiment (section "Numerical Simulations").
+# Where the paper's numbers come from.  This is their one definition: tests
+# and benchmarks take them from here (tests/test_scenario.py checks them
+# against the sources below).  "Paper" is the LaTeX source of Camarinha &
+# Goodman (arXiv:2606.18905), section "Numerical Simulations", by line:
+#
+#   J = diag(0.082, 0.0845, 0.1377)        paper line 607 (display), the
+#                                          quadrotor inertia of [Lee]
+#   C = 0.75, K = 0.15                     paper line 613
+#   eps1 = 0.01, eps2 = 0.5                paper line 613
+#   nominals: natural quintic in tension   paper line 615 (Omega^(2) = 0 at
+#     (free accelerations) vs Riemannian   0 and T) and line 605 (cubic baseline)
+#     cubic, J-left-invariant metric
+#
+# The paper prints nothing else; the rest was fixed by issue 5 ("The paper's
+# scenario"), after the authors' published scripts
+# (JacobRGoodman/Optimal-Control-of-Rigid-Body-with-Actuator-Dynamics):
+#
+#   T = 2.0, 1001 samples                  the scripts' boundary-condition file
+#                                          (README: "T": 2.0, "N": 1001)
+#   initial offset: 25 deg about body y,   the scripts' README command
+#     Omega offset (0.3, -0.2, 0.1),       (--R0-rotvec-deg 0 25 0
+#     tau(0) = 0                           --Omega0-offset 0.3 -0.2 0.1 --tau0-mode zero)
+#   R0 = I; RT = exp(hat(r)) with          issue 5; r is 135 deg about an axis:
+#     r = (1.7138793021181438,             r = (3 pi / 4) a / |a|, a = (2, -1, 1.6)
+#          -0.8569396510590719, 1.371103441694515)
+#   Omega0 = (0.8, -0.6, 0.4),             issue 5
+#     OmegaT = (-0.7, 1.1, -0.6)
+#   k_R = 2.3, k_Omega = 2.1, k_tau = 1.6, issue 5; with them the scripts'
+#     M_max = 8.0                          committed paper_metric_summary.txt is
+#                                          reproduced (final L2 of u 2.38449 there,
+#                                          2.38451 here)
+#   steps_per_sample = 2 (CF4, h = 1 ms)   sasaki's choice: h = 0.5 ms changes
+#                                          every summary entry by < 1e-6 relative
+#
+#: The paper's experiment (section "Numerical Simulations"; sources above).
 PAPER = _from_tables(
     {
         "name": "paper",

@@ -9,6 +9,8 @@ from sasaki.errors import ScenarioError
 
 
 def test_paper_values_are_the_papers():
+    # the one check of the definition against its sources (the comment above
+    # sasaki.scenario.PAPER), so these numbers are typed here on purpose
     p = S.PAPER
     assert np.array_equal(p.J, np.diag([0.082, 0.0845, 0.1377]))
     assert (p.C, p.K, p.M_max) == (0.75, 0.15, 8.0)
@@ -16,10 +18,27 @@ def test_paper_values_are_the_papers():
     assert (p.eps1, p.eps2, p.T) == (0.01, 0.5, 2.0)
     r = np.array([1.7138793021181438, -0.8569396510590719, 1.371103441694515])
     assert np.abs(p.RT - S.so3.exp(r)).max() == 0.0
+    # r is 135 degrees about (2, -1, 1.6); within the roundings of norm and scaling
+    a = np.array([2.0, -1.0, 1.6])
+    assert np.abs(r - 0.75 * np.pi * a / np.sqrt(a @ a)).max() <= 2.0**-51
+    assert np.array_equal(p.Omega0, [0.8, -0.6, 0.4])
+    assert np.array_equal(p.OmegaT, [-0.7, 1.1, -0.6])
+    assert np.array_equal(p.offset_Omega, [0.3, -0.2, 0.1])
+    assert np.array_equal(p.tau0, [0.0, 0.0, 0.0])
+    assert p.nominals == ("quintic_tension", "cubic")
     assert np.array_equal(p.R0, np.eye(3))
     assert p.samples >= 1001
     # 25 degrees about the body y axis
     assert np.allclose(p.offset_rotation, S.so3.exp([0.0, np.radians(25.0), 0.0]), atol=1e-16)
+
+
+def test_bvp_data_are_the_scenarios():
+    d = S.PAPER.bvp_data()
+    assert set(d) == {"T", "R0", "R1", "Omega0", "Omega1", "J"}
+    assert d["R1"] is S.PAPER.RT and d["Omega1"] is S.PAPER.OmegaT and d["J"] is S.PAPER.J
+    q = S.PAPER.bvp_data("quintic_tension")
+    assert (q["eps1"], q["eps2"]) == (S.PAPER.eps1, S.PAPER.eps2)
+    assert "eps1" not in S.PAPER.bvp_data("cubic")
 
 
 def test_toml_round_trip_is_exact():
