@@ -27,17 +27,18 @@ sys.path.insert(0, str(REPO))
 
 from sasaki import so3  # noqa: E402
 from sasaki.bvp import solve_bvp  # noqa: E402
+from sasaki.scenario import PAPER as PAPER_SCENARIO  # noqa: E402
 from sasaki.systems import load_system  # noqa: E402
 
 sys.path.insert(0, str(REPO / "benchmarks"))
 from logchart_bvp import log_chart_bvp  # noqa: E402
 
-J = np.diag([0.082, 0.0845, 0.1377])
+J = PAPER_SCENARIO.J
+EPS = {"eps1": PAPER_SCENARIO.eps1, "eps2": PAPER_SCENARIO.eps2}
+#: case A: the paper's vehicle and tensions, other boundary data
 CASE_A = dict(T=3.0, R0=np.eye(3), R1=so3.exp([0.9, 0.6, -0.7]), Omega0=np.array([1.0, -0.5, 0.3]),
-              Omega1=np.array([-0.4, 0.8, 0.2]), J=J, eps1=0.01, eps2=0.5)
-PAPER = dict(T=2.0, R0=np.eye(3),
-             R1=so3.exp([1.7138793021181438, -0.8569396510590719, 1.371103441694515]),
-             Omega0=np.array([0.8, -0.6, 0.4]), Omega1=np.array([-0.7, 1.1, -0.6]), J=J)
+              Omega1=np.array([-0.4, 0.8, 0.2]), J=J, **EPS)
+PAPER = PAPER_SCENARIO.bvp_data()
 
 
 def _system(name, backend):
@@ -203,8 +204,8 @@ def battery_throughput(sq, sc, sct, count=10, seed=7):
 
     systems = {"cubic": sc, "cubic_tension": sct, "quintic_tension": sq,
                "natural_quintic_tension": sq}
-    eps = {"cubic": {}, "cubic_tension": {"eps": 0.5}, "quintic_tension": {"eps1": 0.01,
-           "eps2": 0.5}, "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5}}
+    eps = {"cubic": {}, "cubic_tension": {"eps": 0.5}, "quintic_tension": EPS,
+           "natural_quintic_tension": EPS}
     rng = np.random.default_rng(seed)
     ok = total = 0
     t0 = time.perf_counter()
@@ -254,7 +255,7 @@ def main(quiet=False):
     import paper_baseline
 
     for name, sysm, snp, order, extra in (
-        ("natural_quintic_tension", sq, sq_np, 4, {"eps1": 0.01, "eps2": 0.5}),
+        ("natural_quintic_tension", sq, sq_np, 4, EPS),
         ("cubic", sc, sc_np, 2, {}),
     ):
         s = solve_bvp(name, **PAPER, **extra, system=sysm)

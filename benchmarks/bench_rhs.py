@@ -1,6 +1,6 @@
 """RHS and CF4 timings of quintic_tension, all measured in the same run.
 
-J = diag(0.082, 0.0845, 0.1377), eps1 = 0.01, eps2 = 0.5 (issue 3).  Uses the
+The paper's J and tensions (sasaki.scenario.PAPER).  Uses the
 real generated code if ``generated/numpy_quintic_tension.py`` exists, else the
 toy of ``tests/_toy_systems.py`` rendered into a temporary folder.
 
@@ -24,11 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from sasaki.scenario import PAPER
+
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 NAME = "quintic_tension"
-J = np.diag([0.082, 0.0845, 0.1377])
-PARAMS = {"J": J, "eps1": 0.01, "eps2": 0.5}
+PARAMS = {"J": PAPER.J, "eps1": PAPER.eps1, "eps2": PAPER.eps2}
 
 _HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L

@@ -1,11 +1,12 @@
 """Baseline of the paper's experiment in the style of its published scripts.
 
-This is an independent, self-contained (numpy + scipy only, no ``sasaki``)
-re-implementation of the numerical section of Camarinha & Goodman, *A
-Generalized Sasaki Metric on the Second-Order Tangent Bundle* (sections
-"Rigid Body Actuation" and "Numerical Simulations"), written the way the
-authors' scripts (JacobRGoodman/Optimal-Control-of-Rigid-Body-with-Actuator-
-Dynamics) compute it:
+This is an independent (numpy + scipy only; of ``sasaki`` it reads just the
+scenario's numbers, :data:`PAPER`) re-implementation of the numerical section
+of Camarinha & Goodman, *A Generalized Sasaki Metric on the Second-Order
+Tangent Bundle* (sections "Rigid Body Actuation" and "Numerical
+Simulations"), written the way the authors' scripts
+(JacobRGoodman/Optimal-Control-of-Rigid-Body-with-Actuator-Dynamics) compute
+it:
 
 * the nominal trajectories (natural quintic in tension, Riemannian cubic, both
   for the left-invariant metric of J) by ``scipy.integrate.solve_bvp`` at
@@ -62,27 +63,40 @@ import numpy as np
 from scipy.integrate import cumulative_trapezoid, solve_bvp
 from scipy.interpolate import CubicSpline
 
+
 # --------------------------------------------------------------------------
-# The paper's scenario (issue 5, "The paper's scenario").
+# The paper's scenario: the numbers of sasaki.scenario.PAPER, read as plain
+# lists from its TOML tables (rotations as the rotation vectors given there).
+# Independence of code is the point of this baseline, not of data: its
+# numbers are the same by design, checked once against the paper in
+# tests/test_scenario.py, and a second copy here could only drift.  Nothing of
+# sasaki's computation is used (its rotation matrices neither: R_T is made
+# here, by exp_so3 of the rotation vector).
 # --------------------------------------------------------------------------
-PAPER = {
-    "J": np.diag([0.082, 0.0845, 0.1377]),
-    "T": 2.0,
-    "r_T": np.array([1.7138793021181438, -0.8569396510590719, 1.371103441694515]),
-    "Omega_0": np.array([0.8, -0.6, 0.4]),
-    "Omega_T": np.array([-0.7, 1.1, -0.6]),
-    "eps1": 0.01,
-    "eps2": 0.5,
-    "C": 0.75,
-    "K": 0.15,
-    "k_R": 2.3,
-    "k_Omega": 2.1,
-    "k_tau": 1.6,
-    "M_max": 8.0,
-    "offset_deg": 25.0,
-    "offset_axis": np.array([0.0, 1.0, 0.0]),
-    "dOmega_0": np.array([0.3, -0.2, 0.1]),
-}
+def _paper_data() -> dict:
+    from sasaki.scenario import PAPER as SCENARIO
+
+    d = SCENARIO.to_dict()
+    man, off = d["maneuver"], d["initial_offset"]
+    # the log chart below is based at R0 = I and the initial torque is zero
+    assert man["R0"] == [0.0, 0.0, 0.0] and off["tau"] == [0.0, 0.0, 0.0], (man, off)
+    return {
+        "J": np.array(d["vehicle"]["J"]),
+        "T": man["T"],
+        "r_T": np.array(man["RT"]),
+        "Omega_0": np.array(man["Omega0"]),
+        "Omega_T": np.array(man["OmegaT"]),
+        "eps1": d["nominal"]["eps1"],
+        "eps2": d["nominal"]["eps2"],
+        **{k: d["actuator"][k] for k in ("C", "K", "M_max")},
+        **{k: d["controller"][k] for k in ("k_R", "k_Omega", "k_tau")},
+        "offset_deg": off["angle_deg"],
+        "offset_axis": np.array(off["axis"]),
+        "dOmega_0": np.array(off["Omega"]),
+    }
+
+
+PAPER = _paper_data()
 
 # Five-stage, order-4 Crouch-Grossman coefficients (Jackiewicz, Marthinsen &
 # Owren 2000; Owren & Marthinsen 1999).  Classical RK4 coefficients used in

@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 from sasaki import so3
+from sasaki.scenario import PAPER
 from sasaki.systems import load_system
 
-PAPER_J = np.diag([0.082, 0.0845, 0.1377])
+PAPER_J = PAPER.J
+PAPER_EPS = {"eps1": PAPER.eps1, "eps2": PAPER.eps2}
 SYSTEM_OF = {
     "cubic": "cubic",
     "cubic_tension": "cubic_tension",

@@ -35,6 +35,7 @@ import pytest
 
 from sasaki.backends import build
 from sasaki.layouts import LAYOUTS, PARAMS, ROTATIONS, SYSTEM_NAMES, VARIATIONAL_SYSTEMS
+from sasaki.scenario import PAPER
 from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
@@ -43,7 +44,7 @@ needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACK
 #: 575 kB source, ~90 s of gcc): the default suite checks their numpy backend,
 #: the ``slow`` tests their C backend too.
 SLOW_COMPILE = ("sasaki_t2so3",)
-PAPER_J = np.diag([0.082, 0.0845, 0.1377])
+PAPER_J = PAPER.J
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -528,6 +529,7 @@ def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
         sys.modules["sympy"] = None  # any import of sympy now fails
         import numpy as np
         from sasaki.layouts import PARAMS, slices
+        from sasaki.scenario import PAPER
         from sasaki.systems import load_system
         for name in {names!r}:
             s = load_system(name, "numpy")
@@ -535,7 +537,7 @@ def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
             for q in slices(name).values():
                 if q.stop - q.start == 9:
                     y[q] = np.eye(3).ravel()
-            p = {{"J": np.diag([0.082, 0.0845, 0.1377])}}
+            p = {{"J": PAPER.J}}
             p.update({{k: 0.3 for k, sh in PARAMS[name] if sh == ()}})
             st = s.integrate_fixed(y, 0.0, 0.01, 5, **p)
             assert st.shape == (6, s.n) and np.all(np.isfinite(st)), name

@@ -20,6 +20,7 @@ from sasaki.bvp.problems import STATE, get_problem
 from sasaki.bvp.shooting import Shooter
 from sasaki.bvp.solve import _guess, _Instance
 from sasaki.errors import BVPConvergenceError
+from sasaki.scenario import PAPER as PAPER_SCENARIO
 
 PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
 EPS = {
@@ -150,17 +151,12 @@ def test_jacobian_matches_finite_differences(problem, rng):
 # ---------------------------------------------------------------------------
 # Paper data: stationarity, minimality, step halving
 # ---------------------------------------------------------------------------
-PAPER = dict(
-    T=2.0, R0=np.eye(3),
-    R1=so3.exp([1.7138793021181438, -0.8569396510590719, 1.371103441694515]),
-    Omega0=np.array([0.8, -0.6, 0.4]), Omega1=np.array([-0.7, 1.1, -0.6]), J=H.PAPER_J,
-)
+PAPER = PAPER_SCENARIO.bvp_data()
 CASES = {
     "cubic": {},
     "cubic_tension": {"eps": 0.8},
-    "quintic_tension": {"eps1": 0.01, "eps2": 0.5, "W1_0": [0.3, -0.2, 0.1],
-                        "W1_T": [-0.1, 0.4, 0.2]},
-    "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+    "quintic_tension": {**H.PAPER_EPS, "W1_0": [0.3, -0.2, 0.1], "W1_T": [-0.1, 0.4, 0.2]},
+    "natural_quintic_tension": H.PAPER_EPS,
 }
 
 
@@ -232,11 +228,12 @@ def test_minimality_across_problems(paper_solutions):
     nat, cub = paper_solutions["natural_quintic_tension"], paper_solutions["cubic"]
     wq, wc = _weights("natural_quintic_tension"), _weights("cubic")
     # both curves share R and Omega at the ends, so each is admissible for the other's problem
-    assert nat.cost < H.functional_along(H.sol_eval(cub), 2.0, H.PAPER_J, wq)
-    assert cub.cost < H.functional_along(H.sol_eval(nat), 2.0, H.PAPER_J, wc)
+    T = PAPER["T"]
+    assert nat.cost < H.functional_along(H.sol_eval(cub), T, H.PAPER_J, wq)
+    assert cub.cost < H.functional_along(H.sol_eval(nat), T, H.PAPER_J, wc)
     # the natural quintic minimises over free end accelerations
     q = paper_solutions["quintic_tension"]
-    assert nat.cost < H.functional_along(H.sol_eval(q), 2.0, H.PAPER_J, wq)
+    assert nat.cost < H.functional_along(H.sol_eval(q), T, H.PAPER_J, wq)
 
 
 @pytest.mark.parametrize("problem", ["cubic", "natural_quintic_tension"])
@@ -244,7 +241,7 @@ def test_step_count_resolves_integration_error(problem, paper_solutions):
     sol = paper_solutions[problem]
     n = sol.info["steps_per_segment"]
     fine = solve(problem, **PAPER, **CASES[problem], steps=2 * n, segments=sol.info["segments"])
-    t = np.linspace(0, 2, 33)
+    t = np.linspace(0, PAPER["T"], 33)
     d = np.abs(fine(t) - sol(t)).max()
     assert d < 1e-9, d
     assert sol.residual_history[-1] <= 1e-10
@@ -255,7 +252,7 @@ def test_step_count_resolves_integration_error(problem, paper_solutions):
 # ---------------------------------------------------------------------------
 def test_long_horizon_multiple_shooting():
     sol = solve("natural_quintic_tension", T=8.0, R0=np.eye(3), R1=so3.exp([2.5, -1.0, 0.8]),
-                Omega0=[1.5, -1.0, 0.5], Omega1=[-1.2, 0.4, 1.0], J=H.PAPER_J, eps1=0.01, eps2=0.5)
+                Omega0=[1.5, -1.0, 0.5], Omega1=[-1.2, 0.4, 1.0], J=H.PAPER_J, **H.PAPER_EPS)
     assert sol.info["segments"] >= 4
     R = sol.R(8.0)
     assert so3.distance(R, so3.exp([2.5, -1.0, 0.8])) < 1e-10
@@ -267,10 +264,11 @@ def test_save_load_roundtrip(tmp_path, paper_solutions):
     path = sol.save(tmp_path / "nat")
     assert path.name == "nat.npz" and not list(tmp_path.glob("*.tmp"))
     back = load_solution(path, system=H.system("quintic_tension"))
-    t = np.linspace(0, 2, 17)
+    t = np.linspace(0, PAPER["T"], 17)
     assert np.array_equal(back(t), sol(t))
     assert back.problem == sol.problem and back.iterations == sol.iterations
-    assert back.params["eps2"] == 0.5 and np.array_equal(back.params["J"], H.PAPER_J)
+    assert back.params["eps2"] == PAPER_SCENARIO.eps2
+    assert np.array_equal(back.params["J"], H.PAPER_J)
     assert abs(back.cost - sol.cost) == 0.0
     assert back.info["versions_saved"]["sasaki"] == sasaki.__version__
 
@@ -320,8 +318,8 @@ def test_failure_is_clean_error():
 BATTERY_EPS = {
     "cubic": {},
     "cubic_tension": {"eps": 0.5},
-    "quintic_tension": {"eps1": 0.01, "eps2": 0.5},
-    "natural_quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+    "quintic_tension": H.PAPER_EPS,
+    "natural_quintic_tension": H.PAPER_EPS,
 }
 
 

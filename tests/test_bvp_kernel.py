@@ -25,7 +25,7 @@ from sasaki.bvp.solve import _Instance
 PARAMS = {
     "cubic": {},
     "cubic_tension": {"eps": 0.5},
-    "quintic_tension": {"eps1": 0.01, "eps2": 0.5},
+    "quintic_tension": H.PAPER_EPS,
 }
 
 
@@ -88,7 +88,7 @@ def test_two_level_result_passes_exact_newton_test(problem):
     spec = get_problem(problem)
     d = dict(T=4.0, R0=np.eye(3), R1=so3.exp([1.2, -0.7, 0.9]), Omega0=np.array([0.6, -0.4, 0.3]),
              Omega1=np.array([-0.5, 0.7, -0.2]), J=H.PAPER_J)
-    eps = {"eps1": 0.01, "eps2": 0.5} if problem != "cubic" else {}
+    eps = H.PAPER_EPS if problem != "cubic" else {}
     sysm = H.system(spec.system)
     sol = solve_bvp(problem, **d, **eps, system=sysm)
     M, n = sol.info["segments"], sol.info["steps_per_segment"]

@@ -9,7 +9,7 @@ import sasaki
 from sasaki import so3
 from sasaki.integrate import cf4_step, integrate
 
-P = {"J": H.PAPER_J, "eps1": 0.01, "eps2": 0.5}
+P = {"J": H.PAPER_J, **H.PAPER_EPS}
 
 
 @pytest.fixture(scope="module")

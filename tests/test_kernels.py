@@ -10,11 +10,12 @@ from scipy.spatial.transform import Rotation
 
 from sasaki.backends import build
 from sasaki.layouts import LAYOUTS, PARAMS
+from sasaki.scenario import PAPER
 from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
-PAPER_J = np.diag([0.082, 0.0845, 0.1377])
+PAPER_J = PAPER.J
 
 
 def _source(name):

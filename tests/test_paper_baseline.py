@@ -165,7 +165,8 @@ def test_nominal_solves_its_ode(nominals):
                 return pb.rhs_cubic(y[:, None], J_PAPER, Jinv)[:, 0]
         else:
             def f(t, y):
-                return pb.rhs_quintic_tension(y[:, None], J_PAPER, Jinv, 0.01, 0.5)[:, 0]
+                return pb.rhs_quintic_tension(y[:, None], J_PAPER, Jinv, pb.PAPER["eps1"],
+                                              pb.PAPER["eps2"])[:, 0]
         y0 = nom.sol.sol(0.0)
         r = solve_ivp(f, (0, nom.T), y0, method="DOP853", rtol=1e-8, atol=1e-10)
         yT = r.y[:, -1]
@@ -341,8 +342,9 @@ def test_etau_decay_with_spline_nominal(nominals):
 def test_saturation_bounds_M(cubic_sim):
     sim = cubic_sim
     nM = np.linalg.norm(sim["M"], axis=1)
-    assert nM.max() <= 8.0 * (1 + 1e-12)
-    assert (nM > 8.0 - 1e-9).any()  # the paper's offset does saturate at first
+    M_max = pb.PAPER["M_max"]
+    assert nM.max() <= M_max * (1 + 1e-12)
+    assert (nM > M_max - 1e-9).any()  # the paper's offset does saturate at first
 
 
 def test_cg4_is_fourth_order():
@@ -383,6 +385,8 @@ def test_summary_keys_and_values(cubic_sim):
     assert set(s) == {"u_L2_J", "M_L2_J", "max_eR_J", "max_eOmega_J", "max_etau_J",
                       "final_eR_J", "final_eOmega_J", "final_etau_J"}
     assert all(np.isfinite(v) and v >= 0 for v in s.values())
-    # Max at t = 0 for the attitude error: 25 deg offset, ||e_R|| = sin(25 deg)
-    # about body y, so ||e_R||_J = sqrt(J_yy) sin(25 deg).
-    assert abs(s["max_eR_J"] - math.sqrt(0.0845) * math.sin(math.radians(25))) < 1e-9
+    # Max at t = 0 for the attitude error: the offset angle a about body y
+    # gives ||e_R|| = sin(a) about y, so ||e_R||_J = sqrt(J_yy) sin(a).
+    assert np.array_equal(pb.PAPER["offset_axis"], [0.0, 1.0, 0.0])
+    a = math.radians(pb.PAPER["offset_deg"])
+    assert abs(s["max_eR_J"] - math.sqrt(J_PAPER[1, 1]) * math.sin(a)) < 1e-9

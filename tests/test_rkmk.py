@@ -26,9 +26,10 @@ from sasaki.backends.rkmk import jrinv_derivative, rkmk_integrate, rkmk_step
 from sasaki.bvp.kernel import SensKernel
 from sasaki.integrate import integrate_fixed
 from sasaki.layouts import LAYOUTS, PARAMS, slices
+from sasaki.scenario import PAPER
 
-#: tracking parameters (sasaki.scenario's paper actuator and gains), without saturation
-TRACKING = {"C": 0.75, "K": 0.15, "k_R": 2.3, "k_Omega": 2.1, "k_tau": 1.6, "M_max": 1e300}
+#: tracking parameters (the paper's actuator and gains), without saturation
+TRACKING = {k: getattr(PAPER, k) for k in ("C", "K", "k_R", "k_Omega", "k_tau")} | {"M_max": 1e300}
 SCALARS = {
     "cubic": {},
     "quintic_tension": {"eps1": 0.3, "eps2": 0.8},

@@ -221,8 +221,10 @@ def test_the_papers_claims_hold(paper_runs):
     q, c = summary["quintic_tension"], summary["cubic"]
     assert q["u_L2_J"] < c["u_L2_J"] and q["M_L2_J"] < c["M_L2_J"]
     assert all(ok for _, ok, _ in paper_claims(summary))
-    # the initial errors are the offset's: e_R(0) = sin(25 deg) e_y for R_d^T R = exp(25 deg e_y)
-    assert abs(q["max_eR_J"] - np.sqrt(PAPER.J[1, 1]) * np.sin(np.radians(25))) < 1e-12
+    # the initial errors are the offset's: e_R(0) = sin(a) e_y for R_d^T R = exp(a e_y)
+    assert np.array_equal(PAPER.offset_axis, [0.0, 1.0, 0.0])
+    a = np.radians(PAPER.offset_angle_deg)
+    assert abs(q["max_eR_J"] - np.sqrt(PAPER.J[1, 1]) * np.sin(a)) < 1e-12
 
 
 def _any_nominal_y0(nominal):

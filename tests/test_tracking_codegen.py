@@ -15,6 +15,7 @@ import pytest
 
 from sasaki import so3
 from sasaki.layouts import LAYOUTS, PARAMS, TRACKING_SYSTEMS, slices
+from sasaki.scenario import PAPER
 from sasaki.systems import load_system
 
 pytest.importorskip("sympy")
@@ -60,7 +61,7 @@ def test_generated_matches_symbolic(reference, backend, rng):
     s = load_system(name, backend)
     A = rng.normal(size=(3, 3))
     saturated = 0
-    for J in (np.diag([0.082, 0.0845, 0.1377]), A @ A.T + 0.3 * np.eye(3)):
+    for J in (PAPER.J, A @ A.T + 0.3 * np.eye(3)):
         for M_max in (1e100, 0.5):
             p = _params(name, rng, J, M_max)
             b = s.bind(**p)
@@ -80,7 +81,7 @@ def test_generated_matches_symbolic(reference, backend, rng):
 def test_jacobian_matches_differences(rng):
     for name in TRACKING_SYSTEMS:
         s = load_system(name)
-        J = np.diag([0.082, 0.0845, 0.1377])
+        J = PAPER.J
         b = s.bind(**_params(name, rng, J, 1e100))
         for _ in range(3):
             y = _state(name, rng)
