@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import stat
 import subprocess
 import sys
 
@@ -37,6 +38,11 @@ def test_paper_writes_every_output(paper_dir):
     ):
         assert f in names, f
     assert not [n for n in names if n.endswith(".tmp") or ".tmp." in n]
+    # every result file has the permissions of a plain open() (nominal_*.npz included)
+    plain = paper_dir.parent / "plain-open-mode"
+    plain.write_text("")
+    modes = {n: stat.S_IMODE((paper_dir / n).stat().st_mode) for n in names}
+    assert set(modes.values()) == {stat.S_IMODE(plain.stat().st_mode)}, modes
     s = json.loads((paper_dir / "summary.json").read_text())
     for nominal in ("quintic_tension", "cubic"):
         assert set(SUMMARY_KEYS) <= set(s[nominal])
