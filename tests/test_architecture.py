@@ -12,30 +12,17 @@ a package's ``__init__`` re-exporting its submodules is not a cycle.  For
 the same reason an import of a module's own ancestor package (``import
 sasaki`` for ``sasaki.__version__`` in ``sasaki.bvp.solution``) is no edge:
 the interpreter has initialised that package before the module itself.
-
-Known cycles that another change removes are listed in :data:`KNOWN_CYCLES`;
-each entry fails the test as soon as the cycle is gone (strict), so it is
-deleted with the fix, and any cycle not listed fails the test.
 """
 from __future__ import annotations
 
 import ast
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parent.parent
 #: source folder -> installed package name (pyproject's package-dir)
 PACKAGES = {"sasaki": "sasaki", "derive": "sasaki.derive"}
 
 #: cycles (as sorted module tuples) that exist today and are being removed elsewhere
-KNOWN_CYCLES: dict[tuple[str, ...], str] = {
-    ("sasaki.derive.systems", "sasaki.derive.tracking"): (
-        "derive/systems.py <-> derive/tracking.py: the lead breaks it (issue 10, point 4)"
-    ),
-}
-
-
 def _modules() -> dict[str, Path]:
     mods = {}
     for folder, package in PACKAGES.items():
@@ -133,13 +120,6 @@ def test_cycle_finder_finds_a_planted_cycle():
     assert cycles(g) == [("a", "b", "c")]
 
 
-def test_no_new_import_cycles():
-    new = [c for c in cycles(import_graph()) if c not in KNOWN_CYCLES]
-    assert not new, f"import cycles: {new}"
-
-
-@pytest.mark.parametrize("cycle", sorted(KNOWN_CYCLES), ids="<->".join)
-def test_known_cycle_still_present(cycle):
-    if cycle in cycles(import_graph()):
-        pytest.xfail(KNOWN_CYCLES[cycle])
-    pytest.fail(f"{' <-> '.join(cycle)} is gone: delete it from KNOWN_CYCLES")
+def test_no_import_cycles():
+    found = cycles(import_graph())
+    assert not found, f"import cycles: {found}"
