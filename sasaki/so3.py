@@ -28,6 +28,15 @@ Accuracy notes
   for ``t < 1`` and ``t < 2`` respectively (truncation below 1e-17 relative)
   and in closed form above, so they are accurate to about 2 ulp at every
   angle where they are defined.
+
+Single-vector fast paths
+------------------------
+:func:`exp1`, :func:`right_jacobian1`, :func:`right_jacobian_inv1` and
+:func:`left_jacobian_inv1` take ONE 3-vector and evaluate the same formulas
+with the same series and switch points in Python floats: for one vector each
+numpy call costs more than the whole formula (they are ~10x faster than the
+vectorised functions on a ``(3,)`` argument).  They do not validate their
+argument; they agree with the vectorised functions to rounding (tested).
 """
 from __future__ import annotations
 
@@ -47,6 +56,11 @@ __all__ = [
     "left_jacobian_inv",
     "right_jacobian",
     "right_jacobian_inv",
+    "exp1",
+    "right_jacobian1",
+    "right_jacobian_inv1",
+    "left_jacobian_inv1",
+    "right_jacobian_inv_derivative",
     "validate_rotation",
 ]
 
@@ -81,6 +95,8 @@ _D_SERIES = (
     151628697551 / 104199811425742637946218332815360000000,
     26315271553053477373 / 713925872841910517552409860896601407488000000000,
 )
+# d/ds of the series in s = t^2 of _D_SERIES
+_DD_SERIES = tuple(k * c for k, c in enumerate(_D_SERIES))[1:]
 # Below these angles the series is used; the truncation error there is below
 # 1e-17 relative, and above them the closed forms lose at most ~2 ulp.
 _SINC_SMALL = 1e-3
@@ -383,6 +399,153 @@ def left_jacobian_inv(x: ArrayLike) -> Array:
     d = _coef_d(t)
     e = (1.0 - d * t * t)[..., None, None]
     return e * _I3 - 0.5 * hat(x) + d[..., None, None] * _outer(x)
+
+
+# ---------------------------------------------------------------------------
+# One 3-vector in Python floats (see "Single-vector fast paths" above)
+# ---------------------------------------------------------------------------
+def _horner1(coeffs: tuple[float, ...], t2: float) -> float:
+    out = coeffs[-1]
+    for c in coeffs[-2::-1]:
+        out = out * t2 + c
+    return out
+
+
+def _sinc1(t: float) -> float:
+    return _horner1(_SINC_SERIES, t * t) if t < _SINC_SMALL else math.sin(t) / t
+
+
+def _norm1(x) -> tuple[float, float, float, float]:
+    """``(x0, x1, x2, |x|)`` of one 3-vector, ``|x|`` summed as ``np.linalg.norm`` does."""
+    a, b, c = map(float, x)
+    return a, b, c, math.sqrt(a * a + b * b + c * c)
+
+
+def _sym_plus_skew(e: float, h: float, d: float, a: float, b: float, c: float) -> Array:
+    """``e I + h hat(x) + d x x^T`` for ``x = (a, b, c)``, as ``(3, 3)``."""
+    return np.array([
+        [e + d * (a * a), -h * c + d * (a * b), h * b + d * (a * c)],
+        [h * c + d * (b * a), e + d * (b * b), -h * a + d * (b * c)],
+        [-h * b + d * (c * a), h * a + d * (c * b), e + d * (c * c)],
+    ])
+
+
+def exp1(x: ArrayLike) -> Array:
+    """:func:`exp` of one rotation vector, in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``exp(hat(x))``, equal to ``exp(x)`` to rounding.
+    """
+    a, b, c, t = _norm1(x)
+    s = _sinc1(0.5 * t)
+    return _sym_plus_skew(math.cos(t), _sinc1(t), 0.5 * s * s, a, b, c)
+
+
+def right_jacobian1(x: ArrayLike) -> Array:
+    """:func:`right_jacobian` of one vector, in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``sin(t)/t I - (1 - cos t)/t^2 hat(x) + (t - sin t)/t^3 x x^T``.
+    """
+    a, b, c, t = _norm1(x)
+    s = _sinc1(0.5 * t)
+    cc = _horner1(_C_SERIES, t * t) if t < _C_SMALL else (t - math.sin(t)) / t**3
+    return _sym_plus_skew(_sinc1(t), -0.5 * s * s, cc, a, b, c)
+
+
+def _jac_inv1(x: ArrayLike, half: float) -> Array:
+    a, b, c, t = _norm1(x)
+    if t < _D_SMALL:
+        d = _horner1(_D_SERIES, t * t)
+    else:
+        h = 0.5 * t
+        d = (1.0 - h * math.cos(h) / math.sin(h)) / (t * t)
+    return _sym_plus_skew(1.0 - d * t * t, half, d, a, b, c)
+
+
+def right_jacobian_inv1(x: ArrayLike) -> Array:
+    """:func:`right_jacobian_inv` of one vector (``|x| < 2 pi``), in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``I + 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    return _jac_inv1(x, 0.5)
+
+
+def left_jacobian_inv1(x: ArrayLike) -> Array:
+    """:func:`left_jacobian_inv` of one vector (``|x| < 2 pi``), in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``I - 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    return _jac_inv1(x, -0.5)
+
+
+def right_jacobian_inv_derivative(u: ArrayLike, w: ArrayLike) -> Array:
+    """``D(u, w) = d/du [J_r(u)^{-1} w]`` for one ``u`` and one ``w``.
+
+    With ``s = |u|^2`` and ``d(s) = 1/s - (1 + cos t)/(2 t sin t)``,
+    ``J_r(u)^{-1} w = w + u x w / 2 + d(s) u x (u x w)``, so
+    ``D = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T``
+    (the RKMK sensitivities, ``templates/c/rkmk_kernel.c.jinja``).  ``d`` and
+    ``d'`` by the series of :func:`right_jacobian_inv` for ``s < 1``, in
+    closed form beyond (where its cancellation costs at most 3 digits of ``d'``).
+
+    Parameters
+    ----------
+    u, w : array_like, shape=[3]
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+    """
+    u = np.asarray(u, dtype=float)
+    w = np.asarray(w, dtype=float)
+    s = float(u @ u)
+    if s < 1.0:
+        d = _horner1(_D_SERIES, s)
+        dd = _horner1(_DD_SERIES, s)
+    else:
+        t = math.sqrt(s)
+        cot_h = math.sin(t) / (1.0 - math.cos(t))
+        csc2_h = 2.0 / (1.0 - math.cos(t))
+        d = 1.0 / s - cot_h / (2.0 * t)
+        dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t)
+    uw = float(u @ w)
+    w2 = u * uw - w * s
+    return (
+        -0.5 * hat(w)
+        + d * (uw * _I3 + np.outer(u, w) - 2.0 * np.outer(w, u))
+        + 2.0 * dd * np.outer(w2, u)
+    )
 
 
 def _log_one(q: list) -> list:

@@ -368,3 +368,102 @@ def test_validate_rotation_reports_worst_index_and_tol():
     with pytest.raises(ValueError, match=msg):
         so3.validate_rotation(R)
     so3.validate_rotation(R, tol=1e-2)  # loose tolerance accepts both
+
+
+# --------------------------------------------------------------------------
+# single-vector fast paths against the vectorised functions
+# --------------------------------------------------------------------------
+
+#: (fast path, vectorised function) pairs; the fast path evaluates the same
+#: formulas, series and switch points in Python floats.
+SCALAR_PATHS = [
+    (so3.exp1, so3.exp),
+    (so3.right_jacobian1, so3.right_jacobian),
+    (so3.right_jacobian_inv1, so3.right_jacobian_inv),
+    (so3.left_jacobian_inv1, so3.left_jacobian_inv),
+]
+#: Both sides of every series/closed-form switch (1e-3 for sin(t)/t and
+#: 2e-3 for sinc(t/2), 1 and 2 rad), tiny angles and angles near and at pi.
+SCALAR_ANGLES = [0.0, 1e-300, 1e-12, 1e-8, 1e-3, 2e-3, 0.3, 1.0, 2.0, 3.0, PI - 1e-9, PI, 5.5]
+
+
+@pytest.mark.parametrize("fast, vec", SCALAR_PATHS, ids=lambda f: getattr(f, "__name__", ""))
+@pytest.mark.parametrize("angle", SCALAR_ANGLES)
+def test_scalar_paths_match_vectorised(rng, fast, vec, angle):
+    for n in unit_vectors(rng, 20):
+        for t in (angle, np.nextafter(angle, 0.0), np.nextafter(angle, 9.0)):
+            x = t * n
+            ref = vec(x)
+            out = fast(x)
+            assert out.shape == (3, 3) and out.dtype == np.float64
+            # The same floating-point operations in the same order; only the
+            # libm sin/cos may differ from numpy's by an ulp (attained: 0).
+            np.testing.assert_allclose(out, ref, rtol=0, atol=2 * EPS * max(1.0, abs(ref).max()))
+            np.testing.assert_array_equal(fast(x.tolist()), out)  # lists are accepted too
+
+
+def test_scalar_paths_small_angles_relative(rng):
+    # Near 0 the off-diagonal entries are O(t): they must be exact to a few
+    # ulp *relative* to t, not just absolute.  Their coefficients (sin t / t,
+    # -(1 - cos t)/t^2, +-1/2) from mpmath at 50 digits (attained <= 1 ulp).
+    mp = pytest.importorskip("mpmath")
+    mp.mp.dps = 50
+    coefs = [
+        (so3.exp1, lambda t: mp.sin(t) / t),
+        (so3.right_jacobian1, lambda t: -2 * mp.sin(t / 2) ** 2 / t**2),  # -(1 - cos t)/t^2
+        (so3.right_jacobian_inv1, lambda t: mp.mpf(1) / 2),
+        (so3.left_jacobian_inv1, lambda t: -mp.mpf(1) / 2),
+    ]
+    for t in (1e-300, 1e-150, 1e-12, 1e-6, 1e-4):
+        n = unit_vectors(rng, 1)[0]
+        x = t * n
+        for fast, coef in coefs:
+            out = fast(x)
+            ref = float(coef(mp.sqrt(sum(mp.mpf(float(c)) ** 2 for c in x)))) * x
+            np.testing.assert_allclose(so3.vee(0.5 * (out - out.T)), ref, rtol=4 * EPS, atol=0)
+
+
+# --------------------------------------------------------------------------
+# log near pi: the sign and the size of the angle
+# --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("axis", [0, 1, 2])
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+@pytest.mark.parametrize("delta", [1e-3, 1e-6, 1e-9, 1e-12])
+def test_log_near_pi_keeps_the_sign(axis, sign, delta):
+    # geomstats issue #16: for R = rotation by pi - 1e-9 about a coordinate
+    # axis, a log reading the axis from the symmetric part alone returns
+    # -pi * axis (wrong sign and angle).  Both the vectorised path and the
+    # single-matrix path must give (pi - delta) * sign * axis.
+    v = np.zeros(3)
+    v[axis] = sign * (PI - delta)
+    R = Rotation.from_rotvec(v).as_matrix()
+    for L in (so3.log(R), so3.log(R[None])[0], so3.log(np.stack([R, np.eye(3)]))[0]):
+        # the angle pi - delta is read as atan2(sin, cos) from entries of size
+        # 1 and delta: accurate to a few ulp of pi (attained <= 1 ulp)
+        np.testing.assert_allclose(L, v, rtol=0, atol=4 * EPS)
+
+
+@pytest.mark.parametrize("delta", [1e-4, 1e-8, 1e-12])
+def test_single_matrix_log_near_pi_matches_scipy(rng, delta):
+    # The one-matrix (float arithmetic) path near pi, against scipy and the
+    # rotation vector (attained <= 4 EPS), and equal to the batched path.
+    v = (PI - delta) * unit_vectors(rng, 200)
+    Rs = Rotation.from_rotvec(v).as_matrix()
+    batch = so3.log(Rs)
+    for R, vi, b in zip(Rs, v, batch):
+        L = so3.log(R)
+        np.testing.assert_allclose(L, vi, rtol=0, atol=16 * EPS)
+        np.testing.assert_allclose(L, b, rtol=0, atol=4 * EPS)
+
+
+def test_log_near_pi_of_slightly_non_orthogonal_matrix():
+    # A rotation by pi - 1e-6 perturbed by 1e-12 (a product of many floating
+    # point rotations): the log still has angle pi - 1e-6 to ~1e-12, and
+    # exp(log R) is R to the size of the perturbation.
+    v = np.array([0.48, -0.6, 0.64]) * (PI - 1e-6)
+    R = so3.exp(v) + 1e-12 * np.array([[0.3, -0.1, 0.2], [0.5, 0.1, -0.4], [-0.2, 0.6, 0.1]])
+    for L in (so3.log(R), so3.log(R[None])[0]):
+        np.testing.assert_allclose(L, v, rtol=0, atol=1e-11)
+        np.testing.assert_allclose(so3.exp(L), R, rtol=0, atol=1e-11)

@@ -2,56 +2,20 @@
 
 Same method, same stage order and same trivialised sensitivities as the C
 kernel (``templates/c/cf4_kernel.c.jinja``; see there for the scheme), written
-with the generated numpy ``stage`` / ``stage_jacobian`` functions.  One Python
-loop over steps: slow (tens of microseconds per step), but independent of the
-C code, so the tests also use it to cross-check the kernel.
+with the generated numpy ``stage`` / ``stage_jacobian`` functions, the
+coefficients of :data:`sasaki.tableaux.CF4` and the single-vector
+exponential of :mod:`sasaki.so3`.  One Python loop over steps: slow (tens of
+microseconds per step), but independent of the C code, so the tests also use
+it to cross-check the kernel.
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["so3_exp", "so3_right_jacobian", "cf4_integrate"]
+from sasaki import so3
+from sasaki.tableaux import CF4
 
-
-def _coeffs(a):
-    t2 = float(a @ a)
-    if t2 < 0.25:
-        out = []
-        for m in (1, 2, 3):
-            r = 1.0
-            for k in range(7, 0, -1):
-                r = 1.0 - t2 / ((2 * k + m - 1) * (2 * k + m)) * r
-            out.append(r / (1, 1, 2, 6)[m])
-        return t2, out[0], out[1], out[2]
-    t = np.sqrt(t2)
-    s = np.sin(t)
-    sh = np.sin(0.5 * t) / (0.5 * t)
-    return t2, s / t, 0.5 * sh * sh, (t - s) / (t2 * t)
-
-
-def _hat(a):
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def so3_exp(a):
-    """exp(hat(a)) for one 3-vector (Rodrigues, series for small angles)."""
-    t2, s1, s2, _ = _coeffs(a)
-    return (1.0 - s2 * t2) * np.eye(3) + s1 * _hat(a) + s2 * np.outer(a, a)
-
-
-def so3_right_jacobian(a):
-    """Jr(a): d/de exp(hat(a + e d)) = exp(hat(a)) hat(Jr(a) d)."""
-    t2, _, s2, s3 = _coeffs(a)
-    return (1.0 - s3 * t2) * np.eye(3) - s2 * _hat(a) + s3 * np.outer(a, a)
-
-
-_S2 = (0.5, 0.0, 0.0, 0.0)
-_S3 = (0.0, 0.5, 0.0, 0.0)
-_S4R = (-0.5, 0.0, 1.0, 0.0)
-_S4V = (0.0, 0.0, 1.0, 0.0)
-_O1 = (3 / 12, 2 / 12, 2 / 12, -1 / 12)
-_O2 = (-1 / 12, 2 / 12, 2 / 12, 3 / 12)
-_OV = (1 / 6, 2 / 6, 2 / 6, 1 / 6)
+__all__ = ["cf4_integrate"]
 
 
 def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
@@ -79,39 +43,39 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
 
     def rot_factor(ybase, Tbase, G, dG, c, ydst, Tdst):
         for r in range(nrot):
-            a = h * sum(c[j] * G[j][3 * r : 3 * r + 3] for j in range(4) if c[j])
-            E = so3_exp(a)
+            a = h * sum(c[j] * G[j][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
+            E = so3.exp1(a)
             R = ybase[rot[r] : rot[r] + 9].reshape(3, 3)
             ydst[rot[r] : rot[r] + 9] = (R @ E).ravel()
             if sens:
-                dc = h * sum(c[j] * dG[j][3 * r : 3 * r + 3] for j in range(4) if c[j])
+                dc = h * sum(c[j] * dG[j][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
                 th = Tbase[rtriv[r] : rtriv[r] + 3]
-                Tdst[rtriv[r] : rtriv[r] + 3] = E.T @ th + so3_right_jacobian(a) @ dc
+                Tdst[rtriv[r] : rtriv[r] + 3] = E.T @ th + so3.right_jacobian1(a) @ dc
 
     def vec_update(ybase, Tbase, G, dG, c, ydst, Tdst):
-        ydst[vec] = ybase[vec] + h * sum(c[j] * G[j][3 * nrot :] for j in range(4) if c[j])
+        ydst[vec] = ybase[vec] + h * sum(c[j] * G[j][3 * nrot :] for j in range(len(c)) if c[j])
         if sens:
             Tdst[vtriv] = Tbase[vtriv] + h * sum(
-                c[j] * dG[j][3 * nrot :] for j in range(4) if c[j]
+                c[j] * dG[j][3 * nrot :] for j in range(len(c)) if c[j]
             )
 
     for k in range(n_steps):
         y = states[k]
-        G = [None] * 4
-        dG = [None] * 4
-        Y = [y.copy() for _ in range(4)]
-        T = [Phi.copy() for _ in range(4)]
+        G = [None] * CF4.rk.stages
+        dG = [None] * CF4.rk.stages
+        Y = [y.copy() for _ in range(CF4.rk.stages)]
+        T = [Phi.copy() for _ in range(CF4.rk.stages)]
         G[0], dG[0] = evaluate(Y[0], T[0])
-        for i, (cr, cv, base) in enumerate(((_S2, _S2, 0), (_S3, _S3, 0), (_S4R, _S4V, 1)), 1):
-            src_y, src_T = (y, Phi) if base == 0 else (Y[1], T[1])
-            rot_factor(src_y, src_T, G, dG, cr, Y[i], T[i])
-            vec_update(y, Phi, G, dG, cv, Y[i], T[i])
+        for i, (base, alpha) in enumerate(CF4.stages, 1):
+            rot_factor(Y[base], T[base], G, dG, alpha, Y[i], T[i])
+            vec_update(y, Phi, G, dG, CF4.rk.a[i], Y[i], T[i])
             G[i], dG[i] = evaluate(Y[i], T[i])
-        ytmp, Ttmp = y.copy(), Phi.copy()
-        rot_factor(y, Phi, G, dG, _O1, ytmp, Ttmp)
-        ynew, Pnew = y.copy(), Phi.copy()
-        rot_factor(ytmp, Ttmp, G, dG, _O2, ynew, Pnew)
-        vec_update(y, Phi, G, dG, _OV, ynew, Pnew)
+        ynew, Pnew = y, Phi
+        for beta in CF4.output:
+            ysrc, Tsrc = ynew, Pnew
+            ynew, Pnew = y.copy(), Phi.copy()
+            rot_factor(ysrc, Tsrc, G, dG, beta, ynew, Pnew)
+        vec_update(y, Phi, G, dG, CF4.rk.b, ynew, Pnew)
         for r in range(nrot):  # one Newton-Schulz step, as the C kernel
             R = ynew[rot[r] : rot[r] + 9].reshape(3, 3)
             ynew[rot[r] : rot[r] + 9] = (R @ (1.5 * np.eye(3) - 0.5 * (R.T @ R))).ravel()

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from sasaki import so3
+from sasaki.so3 import right_jacobian_inv_derivative as jrinv_derivative
 from sasaki.tableaux import DOP853, Tableau
 
 __all__ = ["rkmk_step", "rkmk_integrate", "jrinv_derivative"]
@@ -74,44 +75,6 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
     out, _ = combine(b, K)
     _reorthogonalise(out, rot)
     return out
-
-
-def jrinv_derivative(u, w):
-    """``D(u, w) = d/du [J_r(u)^{-1} w]`` for one ``u, w`` (3,), ``shape=[3, 3]``.
-
-    Differentiates ``J_r(u)^{-1} w = w + u x w / 2 + d(|u|^2) u x (u x w)``
-    (header of ``templates/c/rkmk_kernel.c.jinja``); ``d'`` by the series of
-    ``d`` for ``|u| < 1`` and the closed form beyond.
-    """
-    u = np.asarray(u, dtype=float)
-    w = np.asarray(w, dtype=float)
-    s = float(u @ u)
-    if s < 1.0:
-        c = _JRINV_D
-        d = sum(ck * s**k for k, ck in enumerate(c))
-        dd = sum(k * ck * s ** (k - 1) for k, ck in enumerate(c) if k)
-    else:
-        t = np.sqrt(s)
-        cot_h = np.sin(t) / (1.0 - np.cos(t))
-        csc2_h = 2.0 / (1.0 - np.cos(t))
-        d = 1.0 / s - cot_h / (2.0 * t)
-        dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t)
-    uw = float(u @ w)
-    w2 = u * uw - w * s
-    return (
-        -0.5 * so3.hat(w)
-        + d * (uw * np.eye(3) + np.outer(u, w) - 2.0 * np.outer(w, u))
-        + 2.0 * dd * np.outer(w2, u)
-    )
-
-
-# |B_2n| / (2n)!, n = 1..12: d(s) = sum_k _JRINV_D[k] s^k (the C kernel's SO3_JRINV_D)
-_JRINV_D = (
-    1 / 12, 1 / 720, 1 / 30240, 1 / 1209600, 1 / 47900160, 691 / 1307674368000,
-    1 / 74724249600, 3617 / 10670622842880000, 43867 / 5109094217170944000,
-    174611 / 802857662698291200000, 77683 / 14101100039391805440000000,
-    236364091 / 1693824136731743669452800000000,
-)
 
 
 def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DOP853):

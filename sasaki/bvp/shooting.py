@@ -119,7 +119,8 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     known = {0: [0.0, 0.0, 0.0], 1: [float(v) for v in Om0]}
     for f, v in jets0.items():
         known[int(f[1:]) + 1] = [float(a) for a in v]
-    endc = {0: [float(v) for v in X], 1: (_jinv1(X, 1.0) @ np.asarray(Om1, float)).tolist()}
+    endc = {0: [float(v) for v in X],
+            1: (so3.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()}
     for f, v in jetsT.items():
         endc[int(f[1:]) + 1] = [float(a) for a in v]
     unk = [i for i in range(d) if i not in known]
@@ -146,50 +147,8 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     x = Zt[:, 0]
     jets = Zt[:, 1 : spec.order + 2].copy()
     for i in range(m):  # W0 = J_r(x) x'
-        jets[i, 0] = _jr1(x[i]) @ jets[i, 0]
+        jets[i, 0] = so3.right_jacobian1(x[i]) @ jets[i, 0]
     return x, jets
-
-
-def _jr1(x):
-    """``so3.right_jacobian`` of one 3-vector: ``I - b hat(x) + c hat(x)^2``."""
-    a, b_, c_ = float(x[0]), float(x[1]), float(x[2])
-    t2 = a * a + b_ * b_ + c_ * c_
-    if t2 < 1e-4:  # series of (1 - cos t)/t^2 and (t - sin t)/t^3; truncation < 1e-20
-        b = 0.5 - t2 * (1.0 / 24.0 - t2 * (1.0 / 720.0 - t2 / 40320.0))
-        c = 1.0 / 6.0 - t2 * (1.0 / 120.0 - t2 * (1.0 / 5040.0 - t2 / 362880.0))
-    else:
-        t = math.sqrt(t2)
-        b = (1.0 - math.cos(t)) / t2
-        c = (t - math.sin(t)) / (t2 * t)
-    e = 1.0 - c * t2
-    return np.array([
-        [e + c * a * a, b * c_ + c * a * b_, -b * b_ + c * a * c_],
-        [-b * c_ + c * b_ * a, e + c * b_ * b_, b * a + c * b_ * c_],
-        [b * b_ + c * c_ * a, -b * a + c * c_ * b_, e + c * c_ * c_],
-    ])
-
-
-# ---------------------------------------------------------------------------
-# Single-matrix fast paths of right_jacobian_inv / left_jacobian_inv (the same
-# formulas; numpy's per-call overhead dominates for one 3x3, and the residual
-# calls them once per segment and iteration)
-# ---------------------------------------------------------------------------
-def _jinv1(x, sign):
-    """``I + sign/2 hat(x) + d hat(x)^2``: ``J_r^{-1}`` (sign +1) or ``J_l^{-1}`` (-1)."""
-    a, b, c = float(x[0]), float(x[1]), float(x[2])
-    t2 = a * a + b * b + c * c
-    if t2 < 1e-4:  # series of d = 1/t^2 - (1 + cos t)/(2 t sin t); truncation < 1e-20
-        d = 1.0 / 12.0 + t2 * (1.0 / 720.0 + t2 * (1.0 / 30240.0 + t2 / 1209600.0))
-    else:
-        t = math.sqrt(t2)
-        d = 1.0 / t2 - (1.0 + math.cos(t)) / (2.0 * t * math.sin(t))
-    e = 1.0 - d * t2
-    h = 0.5 * sign
-    return np.array([
-        [e + d * a * a, -h * c + d * a * b, h * b + d * a * c],
-        [h * c + d * b * a, e + d * b * b, -h * a + d * b * c],
-        [-h * b + d * c * a, h * a + d * c * b, e + d * c * c],
-    ])
 
 
 # ---------------------------------------------------------------------------
@@ -320,7 +279,7 @@ class Shooter:
                     c = k0 + (i - 1) * nt
                     cols = slice(c, c + nt)
                     S = stm
-                Jr_inv = _jinv1(x, 1.0)
+                Jr_inv = so3.right_jacobian_inv1(x)
                 if last:
                     block = np.vstack([Jr_inv @ S[0:3]] + [S[s] for s in self.match_triv])
                 else:
@@ -328,7 +287,7 @@ class Shooter:
                 Jm[row : row + Fi.size, cols] = block
                 if not last:
                     c = k0 + i * nt
-                    Jm[row : row + 3, c : c + 3] = -_jinv1(x, -1.0)
+                    Jm[row : row + 3, c : c + 3] = -so3.left_jacobian_inv1(x)
                     Jm[row + 3 : row + nt, c + 3 : c + nt] = -np.eye(nt - 3)
             row += Fi.size
         return F, Jm, outs
