@@ -41,6 +41,7 @@ import numpy as np
 
 from . import so3
 from .backends import rkmk as _rkmk
+from .tableaux import CF4
 
 __all__ = [
     "Trajectory",
@@ -80,26 +81,13 @@ def _geometry(sysm):
 # ---------------------------------------------------------------------------
 # CF4 partial steps, vectorised (the same scheme as the C kernel)
 # ---------------------------------------------------------------------------
-_S = np.array(
-    [
-        (0.5, 0.0, 0.0, 0.0),  # stage 2, from y
-        (0.0, 0.5, 0.0, 0.0),  # stage 3, from y
-        (-0.5, 0.0, 1.0, 0.0),  # stage 4 rotation, from stage 2
-        (0.0, 0.0, 1.0, 0.0),  # stage 4 vector, from y
-    ]
-)
-_O1 = np.array((3 / 12, 2 / 12, 2 / 12, -1 / 12))
-_O2 = np.array((-1 / 12, 2 / 12, 2 / 12, 3 / 12))
-_OV = np.array((1 / 6, 2 / 6, 2 / 6, 1 / 6))
-
-
 def cf4_step(bound, Y, h):
     """One CF4 step of size ``h`` (scalar or ``(m,)``) from each row of ``Y`` ``(m, n)``.
 
-    The scheme (stage order, exponentials and the final Newton--Schulz
-    re-orthogonalisation) is that of the generated C kernel and of
-    :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with them to
-    rounding (tested).  Returns ``(m, n)``.
+    The scheme (:data:`sasaki.tableaux.CF4`: stage order, exponentials and
+    the final Newton--Schulz re-orthogonalisation) is that of the generated
+    C kernel and of :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with
+    them to rounding (tested).  Returns ``(m, n)``.
     """
     Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
     m = Y.shape[0]
@@ -112,7 +100,7 @@ def cf4_step(bound, Y, h):
 
     def combine(G, c, part):
         acc = 0.0
-        for j in range(4):
+        for j in range(len(c)):
             if c[j]:
                 acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
         return h * acc
@@ -124,19 +112,17 @@ def cf4_step(bound, Y, h):
         Z[:, vec] = v
         return Z
 
-    R0 = rots(Y)
     v0 = Y[:, vec]
+    Ys = [Y]
     G = [bound.stage(Y)]
-    Y1 = build(R0, v0 + combine(G + [0, 0, 0], _S[0], "v"), combine(G + [0, 0, 0], _S[0], "r"))
-    G.append(bound.stage(Y1))
-    Gp = G + [0, 0]
-    Y2 = build(R0, v0 + combine(Gp, _S[1], "v"), combine(Gp, _S[1], "r"))
-    G.append(bound.stage(Y2))
-    Gp = G + [0]
-    Y3 = build(rots(Y1), v0 + combine(Gp, _S[3], "v"), combine(Gp, _S[2], "r"))
-    G.append(bound.stage(Y3))
-    Yt = build(R0, v0, combine(G, _O1, "r"))
-    Yn = build(rots(Yt), v0 + combine(G, _OV, "v"), combine(G, _O2, "r"))
+    for i, (base, alpha) in enumerate(CF4.stages, 1):
+        Ys.append(build(rots(Ys[base]), v0 + combine(G, CF4.rk.a[i], "v"),
+                        combine(G, alpha, "r")))
+        G.append(bound.stage(Ys[i]))
+    Yn = Y
+    for beta in CF4.output:
+        Yn = build(rots(Yn), v0, combine(G, beta, "r"))
+    Yn[:, vec] = v0 + combine(G, CF4.rk.b, "v")
     for o in rot:
         R = Yn[:, o : o + 9].reshape(m, 3, 3)
         RtR = np.swapaxes(R, -1, -2) @ R

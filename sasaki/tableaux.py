@@ -1,4 +1,4 @@
-"""Butcher tableaux of the fixed-step Lie-group integrators, defined once.
+"""Coefficients of the fixed-step Lie-group integrators, defined once.
 
 ``DOP853``: the 12-stage, order-8 explicit Runge--Kutta method of Dormand and
 Prince (Hairer, Norsett and Wanner, *Solving Ordinary Differential Equations I*,
@@ -7,16 +7,24 @@ estimators and dense output).  Applied by Munthe-Kaas's method with the exact
 ``dexp^{-1}`` of SO(3) it keeps order 8 on the group (RKMK8, see
 ``templates/c/rkmk_kernel.c.jinja`` and :mod:`sasaki.backends.rkmk`).
 
-The C kernel's tableau is printed from this module by ``make derive``;
+``CF4``: the fourth-order commutator-free Lie-group method of Celledoni,
+Marthinsen and Owren (*Commutator-free Lie group methods*, FGCS 19 (2003)
+341--352), used by :mod:`sasaki.backends.cf4` and
+:func:`sasaki.integrate.cf4_step` (the C kernel
+``templates/c/cf4_kernel.c.jinja`` states the scheme and writes the same
+numbers).  Its vector parts are the classical RK4 tableau, :attr:`CF4.rk`.
+
+The C kernel's DOP853 tableau is printed from this module by ``make derive``;
 ``tests/test_tableaux.py`` checks every order condition up to order 8 (the
-200 rooted trees) and that one of order 9 fails.
+200 rooted trees) and that one of order 9 fails, the classical conditions of
+CF4's RK4 up to order 4, and CF4's order 4 on SO(3).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Tableau", "DOP853"]
+__all__ = ["Tableau", "CommutatorFree", "DOP853", "CF4"]
 
 
 class Tableau:
@@ -125,3 +133,53 @@ def _lower(rows):
 
 
 DOP853 = Tableau("DOP853", 8, _lower(_DOP853_A), _DOP853_B)
+
+
+class CommutatorFree:
+    """A commutator-free Lie-group method for ``Rdot = R hat(w(y))``, ``vdot = k(y)``.
+
+    Stage ``i`` (``i = 1 .. s-1``; stage 0 is the step's start ``(R, v)``)::
+
+        R_i = R_base exp(h sum_j alpha_ij w_j),   v_i = v + h sum_j rk.a[i, j] k_j
+
+    with ``(base, alpha_i) = stages[i - 1]``, and the step::
+
+        R' = R exp(h beta^(1) . w) exp(h beta^(2) . w) ...,   v' = v + h rk.b . k
+
+    with ``output = (beta^(1), beta^(2), ...)`` (products act on the right,
+    leftmost factor first).  ``rk`` is the underlying Runge--Kutta method: the
+    exponents of a stage, followed back through its bases, sum to its row of
+    ``rk.a``, and the output exponents sum to ``rk.b``.
+    """
+
+    def __init__(self, name: str, order: int, stages, output, rk: Tableau):
+        self.name = name
+        self.order = order
+        self.stages = tuple((int(base), np.array(alpha, dtype=float)) for base, alpha in stages)
+        self.output = tuple(np.array(beta, dtype=float) for beta in output)
+        self.rk = rk
+        if len(self.stages) != rk.stages - 1 or any(
+            not 0 <= base < i for i, (base, _) in enumerate(self.stages, 1)
+        ):
+            raise ValueError(f"{name}: stage i needs a base stage in 0..i-1, for i = 1..s-1")
+
+
+CF4 = CommutatorFree(
+    "CF4",
+    4,
+    stages=[
+        (0, (0.5, 0.0, 0.0, 0.0)),
+        (0, (0.0, 0.5, 0.0, 0.0)),
+        (1, (-0.5, 0.0, 1.0, 0.0)),  # R_4 = R_2 exp(h (w_3 - w_1 / 2))
+    ],
+    output=[
+        (3 / 12, 2 / 12, 2 / 12, -1 / 12),
+        (-1 / 12, 2 / 12, 2 / 12, 3 / 12),
+    ],
+    rk=Tableau(
+        "RK4",
+        4,
+        [[0.0] * 4, [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+        [1 / 6, 1 / 3, 1 / 3, 1 / 6],
+    ),
+)

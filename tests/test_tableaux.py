@@ -4,7 +4,10 @@ The order conditions are verified from first principles: the rooted trees are
 enumerated here (no external library), and for each tree ``t`` the elementary
 weight ``Phi(t)`` must equal ``1 / gamma(t)`` (Hairer, Norsett and Wanner, I,
 sec. II.2).  scipy's copy of the DOP853 coefficients is a second source of the
-numbers, and a short integration checks the order empirically.
+numbers, and a short integration checks the order empirically.  For CF4 the
+same trees check its underlying RK4, and an integration of a heavy top on
+SO(3) x R^3 (exponentials by scipy's ``expm``, reference by scipy's DOP853)
+checks the order on the group, which needs more than the classical conditions.
 """
 from __future__ import annotations
 
@@ -12,9 +15,11 @@ from functools import cache
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as scipy_dop853
+from scipy.linalg import expm
 
-from sasaki.tableaux import DOP853
+from sasaki.tableaux import CF4, DOP853, Tableau
 
 pytestmark = pytest.mark.numpy_only
 
@@ -64,10 +69,10 @@ def stage_weights(t: tuple, a: np.ndarray) -> np.ndarray:
     return w
 
 
-def defects(order: int) -> np.ndarray:
-    """``|Phi(t) - 1/gamma(t)|`` of DOP853 for every tree of ``order`` nodes."""
+def defects(order: int, tab: Tableau = DOP853) -> np.ndarray:
+    """``|Phi(t) - 1/gamma(t)|`` of ``tab`` for every tree of ``order`` nodes."""
     return np.array(
-        [abs(DOP853.b @ stage_weights(t, DOP853.a) - 1.0 / density(t)) for t in trees(order)]
+        [abs(tab.b @ stage_weights(t, tab.a) - 1.0 / density(t)) for t in trees(order)]
     )
 
 
@@ -132,3 +137,88 @@ def test_dop853_observed_order():
     assert 1e-11 < errors[1] < errors[0] < 1e-6
     observed = np.log2(errors[0] / errors[1])
     assert 7.5 <= observed <= 8.7, observed
+
+
+# --------------------------------------------------------------------------
+# CF4
+# --------------------------------------------------------------------------
+
+
+def test_cf4_underlying_rk4_order_conditions():
+    """CF4's vector parts, classical RK4: the 8 conditions of order <= 4 hold, order 5 fails."""
+    assert CF4.order == CF4.rk.order == 4 and CF4.rk.stages == 4
+    for n in range(1, 5):
+        # sums of a few of 1/6, 1/3, 1/2: measured 1.1e-16 (order 1), 0 above
+        assert defects(n, CF4.rk).max() <= 2 * np.finfo(float).eps, n
+    assert defects(5, CF4.rk).max() > 1e-3  # 1/120 - 1/96 etc.
+
+
+def test_cf4_exponents_sum_to_rk4():
+    """Each stage's exponents, followed back through its base stages, sum to its row of
+    RK4's a; the output exponents sum to b (to the rounding of 3/12 - 1/12 = 1/6)."""
+    a = np.zeros_like(CF4.rk.a)
+    for i, (base, alpha) in enumerate(CF4.stages, 1):
+        a[i] = a[base] + alpha
+    np.testing.assert_array_equal(a, CF4.rk.a)
+    np.testing.assert_allclose(sum(CF4.output), CF4.rk.b, rtol=0, atol=3e-17)
+
+
+def _hat(x):
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
+_JT = np.diag([0.082, 0.0845, 0.1377])
+_CHI = np.array([0.02, -0.01, 0.05])  # centre of mass in the body frame, times m g
+
+
+def _top(R, W):
+    """Heavy top: ``Rdot = R hat(W)``, ``J Wdot = J W x W + (R^T e3) x chi``."""
+    return np.linalg.solve(_JT, np.cross(_JT @ W, W) + np.cross(R[2], _CHI))
+
+
+def cf4_top(R, W, T, n, output):
+    """``n`` CF4 steps of the heavy top, with ``output`` as the final exponents."""
+    h = T / n
+    for _ in range(n):
+        Rs, Ws, w, k = [R], [W], [], []
+        for i in range(4):
+            if i:
+                base, alpha = CF4.stages[i - 1]
+                Rs.append(Rs[base] @ expm(h * _hat(sum(c * x for c, x in zip(alpha, w)))))
+                Ws.append(W + h * sum(c * x for c, x in zip(CF4.rk.a[i], k)))
+            w.append(Ws[i])
+            k.append(_top(Rs[i], Ws[i]))
+        for beta in output:
+            R = R @ expm(h * _hat(sum(c * x for c, x in zip(beta, w))))
+        W = W + h * sum(c * x for c, x in zip(CF4.rk.b, k))
+    return R, W
+
+
+def _observed_order(output):
+    R0 = expm(_hat([0.3, -0.5, 0.8]))
+    W0 = np.array([1.8, -1.4, 1.9])
+    T = 1.0
+
+    def f(_, y):
+        R, W = y[:9].reshape(3, 3), y[9:]
+        return np.concatenate([(R @ _hat(W)).ravel(), _top(R, W)])
+
+    ref = solve_ivp(f, (0, T), np.concatenate([R0.ravel(), W0]), method="DOP853",
+                    rtol=1e-13, atol=1e-13).y[:, -1]
+    errs = []
+    for n in (20, 40):
+        R, W = cf4_top(R0, W0, T, n, output)
+        errs.append(np.abs(np.concatenate([R.ravel(), W]) - ref).max())
+    return np.log2(errs[0] / errs[1]), errs
+
+
+def test_cf4_order_4_on_the_group():
+    """Halving h gains ~2^4 on SO(3) x R^3; collapsing the two output exponentials into
+    one, exp(h b . w) (RK4's b: the classical conditions still hold), drops to order 2,
+    so the check sees the conditions beyond the classical ones."""
+    # measured: CF4 order 4.02 (errors 1.9e-7, 1.2e-8, far above the reference's
+    # ~1e-12); one exponential 2.00
+    p, errs = _observed_order(CF4.output)
+    assert 3.8 <= p <= 4.3 and errs[1] > 1e-11, (p, errs)
+    p1, _ = _observed_order((CF4.rk.b,))
+    assert p1 < 2.5, p1
