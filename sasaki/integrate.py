@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from . import so3
+from . import so3, validation
 from .backends import rkmk as _rkmk
 from .tableaux import CF4
 
@@ -287,17 +287,6 @@ class Trajectory:
 # ---------------------------------------------------------------------------
 # Fixed step
 # ---------------------------------------------------------------------------
-def _check_y0(sysm, y0):
-    y0 = np.array(y0, dtype=float)
-    if y0.shape != (sysm.n,):
-        raise ValueError(f"{sysm.name}: y0 must have shape ({sysm.n},), got {y0.shape}")
-    if not np.all(np.isfinite(y0)):
-        raise ValueError(f"{sysm.name}: y0 has non-finite entries")
-    for f, o in zip(sysm.rotations, sysm._rot_offsets):
-        so3.validate_rotation(y0[o : o + 9].reshape(3, 3), name=f"y0[{f}]", tol=1e-8)
-    return y0
-
-
 def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4", **params):
     """``n_steps`` equal steps over ``[t0, t0 + T]``; returns a :class:`Trajectory`.
 
@@ -305,13 +294,10 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
     DOP853, order 8, 12 stages per step; far fewer steps at tight accuracy).
     """
     sysm, bound = resolve_system(system, backend, **params)
-    y0 = _check_y0(sysm, y0)
-    T = float(T)
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T must be finite and > 0, got {T!r}")
-    n_steps = int(n_steps)
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    y0 = sysm.check_state(y0)
+    T = validation.positive(T, "T")
+    n_steps = validation.integer(n_steps, "n_steps", 1)
+    t0 = validation.finite_scalar(t0, "t0")
     h = T / n_steps
     states = bound.integrate_fixed(y0, t0, h, n_steps, method=method)
     t = t0 + h * np.arange(n_steps + 1)
@@ -362,14 +348,12 @@ def integrate_adaptive(
     part ``max(|v_n|, |v_{n+1}|)``; ``atol`` defaults to ``rtol``.
     """
     sysm, bound = resolve_system(system, backend, **params)
-    y = _check_y0(sysm, y0)
-    T = float(T)
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T must be finite and > 0, got {T!r}")
-    rtol = float(rtol)
-    if not (rtol > 0 and np.isfinite(rtol)):
-        raise ValueError(f"rtol must be > 0, got {rtol!r}")
-    atol = rtol if atol is None else float(atol)
+    y = sysm.check_state(y0)
+    T = validation.positive(T, "T")
+    rtol = validation.positive(rtol, "rtol")
+    atol = rtol if atol is None else validation.nonnegative(atol, "atol")
+    t0 = validation.finite_scalar(t0, "t0")
+    max_steps = validation.integer(max_steps, "max_steps", 1)
     rot, vec = _geometry(sysm)
     nr = len(rot)
     nt = 3 * nr + vec.size
@@ -400,7 +384,7 @@ def integrate_adaptive(
         scale = np.linalg.norm(K[0]) + 1e-12
         h = min(T, 0.01 * rtol ** (1 / 5) / scale * 100)
     else:
-        h = float(h0)
+        h = validation.positive(h0, "h0")
     h = max(min(h, T), 1e-14 * T)
     order = 5
     fac_min, fac_max, safety = 0.2, 5.0, 0.9

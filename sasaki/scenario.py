@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from . import so3
+from . import so3, validation
 from .errors import ScenarioError
 
 __all__ = ["Scenario", "PAPER", "NOMINALS", "load", "loads", "builtin", "to_toml", "BUILTIN"]
@@ -147,81 +147,56 @@ def _where(table: str, key: str) -> str:
     return f"{table}.{key}" if table else key
 
 
-def _real(v: Any, where: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ScenarioError(f"{where}: expected a real number, got {v!r}")
-    x = float(v)
-    if not math.isfinite(x):
-        raise ScenarioError(f"{where}: expected a finite number, got {v!r}")
-    return x
-
-
-def _vector(v: Any, where: str) -> np.ndarray:
-    if not (isinstance(v, (list, tuple, np.ndarray)) and len(v) == 3):
-        raise ScenarioError(f"{where}: expected a list of 3 real numbers, got {v!r}")
-    return np.array([_real(x, f"{where}[{i}]") for i, x in enumerate(v)])
-
-
-def _matrix(v: Any, where: str) -> np.ndarray:
-    if not (isinstance(v, (list, tuple, np.ndarray)) and len(v) == 3):
-        raise ScenarioError(f"{where}: expected a 3x3 matrix (list of 3 rows), got {v!r}")
-    return np.array([_vector(row, f"{where}[{i}]") for i, row in enumerate(v)])
-
-
 def _check(kind: str, v: Any, where: str) -> Any:
-    """Validate and convert one value of the given kind (see :data:`SCHEMA`)."""
+    """Validate and convert one value of the given kind (see :data:`SCHEMA`).
+
+    Numbers, vectors and matrices go through :mod:`sasaki.validation` (the
+    messages of every entry point), after :func:`sasaki.validation.plain_numbers`:
+    in a file, ``true`` or ``"2.0"`` is not a number.
+    """
+    try:
+        return _convert(kind, v, where)
+    except ScenarioError:
+        raise
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+
+
+_NUMERIC = {
+    "real": validation.finite_scalar,
+    "pos": validation.positive,
+    "nonneg": validation.nonnegative,
+    "vec": validation.vector3,
+    "nonzero_vec": validation.nonzero_vector3,
+    "spd": validation.inertia,
+}
+_EXPECTED = {"vec": "a real 3-vector", "nonzero_vec": "a real 3-vector", "spd": "a 3x3 matrix"}
+
+
+def _convert(kind: str, v: Any, where: str) -> Any:
     if kind == "str":
         if not isinstance(v, str):
-            raise ScenarioError(f"{where}: expected a string, got {v!r}")
+            raise ScenarioError(f"{where} must be a string, got {v!r}")
         return v
-    if kind in ("real", "pos", "nonneg", "pos_or_none"):
-        if kind == "pos_or_none" and v is None:
-            return None
-        x = _real(v, where)
-        if kind in ("pos", "pos_or_none") and not x > 0:
-            raise ScenarioError(f"{where}: expected a number > 0, got {v!r}")
-        if kind == "nonneg" and x < 0:
-            raise ScenarioError(f"{where}: expected a number >= 0, got {v!r}")
-        return x
+    if kind == "pos_or_none":
+        return None if v is None else _convert("pos", v, where)
+    if kind in _NUMERIC:
+        v = validation.plain_numbers(v, where, _EXPECTED.get(kind, "a real number"))
+        return _NUMERIC[kind](v, where)
     if kind in ("int_ge1", "int_ge2"):
-        lo = int(kind[-1])
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < lo:
-            raise ScenarioError(f"{where}: expected an integer >= {lo}, got {v!r}")
-        return int(v)
-    if kind in ("vec", "nonzero_vec"):
-        a = _vector(v, where)
-        if kind == "nonzero_vec" and not np.linalg.norm(a) > 0:
-            raise ScenarioError(f"{where}: expected a nonzero 3-vector, got {v!r}")
-        return a
-    if kind == "spd":
-        A = _matrix(v, where)
-        asym = float(np.abs(A - A.T).max())
-        if asym > 1e-12 * float(np.abs(A).max() or 1.0):
-            raise ScenarioError(f"{where}: expected a symmetric matrix, |J - J^T| = {asym:.3g}")
-        ev = np.linalg.eigvalsh(A)
-        if not ev.min() > 0:
-            raise ScenarioError(
-                f"{where}: expected a positive-definite matrix, eigenvalues {ev.tolist()}"
-            )
-        return 0.5 * (A + A.T)
+        return validation.integer(v, where, int(kind[-1]))
     if kind == "rot":
-        if isinstance(v, np.ndarray) and v.shape == (3, 3):
-            v = v.tolist()
-        if isinstance(v, (list, tuple)) and len(v) == 3 and all(
-            isinstance(r, (list, tuple)) for r in v
-        ):
-            try:
-                return so3.validate_rotation(_matrix(v, where), where)
-            except ValueError as e:
-                raise ScenarioError(str(e)) from None
-        return so3.exp(_vector(v, where))
+        v = validation.plain_numbers(v, where, "a rotation vector or a 3x3 rotation matrix")
+        if isinstance(v, (list, tuple, np.ndarray)) and len(v) and np.ndim(v[0]) == 1:
+            return validation.rotation(np.array(v, dtype=float), where)
+        return so3.exp(validation.vector3(v, where))
     if kind == "nominals":
         if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):
-            raise ScenarioError(f"{where}: expected a nonempty list of names, got {v!r}")
+            raise ScenarioError(f"{where} must be a nonempty list of names, got {v!r}")
         bad = [x for x in v if x not in NOMINALS]
         if bad or len(set(v)) != len(v):
             raise ScenarioError(
-                f"{where}: expected distinct names from {sorted(NOMINALS)}, got {list(v)!r}"
+                f"{where} must be distinct names from {sorted(NOMINALS)}, got {list(v)!r}"
             )
         return tuple(v)
     raise AssertionError(kind)  # pragma: no cover

@@ -45,6 +45,9 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+# one implementation of the check, in the validation module; re-exported for callers of so3
+from .validation import rotation as validate_rotation
+
 __all__ = [
     "hat",
     "vee",
@@ -567,67 +570,3 @@ def _log_one(q: list) -> list:
     n = [x / nrm for x in col] if nrm > 0 else col
     sign = -1.0 if n[0] * w0 + n[1] * w1 + n[2] * w2 < 0.0 else 1.0
     return [sign * t * x for x in n]
-
-
-def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
-    """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
-
-    Parameters
-    ----------
-    R : array_like, shape=[..., 3, 3]
-    name : str
-        Name used in error messages.
-    tol : float
-        Bound on ``||R^T R - I||_F`` and on ``|det R - 1|``.
-
-    Returns
-    -------
-    ndarray, shape=[..., 3, 3]
-
-    Raises
-    ------
-    ValueError
-        If the shape is not ``(..., 3, 3)`` (the message gives the shape), an
-        entry is not finite, or some matrix is not a rotation (the message
-        gives ``||R^T R - I||_F`` and ``det`` of the worst one, and its index).
-    """
-    try:
-        A = np.asarray(R, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
-    if A.ndim < 2 or A.shape[-2:] != (3, 3):
-        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
-    if A.shape == (3, 3):  # one matrix: the same checks in floats (NaN fails them too)
-        (a, b, c), (e, f, g), (h, i, j) = A.tolist()
-        o = math.sqrt(
-            (a * a + e * e + h * h - 1.0) ** 2 + (b * b + f * f + i * i - 1.0) ** 2
-            + (c * c + g * g + j * j - 1.0) ** 2
-            + 2.0 * ((a * b + e * f + h * i) ** 2 + (a * c + e * g + h * j) ** 2
-                     + (b * c + f * g + i * j) ** 2)
-        )
-        d = a * (f * j - g * i) - b * (e * j - g * h) + c * (e * i - f * h)
-        if o <= tol and abs(d - 1.0) <= tol:
-            return A
-    finite = np.isfinite(A)
-    if not np.all(finite):
-        bad = int(np.count_nonzero(~finite))
-        entries = "entry" if bad == 1 else "entries"
-        raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
-    if A.size == 0:
-        return A
-    orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
-    det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
-    err = np.maximum(orth, np.abs(det - 1.0))
-    if np.all(err <= tol):
-        return A
-    flat = int(np.argmax(err))
-    idx = np.unravel_index(flat, err.shape) if err.ndim else ()
-    o, d = float(np.ravel(orth)[flat]), float(np.ravel(det)[flat])
-    where = f"{name}[{', '.join(map(str, idx))}]" if idx else name
-    nbad = int(np.count_nonzero(err > tol))
-    count = f" ({nbad} of {err.size} matrices fail)" if err.ndim else ""
-    what = " (a reflection, not a rotation)" if d < 0 else ""
-    raise ValueError(
-        f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
-        f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
-    )

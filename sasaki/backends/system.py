@@ -3,9 +3,9 @@
 Two layers:
 
 ``System``  (what ``load_system`` returns) validates its keyword parameters
-    on every call: ``J`` (3, 3), finite, symmetric and positive definite
-    (Cholesky); ``Jinv`` optional (computed from ``J`` if omitted) and
-    ``J @ Jinv ≈ I``; scalars finite and ``>= 0``.  Bad values raise a
+    on every call (:mod:`sasaki.validation`): ``J`` (3, 3), finite, symmetric
+    and positive definite; ``Jinv`` optional (computed from ``J`` if omitted)
+    and ``J @ Jinv ≈ I``; scalars finite and ``>= 0``.  Bad values raise a
     ``ValueError`` that names them.
 ``BoundSystem``  (``System.bind(**params)``) validates once and then does no
     checking at all: the fast path for inner loops.  ``rhs_into(y, out)`` on
@@ -27,6 +27,7 @@ import ctypes
 
 import numpy as np
 
+from sasaki import validation
 from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS
 
 from . import cf4 as _cf4
@@ -47,64 +48,19 @@ def check_params(name: str, params: dict) -> dict:
         raise TypeError(
             f"{name}: unknown parameter(s) {sorted(unknown)}; expected {list(spec)}"
         )
-    out: dict = {}
     if "J" not in params:
         raise TypeError(f"{name}: missing parameter 'J' (3x3 SPD inertia)")
-    J = np.array(params["J"], dtype=float)
-    if J.shape != (3, 3):
-        raise ValueError(f"{name}: J must have shape (3, 3), got {J.shape}")
-    if not np.all(np.isfinite(J)):
-        raise ValueError(f"{name}: J has non-finite entries: {J.tolist()}")
-    scale = max(np.abs(J).max(), 1e-300)
-    asym = np.abs(J - J.T).max()
-    if asym > 1e-12 * scale:
-        raise ValueError(f"{name}: J is not symmetric (max |J - J^T| = {asym:.3g}): {J.tolist()}")
-    J = 0.5 * (J + J.T)
-    try:
-        np.linalg.cholesky(J)
-    except np.linalg.LinAlgError:
-        raise ValueError(
-            f"{name}: J is not positive definite (eigenvalues {np.linalg.eigvalsh(J).tolist()})"
-        ) from None
-    if params.get("Jinv") is None:
-        Jinv = np.linalg.inv(J)
-    else:
-        Jinv = np.array(params["Jinv"], dtype=float)
-        if Jinv.shape != (3, 3):
-            raise ValueError(f"{name}: Jinv must have shape (3, 3), got {Jinv.shape}")
-        err = np.abs(J @ Jinv - np.eye(3)).max()
-        if not err <= 1e-9:
-            raise ValueError(
-                f"{name}: Jinv is not the inverse of J (max |J Jinv - I| = {err:.3g}); "
-                "omit Jinv to have it computed"
-            )
-    out["J"] = np.ascontiguousarray(J)
-    out["Jinv"] = np.ascontiguousarray(Jinv)
+    J = validation.inertia(params["J"])
+    Jinv = params.get("Jinv")
+    Jinv = np.linalg.inv(J) if Jinv is None else validation.inverse_inertia(Jinv, J)
+    out: dict = {"J": np.ascontiguousarray(J), "Jinv": np.ascontiguousarray(Jinv)}
     for p, shape in spec.items():
         if shape != ():
             continue
         if p not in params:
             raise TypeError(f"{name}: missing scalar parameter {p!r}")
-        v = params[p]
-        try:
-            v = float(v)
-        except (TypeError, ValueError):
-            raise ValueError(f"{name}: {p} must be a real number, got {v!r}") from None
-        if not np.isfinite(v) or v < 0:
-            raise ValueError(f"{name}: {p} must be finite and >= 0, got {v!r}")
-        out[p] = v
+        out[p] = validation.nonnegative(params[p], p)
     return out
-
-
-def _check_rotations(sysm, y0):
-    for f, off in zip(sysm.rotations, sysm._rot_offsets):
-        R = y0[off : off + 9].reshape(3, 3)
-        err = np.abs(R.T @ R - np.eye(3)).max()
-        det = np.linalg.det(R)
-        if not (err <= 1e-8 and det > 0):
-            raise ValueError(
-                f"{sysm.name}: y0[{f}] is not a rotation (|R^T R - I| = {err:.3g}, det = {det:.6g})"
-            )
 
 
 class System:
@@ -178,17 +134,18 @@ class System:
     def outputs(self, y, **params):
         return self.bind(**params).outputs(y)
 
+    def check_state(self, y0, name: str = "y0"):
+        """``y0`` validated (:func:`sasaki.validation.state`): shape ``(n,)``, finite,
+        rotation fields rotations to 1e-8; a new C-contiguous float64 array."""
+        return validation.state(y0, self.n, zip(self.rotations, self._rot_offsets), name)
+
     def integrate_fixed(self, y0, t0, h, n_steps, method="cf4", **params):
         b = self.bind(**params)
-        y0 = b._y0(y0)
-        _check_rotations(self, y0)
-        return b.integrate_fixed(y0, t0, h, n_steps, method=method)
+        return b.integrate_fixed(self.check_state(y0), t0, h, n_steps, method=method)
 
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False, **params):
         b = self.bind(**params)
-        y0 = b._y0(y0)
-        _check_rotations(self, y0)
-        return b.integrate_fixed_sens(y0, t0, h, n_steps, all_stm=all_stm)
+        return b.integrate_fixed_sens(self.check_state(y0), t0, h, n_steps, all_stm=all_stm)
 
 
 class BoundSystem:

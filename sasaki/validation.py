@@ -1,0 +1,359 @@
+"""Validation of user inputs: the one implementation every public entry point calls.
+
+Each function checks one kind of value, returns it normalised (a Python
+``float`` or ``int``, or a new float64 array), and otherwise raises a
+``ValueError`` whose message names the value, says what was expected and what
+was got (the offending value, or a summary: shape, eigenvalues, ``det``,
+orthogonality error)::
+
+    J must be positive definite, got eigenvalues [-1.0, 1.0, 1.0]
+    T must be a finite number > 0, got -1.0
+    R0 is not a rotation matrix: ||R^T R - I||_F = 3.481e-02, det = 1.030301; ...
+
+``name`` is how the caller wants the value called (a parameter name, or a
+file location such as ``"f.toml: vehicle.J"``).  Single 3-vectors and 3x3
+matrices are checked in float arithmetic: a solve validates its data in a few
+microseconds.
+
+:func:`plain_numbers` is the extra strictness of data read from files, where
+a string or a boolean is a typo rather than a number.
+"""
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "finite_scalar",
+    "positive",
+    "nonnegative",
+    "integer",
+    "vector3",
+    "nonzero_vector3",
+    "inertia",
+    "inverse_inertia",
+    "rotation",
+    "state",
+    "plain_numbers",
+]
+
+Array = NDArray[np.float64]
+
+_I3 = np.eye(3)
+#: relative bound on ``max |J - J^T|`` (to ``max |J|``) below which ``J`` counts as
+#: symmetric (and is symmetrised): rounding of data typed or computed in float64
+SYMMETRY_RTOL = 1e-12
+#: bound on ``max |J Jinv - I|`` for a given ``Jinv``
+INVERSE_TOL = 1e-9
+
+
+def _not_real(x: Any, name: str) -> ValueError:
+    return ValueError(f"{name} must be a real number, got {x!r}")
+
+
+def finite_scalar(x: Any, name: str) -> float:
+    """``x`` as a finite ``float``.
+
+    Parameters
+    ----------
+    x : real number (anything ``float()`` accepts)
+    name : str
+
+    Returns
+    -------
+    float
+    """
+    try:
+        v = float(x)  # inline (not a helper call): these run per solve and per bind
+    except (TypeError, ValueError):
+        raise _not_real(x, name) from None
+    if not math.isfinite(v):
+        raise ValueError(f"{name} must be a finite real number, got {x!r}")
+    return v
+
+
+def positive(x: Any, name: str) -> float:
+    """``x`` as a finite ``float > 0``."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise _not_real(x, name) from None
+    if not (v > 0 and math.isfinite(v)):
+        raise ValueError(f"{name} must be a finite number > 0, got {x!r}")
+    return v
+
+
+def nonnegative(x: Any, name: str) -> float:
+    """``x`` as a finite ``float >= 0``."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        raise _not_real(x, name) from None
+    if not (v >= 0 and math.isfinite(v)):
+        raise ValueError(f"{name} must be a finite number >= 0, got {x!r}")
+    return v
+
+
+def integer(x: Any, name: str, minimum: int) -> int:
+    """``x`` as an ``int >= minimum``; integral floats (``400.0``) are accepted, booleans not."""
+    ok = not isinstance(x, (bool, np.bool_))
+    if ok:
+        try:
+            i = int(x)
+            ok = i == x and i >= minimum
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+    if not ok:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {x!r}")
+    return i
+
+
+def vector3(v: ArrayLike, name: str) -> Array:
+    """``v`` as a new finite float64 array, ``shape=[3]``.
+
+    Parameters
+    ----------
+    v : array_like, shape=[3]
+    name : str
+
+    Returns
+    -------
+    ndarray, shape=[3]
+    """
+    try:
+        a = np.array(v, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real 3-vector, got {v!r}") from None
+    if a.shape != (3,):
+        raise ValueError(f"{name} must be a real 3-vector (shape (3,)), got shape {a.shape}")
+    x, y, z = a.tolist()
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+        raise ValueError(f"{name} must be a finite 3-vector, got {[x, y, z]}")
+    return a
+
+
+def nonzero_vector3(v: ArrayLike, name: str) -> Array:
+    """:func:`vector3`, and not the zero vector (an axis, a direction)."""
+    a = vector3(v, name)
+    if not a.any():
+        raise ValueError(f"{name} must be a nonzero 3-vector, got {a.tolist()}")
+    return a
+
+
+def _matrix3(M: ArrayLike, name: str, what: str) -> tuple[Array, list]:
+    """``M`` as a new float64 ``(3, 3)`` array and as nested lists, finite."""
+    try:
+        A = np.array(M, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a {what}, got {M!r}") from None
+    if A.shape != (3, 3):
+        raise ValueError(f"{name} must be a {what} (shape (3, 3)), got shape {A.shape}")
+    q = A.tolist()
+    flat = q[0] + q[1] + q[2]
+    if not all(map(math.isfinite, flat)):
+        raise ValueError(f"{name} must have finite entries, got {q}")
+    return A, q
+
+
+def _cholesky_ok(q: list) -> bool:
+    """Whether the Cholesky factorisation of the symmetric ``q`` (nested lists) succeeds.
+
+    The lower Cholesky algorithm of ``np.linalg.cholesky`` (LAPACK ``potrf``)
+    written out for 3x3 in floats: every pivot must be > 0 (NaN fails).
+    """
+    d1 = q[0][0]
+    if not d1 > 0:
+        return False
+    l1 = math.sqrt(d1)
+    l21, l31 = q[1][0] / l1, q[2][0] / l1
+    d2 = q[1][1] - l21 * l21
+    if not d2 > 0:
+        return False
+    l32 = (q[2][1] - l31 * l21) / math.sqrt(d2)
+    return q[2][2] - (l31 * l31 + l32 * l32) > 0
+
+
+def inertia(J: ArrayLike | None, name: str = "J") -> Array:
+    """A symmetric positive-definite 3x3 matrix (an inertia), symmetrised.
+
+    Parameters
+    ----------
+    J : array_like, shape=[3, 3]
+        Finite; ``max |J - J^T| <= 1e-12 max |J|`` (:data:`SYMMETRY_RTOL`), and
+        positive definite (its Cholesky factorisation succeeds).
+    name : str
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        A new array ``(J + J^T) / 2``.
+    """
+    if J is None:
+        raise ValueError(f"{name} (the 3x3 symmetric positive-definite inertia) is required")
+    A, q = _matrix3(J, name, "real 3x3 matrix")
+    asym = max(abs(q[0][1] - q[1][0]), abs(q[0][2] - q[2][0]), abs(q[1][2] - q[2][1]))
+    if asym:
+        scale = max(1e-300, max(map(abs, q[0] + q[1] + q[2])))
+        if asym > SYMMETRY_RTOL * scale:
+            raise ValueError(
+                f"{name} must be symmetric, got max |J - J^T| = {asym:.3g} "
+                f"(tolerance {SYMMETRY_RTOL:g} max |J|): {q}"
+            )
+        A = 0.5 * (A + A.T)
+        q = A.tolist()
+    if not _cholesky_ok(q):
+        raise ValueError(
+            f"{name} must be positive definite, got eigenvalues {np.linalg.eigvalsh(A).tolist()}"
+        )
+    return A
+
+
+def inverse_inertia(Jinv: ArrayLike, J: Array, name: str = "Jinv") -> Array:
+    """A given inverse of the validated ``J``: ``max |J Jinv - I| <= 1e-9``.
+
+    Parameters
+    ----------
+    Jinv : array_like, shape=[3, 3]
+    J : ndarray, shape=[3, 3]
+        The output of :func:`inertia`.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+    """
+    A, _ = _matrix3(Jinv, name, "real 3x3 matrix")
+    err = float(np.abs(J @ A - _I3).max())
+    if not err <= INVERSE_TOL:
+        raise ValueError(
+            f"{name} must be the inverse of J (max |J Jinv - I| <= {INVERSE_TOL:g}), got "
+            f"max |J Jinv - I| = {err:.3g}; omit {name} to have it computed"
+        )
+    return A
+
+
+def _rotation_error_one(A: Array, tol: float) -> bool:
+    """Whether one ``(3, 3)`` matrix passes both rotation bounds, in floats (NaN fails)."""
+    (a, b, c), (e, f, g), (h, i, j) = A.tolist()
+    o = math.sqrt(
+        (a * a + e * e + h * h - 1.0) ** 2 + (b * b + f * f + i * i - 1.0) ** 2
+        + (c * c + g * g + j * j - 1.0) ** 2
+        + 2.0 * ((a * b + e * f + h * i) ** 2 + (a * c + e * g + h * j) ** 2
+                 + (b * c + f * g + i * j) ** 2)
+    )
+    d = a * (f * j - g * i) - b * (e * j - g * h) + c * (e * i - f * h)
+    return o <= tol and abs(d - 1.0) <= tol
+
+
+def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
+    """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
+
+    Parameters
+    ----------
+    R : array_like, shape=[..., 3, 3]
+    name : str
+        Name used in error messages.
+    tol : float
+        Bound on ``||R^T R - I||_F`` and on ``|det R - 1|``.
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+
+    Raises
+    ------
+    ValueError
+        If the shape is not ``(..., 3, 3)`` (the message gives the shape), an
+        entry is not finite, or some matrix is not a rotation (the message
+        gives ``||R^T R - I||_F`` and ``det`` of the worst one, and its index).
+    """
+    try:
+        A = np.asarray(R, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
+    if A.ndim < 2 or A.shape[-2:] != (3, 3):
+        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
+    if A.shape == (3, 3) and _rotation_error_one(A, tol):
+        return A
+    finite = np.isfinite(A)
+    if not np.all(finite):
+        bad = int(np.count_nonzero(~finite))
+        entries = "entry" if bad == 1 else "entries"
+        raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
+    if A.size == 0:
+        return A
+    orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
+    det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
+    err = np.maximum(orth, np.abs(det - 1.0))
+    if np.all(err <= tol):
+        return A
+    flat = int(np.argmax(err))
+    idx = np.unravel_index(flat, err.shape) if err.ndim else ()
+    o, d = float(np.ravel(orth)[flat]), float(np.ravel(det)[flat])
+    where = f"{name}[{', '.join(map(str, idx))}]" if idx else name
+    nbad = int(np.count_nonzero(err > tol))
+    count = f" ({nbad} of {err.size} matrices fail)" if err.ndim else ""
+    what = " (a reflection, not a rotation)" if d < 0 else ""
+    raise ValueError(
+        f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
+        f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
+    )
+
+
+def state(
+    y: ArrayLike, n: int, rotations: Iterable[tuple[str, int]], name: str = "y0",
+    tol: float = 1e-8,
+) -> Array:
+    """A finite state vector whose rotation fields are rotations.
+
+    Parameters
+    ----------
+    y : array_like, shape=[n]
+        In the layout of :mod:`sasaki.layouts` (each ``R`` as 9 row-major entries).
+    n : int
+        The state size.
+    rotations : iterable of (field name, offset)
+        Where the rotation fields start.
+    name : str
+    tol : float
+        Passed to :func:`rotation` (loose enough for states read back from files).
+
+    Returns
+    -------
+    ndarray, shape=[n]
+        A new C-contiguous float64 array.
+    """
+    try:
+        a = np.array(y, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real vector of shape ({n},), got {y!r}") from None
+    if a.shape != (n,):
+        raise ValueError(f"{name} must be a real vector of shape ({n},), got shape {a.shape}")
+    if not np.isfinite(a).all():
+        bad = np.flatnonzero(~np.isfinite(a)).tolist()
+        raise ValueError(f"{name} must be finite, got non-finite entries at indices {bad}")
+    for field, off in rotations:
+        rotation(a[off : off + 9].reshape(3, 3), name=f"{name}[{field}]", tol=tol)
+    return a
+
+
+def plain_numbers(v: Any, name: str, expected: str = "a real number") -> Any:
+    """Check that ``v`` is an ``int``/``float`` or nested lists of them, and return it.
+
+    For data read from files (TOML, JSON), where ``true`` or ``"1.5"`` is a
+    typo: ``float()`` would accept both.  ``expected`` describes ``v`` itself
+    in the message (``"a real 3-vector"``); a bad entry of a list is named by
+    its index, ``name[i][k]``.
+    """
+    if isinstance(v, np.ndarray) and v.dtype.kind in "iuf":
+        return v
+    if isinstance(v, (list, tuple, np.ndarray)):
+        for i, x in enumerate(v):
+            plain_numbers(x, f"{name}[{i}]")
+        return v
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name} must be {expected}, got {v!r}")
+    return v
