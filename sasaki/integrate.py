@@ -39,8 +39,9 @@ import math
 
 import numpy as np
 
-from . import so3
+from . import so3, validation
 from .backends import rkmk as _rkmk
+from .tableaux import CF4
 
 __all__ = [
     "Trajectory",
@@ -80,26 +81,13 @@ def _geometry(sysm):
 # ---------------------------------------------------------------------------
 # CF4 partial steps, vectorised (the same scheme as the C kernel)
 # ---------------------------------------------------------------------------
-_S = np.array(
-    [
-        (0.5, 0.0, 0.0, 0.0),  # stage 2, from y
-        (0.0, 0.5, 0.0, 0.0),  # stage 3, from y
-        (-0.5, 0.0, 1.0, 0.0),  # stage 4 rotation, from stage 2
-        (0.0, 0.0, 1.0, 0.0),  # stage 4 vector, from y
-    ]
-)
-_O1 = np.array((3 / 12, 2 / 12, 2 / 12, -1 / 12))
-_O2 = np.array((-1 / 12, 2 / 12, 2 / 12, 3 / 12))
-_OV = np.array((1 / 6, 2 / 6, 2 / 6, 1 / 6))
-
-
 def cf4_step(bound, Y, h):
     """One CF4 step of size ``h`` (scalar or ``(m,)``) from each row of ``Y`` ``(m, n)``.
 
-    The scheme (stage order, exponentials and the final Newton--Schulz
-    re-orthogonalisation) is that of the generated C kernel and of
-    :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with them to
-    rounding (tested).  Returns ``(m, n)``.
+    The scheme (:data:`sasaki.tableaux.CF4`: stage order, exponentials and
+    the final Newton--Schulz re-orthogonalisation) is that of the generated
+    C kernel and of :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with
+    them to rounding (tested).  Returns ``(m, n)``.
     """
     Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
     m = Y.shape[0]
@@ -112,7 +100,7 @@ def cf4_step(bound, Y, h):
 
     def combine(G, c, part):
         acc = 0.0
-        for j in range(4):
+        for j in range(len(c)):
             if c[j]:
                 acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
         return h * acc
@@ -124,19 +112,17 @@ def cf4_step(bound, Y, h):
         Z[:, vec] = v
         return Z
 
-    R0 = rots(Y)
     v0 = Y[:, vec]
+    Ys = [Y]
     G = [bound.stage(Y)]
-    Y1 = build(R0, v0 + combine(G + [0, 0, 0], _S[0], "v"), combine(G + [0, 0, 0], _S[0], "r"))
-    G.append(bound.stage(Y1))
-    Gp = G + [0, 0]
-    Y2 = build(R0, v0 + combine(Gp, _S[1], "v"), combine(Gp, _S[1], "r"))
-    G.append(bound.stage(Y2))
-    Gp = G + [0]
-    Y3 = build(rots(Y1), v0 + combine(Gp, _S[3], "v"), combine(Gp, _S[2], "r"))
-    G.append(bound.stage(Y3))
-    Yt = build(R0, v0, combine(G, _O1, "r"))
-    Yn = build(rots(Yt), v0 + combine(G, _OV, "v"), combine(G, _O2, "r"))
+    for i, (base, alpha) in enumerate(CF4.stages, 1):
+        Ys.append(build(rots(Ys[base]), v0 + combine(G, CF4.rk.a[i], "v"),
+                        combine(G, alpha, "r")))
+        G.append(bound.stage(Ys[i]))
+    Yn = Y
+    for beta in CF4.output:
+        Yn = build(rots(Yn), v0, combine(G, beta, "r"))
+    Yn[:, vec] = v0 + combine(G, CF4.rk.b, "v")
     for o in rot:
         R = Yn[:, o : o + 9].reshape(m, 3, 3)
         RtR = np.swapaxes(R, -1, -2) @ R
@@ -301,17 +287,6 @@ class Trajectory:
 # ---------------------------------------------------------------------------
 # Fixed step
 # ---------------------------------------------------------------------------
-def _check_y0(sysm, y0):
-    y0 = np.array(y0, dtype=float)
-    if y0.shape != (sysm.n,):
-        raise ValueError(f"{sysm.name}: y0 must have shape ({sysm.n},), got {y0.shape}")
-    if not np.all(np.isfinite(y0)):
-        raise ValueError(f"{sysm.name}: y0 has non-finite entries")
-    for f, o in zip(sysm.rotations, sysm._rot_offsets):
-        so3.validate_rotation(y0[o : o + 9].reshape(3, 3), name=f"y0[{f}]", tol=1e-8)
-    return y0
-
-
 def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4", **params):
     """``n_steps`` equal steps over ``[t0, t0 + T]``; returns a :class:`Trajectory`.
 
@@ -319,13 +294,10 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
     DOP853, order 8, 12 stages per step; far fewer steps at tight accuracy).
     """
     sysm, bound = resolve_system(system, backend, **params)
-    y0 = _check_y0(sysm, y0)
-    T = float(T)
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T must be finite and > 0, got {T!r}")
-    n_steps = int(n_steps)
-    if n_steps < 1:
-        raise ValueError(f"n_steps must be >= 1, got {n_steps}")
+    y0 = sysm.check_state(y0)
+    T = validation.positive(T, "T")
+    n_steps = validation.integer(n_steps, "n_steps", 1)
+    t0 = validation.finite_scalar(t0, "t0")
     h = T / n_steps
     states = bound.integrate_fixed(y0, t0, h, n_steps, method=method)
     t = t0 + h * np.arange(n_steps + 1)
@@ -376,14 +348,12 @@ def integrate_adaptive(
     part ``max(|v_n|, |v_{n+1}|)``; ``atol`` defaults to ``rtol``.
     """
     sysm, bound = resolve_system(system, backend, **params)
-    y = _check_y0(sysm, y0)
-    T = float(T)
-    if not (np.isfinite(T) and T > 0):
-        raise ValueError(f"T must be finite and > 0, got {T!r}")
-    rtol = float(rtol)
-    if not (rtol > 0 and np.isfinite(rtol)):
-        raise ValueError(f"rtol must be > 0, got {rtol!r}")
-    atol = rtol if atol is None else float(atol)
+    y = sysm.check_state(y0)
+    T = validation.positive(T, "T")
+    rtol = validation.positive(rtol, "rtol")
+    atol = rtol if atol is None else validation.nonnegative(atol, "atol")
+    t0 = validation.finite_scalar(t0, "t0")
+    max_steps = validation.integer(max_steps, "max_steps", 1)
     rot, vec = _geometry(sysm)
     nr = len(rot)
     nt = 3 * nr + vec.size
@@ -414,7 +384,7 @@ def integrate_adaptive(
         scale = np.linalg.norm(K[0]) + 1e-12
         h = min(T, 0.01 * rtol ** (1 / 5) / scale * 100)
     else:
-        h = float(h0)
+        h = validation.positive(h0, "h0")
     h = max(min(h, T), 1e-14 * T)
     order = 5
     fac_min, fac_max, safety = 0.2, 5.0, 0.9

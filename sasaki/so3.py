@@ -28,6 +28,15 @@ Accuracy notes
   for ``t < 1`` and ``t < 2`` respectively (truncation below 1e-17 relative)
   and in closed form above, so they are accurate to about 2 ulp at every
   angle where they are defined.
+
+Single-vector fast paths
+------------------------
+:func:`exp1`, :func:`right_jacobian1`, :func:`right_jacobian_inv1` and
+:func:`left_jacobian_inv1` take ONE 3-vector and evaluate the same formulas
+with the same series and switch points in Python floats: for one vector each
+numpy call costs more than the whole formula (they are ~10x faster than the
+vectorised functions on a ``(3,)`` argument).  They do not validate their
+argument; they agree with the vectorised functions to rounding (tested).
 """
 from __future__ import annotations
 
@@ -35,6 +44,9 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+# one implementation of the check, in the validation module; re-exported for callers of so3
+from .validation import rotation as validate_rotation
 
 __all__ = [
     "hat",
@@ -47,6 +59,11 @@ __all__ = [
     "left_jacobian_inv",
     "right_jacobian",
     "right_jacobian_inv",
+    "exp1",
+    "right_jacobian1",
+    "right_jacobian_inv1",
+    "left_jacobian_inv1",
+    "right_jacobian_inv_derivative",
     "validate_rotation",
 ]
 
@@ -81,6 +98,8 @@ _D_SERIES = (
     151628697551 / 104199811425742637946218332815360000000,
     26315271553053477373 / 713925872841910517552409860896601407488000000000,
 )
+# d/ds of the series in s = t^2 of _D_SERIES
+_DD_SERIES = tuple(k * c for k, c in enumerate(_D_SERIES))[1:]
 # Below these angles the series is used; the truncation error there is below
 # 1e-17 relative, and above them the closed forms lose at most ~2 ulp.
 _SINC_SMALL = 1e-3
@@ -385,6 +404,153 @@ def left_jacobian_inv(x: ArrayLike) -> Array:
     return e * _I3 - 0.5 * hat(x) + d[..., None, None] * _outer(x)
 
 
+# ---------------------------------------------------------------------------
+# One 3-vector in Python floats (see "Single-vector fast paths" above)
+# ---------------------------------------------------------------------------
+def _horner1(coeffs: tuple[float, ...], t2: float) -> float:
+    out = coeffs[-1]
+    for c in coeffs[-2::-1]:
+        out = out * t2 + c
+    return out
+
+
+def _sinc1(t: float) -> float:
+    return _horner1(_SINC_SERIES, t * t) if t < _SINC_SMALL else math.sin(t) / t
+
+
+def _norm1(x) -> tuple[float, float, float, float]:
+    """``(x0, x1, x2, |x|)`` of one 3-vector, ``|x|`` summed as ``np.linalg.norm`` does."""
+    a, b, c = map(float, x)
+    return a, b, c, math.sqrt(a * a + b * b + c * c)
+
+
+def _sym_plus_skew(e: float, h: float, d: float, a: float, b: float, c: float) -> Array:
+    """``e I + h hat(x) + d x x^T`` for ``x = (a, b, c)``, as ``(3, 3)``."""
+    return np.array([
+        [e + d * (a * a), -h * c + d * (a * b), h * b + d * (a * c)],
+        [h * c + d * (b * a), e + d * (b * b), -h * a + d * (b * c)],
+        [-h * b + d * (c * a), h * a + d * (c * b), e + d * (c * c)],
+    ])
+
+
+def exp1(x: ArrayLike) -> Array:
+    """:func:`exp` of one rotation vector, in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``exp(hat(x))``, equal to ``exp(x)`` to rounding.
+    """
+    a, b, c, t = _norm1(x)
+    s = _sinc1(0.5 * t)
+    return _sym_plus_skew(math.cos(t), _sinc1(t), 0.5 * s * s, a, b, c)
+
+
+def right_jacobian1(x: ArrayLike) -> Array:
+    """:func:`right_jacobian` of one vector, in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``sin(t)/t I - (1 - cos t)/t^2 hat(x) + (t - sin t)/t^3 x x^T``.
+    """
+    a, b, c, t = _norm1(x)
+    s = _sinc1(0.5 * t)
+    cc = _horner1(_C_SERIES, t * t) if t < _C_SMALL else (t - math.sin(t)) / t**3
+    return _sym_plus_skew(_sinc1(t), -0.5 * s * s, cc, a, b, c)
+
+
+def _jac_inv1(x: ArrayLike, half: float) -> Array:
+    a, b, c, t = _norm1(x)
+    if t < _D_SMALL:
+        d = _horner1(_D_SERIES, t * t)
+    else:
+        h = 0.5 * t
+        d = (1.0 - h * math.cos(h) / math.sin(h)) / (t * t)
+    return _sym_plus_skew(1.0 - d * t * t, half, d, a, b, c)
+
+
+def right_jacobian_inv1(x: ArrayLike) -> Array:
+    """:func:`right_jacobian_inv` of one vector (``|x| < 2 pi``), in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``I + 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    return _jac_inv1(x, 0.5)
+
+
+def left_jacobian_inv1(x: ArrayLike) -> Array:
+    """:func:`left_jacobian_inv` of one vector (``|x| < 2 pi``), in float arithmetic.
+
+    Parameters
+    ----------
+    x : array_like, shape=[3]
+        Not validated.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+        ``I - 1/2 hat(x) + (1/t^2 - (1 + cos t)/(2 t sin t)) hat(x)^2``.
+    """
+    return _jac_inv1(x, -0.5)
+
+
+def right_jacobian_inv_derivative(u: ArrayLike, w: ArrayLike) -> Array:
+    """``D(u, w) = d/du [J_r(u)^{-1} w]`` for one ``u`` and one ``w``.
+
+    With ``s = |u|^2`` and ``d(s) = 1/s - (1 + cos t)/(2 t sin t)``,
+    ``J_r(u)^{-1} w = w + u x w / 2 + d(s) u x (u x w)``, so
+    ``D = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T``
+    (the RKMK sensitivities, ``templates/c/rkmk_kernel.c.jinja``).  ``d`` and
+    ``d'`` by the series of :func:`right_jacobian_inv` for ``s < 1``, in
+    closed form beyond (where its cancellation costs at most 3 digits of ``d'``).
+
+    Parameters
+    ----------
+    u, w : array_like, shape=[3]
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+    """
+    u = np.asarray(u, dtype=float)
+    w = np.asarray(w, dtype=float)
+    s = float(u @ u)
+    if s < 1.0:
+        d = _horner1(_D_SERIES, s)
+        dd = _horner1(_DD_SERIES, s)
+    else:
+        t = math.sqrt(s)
+        cot_h = math.sin(t) / (1.0 - math.cos(t))
+        csc2_h = 2.0 / (1.0 - math.cos(t))
+        d = 1.0 / s - cot_h / (2.0 * t)
+        dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t)
+    uw = float(u @ w)
+    w2 = u * uw - w * s
+    return (
+        -0.5 * hat(w)
+        + d * (uw * _I3 + np.outer(u, w) - 2.0 * np.outer(w, u))
+        + 2.0 * dd * np.outer(w2, u)
+    )
+
+
 def _log_one(q: list) -> list:
     """:func:`log` of one rotation given as nested lists: the same formulas, in floats."""
     w0 = 0.5 * (q[2][1] - q[1][2])
@@ -404,67 +570,3 @@ def _log_one(q: list) -> list:
     n = [x / nrm for x in col] if nrm > 0 else col
     sign = -1.0 if n[0] * w0 + n[1] * w1 + n[2] * w2 < 0.0 else 1.0
     return [sign * t * x for x in n]
-
-
-def validate_rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
-    """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
-
-    Parameters
-    ----------
-    R : array_like, shape=[..., 3, 3]
-    name : str
-        Name used in error messages.
-    tol : float
-        Bound on ``||R^T R - I||_F`` and on ``|det R - 1|``.
-
-    Returns
-    -------
-    ndarray, shape=[..., 3, 3]
-
-    Raises
-    ------
-    ValueError
-        If the shape is not ``(..., 3, 3)`` (the message gives the shape), an
-        entry is not finite, or some matrix is not a rotation (the message
-        gives ``||R^T R - I||_F`` and ``det`` of the worst one, and its index).
-    """
-    try:
-        A = np.asarray(R, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
-    if A.ndim < 2 or A.shape[-2:] != (3, 3):
-        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
-    if A.shape == (3, 3):  # one matrix: the same checks in floats (NaN fails them too)
-        (a, b, c), (e, f, g), (h, i, j) = A.tolist()
-        o = math.sqrt(
-            (a * a + e * e + h * h - 1.0) ** 2 + (b * b + f * f + i * i - 1.0) ** 2
-            + (c * c + g * g + j * j - 1.0) ** 2
-            + 2.0 * ((a * b + e * f + h * i) ** 2 + (a * c + e * g + h * j) ** 2
-                     + (b * c + f * g + i * j) ** 2)
-        )
-        d = a * (f * j - g * i) - b * (e * j - g * h) + c * (e * i - f * h)
-        if o <= tol and abs(d - 1.0) <= tol:
-            return A
-    finite = np.isfinite(A)
-    if not np.all(finite):
-        bad = int(np.count_nonzero(~finite))
-        entries = "entry" if bad == 1 else "entries"
-        raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
-    if A.size == 0:
-        return A
-    orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
-    det = np.einsum("...i,...i->...", A[..., 0, :], np.cross(A[..., 1, :], A[..., 2, :]))
-    err = np.maximum(orth, np.abs(det - 1.0))
-    if np.all(err <= tol):
-        return A
-    flat = int(np.argmax(err))
-    idx = np.unravel_index(flat, err.shape) if err.ndim else ()
-    o, d = float(np.ravel(orth)[flat]), float(np.ravel(det)[flat])
-    where = f"{name}[{', '.join(map(str, idx))}]" if idx else name
-    nbad = int(np.count_nonzero(err > tol))
-    count = f" ({nbad} of {err.size} matrices fail)" if err.ndim else ""
-    what = " (a reflection, not a rotation)" if d < 0 else ""
-    raise ValueError(
-        f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
-        f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
-    )
