@@ -23,7 +23,6 @@ are short) and the paper check (they read like the paper).
 
 from __future__ import annotations
 
-import itertools
 import random
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -31,7 +30,9 @@ from fractions import Fraction
 
 import sympy as sp
 
-from .exact import ExactSO3, Vec, compile_exact, random_point
+from . import fitting
+from .exact import ExactSO3, Vec, algebra_of, compile_exact, random_point
+from .fitting import ModularSO3, tensor_terms, to_mod
 from .so3 import Inertia
 
 __all__ = ["Atom", "Term", "NormalForm", "library", "fit"]
@@ -94,41 +95,10 @@ class Term:
         return f"{eps} {body}".strip()
 
 
-def _eps_monomials(eps_weights: dict[sp.Symbol, int], max_weight: int):
-    """Even-power monomials in the tension parameters with weight <= max_weight."""
-    syms = sorted(eps_weights, key=lambda s: s.name)
-    ranges = [range(0, max_weight // eps_weights[s] + 1, 2) for s in syms]
-    for powers in itertools.product(*ranges):
-        w = sum(p * eps_weights[s] for s, p in zip(syms, powers))
-        if w <= max_weight:
-            yield w, tuple((s, p) for s, p in zip(syms, powers) if p)
-
-
 def library(atoms: list[Atom], weight: int, eps_weights: dict[sp.Symbol, int]) -> list[Term]:
-    """Every candidate term of total ``weight``, simplest first.
-
-    Antisymmetry ``R(a, b) = -R(b, a)`` is used to keep ``a < b``; other
-    dependencies (Bianchi identities) are left to the exact elimination.
-    """
-    out: list[Term] = []
-    idx = {a.name: i for i, a in enumerate(atoms)}
-    for we, eps in sorted(
-        _eps_monomials(eps_weights, weight), key=lambda x: (x[0], [(s.name, p) for s, p in x[1]])
-    ):
-        w = weight - we
-        out += [Term("atom", (a,), eps) for a in atoms if a.weight == w]
-        # R(., .)c with the lowest c first: the paper writes R(x, y) q' where it can
-        for c in atoms:
-            for a, b in itertools.combinations(atoms, 2):
-                if a.weight + b.weight + c.weight == w:
-                    out.append(Term("R", (a, b, c), eps))
-        for d in atoms:
-            for a, b in itertools.combinations(atoms, 2):
-                for c in atoms:
-                    if d.weight + a.weight + b.weight + c.weight == w:
-                        out.append(Term("dR", (d, a, b, c), eps))
-    assert all(idx[t.atoms[1].name] < idx[t.atoms[2].name] for t in out if t.kind == "dR")
-    return out
+    """Every candidate term of total ``weight``, simplest first (:func:`fitting.tensor_terms`)."""
+    pairs = [(a, a.weight) for a in atoms]
+    return [Term(kind, args, eps) for eps, kind, args in tensor_terms(pairs, {weight}, eps_weights)]
 
 
 @dataclass
@@ -170,98 +140,6 @@ class NormalForm:
         return s[2:] if s.startswith("+ ") else s
 
 
-PRIME = 2**127 - 1  # a Mersenne prime: modular elimination, then rational reconstruction
-
-
-def _mod(x: Fraction) -> int:
-    return x.numerator % PRIME * pow(x.denominator, -1, PRIME) % PRIME
-
-
-class _ModAlgebra(ExactSO3):
-    """:class:`ExactSO3` over the integers mod :data:`PRIME` (fast fitting).
-
-    Values are ints; ``scale`` accepts ints.  Used only to *find* candidate
-    coefficients; the normal form is then verified with exact Fractions.
-    """
-
-    def __init__(self, alg: ExactSO3):
-        self.J = [[_mod(x) for x in row] for row in alg.J]
-        self.Jinv = [[_mod(x) for x in row] for row in alg.Jinv]
-        self.half = pow(2, -1, PRIME)
-
-    @staticmethod
-    def cross(a, b):
-        p = PRIME
-        return (
-            (a[1] * b[2] - a[2] * b[1]) % p,
-            (a[2] * b[0] - a[0] * b[2]) % p,
-            (a[0] * b[1] - a[1] * b[0]) % p,
-        )
-
-    @staticmethod
-    def mul(M, a):
-        return tuple((M[i][0] * a[0] + M[i][1] * a[1] + M[i][2] * a[2]) % PRIME for i in range(3))
-
-    @staticmethod
-    def add(*vs):
-        return tuple(sum(v[i] for v in vs) % PRIME for i in range(3))
-
-    @staticmethod
-    def scale(c, a):
-        c = _mod(c) if isinstance(c, Fraction) else c
-        return tuple(c * x % PRIME for x in a)
-
-    def sub(self, a, b):
-        return tuple((x - y) % PRIME for x, y in zip(a, b))
-
-    def nabla(self, x, y):
-        c = self.cross
-        inner = self.add(c(self.mul(self.J, x), y), c(self.mul(self.J, y), x))
-        return self.scale(self.half, self.sub(c(x, y), self.mul(self.Jinv, inner)))
-
-
-def _reconstruct(a: int) -> Fraction | None:
-    """The rational n/d with |n|, d < sqrt(p/2) congruent to a mod p, if any."""
-    bound = int((PRIME // 2) ** 0.5)
-    r0, r1, s0, s1 = PRIME, a % PRIME, 0, 1
-    while r1 > bound:
-        q = r0 // r1
-        r0, r1, s0, s1 = r1, r0 - q * r1, s1, s0 - q * s1
-    if s1 == 0 or abs(s1) > bound:
-        return None
-    return Fraction(r1, s1)
-
-
-def _solve_mod(rows: list[list[int]], rhs: list[int]) -> list[int] | None:
-    """A solution mod p of ``rows x = rhs`` (free columns 0), or None if inconsistent."""
-    m = len(rows[0])
-    A = [r[:] + [b] for r, b in zip(rows, rhs)]
-    pivots: list[int] = []
-    r = 0
-    for col in range(m):
-        piv = next((i for i in range(r, len(A)) if A[i][col]), None)
-        if piv is None:
-            continue
-        A[r], A[piv] = A[piv], A[r]
-        inv = pow(A[r][col], -1, PRIME)
-        A[r] = [x * inv % PRIME for x in A[r]]
-        Ar = A[r]
-        for i in range(len(A)):
-            f = A[i][col]
-            if i != r and f:
-                A[i] = [(x - f * y) % PRIME for x, y in zip(A[i], Ar)]
-        pivots.append(col)
-        r += 1
-        if r == len(A):
-            break
-    if any(row[m] for row in A[r:]):
-        return None
-    x = [0] * m
-    for i, col in enumerate(pivots):
-        x[col] = A[i][m]
-    return x
-
-
 def _value(nf: NormalForm, alg: ExactSO3, vals: dict) -> Vec:
     z: Vec = (Fraction(0),) * 3  # type: ignore[assignment]
     for c, t in nf.terms:
@@ -288,35 +166,36 @@ def fit(
 ) -> NormalForm:
     """Exact coefficients of ``target`` in ``terms`` for the inertia of ``alg``.
 
-    Raises if no combination reproduces the target at the fitting points, or
-    if the fitted combination fails at fresh points.
+    Fitted at ``len(terms) // 3 + 4`` random integer points (terms evaluated
+    mod p, :class:`sasaki.derive.fitting.ModularSO3`) and verified with
+    Fractions at ``verify_points`` fresh rational points.
+
+    Raises
+    ------
+    sasaki.derive.fitting.FitError
+        if no combination reproduces the target at the fitting points, or if
+        the fitted combination fails at a fresh point.
     """
     rng = random.Random(seed)
     syms = _symbols(terms, target_symbols)
-    n_fit = len(terms) // 3 + 4
-    rows: list[list[int]] = []
-    rhs: list[int] = []
-    malg = _ModAlgebra(alg)
-    for _ in range(n_fit):
-        _, vals = random_point(rng, syms, alg=alg, integers=True)
-        mvals = {k: _mod(v) for k, v in vals.items()}
-        cols = [t.exact(malg, mvals) for t in terms]
-        y = target(vals)
-        for i in range(3):
-            rows.append([c[i] for c in cols])
-            rhs.append(_mod(y[i]))
-    xm = _solve_mod(rows, rhs) if terms else []
-    if xm is None or (not terms and any(rhs)):
-        raise ValueError("the term library cannot represent the derived equation")
-    x = [_reconstruct(v) for v in xm]
-    if any(v is None for v in x):
-        raise ValueError("normal-form coefficients are not small rationals")
-    nf = NormalForm([(c, t) for c, t in zip(x, terms) if c != 0], verify_points)
-    for _ in range(verify_points):
-        _, vals = random_point(rng, syms, alg=alg)
-        if tuple(target(vals)) != _value(nf, alg, vals):
-            raise ValueError("normal form fails verification at a fresh random point")
-    return nf
+    malg = ModularSO3(alg)
+
+    def samples():
+        for _ in range(len(terms) // 3 + 4):
+            _, vals = random_point(rng, syms, alg=alg, integers=True)
+            mvals = {k: to_mod(v) for k, v in vals.items()}
+            yield [t.exact(malg, mvals) for t in terms], target(vals)
+
+    def holds(x: list[Fraction]) -> bool:
+        nf = NormalForm([(c, t) for c, t in zip(x, terms) if c != 0], verify_points)
+        for _ in range(verify_points):
+            _, vals = random_point(rng, syms, alg=alg)
+            if tuple(target(vals)) != _value(nf, alg, vals):
+                return False
+        return True
+
+    x = fitting.fit(samples(), len(terms), holds)
+    return NormalForm([(c, t) for c, t in zip(x, terms) if c != 0], verify_points)
 
 
 def check(
@@ -328,8 +207,6 @@ def check(
     points: int = 6,
 ) -> None:
     """Raise unless ``nf`` equals ``target`` at random exact points for ``inertia``."""
-    from .exact import algebra_of
-
     rng = random.Random(seed)
     syms = _symbols([t for _, t in nf.terms], target_symbols)
     for _ in range(points):
