@@ -1,4 +1,4 @@
-"""The paper check (derive/paper_check.py): every verdict is re-computed here.
+"""The paper check (derive/paper_check/): every verdict is re-computed here.
 
 The verdicts come from exact rational evaluation of each printed equation on
 the derived flow (see the module docstring); these tests re-run those
@@ -20,7 +20,12 @@ sp = pytest.importorskip("sympy")
 
 from sasaki.derive import paper_check as pc  # noqa: E402
 from sasaki.derive.exact import ExactSO3  # noqa: E402
+from sasaki.derive.paper_check import checks  # noqa: E402
+from sasaki.derive.paper_check import transcriptions as tr  # noqa: E402
+from sasaki.derive.paper_check import vocabulary as vo  # noqa: E402
+from sasaki.derive.so3 import cross as matrix_cross  # noqa: E402
 from sasaki.derive.so3 import identity_inertia, rational_inertia  # noqa: E402
+from sasaki.derive.systems import derive  # noqa: E402
 
 # shares the derivation caches with the other derive-heavy tests (conftest.py)
 pytestmark = pytest.mark.xdist_group("derive")
@@ -96,7 +101,7 @@ def test_covariant_checks_use_general_inertia(by_label):
 
 
 def test_general_inertia_has_nonzero_nabla_R():
-    J = pc.derive("cubic_tension", "rational0").space.inertia.J
+    J = derive("cubic_tension", "rational0").space.inertia.J
     alg = ExactSO3([[Fraction(int(x.p), int(x.q)) for x in row] for row in J.tolist()])
     rng = random.Random(0)
     vec = lambda: tuple(Fraction(rng.randint(-5, 5), rng.randint(1, 4)) for _ in range(3))  # noqa: E731
@@ -162,26 +167,25 @@ def _flip_first_curvature_sign(eqs):
 @pytest.mark.parametrize(
     "const, func, label",
     [
-        ("SASAKI_TM", pc._check_sasaki_tm, "eq: sasaki_geodesic_TM"),
-        ("CUBIC_TENSION", pc._check_cubic_tension, "eq: cubic_tension"),
-        ("QUINTIC_TENSION", pc._check_quintic_tension, "eq: quintic_tension"),
+        ("SASAKI_TM", checks.check_sasaki_tm, "eq: sasaki_geodesic_TM"),
+        ("CUBIC_TENSION", checks.check_cubic_tension, "eq: cubic_tension"),
+        ("QUINTIC_TENSION", checks.check_quintic_tension, "eq: quintic_tension"),
     ],
 )
-def test_corrupted_transcription_differs(monkeypatch, const, func, label):
-    good = getattr(pc, const)
-    monkeypatch.setattr(pc, const, _flip_first_curvature_sign(good))
-    r = func(1, keys=("rational0",))
+def test_corrupted_transcription_differs(const, func, label):
+    good = getattr(tr, const)
+    r = func(1, keys=("rational0",), eqs=_flip_first_curvature_sign(good))
+    assert r["label"] == label
     assert r["verdict"] == "DIFFERS" and r["residual"] != "0"
     # the computed correction is the original printed equation again
     assert r["corrected_latex"] == pc.equation_latex(good[0])
 
 
-def test_corrupted_biinvariant_transcription_differs(monkeypatch):
-    good = pc.SASAKI_TSO3
+def test_corrupted_biinvariant_transcription_differs():
+    good = tr.SASAKI_TSO3
     e = good[0]
     bad = pc.Printed(e.name, e.latex, e.lhs, tuple(-t for t in e.rhs), e.top)
-    monkeypatch.setattr(pc, "SASAKI_TSO3", (bad, *good[1:]))
-    r = pc._check_sasaki_tso3(1)
+    r = checks.check_sasaki_tso3(1, eqs=(bad, *good[1:]))
     assert r["verdict"] == "DIFFERS"
     assert r["corrected_latex"] == pc.equation_latex(e)
 
@@ -189,34 +193,34 @@ def test_corrupted_biinvariant_transcription_differs(monkeypatch):
 # -- the transcription itself -----------------------------------------------------------
 def test_transcription_is_sympy_and_evaluates_consistently():
     """The exact evaluator and the sympy backend agree (cubic SO(3) form, J = I)."""
-    eq = pc.CUBIC_TENSION_SO3[0]
-    leaves = sorted(pc.leaves(eq.expr), key=pc._key)
+    eq = tr.CUBIC_TENSION_SO3[0]
+    leaves = sorted(pc.leaves(eq.expr), key=vo.sort_key)
     mats = {lf: sp.Matrix(sp.symbols(f"L{i}_0:3")) for i, lf in enumerate(leaves)}
     M = pc.as_matrix(eq.expr, identity_inertia(), mats)
     # printed: Omega''' + Omega x Omega + 1/2 Omega x (Omega x Omega') - eps Omega'
-    W, W1, W3 = mats[pc.Omega], mats[pc.d(pc.Omega)], mats[pc.dot(pc.Omega, 3)]
-    X = pc._mcross
-    hand = W3 + X(W, W) + X(W, X(W, W1)) / 2 - pc.eps * W1
+    W, W1, W3 = mats[vo.Omega], mats[vo.d(vo.Omega)], mats[vo.dot(vo.Omega, 3)]
+    X = matrix_cross
+    hand = W3 + X(W, W) + X(W, X(W, W1)) / 2 - vo.eps * W1
     assert (M - hand).applyfunc(sp.expand) == sp.zeros(3, 1)
     # exact evaluation at a point equals the sympy expression there
     rng = random.Random(3)
     vals = {s: Fraction(rng.randint(-9, 9), rng.randint(1, 5)) for m in mats.values() for s in m}
-    vals[pc.eps] = Fraction(3, 2)
+    vals[vo.eps] = Fraction(3, 2)
     lv = {lf: tuple(vals[s] for s in mats[lf]) for lf in leaves}
     alg = ExactSO3([[Fraction(int(i == j)) for j in range(3)] for i in range(3)])
-    ex = pc.evaluate(eq.expr, alg, lv, {pc.eps: vals[pc.eps]})
+    ex = pc.evaluate(eq.expr, alg, lv, {vo.eps: vals[vo.eps]})
     sub = {s: sp.Rational(v.numerator, v.denominator) for s, v in vals.items()}
     assert tuple(Fraction(int(c.p), int(c.q)) for c in M.xreplace(sub)) == ex
 
 
 def test_covariant_transcription_with_general_inertia():
-    eq = pc.CUBIC_TENSION[0]
+    eq = tr.CUBIC_TENSION[0]
     inertia = rational_inertia(sp.Matrix([[3, 1, 0], [1, 2, 1], [0, 1, 4]]))
-    leaves = sorted(pc.leaves(eq.expr), key=pc._key)
+    leaves = sorted(pc.leaves(eq.expr), key=vo.sort_key)
     mats = {lf: sp.Matrix(sp.symbols(f"L{i}_0:3")) for i, lf in enumerate(leaves)}
     M = pc.as_matrix(eq.expr, inertia, mats)
-    q, A1, A3 = mats[pc.qd], mats[pc.nab(pc.qd)], mats[pc.nab(pc.qd, 3)]
-    hand = A3 + inertia.curvature(A1, q, q) - pc.eps**2 * A1
+    q, A1, A3 = mats[vo.qd], mats[vo.nab(vo.qd)], mats[vo.nab(vo.qd, 3)]
+    hand = A3 + inertia.curvature(A1, q, q) - vo.eps**2 * A1
     assert (M - hand).applyfunc(sp.expand) == sp.zeros(3, 1)
 
 
@@ -228,11 +232,11 @@ def test_printed_hat_map():
 
 
 def test_canonical_and_latex():
-    a, b = pc.Omega, pc.eta
+    a, b = vo.Omega, vo.eta
     assert pc.canonical(pc.cross(a, a)) == 0
     assert pc.canonical(pc.cross(a, b) + pc.cross(b, a)) == 0
     assert pc.canonical(pc.Rc(a, b, a) + pc.Rc(b, a, a)) == 0
-    eq = pc.CUBIC_TENSION[0]
+    eq = tr.CUBIC_TENSION[0]
     assert pc.equation_latex(eq) == (
         r"\nabla_{\dot{q}}^{3} \dot{q} + \mathcal{R}(\nabla_{\dot{q}} \dot{q}, \dot{q})\dot{q}"
         r" = \varepsilon^{2} \nabla_{\dot{q}} \dot{q}"
@@ -248,6 +252,36 @@ def test_to_markdown(results):
 
 
 def test_run_is_deterministic():
-    a = pc._check_cubic_so3(7)
-    b = pc._check_cubic_so3(7)
+    a = checks.check_cubic_so3(7)
+    b = checks.check_cubic_so3(7)
     assert a == b
+
+
+def test_every_transcription_quotes_the_paper():
+    """Each record carries the paper's source lines; a line shared by several equations
+    (e.g. two ODEs printed side by side) is quoted by each of them."""
+    names = set()
+    for sys_name, eqs in tr.SYSTEMS.items():
+        for e in eqs:
+            assert e.source and all(line.strip() == line and line for line in e.source), e.name
+            names.add((sys_name, e.name))
+    assert len(names) == sum(len(eqs) for eqs in tr.SYSTEMS.values())  # names unique per system
+
+
+def test_transcription_sources_are_verbatim():
+    """With SASAKI_PAPER_TEX pointing at the paper's LaTeX source, every quoted line is in it."""
+    import os
+    from pathlib import Path
+
+    path = os.environ.get("SASAKI_PAPER_TEX")
+    if not path:
+        pytest.skip("set SASAKI_PAPER_TEX to the paper's LaTeX source")
+    paper = {line.strip() for line in Path(path).read_text().splitlines()}
+    missing = [
+        (e.name, line)
+        for eqs in tr.SYSTEMS.values()
+        for e in eqs
+        for line in e.source
+        if line not in paper
+    ]
+    assert missing == []

@@ -35,7 +35,6 @@ class Flow:
     """
 
     def __init__(self, deriv, top_override: dict[str, sp.Matrix] | None = None):
-        self.deriv = deriv
         self.inertia = deriv.space.inertia
         self.fields = {f: M for f, M in deriv.state_fields.items() if f != "R"}
         rhs = dict(deriv.vector_rhs)
