@@ -13,7 +13,8 @@ leaves every functional homogeneous, which fixes a weight for each field and
 parameter (``W_k``: k+1, ``eta``, ``zeta``: 0, ``Lambda``, ``Upsilon``: 1,
 ``eps``, ``eps2``: 1, ``eps1``: 2) and limits the candidate terms.
 
-:func:`fit` finds the coefficients by exact linear algebra on values at
+:func:`fit` finds the coefficients by exact linear algebra
+(:mod:`sasaki.derive.fitting`, shared with the paper check) on values at
 random rational points (:mod:`sasaki.derive.exact`) and then *verifies* the
 normal form against the raw derivation at fresh random points, exactly.  A
 library too small to represent the derivation therefore raises; it cannot
