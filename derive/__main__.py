@@ -66,7 +66,7 @@ def render_all(log=print, workers: int | None = None) -> dict[str, str]:
 
     from sasaki.layouts import NOMINAL_OF, SYSTEM_NAMES
 
-    from . import codegen, equations, paper_check
+    from . import equations, paper_check
     from .functionals import FUNCTIONALS
     from .systems import functional_of, normal_forms
 
@@ -91,7 +91,6 @@ def render_all(log=print, workers: int | None = None) -> dict[str, str]:
         out["paper_check.json"] = json.dumps(results, indent=2, sort_keys=True) + "\n"
         out["paper_check.md"] = paper_check.to_markdown(results)
         log(f"  paper check ({time.perf_counter() - t0:.1f} s)")
-        out.update(codegen.render_common())
         for name in SYSTEM_NAMES:
             r = rendered[name]
             out.update(r.result() if ex else r)  # type: ignore[union-attr]

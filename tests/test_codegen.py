@@ -21,7 +21,7 @@ import jinja2
 import pytest
 import sympy as sp
 
-from sasaki.backends.build import embedded_digest, source_digest
+from sasaki.c_source import embedded_digest, source_digest
 from sasaki.derive import codegen
 from sasaki.derive.codegen.printers import SasakiC99Printer, SasakiNumPyPrinter
 
@@ -57,7 +57,6 @@ def test_render_returns_files_with_headers(files):
         assert text.endswith("\n")
     assert "templates/numpy/system.py.jinja" in files["numpy_cubic_tension.py"].splitlines()[0]
     assert "templates/c/system.c.jinja" in files["c_cubic_tension.c"].splitlines()[0]
-    assert codegen.render_common() == {}
 
 
 @pytest.mark.numpy_only

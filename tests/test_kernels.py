@@ -1,7 +1,15 @@
-"""The CF4 integrator kernels: order, group structure, invariants, sensitivities."""
+"""The CF4 integrator kernels: order, group structure, invariants, sensitivities.
+
+Also the kernels' C sources (``templates/c/kernels/*.h``) compiled on their own,
+around the hand-written toy system of ``tests/c/kernel_harness.c``, with every
+warning an error.
+"""
 from __future__ import annotations
 
+import ctypes
 import os
+import subprocess
+from pathlib import Path
 
 import _toy_systems as toys
 import numpy as np
@@ -15,6 +23,12 @@ from sasaki.systems import load_system
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
 PAPER_J = np.diag([0.082, 0.0845, 0.1377])
+REPO = Path(__file__).resolve().parents[1]
+KERNEL_DIR = REPO / "templates" / "c" / "kernels"
+HARNESS = REPO / "tests" / "c" / "kernel_harness.c"
+#: C99, every warning an error, optimised (some warnings need the optimiser's
+#: data flow); never -ffast-math.
+STRICT_CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2")
 
 
 def _source(name):
@@ -230,3 +244,69 @@ def test_sasaki_energy_conserved(name, backend):
     d1, d2 = drift(0.004), drift(0.002)
     assert d2 <= 1e-8
     assert d2 <= d1 / 12 or d2 <= 1e-12, (d1, d2)
+
+
+def _strict_compile(source: Path, out: Path, *extra: str) -> None:
+    cmd = [*build.compiler(), *STRICT_CFLAGS, *extra, "-c", str(source), "-o", str(out)]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0 and r.stderr == "", f"{' '.join(cmd)}\n{r.stderr}"
+
+
+@needs_cc
+@pytest.mark.parametrize("level, header", [(1, "cf4.h"), (2, "rkmk.h"), (3, "shoot.h")])
+def test_kernel_header_compiles_standalone(level, header, tmp_path):
+    """Each kernel, after the ones it builds on, is warning-free C99 on its own."""
+    assert (KERNEL_DIR / header).is_file()
+    _strict_compile(HARNESS, tmp_path / "harness.o", f"-DTOY_KERNELS={level}", f"-I{KERNEL_DIR}")
+
+
+@needs_cc
+def test_generated_source_compiles_with_every_warning_an_error(tmp_path):
+    source = toys.generated_dir() / "c_cubic.c"
+    if not source.is_file():
+        source = toys.toy_directory("cubic") / "c_cubic.c"
+    _strict_compile(source, tmp_path / "c_cubic.o")
+
+
+@needs_cc
+def test_kernel_headers_integrate_the_toy_exactly():
+    """The standalone kernels on the harness's toy Rdot = R hat(w), wdot = -c w.
+
+    With c = 0 both schemes are exact on R (constant w: each step multiplies
+    by exp(h hat(w)); RKMK's increments are parallel to w, where
+    J_r^{-1}(u) w = w).  With c > 0 the vector part is the linear test
+    equation, so w_n = w_0 p(-c h)^n with the stability polynomial of the
+    vector scheme (CF4: classical RK4; the harness's RKMK tableau: Heun), and
+    the w-block of the state-transition matrix is p(-c h)^n I.
+    """
+    # the kernels inlined, so that the build cache's key (the source text) covers them
+    source = HARNESS.read_text()
+    for header in ("cf4.h", "rkmk.h", "shoot.h"):
+        source = source.replace(f'#include "{header}"', (KERNEL_DIR / header).read_text())
+    lib = ctypes.CDLL(str(build.build_shared(source, "kernel_harness")))
+    dbl = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+    ints = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
+    lib.toy_cf4.argtypes = [dbl, ctypes.c_double, ctypes.c_long, dbl, dbl, dbl, ctypes.c_void_p]
+    lib.toy_rk.argtypes = [dbl, ctypes.c_double, ctypes.c_long, dbl, ctypes.c_int, ints, dbl, dbl]
+    w0 = np.array([0.7, -1.1, 0.4])
+    y0 = np.concatenate([np.eye(3).ravel(), w0])
+    n, h = 50, 0.02
+    R_exact = Rotation.from_rotvec(n * h * w0).as_matrix().ravel()
+    cols = np.arange(6, dtype=np.int32)
+    polys = {"cf4": lambda z: 1 + z + z**2 / 2 + z**3 / 6 + z**4 / 24,
+             "rk": lambda z: 1 + z + z**2 / 2}
+    for c in (0.0, 0.8):
+        P = np.array([c])
+        for scheme, p in polys.items():
+            states, stm = np.empty((n + 1, 12)), np.empty((6, 6))
+            if scheme == "cf4":
+                rc = lib.toy_cf4(y0, h, n, P, states, stm, None)
+            else:
+                rc = lib.toy_rk(y0, h, n, P, 6, cols, states, stm)
+            assert rc == 0
+            g = p(-c * h) ** n
+            # round-off of 50 steps of O(1) entries
+            assert np.abs(states[-1, 9:] - g * w0).max() <= 1e-14, (scheme, c)
+            assert np.abs(stm[3:, 3:] - g * np.eye(3)).max() <= 1e-14, (scheme, c)
+            if c == 0.0:
+                assert np.abs(states[-1, :9] - R_exact).max() <= 1e-13, scheme

@@ -5,20 +5,20 @@ Public API (called by the driver ``python -m sasaki.derive``)::
     render(system: FirstOrderSystem) -> dict[str, str]
         file name relative to generated/ -> contents, for one system:
         ``numpy_<name>.py``, ``c_<name>.c``, ``c_<name>.h``.
-    render_common() -> dict[str, str]
-        shared files; currently none (every C file is self-contained, so
-        that the source hash a library embeds covers all of its code).
 
 Pipeline: :func:`.core.prepare` derives the exact Jacobians and runs the ONE
-``sympy.cse(order='canonical')`` pass; each backend of :mod:`.backends`
+``sympy.cse(order='canonical')`` pass; each target of :mod:`.targets`
 prints that same CSE with its printer (subclasses of sympy's
 ``NumPyPrinter`` / ``C99CodePrinter``) into its templates
 (``templates/<target>/<file>.<ext>.jinja``, StrictUndefined).  Output is
 deterministic: no timestamps, no dependence on ``PYTHONHASHSEED``.
 
-The C file embeds the sha256 of its own text (computed with the digest
-replaced by zeros, see :func:`sasaki.backends.build.source_digest`); the
-loader refuses a library whose digest differs from the source's.
+The system-independent C (the CF4, RKMK and shooting kernels) is plain C99 in
+``templates/c/kernels/*.h``; the C template inlines it verbatim
+(:func:`c_kernel`), so every ``c_<name>.c`` is one self-contained translation
+unit and the sha256 it embeds (:func:`sasaki.c_source.source_digest`) covers
+all of its code; the loader refuses a library whose digest differs from the
+source's.
 """
 from __future__ import annotations
 
@@ -27,13 +27,13 @@ from pathlib import Path
 
 import jinja2
 
-from sasaki.backends.build import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
+from sasaki.c_source import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
 
 from ..system import FirstOrderSystem
-from .backends import BACKENDS
 from .core import CodegenData, prepare
+from .targets import TARGETS
 
-__all__ = ["render", "render_common", "prepare", "environment", "CodegenData"]
+__all__ = ["render", "prepare", "environment", "c_kernel", "CodegenData"]
 
 TEMPLATE_DIR = Path(__file__).resolve().parent.parent.parent / "templates"
 
@@ -53,7 +53,18 @@ def environment() -> jinja2.Environment:
         keep_trailing_newline=True,
         autoescape=False,
     )
+    env.globals["c_kernel"] = c_kernel
     return env
+
+
+def c_kernel(name: str) -> str:
+    """The text of ``templates/c/kernels/<name>``, without its final newline.
+
+    Read raw, not as a template: the kernels are C, and C may contain
+    jinja's delimiters (``{{`` in a nested initialiser, ``{#``).
+    """
+    env = environment()
+    return env.loader.get_source(env, f"c/kernels/{name}")[0].rstrip("\n")
 
 
 def _header(system: FirstOrderSystem, template: str) -> str:
@@ -72,9 +83,9 @@ def render(system: FirstOrderSystem, data: CodegenData | None = None) -> dict[st
     env = environment()
     out: dict[str, str] = {}
     for key in ("numpy", "c"):
-        backend = BACKENDS[key]()
-        ctx = backend.context(data)
-        for template, fname in backend.files(system.name):
+        target = TARGETS[key]()
+        ctx = target.context(data)
+        for template, fname in target.files(system.name):
             text = env.get_template(template).render(
                 header=_header(system, template),
                 cflags=" ".join(DEFAULT_CFLAGS),
@@ -86,7 +97,3 @@ def render(system: FirstOrderSystem, data: CodegenData | None = None) -> dict[st
             out[fname] = text
     return out
 
-
-def render_common() -> dict[str, str]:
-    """Shared generated files (none: each C source is self-contained)."""
-    return {}

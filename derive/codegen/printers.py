@@ -6,10 +6,9 @@ print floats with 17 significant digits.
 """
 from __future__ import annotations
 
-import sympy as sp
 from sympy.printing.c import C99CodePrinter
 from sympy.printing.numpy import NumPyPrinter
-from sympy.printing.precedence import PRECEDENCE, precedence
+from sympy.printing.precedence import PRECEDENCE
 
 __all__ = ["SasakiC99Printer", "SasakiNumPyPrinter"]
 
@@ -63,6 +62,3 @@ class SasakiNumPyPrinter(NumPyPrinter):
     def _print_Float(self, expr):
         return repr(float(expr))
 
-
-def precedence_of(expr: sp.Expr) -> int:  # re-exported for templates' sake
-    return precedence(expr)

@@ -24,13 +24,19 @@ import fcntl
 import functools
 import hashlib
 import os
-import re
 import shlex
 import shutil
 import subprocess
 import tempfile
 from pathlib import Path
 
+from sasaki.c_source import (
+    DEFAULT_CFLAGS,
+    HASH_PLACEHOLDER,
+    embed_digest,
+    embedded_digest,
+    source_digest,
+)
 from sasaki.errors import CompilationError
 
 __all__ = [
@@ -45,42 +51,6 @@ __all__ = [
     "embedded_digest",
     "embed_digest",
 ]
-
-DEFAULT_CFLAGS: tuple[str, ...] = (
-    "-std=c99",
-    "-O2",
-    "-fPIC",
-    "-shared",
-    "-ffp-contract=off",
-    "-fno-strict-aliasing",
-)
-HASH_PLACEHOLDER = "0" * 64
-_DIGEST_RE = re.compile(r'#define SASAKI_SOURCE_SHA256 "([0-9a-f]{64})"')
-
-
-def source_digest(text: str) -> str:
-    """sha256 of a generated source with its embedded digest zeroed."""
-    m = _DIGEST_RE.search(text)
-    if m is None:
-        raise ValueError("source has no '#define SASAKI_SOURCE_SHA256' line")
-    normal = text[: m.start(1)] + HASH_PLACEHOLDER + text[m.end(1) :]
-    return hashlib.sha256(normal.encode()).hexdigest()
-
-
-def embedded_digest(text: str) -> str:
-    """The digest written into a generated source."""
-    m = _DIGEST_RE.search(text)
-    if m is None:
-        raise ValueError("source has no '#define SASAKI_SOURCE_SHA256' line")
-    return m.group(1)
-
-
-def embed_digest(text: str) -> str:
-    """Write :func:`source_digest` of ``text`` into its digest line."""
-    d = source_digest(text)
-    m = _DIGEST_RE.search(text)
-    return text[: m.start(1)] + d + text[m.end(1) :]
-
 
 def cache_dir() -> Path:
     d = os.environ.get("SASAKI_CACHE_DIR")

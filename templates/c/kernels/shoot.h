@@ -1,3 +1,10 @@
+/* Shooting kernel (templates/c/kernels/shoot.h): static C99, inlined verbatim into
+ * the generated c_<name>.c of every system with one rotation, at offset 0 (the
+ * entries of y below 9 are R), after kernels/cf4.h and kernels/rkmk.h (it integrates
+ * with cf4_run_cols and rk_run_cols).  Besides what those need, the including file
+ * provides <stdlib.h>; templates/c/system.c.jinja exports shoot_residual,
+ * shoot_newton and shoot_solve as <name>_shoot_residual_p, _newton_p, _solve_p. */
+
 /* ------------------------------------------------------------------------
  * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
  * and chord iterations of sasaki.bvp (sasaki/bvp/shooting.py states the map
@@ -315,8 +322,8 @@ static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
 
 /* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
  * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
-int {{ name }}_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps,
-                                const double* z, double* F, double* Jm, double* states)
+static int shoot_residual(const double* P, const int* ip, const double* dp, long steps,
+                          const double* z, double* F, double* Jm, double* states)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p))
@@ -540,11 +547,11 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
  * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
  * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
  * sh_chord, or -1 for bad arguments. */
-int {{ name }}_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps,
-                              int mode, double tol, double step_tol, int max_iter,
-                              int final_step, double* z, double* Jm, double* F,
-                              double* states, double* hist, int hist_cap, int* info,
-                              double* z_best, double* fn_best)
+static int shoot_newton(const double* P, const int* ip, const double* dp, long steps,
+                        int mode, double tol, double step_tol, int max_iter,
+                        int final_step, double* z, double* Jm, double* F,
+                        double* states, double* hist, int hist_cap, int* info,
+                        double* z_best, double* fn_best)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
@@ -577,11 +584,11 @@ int {{ name }}_shoot_newton_p(const double* P, const int* ip, const double* dp, 
  * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
  * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
  * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
-int {{ name }}_shoot_solve_p(const double* P, const int* ip, const double* dp, long n_c,
-                             long n_fixed, long n_cap, int order, double coarse_tol, double tol,
-                             double step_tol, double int_tol, int max_iter, double* z, double* F,
-                             double* states, double* hist, int hist_cap, int* info, double* err,
-                             double* z_best, double* fn_best)
+static int shoot_solve(const double* P, const int* ip, const double* dp, long n_c,
+                       long n_fixed, long n_cap, int order, double coarse_tol, double tol,
+                       double step_tol, double int_tol, int max_iter, double* z, double* F,
+                       double* states, double* hist, int hist_cap, int* info, double* err,
+                       double* z_best, double* fn_best)
 {
     sh_prob pc, pl;
     if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)

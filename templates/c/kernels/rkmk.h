@@ -1,7 +1,18 @@
+/* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
+ * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
+ * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ *   RK_S         the number of stages of the tableau,
+ *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
+ *                stages then need only the algebra increments u_i, not
+ *                R_i = R exp(hat(u_i)) or their tangents; else 0,
+ * before this header, and rk_sj_matvec, rk_increment, rk_dincrement (declared
+ * below) after it. */
+
 /* ------------------------------------------------------------------------
- * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-{{ rk.order }} tableau {{ rk.name }}
- * ({{ rk.stages }} stages, sasaki/tableaux.py).  For one step from (R, v) every
- * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ * RKMK: Runge-Kutta-Munthe-Kaas on an explicit tableau of RK_S stages (the
+ * generated code supplies DOP853 of sasaki/tableaux.py, order 8: RKMK8).  For
+ * one step from (R, v) every rotation is written R exp(hat(u(t))) with
+ * u(0) = 0, so that (Rdot = R hat(omega))
  *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
  * exactly (the closed form of SO(3), no truncated commutator series), and
  * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
@@ -25,11 +36,6 @@
  *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
-
-#define RK_S {{ rk.stages }}
-/* 1: the stage map reads no rotation (left-invariant), so the stages need only
- * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
-#define RK_ROT_FREE {{ 1 if rot_free else 0 }}
 
 /* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
 static const double SO3_JRINV_D[12] = {
@@ -74,15 +80,6 @@ static void so3_jrinv_d(double s, double* d, double* dd)
     }
 }
 
-/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
- * (row-major NG x NT; every other entry is exactly 0), unrolled */
-static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
-{
-{% for i, terms in stage_jac_rows %}
-    dg[{{ i }}] = {% for a, k in terms %}{% if not loop.first %} + {% endif %}SJ[{{ a }}] * t[{{ k }}]{% else %}0.0{% endfor %};
-{% endfor %}
-}
-
 /* Tangents are stored direction-major: direction c of a tangent X is the
  * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
 typedef struct {
@@ -101,32 +98,15 @@ typedef struct {
     rk_stage st[RK_S];
 } rk_work;
 
-/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
- * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
- * fixed loop over contiguous slopes */
-static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
-{
-    switch (i) {
-{% for row in rk.nz %}
-    case {{ loop.index0 }}:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * ({% for j, a in row %}{% if not loop.first %}{{ ' - ' if a.startswith('-') else ' + ' }}{{ a.lstrip('-') }}{% else %}{{ a }}{% endif %} * wk->K[{{ j }}][q]{% else %}0.0{% endfor %});
-        break;
-{% endfor %}
-    }
-}
-
-static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
-{
-    switch (i) {
-{% for row in rk.nz %}
-    case {{ loop.index0 }}:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * ({% for j, a in row %}{% if not loop.first %}{{ ' - ' if a.startswith('-') else ' + ' }}{{ a.lstrip('-') }}{% else %}{{ a }}{% endif %} * wk->dK[{{ j }}][q]{% else %}0.0{% endfor %});
-        break;
-{% endfor %}
-    }
-}
+/* Generated per system and tableau (templates/c/rkmk_tables.c.jinja), defined after
+ * this header: the unrolled structural nonzeros of the stage Jacobian (row-major
+ * NG x NT; every other entry is exactly 0), dg = SJ t for one direction; and the
+ * tableau's nonzeros, so that every stage is one fixed loop over contiguous slopes:
+ * inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents dK (m = NG nc entries). */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg);
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc);
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc);
 
 /* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
  * the step's weights b); with
@@ -295,26 +275,4 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
             for (int c = 0; c < nc; ++c)
                 stm[k * nc + c] = Phi[c * NT + k];
     return 0;
-}
-
-/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
-int {{ name }}_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
-                     double* states)
-{
-    (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
-}
-
-/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
- * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
-int {{ name }}_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
 }

@@ -1,3 +1,11 @@
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h> and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
  * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
@@ -303,17 +311,4 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
         all[c] = c;
     const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
-}
-
-/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
-int {{ name }}_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }

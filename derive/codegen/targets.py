@@ -1,8 +1,8 @@
-"""One backend per target: a config, a printer, and the context its templates get.
+"""The code-generation targets (numpy, C): a config, a printer, and the context its templates get.
 
-A backend turns the target-independent :class:`~.core.CodegenData` into a
+A target turns the target-independent :class:`~.core.CodegenData` into a
 jinja context (strings only; the templates do no symbolic work).  The same
-:class:`~.core.CodegenData` (hence the same CSE) feeds every backend.
+:class:`~.core.CodegenData` (hence the same CSE) feeds every target.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ from sasaki.tableaux import DOP853
 from .core import CodegenData
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
 
-__all__ = ["NumpyConfig", "CConfig", "NumpyBackend", "CBackend", "BACKENDS"]
+__all__ = ["NumpyConfig", "CConfig", "NumpyTarget", "CTarget", "TARGETS"]
 
 
 @dataclass(frozen=True)
@@ -31,8 +31,9 @@ class NumpyConfig:
 class CConfig:
     """C99 target: ``c_<name>.c`` (self-contained) and ``c_<name>.h``.
 
-    ``flags`` are recorded in the generated header as the flags the runtime
-    compiles with (:data:`sasaki.backends.build.DEFAULT_CFLAGS`).
+    The source inlines the kernels of ``templates/c/kernels/`` and names, in
+    its opening comment, the flags the runtime compiles it with
+    (:data:`sasaki.c_source.DEFAULT_CFLAGS`).
     """
 
     templates: tuple[tuple[str, str], ...] = (
@@ -90,14 +91,14 @@ def _rotation_free(data: CodegenData) -> bool:
     """True if the stage map reads no rotation entry (a left-invariant system).
 
     The RKMK kernel then skips the stage rotations and their tangents: only
-    the algebra increments enter the stage map (``templates/c/rkmk_kernel.c.jinja``).
+    the algebra increments enter the stage map (``templates/c/kernels/rkmk.h``).
     """
     rot = {o + k for o in data.rot_offsets for k in range(9)}
     return not any(i in rot for i in data.functions["stage"].state_used)
 
 
 @dataclass
-class _Backend:
+class _Target:
     printer: object = None
     config: object = None
 
@@ -145,7 +146,7 @@ class _Backend:
 
 
 @dataclass
-class NumpyBackend(_Backend):
+class NumpyTarget(_Target):
     printer: object = field(default_factory=SasakiNumPyPrinter)
     config: NumpyConfig = field(default_factory=NumpyConfig)
 
@@ -178,12 +179,18 @@ class NumpyBackend(_Backend):
 
 
 @dataclass
-class CBackend(_Backend):
+class CTarget(_Target):
     printer: object = field(default_factory=SasakiC99Printer)
     config: CConfig = field(default_factory=CConfig)
+
+    def context(self, data: CodegenData) -> dict:
+        """Adds ``shoot``: the shooting kernel needs one rotation, at offset 0."""
+        ctx = super().context(data)
+        ctx["shoot"] = list(data.rot_offsets) == [0]
+        return ctx
 
     def files(self, name: str) -> list[tuple[str, str]]:
         return [(t, pat.format(name=name)) for t, pat in self.config.templates]
 
 
-BACKENDS = {"numpy": NumpyBackend, "c": CBackend}
+TARGETS = {"numpy": NumpyTarget, "c": CTarget}
