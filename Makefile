@@ -86,6 +86,12 @@ test-slow: $(STAMP)
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 
+# Rewrite the code generator's golden files (tests/golden/, checked by
+# tests/test_golden.py) after an intended codegen change; review their diff.
+.PHONY: update-golden
+update-golden: $(STAMP)
+	$(PY) -m pytest -q tests/test_golden.py --update-golden $(PYTEST_ARGS)
+
 lint: $(STAMP)
 	$(PY) -m ruff check $(LINT_PATHS)
 

@@ -29,6 +29,13 @@ import pytest
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
+def pytest_addoption(parser):
+    parser.addoption(
+        "--update-golden", action="store_true", default=False,
+        help="rewrite tests/golden/ from the code generator (tests/test_golden.py)",
+    )
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     """A seeded generator, so every random test is reproducible."""
