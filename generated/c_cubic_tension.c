@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "6200a73b1ca424fab1d003f5749862e45a000675d0a94b5b93a3d40c6f931b45"
+#define SASAKI_SOURCE_SHA256 "e5a5da6511c89371b6637a94fdea61dcd9c5885b3a68bc68a3bf8dc3214e7ae5"
 
 #define N 18
 #define NT 12
@@ -29,6 +29,9 @@
 #define NROT 1
 #define NV 9
 #define NP 19
+/* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
+#define RK_S 12
+#define RK_ROT_FREE 1
 
 static const int ROT_OFF[NROT] = { 0 };
 static const int ROT_TOFF[NROT] = { 0 };
@@ -1665,6 +1668,14 @@ void cubic_tension_jac(const double* y, const double* J, const double* Jinv, dou
     eval_jac(y, P, out);
 }
 
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h> and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
  * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
@@ -1972,23 +1983,21 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
-int cubic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
-}
+/* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
+ * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
+ * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ *   RK_S         the number of stages of the tableau,
+ *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
+ *                stages then need only the algebra increments u_i, not
+ *                R_i = R exp(hat(u_i)) or their tangents; else 0,
+ * before this header, and rk_sj_matvec, rk_increment, rk_dincrement (declared
+ * below) after it. */
 
 /* ------------------------------------------------------------------------
- * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-8 tableau DOP853
- * (12 stages, sasaki/tableaux.py).  For one step from (R, v) every
- * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ * RKMK: Runge-Kutta-Munthe-Kaas on an explicit tableau of RK_S stages (the
+ * generated code supplies DOP853 of sasaki/tableaux.py, order 8: RKMK8).  For
+ * one step from (R, v) every rotation is written R exp(hat(u(t))) with
+ * u(0) = 0, so that (Rdot = R hat(omega))
  *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
  * exactly (the closed form of SO(3), no truncated commutator series), and
  * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
@@ -2012,11 +2021,6 @@ int cubic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_
  *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
-
-#define RK_S 12
-/* 1: the stage map reads no rotation (left-invariant), so the stages need only
- * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
-#define RK_ROT_FREE 1
 
 /* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
 static const double SO3_JRINV_D[12] = {
@@ -2061,24 +2065,6 @@ static void so3_jrinv_d(double s, double* d, double* dd)
     }
 }
 
-/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
- * (row-major NG x NT; every other entry is exactly 0), unrolled */
-static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
-{
-    dg[0] = SJ[3] * t[3];
-    dg[1] = SJ[16] * t[4];
-    dg[2] = SJ[29] * t[5];
-    dg[3] = SJ[39] * t[3] + SJ[40] * t[4] + SJ[41] * t[5] + SJ[42] * t[6];
-    dg[4] = SJ[51] * t[3] + SJ[52] * t[4] + SJ[53] * t[5] + SJ[55] * t[7];
-    dg[5] = SJ[63] * t[3] + SJ[64] * t[4] + SJ[65] * t[5] + SJ[68] * t[8];
-    dg[6] = SJ[75] * t[3] + SJ[76] * t[4] + SJ[77] * t[5] + SJ[78] * t[6] + SJ[79] * t[7] + SJ[80] * t[8] + SJ[81] * t[9];
-    dg[7] = SJ[87] * t[3] + SJ[88] * t[4] + SJ[89] * t[5] + SJ[90] * t[6] + SJ[91] * t[7] + SJ[92] * t[8] + SJ[94] * t[10];
-    dg[8] = SJ[99] * t[3] + SJ[100] * t[4] + SJ[101] * t[5] + SJ[102] * t[6] + SJ[103] * t[7] + SJ[104] * t[8] + SJ[107] * t[11];
-    dg[9] = SJ[111] * t[3] + SJ[112] * t[4] + SJ[113] * t[5] + SJ[114] * t[6] + SJ[115] * t[7] + SJ[116] * t[8] + SJ[117] * t[9] + SJ[118] * t[10] + SJ[119] * t[11];
-    dg[10] = SJ[123] * t[3] + SJ[124] * t[4] + SJ[125] * t[5] + SJ[126] * t[6] + SJ[127] * t[7] + SJ[128] * t[8] + SJ[129] * t[9] + SJ[130] * t[10] + SJ[131] * t[11];
-    dg[11] = SJ[135] * t[3] + SJ[136] * t[4] + SJ[137] * t[5] + SJ[138] * t[6] + SJ[139] * t[7] + SJ[140] * t[8] + SJ[141] * t[9] + SJ[142] * t[10] + SJ[143] * t[11];
-}
-
 /* Tangents are stored direction-major: direction c of a tangent X is the
  * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
 typedef struct {
@@ -2097,124 +2083,15 @@ typedef struct {
     rk_stage st[RK_S];
 } rk_work;
 
-/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
- * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
- * fixed loop over contiguous slopes */
-static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
-        break;
-    }
-}
-
-static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
-        break;
-    }
-}
+/* Generated per system and tableau (templates/c/rkmk_tables.c.jinja), defined after
+ * this header: the unrolled structural nonzeros of the stage Jacobian (row-major
+ * NG x NT; every other entry is exactly 0), dg = SJ t for one direction; and the
+ * tableau's nonzeros, so that every stage is one fixed loop over contiguous slopes:
+ * inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents dK (m = NG nc entries). */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg);
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc);
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc);
 
 /* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
  * the step's weights b); with
@@ -2385,27 +2262,145 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     return 0;
 }
 
-/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
-int cubic_tension_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
-                     double* states)
+/* The per-system and per-tableau functions declared in kernels/rkmk.h */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
 {
-    (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+    dg[0] = SJ[3] * t[3];
+    dg[1] = SJ[16] * t[4];
+    dg[2] = SJ[29] * t[5];
+    dg[3] = SJ[39] * t[3] + SJ[40] * t[4] + SJ[41] * t[5] + SJ[42] * t[6];
+    dg[4] = SJ[51] * t[3] + SJ[52] * t[4] + SJ[53] * t[5] + SJ[55] * t[7];
+    dg[5] = SJ[63] * t[3] + SJ[64] * t[4] + SJ[65] * t[5] + SJ[68] * t[8];
+    dg[6] = SJ[75] * t[3] + SJ[76] * t[4] + SJ[77] * t[5] + SJ[78] * t[6] + SJ[79] * t[7] + SJ[80] * t[8] + SJ[81] * t[9];
+    dg[7] = SJ[87] * t[3] + SJ[88] * t[4] + SJ[89] * t[5] + SJ[90] * t[6] + SJ[91] * t[7] + SJ[92] * t[8] + SJ[94] * t[10];
+    dg[8] = SJ[99] * t[3] + SJ[100] * t[4] + SJ[101] * t[5] + SJ[102] * t[6] + SJ[103] * t[7] + SJ[104] * t[8] + SJ[107] * t[11];
+    dg[9] = SJ[111] * t[3] + SJ[112] * t[4] + SJ[113] * t[5] + SJ[114] * t[6] + SJ[115] * t[7] + SJ[116] * t[8] + SJ[117] * t[9] + SJ[118] * t[10] + SJ[119] * t[11];
+    dg[10] = SJ[123] * t[3] + SJ[124] * t[4] + SJ[125] * t[5] + SJ[126] * t[6] + SJ[127] * t[7] + SJ[128] * t[8] + SJ[129] * t[9] + SJ[130] * t[10] + SJ[131] * t[11];
+    dg[11] = SJ[135] * t[3] + SJ[136] * t[4] + SJ[137] * t[5] + SJ[138] * t[6] + SJ[139] * t[7] + SJ[140] * t[8] + SJ[141] * t[9] + SJ[142] * t[10] + SJ[143] * t[11];
 }
 
-/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
- * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
-int cubic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
 {
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    switch (i) {
+    case 0:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
+        break;
+    }
 }
+
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
+        break;
+    }
+}
+
+/* Shooting kernel (templates/c/kernels/shoot.h): static C99, inlined verbatim into
+ * the generated c_<name>.c of every system with one rotation, at offset 0 (the
+ * entries of y below 9 are R), after kernels/cf4.h and kernels/rkmk.h (it integrates
+ * with cf4_run_cols and rk_run_cols).  Besides what those need, the including file
+ * provides <stdlib.h>; templates/c/system.c.jinja exports shoot_residual,
+ * shoot_newton and shoot_solve as <name>_shoot_residual_p, _newton_p, _solve_p. */
 
 /* ------------------------------------------------------------------------
  * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
@@ -2724,8 +2719,8 @@ static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
 
 /* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
  * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
-int cubic_tension_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps,
-                                const double* z, double* F, double* Jm, double* states)
+static int shoot_residual(const double* P, const int* ip, const double* dp, long steps,
+                          const double* z, double* F, double* Jm, double* states)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p))
@@ -2949,11 +2944,11 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
  * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
  * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
  * sh_chord, or -1 for bad arguments. */
-int cubic_tension_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps,
-                              int mode, double tol, double step_tol, int max_iter,
-                              int final_step, double* z, double* Jm, double* F,
-                              double* states, double* hist, int hist_cap, int* info,
-                              double* z_best, double* fn_best)
+static int shoot_newton(const double* P, const int* ip, const double* dp, long steps,
+                        int mode, double tol, double step_tol, int max_iter,
+                        int final_step, double* z, double* Jm, double* F,
+                        double* states, double* hist, int hist_cap, int* info,
+                        double* z_best, double* fn_best)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
@@ -2986,11 +2981,11 @@ int cubic_tension_shoot_newton_p(const double* P, const int* ip, const double* d
  * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
  * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
  * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
-int cubic_tension_shoot_solve_p(const double* P, const int* ip, const double* dp, long n_c,
-                             long n_fixed, long n_cap, int order, double coarse_tol, double tol,
-                             double step_tol, double int_tol, int max_iter, double* z, double* F,
-                             double* states, double* hist, int hist_cap, int* info, double* err,
-                             double* z_best, double* fn_best)
+static int shoot_solve(const double* P, const int* ip, const double* dp, long n_c,
+                       long n_fixed, long n_cap, int order, double coarse_tol, double tol,
+                       double step_tol, double int_tol, int max_iter, double* z, double* F,
+                       double* states, double* hist, int hist_cap, int* info, double* err,
+                       double* z_best, double* fn_best)
 {
     sh_prob pc, pl;
     if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)
@@ -3126,4 +3121,68 @@ int cubic_tension_cf4_sens(const double* y0, double t0, double h, long n_steps, 
     double P[NP];
     pack_params(J, Jinv, eps, P);
     return cf4_run(y0, t0, h, n_steps, P, states, stm, stm_all);
+}
+
+/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
+ * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+int cubic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+}
+
+/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
+ * Returns 0, or -1 if n_steps < 0. */
+int cubic_tension_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
+                     double* states)
+{
+    (void)t0;
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+}
+
+/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
+ * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
+ * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+int cubic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* shoot_residual of kernels/shoot.h */
+int cubic_tension_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps,
+                                const double* z, double* F, double* Jm, double* states)
+{
+    return shoot_residual(P, ip, dp, steps, z, F, Jm, states);
+}
+
+/* shoot_newton of kernels/shoot.h */
+int cubic_tension_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps,
+                              int mode, double tol, double step_tol, int max_iter,
+                              int final_step, double* z, double* Jm, double* F,
+                              double* states, double* hist, int hist_cap, int* info,
+                              double* z_best, double* fn_best)
+{
+    return shoot_newton(P, ip, dp, steps, mode, tol, step_tol, max_iter, final_step, z, Jm, F,
+                        states, hist, hist_cap, info, z_best, fn_best);
+}
+
+/* shoot_solve of kernels/shoot.h */
+int cubic_tension_shoot_solve_p(const double* P, const int* ip, const double* dp, long n_c,
+                             long n_fixed, long n_cap, int order, double coarse_tol, double tol,
+                             double step_tol, double int_tol, int max_iter, double* z, double* F,
+                             double* states, double* hist, int hist_cap, int* info, double* err,
+                             double* z_best, double* fn_best)
+{
+    return shoot_solve(P, ip, dp, n_c, n_fixed, n_cap, order, coarse_tol, tol, step_tol, int_tol,
+                       max_iter, z, F, states, hist, hist_cap, info, err, z_best, fn_best);
 }

@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "d145968e2db012055bbff6ee0267a12d9a256d1f0492ce8c75ced7c2856e91d8"
+#define SASAKI_SOURCE_SHA256 "c2a0800d8b5a1755eba6e43a95f0be66ba1a912e9b4f426070202c27be6e3c16"
 
 #define N 35
 #define NT 23
@@ -30,6 +30,9 @@
 #define NROT 2
 #define NV 17
 #define NP 24
+/* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
+#define RK_S 12
+#define RK_ROT_FREE 0
 
 static const int ROT_OFF[NROT] = { 0, 17 };
 static const int ROT_TOFF[NROT] = { 0, 11 };
@@ -6640,6 +6643,14 @@ void tracking_cubic_jac(const double* y, const double* J, const double* Jinv, do
     eval_jac(y, P, out);
 }
 
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h> and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
  * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
@@ -6947,23 +6958,21 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
-int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
-}
+/* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
+ * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
+ * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ *   RK_S         the number of stages of the tableau,
+ *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
+ *                stages then need only the algebra increments u_i, not
+ *                R_i = R exp(hat(u_i)) or their tangents; else 0,
+ * before this header, and rk_sj_matvec, rk_increment, rk_dincrement (declared
+ * below) after it. */
 
 /* ------------------------------------------------------------------------
- * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-8 tableau DOP853
- * (12 stages, sasaki/tableaux.py).  For one step from (R, v) every
- * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ * RKMK: Runge-Kutta-Munthe-Kaas on an explicit tableau of RK_S stages (the
+ * generated code supplies DOP853 of sasaki/tableaux.py, order 8: RKMK8).  For
+ * one step from (R, v) every rotation is written R exp(hat(u(t))) with
+ * u(0) = 0, so that (Rdot = R hat(omega))
  *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
  * exactly (the closed form of SO(3), no truncated commutator series), and
  * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
@@ -6987,11 +6996,6 @@ int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n
  *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
-
-#define RK_S 12
-/* 1: the stage map reads no rotation (left-invariant), so the stages need only
- * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
-#define RK_ROT_FREE 0
 
 /* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
 static const double SO3_JRINV_D[12] = {
@@ -7036,35 +7040,6 @@ static void so3_jrinv_d(double s, double* d, double* dd)
     }
 }
 
-/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
- * (row-major NG x NT; every other entry is exactly 0), unrolled */
-static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
-{
-    dg[0] = SJ[3] * t[3];
-    dg[1] = SJ[27] * t[4];
-    dg[2] = SJ[51] * t[5];
-    dg[3] = SJ[83] * t[14];
-    dg[4] = SJ[107] * t[15];
-    dg[5] = SJ[131] * t[16];
-    dg[6] = SJ[141] * t[3] + SJ[142] * t[4] + SJ[143] * t[5] + SJ[144] * t[6] + SJ[145] * t[7] + SJ[146] * t[8];
-    dg[7] = SJ[164] * t[3] + SJ[165] * t[4] + SJ[166] * t[5] + SJ[167] * t[6] + SJ[168] * t[7] + SJ[169] * t[8];
-    dg[8] = SJ[187] * t[3] + SJ[188] * t[4] + SJ[189] * t[5] + SJ[190] * t[6] + SJ[191] * t[7] + SJ[192] * t[8];
-    dg[9] = SJ[207] * t[0] + SJ[208] * t[1] + SJ[209] * t[2] + SJ[210] * t[3] + SJ[211] * t[4] + SJ[212] * t[5] + SJ[213] * t[6] + SJ[214] * t[7] + SJ[215] * t[8] + SJ[218] * t[11] + SJ[219] * t[12] + SJ[220] * t[13] + SJ[221] * t[14] + SJ[222] * t[15] + SJ[223] * t[16] + SJ[224] * t[17] + SJ[225] * t[18] + SJ[226] * t[19] + SJ[227] * t[20] + SJ[228] * t[21] + SJ[229] * t[22];
-    dg[10] = SJ[230] * t[0] + SJ[231] * t[1] + SJ[232] * t[2] + SJ[233] * t[3] + SJ[234] * t[4] + SJ[235] * t[5] + SJ[236] * t[6] + SJ[237] * t[7] + SJ[238] * t[8] + SJ[241] * t[11] + SJ[242] * t[12] + SJ[243] * t[13] + SJ[244] * t[14] + SJ[245] * t[15] + SJ[246] * t[16] + SJ[247] * t[17] + SJ[248] * t[18] + SJ[249] * t[19] + SJ[250] * t[20] + SJ[251] * t[21] + SJ[252] * t[22];
-    dg[11] = SJ[253] * t[0] + SJ[254] * t[1] + SJ[255] * t[2] + SJ[256] * t[3] + SJ[257] * t[4] + SJ[258] * t[5] + SJ[259] * t[6] + SJ[260] * t[7] + SJ[261] * t[8] + SJ[264] * t[11] + SJ[265] * t[12] + SJ[266] * t[13] + SJ[267] * t[14] + SJ[268] * t[15] + SJ[269] * t[16] + SJ[270] * t[17] + SJ[271] * t[18] + SJ[272] * t[19] + SJ[273] * t[20] + SJ[274] * t[21] + SJ[275] * t[22];
-    dg[12] = SJ[276] * t[0] + SJ[277] * t[1] + SJ[278] * t[2] + SJ[279] * t[3] + SJ[280] * t[4] + SJ[281] * t[5] + SJ[282] * t[6] + SJ[283] * t[7] + SJ[284] * t[8] + SJ[287] * t[11] + SJ[288] * t[12] + SJ[289] * t[13] + SJ[290] * t[14] + SJ[291] * t[15] + SJ[292] * t[16] + SJ[293] * t[17] + SJ[294] * t[18] + SJ[295] * t[19] + SJ[296] * t[20] + SJ[297] * t[21] + SJ[298] * t[22];
-    dg[13] = SJ[299] * t[0] + SJ[300] * t[1] + SJ[301] * t[2] + SJ[302] * t[3] + SJ[303] * t[4] + SJ[304] * t[5] + SJ[305] * t[6] + SJ[306] * t[7] + SJ[307] * t[8] + SJ[310] * t[11] + SJ[311] * t[12] + SJ[312] * t[13] + SJ[313] * t[14] + SJ[314] * t[15] + SJ[315] * t[16] + SJ[316] * t[17] + SJ[317] * t[18] + SJ[318] * t[19] + SJ[319] * t[20] + SJ[320] * t[21] + SJ[321] * t[22];
-    dg[14] = SJ[336] * t[14] + SJ[337] * t[15] + SJ[338] * t[16] + SJ[339] * t[17];
-    dg[15] = SJ[359] * t[14] + SJ[360] * t[15] + SJ[361] * t[16] + SJ[363] * t[18];
-    dg[16] = SJ[382] * t[14] + SJ[383] * t[15] + SJ[384] * t[16] + SJ[387] * t[19];
-    dg[17] = SJ[405] * t[14] + SJ[406] * t[15] + SJ[407] * t[16] + SJ[408] * t[17] + SJ[409] * t[18] + SJ[410] * t[19] + SJ[411] * t[20];
-    dg[18] = SJ[428] * t[14] + SJ[429] * t[15] + SJ[430] * t[16] + SJ[431] * t[17] + SJ[432] * t[18] + SJ[433] * t[19] + SJ[435] * t[21];
-    dg[19] = SJ[451] * t[14] + SJ[452] * t[15] + SJ[453] * t[16] + SJ[454] * t[17] + SJ[455] * t[18] + SJ[456] * t[19] + SJ[459] * t[22];
-    dg[20] = SJ[474] * t[14] + SJ[475] * t[15] + SJ[476] * t[16] + SJ[477] * t[17] + SJ[478] * t[18] + SJ[479] * t[19] + SJ[480] * t[20] + SJ[481] * t[21] + SJ[482] * t[22];
-    dg[21] = SJ[497] * t[14] + SJ[498] * t[15] + SJ[499] * t[16] + SJ[500] * t[17] + SJ[501] * t[18] + SJ[502] * t[19] + SJ[503] * t[20] + SJ[504] * t[21] + SJ[505] * t[22];
-    dg[22] = SJ[520] * t[14] + SJ[521] * t[15] + SJ[522] * t[16] + SJ[523] * t[17] + SJ[524] * t[18] + SJ[525] * t[19] + SJ[526] * t[20] + SJ[527] * t[21] + SJ[528] * t[22];
-}
-
 /* Tangents are stored direction-major: direction c of a tangent X is the
  * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
 typedef struct {
@@ -7083,124 +7058,15 @@ typedef struct {
     rk_stage st[RK_S];
 } rk_work;
 
-/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
- * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
- * fixed loop over contiguous slopes */
-static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
-        break;
-    }
-}
-
-static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
-        break;
-    }
-}
+/* Generated per system and tableau (templates/c/rkmk_tables.c.jinja), defined after
+ * this header: the unrolled structural nonzeros of the stage Jacobian (row-major
+ * NG x NT; every other entry is exactly 0), dg = SJ t for one direction; and the
+ * tableau's nonzeros, so that every stage is one fixed loop over contiguous slopes:
+ * inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents dK (m = NG nc entries). */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg);
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc);
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc);
 
 /* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
  * the step's weights b); with
@@ -7371,26 +7237,148 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     return 0;
 }
 
-/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
-int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
-                     double* states)
+/* The per-system and per-tableau functions declared in kernels/rkmk.h */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
 {
-    (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+    dg[0] = SJ[3] * t[3];
+    dg[1] = SJ[27] * t[4];
+    dg[2] = SJ[51] * t[5];
+    dg[3] = SJ[83] * t[14];
+    dg[4] = SJ[107] * t[15];
+    dg[5] = SJ[131] * t[16];
+    dg[6] = SJ[141] * t[3] + SJ[142] * t[4] + SJ[143] * t[5] + SJ[144] * t[6] + SJ[145] * t[7] + SJ[146] * t[8];
+    dg[7] = SJ[164] * t[3] + SJ[165] * t[4] + SJ[166] * t[5] + SJ[167] * t[6] + SJ[168] * t[7] + SJ[169] * t[8];
+    dg[8] = SJ[187] * t[3] + SJ[188] * t[4] + SJ[189] * t[5] + SJ[190] * t[6] + SJ[191] * t[7] + SJ[192] * t[8];
+    dg[9] = SJ[207] * t[0] + SJ[208] * t[1] + SJ[209] * t[2] + SJ[210] * t[3] + SJ[211] * t[4] + SJ[212] * t[5] + SJ[213] * t[6] + SJ[214] * t[7] + SJ[215] * t[8] + SJ[218] * t[11] + SJ[219] * t[12] + SJ[220] * t[13] + SJ[221] * t[14] + SJ[222] * t[15] + SJ[223] * t[16] + SJ[224] * t[17] + SJ[225] * t[18] + SJ[226] * t[19] + SJ[227] * t[20] + SJ[228] * t[21] + SJ[229] * t[22];
+    dg[10] = SJ[230] * t[0] + SJ[231] * t[1] + SJ[232] * t[2] + SJ[233] * t[3] + SJ[234] * t[4] + SJ[235] * t[5] + SJ[236] * t[6] + SJ[237] * t[7] + SJ[238] * t[8] + SJ[241] * t[11] + SJ[242] * t[12] + SJ[243] * t[13] + SJ[244] * t[14] + SJ[245] * t[15] + SJ[246] * t[16] + SJ[247] * t[17] + SJ[248] * t[18] + SJ[249] * t[19] + SJ[250] * t[20] + SJ[251] * t[21] + SJ[252] * t[22];
+    dg[11] = SJ[253] * t[0] + SJ[254] * t[1] + SJ[255] * t[2] + SJ[256] * t[3] + SJ[257] * t[4] + SJ[258] * t[5] + SJ[259] * t[6] + SJ[260] * t[7] + SJ[261] * t[8] + SJ[264] * t[11] + SJ[265] * t[12] + SJ[266] * t[13] + SJ[267] * t[14] + SJ[268] * t[15] + SJ[269] * t[16] + SJ[270] * t[17] + SJ[271] * t[18] + SJ[272] * t[19] + SJ[273] * t[20] + SJ[274] * t[21] + SJ[275] * t[22];
+    dg[12] = SJ[276] * t[0] + SJ[277] * t[1] + SJ[278] * t[2] + SJ[279] * t[3] + SJ[280] * t[4] + SJ[281] * t[5] + SJ[282] * t[6] + SJ[283] * t[7] + SJ[284] * t[8] + SJ[287] * t[11] + SJ[288] * t[12] + SJ[289] * t[13] + SJ[290] * t[14] + SJ[291] * t[15] + SJ[292] * t[16] + SJ[293] * t[17] + SJ[294] * t[18] + SJ[295] * t[19] + SJ[296] * t[20] + SJ[297] * t[21] + SJ[298] * t[22];
+    dg[13] = SJ[299] * t[0] + SJ[300] * t[1] + SJ[301] * t[2] + SJ[302] * t[3] + SJ[303] * t[4] + SJ[304] * t[5] + SJ[305] * t[6] + SJ[306] * t[7] + SJ[307] * t[8] + SJ[310] * t[11] + SJ[311] * t[12] + SJ[312] * t[13] + SJ[313] * t[14] + SJ[314] * t[15] + SJ[315] * t[16] + SJ[316] * t[17] + SJ[317] * t[18] + SJ[318] * t[19] + SJ[319] * t[20] + SJ[320] * t[21] + SJ[321] * t[22];
+    dg[14] = SJ[336] * t[14] + SJ[337] * t[15] + SJ[338] * t[16] + SJ[339] * t[17];
+    dg[15] = SJ[359] * t[14] + SJ[360] * t[15] + SJ[361] * t[16] + SJ[363] * t[18];
+    dg[16] = SJ[382] * t[14] + SJ[383] * t[15] + SJ[384] * t[16] + SJ[387] * t[19];
+    dg[17] = SJ[405] * t[14] + SJ[406] * t[15] + SJ[407] * t[16] + SJ[408] * t[17] + SJ[409] * t[18] + SJ[410] * t[19] + SJ[411] * t[20];
+    dg[18] = SJ[428] * t[14] + SJ[429] * t[15] + SJ[430] * t[16] + SJ[431] * t[17] + SJ[432] * t[18] + SJ[433] * t[19] + SJ[435] * t[21];
+    dg[19] = SJ[451] * t[14] + SJ[452] * t[15] + SJ[453] * t[16] + SJ[454] * t[17] + SJ[455] * t[18] + SJ[456] * t[19] + SJ[459] * t[22];
+    dg[20] = SJ[474] * t[14] + SJ[475] * t[15] + SJ[476] * t[16] + SJ[477] * t[17] + SJ[478] * t[18] + SJ[479] * t[19] + SJ[480] * t[20] + SJ[481] * t[21] + SJ[482] * t[22];
+    dg[21] = SJ[497] * t[14] + SJ[498] * t[15] + SJ[499] * t[16] + SJ[500] * t[17] + SJ[501] * t[18] + SJ[502] * t[19] + SJ[503] * t[20] + SJ[504] * t[21] + SJ[505] * t[22];
+    dg[22] = SJ[520] * t[14] + SJ[521] * t[15] + SJ[522] * t[16] + SJ[523] * t[17] + SJ[524] * t[18] + SJ[525] * t[19] + SJ[526] * t[20] + SJ[527] * t[21] + SJ[528] * t[22];
 }
 
-/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
- * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
-int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
 {
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    switch (i) {
+    case 0:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
+        break;
+    }
+}
+
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
+        break;
+    }
 }
 
 int tracking_cubic_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)
@@ -7417,4 +7405,39 @@ int tracking_cubic_cf4_sens(const double* y0, double t0, double h, long n_steps,
     double P[NP];
     pack_params(J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, P);
     return cf4_run(y0, t0, h, n_steps, P, states, stm, stm_all);
+}
+
+/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
+ * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+}
+
+/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
+ * Returns 0, or -1 if n_steps < 0. */
+int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
+                     double* states)
+{
+    (void)t0;
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+}
+
+/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
+ * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
+ * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
 }

@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "9ea9aa371bb75a1b1319bf992aa624ce7f23a6398fb1e82c3d8436f1c176791e"
+#define SASAKI_SOURCE_SHA256 "a9a2c6b3e604cdd1f7b1906de299b58b5ad12b522bb362b8b664e556201ed913"
 
 #define N 41
 #define NT 29
@@ -30,6 +30,9 @@
 #define NROT 2
 #define NV 23
 #define NP 26
+/* the RKMK tableau: DOP853, order 8 (sasaki/tableaux.py); see kernels/rkmk.h */
+#define RK_S 12
+#define RK_ROT_FREE 0
 
 static const int ROT_OFF[NROT] = { 0, 17 };
 static const int ROT_TOFF[NROT] = { 0, 11 };
@@ -8070,6 +8073,14 @@ void tracking_quintic_tension_jac(const double* y, const double* J, const double
     eval_jac(y, P, out);
 }
 
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h> and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
  * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
@@ -8377,23 +8388,21 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
-int tracking_quintic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
-}
+/* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
+ * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
+ * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ *   RK_S         the number of stages of the tableau,
+ *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
+ *                stages then need only the algebra increments u_i, not
+ *                R_i = R exp(hat(u_i)) or their tangents; else 0,
+ * before this header, and rk_sj_matvec, rk_increment, rk_dincrement (declared
+ * below) after it. */
 
 /* ------------------------------------------------------------------------
- * RKMK8: Runge-Kutta-Munthe-Kaas on the explicit order-8 tableau DOP853
- * (12 stages, sasaki/tableaux.py).  For one step from (R, v) every
- * rotation is written R exp(hat(u(t))) with u(0) = 0, so that (Rdot = R hat(omega))
+ * RKMK: Runge-Kutta-Munthe-Kaas on an explicit tableau of RK_S stages (the
+ * generated code supplies DOP853 of sasaki/tableaux.py, order 8: RKMK8).  For
+ * one step from (R, v) every rotation is written R exp(hat(u(t))) with
+ * u(0) = 0, so that (Rdot = R hat(omega))
  *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
  * exactly (the closed form of SO(3), no truncated commutator series), and
  * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
@@ -8417,11 +8426,6 @@ int tracking_quintic_tension_cf4_sens_cols_p(const double* y0, double t0, double
  *           = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T,
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
-
-#define RK_S 12
-/* 1: the stage map reads no rotation (left-invariant), so the stages need only
- * the algebra increments u_i, not R_i = R exp(hat(u_i)) or their tangents */
-#define RK_ROT_FREE 0
 
 /* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
 static const double SO3_JRINV_D[12] = {
@@ -8466,41 +8470,6 @@ static void so3_jrinv_d(double s, double* d, double* dd)
     }
 }
 
-/* dg = SJ t for one direction: the stage Jacobian's structural nonzeros only
- * (row-major NG x NT; every other entry is exactly 0), unrolled */
-static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
-{
-    dg[0] = SJ[3] * t[3];
-    dg[1] = SJ[33] * t[4];
-    dg[2] = SJ[63] * t[5];
-    dg[3] = SJ[101] * t[14];
-    dg[4] = SJ[131] * t[15];
-    dg[5] = SJ[161] * t[16];
-    dg[6] = SJ[177] * t[3] + SJ[178] * t[4] + SJ[179] * t[5] + SJ[180] * t[6] + SJ[181] * t[7] + SJ[182] * t[8];
-    dg[7] = SJ[206] * t[3] + SJ[207] * t[4] + SJ[208] * t[5] + SJ[209] * t[6] + SJ[210] * t[7] + SJ[211] * t[8];
-    dg[8] = SJ[235] * t[3] + SJ[236] * t[4] + SJ[237] * t[5] + SJ[238] * t[6] + SJ[239] * t[7] + SJ[240] * t[8];
-    dg[9] = SJ[261] * t[0] + SJ[262] * t[1] + SJ[263] * t[2] + SJ[264] * t[3] + SJ[265] * t[4] + SJ[266] * t[5] + SJ[267] * t[6] + SJ[268] * t[7] + SJ[269] * t[8] + SJ[272] * t[11] + SJ[273] * t[12] + SJ[274] * t[13] + SJ[275] * t[14] + SJ[276] * t[15] + SJ[277] * t[16] + SJ[278] * t[17] + SJ[279] * t[18] + SJ[280] * t[19] + SJ[281] * t[20] + SJ[282] * t[21] + SJ[283] * t[22];
-    dg[10] = SJ[290] * t[0] + SJ[291] * t[1] + SJ[292] * t[2] + SJ[293] * t[3] + SJ[294] * t[4] + SJ[295] * t[5] + SJ[296] * t[6] + SJ[297] * t[7] + SJ[298] * t[8] + SJ[301] * t[11] + SJ[302] * t[12] + SJ[303] * t[13] + SJ[304] * t[14] + SJ[305] * t[15] + SJ[306] * t[16] + SJ[307] * t[17] + SJ[308] * t[18] + SJ[309] * t[19] + SJ[310] * t[20] + SJ[311] * t[21] + SJ[312] * t[22];
-    dg[11] = SJ[319] * t[0] + SJ[320] * t[1] + SJ[321] * t[2] + SJ[322] * t[3] + SJ[323] * t[4] + SJ[324] * t[5] + SJ[325] * t[6] + SJ[326] * t[7] + SJ[327] * t[8] + SJ[330] * t[11] + SJ[331] * t[12] + SJ[332] * t[13] + SJ[333] * t[14] + SJ[334] * t[15] + SJ[335] * t[16] + SJ[336] * t[17] + SJ[337] * t[18] + SJ[338] * t[19] + SJ[339] * t[20] + SJ[340] * t[21] + SJ[341] * t[22];
-    dg[12] = SJ[348] * t[0] + SJ[349] * t[1] + SJ[350] * t[2] + SJ[351] * t[3] + SJ[352] * t[4] + SJ[353] * t[5] + SJ[354] * t[6] + SJ[355] * t[7] + SJ[356] * t[8] + SJ[359] * t[11] + SJ[360] * t[12] + SJ[361] * t[13] + SJ[362] * t[14] + SJ[363] * t[15] + SJ[364] * t[16] + SJ[365] * t[17] + SJ[366] * t[18] + SJ[367] * t[19] + SJ[368] * t[20] + SJ[369] * t[21] + SJ[370] * t[22];
-    dg[13] = SJ[377] * t[0] + SJ[378] * t[1] + SJ[379] * t[2] + SJ[380] * t[3] + SJ[381] * t[4] + SJ[382] * t[5] + SJ[383] * t[6] + SJ[384] * t[7] + SJ[385] * t[8] + SJ[388] * t[11] + SJ[389] * t[12] + SJ[390] * t[13] + SJ[391] * t[14] + SJ[392] * t[15] + SJ[393] * t[16] + SJ[394] * t[17] + SJ[395] * t[18] + SJ[396] * t[19] + SJ[397] * t[20] + SJ[398] * t[21] + SJ[399] * t[22];
-    dg[14] = SJ[420] * t[14] + SJ[421] * t[15] + SJ[422] * t[16] + SJ[423] * t[17];
-    dg[15] = SJ[449] * t[14] + SJ[450] * t[15] + SJ[451] * t[16] + SJ[453] * t[18];
-    dg[16] = SJ[478] * t[14] + SJ[479] * t[15] + SJ[480] * t[16] + SJ[483] * t[19];
-    dg[17] = SJ[507] * t[14] + SJ[508] * t[15] + SJ[509] * t[16] + SJ[510] * t[17] + SJ[511] * t[18] + SJ[512] * t[19] + SJ[513] * t[20];
-    dg[18] = SJ[536] * t[14] + SJ[537] * t[15] + SJ[538] * t[16] + SJ[539] * t[17] + SJ[540] * t[18] + SJ[541] * t[19] + SJ[543] * t[21];
-    dg[19] = SJ[565] * t[14] + SJ[566] * t[15] + SJ[567] * t[16] + SJ[568] * t[17] + SJ[569] * t[18] + SJ[570] * t[19] + SJ[573] * t[22];
-    dg[20] = SJ[594] * t[14] + SJ[595] * t[15] + SJ[596] * t[16] + SJ[600] * t[20] + SJ[601] * t[21] + SJ[602] * t[22] + SJ[603] * t[23];
-    dg[21] = SJ[623] * t[14] + SJ[624] * t[15] + SJ[625] * t[16] + SJ[629] * t[20] + SJ[630] * t[21] + SJ[631] * t[22] + SJ[633] * t[24];
-    dg[22] = SJ[652] * t[14] + SJ[653] * t[15] + SJ[654] * t[16] + SJ[658] * t[20] + SJ[659] * t[21] + SJ[660] * t[22] + SJ[663] * t[25];
-    dg[23] = SJ[681] * t[14] + SJ[682] * t[15] + SJ[683] * t[16] + SJ[690] * t[23] + SJ[691] * t[24] + SJ[692] * t[25] + SJ[693] * t[26];
-    dg[24] = SJ[710] * t[14] + SJ[711] * t[15] + SJ[712] * t[16] + SJ[719] * t[23] + SJ[720] * t[24] + SJ[721] * t[25] + SJ[723] * t[27];
-    dg[25] = SJ[739] * t[14] + SJ[740] * t[15] + SJ[741] * t[16] + SJ[748] * t[23] + SJ[749] * t[24] + SJ[750] * t[25] + SJ[753] * t[28];
-    dg[26] = SJ[768] * t[14] + SJ[769] * t[15] + SJ[770] * t[16] + SJ[771] * t[17] + SJ[772] * t[18] + SJ[773] * t[19] + SJ[774] * t[20] + SJ[775] * t[21] + SJ[776] * t[22] + SJ[777] * t[23] + SJ[778] * t[24] + SJ[779] * t[25] + SJ[780] * t[26] + SJ[781] * t[27] + SJ[782] * t[28];
-    dg[27] = SJ[797] * t[14] + SJ[798] * t[15] + SJ[799] * t[16] + SJ[800] * t[17] + SJ[801] * t[18] + SJ[802] * t[19] + SJ[803] * t[20] + SJ[804] * t[21] + SJ[805] * t[22] + SJ[806] * t[23] + SJ[807] * t[24] + SJ[808] * t[25] + SJ[809] * t[26] + SJ[810] * t[27] + SJ[811] * t[28];
-    dg[28] = SJ[826] * t[14] + SJ[827] * t[15] + SJ[828] * t[16] + SJ[829] * t[17] + SJ[830] * t[18] + SJ[831] * t[19] + SJ[832] * t[20] + SJ[833] * t[21] + SJ[834] * t[22] + SJ[835] * t[23] + SJ[836] * t[24] + SJ[837] * t[25] + SJ[838] * t[26] + SJ[839] * t[27] + SJ[840] * t[28];
-}
-
 /* Tangents are stored direction-major: direction c of a tangent X is the
  * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
 typedef struct {
@@ -8519,124 +8488,15 @@ typedef struct {
     rk_stage st[RK_S];
 } rk_work;
 
-/* inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
- * tangents (m = NG nc entries): the tableau's nonzeros inlined, so every stage is one
- * fixed loop over contiguous slopes */
-static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < NG; ++q)
-            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
-        break;
-    }
-}
-
-static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
-{
-    switch (i) {
-    case 0:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0);
-        break;
-    case 1:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
-        break;
-    case 2:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
-        break;
-    case 3:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
-        break;
-    case 4:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
-        break;
-    case 5:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
-        break;
-    case 6:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
-        break;
-    case 7:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
-        break;
-    case 8:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
-        break;
-    case 9:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
-        break;
-    case 10:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
-        break;
-    case 11:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
-        break;
-    case 12:
-        for (int q = 0; q < m; ++q)
-            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
-        break;
-    }
-}
+/* Generated per system and tableau (templates/c/rkmk_tables.c.jinja), defined after
+ * this header: the unrolled structural nonzeros of the stage Jacobian (row-major
+ * NG x NT; every other entry is exactly 0), dg = SJ t for one direction; and the
+ * tableau's nonzeros, so that every stage is one fixed loop over contiguous slopes:
+ * inc = h sum_j a_ij K_j for stage i (i = RK_S: the weights b), and the same for the
+ * tangents dK (m = NG nc entries). */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg);
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc);
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc);
 
 /* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
  * the step's weights b); with
@@ -8807,26 +8667,154 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     return 0;
 }
 
-/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
-int tracking_quintic_tension_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
-                     double* states)
+/* The per-system and per-tableau functions declared in kernels/rkmk.h */
+static void rk_sj_matvec(const double* restrict SJ, const double* restrict t, double* restrict dg)
 {
-    (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+    dg[0] = SJ[3] * t[3];
+    dg[1] = SJ[33] * t[4];
+    dg[2] = SJ[63] * t[5];
+    dg[3] = SJ[101] * t[14];
+    dg[4] = SJ[131] * t[15];
+    dg[5] = SJ[161] * t[16];
+    dg[6] = SJ[177] * t[3] + SJ[178] * t[4] + SJ[179] * t[5] + SJ[180] * t[6] + SJ[181] * t[7] + SJ[182] * t[8];
+    dg[7] = SJ[206] * t[3] + SJ[207] * t[4] + SJ[208] * t[5] + SJ[209] * t[6] + SJ[210] * t[7] + SJ[211] * t[8];
+    dg[8] = SJ[235] * t[3] + SJ[236] * t[4] + SJ[237] * t[5] + SJ[238] * t[6] + SJ[239] * t[7] + SJ[240] * t[8];
+    dg[9] = SJ[261] * t[0] + SJ[262] * t[1] + SJ[263] * t[2] + SJ[264] * t[3] + SJ[265] * t[4] + SJ[266] * t[5] + SJ[267] * t[6] + SJ[268] * t[7] + SJ[269] * t[8] + SJ[272] * t[11] + SJ[273] * t[12] + SJ[274] * t[13] + SJ[275] * t[14] + SJ[276] * t[15] + SJ[277] * t[16] + SJ[278] * t[17] + SJ[279] * t[18] + SJ[280] * t[19] + SJ[281] * t[20] + SJ[282] * t[21] + SJ[283] * t[22];
+    dg[10] = SJ[290] * t[0] + SJ[291] * t[1] + SJ[292] * t[2] + SJ[293] * t[3] + SJ[294] * t[4] + SJ[295] * t[5] + SJ[296] * t[6] + SJ[297] * t[7] + SJ[298] * t[8] + SJ[301] * t[11] + SJ[302] * t[12] + SJ[303] * t[13] + SJ[304] * t[14] + SJ[305] * t[15] + SJ[306] * t[16] + SJ[307] * t[17] + SJ[308] * t[18] + SJ[309] * t[19] + SJ[310] * t[20] + SJ[311] * t[21] + SJ[312] * t[22];
+    dg[11] = SJ[319] * t[0] + SJ[320] * t[1] + SJ[321] * t[2] + SJ[322] * t[3] + SJ[323] * t[4] + SJ[324] * t[5] + SJ[325] * t[6] + SJ[326] * t[7] + SJ[327] * t[8] + SJ[330] * t[11] + SJ[331] * t[12] + SJ[332] * t[13] + SJ[333] * t[14] + SJ[334] * t[15] + SJ[335] * t[16] + SJ[336] * t[17] + SJ[337] * t[18] + SJ[338] * t[19] + SJ[339] * t[20] + SJ[340] * t[21] + SJ[341] * t[22];
+    dg[12] = SJ[348] * t[0] + SJ[349] * t[1] + SJ[350] * t[2] + SJ[351] * t[3] + SJ[352] * t[4] + SJ[353] * t[5] + SJ[354] * t[6] + SJ[355] * t[7] + SJ[356] * t[8] + SJ[359] * t[11] + SJ[360] * t[12] + SJ[361] * t[13] + SJ[362] * t[14] + SJ[363] * t[15] + SJ[364] * t[16] + SJ[365] * t[17] + SJ[366] * t[18] + SJ[367] * t[19] + SJ[368] * t[20] + SJ[369] * t[21] + SJ[370] * t[22];
+    dg[13] = SJ[377] * t[0] + SJ[378] * t[1] + SJ[379] * t[2] + SJ[380] * t[3] + SJ[381] * t[4] + SJ[382] * t[5] + SJ[383] * t[6] + SJ[384] * t[7] + SJ[385] * t[8] + SJ[388] * t[11] + SJ[389] * t[12] + SJ[390] * t[13] + SJ[391] * t[14] + SJ[392] * t[15] + SJ[393] * t[16] + SJ[394] * t[17] + SJ[395] * t[18] + SJ[396] * t[19] + SJ[397] * t[20] + SJ[398] * t[21] + SJ[399] * t[22];
+    dg[14] = SJ[420] * t[14] + SJ[421] * t[15] + SJ[422] * t[16] + SJ[423] * t[17];
+    dg[15] = SJ[449] * t[14] + SJ[450] * t[15] + SJ[451] * t[16] + SJ[453] * t[18];
+    dg[16] = SJ[478] * t[14] + SJ[479] * t[15] + SJ[480] * t[16] + SJ[483] * t[19];
+    dg[17] = SJ[507] * t[14] + SJ[508] * t[15] + SJ[509] * t[16] + SJ[510] * t[17] + SJ[511] * t[18] + SJ[512] * t[19] + SJ[513] * t[20];
+    dg[18] = SJ[536] * t[14] + SJ[537] * t[15] + SJ[538] * t[16] + SJ[539] * t[17] + SJ[540] * t[18] + SJ[541] * t[19] + SJ[543] * t[21];
+    dg[19] = SJ[565] * t[14] + SJ[566] * t[15] + SJ[567] * t[16] + SJ[568] * t[17] + SJ[569] * t[18] + SJ[570] * t[19] + SJ[573] * t[22];
+    dg[20] = SJ[594] * t[14] + SJ[595] * t[15] + SJ[596] * t[16] + SJ[600] * t[20] + SJ[601] * t[21] + SJ[602] * t[22] + SJ[603] * t[23];
+    dg[21] = SJ[623] * t[14] + SJ[624] * t[15] + SJ[625] * t[16] + SJ[629] * t[20] + SJ[630] * t[21] + SJ[631] * t[22] + SJ[633] * t[24];
+    dg[22] = SJ[652] * t[14] + SJ[653] * t[15] + SJ[654] * t[16] + SJ[658] * t[20] + SJ[659] * t[21] + SJ[660] * t[22] + SJ[663] * t[25];
+    dg[23] = SJ[681] * t[14] + SJ[682] * t[15] + SJ[683] * t[16] + SJ[690] * t[23] + SJ[691] * t[24] + SJ[692] * t[25] + SJ[693] * t[26];
+    dg[24] = SJ[710] * t[14] + SJ[711] * t[15] + SJ[712] * t[16] + SJ[719] * t[23] + SJ[720] * t[24] + SJ[721] * t[25] + SJ[723] * t[27];
+    dg[25] = SJ[739] * t[14] + SJ[740] * t[15] + SJ[741] * t[16] + SJ[748] * t[23] + SJ[749] * t[24] + SJ[750] * t[25] + SJ[753] * t[28];
+    dg[26] = SJ[768] * t[14] + SJ[769] * t[15] + SJ[770] * t[16] + SJ[771] * t[17] + SJ[772] * t[18] + SJ[773] * t[19] + SJ[774] * t[20] + SJ[775] * t[21] + SJ[776] * t[22] + SJ[777] * t[23] + SJ[778] * t[24] + SJ[779] * t[25] + SJ[780] * t[26] + SJ[781] * t[27] + SJ[782] * t[28];
+    dg[27] = SJ[797] * t[14] + SJ[798] * t[15] + SJ[799] * t[16] + SJ[800] * t[17] + SJ[801] * t[18] + SJ[802] * t[19] + SJ[803] * t[20] + SJ[804] * t[21] + SJ[805] * t[22] + SJ[806] * t[23] + SJ[807] * t[24] + SJ[808] * t[25] + SJ[809] * t[26] + SJ[810] * t[27] + SJ[811] * t[28];
+    dg[28] = SJ[826] * t[14] + SJ[827] * t[15] + SJ[828] * t[16] + SJ[829] * t[17] + SJ[830] * t[18] + SJ[831] * t[19] + SJ[832] * t[20] + SJ[833] * t[21] + SJ[834] * t[22] + SJ[835] * t[23] + SJ[836] * t[24] + SJ[837] * t[25] + SJ[838] * t[26] + SJ[839] * t[27] + SJ[840] * t[28];
 }
 
-/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
- * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
-int tracking_quintic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
+static void rk_increment(const rk_work* wk, int i, double h, double* restrict inc)
 {
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    switch (i) {
+    case 0:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.05260015195876773 * wk->K[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.0197250569845379 * wk->K[0][q] + 0.0591751709536137 * wk->K[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.02958758547680685 * wk->K[0][q] + 0.08876275643042054 * wk->K[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.2413651341592667 * wk->K[0][q] - 0.8845494793282861 * wk->K[2][q] + 0.924834003261792 * wk->K[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037037037037037035 * wk->K[0][q] + 0.17082860872947386 * wk->K[3][q] + 0.12546768756682242 * wk->K[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.037109375 * wk->K[0][q] + 0.17025221101954405 * wk->K[3][q] + 0.06021653898045596 * wk->K[4][q] - 0.017578125 * wk->K[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.03709200011850479 * wk->K[0][q] + 0.17038392571223998 * wk->K[3][q] + 0.10726203044637328 * wk->K[4][q] - 0.015319437748624402 * wk->K[5][q] + 0.008273789163814023 * wk->K[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.6241109587160757 * wk->K[0][q] - 3.3608926294469414 * wk->K[3][q] - 0.868219346841726 * wk->K[4][q] + 27.59209969944671 * wk->K[5][q] + 20.154067550477894 * wk->K[6][q] - 43.48988418106996 * wk->K[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.47766253643826434 * wk->K[0][q] - 2.4881146199716677 * wk->K[3][q] - 0.590290826836843 * wk->K[4][q] + 21.230051448181193 * wk->K[5][q] + 15.279233632882423 * wk->K[6][q] - 33.28821096898486 * wk->K[7][q] - 0.020331201708508627 * wk->K[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (-0.9371424300859873 * wk->K[0][q] + 5.186372428844064 * wk->K[3][q] + 1.0914373489967295 * wk->K[4][q] - 8.149787010746927 * wk->K[5][q] - 18.52006565999696 * wk->K[6][q] + 22.739487099350505 * wk->K[7][q] + 2.4936055526796523 * wk->K[8][q] - 3.0467644718982196 * wk->K[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (2.273310147516538 * wk->K[0][q] - 10.53449546673725 * wk->K[3][q] - 2.0008720582248625 * wk->K[4][q] - 17.9589318631188 * wk->K[5][q] + 27.94888452941996 * wk->K[6][q] - 2.8589982771350235 * wk->K[7][q] - 8.87285693353063 * wk->K[8][q] + 12.360567175794303 * wk->K[9][q] + 0.6433927460157636 * wk->K[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < NG; ++q)
+            inc[q] = h * (0.054293734116568765 * wk->K[0][q] + 4.450312892752409 * wk->K[5][q] + 1.8915178993145003 * wk->K[6][q] - 5.801203960010585 * wk->K[7][q] + 0.3111643669578199 * wk->K[8][q] - 0.1521609496625161 * wk->K[9][q] + 0.20136540080403034 * wk->K[10][q] + 0.04471061572777259 * wk->K[11][q]);
+        break;
+    }
+}
+
+static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* restrict dinc)
+{
+    switch (i) {
+    case 0:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0);
+        break;
+    case 1:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.05260015195876773 * wk->dK[0][q]);
+        break;
+    case 2:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.0197250569845379 * wk->dK[0][q] + 0.0591751709536137 * wk->dK[1][q]);
+        break;
+    case 3:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.02958758547680685 * wk->dK[0][q] + 0.08876275643042054 * wk->dK[2][q]);
+        break;
+    case 4:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.2413651341592667 * wk->dK[0][q] - 0.8845494793282861 * wk->dK[2][q] + 0.924834003261792 * wk->dK[3][q]);
+        break;
+    case 5:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037037037037037035 * wk->dK[0][q] + 0.17082860872947386 * wk->dK[3][q] + 0.12546768756682242 * wk->dK[4][q]);
+        break;
+    case 6:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.037109375 * wk->dK[0][q] + 0.17025221101954405 * wk->dK[3][q] + 0.06021653898045596 * wk->dK[4][q] - 0.017578125 * wk->dK[5][q]);
+        break;
+    case 7:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.03709200011850479 * wk->dK[0][q] + 0.17038392571223998 * wk->dK[3][q] + 0.10726203044637328 * wk->dK[4][q] - 0.015319437748624402 * wk->dK[5][q] + 0.008273789163814023 * wk->dK[6][q]);
+        break;
+    case 8:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.6241109587160757 * wk->dK[0][q] - 3.3608926294469414 * wk->dK[3][q] - 0.868219346841726 * wk->dK[4][q] + 27.59209969944671 * wk->dK[5][q] + 20.154067550477894 * wk->dK[6][q] - 43.48988418106996 * wk->dK[7][q]);
+        break;
+    case 9:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.47766253643826434 * wk->dK[0][q] - 2.4881146199716677 * wk->dK[3][q] - 0.590290826836843 * wk->dK[4][q] + 21.230051448181193 * wk->dK[5][q] + 15.279233632882423 * wk->dK[6][q] - 33.28821096898486 * wk->dK[7][q] - 0.020331201708508627 * wk->dK[8][q]);
+        break;
+    case 10:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (-0.9371424300859873 * wk->dK[0][q] + 5.186372428844064 * wk->dK[3][q] + 1.0914373489967295 * wk->dK[4][q] - 8.149787010746927 * wk->dK[5][q] - 18.52006565999696 * wk->dK[6][q] + 22.739487099350505 * wk->dK[7][q] + 2.4936055526796523 * wk->dK[8][q] - 3.0467644718982196 * wk->dK[9][q]);
+        break;
+    case 11:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (2.273310147516538 * wk->dK[0][q] - 10.53449546673725 * wk->dK[3][q] - 2.0008720582248625 * wk->dK[4][q] - 17.9589318631188 * wk->dK[5][q] + 27.94888452941996 * wk->dK[6][q] - 2.8589982771350235 * wk->dK[7][q] - 8.87285693353063 * wk->dK[8][q] + 12.360567175794303 * wk->dK[9][q] + 0.6433927460157636 * wk->dK[10][q]);
+        break;
+    case 12:
+        for (int q = 0; q < m; ++q)
+            dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
+        break;
+    }
 }
 
 int tracking_quintic_tension_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)
@@ -8853,4 +8841,39 @@ int tracking_quintic_tension_cf4_sens(const double* y0, double t0, double h, lon
     double P[NP];
     pack_params(J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, P);
     return cf4_run(y0, t0, h, n_steps, P, states, stm, stm_all);
+}
+
+/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
+ * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+int tracking_quintic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+}
+
+/* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
+ * Returns 0, or -1 if n_steps < 0. */
+int tracking_quintic_tension_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
+                     double* states)
+{
+    (void)t0;
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+}
+
+/* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
+ * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
+ * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+int tracking_quintic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
+                               const double* P, int nc, const int* cols, double* states,
+                               double* stm)
+{
+    (void)t0;
+    if (nc < 1)
+        return -1;
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
 }
