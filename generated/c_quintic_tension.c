@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "6e3f488760da186ff87c36a416d4492789c3e0ce881a8ecbcd53be1a2f202719"
+#define SASAKI_SOURCE_SHA256 "29c5fda6947d3b65a5b6f03cb842f321ec95cb72ef77df8f239fd66f41ca01a4"
 
 #define N 24
 #define NT 18
@@ -3516,6 +3516,17 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
+/* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
+static int bad_cols(long n_steps, int nc, const int* cols)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return 1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return 1;
+    return 0;
+}
+
 /* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
 static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
@@ -3550,11 +3561,8 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -3594,7 +3602,7 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -3847,11 +3855,8 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -4398,6 +4403,26 @@ static void sh_scratch_free(sh_scratch* s)
     free(s->piv);
 }
 
+/* The Newton step sc->dz = -Jm^{-1} F from the LU factors of Jm in sc->LU; returns
+ * |dz|_inf */
+static double sh_step(sh_scratch* sc, const double* F, int nu)
+{
+    for (int q = 0; q < nu; ++q)
+        sc->dz[q] = -F[q];
+    sh_lu_solve(sc->LU, nu, sc->piv, sc->dz);
+    return sh_inf(sc->dz, nu);
+}
+
+/* The last step of a converged run: z <- z + dz, with F and states at the new z */
+static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F,
+                          double* states, sh_log_t* L, sh_work* w)
+{
+    sh_apply(p, z, sc->dz, 1.0, sc->trial);
+    memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
+    sh_residual(p, z, F, 0, states, w);
+    sh_push(L, sh_inf(F, p->nu));
+}
+
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
  * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
  * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
@@ -4425,19 +4450,13 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             status = 3;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
-            sh_apply(p, z, sc.dz, 1.0, sc.trial);
-            memcpy(z, sc.trial, sizeof(double) * nz);
-            sh_residual(p, z, F, 0, states, w);
-            sh_push(L, sh_inf(F, nu));
+            sh_final_step(p, z, &sc, F, states, L, w);
             status = 0;
             break;
         }
@@ -4499,20 +4518,14 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
             status = 4;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
-                sh_apply(p, z, sc.dz, 1.0, sc.trial);
-                memcpy(z, sc.trial, sizeof(double) * nz);
-                sh_residual(p, z, F, 0, states, w);
-                sh_push(L, sh_inf(F, nu));
+                sh_final_step(p, z, &sc, F, states, L, w);
                 status = 0;
                 break;
             }

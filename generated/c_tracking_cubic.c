@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "c2a0800d8b5a1755eba6e43a95f0be66ba1a912e9b4f426070202c27be6e3c16"
+#define SASAKI_SOURCE_SHA256 "07d02c9b7910337f145b3b5d5ac9eb0b656cb3988e3d2478041a3f04baf8432c"
 
 #define N 35
 #define NT 23
@@ -6882,6 +6882,17 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
+/* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
+static int bad_cols(long n_steps, int nc, const int* cols)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return 1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return 1;
+    return 0;
+}
+
 /* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
 static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
@@ -6916,11 +6927,8 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -6960,7 +6968,7 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -7213,11 +7221,8 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];

@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "a9a2c6b3e604cdd1f7b1906de299b58b5ad12b522bb362b8b664e556201ed913"
+#define SASAKI_SOURCE_SHA256 "e8180baa5f88113b03c39ac663dd8a91b0261d74230247a7f0afe3324c4165e1"
 
 #define N 41
 #define NT 29
@@ -8312,6 +8312,17 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
+/* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
+static int bad_cols(long n_steps, int nc, const int* cols)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return 1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return 1;
+    return 0;
+}
+
 /* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
 static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
@@ -8346,11 +8357,8 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -8390,7 +8398,7 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -8643,11 +8651,8 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];

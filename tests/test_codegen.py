@@ -69,6 +69,17 @@ def test_no_timestamps_and_digest_embedded(files):
     assert embedded_digest(c) == source_digest(c)
 
 
+
+@pytest.mark.numpy_only
+def test_c_source_inlines_the_kernel_headers_verbatim(files):
+    """The kernels' source of truth is C: each header stands in the rendered file
+    unchanged, after the ones it builds on (cf4, then rkmk, then shoot)."""
+    c = files["c_cubic_tension.c"]
+    kernels = REPO / "templates" / "c" / "kernels"
+    assert sorted(p.name for p in kernels.glob("*.h")) == ["cf4.h", "rkmk.h", "shoot.h"]
+    at = [c.find((kernels / h).read_text()) for h in ("cf4.h", "rkmk.h", "shoot.h")]
+    assert min(at) > 0 and at == sorted(at), at
+
 def test_one_cse_feeds_both_printers(data, files):
     names = [str(s) for s, _ in data.replacements]
     assert names == [f"x{i}" for i in range(len(names))]

@@ -237,6 +237,17 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
+/* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
+static int bad_cols(long n_steps, int nc, const int* cols)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return 1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return 1;
+    return 0;
+}
+
 /* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
 static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
@@ -271,11 +282,8 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];

@@ -1,6 +1,6 @@
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise).  Besides what cf4.h needs, the including file defines
+ * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -253,11 +253,8 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];

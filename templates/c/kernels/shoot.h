@@ -386,6 +386,26 @@ static void sh_scratch_free(sh_scratch* s)
     free(s->piv);
 }
 
+/* The Newton step sc->dz = -Jm^{-1} F from the LU factors of Jm in sc->LU; returns
+ * |dz|_inf */
+static double sh_step(sh_scratch* sc, const double* F, int nu)
+{
+    for (int q = 0; q < nu; ++q)
+        sc->dz[q] = -F[q];
+    sh_lu_solve(sc->LU, nu, sc->piv, sc->dz);
+    return sh_inf(sc->dz, nu);
+}
+
+/* The last step of a converged run: z <- z + dz, with F and states at the new z */
+static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F,
+                          double* states, sh_log_t* L, sh_work* w)
+{
+    sh_apply(p, z, sc->dz, 1.0, sc->trial);
+    memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
+    sh_residual(p, z, F, 0, states, w);
+    sh_push(L, sh_inf(F, p->nu));
+}
+
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
  * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
  * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
@@ -413,19 +433,13 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             status = 3;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
-            sh_apply(p, z, sc.dz, 1.0, sc.trial);
-            memcpy(z, sc.trial, sizeof(double) * nz);
-            sh_residual(p, z, F, 0, states, w);
-            sh_push(L, sh_inf(F, nu));
+            sh_final_step(p, z, &sc, F, states, L, w);
             status = 0;
             break;
         }
@@ -487,20 +501,14 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
             status = 4;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
-                sh_apply(p, z, sc.dz, 1.0, sc.trial);
-                memcpy(z, sc.trial, sizeof(double) * nz);
-                sh_residual(p, z, F, 0, states, w);
-                sh_push(L, sh_inf(F, nu));
+                sh_final_step(p, z, &sc, F, states, L, w);
                 status = 0;
                 break;
             }
