@@ -21,7 +21,7 @@ import jinja2
 import pytest
 import sympy as sp
 
-from sasaki.backends.build import embedded_digest, source_digest
+from sasaki.c_source import embedded_digest, source_digest
 from sasaki.derive import codegen
 from sasaki.derive.codegen.printers import SasakiC99Printer, SasakiNumPyPrinter
 
@@ -57,7 +57,6 @@ def test_render_returns_files_with_headers(files):
         assert text.endswith("\n")
     assert "templates/numpy/system.py.jinja" in files["numpy_cubic_tension.py"].splitlines()[0]
     assert "templates/c/system.c.jinja" in files["c_cubic_tension.c"].splitlines()[0]
-    assert codegen.render_common() == {}
 
 
 @pytest.mark.numpy_only
@@ -69,6 +68,17 @@ def test_no_timestamps_and_digest_embedded(files):
     c = files["c_cubic_tension.c"]
     assert embedded_digest(c) == source_digest(c)
 
+
+
+@pytest.mark.numpy_only
+def test_c_source_inlines_the_kernel_headers_verbatim(files):
+    """The kernels' source of truth is C: each header stands in the rendered file
+    unchanged, after the ones it builds on (cf4, then rkmk, then shoot)."""
+    c = files["c_cubic_tension.c"]
+    kernels = REPO / "templates" / "c" / "kernels"
+    assert sorted(p.name for p in kernels.glob("*.h")) == ["cf4.h", "rkmk.h", "shoot.h"]
+    at = [c.find((kernels / h).read_text()) for h in ("cf4.h", "rkmk.h", "shoot.h")]
+    assert min(at) > 0 and at == sorted(at), at
 
 def test_one_cse_feeds_both_printers(data, files):
     names = [str(s) for s, _ in data.replacements]

@@ -1,3 +1,10 @@
+/* Shooting kernel (templates/c/kernels/shoot.h): static C99, inlined verbatim into
+ * the generated c_<name>.c of every system with one rotation, at offset 0 (the
+ * entries of y below 9 are R), after kernels/cf4.h and kernels/rkmk.h (it integrates
+ * with cf4_run_cols and rk_run_cols).  Besides what those need, the including file
+ * provides <stdlib.h>; templates/c/system.c.jinja exports shoot_residual,
+ * shoot_newton and shoot_solve as <name>_shoot_residual_p, _newton_p, _solve_p. */
+
 /* ------------------------------------------------------------------------
  * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
  * and chord iterations of sasaki.bvp (sasaki/bvp/shooting.py states the map
@@ -315,8 +322,8 @@ static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
 
 /* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
  * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
-int {{ name }}_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps,
-                                const double* z, double* F, double* Jm, double* states)
+static int shoot_residual(const double* P, const int* ip, const double* dp, long steps,
+                          const double* z, double* F, double* Jm, double* states)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p))
@@ -379,6 +386,26 @@ static void sh_scratch_free(sh_scratch* s)
     free(s->piv);
 }
 
+/* The Newton step sc->dz = -Jm^{-1} F from the LU factors of Jm in sc->LU; returns
+ * |dz|_inf */
+static double sh_step(sh_scratch* sc, const double* F, int nu)
+{
+    for (int q = 0; q < nu; ++q)
+        sc->dz[q] = -F[q];
+    sh_lu_solve(sc->LU, nu, sc->piv, sc->dz);
+    return sh_inf(sc->dz, nu);
+}
+
+/* The last step of a converged run: z <- z + dz, with F and states at the new z */
+static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F,
+                          double* states, sh_log_t* L, sh_work* w)
+{
+    sh_apply(p, z, sc->dz, 1.0, sc->trial);
+    memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
+    sh_residual(p, z, F, 0, states, w);
+    sh_push(L, sh_inf(F, p->nu));
+}
+
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
  * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
  * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
@@ -406,19 +433,13 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             status = 3;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
-            sh_apply(p, z, sc.dz, 1.0, sc.trial);
-            memcpy(z, sc.trial, sizeof(double) * nz);
-            sh_residual(p, z, F, 0, states, w);
-            sh_push(L, sh_inf(F, nu));
+            sh_final_step(p, z, &sc, F, states, L, w);
             status = 0;
             break;
         }
@@ -480,20 +501,14 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
             status = 4;
             break;
         }
-        for (int q = 0; q < nu; ++q)
-            sc.dz[q] = -F[q];
-        sh_lu_solve(sc.LU, nu, sc.piv, sc.dz);
-        const double dn = sh_inf(sc.dz, nu);
+        const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
             status = 3;
             break;
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
-                sh_apply(p, z, sc.dz, 1.0, sc.trial);
-                memcpy(z, sc.trial, sizeof(double) * nz);
-                sh_residual(p, z, F, 0, states, w);
-                sh_push(L, sh_inf(F, nu));
+                sh_final_step(p, z, &sc, F, states, L, w);
                 status = 0;
                 break;
             }
@@ -540,11 +555,11 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
  * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
  * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
  * sh_chord, or -1 for bad arguments. */
-int {{ name }}_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps,
-                              int mode, double tol, double step_tol, int max_iter,
-                              int final_step, double* z, double* Jm, double* F,
-                              double* states, double* hist, int hist_cap, int* info,
-                              double* z_best, double* fn_best)
+static int shoot_newton(const double* P, const int* ip, const double* dp, long steps,
+                        int mode, double tol, double step_tol, int max_iter,
+                        int final_step, double* z, double* Jm, double* F,
+                        double* states, double* hist, int hist_cap, int* info,
+                        double* z_best, double* fn_best)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
@@ -577,11 +592,11 @@ int {{ name }}_shoot_newton_p(const double* P, const int* ip, const double* dp, 
  * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
  * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
  * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
-int {{ name }}_shoot_solve_p(const double* P, const int* ip, const double* dp, long n_c,
-                             long n_fixed, long n_cap, int order, double coarse_tol, double tol,
-                             double step_tol, double int_tol, int max_iter, double* z, double* F,
-                             double* states, double* hist, int hist_cap, int* info, double* err,
-                             double* z_best, double* fn_best)
+static int shoot_solve(const double* P, const int* ip, const double* dp, long n_c,
+                       long n_fixed, long n_cap, int order, double coarse_tol, double tol,
+                       double step_tol, double int_tol, int max_iter, double* z, double* F,
+                       double* states, double* hist, int hist_cap, int* info, double* err,
+                       double* z_best, double* fn_best)
 {
     sh_prob pc, pl;
     if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)

@@ -1,3 +1,11 @@
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h> and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
  * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
@@ -229,6 +237,17 @@ static void cf4_reorthogonalise(double* y)
     }
 }
 
+/* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
+static int bad_cols(long n_steps, int nc, const int* cols)
+{
+    if (n_steps < 0 || nc < 0 || nc > NT)
+        return 1;
+    for (int c = 0; c < nc; ++c)
+        if (cols[c] < 0 || cols[c] >= NT)
+            return 1;
+    return 0;
+}
+
 /* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
 static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
                      double* ynew, double* Phinew, cf4_stage* st, double* SJ)
@@ -263,11 +282,8 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all)
 {
-    if (n_steps < 0 || nc < 0 || nc > NT)
+    if (bad_cols(n_steps, nc, cols))
         return -1;
-    for (int c = 0; c < nc; ++c)
-        if (cols[c] < 0 || cols[c] >= NT)
-            return -1;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -303,17 +319,4 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
         all[c] = c;
     const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
-}
-
-/* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
-int {{ name }}_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
-                               const double* P, int nc, const int* cols, double* states,
-                               double* stm)
-{
-    (void)t0;
-    if (nc < 1)
-        return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
