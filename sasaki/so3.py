@@ -518,7 +518,7 @@ def right_jacobian_inv_derivative(u: ArrayLike, w: ArrayLike) -> Array:
     With ``s = |u|^2`` and ``d(s) = 1/s - (1 + cos t)/(2 t sin t)``,
     ``J_r(u)^{-1} w = w + u x w / 2 + d(s) u x (u x w)``, so
     ``D = -hat(w)/2 + d ((u.w) I + u w^T - 2 w u^T) + 2 d'(s) (u x (u x w)) u^T``
-    (the RKMK sensitivities, ``templates/c/rkmk_kernel.c.jinja``).  ``d`` and
+    (the RKMK sensitivities, ``templates/c/kernels/rkmk.h``).  ``d`` and
     ``d'`` by the series of :func:`right_jacobian_inv` for ``s < 1``, in
     closed form beyond (where its cancellation costs at most 3 digits of ``d'``).
 

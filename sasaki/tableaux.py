@@ -5,13 +5,13 @@ Prince (Hairer, Norsett and Wanner, *Solving Ordinary Differential Equations I*,
 2nd ed., sec. II.10; the 8th-order solution of ``dop853.f``, without its error
 estimators and dense output).  Applied by Munthe-Kaas's method with the exact
 ``dexp^{-1}`` of SO(3) it keeps order 8 on the group (RKMK8, see
-``templates/c/rkmk_kernel.c.jinja`` and :mod:`sasaki.backends.rkmk`).
+``templates/c/kernels/rkmk.h`` and :mod:`sasaki.backends.rkmk`).
 
 ``CF4``: the fourth-order commutator-free Lie-group method of Celledoni,
 Marthinsen and Owren (*Commutator-free Lie group methods*, FGCS 19 (2003)
 341--352), used by :mod:`sasaki.backends.cf4` and
 :func:`sasaki.integrate.cf4_step` (the C kernel
-``templates/c/cf4_kernel.c.jinja`` states the scheme and writes the same
+``templates/c/kernels/cf4.h`` states the scheme and writes the same
 numbers).  Its vector parts are the classical RK4 tableau, :attr:`CF4.rk`.
 
 The C kernel's DOP853 tableau is printed from this module by ``make derive``;

@@ -1,4 +1,4 @@
-"""The generated C shooting kernel (``templates/c/shoot_kernel.c.jinja``) against the
+"""The generated C shooting kernel (``templates/c/kernels/shoot.h``) against the
 pure-Python reference of :mod:`sasaki.bvp.shooting` (``Shooter(..., use_c=False)``).
 
 * residual, exact Jacobian and segment states at the same iterate;

@@ -1,7 +1,7 @@
 """Reference CF4 integrator in numpy (fallback of ``integrate_fixed`` without C).
 
 Same method, same stage order and same trivialised sensitivities as the C
-kernel (``templates/c/cf4_kernel.c.jinja``; see there for the scheme), written
+kernel (``templates/c/kernels/cf4.h``; see there for the scheme), written
 with the generated numpy ``stage`` / ``stage_jacobian`` functions, the
 coefficients of :data:`sasaki.tableaux.CF4` and the single-vector
 exponential of :mod:`sasaki.so3`.  One Python loop over steps: slow (tens of

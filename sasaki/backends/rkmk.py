@@ -1,7 +1,7 @@
 """Reference RKMK integrator in numpy (fallback of the C kernel's ``rk8`` entry points).
 
 The same scheme, stage order and trivialised sensitivities as
-``templates/c/rkmk_kernel.c.jinja`` (see there for the formulas): Munthe-Kaas
+``templates/c/kernels/rkmk.h`` (see there for the formulas): Munthe-Kaas
 on an explicit tableau of :mod:`sasaki.tableaux`, with the exact
 ``dexp^{-1}`` of SO(3), ``u' = J_r(u)^{-1} Omega``.  Written once more, from
 the generated numpy ``stage`` / ``stage_jacobian`` and :mod:`sasaki.so3`, so

@@ -2,7 +2,7 @@
 
 Newton needs, for each shooting segment, only some columns of the discrete
 flow's trivialised state-transition matrix (the kernel's ``cf4_sens``, see
-``templates/c/cf4_kernel.c.jinja``): the unknown initial jets for the first
+``templates/c/kernels/cf4.h``): the unknown initial jets for the first
 segment, all directions for an interior node.  Two structural facts cut the
 work:
 

@@ -540,7 +540,7 @@ class Shooter:
 
 
 class _CShooter:
-    """The generated C shooting kernel (``templates/c/shoot_kernel.c.jinja``) for one shooter.
+    """The generated C shooting kernel (``templates/c/kernels/shoot.h``) for one shooter.
 
     Packs the problem once (see the template's header for the layout) and
     owns the output buffers; ``None`` from :meth:`of` when the library lacks
