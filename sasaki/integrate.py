@@ -41,7 +41,7 @@ import numpy as np
 
 from . import so3, validation
 from .backends import rkmk as _rkmk
-from .tableaux import CF4
+from .tableaux import CF4, DOPRI5
 
 __all__ = [
     "Trajectory",
@@ -272,7 +272,7 @@ class Trajectory:
         for i, (k, dt) in enumerate(zip(ks, dts)):
             K, h = self._dense[k]
             th = dt / h
-            b = _P @ np.array([th, th**2, th**3, th**4])
+            b = DOPRI5.dense @ np.array([th, th**2, th**3, th**4])
             inc = h * (b @ K)
             y = self.states[k]
             z = y.copy()
@@ -308,35 +308,6 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
 # ---------------------------------------------------------------------------
 # Adaptive RKMK Dormand--Prince 5(4)
 # ---------------------------------------------------------------------------
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0])
-_A = [
-    [],
-    [1 / 5],
-    [3 / 40, 9 / 40],
-    [44 / 45, -56 / 15, 32 / 9],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
-    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
-]
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0])
-_E = np.array(
-    [-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40]
-)  # b - bhat
-# Dense output of Dormand--Prince (Hairer, Norsett & Wanner; the matrix used by
-# scipy's RK45): y(t_n + th h) = y_n + h * sum_j K_j * (P[j] . (th, th^2, th^3, th^4)).
-_P = np.array(
-    [
-        [1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835],
-        [0.0, 0.0, 0.0, 0.0],
-        [0.0, 4.023133379230305, -6.249321565289, 2.675424484351598],
-        [0.0, -3.7324019615885042, 10.068970589843675, -5.685526961588504],
-        [0.0, 2.5548038301849423, -6.399112377351017, 3.5219323679207912],
-        [0.0, -1.3744241142186024, 3.272657752246729, -1.7672812570757455],
-        [0.0, 1.3824689317781436, -3.764937863556287, 2.382468931778144],
-    ]
-)
-
-
 def integrate_adaptive(
     system, y0, T, rtol=1e-10, atol=None, t0=0.0, h0=None, max_steps=200000,
     backend="auto", **params,
@@ -395,11 +366,11 @@ def integrate_adaptive(
         h = min(h, t_end - t)
         while True:
             for s in range(1, 7):
-                inc = h * (np.asarray(_A[s]) @ K[:s])
+                inc = h * (DOPRI5.a[s, :s] @ K[:s])
                 K[s] = deriv(assemble(y, inc), inc)
-            inc5 = h * (_B @ K)
+            inc5 = h * (DOPRI5.b @ K)
             y_new = assemble(y, inc5)
-            err = h * (_E @ K)
+            err = h * (DOPRI5.error @ K)
             sc = np.empty(nt)
             sc[: 3 * nr] = atol + rtol
             sc[3 * nr :] = atol + rtol * np.maximum(np.abs(y[vec]), np.abs(y_new[vec]))

@@ -7,6 +7,10 @@ estimators and dense output).  Applied by Munthe-Kaas's method with the exact
 ``dexp^{-1}`` of SO(3) it keeps order 8 on the group (RKMK8, see
 ``templates/c/kernels/rkmk.h`` and :mod:`sasaki.backends.rkmk`).
 
+``DOPRI5``: the 7-stage Dormand--Prince 5(4) pair with its error weights and
+dense output (the same matrices as scipy's ``RK45``), the adaptive RKMK of
+:func:`sasaki.integrate.integrate_adaptive`.
+
 ``CF4``: the fourth-order commutator-free Lie-group method of Celledoni,
 Marthinsen and Owren (*Commutator-free Lie group methods*, FGCS 19 (2003)
 341--352), used by :mod:`sasaki.backends.cf4` and
@@ -24,7 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Tableau", "CommutatorFree", "DOP853", "CF4"]
+__all__ = ["Tableau", "EmbeddedTableau", "CommutatorFree", "DOP853", "DOPRI5", "CF4"]
 
 
 class Tableau:
@@ -40,6 +44,23 @@ class Tableau:
         if self.a.shape != (self.stages, self.stages) or np.triu(self.a).any():
             raise ValueError(
                 f"{name}: a must be strictly lower triangular ({self.stages}, {self.stages})"
+            )
+
+
+class EmbeddedTableau(Tableau):
+    """A tableau with an embedded error estimate and a dense output.
+
+    ``error`` (s,) is ``b - bhat``; ``dense`` (s, q) gives the continuous
+    extension ``y(t_n + th h) = y_n + h sum_j K_j (dense[j] . (th, th^2, ..., th^q))``.
+    """
+
+    def __init__(self, name: str, order: int, a, b, error, dense):
+        super().__init__(name, order, a, b)
+        self.error = np.array(error, dtype=float)
+        self.dense = np.array(dense, dtype=float)
+        if self.error.shape != (self.stages,) or self.dense.shape[0] != self.stages:
+            raise ValueError(
+                f"{name}: error needs shape ({self.stages},), dense ({self.stages}, q)"
             )
 
 
@@ -133,6 +154,35 @@ def _lower(rows):
 
 
 DOP853 = Tableau("DOP853", 8, _lower(_DOP853_A), _DOP853_B)
+
+# Dormand and Prince (1980); the dense-output matrix is Shampine's, as in
+# Hairer, Norsett and Wanner and scipy's RK45.
+DOPRI5 = EmbeddedTableau(
+    "DOPRI5",
+    5,
+    _lower(
+        [
+            [],
+            [1 / 5],
+            [3 / 40, 9 / 40],
+            [44 / 45, -56 / 15, 32 / 9],
+            [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
+            [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
+            [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84],
+        ]
+    ),
+    [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84, 0.0],
+    error=[-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40],
+    dense=[
+        [1.0, -2.8535800653862835, 3.0717434641059005, -1.1270175653862835],
+        [0.0, 0.0, 0.0, 0.0],
+        [0.0, 4.023133379230305, -6.249321565289, 2.675424484351598],
+        [0.0, -3.7324019615885042, 10.068970589843675, -5.685526961588504],
+        [0.0, 2.5548038301849423, -6.399112377351017, 3.5219323679207912],
+        [0.0, -1.3744241142186024, 3.272657752246729, -1.7672812570757455],
+        [0.0, 1.3824689317781436, -3.764937863556287, 2.382468931778144],
+    ],
+)
 
 
 class CommutatorFree:

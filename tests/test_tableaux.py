@@ -19,7 +19,7 @@ from scipy.integrate import solve_ivp
 from scipy.integrate._ivp import dop853_coefficients as scipy_dop853
 from scipy.linalg import expm
 
-from sasaki.tableaux import CF4, DOP853, Tableau
+from sasaki.tableaux import CF4, DOP853, DOPRI5, Tableau
 
 pytestmark = pytest.mark.numpy_only
 
@@ -113,6 +113,31 @@ def test_dop853_matches_scipy():
     # c = a.sum(1) is recomputed, scipy's C is stored: rounding of the row
     # sums only (measured 1.0e-15).
     np.testing.assert_allclose(DOP853.c, scipy_dop853.C[:s], rtol=0.0, atol=1e-15)
+
+
+def test_dopri5_order_conditions():
+    """DOPRI5 satisfies every condition up to order 5 and fails one of order 6,
+    and its embedded weights ``b - error`` are of order 4 exactly."""
+    for order in range(1, 6):
+        assert defects(order, DOPRI5).max() < 4e-16, order
+    assert defects(6, DOPRI5).max() > 1e-4
+    embedded = Tableau("DOPRI4", 4, DOPRI5.a, DOPRI5.b - DOPRI5.error)
+    for order in range(1, 5):
+        assert defects(order, embedded).max() < 4e-16, order
+    assert defects(5, embedded).max() > 1e-4
+
+
+def test_dopri5_matches_scipy():
+    """The same doubles as scipy's RK45 (an independent copy); the dense output at
+    theta = 1 is the step itself, and the error weights are scipy's E."""
+    from scipy.integrate._ivp.rk import RK45
+
+    np.testing.assert_array_equal(DOPRI5.a[:6, :5], RK45.A)
+    np.testing.assert_array_equal(DOPRI5.a[6], DOPRI5.b)  # first same as last
+    np.testing.assert_array_equal(DOPRI5.b[:6], RK45.B)
+    np.testing.assert_array_equal(DOPRI5.error, RK45.E)
+    np.testing.assert_array_equal(DOPRI5.dense, RK45.P)
+    np.testing.assert_allclose(DOPRI5.dense.sum(axis=1), DOPRI5.b, rtol=0, atol=4e-15)
 
 
 def rk_solve(f, y0, t_end: float, n: int):
