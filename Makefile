@@ -60,7 +60,7 @@ check-generated: $(STAMP)
 # the compiles overlap the single-threaded sympy work.  Its exit status is
 # ignored: a build failure is reported by the tests.  (sasaki_t2so3's C, ~90 s
 # of gcc, is only used by `make test-slow`.)
-PREBUILD := $(PY) -c 'from sasaki.systems import load_system as L; \
+PREBUILD := $(PY) -c 'from sasaki.dynamics import load_system as L; \
   [L(n, "c") for n in ("tracking_quintic_tension", "tracking_cubic", "quintic_tension", \
   "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
 

@@ -27,8 +27,8 @@ sys.path.insert(0, str(REPO))
 
 from sasaki import so3  # noqa: E402
 from sasaki.bvp import solve_bvp  # noqa: E402
+from sasaki.dynamics import load_system  # noqa: E402
 from sasaki.scenario import PAPER as PAPER_SCENARIO  # noqa: E402
-from sasaki.systems import load_system  # noqa: E402
 
 sys.path.insert(0, str(REPO / "benchmarks"))
 from logchart_bvp import log_chart_bvp  # noqa: E402

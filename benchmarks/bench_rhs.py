@@ -90,7 +90,7 @@ def _best(fn, number, repeat=5):
 
 def run():
     from sasaki.backends.build import build_shared
-    from sasaki.systems import load_system
+    from sasaki.dynamics import load_system
 
     directory, src_dir, toy = _source()
     rows = []

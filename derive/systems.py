@@ -32,11 +32,11 @@ from sasaki.layouts import LAYOUTS, NOMINAL_OF, SYSTEM_NAMES, VARIATIONAL_SYSTEM
 
 from .engine import Solved, Variational, solve_top_jets
 from .exact import algebra_of, random_spd
+from .first_order import FirstOrderSystem, build_system, state_symbols
 from .functionals import FUNCTIONALS, Functional, eps_symbols
 from .jets import JetSpace
 from .normal_form import Atom, NormalForm, exact_target, fit, library
 from .so3 import Inertia, identity_inertia, rational_inertia, symbolic_inertia
-from .system import FirstOrderSystem, build_system, state_symbols
 
 __all__ = [
     "Derivation",

@@ -36,8 +36,8 @@ import sympy as sp
 
 from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, ROTATIONS
 
+from .first_order import FirstOrderSystem, param_symbols, state_symbols
 from .so3 import Inertia, cross, hat, symbolic_inertia, vee
-from .system import FirstOrderSystem, param_symbols, state_symbols
 
 __all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs"]
 

@@ -4,7 +4,7 @@ __version__ = "0.1.0"
 
 def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
     if name == "load_system":
-        from .systems import load_system
+        from .dynamics import load_system
 
         return load_system
     if name == "solve_bvp":
@@ -12,7 +12,7 @@ def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
 
         return solve_bvp
     if name == "integrate":
-        from .integrate import integrate
+        from .integration import integrate
 
         return integrate
     raise AttributeError(f"module 'sasaki' has no attribute {name!r}")

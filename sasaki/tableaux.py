@@ -9,12 +9,12 @@ estimators and dense output).  Applied by Munthe-Kaas's method with the exact
 
 ``DOPRI5``: the 7-stage Dormand--Prince 5(4) pair with its error weights and
 dense output (the same matrices as scipy's ``RK45``), the adaptive RKMK of
-:func:`sasaki.integrate.integrate_adaptive`.
+:func:`sasaki.integration.integrate_adaptive`.
 
 ``CF4``: the fourth-order commutator-free Lie-group method of Celledoni,
 Marthinsen and Owren (*Commutator-free Lie group methods*, FGCS 19 (2003)
 341--352), used by :mod:`sasaki.backends.cf4` and
-:func:`sasaki.integrate.cf4_step` (the C kernel
+:func:`sasaki.integration.cf4_step` (the C kernel
 ``templates/c/kernels/cf4.h`` states the scheme and writes the same
 numbers).  Its vector parts are the classical RK4 tableau, :attr:`CF4.rk`.
 

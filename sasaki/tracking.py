@@ -171,7 +171,7 @@ def simulate(
     backend : {"auto", "c", "numpy"}
         Passed to :func:`sasaki.load_system`.
     """
-    from .systems import load_system
+    from .dynamics import load_system
 
     if nominal not in NOMINALS:
         raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")

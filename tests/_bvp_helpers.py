@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from sasaki import so3
+from sasaki.dynamics import load_system
 from sasaki.scenario import PAPER
-from sasaki.systems import load_system
 
 PAPER_J = PAPER.J
 PAPER_EPS = {"eps1": PAPER.eps1, "eps2": PAPER.eps2}

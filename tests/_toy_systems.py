@@ -1,6 +1,6 @@
 """Toy first-order systems for the code-generation tests (tests only, never derive/).
 
-They are assembled with :func:`sasaki.derive.system.build_system` and
+They are assembled with :func:`sasaki.derive.first_order.build_system` and
 :mod:`sasaki.derive.so3` directly from the left-trivialised equations (jets
 ``W_{k+1} = W_k' + nabla_{W0} W_k`` of :mod:`sasaki.layouts`), so the code
 generators and backends are tested on small systems that do not need the
@@ -19,8 +19,8 @@ from __future__ import annotations
 import functools
 
 from sasaki.backends import generated_dir  # noqa: F401  (re-exported for tests)
+from sasaki.derive.first_order import build_system, param_symbols, state_symbols
 from sasaki.derive.so3 import identity_inertia, symbolic_inertia
-from sasaki.derive.system import build_system, param_symbols, state_symbols
 from sasaki.layouts import LAYOUTS
 
 TOY_NAMES = ("cubic", "cubic_tension", "quintic_tension")

@@ -34,9 +34,9 @@ import numpy as np
 import pytest
 
 from sasaki.backends import build
+from sasaki.dynamics import load_system
 from sasaki.layouts import LAYOUTS, PARAMS, ROTATIONS, SYSTEM_NAMES, VARIATIONAL_SYSTEMS
 from sasaki.scenario import PAPER
-from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
@@ -432,7 +432,7 @@ def test_no_compiler_falls_back_with_exactly_one_warning(tmp_path):
     code = f"""
         import warnings
         warnings.simplefilter("always")
-        from sasaki.systems import load_system
+        from sasaki.dynamics import load_system
         from sasaki.errors import CompilationError
         with warnings.catch_warnings(record=True) as w:
             warnings.simplefilter("always")
@@ -530,7 +530,7 @@ def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
         import numpy as np
         from sasaki.layouts import PARAMS, slices
         from sasaki.scenario import PAPER
-        from sasaki.systems import load_system
+        from sasaki.dynamics import load_system
         for name in {names!r}:
             s = load_system(name, "numpy")
             y = 0.1 * np.arange(1, s.n + 1)

@@ -7,7 +7,7 @@ import pytest
 
 import sasaki
 from sasaki import so3
-from sasaki.integrate import cf4_step, integrate
+from sasaki.integration import cf4_step, integrate
 
 P = {"J": H.PAPER_J, **H.PAPER_EPS}
 

@@ -17,9 +17,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from sasaki.backends import build
+from sasaki.dynamics import load_system
 from sasaki.layouts import LAYOUTS, PARAMS
 from sasaki.scenario import PAPER
-from sasaki.systems import load_system
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
 needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")

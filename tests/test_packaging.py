@@ -61,8 +61,30 @@ def test_wheel_contains_only_the_sasaki_namespace(wheel):
     stray = [n for n in names if not (n.startswith("sasaki/") or n.startswith("sasaki-"))]
     assert not stray, f"files outside sasaki/ in {wheel.name}: {stray}"
     for required in ("sasaki/layouts.py", "sasaki/so3.py", "sasaki/derive/__init__.py",
-                     "sasaki/generated/__init__.py", "sasaki/templates/__init__.py"):
+                     "sasaki/generated/__init__.py", "sasaki/templates/__init__.py",
+                     "sasaki/templates/c/kernels/shoot.h"):
         assert required in names, f"{required} missing from {wheel.name}"
+
+
+def _source_modules(repo_root: Path) -> set[str]:
+    """Every module of the source tree, as its path inside the wheel."""
+    roots = {"sasaki": "sasaki", "derive": "sasaki/derive", "generated": "sasaki/generated",
+             "templates": "sasaki/templates"}
+    out = set()
+    for folder, prefix in roots.items():
+        for p in (repo_root / folder).rglob("*.py"):
+            if "__pycache__" not in p.parts:
+                out.add(f"{prefix}/{p.relative_to(repo_root / folder).as_posix()}")
+    return out
+
+
+@pytest.mark.slow
+def test_wheel_has_every_module_of_the_source_tree(wheel, repo_root):
+    """A subpackage missing from pyproject's explicit package list is caught here."""
+    with zipfile.ZipFile(wheel) as zf:
+        names = set(zf.namelist())
+    missing = sorted(_source_modules(repo_root) - names)
+    assert not missing, f"modules missing from {wheel.name}: {missing}"
 
 
 @pytest.mark.slow

@@ -24,7 +24,7 @@ import pytest
 from sasaki import so3
 from sasaki.backends.rkmk import jrinv_derivative, rkmk_integrate, rkmk_step
 from sasaki.bvp.kernel import SensKernel
-from sasaki.integrate import integrate_fixed
+from sasaki.integration import integrate_fixed
 from sasaki.layouts import LAYOUTS, PARAMS, slices
 from sasaki.scenario import PAPER
 

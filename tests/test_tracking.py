@@ -76,7 +76,7 @@ def test_tau_d_dot_is_the_lie_derivative_at_random_states(name, rng):
     f(y) in R^n (which is tangent to SO(3) at rotations) is the Lie
     derivative; central differences with step 1e-5 are accurate to ~1e-10.
     """
-    from sasaki.systems import load_system
+    from sasaki.dynamics import load_system
 
     nominal = "cubic" if name == "tracking_cubic" else "quintic_tension"
     s = load_system(name)
@@ -124,7 +124,7 @@ def test_torque_error_decays_exponentially_without_saturation(solutions, nominal
 @pytest.mark.parametrize("nominal", NOMINALS)
 def test_zero_offset_tracks_to_integration_error(solutions, nominal):
     """R(0) = R_d(0), Omega(0) = Omega_d(0), tau(0) = tau_d(0): errors stay ~0."""
-    from sasaki.systems import load_system
+    from sasaki.dynamics import load_system
     from sasaki.tracking import initial_state
 
     y0n = solutions[nominal].y0

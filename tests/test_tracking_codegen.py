@@ -2,7 +2,7 @@
 
 The generated numpy and C closed loops (rhs and derived outputs) must agree
 with a plain-float evaluation of the sympy expressions of
-:mod:`sasaki.derive.tracking` (:func:`sasaki.derive.system.numeric`, which
+:mod:`sasaki.derive.tracking` (:func:`sasaki.derive.first_order.numeric`, which
 evaluates the intermediates one at a time and shares no code with the
 printers), at random states, for the paper's inertia and a random SPD one,
 with the saturation both active and inactive.  The exact Jacobian is checked
@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 
 from sasaki import so3
+from sasaki.dynamics import load_system
 from sasaki.layouts import LAYOUTS, PARAMS, TRACKING_SYSTEMS, slices
 from sasaki.scenario import PAPER
-from sasaki.systems import load_system
 
 pytest.importorskip("sympy")
 
 
 @pytest.fixture(scope="module", params=TRACKING_SYSTEMS)
 def reference(request):
-    from sasaki.derive.system import numeric
+    from sasaki.derive.first_order import numeric
     from sasaki.derive.systems import first_order_system
 
     sysm = first_order_system(request.param)

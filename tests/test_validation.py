@@ -180,7 +180,7 @@ def _message(f, *args, **kwargs):
 
 def test_system_scenario_and_validation_say_the_same():
     from sasaki import scenario
-    from sasaki.backends.system import check_params
+    from sasaki.dynamics import check_params
 
     bad_J = np.diag([1.0, -1.0, 1.0])
     direct = _message(V.inertia, bad_J)
@@ -193,8 +193,8 @@ def test_system_scenario_and_validation_say_the_same():
 
 
 def test_integrate_uses_the_same_messages():
-    from sasaki.integrate import integrate_fixed
-    from sasaki.systems import load_system
+    from sasaki.dynamics import load_system
+    from sasaki.integration import integrate_fixed
 
     s = load_system("cubic")
     y0 = np.concatenate([np.eye(3).ravel(), np.zeros(s.n - 9)])

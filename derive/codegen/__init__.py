@@ -29,7 +29,7 @@ import jinja2
 
 from sasaki.c_source import DEFAULT_CFLAGS, HASH_PLACEHOLDER, embed_digest
 
-from ..system import FirstOrderSystem
+from ..first_order import FirstOrderSystem
 from .core import CodegenData, prepare
 from .targets import TARGETS
 

@@ -1,6 +1,6 @@
 """Target-independent part of the code generators: Jacobians and the one CSE pass.
 
-:func:`prepare` turns a :class:`~sasaki.derive.system.FirstOrderSystem` into a
+:func:`prepare` turns a :class:`~sasaki.derive.first_order.FirstOrderSystem` into a
 :class:`CodegenData`: every output that any backend prints (the rhs, its
 Jacobian, the Lie-group "stage" map and its trivialised Jacobian) goes through
 ONE ``sympy.cse(..., order='canonical')`` call, whose replacements (``x0, x1,
@@ -37,8 +37,8 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from ..first_order import FirstOrderSystem
 from ..so3 import hat
-from ..system import FirstOrderSystem
 
 __all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names"]
 

@@ -7,7 +7,7 @@ on an explicit tableau of :mod:`sasaki.tableaux`, with the exact
 the generated numpy ``stage`` / ``stage_jacobian`` and :mod:`sasaki.so3`, so
 the tests can cross-check the kernel; :func:`rkmk_step` is vectorised over
 states and step lengths (the exact partial steps of
-:class:`sasaki.integrate.Trajectory`).
+:class:`sasaki.integration.Trajectory`).
 """
 from __future__ import annotations
 

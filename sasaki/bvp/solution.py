@@ -20,7 +20,7 @@ class BVPSolution:
     ``sol(t)``: the state at ``t`` (scalar -> ``(n,)``, array -> ``(..., n)``)
     in the layout of ``load_system(sol.system_name)``, exact to the
     integration accuracy of the fixed-step method used by the solve (RKMK8 by
-    default, or CF4; partial steps, see :class:`sasaki.integrate.Trajectory`).
+    default, or CF4; partial steps, see :class:`sasaki.integration.Trajectory`).
     ``sol.y0`` is the initial state, ``sol.cost`` the cost functional of the
     problem (:mod:`sasaki.bvp.problems`) by Gauss--Legendre on every step (8
     points for RKMK8, 4 for CF4),
@@ -150,7 +150,7 @@ def load_solution(path, system=None, backend="auto"):
     ``system``: a loaded ``System`` to use for evaluation (default
     ``load_system(meta["system"], backend)``).
     """
-    from sasaki.integrate import Trajectory
+    from sasaki.integration import Trajectory
 
     with np.load(path, allow_pickle=False) as z:
         if "meta" not in z:
@@ -162,7 +162,7 @@ def load_solution(path, system=None, backend="auto"):
             raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
         arrays = {k: z[k] for k in z.files}
     if system is None:
-        from sasaki.systems import load_system
+        from sasaki.dynamics import load_system
 
         system = load_system(meta["system"], backend=backend)
     params = {"J": arrays["J"], **meta["scalars"]}

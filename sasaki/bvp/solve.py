@@ -8,7 +8,7 @@ import numpy as np
 
 from sasaki import so3
 from sasaki.errors import BVPConvergenceError
-from sasaki.integrate import Trajectory
+from sasaki.integration import Trajectory
 
 from .kernel import SensKernel
 from .problems import STATE, get_problem
@@ -299,7 +299,7 @@ def solve_bvp(
         )
     params = _params(spec, J, eps, eps1, eps2)
     if system is None:
-        from sasaki.systems import load_system
+        from sasaki.dynamics import load_system
 
         system = load_system(spec.system, backend=backend)
     elif system.name != spec.system:

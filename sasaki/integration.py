@@ -56,14 +56,14 @@ __all__ = [
 
 def resolve_system(system, backend="auto", **params):
     """``(System, BoundSystem)`` from a name, a ``System`` or a ``BoundSystem``."""
-    from .backends.system import BoundSystem, System
+    from .dynamics import BoundSystem, System
 
     if isinstance(system, BoundSystem):
         if params:
             return system.system, system.system.bind(**params)
         return system.system, system
     if isinstance(system, str):
-        from .systems import load_system
+        from .dynamics import load_system
 
         system = load_system(system, backend=backend)
     if not isinstance(system, System):
@@ -415,14 +415,3 @@ def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend
         system, y0, T, rtol=1e-10 if rtol is None else rtol, atol=atol, t0=t0,
         backend=backend, **params,
     )
-
-
-# ``sasaki.integrate`` is both this module and (lazy export) the function
-# :func:`integrate`: once the submodule is imported, Python binds the module
-# to the package attribute, so the module itself is made callable.
-class _CallableModule(__import__("types").ModuleType):
-    def __call__(self, *args, **kwargs):
-        return integrate(*args, **kwargs)
-
-
-__import__("sys").modules[__name__].__class__ = _CallableModule

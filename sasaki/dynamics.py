@@ -1,4 +1,10 @@
-"""The runtime object of one generated system (:func:`sasaki.load_system`).
+"""The generated dynamics at run time: :func:`load_system` and the objects it returns.
+
+>>> import numpy as np, sasaki
+>>> s = sasaki.load_system("cubic_tension")            # doctest: +SKIP
+>>> s.layout, s.params                                 # doctest: +SKIP
+>>> f = s.rhs(y, J=J, eps=0.1)                          # doctest: +SKIP
+>>> fast = s.bind(J=J, eps=0.1); fast.rhs_into(y, out)  # no checks  # doctest: +SKIP
 
 Two layers:
 
@@ -28,12 +34,13 @@ import ctypes
 import numpy as np
 
 from sasaki import validation
-from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS
+from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS, SYSTEM_NAMES
 
-from . import cf4 as _cf4
-from . import rkmk as _rkmk
+from .backends import cf4 as _cf4
+from .backends import load_c_library, load_numpy_module, resolve_backend
+from .backends import rkmk as _rkmk
 
-__all__ = ["System", "BoundSystem", "check_params"]
+__all__ = ["load_system", "System", "BoundSystem", "check_params"]
 
 
 def check_params(name: str, params: dict) -> dict:
@@ -351,3 +358,23 @@ class BoundSystem:
             states.ctypes.data, stm.ctypes.data, allp,
         )
         return states, (stms if all_stm else stm)
+
+
+def load_system(name: str, backend: str = "auto", directory=None) -> System:
+    """Load the generated system ``name`` (one of ``sasaki.layouts.SYSTEM_NAMES``).
+
+    ``backend``: ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs,
+    else numpy with one warning), ``"c"`` (raises
+    :class:`sasaki.errors.CompilationError` if it cannot build) or
+    ``"numpy"``.  ``directory``: where the generated files are (default: the
+    ``sasaki.generated`` package); used by the tests to load code rendered
+    into a temporary folder.  Only the numpy backend lacks nothing but speed:
+    its ``integrate_fixed`` runs the reference CF4 of
+    :mod:`sasaki.backends.cf4` in Python.
+    """
+    if name not in SYSTEM_NAMES:
+        raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
+    which = resolve_backend(backend)
+    module = load_numpy_module(name, directory)
+    clib = load_c_library(name, directory) if which == "c" else None
+    return System(name, which, module, clib)
