@@ -1,0 +1,281 @@
+"""What ``python -m sasaki.derive`` computes, on which process, and what it may reuse.
+
+The work is split into units, each a pure function of its inputs (the keys
+of :mod:`sasaki.derive.cache`):
+
+``normal_forms <functional>``
+    derive the functional, fit and verify its normal forms
+    (:func:`sasaki.derive.systems.normal_forms`); the value is the picklable
+    dict of :class:`~sasaki.derive.normal_form.NormalForm`;
+``render <system>``
+    the numpy and C files of one system, printed from the normal forms of its
+    functional (for a tracking system: of its nominal's);
+``paper_check <label>``
+    one verdict of :func:`sasaki.derive.paper_check.run`;
+``equations``
+    ``equations.md`` and ``equations.tex``.
+
+Units run on two *lanes*, single-process pools whose sympy caches persist
+from task to task: T^(2)SO(3), by far the costliest derivation, and the
+paper-check labels that read it run on one lane, the other functionals and
+their labels on the other, and the renders go to whichever lane is idle,
+largest first.  Every unit is deterministic given its inputs, so the output
+does not depend on the lanes, the order, or which units came from the cache.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import json
+import multiprocessing as mp
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from sasaki.layouts import SYSTEM_NAMES
+
+from . import cache
+
+REPO = cache.REPO
+GENERATED = REPO / "generated"
+TEMPLATES = REPO / "templates"
+#: Sources of the driver itself: every unit's key includes them.
+DRIVER_FILES = (Path(__file__), Path(cache.__file__))
+#: The costliest functional, given a lane of its own.
+HEAVY = "sasaki_t2so3"
+#: Paper-check labels that read the derivation of :data:`HEAVY`.  A hint for
+#: placing them on its lane; a label missing here only runs slower.
+HEAVY_LABELS = frozenset({"geodesic_T2M", "corollary_2jet", "geodesic_T2SO3"})
+
+Log = Callable[..., None]
+
+
+def _nf(functional: str) -> dict:
+    from .systems import normal_forms
+
+    return normal_forms(functional)
+
+
+def _render(system: str, nfs: dict) -> dict[str, str]:
+    from . import codegen
+    from .systems import first_order_system, seed_normal_forms
+
+    seed_normal_forms(nfs)
+    return codegen.render(first_order_system(system))
+
+
+def _paper(label: str) -> dict:
+    from . import paper_check
+
+    (result,) = paper_check.run([label])
+    return result
+
+
+def _equations(nfs: dict) -> dict[str, str]:
+    from . import equations
+    from .systems import seed_normal_forms
+
+    seed_normal_forms(nfs)
+    return {"equations.md": equations.markdown(), "equations.tex": equations.latex()}
+
+
+@dataclass
+class Unit:
+    """One cacheable piece of work: ``fn(*args, {functional: normal forms of deps})``."""
+
+    name: str
+    key: str
+    fn: Callable
+    args: tuple
+    deps: tuple[str, ...] = ()  # units whose values (normal forms) it takes
+    lane: int | None = None  # pinned lane; None: any idle lane
+    cost: float = 0.0  # for ordering the unpinned units, largest first
+
+
+def _labels() -> tuple[str, ...]:
+    from . import paper_check
+
+    return tuple(paper_check.LABELS)
+
+
+def plan() -> list[Unit]:
+    """Every unit of ``generated/``, with its cache key."""
+    from .functionals import FUNCTIONALS
+    from .systems import functional_of
+
+    code = ["sasaki.derive.systems"]
+    render_code = code + ["sasaki.derive.codegen", "sasaki.derive.tracking"]
+    templates = [p for p in TEMPLATES.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    units = []
+    for f in sorted(FUNCTIONALS, key=lambda n: (n == HEAVY, n)):
+        key = cache.unit_key(f"normal_forms {f}", code, f, data=DRIVER_FILES)
+        units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY)))
+    nf_key = {u.args[0]: u.key for u in units}
+    for s in SYSTEM_NAMES:
+        f = functional_of(s)[0].name
+        key = cache.unit_key(
+            f"render {s}", render_code, f, [nf_key[f]], [*templates, *DRIVER_FILES]
+        )
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else 0.0
+        units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost))
+    paper_key = cache.unit_key("paper_check", ["sasaki.derive.paper_check"], data=DRIVER_FILES)
+    for lab in _labels():
+        key = cache.sha_bytes(f"{paper_key} {lab}".encode())
+        units.append(Unit(f"paper_check {lab}", key, _paper, (lab,), lane=int(lab in HEAVY_LABELS)))
+    key = cache.unit_key("equations", ["sasaki.derive.equations"], data=DRIVER_FILES)
+    deps = tuple(f"normal_forms {f}" for f in sorted(nf_key))
+    units.append(Unit("equations", key, _equations, (), deps, lane=0))
+    return units
+
+
+class Lane:
+    """One process whose derivation caches persist from unit to unit (or this one)."""
+
+    def __init__(self, parallel: bool):
+        ctx = mp.get_context("fork")
+        self.pool = cf.ProcessPoolExecutor(1, mp_context=ctx) if parallel else None
+        self.busy: cf.Future | None = None
+
+    def submit(self, fn: Callable, *args) -> cf.Future:
+        if self.pool is not None:
+            self.busy = self.pool.submit(fn, *args)
+            return self.busy
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(*args))
+        except BaseException as e:  # noqa: B036 - re-raised by result()
+            fut.set_exception(e)
+        self.busy = fut
+        return fut
+
+    def idle(self) -> bool:
+        return self.busy is None or self.busy.done()
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(cancel_futures=True)
+
+
+@dataclass
+class _Schedule:
+    units: list[Unit]
+    done: dict[str, object] = field(default_factory=dict)
+    running: dict[cf.Future, tuple[Unit, int]] = field(default_factory=dict)
+
+    def ready(self, u: Unit) -> bool:
+        return all(d in self.done for d in u.deps)
+
+    def take(self, lane: int) -> Unit | None:
+        """The next unit for an idle ``lane``: its own queue first, then the shared one."""
+        own = [u for u in self.units if u.lane == lane]
+        if own and self.ready(own[0]):
+            choice = own[0]
+        else:
+            shared = sorted(
+                (u for u in self.units if u.lane is None and self.ready(u)), key=lambda u: -u.cost
+            )
+            if not shared:
+                return None
+            choice = shared[0]
+        self.units.remove(choice)
+        return choice
+
+
+def execute(units: list[Unit], known: dict[str, object], workers: int, log: Log) -> dict:
+    """Run ``units`` (their deps are in ``known`` or among them); name -> value."""
+    t0 = time.perf_counter()
+    lanes = [Lane(workers > 1) for _ in range(2 if workers > 1 else 1)]
+    for u in units:
+        if u.lane is not None:
+            u.lane = min(u.lane, len(lanes) - 1)
+    sched = _Schedule(list(units), dict(known))
+    try:
+        while sched.units or sched.running:
+            for i, lane in enumerate(lanes):
+                u = sched.take(i) if lane.idle() else None
+                if u is not None:
+                    nfs = {d.split(" ", 1)[1]: sched.done[d] for d in u.deps}
+                    args = (*u.args, nfs) if u.deps else u.args
+                    sched.running[lane.submit(u.fn, *args)] = (u, i)
+            if not sched.running:
+                raise RuntimeError(f"no unit can run: {[u.name for u in sched.units]}")
+            finished, _ = cf.wait(list(sched.running), return_when=cf.FIRST_COMPLETED)
+            for fut in finished:
+                u, _ = sched.running.pop(fut)
+                sched.done[u.name] = fut.result()
+                log(f"  {u.name} ({time.perf_counter() - t0:.1f} s)")
+    finally:
+        for lane in lanes:
+            lane.close()
+    return {u.name: sched.done[u.name] for u in units}
+
+
+def _assemble(values: dict[str, object]) -> dict[str, str]:
+    """The generated files from the values of every unit."""
+    out: dict[str, str] = {}
+    results = [values[f"paper_check {lab}"] for lab in _labels()]
+    from . import paper_check
+
+    out["paper_check.json"] = json.dumps(results, indent=2, sort_keys=True) + "\n"
+    out["paper_check.md"] = paper_check.to_markdown(results)
+    out.update(values["equations"])  # type: ignore[arg-type]
+    for s in SYSTEM_NAMES:
+        out.update(values[f"render {s}"])  # type: ignore[arg-type]
+    return out
+
+
+def _manifest(out: dict[str, str]) -> str:
+    import jinja2
+    import sympy
+
+    manifest = {
+        "note": "generated by sasaki.derive (python -m sasaki.derive), DO NOT EDIT",
+        "outputs": {k: cache.sha_bytes(v.encode()) for k, v in sorted(out.items())},
+        "inputs": _inputs(),
+        "versions": {"sympy": sympy.__version__, "jinja2": jinja2.__version__},
+    }
+    return json.dumps(manifest, indent=2, sort_keys=True) + "\n"
+
+
+def _inputs() -> dict[str, str]:
+    files = sorted((REPO / "derive").rglob("*.py")) + sorted(TEMPLATES.rglob("*.jinja"))
+    files += [REPO / "sasaki" / "layouts.py", REPO / "sasaki" / "tableaux.py"]
+    return {
+        str(p.relative_to(REPO)): cache.sha_bytes(p.read_text().encode())
+        for p in files
+        if "__pycache__" not in p.parts
+    }
+
+
+def render_all(
+    log: Log = print, workers: int | None = None, store: cache.Store | None = None
+) -> dict[str, str]:
+    """Every generated file, name -> contents.
+
+    With a ``store``, units whose key it holds are taken from it and the
+    others are computed and added; without one, everything is computed
+    (``--check``).  ``workers`` (default: up to 2 CPUs) only changes the
+    time taken.
+    """
+    import os
+
+    workers = workers or min(2, os.cpu_count() or 1)
+    units = plan()
+    known: dict[str, object] = {}
+    if store is not None:
+        for u in units:
+            hit, value = store.get(u.key)
+            if hit:
+                known[u.name] = value
+    todo = [u for u in units if u.name not in known]
+    log(f"  {len(units) - len(todo)} of {len(units)} units cached, {len(todo)} to compute")
+    values = {**known, **execute(todo, known, workers, log)} if todo else known
+    if store is not None:
+        for u in todo:
+            store.put(u.key, values[u.name])
+        store.prune()
+    out = _assemble(values)
+    out["manifest.json"] = _manifest(out)
+    return out

@@ -1,0 +1,301 @@
+"""The driver of ``python -m sasaki.derive``: the check, the cache keys, the lanes.
+
+* ``--check`` compares every generated file byte for byte and never reads
+  the cache: a corrupted copy of ``generated/`` fails it (fast, on the
+  comparison function; the full re-derivation in a slow test).
+* The cache key of each unit changes exactly when an input it reads changes
+  (the functional fingerprint, import closure, templates, tool versions).
+* The output does not depend on the number of processes or on the cache:
+  a small functional derived on two lanes, then from the cache, gives the
+  committed files byte for byte.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("sympy")
+pytest.importorskip("jinja2")
+
+from sasaki.derive import __main__ as cli  # noqa: E402
+from sasaki.derive import cache, driver  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
+GENERATED = REPO / "generated"
+
+
+def _committed() -> dict[str, str]:
+    return {
+        p.name: p.read_text() for p in GENERATED.iterdir() if p.is_file() and p.name not in cli.KEEP
+    }
+
+
+# --- the check -------------------------------------------------------------
+
+
+def test_check_passes_on_an_exact_copy(tmp_path):
+    shutil.copytree(GENERATED, tmp_path / "g")
+    assert cli.check_folder(_committed(), tmp_path / "g") == []
+
+
+@pytest.mark.parametrize("name", ["c_cubic.c", "paper_check.json", "manifest.json"])
+def test_check_fails_on_one_changed_byte(tmp_path, name):
+    shutil.copytree(GENERATED, tmp_path / "g")
+    path = tmp_path / "g" / name
+    data = bytearray(path.read_bytes())
+    i = len(data) // 2
+    data[i] = ord("#") if data[i] != ord("#") else ord("$")
+    path.write_bytes(bytes(data))
+    problems = cli.check_folder(_committed(), tmp_path / "g")
+    assert len(problems) == 1 and f"generated/{name}" in problems[0]
+
+
+def test_check_fails_on_a_missing_and_on_a_stale_file(tmp_path):
+    shutil.copytree(GENERATED, tmp_path / "g")
+    (tmp_path / "g" / "c_cubic.h").unlink()
+    (tmp_path / "g" / "numpy_old.py").write_text("")
+    problems = cli.check_folder(_committed(), tmp_path / "g")
+    assert problems == [
+        "stale file not generated any more: generated/numpy_old.py",
+        "missing: generated/c_cubic.h",
+    ]
+
+
+def test_check_never_uses_the_cache(monkeypatch, tmp_path):
+    seen = {}
+
+    def fake_render_all(log, workers, store):
+        seen["store"] = store
+        return _committed()
+
+    monkeypatch.setattr(cli, "render_all", fake_render_all)
+    shutil.copytree(GENERATED, tmp_path / "g")
+    assert cli.main(["--check", "--quiet", "--out", str(tmp_path / "g")]) == 0
+    assert seen["store"] is None
+    (tmp_path / "g" / "equations.md").write_text("changed\n")
+    assert cli.main(["--check", "--quiet", "--out", str(tmp_path / "g")]) == 1
+    assert cli.main(["--quiet", "--out", str(tmp_path / "h")]) == 0
+    assert isinstance(seen["store"], cache.Store)
+
+
+@pytest.mark.slow
+def test_full_check_fails_on_a_corrupted_copy(tmp_path):
+    """The real ``--check`` (uncached re-derivation) on a copy with one byte changed."""
+    shutil.copytree(GENERATED, tmp_path / "g")
+    path = tmp_path / "g" / "numpy_quintic.py"
+    path.write_text(path.read_text().replace("def ", "def  ", 1))
+    r = subprocess.run(
+        [sys.executable, "-m", "sasaki.derive", "--check", "--out", str(tmp_path / "g")],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert r.returncode == 1, r.stderr
+    assert "generated/numpy_quintic.py" in r.stderr
+    assert "generated/c_" not in r.stderr  # every other file matched
+
+
+# --- the functional fingerprint ----------------------------------------------
+
+FUNCTIONALS_SRC = cache.FUNCTIONALS_FILE.read_text()
+
+
+def _fingerprints_after(old: str, new: str) -> dict[str, bool]:
+    """Which fingerprints change when ``old`` (once in functionals.py) becomes ``new``."""
+    assert FUNCTIONALS_SRC.count(old) == 1, old
+    before = cache._fingerprints_of(FUNCTIONALS_SRC)
+    after = cache._fingerprints_of(FUNCTIONALS_SRC.replace(old, new))
+    return {f: before[f] != after[f] for f in before}
+
+
+def test_fingerprint_covers_every_functional():
+    from sasaki.derive.functionals import FUNCTIONALS
+
+    assert set(cache.functional_fingerprints()) == set(FUNCTIONALS)
+
+
+def test_editing_one_entry_changes_only_its_fingerprint():
+    changed = _fingerprints_after("variation_order=3,", "variation_order=4,")
+    assert changed == {
+        "cubic_tension": True,
+        "quintic_tension": False,
+        "sasaki_tso3": False,
+        "sasaki_t2so3": False,
+    }
+
+
+def test_editing_a_helper_changes_the_fingerprints_of_its_users():
+    # _Y is read by E^(2) only; _norm2 by every Lagrangian
+    changed = _fingerprints_after("zeta[1] + s.inertia.curvature", "zeta[1] - s.inertia.curvature")
+    assert changed == {
+        "sasaki_t2so3": True,
+        "sasaki_tso3": False,
+        "cubic_tension": False,
+        "quintic_tension": False,
+    }
+    changed = _fingerprints_after(
+        "return s.inertia.inner(v, v)", "return 2 * s.inertia.inner(v, v)"
+    )
+    assert all(changed.values())
+
+
+def test_editing_shared_code_changes_every_fingerprint():
+    changed = _fingerprints_after('("eps", "eps1", "eps2")', '("eps", "eps2", "eps1")')
+    assert all(changed.values())
+    changed = _fingerprints_after("def space(self, inertia", "def space(self, inertia_")
+    assert all(changed.values())
+
+
+# --- the import closure --------------------------------------------------------
+
+
+def test_import_closure_follows_imports_inside_functions():
+    files = {str(p.relative_to(REPO)) for p in cache.import_closure(["sasaki.derive.systems"])}
+    # systems imports tracking inside first_order_system
+    assert {"derive/tracking.py", "derive/functionals.py", "sasaki/layouts.py"} <= files
+    assert "derive/paper_check.py" not in files and "derive/codegen/core.py" not in files
+
+
+def test_import_closure_contains_every_module_that_loads():
+    """Importing the entry modules runs no repository file outside the closure."""
+    entries = [
+        "sasaki.derive.systems",
+        "sasaki.derive.codegen",
+        "sasaki.derive.tracking",
+        "sasaki.derive.paper_check",
+        "sasaki.derive.equations",
+    ]
+    code = (
+        "import sys\n"
+        + "".join(f"import {m}\n" for m in entries)
+        + "print('\\n'.join(getattr(m, '__file__', None) or '' for m in [*sys.modules.values()]))"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    roots = [REPO / d for d in ("derive", "sasaki", "generated", "templates")]
+    loaded = {Path(f).resolve() for f in r.stdout.split()}
+    loaded = {p for p in loaded if any(p.is_relative_to(d) for d in roots)}
+    assert loaded  # the modules do come from this checkout
+    assert loaded <= set(cache.import_closure(entries))
+
+
+# --- which keys change ---------------------------------------------------------
+
+SYSTEMS_OF_CUBIC = {"render cubic", "render cubic_tension", "render tracking_cubic"}
+
+
+def _changed_units(monkeypatch, perturb_file=None, functional=None, tool=None) -> set[str]:
+    before = {u.name: u.key for u in driver.plan()}
+    digests, fingerprints, tools = (
+        cache.file_digests,
+        cache.functional_fingerprints,
+        cache.tool_versions,
+    )
+
+    def file_digests(paths):
+        out = digests(paths)
+        if perturb_file in out:
+            out[perturb_file] = "edited"
+        return out
+
+    def functional_fingerprints():
+        out = dict(fingerprints())
+        if functional:
+            out[functional] = "edited"
+        return out
+
+    monkeypatch.setattr(cache, "file_digests", file_digests)
+    monkeypatch.setattr(cache, "functional_fingerprints", functional_fingerprints)
+    monkeypatch.setattr(
+        cache, "tool_versions", lambda: {**tools(), **({tool: "0"} if tool else {})}
+    )
+    after = {u.name: u.key for u in driver.plan()}
+    assert set(after) == set(before)
+    return {n for n in before if before[n] != after[n]}
+
+
+def test_editing_a_functional_changes_its_units_and_the_ones_reading_all(monkeypatch):
+    changed = _changed_units(monkeypatch, "derive/functionals.py", "cubic_tension")
+    paper = {n for n in changed if n.startswith("paper_check ")}
+    assert changed - paper == {"normal_forms cubic_tension", "equations", *SYSTEMS_OF_CUBIC}
+    assert len(paper) == len(driver._labels())
+
+
+def test_editing_a_template_changes_every_render_only(monkeypatch):
+    changed = _changed_units(monkeypatch, "templates/c/system.c.jinja")
+    assert changed == {f"render {s}" for s in driver.SYSTEM_NAMES}
+
+
+def test_editing_the_paper_check_changes_its_units_only(monkeypatch):
+    changed = _changed_units(monkeypatch, "derive/paper_check.py")
+    assert changed == {f"paper_check {lab}" for lab in driver._labels()}
+
+
+@pytest.mark.parametrize("path", ["derive/engine.py", "sasaki/layouts.py", "derive/cache.py"])
+def test_editing_the_engine_or_driver_changes_everything(monkeypatch, path):
+    assert len(_changed_units(monkeypatch, path)) == len(driver.plan())
+
+
+def test_a_new_sympy_changes_everything(monkeypatch):
+    assert len(_changed_units(monkeypatch, tool="sympy")) == len(driver.plan())
+
+
+def test_store_round_trip_and_corrupt_entry(tmp_path):
+    store = cache.Store(tmp_path)
+    assert store.get("k") == (False, None)
+    store.put("k", {"a": "b"})
+    assert store.get("k") == (True, {"a": "b"})
+    (tmp_path / "k.pkl").write_bytes(b"\x80 truncated")
+    assert store.get("k") == (False, None)
+
+
+# --- lanes and cache give the committed bytes -------------------------------------
+
+
+@pytest.mark.xdist_group("derive")
+def test_two_lanes_and_the_cache_give_the_committed_files(tmp_path):
+    """cubic_tension on two processes, then its render again from cached normal forms."""
+    units = {u.name: u for u in driver.plan()}
+    names = ["normal_forms cubic_tension", "render cubic", "paper_check eq: cubic_tension"]
+    parallel = driver.execute([units[n] for n in names], {}, 2, lambda *a: None)
+    committed = _committed()
+    for name, text in parallel["render cubic"].items():
+        assert text == committed[name], name
+    store = cache.Store(tmp_path)
+    store.put(units[names[0]].key, parallel[names[0]])
+    hit, nfs = store.get(units[names[0]].key)
+    assert hit
+    again = driver.execute([units["render cubic"]], {names[0]: nfs}, 1, lambda *a: None)
+    assert again["render cubic"] == parallel["render cubic"]
+    import json
+
+    verdicts = {r["label"]: r for r in json.loads(committed["paper_check.json"])}
+    assert parallel[names[2]] == verdicts["eq: cubic_tension"]
+
+
+def test_schedule_respects_dependencies_and_pins():
+    calls = []
+
+    def record(name, nfs=None):
+        calls.append((name, nfs))
+        return name.upper()
+
+    def unit(name, deps=(), lane=None, cost=0.0):
+        return driver.Unit(f"normal_forms {name}", name, record, (name,), deps, lane, cost)
+
+    units = [
+        unit("b", ("normal_forms a",)),
+        unit("a", lane=0),
+        unit("c", lane=1),
+        unit("d", cost=5.0),
+        unit("e", cost=9.0),
+    ]
+    out = driver.execute(units, {}, 1, lambda *a: None)
+    assert out == {f"normal_forms {n}": n.upper() for n in "abcde"}
+    # one lane: its pinned units in order, then the shared ones largest first,
+    # b once a is done and given a's value
+    assert calls == [("a", None), ("c", None), ("e", None), ("d", None), ("b", {"a": "A"})]
