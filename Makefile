@@ -22,7 +22,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated test test-slow test-battery lint bench demo figures clean distclean
+.PHONY: install derive check-generated test test-slow test-battery lint bench bench-derive demo figures clean distclean
 
 install: $(STAMP)
 
@@ -33,14 +33,14 @@ $(STAMP): pyproject.toml
 	$(PY) -m pip install -e '.[dev,derive]'
 	touch $@
 
+# Re-derives only the units whose inputs changed (cache: .cache/derive,
+# keyed by the content of each unit's inputs; see derive/cache.py).
 derive: $(STAMP)
 	$(PY) -m sasaki.derive
 
-# Regenerates into a temporary directory and diffs against generated/.
+# The full re-derivation, without the cache, into a temporary directory,
+# diffed file by file against generated/ (what CI runs).
 check-generated: $(STAMP)
-	@test -f derive/__main__.py || { \
-	  echo "check-generated: derive/__main__.py is missing (python -m sasaki.derive has no entry point yet)" >&2; \
-	  exit 1; }
 	$(PY) -m sasaki.derive --check
 
 # Full suite, the generated-code check, then the numpy_only tests again with
@@ -90,9 +90,11 @@ lint: $(STAMP)
 	$(PY) -m ruff check $(LINT_PATHS)
 
 bench: $(STAMP)
-	@test -f benchmarks/run.py || { \
-	  echo "bench: benchmarks/run.py does not exist yet" >&2; exit 1; }
 	$(PY) benchmarks/run.py
+
+# Wall and CPU time of make derive: cold, one functional edited, nothing changed.
+bench-derive: $(STAMP)
+	$(PY) benchmarks/bench_derive.py
 
 demo: $(STAMP)
 	$(PY) -m sasaki.cli paper --out results/paper
@@ -101,9 +103,9 @@ demo: $(STAMP)
 figures: demo
 	cp results/paper/tracking_errors.png results/paper/weighted_L2.png docs/figures/
 
-# Build artefacts and caches; keeps .venv and results/.
+# Build artefacts and caches (the derivation cache too); keeps .venv and results/.
 clean:
-	rm -rf build dist .pytest_cache .ruff_cache sasaki.egg-info
+	rm -rf build dist .pytest_cache .ruff_cache sasaki.egg-info .cache/derive
 	find . -path ./$(VENV) -prune -o -name __pycache__ -type d -exec rm -rf {} +
 
 # Also the virtual environment and the experiment outputs.

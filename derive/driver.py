@@ -18,8 +18,11 @@ of :mod:`sasaki.derive.cache`):
 Units run on two *lanes*, single-process pools whose sympy caches persist
 from task to task: T^(2)SO(3), by far the costliest derivation, and the
 paper-check labels that read it run on one lane, the other functionals and
-their labels on the other, and the renders go to whichever lane is idle,
-largest first.  Every unit is deterministic given its inputs, so the output
+their labels on the other (so each label finds its derivations cached), and
+the renders go to whichever lane is idle.  An idle lane takes the costliest
+ready unit: normal forms first, then renders by the size of their last C
+file (a render costs about its output), then the rest.  Every unit is
+deterministic given its inputs, so the output
 does not depend on the lanes, the order, or which units came from the cache.
 """
 
@@ -31,6 +34,7 @@ import multiprocessing as mp
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from math import inf
 from pathlib import Path
 
 from sasaki.layouts import SYSTEM_NAMES
@@ -90,7 +94,7 @@ class Unit:
     args: tuple
     deps: tuple[str, ...] = ()  # units whose values (normal forms) it takes
     lane: int | None = None  # pinned lane; None: any idle lane
-    cost: float = 0.0  # for ordering the unpinned units, largest first
+    cost: float = 0.0  # the costliest ready unit runs first
 
 
 def _labels() -> tuple[str, ...]:
@@ -110,7 +114,8 @@ def plan() -> list[Unit]:
     units = []
     for f in sorted(FUNCTIONALS, key=lambda n: (n == HEAVY, n)):
         key = cache.unit_key(f"normal_forms {f}", code, f, data=DRIVER_FILES)
-        units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY)))
+        # first: every render waits for normal forms
+        units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY), cost=inf))
     nf_key = {u.args[0]: u.key for u in units}
     for s in SYSTEM_NAMES:
         f = functional_of(s)[0].name
@@ -168,17 +173,14 @@ class _Schedule:
         return all(d in self.done for d in u.deps)
 
     def take(self, lane: int) -> Unit | None:
-        """The next unit for an idle ``lane``: its own queue first, then the shared one."""
-        own = [u for u in self.units if u.lane == lane]
-        if own and self.ready(own[0]):
-            choice = own[0]
-        else:
-            shared = sorted(
-                (u for u in self.units if u.lane is None and self.ready(u)), key=lambda u: -u.cost
-            )
-            if not shared:
-                return None
-            choice = shared[0]
+        """The costliest ready unit ``lane`` may run (pinned to it or to none), or None.
+
+        Ties go to the earlier unit of :func:`plan`.
+        """
+        ready = [u for u in self.units if u.lane in (lane, None) and self.ready(u)]
+        if not ready:
+            return None
+        choice = max(ready, key=lambda u: u.cost)  # max keeps the first of equals
         self.units.remove(choice)
         return choice
 

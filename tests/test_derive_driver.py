@@ -296,6 +296,6 @@ def test_schedule_respects_dependencies_and_pins():
     ]
     out = driver.execute(units, {}, 1, lambda *a: None)
     assert out == {f"normal_forms {n}": n.upper() for n in "abcde"}
-    # one lane: its pinned units in order, then the shared ones largest first,
-    # b once a is done and given a's value
-    assert calls == [("a", None), ("c", None), ("e", None), ("d", None), ("b", {"a": "A"})]
+    # one lane: the costliest ready unit first, ties in the given order; b
+    # only once a is done, and given a's value
+    assert calls == [("e", None), ("d", None), ("a", None), ("b", {"a": "A"}), ("c", None)]
