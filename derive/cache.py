@@ -55,6 +55,12 @@ MAX_AGE_DAYS = 14
 _ROOTS = {"derive": "derive", "generated": "generated", "templates": "templates"}
 
 
+def available() -> bool:
+    """Whether this is the source tree the keys read (not an installed copy)."""
+    marks = (REPO / "derive" / "cache.py", REPO / "sasaki" / "layouts.py")
+    return all(p.is_file() for p in marks)
+
+
 def sha_bytes(data: bytes) -> str:
     return hashlib.sha256(data).hexdigest()
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import json
 import multiprocessing as mp
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -185,8 +186,18 @@ class _Schedule:
         return choice
 
 
-def execute(units: list[Unit], known: dict[str, object], workers: int, log: Log) -> dict:
-    """Run ``units`` (their deps are in ``known`` or among them); name -> value."""
+def execute(
+    units: list[Unit],
+    known: dict[str, object],
+    workers: int,
+    log: Log,
+    on_done: Callable[[Unit, object], None] | None = None,
+) -> dict:
+    """Run ``units`` (their deps are in ``known`` or among them); name -> value.
+
+    ``on_done(unit, value)`` is called as each finishes, so that a failure
+    later on keeps what was computed.
+    """
     t0 = time.perf_counter()
     lanes = [Lane(workers > 1) for _ in range(2 if workers > 1 else 1)]
     for u in units:
@@ -207,6 +218,8 @@ def execute(units: list[Unit], known: dict[str, object], workers: int, log: Log)
             for fut in finished:
                 u, _ = sched.running.pop(fut)
                 sched.done[u.name] = fut.result()
+                if on_done is not None:
+                    on_done(u, sched.done[u.name])
                 log(f"  {u.name} ({time.perf_counter() - t0:.1f} s)")
     finally:
         for lane in lanes:
@@ -261,8 +274,6 @@ def render_all(
     (``--check``).  ``workers`` (default: up to 2 CPUs) only changes the
     time taken.
     """
-    import os
-
     workers = workers or min(2, os.cpu_count() or 1)
     units = plan()
     known: dict[str, object] = {}
@@ -273,10 +284,9 @@ def render_all(
                 known[u.name] = value
     todo = [u for u in units if u.name not in known]
     log(f"  {len(units) - len(todo)} of {len(units)} units cached, {len(todo)} to compute")
-    values = {**known, **execute(todo, known, workers, log)} if todo else known
+    save = None if store is None else (lambda u, value: store.put(u.key, value))
+    values = {**known, **execute(todo, known, workers, log, save)} if todo else known
     if store is not None:
-        for u in todo:
-            store.put(u.key, values[u.name])
         store.prune()
     out = _assemble(values)
     out["manifest.json"] = _manifest(out)

@@ -299,3 +299,13 @@ def test_schedule_respects_dependencies_and_pins():
     # one lane: the costliest ready unit first, ties in the given order; b
     # only once a is done, and given a's value
     assert calls == [("e", None), ("d", None), ("a", None), ("b", {"a": "A"}), ("c", None)]
+
+
+@pytest.mark.slow
+def test_cold_and_warm_cache_give_the_committed_files(tmp_path):
+    """Every unit on two lanes into an empty cache, then every unit from it."""
+    store = cache.Store(tmp_path / "cache")
+    cold = driver.render_all(lambda *a: None, 2, store)
+    warm = driver.render_all(lambda *a: None, 2, store)
+    assert warm == cold
+    assert cli.check_folder(cold, GENERATED) == []
