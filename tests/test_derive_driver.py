@@ -105,12 +105,16 @@ def test_full_check_fails_on_a_corrupted_copy(tmp_path):
 FUNCTIONALS_SRC = cache.FUNCTIONALS_FILE.read_text()
 
 
-def _fingerprints_after(old: str, new: str) -> dict[str, bool]:
-    """Which fingerprints change when ``old`` (once in functionals.py) becomes ``new``."""
+ALL_FUNCTIONALS = {"sasaki_tso3", "sasaki_t2so3", "cubic_tension", "quintic_tension"}
+
+
+def _fingerprints_after(old: str, new: str) -> set[str]:
+    """Functionals whose fingerprint changes when ``old`` (once in the file) becomes ``new``."""
     assert FUNCTIONALS_SRC.count(old) == 1, old
     before = cache._fingerprints_of(FUNCTIONALS_SRC)
     after = cache._fingerprints_of(FUNCTIONALS_SRC.replace(old, new))
-    return {f: before[f] != after[f] for f in before}
+    assert set(before) == set(after) == ALL_FUNCTIONALS
+    return {f for f in before if before[f] != after[f]}
 
 
 def test_fingerprint_covers_every_functional():
@@ -120,35 +124,24 @@ def test_fingerprint_covers_every_functional():
 
 
 def test_editing_one_entry_changes_only_its_fingerprint():
-    changed = _fingerprints_after("variation_order=3,", "variation_order=4,")
-    assert changed == {
-        "cubic_tension": True,
-        "quintic_tension": False,
-        "sasaki_tso3": False,
-        "sasaki_t2so3": False,
-    }
+    assert _fingerprints_after("variation_order=3,", "variation_order=4,") == {"cubic_tension"}
 
 
 def test_editing_a_helper_changes_the_fingerprints_of_its_users():
     # _Y is read by E^(2) only; _norm2 by every Lagrangian
     changed = _fingerprints_after("zeta[1] + s.inertia.curvature", "zeta[1] - s.inertia.curvature")
-    assert changed == {
-        "sasaki_t2so3": True,
-        "sasaki_tso3": False,
-        "cubic_tension": False,
-        "quintic_tension": False,
-    }
+    assert changed == {"sasaki_t2so3"}
     changed = _fingerprints_after(
         "return s.inertia.inner(v, v)", "return 2 * s.inertia.inner(v, v)"
     )
-    assert all(changed.values())
+    assert changed == ALL_FUNCTIONALS
 
 
 def test_editing_shared_code_changes_every_fingerprint():
     changed = _fingerprints_after('("eps", "eps1", "eps2")', '("eps", "eps2", "eps1")')
-    assert all(changed.values())
+    assert changed == ALL_FUNCTIONALS
     changed = _fingerprints_after("def space(self, inertia", "def space(self, inertia_")
-    assert all(changed.values())
+    assert changed == ALL_FUNCTIONALS
 
 
 # --- the import closure --------------------------------------------------------
