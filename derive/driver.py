@@ -137,7 +137,10 @@ def plan() -> list[Unit]:
 
 
 class Lane:
-    """One process whose derivation caches persist from unit to unit (or this one)."""
+    """A one-process pool whose derivation caches persist from unit to unit.
+
+    Not ``parallel``: this process, running each unit as it is submitted.
+    """
 
     def __init__(self, parallel: bool):
         ctx = mp.get_context("fork")
