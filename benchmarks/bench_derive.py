@@ -54,8 +54,15 @@ def _edit_functional(text: str, name: str) -> str:
     return text.replace(anchor, anchor + "  # edited by benchmarks/bench_derive.py", 1)
 
 
-def run() -> list[tuple[str, float, str, str]]:
+def run(echo: bool = False) -> list[tuple[str, float, str, str]]:
+    """The four timings as ``(name, wall s, "s", cpu and load)`` rows; ``echo`` prints each."""
     rows = []
+
+    def add(row: tuple[str, float, str, str]) -> None:
+        rows.append(row)
+        if echo:
+            print(f"{row[0]:<28} {row[1]:8.1f} {row[2]}  {row[3]}", flush=True)
+
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "SASAKI_DERIVE_CACHE": str(Path(tmp) / "cache")}
         out = ["--out", str(Path(tmp) / "generated")]
@@ -69,12 +76,11 @@ def run() -> list[tuple[str, float, str, str]]:
             finally:
                 FUNCTIONALS.write_text(original)
             note = f"cpu {cpu:.1f} s, load {load:.1f}"
-            rows.append((f"derive {label}", wall, "s", note))
+            add((f"derive {label}", wall, "s", note))
         wall, cpu, load = _timed(["--check"], env)
-        rows.append(("derive --check (uncached)", wall, "s", f"cpu {cpu:.1f} s, load {load:.1f}"))
+        add(("derive --check (uncached)", wall, "s", f"cpu {cpu:.1f} s, load {load:.1f}"))
     return rows
 
 
 if __name__ == "__main__":
-    for name, value, unit, note in run():
-        print(f"{name:<28} {value:8.1f} {unit}  {note}")
+    run(echo=True)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 from .cache import Store
 from .cache import available as cache_available
-from .driver import GENERATED, render_all
+from .driver import GENERATED, render_all, unbounded_sympy_cache
 
 KEEP = {"__init__.py"}  # hand-written package marker, not generated
 
@@ -101,6 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     log = (lambda *x: None) if a.quiet else (lambda *x: print(*x, file=sys.stderr, flush=True))
     t0 = time.perf_counter()
+    unbounded_sympy_cache()
     # an installed copy has no source tree to key on: derive everything
     store = None if a.check or a.no_cache or not cache_available() else Store()
     out = render_all(log, a.workers, store)
