@@ -74,6 +74,7 @@ def test_check_never_uses_the_cache(monkeypatch, tmp_path):
         return _committed()
 
     monkeypatch.setattr(cli, "render_all", fake_render_all)
+    monkeypatch.setattr(cli, "unbounded_sympy_cache", lambda: None)
     shutil.copytree(GENERATED, tmp_path / "g")
     assert cli.main(["--check", "--quiet", "--out", str(tmp_path / "g")]) == 0
     assert seen["store"] is None
@@ -235,6 +236,12 @@ def test_editing_the_engine_or_driver_changes_everything(monkeypatch, path):
 
 def test_a_new_sympy_changes_everything(monkeypatch):
     assert len(_changed_units(monkeypatch, tool="sympy")) == len(driver.plan())
+
+
+def test_heavy_labels_are_labels_of_the_paper_check():
+    # a hint only (a label missing from it runs on the other lane), but a
+    # renamed label would silently lose its cached derivations
+    assert driver.HEAVY_LABELS <= set(driver._labels())
 
 
 def test_store_round_trip_and_corrupt_entry(tmp_path):
