@@ -188,17 +188,16 @@ def functional_fingerprints(path: Path = FUNCTIONALS_FILE) -> dict[str, str]:
 @functools.cache
 def _fingerprints_of(src: str) -> dict[str, str]:
     tree = ast.parse(src)
-    lines = src.splitlines(keepends=True)
     blocks = _functional_blocks(tree)
     owned = _owned_helpers(tree, blocks)
     all_owned = set().union(*owned.values()) if owned else set()
-    cut = [(b.lineno, b.col_offset, b.end_lineno, b.end_col_offset) for b in blocks.values()]
-    cut += [
-        (n.lineno, 0, n.end_lineno, len(lines[n.end_lineno - 1]))
+    spans = [(b.lineno, b.col_offset, b.end_lineno, b.end_col_offset) for b in blocks.values()]
+    spans += [
+        (n.lineno, 0, n.end_lineno + 1, 0)  # whole lines
         for n in tree.body
         if getattr(n, "name", None) in all_owned
     ]
-    shared = _cut(lines, cut)
+    shared = _cut(src, spans)
     out = {}
     for name, block in blocks.items():
         helpers = [
@@ -211,20 +210,29 @@ def _fingerprints_of(src: str) -> dict[str, str]:
     return out
 
 
-def _cut(lines: list[str], spans: list[tuple[int, int, int, int]]) -> str:
-    """The text of ``lines`` with each (line, col, end line, end col) span blanked."""
-    chars = [list(line) for line in lines]
-    for l0, c0, l1, c1 in spans:
-        for ln in range(l0 - 1, l1):
-            lo = c0 if ln == l0 - 1 else 0
-            hi = c1 if ln == l1 - 1 else len(chars[ln])
-            chars[ln][lo:hi] = [" "] * (hi - lo)
-    return "".join("".join(c) for c in chars)
+def _cut(src: str, spans: list[tuple[int, int, int, int]]) -> str:
+    """``src`` with each (line, byte column, end line, end byte column) span removed.
+
+    Each removed span leaves one NUL, so that text moved across a span
+    still changes the result.  Positions are those of :mod:`ast` (lines from
+    1, columns in UTF-8 bytes); spans must not overlap.
+    """
+    data = src.encode()
+    starts = [0]
+    for line in src.splitlines(keepends=True):
+        starts.append(starts[-1] + len(line.encode()))
+    pieces, pos = [], 0
+    for l0, c0, l1, c1 in sorted(spans):
+        a, b = starts[l0 - 1] + c0, starts[min(l1, len(starts)) - 1] + c1
+        pieces.append(data[pos:a])
+        pos = b
+    pieces.append(data[pos:])
+    return b"\0".join(pieces).decode()
 
 
 def tool_versions() -> dict[str, str]:
     """Python and the versions of :data:`TOOLS` (read without importing them)."""
-    out = {"python": f"{platform.python_implementation()} {sys.version}"}
+    out = {"python": f"{platform.python_implementation()} {sys.version} {platform.machine()}"}
     for dist in TOOLS:
         try:
             out[dist] = importlib.metadata.version(dist)
@@ -252,10 +260,11 @@ def unit_key(
     built from; ``data`` are further files it reads.
     """
     files = file_digests(import_closure(modules))
-    if functional is not None:
-        key = str(FUNCTIONALS_FILE.relative_to(REPO))
-        if key in files:
-            files[key] = "functional " + functional_fingerprints()[functional]
+    fingerprint = functional_fingerprints().get(functional) if functional else None
+    path = str(FUNCTIONALS_FILE.relative_to(REPO))
+    if fingerprint is not None and path in files:
+        # an entry the fingerprint cannot find keeps the digest of the whole file
+        files[path] = "functional " + fingerprint
     record = {
         "format": FORMAT,
         "unit": unit,

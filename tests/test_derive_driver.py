@@ -128,6 +128,11 @@ def test_editing_one_entry_changes_only_its_fingerprint():
     assert _fingerprints_after("variation_order=3,", "variation_order=4,") == {"cubic_tension"}
 
 
+def test_a_longer_line_inside_one_entry_changes_only_its_fingerprint():
+    changed = _fingerprints_after('name="quintic_tension",', 'name="quintic_tension",  # note')
+    assert changed == {"quintic_tension"}
+
+
 def test_editing_a_helper_changes_the_fingerprints_of_its_users():
     # _Y is read by E^(2) only; _norm2 by every Lagrangian
     changed = _fingerprints_after("zeta[1] + s.inertia.curvature", "zeta[1] - s.inertia.curvature")
