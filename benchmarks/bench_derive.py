@@ -32,18 +32,18 @@ FUNCTIONALS = REPO / "derive" / "functionals.py"
 EDITED = "cubic_tension"
 
 
-def _timed(args: list[str], env: dict[str, str]) -> tuple[float, float, float]:
-    """(wall s, cpu s, 1-min load) of ``python -m sasaki.derive *args``."""
+def _timed(args: list[str], env: dict[str, str]) -> tuple[float, float, float, int]:
+    """(wall s, cpu s, 1-min load, exit status) of ``python -m sasaki.derive *args``."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     load = os.getloadavg()[0]
     t = time.perf_counter()
-    subprocess.run(
-        [sys.executable, "-m", "sasaki.derive", "--quiet", *args], env=env, cwd=REPO, check=True
-    )
+    status = subprocess.run(
+        [sys.executable, "-m", "sasaki.derive", "--quiet", *args], env=env, cwd=REPO
+    ).returncode
     wall = time.perf_counter() - t
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-    return wall, cpu, load
+    return wall, cpu, load, status
 
 
 def _edit_functional(text: str, name: str) -> str:
@@ -72,13 +72,16 @@ def run(echo: bool = False) -> list[tuple[str, float, str, str]]:
             try:
                 if label == "one functional":
                     FUNCTIONALS.write_text(_edit_functional(original, EDITED))
-                wall, cpu, load = _timed(args, env)
+                wall, cpu, load, status = _timed(args, env)
             finally:
                 FUNCTIONALS.write_text(original)
-            note = f"cpu {cpu:.1f} s, load {load:.1f}"
-            add((f"derive {label}", wall, "s", note))
-        wall, cpu, load = _timed(["--check"], env)
-        add(("derive --check (uncached)", wall, "s", f"cpu {cpu:.1f} s, load {load:.1f}"))
+            if status:
+                raise RuntimeError(f"python -m sasaki.derive {' '.join(args)}: exit {status}")
+            add((f"derive {label}", wall, "s", f"cpu {cpu:.1f} s, load {load:.1f}"))
+        # exit 1 only says that generated/ is not current (e.g. its manifest)
+        wall, cpu, load, status = _timed(["--check"], env)
+        note = f"cpu {cpu:.1f} s, load {load:.1f}, exit {status}"
+        add(("derive --check (uncached)", wall, "s", note))
     return rows
 
 
