@@ -92,7 +92,8 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(PY) benchmarks/run.py
 
-# Wall and CPU time of make derive: cold, one functional edited, nothing changed.
+# Wall and CPU time of make derive (cold, one functional edited, nothing
+# changed) and of make check-generated; also part of make bench.
 bench-derive: $(STAMP)
 	$(PY) benchmarks/bench_derive.py
 
