@@ -181,8 +181,9 @@ class Lane:
 @dataclass
 class _Schedule:
     units: list[Unit]
+    lanes: int
     done: dict[str, object] = field(default_factory=dict)
-    running: dict[cf.Future, tuple[Unit, int]] = field(default_factory=dict)
+    running: dict[cf.Future, Unit] = field(default_factory=dict)
 
     def ready(self, u: Unit) -> bool:
         return all(d in self.done for d in u.deps)
@@ -192,7 +193,11 @@ class _Schedule:
 
         Ties go to the earlier unit of :func:`plan`.
         """
-        ready = [u for u in self.units if u.lane in (lane, None) and self.ready(u)]
+        ready = [
+            u
+            for u in self.units
+            if (u.lane is None or min(u.lane, self.lanes - 1) == lane) and self.ready(u)
+        ]
         if not ready:
             return None
         choice = max(ready, key=lambda u: u.cost)  # max keeps the first of equals
@@ -214,23 +219,21 @@ def execute(
     """
     t0 = time.perf_counter()
     lanes = [Lane(workers > 1) for _ in range(2 if workers > 1 else 1)]
-    for u in units:
-        if u.lane is not None:
-            u.lane = min(u.lane, len(lanes) - 1)
-    sched = _Schedule(list(units), dict(known))
+    sched = _Schedule(list(units), len(lanes), dict(known))
     try:
         while sched.units or sched.running:
             for i, lane in enumerate(lanes):
                 u = sched.take(i) if lane.idle() else None
                 if u is not None:
+                    # "normal_forms <functional>" -> {functional: its normal forms}
                     nfs = {d.split(" ", 1)[1]: sched.done[d] for d in u.deps}
                     args = (*u.args, nfs) if u.deps else u.args
-                    sched.running[lane.submit(u.fn, *args)] = (u, i)
+                    sched.running[lane.submit(u.fn, *args)] = u
             if not sched.running:
                 raise RuntimeError(f"no unit can run: {[u.name for u in sched.units]}")
             finished, _ = cf.wait(list(sched.running), return_when=cf.FIRST_COMPLETED)
             for fut in finished:
-                u, _ = sched.running.pop(fut)
+                u = sched.running.pop(fut)
                 sched.done[u.name] = fut.result()
                 if on_done is not None:
                     on_done(u, sched.done[u.name])
