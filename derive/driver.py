@@ -5,7 +5,7 @@ of :mod:`sasaki.derive.cache`):
 
 ``normal_forms <functional>``
     derive the functional, fit and verify its normal forms
-    (:func:`sasaki.derive.systems.normal_forms`); the value is the picklable
+    (:func:`sasaki.derive.pipeline.normal_forms`); the value is the picklable
     dict of :class:`~sasaki.derive.normal_form.NormalForm`;
 ``render <system>``
     the numpy and C files of one system, printed from the normal forms of its
@@ -68,14 +68,14 @@ def unbounded_sympy_cache() -> None:
 
 
 def _nf(functional: str) -> dict:
-    from .systems import normal_forms
+    from .pipeline import normal_forms
 
     return normal_forms(functional)
 
 
 def _render(system: str, nfs: dict) -> dict[str, str]:
     from . import codegen
-    from .systems import first_order_system, seed_normal_forms
+    from .pipeline import first_order_system, seed_normal_forms
 
     seed_normal_forms(nfs)
     return codegen.render(first_order_system(system))
@@ -90,7 +90,7 @@ def _paper(label: str) -> dict:
 
 def _equations(nfs: dict) -> dict[str, str]:
     from . import equations
-    from .systems import seed_normal_forms
+    from .pipeline import seed_normal_forms
 
     seed_normal_forms(nfs)
     return {"equations.md": equations.markdown(), "equations.tex": equations.latex()}
@@ -118,9 +118,9 @@ def _labels() -> tuple[str, ...]:
 def plan() -> list[Unit]:
     """Every unit of ``generated/``, with its cache key."""
     from .functionals import FUNCTIONALS
-    from .systems import functional_of
+    from .pipeline import functional_of
 
-    code = ["sasaki.derive.systems"]
+    code = ["sasaki.derive.pipeline"]
     render_code = code + ["sasaki.derive.codegen", "sasaki.derive.tracking"]
     templates = [p for p in TEMPLATES.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
     units = []

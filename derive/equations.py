@@ -1,7 +1,7 @@
 """``generated/equations.md`` and ``generated/equations.tex``: every derived system.
 
 Each system is shown as its Lagrangian, its verified covariant normal form
-(:func:`sasaki.derive.systems.normal_forms`), i.e. the Euler-Lagrange
+(:func:`sasaki.derive.pipeline.normal_forms`), i.e. the Euler-Lagrange
 equations solved for the covariant derivative of every state field, the
 first-order system ``f' = D_t f - nabla_Omega f`` handed to the code
 generators, and (for the quintic in tension) the natural boundary
@@ -25,7 +25,7 @@ from sasaki.layouts import (
 
 from .exact import algebra_of, compile_exact, random_point
 from .functionals import FUNCTIONALS
-from .systems import derive, field_latex, functional_of, normal_forms
+from .pipeline import derive, field_latex, functional_of, normal_forms
 
 __all__ = ["markdown", "latex", "natural_boundary_conditions"]
 

@@ -4,7 +4,7 @@ They are assembled with :func:`sasaki.derive.first_order.build_system` and
 :mod:`sasaki.derive.so3` directly from the left-trivialised equations (jets
 ``W_{k+1} = W_k' + nabla_{W0} W_k`` of :mod:`sasaki.layouts`), so the code
 generators and backends are tested on small systems that do not need the
-variational engine (``sasaki.derive.systems``).  Names and layouts are those of
+variational engine (``sasaki.derive.pipeline``).  Names and layouts are those of
 :data:`sasaki.layouts.LAYOUTS`.
 
 * ``cubic_tension``:  W0' = W1 - nabla(W0,W0), W1' = W2 - nabla(W0,W1),
@@ -97,8 +97,8 @@ def generated_available(name: str) -> bool:
 
 @functools.cache
 def real_system(name: str):
-    """The derived FirstOrderSystem of ``name`` from ``sasaki.derive.systems``."""
-    from sasaki.derive.systems import all_systems
+    """The derived FirstOrderSystem of ``name`` from ``sasaki.derive.pipeline``."""
+    from sasaki.derive.pipeline import all_systems
 
     for s in all_systems():
         if s.name == name:

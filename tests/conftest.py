@@ -14,7 +14,7 @@ Markers (registered in pyproject.toml):
 
 Parallel runs: ``make test`` runs pytest with ``-n 2 --dist loadgroup``
 (pytest-xdist).  Tests that use the cached sympy derivations
-(``sasaki.derive.systems.derive``, ``normal_forms``, ``all_systems``, the
+(``sasaki.derive.pipeline.derive``, ``normal_forms``, ``all_systems``, the
 paper check) carry ``pytest.mark.xdist_group("derive")``, so they run in one
 worker and share its caches instead of re-deriving in both.
 """

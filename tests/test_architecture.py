@@ -112,7 +112,8 @@ def test_graph_sees_the_modules_and_their_imports():
     assert {"sasaki.fileio", "sasaki.experiment", "sasaki.derive.codegen"} <= set(g)
     assert "sasaki.fileio" in g["sasaki.experiment"]  # from .fileio import ...
     assert "sasaki.fileio" in g["sasaki.plot"]
-    assert {"sasaki.layouts", "sasaki.fileio"} <= g["sasaki.derive.__main__"]  # function-local
+    assert "sasaki.fileio" in g["sasaki.derive.__main__"]  # function-local
+    assert "sasaki.layouts" in g["sasaki.derive.driver"]
 
 
 def test_cycle_finder_finds_a_planted_cycle():

@@ -15,7 +15,7 @@ shares nothing with the code generators (no CSE, no printers, no templates).
 ``test_every_backend_matches_lambdify_exhaustive`` runs the original
 lambdify comparison on every system.
 
-Only the reference tests need the derivation (``sasaki.derive.systems``,
+Only the reference tests need the derivation (``sasaki.derive.pipeline``,
 about a minute of sympy): every other test reads the layout from
 :mod:`sasaki.layouts` (:func:`_runtime_source`), so the ``numpy_only`` pass
 of ``make test`` exercises the runtime without rebuilding any sympy.

@@ -82,7 +82,7 @@ def _engine_top(system, field: str, J: np.ndarray, params: dict):
 
 
 def _compare_with_engine(name: str, identity: bool = False) -> float:
-    from sasaki.derive.systems import first_order_system
+    from sasaki.derive.pipeline import first_order_system
 
     base = name.removesuffix("_tension")
     fn = C.COORDINATE_FUNCTIONALS[name]

@@ -154,16 +154,16 @@ def test_editing_shared_code_changes_every_fingerprint():
 
 
 def test_import_closure_follows_imports_inside_functions():
-    files = {str(p.relative_to(REPO)) for p in cache.import_closure(["sasaki.derive.systems"])}
-    # systems imports tracking inside first_order_system
+    files = {str(p.relative_to(REPO)) for p in cache.import_closure(["sasaki.derive.pipeline"])}
+    # pipeline imports tracking inside first_order_system
     assert {"derive/tracking.py", "derive/functionals.py", "sasaki/layouts.py"} <= files
-    assert "derive/paper_check.py" not in files and "derive/codegen/core.py" not in files
+    assert "derive/paper_check/__init__.py" not in files and "derive/codegen/core.py" not in files
 
 
 def test_import_closure_contains_every_module_that_loads():
     """Importing the entry modules runs no repository file outside the closure."""
     entries = [
-        "sasaki.derive.systems",
+        "sasaki.derive.pipeline",
         "sasaki.derive.codegen",
         "sasaki.derive.tracking",
         "sasaki.derive.paper_check",
@@ -230,7 +230,7 @@ def test_editing_a_template_changes_every_render_only(monkeypatch):
 
 
 def test_editing_the_paper_check_changes_its_units_only(monkeypatch):
-    changed = _changed_units(monkeypatch, "derive/paper_check.py")
+    changed = _changed_units(monkeypatch, "derive/paper_check/checks.py")
     assert changed == {f"paper_check {lab}" for lab in driver._labels()}
 
 

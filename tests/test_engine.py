@@ -17,8 +17,8 @@ import sympy as sp
 from sasaki.derive.engine import Variational
 from sasaki.derive.exact import ExactSO3, compile_exact, random_point, random_spd
 from sasaki.derive.jets import JetSpace
+from sasaki.derive.pipeline import derive, normal_forms
 from sasaki.derive.so3 import cross, identity_inertia, symbolic_inertia, vec
-from sasaki.derive.systems import derive, normal_forms
 
 # shares the derivation caches with the other derive-heavy tests (conftest.py)
 pytestmark = pytest.mark.xdist_group("derive")
@@ -108,14 +108,14 @@ def test_euler_equation_from_kinetic_energy():
 )
 def test_symbolic_J_derivation_matches_normal_form(name):
     """The fully symbolic-J derivation agrees with the verified normal forms."""
-    from sasaki.derive.systems import verify_normal_forms
+    from sasaki.derive.pipeline import verify_normal_forms
 
     verify_normal_forms(name, normal_forms(name), "symbolic", points=3)
 
 
 def test_every_system_reduces_to_bi_invariant_form():
     """J = I: the engine's own J = I derivation equals the normal forms at J = I."""
-    from sasaki.derive.systems import verify_normal_forms
+    from sasaki.derive.pipeline import verify_normal_forms
 
     for name in ("cubic_tension", "sasaki_tso3", "quintic_tension"):
         verify_normal_forms(name, normal_forms(name), "identity", points=3)

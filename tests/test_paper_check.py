@@ -23,9 +23,9 @@ from sasaki.derive.exact import ExactSO3  # noqa: E402
 from sasaki.derive.paper_check import checks  # noqa: E402
 from sasaki.derive.paper_check import transcriptions as tr  # noqa: E402
 from sasaki.derive.paper_check import vocabulary as vo  # noqa: E402
+from sasaki.derive.pipeline import derive  # noqa: E402
 from sasaki.derive.so3 import cross as matrix_cross  # noqa: E402
 from sasaki.derive.so3 import identity_inertia, rational_inertia  # noqa: E402
-from sasaki.derive.systems import derive  # noqa: E402
 
 # shares the derivation caches with the other derive-heavy tests (conftest.py)
 pytestmark = pytest.mark.xdist_group("derive")

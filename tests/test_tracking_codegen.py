@@ -24,7 +24,7 @@ pytest.importorskip("sympy")
 @pytest.fixture(scope="module", params=TRACKING_SYSTEMS)
 def reference(request):
     from sasaki.derive.first_order import numeric
-    from sasaki.derive.systems import first_order_system
+    from sasaki.derive.pipeline import first_order_system
 
     sysm = first_order_system(request.param)
     outs = [e for _, v in sysm.extra["outputs"] for e in v]

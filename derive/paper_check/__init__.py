@@ -5,7 +5,7 @@ of :mod:`sasaki.derive.functionals` is transcribed *exactly as printed*
 (typos included) in :mod:`.transcriptions`, as sympy expressions in the
 small vocabulary of unevaluated operators of :mod:`.vocabulary`.
 
-A verdict is *computed* against the derivation of :mod:`sasaki.derive.systems`:
+A verdict is *computed* against the derivation of :mod:`sasaki.derive.pipeline`:
 at exact random rational states (:mod:`sasaki.derive.exact`) each printed
 quantity is evaluated from the derived first-order system (:mod:`.flow`,
 :mod:`.evaluate`) and the residual ``lhs - rhs`` of each printed equation is

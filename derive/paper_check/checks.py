@@ -17,8 +17,8 @@ import sympy as sp
 
 from sasaki.layouts import VELOCITY_FIELD
 
+from ..pipeline import derive
 from ..so3 import hat
-from ..systems import derive
 from .corollary import check_corollary
 from .correction import Corrector, covariant_library, cross_library
 from .transcriptions import (

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import sympy as sp
 
-from ..systems import derive
+from ..pipeline import derive
 from .canonical import corrected, monomials
 from .correction import covariant_library, fit
 from .evaluate import evaluate

@@ -1,7 +1,7 @@
 """The paper's leaves on the derived flow, and exact residuals at random states.
 
 A printed equation is judged against the derivation of
-:mod:`sasaki.derive.systems`: each leaf (``q'``, ``nabla^k_{q'} v``,
+:mod:`sasaki.derive.pipeline`: each leaf (``q'``, ``nabla^k_{q'} v``,
 ``d^k Omega / dt^k``, ...) becomes a state expression of the derived
 first-order system -- covariant derivatives by ``D_t g = g' + nabla_Omega g``
 and plain derivatives by the derived flow, top jets included -- and the
@@ -81,7 +81,7 @@ class Context:
 
     ``leaf_exprs`` maps each leaf to a sympy (3, 1) matrix in the state
     symbols, for the inertia named ``inertia_key`` (a key of
-    :func:`sasaki.derive.systems.inertia_of`).
+    :func:`sasaki.derive.pipeline.inertia_of`).
     """
 
     leaf_exprs: dict
