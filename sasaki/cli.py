@@ -15,6 +15,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from .backends import BACKEND_CHOICES
+
 __all__ = ["main", "build_parser"]
 
 # Exit codes: argparse's 2 for a usage error or a missing requirement, 1 for a
@@ -156,7 +158,14 @@ def build_parser() -> argparse.ArgumentParser:
         description="Derive, check and run the dynamics of the generalized Sasaki metric on SO(3).",
     )
     sub = parser.add_subparsers(dest="command", metavar="command")
+    _add_derivation_commands(sub)
+    _add_experiment_commands(sub)
+    _add_tool_commands(sub)
+    return parser
 
+
+def _add_derivation_commands(sub) -> None:
+    """``derive`` and ``check``: the symbolic side."""
     p = sub.add_parser(
         "derive",
         help="regenerate generated/ from the symbolic derivation",
@@ -167,14 +176,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("check", help="print the paper check report (generated/paper_check.md)")
     p.set_defaults(func=_cmd_check)
 
-    def run_options(p):
-        p.add_argument("--out", default="results/paper", help="output directory (created)")
-        p.add_argument("--no-plots", action="store_true", help="skip the figures")
-        p.add_argument("--backend", choices=("auto", "c", "numpy"), default="auto",
-                       help="generated code to run (default: C if a compiler works)")
-        p.add_argument("--quiet", action="store_true",
-                       help="no progress and no table (progress is shown only on a terminal)")
 
+def _backend_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--backend", choices=BACKEND_CHOICES, default="auto",
+                   help="generated code to run (default: C if a compiler works)")
+
+
+def _run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", default="results/paper", help="output directory (created)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    _backend_option(p)
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress and no table (progress is shown only on a terminal)")
+
+
+def _add_experiment_commands(sub) -> None:
+    """``paper``, ``simulate`` and ``plan``: solve and simulate."""
     p = sub.add_parser(
         "paper",
         help="run the paper's experiment end to end",
@@ -186,7 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
             "into --out.  The scenario is `sasaki scenario show paper`."
         ),
     )
-    run_options(p)
+    _run_options(p)
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser(
@@ -198,7 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     p.add_argument("--scenario", required=True, help="TOML file, or a built-in name (paper)")
-    run_options(p)
+    _run_options(p)
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser(
@@ -213,10 +230,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nominal", choices=("quintic_tension", "cubic"), default="quintic_tension",
                    help="which nominal (quintic_tension = natural quintic in tension)")
     p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz)")
-    p.add_argument("--backend", choices=("auto", "c", "numpy"), default="auto")
+    _backend_option(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_plan)
 
+
+def _add_tool_commands(sub) -> None:
+    """``build`` and ``scenario``: the build cache and scenario files."""
     p = sub.add_parser(
         "build",
         help="compile the generated C systems into the cache",
@@ -237,7 +257,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     q.add_argument("name", help="built-in name (paper) or a TOML file")
     q.set_defaults(func=_cmd_scenario)
-    return parser
 
 
 def main(argv: list[str] | None = None) -> int:

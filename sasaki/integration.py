@@ -273,14 +273,7 @@ class Trajectory:
             K, h = self._dense[k]
             th = dt / h
             b = DOPRI5.dense @ np.array([th, th**2, th**3, th**4])
-            inc = h * (b @ K)
-            y = self.states[k]
-            z = y.copy()
-            for r, o in enumerate(rot):
-                Rn = y[o : o + 9].reshape(3, 3)
-                z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
-            z[vec] = y[vec] + inc[3 * len(rot) :]
-            out[i] = z
+            out[i] = _advance(self.states[k], h * (b @ K), rot, vec)
         return out
 
 
@@ -308,6 +301,61 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
 # ---------------------------------------------------------------------------
 # Adaptive RKMK Dormand--Prince 5(4)
 # ---------------------------------------------------------------------------
+def _advance(base: np.ndarray, inc: np.ndarray, rot, vec) -> np.ndarray:
+    """The state ``base`` moved by the trivialised increment ``inc``: each
+    rotation ``R exp(hat(u_r))``, the vector part ``v + dv``."""
+    z = base.copy()
+    for r, o in enumerate(rot):
+        Rn = base[o : o + 9].reshape(3, 3)
+        z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
+    z[vec] = base[vec] + inc[3 * len(rot) :]
+    return z
+
+
+class _Dopri5Step:
+    """One RKMK step of DOPRI5 on the trivialised state ``(u_1..u_nr, v)``.
+
+    Stage ``s`` evaluates the system at ``y`` advanced by its increment and
+    maps the rotation parts through ``dexp^{-1}`` (``u' = J_r(u)^{-1} w``).
+    """
+
+    def __init__(self, stage, rot, vec, rtol: float, atol: float):
+        self.stage, self.rot, self.vec = stage, rot, vec
+        self.nr = len(rot)
+        self.nt = 3 * self.nr + vec.size
+        self.rtol, self.atol = rtol, atol
+
+    def derivative(self, z, inc):
+        g = self.stage(z)
+        if self.nr:
+            g = g.copy()
+            for r in range(self.nr):
+                u = inc[3 * r : 3 * r + 3]
+                g[3 * r : 3 * r + 3] = so3.right_jacobian_inv(u) @ g[3 * r : 3 * r + 3]
+        return g
+
+    def attempt(self, y, K, h):
+        """Fill stages 1..6 of ``K`` (shape (7, nt)); return the new state and
+        the RMS error norm (``<= 1`` accepts)."""
+        for s in range(1, 7):
+            inc = h * (DOPRI5.a[s, :s] @ K[:s])
+            K[s] = self.derivative(_advance(y, inc, self.rot, self.vec), inc)
+        y_new = _advance(y, h * (DOPRI5.b @ K), self.rot, self.vec)
+        err = h * (DOPRI5.error @ K)
+        sc = np.empty(self.nt)
+        sc[: 3 * self.nr] = self.atol + self.rtol
+        v = self.vec
+        sc[3 * self.nr :] = self.atol + self.rtol * np.maximum(np.abs(y[v]), np.abs(y_new[v]))
+        return y_new, math.sqrt(float(np.mean((err / sc) ** 2)))
+
+
+def _reorthonormalise(y: np.ndarray, rot) -> None:
+    """One Newton--Schulz step on each rotation, against drift in exp products."""
+    for o in rot:
+        R = y[o : o + 9].reshape(3, 3)
+        y[o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * R.T @ R)).ravel()
+
+
 def integrate_adaptive(
     system, y0, T, rtol=1e-10, atol=None, t0=0.0, h0=None, max_steps=200000,
     backend="auto", **params,
@@ -326,73 +374,35 @@ def integrate_adaptive(
     t0 = validation.finite_scalar(t0, "t0")
     max_steps = validation.integer(max_steps, "max_steps", 1)
     rot, vec = _geometry(sysm)
-    nr = len(rot)
-    nt = 3 * nr + vec.size
-    stage = bound.stage
-
-    def assemble(base, inc):
-        z = base.copy()
-        for r, o in enumerate(rot):
-            Rn = base[o : o + 9].reshape(3, 3)
-            z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
-        z[vec] = base[vec] + inc[3 * nr :]
-        return z
-
-    def deriv(z, inc):
-        g = stage(z)
-        if nr:
-            g = g.copy()
-            for r in range(nr):
-                u = inc[3 * r : 3 * r + 3]
-                g[3 * r : 3 * r + 3] = so3.right_jacobian_inv(u) @ g[3 * r : 3 * r + 3]
-        return g
-
+    step = _Dopri5Step(bound.stage, rot, vec, rtol, atol)
     t, t_end = float(t0), float(t0) + T
     ts, states, dense = [t], [y.copy()], []
-    K = np.empty((7, nt))
-    K[0] = stage(y)
+    K = np.empty((7, step.nt))
+    K[0] = bound.stage(y)
     if h0 is None:
-        scale = np.linalg.norm(K[0]) + 1e-12
-        h = min(T, 0.01 * rtol ** (1 / 5) / scale * 100)
+        h = min(T, 0.01 * rtol ** (1 / 5) / (np.linalg.norm(K[0]) + 1e-12) * 100)
     else:
         h = validation.positive(h0, "h0")
     h = max(min(h, T), 1e-14 * T)
-    order = 5
-    fac_min, fac_max, safety = 0.2, 5.0, 0.9
-    steps = 0
+    fac_min, fac_max, safety, expo = 0.2, 5.0, 0.9, -1 / DOPRI5.order
     while t < t_end:
-        if steps >= max_steps:
+        if len(ts) > max_steps:
             raise RuntimeError(f"integrate_adaptive: more than {max_steps} steps")
         h = min(h, t_end - t)
-        while True:
-            for s in range(1, 7):
-                inc = h * (DOPRI5.a[s, :s] @ K[:s])
-                K[s] = deriv(assemble(y, inc), inc)
-            inc5 = h * (DOPRI5.b @ K)
-            y_new = assemble(y, inc5)
-            err = h * (DOPRI5.error @ K)
-            sc = np.empty(nt)
-            sc[: 3 * nr] = atol + rtol
-            sc[3 * nr :] = atol + rtol * np.maximum(np.abs(y[vec]), np.abs(y_new[vec]))
-            en = math.sqrt(float(np.mean((err / sc) ** 2)))
-            if en <= 1.0:
-                break
-            h *= max(fac_min, safety * en ** (-1 / order))
+        y_new, en = step.attempt(y, K, h)
+        while en > 1.0:
+            h *= max(fac_min, safety * en**expo)
             if h < 1e-14 * max(1.0, abs(t)):
                 raise RuntimeError(f"integrate_adaptive: step size underflow at t = {t}")
+            y_new, en = step.attempt(y, K, h)
         dense.append((K.copy(), h))
         t = t + h if t_end - (t + h) > 1e-14 * max(1.0, abs(t_end)) else t_end
-        # re-orthonormalise (Newton--Schulz) against drift in exp products
-        for o in rot:
-            R = y_new[o : o + 9].reshape(3, 3)
-            y_new[o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * R.T @ R)).ravel()
+        _reorthonormalise(y_new, rot)
         y = y_new
         ts.append(t)
         states.append(y.copy())
-        steps += 1
-        K[0] = K[6] if nr == 0 else stage(y)  # FSAL in v; u restarts at 0 (Jr_inv(0) = I)
-        fac = fac_max if en == 0 else min(fac_max, max(fac_min, safety * en ** (-1 / order)))
-        h *= fac
+        K[0] = K[6] if not rot else bound.stage(y)  # FSAL in v; u restarts at 0 (Jr_inv(0) = I)
+        h *= fac_max if en == 0 else min(fac_max, max(fac_min, safety * en**expo))
     return Trajectory(bound, np.array(ts), np.array(states), "dopri5", dense)
 
 
