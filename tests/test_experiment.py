@@ -95,7 +95,7 @@ def test_bad_scenario_fails_cleanly(tmp_path, capsys):
     f.write_text(S.to_toml(S.PAPER).replace("T = 2.0", "T = -2.0"))
     assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 1
     err = capsys.readouterr().err
-    assert "maneuver.T: expected a number > 0, got -2.0" in err
+    assert "maneuver.T must be a finite number > 0, got -2.0" in err
     assert not (tmp_path / "o" / "summary.json").exists()
 
 
