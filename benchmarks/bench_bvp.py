@@ -91,12 +91,12 @@ def flat_guess(sysm, d, params):
     :func:`sasaki.bvp.shooting.euclidean_guess`; the baselines start from it too,
     so the ratios compare the solvers, not the starting points.
     """
+    from sasaki.bvp import instance
     from sasaki.bvp.problems import get_problem
-    from sasaki.bvp.solve import _guess, _Instance
 
     spec = get_problem("natural_quintic_tension")
-    inst = _Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
-    return _guess(spec, params, inst, 1, None)[0].u0.copy()
+    inst = instance.Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    return instance.flat_guess(spec, params, inst, 1)[0].u0.copy()
 
 
 def scipy_shooting(sysm, d, params, natural=True):

@@ -15,10 +15,10 @@ import pytest
 
 import sasaki
 from sasaki import so3
-from sasaki.bvp import load_solution, solve_bvp
+from sasaki.bvp import Stage, load_solution, solve_bvp
+from sasaki.bvp.instance import Instance, flat_guess
 from sasaki.bvp.problems import STATE, get_problem
 from sasaki.bvp.shooting import Shooter
-from sasaki.bvp.solve import _guess, _Instance
 from sasaki.errors import BVPConvergenceError
 
 PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
@@ -132,10 +132,10 @@ def test_jacobian_matches_finite_differences(problem, rng):
     bound = sysm.bind(**prm)
     d = H.random_problem(rng, J=H.PAPER_J)
     T = 3.0
-    inst = _Instance(spec, T, d["R0"], d["R1"], d["Omega0"], d["Omega1"], 0.2 * np.ones(3),
-                     -0.1 * np.ones(3))
+    inst = Instance(spec, T, d["R0"], d["R1"], d["Omega0"], d["Omega1"], 0.2 * np.ones(3),
+                    -0.1 * np.ones(3))
     sh = Shooter(spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), 3, 60)
-    it, _ = _guess(spec, prm, inst, 3, None)
+    it, _ = flat_guess(spec, prm, inst, 3)
     F, Jm, _ = sh.residual(it, jac=True)
     h = 1e-6
     for j in range(sh.n_unknowns):
@@ -273,6 +273,27 @@ def test_save_load_roundtrip(tmp_path, paper_solutions):
     assert back.params["eps2"] == 0.5 and np.array_equal(back.params["J"], H.PAPER_J)
     assert abs(back.cost - sol.cost) == 0.0
     assert back.info["versions_saved"]["sasaki"] == sasaki.__version__
+    # the ladder's record survives the file, exactly (JSON floats round-trip)
+    assert sol.stages and back.stages == sol.stages
+    assert isinstance(back.stages[0].stage, Stage) and back.stages[-1].ok
+
+
+def test_load_file_without_stage_records(tmp_path, paper_solutions):
+    """Files written before the ladder's steps were recorded (their ``info`` held
+    free-form stage strings) load, with no stage records."""
+    import json
+
+    sol = paper_solutions["cubic"]
+    path = sol.save(tmp_path / "old")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    meta = json.loads(str(arrays.pop("meta")))
+    del meta["stages"]
+    meta["info"]["stages"] = ["newton(M=1, n_coarse=2)"]
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    back = load_solution(path, system=H.system("cubic"))
+    assert back.stages == () and back.info["stages"] == ["newton(M=1, n_coarse=2)"]
+    assert np.array_equal(back(np.linspace(0, 2, 5)), sol(np.linspace(0, 2, 5)))
 
 
 def test_api_shapes(paper_solutions):
@@ -392,19 +413,19 @@ def _battery_problem(seed, index, problem):
     [
         # T = 6.9, |Omega0| = 1.6 rad/s, a 63 degree rotation: the curve turns once
         # more than the flat guess through log(R0^T R1); damped Newton wanders from it
-        (7, 69, "cubic", "lift k="),
+        (7, 69, "cubic", Stage.LIFT),
         # J with eigenvalue ratio 36, T = 6.3, a 127 degree rotation: damped Newton
         # wanders, Levenberg-Marquardt on twice the segments reaches the coarse tolerance
-        (7, 50, "cubic", "levenberg-marquardt"),
+        (7, 50, "cubic", Stage.LEVENBERG_MARQUARDT),
     ],
 )
 def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
     d, kw = _battery_problem(seed, index, problem)
     sol = solve(problem, **d, **kw)
-    stages = sol.info["stages"]
-    hit = [s for s in stages if s.startswith(stage)]
+    stages = sol.stages
+    hit = [s for s in stages if s.stage is stage]
     assert hit, stages
-    assert not any(s.startswith("continuation") for s in stages), stages
+    assert not any(s.stage.is_continuation for s in stages), stages
     assert sol.residual_history[-1] <= 1e-10
     assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
     assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9

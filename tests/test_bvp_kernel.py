@@ -17,10 +17,10 @@ import pytest
 
 from sasaki import so3
 from sasaki.bvp import solve_bvp
+from sasaki.bvp.instance import Instance
 from sasaki.bvp.kernel import SensKernel
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.shooting import Iterate, Shooter
-from sasaki.bvp.solve import _Instance
 
 PARAMS = {
     "cubic": {},
@@ -93,7 +93,7 @@ def test_two_level_result_passes_exact_newton_test(problem):
     sol = solve_bvp(problem, **d, **eps, system=sysm)
     M, n = sol.info["segments"], sol.info["steps_per_segment"]
     assert M >= 2  # the interior nodes (all columns, theta ones in closed form) are exercised
-    inst = _Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    inst = Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
     bound = sysm.bind(J=H.PAPER_J, **eps)
     sh = Shooter(spec, bound, d["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n)
     it = _iterate_of(sol, spec, sh)

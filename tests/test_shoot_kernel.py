@@ -15,10 +15,12 @@ import pytest
 
 from sasaki import so3
 from sasaki.bvp import shooting, solve_bvp
+from sasaki.bvp.instance import Instance, flat_guess
 from sasaki.bvp.kernel import SensKernel
+from sasaki.bvp.level import PYTHON_HELPS
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.shooting import Shooter
-from sasaki.bvp.solve import _guess, _Instance, _params
+from sasaki.bvp.solve import _params
 
 PROBLEMS = ("cubic", "natural_quintic_tension", "quintic_tension")
 DATA = dict(
@@ -48,13 +50,13 @@ def _make(problem, M, n, method, use_c):
     eps = EPS[problem]
     params = _params(spec, H.PAPER_J, None, eps.get("eps1"), eps.get("eps2"))
     w10, w1T = W1.get(problem, (None, None))
-    inst = _Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
-                     w10, w1T)
+    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
+                    w10, w1T)
     b = _system(problem).bind(**params)
     sh = Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
                  SensKernel.of(b), method, use_c=use_c)
     assert (sh._c is not None) == use_c
-    it, _ = _guess(spec, params, inst, M, None)
+    it, _ = flat_guess(spec, params, inst, M)
     return sh, it
 
 
@@ -148,7 +150,8 @@ def test_solve_bvp_c_level_matches_python_path(problem, method, monkeypatch):
     monkeypatch.setattr(shooting._CShooter, "solve_level", spy)
     sol_c = solve_bvp(problem, **kw)
     assert calls and calls[-1] == 0  # the C level solve converged and was used
-    assert not any("Python path" in st for st in sol_c.info["stages"])
+    # and no C level solve handed over to the Python path
+    assert not any(c in PYTHON_HELPS for st in sol_c.stages for c in st.c_status)
     monkeypatch.setattr(shooting._CShooter, "of", classmethod(lambda cls, sh: None))
     calls.clear()
     sol_p = solve_bvp(problem, **kw)

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .problems import get_problem
+from .stages import StageRecord
 
 __all__ = ["BVPSolution", "load_solution"]
 
@@ -27,10 +28,13 @@ class BVPSolution:
     points for RKMK8, 4 for CF4),
     ``sol.iterations`` the total Newton iterations (over all continuation
     stages), ``sol.residual_history`` the inf-norm residuals, ``sol.info``
-    details (segments, steps, integration-error estimate, continuation).
+    details (segments, steps, integration-error estimate), ``sol.stages``
+    the steps of the rescue ladder that ran (:class:`sasaki.bvp.stages.StageRecord`;
+    empty for files saved before they were recorded).
     """
 
-    def __init__(self, problem, params, data, trajectory, iterations, residual_history, info):
+    def __init__(self, problem, params, data, trajectory, iterations, residual_history, info,
+                 stages=()):
         self.problem = problem
         self.spec = get_problem(problem)
         self.system_name = self.spec.system
@@ -40,6 +44,7 @@ class BVPSolution:
         self.iterations = int(iterations)
         self.residual_history = [float(r) for r in residual_history]
         self.info = dict(info)
+        self.stages: tuple[StageRecord, ...] = tuple(stages)
         self._cost = None
 
     def __repr__(self):
@@ -114,6 +119,7 @@ class BVPSolution:
             "iterations": self.iterations,
             "method": self.trajectory.method,
             "info": _jsonable(self.info),
+            "stages": [r.to_json() for r in self.stages],
             "versions": {"sasaki": sasaki.__version__, "numpy": np.__version__},
             "backend": getattr(self.trajectory.system, "backend", None),
         }
@@ -182,6 +188,8 @@ def load_solution(path, system=None, backend="auto"):
     data = {k[5:]: (v if v.ndim else float(v)) for k, v in arrays.items() if k.startswith("data_")}
     info = dict(meta.get("info", {}))
     info["versions_saved"] = meta.get("versions")
+    stages = tuple(StageRecord.from_json(r) for r in meta.get("stages", ()))
     return BVPSolution(
-        meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"], info
+        meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"], info,
+        stages,
     )

@@ -1,0 +1,107 @@
+"""The boundary data of one solve (possibly scaled for continuation) and its flat guess."""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+
+from sasaki import so3
+
+from .problems import STATE
+from .shooting import Iterate, euclidean_guess
+
+__all__ = ["Instance", "auto_steps", "flat_guess", "frequency"]
+
+
+class Instance:
+    """Boundary data, possibly scaled by a continuation parameter s in (0, 1].
+
+    ``bound`` is the bound system the instance is shot with (continuation in
+    the inertia gives each instance its own); ``None`` for data-only uses.
+    """
+
+    def __init__(self, spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s=1.0, s_vel=None, bound=None):
+        """``s`` scales the rotation ``log(R0^T R1)``; ``s_vel`` (default ``s``) the
+        velocity data (``Omega``, ``W1``)."""
+        self.spec = spec
+        self.T = T
+        self.bound = bound
+        X = so3.log(R0.T @ R1)
+        sv = s if s_vel is None else s_vel
+        self.R0 = R0
+        self.R1 = R1 if s == 1.0 else R0 @ so3.exp(s * X)
+        self.X = s * X
+        self.Om0, self.Om1 = sv * Om0, sv * Om1
+        self.jets0, self.jetsT = {}, {}
+        if spec.name == "quintic_tension":
+            self.jets0["W1"], self.jetsT["W1"] = sv * W1_0, sv * W1_T
+        elif spec.name == "natural_quintic_tension":
+            self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
+
+    def lifted(self, k):
+        """The same data with the flat guess ending at another preimage of ``R0^T R1``:
+        ``X + 2 pi k n`` about the axis ``n`` of ``X`` (of ``Omega0 + Omega1`` when ``X``
+        is ~0), i.e. the flat curve turns ``k`` more times; ``(instance, sign)``, the
+        sign of ``(Omega0 + Omega1) . n`` (the winding the velocities prefer)."""
+        new = copy.copy(self)
+        ax = self.X
+        if float(np.linalg.norm(ax)) < 1e-6:
+            ax = self.Om0 + self.Om1
+            if float(np.linalg.norm(ax)) < 1e-12:
+                ax = np.array([0.0, 0.0, 1.0])
+        n = ax / np.linalg.norm(ax)
+        new.X = self.X + 2.0 * math.pi * k * n
+        return new, 1.0 if float((self.Om0 + self.Om1) @ n) >= 0.0 else -1.0
+
+    def y0_known(self):
+        """The initial state ``(n,)`` with the unknown jets zeroed."""
+        y = np.zeros(self.spec.n)
+        y[:9] = self.R0.ravel()
+        y[STATE["W0"]] = self.Om0
+        for f, v in self.jets0.items():
+            y[STATE[f]] = v
+        return y
+
+    def targets(self):
+        """The matched jets at ``t = T``: field -> ``(3,)``."""
+        return {"W0": self.Om1, **self.jetsT}
+
+
+def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
+    """The flat (Euclidean) guess on ``M`` segments: ``(iterate, jets (M + 1, order + 1, 3))``."""
+    times = [inst.T * i / M for i in range(M + 1)]
+    x, jets = euclidean_guess(
+        spec, params, inst.T, inst.X, inst.Om0, inst.Om1, inst.jets0, inst.jetsT, times
+    )
+    u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
+    nodes = []
+    for i in range(1, M):
+        y = np.empty(spec.n)
+        y[:9] = (inst.R0 @ so3.exp(x[i])).ravel()
+        y[9:] = jets[i].ravel()
+        nodes.append(y)
+    return Iterate(u0, nodes), jets
+
+
+def frequency(spec, params, jets) -> float:
+    """A time-scale estimate 1/s from the guess jets and the tension parameters."""
+    lam = 1e-3
+    mags = [0.0] * jets.shape[1]
+    for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
+        for k, (x, y, z) in enumerate(r):
+            mags[k] = max(mags[k], x * x + y * y + z * z)
+    for k, m2 in enumerate(mags):
+        lam = max(lam, m2 ** (0.5 / (k + 1)))
+    for p in ("eps", "eps2"):
+        lam = max(lam, params.get(p, 0.0))
+    lam = max(lam, math.sqrt(params.get("eps1", 0.0)))
+    return lam
+
+
+def auto_steps(spec, params, T, jets, M, steps_per_unit, min_steps) -> int:
+    """Coarse steps per segment: ``steps_per_unit * T * frequency`` in total, at least
+    ``min_steps`` per segment."""
+    lam = frequency(spec, params, jets)
+    total = max(min_steps * M, int(math.ceil(T * lam * steps_per_unit)))
+    return max(min_steps, int(math.ceil(total / M)))

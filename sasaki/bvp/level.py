@@ -1,0 +1,259 @@
+"""One level solve of :func:`sasaki.solve_bvp`: coarse Newton, step-count control, chord.
+
+A :class:`Context` holds what every step of the rescue ladder shares (the
+problem, the solver options, the shooters packed so far, the residual
+history and the best iterate); :func:`solve_level` solves one instance of the
+boundary data from one starting iterate and returns a :class:`LevelResult`.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .instance import Instance, auto_steps, flat_guess
+from .kernel import SensKernel
+from .shooting import Best, Iterate, Shooter
+
+__all__ = ["Context", "LevelResult", "Options", "solve_level"]
+
+# the integrators: order, and the coarse level's steps per unit of T * (time-scale) and
+# per segment at least.  The coarse level only has to be accurate enough for its
+# Jacobian to drive the chord iterations (relative error ~1e-3): two order-8 steps per
+# segment give that on the paper's problems, CF4 needs ~8; the fewer sensitivity steps,
+# the cheaper a solve (measured in benchmarks/bench_bvp.py)
+ORDER = {"rk8": 8, "cf4": 4}
+STEPS_PER_UNIT = {"rk8": 0.25, "cf4": 8.0}
+MIN_STEPS = {"rk8": 2, "cf4": 8}
+# statuses of the C level solve after which the Python path can do better: a failed
+# line search (it adds Levenberg-Marquardt), a singular Jacobian (least squares), a
+# step count beyond the C buffer
+PYTHON_HELPS = (2, 4, 6)
+
+
+@dataclass(frozen=True)
+class Options:
+    """The solver settings of :func:`sasaki.solve_bvp` (its docstring has their meaning).
+
+    ``steps`` is the fixed final step count per segment, ``None`` for the
+    automatic one; ``coarse_tol`` is already ``max(coarse_tol, tol)``.
+    """
+
+    tol: float
+    step_tol: float
+    max_iter: int
+    coarse_tol: float
+    int_tol: float
+    steps: int | None
+    method: str
+    steps_per_unit: float
+
+    @property
+    def order(self) -> int:
+        return ORDER[self.method]
+
+    @property
+    def rich(self) -> float:
+        """Richardson: ``e(n) ~ (F_{n/2} - F_n) / (2^p - 1)``."""
+        return 2.0 ** self.order - 1.0
+
+
+@dataclass
+class LevelResult:
+    """The outcome of :func:`solve_level`.
+
+    ``iterate`` is the last iterate and ``shooter`` the shooter at ``steps``
+    steps per segment; when ``ok``, ``outs`` are the segment states at
+    ``steps`` (``outs[i][0]`` is ``(steps + 1, n)``) and ``err`` the
+    integration-error estimate of the residual (``None`` when ``steps`` was
+    fixed or the level was not final).
+    """
+
+    ok: bool
+    iterate: Iterate
+    shooter: Shooter
+    outs: list | None
+    steps: int
+    err: float | None = None
+
+
+@dataclass
+class Context:
+    """A problem as the ladder solves it, and what its steps accumulate.
+
+    ``full`` is the instance of the given data; ``data`` the validated
+    ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` from which continuation
+    instances are scaled.
+    """
+
+    spec: object
+    params: dict
+    system: object
+    bound: object
+    data: tuple
+    opts: Options
+    full: Instance = field(init=False)
+    history: list = field(default_factory=list)
+    best: Best = field(default_factory=Best)
+    iterations: int = 0
+    c_status: list = field(default_factory=list)  # of the C level solves, per ladder step
+    _shooters: dict = field(default_factory=dict)  # (id(inst), M) -> (inst, Shooter)
+
+    def __post_init__(self):
+        self.full = Instance(self.spec, *self.data, bound=self.bound)
+
+    def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
+        """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
+        inertia ``(1 - s_J) tr(J)/3 I + s_J J``."""
+        return Instance(self.spec, *self.data, s_rot, s_vel, bound=self._bound_at(s_J))
+
+    def _bound_at(self, sigma):
+        if sigma == 1.0:
+            return self.bound
+        J = self.params["J"]
+        Js = (1.0 - sigma) * (np.trace(J) / 3.0) * np.eye(3) + sigma * J
+        return self.system.bind(**{**self.params, "J": Js})
+
+    def shooter(self, inst: Instance, M: int, n: int) -> Shooter:
+        """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
+        instance and ``M``)."""
+        key = (id(inst), M)
+        if key not in self._shooters:
+            b = inst.bound
+            sh = Shooter(
+                self.spec, b, inst.T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
+                SensKernel.of(b), self.opts.method,
+            )
+            self._shooters[key] = (inst, sh)  # inst kept alive: its id stays unique
+            return sh
+        return self._shooters[key][1].with_steps(n)
+
+    def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
+        return flat_guess(self.spec, self.params, inst, M)
+
+    def coarse_steps(self, jets: np.ndarray, M: int) -> int:
+        """The coarse steps per segment for a guess with ``jets``."""
+        o = self.opts
+        return auto_steps(self.spec, self.params, self.full.T, jets, M, o.steps_per_unit,
+                          MIN_STEPS[o.method])
+
+
+def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, final: bool,
+                iters: int | None = None) -> LevelResult:
+    """Solve one instance from ``it`` on ``M`` segments, starting at ``n_c`` steps.
+
+    1. Damped Newton with exact Jacobians on ``n_c`` steps per segment
+       (cheap: the sensitivities are the expensive part) to
+       ``|F| <= coarse_tol``, at most ``iters`` (default ``max_iter``)
+       iterations.  Not final (a continuation stage): done.
+    2. The step count ``n`` for the integration-error target ``int_tol``
+       from the order-p law, ``e(n) = e(n_c) (n_c / n)^p`` (p = 8 for
+       ``rk8``, 4 for ``cf4``), with ``e(n_c)`` from the coarse residual
+       at ``n_c`` and ``2 n_c`` steps.
+    3. Chord iterations at ``n`` with the Jacobian at ``2 n_c`` (plain
+       integrations only); if they stop contracting, Newton with exact
+       Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
+    4. Verification: ``e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol`` at
+       the converged iterate, else ``n`` grows by the order-p law and 3
+       repeats.
+
+    A final level runs in the generated C kernel when the system has it.
+    """
+    o = ctx.opts
+    iters = o.max_iter if iters is None else iters
+    sh_c = ctx.shooter(inst, M, n_c)
+    if final and sh_c._c is not None:
+        res = _c_level(ctx, sh_c, it, n_c, iters)
+        if res is not None:
+            return res
+    ok, it, k, outs, F = sh_c.newton(
+        it, tol=o.coarse_tol, step_tol=math.inf, max_iter=iters, history=ctx.history,
+        best=ctx.best, final_step=False,
+    )
+    ctx.iterations += k
+    if not ok or not final:
+        return LevelResult(ok, it, sh_c, outs, n_c)
+    return _fine(ctx, inst, it, M, n_c, F)
+
+
+def _c_level(ctx: Context, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
+    """Steps 1-4 of :func:`solve_level` in one call of the generated C kernel; ``None``
+    when it fails in a way the Python path can do better on (``PYTHON_HELPS``: that
+    path adds Levenberg-Marquardt steps and least squares, from the same start)."""
+    o = ctx.opts
+    rc, it_c, k, n, err, _exact, outs, _F = sh_c._c.solve_level(
+        it, n_c, 0 if o.steps is None else int(o.steps), o.order, o.coarse_tol, o.tol,
+        o.step_tol, o.int_tol, iters, ctx.history, ctx.best,
+    )
+    ctx.iterations += k
+    ctx.c_status.append(rc)
+    if rc == 0:
+        return LevelResult(True, it_c, sh_c.with_steps(n), outs, n, err)
+    if rc not in PYTHON_HELPS:
+        # not converged, non-finite or unverified: the Python path would repeat the
+        # same iterations
+        return LevelResult(False, it_c, sh_c, None, n_c)
+    return None
+
+
+def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F) -> LevelResult:
+    """Steps 2-4 of :func:`solve_level` from the coarse solution ``it`` (residual ``F``)."""
+    o = ctx.opts
+    # the residual at 2 n_c steps, with its Jacobian: that Jacobian's integration
+    # error is 2^p times smaller than the coarse one's, so the chord iterations below
+    # contract 2^p times faster (two fewer fine integrations for one Jacobian)
+    sh2 = ctx.shooter(inst, M, 2 * n_c)
+    F2, Jc, _ = sh2.residual(it, jac=True)
+    if o.steps is not None:
+        n = int(o.steps)
+    else:
+        e_c = float(np.abs(F2 - F).max()) * (o.rich + 1.0) / o.rich
+        n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * o.int_tol)) ** (1.0 / o.order))))
+    # Newton step plus Richardson extrapolation: F_inf ~ F + (2^p/(2^p-1))(F_{2n_c} - F) is
+    # the residual of the undiscretised problem up to o(h^p), so the chord iterations
+    # at n steps start about an order closer than from the coarse solution.
+    try:
+        dz = -np.linalg.solve(Jc, F + ((o.rich + 1.0) / o.rich) * (F2 - F))
+        if np.isfinite(dz).all():
+            it = sh2.apply(it, dz)
+    except np.linalg.LinAlgError:
+        pass
+    for _ in range(6):
+        n += n % 2
+        sh = ctx.shooter(inst, M, n)
+        ok, it_n, outs, F, Jc = _converge_at(ctx, inst, sh, M, n_c, it, Jc)
+        if not ok:
+            return LevelResult(False, it_n, sh, outs, n)
+        it = it_n
+        if o.steps is not None:
+            return LevelResult(True, it, sh, outs, n)
+        Fh, _, _ = ctx.shooter(inst, M, n // 2).residual(it, jac=False)
+        err = float(np.abs(Fh - F).max()) / o.rich
+        if err <= o.int_tol:
+            return LevelResult(True, it, sh, outs, n, err)
+        n = int(math.ceil(n * max(1.25, (err / (0.5 * o.int_tol)) ** (1.0 / o.order))))
+    return LevelResult(False, it, sh, outs, n)
+
+
+def _converge_at(ctx: Context, inst: Instance, sh: Shooter, M: int, n_c: int, it: Iterate, Jc):
+    """Step 3 of :func:`solve_level` at ``sh``'s step count: chord iterations with ``Jc``,
+    then exact Newton; ``(ok, iterate, outs, F, Jacobian for the next chord)``."""
+    o, hist, best = ctx.opts, ctx.history, ctx.best
+    ok, it_n, k, outs, F = sh.chord(it, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
+                                    best=best)
+    ctx.iterations += k
+    if not ok and sh.steps > 4 * n_c:
+        # the coarse Jacobian is too far off: a fresh exact one at an intermediate
+        # step count (a quarter of the cost of one at n) usually restores contraction
+        _, Jc, _ = ctx.shooter(inst, M, 4 * n_c).residual(it_n, jac=True)
+        ok, it_n, k, outs, F = sh.chord(it_n, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
+                                        best=best)
+        ctx.iterations += k
+    if not ok:  # exact Newton at this step count
+        ok, it_n, k, outs, F = sh.newton(it_n, tol=o.tol, step_tol=o.step_tol,
+                                         max_iter=o.max_iter, history=hist, best=best)
+        ctx.iterations += k
+        if ok:
+            Jc = sh.last_jac
+    return ok, it_n, outs, F, Jc

@@ -1,0 +1,81 @@
+"""The steps of :func:`sasaki.solve_bvp`'s rescue ladder, and the record of one that ran."""
+from __future__ import annotations
+
+import enum
+import math
+from dataclasses import asdict, dataclass
+
+__all__ = ["Stage", "StageRecord"]
+
+
+class Stage(enum.Enum):
+    """A step of the rescue ladder (:mod:`sasaki.bvp.ladder`), in ladder order."""
+
+    NEWTON = "newton"  # coarse Newton from the flat guess, then the final level
+    MORE_STEPS = "more-steps"  # the same with 4x the coarse steps
+    LIFT = "lift"  # the flat guess through another preimage of R0^T R1
+    LEVENBERG_MARQUARDT = "levenberg-marquardt"  # on twice the segments
+    CONTINUATION_DATA = "continuation:data"
+    CONTINUATION_DATA_INERTIA = "continuation:data+inertia"
+    CONTINUATION_ROTATION_VELOCITY = "continuation:rotation,velocity"
+    CONTINUATION_VELOCITY_ROTATION = "continuation:velocity,rotation"
+    MORE_SEGMENTS = "more-segments"  # the ladder again from a guess on more segments
+
+    @property
+    def is_continuation(self) -> bool:
+        return self.value.startswith("continuation:")
+
+
+@dataclass(frozen=True)
+class StageRecord:
+    """One ladder step that ran.
+
+    Attributes
+    ----------
+    stage : the step.
+    seconds : its wall time (``time.perf_counter``).
+    residual : ``|F|_inf`` of the last residual it evaluated (nan: none).
+    ok : it returned the solution.
+    segments, coarse_steps : the shooting segments and coarse steps per
+        segment it started from (``MORE_SEGMENTS``: those of the new guess).
+    iterations : the Newton, chord and Levenberg-Marquardt iterations it ran.
+    c_status : the statuses of the generated C level solves it called, in
+        order (0 converged; see ``_PYTHON_HELPS`` in :mod:`sasaki.bvp.level`
+        for those after which the Python path ran).
+    winding : ``LIFT`` only: the extra turns ``k`` of the guess.
+    s_reached : continuation only: the largest data parameter ``s`` solved.
+    """
+
+    stage: Stage
+    seconds: float
+    residual: float
+    ok: bool
+    segments: int
+    coarse_steps: int
+    iterations: int = 0
+    c_status: tuple[int, ...] = ()
+    winding: int = 0
+    s_reached: float = 0.0
+
+    def __str__(self) -> str:
+        extra = f", k={self.winding}" if self.stage is Stage.LIFT else ""
+        if self.stage.is_continuation:
+            extra = f", s={self.s_reached:.4g}"
+        return (f"{self.stage.value}(M={self.segments}, n_coarse={self.coarse_steps}{extra}): "
+                f"{'ok' if self.ok else 'fail'}, |F| {self.residual:.2e}, {self.seconds:.3g} s")
+
+    def to_json(self) -> dict:
+        """A JSON-able dict (nan residual as ``None``); inverse :meth:`from_json`."""
+        d = asdict(self)
+        d["stage"] = self.stage.value
+        d["c_status"] = list(self.c_status)
+        d["residual"] = self.residual if math.isfinite(self.residual) else None
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> StageRecord:
+        d = dict(d)
+        d["stage"] = Stage(d["stage"])
+        d["c_status"] = tuple(d.get("c_status", ()))
+        d["residual"] = math.nan if d.get("residual") is None else float(d["residual"])
+        return cls(**d)
