@@ -426,6 +426,40 @@ def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stag
     hit = [s for s in stages if s.stage is stage]
     assert hit, stages
     assert not any(s.stage.is_continuation for s in stages), stages
+    # that rescue is the step that solved it, and the last one that ran
+    assert stages[-1].stage is stage and stages[-1].ok
+    assert not any(s.ok for s in stages[:-1]), stages
     assert sol.residual_history[-1] <= 1e-10
     assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
     assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
+
+
+def test_stage_records_of_a_plain_solve(paper_solutions):
+    """The paper's problems converge at the first step; its record agrees with the
+    solution's own fields."""
+    for p, sol in paper_solutions.items():
+        (rec,) = sol.stages
+        assert rec.stage is Stage.NEWTON and rec.ok, (p, rec)
+        assert rec.residual == sol.residual_history[-1] and rec.iterations == sol.iterations
+        assert rec.segments == sol.info["segments"] and 0.0 < rec.seconds < 60.0
+
+
+def test_ladder_asks_the_deadline_between_steps(monkeypatch):
+    """A deadline that expires after the first step stops the ladder there: the
+    problem that needs Levenberg-Marquardt (the fifth step) then fails."""
+    import sasaki.bvp.solve as S
+
+    asked = []
+
+    class AfterOneStep:
+        def expired(self):
+            asked.append(1)
+            return len(asked) > 1
+
+    walk = S.walk
+    monkeypatch.setattr(S, "walk", lambda *a: walk(*a, deadline=AfterOneStep()))
+    d, kw = _battery_problem(7, 50, "cubic")
+    with pytest.raises(BVPConvergenceError, match=r"stages: newton\(M=4, n_coarse=2\): fail, "
+                       r"[^;]*\) \(hint") as ei:
+        solve("cubic", **d, **kw)
+    assert len(asked) == 2 and ei.value.residual_history

@@ -111,7 +111,7 @@ def test_newton_and_chord_match_python(problem, method, M):
         ok, it1, k, _, F1 = sh.newton(it, tol=1e-4, step_tol=np.inf, max_iter=40, history=hn,
                                       final_step=False)
         Jm = sh.last_jac
-        # the chord of solve_at: a finer step count with the coarse Jacobian
+        # the chord of solve_level: a finer step count with the coarse Jacobian
         fine = sh.with_steps(2 * n)
         ok2, it2, k2, outs2, F2 = fine.chord(it1, Jm, tol=1e-10, step_tol=1e-12, history=hc)
         runs.append(dict(ok=ok, k=k, hn=hn, z1=it1.vector(), J=Jm, ok2=ok2, k2=k2, hc=hc,

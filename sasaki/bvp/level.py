@@ -14,6 +14,7 @@ import numpy as np
 
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
+from .problems import ProblemSpec
 from .shooting import Best, Iterate, Shooter
 
 __all__ = ["Context", "LevelResult", "Options", "solve_level"]
@@ -87,7 +88,7 @@ class Context:
     instances are scaled.
     """
 
-    spec: object
+    spec: ProblemSpec
     params: dict
     system: object
     bound: object

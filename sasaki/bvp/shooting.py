@@ -679,7 +679,7 @@ class _CShooter:
     def solve_level(self, it, n_c, n_fixed, order, coarse_tol, tol, step_tol, int_tol,
                     max_iter, history, best):
         """The whole final-level solve in one C call (``shoot_solve_p``; the steps of
-        :func:`sasaki.bvp.solve.solve_bvp`'s ``solve_at``).
+        :func:`sasaki.bvp.level.solve_level`).
 
         ``self.sh`` must be the shooter at ``n_c`` steps.  Returns ``(status, it, iterations,
         n, err, exact_rounds, outs, F)``; ``status`` 0 is converged (``outs`` the segment
