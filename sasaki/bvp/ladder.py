@@ -76,6 +76,8 @@ class Outcome:
 
 
 class Step(Protocol):
+    """A ladder step: its name, and ``run`` from the current rung."""
+
     stage: Stage
 
     def run(self, ctx: Context, rung: Rung) -> Outcome: ...

@@ -95,11 +95,11 @@ class Context:
     data: tuple
     opts: Options
     full: Instance = field(init=False)
-    history: list = field(default_factory=list)
-    best: Best = field(default_factory=Best)
-    iterations: int = 0
-    c_status: list = field(default_factory=list)  # of the C level solves, per ladder step
-    _shooters: dict = field(default_factory=dict)  # (id(inst), M) -> (inst, Shooter)
+    history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
+    best: Best = field(default_factory=Best, init=False)
+    iterations: int = field(default=0, init=False)
+    c_status: list = field(default_factory=list, init=False)  # of C level solves, per step
+    _shooters: dict = field(default_factory=dict, init=False)  # (id(inst), M) -> (inst, Shooter)
 
     def __post_init__(self):
         self.full = Instance(self.spec, *self.data, bound=self.bound)
