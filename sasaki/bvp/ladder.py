@@ -10,10 +10,11 @@ between steps whether to go on.
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
-from dataclasses import dataclass, replace
-from typing import Protocol
+from dataclasses import dataclass
+from typing import NamedTuple, Protocol
 
 from .level import Context, LevelResult, solve_level
 from .shooting import Iterate
@@ -44,8 +45,7 @@ PATHS = {
 }
 
 
-@dataclass(frozen=True)
-class Rung:
+class Rung(NamedTuple):  # immutable, and cheaper to build than a frozen dataclass
     """Where the ladder stands: ``M`` segments, the flat guess on them, ``n`` coarse
     steps per segment."""
 
@@ -62,8 +62,7 @@ class Rung:
         return cls(M, it, n)
 
 
-@dataclass(frozen=True)
-class Outcome:
+class Outcome(NamedTuple):  # as Rung
     """What a step did: ``solution`` (``None``: none found), the rung the next step
     starts from, and for its record the segments and coarse steps it used."""
 
@@ -108,7 +107,8 @@ class FromGuess:
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         k = 0
         if self.winding == 0:
-            rung = replace(rung, n=self.more_steps * rung.n)
+            if self.more_steps != 1:
+                rung = Rung(rung.M, rung.guess, self.more_steps * rung.n)
             it, n = rung.guess, rung.n
         else:
             _, sign = ctx.full.lifted(1)
@@ -182,6 +182,7 @@ class MoreSegments:
         return Outcome(None, new, new.M, new.n)
 
 
+@functools.cache  # the steps are immutable: built once, not per solve
 def ladder(continuation: bool = True) -> tuple[Step, ...]:
     """The steps of :func:`sasaki.solve_bvp`, in order (``continuation=False``: Newton only).
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -33,8 +34,7 @@ MIN_STEPS = {"rk8": 2, "cf4": 8}
 PYTHON_HELPS = (2, 4, 6)
 
 
-@dataclass(frozen=True)
-class Options:
+class Options(NamedTuple):  # immutable, and built per solve: a tuple is cheapest
     """The solver settings of :func:`sasaki.solve_bvp` (its docstring has their meaning).
 
     ``steps`` is the fixed final step count per segment, ``None`` for the

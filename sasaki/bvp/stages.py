@@ -26,7 +26,7 @@ class Stage(enum.Enum):
         return self.value.startswith("continuation:")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class StageRecord:
     """One ladder step that ran.
 
