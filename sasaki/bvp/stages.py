@@ -40,7 +40,7 @@ class StageRecord:
         segment it started from (``MORE_SEGMENTS``: those of the new guess).
     iterations : the Newton, chord and Levenberg-Marquardt iterations it ran.
     c_status : the statuses of the generated C level solves it called, in
-        order (0 converged; see ``_PYTHON_HELPS`` in :mod:`sasaki.bvp.level`
+        order (0 converged; see ``PYTHON_HELPS`` in :mod:`sasaki.bvp.level`
         for those after which the Python path ran).
     winding : ``LIFT`` only: the extra turns ``k`` of the guess.
     s_reached : continuation only: the largest data parameter ``s`` solved.
