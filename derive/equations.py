@@ -121,12 +121,7 @@ def _md_system(name: str, label: str, rows: list[tuple[str, str]]) -> list[str]:
     )
     lines.append("")
     lines.append("$$")
-    lines.append(r"\begin{aligned}")
-    lines.append(rf"\dot R &= R\,\hat{{{om}}} \\")
-    for i, (f, tex) in enumerate(rows):
-        end = r" \\" if i < len(rows) - 1 else ""
-        lines.append(rf"D_t {field_latex(f)} &= {tex}{end}")
-    lines.append(r"\end{aligned}")
+    lines += _aligned(om, rows, "aligned")
     lines.append("$$")
     lines.append("")
     lines.append(
@@ -190,6 +185,16 @@ TRACKING_MD = [
 ]
 
 
+def _aligned(om: str, rows, env: str) -> list[str]:
+    """``Rdot = R hat(Omega)`` and ``D_t f = ...`` for each row, in a LaTeX ``env``."""
+    lines = [rf"\begin{{{env}}}", rf"\dot R &= R\,\hat{{{om}}} \\"]
+    for i, (f, tex) in enumerate(rows):
+        end = r" \\" if i < len(rows) - 1 else ""
+        lines.append(rf"D_t {field_latex(f)} &= {tex}{end}")
+    lines.append(rf"\end{{{env}}}")
+    return lines
+
+
 def latex() -> str:
     """A fragment that compiles inside ``\\documentclass{article}`` with amsmath."""
     lines = [f"% {HEADER}", r"% \usepackage{amsmath} is required.", r"\section*{Derived equations}"]
@@ -201,12 +206,7 @@ def latex() -> str:
         lines.append(rf"\subsection*{{\texttt{{{title}}} (paper: {lab})}}")
         lag = LAGRANGIANS[fn.name] + (rf",\quad {SPECIALS[name]}" if name in SPECIALS else "")
         lines.append(rf"\[ L = {lag} \]")
-        lines.append(r"\begin{align*}")
-        lines.append(rf"\dot R &= R\,\hat{{{om}}} \\")
-        for i, (f, tex) in enumerate(rows):
-            end = r" \\" if i < len(rows) - 1 else ""
-            lines.append(rf"D_t {field_latex(f)} &= {tex}{end}")
-        lines.append(r"\end{align*}")
+        lines += _aligned(om, rows, "align*")
     lines.append(r"\subsection*{Natural boundary conditions of the quintic in tension}")
     lines.append(r"\begin{itemize}")
     lines += [rf"\item {s}" for s in natural_boundary_conditions()]
