@@ -173,13 +173,23 @@ def _prune(
     return tuple(keep)
 
 
-def prepare(system: FirstOrderSystem) -> CodegenData:
-    """Jacobians, the single canonical CSE pass, and per-function pruning."""
-    state = tuple(system.state)
-    n = len(state)
-    index = {s: i for i, s in enumerate(state)}
+@dataclass(frozen=True)
+class _Layout:
+    """Where each field sits in ``y``, in ``y_triv`` and in the stage vector."""
 
-    # layout bookkeeping: rotation fields are the 9-entry fields
+    rot_offsets: tuple[int, ...]
+    rot_triv_offsets: tuple[int, ...]
+    vec_indices: tuple[int, ...]
+    vec_triv_indices: tuple[int, ...]
+    n_triv: int
+
+    @property
+    def n_stage(self) -> int:
+        return 3 * len(self.rot_offsets) + len(self.vec_indices)
+
+
+def _layout(system: FirstOrderSystem) -> _Layout:
+    """Offsets of the rotation fields (the 9-entry fields) and the vector entries."""
     rot_names = [r for r, _ in system.rotations]
     rot_offsets, rot_triv, vec_idx, vec_triv = [], [], [], []
     i = it = 0
@@ -193,26 +203,20 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
             vec_triv.extend(range(it, it + size))
             it += size
         i += size
-    n_triv = it
-    k = len(rot_offsets)
-    n_stage = 3 * k + len(vec_idx)
+    return _Layout(tuple(rot_offsets), tuple(rot_triv), tuple(vec_idx), tuple(vec_triv), it)
 
-    rhs = [sp.sympify(e) for e in system.rhs]
-    omegas = [sp.sympify(w) for _, om in system.rotations for w in om]
-    stage = omegas + [rhs[j] for j in vec_idx]
 
-    # exact Jacobian of (rhs, omegas) with respect to the full state
-    inter = list(system.intermediates)
-    if inter:
-        D = jacobian_through(inter, rhs + omegas, state)
-    else:
-        D = forward_jacobian(rhs + omegas, state)
-    jac = D[:n, :]
-    Dstage = sp.Matrix.vstack(D[n:, :], D[[j for j in vec_idx], :]) if vec_idx else D[n:, :]
+def _trivialised_stage_jacobian(
+    state: tuple[sp.Symbol, ...], Dstage: sp.Matrix, lay: _Layout
+) -> sp.Matrix:
+    """``dg/dy_triv``: columns ``theta_c`` of each rotation, then the vector entries.
 
-    # trivialised stage Jacobian: columns theta_c of each rotation, then vector entries
-    stage_jac = sp.zeros(n_stage, n_triv)
-    for off, toff in zip(rot_offsets, rot_triv):
+    ``Dstage`` is the ``(3k + m) x n`` Jacobian of the stage map in the full
+    state; a rotation's column ``theta_c`` is ``sum_ij dg/dR_ij (R hat(e_c))_ij``.
+    """
+    n_stage = lay.n_stage
+    stage_jac = sp.zeros(n_stage, lay.n_triv)
+    for off, toff in zip(lay.rot_offsets, lay.rot_triv_offsets):
         Rm = sp.Matrix(3, 3, state[off : off + 9])
         for c in range(3):
             e = sp.zeros(3, 1)
@@ -225,52 +229,125 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
                     if d != 0:
                         acc += d * dR[a]
                 stage_jac[row, toff + c] = acc
-    for j, jt in zip(vec_idx, vec_triv):
+    for j, jt in zip(lay.vec_indices, lay.vec_triv_indices):
         for row in range(n_stage):
             stage_jac[row, jt] = Dstage[row, j]
+    return stage_jac
 
-    blocks = {
+
+_Blocks = dict[str, tuple[tuple[int, ...], list[tuple[int, sp.Expr]]]]
+
+
+def _blocks(system: FirstOrderSystem, lay: _Layout) -> _Blocks:
+    """Every function's shape and ``(flat index, expression)`` entries, before CSE.
+
+    Matrices list only their structurally nonzero entries.
+    """
+    state = tuple(system.state)
+    n = len(state)
+    vec_idx = list(lay.vec_indices)
+    rhs = [sp.sympify(e) for e in system.rhs]
+    omegas = [sp.sympify(w) for _, om in system.rotations for w in om]
+    stage = omegas + [rhs[j] for j in vec_idx]
+
+    # exact Jacobian of (rhs, omegas) with respect to the full state
+    inter = list(system.intermediates)
+    if inter:
+        D = jacobian_through(inter, rhs + omegas, state)
+    else:
+        D = forward_jacobian(rhs + omegas, state)
+    jac = D[:n, :]
+    Dstage = sp.Matrix.vstack(D[n:, :], D[vec_idx, :]) if vec_idx else D[n:, :]
+    stage_jac = _trivialised_stage_jacobian(state, Dstage, lay)
+
+    blocks: _Blocks = {
         "rhs": ((n,), list(enumerate(rhs))),
         "jac": ((n, n), [(a, e) for a, e in enumerate(jac) if e != 0]),
-        "stage": ((n_stage,), list(enumerate(stage))),
-        "stage_jac": ((n_stage, n_triv), [(a, e) for a, e in enumerate(stage_jac) if e != 0]),
+        "stage": ((lay.n_stage,), list(enumerate(stage))),
+        "stage_jac": (
+            (lay.n_stage, lay.n_triv),
+            [(a, e) for a, e in enumerate(stage_jac) if e != 0],
+        ),
     }
-    names = function_names(system)
-    if "outputs" in names:
+    if system.extra.get("outputs"):
         outs = [sp.sympify(e) for _, v in system.extra["outputs"] for e in v]
         blocks["outputs"] = ((len(outs),), list(enumerate(outs)))
-    flat: list[sp.Expr] = []
-    for fname in names:
-        flat.extend(e for _, e in blocks[fname][1])
+    return blocks
 
-    # THE one CSE pass over every output of every function (and over the
-    # definitions of the intermediates, which then join the replacements)
+
+def _cse(
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], flat: list[sp.Expr]
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], list[sp.Expr]]:
+    """THE one canonical CSE pass: ``(replacements, reduced flat outputs)``.
+
+    The definitions of the intermediates go through the same pass and then
+    join the replacements, reordered so that each follows what it reads.
+    """
     replacements, reduced = sp.cse(
-        [e for _, e in inter] + flat,
+        [e for _, e in intermediates] + flat,
         symbols=sp.numbered_symbols("x", real=True),
         order="canonical",
     )
-    if inter:
-        defs = [(s, reduced[k]) for k, (s, _) in enumerate(inter)]
+    if intermediates:
+        defs = [(s, reduced[q]) for q, (s, _) in enumerate(intermediates)]
         replacements = _toposort(list(replacements) + defs)
-        reduced = reduced[len(inter) :]
+        reduced = reduced[len(intermediates) :]
+    return replacements, reduced
 
-    param_slots: dict[sp.Symbol, tuple[str, int]] = {}
+
+def _param_slots(system: FirstOrderSystem) -> dict[sp.Symbol, tuple[str, int]]:
+    """Parameter symbol -> (param name, flat index) of its first occurrence."""
+    slots: dict[sp.Symbol, tuple[str, int]] = {}
     for p in system.params:
         for a, s in enumerate(p.symbols):
-            if isinstance(s, sp.Symbol) and s not in param_slots:
-                param_slots[s] = (p.name, a)
+            if isinstance(s, sp.Symbol) and s not in slots:
+                slots[s] = (p.name, a)
+    return slots
 
+
+def _function_data(
+    name: str,
+    shape: tuple[int, ...],
+    outs: tuple[tuple[int, sp.Expr], ...],
+    data: CodegenData,
+) -> FunctionData:
+    """One function: the replacements its outputs need and the inputs it reads."""
+    index = {s: i for i, s in enumerate(data.system.state)}
+    reps = _prune(data.replacements, [e for _, e in outs])
+    free: set[sp.Symbol] = set()
+    for _, e in reps:
+        free |= e.free_symbols
+    for _, e in outs:
+        free |= e.free_symbols
+    return FunctionData(
+        name=name,
+        shape=shape,
+        replacements=reps,
+        outputs=outs,
+        state_used=tuple(sorted(index[s] for s in free if s in index)),
+        params_used=tuple(
+            sorted((s for s in free if s in data.param_slots), key=lambda s: s.name)
+        ),
+    )
+
+
+def prepare(system: FirstOrderSystem) -> CodegenData:
+    """Jacobians, the single canonical CSE pass, and per-function pruning."""
+    lay = _layout(system)
+    blocks = _blocks(system, lay)
+    names = function_names(system)
+    flat = [e for fname in names for _, e in blocks[fname][1]]
+    replacements, reduced = _cse(list(system.intermediates), flat)
     data = CodegenData(
         system=system,
-        n=n,
-        n_triv=n_triv,
-        n_stage=n_stage,
-        rot_offsets=tuple(rot_offsets),
-        rot_triv_offsets=tuple(rot_triv),
-        vec_indices=tuple(vec_idx),
-        vec_triv_indices=tuple(vec_triv),
-        param_slots=param_slots,
+        n=len(system.state),
+        n_triv=lay.n_triv,
+        n_stage=lay.n_stage,
+        rot_offsets=lay.rot_offsets,
+        rot_triv_offsets=lay.rot_triv_offsets,
+        vec_indices=lay.vec_indices,
+        vec_triv_indices=lay.vec_triv_indices,
+        param_slots=_param_slots(system),
         replacements=replacements,
     )
     pos = 0
@@ -278,22 +355,5 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
         shape, entries = blocks[fname]
         outs = tuple((a, reduced[pos + q]) for q, (a, _) in enumerate(entries))
         pos += len(entries)
-        reps = _prune(replacements, [e for _, e in outs])
-        free: set[sp.Symbol] = set()
-        for _, e in reps:
-            free |= e.free_symbols
-        for _, e in outs:
-            free |= e.free_symbols
-        state_used = tuple(sorted(index[s] for s in free if s in index))
-        params_used = tuple(
-            sorted((s for s in free if s in param_slots), key=lambda s: s.name)
-        )
-        data.functions[fname] = FunctionData(
-            name=fname,
-            shape=shape,
-            replacements=reps,
-            outputs=outs,
-            state_used=state_used,
-            params_used=params_used,
-        )
+        data.functions[fname] = _function_data(fname, shape, outs, data)
     return data
