@@ -18,6 +18,9 @@ import sympy as sp
 from sympy.calculus.euler import euler_equations
 
 from sasaki.derive import coordinates as C
+from sasaki.derive.coordinates.euler_chart import _Geometry, _matvec
+from sasaki.derive.coordinates.jet_maps import _curve_series
+from sasaki.derive.coordinates.lagrangian import _lagrangian_value
 
 N_STATES = 24
 TOL = 1e-10
@@ -117,12 +120,12 @@ def test_chart_E_is_body_velocity(rng):
     S = 6
     xj = rng.normal(size=(S, 4, 3))
     xj[:, 0, 1] *= 0.5
-    geo = C._Geometry(np.eye(3), "float64")
-    x = C._curve_series(xj, 4)
+    geo = _Geometry(np.eye(3), "float64")
+    x = _curve_series(xj, 4)
     R = geo("R", x)
     Rd = [[r.derivative() if isinstance(r, C.TaylorJet) else 0 for r in row] for row in R]
     A = [[sum(R[k][i] * Rd[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-    om = C._matvec(geo("E", x), [xi.derivative() for xi in x])
+    om = _matvec(geo("E", x), [xi.derivative() for xi in x])
     hat = [[0, -om[2], om[1]], [om[2], 0, -om[0]], [-om[1], om[0], 0]]
     for i in range(3):
         for j in range(3):
@@ -137,7 +140,7 @@ def test_chart_E_is_body_velocity(rng):
 def test_chart_metric_and_christoffel(rng):
     """``g ginv = I``; Gamma torsion-free and metric-compatible, at random points."""
     J = _random_spd(rng)
-    geo = C._Geometry(J, "float64")
+    geo = _Geometry(J, "float64")
     h = 1e-6
     for _ in range(5):
         x = rng.normal(size=3) * np.array([3, 0.8, 3])
@@ -217,14 +220,14 @@ def test_symbolic_lagrangian_matches_evaluation(name, rng):
     L, X = C.coordinate_lagrangian(name)
     ch = C.chart()
     w = sp.symbols(f"w_0:{fn.order}", real=True)
-    geo = C._Geometry(J, "float64")
+    geo = _Geometry(J, "float64")
     f = sp.lambdify([s for v in X for s in v] + list(w) + ch.params, L, cse=True)
     jets = rng.normal(size=(fn.order + 1, 3))
     jets[0, 1] *= 0.5
     weights = (0.09, 0.81, 1.0)[-fn.order :]
     sym_val = f(*jets.ravel(), *weights, *geo.params)
     x0 = list(jets[0])
-    num_val = C._lagrangian_value(
+    num_val = _lagrangian_value(
         fn,
         weights,
         [list(r) for r in jets],
@@ -245,13 +248,13 @@ def test_top_derivative_solves_euler_lagrange(name, rng):
     xj[:, 0, 1] *= 0.6
     top, res = C.coordinate_top_derivative(name, J, EPS[name])(xj, return_residual=True)
     assert res.astype(float).max() < 1e-15
-    geo = C._Geometry(J, "float64")
+    geo = _Geometry(J, "float64")
     lag = C.COORDINATE_FUNCTIONALS[name]
     weights = lag.weights(EPS[name])
 
     def L(X):
         x0 = X[0]
-        return C._lagrangian_value(
+        return _lagrangian_value(
             lag, weights, X, geo("g", x0), geo("gamma", x0), geo("dgamma", x0)
         )
 
