@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "ae4f89ad1fdc0043cec118006b7cfb9106c0747864cc8bfd9fc67e5214462556"
+#define SASAKI_SOURCE_SHA256 "09db43882e10985f88f7e42b954e5a61e677eaf31fd35fb1bddf04e471b6580e"
 
 #define N 18
 #define NT 12
@@ -2969,7 +2969,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "9622ee1535cb5d85879feeeff464d0fc572a0ddd0536ee193140c521d7e059ac"
+#define SASAKI_SOURCE_SHA256 "fed21fa7d5f78c5a5810d48b2f68e4f46853c710fefbf9b6d1906b5b486e93ca"
 
 #define N 18
 #define NT 12
@@ -2978,7 +2978,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "75d06ccf71e34b7302a321febf504f60cf50d07bb1e52d0b817d1b41f0a15ef8"
+#define SASAKI_SOURCE_SHA256 "db6004502d5ccb98d63dbcbeac01f78c16751f789c569fb2b9a5a10cbdc30106"
 
 #define N 24
 #define NT 18
@@ -4219,7 +4219,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

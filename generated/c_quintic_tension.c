@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "9a76796b5dd49680263f7e4986250bc8fd4d45c45424f55c0e21c480e5961cba"
+#define SASAKI_SOURCE_SHA256 "c2c2c1bab29612b88c165ba8929104187697b149d72001e738dc0aa596ed619c"
 
 #define N 24
 #define NT 18
@@ -4593,7 +4593,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

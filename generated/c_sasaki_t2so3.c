@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "22ebe06f78fc298f0407d2c2b9bde1fb25ed6d32ca7cedf92faff811f4f82581"
+#define SASAKI_SOURCE_SHA256 "1b6905df1b7c9e69ac993466e4c29b023373353cf1f94c9021b78b39d304053c"
 
 #define N 24
 #define NT 18
@@ -10657,7 +10657,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

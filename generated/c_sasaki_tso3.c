@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "0c89e497199f4daef7900f890729cf159476a5ef02c8d7598b92ddccc58067c3"
+#define SASAKI_SOURCE_SHA256 "4e67a681e51e563e7f0f2e4527a64facee47d6b6262d3ba6ea8b1e320437cc9f"
 
 #define N 18
 #define NT 12
@@ -3257,7 +3257,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order

@@ -576,7 +576,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order
