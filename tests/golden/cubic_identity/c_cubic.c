@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "b1d5a1a60d9db7b6b230390d61090fea213391cc24471faca63102ac01623fca"
+#define SASAKI_SOURCE_SHA256 "ae0850f9e7a6b185f3b6f0ce9cf29b3ebc4c9e7b499184fab50e57b0cfcf6b2d"
 
 #define N 18
 #define NT 12
@@ -1803,7 +1803,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
     return status;
 }
 
-/* One boundary-value solve at M segments, as sasaki.bvp.solve's solve_at (final
+/* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
  *   2. the residual and Jacobian J at 2 n_c; the step count n from the order
