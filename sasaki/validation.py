@@ -76,26 +76,24 @@ def finite_scalar(x: Any, name: str) -> float:
     return v
 
 
-def positive(x: Any, name: str) -> float:
-    """``x`` as a finite ``float > 0``."""
+def _bounded(x: Any, name: str, strict: bool) -> float:
     try:
         v = float(x)
     except (TypeError, ValueError):
         raise _not_real(x, name) from None
-    if not (v > 0 and math.isfinite(v)):
-        raise ValueError(f"{name} must be a finite number > 0, got {x!r}")
+    if not ((v > 0 if strict else v >= 0) and math.isfinite(v)):
+        raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} 0, got {x!r}")
     return v
+
+
+def positive(x: Any, name: str) -> float:
+    """``x`` as a finite ``float > 0``."""
+    return _bounded(x, name, strict=True)
 
 
 def nonnegative(x: Any, name: str) -> float:
     """``x`` as a finite ``float >= 0``."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        raise _not_real(x, name) from None
-    if not (v >= 0 and math.isfinite(v)):
-        raise ValueError(f"{name} must be a finite number >= 0, got {x!r}")
-    return v
+    return _bounded(x, name, strict=False)
 
 
 def integer(x: Any, name: str, minimum: int) -> int:
