@@ -25,7 +25,21 @@ from . import so3
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
-__all__ = ["TrackingResult", "simulate", "initial_state", "SUMMARY_KEYS", "jnorm"]
+__all__ = [
+    "TrackingResult", "simulate", "initial_state", "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
+    "ACCURACY_WARN", "ACCURACY_REFUSE",
+]
+
+#: Estimated relative integration error of a run (see :func:`error_estimate`)
+#: above which :func:`simulate` warns: the paper's scenario at h = 1 ms sits
+#: near 1e-9, and halving h there changes every summary entry by < 1e-6.
+ACCURACY_WARN = 1e-6
+#: ... and above which it refuses: the result would be meaningless.
+ACCURACY_REFUSE = 1e-2
+
+
+class AccuracyWarning(RuntimeWarning):
+    """A tracking run's estimated integration error is above :data:`ACCURACY_WARN`."""
 
 #: keys of :meth:`TrackingResult.summary`, in table order
 SUMMARY_KEYS = (
@@ -119,6 +133,8 @@ class TrackingResult:
     switches : list of float
         Times where the command enters or leaves saturation (located to
         ~1e-14 of a step, see :func:`_integrate_located`).
+    error_estimate : float
+        Estimated relative integration error of the states (:func:`error_estimate`).
     """
 
     nominal: str
@@ -128,6 +144,7 @@ class TrackingResult:
     outputs: dict
     norms: dict
     switches: list
+    error_estimate: float = float("nan")
 
     def field(self, name: str) -> np.ndarray:
         """A state field over the grid, e.g. ``"R"`` -> shape=[m, 3, 3]."""
@@ -184,13 +201,9 @@ def simulate(
         bound, y0, h, scenario.n_steps, scenario.M_max, system.output_slices["M_raw"]
     )
     states = fine[:: scenario.steps_per_sample]
-    if not np.all(np.isfinite(states)):
-        bad = int(np.argmax(~np.all(np.isfinite(states), axis=1)))
-        t_bad = bad * scenario.T / (len(states) - 1)
-        raise FloatingPointError(
-            f"{name}: the closed loop left the finite range by t = {t_bad:.6g}; "
-            "check the gains and the actuator (C, K, M_max)"
-        )
+    _check_finite(states, name, scenario.T)
+    err = _run_error(bound, y0, h, scenario, fine, system.output_slices["M_raw"])
+    _check_accuracy(err, h)
     t = np.linspace(0.0, scenario.T, scenario.samples)
     out = bound.outputs(states)
     outputs = {f: out[:, s] for f, s in system.output_slices.items()}
@@ -201,7 +214,67 @@ def simulate(
     # round-off below zero at t = 0 before the square root
     norms["u_L2"] = np.sqrt(np.maximum(L2[:, 0], 0.0))
     norms["M_L2"] = np.sqrt(np.maximum(L2[:, 1], 0.0))
-    return TrackingResult(nominal, scenario, t, states, outputs, norms, events)
+    return TrackingResult(nominal, scenario, t, states, outputs, norms, events, err)
+
+
+def _check_finite(states: np.ndarray, name: str, T: float) -> None:
+    if not np.all(np.isfinite(states)):
+        bad = int(np.argmax(~np.all(np.isfinite(states), axis=1)))
+        t_bad = bad * T / (len(states) - 1)
+        raise FloatingPointError(
+            f"{name}: the closed loop left the finite range by t = {t_bad:.6g}; "
+            "check the gains and the actuator (C, K, M_max)"
+        )
+
+
+def error_estimate(fine: np.ndarray, coarse: np.ndarray) -> float:
+    """Richardson estimate of the relative error of a fourth-order run.
+
+    Parameters
+    ----------
+    fine : ndarray, shape=[n + 1, d]
+        The run at step ``h``.
+    coarse : ndarray, shape=[n // 2 + 1, d]
+        The same run at step ``2 h`` (on every other node of ``fine``).
+
+    Returns
+    -------
+    float
+        ``max |fine - coarse| / (2^4 - 1)`` over the common nodes, each
+        component scaled by ``max(1, max_t |fine|)``.
+    """
+    common = fine[: 2 * (len(coarse) - 1) + 1 : 2]
+    scale = np.maximum(1.0, np.abs(fine).max(axis=0))
+    diff = np.abs(common - coarse) / scale
+    return float(diff.max() / 15.0) if np.all(np.isfinite(diff)) else float("inf")
+
+
+def _run_error(bound, y0, h, scenario, fine, M_raw) -> float:
+    """:func:`error_estimate` of the run ``fine`` by step doubling on its grid
+    (or, for a single step, by halving it: the error of the halved run is
+    1/16 of the run's)."""
+    n = scenario.n_steps
+    if n >= 2:
+        coarse = _integrate_located(bound, y0, 2 * h, n // 2, scenario.M_max, M_raw)[0]
+        return error_estimate(fine, coarse)
+    halved = _integrate_located(bound, y0, h / 2, 2 * n, scenario.M_max, M_raw)[0]
+    return 16.0 * error_estimate(halved, fine)
+
+
+def _check_accuracy(err: float, h: float) -> None:
+    import warnings
+
+    what = f"estimated relative integration error {err:.2g} at step h = {h:.3g} s"
+    if not err <= ACCURACY_REFUSE:
+        raise FloatingPointError(
+            f"{what}: the run is not resolved (above {ACCURACY_REFUSE:g}); "
+            "raise output.samples or output.steps_per_sample"
+        )
+    if err > ACCURACY_WARN:
+        warnings.warn(
+            f"{what} (above {ACCURACY_WARN:g}); raise output.samples or "
+            "output.steps_per_sample for a resolved run", AccuracyWarning, stacklevel=3,
+        )
 
 
 #: more switches than this in one run means chattering on the saturation

@@ -107,7 +107,7 @@ def test_interrupted_run_leaves_no_summary(tmp_path, monkeypatch):
 
     monkeypatch.setattr(plot, "figures", boom)
     with pytest.raises(RuntimeError, match="disk full"):
-        experiment.run(S.PAPER.with_(nominals=["cubic"], samples=101), tmp_path)
+        experiment.run(S.PAPER.with_(nominals=["cubic"], samples=201), tmp_path)
     names = {p.name for p in tmp_path.iterdir()}
     assert "summary.json" not in names and "summary.md" not in names
     assert not [n for n in names if ".tmp" in n]

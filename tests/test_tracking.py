@@ -264,3 +264,51 @@ def test_numpy_and_c_closed_loops_agree(nominal):
     b = simulate(sc, nominal, y0, backend="c")
     assert np.abs(a.states - b.states).max() < 1e-11
     assert a.switches == pytest.approx(b.switches, abs=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# the run's own integration-error estimate
+# ---------------------------------------------------------------------------
+def test_error_estimate_matches_the_actual_error(solutions):
+    """Step doubling estimates the actual error of a run (against one at h / 8)
+    to within a factor 2 (measured: 0.96 at h = 5 ms): fourth order, asymptotic."""
+    import dataclasses
+    import warnings
+
+    y0 = solutions["quintic_tension"].y0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = simulate(dataclasses.replace(PAPER, samples=401, steps_per_sample=1),
+                       "quintic_tension", y0)
+        ref = simulate(dataclasses.replace(PAPER, samples=401, steps_per_sample=8),
+                       "quintic_tension", y0)
+    scale = np.maximum(1.0, np.abs(run.states).max(axis=0))
+    actual = float((np.abs(run.states - ref.states) / scale).max())
+    assert 0.5 < actual / run.error_estimate < 2.0, (actual, run.error_estimate)
+
+
+def test_the_paper_run_is_resolved(paper_runs):
+    from sasaki.tracking import ACCURACY_WARN
+
+    for r in paper_runs.values():
+        assert r.error_estimate < ACCURACY_WARN / 100
+
+
+def test_a_coarse_run_warns(solutions):
+    import dataclasses
+
+    from sasaki.tracking import AccuracyWarning
+
+    sc = dataclasses.replace(PAPER, samples=101, steps_per_sample=2)  # h = 10 ms
+    with pytest.warns(AccuracyWarning, match="estimated relative integration error"):
+        simulate(sc, "quintic_tension", solutions["quintic_tension"].y0)
+
+
+@pytest.mark.parametrize("steps_per_sample", [1, 2])
+def test_an_unresolved_run_is_refused(solutions, steps_per_sample):
+    """samples = 2 (h = 1 or 2 s) once returned u_L2 = 31.19 instead of 2.38, silently."""
+    import dataclasses
+
+    sc = dataclasses.replace(PAPER, samples=2, steps_per_sample=steps_per_sample)
+    with pytest.raises(FloatingPointError, match="not resolved"):
+        simulate(sc, "quintic_tension", solutions["quintic_tension"].y0)
