@@ -148,11 +148,22 @@ class System:
 
     def integrate_fixed(self, y0, t0, h, n_steps, method="cf4", **params):
         b = self.bind(**params)
+        t0, h, n_steps = _step_args(t0, h, n_steps)
         return b.integrate_fixed(self.check_state(y0), t0, h, n_steps, method=method)
 
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False, **params):
         b = self.bind(**params)
+        t0, h, n_steps = _step_args(t0, h, n_steps)
         return b.integrate_fixed_sens(self.check_state(y0), t0, h, n_steps, all_stm=all_stm)
+
+
+def _step_args(t0, h, n_steps) -> tuple[float, float, int]:
+    """``t0`` finite, ``h`` finite and nonzero (negative integrates backwards),
+    ``n_steps`` a whole number >= 0."""
+    h = validation.finite_scalar(h, "h")
+    if h == 0.0:
+        raise ValueError("h must be a finite nonzero step, got 0.0")
+    return validation.finite_scalar(t0, "t0"), h, validation.integer(n_steps, "n_steps", 0)
 
 
 class BoundSystem:

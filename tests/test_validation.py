@@ -204,3 +204,22 @@ def test_integrate_uses_the_same_messages():
             == _message(V.integer, 0, "n_steps", 1))
     y0[0] = 2.0
     assert "y0[R] is not a rotation matrix" in _message(integrate_fixed, s, y0, 1.0, 10, J=PAPER_J)
+
+
+@pytest.mark.parametrize("t0, h, n_steps, fragment", [
+    (0.0, float("nan"), 10, "h must be a finite real number, got nan"),
+    (0.0, float("inf"), 3, "h must be a finite real number, got inf"),
+    (0.0, 0.0, 3, "h must be a finite nonzero step"),
+    (float("nan"), 0.01, 3, "t0 must be a finite real number"),
+    (0.0, 0.01, 2.7, "n_steps must be an integer >= 0, got 2.7"),
+    (0.0, 0.01, -1, "n_steps must be an integer >= 0, got -1"),
+])
+def test_system_step_arguments_are_checked(t0, h, n_steps, fragment):
+    """h = nan once returned NaN arrays and n_steps = 2.7 ran 2 steps, silently."""
+    from sasaki.dynamics import load_system
+
+    s = load_system("cubic")
+    y0 = np.concatenate([np.eye(3).ravel(), np.full(s.n - 9, 0.1)])
+    for call in (s.integrate_fixed, s.integrate_fixed_sens):
+        with pytest.raises(ValueError, match=re.escape(fragment)):
+            call(y0, t0, h, n_steps, J=PAPER_J)
