@@ -172,7 +172,8 @@ def _check(kind: str, v: Any, where: str) -> Any:
     except ScenarioError:
         raise
     except ValueError as e:
-        raise ScenarioError(str(e)) from None
+        msg = str(e)  # every message names the field, even one from numpy
+        raise ScenarioError(msg if where in msg else f"{where}: {msg}") from None
 
 
 _NUMERIC = {
@@ -201,7 +202,13 @@ def _convert(kind: str, v: Any, where: str) -> Any:
     if kind == "rot":
         v = validation.plain_numbers(v, where, "a rotation vector or a 3x3 rotation matrix")
         if isinstance(v, (list, tuple, np.ndarray)) and len(v) and np.ndim(v[0]) == 1:
-            return validation.rotation(np.array(v, dtype=float), where)
+            try:
+                A = np.array(v, dtype=float)
+            except ValueError:
+                raise ScenarioError(
+                    f"{where} must be a rotation vector or a 3x3 rotation matrix, got {v!r}"
+                ) from None
+            return validation.rotation(A, where)
         return so3.exp(validation.vector3(v, where))
     if kind == "nominals":
         if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):

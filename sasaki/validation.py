@@ -201,7 +201,10 @@ def inertia(J: ArrayLike | None, name: str = "J") -> Array:
                 f"{name} must be symmetric, got max |J - J^T| = {asym:.3g} "
                 f"(tolerance {SYMMETRY_RTOL:g} max |J|): {q}"
             )
-        A = 0.5 * (A + A.T)
+        with np.errstate(over="ignore"):
+            S = 0.5 * (A + A.T)
+        # entries near DBL_MAX: the midpoint without forming the sum
+        A = S if np.isfinite(S).all() else A + 0.5 * (A.T - A)
         q = A.tolist()
     if not _cholesky_ok(q):
         raise ValueError(
