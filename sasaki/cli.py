@@ -5,12 +5,15 @@ scenario file), ``plan`` (solve and save one nominal trajectory),
 ``scenario show`` (print a built-in scenario as TOML), ``check`` (the paper
 check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
 success, 1 a failed run (bad scenario, solver failure; the message says
-which), 2 usage errors or a missing optional dependency.
+which), 2 usage errors (a bad output location, a backend that cannot run)
+or a missing optional dependency, 130 interrupted (Ctrl-C).  Progress goes to
+the ``sasaki`` logger, shown on stderr when it is a terminal.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import logging
 import subprocess
 import sys
 from pathlib import Path
@@ -23,18 +26,68 @@ __all__ = ["main", "build_parser"]
 # command that ran and failed.
 USAGE_ERROR = 2
 FAILED = 1
+#: the shell's code of a process ended by SIGINT (128 + 2)
+INTERRUPTED = 130
+
+
+class _Refused(Exception):
+    """A command refused before any work (exit :data:`USAGE_ERROR`); the message says why."""
 
 
 def _fail(command: str, err: Exception) -> int:
-    print(f"sasaki {command}: {type(err).__name__}: {err}", file=sys.stderr)
+    first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    print(f"sasaki {command}: {type(err).__name__}: {first}", file=sys.stderr)
     return FAILED
 
 
-def _run_scenario(args: argparse.Namespace, scenario) -> int:
-    from .experiment import progress_printer, run
+def _refuse(command: str, err: Exception) -> int:
+    print(f"sasaki {command}: {err}", file=sys.stderr)
+    return USAGE_ERROR
 
-    say = progress_printer(args.quiet)
-    summary = run(scenario, args.out, plots=not args.no_plots, backend=args.backend, progress=say)
+
+def _backend(args: argparse.Namespace) -> str:
+    """``"c"`` or ``"numpy"``: the backend of every step of the command, settled first.
+
+    Raises :class:`_Refused` for a bad ``$SASAKI_BACKEND`` or a C backend
+    without a working compiler.
+    """
+    from .backends import build, resolve_backend
+
+    try:
+        which = resolve_backend(args.backend)
+    except ValueError as e:
+        raise _Refused(str(e)) from None
+    if which == "c" and not build.have_compiler():
+        named = "--backend c" if args.backend == "c" else "SASAKI_BACKEND=c"
+        raise _Refused(
+            f"{named} needs a working C compiler ({' '.join(build.compiler())!r} does not run); "
+            "install one, set CC, or use --backend numpy"
+        )
+    return which
+
+
+class _Elapsed(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"[{record.relativeCreated / 1000:6.2f} s] {record.getMessage()}"
+
+
+def _configure_logging(quiet: bool) -> None:
+    """Show the ``sasaki`` logger's INFO lines on stderr if it is a terminal, unless ``quiet``."""
+    logger = logging.getLogger("sasaki")
+    if quiet or not sys.stderr.isatty() or logger.handlers:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Elapsed())
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+
+
+def _run_scenario(args: argparse.Namespace, scenario) -> int:
+    from .experiment import prepare_out_dir, run
+
+    backend = _backend(args)
+    out = prepare_out_dir(args.out)
+    summary = run(scenario, out, plots=not args.no_plots, backend=backend)
     if not args.quiet:
         from .tracking import SUMMARY_KEYS
 
@@ -44,42 +97,55 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
             print(f"{k:16s}" + "".join(f"{summary[n][k]:18.6g}" for n in noms))
         for c in summary["paper_claims"]:
             print(f"{'holds' if c['holds'] else 'FAILS'}: {c['claim']} ({c['numbers']})")
-        print(f"wrote {args.out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
+        print(f"wrote {out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
     return 0
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError
+    from .experiment import OutputPathError
     from .scenario import PAPER
 
     try:
         return _run_scenario(args, PAPER)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("paper", e)
     except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("paper", e)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError, ScenarioError
+    from .experiment import OutputPathError
     from .scenario import load
 
     try:
         scenario = load(args.scenario)
         return _run_scenario(args, scenario)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("simulate", e)
     except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("simulate", e)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError, ScenarioError
-    from .experiment import plan
+    from .experiment import OutputPathError, check_out_file, plan
     from .scenario import NOMINALS, load
 
+    out = args.out if args.out is not None else f"nominal_{args.nominal}.npz"
     try:
         scenario = load(args.scenario)
-        sol = plan(scenario, args.nominal, args.backend)
-    except (ScenarioError, BVPConvergenceError) as e:
+        backend = _backend(args)
+        check_out_file(out)
+        if not out.endswith(".npz"):  # the name BVPSolution.save writes
+            out = str(check_out_file(out + ".npz"))
+        sol = plan(scenario, args.nominal, backend)
+        out = sol.save(out)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("plan", e)
+    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("plan", e)
-    out = sol.save(Path(args.out or f"nominal_{args.nominal}.npz"))
     if not args.quiet:
         print(
             f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "
@@ -173,7 +239,14 @@ def _add_derivation_commands(sub) -> None:
     )
     p.set_defaults(func=_cmd_derive)
 
-    p = sub.add_parser("check", help="print the paper check report (generated/paper_check.md)")
+    p = sub.add_parser(
+        "check",
+        help="print the paper check report (generated/paper_check.md)",
+        description=(
+            "Print generated/paper_check.md: the verdict of every check of the paper's "
+            "equations against the symbolic derivation (written by `sasaki derive`)."
+        ),
+    )
     p.set_defaults(func=_cmd_check)
 
 
@@ -269,7 +342,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return USAGE_ERROR
-    return int(args.func(args))
+    _configure_logging(getattr(args, "quiet", False))
+    try:
+        return int(args.func(args))
+    except KeyboardInterrupt:
+        # every result file is written atomically, so nothing partial is left
+        print(f"sasaki {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
 
 
 if __name__ == "__main__":

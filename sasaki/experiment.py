@@ -16,18 +16,29 @@ For each nominal of the scenario: solve its boundary-value problem
     The boundary-value solutions (:meth:`BVPSolution.save`).
 ``tracking_errors.{png,pdf}``, ``weighted_L2.{png,pdf}``
     The paper's figure (:mod:`sasaki.plot`).
+``run.json``
+    The manifest, written last: ``{"format": 1, "sasaki": <version>,
+    "files": {<name>: <sha256 hex>}}`` for every file above that this run
+    wrote.  A directory without it holds no complete run.
 
 Every file is written atomically (:mod:`sasaki.fileio`), so an interrupted
-run never leaves a half-written file.
+run never leaves a half-written file.  The output location is checked
+(:func:`prepare_out_dir`) before any computing.  A rerun into the same
+directory first removes the previous ``run.json`` and ``summary.json`` (so
+an interrupted rerun never looks complete), and at the end removes the files
+of the previous manifest that it did not rewrite (if they are unchanged since).
+Progress goes to the ``sasaki`` logger at INFO.
 """
 from __future__ import annotations
 
+import hashlib
 import io
 import json
+import logging
+import os
 import platform
-import sys
+import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +47,26 @@ from .fileio import write_text, write_via
 from .scenario import NOMINALS, Scenario
 from .tracking import SUMMARY_KEYS, TrackingResult, simulate
 
-__all__ = ["run", "plan", "paper_claims", "versions"]
+__all__ = [
+    "run",
+    "plan",
+    "paper_claims",
+    "versions",
+    "OutputPathError",
+    "prepare_out_dir",
+    "check_out_file",
+    "MANIFEST",
+]
+
+log = logging.getLogger("sasaki")
+
+#: the manifest of a run directory (see the module doc)
+MANIFEST = "run.json"
+_MANIFEST_FORMAT = 1
+
+
+class OutputPathError(ValueError):
+    """An output location that cannot be written (the message says why)."""
 
 
 def versions() -> dict[str, str]:
@@ -56,11 +86,74 @@ def versions() -> dict[str, str]:
 def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
     """Solve the boundary-value problem of ``nominal`` for ``scenario``.
 
-    Returns a :class:`sasaki.bvp.BVPSolution` (layout of its family's system).
+    ``backend`` (``"auto" | "c" | "numpy"``) selects the generated code of
+    the solve.  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
+    family's system).
     """
     from .bvp import solve_bvp
 
-    return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal))
+    return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend)
+
+
+def _first_existing(path: Path) -> Path:
+    """``path`` or its nearest existing ancestor."""
+    for p in (path, *path.parents):
+        if p.exists():
+            return p
+    return Path(".")  # pragma: no cover - a relative path whose cwd vanished
+
+
+def _probe_writable(folder: Path) -> None:
+    """Raise :class:`OutputPathError` unless a file can be created in ``folder``.
+
+    The probe is an anonymous temporary file (gone when closed), so it leaves
+    nothing behind, even when interrupted.
+    """
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as e:
+        raise OutputPathError(f"cannot write into {folder}: {e.strerror or e}") from None
+
+
+def prepare_out_dir(out: str | os.PathLike) -> Path:
+    """Check that ``out`` can be a result directory, create it, and return it.
+
+    Raises :class:`OutputPathError` for the empty string, an existing
+    non-directory, a path under a file, or a place where no file can be created.
+    """
+    if str(out).strip() == "":
+        raise OutputPathError("the output directory is the empty string")
+    out = Path(out)
+    base = _first_existing(out)
+    if not base.is_dir():
+        what = "is not a directory" if base == out else f"is under {base}, which is not a directory"
+        raise OutputPathError(f"output directory {out} {what}")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputPathError(f"cannot create {out}: {e.strerror or e}") from None
+    _probe_writable(out)
+    return out
+
+
+def check_out_file(path: str | os.PathLike) -> Path:
+    """Check that the file ``path`` can be written (created or replaced) and return it.
+
+    Nothing is created.  Raises :class:`OutputPathError` for the empty string,
+    an existing directory, a path under a file, or a directory where no file
+    can be created.
+    """
+    if str(path).strip() == "":
+        raise OutputPathError("the output file is the empty string")
+    path = Path(path)
+    if path.is_dir():
+        raise OutputPathError(f"output file {path} is a directory")
+    base = _first_existing(path.parent)
+    if not base.is_dir():
+        raise OutputPathError(f"output file {path} is under {base}, which is not a directory")
+    _probe_writable(base)
+    return path
 
 
 def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
@@ -147,24 +240,40 @@ def run(
     *,
     plots: bool = True,
     backend: str = "auto",
-    progress: Callable[[str], None] | None = None,
 ) -> dict:
     """Run ``scenario`` (both boundary problems, both simulations) and write ``out``.
 
-    ``out=None`` computes without writing anything (the benchmark's timing).
-    Returns the summary dict that ``summary.json`` holds.
+    ``out=None`` computes without writing anything (the benchmark's timing);
+    otherwise ``out`` is checked and created first (:func:`prepare_out_dir`).
+    ``backend`` (``"auto" | "c" | "numpy"``) is resolved once
+    (:func:`sasaki.backends.resolve_backend`) and used by every solve and
+    simulation.  Returns the summary dict that ``summary.json`` holds.
     """
-    say = progress or (lambda msg: None)
+    from .backends import resolve_backend
+
+    if out is not None:
+        out = prepare_out_dir(out)
+    backend = resolve_backend(backend)
     t0 = time.perf_counter()
     results: dict[str, TrackingResult] = {}
     solutions = {}
     for nominal in scenario.nominals:
-        say(f"solving the {nominal} boundary problem")
+        log.info("solving the %s boundary problem (%s backend)", nominal, backend)
         sol = plan(scenario, nominal, backend)
         solutions[nominal] = sol
-        say(f"  {sol.iterations} Newton iterations, residual {sol.residual_history[-1]:.2e}")
-        say(f"simulating tracking of the {nominal} nominal")
+        log.info("  %d Newton iterations, residual %.2e", sol.iterations,
+                 sol.residual_history[-1])
+        log.info("simulating tracking of the %s nominal", nominal)
         results[nominal] = simulate(scenario, nominal, sol.y0, backend)
+    summary = _summary(scenario, results, solutions)
+    summary["compute_seconds"] = time.perf_counter() - t0
+    if out is not None:
+        _write(out, scenario, summary, results, solutions, plots)
+    return summary
+
+
+def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
+    """The dict of ``summary.json`` (without ``compute_seconds``)."""
     summary: dict = {n: results[n].summary() for n in scenario.nominals}
     summary["nominal_solutions"] = {
         n: {
@@ -181,12 +290,18 @@ def run(
     summary["versions"] = versions()
     claims = paper_claims(summary) if {"quintic_tension", "cubic"} <= set(scenario.nominals) else []
     summary["paper_claims"] = [{"claim": c, "holds": ok, "numbers": s} for c, ok, s in claims]
-    summary["compute_seconds"] = time.perf_counter() - t0
-    if out is None:
-        return summary
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    say(f"writing {out}")
+    return summary
+
+
+def _write(out: Path, scenario: Scenario, summary: dict, results: dict, solutions: dict,
+           plots: bool) -> None:
+    """Write every result file into ``out``, then the manifest (see the module doc)."""
+    log.info("writing %s", out)
+    previous = _read_manifest(out)
+    # an interrupted rerun must not look like a complete run
+    for name in (MANIFEST, "summary.json"):
+        (out / name).unlink(missing_ok=True)
+    written: list[Path] = []
     arrays = {}
     for n, r in results.items():
         arrays[f"{n}/t"] = r.t
@@ -195,23 +310,53 @@ def run(
             arrays[f"{n}/{k}"] = v
         for k, v in r.norms.items():
             arrays[f"{n}/{k}_J"] = v
-        write_text(out / f"tracking_{n}.csv", _csv(r))
-        solutions[n].save(out / f"nominal_{n}.npz")
-    write_via(out / "tracking.npz", lambda tmp: np.savez_compressed(tmp, **arrays))
+        written.append(write_text(out / f"tracking_{n}.csv", _csv(r)))
+        written.append(solutions[n].save(out / f"nominal_{n}.npz"))
+    written.append(write_via(out / "tracking.npz", lambda tmp: np.savez_compressed(tmp, **arrays)))
     if plots:
         from . import plot
 
-        say("plotting")
-        plot.figures(results, out)
-    write_text(out / "summary.md", _markdown(scenario, summary, claims))
-    # summary.json last: its presence means the run completed
-    write_text(out / "summary.json", json.dumps(summary, indent=2, sort_keys=False) + "\n")
-    return summary
+        log.info("plotting")
+        written += plot.figures(results, out)
+    claims = [(c["claim"], c["holds"], c["numbers"]) for c in summary["paper_claims"]]
+    written.append(write_text(out / "summary.md", _markdown(scenario, summary, claims)))
+    # summary.json after the other results, the manifest last: its presence
+    # means the run completed
+    text = json.dumps(summary, indent=2, sort_keys=False) + "\n"
+    written.append(write_text(out / "summary.json", text))
+    files = {p.name: _sha256(p) for p in written}
+    _remove_stale(out, previous, files)
+    manifest = {"format": _MANIFEST_FORMAT, "sasaki": versions()["sasaki"], "files": files}
+    write_text(out / MANIFEST, json.dumps(manifest, indent=2) + "\n")
 
 
-def progress_printer(quiet: bool) -> Callable[[str], None] | None:
-    """Progress lines on stderr when it is a terminal and not ``quiet``."""
-    if quiet or not sys.stderr.isatty():
-        return None
-    t0 = time.perf_counter()
-    return lambda msg: print(f"[{time.perf_counter() - t0:6.2f} s] {msg}", file=sys.stderr)
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _read_manifest(out: Path) -> dict[str, str]:
+    """``{name: sha256}`` of the manifest in ``out`` (``{}`` if none or unreadable)."""
+    try:
+        doc = json.loads((out / MANIFEST).read_text(encoding="utf-8"))
+        files = doc["files"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
+    if not isinstance(files, dict):
+        return {}
+    return {k: v for k, v in files.items() if isinstance(k, str) and isinstance(v, str)}
+
+
+def _remove_stale(out: Path, previous: dict[str, str], current: dict[str, str]) -> None:
+    """Remove the files of ``previous`` that this run did not rewrite.
+
+    Only plain names inside ``out`` whose content still has the recorded
+    sha256 are removed: a file edited since, or a name that points elsewhere,
+    is left alone.
+    """
+    for name, digest in previous.items():
+        if name in current or name != Path(name).name or name in ("", ".", ".."):
+            continue
+        path = out / name
+        if path.is_file() and not path.is_symlink() and _sha256(path) == digest:
+            log.info("removing %s of the previous run", path)
+            path.unlink()

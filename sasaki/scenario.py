@@ -320,7 +320,14 @@ def load(path: str | Path) -> Scenario:
         raise ScenarioError(
             f"scenario {str(path)!r}: no such file, and not a built-in ({sorted(BUILTIN)})"
         )
-    return loads(p.read_text(encoding="utf-8"), str(p))
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(
+            f"{p}: not UTF-8 text (byte {e.start}: {e.object[e.start:e.end]!r}); "
+            "TOML files are UTF-8"
+        ) from None
+    return loads(text, str(p))
 
 
 # Where the paper's numbers come from.  This is their one definition: tests

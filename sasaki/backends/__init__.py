@@ -94,10 +94,12 @@ def resolve_backend(backend: str = "auto") -> str:
     if backend not in BACKEND_CHOICES:
         raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
     if backend == "auto":
-        env = os.environ.get("SASAKI_BACKEND", "auto").strip().lower() or "auto"
+        raw = os.environ.get("SASAKI_BACKEND", "auto")
+        env = raw.strip().lower() or "auto"
         if env not in BACKEND_CHOICES:
             raise ValueError(
-                f"SASAKI_BACKEND must be one of {BACKEND_CHOICES}, got {env!r}"
+                f"environment variable SASAKI_BACKEND={raw!r} is not a backend; "
+                f"accepted values: {', '.join(BACKEND_CHOICES)}"
             )
         backend = env
     if backend != "auto":
