@@ -14,8 +14,10 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import logging
+import signal
 import subprocess
 import sys
+import threading
 from pathlib import Path
 
 from .backends import BACKEND_CHOICES
@@ -332,6 +334,34 @@ def _add_tool_commands(sub) -> None:
     q.set_defaults(func=_cmd_scenario)
 
 
+class _Interrupted(BaseException):
+    """Ctrl-C during a command (raised by the SIGINT handler of :func:`main`).
+
+    Not a ``KeyboardInterrupt``: when one is raised inside an import (the
+    commands import scipy and matplotlib lazily), CPython ends the process by
+    SIGINT at exit even though :func:`main` caught it and returned 130.
+    """
+
+
+def _raise_interrupted(signum, frame):
+    raise _Interrupted
+
+
+def _catch_sigint():
+    """Route SIGINT to :class:`_Interrupted`; returns the handler to restore, or None.
+
+    Only Python's default handler is replaced, and only in the main thread
+    (where signal handlers can be set).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        return None
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    return previous
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -343,12 +373,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return USAGE_ERROR
     _configure_logging(getattr(args, "quiet", False))
+    previous = _catch_sigint()
     try:
         return int(args.func(args))
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, _Interrupted):
         # every result file is written atomically, so nothing partial is left
         print(f"sasaki {args.command}: interrupted", file=sys.stderr)
         return INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":
