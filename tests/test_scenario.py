@@ -116,6 +116,18 @@ def test_malformed_toml_and_missing_file(tmp_path):
         S.loads("actuator = 3\n" + S.to_toml(S.PAPER).replace("[actuator]", "[old]"))
 
 
+def test_non_utf8_file_names_the_file_and_the_byte(tmp_path):
+    head = S.to_toml(S.PAPER).encode()
+    f = tmp_path / "latin1.toml"
+    f.write_bytes(head + "# café\n".encode("latin-1"))  # é is the one byte 0xe9 in Latin-1
+    offset = len(head) + len(b"# caf")
+    with pytest.raises(ScenarioError) as e:
+        S.load(f)
+    assert str(f) in str(e.value) and "UTF-8" in str(e.value)
+    assert f"byte {offset}" in str(e.value)
+    assert e.value.__cause__ is None and e.value.__suppress_context__
+
+
 def test_with_revalidates():
     assert S.PAPER.with_(M_max=None).M_max is None
     with pytest.raises(ScenarioError, match="maneuver.T"):
