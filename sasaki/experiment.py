@@ -38,6 +38,7 @@ import logging
 import os
 import platform
 import tempfile
+import threading
 import time
 from pathlib import Path
 
@@ -63,6 +64,11 @@ log = logging.getLogger("sasaki")
 #: the manifest of a run directory (see the module doc)
 MANIFEST = "run.json"
 _MANIFEST_FORMAT = 1
+
+
+#: a C library that takes longer than this (s) to load is being compiled; a
+#: cached one loads in milliseconds
+_COMPILE_NOTICE_S = 0.5
 
 
 class OutputPathError(ValueError):
@@ -255,6 +261,7 @@ def run(
         out = prepare_out_dir(out)
     backend = resolve_backend(backend)
     t0 = time.perf_counter()
+    _load_systems(scenario, backend)
     results: dict[str, TrackingResult] = {}
     solutions = {}
     for nominal in scenario.nominals:
@@ -270,6 +277,37 @@ def run(
     if out is not None:
         _write(out, scenario, summary, results, solutions, plots)
     return summary
+
+
+def _load_systems(scenario: Scenario, backend: str) -> None:
+    """Load every system ``scenario`` needs, saying so once for each one being compiled.
+
+    A first run compiles the generated C for tens of seconds; the notice
+    (``sasaki`` logger, INFO) appears when a load outlasts
+    :data:`_COMPILE_NOTICE_S`.  The loaded libraries stay cached in the
+    process, so the solves and simulations after this start at once.
+    """
+    if backend != "c":
+        return
+    from .backends import build
+    from .bvp.problems import get_problem
+    from .dynamics import load_system
+
+    names = []
+    for nominal in scenario.nominals:
+        problem, tracking = NOMINALS[nominal]
+        names += [get_problem(problem).system, tracking]
+    for name in dict.fromkeys(names):
+        notice = threading.Timer(
+            _COMPILE_NOTICE_S, log.info,
+            args=("compiling the generated C for %s (once; cached in %s)", name, build.cache_dir()),
+        )
+        notice.daemon = True
+        notice.start()
+        try:
+            load_system(name, "c")
+        finally:
+            notice.cancel()
 
 
 def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:

@@ -292,3 +292,36 @@ def test_compile_errors_are_one_line(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(experiment, "plan", broken)
     assert main(["paper", "--out", str(tmp_path / "o")]) == 1
     assert "CompilationError" in _one_line(capsys.readouterr().err)
+
+
+def test_a_compile_is_announced_once_per_system(monkeypatch, caplog):
+    """A load that outlasts the notice delay (as a first compile does) is announced
+    once per system at INFO on the ``sasaki`` logger; quick loads are not."""
+    import logging
+
+    import sasaki.dynamics
+    from sasaki.backends import resolve_backend
+
+    if resolve_backend("auto") != "c":
+        pytest.skip("the C backend is not in use")
+    real = sasaki.dynamics.load_system
+    compiled: set[str] = set()
+
+    def first_load_compiles(name, backend="auto", directory=None):
+        if name not in compiled:
+            compiled.add(name)
+            time.sleep(experiment._COMPILE_NOTICE_S + 0.5)
+        return real(name, backend, directory)
+
+    monkeypatch.setattr(sasaki.dynamics, "load_system", first_load_compiles)
+    caplog.set_level(logging.INFO, logger="sasaki")
+    scenario = QUICK.with_(nominals=["cubic"])
+    experiment.run(scenario, None, backend="c")
+    notices = [r.getMessage() for r in caplog.records if "compiling" in r.getMessage()]
+    assert len(notices) == 2, notices  # the cubic's boundary system and its tracking system
+    assert all(m.startswith("compiling the generated C for ") and "cached in" in m
+               for m in notices)
+    assert any("tracking_cubic" in m for m in notices)
+    caplog.clear()
+    experiment.run(scenario, None, backend="c")
+    assert not [r for r in caplog.records if "compiling" in r.getMessage()]
