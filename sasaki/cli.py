@@ -18,6 +18,7 @@ import signal
 import subprocess
 import sys
 import threading
+import warnings
 from pathlib import Path
 
 from .backends import BACKEND_CHOICES
@@ -53,12 +54,16 @@ def _backend(args: argparse.Namespace) -> str:
     Raises :class:`_Refused` for a bad ``$SASAKI_BACKEND`` or a C backend
     without a working compiler.
     """
-    from .backends import build, resolve_backend
+    from .backends import BackendFallbackWarning, build, resolve_backend
 
     try:
-        which = resolve_backend(args.backend)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", BackendFallbackWarning)
+            which = resolve_backend(args.backend)
     except ValueError as e:
         raise _Refused(str(e)) from None
+    for w in caught:  # the fallback notice, as one line
+        print(f"sasaki {args.command}: {w.message}", file=sys.stderr)
     if which == "c" and not build.have_compiler():
         named = "--backend c" if args.backend == "c" else "SASAKI_BACKEND=c"
         raise _Refused(

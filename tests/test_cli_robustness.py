@@ -103,6 +103,14 @@ def test_plan_uses_the_named_backend(tmp_path):
     assert load_solution(out).info["backend"] == "numpy"
 
 
+def test_fallback_notice_is_one_line(tmp_path):
+    r = _cli("plan", "--nominal", "cubic", "--out", str(tmp_path / "n.npz"),
+             env={"CC": "/nonexistent", "SASAKI_BACKEND": "auto"})
+    assert r.returncode == 0, r.stderr
+    line = _one_line(r.stderr)
+    assert line.startswith("sasaki plan: no C compiler") and "numpy backend" in line
+
+
 def test_bad_sasaki_backend_is_one_line(tmp_path):
     r = _cli("paper", "--out", str(tmp_path / "o"), env={"SASAKI_BACKEND": "gpu"})
     assert r.returncode == 2
@@ -146,7 +154,8 @@ def test_bad_out_dir_is_refused_before_computing(tmp_path, monkeypatch, capsys, 
     work.mkdir()
     monkeypatch.chdir(work)
     out = _dir_mistakes(tmp_path)[mistake]
-    argv = [command, "--out", out, "--quiet"]
+    # an explicit backend: without a compiler, auto adds its one-line fallback notice
+    argv = [command, "--out", out, "--quiet", "--backend", "numpy"]
     if command == "simulate":
         argv += ["--scenario", "paper"]
     assert main(argv) == 2
@@ -172,7 +181,7 @@ def test_bad_plan_out_is_refused_before_computing(tmp_path, monkeypatch, capsys,
         "empty string": "",
         "unwritable": str(_unwritable_dir(tmp_path) / "n.npz"),
     }[mistake]
-    assert main(["plan", "--out", out, "--quiet"]) == 2
+    assert main(["plan", "--out", out, "--quiet", "--backend", "numpy"]) == 2
     _one_line(capsys.readouterr().err)
     assert [p.name for p in work.iterdir()] == ["d"]
     assert list((work / "d").iterdir()) == []
@@ -233,7 +242,10 @@ def test_ctrl_c_during_paper(tmp_path):
     work = tmp_path / "cwd"
     work.mkdir()
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
-    proc = subprocess.Popen([sys.executable, "-m", "sasaki.cli", "paper", "--out", str(out)],
+    # an explicit backend: without a compiler, auto adds its fallback notice to stderr
+    backend = "c" if build.have_compiler() else "numpy"
+    proc = subprocess.Popen([sys.executable, "-m", "sasaki.cli", "paper", "--out", str(out),
+                             "--backend", backend],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env, cwd=work)
     # the command creates --out once its checks pass, just before it computes
