@@ -5,14 +5,20 @@ scenario file), ``plan`` (solve and save one nominal trajectory),
 ``scenario show`` (print a built-in scenario as TOML), ``check`` (the paper
 check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
 success, 1 a failed run (bad scenario, solver failure; the message says
-which), 2 usage errors or a missing optional dependency.
+which), 2 usage errors (a bad output location, a backend that cannot run)
+or a missing optional dependency, 130 interrupted (Ctrl-C).  Progress goes to
+the ``sasaki`` logger, shown on stderr when it is a terminal.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
+import logging
+import signal
 import subprocess
 import sys
+import threading
+import warnings
 from pathlib import Path
 
 from .backends import BACKEND_CHOICES
@@ -23,18 +29,72 @@ __all__ = ["main", "build_parser"]
 # command that ran and failed.
 USAGE_ERROR = 2
 FAILED = 1
+#: the shell's code of a process ended by SIGINT (128 + 2)
+INTERRUPTED = 130
+
+
+class _Refused(Exception):
+    """A command refused before any work (exit :data:`USAGE_ERROR`); the message says why."""
 
 
 def _fail(command: str, err: Exception) -> int:
-    print(f"sasaki {command}: {type(err).__name__}: {err}", file=sys.stderr)
+    first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    print(f"sasaki {command}: {type(err).__name__}: {first}", file=sys.stderr)
     return FAILED
 
 
-def _run_scenario(args: argparse.Namespace, scenario) -> int:
-    from .experiment import progress_printer, run
+def _refuse(command: str, err: Exception) -> int:
+    print(f"sasaki {command}: {err}", file=sys.stderr)
+    return USAGE_ERROR
 
-    say = progress_printer(args.quiet)
-    summary = run(scenario, args.out, plots=not args.no_plots, backend=args.backend, progress=say)
+
+def _backend(args: argparse.Namespace) -> str:
+    """``"c"`` or ``"numpy"``: the backend of every step of the command, settled first.
+
+    Raises :class:`_Refused` for a bad ``$SASAKI_BACKEND`` or a C backend
+    without a working compiler.
+    """
+    from .backends import BackendFallbackWarning, build, resolve_backend
+
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", BackendFallbackWarning)
+            which = resolve_backend(args.backend)
+    except ValueError as e:
+        raise _Refused(str(e)) from None
+    for w in caught:  # the fallback notice, as one line
+        print(f"sasaki {args.command}: {w.message}", file=sys.stderr)
+    if which == "c" and not build.have_compiler():
+        named = "--backend c" if args.backend == "c" else "SASAKI_BACKEND=c"
+        raise _Refused(
+            f"{named} needs a working C compiler ({' '.join(build.compiler())!r} does not run); "
+            "install one, set CC, or use --backend numpy"
+        )
+    return which
+
+
+class _Elapsed(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        return f"[{record.relativeCreated / 1000:6.2f} s] {record.getMessage()}"
+
+
+def _configure_logging(quiet: bool) -> None:
+    """Show the ``sasaki`` logger's INFO lines on stderr if it is a terminal, unless ``quiet``."""
+    logger = logging.getLogger("sasaki")
+    if quiet or not sys.stderr.isatty() or logger.handlers:
+        return
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(_Elapsed())
+    logger.addHandler(handler)
+    logger.setLevel(logging.INFO)
+
+
+def _run_scenario(args: argparse.Namespace, scenario) -> int:
+    from .experiment import prepare_out_dir, run
+
+    backend = _backend(args)
+    out = prepare_out_dir(args.out)
+    summary = run(scenario, out, plots=not args.no_plots, backend=backend)
     if not args.quiet:
         from .tracking import SUMMARY_KEYS
 
@@ -44,42 +104,55 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
             print(f"{k:16s}" + "".join(f"{summary[n][k]:18.6g}" for n in noms))
         for c in summary["paper_claims"]:
             print(f"{'holds' if c['holds'] else 'FAILS'}: {c['claim']} ({c['numbers']})")
-        print(f"wrote {args.out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
+        print(f"wrote {out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
     return 0
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError
+    from .experiment import OutputPathError
     from .scenario import PAPER
 
     try:
         return _run_scenario(args, PAPER)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("paper", e)
     except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("paper", e)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError, ScenarioError
+    from .experiment import OutputPathError
     from .scenario import load
 
     try:
         scenario = load(args.scenario)
         return _run_scenario(args, scenario)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("simulate", e)
     except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("simulate", e)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError, ScenarioError
-    from .experiment import plan
+    from .experiment import OutputPathError, check_out_file, plan
     from .scenario import NOMINALS, load
 
+    out = args.out if args.out is not None else f"nominal_{args.nominal}.npz"
     try:
         scenario = load(args.scenario)
-        sol = plan(scenario, args.nominal, args.backend)
-    except (ScenarioError, BVPConvergenceError) as e:
+        backend = _backend(args)
+        check_out_file(out)
+        if not out.endswith(".npz"):  # the name BVPSolution.save writes
+            out = str(check_out_file(out + ".npz"))
+        sol = plan(scenario, args.nominal, backend)
+        out = sol.save(out)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("plan", e)
+    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
         return _fail("plan", e)
-    out = sol.save(Path(args.out or f"nominal_{args.nominal}.npz"))
     if not args.quiet:
         print(
             f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "
@@ -173,7 +246,14 @@ def _add_derivation_commands(sub) -> None:
     )
     p.set_defaults(func=_cmd_derive)
 
-    p = sub.add_parser("check", help="print the paper check report (generated/paper_check.md)")
+    p = sub.add_parser(
+        "check",
+        help="print the paper check report (generated/paper_check.md)",
+        description=(
+            "Print generated/paper_check.md: the verdict of every check of the paper's "
+            "equations against the symbolic derivation (written by `sasaki derive`)."
+        ),
+    )
     p.set_defaults(func=_cmd_check)
 
 
@@ -259,6 +339,34 @@ def _add_tool_commands(sub) -> None:
     q.set_defaults(func=_cmd_scenario)
 
 
+class _Interrupted(BaseException):
+    """Ctrl-C during a command (raised by the SIGINT handler of :func:`main`).
+
+    Not a ``KeyboardInterrupt``: when one is raised inside an import (the
+    commands import scipy and matplotlib lazily), CPython ends the process by
+    SIGINT at exit even though :func:`main` caught it and returned 130.
+    """
+
+
+def _raise_interrupted(signum, frame):
+    raise _Interrupted
+
+
+def _catch_sigint():
+    """Route SIGINT to :class:`_Interrupted`; returns the handler to restore, or None.
+
+    Only Python's default handler is replaced, and only in the main thread
+    (where signal handlers can be set).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    previous = signal.getsignal(signal.SIGINT)
+    if previous is not signal.default_int_handler:
+        return None
+    signal.signal(signal.SIGINT, _raise_interrupted)
+    return previous
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args, extra = parser.parse_known_args(argv)
@@ -269,7 +377,17 @@ def main(argv: list[str] | None = None) -> int:
     if args.command is None:
         parser.print_help(sys.stderr)
         return USAGE_ERROR
-    return int(args.func(args))
+    _configure_logging(getattr(args, "quiet", False))
+    previous = _catch_sigint()
+    try:
+        return int(args.func(args))
+    except (KeyboardInterrupt, _Interrupted):
+        # every result file is written atomically, so nothing partial is left
+        print(f"sasaki {args.command}: interrupted", file=sys.stderr)
+        return INTERRUPTED
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
 
 
 if __name__ == "__main__":
