@@ -8,6 +8,14 @@
   the finished library is moved into place by :func:`sasaki.fileio.publish`
   (fsync + atomic rename), so readers never see a partial file and concurrent
   processes build once.
+* Integrity: the sha256 of each published library is recorded beside it in
+  ``<library>.sha256`` (written atomically after the library is in place).
+  :func:`build_shared` hashes the library against its record before handing
+  out its path, so an empty, truncated, overwritten or foreign file is never
+  given to ``dlopen`` (where it would fail with an ``OSError`` or crash the
+  process); such a library, or one without a record, is rebuilt, with one
+  warning on the ``sasaki`` logger.  Hashing a cached library costs well under
+  a millisecond.
 * Compiler: ``$CC`` (default ``cc``).  Flags: :data:`DEFAULT_CFLAGS`
   (``-O2``, C99, strict IEEE: never ``-ffast-math``; ``-ffp-contract=off`` so
   no FMA contraction changes the rounding).  A failed compile raises
@@ -24,6 +32,7 @@ from __future__ import annotations
 import fcntl
 import functools
 import hashlib
+import logging
 import os
 import shlex
 import shutil
@@ -39,7 +48,7 @@ from sasaki.c_source import (
     source_digest,
 )
 from sasaki.errors import CompilationError
-from sasaki.fileio import publish
+from sasaki.fileio import publish, write_text
 
 __all__ = [
     "DEFAULT_CFLAGS",
@@ -52,7 +61,12 @@ __all__ = [
     "source_digest",
     "embedded_digest",
     "embed_digest",
+    "library_checksum",
 ]
+
+log = logging.getLogger("sasaki")
+#: :func:`_defect` of a library the caller rejected (the caller says why)
+_REJECTED = "was rejected by its loader"
 
 def cache_dir() -> Path:
     d = os.environ.get("SASAKI_CACHE_DIR")
@@ -91,8 +105,59 @@ def have_compiler() -> bool:
     return compiler_version() is not None
 
 
-def build_shared(source: str, stem: str, flags: tuple[str, ...] = DEFAULT_CFLAGS) -> Path:
+def _record(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def _file_sha256(path: Path) -> str:
+    with open(path, "rb") as f:
+        return hashlib.file_digest(f, "sha256").hexdigest()
+
+
+def library_checksum(lib: str | os.PathLike) -> str | None:
+    """The sha256 recorded for the cached library ``lib``, or None if it has none."""
+    try:
+        return _record(Path(lib)).read_text().strip() or None
+    except (OSError, UnicodeDecodeError):
+        return None
+
+
+def _defect(lib: Path, reject: str | None) -> str | None:
+    """Why the cached ``lib`` cannot be used (None: it matches its record)."""
+    recorded = library_checksum(lib)
+    try:
+        actual = _file_sha256(lib)
+    except FileNotFoundError:
+        return "is missing"
+    except OSError as e:
+        return f"cannot be read ({e.strerror})"
+    if recorded is None:
+        return "has no checksum record"
+    if actual != recorded:
+        size = lib.stat().st_size
+        return "is empty" if size == 0 else f"does not match its checksum ({size} bytes)"
+    if actual == reject:
+        return _REJECTED
+    return None
+
+
+def build_shared(
+    source: str,
+    stem: str,
+    flags: tuple[str, ...] = DEFAULT_CFLAGS,
+    reject: str | None = None,
+) -> Path:
     """Compile ``source`` (C text) to a cached shared library and return its path.
+
+    The returned library matches its recorded checksum (see the module
+    docstring); a cached one that does not is rebuilt, with one warning.
+
+    Parameters
+    ----------
+    reject : str, optional
+        The checksum of a cached library the caller found unusable (it does
+        not load, or lacks symbols): rebuild it, unless another process has
+        replaced it since.
 
     Raises :class:`~sasaki.errors.CompilationError` if there is no compiler or
     the compile fails.
@@ -108,28 +173,42 @@ def build_shared(source: str, stem: str, flags: tuple[str, ...] = DEFAULT_CFLAGS
     key = h.hexdigest()
     cdir = cache_dir()
     lib = cdir / f"{stem}-{key[:20]}.so"
-    if lib.exists():
+    if _defect(lib, reject) is None:
         return lib
     lock_path = cdir / f"{stem}-{key[:20]}.lock"
     with open(lock_path, "a+") as lock:
         fcntl.flock(lock.fileno(), fcntl.LOCK_EX)
         try:
-            if lib.exists():  # another process built it while we waited
+            defect = _defect(lib, reject)
+            if defect is None:  # another process built or repaired it while we waited
                 return lib
-            # scratch source and output in the cache directory, so the
-            # finished library is published by a rename on one file system
-            with tempfile.TemporaryDirectory(prefix=f".{stem}-", dir=cdir) as scratch:
-                src_tmp = Path(scratch) / f"{stem}.c"
-                lib_tmp = Path(scratch) / f"{stem}.so"
-                src_tmp.write_text(source)
-                command = [*cmd, *flags, "-o", str(lib_tmp), str(src_tmp), "-lm"]
-                try:
-                    r = subprocess.run(command, capture_output=True, text=True)
-                    if r.returncode != 0:
-                        raise CompilationError(command, r.stderr)
-                    publish(lib_tmp, lib)
-                except OSError as e:
-                    raise CompilationError(command, str(e)) from e
+            if defect is not _REJECTED and (lib.exists() or _record(lib).exists()):
+                log.warning("cached C library %s %s; rebuilding it", lib, defect)
+            _compile(source, stem, cmd + list(flags), lib)
         finally:
             fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
     return lib
+
+
+def _compile(source: str, stem: str, cmd: list[str], lib: Path) -> None:
+    """Compile ``source`` with ``cmd`` and publish it as ``lib`` with its checksum record.
+
+    The caller holds the lock of ``lib``.  The library is published before its
+    record, so a reader that sees the record sees the library it describes.
+    """
+    # scratch source and output in the cache directory, so the finished
+    # library is published by a rename on one file system
+    with tempfile.TemporaryDirectory(prefix=f".{stem}-", dir=lib.parent) as scratch:
+        src_tmp = Path(scratch) / f"{stem}.c"
+        lib_tmp = Path(scratch) / f"{stem}.so"
+        src_tmp.write_text(source)
+        command = [*cmd, "-o", str(lib_tmp), str(src_tmp), "-lm"]
+        try:
+            r = subprocess.run(command, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise CompilationError(command, r.stderr)
+            digest = _file_sha256(lib_tmp)
+            publish(lib_tmp, lib)
+            write_text(_record(lib), digest + "\n")
+        except OSError as e:
+            raise CompilationError(command, str(e)) from e

@@ -4,18 +4,23 @@
 (:mod:`sasaki.backends.build`) and loads it with ctypes.  Before use it
 checks the source digest three ways: the source's text hashes to the digest it
 embeds (else it was edited), and the library's ``<name>_source_sha256()``
-returns that digest (else it is stale): a mismatch raises
-:class:`StaleLibraryError`.
+returns that digest (else it is stale), and it has every entry point a system
+library has.  The build cache only hands out libraries that match their
+recorded checksum; one that still fails to load (a foreign or stale library
+with a valid record) is rebuilt once, with one warning on the ``sasaki``
+logger, and :class:`StaleLibraryError` is raised if the rebuilt one fails too.
 
 All entry points take raw pointers (``argtypes`` are ``c_void_p`` /
 ``c_long`` / ``c_double``, set once), so a call costs one ctypes dispatch.
 """
 from __future__ import annotations
 
+import _ctypes
 import ctypes
+import logging
 from pathlib import Path
 
-from .build import build_shared, embedded_digest, source_digest
+from .build import build_shared, embedded_digest, library_checksum, source_digest
 
 __all__ = ["CLibrary", "StaleLibraryError", "load_c", "load_library"]
 
@@ -23,9 +28,20 @@ _P = ctypes.c_void_p
 _L = ctypes.c_long
 _D = ctypes.c_double
 
+log = logging.getLogger("sasaki")
+
 
 class StaleLibraryError(RuntimeError):
-    """A compiled library (or a source) does not match the generated source's digest."""
+    """A compiled library does not match its generated source (stale, foreign or
+    lacking entry points), or a source does not match its embedded digest."""
+
+
+def _dlclose(lib: ctypes.CDLL) -> None:
+    """Unload a rejected library, so loading its path again maps the file anew
+    (``dlopen`` of an already loaded path returns the loaded object)."""
+    close = getattr(_ctypes, "dlclose", None)  # POSIX only
+    if close is not None:
+        close(lib._handle)
 
 
 class CLibrary:
@@ -44,6 +60,13 @@ class CLibrary:
         self.name = name
         self.path = Path(lib_path)
         self.lib = ctypes.CDLL(str(self.path))
+        try:
+            self._bind(name, digest)
+        except BaseException:
+            _dlclose(self.lib)
+            raise
+
+    def _bind(self, name: str, digest: str) -> None:
         f = self._fn
         sha = f("source_sha256", [], ctypes.c_char_p)
         got = sha().decode()
@@ -90,7 +113,13 @@ class CLibrary:
         return self._fn(suffix, argtypes, restype)
 
     def _fn(self, suffix, argtypes, restype):
-        fn = getattr(self.lib, f"{self.name}_{suffix}")
+        try:
+            fn = getattr(self.lib, f"{self.name}_{suffix}")
+        except AttributeError:
+            raise StaleLibraryError(
+                f"{self.path}: no entry point {self.name}_{suffix}: "
+                f"not a library of system {self.name!r}"
+            ) from None
         fn.argtypes = argtypes
         fn.restype = restype
         return fn
@@ -118,4 +147,15 @@ def load_c(name: str, source_path: Path) -> CLibrary:
     text = source_path.read_text()
     digest = _check_source(text, str(source_path))
     lib = build_shared(text, f"c_{name}")
-    return CLibrary(name, lib, digest)
+    try:
+        return CLibrary(name, lib, digest)
+    except (OSError, StaleLibraryError) as e:
+        log.warning("cached C library %s does not load (%s); rebuilding it", lib, e)
+        reject = library_checksum(lib)
+    lib = build_shared(text, f"c_{name}", reject=reject)
+    try:
+        return CLibrary(name, lib, digest)
+    except (OSError, StaleLibraryError) as e:
+        raise StaleLibraryError(
+            f"{lib}: the freshly built library of system {name!r} does not load: {e}"
+        ) from e
