@@ -169,7 +169,7 @@ def test_foreign_library_with_a_valid_record_is_rebuilt_after_it_fails_to_load(c
 
 def test_missing_checksum_record_is_rebuilt(cache):
     lib = cache.library()
-    (lib.parent / (lib.name + ".sha256")).unlink()
+    (lib.parent / (lib.name + ".sha256")).unlink(missing_ok=True)
     cache.assert_repaired(cache.run(), "has no checksum record")
 
 
