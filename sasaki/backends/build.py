@@ -126,7 +126,7 @@ def _defect(lib: Path, reject: str | None) -> str | None:
     """Why the cached ``lib`` cannot be used (None: it matches its record)."""
     recorded = library_checksum(lib)
     try:
-        actual = _file_sha256(lib)
+        actual, size = _file_sha256(lib), lib.stat().st_size
     except FileNotFoundError:
         return "is missing"
     except OSError as e:
@@ -134,7 +134,6 @@ def _defect(lib: Path, reject: str | None) -> str | None:
     if recorded is None:
         return "has no checksum record"
     if actual != recorded:
-        size = lib.stat().st_size
         return "is empty" if size == 0 else f"does not match its checksum ({size} bytes)"
     if actual == reject:
         return _REJECTED

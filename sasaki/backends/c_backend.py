@@ -2,10 +2,10 @@
 
 :func:`load_c` compiles ``c_<name>.c`` through the build cache
 (:mod:`sasaki.backends.build`) and loads it with ctypes.  Before use it
-checks the source digest three ways: the source's text hashes to the digest it
-embeds (else it was edited), and the library's ``<name>_source_sha256()``
-returns that digest (else it is stale), and it has every entry point a system
-library has.  The build cache only hands out libraries that match their
+checks that the source's text hashes to the digest it embeds (else it was
+edited), that the library's ``<name>_source_sha256()`` returns that digest
+(else it is stale), and that the library has every entry point of a system
+library.  The build cache only hands out libraries that match their
 recorded checksum; one that still fails to load (a foreign or stale library
 with a valid record) is rebuilt once, with one warning on the ``sasaki``
 logger, and :class:`StaleLibraryError` is raised if the rebuilt one fails too.
