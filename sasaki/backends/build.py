@@ -1,7 +1,8 @@
 """Build cache for the generated C: compile once per machine, safely.
 
 * Cache directory: ``$SASAKI_CACHE_DIR`` or ``~/.cache/sasaki``.
-* Key: sha256 of (source text, flags, compiler command, ``$CC --version``).
+* Key: sha256 of (source text, flags, compiler command, ``$CC --version``,
+  :data:`CACHE_FORMAT`).
   The library is ``<stem>-<key[:20]>.so``.
 * Concurrency: an exclusive ``fcntl.flock`` on ``<stem>-<key>.lock``; the
   compiler writes into a scratch directory inside the cache directory, and
@@ -65,6 +66,9 @@ __all__ = [
 ]
 
 log = logging.getLogger("sasaki")
+#: Part of every cache key: libraries of an older layout of the cache (before
+#: checksum records) get other names, so they are never taken for damaged ones.
+CACHE_FORMAT = "2: sha256 record beside each library"
 #: :func:`_defect` of a library the caller rejected (the caller says why)
 _REJECTED = "was rejected by its loader"
 
@@ -166,7 +170,7 @@ def build_shared(
     if version is None:
         raise CompilationError(cmd, f"compiler {cmd[0]!r} not found or not runnable")
     h = hashlib.sha256()
-    for part in (source, "\0".join(flags), "\0".join(cmd), version):
+    for part in (source, "\0".join(flags), "\0".join(cmd), version, CACHE_FORMAT):
         h.update(part.encode())
         h.update(b"\x00\x01")
     key = h.hexdigest()
