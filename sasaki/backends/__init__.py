@@ -4,7 +4,9 @@
   ``sasaki.generated`` by default, or any directory).
 * :func:`load_c_library` builds ``c_<name>.c`` through the cache of
   :mod:`sasaki.backends.build` and loads it with ctypes
-  (:mod:`sasaki.backends.c_backend`).
+  (:mod:`sasaki.backends.c_backend`); a damaged or foreign cached library is
+  detected (before ``dlopen``, by its checksum record) and rebuilt, with one
+  warning on the ``sasaki`` logger.  Loaded libraries are kept per process.
 * :func:`resolve_backend` implements the choice ``"auto" | "c" | "numpy"``:
   an explicit argument wins; ``"auto"`` reads ``$SASAKI_BACKEND``, and
   otherwise picks C when a compiler runs, else numpy with exactly one
@@ -73,7 +75,12 @@ _clib_cache: dict = {}
 
 
 def load_c_library(name: str, directory=None):
-    """Build (cached on disk) and load ``c_<name>.c`` from ``directory``."""
+    """Build (cached on disk) and load ``c_<name>.c`` from ``directory``.
+
+    Raises :class:`sasaki.errors.CompilationError` if it cannot be compiled and
+    :class:`~sasaki.backends.c_backend.StaleLibraryError` if even a freshly
+    built library does not load.
+    """
     from .c_backend import load_c
 
     d = generated_dir() if directory is None else Path(directory).resolve()
