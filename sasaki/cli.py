@@ -166,6 +166,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
     import time
 
     from .backends import build, load_c_library
+    from .backends.c_backend import StaleLibraryError
     from .errors import CompilationError
     from .layouts import SYSTEM_NAMES
 
@@ -177,7 +178,7 @@ def _cmd_build(args: argparse.Namespace) -> int:
         t0 = time.perf_counter()
         try:
             load_c_library(name)
-        except CompilationError as e:
+        except (CompilationError, StaleLibraryError) as e:
             return _fail("build", e)
         if not args.quiet:
             print(f"{name}: ready ({time.perf_counter() - t0:.1f} s)")
