@@ -27,15 +27,28 @@ class CompilationError(RuntimeError):
 
 
 class BVPConvergenceError(RuntimeError):
-    """A boundary-value solve did not converge.
+    """A boundary-value solve did not converge (or its time budget was spent).
+
+    ``str()`` is one summary line (what failed, the best residual, the stage
+    reached, a hint); the details are attributes.
 
     Attributes
     ----------
     residual_history : list of float
+        ``|F|_inf`` of every residual evaluated.
     best_iterate : object
-        The iterate with the smallest residual.
+        The iterate with the smallest residual (for ``solve_bvp``: the initial
+        state ``(n,)`` it starts from; ``None`` if no residual was finite).
     hint : str
         What to try next.
+    stages : tuple
+        The records of the rescue-ladder steps that ran
+        (:class:`sasaki.bvp.StageRecord`), in order.
+    best_residual : float
+        ``|F|_inf`` of ``best_iterate`` (``inf``: none).
+    reason : str
+        Why the solve stopped when it was not the end of the ladder (the time
+        budget, a step refused for its memory); ``""`` otherwise.
     """
 
     def __init__(
@@ -44,11 +57,17 @@ class BVPConvergenceError(RuntimeError):
         residual_history: Iterable[float] | None = None,
         best_iterate: Any = None,
         hint: str = "",
+        stages: Iterable[Any] = (),
+        best_residual: float = float("inf"),
+        reason: str = "",
     ) -> None:
         self.residual_history = list(residual_history or [])
         self.best_iterate = best_iterate
         self.hint = hint
-        super().__init__(message + (f" (hint: {hint})" if hint else ""))
+        self.stages = tuple(stages)
+        self.best_residual = best_residual
+        self.reason = reason
+        super().__init__(" ".join((message + (f" (hint: {hint})" if hint else "")).split()))
 
 
 class ScenarioError(ValueError):

@@ -457,7 +457,8 @@ def test_ladder_asks_the_deadline_between_steps(monkeypatch):
     walk = S.walk
     monkeypatch.setattr(S, "walk", lambda *a: walk(*a, deadline=AfterOneStep()))
     d, kw = _battery_problem(7, 50, "cubic")
-    with pytest.raises(BVPConvergenceError, match=r"stages: newton\(M=4, n_coarse=2\): fail, "
-                       r"[^;]*\) \(hint") as ei:
+    with pytest.raises(BVPConvergenceError, match=r"\(hint: ") as ei:
         solve("cubic", **d, **kw)
+    (rec,) = ei.value.stages
+    assert (rec.stage, rec.segments, rec.coarse_steps, rec.ok) == (Stage.NEWTON, 4, 2, False)
     assert len(asked) == 2 and ei.value.residual_history

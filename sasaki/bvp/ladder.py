@@ -5,17 +5,19 @@ Each step takes the :class:`~sasaki.bvp.level.Context` and the current
 and returns an :class:`Outcome`: the solution if it found one, and the rung
 the next step starts from.  :func:`ladder` lists the steps;
 :func:`walk` runs them, records each as a
-:class:`~sasaki.bvp.stages.StageRecord`, and asks a :class:`Deadline`
-between steps whether to go on.
+:class:`~sasaki.bvp.stages.StageRecord`, and asks a
+:class:`~sasaki.bvp.budget.Deadline` between steps whether to go on.
 """
 from __future__ import annotations
 
 import functools
+import logging
 import math
 import time
 from dataclasses import dataclass
 from typing import NamedTuple, Protocol
 
+from .budget import NO_DEADLINE, BudgetSpent, Deadline, TooLarge
 from .level import Context, LevelResult, solve_level
 from .shooting import Iterate
 from .stages import Stage, StageRecord
@@ -29,6 +31,8 @@ _DS_MIN = 1.0 / 1024
 _MAX_FAILS = 6
 # a continuation step that needs more than this many Newton iterations is too long
 _CONTINUATION_ITERS = 12
+
+_log = logging.getLogger("sasaki.bvp")
 
 # continuation paths s in [0, 1] -> (rotation scale, velocity-data scale, inertia
 # parameter): data alone; data and inertia (J(s) from isotropic tr(J)/3 I to J); the
@@ -152,6 +156,7 @@ class Continuation:
         s, ds, it_s, fails = 0.0, 0.25, None, 0
         iters = min(ctx.opts.max_iter, _CONTINUATION_ITERS)
         while s < 1.0 and ds >= _DS_MIN and fails < _MAX_FAILS:
+            ctx.budget.check()
             s_try = min(1.0, s + ds)
             inst = ctx.instance(*PATHS[self.stage](s_try))
             start = it_s if it_s is not None else ctx.guess(inst, rung.M)[0]
@@ -205,43 +210,46 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     return per_rung + (MoreSegments(4),) + per_rung + (MoreSegments(2),) + per_rung
 
 
-class Deadline(Protocol):
-    """When the ladder must stop: :func:`walk` asks ``expired()`` before every step."""
-
-    def expired(self) -> bool: ...
-
-
-class _NoDeadline:
-    """The default deadline: never expires (no time budget)."""
-
-    def expired(self) -> bool:
-        return False
-
-
-NO_DEADLINE: Deadline = _NoDeadline()
-
-
 def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageRecord],
          deadline: Deadline = NO_DEADLINE) -> LevelResult | None:
     """Run ``steps`` from ``rung`` until one returns a solution (else ``None``).
 
-    Appends a :class:`StageRecord` per step run to ``records``.  ``deadline`` is
-    asked before each step; once it has expired no further step starts (a time
-    budget bounds the solve to the budget plus one step).
+    Appends a :class:`StageRecord` per step run to ``records`` and logs it at INFO
+    on the ``sasaki.bvp`` logger.  ``deadline`` and ``ctx.budget`` are asked before
+    each step; the budget also inside the steps (:mod:`sasaki.bvp.budget`): once it
+    is spent the step stops, and ``ctx.spent`` says why.  A step that would
+    allocate more than ``MEMORY_LIMIT`` fails, and the next one runs.
     """
     for step in steps:
         if deadline.expired():
+            ctx.spent = "the deadline expired"
+            return None
+        if ctx.budget.expired():
+            ctx.spent = f"time limit of {ctx.budget.seconds:g} s spent"
             return None
         t0, h0, k0 = time.perf_counter(), len(ctx.history), ctx.iterations
         ctx.c_status.clear()
-        out = step.run(ctx, rung)
-        records.append(StageRecord(
+        out = None
+        try:
+            out = step.run(ctx, rung)
+        except BudgetSpent as e:
+            ctx.spent = str(e)
+        except TooLarge as e:
+            ctx.too_large = str(e)
+        segments, coarse = (out.segments, out.coarse_steps) if out else (rung.M, rung.n)
+        rec = StageRecord(
             step.stage, time.perf_counter() - t0,
-            float(ctx.history[-1]) if len(ctx.history) > h0 else math.nan, out.solution is not None,
-            out.segments, out.coarse_steps, ctx.iterations - k0, tuple(ctx.c_status),
-            out.winding, out.s_reached,
-        ))
-        if out.solution is not None:
+            float(ctx.history[-1]) if len(ctx.history) > h0 else math.nan,
+            out is not None and out.solution is not None, segments, coarse,
+            ctx.iterations - k0, tuple(ctx.c_status),
+            out.winding if out else 0, out.s_reached if out else 0.0,
+        )
+        records.append(rec)
+        _log.info("%s", rec)
+        if ctx.spent:
+            return None
+        if out is not None and out.solution is not None:
             return out.solution
-        rung = out.rung
+        if out is not None:
+            rung = out.rung
     return None

@@ -13,6 +13,16 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .budget import (
+    MEMORY_LIMIT,
+    BudgetSpent,
+    History,
+    TimeBudget,
+    TooLarge,
+    c_level_caps,
+    memory_bytes,
+    seconds_per_jacobian,
+)
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .problems import ProblemSpec
@@ -85,7 +95,8 @@ class Context:
 
     ``full`` is the instance of the given data; ``data`` the validated
     ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` from which continuation
-    instances are scaled.
+    instances are scaled; ``budget`` the solve's deadline (``history`` asks it
+    on every residual, :mod:`sasaki.bvp.budget`).
     """
 
     spec: ProblemSpec
@@ -94,15 +105,19 @@ class Context:
     bound: object
     data: tuple
     opts: Options
+    budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
     full: Instance = field(init=False)
-    history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
+    history: History = field(init=False)  # |F|_inf of every residual
     best: Best = field(default_factory=Best, init=False)
     iterations: int = field(default=0, init=False)
     c_status: list = field(default_factory=list, init=False)  # of C level solves, per step
+    spent: str = field(default="", init=False)  # why the budget ended the ladder
+    too_large: str = field(default="", init=False)  # the last step refused for its memory
     _shooters: dict = field(default_factory=dict, init=False)  # (id(inst), M) -> (inst, Shooter)
 
     def __post_init__(self):
         self.full = Instance(self.spec, *self.data, bound=self.bound)
+        self.history = History(self.budget)
 
     def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
         """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
@@ -118,7 +133,13 @@ class Context:
 
     def shooter(self, inst: Instance, M: int, n: int) -> Shooter:
         """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
-        instance and ``M``)."""
+        instance and ``M``).  Raises :class:`~sasaki.bvp.budget.TooLarge` when it would
+        allocate more than ``MEMORY_LIMIT``, :class:`~sasaki.bvp.budget.BudgetSpent` when
+        the budget is spent."""
+        self.budget.check()
+        need = memory_bytes(M, n, self.spec.n, self.spec.n_triv)
+        if need > MEMORY_LIMIT:
+            raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
         key = (id(inst), M)
         if key not in self._shooters:
             b = inst.bound
@@ -126,9 +147,15 @@ class Context:
                 self.spec, b, inst.T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
                 SensKernel.of(b), self.opts.method,
             )
+            sh.budget = self.budget
             self._shooters[key] = (inst, sh)  # inst kept alive: its id stays unique
-            return sh
-        return self._shooters[key][1].with_steps(n)
+        else:
+            sh = self._shooters[key][1].with_steps(n)
+        backend = "numpy" if sh._c is None else "c"
+        if seconds_per_jacobian(M, n, self.spec.n_triv, backend) > self.budget.remaining():
+            raise BudgetSpent(f"one Jacobian at {M} segments x {n} steps would outlast "
+                              f"the time limit of {self.budget.seconds:g} s")
+        return sh
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
         return flat_guess(self.spec, self.params, inst, M)
@@ -183,9 +210,13 @@ def _c_level(ctx: Context, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
     when it fails in a way the Python path can do better on (``PYTHON_HELPS``: that
     path adds Levenberg-Marquardt steps and least squares, from the same start)."""
     o = ctx.opts
+    caps = c_level_caps(ctx.budget, sh_c.M, n_c, sh_c._c.n_cap(ctx.spec.n, MEMORY_LIMIT), iters,
+                        ctx.spec.n_triv)
+    if caps is None or caps[1] < 2 * n_c or (o.steps is not None and o.steps > caps[1]):
+        return None  # beyond the C buffers or the budget: the Python path, checked per residual
     rc, it_c, k, n, err, _exact, outs, _F = sh_c._c.solve_level(
         it, n_c, 0 if o.steps is None else int(o.steps), o.order, o.coarse_tol, o.tol,
-        o.step_tol, o.int_tol, iters, ctx.history, ctx.best,
+        o.step_tol, o.int_tol, caps[0], ctx.history, ctx.best, n_cap=caps[1],
     )
     ctx.iterations += k
     ctx.c_status.append(rc)
@@ -222,7 +253,7 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F) -> Lev
         pass
     for _ in range(6):
         n += n % 2
-        sh = ctx.shooter(inst, M, n)
+        sh = ctx.shooter(inst, M, n)  # asks the budget between rounds
         ok, it_n, outs, F, Jc = _converge_at(ctx, inst, sh, M, n_c, it, Jc)
         if not ok:
             return LevelResult(False, it_n, sh, outs, n)

@@ -34,6 +34,7 @@ from scipy.linalg import expm, lu_factor, lu_solve
 
 from sasaki import so3
 
+from .budget import c_iterations
 from .kernel import SensKernel
 from .problems import STATE, TRIV
 
@@ -209,6 +210,7 @@ class Shooter:
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
         self._c = _CShooter.of(self) if use_c else None
+        self.budget = None  # a TimeBudget caps the iterations of each C Newton call
 
     def with_steps(self, steps):
         """The same problem at another step count (shares everything packed once)."""
@@ -324,8 +326,10 @@ class Shooter:
         """
         history = [] if history is None else history
         if self._c is not None:
+            k_c = max_iter if self.budget is None else c_iterations(
+                self.budget, self.M, self.steps, self.nt, max_iter)
             status, it, k, outs, F = self._c.solve(
-                it, 0, tol, step_tol, max_iter, final_step, None, history, best
+                it, 0, tol, step_tol, k_c, final_step, None, history, best
             )
             if status not in (2, 4):  # converged, or failed for good
                 return status == 0, it, k, outs, F
@@ -539,6 +543,18 @@ class Shooter:
         return False, it, max_iter, outs, F
 
 
+def _c_failure(fn, rc, M, steps):
+    """The typed error of a negative status of the C shooting kernel (``rc >= 0``: none):
+    -1 rejected arguments (``ValueError``), -2 out of memory (``MemoryError``)."""
+    if rc == -1:
+        raise ValueError(f"{fn} rejected the problem: segments={M}, steps={steps} "
+                         "(steps >= 1; the final step count at most twice the coarse one)")
+    if rc == -2:
+        raise MemoryError(f"{fn}: out of memory at segments={M}, steps={steps}")
+    if rc < 0:
+        raise RuntimeError(f"{fn} returned the unknown status {rc}")
+
+
 class _CShooter:
     """The generated C shooting kernel (``templates/c/kernels/shoot.h``) for one shooter.
 
@@ -601,8 +617,7 @@ class _CShooter:
         rc = self._res(self.P, self.ip.ctypes.data, self.dp.ctypes.data, self.sh.steps,
                        z.ctypes.data, F.ctypes.data, Jm.ctypes.data if jac else None,
                        self.states.ctypes.data)
-        if rc < 0:
-            raise RuntimeError(f"shoot_residual_p rejected the problem description ({rc})")
+        _c_failure("shoot_residual_p", rc, self.sh.M, self.sh.steps)
         if jac:
             self.sh.last_jac = Jm
         return F, Jm, self._outs()
@@ -623,8 +638,7 @@ class _CShooter:
             J.ctypes.data, F.ctypes.data, self.states.ctypes.data, hist.ctypes.data, cap,
             info.ctypes.data, zb.ctypes.data, fb.ctypes.data,
         )
-        if rc < 0:
-            raise RuntimeError(f"shoot_newton_p failed ({rc}: bad problem or out of memory)")
+        _c_failure("shoot_newton_p", rc, self.sh.M, self.sh.steps)
         history.extend(hist[: min(int(info[0]), cap)].tolist())
         if best is not None and fb[0] < best.fn:
             best.offer(float(fb[0]), self._iterate(zb))
@@ -635,8 +649,13 @@ class _CShooter:
     # the largest final step count of solve_level (its states buffer)
     N_CAP = 4096
 
+    def n_cap(self, N, limit):
+        """The largest final step count whose states buffer (and the C scratch copy) fits
+        ``limit`` bytes, at most ``N_CAP``."""
+        return int(min(self.N_CAP, limit / (16.0 * self.sh.M * N) - 1))
+
     def solve_level(self, it, n_c, n_fixed, order, coarse_tol, tol, step_tol, int_tol,
-                    max_iter, history, best):
+                    max_iter, history, best, n_cap=N_CAP):
         """The whole final-level solve in one C call (``shoot_solve_p``; the steps of
         :func:`sasaki.bvp.level.solve_level`).
 
@@ -649,7 +668,7 @@ class _CShooter:
             return -1, it, 0, 0, None, 0, None, None
         z = self._z(it)
         F = np.empty(self.nu)
-        states = np.empty(self.sh.M * (self.N_CAP + 1) * self.n)
+        states = np.empty(self.sh.M * (n_cap + 1) * self.n)
         cap = 16 * max_iter + 64
         hist = np.empty(cap)
         info = np.zeros(5, dtype=np.intc)
@@ -657,13 +676,12 @@ class _CShooter:
         zb = np.empty(self.nz)
         fb = np.array([math.inf])
         rc = fn(
-            self.P, self.ip.ctypes.data, self.dp.ctypes.data, int(n_c), int(n_fixed), self.N_CAP,
+            self.P, self.ip.ctypes.data, self.dp.ctypes.data, int(n_c), int(n_fixed), int(n_cap),
             int(order), float(coarse_tol), float(tol), float(step_tol), float(int_tol),
             int(max_iter), z.ctypes.data, F.ctypes.data, states.ctypes.data, hist.ctypes.data, cap,
             info.ctypes.data, err.ctypes.data, zb.ctypes.data, fb.ctypes.data,
         )
-        if rc == -1 or rc == -2:
-            raise RuntimeError(f"shoot_solve_p failed ({rc}: bad problem or out of memory)")
+        _c_failure("shoot_solve_p", rc, self.sh.M, n_c)
         history.extend(hist[: min(int(info[0]), cap)].tolist())
         if best is not None and fb[0] < best.fn:
             best.offer(float(fb[0]), self._iterate(zb))

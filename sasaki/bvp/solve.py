@@ -6,9 +6,12 @@ import math
 import numpy as np
 
 from sasaki import validation
+from sasaki.backends import BACKEND_CHOICES
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 
+from .budget import DEFAULT_TIME_LIMIT, MEMORY_LIMIT, TimeBudget, memory_bytes
+from .budget import time_limit as budget_seconds
 from .ladder import Rung, ladder, walk
 from .level import ORDER, STEPS_PER_UNIT, Context, LevelResult, Options
 from .problems import STATE, get_problem
@@ -22,7 +25,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
               W1_0=None, W1_T=None, *, segments=None, steps=None, tol=1e-10, step_tol=1e-12,
               max_iter=40, continuation=True, int_tol=None, coarse_tol=1e-3,
               steps_per_unit=None, method="rk8", system=None,
-              backend="auto") -> BVPSolution:
+              backend="auto", time_limit=DEFAULT_TIME_LIMIT) -> BVPSolution:
     """Solve a boundary-value problem on SO(3) by multiple shooting with exact sensitivities.
 
     Parameters
@@ -65,6 +68,19 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         tr(J)/3 I + s J``), in the rotation first and the velocities after, and
         the reverse; then all of it with 4x and 8x the segments.
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
+    backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
+    time_limit : seconds the solve may take, a finite number ``> 0`` (default
+        ``DEFAULT_TIME_LIMIT`` = 20 s of :mod:`sasaki.bvp.budget`: far above the
+        battery's successes, which take under a few seconds), or ``None`` for no
+        limit.  Checked between ladder steps, continuation steps and residuals;
+        a C level solve is capped beforehand to what the remainder pays for, so
+        a solve ends within about a second past it.
+
+    Each ladder step is logged at INFO on the ``sasaki.bvp`` logger (stage,
+    seconds, ``|F|``).  Data whose shooting would allocate more than
+    ``MEMORY_LIMIT`` (:mod:`sasaki.bvp.budget`) on its first rung raise a
+    ``ValueError`` naming ``T``, ``segments`` and ``steps`` before anything is
+    allocated.
 
     Returns
     -------
@@ -80,12 +96,33 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     bound = system.bind(**params)
     M0 = _segments(segments, data[0])
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
-    ctx = Context(spec, params, system, bound, data, opts)
+    if not isinstance(continuation, (bool, np.bool_)):
+        raise ValueError(f"continuation must be True or False, got {continuation!r}")
+    budget = TimeBudget(budget_seconds(time_limit))
+    _check_memory(spec, data[0], M0, opts.steps)
+    ctx = Context(spec, params, system, bound, data, opts, budget)
+    rung = Rung.at(ctx, M0)
+    _check_memory(spec, data[0], M0, rung.n)
     records: list[StageRecord] = []
-    res = walk(ctx, ladder(continuation), Rung.at(ctx, M0), records)
+    res = walk(ctx, ladder(bool(continuation)), rung, records)
     if res is None:
         raise _failure(ctx, records)
     return _solution(ctx, res, records)
+
+
+def _check_memory(spec, T: float, M: int, n: int | None) -> None:
+    """``ValueError`` when the first rung (``M`` segments, ``n`` steps) needs more than
+    ``MEMORY_LIMIT``, before anything of that size is allocated."""
+    if n is None:
+        n = 1
+    need = memory_bytes(M, n, spec.n, spec.n_triv)
+    if need > MEMORY_LIMIT:
+        raise ValueError(
+            f"T={T:g} with segments={M} and steps={n} per segment would need "
+            f"~{need / 2**30:.3g} GiB for the shooting, over the limit of "
+            f"{MEMORY_LIMIT / 2**30:g} GiB (sasaki.bvp.budget.MEMORY_LIMIT): "
+            "a shorter T, fewer segments or steps, or smaller velocities/tensions"
+        )
 
 
 def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVPSolution:
@@ -107,28 +144,38 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
         "integration_error_estimate": res.err,
         "backend": ctx.system.backend,
     }
-    return BVPSolution(ctx.spec.name, ctx.params, data, traj, ctx.iterations, ctx.history, info,
-                       stages=tuple(records))
+    return BVPSolution(ctx.spec.name, ctx.params, data, traj, ctx.iterations, list(ctx.history),
+                       info, stages=tuple(records))
 
 
 def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
-    """The error of a ladder that found no solution: residual history, best iterate, hint."""
+    """The error of a ladder that found no solution: one summary line; the residual
+    history, best iterate and stage records as attributes."""
     spec, best = ctx.spec, ctx.best
     y0_best = None
     if best.it is not None:
         y0_best = ctx.full.y0_known()
         cols = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.unknown])
         y0_best[cols] = best.it.u0
+    last = records[-1].stage.value if records else "none"
+    if ctx.spent:
+        what, hint = f"stopped: {ctx.spent}", "a larger time_limit=..., or easier data"
+    elif ctx.too_large:
+        what = f"stopped: {ctx.too_large}, over the memory limit"
+        hint = "a shorter T, fewer segments=..., or smaller velocities/tensions"
+    else:
+        what = f"no convergence to |F| <= {ctx.opts.tol:g}"
+        hint = ("more segments=..., a longer T, a smaller rotation/velocity; "
+                "tensions >> 1/T make it stiff")
     return BVPConvergenceError(
-        f"{spec.name}: no convergence to |F| <= {ctx.opts.tol:g} (best {best.fn:.3e}; "
-        f"stages: {'; '.join(map(str, records))})",
-        residual_history=ctx.history,
+        f"{spec.name}: {what} (best |F| {best.fn:.3e}; {len(records)} ladder stages, "
+        f"last {last}, {ctx.budget.elapsed():.3g} s; details in .stages)",
+        residual_history=list(ctx.history),
         best_iterate=y0_best,
-        hint=(
-            "the boundary data may be too aggressive for the horizon: try more "
-            "segments=..., a longer T, or a smaller rotation/velocity; tension "
-            "parameters much larger than 1/T make the problem stiff"
-        ),
+        hint=hint,
+        stages=records,
+        best_residual=best.fn,
+        reason=ctx.spent or ctx.too_large,
     )
 
 
@@ -156,6 +203,8 @@ def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
 
 
 def _system(spec, system, backend):
+    if backend not in BACKEND_CHOICES:
+        raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
     if system is None:
         from sasaki.dynamics import load_system
 
