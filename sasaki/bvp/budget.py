@@ -2,11 +2,12 @@
 
 A :class:`TimeBudget` is the solve's deadline: the rescue ladder
 (:func:`sasaki.bvp.ladder.walk`) asks it between steps, the continuation
-between its ``s``-steps, and the :class:`History` of residuals after every
-residual the Python iterations evaluate, so no Python-level iteration starts
-once it has expired.  A generated C level solve cannot be interrupted: before
-one is called, :func:`c_level_caps` limits its iterations and step counts to
-what the remaining budget can pay for, from :func:`seconds_per_jacobian`.
+between its ``s``-steps, and every shooting residual before it is evaluated
+(with the residual's estimated cost, :func:`seconds_per_residual`), so no
+Python-level iteration starts once it has expired or would end after it.  A
+generated C Newton or level solve cannot be interrupted: before one is
+called, :func:`c_iterations` and :func:`c_level_caps` limit its iterations
+and step counts to what the remaining budget can pay for.
 
 :func:`memory_bytes` estimates what one shooter at ``M`` segments and ``n``
 steps per segment allocates (segment states and the dense Jacobian with its
@@ -21,9 +22,9 @@ from typing import Protocol
 from sasaki import validation
 
 __all__ = [
-    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "BudgetSpent", "Deadline", "History",
-    "TimeBudget", "TooLarge", "c_iterations", "c_level_caps", "memory_bytes",
-    "seconds_per_jacobian", "time_limit",
+    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "BudgetSpent", "Deadline", "TimeBudget",
+    "TooLarge", "c_iterations", "c_level_caps", "memory_bytes", "seconds_per_residual",
+    "time_limit",
 ]
 
 # The default budget of one solve.  The battery's successes take well under a second
@@ -35,12 +36,14 @@ DEFAULT_TIME_LIMIT = 20.0
 # of a small machine's memory; a problem needing more is refused before the allocation
 # (a dense Jacobian grows with the square of the segments).
 MEMORY_LIMIT = 2 * 1024**3
-# Seconds per integrator step per segment of one residual with its Jacobian, measured
-# on the cubic (N = 18, RKMK8, one core, with the other core busy) and rounded up:
-# generated C kernel, numpy.  ``_FLOP`` seconds per floating-point operation of the
-# dense LU (numpy/LAPACK, ~1 GFLOP/s, rounded up).
-_STEP_SECONDS = {"c": 4e-6, "numpy": 6e-4}
-_FLOP = 1e-9
+# Seconds per integrator step of one segment, measured (RKMK8, one core with the other
+# busy, cubic NT = 12 and quintic NT = 18) and rounded up: a plain integration, and one
+# with the NT sensitivity columns at NT = 18 (scaled by (NT / 18)^2 below: the cubic's
+# cost less than linearly).  ``_FLOP``: seconds per operation of a dense LU (measured
+# 1.2e-9 with numpy at 1000 x 1000 under load; the C kernel's own LU is no faster).
+_PLAIN_SECONDS = {"c": 4e-6, "numpy": 2.5e-3}
+_SENS_SECONDS = {"c": 4e-5, "numpy": 6e-3}
+_FLOP = 1.5e-9
 
 
 class Deadline(Protocol):
@@ -91,31 +94,15 @@ class TimeBudget:
     def expired(self) -> bool:
         return time.perf_counter() >= self.end
 
-    def check(self) -> None:
-        """Raise :class:`BudgetSpent` once the deadline has passed."""
-        if time.perf_counter() >= self.end:
+    def check(self, cost: float = 0.0) -> None:
+        """Raise :class:`BudgetSpent` once the deadline has passed, or when work of
+        ``cost`` seconds started now would end after it."""
+        left = self.end - time.perf_counter()
+        if left <= 0.0:
             raise BudgetSpent(f"time limit of {self.seconds:g} s spent")
-
-
-class History(list):
-    """The ``|F|_inf`` of every residual of a solve; every append asks the budget.
-
-    Every Python-level Newton, chord and Levenberg-Marquardt iteration, and every C
-    call, records its residuals here: checking the deadline on append stops each of
-    them at its next residual.
-    """
-
-    def __init__(self, budget: TimeBudget) -> None:
-        super().__init__()
-        self.budget = budget
-
-    def append(self, v) -> None:
-        super().append(v)
-        self.budget.check()
-
-    def extend(self, vs) -> None:
-        super().extend(vs)
-        self.budget.check()
+        if cost > left:
+            raise BudgetSpent(f"a residual estimated at {cost:.3g} s would outlast the "
+                              f"time limit of {self.seconds:g} s")
 
 
 def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
@@ -127,20 +114,29 @@ def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
     return 8.0 * (2.0 * M * (n + 1.0) * N + 3.0 * float(nu) ** 2)
 
 
-def seconds_per_jacobian(M: int, n: int, NT: int, backend: str) -> float:
-    """Estimated seconds of one residual with its Jacobian and one LU solve."""
-    per_step = _STEP_SECONDS["c" if backend == "c" else "numpy"]
-    return M * n * per_step * NT / 18.0 + _FLOP * (M * NT) ** 3 / 3.0
+def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True) -> float:
+    """Estimated seconds of one residual at ``M`` segments of ``n`` steps, ``NT``
+    trivialised coordinates; with ``jac`` its Jacobian and one dense LU (``nu ~ M NT``)."""
+    if not jac:
+        return M * n * _PLAIN_SECONDS[backend]
+    nu = float(M * NT)
+    # LAPACK's dense LU: nu^3 / 3; the C kernel's skips the zeros of the block-bidiagonal
+    # shooting Jacobian: ~nu^2 per pivot row scan plus ~NT nonzero rows per column
+    lu = nu**3 / 3.0 if backend == "numpy" else nu * nu * (2.0 * NT + 1.0)
+    return M * n * _SENS_SECONDS[backend] * (NT / 18.0) ** 2 + _FLOP * lu
 
 
 def c_iterations(budget: TimeBudget, M: int, n: int, NT: int, max_iter: int) -> int:
     """Newton iterations (``>= 1``, ``<= max_iter``) of one C call at ``M`` segments of
     ``n`` steps that fit the remaining budget (each ~2 Jacobians' cost: the Jacobian
-    and the line search's residuals)."""
+    and the line search's residuals); raises :class:`BudgetSpent` when not even one
+    does."""
+    one = 2.0 * seconds_per_residual(M, n, NT, "c")
+    budget.check(one)
     left = budget.remaining()
     if math.isinf(left):
         return max_iter
-    return max(1, min(max_iter, int(left / (2.0 * seconds_per_jacobian(M, n, NT, "c")))))
+    return max(1, min(max_iter, int(left / one)))
 
 
 def c_level_caps(budget: TimeBudget, M: int, n_c: int, n_cap: int, max_iter: int,
@@ -148,18 +144,18 @@ def c_level_caps(budget: TimeBudget, M: int, n_c: int, n_cap: int, max_iter: int
     """``(max_iter, n_cap)`` for one C level solve that fits the remaining budget, or
     ``None`` when not even one coarse iteration does.
 
-    A C level solve runs up to ``max_iter`` coarse Newton iterations (each a
-    Jacobian and a few line-search residuals, ~2 Jacobians' cost) and then
-    chord and Newton rounds at up to ``n_cap`` steps; both are capped so that
-    each part alone fits the remaining time.
+    A C level solve runs up to ``max_iter`` Newton iterations (each a Jacobian
+    and a few line-search residuals, ~2 Jacobians' cost) at ``n_c`` steps, and
+    as many again at up to ``n_cap`` steps after chord iterations: the
+    iterations are capped by the coarse cost, ``n_cap`` so that the fine ones
+    fit the remaining time as well.
     """
     left = budget.remaining()
     if math.isinf(left):
         return max_iter, n_cap
-    if 2.0 * seconds_per_jacobian(M, n_c, NT, "c") > left:
+    if 2.0 * seconds_per_residual(M, n_c, NT, "c") > left:
         return None
     iters = c_iterations(budget, M, n_c, NT, max_iter)
-    # ~10 residuals (chord, verification) at the fine step count, per round
-    per_step = 10.0 * seconds_per_jacobian(M, 1, NT, "c")
-    cap = min(n_cap, int(left / max(per_step, 1e-300)))
-    return iters, cap
+    left = budget.remaining()
+    per_step = 2.0 * iters * seconds_per_residual(M, 1, NT, "c") + 10 * _PLAIN_SECONDS["c"] * M
+    return iters, min(n_cap, int(left / per_step))

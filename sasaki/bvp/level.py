@@ -13,16 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .budget import (
-    MEMORY_LIMIT,
-    BudgetSpent,
-    History,
-    TimeBudget,
-    TooLarge,
-    c_level_caps,
-    memory_bytes,
-    seconds_per_jacobian,
-)
+from .budget import MEMORY_LIMIT, TimeBudget, TooLarge, c_level_caps, memory_bytes
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .problems import ProblemSpec
@@ -95,8 +86,8 @@ class Context:
 
     ``full`` is the instance of the given data; ``data`` the validated
     ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` from which continuation
-    instances are scaled; ``budget`` the solve's deadline (``history`` asks it
-    on every residual, :mod:`sasaki.bvp.budget`).
+    instances are scaled; ``budget`` the solve's deadline (the ladder
+    and the shooters it makes ask it, :mod:`sasaki.bvp.budget`).
     """
 
     spec: ProblemSpec
@@ -107,7 +98,7 @@ class Context:
     opts: Options
     budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
     full: Instance = field(init=False)
-    history: History = field(init=False)  # |F|_inf of every residual
+    history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
     best: Best = field(default_factory=Best, init=False)
     iterations: int = field(default=0, init=False)
     c_status: list = field(default_factory=list, init=False)  # of C level solves, per step
@@ -117,7 +108,6 @@ class Context:
 
     def __post_init__(self):
         self.full = Instance(self.spec, *self.data, bound=self.bound)
-        self.history = History(self.budget)
 
     def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
         """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
@@ -151,10 +141,6 @@ class Context:
             self._shooters[key] = (inst, sh)  # inst kept alive: its id stays unique
         else:
             sh = self._shooters[key][1].with_steps(n)
-        backend = "numpy" if sh._c is None else "c"
-        if seconds_per_jacobian(M, n, self.spec.n_triv, backend) > self.budget.remaining():
-            raise BudgetSpent(f"one Jacobian at {M} segments x {n} steps would outlast "
-                              f"the time limit of {self.budget.seconds:g} s")
         return sh
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
@@ -253,7 +239,7 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F) -> Lev
         pass
     for _ in range(6):
         n += n % 2
-        sh = ctx.shooter(inst, M, n)  # asks the budget between rounds
+        sh = ctx.shooter(inst, M, n)
         ok, it_n, outs, F, Jc = _converge_at(ctx, inst, sh, M, n_c, it, Jc)
         if not ok:
             return LevelResult(False, it_n, sh, outs, n)

@@ -34,7 +34,7 @@ from scipy.linalg import expm, lu_factor, lu_solve
 
 from sasaki import so3
 
-from .budget import c_iterations
+from .budget import c_iterations, seconds_per_residual
 from .kernel import SensKernel
 from .problems import STATE, TRIV
 
@@ -246,7 +246,14 @@ class Shooter:
 
     # -- residual --------------------------------------------------------------
     def residual(self, it, jac=False):
-        """``(F, Jm or None, outs)`` at ``it``; ``outs[i] = (states of segment i, ...)``."""
+        """``(F, Jm or None, outs)`` at ``it``; ``outs[i] = (states of segment i, ...)``.
+
+        With a ``budget``, raises :class:`~sasaki.bvp.budget.BudgetSpent` before the
+        evaluation when it is spent or the evaluation's estimated cost would overrun it.
+        """
+        if self.budget is not None:
+            be = "numpy" if self._c is None else "c"
+            self.budget.check(seconds_per_residual(self.M, self.steps, self.nt, be, jac))
         if self._c is not None:
             return self._c.residual(it, jac)
         return self.residual_py(it, jac)
@@ -505,6 +512,9 @@ class Shooter:
         """
         history = [] if history is None else history
         if self._c is not None:
+            if self.budget is not None:  # max_iter plain residuals and the LU
+                self.budget.check(max_iter * seconds_per_residual(self.M, self.steps, self.nt,
+                                                                   "c", jac=False))
             status, it, k, outs, F = self._c.solve(
                 it, 1, tol, step_tol, max_iter, True, Jm, history, best
             )
