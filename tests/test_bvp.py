@@ -355,7 +355,9 @@ def _battery(count, seed, T_max=8.0):
             if p == "quintic_tension":
                 kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
             try:
-                sol = solve(p, **d, **kw)
+                # no time limit: the battery counts what the ladder solves (its slowest
+                # successes take longer than the default limit on a loaded machine)
+                sol = solve(p, **d, **kw, time_limit=None)
             except BVPConvergenceError as e:
                 assert e.residual_history and e.hint and e.best_iterate is not None
                 stats[p][1] += 1
@@ -419,7 +421,7 @@ def _battery_problem(seed, index, problem):
 )
 def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
     d, kw = _battery_problem(seed, index, problem)
-    sol = solve(problem, **d, **kw)
+    sol = solve(problem, **d, **kw, time_limit=None)
     stages = sol.stages
     hit = [s for s in stages if s.stage is stage]
     assert hit, stages

@@ -38,11 +38,15 @@ DEFAULT_TIME_LIMIT = 20.0
 MEMORY_LIMIT = 2 * 1024**3
 # Seconds per integrator step of one segment, measured (RKMK8, one core with the other
 # busy, cubic NT = 12 and quintic NT = 18) and rounded up: a plain integration, and one
-# with the NT sensitivity columns at NT = 18 (scaled by (NT / 18)^2 below: the cubic's
-# cost less than linearly).  ``_FLOP``: seconds per operation of a dense LU (measured
+# with the NT sensitivity columns at NT = 18 (C: scaled by (NT / 18)^2 below, the
+# cubic's cost 4.5 times less; numpy: 4.3e-3 and 6.0e-3, the Python overhead of a step
+# dominates, not scaled).  ``_FLOP``: seconds per operation of a dense LU (measured
 # 1.2e-9 with numpy at 1000 x 1000 under load; the C kernel's own LU is no faster).
-_PLAIN_SECONDS = {"c": 4e-6, "numpy": 2.5e-3}
-_SENS_SECONDS = {"c": 4e-5, "numpy": 6e-3}
+_PLAIN_SECONDS = {"c": 5e-6, "numpy": 2.5e-3}
+_SENS_SECONDS = {"c": 6e-5, "numpy": 6e-3}
+# residuals of one damped Newton iteration besides its Jacobian: the line search halves
+# the step down to 1/1024, 11 trials at most
+_LINE_SEARCH = 11
 _FLOP = 1.5e-9
 
 
@@ -121,17 +125,25 @@ def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True
         return M * n * _PLAIN_SECONDS[backend]
     nu = float(M * NT)
     # LAPACK's dense LU: nu^3 / 3; the C kernel's skips the zeros of the block-bidiagonal
-    # shooting Jacobian: ~nu^2 per pivot row scan plus ~NT nonzero rows per column
-    lu = nu**3 / 3.0 if backend == "numpy" else nu * nu * (2.0 * NT + 1.0)
-    return M * n * _SENS_SECONDS[backend] * (NT / 18.0) ** 2 + _FLOP * lu
+    # shooting Jacobian: ~nu^2 per pivot row scan plus ~NT nonzero rows per column, and
+    # as much again to fill and copy the dense matrix (measured: 0.375 s for a Newton
+    # iteration of the cubic at M = 200, nu = 2400)
+    lu = nu**3 / 3.0 if backend == "numpy" else nu * nu * (4.0 * NT + 2.0)
+    scale = (NT / 18.0) ** 2 if backend == "c" else 1.0
+    return M * n * _SENS_SECONDS[backend] * scale + _FLOP * lu
+
+
+def _newton_seconds(M: int, n: int, NT: int) -> float:
+    """Worst-case seconds of one C Newton iteration: its Jacobian and a full line search."""
+    return (seconds_per_residual(M, n, NT, "c")
+            + _LINE_SEARCH * seconds_per_residual(M, n, NT, "c", jac=False))
 
 
 def c_iterations(budget: TimeBudget, M: int, n: int, NT: int, max_iter: int) -> int:
     """Newton iterations (``>= 1``, ``<= max_iter``) of one C call at ``M`` segments of
-    ``n`` steps that fit the remaining budget (each ~2 Jacobians' cost: the Jacobian
-    and the line search's residuals); raises :class:`BudgetSpent` when not even one
-    does."""
-    one = 2.0 * seconds_per_residual(M, n, NT, "c")
+    ``n`` steps that fit the remaining budget (each a Jacobian and a full line
+    search); raises :class:`BudgetSpent` when not even one does."""
+    one = _newton_seconds(M, n, NT)
     budget.check(one)
     left = budget.remaining()
     if math.isinf(left):
@@ -145,17 +157,21 @@ def c_level_caps(budget: TimeBudget, M: int, n_c: int, n_cap: int, max_iter: int
     ``None`` when not even one coarse iteration does.
 
     A C level solve runs up to ``max_iter`` Newton iterations (each a Jacobian
-    and a few line-search residuals, ~2 Jacobians' cost) at ``n_c`` steps, and
-    as many again at up to ``n_cap`` steps after chord iterations: the
-    iterations are capped by the coarse cost, ``n_cap`` so that the fine ones
-    fit the remaining time as well.
+    and a line search) at ``n_c`` steps, and as many again at up to ``n_cap``
+    steps after chord iterations: the iterations are capped by the coarse
+    cost, ``n_cap`` so that the fine ones fit the remaining time as well.
     """
     left = budget.remaining()
     if math.isinf(left):
         return max_iter, n_cap
-    if 2.0 * seconds_per_residual(M, n_c, NT, "c") > left:
+    one = _newton_seconds(M, n_c, NT)
+    # the coarse and fine Newton iterations and two more Jacobians with their LU
+    # (step 2 and the chord's) must fit
+    iters = min(max_iter, int((left / one - 2.0) / 2.0))
+    if iters < 1:
         return None
-    iters = c_iterations(budget, M, n_c, NT, max_iter)
-    left = budget.remaining()
-    per_step = 2.0 * iters * seconds_per_residual(M, 1, NT, "c") + 10 * _PLAIN_SECONDS["c"] * M
+    # the fine level's cost per step of n: its Newton iterations (the LU's share is in
+    # the coarse cap) and ~10 chord and verification residuals
+    per_step = (iters * (_SENS_SECONDS["c"] * (NT / 18.0) ** 2 + _LINE_SEARCH * _PLAIN_SECONDS["c"])
+                + 10 * _PLAIN_SECONDS["c"]) * M
     return iters, min(n_cap, int(left / per_step))

@@ -64,7 +64,8 @@ def _flow(d, c, t):
     A = np.zeros((d, d))
     A[np.arange(d - 1), np.arange(1, d)] = 1.0
     A[d - 1] = c
-    return expm(A * t).tolist()
+    with np.errstate(over="ignore", invalid="ignore"):  # huge tensions: a non-finite guess
+        return expm(A * t).tolist()
 
 
 def _matmul(A, B):
@@ -231,17 +232,32 @@ class Shooter:
         return (self.t_nodes[i + 1] - self.t_nodes[i]) / self.steps
 
     def integrate(self, it, sens):
+        """Every segment's states (and with ``sens`` its STM columns) from ``it``.
+
+        A far-off trial iterate can blow up: the overflow then gives NaN states (and
+        a NaN STM), which the Newton line searches reject, instead of the warnings
+        and domain errors of the integrator's scalar functions.
+        """
         starts = self.start_states(it)
         outs = []
         for i, y in enumerate(starts):
             h = self._h(i)
-            if sens:
-                # only the columns Newton uses: the unknown jets of the first segment
-                cols = self.ucols if i == 0 else self.all_cols
-                outs.append(self.kernel.run(y, self.t_nodes[i], h, self.steps, cols, self.method))
-            else:
-                states = self.bound.integrate_fixed(y, self.t_nodes[i], h, self.steps, self.method)
-                outs.append((states, None))
+            # only the columns Newton uses: the unknown jets of the first segment
+            cols = self.ucols if i == 0 else self.all_cols
+            try:
+                with np.errstate(all="ignore"):
+                    if sens:
+                        outs.append(self.kernel.run(y, self.t_nodes[i], h, self.steps, cols,
+                                                    self.method))
+                    else:
+                        outs.append((self.bound.integrate_fixed(y, self.t_nodes[i], h, self.steps,
+                                                                self.method), None))
+            except (ValueError, OverflowError, ZeroDivisionError, FloatingPointError):
+                if np.isfinite(y).all() and math.isfinite(h):
+                    nan = np.full((self.steps + 1, self.spec.n), np.nan)
+                    outs.append((nan, np.full((self.nt, cols.size), np.nan) if sens else None))
+                else:
+                    raise
         return starts, outs
 
     # -- residual --------------------------------------------------------------

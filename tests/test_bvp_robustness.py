@@ -1,0 +1,162 @@
+"""solve_bvp under hostile input: a time budget, progress logging, one-line errors,
+extreme magnitudes refused or stopped within the budget, validated options."""
+from __future__ import annotations
+
+import logging
+import math
+import time
+import tracemalloc
+
+import _bvp_helpers as H
+import numpy as np
+import pytest
+
+from sasaki import so3
+from sasaki.bvp import Stage, solve_bvp
+from sasaki.bvp.budget import DEFAULT_TIME_LIMIT
+from sasaki.errors import BVPConvergenceError
+
+BACKENDS = ("c", "numpy")
+# slack over a time limit for the end of the residual or C call running when it
+# expires (measured on an idle core: <= 0.25 s past a 2 s limit); doubled and more for a
+# machine whose two cores run three jobs (0.55 s measured there)
+SLACK = 1.0
+
+EASY = dict(
+    T=2.0, R0=np.eye(3), R1=so3.exp(np.array([0.3, -0.2, 0.5])),
+    Omega0=np.array([0.1, 0.2, -0.1]), Omega1=np.array([0.0, 0.1, 0.2]), J=H.PAPER_J,
+)
+# a near-flip (170 degrees), fast spin (|Omega| = 2.5), long horizon (T = 10), inertia
+# eigenvalue ratio 30: the ladder runs for longer than 2 s on both backends (measured)
+HARD = dict(
+    T=10.0, R0=np.eye(3), R1=so3.exp(np.deg2rad(170.0) * np.array([1.0, 1.0, 0.0]) / math.sqrt(2)),
+    Omega0=2.5 * np.array([0.8, -0.6, 0.0]), Omega1=2.5 * np.array([-0.6, 0.0, 0.8]),
+    J=np.diag([1.0, 4.0, 30.0]),
+)
+
+
+def _timed_failure(exc, **kw):
+    t0 = time.perf_counter()
+    with pytest.raises(exc) as ei:
+        solve_bvp(**kw)
+    return ei.value, time.perf_counter() - t0
+
+
+def _one_line(e: Exception) -> None:
+    s = str(e)
+    assert "\n" not in s and len(s) < 300, (len(s), s)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_time_limit_stops_a_hard_problem_with_its_details(backend):
+    e, dt = _timed_failure(BVPConvergenceError, problem="cubic", backend=backend, time_limit=2.0,
+                           **HARD)
+    assert dt <= 2.0 + SLACK, dt
+    assert "time limit of 2 s" in e.reason, e.reason
+    assert e.stages and e.stages[0].stage is Stage.NEWTON and not any(r.ok for r in e.stages)
+    assert e.best_iterate.shape == (18,) and np.isfinite(e.best_iterate).all()
+    assert e.residual_history and math.isfinite(e.best_residual)
+    assert e.best_residual == min(e.residual_history)
+    _one_line(e)
+    assert e.stages[-1].stage.value in str(e) and f"{e.best_residual:.3e}" in str(e)
+
+
+def test_the_message_of_a_plain_failure_is_one_line():
+    e, _ = _timed_failure(BVPConvergenceError, problem="cubic", max_iter=1, continuation=False,
+                          **EASY)
+    _one_line(e)
+    (rec,) = e.stages
+    assert rec.stage is Stage.NEWTON and not rec.ok
+    assert str(e).startswith("cubic: no convergence to |F| <= 1e-10") and "(hint: " in str(e)
+    assert e.reason == "" and e.hint in str(e)
+
+
+def test_one_info_line_per_stage_and_no_warning(caplog):
+    from test_bvp import _battery_problem
+
+    # the battery's problem that Levenberg-Marquardt solves, at the fifth step
+    d, kw = _battery_problem(7, 50, "cubic")
+    with caplog.at_level(logging.INFO, logger="sasaki"):
+        sol = solve_bvp("cubic", **d, **kw)
+    recs = [r for r in caplog.records if r.name.startswith("sasaki")]
+    assert len(sol.stages) >= 2
+    assert [r.levelno for r in recs] == [logging.INFO] * len(sol.stages)
+    for r, st in zip(recs, sol.stages):
+        msg = r.getMessage()
+        assert msg.startswith(st.stage.value) and "|F|" in msg and msg.endswith(" s"), msg
+        assert ("ok" if st.ok else "fail") in msg
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize(
+    "problem, extra",
+    [
+        ("cubic", {"Omega0": np.array([1e4, 0.0, 0.0])}),
+        ("cubic_tension", {"eps": 1e6}),
+        ("cubic", {"T": 1e3}),
+    ],
+)
+def test_extreme_magnitudes_end_within_the_budget(backend, problem, extra):
+    e, dt = _timed_failure(BVPConvergenceError, problem=problem, backend=backend,
+                           time_limit=2.0, **{**EASY, **extra})
+    assert dt <= 2.0 + SLACK, dt
+    assert e.reason and e.stages
+    _one_line(e)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_huge_horizon_is_refused_before_allocating(backend):
+    tracemalloc.start()
+    try:
+        e, dt = _timed_failure(ValueError, problem="cubic", backend=backend, **{**EASY, "T": 1e6})
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "T=1e+06" in str(e) and "segments=500000" in str(e) and "limit of 2 GiB" in str(e)
+    assert dt < 1.0 and peak < 50e6, (dt, peak)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_huge_step_count_is_refused_before_allocating(backend):
+    tracemalloc.start()
+    try:
+        e, _ = _timed_failure(ValueError, problem="cubic", backend=backend, steps=10**9, **EASY)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert "steps=1000000000" in str(e) and "GiB" in str(e)
+    assert peak < 50e6, peak
+
+
+@pytest.mark.parametrize("bad", [0, -1.0, math.nan, math.inf, "soon", [2.0]])
+def test_time_limit_is_validated(bad):
+    with pytest.raises(ValueError, match="time_limit"):
+        solve_bvp("cubic", time_limit=bad, **EASY)
+
+
+def test_no_time_limit_and_the_default():
+    sol = solve_bvp("cubic", time_limit=None, **EASY)
+    assert sol.residual_history[-1] <= 1e-10
+    assert 0.0 < DEFAULT_TIME_LIMIT <= 60.0
+
+
+@pytest.mark.parametrize(
+    "kw, name",
+    [({"continuation": "yes"}, "continuation"), ({"backend": "gpu"}, "backend"),
+     ({"segments": 0}, "segments"), ({"steps_per_unit": -1.0}, "steps_per_unit"),
+     ({"coarse_tol": math.nan}, "coarse_tol"), ({"int_tol": 0.0}, "int_tol"),
+     ({"method": "rk4"}, "method")],
+)
+def test_every_option_is_validated(kw, name):
+    with pytest.raises(ValueError, match=name):
+        solve_bvp("cubic", system=H.system("cubic"), **kw, **EASY)
+
+
+def test_c_kernel_statuses_are_typed_errors():
+    from sasaki.bvp.shooting import _c_failure
+
+    with pytest.raises(ValueError, match="segments=3, steps=7"):
+        _c_failure("shoot_solve_p", -1, 3, 7)
+    with pytest.raises(MemoryError, match="segments=3"):
+        _c_failure("shoot_solve_p", -2, 3, 7)
+    assert _c_failure("shoot_solve_p", 5, 3, 7) is None
