@@ -78,7 +78,8 @@ def test_one_info_line_per_stage_and_no_warning(caplog):
     d, kw = _battery_problem(7, 50, "cubic")
     with caplog.at_level(logging.INFO, logger="sasaki"):
         sol = solve_bvp("cubic", **d, **kw)
-    recs = [r for r in caplog.records if r.name.startswith("sasaki")]
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
+    recs = [r for r in caplog.records if r.name == "sasaki.bvp"]
     assert len(sol.stages) >= 2
     assert [r.levelno for r in recs] == [logging.INFO] * len(sol.stages)
     for r, st in zip(recs, sol.stages):

@@ -9,6 +9,7 @@ and its flat guess), :mod:`.level` (one level solve: coarse Newton, step-count
 control, chord iterations), :mod:`.ladder` (the rescue ladder: more steps,
 another preimage, Levenberg-Marquardt, continuation, more segments),
 :mod:`.stages` (the ladder's step names and the record of each that ran),
+:mod:`.budget` (the time limit, the memory limit, the cost estimates),
 :mod:`.solve` (validation, then the ladder), :mod:`.solution` (the solution
 object, ``.npz`` save/load).
 """

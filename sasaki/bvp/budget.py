@@ -1,6 +1,8 @@
 """The time and memory budget of one :func:`sasaki.solve_bvp`.
 
-A :class:`TimeBudget` is the solve's deadline: the rescue ladder
+A :class:`TimeBudget` is the solve's deadline (``time_limit`` seconds, checked
+between steps, so a solve ends a little after it: measured <= 0.25 s past a 2 s
+limit on an idle core): the rescue ladder
 (:func:`sasaki.bvp.ladder.walk`) asks it between steps, the continuation
 between its ``s``-steps, and every shooting residual before it is evaluated
 (with the residual's estimated cost, :func:`seconds_per_residual`), so no
@@ -27,10 +29,12 @@ __all__ = [
     "time_limit",
 ]
 
-# The default budget of one solve.  The battery's successes take well under a second
-# and its slowest (rescued) successes a few seconds; its failures walked the whole
-# ladder for one to four minutes.  20 s is far above every success and bounds a
-# failure to a third of a minute; sweeps pass their own per-point budget.
+# The default budget of one solve: tens of seconds at most, so that no failure hangs a
+# user or a sweep (the battery's failures walked the whole ladder for one to four
+# minutes).  Plain solves take well under a second; a few rescued successes of the
+# battery took 15-55 s on a loaded machine (three jobs on two cores): they need
+# ``time_limit=None`` until the ladder reaches them sooner.  Sweeps pass their own
+# per-point budget.
 DEFAULT_TIME_LIMIT = 20.0
 # What one shooter may allocate (states, dense Jacobian and its LU factors): a tenth
 # of a small machine's memory; a problem needing more is refused before the allocation

@@ -69,25 +69,18 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         the reverse; then all of it with 4x and 8x the segments.
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
     backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
-    time_limit : seconds the solve may take, a finite number ``> 0`` (default
-        ``DEFAULT_TIME_LIMIT`` = 20 s of :mod:`sasaki.bvp.budget`: far above the
-        battery's successes, which take under a few seconds), or ``None`` for no
-        limit.  Checked between ladder steps, continuation steps and residuals;
-        a C level solve is capped beforehand to what the remainder pays for, so
-        a solve ends within about a second past it.
-
-    Each ladder step is logged at INFO on the ``sasaki.bvp`` logger (stage,
-    seconds, ``|F|``).  Data whose shooting would allocate more than
-    ``MEMORY_LIMIT`` (:mod:`sasaki.bvp.budget`) on its first rung raise a
-    ``ValueError`` naming ``T``, ``segments`` and ``steps`` before anything is
-    allocated.
+    time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
+        ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how
+        it is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
 
     Returns
     -------
     BVPSolution
         Its ``stages`` record the ladder steps that ran.  Raises
-        :class:`sasaki.errors.BVPConvergenceError` on failure (its
-        ``best_iterate`` is the initial state of the best iterate).
+        :class:`sasaki.errors.BVPConvergenceError` on failure or when the time
+        is spent (its ``best_iterate`` is the initial state of the best
+        iterate), ``ValueError`` when the first rung would allocate more than
+        ``MEMORY_LIMIT``.
     """
     spec = get_problem(problem)
     data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
@@ -96,18 +89,22 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     bound = system.bind(**params)
     M0 = _segments(segments, data[0])
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
-    if not isinstance(continuation, (bool, np.bool_)):
-        raise ValueError(f"continuation must be True or False, got {continuation!r}")
-    budget = TimeBudget(budget_seconds(time_limit))
+    steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
-    ctx = Context(spec, params, system, bound, data, opts, budget)
+    ctx = Context(spec, params, system, bound, data, opts, TimeBudget(budget_seconds(time_limit)))
     rung = Rung.at(ctx, M0)
     _check_memory(spec, data[0], M0, rung.n)
     records: list[StageRecord] = []
-    res = walk(ctx, ladder(bool(continuation)), rung, records)
+    res = walk(ctx, steps_list, rung, records)
     if res is None:
         raise _failure(ctx, records)
     return _solution(ctx, res, records)
+
+
+def _flag(x, name: str) -> bool:
+    if not isinstance(x, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {x!r}")
+    return bool(x)
 
 
 def _check_memory(spec, T: float, M: int, n: int | None) -> None:
