@@ -355,7 +355,9 @@ def _battery(count, seed, T_max=8.0):
             if p == "quintic_tension":
                 kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
             try:
-                sol = solve(p, **d, **kw)
+                # no time limit: the battery counts what the ladder solves (its slowest
+                # successes take longer than the default limit on a loaded machine)
+                sol = solve(p, **d, **kw, time_limit=None)
             except BVPConvergenceError as e:
                 assert e.residual_history and e.hint and e.best_iterate is not None
                 stats[p][1] += 1
@@ -419,7 +421,7 @@ def _battery_problem(seed, index, problem):
 )
 def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
     d, kw = _battery_problem(seed, index, problem)
-    sol = solve(problem, **d, **kw)
+    sol = solve(problem, **d, **kw, time_limit=None)
     stages = sol.stages
     hit = [s for s in stages if s.stage is stage]
     assert hit, stages
@@ -457,7 +459,8 @@ def test_ladder_asks_the_deadline_between_steps(monkeypatch):
     walk = S.walk
     monkeypatch.setattr(S, "walk", lambda *a: walk(*a, deadline=AfterOneStep()))
     d, kw = _battery_problem(7, 50, "cubic")
-    with pytest.raises(BVPConvergenceError, match=r"stages: newton\(M=4, n_coarse=2\): fail, "
-                       r"[^;]*\) \(hint") as ei:
+    with pytest.raises(BVPConvergenceError, match=r"\(hint: ") as ei:
         solve("cubic", **d, **kw)
+    (rec,) = ei.value.stages
+    assert (rec.stage, rec.segments, rec.coarse_steps, rec.ok) == (Stage.NEWTON, 4, 2, False)
     assert len(asked) == 2 and ei.value.residual_history

@@ -1,0 +1,181 @@
+"""The time and memory budget of one :func:`sasaki.solve_bvp`.
+
+A :class:`TimeBudget` is the solve's deadline (``time_limit`` seconds, checked
+between steps, so a solve ends a little after it: measured <= 0.25 s past a 2 s
+limit on an idle core): the rescue ladder
+(:func:`sasaki.bvp.ladder.walk`) asks it between steps, the continuation
+between its ``s``-steps, and every shooting residual before it is evaluated
+(with the residual's estimated cost, :func:`seconds_per_residual`), so no
+Python-level iteration starts once it has expired or would end after it.  A
+generated C Newton or level solve cannot be interrupted: before one is
+called, :func:`c_iterations` and :func:`c_level_caps` limit its iterations
+and step counts to what the remaining budget can pay for.
+
+:func:`memory_bytes` estimates what one shooter at ``M`` segments and ``n``
+steps per segment allocates (segment states and the dense Jacobian with its
+LU factors), checked against ``MEMORY_LIMIT`` before anything is allocated.
+"""
+from __future__ import annotations
+
+import math
+import time
+from typing import Protocol
+
+from sasaki import validation
+
+__all__ = [
+    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "BudgetSpent", "Deadline", "TimeBudget",
+    "TooLarge", "c_iterations", "c_level_caps", "memory_bytes", "seconds_per_residual",
+    "time_limit",
+]
+
+# The default budget of one solve: tens of seconds at most, so that no failure hangs a
+# user or a sweep (the battery's failures walked the whole ladder for one to four
+# minutes).  Plain solves take well under a second; a few rescued successes of the
+# battery took 15-55 s on a loaded machine (three jobs on two cores): they need
+# ``time_limit=None`` until the ladder reaches them sooner.  Sweeps pass their own
+# per-point budget.
+DEFAULT_TIME_LIMIT = 20.0
+# What one shooter may allocate (states, dense Jacobian and its LU factors): a tenth
+# of a small machine's memory; a problem needing more is refused before the allocation
+# (a dense Jacobian grows with the square of the segments).
+MEMORY_LIMIT = 2 * 1024**3
+# Seconds per integrator step of one segment, measured (RKMK8, one core with the other
+# busy, cubic NT = 12 and quintic NT = 18) and rounded up: a plain integration, and one
+# with the NT sensitivity columns at NT = 18 (C: scaled by (NT / 18)^2 below, the
+# cubic's cost 4.5 times less; numpy: 4.3e-3 and 6.0e-3, the Python overhead of a step
+# dominates, not scaled).  ``_FLOP``: seconds per operation of a dense LU (measured
+# 1.2e-9 with numpy at 1000 x 1000 under load; the C kernel's own LU is no faster).
+_PLAIN_SECONDS = {"c": 5e-6, "numpy": 2.5e-3}
+_SENS_SECONDS = {"c": 6e-5, "numpy": 6e-3}
+# residuals of one damped Newton iteration besides its Jacobian: the line search halves
+# the step down to 1/1024, 11 trials at most
+_LINE_SEARCH = 11
+_FLOP = 1.5e-9
+
+
+class Deadline(Protocol):
+    """When the ladder must stop: :func:`sasaki.bvp.ladder.walk` asks ``expired()``
+    before every step."""
+
+    def expired(self) -> bool: ...
+
+
+class _NoDeadline:
+    """A deadline that never expires (no time budget)."""
+
+    def expired(self) -> bool:
+        return False
+
+
+NO_DEADLINE: Deadline = _NoDeadline()
+
+
+class BudgetSpent(Exception):
+    """The solve's time budget is spent (internal: ends the ladder)."""
+
+
+class TooLarge(Exception):
+    """One ladder step would allocate more than ``MEMORY_LIMIT`` (internal: fails the step)."""
+
+
+def time_limit(value: float | None) -> float:
+    """``time_limit`` of :func:`sasaki.solve_bvp` in seconds: a finite number ``> 0``, or
+    ``None`` for no limit (``math.inf``)."""
+    return math.inf if value is None else validation.positive(value, "time_limit")
+
+
+class TimeBudget:
+    """A deadline ``seconds`` from now (``math.inf``: never)."""
+
+    def __init__(self, seconds: float) -> None:
+        self.seconds = seconds
+        self.start = time.perf_counter()
+        self.end = self.start + seconds
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.start
+
+    def remaining(self) -> float:
+        return self.end - time.perf_counter()
+
+    def expired(self) -> bool:
+        return time.perf_counter() >= self.end
+
+    def check(self, cost: float = 0.0) -> None:
+        """Raise :class:`BudgetSpent` once the deadline has passed, or when work of
+        ``cost`` seconds started now would end after it."""
+        left = self.end - time.perf_counter()
+        if left <= 0.0:
+            raise BudgetSpent(f"time limit of {self.seconds:g} s spent")
+        if cost > left:
+            raise BudgetSpent(f"a residual estimated at {cost:.3g} s would outlast the "
+                              f"time limit of {self.seconds:g} s")
+
+
+def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
+    """Bytes one shooter allocates at ``M`` segments of ``n`` steps, state size ``N`` and
+    ``NT`` trivialised coordinates: ``M (n + 1) N`` states (twice: the C level keeps a
+    scratch copy) and the dense ``nu x nu`` Jacobian, its LU and one copy
+    (``nu ~ M NT``)."""
+    nu = M * NT
+    return 8.0 * (2.0 * M * (n + 1.0) * N + 3.0 * float(nu) ** 2)
+
+
+def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True) -> float:
+    """Estimated seconds of one residual at ``M`` segments of ``n`` steps, ``NT``
+    trivialised coordinates; with ``jac`` its Jacobian and one dense LU (``nu ~ M NT``)."""
+    if not jac:
+        return M * n * _PLAIN_SECONDS[backend]
+    nu = float(M * NT)
+    # LAPACK's dense LU: nu^3 / 3; the C kernel's skips the zeros of the block-bidiagonal
+    # shooting Jacobian: ~nu^2 per pivot row scan plus ~NT nonzero rows per column, and
+    # as much again to fill and copy the dense matrix (measured: 0.375 s for a Newton
+    # iteration of the cubic at M = 200, nu = 2400)
+    lu = nu**3 / 3.0 if backend == "numpy" else nu * nu * (4.0 * NT + 2.0)
+    scale = (NT / 18.0) ** 2 if backend == "c" else 1.0
+    return M * n * _SENS_SECONDS[backend] * scale + _FLOP * lu
+
+
+def _newton_seconds(M: int, n: int, NT: int) -> float:
+    """Worst-case seconds of one C Newton iteration: its Jacobian and a full line search."""
+    return (seconds_per_residual(M, n, NT, "c")
+            + _LINE_SEARCH * seconds_per_residual(M, n, NT, "c", jac=False))
+
+
+def c_iterations(budget: TimeBudget, M: int, n: int, NT: int, max_iter: int) -> int:
+    """Newton iterations (``>= 1``, ``<= max_iter``) of one C call at ``M`` segments of
+    ``n`` steps that fit the remaining budget (each a Jacobian and a full line
+    search); raises :class:`BudgetSpent` when not even one does."""
+    one = _newton_seconds(M, n, NT)
+    budget.check(one)
+    left = budget.remaining()
+    if math.isinf(left):
+        return max_iter
+    return max(1, min(max_iter, int(left / one)))
+
+
+def c_level_caps(budget: TimeBudget, M: int, n_c: int, n_cap: int, max_iter: int,
+                 NT: int) -> tuple[int, int] | None:
+    """``(max_iter, n_cap)`` for one C level solve that fits the remaining budget, or
+    ``None`` when not even one coarse iteration does.
+
+    A C level solve runs up to ``max_iter`` Newton iterations (each a Jacobian
+    and a line search) at ``n_c`` steps, and as many again at up to ``n_cap``
+    steps after chord iterations: the iterations are capped by the coarse
+    cost, ``n_cap`` so that the fine ones fit the remaining time as well.
+    """
+    left = budget.remaining()
+    if math.isinf(left):
+        return max_iter, n_cap
+    one = _newton_seconds(M, n_c, NT)
+    # the coarse and fine Newton iterations and two more Jacobians with their LU
+    # (step 2 and the chord's) must fit
+    iters = min(max_iter, int((left / one - 2.0) / 2.0))
+    if iters < 1:
+        return None
+    # the fine level's cost per step of n: its Newton iterations (the LU's share is in
+    # the coarse cap) and ~10 chord and verification residuals
+    per_step = (iters * (_SENS_SECONDS["c"] * (NT / 18.0) ** 2 + _LINE_SEARCH * _PLAIN_SECONDS["c"])
+                + 10 * _PLAIN_SECONDS["c"]) * M
+    return iters, min(n_cap, int(left / per_step))
