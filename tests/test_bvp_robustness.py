@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 import time
 import tracemalloc
 
@@ -93,7 +94,7 @@ def test_one_info_line_per_stage_and_no_warning(caplog):
     "problem, extra",
     [
         ("cubic", {"Omega0": np.array([1e4, 0.0, 0.0])}),
-        ("cubic_tension", {"eps": 1e6}),
+        ("cubic_tension", {"eps": 4e5}),  # eps T = 8e5 rad, under MAX_TURN
         ("cubic", {"T": 1e3}),
     ],
 )
@@ -161,3 +162,18 @@ def test_c_kernel_statuses_are_typed_errors():
     with pytest.raises(MemoryError, match="segments=3"):
         _c_failure("shoot_solve_p", -2, 3, 7)
     assert _c_failure("shoot_solve_p", 5, 3, 7) is None
+
+
+@pytest.mark.parametrize("change, fragment", [
+    (dict(Omega1=[0.0, 0.0, 7.5e145]), "|Omega1| T"),          # OverflowError before
+    (dict(Omega0=[1e300, 0.0, 0.0]), "|Omega0| T"),            # math domain error before
+    (dict(T=1e-300), "T must be >= 1e-06"),                    # LinAlgError before
+    (dict(T=2.2e153, Omega0=[0.0] * 3, Omega1=[0.0] * 3), "GiB"),  # OverflowError before
+    (dict(eps=1e12), "eps T"),
+])
+def test_absurd_data_is_refused_by_name(change, fragment):
+    """Found by tests/test_fuzz.py: each raised from inside the arithmetic."""
+    kw = dict(EASY, problem="cubic_tension" if "eps" in change else "cubic")
+    kw.update(change)
+    with pytest.raises(ValueError, match=re.escape(fragment)):
+        solve_bvp(**kw)

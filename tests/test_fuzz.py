@@ -182,3 +182,36 @@ def test_thousands_of_examples(repo_root, clean_env):
         cwd=repo_root, env=env, capture_output=True, text=True, timeout=1200,
     )
     assert proc.returncode == 0, proc.stdout[-4000:] + proc.stderr[-2000:]
+
+
+@given(problem=st.sampled_from(["cubic", "cubic_tension", "quintic_tension",
+                                "natural_quintic_tension"]),
+       T=st.one_of(st.floats(0.2, 8.0), WILD), r=st.lists(st.floats(-3.0, 3.0), min_size=3,
+                                                          max_size=3),
+       w=st.lists(st.one_of(st.floats(-3.0, 3.0), WILD), min_size=6, max_size=6),
+       eps=st.one_of(st.floats(0.0, 3.0), WILD),
+       J=st.one_of(st.just(None), st.lists(st.floats(0.01, 1.0), min_size=3, max_size=3)))
+@settings(max_examples=int(os.environ.get("SASAKI_FUZZ_BVP", 15)))
+def test_solve_bvp_with_any_data(problem, T, r, w, eps, J):
+    """A solution with |F| <= tol, or a named ValueError, or a BVPConvergenceError
+    within the time limit (1 s here, plus the rounding of one residual)."""
+    import time
+
+    from sasaki import so3, solve_bvp
+    from sasaki.errors import BVPConvergenceError
+
+    J = PAPER.J if J is None else np.diag(J)
+    tension = {"cubic": {}, "cubic_tension": {"eps": eps}}.get(
+        problem, {"eps1": eps, "eps2": 0.5})
+    t0 = time.perf_counter()
+    try:
+        sol = solve_bvp(problem, T, np.eye(3), so3.exp(np.array(r)), w[:3], w[3:], J=J,
+                        time_limit=1.0, **tension)
+    except ValueError as e:
+        assert _named(e, "T", "Omega0", "Omega1", "eps", "eps1", "GiB"), e
+        return
+    except BVPConvergenceError as e:
+        assert "\n" not in str(e) and e.stages
+        assert time.perf_counter() - t0 < 3.0
+        return
+    assert sol.residual_history[-1] <= 1e-10

@@ -40,6 +40,16 @@ DEFAULT_TIME_LIMIT = 20.0
 # of a small machine's memory; a problem needing more is refused before the allocation
 # (a dense Jacobian grows with the square of the segments).
 MEMORY_LIMIT = 2 * 1024**3
+# The largest angle (radians) a boundary datum may turn the body through over the
+# horizon: |Omega|_inf T, |W1|_inf T^2, and the tension rates eps T, eps2 T,
+# sqrt(eps1) T.  1e6 rad is 160,000 turns, far past any manoeuvre; beyond it the
+# flat guess and the integrator overflow double precision, so such data is refused
+# with a ValueError instead of failing inside the arithmetic.
+MAX_TURN = 1e6
+# The shortest horizon (s): the flat guess solves for polynomial coefficients
+# scaled by T^k up to k = 9, which underflow for T near 1e-35; a manoeuvre shorter
+# than a microsecond is a unit error, not a problem to solve.
+MIN_HORIZON = 1e-6
 # Seconds per integrator step of one segment, measured (RKMK8, one core with the other
 # busy, cubic NT = 12 and quintic NT = 18) and rounded up: a plain integration, and one
 # with the NT sensitivity columns at NT = 18 (C: scaled by (NT / 18)^2 below, the
@@ -119,7 +129,7 @@ def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
     scratch copy) and the dense ``nu x nu`` Jacobian, its LU and one copy
     (``nu ~ M NT``)."""
     nu = M * NT
-    return 8.0 * (2.0 * M * (n + 1.0) * N + 3.0 * float(nu) ** 2)
+    return 8.0 * (2.0 * M * (n + 1.0) * N + 3.0 * float(nu) * float(nu))
 
 
 def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True) -> float:

@@ -10,7 +10,14 @@ from sasaki.backends import BACKEND_CHOICES
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 
-from .budget import DEFAULT_TIME_LIMIT, MEMORY_LIMIT, TimeBudget, memory_bytes
+from .budget import (
+    DEFAULT_TIME_LIMIT,
+    MAX_TURN,
+    MEMORY_LIMIT,
+    MIN_HORIZON,
+    TimeBudget,
+    memory_bytes,
+)
 from .budget import time_limit as budget_seconds
 from .ladder import Rung, ladder, walk
 from .level import ORDER, STEPS_PER_UNIT, Context, LevelResult, Options
@@ -84,7 +91,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     """
     spec = get_problem(problem)
     data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
-    params = _params(spec, J, eps, eps1, eps2)
+    params = _params(spec, J, eps, eps1, eps2, data[0])
     system = _system(spec, system, backend)
     bound = system.bind(**params)
     M0 = _segments(segments, data[0])
@@ -183,6 +190,8 @@ def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
     """``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` checked and as floats (``W1_*``:
     ``None`` unless the problem is ``quintic_tension``)."""
     T = validation.positive(T, "T")
+    if T < MIN_HORIZON:
+        raise ValueError(f"T must be >= {MIN_HORIZON:g} s (a horizon, in seconds), got {T!r}")
     R0 = validation.rotation(R0, "R0").copy()
     R1 = validation.rotation(R1, "R1").copy()
     if R0.shape != (3, 3) or R1.shape != (3, 3):
@@ -196,7 +205,21 @@ def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
         raise ValueError(
             f"W1_0 / W1_T are boundary data of 'quintic_tension' only, not of {spec.name!r}"
         )
+    for name, v in (("Omega0", Om0), ("Omega1", Om1)):
+        _within(float(np.abs(v).max()) * T, f"|{name}| T")
+    for name, v in (("W1_0", W1_0), ("W1_T", W1_T)):
+        if v is not None:
+            _within(float(np.abs(v).max()) * T * T, f"|{name}| T^2")
     return T, R0, R1, Om0, Om1, W1_0, W1_T
+
+
+def _within(turn: float, what: str) -> None:
+    """Refuse a datum that turns the body through more than :data:`MAX_TURN` rad."""
+    if not turn <= MAX_TURN:
+        raise ValueError(
+            f"{what} = {turn:.3g} rad is above the limit {MAX_TURN:g} rad "
+            "(a rate times the horizon: no manoeuvre turns that far)"
+        )
 
 
 def _system(spec, system, backend):
@@ -234,12 +257,15 @@ def _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps,
     )
 
 
-def _params(spec, J, eps, eps1, eps2):
+def _params(spec, J, eps, eps1, eps2, T=None):
     given = {"eps": eps, "eps1": eps1, "eps2": eps2}
     out = {"J": validation.inertia(J)}
     for k, v in given.items():
         if k in spec.scalars:
             out[k] = 0.0 if v is None else validation.nonnegative(v, k)
+            if T is not None:
+                rate = math.sqrt(out[k]) if k == "eps1" else out[k]
+                _within(rate * T, f"{'sqrt(eps1)' if k == 'eps1' else k} T")
         elif v is not None:
             raise ValueError(
                 f"{k} is not a parameter of problem {spec.name!r} "
