@@ -177,3 +177,13 @@ def test_absurd_data_is_refused_by_name(change, fragment):
     kw.update(change)
     with pytest.raises(ValueError, match=re.escape(fragment)):
         solve_bvp(**kw)
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_a_returned_solution_meets_tol(backend):
+    """Found by tests/test_fuzz.py: Newton's last step, taken after |F| <= tol, left
+    this noise-floor problem at |F| = 1.2e-10 > tol = 1e-10 and it was returned."""
+    sol = solve_bvp("cubic", 0.2, np.eye(3), so3.exp(np.array([0.0, 0.0, 0.8930794730238443])),
+                    [3.5, 0.0, 0.515625], [2.0, 0.5, 0.0], J=np.diag([0.01, 0.01, 0.90625]),
+                    backend=backend, time_limit=None)
+    assert sol.residual_history[-1] <= 1e-10

@@ -180,7 +180,7 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
     if final and sh_c._c is not None:
         res = _c_level(ctx, sh_c, it, n_c, iters)
         if res is not None:
-            return res
+            return _met_tol(ctx, res)
     ok, it, k, outs, F = sh_c.newton(
         it, tol=o.coarse_tol, step_tol=math.inf, max_iter=iters, history=ctx.history,
         best=ctx.best, final_step=False,
@@ -188,7 +188,20 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
     ctx.iterations += k
     if not ok or not final:
         return LevelResult(ok, it, sh_c, outs, n_c)
-    return _fine(ctx, inst, it, M, n_c, F)
+    return _met_tol(ctx, _fine(ctx, inst, it, M, n_c, F))
+
+
+def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
+    """A final level counts as solved only if the iterate it returns meets ``tol``.
+
+    Newton converges when ``|F| <= tol`` and the step is small, then applies that
+    last step; at the rounding floor of a problem the stepped iterate can come out
+    just above ``tol`` (found by tests/test_fuzz.py: 1.2e-10 for tol = 1e-10), and
+    such a level is not a solution: the ladder goes on.
+    """
+    if res.ok and ctx.history and not ctx.history[-1] <= ctx.opts.tol:
+        res.ok = False
+    return res
 
 
 def _c_level(ctx: Context, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
