@@ -4,7 +4,7 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["CompilationError", "BVPConvergenceError", "ScenarioError"]
+__all__ = ["AccuracyWarning", "CompilationError", "BVPConvergenceError", "ScenarioError"]
 
 
 class CompilationError(RuntimeError):
@@ -72,3 +72,8 @@ class BVPConvergenceError(RuntimeError):
 
 class ScenarioError(ValueError):
     """A scenario (boundary data, parameters, options) is invalid."""
+
+
+class AccuracyWarning(RuntimeWarning):
+    """A tracking run's estimated integration error is above
+    :data:`sasaki.tracking.ACCURACY_WARN`."""

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import so3
+from .errors import AccuracyWarning
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
@@ -37,9 +38,6 @@ ACCURACY_WARN = 1e-6
 #: ... and above which it refuses: the result would be meaningless.
 ACCURACY_REFUSE = 1e-2
 
-
-class AccuracyWarning(RuntimeWarning):
-    """A tracking run's estimated integration error is above :data:`ACCURACY_WARN`."""
 
 #: keys of :meth:`TrackingResult.summary`, in table order
 SUMMARY_KEYS = (
