@@ -81,8 +81,9 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_ARGS) || test $$? -eq 5
 
-# The full BVP robustness battery (issue 4): 800 problems, ~6-8 min on 2 cores;
-# a 20-problem subset runs in the default suite.
+# The full BVP robustness battery (issue 11, tests/battery.py): 3 seeds x 800 solves,
+# each under the 20 s time limit, ~3-4 min per seed on 2 cores (one solver per core);
+# a 24-solve subset runs in the default suite.
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import _bvp_helpers as H
+import battery
 import numpy as np
 import pytest
 
@@ -334,104 +335,60 @@ def test_failure_is_clean_error():
 
 
 # ---------------------------------------------------------------------------
-# Robustness battery
+# Robustness battery (tests/battery.py: the distribution, the runner)
 # ---------------------------------------------------------------------------
-BATTERY_EPS = {
-    "cubic": {},
-    "cubic_tension": {"eps": 0.5},
-    "quintic_tension": H.PAPER_EPS,
-    "natural_quintic_tension": H.PAPER_EPS,
-}
-
-
-def _battery(count, seed, T_max=8.0):
-    rng = np.random.default_rng(seed)
-    stats = {p: [0, 0] for p in PROBLEMS}
-    for _ in range(count):
-        d = H.random_problem(rng)
-        d["T"] = min(d["T"], T_max)
-        for p in PROBLEMS:
-            kw = dict(BATTERY_EPS[p])
-            if p == "quintic_tension":
-                kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
-            try:
-                # no time limit: the battery counts what the ladder solves (its slowest
-                # successes take longer than the default limit on a loaded machine)
-                sol = solve(p, **d, **kw, time_limit=None)
-            except BVPConvergenceError as e:
-                assert e.residual_history and e.hint and e.best_iterate is not None
-                stats[p][1] += 1
-                continue
-            assert sol.residual_history[-1] <= 1e-10
-            # the returned curve itself meets the data (continuous, not only discrete)
-            yT = sol(d["T"])
-            assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
-            assert np.abs(yT[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
-            assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
-            stats[p][0] += 1
-    return stats
-
-
 def test_battery_subset():
-    # 5 data sets of the full battery's distribution (T in [1, 8], rotations up to
-    # 170 deg, |Omega| <= 2) x 4 problems = 20 solves, a few seconds
-    stats = _battery(5, 11)
-    for p, (_ok, bad) in stats.items():
-        assert bad == 0, (p, stats)
+    """6 data sets of the battery's distribution x 4 problems = 24 solves in ~10 s, each
+    checked against the continuous data (battery.check).  No time limit: the ladder's
+    path must not depend on the load of the machine (the full battery measures the
+    rate under the limit); seed 12 takes Newton, natural and pseudo-arclength
+    continuation."""
+    res = battery.run(12, 6, time_limit=None)
+    assert all(r.ok for r in res), battery.report(res)
+
+
+# the battery's seeds: two it was developed on, and one it never saw before its
+# figures were recorded (issue 11); the floor a seed must reach per problem
+BATTERY_SEEDS = [(2024, 0.99), (7, 0.99), (90210, 0.99)]
 
 
 @pytest.mark.slow
 @pytest.mark.battery
-def test_battery_full():
-    import time
-
-    t0 = time.perf_counter()
-    stats = _battery(200, 2024)
-    rate = 4 * 200 / (time.perf_counter() - t0)
-    print(stats, f"{rate:.2f} problems/s")
-    for p, (ok, bad) in stats.items():
-        assert ok >= 0.99 * (ok + bad), (p, stats)
-
-
-def _battery_problem(seed, index, problem):
-    """Problem ``index`` of ``problem`` in the battery's sequence of ``seed`` (as _battery)."""
-    rng = np.random.default_rng(seed)
-    for i in range(index + 1):
-        d = H.random_problem(rng)
-        d["T"] = min(d["T"], 8.0)
-        for p in PROBLEMS:
-            kw = dict(BATTERY_EPS[p])
-            if p == "quintic_tension":
-                kw.update(W1_0=rng.uniform(-1, 1, 3), W1_T=rng.uniform(-1, 1, 3))
-            if i == index and p == problem:
-                return d, kw
-    raise AssertionError("unreachable")
+@pytest.mark.parametrize("seed, floor", BATTERY_SEEDS)
+def test_battery_full(seed, floor):
+    res = battery.run(seed, 200, jobs=2)
+    print(battery.report(res))
+    for p in PROBLEMS:
+        ok = sum(r.ok for r in res if r.problem == p)
+        assert ok >= floor * 200, (p, battery.report(res))
+    # the default time limit holds for every solve and every failure (a solve ends a
+    # little after the limit: the steps are checked between residuals)
+    assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
 
 
 @pytest.mark.parametrize(
     "seed, index, problem, stage",
     [
-        # T = 6.9, |Omega0| = 1.6 rad/s, a 63 degree rotation: the curve turns once
-        # more than the flat guess through log(R0^T R1); damped Newton wanders from it
-        (7, 69, "cubic", Stage.LIFT),
-        # J with eigenvalue ratio 36, T = 6.3, a 127 degree rotation: damped Newton
-        # wanders, Levenberg-Marquardt on twice the segments reaches the coarse tolerance
-        (7, 50, "cubic", Stage.LEVENBERG_MARQUARDT),
+        # T = 8.6, |Omega| 2.3 and 1.6 rad/s: the flat guess is far off, the free motion
+        # (Euler's equations from R0, Omega0) is near the solution
+        (2024, 111, "cubic", Stage.CONTINUATION_FREE_MOTION),
+        (2024, 68, "cubic_tension", Stage.CONTINUATION_INERTIA),
+        (2024, 44, "cubic_tension", Stage.LIFT),
+        (2024, 155, "cubic", Stage.MORE_STEPS),
+        (2024, 51, "cubic_tension", Stage.CONTINUATION_DATA),
+        # every natural-parameter path stops at a fold or crawls; pseudo-arclength
+        # from the free motion follows the branch to s = 1
+        (2024, 12, "cubic", Stage.ARCLENGTH_FREE_MOTION),
     ],
 )
 def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
-    d, kw = _battery_problem(seed, index, problem)
+    d, kw = battery.problem(seed, index, problem)
     sol = solve(problem, **d, **kw, time_limit=None)
     stages = sol.stages
-    hit = [s for s in stages if s.stage is stage]
-    assert hit, stages
-    assert not any(s.stage.is_continuation for s in stages), stages
     # that rescue is the step that solved it, and the last one that ran
-    assert stages[-1].stage is stage and stages[-1].ok
+    assert stages[-1].stage is stage and stages[-1].ok, stages
     assert not any(s.ok for s in stages[:-1]), stages
-    assert sol.residual_history[-1] <= 1e-10
-    assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
-    assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
+    battery.check(sol, d)
 
 
 def test_stage_records_of_a_plain_solve(paper_solutions):
@@ -446,7 +403,7 @@ def test_stage_records_of_a_plain_solve(paper_solutions):
 
 def test_ladder_asks_the_deadline_between_steps(monkeypatch):
     """A deadline that expires after the first step stops the ladder there: the
-    problem that needs Levenberg-Marquardt (the fifth step) then fails."""
+    problem that needs pseudo-arclength (the eleventh step) then fails."""
     import sasaki.bvp.solve as S
 
     asked = []
@@ -458,9 +415,9 @@ def test_ladder_asks_the_deadline_between_steps(monkeypatch):
 
     walk = S.walk
     monkeypatch.setattr(S, "walk", lambda *a: walk(*a, deadline=AfterOneStep()))
-    d, kw = _battery_problem(7, 50, "cubic")
+    d, kw = battery.problem(2024, 12, "cubic")
     with pytest.raises(BVPConvergenceError, match=r"\(hint: ") as ei:
         solve("cubic", **d, **kw)
     (rec,) = ei.value.stages
-    assert (rec.stage, rec.segments, rec.coarse_steps, rec.ok) == (Stage.NEWTON, 4, 2, False)
+    assert (rec.stage, rec.segments, rec.ok) == (Stage.NEWTON, math.ceil(d["T"] / 2), False)
     assert len(asked) == 2 and ei.value.residual_history

@@ -57,7 +57,9 @@ def test_time_limit_stops_a_hard_problem_with_its_details(backend):
     assert e.stages and e.stages[0].stage is Stage.NEWTON and not any(r.ok for r in e.stages)
     assert e.best_iterate.shape == (18,) and np.isfinite(e.best_iterate).all()
     assert e.residual_history and math.isfinite(e.best_residual)
-    assert e.best_residual == min(e.residual_history)
+    # the best residual is the data's own (continuation instances' residuals are in
+    # the history too, and can be smaller)
+    assert e.best_residual in e.residual_history
     _one_line(e)
     assert e.stages[-1].stage.value in str(e) and f"{e.best_residual:.3e}" in str(e)
 
@@ -73,10 +75,10 @@ def test_the_message_of_a_plain_failure_is_one_line():
 
 
 def test_one_info_line_per_stage_and_no_warning(caplog):
-    from test_bvp import _battery_problem
+    import battery
 
-    # the battery's problem that Levenberg-Marquardt solves, at the fifth step
-    d, kw = _battery_problem(7, 50, "cubic")
+    # a battery problem that pseudo-arclength solves, at the eleventh step
+    d, kw = battery.problem(2024, 12, "cubic")
     with caplog.at_level(logging.INFO, logger="sasaki"):
         sol = solve_bvp("cubic", **d, **kw)
     assert not [r for r in caplog.records if r.levelno >= logging.WARNING]

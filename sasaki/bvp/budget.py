@@ -24,9 +24,9 @@ from typing import Protocol
 from sasaki import validation
 
 __all__ = [
-    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "BudgetSpent", "Deadline", "TimeBudget",
-    "TooLarge", "c_iterations", "c_level_caps", "memory_bytes", "seconds_per_residual",
-    "time_limit",
+    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "STEP_SHARE", "BudgetSpent", "Deadline",
+    "TimeBudget", "TooLarge", "c_iterations", "c_level_caps", "memory_bytes",
+    "seconds_per_residual", "time_limit",
 ]
 
 # The default budget of one solve: tens of seconds at most, so that no failure hangs a
@@ -50,6 +50,10 @@ MAX_TURN = 1e6
 # scaled by T^k up to k = 9, which underflow for T near 1e-35; a manoeuvre shorter
 # than a microsecond is a unit error, not a problem to solve.
 MIN_HORIZON = 1e-6
+# The share of a solve's remaining time that one open-ended ladder step (a
+# pseudo-arclength branch, Levenberg-Marquardt) may take: a step that crawls must
+# leave time for the next paths and the next rung (more segments).
+STEP_SHARE = 0.25
 # Seconds per integrator step of one segment, measured (RKMK8, one core with the other
 # busy, cubic NT = 12 and quintic NT = 18) and rounded up: a plain integration, and one
 # with the NT sensitivity columns at NT = 18 (C: scaled by (NT / 18)^2 below, the

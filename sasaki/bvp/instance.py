@@ -11,7 +11,7 @@ from sasaki import so3
 from .problems import STATE
 from .shooting import Iterate, euclidean_guess
 
-__all__ = ["Instance", "auto_steps", "flat_guess", "frequency"]
+__all__ = ["Instance", "auto_steps", "flat_guess", "free_motion", "frequency"]
 
 
 class Instance:
@@ -54,6 +54,19 @@ class Instance:
         new.X = self.X + 2.0 * math.pi * k * n
         return new, 1.0 if float((self.Om0 + self.Om1) @ n) >= 0.0 else -1.0
 
+    def toward(self, R_free: np.ndarray, Om_free: np.ndarray, s: float) -> Instance:
+        """The data with its end moved toward the free motion's end: ``R(T) = R_f
+        exp(s log(R_f^T R1))``, ``Omega(T) = (1 - s) Omega_f + s Omega1``, the ``W1``
+        data scaled by ``s``.  At ``s = 0`` the free motion itself
+        (:func:`free_motion`) solves every problem; at ``s = 1`` this is the data."""
+        new = copy.copy(self)
+        if s != 1.0:
+            new.R1 = R_free @ so3.exp(s * so3.log(R_free.T @ self.R1))
+            new.Om1 = (1.0 - s) * Om_free + s * self.Om1
+            new.jets0 = {f: s * v for f, v in self.jets0.items()}
+            new.jetsT = {f: s * v for f, v in self.jetsT.items()}
+        return new
+
     def y0_known(self):
         """The initial state ``(n,)`` with the unknown jets zeroed."""
         y = np.zeros(self.spec.n)
@@ -84,8 +97,40 @@ def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarra
     return Iterate(u0, nodes), jets
 
 
+def free_motion(inst: Instance, M: int, n: int, method: str) -> tuple[Iterate, np.ndarray]:
+    """The free motion from ``R0, Omega0`` (every higher jet zero) on ``M`` segments of
+    ``n`` steps: ``(iterate, state at T)``.
+
+    It is a geodesic of the metric (Euler's equations of the free rigid body,
+    ``W1 = D_t W0 = 0``), so it is stationary for every functional here (each
+    term ``|W_k|^2`` with ``k >= 1`` vanishes to second order, the energy term is
+    stationary on a geodesic): an exact solution of every problem whose end data
+    are its own end state, :meth:`Instance.toward` at ``s = 0``.  The generated
+    system keeps the zero jets exactly zero, so the iterate is exact at the
+    discrete level too.
+    """
+    y = np.zeros(inst.spec.n)
+    y[:9] = inst.R0.ravel()
+    y[STATE["W0"]] = inst.Om0
+    nodes, h = [], inst.T / M / n
+    for i in range(M):
+        with np.errstate(all="ignore"):
+            y = inst.bound.integrate_fixed(y, inst.T * i / M, h, n, method)[-1].copy()
+        if i < M - 1:
+            nodes.append(y)
+    u0 = np.zeros(3 * len(inst.spec.unknown))
+    return Iterate(u0, nodes), y
+
+
 def frequency(spec, params, jets) -> float:
-    """A time-scale estimate 1/s from the guess jets and the tension parameters."""
+    """A time-scale estimate 1/s from the guess jets, the inertia and the tension
+    parameters.
+
+    ``|W_k|^(1 / (k + 1))`` of the guess, and ``(l_max / l_min - 1) |W0|`` for
+    an inertia with eigenvalues ``l``: the rate of Euler's equations of the free
+    body, ``|J^-1 (J W0 x W0)| <= (l_max / l_min - 1) |W0|^2`` (the nutation of a
+    strongly anisotropic body spinning fast is much faster than its spin).
+    """
     lam = 1e-3
     mags = [0.0] * jets.shape[1]
     for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
@@ -93,6 +138,10 @@ def frequency(spec, params, jets) -> float:
             mags[k] = max(mags[k], x * x + y * y + z * z)
     for k, m2 in enumerate(mags):
         lam = max(lam, m2 ** (0.5 / (k + 1)))
+    J = params.get("J")
+    if J is not None:
+        ev = np.linalg.eigvalsh(J)
+        lam = max(lam, (float(ev[-1] / ev[0]) - 1.0) * math.sqrt(mags[0]))
     for p in ("eps", "eps2"):
         lam = max(lam, params.get(p, 0.0))
     lam = max(lam, math.sqrt(params.get("eps1", 0.0)))

@@ -15,68 +15,37 @@ import logging
 import math
 import time
 from dataclasses import dataclass
-from typing import NamedTuple, Protocol
+from typing import Protocol
 
-from .budget import NO_DEADLINE, BudgetSpent, Deadline, TooLarge
+import numpy as np
+
+from .arclength import Arclength
+from .budget import (
+    NO_DEADLINE,
+    STEP_SHARE,
+    BudgetSpent,
+    Deadline,
+    TooLarge,
+    seconds_per_residual,
+)
 from .level import Context, LevelResult, solve_level
-from .shooting import Iterate
+from .natural import follow
+from .paths import ARCLENGTH_PATHS, PATHS
+from .rung import Outcome, Rung
 from .stages import Stage, StageRecord
+
+_LM_ITERS = 150  # Levenberg-Marquardt iterations without a time limit
+# The lifted guess ends at x = X + 2 pi k X / |X| in the exponential chart at R0, where
+# the end velocity is J_r(x)^-1 Omega1: J_r is singular at |x| = 2 pi, so for |X|
+# below this (rad) the lifted guess is meaningless (its jets ran to 2e3 rad/s and its
+# coarse level took the whole time budget, seed 7 #44 of the battery) and is skipped.
+_LIFT_MIN_ANGLE = 0.25
+_LIFT_MAX_STEPS = 4  # the lifted guess's coarse steps at most this times the rung's
 
 __all__ = ["NO_DEADLINE", "Deadline", "Outcome", "Rung", "Step", "ladder", "walk"]
 
-# smallest continuation step in the data parameter s before a path is abandoned, and the
-# number of failed steps after which it is abandoned anyway (a fold of the path: steps
-# shrink to nothing against it)
-_DS_MIN = 1.0 / 1024
-_MAX_FAILS = 6
-# a continuation step that needs more than this many Newton iterations is too long
-_CONTINUATION_ITERS = 12
 
 _log = logging.getLogger("sasaki.bvp")
-
-# continuation paths s in [0, 1] -> (rotation scale, velocity-data scale, inertia
-# parameter): data alone; data and inertia (J(s) from isotropic tr(J)/3 I to J); the
-# rotation first, then the velocities; the velocities first, then the rotation.  A
-# fold of one path (the s = 1 solution on another branch of its family) is often
-# absent from the others.
-PATHS = {
-    Stage.CONTINUATION_DATA: lambda s: (s, s, 1.0),
-    Stage.CONTINUATION_DATA_INERTIA: lambda s: (s, s, s),
-    Stage.CONTINUATION_ROTATION_VELOCITY: lambda s: (min(1.0, 2.0 * s), max(0.0, 2.0 * s - 1.0),
-                                                     1.0),
-    Stage.CONTINUATION_VELOCITY_ROTATION: lambda s: (max(0.0, 2.0 * s - 1.0), min(1.0, 2.0 * s),
-                                                     1.0),
-}
-
-
-class Rung(NamedTuple):  # immutable, and cheaper to build than a frozen dataclass
-    """Where the ladder stands: ``M`` segments, the flat guess on them, ``n`` coarse
-    steps per segment."""
-
-    M: int
-    guess: Iterate
-    n: int
-
-    @classmethod
-    def at(cls, ctx: Context, M: int) -> Rung:
-        it, jets = ctx.guess(ctx.full, M)
-        n = ctx.coarse_steps(jets, M)
-        if ctx.opts.steps is not None:
-            n = min(n, int(ctx.opts.steps))
-        return cls(M, it, n)
-
-
-class Outcome(NamedTuple):  # as Rung
-    """What a step did: ``solution`` (``None``: none found), the rung the next step
-    starts from, and for its record the segments and coarse steps it used."""
-
-    solution: LevelResult | None
-    rung: Rung
-    segments: int
-    coarse_steps: int
-    winding: int = 0
-    s_reached: float = 0.0
-
 
 class Step(Protocol):
     """A ladder step: its name, and ``run`` from the current rung."""
@@ -94,14 +63,13 @@ def _solved(res: LevelResult) -> LevelResult | None:
 class FromGuess:
     """Coarse Newton from a flat guess, then the final level (:func:`solve_level`).
 
-    ``more_steps``: the rung's coarse steps times this, kept for the steps after
-    (the guess's time scale ignores the inertia: with a strongly anisotropic J
-    the coarse level can be too coarse for the dynamics).  ``winding`` ``+1`` /
-    ``-1``: the guess through another preimage of ``R0^T R1``, turning once more
-    the way the velocities prefer / the other way (long horizons with fast data
-    wind the curve around, and the flat guess through ``log(R0^T R1)`` is then
-    far from every solution; any solution of the boundary-value problem is one:
-    it is stationary and meets the data).
+    ``more_steps``: the rung's coarse steps times this, for this step only (the
+    time scale of :func:`~sasaki.bvp.instance.frequency` can still be too long).
+    ``winding`` ``+1`` / ``-1``: the guess through another preimage of
+    ``R0^T R1``, turning once more the way the velocities prefer / the other
+    way (long horizons with fast data wind the curve around, and the flat guess
+    through ``log(R0^T R1)`` is then far from every solution; any solution of
+    the boundary-value problem is one: it is stationary and meets the data).
     """
 
     stage: Stage
@@ -111,14 +79,14 @@ class FromGuess:
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         k = 0
         if self.winding == 0:
-            if self.more_steps != 1:
-                rung = Rung(rung.M, rung.guess, self.more_steps * rung.n)
-            it, n = rung.guess, rung.n
+            it, n = rung.guess, self.more_steps * rung.n
         else:
+            if float(np.linalg.norm(ctx.full.X)) < _LIFT_MIN_ANGLE:
+                return Outcome(None, rung, rung.M, rung.n)
             _, sign = ctx.full.lifted(1)
             k = self.winding * int(sign)
             it, jets = ctx.guess(ctx.full.lifted(k)[0], rung.M)
-            n = max(rung.n, ctx.coarse_steps(jets, rung.M))
+            n = min(max(rung.n, ctx.coarse_steps(jets, rung.M)), _LIFT_MAX_STEPS * rung.n)
         res = solve_level(ctx, ctx.full, it, rung.M, n, final=True)
         return Outcome(_solved(res), rung, rung.M, n, winding=k)
 
@@ -135,8 +103,12 @@ class LevenbergMarquardt:
         M2, n2 = 2 * rung.M, 2 * rung.n
         it, _ = ctx.guess(ctx.full, M2)
         sh = ctx.shooter(ctx.full, M2, n2)
-        ok, it, k = sh.levenberg_marquardt(it, ctx.opts.coarse_tol, history=ctx.history,
-                                           best=ctx.best)
+        # each iteration costs at least one residual with its Jacobian: at most
+        # STEP_SHARE of the remaining time, at least a few iterations
+        one = seconds_per_residual(M2, n2, ctx.spec.n_triv, "numpy" if sh._c is None else "c")
+        iters = int(min(_LM_ITERS, max(4, STEP_SHARE * ctx.budget.remaining() / one)))
+        ok, it, k = sh.levenberg_marquardt(it, ctx.opts.coarse_tol, max_iter=iters,
+                                           history=ctx.history, best=ctx.best)
         ctx.iterations += k
         if not ok:
             return Outcome(None, rung, M2, n2)
@@ -145,33 +117,17 @@ class LevenbergMarquardt:
 
 @dataclass(frozen=True)
 class Continuation:
-    """Natural-parameter continuation along ``PATHS[stage]``, ``s -> (s_rot, s_vel, s_J)``,
-    from the flat guess of the scaled data; steps in ``s`` adaptive (doubled to 1/2 on
-    success, halved on failure; the path is abandoned below ``1/1024`` or after 6
-    failed steps)."""
+    """Natural-parameter continuation along ``PATHS[stage]`` (:mod:`sasaki.bvp.paths`,
+    :func:`~sasaki.bvp.natural.follow`), then the final level at ``s = 1``."""
 
     stage: Stage
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
-        s, ds, it_s, fails = 0.0, 0.25, None, 0
-        iters = min(ctx.opts.max_iter, _CONTINUATION_ITERS)
-        while s < 1.0 and ds >= _DS_MIN and fails < _MAX_FAILS:
-            ctx.budget.check()
-            s_try = min(1.0, s + ds)
-            inst = ctx.instance(*PATHS[self.stage](s_try))
-            start = it_s if it_s is not None else ctx.guess(inst, rung.M)[0]
-            final = s_try == 1.0
-            res = solve_level(ctx, inst, start, rung.M, rung.n, final, iters=iters)
-            if res.ok:
-                s, it_s = s_try, res.iterate
-                ds = min(2 * ds, 0.5)
-                if final:
-                    return Outcome(res, rung, rung.M, rung.n, s_reached=s)
-            else:
-                fails += 1
-                # a failed step to s = 1 was clipped: halve the step actually tried
-                ds = 0.5 * min(ds, 1.0 - s)
-        return Outcome(None, rung, rung.M, rung.n, s_reached=s)
+        fam = PATHS[self.stage].begin(ctx, rung)
+        if fam is None:
+            return Outcome(None, rung, rung.M, rung.n)
+        res, s = follow(ctx, fam, rung.M, rung.n, final=True)
+        return Outcome(res, rung, rung.M, rung.n, s_reached=s)
 
 
 @dataclass(frozen=True)
@@ -191,21 +147,26 @@ class MoreSegments:
 def ladder(continuation: bool = True) -> tuple[Step, ...]:
     """The steps of :func:`sasaki.solve_bvp`, in order (``continuation=False``: Newton only).
 
-    Per rung: Newton from the flat guess; with 4x the coarse steps; the guess
-    wound once more either way; Levenberg-Marquardt; the continuation paths
-    (``PATHS``: the data, the data and the inertia, the rotation then the
-    velocities, the reverse).  Then all of it on 4x the segments (hard cubics with
-    anisotropic J needed 4x), then on 2x those.
+    Per rung, cheapest and most often successful first: Newton from the flat
+    guess; natural continuation from the free motion and in the inertia; Newton
+    with 4x the coarse steps; the guess wound once more either way; the other
+    natural continuation paths (``PATHS``: the data, the data and the inertia,
+    the rotation then the velocities, the reverse); pseudo-arclength
+    continuation (``ARCLENGTH_PATHS``); Levenberg-Marquardt.  Then all of it on
+    4x the segments, then on 2x those.
     """
     if not continuation:
         return (FromGuess(Stage.NEWTON),)
+    first = (Stage.CONTINUATION_FREE_MOTION, Stage.CONTINUATION_INERTIA)
     per_rung = (
         FromGuess(Stage.NEWTON),
+        *(Continuation(stage) for stage in first),
         FromGuess(Stage.MORE_STEPS, more_steps=4),
         FromGuess(Stage.LIFT, winding=1),
         FromGuess(Stage.LIFT, winding=-1),
+        *(Continuation(stage) for stage in PATHS if stage not in first),
+        *(Arclength(stage) for stage in ARCLENGTH_PATHS),
         LevenbergMarquardt(),
-        *(Continuation(stage) for stage in PATHS),
     )
     return per_rung + (MoreSegments(4),) + per_rung + (MoreSegments(2),) + per_rung
 

@@ -121,11 +121,12 @@ class Context:
         Js = (1.0 - sigma) * (np.trace(J) / 3.0) * np.eye(3) + sigma * J
         return self.system.bind(**{**self.params, "J": Js})
 
-    def shooter(self, inst: Instance, M: int, n: int) -> Shooter:
+    def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:
         """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
-        instance and ``M``).  Raises :class:`~sasaki.bvp.budget.TooLarge` when it would
-        allocate more than ``MEMORY_LIMIT``, :class:`~sasaki.bvp.budget.BudgetSpent` when
-        the budget is spent."""
+        instance and ``M``; ``keep=False``: not kept, for instances used once).  Raises
+        :class:`~sasaki.bvp.budget.TooLarge` when it would allocate more than
+        ``MEMORY_LIMIT``, :class:`~sasaki.bvp.budget.BudgetSpent` when the budget is
+        spent."""
         self.budget.check()
         need = memory_bytes(M, n, self.spec.n, self.spec.n_triv)
         if need > MEMORY_LIMIT:
@@ -138,10 +139,18 @@ class Context:
                 SensKernel.of(b), self.opts.method,
             )
             sh.budget = self.budget
+            if not keep:
+                return sh
             self._shooters[key] = (inst, sh)  # inst kept alive: its id stays unique
         else:
             sh = self._shooters[key][1].with_steps(n)
         return sh
+
+    def best_of(self, inst: Instance) -> Best | None:
+        """The best iterate to offer ``inst``'s iterates to: only those of the data's own
+        instance are candidates (a continuation instance's residual is not the
+        problem's)."""
+        return self.best if inst is self.full else None
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
         return flat_guess(self.spec, self.params, inst, M)
@@ -178,12 +187,12 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
     iters = o.max_iter if iters is None else iters
     sh_c = ctx.shooter(inst, M, n_c)
     if final and sh_c._c is not None:
-        res = _c_level(ctx, sh_c, it, n_c, iters)
+        res = _c_level(ctx, inst, sh_c, it, n_c, iters)
         if res is not None:
             return _met_tol(ctx, res)
     ok, it, k, outs, F = sh_c.newton(
         it, tol=o.coarse_tol, step_tol=math.inf, max_iter=iters, history=ctx.history,
-        best=ctx.best, final_step=False,
+        best=ctx.best_of(inst), final_step=False,
     )
     ctx.iterations += k
     if not ok or not final:
@@ -204,7 +213,7 @@ def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
     return res
 
 
-def _c_level(ctx: Context, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
+def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
     """Steps 1-4 of :func:`solve_level` in one call of the generated C kernel; ``None``
     when it fails in a way the Python path can do better on (``PYTHON_HELPS``: that
     path adds Levenberg-Marquardt steps and least squares, from the same start)."""
@@ -215,7 +224,7 @@ def _c_level(ctx: Context, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
         return None  # beyond the C buffers or the budget: the Python path, checked per residual
     rc, it_c, k, n, err, _exact, outs, _F = sh_c._c.solve_level(
         it, n_c, 0 if o.steps is None else int(o.steps), o.order, o.coarse_tol, o.tol,
-        o.step_tol, o.int_tol, caps[0], ctx.history, ctx.best, n_cap=caps[1],
+        o.step_tol, o.int_tol, caps[0], ctx.history, ctx.best_of(inst), n_cap=caps[1],
     )
     ctx.iterations += k
     ctx.c_status.append(rc)
@@ -270,7 +279,7 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F) -> Lev
 def _converge_at(ctx: Context, inst: Instance, sh: Shooter, M: int, n_c: int, it: Iterate, Jc):
     """Step 3 of :func:`solve_level` at ``sh``'s step count: chord iterations with ``Jc``,
     then exact Newton; ``(ok, iterate, outs, F, Jacobian for the next chord)``."""
-    o, hist, best = ctx.opts, ctx.history, ctx.best
+    o, hist, best = ctx.opts, ctx.history, ctx.best_of(inst)
     ok, it_n, k, outs, F = sh.chord(it, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
                                     best=best)
     ctx.iterations += k

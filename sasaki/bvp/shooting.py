@@ -327,6 +327,14 @@ class Shooter:
             new.nodes.append(z)
         return new
 
+    def difference(self, a: Iterate, b: Iterate) -> np.ndarray:
+        """``dz`` with ``apply(a, dz) == b`` (node rotations by ``log(R_a^T R_b)``)."""
+        parts = [b.u0 - a.u0]
+        for ya, yb in zip(a.nodes, b.nodes):
+            parts.append(so3.log(ya[:9].reshape(3, 3).T @ yb[:9].reshape(3, 3)))
+            parts.append(yb[9:] - ya[9:])
+        return np.concatenate(parts)
+
     def scale(self, it):
         return max(1.0, float(np.abs(it.vector()).max()))
 

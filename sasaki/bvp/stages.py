@@ -19,6 +19,14 @@ class Stage(enum.Enum):
     CONTINUATION_DATA_INERTIA = "continuation:data+inertia"
     CONTINUATION_ROTATION_VELOCITY = "continuation:rotation,velocity"
     CONTINUATION_VELOCITY_ROTATION = "continuation:velocity,rotation"
+    # from the free motion (an exact solution) to the data
+    CONTINUATION_FREE_MOTION = "continuation:free-motion"
+    # the data as given, the inertia from isotropic to J
+    CONTINUATION_INERTIA = "continuation:inertia"
+    # pseudo-arclength continuation: follows a path through its folds
+    ARCLENGTH_FREE_MOTION = "continuation:arclength,free-motion"
+    ARCLENGTH_INERTIA = "continuation:arclength,inertia"
+    ARCLENGTH_DATA_INERTIA = "continuation:arclength,data+inertia"
     MORE_SEGMENTS = "more-segments"  # the ladder again from a guess on more segments
 
     @property
