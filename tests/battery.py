@@ -25,6 +25,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
+import multiprocessing  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor  # noqa: E402
@@ -154,7 +155,10 @@ def run(seed: int, count: int, problems=PROBLEMS, jobs: int = 1, time_limit: flo
     tasks = [(seed, i, p, time_limit, dist) for i in range(start, start + count) for p in problems]
     if jobs == 1:
         return [_task(t) for t in tasks]
-    with ProcessPoolExecutor(jobs) as pool:
+    # spawned, not forked: each worker imports numpy afresh with the one-thread BLAS
+    # settings above (under pytest numpy is imported before this module, and forked
+    # workers then ran two BLAS threads each on two cores: seed 7 lost three solves)
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
         return list(pool.map(_task, tasks, chunksize=1))
 
 

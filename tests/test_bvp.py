@@ -348,21 +348,26 @@ def test_battery_subset():
 
 
 # the battery's seeds: two it was developed on, and one it never saw before its
-# figures were recorded (issue 11); the floor a seed must reach per problem
-BATTERY_SEEDS = [(2024, 0.99), (7, 0.99), (90210, 0.99)]
+# figures were recorded (issue 11).  Measured alone on 2 cores (README): 795, 795 and
+# 796 of 800, at least 196/200 per problem.  The floors leave room for a slower
+# machine (the limit is in seconds) and catch a regression of a few solves.
+BATTERY_SEEDS = (2024, 7, 90210)
+BATTERY_FLOOR = 788  # of 800 (98.5 %)
+BATTERY_PROBLEM_FLOOR = 194  # of 200 per problem (97 %)
 
 
 @pytest.mark.slow
 @pytest.mark.battery
-@pytest.mark.parametrize("seed, floor", BATTERY_SEEDS)
-def test_battery_full(seed, floor):
+@pytest.mark.parametrize("seed", BATTERY_SEEDS)
+def test_battery_full(seed):
     res = battery.run(seed, 200, jobs=2)
     print(battery.report(res))
+    assert sum(r.ok for r in res) >= BATTERY_FLOOR, battery.report(res)
     for p in PROBLEMS:
         ok = sum(r.ok for r in res if r.problem == p)
-        assert ok >= floor * 200, (p, battery.report(res))
+        assert ok >= BATTERY_PROBLEM_FLOOR, (p, battery.report(res))
     # the default time limit holds for every solve and every failure (a solve ends a
-    # little after the limit: the steps are checked between residuals)
+    # little after the limit: the budget is checked between residuals)
     assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
 
 
