@@ -9,7 +9,7 @@ __all__ = ["Stage", "StageRecord"]
 
 
 class Stage(enum.Enum):
-    """A step of the rescue ladder (:mod:`sasaki.bvp.ladder`), in ladder order."""
+    """A step of the rescue ladder (:func:`sasaki.bvp.ladder.ladder` gives their order)."""
 
     NEWTON = "newton"  # coarse Newton from the flat guess, then the final level
     MORE_STEPS = "more-steps"  # the same with 4x the coarse steps
