@@ -67,17 +67,12 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         partial steps use the same method.
     continuation : on failure, walk the rescue ladder
         (:func:`sasaki.bvp.ladder.ladder`): natural continuation from the free
-        motion of the body (Euler's equations from ``R0, Omega0``: a geodesic,
-        an exact solution for its own end data) and in the inertia (``J(s) =
-        (1 - s) tr(J)/3 I + s J``); 4x the coarse steps; the flat guess through
-        another preimage of ``R0^T R1`` (the curve winds once more: the solution
-        found is then a stationary curve of another homotopy class, still
-        meeting all the data); continuation in the boundary data (``s *
-        log(R0^T R1)``, ``s * Omega``, ... for ``s -> 1``), in the data and the
-        inertia together, in the rotation first and the velocities after, and
-        the reverse; pseudo-arclength continuation through folds
-        (:mod:`sasaki.bvp.arclength`); Levenberg-Marquardt on twice the
-        segments; then all of it with 4x and 8x the segments.
+        motion (a geodesic: exact for its own end data) and in the inertia; 4x
+        the coarse steps; the flat guess wound once more (a stationary curve of
+        another homotopy class, still meeting all the data); continuation in
+        the boundary data; pseudo-arclength continuation through folds
+        (:mod:`sasaki.bvp.arclength`); Levenberg-Marquardt; then all of it with
+        4x and 8x the segments.
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
     backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
     time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
