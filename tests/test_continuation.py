@@ -119,3 +119,17 @@ def test_continuation_residuals_never_count_as_the_best_iterate():
     # own instance never: the best iterate is not one of theirs
     assert min(ctx.history) <= ctx.opts.coarse_tol
     assert ctx.best.fn > ctx.opts.coarse_tol
+
+
+def test_difference_inverts_apply(rng):
+    """The secant predictor's ``difference``: ``apply(a, difference(a, b)) == b``, node
+    rotations included (checked on a random step from a free-motion iterate)."""
+    ctx, _ = _context("quintic_tension")
+    rung = Rung.at(ctx, 6)
+    a = FreeMotionPath().begin(ctx, rung).start
+    sh = ctx.shooter(ctx.full, 6, rung.n)
+    dz = rng.normal(scale=0.3, size=sh.n_unknowns)
+    b = sh.apply(a, dz)
+    assert np.abs(sh.difference(a, b) - dz).max() <= 1e-12
+    back = sh.apply(a, sh.difference(a, b))
+    assert np.abs(back.vector() - b.vector()).max() <= 1e-12
