@@ -267,7 +267,7 @@ def _interval_function(ca: Any, P: _Problem) -> Any:
     g, sat, cost = [], [], 0
     Jd = ca.DM(P.J)
     for i in range(d):
-        g.append(sum(col.D[i, j] * allX[j] for j in range(d + 1)) / h - plant(Xs[i], Ms[i]))
+        g.append(sum(col.D[i, j] * allX[j] for j in range(d + 1)) - h * plant(Xs[i], Ms[i]))
         cost = cost + 0.5 * h * col.w[i] * ca.dot(Ms[i], ca.mtimes(Jd, Ms[i]))
         if P.M_max is not None:
             sat.append(ca.dot(Ms[i], Ms[i]) / P.M_max**2)
@@ -466,10 +466,20 @@ def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, inter
 def _guess_function(guess: Any) -> Callable:
     if guess is None:
         return _hermite_guess
-    if callable(getattr(guess, "evaluate", None)):
-        return lambda t, P: guess.evaluate(t)
-    raise ValueError(f"guess must be None or an OCPSolution (an object with .evaluate(t)), "
-                     f"got {type(guess).__name__}")
+    f = guess.evaluate if callable(getattr(guess, "evaluate", None)) else guess
+    if not callable(f):
+        raise ValueError(f"guess must be None, an OCPSolution or a callable t -> (R, Omega, "
+                         f"tau, M), got {type(guess).__name__}")
+
+    def checked(t: Array, P: _Problem) -> tuple[Array, ...]:
+        R, Om, tau, M = (np.asarray(a, dtype=float) for a in f(t))
+        shapes = (R.shape, Om.shape, tau.shape, M.shape)
+        if shapes != ((len(t), 3, 3),) + ((len(t), 3),) * 3:
+            raise ValueError(f"guess(t) for {len(t)} times must return arrays of shapes "
+                             f"(n, 3, 3), (n, 3), (n, 3), (n, 3); got {shapes}")
+        return validation.rotation(R, "guess R", tol=1e-6), Om, tau, M
+
+    return checked
 
 
 def solve_min_command(
@@ -504,9 +514,13 @@ def solve_min_command(
         node values and cost converge with order ``2 degree``).
     tol : float
         IPOPT's ``tol`` (and ``constr_viol_tol``), > 0.
-    guess : OCPSolution, optional
-        Initial point (e.g. a coarser solve); default a cubic Hermite curve in
-        the chart at ``R0`` with the torque and command it needs.
+    guess : OCPSolution or callable, optional
+        Initial point: a solution (e.g. a coarser solve; its dense output is
+        used) or a callable ``t (n,) -> (R (n, 3, 3), Omega, tau, M (n, 3))``.
+        Default: a cubic Hermite curve in the chart at ``R0`` (so it turns by
+        the principal ``log(R0^T R1)``; pass a guess for manoeuvres that wind
+        further) with the torque and command it needs.  IPOPT finds a local
+        optimum near the guess.
     max_iter : int
     ipopt_options : dict, optional
         Extra IPOPT options (names without the ``ipopt.`` prefix).
