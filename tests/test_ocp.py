@@ -19,8 +19,7 @@ casadi = pytest.importorskip("casadi")
 
 from sasaki import so3  # noqa: E402
 from sasaki.errors import BVPConvergenceError  # noqa: E402
-from sasaki.ocp import OCPConvergenceError, solve_min_command  # noqa: E402
-from sasaki.ocp import direct  # noqa: E402
+from sasaki.ocp import OCPConvergenceError, direct, solve_min_command  # noqa: E402
 from sasaki.scenario import PAPER  # noqa: E402
 
 PAPER_DATA = dict(T=PAPER.T, R0=PAPER.R0, R1=PAPER.RT, Omega0=PAPER.Omega0,

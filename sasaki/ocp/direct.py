@@ -122,19 +122,38 @@ class _Gauss:
     def of_degree(cls, d: int) -> _Gauss:
         x, w = np.polynomial.legendre.leggauss(d)
         c = np.concatenate(([0.0], 0.5 * (x + 1.0)))
-        D = _lagrange(c, c[1:], derivative=True)
+        D = _differentiation_matrix(c)[1:]
         return cls(c=c, D=D, end=_lagrange(c, np.array([1.0]))[0], w=0.5 * w)
 
 
-def _lagrange(nodes: Array, s: Array, derivative: bool = False) -> Array:
-    """Lagrange basis of ``nodes`` (m,) (or its derivative) at ``s`` (n,), shape (n, m)."""
-    m = len(nodes)
-    out = np.empty((len(s), m))
-    for j in range(m):
-        others = np.delete(nodes, j)
-        p = np.poly1d(others, r=True) / np.prod(nodes[j] - others)
-        out[:, j] = (p.deriv() if derivative else p)(s)
+def _lagrange(nodes: Array, s: Array) -> Array:
+    """Lagrange basis of ``nodes`` (m,) at ``s`` (n,), shape (n, m).
+
+    As products of ``(s - x_k) / (x_j - x_k)``: expanding the polynomials'
+    coefficients (``np.poly1d``) loses ~1e-12 at degree 7.
+    """
+    s = np.asarray(s, dtype=float)
+    out = np.ones((len(s), len(nodes)))
+    for j, xj in enumerate(nodes):
+        for k, xk in enumerate(nodes):
+            if k != j:
+                out[:, j] *= (s - xk) / (xj - xk)
     return out
+
+
+def _differentiation_matrix(nodes: Array) -> Array:
+    """``D[i, j] = l_j'(x_i)`` by the barycentric formula, shape (m, m).
+
+    ``D[i, j] = (w_j / w_i) / (x_i - x_j)`` with ``w_j = 1 / prod_k (x_j - x_k)``,
+    and the diagonal makes each row sum to exactly 0 (constants have derivative 0).
+    """
+    diff = nodes[:, None] - nodes[None, :]
+    np.fill_diagonal(diff, 1.0)
+    w = 1.0 / np.prod(diff, axis=1)
+    D = (w[None, :] / w[:, None]) / diff
+    np.fill_diagonal(D, 0.0)
+    np.fill_diagonal(D, -D.sum(axis=1))
+    return D
 
 
 # ---------------------------------------------------------------------------
@@ -345,8 +364,9 @@ def _hermite_guess(t: Array, P: _Problem) -> tuple[Array, Array, Array, Array]:
 
     def theta(s: Array) -> tuple[Array, Array]:
         u = (s / P.T)[:, None]
-        h00, h10, h01, h11 = 2 * u**3 - 3 * u**2 + 1, u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
-        d00, d10, d01, d11 = 6 * u**2 - 6 * u, 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
+        # the cubic Hermite basis (theta(0) = 0: no h00 term) and its derivative
+        h10, h01, h11 = u**3 - 2 * u**2 + u, -2 * u**3 + 3 * u**2, u**3 - u**2
+        d10, d01, d11 = 3 * u**2 - 4 * u + 1, -6 * u**2 + 6 * u, 3 * u**2 - 2 * u
         th = h10 * P.T * v0 + h01 * phi + h11 * P.T * v1
         return th, d10 * v0 + d01 * phi / P.T + d11 * v1
 
