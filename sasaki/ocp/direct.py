@@ -60,8 +60,9 @@ Array = NDArray[np.float64]
 
 #: the torque end conditions
 ENDS = ("free", "clamped", "mixed")
-#: defaults of :func:`solve_min_command`: they give relative cost errors below
-#: 1e-10 on the paper's data and the manoeuvres of the tests (see the tests)
+#: defaults of :func:`solve_min_command`: against N = 80, d = 7 they gave relative
+#: cost errors <= 3e-15, node errors <= 8e-11 and dense-output errors <= 2e-8 on the
+#: paper's data (3 torque ends), a 90 deg rest-to-rest, a spin and an anisotropic J
 DEFAULT_INTERVALS = 40
 DEFAULT_DEGREE = 5
 
