@@ -196,24 +196,30 @@ class Solved:
     scale: dict[str, sp.Expr]  # unknown -> c with d EL / d top = c * J on J Jinv = I
 
 
-def _scale_on_constraint(block: sp.Matrix, seed: int, inertia, points: int = 6) -> Fraction | None:
-    """c if ``block == c J`` wherever ``Jinv = J^-1`` (exact random evaluation), else None.
+def _scale_on_constraint(block: sp.Matrix, seed: int, inertia, points: int = 6,
+                         A: sp.Matrix | None = None) -> Fraction | None:
+    """c if ``block == c A`` wherever ``Jinv = J^-1`` (exact random evaluation), else None.
+
+    ``A`` defaults to ``J``; it may hold parameters (evaluated at the same
+    random point as the block).
 
     The separate ``Jinv`` symbols make ``J Jinv = I`` invisible to sympy, so
     a block such as ``-J + A Jinv J B - A B`` (which is ``-J``) is decided by
     evaluating at random rational points with consistent J, Jinv.
     """
-    syms = sorted(block.free_symbols, key=sp.default_sort_key)
-    f = compile_exact(syms, list(block))
+    A = inertia.J if A is None else A
+    syms = sorted(block.free_symbols | A.free_symbols, key=sp.default_sort_key)
+    f = compile_exact(syms, list(block) + list(A))
     rng = random.Random(seed)
     c = None
     for _ in range(points):
         alg, vals = random_point(rng, syms, alg=algebra_of(inertia, rng))
-        B = f(*[vals[s] for s in syms])
-        cc = B[0] / alg.J[0][0]
+        out = f(*[vals[s] for s in syms])
+        B, Av = out[:9], out[9:]
+        cc = Fraction(B[0]) / Fraction(Av[0])  # exact: entries may come back as ints
         if c is None:
             c = cc
-        if cc != c or any(B[3 * i + j] != c * alg.J[i][j] for i in range(3) for j in range(3)):
+        if cc != c or any(B[k] != c * Av[k] for k in range(9)):
             return None
     return c if c != 0 else None
 
@@ -225,19 +231,21 @@ def solve_top_jets(
     inertia,
     seed: int = 0,
     canonical=lambda e: e,
+    metric: tuple[sp.Matrix, sp.Matrix] | None = None,
 ) -> Solved:
     """Solve ``eqs`` (affine in the ``tops``) by block elimination.
 
     ``pairing`` names the top jet each equation is solved for.  An equation is
-    eliminated once its block ``d eq / d top`` equals ``c J`` on the
-    constraint ``J Jinv = I`` (decided exactly, see :func:`_scale_on_constraint`);
-    then ``top = -(1/c) Jinv rest`` keeps the solution polynomial.  Solved
+    eliminated once its block ``d eq / d top`` equals ``c A`` on the
+    constraint ``J Jinv = I`` (decided exactly, see :func:`_scale_on_constraint`),
+    with ``(A, A^-1) = metric`` (default ``(J, Jinv)``); then
+    ``top = -(1/c) A^-1 rest`` keeps the solution polynomial.  Solved
     tops are substituted into the remaining equations, which is what lets a
     coupled system (E^(2): the xi-equation contains nabla Y, and the
     zeta-equation is nabla Y = 0) reduce to blocks ``c J``.  Anything else
     raises, so a system not of this form is reported, not mis-solved.
     """
-    Jinv = inertia.Jinv
+    A, Ainv = (inertia.J, inertia.Jinv) if metric is None else metric
     top_syms = {s for v in tops.values() for s in v}
     for e in eqs:
         for t in tops:
@@ -250,11 +258,11 @@ def solve_top_jets(
         for e in remaining:
             t = pairing[e]
             expr = canonical(eqs[e].xreplace(solution))
-            c = _scale_on_constraint(expr.jacobian(list(tops[t])), seed, inertia)
+            c = _scale_on_constraint(expr.jacobian(list(tops[t])), seed, inertia, A=A)
             if c is None:
                 continue
             rest = expr.xreplace({s: 0 for s in tops[t]})
-            sol = canonical(-(Jinv * rest) / sp.Rational(c.numerator, c.denominator))
+            sol = canonical(-(Ainv * rest) / sp.Rational(c.numerator, c.denominator))
             solution.update({tops[t][i]: sol[i] for i in range(3)})
             # keep every stored solution free of tops solved later
             now = {tops[t][i]: sol[i] for i in range(3)}

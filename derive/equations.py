@@ -42,9 +42,38 @@ LAGRANGIANS = {
         r"\tfrac12\left(\varepsilon_1^2\|\Omega^{(0)}\|_J^2 + \varepsilon_2^2\|\Omega^{(1)}\|_J^2"
         r" + \|\Omega^{(2)}\|_J^2\right)"
     ),
+    "min_command": (
+        r"\tfrac12\|\mu\|_J^2 = \tfrac{C^2}{2K^2}\|M\|_J^2,\quad \mu = \dot\tau + \tau/C"
+        r" = J\big(\Omega^{(2)} - \nabla_{\Omega}\Omega^{(1)} + \Omega^{(1)}/C\big)"
+    ),
 }
 
 SPECIALS = {"cubic": r"\varepsilon = 0", "quintic": r"\varepsilon_1 = \varepsilon_2 = 0"}
+
+
+def _boundary_b2(name: str, expected, seed: int) -> None:
+    """Check the engine's boundary terms of ``name``: ``[b_0.xi + b_1.xi' + b_2.xi'']_0^T``,
+    ``delta W_1 = xi''`` where ``xi = xi' = 0``, and ``b_2 = expected(space)`` exactly."""
+    d = derive(name, "rational0")
+    var = d.variational
+    b = var.boundary_coefficients("xi")
+    if len(b) != 3:
+        raise AssertionError(f"{name}: expected boundary terms up to xi'', got {len(b)}")
+    xi = var.xi
+    zero = {s: 0 for k in (0, 1) for s in xi[k]}
+    dW1 = var.delta("W", 1).xreplace(zero)
+    if dW1 != xi[2]:
+        raise AssertionError(f"{name}: delta W1 at xi = xi' = 0 is {dW1.T}, not xi''")
+    expr = list(b[2] - expected(d.space))
+    syms = sorted(
+        set().union(*(e.free_symbols for e in expr)) or {d.space.W[2][0]}, key=sp.default_sort_key
+    )
+    f = compile_exact(syms, expr)
+    rng = random.Random(seed)
+    for _ in range(6):
+        _, vals = random_point(rng, syms, alg=algebra_of(d.space.inertia, rng))
+        if any(v != Fraction(0) for v in f(*[vals[s] for s in syms])):
+            raise AssertionError(f"{name}: b_2 is not the expected coefficient")
 
 
 def natural_boundary_conditions(seed: int = 5) -> list[str]:
@@ -58,28 +87,7 @@ def natural_boundary_conditions(seed: int = 5) -> list[str]:
     ``Omega^(2) = 0`` at a free end.  Returns the statements shown in
     equations.md; raises if any check fails.
     """
-    d = derive("quintic_tension", "rational0")
-    var = d.variational
-    b = var.boundary_coefficients("xi")
-    if len(b) != 3:
-        raise AssertionError(f"expected boundary terms up to xi'', got {len(b)}")
-    xi = var.xi
-    zero = {s: 0 for k in (0, 1) for s in xi[k]}
-    dW1 = var.delta("W", 1).xreplace(zero)
-    if dW1 != xi[2]:
-        raise AssertionError(f"delta W1 at xi = xi' = 0 is {dW1.T}, not xi''")
-    W = d.space.W
-    J = d.space.inertia.J
-    expr = list(b[2] - J * W[2])
-    syms = sorted(
-        set().union(*(e.free_symbols for e in expr)) or {W[2][0]}, key=sp.default_sort_key
-    )
-    f = compile_exact(syms, expr)
-    rng = random.Random(seed)
-    for _ in range(6):
-        _, vals = random_point(rng, syms, alg=algebra_of(d.space.inertia, rng))
-        if any(v != Fraction(0) for v in f(*[vals[s] for s in syms])):
-            raise AssertionError("b_2 != J W_2")
+    _boundary_b2("quintic_tension", lambda s: s.inertia.J * s.W[2], seed)
     return [
         r"boundary term $\left[b_0\cdot\xi + b_1\cdot\dot\xi + b_2\cdot\ddot\xi\right]_0^T$"
         r" with $b_2 = J\,\Omega^{(2)}$ (checked exactly)",
@@ -90,11 +98,36 @@ def natural_boundary_conditions(seed: int = 5) -> list[str]:
     ]
 
 
+def min_command_boundary_conditions(seed: int = 6) -> list[str]:
+    """Derive the natural boundary condition of the minimum-command functional.
+
+    As for the quintic (:func:`natural_boundary_conditions`): with R and Omega
+    fixed at an end, ``xi = xi' = 0`` and ``delta W_1 = xi''``, and a free
+    torque ``tau = J W_1`` leaves ``xi''`` free.  The engine's ``b_2`` is
+    checked to equal ``J^3 (W_2 - nabla_{W_0} W_1 + lam W_1) = J^2 K M / C``
+    exactly, so a free-torque end has ``M = 0``.
+    """
+    from .functionals import command_velocity
+
+    J = lambda s: s.inertia.J  # noqa: E731
+    _boundary_b2("min_command", lambda s: J(s) * J(s) * J(s) * command_velocity(s), seed)
+    return [
+        r"boundary term $\left[b_0\cdot\xi + b_1\cdot\dot\xi + b_2\cdot\ddot\xi\right]_0^T$"
+        r" with $b_2 = J^3\big(\Omega^{(2)} - \nabla_{\Omega}\Omega^{(1)} + \Omega^{(1)}/C\big)"
+        r" = J^2 K M / C$ (checked exactly)",
+        r"fixed $R$, $\Omega$ and free $\tau = J\Omega^{(1)}$ at an end $\Rightarrow M = 0$"
+        r" there: $\Omega^{(2)} = \nabla_{\Omega}\Omega^{(1)} - \Omega^{(1)}/C$ (`min_command`);"
+        r" $\tau$ given at an end: $\Omega^{(1)} = J^{-1}\tau$ there (`min_command_clamped`)",
+    ]
+
+
 def _systems() -> list[tuple[str, str, list[tuple[str, str]]]]:
     """(system, paper label, [(D_t f latex, normal form latex)]) for every layout."""
     out = []
     for name in VARIATIONAL_SYSTEMS:
         fn, special = functional_of(name)
+        if not fn.normal_form:
+            continue  # its own section (MIN_COMMAND_MD)
         nfs = normal_forms(fn.name)
         rows = [(f, nfs[f].substitute(special).latex()) for f in nfs]
         out.append((name, fn.label, rows))
@@ -147,11 +180,35 @@ def markdown() -> str:
     ]
     for name, label, rows in _systems():
         lines += _md_system(name, label, rows)
+    lines += _min_command_md()
     lines += TRACKING_MD
     lines += ["## Natural boundary conditions of the quintic in tension", ""]
     lines += [f"- {s}" for s in natural_boundary_conditions()]
     lines.append("")
     return "\n".join(lines)
+
+
+def _min_command_md() -> list[str]:
+    from .min_command import LATEX
+
+    fn = FUNCTIONALS["min_command"]
+    return [
+        "## `min_command`", "", fn.doc, "",
+        "Paper: section \"Rigid Body Actuation\" (the plant $C\\dot\\tau + \\tau = KM$);"
+        " the functional is issue 12's, not the paper's.", "",
+        f"Lagrangian: $L = {LAGRANGIANS['min_command']}$", "",
+        "Layout: " + ", ".join(f"`{f}` ({n})" for f, n in LAYOUTS["min_command"]) + ".", "",
+        "Not tensorial in the metric, so no curvature normal form. The Euler-Poincare form below"
+        " (`derive/min_command.py`) is what the code generators receive; its $\\dot W_4$ equals"
+        " the engine's derivation exactly at random rational states for two full rational"
+        " inertias and $J = I$:", "",
+        "$$", LATEX, "$$", "",
+        "with $\\Omega^{(j)}$ the plain time derivatives of $W_0$ from"
+        " $\\dot W_k = W_{k+1} - \\nabla_{W_0}W_k$ ($k < 4$); $\\dot\\Pi = \\Pi\\times\\Omega$"
+        " is affine in $\\dot W_4$ with coefficient $J^3$.", "",
+        "Natural boundary conditions:", "",
+        *[f"- {s}" for s in min_command_boundary_conditions()], "",
+    ]
 
 
 #: The closed loops of :mod:`sasaki.derive.tracking` (what is derived, not
@@ -207,6 +264,14 @@ def latex() -> str:
         lag = LAGRANGIANS[fn.name] + (rf",\quad {SPECIALS[name]}" if name in SPECIALS else "")
         lines.append(rf"\[ L = {lag} \]")
         lines += _aligned(om, rows, "align*")
+    from .min_command import LATEX
+
+    lines.append(r"\subsection*{\texttt{min\_command} (Euler--Poincar\'e form, verified)}")
+    lines.append(rf"\[ L = {LAGRANGIANS['min_command']} \]")
+    lines.append(rf"\[ {LATEX} \]")
+    lines.append(r"\begin{itemize}")
+    lines += [rf"\item {s}" for s in min_command_boundary_conditions()]
+    lines.append(r"\end{itemize}")
     lines.append(r"\subsection*{Natural boundary conditions of the quintic in tension}")
     lines.append(r"\begin{itemize}")
     lines += [rf"\item {s}" for s in natural_boundary_conditions()]

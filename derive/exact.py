@@ -158,7 +158,8 @@ def random_point(
     """Random exact values: inertia (``J_ij``/``Jinv_ij`` symbols set consistently) and the rest.
 
     Symbols named ``J_ij`` / ``Jinv_ij`` get the entries of a random SPD J and
-    its exact inverse; ``eps*`` get positive rationals; all others get random
+    its exact inverse; ``eps*`` and other positive symbols (the parameters) get
+    positive rationals; all others get random
     rationals.
     """
     if alg is None:
@@ -170,7 +171,7 @@ def random_point(
             vals[s] = alg.Jinv[int(n[5])][int(n[6])]
         elif n.startswith("J_"):
             vals[s] = alg.J[int(n[2])][int(n[3])]
-        elif n.startswith("eps"):
+        elif n.startswith("eps") or s.is_positive:
             vals[s] = Fraction(rng.randint(1, 9), 1 if integers else rng.randint(1, 5))
         elif integers:  # small integers keep exact arithmetic cheap when fitting
             vals[s] = Fraction(rng.randint(-9, 9))

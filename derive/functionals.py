@@ -21,6 +21,22 @@ Paper references:
   ``int eps1^2 |q'|^2 + eps2^2 |nabla q'|^2 + |nabla^2 q'|^2``; ``quintic``
   is ``eps1 = eps2 = 0``.
 
+* ``min_command``: the minimum-command functional of the paper's actuated
+  body (section "Rigid Body Actuation": ``Rdot = R hat(Omega)``, ``J Omegadot
+  = J Omega x Omega + tau``, ``C taudot + tau = K M``).  Along a curve
+  ``tau = J W_1`` and ``taudot = J (W_2 - nabla_{W_0} W_1)``, so the command
+  is ``M = J v / K`` with ``v = C (W_2 - nabla_{W_0} W_1) + W_1`` and
+  ``1/2 int |M|_J^2 = 1/(2 K^2) int (J v)^T J (J v)``.  Constant factors
+  change neither the equations nor the boundary conditions, so the
+  Lagrangian is ``1/2 |J v / C|_J^2``, written with the actuator bandwidth
+  ``lam = 1/C`` (every expression stays a polynomial in the parameters), and
+  ``K`` and ``C`` enter only the cost, ``1/2 int |M|_J^2 = (C/K)^2 int L``.
+  The generated system takes ``C`` (``runtime``: ``lam -> 1/C``).  The
+  Lagrangian is not tensorial in the metric alone (``J`` appears three
+  times), so its system is built from the symbolic-J derivation itself, not
+  a normal form (``normal_form=False``), and its top-jet block is ``J^3``
+  (``top_metric``).
+
 Every Lagrangian carries the factor 1/2 of ``E^(1)``/``E^(2)``; constant
 factors change neither the equations nor the natural boundary conditions.
 """
@@ -35,9 +51,22 @@ import sympy as sp
 from .jets import JetSpace
 from .so3 import Inertia
 
-__all__ = ["Functional", "FUNCTIONALS", "make_space", "eps_symbols"]
+__all__ = ["Functional", "FUNCTIONALS", "make_space", "eps_symbols", "param_symbol"]
 
 eps_symbols = {n: sp.Symbol(n, positive=True) for n in ("eps", "eps1", "eps2")}
+#: every scalar parameter of a functional: the tensions and the actuator time constant C
+_PARAM_SYMBOLS = {**eps_symbols, "lam": sp.Symbol("lam", positive=True),
+                  "C": sp.Symbol("C", positive=True)}
+
+
+def param_symbol(name: str) -> sp.Symbol:
+    """The positive symbol of scalar parameter ``name`` (the one of
+    :func:`sasaki.derive.first_order.param_symbols`)."""
+    return _PARAM_SYMBOLS[name]
+
+
+def _metric_block(inertia: Inertia) -> tuple[sp.Matrix, sp.Matrix]:
+    return inertia.J, inertia.Jinv
 
 
 @dataclass(frozen=True)
@@ -61,10 +90,19 @@ class Functional:
     doc: str
     params: tuple[str, ...] = ()
     special: dict | None = None  # name -> substitution giving a special case
+    #: ``inertia -> (A, A^-1)``: each top-jet block of the Euler-Lagrange
+    #: equations must be ``c A`` for a rational c (checked exactly)
+    top_metric: Callable[[Inertia], tuple[sp.Matrix, sp.Matrix]] = _metric_block
+    #: whether the system is built from covariant normal forms (tensorial
+    #: Lagrangians) or from the symbolic-J derivation itself
+    normal_form: bool = True
+    #: derivation parameter -> its expression in the runtime parameters of
+    #: :data:`sasaki.layouts.PARAMS` (applied when the system is built)
+    runtime: Callable[[], dict] = dict
 
     def space(self, inertia: Inertia) -> JetSpace:
         s = make_space(inertia, self.order, self.fields)
-        s.params = {eps_symbols[p] for p in self.params}
+        s.params = {param_symbol(p) for p in self.params}
         return s
 
 
@@ -103,6 +141,22 @@ def _L_cubic_tension(s: JetSpace) -> sp.Expr:
 def _L_quintic_tension(s: JetSpace) -> sp.Expr:
     e1, e2 = eps_symbols["eps1"], eps_symbols["eps2"]
     return (e1**2 * _norm2(s, s.W[0]) + e2**2 * _norm2(s, s.W[1]) + _norm2(s, s.W[2])) / 2
+
+
+def command_velocity(s: JetSpace) -> sp.Matrix:
+    """``v / C = J^-1 K M / C = (W_2 - nabla_{W_0} W_1) + lam W_1``, ``lam = 1/C``
+    (``tau = J W_1``, ``taudot = J (W_2 - nabla_{W_0} W_1)``; the module docstring)."""
+    return s.W[2] - s.inertia.nabla(s.W[0], s.W[1]) + param_symbol("lam") * s.W[1]
+
+
+def _L_min_command(s: JetSpace) -> sp.Expr:
+    Jv = s.inertia.J * command_velocity(s)
+    return _norm2(s, Jv) / 2
+
+
+def _min_command_block(inertia: Inertia) -> tuple[sp.Matrix, sp.Matrix]:
+    J, Jinv = inertia.J, inertia.Jinv
+    return J * J * J, Jinv * Jinv * Jinv
 
 
 def _jets_state(n: int) -> Callable[[JetSpace], dict[str, sp.Matrix]]:
@@ -178,6 +232,24 @@ FUNCTIONALS: dict[str, Functional] = {
             ),
             params=("eps1", "eps2"),
             special={"quintic": {eps_symbols["eps1"]: 0, eps_symbols["eps2"]: 0}},
+        ),
+        Functional(
+            name="min_command",
+            label="min_command",
+            order=5,
+            fields=(),
+            tops={"W": 5},
+            lagrangian=_L_min_command,
+            state=_jets_state(5),
+            variation_order=4,
+            doc=(
+                "Minimum-command trajectories of the actuated rigid body: critical points of "
+                "1/2 int |M|_J^2, M = J (C (W2 - nabla_W0 W1) + W1) / K."
+            ),
+            params=("lam",),
+            top_metric=_min_command_block,
+            normal_form=False,
+            runtime=lambda: {param_symbol("lam"): 1 / param_symbol("C")},
         ),
     )
 }

@@ -177,7 +177,8 @@ def derive(name: str, inertia_key: str = "rational0") -> Derivation:
     el = var.all_euler_lagrange()
     eq_names = {"xi": "W", **{f"w{f}": f for f in fn.fields}}
     tops = {b: space.bases[b][k] for b, k in fn.tops.items()}
-    solved = solve_top_jets(el, eq_names, tops, inertia, canonical=space.canonical)
+    solved = solve_top_jets(el, eq_names, tops, inertia, canonical=space.canonical,
+                            metric=fn.top_metric(inertia))
     layout = tuple(LAYOUTS[fn.name])
     fields = state_symbols(layout)
     state_exprs = fn.state(space)
@@ -232,9 +233,25 @@ def seed_normal_forms(nfs: dict[str, dict[str, NormalForm]]) -> None:
 VERIFY_WITH = {"sasaki_t2so3": ("rational1", "identity")}
 
 
+def _structured(name: str):
+    """``(system builder, verifier)`` of a functional without normal forms."""
+    from . import min_command
+
+    return {"min_command": (min_command.min_command_system, min_command.verify)}[name]
+
+
 def normal_forms(name: str) -> dict[str, NormalForm]:
-    """Verified covariant normal form of ``D_t f`` for each state field of ``name``."""
+    """Verified covariant normal form of ``D_t f`` for each state field of ``name``.
+
+    A functional with ``normal_form=False`` has none: its structured form
+    (:func:`_structured`) is verified against the engine instead, and the
+    result is empty.
+    """
     if name in _SEEDED:
+        return _SEEDED[name]
+    if not FUNCTIONALS[name].normal_form:
+        _structured(name)[1](derive)
+        _SEEDED[name] = {}
         return _SEEDED[name]
     _SEEDED[name] = _normal_forms(name, VERIFY_WITH.get(name, RATIONAL_KEYS[1:] + ("identity",)))
     return _SEEDED[name]
@@ -282,6 +299,8 @@ def first_order_system(system: str, identity: bool = False) -> FirstOrderSystem:
         return tracking_system(system, first_order_system(NOMINAL_OF[system]))
     fn, special = functional_of(system)
     inertia = inertia_of("identity" if identity else "symbolic")
+    if not fn.normal_form:
+        return _structured(fn.name)[0](inertia)
     nfs = normal_forms(fn.name)
     fields = state_symbols(tuple(LAYOUTS[system]))
     omega = fields[VELOCITY_FIELD[system]]

@@ -92,6 +92,7 @@ LAYOUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
         ("W3", 3),
         ("W4", 3),
     ),
+    "min_command": (("R", 9), ("W0", 3), ("W1", 3), ("W2", 3), ("W3", 3), ("W4", 3)),
 }
 
 
@@ -128,6 +129,9 @@ PARAMS: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]] = {
     "cubic_tension": _INERTIA + (("eps", ()),),
     "quintic": _INERTIA,
     "quintic_tension": _INERTIA + (("eps1", ()), ("eps2", ())),
+    # the actuator's time constant; its gain K only scales the cost (see
+    # sasaki.derive.functionals, min_command)
+    "min_command": _INERTIA + (("C", ()),),
 }
 PARAMS = {**PARAMS, **{t: PARAMS[n] + _TRACKING for t, n in NOMINAL_OF.items()}}
 
@@ -140,6 +144,7 @@ VELOCITY_FIELD: Mapping[str, str] = {
     "cubic_tension": "W0",
     "quintic": "W0",
     "quintic_tension": "W0",
+    "min_command": "W0",
 }
 
 #: Every rotation field of every system with the field that is its body

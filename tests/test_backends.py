@@ -157,6 +157,7 @@ def dag_reference(system):
         memo = {s: Y[:, i] for i, s in enumerate(system.state)}
         for pn, a, s in pnames:
             memo[s] = float(np.ravel(params[pn])[a])
+        pending = list(system.intermediates)  # defined in order, each before its use
 
         def ev(e):
             v = memo.get(e)
@@ -176,6 +177,8 @@ def dag_reference(system):
             memo[e] = v
             return v
 
+        for sym, e in pending:
+            memo[sym] = ev(e)
         out = np.empty_like(Y)
         for i, e in enumerate(system.rhs):
             out[:, i] = ev(e)

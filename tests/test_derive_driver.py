@@ -106,7 +106,8 @@ def test_full_check_fails_on_a_corrupted_copy(tmp_path):
 FUNCTIONALS_SRC = cache.FUNCTIONALS_FILE.read_text()
 
 
-ALL_FUNCTIONALS = {"sasaki_tso3", "sasaki_t2so3", "cubic_tension", "quintic_tension"}
+ALL_FUNCTIONALS = {"sasaki_tso3", "sasaki_t2so3", "cubic_tension", "quintic_tension",
+                   "min_command"}
 
 
 def _fingerprints_after(old: str, new: str) -> set[str]:

@@ -134,6 +134,42 @@ def jacobian_through(
     return sp.Matrix(jac[0])
 
 
+def jacobian_named(
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]
+) -> tuple[list[tuple[sp.Symbol, sp.Expr]], sp.Matrix]:
+    """Exact ``d exprs / d wrt`` with each derivative of an intermediate named.
+
+    Forward accumulation in which ``d s_i / d wrt_j`` is itself an
+    intermediate (``_d_<s_i>__<wrt_j>``): for a deep chain of intermediates,
+    such as the minimum-command system's Leibniz jets, inlining the chain rule
+    (:func:`jacobian_through`) nests every earlier derivative into every later
+    one and the expressions grow combinatorially.  Returns ``(definitions,
+    Jacobian)``; the definitions follow the intermediates they read.
+    """
+    deriv: dict[sp.Symbol, list] = {}
+    defs: list[tuple[sp.Symbol, sp.Expr]] = []
+
+    def row(e: sp.Expr, name: str | None) -> list:
+        e = sp.sympify(e)
+        parts = {t: sp.diff(e, t) for t in e.free_symbols if t in deriv or t in wrt}
+        out = []
+        for j, y in enumerate(wrt):
+            acc = parts.get(y, sp.S.Zero)
+            for t, pt in parts.items():
+                if t in deriv and deriv[t][j] != 0:
+                    acc += pt * deriv[t][j]
+            if acc != 0 and name is not None:
+                sym = sp.Symbol(f"_d_{name}__{y.name}", real=True)
+                defs.append((sym, acc))
+                acc = sym
+            out.append(acc)
+        return out
+
+    for s, e in intermediates:
+        deriv[s] = row(e, s.name)
+    return defs, sp.Matrix([row(e, None) for e in exprs])
+
+
 def _toposort(items: list[tuple[sp.Symbol, sp.Expr]]) -> list[tuple[sp.Symbol, sp.Expr]]:
     """Definitions reordered so that each follows those it reads (stable DFS)."""
     index = {s: i for i, (s, _) in enumerate(items)}
@@ -238,8 +274,9 @@ def _trivialised_stage_jacobian(
 _Blocks = dict[str, tuple[tuple[int, ...], list[tuple[int, sp.Expr]]]]
 
 
-def _blocks(system: FirstOrderSystem, lay: _Layout) -> _Blocks:
-    """Every function's shape and ``(flat index, expression)`` entries, before CSE.
+def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
+    """Every function's shape and ``(flat index, expression)`` entries, before CSE,
+    and the intermediates the Jacobians add (``extra["named_jacobian"]``).
 
     Matrices list only their structurally nonzero entries.
     """
@@ -252,7 +289,10 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> _Blocks:
 
     # exact Jacobian of (rhs, omegas) with respect to the full state
     inter = list(system.intermediates)
-    if inter:
+    added: list = []
+    if inter and system.extra.get("named_jacobian"):
+        added, D = jacobian_named(inter, rhs + omegas, state)
+    elif inter:
         D = jacobian_through(inter, rhs + omegas, state)
     else:
         D = forward_jacobian(rhs + omegas, state)
@@ -272,7 +312,7 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> _Blocks:
     if system.extra.get("outputs"):
         outs = [sp.sympify(e) for _, v in system.extra["outputs"] for e in v]
         blocks["outputs"] = ((len(outs),), list(enumerate(outs)))
-    return blocks
+    return blocks, added
 
 
 def _cse(
@@ -334,10 +374,10 @@ def _function_data(
 def prepare(system: FirstOrderSystem) -> CodegenData:
     """Jacobians, the single canonical CSE pass, and per-function pruning."""
     lay = _layout(system)
-    blocks = _blocks(system, lay)
+    blocks, added = _blocks(system, lay)
     names = function_names(system)
     flat = [e for fname in names for _, e in blocks[fname][1]]
-    replacements, reduced = _cse(list(system.intermediates), flat)
+    replacements, reduced = _cse(list(system.intermediates) + added, flat)
     data = CodegenData(
         system=system,
         n=len(system.state),
