@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "09db43882e10985f88f7e42b954e5a61e677eaf31fd35fb1bddf04e471b6580e"
+#define SASAKI_SOURCE_SHA256 "242ef9dede3f4e0c18e5189eb5979cb89ba51ac9e9df76e0d89a4acce39c9d84"
 
 #define N 18
 #define NT 12
@@ -2406,25 +2406,29 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
  * iterations, each with a dozen small numpy operations.
  *
  * Problem (sasaki.bvp.shooting.Shooter, packed once per shooter):
- *   ip = [method (0 CF4, 1 RKMK8), M, k0, n_match,
- *         u_state[k0], u_triv[k0], match_state[n_match], match_triv[n_match]]
- *   dp = [t_nodes[M+1], y0_known[N], R1[9], targets[n_match]]
- * Unknowns z (nz = k0 + (M-1) N): the unknown initial jets u0 (state entries
- * u_state of y0_known), then the M-1 interior node states.  Corrections dz
+ *   ip = [method (0 CF4, 1 RKMK8), M, k0, n_match, n_us, n_ms,
+ *         u_state[n_us], u_triv[n_us], match_state[n_ms], match_triv[n_ms]]
+ *   dp = [t_nodes[M+1], y0_known[N], R1[9], targets[n_match],
+ *         E[n_us x k0], P[n_match x n_ms]]   (row-major)
+ * The boundary conditions are linear in the jets: the start state is
+ * y0_known with y0[u_state] += E u0, the end rows are P yend[match_state] -
+ * targets (a plain problem has E = I and P = I; sasaki.bvp.problems).
+ * Unknowns z (nz = k0 + (M-1) N): the unknown initial jets u0, then the M-1
+ * interior node states.  Corrections dz
  * and residual rows (nu = k0 + (M-1) NT): u0, then per node (theta, dv) with
  * R_i <- R_i exp(hat(theta)).  Segment i ends at yend_i; its rows are
  *   interior: [vee log(R_{i+1}^T Rend_i), vend_i - v_{i+1}]
- *   last:     [vee log(R1^T Rend), yend[match_state] - targets]
+ *   last:     [vee log(R1^T Rend), P yend[match_state] - targets]
  * and the Jacobian composes the discrete flow's trivialised STM with
  * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.
  * ------------------------------------------------------------------------ */
 
 typedef struct {
     const double* P;
-    int method, M, k0, nm, nz, nu;
+    int method, M, k0, nm, nus, nms, nz, nu;
     long steps;
     const int *u_state, *u_triv, *m_state, *m_triv;
-    const double *t, *y0k, *R1, *tgt;
+    const double *t, *y0k, *R1, *tgt, *E, *Pm;
 } sh_prob;
 
 static int sh_parse(const double* P, const int* ip, const double* dp, long steps, sh_prob* p)
@@ -2434,23 +2438,28 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->M = ip[1];
     p->k0 = ip[2];
     p->nm = ip[3];
+    p->nus = ip[4];
+    p->nms = ip[5];
     if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
-        || 3 + p->nm != p->k0 || steps < 1)
+        || 3 + p->nm != p->k0 || p->nus < 1 || p->nus > NT - 3 || p->nms < 0
+        || p->nms > NT - 3 || steps < 1)
         return -1;
-    p->u_state = ip + 4;
-    p->u_triv = p->u_state + p->k0;
-    p->m_state = p->u_triv + p->k0;
-    p->m_triv = p->m_state + p->nm;
-    for (int j = 0; j < p->k0; ++j)
+    p->u_state = ip + 6;
+    p->u_triv = p->u_state + p->nus;
+    p->m_state = p->u_triv + p->nus;
+    p->m_triv = p->m_state + p->nms;
+    for (int j = 0; j < p->nus; ++j)
         if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
             return -1;
-    for (int j = 0; j < p->nm; ++j)
+    for (int j = 0; j < p->nms; ++j)
         if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
             return -1;
     p->t = dp;
     p->y0k = dp + p->M + 1;
     p->R1 = p->y0k + N;
     p->tgt = p->R1 + 9;
+    p->E = p->tgt + p->nm;
+    p->Pm = p->E + (size_t)p->nus * (size_t)p->k0;
     p->steps = steps;
     p->nz = p->k0 + (p->M - 1) * N;
     p->nu = p->k0 + (p->M - 1) * NT;
@@ -2542,8 +2551,9 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         const double* y;
         if (i == 0) {
             memcpy(w->ystart, p->y0k, sizeof(double) * N);
-            for (int j = 0; j < k0; ++j)
-                w->ystart[p->u_state[j]] = z[j];
+            for (int c = 0; c < p->nus; ++c)
+                for (int j = 0; j < k0; ++j)
+                    w->ystart[p->u_state[c]] += p->E[c * k0 + j] * z[j];
             y = w->ystart;
         } else {
             y = z + k0 + (i - 1) * N;
@@ -2555,7 +2565,7 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         int nc = 0;
         const int* cols = 0;
         if (Jm) {
-            nc = i == 0 ? k0 : NT - rot_cols;
+            nc = i == 0 ? p->nus : NT - rot_cols;
             cols = i == 0 ? p->u_triv : allc + rot_cols;
         }
         sh_integrate(p, y, h, nc, cols, st, w->S);
@@ -2571,17 +2581,30 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
             F[row + q] = x[q];
         const int nr = last ? 3 + p->nm : NT;
         if (last)
-            for (int m = 0; m < p->nm; ++m)
-                F[row + 3 + m] = ye[p->m_state[m]] - p->tgt[m];
+            for (int m = 0; m < p->nm; ++m) {
+                double v = -p->tgt[m];
+                for (int c = 0; c < p->nms; ++c)
+                    v += p->Pm[m * p->nms + c] * ye[p->m_state[c]];
+                F[row + 3 + m] = v;
+            }
         else
             for (int q = 0; q < N - 9; ++q)
                 F[row + 3 + q] = ye[9 + q] - Rref[9 + q];
         if (Jm) {
             const int ncs = i == 0 ? k0 : NT, col0 = i == 0 ? 0 : k0 + (i - 1) * NT;
-            /* Sf: the segment's STM columns (NT x ncs) */
-            for (int k = 0; k < NT; ++k)
-                for (int c = 0; c < ncs; ++c)
-                    w->Sf[k * ncs + c] = c < rot_cols ? 0.0 : w->S[k * nc + c - rot_cols];
+            /* Sf: the segment's STM columns (NT x ncs); of u0 through E */
+            if (i == 0)
+                for (int k = 0; k < NT; ++k)
+                    for (int c = 0; c < ncs; ++c) {
+                        double v = 0.0;
+                        for (int q = 0; q < nc; ++q)
+                            v += w->S[k * nc + q] * p->E[q * k0 + c];
+                        w->Sf[k * ncs + c] = v;
+                    }
+            else
+                for (int k = 0; k < NT; ++k)
+                    for (int c = 0; c < ncs; ++c)
+                        w->Sf[k * ncs + c] = c < rot_cols ? 0.0 : w->S[k * nc + c - rot_cols];
             if (rot_cols) /* theta block: Rend^T R_start */
                 for (int a = 0; a < 3; ++a)
                     for (int b = 0; b < 3; ++b)
@@ -2593,11 +2616,18 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
                     Jm[(size_t)(row + a) * nu + col0 + c] = Ji[3 * a] * w->Sf[c]
                                                           + Ji[3 * a + 1] * w->Sf[ncs + c]
                                                           + Ji[3 * a + 2] * w->Sf[2 * ncs + c];
-            for (int m = 0; m < nr - 3; ++m) {
-                const int src = last ? p->m_triv[m] : 3 + m;
-                for (int c = 0; c < ncs; ++c)
-                    Jm[(size_t)(row + 3 + m) * nu + col0 + c] = w->Sf[src * ncs + c];
-            }
+            for (int m = 0; m < nr - 3; ++m)
+                for (int c = 0; c < ncs; ++c) {
+                    double v;
+                    if (last) {
+                        v = 0.0;
+                        for (int q = 0; q < p->nms; ++q)
+                            v += p->Pm[m * p->nms + q] * w->Sf[p->m_triv[q] * ncs + c];
+                    } else {
+                        v = w->Sf[(3 + m) * ncs + c];
+                    }
+                    Jm[(size_t)(row + 3 + m) * nu + col0 + c] = v;
+                }
             if (!last) {
                 const int c = k0 + i * NT;
                 double Jl[9];
