@@ -50,6 +50,7 @@ from .validation import rotation as validate_rotation
 
 __all__ = [
     "hat",
+    "nabla_matrix",
     "vee",
     "exp",
     "log",
@@ -74,11 +75,11 @@ _I3 = np.eye(3)
 # Taylor coefficients in t^2.
 #   sin(t)/t           = sum_k (-1)^k t^(2k) / (2k+1)!
 #   (t - sin t)/t^3    = sum_k (-1)^k t^(2k) / (2k+3)!
-#   1/t^2 - cot(t/2)/(2t) = sum_k _D_SERIES[k] t^(2k)   (Bernoulli numbers;
+#   1/t^2 - cot(t/2)/(2t) = sum_k D_SERIES[k] t^(2k)   (Bernoulli numbers;
 #   coefficients from sympy.series, checked against mpmath in the tests)
 _SINC_SERIES = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(4))
 _C_SERIES = tuple((-1) ** k / math.factorial(2 * k + 3) for k in range(10))
-_D_SERIES = (
+D_SERIES = (
     1 / 12,
     1 / 720,
     1 / 30240,
@@ -98,8 +99,8 @@ _D_SERIES = (
     151628697551 / 104199811425742637946218332815360000000,
     26315271553053477373 / 713925872841910517552409860896601407488000000000,
 )
-# d/ds of the series in s = t^2 of _D_SERIES
-_DD_SERIES = tuple(k * c for k, c in enumerate(_D_SERIES))[1:]
+# d/ds of the series in s = t^2 of D_SERIES
+DD_SERIES = tuple(k * c for k, c in enumerate(D_SERIES))[1:]
 # Below these angles the series is used; the truncation error there is below
 # 1e-17 relative, and above them the closed forms lose at most ~2 ulp.
 _SINC_SMALL = 1e-3
@@ -154,7 +155,7 @@ def _coef_d(t: Array) -> Array:
     ts = np.where(small, 1.0, t)
     h = 0.5 * ts
     direct = (1.0 - h * np.cos(h) / np.sin(h)) / (ts * ts)
-    return np.where(small, _horner(_D_SERIES, t * t), direct)
+    return np.where(small, _horner(D_SERIES, t * t), direct)
 
 
 def _outer(x: Array) -> Array:
@@ -473,7 +474,7 @@ def right_jacobian1(x: ArrayLike) -> Array:
 def _jac_inv1(x: ArrayLike, half: float) -> Array:
     a, b, c, t = _norm1(x)
     if t < _D_SMALL:
-        d = _horner1(_D_SERIES, t * t)
+        d = _horner1(D_SERIES, t * t)
     else:
         h = 0.5 * t
         d = (1.0 - h * math.cos(h) / math.sin(h)) / (t * t)
@@ -534,8 +535,8 @@ def right_jacobian_inv_derivative(u: ArrayLike, w: ArrayLike) -> Array:
     w = np.asarray(w, dtype=float)
     s = float(u @ u)
     if s < 1.0:
-        d = _horner1(_D_SERIES, s)
-        dd = _horner1(_DD_SERIES, s)
+        d = _horner1(D_SERIES, s)
+        dd = _horner1(DD_SERIES, s)
     else:
         t = math.sqrt(s)
         cot_h = math.sin(t) / (1.0 - math.cos(t))
@@ -570,3 +571,27 @@ def _log_one(q: list) -> list:
     n = [x / nrm for x in col] if nrm > 0 else col
     sign = -1.0 if n[0] * w0 + n[1] * w1 + n[2] * w2 < 0.0 else 1.0
     return [sign * t * x for x in n]
+
+
+def nabla_matrix(J: ArrayLike, a: ArrayLike) -> Array:
+    """The matrix ``N`` of ``b -> nabla_a b``, the Levi-Civita connection of the
+    left-invariant metric of ``J`` on left-invariant fields (``sasaki.layouts``).
+
+    ``nabla_a b = 1/2 (a x b - J^-1 (J a x b + J b x a))``.
+
+    Parameters
+    ----------
+    J : array_like, shape=[3, 3]
+        Symmetric positive-definite inertia (not checked here).
+    a : array_like, shape=[3]
+
+    Returns
+    -------
+    N : ndarray, shape=[3, 3]
+        ``N @ b == nabla_a b``.
+    """
+    J = np.asarray(J, dtype=float)
+    a = np.asarray(a, dtype=float)
+    Ja = J @ a
+    # a x b = hat(a) b, J a x b = hat(Ja) b, J b x a = -hat(a) J b
+    return 0.5 * (hat(a) - np.linalg.solve(J, hat(Ja) - hat(a) @ J))

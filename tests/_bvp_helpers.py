@@ -18,6 +18,8 @@ SYSTEM_OF = {
     "cubic_tension": "cubic_tension",
     "quintic_tension": "quintic_tension",
     "natural_quintic_tension": "quintic_tension",
+    "min_command": "min_command",
+    "min_command_clamped": "min_command",
 }
 
 
@@ -65,7 +67,8 @@ def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=
     velocity; ``eta(t) -> (eta, eta')``.  The jets of the varied curve are
     built from Omega_s = vee(R_s^T dR_s/dt) and differentiated spectrally per
     panel (Legendre interpolation on Gauss nodes); nabla is the paper's
-    formula.  Nothing of the generated code is used.
+    formula.  Nothing of the generated code is used.  ``weights`` may instead be
+    a callable ``(J, Jinv, W0, W1, W2) -> density (m,)`` (:func:`command_density`).
     """
     Jinv = np.linalg.inv(J)
     edges, x, w = _panels(T, panels, order)
@@ -84,11 +87,27 @@ def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=
         W0 = Om
         W1 = _ddt(W0, x, half) + nabla(J, Jinv, W0, W0)
         W2 = _ddt(W1, x, half) + nabla(J, Jinv, W0, W1)
-        dens = sum(
-            wk * np.einsum("mi,ij,mj->m", W, J, W) for wk, W in zip(weights, (W0, W1, W2)) if wk
-        )
+        if callable(weights):
+            dens = weights(J, Jinv, W0, W1, W2)
+        else:
+            dens = sum(
+                wk * np.einsum("mi,ij,mj->m", W, J, W)
+                for wk, W in zip(weights, (W0, W1, W2)) if wk
+            )
         total += half * float(w @ dens)
     return 0.5 * total
+
+
+def command_density(C, K):
+    """``|M|_J^2`` with the paper's plant, ``M = (C taudot + tau) / K``, ``tau = J W1``,
+    ``taudot = J (W2 - nabla_W0 W1)`` (issue 12), written here from the plant."""
+
+    def density(J, Jinv, W0, W1, W2):
+        tau, taudot = W1 @ J.T, (W2 - nabla(J, Jinv, W0, W1)) @ J.T
+        M = (C * taudot + tau) / K
+        return np.einsum("mi,ij,mj->m", M, J, M)
+
+    return density
 
 
 def sol_eval(sol):

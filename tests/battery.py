@@ -54,7 +54,7 @@ class Distribution:
 
 WIDE = Distribution()
 # the distribution of the battery before issue 11 widened it (T <= 8 there)
-NARROW = Distribution(max_angle_deg=170.0, max_omega=2.0, T=(1.0, 8.0), max_J_ratio=math.inf)
+NARROW = Distribution(max_angle_deg=170.0, max_omega=2.0, T=(1.0, 8.0), max_J_ratio=100.0)
 
 TENSIONS = {
     "cubic": {},

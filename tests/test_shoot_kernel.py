@@ -179,8 +179,8 @@ def _raw(problem="cubic", M=3, n=4, method="rk8"):
 
 def _bad_descriptions(sh, c):
     """(label, ip, dp) with one defect each (ip layout: the template's header)."""
-    ip, k0, nm = c.ip, sh.k0, int(c.ip[3])
-    assert ip.size == 4 + 2 * k0 + 2 * nm
+    ip, k0, nm, nus, nms = c.ip, sh.k0, int(c.ip[3]), int(c.ip[4]), int(c.ip[5])
+    assert ip.size == 6 + 2 * nus + 2 * nms
     N, NT = sh.spec.n, sh.nt
     out = []
 
@@ -193,12 +193,15 @@ def _bad_descriptions(sh, c):
     bad("M = 0", 1, 0)
     bad("k0 != 3 + n_match", 2, k0 - 1)
     bad("n_match", 3, nm + 1)
-    bad("u_state < 9", 4, 3)
-    bad("u_state >= N", 4, N)
-    bad("u_triv < 3", 4 + k0, 0)
-    bad("u_triv >= NT", 4 + k0, NT)
-    bad("m_state >= N", 4 + 2 * k0, N)
-    bad("m_triv >= NT", 4 + 2 * k0 + nm, NT)
+    bad("n_us = 0", 4, 0)
+    bad("n_us > NT - 3", 5 - 1, NT - 2)
+    bad("n_ms > NT - 3", 5, NT - 2)
+    bad("u_state < 9", 6, 3)
+    bad("u_state >= N", 6, N)
+    bad("u_triv < 3", 6 + nus, 0)
+    bad("u_triv >= NT", 6 + nus, NT)
+    bad("m_state >= N", 6 + 2 * nus, N)
+    bad("m_triv >= NT", 6 + 2 * nus + nms, NT)
     return out
 
 

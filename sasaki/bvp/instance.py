@@ -34,10 +34,24 @@ class Instance:
         self.X = s * X
         self.Om0, self.Om1 = sv * Om0, sv * Om1
         self.jets0, self.jetsT = {}, {}
-        if spec.name == "quintic_tension":
+        if spec.name in ("quintic_tension", "min_command_clamped"):
             self.jets0["W1"], self.jetsT["W1"] = sv * W1_0, sv * W1_T
+        elif spec.name == "min_command_mixed":
+            self.jets0["W1"], self.jetsT["M"] = sv * W1_0, np.zeros(3)
         elif spec.name == "natural_quintic_tension":
             self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
+        elif spec.name == "min_command":
+            # the natural condition M = 0 at T (sasaki.bvp.problems); at t = 0 it is
+            # built into the start map
+            self.jetsT["M"] = np.zeros(3)
+
+    def guess_jets(self) -> tuple[dict, dict]:
+        """The jet conditions of the flat guess at both ends: the data's own, and for
+        ``min_command`` its natural condition ``"M"`` at both ends
+        (:func:`~sasaki.bvp.shooting.euclidean_guess`)."""
+        if self.spec.name == "min_command":
+            return {"M": np.zeros(3)}, self.jetsT
+        return self.jets0, self.jetsT
 
     def lifted(self, k):
         """The same data with the flat guess ending at another preimage of ``R0^T R1``:
@@ -85,7 +99,7 @@ def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarra
     """The flat (Euclidean) guess on ``M`` segments: ``(iterate, jets (M + 1, order + 1, 3))``."""
     times = [inst.T * i / M for i in range(M + 1)]
     x, jets = euclidean_guess(
-        spec, params, inst.T, inst.X, inst.Om0, inst.Om1, inst.jets0, inst.jetsT, times
+        spec, params, inst.T, inst.X, inst.Om0, inst.Om1, *inst.guess_jets(), times
     )
     u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
     nodes = []
@@ -145,6 +159,8 @@ def frequency(spec, params, jets) -> float:
     for p in ("eps", "eps2"):
         lam = max(lam, params.get(p, 0.0))
     lam = max(lam, math.sqrt(params.get("eps1", 0.0)))
+    if "C" in params:  # the actuator's bandwidth (min_command)
+        lam = max(lam, 1.0 / params["C"])
     return lam
 
 

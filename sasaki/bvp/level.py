@@ -97,6 +97,9 @@ class Context:
     data: tuple
     opts: Options
     budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
+    #: ``t (m,) -> states (m, n')`` of a curve that starts the solve in place of the
+    #: flat guess of the data (``solve_bvp(initial=...)``), or ``None``
+    initial: object = None
     full: Instance = field(init=False)
     history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
     best: Best = field(default_factory=Best, init=False)
@@ -153,13 +156,34 @@ class Context:
         return self.best if inst is self.full else None
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
-        return flat_guess(self.spec, self.params, inst, M)
+        """The first iterate of ``inst`` on ``M`` segments and its jets ``(M + 1, order + 1,
+        3)``: the flat guess, or for the data's own instance the ``initial`` curve."""
+        if self.initial is None or inst is not self.full:
+            return flat_guess(self.spec, self.params, inst, M)
+        return initial_guess(self.spec, inst, self.initial, M)
 
     def coarse_steps(self, jets: np.ndarray, M: int) -> int:
         """The coarse steps per segment for a guess with ``jets``."""
         o = self.opts
         return auto_steps(self.spec, self.params, self.full.T, jets, M, o.steps_per_unit,
                           MIN_STEPS[o.method])
+
+
+def initial_guess(spec: ProblemSpec, inst: Instance, curve, M: int) -> tuple[Iterate, np.ndarray]:
+    """The iterate of ``inst`` read off ``curve(t) -> states (m, n')`` at the nodes: its
+    rotation and its jets ``W0..`` (those the two layouts share; the rest zero)."""
+    Y = np.asarray(curve(np.array([inst.T * i / M for i in range(M + 1)])), float)
+    k = min(spec.order + 1, (Y.shape[1] - 9) // 3)
+    jets = np.zeros((M + 1, spec.order + 1, 3))
+    jets[:, :k] = Y[:, 9 : 9 + 3 * k].reshape(M + 1, k, 3)
+    u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
+    nodes = []
+    for i in range(1, M):
+        y = np.empty(spec.n)
+        y[:9] = Y[i, :9]
+        y[9:] = jets[i].ravel()
+        nodes.append(y)
+    return Iterate(u0, nodes), jets
 
 
 def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, final: bool,

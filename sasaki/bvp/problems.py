@@ -11,6 +11,9 @@ problem                    system             unknown at t = 0  matched at t = T
 ``cubic_tension``          ``cubic_tension``  W1, W2            R, W0
 ``quintic_tension``        ``quintic_tension``  W2, W3, W4      R, W0, W1
 ``natural_quintic_tension`` ``quintic_tension`` W1, W3, W4      R, W0, W2 (= 0)
+``min_command``            ``min_command``    W1, W3, W4        R, W0, M (= 0)
+``min_command_clamped``    ``min_command``    W2, W3, W4        R, W0, W1
+``min_command_mixed``      ``min_command``    W2, W3, W4        R, W0, M (= 0)
 =========================  =================  ================  ================
 
 Known at t = 0: ``R0, W0 = Omega0`` and ``W1 = W1_0`` (quintic) or ``W2 = 0``
@@ -18,13 +21,27 @@ Known at t = 0: ``R0, W0 = Omega0`` and ``W1 = W1_0`` (quintic) or ``W2 = 0``
 
 * cubic: ``1/2 int |W1|_J^2``;  cubic in tension: ``1/2 int eps^2 |W0|_J^2 + |W1|_J^2``;
 * quintic in tension (both): ``1/2 int eps1^2 |W0|_J^2 + eps2^2 |W1|_J^2 + |W2|_J^2``
-  (the paper's optimal-control functional, with ``u = W2``).
+  (the paper's optimal-control functional, with ``u = W2``);
+* minimum command (both): ``1/2 int |M|_J^2``, ``K M = J (C (W2 - nabla_W0 W1) + W1)``
+  (``sasaki.derive.functionals``).
+
+The torque of the actuated body is ``tau = J W1``.  ``min_command_clamped``
+gives it at both ends (``W1 = J^-1 tau``), ``min_command_mixed`` at ``t = 0``
+only (the plant starts from a known torque).  ``min_command`` leaves it free,
+and its natural boundary condition (``generated/equations.md``) is ``M = 0``
+at both ends: ``W2 = A W1`` with ``A = nabla_Omega - I/C`` at the end's
+``Omega``.  The conditions are linear in the jets, so the shooting kernel
+takes them as matrices (:meth:`ProblemSpec.linear_maps`): at ``t = 0`` the
+unknowns ``W1, W3, W4`` set ``W1, W2 = A(Omega0) W1, W3, W4``, and at ``T``
+the rows are ``W0 - Omega1`` and ``W2 - A(Omega1) W1``.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
+
+from sasaki import so3
 
 __all__ = ["ProblemSpec", "PROBLEMS", "get_problem"]
 
@@ -42,6 +59,10 @@ class ProblemSpec:
     known0: tuple[str, ...]  # vector jets fixed at t = 0 (besides R)
     matched: tuple[str, ...]  # vector jets matched at t = T (besides R)
     scalars: tuple[str, ...]  # system scalar parameters
+    #: jets written by the unknowns at t = 0 and read by the rows at T (default:
+    #: ``unknown`` and ``matched``); they differ when the conditions mix jets
+    start_fields: tuple[str, ...] = ()
+    end_fields: tuple[str, ...] = ()
 
     @property
     def n(self):
@@ -53,6 +74,33 @@ class ProblemSpec:
 
     def unknown_cols(self):
         return np.concatenate([np.arange(18)[TRIV[f]] for f in self.unknown])
+
+    @property
+    def written(self) -> tuple[str, ...]:
+        return self.start_fields or self.unknown
+
+    @property
+    def read(self) -> tuple[str, ...]:
+        return self.end_fields or self.matched
+
+    def linear_maps(self, params, Omega0, Omega1) -> tuple[np.ndarray, np.ndarray]:
+        """``(E, P)``: the start state's written jets are ``E u0`` (shape=[3 w, 3 k]) and
+        the end rows ``P yend[read] - targets`` (shape=[3 m, 3 r]); identities for a
+        problem whose conditions are plain jets."""
+        E, P = np.eye(3 * len(self.written)), np.eye(3 * len(self.read))
+        if "M" not in self.matched:
+            return E, P
+        lam = 1.0 / params["C"]
+        if self.name == "min_command":
+            E = np.zeros((12, 9))
+            E[0:3, 0:3] = np.eye(3)
+            E[3:6, 0:3] = so3.nabla_matrix(params["J"], Omega0) - lam * np.eye(3)
+            E[6:12, 3:9] = np.eye(6)
+        P = np.zeros((6, 9))
+        P[0:3, 0:3] = np.eye(3)
+        P[3:6, 3:6] = -(so3.nabla_matrix(params["J"], Omega1) - lam * np.eye(3))
+        P[3:6, 6:9] = np.eye(3)
+        return E, P
 
     def cost_weights(self, params):
         """Weights ``(w0, w1, w2)`` of ``|W0|_J^2, |W1|_J^2, |W2|_J^2`` (before the 1/2)."""
@@ -75,6 +123,18 @@ PROBLEMS = {
     "natural_quintic_tension": ProblemSpec(
         "natural_quintic_tension", "quintic_tension", 4, ("W1", "W3", "W4"), ("W0", "W2"),
         ("W0", "W2"), ("eps1", "eps2"),
+    ),
+    "min_command": ProblemSpec(
+        "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
+        start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
+    ),
+    "min_command_clamped": ProblemSpec(
+        "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
+        ("W0", "W1"), ("C",),
+    ),
+    "min_command_mixed": ProblemSpec(
+        "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
+        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"),
     ),
 }
 

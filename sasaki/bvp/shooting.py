@@ -48,6 +48,9 @@ def _companion(spec, params):
     """The per-axis flat ODE ``x^(d) = sum_i c_i x^(i)`` of the problem: ``(d, c)``."""
     if spec.order == 2:
         return 4, [0.0, 0.0, params.get("eps", 0.0) ** 2, 0.0]  # x^(4) = eps^2 x^(2)
+    if spec.system == "min_command":
+        # L = 1/2 (x^(3) + x^(2) / C)^2 per axis: x^(6) = x^(4) / C^2
+        return 6, [0.0, 0.0, 0.0, 0.0, params["C"] ** -2, 0.0]
     # x^(6) = eps2^2 x^(4) - eps1^2 x^(2)
     return 6, [0.0, 0.0, -params["eps1"] ** 2, 0.0, params["eps2"] ** 2, 0.0]
 
@@ -118,6 +121,9 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     """
     d, c = _companion(spec, params)
     E = _flow(d, c, T)
+    if "M" in jets0 or "M" in jetsT:
+        Z0 = _mixed_start(d, E, params["C"], X, Om0, Om1, jets0, jetsT)
+        return _guess_jets(spec, d, c, T, E, Z0, times)
     known = {0: [0.0, 0.0, 0.0], 1: [float(v) for v in Om0]}
     for f, v in jets0.items():
         known[int(f[1:]) + 1] = [float(a) for a in v]
@@ -132,6 +138,32 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
            for r in rows]
     sol = _solve_small([[E[r][i] for i in unk] for r in rows], rhs)
     Z0 = [known[i] if i in known else sol[unk.index(i)] for i in range(d)]
+    return _guess_jets(spec, d, c, T, E, Z0, times)
+
+
+def _mixed_start(d, E, C, X, Om0, Om1, jets0, jetsT):
+    """``Z0`` of a flat problem whose jet conditions may include the minimum-command
+    natural condition ``"M"``: ``x^(3) + x^(2) / C = 0`` (``M = 0``) at that end.
+    Besides them: ``x(0) = 0``, ``x'(0) = Omega0``, ``x(T) = X``,
+    ``x'(T) = J_r(X)^-1 Omega1``."""
+    lam = 1.0 / C
+    e = [[1.0 if i == k else 0.0 for i in range(d)] for k in range(d)]
+    rows = [e[0], e[1], E[0], E[1]]
+    rhs = [[0.0] * 3, [float(v) for v in Om0], [float(v) for v in X],
+           (so3.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
+    for base, jets in ((e, jets0), (E, jetsT)):
+        for f, v in jets.items():
+            if f == "M":
+                rows.append([a + lam * b for a, b in zip(base[3], base[2])])
+            else:
+                rows.append(list(base[int(f[1:]) + 1]))
+            rhs.append([float(a) for a in v])
+    return _solve_small(rows, rhs)
+
+
+def _guess_jets(spec, d, c, T, E, Z0, times):
+    """``(x, jets)`` at ``times`` of the flat solution with initial jets ``Z0`` (d x 3);
+    ``E`` is its flow over ``T``."""
     tl = [float(t) for t in times]
     m = len(tl)
     h = tl[1] if m > 1 else 0.0
@@ -170,18 +202,20 @@ class Iterate:
 
 @functools.cache
 def _unknown_indices(spec):
-    """The unknown jets' indices: trivialised and state layout (per problem, once)."""
-    ucols = spec.unknown_cols()
-    ustate = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.unknown])
+    """The indices of the jets the unknowns write at t = 0 (``spec.written``):
+    trivialised and state layout (per problem, once)."""
+    ucols = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.written])
+    ustate = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.written])
     ucols.flags.writeable = ustate.flags.writeable = False
     return ucols, ustate
 
 
 @functools.cache
 def _matched_indices(spec):
-    """The matched end jets' indices: state and trivialised layout (per problem, once)."""
-    m_state = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.matched])
-    m_triv = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.matched])
+    """The indices of the end jets the rows read (``spec.read``): state and trivialised
+    layout (per problem, once)."""
+    m_state = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.read])
+    m_triv = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.read])
     return m_state, m_triv
 
 
@@ -203,10 +237,12 @@ class Shooter:
         self.M = int(segments)
         self.steps = int(steps)
         self.ucols, self.ucols_state = _unknown_indices(spec)
-        self.k0 = self.ucols.size
+        self.k0 = 3 * len(spec.unknown)
         self.nt = spec.n_triv
-        self.match_triv = [TRIV[f] for f in spec.matched]
-        self.match_state = [STATE[f] for f in spec.matched]
+        self.match_state, self.match_triv = _matched_indices(spec)
+        # the boundary conditions as linear maps of the jets (ProblemSpec.linear_maps)
+        self.E, self.P = spec.linear_maps(bound.params, y0_known[STATE["W0"]], targets["W0"])
+        self.target_vector = np.concatenate([targets[f] for f in spec.matched])
         self.t_nodes = np.array([self.T * i / self.M for i in range(self.M + 1)])
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
@@ -225,7 +261,7 @@ class Shooter:
     # -- states ----------------------------------------------------------------
     def start_states(self, it: Iterate):
         y0 = self.y0_known.copy()
-        y0[self.ucols_state] = it.u0
+        y0[self.ucols_state] += self.E @ it.u0
         return [y0] + list(it.nodes)
 
     def _h(self, i):
@@ -289,9 +325,8 @@ class Shooter:
             Rref = self.R1 if last else starts[i + 1][:9].reshape(3, 3)
             x = so3.log(Rref.T @ Rend)
             if last:
-                pairs = zip(self.match_state, self.spec.matched)
-                rv = [yend[s] - self.targets[f] for s, f in pairs]
-                Fi = np.concatenate([x] + rv)
+                rv = self.P @ yend[self.match_state] - self.target_vector
+                Fi = np.concatenate([x, rv])
             else:
                 Fi = np.concatenate([x, yend[9:] - starts[i + 1][9:]])
             F[row : row + Fi.size] = Fi
@@ -299,14 +334,14 @@ class Shooter:
                 # columns of the segment's own start
                 if i == 0:
                     cols = slice(0, k0)
-                    S = stm  # already the unknown columns
+                    S = stm @ self.E  # the written columns, composed with u0 -> them
                 else:
                     c = k0 + (i - 1) * nt
                     cols = slice(c, c + nt)
                     S = stm
                 Jr_inv = so3.right_jacobian_inv1(x)
                 if last:
-                    block = np.vstack([Jr_inv @ S[0:3]] + [S[s] for s in self.match_triv])
+                    block = np.vstack([Jr_inv @ S[0:3], self.P @ S[self.match_triv]])
                 else:
                     block = np.vstack([Jr_inv @ S[0:3], S[3:]])
                 Jm[row : row + Fi.size, cols] = block
@@ -611,12 +646,12 @@ class _CShooter:
         spec, n = sh.spec, sh.spec.n
         m_state, m_triv = _matched_indices(spec)
         self.ip = np.ascontiguousarray(np.concatenate([
-            [self._METHOD[sh.method], sh.M, sh.k0, m_state.size],
+            [self._METHOD[sh.method], sh.M, sh.k0, sh.P.shape[0], sh.ucols.size, m_state.size],
             sh.ucols_state, sh.ucols, m_state, m_triv,
         ]), dtype=np.intc)
-        targets = np.concatenate([sh.targets[f] for f in spec.matched])
         self.dp = np.ascontiguousarray(np.concatenate(
-            [sh.t_nodes, sh.y0_known, np.asarray(sh.R1, float).ravel(), targets]
+            [sh.t_nodes, sh.y0_known, np.asarray(sh.R1, float).ravel(), sh.target_vector,
+             sh.E.ravel(), sh.P.ravel()]
         ))
         self.nz = sh.k0 + (sh.M - 1) * n
         self.nu = sh.n_unknowns

@@ -84,6 +84,12 @@ class BVPSolution:
     def cost_integrand(self, Y):
         """The integrand (without the 1/2) at states ``Y (m, n)``."""
         J = np.asarray(self.params["J"], float)
+        if self.system_name == "min_command":
+            from sasaki.command import command
+
+            W = [Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)]
+            M = command(J, self.params["C"], self.data["K"], *W)
+            return np.einsum("mi,ij,mj->m", M, J, M)
         w = self.spec.cost_weights(self.params)
         out = np.zeros(Y.shape[0])
         for k, wk in enumerate(w):

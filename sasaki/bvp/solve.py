@@ -29,16 +29,18 @@ __all__ = ["solve_bvp"]
 
 
 def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, eps2=None,
-              W1_0=None, W1_T=None, *, segments=None, steps=None, tol=1e-10, step_tol=1e-12,
+              W1_0=None, W1_T=None, *, C=None, K=None, tau0=None, tauT=None,
+              segments=None, steps=None, tol=1e-10, step_tol=1e-12,
               max_iter=40, continuation=True, int_tol=None, coarse_tol=1e-3,
               steps_per_unit=None, method="rk8", system=None,
-              backend="auto", time_limit=DEFAULT_TIME_LIMIT) -> BVPSolution:
+              backend="auto", time_limit=DEFAULT_TIME_LIMIT, initial=None) -> BVPSolution:
     """Solve a boundary-value problem on SO(3) by multiple shooting with exact sensitivities.
 
     Parameters
     ----------
-    problem : ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"`` or
-        ``"natural_quintic_tension"`` (see :mod:`sasaki.bvp.problems`).
+    problem : ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"``,
+        ``"natural_quintic_tension"``, ``"min_command"``, ``"min_command_clamped"``
+        or ``"min_command_mixed"`` (see :mod:`sasaki.bvp.problems`).
     T : horizon ``> 0``.
     R0, R1 : rotations ``(3, 3)`` at ``t = 0`` and ``t = T``.
     Omega0, Omega1 : body angular velocities ``(3,)`` at both ends.
@@ -47,6 +49,12 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         the quintics (default 0: the plain quintic).
     W1_0, W1_T : covariant accelerations at both ends (``quintic_tension``
         only; default 0).
+    C, K : the actuator ``C taudot + tau = K M`` (``min_command`` and
+        ``min_command_clamped`` only, both ``> 0``): ``C`` shapes the curve,
+        ``K`` only scales its cost ``1/2 int |M|_J^2``.
+    tau0, tauT : torques at both ends (``min_command_clamped``; default 0, the
+        plant at rest), ``tau0`` only for ``min_command_mixed`` (``tau(T)``
+        free); ``min_command`` leaves both free (then ``M = 0`` at both ends).
     segments : number of shooting segments (default ``ceil(T / 2)``).
     steps : integrator steps per segment of the final solve (default: chosen
         so that the estimated integration error of the residual,
@@ -75,6 +83,13 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         4x and 8x the segments.
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
     backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
+    initial : a :class:`BVPSolution` of any problem with the same ``T``, or a
+        callable ``t (m,) -> states (m, 9 + 3 k)`` in a jet layout (``R``
+        row-major, ``W0..W_{k-1}``), whose curve (its rotation and the jets the
+        layouts share) starts the solve in place of the flat guess; the solve
+        then finds the stationary curve near it
+        (for ``min_command`` from a nominal: the optimum in the nominal's basin,
+        a true lower bound of its feed-forward cost).
     time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
         ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how
         it is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
@@ -91,20 +106,78 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     spec = get_problem(problem)
     data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
     params = _params(spec, J, eps, eps1, eps2, data[0])
+    K = _actuator(spec, params, C, K, data[0])
+    data = _torques(spec, params, data, tau0, tauT)
     system = _system(spec, system, backend)
     bound = system.bind(**params)
     M0 = _segments(segments, data[0])
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
-    ctx = Context(spec, params, system, bound, data, opts, TimeBudget(budget_seconds(time_limit)))
+    ctx = Context(spec, params, system, bound, data, opts, TimeBudget(budget_seconds(time_limit)),
+                  _initial(initial, data[0]))
     rung = Rung.at(ctx, M0)
     _check_memory(spec, data[0], M0, rung.n)
     records: list[StageRecord] = []
     res = walk(ctx, steps_list, rung, records)
     if res is None:
         raise _failure(ctx, records)
-    return _solution(ctx, res, records)
+    sol = _solution(ctx, res, records)
+    if K is not None:
+        sol.data["K"] = K
+    return sol
+
+
+def _initial(initial, T: float):
+    """The curve ``t -> states`` of ``initial`` (``None``: the flat guess)."""
+    if initial is None:
+        return None
+    if not callable(initial):
+        raise ValueError(
+            f"initial must be a BVPSolution, a callable t -> states or None, "
+            f"got {type(initial).__name__}"
+        )
+    if isinstance(initial, BVPSolution) and abs(initial.T - T) > 1e-12 * T:
+        raise ValueError(f"initial has T = {initial.T:g}, but the problem's T is {T:g}")
+    return initial
+
+
+def _actuator(spec, params: dict, C, K, T: float) -> float | None:
+    """Put ``C`` in ``params`` and return ``K`` (``min_command*`` problems), or refuse them."""
+    if spec.system != "min_command":
+        for name, v in (("C", C), ("K", K)):
+            if v is not None:
+                raise ValueError(
+                    f"{name} is a parameter of the min_command problems, not of {spec.name!r}"
+                )
+        return None
+    for name, v in (("C", C), ("K", K)):
+        if v is None:
+            raise ValueError(f"{spec.name} needs the actuator's {name} (> 0), got None")
+    params["C"] = validation.positive(C, "C")
+    _within(T / params["C"], "T / C")
+    return validation.positive(K, "K")
+
+
+def _torques(spec, params: dict, data: tuple, tau0, tauT) -> tuple:
+    """``min_command_clamped`` (``min_command_mixed``): the torques at both ends (at
+    ``t = 0``) as ``W1 = J^-1 tau`` in ``data``; elsewhere they are refused."""
+    if spec.name not in ("min_command_clamped", "min_command_mixed"):
+        if tau0 is not None or tauT is not None:
+            raise ValueError(
+                f"tau0 / tauT are boundary data of 'min_command_clamped' (tau0 also of "
+                f"'min_command_mixed') only, not of {spec.name!r}"
+            )
+        return data
+    if spec.name == "min_command_mixed" and tauT is not None:
+        raise ValueError("min_command_mixed leaves tau(T) free (M(T) = 0): tauT must be None")
+    Jinv = np.linalg.inv(params["J"])
+    W1 = [np.zeros(3) if v is None else Jinv @ validation.vector3(v, name)
+          for name, v in (("tau0", tau0), ("tauT", tauT))]
+    T = data[0]
+    for name, v in zip(("tau0", "tauT"), W1):
+        _within(float(np.abs(v).max()) * T * T, f"|J^-1 {name}| T^2")
+    return data[:5] + tuple(W1)
 
 
 def _flag(x, name: str) -> bool:
@@ -158,8 +231,9 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
     y0_best = None
     if best.it is not None:
         y0_best = ctx.full.y0_known()
-        cols = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.unknown])
-        y0_best[cols] = best.it.u0
+        cols = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.written])
+        E, _ = spec.linear_maps(ctx.params, ctx.full.Om0, ctx.full.Om1)
+        y0_best[cols] += E @ best.it.u0
     last = records[-1].stage.value if records else "none"
     if ctx.spent:
         what, hint = f"stopped: {ctx.spent}", "a larger time_limit=..., or easier data"

@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import so3, validation
 from ..errors import BVPConvergenceError
-from ..so3 import _D_SERIES  # the inverse-Jacobian series: one home, in so3
+from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
 
 __all__ = ["solve_min_command", "OCPSolution", "OCPConvergenceError", "ENDS"]
 
@@ -182,7 +182,7 @@ def _sx_jr_inv_apply(ca: Any, th: Any, om: Any) -> Any:
     s = ca.dot(th, th)
     big = ca.fmax(s, 4.0)  # so3 switches at |theta| = 2
     h = 0.5 * ca.sqrt(big)
-    d = ca.if_else(s < 4.0, _series(_D_SERIES, s), (1.0 - h * ca.cos(h) / ca.sin(h)) / big)
+    d = ca.if_else(s < 4.0, _series(D_SERIES, s), (1.0 - h * ca.cos(h) / ca.sin(h)) / big)
     tx = ca.cross(th, om)
     return om + 0.5 * tx + d * ca.cross(th, tx)
 

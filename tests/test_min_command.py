@@ -1,0 +1,279 @@
+"""The minimum-command functional (issue 12): derivation, identities, boundary problems.
+
+Independent routes:
+* the Euler-Poincare form of the generated system is checked against the
+  engine's own derivation, exactly (and a corrupted form is caught);
+* the plant identities (tau = J W1, u = W2, C taudot + tau = K M) by finite
+  differences along generated trajectories;
+* the cost re-discretised from R(t), Omega(t) alone (tests/_bvp_helpers.py);
+* stationarity and minimality under admissible variations;
+* the direct route (CasADi + IPOPT collocation, sasaki.ocp) on the same problems.
+"""
+from __future__ import annotations
+
+import _bvp_helpers as H
+import battery
+import numpy as np
+import pytest
+
+from sasaki import so3
+from sasaki.bvp import solve_bvp
+from sasaki.command import command, torque
+from sasaki.scenario import PAPER as PAPER_SCENARIO
+
+PAPER = PAPER_SCENARIO.bvp_data()
+ACT = {"C": PAPER_SCENARIO.C, "K": PAPER_SCENARIO.K}
+
+
+def solve(problem, **kw):
+    kw.setdefault("system", H.system("min_command"))
+    return solve_bvp(problem, **kw)
+
+
+@pytest.fixture(scope="module")
+def paper_mc():
+    return {
+        "min_command": solve("min_command", **PAPER, **ACT),
+        "min_command_clamped": solve("min_command_clamped", **PAPER, **ACT),
+    }
+
+
+# ---------------------------------------------------------------------------
+# The derivation
+# ---------------------------------------------------------------------------
+@pytest.mark.xdist_group("derive")
+def test_euler_poincare_form_equals_the_engine():
+    from sasaki.derive import min_command
+    from sasaki.derive.pipeline import derive
+
+    assert min_command.verify(derive, ("rational0", "identity"), points=2) == 4
+
+
+@pytest.mark.xdist_group("derive")
+def test_a_corrupted_form_is_caught(monkeypatch):
+    from sasaki.derive import min_command
+    from sasaki.derive.pipeline import derive
+
+    # a wrong binomial coefficient in one Leibniz rule (i = 1 terms doubled)
+    monkeypatch.setattr(min_command, "comb", lambda j, i: (2 if i == 1 else 1) * __import__(
+        "math").comb(j, i))
+    with pytest.raises(AssertionError, match="differs from the engine"):
+        min_command.verify(derive, ("identity",), points=1)
+
+
+@pytest.mark.xdist_group("derive")
+def test_natural_condition_from_the_boundary_terms():
+    from sasaki.derive import equations
+
+    lines = equations.min_command_boundary_conditions()
+    assert any("M = 0" in s for s in lines)
+    from sasaki.derive.functionals import command_velocity
+
+    def wrong(s):  # J^2 in place of J^3: b_2 is J^3 times the command velocity
+        return s.inertia.J * s.inertia.J * command_velocity(s)
+
+    with pytest.raises(AssertionError, match="b_2"):
+        equations._boundary_b2("min_command", wrong, 6)
+
+
+# ---------------------------------------------------------------------------
+# The identities of the plant along generated trajectories
+# ---------------------------------------------------------------------------
+def test_plant_identities_along_a_trajectory(rng):
+    sysm = H.system("min_command")
+    J = np.array(PAPER["J"], float)
+    C, K = ACT["C"], ACT["K"]
+    y0 = np.zeros(sysm.n)
+    y0[:9] = so3.exp(rng.normal(size=3)).ravel()
+    y0[9:] = 0.5 * rng.normal(size=sysm.n - 9)
+    h, n = 1e-4, 2000
+    Y = sysm.integrate_fixed(y0, 0.0, h, n, "rk8", J=J, C=C)
+    W0, W1, W2 = (Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3))
+    tau = torque(J, W1)
+    M = command(J, C, K, W0, W1, W2)
+
+    def ddt(X):  # 4th-order central differences, error ~ h^4 |X^(5)| / 30
+        return (X[:-4] - 8 * X[1:-3] + 8 * X[3:-1] - X[4:]) / (12 * h)
+
+    Om, Omd, taud = W0[2:-2], ddt(W0), ddt(tau)
+    Jinv = np.linalg.inv(J)
+    scale = np.abs(tau).max() + np.abs(taud).max()
+    # J Omegadot = J Omega x Omega + tau
+    assert np.abs(Omd @ J.T - np.cross(Om @ J.T, Om) - tau[2:-2]).max() < 1e-8 * scale
+    # C taudot + tau = K M
+    assert np.abs(C * taud + tau[2:-2] - K * M[2:-2]).max() < 1e-8 * scale
+    # u = J^-1 taudot + nabla_Omega (J^-1 tau) = W2
+    u = taud @ Jinv.T + H.nabla(J, Jinv, Om, tau[2:-2] @ Jinv.T)
+    assert np.abs(u - W2[2:-2]).max() < 1e-8 * (np.abs(W2).max() + 1.0)
+
+
+def test_command_matches_connection_matrix(rng):
+    """sasaki.command.nabla and so3.nabla_matrix are the same connection."""
+    from sasaki.command import nabla
+
+    for _ in range(5):
+        A = rng.normal(size=(3, 3))
+        J = A @ A.T + np.eye(3)
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        assert np.allclose(so3.nabla_matrix(J, a) @ b, nabla(J, np.linalg.inv(J), a, b),
+                           rtol=1e-13, atol=1e-13)
+        assert np.allclose(so3.nabla_matrix(J, a) @ a, -np.linalg.solve(J, np.cross(J @ a, a)),
+                           rtol=1e-12, atol=1e-13)
+
+
+# ---------------------------------------------------------------------------
+# Boundary-value problems
+# ---------------------------------------------------------------------------
+def _M(sol, t):
+    Y = sol(t)
+    return command(sol.params["J"], sol.params["C"], sol.data["K"],
+                   *(Y[..., 9 + 3 * k: 12 + 3 * k] for k in range(3)))
+
+
+def test_paper_solutions_meet_their_conditions(paper_mc):
+    J = np.array(PAPER["J"], float)
+    for sol in paper_mc.values():
+        assert sol.residual_history[-1] <= 1e-10
+        assert so3.distance(sol.R(sol.T), PAPER["R1"]) < 1e-9
+        assert np.abs(sol(sol.T)[9:12] - PAPER["Omega1"]).max() < 1e-9
+    free, clamped = paper_mc["min_command"], paper_mc["min_command_clamped"]
+    Mmax = np.abs(_M(free, np.linspace(0, free.T, 201))).max()
+    # the natural condition of a free torque: no command at the ends
+    assert np.abs(_M(free, np.array([0.0, free.T]))).max() < 1e-9 * Mmax
+    # clamped at rest: tau = J W1 = 0 at both ends
+    assert np.abs(torque(J, clamped(np.array([0.0, clamped.T]))[:, 12:15])).max() < 1e-10
+    assert free.cost < clamped.cost
+
+
+@pytest.mark.parametrize("name", ["min_command", "min_command_clamped"])
+def test_cost_matches_independent_functional(name, paper_mc):
+    sol = paper_mc[name]
+    dens = H.command_density(ACT["C"], ACT["K"])
+    indep = H.functional_along(H.sol_eval(sol), sol.T, H.PAPER_J, dens)
+    assert abs(sol.cost - indep) < 1e-9 * indep
+
+
+@pytest.mark.parametrize("name", ["min_command", "min_command_clamped"])
+def test_stationarity_and_minimality(name, paper_mc):
+    sol = paper_mc[name]
+    T, f = sol.T, H.sol_eval(sol)
+    dens = H.command_density(ACT["C"], ACT["K"])
+    # free torque: variations with eta = eta' = 0 at the ends but eta'' free (this checks
+    # the natural condition); clamped: eta'' = 0 there too
+    power = 2 if name == "min_command" else 3
+    base = H.functional_along(f, T, H.PAPER_J, dens)
+    hh = 1e-3
+    for c in ([1.0, 0.0, 0.0], [0.2, 0.7, -0.4], [-0.5, 0.1, 0.9]):
+        eta = H.bump(T, c, power)
+
+        def G(s, eta=eta):
+            return H.functional_along(f, T, H.PAPER_J, dens, eta, s)
+
+        dG = (8 * (G(hh) - G(-hh)) - (G(2 * hh) - G(-2 * hh))) / (12 * hh)
+        second = (G(0.05) - 2 * base + G(-0.05)) / 0.05**2
+        assert abs(dG) <= 1e-6 * second, (c, dG, second)
+        assert G(0.05) > base and G(-0.05) > base
+
+
+def _ff_cost(sol, C, K):
+    dens = H.command_density(C, K)
+    return H.functional_along(H.sol_eval(sol), sol.T, np.asarray(sol.params["J"]), dens)
+
+
+def test_lower_bound_on_the_paper_data(paper_mc):
+    """The minimum is below the feed-forward cost of every nominal with the same end
+    data and a free torque: the natural quintic in tension and the cubic."""
+    free = paper_mc["min_command"]
+    quintic = solve_bvp("natural_quintic_tension", **PAPER, **H.PAPER_EPS,
+                        system=H.system("quintic_tension"))
+    cubic = solve_bvp("cubic", **PAPER, system=H.system("cubic"))
+    q, c = _ff_cost(quintic, **ACT), _ff_cost(cubic, **ACT)
+    assert free.cost < q < c
+    for nominal, ff in ((quintic, q), (cubic, c)):
+        assert solve("min_command", **PAPER, **ACT, initial=nominal).cost < ff
+
+
+# battery problems of seed 2024 with the paper's inertia (half of the distribution); with
+# eigenvalue ratios above ~7 the J^3 weight of |M|_J^2 makes the optimum stiff, and
+# min_command does not solve within the time limit (README, "Minimum command")
+@pytest.mark.parametrize("index", [1, 6, 8])
+def test_lower_bound_on_battery_problems(index):
+    d, _ = battery.problem(2024, index, "cubic")
+    assert np.allclose(d["J"], PAPER["J"])
+    nq = solve_bvp("natural_quintic_tension", **d, **H.PAPER_EPS,
+                   system=H.system("quintic_tension"))
+    cu = solve_bvp("cubic", **d, system=H.system("cubic"))
+    for nominal in (nq, cu):
+        # from the nominal's curve: the optimum in its basin (the flat guess may find a
+        # stationary curve of higher cost, as index 8 does)
+        mc = solve("min_command", **d, **ACT, initial=nominal)
+        assert mc.residual_history[-1] <= 1e-10
+        assert mc.cost <= _ff_cost(nominal, **ACT)
+
+
+# ---------------------------------------------------------------------------
+# The direct route
+# ---------------------------------------------------------------------------
+MANOEUVRES = {
+    "paper": dict(PAPER),
+    "rest_to_rest_90": dict(PAPER, R1=so3.exp(np.pi / 2 * np.array([1, 1, 0]) / np.sqrt(2)),
+                            Omega0=np.zeros(3), Omega1=np.zeros(3)),
+    "anisotropic": dict(PAPER, J=np.array([[0.12, 0.01, 0.0], [0.01, 0.08, 0.005],
+                                           [0.0, 0.005, 0.05]]), T=3.0),
+    "fast_end": dict(PAPER, Omega1=np.array([1.5, -1.0, 0.8]), T=2.5),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MANOEUVRES))
+@pytest.mark.parametrize("ends", ["free", "clamped"])
+def test_agrees_with_the_direct_route(case, ends):
+    pytest.importorskip("casadi")
+    from sasaki.ocp import solve_min_command
+
+    d = MANOEUVRES[case]
+    name = "min_command" if ends == "free" else "min_command_clamped"
+    sol = solve(name, **d, **ACT)
+    J = np.asarray(d["J"], float)
+
+    def guess(t):  # ours: a stationary curve has several local optima (the paper's data)
+        Y = sol(t)
+        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
+        return Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]), command(J, **ACT, W0=W[0],
+                                                                              W1=W[1], W2=W[2])
+
+    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+                            ACT["C"], ACT["K"], ends=ends, guess=guess)
+    assert abs(sol.cost - ocp.cost) <= 1e-6 * ocp.cost
+    nodes = ocp.t[ocp.node_index]
+    Y = sol(nodes)
+    Rs = Y[:, :9].reshape(-1, 3, 3)
+    err_R = max(so3.distance(a, b) for a, b in zip(Rs, ocp.R[ocp.node_index]))
+    err_W = np.abs(Y[:, 9:12] - ocp.Omega[ocp.node_index]).max()
+    err_tau = np.abs(torque(J, Y[:, 12:15]) - ocp.tau[ocp.node_index]).max()
+    scale = max(1.0, np.abs(ocp.tau).max())
+    assert err_R < 1e-5 and err_W < 1e-5 and err_tau < 1e-5 * scale
+
+
+def test_the_paper_data_have_two_local_optima(paper_mc):
+    """From the flat guess the variational route finds the optimum that turns the long
+    way (cost 0.2572); the direct route from its default guess (the short way) finds
+    another local optimum (0.6178), which the variational route also reaches from the
+    direct route's curve."""
+    pytest.importorskip("casadi")
+    from sasaki.ocp import solve_min_command
+
+    d = PAPER
+    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+                            ACT["C"], ACT["K"], ends="free")
+    free = paper_mc["min_command"]
+    assert free.cost < 0.5 * ocp.cost
+    J, Jinv = np.asarray(d["J"], float), np.linalg.inv(d["J"])
+
+    def curve(t):  # the direct route's jets: W1 = J^-1 tau, W2 = J^-1 taudot + nabla W1
+        R, Om, tau, M = ocp.evaluate(t)
+        W1 = tau @ Jinv.T
+        W2 = ((ACT["K"] * M - tau) / ACT["C"]) @ Jinv.T + H.nabla(J, Jinv, Om, W1)
+        return np.hstack([R.reshape(-1, 9), Om, W1, W2])
+
+    short = solve("min_command", **PAPER, **ACT, continuation=False, initial=curve)
+    assert abs(short.cost - ocp.cost) <= 1e-6 * ocp.cost
