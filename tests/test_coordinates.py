@@ -8,18 +8,29 @@ Christoffel symbols of ``g = E^T J E`` and the Euler-Lagrange operator
 that derivation's pieces (chart, connection, jet maps, EL operator against
 sympy's ``euler_equations``, the fixed-axis reduction) and then compare its
 ``dW_n/dt`` with the engine's first-order systems at random states for a
-random full SPD inertia, to 1e-10 relative.
+random full SPD inertia, to 1e-10 relative.  The minimum-command functional
+(``L = 1/2 mu^T J mu``, ``mu = taudot + tau / C``, :mod:`.coordinates.command`)
+is compared with the committed generated system (``load_system("min_command")``)
+to 1e-11 relative (``MC_TOL``), and corrupted versions of it must fail.
 """
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
 import sympy as sp
 from sympy.calculus.euler import euler_equations
 
+from sasaki import so3
 from sasaki.derive import coordinates as C
+from sasaki.derive.coordinates.command import (
+    body_velocity_jets,
+    command_jets,
+    min_command_lagrangian,
+)
 from sasaki.derive.coordinates.euler_chart import _Geometry, _matvec
-from sasaki.derive.coordinates.jet_maps import _curve_series
+from sasaki.derive.coordinates.jet_maps import _cross, _curve_series
 from sasaki.derive.coordinates.lagrangian import _lagrangian_value
 
 N_STATES = 24
@@ -330,3 +341,190 @@ def test_longdouble_against_mpmath(rng):
         )(R, W)
     ld = C.trivialised_top_derivative("quintic_tension", J, EPS["quintic_tension"])(R, W)
     assert np.abs(ld - ref).max() < 1e-13 * np.abs(ref).max()
+
+
+# ---------------------------------------------------------------------------
+# min_command: L = 1/2 mu^T J mu, mu = taudot + tau / C, in coordinates
+# ---------------------------------------------------------------------------
+
+#: Relative tolerance of the min_command comparison.  Both sides are exact up
+#: to rounding: the coordinate route in x87 extended precision (~1e-19) loses
+#: ~cond(E^T J^3 E) * (cancellation in EL) digits, the generated float64 code
+#: ~1e-15 times a modest power of cond(J); measured max 9.1e-14 over the
+#: 6 x 24 states below (cond(J) <= 12.3, median 1.5e-15), so 1e-11 leaves a
+#: margin of ~100, while a wrong term (a power of lam, the sign of the
+#: gyroscopic torque) moves dW4/dt by 0.2 .. 25 relative.  Ill-conditioned J
+#: needs mpmath (:func:`test_min_command_ill_conditioned_inertia_mpmath`).
+MC_TOL = 1e-11
+
+
+def _rotated_inertia(eigs=(0.4, 1.3, 3.1), axis=(0.7, -0.5, 0.9)) -> np.ndarray:
+    """``Q diag(eigs) Q^T`` with a generic ``Q``: strongly non-diagonal."""
+    Q = so3.exp(np.array(axis))
+    J = Q @ np.diag(eigs) @ Q.T
+    J = (J + J.T) / 2
+    off = np.abs(J - np.diag(np.diag(J))).max()
+    assert off > 0.5 * np.diag(J).min(), "test inertia is not strongly non-diagonal"
+    return J
+
+
+def _min_command_inertia(kind: str) -> np.ndarray:
+    if kind == "scaled_identity":  # no gyroscopic torque; catches wrong powers of J
+        return 1.7 * np.eye(3)
+    if kind == "rotated":
+        return _rotated_inertia()
+    return _random_spd(np.random.default_rng(int(kind.removeprefix("random"))))
+
+
+def _min_command_errors(functional, J: np.ndarray, C_value: float, seed: int) -> np.ndarray:
+    """Relative errors of the coordinate ``dW4/dt`` against the generated system's rhs."""
+    from sasaki.dynamics import load_system
+
+    rng = np.random.default_rng(seed)
+    R = _random_rotations(rng, N_STATES)
+    W = rng.normal(size=(N_STATES, 5, 3))
+    coord = C.trivialised_top_derivative(functional, J, {"C": C_value})(R, W)
+    y = np.concatenate([R.reshape(N_STATES, 9), W.reshape(N_STATES, 15)], axis=1)
+    gen = load_system("min_command").rhs(y, J=J, C=C_value)[:, -3:]
+    return np.linalg.norm(coord - gen, axis=1) / np.linalg.norm(gen, axis=1)
+
+
+def _bad_min_command(build) -> C.CoordinateFunctional:
+    return dataclasses.replace(C.COORDINATE_FUNCTIONALS["min_command"], custom=build)
+
+
+def _lam_squared(geo, params):
+    """Corruption: ``lam^2`` in place of ``lam`` (``1/C^2`` for ``1/C``)."""
+    return min_command_lagrangian(geo, {"C": params["C"] ** 2})
+
+
+def _gyro_sign_flipped(geo, params):
+    """Corruption: ``tau = J Omegadot + (J Omega) x Omega`` (wrong gyroscopic sign)."""
+    lam, J = 1 / geo.convert(params["C"])[()], geo.J.tolist()
+
+    def lagrangian(X):
+        om, omd, omdd = body_velocity_jets(X)
+        mu = command_jets(J, lam, om, omd, omdd)
+        # command_jets subtracts (J om) x om (in tau) and its derivative (in taudot)
+        gyro = [a + b for a, b in zip(_cross(_matvec(J, omd), om), _cross(_matvec(J, om), omd))]
+        gyro0 = _cross(_matvec(J, om), om)
+        mu = [m + 2 * g + 2 * lam * g0 for m, g, g0 in zip(mu, gyro, gyro0)]
+        return sum(a * b for a, b in zip(_matvec(J, mu), mu)) / 2
+
+    return lagrangian
+
+
+def test_min_command_body_velocity_total_derivatives(rng):
+    """``body_velocity_jets`` (symbolic total derivatives of ``E(x) x'``) equals the
+    Taylor-series derivatives of ``Omega(t) = E(x(t)) x'(t)`` along random curves."""
+    S = 6
+    xj = rng.normal(size=(S, 6, 3))
+    xj[:, 0, 1] *= 0.5
+    geo = _Geometry(np.eye(3), "float64")
+    x = _curve_series(xj, 6)
+    om_series = _matvec(geo("E", x), [xi.derivative() for xi in x])
+    om, omd, omdd = body_velocity_jets([list(xj[:, m].T) for m in range(4)])
+    for i in range(3):
+        c = om_series[i].value  # [t^k] Omega = Omega^(k) / k!, exact for k <= 3
+        scale = np.abs(c[:3]).max()
+        assert np.abs(om[i] - c[0]).max() < 1e-14 * scale
+        assert np.abs(omd[i] - c[1]).max() < 1e-14 * scale
+        assert np.abs(omdd[i] - 2 * c[2]).max() < 1e-14 * scale
+
+
+def test_min_command_top_derivative_solves_euler_lagrange(rng):
+    """The solved ``x^(6)`` zeroes EL; its slope is ``-E^T J^3 E`` (from
+    ``L = 1/2 (J E x''')^T J (J E x''') + lower``, three ``-d/dt``)."""
+    J = _rotated_inertia()
+    xj = rng.normal(size=(6, 6, 3))
+    xj[:, 0, 1] *= 0.6
+    params = {"C": 0.4}
+    _, res = C.coordinate_top_derivative("min_command", J, params)(xj, return_residual=True)
+    assert res.astype(float).max() < 1e-15
+    geo = _Geometry(J, "float64")
+    L = min_command_lagrangian(geo, params)
+    full = np.concatenate([xj, np.zeros((6, 1, 3))], axis=1)
+    base = C.euler_lagrange(L, 3, full)
+    for j in range(3):
+        full[:, 6] = 0
+        full[:, 6, j] = 1e3
+        slope = (C.euler_lagrange(L, 3, full) - base) / 1e3
+        E = np.array([np.array(geo("E", list(x)), dtype=float) for x in xj[:, 0]])
+        expect = -np.einsum("sai,ab,sb->si", E, J @ J @ J, E[:, :, j])
+        assert np.allclose(slope, expect, rtol=1e-7, atol=1e-7 * np.abs(expect).max())
+
+
+def test_min_command_fixed_axis_reduction(rng):
+    """About a principal axis e3 (``x = (psi, 0, 0)``, ``Omega = psi' e3``, no
+    gyroscopic torque) ``L = J33^3 (psi''' + lam psi'')^2 / 2``, whose EL equation
+    ``lam (psi''' + lam psi'')'' - (psi''' + lam psi'')''' = 0`` is
+    ``psi^(6) = lam^2 psi^(4)``; the other angles stay 0."""
+    J = np.array([[2.0, 0.3, 0.0], [0.3, 1.5, 0.0], [0.0, 0.0, 3.0]])
+    xj = np.zeros((5, 6, 3))
+    xj[:, :, 0] = rng.normal(size=(5, 6))
+    for C_value in (0.25, 1.0, 3.0):
+        top = C.coordinate_top_derivative("min_command", J, {"C": C_value})(xj).astype(float)
+        expect = xj[:, 4, 0] / C_value**2
+        assert np.allclose(top[:, 0], expect, rtol=1e-12, atol=1e-12)
+        assert np.abs(top[:, 1:]).max() < 1e-12
+
+
+def test_min_command_parameters_checked():
+    J = np.eye(3)
+    with pytest.raises(ValueError, match="parameter"):
+        C.coordinate_top_derivative("min_command", J, {})
+    with pytest.raises(ValueError, match="C"):
+        C.coordinate_top_derivative("min_command", J, {"C": -1.0})
+    with pytest.raises(ValueError, match="no symbolic form"):
+        C.coordinate_lagrangian("min_command")
+
+
+@pytest.mark.parametrize(
+    ("kind", "C_value"),
+    [
+        ("random11", 0.3),
+        ("random12", 2.0),
+        ("rotated", 0.1),
+        ("rotated", 1.0),
+        ("rotated", 5.0),
+        ("scaled_identity", 0.7),
+    ],
+)
+def test_min_command_matches_generated(kind, C_value):
+    """Coordinate ``dW4/dt`` of ``min_command`` equals the generated system's rhs of W4."""
+    J = _min_command_inertia(kind)
+    errs = _min_command_errors("min_command", J, C_value, seed=len(kind) + int(10 * C_value))
+    assert errs.max() < MC_TOL, (
+        f"min_command ({kind}, C={C_value}): coordinate route and generated system "
+        f"differ, max rel. error {errs.max():.3e}, J={J.tolist()}"
+    )
+
+
+@pytest.mark.parametrize("corrupt", [_lam_squared, _gyro_sign_flipped])
+def test_min_command_corrupted_lagrangian_detected(corrupt):
+    """A wrong coordinate Lagrangian fails the comparison (the test can fail)."""
+    J = _rotated_inertia()
+    good = _min_command_errors("min_command", J, 0.5, seed=5)
+    bad = _min_command_errors(_bad_min_command(corrupt), J, 0.5, seed=5)
+    assert good.max() < MC_TOL
+    assert np.median(bad) > 1e6 * MC_TOL, f"{corrupt.__name__} not detected: {bad}"
+
+
+@pytest.mark.slow
+def test_min_command_ill_conditioned_inertia_mpmath():
+    """At ``cond(J) = 1e3`` (``E^T J^3 E`` ~ 1e9) x87 precision is not enough for the
+    coordinate route (errors up to ~0.2 measured); 40-digit mpmath still agrees
+    with the generated float64 system."""
+    mpmath = pytest.importorskip("mpmath")
+    J = _rotated_inertia((0.05, 1.0, 50.0))
+    rng = np.random.default_rng(8)
+    R = _random_rotations(rng, 2)
+    W = rng.normal(size=(2, 5, 3))
+    with mpmath.workdps(40):
+        ref = C.trivialised_top_derivative("min_command", J, {"C": 0.3}, precision="mpmath")(R, W)
+    from sasaki.dynamics import load_system
+
+    y = np.concatenate([R.reshape(2, 9), W.reshape(2, 15)], axis=1)
+    gen = load_system("min_command").rhs(y, J=J, C=0.3)[:, -3:]
+    err = np.linalg.norm(ref - gen, axis=1) / np.linalg.norm(ref, axis=1)
+    assert err.max() < 1e-9, err

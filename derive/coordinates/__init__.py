@@ -1,4 +1,4 @@
-"""Cubics and quintics in tension in local coordinates: an independent check of the engine.
+"""Cubics, quintics and minimum-command curves in coordinates: an independent check of the engine.
 
 This module derives the Euler-Lagrange equations of
 
@@ -8,6 +8,11 @@ This module derives the Euler-Lagrange equations of
   ``L = eps1^2 |q'|^2 + eps2^2 |nabla_q' q'|^2 + |nabla^2_q' q'|^2``
   (``quintic``: ``eps1 = eps2 = 0``),
 
+and of the minimum-command functional ``min_command``
+(:mod:`sasaki.derive.functionals`), ``L = 1/2 mu^T J mu``,
+``mu = taudot + tau / C``, ``tau = J Omegadot - (J Omega) x Omega``
+(:mod:`.command`: ``Omega = E(x) x'`` and its total time derivatives in the
+jets, then plain vector algebra; order 3 in ``x`` like the quintic),
 a second way, with nothing from the reduced engine (:mod:`sasaki.derive.engine`,
 :mod:`sasaki.derive.jets`, :mod:`sasaki.derive.so3`): plain Riemannian
 geometry in a chart of SO(3).
@@ -64,14 +69,16 @@ Trivialised jets
 :func:`coordinate_top_derivative` returns ``x^(2k)`` as a function of the
 lower coordinate jets; :func:`trivialised_top_derivative` composes it with
 the jet maps into ``dW_n/dt`` at a trivialised state (``n = 2`` for cubics,
-``4`` for quintics), which ``tests/test_coordinates.py`` compares with the
+``4`` for quintics and ``min_command``), which ``tests/test_coordinates.py`` compares with the
 engine's first-order systems.
 
 Modules: :mod:`.taylor` (Taylor-jet arithmetic, working precisions),
 :mod:`.euler_chart` (the chart, metric and Christoffel symbols),
+:mod:`.command` (the minimum-command Lagrangian),
 :mod:`.jet_maps` (coordinate jets <-> ``W_k``), :mod:`.lagrangian` (the
 Lagrangians, the Euler-Lagrange operator and the solved top jet).
 """
+from .command import body_velocity_jets, command_jets, min_command_lagrangian
 from .euler_chart import Chart, chart, euler_zyx, euler_zyx_angles
 from .jet_maps import coordinate_jets, nabla_so3, trivialised_jets
 from .lagrangian import (
@@ -103,4 +110,7 @@ __all__ = [
     "euler_lagrange",
     "coordinate_top_derivative",
     "trivialised_top_derivative",
+    "body_velocity_jets",
+    "command_jets",
+    "min_command_lagrangian",
 ]

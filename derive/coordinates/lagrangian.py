@@ -3,7 +3,9 @@
 The cubic and quintic in tension (paper eqs.
 ``cubic_in_tension_variational_principle`` and
 ``quintic_in_tension_variational_principle``) as
-``L = sum_m w_m g(V_m, V_m)``, ``V_m = nabla^m_q' q'`` (:func:`covariant_jets`);
+``L = sum_m w_m g(V_m, V_m)``, ``V_m = nabla^m_q' q'`` (:func:`covariant_jets`),
+and the minimum-command functional ``L = 1/2 mu^T J mu``,
+``mu = taudot + tau / C`` (:mod:`.command`);
 ``EL_i = sum_m (-d/dt)^m dL/dx_i^(m)`` evaluated exactly in Taylor-jet
 arithmetic (:func:`euler_lagrange`); its affine dependence on ``x^(2k)``
 solved for the top jet (:func:`coordinate_top_derivative`) and composed with
@@ -17,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
+from .command import min_command_lagrangian
 from .euler_chart import _christoffel, _Geometry, chart
 from .jet_maps import coordinate_jets, trivialised_jets
 from .taylor import TaylorJet, _as_batch, _elementwise, _factorial, _series, _solve3
@@ -35,16 +38,20 @@ __all__ = [
 
 @dataclass(frozen=True)
 class CoordinateFunctional:
-    """``L = sum_m w_m g(V_m, V_m)``, ``V_m = nabla^m_q' q'``, ``m < order``.
+    """A Lagrangian of order ``order`` in the coordinate jets ``x, .., x^(order)``.
 
-    ``weights(eps_values)`` returns ``(w_0, .., w_{order-1})``.
+    Either ``L = sum_m w_m g(V_m, V_m)``, ``V_m = nabla^m_q' q'``, ``m < order``,
+    with ``weights(params)`` returning ``(w_0, .., w_{order-1})``, or, if
+    ``custom`` is set, the Lagrangian ``custom(geo, params)`` (a callable on
+    jets ``X[m][i]``, see :func:`euler_lagrange`), and ``weights`` is unused.
     """
 
     name: str
     label: str
     order: int
-    weights: Callable[[Mapping[str, float]], tuple[float, ...]]
+    weights: Callable[[Mapping[str, float]], tuple[float, ...]] | None
     params: tuple[str, ...]
+    custom: Callable[[_Geometry, Mapping[str, float]], Callable] | None = None
 
     @property
     def top_jet(self) -> int:
@@ -77,11 +84,18 @@ COORDINATE_FUNCTIONALS: dict[str, CoordinateFunctional] = {
             "quintic", "eq: quintic_in_tension_variational_principle (eps1 = eps2 = 0)", 3,
             lambda e: (0.0, 0.0, 1.0), (),
         ),
+        # order 3 in x (taudot needs Omegaddot, so x^(3)), hence W_0..W_4 like the quintic
+        CoordinateFunctional(
+            "min_command", "min_command (sasaki.derive.functionals)", 3, None, ("C",),
+            custom=min_command_lagrangian,
+        ),
     )
 }
 
 
-def _functional(name: str) -> CoordinateFunctional:
+def _functional(name: str | CoordinateFunctional) -> CoordinateFunctional:
+    if isinstance(name, CoordinateFunctional):
+        return name
     try:
         return COORDINATE_FUNCTIONALS[name]
     except KeyError:
@@ -138,6 +152,10 @@ def coordinate_lagrangian(functional: str) -> tuple[sp.Expr, list[sp.Matrix]]:
     :func:`euler_lagrange`.
     """
     fn = _functional(functional)
+    if fn.custom is not None:
+        raise ValueError(
+            f"{fn.name}: no symbolic form (only the sum-of-squares functionals have one)"
+        )
     ch = chart()
     X = [sp.Matrix(ch.x)] + [
         sp.Matrix(sp.symbols(f"x{m}_0:3", real=True)) for m in range(1, fn.order + 1)
@@ -193,8 +211,26 @@ def _norm(v: np.ndarray) -> np.ndarray:
     return _elementwise("sqrt", np.sum(v * v, axis=-1))
 
 
+def _numeric_lagrangian(
+    fn: CoordinateFunctional, geo: _Geometry, params: Mapping[str, float]
+) -> Callable[[list[list[TaylorJet]]], TaylorJet]:
+    """``L(X)`` of ``fn`` on Taylor jets, in the precision of ``geo``."""
+    if fn.custom is not None:
+        return fn.custom(geo, params)
+    weights = fn.weights({k: geo.convert(v)[()] for k, v in params.items()})
+
+    def lagrangian(X):
+        x0 = X[0]
+        g = geo("g", x0)
+        G = geo("gamma", x0)
+        dG = geo("dgamma", x0) if fn.order > 2 else None
+        return _lagrangian_value(fn, weights, X, g, G, dG)
+
+    return lagrangian
+
+
 def coordinate_top_derivative(
-    functional: str,
+    functional: str | CoordinateFunctional,
     J,
     eps_values: Mapping[str, float] | None = None,
     precision: str = "longdouble",
@@ -204,10 +240,12 @@ def coordinate_top_derivative(
 
     ``functional`` is one of :data:`COORDINATE_FUNCTIONALS` (``k = 2`` for
     cubics, eq. ``cubic_in_tension_variational_principle``; ``k = 3`` for
-    quintics, eq. ``quintic_in_tension_variational_principle``), ``J`` a
-    symmetric positive-definite 3x3 inertia, ``eps_values`` the tension
-    parameters (``{"eps": ..}`` or ``{"eps1": .., "eps2": ..}``), ``precision``
-    a key of :data:`PRECISIONS`.
+    quintics, eq. ``quintic_in_tension_variational_principle``, and for
+    ``min_command``, ``L = 1/2 mu^T J mu``, :mod:`.command`) or a
+    :class:`CoordinateFunctional`, ``J`` a symmetric positive-definite 3x3
+    inertia, ``eps_values`` the scalar parameters (``{"eps": ..}``,
+    ``{"eps1": .., "eps2": ..}`` or ``{"C": ..}``), ``precision`` a key of
+    :data:`PRECISIONS`.
 
     The returned callable maps coordinate jets ``x, x', .., x^(2k-1)`` (shape
     ``(..., 2k, 3)``, ZYX Euler angles, ``|theta| < pi/2``) to ``x^(2k)``
@@ -221,16 +259,8 @@ def coordinate_top_derivative(
     eps_values = dict(eps_values or {})
     _check_params(fn, eps_values)
     geo = _Geometry(J, precision)
-    eps = {k: geo.convert(v)[()] for k, v in eps_values.items()}
-    weights = fn.weights(eps)
+    lagrangian = _numeric_lagrangian(fn, geo, eps_values)
     k = fn.order
-
-    def lagrangian(X):
-        x0 = X[0]
-        g = geo("g", x0)
-        G = geo("gamma", x0)
-        dG = geo("dgamma", x0) if k > 2 else None
-        return _lagrangian_value(fn, weights, X, g, G, dG)
 
     def top(xjets, return_residual: bool = False):
         xb, lead = _as_batch(geo.convert(xjets), (2 * k, 3))
@@ -262,7 +292,7 @@ def coordinate_top_derivative(
 
 
 def trivialised_top_derivative(
-    functional: str,
+    functional: str | CoordinateFunctional,
     J,
     eps_values: Mapping[str, float] | None = None,
     method: str = "so3",
@@ -270,8 +300,8 @@ def trivialised_top_derivative(
 ) -> Callable[[np.ndarray, np.ndarray], np.ndarray]:
     """``dW_n/dt`` at a trivialised state ``(R, W_0..W_n)``, through coordinates.
 
-    ``n = 2`` for cubics and ``4`` for quintics.  The callable takes ``R``
-    (shape ``(..., 3, 3)``, in the Euler chart's domain) and ``W`` (shape
+    ``n = 2`` for cubics, ``4`` for quintics and ``min_command``.  The
+    callable takes ``R`` (shape ``(..., 3, 3)``, in the Euler chart's domain) and ``W`` (shape
     ``(..., n + 1, 3)``): maps them to ``x..x^(n+1)`` (:func:`coordinate_jets`),
     adds ``x^(n+2) = x^(2k)`` from :func:`coordinate_top_derivative`, and maps
     back (:func:`trivialised_jets`), all in the working ``precision``;
@@ -283,7 +313,9 @@ def trivialised_top_derivative(
 
     def rhs(R, W):
         if np.shape(W)[-2:] != (n + 1, 3):
-            raise ValueError(f"{functional}: expected W of shape (..., {n + 1}, 3)")
+            raise ValueError(
+                f"{fn.name}: expected W of shape (..., {n + 1}, 3), got {np.shape(W)}"
+            )
         xj = coordinate_jets(R, W, J, method, precision)
         full = np.concatenate([xj, top(xj)[..., None, :]], axis=-2)
         out = trivialised_jets(full, J, n + 1, method, precision)[..., n + 1, :]
