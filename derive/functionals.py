@@ -31,7 +31,8 @@ Paper references:
   Lagrangian is ``1/2 |J v / C|_J^2``, written with the actuator bandwidth
   ``lam = 1/C`` (every expression stays a polynomial in the parameters), and
   ``K`` and ``C`` enter only the cost, ``1/2 int |M|_J^2 = (C/K)^2 int L``.
-  The generated system takes ``C`` (``runtime``: ``lam -> 1/C``).  The
+  The generated system takes ``C`` (``lam = 1/C`` is its first intermediate,
+  :mod:`sasaki.derive.min_command`).  The
   Lagrangian is not tensorial in the metric alone (``J`` appears three
   times), so its system is built from the symbolic-J derivation itself, not
   a normal form (``normal_form=False``), and its top-jet block is ``J^3``
@@ -96,9 +97,6 @@ class Functional:
     #: whether the system is built from covariant normal forms (tensorial
     #: Lagrangians) or from the symbolic-J derivation itself
     normal_form: bool = True
-    #: derivation parameter -> its expression in the runtime parameters of
-    #: :data:`sasaki.layouts.PARAMS` (applied when the system is built)
-    runtime: Callable[[], dict] = dict
 
     def space(self, inertia: Inertia) -> JetSpace:
         s = make_space(inertia, self.order, self.fields)
@@ -249,7 +247,6 @@ FUNCTIONALS: dict[str, Functional] = {
             params=("lam",),
             top_metric=_min_command_block,
             normal_form=False,
-            runtime=lambda: {param_symbol("lam"): 1 / param_symbol("C")},
         ),
     )
 }

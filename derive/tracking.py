@@ -236,7 +236,9 @@ def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:
         ),
         extra={
             "source": "sasaki.derive.tracking",
-            "intermediates": x.intermediates(),
+            # the nominal's own intermediates (min_command's chain) come first
+            "intermediates": tuple(nominal.intermediates) + x.intermediates(),
+            **({"named_jacobian": True} if nominal.extra.get("named_jacobian") else {}),
             "outputs": tuple((k, tuple(outs[k])) for k, _ in OUTPUTS[name]),
         },
     )

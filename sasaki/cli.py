@@ -108,13 +108,45 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
     return 0
 
 
+def _cmd_optimum(args: argparse.Namespace) -> int:
+    """The minimum-command studies of :mod:`sasaki.optimum` for a scenario."""
+    from .errors import BVPConvergenceError, ScenarioError
+    from .experiment import OutputPathError, prepare_out_dir
+    from .optimum import run
+    from .scenario import load
+
+    try:
+        scenario = load(args.scenario)
+        out = prepare_out_dir(args.out)
+        res = run(scenario, out, backend=_backend(args), plots=not args.no_plots)
+    except ImportError as e:
+        return _refuse("optimum", e)
+    except (_Refused, OutputPathError, ScenarioError) as e:
+        return _refuse("optimum", e)
+    except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
+        return _fail("optimum", e)
+    if not args.quiet:
+        for k, v in res["nominal_costs"].items():
+            print(f"1/2 int |M|_J^2  {k:22s} {v:.8g}")
+        for k, v in res["open_loop_from_offset"].items():
+            print(f"from the offset  {k:22s} {v:.8g}")
+        for r in res["tension_study"]:
+            print(f"C = {r['C']:<5g} best eps1 = {r['eps1']:.4g}, eps2 = {r['eps2']:.4g}: "
+                  f"{r['ratio']:.4f} x optimum (paper tensions {r['ratio_paper']:.4f} x)")
+        print(f"wrote {out}/optimum.json")
+    return 0
+
+
 def _cmd_paper(args: argparse.Namespace) -> int:
     from .errors import BVPConvergenceError
     from .experiment import OutputPathError
     from .scenario import PAPER
 
+    scenario = PAPER
+    if args.with_optimum:
+        scenario = PAPER.with_(nominals=(*PAPER.nominals, "min_command"))
     try:
-        return _run_scenario(args, PAPER)
+        return _run_scenario(args, scenario)
     except (_Refused, OutputPathError) as e:
         return _refuse("paper", e)
     except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
@@ -285,6 +317,9 @@ def _add_experiment_commands(sub) -> None:
         ),
     )
     _run_options(p)
+    p.add_argument("--with-optimum", action="store_true",
+                   help="also track the minimum-command trajectory (the true optimum of "
+                        "1/2 int |M|_J^2 for the paper's actuator, torques free at the ends)")
     p.set_defaults(func=_cmd_paper)
 
     p = sub.add_parser(
@@ -300,6 +335,25 @@ def _add_experiment_commands(sub) -> None:
     p.set_defaults(func=_cmd_simulate)
 
     p = sub.add_parser(
+        "optimum",
+        help="how far the nominals are from the minimum-command optimum",
+        description=(
+            "For a scenario: the feed-forward cost 1/2 int |M|_J^2 of the natural quintic "
+            "and the cubic against the minimum-command optimum, the best open-loop command "
+            "from the plant's offset start (unsaturated and saturated), and the tensions "
+            "that bring the quintic closest to the optimum for several actuator time "
+            "constants C.  Writes optimum.json and tension_ratio.{png,pdf} into --out.  "
+            "Needs the [ocp] extra (CasADi)."
+        ),
+    )
+    p.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
+    p.add_argument("--out", default="results/optimum", help="output directory (created)")
+    p.add_argument("--no-plots", action="store_true", help="skip the figure")
+    _backend_option(p)
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_optimum)
+
+    p = sub.add_parser(
         "plan",
         help="solve and save one nominal trajectory",
         description=(
@@ -308,8 +362,10 @@ def _add_experiment_commands(sub) -> None:
         ),
     )
     p.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
-    p.add_argument("--nominal", choices=("quintic_tension", "cubic"), default="quintic_tension",
-                   help="which nominal (quintic_tension = natural quintic in tension)")
+    p.add_argument("--nominal", choices=("quintic_tension", "cubic", "min_command"),
+                   default="quintic_tension",
+                   help="which nominal (quintic_tension = natural quintic in tension; "
+                        "min_command = the minimum-command optimum)")
     p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz)")
     _backend_option(p)
     p.add_argument("--quiet", action="store_true")

@@ -95,10 +95,17 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
     ``backend`` (``"auto" | "c" | "numpy"``) selects the generated code of
     the solve.  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
     family's system).
+
+    ``min_command`` is solved from the natural quintic in tension's curve: the
+    optimum the quintic approximates, in its homotopy class (the same end data
+    can have a lower stationary curve that turns the other way; the README's
+    "Minimum command" section).
     """
     from .bvp import solve_bvp
 
-    return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend)
+    initial = plan(scenario, "quintic_tension", backend) if nominal == "min_command" else None
+    return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend,
+                     initial=initial)
 
 
 def _first_existing(path: Path) -> Path:

@@ -101,6 +101,7 @@ LAYOUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
 NOMINAL_OF: Mapping[str, str] = {
     "tracking_cubic": "cubic",
     "tracking_quintic_tension": "quintic_tension",
+    "tracking_min_command": "min_command",
 }
 
 #: actuator C, K; gains k_R, k_Omega, k_tau; saturation radius M_max of |M|_2
@@ -133,7 +134,14 @@ PARAMS: Mapping[str, tuple[tuple[str, tuple[int, ...]], ...]] = {
     # sasaki.derive.functionals, min_command)
     "min_command": _INERTIA + (("C", ()),),
 }
-PARAMS = {**PARAMS, **{t: PARAMS[n] + _TRACKING for t, n in NOMINAL_OF.items()}}
+# a parameter the nominal already has (min_command's C: the same actuator) is not repeated
+PARAMS = {
+    **PARAMS,
+    **{
+        t: PARAMS[n] + tuple(p for p in _TRACKING if p[0] not in dict(PARAMS[n]))
+        for t, n in NOMINAL_OF.items()
+    },
+}
 
 #: The field that is the body angular velocity, Rdot = R hat(field), of the
 #: variational systems (one rotation each).
@@ -151,8 +159,7 @@ VELOCITY_FIELD: Mapping[str, str] = {
 #: angular velocity: ``Rdot = R hat(velocity)``.
 ROTATIONS: Mapping[str, tuple[tuple[str, str], ...]] = {
     **{name: (("R", v),) for name, v in VELOCITY_FIELD.items()},
-    "tracking_cubic": (("R", "Omega"), ("Rd", "W0")),
-    "tracking_quintic_tension": (("R", "Omega"), ("Rd", "W0")),
+    **{t: (("R", "Omega"), ("Rd", "W0")) for t in NOMINAL_OF},
 }
 
 #: Derived output vectors of the tracking systems (see "tracking" above), in
@@ -167,10 +174,7 @@ _TRACKING_OUTPUTS = (
     ("M_raw", 3),
     ("u", 3),
 )
-OUTPUTS: Mapping[str, tuple[tuple[str, int], ...]] = {
-    "tracking_cubic": _TRACKING_OUTPUTS,
-    "tracking_quintic_tension": _TRACKING_OUTPUTS,
-}
+OUTPUTS: Mapping[str, tuple[tuple[str, int], ...]] = {t: _TRACKING_OUTPUTS for t in NOMINAL_OF}
 
 SYSTEM_NAMES: tuple[str, ...] = tuple(LAYOUTS)
 #: Systems derived from a functional of the paper (``sasaki.derive.functionals``).

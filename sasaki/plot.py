@@ -14,11 +14,13 @@ from pathlib import Path
 from .fileio import write_via
 from .tracking import TrackingResult
 
-__all__ = ["figures", "LABELS"]
+__all__ = ["figures", "tension_figure", "LABELS"]
 
 #: legend label of each nominal
-LABELS = {"quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic"}
-_STYLE = {"quintic_tension": {"color": "C0"}, "cubic": {"color": "C3", "linestyle": "--"}}
+LABELS = {"quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic",
+          "min_command": "minimum command"}
+_STYLE = {"quintic_tension": {"color": "C0"}, "cubic": {"color": "C3", "linestyle": "--"},
+          "min_command": {"color": "C2", "linestyle": ":"}}
 
 
 def _save(fig, stem: Path) -> list[Path]:
@@ -80,3 +82,29 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
     written += _save(fig, out / "weighted_L2")
     plt.close(fig)
     return written
+
+
+def tension_figure(rows: list[dict], out: Path) -> list[Path]:
+    """``tension_ratio.{png,pdf}``: the natural quintic's feed-forward cost over the
+    minimum-command optimum against ``eps2`` (at the best ``eps1``), one curve per
+    actuator time constant ``C`` (:func:`sasaki.optimum.tension_study`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for r in rows:
+        e2, ratio = zip(*[(a, b) for a, b in r["curve"] if b < float("inf")])
+        line, = ax.plot(e2, ratio, label=f"C = {r['C']:g} (best {r['ratio']:.3f} at "
+                        f"eps1 = {r['eps1']:g}, eps2 = {r['eps2']:.3g})")
+        ax.plot([r["eps2"]], [r["ratio"]], "o", color=line.get_color())
+    ax.axvline(0.5, color="0.6", linestyle=":", label="the paper's eps2 = 0.5")
+    ax.set_xscale("log")
+    ax.axhline(1.0, color="0.3", linewidth=0.8)
+    ax.set_xlabel("eps2 (at the best eps1)")
+    ax.set_ylabel("feed-forward cost / minimum-command optimum")
+    ax.legend(fontsize=7)
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return _save(fig, Path(out) / "tension_ratio")

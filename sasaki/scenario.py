@@ -36,6 +36,8 @@ __all__ = ["Scenario", "PAPER", "NOMINALS", "load", "loads", "builtin", "to_toml
 NOMINALS: dict[str, tuple[str, str]] = {
     "quintic_tension": ("natural_quintic_tension", "tracking_quintic_tension"),
     "cubic": ("cubic", "tracking_cubic"),
+    # the minimum-command trajectory for the scenario's actuator, torques free at the ends
+    "min_command": ("min_command", "tracking_min_command"),
 }
 
 
@@ -83,13 +85,16 @@ class Scenario:
         """Keyword arguments of :func:`sasaki.solve_bvp` for this scenario's nominals.
 
         ``T``, ``R0``, ``R1`` (= ``RT``), ``Omega0``, ``Omega1`` (= ``OmegaT``),
-        ``J``; for ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``.
+        ``J``; for ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``, for
+        ``"min_command"`` the actuator's ``C`` and ``K``.
         Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).
         """
         d = {"T": self.T, "R0": self.R0, "R1": self.RT, "Omega0": self.Omega0,
              "Omega1": self.OmegaT, "J": self.J}
         if nominal == "quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
+        elif nominal == "min_command":
+            d.update(C=self.C, K=self.K)
         return d
 
     def with_(self, **changes: Any) -> Scenario:

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from sasaki import so3
-from sasaki.layouts import LAYOUTS, TRACKING_SYSTEMS, slices
+from sasaki.layouts import LAYOUTS, NOMINAL_OF, TRACKING_SYSTEMS, slices
 from sasaki.scenario import PAPER
 from sasaki.tracking import SUMMARY_KEYS, jnorm, simulate, tracking_params
 
@@ -78,7 +78,7 @@ def test_tau_d_dot_is_the_lie_derivative_at_random_states(name, rng):
     """
     from sasaki.dynamics import load_system
 
-    nominal = "cubic" if name == "tracking_cubic" else "quintic_tension"
+    nominal = NOMINAL_OF[name]  # the scenario nominal of the same name
     s = load_system(name)
     b = s.bind(**tracking_params(PAPER, nominal))
     sl = s.output_slices
