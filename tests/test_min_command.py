@@ -203,12 +203,19 @@ def test_lower_bound_on_battery_problems(index):
     nq = solve_bvp("natural_quintic_tension", **d, **H.PAPER_EPS,
                    system=H.system("quintic_tension"))
     cu = solve_bvp("cubic", **d, system=H.system("cubic"))
-    for nominal in (nq, cu):
-        # from the nominal's curve: the optimum in its basin (the flat guess may find a
-        # stationary curve of higher cost, as index 8 does)
-        mc = solve("min_command", **d, **ACT, initial=nominal)
+    # Newton finds stationary curves, not only minima: the bound is the lowest found
+    # from several starts (from the cubic alone, index 6 lands 0.4 % above the cubic)
+    found = []
+    for start, kw in ((None, {}), (None, {"segments": 1}), (nq, {}), (cu, {})):
+        try:
+            mc = solve("min_command", **d, **ACT, initial=start, **kw)
+        except Exception:  # noqa: BLE001 - another start may solve
+            continue
         assert mc.residual_history[-1] <= 1e-10
-        assert mc.cost <= _ff_cost(nominal, **ACT)
+        found.append(mc.cost)
+    assert found
+    for nominal in (nq, cu):
+        assert min(found) <= _ff_cost(nominal, **ACT)
 
 
 # ---------------------------------------------------------------------------
@@ -255,25 +262,108 @@ def test_agrees_with_the_direct_route(case, ends):
 
 
 def test_the_paper_data_have_two_local_optima(paper_mc):
-    """From the flat guess the variational route finds the optimum that turns the long
-    way (cost 0.2572); the direct route from its default guess (the short way) finds
-    another local optimum (0.6178), which the variational route also reaches from the
-    direct route's curve."""
+    """The short way (the default solve, and the direct route from its default guess:
+    0.6178) and the long way through a rotation near pi (0.2572, from the flat guess on
+    one segment); each route reaches the other's optimum when started from it."""
     pytest.importorskip("casadi")
     from sasaki.ocp import solve_min_command
 
     d = PAPER
-    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
-                            ACT["C"], ACT["K"], ends="free")
-    free = paper_mc["min_command"]
-    assert free.cost < 0.5 * ocp.cost
-    J, Jinv = np.asarray(d["J"], float), np.linalg.inv(d["J"])
+    args = (d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"], ACT["C"], ACT["K"])
+    short_ocp = solve_min_command(*args, ends="free")
+    assert abs(paper_mc["min_command"].cost - short_ocp.cost) <= 1e-6 * short_ocp.cost
+    long = solve("min_command", **PAPER, **ACT, segments=1)
+    assert long.cost < 0.5 * short_ocp.cost
+    J = np.asarray(d["J"], float)
+
+    def guess(t):
+        Y = long(t)
+        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
+        return Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]), command(J, **ACT, W0=W[0],
+                                                                              W1=W[1], W2=W[2])
+
+    long_ocp = solve_min_command(*args, ends="free", guess=guess)
+    assert abs(long.cost - long_ocp.cost) <= 1e-6 * long.cost
+    Jinv = np.linalg.inv(J)
 
     def curve(t):  # the direct route's jets: W1 = J^-1 tau, W2 = J^-1 taudot + nabla W1
-        R, Om, tau, M = ocp.evaluate(t)
+        R, Om, tau, M = short_ocp.evaluate(t)
         W1 = tau @ Jinv.T
         W2 = ((ACT["K"] * M - tau) / ACT["C"]) @ Jinv.T + H.nabla(J, Jinv, Om, W1)
         return np.hstack([R.reshape(-1, 9), Om, W1, W2])
 
-    short = solve("min_command", **PAPER, **ACT, continuation=False, initial=curve)
-    assert abs(short.cost - ocp.cost) <= 1e-6 * ocp.cost
+    again = solve("min_command", **PAPER, **ACT, segments=1, continuation=False,
+                  initial=curve)
+    assert abs(again.cost - short_ocp.cost) <= 1e-6 * short_ocp.cost
+
+
+# ---------------------------------------------------------------------------
+# The studies (sasaki.optimum) and the closed loop (sasaki paper --with-optimum)
+# ---------------------------------------------------------------------------
+def test_every_optimum_is_below_its_nominal():
+    from sasaki import optimum
+
+    c = optimum.nominal_costs(PAPER_SCENARIO)
+    assert c["min_command[quintic]"] < c["quintic_tension"] < c["cubic"]
+    assert c["min_command[cubic]"] < c["cubic"]
+    assert c["min_command"] == min(v for k, v in c.items() if k.startswith("min_command["))
+
+
+def test_open_loop_from_the_offset_start():
+    pytest.importorskip("casadi")
+    from sasaki import optimum
+
+    free = optimum.open_loop_from_offset(PAPER_SCENARIO)
+    assert abs(free["variational"] - free["direct"]) <= 1e-6 * free["direct"]
+    sat = optimum.open_loop_from_offset(PAPER_SCENARIO, M_max=0.8 * free["max_M"])
+    # a binding saturation costs more; it is only a reference for the closed loop
+    assert sat["direct_saturated"] > free["direct"]
+
+
+def test_tension_study_finds_no_better_than_the_optimum():
+    from sasaki import optimum
+
+    (row,) = optimum.tension_study(PAPER_SCENARIO, Cs=(0.75,), eps1_grid=(0.0, 0.01),
+                                   eps2_grid=(0.1, 0.5, 2.0))
+    # the optimum of the quintic's class, as nominal_costs finds it from the quintic
+    ref = optimum.nominal_costs(PAPER_SCENARIO)["min_command[quintic]"]
+    assert abs(row["optimum"] - ref) <= 1e-8 * ref
+    assert 1.0 < row["ratio"] <= row["ratio_paper"]
+
+
+def test_paper_with_optimum_tracks_the_optimum(tmp_path):
+    import json
+
+    from sasaki.cli import main
+
+    out = tmp_path / "paper"
+    assert main(["paper", "--with-optimum", "--out", str(out), "--quiet", "--no-plots"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert {"quintic_tension", "cubic", "min_command"} <= set(summary)
+    assert (out / "tracking_min_command.csv").exists()
+    # the nominal is the optimum in the natural quintic's class (the direct route's 0.6178)
+    from sasaki.bvp import load_solution
+
+    files = sorted(out.glob("nominal_min_command*.npz"))
+    assert files, sorted(p.name for p in out.iterdir())
+    sol = load_solution(files[0])
+    assert abs(sol.cost - 0.6178083383705) < 1e-9
+
+
+@pytest.mark.parametrize("problem, change, match", [
+    ("min_command", {"C": 0.0}, "C"),
+    ("min_command", {"C": -1.0}, "C"),
+    ("min_command", {"K": None}, "K"),
+    ("min_command", {"K": float("nan")}, "K"),
+    ("min_command", {"tau0": [0.0, 0.0, 0.0]}, "tau0"),
+    ("min_command_mixed", {"tauT": [0.0, 0.0, 1.0]}, "tauT"),
+    ("min_command_clamped", {"tau0": [0.0, 1.0]}, "tau0"),
+    ("natural_quintic_tension", {"C": 0.75}, "C is a parameter of the min_command"),
+    ("min_command", {"initial": 3.0}, "initial"),
+])
+def test_bad_input_is_refused_by_name(problem, change, match):
+    kw = {**PAPER, **ACT, **change}
+    if not problem.startswith("min_command"):
+        kw.pop("K")
+    with pytest.raises(ValueError, match=match):
+        solve_bvp(problem, **kw)

@@ -63,6 +63,11 @@ class ProblemSpec:
     #: ``unknown`` and ``matched``); they differ when the conditions mix jets
     start_fields: tuple[str, ...] = ()
     end_fields: tuple[str, ...] = ()
+    #: the default segment length of the shooting (``segments = ceil(T / length)``):
+    #: the minimum-command flow is far more nonlinear over a segment (its J^3
+    #: weights); on the paper's data one 2 s segment took Newton 43 iterations
+    #: from the flat guess, four 0.5 s segments 4
+    segment_length: float = 2.0
 
     @property
     def n(self):
@@ -127,14 +132,15 @@ PROBLEMS = {
     "min_command": ProblemSpec(
         "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
         start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
+        segment_length=0.5,
     ),
     "min_command_clamped": ProblemSpec(
         "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "W1"), ("C",),
+        ("W0", "W1"), ("C",), segment_length=0.5,
     ),
     "min_command_mixed": ProblemSpec(
         "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"),
+        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=0.5,
     ),
 }
 

@@ -84,12 +84,6 @@ class BVPSolution:
     def cost_integrand(self, Y):
         """The integrand (without the 1/2) at states ``Y (m, n)``."""
         J = np.asarray(self.params["J"], float)
-        if self.system_name == "min_command":
-            from sasaki.command import command
-
-            W = [Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)]
-            M = command(J, self.params["C"], self.data["K"], *W)
-            return np.einsum("mi,ij,mj->m", M, J, M)
         w = self.spec.cost_weights(self.params)
         out = np.zeros(Y.shape[0])
         for k, wk in enumerate(w):
@@ -98,11 +92,30 @@ class BVPSolution:
                 out += wk * np.einsum("mi,ij,mj->m", W, J, W)
         return out
 
+    def feedforward_cost(self, C: float, K: float) -> float:
+        """``1/2 int |M_ff|_J^2``: the command that flies this curve exactly with the
+        actuator ``C taudot + tau = K M`` (:func:`sasaki.command.command`), by the
+        same Gauss-Legendre quadrature as :attr:`cost`.  Any problem's curve (its
+        ``W0, W1, W2``)."""
+        from sasaki.command import command
+
+        J = np.asarray(self.params["J"], float)
+
+        def dens(Y):
+            M = command(J, C, K, *(Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)))
+            return np.einsum("mi,ij,mj->m", M, J, M)
+
+        order = 8 if self.trajectory.method == "rk8" else 4
+        return 0.5 * float(self.trajectory.quad(dens, order=order))
+
     @property
     def cost(self):
         if self._cost is None:
             # Gauss-Legendre of at least the integrator's order per step (exact partial
             # steps at the nodes), so the quadrature adds no error of its own
+            if self.system_name == "min_command":
+                self._cost = self.feedforward_cost(self.params["C"], self.data["K"])
+                return self._cost
             order = 8 if self.trajectory.method == "rk8" else 4
             self._cost = 0.5 * float(self.trajectory.quad(self.cost_integrand, order=order))
         return self._cost

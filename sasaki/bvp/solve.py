@@ -55,41 +55,26 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     tau0, tauT : torques at both ends (``min_command_clamped``; default 0, the
         plant at rest), ``tau0`` only for ``min_command_mixed`` (``tau(T)``
         free); ``min_command`` leaves both free (then ``M = 0`` at both ends).
-    segments : number of shooting segments (default ``ceil(T / 2)``).
-    steps : integrator steps per segment of the final solve (default: chosen
-        so that the estimated integration error of the residual,
-        ``|F_{n/2} - F_n| / (2^p - 1)`` at the solution, ``p`` the method's
-        order, is ``<= int_tol``).
+    segments : number of shooting segments (default ``ceil(T / 2)``, ``ceil(T / 0.5)``
+        for the ``min_command`` problems: ``ProblemSpec.segment_length``).
+    steps : integrator steps per segment of the final solve (default: the
+        estimated integration error of the residual is ``<= int_tol``).
     tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
         ``<= step_tol * max(1, |z|_inf)``, both at the final step count.
-    int_tol : integration-error target of the residual (default ``tol``),
-        so the returned curve meets the boundary data of the continuous
-        problem to about ``tol + int_tol``.
-    coarse_tol, steps_per_unit : the coarse level: Newton with exact
-        Jacobians on ``~ steps_per_unit * T * (time-scale of the guess)``
-        steps in total (default 0.25 for ``rk8``, at least 2 per segment; 8
-        for ``cf4``), to ``|F| <= coarse_tol``; its Jacobian then drives chord
-        iterations at the final step count (:func:`sasaki.bvp.level.solve_level`).
-    method : the integrator of the shooting, ``"rk8"`` (RKMK on DOP853,
-        order 8; default) or ``"cf4"`` (order 4); the returned trajectory's
-        partial steps use the same method.
-    continuation : on failure, walk the rescue ladder
-        (:func:`sasaki.bvp.ladder.ladder`): natural continuation from the free
-        motion (a geodesic: exact for its own end data) and in the inertia; 4x
-        the coarse steps; the flat guess wound once more (a stationary curve of
-        another homotopy class, still meeting all the data); continuation in
-        the boundary data; pseudo-arclength continuation through folds
-        (:mod:`sasaki.bvp.arclength`); Levenberg-Marquardt; then all of it with
-        4x and 8x the segments.
+    int_tol : integration-error target of the residual (default ``tol``).
+    coarse_tol, steps_per_unit : the coarse level: Newton with exact Jacobians on
+        ``~ steps_per_unit * T * (time-scale of the guess)`` steps, to ``|F| <= coarse_tol``
+        (:func:`sasaki.bvp.level.solve_level`).
+    method : the integrator, ``"rk8"`` (RKMK on DOP853, order 8; default) or
+        ``"cf4"`` (order 4), also of the returned trajectory's partial steps.
+    continuation : on failure, walk the rescue ladder (its steps and their order:
+        :func:`sasaki.bvp.ladder.ladder`).
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
     backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
-    initial : a :class:`BVPSolution` of any problem with the same ``T``, or a
-        callable ``t (m,) -> states (m, 9 + 3 k)`` in a jet layout (``R``
-        row-major, ``W0..W_{k-1}``), whose curve (its rotation and the jets the
-        layouts share) starts the solve in place of the flat guess; the solve
-        then finds the stationary curve near it
-        (for ``min_command`` from a nominal: the optimum in the nominal's basin,
-        a true lower bound of its feed-forward cost).
+    initial : a :class:`BVPSolution` with the same ``T``, or a callable ``t (m,)
+        -> states (m, 9 + 3 k)`` (``R`` row-major, ``W0..W_{k-1}``): its curve
+        starts the solve in place of the flat guess (``min_command`` from a
+        nominal: the optimum in its basin, a lower bound of its feed-forward cost).
     time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
         ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how
         it is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
@@ -99,18 +84,15 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     BVPSolution
         Its ``stages`` record the ladder steps that ran.  Raises
         :class:`sasaki.errors.BVPConvergenceError` on failure or when the time
-        is spent (its ``best_iterate`` is the initial state of the best
-        iterate), ``ValueError`` when the first rung would allocate more than
-        ``MEMORY_LIMIT``.
+        is spent, ``ValueError`` on bad input or beyond ``MEMORY_LIMIT``.
     """
     spec = get_problem(problem)
     data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
     params = _params(spec, J, eps, eps1, eps2, data[0])
-    K = _actuator(spec, params, C, K, data[0])
-    data = _torques(spec, params, data, tau0, tauT)
+    K, data = _actuator(spec, params, C, K, data[0]), _torques(spec, params, data, tau0, tauT)
     system = _system(spec, system, backend)
     bound = system.bind(**params)
-    M0 = _segments(segments, data[0])
+    M0 = _segments(segments, data[0], spec.segment_length)
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
@@ -307,9 +289,9 @@ def _system(spec, system, backend):
     return system
 
 
-def _segments(segments, T) -> int:
+def _segments(segments, T, length: float = 2.0) -> int:
     if segments is None:
-        return max(1, int(math.ceil(T / 2.0)))
+        return max(1, int(math.ceil(T / length)))
     return validation.integer(segments, "segments", 1)
 
 

@@ -560,18 +560,25 @@ def solve_min_command(
     ImportError
         CasADi is not installed.
     """
-    import time
-
     P, tol = _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max,
                        intervals, degree, tol)
     max_iter = validation.integer(max_iter, "max_iter", 1)
     guess_fn = _guess_function(guess)
-    ca = _casadi()
-    start = time.perf_counter()
-    nlp, bounds, sl = _build_nlp(ca, P, guess_fn)
     opts = {"tol": tol, "constr_viol_tol": tol, "acceptable_iter": 0, "print_level": 0,
             "bound_relax_factor": 0.0, "max_iter": max_iter, "sb": "yes",
             **(ipopt_options or {})}
+    x, f, sl, stats = _run_ipopt(_casadi(), P, guess_fn, opts)
+    stats["ends"] = ends
+    return _package(P, x, f, sl, stats)
+
+
+def _run_ipopt(ca: Any, P: _Problem, guess_fn: Callable, opts: dict):
+    """Build the NLP, solve it: ``(x, cost, slices, stats)``; raises
+    :class:`OCPConvergenceError` unless IPOPT reports ``Solve_Succeeded``."""
+    import time
+
+    start = time.perf_counter()
+    nlp, bounds, sl = _build_nlp(ca, P, guess_fn)
     solver = ca.nlpsol("ocp", "ipopt", nlp, {"print_time": False,
                                              **{f"ipopt.{k}": v for k, v in opts.items()}})
     build = time.perf_counter() - start
@@ -586,14 +593,14 @@ def solve_min_command(
     stats = {"iterations": int(st["iter_count"]), "status": st["return_status"],
              "seconds": seconds, "build_seconds": build,
              "infeasibility": infeas, "n_variables": int(x.size), "n_constraints": int(gval.size),
-             "intervals": P.N, "degree": len(P.col.w), "ends": ends, "M_max": P.M_max}
+             "intervals": P.N, "degree": len(P.col.w), "M_max": P.M_max}
     if st["return_status"] != "Solve_Succeeded":
         raise OCPConvergenceError(
             f"IPOPT did not solve the minimum-command problem: status {st['return_status']} "
             f"after {stats['iterations']} iterations, constraint violation {infeas:.3g}",
             status=st["return_status"], infeasibility=infeas, iterations=stats["iterations"],
             hint="try a guess from a coarser solve, more intervals, or a looser tol")
-    return _package(P, x, float(res["f"]), sl, stats)
+    return x, float(res["f"]), sl, stats
 
 
 def _package(P: _Problem, x: Array, cost: float, sl: dict, stats: dict) -> OCPSolution:
