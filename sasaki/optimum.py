@@ -200,7 +200,8 @@ def run(scenario: Scenario, out: Path, backend: str = "auto", plots: bool = True
         "scenario": scenario.name,
         "nominal_costs": nominal_costs(scenario, backend),
         "open_loop_from_offset": _open_loop_saturated(scenario, backend),
-        "tension_study": tension_study(scenario, backend=backend),
+        # the module's grids, read now (a caller may narrow them)
+        "tension_study": tension_study(scenario, STUDY_C, EPS1_GRID, EPS2_GRID, backend),
     }
     write_text(out / "optimum.json", json.dumps(result, indent=2) + "\n")
     if plots:

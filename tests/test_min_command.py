@@ -367,3 +367,35 @@ def test_bad_input_is_refused_by_name(problem, change, match):
         kw.pop("K")
     with pytest.raises(ValueError, match=match):
         solve_bvp(problem, **kw)
+
+
+def test_plan_saves_the_optimum(tmp_path):
+    from sasaki.bvp import load_solution
+    from sasaki.cli import main
+
+    out = tmp_path / "mc.npz"
+    assert main(["plan", "--nominal", "min_command", "--out", str(out), "--quiet"]) == 0
+    sol = load_solution(out)
+    assert sol.problem == "min_command" and sol.data["K"] == ACT["K"]
+    assert sol.residual <= 1e-10
+
+
+def test_optimum_command_writes_its_study(tmp_path, capsys, monkeypatch):
+    """``sasaki optimum`` end to end, on a narrowed tension grid (the full one takes
+    ~4 min; its figures are in the README)."""
+    import json
+
+    from sasaki import optimum
+    from sasaki.cli import main
+
+    monkeypatch.setattr(optimum, "STUDY_C", (0.5, 0.75))
+    monkeypatch.setattr(optimum, "EPS1_GRID", (0.0,))
+    monkeypatch.setattr(optimum, "EPS2_GRID", (0.1, 0.5))
+    out = tmp_path / "opt"
+    assert main(["optimum", "--out", str(out)]) == 0
+    res = json.loads((out / "optimum.json").read_text())
+    assert (out / "tension_ratio.png").exists()
+    c = res["nominal_costs"]
+    assert c["min_command"] <= c["min_command[quintic]"] < c["quintic_tension"] < c["cubic"]
+    assert all(r["ratio"] >= 1.0 for r in res["tension_study"])
+    assert "wrote" in capsys.readouterr().out
