@@ -127,9 +127,16 @@ def _free_params(system):
 
 
 def lambdify_reference(system):
-    """rhs(y, params) -> array, straight from the FirstOrderSystem's expressions."""
+    """rhs(y, params) -> array, straight from the FirstOrderSystem's expressions
+    (a system with intermediates, min_command: each lambdified and evaluated in
+    order, :func:`sasaki.derive.first_order.numeric`)."""
     import sympy as sp
 
+    if system.intermediates:
+        from sasaki.derive.first_order import numeric
+
+        f_num = numeric(system, list(system.rhs))
+        return lambda y, params: np.array(f_num(y, params), dtype=float)
     pnames = _free_params(system)
     syms = list(system.state) + [s for _, _, s in pnames]
     f = sp.lambdify(syms, list(system.rhs), modules="math", cse=False)
