@@ -105,7 +105,7 @@ def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarra
     nodes = []
     for i in range(1, M):
         y = np.empty(spec.n)
-        y[:9] = (inst.R0 @ so3.exp(x[i])).ravel()
+        y[:9] = (inst.R0 @ so3.exp1(x[i])).ravel()  # one vector: the fast path
         y[9:] = jets[i].ravel()
         nodes.append(y)
     return Iterate(u0, nodes), jets

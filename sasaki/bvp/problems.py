@@ -65,8 +65,10 @@ class ProblemSpec:
     end_fields: tuple[str, ...] = ()
     #: the default segment length of the shooting (``segments = ceil(T / length)``):
     #: the minimum-command flow is far more nonlinear over a segment (its J^3
-    #: weights); on the paper's data one 2 s segment took Newton 43 iterations
-    #: from the flat guess, four 0.5 s segments 4
+    #: weights).  On the paper's data (T = 2) Newton from the flat guess took 43
+    #: iterations on one segment and 4 or 5 on 2 to 4; 3 segments (0.7 s) were the
+    #: fastest (3.9 ms against 5.3 ms on 4), and on the first 12 battery problems
+    #: with the paper's J every length of 0.5, 0.7 and 1 s solved all 12
     segment_length: float = 2.0
 
     @property
@@ -132,15 +134,15 @@ PROBLEMS = {
     "min_command": ProblemSpec(
         "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
         start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
-        segment_length=0.5,
+        segment_length=0.7,
     ),
     "min_command_clamped": ProblemSpec(
         "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "W1"), ("C",), segment_length=0.5,
+        ("W0", "W1"), ("C",), segment_length=0.7,
     ),
     "min_command_mixed": ProblemSpec(
         "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=0.5,
+        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=0.7,
     ),
 }
 
