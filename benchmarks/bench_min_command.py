@@ -25,7 +25,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_bvp import best_of, paired  # noqa: E402
 
 from sasaki import solve_bvp  # noqa: E402
-from sasaki.command import command, torque  # noqa: E402
 from sasaki.dynamics import load_system  # noqa: E402
 from sasaki.scenario import PAPER as SCENARIO  # noqa: E402
 
@@ -53,12 +52,7 @@ def main(quiet: bool = False) -> list[tuple[str, float, float, float]]:
     except ImportError:  # pragma: no cover
         return rows
     J = np.asarray(PAPER["J"], float)
-
-    def guess(t):
-        Y = sol(t)
-        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
-        return (Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]),
-                command(J, **ACT, W0=W[0], W1=W[1], W2=W[2]))
+    guess = sol  # the direct route starts from our optimum (the same local one)
 
     args = (PAPER["T"], PAPER["R0"], PAPER["R1"], PAPER["Omega0"], PAPER["Omega1"], J,
             ACT["C"], ACT["K"])

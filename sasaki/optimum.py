@@ -82,20 +82,15 @@ def open_loop_from_offset(scenario: Scenario, M_max: float | None = None,
     C, K = scenario.C, scenario.K
     sol = _solve(scenario, "min_command_mixed", backend, R0=R0, Omega0=Om0, C=C, K=K,
                  tau0=scenario.tau0)
-    from .command import command, torque
+    from .command import command
     from .ocp import solve_min_command
 
     J = np.asarray(scenario.J, float)
-
-    def guess(t):
-        Y = sol(t)
-        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
-        return (Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]),
-                command(J, C, K, W[0], W[1], W[2]))
-
+    guess = sol  # the direct route starts from the variational optimum
     args = (scenario.T, R0, scenario.RT, Om0, scenario.OmegaT, J, C, K)
-    t = np.linspace(0.0, scenario.T, 401)
-    Mn = np.linalg.norm(guess(t)[3], axis=1)
+    Y = sol(np.linspace(0.0, scenario.T, 401))
+    Mn = np.linalg.norm(command(J, C, K, *(Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3))),
+                        axis=1)
     out = {"variational": sol.cost, "max_M": float(Mn.max()),
            "direct": solve_min_command(*args, tau0=scenario.tau0, ends="mixed",
                                        guess=guess).cost}

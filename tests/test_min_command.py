@@ -241,15 +241,9 @@ def test_agrees_with_the_direct_route(case, ends):
     name = "min_command" if ends == "free" else "min_command_clamped"
     sol = solve(name, **d, **ACT)
     J = np.asarray(d["J"], float)
-
-    def guess(t):  # ours: a stationary curve has several local optima (the paper's data)
-        Y = sol(t)
-        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
-        return Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]), command(J, **ACT, W0=W[0],
-                                                                              W1=W[1], W2=W[2])
-
+    # from ours: the same local optimum (the paper's data have two)
     ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
-                            ACT["C"], ACT["K"], ends=ends, guess=guess)
+                            ACT["C"], ACT["K"], ends=ends, guess=sol)
     assert abs(sol.cost - ocp.cost) <= 1e-6 * ocp.cost
     nodes = ocp.t[ocp.node_index]
     Y = sol(nodes)
@@ -275,14 +269,7 @@ def test_the_paper_data_have_two_local_optima(paper_mc):
     long = solve("min_command", **PAPER, **ACT, segments=1)
     assert long.cost < 0.5 * short_ocp.cost
     J = np.asarray(d["J"], float)
-
-    def guess(t):
-        Y = long(t)
-        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
-        return Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]), command(J, **ACT, W0=W[0],
-                                                                              W1=W[1], W2=W[2])
-
-    long_ocp = solve_min_command(*args, ends="free", guess=guess)
+    long_ocp = solve_min_command(*args, ends="free", guess=long)
     assert abs(long.cost - long_ocp.cost) <= 1e-6 * long.cost
     Jinv = np.linalg.inv(J)
 

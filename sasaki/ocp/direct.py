@@ -484,13 +484,32 @@ def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, inter
     return P, validation.positive(tol, "tol")
 
 
-def _guess_function(guess: Any) -> Callable:
+def _from_jets(sol: Any, C: float, K: float) -> Callable:
+    """``t -> (R, Omega, tau, M)`` of a :class:`sasaki.bvp.BVPSolution` (any problem: its
+    jets ``W0, W1, W2`` give ``tau = J W1`` and the feed-forward ``M``)."""
+    from ..command import command, torque
+
+    J = np.asarray(sol.params["J"], float)
+
+    def f(t: Array) -> tuple[Array, ...]:
+        Y = sol(t)
+        W = [Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3)]
+        return Y[:, :9].reshape(-1, 3, 3), W[0], torque(J, W[1]), command(J, C, K, *W)
+
+    return f
+
+
+def _guess_function(guess: Any, C: float, K: float) -> Callable:
     if guess is None:
         return _hermite_guess
+    from ..bvp import BVPSolution
+
+    if isinstance(guess, BVPSolution):
+        guess = _from_jets(guess, C, K)
     f = guess.evaluate if callable(getattr(guess, "evaluate", None)) else guess
     if not callable(f):
-        raise ValueError(f"guess must be None, an OCPSolution or a callable t -> (R, Omega, "
-                         f"tau, M), got {type(guess).__name__}")
+        raise ValueError(f"guess must be None, an OCPSolution, a BVPSolution or a callable "
+                         f"t -> (R, Omega, tau, M), got {type(guess).__name__}")
 
     def checked(t: Array, P: _Problem) -> tuple[Array, ...]:
         R, Om, tau, M = (np.asarray(a, dtype=float) for a in f(t))
@@ -535,9 +554,11 @@ def solve_min_command(
         node values and cost converge with order ``2 degree``).
     tol : float
         IPOPT's ``tol`` (and ``constr_viol_tol``), > 0.
-    guess : OCPSolution or callable, optional
+    guess : OCPSolution, BVPSolution or callable, optional
         Initial point: a solution (e.g. a coarser solve; its dense output is
-        used) or a callable ``t (n,) -> (R (n, 3, 3), Omega, tau, M (n, 3))``.
+        used), a boundary-value solution of any problem (its curve, torque
+        ``J W1`` and feed-forward command), or a callable
+        ``t (n,) -> (R (n, 3, 3), Omega, tau, M (n, 3))``.
         Default: a cubic Hermite curve in the chart at ``R0`` (so it turns by
         the principal ``log(R0^T R1)``; pass a guess for manoeuvres that wind
         further) with the torque and command it needs.  IPOPT finds a local
@@ -563,7 +584,7 @@ def solve_min_command(
     P, tol = _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max,
                        intervals, degree, tol)
     max_iter = validation.integer(max_iter, "max_iter", 1)
-    guess_fn = _guess_function(guess)
+    guess_fn = _guess_function(guess, P.C, P.K)
     opts = {"tol": tol, "constr_viol_tol": tol, "acceptable_iter": 0, "print_level": 0,
             "bound_relax_factor": 0.0, "max_iter": max_iter, "sb": "yes",
             **(ipopt_options or {})}
