@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "242ef9dede3f4e0c18e5189eb5979cb89ba51ac9e9df76e0d89a4acce39c9d84"
+#define SASAKI_SOURCE_SHA256 "39ab6f4af89cb881b8c050a0336ddc16afb14ba11951406749b15f101fbb0a39"
 
 #define N 18
 #define NT 12
@@ -3002,12 +3002,12 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
 /* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
- *   2. the residual and Jacobian J at 2 n_c; the step count n from the order
+ *   2. the residual at 2 n_c; the step count n from the order
  *      law e(n) = e(n_c) (n_c / n)^order, e(n_c) ~ |F_{2n_c} - F_{n_c}| 2^p/(2^p-1)
  *      (or n = n_fixed > 0), and a Newton step on the Richardson-extrapolated
- *      residual F + 2^p/(2^p-1) (F_{2n_c} - F);
- *   3. chord iterations at n with J; if they stall and n > 4 n_c, again with the
- *      Jacobian at 4 n_c; then exact Newton at n;
+ *      residual F + 2^p/(2^p-1) (F_{2n_c} - F) with J, the last Jacobian of step 1;
+ *   3. chord iterations at n with J; if they stall, again with the Jacobian at
+ *      2 n_c (4 n_c if n > 4 n_c); then exact Newton at n;
  *   4. verification: e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol, else n grows by
  *      the order law and 3 repeats (at most 6 rounds).
  * z: in/out; F and states (M (n+1) N, n <= n_cap) at the returned z; info =
@@ -3050,10 +3050,10 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         failed = 1;
         goto done;
     }
-    /* 2 */
+    /* 2: J stays the coarse Newton's last Jacobian (at n_c, one step back) */
     pl = pc;
     pl.steps = 2 * n_c;
-    sh_residual(&pl, z, F2, J, scr, &w);
+    sh_residual(&pl, z, F2, 0, scr, &w);
     if (n_fixed > 0) {
         n = n_fixed;
     } else {
@@ -3086,9 +3086,9 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         /* 3 */
         status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
         iters += k;
-        if (status && n > 4 * n_c) {
+        if (status) {
             sh_prob pm = pc;
-            pm.steps = 4 * n_c;
+            pm.steps = (n > 4 * n_c ? 4 : 2) * n_c;
             sh_residual(&pm, z, Fh, J, scr, &w);
             status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
             iters += k;

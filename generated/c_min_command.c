@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "1ac01b957d66869e18d0d72d6bbd0192ba6efb3c0b8909c4a98bf46a6e781c98"
+#define SASAKI_SOURCE_SHA256 "7780df675cac55013c267ef97c6f3cc3b3e5ada24182ea7b3c6263815f2e3472"
 
 #define N 24
 #define NT 18
@@ -8263,12 +8263,12 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
 /* One boundary-value solve at M segments, as sasaki.bvp.level.solve_level (final
  * level), in one call:
  *   1. Newton at n_c steps per segment to |F| <= coarse_tol (no step test);
- *   2. the residual and Jacobian J at 2 n_c; the step count n from the order
+ *   2. the residual at 2 n_c; the step count n from the order
  *      law e(n) = e(n_c) (n_c / n)^order, e(n_c) ~ |F_{2n_c} - F_{n_c}| 2^p/(2^p-1)
  *      (or n = n_fixed > 0), and a Newton step on the Richardson-extrapolated
- *      residual F + 2^p/(2^p-1) (F_{2n_c} - F);
- *   3. chord iterations at n with J; if they stall and n > 4 n_c, again with the
- *      Jacobian at 4 n_c; then exact Newton at n;
+ *      residual F + 2^p/(2^p-1) (F_{2n_c} - F) with J, the last Jacobian of step 1;
+ *   3. chord iterations at n with J; if they stall, again with the Jacobian at
+ *      2 n_c (4 n_c if n > 4 n_c); then exact Newton at n;
  *   4. verification: e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol, else n grows by
  *      the order law and 3 repeats (at most 6 rounds).
  * z: in/out; F and states (M (n+1) N, n <= n_cap) at the returned z; info =
@@ -8311,10 +8311,10 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         failed = 1;
         goto done;
     }
-    /* 2 */
+    /* 2: J stays the coarse Newton's last Jacobian (at n_c, one step back) */
     pl = pc;
     pl.steps = 2 * n_c;
-    sh_residual(&pl, z, F2, J, scr, &w);
+    sh_residual(&pl, z, F2, 0, scr, &w);
     if (n_fixed > 0) {
         n = n_fixed;
     } else {
@@ -8347,9 +8347,9 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         /* 3 */
         status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
         iters += k;
-        if (status && n > 4 * n_c) {
+        if (status) {
             sh_prob pm = pc;
-            pm.steps = 4 * n_c;
+            pm.steps = (n > 4 * n_c ? 4 : 2) * n_c;
             sh_residual(&pm, z, Fh, J, scr, &w);
             status = sh_chord(&pl, z, J, F, states, tol, step_tol, 8, &L, &k, &w);
             iters += k;

@@ -123,6 +123,39 @@ def test_closed_form_single_axis(problem, rng):
     assert abs(sol.cost - cost) < 1e-9 * max(1.0, cost)
 
 
+def test_expm_small_matches_mpmath():
+    """The flat guess's matrix exponential (not scipy's: its BLAS threads cost ~10 ms a
+    call on a loaded machine) against mpmath at 40 digits, on companion matrices of
+    the flat problems with random coefficients and horizons, up to norms of ~1e3.
+
+    The bound 1e-12 relative to max|exp(A)| is a few hundred roundings: the
+    squaring phase of any scaling-and-squaring method loses about |A| ulps on
+    these non-normal matrices (scipy's own expm reaches ~1e-12 here too).
+    """
+    mpmath = pytest.importorskip("mpmath")
+    from sasaki.bvp.shooting import expm_small
+
+    mpmath.mp.dps = 40
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        d = int(rng.choice([4, 6]))
+        A = np.zeros((d, d))
+        A[np.arange(d - 1), np.arange(1, d)] = 1.0
+        A[-1] = rng.normal(size=d) * rng.choice([0.1, 1.0, 10.0])
+        A *= rng.uniform(0.01, 12.0)
+        exact = np.array(mpmath.expm(mpmath.matrix(A.tolist())).tolist(), dtype=float)
+        if not np.abs(exact).max() < 1e12:
+            continue
+        err = np.abs(expm_small(A) - exact).max() / np.abs(exact).max()
+        assert err <= 1e-12, (A, err)
+    # the nilpotent case is exact: exp of the shift is the Taylor matrix t^k / k!
+    N = np.diag(np.ones(5), 1) * 2.0
+    want = np.array([[2.0 ** (k - i) / math.factorial(k - i) if k >= i else 0.0
+                      for k in range(6)] for i in range(6)])
+    assert np.allclose(expm_small(N), want, rtol=4e-16, atol=0.0)
+
+
+
 # ---------------------------------------------------------------------------
 # The Jacobian is the exact derivative of the discrete residual
 # ---------------------------------------------------------------------------

@@ -198,9 +198,10 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
        from the order-p law, ``e(n) = e(n_c) (n_c / n)^p`` (p = 8 for
        ``rk8``, 4 for ``cf4``), with ``e(n_c)`` from the coarse residual
        at ``n_c`` and ``2 n_c`` steps.
-    3. Chord iterations at ``n`` with the Jacobian at ``2 n_c`` (plain
-       integrations only); if they stop contracting, Newton with exact
-       Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
+    3. Chord iterations at ``n`` with the last Jacobian of step 1 (plain
+       integrations only); if they stop contracting, again with a fresh
+       Jacobian at ``2 n_c`` (``4 n_c`` if ``n > 4 n_c``), then Newton with
+       exact Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
     4. Verification: ``e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol`` at
        the converged iterate, else ``n`` grows by the order-p law and 3
        repeats.
@@ -221,7 +222,7 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
     ctx.iterations += k
     if not ok or not final:
         return LevelResult(ok, it, sh_c, outs, n_c)
-    return _met_tol(ctx, _fine(ctx, inst, it, M, n_c, F))
+    return _met_tol(ctx, _fine(ctx, inst, it, M, n_c, F, sh_c.last_jac))
 
 
 def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
@@ -261,14 +262,18 @@ def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
     return None
 
 
-def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F) -> LevelResult:
-    """Steps 2-4 of :func:`solve_level` from the coarse solution ``it`` (residual ``F``)."""
+def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) -> LevelResult:
+    """Steps 2-4 of :func:`solve_level` from the coarse solution ``it`` (residual ``F``;
+    ``Jc``: the coarse Newton's last Jacobian)."""
     o = ctx.opts
-    # the residual at 2 n_c steps, with its Jacobian: that Jacobian's integration
-    # error is 2^p times smaller than the coarse one's, so the chord iterations below
-    # contract 2^p times faster (two fewer fine integrations for one Jacobian)
+    # The coarse Jacobian serves the chord iterations below: a fresh one at 2 n_c
+    # contracts them faster, but on M segments it costs as much as 4-8 fine plain
+    # integrations (the stage Jacobians dominate a sensitivity step), more than the
+    # chord iterations it saves (_converge_at falls back on it when they stall).
     sh2 = ctx.shooter(inst, M, 2 * n_c)
-    F2, Jc, _ = sh2.residual(it, jac=True)
+    F2, _, _ = sh2.residual(it, jac=False)
+    if Jc is None:  # pragma: no cover - the coarse Newton always forms one
+        _, Jc, _ = sh2.residual(it, jac=True)
     if o.steps is not None:
         n = int(o.steps)
     else:
@@ -307,10 +312,12 @@ def _converge_at(ctx: Context, inst: Instance, sh: Shooter, M: int, n_c: int, it
     ok, it_n, k, outs, F = sh.chord(it, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
                                     best=best)
     ctx.iterations += k
-    if not ok and sh.steps > 4 * n_c:
+    if not ok:
         # the coarse Jacobian is too far off: a fresh exact one at an intermediate
-        # step count (a quarter of the cost of one at n) usually restores contraction
-        _, Jc, _ = ctx.shooter(inst, M, 4 * n_c).residual(it_n, jac=True)
+        # step count (at most a quarter of the cost of one at n) usually restores
+        # contraction
+        m = (4 if sh.steps > 4 * n_c else 2) * n_c
+        _, Jc, _ = ctx.shooter(inst, M, m).residual(it_n, jac=True)
         ok, it_n, k, outs, F = sh.chord(it_n, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
                                         best=best)
         ctx.iterations += k

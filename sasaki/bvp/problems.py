@@ -66,9 +66,10 @@ class ProblemSpec:
     #: the default segment length of the shooting (``segments = ceil(T / length)``):
     #: the minimum-command flow is far more nonlinear over a segment (its J^3
     #: weights).  On the paper's data (T = 2) Newton from the flat guess took 43
-    #: iterations on one segment and 4 or 5 on 2 to 4; 3 segments (0.7 s) were the
-    #: fastest (3.9 ms against 5.3 ms on 4), and on the first 12 battery problems
-    #: with the paper's J every length of 0.5, 0.7 and 1 s solved all 12
+    #: iterations on one segment and 4 to 6 on 2 to 4; 2 segments (1 s,
+    #: :data:`SEGMENT_MC`) were the fastest (2.8 ms against 3.2 ms on 3, thread
+    #: time), and on the 18 of the first 40 battery problems of seed 2024 with the
+    #: paper's J both 0.7 and 1 s solved all 18
     segment_length: float = 2.0
 
     @property
@@ -118,6 +119,9 @@ class ProblemSpec:
         return (params["eps1"] ** 2, params["eps2"] ** 2, 1.0)
 
 
+#: The segment length of the minimum-command problems (see ProblemSpec.segment_length).
+SEGMENT_MC = 1.0
+
 PROBLEMS = {
     "cubic": ProblemSpec("cubic", "cubic", 2, ("W1", "W2"), ("W0",), ("W0",), ()),
     "cubic_tension": ProblemSpec(
@@ -134,15 +138,15 @@ PROBLEMS = {
     "min_command": ProblemSpec(
         "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
         start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
-        segment_length=0.7,
+        segment_length=SEGMENT_MC,
     ),
     "min_command_clamped": ProblemSpec(
         "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "W1"), ("C",), segment_length=0.7,
+        ("W0", "W1"), ("C",), segment_length=SEGMENT_MC,
     ),
     "min_command_mixed": ProblemSpec(
         "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=0.7,
+        ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=SEGMENT_MC,
     ),
 }
 

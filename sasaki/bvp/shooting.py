@@ -30,7 +30,7 @@ import numpy as np
 
 # module level: ``from scipy.linalg import ...`` inside a function costs ~1.5 ms per call
 # (scipy's lazy submodule loading), more than a whole solve
-from scipy.linalg import expm, lu_factor, lu_solve
+from scipy.linalg import lu_factor, lu_solve
 
 from sasaki import so3
 
@@ -59,7 +59,7 @@ def _flow(d, c, t):
     """``exp(A t)`` of the companion matrix ``A`` of ``(d, c)``, as nested lists.
 
     Without tension (``c = 0``) ``A`` is nilpotent and the flow is the exact
-    polynomial ``E_ij = t^(j-i) / (j-i)!``; otherwise ``scipy.linalg.expm``.
+    polynomial ``E_ij = t^(j-i) / (j-i)!``; otherwise :func:`expm_small`.
     """
     if not any(c):
         return [[t ** (k - i) / math.factorial(k - i) if k >= i else 0.0 for k in range(d)]
@@ -68,7 +68,46 @@ def _flow(d, c, t):
     A[np.arange(d - 1), np.arange(1, d)] = 1.0
     A[d - 1] = c
     with np.errstate(over="ignore", invalid="ignore"):  # huge tensions: a non-finite guess
-        return expm(A * t).tolist()
+        return expm_small(A * t).tolist()
+
+
+#: :func:`expm_small` scales ``A`` to ``|X|_1 <= 1/8`` and sums Taylor to this degree:
+#: the remainder is below ``(1/8)^11 / 11! ~ 4e-18``, under one rounding of the result
+_EXPM_DEGREE = 10
+
+
+def expm_small(A: np.ndarray) -> np.ndarray:
+    """``exp(A)`` of a small square matrix: scaling and squaring of a Taylor polynomial.
+
+    Not ``scipy.linalg.expm``: its LAPACK and BLAS calls wake OpenBLAS's thread
+    pool, and on a loaded machine (a sweep, ``pytest -n 2``) one call of it took
+    ~10 ms against 0.1 ms alone, more than a whole solve.  This uses only
+    numpy's small products, which stay on the calling thread.
+
+    Parameters
+    ----------
+    A : ndarray, shape=[d, d]
+
+    Returns
+    -------
+    ndarray, shape=[d, d]
+        ``exp(A)`` (tests/test_bvp.py compares it with ``scipy.linalg.expm``);
+        non-finite when ``A`` is, or when its exponential overflows.
+    """
+    d = A.shape[0]
+    norm = float(np.abs(A).sum(axis=0).max())
+    s = max(0, math.ceil(math.log2(8.0 * norm))) if 0.0 < norm < math.inf else 0
+    X = A * 2.0**-s
+    E = np.eye(d) + X / _EXPM_DEGREE
+    diag = E.reshape(-1)[:: d + 1]  # a view: Horner's "+ I" in place
+    for k in range(_EXPM_DEGREE - 1, 0, -1):  # I + X/1 (I + X/2 (I + ... X/10))
+        E = X @ E
+        E *= 1.0 / k
+        diag = E.reshape(-1)[:: d + 1]
+        diag += 1.0
+    for _ in range(s):
+        E = E @ E
+    return E
 
 
 def _matmul(A, B):
