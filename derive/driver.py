@@ -13,7 +13,10 @@ of :mod:`sasaki.derive.cache`):
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``equations``
-    ``equations.md`` and ``equations.tex``.
+    ``equations.md`` and ``equations.tex``;
+``knot_conditions``
+    ``knot_conditions.json``, the spline knot and natural-end conditions
+    (:mod:`sasaki.derive.knots`).
 
 Units run on two *lanes*, single-process pools whose sympy caches persist
 from task to task: T^(2)SO(3), by far the costliest derivation, and the
@@ -109,6 +112,12 @@ class Unit:
     cost: float = 0.0  # the costliest ready unit runs first
 
 
+def _knots() -> dict[str, str]:
+    from . import knots
+
+    return knots.knot_conditions_json()
+
+
 def _labels() -> tuple[str, ...]:
     from . import paper_check
 
@@ -141,6 +150,8 @@ def plan() -> list[Unit]:
     for lab in _labels():
         key = cache.sha_bytes(f"{paper_key} {lab}".encode())
         units.append(Unit(f"paper_check {lab}", key, _paper, (lab,), lane=int(lab in HEAVY_LABELS)))
+    key = cache.unit_key("knot_conditions", ["sasaki.derive.knots"], data=DRIVER_FILES)
+    units.append(Unit("knot_conditions", key, _knots, ()))
     key = cache.unit_key("equations", ["sasaki.derive.equations"], data=DRIVER_FILES)
     deps = tuple(f"normal_forms {f}" for f in sorted(nf_key))
     units.append(Unit("equations", key, _equations, (), deps, lane=0))
@@ -253,6 +264,7 @@ def _assemble(values: dict[str, object]) -> dict[str, str]:
     out["paper_check.json"] = json.dumps(results, indent=2, sort_keys=True) + "\n"
     out["paper_check.md"] = paper_check.to_markdown(results)
     out.update(values["equations"])  # type: ignore[arg-type]
+    out.update(values["knot_conditions"])  # type: ignore[arg-type]
     for s in SYSTEM_NAMES:
         out.update(values[f"render {s}"])  # type: ignore[arg-type]
     return out

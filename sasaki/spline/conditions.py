@@ -1,0 +1,192 @@
+"""The knot and end conditions of a spline, as linear maps on the knot jets.
+
+The conditions themselves are derived from the engine's boundary terms and
+shipped as ``generated/knot_conditions.json`` (:mod:`sasaki.derive.knots`):
+at an interior knot with only the attitude given the jets
+``W0 .. W_(2k-3)`` are continuous and the top one ``W_(2k-2)`` jumps; with
+the velocity given too, fewer are continuous; at a free end some jets are
+fixed linear combinations of lower ones.  This module turns them into the
+two linear maps the Newton iteration of :mod:`sasaki.spline.newton` uses,
+per knot ``i``:
+
+* the start jets ``s_i = c_i + E_i u_i`` (shape=[3 m]) of segment ``i`` from
+  its unknowns ``u_i`` (``m = 2k - 1`` jets ``W0 .. W_(2k-2)``);
+* the rows at knot ``i + 1``: the attitude mismatch ``log(R_(i+1)^T R_end)``,
+  then ``P_(i+1) w_end - Q_(i+1) s_(i+1) - d_(i+1)`` on the end jets
+  ``w_end`` of segment ``i``.
+"""
+from __future__ import annotations
+
+import functools
+import json
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+__all__ = ["SplineProblem", "SPLINE_PROBLEMS", "KnotMaps", "knot_conditions", "end_rules"]
+
+
+@dataclass(frozen=True)
+class SplineProblem:
+    """One spline problem: its system, functional and end rule (see :data:`SPLINE_PROBLEMS`)."""
+
+    name: str
+    system: str  # the generated system (sasaki.layouts)
+    functional: str  # its entry in generated/knot_conditions.json
+    scalars: tuple[str, ...]  # tension parameters
+    #: jets fixed at an end whose velocity is given, besides W0: "W1" (given,
+    #: ``quintic_tension``) or "natural" (the velocity_given natural conditions)
+    given_end: str
+
+
+SPLINE_PROBLEMS = {
+    "cubic": SplineProblem("cubic", "cubic", "cubic_tension", (), "natural"),
+    "cubic_tension": SplineProblem("cubic_tension", "cubic_tension", "cubic_tension", ("eps",),
+                                   "natural"),
+    "quintic_tension": SplineProblem("quintic_tension", "quintic_tension", "quintic_tension",
+                                     ("eps1", "eps2"), "W1"),
+    "natural_quintic_tension": SplineProblem(
+        "natural_quintic_tension", "quintic_tension", "quintic_tension", ("eps1", "eps2"),
+        "natural"),
+}
+
+
+@functools.cache
+def knot_conditions() -> dict:
+    """``generated/knot_conditions.json``: ``{functional: conditions}``."""
+    text = resources.files("sasaki.generated").joinpath("knot_conditions.json").read_text()
+    return json.loads(text)["functionals"]
+
+
+def _coefficient(expr: str, params: dict) -> float:
+    """A scalar coefficient of the JSON (``"eps2**2"``, or ``""`` for none) at ``params``."""
+    return float(eval(expr, {"__builtins__": {}}, dict(params)))  # noqa: S307 - generated, tiny
+
+
+def end_rules(problem: SplineProblem, velocity_given: bool, params: dict) -> dict:
+    """The jets fixed at an end: ``{jet: (value key or None, {lower jet: coefficient})}``.
+
+    ``value key`` names the datum the jet equals (``"W0"`` the end velocity,
+    ``"W1"`` the end acceleration of ``quintic_tension``), ``None`` a natural
+    condition ``jet = sum coefficient * lower``.
+    """
+    cond = knot_conditions()[problem.functional]["natural_end"]
+    if not velocity_given:
+        rules = cond["velocity_free"]
+        return {j: (None, {lo: _coefficient(c, params) for lo, c in r.items()})
+                for j, r in rules.items()}
+    out = {"W0": ("W0", {})}
+    if problem.given_end == "W1":
+        out["W1"] = ("W1", {})
+    else:
+        out.update({j: (None, {lo: _coefficient(c, params) for lo, c in r.items()})
+                    for j, r in cond["velocity_given"].items()})
+    return out
+
+
+@dataclass
+class KnotMaps:
+    """The linear maps of one knot (module docstring); ``m`` jets of 3 components.
+
+    ``E`` (3m, nu) and ``c`` (3m,): start jets of the segment leaving the knot
+    (none at the last knot); ``P`` (r, 3m), ``Q`` (r, 3m) and ``d`` (r,): the
+    rows after the attitude mismatch of the segment arriving at the knot (none
+    at the first knot).
+    """
+
+    E: np.ndarray | None
+    c: np.ndarray | None
+    P: np.ndarray | None
+    Q: np.ndarray | None
+    d: np.ndarray | None
+
+    @property
+    def nu(self) -> int:
+        return 0 if self.E is None else self.E.shape[1]
+
+
+def _sel(m: int, jets) -> np.ndarray:
+    """Rows selecting ``jets`` (names ``W<k>``) from the stacked jets (3m,)."""
+    S = np.zeros((3 * len(jets), 3 * m))
+    for r, j in enumerate(jets):
+        k = int(j[1:])
+        S[3 * r:3 * r + 3, 3 * k:3 * k + 3] = np.eye(3)
+    return S
+
+
+def _parametrise(m: int, rules: dict, data: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(E, c)`` with ``s = c + E u`` meeting ``rules`` (:func:`end_rules`); ``u`` holds
+    the free jets in increasing order.  A rule's lower jets are free or fixed earlier."""
+    free = [k for k in range(m) if f"W{k}" not in rules]
+    E = np.zeros((3 * m, 3 * len(free)))
+    c = np.zeros(3 * m)
+    for col, k in enumerate(free):
+        E[3 * k:3 * k + 3, 3 * col:3 * col + 3] = np.eye(3)
+    for j in sorted(rules, key=lambda n: int(n[1:])):
+        k = int(j[1:])
+        key, combo = rules[j]
+        rows = slice(3 * k, 3 * k + 3)
+        if key is not None:
+            c[rows] = data[key]
+        for lo, coef in combo.items():
+            lr = slice(3 * int(lo[1:]), 3 * int(lo[1:]) + 3)
+            E[rows] += coef * E[lr]
+            c[rows] += coef * c[lr]
+    return E, c
+
+
+def _end_rows(m: int, rules: dict, data: dict) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, d)``: the end rows ``P w - d = 0`` of ``rules`` on the end jets ``w`` (3m,)."""
+    P = np.zeros((3 * len(rules), 3 * m))
+    d = np.zeros(3 * len(rules))
+    for r, j in enumerate(sorted(rules, key=lambda n: int(n[1:]))):
+        key, combo = rules[j]
+        k = int(j[1:])
+        P[3 * r:3 * r + 3, 3 * k:3 * k + 3] = np.eye(3)
+        for lo, coef in combo.items():
+            lk = int(lo[1:])
+            P[3 * r:3 * r + 3, 3 * lk:3 * lk + 3] -= coef * np.eye(3)
+        if key is not None:
+            d[3 * r:3 * r + 3] = data[key]
+    return P, d
+
+
+def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
+              ends: dict) -> list[KnotMaps]:
+    """The maps of every knot ``0 .. N``.
+
+    Parameters
+    ----------
+    problem : SplineProblem
+    params : dict
+        The tension scalars (for the natural conditions' coefficients).
+    velocities : ndarray, shape=[N + 1, 3]
+        The given body velocities, NaN rows where a knot's velocity is free.
+    ends : dict
+        ``{"W1_0": (3,), "W1_T": (3,)}``: the end accelerations of ``quintic_tension``.
+    """
+    kc = knot_conditions()[problem.functional]
+    m = len(kc["state_jets"])
+    N = velocities.shape[0] - 1
+    out = []
+    for i in range(N + 1):
+        given = bool(np.isfinite(velocities[i]).all())
+        if i in (0, N):
+            rules = end_rules(problem, given, params)
+            data = {"W0": velocities[i], "W1": ends["W1_0" if i == 0 else "W1_T"]}
+            E, c = _parametrise(m, rules, data) if i == 0 else (None, None)
+            P, d = _end_rows(m, rules, data) if i == N else (None, None)
+            out.append(KnotMaps(E, c, P, None if P is None else np.zeros_like(P), d))
+            continue
+        knot = kc["velocity_knot" if given else "attitude_knot"]
+        rules = {"W0": ("W0", {})} if given else {}
+        E, c = _parametrise(m, rules, {"W0": velocities[i]})
+        cont = [j for j in knot["continuous"] if j not in rules]
+        S = _sel(m, cont)
+        Pg, dg = _end_rows(m, rules, {"W0": velocities[i]})
+        P = np.vstack([Pg, S])
+        Q = np.vstack([np.zeros_like(Pg), S])
+        d = np.concatenate([dg, np.zeros(S.shape[0])])
+        out.append(KnotMaps(E, c, P, Q, d))
+    return out

@@ -1,0 +1,100 @@
+"""The piecewise solution of :func:`sasaki.solve_spline`: a BVP solution with knots."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from sasaki.bvp.solution import BVPSolution
+from sasaki.fileio import write_via
+
+__all__ = ["SplineSolution", "load_spline"]
+
+_FORMAT = 1
+
+
+class SplineSolution(BVPSolution):
+    """A converged spline: the interface of :class:`sasaki.bvp.BVPSolution` plus its knots.
+
+    ``sol(t)``, ``sol.R(t)``, ``sol.field(name, t)``, ``sol.cost`` as for a
+    two-point solution (at a knot the state is the right-hand one: the top jet
+    may jump there); ``sol.knots`` (N+1,), ``sol.waypoints`` (N+1, 3, 3),
+    ``sol.velocities`` (N+1, 3; NaN rows where free), ``sol.left`` and
+    ``sol.right`` (N, n): the states at the start and end of every segment,
+    and ``sol.jumps`` (N-1, 3, m): every jet's jump ``right - left`` at each
+    interior knot (``[W_k]`` in row ``k``).
+    """
+
+    def __init__(self, problem, params, knots, waypoints, velocities, ends, trajectory,
+                 history, info, starts, ends_states):
+        knots = np.asarray(knots, float)
+        data = {"T": float(knots[-1] - knots[0]), "R0": waypoints[0], "R1": waypoints[-1],
+                "Omega0": trajectory.field("W0", knots[0]),
+                "Omega1": trajectory.field("W0", knots[-1])}
+        if problem == "quintic_tension":
+            data.update(W1_0=ends["W1_0"], W1_T=ends["W1_T"])
+        super().__init__(problem, params, data, trajectory, len(history), history, info)
+        self.knots = knots
+        self.waypoints = np.asarray(waypoints, float)
+        self.velocities = np.asarray(velocities, float)
+        self.ends = {k: np.asarray(v, float) for k, v in ends.items()}
+        self.starts = np.asarray(starts, float)  # (N, n): segment starts (right states)
+        self.finals = np.asarray(ends_states, float)  # (N, n): segment ends (left states)
+
+    def __repr__(self):
+        return (f"<SplineSolution {self.problem} through {len(self.knots)} waypoints "
+                f"cost={self.cost:.6g} residual={self.residual:.2e}>")
+
+    @property
+    def jumps(self) -> np.ndarray:
+        """``(N-1, m, 3)``: ``W_k(t_i+) - W_k(t_i-)`` at each interior knot."""
+        d = self.starts[1:, 9:] - self.finals[:-1, 9:]
+        return d.reshape(d.shape[0], -1, 3)
+
+    def save(self, path) -> Path:
+        """Write an ``.npz`` atomically; :func:`load_spline` reads it back."""
+        import sasaki
+
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        meta = {"format": _FORMAT, "kind": "sasaki.SplineSolution", "problem": self.problem,
+                "system": self.system_name,
+                "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
+                "info": self.info, "versions": {"sasaki": sasaki.__version__}}
+        arrays = {"t": self.trajectory.t, "states": self.trajectory.states,
+                  "residual_history": np.asarray(self.residual_history, float),
+                  "J": np.asarray(self.params["J"], float), "knots": self.knots,
+                  "waypoints": self.waypoints, "velocities": self.velocities,
+                  "starts": self.starts, "finals": self.finals,
+                  **{f"end_{k}": v for k, v in self.ends.items()}}
+        return write_via(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)),
+                                                    **arrays))
+
+    @classmethod
+    def load(cls, path, system=None, backend="auto"):
+        return load_spline(path, system=system, backend=backend)
+
+
+def load_spline(path, system=None, backend: str = "auto") -> SplineSolution:
+    """Load a :class:`SplineSolution` written by :meth:`SplineSolution.save`."""
+    from sasaki.integration import Trajectory
+
+    with np.load(path, allow_pickle=False) as z:
+        meta = json.loads(str(z["meta"])) if "meta" in z else {}
+        if meta.get("kind") != "sasaki.SplineSolution":
+            raise ValueError(f"{path}: not a sasaki spline solution (kind {meta.get('kind')!r})")
+        if meta.get("format", 0) > _FORMAT:
+            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
+        a = {k: z[k] for k in z.files}
+    if system is None:
+        from sasaki.dynamics import load_system
+
+        system = load_system(meta["system"], backend=backend)
+    params = {"J": a["J"], **meta["scalars"]}
+    traj = Trajectory(system.bind(**params), a["t"], a["states"], "rk8")
+    ends = {k[4:]: a[k] for k in a if k.startswith("end_")}
+    return SplineSolution(meta["problem"], params, a["knots"], a["waypoints"], a["velocities"],
+                          ends, traj, a["residual_history"].tolist(), meta["info"], a["starts"],
+                          a["finals"])
