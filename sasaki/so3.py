@@ -41,12 +41,10 @@ argument; they agree with the vectorised functions to rounding (tested).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
-# one implementation of the check, in the validation module; re-exported for callers of so3
-from .validation import rotation as validate_rotation
 
 __all__ = [
     "hat",
@@ -65,7 +63,9 @@ __all__ = [
     "right_jacobian_inv1",
     "left_jacobian_inv1",
     "right_jacobian_inv_derivative",
-    "validate_rotation",
+    "Quaternion",
+    "QUATERNION_ORDERS",
+    "quaternion_matrix",
 ]
 
 Array = NDArray[np.float64]
@@ -245,7 +245,7 @@ def log(R: ArrayLike) -> Array:
     Parameters
     ----------
     R : array_like, shape=[..., 3, 3]
-        Rotation matrices (not validated; see :func:`validate_rotation`).
+        Rotation matrices (not validated; see :func:`sasaki.validation.rotation`).
 
     Returns
     -------
@@ -304,6 +304,91 @@ def project_to_so3(M: ArrayLike) -> Array:
     U = U.copy()
     U[..., :, 2] *= d[..., None]
     return U @ Vt
+
+
+#: the component orders a :class:`Quaternion` may state: scalar first, scalar last
+QUATERNION_ORDERS = ("wxyz", "xyzw")
+
+
+@dataclass(frozen=True, eq=False)
+class Quaternion:
+    """A unit quaternion, or a stack of them, with its component order stated.
+
+    Both orders are common, so a bare length-4 array is never read as a
+    rotation: ``"xyzw"`` (scalar last) is scipy's ``Rotation.from_quat`` and
+    ROS messages; ``"wxyz"`` (scalar first) is most texts, MATLAB and Eigen's
+    ``Quaternion(w, x, y, z)`` constructor.  ``q = (cos(t/2), sin(t/2) n)`` in
+    scalar-first order is the rotation ``exp(hat(t n))``; ``q`` and ``-q`` are
+    the same rotation.
+
+    Parameters
+    ----------
+    q : array_like, shape=[4] or [N, 4]
+        Real components in the stated order.  Finiteness and ``| |q| - 1 |
+        <= 1e-6`` (:data:`sasaki.validation.QUATERNION_NORM_TOL`) are checked
+        where the quaternion is used as a rotation, so the message can name
+        the argument (and the index of a bad one in a stack).
+    order : ``"wxyz"`` or ``"xyzw"``
+        Required: there is no default.
+
+    Examples
+    --------
+    >>> from sasaki import validation
+    >>> R = validation.rotation_like(Quaternion([0, 0, 0, 1], order="wxyz"), "R")  # pi about z
+    """
+
+    q: Array
+    order: str
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.order, str) and self.order in QUATERNION_ORDERS):
+            raise ValueError(
+                f"Quaternion order must be 'wxyz' (scalar first) or 'xyzw' (scalar last, "
+                f"scipy's), got {self.order!r}"
+            )
+        try:
+            a = np.array(self.q, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"Quaternion q must be real numbers, got {self.q!r}") from None
+        if a.ndim not in (1, 2) or a.shape[-1] != 4:
+            raise ValueError(f"Quaternion q must have shape (4,) or (N, 4), got shape {a.shape}")
+        a.setflags(write=False)  # frozen: the components cannot change behind a check
+        object.__setattr__(self, "q", a)
+
+    def wxyz(self) -> Array:
+        """The components in scalar-first order, shape=[4] or [N, 4] (a new array)."""
+        return self.q.copy() if self.order == "wxyz" else self.q[..., [3, 0, 1, 2]]
+
+
+def quaternion_matrix(q: ArrayLike) -> Array:
+    """Rotation matrices of unit quaternions in scalar-first order (not validated).
+
+    Parameters
+    ----------
+    q : array_like, shape=[..., 4]
+        ``(w, x, y, z)`` with ``w^2 + x^2 + y^2 + z^2 = 1``.
+
+    Returns
+    -------
+    ndarray, shape=[..., 3, 3]
+        ``I + 2 w hat(v) + 2 hat(v)^2`` with ``v = (x, y, z)``: the rotation
+        ``exp(hat(t n))`` for ``q = (cos(t/2), sin(t/2) n)``.
+    """
+    q = np.asarray(q, dtype=np.float64)
+    if q.ndim < 1 or q.shape[-1] != 4:
+        raise ValueError(f"q must have shape (..., 4); got shape {q.shape}")
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    out = np.empty(q.shape[:-1] + (3, 3))
+    out[..., 0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    out[..., 0, 1] = 2.0 * (x * y - w * z)
+    out[..., 0, 2] = 2.0 * (x * z + w * y)
+    out[..., 1, 0] = 2.0 * (x * y + w * z)
+    out[..., 1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    out[..., 1, 2] = 2.0 * (y * z - w * x)
+    out[..., 2, 0] = 2.0 * (x * z - w * y)
+    out[..., 2, 1] = 2.0 * (y * z + w * x)
+    out[..., 2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    return out
 
 
 def distance(R1: ArrayLike, R2: ArrayLike) -> Array:

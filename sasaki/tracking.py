@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import so3
+from . import validation
 from .errors import AccuracyWarning
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
@@ -90,7 +90,7 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
             f"y0_nominal must be a state of {_nominal_system(nominal)!r}, "
             f"got shape {y0_nominal.shape}"
         )
-    Rd0 = so3.validate_rotation(y0_nominal[nom["R"]].reshape(3, 3), "R_d(0)")
+    Rd0 = validation.rotation(y0_nominal[nom["R"]].reshape(3, 3), "R_d(0)")
     Wd0 = y0_nominal[nom["W0"]]
     R0 = Rd0 @ scenario.offset_rotation
     sl = slices(system)

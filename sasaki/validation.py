@@ -15,17 +15,26 @@ file location such as ``"f.toml: vehicle.J"``).  Single 3-vectors and 3x3
 matrices are checked in float arithmetic: a solve validates its data in a few
 microseconds.
 
+:func:`rotation_like` and :func:`rotations_like` take a rotation (or a stack of
+waypoints) in the forms of the ecosystem: a matrix, a rotation vector, a
+:class:`sasaki.so3.Quaternion` (its component order stated) or a scipy
+``Rotation``; they return matrices, and a float64 ``(3, 3)`` ndarray costs
+what :func:`rotation` does.
+
 :func:`plain_numbers` is the extra strictness of data read from files, where
 a string or a boolean is a typo rather than a number.
 """
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from . import so3  # numerical SO(3) (numpy only; it imports nothing of sasaki)
 
 __all__ = [
     "finite_scalar",
@@ -37,11 +46,16 @@ __all__ = [
     "inertia",
     "inverse_inertia",
     "rotation",
+    "rotation_like",
+    "rotations_like",
     "state",
     "plain_numbers",
 ]
 
 Array = NDArray[np.float64]
+#: a rotation in any form :func:`rotation_like` accepts (a matrix, a rotation vector,
+#: a :class:`sasaki.so3.Quaternion`, a scipy ``Rotation``): for type hints
+RotationLike = Any
 
 _I3 = np.eye(3)
 #: relative bound on ``max |J - J^T|`` (to ``max |J|``) below which ``J`` counts as
@@ -49,6 +63,9 @@ _I3 = np.eye(3)
 SYMMETRY_RTOL = 1e-12
 #: bound on ``max |J Jinv - I|`` for a given ``Jinv``
 INVERSE_TOL = 1e-9
+#: bound on ``| |q| - 1 |`` of a quaternion given as a rotation (it is then normalised):
+#: quaternions printed to 7 digits pass, a non-unit one (a scaled or garbled q) does not
+QUATERNION_NORM_TOL = 1e-6
 
 
 def _not_real(x: Any, name: str) -> ValueError:
@@ -302,6 +319,163 @@ def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
         f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
         f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
     )
+
+
+_FORMS = ("a 3x3 rotation matrix, a rotation vector (3,), a sasaki.Quaternion or a "
+          "scipy.spatial.transform.Rotation")
+_STACKS = ("rotation matrices (N, 3, 3), rotation vectors (N, 3), a list of single rotations, "
+           "a sasaki.Quaternion holding (N, 4) or a stacked scipy Rotation")
+
+
+def _bare_quaternion(name: str, shape: tuple) -> ValueError:
+    return ValueError(
+        f"{name} has shape {shape}: quaternions whose component order is not stated (both "
+        f"scalar first and scalar last are common); pass sasaki.Quaternion(q, order='wxyz') "
+        f"(scalar first) or sasaki.Quaternion(q, order='xyzw') (scalar last, scipy's), or a "
+        f"scipy Rotation"
+    )
+
+
+def _scipy_rotation(value: Any) -> bool:
+    """Whether ``value`` is a ``scipy.spatial.transform.Rotation`` (scipy is not imported:
+    a caller holding one has imported it)."""
+    mod = sys.modules.get("scipy.spatial.transform")
+    return mod is not None and isinstance(value, mod.Rotation)
+
+
+def _quaternion_matrices(Q: Any, name: str, stacked: bool) -> Array:
+    """``(N, 3, 3)`` matrices of a :class:`sasaki.so3.Quaternion` (``q`` of shape (4,) as N = 1),
+    each ``q`` finite and of norm within :data:`QUATERNION_NORM_TOL` of 1, then normalised."""
+    q = np.atleast_2d(Q.wxyz())
+    norm = np.sqrt(np.einsum("ij,ij->i", q, q))
+    bad = ~(np.abs(norm - 1.0) <= QUATERNION_NORM_TOL)  # NaN fails
+    if bad.any():
+        i = int(np.argmax(bad))
+        where = f"{name}[{i}]" if stacked else name
+        given = Q.q[i] if stacked else Q.q
+        raise ValueError(
+            f"{where} must be a unit quaternion (| |q| - 1 | <= {QUATERNION_NORM_TOL:g}), got "
+            f"q = {given.tolist()} ({Q.order}), |q| = {float(norm[i])!r}"
+        )
+    return so3.quaternion_matrix(q / norm[:, None])
+
+
+def rotation_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -> Array:
+    """One rotation in any of the accepted forms, as a new ``(3, 3)`` float64 matrix.
+
+    Parameters
+    ----------
+    value : one of
+        * array_like, shape=[3, 3]: a rotation matrix, checked by :func:`rotation`
+          (a float64 ndarray takes this path first: it costs what :func:`rotation` does);
+        * array_like, shape=[3]: a rotation vector ``r`` (rad), ``R = exp(hat(r))``
+          (:func:`sasaki.so3.exp`; any angle, ``|r|`` near ``pi`` included);
+        * :class:`sasaki.so3.Quaternion` holding one ``q`` (shape [4]) with its order
+          stated; ``| |q| - 1 | <= 1e-6`` (:data:`QUATERNION_NORM_TOL`), then normalised;
+        * a single ``scipy.spatial.transform.Rotation``.
+
+        A bare length-4 array is refused: its order (``wxyz`` or ``xyzw``) is unknown.
+    name : str
+        How the value is called in error messages (``"R0"``).
+    tol : float
+        Passed to :func:`rotation` for matrices.
+
+    Returns
+    -------
+    ndarray, shape=[3, 3]
+    """
+    if type(value) is np.ndarray and value.shape == (3, 3):  # the common case, first
+        return rotation(value, name, tol).copy()
+    if isinstance(value, so3.Quaternion):
+        if value.q.ndim != 1:
+            raise ValueError(f"{name} must be a single rotation, got a Quaternion holding "
+                             f"{len(value.q)} quaternions (q of shape {value.q.shape})")
+        return _quaternion_matrices(value, name, stacked=False)[0]
+    if _scipy_rotation(value):
+        if not value.single:
+            raise ValueError(f"{name} must be a single rotation, got a stacked scipy Rotation "
+                             f"of {len(value)} rotations")
+        return rotation(value.as_matrix(), name, tol).copy()
+    try:
+        A = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {_FORMS}, got {value!r}") from None
+    if A.shape == (3, 3):
+        return rotation(A, name, tol)
+    if A.shape == (3,):
+        return so3.exp(vector3(A, name))
+    if A.shape == (4,):
+        raise _bare_quaternion(name, A.shape)
+    got = f"got {value!r}" if A.ndim == 0 else f"got shape {A.shape}"
+    raise ValueError(f"{name} must be {_FORMS} (one rotation), {got}")
+
+
+def _is_object_form(v: Any) -> bool:
+    return isinstance(v, so3.Quaternion) or _scipy_rotation(v)
+
+
+def rotations_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -> Array:
+    """A stack of rotations (waypoints) in any of the accepted forms, as ``(N, 3, 3)``.
+
+    Parameters
+    ----------
+    value : one of
+        * array_like, shape=[N, 3, 3]: rotation matrices;
+        * array_like, shape=[N, 3]: rotation vectors (rad) (a ``(3, 3)`` array is
+          three rotation vectors here, not one matrix);
+        * a list or tuple of single rotations in any mix of the forms of
+          :func:`rotation_like`;
+        * a :class:`sasaki.so3.Quaternion` holding ``q`` of shape [N, 4];
+        * a stacked (1-D) ``scipy.spatial.transform.Rotation``.
+
+        ``N >= 1``.  Bare ``(N, 4)`` arrays are refused (the order is unknown).
+    name : str
+        How the stack is called; an error names the bad waypoint as ``name[i]``.
+    tol : float
+        Passed to :func:`rotation` for matrices.
+
+    Returns
+    -------
+    ndarray, shape=[N, 3, 3]
+        A new array.
+    """
+    if isinstance(value, so3.Quaternion):
+        if value.q.ndim != 2:
+            raise ValueError(f"{name} must be a stack of rotations, got a Quaternion holding one "
+                             f"q; pass Quaternion(q) with q of shape (N, 4), or a list")
+        return _quaternion_matrices(value, name, stacked=True)
+    if _scipy_rotation(value):
+        if value.single:
+            raise ValueError(f"{name} must be a stack of rotations, got a single scipy Rotation; "
+                             f"pass a stacked one (Rotation.concatenate) or a list")
+        value = value.as_matrix()
+        if value.ndim != 3:
+            raise ValueError(f"{name} must be a 1-D stack of rotations, got a scipy Rotation "
+                             f"of shape {value.shape[:-2]}")
+    elif isinstance(value, (list, tuple)) and any(map(_is_object_form, value)):
+        return _stack_each(value, name, tol)
+    try:
+        A = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        if isinstance(value, (list, tuple)):  # ragged: a mix of vectors and matrices
+            return _stack_each(value, name, tol)
+        raise ValueError(f"{name} must be {_STACKS}, got {value!r}") from None
+    if A.size == 0:
+        raise ValueError(f"{name} must hold at least one rotation, got none (shape {A.shape})")
+    if A.ndim in (2, 3) and A.shape[1:] in ((3,), (3, 3)):
+        bad = ~np.isfinite(A.reshape(len(A), -1)).all(axis=1)
+        if bad.any():
+            i = int(np.argmax(bad))
+            raise ValueError(f"{name}[{i}] must be finite, got {A[i].tolist()}")
+        return rotation(A, name, tol) if A.ndim == 3 else so3.exp(A)
+    if A.ndim == 2 and A.shape[1] == 4:
+        raise _bare_quaternion(name, A.shape)
+    got = f"got {value!r}" if A.ndim == 0 else f"got shape {A.shape}"
+    raise ValueError(f"{name} must be {_STACKS}, {got}")
+
+
+def _stack_each(value: list | tuple, name: str, tol: float) -> Array:
+    return np.stack([rotation_like(v, f"{name}[{i}]", tol=tol) for i, v in enumerate(value)])
 
 
 def state(

@@ -17,7 +17,7 @@ import pytest
 from scipy.linalg import expm, expm_frechet, polar
 from scipy.spatial.transform import Rotation
 
-from sasaki import so3
+from sasaki import so3, validation
 
 EPS = np.finfo(np.float64).eps
 PI = np.pi
@@ -257,7 +257,7 @@ def test_project_to_so3(rng):
     np.testing.assert_allclose(so3.project_to_so3(R), R, rtol=0, atol=16 * EPS)  # attained 3.5 EPS
     M = R + 1e-3 * rng.normal(size=R.shape)
     P = so3.project_to_so3(M)
-    so3.validate_rotation(P, tol=1e-13)
+    validation.rotation(P, tol=1e-13)
     ref = np.stack([polar(m)[0] for m in M])  # det > 0 for these small perturbations
     np.testing.assert_allclose(P, ref, rtol=0, atol=1e-14)
     # A reflection is sent to a rotation (the det fix).
@@ -291,7 +291,7 @@ def test_vectorisation_shapes_and_values(rng, lead):
         np.testing.assert_allclose(out, loop, rtol=0, atol=4 * np.finfo(float).eps * np.pi)
     assert so3.distance(R, R).shape == lead
     assert so3.project_to_so3(R).shape == lead + (3, 3)
-    assert so3.validate_rotation(R).shape == lead + (3, 3)
+    assert validation.rotation(R).shape == lead + (3, 3)
 
 
 def test_log_vectorised_mixes_both_branches(rng):
@@ -320,7 +320,7 @@ def test_vector_functions_reject_wrong_shapes(f, shape):
         f(np.zeros(shape))
 
 
-@pytest.mark.parametrize("f", [so3.log, so3.vee, so3.project_to_so3, so3.validate_rotation])
+@pytest.mark.parametrize("f", [so3.log, so3.vee, so3.project_to_so3, validation.rotation])
 @pytest.mark.parametrize("shape", [(3,), (3, 4), (4, 3), (2, 2, 2), (9,)])
 def test_matrix_functions_reject_wrong_shapes(f, shape):
     with pytest.raises(ValueError, match=r"shape \(\.\.\., 3, 3\); got shape " + re_shape(shape)):
@@ -329,7 +329,7 @@ def test_matrix_functions_reject_wrong_shapes(f, shape):
 
 def test_validate_rotation_accepts_rotations():
     R = Rotation.random(10, random_state=9).as_matrix()
-    out = so3.validate_rotation(R.tolist())
+    out = validation.rotation(R.tolist())
     assert out.dtype == np.float64
     np.testing.assert_array_equal(out, R)
 
@@ -339,7 +339,7 @@ def test_validate_rotation_non_finite(bad):
     R = np.eye(3)
     R[1, 2] = bad
     with pytest.raises(ValueError, match="Q has 1 non-finite entry"):
-        so3.validate_rotation(R, name="Q")
+        validation.rotation(R, name="Q")
 
 
 @pytest.mark.parametrize(
@@ -352,7 +352,7 @@ def test_validate_rotation_non_finite(bad):
 )
 def test_validate_rotation_reports_norm_and_det(M, orth, det):
     with pytest.raises(ValueError) as exc:
-        so3.validate_rotation(M, name="R0")
+        validation.rotation(M, name="R0")
     msg = str(exc.value)
     assert msg.startswith("R0 is not a rotation matrix")
     assert f"||R^T R - I||_F = {orth}" in msg
@@ -366,8 +366,8 @@ def test_validate_rotation_reports_worst_index_and_tol():
     R[0, 1] *= 1.0001
     msg = r"R\[1, 2\] is not a rotation matrix \(2 of 6 matrices fail\)"
     with pytest.raises(ValueError, match=msg):
-        so3.validate_rotation(R)
-    so3.validate_rotation(R, tol=1e-2)  # loose tolerance accepts both
+        validation.rotation(R)
+    validation.rotation(R, tol=1e-2)  # loose tolerance accepts both
 
 
 # --------------------------------------------------------------------------

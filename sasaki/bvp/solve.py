@@ -42,7 +42,9 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         ``"natural_quintic_tension"``, ``"min_command"``, ``"min_command_clamped"``
         or ``"min_command_mixed"`` (see :mod:`sasaki.bvp.problems`).
     T : horizon ``> 0``.
-    R0, R1 : rotations ``(3, 3)`` at ``t = 0`` and ``t = T``.
+    R0, R1 : rotations at ``t = 0`` and ``t = T``: each a ``(3, 3)`` matrix, a rotation
+        vector ``(3,)``, a :class:`sasaki.Quaternion` (its order stated) or a single
+        scipy ``Rotation`` (:func:`sasaki.validation.rotation_like`).
     Omega0, Omega1 : body angular velocities ``(3,)`` at both ends.
     J : inertia (symmetric positive definite ``(3, 3)``).
     eps : tension of ``cubic_tension`` (default 0); eps1, eps2 : tensions of
@@ -247,10 +249,8 @@ def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
     T = validation.positive(T, "T")
     if T < MIN_HORIZON:
         raise ValueError(f"T must be >= {MIN_HORIZON:g} s (a horizon, in seconds), got {T!r}")
-    R0 = validation.rotation(R0, "R0").copy()
-    R1 = validation.rotation(R1, "R1").copy()
-    if R0.shape != (3, 3) or R1.shape != (3, 3):
-        raise ValueError(f"R0 and R1 must be single (3, 3) rotations, got {R0.shape}, {R1.shape}")
+    R0 = validation.rotation_like(R0, "R0")
+    R1 = validation.rotation_like(R1, "R1")
     Om0 = validation.vector3(Omega0, "Omega0")
     Om1 = validation.vector3(Omega1, "Omega1")
     if spec.name == "quintic_tension":

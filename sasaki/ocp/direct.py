@@ -472,8 +472,8 @@ def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, inter
         taus.append(None if not need else validation.vector3(np.zeros(3) if v is None else v,
                                                             name))
     P = _Problem(
-        T=validation.positive(T, "T"), R0=validation.rotation(R0, "R0").copy(),
-        R1=validation.rotation(R1, "R1").copy(),
+        T=validation.positive(T, "T"), R0=validation.rotation_like(R0, "R0"),
+        R1=validation.rotation_like(R1, "R1"),
         Omega0=validation.vector3(Omega0, "Omega0"), Omega1=validation.vector3(Omega1, "Omega1"),
         J=validation.inertia(J, "J"), C=validation.positive(C, "C"), K=validation.positive(K, "K"),
         tau0=taus[0], tauT=taus[1],
@@ -523,8 +523,8 @@ def _guess_function(guess: Any, C: float, K: float) -> Callable:
 
 
 def solve_min_command(
-    T: float, R0: ArrayLike, R1: ArrayLike, Omega0: ArrayLike, Omega1: ArrayLike,
-    J: ArrayLike, C: float, K: float, *, tau0: ArrayLike | None = None,
+    T: float, R0: validation.RotationLike, R1: validation.RotationLike, Omega0: ArrayLike,
+    Omega1: ArrayLike, J: ArrayLike, C: float, K: float, *, tau0: ArrayLike | None = None,
     tauT: ArrayLike | None = None, ends: str = "free", M_max: float | None = None,
     intervals: int = DEFAULT_INTERVALS, degree: int = DEFAULT_DEGREE, tol: float = 1e-12,
     guess: Any = None, max_iter: int = 500, ipopt_options: dict | None = None,
@@ -535,8 +535,10 @@ def solve_min_command(
     ----------
     T : float
         Horizon, > 0.
-    R0, R1 : array_like, shape=[3, 3]
-        ``R(0)`` and ``R(T)``, rotations.
+    R0, R1 : array_like, shape=[3, 3], or another rotation form
+        ``R(0)`` and ``R(T)``: matrices, rotation vectors ``(3,)``,
+        :class:`sasaki.Quaternion` or single scipy ``Rotation``
+        (:func:`sasaki.validation.rotation_like`).
     Omega0, Omega1 : array_like, shape=[3]
         ``Omega(0)`` and ``Omega(T)`` (body frame).
     J : array_like, shape=[3, 3]
