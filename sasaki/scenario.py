@@ -11,13 +11,22 @@ the template for a user's own file::
     [vehicle]
     J = [[0.082, 0.0, 0.0], [0.0, 0.0845, 0.0], [0.0, 0.0, 0.1377]]   # kg m^2, SPD
 
-Rotations (``maneuver.R0``, ``maneuver.RT``) are rotation vectors
-``r`` (rad, ``R = exp(hat(r))``) or 3x3 rotation matrices.  Validation
+Rotations (``maneuver.R0``, ``maneuver.RT``) take one of four forms::
+
+    RT = [1.71, -0.86, 1.37]                                  # rotation vector r (rad), exp(hat(r))
+    RT = [[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]] # rotation matrix
+    RT = { quaternion = [0.924, 0.383, 0.0, 0.0], order = "wxyz" }  # unit quaternion
+    RT = { rotvec_deg = [98.2, -49.1, 78.6] }                 # rotation vector in degrees
+
+A quaternion states its component order, ``"wxyz"`` (scalar first) or
+``"xyzw"`` (scalar last, scipy's): four bare numbers are refused.  Its norm
+must be within 1e-6 of 1 (it is then normalised).  Validation
 errors (:class:`sasaki.errors.ScenarioError`) name the field and the form
 expected; an unknown table or key is an error, never ignored.
 """
 from __future__ import annotations
 
+import copy
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -98,7 +107,8 @@ class Scenario:
         return d
 
     def with_(self, **changes: Any) -> Scenario:
-        """A copy with some fields (attribute names) changed, validated again."""
+        """A copy with some fields (attribute names) changed, validated again (a rotation
+        in any form of :func:`sasaki.validation.rotation_like`, or a TOML form)."""
         unknown = set(changes) - set(_LOCATION)
         if unknown:
             raise ScenarioError(f"unknown scenario field(s) {sorted(unknown)}")
@@ -108,6 +118,9 @@ class Scenario:
             sub = doc if not table else doc[table]
             if v is None:
                 sub.pop(key, None)
+            elif SCHEMA[table][key][1] == "rot" and not isinstance(v, (list, tuple, dict)):
+                # a Quaternion or a scipy Rotation as well: its matrix
+                sub[key] = _check("rot_object", v, attr).tolist()
             else:
                 sub[key] = v.tolist() if isinstance(v, np.ndarray) else v
         return _from_tables(doc, f"{self.name} (modified)")
@@ -117,6 +130,8 @@ class Scenario:
         return _to_tables(self)
 
 
+_ROTATION_FORMS = ('rotation vector (rad), 3x3 rotation matrix, '
+                   '{ quaternion = [..], order = "wxyz" | "xyzw" } or { rotvec_deg = [..] }')
 # table -> key -> (Scenario field, kind, help)
 SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
     "": {
@@ -136,8 +151,8 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
     },
     "maneuver": {
         "T": ("T", "pos", "horizon (s), > 0"),
-        "R0": ("R0", "rot", "R_d(0): rotation vector (rad) or 3x3 rotation matrix"),
-        "RT": ("RT", "rot", "R_d(T): rotation vector (rad) or 3x3 rotation matrix"),
+        "R0": ("R0", "rot", f"R_d(0): {_ROTATION_FORMS}"),
+        "RT": ("RT", "rot", f"R_d(T): {_ROTATION_FORMS}"),
         "Omega0": ("Omega0", "vec", "Omega_d(0), body frame (rad/s)"),
         "OmegaT": ("OmegaT", "vec", "Omega_d(T), body frame (rad/s)"),
     },
@@ -205,16 +220,9 @@ def _convert(kind: str, v: Any, where: str) -> Any:
     if kind in ("int_ge1", "int_ge2"):
         return validation.integer(v, where, int(kind[-1]))
     if kind == "rot":
-        v = validation.plain_numbers(v, where, "a rotation vector or a 3x3 rotation matrix")
-        if isinstance(v, (list, tuple, np.ndarray)) and len(v) and np.ndim(v[0]) == 1:
-            try:
-                A = np.array(v, dtype=float)
-            except ValueError:
-                raise ScenarioError(
-                    f"{where} must be a rotation vector or a 3x3 rotation matrix, got {v!r}"
-                ) from None
-            return validation.rotation(A, where)
-        return so3.exp(validation.vector3(v, where))
+        return _rotation(v, where)
+    if kind == "rot_object":  # Scenario.with_: any form of validation.rotation_like
+        return validation.rotation_like(v, where)
     if kind == "nominals":
         if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):
             raise ScenarioError(f"{where} must be a nonempty list of names, got {v!r}")
@@ -225,6 +233,52 @@ def _convert(kind: str, v: Any, where: str) -> Any:
             )
         return tuple(v)
     raise AssertionError(kind)  # pragma: no cover
+
+
+def _rotation(v: Any, where: str) -> np.ndarray:
+    """A rotation field in one of the forms of :data:`_ROTATION_FORMS`, as a matrix."""
+    if isinstance(v, dict):
+        return _rotation_table(v, where)
+    v = validation.plain_numbers(v, where, "a rotation vector or a 3x3 rotation matrix")
+    try:
+        shape = np.shape(v)
+    except ValueError:  # ragged nested lists
+        shape = None
+    if shape == (4,):
+        raise ScenarioError(
+            f"{where} has 4 numbers, a quaternion whose order is not stated: write "
+            f'{{ quaternion = {list(v)}, order = "wxyz" }} (scalar first) or '
+            f'order = "xyzw" (scalar last)'
+        )
+    if shape not in ((3,), (3, 3)):
+        raise ScenarioError(f"{where} must be a {_ROTATION_FORMS}, got {v!r}")
+    return validation.rotation_like(v, where)
+
+
+def _rotation_table(v: dict, where: str) -> np.ndarray:
+    """``{ quaternion = [..], order = ".." }`` or ``{ rotvec_deg = [..] }``."""
+    forms = '{ quaternion = [..], order = "wxyz" | "xyzw" } or { rotvec_deg = [..] }'
+    unknown = sorted(set(v) - {"quaternion", "order", "rotvec_deg"})
+    if unknown:
+        raise ScenarioError(f"{where}: unknown key(s) {unknown} in the rotation table; "
+                            f"expected {forms}")
+    if not v or "rotvec_deg" in v and len(v) > 1:
+        raise ScenarioError(f"{where}: a rotation table is {forms}, got keys {sorted(v)}")
+    if "rotvec_deg" in v:
+        r = validation.plain_numbers(v["rotvec_deg"], f"{where}.rotvec_deg", "a real 3-vector")
+        return so3.exp(np.radians(validation.vector3(r, f"{where}.rotvec_deg")))
+    if "quaternion" not in v or "order" not in v:
+        missing = "quaternion" if "order" in v else "order"
+        raise ScenarioError(f'{where}: missing {missing} (a quaternion is written '
+                            f'{{ quaternion = [..], order = "wxyz" | "xyzw" }})')
+    order = v["order"]
+    if not (isinstance(order, str) and order in so3.QUATERNION_ORDERS):
+        raise ScenarioError(f'{where}.order must be "wxyz" (scalar first) or "xyzw" '
+                            f"(scalar last), got {order!r}")
+    q = validation.plain_numbers(v["quaternion"], f"{where}.quaternion", "4 real numbers")
+    if np.shape(q) != (4,):
+        raise ScenarioError(f"{where}.quaternion must be 4 real numbers, got {q!r}")
+    return validation.rotation_like(so3.Quaternion(q, order), where)
 
 
 def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
@@ -258,7 +312,7 @@ def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
                 raise ScenarioError(f"{source}: missing {where} ({help_})")
             values[attr] = _check(kind, sub[key], f"{source}: {where}")
             if kind == "rot":  # printed back as given, not as log(exp(r))
-                values.setdefault("extra", {})[attr] = sub[key]
+                values.setdefault("extra", {})[attr] = copy.deepcopy(sub[key])
     return Scenario(**values)
 
 
@@ -295,6 +349,8 @@ def _toml_value(v: Any) -> str:
         return repr(v)  # shortest round-trip form
     if isinstance(v, list):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if isinstance(v, dict):  # an inline table (a rotation's quaternion form); keys are bare names
+        return "{ " + ", ".join(f"{k} = {_toml_value(x)}" for k, x in v.items()) + " }"
     raise TypeError(v)  # pragma: no cover
 
 
