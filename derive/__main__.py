@@ -5,6 +5,8 @@ Writes, deterministically (no timestamps, sorted, hash-seed independent):
 * per system: the numpy module and the C source/header (:mod:`.codegen`);
 * ``equations.md`` and ``equations.tex``: every derived system;
 * ``paper_check.json`` and ``paper_check.md``: the verdicts;
+* ``theory_check.json`` and ``theory_check.md``: the general-manifold verdicts
+  (:mod:`sasaki.derive.theory`);
 * ``manifest.json``: sha256 of every output and input, and tool versions.
 
 What is computed where, and the cache that lets an unchanged unit be reused,

@@ -12,6 +12,9 @@ of :mod:`sasaki.derive.cache`):
     functional (for a tracking system: of its nominal's);
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
+``theory_check <label>``
+    the rows of one claim of :func:`sasaki.derive.theory.run` (every test
+    manifold), independent of the SO(3) derivations;
 ``equations``
     ``equations.md`` and ``equations.tex``.
 
@@ -88,6 +91,18 @@ def _paper(label: str) -> dict:
     return result
 
 
+def _theory(label: str) -> list[dict]:
+    from . import theory
+
+    return theory.check(label)
+
+
+def _theory_labels() -> tuple[str, ...]:
+    from . import theory
+
+    return tuple(theory.LABELS)
+
+
 def _equations(nfs: dict) -> dict[str, str]:
     from . import equations
     from .pipeline import seed_normal_forms
@@ -141,6 +156,10 @@ def plan() -> list[Unit]:
     for lab in _labels():
         key = cache.sha_bytes(f"{paper_key} {lab}".encode())
         units.append(Unit(f"paper_check {lab}", key, _paper, (lab,), lane=int(lab in HEAVY_LABELS)))
+    theory_key = cache.unit_key("theory_check", ["sasaki.derive.theory"], data=DRIVER_FILES)
+    for lab in _theory_labels():
+        key = cache.sha_bytes(f"{theory_key} {lab}".encode())
+        units.append(Unit(f"theory_check {lab}", key, _theory, (lab,)))
     key = cache.unit_key("equations", ["sasaki.derive.equations"], data=DRIVER_FILES)
     deps = tuple(f"normal_forms {f}" for f in sorted(nf_key))
     units.append(Unit("equations", key, _equations, (), deps, lane=0))
@@ -252,6 +271,11 @@ def _assemble(values: dict[str, object]) -> dict[str, str]:
 
     out["paper_check.json"] = json.dumps(results, indent=2, sort_keys=True) + "\n"
     out["paper_check.md"] = paper_check.to_markdown(results)
+    from . import theory
+
+    rows = [r for lab in _theory_labels() for r in values[f"theory_check {lab}"]]  # type: ignore[union-attr]
+    out["theory_check.json"] = theory.to_json(rows)
+    out["theory_check.md"] = theory.to_markdown(rows)
     out.update(values["equations"])  # type: ignore[arg-type]
     for s in SYSTEM_NAMES:
         out.update(values[f"render {s}"])  # type: ignore[arg-type]
