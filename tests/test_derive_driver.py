@@ -168,6 +168,7 @@ def test_import_closure_contains_every_module_that_loads():
         "sasaki.derive.codegen",
         "sasaki.derive.tracking",
         "sasaki.derive.paper_check",
+        "sasaki.derive.theory",
         "sasaki.derive.equations",
     ]
     code = (
@@ -235,9 +236,19 @@ def test_editing_the_paper_check_changes_its_units_only(monkeypatch):
     assert changed == {f"paper_check {lab}" for lab in driver._labels()}
 
 
+def test_editing_the_theory_check_changes_its_units_only(monkeypatch):
+    changed = _changed_units(monkeypatch, "derive/theory/claims.py")
+    assert changed == {f"theory_check {lab}" for lab in driver._theory_labels()}
+
+
 @pytest.mark.parametrize("path", ["derive/engine.py", "sasaki/layouts.py", "derive/cache.py"])
 def test_editing_the_engine_or_driver_changes_everything(monkeypatch, path):
-    assert len(_changed_units(monkeypatch, path)) == len(driver.plan())
+    changed = _changed_units(monkeypatch, path)
+    theory = {f"theory_check {lab}" for lab in driver._theory_labels()}
+    if path == "derive/engine.py":  # the theory check does not use the SO(3) engine
+        assert changed == {u.name for u in driver.plan()} - theory
+    else:  # layouts: reached by every unit through the lazy exports of sasaki/__init__.py
+        assert len(changed) == len(driver.plan())
 
 
 def test_a_new_sympy_changes_everything(monkeypatch):

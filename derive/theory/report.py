@@ -19,7 +19,7 @@ from . import claims as C
 from .catalog import BY_LABEL, CLAIMS, LABELS, Claim, corrected_text
 from .manifolds import MANIFOLDS
 
-__all__ = ["N_POINTS", "check", "run", "to_json", "to_markdown"]
+__all__ = ["N_POINTS", "row", "check", "run", "to_json", "to_markdown"]
 
 #: Random points per claim and manifold: a nonzero residual is found at any
 #: one of them with probability 1 (Schwartz-Zippel); three guard against a
@@ -32,7 +32,7 @@ def _max_abs(vs) -> Fraction:
     return max((abs(x) for v in vs for x in v), default=Fraction(0))
 
 
-def _row(claim: Claim, manifold: str) -> dict:
+def row(claim: Claim, manifold: str) -> dict:
     """The verdict of ``claim`` on ``manifold``: residuals over :data:`N_POINTS` points."""
     acc: dict[str, list] = {}
     points = []
@@ -67,7 +67,7 @@ def _row(claim: Claim, manifold: str) -> dict:
 
 def check(label: str) -> list[dict]:
     """The rows of one claim, one per test manifold."""
-    return [_row(BY_LABEL[label], m) for m in MANIFOLDS]
+    return [row(BY_LABEL[label], m) for m in MANIFOLDS]
 
 
 def run(labels: Sequence[str] = LABELS) -> list[dict]:
