@@ -146,16 +146,27 @@ def test_nabla_R_is_nonzero_where_the_claims_need_it(name):
     assert any(L.dcurv(*vs))
 
 
-def test_flat_space_sasaki_metric_is_euclidean():
-    """On R^2 with g = I: K1 = da, K2 = db/2, so G = diag(I, I, I/4) and geodesics are lines."""
+def _flat() -> Local:
     x = sp.symbols("x1 x2", real=True)
     flat = Manifold("R2", "plane", x, sp.eye(2), lambda rng: [Fraction(1), Fraction(2)], True)
-    L = Local(flat, [Fraction(1), Fraction(2)], Ring(2))
+    return Local(flat, [Fraction(1), Fraction(2)], Ring(2))
+
+
+def test_flat_space_sasaki_metric_is_euclidean():
+    """On R^2 with g = I: K1 = da, K2 = db/2, so G = diag(I, I, I/4) and geodesics are lines."""
+    L = _flat()
     pj = bundle.point_jet(L, ([Fraction(3), Fraction(-1)], [Fraction(1, 2), Fraction(5)]), C.ONE)
     diag = [1, 1, 1, 1, Fraction(1, 4), Fraction(1, 4)]
     assert pj.G0 == [[diag[i] if i == j else 0 for j in range(6)] for i in range(6)]
     assert all(v == 0 for D in pj.dG for row in D for v in row)
     assert pj.acc([Fraction(k, 3) for k in range(1, 7)]) == [0] * 6
+
+
+@pytest.mark.parametrize("label", ["weighted_isometry", "K_formula_weighted", "geodesic_T2M"])
+def test_what_fails_on_curved_manifolds_holds_on_the_flat_plane(label):
+    """The failures are curvature's: with R = 0 every printed form holds."""
+    res = catalog.BY_LABEL[label].fn(_flat(), random.Random(1))
+    assert all(x == 0 for v in res.values() for x in v)
 
 
 # --- each verdict can flip -----------------------------------------------------------
@@ -300,3 +311,15 @@ def test_the_k_formula_agrees_with_the_so3_check(committed, so3):
     differs = so3["geodesic_T2M"]["detail"]["readings"]["literal"]["differs"]
     assert "Y (definition)" not in differs and "V (definition)" not in differs
     assert all(committed[("K_formula", m)]["verdict"] == "HOLDS" for m in MANIFOLDS)
+
+
+def test_the_readme_table_is_the_committed_one(repo_root, committed):
+    """README, "Theory check verdicts": a row per claim in catalog order, verdicts as generated."""
+    text = (repo_root / "README.md").read_text()
+    section = text.split("## Theory check verdicts", 1)[1].split("\n## ", 1)[0]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+    assert len(rows) == len(theory.LABELS)
+    for label, line in zip(theory.LABELS, rows):
+        cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+        got = [c.split(" ")[0] for c in cells[1:5]]
+        assert got == [committed[(label, m)]["verdict"] for m in MANIFOLDS], label
