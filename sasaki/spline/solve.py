@@ -55,8 +55,10 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         ``"natural_quintic_tension"`` (:data:`sasaki.spline.conditions.SPLINE_PROBLEMS`).
     times : array_like, shape=[N + 1]
         Strictly increasing knot times, ``N >= 1``.
-    rotations : array_like, shape=[N + 1, 3, 3]
-        The waypoints.
+    rotations : rotations, N + 1 of them
+        The waypoints, in any form of :func:`sasaki.validation.rotations_like`
+        (matrices, rotation vectors, a :class:`sasaki.Quaternion` stack with its
+        order, a stacked scipy ``Rotation``).
     J : array_like, shape=[3, 3]
         Inertia (default the identity).
     eps, eps1, eps2 : float
@@ -221,11 +223,11 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
 
 
 def _rotations(rotations, n: int) -> np.ndarray:
-    R = np.asarray(rotations, dtype=float)
-    if R.shape != (n, 3, 3):
-        raise ValueError(f"rotations must have shape ({n}, 3, 3) (one per knot time), got "
-                         f"{R.shape}")
-    return np.array([validation.rotation(R[i], f"rotations[{i}]") for i in range(n)])
+    R = validation.rotations_like(rotations, "rotations")
+    if R.shape[0] != n:
+        raise ValueError(f"rotations: {R.shape[0]} waypoints for {n} knot times (one "
+                         "rotation per time)")
+    return R
 
 
 def _velocities(velocities, n: int, Omega0, OmegaT) -> np.ndarray:
