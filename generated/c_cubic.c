@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "39ab6f4af89cb881b8c050a0336ddc16afb14ba11951406749b15f101fbb0a39"
+#define SASAKI_SOURCE_SHA256 "c98ac54913578ed4edff6a1f7c20ad16cf1ed92ed348d3509455b62ee5a1fd8d"
 
 #define N 18
 #define NT 12
@@ -3190,6 +3190,26 @@ int cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
     if (nc < 1)
         return -1;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
+ * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
+ * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
+ * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
+ * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+int cubic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
+                              const double* P, int nc, const int* cols, double* states,
+                              double* stms)
+{
+    size_t off = 0;
+    for (long i = 0; i < M; ++i) {
+        const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+        if (rc)
+            return rc;
+        off += (size_t)steps[i] + 1;
+    }
+    return 0;
 }
 
 /* shoot_residual of kernels/shoot.h */

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "984902f4b9c2f21326c900758d0a04e7d7bdef9b6910ca46a7e10a5b81b41398"
+#define SASAKI_SOURCE_SHA256 "08efaa4e526df4bd088c2012f784bd2f29ec066b6c84c1a6d08be561a25c9345"
 
 #define N 24
 #define NT 18
@@ -4440,6 +4440,26 @@ int quintic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
     if (nc < 1)
         return -1;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
+ * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
+ * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
+ * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
+ * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+int quintic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
+                              const double* P, int nc, const int* cols, double* states,
+                              double* stms)
+{
+    size_t off = 0;
+    for (long i = 0; i < M; ++i) {
+        const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+        if (rc)
+            return rc;
+        off += (size_t)steps[i] + 1;
+    }
+    return 0;
 }
 
 /* shoot_residual of kernels/shoot.h */

@@ -29,5 +29,6 @@ int tracking_cubic_cf4_sens_p(const double* y0, double t0, double h, long n_step
 int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
 int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states);
 int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
+int tracking_cubic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps, const double* P, int nc, const int* cols, double* states, double* stms);
 
 #endif

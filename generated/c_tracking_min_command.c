@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "303b70f30bd1702f48ec5ea4009f82a85348cbe4990ed8453af55d8043b4ec46"
+#define SASAKI_SOURCE_SHA256 "05b4432356f7a2b7b9cae77228ff325d8712a500d2e83a2f0ed34c340eebcf48"
 
 #define N 41
 #define NT 29
@@ -12869,4 +12869,24 @@ int tracking_min_command_rk8_sens_cols_p(const double* y0, double t0, double h, 
     if (nc < 1)
         return -1;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
+ * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
+ * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
+ * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
+ * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+int tracking_min_command_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
+                              const double* P, int nc, const int* cols, double* states,
+                              double* stms)
+{
+    size_t off = 0;
+    for (long i = 0; i < M; ++i) {
+        const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+        if (rc)
+            return rc;
+        off += (size_t)steps[i] + 1;
+    }
+    return 0;
 }

@@ -22,7 +22,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "e8180baa5f88113b03c39ac663dd8a91b0261d74230247a7f0afe3324c4165e1"
+#define SASAKI_SOURCE_SHA256 "0e6a64f56efc411eabd43621b57fc97cc2d84bcb2ee1d20657a019d87049a478"
 
 #define N 41
 #define NT 29
@@ -8881,4 +8881,24 @@ int tracking_quintic_tension_rk8_sens_cols_p(const double* y0, double t0, double
     if (nc < 1)
         return -1;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
+ * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
+ * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
+ * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
+ * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+int tracking_quintic_tension_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
+                              const double* P, int nc, const int* cols, double* states,
+                              double* stms)
+{
+    size_t off = 0;
+    for (long i = 0; i < M; ++i) {
+        const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+        if (rc)
+            return rc;
+        off += (size_t)steps[i] + 1;
+    }
+    return 0;
 }

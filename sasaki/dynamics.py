@@ -348,6 +348,55 @@ class BoundSystem:
            cols.ctypes.data, states.ctypes.data, S.ctypes.data)
         return states, S
 
+    def integrate_segments(self, y0s, h, steps, cols=None):
+        """RKMK8 on independent segments, in one C call (a spline's, :mod:`sasaki.spline`).
+
+        Parameters
+        ----------
+        y0s : array_like, shape=[M, n]
+            The start states.
+        h : array_like, shape=[M]
+            Step lengths.
+        steps : array_like of int, shape=[M]
+            Steps per segment, each ``>= 0``.
+        cols : array_like of int, optional
+            Trivialised directions whose tangents to carry (as
+            :meth:`integrate_sens_cols`).
+
+        Returns
+        -------
+        states : ndarray, shape=[sum(steps + 1), n]
+            Segment after segment, each from its start state.
+        S : ndarray, shape=[M, n_triv, len(cols)], or None without ``cols``
+        """
+        y0s = np.ascontiguousarray(y0s, dtype=float)
+        h = np.ascontiguousarray(h, dtype=float)
+        steps = np.ascontiguousarray(steps, dtype=np.int64)
+        M = y0s.shape[0]
+        if y0s.shape != (M, self.n) or h.shape != (M,) or steps.shape != (M,):
+            raise ValueError(f"y0s {y0s.shape}, h {h.shape} and steps {steps.shape} must be "
+                             f"(M, {self.n}), (M,), (M,)")
+        if M and steps.min() < 0:
+            raise ValueError(f"steps must be >= 0, got {int(steps.min())}")
+        nc = 0 if cols is None else len(cols)
+        fn = None if self.system.clib is None else self.system.clib.rk8_segments_p
+        if fn is None:
+            parts = [self.integrate_sens_cols(y0s[i], 0.0, h[i], steps[i], cols, "rk8")
+                     if nc else (self.integrate_fixed(y0s[i], 0.0, h[i], steps[i], "rk8"), None)
+                     for i in range(M)]
+            S = np.array([p[1] for p in parts]) if nc else None
+            return np.concatenate([p[0] for p in parts]), S
+        c = np.ascontiguousarray(np.arange(0) if cols is None else cols, dtype=np.intc)
+        if nc and (c.min() < 0 or c.max() >= self.n_triv):
+            raise ValueError(f"cols must be indices in 0..{self.n_triv - 1}, got {c.tolist()}")
+        states = np.empty((int(steps.sum()) + M, self.n))
+        S = np.empty((M, self.n_triv, nc)) if nc else None
+        rc = fn(M, y0s.ctypes.data, h.ctypes.data, steps.ctypes.data, self._Pp, nc,
+                c.ctypes.data, states.ctypes.data, 0 if S is None else S.ctypes.data)
+        if rc:
+            raise RuntimeError(f"{self.system.name}: rk8_segments_p failed ({rc})")
+        return states, S
+
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False):
         y0 = self._y0(y0)
         n_steps = int(n_steps)

@@ -52,7 +52,8 @@ class CLibrary:
     ``*_batch_p`` take ``(m, y, P, out)``; ``cf4_p`` takes
     ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
     ``(stm, stm_all)``; ``rk8_p`` (RKMK8) as ``cf4_p``; ``cf4_sens_cols_p`` and
-    ``rk8_sens_cols_p`` take ``(y0, t0, h, n_steps, P, nc, cols, states, stm)``.
+    ``rk8_sens_cols_p`` take ``(y0, t0, h, n_steps, P, nc, cols, states, stm)``;
+    ``rk8_segments_p`` takes ``(M, y0s, h, steps, P, nc, cols, states, stms)``.
     Pointers are ints (``ndarray.ctypes.data``).
     """
 
@@ -93,6 +94,9 @@ class CLibrary:
         self.cf4_sens_cols_p = self._opt("cf4_sens_cols_p", cols, ctypes.c_int)
         self.rk8_p = self._opt("rk8_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)
         self.rk8_sens_cols_p = self._opt("rk8_sens_cols_p", cols, ctypes.c_int)
+        self.rk8_segments_p = self._opt(
+            "rk8_segments_p", [_L, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P], ctypes.c_int
+        )
         # multiple shooting (single-rotation systems; sasaki.bvp.shooting._CShooter)
         Int = ctypes.c_int
         self.shoot_residual_p = self._opt("shoot_residual_p", [_P, _P, _P, _L, _P, _P, _P, _P], Int)

@@ -44,11 +44,12 @@ class Banded:
         self.ab = np.zeros((2 * self.kl + self.ku + 1, self.n), order="F")
 
     def add(self, r0: int, c0: int, block: np.ndarray) -> None:
-        """Write ``block`` at rows ``r0..``, columns ``c0..``."""
-        off = self.kl + self.ku
-        for j in range(block.shape[1]):
-            col = c0 + j
-            self.ab[off + r0 - col: off + r0 - col + block.shape[0], col] = block[:, j]
+        """Write ``block`` at rows ``r0..``, columns ``c0..`` (one fancy-indexed store:
+        ``A[i, j]`` lives at ``ab[kl + ku + i - j, j]``)."""
+        a, b = block.shape
+        i = np.arange(a)[:, None]
+        j = np.arange(b)[None, :]
+        self.ab[self.kl + self.ku + r0 - c0 + i - j, c0 + j] = block
 
     def factor(self):
         """``(lu, piv)``; raises ``np.linalg.LinAlgError`` when singular."""
@@ -99,41 +100,89 @@ class Segments:
                 c2 = self.col0[i + 1] + self.maps[i + 1].nu
                 kl, ku = max(kl, r1 - 1 - self.col0[i + 1]), max(ku, c2 - 1 - r0)
         self.kl, self.ku = int(kl), int(ku)
+        self._uniform()
+
+    def _uniform(self) -> None:
+        """The segments between two attitude-only interior knots (nearly all of a long
+        spline) share their maps: ``E = I``, ``c = 0`` and rows that match the first
+        ``m - 1`` jets; their rows and Jacobian blocks are formed for all at once, and
+        the constant ``-Q E`` blocks once, into :attr:`template`."""
+        n3, c3 = 3 * self.m, 3 * (self.m - 1)
+        sel = np.eye(n3)[:c3]
+
+        def plain(k: KnotMaps) -> bool:
+            return (k.E is not None and k.E.shape == (n3, n3) and np.array_equal(k.E, np.eye(n3))
+                    and not k.c.any() and k.P is not None and k.P.shape == (c3, n3)
+                    and np.array_equal(k.P, sel) and np.array_equal(k.Q, sel) and not k.d.any())
+
+        flags = [plain(k) for k in self.maps]
+        self.free_knots = np.array([i for i in range(self.N) if flags[i]], dtype=int)
+        self.U = np.array([i for i in range(1, self.N) if flags[i] and flags[i + 1]], dtype=int)
+        self.rest = [i for i in range(self.N) if i not in set(self.U.tolist())]
+        a = np.arange(n3)[None, :, None]
+        b = np.arange(n3)[None, None, :]
+        r0, c0 = self.row0[self.U][:, None, None], self.col0[self.U][:, None, None]
+        shape = (len(self.U), n3, n3)
+        self._idx = (self.kl + self.ku + r0 - c0 + a - b, np.broadcast_to(c0 + b, shape))
+        self.template = Banded(self.nz, self.kl, self.ku)
+        for i in self.U:
+            self.template.add(self.row0[i] + 3, self.col0[i + 1], -sel)
+
+    def starts(self, z: np.ndarray) -> np.ndarray:
+        """The start states (N, n) of every segment."""
+        y = np.zeros((self.N, self.bound.n))
+        y[:, :9] = self.R[:-1].reshape(-1, 9)
+        n3 = 3 * self.m
+        F = self.free_knots
+        if F.size:
+            y[F, 9: 9 + n3] = z[self.col0[F][:, None] + np.arange(n3)]
+        for i in sorted(set(range(self.N)) - set(F.tolist())):
+            k = self.maps[i]
+            y[i, 9: 9 + n3] = k.c + k.E @ z[self.col0[i]: self.col0[i] + k.nu]
+        return y
 
     def start(self, z: np.ndarray, i: int) -> np.ndarray:
         """The start state (n,) of segment ``i``."""
-        k = self.maps[i]
-        u = z[self.col0[i]: self.col0[i] + k.nu]
-        y = np.zeros(self.bound.n)
-        y[:9] = self.R[i].ravel()
-        y[9: 9 + 3 * self.m] = k.c + k.E @ u
-        return y
+        return self.starts(z)[i]
 
     def residual(self, z: np.ndarray, jac: bool = False, steps: np.ndarray | None = None):
-        """``(F (nz,), Banded or None, [states (n_i + 1, n) per segment])``."""
-        steps = self.steps if steps is None else steps
+        """``(F (nz,), Banded or None, [states (n_i + 1, n) per segment])``: every segment
+        in one call of the generated kernel (:meth:`BoundSystem.integrate_segments`)."""
+        steps = self.steps if steps is None else np.asarray(steps)
+        y0s = self.starts(z)
+        h = np.diff(self.times) / steps
+        states, S = self.bound.integrate_segments(y0s, h, steps, self.cols if jac else None)
+        ends = np.cumsum(steps + 1) - 1
+        out = np.split(states, ends[:-1] + 1)
+        ye = states[ends]
+        Q = np.einsum("iba,ibc->iac", self.R[1:], ye[:, :9].reshape(-1, 3, 3))
+        x = so3.log(Q).reshape(-1, 3)
         F = np.empty(self.nz)
-        B = Banded(self.nz, self.kl, self.ku) if jac else None
-        out = []
-        for i in range(self.N):
-            y = self.start(z, i)
-            h = (self.times[i + 1] - self.times[i]) / steps[i]
+        B = None
+        Jr = so3.right_jacobian_inv(x).reshape(-1, 3, 3) if jac else None
+        if jac:
+            B = Banded(self.nz, self.kl, self.ku)
+            B.ab[:] = self.template.ab
+        U, c3 = self.U, 3 * (self.m - 1)
+        if U.size:
+            r0 = self.row0[U][:, None]
+            F[r0 + np.arange(3)] = x[U]
+            w = ye[U, 9: 9 + c3]
+            nxt = y0s[U + 1, 9: 9 + c3]
+            F[r0 + 3 + np.arange(c3)] = w - nxt
             if jac:
-                st, S = self.bound.integrate_sens_cols(y, self.times[i], h, int(steps[i]),
-                                                       self.cols, "rk8")
-            else:
-                st = self.bound.integrate_fixed(y, self.times[i], h, int(steps[i]), "rk8")
-            out.append(st)
-            self._rows(i, z, st[-1], F, B, S if jac else None)
+                A = np.concatenate([Jr[U] @ S[U, :3], S[U, 3: 3 + c3]], axis=1)
+                B.ab[self._idx] = A
+        for i in self.rest:
+            self._rows(i, z, x[i], ye[i], F, B, None if S is None else (S[i], Jr[i]))
         return F, B, out
 
-    def _rows(self, i, z, ye, F, B, S) -> None:
-        """The rows of knot ``i + 1`` from the end state ``ye`` of segment ``i`` (and, with
-        the STM columns ``S`` (3 + 3m, 3m), their two Jacobian blocks)."""
+    def _rows(self, i, z, x, ye, F, B, SJ) -> None:
+        """The rows of knot ``i + 1`` from the end state ``ye`` of segment ``i`` and its
+        attitude mismatch ``x``; with ``SJ`` = (the STM columns (3 + 3m, 3m),
+        ``J_r(x)^-1``) their two Jacobian blocks."""
         k, kn = self.maps[i], self.maps[i + 1]
         r0 = self.row0[i]
-        Q = self.R[i + 1].T @ ye[:9].reshape(3, 3)
-        x = so3.log(Q)
         w = ye[9: 9 + 3 * self.m]
         F[r0: r0 + 3] = x
         lin = kn.P @ w - kn.d
@@ -143,12 +192,11 @@ class Segments:
         F[r0 + 3: self.row0[i + 1]] = lin
         if B is None:
             return
+        S, Jr = SJ
         SE = S @ k.E
-        top = so3.right_jacobian_inv1(x) @ SE[:3]
-        B.add(r0, self.col0[i], np.vstack([top, kn.P @ SE[3:]]))
+        B.add(r0, self.col0[i], np.vstack([Jr @ SE[:3], kn.P @ SE[3:]]))
         if kn.E is not None:
-            blk = np.vstack([np.zeros((3, kn.nu)), -kn.Q @ kn.E])
-            B.add(r0, self.col0[i + 1], blk)
+            B.add(r0 + 3, self.col0[i + 1], -kn.Q @ kn.E)
 
 
 def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: list,

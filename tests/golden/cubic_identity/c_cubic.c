@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "d02c1c3f8eba3bfe78f5ec69941ebd3030f66e52d4aad6a539cc19a09e6b899f"
+#define SASAKI_SOURCE_SHA256 "8303c44c2e0e7360e814f1d67c0ca3a80f9e23c5a6235df08495edf901039460"
 
 #define N 18
 #define NT 12
@@ -2024,6 +2024,26 @@ int cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
     if (nc < 1)
         return -1;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+}
+
+/* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
+ * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
+ * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
+ * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
+ * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+int cubic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
+                              const double* P, int nc, const int* cols, double* states,
+                              double* stms)
+{
+    size_t off = 0;
+    for (long i = 0; i < M; ++i) {
+        const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+        if (rc)
+            return rc;
+        off += (size_t)steps[i] + 1;
+    }
+    return 0;
 }
 
 /* shoot_residual of kernels/shoot.h */
