@@ -60,7 +60,8 @@ def _ddt(vals, x, half):
     return L.legval(x, L.legder(c)).T / half
 
 
-def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=18):
+def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=18,
+                     edges=None):
     """1/2 int w0|W0|^2 + w1|W1|^2 + w2|W2|^2 of R(t) exp(s hat(eta(t))), computed independently.
 
     ``sol_eval(t) -> (R (m,3,3), Omega (m,3))`` is the base curve and its body
@@ -69,9 +70,17 @@ def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=
     panel (Legendre interpolation on Gauss nodes); nabla is the paper's
     formula.  Nothing of the generated code is used.  ``weights`` may instead be
     a callable ``(J, Jinv, W0, W1, W2) -> density (m,)`` (:func:`command_density`).
+    ``edges``: the panel ends, in place of ``panels`` equal ones on ``[0, T]`` (a
+    spline's knots, each interval split in ``panels``: the jets may jump there).
     """
     Jinv = np.linalg.inv(J)
-    edges, x, w = _panels(T, panels, order)
+    if edges is None:
+        edges, x, w = _panels(T, panels, order)
+    else:
+        x, w = np.polynomial.legendre.leggauss(order)
+        k = np.asarray(edges, float)
+        edges = np.concatenate([np.linspace(a, b, panels + 1)[:-1] for a, b in zip(k[:-1], k[1:])]
+                               + [k[-1:]])
     total = 0.0
     for a, b in zip(edges[:-1], edges[1:]):
         half = 0.5 * (b - a)

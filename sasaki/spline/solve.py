@@ -197,12 +197,12 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
                          f"{times.shape}")
     for i, t in enumerate(times):
         if not math.isfinite(t):
-            raise ValueError(f"times[{i}] must be finite, got {t!r}")
+            raise ValueError(f"times[{i}] must be finite, got {float(t)!r}")
     bad = np.nonzero(np.diff(times) <= 0.0)[0]
     if bad.size:
         i = int(bad[0]) + 1
-        raise ValueError(f"times must be strictly increasing: times[{i}] = {times[i]!r} <= "
-                         f"times[{i - 1}] = {times[i - 1]!r}")
+        raise ValueError(f"times must be strictly increasing: times[{i}] = {float(times[i])!r} <= "
+                         f"times[{i - 1}] = {float(times[i - 1])!r}")
     R = _rotations(rotations, times.size)
     vel = _velocities(velocities, times.size, Omega0, OmegaT)
     params = {"J": validation.inertia(J)}
