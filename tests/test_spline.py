@@ -320,3 +320,26 @@ def test_bad_input_named(change, match):
         solve_spline(**kw)
     with pytest.raises(ValueError, match=r"rotations\[1\]"):
         solve_spline("cubic", [0.0, 1.0, 2.0], R_bad)
+
+
+def test_optimal_times_lower_the_cost_and_are_stationary():
+    """Knot times for a given duration: the cost drops below uniform times', and the
+    optimum is stationary: moving any interior knot by +-1e-3 s (an independent
+    probe, not the optimiser's softmax coordinates) raises the cost."""
+    from sasaki.spline import optimal_times
+
+    rng = np.random.default_rng(7)
+    R = [so3.exp(rng.normal(size=3) * 0.5)]
+    for _ in range(4):
+        R.append(R[-1] @ so3.exp(rng.normal(size=3) * 0.6))
+    kw = dict(J=J, Omega0=np.zeros(3), OmegaT=np.zeros(3))
+    sol, info = optimal_times("cubic", np.array(R), 5.0, **kw)
+    assert info["stopped"] == "" and info["reduction"] > 0.05
+    assert sol.knots[0] == 0.0 and abs(sol.knots[-1] - 5.0) <= 1e-12
+    uniform = solve_spline("cubic", np.linspace(0, 5.0, 5), np.array(R), **kw)
+    assert abs(info["uniform_cost"] - uniform.cost) <= 1e-10 * uniform.cost
+    for i in range(1, 4):
+        for d in (-1e-3, 1e-3):
+            t = sol.knots.copy()
+            t[i] += d
+            assert solve_spline("cubic", t, np.array(R), tol=1e-12, **kw).cost > sol.cost

@@ -193,7 +193,8 @@ class Segments:
         if B is None:
             return
         S, Jr = SJ
-        SE = S @ k.E
+        with np.errstate(invalid="ignore", over="ignore"):  # a diverged trial: F says so
+            SE = S @ k.E
         B.add(r0, self.col0[i], np.vstack([Jr @ SE[:3], kn.P @ SE[3:]]))
         if kn.E is not None:
             B.add(r0 + 3, self.col0[i + 1], -kn.Q @ kn.E)

@@ -96,17 +96,23 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     bound = system.bind(J=params["J"], **{k: params[k] for k in prob.scalars})
     maps = knot_maps(prob, params, vel, ends)
     m = maps[0].E.shape[0] // 3
-    z, jets = _guess(maps, times, R, vel, params["J"], m)
-    spec = get_problem(prob.name)
-    rate = frequency(spec, params, jets)
-    dt = np.diff(times)
-    steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * dt)).astype(int)
-    seg = Segments(bound, times, R, maps, m, steps)
     history: list[float] = []
+    opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
     try:
-        z, seg.steps, err = _converge(seg, z, coarse_tol, tol, int_tol, max_iter, history,
-                                      deadline)
-    except (SplineNewtonError, BudgetSpent) as e:
+        try:
+            seg, z, err = _attempt(prob, params, bound, maps, times, R, vel, m, None, opts)
+        except SplineNewtonError:
+            if prob.system == "cubic":
+                raise
+            # a quintic from the cubic spline through the same data: it is far easier
+            # (half the order) and brings the curve's W0, W1, W2
+            cub = solve_spline("cubic", times, R, J=params["J"], velocities=vel,
+                               tol=max(tol, 1e-8), time_limit=max(deadline.remaining(), 1e-3),
+                               system=None, backend=system.backend)
+            seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
+            seg, z, err = _attempt(prob, params, bound, maps, times, R, vel, m,
+                                   seed.reshape(-1, 3, 3), opts)
+    except (SplineNewtonError, BudgetSpent, BVPConvergenceError) as e:
         raise BVPConvergenceError(
             f"{prob.name} spline through {len(times)} waypoints: {e} (best |F| "
             f"{min(history, default=math.inf):.3e})",
@@ -114,6 +120,17 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
             "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
         ) from None
     return _solution(prob, params, seg, z, history, err, vel, ends, system)
+
+
+def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
+    """One solve from the guess of :func:`_guess` (``seed``: jets ``(N + 1, 3, 3)`` of
+    ``W0, W1, W2`` in place of RotationSpline's): ``(segments, z, error estimate)``."""
+    z, jets = _guess(maps, times, R, vel, params["J"], m, seed)
+    rate = frequency(get_problem(prob.name), params, jets)
+    steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times))).astype(int)
+    seg = Segments(bound, times, R, maps, m, steps)
+    z, seg.steps, err = _converge(seg, z, *opts)
+    return seg, z, err
 
 
 def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, deadline):
@@ -149,20 +166,25 @@ def _per_segment(seg: Segments, a: np.ndarray) -> np.ndarray:
     return np.array([a[seg.row0[i]: seg.row0[i + 1]].max() for i in range(seg.N)])
 
 
-def _guess(maps, times, R, vel, J, m):
+def _guess(maps, times, R, vel, J, m, seed=None):
     """The first iterate: each knot's jets from scipy's RotationSpline through the waypoints
     (``W0`` its body rate, ``W1 = dW0/dt + nabla_W0 W0``, higher jets 0), the given
-    velocities in place; and the guess's jets ``(N + 1, m, 3)``."""
-    from scipy.spatial.transform import Rotation, RotationSpline
-
-    rs = RotationSpline(times, Rotation.from_matrix(R))
-    W0 = rs(times, 1)
-    dW0 = rs(times, 2)
+    velocities in place, or the jets ``seed`` (N + 1, k, 3); and the guess's jets
+    ``(N + 1, m, 3)``."""
     jets = np.zeros((len(times), m, 3))
-    for i in range(len(times)):
-        w = vel[i] if np.isfinite(vel[i]).all() else W0[i]
-        jets[i, 0] = w
-        jets[i, 1] = dW0[i] + so3.nabla_matrix(J, w) @ w
+    if seed is not None:
+        k = min(m, seed.shape[1])
+        jets[:, :k] = seed[:, :k]
+    else:
+        from scipy.spatial.transform import Rotation, RotationSpline
+
+        rs = RotationSpline(times, Rotation.from_matrix(R))
+        W0 = rs(times, 1)
+        dW0 = rs(times, 2)
+        for i in range(len(times)):
+            w = vel[i] if np.isfinite(vel[i]).all() else W0[i]
+            jets[i, 0] = w
+            jets[i, 1] = dW0[i] + so3.nabla_matrix(J, w) @ w
     z = []
     for i, k in enumerate(maps[:-1]):
         s = jets[i].ravel()
