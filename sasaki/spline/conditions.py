@@ -170,8 +170,12 @@ def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
     m = len(kc["state_jets"])
     N = velocities.shape[0] - 1
     out = []
+    attitude = None  # the maps of an attitude-only knot: the same at every one (read-only)
     for i in range(N + 1):
         given = bool(np.isfinite(velocities[i]).all())
+        if 0 < i < N and not given and attitude is not None:
+            out.append(attitude)
+            continue
         if i in (0, N):
             rules = end_rules(problem, given, params)
             data = {"W0": velocities[i], "W1": ends["W1_0" if i == 0 else "W1_T"]}
@@ -189,4 +193,8 @@ def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
         Q = np.vstack([np.zeros_like(Pg), S])
         d = np.concatenate([dg, np.zeros(S.shape[0])])
         out.append(KnotMaps(E, c, P, Q, d))
+        if not given:
+            for a in (E, c, P, Q, d):
+                a.flags.writeable = False
+            attitude = out[-1]
     return out

@@ -6,7 +6,7 @@ through ``R_i`` at ``t_i``; on each segment it solves the same Euler-Lagrange
 equations as the two-point problem, and at the knots it meets the conditions
 derived from the boundary terms (:mod:`sasaki.spline.conditions`).  Newton
 on all knots at once, with a banded Jacobian (:mod:`sasaki.spline.newton`),
-from the jets of scipy's ``RotationSpline`` through the same attitudes, first
+from the knot rates of the piecewise-geodesic curve through the same attitudes, first
 on coarse steps and then on steps that bound the integration error per
 segment, as :func:`sasaki.bvp.level.solve_level` does for one problem.
 """
@@ -21,6 +21,7 @@ from sasaki import so3, validation
 from sasaki.bvp.budget import BudgetSpent, TimeBudget
 from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
+from sasaki.command import nabla
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 
@@ -100,7 +101,8 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
     try:
         try:
-            seg, z, err = _attempt(prob, params, bound, maps, times, R, vel, m, None, opts)
+            seg, z, err, states = _attempt(prob, params, bound, maps, times, R, vel, m, None,
+                                           opts)
         except SplineNewtonError:
             if prob.system == "cubic":
                 raise
@@ -110,8 +112,8 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
                                tol=max(tol, 1e-8), time_limit=max(deadline.remaining(), 1e-3),
                                system=None, backend=system.backend)
             seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
-            seg, z, err = _attempt(prob, params, bound, maps, times, R, vel, m,
-                                   seed.reshape(-1, 3, 3), opts)
+            seg, z, err, states = _attempt(prob, params, bound, maps, times, R, vel, m,
+                                           seed.reshape(-1, 3, 3), opts)
     except (SplineNewtonError, BudgetSpent, BVPConvergenceError) as e:
         raise BVPConvergenceError(
             f"{prob.name} spline through {len(times)} waypoints: {e} (best |F| "
@@ -119,18 +121,19 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
             residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
             "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
         ) from None
-    return _solution(prob, params, seg, z, history, err, vel, ends, system)
+    return _solution(prob, params, seg, z, history, err, vel, ends, system, states)
 
 
 def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     """One solve from the guess of :func:`_guess` (``seed``: jets ``(N + 1, 3, 3)`` of
-    ``W0, W1, W2`` in place of RotationSpline's): ``(segments, z, error estimate)``."""
+    ``W0, W1, W2`` in place of the knot rates'): ``(segments, z, error estimate, the
+    segment states at z)``."""
     z, jets = _guess(maps, times, R, vel, params["J"], m, seed)
     rate = frequency(get_problem(prob.name), params, jets)
     steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times))).astype(int)
     seg = Segments(bound, times, R, maps, m, steps)
-    z, seg.steps, err = _converge(seg, z, *opts)
-    return seg, z, err
+    z, seg.steps, err, states = _converge(seg, z, *opts)
+    return seg, z, err, states
 
 
 def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, deadline):
@@ -146,15 +149,15 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
     for _ in range(6):
         n += n % 2
         try:
-            z, F, _, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu, chord=True)
+            z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu, chord=True)
         except SplineNewtonError:
             seg.steps = n
-            z, F, _, lu = newton(seg, z, tol, max_iter, history)
+            z, F, states, lu = newton(seg, z, tol, max_iter, history)
         deadline.check()
         Fh, _, _ = seg.residual(z, steps=n // 2)
         e = _per_segment(seg, np.abs(Fh - F)) / RICH
         if (e <= int_tol).all():
-            return z, n, float(e.max())
+            return z, n, float(e.max()), states
         g = np.maximum(1.25, (e / (0.5 * int_tol)) ** (1.0 / ORDER))
         n = np.where(e > int_tol, np.ceil(n * g), n).astype(int)
     raise SplineNewtonError(f"integration error {e.max():.2e} > int_tol after 6 rounds",
@@ -167,8 +170,8 @@ def _per_segment(seg: Segments, a: np.ndarray) -> np.ndarray:
 
 
 def _guess(maps, times, R, vel, J, m, seed=None):
-    """The first iterate: each knot's jets from scipy's RotationSpline through the waypoints
-    (``W0`` its body rate, ``W1 = dW0/dt + nabla_W0 W0``, higher jets 0), the given
+    """The first iterate: each knot's jets from :func:`_knot_rates` (``W0`` the body rate,
+    ``W1 = dW0/dt + nabla_W0 W0``, higher jets 0), the given
     velocities in place, or the jets ``seed`` (N + 1, k, 3); and the guess's jets
     ``(N + 1, m, 3)``."""
     jets = np.zeros((len(times), m, 3))
@@ -176,24 +179,37 @@ def _guess(maps, times, R, vel, J, m, seed=None):
         k = min(m, seed.shape[1])
         jets[:, :k] = seed[:, :k]
     else:
-        from scipy.spatial.transform import Rotation, RotationSpline
-
-        rs = RotationSpline(times, Rotation.from_matrix(R))
-        W0 = rs(times, 1)
-        dW0 = rs(times, 2)
-        for i in range(len(times)):
-            w = vel[i] if np.isfinite(vel[i]).all() else W0[i]
-            jets[i, 0] = w
-            jets[i, 1] = dW0[i] + so3.nabla_matrix(J, w) @ w
+        W0, dW0 = _knot_rates(times, R)
+        given = np.isfinite(vel).all(axis=1)
+        W0[given] = vel[given]
+        jets[:, 0] = W0
+        jets[:, 1] = dW0 + nabla(J, np.linalg.inv(J), W0, W0)
     z = []
     for i, k in enumerate(maps[:-1]):
         s = jets[i].ravel()
-        z.append(np.linalg.lstsq(k.E, s - k.c, rcond=None)[0])
+        free = k.E.shape == (s.size, s.size) and not k.c.any() and np.array_equal(
+            k.E, np.eye(s.size))
+        z.append(s if free else np.linalg.lstsq(k.E, s - k.c, rcond=None)[0])
     return np.concatenate(z), jets
 
 
-def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system):
-    F, _, states = seg.residual(z)
+def _knot_rates(times, R) -> tuple[np.ndarray, np.ndarray]:
+    """Body rates and their derivatives at the knots, ``(N + 1, 3)`` each, of the curve
+    that turns at a constant body rate ``log(R_i^T R_(i+1)) / dt_i`` on each segment
+    (a geodesic for J = I): the duration-weighted mean of the two rates at a knot
+    (the one segment's at an end), and their difference over the mean duration."""
+    dt = np.diff(times)
+    w = so3.log(np.einsum("iba,ibc->iac", R[:-1], R[1:])).reshape(-1, 3) / dt[:, None]
+    W0 = np.concatenate([w[:1], w[-1:]])
+    dW0 = np.zeros((len(times), 3))
+    if len(dt) > 1:
+        a, b = dt[:-1, None], dt[1:, None]
+        W0 = np.concatenate([w[:1], (b * w[:-1] + a * w[1:]) / (a + b), w[-1:]])
+        dW0[1:-1] = (w[1:] - w[:-1]) / (0.5 * (a + b))
+    return W0, dW0
+
+
+def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, states):
     ts = []
     for i in range(seg.N):
         t = seg.times[i] + (seg.times[i + 1] - seg.times[i]) / seg.steps[i] * np.arange(
