@@ -23,6 +23,23 @@ A quaternion states its component order, ``"wxyz"`` (scalar first) or
 must be within 1e-6 of 1 (it is then normalised).  Validation
 errors (:class:`sasaki.errors.ScenarioError`) name the field and the form
 expected; an unknown table or key is an error, never ignored.
+
+Instead of two end states, ``[maneuver]`` may list waypoints, one
+``[[maneuver.waypoints]]`` table each: the nominals are then the splines of
+:func:`sasaki.solve_spline` through them (:data:`SPLINES`)::
+
+    [[maneuver.waypoints]]
+    t = 0.0                        # s; the first is 0, then strictly increasing
+    R = [0.0, 0.0, 0.0]            # any rotation form above
+    Omega = [0.8, -0.6, 0.4]       # optional body velocity (rad/s); omitted: free
+
+    [[maneuver.waypoints]]
+    t = 1.0
+    R = { rotvec_deg = [40.0, -20.0, 30.0] }
+
+The horizon ``T`` is the last waypoint's ``t``; the end velocities are the
+first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
+``R0``, ``RT``, ``Omega0`` and ``OmegaT`` are not given with waypoints.
 """
 from __future__ import annotations
 
@@ -38,7 +55,7 @@ import numpy as np
 from . import so3, validation
 from .errors import ScenarioError
 
-__all__ = ["Scenario", "PAPER", "NOMINALS", "load", "loads", "builtin", "to_toml", "BUILTIN"]
+__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "load", "loads", "builtin", "to_toml", "BUILTIN"]
 
 #: nominal trajectory name -> (BVP problem of :func:`sasaki.solve_bvp`,
 #: tracking system of :mod:`sasaki.layouts`)
@@ -48,6 +65,43 @@ NOMINALS: dict[str, tuple[str, str]] = {
     # the minimum-command trajectory for the scenario's actuator, torques free at the ends
     "min_command": ("min_command", "tracking_min_command"),
 }
+
+#: nominal -> spline problem of :func:`sasaki.solve_spline` (a scenario with
+#: ``[[maneuver.waypoints]]``); the same functional as its two-point problem
+SPLINES: dict[str, str] = {"quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
+
+
+@dataclass(frozen=True, eq=False)
+class Waypoints:
+    """The ``[[maneuver.waypoints]]`` of a scenario.
+
+    Attributes
+    ----------
+    times : ndarray, shape=[N + 1]
+        Knot times (s), ``times[0] = 0``, strictly increasing.
+    rotations : ndarray, shape=[N + 1, 3, 3]
+        Attitudes at the knots.
+    velocities : ndarray, shape=[N + 1, 3]
+        Body velocities (rad/s); NaN rows where free.
+    given : tuple of dict
+        Each waypoint's table as written (printed back by :func:`to_toml`).
+    """
+
+    times: np.ndarray
+    rotations: np.ndarray
+    velocities: np.ndarray
+    given: tuple = ()
+
+    def spline_velocities(self) -> dict[str, Any]:
+        """``Omega0``, ``OmegaT`` (None where free) and the interior ``velocities``
+        ``{index: (3,)}`` of :func:`sasaki.solve_spline`."""
+        v = self.velocities
+        free = np.isnan(v).any(axis=1)
+        return {
+            "Omega0": None if free[0] else v[0],
+            "OmegaT": None if free[-1] else v[-1],
+            "velocities": {i: v[i] for i in range(1, len(v) - 1) if not free[i]},
+        }
 
 
 @dataclass(frozen=True)
@@ -67,8 +121,8 @@ class Scenario:
     T: float
     R0: np.ndarray
     RT: np.ndarray
-    Omega0: np.ndarray
-    OmegaT: np.ndarray
+    Omega0: np.ndarray | None
+    OmegaT: np.ndarray | None
     nominals: tuple[str, ...]
     eps1: float
     eps2: float
@@ -79,6 +133,10 @@ class Scenario:
     samples: int = 1001
     steps_per_sample: int = 2
     extra: dict = field(default_factory=dict, compare=False, repr=False)
+    #: the ``[[maneuver.waypoints]]``; None for a two-point manoeuvre.  With
+    #: them ``T`` is the last time, ``R0``/``RT`` the end attitudes and
+    #: ``Omega0``/``OmegaT`` the end velocities (None where free).
+    waypoints: Waypoints | None = field(default=None, compare=False, repr=False)
 
     @property
     def offset_rotation(self) -> np.ndarray:
@@ -98,12 +156,35 @@ class Scenario:
         ``"min_command"`` the actuator's ``C`` and ``K``.
         Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).
         """
+        if self.waypoints is not None:
+            raise ScenarioError(f"scenario {self.name!r} has maneuver.waypoints: its "
+                                "nominals are splines (Scenario.spline_data)")
         d = {"T": self.T, "R0": self.R0, "R1": self.RT, "Omega0": self.Omega0,
              "Omega1": self.OmegaT, "J": self.J}
         if nominal == "quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
         elif nominal == "min_command":
             d.update(C=self.C, K=self.K)
+        return d
+
+    def spline_data(self, nominal: str) -> dict[str, Any]:
+        """Arguments of :func:`sasaki.solve_spline` for ``nominal`` of a waypoint scenario.
+
+        ``problem`` (:data:`SPLINES`), ``times`` (N + 1,), ``rotations``
+        (N + 1, 3, 3), ``J`` (3, 3), ``Omega0``/``OmegaT`` ((3,) or None: a
+        natural end), ``velocities`` ({index: (3,)}), and for
+        ``"quintic_tension"`` ``eps1``, ``eps2``.
+        """
+        if self.waypoints is None:
+            raise ScenarioError(f"scenario {self.name!r} has no maneuver.waypoints")
+        if nominal not in SPLINES:
+            raise ScenarioError(f"nominal {nominal!r} has no spline; expected one of "
+                                f"{sorted(SPLINES)}")
+        w = self.waypoints
+        d = {"problem": SPLINES[nominal], "times": w.times, "rotations": w.rotations,
+             "J": self.J, **w.spline_velocities()}
+        if nominal == "quintic_tension":
+            d.update(eps1=self.eps1, eps2=self.eps2)
         return d
 
     def with_(self, **changes: Any) -> Scenario:
@@ -297,6 +378,9 @@ def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
             )
     for table, keys in SCHEMA.items():
         sub = doc if not table else doc.get(table, {})
+        if table == "maneuver" and "waypoints" in sub:
+            values.update(_waypoint_fields(sub, source))
+            continue
         if table:
             unknown = sorted(set(sub) - set(keys))
             if unknown:
@@ -313,13 +397,82 @@ def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
             values[attr] = _check(kind, sub[key], f"{source}: {where}")
             if kind == "rot":  # printed back as given, not as log(exp(r))
                 values.setdefault("extra", {})[attr] = copy.deepcopy(sub[key])
+    if values.get("waypoints") is not None and not set(values["nominals"]) <= set(SPLINES):
+        raise ScenarioError(
+            f"{source}: nominal.trajectories: with maneuver.waypoints the nominals are "
+            f"splines, a subset of {sorted(SPLINES)}; got {list(values['nominals'])!r}"
+        )
     return Scenario(**values)
+
+
+#: key -> (kind, help) of one ``[[maneuver.waypoints]]`` table
+_WAYPOINT_KEYS = {
+    "t": ("real", "time (s): 0 for the first waypoint, then strictly increasing"),
+    "R": ("rot", f"attitude: {_ROTATION_FORMS}"),
+    "Omega": ("vec", "body velocity (rad/s); omit to leave it free"),
+}
+
+
+def _waypoint_fields(sub: dict, source: str) -> dict[str, Any]:
+    """The maneuver fields of a ``[[maneuver.waypoints]]`` table list (see the module doc)."""
+    where = f"{source}: maneuver"
+    other = sorted(set(sub) - {"waypoints"})
+    if other:
+        raise ScenarioError(
+            f"{where}: {other} cannot be given with maneuver.waypoints (T is the last "
+            "waypoint's t, R0/RT the first/last R, Omega0/OmegaT the first/last Omega)"
+        )
+    wps = sub["waypoints"]
+    if not (isinstance(wps, list) and all(isinstance(w, dict) for w in wps)):
+        raise ScenarioError(f"{where}.waypoints must be a list of tables ([[maneuver.waypoints]] "
+                            f"with t, R and optionally Omega), got {wps!r}")
+    if len(wps) < 2:
+        raise ScenarioError(f"{where}.waypoints must list at least 2 waypoints, got {len(wps)}")
+    times: list[float] = []
+    rots, vels = [], []
+    for i, w in enumerate(wps):
+        wi = f"{where}.waypoints[{i}]"
+        unknown = sorted(set(w) - set(_WAYPOINT_KEYS))
+        if unknown:
+            raise ScenarioError(f"{wi}: unknown key(s) {unknown}; expected {sorted(_WAYPOINT_KEYS)}")
+        for key in ("t", "R"):
+            if key not in w:
+                raise ScenarioError(f"{wi}: missing {key} ({_WAYPOINT_KEYS[key][1]})")
+        t = _check("real", w["t"], f"{wi}.t")
+        if i == 0 and t != 0.0:
+            raise ScenarioError(f"{wi}.t must be 0 (the run starts at t = 0), got {t!r}")
+        if i > 0 and not t > times[-1]:
+            raise ScenarioError(f"{wi}.t = {t!r} must be greater than waypoints[{i - 1}].t = "
+                                f"{times[-1]!r} (times strictly increasing)")
+        times.append(t)
+        rots.append(_check("rot", w["R"], f"{wi}.R"))
+        vels.append(_check("vec", w["Omega"], f"{wi}.Omega") if "Omega" in w
+                    else np.full(3, np.nan))
+    way = Waypoints(np.array(times), np.array(rots), np.array(vels),
+                    tuple(copy.deepcopy(w) for w in wps))
+    ends = way.spline_velocities()
+    return {"T": times[-1], "R0": way.rotations[0], "RT": way.rotations[-1],
+            "Omega0": ends["Omega0"], "OmegaT": ends["OmegaT"], "waypoints": way}
+
+
+def _waypoint_tables(w: Waypoints, rotations_as_matrices: bool) -> list[dict]:
+    """The ``[[maneuver.waypoints]]`` tables of ``w``, as written (or with matrices)."""
+    out = []
+    for i, given in enumerate(w.given):
+        d = copy.deepcopy(given)
+        if rotations_as_matrices:
+            d["R"] = w.rotations[i].tolist()
+        out.append(d)
+    return out
 
 
 def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
     out: dict[str, Any] = {}
     for table, keys in SCHEMA.items():
         sub: dict[str, Any] = {}
+        if table == "maneuver" and s.waypoints is not None:
+            out[table] = {"waypoints": _waypoint_tables(s.waypoints, rotations_as_matrices)}
+            continue
         for key, (attr, kind, _) in keys.items():
             v = getattr(s, attr)
             if v is None:
@@ -362,12 +515,27 @@ def to_toml(s: Scenario) -> str:
         if table:
             lines += ["", f"[{table}]"]
         sub = d if not table else d[table]
+        if "waypoints" in sub:
+            lines += _toml_waypoints(sub["waypoints"])
+            continue
         for key, (_, _, help_) in keys.items():
             if key not in sub:
                 lines.append(f"# {key} = ...  # {help_}")
                 continue
             lines.append(f"{key} = {_toml_value(sub[key])}  # {help_}")
     return "\n".join(lines) + "\n"
+
+
+def _toml_waypoints(tables: list[dict]) -> list[str]:
+    """``[[maneuver.waypoints]]`` tables under ``[maneuver]``, a comment on the first's keys."""
+    lines = ["# T, R0, RT, Omega0, OmegaT: from the waypoints (first/last t, R, Omega)"]
+    for i, w in enumerate(tables):
+        lines += ["", "[[maneuver.waypoints]]"]
+        for key in _WAYPOINT_KEYS:
+            if key in w:
+                note = f"  # {_WAYPOINT_KEYS[key][1]}" if i == 0 else ""
+                lines.append(f"{key} = {_toml_value(w[key])}{note}")
+    return lines
 
 
 def loads(text: str, source: str = "<string>") -> Scenario:
