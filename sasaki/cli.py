@@ -172,6 +172,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     from .experiment import OutputPathError, check_out_file, plan
     from .scenario import NOMINALS, load
 
+    if args.waypoints is not None:
+        return _plan_waypoints(args)
     out = args.out if args.out is not None else f"nominal_{args.nominal}.npz"
     try:
         scenario = load(args.scenario)
@@ -190,6 +192,35 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "
             f"{sol.residual_history[-1]:.3g}, cost {sol.cost:.10g}; wrote {out}"
         )
+    return 0
+
+
+def _plan_waypoints(args: argparse.Namespace) -> int:
+    """``sasaki plan --waypoints FILE``: the spline of one nominal through the
+    scenario's waypoints, saved with its samples and figure into ``--out``."""
+    from .errors import BVPConvergenceError, ScenarioError
+    from .experiment import OutputPathError, plan, prepare_out_dir, write_spline
+    from .scenario import load
+
+    try:
+        scenario = load(args.waypoints)
+        if scenario.waypoints is None:
+            raise ScenarioError(f"{args.waypoints}: no [[maneuver.waypoints]] (a two-point "
+                                "scenario: use --scenario)")
+        scenario.spline_data(args.nominal)  # a nominal without a spline: before any work
+        backend = _backend(args)
+        out = prepare_out_dir(args.out if args.out is not None else "results/spline")
+        sol = plan(scenario, args.nominal, backend)
+        stem = f"spline_{args.nominal}"
+        written = write_spline(sol, out, stem, scenario.samples, plots=not args.no_plots)
+    except (_Refused, OutputPathError) as e:
+        return _refuse("plan", e)
+    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
+        return _fail("plan", e)
+    if not args.quiet:
+        print(f"{sol.problem} spline through {len(sol.knots)} waypoints: {sol.iterations} "
+              f"iterations, residual {sol.residual:.3g}, cost {sol.cost:.10g}; wrote "
+              + ", ".join(str(p) for p in written))
     return 0
 
 
@@ -355,18 +386,27 @@ def _add_experiment_commands(sub) -> None:
 
     p = sub.add_parser(
         "plan",
-        help="solve and save one nominal trajectory",
+        help="solve and save one nominal trajectory (or a spline through waypoints)",
         description=(
             "Solve the boundary-value problem of one nominal of a scenario and save the "
-            "solution (.npz with metadata; sasaki.bvp.load_solution reads it)."
+            "solution (.npz with metadata; sasaki.bvp.load_solution reads it).  With "
+            "--waypoints FILE (a scenario with [[maneuver.waypoints]]): solve the nominal's "
+            "spline through them and write spline_<nominal>.npz (sasaki.spline.load_spline "
+            "reads it), spline_<nominal>.csv (t, R row-major, the jets on output.samples "
+            "uniform times) and spline_<nominal>.{png,pdf} into the directory --out."
         ),
     )
-    p.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
+    which = p.add_mutually_exclusive_group()
+    which.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
+    which.add_argument("--waypoints", metavar="FILE.toml",
+                       help="a scenario with [[maneuver.waypoints]]: plan its spline")
     p.add_argument("--nominal", choices=("quintic_tension", "cubic", "min_command"),
                    default="quintic_tension",
                    help="which nominal (quintic_tension = natural quintic in tension; "
-                        "min_command = the minimum-command optimum)")
-    p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz)")
+                        "min_command = the minimum-command optimum, two-point only)")
+    p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz); with "
+                                 "--waypoints an output directory (default results/spline)")
+    p.add_argument("--no-plots", action="store_true", help="with --waypoints: skip the figure")
     _backend_option(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_plan)

@@ -1,5 +1,10 @@
 """The paper's experiment end to end (``sasaki paper``, ``sasaki simulate``).
 
+A scenario with ``[[maneuver.waypoints]]`` runs the same way with splines
+as nominals (:func:`plan`); ``summary.json`` then also gives each spline's
+knots and its largest top-jet jump.  :func:`write_spline` writes what
+``sasaki plan --waypoints`` produces.
+
 For each nominal of the scenario: solve its boundary-value problem
 (:func:`sasaki.solve_bvp`), simulate the closed loop tracking it
 (:func:`sasaki.tracking.simulate`), then write into ``out``:
@@ -45,12 +50,14 @@ from pathlib import Path
 import numpy as np
 
 from .fileio import write_text, write_via
-from .scenario import NOMINALS, Scenario
+from .scenario import NOMINALS, SPLINES, Scenario
 from .tracking import SUMMARY_KEYS, TrackingResult, simulate
 
 __all__ = [
     "run",
     "plan",
+    "spline_samples",
+    "write_spline",
     "paper_claims",
     "versions",
     "OutputPathError",
@@ -94,7 +101,9 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
 
     ``backend`` (``"auto" | "c" | "numpy"``) selects the generated code of
     the solve.  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
-    family's system).
+    family's system); for a scenario with ``[[maneuver.waypoints]]`` a
+    :class:`sasaki.spline.SplineSolution`, the spline of ``nominal``
+    (:data:`sasaki.scenario.SPLINES`) through them.
 
     ``min_command`` is solved from the natural quintic in tension's curve: the
     optimum the quintic approximates, in its homotopy class (the same end data
@@ -103,9 +112,45 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
     """
     from .bvp import solve_bvp
 
+    if scenario.waypoints is not None:
+        from .spline import solve_spline
+
+        return solve_spline(**scenario.spline_data(nominal), backend=backend)
     initial = plan(scenario, "quintic_tension", backend) if nominal == "min_command" else None
     return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend,
                      initial=initial)
+
+
+def spline_samples(sol, samples: int) -> tuple[list[str], np.ndarray]:
+    """The CSV table of ``sasaki plan --waypoints``: ``samples`` uniform times on the
+    spline's span (at a knot the right-hand state, as ``sol(t)`` gives it).
+
+    Returns the column names (``t``, ``R00 .. R22`` row-major, then
+    ``W0_x, W0_y, W0_z, ..`` up to the top jet) and the rows, shape=[samples, 1 + n].
+    """
+    from .layouts import LAYOUTS
+
+    t = np.linspace(sol.knots[0], sol.knots[-1], samples)
+    cols = ["t", *(f"R{i}{j}" for i in range(3) for j in range(3))]
+    cols += [f"{f}_{ax}" for f, _ in LAYOUTS[sol.system_name][1:] for ax in "xyz"]
+    return cols, np.column_stack([t, sol(t)])
+
+
+def write_spline(sol, out: Path, stem: str, samples: int, plots: bool = True) -> list[Path]:
+    """``<stem>.npz`` (:meth:`SplineSolution.save`), ``<stem>.csv``
+    (:func:`spline_samples`) and, with ``plots``, ``<stem>.{png,pdf}``
+    (:func:`sasaki.plot.spline_figure`) in ``out``, each written atomically."""
+    written = [sol.save(out / f"{stem}.npz")]
+    cols, rows = spline_samples(sol, samples)
+    buf = io.StringIO()
+    buf.write(",".join(cols) + "\n")
+    np.savetxt(buf, rows, delimiter=",", fmt="%.17g")
+    written.append(write_text(out / f"{stem}.csv", buf.getvalue()))
+    if plots:
+        from . import plot
+
+        written += plot.spline_figure(sol, out / stem)
+    return written
 
 
 def _first_existing(path: Path) -> Path:
@@ -278,7 +323,10 @@ def run(
         log.info("  %d Newton iterations, residual %.2e", sol.iterations,
                  sol.residual_history[-1])
         log.info("simulating tracking of the %s nominal", nominal)
-        results[nominal] = simulate(scenario, nominal, sol.y0, backend)
+        if scenario.waypoints is None:
+            results[nominal] = simulate(scenario, nominal, sol.y0, backend)
+        else:  # the nominal's jets reset to the spline's at every knot
+            results[nominal] = simulate(scenario, nominal, backend=backend, spline=sol)
     summary = _summary(scenario, results, solutions)
     summary["compute_seconds"] = time.perf_counter() - t0
     if out is not None:
@@ -303,6 +351,8 @@ def _load_systems(scenario: Scenario, backend: str) -> None:
     names = []
     for nominal in scenario.nominals:
         problem, tracking = NOMINALS[nominal]
+        if scenario.waypoints is not None:
+            problem = SPLINES[nominal]  # the same system as the two-point problem's
         names += [get_problem(problem).system, tracking]
     for name in dict.fromkeys(names):
         notice = threading.Timer(
@@ -330,6 +380,11 @@ def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
         }
         for n, s in solutions.items()
     }
+    if scenario.waypoints is not None:
+        for n, s in solutions.items():
+            summary["nominal_solutions"][n].update(
+                problem=s.problem, knots=s.knots.tolist(),
+                max_top_jet_jump=float(np.abs(s.jumps[:, -1]).max(initial=0.0)))
     summary["saturation_switches"] = {n: list(map(float, r.switches)) for n, r in results.items()}
     summary["scenario"] = scenario.to_dict()
     summary["versions"] = versions()

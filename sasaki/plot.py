@@ -3,7 +3,9 @@
 ``tracking_errors.{png,pdf}``: the J-norms of e_R, e_Omega and e_tau over
 time, one panel each, every nominal in each panel.  ``weighted_L2.{png,pdf}``:
 the cumulative weighted L2 norms of the proxy input u and of the actuator
-command M, final values in the legend.  matplotlib is imported here only,
+command M, final values in the legend.  :func:`spline_figure`: a spline's
+body axes on the unit sphere and its jets against time (``sasaki plan
+--waypoints``).  matplotlib is imported here only,
 with the non-interactive Agg backend, so computing never needs a display.
 """
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 from .fileio import write_via
 from .tracking import TrackingResult
 
-__all__ = ["figures", "tension_figure", "LABELS"]
+__all__ = ["figures", "tension_figure", "spline_figure", "LABELS"]
 
 #: legend label of each nominal
 LABELS = {"quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic",
@@ -108,3 +110,84 @@ def tension_figure(rows: list[dict], out: Path) -> list[Path]:
     ax.grid(True, alpha=0.3)
     fig.tight_layout()
     return _save(fig, Path(out) / "tension_ratio")
+
+
+#: samples per segment in :func:`spline_figure`
+_SEGMENT_SAMPLES = 120
+_AXIS_COLORS = ("C3", "C2", "C0")  # body x, y, z: the usual red, green, blue
+
+
+def _segment_states(sol):
+    """``(t, states)`` of every segment in turn, each from its start to its own end
+    state (``sol.finals``), so a jump at a knot is drawn as a vertical step."""
+    import numpy as np
+
+    ts, ys = [], []
+    for i in range(len(sol.knots) - 1):
+        t = np.linspace(sol.knots[i], sol.knots[i + 1], _SEGMENT_SAMPLES)
+        y = sol(t[:-1])
+        ts.append(t)
+        ys.append(np.vstack([y, sol.finals[i]]))
+    return np.concatenate(ts), np.concatenate(ys)
+
+
+def _unit_sphere(ax) -> None:
+    import numpy as np
+
+    u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 37), np.linspace(0, np.pi, 19))
+    ax.plot_wireframe(np.cos(u) * np.sin(v), np.sin(u) * np.sin(v), np.cos(v),
+                      color="0.85", linewidth=0.4)
+    ax.set_box_aspect((1, 1, 1))
+    for lim, ticks in ((ax.set_xlim, ax.set_xticks), (ax.set_ylim, ax.set_yticks),
+                       (ax.set_zlim, ax.set_zticks)):
+        lim(-1, 1)
+        ticks([-1, 0, 1])
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_zlabel("z")
+
+
+def spline_figure(sol, stem: str | Path, title: str | None = None) -> list[Path]:
+    """``<stem>.{png,pdf}``: a spline (:class:`sasaki.spline.SplineSolution`).
+
+    Left: the traces of the body axes ``R(t) e_x, R(t) e_y, R(t) e_z`` on the
+    unit sphere, the waypoints ``R_i e_k`` marked.  Right: ``|Omega| = |W0|``,
+    ``|W1|`` and ``|W2|`` (Euclidean) against time, with a line at every knot;
+    the top jet of a cubic (W2) jumps at the knots.  Returns the paths written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .layouts import slices
+
+    t, Y = _segment_states(sol)
+    sl = slices(sol.system_name)
+    R = Y[:, sl["R"]].reshape(-1, 3, 3)
+    fig = plt.figure(figsize=(11, 5.2), constrained_layout=True)
+    grid = fig.add_gridspec(3, 2, width_ratios=(1.1, 1))
+    ax = fig.add_subplot(grid[:, 0], projection="3d")
+    _unit_sphere(ax)
+    for k, (name, color) in enumerate(zip("xyz", _AXIS_COLORS)):
+        ax.plot(*R[:, :, k].T, color=color, linewidth=1.4, label=f"body {name} axis")
+        ax.scatter(*sol.waypoints[:, :, k].T, color=color, edgecolor="k", s=28, depthshade=False)
+    ax.legend(loc="upper left", fontsize=8, title="dots: waypoints", title_fontsize=8)
+    panels = (("W0", r"$\|\Omega\|$ (rad/s)"), ("W1", r"$\|W_1\|$ (rad/s$^2$)"),
+              ("W2", r"$\|W_2\|$ (rad/s$^3$)"))
+    for row, (f, label) in enumerate(panels):
+        a = fig.add_subplot(grid[row, 1])
+        a.plot(t, np.linalg.norm(Y[:, sl[f]], axis=1), color="k", linewidth=1.2)
+        for tk in sol.knots:
+            a.axvline(tk, color="0.6", linestyle=":", linewidth=0.9)
+        a.set_ylabel(label)
+        a.grid(alpha=0.3)
+        if row < 2:
+            a.tick_params(labelbottom=False)
+    a.set_xlabel("t (s)")
+    fig.suptitle(title or f"{sol.problem} spline through {len(sol.knots)} waypoints "
+                 f"(cost {sol.cost:.6g}; dotted: knots)")
+    paths = _save(fig, Path(stem))
+    plt.close(fig)
+    return paths

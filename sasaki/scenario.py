@@ -55,7 +55,8 @@ import numpy as np
 from . import so3, validation
 from .errors import ScenarioError
 
-__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "load", "loads", "builtin", "to_toml", "BUILTIN"]
+__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "load", "loads", "builtin",
+           "to_toml", "BUILTIN"]
 
 #: nominal trajectory name -> (BVP problem of :func:`sasaki.solve_bvp`,
 #: tracking system of :mod:`sasaki.layouts`)
@@ -434,7 +435,8 @@ def _waypoint_fields(sub: dict, source: str) -> dict[str, Any]:
         wi = f"{where}.waypoints[{i}]"
         unknown = sorted(set(w) - set(_WAYPOINT_KEYS))
         if unknown:
-            raise ScenarioError(f"{wi}: unknown key(s) {unknown}; expected {sorted(_WAYPOINT_KEYS)}")
+            raise ScenarioError(f"{wi}: unknown key(s) {unknown}; expected "
+                                f"{sorted(_WAYPOINT_KEYS)}")
         for key in ("t", "R"):
             if key not in w:
                 raise ScenarioError(f"{wi}: missing {key} ({_WAYPOINT_KEYS[key][1]})")

@@ -17,6 +17,7 @@ integrated ``L2`` state, at the integrator's order.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,34 +174,50 @@ class TrackingResult:
 
 
 def simulate(
-    scenario: Scenario, nominal: str, y0_nominal: np.ndarray, backend: str = "auto"
+    scenario: Scenario, nominal: str, y0_nominal: np.ndarray | None = None,
+    backend: str = "auto", *, spline=None,
 ) -> TrackingResult:
     """Simulate the closed loop of ``scenario`` tracking ``nominal``.
 
     Parameters
     ----------
     scenario : Scenario
-    nominal : {"quintic_tension", "cubic"}
+    nominal : {"quintic_tension", "cubic", "min_command"}
     y0_nominal : ndarray, shape=[n_nominal]
-        The nominal's initial state (``BVPSolution.y0``).
+        The nominal's initial state (``BVPSolution.y0``); not with ``spline``.
     backend : {"auto", "c", "numpy"}
         Passed to :func:`sasaki.load_system`.
+    spline : SplineSolution, optional
+        Track this spline (:func:`sasaki.solve_spline`, on ``[0, scenario.T]``,
+        in the nominal's system): its jets are integrated alongside the plant
+        from ``spline.starts[0]`` and reset to ``spline.starts[i]`` at every
+        knot ``t_i``, where the top jet jumps (:func:`_integrate_knots`).
     """
     from .dynamics import load_system
 
     if nominal not in NOMINALS:
         raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
     name = NOMINALS[nominal][1]
+    if spline is not None:
+        y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
+    elif y0_nominal is None:
+        raise ValueError("simulate needs y0_nominal (the nominal's initial state) or spline=")
     system = load_system(name, backend)
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
     h = scenario.T / scenario.n_steps
-    fine, events = _integrate_located(
-        bound, y0, h, scenario.n_steps, scenario.M_max, system.output_slices["M_raw"]
-    )
+    M_raw = system.output_slices["M_raw"]
+    if spline is None:
+        def integrate(step, n):
+            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw)
+    else:
+        def integrate(step, n):
+            return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw,
+                                    spline.knots, spline.starts, name)
+    fine, events = integrate(h, scenario.n_steps)
     states = fine[:: scenario.steps_per_sample]
     _check_finite(states, name, scenario.T)
-    err = _run_error(bound, y0, h, scenario, fine, system.output_slices["M_raw"])
+    err = _run_error(integrate, h, scenario.n_steps, fine)
     _check_accuracy(err, h)
     t = np.linspace(0.0, scenario.T, scenario.samples)
     out = bound.outputs(states)
@@ -247,16 +264,112 @@ def error_estimate(fine: np.ndarray, coarse: np.ndarray) -> float:
     return float(diff.max() / 15.0) if np.all(np.isfinite(diff)) else float("inf")
 
 
-def _run_error(bound, y0, h, scenario, fine, M_raw) -> float:
-    """:func:`error_estimate` of the run ``fine`` by step doubling on its grid
-    (or, for a single step, by halving it: the error of the halved run is
-    1/16 of the run's)."""
-    n = scenario.n_steps
+def _run_error(integrate, h: float, n: int, fine: np.ndarray) -> float:
+    """:func:`error_estimate` of the run ``fine`` (``integrate(h, n)``) by step
+    doubling on its grid (or, for a single step, by halving it: the error of
+    the halved run is 1/16 of the run's)."""
     if n >= 2:
-        coarse = _integrate_located(bound, y0, 2 * h, n // 2, scenario.M_max, M_raw)[0]
-        return error_estimate(fine, coarse)
-    halved = _integrate_located(bound, y0, h / 2, 2 * n, scenario.M_max, M_raw)[0]
-    return 16.0 * error_estimate(halved, fine)
+        return error_estimate(fine, integrate(2 * h, n // 2)[0])
+    return 16.0 * error_estimate(integrate(h / 2, 2 * n)[0], fine)
+
+
+def _spline_start(scenario: Scenario, nominal: str, y0_nominal, spline) -> np.ndarray:
+    """``spline.starts[0]``, once the spline is checked to be ``nominal``'s on ``[0, T]``."""
+    if y0_nominal is not None:
+        raise ValueError("give y0_nominal or spline=, not both (the spline's start is y0)")
+    want = _nominal_system(nominal)
+    if spline.system_name != want:
+        raise ValueError(f"spline= is a {spline.problem} spline (system {spline.system_name!r}); "
+                         f"the {nominal} nominal needs system {want!r}")
+    t0, t1 = float(spline.knots[0]), float(spline.knots[-1])
+    if t0 != 0.0 or abs(t1 - scenario.T) > 1e-12 * scenario.T:
+        raise ValueError(f"spline= spans [{t0:g}, {t1:.15g}]; the scenario runs on "
+                         f"[0, {scenario.T:.15g}]")
+    return np.asarray(spline.starts[0], dtype=float)
+
+
+#: a knot within this fraction of a step of a grid point is on it (no partial
+#: step of ~1e-9 h: its error, ~1e-9 h |f|, is far below the method's)
+_ON_GRID = 1e-9
+
+
+def _reset_nominal(y: np.ndarray, start: np.ndarray, name: str) -> np.ndarray:
+    """``y`` with its nominal part (``Rd``, ``W0..Wk``) replaced by the nominal state ``start``."""
+    from .layouts import NOMINAL_OF
+
+    y = y.copy()
+    sl = slices(name)
+    for f, s in slices(NOMINAL_OF[name]).items():
+        y[sl["Rd" if f == "R" else f]] = start[s]
+    return y
+
+
+def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name):
+    """:func:`_integrate_located` on ``[0, n_steps h]`` for a nominal with knots.
+
+    The nominal's top jet jumps at each interior knot, so no one flow of
+    its system passes through: each segment is integrated on its own (a
+    partial step from its knot to the next grid point, whole steps, a partial
+    step to its end knot), and at knot ``t_i`` the nominal part is reset to
+    the spline's right-hand state ``starts[i]`` while the plant's part goes
+    on.  The closed loop's field jumps there too (``tau_d_dot`` holds the top
+    jet), which the split keeps off every step's interior, so the run stays
+    fourth order.  A sample on a knot holds the right-hand state, as
+    ``SplineSolution.__call__`` does.  A change of saturation across a reset is
+    recorded as a switch at the knot.
+
+    Parameters
+    ----------
+    knots : ndarray, shape=[N + 1]
+        ``0 = t_0 < ... < t_N``; knots past ``n_steps h`` are ignored.
+    starts : ndarray, shape=[N, n_nominal]
+        Segment start states in the nominal system's layout.
+
+    Returns the states on the grid, shape=[n_steps + 1, n], and the switch times.
+    """
+    end = n_steps * h
+    states = np.empty((n_steps + 1, len(y0)))
+    states[0] = y0
+    events: list[float] = []
+    y = np.asarray(y0, dtype=float)
+
+    def partial(y, t, dt):
+        run, ev = _integrate_located(bound, y, dt, 1, M_max, M_raw)
+        events.extend(t + e for e in ev)
+        return run[-1]
+
+    for i in range(len(knots) - 1):
+        ta, tb = float(knots[i]), min(float(knots[i + 1]), end)
+        if ta >= end - _ON_GRID * h:
+            break
+        if i > 0:
+            y = _knot_reset(bound, y, starts[i], name, M_max, M_raw, ta, events)
+        ka = math.ceil(ta / h - _ON_GRID)
+        kb = math.floor(tb / h + _ON_GRID)
+        if ka > kb:  # the whole segment inside one step
+            y = partial(y, ta, tb - ta)
+            continue
+        if ka * h - ta > _ON_GRID * h:
+            y = partial(y, ta, ka * h - ta)
+        run, ev = _integrate_located(bound, y, h, kb - ka, M_max, M_raw)
+        events.extend(ka * h + e for e in ev)
+        states[ka: kb + 1] = run
+        y = run[-1]
+        if tb - kb * h > _ON_GRID * h:
+            y = partial(y, kb * h, tb - kb * h)
+    return states, events
+
+
+def _knot_reset(bound, y, start, name, M_max, M_raw, t, events) -> np.ndarray:
+    """The right-hand state at knot ``t`` (:func:`_reset_nominal`); a jump of the
+    command across ``|M|_2 = M_max`` there is a switch at ``t``."""
+    right = _reset_nominal(y, start, name)
+    if M_max is not None:
+        m = bound.outputs(np.stack([y, right]))[:, M_raw]
+        side = np.einsum("ij,ij->i", m, m) > M_max**2
+        if side[0] != side[1]:
+            events.append(t)
+    return right
 
 
 def _check_accuracy(err: float, h: float) -> None:
