@@ -457,15 +457,10 @@ def _waypoint_fields(sub: dict, source: str) -> dict[str, Any]:
             "Omega0": ends["Omega0"], "OmegaT": ends["OmegaT"], "waypoints": way}
 
 
-def _waypoint_tables(w: Waypoints, rotations_as_matrices: bool) -> list[dict]:
-    """The ``[[maneuver.waypoints]]`` tables of ``w``, as written (or with matrices)."""
-    out = []
-    for i, given in enumerate(w.given):
-        d = copy.deepcopy(given)
-        if rotations_as_matrices:
-            d["R"] = w.rotations[i].tolist()
-        out.append(d)
-    return out
+def _waypoint_tables(w: Waypoints) -> list[dict]:
+    """The ``[[maneuver.waypoints]]`` tables of ``w`` as written: ``Scenario.with_``
+    keeps them too (they read back to the same matrices, bit for bit)."""
+    return [copy.deepcopy(given) for given in w.given]
 
 
 def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
@@ -473,7 +468,7 @@ def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
     for table, keys in SCHEMA.items():
         sub: dict[str, Any] = {}
         if table == "maneuver" and s.waypoints is not None:
-            out[table] = {"waypoints": _waypoint_tables(s.waypoints, rotations_as_matrices)}
+            out[table] = {"waypoints": _waypoint_tables(s.waypoints)}
             continue
         for key, (attr, kind, _) in keys.items():
             v = getattr(s, attr)
