@@ -176,7 +176,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         return _plan_waypoints(args)
     out = args.out if args.out is not None else f"nominal_{args.nominal}.npz"
     try:
-        scenario = load(args.scenario)
+        scenario = load(args.scenario or "paper")
         backend = _backend(args)
         check_out_file(out)
         if not out.endswith(".npz"):  # the name BVPSolution.save writes
@@ -397,7 +397,8 @@ def _add_experiment_commands(sub) -> None:
         ),
     )
     which = p.add_mutually_exclusive_group()
-    which.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")
+    # default None, not "paper": argparse sees a conflict only for a non-default value
+    which.add_argument("--scenario", help="TOML file or built-in name (default paper)")
     which.add_argument("--waypoints", metavar="FILE.toml",
                        help="a scenario with [[maneuver.waypoints]]: plan its spline")
     p.add_argument("--nominal", choices=("quintic_tension", "cubic", "min_command"),

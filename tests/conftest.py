@@ -42,6 +42,18 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(20240601)
 
 
+@pytest.fixture
+def no_compute(monkeypatch):
+    """Make any boundary solve a test failure: a command's refusals must come
+    before the work (``sasaki.experiment.plan`` is what every command solves through)."""
+    from sasaki import experiment
+
+    def forbidden(*a, **k):
+        raise AssertionError("the command computed before refusing")
+
+    monkeypatch.setattr(experiment, "plan", forbidden)
+
+
 @pytest.fixture(scope="session")
 def repo_root() -> Path:
     """The repository checkout the tests run from."""

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+from _cli_helpers import one_line
 
 from sasaki import experiment
 from sasaki import scenario as S
@@ -33,22 +34,6 @@ def _cli(*argv: str, env: dict | None = None, cwd: Path | None = None):
                           text=True, env=full_env, cwd=cwd, timeout=300)
 
 
-def _one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1, err
-    assert "Traceback" not in err
-    return lines[0]
-
-
-@pytest.fixture
-def no_compute(monkeypatch):
-    """Make any boundary solve a test failure: refusals must come before the work."""
-    def forbidden(*a, **k):
-        raise AssertionError("the command computed before refusing")
-
-    monkeypatch.setattr(experiment, "plan", forbidden)
-
-
 # ---------------------------------------------------------------------------
 # --backend is the backend of every step, or refused up front
 # ---------------------------------------------------------------------------
@@ -57,7 +42,7 @@ def test_backend_c_without_a_compiler_is_refused_before_any_work(tmp_path):
     t0 = time.perf_counter()
     r = _cli("paper", "--backend", "c", "--out", str(out), env={"CC": "/nonexistent"})
     assert r.returncode == 2, r.stderr
-    line = _one_line(r.stderr)
+    line = one_line(r.stderr)
     assert "--backend c" in line and "compiler" in line
     assert "numpy backend" not in r.stderr  # no fallback message for an explicit choice
     assert not out.exists()
@@ -69,7 +54,7 @@ def test_sasaki_backend_c_without_a_compiler_is_refused(tmp_path):
     r = _cli("plan", "--out", str(tmp_path / "n.npz"),
              env={"CC": "/nonexistent", "SASAKI_BACKEND": "c"})
     assert r.returncode == 2, r.stderr
-    assert "SASAKI_BACKEND=c" in _one_line(r.stderr)
+    assert "SASAKI_BACKEND=c" in one_line(r.stderr)
     assert list(tmp_path.iterdir()) == []
 
 
@@ -107,14 +92,14 @@ def test_fallback_notice_is_one_line(tmp_path):
     r = _cli("plan", "--nominal", "cubic", "--out", str(tmp_path / "n.npz"),
              env={"CC": "/nonexistent", "SASAKI_BACKEND": "auto"})
     assert r.returncode == 0, r.stderr
-    line = _one_line(r.stderr)
+    line = one_line(r.stderr)
     assert line.startswith("sasaki plan: no C compiler") and "numpy backend" in line
 
 
 def test_bad_sasaki_backend_is_one_line(tmp_path):
     r = _cli("paper", "--out", str(tmp_path / "o"), env={"SASAKI_BACKEND": "gpu"})
     assert r.returncode == 2
-    line = _one_line(r.stderr)
+    line = one_line(r.stderr)
     assert "SASAKI_BACKEND" in line and "'gpu'" in line and "auto, c, numpy" in line
 
 
@@ -159,7 +144,7 @@ def test_bad_out_dir_is_refused_before_computing(tmp_path, monkeypatch, capsys, 
     if command == "simulate":
         argv += ["--scenario", "paper"]
     assert main(argv) == 2
-    line = _one_line(capsys.readouterr().err)
+    line = one_line(capsys.readouterr().err)
     assert line.startswith(f"sasaki {command}: ")
     assert list(work.iterdir()) == []  # nothing written into the current directory
     assert (tmp_path / "a_file").read_text() == "keep me\n"
@@ -182,7 +167,7 @@ def test_bad_plan_out_is_refused_before_computing(tmp_path, monkeypatch, capsys,
         "unwritable": str(_unwritable_dir(tmp_path) / "n.npz"),
     }[mistake]
     assert main(["plan", "--out", out, "--quiet", "--backend", "numpy"]) == 2
-    _one_line(capsys.readouterr().err)
+    one_line(capsys.readouterr().err)
     assert [p.name for p in work.iterdir()] == ["d"]
     assert list((work / "d").iterdir()) == []
 
@@ -256,7 +241,7 @@ def test_ctrl_c_during_paper(tmp_path):
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, (proc.returncode, stderr)
-    assert _one_line(stderr) == "sasaki paper: interrupted"
+    assert one_line(stderr) == "sasaki paper: interrupted"
     assert stdout == ""
     assert not (out / "summary.json").exists() and not (out / "run.json").exists()
     for d in (out, work):
@@ -269,7 +254,7 @@ def test_ctrl_c_in_process(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(experiment, "plan", interrupt)
     assert main(["simulate", "--scenario", "paper", "--out", str(tmp_path / "o")]) == 130
-    assert _one_line(capsys.readouterr().err) == "sasaki simulate: interrupted"
+    assert one_line(capsys.readouterr().err) == "sasaki simulate: interrupted"
 
 
 # ---------------------------------------------------------------------------
@@ -289,7 +274,7 @@ def test_non_utf8_scenario_is_one_line(tmp_path):
     f.write_bytes(S.to_toml(S.PAPER).encode() + "# café\n".encode("latin-1"))
     r = _cli("simulate", "--scenario", str(f), "--out", str(tmp_path / "o"))
     assert r.returncode == 1
-    line = _one_line(r.stderr)
+    line = one_line(r.stderr)
     assert "ScenarioError" in line and str(f) in line and "UTF-8" in line
 
 
@@ -303,7 +288,7 @@ def test_compile_errors_are_one_line(tmp_path, monkeypatch, capsys):
 
     monkeypatch.setattr(experiment, "plan", broken)
     assert main(["paper", "--out", str(tmp_path / "o")]) == 1
-    assert "CompilationError" in _one_line(capsys.readouterr().err)
+    assert "CompilationError" in one_line(capsys.readouterr().err)
 
 
 def test_a_compile_is_announced_once_per_system(monkeypatch, caplog):
