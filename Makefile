@@ -107,9 +107,11 @@ bench-derive: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m sasaki.cli paper --out results/paper
 
-# Refresh the README's copies of the figures from a demo run.
+# Refresh the README's copies of the figures from a demo run (and the spline's).
 figures: demo
 	cp results/paper/tracking_errors.png results/paper/weighted_L2.png docs/figures/
+	$(PY) -m sasaki.cli plan --waypoints scenarios/waypoints.toml --nominal cubic --out results/spline
+	cp results/spline/spline_cubic.png docs/figures/
 
 # Build artefacts and caches (the derivation cache too); keeps .venv and results/.
 clean:

@@ -7,7 +7,9 @@ of eq. ``control_design_M`` with the Lee-Leok-McClamroch desired torque,
 following a nominal trajectory that is integrated alongside the plant from
 the boundary-value solution's own initial state, so ``R_d``, ``Omega_d``,
 ``Omega_d_dot`` and ``Omega_d_ddot`` are exact to integration accuracy
-(no interpolation of samples).  One fixed-step CF4 run in generated C does
+(no interpolation of samples).  A spline nominal (``simulate(...,
+spline=sol)``) is carried the same way segment by segment, its jets reset
+to the spline's at every knot, where its top jet jumps.  One fixed-step CF4 run in generated C does
 the whole horizon; the outputs (errors, ``tau_d``, ``tau_d_dot``, ``M``,
 ``u``) are evaluated by generated code on the output samples.
 
