@@ -20,10 +20,10 @@ class SplineSolution(BVPSolution):
     ``sol(t)``, ``sol.R(t)``, ``sol.field(name, t)``, ``sol.cost`` as for a
     two-point solution (at a knot the state is the right-hand one: the top jet
     may jump there); ``sol.knots`` (N+1,), ``sol.waypoints`` (N+1, 3, 3),
-    ``sol.velocities`` (N+1, 3; NaN rows where free), ``sol.left`` and
-    ``sol.right`` (N, n): the states at the start and end of every segment,
-    and ``sol.jumps`` (N-1, 3, m): every jet's jump ``right - left`` at each
-    interior knot (``[W_k]`` in row ``k``).
+    ``sol.velocities`` (N+1, 3; NaN rows where free), ``sol.starts`` and
+    ``sol.finals`` (N, n): the states at the start and at the end of every
+    segment, and ``sol.jumps`` (N-1, m, 3): every jet's jump
+    ``W_k(t_i+) - W_k(t_i-)`` at each interior knot (``[W_k]`` in row ``k``).
     """
 
     def __init__(self, problem, params, knots, waypoints, velocities, ends, trajectory,
