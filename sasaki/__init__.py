@@ -11,6 +11,10 @@ def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
         from .bvp import solve_bvp
 
         return solve_bvp
+    if name == "solve_spline":
+        from .spline import solve_spline
+
+        return solve_spline
     if name == "Quaternion":
         from .so3 import Quaternion
 
