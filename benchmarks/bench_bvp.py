@@ -271,6 +271,16 @@ def main(quiet=False):
                      t_s / t_o))
         rows.append((f"paper {name}: published-style script (paper_baseline.py)", t_p,
                      float("nan"), t_p / t_o2))
+    # issue 12's target: the minimum-command solve costs <= 3x the natural quintic's on
+    # the paper's data (the ratio column here is min_command / natural quintic)
+    from sasaki.scenario import PAPER as SCN
+
+    smc, _ = _system("min_command", "auto")
+    t_mc, t_nq = paired(
+        lambda: solve_bvp("min_command", **PAPER, C=SCN.C, K=SCN.K, system=smc),
+        lambda: solve_bvp("natural_quintic_tension", **PAPER, **EPS, system=sq), inner=10)
+    rows.append(("paper min_command / natural quintic (target <= 3)", t_mc, float("nan"),
+                 t_mc / t_nq))
     rate, ok, total = battery_throughput(sq, sc, sct)
     rows.append((f"battery generator: {ok}/{total} converged, problems/s", rate, float("nan"),
                  float("nan")))
@@ -286,7 +296,9 @@ def run():
     """Rows for benchmarks/run.py: (name, value, unit, note with the ratio)."""
     out = []
     for name, val, res, ratio in main(quiet=True):
-        if name.startswith("battery"):
+        if name.startswith("paper min_command"):
+            out.append((name, val, "s", f"min_command / natural quintic = {ratio:.2f}"))
+        elif name.startswith("battery"):
             out.append((name, val, "1/s", "seeded problems solved per second, all four problems"))
         elif ratio == 1.0:
             out.append((name, val, "s", f"residual {res:.1e}"))

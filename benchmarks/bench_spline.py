@@ -14,7 +14,6 @@ Run alone: ``python benchmarks/bench_spline.py``.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -57,8 +56,8 @@ def main(quiet: bool = False) -> list[tuple[str, float, str, str]]:
         if N == 10:  # the two-point baseline: the first segment of this spline
             d = dict(T=t[1], R0=R[0], R1=R[1], Omega0=np.zeros(3),
                      Omega1=sol.field("W0", t[1]), J=J)
-            one = best_of(lambda: solve_bvp("natural_quintic_tension", **d, **EPS,
-                                            system=system), repeat=20)
+            one = best_of(lambda d=d: solve_bvp("natural_quintic_tension", **d, **EPS,
+                                                system=system), repeat=20)
         rows.append((f"spline N={N}: seconds per segment", times[N] / N, "s",
                      f"{times[N] / N / one:.2f}x one two-point solve; |F| {sol.residual:.1e}"))
     rows.append(("two-point natural quintic solve (baseline)", one, "s", ""))
