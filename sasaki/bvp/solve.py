@@ -57,7 +57,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     tau0, tauT : torques at both ends (``min_command_clamped``; default 0, the
         plant at rest), ``tau0`` only for ``min_command_mixed`` (``tau(T)``
         free); ``min_command`` leaves both free (then ``M = 0`` at both ends).
-    segments : number of shooting segments (default ``ceil(T / 2)``, ``ceil(T / 0.7)``
+    segments : number of shooting segments (default ``ceil(T / 2)``, ``ceil(T / 1)``
         for the ``min_command`` problems: ``ProblemSpec.segment_length``).
     steps : integrator steps per segment of the final solve (default: the
         estimated integration error of the residual is ``<= int_tol``).
