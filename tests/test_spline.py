@@ -168,6 +168,19 @@ def _stationarity(name, minimal=True) -> float:
         worst = max(worst, abs(dG(eta)) / abs(dG(eta, other)))
         for s in (-0.05, 0.05):
             assert not minimal or G(eta, s) > base
+    if minimal:  # random admissible perturbations: phi(t) times a random quadratic
+        rng = np.random.default_rng(len(name))
+        phi = _variation(sol, [1.0, 1.0, 1.0], ends, vknots, extra)
+        for _ in range(3):
+            C = rng.normal(size=(3, 3)) * 0.05 / sol.T ** np.arange(3)[:, None]
+
+            def eta(t, C=C):
+                e, de = phi(t)  # smooth: the perturbed curve stays in the spline's class
+                p = np.polynomial.polynomial.polyval(t, C).T
+                dp = np.polynomial.polynomial.polyval(t, C[1:] * np.arange(1, 3)[:, None]).T
+                return e * p, de * p + e * dp
+
+            assert G(eta, 1.0) > base
     return worst
 
 
@@ -306,7 +319,17 @@ BAD = [
     (dict(eps1=0.5), "eps1 is not a parameter of the cubic"),
     (dict(J=-np.eye(3)), "J"),
     (dict(problem="quartic"), "problem must be one of"),
+    (dict(rotations=np.zeros((3, 4))), "rotations"),
 ]
+
+
+def test_optimal_times_refuse_a_non_positive_duration():
+    R = np.array([np.eye(3), so3.exp([0.3, 0, 0]), so3.exp([0.3, 0.2, 0])])
+    from sasaki.spline import optimal_times
+
+    for T in (0.0, -1.0, np.nan):
+        with pytest.raises(ValueError, match="T"):
+            optimal_times("cubic", R, T)
 
 
 @pytest.mark.parametrize("change, match", BAD)
