@@ -21,10 +21,19 @@ worker and share its caches instead of re-deriving in both.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
-import numpy as np
-import pytest
+# One BLAS thread per process, before numpy is imported here and in the xdist
+# workers (which inherit this environment): the two workers of `make test` share
+# two cores, and OpenBLAS's spinning pool made small LAPACK calls 10-100x slower
+# (README, "Minimum command (issue 12)": scipy's expm took ~8 ms a call beside one
+# busy process).  Results do not change: these are tiny matrices.
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
