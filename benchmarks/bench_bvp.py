@@ -89,7 +89,7 @@ def flat_guess(sysm, d, params):
     """sasaki's initial guess of the unknown jets (W1, W3, W4 at t = 0) of the natural quintic.
 
     The flat (Euclidean, per-axis linear) problem in the log chart,
-    :func:`sasaki.bvp.shooting.euclidean_guess`; the baselines start from it too,
+    :func:`sasaki.bvp.flat.euclidean_guess`; the baselines start from it too,
     so the ratios compare the solvers, not the starting points.
     """
     from sasaki.bvp import instance

@@ -133,7 +133,7 @@ def test_expm_small_matches_mpmath():
     these non-normal matrices (scipy's own expm reaches ~1e-12 here too).
     """
     mpmath = pytest.importorskip("mpmath")
-    from sasaki.bvp.shooting import expm_small
+    from sasaki.bvp.flat import expm_small
 
     mpmath.mp.dps = 40
     rng = np.random.default_rng(11)

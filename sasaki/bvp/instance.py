@@ -8,8 +8,9 @@ import numpy as np
 
 from sasaki import so3
 
+from .flat import euclidean_guess
 from .problems import STATE
-from .shooting import Iterate, euclidean_guess
+from .shooting import Iterate
 
 __all__ = ["Instance", "auto_steps", "flat_guess", "free_motion", "frequency"]
 
@@ -48,7 +49,7 @@ class Instance:
     def guess_jets(self) -> tuple[dict, dict]:
         """The jet conditions of the flat guess at both ends: the data's own, and for
         ``min_command`` its natural condition ``"M"`` at both ends
-        (:func:`~sasaki.bvp.shooting.euclidean_guess`)."""
+        (:func:`~sasaki.bvp.flat.euclidean_guess`)."""
         if self.spec.name == "min_command":
             return {"M": np.zeros(3)}, self.jetsT
         return self.jets0, self.jetsT

@@ -93,13 +93,12 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     params = _params(spec, J, eps, eps1, eps2, data[0])
     K, data = _actuator(spec, params, C, K, data[0]), _torques(spec, params, data, tau0, tauT)
     system = _system(spec, system, backend)
-    bound = system.bind(**params)
     M0 = _segments(segments, data[0], spec.segment_length)
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
-    ctx = Context(spec, params, system, bound, data, opts, TimeBudget(budget_seconds(time_limit)),
-                  _initial(initial, data[0]))
+    ctx = Context(spec, params, system, system.bind(**params), data, opts,
+                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]))
     rung = Rung.at(ctx, M0)
     _check_memory(spec, data[0], M0, rung.n)
     records: list[StageRecord] = []
@@ -107,8 +106,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     if res is None:
         raise _failure(ctx, records)
     sol = _solution(ctx, res, records)
-    if K is not None:
-        sol.data["K"] = K
+    sol.data.update({} if K is None else {"K": K})
     return sol
 
 
