@@ -141,10 +141,6 @@ class Segments:
             y[i, 9: 9 + n3] = k.c + k.E @ z[self.col0[i]: self.col0[i] + k.nu]
         return y
 
-    def start(self, z: np.ndarray, i: int) -> np.ndarray:
-        """The start state (n,) of segment ``i``."""
-        return self.starts(z)[i]
-
     def residual(self, z: np.ndarray, jac: bool = False, steps: np.ndarray | None = None):
         """``(F (nz,), Banded or None, [states (n_i + 1, n) per segment])``: every segment
         in one call of the generated kernel (:meth:`BoundSystem.integrate_segments`)."""
