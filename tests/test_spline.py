@@ -10,6 +10,7 @@ finite differences of the residual, and scipy's RotationSpline.
 from __future__ import annotations
 
 import warnings
+import zlib
 
 import _bvp_helpers as H
 import numpy as np
@@ -101,7 +102,7 @@ CASES = {  # (problem, end velocities given?, interior velocity knots)
 
 def _case_solution(name):
     problem, ends, vknots = CASES[name]
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # hash() is salted per process
     t, R = _waypoints(rng, 4, step=0.6)
     kw = dict(EPS[problem])
     if ends:
@@ -195,7 +196,7 @@ def test_stationary_and_minimal_under_admissible_variations(name):
 
 
 @pytest.mark.parametrize("name, corrupt", [
-    ("quintic_tension", ("quintic_tension", "attitude_knot",
+    ("natural_quintic_tension", ("quintic_tension", "attitude_knot",
                          {"continuous": ["W0", "W1", "W2", "W4"], "jumps": ["W3"]})),
     ("cubic natural ends", ("cubic_tension", "natural_end",
                             {"velocity_free": {"W2": {}}, "velocity_given": {}})),
