@@ -18,7 +18,7 @@ import sympy as sp
 from sasaki.layouts import (
     LAYOUTS,
     NOMINAL_OF,
-    TRACKING_SYSTEMS,
+    PLANT_OF,
     VARIATIONAL_SYSTEMS,
     VELOCITY_FIELD,
 )
@@ -213,11 +213,12 @@ def _min_command_md() -> list[str]:
 
 #: The closed loops of :mod:`sasaki.derive.tracking` (what is derived, not
 #: the expanded result, which is thousands of operations long).
+_BASE_LOOPS = tuple(PLANT_OF)
 TRACKING_MD = [
-    "## Closed-loop tracking: " + ", ".join(f"`{n}`" for n in TRACKING_SYSTEMS),
+    "## Closed-loop tracking: " + ", ".join(f"`{n}`" for n in _BASE_LOOPS),
     "",
     "Paper, section \"Rigid Body Actuation\" (eqs. `effective_control_dynamics`,"
-    " `control_design_M`), nominal " + ", ".join(f"`{NOMINAL_OF[n]}`" for n in TRACKING_SYSTEMS)
+    " `control_design_M`), nominal " + ", ".join(f"`{NOMINAL_OF[n]}`" for n in _BASE_LOOPS)
     + " integrated alongside (its $R$ is $R_d$, $\\Omega_d = W_0$). Derived in"
     " `derive/tracking.py` with symbolic $J$:",
     "",
@@ -238,6 +239,15 @@ TRACKING_MD = [
     "",
     "Without saturation this gives $\\dot e_\\tau = -k_\\tau e_\\tau$ exactly"
     " (`tests/test_tracking.py` checks it on the generated code).",
+    "",
+    "With model error and a disturbance (" + ", ".join(f"`{PLANT_OF[n]}`" for n in _BASE_LOOPS)
+    + "): the plant has its own $J_p$, $C_p$, $K_p$ and a torque"
+    " $d(t) = d_c + a\\sin(\\omega_d t)$, carried by the state"
+    " $(\\sin\\omega_d t, \\cos\\omega_d t)$:"
+    " $J_p\\dot\\Omega = J_p\\Omega\\times\\Omega + \\tau + d$,"
+    " $C_p\\dot\\tau + \\tau = K_p M$. The controller, the nominal and the norms keep"
+    " $J$, $C$, $K$; $\\dot\\tau_d$ is differentiated along the model's"
+    " $\\dot\\Omega = J^{-1}(J\\Omega\\times\\Omega + \\tau)$.",
     "",
 ]
 

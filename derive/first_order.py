@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from sasaki.layouts import LAYOUTS, PARAMS, VELOCITY_FIELD
+from sasaki.layouts import LAYOUTS, PARAMS, SIGNED_PARAMS, VELOCITY_FIELD
 
 from .so3 import Inertia, hat
 
@@ -146,6 +146,8 @@ def param_symbols(system: str, inertia: Inertia) -> tuple[Param, ...]:
             syms = tuple(inertia.J)
         elif name == "Jinv":
             syms = tuple(inertia.Jinv)
+        elif name in SIGNED_PARAMS:  # off-diagonal inertia entries, disturbance torques
+            syms = (sp.Symbol(name, real=True),)
         else:
             syms = (sp.Symbol(name, positive=True),)
         out.append(Param(name, tuple(shape), syms))

@@ -27,6 +27,13 @@ of the state, and
   L2 norms come out of the integrator at its order, not from a quadrature of
   samples.
 
+A model-error variant (``tracking_<nominal>_plant``, :data:`sasaki.layouts.PLANT_OF`)
+gives the plant its own ``Jp``, ``C_p``, ``K_p`` and a disturbance torque
+``d = d_c + a sin(w_d t)``, while the controller, the nominal and the norms
+keep ``J``, ``C``, ``K``: the controller differentiates ``tau_d`` along its
+model (``Omegadot = J^-1 (J Omega x Omega + tau)``, placeholder
+``Omega_dot``), the plant moves with ``Omega_dot_p``.
+
 State layout, parameters and output names: :mod:`sasaki.layouts`.
 """
 
@@ -34,7 +41,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, ROTATIONS
+from sasaki.layouts import LAYOUTS, NOMINAL_OF, OUTPUTS, PLANT_OF, ROTATIONS
 
 from .first_order import FirstOrderSystem, param_symbols, state_symbols
 from .so3 import Inertia, cross, hat, symbolic_inertia, vee
@@ -170,16 +177,39 @@ class TrackingExprs:
         self.M_raw = (tau + C * ph["tau_d_dot"] - C * k_tau * self.e_tau) / K
         defs["M"] = saturate(self.M_raw, p["M_max"])
         self.tau_dot = (K * ph["M"] - tau) / C
+        self.osc_rhs = None
+        if name in PLANT_OF.values():
+            self.tau_dot = self._plant(defs, ph, p, f)
         self.u = Jinv * self.tau_dot + inertia.nabla(Om, Jinv * tau)
         self._defs = defs
-        for k in _PLACEHOLDERS:
+        for k in self._names:
             setattr(self, k, ph[k])
+
+    @property
+    def _names(self) -> tuple[str, ...]:
+        return tuple(self._ph)
+
+    def _plant(self, defs: dict, ph: dict, p: dict, f: dict) -> sp.Matrix:
+        """The model-error plant: ``defs["Omega_dot_p"]`` and the oscillator's rhs
+        (:attr:`osc_rhs`); returns the true actuator rate ``taudot``."""
+        def sym(prefix: str) -> sp.Matrix:
+            e = {ij: p[f"{prefix}_{ij}"] for ij in ("00", "01", "02", "11", "12", "22")}
+            return sp.Matrix(3, 3, lambda i, j: e[f"{min(i, j)}{max(i, j)}"])
+
+        Jp, Jpinv = sym("Jp"), sym("Jpinv")
+        Om, tau = f["Omega"], f["tau"]
+        s, c = f["osc"]
+        d = sp.Matrix([p[f"d_{k}"] + p[f"a_{k}"] * s for k in "xyz"])
+        ph["Omega_dot_p"] = sp.Matrix(sp.symbols("i_Omega_dot_p_0:3", real=True))
+        defs["Omega_dot_p"] = Jpinv * (cross(Jp * Om, Om) + tau + d)
+        self.osc_rhs = sp.Matrix([p["w_d"] * c, -p["w_d"] * s])
+        return (p["K_p"] * ph["M"] - tau) / p["C_p"]
 
     def intermediates(self) -> tuple[tuple[sp.Symbol, sp.Expr], ...]:
         """Ordered ``(placeholder entry, definition)``: each definition reads the
         state and earlier placeholders only (see :attr:`FirstOrderSystem.intermediates`)."""
         return tuple(
-            (s, e) for k in _PLACEHOLDERS for s, e in zip(self._ph[k], self._defs[k])
+            (s, e) for k in self._names for s, e in zip(self._ph[k], self._defs[k])
         )
 
     def outputs(self) -> dict[str, sp.Matrix]:
@@ -200,7 +230,10 @@ class TrackingExprs:
         """The rhs of every vector field (in the state and the placeholders)."""
         J = self.inertia.J
         L2 = sp.Matrix([(self.u.T * J * self.u)[0, 0], (self.M.T * J * self.M)[0, 0]])
-        return {"Omega": self.Omega_dot, "tau": self.tau_dot, "L2": L2, **self.nominal_rhs}
+        out = {"Omega": self.Omega_dot, "tau": self.tau_dot, "L2": L2, **self.nominal_rhs}
+        if self.osc_rhs is not None:  # the plant moves with its own inertia and disturbance
+            out.update(Omega=self.Omega_dot_p, osc=self.osc_rhs)
+        return out
 
 
 def tracking_system(name: str, nominal: FirstOrderSystem) -> FirstOrderSystem:

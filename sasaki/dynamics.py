@@ -34,7 +34,7 @@ import ctypes
 import numpy as np
 
 from sasaki import validation
-from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS, SYSTEM_NAMES
+from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS, SYSTEM_NAMES
 
 from .backends import cf4 as _cf4
 from .backends import load_c_library, load_numpy_module, resolve_backend
@@ -66,7 +66,8 @@ def check_params(name: str, params: dict) -> dict:
             continue
         if p not in params:
             raise TypeError(f"{name}: missing scalar parameter {p!r}")
-        out[p] = validation.nonnegative(params[p], p)
+        check = validation.finite_scalar if p in SIGNED_PARAMS else validation.nonnegative
+        out[p] = check(params[p], p)
     return out
 
 

@@ -347,10 +347,11 @@ def _load_systems(scenario: Scenario, backend: str) -> None:
     from .backends import build
     from .bvp.problems import get_problem
     from .dynamics import load_system
+    from .tracking import tracking_system
 
     names = []
     for nominal in scenario.nominals:
-        problem, tracking = NOMINALS[nominal]
+        problem, tracking = NOMINALS[nominal][0], tracking_system(scenario, nominal)
         if scenario.waypoints is not None:
             problem = SPLINES[nominal]  # the same system as the two-point problem's
         names += [get_problem(problem).system, tracking]

@@ -48,6 +48,17 @@ tracking (closed loop of the paper's section "Rigid Body Actuation")
     actuator command ``M``, the command before saturation ``M_raw`` (its
     norm crossing ``M_max`` is the switching event) and the proxy input
     ``u = J^-1 taudot + nabla_Omega (J^-1 tau)``.
+tracking with model error (``tracking_<nominal>_plant``, :data:`PLANT_OF`)
+    The same closed loop, but the plant has its own inertia ``Jp`` (passed
+    as its 6 entries ``Jp_ij``, ``i <= j``, and its inverse's ``Jpinv_ij``),
+    actuator ``C_p``, ``K_p`` and a disturbance torque
+    ``d(t) = (d_x, d_y, d_z) + (a_x, a_y, a_z) sin(w_d t)``:
+    ``Jp Omegadot = Jp Omega x Omega + tau + d``, ``C_p taudot + tau = K_p M``.
+    The controller, the nominal and every norm keep ``J``, ``C``, ``K``: the
+    controller's ``tau_d_dot`` uses its model's ``Omegadot = J^-1 (J Omega x
+    Omega + tau)``.  The extra field ``osc = (sin w_d t, cos w_d t)`` (starts
+    at ``(0, 1)``) carries the disturbance's phase, so the system stays
+    autonomous.
 """
 from __future__ import annotations
 
@@ -62,6 +73,9 @@ __all__ = [
     "ROTATIONS",
     "OUTPUTS",
     "NOMINAL_OF",
+    "PLANT_OF",
+    "PLANT_PARAMS",
+    "SIGNED_PARAMS",
     "SYSTEM_NAMES",
     "VARIATIONAL_SYSTEMS",
     "TRACKING_SYSTEMS",
@@ -104,6 +118,11 @@ NOMINAL_OF: Mapping[str, str] = {
     "tracking_min_command": "min_command",
 }
 
+#: The model-error variant of each tracking system (see "tracking with model
+#: error" above): tracking system -> its variant with a plant of its own.
+PLANT_OF: Mapping[str, str] = {t: f"{t}_plant" for t in NOMINAL_OF}
+NOMINAL_OF = {**NOMINAL_OF, **{v: NOMINAL_OF[t] for t, v in PLANT_OF.items()}}
+
 #: actuator C, K; gains k_R, k_Omega, k_tau; saturation radius M_max of |M|_2
 _TRACKING = (
     ("C", ()),
@@ -117,8 +136,10 @@ _TRACKING = (
 _PLANT = (("R", 9), ("Omega", 3), ("tau", 3), ("L2", 2), ("Rd", 9))
 LAYOUTS = {
     **LAYOUTS,
-    **{t: _PLANT + tuple(f for f in LAYOUTS[n] if f[0] != "R") for t, n in NOMINAL_OF.items()},
+    **{t: _PLANT + tuple(f for f in LAYOUTS[n] if f[0] != "R") for t, n in NOMINAL_OF.items()
+       if t not in PLANT_OF.values()},
 }
+LAYOUTS = {**LAYOUTS, **{v: LAYOUTS[t] + (("osc", 2),) for t, v in PLANT_OF.items()}}
 
 #: Runtime parameters of every system: name -> shape.  ``J`` and its inverse
 #: ``Jinv`` are both passed, so the generated code never inverts a matrix.
@@ -142,6 +163,24 @@ PARAMS = {
         for t, n in NOMINAL_OF.items()
     },
 }
+
+#: The plant's own parameters in the model-error variants (all scalars, so the
+#: generated C keeps its J, Jinv + scalars signature): inertia entries
+#: ``Jp_ij`` and ``Jpinv_ij`` (i <= j), actuator ``C_p``, ``K_p``, constant
+#: disturbance ``d_*`` (N m), sinusoid amplitude ``a_*`` (N m) and angular
+#: frequency ``w_d`` (rad/s).
+_SYM = ("00", "01", "02", "11", "12", "22")
+PLANT_PARAMS: tuple[str, ...] = (
+    *(f"Jp_{ij}" for ij in _SYM), *(f"Jpinv_{ij}" for ij in _SYM), "C_p", "K_p",
+    "d_x", "d_y", "d_z", "a_x", "a_y", "a_z", "w_d",
+)
+PARAMS = {**PARAMS, **{v: PARAMS[t] + tuple((p, ()) for p in PLANT_PARAMS)
+                       for t, v in PLANT_OF.items()}}
+#: Scalar parameters that may be negative (every other scalar is >= 0).
+SIGNED_PARAMS: frozenset[str] = frozenset(
+    [f"Jp_{ij}" for ij in ("01", "02", "12")] + [f"Jpinv_{ij}" for ij in ("01", "02", "12")]
+    + ["d_x", "d_y", "d_z", "a_x", "a_y", "a_z"]
+)
 
 #: The field that is the body angular velocity, Rdot = R hat(field), of the
 #: variational systems (one rotation each).

@@ -37,6 +37,20 @@ Instead of two end states, ``[maneuver]`` may list waypoints, one
     t = 1.0
     R = { rotvec_deg = [40.0, -20.0, 30.0] }
 
+Model error and disturbance: the optional ``[plant]`` table gives the true
+plant's ``J``, ``C``, ``K`` where they differ from those the nominals and the
+controller assume (``[vehicle]``, ``[actuator]``), and ``[disturbance]`` a
+torque ``constant + amplitude sin(2 pi frequency t)`` on the plant (body
+frame, N m; frequency in Hz).  Without them nothing changes::
+
+    [plant]
+    J = [[0.09, 0.0, 0.0], [0.0, 0.08, 0.0], [0.0, 0.0, 0.15]]
+    C = 0.9
+    [disturbance]
+    constant = [0.01, 0.0, -0.02]
+    amplitude = [0.0, 0.05, 0.0]
+    frequency = 0.5
+
 The horizon ``T`` is the last waypoint's ``t``; the end velocities are the
 first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
 ``R0``, ``RT``, ``Omega0`` and ``OmegaT`` are not given with waypoints.
@@ -138,6 +152,22 @@ class Scenario:
     #: them ``T`` is the last time, ``R0``/``RT`` the end attitudes and
     #: ``Omega0``/``OmegaT`` the end velocities (None where free).
     waypoints: Waypoints | None = field(default=None, compare=False, repr=False)
+    #: ``[plant]``: the true plant where it differs from the model the nominals
+    #: and the controller assume (None: the same as ``J``, ``C``, ``K``)
+    plant_J: np.ndarray | None = None
+    plant_C: float | None = None
+    plant_K: float | None = None
+    #: ``[disturbance]``: a torque ``d + a sin(2 pi f t)`` (N m, body frame) on the plant
+    disturbance: np.ndarray | None = None
+    disturbance_amplitude: np.ndarray | None = None
+    disturbance_frequency: float | None = None
+
+    @property
+    def model_error(self) -> bool:
+        """Whether the plant differs from the model (a ``[plant]`` or
+        ``[disturbance]`` entry given): then :mod:`sasaki.tracking` simulates
+        the model-error variant of the closed loop (:data:`sasaki.layouts.PLANT_OF`)."""
+        return any(getattr(self, a) is not None for a in _PLANT_FIELDS)
 
     @property
     def offset_rotation(self) -> np.ndarray:
@@ -197,7 +227,7 @@ class Scenario:
         doc = _to_tables(self, rotations_as_matrices=True)
         for attr, v in changes.items():
             table, key = _LOCATION[attr]
-            sub = doc if not table else doc[table]
+            sub = doc if not table else doc.setdefault(table, {})
             if v is None:
                 sub.pop(key, None)
             elif SCHEMA[table][key][1] == "rot" and not isinstance(v, (list, tuple, dict)):
@@ -253,9 +283,26 @@ SCHEMA: dict[str, dict[str, tuple[str, str, str]]] = {
         "samples": ("samples", "int_ge2", "uniform output samples on [0, T], >= 2"),
         "steps_per_sample": ("steps_per_sample", "int_ge1", "CF4 steps between samples, >= 1"),
     },
+    # optional tables (printed only when given): the true plant and its disturbance
+    "plant": {
+        "J": ("plant_J", "spd", "the plant's true inertia (kg m^2), SPD; omitted: vehicle.J"),
+        "C": ("plant_C", "pos", "the plant's true actuator time constant (s); omitted: "
+                                "actuator.C"),
+        "K": ("plant_K", "pos", "the plant's true actuator gain; omitted: actuator.K"),
+    },
+    "disturbance": {
+        "constant": ("disturbance", "vec", "constant torque on the plant, body frame (N m)"),
+        "amplitude": ("disturbance_amplitude", "vec",
+                      "amplitude a of a torque a sin(2 pi f t), body frame (N m)"),
+        "frequency": ("disturbance_frequency", "pos", "its frequency f (Hz), > 0"),
+    },
 }
+#: tables left out of the TOML and the dict form when none of their keys is given
+_OPTIONAL_TABLES = ("plant", "disturbance")
 _LOCATION = {attr: (t, k) for t, keys in SCHEMA.items() for k, (attr, _, _) in keys.items()}
-_DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description": ""}
+_PLANT_FIELDS = tuple(a for t in _OPTIONAL_TABLES for a, _, _ in SCHEMA[t].values())
+_DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description": "",
+             **dict.fromkeys(_PLANT_FIELDS)}
 
 
 def _where(table: str, key: str) -> str:
@@ -398,12 +445,23 @@ def _from_tables(doc: dict, source: str = "<scenario>") -> Scenario:
             values[attr] = _check(kind, sub[key], f"{source}: {where}")
             if kind == "rot":  # printed back as given, not as log(exp(r))
                 values.setdefault("extra", {})[attr] = copy.deepcopy(sub[key])
+    _check_disturbance(values, source)
     if values.get("waypoints") is not None and not set(values["nominals"]) <= set(SPLINES):
         raise ScenarioError(
             f"{source}: nominal.trajectories: with maneuver.waypoints the nominals are "
             f"splines, a subset of {sorted(SPLINES)}; got {list(values['nominals'])!r}"
         )
     return Scenario(**values)
+
+
+def _check_disturbance(values: dict, source: str) -> None:
+    """A sinusoidal disturbance needs both its amplitude and its frequency."""
+    a, f = values.get("disturbance_amplitude"), values.get("disturbance_frequency")
+    if (a is None) != (f is None):
+        given, missing = ("amplitude", "frequency") if f is None else ("frequency", "amplitude")
+        raise ScenarioError(f"{source}: disturbance.{missing} is missing: a sinusoidal "
+                            f"disturbance needs both amplitude and frequency "
+                            f"(disturbance.{given} is given)")
 
 
 #: key -> (kind, help) of one ``[[maneuver.waypoints]]`` table
@@ -481,9 +539,9 @@ def _to_tables(s: Scenario, rotations_as_matrices: bool = False) -> dict:
             elif isinstance(v, tuple):
                 v = list(v)
             sub[key] = v
-        if table:
+        if table and (sub or table not in _OPTIONAL_TABLES):
             out[table] = sub
-        else:
+        elif not table:
             out.update(sub)
     return out
 
@@ -509,6 +567,8 @@ def to_toml(s: Scenario) -> str:
     d = _to_tables(s)
     lines = [f"# sasaki tracking scenario {s.name!r} (see `sasaki scenario show --help`)"]
     for table, keys in SCHEMA.items():
+        if table in _OPTIONAL_TABLES and table not in d:
+            continue
         if table:
             lines += ["", f"[{table}]"]
         sub = d if not table else d[table]

@@ -30,7 +30,8 @@ from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
 __all__ = [
-    "TrackingResult", "simulate", "initial_state", "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
+    "TrackingResult", "simulate", "initial_state", "tracking_system", "plant_params",
+    "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
     "ACCURACY_WARN", "ACCURACY_REFUSE",
 ]
 
@@ -75,7 +76,40 @@ def tracking_params(scenario: Scenario, nominal: str) -> dict:
     }
     if nominal == "quintic_tension":
         p.update(eps1=scenario.eps1, eps2=scenario.eps2)
+    if scenario.model_error:
+        p.update(plant_params(scenario))
     return p
+
+
+def plant_params(scenario: Scenario) -> dict[str, float]:
+    """The plant parameters of a model-error variant (:data:`sasaki.layouts.PLANT_PARAMS`):
+    ``scenario.plant_*`` where given, else the model's, and the disturbance
+    ``d + a sin(w_d t)`` with ``w_d = 2 pi f`` (zero where not given)."""
+    Jp = scenario.J if scenario.plant_J is None else scenario.plant_J
+    Jpinv = np.linalg.inv(Jp)
+    out = {}
+    for i, j in ((0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)):
+        out[f"Jp_{i}{j}"] = float(Jp[i, j])
+        out[f"Jpinv_{i}{j}"] = float(Jpinv[i, j])
+    out["C_p"] = scenario.C if scenario.plant_C is None else scenario.plant_C
+    out["K_p"] = scenario.K if scenario.plant_K is None else scenario.plant_K
+    d = np.zeros(3) if scenario.disturbance is None else scenario.disturbance
+    a = np.zeros(3) if scenario.disturbance_amplitude is None else scenario.disturbance_amplitude
+    for k, ax in enumerate("xyz"):
+        out[f"d_{ax}"], out[f"a_{ax}"] = float(d[k]), float(a[k])
+    f = scenario.disturbance_frequency
+    out["w_d"] = 0.0 if f is None else 2.0 * math.pi * f
+    return out
+
+
+def tracking_system(scenario: Scenario, nominal: str) -> str:
+    """The generated closed loop that simulates ``scenario`` tracking ``nominal``:
+    ``tracking_<nominal>``, or its model-error variant when the scenario has a
+    ``[plant]`` or ``[disturbance]`` (the default keeps today's system, bit for bit)."""
+    from .layouts import PLANT_OF
+
+    name = NOMINALS[nominal][1]
+    return PLANT_OF[name] if scenario.model_error else name
 
 
 def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> np.ndarray:
@@ -85,7 +119,7 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
     offset_Omega``, ``tau(0) = tau0``, ``L2(0) = 0``; ``y0_nominal`` has
     shape=[n] in the layout of the nominal system (e.g. ``sol.y0``).
     """
-    system = NOMINALS[nominal][1]
+    system = tracking_system(scenario, nominal)
     nom = slices(_nominal_system(nominal))
     y0_nominal = np.asarray(y0_nominal, dtype=float)
     if y0_nominal.shape != (sum(s for _, s in LAYOUTS[_nominal_system(nominal)]),):
@@ -105,6 +139,8 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
     for f, s in nom.items():
         if f != "R":
             y[sl[f]] = y0_nominal[s]
+    if "osc" in sl:  # (sin w_d t, cos w_d t) at t = 0
+        y[sl["osc"]] = (0.0, 1.0)
     return y
 
 
@@ -149,7 +185,7 @@ class TrackingResult:
 
     def field(self, name: str) -> np.ndarray:
         """A state field over the grid, e.g. ``"R"`` -> shape=[m, 3, 3]."""
-        s = slices(NOMINALS[self.nominal][1])[name]
+        s = slices(tracking_system(self.scenario, self.nominal))[name]
         a = self.states[:, s]
         return a.reshape(-1, 3, 3) if a.shape[1] == 9 else a
 
@@ -199,7 +235,7 @@ def simulate(
 
     if nominal not in NOMINALS:
         raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
-    name = NOMINALS[nominal][1]
+    name = tracking_system(scenario, nominal)
     if spline is not None:
         y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
     elif y0_nominal is None:

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 from sasaki import so3
-from sasaki.layouts import LAYOUTS, NOMINAL_OF, TRACKING_SYSTEMS, slices
+from sasaki.layouts import LAYOUTS, NOMINAL_OF, PLANT_OF, TRACKING_SYSTEMS, slices
 from sasaki.scenario import PAPER
-from sasaki.tracking import SUMMARY_KEYS, jnorm, simulate, tracking_params
+from sasaki.tracking import SUMMARY_KEYS, jnorm, plant_params, simulate, tracking_params
 
 NOMINALS = ("quintic_tension", "cubic")
 
@@ -80,7 +80,11 @@ def test_tau_d_dot_is_the_lie_derivative_at_random_states(name, rng):
 
     nominal = NOMINAL_OF[name]  # the scenario nominal of the same name
     s = load_system(name)
-    b = s.bind(**tracking_params(PAPER, nominal))
+    params = tracking_params(PAPER, nominal)
+    if name in PLANT_OF.values():
+        # the controller differentiates along its model's flow: the plant = the model here
+        params.update(plant_params(PAPER))
+    b = s.bind(**params)
     sl = s.output_slices
     worst = 0.0
     for _ in range(6):
