@@ -30,7 +30,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e '.[dev,derive,ocp]'
+	$(PY) -m pip install -e '.[dev,derive,ocp,sweep]'
 	touch $@
 
 # Re-derives only the units whose inputs changed (cache: .cache/derive,
@@ -61,7 +61,8 @@ check-generated: $(STAMP)
 # ignored: a build failure is reported by the tests.  (sasaki_t2so3's C, ~90 s
 # of gcc, is only used by `make test-slow`.)
 PREBUILD := $(PY) -c 'from sasaki.dynamics import load_system as L; \
-  [L(n, "c") for n in ("min_command", "tracking_quintic_tension", "tracking_cubic", "quintic_tension", \
+  [L(n, "c") for n in ("min_command", "tracking_min_command_plant", "tracking_quintic_tension", \
+  "tracking_quintic_tension_plant", "tracking_cubic", "tracking_cubic_plant", "quintic_tension", \
   "quintic", "sasaki_tso3", "cubic_tension", "cubic")]'
 
 test: $(STAMP)

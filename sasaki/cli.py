@@ -2,7 +2,8 @@
 
 Commands: ``paper`` (the paper's experiment end to end), ``simulate`` (any
 scenario file), ``plan`` (solve and save one nominal trajectory),
-``scenario show`` (print a built-in scenario as TOML), ``check`` (the paper
+``scenario show`` (print a built-in scenario as TOML), ``sweep`` (a
+parameter sweep into a Parquet store), ``check`` (the paper
 check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
 success, 1 a failed run (bad scenario, solver failure; the message says
 which), 2 usage errors (a bad output location, a backend that cannot run)
@@ -297,6 +298,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="command")
     _add_derivation_commands(sub)
     _add_experiment_commands(sub)
+    _add_sweep_command(sub)
     _add_tool_commands(sub)
     return parser
 
@@ -411,6 +413,70 @@ def _add_experiment_commands(sub) -> None:
     _backend_option(p)
     p.add_argument("--quiet", action="store_true")
     p.set_defaults(func=_cmd_plan)
+
+
+def _add_sweep_command(sub) -> None:
+    """``sweep``: many scenarios on a process pool or Dask, into a Parquet store."""
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep (a TOML spec) into a resumable Parquet store",
+        description=(
+            "Run every point of a sweep spec (a base scenario with grid axes or random "
+            "samples; see sasaki.sweep.spec) into --out: one Parquet part per finished batch "
+            "and a manifest.  A rerun into the same directory computes only the missing "
+            "points; another spec there is refused unless --force.  Progress: a bar on a "
+            "terminal, else a log line a minute.  Results: sasaki.sweep.load(DIR).  Needs "
+            "the [sweep] extra."
+        ),
+    )
+    p.add_argument("spec", help="sweep spec (TOML)")
+    p.add_argument("--out", required=True, help="result directory (created or resumed)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the cores; 0: serially here); "
+                        "with --dask-local the cluster's workers")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on this Dask scheduler's workers")
+    where.add_argument("--dask-local", action="store_true",
+                       help="run on a local Dask cluster (distributed.LocalCluster)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results of another sweep in --out")
+    _backend_option(p)
+    p.add_argument("--quiet", action="store_true", help="no progress")
+    p.set_defaults(func=_cmd_sweep)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    missing = [m for m in ("pandas", "pyarrow", "tqdm") if importlib.util.find_spec(m) is None]
+    if (args.scheduler or args.dask_local) and importlib.util.find_spec("distributed") is None:
+        missing.append("dask[distributed]")
+    if missing:
+        print(f"sasaki sweep: needs {', '.join(missing)}; install the extra with: "
+              "pip install 'sasaki[sweep]'", file=sys.stderr)
+        return USAGE_ERROR
+    from . import sweep
+
+    logger = logging.getLogger("sasaki")
+    if not args.quiet and not logger.handlers:  # the minute lines off a terminal too
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Elapsed())
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+    try:
+        spec = sweep.load_spec(args.spec)
+        backend = _backend(args)
+        stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                          dask_local=args.dask_local, force=args.force, backend=backend,
+                          progress=False if args.quiet else None)
+    except (_Refused, sweep.StoreError) as e:
+        return _refuse("sweep", e)
+    except (sweep.SpecError, OSError) as e:
+        return _fail("sweep", e)
+    if not args.quiet:
+        print(f"{stats['computed']} of {stats['points']} points computed "
+              f"({stats['failed']} failed) in {stats['seconds']:.1f} s on "
+              f"{stats['workers']} workers; results in {args.out}")
+    return 0
 
 
 def _add_tool_commands(sub) -> None:

@@ -1,0 +1,121 @@
+"""One sweep point: every nominal's boundary problem, its tracking run, one table row.
+
+A point never raises: a scenario the axes make impossible, a boundary
+problem that does not converge in its time, a closed loop that leaves the
+finite range, each is recorded in the row (``status = "failed"``, the error
+class and its one-line message) and the sweep goes on.
+
+Columns (:func:`columns`): ``point_id``, the axes, ``status``, ``error``,
+``seconds``, then per nominal ``<nominal>.<what>``: ``bvp_status`` (``"ok"``,
+the error class, or ``"skipped"``), ``bvp_iterations``, ``bvp_residual``,
+``bvp_seconds``, ``cost``, ``sim_seconds``, ``error_estimate``,
+``switches`` (saturation switches), ``error`` and the tracking summary
+(:data:`sasaki.tracking.SUMMARY_KEYS`).
+"""
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from typing import Any
+
+from ..scenario import NOMINALS, Scenario
+from ..tracking import SUMMARY_KEYS
+
+__all__ = ["columns", "run_point", "NOMINAL_COLUMNS"]
+
+#: per-nominal column -> arrow type name ("float", "int", "str")
+NOMINAL_COLUMNS: dict[str, str] = {
+    "bvp_status": "str", "bvp_iterations": "int", "bvp_residual": "float",
+    "bvp_seconds": "float", "cost": "float", "sim_seconds": "float",
+    "error_estimate": "float", "switches": "int", "error": "str",
+    **dict.fromkeys(SUMMARY_KEYS, "float"),
+}
+
+
+def columns(axes: tuple[str, ...], nominals: tuple[str, ...]) -> dict[str, str]:
+    """Every column of a sweep's table -> its type name, in order; an axis is
+    ``"float"`` (a number) or ``"str"`` (any other value, as JSON)."""
+    out = {"point_id": "int", **{a: "axis" for a in axes},
+           "status": "str", "error": "str", "seconds": "float"}
+    for n in nominals:
+        out.update({f"{n}.{k}": t for k, t in NOMINAL_COLUMNS.items()})
+    return out
+
+
+def one_line(e: BaseException) -> str:
+    """``"Class: first line of the message"``."""
+    text = str(e).strip().splitlines()
+    return f"{type(e).__name__}: {text[0] if text else ''}"
+
+
+def _axis_value(v: Any) -> Any:
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else json.dumps(v)
+
+
+def run_point(spec, i: int, backend: str = "auto") -> dict[str, Any]:
+    """The row of point ``i`` of ``spec`` (a :class:`~.spec.SweepSpec`).
+
+    The point's budget is ``spec.time_limit`` seconds: each boundary solve
+    gets what is left of it (``solve_bvp(time_limit=)``), and a nominal whose
+    turn comes after the budget is spent is a failure
+    (``TimeoutError``).
+    """
+    from .spec import apply_point
+
+    t0 = time.perf_counter()
+    row: dict[str, Any] = {"point_id": i, **{a: _axis_value(v) for a, v in spec.points[i].items()},
+                           "status": "ok", "error": None}
+    try:
+        scenario = apply_point(spec.base, spec.points[i])
+    except Exception as e:  # an impossible combination of axes is a row, not the end
+        row.update(status="failed", error=one_line(e), seconds=time.perf_counter() - t0)
+        for n in spec.nominals:
+            row[f"{n}.bvp_status"] = "skipped"
+        return row
+    solutions: dict = {}
+    for n in spec.nominals:
+        left = spec.time_limit - (time.perf_counter() - t0)
+        row.update(_nominal(scenario, n, solutions, left, backend))
+        if row[f"{n}.error"] is not None and row["error"] is None:
+            row.update(status="failed", error=f"{n}: {row[f'{n}.error']}")
+    row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
+             backend: str) -> dict[str, Any]:
+    """The ``<n>.*`` columns: solve ``n``'s boundary problem in ``left`` seconds, then
+    simulate its tracking; ``solutions`` collects the solutions (min_command starts
+    from the quintic's curve when it has one, as :func:`sasaki.experiment.plan` does)."""
+    from ..bvp import solve_bvp
+    from ..tracking import simulate
+
+    out: dict[str, Any] = {f"{n}.error": None}
+    t = time.perf_counter()
+    try:
+        if left <= 0:
+            raise TimeoutError("the point's time budget was spent before this nominal")
+        initial = solutions.get("quintic_tension") if n == "min_command" else None
+        sol = solve_bvp(NOMINALS[n][0], **scenario.bvp_data(n), backend=backend,
+                        time_limit=left, initial=initial)
+    except Exception as e:
+        out.update({f"{n}.bvp_status": type(e).__name__, f"{n}.error": one_line(e),
+                    f"{n}.bvp_seconds": time.perf_counter() - t})
+        return out
+    solutions[n] = sol
+    out.update({f"{n}.bvp_status": "ok", f"{n}.bvp_iterations": sol.iterations,
+                f"{n}.bvp_residual": sol.residual_history[-1], f"{n}.cost": float(sol.cost),
+                f"{n}.bvp_seconds": time.perf_counter() - t})
+    t = time.perf_counter()
+    try:
+        with warnings.catch_warnings():  # the error estimate is recorded instead
+            warnings.simplefilter("ignore")
+            res = simulate(scenario, n, sol.y0, backend)
+    except Exception as e:
+        out.update({f"{n}.error": one_line(e), f"{n}.sim_seconds": time.perf_counter() - t})
+        return out
+    out.update({f"{n}.{k}": v for k, v in res.summary().items()})
+    out.update({f"{n}.sim_seconds": time.perf_counter() - t,
+                f"{n}.error_estimate": res.error_estimate, f"{n}.switches": len(res.switches)})
+    return out

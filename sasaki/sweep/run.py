@@ -1,0 +1,293 @@
+"""Running a sweep: batches of points on a ``concurrent.futures`` executor, parts as they finish.
+
+Executors (:func:`executor`):
+
+* ``workers=0``: this process, serially (what tests compare against);
+* default: a local :class:`~concurrent.futures.ProcessPoolExecutor`, one
+  worker per core, started with the ``spawn`` context and
+  ``OPENBLAS_NUM_THREADS=OMP_NUM_THREADS=MKL_NUM_THREADS=1`` in their
+  environment, so BLAS reads it before numpy loads (OpenBLAS's thread pool
+  made the solver's small LAPACK calls 10-100x slower on a loaded machine);
+  each worker loads the C libraries once, in its initializer;
+* ``scheduler="tcp://HOST:PORT"``: a running Dask cluster, through the
+  ``concurrent.futures`` interface of ``distributed.Client.get_executor``;
+  ``dask_local=True``: a ``distributed.LocalCluster`` of ``workers``
+  single-threaded worker processes.  Dask's nannies start their workers
+  with the same one-thread BLAS environment (``distributed.nanny.pre-spawn-environ``);
+  a worker loads the C libraries on its first task (:func:`_worker_ready`),
+  building them from the shipped source if its file system has no cache.
+
+Points go out in batches of at least about half a second of work (a task
+costs about a millisecond on Dask), and each finished batch becomes one
+Parquet part in the parent (:class:`~.store.Store`).
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import contextlib
+import logging
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from .point import columns, run_point
+from .spec import SweepSpec
+from .store import Store, generated_digest
+
+__all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV"]
+
+log = logging.getLogger("sasaki")
+
+#: points per task when the spec gives none: with the paper's two nominals a
+#: point takes ~30-60 ms, so 16 points are ~0.5-1 s of work
+DEFAULT_BATCH = 16
+#: the environment every worker process starts with
+BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+#: seconds between two progress lines when stderr is not a terminal
+LOG_EVERY = 60.0
+
+
+def manifest(spec: SweepSpec) -> dict:
+    """The store manifest of ``spec`` (:mod:`sasaki.sweep.store`)."""
+    import sasaki
+
+    return {
+        "format": 1,
+        "fingerprint": spec.fingerprint,
+        "spec": spec.doc,
+        "sasaki": sasaki.__version__,
+        "generated": generated_digest(),
+        # solve_bvp's defaults (the sweep does not change them) and the point budget;
+        # the CF4 step is the scenario's T / ((samples - 1) steps_per_sample)
+        "tolerances": {"bvp_tol": 1e-10, "bvp_step_tol": 1e-12, "time_limit": spec.time_limit},
+        "points": len(spec.points),
+    }
+
+
+def axis_types(spec: SweepSpec) -> dict[str, str]:
+    """Axis -> ``"float"`` if every value is a number, else ``"str"`` (JSON)."""
+    out = {}
+    for a in spec.axes:
+        nums = all(isinstance(p[a], (int, float)) and not isinstance(p[a], bool)
+                   for p in spec.points)
+        out[a] = "float" if nums else "str"
+    return out
+
+
+def batches(ids: list[int], size: int) -> list[list[int]]:
+    """``ids`` in consecutive chunks of ``size``."""
+    return [ids[k: k + size] for k in range(0, len(ids), size)]
+
+
+# ----------------------------------------------------------------- worker side
+_READY: dict[str, Any] = {}
+
+
+def _worker_ready(spec: SweepSpec, backend: str) -> str:
+    """Resolve the backend and load every system the sweep uses, once per process."""
+    key = f"{spec.fingerprint} {backend}"
+    if key not in _READY:
+        from ..backends import resolve_backend
+        from ..bvp.problems import get_problem
+        from ..dynamics import load_system
+        from ..layouts import PLANT_OF
+        from ..scenario import NOMINALS
+        from ..tracking import tracking_system
+
+        b = resolve_backend(backend)
+        for n in spec.nominals:
+            load_system(get_problem(NOMINALS[n][0]).system, b)
+            load_system(tracking_system(spec.base, n), b)
+            if _axes_model_error(spec):  # a point's axes may add a plant model
+                load_system(PLANT_OF[NOMINALS[n][1]], b)
+        _READY[key] = b
+    return _READY[key]
+
+
+def _axes_model_error(spec: SweepSpec) -> bool:
+    """Whether an axis gives the plant a model of its own (so the variant is needed)."""
+    return any(a.startswith(("plant", "disturbance")) for a in spec.axes)
+
+
+def _init_worker(spec: SweepSpec, backend: str) -> None:
+    _worker_ready(spec, backend)
+
+
+def run_batch(spec: SweepSpec, ids: list[int], backend: str = "auto") -> list[dict]:
+    """The rows of the points ``ids`` (the task each worker runs)."""
+    b = _worker_ready(spec, backend)
+    return [run_point(spec, i, b) for i in ids]
+
+
+# ----------------------------------------------------------------- driver side
+@contextlib.contextmanager
+def _blas_env() -> Iterator[None]:
+    """:data:`BLAS_ENV` in ``os.environ`` while workers start (they inherit it)."""
+    old = {k: os.environ.get(k) for k in BLAS_ENV}
+    os.environ.update(BLAS_ENV)
+    try:
+        yield
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
+class _Serial(cf.Executor):
+    """This process, one task at a time (``workers=0``)."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        fut: cf.Future = cf.Future()
+        try:
+            fut.set_result(fn(*args, **kwargs))
+        except BaseException as e:  # noqa: B036 - delivered through result()
+            fut.set_exception(e)
+        return fut
+
+
+@contextlib.contextmanager
+def executor(spec: SweepSpec, backend: str, workers: int | None, scheduler: str | None,
+             dask_local: bool) -> Iterator[tuple[cf.Executor, int]]:
+    """The executor of a run and its number of workers (see the module doc)."""
+    if scheduler or dask_local:
+        with _dask(scheduler, workers) as pair:
+            yield pair
+        return
+    if workers == 0:
+        yield _Serial(), 1
+        return
+    n = workers or os.cpu_count() or 1
+    with _blas_env():
+        pool = cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"),
+                                      initializer=_init_worker, initargs=(spec, backend))
+        # start them all now, while the environment is set
+        list(pool.map(_noop, range(n)))
+    try:
+        yield pool, n
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
+def _noop(_: int) -> None:
+    return None
+
+
+@contextlib.contextmanager
+def _dask(scheduler: str | None, workers: int | None) -> Iterator[tuple[cf.Executor, int]]:
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ImportError("Dask needs the extra: pip install 'sasaki[sweep]'") from None
+    cluster = None
+    if scheduler is None:
+        with _blas_env():
+            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
+    client = Client(scheduler or cluster)
+    try:
+        n = max(1, sum(w.get("nthreads", 1)
+                       for w in client.scheduler_info()["workers"].values()))
+        yield client.get_executor(), n
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+class _Progress:
+    """tqdm on a terminal; otherwise one ``sasaki`` log line every :data:`LOG_EVERY` s."""
+
+    def __init__(self, total: int, done: int, bar: bool | None):
+        self.total, self.done, self.failed = total, done, 0
+        self.t0, self.start, self.last = time.monotonic(), done, time.monotonic()
+        self.bar = None
+        if bar if bar is not None else sys.stderr.isatty():
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, initial=done, unit="pt", dynamic_ncols=True)
+
+    def update(self, rows: list[dict]) -> None:
+        self.done += len(rows)
+        self.failed += sum(r["status"] != "ok" for r in rows)
+        if self.bar is not None:
+            self.bar.update(len(rows))
+            self.bar.set_postfix(failed=self.failed)
+        elif time.monotonic() - self.last >= LOG_EVERY:
+            self.last = time.monotonic()
+            log.info("%s", self.line())
+
+    def line(self) -> str:
+        dt = time.monotonic() - self.t0
+        rate = (self.done - self.start) / dt if dt > 0 else 0.0
+        eta = (self.total - self.done) / rate if rate > 0 else math.inf
+        return (f"sweep: {self.done}/{self.total} points, {rate:.3g} points/s, "
+                f"ETA {eta:.0f} s, {self.failed} failed")
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
+        scheduler: str | None = None, dask_local: bool = False, force: bool = False,
+        backend: str = "auto", progress: bool | None = None) -> dict:
+    """Run the points of ``spec`` that ``out`` does not hold yet, and store them.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    out : path
+        The store (:mod:`sasaki.sweep.store`); created, resumed, or refused if
+        it holds another sweep (unless ``force``).
+    workers : int, optional
+        Local processes (default: the cores); 0 runs serially here.
+    scheduler : str, optional
+        A Dask scheduler address (``tcp://HOST:PORT``).
+    dask_local : bool
+        Run on a ``distributed.LocalCluster`` of ``workers`` processes.
+    progress : bool, optional
+        Force the tqdm bar on or off (default: on when stderr is a terminal).
+
+    Returns
+    -------
+    dict
+        ``points``, ``computed``, ``failed``, ``seconds``, ``workers``.
+    """
+    cols = columns(spec.axes, spec.nominals)
+    store = Store(out, manifest(spec), cols, axis_types(spec), force=force)
+    todo = sorted(set(range(len(spec.points))) - store.done())
+    t0 = time.perf_counter()
+    stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0}
+    if todo:
+        with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
+            stats["workers"] = n
+            _drive(ex, n, spec, backend, todo, store, stats, progress)
+    stats["seconds"] = time.perf_counter() - t0
+    return stats
+
+
+def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[int],
+           store: Store, stats: dict, bar: bool | None) -> None:
+    """Submit the batches of ``todo``, store each as it finishes, show progress."""
+    # enough tasks to keep every worker busy to the end, none under DEFAULT_BATCH points
+    # unless the sweep is small
+    size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(len(todo) / (2 * n))))
+    progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
+    try:
+        futures = [ex.submit(run_batch, spec, ids, backend) for ids in batches(todo, size)]
+        for fut in cf.as_completed(futures):
+            rows = fut.result()
+            store.write(rows)
+            stats["computed"] += len(rows)
+            stats["failed"] += sum(r["status"] != "ok" for r in rows)
+            progress.update(rows)
+    finally:
+        progress.close()
+        log.info("%s", progress.line())

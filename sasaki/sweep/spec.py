@@ -1,0 +1,439 @@
+"""Sweep specifications: which scenarios a sweep runs (TOML, validated like scenarios).
+
+A spec names a base scenario and either grid axes or random sampling::
+
+    [sweep]
+    base = "paper"                 # a built-in scenario or a scenario file (relative to the spec)
+    nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
+    time_limit = 20.0              # s, each boundary-value solve (solve_bvp time_limit=)
+    batch = 16                     # points per task (default: about 0.5 s of work)
+
+    [set]                          # fixed for every point: any scenario field, "table.key"
+    "output.samples" = 501
+
+    [grid]                         # the full product of the axes, the first varying slowest
+    "actuator.C" = { values = [0.25, 0.75, 1.5] }
+    "nominal.eps2" = { range = [0.1, 3.0], count = 4, spacing = "log" }
+
+or, instead of ``[grid]``::
+
+    [random]
+    method = "sobol"               # "uniform", "lhs" (Latin hypercube) or "sobol" (scipy.stats.qmc)
+    count = 64
+    seed = 1
+    [random.axes]
+    "actuator.C" = { range = [0.1, 2.0], spacing = "log" }
+    rotation_angle_deg = { range = [0.0, 170.0] }
+
+An axis is a scenario field (``"table.key"`` as in the scenario TOML, a
+vector's component as ``"maneuver.Omega0[1]"``) or a derived quantity of
+:data:`DERIVED`.  Derived axes are applied after the fields, in the order
+of :data:`DERIVED`.  Every error is a :class:`SpecError` naming the field.
+"""
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import re
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .. import scenario as sc
+from .. import so3, validation
+from ..errors import ScenarioError
+
+__all__ = ["SpecError", "SweepSpec", "DERIVED", "load_spec", "loads_spec", "apply_point"]
+
+
+class SpecError(ValueError):
+    """A malformed sweep spec; the message names the field."""
+
+
+#: derived axis -> help.  Each acts on the scenario after the field axes.
+DERIVED: dict[str, str] = {
+    "rotation_angle_deg": "angle of R0^T RT (deg), about the base's axis (or rotation_axis)",
+    "rotation_axis_azimuth_deg": "azimuth of the manoeuvre's rotation axis (deg, body x-y plane)",
+    "rotation_axis_elevation_deg": "elevation of that axis above the x-y plane (deg)",
+    "speed0": "|Omega0| (rad/s), direction kept (x if the base's is zero)",
+    "speedT": "|OmegaT| (rad/s), direction kept (x if the base's is zero)",
+    "inertia_scale": "factor on vehicle.J (and on plant.J if given)",
+    "inertia_anisotropy": "ratio of the largest to the smallest principal moment of vehicle.J, "
+                          ">= 1 (principal axes and geometric mean kept)",
+    **{f"plant_J_error_{ij}": f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative error)"
+       for ij in ("00", "11", "22", "01", "02", "12")},
+    "plant_C_error": "plant C = C (1 + e)",
+    "plant_K_error": "plant K = K (1 + e)",
+}
+_SPACINGS = ("lin", "log")
+_METHODS = ("uniform", "lhs", "sobol")
+_SWEEP_KEYS = {"base", "nominals", "time_limit", "batch"}
+_COMPONENT = re.compile(r"^([a-z_]+)\.([A-Za-z_0-9]+)\[([0-2])\]$")
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A validated sweep.
+
+    Attributes
+    ----------
+    doc : dict
+        The spec's tables, normalised (what the fingerprint hashes).
+    base : Scenario
+        The base scenario with ``[set]`` applied.
+    nominals : tuple of str
+    time_limit : float
+        Seconds per boundary-value solve.
+    batch : int or None
+        Points per task (None: chosen by the runner).
+    axes : tuple of str
+        Axis names, in column order.
+    points : list of dict
+        ``{axis: value}`` per point; the point id is the index.
+    """
+
+    doc: dict
+    base: sc.Scenario
+    nominals: tuple[str, ...]
+    time_limit: float
+    batch: int | None
+    axes: tuple[str, ...]
+    points: list
+
+    @property
+    def fingerprint(self) -> str:
+        """sha256 of the normalised spec (base scenario included as its tables)."""
+        text = json.dumps(self.doc, sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def scenario(self, i: int) -> sc.Scenario:
+        """The scenario of point ``i`` (:func:`apply_point`)."""
+        return apply_point(self.base, self.points[i])
+
+
+def _fail(where: str, msg: str) -> SpecError:
+    return SpecError(f"{where}: {msg}")
+
+
+def _field_location(name: str) -> tuple[str, str, int | None] | None:
+    """``(attribute, kind, component)`` of a scenario-field axis, None if not one."""
+    m = _COMPONENT.match(name)
+    table, key, comp = (m.group(1), m.group(2), int(m.group(3))) if m else (
+        *(name.split(".", 1) if "." in name else ("", name)), None)
+    entry = sc.SCHEMA.get(table, {}).get(key)
+    if entry is None or (table == "" and "." not in name):
+        return None
+    attr, kind, _ = entry
+    if comp is not None and kind not in ("vec", "nonzero_vec"):
+        return None
+    return attr, kind, comp
+
+
+def _check_axis_name(name: str, where: str) -> None:
+    if name in DERIVED or _field_location(name) is not None:
+        return
+    fields = sorted(f"{t}.{k}" for t, keys in sc.SCHEMA.items() if t for k in keys)
+    raise _fail(where, f"unknown axis {name!r}; expected a scenario field ({', '.join(fields)}; "
+                       f"a vector component as 'maneuver.Omega0[1]') or a derived axis "
+                       f"({', '.join(DERIVED)})")
+
+
+def _number(v: Any, where: str) -> float:
+    v = validation.plain_numbers(v, where, "a real number")
+    return validation.finite_scalar(v, where)
+
+
+def _range(d: dict, where: str) -> tuple[float, float, str]:
+    r = d.get("range")
+    if not (isinstance(r, list) and len(r) == 2):
+        raise _fail(f"{where}.range", f"must be [low, high], got {r!r}")
+    lo, hi = (_number(x, f"{where}.range") for x in r)
+    if not lo < hi:
+        raise _fail(f"{where}.range", f"needs low < high, got {r!r}")
+    spacing = d.get("spacing", "lin")
+    if spacing not in _SPACINGS:
+        raise _fail(f"{where}.spacing", f"must be one of {list(_SPACINGS)}, got {spacing!r}")
+    if spacing == "log" and lo <= 0:
+        raise _fail(f"{where}.range", f"log spacing needs low > 0, got {r!r}")
+    return lo, hi, spacing
+
+
+def _grid_axis(name: str, d: Any, where: str) -> list:
+    if not isinstance(d, dict):
+        raise _fail(where, f"must be a table {{ values = [..] }} or {{ range = [lo, hi], "
+                           f"count = n, spacing = \"lin\" | \"log\" }}, got {d!r}")
+    if "values" in d:
+        if set(d) != {"values"}:
+            raise _fail(where, f"values cannot be given with {sorted(set(d) - {'values'})}")
+        vals = d["values"]
+        if not (isinstance(vals, list) and vals):
+            raise _fail(f"{where}.values", f"must be a nonempty list, got {vals!r}")
+        return copy.deepcopy(vals)
+    unknown = sorted(set(d) - {"range", "count", "spacing"})
+    if unknown:
+        raise _fail(where, f"unknown key(s) {unknown}; expected values, or range, count, spacing")
+    lo, hi, spacing = _range(d, where)
+    try:
+        n = validation.integer(d.get("count"), f"{where}.count", 1)
+    except ValueError as e:
+        raise SpecError(str(e)) from None
+    if spacing == "log":
+        return np.geomspace(lo, hi, n).tolist()
+    return np.linspace(lo, hi, n).tolist()
+
+
+def _random_points(d: Any, where: str) -> tuple[list[str], list[dict], dict]:
+    if not isinstance(d, dict):
+        raise _fail(where, f"must be a table, got {d!r}")
+    unknown = sorted(set(d) - {"method", "count", "seed", "axes"})
+    if unknown:
+        raise _fail(where, f"unknown key(s) {unknown}; expected method, count, seed, axes")
+    method = d.get("method", "uniform")
+    if method not in _METHODS:
+        raise _fail(f"{where}.method", f"must be one of {list(_METHODS)}, got {method!r}")
+    try:
+        n = validation.integer(d.get("count"), f"{where}.count", 1)
+        seed = validation.integer(d.get("seed", 0), f"{where}.seed", 0)
+    except ValueError as e:
+        raise SpecError(str(e)) from None
+    axes = d.get("axes")
+    if not (isinstance(axes, dict) and axes):
+        raise _fail(f"{where}.axes", f"must be a nonempty table of axes, got {axes!r}")
+    ranges = {}
+    for name, a in axes.items():
+        w = f"{where}.axes.{name}"
+        _check_axis_name(name, w)
+        if not isinstance(a, dict) or sorted(set(a) - {"range", "spacing"}):
+            raise _fail(w, 'must be { range = [lo, hi], spacing = "lin" | "log" }, '
+                           f"got {a!r}")
+        ranges[name] = _range(a, w)
+    u = _unit_samples(method, n, len(ranges), seed)
+    cols = {}
+    for k, (name, (lo, hi, spacing)) in enumerate(ranges.items()):
+        if spacing == "log":
+            cols[name] = np.exp(np.log(lo) + u[:, k] * (np.log(hi) - np.log(lo)))
+        else:
+            cols[name] = lo + u[:, k] * (hi - lo)
+    names = list(ranges)
+    points = [{a: float(cols[a][i]) for a in names} for i in range(n)]
+    norm = {"method": method, "count": n, "seed": seed,
+            "axes": {a: {"range": list(r[:2]), "spacing": r[2]} for a, r in ranges.items()}}
+    return names, points, norm
+
+
+def _unit_samples(method: str, n: int, dim: int, seed: int) -> np.ndarray:
+    """``n`` points in the unit cube, shape=[n, dim]."""
+    from scipy.stats import qmc
+
+    if method == "uniform":
+        return np.random.default_rng(seed).random((n, dim))
+    if method == "lhs":
+        return qmc.LatinHypercube(d=dim, seed=seed).random(n)
+    # Sobol: scrambled; a count that is not a power of 2 only loses balance (scipy warns)
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
+
+
+def _sweep_table(doc: dict, source: str, folder: Path) -> tuple[sc.Scenario, dict]:
+    d = doc.get("sweep")
+    if not isinstance(d, dict):
+        raise _fail(source, "missing the [sweep] table (base = \"paper\" or a scenario file)")
+    unknown = sorted(set(d) - _SWEEP_KEYS)
+    if unknown:
+        raise _fail(f"{source}: sweep", f"unknown key(s) {unknown}; expected {sorted(_SWEEP_KEYS)}")
+    base = d.get("base")
+    if not isinstance(base, str):
+        raise _fail(f"{source}: sweep.base", f"must be a built-in scenario name or a file, "
+                                             f"got {base!r}")
+    try:
+        path = base if base in sc.BUILTIN else str(folder / base)
+        scen = sc.load(path)
+    except ScenarioError as e:
+        raise _fail(f"{source}: sweep.base", str(e)) from None
+    return scen, d
+
+
+def _normalised(doc: dict, base: sc.Scenario, settings: dict, sampling: tuple) -> dict:
+    return {"base": base.to_dict(), "set": doc.get("set", {}), **settings,
+            sampling[0]: sampling[1]}
+
+
+def _settings(d: dict, base: sc.Scenario, where: str) -> dict:
+    default = tuple(sc.NOMINALS) if base.waypoints is None else tuple(sc.SPLINES)
+    noms = d.get("nominals", list(default))
+    if not (isinstance(noms, list) and noms and all(n in default for n in noms)
+            and len(set(noms)) == len(noms)):
+        raise _fail(f"{where}.nominals", f"must be distinct names from {list(default)}, "
+                                         f"got {noms!r}")
+    try:
+        tl = validation.positive(validation.plain_numbers(d.get("time_limit", 20.0),
+                                 f"{where}.time_limit"), f"{where}.time_limit")
+        batch = (None if "batch" not in d
+                 else validation.integer(d["batch"], f"{where}.batch", 1))
+    except ValueError as e:
+        raise SpecError(str(e)) from None
+    return {"nominals": list(noms), "time_limit": tl, "batch": batch}
+
+
+def _apply_set(base: sc.Scenario, fixed: Any, where: str) -> sc.Scenario:
+    if not isinstance(fixed, dict):
+        raise _fail(where, f"must be a table of scenario fields, got {fixed!r}")
+    for name in fixed:
+        if name in DERIVED:
+            continue
+        if _field_location(name) is None:
+            _check_axis_name(name, f"{where}.{name}")
+    try:
+        return apply_point(base, fixed)
+    except (ScenarioError, ValueError) as e:
+        raise _fail(where, str(e)) from None
+
+
+def loads_spec(text: str, source: str = "<spec>", folder: Path | None = None) -> SweepSpec:
+    """Parse and validate a sweep spec (see the module doc); ``folder`` resolves ``base``."""
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SpecError(f"{source}: not valid TOML: {e}") from None
+    unknown = sorted(set(doc) - {"sweep", "set", "grid", "random"})
+    if unknown:
+        raise _fail(source, f"unknown table(s) {unknown}; expected sweep, set, and grid or random")
+    base, d = _sweep_table(doc, source, folder or Path("."))
+    settings = _settings(d, base, f"{source}: sweep")
+    base = _apply_set(base, doc.get("set", {}), f"{source}: set")
+    if ("grid" in doc) == ("random" in doc):
+        raise _fail(source, "give exactly one of [grid] and [random]")
+    if "grid" in doc:
+        g = doc["grid"]
+        if not (isinstance(g, dict) and g):
+            raise _fail(f"{source}: grid", f"must be a nonempty table of axes, got {g!r}")
+        values = {}
+        for name, a in g.items():
+            _check_axis_name(name, f"{source}: grid.{name}")
+            values[name] = _grid_axis(name, a, f"{source}: grid.{name}")
+        axes = list(values)
+        points = [dict(zip(axes, combo)) for combo in itertools.product(*values.values())]
+        sampling = ("grid", values)
+    else:
+        axes, points, norm = _random_points(doc["random"], f"{source}: random")
+        sampling = ("random", norm)
+    spec = SweepSpec(_normalised(doc, base, settings, sampling), base,
+                     tuple(settings["nominals"]), settings["time_limit"], settings["batch"],
+                     tuple(axes), points)
+    _check_values(spec, source)
+    return spec
+
+
+def _check_values(spec: SweepSpec, source: str) -> None:
+    """Each grid value, and each end of a random range, set alone on the base: a value
+    the scenario refuses is a spec error naming the axis (an impossible combination,
+    or a boundary problem without a solution, is a failed row instead)."""
+    if "grid" in spec.doc:
+        tests = [(f"grid.{a}", a, v) for a, vals in spec.doc["grid"].items() for v in vals]
+    else:
+        tests = [(f"random.axes.{a}", a, v) for a, d in spec.doc["random"]["axes"].items()
+                 for v in d["range"]]
+    for where, axis, v in tests:
+        try:
+            apply_point(spec.base, {axis: v})
+        except (ScenarioError, ValueError) as e:
+            raise _fail(f"{source}: {where}", f"value {v!r}: {e}") from None
+
+
+def load_spec(path: str | Path) -> SweepSpec:
+    """Read a sweep spec file (see the module doc)."""
+    p = Path(path)
+    if not p.is_file():
+        raise SpecError(f"sweep spec {str(path)!r}: no such file")
+    return loads_spec(p.read_text(encoding="utf-8"), str(p), p.parent)
+
+
+def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
+    """``base`` with the axes of ``point`` set: fields first, then :data:`DERIVED`.
+
+    Raises :class:`sasaki.errors.ScenarioError` (or ``ValueError``) for an
+    impossible value; the message names the axis.
+    """
+    changes: dict[str, Any] = {}
+    for name, v in point.items():
+        if name in DERIVED:
+            continue
+        attr, kind, comp = _field_location(name)
+        if comp is not None:
+            vec = changes.get(attr, getattr(base, attr))
+            vec = np.zeros(3) if vec is None else np.array(vec, dtype=float)
+            vec[comp] = _number(v, name)
+            v = vec
+        changes[attr] = v
+    s = base.with_(**changes) if changes else base
+    derived = {k: float(point[k]) for k in DERIVED if k in point}
+    return _apply_derived(s, derived) if derived else s
+
+
+def _apply_derived(s: sc.Scenario, d: dict[str, float]) -> sc.Scenario:
+    ch: dict[str, Any] = {}
+    if any(k.startswith("rotation_") for k in d):
+        ch["RT"] = _rotation_end(s, d)
+    for end, attr in (("speed0", "Omega0"), ("speedT", "OmegaT")):
+        if end in d:
+            w = getattr(s, attr)
+            n = np.linalg.norm(w) if w is not None else 0.0
+            ch[attr] = (w / n if n > 0 else np.array([1.0, 0.0, 0.0])) * d[end]
+    J = s.J
+    if "inertia_anisotropy" in d:
+        J = _anisotropic(J, d["inertia_anisotropy"])
+    if "inertia_scale" in d:
+        J = J * d["inertia_scale"]
+        if s.plant_J is not None:
+            ch["plant_J"] = s.plant_J * d["inertia_scale"]
+    if J is not s.J:
+        ch["J"] = J
+    errs = {k[-2:]: v for k, v in d.items() if k.startswith("plant_J_error_")}
+    if errs:
+        Jp = np.array(ch.get("plant_J", s.plant_J if s.plant_J is not None else J), dtype=float)
+        for ij, e in errs.items():
+            i, j = int(ij[0]), int(ij[1])
+            Jp[i, j] = Jp[j, i] = Jp[i, j] + e * math.sqrt(J[i, i] * J[j, j])
+        ch["plant_J"] = Jp
+    for k, attr, nom in (("plant_C_error", "plant_C", s.C), ("plant_K_error", "plant_K", s.K)):
+        if k in d:
+            ch[attr] = nom * (1.0 + d[k])
+    return s.with_(**ch) if ch else s
+
+
+def _rotation_end(s: sc.Scenario, d: dict[str, float]) -> np.ndarray:
+    """``RT = R0 exp(angle n)`` for the derived rotation axes (the base's where not given)."""
+    r = so3.log(s.R0.T @ s.RT)
+    angle = float(np.linalg.norm(r))
+    n = r / angle if angle > 0 else np.array([1.0, 0.0, 0.0])
+    if "rotation_axis_azimuth_deg" in d or "rotation_axis_elevation_deg" in d:
+        az = math.radians(d.get("rotation_axis_azimuth_deg", math.degrees(math.atan2(n[1], n[0]))))
+        el = math.radians(d.get("rotation_axis_elevation_deg",
+                                math.degrees(math.asin(max(-1.0, min(1.0, n[2]))))))
+        n = np.array([math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)])
+    angle = math.radians(d.get("rotation_angle_deg", math.degrees(angle)))
+    return s.R0 @ so3.exp(angle * n)
+
+
+def _anisotropic(J: np.ndarray, ratio: float) -> np.ndarray:
+    """``J`` with principal moments ``g (lam / g)^p`` (``g`` their geometric mean), ``p``
+    making max/min equal ``ratio``; an isotropic ``J`` spreads as ``g (1/r, 1, r)^(1/2)``."""
+    if not ratio >= 1.0:
+        raise ScenarioError(f"inertia_anisotropy must be >= 1, got {ratio!r}")
+    lam, V = np.linalg.eigh(J)
+    g = float(np.exp(np.log(lam).mean()))
+    spread = math.log(lam[-1] / lam[0])
+    if spread < 1e-12:
+        new = g * np.sqrt(np.array([1.0 / ratio, 1.0, ratio]))
+    else:
+        new = g * (lam / g) ** (math.log(ratio) / spread)
+    return (V * new) @ V.T

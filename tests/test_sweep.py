@@ -1,0 +1,335 @@
+"""Sweeps (issue 14): the spec, the points, the store, resuming, kill -9, executors."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sasaki import scenario as S
+
+pytest.importorskip("pyarrow")
+pytest.importorskip("pandas")
+
+from sasaki import sweep  # noqa: E402
+from sasaki.sweep import SpecError, StoreError  # noqa: E402
+
+#: columns that measure time, not results
+TIMING = ("seconds", "bvp_seconds", "sim_seconds")
+
+SMALL = """
+[sweep]
+base = "paper"
+nominals = ["quintic_tension", "cubic"]
+batch = {batch}
+[set]
+"output.samples" = 101
+[grid]
+"actuator.C" = {{ values = [0.25, 0.75, 1.5] }}
+"nominal.eps2" = {{ range = [0.1, 3.0], count = {count}, spacing = "log" }}
+"""
+
+
+def _spec(batch: int = 2, count: int = 4) -> sweep.SweepSpec:
+    return sweep.loads_spec(SMALL.format(batch=batch, count=count))
+
+
+def _results(df):
+    keep = [c for c in df.columns if not c.endswith(TIMING)]
+    return df[keep]
+
+
+# ---------------------------------------------------------------- the spec
+def test_grid_is_the_product_of_the_axes_first_slowest():
+    s = _spec()
+    assert len(s.points) == 12 and s.axes == ("actuator.C", "nominal.eps2")
+    eps = [p["nominal.eps2"] for p in s.points[:4]]
+    # log spacing: constant ratio, ends exact
+    assert eps[0] == 0.1 and abs(eps[-1] - 3.0) <= 4e-16 * 3
+    assert np.allclose(np.diff(np.log(eps)), np.log(30.0) / 3, rtol=1e-12)
+    assert [p["actuator.C"] for p in s.points[::4]] == [0.25, 0.75, 1.5]
+    sc = s.scenario(5)
+    assert (sc.C, sc.eps2, sc.samples) == (0.75, eps[1], 101)
+
+
+@pytest.mark.parametrize("method", ["uniform", "lhs", "sobol"])
+def test_random_sampling_is_seeded_and_in_range(method):
+    text = f"""
+[sweep]
+base = "paper"
+[random]
+method = "{method}"
+count = 16
+seed = 3
+[random.axes]
+"actuator.C" = {{ range = [0.1, 2.0], spacing = "log" }}
+rotation_angle_deg = {{ range = [10.0, 170.0] }}
+"""
+    a, b = sweep.loads_spec(text), sweep.loads_spec(text)
+    assert a.points == b.points and a.fingerprint == b.fingerprint
+    C = np.array([p["actuator.C"] for p in a.points])
+    ang = np.array([p["rotation_angle_deg"] for p in a.points])
+    assert C.min() >= 0.1 and C.max() <= 2.0 and ang.min() >= 10 and ang.max() <= 170
+    if method == "lhs":  # one sample in each of the 16 strata of every axis
+        assert sorted(np.floor((ang - 10) / 10).astype(int)) == list(range(16))
+    other = sweep.loads_spec(text.replace("seed = 3", "seed = 4"))
+    assert other.points != a.points and other.fingerprint != a.fingerprint
+
+
+def test_derived_axes_act_on_the_scenario():
+    base = S.PAPER
+    s = sweep.apply_point(base, {"rotation_angle_deg": 40.0, "speed0": 2.0,
+                                 "inertia_scale": 2.0, "inertia_anisotropy": 3.0})
+    r = S.so3.log(s.R0.T @ s.RT)
+    r_base = S.so3.log(base.R0.T @ base.RT)
+    assert abs(np.degrees(np.linalg.norm(r)) - 40.0) < 1e-12
+    # the axis is kept
+    assert np.allclose(r / np.linalg.norm(r), r_base / np.linalg.norm(r_base), atol=1e-12)
+    assert abs(np.linalg.norm(s.Omega0) - 2.0) < 1e-15
+    lam = np.linalg.eigvalsh(s.J)
+    assert abs(lam[-1] / lam[0] - 3.0) < 1e-12
+    # geometric mean scaled by 2, principal axes (diagonal here) kept
+    g0 = np.exp(np.log(np.diag(base.J)).mean())
+    assert abs(np.exp(np.log(lam).mean()) - 2 * g0) < 1e-14
+    assert np.abs(s.J - np.diag(np.diag(s.J))).max() < 1e-15
+    e = sweep.apply_point(base, {"plant_J_error_00": 0.1, "plant_J_error_01": 0.05,
+                                 "plant_C_error": -0.5})
+    J = base.J
+    assert abs(e.plant_J[0, 0] - 1.1 * J[0, 0]) < 1e-15
+    assert abs(e.plant_J[0, 1] - 0.05 * np.sqrt(J[0, 0] * J[1, 1])) < 1e-15
+    assert e.plant_J[1, 0] == e.plant_J[0, 1] and e.plant_C == 0.375
+    assert e.model_error and np.array_equal(e.J, J)
+
+
+def test_vector_components_are_axes():
+    s = sweep.apply_point(S.PAPER, {"maneuver.Omega0[1]": 0.25, "disturbance.constant[2]": 0.1})
+    assert np.array_equal(s.Omega0, [0.8, 0.25, 0.4])
+    assert np.array_equal(s.disturbance, [0.0, 0.0, 0.1])
+
+
+@pytest.mark.parametrize("text, where", [
+    ('[sweep]\nbase = "paper"\nbogus = 1\n[grid]\n"actuator.C" = { values = [1.0] }',
+     "sweep: unknown key(s) ['bogus']"),
+    ('[sweep]\nbase = "nowhere.toml"\n[grid]\n"actuator.C" = { values = [1.0] }', "sweep.base"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.Q" = { values = [1.0] }', "grid.actuator.Q"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { values = [-1.0] }', "grid.actuator.C"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { range = [2.0, 1.0], count = 3 }',
+     "grid.actuator.C.range"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { range = [0.0, 1.0], count = 3, '
+     'spacing = "log" }', "grid.actuator.C.range"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { range = [0.1, 1.0], count = 0 }',
+     "grid.actuator.C.count"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { range = [0.1, 1.0], count = 2, '
+     'spacing = "cubic" }', "grid.actuator.C.spacing"),
+    ('[sweep]\nbase = "paper"\n[random]\nmethod = "halton"\ncount = 4\n[random.axes]\n'
+     '"actuator.C" = { range = [0.1, 1.0] }', "random.method"),
+    ('[sweep]\nbase = "paper"\n[random]\ncount = 4\n[random.axes]\n'
+     'inertia_anisotropy = { range = [0.5, 2.0] }', "random.axes.inertia_anisotropy"),
+    ('[sweep]\nbase = "paper"\nnominals = ["septic"]\n[grid]\n"actuator.C" = { values = [1.0] }',
+     "sweep.nominals"),
+    ('[sweep]\nbase = "paper"\ntime_limit = 0\n[grid]\n"actuator.C" = { values = [1.0] }',
+     "sweep.time_limit"),
+    ('[sweep]\nbase = "paper"\n[set]\n"output.samples" = 1\n[grid]\n'
+     '"actuator.C" = { values = [1.0] }', "output.samples"),
+    ('[sweep]\nbase = "paper"\n', "exactly one of [grid] and [random]"),
+    ('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { values = [1.0] }\n[extra]\n',
+     "unknown table(s) ['extra']"),
+])
+def test_a_malformed_spec_is_one_line_naming_the_field(text, where):
+    with pytest.raises(SpecError) as e:
+        sweep.loads_spec(text)
+    assert where in str(e.value) and "\n" not in str(e.value)
+
+
+# ---------------------------------------------------------------- points
+def test_an_impossible_point_is_a_failed_row():
+    text = """
+[sweep]
+base = "paper"
+nominals = ["cubic"]
+time_limit = 2.0
+[set]
+"output.steps_per_sample" = 1
+[grid]
+"output.samples" = { values = [101, 2] }
+"""
+    s = sweep.loads_spec(text)
+    rows = [sweep.run_point(s, i) for i in range(2)]
+    assert rows[0]["status"] == "ok" and rows[0]["error"] is None
+    bad = rows[1]
+    assert bad["status"] == "failed" and bad["cubic.bvp_status"] == "ok"
+    # one CF4 step over the whole horizon is refused: the error class and its one line
+    assert bad["error"].startswith("cubic: FloatingPointError: ") and "\n" not in bad["error"]
+
+
+def test_the_point_time_budget_is_honoured():
+    # a budget far below one solve: every solve stops at its limit, the point soon after
+    s = sweep.loads_spec(SMALL.format(batch=1, count=1).replace(
+        'batch = 1', 'batch = 1\ntime_limit = 0.002'))
+    t = time.perf_counter()
+    row = sweep.run_point(s, 0)
+    took = time.perf_counter() - t
+    assert row["status"] == "failed"
+    assert row["quintic_tension.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
+    assert row["cubic.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
+    assert took < 0.5
+
+
+# ---------------------------------------------------------------- the store
+def test_serial_and_pool_give_identical_tables(tmp_path):
+    s = _spec(batch=2)
+    a = sweep.run(s, tmp_path / "serial", workers=0, progress=False)
+    b = sweep.run(s, tmp_path / "pool", workers=2, progress=False)
+    assert a["computed"] == b["computed"] == 12 and b["workers"] == 2
+    da, db = sweep.load(tmp_path / "serial"), sweep.load(tmp_path / "pool")
+    assert list(da["point_id"]) == list(range(12))
+    assert _results(da).equals(_results(db))
+    assert (da["status"] == "ok").all()
+    # the paper's point (C = 0.75, eps2 = 0.5 is not on this grid; C alone changes u)
+    assert len(set(da["cubic.u_L2_J"])) == 3
+
+
+def test_rerun_computes_only_missing_points_and_refuses_another_spec(tmp_path):
+    s = _spec(batch=3)
+    out = tmp_path / "store"
+    first = sweep.run(s, out, workers=0, progress=False)
+    assert first["computed"] == 12
+    parts = sorted((out / "parts").iterdir())
+    parts[1].unlink()  # as if that batch had never finished
+    again = sweep.run(s, out, workers=0, progress=False)
+    assert again["computed"] == 3
+    assert sweep.run(s, out, workers=0, progress=False)["computed"] == 0
+    df = sweep.load(out)
+    assert list(df["point_id"]) == list(range(12))
+    other = _spec(batch=3, count=5)
+    with pytest.raises(StoreError, match="a different spec"):
+        sweep.run(other, out, workers=0, progress=False)
+    forced = sweep.run(other, out, workers=0, progress=False, force=True)
+    assert forced["computed"] == 15 and len(sweep.load(out)) == 15
+    m = sweep.load(out).attrs["manifest"]
+    assert m["fingerprint"] == other.fingerprint and m["points"] == 15
+    assert len(m["generated"]) == 64 and m["tolerances"]["time_limit"] == 20.0
+
+
+def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SMALL.format(batch=1, count=30))  # 90 points, one part each
+    out = tmp_path / "store"
+    cmd = [sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out", str(out),
+           "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE)
+    parts = out / "parts"
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        if parts.is_dir() and len(list(parts.glob("part-*.parquet"))) >= 5:
+            break
+        assert proc.poll() is None, proc.stderr.read().decode()
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)  # the CLI and its pool's workers, mid-run
+    proc.wait()
+    done = len(sweep.load(out))
+    assert 5 <= done < 90
+    rerun = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert rerun.returncode == 0, rerun.stderr
+    df = sweep.load(out)
+    assert sorted(df["point_id"]) == list(range(90))
+    assert df["point_id"].is_unique
+    assert not list(parts.glob(".part-*"))
+
+
+def test_cli_refuses_another_spec_with_a_message(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(SMALL.format(batch=6, count=2))
+    out = tmp_path / "store"
+    cmd = [sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out", str(out),
+           "--workers", "0", "--quiet"]
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    spec.write_text(SMALL.format(batch=6, count=3))
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    assert r.returncode == 2 and "holds another sweep (a different spec)" in r.stderr
+    assert "--force" in r.stderr
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { values = [0.0] }\n')
+    r = subprocess.run([*cmd[:4], str(bad), *cmd[5:]], capture_output=True, text=True)
+    assert r.returncode == 1 and "grid.actuator.C" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_dask_local_cluster_gives_the_same_table(tmp_path):
+    pytest.importorskip("distributed")
+    s = _spec(batch=3)
+    sweep.run(s, tmp_path / "serial", workers=0, progress=False)
+    st = sweep.run(s, tmp_path / "dask", workers=2, dask_local=True, progress=False)
+    assert st["workers"] == 2
+    assert _results(sweep.load(tmp_path / "serial")).equals(_results(sweep.load(tmp_path / "dask")))
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_real_dask_deployment_on_localhost(tmp_path):
+    pytest.importorskip("distributed")
+    bindir = Path(sys.executable).parent
+    dask = bindir / "dask"
+    if not dask.exists():
+        pytest.skip("no dask command next to the interpreter")
+    port = _free_port()
+    addr = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ}
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--dashboard-address", ":0", "--no-show"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                              start_new_session=True)]
+    try:
+        for _ in range(2):
+            procs.append(subprocess.Popen(
+                [str(dask), "worker", addr, "--nthreads", "1", "--nworkers", "1",
+                 "--no-dashboard", "--local-directory", str(tmp_path / "dask-worker")],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env,
+                start_new_session=True))
+        _wait_for_workers(addr, 2)
+        spec = tmp_path / "spec.toml"
+        spec.write_text(SMALL.format(batch=3, count=4))
+        r = subprocess.run([sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out",
+                            str(tmp_path / "cluster"), "--scheduler", addr],
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0, r.stderr
+        assert "on 2 workers" in r.stdout
+        sweep.run(sweep.load_spec(spec), tmp_path / "pool", workers=2, progress=False)
+        a, b = sweep.load(tmp_path / "cluster"), sweep.load(tmp_path / "pool")
+        assert _results(a).equals(_results(b))
+    finally:
+        for p in reversed(procs):
+            os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+                p.wait()
+
+
+def _wait_for_workers(addr: str, n: int, timeout: float = 60.0) -> None:
+    from distributed import Client
+
+    deadline = time.monotonic() + timeout
+    while True:
+        try:
+            with Client(addr, timeout=5) as c:
+                c.wait_for_workers(n, timeout=max(1.0, deadline - time.monotonic()))
+                return
+        except OSError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
