@@ -299,6 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_derivation_commands(sub)
     _add_experiment_commands(sub)
     _add_sweep_command(sub)
+    _add_sweep_plot_command(sub)
     _add_tool_commands(sub)
     return parser
 
@@ -479,6 +480,44 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_sweep_plot_command(sub) -> None:
+    """``sweep plot DIR`` (parsed as ``sweep-plot``, see :func:`main`)."""
+    p = sub.add_parser(
+        "sweep-plot",
+        help="draw a sweep: `sasaki sweep plot DIR`",
+        description=(
+            "Draw the sweep in DIR into DIR/sweep_<metric>.{png,pdf}: for two grid axes a "
+            "heat map of (a - b) / b of the metric between two nominals with its zero contour, "
+            "for one axis the metric's curves, for random samples a scatter over two axes "
+            "coloured by the nominal with the smaller metric."
+        ),
+    )
+    p.add_argument("dir", help="a sweep's result directory")
+    p.add_argument("--metric", default="u_L2_J",
+                   help="per-nominal column: u_L2_J, M_L2_J, max_etau_J, final_eR_J, ...")
+    p.add_argument("--nominals", nargs=2, metavar=("A", "B"), help="the two compared")
+    p.add_argument("--axes", nargs="+", metavar="AXIS", help="one or two axes drawn")
+    p.add_argument("--out", help="file stem (default DIR/sweep_<metric>)")
+    p.set_defaults(func=_cmd_sweep_plot)
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    if importlib.util.find_spec("pyarrow") is None or importlib.util.find_spec("pandas") is None:
+        print("sasaki sweep plot: needs pandas and pyarrow; install the extra with: "
+              "pip install 'sasaki[sweep]'", file=sys.stderr)
+        return USAGE_ERROR
+    from .sweep import StoreError
+    from .sweep.plot import plot
+
+    try:
+        paths = plot(args.dir, args.metric, args.nominals, args.axes, args.out)
+    except (StoreError, ValueError, OSError) as e:
+        return _fail("sweep plot", e)
+    for p in paths:
+        print(p)
+    return 0
+
+
 def _add_tool_commands(sub) -> None:
     """``build`` and ``scenario``: the build cache and scenario files."""
     p = sub.add_parser(
@@ -533,6 +572,9 @@ def _catch_sigint():
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:2] == ["sweep", "plot"]:  # `sweep SPEC` takes a positional: plot is its own parser
+        argv = ["sweep-plot", *argv[2:]]
     args, extra = parser.parse_known_args(argv)
     if args.command == "derive":
         args.derive_args = extra

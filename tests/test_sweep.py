@@ -333,3 +333,32 @@ def _wait_for_workers(addr: str, n: int, timeout: float = 60.0) -> None:
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.2)
+
+
+def test_plots_of_a_grid_and_of_random_samples(tmp_path):
+    from sasaki.sweep.plot import plot
+
+    s = _spec(batch=6, count=2)
+    sweep.run(s, tmp_path / "grid", workers=0, progress=False)
+    heat = plot(tmp_path / "grid", "M_L2_J")
+    curves = plot(tmp_path / "grid", axes=("nominal.eps2",), stem=tmp_path / "curves")
+    text = SMALL.format(batch=6, count=2).split("[grid]")[0] + """
+[random]
+count = 6
+[random.axes]
+rotation_angle_deg = { range = [30.0, 150.0] }
+"actuator.C" = { range = [0.3, 1.5] }
+"""
+    sweep.run(sweep.loads_spec(text), tmp_path / "random", workers=0, progress=False)
+    dots = plot(tmp_path / "random")
+    for paths in (heat, curves, dots):
+        assert [p.suffix for p in paths] == [".png", ".pdf"]
+        assert all(p.stat().st_size > 1000 for p in paths)
+    assert heat[0].name == "sweep_M_L2_J.png"
+    with pytest.raises(ValueError, match="no column 'nominal.eps1'"):
+        plot(tmp_path / "grid", axes=("nominal.eps1",))
+    from sasaki.cli import main
+
+    assert main(["sweep", "plot", str(tmp_path / "grid"), "--metric", "max_etau_J",
+                 "--nominals", "cubic", "quintic_tension", "--out", str(tmp_path / "cli")]) == 0
+    assert (tmp_path / "cli.pdf").is_file()
