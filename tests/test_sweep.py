@@ -19,8 +19,9 @@ pytest.importorskip("pandas")
 from sasaki import sweep  # noqa: E402
 from sasaki.sweep import SpecError, StoreError  # noqa: E402
 
-#: columns that measure time, not results
-TIMING = ("seconds", "bvp_seconds", "sim_seconds")
+#: columns that measure the run, not the results: times, and whether a solve was reused
+#: (which depends on what else the same process ran before)
+TIMING = ("seconds", "bvp_seconds", "sim_seconds", "bvp_reused")
 
 SMALL = """
 [sweep]
@@ -147,6 +148,22 @@ def test_a_malformed_spec_is_one_line_naming_the_field(text, where):
 
 
 # ---------------------------------------------------------------- points
+def test_a_solve_is_reused_only_for_the_same_boundary_problem():
+    from sasaki.sweep import point
+
+    point._MEMO.clear()
+    s = _spec(batch=1, count=2)  # C changes the tracking only, eps2 the quintic's problem
+    rows = [sweep.run_point(s, i) for i in range(4)]
+    assert [r["cubic.bvp_reused"] for r in rows] == [0, 1, 1, 1]
+    assert [r["quintic_tension.bvp_reused"] for r in rows] == [0, 0, 1, 1]
+    # a reused solution gives the row a new solve gives
+    point._MEMO.clear()
+    fresh = sweep.run_point(s, 3)
+    for k, v in rows[3].items():
+        if not k.endswith(TIMING):
+            assert fresh[k] == v, k
+
+
 def test_an_impossible_point_is_a_failed_row():
     text = """
 [sweep]
@@ -171,6 +188,9 @@ def test_the_point_time_budget_is_honoured():
     # a budget far below one solve: every solve stops at its limit, the point soon after
     s = sweep.loads_spec(SMALL.format(batch=1, count=1).replace(
         'batch = 1', 'batch = 1\ntime_limit = 0.002'))
+    from sasaki.sweep import point
+
+    point._MEMO.clear()  # solved before in this process, a solve would be reused, in no time
     t = time.perf_counter()
     row = sweep.run_point(s, 0)
     took = time.perf_counter() - t

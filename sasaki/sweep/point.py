@@ -9,15 +9,19 @@ Columns (:func:`columns`): ``point_id``, the axes, ``status``, ``error``,
 ``seconds``, then per nominal ``<nominal>.<what>``: ``bvp_status`` (``"ok"``,
 the error class, or ``"skipped"``), ``bvp_iterations``, ``bvp_residual``,
 ``bvp_seconds``, ``cost``, ``sim_seconds``, ``error_estimate``,
-``switches`` (saturation switches), ``error`` and the tracking summary
-(:data:`sasaki.tracking.SUMMARY_KEYS`).
+``switches`` (saturation switches), ``error``, ``bvp_reused`` (1: the same
+boundary problem was solved earlier in this process, see :data:`_MEMO`) and the
+tracking summary (:data:`sasaki.tracking.SUMMARY_KEYS`).
 """
 from __future__ import annotations
 
 import json
 import time
 import warnings
+from collections import OrderedDict
 from typing import Any
+
+import numpy as np
 
 from ..scenario import NOMINALS, Scenario
 from ..tracking import SUMMARY_KEYS
@@ -28,7 +32,7 @@ __all__ = ["columns", "run_point", "NOMINAL_COLUMNS"]
 NOMINAL_COLUMNS: dict[str, str] = {
     "bvp_status": "str", "bvp_iterations": "int", "bvp_residual": "float",
     "bvp_seconds": "float", "cost": "float", "sim_seconds": "float",
-    "error_estimate": "float", "switches": "int", "error": "str",
+    "error_estimate": "float", "switches": "int", "error": "str", "bvp_reused": "int",
     **dict.fromkeys(SUMMARY_KEYS, "float"),
 }
 
@@ -83,6 +87,27 @@ def run_point(spec, i: int, backend: str = "auto") -> dict[str, Any]:
     return row
 
 
+#: solved boundary problems of this process by their data: points that differ only
+#: in the plant, the controller or the output (a robustness study) share their
+#: nominals, and a solve is deterministic, so the solution is the one a new solve
+#: would give.  Successes only: a failure may have been a spent budget.
+_MEMO: OrderedDict = OrderedDict()
+_MEMO_SIZE = 64
+
+
+def _memo_key(problem: str, data: dict, backend: str, start: tuple | None) -> tuple:
+    """The problem, backend, every datum's bytes and the key of the initial curve's solve."""
+    items = tuple((k, np.asarray(v, dtype=float).tobytes() if v is not None else None)
+                  for k, v in sorted(data.items()))
+    return problem, backend, items, start
+
+
+def _remember(key: tuple, sol) -> None:
+    _MEMO[key] = sol
+    while len(_MEMO) > _MEMO_SIZE:
+        _MEMO.popitem(last=False)
+
+
 def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
              backend: str) -> dict[str, Any]:
     """The ``<n>.*`` columns: solve ``n``'s boundary problem in ``left`` seconds, then
@@ -91,14 +116,23 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     from ..bvp import solve_bvp
     from ..tracking import simulate
 
-    out: dict[str, Any] = {f"{n}.error": None}
+    out: dict[str, Any] = {f"{n}.error": None, f"{n}.bvp_reused": 0}
     t = time.perf_counter()
     try:
         if left <= 0:
             raise TimeoutError("the point's time budget was spent before this nominal")
         initial = solutions.get("quintic_tension") if n == "min_command" else None
-        sol = solve_bvp(NOMINALS[n][0], **scenario.bvp_data(n), backend=backend,
-                        time_limit=left, initial=initial)
+        data = scenario.bvp_data(n)
+        # the quintic's solution is a function of its data, so they key the initial curve
+        start = None if initial is None else _memo_key(
+            NOMINALS["quintic_tension"][0], scenario.bvp_data("quintic_tension"), backend, None)
+        key = _memo_key(NOMINALS[n][0], data, backend, start)
+        sol = _MEMO.get(key)
+        out[f"{n}.bvp_reused"] = int(sol is not None)
+        if sol is None:
+            sol = solve_bvp(NOMINALS[n][0], **data, backend=backend, time_limit=left,
+                            initial=initial)
+            _remember(key, sol)
     except Exception as e:
         out.update({f"{n}.bvp_status": type(e).__name__, f"{n}.error": one_line(e),
                     f"{n}.bvp_seconds": time.perf_counter() - t})
