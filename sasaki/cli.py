@@ -430,7 +430,9 @@ def _add_sweep_command(sub) -> None:
             "the [sweep] extra."
         ),
     )
-    p.add_argument("spec", help="sweep spec (TOML)")
+    p.add_argument("spec", nargs="?", help="sweep spec (TOML)")
+    p.add_argument("--builtin", choices=("paper-claim", "robustness"),
+                   help="a built-in study instead of a spec (sasaki.sweep.studies)")
     p.add_argument("--out", required=True, help="result directory (created or resumed)")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: the cores; 0: serially here); "
@@ -463,8 +465,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         handler.setFormatter(_Elapsed())
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)
+    if (args.spec is None) == (args.builtin is None):
+        print("sasaki sweep: give a spec file or --builtin NAME (one of them)", file=sys.stderr)
+        return USAGE_ERROR
     try:
-        spec = sweep.load_spec(args.spec)
+        if args.builtin:
+            from .sweep.studies import BUILTIN
+
+            spec = sweep.loads_spec(BUILTIN[args.builtin], f"built-in {args.builtin}")
+        else:
+            spec = sweep.load_spec(args.spec)
         backend = _backend(args)
         stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           dask_local=args.dask_local, force=args.force, backend=backend,

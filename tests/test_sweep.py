@@ -382,3 +382,33 @@ rotation_angle_deg = { range = [30.0, 150.0] }
     assert main(["sweep", "plot", str(tmp_path / "grid"), "--metric", "max_etau_J",
                  "--nominals", "cubic", "quintic_tension", "--out", str(tmp_path / "cli")]) == 0
     assert (tmp_path / "cli.pdf").is_file()
+
+
+def test_builtin_studies_parse_and_their_torque_scale_is_the_papers():
+    from sasaki.command import torque
+    from sasaki.experiment import plan
+    from sasaki.layouts import slices
+    from sasaki.sweep.studies import BUILTIN, PEAK_TORQUE
+
+    specs = {k: sweep.loads_spec(v, k) for k, v in BUILTIN.items()}
+    assert {k: len(s.points) for k, s in specs.items()} == {"paper-claim": 2048,
+                                                            "robustness": 2048}
+    sol = plan(S.PAPER, "quintic_tension")
+    Y = sol(np.linspace(0.0, S.PAPER.T, 4001))
+    W1 = Y[:, slices("quintic_tension")["W1"]]
+    peak = np.linalg.norm(torque(S.PAPER.J, W1), axis=-1).max()
+    assert abs(peak - PEAK_TORQUE) < 0.005 * PEAK_TORQUE
+    d = np.array([specs["robustness"].scenario(i).disturbance for i in range(64)])
+    assert np.linalg.norm(d, axis=1).max() <= 0.1 * PEAK_TORQUE
+
+
+def test_findings_count_the_winners(tmp_path):
+    from sasaki.sweep.studies import findings
+
+    sweep.run(_spec(batch=12), tmp_path / "s", workers=0, progress=False)
+    df = sweep.load(tmp_path / "s")
+    f = findings(df)
+    q, c = df["quintic_tension.M_L2_J"], df["cubic.M_L2_J"]
+    assert f["wins"]["M_L2_J"]["quintic_tension"] == (q < c).mean()
+    assert f["points"] == f["ok"] == 12
+    assert set(f["by_axis"]) == {"actuator.C", "nominal.eps2"}
