@@ -412,3 +412,35 @@ def test_findings_count_the_winners(tmp_path):
     assert f["wins"]["M_L2_J"]["quintic_tension"] == (q < c).mean()
     assert f["points"] == f["ok"] == 12
     assert set(f["by_axis"]) == {"actuator.C", "nominal.eps2"}
+
+
+_BLOCK = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('pandas', 'pyarrow', 'tqdm', 'dask', 'distributed'):
+            raise ModuleNotFoundError(name)
+sys.meta_path.insert(0, Block())
+"""
+
+
+def test_without_the_extra_the_package_imports_and_sweep_names_the_extra(tmp_path, monkeypatch,
+                                                                         capsys):
+    code = _BLOCK + (
+        "import sasaki, sasaki.sweep, sasaki.cli\n"
+        "s = sasaki.sweep.loads_spec('[sweep]\\nbase = \"paper\"\\n[grid]\\n"
+        "\"actuator.C\" = { values = [1.0] }\\n')\n"
+        "print(len(s.points))\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.strip() == "1", r.stderr
+    import importlib.util
+
+    from sasaki import cli
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "pyarrow" else real(name, *a))
+    code = cli.main(["sweep", "spec.toml", "--out", str(tmp_path / "o")])
+    assert code == 2
+    assert "needs pyarrow; install the extra with: pip install 'sasaki[sweep]'" in \
+        capsys.readouterr().err
