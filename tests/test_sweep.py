@@ -444,3 +444,20 @@ def test_without_the_extra_the_package_imports_and_sweep_names_the_extra(tmp_pat
     assert code == 2
     assert "needs pyarrow; install the extra with: pip install 'sasaki[sweep]'" in \
         capsys.readouterr().err
+
+
+def test_progress_lines_off_a_terminal_and_the_bar_on_one(tmp_path, monkeypatch, caplog, capsys):
+    import importlib
+    import logging
+
+    R = importlib.import_module("sasaki.sweep.run")  # the module, not sasaki.sweep.run()
+
+    monkeypatch.setattr(R, "LOG_EVERY", 0.0)  # every batch, instead of once a minute
+    with caplog.at_level(logging.INFO, logger="sasaki"):
+        sweep.run(_spec(batch=4), tmp_path / "log", workers=0, progress=False)
+    lines = [r.getMessage() for r in caplog.records if r.getMessage().startswith("sweep:")]
+    assert lines[0].startswith("sweep: 4/12 points, ") and "points/s, ETA" in lines[0]
+    assert lines[-1].startswith("sweep: 12/12 points") and lines[-1].endswith("0 failed")
+    sweep.run(_spec(batch=4), tmp_path / "bar", workers=0, progress=True)
+    err = capsys.readouterr().err
+    assert "12/12" in err and "failed=0" in err
