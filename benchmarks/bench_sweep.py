@@ -1,8 +1,11 @@
 """Sweep throughput (issue 14): one worker, the local pool, a local Dask cluster, the store's cost.
 
 A point is the paper's two nominals (two BVP solves, two tracking runs at
-the paper's 1001 samples); the points vary the actuator's C and the
-tension eps2 around the paper's values, so every solve is a real one.
+the paper's 1001 samples); the points vary the rotation angle, the actuator's
+C and the tension eps2 around the paper's values, so no two points share a
+boundary problem (none is reused, see ``sasaki.sweep.point._MEMO``).
+The pool's and the cluster's figures are given with and without their start
+(measured as the wall time of a 2-point run).
 Figures of one run (the machine is shared):
 
 * one worker: serial in this process (``workers=0``), points/s;
@@ -32,6 +35,7 @@ seed = 1
 [random.axes]
 "actuator.C" = {{ range = [0.4, 1.2] }}
 "nominal.eps2" = {{ range = [0.2, 1.0] }}
+rotation_angle_deg = {{ range = [100.0, 170.0] }}
 """
 
 
@@ -47,29 +51,37 @@ def run(count: int = 256) -> list[tuple[str, float, str, str]]:
     from sasaki import sweep
 
     spec = sweep.loads_spec(SPEC.format(count=count))
+    tiny = sweep.loads_spec(SPEC.format(count=2))
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         # warm: C libraries loaded in this process (the pool's workers load theirs at start)
-        sweep.run(sweep.loads_spec(SPEC.format(count=2)), tmp / "warm", workers=0,
-                  progress=False)
+        sweep.run(tiny, tmp / "warm", workers=0, progress=False)
         wall1, _ = _timed_run(spec, tmp / "one", workers=0)
-        own = sweep.load(tmp / "one")["seconds"].sum()
-        wall2, st2 = _timed_run(spec, tmp / "pool", workers=2)
+        df = sweep.load(tmp / "one")
+        own = df["seconds"].sum()
+        reused = int(df[[c for c in df.columns if c.endswith("bvp_reused")]].to_numpy().sum())
+        start2, _ = _timed_run(tiny, tmp / "pool-start", workers=2)
+        wall2, _ = _timed_run(spec, tmp / "pool", workers=2)
         rows += [
-            ("one worker", count / wall1, "points/s", f"{count} points, target >= 50"),
-            ("pool, 2 workers", count / wall2, "points/s", "includes starting the workers"),
-            ("pool / one worker", wall1 / wall2, "x", "target >= 1.8"),
+            ("one worker", count / wall1, "points/s", f"{count} points ({reused} solves "
+                                                     "reused), target >= 50"),
+            ("pool, 2 workers", count / wall2, "points/s", "with its start"),
+            ("pool start", start2, "s", "2 spawned workers loading the C libraries"),
+            ("pool, 2 workers, running", count / (wall2 - start2), "points/s", "without it"),
+            ("pool / one worker", wall1 / (wall2 - start2), "x", "running; target >= 1.8"),
             ("store + progress share", 1 - own / wall1, "", "of the serial run, target <= 0.05"),
         ]
         try:
             import distributed  # noqa: F401
         except ImportError:
             return rows
+        start3, _ = _timed_run(tiny, tmp / "dask-start", workers=2, dask_local=True)
         wall3, _ = _timed_run(spec, tmp / "dask", workers=2, dask_local=True)
-        rows += [("dask LocalCluster, 2 workers", count / wall3, "points/s",
-                  "includes starting the cluster"),
-                 ("dask / pool", wall2 / wall3, "x", "target >= 0.9")]
+        rows += [("dask LocalCluster, 2 workers", count / wall3, "points/s", "with its start"),
+                 ("dask start", start3, "s", "LocalCluster of 2 workers, C libraries loaded"),
+                 ("dask / pool", (wall2 - start2) / (wall3 - start3), "x",
+                  "running; target >= 0.9")]
     return rows
 
 

@@ -57,8 +57,9 @@ def _axis_value(v: Any) -> Any:
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else json.dumps(v)
 
 
-def run_point(spec, i: int, backend: str = "auto") -> dict[str, Any]:
-    """The row of point ``i`` of ``spec`` (a :class:`~.spec.SweepSpec`).
+def run_point(spec, i: int, backend: str = "auto", point: dict | None = None) -> dict[str, Any]:
+    """The row of point ``i`` of ``spec`` (a :class:`~.spec.SweepSpec`); ``point`` is
+    its axes (default ``spec.points[i]``: a task carries only its own points).
 
     The point's budget is ``spec.time_limit`` seconds: each boundary solve
     gets what is left of it (``solve_bvp(time_limit=)``), and a nominal whose
@@ -68,10 +69,11 @@ def run_point(spec, i: int, backend: str = "auto") -> dict[str, Any]:
     from .spec import apply_point
 
     t0 = time.perf_counter()
-    row: dict[str, Any] = {"point_id": i, **{a: _axis_value(v) for a, v in spec.points[i].items()},
+    point = spec.points[i] if point is None else point
+    row: dict[str, Any] = {"point_id": i, **{a: _axis_value(v) for a, v in point.items()},
                            "status": "ok", "error": None}
     try:
-        scenario = apply_point(spec.base, spec.points[i])
+        scenario = apply_point(spec.base, point)
     except Exception as e:  # an impossible combination of axes is a row, not the end
         row.update(status="failed", error=one_line(e), seconds=time.perf_counter() - t0)
         for n in spec.nominals:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import dataclasses
 import logging
 import math
 import multiprocessing as mp
@@ -118,10 +119,10 @@ def _init_worker(spec: SweepSpec, backend: str) -> None:
     _worker_ready(spec, backend)
 
 
-def run_batch(spec: SweepSpec, ids: list[int], backend: str = "auto") -> list[dict]:
-    """The rows of the points ``ids`` (the task each worker runs)."""
+def run_batch(spec: SweepSpec, items: list[tuple[int, dict]], backend: str = "auto") -> list[dict]:
+    """The rows of the points ``items`` (``(id, axes)`` pairs; the task each worker runs)."""
     b = _worker_ready(spec, backend)
-    return [run_point(spec, i, b) for i in ids]
+    return [run_point(spec, i, b, p) for i, p in items]
 
 
 # ----------------------------------------------------------------- driver side
@@ -281,7 +282,10 @@ def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[in
     size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(len(todo) / (2 * n))))
     progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
     try:
-        futures = [ex.submit(run_batch, spec, ids, backend) for ids in batches(todo, size)]
+        # a task carries its own points only, not the sweep's (pickled once per task)
+        light = dataclasses.replace(spec, points=[])
+        futures = [ex.submit(run_batch, light, [(i, spec.points[i]) for i in ids], backend)
+                   for ids in batches(todo, size)]
         for fut in cf.as_completed(futures):
             rows = fut.result()
             store.write(rows)
