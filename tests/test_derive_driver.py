@@ -186,7 +186,8 @@ def test_import_closure_contains_every_module_that_loads():
 
 # --- which keys change ---------------------------------------------------------
 
-SYSTEMS_OF_CUBIC = {"render cubic", "render cubic_tension", "render tracking_cubic"}
+SYSTEMS_OF_CUBIC = {"render cubic", "render cubic_tension", "render tracking_cubic",
+                    "render tracking_cubic_plant"}
 
 
 def _changed_units(monkeypatch, perturb_file=None, functional=None, tool=None) -> set[str]:
