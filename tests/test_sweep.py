@@ -461,3 +461,27 @@ def test_progress_lines_off_a_terminal_and_the_bar_on_one(tmp_path, monkeypatch,
     sweep.run(_spec(batch=4), tmp_path / "bar", workers=0, progress=True)
     err = capsys.readouterr().err
     assert "12/12" in err and "failed=0" in err
+
+
+def test_pool_workers_start_with_one_blas_thread_and_the_parent_keeps_its_env(monkeypatch):
+    import importlib
+
+    R = importlib.import_module("sasaki.sweep.run")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "7")
+    monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
+    with R.executor(_spec(), "auto", 2, None, False) as (ex, n):
+        seen = [ex.submit(_env, k).result() for k in R.BLAS_ENV]
+        # spawned, not forked: the worker imported numpy after its environment was set
+        method = ex.submit(_start_method).result()
+    assert n == 2 and seen == ["1", "1", "1"] and method == "spawn"
+    assert os.environ["OPENBLAS_NUM_THREADS"] == "7" and "OMP_NUM_THREADS" not in os.environ
+
+
+def _env(key: str) -> str | None:
+    return os.environ.get(key)
+
+
+def _start_method() -> str:
+    import multiprocessing
+
+    return multiprocessing.get_start_method()
