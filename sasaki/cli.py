@@ -2,7 +2,8 @@
 
 Commands: ``paper`` (the paper's experiment end to end), ``simulate`` (any
 scenario file), ``plan`` (solve and save one nominal trajectory),
-``scenario show`` (print a built-in scenario as TOML), ``check`` (the paper
+``scenario show`` (print a built-in scenario as TOML), ``sweep`` (a
+parameter sweep into a Parquet store), ``check`` (the paper
 check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
 success, 1 a failed run (bad scenario, solver failure; the message says
 which), 2 usage errors (a bad output location, a backend that cannot run)
@@ -297,6 +298,8 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="command")
     _add_derivation_commands(sub)
     _add_experiment_commands(sub)
+    _add_sweep_command(sub)
+    _add_sweep_plot_command(sub)
     _add_tool_commands(sub)
     return parser
 
@@ -413,6 +416,118 @@ def _add_experiment_commands(sub) -> None:
     p.set_defaults(func=_cmd_plan)
 
 
+def _add_sweep_command(sub) -> None:
+    """``sweep``: many scenarios on a process pool or Dask, into a Parquet store."""
+    p = sub.add_parser(
+        "sweep",
+        help="run a parameter sweep (a TOML spec) into a resumable Parquet store",
+        description=(
+            "Run every point of a sweep spec (a base scenario with grid axes or random "
+            "samples; see sasaki.sweep.spec) into --out: one Parquet part per finished batch "
+            "and a manifest.  A rerun into the same directory computes only the missing "
+            "points; another spec there is refused unless --force.  Progress: a bar on a "
+            "terminal, else a log line a minute.  Results: sasaki.sweep.load(DIR).  Needs "
+            "the [sweep] extra."
+        ),
+    )
+    p.add_argument("spec", nargs="?", help="sweep spec (TOML)")
+    p.add_argument("--builtin", choices=("paper-claim", "robustness"),
+                   help="a built-in study instead of a spec (sasaki.sweep.studies)")
+    p.add_argument("--out", required=True, help="result directory (created or resumed)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local worker processes (default: the cores; 0: serially here); "
+                        "with --dask-local the cluster's workers")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                       help="run on this Dask scheduler's workers")
+    where.add_argument("--dask-local", action="store_true",
+                       help="run on a local Dask cluster (distributed.LocalCluster)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results of another sweep in --out")
+    _backend_option(p)
+    p.add_argument("--quiet", action="store_true", help="no progress")
+    p.set_defaults(func=_cmd_sweep)
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    missing = [m for m in ("pandas", "pyarrow", "tqdm") if importlib.util.find_spec(m) is None]
+    if (args.scheduler or args.dask_local) and importlib.util.find_spec("distributed") is None:
+        missing.append("dask[distributed]")
+    if missing:
+        print(f"sasaki sweep: needs {', '.join(missing)}; install the extra with: "
+              "pip install 'sasaki[sweep]'", file=sys.stderr)
+        return USAGE_ERROR
+    from . import sweep
+
+    logger = logging.getLogger("sasaki")
+    if not args.quiet and not logger.handlers:  # the minute lines off a terminal too
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Elapsed())
+        logger.addHandler(handler)
+        logger.setLevel(logging.INFO)
+    if (args.spec is None) == (args.builtin is None):
+        print("sasaki sweep: give a spec file or --builtin NAME (one of them)", file=sys.stderr)
+        return USAGE_ERROR
+    try:
+        if args.builtin:
+            from .sweep.studies import BUILTIN
+
+            spec = sweep.loads_spec(BUILTIN[args.builtin], f"built-in {args.builtin}")
+        else:
+            spec = sweep.load_spec(args.spec)
+        backend = _backend(args)
+        stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                          dask_local=args.dask_local, force=args.force, backend=backend,
+                          progress=False if args.quiet else None)
+    except (_Refused, sweep.StoreError) as e:
+        return _refuse("sweep", e)
+    except (sweep.SpecError, OSError) as e:
+        return _fail("sweep", e)
+    if not args.quiet:
+        print(f"{stats['computed']} of {stats['points']} points computed "
+              f"({stats['failed']} failed) in {stats['seconds']:.1f} s on "
+              f"{stats['workers']} workers; results in {args.out}")
+    return 0
+
+
+def _add_sweep_plot_command(sub) -> None:
+    """``sweep plot DIR`` (parsed as ``sweep-plot``, see :func:`main`)."""
+    p = sub.add_parser(
+        "sweep-plot",
+        help="draw a sweep: `sasaki sweep plot DIR`",
+        description=(
+            "Draw the sweep in DIR into DIR/sweep_<metric>.{png,pdf}: for two grid axes a "
+            "heat map of (a - b) / b of the metric between two nominals with its zero contour, "
+            "for one axis the metric's curves, for random samples a scatter over two axes "
+            "coloured by the nominal with the smaller metric."
+        ),
+    )
+    p.add_argument("dir", help="a sweep's result directory")
+    p.add_argument("--metric", default="u_L2_J",
+                   help="per-nominal column: u_L2_J, M_L2_J, max_etau_J, final_eR_J, ...")
+    p.add_argument("--nominals", nargs=2, metavar=("A", "B"), help="the two compared")
+    p.add_argument("--axes", nargs="+", metavar="AXIS", help="one or two axes drawn")
+    p.add_argument("--out", help="file stem (default DIR/sweep_<metric>)")
+    p.set_defaults(func=_cmd_sweep_plot)
+
+
+def _cmd_sweep_plot(args: argparse.Namespace) -> int:
+    if importlib.util.find_spec("pyarrow") is None or importlib.util.find_spec("pandas") is None:
+        print("sasaki sweep plot: needs pandas and pyarrow; install the extra with: "
+              "pip install 'sasaki[sweep]'", file=sys.stderr)
+        return USAGE_ERROR
+    from .sweep import StoreError
+    from .sweep.plot import plot
+
+    try:
+        paths = plot(args.dir, args.metric, args.nominals, args.axes, args.out)
+    except (StoreError, ValueError, OSError) as e:
+        return _fail("sweep plot", e)
+    for p in paths:
+        print(p)
+    return 0
+
+
 def _add_tool_commands(sub) -> None:
     """``build`` and ``scenario``: the build cache and scenario files."""
     p = sub.add_parser(
@@ -467,6 +582,9 @@ def _catch_sigint():
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:2] == ["sweep", "plot"]:  # `sweep SPEC` takes a positional: plot is its own parser
+        argv = ["sweep-plot", *argv[2:]]
     args, extra = parser.parse_known_args(argv)
     if args.command == "derive":
         args.derive_args = extra
