@@ -169,6 +169,27 @@ def _jsonable(x):
     return x
 
 
+def read_npz(path, kind: str, what: str, fmt: int = _FORMAT, system=None,
+             backend: str = "auto") -> tuple[dict, dict, object, dict]:
+    """``(meta, arrays, system, params)`` of a solution file of ``kind`` (``what`` names it
+    in errors), checked before anything is built: its metadata, kind and format.
+    ``system`` defaults to ``load_system(meta["system"], backend)``."""
+    with np.load(path, allow_pickle=False) as z:
+        if "meta" not in z:
+            raise ValueError(f"{path}: not a sasaki {what} (no metadata)")
+        meta = json.loads(str(z["meta"]))
+        if meta.get("kind") != kind:
+            raise ValueError(f"{path}: not a sasaki {what} (kind {meta.get('kind')!r})")
+        if meta.get("format", 0) > fmt:
+            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
+        arrays = {k: z[k] for k in z.files}
+    if system is None:
+        from sasaki.dynamics import load_system
+
+        system = load_system(meta["system"], backend=backend)
+    return meta, arrays, system, {"J": arrays["J"], **meta["scalars"]}
+
+
 def load_solution(path, system=None, backend="auto"):
     """Load a :class:`BVPSolution` written by :meth:`BVPSolution.save`.
 
@@ -177,20 +198,8 @@ def load_solution(path, system=None, backend="auto"):
     """
     from sasaki.integration import Trajectory
 
-    with np.load(path, allow_pickle=False) as z:
-        if "meta" not in z:
-            raise ValueError(f"{path}: not a sasaki BVP solution (no metadata)")
-        meta = json.loads(str(z["meta"]))
-        if meta.get("kind") != "sasaki.BVPSolution":
-            raise ValueError(f"{path}: not a sasaki BVP solution (kind {meta.get('kind')!r})")
-        if meta.get("format", 0) > _FORMAT:
-            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
-        arrays = {k: z[k] for k in z.files}
-    if system is None:
-        from sasaki.dynamics import load_system
-
-        system = load_system(meta["system"], backend=backend)
-    params = {"J": arrays["J"], **meta["scalars"]}
+    meta, arrays, system, params = read_npz(path, "sasaki.BVPSolution", "BVP solution",
+                                            system=system, backend=backend)
     bound = system.bind(**params)
     # files written before the RKMK8 solver hold CF4 steps
     traj = Trajectory(bound, arrays["t"], arrays["states"], meta.get("method", "cf4"))

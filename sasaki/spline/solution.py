@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sasaki.bvp.solution import BVPSolution
+from sasaki.bvp.solution import BVPSolution, read_npz
 from sasaki.fileio import write_via
 
 __all__ = ["SplineSolution", "load_spline"]
@@ -81,18 +81,8 @@ def load_spline(path, system=None, backend: str = "auto") -> SplineSolution:
     """Load a :class:`SplineSolution` written by :meth:`SplineSolution.save`."""
     from sasaki.integration import Trajectory
 
-    with np.load(path, allow_pickle=False) as z:
-        meta = json.loads(str(z["meta"])) if "meta" in z else {}
-        if meta.get("kind") != "sasaki.SplineSolution":
-            raise ValueError(f"{path}: not a sasaki spline solution (kind {meta.get('kind')!r})")
-        if meta.get("format", 0) > _FORMAT:
-            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
-        a = {k: z[k] for k in z.files}
-    if system is None:
-        from sasaki.dynamics import load_system
-
-        system = load_system(meta["system"], backend=backend)
-    params = {"J": a["J"], **meta["scalars"]}
+    meta, a, system, params = read_npz(path, "sasaki.SplineSolution", "spline solution",
+                                       _FORMAT, system, backend)
     traj = Trajectory(system.bind(**params), a["t"], a["states"], "rk8")
     ends = {k[4:]: a[k] for k in a if k.startswith("end_")}
     return SplineSolution(meta["problem"], params, a["knots"], a["waypoints"], a["velocities"],
