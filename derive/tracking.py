@@ -49,8 +49,11 @@ from .so3 import Inertia, cross, hat, symbolic_inertia, vee
 __all__ = ["tracking_system", "lee_torque", "saturate", "TrackingExprs"]
 
 
-#: placeholder vectors, each defined in terms of the state and earlier ones
-_PLACEHOLDERS = ("Omega_dot", "Omega_d_dot", "Omega_d_ddot", "tau_d", "tau_d_dot", "M")
+#: placeholders, each defined in terms of the state and earlier ones: vectors,
+#: and the 3 x 3 ``Q = R^T R_d`` and its rate (see :class:`TrackingExprs`)
+_PLACEHOLDERS = ("Omega_dot", "Q", "Q_dot", "Omega_d_dot", "Omega_d_ddot", "Omega_d_body",
+                 "Omega_d_dot_body", "tau_d", "tau_d_dot", "M")
+_MATRIX_PLACEHOLDERS = ("Q", "Q_dot")
 
 
 def _lie_derivative(e: sp.Matrix, rates: list[tuple[sp.Matrix, sp.Matrix]]) -> sp.Matrix:
@@ -61,29 +64,24 @@ def _lie_derivative(e: sp.Matrix, rates: list[tuple[sp.Matrix, sp.Matrix]]) -> s
 
 def lee_torque(
     inertia: Inertia,
-    R: sp.Matrix,
+    Q: sp.Matrix,
     Omega: sp.Matrix,
-    Rd: sp.Matrix,
-    Omega_d: sp.Matrix,
-    Omega_d_dot: sp.Matrix,
+    Wb: sp.Matrix,
+    Wdb: sp.Matrix,
     k_R: sp.Expr,
     k_Omega: sp.Expr,
 ) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
-    """``(tau_d, e_R, e_Omega)`` of Lee, Leok and McClamroch (2010), eq. (11)-(13).
+    """``(tau_d, e_R, e_Omega)`` of Lee, Leok and McClamroch (2010), eq. (11)-(13),
+    in ``Q = R^T R_d`` (so ``R_d^T R = Q^T``) and the nominal's velocity and
+    acceleration in the body frame, ``Wb = Q Omega_d`` and ``Wdb = Q Omega_d_dot``.
 
-    ``tau_d = -k_R e_R - k_Omega e_Omega + Omega x J Omega
-    - J (hat(Omega) R^T Rd Omega_d - R^T Rd Omega_d_dot)``.
+    ``e_R = vee(Q^T - Q) / 2``, ``e_Omega = Omega - Wb`` and
+    ``tau_d = -k_R e_R - k_Omega e_Omega + Omega x J Omega - J (hat(Omega) Wb - Wdb)``.
     """
     J = inertia.J
-    Q = R.T * Rd
-    e_R = vee(Rd.T * R - R.T * Rd) / 2
-    e_Omega = Omega - Q * Omega_d
-    tau_d = (
-        -k_R * e_R
-        - k_Omega * e_Omega
-        + cross(Omega, J * Omega)
-        - J * (hat(Omega) * Q * Omega_d - Q * Omega_d_dot)
-    )
+    e_R = vee(Q.T - Q) / 2
+    e_Omega = Omega - Wb
+    tau_d = -k_R * e_R - k_Omega * e_Omega + cross(Omega, J * Omega) - J * (hat(Omega) * Wb - Wdb)
     return tau_d, e_R, e_Omega
 
 
@@ -98,6 +96,21 @@ def saturate(M: sp.Matrix, M_max: sp.Expr) -> sp.Matrix:
     # norms are compared, not squares, so "no saturation" can be M_max =
     # DBL_MAX without an overflow in either branch (numpy evaluates both)
     return M * (M_max / sp.Piecewise((M_max, norm <= M_max), (norm, True)))
+
+
+def _nominal_rhs(nominal: FirstOrderSystem, R: sp.Matrix) -> dict[str, sp.Matrix]:
+    """The nominal's rhs of each vector field (its ``W`` jets), checked free of ``R``."""
+    out = {}
+    i = 0
+    for field, size in nominal.layout:
+        rows = sp.Matrix(nominal.rhs[i : i + size])
+        i += size
+        if field == "R":
+            continue
+        if rows.free_symbols & set(R):
+            raise AssertionError(f"nominal rhs of {field} depends on R (not left-invariant)")
+        out[field] = rows
+    return out
 
 
 class TrackingExprs:
@@ -126,17 +139,7 @@ class TrackingExprs:
             raise ValueError(f"{name} tracks {NOMINAL_OF[name]}, not {nominal.name}")
         if nominal.params != param_symbols(NOMINAL_OF[name], inertia):
             raise AssertionError("the nominal's parameter symbols differ from the closed loop's")
-        nominal_rhs = {}
-        i = 0
-        for field, size in nominal.layout:
-            rows = sp.Matrix(nominal.rhs[i : i + size])
-            i += size
-            if field == "R":
-                continue
-            if rows.free_symbols & set(f["R"]):
-                raise AssertionError(f"nominal rhs of {field} depends on R (not left-invariant)")
-            nominal_rhs[field] = rows
-        self.nominal_rhs = nominal_rhs
+        self.nominal_rhs = nominal_rhs = _nominal_rhs(nominal, f["R"])
 
         J, Jinv = inertia.J, inertia.Jinv
         R, Om, tau, Rd = f["R"], f["Omega"], f["tau"], f["Rd"]
@@ -148,28 +151,41 @@ class TrackingExprs:
         # with every chain-rule step (the cubic's closed loop took minutes to
         # CSE); the code generators differentiate through the definitions.
         ph = {k: sp.Matrix(sp.symbols(f"i_{k}_0:3", real=True)) for k in _PLACEHOLDERS}
+        for k in _MATRIX_PLACEHOLDERS:
+            ph[k] = sp.Matrix(3, 3, sp.symbols(f"i_{k}_0:9", real=True))
         self._ph = ph
+        Q = ph["Q"]
         defs: dict[str, sp.Matrix] = {}
         defs["Omega_dot"] = Jinv * (cross(J * Om, Om) + tau)
+        # tau_d reads R and Rd only through Q = R^T Rd, whose rate along the
+        # flow is Q hat(W0) - hat(Omega) Q: differentiating in Q (and in Q W0,
+        # Q Omega_d_dot below), not in the 18 entries of R and Rd, took the
+        # cubic's closed-loop stage map from 2,166 to 1,254 operations
+        defs["Q"] = R.T * Rd
+        defs["Q_dot"] = Q * hat(W0) - hat(Om) * Q
         defs["Omega_d_dot"] = nominal_rhs["W0"]
         # Omega_d_ddot = d/dt Omega_d_dot along the nominal flow (it reads W0, W1)
         defs["Omega_d_ddot"] = _lie_derivative(
             nominal_rhs["W0"], [(f[k], nominal_rhs[k]) for k in ("W0", "W1")]
         )
-        tau_d, self.e_R, self.e_Omega = lee_torque(
-            inertia, R, Om, Rd, W0, ph["Omega_d_dot"], p["k_R"], p["k_Omega"]
-        )
+        # the nominal's velocity and acceleration in the body frame, Q Omega_d and
+        # Q Omega_d_dot, with their rates by the chain rule
+        Wb, Wdb = ph["Omega_d_body"], ph["Omega_d_dot_body"]
+        defs["Omega_d_body"] = Q * W0
+        defs["Omega_d_dot_body"] = Q * ph["Omega_d_dot"]
+        nominal_rates = [(Q, ph["Q_dot"]), (W0, ph["Omega_d_dot"]),
+                         (ph["Omega_d_dot"], ph["Omega_d_ddot"])]
+        tau_d, self.e_R, self.e_Omega = lee_torque(inertia, Q, Om, Wb, Wdb, p["k_R"], p["k_Omega"])
         defs["tau_d"] = tau_d
         # d tau_d / dt along the closed-loop flow, tau_d read as a function of
-        # (R, Omega, Rd, W0, Omega_d_dot)
+        # (Q, Omega, Q Omega_d, Q Omega_d_dot)
         defs["tau_d_dot"] = _lie_derivative(
             tau_d,
             [
-                (R, R * hat(Om)),
-                (Rd, Rd * hat(W0)),
+                (Q, ph["Q_dot"]),
                 (Om, ph["Omega_dot"]),
-                (W0, ph["Omega_d_dot"]),
-                (ph["Omega_d_dot"], ph["Omega_d_ddot"]),
+                (Wb, _lie_derivative(defs["Omega_d_body"], nominal_rates)),
+                (Wdb, _lie_derivative(defs["Omega_d_dot_body"], nominal_rates)),
             ],
         )
         self.e_tau = tau - ph["tau_d"]

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "9485b045f60b6f7f73bfe27709c073df4df1a4f1fdc48123ceeaae2d2ccfa4a9"
+#define SASAKI_SOURCE_SHA256 "0efb402a986655bdf684c0b63b94ec3758efb78dc08745fcdb76ec68cc950b8c"
 
 #define N 18
 #define NT 12
@@ -1713,8 +1713,10 @@ void cubic_tension_jac(const double* y, const double* J, const double* Jinv, dou
  * stage Jacobian are tested once per row, not once per entry.
  * ------------------------------------------------------------------------ */
 
-/* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19):
- * Horner with the constant ratios 1/((2k+m-1)(2k+m)), no divisions */
+/* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
+ * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
+ * angles are mostly there): Horner with the constant ratios
+ * 1/((2k+m-1)(2k+m)), no divisions */
 static const double SO3_RATIO[3][8] = {
     {0.0, 1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0, 1.0 / 110.0, 1.0 / 156.0, 1.0 / 210.0},
     {0.0, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0, 1.0 / 132.0, 1.0 / 182.0, 1.0 / 240.0},
@@ -1726,24 +1728,27 @@ static double so3_series(double t2, int m)
 {
     const double* q = SO3_RATIO[m - 1];
     double r = 1.0;
-    for (int k = 7; k >= 1; --k)
+    for (int k = t2 < 1e-3 ? 3 : 7; k >= 1; --k)
         r = 1.0 - t2 * q[k] * r;
     return r * SO3_FACT[m - 1];
 }
 
-/* s1 = sin t / t, s2 = (1 - cos t)/t^2, s3 = (t - sin t)/t^3, t = |a| */
+/* s1 = sin t / t, s2 = (1 - cos t)/t^2, s3 = (t - sin t)/t^3, t = |a|;
+ * s3 (for the right Jacobian only) may be NULL */
 static void so3_coeffs(const double* a, double* s1, double* s2, double* s3)
 {
     const double t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
     if (t2 < 0.25) {
         *s1 = so3_series(t2, 1);
         *s2 = so3_series(t2, 2);
-        *s3 = so3_series(t2, 3);
+        if (s3)
+            *s3 = so3_series(t2, 3);
     } else {
         const double t = sqrt(t2), s = sin(t), sh = sin(0.5 * t) / (0.5 * t);
         *s1 = s / t;
         *s2 = 0.5 * sh * sh;
-        *s3 = (t - s) / (t2 * t);
+        if (s3)
+            *s3 = (t - s) / (t2 * t);
     }
 }
 
@@ -1819,7 +1824,7 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
                     a[q] += c[j] * st[j].g[3 * r + q];
         for (int q = 0; q < 3; ++q)
             a[q] *= h;
-        so3_coeffs(a, &s1, &s2, &s3);
+        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
         so3_exp(a, s1, s2, E);
         const double* R = ybase + ROT_OFF[r];
         for (int i = 0; i < 3; ++i)
@@ -1857,11 +1862,16 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
 static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_stage* st,
                            const double* c, double h, int nc, double* ydst, double* Tdst)
 {
+    /* the stages with a coefficient (one for three of the four updates), in order,
+     * so the sums are the same floating-point operations as over all four */
+    int js[4], nj = 0;
+    for (int j = 0; j < 4; ++j)
+        if (c[j] != 0.0)
+            js[nj++] = j;
     for (int q = 0; q < NV; ++q) {
         double acc = 0.0;
-        for (int j = 0; j < 4; ++j)
-            if (c[j] != 0.0)
-                acc += c[j] * st[j].g[3 * NROT + q];
+        for (int m = 0; m < nj; ++m)
+            acc += c[js[m]] * st[js[m]].g[3 * NROT + q];
         ydst[VEC_IDX[q]] = ybase[VEC_IDX[q]] + h * acc;
         if (nc == 0)
             continue;
@@ -2117,7 +2127,7 @@ static void rk_combine(const double* y, const double* Phi, const rk_work* wk, in
         if (!full)
             continue;
         double s1, s2, s3;
-        so3_coeffs(a, &s1, &s2, &s3);
+        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
         so3_exp(a, s1, s2, E[r]);
         if (nc)
             so3_jr(a, s2, s3, Jr[r]);
@@ -2684,8 +2694,8 @@ static void sh_apply(const sh_prob* p, const double* z, const double* dz, double
         const double* zi = z + p->k0 + i * N;
         const double* d = dz + p->k0 + i * NT;
         double* o = out + p->k0 + i * N;
-        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, s3, E[9];
-        so3_coeffs(a, &s1, &s2, &s3);
+        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, E[9];
+        so3_coeffs(a, &s1, &s2, 0);
         so3_exp(a, s1, s2, E);
         for (int r = 0; r < 3; ++r)
             for (int k = 0; k < 3; ++k)

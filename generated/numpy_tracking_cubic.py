@@ -131,11 +131,10 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -144,8 +143,8 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -305,742 +304,444 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x131 = x100*x66 + x108*x115 + x111*x124
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x125, x126, x127
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461, x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x477 = (1.0/(C))
-    i_M_0 = x463*x474
-    del x463
-    x478 = K*i_M_0 + x459
-    del x459
-    x479 = x477*x478
-    i_M_1 = x474*x475
-    del x475
-    x480 = K*i_M_1 + x465
-    del x465
-    x481 = x477*x480
-    i_M_2 = x474*x476
-    del x474, x476
-    x482 = K*i_M_2 + x468
-    del x468
-    x483 = x477*x482
-    x484 = Jinv_02*tau_0
-    x485 = Jinv_12*tau_1
-    x486 = Jinv_22*tau_2
-    x487 = x484 + x485 + x486
-    del x484, x485, x486
-    x488 = Jinv_01*tau_0
-    x489 = Jinv_11*tau_1
-    x490 = Jinv_12*tau_2
-    x491 = x488 + x489 + x490
-    del x488, x489, x490
-    x492 = Jinv_00*tau_0
-    x493 = Jinv_01*tau_1
-    x494 = Jinv_02*tau_2
-    x495 = x492 + x493 + x494
-    del x492, x493, x494
-    x496 = J_02*x495
-    x497 = J_12*x491
-    x498 = J_22*x487
-    x499 = x497 + x498
-    del x497, x498
-    x500 = x496 + x499
-    del x496, x499
-    x501 = J_01*x495
-    x502 = J_11*x491
-    x503 = J_12*x487
-    x504 = x502 + x503
-    del x502, x503
-    x505 = x501 + x504
-    del x501, x504
-    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
-    x507 = J_01*x491
-    x508 = J_00*x495
-    x509 = J_02*x487
-    x510 = x508 + x509
-    del x508, x509
-    x511 = x507 + x510
-    del x507, x510
-    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
-    del x9, x500
-    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
-    del x4, x16, x505, x511
-    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
-    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
-    del x487
-    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
-    del x477, x478, x480, x482, x491, x495, x506, x512, x513
-    x517 = J_00*x514 + J_01*x515 + J_02*x516
-    x518 = J_01*x514 + J_11*x515 + J_12*x516
-    x519 = J_02*x514 + J_12*x515 + J_22*x516
-    x520 = x514*x517 + x515*x518 + x516*x519
-    del x514, x515, x516, x517, x518, x519
-    x521 = J_00*i_M_0
-    x522 = J_01*i_M_1
-    x523 = J_02*i_M_2
-    x524 = J_01*i_M_0
-    x525 = J_11*i_M_1
-    x526 = J_12*i_M_2
-    x527 = J_02*i_M_0
-    x528 = J_12*i_M_1
-    x529 = J_22*i_M_2
-    x530 = i_M_0*(x521 + x522 + x523) + i_M_1*(x524 + x525 + x526) + i_M_2*(x527 + x528 + x529)
-    del i_M_0, i_M_1, i_M_2, x521, x522, x523, x524, x525, x526, x527, x528, x529
-    x531 = (0.5)*W0_1
-    x532 = (0.5)*W0_2
-    x533 = -x128 + x129
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197, x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x213 = -Omega_1*R_2 + Omega_2*R_1
+    x214 = Omega_0*R_2 - Omega_2*R_0
+    x215 = -Omega_0*R_1 + Omega_1*R_0
+    x216 = -Omega_1*R_5 + Omega_2*R_4
+    x217 = Omega_0*R_5 - Omega_2*R_3
+    x218 = -Omega_0*R_4 + Omega_1*R_3
+    x219 = -Omega_1*R_8 + Omega_2*R_7
+    x220 = Omega_0*R_8 - Omega_2*R_6
+    x221 = -Omega_0*R_7 + Omega_1*R_6
+    x222 = (1.0/(C))
+    i_M_0 = x199*x210
+    del x199
+    x223 = K*i_M_0 + x195
+    del x195
+    x224 = x222*x223
+    i_M_1 = x210*x211
+    del x211
+    x225 = K*i_M_1 + x201
+    del x201
+    x226 = x222*x225
+    i_M_2 = x210*x212
+    del x210, x212
+    x227 = K*i_M_2 + x204
+    del x204
+    x228 = x222*x227
+    x229 = Jinv_02*tau_0
+    x230 = Jinv_12*tau_1
+    x231 = Jinv_22*tau_2
+    x232 = x229 + x230 + x231
+    del x229, x230, x231
+    x233 = Jinv_01*tau_0
+    x234 = Jinv_11*tau_1
+    x235 = Jinv_12*tau_2
+    x236 = x233 + x234 + x235
+    del x233, x234, x235
+    x237 = Jinv_00*tau_0
+    x238 = Jinv_01*tau_1
+    x239 = Jinv_02*tau_2
+    x240 = x237 + x238 + x239
+    del x237, x238, x239
+    x241 = J_02*x240
+    x242 = J_12*x236
+    x243 = J_22*x232
+    x244 = x242 + x243
+    del x242, x243
+    x245 = x241 + x244
+    del x241, x244
+    x246 = J_01*x240
+    x247 = J_11*x236
+    x248 = J_12*x232
+    x249 = x247 + x248
+    del x247, x248
+    x250 = x246 + x249
+    del x246, x249
+    x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9
+    x252 = J_01*x236
+    x253 = J_00*x240
+    x254 = J_02*x232
+    x255 = x253 + x254
+    del x253, x254
+    x256 = x252 + x255
+    del x252, x255
+    x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9
+    del x9, x245
+    x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4
+    del x4, x16, x250, x256
+    x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (0.5)*Omega_1*x232 - 0.5*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66
+    x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 0.5*Omega_0*x232 + (0.5)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62
+    del x232
+    x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (0.5)*Omega_0*x236 - 0.5*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66
+    del x222, x223, x225, x227, x236, x240, x251, x257, x258
+    x262 = J_00*x259 + J_01*x260 + J_02*x261
+    x263 = J_01*x259 + J_11*x260 + J_12*x261
+    x264 = J_02*x259 + J_12*x260 + J_22*x261
+    x265 = x259*x262 + x260*x263 + x261*x264
+    del x259, x260, x261, x262, x263, x264
+    x266 = J_00*i_M_0
+    x267 = J_01*i_M_1
+    x268 = J_02*i_M_2
+    x269 = J_01*i_M_0
+    x270 = J_11*i_M_1
+    x271 = J_12*i_M_2
+    x272 = J_02*i_M_0
+    x273 = J_12*i_M_1
+    x274 = J_22*i_M_2
+    x275 = i_M_0*(x266 + x267 + x268) + i_M_1*(x269 + x270 + x271) + i_M_2*(x272 + x273 + x274)
+    del i_M_0, i_M_1, i_M_2, x266, x267, x268, x269, x270, x271, x272, x273, x274
+    x276 = Rd_1*W0_2 - Rd_2*W0_1
+    x277 = -Rd_0*W0_2 + Rd_2*W0_0
+    x278 = Rd_0*W0_1 - Rd_1*W0_0
+    x279 = Rd_4*W0_2 - Rd_5*W0_1
+    x280 = -Rd_3*W0_2 + Rd_5*W0_0
+    x281 = Rd_3*W0_1 - Rd_4*W0_0
+    x282 = Rd_7*W0_2 - Rd_8*W0_1
+    x283 = -Rd_6*W0_2 + Rd_8*W0_0
+    x284 = Rd_6*W0_1 - Rd_7*W0_0
+    x285 = (0.5)*W0_1
+    x286 = (0.5)*W0_2
+    x287 = -x128 + x129
     del x128, x129
-    x534 = W0_2*W1_0 - x119
+    x288 = W0_2*W1_0 - x119
     del x119
-    x535 = J_02*W2_0
-    x536 = J_12*W2_1
-    x537 = J_22*W2_2
-    x538 = x536 + x537
-    del x536, x537
-    x539 = x535 + x538
-    del x535, x538
-    x540 = J_01*W2_0
-    x541 = J_11*W2_1
-    x542 = J_12*W2_2
-    x543 = x541 + x542
-    del x541, x542
-    x544 = x540 + x543
-    del x540, x543
-    x545 = -W0_1*x539 + W0_2*x544 - W2_1*x25 + W2_2*x31
-    x546 = J_01*W2_1
-    x547 = J_00*W2_0
-    x548 = J_02*W2_2
-    x549 = x547 + x548
-    del x547, x548
-    x550 = x546 + x549
-    del x546, x549
-    x551 = W0_0*x539 - W0_2*x550 + W2_0*x25 - W2_2*x39
-    del x539
-    x552 = -W0_0*x544 + W0_1*x550 - W2_0*x31 + W2_1*x39
-    del x544, x550
-    x553 = -x50
+    x289 = J_02*W2_0
+    x290 = J_12*W2_1
+    x291 = J_22*W2_2
+    x292 = x290 + x291
+    del x290, x291
+    x293 = x289 + x292
+    del x289, x292
+    x294 = J_01*W2_0
+    x295 = J_11*W2_1
+    x296 = J_12*W2_2
+    x297 = x295 + x296
+    del x295, x296
+    x298 = x294 + x297
+    del x294, x297
+    x299 = -W0_1*x293 + W0_2*x298 - W2_1*x25 + W2_2*x31
+    x300 = J_01*W2_1
+    x301 = J_00*W2_0
+    x302 = J_02*W2_2
+    x303 = x301 + x302
+    del x301, x302
+    x304 = x300 + x303
+    del x300, x303
+    x305 = W0_0*x293 - W0_2*x304 + W2_0*x25 - W2_2*x39
+    del x293
+    x306 = -W0_0*x298 + W0_1*x304 - W2_0*x31 + W2_1*x39
+    del x298, x304
+    x307 = -x50
     del x50
-    x554 = (0.5)*W1_1
-    x555 = -x48
+    x308 = (0.5)*W1_1
+    x309 = -x48
     del x48
-    x556 = (0.5)*W1_2
-    x557 = -x85 + x86
+    x310 = (0.5)*W1_2
+    x311 = -x85 + x86
     del x85, x86
-    x558 = J_02*x557
-    x559 = J_12*x534
-    x560 = J_22*x533
-    x561 = x559 + x560
-    del x559, x560
-    x562 = x558 + x561
-    del x558, x561
-    x563 = J_01*x557
-    x564 = J_11*x534
-    x565 = J_12*x533
-    x566 = x564 + x565
-    del x564, x565
-    x567 = x563 + x566
-    del x563, x566
-    x568 = -W0_1*x562 + W0_2*x567 - x25*x534 + x31*x533
-    x569 = J_01*x534
-    x570 = J_00*x557
-    x571 = J_02*x533
-    x572 = x570 + x571
-    del x570, x571
-    x573 = x569 + x572
-    del x569, x572
-    x574 = W0_0*x562 - W0_2*x573 + x25*x557 - x39*x533
-    del x562
-    x575 = -W0_0*x567 + W0_1*x573 - x31*x557 + x39*x534
-    del x567, x573
-    x576 = (0.5)*W0_1*W1_0 - x130 - x131
+    x312 = J_02*x311
+    x313 = J_12*x288
+    x314 = J_22*x287
+    x315 = x313 + x314
+    del x313, x314
+    x316 = x312 + x315
+    del x312, x315
+    x317 = J_01*x311
+    x318 = J_11*x288
+    x319 = J_12*x287
+    x320 = x318 + x319
+    del x318, x319
+    x321 = x317 + x320
+    del x317, x320
+    x322 = -W0_1*x316 + W0_2*x321 - x25*x288 + x287*x31
+    x323 = J_01*x288
+    x324 = J_00*x311
+    x325 = J_02*x287
+    x326 = x324 + x325
+    del x324, x325
+    x327 = x323 + x326
+    del x323, x326
+    x328 = W0_0*x316 - W0_2*x327 + x25*x311 - x287*x39
+    del x316
+    x329 = -W0_0*x321 + W0_1*x327 + x288*x39 - x31*x311
+    del x321, x327
+    x330 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x577 = (0.5)*W0_0*W1_2 - x121 - x122
+    x331 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x578 = -x46
+    x332 = -x46
     del x46
-    x579 = J_02*x578
-    x580 = J_12*x555
-    x581 = J_22*x553
-    x582 = x580 + x581
-    del x580, x581
-    x583 = x579 + x582
-    del x579, x582
-    x584 = J_01*x578
-    x585 = J_11*x555
-    x586 = J_12*x553
-    x587 = x585 + x586
-    del x585, x586
-    x588 = x584 + x587
-    del x584, x587
-    x589 = -W1_1*x583 + W1_2*x588 + x553*x98 - x555*x92
-    x590 = J_01*x555
-    x591 = J_00*x578
-    x592 = J_02*x553
-    x593 = x591 + x592
-    del x591, x592
-    x594 = x590 + x593
-    del x590, x593
-    x595 = W1_0*x583 - W1_2*x594 - x106*x553 + x578*x92
-    del x92, x583
-    x596 = -W1_0*x588 + W1_1*x594 + x106*x555 - x578*x98
-    del x98, x106, x588, x594
-    x597 = (0.5)*W0_2*W1_1 - x112 - x87
+    x333 = J_02*x332
+    x334 = J_12*x309
+    x335 = J_22*x307
+    x336 = x334 + x335
+    del x334, x335
+    x337 = x333 + x336
+    del x333, x336
+    x338 = J_01*x332
+    x339 = J_11*x309
+    x340 = J_12*x307
+    x341 = x339 + x340
+    del x339, x340
+    x342 = x338 + x341
+    del x338, x341
+    x343 = -W1_1*x337 + W1_2*x342 + x307*x98 - x309*x92
+    x344 = J_01*x309
+    x345 = J_00*x332
+    x346 = J_02*x307
+    x347 = x345 + x346
+    del x345, x346
+    x348 = x344 + x347
+    del x344, x347
+    x349 = W1_0*x337 - W1_2*x348 - x106*x307 + x332*x92
+    del x92, x337
+    x350 = -W1_0*x342 + W1_1*x348 + x106*x309 - x332*x98
+    del x98, x106, x342, x348
+    x351 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x598 = J_02*x597
-    x599 = J_12*x577
-    x600 = J_22*x576
-    x601 = x599 + x600
-    del x599, x600
-    x602 = x598 + x601
-    del x598, x601
-    x603 = J_01*x597
-    x604 = J_11*x577
-    x605 = J_12*x576
-    x606 = x604 + x605
-    del x604, x605
-    x607 = x603 + x606
-    del x603, x606
-    x608 = -W0_1*x602 + W0_2*x607 - x25*x577 + x31*x576
-    x609 = J_01*x577
-    x610 = J_00*x597
-    x611 = J_02*x576
-    x612 = x610 + x611
-    del x610, x611
-    x613 = x609 + x612
-    del x609, x612
-    x614 = W0_0*x602 - W0_2*x613 + x25*x597 - x39*x576
-    del x25, x602
-    x615 = -W0_0*x607 + W0_1*x613 - x31*x597 + x39*x577
-    del x31, x39, x607, x613
-    x616 = W2_1*x532 - W2_2*x531 + x531*x533 + x531*x576 - x532*x534 - x532*x577 + x545*x57 + x551*x62 + x552*x66 - x553*x554 + x555*x556 + x568*x57 + x57*x589 - x57*x608 + x574*x62 + x575*x66 + x595*x62 + x596*x66 - x614*x62 - x615*x66
+    x352 = J_02*x351
+    x353 = J_12*x331
+    x354 = J_22*x330
+    x355 = x353 + x354
+    del x353, x354
+    x356 = x352 + x355
+    del x352, x355
+    x357 = J_01*x351
+    x358 = J_11*x331
+    x359 = J_12*x330
+    x360 = x358 + x359
+    del x358, x359
+    x361 = x357 + x360
+    del x357, x360
+    x362 = -W0_1*x356 + W0_2*x361 - x25*x331 + x31*x330
+    x363 = J_01*x331
+    x364 = J_00*x351
+    x365 = J_02*x330
+    x366 = x364 + x365
+    del x364, x365
+    x367 = x363 + x366
+    del x363, x366
+    x368 = W0_0*x356 - W0_2*x367 + x25*x351 - x330*x39
+    del x25, x356
+    x369 = -W0_0*x361 + W0_1*x367 - x31*x351 + x331*x39
+    del x31, x39, x361, x367
+    x370 = W2_1*x286 - W2_2*x285 + x285*x287 + x285*x330 - x286*x288 - x286*x331 + x299*x57 + x305*x62 + x306*x66 - x307*x308 + x309*x310 + x322*x57 + x328*x62 + x329*x66 + x343*x57 + x349*x62 + x350*x66 - x362*x57 - x368*x62 - x369*x66
     del x57
-    x617 = (0.5)*W0_0
-    x618 = (0.5)*W1_0
-    x619 = -W2_0*x532 + W2_2*x617 + x114*x551 + x114*x574 + x114*x595 - x114*x614 + x115*x552 + x115*x575 + x115*x596 - x115*x615 + x532*x557 + x532*x597 - x533*x617 + x545*x62 + x553*x618 - x556*x578 + x568*x62 - x576*x617 + x589*x62 - x608*x62
-    del x62, x114, x532, x533, x553, x556, x576
-    x620 = W2_0*x531 - W2_1*x617 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x124*x552 + x124*x575 + x124*x596 - x124*x615 - x531*x557 - x531*x597 + x534*x617 + x545*x66 + x554*x578 - x555*x618 + x568*x66 + x577*x617 + x589*x66 - x608*x66
-    del x66, x115, x124, x531, x534, x545, x551, x552, x554, x555, x557, x568, x574, x575, x577, x578, x589, x595, x596, x597, x608, x614, x615, x617, x618
+    x371 = (0.5)*W0_0
+    x372 = (0.5)*W1_0
+    x373 = -W2_0*x286 + W2_2*x371 + x114*x305 + x114*x328 + x114*x349 - x114*x368 + x115*x306 + x115*x329 + x115*x350 - x115*x369 + x286*x311 + x286*x351 - x287*x371 + x299*x62 + x307*x372 - x310*x332 + x322*x62 - x330*x371 + x343*x62 - x362*x62
+    del x62, x114, x286, x287, x307, x310, x330
+    x374 = W2_0*x285 - W2_1*x371 + x115*x305 + x115*x328 + x115*x349 - x115*x368 + x124*x306 + x124*x329 + x124*x350 - x124*x369 - x285*x311 - x285*x351 + x288*x371 + x299*x66 + x308*x332 - x309*x372 + x322*x66 + x331*x371 + x343*x66 - x362*x66
+    del x66, x115, x124, x285, x288, x299, x305, x306, x308, x309, x311, x322, x328, x329, x331, x332, x343, x349, x350, x351, x362, x368, x369, x371, x372
     return (
-        x308,
-        x209,
-        x197,
-        x314,
-        x227,
+        x213,
+        x214,
+        x215,
         x216,
-        x320,
-        x245,
-        x234,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x479,
-        x481,
-        x483,
-        x520,
-        x530,
-        x251,
-        x278,
-        x272,
-        x258,
-        x290,
-        x284,
+        x224,
+        x226,
+        x228,
         x265,
-        x302,
-        x296,
+        x275,
+        x276,
+        x277,
+        x278,
+        x279,
+        x280,
+        x281,
+        x282,
+        x283,
+        x284,
         x47,
         x49,
         x51,
         x113,
         x123,
         x132,
-        x616,
-        x619,
-        x620,
+        x370,
+        x373,
+        x374,
     )
 
 
@@ -1106,8 +807,8 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -1118,8 +819,8 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -1247,2547 +948,2102 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x130 = (0.5)*x129
     x131 = x100*x66 + x108*x115 + x111*x124
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    x182 = -x146
-    x183 = J_01*x182
-    x184 = -x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    x186 = -x137
-    x187 = -x152
-    x188 = J_01*x187
-    x189 = -x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    x191 = -x141
-    x192 = -x158
-    x193 = J_01*x192
-    x194 = -x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    x311 = k_Omega*x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    x317 = k_Omega*x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    x323 = k_Omega*x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13
-    x406 = -J_01*x350 - J_11*x170 + x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x8
-    x409 = -J_11*x326 - J_12*x174 - x408
-    x410 = J_02*x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    x412 = J_02*x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    x414 = J_02*x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    x435 = x328 + x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350
-    x437 = k_Omega*x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    x442 = k_Omega*x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    x447 = k_Omega*x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x174, x326
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x15
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    x472 = numpy.sqrt(x471)
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472
-    x475 = x458*x467
-    x476 = x458*x470
-    x477 = (1.0/(C))
-    i_M_0 = x463*x474
-    x478 = K*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x480 = K*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    x482 = K*i_M_2 + x468
-    del x468
-    x484 = Jinv_02*tau_0
-    x485 = Jinv_12*tau_1
-    x486 = Jinv_22*tau_2
-    x487 = x484 + x485 + x486
-    x488 = Jinv_01*tau_0
-    x489 = Jinv_11*tau_1
-    x490 = Jinv_12*tau_2
-    x491 = x488 + x489 + x490
-    x492 = Jinv_00*tau_0
-    x493 = Jinv_01*tau_1
-    x494 = Jinv_02*tau_2
-    x495 = x492 + x493 + x494
-    x496 = J_02*x495
-    x497 = J_12*x491
-    x498 = J_22*x487
-    x499 = x497 + x498
-    x500 = x496 + x499
-    x501 = J_01*x495
-    x502 = J_11*x491
-    x503 = J_12*x487
-    x504 = x502 + x503
-    x505 = x501 + x504
-    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
-    x507 = J_01*x491
-    x508 = J_00*x495
-    x509 = J_02*x487
-    x510 = x508 + x509
-    x511 = x507 + x510
-    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
-    del x500
-    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
-    del x505, x511
-    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
-    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
-    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
-    del x478, x480, x482, x506, x512, x513
-    x517 = J_00*x514 + J_01*x515 + J_02*x516
-    x518 = J_01*x514 + J_11*x515 + J_12*x516
-    x519 = J_02*x514 + J_12*x515 + J_22*x516
-    x521 = J_00*i_M_0
-    x522 = J_01*i_M_1
-    x523 = J_02*i_M_2
-    x524 = J_01*i_M_0
-    x525 = J_11*i_M_1
-    x526 = J_12*i_M_2
-    x527 = J_02*i_M_0
-    del i_M_0
-    x528 = J_12*i_M_1
-    del i_M_1
-    x529 = J_22*i_M_2
-    del i_M_2
-    x531 = (0.5)*W0_1
-    x532 = (0.5)*W0_2
-    x533 = -x128 + x129
-    x534 = W0_2*W1_0 - x119
-    x535 = J_02*W2_0
-    x536 = J_12*W2_1
-    x537 = J_22*W2_2
-    x538 = x536 + x537
-    x540 = J_01*W2_0
-    x541 = J_11*W2_1
-    x542 = J_12*W2_2
-    x543 = x541 + x542
-    x546 = J_01*W2_1
-    x547 = J_00*W2_0
-    x548 = J_02*W2_2
-    x549 = x547 + x548
-    x553 = -x50
-    del x50
-    x554 = (0.5)*W1_1
-    x555 = -x48
-    del x48
-    x556 = (0.5)*W1_2
-    x557 = -x85 + x86
-    x558 = J_02*x557
-    x559 = J_12*x534
-    x560 = J_22*x533
-    x561 = x559 + x560
-    x563 = J_01*x557
-    x564 = J_11*x534
-    x565 = J_12*x533
-    x566 = x564 + x565
-    x569 = J_01*x534
-    x570 = J_00*x557
-    x571 = J_02*x533
-    x572 = x570 + x571
-    x576 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x577 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x578 = -x46
-    del x46
-    x579 = J_02*x578
-    x580 = J_12*x555
-    x581 = J_22*x553
-    x582 = x580 + x581
-    x584 = J_01*x578
-    x585 = J_11*x555
-    x586 = J_12*x553
-    x587 = x585 + x586
-    x590 = J_01*x555
-    x591 = J_00*x578
-    x592 = J_02*x553
-    x593 = x591 + x592
-    x597 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x598 = J_02*x597
-    x599 = J_12*x577
-    x600 = J_22*x576
-    x601 = x599 + x600
-    x603 = J_01*x597
-    x604 = J_11*x577
-    x605 = J_12*x576
-    x606 = x604 + x605
-    x609 = J_01*x577
-    x610 = J_00*x597
-    x611 = J_02*x576
-    x612 = x610 + x611
-    x617 = (0.5)*W0_0
-    x618 = (0.5)*W1_0
-    x621 = -x3 + x452 - x453
-    del x3, x453
-    x622 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x621
-    x623 = -x327 - x434
-    del x434
-    x624 = x346 - x347 - x5 - x7
-    del x7, x347
-    x625 = Jinv_00*x624 + Jinv_01*x623 + Jinv_02*x456
-    x626 = -x405
-    del x405
-    x627 = Jinv_00*x352 + Jinv_01*x626 + Jinv_02*x435
-    x628 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x621
-    x629 = Jinv_01*x624 + Jinv_11*x623 + Jinv_12*x456
-    x630 = Jinv_01*x352 + Jinv_11*x626 + Jinv_12*x435
-    x631 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x621
-    del x329, x408, x621
-    x632 = Jinv_02*x624 + Jinv_12*x623 + Jinv_22*x456
-    del x456, x623, x624
-    x633 = Jinv_02*x352 + Jinv_12*x626 + Jinv_22*x435
-    del x352, x435, x626
-    x634 = x464/x471**(1.5)
-    del x464, x471
-    x635 = x461*x634
-    x636 = numpy.select([x473,True], [0.0,-x467*x635], default=numpy.nan)
-    x637 = M_max*x463
-    del x463
-    x638 = x636*x637
-    x639 = numpy.select([x473,True], [0.0,-x470*x635], default=numpy.nan)
-    x640 = x637*x639
-    x641 = x458*x474
-    del x458, x474
-    x642 = x461*x641
-    x643 = numpy.select([x473,True], [0.0,-x462*x635], default=numpy.nan)
-    del x635
-    x644 = x637*x643 + x642
-    x645 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x646 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x647 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x648 = J_01*i_Omega_d_dot_2
-    x649 = -W0_2*x346 + W0_2*x6 + x198 + x648
-    x650 = J_01*i_Omega_d_dot_0
-    x651 = -W0_0*x346 + W0_0*x6 + x650
-    x652 = J_01*i_Omega_d_dot_1
-    x653 = -Omega_2*x29 + W0_1*x6 + x652
-    del x6
-    x654 = J_11*i_Omega_dot_2
-    x655 = J_12*i_Omega_dot_1
-    x656 = Rd_0*i_Omega_d_ddot_0
-    x657 = Rd_1*i_Omega_d_ddot_1
-    x658 = Rd_2*i_Omega_d_ddot_2
-    x659 = J_01*x656 + J_01*x657 + J_01*x658
-    x660 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x645 + i_Omega_d_dot_1*x646 + i_Omega_d_dot_2*x647 + x251*x651 + x272*x649 + x278*x653 - x309*x654 - x310*x655 + x659
-    x661 = C*x634
-    x662 = numpy.select([x473,True], [0.0,-x467*x661], default=numpy.nan)
-    x663 = x637*x662
-    x664 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x665 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x666 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x667 = J_02*i_Omega_d_dot_2
-    x668 = Omega_1*x23 - W0_2*x2 + x667
-    x669 = J_02*i_Omega_d_dot_0
-    x670 = -W0_0*x2 + W0_0*x351 + x669
-    x671 = -x198
-    x672 = J_02*i_Omega_d_dot_1
-    x673 = -W0_1*x2 + W0_1*x351 + x671 + x672
-    del x351
-    x674 = J_12*i_Omega_dot_2
-    x675 = J_22*i_Omega_dot_1
-    x676 = J_02*x656 + J_02*x657 + J_02*x658
-    x677 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x664 + i_Omega_d_dot_1*x665 + i_Omega_d_dot_2*x666 + x251*x670 + x272*x668 + x278*x673 - x309*x674 - x310*x675 + x676
-    x678 = numpy.select([x473,True], [0.0,-x470*x661], default=numpy.nan)
-    x679 = x637*x678
-    x680 = J_01*i_Omega_dot_2
-    x681 = Rd_0*k_Omega
-    x682 = Rd_0*x328
-    x683 = Rd_0*x327
-    x684 = x681 + x682 - x683
-    x685 = Rd_1*k_Omega
-    x686 = Rd_1*x328
-    x687 = Rd_1*x327
-    x688 = x685 + x686 - x687
-    x689 = Rd_2*k_Omega
-    x690 = Rd_2*x328
-    x691 = Rd_2*x327
-    x692 = x689 + x690 - x691
-    x693 = J_02*i_Omega_dot_1
-    x694 = W0_2*k_Omega
-    x695 = Omega_1*x36
-    x696 = W0_2*x327
-    x697 = J_00*i_Omega_d_dot_2 + x694 + x695 - x696
-    x698 = W0_1*k_Omega
-    x699 = W0_1*x328
-    x700 = Omega_2*x35
-    x701 = J_00*i_Omega_d_dot_1 + x698 + x699 - x700
-    x702 = W0_0*k_Omega
-    x703 = Omega_1*x21
-    x704 = Omega_2*x27
-    x705 = J_00*i_Omega_d_dot_0 + x702 + x703 - x704
-    x706 = J_00*x656 + J_00*x657 + J_00*x658 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x684 + i_Omega_d_dot_1*x688 + i_Omega_d_dot_2*x692 + x251*x705 + x272*x697 + x278*x701 - x309*x680 - x310*x693
-    x707 = C*x641
-    x708 = numpy.select([x473,True], [0.0,-x462*x661], default=numpy.nan)
-    del x661
-    x709 = x637*x708 + x707
-    x710 = x313*x644 + x369*x638 + x419*x640 + x660*x663 + x677*x679 + x706*x709
-    x711 = K*x477
-    x712 = x710*x711
-    x713 = Rd_0*x14 - Rd_0*x404
-    x714 = Rd_1*x14 - Rd_1*x404
-    x715 = Rd_2*x14 - Rd_2*x404
-    x716 = J_12*i_Omega_d_dot_2
-    x717 = -Omega_0*x23 + W0_2*x14 + x716
-    x718 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x719 = J_12*i_Omega_d_dot_1
-    x720 = W0_1*x14 - W0_1*x404 + x719
-    x721 = J_02*i_Omega_dot_2
-    x722 = J_22*i_Omega_dot_0
-    x723 = J_12*x656 + J_12*x657 + J_12*x658
-    x724 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x713 + i_Omega_d_dot_1*x714 + i_Omega_d_dot_2*x715 + x251*x718 + x272*x717 + x278*x720 - x309*x722 - x310*x721 + x723
-    x725 = J_12*i_Omega_dot_0
-    x726 = Rd_0*x387
-    x727 = x681 + x683 - x726
-    del x683
-    x728 = Rd_1*x387
-    x729 = x685 + x687 - x728
-    del x687
-    x730 = Rd_2*x387
-    x731 = x689 + x691 - x730
-    del x691
-    x732 = Omega_0*x28
-    x733 = J_11*i_Omega_d_dot_2 + x694 + x696 - x732
-    del x696
-    x734 = Omega_0*x22
-    x735 = J_11*i_Omega_d_dot_1 + x698 + x700 - x734
-    del x700
-    x736 = W0_0*x387
-    x737 = J_11*i_Omega_d_dot_0 + x702 + x704 - x736
-    del x704
-    x738 = J_11*x656 + J_11*x657 + J_11*x658 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x727 + i_Omega_d_dot_1*x729 + i_Omega_d_dot_2*x731 + x251*x737 + x272*x733 + x278*x735 - x309*x725 - x310*x680
-    x739 = Rd_0*x407 - Rd_0*x5
-    x740 = Rd_1*x407 - Rd_1*x5
-    x741 = Rd_2*x407 - Rd_2*x5
-    x742 = W0_2*x407 - W0_2*x5 + x648 + x671
-    del x648, x671
-    x743 = Omega_2*x37 - W0_0*x5 + x650
-    del x650
-    x744 = W0_1*x407 - W0_1*x5 + x652
-    del x652
-    x745 = J_00*i_Omega_dot_2
-    x746 = J_02*i_Omega_dot_0
-    x747 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x739 + i_Omega_d_dot_1*x740 + i_Omega_d_dot_2*x741 + x251*x743 + x272*x742 + x278*x744 - x309*x746 - x310*x745 + x659
-    del x659
-    x748 = x214*x644 + x384*x638 + x416*x640 + x663*x738 + x679*x724 + x709*x747
-    x749 = x711*x748
-    x750 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x751 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x752 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x753 = -W0_2*x12 + W0_2*x455 + x716
-    del x455, x716
-    x754 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x755 = Omega_0*x29 - W0_1*x12 + x719
-    del x719
-    x756 = J_01*i_Omega_dot_1
-    x757 = J_11*i_Omega_dot_0
-    x758 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x750 + i_Omega_d_dot_1*x751 + i_Omega_d_dot_2*x752 + x251*x754 + x272*x753 + x278*x755 - x309*x756 - x310*x757 + x723
-    del x723
-    x759 = x681 - x682 + x726
-    del x681, x682, x726
-    x760 = x685 - x686 + x728
-    del x685, x686, x728
-    x761 = x689 - x690 + x730
-    del x689, x690, x730
-    x762 = J_22*i_Omega_d_dot_2 + x694 - x695 + x732
-    del x694, x695, x732
-    x763 = J_22*i_Omega_d_dot_1 + x698 - x699 + x734
-    del x698, x699, x734
-    x764 = J_22*i_Omega_d_dot_0 + x702 - x703 + x736
-    del x702, x703, x736
-    x765 = J_22*x656 + J_22*x657 + J_22*x658 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x759 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x761 + x251*x764 + x272*x762 + x278*x763 - x309*x693 - x310*x725
-    del x656, x657, x658
-    x766 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x767 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x768 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x769 = W0_2*x0 - W0_2*x452 + x667
-    del x667
-    x770 = -Omega_1*x37 + W0_0*x0 + x669
-    del x669
-    x771 = W0_1*x0 - W0_1*x452 + x198 + x672
-    del x0, x198, x672
-    x772 = J_00*i_Omega_dot_1
-    x773 = J_01*i_Omega_dot_0
-    x774 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x766 + i_Omega_d_dot_1*x767 + i_Omega_d_dot_2*x768 + x251*x770 + x272*x769 + x278*x771 - x309*x772 - x310*x773 + x676
-    del x676
-    x775 = x208*x644 + x362*x638 + x431*x640 + x663*x758 + x679*x765 + x709*x774
-    x776 = x711*x775
-    x777 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x778 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x779 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x780 = Rd_3*i_Omega_d_ddot_0
-    x781 = Rd_4*i_Omega_d_ddot_1
-    x782 = Rd_5*i_Omega_d_ddot_2
-    x783 = J_01*x780 + J_01*x781 + J_01*x782
-    x784 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x777 + i_Omega_d_dot_1*x778 + i_Omega_d_dot_2*x779 + x258*x651 + x284*x649 + x290*x653 - x315*x654 - x316*x655 + x783
-    x785 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x786 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x787 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x788 = J_02*x780 + J_02*x781 + J_02*x782
-    x789 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x785 + i_Omega_d_dot_1*x786 + i_Omega_d_dot_2*x787 + x258*x670 + x284*x668 + x290*x673 - x315*x674 - x316*x675 + x788
-    x790 = Rd_3*k_Omega
-    x791 = Rd_3*x328
-    x792 = Rd_3*x327
-    x793 = x790 + x791 - x792
-    x794 = Rd_4*k_Omega
-    x795 = Rd_4*x328
-    x796 = Rd_4*x327
-    x797 = x794 + x795 - x796
-    x798 = Rd_5*k_Omega
-    x799 = Rd_5*x328
-    x800 = Rd_5*x327
-    x801 = x798 + x799 - x800
-    x802 = J_00*x780 + J_00*x781 + J_00*x782 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x793 + i_Omega_d_dot_1*x797 + i_Omega_d_dot_2*x801 + x258*x705 + x284*x697 + x290*x701 - x315*x680 - x316*x693
-    x803 = x319*x644 + x370*x638 + x420*x640 + x663*x784 + x679*x789 + x709*x802
-    x804 = x711*x803
-    x805 = Rd_3*x14 - Rd_3*x404
-    x806 = Rd_4*x14 - Rd_4*x404
-    x807 = Rd_5*x14 - Rd_5*x404
-    x808 = J_12*x780 + J_12*x781 + J_12*x782
-    x809 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x805 + i_Omega_d_dot_1*x806 + i_Omega_d_dot_2*x807 + x258*x718 + x284*x717 + x290*x720 - x315*x722 - x316*x721 + x808
-    x810 = Rd_3*x387
-    x811 = x790 + x792 - x810
-    del x792
-    x812 = Rd_4*x387
-    x813 = x794 + x796 - x812
-    del x796
-    x814 = Rd_5*x387
-    x815 = x798 + x800 - x814
-    del x800
-    x816 = J_11*x780 + J_11*x781 + J_11*x782 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x811 + i_Omega_d_dot_1*x813 + i_Omega_d_dot_2*x815 + x258*x737 + x284*x733 + x290*x735 - x315*x725 - x316*x680
-    x817 = Rd_3*x407 - Rd_3*x5
-    x818 = Rd_4*x407 - Rd_4*x5
-    x819 = Rd_5*x407 - Rd_5*x5
-    x820 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x817 + i_Omega_d_dot_1*x818 + i_Omega_d_dot_2*x819 + x258*x743 + x284*x742 + x290*x744 - x315*x746 - x316*x745 + x783
-    del x783
-    x821 = x232*x644 + x385*x638 + x417*x640 + x663*x816 + x679*x809 + x709*x820
-    x822 = x711*x821
-    x823 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x824 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x825 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x826 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x823 + i_Omega_d_dot_1*x824 + i_Omega_d_dot_2*x825 + x258*x754 + x284*x753 + x290*x755 - x315*x756 - x316*x757 + x808
-    del x808
-    x827 = x790 - x791 + x810
-    del x790, x791, x810
-    x828 = x794 - x795 + x812
-    del x794, x795, x812
-    x829 = x798 - x799 + x814
-    del x798, x799, x814
-    x830 = J_22*x780 + J_22*x781 + J_22*x782 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x827 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x829 + x258*x764 + x284*x762 + x290*x763 - x315*x693 - x316*x725
-    del x780, x781, x782
-    x831 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x832 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x833 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x834 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x831 + i_Omega_d_dot_1*x832 + i_Omega_d_dot_2*x833 + x258*x770 + x284*x769 + x290*x771 - x315*x772 - x316*x773 + x788
-    del x788
-    x835 = x226*x644 + x365*x638 + x432*x640 + x663*x826 + x679*x830 + x709*x834
-    x836 = x711*x835
-    x837 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x838 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x839 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    del x346
-    x840 = Rd_6*i_Omega_d_ddot_0
-    x841 = Rd_7*i_Omega_d_ddot_1
-    x842 = Rd_8*i_Omega_d_ddot_2
-    x843 = J_01*x840 + J_01*x841 + J_01*x842
-    x844 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x837 + i_Omega_d_dot_1*x838 + i_Omega_d_dot_2*x839 + x265*x651 + x296*x649 + x302*x653 - x321*x654 - x322*x655 + x843
-    del x654
-    x845 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x846 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x847 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
     del x2
-    x848 = J_02*x840 + J_02*x841 + J_02*x842
-    x849 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x845 + i_Omega_d_dot_1*x846 + i_Omega_d_dot_2*x847 + x265*x670 + x296*x668 + x302*x673 - x321*x674 - x322*x675 + x848
-    del x675
-    x850 = Rd_6*k_Omega
-    x851 = Rd_6*x328
-    x852 = Rd_6*x327
-    x853 = x850 + x851 - x852
-    x854 = Rd_7*k_Omega
-    x855 = Rd_7*x328
-    x856 = Rd_7*x327
-    x857 = x854 + x855 - x856
-    x858 = Rd_8*k_Omega
-    x859 = Rd_8*x328
-    del x328
-    x860 = Rd_8*x327
-    del x327
-    x861 = x858 + x859 - x860
-    x862 = J_00*x840 + J_00*x841 + J_00*x842 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x857 + i_Omega_d_dot_2*x861 + x265*x705 + x296*x697 + x302*x701 - x321*x680 - x322*x693
-    x863 = x325*x644 + x371*x638 + x421*x640 + x663*x844 + x679*x849 + x709*x862
-    x864 = x711*x863
-    x865 = Rd_6*x14 - Rd_6*x404
-    x866 = Rd_7*x14 - Rd_7*x404
-    x867 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x868 = J_12*x840 + J_12*x841 + J_12*x842
-    x869 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x865 + i_Omega_d_dot_1*x866 + i_Omega_d_dot_2*x867 + x265*x718 + x296*x717 + x302*x720 - x321*x722 - x322*x721 + x868
-    del x722
-    x870 = Rd_6*x387
-    x871 = x850 + x852 - x870
-    del x852
-    x872 = Rd_7*x387
-    x873 = x854 + x856 - x872
-    del x856
-    x874 = Rd_8*x387
-    del x387
-    x875 = x858 + x860 - x874
-    del x860
-    x876 = J_11*x840 + J_11*x841 + J_11*x842 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x871 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x875 + x265*x737 + x296*x733 + x302*x735 - x321*x725 - x322*x680
-    x877 = Rd_6*x407 - Rd_6*x5
-    x878 = Rd_7*x407 - Rd_7*x5
-    x879 = Rd_8*x407 - Rd_8*x5
-    del x5, x407
-    x880 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x877 + i_Omega_d_dot_1*x878 + i_Omega_d_dot_2*x879 + x265*x743 + x296*x742 + x302*x744 - x321*x746 - x322*x745 + x843
-    del x745, x843
-    x881 = x250*x644 + x386*x638 + x418*x640 + x663*x876 + x679*x869 + x709*x880
-    x882 = x711*x881
-    x883 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x884 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x885 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x886 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x883 + i_Omega_d_dot_1*x884 + i_Omega_d_dot_2*x885 + x265*x754 + x296*x753 + x302*x755 - x321*x756 - x322*x757 + x868
-    del x757, x868
-    x887 = x850 - x851 + x870
-    del x850, x851, x870
-    x888 = x854 - x855 + x872
-    del x854, x855, x872
-    x889 = x858 - x859 + x874
-    del x858, x859, x874
-    x890 = J_22*x840 + J_22*x841 + J_22*x842 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x887 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x889 + x265*x764 + x296*x762 + x302*x763 - x321*x693 - x322*x725
-    del x840, x841, x842
-    x891 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x892 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x893 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    del x452
-    x894 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x891 + i_Omega_d_dot_1*x892 + i_Omega_d_dot_2*x893 + x265*x770 + x296*x769 + x302*x771 - x321*x772 - x322*x773 + x848
-    del x772, x848
-    x895 = x244*x644 + x368*x638 + x433*x640 + x663*x886 + x679*x890 + x709*x894
-    x896 = x711*x895
-    x897 = -J_00 + J_11
-    x898 = -R_1*x23 + R_2*x28
-    x899 = J_22*W0_1
-    x900 = -R_1*x899 + R_2*x22
-    x901 = J_12*R_2
-    x902 = J_22*W0_0
-    x903 = -R_1*x902 + W0_0*x901
-    x904 = -R_4*x23 + R_5*x28
-    x905 = -R_4*x899 + R_5*x22
-    x906 = J_12*R_5
-    x907 = -R_4*x902 + W0_0*x906
-    x908 = -R_7*x23 + R_8*x28
-    x909 = -R_7*x899 + R_8*x22
-    x910 = J_12*R_8
-    x911 = -R_7*x902 + W0_0*x910
-    del x902
-    x912 = x209*x309
-    x913 = x227*x315
-    x914 = x245*x321
-    x915 = x197*x310
-    x916 = x216*x316
-    x917 = x234*x322
-    x918 = -J_22*x146 - x354
-    del x354
-    x919 = -J_22*x152 - x356
-    del x356
-    x920 = -J_22*x158 - x358
-    del x358
-    x921 = -J_12*x915 - J_12*x916 - J_12*x917 - J_22*x912 - J_22*x913 - J_22*x914 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + i_Omega_dot_1*x897 + x251*x903 + x258*x907 + x265*x911 + x272*x898 + x278*x900 + x284*x904 + x290*x905 + x296*x908 + x302*x909 + x436*x631 + x454*x622 + x457*x628 + x674 + 2.0*x773
-    x922 = -J_22
-    x923 = J_00 + x922
-    x924 = J_11*W0_2
-    x925 = -R_1*x28 + R_2*x924
-    x926 = -R_1*x22 + R_2*x29
-    x927 = J_11*W0_0
-    x928 = J_12*R_1
-    x929 = R_2*x927 - W0_0*x928
-    x930 = -R_4*x28 + R_5*x924
-    x931 = -R_4*x22 + R_5*x29
-    x932 = J_12*R_4
-    x933 = R_5*x927 - W0_0*x932
-    x934 = -R_7*x28 + R_8*x924
-    x935 = -R_7*x22 + R_8*x29
-    x936 = J_12*R_7
-    x937 = R_8*x927 - W0_0*x936
-    x938 = -J_11*x184 - J_12*x146
-    x939 = -J_11*x189 - J_12*x152
-    x940 = -J_11*x194 - J_12*x158
-    x941 = -J_11*x915 - J_11*x916 - J_11*x917 - J_12*x912 - J_12*x913 - J_12*x914 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x938 + i_Omega_d_dot_1*x939 + i_Omega_d_dot_2*x940 + i_Omega_dot_2*x923 + x251*x929 + x258*x933 + x265*x937 + x272*x925 + x278*x926 + x284*x930 + x290*x931 + x296*x934 + x302*x935 + x388*x628 + x406*x631 + x409*x622 - x655 - 2.0*x746
-    x942 = R_2*x52
-    x943 = R_1*x36
-    x944 = x942 - x943
-    x945 = R_2*x35
-    x946 = R_1*x54
-    x947 = x945 - x946
-    x948 = R_2*x27
-    x949 = R_1*x21
-    x950 = x948 - x949
-    x951 = R_5*x52
-    x952 = R_4*x36
-    x953 = x951 - x952
-    x954 = R_5*x35
-    x955 = R_4*x54
-    x956 = x954 - x955
-    x957 = R_5*x27
-    x958 = R_4*x21
-    x959 = x957 - x958
-    x960 = R_8*x52
-    x961 = R_7*x36
-    x962 = x960 - x961
-    x963 = R_8*x35
-    x964 = R_7*x54
-    x965 = x963 - x964
-    x966 = R_8*x27
-    x967 = R_7*x21
-    x968 = x966 - x967
-    x969 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x970 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x971 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x972 = -J_01*x915 - J_01*x916 - J_01*x917 - J_02*x912 - J_02*x913 - J_02*x914 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x969 + i_Omega_d_dot_1*x970 + i_Omega_d_dot_2*x971 + x251*x950 + x258*x959 + x265*x968 + x272*x944 + x278*x947 + x284*x953 + x290*x956 + x296*x962 + x302*x965 + x330*x622 + x349*x628 + x353*x631 - x680 + x693
-    del x912, x913, x914, x915, x916, x917
-    x973 = x330*x644 + x409*x638 + x454*x640 + x663*x941 + x679*x921 + x709*x972
-    x974 = x711*x973
-    x975 = -R_0*x28
-    x976 = -x942 - x975
-    del x942
-    x977 = -R_0*x22
-    x978 = -x945 - x977
-    del x945
-    x979 = -R_0*x68
-    x980 = -x948 - x979
-    del x948
-    x981 = -R_3*x28
-    x982 = -x951 - x981
-    del x951
-    x983 = -R_3*x22
-    x984 = -x954 - x983
-    del x954
-    x985 = -R_3*x68
-    x986 = -x957 - x985
-    del x957
-    x987 = -R_6*x28
-    x988 = -x960 - x987
-    del x960
-    x989 = -R_6*x22
-    x990 = -x963 - x989
-    del x963
-    x991 = -R_6*x68
-    x992 = -x966 - x991
-    del x966
-    x993 = x197*x309
-    x994 = x216*x315
-    x995 = x234*x321
-    x996 = x308*x310
-    x997 = x314*x316
-    x998 = x320*x322
-    x999 = -J_01*x142 - J_12*x181
-    x1000 = -J_01*x151 - J_12*x186
-    x1001 = -J_01*x154 - J_12*x191
-    x1002 = -J_01*x993 - J_01*x994 - J_01*x995 - J_12*x996 - J_12*x997 - J_12*x998 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x999 + i_Omega_d_dot_1*x1000 + i_Omega_d_dot_2*x1001 + x251*x980 + x258*x986 + x265*x992 + x272*x976 + x278*x978 + x284*x982 + x290*x984 + x296*x988 + x302*x990 + x388*x629 + x406*x632 + x409*x625 + x680 - x725
-    del x680
-    x1003 = J_22*R_0*W0_2 - R_2*x36
-    x1004 = J_02*R_2
-    x1005 = J_22*R_0*W0_1 - W0_1*x1004
-    x1006 = J_22*R_0*W0_0 - R_2*x21
-    x1007 = J_22*R_3*W0_2 - R_5*x36
-    x1008 = J_02*R_5
-    x1009 = J_22*R_3*W0_1 - W0_1*x1008
-    x1010 = J_22*R_3*W0_0 - R_5*x21
-    x1011 = J_22*R_6*W0_2 - R_8*x36
-    x1012 = J_02*R_8
-    x1013 = J_22*R_6*W0_1 - W0_1*x1012
-    x1014 = J_22*R_6*W0_0 - R_8*x21
-    x1015 = -J_02*x142 - J_22*x181
-    del x181
-    x1016 = -J_02*x151 - J_22*x186
-    del x186
-    x1017 = -J_02*x154 - J_22*x191
-    del x191
-    x1018 = -J_02*x993 - J_02*x994 - J_02*x995 - J_22*x996 - J_22*x997 - J_22*x998 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1015 + i_Omega_d_dot_1*x1016 + i_Omega_d_dot_2*x1017 + i_Omega_dot_0*x897 + x1003*x272 + x1005*x278 + x1006*x251 + x1007*x284 + x1009*x290 + x1010*x258 + x1011*x296 + x1013*x302 + x1014*x265 + x436*x632 + x454*x625 + x457*x629 - x721 - 2.0*x756
-    del x897
-    x1019 = -J_11 - x922
-    del x922
-    x1020 = J_00*W0_2
-    x1021 = J_02*R_0*W0_2 - R_2*x1020
-    x1022 = J_00*W0_1
-    x1023 = J_02*R_0*W0_1 - R_2*x1022
-    x1024 = J_02*R_0*W0_0 - R_2*x37
-    x1025 = J_02*R_3*W0_2 - R_5*x1020
-    x1026 = J_02*R_3*W0_1 - R_5*x1022
-    x1027 = J_02*R_3*W0_0 - R_5*x37
-    x1028 = J_02*R_6*W0_2 - R_8*x1020
-    x1029 = J_02*R_6*W0_1 - R_8*x1022
-    x1030 = J_02*R_6*W0_0 - R_8*x37
-    x1031 = -J_00*x142 - x410
-    del x142, x410
-    x1032 = -J_00*x151 - x412
-    del x151, x412
-    x1033 = -J_00*x154 - x414
-    del x154, x414
-    x1034 = -J_00*x993 - J_00*x994 - J_00*x995 - J_02*x996 - J_02*x997 - J_02*x998 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + i_Omega_dot_2*x1019 + x1021*x272 + x1023*x278 + x1024*x251 + x1025*x284 + x1026*x290 + x1027*x258 + x1028*x296 + x1029*x302 + x1030*x265 + x330*x625 + x349*x629 + x353*x632 + 2.0*x655 + x746
-    del x655, x746, x993, x994, x995, x996, x997, x998
-    x1035 = x1002*x663 + x1018*x679 + x1034*x709 + x349*x644 + x388*x638 + x457*x640
-    x1036 = x1035*x711
-    x1037 = x943 + x975
-    del x943, x975
-    x1038 = x946 + x977
-    del x946, x977
-    x1039 = x949 + x979
-    del x949, x979
-    x1040 = x952 + x981
-    del x952, x981
-    x1041 = x955 + x983
-    del x955, x983
-    x1042 = x958 + x985
-    del x958, x985
-    x1043 = x961 + x987
-    del x961, x987
-    x1044 = x964 + x989
-    del x964, x989
-    x1045 = x967 + x991
-    del x967, x991
-    x1046 = x308*x309
-    del x309
-    x1047 = x314*x315
-    del x315
-    x1048 = x320*x321
-    del x321
-    x1049 = x209*x310
-    del x310
-    x1050 = x227*x316
-    del x316
-    x1051 = x245*x322
-    del x322
-    x1052 = -J_02*x182 - J_12*x133
-    x1053 = -J_02*x187 - J_12*x137
-    x1054 = -J_02*x192 - J_12*x141
-    x1055 = -J_02*x1049 - J_02*x1050 - J_02*x1051 - J_12*x1046 - J_12*x1047 - J_12*x1048 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1052 + i_Omega_d_dot_1*x1053 + i_Omega_d_dot_2*x1054 + x1037*x272 + x1038*x278 + x1039*x251 + x1040*x284 + x1041*x290 + x1042*x258 + x1043*x296 + x1044*x302 + x1045*x265 + x436*x633 + x454*x627 + x457*x630 - x693 + x725
-    del x693, x725
-    x1056 = J_01*R_1
-    x1057 = -R_0*x924 + W0_2*x1056
-    x1058 = -R_0*x29 + R_1*x35
-    x1059 = -R_0*x927 + R_1*x27
-    x1060 = J_01*R_4
-    x1061 = -R_3*x924 + W0_2*x1060
-    x1062 = -R_3*x29 + R_4*x35
-    x1063 = -R_3*x927 + R_4*x27
-    x1064 = J_01*R_7
-    x1065 = -R_6*x924 + W0_2*x1064
-    x1066 = -R_6*x29 + R_7*x35
-    x1067 = -R_6*x927 + R_7*x27
-    x1068 = -J_11*x133 - x183
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x153, x154, x155
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    x208 = numpy.sqrt(x207)
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208
+    x211 = x194*x203
+    x212 = x194*x206
+    x213 = -Omega_1*R_2 + Omega_2*R_1
+    x214 = Omega_0*R_2 - Omega_2*R_0
+    x215 = -Omega_0*R_1 + Omega_1*R_0
+    x216 = -Omega_1*R_5 + Omega_2*R_4
+    x217 = Omega_0*R_5 - Omega_2*R_3
+    x218 = -Omega_0*R_4 + Omega_1*R_3
+    x219 = -Omega_1*R_8 + Omega_2*R_7
+    x220 = Omega_0*R_8 - Omega_2*R_6
+    x221 = -Omega_0*R_7 + Omega_1*R_6
+    x222 = (1.0/(C))
+    i_M_0 = x199*x210
+    x223 = K*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x225 = K*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    x227 = K*i_M_2 + x204
+    del x204
+    x229 = Jinv_02*tau_0
+    x230 = Jinv_12*tau_1
+    x231 = Jinv_22*tau_2
+    x232 = x229 + x230 + x231
+    x233 = Jinv_01*tau_0
+    x234 = Jinv_11*tau_1
+    x235 = Jinv_12*tau_2
+    x236 = x233 + x234 + x235
+    x237 = Jinv_00*tau_0
+    x238 = Jinv_01*tau_1
+    x239 = Jinv_02*tau_2
+    x240 = x237 + x238 + x239
+    x241 = J_02*x240
+    x242 = J_12*x236
+    x243 = J_22*x232
+    x244 = x242 + x243
+    x245 = x241 + x244
+    x246 = J_01*x240
+    x247 = J_11*x236
+    x248 = J_12*x232
+    x249 = x247 + x248
+    x250 = x246 + x249
+    x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9
+    x252 = J_01*x236
+    x253 = J_00*x240
+    x254 = J_02*x232
+    x255 = x253 + x254
+    x256 = x252 + x255
+    x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9
+    del x245
+    x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4
+    del x250, x256
+    x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (0.5)*Omega_1*x232 - 0.5*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66
+    x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 0.5*Omega_0*x232 + (0.5)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62
+    x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (0.5)*Omega_0*x236 - 0.5*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66
+    del x223, x225, x227, x251, x257, x258
+    x262 = J_00*x259 + J_01*x260 + J_02*x261
+    x263 = J_01*x259 + J_11*x260 + J_12*x261
+    x264 = J_02*x259 + J_12*x260 + J_22*x261
+    x266 = J_00*i_M_0
+    x267 = J_01*i_M_1
+    x268 = J_02*i_M_2
+    x269 = J_01*i_M_0
+    x270 = J_11*i_M_1
+    x271 = J_12*i_M_2
+    x272 = J_02*i_M_0
+    del i_M_0
+    x273 = J_12*i_M_1
+    del i_M_1
+    x274 = J_22*i_M_2
+    del i_M_2
+    x276 = Rd_1*W0_2 - Rd_2*W0_1
+    x277 = -Rd_0*W0_2 + Rd_2*W0_0
+    x278 = Rd_0*W0_1 - Rd_1*W0_0
+    x279 = Rd_4*W0_2 - Rd_5*W0_1
+    x280 = -Rd_3*W0_2 + Rd_5*W0_0
+    x281 = Rd_3*W0_1 - Rd_4*W0_0
+    x282 = Rd_7*W0_2 - Rd_8*W0_1
+    x283 = -Rd_6*W0_2 + Rd_8*W0_0
+    x284 = Rd_6*W0_1 - Rd_7*W0_0
+    x285 = (0.5)*W0_1
+    x286 = (0.5)*W0_2
+    x287 = -x128 + x129
+    x288 = W0_2*W1_0 - x119
+    x289 = J_02*W2_0
+    x290 = J_12*W2_1
+    x291 = J_22*W2_2
+    x292 = x290 + x291
+    x294 = J_01*W2_0
+    x295 = J_11*W2_1
+    x296 = J_12*W2_2
+    x297 = x295 + x296
+    x300 = J_01*W2_1
+    x301 = J_00*W2_0
+    x302 = J_02*W2_2
+    x303 = x301 + x302
+    x307 = -x50
+    del x50
+    x308 = (0.5)*W1_1
+    x309 = -x48
+    del x48
+    x310 = (0.5)*W1_2
+    x311 = -x85 + x86
+    x312 = J_02*x311
+    x313 = J_12*x288
+    x314 = J_22*x287
+    x315 = x313 + x314
+    x317 = J_01*x311
+    x318 = J_11*x288
+    x319 = J_12*x287
+    x320 = x318 + x319
+    x323 = J_01*x288
+    x324 = J_00*x311
+    x325 = J_02*x287
+    x326 = x324 + x325
+    x330 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x331 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x332 = -x46
+    del x46
+    x333 = J_02*x332
+    x334 = J_12*x309
+    x335 = J_22*x307
+    x336 = x334 + x335
+    x338 = J_01*x332
+    x339 = J_11*x309
+    x340 = J_12*x307
+    x341 = x339 + x340
+    x344 = J_01*x309
+    x345 = J_00*x332
+    x346 = J_02*x307
+    x347 = x345 + x346
+    x351 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x352 = J_02*x351
+    x353 = J_12*x331
+    x354 = J_22*x330
+    x355 = x353 + x354
+    x357 = J_01*x351
+    x358 = J_11*x331
+    x359 = J_12*x330
+    x360 = x358 + x359
+    x363 = J_01*x331
+    x364 = J_00*x351
+    x365 = J_02*x330
+    x366 = x364 + x365
+    x371 = (0.5)*W0_0
+    x372 = (0.5)*W1_0
+    x375 = -Omega_1
+    x376 = -Omega_2
+    x377 = -Omega_0
+    x378 = -x187
+    del x187
+    x379 = Jinv_00*x151 + Jinv_01*x177 + Jinv_02*x378
+    x380 = -x183
     del x183
-    x1069 = -J_11*x137 - x188
-    del x188
-    x1070 = -J_11*x141 - x193
-    del x193
-    x1071 = -J_01*x1049 - J_01*x1050 - J_01*x1051 - J_11*x1046 - J_11*x1047 - J_11*x1048 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + i_Omega_dot_0*x923 + x1057*x272 + x1058*x278 + x1059*x251 + x1061*x284 + x1062*x290 + x1063*x258 + x1065*x296 + x1066*x302 + x1067*x265 + x388*x630 + x406*x633 + x409*x627 + 2.0*x721 + x756
-    del x721, x756, x923
-    x1072 = J_01*R_0
-    x1073 = R_1*x1020 - W0_2*x1072
-    x1074 = -R_0*x35 + R_1*x1022
-    x1075 = -R_0*x27 + R_1*x37
-    x1076 = J_01*R_3
-    x1077 = R_4*x1020 - W0_2*x1076
-    x1078 = -R_3*x35 + R_4*x1022
-    x1079 = -R_3*x27 + R_4*x37
-    x1080 = J_01*R_6
-    x1081 = R_7*x1020 - W0_2*x1080
-    x1082 = -R_6*x35 + R_7*x1022
-    x1083 = -R_6*x27 + R_7*x37
-    x1084 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1085 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1086 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1087 = -J_00*x1049 - J_00*x1050 - J_00*x1051 - J_01*x1046 - J_01*x1047 - J_01*x1048 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1084 + i_Omega_d_dot_1*x1085 + i_Omega_d_dot_2*x1086 + i_Omega_dot_1*x1019 + x1073*x272 + x1074*x278 + x1075*x251 + x1077*x284 + x1078*x290 + x1079*x258 + x1081*x296 + x1082*x302 + x1083*x265 + x330*x627 + x349*x630 + x353*x633 - 2.0*x674 - x773
-    del x674, x773, x1019, x1046, x1047, x1048, x1049, x1050, x1051
-    x1088 = x1055*x679 + x1071*x663 + x1087*x709 + x353*x644 + x406*x638 + x436*x640
-    x1089 = x1088*x711
-    x1090 = -x477
-    x1091 = x641*(1.0 - x461)
-    del x641
-    x1092 = (0.5)*x634*(2.0 - 2.0*x461)
-    del x461, x634
-    x1093 = numpy.select([x473,True], [0.0,-x1092*x462], default=numpy.nan)
-    del x462
-    x1094 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1095 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1096 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1097 = x1091 + x1093*x637 + x1094*x679 + x1095*x663 + x1096*x709
-    x1098 = x1090 + x1097*x711
-    x1099 = numpy.select([x473,True], [0.0,-x1092*x467], default=numpy.nan)
-    del x467
-    x1100 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1101 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1102 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1103 = x1099*x637 + x1100*x679 + x1101*x663 + x1102*x709
-    x1104 = x1103*x711
-    x1105 = numpy.select([x473,True], [0.0,-x1092*x470], default=numpy.nan)
-    del x470, x473, x1092
-    x1106 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1107 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1108 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1109 = x1105*x637 + x1106*x679 + x1107*x663 + x1108*x709
-    del x637
-    x1110 = x1109*x711
-    x1111 = J_02*R_0 + J_22*R_2 + x928
-    del x928
-    x1112 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1113 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1111 + i_Omega_d_dot_0*x1112 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1006 + i_Omega_dot_2*x1039 + x197*x764 + x209*x718 + x308*x670
-    del x903, x1006, x1039
-    x1114 = J_11*R_1 + x1072 + x901
-    del x901, x1072
-    x1115 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1116 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1114 + i_Omega_d_dot_0*x1115 + i_Omega_dot_0*x929 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x197*x754 + x209*x737 + x308*x651
-    del x929, x980, x1059
-    x1117 = J_00*R_0 + x1004 + x1056
-    del x1004, x1056
-    x1118 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1119 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1117 + i_Omega_d_dot_0*x1118 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1075 + x197*x770 + x209*x743 + x308*x705
-    del x950, x1024, x1075
-    x1120 = x1113*x679 + x1116*x663 + x1119*x709 + x257*x644 + x377*x638 + x426*x640
-    x1121 = x1120*x711
-    x1122 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1111 + i_Omega_d_dot_1*x1112 + i_Omega_dot_0*x900 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x197*x763 + x209*x720 + x308*x673
-    del x900, x1005, x1038
-    x1123 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1114 + i_Omega_d_dot_1*x1115 + i_Omega_dot_0*x926 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1058 + x197*x755 + x209*x735 + x308*x653
-    del x926, x978, x1058
-    x1124 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1117 + i_Omega_d_dot_1*x1118 + i_Omega_dot_0*x947 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1074 + x197*x771 + x209*x744 + x308*x701
-    del x947, x1023, x1074
-    x1125 = x1122*x679 + x1123*x663 + x1124*x709 + x283*x644 + x372*x638 + x425*x640
-    x1126 = x1125*x711
-    x1127 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1114 + i_Omega_d_dot_2*x1115 + i_Omega_dot_0*x925 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1057 + x197*x753 + x209*x733 + x308*x649
-    del x925, x976, x1057
-    x1128 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1111 + i_Omega_d_dot_2*x1112 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1037 + x197*x762 + x209*x717 + x308*x668
-    del x898, x1003, x1037
-    x1129 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1117 + i_Omega_d_dot_2*x1118 + i_Omega_dot_0*x944 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1073 + x197*x769 + x209*x742 + x308*x697
-    del x944, x1021, x1073
-    x1130 = x1127*x663 + x1128*x679 + x1129*x709 + x277*x644 + x376*x638 + x422*x640
-    x1131 = x1130*x711
-    x1132 = J_02*R_3 + J_22*R_5 + x932
-    del x932
-    x1133 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1134 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1132 + i_Omega_d_dot_0*x1133 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1010 + i_Omega_dot_2*x1042 + x216*x764 + x227*x718 + x314*x670
-    del x907, x1010, x1042
-    x1135 = J_11*R_4 + x1076 + x906
-    del x906, x1076
-    x1136 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1137 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1135 + i_Omega_d_dot_0*x1136 + i_Omega_dot_0*x933 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x216*x754 + x227*x737 + x314*x651
-    del x933, x986, x1063
-    x1138 = J_00*R_3 + x1008 + x1060
-    del x1008, x1060
-    x1139 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1140 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1138 + i_Omega_d_dot_0*x1139 + i_Omega_dot_0*x959 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1079 + x216*x770 + x227*x743 + x314*x705
-    del x959, x1027, x1079
-    x1141 = x1134*x679 + x1137*x663 + x1140*x709 + x264*x644 + x380*x638 + x428*x640
-    x1142 = x1141*x711
-    x1143 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1132 + i_Omega_d_dot_1*x1133 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x216*x763 + x227*x720 + x314*x673
-    del x905, x1009, x1041
-    x1144 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1135 + i_Omega_d_dot_1*x1136 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1062 + x216*x755 + x227*x735 + x314*x653
-    del x931, x984, x1062
-    x1145 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1138 + i_Omega_d_dot_1*x1139 + i_Omega_dot_0*x956 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1078 + x216*x771 + x227*x744 + x314*x701
-    del x956, x1026, x1078
-    x1146 = x1143*x679 + x1144*x663 + x1145*x709 + x295*x644 + x373*x638 + x427*x640
-    x1147 = x1146*x711
-    x1148 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1135 + i_Omega_d_dot_2*x1136 + i_Omega_dot_0*x930 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1061 + x216*x753 + x227*x733 + x314*x649
-    del x930, x982, x1061
-    x1149 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1132 + i_Omega_d_dot_2*x1133 + i_Omega_dot_0*x904 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1040 + x216*x762 + x227*x717 + x314*x668
-    del x904, x1007, x1040
-    x1150 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1138 + i_Omega_d_dot_2*x1139 + i_Omega_dot_0*x953 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x769 + x227*x742 + x314*x697
-    del x953, x1025, x1077
-    x1151 = x1148*x663 + x1149*x679 + x1150*x709 + x289*x644 + x379*x638 + x423*x640
-    x1152 = x1151*x711
-    x1153 = J_02*R_6 + J_22*R_8 + x936
-    del x936
-    x1154 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1155 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1153 + i_Omega_d_dot_0*x1154 + i_Omega_dot_0*x911 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1045 + x234*x764 + x245*x718 + x320*x670
-    del x670, x718, x764, x911, x1014, x1045
-    x1156 = J_11*R_7 + x1080 + x910
-    del x910, x1080
-    x1157 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1158 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1156 + i_Omega_d_dot_0*x1157 + i_Omega_dot_0*x937 + i_Omega_dot_1*x992 + i_Omega_dot_2*x1067 + x234*x754 + x245*x737 + x320*x651
-    del x651, x737, x754, x937, x992, x1067
-    x1159 = J_00*R_6 + x1012 + x1064
-    del x1012, x1064
-    x1160 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1161 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1159 + i_Omega_d_dot_0*x1160 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x234*x770 + x245*x743 + x320*x705
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x705, x743, x770, x968, x1030, x1083
-    x1162 = x1155*x679 + x1158*x663 + x1161*x709 + x271*x644 + x383*x638 + x430*x640
-    x1163 = x1162*x711
-    x1164 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1153 + i_Omega_d_dot_1*x1154 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1044 + x234*x763 + x245*x720 + x320*x673
-    del x673, x720, x763, x909, x1013, x1044
-    x1165 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1156 + i_Omega_d_dot_1*x1157 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1066 + x234*x755 + x245*x735 + x320*x653
-    del x653, x735, x755, x935, x990, x1066
-    x1166 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1159 + i_Omega_d_dot_1*x1160 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x234*x771 + x245*x744 + x320*x701
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x701, x744, x771, x965, x1029, x1082
-    x1167 = x1164*x679 + x1165*x663 + x1166*x709 + x307*x644 + x374*x638 + x429*x640
-    x1168 = x1167*x711
-    x1169 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1156 + i_Omega_d_dot_2*x1157 + i_Omega_dot_0*x934 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1065 + x234*x753 + x245*x733 + x320*x649
-    del x649, x733, x753, x934, x988, x1065
-    x1170 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1153 + i_Omega_d_dot_2*x1154 + i_Omega_dot_0*x908 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1043 + x234*x762 + x245*x717 + x320*x668
-    del x668, x717, x762, x908, x1011, x1043
-    x1171 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1159 + i_Omega_d_dot_2*x1160 + i_Omega_dot_0*x962 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x769 + x245*x742 + x320*x697
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x697, x742, x769, x962, x1028, x1081
-    x1172 = x1169*x663 + x1170*x679 + x1171*x709 + x301*x644 + x382*x638 + x424*x640
-    x1173 = x1172*x711
-    x1174 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1175 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1176 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1177 = J_02*x308
-    x1178 = J_02*x314
-    x1179 = J_02*x320
-    x1180 = J_12*x209
-    x1181 = J_12*x227
-    x1182 = J_12*x245
-    x1183 = J_22*x197
-    x1184 = J_22*x216
-    x1185 = J_22*x234
-    x1186 = Rd_0*x1177 + Rd_0*x1180 + Rd_0*x1183 + Rd_3*x1178 + Rd_3*x1181 + Rd_3*x1184 + Rd_6*x1179 + Rd_6*x1182 + Rd_6*x1185 + x1111*x251 + x1132*x258 + x1153*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1187 = Rd_1*x1177 + Rd_1*x1180 + Rd_1*x1183 + Rd_4*x1178 + Rd_4*x1181 + Rd_4*x1184 + Rd_7*x1179 + Rd_7*x1182 + Rd_7*x1185 + x1111*x278 + x1132*x290 + x1153*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1188 = Rd_2*x1177 + Rd_2*x1180 + Rd_2*x1183 + Rd_5*x1178 + Rd_5*x1181 + Rd_5*x1184 + Rd_8*x1179 + Rd_8*x1182 + Rd_8*x1185 + x1111*x272 + x1132*x284 + x1153*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1111, x1132, x1153, x1177, x1178, x1179, x1180, x1181, x1182, x1183, x1184, x1185
-    x1189 = J_01*Jinv_02
-    x1190 = 2.0*x1189
-    x1191 = J_02*Jinv_01
-    x1192 = 2.0*x1191
-    x1193 = J_01*Jinv_00
-    x1194 = J_12*Jinv_02
-    x1195 = -x80
-    del x80
-    x1196 = -x1195 - x58
-    x1197 = x1193 - x1194 + x1196*x62
-    x1198 = J_12*Jinv_01
-    x1199 = J_02*Jinv_00
-    x1200 = x58 - x75
-    del x58
-    x1201 = x1198 - x1199 + x1200*x66
-    x1202 = x116*x77
-    x1203 = x125*x84
-    x1204 = J_01*W1_2
-    x1205 = J_02*W1_1
-    x1206 = x1204 - x1205
-    x1207 = J_00*W1_2
-    x1208 = -x1207 + 2.0*x88 + x91
-    del x91
-    x1209 = J_00*W1_1
-    x1210 = x1209 - 2.0*x94 - x97
-    del x97
-    x1211 = x1206*x57 + x1208*x62 + x1210*x66
-    x1212 = x1197*x51 + x1201*x49 + x1202 + x1203 + x1211 + x47*(-x1190 + x1192) + (x67*x67)
-    x1213 = J_01*Jinv_12
-    x1214 = 2.0*x1213
-    x1215 = 2.0*J_02*Jinv_11
-    x1216 = J_01*Jinv_01
-    x1217 = J_12*Jinv_12
-    x1218 = x114*x1196 + x1216 - x1217
-    x1219 = J_12*Jinv_11
-    x1220 = x115*x1200 - x1191 + x1219
-    x1221 = x114*x1208 + x115*x1210 + x1206*x62
-    x1222 = x1221 + x556
-    x1223 = x116*x117 + x116*x67 + x118*x125 + x1218*x51 + x1220*x49 + x1222 + x47*(-x1214 + x1215)
-    x1224 = 2.0*J_01*Jinv_22
-    x1225 = J_02*Jinv_12
-    x1226 = 2.0*x1225
-    x1227 = J_12*Jinv_22
-    x1228 = x115*x1196 + x1189 - x1227
-    del x1196
-    x1229 = J_02*Jinv_02
-    x1230 = x1200*x124 + x1217 - x1229
-    del x1200
-    x1231 = -x554
-    x1232 = x115*x1208 + x1206*x66 + x1210*x124
-    del x1208, x1210
-    x1233 = x1231 + x1232
-    x1234 = x116*x126 + x1228*x51 + x1230*x49 + x1233 + x125*x127 + x125*x67 + x47*(-x1224 + x1226)
-    x1235 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1112*x251 + x1133*x258 + x1154*x265 + x116*x1187 + x1186*x67 + x1188*x125 + x1212*x411 + x1223*x413 + x1234*x415 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
-    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052
-    x1236 = J_01*x308
-    x1237 = J_01*x314
-    x1238 = J_01*x320
-    x1239 = J_11*x209
-    x1240 = J_11*x227
-    x1241 = J_11*x245
-    x1242 = J_12*x197
-    x1243 = J_12*x216
-    x1244 = J_12*x234
-    x1245 = Rd_0*x1236 + Rd_0*x1239 + Rd_0*x1242 + Rd_3*x1237 + Rd_3*x1240 + Rd_3*x1243 + Rd_6*x1238 + Rd_6*x1241 + Rd_6*x1244 + x1114*x251 + x1135*x258 + x1156*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1246 = Rd_1*x1236 + Rd_1*x1239 + Rd_1*x1242 + Rd_4*x1237 + Rd_4*x1240 + Rd_4*x1243 + Rd_7*x1238 + Rd_7*x1241 + Rd_7*x1244 + x1114*x278 + x1135*x290 + x1156*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1247 = Rd_2*x1236 + Rd_2*x1239 + Rd_2*x1242 + Rd_5*x1237 + Rd_5*x1240 + Rd_5*x1243 + Rd_8*x1238 + Rd_8*x1241 + Rd_8*x1244 + x1114*x272 + x1135*x284 + x1156*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1114, x1135, x1156, x1236, x1237, x1238, x1239, x1240, x1241, x1242, x1243, x1244
-    x1248 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1115*x251 + x1136*x258 + x1157*x265 + x116*x1246 + x1212*x355 + x1223*x357 + x1234*x359 + x1245*x67 + x1247*x125 + x197*x750 + x209*x727 + x216*x823 + x227*x811 + x234*x883 + x245*x871 + x308*x645 + x314*x777 + x320*x837
-    del x645, x727, x750, x777, x811, x823, x837, x871, x883, x938, x999, x1068
-    x1249 = J_00*x308
-    x1250 = J_00*x314
-    x1251 = J_00*x320
-    x1252 = J_01*x209
-    x1253 = J_01*x227
-    x1254 = J_01*x245
-    x1255 = J_02*x197
-    x1256 = J_02*x216
-    x1257 = J_02*x234
-    x1258 = Rd_0*x1249 + Rd_0*x1252 + Rd_0*x1255 + Rd_3*x1250 + Rd_3*x1253 + Rd_3*x1256 + Rd_6*x1251 + Rd_6*x1254 + Rd_6*x1257 + x1117*x251 + x1138*x258 + x1159*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1259 = Rd_1*x1249 + Rd_1*x1252 + Rd_1*x1255 + Rd_4*x1250 + Rd_4*x1253 + Rd_4*x1256 + Rd_7*x1251 + Rd_7*x1254 + Rd_7*x1257 + x1117*x278 + x1138*x290 + x1159*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1260 = Rd_2*x1249 + Rd_2*x1252 + Rd_2*x1255 + Rd_5*x1250 + Rd_5*x1253 + Rd_5*x1256 + Rd_8*x1251 + Rd_8*x1254 + Rd_8*x1257 + x1117*x272 + x1138*x284 + x1159*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1117, x1138, x1159, x1249, x1250, x1251, x1252, x1253, x1254, x1255, x1256, x1257
-    x1261 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1118*x251 + x1139*x258 + x116*x1259 + x1160*x265 + x1212*x185 + x1223*x190 + x1234*x195 + x125*x1260 + x1258*x67 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x684 + x314*x793 + x320*x853
-    del x251, x258, x265, x684, x739, x766, x793, x817, x831, x853, x877, x891, x969, x1031, x1084, x1212, x1223, x1234
-    x1262 = x1174*x638 + x1175*x640 + x1176*x644 + x1235*x679 + x1248*x663 + x1261*x709
-    x1263 = x1262*x711
-    x1264 = x117*x357 + x126*x359 + x355*x77 - x398
-    del x398
-    x1265 = x117*x413 + x126*x415 + x411*x77 - x446
-    del x446
-    x1266 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1267 = -2.0*x1198
-    x1268 = J_01*Jinv_11
-    x1269 = x1195 + x75
-    del x75, x1195
-    x1270 = x1225 - x1268 + x1269*x62
-    x1271 = x118*x126
-    x1272 = -J_12*W1_0
-    x1273 = x1204 + x1272
-    del x1204
-    x1274 = -x1273
-    x1275 = -J_11*W1_0
-    x1276 = 2.0*x102 + x105 + x1275
-    del x105
-    x1277 = J_11*W1_2
-    x1278 = x1277 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1279 = x114*x1274 + x115*x1276 + x1278*x62
-    x1280 = (x117*x117) + x1202 + x1220*x47 + x1270*x51 + x1271 + x1279 + x49*(x1214 + x1267)
-    del x1202, x1214, x1220
-    x1281 = -2.0*J_12*Jinv_00
-    x1282 = -x1216 + x1229 + x1269*x57
-    x1283 = -x556
-    x1284 = x1274*x62 + x1276*x66 + x1278*x57
-    x1285 = x1283 + x1284
-    x1286 = x117*x77 + x1201*x47 + x126*x84 + x1282*x51 + x1285 + x49*(x1190 + x1281) + x67*x77
-    del x1190, x1201
-    x1287 = -2.0*x1194
-    x1288 = J_02*Jinv_22
-    x1289 = -x1213 + x1269*x66 + x1288
-    del x1269
-    x1290 = x115*x1274 + x124*x1276 + x1278*x66
-    del x1274, x1276, x1278
-    x1291 = x1290 + x618
-    x1292 = x117*x126 + x1230*x47 + x125*x77 + x126*x127 + x1289*x51 + x1291 + x49*(x1224 + x1287)
-    del x1224, x1230
-    x1293 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x919 + i_Omega_dot_1*x1016 + i_Omega_dot_2*x1053 + x1112*x278 + x1133*x290 + x1154*x302 + x117*x1187 + x1186*x77 + x1188*x126 + x1280*x413 + x1286*x411 + x1292*x415 + x197*x760 + x209*x714 + x216*x828 + x227*x806 + x234*x888 + x245*x866 + x308*x665 + x314*x786 + x320*x846
-    del x665, x714, x760, x786, x806, x828, x846, x866, x888, x919, x1016, x1053
-    x1294 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1000 + i_Omega_dot_2*x1069 + x1115*x278 + x1136*x290 + x1157*x302 + x117*x1246 + x1245*x77 + x1247*x126 + x1280*x357 + x1286*x355 + x1292*x359 + x197*x751 + x209*x729 + x216*x824 + x227*x813 + x234*x884 + x245*x873 + x308*x646 + x314*x778 + x320*x838
-    del x646, x729, x751, x778, x813, x824, x838, x873, x884, x939, x1000, x1069
-    x1295 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1032 + i_Omega_dot_2*x1085 + x1118*x278 + x1139*x290 + x1160*x302 + x117*x1259 + x1258*x77 + x126*x1260 + x1280*x190 + x1286*x185 + x1292*x195 + x197*x767 + x209*x740 + x216*x832 + x227*x818 + x234*x892 + x245*x878 + x308*x688 + x314*x797 + x320*x857
-    del x278, x290, x302, x688, x740, x767, x797, x818, x832, x857, x878, x892, x970, x1032, x1085, x1280, x1286, x1292
-    x1296 = x1264*x638 + x1265*x640 + x1266*x644 + x1293*x679 + x1294*x663 + x1295*x709
-    x1297 = x1296*x711
-    x1298 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1299 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1300 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1301 = x1205 + x1272
-    del x1205, x1272
-    x1302 = -J_22*W1_1
-    x1303 = x1302 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1304 = -J_22*W1_0
-    x1305 = -x102 - 2.0*x103 - x104 - x1304
-    del x104
-    x1306 = x115*x1305 + x124*x1301 + x1303*x66
-    x1307 = x1203 + x1228*x47 + (x127*x127) + x1271 + x1289*x49 + x1306 + x51*(-x1226 - x1287)
-    del x1203, x1226, x1228, x1271, x1287, x1289
-    x1308 = x1301*x66 + x1303*x57 + x1305*x62
-    x1309 = x1308 + x554
-    x1310 = x118*x77 + x1197*x47 + x127*x84 + x1282*x49 + x1309 + x51*(-x1192 - x1281) + x67*x84
-    del x1192, x1197, x1281, x1282
-    x1311 = -x618
-    x1312 = x114*x1305 + x115*x1301 + x1303*x62
-    del x1303, x1305
-    x1313 = x1311 + x1312
-    x1314 = x116*x84 + x117*x118 + x118*x127 + x1218*x47 + x1270*x49 + x1313 + x51*(-x1215 - x1267)
-    del x47, x49, x51, x1215, x1218, x1267, x1270
-    x1315 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1070 + x1115*x272 + x1136*x284 + x1157*x296 + x118*x1246 + x1245*x84 + x1247*x127 + x1307*x359 + x1310*x355 + x1314*x357 + x197*x752 + x209*x731 + x216*x825 + x227*x815 + x234*x885 + x245*x875 + x308*x647 + x314*x779 + x320*x839
-    del x647, x731, x752, x779, x815, x825, x839, x875, x885, x940, x1001, x1070, x1115, x1136, x1157
-    x1316 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x920 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1054 + x1112*x272 + x1133*x284 + x1154*x296 + x118*x1187 + x1186*x84 + x1188*x127 + x1307*x415 + x1310*x411 + x1314*x413 + x197*x761 + x209*x715 + x216*x829 + x227*x807 + x234*x889 + x245*x867 + x308*x666 + x314*x787 + x320*x847
-    del x666, x715, x761, x787, x807, x829, x847, x867, x889, x920, x1017, x1054, x1112, x1133, x1154
-    x1317 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x971 + i_Omega_dot_1*x1033 + i_Omega_dot_2*x1086 + x1118*x272 + x1139*x284 + x1160*x296 + x118*x1259 + x1258*x84 + x1260*x127 + x1307*x195 + x1310*x185 + x1314*x190 + x197*x768 + x209*x741 + x216*x833 + x227*x819 + x234*x893 + x245*x879 + x308*x692 + x314*x801 + x320*x861
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x692, x741, x768, x801, x819, x833, x861, x879, x893, x971, x1033, x1086, x1118, x1139, x1160, x1307, x1310, x1314
-    x1318 = x1298*x638 + x1299*x640 + x1300*x644 + x1315*x663 + x1316*x679 + x1317*x709
-    x1319 = x1318*x711
-    x1320 = x52 - x54
-    x1321 = -x1020 + x24 + x71
-    del x24, x71
-    x1322 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1323 = x1320*x57 + x1321*x62 + x1322*x66
-    x1324 = x1323 + x67
-    x1325 = -x532
-    x1326 = x114*x1321 + x115*x1322 + x1320*x62
-    x1327 = x1325 + x1326
-    x1328 = x116 + x1327
-    x1329 = x115*x1321 + x124*x1322 + x1320*x66
-    del x1321, x1322
-    x1330 = x1329 + x531
-    x1331 = x125 + x1330
-    x1332 = x1245 + x1324*x355 + x1328*x357 + x1331*x359
-    del x1245
-    x1333 = x1186 + x1324*x411 + x1328*x413 + x1331*x415
-    del x1186
-    x1334 = x1258 + x1324*x185 + x1328*x190 + x1331*x195
-    del x1258, x1324, x1328, x1331
-    x1335 = x1332*x663 + x1333*x679 + x1334*x709 + x185*x644 + x355*x638 + x411*x640
-    x1336 = x1335*x711
-    x1337 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1338 = -x68
-    del x68
-    x1339 = -x1338 - x52
-    del x52
-    x1340 = -x927
-    del x927
-    x1341 = x1340 + x38 + x82
-    del x38, x82
-    x1342 = x1337*x57 + x1339*x62 + x1341*x66
-    x1343 = x1342 + x532
-    x1344 = x1343 + x77
-    x1345 = x114*x1339 + x115*x1341 + x1337*x62
-    x1346 = x117 + x1345
-    x1347 = -x617
-    x1348 = x115*x1339 + x124*x1341 + x1337*x66
-    del x1337, x1341
-    x1349 = x1347 + x1348
-    x1350 = x126 + x1349
-    x1351 = x1246 + x1344*x355 + x1346*x357 + x1350*x359
-    del x1246
-    x1352 = x1187 + x1344*x411 + x1346*x413 + x1350*x415
-    del x1187
-    x1353 = x1259 + x1344*x185 + x1346*x190 + x1350*x195
-    del x1259, x1344, x1346, x1350
-    x1354 = x1351*x663 + x1352*x679 + x1353*x709 + x190*x644 + x357*x638 + x413*x640
-    x1355 = x1354*x711
-    x1356 = -x531
-    x1357 = -x899
-    del x899
-    x1358 = x1357 + x27 + x29 + x64
-    del x29, x64
-    x1359 = -J_22*W0_0
-    x1360 = -x1359 - x35 - x37 - x74
-    del x37, x74
-    x1361 = x1338 + x54
-    del x54, x1338
-    x1362 = x1358*x57 + x1360*x62 + x1361*x66
-    x1363 = x1356 + x1362
-    x1364 = x1363 + x84
-    x1365 = x114*x1360 + x115*x1361 + x1358*x62
-    x1366 = x1365 + x617
-    x1367 = x118 + x1366
-    x1368 = x115*x1360 + x124*x1361 + x1358*x66
-    del x1358, x1360
-    x1369 = x127 + x1368
-    x1370 = x1247 + x1364*x355 + x1367*x357 + x1369*x359
-    del x1247
-    x1371 = x1188 + x1364*x411 + x1367*x413 + x1369*x415
-    del x1188
-    x1372 = x1260 + x1364*x185 + x1367*x190 + x1369*x195
-    del x1260, x1364, x1367, x1369
-    x1373 = x1370*x663 + x1371*x679 + x1372*x709 + x195*x644 + x359*x638 + x415*x640
-    del x638, x640, x644
-    x1374 = x1373*x711
-    x1375 = x185*x709 + x355*x663 + x411*x679
-    x1376 = x1375*x711
-    x1377 = x190*x709 + x357*x663 + x413*x679
-    x1378 = x1377*x711
-    x1379 = x195*x709 + x359*x663 + x415*x679
-    del x663, x679, x709
-    x1380 = x1379*x711
-    x1381 = M_max*x475
-    del x475
-    x1382 = x1381*x639
-    x1383 = x1381*x643
-    x1384 = x1381*x636 + x642
-    x1385 = x1381*x678
-    x1386 = x1381*x708
-    x1387 = x1381*x662 + x707
-    x1388 = x1382*x419 + x1383*x313 + x1384*x369 + x1385*x677 + x1386*x706 + x1387*x660
-    x1389 = x1388*x711
-    x1390 = x1382*x416 + x1383*x214 + x1384*x384 + x1385*x724 + x1386*x747 + x1387*x738
-    x1391 = x1390*x711
-    x1392 = x1382*x431 + x1383*x208 + x1384*x362 + x1385*x765 + x1386*x774 + x1387*x758
-    x1393 = x1392*x711
-    x1394 = x1382*x420 + x1383*x319 + x1384*x370 + x1385*x789 + x1386*x802 + x1387*x784
-    x1395 = x1394*x711
-    x1396 = x1382*x417 + x1383*x232 + x1384*x385 + x1385*x809 + x1386*x820 + x1387*x816
-    x1397 = x1396*x711
-    x1398 = x1382*x432 + x1383*x226 + x1384*x365 + x1385*x830 + x1386*x834 + x1387*x826
-    x1399 = x1398*x711
-    x1400 = x1382*x421 + x1383*x325 + x1384*x371 + x1385*x849 + x1386*x862 + x1387*x844
-    x1401 = x1400*x711
-    x1402 = x1382*x418 + x1383*x250 + x1384*x386 + x1385*x869 + x1386*x880 + x1387*x876
-    x1403 = x1402*x711
-    x1404 = x1382*x433 + x1383*x244 + x1384*x368 + x1385*x890 + x1386*x894 + x1387*x886
-    x1405 = x1404*x711
-    x1406 = x1382*x454 + x1383*x330 + x1384*x409 + x1385*x921 + x1386*x972 + x1387*x941
-    x1407 = x1406*x711
-    x1408 = x1002*x1387 + x1018*x1385 + x1034*x1386 + x1382*x457 + x1383*x349 + x1384*x388
-    x1409 = x1408*x711
-    x1410 = x1055*x1385 + x1071*x1387 + x1087*x1386 + x1382*x436 + x1383*x353 + x1384*x406
-    x1411 = x1410*x711
-    x1412 = x1093*x1381 + x1094*x1385 + x1095*x1387 + x1096*x1386
-    x1413 = x1412*x711
-    x1414 = x1091 + x1099*x1381 + x1100*x1385 + x1101*x1387 + x1102*x1386
-    x1415 = x1090 + x1414*x711
-    x1416 = x1105*x1381 + x1106*x1385 + x1107*x1387 + x1108*x1386
-    del x1381
-    x1417 = x1416*x711
-    x1418 = x1113*x1385 + x1116*x1387 + x1119*x1386 + x1382*x426 + x1383*x257 + x1384*x377
-    x1419 = x1418*x711
-    x1420 = x1122*x1385 + x1123*x1387 + x1124*x1386 + x1382*x425 + x1383*x283 + x1384*x372
-    x1421 = x1420*x711
-    x1422 = x1127*x1387 + x1128*x1385 + x1129*x1386 + x1382*x422 + x1383*x277 + x1384*x376
-    x1423 = x1422*x711
-    x1424 = x1134*x1385 + x1137*x1387 + x1140*x1386 + x1382*x428 + x1383*x264 + x1384*x380
-    x1425 = x1424*x711
-    x1426 = x1143*x1385 + x1144*x1387 + x1145*x1386 + x1382*x427 + x1383*x295 + x1384*x373
-    x1427 = x1426*x711
-    x1428 = x1148*x1387 + x1149*x1385 + x1150*x1386 + x1382*x423 + x1383*x289 + x1384*x379
-    x1429 = x1428*x711
-    x1430 = x1155*x1385 + x1158*x1387 + x1161*x1386 + x1382*x430 + x1383*x271 + x1384*x383
-    x1431 = x1430*x711
-    x1432 = x1164*x1385 + x1165*x1387 + x1166*x1386 + x1382*x429 + x1383*x307 + x1384*x374
-    x1433 = x1432*x711
-    x1434 = x1169*x1387 + x1170*x1385 + x1171*x1386 + x1382*x424 + x1383*x301 + x1384*x382
-    x1435 = x1434*x711
-    x1436 = x1174*x1384 + x1175*x1382 + x1176*x1383 + x1235*x1385 + x1248*x1387 + x1261*x1386
-    x1437 = x1436*x711
-    x1438 = x1264*x1384 + x1265*x1382 + x1266*x1383 + x1293*x1385 + x1294*x1387 + x1295*x1386
-    x1439 = x1438*x711
-    x1440 = x1298*x1384 + x1299*x1382 + x1300*x1383 + x1315*x1387 + x1316*x1385 + x1317*x1386
-    x1441 = x1440*x711
-    x1442 = x1332*x1387 + x1333*x1385 + x1334*x1386 + x1382*x411 + x1383*x185 + x1384*x355
-    x1443 = x1442*x711
-    x1444 = x1351*x1387 + x1352*x1385 + x1353*x1386 + x1382*x413 + x1383*x190 + x1384*x357
-    x1445 = x1444*x711
-    x1446 = x1370*x1387 + x1371*x1385 + x1372*x1386 + x1382*x415 + x1383*x195 + x1384*x359
-    del x1382, x1383, x1384
-    x1447 = x1446*x711
-    x1448 = x1385*x411 + x1386*x185 + x1387*x355
-    x1449 = x1448*x711
-    x1450 = x1385*x413 + x1386*x190 + x1387*x357
-    x1451 = x1450*x711
-    x1452 = x1385*x415 + x1386*x195 + x1387*x359
-    del x1385, x1386, x1387
-    x1453 = x1452*x711
-    x1454 = M_max*x476
-    del x476
-    x1455 = x1454*x636
-    del x636
-    x1456 = x1454*x643
-    del x643
-    x1457 = x1454*x639 + x642
-    del x639, x642
-    x1458 = x1454*x662
-    del x662
-    x1459 = x1454*x708
-    del x708
-    x1460 = x1454*x678 + x707
-    del x678, x707
-    x1461 = x1455*x369 + x1456*x313 + x1457*x419 + x1458*x660 + x1459*x706 + x1460*x677
-    del x313, x369, x419, x660, x677, x706
-    x1462 = x1461*x711
-    x1463 = x1455*x384 + x1456*x214 + x1457*x416 + x1458*x738 + x1459*x747 + x1460*x724
-    del x214, x384, x416, x724, x738, x747
-    x1464 = x1463*x711
-    x1465 = x1455*x362 + x1456*x208 + x1457*x431 + x1458*x758 + x1459*x774 + x1460*x765
-    del x208, x362, x431, x758, x765, x774
-    x1466 = x1465*x711
-    x1467 = x1455*x370 + x1456*x319 + x1457*x420 + x1458*x784 + x1459*x802 + x1460*x789
-    del x319, x370, x420, x784, x789, x802
-    x1468 = x1467*x711
-    x1469 = x1455*x385 + x1456*x232 + x1457*x417 + x1458*x816 + x1459*x820 + x1460*x809
-    del x232, x385, x417, x809, x816, x820
-    x1470 = x1469*x711
-    x1471 = x1455*x365 + x1456*x226 + x1457*x432 + x1458*x826 + x1459*x834 + x1460*x830
-    del x226, x365, x432, x826, x830, x834
-    x1472 = x1471*x711
-    x1473 = x1455*x371 + x1456*x325 + x1457*x421 + x1458*x844 + x1459*x862 + x1460*x849
-    del x325, x371, x421, x844, x849, x862
-    x1474 = x1473*x711
-    x1475 = x1455*x386 + x1456*x250 + x1457*x418 + x1458*x876 + x1459*x880 + x1460*x869
-    del x250, x386, x418, x869, x876, x880
-    x1476 = x1475*x711
-    x1477 = x1455*x368 + x1456*x244 + x1457*x433 + x1458*x886 + x1459*x894 + x1460*x890
-    del x244, x368, x433, x886, x890, x894
-    x1478 = x1477*x711
-    x1479 = x1455*x409 + x1456*x330 + x1457*x454 + x1458*x941 + x1459*x972 + x1460*x921
-    del x330, x409, x454, x921, x941, x972
-    x1480 = x1479*x711
-    x1481 = x1002*x1458 + x1018*x1460 + x1034*x1459 + x1455*x388 + x1456*x349 + x1457*x457
-    del x349, x388, x457, x1002, x1018, x1034
-    x1482 = x1481*x711
-    x1483 = x1055*x1460 + x1071*x1458 + x1087*x1459 + x1455*x406 + x1456*x353 + x1457*x436
-    del x353, x406, x436, x1055, x1071, x1087
-    x1484 = x1483*x711
-    x1485 = x1093*x1454 + x1094*x1460 + x1095*x1458 + x1096*x1459
-    del x1093, x1094, x1095, x1096
-    x1486 = x1485*x711
-    x1487 = x1099*x1454 + x1100*x1460 + x1101*x1458 + x1102*x1459
-    del x1099, x1100, x1101, x1102
-    x1488 = x1487*x711
-    x1489 = x1091 + x1105*x1454 + x1106*x1460 + x1107*x1458 + x1108*x1459
-    del x1091, x1105, x1106, x1107, x1108, x1454
-    x1490 = x1090 + x1489*x711
-    del x1090
-    x1491 = x1113*x1460 + x1116*x1458 + x1119*x1459 + x1455*x377 + x1456*x257 + x1457*x426
-    del x257, x377, x426, x1113, x1116, x1119
-    x1492 = x1491*x711
-    x1493 = x1122*x1460 + x1123*x1458 + x1124*x1459 + x1455*x372 + x1456*x283 + x1457*x425
-    del x283, x372, x425, x1122, x1123, x1124
-    x1494 = x1493*x711
-    x1495 = x1127*x1458 + x1128*x1460 + x1129*x1459 + x1455*x376 + x1456*x277 + x1457*x422
-    del x277, x376, x422, x1127, x1128, x1129
-    x1496 = x1495*x711
-    x1497 = x1134*x1460 + x1137*x1458 + x1140*x1459 + x1455*x380 + x1456*x264 + x1457*x428
-    del x264, x380, x428, x1134, x1137, x1140
-    x1498 = x1497*x711
-    x1499 = x1143*x1460 + x1144*x1458 + x1145*x1459 + x1455*x373 + x1456*x295 + x1457*x427
-    del x295, x373, x427, x1143, x1144, x1145
-    x1500 = x1499*x711
-    x1501 = x1148*x1458 + x1149*x1460 + x1150*x1459 + x1455*x379 + x1456*x289 + x1457*x423
-    del x289, x379, x423, x1148, x1149, x1150
-    x1502 = x1501*x711
-    x1503 = x1155*x1460 + x1158*x1458 + x1161*x1459 + x1455*x383 + x1456*x271 + x1457*x430
-    del x271, x383, x430, x1155, x1158, x1161
-    x1504 = x1503*x711
-    x1505 = x1164*x1460 + x1165*x1458 + x1166*x1459 + x1455*x374 + x1456*x307 + x1457*x429
-    del x307, x374, x429, x1164, x1165, x1166
-    x1506 = x1505*x711
-    x1507 = x1169*x1458 + x1170*x1460 + x1171*x1459 + x1455*x382 + x1456*x301 + x1457*x424
-    del x301, x382, x424, x1169, x1170, x1171
-    x1508 = x1507*x711
-    x1509 = x1174*x1455 + x1175*x1457 + x1176*x1456 + x1235*x1460 + x1248*x1458 + x1261*x1459
-    del x1174, x1175, x1176, x1235, x1248, x1261
-    x1510 = x1509*x711
-    x1511 = x1264*x1455 + x1265*x1457 + x1266*x1456 + x1293*x1460 + x1294*x1458 + x1295*x1459
-    del x1264, x1265, x1266, x1293, x1294, x1295
-    x1512 = x1511*x711
-    x1513 = x1298*x1455 + x1299*x1457 + x1300*x1456 + x1315*x1458 + x1316*x1460 + x1317*x1459
-    del x1298, x1299, x1300, x1315, x1316, x1317
-    x1514 = x1513*x711
-    x1515 = x1332*x1458 + x1333*x1460 + x1334*x1459 + x1455*x355 + x1456*x185 + x1457*x411
-    del x1332, x1333, x1334
-    x1516 = x1515*x711
-    x1517 = x1351*x1458 + x1352*x1460 + x1353*x1459 + x1455*x357 + x1456*x190 + x1457*x413
-    del x1351, x1352, x1353
-    x1518 = x1517*x711
-    x1519 = x1370*x1458 + x1371*x1460 + x1372*x1459 + x1455*x359 + x1456*x195 + x1457*x415
-    del x1370, x1371, x1372, x1455, x1456, x1457
-    x1520 = x1519*x711
-    x1521 = x1458*x355 + x1459*x185 + x1460*x411
-    del x185, x355, x411
-    x1522 = x1521*x711
-    x1523 = x1458*x357 + x1459*x190 + x1460*x413
-    del x190, x357, x413
-    x1524 = x1523*x711
-    x1525 = x1458*x359 + x1459*x195 + x1460*x415
-    del x195, x359, x415, x1458, x1459, x1460
-    x1526 = x1525*x711
-    x1527 = Jinv_00*x477
-    x1528 = K*x1527
-    x1529 = x1216*x711
-    x1530 = x1229*x711
-    x1531 = J_11*Jinv_01
-    x1532 = J_22*Jinv_02
-    x1533 = Jinv_01*x477
-    x1534 = K*x1533
-    x1535 = Jinv_02*x477
-    x1536 = K*x519
-    x1537 = x1528*x517 + x1534*x518 + x1535*x1536 + x514*(J_00*x1528 + x1529 + x1530) + x515*(x1193*x711 + x1194*x711 + x1531*x711) + x516*(x1198*x711 + x1199*x711 + x1532*x711)
-    del x1528
-    x1538 = J_11*Jinv_11
-    x1539 = x1217*x711
-    x1540 = J_22*Jinv_12
-    x1541 = Jinv_11*x477
-    x1542 = K*x518
-    x1543 = Jinv_12*x477
-    x1544 = x1534*x517 + x1536*x1543 + x1541*x1542 + x514*(J_00*x1534 + x1225*x711 + x1268*x711) + x515*(x1529 + x1538*x711 + x1539) + x516*(x1191*x711 + x1219*x711 + x1540*x711)
-    del x1529, x1534
-    x1545 = K*x1535
-    x1546 = J_22*Jinv_22
-    x1547 = Jinv_22*x477
-    del x477
-    x1548 = x1536*x1547 + x1542*x1543 + x1545*x517 + x514*(J_00*x1545 + x1213*x711 + x1288*x711) + x515*(J_11*K*x1543 + x1189*x711 + x1227*x711) + x516*(x1530 + x1539 + x1546*x711)
-    del x711, x1530, x1536, x1539, x1542, x1545
-    x1549 = x1388*x1544 + x1461*x1548 + x1537*x710
-    x1550 = x1390*x1544 + x1463*x1548 + x1537*x748
-    x1551 = x1392*x1544 + x1465*x1548 + x1537*x775
-    x1552 = x1394*x1544 + x1467*x1548 + x1537*x803
-    x1553 = x1396*x1544 + x1469*x1548 + x1537*x821
-    x1554 = x1398*x1544 + x1471*x1548 + x1537*x835
-    x1555 = x1400*x1544 + x1473*x1548 + x1537*x863
-    x1556 = x1402*x1544 + x1475*x1548 + x1537*x881
-    x1557 = x1404*x1544 + x1477*x1548 + x1537*x895
-    x1558 = J_01*x487
-    x1559 = J_02*x491
-    x1560 = x1558 - x1559
-    x1561 = -J_00*x487 + 2.0*x496 + x499
-    del x499
-    x1562 = J_00*x491 - 2.0*x501 - x504
-    del x504
-    x1563 = -x1560*x57 - x1561*x62 - x1562*x66
-    x1564 = (0.5)*x484
-    del x484
-    x1565 = (0.5)*x485
-    del x485
-    x1566 = (0.5)*x486
-    del x486
-    x1567 = -x114*x1561 - x115*x1562 - x1560*x62 - x1564 - x1565 - x1566
-    x1568 = (0.5)*x488 + (0.5)*x489 + (0.5)*x490
-    del x488, x489, x490
-    x1569 = -x115*x1561 - x124*x1562 - x1560*x66 + x1568
-    del x1560, x1561, x1562
-    x1570 = x1406*x1544 + x1479*x1548 + x1537*x973 + x1563*x517 + x1567*x518 + x1569*x519 + x514*(J_00*x1563 + J_01*x1567 + J_02*x1569) + x515*(J_01*x1563 + J_11*x1567 + J_12*x1569) + x516*(J_02*x1563 + J_12*x1567 + J_22*x1569)
-    del x1563, x1567, x1569
-    x1571 = -J_12*x495
-    x1572 = -x1558 - x1571
-    del x1558
-    x1573 = -J_11*x495 + 2.0*x507 + x510
-    del x510
-    x1574 = J_11*x487 - x496 - 2.0*x497 - x498
-    del x487, x496, x497, x498
-    x1575 = -x114*x1572 - x115*x1573 - x1574*x62
-    x1576 = x1564 + x1565 + x1566 - x1572*x62 - x1573*x66 - x1574*x57
-    del x1564, x1565, x1566
-    x1577 = (0.5)*x492 + (0.5)*x493 + (0.5)*x494
-    del x492, x493, x494
-    x1578 = -x115*x1572 - x124*x1573 - x1574*x66 - x1577
-    del x1572, x1573, x1574
-    x1579 = x1035*x1537 + x1408*x1544 + x1481*x1548 + x1575*x518 + x1576*x517 + x1578*x519 + x514*(J_00*x1576 + J_01*x1575 + J_02*x1578) + x515*(J_01*x1576 + J_11*x1575 + J_12*x1578) + x516*(J_02*x1576 + J_12*x1575 + J_22*x1578)
-    del x1575, x1576, x1578
-    x1580 = x1559 + x1571
-    del x1559, x1571
-    x1581 = -J_22*x491 + x501 + x502 + 2.0*x503
-    del x491, x501, x502, x503
-    x1582 = J_22*x495 - x507 - x508 - 2.0*x509
-    del x495, x507, x508, x509
-    x1583 = -x115*x1582 - x124*x1580 - x1581*x66
-    x1584 = -x1568 - x1580*x66 - x1581*x57 - x1582*x62
-    del x1568
-    x1585 = -x114*x1582 - x115*x1580 + x1577 - x1581*x62
-    del x1577, x1580, x1581, x1582
-    x1586 = x1088*x1537 + x1410*x1544 + x1483*x1548 + x1583*x519 + x1584*x517 + x1585*x518 + x514*(J_00*x1584 + J_01*x1585 + J_02*x1583) + x515*(J_01*x1584 + J_11*x1585 + J_12*x1583) + x516*(J_02*x1584 + J_12*x1585 + J_22*x1583)
-    del x1583, x1584, x1585
-    x1587 = Omega_2*x62
-    x1588 = Omega_1*x66
-    x1589 = Jinv_01*x9
-    x1590 = x1198 + x1199 + x1532
-    del x1198, x1199, x1532
-    x1591 = Jinv_02*x4
-    x1592 = x1193 + x1194 + x1531
-    del x1193, x1194, x1531
-    x1593 = -Omega_1*x1590 + Omega_2*x1592 - x1589 + x1591
-    x1594 = J_00*Jinv_00 + x1216 + x1229
-    x1595 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1590 - Omega_2*x1594
-    del x1590
-    x1596 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1592 + Omega_1*x1594
-    del x1592, x1594
-    x1597 = -x1527 - x1587 + x1588 - x1593*x57 - x1595*x62 - x1596*x66
-    del x1527
-    x1598 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1595 - x115*x1596 - x1533 - x1593*x62
-    x1599 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1595 - x124*x1596 - x1535 - x1593*x66
-    del x1593, x1595, x1596
-    x1600 = x1097*x1537 + x1412*x1544 + x1485*x1548 + x1597*x517 + x1598*x518 + x1599*x519 + x514*(J_00*x1597 + J_01*x1598 + J_02*x1599) + x515*(J_01*x1597 + J_11*x1598 + J_12*x1599) + x516*(J_02*x1597 + J_12*x1598 + J_22*x1599)
-    del x1597, x1598, x1599
-    x1601 = x1191 + x1219 + x1540
-    del x1191, x1219, x1540
-    x1602 = x1216 + x1217 + x1538
-    del x1216, x1538
-    x1603 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1601 + Omega_2*x1602
-    x1604 = -Jinv_12*x16
-    x1605 = J_00*Jinv_01 + x1225 + x1268
-    del x1225, x1268
-    x1606 = Omega_0*x1601 - Omega_2*x1605 + x1589 + x1604
-    del x1589, x1601
-    x1607 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1602 + Omega_1*x1605
-    del x1602, x1605
-    x1608 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1533 - x1603*x57 - x1606*x62 - x1607*x66
-    del x1533
-    x1609 = Omega_0*x115
-    x1610 = -x114*x1606 - x115*x1607 - x1541 + x1587 - x1603*x62 - x1609
-    del x1541, x1587
-    x1611 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1606 - x124*x1607 - x1543 - x1603*x66
-    del x1603, x1606, x1607
-    x1612 = x1103*x1537 + x1414*x1544 + x1487*x1548 + x1608*x517 + x1610*x518 + x1611*x519 + x514*(J_00*x1608 + J_01*x1610 + J_02*x1611) + x515*(J_01*x1608 + J_11*x1610 + J_12*x1611) + x516*(J_02*x1608 + J_12*x1610 + J_22*x1611)
-    del x1608, x1610, x1611
-    x1613 = x1217 + x1229 + x1546
-    del x1217, x1229, x1546
-    x1614 = J_11*Jinv_12 + x1189 + x1227
-    del x1189, x1227
-    x1615 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1613 + Omega_2*x1614
-    del x4
-    x1616 = J_00*Jinv_02 + x1213 + x1288
-    del x1213, x1288
-    x1617 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1613 - Omega_2*x1616
-    del x9, x16, x1613
-    x1618 = -Omega_0*x1614 + Omega_1*x1616 - x1591 - x1604
-    del x1591, x1604, x1614, x1616
-    x1619 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1535 - x1615*x57 - x1617*x62 - x1618*x66
-    del x1535
-    x1620 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1617 - x115*x1618 - x1543 - x1615*x62
-    del x1543
-    x1621 = -x115*x1617 - x124*x1618 - x1547 - x1588 + x1609 - x1615*x66
-    del x1547, x1588, x1609, x1615, x1617, x1618
-    x1622 = x1109*x1537 + x1416*x1544 + x1489*x1548 + x1619*x517 + x1620*x518 + x1621*x519 + x514*(J_00*x1619 + J_01*x1620 + J_02*x1621) + x515*(J_01*x1619 + J_11*x1620 + J_12*x1621) + x516*(J_02*x1619 + J_12*x1620 + J_22*x1621)
-    del x514, x515, x516, x517, x518, x519, x1619, x1620, x1621
-    x1623 = x1120*x1537 + x1418*x1544 + x1491*x1548
-    x1624 = x1125*x1537 + x1420*x1544 + x1493*x1548
-    x1625 = x1130*x1537 + x1422*x1544 + x1495*x1548
-    x1626 = x1141*x1537 + x1424*x1544 + x1497*x1548
-    x1627 = x1146*x1537 + x1426*x1544 + x1499*x1548
-    x1628 = x1151*x1537 + x1428*x1544 + x1501*x1548
-    x1629 = x1162*x1537 + x1430*x1544 + x1503*x1548
-    x1630 = x1167*x1537 + x1432*x1544 + x1505*x1548
-    x1631 = x1172*x1537 + x1434*x1544 + x1507*x1548
-    x1632 = x1262*x1537 + x1436*x1544 + x1509*x1548
-    x1633 = x1296*x1537 + x1438*x1544 + x1511*x1548
-    x1634 = x1318*x1537 + x1440*x1544 + x1513*x1548
-    x1635 = x1335*x1537 + x1442*x1544 + x1515*x1548
-    x1636 = x1354*x1537 + x1444*x1544 + x1517*x1548
-    x1637 = x1373*x1537 + x1446*x1544 + x1519*x1548
-    x1638 = x1375*x1537 + x1448*x1544 + x1521*x1548
-    x1639 = x1377*x1537 + x1450*x1544 + x1523*x1548
-    x1640 = x1379*x1537 + x1452*x1544 + x1525*x1548
-    del x1537, x1544, x1548
-    x1641 = 2.0*x521 + 2.0*x522 + 2.0*x523
-    del x521, x522, x523
-    x1642 = 2.0*x524 + 2.0*x525 + 2.0*x526
-    del x524, x525, x526
-    x1643 = 2.0*x527 + 2.0*x528 + 2.0*x529
-    del x527, x528, x529
-    x1644 = x1388*x1642 + x1461*x1643 + x1641*x710
-    del x710, x1388, x1461
-    x1645 = x1390*x1642 + x1463*x1643 + x1641*x748
-    del x748, x1390, x1463
-    x1646 = x1392*x1642 + x1465*x1643 + x1641*x775
-    del x775, x1392, x1465
-    x1647 = x1394*x1642 + x1467*x1643 + x1641*x803
-    del x803, x1394, x1467
-    x1648 = x1396*x1642 + x1469*x1643 + x1641*x821
-    del x821, x1396, x1469
-    x1649 = x1398*x1642 + x1471*x1643 + x1641*x835
-    del x835, x1398, x1471
-    x1650 = x1400*x1642 + x1473*x1643 + x1641*x863
-    del x863, x1400, x1473
-    x1651 = x1402*x1642 + x1475*x1643 + x1641*x881
-    del x881, x1402, x1475
-    x1652 = x1404*x1642 + x1477*x1643 + x1641*x895
-    del x895, x1404, x1477
-    x1653 = x1406*x1642 + x1479*x1643 + x1641*x973
-    del x973, x1406, x1479
-    x1654 = x1035*x1641 + x1408*x1642 + x1481*x1643
-    del x1035, x1408, x1481
-    x1655 = x1088*x1641 + x1410*x1642 + x1483*x1643
-    del x1088, x1410, x1483
-    x1656 = x1097*x1641 + x1412*x1642 + x1485*x1643
-    del x1097, x1412, x1485
-    x1657 = x1103*x1641 + x1414*x1642 + x1487*x1643
-    del x1103, x1414, x1487
-    x1658 = x1109*x1641 + x1416*x1642 + x1489*x1643
-    del x1109, x1416, x1489
-    x1659 = x1120*x1641 + x1418*x1642 + x1491*x1643
-    del x1120, x1418, x1491
-    x1660 = x1125*x1641 + x1420*x1642 + x1493*x1643
-    del x1125, x1420, x1493
-    x1661 = x1130*x1641 + x1422*x1642 + x1495*x1643
-    del x1130, x1422, x1495
-    x1662 = x1141*x1641 + x1424*x1642 + x1497*x1643
-    del x1141, x1424, x1497
-    x1663 = x1146*x1641 + x1426*x1642 + x1499*x1643
-    del x1146, x1426, x1499
-    x1664 = x1151*x1641 + x1428*x1642 + x1501*x1643
-    del x1151, x1428, x1501
-    x1665 = x1162*x1641 + x1430*x1642 + x1503*x1643
-    del x1162, x1430, x1503
-    x1666 = x1167*x1641 + x1432*x1642 + x1505*x1643
-    del x1167, x1432, x1505
-    x1667 = x1172*x1641 + x1434*x1642 + x1507*x1643
-    del x1172, x1434, x1507
-    x1668 = x1262*x1641 + x1436*x1642 + x1509*x1643
-    del x1262, x1436, x1509
-    x1669 = x1296*x1641 + x1438*x1642 + x1511*x1643
-    del x1296, x1438, x1511
-    x1670 = x1318*x1641 + x1440*x1642 + x1513*x1643
-    del x1318, x1440, x1513
-    x1671 = x1335*x1641 + x1442*x1642 + x1515*x1643
-    del x1335, x1442, x1515
-    x1672 = x1354*x1641 + x1444*x1642 + x1517*x1643
-    del x1354, x1444, x1517
-    x1673 = x1373*x1641 + x1446*x1642 + x1519*x1643
-    del x1373, x1446, x1519
-    x1674 = x1375*x1641 + x1448*x1642 + x1521*x1643
-    del x1375, x1448, x1521
-    x1675 = x1377*x1641 + x1450*x1642 + x1523*x1643
-    del x1377, x1450, x1523
-    x1676 = x1379*x1641 + x1452*x1642 + x1525*x1643
-    del x1379, x1452, x1525, x1641, x1642, x1643
-    x1677 = -W0_1
-    x1678 = -W0_2
-    x1679 = -W0_0
-    x1680 = W0_1*x554
-    x1681 = W0_2*x556
-    x1682 = J_01*W2_2
-    x1683 = J_02*W2_1
-    x1684 = x1682 - x1683
-    x1685 = -J_00*W2_2 + 2.0*x535 + x538
-    del x538
-    x1686 = J_00*W2_1 - 2.0*x540 - x543
-    del x543
-    x1687 = -x1232 - x554
-    del x1232
-    x1688 = -x1221 - x1283
-    del x1221, x1283
-    x1689 = -x125
-    x1690 = -x116
-    x1691 = J_01*x533
-    x1692 = J_12*W1_1 - x1277
-    del x1277
-    x1693 = J_02*x534
-    x1694 = -x1302 - x95
-    del x95, x1302
-    x1695 = W1_1*x31
-    x1696 = W1_2*x25
-    x1697 = -W0_1*x1694 + W0_2*x1692 + x1691 - x1693 + x1695 + x1696
-    x1698 = -x1206
-    del x1206
-    x1699 = -J_00*x533 + W0_0*x1694 - W0_2*x1698 + x110 + 2.0*x558 + x561
-    del x110, x561, x1694
-    x1700 = J_00*x534 - W0_0*x1692 + W0_1*x1698 - x107 - 2.0*x563 - x566
-    del x107, x566, x1692, x1698
-    x1701 = -x67
-    x1702 = J_02*x1701 + J_12*x1690 + J_22*x1689
-    x1703 = J_01*x1701 + J_11*x1690 + J_12*x1689
-    x1704 = -W1_1*x1702 + W1_2*x1703 + x1689*x98 - x1690*x92
-    x1705 = J_00*x1701 + J_01*x1690 + J_02*x1689
-    x1706 = W1_0*x1702 - W1_2*x1705 - x106*x1689 + x1701*x92
-    del x1702
-    x1707 = -W1_0*x1703 + W1_1*x1705 + x106*x1690 - x1701*x98
-    del x1703, x1705
-    x1708 = -x1211
-    x1709 = J_01*x1708 + J_11*x1688 + J_12*x1687
-    x1710 = J_02*x1708 + J_12*x1688 + J_22*x1687
-    x1711 = J_01*x576
-    x1712 = J_02*x577
-    x1713 = -W0_1*x1710 + W0_2*x1709 + x1687*x31 - x1688*x25 + x1711 - x1712
-    x1714 = J_00*x1708 + J_01*x1688 + J_02*x1687
-    x1715 = -J_00*x576 + W0_0*x1710 - W0_2*x1714 - x1687*x39 + x1708*x25 + 2.0*x598 + x601
-    del x601, x1710
-    x1716 = J_00*x577 - W0_0*x1709 + W0_1*x1714 + x1688*x39 - x1708*x31 - 2.0*x603 - x606
-    del x606, x1709, x1714
-    x1717 = x1680 + x1681 + x1684*x57 + x1685*x62 + x1686*x66 + x1687*x531 - x1688*x532 - x1689*x554 + x1690*x556 + x1697*x57 + x1699*x62 + x1700*x66 + x1704*x57 + x1706*x62 + x1707*x66 - x1713*x57 - x1715*x62 - x1716*x66
-    x1718 = (0.5)*W2_2
-    x1719 = -J_12*W2_0
-    x1720 = -x1682 - x1719
-    del x1682
-    x1721 = -J_11*W2_0 + 2.0*x546 + x549
+    x381 = -x157
+    del x157
+    x382 = Jinv_00*x381 + Jinv_01*x380 + Jinv_02*x189
+    x383 = -x175
+    del x175
+    x384 = Jinv_00*x160 + Jinv_01*x383 + Jinv_02*x185
+    x385 = Jinv_01*x151 + Jinv_11*x177 + Jinv_12*x378
+    x386 = Jinv_01*x381 + Jinv_11*x380 + Jinv_12*x189
+    x387 = Jinv_01*x160 + Jinv_11*x383 + Jinv_12*x185
+    x388 = Jinv_02*x151 + Jinv_12*x177 + Jinv_22*x378
+    del x151, x177, x378
+    x389 = Jinv_02*x381 + Jinv_12*x380 + Jinv_22*x189
+    del x189, x380, x381
+    x390 = Jinv_02*x160 + Jinv_12*x383 + Jinv_22*x185
+    del x160, x185, x383
+    x391 = Rd_2*x145
+    x392 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x393 = J_01*x392
+    x394 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x395 = x181*x394 + x391 + x393
+    x396 = x200/x207**(1.5)
+    del x200, x207
+    x397 = x197*x396
+    x398 = numpy.select([x209,True], [0.0,-x203*x397], default=numpy.nan)
+    x399 = M_max*x199
+    del x199
+    x400 = x398*x399
+    x401 = Rd_1*x145
+    x402 = J_02*x392
+    x403 = x192*x394 - x401 + x402
+    x404 = numpy.select([x209,True], [0.0,-x206*x397], default=numpy.nan)
+    x405 = x399*x404
+    x406 = J_00*x392 + x169*x394
+    x407 = x194*x210
+    del x194, x210
+    x408 = x197*x407
+    x409 = numpy.select([x209,True], [0.0,-x198*x397], default=numpy.nan)
+    del x397
+    x410 = x399*x409 + x408
+    x411 = J_02*i_Omega_d_ddot_0
+    x412 = i_Omega_d_dot_0*x192 + x411
+    x413 = J_02*i_Omega_d_ddot_1
+    x414 = i_Omega_d_dot_1*x192 + x413
+    x415 = J_02*i_Omega_d_ddot_2
+    x416 = i_Omega_d_dot_2*x192 + x415
+    x417 = J_22*i_Omega_d_dot_0
+    x418 = W0_0*x193
+    x419 = x417 + x418
+    x420 = Omega_1*Rd_0
+    x421 = J_22*i_Omega_d_dot_1
+    x422 = W0_1*x193
+    x423 = x421 + x422
+    x424 = Omega_1*Rd_1
+    x425 = J_22*i_Omega_d_dot_2
+    x426 = W0_2*x193
+    x427 = x425 + x426
+    x428 = Omega_1*Rd_2
+    x429 = J_12*i_Omega_d_dot_1
+    x430 = W0_1*x191
+    x431 = x429 + x430
+    x432 = Omega_2*Rd_1
+    x433 = J_12*i_Omega_d_dot_2
+    x434 = W0_2*x191
+    x435 = x433 + x434
+    x436 = Omega_2*Rd_2
+    x437 = J_12*i_Omega_dot_2
+    x438 = J_22*i_Omega_dot_1 - x437
+    x439 = J_12*i_Omega_d_dot_0
+    x440 = W0_0*x191
+    x441 = x145 + x439 + x440
+    x442 = Omega_2*Rd_0
+    x443 = J_02*i_Omega_d_dot_0
+    x444 = W0_0*x192
+    x445 = x443 + x444
+    x446 = J_02*i_Omega_d_dot_2
+    x447 = W0_2*x192
+    x448 = x446 + x447
+    x449 = -x145
+    x450 = J_02*i_Omega_d_dot_1
+    x451 = W0_1*x192
+    x452 = x449 + x450 + x451
+    x453 = Rd_0*x412 + Rd_1*x414 + Rd_2*x416 + x276*x445 + x277*x452 + x278*x448 + x394*x438 + x419*x420 + x423*x424 + x427*x428 - x431*x432 - x435*x436 - x441*x442
+    x454 = C*x396
+    x455 = numpy.select([x209,True], [0.0,-x206*x454], default=numpy.nan)
+    x456 = x399*x455
+    x457 = J_01*i_Omega_d_ddot_0
+    x458 = i_Omega_d_dot_0*x181 + x457
+    x459 = J_01*i_Omega_d_ddot_1
+    x460 = i_Omega_d_dot_1*x181 + x459
+    x461 = J_01*i_Omega_d_ddot_2
+    x462 = i_Omega_d_dot_2*x181 + x461
+    x463 = W0_1*x180
+    x464 = x429 + x463
+    x465 = W0_2*x180
+    x466 = x433 + x465
+    x467 = J_12*i_Omega_dot_1
+    x468 = -x467
+    x469 = -J_11*i_Omega_dot_2 - x468
+    x470 = J_11*i_Omega_d_dot_0
+    x471 = W0_0*x184
+    x472 = x470 + x471
+    x473 = J_11*i_Omega_d_dot_1
+    x474 = W0_1*x184
+    x475 = x473 + x474
+    x476 = J_11*i_Omega_d_dot_2
+    x477 = W0_2*x184
+    x478 = x476 + x477
+    x479 = W0_0*x180
+    x480 = x439 + x449 + x479
+    x481 = J_01*i_Omega_d_dot_0
+    x482 = W0_0*x181
+    x483 = x481 + x482
+    x484 = J_01*i_Omega_d_dot_1
+    x485 = W0_1*x181
+    x486 = x484 + x485
+    x487 = J_01*i_Omega_d_dot_2
+    x488 = W0_2*x181
+    x489 = x145 + x487 + x488
+    x490 = Rd_0*x458 + Rd_1*x460 + Rd_2*x462 + x276*x483 + x277*x486 + x278*x489 + x394*x469 + x420*x480 + x424*x464 + x428*x466 - x432*x475 - x436*x478 - x442*x472
+    x491 = numpy.select([x209,True], [0.0,-x203*x454], default=numpy.nan)
+    x492 = x399*x491
+    x493 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x169
+    x494 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x169
+    x495 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x169
+    x496 = W0_0*x163
+    x497 = x443 + x496
+    x498 = W0_2*x163
+    x499 = x446 + x498
+    x500 = W0_0*x166
+    x501 = x481 + x500
+    x502 = W0_1*x166
+    x503 = x484 + x502
+    x504 = J_01*i_Omega_dot_2
+    x505 = J_02*i_Omega_dot_1
+    x506 = -x505
+    x507 = -x504 - x506
+    x508 = W0_1*x163
+    x509 = x145 + x450 + x508
+    x510 = W0_2*x166
+    x511 = x449 + x487 + x510
+    del x449
+    x512 = J_00*i_Omega_d_dot_0
+    x513 = W0_0*x169
+    x514 = x512 + x513
+    x515 = J_00*i_Omega_d_dot_1
+    x516 = W0_1*x169
+    x517 = x515 + x516
+    x518 = J_00*i_Omega_d_dot_2
+    x519 = W0_2*x169
+    x520 = x518 + x519
+    x521 = Rd_0*x493 + Rd_1*x494 + Rd_2*x495 + x276*x514 + x277*x517 + x278*x520 + x394*x507 + x420*x497 + x424*x509 + x428*x499 - x432*x503 - x436*x511 - x442*x501
+    x522 = C*x407
+    x523 = numpy.select([x209,True], [0.0,-x198*x454], default=numpy.nan)
+    del x454
+    x524 = x399*x523 + x522
+    x525 = x395*x400 + x403*x405 + x406*x410 + x453*x456 + x490*x492 + x521*x524
+    x526 = K*x222
+    x527 = x525*x526
+    x528 = J_11*x392 + x184*x394
+    x529 = Rd_0*x145
+    x530 = J_12*x392
+    x531 = x191*x394 + x529 + x530
+    x532 = x166*x394 - x391 + x393
+    del x391, x393
+    x533 = J_12*i_Omega_d_ddot_0
+    x534 = i_Omega_d_dot_0*x191 + x533
+    x535 = J_12*i_Omega_d_ddot_1
+    x536 = i_Omega_d_dot_1*x191 + x535
+    x537 = J_12*i_Omega_d_ddot_2
+    x538 = i_Omega_d_dot_2*x191 + x537
+    x539 = J_02*i_Omega_dot_2
+    x540 = -J_22*i_Omega_dot_0 + x539
+    x541 = Omega_0*Rd_0
+    x542 = Omega_0*Rd_1
+    x543 = Omega_0*Rd_2
+    x544 = Rd_0*x534 + Rd_1*x536 + Rd_2*x538 + x276*x441 + x277*x431 + x278*x435 + x394*x540 - x419*x541 - x423*x542 - x427*x543 + x432*x452 + x436*x448 + x442*x445
+    x545 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x184
+    x546 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x184
+    x547 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x184
+    x548 = J_12*i_Omega_dot_0
+    x549 = -x548
+    x550 = x504 + x549
+    x551 = Rd_0*x545 + Rd_1*x546 + Rd_2*x547 + x276*x472 + x277*x475 + x278*x478 + x394*x550 + x432*x486 + x436*x489 + x442*x483 - x464*x542 - x466*x543 - x480*x541
+    x552 = i_Omega_d_dot_0*x166 + x457
+    del x457
+    x553 = i_Omega_d_dot_1*x166 + x459
+    del x459
+    x554 = i_Omega_d_dot_2*x166 + x461
+    del x461
+    x555 = J_02*i_Omega_dot_0
+    x556 = J_00*i_Omega_dot_2 - x555
+    x557 = Rd_0*x552 + Rd_1*x553 + Rd_2*x554 + x276*x501 + x277*x503 + x278*x511 + x394*x556 + x432*x517 + x436*x520 + x442*x514 - x497*x541 - x499*x543 - x509*x542
+    del x432, x436, x442
+    x558 = x400*x528 + x405*x531 + x410*x532 + x456*x544 + x492*x551 + x524*x557
+    x559 = x526*x558
+    x560 = J_22*x392 + x193*x394
+    del x392
+    x561 = x180*x394 - x529 + x530
+    del x529, x530
+    x562 = x163*x394 + x401 + x402
+    del x401, x402
+    x563 = i_Omega_d_dot_0*x180 + x533
+    del x533
+    x564 = i_Omega_d_dot_1*x180 + x535
+    del x535
+    x565 = i_Omega_d_dot_2*x180 + x537
+    del x537
+    x566 = J_01*i_Omega_dot_1
+    x567 = J_11*i_Omega_dot_0 - x566
+    x568 = Rd_0*x563 + Rd_1*x564 + Rd_2*x565 + x276*x480 + x277*x464 + x278*x466 + x394*x567 - x420*x483 - x424*x486 - x428*x489 + x472*x541 + x475*x542 + x478*x543
+    x569 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x193
+    del i_Omega_d_ddot_0
+    x570 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x193
+    del i_Omega_d_ddot_1
+    x571 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x193
+    del i_Omega_d_ddot_2
+    x572 = -x505 - x549
     del x549
-    x1722 = J_11*W2_2 - x535 - 2.0*x536 - x537
-    del x535, x536, x537
-    x1723 = -x1279
-    x1724 = (0.25)*x100
+    x573 = Rd_0*x569 + Rd_1*x570 + Rd_2*x571 + x276*x419 + x277*x423 + x278*x427 + x394*x572 - x420*x445 - x424*x452 - x428*x448 + x431*x542 + x435*x543 + x441*x541
+    x574 = i_Omega_d_dot_0*x163 + x411
+    del x411
+    x575 = i_Omega_d_dot_1*x163 + x413
+    del x413
+    x576 = i_Omega_d_dot_2*x163 + x415
+    del x415
+    x577 = J_01*i_Omega_dot_0
+    x578 = -x577
+    x579 = -J_00*i_Omega_dot_1 - x578
+    x580 = Rd_0*x574 + Rd_1*x575 + Rd_2*x576 + x276*x497 + x277*x509 + x278*x499 + x394*x579 - x420*x514 - x424*x517 - x428*x520 + x501*x541 + x503*x542 + x511*x543
+    del x276, x277, x278, x394, x420, x424, x428, x541, x542, x543
+    x581 = x400*x561 + x405*x560 + x410*x562 + x456*x573 + x492*x568 + x524*x580
+    x582 = x526*x581
+    x583 = Rd_5*x145
+    x584 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x585 = J_01*x584
+    x586 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x587 = x181*x586 + x583 + x585
+    x588 = Rd_4*x145
+    x589 = J_02*x584
+    x590 = x192*x586 - x588 + x589
+    x591 = J_00*x584 + x169*x586
+    x592 = Omega_1*Rd_3
+    x593 = Omega_1*Rd_4
+    x594 = Omega_1*Rd_5
+    x595 = Omega_2*Rd_4
+    x596 = Omega_2*Rd_5
+    x597 = Omega_2*Rd_3
+    x598 = Rd_3*x412 + Rd_4*x414 + Rd_5*x416 + x279*x445 + x280*x452 + x281*x448 + x419*x592 + x423*x593 + x427*x594 - x431*x595 - x435*x596 + x438*x586 - x441*x597
+    x599 = Rd_3*x458 + Rd_4*x460 + Rd_5*x462 + x279*x483 + x280*x486 + x281*x489 + x464*x593 + x466*x594 + x469*x586 - x472*x597 - x475*x595 - x478*x596 + x480*x592
+    x600 = Rd_3*x493 + Rd_4*x494 + Rd_5*x495 + x279*x514 + x280*x517 + x281*x520 + x497*x592 + x499*x594 - x501*x597 - x503*x595 + x507*x586 + x509*x593 - x511*x596
+    x601 = x400*x587 + x405*x590 + x410*x591 + x456*x598 + x492*x599 + x524*x600
+    x602 = x526*x601
+    x603 = J_11*x584 + x184*x586
+    x604 = Rd_3*x145
+    x605 = J_12*x584
+    x606 = x191*x586 + x604 + x605
+    x607 = x166*x586 - x583 + x585
+    del x583, x585
+    x608 = Omega_0*Rd_3
+    x609 = Omega_0*Rd_4
+    x610 = Omega_0*Rd_5
+    x611 = Rd_3*x534 + Rd_4*x536 + Rd_5*x538 + x279*x441 + x280*x431 + x281*x435 - x419*x608 - x423*x609 - x427*x610 + x445*x597 + x448*x596 + x452*x595 + x540*x586
+    x612 = Rd_3*x545 + Rd_4*x546 + Rd_5*x547 + x279*x472 + x280*x475 + x281*x478 - x464*x609 - x466*x610 - x480*x608 + x483*x597 + x486*x595 + x489*x596 + x550*x586
+    x613 = Rd_3*x552 + Rd_4*x553 + Rd_5*x554 + x279*x501 + x280*x503 + x281*x511 - x497*x608 - x499*x610 - x509*x609 + x514*x597 + x517*x595 + x520*x596 + x556*x586
+    del x595, x596, x597
+    x614 = x400*x603 + x405*x606 + x410*x607 + x456*x611 + x492*x612 + x524*x613
+    x615 = x526*x614
+    x616 = J_22*x584 + x193*x586
+    del x584
+    x617 = x180*x586 - x604 + x605
+    del x604, x605
+    x618 = x163*x586 + x588 + x589
+    del x588, x589
+    x619 = Rd_3*x563 + Rd_4*x564 + Rd_5*x565 + x279*x480 + x280*x464 + x281*x466 + x472*x608 + x475*x609 + x478*x610 - x483*x592 - x486*x593 - x489*x594 + x567*x586
+    x620 = Rd_3*x569 + Rd_4*x570 + Rd_5*x571 + x279*x419 + x280*x423 + x281*x427 + x431*x609 + x435*x610 + x441*x608 - x445*x592 - x448*x594 - x452*x593 + x572*x586
+    x621 = Rd_3*x574 + Rd_4*x575 + Rd_5*x576 + x279*x497 + x280*x509 + x281*x499 + x501*x608 + x503*x609 + x511*x610 - x514*x592 - x517*x593 - x520*x594 + x579*x586
+    del x279, x280, x281, x586, x592, x593, x594, x608, x609, x610
+    x622 = x400*x617 + x405*x616 + x410*x618 + x456*x620 + x492*x619 + x524*x621
+    x623 = x526*x622
+    x624 = Rd_8*x145
+    x625 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x626 = J_01*x625
+    x627 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x628 = x181*x627 + x624 + x626
+    x629 = Rd_7*x145
+    x630 = J_02*x625
+    x631 = x192*x627 - x629 + x630
+    x632 = J_00*x625 + x169*x627
+    x633 = Omega_1*Rd_6
+    x634 = Omega_1*Rd_7
+    x635 = Omega_1*Rd_8
+    x636 = Omega_2*Rd_7
+    x637 = Omega_2*Rd_8
+    x638 = Omega_2*Rd_6
+    x639 = Rd_6*x412 + Rd_7*x414 + Rd_8*x416 + x282*x445 + x283*x452 + x284*x448 + x419*x633 + x423*x634 + x427*x635 - x431*x636 - x435*x637 + x438*x627 - x441*x638
+    x640 = Rd_6*x458 + Rd_7*x460 + Rd_8*x462 + x282*x483 + x283*x486 + x284*x489 + x464*x634 + x466*x635 + x469*x627 - x472*x638 - x475*x636 - x478*x637 + x480*x633
+    x641 = Rd_6*x493 + Rd_7*x494 + Rd_8*x495 + x282*x514 + x283*x517 + x284*x520 + x497*x633 + x499*x635 - x501*x638 - x503*x636 + x507*x627 + x509*x634 - x511*x637
+    x642 = x400*x628 + x405*x631 + x410*x632 + x456*x639 + x492*x640 + x524*x641
+    x643 = x526*x642
+    x644 = J_11*x625 + x184*x627
+    x645 = Rd_6*x145
+    x646 = J_12*x625
+    x647 = x191*x627 + x645 + x646
+    x648 = x166*x627 - x624 + x626
+    del x624, x626
+    x649 = Omega_0*Rd_6
+    x650 = Omega_0*Rd_7
+    x651 = Omega_0*Rd_8
+    x652 = Rd_6*x534 + Rd_7*x536 + Rd_8*x538 + x282*x441 + x283*x431 + x284*x435 - x419*x649 - x423*x650 - x427*x651 + x445*x638 + x448*x637 + x452*x636 + x540*x627
+    x653 = Rd_6*x545 + Rd_7*x546 + Rd_8*x547 + x282*x472 + x283*x475 + x284*x478 - x464*x650 - x466*x651 - x480*x649 + x483*x638 + x486*x636 + x489*x637 + x550*x627
+    x654 = Rd_6*x552 + Rd_7*x553 + Rd_8*x554 + x282*x501 + x283*x503 + x284*x511 - x497*x649 - x499*x651 - x509*x650 + x514*x638 + x517*x636 + x520*x637 + x556*x627
+    del x636, x637, x638
+    x655 = x400*x644 + x405*x647 + x410*x648 + x456*x652 + x492*x653 + x524*x654
+    x656 = x526*x655
+    x657 = J_22*x625 + x193*x627
+    del x625
+    x658 = x180*x627 - x645 + x646
+    del x645, x646
+    x659 = x163*x627 + x629 + x630
+    del x629, x630
+    x660 = Rd_6*x563 + Rd_7*x564 + Rd_8*x565 + x282*x480 + x283*x464 + x284*x466 + x472*x649 + x475*x650 + x478*x651 - x483*x633 - x486*x634 - x489*x635 + x567*x627
+    x661 = Rd_6*x569 + Rd_7*x570 + Rd_8*x571 + x282*x419 + x283*x423 + x284*x427 + x431*x650 + x435*x651 + x441*x649 - x445*x633 - x448*x635 - x452*x634 + x572*x627
+    x662 = Rd_6*x574 + Rd_7*x575 + Rd_8*x576 + x282*x497 + x283*x509 + x284*x499 + x501*x649 + x503*x650 + x511*x651 - x514*x633 - x517*x634 - x520*x635 + x579*x627
+    del x282, x283, x284, x627, x633, x634, x635, x649, x650, x651
+    x663 = x400*x658 + x405*x657 + x410*x659 + x456*x661 + x492*x660 + x524*x662
+    x664 = x526*x663
+    x665 = -J_00 + J_11
+    x666 = J_12*x164 - J_22*x167 + i_Omega_dot_1*x665 - i_Q_3*x419 - i_Q_4*x423 - i_Q_5*x427 + i_Q_6*x441 + i_Q_7*x431 + i_Q_8*x435 + x186*x388 + x188*x379 + x190*x385 + x437 + 2.0*x577
+    del x577
+    x667 = -J_22
+    x668 = J_00 + x667
+    x669 = J_11*x164 - J_12*x167 + i_Omega_dot_2*x668 - i_Q_3*x480 - i_Q_4*x464 - i_Q_5*x466 + i_Q_6*x472 + i_Q_7*x475 + i_Q_8*x478 + x173*x385 + x176*x388 + x178*x379 + x468 - 2.0*x555
+    del x468
+    x670 = J_01*x164
+    x671 = J_02*x167
+    x672 = -i_Q_3*x497 - i_Q_4*x509 - i_Q_5*x499 + i_Q_6*x501 + i_Q_7*x503 + i_Q_8*x511 + x152*x379 + x158*x385 + x161*x388 - x504 + x505 + x670 - x671
+    del x504, x505
+    x673 = x152*x410 + x178*x400 + x188*x405 + x456*x666 + x492*x669 + x524*x672
+    x674 = x526*x673
+    x675 = J_12*x170
+    x676 = i_Q_0*x480 + i_Q_1*x464 + i_Q_2*x466 - i_Q_6*x483 - i_Q_7*x486 - i_Q_8*x489 + x173*x386 + x176*x389 + x178*x382 + x550 - x670 + x675
+    del x670
+    x677 = -J_02*x164 + J_22*x170 + i_Omega_dot_0*x665 + i_Q_0*x419 + i_Q_1*x423 + i_Q_2*x427 - i_Q_6*x445 - i_Q_7*x452 - i_Q_8*x448 + x186*x389 + x188*x382 + x190*x386 - x539 - 2.0*x566
+    del x665
+    x678 = -J_11 - x667
+    del x667
+    x679 = -J_00*x164 + J_02*x170 + i_Omega_dot_2*x678 + i_Q_0*x497 + i_Q_1*x509 + i_Q_2*x499 - i_Q_6*x514 - i_Q_7*x517 - i_Q_8*x520 + x152*x382 + x158*x386 + x161*x389 + 2.0*x467 + x555
+    del x164, i_Omega_dot_2, x467, x555
+    x680 = x158*x410 + x173*x400 + x190*x405 + x456*x677 + x492*x676 + x524*x679
+    x681 = x526*x680
+    x682 = -i_Q_0*x441 - i_Q_1*x431 - i_Q_2*x435 + i_Q_3*x445 + i_Q_4*x452 + i_Q_5*x448 + x186*x390 + x188*x384 + x190*x387 + x506 + x548 + x671 - x675
+    del x506, x548, x671, x675
+    x683 = J_01*x167 - J_11*x170 + i_Omega_dot_0*x668 - i_Q_0*x472 - i_Q_1*x475 - i_Q_2*x478 + i_Q_3*x483 + i_Q_4*x486 + i_Q_5*x489 + x173*x387 + x176*x390 + x178*x384 + 2.0*x539 + x566
+    del i_Omega_dot_0, x539, x566, x668
+    x684 = J_00*x167 - J_01*x170 + i_Omega_dot_1*x678 - i_Q_0*x501 - i_Q_1*x503 - i_Q_2*x511 + i_Q_3*x514 + i_Q_4*x517 + i_Q_5*x520 + x152*x384 + x158*x387 + x161*x390 - 2.0*x437 + x578
+    del x167, x170, i_Omega_dot_1, x437, x578, x678
+    x685 = x161*x410 + x176*x400 + x186*x405 + x456*x682 + x492*x683 + x524*x684
+    x686 = x526*x685
+    x687 = -x222
+    x688 = x407*(1.0 - x197)
+    del x407
+    x689 = (0.5)*x396*(2.0 - 2.0*x197)
+    del x197, x396
+    x690 = numpy.select([x209,True], [0.0,-x198*x689], default=numpy.nan)
+    del x198
+    x691 = Jinv_00*x188 + Jinv_01*x190 + Jinv_02*x186
+    x692 = Jinv_00*x178 + Jinv_01*x173 + Jinv_02*x176
+    x693 = Jinv_00*x152 + Jinv_01*x158 + Jinv_02*x161
+    x694 = x399*x690 + x456*x691 + x492*x692 + x524*x693 + x688
+    x695 = x526*x694 + x687
+    x696 = numpy.select([x209,True], [0.0,-x203*x689], default=numpy.nan)
+    del x203
+    x697 = Jinv_01*x188 + Jinv_11*x190 + Jinv_12*x186
+    x698 = Jinv_01*x178 + Jinv_11*x173 + Jinv_12*x176
+    x699 = Jinv_01*x152 + Jinv_11*x158 + Jinv_12*x161
+    x700 = x399*x696 + x456*x697 + x492*x698 + x524*x699
+    x701 = x526*x700
+    x702 = numpy.select([x209,True], [0.0,-x206*x689], default=numpy.nan)
+    del x206, x209, x689
+    x703 = Jinv_02*x188 + Jinv_12*x190 + Jinv_22*x186
+    x704 = Jinv_02*x178 + Jinv_12*x173 + Jinv_22*x176
+    x705 = Jinv_02*x152 + Jinv_12*x158 + Jinv_22*x161
+    x706 = x399*x702 + x456*x703 + x492*x704 + x524*x705
+    del x399
+    x707 = x526*x706
+    x708 = R_2*x145
+    x709 = R_0*x481 + R_0*x482 + R_1*x470 + R_1*x471 + R_2*x439 + R_2*x479 - x708
+    x710 = R_1*x145
+    x711 = R_0*x443 + R_0*x444 + R_1*x439 + R_1*x440 + R_2*x417 + R_2*x418 + x710
+    x712 = R_0*x512 + R_0*x513 + R_1*x481 + R_1*x500 + R_2*x443 + R_2*x496
+    x713 = R_0*W0_0
+    x714 = R_1*W0_0
+    x715 = R_2*W0_0
+    x716 = R_2*W0_1
+    x717 = R_0*W0_2
+    x718 = R_1*W0_1
+    x719 = R_2*W0_2
+    x720 = R_1*W0_2
+    x721 = R_0*W0_1
+    x722 = R_0*x458 + R_1*x545 + R_2*x563 + x213*x483 + x214*x472 + x215*x480 - x464*x719 + x466*x716 + x469*x713 - x475*x720 + x478*x718 - x486*x717 + x489*x721 + x550*x714 + x567*x715
+    x723 = R_0*x412 + R_1*x534 + R_2*x569 + x213*x445 + x214*x441 + x215*x419 - x423*x719 + x427*x716 - x431*x720 + x435*x718 + x438*x713 + x448*x721 - x452*x717 + x540*x714 + x572*x715
+    x724 = R_0*x493 + R_1*x552 + R_2*x574 + x213*x514 + x214*x501 + x215*x497 + x499*x716 - x503*x720 + x507*x713 - x509*x719 + x511*x718 - x517*x717 + x520*x721 + x556*x714 + x579*x715
+    x725 = x400*x709 + x405*x711 + x410*x712 + x456*x723 + x492*x722 + x524*x724
+    x726 = x526*x725
+    x727 = R_0*x484 + R_0*x485 + R_1*x473 + R_1*x474 + R_2*x429 + R_2*x463
+    x728 = R_0*x145
+    x729 = R_0*x450 + R_0*x451 + R_1*x429 + R_1*x430 + R_2*x421 + R_2*x422 - x728
+    x730 = R_0*x515 + R_0*x516 + R_1*x484 + R_1*x502 + R_2*x450 + R_2*x508 + x708
+    del x708
+    x731 = R_0*x414 + R_1*x536 + R_2*x570 + x213*x452 + x214*x431 + x215*x423 + x419*x719 - x427*x715 - x435*x714 + x438*x721 + x441*x720 + x445*x717 - x448*x713 + x540*x718 + x572*x716
+    x732 = R_0*x460 + R_1*x546 + R_2*x564 + x213*x486 + x214*x475 + x215*x464 - x466*x715 + x469*x721 + x472*x720 - x478*x714 + x480*x719 + x483*x717 - x489*x713 + x550*x718 + x567*x716
+    x733 = R_0*x494 + R_1*x553 + R_2*x575 + x213*x517 + x214*x503 + x215*x509 + x497*x719 - x499*x715 + x501*x720 + x507*x721 - x511*x714 + x514*x717 - x520*x713 + x556*x718 + x579*x716
+    x734 = x400*x727 + x405*x729 + x410*x730 + x456*x731 + x492*x732 + x524*x733
+    x735 = x526*x734
+    x736 = R_0*x446 + R_0*x447 + R_1*x433 + R_1*x434 + R_2*x425 + R_2*x426
+    x737 = R_0*x487 + R_0*x488 + R_1*x476 + R_1*x477 + R_2*x433 + R_2*x465 + x728
+    del x728
+    x738 = R_0*x518 + R_0*x519 + R_1*x487 + R_1*x510 + R_2*x446 + R_2*x498 - x710
+    del x710
+    x739 = R_0*x462 + R_1*x547 + R_2*x565 + x213*x489 + x214*x478 + x215*x466 + x464*x715 + x469*x717 - x472*x718 + x475*x714 - x480*x716 - x483*x721 + x486*x713 + x550*x720 + x567*x719
+    x740 = R_0*x416 + R_1*x538 + R_2*x571 + x213*x448 + x214*x435 + x215*x427 - x419*x716 + x423*x715 + x431*x714 + x438*x717 - x441*x718 - x445*x721 + x452*x713 + x540*x720 + x572*x719
+    x741 = R_0*x495 + R_1*x554 + R_2*x576 + x213*x520 + x214*x511 + x215*x499 - x497*x716 - x501*x718 + x503*x714 + x507*x717 + x509*x715 - x514*x721 + x517*x713 + x556*x720 + x579*x719
+    del x213, x214, x215, x713, x714, x715, x716, x717, x718, x719, x720, x721
+    x742 = x400*x737 + x405*x736 + x410*x738 + x456*x740 + x492*x739 + x524*x741
+    x743 = x526*x742
+    x744 = R_5*x145
+    x745 = R_3*x481 + R_3*x482 + R_4*x470 + R_4*x471 + R_5*x439 + R_5*x479 - x744
+    x746 = R_4*x145
+    x747 = R_3*x443 + R_3*x444 + R_4*x439 + R_4*x440 + R_5*x417 + R_5*x418 + x746
+    x748 = R_3*x512 + R_3*x513 + R_4*x481 + R_4*x500 + R_5*x443 + R_5*x496
+    x749 = R_3*W0_0
+    x750 = R_4*W0_0
+    x751 = R_5*W0_0
+    x752 = R_5*W0_1
+    x753 = R_3*W0_2
+    x754 = R_4*W0_1
+    x755 = R_5*W0_2
+    x756 = R_4*W0_2
+    x757 = R_3*W0_1
+    x758 = R_3*x458 + R_4*x545 + R_5*x563 + x216*x483 + x217*x472 + x218*x480 - x464*x755 + x466*x752 + x469*x749 - x475*x756 + x478*x754 - x486*x753 + x489*x757 + x550*x750 + x567*x751
+    x759 = R_3*x412 + R_4*x534 + R_5*x569 + x216*x445 + x217*x441 + x218*x419 - x423*x755 + x427*x752 - x431*x756 + x435*x754 + x438*x749 + x448*x757 - x452*x753 + x540*x750 + x572*x751
+    x760 = R_3*x493 + R_4*x552 + R_5*x574 + x216*x514 + x217*x501 + x218*x497 + x499*x752 - x503*x756 + x507*x749 - x509*x755 + x511*x754 - x517*x753 + x520*x757 + x556*x750 + x579*x751
+    x761 = x400*x745 + x405*x747 + x410*x748 + x456*x759 + x492*x758 + x524*x760
+    x762 = x526*x761
+    x763 = R_3*x484 + R_3*x485 + R_4*x473 + R_4*x474 + R_5*x429 + R_5*x463
+    x764 = R_3*x145
+    x765 = R_3*x450 + R_3*x451 + R_4*x429 + R_4*x430 + R_5*x421 + R_5*x422 - x764
+    x766 = R_3*x515 + R_3*x516 + R_4*x484 + R_4*x502 + R_5*x450 + R_5*x508 + x744
+    del x744
+    x767 = R_3*x414 + R_4*x536 + R_5*x570 + x216*x452 + x217*x431 + x218*x423 + x419*x755 - x427*x751 - x435*x750 + x438*x757 + x441*x756 + x445*x753 - x448*x749 + x540*x754 + x572*x752
+    x768 = R_3*x460 + R_4*x546 + R_5*x564 + x216*x486 + x217*x475 + x218*x464 - x466*x751 + x469*x757 + x472*x756 - x478*x750 + x480*x755 + x483*x753 - x489*x749 + x550*x754 + x567*x752
+    x769 = R_3*x494 + R_4*x553 + R_5*x575 + x216*x517 + x217*x503 + x218*x509 + x497*x755 - x499*x751 + x501*x756 + x507*x757 - x511*x750 + x514*x753 - x520*x749 + x556*x754 + x579*x752
+    x770 = x400*x763 + x405*x765 + x410*x766 + x456*x767 + x492*x768 + x524*x769
+    x771 = x526*x770
+    x772 = R_3*x446 + R_3*x447 + R_4*x433 + R_4*x434 + R_5*x425 + R_5*x426
+    x773 = R_3*x487 + R_3*x488 + R_4*x476 + R_4*x477 + R_5*x433 + R_5*x465 + x764
+    del x764
+    x774 = R_3*x518 + R_3*x519 + R_4*x487 + R_4*x510 + R_5*x446 + R_5*x498 - x746
+    del x746
+    x775 = R_3*x462 + R_4*x547 + R_5*x565 + x216*x489 + x217*x478 + x218*x466 + x464*x751 + x469*x753 - x472*x754 + x475*x750 - x480*x752 - x483*x757 + x486*x749 + x550*x756 + x567*x755
+    x776 = R_3*x416 + R_4*x538 + R_5*x571 + x216*x448 + x217*x435 + x218*x427 - x419*x752 + x423*x751 + x431*x750 + x438*x753 - x441*x754 - x445*x757 + x452*x749 + x540*x756 + x572*x755
+    x777 = R_3*x495 + R_4*x554 + R_5*x576 + x216*x520 + x217*x511 + x218*x499 - x497*x752 - x501*x754 + x503*x750 + x507*x753 + x509*x751 - x514*x757 + x517*x749 + x556*x756 + x579*x755
+    del x216, x217, x218, x749, x750, x751, x752, x753, x754, x755, x756, x757
+    x778 = x400*x773 + x405*x772 + x410*x774 + x456*x776 + x492*x775 + x524*x777
+    x779 = x526*x778
+    x780 = R_8*x145
+    x781 = R_6*x481 + R_6*x482 + R_7*x470 + R_7*x471 + R_8*x439 + R_8*x479 - x780
+    del x470, x471, x479, x482
+    x782 = R_7*x145
+    x783 = R_6*x443 + R_6*x444 + R_7*x439 + R_7*x440 + R_8*x417 + R_8*x418 + x782
+    del x417, x418, x439, x440, x444
+    x784 = R_6*x512 + R_6*x513 + R_7*x481 + R_7*x500 + R_8*x443 + R_8*x496
+    del x443, x481, x496, x500, x512, x513
+    x785 = R_6*W0_0
+    x786 = R_7*W0_0
+    x787 = R_8*W0_0
+    x788 = R_8*W0_1
+    x789 = R_6*W0_2
+    x790 = R_7*W0_1
+    x791 = R_8*W0_2
+    x792 = R_7*W0_2
+    x793 = R_6*W0_1
+    x794 = R_6*x458 + R_7*x545 + R_8*x563 + x219*x483 + x220*x472 + x221*x480 - x464*x791 + x466*x788 + x469*x785 - x475*x792 + x478*x790 - x486*x789 + x489*x793 + x550*x786 + x567*x787
+    del x458, x545, x563
+    x795 = R_6*x412 + R_7*x534 + R_8*x569 + x219*x445 + x220*x441 + x221*x419 - x423*x791 + x427*x788 - x431*x792 + x435*x790 + x438*x785 + x448*x793 - x452*x789 + x540*x786 + x572*x787
+    del x412, x534, x569
+    x796 = R_6*x493 + R_7*x552 + R_8*x574 + x219*x514 + x220*x501 + x221*x497 + x499*x788 - x503*x792 + x507*x785 - x509*x791 + x511*x790 - x517*x789 + x520*x793 + x556*x786 + x579*x787
+    del x493, x552, x574
+    x797 = x400*x781 + x405*x783 + x410*x784 + x456*x795 + x492*x794 + x524*x796
+    x798 = x526*x797
+    x799 = R_6*x484 + R_6*x485 + R_7*x473 + R_7*x474 + R_8*x429 + R_8*x463
+    del x463, x473, x474, x485
+    x800 = R_6*x145
+    del x145
+    x801 = R_6*x450 + R_6*x451 + R_7*x429 + R_7*x430 + R_8*x421 + R_8*x422 - x800
+    del x421, x422, x429, x430, x451
+    x802 = R_6*x515 + R_6*x516 + R_7*x484 + R_7*x502 + R_8*x450 + R_8*x508 + x780
+    del x450, x484, x502, x508, x515, x516, x780
+    x803 = R_6*x414 + R_7*x536 + R_8*x570 + x219*x452 + x220*x431 + x221*x423 + x419*x791 - x427*x787 - x435*x786 + x438*x793 + x441*x792 + x445*x789 - x448*x785 + x540*x790 + x572*x788
+    del x414, x536, x570
+    x804 = R_6*x460 + R_7*x546 + R_8*x564 + x219*x486 + x220*x475 + x221*x464 - x466*x787 + x469*x793 + x472*x792 - x478*x786 + x480*x791 + x483*x789 - x489*x785 + x550*x790 + x567*x788
+    del x460, x546, x564
+    x805 = R_6*x494 + R_7*x553 + R_8*x575 + x219*x517 + x220*x503 + x221*x509 + x497*x791 - x499*x787 + x501*x792 + x507*x793 - x511*x786 + x514*x789 - x520*x785 + x556*x790 + x579*x788
+    del x494, x553, x575
+    x806 = x400*x799 + x405*x801 + x410*x802 + x456*x803 + x492*x804 + x524*x805
+    x807 = x526*x806
+    x808 = R_6*x446 + R_6*x447 + R_7*x433 + R_7*x434 + R_8*x425 + R_8*x426
+    del x425, x426, x434, x447
+    x809 = R_6*x487 + R_6*x488 + R_7*x476 + R_7*x477 + R_8*x433 + R_8*x465 + x800
+    del x433, x465, x476, x477, x488, x800
+    x810 = R_6*x518 + R_6*x519 + R_7*x487 + R_7*x510 + R_8*x446 + R_8*x498 - x782
+    del x446, x487, x498, x510, x518, x519, x782
+    x811 = R_6*x462 + R_7*x547 + R_8*x565 + x219*x489 + x220*x478 + x221*x466 + x464*x787 + x469*x789 - x472*x790 + x475*x786 - x480*x788 - x483*x793 + x486*x785 + x550*x792 + x567*x791
+    del x462, x547, x565
+    x812 = R_6*x416 + R_7*x538 + R_8*x571 + x219*x448 + x220*x435 + x221*x427 - x419*x788 + x423*x787 + x431*x786 + x438*x789 - x441*x790 - x445*x793 + x452*x785 + x540*x792 + x572*x791
+    del x416, x538, x571
+    x813 = R_6*x495 + R_7*x554 + R_8*x576 + x219*x520 + x220*x511 + x221*x499 - x497*x788 - x501*x790 + x503*x786 + x507*x789 + x509*x787 - x514*x793 + x517*x785 + x556*x792 + x579*x791
+    del x219, x220, x221, x495, x554, x576, x785, x786, x787, x788, x789, x790, x791, x792, x793
+    x814 = x400*x809 + x405*x808 + x410*x810 + x456*x812 + x492*x811 + x524*x813
+    x815 = x526*x814
+    x816 = i_Q_0*x67 + i_Q_1*x116 + i_Q_2*x125
+    x817 = i_Q_3*x67 + i_Q_4*x116 + i_Q_5*x125
+    x818 = i_Q_6*x67 + i_Q_7*x116 + i_Q_8*x125
+    x819 = i_Q_0*x181 + i_Q_3*x184 + i_Q_6*x180
+    x820 = J_01*x816 + J_11*x817 + J_12*x818 + x819
+    x821 = i_Q_0*x192 + i_Q_3*x191 + i_Q_6*x193
+    x822 = J_02*x816 + J_12*x817 + J_22*x818 + x821
+    x823 = i_Q_0*x169 + i_Q_3*x166 + i_Q_6*x163
+    x824 = J_00*x816 + J_01*x817 + J_02*x818 + x823
+    del x816, x817, x818
+    x825 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x819
+    del x819
+    x826 = i_Q_1*x181 + i_Q_4*x184 + i_Q_7*x180
+    x827 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x826
+    x828 = i_Q_2*x181 + i_Q_5*x184 + i_Q_8*x180
+    x829 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x828
+    x830 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x831 = J_01*Jinv_02
+    x832 = 2.0*x831
+    x833 = J_02*Jinv_01
+    x834 = 2.0*x833
+    x835 = J_01*Jinv_00
+    x836 = J_12*Jinv_02
+    x837 = -x80
+    del x80
+    x838 = -x58 - x837
+    x839 = x62*x838 + x835 - x836
+    x840 = J_12*Jinv_01
+    x841 = J_02*Jinv_00
+    x842 = x58 - x75
+    del x58
+    x843 = x66*x842 + x840 - x841
+    x844 = x116*x77
+    x845 = x125*x84
+    x846 = J_01*W1_2
+    x847 = J_02*W1_1
+    x848 = x846 - x847
+    x849 = J_00*W1_2
+    x850 = -x849 + 2.0*x88 + x91
+    del x91
+    x851 = J_00*W1_1
+    x852 = x851 - 2.0*x94 - x97
+    del x97
+    x853 = x57*x848 + x62*x850 + x66*x852
+    x854 = x47*(-x832 + x834) + x49*x843 + x51*x839 + (x67*x67) + x844 + x845 + x853
+    x855 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x856 = J_01*Jinv_12
+    x857 = 2.0*x856
+    x858 = 2.0*J_02*Jinv_11
+    x859 = J_01*Jinv_01
+    x860 = J_12*Jinv_12
+    x861 = x114*x838 + x859 - x860
+    x862 = J_12*Jinv_11
+    x863 = x115*x842 - x833 + x862
+    x864 = x114*x850 + x115*x852 + x62*x848
+    x865 = x310 + x864
+    x866 = x116*x117 + x116*x67 + x118*x125 + x47*(-x857 + x858) + x49*x863 + x51*x861 + x865
+    x867 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x868 = 2.0*J_01*Jinv_22
+    x869 = J_02*Jinv_12
+    x870 = 2.0*x869
+    x871 = J_12*Jinv_22
+    x872 = x115*x838 + x831 - x871
+    del x838
+    x873 = J_02*Jinv_02
+    x874 = x124*x842 + x860 - x873
+    del x842
+    x875 = -x308
+    x876 = x115*x850 + x124*x852 + x66*x848
+    del x850, x852
+    x877 = x875 + x876
+    x878 = x116*x126 + x125*x127 + x125*x67 + x47*(-x868 + x870) + x49*x874 + x51*x872 + x877
+    x879 = i_Q_0*x469 - i_Q_1*x489 + i_Q_2*x486 + i_Q_3*x550 - i_Q_4*x478 + i_Q_5*x475 + i_Q_6*x567 - i_Q_7*x466 + i_Q_8*x464 + i_Q_dot_0*x181 + i_Q_dot_3*x184 + i_Q_dot_6*x180 + x116*x827 + x125*x829 + x67*x825 + x830*x854 + x855*x866 + x867*x878
+    x880 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x821
+    del x821
+    x881 = i_Q_1*x192 + i_Q_4*x191 + i_Q_7*x193
+    x882 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x881
+    x883 = i_Q_2*x192 + i_Q_5*x191 + i_Q_8*x193
+    x884 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x883
+    x885 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x886 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x887 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x888 = i_Q_0*x438 - i_Q_1*x448 + i_Q_2*x452 + i_Q_3*x540 - i_Q_4*x435 + i_Q_5*x431 + i_Q_6*x572 - i_Q_7*x427 + i_Q_8*x423 + i_Q_dot_0*x192 + i_Q_dot_3*x191 + i_Q_dot_6*x193 + x116*x882 + x125*x884 + x67*x880 + x854*x885 + x866*x886 + x878*x887
+    x889 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x823
+    del x823
+    x890 = i_Q_1*x169 + i_Q_4*x166 + i_Q_7*x163
+    x891 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x890
+    x892 = i_Q_2*x169 + i_Q_5*x166 + i_Q_8*x163
+    x893 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x892
+    x894 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x895 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x896 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x897 = i_Q_0*x507 - i_Q_1*x520 + i_Q_2*x517 + i_Q_3*x556 - i_Q_4*x511 + i_Q_5*x503 + i_Q_6*x579 - i_Q_7*x499 + i_Q_8*x509 + i_Q_dot_0*x169 + i_Q_dot_3*x166 + i_Q_dot_6*x163 + x116*x891 + x125*x893 + x67*x889 + x854*x894 + x866*x895 + x878*x896
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x854, x866, x878
+    x898 = x400*x820 + x405*x822 + x410*x824 + x456*x888 + x492*x879 + x524*x897
+    x899 = x526*x898
+    x900 = i_Q_0*x77 + i_Q_1*x117 + i_Q_2*x126
+    x901 = i_Q_3*x77 + i_Q_4*x117 + i_Q_5*x126
+    x902 = i_Q_6*x77 + i_Q_7*x117 + i_Q_8*x126
+    x903 = J_01*x900 + J_11*x901 + J_12*x902 + x826
+    del x826
+    x904 = J_02*x900 + J_12*x901 + J_22*x902 + x881
+    del x881
+    x905 = J_00*x900 + J_01*x901 + J_02*x902 + x890
+    del x890, x900, x901, x902
+    x906 = -2.0*x840
+    x907 = J_01*Jinv_11
+    x908 = x75 + x837
+    del x75, x837
+    x909 = x62*x908 + x869 - x907
+    x910 = x118*x126
+    x911 = -J_12*W1_0
+    x912 = x846 + x911
+    del x846
+    x913 = -x912
+    x914 = -J_11*W1_0
+    x915 = 2.0*x102 + x105 + x914
+    del x105
+    x916 = J_11*W1_2
+    x917 = -x88 - 2.0*x89 - x90 + x916
+    del x89, x90
+    x918 = x114*x913 + x115*x915 + x62*x917
+    x919 = (x117*x117) + x47*x863 + x49*(x857 + x906) + x51*x909 + x844 + x910 + x918
+    del x844, x857, x863
+    x920 = -2.0*J_12*Jinv_00
+    x921 = x57*x908 - x859 + x873
+    x922 = -x310
+    x923 = x57*x917 + x62*x913 + x66*x915
+    x924 = x922 + x923
+    x925 = x117*x77 + x126*x84 + x47*x843 + x49*(x832 + x920) + x51*x921 + x67*x77 + x924
+    del x832, x843
+    x926 = -2.0*x836
+    x927 = J_02*Jinv_22
+    x928 = x66*x908 - x856 + x927
+    del x908
+    x929 = x115*x913 + x124*x915 + x66*x917
+    del x913, x915, x917
+    x930 = x372 + x929
+    x931 = x117*x126 + x125*x77 + x126*x127 + x47*x874 + x49*(x868 + x926) + x51*x928 + x930
+    del x868, x874
+    x932 = i_Q_0*x448 + i_Q_1*x438 - i_Q_2*x445 + i_Q_3*x435 + i_Q_4*x540 - i_Q_5*x441 + i_Q_6*x427 + i_Q_7*x572 - i_Q_8*x419 + i_Q_dot_1*x192 + i_Q_dot_4*x191 + i_Q_dot_7*x193 + x117*x882 + x126*x884 + x77*x880 + x885*x925 + x886*x919 + x887*x931
+    del x427, x435, x448
+    x933 = i_Q_0*x489 + i_Q_1*x469 - i_Q_2*x483 + i_Q_3*x478 + i_Q_4*x550 - i_Q_5*x472 + i_Q_6*x466 + i_Q_7*x567 - i_Q_8*x480 + i_Q_dot_1*x181 + i_Q_dot_4*x184 + i_Q_dot_7*x180 + x117*x827 + x126*x829 + x77*x825 + x830*x925 + x855*x919 + x867*x931
+    del x466, x478, x489
+    x934 = i_Q_0*x520 + i_Q_1*x507 - i_Q_2*x514 + i_Q_3*x511 + i_Q_4*x556 - i_Q_5*x501 + i_Q_6*x499 + i_Q_7*x579 - i_Q_8*x497 + i_Q_dot_1*x169 + i_Q_dot_4*x166 + i_Q_dot_7*x163 + x117*x891 + x126*x893 + x77*x889 + x894*x925 + x895*x919 + x896*x931
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x499, x511, x520, x919, x925, x931
+    x935 = x400*x903 + x405*x904 + x410*x905 + x456*x932 + x492*x933 + x524*x934
+    x936 = x526*x935
+    x937 = i_Q_0*x84 + i_Q_1*x118 + i_Q_2*x127
+    x938 = i_Q_3*x84 + i_Q_4*x118 + i_Q_5*x127
+    x939 = i_Q_6*x84 + i_Q_7*x118 + i_Q_8*x127
+    x940 = J_01*x937 + J_11*x938 + J_12*x939 + x828
+    del x828
+    x941 = J_02*x937 + J_12*x938 + J_22*x939 + x883
+    del x883
+    x942 = J_00*x937 + J_01*x938 + J_02*x939 + x892
+    del x892, x937, x938, x939
+    x943 = x847 + x911
+    del x847, x911
+    x944 = -J_22*W1_1
+    x945 = x94 + x944 + 2.0*x95 + x96
+    del x94, x96
+    x946 = -J_22*W1_0
+    x947 = -x102 - 2.0*x103 - x104 - x946
+    del x104
+    x948 = x115*x947 + x124*x943 + x66*x945
+    x949 = (x127*x127) + x47*x872 + x49*x928 + x51*(-x870 - x926) + x845 + x910 + x948
+    del x845, x870, x872, x910, x926, x928
+    x950 = x57*x945 + x62*x947 + x66*x943
+    x951 = x308 + x950
+    x952 = x118*x77 + x127*x84 + x47*x839 + x49*x921 + x51*(-x834 - x920) + x67*x84 + x951
+    del x834, x839, x920, x921
+    x953 = -x372
+    x954 = x114*x947 + x115*x943 + x62*x945
+    del x945, x947
+    x955 = x953 + x954
+    x956 = x116*x84 + x117*x118 + x118*x127 + x47*x861 + x49*x909 + x51*(-x858 - x906) + x955
+    del x47, x49, x51, x858, x861, x906, x909
+    x957 = -i_Q_0*x486 + i_Q_1*x483 + i_Q_2*x469 - i_Q_3*x475 + i_Q_4*x472 + i_Q_5*x550 - i_Q_6*x464 + i_Q_7*x480 + i_Q_8*x567 + i_Q_dot_2*x181 + i_Q_dot_5*x184 + i_Q_dot_8*x180 + x118*x827 + x127*x829 + x825*x84 + x830*x952 + x855*x956 + x867*x949
+    del x180, x181, x184, x464, x469, x472, x475, x480, x483, x486, x550, x567
+    x958 = -i_Q_0*x452 + i_Q_1*x445 + i_Q_2*x438 - i_Q_3*x431 + i_Q_4*x441 + i_Q_5*x540 - i_Q_6*x423 + i_Q_7*x419 + i_Q_8*x572 + i_Q_dot_2*x192 + i_Q_dot_5*x191 + i_Q_dot_8*x193 + x118*x882 + x127*x884 + x84*x880 + x885*x952 + x886*x956 + x887*x949
+    del x191, x192, x193, x419, x423, x431, x438, x441, x445, x452, x540, x572
+    x959 = -i_Q_0*x517 + i_Q_1*x514 + i_Q_2*x507 - i_Q_3*x503 + i_Q_4*x501 + i_Q_5*x556 - i_Q_6*x509 + i_Q_7*x497 + i_Q_8*x579 + i_Q_dot_2*x169 + i_Q_dot_5*x166 + i_Q_dot_8*x163 + x118*x891 + x127*x893 + x84*x889 + x894*x952 + x895*x956 + x896*x949
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x163, x166, x169, x497, x501, x503, x507, x509, x514, x517, x556, x579, x949, x952, x956
+    x960 = x400*x940 + x405*x941 + x410*x942 + x456*x958 + x492*x957 + x524*x959
+    x961 = x526*x960
+    x962 = x52 - x54
+    x963 = J_00*W0_2
+    x964 = x24 + x71 - x963
+    del x24, x71
+    x965 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x966 = x57*x962 + x62*x964 + x66*x965
+    x967 = x67 + x966
+    x968 = -x286
+    x969 = x114*x964 + x115*x965 + x62*x962
+    x970 = x968 + x969
+    x971 = x116 + x970
+    x972 = x115*x964 + x124*x965 + x66*x962
+    del x964, x965
+    x973 = x285 + x972
+    x974 = x125 + x973
+    x975 = x825 + x830*x967 + x855*x971 + x867*x974
+    del x825
+    x976 = x880 + x885*x967 + x886*x971 + x887*x974
+    del x880
+    x977 = x889 + x894*x967 + x895*x971 + x896*x974
+    del x889, x967, x971, x974
+    x978 = x400*x830 + x405*x885 + x410*x894 + x456*x976 + x492*x975 + x524*x977
+    x979 = x526*x978
+    x980 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x981 = -x68
+    del x68
+    x982 = -x52 - x981
+    del x52
+    x983 = -J_11*W0_0
+    x984 = x38 + x82 + x983
+    del x38, x82
+    x985 = x57*x980 + x62*x982 + x66*x984
+    x986 = x286 + x985
+    x987 = x77 + x986
+    x988 = x114*x982 + x115*x984 + x62*x980
+    x989 = x117 + x988
+    x990 = -x371
+    x991 = x115*x982 + x124*x984 + x66*x980
+    del x980, x984
+    x992 = x990 + x991
+    x993 = x126 + x992
+    x994 = x827 + x830*x987 + x855*x989 + x867*x993
+    del x827
+    x995 = x882 + x885*x987 + x886*x989 + x887*x993
+    del x882
+    x996 = x891 + x894*x987 + x895*x989 + x896*x993
+    del x891, x987, x989, x993
+    x997 = x400*x855 + x405*x886 + x410*x895 + x456*x995 + x492*x994 + x524*x996
+    x998 = x526*x997
+    x999 = -x285
+    x1000 = -J_22*W0_1
+    x1001 = x1000 + x27 + x29 + x64
+    del x29, x64
+    x1002 = -J_22*W0_0
+    x1003 = -x1002 - x35 - x37 - x74
+    del x37, x74
+    x1004 = x54 + x981
+    del x54, x981
+    x1005 = x1001*x57 + x1003*x62 + x1004*x66
+    x1006 = x1005 + x999
+    x1007 = x1006 + x84
+    x1008 = x1001*x62 + x1003*x114 + x1004*x115
+    x1009 = x1008 + x371
+    x1010 = x1009 + x118
+    x1011 = x1001*x66 + x1003*x115 + x1004*x124
+    del x1001, x1003
+    x1012 = x1011 + x127
+    x1013 = x1007*x830 + x1010*x855 + x1012*x867 + x829
+    del x829
+    x1014 = x1007*x885 + x1010*x886 + x1012*x887 + x884
+    del x884
+    x1015 = x1007*x894 + x1010*x895 + x1012*x896 + x893
+    del x893, x1007, x1010, x1012
+    x1016 = x1013*x492 + x1014*x456 + x1015*x524 + x400*x867 + x405*x887 + x410*x896
+    del x400, x405, x410
+    x1017 = x1016*x526
+    x1018 = x456*x885 + x492*x830 + x524*x894
+    x1019 = x1018*x526
+    x1020 = x456*x886 + x492*x855 + x524*x895
+    x1021 = x1020*x526
+    x1022 = x456*x887 + x492*x867 + x524*x896
+    del x456, x492, x524
+    x1023 = x1022*x526
+    x1024 = M_max*x211
+    del x211
+    x1025 = x1024*x409
+    x1026 = x1024*x404
+    x1027 = x1024*x398 + x408
+    x1028 = x1024*x455
+    x1029 = x1024*x523
+    x1030 = x1024*x491 + x522
+    x1031 = x1025*x406 + x1026*x403 + x1027*x395 + x1028*x453 + x1029*x521 + x1030*x490
+    x1032 = x1031*x526
+    x1033 = x1025*x532 + x1026*x531 + x1027*x528 + x1028*x544 + x1029*x557 + x1030*x551
+    x1034 = x1033*x526
+    x1035 = x1025*x562 + x1026*x560 + x1027*x561 + x1028*x573 + x1029*x580 + x1030*x568
+    x1036 = x1035*x526
+    x1037 = x1025*x591 + x1026*x590 + x1027*x587 + x1028*x598 + x1029*x600 + x1030*x599
+    x1038 = x1037*x526
+    x1039 = x1025*x607 + x1026*x606 + x1027*x603 + x1028*x611 + x1029*x613 + x1030*x612
+    x1040 = x1039*x526
+    x1041 = x1025*x618 + x1026*x616 + x1027*x617 + x1028*x620 + x1029*x621 + x1030*x619
+    x1042 = x1041*x526
+    x1043 = x1025*x632 + x1026*x631 + x1027*x628 + x1028*x639 + x1029*x641 + x1030*x640
+    x1044 = x1043*x526
+    x1045 = x1025*x648 + x1026*x647 + x1027*x644 + x1028*x652 + x1029*x654 + x1030*x653
+    x1046 = x1045*x526
+    x1047 = x1025*x659 + x1026*x657 + x1027*x658 + x1028*x661 + x1029*x662 + x1030*x660
+    x1048 = x1047*x526
+    x1049 = x1025*x152 + x1026*x188 + x1027*x178 + x1028*x666 + x1029*x672 + x1030*x669
+    x1050 = x1049*x526
+    x1051 = x1025*x158 + x1026*x190 + x1027*x173 + x1028*x677 + x1029*x679 + x1030*x676
+    x1052 = x1051*x526
+    x1053 = x1025*x161 + x1026*x186 + x1027*x176 + x1028*x682 + x1029*x684 + x1030*x683
+    x1054 = x1053*x526
+    x1055 = x1024*x690 + x1028*x691 + x1029*x693 + x1030*x692
+    x1056 = x1055*x526
+    x1057 = x1024*x696 + x1028*x697 + x1029*x699 + x1030*x698 + x688
+    x1058 = x1057*x526 + x687
+    x1059 = x1024*x702 + x1028*x703 + x1029*x705 + x1030*x704
+    del x1024
+    x1060 = x1059*x526
+    x1061 = x1025*x712 + x1026*x711 + x1027*x709 + x1028*x723 + x1029*x724 + x1030*x722
+    x1062 = x1061*x526
+    x1063 = x1025*x730 + x1026*x729 + x1027*x727 + x1028*x731 + x1029*x733 + x1030*x732
+    x1064 = x1063*x526
+    x1065 = x1025*x738 + x1026*x736 + x1027*x737 + x1028*x740 + x1029*x741 + x1030*x739
+    x1066 = x1065*x526
+    x1067 = x1025*x748 + x1026*x747 + x1027*x745 + x1028*x759 + x1029*x760 + x1030*x758
+    x1068 = x1067*x526
+    x1069 = x1025*x766 + x1026*x765 + x1027*x763 + x1028*x767 + x1029*x769 + x1030*x768
+    x1070 = x1069*x526
+    x1071 = x1025*x774 + x1026*x772 + x1027*x773 + x1028*x776 + x1029*x777 + x1030*x775
+    x1072 = x1071*x526
+    x1073 = x1025*x784 + x1026*x783 + x1027*x781 + x1028*x795 + x1029*x796 + x1030*x794
+    x1074 = x1073*x526
+    x1075 = x1025*x802 + x1026*x801 + x1027*x799 + x1028*x803 + x1029*x805 + x1030*x804
+    x1076 = x1075*x526
+    x1077 = x1025*x810 + x1026*x808 + x1027*x809 + x1028*x812 + x1029*x813 + x1030*x811
+    x1078 = x1077*x526
+    x1079 = x1025*x824 + x1026*x822 + x1027*x820 + x1028*x888 + x1029*x897 + x1030*x879
+    x1080 = x1079*x526
+    x1081 = x1025*x905 + x1026*x904 + x1027*x903 + x1028*x932 + x1029*x934 + x1030*x933
+    x1082 = x1081*x526
+    x1083 = x1025*x942 + x1026*x941 + x1027*x940 + x1028*x958 + x1029*x959 + x1030*x957
+    x1084 = x1083*x526
+    x1085 = x1025*x894 + x1026*x885 + x1027*x830 + x1028*x976 + x1029*x977 + x1030*x975
+    x1086 = x1085*x526
+    x1087 = x1025*x895 + x1026*x886 + x1027*x855 + x1028*x995 + x1029*x996 + x1030*x994
+    x1088 = x1087*x526
+    x1089 = x1013*x1030 + x1014*x1028 + x1015*x1029 + x1025*x896 + x1026*x887 + x1027*x867
+    del x1025, x1026, x1027
+    x1090 = x1089*x526
+    x1091 = x1028*x885 + x1029*x894 + x1030*x830
+    x1092 = x1091*x526
+    x1093 = x1028*x886 + x1029*x895 + x1030*x855
+    x1094 = x1093*x526
+    x1095 = x1028*x887 + x1029*x896 + x1030*x867
+    del x1028, x1029, x1030
+    x1096 = x1095*x526
+    x1097 = M_max*x212
+    del x212
+    x1098 = x1097*x409
+    del x409
+    x1099 = x1097*x398
+    del x398
+    x1100 = x1097*x404 + x408
+    del x404, x408
+    x1101 = x1097*x491
+    del x491
+    x1102 = x1097*x523
+    del x523
+    x1103 = x1097*x455 + x522
+    del x455, x522
+    x1104 = x1098*x406 + x1099*x395 + x1100*x403 + x1101*x490 + x1102*x521 + x1103*x453
+    del x395, x403, x406, x453, x490, x521
+    x1105 = x1104*x526
+    x1106 = x1098*x532 + x1099*x528 + x1100*x531 + x1101*x551 + x1102*x557 + x1103*x544
+    del x528, x531, x532, x544, x551, x557
+    x1107 = x1106*x526
+    x1108 = x1098*x562 + x1099*x561 + x1100*x560 + x1101*x568 + x1102*x580 + x1103*x573
+    del x560, x561, x562, x568, x573, x580
+    x1109 = x1108*x526
+    x1110 = x1098*x591 + x1099*x587 + x1100*x590 + x1101*x599 + x1102*x600 + x1103*x598
+    del x587, x590, x591, x598, x599, x600
+    x1111 = x1110*x526
+    x1112 = x1098*x607 + x1099*x603 + x1100*x606 + x1101*x612 + x1102*x613 + x1103*x611
+    del x603, x606, x607, x611, x612, x613
+    x1113 = x1112*x526
+    x1114 = x1098*x618 + x1099*x617 + x1100*x616 + x1101*x619 + x1102*x621 + x1103*x620
+    del x616, x617, x618, x619, x620, x621
+    x1115 = x1114*x526
+    x1116 = x1098*x632 + x1099*x628 + x1100*x631 + x1101*x640 + x1102*x641 + x1103*x639
+    del x628, x631, x632, x639, x640, x641
+    x1117 = x1116*x526
+    x1118 = x1098*x648 + x1099*x644 + x1100*x647 + x1101*x653 + x1102*x654 + x1103*x652
+    del x644, x647, x648, x652, x653, x654
+    x1119 = x1118*x526
+    x1120 = x1098*x659 + x1099*x658 + x1100*x657 + x1101*x660 + x1102*x662 + x1103*x661
+    del x657, x658, x659, x660, x661, x662
+    x1121 = x1120*x526
+    x1122 = x1098*x152 + x1099*x178 + x1100*x188 + x1101*x669 + x1102*x672 + x1103*x666
+    del x152, x178, x188, x666, x669, x672
+    x1123 = x1122*x526
+    x1124 = x1098*x158 + x1099*x173 + x1100*x190 + x1101*x676 + x1102*x679 + x1103*x677
+    del x158, x173, x190, x676, x677, x679
+    x1125 = x1124*x526
+    x1126 = x1098*x161 + x1099*x176 + x1100*x186 + x1101*x683 + x1102*x684 + x1103*x682
+    del x161, x176, x186, x682, x683, x684
+    x1127 = x1126*x526
+    x1128 = x1097*x690 + x1101*x692 + x1102*x693 + x1103*x691
+    del x690, x691, x692, x693
+    x1129 = x1128*x526
+    x1130 = x1097*x696 + x1101*x698 + x1102*x699 + x1103*x697
+    del x696, x697, x698, x699
+    x1131 = x1130*x526
+    x1132 = x1097*x702 + x1101*x704 + x1102*x705 + x1103*x703 + x688
+    del x688, x702, x703, x704, x705, x1097
+    x1133 = x1132*x526 + x687
+    del x687
+    x1134 = x1098*x712 + x1099*x709 + x1100*x711 + x1101*x722 + x1102*x724 + x1103*x723
+    del x709, x711, x712, x722, x723, x724
+    x1135 = x1134*x526
+    x1136 = x1098*x730 + x1099*x727 + x1100*x729 + x1101*x732 + x1102*x733 + x1103*x731
+    del x727, x729, x730, x731, x732, x733
+    x1137 = x1136*x526
+    x1138 = x1098*x738 + x1099*x737 + x1100*x736 + x1101*x739 + x1102*x741 + x1103*x740
+    del x736, x737, x738, x739, x740, x741
+    x1139 = x1138*x526
+    x1140 = x1098*x748 + x1099*x745 + x1100*x747 + x1101*x758 + x1102*x760 + x1103*x759
+    del x745, x747, x748, x758, x759, x760
+    x1141 = x1140*x526
+    x1142 = x1098*x766 + x1099*x763 + x1100*x765 + x1101*x768 + x1102*x769 + x1103*x767
+    del x763, x765, x766, x767, x768, x769
+    x1143 = x1142*x526
+    x1144 = x1098*x774 + x1099*x773 + x1100*x772 + x1101*x775 + x1102*x777 + x1103*x776
+    del x772, x773, x774, x775, x776, x777
+    x1145 = x1144*x526
+    x1146 = x1098*x784 + x1099*x781 + x1100*x783 + x1101*x794 + x1102*x796 + x1103*x795
+    del x781, x783, x784, x794, x795, x796
+    x1147 = x1146*x526
+    x1148 = x1098*x802 + x1099*x799 + x1100*x801 + x1101*x804 + x1102*x805 + x1103*x803
+    del x799, x801, x802, x803, x804, x805
+    x1149 = x1148*x526
+    x1150 = x1098*x810 + x1099*x809 + x1100*x808 + x1101*x811 + x1102*x813 + x1103*x812
+    del x808, x809, x810, x811, x812, x813
+    x1151 = x1150*x526
+    x1152 = x1098*x824 + x1099*x820 + x1100*x822 + x1101*x879 + x1102*x897 + x1103*x888
+    del x820, x822, x824, x879, x888, x897
+    x1153 = x1152*x526
+    x1154 = x1098*x905 + x1099*x903 + x1100*x904 + x1101*x933 + x1102*x934 + x1103*x932
+    del x903, x904, x905, x932, x933, x934
+    x1155 = x1154*x526
+    x1156 = x1098*x942 + x1099*x940 + x1100*x941 + x1101*x957 + x1102*x959 + x1103*x958
+    del x940, x941, x942, x957, x958, x959
+    x1157 = x1156*x526
+    x1158 = x1098*x894 + x1099*x830 + x1100*x885 + x1101*x975 + x1102*x977 + x1103*x976
+    del x975, x976, x977
+    x1159 = x1158*x526
+    x1160 = x1098*x895 + x1099*x855 + x1100*x886 + x1101*x994 + x1102*x996 + x1103*x995
+    del x994, x995, x996
+    x1161 = x1160*x526
+    x1162 = x1013*x1101 + x1014*x1103 + x1015*x1102 + x1098*x896 + x1099*x867 + x1100*x887
+    del x1013, x1014, x1015, x1098, x1099, x1100
+    x1163 = x1162*x526
+    x1164 = x1101*x830 + x1102*x894 + x1103*x885
+    del x830, x885, x894
+    x1165 = x1164*x526
+    x1166 = x1101*x855 + x1102*x895 + x1103*x886
+    del x855, x886, x895
+    x1167 = x1166*x526
+    x1168 = x1101*x867 + x1102*x896 + x1103*x887
+    del x867, x887, x896, x1101, x1102, x1103
+    x1169 = x1168*x526
+    x1170 = Jinv_00*x222
+    x1171 = K*x1170
+    x1172 = x526*x859
+    x1173 = x526*x873
+    x1174 = J_11*Jinv_01
+    x1175 = J_22*Jinv_02
+    x1176 = Jinv_01*x222
+    x1177 = K*x1176
+    x1178 = Jinv_02*x222
+    x1179 = K*x264
+    x1180 = x1171*x262 + x1177*x263 + x1178*x1179 + x259*(J_00*x1171 + x1172 + x1173) + x260*(x1174*x526 + x526*x835 + x526*x836) + x261*(x1175*x526 + x526*x840 + x526*x841)
+    del x1171
+    x1181 = J_11*Jinv_11
+    x1182 = x526*x860
+    x1183 = J_22*Jinv_12
+    x1184 = Jinv_11*x222
+    x1185 = K*x263
+    x1186 = Jinv_12*x222
+    x1187 = x1177*x262 + x1179*x1186 + x1184*x1185 + x259*(J_00*x1177 + x526*x869 + x526*x907) + x260*(x1172 + x1181*x526 + x1182) + x261*(x1183*x526 + x526*x833 + x526*x862)
+    del x1172, x1177
+    x1188 = K*x1178
+    x1189 = J_22*Jinv_22
+    x1190 = Jinv_22*x222
+    del x222
+    x1191 = x1179*x1190 + x1185*x1186 + x1188*x262 + x259*(J_00*x1188 + x526*x856 + x526*x927) + x260*(J_11*K*x1186 + x526*x831 + x526*x871) + x261*(x1173 + x1182 + x1189*x526)
+    del x526, x1173, x1179, x1182, x1185, x1188
+    x1192 = x1031*x1187 + x1104*x1191 + x1180*x525
+    x1193 = x1033*x1187 + x1106*x1191 + x1180*x558
+    x1194 = x1035*x1187 + x1108*x1191 + x1180*x581
+    x1195 = x1037*x1187 + x1110*x1191 + x1180*x601
+    x1196 = x1039*x1187 + x1112*x1191 + x1180*x614
+    x1197 = x1041*x1187 + x1114*x1191 + x1180*x622
+    x1198 = x1043*x1187 + x1116*x1191 + x1180*x642
+    x1199 = x1045*x1187 + x1118*x1191 + x1180*x655
+    x1200 = x1047*x1187 + x1120*x1191 + x1180*x663
+    x1201 = J_01*x232
+    x1202 = J_02*x236
+    x1203 = x1201 - x1202
+    x1204 = -J_00*x232 + 2.0*x241 + x244
+    del x244
+    x1205 = J_00*x236 - 2.0*x246 - x249
+    del x249
+    x1206 = -x1203*x57 - x1204*x62 - x1205*x66
+    x1207 = (0.5)*x229
+    del x229
+    x1208 = (0.5)*x230
+    del x230
+    x1209 = (0.5)*x231
+    del x231
+    x1210 = -x114*x1204 - x115*x1205 - x1203*x62 - x1207 - x1208 - x1209
+    x1211 = (0.5)*x233 + (0.5)*x234 + (0.5)*x235
+    del x233, x234, x235
+    x1212 = -x115*x1204 - x1203*x66 - x1205*x124 + x1211
+    del x1203, x1204, x1205
+    x1213 = x1049*x1187 + x1122*x1191 + x1180*x673 + x1206*x262 + x1210*x263 + x1212*x264 + x259*(J_00*x1206 + J_01*x1210 + J_02*x1212) + x260*(J_01*x1206 + J_11*x1210 + J_12*x1212) + x261*(J_02*x1206 + J_12*x1210 + J_22*x1212)
+    del x1206, x1210, x1212
+    x1214 = -J_12*x240
+    x1215 = -x1201 - x1214
+    del x1201
+    x1216 = -J_11*x240 + 2.0*x252 + x255
+    del x255
+    x1217 = J_11*x232 - x241 - 2.0*x242 - x243
+    del x232, x241, x242, x243
+    x1218 = -x114*x1215 - x115*x1216 - x1217*x62
+    x1219 = x1207 + x1208 + x1209 - x1215*x62 - x1216*x66 - x1217*x57
+    del x1207, x1208, x1209
+    x1220 = (0.5)*x237 + (0.5)*x238 + (0.5)*x239
+    del x237, x238, x239
+    x1221 = -x115*x1215 - x1216*x124 - x1217*x66 - x1220
+    del x1215, x1216, x1217
+    x1222 = x1051*x1187 + x1124*x1191 + x1180*x680 + x1218*x263 + x1219*x262 + x1221*x264 + x259*(J_00*x1219 + J_01*x1218 + J_02*x1221) + x260*(J_01*x1219 + J_11*x1218 + J_12*x1221) + x261*(J_02*x1219 + J_12*x1218 + J_22*x1221)
+    del x1218, x1219, x1221
+    x1223 = x1202 + x1214
+    del x1202, x1214
+    x1224 = -J_22*x236 + x246 + x247 + 2.0*x248
+    del x236, x246, x247, x248
+    x1225 = J_22*x240 - x252 - x253 - 2.0*x254
+    del x240, x252, x253, x254
+    x1226 = -x115*x1225 - x1223*x124 - x1224*x66
+    x1227 = -x1211 - x1223*x66 - x1224*x57 - x1225*x62
+    del x1211
+    x1228 = -x114*x1225 - x115*x1223 + x1220 - x1224*x62
+    del x1220, x1223, x1224, x1225
+    x1229 = x1053*x1187 + x1126*x1191 + x1180*x685 + x1226*x264 + x1227*x262 + x1228*x263 + x259*(J_00*x1227 + J_01*x1228 + J_02*x1226) + x260*(J_01*x1227 + J_11*x1228 + J_12*x1226) + x261*(J_02*x1227 + J_12*x1228 + J_22*x1226)
+    del x1226, x1227, x1228
+    x1230 = Omega_2*x62
+    x1231 = Omega_1*x66
+    x1232 = Jinv_01*x9
+    x1233 = x1175 + x840 + x841
+    del x840, x841, x1175
+    x1234 = Jinv_02*x4
+    x1235 = x1174 + x835 + x836
+    del x835, x836, x1174
+    x1236 = -Omega_1*x1233 + Omega_2*x1235 - x1232 + x1234
+    x1237 = J_00*Jinv_00 + x859 + x873
+    x1238 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1233 - Omega_2*x1237
+    del x1233
+    x1239 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1235 + Omega_1*x1237
+    del x1235, x1237
+    x1240 = -x1170 - x1230 + x1231 - x1236*x57 - x1238*x62 - x1239*x66
+    del x1170
+    x1241 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1238 - x115*x1239 - x1176 - x1236*x62
+    x1242 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1238 - x1178 - x1236*x66 - x1239*x124
+    del x1236, x1238, x1239
+    x1243 = x1055*x1187 + x1128*x1191 + x1180*x694 + x1240*x262 + x1241*x263 + x1242*x264 + x259*(J_00*x1240 + J_01*x1241 + J_02*x1242) + x260*(J_01*x1240 + J_11*x1241 + J_12*x1242) + x261*(J_02*x1240 + J_12*x1241 + J_22*x1242)
+    del x1240, x1241, x1242
+    x1244 = x1183 + x833 + x862
+    del x833, x862, x1183
+    x1245 = x1181 + x859 + x860
+    del x859, x1181
+    x1246 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1244 + Omega_2*x1245
+    x1247 = -Jinv_12*x16
+    x1248 = J_00*Jinv_01 + x869 + x907
+    del x869, x907
+    x1249 = Omega_0*x1244 - Omega_2*x1248 + x1232 + x1247
+    del x1232, x1244
+    x1250 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1245 + Omega_1*x1248
+    del x1245, x1248
+    x1251 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1176 - x1246*x57 - x1249*x62 - x1250*x66
+    del x1176
+    x1252 = Omega_0*x115
+    x1253 = -x114*x1249 - x115*x1250 - x1184 + x1230 - x1246*x62 - x1252
+    del x1184, x1230
+    x1254 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1249 - x1186 - x124*x1250 - x1246*x66
+    del x1246, x1249, x1250
+    x1255 = x1057*x1187 + x1130*x1191 + x1180*x700 + x1251*x262 + x1253*x263 + x1254*x264 + x259*(J_00*x1251 + J_01*x1253 + J_02*x1254) + x260*(J_01*x1251 + J_11*x1253 + J_12*x1254) + x261*(J_02*x1251 + J_12*x1253 + J_22*x1254)
+    del x1251, x1253, x1254
+    x1256 = x1189 + x860 + x873
+    del x860, x873, x1189
+    x1257 = J_11*Jinv_12 + x831 + x871
+    del x831, x871
+    x1258 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1256 + Omega_2*x1257
+    del x4
+    x1259 = J_00*Jinv_02 + x856 + x927
+    del x856, x927
+    x1260 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1256 - Omega_2*x1259
+    del x9, x16, x1256
+    x1261 = -Omega_0*x1257 + Omega_1*x1259 - x1234 - x1247
+    del x1234, x1247, x1257, x1259
+    x1262 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1178 - x1258*x57 - x1260*x62 - x1261*x66
+    del x1178
+    x1263 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1260 - x115*x1261 - x1186 - x1258*x62
+    del x1186
+    x1264 = -x115*x1260 - x1190 - x1231 - x124*x1261 + x1252 - x1258*x66
+    del x1190, x1231, x1252, x1258, x1260, x1261
+    x1265 = x1059*x1187 + x1132*x1191 + x1180*x706 + x1262*x262 + x1263*x263 + x1264*x264 + x259*(J_00*x1262 + J_01*x1263 + J_02*x1264) + x260*(J_01*x1262 + J_11*x1263 + J_12*x1264) + x261*(J_02*x1262 + J_12*x1263 + J_22*x1264)
+    del x259, x260, x261, x262, x263, x264, x1262, x1263, x1264
+    x1266 = x1061*x1187 + x1134*x1191 + x1180*x725
+    x1267 = x1063*x1187 + x1136*x1191 + x1180*x734
+    x1268 = x1065*x1187 + x1138*x1191 + x1180*x742
+    x1269 = x1067*x1187 + x1140*x1191 + x1180*x761
+    x1270 = x1069*x1187 + x1142*x1191 + x1180*x770
+    x1271 = x1071*x1187 + x1144*x1191 + x1180*x778
+    x1272 = x1073*x1187 + x1146*x1191 + x1180*x797
+    x1273 = x1075*x1187 + x1148*x1191 + x1180*x806
+    x1274 = x1077*x1187 + x1150*x1191 + x1180*x814
+    x1275 = x1079*x1187 + x1152*x1191 + x1180*x898
+    x1276 = x1081*x1187 + x1154*x1191 + x1180*x935
+    x1277 = x1083*x1187 + x1156*x1191 + x1180*x960
+    x1278 = x1085*x1187 + x1158*x1191 + x1180*x978
+    x1279 = x1087*x1187 + x1160*x1191 + x1180*x997
+    x1280 = x1016*x1180 + x1089*x1187 + x1162*x1191
+    x1281 = x1018*x1180 + x1091*x1187 + x1164*x1191
+    x1282 = x1020*x1180 + x1093*x1187 + x1166*x1191
+    x1283 = x1022*x1180 + x1095*x1187 + x1168*x1191
+    del x1180, x1187, x1191
+    x1284 = 2.0*x266 + 2.0*x267 + 2.0*x268
+    del x266, x267, x268
+    x1285 = 2.0*x269 + 2.0*x270 + 2.0*x271
+    del x269, x270, x271
+    x1286 = 2.0*x272 + 2.0*x273 + 2.0*x274
+    del x272, x273, x274
+    x1287 = x1031*x1285 + x1104*x1286 + x1284*x525
+    del x525, x1031, x1104
+    x1288 = x1033*x1285 + x1106*x1286 + x1284*x558
+    del x558, x1033, x1106
+    x1289 = x1035*x1285 + x1108*x1286 + x1284*x581
+    del x581, x1035, x1108
+    x1290 = x1037*x1285 + x1110*x1286 + x1284*x601
+    del x601, x1037, x1110
+    x1291 = x1039*x1285 + x1112*x1286 + x1284*x614
+    del x614, x1039, x1112
+    x1292 = x1041*x1285 + x1114*x1286 + x1284*x622
+    del x622, x1041, x1114
+    x1293 = x1043*x1285 + x1116*x1286 + x1284*x642
+    del x642, x1043, x1116
+    x1294 = x1045*x1285 + x1118*x1286 + x1284*x655
+    del x655, x1045, x1118
+    x1295 = x1047*x1285 + x1120*x1286 + x1284*x663
+    del x663, x1047, x1120
+    x1296 = x1049*x1285 + x1122*x1286 + x1284*x673
+    del x673, x1049, x1122
+    x1297 = x1051*x1285 + x1124*x1286 + x1284*x680
+    del x680, x1051, x1124
+    x1298 = x1053*x1285 + x1126*x1286 + x1284*x685
+    del x685, x1053, x1126
+    x1299 = x1055*x1285 + x1128*x1286 + x1284*x694
+    del x694, x1055, x1128
+    x1300 = x1057*x1285 + x1130*x1286 + x1284*x700
+    del x700, x1057, x1130
+    x1301 = x1059*x1285 + x1132*x1286 + x1284*x706
+    del x706, x1059, x1132
+    x1302 = x1061*x1285 + x1134*x1286 + x1284*x725
+    del x725, x1061, x1134
+    x1303 = x1063*x1285 + x1136*x1286 + x1284*x734
+    del x734, x1063, x1136
+    x1304 = x1065*x1285 + x1138*x1286 + x1284*x742
+    del x742, x1065, x1138
+    x1305 = x1067*x1285 + x1140*x1286 + x1284*x761
+    del x761, x1067, x1140
+    x1306 = x1069*x1285 + x1142*x1286 + x1284*x770
+    del x770, x1069, x1142
+    x1307 = x1071*x1285 + x1144*x1286 + x1284*x778
+    del x778, x1071, x1144
+    x1308 = x1073*x1285 + x1146*x1286 + x1284*x797
+    del x797, x1073, x1146
+    x1309 = x1075*x1285 + x1148*x1286 + x1284*x806
+    del x806, x1075, x1148
+    x1310 = x1077*x1285 + x1150*x1286 + x1284*x814
+    del x814, x1077, x1150
+    x1311 = x1079*x1285 + x1152*x1286 + x1284*x898
+    del x898, x1079, x1152
+    x1312 = x1081*x1285 + x1154*x1286 + x1284*x935
+    del x935, x1081, x1154
+    x1313 = x1083*x1285 + x1156*x1286 + x1284*x960
+    del x960, x1083, x1156
+    x1314 = x1085*x1285 + x1158*x1286 + x1284*x978
+    del x978, x1085, x1158
+    x1315 = x1087*x1285 + x1160*x1286 + x1284*x997
+    del x997, x1087, x1160
+    x1316 = x1016*x1284 + x1089*x1285 + x1162*x1286
+    del x1016, x1089, x1162
+    x1317 = x1018*x1284 + x1091*x1285 + x1164*x1286
+    del x1018, x1091, x1164
+    x1318 = x1020*x1284 + x1093*x1285 + x1166*x1286
+    del x1020, x1093, x1166
+    x1319 = x1022*x1284 + x1095*x1285 + x1168*x1286
+    del x1022, x1095, x1168, x1284, x1285, x1286
+    x1320 = -W0_1
+    x1321 = -W0_2
+    x1322 = -W0_0
+    x1323 = W0_1*x308
+    x1324 = W0_2*x310
+    x1325 = J_01*W2_2
+    x1326 = J_02*W2_1
+    x1327 = x1325 - x1326
+    x1328 = -J_00*W2_2 + 2.0*x289 + x292
+    del x292
+    x1329 = J_00*W2_1 - 2.0*x294 - x297
+    del x297
+    x1330 = -x308 - x876
+    del x876
+    x1331 = -x864 - x922
+    del x864, x922
+    x1332 = -x125
+    x1333 = -x116
+    x1334 = J_01*x287
+    x1335 = J_12*W1_1 - x916
+    del x916
+    x1336 = J_02*x288
+    x1337 = -x944 - x95
+    del x95, x944
+    x1338 = W1_1*x31
+    x1339 = W1_2*x25
+    x1340 = -W0_1*x1337 + W0_2*x1335 + x1334 - x1336 + x1338 + x1339
+    x1341 = -x848
+    del x848
+    x1342 = -J_00*x287 + W0_0*x1337 - W0_2*x1341 + x110 + 2.0*x312 + x315
+    del x110, x315, x1337
+    x1343 = J_00*x288 - W0_0*x1335 + W0_1*x1341 - x107 - 2.0*x317 - x320
+    del x107, x320, x1335, x1341
+    x1344 = -x67
+    x1345 = J_02*x1344 + J_12*x1333 + J_22*x1332
+    x1346 = J_01*x1344 + J_11*x1333 + J_12*x1332
+    x1347 = -W1_1*x1345 + W1_2*x1346 + x1332*x98 - x1333*x92
+    x1348 = J_00*x1344 + J_01*x1333 + J_02*x1332
+    x1349 = W1_0*x1345 - W1_2*x1348 - x106*x1332 + x1344*x92
+    del x1345
+    x1350 = -W1_0*x1346 + W1_1*x1348 + x106*x1333 - x1344*x98
+    del x1346, x1348
+    x1351 = -x853
+    x1352 = J_01*x1351 + J_11*x1331 + J_12*x1330
+    x1353 = J_02*x1351 + J_12*x1331 + J_22*x1330
+    x1354 = J_01*x330
+    x1355 = J_02*x331
+    x1356 = -W0_1*x1353 + W0_2*x1352 + x1330*x31 - x1331*x25 + x1354 - x1355
+    x1357 = J_00*x1351 + J_01*x1331 + J_02*x1330
+    x1358 = -J_00*x330 + W0_0*x1353 - W0_2*x1357 - x1330*x39 + x1351*x25 + 2.0*x352 + x355
+    del x355, x1353
+    x1359 = J_00*x331 - W0_0*x1352 + W0_1*x1357 + x1331*x39 - x1351*x31 - 2.0*x357 - x360
+    del x360, x1352, x1357
+    x1360 = x1323 + x1324 + x1327*x57 + x1328*x62 + x1329*x66 + x1330*x285 - x1331*x286 - x1332*x308 + x1333*x310 + x1340*x57 + x1342*x62 + x1343*x66 + x1347*x57 + x1349*x62 + x1350*x66 - x1356*x57 - x1358*x62 - x1359*x66
+    x1361 = (0.5)*W2_2
+    x1362 = -J_12*W2_0
+    x1363 = -x1325 - x1362
+    del x1325
+    x1364 = -J_11*W2_0 + 2.0*x300 + x303
+    del x303
+    x1365 = J_11*W2_2 - x289 - 2.0*x290 - x291
+    del x289, x290, x291
+    x1366 = -x918
+    x1367 = (0.25)*x100
     del x100
-    x1725 = Jinv_02*x1724
-    x1726 = (0.25)*x108
+    x1368 = Jinv_02*x1367
+    x1369 = (0.25)*x108
     del x108
-    x1727 = Jinv_12*x1726
-    x1728 = (0.25)*x111
+    x1370 = Jinv_12*x1369
+    x1371 = (0.25)*x111
     del x111
-    x1729 = Jinv_22*x1728
-    x1730 = -x1290 - x1311
-    del x1290, x1311
-    x1731 = -x126
-    x1732 = -x117
-    x1733 = J_12*x557
-    x1734 = x103 + x1304
-    del x103, x1304
-    x1735 = x1207 - x88
-    del x88, x1207
-    x1736 = W1_0*x39
-    x1737 = W0_0*x1734 - W0_2*x1735 - x1691 + x1696 + x1733 + x1736
-    del x1691, x1696
-    x1738 = -J_11*x557 - W0_0*x1273 + W0_1*x1735 + 2.0*x569 + x572 + x99
-    del x99, x572, x1735
-    x1739 = J_11*x533 - W0_1*x1734 + W0_2*x1273 - x109 - x558 - 2.0*x559 - x560
-    del x109, x533, x558, x559, x560, x1273, x1734
-    x1740 = -x77
-    x1741 = J_02*x1740 + J_12*x1732 + J_22*x1731
-    x1742 = J_01*x1740 + J_11*x1732 + J_12*x1731
-    x1743 = -W1_1*x1741 + W1_2*x1742 + x1731*x98 - x1732*x92
-    x1744 = J_00*x1740 + J_01*x1732 + J_02*x1731
-    x1745 = W1_0*x1741 - W1_2*x1744 - x106*x1731 + x1740*x92
-    del x1741
-    x1746 = -W1_0*x1742 + W1_1*x1744 + x106*x1732 - x1740*x98
-    del x1742, x1744
-    x1747 = -x1284 - x556
-    del x1284
-    x1748 = J_00*x1747 + J_01*x1723 + J_02*x1730
-    x1749 = J_02*x1747 + J_12*x1723 + J_22*x1730
-    x1750 = -J_12*x597
-    x1751 = W0_0*x1749 - W0_2*x1748 - x1711 - x1730*x39 + x1747*x25 - x1750
-    del x1711
-    x1752 = J_01*x1747 + J_11*x1723 + J_12*x1730
-    x1753 = -J_11*x597 - W0_0*x1752 + W0_1*x1748 + x1723*x39 - x1747*x31 + 2.0*x609 + x612
-    del x612, x1748
-    x1754 = J_11*x576 - W0_1*x1749 + W0_2*x1752 - x1723*x25 + x1730*x31 - x598 - 2.0*x599 - x600
-    del x576, x598, x599, x600, x1749, x1752
-    x1755 = -0.75*x128 + (0.25)*x129 - x1718 + x1720*x62 + x1721*x66 + x1722*x57 - x1723*x532 - x1725 - x1727 - x1729 + x1730*x531 - x1731*x554 + x1732*x556 + x1737*x62 + x1738*x66 + x1739*x57 + x1743*x57 + x1745*x62 + x1746*x66 - x1751*x62 - x1753*x66 - x1754*x57
-    x1756 = (0.5)*W2_1
-    x1757 = x1683 + x1719
-    del x1683, x1719
-    x1758 = -J_22*W2_1 + x540 + x541 + 2.0*x542
-    del x540, x541, x542
-    x1759 = J_22*W2_0 - x546 - x547 - 2.0*x548
-    del x546, x547, x548
-    x1760 = -x1306
-    x1761 = Jinv_01*x1724
-    x1762 = Jinv_11*x1726
-    x1763 = Jinv_12*x1728
-    x1764 = -x1312 - x618
-    del x1312
-    x1765 = -x127
-    x1766 = -x118
-    x1767 = J_01*W1_0 - x1209
-    del x1209
-    x1768 = -x102 - x1275
-    del x102, x1275
-    x1769 = -W0_0*x1768 + W0_1*x1767 + x1693 + x1695 - x1733 + x1736
-    del x1693, x1695, x1733, x1736
-    x1770 = -x1301
-    del x1301
-    x1771 = -J_22*x534 - W0_1*x1770 + W0_2*x1768 - x101 + x563 + x564 + 2.0*x565
-    del x101, x534, x563, x564, x565, x1768
-    x1772 = J_22*x557 + W0_0*x1770 - W0_2*x1767 - x569 - x570 - 2.0*x571 - x93
-    del x93, x557, x569, x570, x571, x1767, x1770
-    x1773 = -x84
-    x1774 = J_02*x1773 + J_12*x1766 + J_22*x1765
-    x1775 = J_01*x1773 + J_11*x1766 + J_12*x1765
-    x1776 = -W1_1*x1774 + W1_2*x1775 + x1765*x98 - x1766*x92
-    x1777 = J_00*x1773 + J_01*x1766 + J_02*x1765
-    x1778 = W1_0*x1774 - W1_2*x1777 - x106*x1765 + x1773*x92
-    del x92, x1774
-    x1779 = -W1_0*x1775 + W1_1*x1777 + x106*x1766 - x1773*x98
-    del x98, x106, x1775, x1777
-    x1780 = -x1231 - x1308
-    del x1231, x1308
-    x1781 = J_00*x1780 + J_01*x1764 + J_02*x1760
-    x1782 = J_01*x1780 + J_11*x1764 + J_12*x1760
-    x1783 = -W0_0*x1782 + W0_1*x1781 + x1712 + x1750 + x1764*x39 - x1780*x31
-    del x1712, x1750
-    x1784 = J_02*x1780 + J_12*x1764 + J_22*x1760
-    x1785 = -J_22*x577 - W0_1*x1784 + W0_2*x1782 + x1760*x31 - x1764*x25 + x603 + x604 + 2.0*x605
-    del x577, x603, x604, x605, x1782
-    x1786 = J_22*x597 + W0_0*x1784 - W0_2*x1781 - x1760*x39 + x1780*x25 - x609 - x610 - 2.0*x611
-    del x597, x609, x610, x611, x1781, x1784
-    x1787 = (0.25)*x119 - 0.75*x120 + x1756 + x1757*x66 + x1758*x57 + x1759*x62 + x1760*x531 + x1761 + x1762 + x1763 - x1764*x532 - x1765*x554 + x1766*x556 + x1769*x66 + x1771*x57 + x1772*x62 + x1776*x57 + x1778*x62 + x1779*x66 - x1783*x66 - x1785*x57 - x1786*x62
-    x1788 = -0.5*(W0_1*W0_1)
-    x1789 = -0.5*(W0_2*W0_2)
-    x1790 = x1357 + x28
-    del x28, x1357
-    x1791 = W0_0*x1790 + W0_1*x39 - W0_2*x1320
-    x1792 = -x22 + x924
-    del x22, x924
-    x1793 = -W0_0*x1792 + W0_1*x1320 + x40
-    del x40, x1320
-    x1794 = W0_1*x31
-    x1795 = W0_2*x25
-    x1796 = -W0_1*x1790 + W0_2*x1792 - x1794 - x1795
-    del x1790, x1792
-    x1797 = -x1329 - x1356
-    del x1329, x1356
-    x1798 = -x1326 - x532
-    del x1326
-    x1799 = J_01*x553
-    x1800 = J_02*x555
-    x1801 = x1799 - x1800
-    x1802 = -J_00*x553 + 2.0*x579 + x582
-    del x582
-    x1803 = J_00*x555 - 2.0*x584 - x587
-    del x587
-    x1804 = -x1323
-    x1805 = J_02*x1804 + J_12*x1798 + J_22*x1797
-    x1806 = J_00*x1804 + J_01*x1798 + J_02*x1797
-    x1807 = W0_0*x1805 - W0_2*x1806 - x1797*x39 + x1804*x25
-    x1808 = J_01*x1804 + J_11*x1798 + J_12*x1797
-    x1809 = -W0_0*x1808 + W0_1*x1806 + x1798*x39 - x1804*x31
-    del x1806
-    x1810 = -W0_1*x1805 + W0_2*x1808 + x1797*x31 - x1798*x25
-    del x1805, x1808
-    x1811 = x1788 + x1789 + x1791*x62 + x1793*x66 + x1796*x57 + x1797*x531 - x1798*x532 + x1801*x57 + x1802*x62 + x1803*x66 - x1807*x62 - x1809*x66 - x1810*x57
-    x1812 = W0_0*x531
-    x1813 = (0.25)*x32
+    x1372 = Jinv_22*x1371
+    x1373 = -x929 - x953
+    del x929, x953
+    x1374 = -x126
+    x1375 = -x117
+    x1376 = J_12*x311
+    x1377 = x103 + x946
+    del x103, x946
+    x1378 = x849 - x88
+    del x88, x849
+    x1379 = W1_0*x39
+    x1380 = W0_0*x1377 - W0_2*x1378 - x1334 + x1339 + x1376 + x1379
+    del x1334, x1339
+    x1381 = -J_11*x311 - W0_0*x912 + W0_1*x1378 + 2.0*x323 + x326 + x99
+    del x99, x326, x1378
+    x1382 = J_11*x287 - W0_1*x1377 + W0_2*x912 - x109 - x312 - 2.0*x313 - x314
+    del x109, x287, x312, x313, x314, x912, x1377
+    x1383 = -x77
+    x1384 = J_02*x1383 + J_12*x1375 + J_22*x1374
+    x1385 = J_01*x1383 + J_11*x1375 + J_12*x1374
+    x1386 = -W1_1*x1384 + W1_2*x1385 + x1374*x98 - x1375*x92
+    x1387 = J_00*x1383 + J_01*x1375 + J_02*x1374
+    x1388 = W1_0*x1384 - W1_2*x1387 - x106*x1374 + x1383*x92
+    del x1384
+    x1389 = -W1_0*x1385 + W1_1*x1387 + x106*x1375 - x1383*x98
+    del x1385, x1387
+    x1390 = -x310 - x923
+    del x923
+    x1391 = J_00*x1390 + J_01*x1366 + J_02*x1373
+    x1392 = J_02*x1390 + J_12*x1366 + J_22*x1373
+    x1393 = -J_12*x351
+    x1394 = W0_0*x1392 - W0_2*x1391 - x1354 - x1373*x39 + x1390*x25 - x1393
+    del x1354
+    x1395 = J_01*x1390 + J_11*x1366 + J_12*x1373
+    x1396 = -J_11*x351 - W0_0*x1395 + W0_1*x1391 + x1366*x39 - x1390*x31 + 2.0*x363 + x366
+    del x366, x1391
+    x1397 = J_11*x330 - W0_1*x1392 + W0_2*x1395 - x1366*x25 + x1373*x31 - x352 - 2.0*x353 - x354
+    del x330, x352, x353, x354, x1392, x1395
+    x1398 = -0.75*x128 + (0.25)*x129 - x1361 + x1363*x62 + x1364*x66 + x1365*x57 - x1366*x286 - x1368 - x1370 - x1372 + x1373*x285 - x1374*x308 + x1375*x310 + x1380*x62 + x1381*x66 + x1382*x57 + x1386*x57 + x1388*x62 + x1389*x66 - x1394*x62 - x1396*x66 - x1397*x57
+    x1399 = (0.5)*W2_1
+    x1400 = x1326 + x1362
+    del x1326, x1362
+    x1401 = -J_22*W2_1 + x294 + x295 + 2.0*x296
+    del x294, x295, x296
+    x1402 = J_22*W2_0 - x300 - x301 - 2.0*x302
+    del x300, x301, x302
+    x1403 = -x948
+    x1404 = Jinv_01*x1367
+    x1405 = Jinv_11*x1369
+    x1406 = Jinv_12*x1371
+    x1407 = -x372 - x954
+    del x954
+    x1408 = -x127
+    x1409 = -x118
+    x1410 = J_01*W1_0 - x851
+    del x851
+    x1411 = -x102 - x914
+    del x102, x914
+    x1412 = -W0_0*x1411 + W0_1*x1410 + x1336 + x1338 - x1376 + x1379
+    del x1336, x1338, x1376, x1379
+    x1413 = -x943
+    del x943
+    x1414 = -J_22*x288 - W0_1*x1413 + W0_2*x1411 - x101 + x317 + x318 + 2.0*x319
+    del x101, x288, x317, x318, x319, x1411
+    x1415 = J_22*x311 + W0_0*x1413 - W0_2*x1410 - x323 - x324 - 2.0*x325 - x93
+    del x93, x311, x323, x324, x325, x1410, x1413
+    x1416 = -x84
+    x1417 = J_02*x1416 + J_12*x1409 + J_22*x1408
+    x1418 = J_01*x1416 + J_11*x1409 + J_12*x1408
+    x1419 = -W1_1*x1417 + W1_2*x1418 + x1408*x98 - x1409*x92
+    x1420 = J_00*x1416 + J_01*x1409 + J_02*x1408
+    x1421 = W1_0*x1417 - W1_2*x1420 - x106*x1408 + x1416*x92
+    del x92, x1417
+    x1422 = -W1_0*x1418 + W1_1*x1420 + x106*x1409 - x1416*x98
+    del x98, x106, x1418, x1420
+    x1423 = -x875 - x950
+    del x875, x950
+    x1424 = J_00*x1423 + J_01*x1407 + J_02*x1403
+    x1425 = J_01*x1423 + J_11*x1407 + J_12*x1403
+    x1426 = -W0_0*x1425 + W0_1*x1424 + x1355 + x1393 + x1407*x39 - x1423*x31
+    del x1355, x1393
+    x1427 = J_02*x1423 + J_12*x1407 + J_22*x1403
+    x1428 = -J_22*x331 - W0_1*x1427 + W0_2*x1425 + x1403*x31 - x1407*x25 + x357 + x358 + 2.0*x359
+    del x331, x357, x358, x359, x1425
+    x1429 = J_22*x351 + W0_0*x1427 - W0_2*x1424 - x1403*x39 + x1423*x25 - x363 - x364 - 2.0*x365
+    del x351, x363, x364, x365, x1424, x1427
+    x1430 = (0.25)*x119 - 0.75*x120 + x1399 + x1400*x66 + x1401*x57 + x1402*x62 + x1403*x285 + x1404 + x1405 + x1406 - x1407*x286 - x1408*x308 + x1409*x310 + x1412*x66 + x1414*x57 + x1415*x62 + x1419*x57 + x1421*x62 + x1422*x66 - x1426*x66 - x1428*x57 - x1429*x62
+    x1431 = -0.5*(W0_1*W0_1)
+    x1432 = -0.5*(W0_2*W0_2)
+    x1433 = x1000 + x28
+    del x28, x1000
+    x1434 = W0_0*x1433 + W0_1*x39 - W0_2*x962
+    x1435 = J_11*W0_2 - x22
+    del x22
+    x1436 = -W0_0*x1435 + W0_1*x962 + x40
+    del x40, x962
+    x1437 = W0_1*x31
+    x1438 = W0_2*x25
+    x1439 = -W0_1*x1433 + W0_2*x1435 - x1437 - x1438
+    del x1433, x1435
+    x1440 = -x972 - x999
+    del x972, x999
+    x1441 = -x286 - x969
+    del x969
+    x1442 = J_01*x307
+    x1443 = J_02*x309
+    x1444 = x1442 - x1443
+    x1445 = -J_00*x307 + 2.0*x333 + x336
+    del x336
+    x1446 = J_00*x309 - 2.0*x338 - x341
+    del x341
+    x1447 = -x966
+    x1448 = J_02*x1447 + J_12*x1441 + J_22*x1440
+    x1449 = J_00*x1447 + J_01*x1441 + J_02*x1440
+    x1450 = W0_0*x1448 - W0_2*x1449 - x1440*x39 + x1447*x25
+    x1451 = J_01*x1447 + J_11*x1441 + J_12*x1440
+    x1452 = -W0_0*x1451 + W0_1*x1449 + x1441*x39 - x1447*x31
+    del x1449
+    x1453 = -W0_1*x1448 + W0_2*x1451 + x1440*x31 - x1441*x25
+    del x1448, x1451
+    x1454 = x1431 + x1432 + x1434*x62 + x1436*x66 + x1439*x57 + x1440*x285 - x1441*x286 + x1444*x57 + x1445*x62 + x1446*x66 - x1450*x62 - x1452*x66 - x1453*x57
+    x1455 = W0_0*x285
+    x1456 = (0.25)*x32
     del x32
-    x1814 = Jinv_02*x1813
-    x1815 = (0.25)*x41
+    x1457 = Jinv_02*x1456
+    x1458 = (0.25)*x41
     del x41
-    x1816 = Jinv_12*x1815
-    x1817 = (0.25)*x44
+    x1459 = Jinv_12*x1458
+    x1460 = (0.25)*x44
     del x44
-    x1818 = Jinv_22*x1817
-    x1819 = -x1359 - x36
-    del x36, x1359
-    x1820 = -W0_1*x1819 + W0_2*x1339 + x43
+    x1461 = Jinv_22*x1460
+    x1462 = -x1002 - x36
+    del x36, x1002
+    x1463 = -W0_1*x1462 + W0_2*x982 + x43
     del x43
-    x1821 = -x1020 + x21
-    del x21, x1020
-    x1822 = -W0_0*x1339 + W0_1*x1821 + W0_2*x31
-    del x1339
-    x1823 = W0_0*x39
-    x1824 = W0_0*x1819 - W0_2*x1821 - x1795 - x1823
-    del x1795, x1819, x1821
-    x1825 = -x1345
-    x1826 = -x1348 - x617
-    del x1348
-    x1827 = -J_12*x578
-    x1828 = -x1799 - x1827
-    del x1799
-    x1829 = -J_11*x578 + 2.0*x590 + x593
-    del x593
-    x1830 = J_11*x553 - x579 - 2.0*x580 - x581
-    del x553, x579, x580, x581
-    x1831 = -x1325 - x1342
-    del x1325, x1342
-    x1832 = J_02*x1831 + J_12*x1825 + J_22*x1826
-    x1833 = J_01*x1831 + J_11*x1825 + J_12*x1826
-    x1834 = -W0_1*x1832 + W0_2*x1833 - x1825*x25 + x1826*x31
-    x1835 = J_00*x1831 + J_01*x1825 + J_02*x1826
-    x1836 = -W0_0*x1833 + W0_1*x1835 + x1825*x39 - x1831*x31
-    del x1833
-    x1837 = W0_0*x1832 - W0_2*x1835 - x1826*x39 + x1831*x25
-    del x1832, x1835
-    x1838 = x1812 + x1814 + x1816 + x1818 + x1820*x57 + x1822*x66 + x1824*x62 - x1825*x532 + x1826*x531 + x1828*x62 + x1829*x66 + x1830*x57 - x1834*x57 - x1836*x66 - x1837*x62
-    x1839 = W0_0*x532
-    x1840 = Jinv_01*x1813
-    x1841 = Jinv_11*x1815
-    x1842 = Jinv_12*x1817
-    x1843 = x1340 + x35
-    del x35, x1340
-    x1844 = -W0_1*x1361 + W0_2*x1843 + x34
+    x1464 = x21 - x963
+    del x21, x963
+    x1465 = -W0_0*x982 + W0_1*x1464 + W0_2*x31
+    del x982
+    x1466 = W0_0*x39
+    x1467 = W0_0*x1462 - W0_2*x1464 - x1438 - x1466
+    del x1438, x1462, x1464
+    x1468 = -x988
+    x1469 = -x371 - x991
+    del x991
+    x1470 = -J_12*x332
+    x1471 = -x1442 - x1470
+    del x1442
+    x1472 = -J_11*x332 + 2.0*x344 + x347
+    del x347
+    x1473 = J_11*x307 - x333 - 2.0*x334 - x335
+    del x307, x333, x334, x335
+    x1474 = -x968 - x985
+    del x968, x985
+    x1475 = J_02*x1474 + J_12*x1468 + J_22*x1469
+    x1476 = J_01*x1474 + J_11*x1468 + J_12*x1469
+    x1477 = -W0_1*x1475 + W0_2*x1476 - x1468*x25 + x1469*x31
+    x1478 = J_00*x1474 + J_01*x1468 + J_02*x1469
+    x1479 = -W0_0*x1476 + W0_1*x1478 + x1468*x39 - x1474*x31
+    del x1476
+    x1480 = W0_0*x1475 - W0_2*x1478 - x1469*x39 + x1474*x25
+    del x1475, x1478
+    x1481 = x1455 + x1457 + x1459 + x1461 + x1463*x57 + x1465*x66 + x1467*x62 - x1468*x286 + x1469*x285 + x1471*x62 + x1472*x66 + x1473*x57 - x1477*x57 - x1479*x66 - x1480*x62
+    x1482 = W0_0*x286
+    x1483 = Jinv_01*x1456
+    x1484 = Jinv_11*x1458
+    x1485 = Jinv_12*x1460
+    x1486 = x35 + x983
+    del x35, x983
+    x1487 = -W0_1*x1004 + W0_2*x1486 + x34
     del x34
-    x1845 = x1022 - x27
-    del x27, x1022
-    x1846 = W0_0*x1361 - W0_2*x1845 + x26
-    del x26, x1361
-    x1847 = -W0_0*x1843 + W0_1*x1845 - x1794 - x1823
-    del x1794, x1823, x1843, x1845
-    x1848 = -x1368
-    x1849 = -x1347 - x1365
-    del x1347, x1365
-    x1850 = x1800 + x1827
-    del x1800, x1827
-    x1851 = -J_22*x555 + x584 + x585 + 2.0*x586
-    del x555, x584, x585, x586
-    x1852 = J_22*x578 - x590 - x591 - 2.0*x592
-    del x578, x590, x591, x592
-    x1853 = -x1362 - x531
-    del x1362
-    x1854 = J_02*x1853 + J_12*x1849 + J_22*x1848
-    x1855 = J_01*x1853 + J_11*x1849 + J_12*x1848
-    x1856 = -W0_1*x1854 + W0_2*x1855 + x1848*x31 - x1849*x25
-    x1857 = J_00*x1853 + J_01*x1849 + J_02*x1848
-    x1858 = W0_0*x1854 - W0_2*x1857 - x1848*x39 + x1853*x25
-    del x25, x1854
-    x1859 = -W0_0*x1855 + W0_1*x1857 + x1849*x39 - x1853*x31
-    del x31, x39, x1855, x1857
-    x1860 = x1839 - x1840 - x1841 - x1842 + x1844*x57 + x1846*x62 + x1847*x66 + x1848*x531 - x1849*x532 + x1850*x66 + x1851*x57 + x1852*x62 - x1856*x57 - x1858*x62 - x1859*x66
+    x1488 = J_00*W0_1 - x27
+    del x27
+    x1489 = W0_0*x1004 - W0_2*x1488 + x26
+    del x26, x1004
+    x1490 = -W0_0*x1486 + W0_1*x1488 - x1437 - x1466
+    del x1437, x1466, x1486, x1488
+    x1491 = -x1011
+    x1492 = -x1008 - x990
+    del x990, x1008
+    x1493 = x1443 + x1470
+    del x1443, x1470
+    x1494 = -J_22*x309 + x338 + x339 + 2.0*x340
+    del x309, x338, x339, x340
+    x1495 = J_22*x332 - x344 - x345 - 2.0*x346
+    del x332, x344, x345, x346
+    x1496 = -x1005 - x285
+    del x1005
+    x1497 = J_02*x1496 + J_12*x1492 + J_22*x1491
+    x1498 = J_01*x1496 + J_11*x1492 + J_12*x1491
+    x1499 = -W0_1*x1497 + W0_2*x1498 + x1491*x31 - x1492*x25
+    x1500 = J_00*x1496 + J_01*x1492 + J_02*x1491
+    x1501 = W0_0*x1497 - W0_2*x1500 - x1491*x39 + x1496*x25
+    del x25, x1497
+    x1502 = -W0_0*x1498 + W0_1*x1500 + x1492*x39 - x1496*x31
+    del x31, x39, x1498, x1500
+    x1503 = x1482 - x1483 - x1484 - x1485 + x1487*x57 + x1489*x62 + x1490*x66 + x1491*x285 - x1492*x286 + x1493*x66 + x1494*x57 + x1495*x62 - x1499*x57 - x1501*x62 - x1502*x66
     del x57
-    x1861 = x114*x1685 + x114*x1699 + x114*x1706 - x114*x1715 + x115*x1686 + x115*x1700 + x115*x1707 - x115*x1716 + (0.25)*x128 - 0.75*x129 + x1684*x62 - x1687*x617 + x1689*x618 + x1697*x62 - x1701*x556 + x1704*x62 + x1708*x532 - x1713*x62 + x1718 + x1725 + x1727 + x1729
-    del x128, x129, x1687, x1689, x1718, x1725, x1727, x1729
-    x1862 = W0_0*x618
-    x1863 = x114*x1720 + x114*x1737 + x114*x1745 - x114*x1751 + x115*x1721 + x115*x1738 + x115*x1746 - x115*x1753 + x1681 + x1722*x62 - x1730*x617 + x1731*x618 + x1739*x62 - x1740*x556 + x1743*x62 + x1747*x532 - x1754*x62 + x1862
-    del x1681, x1730, x1731
-    x1864 = (0.5)*W2_0
-    x1865 = Jinv_00*x1724
-    del x1724
-    x1866 = Jinv_01*x1726
-    del x1726
-    x1867 = Jinv_02*x1728
-    del x1728
-    x1868 = x114*x1759 + x114*x1772 + x114*x1778 - x114*x1786 + x115*x1757 + x115*x1769 + x115*x1779 - x115*x1783 + x1758*x62 - x1760*x617 + x1765*x618 + x1771*x62 - x1773*x556 + x1776*x62 + x1780*x532 - x1785*x62 - x1864 - x1865 - x1866 - x1867 - 0.75*x85 + (0.25)*x86
-    del x556, x1760, x1765
-    x1869 = x114*x1791 + x114*x1802 - x114*x1807 + x115*x1793 + x115*x1803 - x115*x1809 + x1796*x62 - x1797*x617 + x1801*x62 + x1804*x532 - x1810*x62 + x1812 - x1814 - x1816 - x1818
-    del x1797, x1812, x1814, x1816, x1818
-    x1870 = -0.5*(W0_0*W0_0)
-    x1871 = x114*x1824 + x114*x1828 - x114*x1837 + x115*x1822 + x115*x1829 - x115*x1836 + x1789 + x1820*x62 - x1826*x617 + x1830*x62 + x1831*x532 - x1834*x62 + x1870
-    del x1789, x1826
-    x1872 = W0_1*x532
-    x1873 = Jinv_00*x1813
-    del x1813
-    x1874 = Jinv_01*x1815
-    del x1815
-    x1875 = Jinv_02*x1817
-    del x1817
-    x1876 = x114*x1846 + x114*x1852 - x114*x1858 + x115*x1847 + x115*x1850 - x115*x1859 + x1844*x62 - x1848*x617 + x1851*x62 + x1853*x532 - x1856*x62 + x1872 + x1873 + x1874 + x1875
-    del x62, x114, x532, x1848
-    x1877 = x115*x1685 + x115*x1699 + x115*x1706 - x115*x1715 - 0.75*x119 + (0.25)*x120 + x124*x1686 + x124*x1700 + x124*x1707 - x124*x1716 + x1684*x66 + x1688*x617 - x1690*x618 + x1697*x66 + x1701*x554 + x1704*x66 - x1708*x531 - x1713*x66 - x1756 - x1761 - x1762 - x1763
-    del x119, x120, x1684, x1685, x1686, x1688, x1690, x1697, x1699, x1700, x1701, x1704, x1706, x1707, x1708, x1713, x1715, x1716, x1756, x1761, x1762, x1763
-    x1878 = x115*x1720 + x115*x1737 + x115*x1745 - x115*x1751 + x124*x1721 + x124*x1738 + x124*x1746 - x124*x1753 + x1722*x66 + x1723*x617 - x1732*x618 + x1739*x66 + x1740*x554 + x1743*x66 - x1747*x531 - x1754*x66 + x1864 + x1865 + x1866 + x1867 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1720, x1721, x1722, x1723, x1732, x1737, x1738, x1739, x1740, x1743, x1745, x1746, x1747, x1751, x1753, x1754, x1864, x1865, x1866, x1867
-    x1879 = x115*x1759 + x115*x1772 + x115*x1778 - x115*x1786 + x124*x1757 + x124*x1769 + x124*x1779 - x124*x1783 + x1680 + x1758*x66 + x1764*x617 - x1766*x618 + x1771*x66 + x1773*x554 + x1776*x66 - x1780*x531 - x1785*x66 + x1862
-    del x554, x618, x1680, x1757, x1758, x1759, x1764, x1766, x1769, x1771, x1772, x1773, x1776, x1778, x1779, x1780, x1783, x1785, x1786, x1862
-    x1880 = x115*x1791 + x115*x1802 - x115*x1807 + x124*x1793 + x124*x1803 - x124*x1809 + x1796*x66 + x1798*x617 + x1801*x66 - x1804*x531 - x1810*x66 + x1839 + x1840 + x1841 + x1842
-    del x1791, x1793, x1796, x1798, x1801, x1802, x1803, x1804, x1807, x1809, x1810, x1839, x1840, x1841, x1842
-    x1881 = x115*x1824 + x115*x1828 - x115*x1837 + x124*x1822 + x124*x1829 - x124*x1836 + x1820*x66 + x1825*x617 + x1830*x66 - x1831*x531 - x1834*x66 + x1872 - x1873 - x1874 - x1875
-    del x1820, x1822, x1824, x1825, x1828, x1829, x1830, x1831, x1834, x1836, x1837, x1872, x1873, x1874, x1875
-    x1882 = x115*x1846 + x115*x1852 - x115*x1858 + x124*x1847 + x124*x1850 - x124*x1859 + x1788 + x1844*x66 + x1849*x617 + x1851*x66 - x1853*x531 - x1856*x66 + x1870
-    del x66, x115, x124, x531, x617, x1788, x1844, x1846, x1847, x1849, x1850, x1851, x1852, x1853, x1856, x1858, x1859, x1870
+    x1504 = x114*x1328 + x114*x1342 + x114*x1349 - x114*x1358 + x115*x1329 + x115*x1343 + x115*x1350 - x115*x1359 + (0.25)*x128 - 0.75*x129 + x1327*x62 - x1330*x371 + x1332*x372 + x1340*x62 - x1344*x310 + x1347*x62 + x1351*x286 - x1356*x62 + x1361 + x1368 + x1370 + x1372
+    del x128, x129, x1330, x1332, x1361, x1368, x1370, x1372
+    x1505 = W0_0*x372
+    x1506 = x114*x1363 + x114*x1380 + x114*x1388 - x114*x1394 + x115*x1364 + x115*x1381 + x115*x1389 - x115*x1396 + x1324 + x1365*x62 - x1373*x371 + x1374*x372 + x1382*x62 - x1383*x310 + x1386*x62 + x1390*x286 - x1397*x62 + x1505
+    del x1324, x1373, x1374
+    x1507 = (0.5)*W2_0
+    x1508 = Jinv_00*x1367
+    del x1367
+    x1509 = Jinv_01*x1369
+    del x1369
+    x1510 = Jinv_02*x1371
+    del x1371
+    x1511 = x114*x1402 + x114*x1415 + x114*x1421 - x114*x1429 + x115*x1400 + x115*x1412 + x115*x1422 - x115*x1426 + x1401*x62 - x1403*x371 + x1408*x372 + x1414*x62 - x1416*x310 + x1419*x62 + x1423*x286 - x1428*x62 - x1507 - x1508 - x1509 - x1510 - 0.75*x85 + (0.25)*x86
+    del x310, x1403, x1408
+    x1512 = x114*x1434 + x114*x1445 - x114*x1450 + x115*x1436 + x115*x1446 - x115*x1452 + x1439*x62 - x1440*x371 + x1444*x62 + x1447*x286 - x1453*x62 + x1455 - x1457 - x1459 - x1461
+    del x1440, x1455, x1457, x1459, x1461
+    x1513 = -0.5*(W0_0*W0_0)
+    x1514 = x114*x1467 + x114*x1471 - x114*x1480 + x115*x1465 + x115*x1472 - x115*x1479 + x1432 + x1463*x62 - x1469*x371 + x1473*x62 + x1474*x286 - x1477*x62 + x1513
+    del x1432, x1469
+    x1515 = W0_1*x286
+    x1516 = Jinv_00*x1456
+    del x1456
+    x1517 = Jinv_01*x1458
+    del x1458
+    x1518 = Jinv_02*x1460
+    del x1460
+    x1519 = x114*x1489 + x114*x1495 - x114*x1501 + x115*x1490 + x115*x1493 - x115*x1502 + x1487*x62 - x1491*x371 + x1494*x62 + x1496*x286 - x1499*x62 + x1515 + x1516 + x1517 + x1518
+    del x62, x114, x286, x1491
+    x1520 = x115*x1328 + x115*x1342 + x115*x1349 - x115*x1358 - 0.75*x119 + (0.25)*x120 + x124*x1329 + x124*x1343 + x124*x1350 - x124*x1359 + x1327*x66 + x1331*x371 - x1333*x372 + x1340*x66 + x1344*x308 + x1347*x66 - x1351*x285 - x1356*x66 - x1399 - x1404 - x1405 - x1406
+    del x119, x120, x1327, x1328, x1329, x1331, x1333, x1340, x1342, x1343, x1344, x1347, x1349, x1350, x1351, x1356, x1358, x1359, x1399, x1404, x1405, x1406
+    x1521 = x115*x1363 + x115*x1380 + x115*x1388 - x115*x1394 + x124*x1364 + x124*x1381 + x124*x1389 - x124*x1396 + x1365*x66 + x1366*x371 - x1375*x372 + x1382*x66 + x1383*x308 + x1386*x66 - x1390*x285 - x1397*x66 + x1507 + x1508 + x1509 + x1510 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1363, x1364, x1365, x1366, x1375, x1380, x1381, x1382, x1383, x1386, x1388, x1389, x1390, x1394, x1396, x1397, x1507, x1508, x1509, x1510
+    x1522 = x115*x1402 + x115*x1415 + x115*x1421 - x115*x1429 + x124*x1400 + x124*x1412 + x124*x1422 - x124*x1426 + x1323 + x1401*x66 + x1407*x371 - x1409*x372 + x1414*x66 + x1416*x308 + x1419*x66 - x1423*x285 - x1428*x66 + x1505
+    del x308, x372, x1323, x1400, x1401, x1402, x1407, x1409, x1412, x1414, x1415, x1416, x1419, x1421, x1422, x1423, x1426, x1428, x1429, x1505
+    x1523 = x115*x1434 + x115*x1445 - x115*x1450 + x124*x1436 + x124*x1446 - x124*x1452 + x1439*x66 + x1441*x371 + x1444*x66 - x1447*x285 - x1453*x66 + x1482 + x1483 + x1484 + x1485
+    del x1434, x1436, x1439, x1441, x1444, x1445, x1446, x1447, x1450, x1452, x1453, x1482, x1483, x1484, x1485
+    x1524 = x115*x1467 + x115*x1471 - x115*x1480 + x124*x1465 + x124*x1472 - x124*x1479 + x1463*x66 + x1468*x371 + x1473*x66 - x1474*x285 - x1477*x66 + x1515 - x1516 - x1517 - x1518
+    del x1463, x1465, x1467, x1468, x1471, x1472, x1473, x1474, x1477, x1479, x1480, x1515, x1516, x1517, x1518
+    x1525 = x115*x1489 + x115*x1495 - x115*x1501 + x124*x1490 + x124*x1493 - x124*x1502 + x1431 + x1487*x66 + x1492*x371 + x1494*x66 - x1496*x285 - x1499*x66 + x1513
+    del x66, x115, x124, x285, x371, x1431, x1487, x1489, x1490, x1492, x1493, x1494, x1495, x1496, x1499, x1501, x1502, x1513
     return (
         Omega_2,
-        x173,
+        x375,
         -R_2,
         R_1,
-        x177,
+        x376,
         Omega_0,
         R_2,
         -R_0,
         Omega_1,
-        x169,
+        x377,
         -R_1,
         R_0,
         Omega_2,
-        x173,
+        x375,
         -R_5,
         R_4,
-        x177,
+        x376,
         Omega_0,
         R_5,
         -R_3,
         Omega_1,
-        x169,
+        x377,
         -R_4,
         R_3,
         Omega_2,
-        x173,
+        x375,
         -R_8,
         R_7,
-        x177,
+        x376,
         Omega_0,
         R_8,
         -R_6,
         Omega_1,
-        x169,
+        x377,
         -R_7,
         R_6,
-        x622,
-        x625,
-        x627,
+        x379,
+        x382,
+        x384,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x628,
-        x629,
-        x630,
+        x385,
+        x386,
+        x387,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x631,
-        x632,
-        x633,
+        x388,
+        x389,
+        x390,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        x712,
-        x749,
-        x776,
-        x804,
-        x822,
-        x836,
-        x864,
-        x882,
-        x896,
-        x974,
+        x527,
+        x559,
+        x582,
+        x602,
+        x615,
+        x623,
+        x643,
+        x656,
+        x664,
+        x674,
+        x681,
+        x686,
+        x695,
+        x701,
+        x707,
+        x726,
+        x735,
+        x743,
+        x762,
+        x771,
+        x779,
+        x798,
+        x807,
+        x815,
+        x899,
+        x936,
+        x961,
+        x979,
+        x998,
+        x1017,
+        x1019,
+        x1021,
+        x1023,
+        x1032,
+        x1034,
         x1036,
-        x1089,
-        x1098,
-        x1104,
-        x1110,
+        x1038,
+        x1040,
+        x1042,
+        x1044,
+        x1046,
+        x1048,
+        x1050,
+        x1052,
+        x1054,
+        x1056,
+        x1058,
+        x1060,
+        x1062,
+        x1064,
+        x1066,
+        x1068,
+        x1070,
+        x1072,
+        x1074,
+        x1076,
+        x1078,
+        x1080,
+        x1082,
+        x1084,
+        x1086,
+        x1088,
+        x1090,
+        x1092,
+        x1094,
+        x1096,
+        x1105,
+        x1107,
+        x1109,
+        x1111,
+        x1113,
+        x1115,
+        x1117,
+        x1119,
         x1121,
-        x1126,
+        x1123,
+        x1125,
+        x1127,
+        x1129,
         x1131,
-        x1142,
+        x1133,
+        x1135,
+        x1137,
+        x1139,
+        x1141,
+        x1143,
+        x1145,
         x1147,
-        x1152,
+        x1149,
+        x1151,
+        x1153,
+        x1155,
+        x1157,
+        x1159,
+        x1161,
         x1163,
-        x1168,
-        x1173,
-        x1263,
+        x1165,
+        x1167,
+        x1169,
+        x1192,
+        x1193,
+        x1194,
+        x1195,
+        x1196,
+        x1197,
+        x1198,
+        x1199,
+        x1200,
+        x1213,
+        x1222,
+        x1229,
+        x1243,
+        x1255,
+        x1265,
+        x1266,
+        x1267,
+        x1268,
+        x1269,
+        x1270,
+        x1271,
+        x1272,
+        x1273,
+        x1274,
+        x1275,
+        x1276,
+        x1277,
+        x1278,
+        x1279,
+        x1280,
+        x1281,
+        x1282,
+        x1283,
+        x1287,
+        x1288,
+        x1289,
+        x1290,
+        x1291,
+        x1292,
+        x1293,
+        x1294,
+        x1295,
+        x1296,
         x1297,
+        x1298,
+        x1299,
+        x1300,
+        x1301,
+        x1302,
+        x1303,
+        x1304,
+        x1305,
+        x1306,
+        x1307,
+        x1308,
+        x1309,
+        x1310,
+        x1311,
+        x1312,
+        x1313,
+        x1314,
+        x1315,
+        x1316,
+        x1317,
+        x1318,
         x1319,
-        x1336,
-        x1355,
-        x1374,
-        x1376,
-        x1378,
-        x1380,
-        x1389,
-        x1391,
-        x1393,
-        x1395,
-        x1397,
-        x1399,
-        x1401,
-        x1403,
-        x1405,
-        x1407,
-        x1409,
-        x1411,
-        x1413,
-        x1415,
-        x1417,
-        x1419,
-        x1421,
-        x1423,
-        x1425,
-        x1427,
-        x1429,
-        x1431,
-        x1433,
-        x1435,
-        x1437,
-        x1439,
-        x1441,
-        x1443,
-        x1445,
-        x1447,
-        x1449,
-        x1451,
-        x1453,
-        x1462,
-        x1464,
-        x1466,
-        x1468,
-        x1470,
-        x1472,
-        x1474,
-        x1476,
-        x1478,
-        x1480,
-        x1482,
-        x1484,
-        x1486,
-        x1488,
-        x1490,
-        x1492,
-        x1494,
-        x1496,
-        x1498,
-        x1500,
-        x1502,
-        x1504,
-        x1506,
-        x1508,
-        x1510,
-        x1512,
-        x1514,
-        x1516,
-        x1518,
-        x1520,
-        x1522,
-        x1524,
-        x1526,
-        x1549,
-        x1550,
-        x1551,
-        x1552,
-        x1553,
-        x1554,
-        x1555,
-        x1556,
-        x1557,
-        x1570,
-        x1579,
-        x1586,
-        x1600,
-        x1612,
-        x1622,
-        x1623,
-        x1624,
-        x1625,
-        x1626,
-        x1627,
-        x1628,
-        x1629,
-        x1630,
-        x1631,
-        x1632,
-        x1633,
-        x1634,
-        x1635,
-        x1636,
-        x1637,
-        x1638,
-        x1639,
-        x1640,
-        x1644,
-        x1645,
-        x1646,
-        x1647,
-        x1648,
-        x1649,
-        x1650,
-        x1651,
-        x1652,
-        x1653,
-        x1654,
-        x1655,
-        x1656,
-        x1657,
-        x1658,
-        x1659,
-        x1660,
-        x1661,
-        x1662,
-        x1663,
-        x1664,
-        x1665,
-        x1666,
-        x1667,
-        x1668,
-        x1669,
-        x1670,
-        x1671,
-        x1672,
-        x1673,
-        x1674,
-        x1675,
-        x1676,
         W0_2,
-        x1677,
+        x1320,
         -Rd_2,
         Rd_1,
-        x1678,
+        x1321,
         W0_0,
         Rd_2,
         -Rd_0,
         W0_1,
-        x1679,
+        x1322,
         -Rd_1,
         Rd_0,
         W0_2,
-        x1677,
+        x1320,
         -Rd_5,
         Rd_4,
-        x1678,
+        x1321,
         W0_0,
         Rd_5,
         -Rd_3,
         W0_1,
-        x1679,
+        x1322,
         -Rd_4,
         Rd_3,
         W0_2,
-        x1677,
+        x1320,
         -Rd_8,
         Rd_7,
-        x1678,
+        x1321,
         W0_0,
         Rd_8,
         -Rd_6,
         W0_1,
-        x1679,
+        x1322,
         -Rd_7,
         Rd_6,
         x67,
@@ -3802,54 +3058,54 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x126,
         x127,
         1.0,
-        x1211,
-        x1285,
-        x1309,
-        x1323,
-        x1343,
-        x1363,
+        x853,
+        x924,
+        x951,
+        x966,
+        x986,
+        x1006,
         1.0,
-        x1222,
-        x1279,
-        x1313,
-        x1327,
-        x1345,
-        x1366,
+        x865,
+        x918,
+        x955,
+        x970,
+        x988,
+        x1009,
         1.0,
-        x1233,
-        x1291,
-        x1306,
-        x1330,
-        x1349,
-        x1368,
+        x877,
+        x930,
+        x948,
+        x973,
+        x992,
+        x1011,
         1.0,
-        x1717,
-        x1755,
-        x1787,
-        x1811,
-        x1838,
-        x1860,
-        x1323,
-        x1343,
-        x1363,
-        x1861,
-        x1863,
-        x1868,
-        x1869,
-        x1871,
-        x1876,
-        x1327,
-        x1345,
-        x1366,
-        x1877,
-        x1878,
-        x1879,
-        x1880,
-        x1881,
-        x1882,
-        x1330,
-        x1349,
-        x1368,
+        x1360,
+        x1398,
+        x1430,
+        x1454,
+        x1481,
+        x1503,
+        x966,
+        x986,
+        x1006,
+        x1504,
+        x1506,
+        x1511,
+        x1512,
+        x1514,
+        x1519,
+        x970,
+        x988,
+        x1009,
+        x1520,
+        x1521,
+        x1522,
+        x1523,
+        x1524,
+        x1525,
+        x973,
+        x992,
+        x1011,
     )
 
 
@@ -3914,11 +3170,10 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -3927,8 +3182,8 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -4088,706 +3343,390 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x131 = x100*x66 + x108*x115 + x111*x124
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x125, x126, x127
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461, x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x477 = (1.0/(C))
-    i_M_0 = x463*x474
-    del x463
-    x478 = K*i_M_0 + x459
-    del x459
-    x479 = x477*x478
-    i_M_1 = x474*x475
-    del x475
-    x480 = K*i_M_1 + x465
-    del x465
-    x481 = x477*x480
-    i_M_2 = x474*x476
-    del x474, x476
-    x482 = K*i_M_2 + x468
-    del x468
-    x483 = x477*x482
-    x484 = Jinv_02*tau_0
-    x485 = Jinv_12*tau_1
-    x486 = Jinv_22*tau_2
-    x487 = x484 + x485 + x486
-    del x484, x485, x486
-    x488 = Jinv_01*tau_0
-    x489 = Jinv_11*tau_1
-    x490 = Jinv_12*tau_2
-    x491 = x488 + x489 + x490
-    del x488, x489, x490
-    x492 = Jinv_00*tau_0
-    x493 = Jinv_01*tau_1
-    x494 = Jinv_02*tau_2
-    x495 = x492 + x493 + x494
-    del x492, x493, x494
-    x496 = J_02*x495
-    x497 = J_12*x491
-    x498 = J_22*x487
-    x499 = x497 + x498
-    del x497, x498
-    x500 = x496 + x499
-    del x496, x499
-    x501 = J_01*x495
-    x502 = J_11*x491
-    x503 = J_12*x487
-    x504 = x502 + x503
-    del x502, x503
-    x505 = x501 + x504
-    del x501, x504
-    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
-    x507 = J_01*x491
-    x508 = J_00*x495
-    x509 = J_02*x487
-    x510 = x508 + x509
-    del x508, x509
-    x511 = x507 + x510
-    del x507, x510
-    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
-    del x9, x500
-    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
-    del x4, x16, x505, x511
-    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
-    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
-    del x487
-    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
-    del x477, x478, x480, x482, x491, x495, x506, x512, x513
-    x517 = J_00*x514 + J_01*x515 + J_02*x516
-    x518 = J_01*x514 + J_11*x515 + J_12*x516
-    x519 = J_02*x514 + J_12*x515 + J_22*x516
-    x520 = x514*x517 + x515*x518 + x516*x519
-    del x514, x515, x516, x517, x518, x519
-    x521 = J_00*i_M_0
-    x522 = J_01*i_M_1
-    x523 = J_02*i_M_2
-    x524 = J_01*i_M_0
-    x525 = J_11*i_M_1
-    x526 = J_12*i_M_2
-    x527 = J_02*i_M_0
-    x528 = J_12*i_M_1
-    x529 = J_22*i_M_2
-    x530 = i_M_0*(x521 + x522 + x523) + i_M_1*(x524 + x525 + x526) + i_M_2*(x527 + x528 + x529)
-    del i_M_0, i_M_1, i_M_2, x521, x522, x523, x524, x525, x526, x527, x528, x529
-    x531 = (0.5)*W0_1
-    x532 = (0.5)*W0_2
-    x533 = -x128 + x129
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197, x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x222 = (1.0/(C))
+    i_M_0 = x199*x210
+    del x199
+    x223 = K*i_M_0 + x195
+    del x195
+    x224 = x222*x223
+    i_M_1 = x210*x211
+    del x211
+    x225 = K*i_M_1 + x201
+    del x201
+    x226 = x222*x225
+    i_M_2 = x210*x212
+    del x210, x212
+    x227 = K*i_M_2 + x204
+    del x204
+    x228 = x222*x227
+    x229 = Jinv_02*tau_0
+    x230 = Jinv_12*tau_1
+    x231 = Jinv_22*tau_2
+    x232 = x229 + x230 + x231
+    del x229, x230, x231
+    x233 = Jinv_01*tau_0
+    x234 = Jinv_11*tau_1
+    x235 = Jinv_12*tau_2
+    x236 = x233 + x234 + x235
+    del x233, x234, x235
+    x237 = Jinv_00*tau_0
+    x238 = Jinv_01*tau_1
+    x239 = Jinv_02*tau_2
+    x240 = x237 + x238 + x239
+    del x237, x238, x239
+    x241 = J_02*x240
+    x242 = J_12*x236
+    x243 = J_22*x232
+    x244 = x242 + x243
+    del x242, x243
+    x245 = x241 + x244
+    del x241, x244
+    x246 = J_01*x240
+    x247 = J_11*x236
+    x248 = J_12*x232
+    x249 = x247 + x248
+    del x247, x248
+    x250 = x246 + x249
+    del x246, x249
+    x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9
+    x252 = J_01*x236
+    x253 = J_00*x240
+    x254 = J_02*x232
+    x255 = x253 + x254
+    del x253, x254
+    x256 = x252 + x255
+    del x252, x255
+    x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9
+    del x9, x245
+    x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4
+    del x4, x16, x250, x256
+    x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (0.5)*Omega_1*x232 - 0.5*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66
+    x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 0.5*Omega_0*x232 + (0.5)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62
+    del x232
+    x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (0.5)*Omega_0*x236 - 0.5*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66
+    del x222, x223, x225, x227, x236, x240, x251, x257, x258
+    x262 = J_00*x259 + J_01*x260 + J_02*x261
+    x263 = J_01*x259 + J_11*x260 + J_12*x261
+    x264 = J_02*x259 + J_12*x260 + J_22*x261
+    x265 = x259*x262 + x260*x263 + x261*x264
+    del x259, x260, x261, x262, x263, x264
+    x266 = J_00*i_M_0
+    x267 = J_01*i_M_1
+    x268 = J_02*i_M_2
+    x269 = J_01*i_M_0
+    x270 = J_11*i_M_1
+    x271 = J_12*i_M_2
+    x272 = J_02*i_M_0
+    x273 = J_12*i_M_1
+    x274 = J_22*i_M_2
+    x275 = i_M_0*(x266 + x267 + x268) + i_M_1*(x269 + x270 + x271) + i_M_2*(x272 + x273 + x274)
+    del i_M_0, i_M_1, i_M_2, x266, x267, x268, x269, x270, x271, x272, x273, x274
+    x285 = (0.5)*W0_1
+    x286 = (0.5)*W0_2
+    x287 = -x128 + x129
     del x128, x129
-    x534 = W0_2*W1_0 - x119
+    x288 = W0_2*W1_0 - x119
     del x119
-    x535 = J_02*W2_0
-    x536 = J_12*W2_1
-    x537 = J_22*W2_2
-    x538 = x536 + x537
-    del x536, x537
-    x539 = x535 + x538
-    del x535, x538
-    x540 = J_01*W2_0
-    x541 = J_11*W2_1
-    x542 = J_12*W2_2
-    x543 = x541 + x542
-    del x541, x542
-    x544 = x540 + x543
-    del x540, x543
-    x545 = -W0_1*x539 + W0_2*x544 - W2_1*x25 + W2_2*x31
-    x546 = J_01*W2_1
-    x547 = J_00*W2_0
-    x548 = J_02*W2_2
-    x549 = x547 + x548
-    del x547, x548
-    x550 = x546 + x549
-    del x546, x549
-    x551 = W0_0*x539 - W0_2*x550 + W2_0*x25 - W2_2*x39
-    del x539
-    x552 = -W0_0*x544 + W0_1*x550 - W2_0*x31 + W2_1*x39
-    del x544, x550
-    x553 = -x50
+    x289 = J_02*W2_0
+    x290 = J_12*W2_1
+    x291 = J_22*W2_2
+    x292 = x290 + x291
+    del x290, x291
+    x293 = x289 + x292
+    del x289, x292
+    x294 = J_01*W2_0
+    x295 = J_11*W2_1
+    x296 = J_12*W2_2
+    x297 = x295 + x296
+    del x295, x296
+    x298 = x294 + x297
+    del x294, x297
+    x299 = -W0_1*x293 + W0_2*x298 - W2_1*x25 + W2_2*x31
+    x300 = J_01*W2_1
+    x301 = J_00*W2_0
+    x302 = J_02*W2_2
+    x303 = x301 + x302
+    del x301, x302
+    x304 = x300 + x303
+    del x300, x303
+    x305 = W0_0*x293 - W0_2*x304 + W2_0*x25 - W2_2*x39
+    del x293
+    x306 = -W0_0*x298 + W0_1*x304 - W2_0*x31 + W2_1*x39
+    del x298, x304
+    x307 = -x50
     del x50
-    x554 = (0.5)*W1_1
-    x555 = -x48
+    x308 = (0.5)*W1_1
+    x309 = -x48
     del x48
-    x556 = (0.5)*W1_2
-    x557 = -x85 + x86
+    x310 = (0.5)*W1_2
+    x311 = -x85 + x86
     del x85, x86
-    x558 = J_02*x557
-    x559 = J_12*x534
-    x560 = J_22*x533
-    x561 = x559 + x560
-    del x559, x560
-    x562 = x558 + x561
-    del x558, x561
-    x563 = J_01*x557
-    x564 = J_11*x534
-    x565 = J_12*x533
-    x566 = x564 + x565
-    del x564, x565
-    x567 = x563 + x566
-    del x563, x566
-    x568 = -W0_1*x562 + W0_2*x567 - x25*x534 + x31*x533
-    x569 = J_01*x534
-    x570 = J_00*x557
-    x571 = J_02*x533
-    x572 = x570 + x571
-    del x570, x571
-    x573 = x569 + x572
-    del x569, x572
-    x574 = W0_0*x562 - W0_2*x573 + x25*x557 - x39*x533
-    del x562
-    x575 = -W0_0*x567 + W0_1*x573 - x31*x557 + x39*x534
-    del x567, x573
-    x576 = (0.5)*W0_1*W1_0 - x130 - x131
+    x312 = J_02*x311
+    x313 = J_12*x288
+    x314 = J_22*x287
+    x315 = x313 + x314
+    del x313, x314
+    x316 = x312 + x315
+    del x312, x315
+    x317 = J_01*x311
+    x318 = J_11*x288
+    x319 = J_12*x287
+    x320 = x318 + x319
+    del x318, x319
+    x321 = x317 + x320
+    del x317, x320
+    x322 = -W0_1*x316 + W0_2*x321 - x25*x288 + x287*x31
+    x323 = J_01*x288
+    x324 = J_00*x311
+    x325 = J_02*x287
+    x326 = x324 + x325
+    del x324, x325
+    x327 = x323 + x326
+    del x323, x326
+    x328 = W0_0*x316 - W0_2*x327 + x25*x311 - x287*x39
+    del x316
+    x329 = -W0_0*x321 + W0_1*x327 + x288*x39 - x31*x311
+    del x321, x327
+    x330 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x577 = (0.5)*W0_0*W1_2 - x121 - x122
+    x331 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x578 = -x46
+    x332 = -x46
     del x46
-    x579 = J_02*x578
-    x580 = J_12*x555
-    x581 = J_22*x553
-    x582 = x580 + x581
-    del x580, x581
-    x583 = x579 + x582
-    del x579, x582
-    x584 = J_01*x578
-    x585 = J_11*x555
-    x586 = J_12*x553
-    x587 = x585 + x586
-    del x585, x586
-    x588 = x584 + x587
-    del x584, x587
-    x589 = -W1_1*x583 + W1_2*x588 + x553*x98 - x555*x92
-    x590 = J_01*x555
-    x591 = J_00*x578
-    x592 = J_02*x553
-    x593 = x591 + x592
-    del x591, x592
-    x594 = x590 + x593
-    del x590, x593
-    x595 = W1_0*x583 - W1_2*x594 - x106*x553 + x578*x92
-    del x92, x583
-    x596 = -W1_0*x588 + W1_1*x594 + x106*x555 - x578*x98
-    del x98, x106, x588, x594
-    x597 = (0.5)*W0_2*W1_1 - x112 - x87
+    x333 = J_02*x332
+    x334 = J_12*x309
+    x335 = J_22*x307
+    x336 = x334 + x335
+    del x334, x335
+    x337 = x333 + x336
+    del x333, x336
+    x338 = J_01*x332
+    x339 = J_11*x309
+    x340 = J_12*x307
+    x341 = x339 + x340
+    del x339, x340
+    x342 = x338 + x341
+    del x338, x341
+    x343 = -W1_1*x337 + W1_2*x342 + x307*x98 - x309*x92
+    x344 = J_01*x309
+    x345 = J_00*x332
+    x346 = J_02*x307
+    x347 = x345 + x346
+    del x345, x346
+    x348 = x344 + x347
+    del x344, x347
+    x349 = W1_0*x337 - W1_2*x348 - x106*x307 + x332*x92
+    del x92, x337
+    x350 = -W1_0*x342 + W1_1*x348 + x106*x309 - x332*x98
+    del x98, x106, x342, x348
+    x351 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x598 = J_02*x597
-    x599 = J_12*x577
-    x600 = J_22*x576
-    x601 = x599 + x600
-    del x599, x600
-    x602 = x598 + x601
-    del x598, x601
-    x603 = J_01*x597
-    x604 = J_11*x577
-    x605 = J_12*x576
-    x606 = x604 + x605
-    del x604, x605
-    x607 = x603 + x606
-    del x603, x606
-    x608 = -W0_1*x602 + W0_2*x607 - x25*x577 + x31*x576
-    x609 = J_01*x577
-    x610 = J_00*x597
-    x611 = J_02*x576
-    x612 = x610 + x611
-    del x610, x611
-    x613 = x609 + x612
-    del x609, x612
-    x614 = W0_0*x602 - W0_2*x613 + x25*x597 - x39*x576
-    del x25, x602
-    x615 = -W0_0*x607 + W0_1*x613 - x31*x597 + x39*x577
-    del x31, x39, x607, x613
-    x616 = W2_1*x532 - W2_2*x531 + x531*x533 + x531*x576 - x532*x534 - x532*x577 + x545*x57 + x551*x62 + x552*x66 - x553*x554 + x555*x556 + x568*x57 + x57*x589 - x57*x608 + x574*x62 + x575*x66 + x595*x62 + x596*x66 - x614*x62 - x615*x66
+    x352 = J_02*x351
+    x353 = J_12*x331
+    x354 = J_22*x330
+    x355 = x353 + x354
+    del x353, x354
+    x356 = x352 + x355
+    del x352, x355
+    x357 = J_01*x351
+    x358 = J_11*x331
+    x359 = J_12*x330
+    x360 = x358 + x359
+    del x358, x359
+    x361 = x357 + x360
+    del x357, x360
+    x362 = -W0_1*x356 + W0_2*x361 - x25*x331 + x31*x330
+    x363 = J_01*x331
+    x364 = J_00*x351
+    x365 = J_02*x330
+    x366 = x364 + x365
+    del x364, x365
+    x367 = x363 + x366
+    del x363, x366
+    x368 = W0_0*x356 - W0_2*x367 + x25*x351 - x330*x39
+    del x25, x356
+    x369 = -W0_0*x361 + W0_1*x367 - x31*x351 + x331*x39
+    del x31, x39, x361, x367
+    x370 = W2_1*x286 - W2_2*x285 + x285*x287 + x285*x330 - x286*x288 - x286*x331 + x299*x57 + x305*x62 + x306*x66 - x307*x308 + x309*x310 + x322*x57 + x328*x62 + x329*x66 + x343*x57 + x349*x62 + x350*x66 - x362*x57 - x368*x62 - x369*x66
     del x57
-    x617 = (0.5)*W0_0
-    x618 = (0.5)*W1_0
-    x619 = -W2_0*x532 + W2_2*x617 + x114*x551 + x114*x574 + x114*x595 - x114*x614 + x115*x552 + x115*x575 + x115*x596 - x115*x615 + x532*x557 + x532*x597 - x533*x617 + x545*x62 + x553*x618 - x556*x578 + x568*x62 - x576*x617 + x589*x62 - x608*x62
-    del x62, x114, x532, x533, x553, x556, x576
-    x620 = W2_0*x531 - W2_1*x617 + x115*x551 + x115*x574 + x115*x595 - x115*x614 + x124*x552 + x124*x575 + x124*x596 - x124*x615 - x531*x557 - x531*x597 + x534*x617 + x545*x66 + x554*x578 - x555*x618 + x568*x66 + x577*x617 + x589*x66 - x608*x66
-    del x66, x115, x124, x531, x534, x545, x551, x552, x554, x555, x557, x568, x574, x575, x577, x578, x589, x595, x596, x597, x608, x614, x615, x617, x618
+    x371 = (0.5)*W0_0
+    x372 = (0.5)*W1_0
+    x373 = -W2_0*x286 + W2_2*x371 + x114*x305 + x114*x328 + x114*x349 - x114*x368 + x115*x306 + x115*x329 + x115*x350 - x115*x369 + x286*x311 + x286*x351 - x287*x371 + x299*x62 + x307*x372 - x310*x332 + x322*x62 - x330*x371 + x343*x62 - x362*x62
+    del x62, x114, x286, x287, x307, x310, x330
+    x374 = W2_0*x285 - W2_1*x371 + x115*x305 + x115*x328 + x115*x349 - x115*x368 + x124*x306 + x124*x329 + x124*x350 - x124*x369 - x285*x311 - x285*x351 + x288*x371 + x299*x66 + x308*x332 - x309*x372 + x322*x66 + x331*x371 + x343*x66 - x362*x66
+    del x66, x115, x124, x285, x288, x299, x305, x306, x308, x309, x311, x322, x328, x329, x331, x332, x343, x349, x350, x351, x362, x368, x369, x371, x372
     return (
         Omega_0,
         Omega_1,
@@ -4798,20 +3737,20 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x479,
-        x481,
-        x483,
-        x520,
-        x530,
+        x224,
+        x226,
+        x228,
+        x265,
+        x275,
         x47,
         x49,
         x51,
         x113,
         x123,
         x132,
-        x616,
-        x619,
-        x620,
+        x370,
+        x373,
+        x374,
     )
 
 
@@ -4877,8 +3816,8 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -4889,8 +3828,8 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -5018,2280 +3957,1829 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x130 = (0.5)*x129
     x131 = x100*x66 + x108*x115 + x111*x124
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    x182 = -x146
-    x183 = J_01*x182
-    x184 = -x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    x186 = -x137
-    x187 = -x152
-    x188 = J_01*x187
-    x189 = -x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    x191 = -x141
-    x192 = -x158
-    x193 = J_01*x192
-    x194 = -x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    x311 = k_Omega*x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    x317 = k_Omega*x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    x323 = k_Omega*x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13
-    x406 = -J_01*x350 - J_11*x170 + x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x8
-    x409 = -J_11*x326 - J_12*x174 - x408
-    x410 = J_02*x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    x412 = J_02*x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    x414 = J_02*x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    x435 = x328 + x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350
-    x437 = k_Omega*x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    x442 = k_Omega*x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    x447 = k_Omega*x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x174, x326
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x15
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    x472 = numpy.sqrt(x471)
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472
-    x475 = x458*x467
-    x476 = x458*x470
-    x477 = (1.0/(C))
-    i_M_0 = x463*x474
-    x478 = K*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x480 = K*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    x482 = K*i_M_2 + x468
-    del x468
-    x484 = Jinv_02*tau_0
-    x485 = Jinv_12*tau_1
-    x486 = Jinv_22*tau_2
-    x487 = x484 + x485 + x486
-    x488 = Jinv_01*tau_0
-    x489 = Jinv_11*tau_1
-    x490 = Jinv_12*tau_2
-    x491 = x488 + x489 + x490
-    x492 = Jinv_00*tau_0
-    x493 = Jinv_01*tau_1
-    x494 = Jinv_02*tau_2
-    x495 = x492 + x493 + x494
-    x496 = J_02*x495
-    x497 = J_12*x491
-    x498 = J_22*x487
-    x499 = x497 + x498
-    x500 = x496 + x499
-    x501 = J_01*x495
-    x502 = J_11*x491
-    x503 = J_12*x487
-    x504 = x502 + x503
-    x505 = x501 + x504
-    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
-    x507 = J_01*x491
-    x508 = J_00*x495
-    x509 = J_02*x487
-    x510 = x508 + x509
-    x511 = x507 + x510
-    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
-    del x500
-    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
-    del x505, x511
-    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
-    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
-    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
-    del x478, x480, x482, x506, x512, x513
-    x517 = J_00*x514 + J_01*x515 + J_02*x516
-    x518 = J_01*x514 + J_11*x515 + J_12*x516
-    x519 = J_02*x514 + J_12*x515 + J_22*x516
-    x521 = J_00*i_M_0
-    x522 = J_01*i_M_1
-    x523 = J_02*i_M_2
-    x524 = J_01*i_M_0
-    x525 = J_11*i_M_1
-    x526 = J_12*i_M_2
-    x527 = J_02*i_M_0
-    del i_M_0
-    x528 = J_12*i_M_1
-    del i_M_1
-    x529 = J_22*i_M_2
-    del i_M_2
-    x531 = (0.5)*W0_1
-    x532 = (0.5)*W0_2
-    x533 = -x128 + x129
-    x534 = W0_2*W1_0 - x119
-    x535 = J_02*W2_0
-    x536 = J_12*W2_1
-    x537 = J_22*W2_2
-    x538 = x536 + x537
-    x540 = J_01*W2_0
-    x541 = J_11*W2_1
-    x542 = J_12*W2_2
-    x543 = x541 + x542
-    x546 = J_01*W2_1
-    x547 = J_00*W2_0
-    x548 = J_02*W2_2
-    x549 = x547 + x548
-    x553 = -x50
-    del x50
-    x554 = (0.5)*W1_1
-    x555 = -x48
-    del x48
-    x556 = (0.5)*W1_2
-    x557 = -x85 + x86
-    x558 = J_02*x557
-    x559 = J_12*x534
-    x560 = J_22*x533
-    x561 = x559 + x560
-    x563 = J_01*x557
-    x564 = J_11*x534
-    x565 = J_12*x533
-    x566 = x564 + x565
-    x569 = J_01*x534
-    x570 = J_00*x557
-    x571 = J_02*x533
-    x572 = x570 + x571
-    x576 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x577 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x578 = -x46
-    del x46
-    x579 = J_02*x578
-    x580 = J_12*x555
-    x581 = J_22*x553
-    x582 = x580 + x581
-    x584 = J_01*x578
-    x585 = J_11*x555
-    x586 = J_12*x553
-    x587 = x585 + x586
-    x590 = J_01*x555
-    x591 = J_00*x578
-    x592 = J_02*x553
-    x593 = x591 + x592
-    x597 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x598 = J_02*x597
-    x599 = J_12*x577
-    x600 = J_22*x576
-    x601 = x599 + x600
-    x603 = J_01*x597
-    x604 = J_11*x577
-    x605 = J_12*x576
-    x606 = x604 + x605
-    x609 = J_01*x577
-    x610 = J_00*x597
-    x611 = J_02*x576
-    x612 = x610 + x611
-    x617 = (0.5)*W0_0
-    x618 = (0.5)*W1_0
-    x621 = -x3 + x452 - x453
-    del x3, x453
-    x622 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x621
-    x623 = -x327 - x434
-    del x434
-    x624 = x346 - x347 - x5 - x7
-    del x7, x347
-    x625 = Jinv_00*x624 + Jinv_01*x623 + Jinv_02*x456
-    x626 = -x405
-    del x405
-    x627 = Jinv_00*x352 + Jinv_01*x626 + Jinv_02*x435
-    x628 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x621
-    x629 = Jinv_01*x624 + Jinv_11*x623 + Jinv_12*x456
-    x630 = Jinv_01*x352 + Jinv_11*x626 + Jinv_12*x435
-    x631 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x621
-    del x329, x408, x621
-    x632 = Jinv_02*x624 + Jinv_12*x623 + Jinv_22*x456
-    del x456, x623, x624
-    x633 = Jinv_02*x352 + Jinv_12*x626 + Jinv_22*x435
-    del x352, x435, x626
-    x634 = x464/x471**(1.5)
-    del x464, x471
-    x635 = x461*x634
-    x636 = numpy.select([x473,True], [0.0,-x467*x635], default=numpy.nan)
-    x637 = M_max*x463
-    del x463
-    x638 = x636*x637
-    x639 = numpy.select([x473,True], [0.0,-x470*x635], default=numpy.nan)
-    x640 = x637*x639
-    x641 = x458*x474
-    del x458, x474
-    x642 = x461*x641
-    x643 = numpy.select([x473,True], [0.0,-x462*x635], default=numpy.nan)
-    del x635
-    x644 = x637*x643 + x642
-    x645 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x646 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x647 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x648 = J_01*i_Omega_d_dot_2
-    x649 = -W0_2*x346 + W0_2*x6 + x198 + x648
-    x650 = J_01*i_Omega_d_dot_0
-    x651 = -W0_0*x346 + W0_0*x6 + x650
-    x652 = J_01*i_Omega_d_dot_1
-    x653 = -Omega_2*x29 + W0_1*x6 + x652
-    del x6
-    x654 = J_11*i_Omega_dot_2
-    x655 = J_12*i_Omega_dot_1
-    x656 = Rd_0*i_Omega_d_ddot_0
-    x657 = Rd_1*i_Omega_d_ddot_1
-    x658 = Rd_2*i_Omega_d_ddot_2
-    x659 = J_01*x656 + J_01*x657 + J_01*x658
-    x660 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x645 + i_Omega_d_dot_1*x646 + i_Omega_d_dot_2*x647 + x251*x651 + x272*x649 + x278*x653 - x309*x654 - x310*x655 + x659
-    x661 = C*x634
-    x662 = numpy.select([x473,True], [0.0,-x467*x661], default=numpy.nan)
-    x663 = x637*x662
-    x664 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x665 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x666 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x667 = J_02*i_Omega_d_dot_2
-    x668 = Omega_1*x23 - W0_2*x2 + x667
-    x669 = J_02*i_Omega_d_dot_0
-    x670 = -W0_0*x2 + W0_0*x351 + x669
-    x671 = -x198
-    x672 = J_02*i_Omega_d_dot_1
-    x673 = -W0_1*x2 + W0_1*x351 + x671 + x672
-    del x351
-    x674 = J_12*i_Omega_dot_2
-    x675 = J_22*i_Omega_dot_1
-    x676 = J_02*x656 + J_02*x657 + J_02*x658
-    x677 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x664 + i_Omega_d_dot_1*x665 + i_Omega_d_dot_2*x666 + x251*x670 + x272*x668 + x278*x673 - x309*x674 - x310*x675 + x676
-    x678 = numpy.select([x473,True], [0.0,-x470*x661], default=numpy.nan)
-    x679 = x637*x678
-    x680 = J_01*i_Omega_dot_2
-    x681 = Rd_0*k_Omega
-    x682 = Rd_0*x328
-    x683 = Rd_0*x327
-    x684 = x681 + x682 - x683
-    x685 = Rd_1*k_Omega
-    x686 = Rd_1*x328
-    x687 = Rd_1*x327
-    x688 = x685 + x686 - x687
-    x689 = Rd_2*k_Omega
-    x690 = Rd_2*x328
-    x691 = Rd_2*x327
-    x692 = x689 + x690 - x691
-    x693 = J_02*i_Omega_dot_1
-    x694 = W0_2*k_Omega
-    x695 = Omega_1*x36
-    x696 = W0_2*x327
-    x697 = J_00*i_Omega_d_dot_2 + x694 + x695 - x696
-    x698 = W0_1*k_Omega
-    x699 = W0_1*x328
-    x700 = Omega_2*x35
-    x701 = J_00*i_Omega_d_dot_1 + x698 + x699 - x700
-    x702 = W0_0*k_Omega
-    x703 = Omega_1*x21
-    x704 = Omega_2*x27
-    x705 = J_00*i_Omega_d_dot_0 + x702 + x703 - x704
-    x706 = J_00*x656 + J_00*x657 + J_00*x658 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x684 + i_Omega_d_dot_1*x688 + i_Omega_d_dot_2*x692 + x251*x705 + x272*x697 + x278*x701 - x309*x680 - x310*x693
-    x707 = C*x641
-    x708 = numpy.select([x473,True], [0.0,-x462*x661], default=numpy.nan)
-    del x661
-    x709 = x637*x708 + x707
-    x710 = x313*x644 + x369*x638 + x419*x640 + x660*x663 + x677*x679 + x706*x709
-    x711 = K*x477
-    x712 = x710*x711
-    x713 = Rd_0*x14 - Rd_0*x404
-    x714 = Rd_1*x14 - Rd_1*x404
-    x715 = Rd_2*x14 - Rd_2*x404
-    x716 = J_12*i_Omega_d_dot_2
-    x717 = -Omega_0*x23 + W0_2*x14 + x716
-    x718 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x719 = J_12*i_Omega_d_dot_1
-    x720 = W0_1*x14 - W0_1*x404 + x719
-    x721 = J_02*i_Omega_dot_2
-    x722 = J_22*i_Omega_dot_0
-    x723 = J_12*x656 + J_12*x657 + J_12*x658
-    x724 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x713 + i_Omega_d_dot_1*x714 + i_Omega_d_dot_2*x715 + x251*x718 + x272*x717 + x278*x720 - x309*x722 - x310*x721 + x723
-    x725 = J_12*i_Omega_dot_0
-    x726 = Rd_0*x387
-    x727 = x681 + x683 - x726
-    del x683
-    x728 = Rd_1*x387
-    x729 = x685 + x687 - x728
-    del x687
-    x730 = Rd_2*x387
-    x731 = x689 + x691 - x730
-    del x691
-    x732 = Omega_0*x28
-    x733 = J_11*i_Omega_d_dot_2 + x694 + x696 - x732
-    del x696
-    x734 = Omega_0*x22
-    x735 = J_11*i_Omega_d_dot_1 + x698 + x700 - x734
-    del x700
-    x736 = W0_0*x387
-    x737 = J_11*i_Omega_d_dot_0 + x702 + x704 - x736
-    del x704
-    x738 = J_11*x656 + J_11*x657 + J_11*x658 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x727 + i_Omega_d_dot_1*x729 + i_Omega_d_dot_2*x731 + x251*x737 + x272*x733 + x278*x735 - x309*x725 - x310*x680
-    x739 = Rd_0*x407 - Rd_0*x5
-    x740 = Rd_1*x407 - Rd_1*x5
-    x741 = Rd_2*x407 - Rd_2*x5
-    x742 = W0_2*x407 - W0_2*x5 + x648 + x671
-    del x648, x671
-    x743 = Omega_2*x37 - W0_0*x5 + x650
-    del x650
-    x744 = W0_1*x407 - W0_1*x5 + x652
-    del x652
-    x745 = J_00*i_Omega_dot_2
-    x746 = J_02*i_Omega_dot_0
-    x747 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x739 + i_Omega_d_dot_1*x740 + i_Omega_d_dot_2*x741 + x251*x743 + x272*x742 + x278*x744 - x309*x746 - x310*x745 + x659
-    del x659
-    x748 = x214*x644 + x384*x638 + x416*x640 + x663*x738 + x679*x724 + x709*x747
-    x749 = x711*x748
-    x750 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x751 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x752 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x753 = -W0_2*x12 + W0_2*x455 + x716
-    del x455, x716
-    x754 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x755 = Omega_0*x29 - W0_1*x12 + x719
-    del x719
-    x756 = J_01*i_Omega_dot_1
-    x757 = J_11*i_Omega_dot_0
-    x758 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x750 + i_Omega_d_dot_1*x751 + i_Omega_d_dot_2*x752 + x251*x754 + x272*x753 + x278*x755 - x309*x756 - x310*x757 + x723
-    del x723
-    x759 = x681 - x682 + x726
-    del x681, x682, x726
-    x760 = x685 - x686 + x728
-    del x685, x686, x728
-    x761 = x689 - x690 + x730
-    del x689, x690, x730
-    x762 = J_22*i_Omega_d_dot_2 + x694 - x695 + x732
-    del x694, x695, x732
-    x763 = J_22*i_Omega_d_dot_1 + x698 - x699 + x734
-    del x698, x699, x734
-    x764 = J_22*i_Omega_d_dot_0 + x702 - x703 + x736
-    del x702, x703, x736
-    x765 = J_22*x656 + J_22*x657 + J_22*x658 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x759 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x761 + x251*x764 + x272*x762 + x278*x763 - x309*x693 - x310*x725
-    del x656, x657, x658
-    x766 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x767 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x768 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x769 = W0_2*x0 - W0_2*x452 + x667
-    del x667
-    x770 = -Omega_1*x37 + W0_0*x0 + x669
-    del x669
-    x771 = W0_1*x0 - W0_1*x452 + x198 + x672
-    del x0, x198, x672
-    x772 = J_00*i_Omega_dot_1
-    x773 = J_01*i_Omega_dot_0
-    x774 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x766 + i_Omega_d_dot_1*x767 + i_Omega_d_dot_2*x768 + x251*x770 + x272*x769 + x278*x771 - x309*x772 - x310*x773 + x676
-    del x676
-    x775 = x208*x644 + x362*x638 + x431*x640 + x663*x758 + x679*x765 + x709*x774
-    x776 = x711*x775
-    x777 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x778 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x779 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x780 = Rd_3*i_Omega_d_ddot_0
-    x781 = Rd_4*i_Omega_d_ddot_1
-    x782 = Rd_5*i_Omega_d_ddot_2
-    x783 = J_01*x780 + J_01*x781 + J_01*x782
-    x784 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x777 + i_Omega_d_dot_1*x778 + i_Omega_d_dot_2*x779 + x258*x651 + x284*x649 + x290*x653 - x315*x654 - x316*x655 + x783
-    x785 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x786 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x787 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x788 = J_02*x780 + J_02*x781 + J_02*x782
-    x789 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x785 + i_Omega_d_dot_1*x786 + i_Omega_d_dot_2*x787 + x258*x670 + x284*x668 + x290*x673 - x315*x674 - x316*x675 + x788
-    x790 = Rd_3*k_Omega
-    x791 = Rd_3*x328
-    x792 = Rd_3*x327
-    x793 = x790 + x791 - x792
-    x794 = Rd_4*k_Omega
-    x795 = Rd_4*x328
-    x796 = Rd_4*x327
-    x797 = x794 + x795 - x796
-    x798 = Rd_5*k_Omega
-    x799 = Rd_5*x328
-    x800 = Rd_5*x327
-    x801 = x798 + x799 - x800
-    x802 = J_00*x780 + J_00*x781 + J_00*x782 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x793 + i_Omega_d_dot_1*x797 + i_Omega_d_dot_2*x801 + x258*x705 + x284*x697 + x290*x701 - x315*x680 - x316*x693
-    x803 = x319*x644 + x370*x638 + x420*x640 + x663*x784 + x679*x789 + x709*x802
-    x804 = x711*x803
-    x805 = Rd_3*x14 - Rd_3*x404
-    x806 = Rd_4*x14 - Rd_4*x404
-    x807 = Rd_5*x14 - Rd_5*x404
-    x808 = J_12*x780 + J_12*x781 + J_12*x782
-    x809 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x805 + i_Omega_d_dot_1*x806 + i_Omega_d_dot_2*x807 + x258*x718 + x284*x717 + x290*x720 - x315*x722 - x316*x721 + x808
-    x810 = Rd_3*x387
-    x811 = x790 + x792 - x810
-    del x792
-    x812 = Rd_4*x387
-    x813 = x794 + x796 - x812
-    del x796
-    x814 = Rd_5*x387
-    x815 = x798 + x800 - x814
-    del x800
-    x816 = J_11*x780 + J_11*x781 + J_11*x782 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x811 + i_Omega_d_dot_1*x813 + i_Omega_d_dot_2*x815 + x258*x737 + x284*x733 + x290*x735 - x315*x725 - x316*x680
-    x817 = Rd_3*x407 - Rd_3*x5
-    x818 = Rd_4*x407 - Rd_4*x5
-    x819 = Rd_5*x407 - Rd_5*x5
-    x820 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x817 + i_Omega_d_dot_1*x818 + i_Omega_d_dot_2*x819 + x258*x743 + x284*x742 + x290*x744 - x315*x746 - x316*x745 + x783
-    del x783
-    x821 = x232*x644 + x385*x638 + x417*x640 + x663*x816 + x679*x809 + x709*x820
-    x822 = x711*x821
-    x823 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x824 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x825 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x826 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x823 + i_Omega_d_dot_1*x824 + i_Omega_d_dot_2*x825 + x258*x754 + x284*x753 + x290*x755 - x315*x756 - x316*x757 + x808
-    del x808
-    x827 = x790 - x791 + x810
-    del x790, x791, x810
-    x828 = x794 - x795 + x812
-    del x794, x795, x812
-    x829 = x798 - x799 + x814
-    del x798, x799, x814
-    x830 = J_22*x780 + J_22*x781 + J_22*x782 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x827 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x829 + x258*x764 + x284*x762 + x290*x763 - x315*x693 - x316*x725
-    del x780, x781, x782
-    x831 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x832 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x833 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x834 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x831 + i_Omega_d_dot_1*x832 + i_Omega_d_dot_2*x833 + x258*x770 + x284*x769 + x290*x771 - x315*x772 - x316*x773 + x788
-    del x788
-    x835 = x226*x644 + x365*x638 + x432*x640 + x663*x826 + x679*x830 + x709*x834
-    x836 = x711*x835
-    x837 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x838 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x839 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    del x346
-    x840 = Rd_6*i_Omega_d_ddot_0
-    x841 = Rd_7*i_Omega_d_ddot_1
-    x842 = Rd_8*i_Omega_d_ddot_2
-    x843 = J_01*x840 + J_01*x841 + J_01*x842
-    x844 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x837 + i_Omega_d_dot_1*x838 + i_Omega_d_dot_2*x839 + x265*x651 + x296*x649 + x302*x653 - x321*x654 - x322*x655 + x843
-    del x654
-    x845 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x846 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x847 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
     del x2
-    x848 = J_02*x840 + J_02*x841 + J_02*x842
-    x849 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x845 + i_Omega_d_dot_1*x846 + i_Omega_d_dot_2*x847 + x265*x670 + x296*x668 + x302*x673 - x321*x674 - x322*x675 + x848
-    del x675
-    x850 = Rd_6*k_Omega
-    x851 = Rd_6*x328
-    x852 = Rd_6*x327
-    x853 = x850 + x851 - x852
-    x854 = Rd_7*k_Omega
-    x855 = Rd_7*x328
-    x856 = Rd_7*x327
-    x857 = x854 + x855 - x856
-    x858 = Rd_8*k_Omega
-    x859 = Rd_8*x328
-    del x328
-    x860 = Rd_8*x327
-    del x327
-    x861 = x858 + x859 - x860
-    x862 = J_00*x840 + J_00*x841 + J_00*x842 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x857 + i_Omega_d_dot_2*x861 + x265*x705 + x296*x697 + x302*x701 - x321*x680 - x322*x693
-    x863 = x325*x644 + x371*x638 + x421*x640 + x663*x844 + x679*x849 + x709*x862
-    x864 = x711*x863
-    x865 = Rd_6*x14 - Rd_6*x404
-    x866 = Rd_7*x14 - Rd_7*x404
-    x867 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x868 = J_12*x840 + J_12*x841 + J_12*x842
-    x869 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x865 + i_Omega_d_dot_1*x866 + i_Omega_d_dot_2*x867 + x265*x718 + x296*x717 + x302*x720 - x321*x722 - x322*x721 + x868
-    del x722
-    x870 = Rd_6*x387
-    x871 = x850 + x852 - x870
-    del x852
-    x872 = Rd_7*x387
-    x873 = x854 + x856 - x872
-    del x856
-    x874 = Rd_8*x387
-    del x387
-    x875 = x858 + x860 - x874
-    del x860
-    x876 = J_11*x840 + J_11*x841 + J_11*x842 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x871 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x875 + x265*x737 + x296*x733 + x302*x735 - x321*x725 - x322*x680
-    x877 = Rd_6*x407 - Rd_6*x5
-    x878 = Rd_7*x407 - Rd_7*x5
-    x879 = Rd_8*x407 - Rd_8*x5
-    del x5, x407
-    x880 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x877 + i_Omega_d_dot_1*x878 + i_Omega_d_dot_2*x879 + x265*x743 + x296*x742 + x302*x744 - x321*x746 - x322*x745 + x843
-    del x745, x843
-    x881 = x250*x644 + x386*x638 + x418*x640 + x663*x876 + x679*x869 + x709*x880
-    x882 = x711*x881
-    x883 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x884 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x885 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x886 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x883 + i_Omega_d_dot_1*x884 + i_Omega_d_dot_2*x885 + x265*x754 + x296*x753 + x302*x755 - x321*x756 - x322*x757 + x868
-    del x757, x868
-    x887 = x850 - x851 + x870
-    del x850, x851, x870
-    x888 = x854 - x855 + x872
-    del x854, x855, x872
-    x889 = x858 - x859 + x874
-    del x858, x859, x874
-    x890 = J_22*x840 + J_22*x841 + J_22*x842 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x887 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x889 + x265*x764 + x296*x762 + x302*x763 - x321*x693 - x322*x725
-    del x840, x841, x842
-    x891 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x892 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x893 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    del x452
-    x894 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x891 + i_Omega_d_dot_1*x892 + i_Omega_d_dot_2*x893 + x265*x770 + x296*x769 + x302*x771 - x321*x772 - x322*x773 + x848
-    del x772, x848
-    x895 = x244*x644 + x368*x638 + x433*x640 + x663*x886 + x679*x890 + x709*x894
-    x896 = x711*x895
-    x897 = -J_00 + J_11
-    x898 = -R_1*x23 + R_2*x28
-    x899 = J_22*W0_1
-    x900 = -R_1*x899 + R_2*x22
-    x901 = J_12*R_2
-    x902 = J_22*W0_0
-    x903 = -R_1*x902 + W0_0*x901
-    x904 = -R_4*x23 + R_5*x28
-    x905 = -R_4*x899 + R_5*x22
-    x906 = J_12*R_5
-    x907 = -R_4*x902 + W0_0*x906
-    x908 = -R_7*x23 + R_8*x28
-    x909 = -R_7*x899 + R_8*x22
-    x910 = J_12*R_8
-    x911 = -R_7*x902 + W0_0*x910
-    del x902
-    x912 = x209*x309
-    x913 = x227*x315
-    x914 = x245*x321
-    x915 = x197*x310
-    x916 = x216*x316
-    x917 = x234*x322
-    x918 = -J_22*x146 - x354
-    del x354
-    x919 = -J_22*x152 - x356
-    del x356
-    x920 = -J_22*x158 - x358
-    del x358
-    x921 = -J_12*x915 - J_12*x916 - J_12*x917 - J_22*x912 - J_22*x913 - J_22*x914 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + i_Omega_dot_1*x897 + x251*x903 + x258*x907 + x265*x911 + x272*x898 + x278*x900 + x284*x904 + x290*x905 + x296*x908 + x302*x909 + x436*x631 + x454*x622 + x457*x628 + x674 + 2.0*x773
-    x922 = -J_22
-    x923 = J_00 + x922
-    x924 = J_11*W0_2
-    x925 = -R_1*x28 + R_2*x924
-    x926 = -R_1*x22 + R_2*x29
-    x927 = J_11*W0_0
-    x928 = J_12*R_1
-    x929 = R_2*x927 - W0_0*x928
-    x930 = -R_4*x28 + R_5*x924
-    x931 = -R_4*x22 + R_5*x29
-    x932 = J_12*R_4
-    x933 = R_5*x927 - W0_0*x932
-    x934 = -R_7*x28 + R_8*x924
-    x935 = -R_7*x22 + R_8*x29
-    x936 = J_12*R_7
-    x937 = R_8*x927 - W0_0*x936
-    x938 = -J_11*x184 - J_12*x146
-    x939 = -J_11*x189 - J_12*x152
-    x940 = -J_11*x194 - J_12*x158
-    x941 = -J_11*x915 - J_11*x916 - J_11*x917 - J_12*x912 - J_12*x913 - J_12*x914 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x938 + i_Omega_d_dot_1*x939 + i_Omega_d_dot_2*x940 + i_Omega_dot_2*x923 + x251*x929 + x258*x933 + x265*x937 + x272*x925 + x278*x926 + x284*x930 + x290*x931 + x296*x934 + x302*x935 + x388*x628 + x406*x631 + x409*x622 - x655 - 2.0*x746
-    x942 = R_2*x52
-    x943 = R_1*x36
-    x944 = x942 - x943
-    x945 = R_2*x35
-    x946 = R_1*x54
-    x947 = x945 - x946
-    x948 = R_2*x27
-    x949 = R_1*x21
-    x950 = x948 - x949
-    x951 = R_5*x52
-    x952 = R_4*x36
-    x953 = x951 - x952
-    x954 = R_5*x35
-    x955 = R_4*x54
-    x956 = x954 - x955
-    x957 = R_5*x27
-    x958 = R_4*x21
-    x959 = x957 - x958
-    x960 = R_8*x52
-    x961 = R_7*x36
-    x962 = x960 - x961
-    x963 = R_8*x35
-    x964 = R_7*x54
-    x965 = x963 - x964
-    x966 = R_8*x27
-    x967 = R_7*x21
-    x968 = x966 - x967
-    x969 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x970 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x971 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x972 = -J_01*x915 - J_01*x916 - J_01*x917 - J_02*x912 - J_02*x913 - J_02*x914 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x969 + i_Omega_d_dot_1*x970 + i_Omega_d_dot_2*x971 + x251*x950 + x258*x959 + x265*x968 + x272*x944 + x278*x947 + x284*x953 + x290*x956 + x296*x962 + x302*x965 + x330*x622 + x349*x628 + x353*x631 - x680 + x693
-    del x912, x913, x914, x915, x916, x917
-    x973 = x330*x644 + x409*x638 + x454*x640 + x663*x941 + x679*x921 + x709*x972
-    x974 = x711*x973
-    x975 = -R_0*x28
-    x976 = -x942 - x975
-    del x942
-    x977 = -R_0*x22
-    x978 = -x945 - x977
-    del x945
-    x979 = -R_0*x68
-    x980 = -x948 - x979
-    del x948
-    x981 = -R_3*x28
-    x982 = -x951 - x981
-    del x951
-    x983 = -R_3*x22
-    x984 = -x954 - x983
-    del x954
-    x985 = -R_3*x68
-    x986 = -x957 - x985
-    del x957
-    x987 = -R_6*x28
-    x988 = -x960 - x987
-    del x960
-    x989 = -R_6*x22
-    x990 = -x963 - x989
-    del x963
-    x991 = -R_6*x68
-    x992 = -x966 - x991
-    del x966
-    x993 = x197*x309
-    x994 = x216*x315
-    x995 = x234*x321
-    x996 = x308*x310
-    x997 = x314*x316
-    x998 = x320*x322
-    x999 = -J_01*x142 - J_12*x181
-    x1000 = -J_01*x151 - J_12*x186
-    x1001 = -J_01*x154 - J_12*x191
-    x1002 = -J_01*x993 - J_01*x994 - J_01*x995 - J_12*x996 - J_12*x997 - J_12*x998 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x999 + i_Omega_d_dot_1*x1000 + i_Omega_d_dot_2*x1001 + x251*x980 + x258*x986 + x265*x992 + x272*x976 + x278*x978 + x284*x982 + x290*x984 + x296*x988 + x302*x990 + x388*x629 + x406*x632 + x409*x625 + x680 - x725
-    del x680
-    x1003 = J_22*R_0*W0_2 - R_2*x36
-    x1004 = J_02*R_2
-    x1005 = J_22*R_0*W0_1 - W0_1*x1004
-    x1006 = J_22*R_0*W0_0 - R_2*x21
-    x1007 = J_22*R_3*W0_2 - R_5*x36
-    x1008 = J_02*R_5
-    x1009 = J_22*R_3*W0_1 - W0_1*x1008
-    x1010 = J_22*R_3*W0_0 - R_5*x21
-    x1011 = J_22*R_6*W0_2 - R_8*x36
-    x1012 = J_02*R_8
-    x1013 = J_22*R_6*W0_1 - W0_1*x1012
-    x1014 = J_22*R_6*W0_0 - R_8*x21
-    x1015 = -J_02*x142 - J_22*x181
-    del x181
-    x1016 = -J_02*x151 - J_22*x186
-    del x186
-    x1017 = -J_02*x154 - J_22*x191
-    del x191
-    x1018 = -J_02*x993 - J_02*x994 - J_02*x995 - J_22*x996 - J_22*x997 - J_22*x998 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1015 + i_Omega_d_dot_1*x1016 + i_Omega_d_dot_2*x1017 + i_Omega_dot_0*x897 + x1003*x272 + x1005*x278 + x1006*x251 + x1007*x284 + x1009*x290 + x1010*x258 + x1011*x296 + x1013*x302 + x1014*x265 + x436*x632 + x454*x625 + x457*x629 - x721 - 2.0*x756
-    del x897
-    x1019 = -J_11 - x922
-    del x922
-    x1020 = J_00*W0_2
-    x1021 = J_02*R_0*W0_2 - R_2*x1020
-    x1022 = J_00*W0_1
-    x1023 = J_02*R_0*W0_1 - R_2*x1022
-    x1024 = J_02*R_0*W0_0 - R_2*x37
-    x1025 = J_02*R_3*W0_2 - R_5*x1020
-    x1026 = J_02*R_3*W0_1 - R_5*x1022
-    x1027 = J_02*R_3*W0_0 - R_5*x37
-    x1028 = J_02*R_6*W0_2 - R_8*x1020
-    x1029 = J_02*R_6*W0_1 - R_8*x1022
-    x1030 = J_02*R_6*W0_0 - R_8*x37
-    x1031 = -J_00*x142 - x410
-    del x142, x410
-    x1032 = -J_00*x151 - x412
-    del x151, x412
-    x1033 = -J_00*x154 - x414
-    del x154, x414
-    x1034 = -J_00*x993 - J_00*x994 - J_00*x995 - J_02*x996 - J_02*x997 - J_02*x998 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + i_Omega_dot_2*x1019 + x1021*x272 + x1023*x278 + x1024*x251 + x1025*x284 + x1026*x290 + x1027*x258 + x1028*x296 + x1029*x302 + x1030*x265 + x330*x625 + x349*x629 + x353*x632 + 2.0*x655 + x746
-    del x655, x746, x993, x994, x995, x996, x997, x998
-    x1035 = x1002*x663 + x1018*x679 + x1034*x709 + x349*x644 + x388*x638 + x457*x640
-    x1036 = x1035*x711
-    x1037 = x943 + x975
-    del x943, x975
-    x1038 = x946 + x977
-    del x946, x977
-    x1039 = x949 + x979
-    del x949, x979
-    x1040 = x952 + x981
-    del x952, x981
-    x1041 = x955 + x983
-    del x955, x983
-    x1042 = x958 + x985
-    del x958, x985
-    x1043 = x961 + x987
-    del x961, x987
-    x1044 = x964 + x989
-    del x964, x989
-    x1045 = x967 + x991
-    del x967, x991
-    x1046 = x308*x309
-    del x309
-    x1047 = x314*x315
-    del x315
-    x1048 = x320*x321
-    del x321
-    x1049 = x209*x310
-    del x310
-    x1050 = x227*x316
-    del x316
-    x1051 = x245*x322
-    del x322
-    x1052 = -J_02*x182 - J_12*x133
-    x1053 = -J_02*x187 - J_12*x137
-    x1054 = -J_02*x192 - J_12*x141
-    x1055 = -J_02*x1049 - J_02*x1050 - J_02*x1051 - J_12*x1046 - J_12*x1047 - J_12*x1048 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1052 + i_Omega_d_dot_1*x1053 + i_Omega_d_dot_2*x1054 + x1037*x272 + x1038*x278 + x1039*x251 + x1040*x284 + x1041*x290 + x1042*x258 + x1043*x296 + x1044*x302 + x1045*x265 + x436*x633 + x454*x627 + x457*x630 - x693 + x725
-    del x693, x725
-    x1056 = J_01*R_1
-    x1057 = -R_0*x924 + W0_2*x1056
-    x1058 = -R_0*x29 + R_1*x35
-    x1059 = -R_0*x927 + R_1*x27
-    x1060 = J_01*R_4
-    x1061 = -R_3*x924 + W0_2*x1060
-    x1062 = -R_3*x29 + R_4*x35
-    x1063 = -R_3*x927 + R_4*x27
-    x1064 = J_01*R_7
-    x1065 = -R_6*x924 + W0_2*x1064
-    x1066 = -R_6*x29 + R_7*x35
-    x1067 = -R_6*x927 + R_7*x27
-    x1068 = -J_11*x133 - x183
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x153, x154, x155
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    x208 = numpy.sqrt(x207)
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208
+    x211 = x194*x203
+    x212 = x194*x206
+    x213 = -Omega_1*R_2 + Omega_2*R_1
+    x214 = Omega_0*R_2 - Omega_2*R_0
+    x215 = -Omega_0*R_1 + Omega_1*R_0
+    x216 = -Omega_1*R_5 + Omega_2*R_4
+    x217 = Omega_0*R_5 - Omega_2*R_3
+    x218 = -Omega_0*R_4 + Omega_1*R_3
+    x219 = -Omega_1*R_8 + Omega_2*R_7
+    x220 = Omega_0*R_8 - Omega_2*R_6
+    x221 = -Omega_0*R_7 + Omega_1*R_6
+    x222 = (1.0/(C))
+    i_M_0 = x199*x210
+    x223 = K*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x225 = K*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    x227 = K*i_M_2 + x204
+    del x204
+    x229 = Jinv_02*tau_0
+    x230 = Jinv_12*tau_1
+    x231 = Jinv_22*tau_2
+    x232 = x229 + x230 + x231
+    x233 = Jinv_01*tau_0
+    x234 = Jinv_11*tau_1
+    x235 = Jinv_12*tau_2
+    x236 = x233 + x234 + x235
+    x237 = Jinv_00*tau_0
+    x238 = Jinv_01*tau_1
+    x239 = Jinv_02*tau_2
+    x240 = x237 + x238 + x239
+    x241 = J_02*x240
+    x242 = J_12*x236
+    x243 = J_22*x232
+    x244 = x242 + x243
+    x245 = x241 + x244
+    x246 = J_01*x240
+    x247 = J_11*x236
+    x248 = J_12*x232
+    x249 = x247 + x248
+    x250 = x246 + x249
+    x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9
+    x252 = J_01*x236
+    x253 = J_00*x240
+    x254 = J_02*x232
+    x255 = x253 + x254
+    x256 = x252 + x255
+    x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9
+    del x245
+    x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4
+    del x250, x256
+    x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (0.5)*Omega_1*x232 - 0.5*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66
+    x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 0.5*Omega_0*x232 + (0.5)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62
+    x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (0.5)*Omega_0*x236 - 0.5*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66
+    del x223, x225, x227, x251, x257, x258
+    x262 = J_00*x259 + J_01*x260 + J_02*x261
+    x263 = J_01*x259 + J_11*x260 + J_12*x261
+    x264 = J_02*x259 + J_12*x260 + J_22*x261
+    x266 = J_00*i_M_0
+    x267 = J_01*i_M_1
+    x268 = J_02*i_M_2
+    x269 = J_01*i_M_0
+    x270 = J_11*i_M_1
+    x271 = J_12*i_M_2
+    x272 = J_02*i_M_0
+    del i_M_0
+    x273 = J_12*i_M_1
+    del i_M_1
+    x274 = J_22*i_M_2
+    del i_M_2
+    x276 = Rd_1*W0_2 - Rd_2*W0_1
+    x277 = -Rd_0*W0_2 + Rd_2*W0_0
+    x278 = Rd_0*W0_1 - Rd_1*W0_0
+    x279 = Rd_4*W0_2 - Rd_5*W0_1
+    x280 = -Rd_3*W0_2 + Rd_5*W0_0
+    x281 = Rd_3*W0_1 - Rd_4*W0_0
+    x282 = Rd_7*W0_2 - Rd_8*W0_1
+    x283 = -Rd_6*W0_2 + Rd_8*W0_0
+    x284 = Rd_6*W0_1 - Rd_7*W0_0
+    x285 = (0.5)*W0_1
+    x286 = (0.5)*W0_2
+    x287 = -x128 + x129
+    x288 = W0_2*W1_0 - x119
+    x289 = J_02*W2_0
+    x290 = J_12*W2_1
+    x291 = J_22*W2_2
+    x292 = x290 + x291
+    x294 = J_01*W2_0
+    x295 = J_11*W2_1
+    x296 = J_12*W2_2
+    x297 = x295 + x296
+    x300 = J_01*W2_1
+    x301 = J_00*W2_0
+    x302 = J_02*W2_2
+    x303 = x301 + x302
+    x307 = -x50
+    del x50
+    x308 = (0.5)*W1_1
+    x309 = -x48
+    del x48
+    x310 = (0.5)*W1_2
+    x311 = -x85 + x86
+    x312 = J_02*x311
+    x313 = J_12*x288
+    x314 = J_22*x287
+    x315 = x313 + x314
+    x317 = J_01*x311
+    x318 = J_11*x288
+    x319 = J_12*x287
+    x320 = x318 + x319
+    x323 = J_01*x288
+    x324 = J_00*x311
+    x325 = J_02*x287
+    x326 = x324 + x325
+    x330 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x331 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x332 = -x46
+    del x46
+    x333 = J_02*x332
+    x334 = J_12*x309
+    x335 = J_22*x307
+    x336 = x334 + x335
+    x338 = J_01*x332
+    x339 = J_11*x309
+    x340 = J_12*x307
+    x341 = x339 + x340
+    x344 = J_01*x309
+    x345 = J_00*x332
+    x346 = J_02*x307
+    x347 = x345 + x346
+    x351 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x352 = J_02*x351
+    x353 = J_12*x331
+    x354 = J_22*x330
+    x355 = x353 + x354
+    x357 = J_01*x351
+    x358 = J_11*x331
+    x359 = J_12*x330
+    x360 = x358 + x359
+    x363 = J_01*x331
+    x364 = J_00*x351
+    x365 = J_02*x330
+    x366 = x364 + x365
+    x371 = (0.5)*W0_0
+    x372 = (0.5)*W1_0
+    x378 = -x187
+    del x187
+    x379 = Jinv_00*x151 + Jinv_01*x177 + Jinv_02*x378
+    x380 = -x183
     del x183
-    x1069 = -J_11*x137 - x188
-    del x188
-    x1070 = -J_11*x141 - x193
-    del x193
-    x1071 = -J_01*x1049 - J_01*x1050 - J_01*x1051 - J_11*x1046 - J_11*x1047 - J_11*x1048 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + i_Omega_dot_0*x923 + x1057*x272 + x1058*x278 + x1059*x251 + x1061*x284 + x1062*x290 + x1063*x258 + x1065*x296 + x1066*x302 + x1067*x265 + x388*x630 + x406*x633 + x409*x627 + 2.0*x721 + x756
-    del x721, x756, x923
-    x1072 = J_01*R_0
-    x1073 = R_1*x1020 - W0_2*x1072
-    x1074 = -R_0*x35 + R_1*x1022
-    x1075 = -R_0*x27 + R_1*x37
-    x1076 = J_01*R_3
-    x1077 = R_4*x1020 - W0_2*x1076
-    x1078 = -R_3*x35 + R_4*x1022
-    x1079 = -R_3*x27 + R_4*x37
-    x1080 = J_01*R_6
-    x1081 = R_7*x1020 - W0_2*x1080
-    x1082 = -R_6*x35 + R_7*x1022
-    x1083 = -R_6*x27 + R_7*x37
-    x1084 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1085 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1086 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1087 = -J_00*x1049 - J_00*x1050 - J_00*x1051 - J_01*x1046 - J_01*x1047 - J_01*x1048 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1084 + i_Omega_d_dot_1*x1085 + i_Omega_d_dot_2*x1086 + i_Omega_dot_1*x1019 + x1073*x272 + x1074*x278 + x1075*x251 + x1077*x284 + x1078*x290 + x1079*x258 + x1081*x296 + x1082*x302 + x1083*x265 + x330*x627 + x349*x630 + x353*x633 - 2.0*x674 - x773
-    del x674, x773, x1019, x1046, x1047, x1048, x1049, x1050, x1051
-    x1088 = x1055*x679 + x1071*x663 + x1087*x709 + x353*x644 + x406*x638 + x436*x640
-    x1089 = x1088*x711
-    x1090 = -x477
-    x1091 = x641*(1.0 - x461)
-    del x641
-    x1092 = (0.5)*x634*(2.0 - 2.0*x461)
-    del x461, x634
-    x1093 = numpy.select([x473,True], [0.0,-x1092*x462], default=numpy.nan)
-    del x462
-    x1094 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1095 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1096 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1097 = x1091 + x1093*x637 + x1094*x679 + x1095*x663 + x1096*x709
-    x1098 = x1090 + x1097*x711
-    x1099 = numpy.select([x473,True], [0.0,-x1092*x467], default=numpy.nan)
-    del x467
-    x1100 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1101 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1102 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1103 = x1099*x637 + x1100*x679 + x1101*x663 + x1102*x709
-    x1104 = x1103*x711
-    x1105 = numpy.select([x473,True], [0.0,-x1092*x470], default=numpy.nan)
-    del x470, x473, x1092
-    x1106 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1107 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1108 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1109 = x1105*x637 + x1106*x679 + x1107*x663 + x1108*x709
-    del x637
-    x1110 = x1109*x711
-    x1111 = J_02*R_0 + J_22*R_2 + x928
-    del x928
-    x1112 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1113 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1111 + i_Omega_d_dot_0*x1112 + i_Omega_dot_0*x903 + i_Omega_dot_1*x1006 + i_Omega_dot_2*x1039 + x197*x764 + x209*x718 + x308*x670
-    del x903, x1006, x1039
-    x1114 = J_11*R_1 + x1072 + x901
-    del x901, x1072
-    x1115 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1116 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1114 + i_Omega_d_dot_0*x1115 + i_Omega_dot_0*x929 + i_Omega_dot_1*x980 + i_Omega_dot_2*x1059 + x197*x754 + x209*x737 + x308*x651
-    del x929, x980, x1059
-    x1117 = J_00*R_0 + x1004 + x1056
-    del x1004, x1056
-    x1118 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1119 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1117 + i_Omega_d_dot_0*x1118 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1024 + i_Omega_dot_2*x1075 + x197*x770 + x209*x743 + x308*x705
-    del x950, x1024, x1075
-    x1120 = x1113*x679 + x1116*x663 + x1119*x709 + x257*x644 + x377*x638 + x426*x640
-    x1121 = x1120*x711
-    x1122 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1111 + i_Omega_d_dot_1*x1112 + i_Omega_dot_0*x900 + i_Omega_dot_1*x1005 + i_Omega_dot_2*x1038 + x197*x763 + x209*x720 + x308*x673
-    del x900, x1005, x1038
-    x1123 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1114 + i_Omega_d_dot_1*x1115 + i_Omega_dot_0*x926 + i_Omega_dot_1*x978 + i_Omega_dot_2*x1058 + x197*x755 + x209*x735 + x308*x653
-    del x926, x978, x1058
-    x1124 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1117 + i_Omega_d_dot_1*x1118 + i_Omega_dot_0*x947 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1074 + x197*x771 + x209*x744 + x308*x701
-    del x947, x1023, x1074
-    x1125 = x1122*x679 + x1123*x663 + x1124*x709 + x283*x644 + x372*x638 + x425*x640
-    x1126 = x1125*x711
-    x1127 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1114 + i_Omega_d_dot_2*x1115 + i_Omega_dot_0*x925 + i_Omega_dot_1*x976 + i_Omega_dot_2*x1057 + x197*x753 + x209*x733 + x308*x649
-    del x925, x976, x1057
-    x1128 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1111 + i_Omega_d_dot_2*x1112 + i_Omega_dot_0*x898 + i_Omega_dot_1*x1003 + i_Omega_dot_2*x1037 + x197*x762 + x209*x717 + x308*x668
-    del x898, x1003, x1037
-    x1129 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1117 + i_Omega_d_dot_2*x1118 + i_Omega_dot_0*x944 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1073 + x197*x769 + x209*x742 + x308*x697
-    del x944, x1021, x1073
-    x1130 = x1127*x663 + x1128*x679 + x1129*x709 + x277*x644 + x376*x638 + x422*x640
-    x1131 = x1130*x711
-    x1132 = J_02*R_3 + J_22*R_5 + x932
-    del x932
-    x1133 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1134 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1132 + i_Omega_d_dot_0*x1133 + i_Omega_dot_0*x907 + i_Omega_dot_1*x1010 + i_Omega_dot_2*x1042 + x216*x764 + x227*x718 + x314*x670
-    del x907, x1010, x1042
-    x1135 = J_11*R_4 + x1076 + x906
-    del x906, x1076
-    x1136 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1137 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1135 + i_Omega_d_dot_0*x1136 + i_Omega_dot_0*x933 + i_Omega_dot_1*x986 + i_Omega_dot_2*x1063 + x216*x754 + x227*x737 + x314*x651
-    del x933, x986, x1063
-    x1138 = J_00*R_3 + x1008 + x1060
-    del x1008, x1060
-    x1139 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1140 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1138 + i_Omega_d_dot_0*x1139 + i_Omega_dot_0*x959 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1079 + x216*x770 + x227*x743 + x314*x705
-    del x959, x1027, x1079
-    x1141 = x1134*x679 + x1137*x663 + x1140*x709 + x264*x644 + x380*x638 + x428*x640
-    x1142 = x1141*x711
-    x1143 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1132 + i_Omega_d_dot_1*x1133 + i_Omega_dot_0*x905 + i_Omega_dot_1*x1009 + i_Omega_dot_2*x1041 + x216*x763 + x227*x720 + x314*x673
-    del x905, x1009, x1041
-    x1144 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1135 + i_Omega_d_dot_1*x1136 + i_Omega_dot_0*x931 + i_Omega_dot_1*x984 + i_Omega_dot_2*x1062 + x216*x755 + x227*x735 + x314*x653
-    del x931, x984, x1062
-    x1145 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1138 + i_Omega_d_dot_1*x1139 + i_Omega_dot_0*x956 + i_Omega_dot_1*x1026 + i_Omega_dot_2*x1078 + x216*x771 + x227*x744 + x314*x701
-    del x956, x1026, x1078
-    x1146 = x1143*x679 + x1144*x663 + x1145*x709 + x295*x644 + x373*x638 + x427*x640
-    x1147 = x1146*x711
-    x1148 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1135 + i_Omega_d_dot_2*x1136 + i_Omega_dot_0*x930 + i_Omega_dot_1*x982 + i_Omega_dot_2*x1061 + x216*x753 + x227*x733 + x314*x649
-    del x930, x982, x1061
-    x1149 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1132 + i_Omega_d_dot_2*x1133 + i_Omega_dot_0*x904 + i_Omega_dot_1*x1007 + i_Omega_dot_2*x1040 + x216*x762 + x227*x717 + x314*x668
-    del x904, x1007, x1040
-    x1150 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1138 + i_Omega_d_dot_2*x1139 + i_Omega_dot_0*x953 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1077 + x216*x769 + x227*x742 + x314*x697
-    del x953, x1025, x1077
-    x1151 = x1148*x663 + x1149*x679 + x1150*x709 + x289*x644 + x379*x638 + x423*x640
-    x1152 = x1151*x711
-    x1153 = J_02*R_6 + J_22*R_8 + x936
-    del x936
-    x1154 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1155 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1153 + i_Omega_d_dot_0*x1154 + i_Omega_dot_0*x911 + i_Omega_dot_1*x1014 + i_Omega_dot_2*x1045 + x234*x764 + x245*x718 + x320*x670
-    del x670, x718, x764, x911, x1014, x1045
-    x1156 = J_11*R_7 + x1080 + x910
-    del x910, x1080
-    x1157 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1158 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1156 + i_Omega_d_dot_0*x1157 + i_Omega_dot_0*x937 + i_Omega_dot_1*x992 + i_Omega_dot_2*x1067 + x234*x754 + x245*x737 + x320*x651
-    del x651, x737, x754, x937, x992, x1067
-    x1159 = J_00*R_6 + x1012 + x1064
-    del x1012, x1064
-    x1160 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1161 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1159 + i_Omega_d_dot_0*x1160 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1030 + i_Omega_dot_2*x1083 + x234*x770 + x245*x743 + x320*x705
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x705, x743, x770, x968, x1030, x1083
-    x1162 = x1155*x679 + x1158*x663 + x1161*x709 + x271*x644 + x383*x638 + x430*x640
-    x1163 = x1162*x711
-    x1164 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1153 + i_Omega_d_dot_1*x1154 + i_Omega_dot_0*x909 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1044 + x234*x763 + x245*x720 + x320*x673
-    del x673, x720, x763, x909, x1013, x1044
-    x1165 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1156 + i_Omega_d_dot_1*x1157 + i_Omega_dot_0*x935 + i_Omega_dot_1*x990 + i_Omega_dot_2*x1066 + x234*x755 + x245*x735 + x320*x653
-    del x653, x735, x755, x935, x990, x1066
-    x1166 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1159 + i_Omega_d_dot_1*x1160 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1029 + i_Omega_dot_2*x1082 + x234*x771 + x245*x744 + x320*x701
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x701, x744, x771, x965, x1029, x1082
-    x1167 = x1164*x679 + x1165*x663 + x1166*x709 + x307*x644 + x374*x638 + x429*x640
-    x1168 = x1167*x711
-    x1169 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1156 + i_Omega_d_dot_2*x1157 + i_Omega_dot_0*x934 + i_Omega_dot_1*x988 + i_Omega_dot_2*x1065 + x234*x753 + x245*x733 + x320*x649
-    del x649, x733, x753, x934, x988, x1065
-    x1170 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1153 + i_Omega_d_dot_2*x1154 + i_Omega_dot_0*x908 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1043 + x234*x762 + x245*x717 + x320*x668
-    del x668, x717, x762, x908, x1011, x1043
-    x1171 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1159 + i_Omega_d_dot_2*x1160 + i_Omega_dot_0*x962 + i_Omega_dot_1*x1028 + i_Omega_dot_2*x1081 + x234*x769 + x245*x742 + x320*x697
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x697, x742, x769, x962, x1028, x1081
-    x1172 = x1169*x663 + x1170*x679 + x1171*x709 + x301*x644 + x382*x638 + x424*x640
-    x1173 = x1172*x711
-    x1174 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1175 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1176 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1177 = J_02*x308
-    x1178 = J_02*x314
-    x1179 = J_02*x320
-    x1180 = J_12*x209
-    x1181 = J_12*x227
-    x1182 = J_12*x245
-    x1183 = J_22*x197
-    x1184 = J_22*x216
-    x1185 = J_22*x234
-    x1186 = Rd_0*x1177 + Rd_0*x1180 + Rd_0*x1183 + Rd_3*x1178 + Rd_3*x1181 + Rd_3*x1184 + Rd_6*x1179 + Rd_6*x1182 + Rd_6*x1185 + x1111*x251 + x1132*x258 + x1153*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1187 = Rd_1*x1177 + Rd_1*x1180 + Rd_1*x1183 + Rd_4*x1178 + Rd_4*x1181 + Rd_4*x1184 + Rd_7*x1179 + Rd_7*x1182 + Rd_7*x1185 + x1111*x278 + x1132*x290 + x1153*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1188 = Rd_2*x1177 + Rd_2*x1180 + Rd_2*x1183 + Rd_5*x1178 + Rd_5*x1181 + Rd_5*x1184 + Rd_8*x1179 + Rd_8*x1182 + Rd_8*x1185 + x1111*x272 + x1132*x284 + x1153*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1111, x1132, x1153, x1177, x1178, x1179, x1180, x1181, x1182, x1183, x1184, x1185
-    x1189 = J_01*Jinv_02
-    x1190 = 2.0*x1189
-    x1191 = J_02*Jinv_01
-    x1192 = 2.0*x1191
-    x1193 = J_01*Jinv_00
-    x1194 = J_12*Jinv_02
-    x1195 = -x80
-    del x80
-    x1196 = -x1195 - x58
-    x1197 = x1193 - x1194 + x1196*x62
-    x1198 = J_12*Jinv_01
-    x1199 = J_02*Jinv_00
-    x1200 = x58 - x75
-    del x58
-    x1201 = x1198 - x1199 + x1200*x66
-    x1202 = x116*x77
-    x1203 = x125*x84
-    x1204 = J_01*W1_2
-    x1205 = J_02*W1_1
-    x1206 = x1204 - x1205
-    x1207 = J_00*W1_2
-    x1208 = -x1207 + 2.0*x88 + x91
-    del x91
-    x1209 = J_00*W1_1
-    x1210 = x1209 - 2.0*x94 - x97
-    del x97
-    x1211 = x1206*x57 + x1208*x62 + x1210*x66
-    x1212 = x1197*x51 + x1201*x49 + x1202 + x1203 + x1211 + x47*(-x1190 + x1192) + (x67*x67)
-    x1213 = J_01*Jinv_12
-    x1214 = 2.0*x1213
-    x1215 = 2.0*J_02*Jinv_11
-    x1216 = J_01*Jinv_01
-    x1217 = J_12*Jinv_12
-    x1218 = x114*x1196 + x1216 - x1217
-    x1219 = J_12*Jinv_11
-    x1220 = x115*x1200 - x1191 + x1219
-    x1221 = x114*x1208 + x115*x1210 + x1206*x62
-    x1222 = x1221 + x556
-    x1223 = x116*x117 + x116*x67 + x118*x125 + x1218*x51 + x1220*x49 + x1222 + x47*(-x1214 + x1215)
-    x1224 = 2.0*J_01*Jinv_22
-    x1225 = J_02*Jinv_12
-    x1226 = 2.0*x1225
-    x1227 = J_12*Jinv_22
-    x1228 = x115*x1196 + x1189 - x1227
-    del x1196
-    x1229 = J_02*Jinv_02
-    x1230 = x1200*x124 + x1217 - x1229
-    del x1200
-    x1231 = -x554
-    x1232 = x115*x1208 + x1206*x66 + x1210*x124
-    del x1208, x1210
-    x1233 = x1231 + x1232
-    x1234 = x116*x126 + x1228*x51 + x1230*x49 + x1233 + x125*x127 + x125*x67 + x47*(-x1224 + x1226)
-    x1235 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x918 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1052 + x1112*x251 + x1133*x258 + x1154*x265 + x116*x1187 + x1186*x67 + x1188*x125 + x1212*x411 + x1223*x413 + x1234*x415 + x197*x759 + x209*x713 + x216*x827 + x227*x805 + x234*x887 + x245*x865 + x308*x664 + x314*x785 + x320*x845
-    del x664, x713, x759, x785, x805, x827, x845, x865, x887, x918, x1015, x1052
-    x1236 = J_01*x308
-    x1237 = J_01*x314
-    x1238 = J_01*x320
-    x1239 = J_11*x209
-    x1240 = J_11*x227
-    x1241 = J_11*x245
-    x1242 = J_12*x197
-    x1243 = J_12*x216
-    x1244 = J_12*x234
-    x1245 = Rd_0*x1236 + Rd_0*x1239 + Rd_0*x1242 + Rd_3*x1237 + Rd_3*x1240 + Rd_3*x1243 + Rd_6*x1238 + Rd_6*x1241 + Rd_6*x1244 + x1114*x251 + x1135*x258 + x1156*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1246 = Rd_1*x1236 + Rd_1*x1239 + Rd_1*x1242 + Rd_4*x1237 + Rd_4*x1240 + Rd_4*x1243 + Rd_7*x1238 + Rd_7*x1241 + Rd_7*x1244 + x1114*x278 + x1135*x290 + x1156*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1247 = Rd_2*x1236 + Rd_2*x1239 + Rd_2*x1242 + Rd_5*x1237 + Rd_5*x1240 + Rd_5*x1243 + Rd_8*x1238 + Rd_8*x1241 + Rd_8*x1244 + x1114*x272 + x1135*x284 + x1156*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1114, x1135, x1156, x1236, x1237, x1238, x1239, x1240, x1241, x1242, x1243, x1244
-    x1248 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x938 + i_Omega_dot_1*x999 + i_Omega_dot_2*x1068 + x1115*x251 + x1136*x258 + x1157*x265 + x116*x1246 + x1212*x355 + x1223*x357 + x1234*x359 + x1245*x67 + x1247*x125 + x197*x750 + x209*x727 + x216*x823 + x227*x811 + x234*x883 + x245*x871 + x308*x645 + x314*x777 + x320*x837
-    del x645, x727, x750, x777, x811, x823, x837, x871, x883, x938, x999, x1068
-    x1249 = J_00*x308
-    x1250 = J_00*x314
-    x1251 = J_00*x320
-    x1252 = J_01*x209
-    x1253 = J_01*x227
-    x1254 = J_01*x245
-    x1255 = J_02*x197
-    x1256 = J_02*x216
-    x1257 = J_02*x234
-    x1258 = Rd_0*x1249 + Rd_0*x1252 + Rd_0*x1255 + Rd_3*x1250 + Rd_3*x1253 + Rd_3*x1256 + Rd_6*x1251 + Rd_6*x1254 + Rd_6*x1257 + x1117*x251 + x1138*x258 + x1159*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1259 = Rd_1*x1249 + Rd_1*x1252 + Rd_1*x1255 + Rd_4*x1250 + Rd_4*x1253 + Rd_4*x1256 + Rd_7*x1251 + Rd_7*x1254 + Rd_7*x1257 + x1117*x278 + x1138*x290 + x1159*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1260 = Rd_2*x1249 + Rd_2*x1252 + Rd_2*x1255 + Rd_5*x1250 + Rd_5*x1253 + Rd_5*x1256 + Rd_8*x1251 + Rd_8*x1254 + Rd_8*x1257 + x1117*x272 + x1138*x284 + x1159*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1117, x1138, x1159, x1249, x1250, x1251, x1252, x1253, x1254, x1255, x1256, x1257
-    x1261 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1031 + i_Omega_dot_2*x1084 + x1118*x251 + x1139*x258 + x116*x1259 + x1160*x265 + x1212*x185 + x1223*x190 + x1234*x195 + x125*x1260 + x1258*x67 + x197*x766 + x209*x739 + x216*x831 + x227*x817 + x234*x891 + x245*x877 + x308*x684 + x314*x793 + x320*x853
-    del x251, x258, x265, x684, x739, x766, x793, x817, x831, x853, x877, x891, x969, x1031, x1084, x1212, x1223, x1234
-    x1262 = x1174*x638 + x1175*x640 + x1176*x644 + x1235*x679 + x1248*x663 + x1261*x709
-    x1263 = x1262*x711
-    x1264 = x117*x357 + x126*x359 + x355*x77 - x398
-    del x398
-    x1265 = x117*x413 + x126*x415 + x411*x77 - x446
-    del x446
-    x1266 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1267 = -2.0*x1198
-    x1268 = J_01*Jinv_11
-    x1269 = x1195 + x75
-    del x75, x1195
-    x1270 = x1225 - x1268 + x1269*x62
-    x1271 = x118*x126
-    x1272 = -J_12*W1_0
-    x1273 = x1204 + x1272
-    del x1204
-    x1274 = -x1273
-    x1275 = -J_11*W1_0
-    x1276 = 2.0*x102 + x105 + x1275
-    del x105
-    x1277 = J_11*W1_2
-    x1278 = x1277 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1279 = x114*x1274 + x115*x1276 + x1278*x62
-    x1280 = (x117*x117) + x1202 + x1220*x47 + x1270*x51 + x1271 + x1279 + x49*(x1214 + x1267)
-    del x1202, x1214, x1220
-    x1281 = -2.0*J_12*Jinv_00
-    x1282 = -x1216 + x1229 + x1269*x57
-    x1283 = -x556
-    x1284 = x1274*x62 + x1276*x66 + x1278*x57
-    x1285 = x1283 + x1284
-    x1286 = x117*x77 + x1201*x47 + x126*x84 + x1282*x51 + x1285 + x49*(x1190 + x1281) + x67*x77
-    del x1190, x1201
-    x1287 = -2.0*x1194
-    x1288 = J_02*Jinv_22
-    x1289 = -x1213 + x1269*x66 + x1288
-    del x1269
-    x1290 = x115*x1274 + x124*x1276 + x1278*x66
-    del x1274, x1276, x1278
-    x1291 = x1290 + x618
-    x1292 = x117*x126 + x1230*x47 + x125*x77 + x126*x127 + x1289*x51 + x1291 + x49*(x1224 + x1287)
-    del x1224, x1230
-    x1293 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x919 + i_Omega_dot_1*x1016 + i_Omega_dot_2*x1053 + x1112*x278 + x1133*x290 + x1154*x302 + x117*x1187 + x1186*x77 + x1188*x126 + x1280*x413 + x1286*x411 + x1292*x415 + x197*x760 + x209*x714 + x216*x828 + x227*x806 + x234*x888 + x245*x866 + x308*x665 + x314*x786 + x320*x846
-    del x665, x714, x760, x786, x806, x828, x846, x866, x888, x919, x1016, x1053
-    x1294 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1000 + i_Omega_dot_2*x1069 + x1115*x278 + x1136*x290 + x1157*x302 + x117*x1246 + x1245*x77 + x1247*x126 + x1280*x357 + x1286*x355 + x1292*x359 + x197*x751 + x209*x729 + x216*x824 + x227*x813 + x234*x884 + x245*x873 + x308*x646 + x314*x778 + x320*x838
-    del x646, x729, x751, x778, x813, x824, x838, x873, x884, x939, x1000, x1069
-    x1295 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1032 + i_Omega_dot_2*x1085 + x1118*x278 + x1139*x290 + x1160*x302 + x117*x1259 + x1258*x77 + x126*x1260 + x1280*x190 + x1286*x185 + x1292*x195 + x197*x767 + x209*x740 + x216*x832 + x227*x818 + x234*x892 + x245*x878 + x308*x688 + x314*x797 + x320*x857
-    del x278, x290, x302, x688, x740, x767, x797, x818, x832, x857, x878, x892, x970, x1032, x1085, x1280, x1286, x1292
-    x1296 = x1264*x638 + x1265*x640 + x1266*x644 + x1293*x679 + x1294*x663 + x1295*x709
-    x1297 = x1296*x711
-    x1298 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1299 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1300 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1301 = x1205 + x1272
-    del x1205, x1272
-    x1302 = -J_22*W1_1
-    x1303 = x1302 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1304 = -J_22*W1_0
-    x1305 = -x102 - 2.0*x103 - x104 - x1304
-    del x104
-    x1306 = x115*x1305 + x124*x1301 + x1303*x66
-    x1307 = x1203 + x1228*x47 + (x127*x127) + x1271 + x1289*x49 + x1306 + x51*(-x1226 - x1287)
-    del x1203, x1226, x1228, x1271, x1287, x1289
-    x1308 = x1301*x66 + x1303*x57 + x1305*x62
-    x1309 = x1308 + x554
-    x1310 = x118*x77 + x1197*x47 + x127*x84 + x1282*x49 + x1309 + x51*(-x1192 - x1281) + x67*x84
-    del x1192, x1197, x1281, x1282
-    x1311 = -x618
-    x1312 = x114*x1305 + x115*x1301 + x1303*x62
-    del x1303, x1305
-    x1313 = x1311 + x1312
-    x1314 = x116*x84 + x117*x118 + x118*x127 + x1218*x47 + x1270*x49 + x1313 + x51*(-x1215 - x1267)
-    del x47, x49, x51, x1215, x1218, x1267, x1270
-    x1315 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1001 + i_Omega_dot_2*x1070 + x1115*x272 + x1136*x284 + x1157*x296 + x118*x1246 + x1245*x84 + x1247*x127 + x1307*x359 + x1310*x355 + x1314*x357 + x197*x752 + x209*x731 + x216*x825 + x227*x815 + x234*x885 + x245*x875 + x308*x647 + x314*x779 + x320*x839
-    del x647, x731, x752, x779, x815, x825, x839, x875, x885, x940, x1001, x1070, x1115, x1136, x1157
-    x1316 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x920 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1054 + x1112*x272 + x1133*x284 + x1154*x296 + x118*x1187 + x1186*x84 + x1188*x127 + x1307*x415 + x1310*x411 + x1314*x413 + x197*x761 + x209*x715 + x216*x829 + x227*x807 + x234*x889 + x245*x867 + x308*x666 + x314*x787 + x320*x847
-    del x666, x715, x761, x787, x807, x829, x847, x867, x889, x920, x1017, x1054, x1112, x1133, x1154
-    x1317 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x971 + i_Omega_dot_1*x1033 + i_Omega_dot_2*x1086 + x1118*x272 + x1139*x284 + x1160*x296 + x118*x1259 + x1258*x84 + x1260*x127 + x1307*x195 + x1310*x185 + x1314*x190 + x197*x768 + x209*x741 + x216*x833 + x227*x819 + x234*x893 + x245*x879 + x308*x692 + x314*x801 + x320*x861
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x692, x741, x768, x801, x819, x833, x861, x879, x893, x971, x1033, x1086, x1118, x1139, x1160, x1307, x1310, x1314
-    x1318 = x1298*x638 + x1299*x640 + x1300*x644 + x1315*x663 + x1316*x679 + x1317*x709
-    x1319 = x1318*x711
-    x1320 = x52 - x54
-    x1321 = -x1020 + x24 + x71
-    del x24, x71
-    x1322 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1323 = x1320*x57 + x1321*x62 + x1322*x66
-    x1324 = x1323 + x67
-    x1325 = -x532
-    x1326 = x114*x1321 + x115*x1322 + x1320*x62
-    x1327 = x1325 + x1326
-    x1328 = x116 + x1327
-    x1329 = x115*x1321 + x124*x1322 + x1320*x66
-    del x1321, x1322
-    x1330 = x1329 + x531
-    x1331 = x125 + x1330
-    x1332 = x1245 + x1324*x355 + x1328*x357 + x1331*x359
-    del x1245
-    x1333 = x1186 + x1324*x411 + x1328*x413 + x1331*x415
-    del x1186
-    x1334 = x1258 + x1324*x185 + x1328*x190 + x1331*x195
-    del x1258, x1324, x1328, x1331
-    x1335 = x1332*x663 + x1333*x679 + x1334*x709 + x185*x644 + x355*x638 + x411*x640
-    x1336 = x1335*x711
-    x1337 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1338 = -x68
-    del x68
-    x1339 = -x1338 - x52
-    del x52
-    x1340 = -x927
-    del x927
-    x1341 = x1340 + x38 + x82
-    del x38, x82
-    x1342 = x1337*x57 + x1339*x62 + x1341*x66
-    x1343 = x1342 + x532
-    x1344 = x1343 + x77
-    x1345 = x114*x1339 + x115*x1341 + x1337*x62
-    x1346 = x117 + x1345
-    x1347 = -x617
-    x1348 = x115*x1339 + x124*x1341 + x1337*x66
-    del x1337, x1341
-    x1349 = x1347 + x1348
-    x1350 = x126 + x1349
-    x1351 = x1246 + x1344*x355 + x1346*x357 + x1350*x359
-    del x1246
-    x1352 = x1187 + x1344*x411 + x1346*x413 + x1350*x415
-    del x1187
-    x1353 = x1259 + x1344*x185 + x1346*x190 + x1350*x195
-    del x1259, x1344, x1346, x1350
-    x1354 = x1351*x663 + x1352*x679 + x1353*x709 + x190*x644 + x357*x638 + x413*x640
-    x1355 = x1354*x711
-    x1356 = -x531
-    x1357 = -x899
-    del x899
-    x1358 = x1357 + x27 + x29 + x64
-    del x29, x64
-    x1359 = -J_22*W0_0
-    x1360 = -x1359 - x35 - x37 - x74
-    del x37, x74
-    x1361 = x1338 + x54
-    del x54, x1338
-    x1362 = x1358*x57 + x1360*x62 + x1361*x66
-    x1363 = x1356 + x1362
-    x1364 = x1363 + x84
-    x1365 = x114*x1360 + x115*x1361 + x1358*x62
-    x1366 = x1365 + x617
-    x1367 = x118 + x1366
-    x1368 = x115*x1360 + x124*x1361 + x1358*x66
-    del x1358, x1360
-    x1369 = x127 + x1368
-    x1370 = x1247 + x1364*x355 + x1367*x357 + x1369*x359
-    del x1247
-    x1371 = x1188 + x1364*x411 + x1367*x413 + x1369*x415
-    del x1188
-    x1372 = x1260 + x1364*x185 + x1367*x190 + x1369*x195
-    del x1260, x1364, x1367, x1369
-    x1373 = x1370*x663 + x1371*x679 + x1372*x709 + x195*x644 + x359*x638 + x415*x640
-    del x638, x640, x644
-    x1374 = x1373*x711
-    x1375 = x185*x709 + x355*x663 + x411*x679
-    x1376 = x1375*x711
-    x1377 = x190*x709 + x357*x663 + x413*x679
-    x1378 = x1377*x711
-    x1379 = x195*x709 + x359*x663 + x415*x679
-    del x663, x679, x709
-    x1380 = x1379*x711
-    x1381 = M_max*x475
-    del x475
-    x1382 = x1381*x639
-    x1383 = x1381*x643
-    x1384 = x1381*x636 + x642
-    x1385 = x1381*x678
-    x1386 = x1381*x708
-    x1387 = x1381*x662 + x707
-    x1388 = x1382*x419 + x1383*x313 + x1384*x369 + x1385*x677 + x1386*x706 + x1387*x660
-    x1389 = x1388*x711
-    x1390 = x1382*x416 + x1383*x214 + x1384*x384 + x1385*x724 + x1386*x747 + x1387*x738
-    x1391 = x1390*x711
-    x1392 = x1382*x431 + x1383*x208 + x1384*x362 + x1385*x765 + x1386*x774 + x1387*x758
-    x1393 = x1392*x711
-    x1394 = x1382*x420 + x1383*x319 + x1384*x370 + x1385*x789 + x1386*x802 + x1387*x784
-    x1395 = x1394*x711
-    x1396 = x1382*x417 + x1383*x232 + x1384*x385 + x1385*x809 + x1386*x820 + x1387*x816
-    x1397 = x1396*x711
-    x1398 = x1382*x432 + x1383*x226 + x1384*x365 + x1385*x830 + x1386*x834 + x1387*x826
-    x1399 = x1398*x711
-    x1400 = x1382*x421 + x1383*x325 + x1384*x371 + x1385*x849 + x1386*x862 + x1387*x844
-    x1401 = x1400*x711
-    x1402 = x1382*x418 + x1383*x250 + x1384*x386 + x1385*x869 + x1386*x880 + x1387*x876
-    x1403 = x1402*x711
-    x1404 = x1382*x433 + x1383*x244 + x1384*x368 + x1385*x890 + x1386*x894 + x1387*x886
-    x1405 = x1404*x711
-    x1406 = x1382*x454 + x1383*x330 + x1384*x409 + x1385*x921 + x1386*x972 + x1387*x941
-    x1407 = x1406*x711
-    x1408 = x1002*x1387 + x1018*x1385 + x1034*x1386 + x1382*x457 + x1383*x349 + x1384*x388
-    x1409 = x1408*x711
-    x1410 = x1055*x1385 + x1071*x1387 + x1087*x1386 + x1382*x436 + x1383*x353 + x1384*x406
-    x1411 = x1410*x711
-    x1412 = x1093*x1381 + x1094*x1385 + x1095*x1387 + x1096*x1386
-    x1413 = x1412*x711
-    x1414 = x1091 + x1099*x1381 + x1100*x1385 + x1101*x1387 + x1102*x1386
-    x1415 = x1090 + x1414*x711
-    x1416 = x1105*x1381 + x1106*x1385 + x1107*x1387 + x1108*x1386
-    del x1381
-    x1417 = x1416*x711
-    x1418 = x1113*x1385 + x1116*x1387 + x1119*x1386 + x1382*x426 + x1383*x257 + x1384*x377
-    x1419 = x1418*x711
-    x1420 = x1122*x1385 + x1123*x1387 + x1124*x1386 + x1382*x425 + x1383*x283 + x1384*x372
-    x1421 = x1420*x711
-    x1422 = x1127*x1387 + x1128*x1385 + x1129*x1386 + x1382*x422 + x1383*x277 + x1384*x376
-    x1423 = x1422*x711
-    x1424 = x1134*x1385 + x1137*x1387 + x1140*x1386 + x1382*x428 + x1383*x264 + x1384*x380
-    x1425 = x1424*x711
-    x1426 = x1143*x1385 + x1144*x1387 + x1145*x1386 + x1382*x427 + x1383*x295 + x1384*x373
-    x1427 = x1426*x711
-    x1428 = x1148*x1387 + x1149*x1385 + x1150*x1386 + x1382*x423 + x1383*x289 + x1384*x379
-    x1429 = x1428*x711
-    x1430 = x1155*x1385 + x1158*x1387 + x1161*x1386 + x1382*x430 + x1383*x271 + x1384*x383
-    x1431 = x1430*x711
-    x1432 = x1164*x1385 + x1165*x1387 + x1166*x1386 + x1382*x429 + x1383*x307 + x1384*x374
-    x1433 = x1432*x711
-    x1434 = x1169*x1387 + x1170*x1385 + x1171*x1386 + x1382*x424 + x1383*x301 + x1384*x382
-    x1435 = x1434*x711
-    x1436 = x1174*x1384 + x1175*x1382 + x1176*x1383 + x1235*x1385 + x1248*x1387 + x1261*x1386
-    x1437 = x1436*x711
-    x1438 = x1264*x1384 + x1265*x1382 + x1266*x1383 + x1293*x1385 + x1294*x1387 + x1295*x1386
-    x1439 = x1438*x711
-    x1440 = x1298*x1384 + x1299*x1382 + x1300*x1383 + x1315*x1387 + x1316*x1385 + x1317*x1386
-    x1441 = x1440*x711
-    x1442 = x1332*x1387 + x1333*x1385 + x1334*x1386 + x1382*x411 + x1383*x185 + x1384*x355
-    x1443 = x1442*x711
-    x1444 = x1351*x1387 + x1352*x1385 + x1353*x1386 + x1382*x413 + x1383*x190 + x1384*x357
-    x1445 = x1444*x711
-    x1446 = x1370*x1387 + x1371*x1385 + x1372*x1386 + x1382*x415 + x1383*x195 + x1384*x359
-    del x1382, x1383, x1384
-    x1447 = x1446*x711
-    x1448 = x1385*x411 + x1386*x185 + x1387*x355
-    x1449 = x1448*x711
-    x1450 = x1385*x413 + x1386*x190 + x1387*x357
-    x1451 = x1450*x711
-    x1452 = x1385*x415 + x1386*x195 + x1387*x359
-    del x1385, x1386, x1387
-    x1453 = x1452*x711
-    x1454 = M_max*x476
-    del x476
-    x1455 = x1454*x636
-    del x636
-    x1456 = x1454*x643
-    del x643
-    x1457 = x1454*x639 + x642
-    del x639, x642
-    x1458 = x1454*x662
-    del x662
-    x1459 = x1454*x708
-    del x708
-    x1460 = x1454*x678 + x707
-    del x678, x707
-    x1461 = x1455*x369 + x1456*x313 + x1457*x419 + x1458*x660 + x1459*x706 + x1460*x677
-    del x313, x369, x419, x660, x677, x706
-    x1462 = x1461*x711
-    x1463 = x1455*x384 + x1456*x214 + x1457*x416 + x1458*x738 + x1459*x747 + x1460*x724
-    del x214, x384, x416, x724, x738, x747
-    x1464 = x1463*x711
-    x1465 = x1455*x362 + x1456*x208 + x1457*x431 + x1458*x758 + x1459*x774 + x1460*x765
-    del x208, x362, x431, x758, x765, x774
-    x1466 = x1465*x711
-    x1467 = x1455*x370 + x1456*x319 + x1457*x420 + x1458*x784 + x1459*x802 + x1460*x789
-    del x319, x370, x420, x784, x789, x802
-    x1468 = x1467*x711
-    x1469 = x1455*x385 + x1456*x232 + x1457*x417 + x1458*x816 + x1459*x820 + x1460*x809
-    del x232, x385, x417, x809, x816, x820
-    x1470 = x1469*x711
-    x1471 = x1455*x365 + x1456*x226 + x1457*x432 + x1458*x826 + x1459*x834 + x1460*x830
-    del x226, x365, x432, x826, x830, x834
-    x1472 = x1471*x711
-    x1473 = x1455*x371 + x1456*x325 + x1457*x421 + x1458*x844 + x1459*x862 + x1460*x849
-    del x325, x371, x421, x844, x849, x862
-    x1474 = x1473*x711
-    x1475 = x1455*x386 + x1456*x250 + x1457*x418 + x1458*x876 + x1459*x880 + x1460*x869
-    del x250, x386, x418, x869, x876, x880
-    x1476 = x1475*x711
-    x1477 = x1455*x368 + x1456*x244 + x1457*x433 + x1458*x886 + x1459*x894 + x1460*x890
-    del x244, x368, x433, x886, x890, x894
-    x1478 = x1477*x711
-    x1479 = x1455*x409 + x1456*x330 + x1457*x454 + x1458*x941 + x1459*x972 + x1460*x921
-    del x330, x409, x454, x921, x941, x972
-    x1480 = x1479*x711
-    x1481 = x1002*x1458 + x1018*x1460 + x1034*x1459 + x1455*x388 + x1456*x349 + x1457*x457
-    del x349, x388, x457, x1002, x1018, x1034
-    x1482 = x1481*x711
-    x1483 = x1055*x1460 + x1071*x1458 + x1087*x1459 + x1455*x406 + x1456*x353 + x1457*x436
-    del x353, x406, x436, x1055, x1071, x1087
-    x1484 = x1483*x711
-    x1485 = x1093*x1454 + x1094*x1460 + x1095*x1458 + x1096*x1459
-    del x1093, x1094, x1095, x1096
-    x1486 = x1485*x711
-    x1487 = x1099*x1454 + x1100*x1460 + x1101*x1458 + x1102*x1459
-    del x1099, x1100, x1101, x1102
-    x1488 = x1487*x711
-    x1489 = x1091 + x1105*x1454 + x1106*x1460 + x1107*x1458 + x1108*x1459
-    del x1091, x1105, x1106, x1107, x1108, x1454
-    x1490 = x1090 + x1489*x711
-    del x1090
-    x1491 = x1113*x1460 + x1116*x1458 + x1119*x1459 + x1455*x377 + x1456*x257 + x1457*x426
-    del x257, x377, x426, x1113, x1116, x1119
-    x1492 = x1491*x711
-    x1493 = x1122*x1460 + x1123*x1458 + x1124*x1459 + x1455*x372 + x1456*x283 + x1457*x425
-    del x283, x372, x425, x1122, x1123, x1124
-    x1494 = x1493*x711
-    x1495 = x1127*x1458 + x1128*x1460 + x1129*x1459 + x1455*x376 + x1456*x277 + x1457*x422
-    del x277, x376, x422, x1127, x1128, x1129
-    x1496 = x1495*x711
-    x1497 = x1134*x1460 + x1137*x1458 + x1140*x1459 + x1455*x380 + x1456*x264 + x1457*x428
-    del x264, x380, x428, x1134, x1137, x1140
-    x1498 = x1497*x711
-    x1499 = x1143*x1460 + x1144*x1458 + x1145*x1459 + x1455*x373 + x1456*x295 + x1457*x427
-    del x295, x373, x427, x1143, x1144, x1145
-    x1500 = x1499*x711
-    x1501 = x1148*x1458 + x1149*x1460 + x1150*x1459 + x1455*x379 + x1456*x289 + x1457*x423
-    del x289, x379, x423, x1148, x1149, x1150
-    x1502 = x1501*x711
-    x1503 = x1155*x1460 + x1158*x1458 + x1161*x1459 + x1455*x383 + x1456*x271 + x1457*x430
-    del x271, x383, x430, x1155, x1158, x1161
-    x1504 = x1503*x711
-    x1505 = x1164*x1460 + x1165*x1458 + x1166*x1459 + x1455*x374 + x1456*x307 + x1457*x429
-    del x307, x374, x429, x1164, x1165, x1166
-    x1506 = x1505*x711
-    x1507 = x1169*x1458 + x1170*x1460 + x1171*x1459 + x1455*x382 + x1456*x301 + x1457*x424
-    del x301, x382, x424, x1169, x1170, x1171
-    x1508 = x1507*x711
-    x1509 = x1174*x1455 + x1175*x1457 + x1176*x1456 + x1235*x1460 + x1248*x1458 + x1261*x1459
-    del x1174, x1175, x1176, x1235, x1248, x1261
-    x1510 = x1509*x711
-    x1511 = x1264*x1455 + x1265*x1457 + x1266*x1456 + x1293*x1460 + x1294*x1458 + x1295*x1459
-    del x1264, x1265, x1266, x1293, x1294, x1295
-    x1512 = x1511*x711
-    x1513 = x1298*x1455 + x1299*x1457 + x1300*x1456 + x1315*x1458 + x1316*x1460 + x1317*x1459
-    del x1298, x1299, x1300, x1315, x1316, x1317
-    x1514 = x1513*x711
-    x1515 = x1332*x1458 + x1333*x1460 + x1334*x1459 + x1455*x355 + x1456*x185 + x1457*x411
-    del x1332, x1333, x1334
-    x1516 = x1515*x711
-    x1517 = x1351*x1458 + x1352*x1460 + x1353*x1459 + x1455*x357 + x1456*x190 + x1457*x413
-    del x1351, x1352, x1353
-    x1518 = x1517*x711
-    x1519 = x1370*x1458 + x1371*x1460 + x1372*x1459 + x1455*x359 + x1456*x195 + x1457*x415
-    del x1370, x1371, x1372, x1455, x1456, x1457
-    x1520 = x1519*x711
-    x1521 = x1458*x355 + x1459*x185 + x1460*x411
-    del x185, x355, x411
-    x1522 = x1521*x711
-    x1523 = x1458*x357 + x1459*x190 + x1460*x413
-    del x190, x357, x413
-    x1524 = x1523*x711
-    x1525 = x1458*x359 + x1459*x195 + x1460*x415
-    del x195, x359, x415, x1458, x1459, x1460
-    x1526 = x1525*x711
-    x1527 = Jinv_00*x477
-    x1528 = K*x1527
-    x1529 = x1216*x711
-    x1530 = x1229*x711
-    x1531 = J_11*Jinv_01
-    x1532 = J_22*Jinv_02
-    x1533 = Jinv_01*x477
-    x1534 = K*x1533
-    x1535 = Jinv_02*x477
-    x1536 = K*x519
-    x1537 = x1528*x517 + x1534*x518 + x1535*x1536 + x514*(J_00*x1528 + x1529 + x1530) + x515*(x1193*x711 + x1194*x711 + x1531*x711) + x516*(x1198*x711 + x1199*x711 + x1532*x711)
-    del x1528
-    x1538 = J_11*Jinv_11
-    x1539 = x1217*x711
-    x1540 = J_22*Jinv_12
-    x1541 = Jinv_11*x477
-    x1542 = K*x518
-    x1543 = Jinv_12*x477
-    x1544 = x1534*x517 + x1536*x1543 + x1541*x1542 + x514*(J_00*x1534 + x1225*x711 + x1268*x711) + x515*(x1529 + x1538*x711 + x1539) + x516*(x1191*x711 + x1219*x711 + x1540*x711)
-    del x1529, x1534
-    x1545 = K*x1535
-    x1546 = J_22*Jinv_22
-    x1547 = Jinv_22*x477
-    x1548 = x1536*x1547 + x1542*x1543 + x1545*x517 + x514*(J_00*x1545 + x1213*x711 + x1288*x711) + x515*(J_11*K*x1543 + x1189*x711 + x1227*x711) + x516*(x1530 + x1539 + x1546*x711)
-    del x711, x1530, x1536, x1539, x1542, x1545
-    x1549 = x1388*x1544 + x1461*x1548 + x1537*x710
-    x1550 = x1390*x1544 + x1463*x1548 + x1537*x748
-    x1551 = x1392*x1544 + x1465*x1548 + x1537*x775
-    x1552 = x1394*x1544 + x1467*x1548 + x1537*x803
-    x1553 = x1396*x1544 + x1469*x1548 + x1537*x821
-    x1554 = x1398*x1544 + x1471*x1548 + x1537*x835
-    x1555 = x1400*x1544 + x1473*x1548 + x1537*x863
-    x1556 = x1402*x1544 + x1475*x1548 + x1537*x881
-    x1557 = x1404*x1544 + x1477*x1548 + x1537*x895
-    x1558 = J_01*x487
-    x1559 = J_02*x491
-    x1560 = x1558 - x1559
-    x1561 = -J_00*x487 + 2.0*x496 + x499
-    del x499
-    x1562 = J_00*x491 - 2.0*x501 - x504
-    del x504
-    x1563 = -x1560*x57 - x1561*x62 - x1562*x66
-    x1564 = (0.5)*x484
-    del x484
-    x1565 = (0.5)*x485
-    del x485
-    x1566 = (0.5)*x486
-    del x486
-    x1567 = -x114*x1561 - x115*x1562 - x1560*x62 - x1564 - x1565 - x1566
-    x1568 = (0.5)*x488 + (0.5)*x489 + (0.5)*x490
-    del x488, x489, x490
-    x1569 = -x115*x1561 - x124*x1562 - x1560*x66 + x1568
-    del x1560, x1561, x1562
-    x1570 = x1406*x1544 + x1479*x1548 + x1537*x973 + x1563*x517 + x1567*x518 + x1569*x519 + x514*(J_00*x1563 + J_01*x1567 + J_02*x1569) + x515*(J_01*x1563 + J_11*x1567 + J_12*x1569) + x516*(J_02*x1563 + J_12*x1567 + J_22*x1569)
-    del x1563, x1567, x1569
-    x1571 = -J_12*x495
-    x1572 = -x1558 - x1571
-    del x1558
-    x1573 = -J_11*x495 + 2.0*x507 + x510
-    del x510
-    x1574 = J_11*x487 - x496 - 2.0*x497 - x498
-    del x487, x496, x497, x498
-    x1575 = -x114*x1572 - x115*x1573 - x1574*x62
-    x1576 = x1564 + x1565 + x1566 - x1572*x62 - x1573*x66 - x1574*x57
-    del x1564, x1565, x1566
-    x1577 = (0.5)*x492 + (0.5)*x493 + (0.5)*x494
-    del x492, x493, x494
-    x1578 = -x115*x1572 - x124*x1573 - x1574*x66 - x1577
-    del x1572, x1573, x1574
-    x1579 = x1035*x1537 + x1408*x1544 + x1481*x1548 + x1575*x518 + x1576*x517 + x1578*x519 + x514*(J_00*x1576 + J_01*x1575 + J_02*x1578) + x515*(J_01*x1576 + J_11*x1575 + J_12*x1578) + x516*(J_02*x1576 + J_12*x1575 + J_22*x1578)
-    del x1575, x1576, x1578
-    x1580 = x1559 + x1571
-    del x1559, x1571
-    x1581 = -J_22*x491 + x501 + x502 + 2.0*x503
-    del x491, x501, x502, x503
-    x1582 = J_22*x495 - x507 - x508 - 2.0*x509
-    del x495, x507, x508, x509
-    x1583 = -x115*x1582 - x124*x1580 - x1581*x66
-    x1584 = -x1568 - x1580*x66 - x1581*x57 - x1582*x62
-    del x1568
-    x1585 = -x114*x1582 - x115*x1580 + x1577 - x1581*x62
-    del x1577, x1580, x1581, x1582
-    x1586 = x1088*x1537 + x1410*x1544 + x1483*x1548 + x1583*x519 + x1584*x517 + x1585*x518 + x514*(J_00*x1584 + J_01*x1585 + J_02*x1583) + x515*(J_01*x1584 + J_11*x1585 + J_12*x1583) + x516*(J_02*x1584 + J_12*x1585 + J_22*x1583)
-    del x1583, x1584, x1585
-    x1587 = Omega_2*x62
-    x1588 = Omega_1*x66
-    x1589 = Jinv_01*x9
-    x1590 = x1198 + x1199 + x1532
-    del x1198, x1199, x1532
-    x1591 = Jinv_02*x4
-    x1592 = x1193 + x1194 + x1531
-    del x1193, x1194, x1531
-    x1593 = -Omega_1*x1590 + Omega_2*x1592 - x1589 + x1591
-    x1594 = J_00*Jinv_00 + x1216 + x1229
-    x1595 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1590 - Omega_2*x1594
-    del x1590
-    x1596 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1592 + Omega_1*x1594
-    del x1592, x1594
-    x1597 = -x1527 - x1587 + x1588 - x1593*x57 - x1595*x62 - x1596*x66
-    del x1527
-    x1598 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1595 - x115*x1596 - x1533 - x1593*x62
-    x1599 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1595 - x124*x1596 - x1535 - x1593*x66
-    del x1593, x1595, x1596
-    x1600 = x1097*x1537 + x1412*x1544 + x1485*x1548 + x1597*x517 + x1598*x518 + x1599*x519 + x514*(J_00*x1597 + J_01*x1598 + J_02*x1599) + x515*(J_01*x1597 + J_11*x1598 + J_12*x1599) + x516*(J_02*x1597 + J_12*x1598 + J_22*x1599)
-    del x1597, x1598, x1599
-    x1601 = x1191 + x1219 + x1540
-    del x1191, x1219, x1540
-    x1602 = x1216 + x1217 + x1538
-    del x1216, x1538
-    x1603 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1601 + Omega_2*x1602
-    x1604 = -Jinv_12*x16
-    x1605 = J_00*Jinv_01 + x1225 + x1268
-    del x1225, x1268
-    x1606 = Omega_0*x1601 - Omega_2*x1605 + x1589 + x1604
-    del x1589, x1601
-    x1607 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1602 + Omega_1*x1605
-    del x1602, x1605
-    x1608 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1533 - x1603*x57 - x1606*x62 - x1607*x66
-    del x1533
-    x1609 = Omega_0*x115
-    x1610 = -x114*x1606 - x115*x1607 - x1541 + x1587 - x1603*x62 - x1609
-    del x1541, x1587
-    x1611 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1606 - x124*x1607 - x1543 - x1603*x66
-    del x1603, x1606, x1607
-    x1612 = x1103*x1537 + x1414*x1544 + x1487*x1548 + x1608*x517 + x1610*x518 + x1611*x519 + x514*(J_00*x1608 + J_01*x1610 + J_02*x1611) + x515*(J_01*x1608 + J_11*x1610 + J_12*x1611) + x516*(J_02*x1608 + J_12*x1610 + J_22*x1611)
-    del x1608, x1610, x1611
-    x1613 = x1217 + x1229 + x1546
-    del x1217, x1229, x1546
-    x1614 = J_11*Jinv_12 + x1189 + x1227
-    del x1189, x1227
-    x1615 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1613 + Omega_2*x1614
-    del x4
-    x1616 = J_00*Jinv_02 + x1213 + x1288
-    del x1213, x1288
-    x1617 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1613 - Omega_2*x1616
-    del x9, x16, x1613
-    x1618 = -Omega_0*x1614 + Omega_1*x1616 - x1591 - x1604
-    del x1591, x1604, x1614, x1616
-    x1619 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1535 - x1615*x57 - x1617*x62 - x1618*x66
-    del x1535
-    x1620 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1617 - x115*x1618 - x1543 - x1615*x62
-    del x1543
-    x1621 = -x115*x1617 - x124*x1618 - x1547 - x1588 + x1609 - x1615*x66
-    del x1547, x1588, x1609, x1615, x1617, x1618
-    x1622 = x1109*x1537 + x1416*x1544 + x1489*x1548 + x1619*x517 + x1620*x518 + x1621*x519 + x514*(J_00*x1619 + J_01*x1620 + J_02*x1621) + x515*(J_01*x1619 + J_11*x1620 + J_12*x1621) + x516*(J_02*x1619 + J_12*x1620 + J_22*x1621)
-    del x514, x515, x516, x517, x518, x519, x1619, x1620, x1621
-    x1623 = x1120*x1537 + x1418*x1544 + x1491*x1548
-    x1624 = x1125*x1537 + x1420*x1544 + x1493*x1548
-    x1625 = x1130*x1537 + x1422*x1544 + x1495*x1548
-    x1626 = x1141*x1537 + x1424*x1544 + x1497*x1548
-    x1627 = x1146*x1537 + x1426*x1544 + x1499*x1548
-    x1628 = x1151*x1537 + x1428*x1544 + x1501*x1548
-    x1629 = x1162*x1537 + x1430*x1544 + x1503*x1548
-    x1630 = x1167*x1537 + x1432*x1544 + x1505*x1548
-    x1631 = x1172*x1537 + x1434*x1544 + x1507*x1548
-    x1632 = x1262*x1537 + x1436*x1544 + x1509*x1548
-    x1633 = x1296*x1537 + x1438*x1544 + x1511*x1548
-    x1634 = x1318*x1537 + x1440*x1544 + x1513*x1548
-    x1635 = x1335*x1537 + x1442*x1544 + x1515*x1548
-    x1636 = x1354*x1537 + x1444*x1544 + x1517*x1548
-    x1637 = x1373*x1537 + x1446*x1544 + x1519*x1548
-    x1638 = x1375*x1537 + x1448*x1544 + x1521*x1548
-    x1639 = x1377*x1537 + x1450*x1544 + x1523*x1548
-    x1640 = x1379*x1537 + x1452*x1544 + x1525*x1548
-    del x1537, x1544, x1548
-    x1641 = 2.0*x521 + 2.0*x522 + 2.0*x523
-    del x521, x522, x523
-    x1642 = 2.0*x524 + 2.0*x525 + 2.0*x526
-    del x524, x525, x526
-    x1643 = 2.0*x527 + 2.0*x528 + 2.0*x529
-    del x527, x528, x529
-    x1644 = x1388*x1642 + x1461*x1643 + x1641*x710
-    x1645 = x1390*x1642 + x1463*x1643 + x1641*x748
-    x1646 = x1392*x1642 + x1465*x1643 + x1641*x775
-    del x775, x1392, x1465
-    x1647 = x1394*x1642 + x1467*x1643 + x1641*x803
-    x1648 = x1396*x1642 + x1469*x1643 + x1641*x821
-    x1649 = x1398*x1642 + x1471*x1643 + x1641*x835
-    del x835, x1398, x1471
-    x1650 = x1400*x1642 + x1473*x1643 + x1641*x863
-    x1651 = x1402*x1642 + x1475*x1643 + x1641*x881
-    x1652 = x1404*x1642 + x1477*x1643 + x1641*x895
-    del x895, x1404, x1477
-    x1653 = x1406*x1642 + x1479*x1643 + x1641*x973
-    del x973, x1406, x1479
-    x1654 = x1035*x1641 + x1408*x1642 + x1481*x1643
-    del x1035, x1408, x1481
-    x1655 = x1088*x1641 + x1410*x1642 + x1483*x1643
-    del x1088, x1410, x1483
-    x1656 = x1097*x1641 + x1412*x1642 + x1485*x1643
-    del x1097, x1412, x1485
-    x1657 = x1103*x1641 + x1414*x1642 + x1487*x1643
-    del x1103, x1414, x1487
-    x1658 = x1109*x1641 + x1416*x1642 + x1489*x1643
-    del x1109, x1416, x1489
-    x1659 = x1120*x1641 + x1418*x1642 + x1491*x1643
-    x1660 = x1125*x1641 + x1420*x1642 + x1493*x1643
-    x1661 = x1130*x1641 + x1422*x1642 + x1495*x1643
-    del x1130, x1422, x1495
-    x1662 = x1141*x1641 + x1424*x1642 + x1497*x1643
-    x1663 = x1146*x1641 + x1426*x1642 + x1499*x1643
-    x1664 = x1151*x1641 + x1428*x1642 + x1501*x1643
-    del x1151, x1428, x1501
-    x1665 = x1162*x1641 + x1430*x1642 + x1503*x1643
-    x1666 = x1167*x1641 + x1432*x1642 + x1505*x1643
-    x1667 = x1172*x1641 + x1434*x1642 + x1507*x1643
-    del x1172, x1434, x1507
-    x1668 = x1262*x1641 + x1436*x1642 + x1509*x1643
-    del x1262, x1436, x1509
-    x1669 = x1296*x1641 + x1438*x1642 + x1511*x1643
-    del x1296, x1438, x1511
-    x1670 = x1318*x1641 + x1440*x1642 + x1513*x1643
-    del x1318, x1440, x1513
-    x1671 = x1335*x1641 + x1442*x1642 + x1515*x1643
-    del x1335, x1442, x1515
-    x1672 = x1354*x1641 + x1444*x1642 + x1517*x1643
-    del x1354, x1444, x1517
-    x1673 = x1373*x1641 + x1446*x1642 + x1519*x1643
-    del x1373, x1446, x1519
-    x1674 = x1375*x1641 + x1448*x1642 + x1521*x1643
-    del x1375, x1448, x1521
-    x1675 = x1377*x1641 + x1450*x1642 + x1523*x1643
-    del x1377, x1450, x1523
-    x1676 = x1379*x1641 + x1452*x1642 + x1525*x1643
-    del x1379, x1452, x1525, x1641, x1642, x1643
-    x1680 = W0_1*x554
-    x1681 = W0_2*x556
-    x1682 = J_01*W2_2
-    x1683 = J_02*W2_1
-    x1684 = x1682 - x1683
-    x1685 = -J_00*W2_2 + 2.0*x535 + x538
-    del x538
-    x1686 = J_00*W2_1 - 2.0*x540 - x543
-    del x543
-    x1687 = -x1232 - x554
-    del x1232
-    x1688 = -x1221 - x1283
-    del x1221, x1283
-    x1689 = -x125
-    x1690 = -x116
-    x1691 = J_01*x533
-    x1692 = J_12*W1_1 - x1277
-    del x1277
-    x1693 = J_02*x534
-    x1694 = -x1302 - x95
-    del x95, x1302
-    x1695 = W1_1*x31
-    x1696 = W1_2*x25
-    x1697 = -W0_1*x1694 + W0_2*x1692 + x1691 - x1693 + x1695 + x1696
-    x1698 = -x1206
-    del x1206
-    x1699 = -J_00*x533 + W0_0*x1694 - W0_2*x1698 + x110 + 2.0*x558 + x561
-    del x110, x561, x1694
-    x1700 = J_00*x534 - W0_0*x1692 + W0_1*x1698 - x107 - 2.0*x563 - x566
-    del x107, x566, x1692, x1698
-    x1701 = -x67
-    x1702 = J_02*x1701 + J_12*x1690 + J_22*x1689
-    x1703 = J_01*x1701 + J_11*x1690 + J_12*x1689
-    x1704 = -W1_1*x1702 + W1_2*x1703 + x1689*x98 - x1690*x92
-    x1705 = J_00*x1701 + J_01*x1690 + J_02*x1689
-    x1706 = W1_0*x1702 - W1_2*x1705 - x106*x1689 + x1701*x92
-    del x1702
-    x1707 = -W1_0*x1703 + W1_1*x1705 + x106*x1690 - x1701*x98
-    del x1703, x1705
-    x1708 = -x1211
-    x1709 = J_01*x1708 + J_11*x1688 + J_12*x1687
-    x1710 = J_02*x1708 + J_12*x1688 + J_22*x1687
-    x1711 = J_01*x576
-    x1712 = J_02*x577
-    x1713 = -W0_1*x1710 + W0_2*x1709 + x1687*x31 - x1688*x25 + x1711 - x1712
-    x1714 = J_00*x1708 + J_01*x1688 + J_02*x1687
-    x1715 = -J_00*x576 + W0_0*x1710 - W0_2*x1714 - x1687*x39 + x1708*x25 + 2.0*x598 + x601
-    del x601, x1710
-    x1716 = J_00*x577 - W0_0*x1709 + W0_1*x1714 + x1688*x39 - x1708*x31 - 2.0*x603 - x606
-    del x606, x1709, x1714
-    x1717 = x1680 + x1681 + x1684*x57 + x1685*x62 + x1686*x66 + x1687*x531 - x1688*x532 - x1689*x554 + x1690*x556 + x1697*x57 + x1699*x62 + x1700*x66 + x1704*x57 + x1706*x62 + x1707*x66 - x1713*x57 - x1715*x62 - x1716*x66
-    x1718 = (0.5)*W2_2
-    x1719 = -J_12*W2_0
-    x1720 = -x1682 - x1719
-    del x1682
-    x1721 = -J_11*W2_0 + 2.0*x546 + x549
+    x381 = -x157
+    del x157
+    x382 = Jinv_00*x381 + Jinv_01*x380 + Jinv_02*x189
+    x383 = -x175
+    del x175
+    x384 = Jinv_00*x160 + Jinv_01*x383 + Jinv_02*x185
+    x385 = Jinv_01*x151 + Jinv_11*x177 + Jinv_12*x378
+    x386 = Jinv_01*x381 + Jinv_11*x380 + Jinv_12*x189
+    x387 = Jinv_01*x160 + Jinv_11*x383 + Jinv_12*x185
+    x388 = Jinv_02*x151 + Jinv_12*x177 + Jinv_22*x378
+    del x151, x177, x378
+    x389 = Jinv_02*x381 + Jinv_12*x380 + Jinv_22*x189
+    del x189, x380, x381
+    x390 = Jinv_02*x160 + Jinv_12*x383 + Jinv_22*x185
+    del x160, x185, x383
+    x391 = Rd_2*x145
+    x392 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x393 = J_01*x392
+    x394 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x395 = x181*x394 + x391 + x393
+    x396 = x200/x207**(1.5)
+    del x200, x207
+    x397 = x197*x396
+    x398 = numpy.select([x209,True], [0.0,-x203*x397], default=numpy.nan)
+    x399 = M_max*x199
+    del x199
+    x400 = x398*x399
+    x401 = Rd_1*x145
+    x402 = J_02*x392
+    x403 = x192*x394 - x401 + x402
+    x404 = numpy.select([x209,True], [0.0,-x206*x397], default=numpy.nan)
+    x405 = x399*x404
+    x406 = J_00*x392 + x169*x394
+    x407 = x194*x210
+    del x194, x210
+    x408 = x197*x407
+    x409 = numpy.select([x209,True], [0.0,-x198*x397], default=numpy.nan)
+    del x397
+    x410 = x399*x409 + x408
+    x411 = J_02*i_Omega_d_ddot_0
+    x412 = i_Omega_d_dot_0*x192 + x411
+    x413 = J_02*i_Omega_d_ddot_1
+    x414 = i_Omega_d_dot_1*x192 + x413
+    x415 = J_02*i_Omega_d_ddot_2
+    x416 = i_Omega_d_dot_2*x192 + x415
+    x417 = J_22*i_Omega_d_dot_0
+    x418 = W0_0*x193
+    x419 = x417 + x418
+    x420 = Omega_1*Rd_0
+    x421 = J_22*i_Omega_d_dot_1
+    x422 = W0_1*x193
+    x423 = x421 + x422
+    x424 = Omega_1*Rd_1
+    x425 = J_22*i_Omega_d_dot_2
+    x426 = W0_2*x193
+    x427 = x425 + x426
+    x428 = Omega_1*Rd_2
+    x429 = J_12*i_Omega_d_dot_1
+    x430 = W0_1*x191
+    x431 = x429 + x430
+    x432 = Omega_2*Rd_1
+    x433 = J_12*i_Omega_d_dot_2
+    x434 = W0_2*x191
+    x435 = x433 + x434
+    x436 = Omega_2*Rd_2
+    x437 = J_12*i_Omega_dot_2
+    x438 = J_22*i_Omega_dot_1 - x437
+    x439 = J_12*i_Omega_d_dot_0
+    x440 = W0_0*x191
+    x441 = x145 + x439 + x440
+    x442 = Omega_2*Rd_0
+    x443 = J_02*i_Omega_d_dot_0
+    x444 = W0_0*x192
+    x445 = x443 + x444
+    x446 = J_02*i_Omega_d_dot_2
+    x447 = W0_2*x192
+    x448 = x446 + x447
+    x449 = -x145
+    x450 = J_02*i_Omega_d_dot_1
+    x451 = W0_1*x192
+    x452 = x449 + x450 + x451
+    x453 = Rd_0*x412 + Rd_1*x414 + Rd_2*x416 + x276*x445 + x277*x452 + x278*x448 + x394*x438 + x419*x420 + x423*x424 + x427*x428 - x431*x432 - x435*x436 - x441*x442
+    x454 = C*x396
+    x455 = numpy.select([x209,True], [0.0,-x206*x454], default=numpy.nan)
+    x456 = x399*x455
+    x457 = J_01*i_Omega_d_ddot_0
+    x458 = i_Omega_d_dot_0*x181 + x457
+    x459 = J_01*i_Omega_d_ddot_1
+    x460 = i_Omega_d_dot_1*x181 + x459
+    x461 = J_01*i_Omega_d_ddot_2
+    x462 = i_Omega_d_dot_2*x181 + x461
+    x463 = W0_1*x180
+    x464 = x429 + x463
+    x465 = W0_2*x180
+    x466 = x433 + x465
+    x467 = J_12*i_Omega_dot_1
+    x468 = -x467
+    x469 = -J_11*i_Omega_dot_2 - x468
+    x470 = J_11*i_Omega_d_dot_0
+    x471 = W0_0*x184
+    x472 = x470 + x471
+    x473 = J_11*i_Omega_d_dot_1
+    x474 = W0_1*x184
+    x475 = x473 + x474
+    x476 = J_11*i_Omega_d_dot_2
+    x477 = W0_2*x184
+    x478 = x476 + x477
+    x479 = W0_0*x180
+    x480 = x439 + x449 + x479
+    x481 = J_01*i_Omega_d_dot_0
+    x482 = W0_0*x181
+    x483 = x481 + x482
+    x484 = J_01*i_Omega_d_dot_1
+    x485 = W0_1*x181
+    x486 = x484 + x485
+    x487 = J_01*i_Omega_d_dot_2
+    x488 = W0_2*x181
+    x489 = x145 + x487 + x488
+    x490 = Rd_0*x458 + Rd_1*x460 + Rd_2*x462 + x276*x483 + x277*x486 + x278*x489 + x394*x469 + x420*x480 + x424*x464 + x428*x466 - x432*x475 - x436*x478 - x442*x472
+    x491 = numpy.select([x209,True], [0.0,-x203*x454], default=numpy.nan)
+    x492 = x399*x491
+    x493 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x169
+    x494 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x169
+    x495 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x169
+    x496 = W0_0*x163
+    x497 = x443 + x496
+    x498 = W0_2*x163
+    x499 = x446 + x498
+    x500 = W0_0*x166
+    x501 = x481 + x500
+    x502 = W0_1*x166
+    x503 = x484 + x502
+    x504 = J_01*i_Omega_dot_2
+    x505 = J_02*i_Omega_dot_1
+    x506 = -x505
+    x507 = -x504 - x506
+    x508 = W0_1*x163
+    x509 = x145 + x450 + x508
+    x510 = W0_2*x166
+    x511 = x449 + x487 + x510
+    del x449
+    x512 = J_00*i_Omega_d_dot_0
+    x513 = W0_0*x169
+    x514 = x512 + x513
+    x515 = J_00*i_Omega_d_dot_1
+    x516 = W0_1*x169
+    x517 = x515 + x516
+    x518 = J_00*i_Omega_d_dot_2
+    x519 = W0_2*x169
+    x520 = x518 + x519
+    x521 = Rd_0*x493 + Rd_1*x494 + Rd_2*x495 + x276*x514 + x277*x517 + x278*x520 + x394*x507 + x420*x497 + x424*x509 + x428*x499 - x432*x503 - x436*x511 - x442*x501
+    x522 = C*x407
+    x523 = numpy.select([x209,True], [0.0,-x198*x454], default=numpy.nan)
+    del x454
+    x524 = x399*x523 + x522
+    x525 = x395*x400 + x403*x405 + x406*x410 + x453*x456 + x490*x492 + x521*x524
+    x526 = K*x222
+    x527 = x525*x526
+    x528 = J_11*x392 + x184*x394
+    x529 = Rd_0*x145
+    x530 = J_12*x392
+    x531 = x191*x394 + x529 + x530
+    x532 = x166*x394 - x391 + x393
+    del x391, x393
+    x533 = J_12*i_Omega_d_ddot_0
+    x534 = i_Omega_d_dot_0*x191 + x533
+    x535 = J_12*i_Omega_d_ddot_1
+    x536 = i_Omega_d_dot_1*x191 + x535
+    x537 = J_12*i_Omega_d_ddot_2
+    x538 = i_Omega_d_dot_2*x191 + x537
+    x539 = J_02*i_Omega_dot_2
+    x540 = -J_22*i_Omega_dot_0 + x539
+    x541 = Omega_0*Rd_0
+    x542 = Omega_0*Rd_1
+    x543 = Omega_0*Rd_2
+    x544 = Rd_0*x534 + Rd_1*x536 + Rd_2*x538 + x276*x441 + x277*x431 + x278*x435 + x394*x540 - x419*x541 - x423*x542 - x427*x543 + x432*x452 + x436*x448 + x442*x445
+    x545 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x184
+    x546 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x184
+    x547 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x184
+    x548 = J_12*i_Omega_dot_0
+    x549 = -x548
+    x550 = x504 + x549
+    x551 = Rd_0*x545 + Rd_1*x546 + Rd_2*x547 + x276*x472 + x277*x475 + x278*x478 + x394*x550 + x432*x486 + x436*x489 + x442*x483 - x464*x542 - x466*x543 - x480*x541
+    x552 = i_Omega_d_dot_0*x166 + x457
+    del x457
+    x553 = i_Omega_d_dot_1*x166 + x459
+    del x459
+    x554 = i_Omega_d_dot_2*x166 + x461
+    del x461
+    x555 = J_02*i_Omega_dot_0
+    x556 = J_00*i_Omega_dot_2 - x555
+    x557 = Rd_0*x552 + Rd_1*x553 + Rd_2*x554 + x276*x501 + x277*x503 + x278*x511 + x394*x556 + x432*x517 + x436*x520 + x442*x514 - x497*x541 - x499*x543 - x509*x542
+    del x432, x436, x442
+    x558 = x400*x528 + x405*x531 + x410*x532 + x456*x544 + x492*x551 + x524*x557
+    x559 = x526*x558
+    x560 = J_22*x392 + x193*x394
+    del x392
+    x561 = x180*x394 - x529 + x530
+    del x529, x530
+    x562 = x163*x394 + x401 + x402
+    del x401, x402
+    x563 = i_Omega_d_dot_0*x180 + x533
+    del x533
+    x564 = i_Omega_d_dot_1*x180 + x535
+    del x535
+    x565 = i_Omega_d_dot_2*x180 + x537
+    del x537
+    x566 = J_01*i_Omega_dot_1
+    x567 = J_11*i_Omega_dot_0 - x566
+    x568 = Rd_0*x563 + Rd_1*x564 + Rd_2*x565 + x276*x480 + x277*x464 + x278*x466 + x394*x567 - x420*x483 - x424*x486 - x428*x489 + x472*x541 + x475*x542 + x478*x543
+    x569 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x193
+    del i_Omega_d_ddot_0
+    x570 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x193
+    del i_Omega_d_ddot_1
+    x571 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x193
+    del i_Omega_d_ddot_2
+    x572 = -x505 - x549
     del x549
-    x1722 = J_11*W2_2 - x535 - 2.0*x536 - x537
-    del x535, x536, x537
-    x1723 = -x1279
-    x1724 = (0.25)*x100
+    x573 = Rd_0*x569 + Rd_1*x570 + Rd_2*x571 + x276*x419 + x277*x423 + x278*x427 + x394*x572 - x420*x445 - x424*x452 - x428*x448 + x431*x542 + x435*x543 + x441*x541
+    x574 = i_Omega_d_dot_0*x163 + x411
+    del x411
+    x575 = i_Omega_d_dot_1*x163 + x413
+    del x413
+    x576 = i_Omega_d_dot_2*x163 + x415
+    del x415
+    x577 = J_01*i_Omega_dot_0
+    x578 = -x577
+    x579 = -J_00*i_Omega_dot_1 - x578
+    x580 = Rd_0*x574 + Rd_1*x575 + Rd_2*x576 + x276*x497 + x277*x509 + x278*x499 + x394*x579 - x420*x514 - x424*x517 - x428*x520 + x501*x541 + x503*x542 + x511*x543
+    del x276, x277, x278, x394, x420, x424, x428, x541, x542, x543
+    x581 = x400*x561 + x405*x560 + x410*x562 + x456*x573 + x492*x568 + x524*x580
+    x582 = x526*x581
+    x583 = Rd_5*x145
+    x584 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x585 = J_01*x584
+    x586 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x587 = x181*x586 + x583 + x585
+    x588 = Rd_4*x145
+    x589 = J_02*x584
+    x590 = x192*x586 - x588 + x589
+    x591 = J_00*x584 + x169*x586
+    x592 = Omega_1*Rd_3
+    x593 = Omega_1*Rd_4
+    x594 = Omega_1*Rd_5
+    x595 = Omega_2*Rd_4
+    x596 = Omega_2*Rd_5
+    x597 = Omega_2*Rd_3
+    x598 = Rd_3*x412 + Rd_4*x414 + Rd_5*x416 + x279*x445 + x280*x452 + x281*x448 + x419*x592 + x423*x593 + x427*x594 - x431*x595 - x435*x596 + x438*x586 - x441*x597
+    x599 = Rd_3*x458 + Rd_4*x460 + Rd_5*x462 + x279*x483 + x280*x486 + x281*x489 + x464*x593 + x466*x594 + x469*x586 - x472*x597 - x475*x595 - x478*x596 + x480*x592
+    x600 = Rd_3*x493 + Rd_4*x494 + Rd_5*x495 + x279*x514 + x280*x517 + x281*x520 + x497*x592 + x499*x594 - x501*x597 - x503*x595 + x507*x586 + x509*x593 - x511*x596
+    x601 = x400*x587 + x405*x590 + x410*x591 + x456*x598 + x492*x599 + x524*x600
+    x602 = x526*x601
+    x603 = J_11*x584 + x184*x586
+    x604 = Rd_3*x145
+    x605 = J_12*x584
+    x606 = x191*x586 + x604 + x605
+    x607 = x166*x586 - x583 + x585
+    del x583, x585
+    x608 = Omega_0*Rd_3
+    x609 = Omega_0*Rd_4
+    x610 = Omega_0*Rd_5
+    x611 = Rd_3*x534 + Rd_4*x536 + Rd_5*x538 + x279*x441 + x280*x431 + x281*x435 - x419*x608 - x423*x609 - x427*x610 + x445*x597 + x448*x596 + x452*x595 + x540*x586
+    x612 = Rd_3*x545 + Rd_4*x546 + Rd_5*x547 + x279*x472 + x280*x475 + x281*x478 - x464*x609 - x466*x610 - x480*x608 + x483*x597 + x486*x595 + x489*x596 + x550*x586
+    x613 = Rd_3*x552 + Rd_4*x553 + Rd_5*x554 + x279*x501 + x280*x503 + x281*x511 - x497*x608 - x499*x610 - x509*x609 + x514*x597 + x517*x595 + x520*x596 + x556*x586
+    del x595, x596, x597
+    x614 = x400*x603 + x405*x606 + x410*x607 + x456*x611 + x492*x612 + x524*x613
+    x615 = x526*x614
+    x616 = J_22*x584 + x193*x586
+    del x584
+    x617 = x180*x586 - x604 + x605
+    del x604, x605
+    x618 = x163*x586 + x588 + x589
+    del x588, x589
+    x619 = Rd_3*x563 + Rd_4*x564 + Rd_5*x565 + x279*x480 + x280*x464 + x281*x466 + x472*x608 + x475*x609 + x478*x610 - x483*x592 - x486*x593 - x489*x594 + x567*x586
+    x620 = Rd_3*x569 + Rd_4*x570 + Rd_5*x571 + x279*x419 + x280*x423 + x281*x427 + x431*x609 + x435*x610 + x441*x608 - x445*x592 - x448*x594 - x452*x593 + x572*x586
+    x621 = Rd_3*x574 + Rd_4*x575 + Rd_5*x576 + x279*x497 + x280*x509 + x281*x499 + x501*x608 + x503*x609 + x511*x610 - x514*x592 - x517*x593 - x520*x594 + x579*x586
+    del x279, x280, x281, x586, x592, x593, x594, x608, x609, x610
+    x622 = x400*x617 + x405*x616 + x410*x618 + x456*x620 + x492*x619 + x524*x621
+    x623 = x526*x622
+    x624 = Rd_8*x145
+    x625 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x626 = J_01*x625
+    x627 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x628 = x181*x627 + x624 + x626
+    x629 = Rd_7*x145
+    x630 = J_02*x625
+    x631 = x192*x627 - x629 + x630
+    x632 = J_00*x625 + x169*x627
+    x633 = Omega_1*Rd_6
+    x634 = Omega_1*Rd_7
+    x635 = Omega_1*Rd_8
+    x636 = Omega_2*Rd_7
+    x637 = Omega_2*Rd_8
+    x638 = Omega_2*Rd_6
+    x639 = Rd_6*x412 + Rd_7*x414 + Rd_8*x416 + x282*x445 + x283*x452 + x284*x448 + x419*x633 + x423*x634 + x427*x635 - x431*x636 - x435*x637 + x438*x627 - x441*x638
+    x640 = Rd_6*x458 + Rd_7*x460 + Rd_8*x462 + x282*x483 + x283*x486 + x284*x489 + x464*x634 + x466*x635 + x469*x627 - x472*x638 - x475*x636 - x478*x637 + x480*x633
+    x641 = Rd_6*x493 + Rd_7*x494 + Rd_8*x495 + x282*x514 + x283*x517 + x284*x520 + x497*x633 + x499*x635 - x501*x638 - x503*x636 + x507*x627 + x509*x634 - x511*x637
+    x642 = x400*x628 + x405*x631 + x410*x632 + x456*x639 + x492*x640 + x524*x641
+    x643 = x526*x642
+    x644 = J_11*x625 + x184*x627
+    x645 = Rd_6*x145
+    x646 = J_12*x625
+    x647 = x191*x627 + x645 + x646
+    x648 = x166*x627 - x624 + x626
+    del x624, x626
+    x649 = Omega_0*Rd_6
+    x650 = Omega_0*Rd_7
+    x651 = Omega_0*Rd_8
+    x652 = Rd_6*x534 + Rd_7*x536 + Rd_8*x538 + x282*x441 + x283*x431 + x284*x435 - x419*x649 - x423*x650 - x427*x651 + x445*x638 + x448*x637 + x452*x636 + x540*x627
+    x653 = Rd_6*x545 + Rd_7*x546 + Rd_8*x547 + x282*x472 + x283*x475 + x284*x478 - x464*x650 - x466*x651 - x480*x649 + x483*x638 + x486*x636 + x489*x637 + x550*x627
+    x654 = Rd_6*x552 + Rd_7*x553 + Rd_8*x554 + x282*x501 + x283*x503 + x284*x511 - x497*x649 - x499*x651 - x509*x650 + x514*x638 + x517*x636 + x520*x637 + x556*x627
+    del x636, x637, x638
+    x655 = x400*x644 + x405*x647 + x410*x648 + x456*x652 + x492*x653 + x524*x654
+    x656 = x526*x655
+    x657 = J_22*x625 + x193*x627
+    del x625
+    x658 = x180*x627 - x645 + x646
+    del x645, x646
+    x659 = x163*x627 + x629 + x630
+    del x629, x630
+    x660 = Rd_6*x563 + Rd_7*x564 + Rd_8*x565 + x282*x480 + x283*x464 + x284*x466 + x472*x649 + x475*x650 + x478*x651 - x483*x633 - x486*x634 - x489*x635 + x567*x627
+    x661 = Rd_6*x569 + Rd_7*x570 + Rd_8*x571 + x282*x419 + x283*x423 + x284*x427 + x431*x650 + x435*x651 + x441*x649 - x445*x633 - x448*x635 - x452*x634 + x572*x627
+    x662 = Rd_6*x574 + Rd_7*x575 + Rd_8*x576 + x282*x497 + x283*x509 + x284*x499 + x501*x649 + x503*x650 + x511*x651 - x514*x633 - x517*x634 - x520*x635 + x579*x627
+    del x282, x283, x284, x627, x633, x634, x635, x649, x650, x651
+    x663 = x400*x658 + x405*x657 + x410*x659 + x456*x661 + x492*x660 + x524*x662
+    x664 = x526*x663
+    x665 = -J_00 + J_11
+    x666 = J_12*x164 - J_22*x167 + i_Omega_dot_1*x665 - i_Q_3*x419 - i_Q_4*x423 - i_Q_5*x427 + i_Q_6*x441 + i_Q_7*x431 + i_Q_8*x435 + x186*x388 + x188*x379 + x190*x385 + x437 + 2.0*x577
+    del x577
+    x667 = -J_22
+    x668 = J_00 + x667
+    x669 = J_11*x164 - J_12*x167 + i_Omega_dot_2*x668 - i_Q_3*x480 - i_Q_4*x464 - i_Q_5*x466 + i_Q_6*x472 + i_Q_7*x475 + i_Q_8*x478 + x173*x385 + x176*x388 + x178*x379 + x468 - 2.0*x555
+    del x468
+    x670 = J_01*x164
+    x671 = J_02*x167
+    x672 = -i_Q_3*x497 - i_Q_4*x509 - i_Q_5*x499 + i_Q_6*x501 + i_Q_7*x503 + i_Q_8*x511 + x152*x379 + x158*x385 + x161*x388 - x504 + x505 + x670 - x671
+    del x504, x505
+    x673 = x152*x410 + x178*x400 + x188*x405 + x456*x666 + x492*x669 + x524*x672
+    x674 = x526*x673
+    x675 = J_12*x170
+    x676 = i_Q_0*x480 + i_Q_1*x464 + i_Q_2*x466 - i_Q_6*x483 - i_Q_7*x486 - i_Q_8*x489 + x173*x386 + x176*x389 + x178*x382 + x550 - x670 + x675
+    del x670
+    x677 = -J_02*x164 + J_22*x170 + i_Omega_dot_0*x665 + i_Q_0*x419 + i_Q_1*x423 + i_Q_2*x427 - i_Q_6*x445 - i_Q_7*x452 - i_Q_8*x448 + x186*x389 + x188*x382 + x190*x386 - x539 - 2.0*x566
+    del x665
+    x678 = -J_11 - x667
+    del x667
+    x679 = -J_00*x164 + J_02*x170 + i_Omega_dot_2*x678 + i_Q_0*x497 + i_Q_1*x509 + i_Q_2*x499 - i_Q_6*x514 - i_Q_7*x517 - i_Q_8*x520 + x152*x382 + x158*x386 + x161*x389 + 2.0*x467 + x555
+    del x164, i_Omega_dot_2, x467, x555
+    x680 = x158*x410 + x173*x400 + x190*x405 + x456*x677 + x492*x676 + x524*x679
+    x681 = x526*x680
+    x682 = -i_Q_0*x441 - i_Q_1*x431 - i_Q_2*x435 + i_Q_3*x445 + i_Q_4*x452 + i_Q_5*x448 + x186*x390 + x188*x384 + x190*x387 + x506 + x548 + x671 - x675
+    del x506, x548, x671, x675
+    x683 = J_01*x167 - J_11*x170 + i_Omega_dot_0*x668 - i_Q_0*x472 - i_Q_1*x475 - i_Q_2*x478 + i_Q_3*x483 + i_Q_4*x486 + i_Q_5*x489 + x173*x387 + x176*x390 + x178*x384 + 2.0*x539 + x566
+    del i_Omega_dot_0, x539, x566, x668
+    x684 = J_00*x167 - J_01*x170 + i_Omega_dot_1*x678 - i_Q_0*x501 - i_Q_1*x503 - i_Q_2*x511 + i_Q_3*x514 + i_Q_4*x517 + i_Q_5*x520 + x152*x384 + x158*x387 + x161*x390 - 2.0*x437 + x578
+    del x167, x170, i_Omega_dot_1, x437, x578, x678
+    x685 = x161*x410 + x176*x400 + x186*x405 + x456*x682 + x492*x683 + x524*x684
+    x686 = x526*x685
+    x687 = -x222
+    x688 = x407*(1.0 - x197)
+    del x407
+    x689 = (0.5)*x396*(2.0 - 2.0*x197)
+    del x197, x396
+    x690 = numpy.select([x209,True], [0.0,-x198*x689], default=numpy.nan)
+    del x198
+    x691 = Jinv_00*x188 + Jinv_01*x190 + Jinv_02*x186
+    x692 = Jinv_00*x178 + Jinv_01*x173 + Jinv_02*x176
+    x693 = Jinv_00*x152 + Jinv_01*x158 + Jinv_02*x161
+    x694 = x399*x690 + x456*x691 + x492*x692 + x524*x693 + x688
+    x695 = x526*x694 + x687
+    x696 = numpy.select([x209,True], [0.0,-x203*x689], default=numpy.nan)
+    del x203
+    x697 = Jinv_01*x188 + Jinv_11*x190 + Jinv_12*x186
+    x698 = Jinv_01*x178 + Jinv_11*x173 + Jinv_12*x176
+    x699 = Jinv_01*x152 + Jinv_11*x158 + Jinv_12*x161
+    x700 = x399*x696 + x456*x697 + x492*x698 + x524*x699
+    x701 = x526*x700
+    x702 = numpy.select([x209,True], [0.0,-x206*x689], default=numpy.nan)
+    del x206, x209, x689
+    x703 = Jinv_02*x188 + Jinv_12*x190 + Jinv_22*x186
+    x704 = Jinv_02*x178 + Jinv_12*x173 + Jinv_22*x176
+    x705 = Jinv_02*x152 + Jinv_12*x158 + Jinv_22*x161
+    x706 = x399*x702 + x456*x703 + x492*x704 + x524*x705
+    del x399
+    x707 = x526*x706
+    x708 = R_2*x145
+    x709 = R_0*x481 + R_0*x482 + R_1*x470 + R_1*x471 + R_2*x439 + R_2*x479 - x708
+    x710 = R_1*x145
+    x711 = R_0*x443 + R_0*x444 + R_1*x439 + R_1*x440 + R_2*x417 + R_2*x418 + x710
+    x712 = R_0*x512 + R_0*x513 + R_1*x481 + R_1*x500 + R_2*x443 + R_2*x496
+    x713 = R_0*W0_0
+    x714 = R_1*W0_0
+    x715 = R_2*W0_0
+    x716 = R_2*W0_1
+    x717 = R_0*W0_2
+    x718 = R_1*W0_1
+    x719 = R_2*W0_2
+    x720 = R_1*W0_2
+    x721 = R_0*W0_1
+    x722 = R_0*x458 + R_1*x545 + R_2*x563 + x213*x483 + x214*x472 + x215*x480 - x464*x719 + x466*x716 + x469*x713 - x475*x720 + x478*x718 - x486*x717 + x489*x721 + x550*x714 + x567*x715
+    x723 = R_0*x412 + R_1*x534 + R_2*x569 + x213*x445 + x214*x441 + x215*x419 - x423*x719 + x427*x716 - x431*x720 + x435*x718 + x438*x713 + x448*x721 - x452*x717 + x540*x714 + x572*x715
+    x724 = R_0*x493 + R_1*x552 + R_2*x574 + x213*x514 + x214*x501 + x215*x497 + x499*x716 - x503*x720 + x507*x713 - x509*x719 + x511*x718 - x517*x717 + x520*x721 + x556*x714 + x579*x715
+    x725 = x400*x709 + x405*x711 + x410*x712 + x456*x723 + x492*x722 + x524*x724
+    x726 = x526*x725
+    x727 = R_0*x484 + R_0*x485 + R_1*x473 + R_1*x474 + R_2*x429 + R_2*x463
+    x728 = R_0*x145
+    x729 = R_0*x450 + R_0*x451 + R_1*x429 + R_1*x430 + R_2*x421 + R_2*x422 - x728
+    x730 = R_0*x515 + R_0*x516 + R_1*x484 + R_1*x502 + R_2*x450 + R_2*x508 + x708
+    del x708
+    x731 = R_0*x414 + R_1*x536 + R_2*x570 + x213*x452 + x214*x431 + x215*x423 + x419*x719 - x427*x715 - x435*x714 + x438*x721 + x441*x720 + x445*x717 - x448*x713 + x540*x718 + x572*x716
+    x732 = R_0*x460 + R_1*x546 + R_2*x564 + x213*x486 + x214*x475 + x215*x464 - x466*x715 + x469*x721 + x472*x720 - x478*x714 + x480*x719 + x483*x717 - x489*x713 + x550*x718 + x567*x716
+    x733 = R_0*x494 + R_1*x553 + R_2*x575 + x213*x517 + x214*x503 + x215*x509 + x497*x719 - x499*x715 + x501*x720 + x507*x721 - x511*x714 + x514*x717 - x520*x713 + x556*x718 + x579*x716
+    x734 = x400*x727 + x405*x729 + x410*x730 + x456*x731 + x492*x732 + x524*x733
+    x735 = x526*x734
+    x736 = R_0*x446 + R_0*x447 + R_1*x433 + R_1*x434 + R_2*x425 + R_2*x426
+    x737 = R_0*x487 + R_0*x488 + R_1*x476 + R_1*x477 + R_2*x433 + R_2*x465 + x728
+    del x728
+    x738 = R_0*x518 + R_0*x519 + R_1*x487 + R_1*x510 + R_2*x446 + R_2*x498 - x710
+    del x710
+    x739 = R_0*x462 + R_1*x547 + R_2*x565 + x213*x489 + x214*x478 + x215*x466 + x464*x715 + x469*x717 - x472*x718 + x475*x714 - x480*x716 - x483*x721 + x486*x713 + x550*x720 + x567*x719
+    x740 = R_0*x416 + R_1*x538 + R_2*x571 + x213*x448 + x214*x435 + x215*x427 - x419*x716 + x423*x715 + x431*x714 + x438*x717 - x441*x718 - x445*x721 + x452*x713 + x540*x720 + x572*x719
+    x741 = R_0*x495 + R_1*x554 + R_2*x576 + x213*x520 + x214*x511 + x215*x499 - x497*x716 - x501*x718 + x503*x714 + x507*x717 + x509*x715 - x514*x721 + x517*x713 + x556*x720 + x579*x719
+    del x213, x214, x215, x713, x714, x715, x716, x717, x718, x719, x720, x721
+    x742 = x400*x737 + x405*x736 + x410*x738 + x456*x740 + x492*x739 + x524*x741
+    x743 = x526*x742
+    x744 = R_5*x145
+    x745 = R_3*x481 + R_3*x482 + R_4*x470 + R_4*x471 + R_5*x439 + R_5*x479 - x744
+    x746 = R_4*x145
+    x747 = R_3*x443 + R_3*x444 + R_4*x439 + R_4*x440 + R_5*x417 + R_5*x418 + x746
+    x748 = R_3*x512 + R_3*x513 + R_4*x481 + R_4*x500 + R_5*x443 + R_5*x496
+    x749 = R_3*W0_0
+    x750 = R_4*W0_0
+    x751 = R_5*W0_0
+    x752 = R_5*W0_1
+    x753 = R_3*W0_2
+    x754 = R_4*W0_1
+    x755 = R_5*W0_2
+    x756 = R_4*W0_2
+    x757 = R_3*W0_1
+    x758 = R_3*x458 + R_4*x545 + R_5*x563 + x216*x483 + x217*x472 + x218*x480 - x464*x755 + x466*x752 + x469*x749 - x475*x756 + x478*x754 - x486*x753 + x489*x757 + x550*x750 + x567*x751
+    x759 = R_3*x412 + R_4*x534 + R_5*x569 + x216*x445 + x217*x441 + x218*x419 - x423*x755 + x427*x752 - x431*x756 + x435*x754 + x438*x749 + x448*x757 - x452*x753 + x540*x750 + x572*x751
+    x760 = R_3*x493 + R_4*x552 + R_5*x574 + x216*x514 + x217*x501 + x218*x497 + x499*x752 - x503*x756 + x507*x749 - x509*x755 + x511*x754 - x517*x753 + x520*x757 + x556*x750 + x579*x751
+    x761 = x400*x745 + x405*x747 + x410*x748 + x456*x759 + x492*x758 + x524*x760
+    x762 = x526*x761
+    x763 = R_3*x484 + R_3*x485 + R_4*x473 + R_4*x474 + R_5*x429 + R_5*x463
+    x764 = R_3*x145
+    x765 = R_3*x450 + R_3*x451 + R_4*x429 + R_4*x430 + R_5*x421 + R_5*x422 - x764
+    x766 = R_3*x515 + R_3*x516 + R_4*x484 + R_4*x502 + R_5*x450 + R_5*x508 + x744
+    del x744
+    x767 = R_3*x414 + R_4*x536 + R_5*x570 + x216*x452 + x217*x431 + x218*x423 + x419*x755 - x427*x751 - x435*x750 + x438*x757 + x441*x756 + x445*x753 - x448*x749 + x540*x754 + x572*x752
+    x768 = R_3*x460 + R_4*x546 + R_5*x564 + x216*x486 + x217*x475 + x218*x464 - x466*x751 + x469*x757 + x472*x756 - x478*x750 + x480*x755 + x483*x753 - x489*x749 + x550*x754 + x567*x752
+    x769 = R_3*x494 + R_4*x553 + R_5*x575 + x216*x517 + x217*x503 + x218*x509 + x497*x755 - x499*x751 + x501*x756 + x507*x757 - x511*x750 + x514*x753 - x520*x749 + x556*x754 + x579*x752
+    x770 = x400*x763 + x405*x765 + x410*x766 + x456*x767 + x492*x768 + x524*x769
+    x771 = x526*x770
+    x772 = R_3*x446 + R_3*x447 + R_4*x433 + R_4*x434 + R_5*x425 + R_5*x426
+    x773 = R_3*x487 + R_3*x488 + R_4*x476 + R_4*x477 + R_5*x433 + R_5*x465 + x764
+    del x764
+    x774 = R_3*x518 + R_3*x519 + R_4*x487 + R_4*x510 + R_5*x446 + R_5*x498 - x746
+    del x746
+    x775 = R_3*x462 + R_4*x547 + R_5*x565 + x216*x489 + x217*x478 + x218*x466 + x464*x751 + x469*x753 - x472*x754 + x475*x750 - x480*x752 - x483*x757 + x486*x749 + x550*x756 + x567*x755
+    x776 = R_3*x416 + R_4*x538 + R_5*x571 + x216*x448 + x217*x435 + x218*x427 - x419*x752 + x423*x751 + x431*x750 + x438*x753 - x441*x754 - x445*x757 + x452*x749 + x540*x756 + x572*x755
+    x777 = R_3*x495 + R_4*x554 + R_5*x576 + x216*x520 + x217*x511 + x218*x499 - x497*x752 - x501*x754 + x503*x750 + x507*x753 + x509*x751 - x514*x757 + x517*x749 + x556*x756 + x579*x755
+    del x216, x217, x218, x749, x750, x751, x752, x753, x754, x755, x756, x757
+    x778 = x400*x773 + x405*x772 + x410*x774 + x456*x776 + x492*x775 + x524*x777
+    x779 = x526*x778
+    x780 = R_8*x145
+    x781 = R_6*x481 + R_6*x482 + R_7*x470 + R_7*x471 + R_8*x439 + R_8*x479 - x780
+    del x470, x471, x479, x482
+    x782 = R_7*x145
+    x783 = R_6*x443 + R_6*x444 + R_7*x439 + R_7*x440 + R_8*x417 + R_8*x418 + x782
+    del x417, x418, x439, x440, x444
+    x784 = R_6*x512 + R_6*x513 + R_7*x481 + R_7*x500 + R_8*x443 + R_8*x496
+    del x443, x481, x496, x500, x512, x513
+    x785 = R_6*W0_0
+    x786 = R_7*W0_0
+    x787 = R_8*W0_0
+    x788 = R_8*W0_1
+    x789 = R_6*W0_2
+    x790 = R_7*W0_1
+    x791 = R_8*W0_2
+    x792 = R_7*W0_2
+    x793 = R_6*W0_1
+    x794 = R_6*x458 + R_7*x545 + R_8*x563 + x219*x483 + x220*x472 + x221*x480 - x464*x791 + x466*x788 + x469*x785 - x475*x792 + x478*x790 - x486*x789 + x489*x793 + x550*x786 + x567*x787
+    del x458, x545, x563
+    x795 = R_6*x412 + R_7*x534 + R_8*x569 + x219*x445 + x220*x441 + x221*x419 - x423*x791 + x427*x788 - x431*x792 + x435*x790 + x438*x785 + x448*x793 - x452*x789 + x540*x786 + x572*x787
+    del x412, x534, x569
+    x796 = R_6*x493 + R_7*x552 + R_8*x574 + x219*x514 + x220*x501 + x221*x497 + x499*x788 - x503*x792 + x507*x785 - x509*x791 + x511*x790 - x517*x789 + x520*x793 + x556*x786 + x579*x787
+    del x493, x552, x574
+    x797 = x400*x781 + x405*x783 + x410*x784 + x456*x795 + x492*x794 + x524*x796
+    x798 = x526*x797
+    x799 = R_6*x484 + R_6*x485 + R_7*x473 + R_7*x474 + R_8*x429 + R_8*x463
+    del x463, x473, x474, x485
+    x800 = R_6*x145
+    del x145
+    x801 = R_6*x450 + R_6*x451 + R_7*x429 + R_7*x430 + R_8*x421 + R_8*x422 - x800
+    del x421, x422, x429, x430, x451
+    x802 = R_6*x515 + R_6*x516 + R_7*x484 + R_7*x502 + R_8*x450 + R_8*x508 + x780
+    del x450, x484, x502, x508, x515, x516, x780
+    x803 = R_6*x414 + R_7*x536 + R_8*x570 + x219*x452 + x220*x431 + x221*x423 + x419*x791 - x427*x787 - x435*x786 + x438*x793 + x441*x792 + x445*x789 - x448*x785 + x540*x790 + x572*x788
+    del x414, x536, x570
+    x804 = R_6*x460 + R_7*x546 + R_8*x564 + x219*x486 + x220*x475 + x221*x464 - x466*x787 + x469*x793 + x472*x792 - x478*x786 + x480*x791 + x483*x789 - x489*x785 + x550*x790 + x567*x788
+    del x460, x546, x564
+    x805 = R_6*x494 + R_7*x553 + R_8*x575 + x219*x517 + x220*x503 + x221*x509 + x497*x791 - x499*x787 + x501*x792 + x507*x793 - x511*x786 + x514*x789 - x520*x785 + x556*x790 + x579*x788
+    del x494, x553, x575
+    x806 = x400*x799 + x405*x801 + x410*x802 + x456*x803 + x492*x804 + x524*x805
+    x807 = x526*x806
+    x808 = R_6*x446 + R_6*x447 + R_7*x433 + R_7*x434 + R_8*x425 + R_8*x426
+    del x425, x426, x434, x447
+    x809 = R_6*x487 + R_6*x488 + R_7*x476 + R_7*x477 + R_8*x433 + R_8*x465 + x800
+    del x433, x465, x476, x477, x488, x800
+    x810 = R_6*x518 + R_6*x519 + R_7*x487 + R_7*x510 + R_8*x446 + R_8*x498 - x782
+    del x446, x487, x498, x510, x518, x519, x782
+    x811 = R_6*x462 + R_7*x547 + R_8*x565 + x219*x489 + x220*x478 + x221*x466 + x464*x787 + x469*x789 - x472*x790 + x475*x786 - x480*x788 - x483*x793 + x486*x785 + x550*x792 + x567*x791
+    del x462, x547, x565
+    x812 = R_6*x416 + R_7*x538 + R_8*x571 + x219*x448 + x220*x435 + x221*x427 - x419*x788 + x423*x787 + x431*x786 + x438*x789 - x441*x790 - x445*x793 + x452*x785 + x540*x792 + x572*x791
+    del x416, x538, x571
+    x813 = R_6*x495 + R_7*x554 + R_8*x576 + x219*x520 + x220*x511 + x221*x499 - x497*x788 - x501*x790 + x503*x786 + x507*x789 + x509*x787 - x514*x793 + x517*x785 + x556*x792 + x579*x791
+    del x219, x220, x221, x495, x554, x576, x785, x786, x787, x788, x789, x790, x791, x792, x793
+    x814 = x400*x809 + x405*x808 + x410*x810 + x456*x812 + x492*x811 + x524*x813
+    x815 = x526*x814
+    x816 = i_Q_0*x67 + i_Q_1*x116 + i_Q_2*x125
+    x817 = i_Q_3*x67 + i_Q_4*x116 + i_Q_5*x125
+    x818 = i_Q_6*x67 + i_Q_7*x116 + i_Q_8*x125
+    x819 = i_Q_0*x181 + i_Q_3*x184 + i_Q_6*x180
+    x820 = J_01*x816 + J_11*x817 + J_12*x818 + x819
+    x821 = i_Q_0*x192 + i_Q_3*x191 + i_Q_6*x193
+    x822 = J_02*x816 + J_12*x817 + J_22*x818 + x821
+    x823 = i_Q_0*x169 + i_Q_3*x166 + i_Q_6*x163
+    x824 = J_00*x816 + J_01*x817 + J_02*x818 + x823
+    del x816, x817, x818
+    x825 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x819
+    del x819
+    x826 = i_Q_1*x181 + i_Q_4*x184 + i_Q_7*x180
+    x827 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x826
+    x828 = i_Q_2*x181 + i_Q_5*x184 + i_Q_8*x180
+    x829 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x828
+    x830 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x831 = J_01*Jinv_02
+    x832 = 2.0*x831
+    x833 = J_02*Jinv_01
+    x834 = 2.0*x833
+    x835 = J_01*Jinv_00
+    x836 = J_12*Jinv_02
+    x837 = -x80
+    del x80
+    x838 = -x58 - x837
+    x839 = x62*x838 + x835 - x836
+    x840 = J_12*Jinv_01
+    x841 = J_02*Jinv_00
+    x842 = x58 - x75
+    del x58
+    x843 = x66*x842 + x840 - x841
+    x844 = x116*x77
+    x845 = x125*x84
+    x846 = J_01*W1_2
+    x847 = J_02*W1_1
+    x848 = x846 - x847
+    x849 = J_00*W1_2
+    x850 = -x849 + 2.0*x88 + x91
+    del x91
+    x851 = J_00*W1_1
+    x852 = x851 - 2.0*x94 - x97
+    del x97
+    x853 = x57*x848 + x62*x850 + x66*x852
+    x854 = x47*(-x832 + x834) + x49*x843 + x51*x839 + (x67*x67) + x844 + x845 + x853
+    x855 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x856 = J_01*Jinv_12
+    x857 = 2.0*x856
+    x858 = 2.0*J_02*Jinv_11
+    x859 = J_01*Jinv_01
+    x860 = J_12*Jinv_12
+    x861 = x114*x838 + x859 - x860
+    x862 = J_12*Jinv_11
+    x863 = x115*x842 - x833 + x862
+    x864 = x114*x850 + x115*x852 + x62*x848
+    x865 = x310 + x864
+    x866 = x116*x117 + x116*x67 + x118*x125 + x47*(-x857 + x858) + x49*x863 + x51*x861 + x865
+    x867 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x868 = 2.0*J_01*Jinv_22
+    x869 = J_02*Jinv_12
+    x870 = 2.0*x869
+    x871 = J_12*Jinv_22
+    x872 = x115*x838 + x831 - x871
+    del x838
+    x873 = J_02*Jinv_02
+    x874 = x124*x842 + x860 - x873
+    del x842
+    x875 = -x308
+    x876 = x115*x850 + x124*x852 + x66*x848
+    del x850, x852
+    x877 = x875 + x876
+    x878 = x116*x126 + x125*x127 + x125*x67 + x47*(-x868 + x870) + x49*x874 + x51*x872 + x877
+    x879 = i_Q_0*x469 - i_Q_1*x489 + i_Q_2*x486 + i_Q_3*x550 - i_Q_4*x478 + i_Q_5*x475 + i_Q_6*x567 - i_Q_7*x466 + i_Q_8*x464 + i_Q_dot_0*x181 + i_Q_dot_3*x184 + i_Q_dot_6*x180 + x116*x827 + x125*x829 + x67*x825 + x830*x854 + x855*x866 + x867*x878
+    x880 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x821
+    del x821
+    x881 = i_Q_1*x192 + i_Q_4*x191 + i_Q_7*x193
+    x882 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x881
+    x883 = i_Q_2*x192 + i_Q_5*x191 + i_Q_8*x193
+    x884 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x883
+    x885 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x886 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x887 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x888 = i_Q_0*x438 - i_Q_1*x448 + i_Q_2*x452 + i_Q_3*x540 - i_Q_4*x435 + i_Q_5*x431 + i_Q_6*x572 - i_Q_7*x427 + i_Q_8*x423 + i_Q_dot_0*x192 + i_Q_dot_3*x191 + i_Q_dot_6*x193 + x116*x882 + x125*x884 + x67*x880 + x854*x885 + x866*x886 + x878*x887
+    x889 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x823
+    del x823
+    x890 = i_Q_1*x169 + i_Q_4*x166 + i_Q_7*x163
+    x891 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x890
+    x892 = i_Q_2*x169 + i_Q_5*x166 + i_Q_8*x163
+    x893 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x892
+    x894 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x895 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x896 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x897 = i_Q_0*x507 - i_Q_1*x520 + i_Q_2*x517 + i_Q_3*x556 - i_Q_4*x511 + i_Q_5*x503 + i_Q_6*x579 - i_Q_7*x499 + i_Q_8*x509 + i_Q_dot_0*x169 + i_Q_dot_3*x166 + i_Q_dot_6*x163 + x116*x891 + x125*x893 + x67*x889 + x854*x894 + x866*x895 + x878*x896
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x854, x866, x878
+    x898 = x400*x820 + x405*x822 + x410*x824 + x456*x888 + x492*x879 + x524*x897
+    x899 = x526*x898
+    x900 = i_Q_0*x77 + i_Q_1*x117 + i_Q_2*x126
+    x901 = i_Q_3*x77 + i_Q_4*x117 + i_Q_5*x126
+    x902 = i_Q_6*x77 + i_Q_7*x117 + i_Q_8*x126
+    x903 = J_01*x900 + J_11*x901 + J_12*x902 + x826
+    del x826
+    x904 = J_02*x900 + J_12*x901 + J_22*x902 + x881
+    del x881
+    x905 = J_00*x900 + J_01*x901 + J_02*x902 + x890
+    del x890, x900, x901, x902
+    x906 = -2.0*x840
+    x907 = J_01*Jinv_11
+    x908 = x75 + x837
+    del x75, x837
+    x909 = x62*x908 + x869 - x907
+    x910 = x118*x126
+    x911 = -J_12*W1_0
+    x912 = x846 + x911
+    del x846
+    x913 = -x912
+    x914 = -J_11*W1_0
+    x915 = 2.0*x102 + x105 + x914
+    del x105
+    x916 = J_11*W1_2
+    x917 = -x88 - 2.0*x89 - x90 + x916
+    del x89, x90
+    x918 = x114*x913 + x115*x915 + x62*x917
+    x919 = (x117*x117) + x47*x863 + x49*(x857 + x906) + x51*x909 + x844 + x910 + x918
+    del x844, x857, x863
+    x920 = -2.0*J_12*Jinv_00
+    x921 = x57*x908 - x859 + x873
+    x922 = -x310
+    x923 = x57*x917 + x62*x913 + x66*x915
+    x924 = x922 + x923
+    x925 = x117*x77 + x126*x84 + x47*x843 + x49*(x832 + x920) + x51*x921 + x67*x77 + x924
+    del x832, x843
+    x926 = -2.0*x836
+    x927 = J_02*Jinv_22
+    x928 = x66*x908 - x856 + x927
+    del x908
+    x929 = x115*x913 + x124*x915 + x66*x917
+    del x913, x915, x917
+    x930 = x372 + x929
+    x931 = x117*x126 + x125*x77 + x126*x127 + x47*x874 + x49*(x868 + x926) + x51*x928 + x930
+    del x868, x874
+    x932 = i_Q_0*x448 + i_Q_1*x438 - i_Q_2*x445 + i_Q_3*x435 + i_Q_4*x540 - i_Q_5*x441 + i_Q_6*x427 + i_Q_7*x572 - i_Q_8*x419 + i_Q_dot_1*x192 + i_Q_dot_4*x191 + i_Q_dot_7*x193 + x117*x882 + x126*x884 + x77*x880 + x885*x925 + x886*x919 + x887*x931
+    del x427, x435, x448
+    x933 = i_Q_0*x489 + i_Q_1*x469 - i_Q_2*x483 + i_Q_3*x478 + i_Q_4*x550 - i_Q_5*x472 + i_Q_6*x466 + i_Q_7*x567 - i_Q_8*x480 + i_Q_dot_1*x181 + i_Q_dot_4*x184 + i_Q_dot_7*x180 + x117*x827 + x126*x829 + x77*x825 + x830*x925 + x855*x919 + x867*x931
+    del x466, x478, x489
+    x934 = i_Q_0*x520 + i_Q_1*x507 - i_Q_2*x514 + i_Q_3*x511 + i_Q_4*x556 - i_Q_5*x501 + i_Q_6*x499 + i_Q_7*x579 - i_Q_8*x497 + i_Q_dot_1*x169 + i_Q_dot_4*x166 + i_Q_dot_7*x163 + x117*x891 + x126*x893 + x77*x889 + x894*x925 + x895*x919 + x896*x931
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x499, x511, x520, x919, x925, x931
+    x935 = x400*x903 + x405*x904 + x410*x905 + x456*x932 + x492*x933 + x524*x934
+    x936 = x526*x935
+    x937 = i_Q_0*x84 + i_Q_1*x118 + i_Q_2*x127
+    x938 = i_Q_3*x84 + i_Q_4*x118 + i_Q_5*x127
+    x939 = i_Q_6*x84 + i_Q_7*x118 + i_Q_8*x127
+    x940 = J_01*x937 + J_11*x938 + J_12*x939 + x828
+    del x828
+    x941 = J_02*x937 + J_12*x938 + J_22*x939 + x883
+    del x883
+    x942 = J_00*x937 + J_01*x938 + J_02*x939 + x892
+    del x892, x937, x938, x939
+    x943 = x847 + x911
+    del x847, x911
+    x944 = -J_22*W1_1
+    x945 = x94 + x944 + 2.0*x95 + x96
+    del x94, x96
+    x946 = -J_22*W1_0
+    x947 = -x102 - 2.0*x103 - x104 - x946
+    del x104
+    x948 = x115*x947 + x124*x943 + x66*x945
+    x949 = (x127*x127) + x47*x872 + x49*x928 + x51*(-x870 - x926) + x845 + x910 + x948
+    del x845, x870, x872, x910, x926, x928
+    x950 = x57*x945 + x62*x947 + x66*x943
+    x951 = x308 + x950
+    x952 = x118*x77 + x127*x84 + x47*x839 + x49*x921 + x51*(-x834 - x920) + x67*x84 + x951
+    del x834, x839, x920, x921
+    x953 = -x372
+    x954 = x114*x947 + x115*x943 + x62*x945
+    del x945, x947
+    x955 = x953 + x954
+    x956 = x116*x84 + x117*x118 + x118*x127 + x47*x861 + x49*x909 + x51*(-x858 - x906) + x955
+    del x47, x49, x51, x858, x861, x906, x909
+    x957 = -i_Q_0*x486 + i_Q_1*x483 + i_Q_2*x469 - i_Q_3*x475 + i_Q_4*x472 + i_Q_5*x550 - i_Q_6*x464 + i_Q_7*x480 + i_Q_8*x567 + i_Q_dot_2*x181 + i_Q_dot_5*x184 + i_Q_dot_8*x180 + x118*x827 + x127*x829 + x825*x84 + x830*x952 + x855*x956 + x867*x949
+    del x180, x181, x184, x464, x469, x472, x475, x480, x483, x486, x550, x567
+    x958 = -i_Q_0*x452 + i_Q_1*x445 + i_Q_2*x438 - i_Q_3*x431 + i_Q_4*x441 + i_Q_5*x540 - i_Q_6*x423 + i_Q_7*x419 + i_Q_8*x572 + i_Q_dot_2*x192 + i_Q_dot_5*x191 + i_Q_dot_8*x193 + x118*x882 + x127*x884 + x84*x880 + x885*x952 + x886*x956 + x887*x949
+    del x191, x192, x193, x419, x423, x431, x438, x441, x445, x452, x540, x572
+    x959 = -i_Q_0*x517 + i_Q_1*x514 + i_Q_2*x507 - i_Q_3*x503 + i_Q_4*x501 + i_Q_5*x556 - i_Q_6*x509 + i_Q_7*x497 + i_Q_8*x579 + i_Q_dot_2*x169 + i_Q_dot_5*x166 + i_Q_dot_8*x163 + x118*x891 + x127*x893 + x84*x889 + x894*x952 + x895*x956 + x896*x949
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x163, x166, x169, x497, x501, x503, x507, x509, x514, x517, x556, x579, x949, x952, x956
+    x960 = x400*x940 + x405*x941 + x410*x942 + x456*x958 + x492*x957 + x524*x959
+    x961 = x526*x960
+    x962 = x52 - x54
+    x963 = J_00*W0_2
+    x964 = x24 + x71 - x963
+    del x24, x71
+    x965 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x966 = x57*x962 + x62*x964 + x66*x965
+    x967 = x67 + x966
+    x968 = -x286
+    x969 = x114*x964 + x115*x965 + x62*x962
+    x970 = x968 + x969
+    x971 = x116 + x970
+    x972 = x115*x964 + x124*x965 + x66*x962
+    del x964, x965
+    x973 = x285 + x972
+    x974 = x125 + x973
+    x975 = x825 + x830*x967 + x855*x971 + x867*x974
+    del x825
+    x976 = x880 + x885*x967 + x886*x971 + x887*x974
+    del x880
+    x977 = x889 + x894*x967 + x895*x971 + x896*x974
+    del x889, x967, x971, x974
+    x978 = x400*x830 + x405*x885 + x410*x894 + x456*x976 + x492*x975 + x524*x977
+    x979 = x526*x978
+    x980 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x981 = -x68
+    del x68
+    x982 = -x52 - x981
+    del x52
+    x983 = -J_11*W0_0
+    x984 = x38 + x82 + x983
+    del x38, x82
+    x985 = x57*x980 + x62*x982 + x66*x984
+    x986 = x286 + x985
+    x987 = x77 + x986
+    x988 = x114*x982 + x115*x984 + x62*x980
+    x989 = x117 + x988
+    x990 = -x371
+    x991 = x115*x982 + x124*x984 + x66*x980
+    del x980, x984
+    x992 = x990 + x991
+    x993 = x126 + x992
+    x994 = x827 + x830*x987 + x855*x989 + x867*x993
+    del x827
+    x995 = x882 + x885*x987 + x886*x989 + x887*x993
+    del x882
+    x996 = x891 + x894*x987 + x895*x989 + x896*x993
+    del x891, x987, x989, x993
+    x997 = x400*x855 + x405*x886 + x410*x895 + x456*x995 + x492*x994 + x524*x996
+    x998 = x526*x997
+    x999 = -x285
+    x1000 = -J_22*W0_1
+    x1001 = x1000 + x27 + x29 + x64
+    del x29, x64
+    x1002 = -J_22*W0_0
+    x1003 = -x1002 - x35 - x37 - x74
+    del x37, x74
+    x1004 = x54 + x981
+    del x54, x981
+    x1005 = x1001*x57 + x1003*x62 + x1004*x66
+    x1006 = x1005 + x999
+    x1007 = x1006 + x84
+    x1008 = x1001*x62 + x1003*x114 + x1004*x115
+    x1009 = x1008 + x371
+    x1010 = x1009 + x118
+    x1011 = x1001*x66 + x1003*x115 + x1004*x124
+    del x1001, x1003
+    x1012 = x1011 + x127
+    x1013 = x1007*x830 + x1010*x855 + x1012*x867 + x829
+    del x829
+    x1014 = x1007*x885 + x1010*x886 + x1012*x887 + x884
+    del x884
+    x1015 = x1007*x894 + x1010*x895 + x1012*x896 + x893
+    del x893, x1007, x1010, x1012
+    x1016 = x1013*x492 + x1014*x456 + x1015*x524 + x400*x867 + x405*x887 + x410*x896
+    del x400, x405, x410
+    x1017 = x1016*x526
+    x1018 = x456*x885 + x492*x830 + x524*x894
+    x1019 = x1018*x526
+    x1020 = x456*x886 + x492*x855 + x524*x895
+    x1021 = x1020*x526
+    x1022 = x456*x887 + x492*x867 + x524*x896
+    del x456, x492, x524
+    x1023 = x1022*x526
+    x1024 = M_max*x211
+    del x211
+    x1025 = x1024*x409
+    x1026 = x1024*x404
+    x1027 = x1024*x398 + x408
+    x1028 = x1024*x455
+    x1029 = x1024*x523
+    x1030 = x1024*x491 + x522
+    x1031 = x1025*x406 + x1026*x403 + x1027*x395 + x1028*x453 + x1029*x521 + x1030*x490
+    x1032 = x1031*x526
+    x1033 = x1025*x532 + x1026*x531 + x1027*x528 + x1028*x544 + x1029*x557 + x1030*x551
+    x1034 = x1033*x526
+    x1035 = x1025*x562 + x1026*x560 + x1027*x561 + x1028*x573 + x1029*x580 + x1030*x568
+    x1036 = x1035*x526
+    x1037 = x1025*x591 + x1026*x590 + x1027*x587 + x1028*x598 + x1029*x600 + x1030*x599
+    x1038 = x1037*x526
+    x1039 = x1025*x607 + x1026*x606 + x1027*x603 + x1028*x611 + x1029*x613 + x1030*x612
+    x1040 = x1039*x526
+    x1041 = x1025*x618 + x1026*x616 + x1027*x617 + x1028*x620 + x1029*x621 + x1030*x619
+    x1042 = x1041*x526
+    x1043 = x1025*x632 + x1026*x631 + x1027*x628 + x1028*x639 + x1029*x641 + x1030*x640
+    x1044 = x1043*x526
+    x1045 = x1025*x648 + x1026*x647 + x1027*x644 + x1028*x652 + x1029*x654 + x1030*x653
+    x1046 = x1045*x526
+    x1047 = x1025*x659 + x1026*x657 + x1027*x658 + x1028*x661 + x1029*x662 + x1030*x660
+    x1048 = x1047*x526
+    x1049 = x1025*x152 + x1026*x188 + x1027*x178 + x1028*x666 + x1029*x672 + x1030*x669
+    x1050 = x1049*x526
+    x1051 = x1025*x158 + x1026*x190 + x1027*x173 + x1028*x677 + x1029*x679 + x1030*x676
+    x1052 = x1051*x526
+    x1053 = x1025*x161 + x1026*x186 + x1027*x176 + x1028*x682 + x1029*x684 + x1030*x683
+    x1054 = x1053*x526
+    x1055 = x1024*x690 + x1028*x691 + x1029*x693 + x1030*x692
+    x1056 = x1055*x526
+    x1057 = x1024*x696 + x1028*x697 + x1029*x699 + x1030*x698 + x688
+    x1058 = x1057*x526 + x687
+    x1059 = x1024*x702 + x1028*x703 + x1029*x705 + x1030*x704
+    del x1024
+    x1060 = x1059*x526
+    x1061 = x1025*x712 + x1026*x711 + x1027*x709 + x1028*x723 + x1029*x724 + x1030*x722
+    x1062 = x1061*x526
+    x1063 = x1025*x730 + x1026*x729 + x1027*x727 + x1028*x731 + x1029*x733 + x1030*x732
+    x1064 = x1063*x526
+    x1065 = x1025*x738 + x1026*x736 + x1027*x737 + x1028*x740 + x1029*x741 + x1030*x739
+    x1066 = x1065*x526
+    x1067 = x1025*x748 + x1026*x747 + x1027*x745 + x1028*x759 + x1029*x760 + x1030*x758
+    x1068 = x1067*x526
+    x1069 = x1025*x766 + x1026*x765 + x1027*x763 + x1028*x767 + x1029*x769 + x1030*x768
+    x1070 = x1069*x526
+    x1071 = x1025*x774 + x1026*x772 + x1027*x773 + x1028*x776 + x1029*x777 + x1030*x775
+    x1072 = x1071*x526
+    x1073 = x1025*x784 + x1026*x783 + x1027*x781 + x1028*x795 + x1029*x796 + x1030*x794
+    x1074 = x1073*x526
+    x1075 = x1025*x802 + x1026*x801 + x1027*x799 + x1028*x803 + x1029*x805 + x1030*x804
+    x1076 = x1075*x526
+    x1077 = x1025*x810 + x1026*x808 + x1027*x809 + x1028*x812 + x1029*x813 + x1030*x811
+    x1078 = x1077*x526
+    x1079 = x1025*x824 + x1026*x822 + x1027*x820 + x1028*x888 + x1029*x897 + x1030*x879
+    x1080 = x1079*x526
+    x1081 = x1025*x905 + x1026*x904 + x1027*x903 + x1028*x932 + x1029*x934 + x1030*x933
+    x1082 = x1081*x526
+    x1083 = x1025*x942 + x1026*x941 + x1027*x940 + x1028*x958 + x1029*x959 + x1030*x957
+    x1084 = x1083*x526
+    x1085 = x1025*x894 + x1026*x885 + x1027*x830 + x1028*x976 + x1029*x977 + x1030*x975
+    x1086 = x1085*x526
+    x1087 = x1025*x895 + x1026*x886 + x1027*x855 + x1028*x995 + x1029*x996 + x1030*x994
+    x1088 = x1087*x526
+    x1089 = x1013*x1030 + x1014*x1028 + x1015*x1029 + x1025*x896 + x1026*x887 + x1027*x867
+    del x1025, x1026, x1027
+    x1090 = x1089*x526
+    x1091 = x1028*x885 + x1029*x894 + x1030*x830
+    x1092 = x1091*x526
+    x1093 = x1028*x886 + x1029*x895 + x1030*x855
+    x1094 = x1093*x526
+    x1095 = x1028*x887 + x1029*x896 + x1030*x867
+    del x1028, x1029, x1030
+    x1096 = x1095*x526
+    x1097 = M_max*x212
+    del x212
+    x1098 = x1097*x409
+    del x409
+    x1099 = x1097*x398
+    del x398
+    x1100 = x1097*x404 + x408
+    del x404, x408
+    x1101 = x1097*x491
+    del x491
+    x1102 = x1097*x523
+    del x523
+    x1103 = x1097*x455 + x522
+    del x455, x522
+    x1104 = x1098*x406 + x1099*x395 + x1100*x403 + x1101*x490 + x1102*x521 + x1103*x453
+    del x395, x403, x406, x453, x490, x521
+    x1105 = x1104*x526
+    x1106 = x1098*x532 + x1099*x528 + x1100*x531 + x1101*x551 + x1102*x557 + x1103*x544
+    del x528, x531, x532, x544, x551, x557
+    x1107 = x1106*x526
+    x1108 = x1098*x562 + x1099*x561 + x1100*x560 + x1101*x568 + x1102*x580 + x1103*x573
+    del x560, x561, x562, x568, x573, x580
+    x1109 = x1108*x526
+    x1110 = x1098*x591 + x1099*x587 + x1100*x590 + x1101*x599 + x1102*x600 + x1103*x598
+    del x587, x590, x591, x598, x599, x600
+    x1111 = x1110*x526
+    x1112 = x1098*x607 + x1099*x603 + x1100*x606 + x1101*x612 + x1102*x613 + x1103*x611
+    del x603, x606, x607, x611, x612, x613
+    x1113 = x1112*x526
+    x1114 = x1098*x618 + x1099*x617 + x1100*x616 + x1101*x619 + x1102*x621 + x1103*x620
+    del x616, x617, x618, x619, x620, x621
+    x1115 = x1114*x526
+    x1116 = x1098*x632 + x1099*x628 + x1100*x631 + x1101*x640 + x1102*x641 + x1103*x639
+    del x628, x631, x632, x639, x640, x641
+    x1117 = x1116*x526
+    x1118 = x1098*x648 + x1099*x644 + x1100*x647 + x1101*x653 + x1102*x654 + x1103*x652
+    del x644, x647, x648, x652, x653, x654
+    x1119 = x1118*x526
+    x1120 = x1098*x659 + x1099*x658 + x1100*x657 + x1101*x660 + x1102*x662 + x1103*x661
+    del x657, x658, x659, x660, x661, x662
+    x1121 = x1120*x526
+    x1122 = x1098*x152 + x1099*x178 + x1100*x188 + x1101*x669 + x1102*x672 + x1103*x666
+    del x152, x178, x188, x666, x669, x672
+    x1123 = x1122*x526
+    x1124 = x1098*x158 + x1099*x173 + x1100*x190 + x1101*x676 + x1102*x679 + x1103*x677
+    del x158, x173, x190, x676, x677, x679
+    x1125 = x1124*x526
+    x1126 = x1098*x161 + x1099*x176 + x1100*x186 + x1101*x683 + x1102*x684 + x1103*x682
+    del x161, x176, x186, x682, x683, x684
+    x1127 = x1126*x526
+    x1128 = x1097*x690 + x1101*x692 + x1102*x693 + x1103*x691
+    del x690, x691, x692, x693
+    x1129 = x1128*x526
+    x1130 = x1097*x696 + x1101*x698 + x1102*x699 + x1103*x697
+    del x696, x697, x698, x699
+    x1131 = x1130*x526
+    x1132 = x1097*x702 + x1101*x704 + x1102*x705 + x1103*x703 + x688
+    del x688, x702, x703, x704, x705, x1097
+    x1133 = x1132*x526 + x687
+    del x687
+    x1134 = x1098*x712 + x1099*x709 + x1100*x711 + x1101*x722 + x1102*x724 + x1103*x723
+    del x709, x711, x712, x722, x723, x724
+    x1135 = x1134*x526
+    x1136 = x1098*x730 + x1099*x727 + x1100*x729 + x1101*x732 + x1102*x733 + x1103*x731
+    del x727, x729, x730, x731, x732, x733
+    x1137 = x1136*x526
+    x1138 = x1098*x738 + x1099*x737 + x1100*x736 + x1101*x739 + x1102*x741 + x1103*x740
+    del x736, x737, x738, x739, x740, x741
+    x1139 = x1138*x526
+    x1140 = x1098*x748 + x1099*x745 + x1100*x747 + x1101*x758 + x1102*x760 + x1103*x759
+    del x745, x747, x748, x758, x759, x760
+    x1141 = x1140*x526
+    x1142 = x1098*x766 + x1099*x763 + x1100*x765 + x1101*x768 + x1102*x769 + x1103*x767
+    del x763, x765, x766, x767, x768, x769
+    x1143 = x1142*x526
+    x1144 = x1098*x774 + x1099*x773 + x1100*x772 + x1101*x775 + x1102*x777 + x1103*x776
+    del x772, x773, x774, x775, x776, x777
+    x1145 = x1144*x526
+    x1146 = x1098*x784 + x1099*x781 + x1100*x783 + x1101*x794 + x1102*x796 + x1103*x795
+    del x781, x783, x784, x794, x795, x796
+    x1147 = x1146*x526
+    x1148 = x1098*x802 + x1099*x799 + x1100*x801 + x1101*x804 + x1102*x805 + x1103*x803
+    del x799, x801, x802, x803, x804, x805
+    x1149 = x1148*x526
+    x1150 = x1098*x810 + x1099*x809 + x1100*x808 + x1101*x811 + x1102*x813 + x1103*x812
+    del x808, x809, x810, x811, x812, x813
+    x1151 = x1150*x526
+    x1152 = x1098*x824 + x1099*x820 + x1100*x822 + x1101*x879 + x1102*x897 + x1103*x888
+    del x820, x822, x824, x879, x888, x897
+    x1153 = x1152*x526
+    x1154 = x1098*x905 + x1099*x903 + x1100*x904 + x1101*x933 + x1102*x934 + x1103*x932
+    del x903, x904, x905, x932, x933, x934
+    x1155 = x1154*x526
+    x1156 = x1098*x942 + x1099*x940 + x1100*x941 + x1101*x957 + x1102*x959 + x1103*x958
+    del x940, x941, x942, x957, x958, x959
+    x1157 = x1156*x526
+    x1158 = x1098*x894 + x1099*x830 + x1100*x885 + x1101*x975 + x1102*x977 + x1103*x976
+    del x975, x976, x977
+    x1159 = x1158*x526
+    x1160 = x1098*x895 + x1099*x855 + x1100*x886 + x1101*x994 + x1102*x996 + x1103*x995
+    del x994, x995, x996
+    x1161 = x1160*x526
+    x1162 = x1013*x1101 + x1014*x1103 + x1015*x1102 + x1098*x896 + x1099*x867 + x1100*x887
+    del x1013, x1014, x1015, x1098, x1099, x1100
+    x1163 = x1162*x526
+    x1164 = x1101*x830 + x1102*x894 + x1103*x885
+    del x830, x885, x894
+    x1165 = x1164*x526
+    x1166 = x1101*x855 + x1102*x895 + x1103*x886
+    del x855, x886, x895
+    x1167 = x1166*x526
+    x1168 = x1101*x867 + x1102*x896 + x1103*x887
+    del x867, x887, x896, x1101, x1102, x1103
+    x1169 = x1168*x526
+    x1170 = Jinv_00*x222
+    x1171 = K*x1170
+    x1172 = x526*x859
+    x1173 = x526*x873
+    x1174 = J_11*Jinv_01
+    x1175 = J_22*Jinv_02
+    x1176 = Jinv_01*x222
+    x1177 = K*x1176
+    x1178 = Jinv_02*x222
+    x1179 = K*x264
+    x1180 = x1171*x262 + x1177*x263 + x1178*x1179 + x259*(J_00*x1171 + x1172 + x1173) + x260*(x1174*x526 + x526*x835 + x526*x836) + x261*(x1175*x526 + x526*x840 + x526*x841)
+    del x1171
+    x1181 = J_11*Jinv_11
+    x1182 = x526*x860
+    x1183 = J_22*Jinv_12
+    x1184 = Jinv_11*x222
+    x1185 = K*x263
+    x1186 = Jinv_12*x222
+    x1187 = x1177*x262 + x1179*x1186 + x1184*x1185 + x259*(J_00*x1177 + x526*x869 + x526*x907) + x260*(x1172 + x1181*x526 + x1182) + x261*(x1183*x526 + x526*x833 + x526*x862)
+    del x1172, x1177
+    x1188 = K*x1178
+    x1189 = J_22*Jinv_22
+    x1190 = Jinv_22*x222
+    x1191 = x1179*x1190 + x1185*x1186 + x1188*x262 + x259*(J_00*x1188 + x526*x856 + x526*x927) + x260*(J_11*K*x1186 + x526*x831 + x526*x871) + x261*(x1173 + x1182 + x1189*x526)
+    del x526, x1173, x1179, x1182, x1185, x1188
+    x1192 = x1031*x1187 + x1104*x1191 + x1180*x525
+    x1193 = x1033*x1187 + x1106*x1191 + x1180*x558
+    x1194 = x1035*x1187 + x1108*x1191 + x1180*x581
+    x1195 = x1037*x1187 + x1110*x1191 + x1180*x601
+    x1196 = x1039*x1187 + x1112*x1191 + x1180*x614
+    x1197 = x1041*x1187 + x1114*x1191 + x1180*x622
+    x1198 = x1043*x1187 + x1116*x1191 + x1180*x642
+    x1199 = x1045*x1187 + x1118*x1191 + x1180*x655
+    x1200 = x1047*x1187 + x1120*x1191 + x1180*x663
+    x1201 = J_01*x232
+    x1202 = J_02*x236
+    x1203 = x1201 - x1202
+    x1204 = -J_00*x232 + 2.0*x241 + x244
+    del x244
+    x1205 = J_00*x236 - 2.0*x246 - x249
+    del x249
+    x1206 = -x1203*x57 - x1204*x62 - x1205*x66
+    x1207 = (0.5)*x229
+    del x229
+    x1208 = (0.5)*x230
+    del x230
+    x1209 = (0.5)*x231
+    del x231
+    x1210 = -x114*x1204 - x115*x1205 - x1203*x62 - x1207 - x1208 - x1209
+    x1211 = (0.5)*x233 + (0.5)*x234 + (0.5)*x235
+    del x233, x234, x235
+    x1212 = -x115*x1204 - x1203*x66 - x1205*x124 + x1211
+    del x1203, x1204, x1205
+    x1213 = x1049*x1187 + x1122*x1191 + x1180*x673 + x1206*x262 + x1210*x263 + x1212*x264 + x259*(J_00*x1206 + J_01*x1210 + J_02*x1212) + x260*(J_01*x1206 + J_11*x1210 + J_12*x1212) + x261*(J_02*x1206 + J_12*x1210 + J_22*x1212)
+    del x1206, x1210, x1212
+    x1214 = -J_12*x240
+    x1215 = -x1201 - x1214
+    del x1201
+    x1216 = -J_11*x240 + 2.0*x252 + x255
+    del x255
+    x1217 = J_11*x232 - x241 - 2.0*x242 - x243
+    del x232, x241, x242, x243
+    x1218 = -x114*x1215 - x115*x1216 - x1217*x62
+    x1219 = x1207 + x1208 + x1209 - x1215*x62 - x1216*x66 - x1217*x57
+    del x1207, x1208, x1209
+    x1220 = (0.5)*x237 + (0.5)*x238 + (0.5)*x239
+    del x237, x238, x239
+    x1221 = -x115*x1215 - x1216*x124 - x1217*x66 - x1220
+    del x1215, x1216, x1217
+    x1222 = x1051*x1187 + x1124*x1191 + x1180*x680 + x1218*x263 + x1219*x262 + x1221*x264 + x259*(J_00*x1219 + J_01*x1218 + J_02*x1221) + x260*(J_01*x1219 + J_11*x1218 + J_12*x1221) + x261*(J_02*x1219 + J_12*x1218 + J_22*x1221)
+    del x1218, x1219, x1221
+    x1223 = x1202 + x1214
+    del x1202, x1214
+    x1224 = -J_22*x236 + x246 + x247 + 2.0*x248
+    del x236, x246, x247, x248
+    x1225 = J_22*x240 - x252 - x253 - 2.0*x254
+    del x240, x252, x253, x254
+    x1226 = -x115*x1225 - x1223*x124 - x1224*x66
+    x1227 = -x1211 - x1223*x66 - x1224*x57 - x1225*x62
+    del x1211
+    x1228 = -x114*x1225 - x115*x1223 + x1220 - x1224*x62
+    del x1220, x1223, x1224, x1225
+    x1229 = x1053*x1187 + x1126*x1191 + x1180*x685 + x1226*x264 + x1227*x262 + x1228*x263 + x259*(J_00*x1227 + J_01*x1228 + J_02*x1226) + x260*(J_01*x1227 + J_11*x1228 + J_12*x1226) + x261*(J_02*x1227 + J_12*x1228 + J_22*x1226)
+    del x1226, x1227, x1228
+    x1230 = Omega_2*x62
+    x1231 = Omega_1*x66
+    x1232 = Jinv_01*x9
+    x1233 = x1175 + x840 + x841
+    del x840, x841, x1175
+    x1234 = Jinv_02*x4
+    x1235 = x1174 + x835 + x836
+    del x835, x836, x1174
+    x1236 = -Omega_1*x1233 + Omega_2*x1235 - x1232 + x1234
+    x1237 = J_00*Jinv_00 + x859 + x873
+    x1238 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1233 - Omega_2*x1237
+    del x1233
+    x1239 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1235 + Omega_1*x1237
+    del x1235, x1237
+    x1240 = -x1170 - x1230 + x1231 - x1236*x57 - x1238*x62 - x1239*x66
+    del x1170
+    x1241 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1238 - x115*x1239 - x1176 - x1236*x62
+    x1242 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1238 - x1178 - x1236*x66 - x1239*x124
+    del x1236, x1238, x1239
+    x1243 = x1055*x1187 + x1128*x1191 + x1180*x694 + x1240*x262 + x1241*x263 + x1242*x264 + x259*(J_00*x1240 + J_01*x1241 + J_02*x1242) + x260*(J_01*x1240 + J_11*x1241 + J_12*x1242) + x261*(J_02*x1240 + J_12*x1241 + J_22*x1242)
+    del x1240, x1241, x1242
+    x1244 = x1183 + x833 + x862
+    del x833, x862, x1183
+    x1245 = x1181 + x859 + x860
+    del x859, x1181
+    x1246 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1244 + Omega_2*x1245
+    x1247 = -Jinv_12*x16
+    x1248 = J_00*Jinv_01 + x869 + x907
+    del x869, x907
+    x1249 = Omega_0*x1244 - Omega_2*x1248 + x1232 + x1247
+    del x1232, x1244
+    x1250 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1245 + Omega_1*x1248
+    del x1245, x1248
+    x1251 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1176 - x1246*x57 - x1249*x62 - x1250*x66
+    del x1176
+    x1252 = Omega_0*x115
+    x1253 = -x114*x1249 - x115*x1250 - x1184 + x1230 - x1246*x62 - x1252
+    del x1184, x1230
+    x1254 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1249 - x1186 - x124*x1250 - x1246*x66
+    del x1246, x1249, x1250
+    x1255 = x1057*x1187 + x1130*x1191 + x1180*x700 + x1251*x262 + x1253*x263 + x1254*x264 + x259*(J_00*x1251 + J_01*x1253 + J_02*x1254) + x260*(J_01*x1251 + J_11*x1253 + J_12*x1254) + x261*(J_02*x1251 + J_12*x1253 + J_22*x1254)
+    del x1251, x1253, x1254
+    x1256 = x1189 + x860 + x873
+    del x860, x873, x1189
+    x1257 = J_11*Jinv_12 + x831 + x871
+    del x831, x871
+    x1258 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1256 + Omega_2*x1257
+    del x4
+    x1259 = J_00*Jinv_02 + x856 + x927
+    del x856, x927
+    x1260 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1256 - Omega_2*x1259
+    del x9, x16, x1256
+    x1261 = -Omega_0*x1257 + Omega_1*x1259 - x1234 - x1247
+    del x1234, x1247, x1257, x1259
+    x1262 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1178 - x1258*x57 - x1260*x62 - x1261*x66
+    del x1178
+    x1263 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1260 - x115*x1261 - x1186 - x1258*x62
+    del x1186
+    x1264 = -x115*x1260 - x1190 - x1231 - x124*x1261 + x1252 - x1258*x66
+    del x1190, x1231, x1252, x1258, x1260, x1261
+    x1265 = x1059*x1187 + x1132*x1191 + x1180*x706 + x1262*x262 + x1263*x263 + x1264*x264 + x259*(J_00*x1262 + J_01*x1263 + J_02*x1264) + x260*(J_01*x1262 + J_11*x1263 + J_12*x1264) + x261*(J_02*x1262 + J_12*x1263 + J_22*x1264)
+    del x259, x260, x261, x262, x263, x264, x1262, x1263, x1264
+    x1266 = x1061*x1187 + x1134*x1191 + x1180*x725
+    x1267 = x1063*x1187 + x1136*x1191 + x1180*x734
+    x1268 = x1065*x1187 + x1138*x1191 + x1180*x742
+    x1269 = x1067*x1187 + x1140*x1191 + x1180*x761
+    x1270 = x1069*x1187 + x1142*x1191 + x1180*x770
+    x1271 = x1071*x1187 + x1144*x1191 + x1180*x778
+    x1272 = x1073*x1187 + x1146*x1191 + x1180*x797
+    x1273 = x1075*x1187 + x1148*x1191 + x1180*x806
+    x1274 = x1077*x1187 + x1150*x1191 + x1180*x814
+    x1275 = x1079*x1187 + x1152*x1191 + x1180*x898
+    x1276 = x1081*x1187 + x1154*x1191 + x1180*x935
+    x1277 = x1083*x1187 + x1156*x1191 + x1180*x960
+    x1278 = x1085*x1187 + x1158*x1191 + x1180*x978
+    x1279 = x1087*x1187 + x1160*x1191 + x1180*x997
+    x1280 = x1016*x1180 + x1089*x1187 + x1162*x1191
+    x1281 = x1018*x1180 + x1091*x1187 + x1164*x1191
+    x1282 = x1020*x1180 + x1093*x1187 + x1166*x1191
+    x1283 = x1022*x1180 + x1095*x1187 + x1168*x1191
+    del x1180, x1187, x1191
+    x1284 = 2.0*x266 + 2.0*x267 + 2.0*x268
+    del x266, x267, x268
+    x1285 = 2.0*x269 + 2.0*x270 + 2.0*x271
+    del x269, x270, x271
+    x1286 = 2.0*x272 + 2.0*x273 + 2.0*x274
+    del x272, x273, x274
+    x1287 = x1031*x1285 + x1104*x1286 + x1284*x525
+    x1288 = x1033*x1285 + x1106*x1286 + x1284*x558
+    x1289 = x1035*x1285 + x1108*x1286 + x1284*x581
+    del x581, x1035, x1108
+    x1290 = x1037*x1285 + x1110*x1286 + x1284*x601
+    x1291 = x1039*x1285 + x1112*x1286 + x1284*x614
+    x1292 = x1041*x1285 + x1114*x1286 + x1284*x622
+    del x622, x1041, x1114
+    x1293 = x1043*x1285 + x1116*x1286 + x1284*x642
+    x1294 = x1045*x1285 + x1118*x1286 + x1284*x655
+    x1295 = x1047*x1285 + x1120*x1286 + x1284*x663
+    del x663, x1047, x1120
+    x1296 = x1049*x1285 + x1122*x1286 + x1284*x673
+    del x673, x1049, x1122
+    x1297 = x1051*x1285 + x1124*x1286 + x1284*x680
+    del x680, x1051, x1124
+    x1298 = x1053*x1285 + x1126*x1286 + x1284*x685
+    del x685, x1053, x1126
+    x1299 = x1055*x1285 + x1128*x1286 + x1284*x694
+    del x694, x1055, x1128
+    x1300 = x1057*x1285 + x1130*x1286 + x1284*x700
+    del x700, x1057, x1130
+    x1301 = x1059*x1285 + x1132*x1286 + x1284*x706
+    del x706, x1059, x1132
+    x1302 = x1061*x1285 + x1134*x1286 + x1284*x725
+    x1303 = x1063*x1285 + x1136*x1286 + x1284*x734
+    x1304 = x1065*x1285 + x1138*x1286 + x1284*x742
+    del x742, x1065, x1138
+    x1305 = x1067*x1285 + x1140*x1286 + x1284*x761
+    x1306 = x1069*x1285 + x1142*x1286 + x1284*x770
+    x1307 = x1071*x1285 + x1144*x1286 + x1284*x778
+    del x778, x1071, x1144
+    x1308 = x1073*x1285 + x1146*x1286 + x1284*x797
+    x1309 = x1075*x1285 + x1148*x1286 + x1284*x806
+    x1310 = x1077*x1285 + x1150*x1286 + x1284*x814
+    del x814, x1077, x1150
+    x1311 = x1079*x1285 + x1152*x1286 + x1284*x898
+    del x898, x1079, x1152
+    x1312 = x1081*x1285 + x1154*x1286 + x1284*x935
+    del x935, x1081, x1154
+    x1313 = x1083*x1285 + x1156*x1286 + x1284*x960
+    del x960, x1083, x1156
+    x1314 = x1085*x1285 + x1158*x1286 + x1284*x978
+    del x978, x1085, x1158
+    x1315 = x1087*x1285 + x1160*x1286 + x1284*x997
+    del x997, x1087, x1160
+    x1316 = x1016*x1284 + x1089*x1285 + x1162*x1286
+    del x1016, x1089, x1162
+    x1317 = x1018*x1284 + x1091*x1285 + x1164*x1286
+    del x1018, x1091, x1164
+    x1318 = x1020*x1284 + x1093*x1285 + x1166*x1286
+    del x1020, x1093, x1166
+    x1319 = x1022*x1284 + x1095*x1285 + x1168*x1286
+    del x1022, x1095, x1168, x1284, x1285, x1286
+    x1323 = W0_1*x308
+    x1324 = W0_2*x310
+    x1325 = J_01*W2_2
+    x1326 = J_02*W2_1
+    x1327 = x1325 - x1326
+    x1328 = -J_00*W2_2 + 2.0*x289 + x292
+    del x292
+    x1329 = J_00*W2_1 - 2.0*x294 - x297
+    del x297
+    x1330 = -x308 - x876
+    del x876
+    x1331 = -x864 - x922
+    del x864, x922
+    x1332 = -x125
+    x1333 = -x116
+    x1334 = J_01*x287
+    x1335 = J_12*W1_1 - x916
+    del x916
+    x1336 = J_02*x288
+    x1337 = -x944 - x95
+    del x95, x944
+    x1338 = W1_1*x31
+    x1339 = W1_2*x25
+    x1340 = -W0_1*x1337 + W0_2*x1335 + x1334 - x1336 + x1338 + x1339
+    x1341 = -x848
+    del x848
+    x1342 = -J_00*x287 + W0_0*x1337 - W0_2*x1341 + x110 + 2.0*x312 + x315
+    del x110, x315, x1337
+    x1343 = J_00*x288 - W0_0*x1335 + W0_1*x1341 - x107 - 2.0*x317 - x320
+    del x107, x320, x1335, x1341
+    x1344 = -x67
+    x1345 = J_02*x1344 + J_12*x1333 + J_22*x1332
+    x1346 = J_01*x1344 + J_11*x1333 + J_12*x1332
+    x1347 = -W1_1*x1345 + W1_2*x1346 + x1332*x98 - x1333*x92
+    x1348 = J_00*x1344 + J_01*x1333 + J_02*x1332
+    x1349 = W1_0*x1345 - W1_2*x1348 - x106*x1332 + x1344*x92
+    del x1345
+    x1350 = -W1_0*x1346 + W1_1*x1348 + x106*x1333 - x1344*x98
+    del x1346, x1348
+    x1351 = -x853
+    x1352 = J_01*x1351 + J_11*x1331 + J_12*x1330
+    x1353 = J_02*x1351 + J_12*x1331 + J_22*x1330
+    x1354 = J_01*x330
+    x1355 = J_02*x331
+    x1356 = -W0_1*x1353 + W0_2*x1352 + x1330*x31 - x1331*x25 + x1354 - x1355
+    x1357 = J_00*x1351 + J_01*x1331 + J_02*x1330
+    x1358 = -J_00*x330 + W0_0*x1353 - W0_2*x1357 - x1330*x39 + x1351*x25 + 2.0*x352 + x355
+    del x355, x1353
+    x1359 = J_00*x331 - W0_0*x1352 + W0_1*x1357 + x1331*x39 - x1351*x31 - 2.0*x357 - x360
+    del x360, x1352, x1357
+    x1360 = x1323 + x1324 + x1327*x57 + x1328*x62 + x1329*x66 + x1330*x285 - x1331*x286 - x1332*x308 + x1333*x310 + x1340*x57 + x1342*x62 + x1343*x66 + x1347*x57 + x1349*x62 + x1350*x66 - x1356*x57 - x1358*x62 - x1359*x66
+    x1361 = (0.5)*W2_2
+    x1362 = -J_12*W2_0
+    x1363 = -x1325 - x1362
+    del x1325
+    x1364 = -J_11*W2_0 + 2.0*x300 + x303
+    del x303
+    x1365 = J_11*W2_2 - x289 - 2.0*x290 - x291
+    del x289, x290, x291
+    x1366 = -x918
+    x1367 = (0.25)*x100
     del x100
-    x1725 = Jinv_02*x1724
-    x1726 = (0.25)*x108
+    x1368 = Jinv_02*x1367
+    x1369 = (0.25)*x108
     del x108
-    x1727 = Jinv_12*x1726
-    x1728 = (0.25)*x111
+    x1370 = Jinv_12*x1369
+    x1371 = (0.25)*x111
     del x111
-    x1729 = Jinv_22*x1728
-    x1730 = -x1290 - x1311
-    del x1290, x1311
-    x1731 = -x126
-    x1732 = -x117
-    x1733 = J_12*x557
-    x1734 = x103 + x1304
-    del x103, x1304
-    x1735 = x1207 - x88
-    del x88, x1207
-    x1736 = W1_0*x39
-    x1737 = W0_0*x1734 - W0_2*x1735 - x1691 + x1696 + x1733 + x1736
-    del x1691, x1696
-    x1738 = -J_11*x557 - W0_0*x1273 + W0_1*x1735 + 2.0*x569 + x572 + x99
-    del x99, x572, x1735
-    x1739 = J_11*x533 - W0_1*x1734 + W0_2*x1273 - x109 - x558 - 2.0*x559 - x560
-    del x109, x533, x558, x559, x560, x1273, x1734
-    x1740 = -x77
-    x1741 = J_02*x1740 + J_12*x1732 + J_22*x1731
-    x1742 = J_01*x1740 + J_11*x1732 + J_12*x1731
-    x1743 = -W1_1*x1741 + W1_2*x1742 + x1731*x98 - x1732*x92
-    x1744 = J_00*x1740 + J_01*x1732 + J_02*x1731
-    x1745 = W1_0*x1741 - W1_2*x1744 - x106*x1731 + x1740*x92
-    del x1741
-    x1746 = -W1_0*x1742 + W1_1*x1744 + x106*x1732 - x1740*x98
-    del x1742, x1744
-    x1747 = -x1284 - x556
-    del x1284
-    x1748 = J_00*x1747 + J_01*x1723 + J_02*x1730
-    x1749 = J_02*x1747 + J_12*x1723 + J_22*x1730
-    x1750 = -J_12*x597
-    x1751 = W0_0*x1749 - W0_2*x1748 - x1711 - x1730*x39 + x1747*x25 - x1750
-    del x1711
-    x1752 = J_01*x1747 + J_11*x1723 + J_12*x1730
-    x1753 = -J_11*x597 - W0_0*x1752 + W0_1*x1748 + x1723*x39 - x1747*x31 + 2.0*x609 + x612
-    del x612, x1748
-    x1754 = J_11*x576 - W0_1*x1749 + W0_2*x1752 - x1723*x25 + x1730*x31 - x598 - 2.0*x599 - x600
-    del x576, x598, x599, x600, x1749, x1752
-    x1755 = -0.75*x128 + (0.25)*x129 - x1718 + x1720*x62 + x1721*x66 + x1722*x57 - x1723*x532 - x1725 - x1727 - x1729 + x1730*x531 - x1731*x554 + x1732*x556 + x1737*x62 + x1738*x66 + x1739*x57 + x1743*x57 + x1745*x62 + x1746*x66 - x1751*x62 - x1753*x66 - x1754*x57
-    x1756 = (0.5)*W2_1
-    x1757 = x1683 + x1719
-    del x1683, x1719
-    x1758 = -J_22*W2_1 + x540 + x541 + 2.0*x542
-    del x540, x541, x542
-    x1759 = J_22*W2_0 - x546 - x547 - 2.0*x548
-    del x546, x547, x548
-    x1760 = -x1306
-    x1761 = Jinv_01*x1724
-    x1762 = Jinv_11*x1726
-    x1763 = Jinv_12*x1728
-    x1764 = -x1312 - x618
-    del x1312
-    x1765 = -x127
-    x1766 = -x118
-    x1767 = J_01*W1_0 - x1209
-    del x1209
-    x1768 = -x102 - x1275
-    del x102, x1275
-    x1769 = -W0_0*x1768 + W0_1*x1767 + x1693 + x1695 - x1733 + x1736
-    del x1693, x1695, x1733, x1736
-    x1770 = -x1301
-    del x1301
-    x1771 = -J_22*x534 - W0_1*x1770 + W0_2*x1768 - x101 + x563 + x564 + 2.0*x565
-    del x101, x534, x563, x564, x565, x1768
-    x1772 = J_22*x557 + W0_0*x1770 - W0_2*x1767 - x569 - x570 - 2.0*x571 - x93
-    del x93, x557, x569, x570, x571, x1767, x1770
-    x1773 = -x84
-    x1774 = J_02*x1773 + J_12*x1766 + J_22*x1765
-    x1775 = J_01*x1773 + J_11*x1766 + J_12*x1765
-    x1776 = -W1_1*x1774 + W1_2*x1775 + x1765*x98 - x1766*x92
-    x1777 = J_00*x1773 + J_01*x1766 + J_02*x1765
-    x1778 = W1_0*x1774 - W1_2*x1777 - x106*x1765 + x1773*x92
-    del x92, x1774
-    x1779 = -W1_0*x1775 + W1_1*x1777 + x106*x1766 - x1773*x98
-    del x98, x106, x1775, x1777
-    x1780 = -x1231 - x1308
-    del x1231, x1308
-    x1781 = J_00*x1780 + J_01*x1764 + J_02*x1760
-    x1782 = J_01*x1780 + J_11*x1764 + J_12*x1760
-    x1783 = -W0_0*x1782 + W0_1*x1781 + x1712 + x1750 + x1764*x39 - x1780*x31
-    del x1712, x1750
-    x1784 = J_02*x1780 + J_12*x1764 + J_22*x1760
-    x1785 = -J_22*x577 - W0_1*x1784 + W0_2*x1782 + x1760*x31 - x1764*x25 + x603 + x604 + 2.0*x605
-    del x577, x603, x604, x605, x1782
-    x1786 = J_22*x597 + W0_0*x1784 - W0_2*x1781 - x1760*x39 + x1780*x25 - x609 - x610 - 2.0*x611
-    del x597, x609, x610, x611, x1781, x1784
-    x1787 = (0.25)*x119 - 0.75*x120 + x1756 + x1757*x66 + x1758*x57 + x1759*x62 + x1760*x531 + x1761 + x1762 + x1763 - x1764*x532 - x1765*x554 + x1766*x556 + x1769*x66 + x1771*x57 + x1772*x62 + x1776*x57 + x1778*x62 + x1779*x66 - x1783*x66 - x1785*x57 - x1786*x62
-    x1788 = -0.5*(W0_1*W0_1)
-    x1789 = -0.5*(W0_2*W0_2)
-    x1790 = x1357 + x28
-    del x28, x1357
-    x1791 = W0_0*x1790 + W0_1*x39 - W0_2*x1320
-    x1792 = -x22 + x924
-    del x22, x924
-    x1793 = -W0_0*x1792 + W0_1*x1320 + x40
-    del x40, x1320
-    x1794 = W0_1*x31
-    x1795 = W0_2*x25
-    x1796 = -W0_1*x1790 + W0_2*x1792 - x1794 - x1795
-    del x1790, x1792
-    x1797 = -x1329 - x1356
-    del x1329, x1356
-    x1798 = -x1326 - x532
-    del x1326
-    x1799 = J_01*x553
-    x1800 = J_02*x555
-    x1801 = x1799 - x1800
-    x1802 = -J_00*x553 + 2.0*x579 + x582
-    del x582
-    x1803 = J_00*x555 - 2.0*x584 - x587
-    del x587
-    x1804 = -x1323
-    x1805 = J_02*x1804 + J_12*x1798 + J_22*x1797
-    x1806 = J_00*x1804 + J_01*x1798 + J_02*x1797
-    x1807 = W0_0*x1805 - W0_2*x1806 - x1797*x39 + x1804*x25
-    x1808 = J_01*x1804 + J_11*x1798 + J_12*x1797
-    x1809 = -W0_0*x1808 + W0_1*x1806 + x1798*x39 - x1804*x31
-    del x1806
-    x1810 = -W0_1*x1805 + W0_2*x1808 + x1797*x31 - x1798*x25
-    del x1805, x1808
-    x1811 = x1788 + x1789 + x1791*x62 + x1793*x66 + x1796*x57 + x1797*x531 - x1798*x532 + x1801*x57 + x1802*x62 + x1803*x66 - x1807*x62 - x1809*x66 - x1810*x57
-    x1812 = W0_0*x531
-    x1813 = (0.25)*x32
+    x1372 = Jinv_22*x1371
+    x1373 = -x929 - x953
+    del x929, x953
+    x1374 = -x126
+    x1375 = -x117
+    x1376 = J_12*x311
+    x1377 = x103 + x946
+    del x103, x946
+    x1378 = x849 - x88
+    del x88, x849
+    x1379 = W1_0*x39
+    x1380 = W0_0*x1377 - W0_2*x1378 - x1334 + x1339 + x1376 + x1379
+    del x1334, x1339
+    x1381 = -J_11*x311 - W0_0*x912 + W0_1*x1378 + 2.0*x323 + x326 + x99
+    del x99, x326, x1378
+    x1382 = J_11*x287 - W0_1*x1377 + W0_2*x912 - x109 - x312 - 2.0*x313 - x314
+    del x109, x287, x312, x313, x314, x912, x1377
+    x1383 = -x77
+    x1384 = J_02*x1383 + J_12*x1375 + J_22*x1374
+    x1385 = J_01*x1383 + J_11*x1375 + J_12*x1374
+    x1386 = -W1_1*x1384 + W1_2*x1385 + x1374*x98 - x1375*x92
+    x1387 = J_00*x1383 + J_01*x1375 + J_02*x1374
+    x1388 = W1_0*x1384 - W1_2*x1387 - x106*x1374 + x1383*x92
+    del x1384
+    x1389 = -W1_0*x1385 + W1_1*x1387 + x106*x1375 - x1383*x98
+    del x1385, x1387
+    x1390 = -x310 - x923
+    del x923
+    x1391 = J_00*x1390 + J_01*x1366 + J_02*x1373
+    x1392 = J_02*x1390 + J_12*x1366 + J_22*x1373
+    x1393 = -J_12*x351
+    x1394 = W0_0*x1392 - W0_2*x1391 - x1354 - x1373*x39 + x1390*x25 - x1393
+    del x1354
+    x1395 = J_01*x1390 + J_11*x1366 + J_12*x1373
+    x1396 = -J_11*x351 - W0_0*x1395 + W0_1*x1391 + x1366*x39 - x1390*x31 + 2.0*x363 + x366
+    del x366, x1391
+    x1397 = J_11*x330 - W0_1*x1392 + W0_2*x1395 - x1366*x25 + x1373*x31 - x352 - 2.0*x353 - x354
+    del x330, x352, x353, x354, x1392, x1395
+    x1398 = -0.75*x128 + (0.25)*x129 - x1361 + x1363*x62 + x1364*x66 + x1365*x57 - x1366*x286 - x1368 - x1370 - x1372 + x1373*x285 - x1374*x308 + x1375*x310 + x1380*x62 + x1381*x66 + x1382*x57 + x1386*x57 + x1388*x62 + x1389*x66 - x1394*x62 - x1396*x66 - x1397*x57
+    x1399 = (0.5)*W2_1
+    x1400 = x1326 + x1362
+    del x1326, x1362
+    x1401 = -J_22*W2_1 + x294 + x295 + 2.0*x296
+    del x294, x295, x296
+    x1402 = J_22*W2_0 - x300 - x301 - 2.0*x302
+    del x300, x301, x302
+    x1403 = -x948
+    x1404 = Jinv_01*x1367
+    x1405 = Jinv_11*x1369
+    x1406 = Jinv_12*x1371
+    x1407 = -x372 - x954
+    del x954
+    x1408 = -x127
+    x1409 = -x118
+    x1410 = J_01*W1_0 - x851
+    del x851
+    x1411 = -x102 - x914
+    del x102, x914
+    x1412 = -W0_0*x1411 + W0_1*x1410 + x1336 + x1338 - x1376 + x1379
+    del x1336, x1338, x1376, x1379
+    x1413 = -x943
+    del x943
+    x1414 = -J_22*x288 - W0_1*x1413 + W0_2*x1411 - x101 + x317 + x318 + 2.0*x319
+    del x101, x288, x317, x318, x319, x1411
+    x1415 = J_22*x311 + W0_0*x1413 - W0_2*x1410 - x323 - x324 - 2.0*x325 - x93
+    del x93, x311, x323, x324, x325, x1410, x1413
+    x1416 = -x84
+    x1417 = J_02*x1416 + J_12*x1409 + J_22*x1408
+    x1418 = J_01*x1416 + J_11*x1409 + J_12*x1408
+    x1419 = -W1_1*x1417 + W1_2*x1418 + x1408*x98 - x1409*x92
+    x1420 = J_00*x1416 + J_01*x1409 + J_02*x1408
+    x1421 = W1_0*x1417 - W1_2*x1420 - x106*x1408 + x1416*x92
+    del x92, x1417
+    x1422 = -W1_0*x1418 + W1_1*x1420 + x106*x1409 - x1416*x98
+    del x98, x106, x1418, x1420
+    x1423 = -x875 - x950
+    del x875, x950
+    x1424 = J_00*x1423 + J_01*x1407 + J_02*x1403
+    x1425 = J_01*x1423 + J_11*x1407 + J_12*x1403
+    x1426 = -W0_0*x1425 + W0_1*x1424 + x1355 + x1393 + x1407*x39 - x1423*x31
+    del x1355, x1393
+    x1427 = J_02*x1423 + J_12*x1407 + J_22*x1403
+    x1428 = -J_22*x331 - W0_1*x1427 + W0_2*x1425 + x1403*x31 - x1407*x25 + x357 + x358 + 2.0*x359
+    del x331, x357, x358, x359, x1425
+    x1429 = J_22*x351 + W0_0*x1427 - W0_2*x1424 - x1403*x39 + x1423*x25 - x363 - x364 - 2.0*x365
+    del x351, x363, x364, x365, x1424, x1427
+    x1430 = (0.25)*x119 - 0.75*x120 + x1399 + x1400*x66 + x1401*x57 + x1402*x62 + x1403*x285 + x1404 + x1405 + x1406 - x1407*x286 - x1408*x308 + x1409*x310 + x1412*x66 + x1414*x57 + x1415*x62 + x1419*x57 + x1421*x62 + x1422*x66 - x1426*x66 - x1428*x57 - x1429*x62
+    x1431 = -0.5*(W0_1*W0_1)
+    x1432 = -0.5*(W0_2*W0_2)
+    x1433 = x1000 + x28
+    del x28, x1000
+    x1434 = W0_0*x1433 + W0_1*x39 - W0_2*x962
+    x1435 = J_11*W0_2 - x22
+    del x22
+    x1436 = -W0_0*x1435 + W0_1*x962 + x40
+    del x40, x962
+    x1437 = W0_1*x31
+    x1438 = W0_2*x25
+    x1439 = -W0_1*x1433 + W0_2*x1435 - x1437 - x1438
+    del x1433, x1435
+    x1440 = -x972 - x999
+    del x972, x999
+    x1441 = -x286 - x969
+    del x969
+    x1442 = J_01*x307
+    x1443 = J_02*x309
+    x1444 = x1442 - x1443
+    x1445 = -J_00*x307 + 2.0*x333 + x336
+    del x336
+    x1446 = J_00*x309 - 2.0*x338 - x341
+    del x341
+    x1447 = -x966
+    x1448 = J_02*x1447 + J_12*x1441 + J_22*x1440
+    x1449 = J_00*x1447 + J_01*x1441 + J_02*x1440
+    x1450 = W0_0*x1448 - W0_2*x1449 - x1440*x39 + x1447*x25
+    x1451 = J_01*x1447 + J_11*x1441 + J_12*x1440
+    x1452 = -W0_0*x1451 + W0_1*x1449 + x1441*x39 - x1447*x31
+    del x1449
+    x1453 = -W0_1*x1448 + W0_2*x1451 + x1440*x31 - x1441*x25
+    del x1448, x1451
+    x1454 = x1431 + x1432 + x1434*x62 + x1436*x66 + x1439*x57 + x1440*x285 - x1441*x286 + x1444*x57 + x1445*x62 + x1446*x66 - x1450*x62 - x1452*x66 - x1453*x57
+    x1455 = W0_0*x285
+    x1456 = (0.25)*x32
     del x32
-    x1814 = Jinv_02*x1813
-    x1815 = (0.25)*x41
+    x1457 = Jinv_02*x1456
+    x1458 = (0.25)*x41
     del x41
-    x1816 = Jinv_12*x1815
-    x1817 = (0.25)*x44
+    x1459 = Jinv_12*x1458
+    x1460 = (0.25)*x44
     del x44
-    x1818 = Jinv_22*x1817
-    x1819 = -x1359 - x36
-    del x36, x1359
-    x1820 = -W0_1*x1819 + W0_2*x1339 + x43
+    x1461 = Jinv_22*x1460
+    x1462 = -x1002 - x36
+    del x36, x1002
+    x1463 = -W0_1*x1462 + W0_2*x982 + x43
     del x43
-    x1821 = -x1020 + x21
-    del x21, x1020
-    x1822 = -W0_0*x1339 + W0_1*x1821 + W0_2*x31
-    del x1339
-    x1823 = W0_0*x39
-    x1824 = W0_0*x1819 - W0_2*x1821 - x1795 - x1823
-    del x1795, x1819, x1821
-    x1825 = -x1345
-    x1826 = -x1348 - x617
-    del x1348
-    x1827 = -J_12*x578
-    x1828 = -x1799 - x1827
-    del x1799
-    x1829 = -J_11*x578 + 2.0*x590 + x593
-    del x593
-    x1830 = J_11*x553 - x579 - 2.0*x580 - x581
-    del x553, x579, x580, x581
-    x1831 = -x1325 - x1342
-    del x1325, x1342
-    x1832 = J_02*x1831 + J_12*x1825 + J_22*x1826
-    x1833 = J_01*x1831 + J_11*x1825 + J_12*x1826
-    x1834 = -W0_1*x1832 + W0_2*x1833 - x1825*x25 + x1826*x31
-    x1835 = J_00*x1831 + J_01*x1825 + J_02*x1826
-    x1836 = -W0_0*x1833 + W0_1*x1835 + x1825*x39 - x1831*x31
-    del x1833
-    x1837 = W0_0*x1832 - W0_2*x1835 - x1826*x39 + x1831*x25
-    del x1832, x1835
-    x1838 = x1812 + x1814 + x1816 + x1818 + x1820*x57 + x1822*x66 + x1824*x62 - x1825*x532 + x1826*x531 + x1828*x62 + x1829*x66 + x1830*x57 - x1834*x57 - x1836*x66 - x1837*x62
-    x1839 = W0_0*x532
-    x1840 = Jinv_01*x1813
-    x1841 = Jinv_11*x1815
-    x1842 = Jinv_12*x1817
-    x1843 = x1340 + x35
-    del x35, x1340
-    x1844 = -W0_1*x1361 + W0_2*x1843 + x34
+    x1464 = x21 - x963
+    del x21, x963
+    x1465 = -W0_0*x982 + W0_1*x1464 + W0_2*x31
+    del x982
+    x1466 = W0_0*x39
+    x1467 = W0_0*x1462 - W0_2*x1464 - x1438 - x1466
+    del x1438, x1462, x1464
+    x1468 = -x988
+    x1469 = -x371 - x991
+    del x991
+    x1470 = -J_12*x332
+    x1471 = -x1442 - x1470
+    del x1442
+    x1472 = -J_11*x332 + 2.0*x344 + x347
+    del x347
+    x1473 = J_11*x307 - x333 - 2.0*x334 - x335
+    del x307, x333, x334, x335
+    x1474 = -x968 - x985
+    del x968, x985
+    x1475 = J_02*x1474 + J_12*x1468 + J_22*x1469
+    x1476 = J_01*x1474 + J_11*x1468 + J_12*x1469
+    x1477 = -W0_1*x1475 + W0_2*x1476 - x1468*x25 + x1469*x31
+    x1478 = J_00*x1474 + J_01*x1468 + J_02*x1469
+    x1479 = -W0_0*x1476 + W0_1*x1478 + x1468*x39 - x1474*x31
+    del x1476
+    x1480 = W0_0*x1475 - W0_2*x1478 - x1469*x39 + x1474*x25
+    del x1475, x1478
+    x1481 = x1455 + x1457 + x1459 + x1461 + x1463*x57 + x1465*x66 + x1467*x62 - x1468*x286 + x1469*x285 + x1471*x62 + x1472*x66 + x1473*x57 - x1477*x57 - x1479*x66 - x1480*x62
+    x1482 = W0_0*x286
+    x1483 = Jinv_01*x1456
+    x1484 = Jinv_11*x1458
+    x1485 = Jinv_12*x1460
+    x1486 = x35 + x983
+    del x35, x983
+    x1487 = -W0_1*x1004 + W0_2*x1486 + x34
     del x34
-    x1845 = x1022 - x27
-    del x27, x1022
-    x1846 = W0_0*x1361 - W0_2*x1845 + x26
-    del x26, x1361
-    x1847 = -W0_0*x1843 + W0_1*x1845 - x1794 - x1823
-    del x1794, x1823, x1843, x1845
-    x1848 = -x1368
-    x1849 = -x1347 - x1365
-    del x1347, x1365
-    x1850 = x1800 + x1827
-    del x1800, x1827
-    x1851 = -J_22*x555 + x584 + x585 + 2.0*x586
-    del x555, x584, x585, x586
-    x1852 = J_22*x578 - x590 - x591 - 2.0*x592
-    del x578, x590, x591, x592
-    x1853 = -x1362 - x531
-    del x1362
-    x1854 = J_02*x1853 + J_12*x1849 + J_22*x1848
-    x1855 = J_01*x1853 + J_11*x1849 + J_12*x1848
-    x1856 = -W0_1*x1854 + W0_2*x1855 + x1848*x31 - x1849*x25
-    x1857 = J_00*x1853 + J_01*x1849 + J_02*x1848
-    x1858 = W0_0*x1854 - W0_2*x1857 - x1848*x39 + x1853*x25
-    del x25, x1854
-    x1859 = -W0_0*x1855 + W0_1*x1857 + x1849*x39 - x1853*x31
-    del x31, x39, x1855, x1857
-    x1860 = x1839 - x1840 - x1841 - x1842 + x1844*x57 + x1846*x62 + x1847*x66 + x1848*x531 - x1849*x532 + x1850*x66 + x1851*x57 + x1852*x62 - x1856*x57 - x1858*x62 - x1859*x66
+    x1488 = J_00*W0_1 - x27
+    del x27
+    x1489 = W0_0*x1004 - W0_2*x1488 + x26
+    del x26, x1004
+    x1490 = -W0_0*x1486 + W0_1*x1488 - x1437 - x1466
+    del x1437, x1466, x1486, x1488
+    x1491 = -x1011
+    x1492 = -x1008 - x990
+    del x990, x1008
+    x1493 = x1443 + x1470
+    del x1443, x1470
+    x1494 = -J_22*x309 + x338 + x339 + 2.0*x340
+    del x309, x338, x339, x340
+    x1495 = J_22*x332 - x344 - x345 - 2.0*x346
+    del x332, x344, x345, x346
+    x1496 = -x1005 - x285
+    del x1005
+    x1497 = J_02*x1496 + J_12*x1492 + J_22*x1491
+    x1498 = J_01*x1496 + J_11*x1492 + J_12*x1491
+    x1499 = -W0_1*x1497 + W0_2*x1498 + x1491*x31 - x1492*x25
+    x1500 = J_00*x1496 + J_01*x1492 + J_02*x1491
+    x1501 = W0_0*x1497 - W0_2*x1500 - x1491*x39 + x1496*x25
+    del x25, x1497
+    x1502 = -W0_0*x1498 + W0_1*x1500 + x1492*x39 - x1496*x31
+    del x31, x39, x1498, x1500
+    x1503 = x1482 - x1483 - x1484 - x1485 + x1487*x57 + x1489*x62 + x1490*x66 + x1491*x285 - x1492*x286 + x1493*x66 + x1494*x57 + x1495*x62 - x1499*x57 - x1501*x62 - x1502*x66
     del x57
-    x1861 = x114*x1685 + x114*x1699 + x114*x1706 - x114*x1715 + x115*x1686 + x115*x1700 + x115*x1707 - x115*x1716 + (0.25)*x128 - 0.75*x129 + x1684*x62 - x1687*x617 + x1689*x618 + x1697*x62 - x1701*x556 + x1704*x62 + x1708*x532 - x1713*x62 + x1718 + x1725 + x1727 + x1729
-    del x128, x129, x1687, x1689, x1718, x1725, x1727, x1729
-    x1862 = W0_0*x618
-    x1863 = x114*x1720 + x114*x1737 + x114*x1745 - x114*x1751 + x115*x1721 + x115*x1738 + x115*x1746 - x115*x1753 + x1681 + x1722*x62 - x1730*x617 + x1731*x618 + x1739*x62 - x1740*x556 + x1743*x62 + x1747*x532 - x1754*x62 + x1862
-    del x1681, x1730, x1731
-    x1864 = (0.5)*W2_0
-    x1865 = Jinv_00*x1724
-    del x1724
-    x1866 = Jinv_01*x1726
-    del x1726
-    x1867 = Jinv_02*x1728
-    del x1728
-    x1868 = x114*x1759 + x114*x1772 + x114*x1778 - x114*x1786 + x115*x1757 + x115*x1769 + x115*x1779 - x115*x1783 + x1758*x62 - x1760*x617 + x1765*x618 + x1771*x62 - x1773*x556 + x1776*x62 + x1780*x532 - x1785*x62 - x1864 - x1865 - x1866 - x1867 - 0.75*x85 + (0.25)*x86
-    del x556, x1760, x1765
-    x1869 = x114*x1791 + x114*x1802 - x114*x1807 + x115*x1793 + x115*x1803 - x115*x1809 + x1796*x62 - x1797*x617 + x1801*x62 + x1804*x532 - x1810*x62 + x1812 - x1814 - x1816 - x1818
-    del x1797, x1812, x1814, x1816, x1818
-    x1870 = -0.5*(W0_0*W0_0)
-    x1871 = x114*x1824 + x114*x1828 - x114*x1837 + x115*x1822 + x115*x1829 - x115*x1836 + x1789 + x1820*x62 - x1826*x617 + x1830*x62 + x1831*x532 - x1834*x62 + x1870
-    del x1789, x1826
-    x1872 = W0_1*x532
-    x1873 = Jinv_00*x1813
-    del x1813
-    x1874 = Jinv_01*x1815
-    del x1815
-    x1875 = Jinv_02*x1817
-    del x1817
-    x1876 = x114*x1846 + x114*x1852 - x114*x1858 + x115*x1847 + x115*x1850 - x115*x1859 + x1844*x62 - x1848*x617 + x1851*x62 + x1853*x532 - x1856*x62 + x1872 + x1873 + x1874 + x1875
-    del x62, x114, x532, x1848
-    x1877 = x115*x1685 + x115*x1699 + x115*x1706 - x115*x1715 - 0.75*x119 + (0.25)*x120 + x124*x1686 + x124*x1700 + x124*x1707 - x124*x1716 + x1684*x66 + x1688*x617 - x1690*x618 + x1697*x66 + x1701*x554 + x1704*x66 - x1708*x531 - x1713*x66 - x1756 - x1761 - x1762 - x1763
-    del x119, x120, x1684, x1685, x1686, x1688, x1690, x1697, x1699, x1700, x1701, x1704, x1706, x1707, x1708, x1713, x1715, x1716, x1756, x1761, x1762, x1763
-    x1878 = x115*x1720 + x115*x1737 + x115*x1745 - x115*x1751 + x124*x1721 + x124*x1738 + x124*x1746 - x124*x1753 + x1722*x66 + x1723*x617 - x1732*x618 + x1739*x66 + x1740*x554 + x1743*x66 - x1747*x531 - x1754*x66 + x1864 + x1865 + x1866 + x1867 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1720, x1721, x1722, x1723, x1732, x1737, x1738, x1739, x1740, x1743, x1745, x1746, x1747, x1751, x1753, x1754, x1864, x1865, x1866, x1867
-    x1879 = x115*x1759 + x115*x1772 + x115*x1778 - x115*x1786 + x124*x1757 + x124*x1769 + x124*x1779 - x124*x1783 + x1680 + x1758*x66 + x1764*x617 - x1766*x618 + x1771*x66 + x1773*x554 + x1776*x66 - x1780*x531 - x1785*x66 + x1862
-    del x554, x618, x1680, x1757, x1758, x1759, x1764, x1766, x1769, x1771, x1772, x1773, x1776, x1778, x1779, x1780, x1783, x1785, x1786, x1862
-    x1880 = x115*x1791 + x115*x1802 - x115*x1807 + x124*x1793 + x124*x1803 - x124*x1809 + x1796*x66 + x1798*x617 + x1801*x66 - x1804*x531 - x1810*x66 + x1839 + x1840 + x1841 + x1842
-    del x1791, x1793, x1796, x1798, x1801, x1802, x1803, x1804, x1807, x1809, x1810, x1839, x1840, x1841, x1842
-    x1881 = x115*x1824 + x115*x1828 - x115*x1837 + x124*x1822 + x124*x1829 - x124*x1836 + x1820*x66 + x1825*x617 + x1830*x66 - x1831*x531 - x1834*x66 + x1872 - x1873 - x1874 - x1875
-    del x1820, x1822, x1824, x1825, x1828, x1829, x1830, x1831, x1834, x1836, x1837, x1872, x1873, x1874, x1875
-    x1882 = x115*x1846 + x115*x1852 - x115*x1858 + x124*x1847 + x124*x1850 - x124*x1859 + x1788 + x1844*x66 + x1849*x617 + x1851*x66 - x1853*x531 - x1856*x66 + x1870
-    del x66, x115, x124, x531, x617, x1788, x1844, x1846, x1847, x1849, x1850, x1851, x1852, x1853, x1856, x1858, x1859, x1870
+    x1504 = x114*x1328 + x114*x1342 + x114*x1349 - x114*x1358 + x115*x1329 + x115*x1343 + x115*x1350 - x115*x1359 + (0.25)*x128 - 0.75*x129 + x1327*x62 - x1330*x371 + x1332*x372 + x1340*x62 - x1344*x310 + x1347*x62 + x1351*x286 - x1356*x62 + x1361 + x1368 + x1370 + x1372
+    del x128, x129, x1330, x1332, x1361, x1368, x1370, x1372
+    x1505 = W0_0*x372
+    x1506 = x114*x1363 + x114*x1380 + x114*x1388 - x114*x1394 + x115*x1364 + x115*x1381 + x115*x1389 - x115*x1396 + x1324 + x1365*x62 - x1373*x371 + x1374*x372 + x1382*x62 - x1383*x310 + x1386*x62 + x1390*x286 - x1397*x62 + x1505
+    del x1324, x1373, x1374
+    x1507 = (0.5)*W2_0
+    x1508 = Jinv_00*x1367
+    del x1367
+    x1509 = Jinv_01*x1369
+    del x1369
+    x1510 = Jinv_02*x1371
+    del x1371
+    x1511 = x114*x1402 + x114*x1415 + x114*x1421 - x114*x1429 + x115*x1400 + x115*x1412 + x115*x1422 - x115*x1426 + x1401*x62 - x1403*x371 + x1408*x372 + x1414*x62 - x1416*x310 + x1419*x62 + x1423*x286 - x1428*x62 - x1507 - x1508 - x1509 - x1510 - 0.75*x85 + (0.25)*x86
+    del x310, x1403, x1408
+    x1512 = x114*x1434 + x114*x1445 - x114*x1450 + x115*x1436 + x115*x1446 - x115*x1452 + x1439*x62 - x1440*x371 + x1444*x62 + x1447*x286 - x1453*x62 + x1455 - x1457 - x1459 - x1461
+    del x1440, x1455, x1457, x1459, x1461
+    x1513 = -0.5*(W0_0*W0_0)
+    x1514 = x114*x1467 + x114*x1471 - x114*x1480 + x115*x1465 + x115*x1472 - x115*x1479 + x1432 + x1463*x62 - x1469*x371 + x1473*x62 + x1474*x286 - x1477*x62 + x1513
+    del x1432, x1469
+    x1515 = W0_1*x286
+    x1516 = Jinv_00*x1456
+    del x1456
+    x1517 = Jinv_01*x1458
+    del x1458
+    x1518 = Jinv_02*x1460
+    del x1460
+    x1519 = x114*x1489 + x114*x1495 - x114*x1501 + x115*x1490 + x115*x1493 - x115*x1502 + x1487*x62 - x1491*x371 + x1494*x62 + x1496*x286 - x1499*x62 + x1515 + x1516 + x1517 + x1518
+    del x62, x114, x286, x1491
+    x1520 = x115*x1328 + x115*x1342 + x115*x1349 - x115*x1358 - 0.75*x119 + (0.25)*x120 + x124*x1329 + x124*x1343 + x124*x1350 - x124*x1359 + x1327*x66 + x1331*x371 - x1333*x372 + x1340*x66 + x1344*x308 + x1347*x66 - x1351*x285 - x1356*x66 - x1399 - x1404 - x1405 - x1406
+    del x119, x120, x1327, x1328, x1329, x1331, x1333, x1340, x1342, x1343, x1344, x1347, x1349, x1350, x1351, x1356, x1358, x1359, x1399, x1404, x1405, x1406
+    x1521 = x115*x1363 + x115*x1380 + x115*x1388 - x115*x1394 + x124*x1364 + x124*x1381 + x124*x1389 - x124*x1396 + x1365*x66 + x1366*x371 - x1375*x372 + x1382*x66 + x1383*x308 + x1386*x66 - x1390*x285 - x1397*x66 + x1507 + x1508 + x1509 + x1510 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1363, x1364, x1365, x1366, x1375, x1380, x1381, x1382, x1383, x1386, x1388, x1389, x1390, x1394, x1396, x1397, x1507, x1508, x1509, x1510
+    x1522 = x115*x1402 + x115*x1415 + x115*x1421 - x115*x1429 + x124*x1400 + x124*x1412 + x124*x1422 - x124*x1426 + x1323 + x1401*x66 + x1407*x371 - x1409*x372 + x1414*x66 + x1416*x308 + x1419*x66 - x1423*x285 - x1428*x66 + x1505
+    del x308, x372, x1323, x1400, x1401, x1402, x1407, x1409, x1412, x1414, x1415, x1416, x1419, x1421, x1422, x1423, x1426, x1428, x1429, x1505
+    x1523 = x115*x1434 + x115*x1445 - x115*x1450 + x124*x1436 + x124*x1446 - x124*x1452 + x1439*x66 + x1441*x371 + x1444*x66 - x1447*x285 - x1453*x66 + x1482 + x1483 + x1484 + x1485
+    del x1434, x1436, x1439, x1441, x1444, x1445, x1446, x1447, x1450, x1452, x1453, x1482, x1483, x1484, x1485
+    x1524 = x115*x1467 + x115*x1471 - x115*x1480 + x124*x1465 + x124*x1472 - x124*x1479 + x1463*x66 + x1468*x371 + x1473*x66 - x1474*x285 - x1477*x66 + x1515 - x1516 - x1517 - x1518
+    del x1463, x1465, x1467, x1468, x1471, x1472, x1473, x1474, x1477, x1479, x1480, x1515, x1516, x1517, x1518
+    x1525 = x115*x1489 + x115*x1495 - x115*x1501 + x124*x1490 + x124*x1493 - x124*x1502 + x1431 + x1487*x66 + x1492*x371 + x1494*x66 - x1496*x285 - x1499*x66 + x1513
+    del x66, x115, x124, x285, x371, x1431, x1487, x1489, x1490, x1492, x1493, x1494, x1495, x1496, x1499, x1501, x1502, x1513
     return (
         1.0,
         1.0,
@@ -7299,129 +5787,129 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         1.0,
         1.0,
         1.0,
-        x622,
-        x625,
-        x627,
+        x379,
+        x382,
+        x384,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x628,
-        x629,
-        x630,
+        x385,
+        x386,
+        x387,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x631,
-        x632,
-        x633,
+        x388,
+        x389,
+        x390,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        K*R_2*x477*x748 + K*R_5*x477*x821 + K*R_8*x477*x881 - R_1*x776 - R_4*x836 - R_7*x896,
-        R_0*x776 - R_2*x712 + R_3*x836 - R_5*x804 + R_6*x896 - R_8*x864,
-        K*R_1*x477*x710 + K*R_4*x477*x803 + K*R_7*x477*x863 - R_0*x749 - R_3*x822 - R_6*x882,
-        x974,
-        x1036,
-        x1089,
-        x1098,
-        x1104,
-        x1110,
-        K*Rd_2*x1125*x477 + K*Rd_5*x1146*x477 + K*Rd_8*x1167*x477 - Rd_1*x1131 - Rd_4*x1152 - Rd_7*x1173,
-        Rd_0*x1131 - Rd_2*x1121 + Rd_3*x1152 - Rd_5*x1142 + Rd_6*x1173 - Rd_8*x1163,
-        K*Rd_1*x1120*x477 + K*Rd_4*x1141*x477 + K*Rd_7*x1162*x477 - Rd_0*x1126 - Rd_3*x1147 - Rd_6*x1168,
-        x1263,
+        K*R_2*x222*x558 + K*R_5*x222*x614 + K*R_8*x222*x655 - R_1*x582 - R_4*x623 - R_7*x664,
+        R_0*x582 - R_2*x527 + R_3*x623 - R_5*x602 + R_6*x664 - R_8*x643,
+        K*R_1*x222*x525 + K*R_4*x222*x601 + K*R_7*x222*x642 - R_0*x559 - R_3*x615 - R_6*x656,
+        x674,
+        x681,
+        x686,
+        x695,
+        x701,
+        x707,
+        K*Rd_2*x222*x734 + K*Rd_5*x222*x770 + K*Rd_8*x222*x806 - Rd_1*x743 - Rd_4*x779 - Rd_7*x815,
+        Rd_0*x743 - Rd_2*x726 + Rd_3*x779 - Rd_5*x762 + Rd_6*x815 - Rd_8*x798,
+        K*Rd_1*x222*x725 + K*Rd_4*x222*x761 + K*Rd_7*x222*x797 - Rd_0*x735 - Rd_3*x771 - Rd_6*x807,
+        x899,
+        x936,
+        x961,
+        x979,
+        x998,
+        x1017,
+        x1019,
+        x1021,
+        x1023,
+        K*R_2*x1033*x222 + K*R_5*x1039*x222 + K*R_8*x1045*x222 - R_1*x1036 - R_4*x1042 - R_7*x1048,
+        R_0*x1036 - R_2*x1032 + R_3*x1042 - R_5*x1038 + R_6*x1048 - R_8*x1044,
+        K*R_1*x1031*x222 + K*R_4*x1037*x222 + K*R_7*x1043*x222 - R_0*x1034 - R_3*x1040 - R_6*x1046,
+        x1050,
+        x1052,
+        x1054,
+        x1056,
+        x1058,
+        x1060,
+        K*Rd_2*x1063*x222 + K*Rd_5*x1069*x222 + K*Rd_8*x1075*x222 - Rd_1*x1066 - Rd_4*x1072 - Rd_7*x1078,
+        Rd_0*x1066 - Rd_2*x1062 + Rd_3*x1072 - Rd_5*x1068 + Rd_6*x1078 - Rd_8*x1074,
+        K*Rd_1*x1061*x222 + K*Rd_4*x1067*x222 + K*Rd_7*x1073*x222 - Rd_0*x1064 - Rd_3*x1070 - Rd_6*x1076,
+        x1080,
+        x1082,
+        x1084,
+        x1086,
+        x1088,
+        x1090,
+        x1092,
+        x1094,
+        x1096,
+        K*R_2*x1106*x222 + K*R_5*x1112*x222 + K*R_8*x1118*x222 - R_1*x1109 - R_4*x1115 - R_7*x1121,
+        R_0*x1109 - R_2*x1105 + R_3*x1115 - R_5*x1111 + R_6*x1121 - R_8*x1117,
+        K*R_1*x1104*x222 + K*R_4*x1110*x222 + K*R_7*x1116*x222 - R_0*x1107 - R_3*x1113 - R_6*x1119,
+        x1123,
+        x1125,
+        x1127,
+        x1129,
+        x1131,
+        x1133,
+        K*Rd_2*x1136*x222 + K*Rd_5*x1142*x222 + K*Rd_8*x1148*x222 - Rd_1*x1139 - Rd_4*x1145 - Rd_7*x1151,
+        Rd_0*x1139 - Rd_2*x1135 + Rd_3*x1145 - Rd_5*x1141 + Rd_6*x1151 - Rd_8*x1147,
+        K*Rd_1*x1134*x222 + K*Rd_4*x1140*x222 + K*Rd_7*x1146*x222 - Rd_0*x1137 - Rd_3*x1143 - Rd_6*x1149,
+        x1153,
+        x1155,
+        x1157,
+        x1159,
+        x1161,
+        x1163,
+        x1165,
+        x1167,
+        x1169,
+        -R_1*x1194 + R_2*x1193 - R_4*x1197 + R_5*x1196 - R_7*x1200 + R_8*x1199,
+        R_0*x1194 - R_2*x1192 + R_3*x1197 - R_5*x1195 + R_6*x1200 - R_8*x1198,
+        -R_0*x1193 + R_1*x1192 - R_3*x1196 + R_4*x1195 - R_6*x1199 + R_7*x1198,
+        x1213,
+        x1222,
+        x1229,
+        x1243,
+        x1255,
+        x1265,
+        -Rd_1*x1268 + Rd_2*x1267 - Rd_4*x1271 + Rd_5*x1270 - Rd_7*x1274 + Rd_8*x1273,
+        Rd_0*x1268 - Rd_2*x1266 + Rd_3*x1271 - Rd_5*x1269 + Rd_6*x1274 - Rd_8*x1272,
+        -Rd_0*x1267 + Rd_1*x1266 - Rd_3*x1270 + Rd_4*x1269 - Rd_6*x1273 + Rd_7*x1272,
+        x1275,
+        x1276,
+        x1277,
+        x1278,
+        x1279,
+        x1280,
+        x1281,
+        x1282,
+        x1283,
+        -R_1*x1289 + R_2*x1288 - R_4*x1292 + R_5*x1291 - R_7*x1295 + R_8*x1294,
+        R_0*x1289 - R_2*x1287 + R_3*x1292 - R_5*x1290 + R_6*x1295 - R_8*x1293,
+        -R_0*x1288 + R_1*x1287 - R_3*x1291 + R_4*x1290 - R_6*x1294 + R_7*x1293,
+        x1296,
         x1297,
+        x1298,
+        x1299,
+        x1300,
+        x1301,
+        -Rd_1*x1304 + Rd_2*x1303 - Rd_4*x1307 + Rd_5*x1306 - Rd_7*x1310 + Rd_8*x1309,
+        Rd_0*x1304 - Rd_2*x1302 + Rd_3*x1307 - Rd_5*x1305 + Rd_6*x1310 - Rd_8*x1308,
+        -Rd_0*x1303 + Rd_1*x1302 - Rd_3*x1306 + Rd_4*x1305 - Rd_6*x1309 + Rd_7*x1308,
+        x1311,
+        x1312,
+        x1313,
+        x1314,
+        x1315,
+        x1316,
+        x1317,
+        x1318,
         x1319,
-        x1336,
-        x1355,
-        x1374,
-        x1376,
-        x1378,
-        x1380,
-        K*R_2*x1390*x477 + K*R_5*x1396*x477 + K*R_8*x1402*x477 - R_1*x1393 - R_4*x1399 - R_7*x1405,
-        R_0*x1393 - R_2*x1389 + R_3*x1399 - R_5*x1395 + R_6*x1405 - R_8*x1401,
-        K*R_1*x1388*x477 + K*R_4*x1394*x477 + K*R_7*x1400*x477 - R_0*x1391 - R_3*x1397 - R_6*x1403,
-        x1407,
-        x1409,
-        x1411,
-        x1413,
-        x1415,
-        x1417,
-        K*Rd_2*x1420*x477 + K*Rd_5*x1426*x477 + K*Rd_8*x1432*x477 - Rd_1*x1423 - Rd_4*x1429 - Rd_7*x1435,
-        Rd_0*x1423 - Rd_2*x1419 + Rd_3*x1429 - Rd_5*x1425 + Rd_6*x1435 - Rd_8*x1431,
-        K*Rd_1*x1418*x477 + K*Rd_4*x1424*x477 + K*Rd_7*x1430*x477 - Rd_0*x1421 - Rd_3*x1427 - Rd_6*x1433,
-        x1437,
-        x1439,
-        x1441,
-        x1443,
-        x1445,
-        x1447,
-        x1449,
-        x1451,
-        x1453,
-        K*R_2*x1463*x477 + K*R_5*x1469*x477 + K*R_8*x1475*x477 - R_1*x1466 - R_4*x1472 - R_7*x1478,
-        R_0*x1466 - R_2*x1462 + R_3*x1472 - R_5*x1468 + R_6*x1478 - R_8*x1474,
-        K*R_1*x1461*x477 + K*R_4*x1467*x477 + K*R_7*x1473*x477 - R_0*x1464 - R_3*x1470 - R_6*x1476,
-        x1480,
-        x1482,
-        x1484,
-        x1486,
-        x1488,
-        x1490,
-        K*Rd_2*x1493*x477 + K*Rd_5*x1499*x477 + K*Rd_8*x1505*x477 - Rd_1*x1496 - Rd_4*x1502 - Rd_7*x1508,
-        Rd_0*x1496 - Rd_2*x1492 + Rd_3*x1502 - Rd_5*x1498 + Rd_6*x1508 - Rd_8*x1504,
-        K*Rd_1*x1491*x477 + K*Rd_4*x1497*x477 + K*Rd_7*x1503*x477 - Rd_0*x1494 - Rd_3*x1500 - Rd_6*x1506,
-        x1510,
-        x1512,
-        x1514,
-        x1516,
-        x1518,
-        x1520,
-        x1522,
-        x1524,
-        x1526,
-        -R_1*x1551 + R_2*x1550 - R_4*x1554 + R_5*x1553 - R_7*x1557 + R_8*x1556,
-        R_0*x1551 - R_2*x1549 + R_3*x1554 - R_5*x1552 + R_6*x1557 - R_8*x1555,
-        -R_0*x1550 + R_1*x1549 - R_3*x1553 + R_4*x1552 - R_6*x1556 + R_7*x1555,
-        x1570,
-        x1579,
-        x1586,
-        x1600,
-        x1612,
-        x1622,
-        -Rd_1*x1625 + Rd_2*x1624 - Rd_4*x1628 + Rd_5*x1627 - Rd_7*x1631 + Rd_8*x1630,
-        Rd_0*x1625 - Rd_2*x1623 + Rd_3*x1628 - Rd_5*x1626 + Rd_6*x1631 - Rd_8*x1629,
-        -Rd_0*x1624 + Rd_1*x1623 - Rd_3*x1627 + Rd_4*x1626 - Rd_6*x1630 + Rd_7*x1629,
-        x1632,
-        x1633,
-        x1634,
-        x1635,
-        x1636,
-        x1637,
-        x1638,
-        x1639,
-        x1640,
-        -R_1*x1646 + R_2*x1645 - R_4*x1649 + R_5*x1648 - R_7*x1652 + R_8*x1651,
-        R_0*x1646 - R_2*x1644 + R_3*x1649 - R_5*x1647 + R_6*x1652 - R_8*x1650,
-        -R_0*x1645 + R_1*x1644 - R_3*x1648 + R_4*x1647 - R_6*x1651 + R_7*x1650,
-        x1653,
-        x1654,
-        x1655,
-        x1656,
-        x1657,
-        x1658,
-        -Rd_1*x1661 + Rd_2*x1660 - Rd_4*x1664 + Rd_5*x1663 - Rd_7*x1667 + Rd_8*x1666,
-        Rd_0*x1661 - Rd_2*x1659 + Rd_3*x1664 - Rd_5*x1662 + Rd_6*x1667 - Rd_8*x1665,
-        -Rd_0*x1660 + Rd_1*x1659 - Rd_3*x1663 + Rd_4*x1662 - Rd_6*x1666 + Rd_7*x1665,
-        x1668,
-        x1669,
-        x1670,
-        x1671,
-        x1672,
-        x1673,
-        x1674,
-        x1675,
-        x1676,
         x67,
         x77,
         x84,
@@ -7434,54 +5922,54 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         x126,
         x127,
         1.0,
-        x1211,
-        x1285,
-        x1309,
-        x1323,
-        x1343,
-        x1363,
+        x853,
+        x924,
+        x951,
+        x966,
+        x986,
+        x1006,
         1.0,
-        x1222,
-        x1279,
-        x1313,
-        x1327,
-        x1345,
-        x1366,
+        x865,
+        x918,
+        x955,
+        x970,
+        x988,
+        x1009,
         1.0,
-        x1233,
-        x1291,
-        x1306,
-        x1330,
-        x1349,
-        x1368,
+        x877,
+        x930,
+        x948,
+        x973,
+        x992,
+        x1011,
         1.0,
-        x1717,
-        x1755,
-        x1787,
-        x1811,
-        x1838,
-        x1860,
-        x1323,
-        x1343,
-        x1363,
-        x1861,
-        x1863,
-        x1868,
-        x1869,
-        x1871,
-        x1876,
-        x1327,
-        x1345,
-        x1366,
-        x1877,
-        x1878,
-        x1879,
-        x1880,
-        x1881,
-        x1882,
-        x1330,
-        x1349,
-        x1368,
+        x1360,
+        x1398,
+        x1430,
+        x1454,
+        x1481,
+        x1503,
+        x966,
+        x986,
+        x1006,
+        x1504,
+        x1506,
+        x1511,
+        x1512,
+        x1514,
+        x1519,
+        x970,
+        x988,
+        x1009,
+        x1520,
+        x1521,
+        x1522,
+        x1523,
+        x1524,
+        x1525,
+        x973,
+        x992,
+        x1011,
     )
 
 
@@ -7546,11 +6034,10 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -7559,8 +6046,8 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -7731,557 +6218,241 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
     del x128, x130, x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10
-    x460 = -i_tau_d_0 - x459
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84, x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118, x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x47, x49, x51, x125, x126, x127, x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10
+    x196 = -i_tau_d_0 - x195
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
     del x17
-    x466 = -i_tau_d_1 - x465
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168
-    x469 = -i_tau_d_2 - x468
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x477 = (1.0/(C))
-    i_M_0 = x463*x474
-    x478 = K*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x480 = K*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    del x474
-    x482 = K*i_M_2 + x468
-    del x468
-    x484 = Jinv_02*tau_0
-    x485 = Jinv_12*tau_1
-    x486 = Jinv_22*tau_2
-    x487 = x484 + x485 + x486
-    del x484, x485, x486
-    x488 = Jinv_01*tau_0
-    x489 = Jinv_11*tau_1
-    x490 = Jinv_12*tau_2
-    x491 = x488 + x489 + x490
-    del x488, x489, x490
-    x492 = Jinv_00*tau_0
-    x493 = Jinv_01*tau_1
-    x494 = Jinv_02*tau_2
-    x495 = x492 + x493 + x494
-    del x492, x493, x494
-    x496 = J_02*x495
-    x497 = J_12*x491
-    x498 = J_22*x487
-    x499 = x497 + x498
-    del x497, x498
-    x500 = x496 + x499
-    del x496, x499
-    x501 = J_01*x495
-    x502 = J_11*x491
-    x503 = J_12*x487
-    x504 = x502 + x503
-    del x502, x503
-    x505 = x501 + x504
-    del x501, x504
-    x506 = -Omega_1*x500 + Omega_2*x505 + x4*x487 - x491*x9
-    x507 = J_01*x491
-    x508 = J_00*x495
-    x509 = J_02*x487
-    x510 = x508 + x509
-    del x508, x509
-    x511 = x507 + x510
-    del x507, x510
-    x512 = Omega_0*x500 - Omega_2*x511 - x16*x487 + x495*x9
-    del x9, x500
-    x513 = -Omega_0*x505 + Omega_1*x511 + x16*x491 - x4*x495
-    del x4, x16, x505, x511
-    x514 = Jinv_00*x477*x478 + Jinv_01*x477*x480 + Jinv_02*x477*x482 + (0.5)*Omega_1*x487 - 0.5*Omega_2*x491 - x506*x57 - x512*x62 - x513*x66
+    x202 = -i_tau_d_1 - x201
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138
+    x205 = -i_tau_d_2 - x204
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x222 = (1.0/(C))
+    i_M_0 = x199*x210
+    x223 = K*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x225 = K*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    del x210
+    x227 = K*i_M_2 + x204
+    del x204
+    x229 = Jinv_02*tau_0
+    x230 = Jinv_12*tau_1
+    x231 = Jinv_22*tau_2
+    x232 = x229 + x230 + x231
+    del x229, x230, x231
+    x233 = Jinv_01*tau_0
+    x234 = Jinv_11*tau_1
+    x235 = Jinv_12*tau_2
+    x236 = x233 + x234 + x235
+    del x233, x234, x235
+    x237 = Jinv_00*tau_0
+    x238 = Jinv_01*tau_1
+    x239 = Jinv_02*tau_2
+    x240 = x237 + x238 + x239
+    del x237, x238, x239
+    x241 = J_02*x240
+    x242 = J_12*x236
+    x243 = J_22*x232
+    x244 = x242 + x243
+    del x242, x243
+    x245 = x241 + x244
+    del x241, x244
+    x246 = J_01*x240
+    x247 = J_11*x236
+    x248 = J_12*x232
+    x249 = x247 + x248
+    del x247, x248
+    x250 = x246 + x249
+    del x246, x249
+    x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9
+    x252 = J_01*x236
+    x253 = J_00*x240
+    x254 = J_02*x232
+    x255 = x253 + x254
+    del x253, x254
+    x256 = x252 + x255
+    del x252, x255
+    x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9
+    del x9, x245
+    x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4
+    del x4, x16, x250, x256
+    x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (0.5)*Omega_1*x232 - 0.5*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66
     del x57
-    x515 = Jinv_01*x477*x478 + Jinv_11*x477*x480 + Jinv_12*x477*x482 - 0.5*Omega_0*x487 + (0.5)*Omega_2*x495 - x114*x512 - x115*x513 - x506*x62
-    del x62, x114, x487
-    x516 = Jinv_02*x477*x478 + Jinv_12*x477*x480 + Jinv_22*x477*x482 + (0.5)*Omega_0*x491 - 0.5*Omega_1*x495 - x115*x512 - x124*x513 - x506*x66
-    del x66, x115, x124, x477, x478, x480, x482, x491, x495, x506, x512, x513
+    x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 0.5*Omega_0*x232 + (0.5)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62
+    del x62, x114, x232
+    x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (0.5)*Omega_0*x236 - 0.5*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66
+    del x66, x115, x124, x222, x223, x225, x227, x236, x240, x251, x257, x258
     return (
-        x172,
-        x176,
-        x180,
-        x171,
-        x175,
-        x179,
-        x460,
-        x466,
-        x469,
+        x140,
+        x142,
+        x144,
+        x139,
+        x141,
+        x143,
+        x196,
+        x202,
+        x205,
         i_tau_d_0,
         i_tau_d_1,
         i_tau_d_2,
@@ -8291,12 +6462,12 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max):
         i_M_0,
         i_M_1,
         i_M_2,
-        x463,
-        x475,
-        x476,
-        x514,
-        x515,
-        x516,
+        x199,
+        x211,
+        x212,
+        x259,
+        x260,
+        x261,
     )
 
 

@@ -154,11 +154,10 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -167,8 +166,8 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -328,776 +327,478 @@ def _rhs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     x131 = x100*x66 + x108*x115 + x111*x124
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x125, x126, x127
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461, x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x477 = Jp_01*Omega_0
-    x478 = Jp_12*Omega_2
-    x479 = Jp_11*Omega_1
-    x480 = x478 + x479
-    del x478, x479
-    x481 = x477 + x480
-    del x477, x480
-    x482 = Jp_02*Omega_0
-    x483 = Jp_12*Omega_1
-    x484 = Jp_22*Omega_2
-    x485 = x483 + x484
-    del x483, x484
-    x486 = x482 + x485
-    del x482, x485
-    x487 = -Omega_1*x486 + Omega_2*x481 + a_x*osc_0 + d_x + tau_0
-    x488 = Jp_01*Omega_1
-    x489 = Jp_02*Omega_2
-    x490 = Jp_00*Omega_0
-    x491 = x489 + x490
-    del x489, x490
-    x492 = x488 + x491
-    del x488, x491
-    x493 = Omega_0*x486 - Omega_2*x492 + a_y*osc_0 + d_y + tau_1
-    del x486
-    x494 = -Omega_0*x481 + Omega_1*x492 + a_z*osc_0 + d_z + tau_2
-    del x481, x492
-    x495 = (1.0/(C_p))
-    i_M_0 = x463*x474
-    del x463
-    x496 = K_p*i_M_0 + x459
-    del x459
-    x497 = x495*x496
-    i_M_1 = x474*x475
-    del x475
-    x498 = K_p*i_M_1 + x465
-    del x465
-    x499 = x495*x498
-    i_M_2 = x474*x476
-    del x474, x476
-    x500 = K_p*i_M_2 + x468
-    del x468
-    x501 = x495*x500
-    x502 = Jinv_02*tau_0
-    x503 = Jinv_12*tau_1
-    x504 = Jinv_22*tau_2
-    x505 = x502 + x503 + x504
-    del x502, x503, x504
-    x506 = Jinv_01*tau_0
-    x507 = Jinv_11*tau_1
-    x508 = Jinv_12*tau_2
-    x509 = x506 + x507 + x508
-    del x506, x507, x508
-    x510 = Jinv_00*tau_0
-    x511 = Jinv_01*tau_1
-    x512 = Jinv_02*tau_2
-    x513 = x510 + x511 + x512
-    del x510, x511, x512
-    x514 = J_02*x513
-    x515 = J_12*x509
-    x516 = J_22*x505
-    x517 = x515 + x516
-    del x515, x516
-    x518 = x514 + x517
-    del x514, x517
-    x519 = J_01*x513
-    x520 = J_11*x509
-    x521 = J_12*x505
-    x522 = x520 + x521
-    del x520, x521
-    x523 = x519 + x522
-    del x519, x522
-    x524 = -Omega_1*x518 + Omega_2*x523 + x4*x505 - x509*x9
-    x525 = J_01*x509
-    x526 = J_00*x513
-    x527 = J_02*x505
-    x528 = x526 + x527
-    del x526, x527
-    x529 = x525 + x528
-    del x525, x528
-    x530 = Omega_0*x518 - Omega_2*x529 - x16*x505 + x513*x9
-    del x9, x518
-    x531 = -Omega_0*x523 + Omega_1*x529 + x16*x509 - x4*x513
-    del x4, x16, x523, x529
-    x532 = Jinv_00*x495*x496 + Jinv_01*x495*x498 + Jinv_02*x495*x500 + (0.5)*Omega_1*x505 - 0.5*Omega_2*x509 - x524*x57 - x530*x62 - x531*x66
-    x533 = Jinv_01*x495*x496 + Jinv_11*x495*x498 + Jinv_12*x495*x500 - 0.5*Omega_0*x505 + (0.5)*Omega_2*x513 - x114*x530 - x115*x531 - x524*x62
-    del x505
-    x534 = Jinv_02*x495*x496 + Jinv_12*x495*x498 + Jinv_22*x495*x500 + (0.5)*Omega_0*x509 - 0.5*Omega_1*x513 - x115*x530 - x124*x531 - x524*x66
-    del x495, x496, x498, x500, x509, x513, x524, x530, x531
-    x535 = J_00*x532 + J_01*x533 + J_02*x534
-    x536 = J_01*x532 + J_11*x533 + J_12*x534
-    x537 = J_02*x532 + J_12*x533 + J_22*x534
-    x538 = x532*x535 + x533*x536 + x534*x537
-    del x532, x533, x534, x535, x536, x537
-    x539 = J_00*i_M_0
-    x540 = J_01*i_M_1
-    x541 = J_02*i_M_2
-    x542 = J_01*i_M_0
-    x543 = J_11*i_M_1
-    x544 = J_12*i_M_2
-    x545 = J_02*i_M_0
-    x546 = J_12*i_M_1
-    x547 = J_22*i_M_2
-    x548 = i_M_0*(x539 + x540 + x541) + i_M_1*(x542 + x543 + x544) + i_M_2*(x545 + x546 + x547)
-    del i_M_0, i_M_1, i_M_2, x539, x540, x541, x542, x543, x544, x545, x546, x547
-    x549 = (0.5)*W0_1
-    x550 = (0.5)*W0_2
-    x551 = -x128 + x129
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197, x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x213 = Jp_01*Omega_0
+    x214 = Jp_12*Omega_2
+    x215 = Jp_11*Omega_1
+    x216 = x214 + x215
+    del x214, x215
+    x217 = x213 + x216
+    del x213, x216
+    x218 = Jp_02*Omega_0
+    x219 = Jp_12*Omega_1
+    x220 = Jp_22*Omega_2
+    x221 = x219 + x220
+    del x219, x220
+    x222 = x218 + x221
+    del x218, x221
+    x223 = -Omega_1*x222 + Omega_2*x217 + a_x*osc_0 + d_x + tau_0
+    x224 = Jp_01*Omega_1
+    x225 = Jp_02*Omega_2
+    x226 = Jp_00*Omega_0
+    x227 = x225 + x226
+    del x225, x226
+    x228 = x224 + x227
+    del x224, x227
+    x229 = Omega_0*x222 - Omega_2*x228 + a_y*osc_0 + d_y + tau_1
+    del x222
+    x230 = -Omega_0*x217 + Omega_1*x228 + a_z*osc_0 + d_z + tau_2
+    del x217, x228
+    x231 = -Omega_1*R_2 + Omega_2*R_1
+    x232 = Omega_0*R_2 - Omega_2*R_0
+    x233 = -Omega_0*R_1 + Omega_1*R_0
+    x234 = -Omega_1*R_5 + Omega_2*R_4
+    x235 = Omega_0*R_5 - Omega_2*R_3
+    x236 = -Omega_0*R_4 + Omega_1*R_3
+    x237 = -Omega_1*R_8 + Omega_2*R_7
+    x238 = Omega_0*R_8 - Omega_2*R_6
+    x239 = -Omega_0*R_7 + Omega_1*R_6
+    x240 = (1.0/(C_p))
+    i_M_0 = x199*x210
+    del x199
+    x241 = K_p*i_M_0 + x195
+    del x195
+    x242 = x240*x241
+    i_M_1 = x210*x211
+    del x211
+    x243 = K_p*i_M_1 + x201
+    del x201
+    x244 = x240*x243
+    i_M_2 = x210*x212
+    del x210, x212
+    x245 = K_p*i_M_2 + x204
+    del x204
+    x246 = x240*x245
+    x247 = Jinv_02*tau_0
+    x248 = Jinv_12*tau_1
+    x249 = Jinv_22*tau_2
+    x250 = x247 + x248 + x249
+    del x247, x248, x249
+    x251 = Jinv_01*tau_0
+    x252 = Jinv_11*tau_1
+    x253 = Jinv_12*tau_2
+    x254 = x251 + x252 + x253
+    del x251, x252, x253
+    x255 = Jinv_00*tau_0
+    x256 = Jinv_01*tau_1
+    x257 = Jinv_02*tau_2
+    x258 = x255 + x256 + x257
+    del x255, x256, x257
+    x259 = J_02*x258
+    x260 = J_12*x254
+    x261 = J_22*x250
+    x262 = x260 + x261
+    del x260, x261
+    x263 = x259 + x262
+    del x259, x262
+    x264 = J_01*x258
+    x265 = J_11*x254
+    x266 = J_12*x250
+    x267 = x265 + x266
+    del x265, x266
+    x268 = x264 + x267
+    del x264, x267
+    x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9
+    x270 = J_01*x254
+    x271 = J_00*x258
+    x272 = J_02*x250
+    x273 = x271 + x272
+    del x271, x272
+    x274 = x270 + x273
+    del x270, x273
+    x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9
+    del x9, x263
+    x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4
+    del x4, x16, x268, x274
+    x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (0.5)*Omega_1*x250 - 0.5*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66
+    x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 0.5*Omega_0*x250 + (0.5)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62
+    del x250
+    x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (0.5)*Omega_0*x254 - 0.5*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66
+    del x240, x241, x243, x245, x254, x258, x269, x275, x276
+    x280 = J_00*x277 + J_01*x278 + J_02*x279
+    x281 = J_01*x277 + J_11*x278 + J_12*x279
+    x282 = J_02*x277 + J_12*x278 + J_22*x279
+    x283 = x277*x280 + x278*x281 + x279*x282
+    del x277, x278, x279, x280, x281, x282
+    x284 = J_00*i_M_0
+    x285 = J_01*i_M_1
+    x286 = J_02*i_M_2
+    x287 = J_01*i_M_0
+    x288 = J_11*i_M_1
+    x289 = J_12*i_M_2
+    x290 = J_02*i_M_0
+    x291 = J_12*i_M_1
+    x292 = J_22*i_M_2
+    x293 = i_M_0*(x284 + x285 + x286) + i_M_1*(x287 + x288 + x289) + i_M_2*(x290 + x291 + x292)
+    del i_M_0, i_M_1, i_M_2, x284, x285, x286, x287, x288, x289, x290, x291, x292
+    x294 = Rd_1*W0_2 - Rd_2*W0_1
+    x295 = -Rd_0*W0_2 + Rd_2*W0_0
+    x296 = Rd_0*W0_1 - Rd_1*W0_0
+    x297 = Rd_4*W0_2 - Rd_5*W0_1
+    x298 = -Rd_3*W0_2 + Rd_5*W0_0
+    x299 = Rd_3*W0_1 - Rd_4*W0_0
+    x300 = Rd_7*W0_2 - Rd_8*W0_1
+    x301 = -Rd_6*W0_2 + Rd_8*W0_0
+    x302 = Rd_6*W0_1 - Rd_7*W0_0
+    x303 = (0.5)*W0_1
+    x304 = (0.5)*W0_2
+    x305 = -x128 + x129
     del x128, x129
-    x552 = W0_2*W1_0 - x119
+    x306 = W0_2*W1_0 - x119
     del x119
-    x553 = J_02*W2_0
-    x554 = J_12*W2_1
-    x555 = J_22*W2_2
-    x556 = x554 + x555
-    del x554, x555
-    x557 = x553 + x556
-    del x553, x556
-    x558 = J_01*W2_0
-    x559 = J_11*W2_1
-    x560 = J_12*W2_2
-    x561 = x559 + x560
-    del x559, x560
-    x562 = x558 + x561
-    del x558, x561
-    x563 = -W0_1*x557 + W0_2*x562 - W2_1*x25 + W2_2*x31
-    x564 = J_01*W2_1
-    x565 = J_00*W2_0
-    x566 = J_02*W2_2
-    x567 = x565 + x566
-    del x565, x566
-    x568 = x564 + x567
-    del x564, x567
-    x569 = W0_0*x557 - W0_2*x568 + W2_0*x25 - W2_2*x39
-    del x557
-    x570 = -W0_0*x562 + W0_1*x568 - W2_0*x31 + W2_1*x39
-    del x562, x568
-    x571 = -x50
+    x307 = J_02*W2_0
+    x308 = J_12*W2_1
+    x309 = J_22*W2_2
+    x310 = x308 + x309
+    del x308, x309
+    x311 = x307 + x310
+    del x307, x310
+    x312 = J_01*W2_0
+    x313 = J_11*W2_1
+    x314 = J_12*W2_2
+    x315 = x313 + x314
+    del x313, x314
+    x316 = x312 + x315
+    del x312, x315
+    x317 = -W0_1*x311 + W0_2*x316 - W2_1*x25 + W2_2*x31
+    x318 = J_01*W2_1
+    x319 = J_00*W2_0
+    x320 = J_02*W2_2
+    x321 = x319 + x320
+    del x319, x320
+    x322 = x318 + x321
+    del x318, x321
+    x323 = W0_0*x311 - W0_2*x322 + W2_0*x25 - W2_2*x39
+    del x311
+    x324 = -W0_0*x316 + W0_1*x322 - W2_0*x31 + W2_1*x39
+    del x316, x322
+    x325 = -x50
     del x50
-    x572 = (0.5)*W1_1
-    x573 = -x48
+    x326 = (0.5)*W1_1
+    x327 = -x48
     del x48
-    x574 = (0.5)*W1_2
-    x575 = -x85 + x86
+    x328 = (0.5)*W1_2
+    x329 = -x85 + x86
     del x85, x86
-    x576 = J_02*x575
-    x577 = J_12*x552
-    x578 = J_22*x551
-    x579 = x577 + x578
-    del x577, x578
-    x580 = x576 + x579
-    del x576, x579
-    x581 = J_01*x575
-    x582 = J_11*x552
-    x583 = J_12*x551
-    x584 = x582 + x583
-    del x582, x583
-    x585 = x581 + x584
-    del x581, x584
-    x586 = -W0_1*x580 + W0_2*x585 - x25*x552 + x31*x551
-    x587 = J_01*x552
-    x588 = J_00*x575
-    x589 = J_02*x551
-    x590 = x588 + x589
-    del x588, x589
-    x591 = x587 + x590
-    del x587, x590
-    x592 = W0_0*x580 - W0_2*x591 + x25*x575 - x39*x551
-    del x580
-    x593 = -W0_0*x585 + W0_1*x591 - x31*x575 + x39*x552
-    del x585, x591
-    x594 = (0.5)*W0_1*W1_0 - x130 - x131
+    x330 = J_02*x329
+    x331 = J_12*x306
+    x332 = J_22*x305
+    x333 = x331 + x332
+    del x331, x332
+    x334 = x330 + x333
+    del x330, x333
+    x335 = J_01*x329
+    x336 = J_11*x306
+    x337 = J_12*x305
+    x338 = x336 + x337
+    del x336, x337
+    x339 = x335 + x338
+    del x335, x338
+    x340 = -W0_1*x334 + W0_2*x339 - x25*x306 + x305*x31
+    x341 = J_01*x306
+    x342 = J_00*x329
+    x343 = J_02*x305
+    x344 = x342 + x343
+    del x342, x343
+    x345 = x341 + x344
+    del x341, x344
+    x346 = W0_0*x334 - W0_2*x345 + x25*x329 - x305*x39
+    del x334
+    x347 = -W0_0*x339 + W0_1*x345 + x306*x39 - x31*x329
+    del x339, x345
+    x348 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x595 = (0.5)*W0_0*W1_2 - x121 - x122
+    x349 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x596 = -x46
+    x350 = -x46
     del x46
-    x597 = J_02*x596
-    x598 = J_12*x573
-    x599 = J_22*x571
-    x600 = x598 + x599
-    del x598, x599
-    x601 = x597 + x600
-    del x597, x600
-    x602 = J_01*x596
-    x603 = J_11*x573
-    x604 = J_12*x571
-    x605 = x603 + x604
-    del x603, x604
-    x606 = x602 + x605
-    del x602, x605
-    x607 = -W1_1*x601 + W1_2*x606 + x571*x98 - x573*x92
-    x608 = J_01*x573
-    x609 = J_00*x596
-    x610 = J_02*x571
-    x611 = x609 + x610
-    del x609, x610
-    x612 = x608 + x611
-    del x608, x611
-    x613 = W1_0*x601 - W1_2*x612 - x106*x571 + x596*x92
-    del x92, x601
-    x614 = -W1_0*x606 + W1_1*x612 + x106*x573 - x596*x98
-    del x98, x106, x606, x612
-    x615 = (0.5)*W0_2*W1_1 - x112 - x87
+    x351 = J_02*x350
+    x352 = J_12*x327
+    x353 = J_22*x325
+    x354 = x352 + x353
+    del x352, x353
+    x355 = x351 + x354
+    del x351, x354
+    x356 = J_01*x350
+    x357 = J_11*x327
+    x358 = J_12*x325
+    x359 = x357 + x358
+    del x357, x358
+    x360 = x356 + x359
+    del x356, x359
+    x361 = -W1_1*x355 + W1_2*x360 + x325*x98 - x327*x92
+    x362 = J_01*x327
+    x363 = J_00*x350
+    x364 = J_02*x325
+    x365 = x363 + x364
+    del x363, x364
+    x366 = x362 + x365
+    del x362, x365
+    x367 = W1_0*x355 - W1_2*x366 - x106*x325 + x350*x92
+    del x92, x355
+    x368 = -W1_0*x360 + W1_1*x366 + x106*x327 - x350*x98
+    del x98, x106, x360, x366
+    x369 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x616 = J_02*x615
-    x617 = J_12*x595
-    x618 = J_22*x594
-    x619 = x617 + x618
-    del x617, x618
-    x620 = x616 + x619
-    del x616, x619
-    x621 = J_01*x615
-    x622 = J_11*x595
-    x623 = J_12*x594
-    x624 = x622 + x623
-    del x622, x623
-    x625 = x621 + x624
-    del x621, x624
-    x626 = -W0_1*x620 + W0_2*x625 - x25*x595 + x31*x594
-    x627 = J_01*x595
-    x628 = J_00*x615
-    x629 = J_02*x594
-    x630 = x628 + x629
-    del x628, x629
-    x631 = x627 + x630
-    del x627, x630
-    x632 = W0_0*x620 - W0_2*x631 + x25*x615 - x39*x594
-    del x25, x620
-    x633 = -W0_0*x625 + W0_1*x631 - x31*x615 + x39*x595
-    del x31, x39, x625, x631
-    x634 = W2_1*x550 - W2_2*x549 + x549*x551 + x549*x594 - x550*x552 - x550*x595 + x563*x57 + x569*x62 + x57*x586 + x57*x607 - x57*x626 + x570*x66 - x571*x572 + x573*x574 + x592*x62 + x593*x66 + x613*x62 + x614*x66 - x62*x632 - x633*x66
+    x370 = J_02*x369
+    x371 = J_12*x349
+    x372 = J_22*x348
+    x373 = x371 + x372
+    del x371, x372
+    x374 = x370 + x373
+    del x370, x373
+    x375 = J_01*x369
+    x376 = J_11*x349
+    x377 = J_12*x348
+    x378 = x376 + x377
+    del x376, x377
+    x379 = x375 + x378
+    del x375, x378
+    x380 = -W0_1*x374 + W0_2*x379 - x25*x349 + x31*x348
+    x381 = J_01*x349
+    x382 = J_00*x369
+    x383 = J_02*x348
+    x384 = x382 + x383
+    del x382, x383
+    x385 = x381 + x384
+    del x381, x384
+    x386 = W0_0*x374 - W0_2*x385 + x25*x369 - x348*x39
+    del x25, x374
+    x387 = -W0_0*x379 + W0_1*x385 - x31*x369 + x349*x39
+    del x31, x39, x379, x385
+    x388 = W2_1*x304 - W2_2*x303 + x303*x305 + x303*x348 - x304*x306 - x304*x349 + x317*x57 + x323*x62 + x324*x66 - x325*x326 + x327*x328 + x340*x57 + x346*x62 + x347*x66 + x361*x57 + x367*x62 + x368*x66 - x380*x57 - x386*x62 - x387*x66
     del x57
-    x635 = (0.5)*W0_0
-    x636 = (0.5)*W1_0
-    x637 = -W2_0*x550 + W2_2*x635 + x114*x569 + x114*x592 + x114*x613 - x114*x632 + x115*x570 + x115*x593 + x115*x614 - x115*x633 + x550*x575 + x550*x615 - x551*x635 + x563*x62 + x571*x636 - x574*x596 + x586*x62 - x594*x635 + x607*x62 - x62*x626
-    del x62, x114, x550, x551, x571, x574, x594
-    x638 = W2_0*x549 - W2_1*x635 + x115*x569 + x115*x592 + x115*x613 - x115*x632 + x124*x570 + x124*x593 + x124*x614 - x124*x633 - x549*x575 - x549*x615 + x552*x635 + x563*x66 + x572*x596 - x573*x636 + x586*x66 + x595*x635 + x607*x66 - x626*x66
-    del x66, x115, x124, x549, x552, x563, x569, x570, x572, x573, x575, x586, x592, x593, x595, x596, x607, x613, x614, x615, x626, x632, x633, x635, x636
-    x639 = osc_1*w_d
-    x640 = -osc_0*w_d
-    i_Omega_dot_p_0 = Jpinv_00*x487 + Jpinv_01*x493 + Jpinv_02*x494
-    i_Omega_dot_p_1 = Jpinv_01*x487 + Jpinv_11*x493 + Jpinv_12*x494
-    i_Omega_dot_p_2 = Jpinv_02*x487 + Jpinv_12*x493 + Jpinv_22*x494
-    del x487, x493, x494
+    x389 = (0.5)*W0_0
+    x390 = (0.5)*W1_0
+    x391 = -W2_0*x304 + W2_2*x389 + x114*x323 + x114*x346 + x114*x367 - x114*x386 + x115*x324 + x115*x347 + x115*x368 - x115*x387 + x304*x329 + x304*x369 - x305*x389 + x317*x62 + x325*x390 - x328*x350 + x340*x62 - x348*x389 + x361*x62 - x380*x62
+    del x62, x114, x304, x305, x325, x328, x348
+    x392 = W2_0*x303 - W2_1*x389 + x115*x323 + x115*x346 + x115*x367 - x115*x386 + x124*x324 + x124*x347 + x124*x368 - x124*x387 - x303*x329 - x303*x369 + x306*x389 + x317*x66 + x326*x350 - x327*x390 + x340*x66 + x349*x389 + x361*x66 - x380*x66
+    del x66, x115, x124, x303, x306, x317, x323, x324, x326, x327, x329, x340, x346, x347, x349, x350, x361, x367, x368, x369, x380, x386, x387, x389, x390
+    x393 = osc_1*w_d
+    x394 = -osc_0*w_d
+    i_Omega_dot_p_0 = Jpinv_00*x223 + Jpinv_01*x229 + Jpinv_02*x230
+    i_Omega_dot_p_1 = Jpinv_01*x223 + Jpinv_11*x229 + Jpinv_12*x230
+    i_Omega_dot_p_2 = Jpinv_02*x223 + Jpinv_12*x229 + Jpinv_22*x230
+    del x223, x229, x230
     return (
-        x308,
-        x209,
-        x197,
-        x314,
-        x227,
-        x216,
-        x320,
-        x245,
+        x231,
+        x232,
+        x233,
         x234,
+        x235,
+        x236,
+        x237,
+        x238,
+        x239,
         i_Omega_dot_p_0,
         i_Omega_dot_p_1,
         i_Omega_dot_p_2,
-        x497,
-        x499,
-        x501,
-        x538,
-        x548,
-        x251,
-        x278,
-        x272,
-        x258,
-        x290,
-        x284,
-        x265,
-        x302,
+        x242,
+        x244,
+        x246,
+        x283,
+        x293,
+        x294,
+        x295,
         x296,
+        x297,
+        x298,
+        x299,
+        x300,
+        x301,
+        x302,
         x47,
         x49,
         x51,
         x113,
         x123,
         x132,
-        x634,
-        x637,
-        x638,
-        x639,
-        x640,
+        x388,
+        x391,
+        x392,
+        x393,
+        x394,
     )
 
 
@@ -1181,8 +882,8 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -1193,8 +894,8 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -1322,2595 +1023,2153 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
     x130 = (0.5)*x129
     x131 = x100*x66 + x108*x115 + x111*x124
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    x182 = -x146
-    x183 = J_01*x182
-    x184 = -x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    x186 = -x137
-    x187 = -x152
-    x188 = J_01*x187
-    x189 = -x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    x191 = -x141
-    x192 = -x158
-    x193 = J_01*x192
-    x194 = -x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    x311 = k_Omega*x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    x317 = k_Omega*x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    x323 = k_Omega*x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13
-    x406 = -J_01*x350 - J_11*x170 + x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x8
-    x409 = -J_11*x326 - J_12*x174 - x408
-    x410 = J_02*x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    x412 = J_02*x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    x414 = J_02*x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    x435 = x328 + x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350
-    x437 = k_Omega*x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    x442 = k_Omega*x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    x447 = k_Omega*x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x174, x326
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x15
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    x472 = numpy.sqrt(x471)
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472
-    x475 = x458*x467
-    x476 = x458*x470
-    x477 = Jp_01*Omega_0
-    x478 = Jp_12*Omega_2
-    x479 = Jp_11*Omega_1
-    x480 = x478 + x479
-    x482 = Jp_02*Omega_0
-    x483 = Jp_12*Omega_1
-    x484 = Jp_22*Omega_2
-    x485 = x483 + x484
-    x488 = Jp_01*Omega_1
-    x489 = Jp_02*Omega_2
-    x490 = Jp_00*Omega_0
-    x491 = x489 + x490
-    x495 = (1.0/(C_p))
-    i_M_0 = x463*x474
-    x496 = K_p*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x498 = K_p*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    x500 = K_p*i_M_2 + x468
-    del x468
-    x502 = Jinv_02*tau_0
-    x503 = Jinv_12*tau_1
-    x504 = Jinv_22*tau_2
-    x505 = x502 + x503 + x504
-    x506 = Jinv_01*tau_0
-    x507 = Jinv_11*tau_1
-    x508 = Jinv_12*tau_2
-    x509 = x506 + x507 + x508
-    x510 = Jinv_00*tau_0
-    x511 = Jinv_01*tau_1
-    x512 = Jinv_02*tau_2
-    x513 = x510 + x511 + x512
-    x514 = J_02*x513
-    x515 = J_12*x509
-    x516 = J_22*x505
-    x517 = x515 + x516
-    x518 = x514 + x517
-    x519 = J_01*x513
-    x520 = J_11*x509
-    x521 = J_12*x505
-    x522 = x520 + x521
-    x523 = x519 + x522
-    x524 = -Omega_1*x518 + Omega_2*x523 + x4*x505 - x509*x9
-    x525 = J_01*x509
-    x526 = J_00*x513
-    x527 = J_02*x505
-    x528 = x526 + x527
-    x529 = x525 + x528
-    x530 = Omega_0*x518 - Omega_2*x529 - x16*x505 + x513*x9
-    del x518
-    x531 = -Omega_0*x523 + Omega_1*x529 + x16*x509 - x4*x513
-    del x523, x529
-    x532 = Jinv_00*x495*x496 + Jinv_01*x495*x498 + Jinv_02*x495*x500 + (0.5)*Omega_1*x505 - 0.5*Omega_2*x509 - x524*x57 - x530*x62 - x531*x66
-    x533 = Jinv_01*x495*x496 + Jinv_11*x495*x498 + Jinv_12*x495*x500 - 0.5*Omega_0*x505 + (0.5)*Omega_2*x513 - x114*x530 - x115*x531 - x524*x62
-    x534 = Jinv_02*x495*x496 + Jinv_12*x495*x498 + Jinv_22*x495*x500 + (0.5)*Omega_0*x509 - 0.5*Omega_1*x513 - x115*x530 - x124*x531 - x524*x66
-    del x496, x498, x500, x524, x530, x531
-    x535 = J_00*x532 + J_01*x533 + J_02*x534
-    x536 = J_01*x532 + J_11*x533 + J_12*x534
-    x537 = J_02*x532 + J_12*x533 + J_22*x534
-    x539 = J_00*i_M_0
-    x540 = J_01*i_M_1
-    x541 = J_02*i_M_2
-    x542 = J_01*i_M_0
-    x543 = J_11*i_M_1
-    x544 = J_12*i_M_2
-    x545 = J_02*i_M_0
-    del i_M_0
-    x546 = J_12*i_M_1
-    del i_M_1
-    x547 = J_22*i_M_2
-    del i_M_2
-    x549 = (0.5)*W0_1
-    x550 = (0.5)*W0_2
-    x551 = -x128 + x129
-    x552 = W0_2*W1_0 - x119
-    x553 = J_02*W2_0
-    x554 = J_12*W2_1
-    x555 = J_22*W2_2
-    x556 = x554 + x555
-    x558 = J_01*W2_0
-    x559 = J_11*W2_1
-    x560 = J_12*W2_2
-    x561 = x559 + x560
-    x564 = J_01*W2_1
-    x565 = J_00*W2_0
-    x566 = J_02*W2_2
-    x567 = x565 + x566
-    x571 = -x50
-    del x50
-    x572 = (0.5)*W1_1
-    x573 = -x48
-    del x48
-    x574 = (0.5)*W1_2
-    x575 = -x85 + x86
-    x576 = J_02*x575
-    x577 = J_12*x552
-    x578 = J_22*x551
-    x579 = x577 + x578
-    x581 = J_01*x575
-    x582 = J_11*x552
-    x583 = J_12*x551
-    x584 = x582 + x583
-    x587 = J_01*x552
-    x588 = J_00*x575
-    x589 = J_02*x551
-    x590 = x588 + x589
-    x594 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x595 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x596 = -x46
-    del x46
-    x597 = J_02*x596
-    x598 = J_12*x573
-    x599 = J_22*x571
-    x600 = x598 + x599
-    x602 = J_01*x596
-    x603 = J_11*x573
-    x604 = J_12*x571
-    x605 = x603 + x604
-    x608 = J_01*x573
-    x609 = J_00*x596
-    x610 = J_02*x571
-    x611 = x609 + x610
-    x615 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x616 = J_02*x615
-    x617 = J_12*x595
-    x618 = J_22*x594
-    x619 = x617 + x618
-    x621 = J_01*x615
-    x622 = J_11*x595
-    x623 = J_12*x594
-    x624 = x622 + x623
-    x627 = J_01*x595
-    x628 = J_00*x615
-    x629 = J_02*x594
-    x630 = x628 + x629
-    x635 = (0.5)*W0_0
-    x636 = (0.5)*W1_0
-    x641 = Jp_01*Omega_2
-    x642 = Jp_02*Omega_1
-    x643 = x641 - x642
-    x644 = -Jp_00*Omega_2 + 2.0*x482 + x485
-    del x485
-    x645 = Jp_00*Omega_1 - 2.0*x477 - x480
-    del x480
-    x646 = Jpinv_00*x643 + Jpinv_01*x644 + Jpinv_02*x645
-    x647 = -Jp_12*Omega_0
-    x648 = -x641 - x647
-    del x641
-    x649 = -Jp_11*Omega_0 + 2.0*x488 + x491
-    del x491
-    x650 = Jp_11*Omega_2 - x482 - 2.0*x483 - x484
-    del x482, x483, x484
-    x651 = Jpinv_00*x650 + Jpinv_01*x648 + Jpinv_02*x649
-    x652 = x642 + x647
-    del x642, x647
-    x653 = -Jp_22*Omega_1 + x477 + 2.0*x478 + x479
-    del x477, x478, x479
-    x654 = Jp_22*Omega_0 - x488 - 2.0*x489 - x490
-    del x488, x489, x490
-    x655 = Jpinv_00*x653 + Jpinv_01*x654 + Jpinv_02*x652
-    x656 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
-    x657 = Jpinv_01*x643 + Jpinv_11*x644 + Jpinv_12*x645
-    x658 = Jpinv_01*x650 + Jpinv_11*x648 + Jpinv_12*x649
-    x659 = Jpinv_01*x653 + Jpinv_11*x654 + Jpinv_12*x652
-    x660 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
-    x661 = Jpinv_02*x643 + Jpinv_12*x644 + Jpinv_22*x645
-    del x643, x644, x645
-    x662 = Jpinv_02*x650 + Jpinv_12*x648 + Jpinv_22*x649
-    del x648, x649, x650
-    x663 = Jpinv_02*x653 + Jpinv_12*x654 + Jpinv_22*x652
-    del x652, x653, x654
-    x664 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
-    x665 = x464/x471**(1.5)
-    del x464, x471
-    x666 = x461*x665
-    x667 = numpy.select([x473,True], [0.0,-x467*x666], default=numpy.nan)
-    x668 = M_max*x463
-    del x463
-    x669 = x667*x668
-    x670 = numpy.select([x473,True], [0.0,-x470*x666], default=numpy.nan)
-    x671 = x668*x670
-    x672 = x458*x474
-    del x458, x474
-    x673 = x461*x672
-    x674 = numpy.select([x473,True], [0.0,-x462*x666], default=numpy.nan)
-    del x666
-    x675 = x668*x674 + x673
-    x676 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x677 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x678 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x679 = J_01*i_Omega_d_dot_2
-    x680 = -W0_2*x346 + W0_2*x6 + x198 + x679
-    x681 = J_01*i_Omega_d_dot_0
-    x682 = -W0_0*x346 + W0_0*x6 + x681
-    x683 = J_01*i_Omega_d_dot_1
-    x684 = -Omega_2*x29 + W0_1*x6 + x683
-    del x6
-    x685 = J_11*i_Omega_dot_2
-    x686 = J_12*i_Omega_dot_1
-    x687 = Rd_0*i_Omega_d_ddot_0
-    x688 = Rd_1*i_Omega_d_ddot_1
-    x689 = Rd_2*i_Omega_d_ddot_2
-    x690 = J_01*x687 + J_01*x688 + J_01*x689
-    x691 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x676 + i_Omega_d_dot_1*x677 + i_Omega_d_dot_2*x678 + x251*x682 + x272*x680 + x278*x684 - x309*x685 - x310*x686 + x690
-    x692 = C*x665
-    x693 = numpy.select([x473,True], [0.0,-x467*x692], default=numpy.nan)
-    x694 = x668*x693
-    x695 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x696 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x697 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x698 = J_02*i_Omega_d_dot_2
-    x699 = Omega_1*x23 - W0_2*x2 + x698
-    x700 = J_02*i_Omega_d_dot_0
-    x701 = -W0_0*x2 + W0_0*x351 + x700
-    x702 = -x198
-    x703 = J_02*i_Omega_d_dot_1
-    x704 = -W0_1*x2 + W0_1*x351 + x702 + x703
-    del x351
-    x705 = J_12*i_Omega_dot_2
-    x706 = J_22*i_Omega_dot_1
-    x707 = J_02*x687 + J_02*x688 + J_02*x689
-    x708 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x695 + i_Omega_d_dot_1*x696 + i_Omega_d_dot_2*x697 + x251*x701 + x272*x699 + x278*x704 - x309*x705 - x310*x706 + x707
-    x709 = numpy.select([x473,True], [0.0,-x470*x692], default=numpy.nan)
-    x710 = x668*x709
-    x711 = J_01*i_Omega_dot_2
-    x712 = Rd_0*k_Omega
-    x713 = Rd_0*x328
-    x714 = Rd_0*x327
-    x715 = x712 + x713 - x714
-    x716 = Rd_1*k_Omega
-    x717 = Rd_1*x328
-    x718 = Rd_1*x327
-    x719 = x716 + x717 - x718
-    x720 = Rd_2*k_Omega
-    x721 = Rd_2*x328
-    x722 = Rd_2*x327
-    x723 = x720 + x721 - x722
-    x724 = J_02*i_Omega_dot_1
-    x725 = W0_2*k_Omega
-    x726 = Omega_1*x36
-    x727 = W0_2*x327
-    x728 = J_00*i_Omega_d_dot_2 + x725 + x726 - x727
-    x729 = W0_1*k_Omega
-    x730 = W0_1*x328
-    x731 = Omega_2*x35
-    x732 = J_00*i_Omega_d_dot_1 + x729 + x730 - x731
-    x733 = W0_0*k_Omega
-    x734 = Omega_1*x21
-    x735 = Omega_2*x27
-    x736 = J_00*i_Omega_d_dot_0 + x733 + x734 - x735
-    x737 = J_00*x687 + J_00*x688 + J_00*x689 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x715 + i_Omega_d_dot_1*x719 + i_Omega_d_dot_2*x723 + x251*x736 + x272*x728 + x278*x732 - x309*x711 - x310*x724
-    x738 = C*x672
-    x739 = numpy.select([x473,True], [0.0,-x462*x692], default=numpy.nan)
-    del x692
-    x740 = x668*x739 + x738
-    x741 = x313*x675 + x369*x669 + x419*x671 + x691*x694 + x708*x710 + x737*x740
-    x742 = K_p*x495
-    x743 = x741*x742
-    x744 = Rd_0*x14 - Rd_0*x404
-    x745 = Rd_1*x14 - Rd_1*x404
-    x746 = Rd_2*x14 - Rd_2*x404
-    x747 = J_12*i_Omega_d_dot_2
-    x748 = -Omega_0*x23 + W0_2*x14 + x747
-    x749 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x750 = J_12*i_Omega_d_dot_1
-    x751 = W0_1*x14 - W0_1*x404 + x750
-    x752 = J_02*i_Omega_dot_2
-    x753 = J_22*i_Omega_dot_0
-    x754 = J_12*x687 + J_12*x688 + J_12*x689
-    x755 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x744 + i_Omega_d_dot_1*x745 + i_Omega_d_dot_2*x746 + x251*x749 + x272*x748 + x278*x751 - x309*x753 - x310*x752 + x754
-    x756 = J_12*i_Omega_dot_0
-    x757 = Rd_0*x387
-    x758 = x712 + x714 - x757
-    del x714
-    x759 = Rd_1*x387
-    x760 = x716 + x718 - x759
-    del x718
-    x761 = Rd_2*x387
-    x762 = x720 + x722 - x761
-    del x722
-    x763 = Omega_0*x28
-    x764 = J_11*i_Omega_d_dot_2 + x725 + x727 - x763
-    del x727
-    x765 = Omega_0*x22
-    x766 = J_11*i_Omega_d_dot_1 + x729 + x731 - x765
-    del x731
-    x767 = W0_0*x387
-    x768 = J_11*i_Omega_d_dot_0 + x733 + x735 - x767
-    del x735
-    x769 = J_11*x687 + J_11*x688 + J_11*x689 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x758 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x762 + x251*x768 + x272*x764 + x278*x766 - x309*x756 - x310*x711
-    x770 = Rd_0*x407 - Rd_0*x5
-    x771 = Rd_1*x407 - Rd_1*x5
-    x772 = Rd_2*x407 - Rd_2*x5
-    x773 = W0_2*x407 - W0_2*x5 + x679 + x702
-    del x679, x702
-    x774 = Omega_2*x37 - W0_0*x5 + x681
-    del x681
-    x775 = W0_1*x407 - W0_1*x5 + x683
-    del x683
-    x776 = J_00*i_Omega_dot_2
-    x777 = J_02*i_Omega_dot_0
-    x778 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x770 + i_Omega_d_dot_1*x771 + i_Omega_d_dot_2*x772 + x251*x774 + x272*x773 + x278*x775 - x309*x777 - x310*x776 + x690
-    del x690
-    x779 = x214*x675 + x384*x669 + x416*x671 + x694*x769 + x710*x755 + x740*x778
-    x780 = x742*x779
-    x781 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x782 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x783 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x784 = -W0_2*x12 + W0_2*x455 + x747
-    del x455, x747
-    x785 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x786 = Omega_0*x29 - W0_1*x12 + x750
-    del x750
-    x787 = J_01*i_Omega_dot_1
-    x788 = J_11*i_Omega_dot_0
-    x789 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x781 + i_Omega_d_dot_1*x782 + i_Omega_d_dot_2*x783 + x251*x785 + x272*x784 + x278*x786 - x309*x787 - x310*x788 + x754
-    del x754
-    x790 = x712 - x713 + x757
-    del x712, x713, x757
-    x791 = x716 - x717 + x759
-    del x716, x717, x759
-    x792 = x720 - x721 + x761
-    del x720, x721, x761
-    x793 = J_22*i_Omega_d_dot_2 + x725 - x726 + x763
-    del x725, x726, x763
-    x794 = J_22*i_Omega_d_dot_1 + x729 - x730 + x765
-    del x729, x730, x765
-    x795 = J_22*i_Omega_d_dot_0 + x733 - x734 + x767
-    del x733, x734, x767
-    x796 = J_22*x687 + J_22*x688 + J_22*x689 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x790 + i_Omega_d_dot_1*x791 + i_Omega_d_dot_2*x792 + x251*x795 + x272*x793 + x278*x794 - x309*x724 - x310*x756
-    del x687, x688, x689
-    x797 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x798 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x799 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x800 = W0_2*x0 - W0_2*x452 + x698
-    del x698
-    x801 = -Omega_1*x37 + W0_0*x0 + x700
-    del x700
-    x802 = W0_1*x0 - W0_1*x452 + x198 + x703
-    del x0, x198, x703
-    x803 = J_00*i_Omega_dot_1
-    x804 = J_01*i_Omega_dot_0
-    x805 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x797 + i_Omega_d_dot_1*x798 + i_Omega_d_dot_2*x799 + x251*x801 + x272*x800 + x278*x802 - x309*x803 - x310*x804 + x707
-    del x707
-    x806 = x208*x675 + x362*x669 + x431*x671 + x694*x789 + x710*x796 + x740*x805
-    x807 = x742*x806
-    x808 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x809 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x810 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x811 = Rd_3*i_Omega_d_ddot_0
-    x812 = Rd_4*i_Omega_d_ddot_1
-    x813 = Rd_5*i_Omega_d_ddot_2
-    x814 = J_01*x811 + J_01*x812 + J_01*x813
-    x815 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x808 + i_Omega_d_dot_1*x809 + i_Omega_d_dot_2*x810 + x258*x682 + x284*x680 + x290*x684 - x315*x685 - x316*x686 + x814
-    x816 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x817 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x818 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x819 = J_02*x811 + J_02*x812 + J_02*x813
-    x820 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x816 + i_Omega_d_dot_1*x817 + i_Omega_d_dot_2*x818 + x258*x701 + x284*x699 + x290*x704 - x315*x705 - x316*x706 + x819
-    x821 = Rd_3*k_Omega
-    x822 = Rd_3*x328
-    x823 = Rd_3*x327
-    x824 = x821 + x822 - x823
-    x825 = Rd_4*k_Omega
-    x826 = Rd_4*x328
-    x827 = Rd_4*x327
-    x828 = x825 + x826 - x827
-    x829 = Rd_5*k_Omega
-    x830 = Rd_5*x328
-    x831 = Rd_5*x327
-    x832 = x829 + x830 - x831
-    x833 = J_00*x811 + J_00*x812 + J_00*x813 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x824 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x832 + x258*x736 + x284*x728 + x290*x732 - x315*x711 - x316*x724
-    x834 = x319*x675 + x370*x669 + x420*x671 + x694*x815 + x710*x820 + x740*x833
-    x835 = x742*x834
-    x836 = Rd_3*x14 - Rd_3*x404
-    x837 = Rd_4*x14 - Rd_4*x404
-    x838 = Rd_5*x14 - Rd_5*x404
-    x839 = J_12*x811 + J_12*x812 + J_12*x813
-    x840 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x836 + i_Omega_d_dot_1*x837 + i_Omega_d_dot_2*x838 + x258*x749 + x284*x748 + x290*x751 - x315*x753 - x316*x752 + x839
-    x841 = Rd_3*x387
-    x842 = x821 + x823 - x841
-    del x823
-    x843 = Rd_4*x387
-    x844 = x825 + x827 - x843
-    del x827
-    x845 = Rd_5*x387
-    x846 = x829 + x831 - x845
-    del x831
-    x847 = J_11*x811 + J_11*x812 + J_11*x813 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x842 + i_Omega_d_dot_1*x844 + i_Omega_d_dot_2*x846 + x258*x768 + x284*x764 + x290*x766 - x315*x756 - x316*x711
-    x848 = Rd_3*x407 - Rd_3*x5
-    x849 = Rd_4*x407 - Rd_4*x5
-    x850 = Rd_5*x407 - Rd_5*x5
-    x851 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x848 + i_Omega_d_dot_1*x849 + i_Omega_d_dot_2*x850 + x258*x774 + x284*x773 + x290*x775 - x315*x777 - x316*x776 + x814
-    del x814
-    x852 = x232*x675 + x385*x669 + x417*x671 + x694*x847 + x710*x840 + x740*x851
-    x853 = x742*x852
-    x854 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x855 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x856 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x857 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x854 + i_Omega_d_dot_1*x855 + i_Omega_d_dot_2*x856 + x258*x785 + x284*x784 + x290*x786 - x315*x787 - x316*x788 + x839
-    del x839
-    x858 = x821 - x822 + x841
-    del x821, x822, x841
-    x859 = x825 - x826 + x843
-    del x825, x826, x843
-    x860 = x829 - x830 + x845
-    del x829, x830, x845
-    x861 = J_22*x811 + J_22*x812 + J_22*x813 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x858 + i_Omega_d_dot_1*x859 + i_Omega_d_dot_2*x860 + x258*x795 + x284*x793 + x290*x794 - x315*x724 - x316*x756
-    del x811, x812, x813
-    x862 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x863 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x864 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x865 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x862 + i_Omega_d_dot_1*x863 + i_Omega_d_dot_2*x864 + x258*x801 + x284*x800 + x290*x802 - x315*x803 - x316*x804 + x819
-    del x819
-    x866 = x226*x675 + x365*x669 + x432*x671 + x694*x857 + x710*x861 + x740*x865
-    x867 = x742*x866
-    x868 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x869 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x870 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    x871 = Rd_6*i_Omega_d_ddot_0
-    x872 = Rd_7*i_Omega_d_ddot_1
-    x873 = Rd_8*i_Omega_d_ddot_2
-    x874 = J_01*x871 + J_01*x872 + J_01*x873
-    x875 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x868 + i_Omega_d_dot_1*x869 + i_Omega_d_dot_2*x870 + x265*x682 + x296*x680 + x302*x684 - x321*x685 - x322*x686 + x874
-    del x685
-    x876 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x877 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x878 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
     del x2
-    x879 = J_02*x871 + J_02*x872 + J_02*x873
-    x880 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x876 + i_Omega_d_dot_1*x877 + i_Omega_d_dot_2*x878 + x265*x701 + x296*x699 + x302*x704 - x321*x705 - x322*x706 + x879
-    del x706
-    x881 = Rd_6*k_Omega
-    x882 = Rd_6*x328
-    x883 = Rd_6*x327
-    x884 = x881 + x882 - x883
-    x885 = Rd_7*k_Omega
-    x886 = Rd_7*x328
-    x887 = Rd_7*x327
-    x888 = x885 + x886 - x887
-    x889 = Rd_8*k_Omega
-    x890 = Rd_8*x328
-    del x328
-    x891 = Rd_8*x327
-    x892 = x889 + x890 - x891
-    x893 = J_00*x871 + J_00*x872 + J_00*x873 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x884 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x892 + x265*x736 + x296*x728 + x302*x732 - x321*x711 - x322*x724
-    x894 = x325*x675 + x371*x669 + x421*x671 + x694*x875 + x710*x880 + x740*x893
-    x895 = x742*x894
-    x896 = Rd_6*x14 - Rd_6*x404
-    x897 = Rd_7*x14 - Rd_7*x404
-    x898 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x899 = J_12*x871 + J_12*x872 + J_12*x873
-    x900 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x896 + i_Omega_d_dot_1*x897 + i_Omega_d_dot_2*x898 + x265*x749 + x296*x748 + x302*x751 - x321*x753 - x322*x752 + x899
-    del x753
-    x901 = Rd_6*x387
-    x902 = x881 + x883 - x901
-    del x883
-    x903 = Rd_7*x387
-    x904 = x885 + x887 - x903
-    del x887
-    x905 = Rd_8*x387
-    del x387
-    x906 = x889 + x891 - x905
-    del x891
-    x907 = J_11*x871 + J_11*x872 + J_11*x873 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x902 + i_Omega_d_dot_1*x904 + i_Omega_d_dot_2*x906 + x265*x768 + x296*x764 + x302*x766 - x321*x756 - x322*x711
-    x908 = Rd_6*x407 - Rd_6*x5
-    x909 = Rd_7*x407 - Rd_7*x5
-    x910 = Rd_8*x407 - Rd_8*x5
-    del x407
-    x911 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x908 + i_Omega_d_dot_1*x909 + i_Omega_d_dot_2*x910 + x265*x774 + x296*x773 + x302*x775 - x321*x777 - x322*x776 + x874
-    del x776, x874
-    x912 = x250*x675 + x386*x669 + x418*x671 + x694*x907 + x710*x900 + x740*x911
-    x913 = x742*x912
-    x914 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x915 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x916 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x917 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x914 + i_Omega_d_dot_1*x915 + i_Omega_d_dot_2*x916 + x265*x785 + x296*x784 + x302*x786 - x321*x787 - x322*x788 + x899
-    del x788, x899
-    x918 = x881 - x882 + x901
-    del x881, x882, x901
-    x919 = x885 - x886 + x903
-    del x885, x886, x903
-    x920 = x889 - x890 + x905
-    del x889, x890, x905
-    x921 = J_22*x871 + J_22*x872 + J_22*x873 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + x265*x795 + x296*x793 + x302*x794 - x321*x724 - x322*x756
-    del x871, x872, x873
-    x922 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x923 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x924 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    x925 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x922 + i_Omega_d_dot_1*x923 + i_Omega_d_dot_2*x924 + x265*x801 + x296*x800 + x302*x802 - x321*x803 - x322*x804 + x879
-    del x803, x879
-    x926 = x244*x675 + x368*x669 + x433*x671 + x694*x917 + x710*x921 + x740*x925
-    x927 = x742*x926
-    x928 = -J_00 + J_11
-    x929 = -R_1*x23 + R_2*x28
-    x930 = J_22*W0_1
-    x931 = -R_1*x930 + R_2*x22
-    x932 = J_12*R_2
-    x933 = J_22*W0_0
-    x934 = -R_1*x933 + W0_0*x932
-    x935 = -R_4*x23 + R_5*x28
-    x936 = -R_4*x930 + R_5*x22
-    x937 = J_12*R_5
-    x938 = -R_4*x933 + W0_0*x937
-    x939 = -R_7*x23 + R_8*x28
-    x940 = -R_7*x930 + R_8*x22
-    x941 = J_12*R_8
-    x942 = -R_7*x933 + W0_0*x941
-    del x933
-    x943 = x209*x309
-    x944 = x227*x315
-    x945 = x245*x321
-    x946 = x197*x310
-    x947 = x216*x316
-    x948 = x234*x322
-    x949 = -J_22*x146 - x354
-    del x354
-    x950 = -J_22*x152 - x356
-    del x356
-    x951 = -J_22*x158 - x358
-    del x358
-    x952 = -x3 + x452 - x453
-    del x3, x452, x453
-    x953 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x952
-    x954 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x952
-    x955 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x952
-    del x329, x408, x952
-    x956 = -J_12*x946 - J_12*x947 - J_12*x948 - J_22*x943 - J_22*x944 - J_22*x945 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x949 + i_Omega_d_dot_1*x950 + i_Omega_d_dot_2*x951 + i_Omega_dot_1*x928 + x251*x934 + x258*x938 + x265*x942 + x272*x929 + x278*x931 + x284*x935 + x290*x936 + x296*x939 + x302*x940 + x436*x953 + x454*x954 + x457*x955 + x705 + 2.0*x804
-    x957 = -J_22
-    x958 = J_00 + x957
-    x959 = J_11*W0_2
-    x960 = -R_1*x28 + R_2*x959
-    x961 = -R_1*x22 + R_2*x29
-    x962 = J_11*W0_0
-    x963 = J_12*R_1
-    x964 = R_2*x962 - W0_0*x963
-    x965 = -R_4*x28 + R_5*x959
-    x966 = -R_4*x22 + R_5*x29
-    x967 = J_12*R_4
-    x968 = R_5*x962 - W0_0*x967
-    x969 = -R_7*x28 + R_8*x959
-    x970 = -R_7*x22 + R_8*x29
-    x971 = J_12*R_7
-    x972 = R_8*x962 - W0_0*x971
-    x973 = -J_11*x184 - J_12*x146
-    x974 = -J_11*x189 - J_12*x152
-    x975 = -J_11*x194 - J_12*x158
-    x976 = -J_11*x946 - J_11*x947 - J_11*x948 - J_12*x943 - J_12*x944 - J_12*x945 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x973 + i_Omega_d_dot_1*x974 + i_Omega_d_dot_2*x975 + i_Omega_dot_2*x958 + x251*x964 + x258*x968 + x265*x972 + x272*x960 + x278*x961 + x284*x965 + x290*x966 + x296*x969 + x302*x970 + x388*x955 + x406*x953 + x409*x954 - x686 - 2.0*x777
-    x977 = R_2*x52
-    x978 = R_1*x36
-    x979 = x977 - x978
-    x980 = R_2*x35
-    x981 = R_1*x54
-    x982 = x980 - x981
-    x983 = R_2*x27
-    x984 = R_1*x21
-    x985 = x983 - x984
-    x986 = R_5*x52
-    x987 = R_4*x36
-    x988 = x986 - x987
-    x989 = R_5*x35
-    x990 = R_4*x54
-    x991 = x989 - x990
-    x992 = R_5*x27
-    x993 = R_4*x21
-    x994 = x992 - x993
-    x995 = R_8*x52
-    x996 = R_7*x36
-    x997 = x995 - x996
-    x998 = R_8*x35
-    x999 = R_7*x54
-    x1000 = x998 - x999
-    x1001 = R_8*x27
-    x1002 = R_7*x21
-    x1003 = x1001 - x1002
-    x1004 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x1005 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x1006 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x1007 = -J_01*x946 - J_01*x947 - J_01*x948 - J_02*x943 - J_02*x944 - J_02*x945 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x1004 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1006 + x1000*x302 + x1003*x265 + x251*x985 + x258*x994 + x272*x979 + x278*x982 + x284*x988 + x290*x991 + x296*x997 + x330*x954 + x349*x955 + x353*x953 - x711 + x724
-    del x943, x944, x945, x946, x947, x948, x953, x954, x955
-    x1008 = x1007*x740 + x330*x675 + x409*x669 + x454*x671 + x694*x976 + x710*x956
-    x1009 = x1008*x742
-    x1010 = -R_0*x28
-    x1011 = -x1010 - x977
-    del x977
-    x1012 = -R_0*x22
-    x1013 = -x1012 - x980
-    del x980
-    x1014 = -R_0*x68
-    x1015 = -x1014 - x983
-    del x983
-    x1016 = -R_3*x28
-    x1017 = -x1016 - x986
-    del x986
-    x1018 = -R_3*x22
-    x1019 = -x1018 - x989
-    del x989
-    x1020 = -R_3*x68
-    x1021 = -x1020 - x992
-    del x992
-    x1022 = -R_6*x28
-    x1023 = -x1022 - x995
-    del x995
-    x1024 = -R_6*x22
-    x1025 = -x1024 - x998
-    del x998
-    x1026 = -R_6*x68
-    x1027 = -x1001 - x1026
-    del x1001
-    x1028 = x197*x309
-    x1029 = x216*x315
-    x1030 = x234*x321
-    x1031 = x308*x310
-    x1032 = x314*x316
-    x1033 = x320*x322
-    x1034 = -J_01*x142 - J_12*x181
-    x1035 = -J_01*x151 - J_12*x186
-    x1036 = -J_01*x154 - J_12*x191
-    x1037 = -x327 - x434
-    del x327, x434
-    x1038 = x346 - x347 - x5 - x7
-    del x5, x7, x346, x347
-    x1039 = Jinv_01*x1038 + Jinv_11*x1037 + Jinv_12*x456
-    x1040 = Jinv_02*x1038 + Jinv_12*x1037 + Jinv_22*x456
-    x1041 = Jinv_00*x1038 + Jinv_01*x1037 + Jinv_02*x456
-    del x456, x1037, x1038
-    x1042 = -J_01*x1028 - J_01*x1029 - J_01*x1030 - J_12*x1031 - J_12*x1032 - J_12*x1033 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x1034 + i_Omega_d_dot_1*x1035 + i_Omega_d_dot_2*x1036 + x1011*x272 + x1013*x278 + x1015*x251 + x1017*x284 + x1019*x290 + x1021*x258 + x1023*x296 + x1025*x302 + x1027*x265 + x1039*x388 + x1040*x406 + x1041*x409 + x711 - x756
-    del x711
-    x1043 = J_22*R_0*W0_2 - R_2*x36
-    x1044 = J_02*R_2
-    x1045 = J_22*R_0*W0_1 - W0_1*x1044
-    x1046 = J_22*R_0*W0_0 - R_2*x21
-    x1047 = J_22*R_3*W0_2 - R_5*x36
-    x1048 = J_02*R_5
-    x1049 = J_22*R_3*W0_1 - W0_1*x1048
-    x1050 = J_22*R_3*W0_0 - R_5*x21
-    x1051 = J_22*R_6*W0_2 - R_8*x36
-    x1052 = J_02*R_8
-    x1053 = J_22*R_6*W0_1 - W0_1*x1052
-    x1054 = J_22*R_6*W0_0 - R_8*x21
-    x1055 = -J_02*x142 - J_22*x181
-    del x181
-    x1056 = -J_02*x151 - J_22*x186
-    del x186
-    x1057 = -J_02*x154 - J_22*x191
-    del x191
-    x1058 = -J_02*x1028 - J_02*x1029 - J_02*x1030 - J_22*x1031 - J_22*x1032 - J_22*x1033 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1055 + i_Omega_d_dot_1*x1056 + i_Omega_d_dot_2*x1057 + i_Omega_dot_0*x928 + x1039*x457 + x1040*x436 + x1041*x454 + x1043*x272 + x1045*x278 + x1046*x251 + x1047*x284 + x1049*x290 + x1050*x258 + x1051*x296 + x1053*x302 + x1054*x265 - x752 - 2.0*x787
-    del x928
-    x1059 = -J_11 - x957
-    del x957
-    x1060 = J_00*W0_2
-    x1061 = J_02*R_0*W0_2 - R_2*x1060
-    x1062 = J_00*W0_1
-    x1063 = J_02*R_0*W0_1 - R_2*x1062
-    x1064 = J_02*R_0*W0_0 - R_2*x37
-    x1065 = J_02*R_3*W0_2 - R_5*x1060
-    x1066 = J_02*R_3*W0_1 - R_5*x1062
-    x1067 = J_02*R_3*W0_0 - R_5*x37
-    x1068 = J_02*R_6*W0_2 - R_8*x1060
-    x1069 = J_02*R_6*W0_1 - R_8*x1062
-    x1070 = J_02*R_6*W0_0 - R_8*x37
-    x1071 = -J_00*x142 - x410
-    del x142, x410
-    x1072 = -J_00*x151 - x412
-    del x151, x412
-    x1073 = -J_00*x154 - x414
-    del x154, x414
-    x1074 = -J_00*x1028 - J_00*x1029 - J_00*x1030 - J_02*x1031 - J_02*x1032 - J_02*x1033 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1071 + i_Omega_d_dot_1*x1072 + i_Omega_d_dot_2*x1073 + i_Omega_dot_2*x1059 + x1039*x349 + x1040*x353 + x1041*x330 + x1061*x272 + x1063*x278 + x1064*x251 + x1065*x284 + x1066*x290 + x1067*x258 + x1068*x296 + x1069*x302 + x1070*x265 + 2.0*x686 + x777
-    del x686, x777, x1028, x1029, x1030, x1031, x1032, x1033, x1039, x1040, x1041
-    x1075 = x1042*x694 + x1058*x710 + x1074*x740 + x349*x675 + x388*x669 + x457*x671
-    x1076 = x1075*x742
-    x1077 = x1010 + x978
-    del x978, x1010
-    x1078 = x1012 + x981
-    del x981, x1012
-    x1079 = x1014 + x984
-    del x984, x1014
-    x1080 = x1016 + x987
-    del x987, x1016
-    x1081 = x1018 + x990
-    del x990, x1018
-    x1082 = x1020 + x993
-    del x993, x1020
-    x1083 = x1022 + x996
-    del x996, x1022
-    x1084 = x1024 + x999
-    del x999, x1024
-    x1085 = x1002 + x1026
-    del x1002, x1026
-    x1086 = x308*x309
-    del x309
-    x1087 = x314*x315
-    del x315
-    x1088 = x320*x321
-    del x321
-    x1089 = x209*x310
-    del x310
-    x1090 = x227*x316
-    del x316
-    x1091 = x245*x322
-    del x322
-    x1092 = -J_02*x182 - J_12*x133
-    x1093 = -J_02*x187 - J_12*x137
-    x1094 = -J_02*x192 - J_12*x141
-    x1095 = -x405
-    del x405
-    x1096 = Jinv_02*x352 + Jinv_12*x1095 + Jinv_22*x435
-    x1097 = Jinv_00*x352 + Jinv_01*x1095 + Jinv_02*x435
-    x1098 = Jinv_01*x352 + Jinv_11*x1095 + Jinv_12*x435
-    del x352, x435, x1095
-    x1099 = -J_02*x1089 - J_02*x1090 - J_02*x1091 - J_12*x1086 - J_12*x1087 - J_12*x1088 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1092 + i_Omega_d_dot_1*x1093 + i_Omega_d_dot_2*x1094 + x1077*x272 + x1078*x278 + x1079*x251 + x1080*x284 + x1081*x290 + x1082*x258 + x1083*x296 + x1084*x302 + x1085*x265 + x1096*x436 + x1097*x454 + x1098*x457 - x724 + x756
-    del x724, x756
-    x1100 = J_01*R_1
-    x1101 = -R_0*x959 + W0_2*x1100
-    x1102 = -R_0*x29 + R_1*x35
-    x1103 = -R_0*x962 + R_1*x27
-    x1104 = J_01*R_4
-    x1105 = -R_3*x959 + W0_2*x1104
-    x1106 = -R_3*x29 + R_4*x35
-    x1107 = -R_3*x962 + R_4*x27
-    x1108 = J_01*R_7
-    x1109 = -R_6*x959 + W0_2*x1108
-    x1110 = -R_6*x29 + R_7*x35
-    x1111 = -R_6*x962 + R_7*x27
-    x1112 = -J_11*x133 - x183
-    del x183
-    x1113 = -J_11*x137 - x188
-    del x188
-    x1114 = -J_11*x141 - x193
-    del x193
-    x1115 = -J_01*x1089 - J_01*x1090 - J_01*x1091 - J_11*x1086 - J_11*x1087 - J_11*x1088 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1112 + i_Omega_d_dot_1*x1113 + i_Omega_d_dot_2*x1114 + i_Omega_dot_0*x958 + x1096*x406 + x1097*x409 + x1098*x388 + x1101*x272 + x1102*x278 + x1103*x251 + x1105*x284 + x1106*x290 + x1107*x258 + x1109*x296 + x1110*x302 + x1111*x265 + 2.0*x752 + x787
-    del x752, x787, x958
-    x1116 = J_01*R_0
-    x1117 = R_1*x1060 - W0_2*x1116
-    x1118 = -R_0*x35 + R_1*x1062
-    x1119 = -R_0*x27 + R_1*x37
-    x1120 = J_01*R_3
-    x1121 = R_4*x1060 - W0_2*x1120
-    x1122 = -R_3*x35 + R_4*x1062
-    x1123 = -R_3*x27 + R_4*x37
-    x1124 = J_01*R_6
-    x1125 = R_7*x1060 - W0_2*x1124
-    x1126 = -R_6*x35 + R_7*x1062
-    x1127 = -R_6*x27 + R_7*x37
-    x1128 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1129 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1130 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1131 = -J_00*x1089 - J_00*x1090 - J_00*x1091 - J_01*x1086 - J_01*x1087 - J_01*x1088 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1128 + i_Omega_d_dot_1*x1129 + i_Omega_d_dot_2*x1130 + i_Omega_dot_1*x1059 + x1096*x353 + x1097*x330 + x1098*x349 + x1117*x272 + x1118*x278 + x1119*x251 + x1121*x284 + x1122*x290 + x1123*x258 + x1125*x296 + x1126*x302 + x1127*x265 - 2.0*x705 - x804
-    del x705, x804, x1059, x1086, x1087, x1088, x1089, x1090, x1091, x1096, x1097, x1098
-    x1132 = x1099*x710 + x1115*x694 + x1131*x740 + x353*x675 + x406*x669 + x436*x671
-    x1133 = x1132*x742
-    x1134 = -x495
-    x1135 = x672*(1.0 - x461)
-    del x672
-    x1136 = (0.5)*x665*(2.0 - 2.0*x461)
-    del x461, x665
-    x1137 = numpy.select([x473,True], [0.0,-x1136*x462], default=numpy.nan)
-    del x462
-    x1138 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1139 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1140 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1141 = x1135 + x1137*x668 + x1138*x710 + x1139*x694 + x1140*x740
-    x1142 = x1134 + x1141*x742
-    x1143 = numpy.select([x473,True], [0.0,-x1136*x467], default=numpy.nan)
-    del x467
-    x1144 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1145 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1146 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1147 = x1143*x668 + x1144*x710 + x1145*x694 + x1146*x740
-    x1148 = x1147*x742
-    x1149 = numpy.select([x473,True], [0.0,-x1136*x470], default=numpy.nan)
-    del x470, x473, x1136
-    x1150 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1151 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1152 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1153 = x1149*x668 + x1150*x710 + x1151*x694 + x1152*x740
-    del x668
-    x1154 = x1153*x742
-    x1155 = J_02*R_0 + J_22*R_2 + x963
-    del x963
-    x1156 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1157 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1155 + i_Omega_d_dot_0*x1156 + i_Omega_dot_0*x934 + i_Omega_dot_1*x1046 + i_Omega_dot_2*x1079 + x197*x795 + x209*x749 + x308*x701
-    del x934, x1046, x1079
-    x1158 = J_11*R_1 + x1116 + x932
-    del x932, x1116
-    x1159 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1160 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1158 + i_Omega_d_dot_0*x1159 + i_Omega_dot_0*x964 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1103 + x197*x785 + x209*x768 + x308*x682
-    del x964, x1015, x1103
-    x1161 = J_00*R_0 + x1044 + x1100
-    del x1044, x1100
-    x1162 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1163 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1161 + i_Omega_d_dot_0*x1162 + i_Omega_dot_0*x985 + i_Omega_dot_1*x1064 + i_Omega_dot_2*x1119 + x197*x801 + x209*x774 + x308*x736
-    del x985, x1064, x1119
-    x1164 = x1157*x710 + x1160*x694 + x1163*x740 + x257*x675 + x377*x669 + x426*x671
-    x1165 = x1164*x742
-    x1166 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1155 + i_Omega_d_dot_1*x1156 + i_Omega_dot_0*x931 + i_Omega_dot_1*x1045 + i_Omega_dot_2*x1078 + x197*x794 + x209*x751 + x308*x704
-    del x931, x1045, x1078
-    x1167 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1158 + i_Omega_d_dot_1*x1159 + i_Omega_dot_0*x961 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1102 + x197*x786 + x209*x766 + x308*x684
-    del x961, x1013, x1102
-    x1168 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1161 + i_Omega_d_dot_1*x1162 + i_Omega_dot_0*x982 + i_Omega_dot_1*x1063 + i_Omega_dot_2*x1118 + x197*x802 + x209*x775 + x308*x732
-    del x982, x1063, x1118
-    x1169 = x1166*x710 + x1167*x694 + x1168*x740 + x283*x675 + x372*x669 + x425*x671
-    x1170 = x1169*x742
-    x1171 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1158 + i_Omega_d_dot_2*x1159 + i_Omega_dot_0*x960 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1101 + x197*x784 + x209*x764 + x308*x680
-    del x960, x1011, x1101
-    x1172 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1155 + i_Omega_d_dot_2*x1156 + i_Omega_dot_0*x929 + i_Omega_dot_1*x1043 + i_Omega_dot_2*x1077 + x197*x793 + x209*x748 + x308*x699
-    del x929, x1043, x1077
-    x1173 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1161 + i_Omega_d_dot_2*x1162 + i_Omega_dot_0*x979 + i_Omega_dot_1*x1061 + i_Omega_dot_2*x1117 + x197*x800 + x209*x773 + x308*x728
-    del x979, x1061, x1117
-    x1174 = x1171*x694 + x1172*x710 + x1173*x740 + x277*x675 + x376*x669 + x422*x671
-    x1175 = x1174*x742
-    x1176 = J_02*R_3 + J_22*R_5 + x967
-    del x967
-    x1177 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1178 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1176 + i_Omega_d_dot_0*x1177 + i_Omega_dot_0*x938 + i_Omega_dot_1*x1050 + i_Omega_dot_2*x1082 + x216*x795 + x227*x749 + x314*x701
-    del x938, x1050, x1082
-    x1179 = J_11*R_4 + x1120 + x937
-    del x937, x1120
-    x1180 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1181 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1179 + i_Omega_d_dot_0*x1180 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1107 + x216*x785 + x227*x768 + x314*x682
-    del x968, x1021, x1107
-    x1182 = J_00*R_3 + x1048 + x1104
-    del x1048, x1104
-    x1183 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1184 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1182 + i_Omega_d_dot_0*x1183 + i_Omega_dot_0*x994 + i_Omega_dot_1*x1067 + i_Omega_dot_2*x1123 + x216*x801 + x227*x774 + x314*x736
-    del x994, x1067, x1123
-    x1185 = x1178*x710 + x1181*x694 + x1184*x740 + x264*x675 + x380*x669 + x428*x671
-    x1186 = x1185*x742
-    x1187 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1176 + i_Omega_d_dot_1*x1177 + i_Omega_dot_0*x936 + i_Omega_dot_1*x1049 + i_Omega_dot_2*x1081 + x216*x794 + x227*x751 + x314*x704
-    del x936, x1049, x1081
-    x1188 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1179 + i_Omega_d_dot_1*x1180 + i_Omega_dot_0*x966 + i_Omega_dot_1*x1019 + i_Omega_dot_2*x1106 + x216*x786 + x227*x766 + x314*x684
-    del x966, x1019, x1106
-    x1189 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1182 + i_Omega_d_dot_1*x1183 + i_Omega_dot_0*x991 + i_Omega_dot_1*x1066 + i_Omega_dot_2*x1122 + x216*x802 + x227*x775 + x314*x732
-    del x991, x1066, x1122
-    x1190 = x1187*x710 + x1188*x694 + x1189*x740 + x295*x675 + x373*x669 + x427*x671
-    x1191 = x1190*x742
-    x1192 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1179 + i_Omega_d_dot_2*x1180 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1105 + x216*x784 + x227*x764 + x314*x680
-    del x965, x1017, x1105
-    x1193 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1176 + i_Omega_d_dot_2*x1177 + i_Omega_dot_0*x935 + i_Omega_dot_1*x1047 + i_Omega_dot_2*x1080 + x216*x793 + x227*x748 + x314*x699
-    del x935, x1047, x1080
-    x1194 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1182 + i_Omega_d_dot_2*x1183 + i_Omega_dot_0*x988 + i_Omega_dot_1*x1065 + i_Omega_dot_2*x1121 + x216*x800 + x227*x773 + x314*x728
-    del x988, x1065, x1121
-    x1195 = x1192*x694 + x1193*x710 + x1194*x740 + x289*x675 + x379*x669 + x423*x671
-    x1196 = x1195*x742
-    x1197 = J_02*R_6 + J_22*R_8 + x971
-    del x971
-    x1198 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1199 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1197 + i_Omega_d_dot_0*x1198 + i_Omega_dot_0*x942 + i_Omega_dot_1*x1054 + i_Omega_dot_2*x1085 + x234*x795 + x245*x749 + x320*x701
-    del x701, x749, x795, x942, x1054, x1085
-    x1200 = J_11*R_7 + x1124 + x941
-    del x941, x1124
-    x1201 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1202 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1200 + i_Omega_d_dot_0*x1201 + i_Omega_dot_0*x972 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1111 + x234*x785 + x245*x768 + x320*x682
-    del x682, x768, x785, x972, x1027, x1111
-    x1203 = J_00*R_6 + x1052 + x1108
-    del x1052, x1108
-    x1204 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1205 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1203 + i_Omega_d_dot_0*x1204 + i_Omega_dot_0*x1003 + i_Omega_dot_1*x1070 + i_Omega_dot_2*x1127 + x234*x801 + x245*x774 + x320*x736
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x736, x774, x801, x1003, x1070, x1127
-    x1206 = x1199*x710 + x1202*x694 + x1205*x740 + x271*x675 + x383*x669 + x430*x671
-    x1207 = x1206*x742
-    x1208 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1197 + i_Omega_d_dot_1*x1198 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1053 + i_Omega_dot_2*x1084 + x234*x794 + x245*x751 + x320*x704
-    del x704, x751, x794, x940, x1053, x1084
-    x1209 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1200 + i_Omega_d_dot_1*x1201 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1110 + x234*x786 + x245*x766 + x320*x684
-    del x684, x766, x786, x970, x1025, x1110
-    x1210 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1203 + i_Omega_d_dot_1*x1204 + i_Omega_dot_0*x1000 + i_Omega_dot_1*x1069 + i_Omega_dot_2*x1126 + x234*x802 + x245*x775 + x320*x732
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x732, x775, x802, x1000, x1069, x1126
-    x1211 = x1208*x710 + x1209*x694 + x1210*x740 + x307*x675 + x374*x669 + x429*x671
-    x1212 = x1211*x742
-    x1213 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1200 + i_Omega_d_dot_2*x1201 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1109 + x234*x784 + x245*x764 + x320*x680
-    del x680, x764, x784, x969, x1023, x1109
-    x1214 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1197 + i_Omega_d_dot_2*x1198 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1051 + i_Omega_dot_2*x1083 + x234*x793 + x245*x748 + x320*x699
-    del x699, x748, x793, x939, x1051, x1083
-    x1215 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1203 + i_Omega_d_dot_2*x1204 + i_Omega_dot_0*x997 + i_Omega_dot_1*x1068 + i_Omega_dot_2*x1125 + x234*x800 + x245*x773 + x320*x728
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x728, x773, x800, x997, x1068, x1125
-    x1216 = x1213*x694 + x1214*x710 + x1215*x740 + x301*x675 + x382*x669 + x424*x671
-    x1217 = x1216*x742
-    x1218 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1219 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1220 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1221 = J_02*x308
-    x1222 = J_02*x314
-    x1223 = J_02*x320
-    x1224 = J_12*x209
-    x1225 = J_12*x227
-    x1226 = J_12*x245
-    x1227 = J_22*x197
-    x1228 = J_22*x216
-    x1229 = J_22*x234
-    x1230 = Rd_0*x1221 + Rd_0*x1224 + Rd_0*x1227 + Rd_3*x1222 + Rd_3*x1225 + Rd_3*x1228 + Rd_6*x1223 + Rd_6*x1226 + Rd_6*x1229 + x1155*x251 + x1176*x258 + x1197*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1231 = Rd_1*x1221 + Rd_1*x1224 + Rd_1*x1227 + Rd_4*x1222 + Rd_4*x1225 + Rd_4*x1228 + Rd_7*x1223 + Rd_7*x1226 + Rd_7*x1229 + x1155*x278 + x1176*x290 + x1197*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1232 = Rd_2*x1221 + Rd_2*x1224 + Rd_2*x1227 + Rd_5*x1222 + Rd_5*x1225 + Rd_5*x1228 + Rd_8*x1223 + Rd_8*x1226 + Rd_8*x1229 + x1155*x272 + x1176*x284 + x1197*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1155, x1176, x1197, x1221, x1222, x1223, x1224, x1225, x1226, x1227, x1228, x1229
-    x1233 = J_01*Jinv_02
-    x1234 = 2.0*x1233
-    x1235 = J_02*Jinv_01
-    x1236 = 2.0*x1235
-    x1237 = J_01*Jinv_00
-    x1238 = J_12*Jinv_02
-    x1239 = -x80
-    del x80
-    x1240 = -x1239 - x58
-    x1241 = x1237 - x1238 + x1240*x62
-    x1242 = J_12*Jinv_01
-    x1243 = J_02*Jinv_00
-    x1244 = x58 - x75
-    del x58
-    x1245 = x1242 - x1243 + x1244*x66
-    x1246 = x116*x77
-    x1247 = x125*x84
-    x1248 = J_01*W1_2
-    x1249 = J_02*W1_1
-    x1250 = x1248 - x1249
-    x1251 = J_00*W1_2
-    x1252 = -x1251 + 2.0*x88 + x91
-    del x91
-    x1253 = J_00*W1_1
-    x1254 = x1253 - 2.0*x94 - x97
-    del x97
-    x1255 = x1250*x57 + x1252*x62 + x1254*x66
-    x1256 = x1241*x51 + x1245*x49 + x1246 + x1247 + x1255 + x47*(-x1234 + x1236) + (x67*x67)
-    x1257 = J_01*Jinv_12
-    x1258 = 2.0*x1257
-    x1259 = 2.0*J_02*Jinv_11
-    x1260 = J_01*Jinv_01
-    x1261 = J_12*Jinv_12
-    x1262 = x114*x1240 + x1260 - x1261
-    x1263 = J_12*Jinv_11
-    x1264 = x115*x1244 - x1235 + x1263
-    x1265 = x114*x1252 + x115*x1254 + x1250*x62
-    x1266 = x1265 + x574
-    x1267 = x116*x117 + x116*x67 + x118*x125 + x1262*x51 + x1264*x49 + x1266 + x47*(-x1258 + x1259)
-    x1268 = 2.0*J_01*Jinv_22
-    x1269 = J_02*Jinv_12
-    x1270 = 2.0*x1269
-    x1271 = J_12*Jinv_22
-    x1272 = x115*x1240 + x1233 - x1271
-    del x1240
-    x1273 = J_02*Jinv_02
-    x1274 = x124*x1244 + x1261 - x1273
-    del x1244
-    x1275 = -x572
-    x1276 = x115*x1252 + x124*x1254 + x1250*x66
-    del x1252, x1254
-    x1277 = x1275 + x1276
-    x1278 = x116*x126 + x125*x127 + x125*x67 + x1272*x51 + x1274*x49 + x1277 + x47*(-x1268 + x1270)
-    x1279 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x949 + i_Omega_dot_1*x1055 + i_Omega_dot_2*x1092 + x1156*x251 + x116*x1231 + x1177*x258 + x1198*x265 + x1230*x67 + x1232*x125 + x1256*x411 + x1267*x413 + x1278*x415 + x197*x790 + x209*x744 + x216*x858 + x227*x836 + x234*x918 + x245*x896 + x308*x695 + x314*x816 + x320*x876
-    del x695, x744, x790, x816, x836, x858, x876, x896, x918, x949, x1055, x1092
-    x1280 = J_01*x308
-    x1281 = J_01*x314
-    x1282 = J_01*x320
-    x1283 = J_11*x209
-    x1284 = J_11*x227
-    x1285 = J_11*x245
-    x1286 = J_12*x197
-    x1287 = J_12*x216
-    x1288 = J_12*x234
-    x1289 = Rd_0*x1280 + Rd_0*x1283 + Rd_0*x1286 + Rd_3*x1281 + Rd_3*x1284 + Rd_3*x1287 + Rd_6*x1282 + Rd_6*x1285 + Rd_6*x1288 + x1158*x251 + x1179*x258 + x1200*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1290 = Rd_1*x1280 + Rd_1*x1283 + Rd_1*x1286 + Rd_4*x1281 + Rd_4*x1284 + Rd_4*x1287 + Rd_7*x1282 + Rd_7*x1285 + Rd_7*x1288 + x1158*x278 + x1179*x290 + x1200*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1291 = Rd_2*x1280 + Rd_2*x1283 + Rd_2*x1286 + Rd_5*x1281 + Rd_5*x1284 + Rd_5*x1287 + Rd_8*x1282 + Rd_8*x1285 + Rd_8*x1288 + x1158*x272 + x1179*x284 + x1200*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1158, x1179, x1200, x1280, x1281, x1282, x1283, x1284, x1285, x1286, x1287, x1288
-    x1292 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x973 + i_Omega_dot_1*x1034 + i_Omega_dot_2*x1112 + x1159*x251 + x116*x1290 + x1180*x258 + x1201*x265 + x125*x1291 + x1256*x355 + x1267*x357 + x1278*x359 + x1289*x67 + x197*x781 + x209*x758 + x216*x854 + x227*x842 + x234*x914 + x245*x902 + x308*x676 + x314*x808 + x320*x868
-    del x676, x758, x781, x808, x842, x854, x868, x902, x914, x973, x1034, x1112
-    x1293 = J_00*x308
-    x1294 = J_00*x314
-    x1295 = J_00*x320
-    x1296 = J_01*x209
-    x1297 = J_01*x227
-    x1298 = J_01*x245
-    x1299 = J_02*x197
-    x1300 = J_02*x216
-    x1301 = J_02*x234
-    x1302 = Rd_0*x1293 + Rd_0*x1296 + Rd_0*x1299 + Rd_3*x1294 + Rd_3*x1297 + Rd_3*x1300 + Rd_6*x1295 + Rd_6*x1298 + Rd_6*x1301 + x1161*x251 + x1182*x258 + x1203*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1303 = Rd_1*x1293 + Rd_1*x1296 + Rd_1*x1299 + Rd_4*x1294 + Rd_4*x1297 + Rd_4*x1300 + Rd_7*x1295 + Rd_7*x1298 + Rd_7*x1301 + x1161*x278 + x1182*x290 + x1203*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1304 = Rd_2*x1293 + Rd_2*x1296 + Rd_2*x1299 + Rd_5*x1294 + Rd_5*x1297 + Rd_5*x1300 + Rd_8*x1295 + Rd_8*x1298 + Rd_8*x1301 + x1161*x272 + x1182*x284 + x1203*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1161, x1182, x1203, x1293, x1294, x1295, x1296, x1297, x1298, x1299, x1300, x1301
-    x1305 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x1004 + i_Omega_dot_1*x1071 + i_Omega_dot_2*x1128 + x116*x1303 + x1162*x251 + x1183*x258 + x1204*x265 + x125*x1304 + x1256*x185 + x1267*x190 + x1278*x195 + x1302*x67 + x197*x797 + x209*x770 + x216*x862 + x227*x848 + x234*x922 + x245*x908 + x308*x715 + x314*x824 + x320*x884
-    del x251, x258, x265, x715, x770, x797, x824, x848, x862, x884, x908, x922, x1004, x1071, x1128, x1256, x1267, x1278
-    x1306 = x1218*x669 + x1219*x671 + x1220*x675 + x1279*x710 + x1292*x694 + x1305*x740
-    x1307 = x1306*x742
-    x1308 = x117*x357 + x126*x359 + x355*x77 - x398
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x153, x154, x155
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    x208 = numpy.sqrt(x207)
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208
+    x211 = x194*x203
+    x212 = x194*x206
+    x213 = Jp_01*Omega_0
+    x214 = Jp_12*Omega_2
+    x215 = Jp_11*Omega_1
+    x216 = x214 + x215
+    x218 = Jp_02*Omega_0
+    x219 = Jp_12*Omega_1
+    x220 = Jp_22*Omega_2
+    x221 = x219 + x220
+    x224 = Jp_01*Omega_1
+    x225 = Jp_02*Omega_2
+    x226 = Jp_00*Omega_0
+    x227 = x225 + x226
+    x231 = -Omega_1*R_2 + Omega_2*R_1
+    x232 = Omega_0*R_2 - Omega_2*R_0
+    x233 = -Omega_0*R_1 + Omega_1*R_0
+    x234 = -Omega_1*R_5 + Omega_2*R_4
+    x235 = Omega_0*R_5 - Omega_2*R_3
+    x236 = -Omega_0*R_4 + Omega_1*R_3
+    x237 = -Omega_1*R_8 + Omega_2*R_7
+    x238 = Omega_0*R_8 - Omega_2*R_6
+    x239 = -Omega_0*R_7 + Omega_1*R_6
+    x240 = (1.0/(C_p))
+    i_M_0 = x199*x210
+    x241 = K_p*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x243 = K_p*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    x245 = K_p*i_M_2 + x204
+    del x204
+    x247 = Jinv_02*tau_0
+    x248 = Jinv_12*tau_1
+    x249 = Jinv_22*tau_2
+    x250 = x247 + x248 + x249
+    x251 = Jinv_01*tau_0
+    x252 = Jinv_11*tau_1
+    x253 = Jinv_12*tau_2
+    x254 = x251 + x252 + x253
+    x255 = Jinv_00*tau_0
+    x256 = Jinv_01*tau_1
+    x257 = Jinv_02*tau_2
+    x258 = x255 + x256 + x257
+    x259 = J_02*x258
+    x260 = J_12*x254
+    x261 = J_22*x250
+    x262 = x260 + x261
+    x263 = x259 + x262
+    x264 = J_01*x258
+    x265 = J_11*x254
+    x266 = J_12*x250
+    x267 = x265 + x266
+    x268 = x264 + x267
+    x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9
+    x270 = J_01*x254
+    x271 = J_00*x258
+    x272 = J_02*x250
+    x273 = x271 + x272
+    x274 = x270 + x273
+    x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9
+    del x263
+    x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4
+    del x268, x274
+    x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (0.5)*Omega_1*x250 - 0.5*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66
+    x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 0.5*Omega_0*x250 + (0.5)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62
+    x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (0.5)*Omega_0*x254 - 0.5*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66
+    del x241, x243, x245, x269, x275, x276
+    x280 = J_00*x277 + J_01*x278 + J_02*x279
+    x281 = J_01*x277 + J_11*x278 + J_12*x279
+    x282 = J_02*x277 + J_12*x278 + J_22*x279
+    x284 = J_00*i_M_0
+    x285 = J_01*i_M_1
+    x286 = J_02*i_M_2
+    x287 = J_01*i_M_0
+    x288 = J_11*i_M_1
+    x289 = J_12*i_M_2
+    x290 = J_02*i_M_0
+    del i_M_0
+    x291 = J_12*i_M_1
+    del i_M_1
+    x292 = J_22*i_M_2
+    del i_M_2
+    x294 = Rd_1*W0_2 - Rd_2*W0_1
+    x295 = -Rd_0*W0_2 + Rd_2*W0_0
+    x296 = Rd_0*W0_1 - Rd_1*W0_0
+    x297 = Rd_4*W0_2 - Rd_5*W0_1
+    x298 = -Rd_3*W0_2 + Rd_5*W0_0
+    x299 = Rd_3*W0_1 - Rd_4*W0_0
+    x300 = Rd_7*W0_2 - Rd_8*W0_1
+    x301 = -Rd_6*W0_2 + Rd_8*W0_0
+    x302 = Rd_6*W0_1 - Rd_7*W0_0
+    x303 = (0.5)*W0_1
+    x304 = (0.5)*W0_2
+    x305 = -x128 + x129
+    x306 = W0_2*W1_0 - x119
+    x307 = J_02*W2_0
+    x308 = J_12*W2_1
+    x309 = J_22*W2_2
+    x310 = x308 + x309
+    x312 = J_01*W2_0
+    x313 = J_11*W2_1
+    x314 = J_12*W2_2
+    x315 = x313 + x314
+    x318 = J_01*W2_1
+    x319 = J_00*W2_0
+    x320 = J_02*W2_2
+    x321 = x319 + x320
+    x325 = -x50
+    del x50
+    x326 = (0.5)*W1_1
+    x327 = -x48
+    del x48
+    x328 = (0.5)*W1_2
+    x329 = -x85 + x86
+    x330 = J_02*x329
+    x331 = J_12*x306
+    x332 = J_22*x305
+    x333 = x331 + x332
+    x335 = J_01*x329
+    x336 = J_11*x306
+    x337 = J_12*x305
+    x338 = x336 + x337
+    x341 = J_01*x306
+    x342 = J_00*x329
+    x343 = J_02*x305
+    x344 = x342 + x343
+    x348 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x349 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x350 = -x46
+    del x46
+    x351 = J_02*x350
+    x352 = J_12*x327
+    x353 = J_22*x325
+    x354 = x352 + x353
+    x356 = J_01*x350
+    x357 = J_11*x327
+    x358 = J_12*x325
+    x359 = x357 + x358
+    x362 = J_01*x327
+    x363 = J_00*x350
+    x364 = J_02*x325
+    x365 = x363 + x364
+    x369 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x370 = J_02*x369
+    x371 = J_12*x349
+    x372 = J_22*x348
+    x373 = x371 + x372
+    x375 = J_01*x369
+    x376 = J_11*x349
+    x377 = J_12*x348
+    x378 = x376 + x377
+    x381 = J_01*x349
+    x382 = J_00*x369
+    x383 = J_02*x348
+    x384 = x382 + x383
+    x389 = (0.5)*W0_0
+    x390 = (0.5)*W1_0
+    x395 = -Omega_1
+    x396 = -Omega_2
+    x397 = -Omega_0
+    x398 = Jp_01*Omega_2
+    x399 = Jp_02*Omega_1
+    x400 = x398 - x399
+    x401 = -Jp_00*Omega_2 + 2.0*x218 + x221
+    del x221
+    x402 = Jp_00*Omega_1 - 2.0*x213 - x216
+    del x216
+    x403 = Jpinv_00*x400 + Jpinv_01*x401 + Jpinv_02*x402
+    x404 = -Jp_12*Omega_0
+    x405 = -x398 - x404
     del x398
-    x1309 = x117*x413 + x126*x415 + x411*x77 - x446
+    x406 = -Jp_11*Omega_0 + 2.0*x224 + x227
+    del x227
+    x407 = Jp_11*Omega_2 - x218 - 2.0*x219 - x220
+    del x218, x219, x220
+    x408 = Jpinv_00*x407 + Jpinv_01*x405 + Jpinv_02*x406
+    x409 = x399 + x404
+    del x399, x404
+    x410 = -Jp_22*Omega_1 + x213 + 2.0*x214 + x215
+    del x213, x214, x215
+    x411 = Jp_22*Omega_0 - x224 - 2.0*x225 - x226
+    del x224, x225, x226
+    x412 = Jpinv_00*x410 + Jpinv_01*x411 + Jpinv_02*x409
+    x413 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
+    x414 = Jpinv_01*x400 + Jpinv_11*x401 + Jpinv_12*x402
+    x415 = Jpinv_01*x407 + Jpinv_11*x405 + Jpinv_12*x406
+    x416 = Jpinv_01*x410 + Jpinv_11*x411 + Jpinv_12*x409
+    x417 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
+    x418 = Jpinv_02*x400 + Jpinv_12*x401 + Jpinv_22*x402
+    del x400, x401, x402
+    x419 = Jpinv_02*x407 + Jpinv_12*x405 + Jpinv_22*x406
+    del x405, x406, x407
+    x420 = Jpinv_02*x410 + Jpinv_12*x411 + Jpinv_22*x409
+    del x409, x410, x411
+    x421 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
+    x422 = Rd_2*x145
+    x423 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x424 = J_01*x423
+    x425 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x426 = x181*x425 + x422 + x424
+    x427 = x200/x207**(1.5)
+    del x200, x207
+    x428 = x197*x427
+    x429 = numpy.select([x209,True], [0.0,-x203*x428], default=numpy.nan)
+    x430 = M_max*x199
+    del x199
+    x431 = x429*x430
+    x432 = Rd_1*x145
+    x433 = J_02*x423
+    x434 = x192*x425 - x432 + x433
+    x435 = numpy.select([x209,True], [0.0,-x206*x428], default=numpy.nan)
+    x436 = x430*x435
+    x437 = J_00*x423 + x169*x425
+    x438 = x194*x210
+    del x194, x210
+    x439 = x197*x438
+    x440 = numpy.select([x209,True], [0.0,-x198*x428], default=numpy.nan)
+    del x428
+    x441 = x430*x440 + x439
+    x442 = J_02*i_Omega_d_ddot_0
+    x443 = i_Omega_d_dot_0*x192 + x442
+    x444 = J_02*i_Omega_d_ddot_1
+    x445 = i_Omega_d_dot_1*x192 + x444
+    x446 = J_02*i_Omega_d_ddot_2
+    x447 = i_Omega_d_dot_2*x192 + x446
+    x448 = J_22*i_Omega_d_dot_0
+    x449 = W0_0*x193
+    x450 = x448 + x449
+    x451 = Omega_1*Rd_0
+    x452 = J_22*i_Omega_d_dot_1
+    x453 = W0_1*x193
+    x454 = x452 + x453
+    x455 = Omega_1*Rd_1
+    x456 = J_22*i_Omega_d_dot_2
+    x457 = W0_2*x193
+    x458 = x456 + x457
+    x459 = Omega_1*Rd_2
+    x460 = J_12*i_Omega_d_dot_1
+    x461 = W0_1*x191
+    x462 = x460 + x461
+    x463 = Omega_2*Rd_1
+    x464 = J_12*i_Omega_d_dot_2
+    x465 = W0_2*x191
+    x466 = x464 + x465
+    x467 = Omega_2*Rd_2
+    x468 = J_12*i_Omega_dot_2
+    x469 = J_22*i_Omega_dot_1 - x468
+    x470 = J_12*i_Omega_d_dot_0
+    x471 = W0_0*x191
+    x472 = x145 + x470 + x471
+    x473 = Omega_2*Rd_0
+    x474 = J_02*i_Omega_d_dot_0
+    x475 = W0_0*x192
+    x476 = x474 + x475
+    x477 = J_02*i_Omega_d_dot_2
+    x478 = W0_2*x192
+    x479 = x477 + x478
+    x480 = -x145
+    x481 = J_02*i_Omega_d_dot_1
+    x482 = W0_1*x192
+    x483 = x480 + x481 + x482
+    x484 = Rd_0*x443 + Rd_1*x445 + Rd_2*x447 + x294*x476 + x295*x483 + x296*x479 + x425*x469 + x450*x451 + x454*x455 + x458*x459 - x462*x463 - x466*x467 - x472*x473
+    x485 = C*x427
+    x486 = numpy.select([x209,True], [0.0,-x206*x485], default=numpy.nan)
+    x487 = x430*x486
+    x488 = J_01*i_Omega_d_ddot_0
+    x489 = i_Omega_d_dot_0*x181 + x488
+    x490 = J_01*i_Omega_d_ddot_1
+    x491 = i_Omega_d_dot_1*x181 + x490
+    x492 = J_01*i_Omega_d_ddot_2
+    x493 = i_Omega_d_dot_2*x181 + x492
+    x494 = W0_1*x180
+    x495 = x460 + x494
+    x496 = W0_2*x180
+    x497 = x464 + x496
+    x498 = J_12*i_Omega_dot_1
+    x499 = -x498
+    x500 = -J_11*i_Omega_dot_2 - x499
+    x501 = J_11*i_Omega_d_dot_0
+    x502 = W0_0*x184
+    x503 = x501 + x502
+    x504 = J_11*i_Omega_d_dot_1
+    x505 = W0_1*x184
+    x506 = x504 + x505
+    x507 = J_11*i_Omega_d_dot_2
+    x508 = W0_2*x184
+    x509 = x507 + x508
+    x510 = W0_0*x180
+    x511 = x470 + x480 + x510
+    x512 = J_01*i_Omega_d_dot_0
+    x513 = W0_0*x181
+    x514 = x512 + x513
+    x515 = J_01*i_Omega_d_dot_1
+    x516 = W0_1*x181
+    x517 = x515 + x516
+    x518 = J_01*i_Omega_d_dot_2
+    x519 = W0_2*x181
+    x520 = x145 + x518 + x519
+    x521 = Rd_0*x489 + Rd_1*x491 + Rd_2*x493 + x294*x514 + x295*x517 + x296*x520 + x425*x500 + x451*x511 + x455*x495 + x459*x497 - x463*x506 - x467*x509 - x473*x503
+    x522 = numpy.select([x209,True], [0.0,-x203*x485], default=numpy.nan)
+    x523 = x430*x522
+    x524 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x169
+    x525 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x169
+    x526 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x169
+    x527 = W0_0*x163
+    x528 = x474 + x527
+    x529 = W0_2*x163
+    x530 = x477 + x529
+    x531 = W0_0*x166
+    x532 = x512 + x531
+    x533 = W0_1*x166
+    x534 = x515 + x533
+    x535 = J_01*i_Omega_dot_2
+    x536 = J_02*i_Omega_dot_1
+    x537 = -x536
+    x538 = -x535 - x537
+    x539 = W0_1*x163
+    x540 = x145 + x481 + x539
+    x541 = W0_2*x166
+    x542 = x480 + x518 + x541
+    del x480
+    x543 = J_00*i_Omega_d_dot_0
+    x544 = W0_0*x169
+    x545 = x543 + x544
+    x546 = J_00*i_Omega_d_dot_1
+    x547 = W0_1*x169
+    x548 = x546 + x547
+    x549 = J_00*i_Omega_d_dot_2
+    x550 = W0_2*x169
+    x551 = x549 + x550
+    x552 = Rd_0*x524 + Rd_1*x525 + Rd_2*x526 + x294*x545 + x295*x548 + x296*x551 + x425*x538 + x451*x528 + x455*x540 + x459*x530 - x463*x534 - x467*x542 - x473*x532
+    x553 = C*x438
+    x554 = numpy.select([x209,True], [0.0,-x198*x485], default=numpy.nan)
+    del x485
+    x555 = x430*x554 + x553
+    x556 = x426*x431 + x434*x436 + x437*x441 + x484*x487 + x521*x523 + x552*x555
+    x557 = K_p*x240
+    x558 = x556*x557
+    x559 = J_11*x423 + x184*x425
+    x560 = Rd_0*x145
+    x561 = J_12*x423
+    x562 = x191*x425 + x560 + x561
+    x563 = x166*x425 - x422 + x424
+    del x422, x424
+    x564 = J_12*i_Omega_d_ddot_0
+    x565 = i_Omega_d_dot_0*x191 + x564
+    x566 = J_12*i_Omega_d_ddot_1
+    x567 = i_Omega_d_dot_1*x191 + x566
+    x568 = J_12*i_Omega_d_ddot_2
+    x569 = i_Omega_d_dot_2*x191 + x568
+    x570 = J_02*i_Omega_dot_2
+    x571 = -J_22*i_Omega_dot_0 + x570
+    x572 = Omega_0*Rd_0
+    x573 = Omega_0*Rd_1
+    x574 = Omega_0*Rd_2
+    x575 = Rd_0*x565 + Rd_1*x567 + Rd_2*x569 + x294*x472 + x295*x462 + x296*x466 + x425*x571 - x450*x572 - x454*x573 - x458*x574 + x463*x483 + x467*x479 + x473*x476
+    x576 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x184
+    x577 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x184
+    x578 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x184
+    x579 = J_12*i_Omega_dot_0
+    x580 = -x579
+    x581 = x535 + x580
+    x582 = Rd_0*x576 + Rd_1*x577 + Rd_2*x578 + x294*x503 + x295*x506 + x296*x509 + x425*x581 + x463*x517 + x467*x520 + x473*x514 - x495*x573 - x497*x574 - x511*x572
+    x583 = i_Omega_d_dot_0*x166 + x488
+    del x488
+    x584 = i_Omega_d_dot_1*x166 + x490
+    del x490
+    x585 = i_Omega_d_dot_2*x166 + x492
+    del x492
+    x586 = J_02*i_Omega_dot_0
+    x587 = J_00*i_Omega_dot_2 - x586
+    x588 = Rd_0*x583 + Rd_1*x584 + Rd_2*x585 + x294*x532 + x295*x534 + x296*x542 + x425*x587 + x463*x548 + x467*x551 + x473*x545 - x528*x572 - x530*x574 - x540*x573
+    del x463, x467, x473
+    x589 = x431*x559 + x436*x562 + x441*x563 + x487*x575 + x523*x582 + x555*x588
+    x590 = x557*x589
+    x591 = J_22*x423 + x193*x425
+    del x423
+    x592 = x180*x425 - x560 + x561
+    del x560, x561
+    x593 = x163*x425 + x432 + x433
+    del x432, x433
+    x594 = i_Omega_d_dot_0*x180 + x564
+    del x564
+    x595 = i_Omega_d_dot_1*x180 + x566
+    del x566
+    x596 = i_Omega_d_dot_2*x180 + x568
+    del x568
+    x597 = J_01*i_Omega_dot_1
+    x598 = J_11*i_Omega_dot_0 - x597
+    x599 = Rd_0*x594 + Rd_1*x595 + Rd_2*x596 + x294*x511 + x295*x495 + x296*x497 + x425*x598 - x451*x514 - x455*x517 - x459*x520 + x503*x572 + x506*x573 + x509*x574
+    x600 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x193
+    del i_Omega_d_ddot_0
+    x601 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x193
+    del i_Omega_d_ddot_1
+    x602 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x193
+    del i_Omega_d_ddot_2
+    x603 = -x536 - x580
+    del x580
+    x604 = Rd_0*x600 + Rd_1*x601 + Rd_2*x602 + x294*x450 + x295*x454 + x296*x458 + x425*x603 - x451*x476 - x455*x483 - x459*x479 + x462*x573 + x466*x574 + x472*x572
+    x605 = i_Omega_d_dot_0*x163 + x442
+    del x442
+    x606 = i_Omega_d_dot_1*x163 + x444
+    del x444
+    x607 = i_Omega_d_dot_2*x163 + x446
     del x446
-    x1310 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1311 = -2.0*x1242
-    x1312 = J_01*Jinv_11
-    x1313 = x1239 + x75
-    del x75, x1239
-    x1314 = x1269 - x1312 + x1313*x62
-    x1315 = x118*x126
-    x1316 = -J_12*W1_0
-    x1317 = x1248 + x1316
-    del x1248
-    x1318 = -x1317
-    x1319 = -J_11*W1_0
-    x1320 = 2.0*x102 + x105 + x1319
+    x608 = J_01*i_Omega_dot_0
+    x609 = -x608
+    x610 = -J_00*i_Omega_dot_1 - x609
+    x611 = Rd_0*x605 + Rd_1*x606 + Rd_2*x607 + x294*x528 + x295*x540 + x296*x530 + x425*x610 - x451*x545 - x455*x548 - x459*x551 + x532*x572 + x534*x573 + x542*x574
+    del x294, x295, x296, x425, x451, x455, x459, x572, x573, x574
+    x612 = x431*x592 + x436*x591 + x441*x593 + x487*x604 + x523*x599 + x555*x611
+    x613 = x557*x612
+    x614 = Rd_5*x145
+    x615 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x616 = J_01*x615
+    x617 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x618 = x181*x617 + x614 + x616
+    x619 = Rd_4*x145
+    x620 = J_02*x615
+    x621 = x192*x617 - x619 + x620
+    x622 = J_00*x615 + x169*x617
+    x623 = Omega_1*Rd_3
+    x624 = Omega_1*Rd_4
+    x625 = Omega_1*Rd_5
+    x626 = Omega_2*Rd_4
+    x627 = Omega_2*Rd_5
+    x628 = Omega_2*Rd_3
+    x629 = Rd_3*x443 + Rd_4*x445 + Rd_5*x447 + x297*x476 + x298*x483 + x299*x479 + x450*x623 + x454*x624 + x458*x625 - x462*x626 - x466*x627 + x469*x617 - x472*x628
+    x630 = Rd_3*x489 + Rd_4*x491 + Rd_5*x493 + x297*x514 + x298*x517 + x299*x520 + x495*x624 + x497*x625 + x500*x617 - x503*x628 - x506*x626 - x509*x627 + x511*x623
+    x631 = Rd_3*x524 + Rd_4*x525 + Rd_5*x526 + x297*x545 + x298*x548 + x299*x551 + x528*x623 + x530*x625 - x532*x628 - x534*x626 + x538*x617 + x540*x624 - x542*x627
+    x632 = x431*x618 + x436*x621 + x441*x622 + x487*x629 + x523*x630 + x555*x631
+    x633 = x557*x632
+    x634 = J_11*x615 + x184*x617
+    x635 = Rd_3*x145
+    x636 = J_12*x615
+    x637 = x191*x617 + x635 + x636
+    x638 = x166*x617 - x614 + x616
+    del x614, x616
+    x639 = Omega_0*Rd_3
+    x640 = Omega_0*Rd_4
+    x641 = Omega_0*Rd_5
+    x642 = Rd_3*x565 + Rd_4*x567 + Rd_5*x569 + x297*x472 + x298*x462 + x299*x466 - x450*x639 - x454*x640 - x458*x641 + x476*x628 + x479*x627 + x483*x626 + x571*x617
+    x643 = Rd_3*x576 + Rd_4*x577 + Rd_5*x578 + x297*x503 + x298*x506 + x299*x509 - x495*x640 - x497*x641 - x511*x639 + x514*x628 + x517*x626 + x520*x627 + x581*x617
+    x644 = Rd_3*x583 + Rd_4*x584 + Rd_5*x585 + x297*x532 + x298*x534 + x299*x542 - x528*x639 - x530*x641 - x540*x640 + x545*x628 + x548*x626 + x551*x627 + x587*x617
+    del x626, x627, x628
+    x645 = x431*x634 + x436*x637 + x441*x638 + x487*x642 + x523*x643 + x555*x644
+    x646 = x557*x645
+    x647 = J_22*x615 + x193*x617
+    del x615
+    x648 = x180*x617 - x635 + x636
+    del x635, x636
+    x649 = x163*x617 + x619 + x620
+    del x619, x620
+    x650 = Rd_3*x594 + Rd_4*x595 + Rd_5*x596 + x297*x511 + x298*x495 + x299*x497 + x503*x639 + x506*x640 + x509*x641 - x514*x623 - x517*x624 - x520*x625 + x598*x617
+    x651 = Rd_3*x600 + Rd_4*x601 + Rd_5*x602 + x297*x450 + x298*x454 + x299*x458 + x462*x640 + x466*x641 + x472*x639 - x476*x623 - x479*x625 - x483*x624 + x603*x617
+    x652 = Rd_3*x605 + Rd_4*x606 + Rd_5*x607 + x297*x528 + x298*x540 + x299*x530 + x532*x639 + x534*x640 + x542*x641 - x545*x623 - x548*x624 - x551*x625 + x610*x617
+    del x297, x298, x299, x617, x623, x624, x625, x639, x640, x641
+    x653 = x431*x648 + x436*x647 + x441*x649 + x487*x651 + x523*x650 + x555*x652
+    x654 = x557*x653
+    x655 = Rd_8*x145
+    x656 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x657 = J_01*x656
+    x658 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x659 = x181*x658 + x655 + x657
+    x660 = Rd_7*x145
+    x661 = J_02*x656
+    x662 = x192*x658 - x660 + x661
+    x663 = J_00*x656 + x169*x658
+    x664 = Omega_1*Rd_6
+    x665 = Omega_1*Rd_7
+    x666 = Omega_1*Rd_8
+    x667 = Omega_2*Rd_7
+    x668 = Omega_2*Rd_8
+    x669 = Omega_2*Rd_6
+    x670 = Rd_6*x443 + Rd_7*x445 + Rd_8*x447 + x300*x476 + x301*x483 + x302*x479 + x450*x664 + x454*x665 + x458*x666 - x462*x667 - x466*x668 + x469*x658 - x472*x669
+    x671 = Rd_6*x489 + Rd_7*x491 + Rd_8*x493 + x300*x514 + x301*x517 + x302*x520 + x495*x665 + x497*x666 + x500*x658 - x503*x669 - x506*x667 - x509*x668 + x511*x664
+    x672 = Rd_6*x524 + Rd_7*x525 + Rd_8*x526 + x300*x545 + x301*x548 + x302*x551 + x528*x664 + x530*x666 - x532*x669 - x534*x667 + x538*x658 + x540*x665 - x542*x668
+    x673 = x431*x659 + x436*x662 + x441*x663 + x487*x670 + x523*x671 + x555*x672
+    x674 = x557*x673
+    x675 = J_11*x656 + x184*x658
+    x676 = Rd_6*x145
+    x677 = J_12*x656
+    x678 = x191*x658 + x676 + x677
+    x679 = x166*x658 - x655 + x657
+    del x655, x657
+    x680 = Omega_0*Rd_6
+    x681 = Omega_0*Rd_7
+    x682 = Omega_0*Rd_8
+    x683 = Rd_6*x565 + Rd_7*x567 + Rd_8*x569 + x300*x472 + x301*x462 + x302*x466 - x450*x680 - x454*x681 - x458*x682 + x476*x669 + x479*x668 + x483*x667 + x571*x658
+    x684 = Rd_6*x576 + Rd_7*x577 + Rd_8*x578 + x300*x503 + x301*x506 + x302*x509 - x495*x681 - x497*x682 - x511*x680 + x514*x669 + x517*x667 + x520*x668 + x581*x658
+    x685 = Rd_6*x583 + Rd_7*x584 + Rd_8*x585 + x300*x532 + x301*x534 + x302*x542 - x528*x680 - x530*x682 - x540*x681 + x545*x669 + x548*x667 + x551*x668 + x587*x658
+    del x667, x668, x669
+    x686 = x431*x675 + x436*x678 + x441*x679 + x487*x683 + x523*x684 + x555*x685
+    x687 = x557*x686
+    x688 = J_22*x656 + x193*x658
+    del x656
+    x689 = x180*x658 - x676 + x677
+    del x676, x677
+    x690 = x163*x658 + x660 + x661
+    del x660, x661
+    x691 = Rd_6*x594 + Rd_7*x595 + Rd_8*x596 + x300*x511 + x301*x495 + x302*x497 + x503*x680 + x506*x681 + x509*x682 - x514*x664 - x517*x665 - x520*x666 + x598*x658
+    x692 = Rd_6*x600 + Rd_7*x601 + Rd_8*x602 + x300*x450 + x301*x454 + x302*x458 + x462*x681 + x466*x682 + x472*x680 - x476*x664 - x479*x666 - x483*x665 + x603*x658
+    x693 = Rd_6*x605 + Rd_7*x606 + Rd_8*x607 + x300*x528 + x301*x540 + x302*x530 + x532*x680 + x534*x681 + x542*x682 - x545*x664 - x548*x665 - x551*x666 + x610*x658
+    del x300, x301, x302, x658, x664, x665, x666, x680, x681, x682
+    x694 = x431*x689 + x436*x688 + x441*x690 + x487*x692 + x523*x691 + x555*x693
+    x695 = x557*x694
+    x696 = -J_00 + J_11
+    x697 = -x187
+    del x187
+    x698 = Jinv_02*x151 + Jinv_12*x177 + Jinv_22*x697
+    x699 = Jinv_00*x151 + Jinv_01*x177 + Jinv_02*x697
+    x700 = Jinv_01*x151 + Jinv_11*x177 + Jinv_12*x697
+    del x151, x177, x697
+    x701 = J_12*x164 - J_22*x167 + i_Omega_dot_1*x696 - i_Q_3*x450 - i_Q_4*x454 - i_Q_5*x458 + i_Q_6*x472 + i_Q_7*x462 + i_Q_8*x466 + x186*x698 + x188*x699 + x190*x700 + x468 + 2.0*x608
+    del x608
+    x702 = -J_22
+    x703 = J_00 + x702
+    x704 = J_11*x164 - J_12*x167 + i_Omega_dot_2*x703 - i_Q_3*x511 - i_Q_4*x495 - i_Q_5*x497 + i_Q_6*x503 + i_Q_7*x506 + i_Q_8*x509 + x173*x700 + x176*x698 + x178*x699 + x499 - 2.0*x586
+    del x499
+    x705 = J_01*x164
+    x706 = J_02*x167
+    x707 = -i_Q_3*x528 - i_Q_4*x540 - i_Q_5*x530 + i_Q_6*x532 + i_Q_7*x534 + i_Q_8*x542 + x152*x699 + x158*x700 + x161*x698 - x535 + x536 + x705 - x706
+    del x535, x536, x698, x699, x700
+    x708 = x152*x441 + x178*x431 + x188*x436 + x487*x701 + x523*x704 + x555*x707
+    x709 = x557*x708
+    x710 = J_12*x170
+    x711 = -x183
+    del x183
+    x712 = -x157
+    del x157
+    x713 = Jinv_00*x712 + Jinv_01*x711 + Jinv_02*x189
+    x714 = Jinv_01*x712 + Jinv_11*x711 + Jinv_12*x189
+    x715 = Jinv_02*x712 + Jinv_12*x711 + Jinv_22*x189
+    del x189, x711, x712
+    x716 = i_Q_0*x511 + i_Q_1*x495 + i_Q_2*x497 - i_Q_6*x514 - i_Q_7*x517 - i_Q_8*x520 + x173*x714 + x176*x715 + x178*x713 + x581 - x705 + x710
+    del x705
+    x717 = -J_02*x164 + J_22*x170 + i_Omega_dot_0*x696 + i_Q_0*x450 + i_Q_1*x454 + i_Q_2*x458 - i_Q_6*x476 - i_Q_7*x483 - i_Q_8*x479 + x186*x715 + x188*x713 + x190*x714 - x570 - 2.0*x597
+    del x696
+    x718 = -J_11 - x702
+    del x702
+    x719 = -J_00*x164 + J_02*x170 + i_Omega_dot_2*x718 + i_Q_0*x528 + i_Q_1*x540 + i_Q_2*x530 - i_Q_6*x545 - i_Q_7*x548 - i_Q_8*x551 + x152*x713 + x158*x714 + x161*x715 + 2.0*x498 + x586
+    del x164, i_Omega_dot_2, x498, x586, x713, x714, x715
+    x720 = x158*x441 + x173*x431 + x190*x436 + x487*x717 + x523*x716 + x555*x719
+    x721 = x557*x720
+    x722 = -x175
+    del x175
+    x723 = Jinv_02*x160 + Jinv_12*x722 + Jinv_22*x185
+    x724 = Jinv_00*x160 + Jinv_01*x722 + Jinv_02*x185
+    x725 = Jinv_01*x160 + Jinv_11*x722 + Jinv_12*x185
+    del x160, x185, x722
+    x726 = -i_Q_0*x472 - i_Q_1*x462 - i_Q_2*x466 + i_Q_3*x476 + i_Q_4*x483 + i_Q_5*x479 + x186*x723 + x188*x724 + x190*x725 + x537 + x579 + x706 - x710
+    del x537, x579, x706, x710
+    x727 = J_01*x167 - J_11*x170 + i_Omega_dot_0*x703 - i_Q_0*x503 - i_Q_1*x506 - i_Q_2*x509 + i_Q_3*x514 + i_Q_4*x517 + i_Q_5*x520 + x173*x725 + x176*x723 + x178*x724 + 2.0*x570 + x597
+    del i_Omega_dot_0, x570, x597, x703
+    x728 = J_00*x167 - J_01*x170 + i_Omega_dot_1*x718 - i_Q_0*x532 - i_Q_1*x534 - i_Q_2*x542 + i_Q_3*x545 + i_Q_4*x548 + i_Q_5*x551 + x152*x724 + x158*x725 + x161*x723 - 2.0*x468 + x609
+    del x167, x170, i_Omega_dot_1, x468, x609, x718, x723, x724, x725
+    x729 = x161*x441 + x176*x431 + x186*x436 + x487*x726 + x523*x727 + x555*x728
+    x730 = x557*x729
+    x731 = -x240
+    x732 = x438*(1.0 - x197)
+    del x438
+    x733 = (0.5)*x427*(2.0 - 2.0*x197)
+    del x197, x427
+    x734 = numpy.select([x209,True], [0.0,-x198*x733], default=numpy.nan)
+    del x198
+    x735 = Jinv_00*x188 + Jinv_01*x190 + Jinv_02*x186
+    x736 = Jinv_00*x178 + Jinv_01*x173 + Jinv_02*x176
+    x737 = Jinv_00*x152 + Jinv_01*x158 + Jinv_02*x161
+    x738 = x430*x734 + x487*x735 + x523*x736 + x555*x737 + x732
+    x739 = x557*x738 + x731
+    x740 = numpy.select([x209,True], [0.0,-x203*x733], default=numpy.nan)
+    del x203
+    x741 = Jinv_01*x188 + Jinv_11*x190 + Jinv_12*x186
+    x742 = Jinv_01*x178 + Jinv_11*x173 + Jinv_12*x176
+    x743 = Jinv_01*x152 + Jinv_11*x158 + Jinv_12*x161
+    x744 = x430*x740 + x487*x741 + x523*x742 + x555*x743
+    x745 = x557*x744
+    x746 = numpy.select([x209,True], [0.0,-x206*x733], default=numpy.nan)
+    del x206, x209, x733
+    x747 = Jinv_02*x188 + Jinv_12*x190 + Jinv_22*x186
+    x748 = Jinv_02*x178 + Jinv_12*x173 + Jinv_22*x176
+    x749 = Jinv_02*x152 + Jinv_12*x158 + Jinv_22*x161
+    x750 = x430*x746 + x487*x747 + x523*x748 + x555*x749
+    del x430
+    x751 = x557*x750
+    x752 = R_2*x145
+    x753 = R_0*x512 + R_0*x513 + R_1*x501 + R_1*x502 + R_2*x470 + R_2*x510 - x752
+    x754 = R_1*x145
+    x755 = R_0*x474 + R_0*x475 + R_1*x470 + R_1*x471 + R_2*x448 + R_2*x449 + x754
+    x756 = R_0*x543 + R_0*x544 + R_1*x512 + R_1*x531 + R_2*x474 + R_2*x527
+    x757 = R_0*W0_0
+    x758 = R_1*W0_0
+    x759 = R_2*W0_0
+    x760 = R_2*W0_1
+    x761 = R_0*W0_2
+    x762 = R_1*W0_1
+    x763 = R_2*W0_2
+    x764 = R_1*W0_2
+    x765 = R_0*W0_1
+    x766 = R_0*x489 + R_1*x576 + R_2*x594 + x231*x514 + x232*x503 + x233*x511 - x495*x763 + x497*x760 + x500*x757 - x506*x764 + x509*x762 - x517*x761 + x520*x765 + x581*x758 + x598*x759
+    x767 = R_0*x443 + R_1*x565 + R_2*x600 + x231*x476 + x232*x472 + x233*x450 - x454*x763 + x458*x760 - x462*x764 + x466*x762 + x469*x757 + x479*x765 - x483*x761 + x571*x758 + x603*x759
+    x768 = R_0*x524 + R_1*x583 + R_2*x605 + x231*x545 + x232*x532 + x233*x528 + x530*x760 - x534*x764 + x538*x757 - x540*x763 + x542*x762 - x548*x761 + x551*x765 + x587*x758 + x610*x759
+    x769 = x431*x753 + x436*x755 + x441*x756 + x487*x767 + x523*x766 + x555*x768
+    x770 = x557*x769
+    x771 = R_0*x515 + R_0*x516 + R_1*x504 + R_1*x505 + R_2*x460 + R_2*x494
+    x772 = R_0*x145
+    x773 = R_0*x481 + R_0*x482 + R_1*x460 + R_1*x461 + R_2*x452 + R_2*x453 - x772
+    x774 = R_0*x546 + R_0*x547 + R_1*x515 + R_1*x533 + R_2*x481 + R_2*x539 + x752
+    del x752
+    x775 = R_0*x445 + R_1*x567 + R_2*x601 + x231*x483 + x232*x462 + x233*x454 + x450*x763 - x458*x759 - x466*x758 + x469*x765 + x472*x764 + x476*x761 - x479*x757 + x571*x762 + x603*x760
+    x776 = R_0*x491 + R_1*x577 + R_2*x595 + x231*x517 + x232*x506 + x233*x495 - x497*x759 + x500*x765 + x503*x764 - x509*x758 + x511*x763 + x514*x761 - x520*x757 + x581*x762 + x598*x760
+    x777 = R_0*x525 + R_1*x584 + R_2*x606 + x231*x548 + x232*x534 + x233*x540 + x528*x763 - x530*x759 + x532*x764 + x538*x765 - x542*x758 + x545*x761 - x551*x757 + x587*x762 + x610*x760
+    x778 = x431*x771 + x436*x773 + x441*x774 + x487*x775 + x523*x776 + x555*x777
+    x779 = x557*x778
+    x780 = R_0*x477 + R_0*x478 + R_1*x464 + R_1*x465 + R_2*x456 + R_2*x457
+    x781 = R_0*x518 + R_0*x519 + R_1*x507 + R_1*x508 + R_2*x464 + R_2*x496 + x772
+    del x772
+    x782 = R_0*x549 + R_0*x550 + R_1*x518 + R_1*x541 + R_2*x477 + R_2*x529 - x754
+    del x754
+    x783 = R_0*x493 + R_1*x578 + R_2*x596 + x231*x520 + x232*x509 + x233*x497 + x495*x759 + x500*x761 - x503*x762 + x506*x758 - x511*x760 - x514*x765 + x517*x757 + x581*x764 + x598*x763
+    x784 = R_0*x447 + R_1*x569 + R_2*x602 + x231*x479 + x232*x466 + x233*x458 - x450*x760 + x454*x759 + x462*x758 + x469*x761 - x472*x762 - x476*x765 + x483*x757 + x571*x764 + x603*x763
+    x785 = R_0*x526 + R_1*x585 + R_2*x607 + x231*x551 + x232*x542 + x233*x530 - x528*x760 - x532*x762 + x534*x758 + x538*x761 + x540*x759 - x545*x765 + x548*x757 + x587*x764 + x610*x763
+    del x231, x232, x233, x757, x758, x759, x760, x761, x762, x763, x764, x765
+    x786 = x431*x781 + x436*x780 + x441*x782 + x487*x784 + x523*x783 + x555*x785
+    x787 = x557*x786
+    x788 = R_5*x145
+    x789 = R_3*x512 + R_3*x513 + R_4*x501 + R_4*x502 + R_5*x470 + R_5*x510 - x788
+    x790 = R_4*x145
+    x791 = R_3*x474 + R_3*x475 + R_4*x470 + R_4*x471 + R_5*x448 + R_5*x449 + x790
+    x792 = R_3*x543 + R_3*x544 + R_4*x512 + R_4*x531 + R_5*x474 + R_5*x527
+    x793 = R_3*W0_0
+    x794 = R_4*W0_0
+    x795 = R_5*W0_0
+    x796 = R_5*W0_1
+    x797 = R_3*W0_2
+    x798 = R_4*W0_1
+    x799 = R_5*W0_2
+    x800 = R_4*W0_2
+    x801 = R_3*W0_1
+    x802 = R_3*x489 + R_4*x576 + R_5*x594 + x234*x514 + x235*x503 + x236*x511 - x495*x799 + x497*x796 + x500*x793 - x506*x800 + x509*x798 - x517*x797 + x520*x801 + x581*x794 + x598*x795
+    x803 = R_3*x443 + R_4*x565 + R_5*x600 + x234*x476 + x235*x472 + x236*x450 - x454*x799 + x458*x796 - x462*x800 + x466*x798 + x469*x793 + x479*x801 - x483*x797 + x571*x794 + x603*x795
+    x804 = R_3*x524 + R_4*x583 + R_5*x605 + x234*x545 + x235*x532 + x236*x528 + x530*x796 - x534*x800 + x538*x793 - x540*x799 + x542*x798 - x548*x797 + x551*x801 + x587*x794 + x610*x795
+    x805 = x431*x789 + x436*x791 + x441*x792 + x487*x803 + x523*x802 + x555*x804
+    x806 = x557*x805
+    x807 = R_3*x515 + R_3*x516 + R_4*x504 + R_4*x505 + R_5*x460 + R_5*x494
+    x808 = R_3*x145
+    x809 = R_3*x481 + R_3*x482 + R_4*x460 + R_4*x461 + R_5*x452 + R_5*x453 - x808
+    x810 = R_3*x546 + R_3*x547 + R_4*x515 + R_4*x533 + R_5*x481 + R_5*x539 + x788
+    del x788
+    x811 = R_3*x445 + R_4*x567 + R_5*x601 + x234*x483 + x235*x462 + x236*x454 + x450*x799 - x458*x795 - x466*x794 + x469*x801 + x472*x800 + x476*x797 - x479*x793 + x571*x798 + x603*x796
+    x812 = R_3*x491 + R_4*x577 + R_5*x595 + x234*x517 + x235*x506 + x236*x495 - x497*x795 + x500*x801 + x503*x800 - x509*x794 + x511*x799 + x514*x797 - x520*x793 + x581*x798 + x598*x796
+    x813 = R_3*x525 + R_4*x584 + R_5*x606 + x234*x548 + x235*x534 + x236*x540 + x528*x799 - x530*x795 + x532*x800 + x538*x801 - x542*x794 + x545*x797 - x551*x793 + x587*x798 + x610*x796
+    x814 = x431*x807 + x436*x809 + x441*x810 + x487*x811 + x523*x812 + x555*x813
+    x815 = x557*x814
+    x816 = R_3*x477 + R_3*x478 + R_4*x464 + R_4*x465 + R_5*x456 + R_5*x457
+    x817 = R_3*x518 + R_3*x519 + R_4*x507 + R_4*x508 + R_5*x464 + R_5*x496 + x808
+    del x808
+    x818 = R_3*x549 + R_3*x550 + R_4*x518 + R_4*x541 + R_5*x477 + R_5*x529 - x790
+    del x790
+    x819 = R_3*x493 + R_4*x578 + R_5*x596 + x234*x520 + x235*x509 + x236*x497 + x495*x795 + x500*x797 - x503*x798 + x506*x794 - x511*x796 - x514*x801 + x517*x793 + x581*x800 + x598*x799
+    x820 = R_3*x447 + R_4*x569 + R_5*x602 + x234*x479 + x235*x466 + x236*x458 - x450*x796 + x454*x795 + x462*x794 + x469*x797 - x472*x798 - x476*x801 + x483*x793 + x571*x800 + x603*x799
+    x821 = R_3*x526 + R_4*x585 + R_5*x607 + x234*x551 + x235*x542 + x236*x530 - x528*x796 - x532*x798 + x534*x794 + x538*x797 + x540*x795 - x545*x801 + x548*x793 + x587*x800 + x610*x799
+    del x234, x235, x236, x793, x794, x795, x796, x797, x798, x799, x800, x801
+    x822 = x431*x817 + x436*x816 + x441*x818 + x487*x820 + x523*x819 + x555*x821
+    x823 = x557*x822
+    x824 = R_8*x145
+    x825 = R_6*x512 + R_6*x513 + R_7*x501 + R_7*x502 + R_8*x470 + R_8*x510 - x824
+    del x501, x502, x510, x513
+    x826 = R_7*x145
+    x827 = R_6*x474 + R_6*x475 + R_7*x470 + R_7*x471 + R_8*x448 + R_8*x449 + x826
+    del x448, x449, x470, x471, x475
+    x828 = R_6*x543 + R_6*x544 + R_7*x512 + R_7*x531 + R_8*x474 + R_8*x527
+    del x474, x512, x527, x531, x543, x544
+    x829 = R_6*W0_0
+    x830 = R_7*W0_0
+    x831 = R_8*W0_0
+    x832 = R_8*W0_1
+    x833 = R_6*W0_2
+    x834 = R_7*W0_1
+    x835 = R_8*W0_2
+    x836 = R_7*W0_2
+    x837 = R_6*W0_1
+    x838 = R_6*x489 + R_7*x576 + R_8*x594 + x237*x514 + x238*x503 + x239*x511 - x495*x835 + x497*x832 + x500*x829 - x506*x836 + x509*x834 - x517*x833 + x520*x837 + x581*x830 + x598*x831
+    del x489, x576, x594
+    x839 = R_6*x443 + R_7*x565 + R_8*x600 + x237*x476 + x238*x472 + x239*x450 - x454*x835 + x458*x832 - x462*x836 + x466*x834 + x469*x829 + x479*x837 - x483*x833 + x571*x830 + x603*x831
+    del x443, x565, x600
+    x840 = R_6*x524 + R_7*x583 + R_8*x605 + x237*x545 + x238*x532 + x239*x528 + x530*x832 - x534*x836 + x538*x829 - x540*x835 + x542*x834 - x548*x833 + x551*x837 + x587*x830 + x610*x831
+    del x524, x583, x605
+    x841 = x431*x825 + x436*x827 + x441*x828 + x487*x839 + x523*x838 + x555*x840
+    x842 = x557*x841
+    x843 = R_6*x515 + R_6*x516 + R_7*x504 + R_7*x505 + R_8*x460 + R_8*x494
+    del x494, x504, x505, x516
+    x844 = R_6*x145
+    del x145
+    x845 = R_6*x481 + R_6*x482 + R_7*x460 + R_7*x461 + R_8*x452 + R_8*x453 - x844
+    del x452, x453, x460, x461, x482
+    x846 = R_6*x546 + R_6*x547 + R_7*x515 + R_7*x533 + R_8*x481 + R_8*x539 + x824
+    del x481, x515, x533, x539, x546, x547, x824
+    x847 = R_6*x445 + R_7*x567 + R_8*x601 + x237*x483 + x238*x462 + x239*x454 + x450*x835 - x458*x831 - x466*x830 + x469*x837 + x472*x836 + x476*x833 - x479*x829 + x571*x834 + x603*x832
+    del x445, x567, x601
+    x848 = R_6*x491 + R_7*x577 + R_8*x595 + x237*x517 + x238*x506 + x239*x495 - x497*x831 + x500*x837 + x503*x836 - x509*x830 + x511*x835 + x514*x833 - x520*x829 + x581*x834 + x598*x832
+    del x491, x577, x595
+    x849 = R_6*x525 + R_7*x584 + R_8*x606 + x237*x548 + x238*x534 + x239*x540 + x528*x835 - x530*x831 + x532*x836 + x538*x837 - x542*x830 + x545*x833 - x551*x829 + x587*x834 + x610*x832
+    del x525, x584, x606
+    x850 = x431*x843 + x436*x845 + x441*x846 + x487*x847 + x523*x848 + x555*x849
+    x851 = x557*x850
+    x852 = R_6*x477 + R_6*x478 + R_7*x464 + R_7*x465 + R_8*x456 + R_8*x457
+    del x456, x457, x465, x478
+    x853 = R_6*x518 + R_6*x519 + R_7*x507 + R_7*x508 + R_8*x464 + R_8*x496 + x844
+    del x464, x496, x507, x508, x519, x844
+    x854 = R_6*x549 + R_6*x550 + R_7*x518 + R_7*x541 + R_8*x477 + R_8*x529 - x826
+    del x477, x518, x529, x541, x549, x550, x826
+    x855 = R_6*x493 + R_7*x578 + R_8*x596 + x237*x520 + x238*x509 + x239*x497 + x495*x831 + x500*x833 - x503*x834 + x506*x830 - x511*x832 - x514*x837 + x517*x829 + x581*x836 + x598*x835
+    del x493, x578, x596
+    x856 = R_6*x447 + R_7*x569 + R_8*x602 + x237*x479 + x238*x466 + x239*x458 - x450*x832 + x454*x831 + x462*x830 + x469*x833 - x472*x834 - x476*x837 + x483*x829 + x571*x836 + x603*x835
+    del x447, x569, x602
+    x857 = R_6*x526 + R_7*x585 + R_8*x607 + x237*x551 + x238*x542 + x239*x530 - x528*x832 - x532*x834 + x534*x830 + x538*x833 + x540*x831 - x545*x837 + x548*x829 + x587*x836 + x610*x835
+    del x237, x238, x239, x526, x585, x607, x829, x830, x831, x832, x833, x834, x835, x836, x837
+    x858 = x431*x853 + x436*x852 + x441*x854 + x487*x856 + x523*x855 + x555*x857
+    x859 = x557*x858
+    x860 = i_Q_0*x67 + i_Q_1*x116 + i_Q_2*x125
+    x861 = i_Q_3*x67 + i_Q_4*x116 + i_Q_5*x125
+    x862 = i_Q_6*x67 + i_Q_7*x116 + i_Q_8*x125
+    x863 = i_Q_0*x181 + i_Q_3*x184 + i_Q_6*x180
+    x864 = J_01*x860 + J_11*x861 + J_12*x862 + x863
+    x865 = i_Q_0*x192 + i_Q_3*x191 + i_Q_6*x193
+    x866 = J_02*x860 + J_12*x861 + J_22*x862 + x865
+    x867 = i_Q_0*x169 + i_Q_3*x166 + i_Q_6*x163
+    x868 = J_00*x860 + J_01*x861 + J_02*x862 + x867
+    del x860, x861, x862
+    x869 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x863
+    del x863
+    x870 = i_Q_1*x181 + i_Q_4*x184 + i_Q_7*x180
+    x871 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x870
+    x872 = i_Q_2*x181 + i_Q_5*x184 + i_Q_8*x180
+    x873 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x872
+    x874 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x875 = J_01*Jinv_02
+    x876 = 2.0*x875
+    x877 = J_02*Jinv_01
+    x878 = 2.0*x877
+    x879 = J_01*Jinv_00
+    x880 = J_12*Jinv_02
+    x881 = -x80
+    del x80
+    x882 = -x58 - x881
+    x883 = x62*x882 + x879 - x880
+    x884 = J_12*Jinv_01
+    x885 = J_02*Jinv_00
+    x886 = x58 - x75
+    del x58
+    x887 = x66*x886 + x884 - x885
+    x888 = x116*x77
+    x889 = x125*x84
+    x890 = J_01*W1_2
+    x891 = J_02*W1_1
+    x892 = x890 - x891
+    x893 = J_00*W1_2
+    x894 = 2.0*x88 - x893 + x91
+    del x91
+    x895 = J_00*W1_1
+    x896 = x895 - 2.0*x94 - x97
+    del x97
+    x897 = x57*x892 + x62*x894 + x66*x896
+    x898 = x47*(-x876 + x878) + x49*x887 + x51*x883 + (x67*x67) + x888 + x889 + x897
+    x899 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x900 = J_01*Jinv_12
+    x901 = 2.0*x900
+    x902 = 2.0*J_02*Jinv_11
+    x903 = J_01*Jinv_01
+    x904 = J_12*Jinv_12
+    x905 = x114*x882 + x903 - x904
+    x906 = J_12*Jinv_11
+    x907 = x115*x886 - x877 + x906
+    x908 = x114*x894 + x115*x896 + x62*x892
+    x909 = x328 + x908
+    x910 = x116*x117 + x116*x67 + x118*x125 + x47*(-x901 + x902) + x49*x907 + x51*x905 + x909
+    x911 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x912 = 2.0*J_01*Jinv_22
+    x913 = J_02*Jinv_12
+    x914 = 2.0*x913
+    x915 = J_12*Jinv_22
+    x916 = x115*x882 + x875 - x915
+    del x882
+    x917 = J_02*Jinv_02
+    x918 = x124*x886 + x904 - x917
+    del x886
+    x919 = -x326
+    x920 = x115*x894 + x124*x896 + x66*x892
+    del x894, x896
+    x921 = x919 + x920
+    x922 = x116*x126 + x125*x127 + x125*x67 + x47*(-x912 + x914) + x49*x918 + x51*x916 + x921
+    x923 = i_Q_0*x500 - i_Q_1*x520 + i_Q_2*x517 + i_Q_3*x581 - i_Q_4*x509 + i_Q_5*x506 + i_Q_6*x598 - i_Q_7*x497 + i_Q_8*x495 + i_Q_dot_0*x181 + i_Q_dot_3*x184 + i_Q_dot_6*x180 + x116*x871 + x125*x873 + x67*x869 + x874*x898 + x899*x910 + x911*x922
+    x924 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x865
+    del x865
+    x925 = i_Q_1*x192 + i_Q_4*x191 + i_Q_7*x193
+    x926 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x925
+    x927 = i_Q_2*x192 + i_Q_5*x191 + i_Q_8*x193
+    x928 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x927
+    x929 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x930 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x931 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x932 = i_Q_0*x469 - i_Q_1*x479 + i_Q_2*x483 + i_Q_3*x571 - i_Q_4*x466 + i_Q_5*x462 + i_Q_6*x603 - i_Q_7*x458 + i_Q_8*x454 + i_Q_dot_0*x192 + i_Q_dot_3*x191 + i_Q_dot_6*x193 + x116*x926 + x125*x928 + x67*x924 + x898*x929 + x910*x930 + x922*x931
+    x933 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x867
+    del x867
+    x934 = i_Q_1*x169 + i_Q_4*x166 + i_Q_7*x163
+    x935 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x934
+    x936 = i_Q_2*x169 + i_Q_5*x166 + i_Q_8*x163
+    x937 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x936
+    x938 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x939 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x940 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x941 = i_Q_0*x538 - i_Q_1*x551 + i_Q_2*x548 + i_Q_3*x587 - i_Q_4*x542 + i_Q_5*x534 + i_Q_6*x610 - i_Q_7*x530 + i_Q_8*x540 + i_Q_dot_0*x169 + i_Q_dot_3*x166 + i_Q_dot_6*x163 + x116*x935 + x125*x937 + x67*x933 + x898*x938 + x910*x939 + x922*x940
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x898, x910, x922
+    x942 = x431*x864 + x436*x866 + x441*x868 + x487*x932 + x523*x923 + x555*x941
+    x943 = x557*x942
+    x944 = i_Q_0*x77 + i_Q_1*x117 + i_Q_2*x126
+    x945 = i_Q_3*x77 + i_Q_4*x117 + i_Q_5*x126
+    x946 = i_Q_6*x77 + i_Q_7*x117 + i_Q_8*x126
+    x947 = J_01*x944 + J_11*x945 + J_12*x946 + x870
+    del x870
+    x948 = J_02*x944 + J_12*x945 + J_22*x946 + x925
+    del x925
+    x949 = J_00*x944 + J_01*x945 + J_02*x946 + x934
+    del x934, x944, x945, x946
+    x950 = -2.0*x884
+    x951 = J_01*Jinv_11
+    x952 = x75 + x881
+    del x75, x881
+    x953 = x62*x952 + x913 - x951
+    x954 = x118*x126
+    x955 = -J_12*W1_0
+    x956 = x890 + x955
+    del x890
+    x957 = -x956
+    x958 = -J_11*W1_0
+    x959 = 2.0*x102 + x105 + x958
     del x105
-    x1321 = J_11*W1_2
-    x1322 = x1321 - x88 - 2.0*x89 - x90
+    x960 = J_11*W1_2
+    x961 = -x88 - 2.0*x89 - x90 + x960
     del x89, x90
-    x1323 = x114*x1318 + x115*x1320 + x1322*x62
-    x1324 = (x117*x117) + x1246 + x1264*x47 + x1314*x51 + x1315 + x1323 + x49*(x1258 + x1311)
-    del x1246, x1258, x1264
-    x1325 = -2.0*J_12*Jinv_00
-    x1326 = -x1260 + x1273 + x1313*x57
-    x1327 = -x574
-    x1328 = x1318*x62 + x1320*x66 + x1322*x57
-    x1329 = x1327 + x1328
-    x1330 = x117*x77 + x1245*x47 + x126*x84 + x1326*x51 + x1329 + x49*(x1234 + x1325) + x67*x77
-    del x1234, x1245
-    x1331 = -2.0*x1238
-    x1332 = J_02*Jinv_22
-    x1333 = -x1257 + x1313*x66 + x1332
-    del x1313
-    x1334 = x115*x1318 + x124*x1320 + x1322*x66
-    del x1318, x1320, x1322
-    x1335 = x1334 + x636
-    x1336 = x117*x126 + x125*x77 + x126*x127 + x1274*x47 + x1333*x51 + x1335 + x49*(x1268 + x1331)
-    del x1268, x1274
-    x1337 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1056 + i_Omega_dot_2*x1093 + x1156*x278 + x117*x1231 + x1177*x290 + x1198*x302 + x1230*x77 + x1232*x126 + x1324*x413 + x1330*x411 + x1336*x415 + x197*x791 + x209*x745 + x216*x859 + x227*x837 + x234*x919 + x245*x897 + x308*x696 + x314*x817 + x320*x877
-    del x696, x745, x791, x817, x837, x859, x877, x897, x919, x950, x1056, x1093
-    x1338 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x974 + i_Omega_dot_1*x1035 + i_Omega_dot_2*x1113 + x1159*x278 + x117*x1290 + x1180*x290 + x1201*x302 + x126*x1291 + x1289*x77 + x1324*x357 + x1330*x355 + x1336*x359 + x197*x782 + x209*x760 + x216*x855 + x227*x844 + x234*x915 + x245*x904 + x308*x677 + x314*x809 + x320*x869
-    del x677, x760, x782, x809, x844, x855, x869, x904, x915, x974, x1035, x1113
-    x1339 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x1005 + i_Omega_dot_1*x1072 + i_Omega_dot_2*x1129 + x1162*x278 + x117*x1303 + x1183*x290 + x1204*x302 + x126*x1304 + x1302*x77 + x1324*x190 + x1330*x185 + x1336*x195 + x197*x798 + x209*x771 + x216*x863 + x227*x849 + x234*x923 + x245*x909 + x308*x719 + x314*x828 + x320*x888
-    del x278, x290, x302, x719, x771, x798, x828, x849, x863, x888, x909, x923, x1005, x1072, x1129, x1324, x1330, x1336
-    x1340 = x1308*x669 + x1309*x671 + x1310*x675 + x1337*x710 + x1338*x694 + x1339*x740
-    x1341 = x1340*x742
-    x1342 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1343 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1344 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1345 = x1249 + x1316
-    del x1249, x1316
-    x1346 = -J_22*W1_1
-    x1347 = x1346 + x94 + 2.0*x95 + x96
+    x962 = x114*x957 + x115*x959 + x62*x961
+    x963 = (x117*x117) + x47*x907 + x49*(x901 + x950) + x51*x953 + x888 + x954 + x962
+    del x888, x901, x907
+    x964 = -2.0*J_12*Jinv_00
+    x965 = x57*x952 - x903 + x917
+    x966 = -x328
+    x967 = x57*x961 + x62*x957 + x66*x959
+    x968 = x966 + x967
+    x969 = x117*x77 + x126*x84 + x47*x887 + x49*(x876 + x964) + x51*x965 + x67*x77 + x968
+    del x876, x887
+    x970 = -2.0*x880
+    x971 = J_02*Jinv_22
+    x972 = x66*x952 - x900 + x971
+    del x952
+    x973 = x115*x957 + x124*x959 + x66*x961
+    del x957, x959, x961
+    x974 = x390 + x973
+    x975 = x117*x126 + x125*x77 + x126*x127 + x47*x918 + x49*(x912 + x970) + x51*x972 + x974
+    del x912, x918
+    x976 = i_Q_0*x479 + i_Q_1*x469 - i_Q_2*x476 + i_Q_3*x466 + i_Q_4*x571 - i_Q_5*x472 + i_Q_6*x458 + i_Q_7*x603 - i_Q_8*x450 + i_Q_dot_1*x192 + i_Q_dot_4*x191 + i_Q_dot_7*x193 + x117*x926 + x126*x928 + x77*x924 + x929*x969 + x930*x963 + x931*x975
+    del x458, x466, x479
+    x977 = i_Q_0*x520 + i_Q_1*x500 - i_Q_2*x514 + i_Q_3*x509 + i_Q_4*x581 - i_Q_5*x503 + i_Q_6*x497 + i_Q_7*x598 - i_Q_8*x511 + i_Q_dot_1*x181 + i_Q_dot_4*x184 + i_Q_dot_7*x180 + x117*x871 + x126*x873 + x77*x869 + x874*x969 + x899*x963 + x911*x975
+    del x497, x509, x520
+    x978 = i_Q_0*x551 + i_Q_1*x538 - i_Q_2*x545 + i_Q_3*x542 + i_Q_4*x587 - i_Q_5*x532 + i_Q_6*x530 + i_Q_7*x610 - i_Q_8*x528 + i_Q_dot_1*x169 + i_Q_dot_4*x166 + i_Q_dot_7*x163 + x117*x935 + x126*x937 + x77*x933 + x938*x969 + x939*x963 + x940*x975
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x530, x542, x551, x963, x969, x975
+    x979 = x431*x947 + x436*x948 + x441*x949 + x487*x976 + x523*x977 + x555*x978
+    x980 = x557*x979
+    x981 = i_Q_0*x84 + i_Q_1*x118 + i_Q_2*x127
+    x982 = i_Q_3*x84 + i_Q_4*x118 + i_Q_5*x127
+    x983 = i_Q_6*x84 + i_Q_7*x118 + i_Q_8*x127
+    x984 = J_01*x981 + J_11*x982 + J_12*x983 + x872
+    del x872
+    x985 = J_02*x981 + J_12*x982 + J_22*x983 + x927
+    del x927
+    x986 = J_00*x981 + J_01*x982 + J_02*x983 + x936
+    del x936, x981, x982, x983
+    x987 = x891 + x955
+    del x891, x955
+    x988 = -J_22*W1_1
+    x989 = x94 + 2.0*x95 + x96 + x988
     del x94, x96
-    x1348 = -J_22*W1_0
-    x1349 = -x102 - 2.0*x103 - x104 - x1348
+    x990 = -J_22*W1_0
+    x991 = -x102 - 2.0*x103 - x104 - x990
     del x104
-    x1350 = x115*x1349 + x124*x1345 + x1347*x66
-    x1351 = x1247 + (x127*x127) + x1272*x47 + x1315 + x1333*x49 + x1350 + x51*(-x1270 - x1331)
-    del x1247, x1270, x1272, x1315, x1331, x1333
-    x1352 = x1345*x66 + x1347*x57 + x1349*x62
-    x1353 = x1352 + x572
-    x1354 = x118*x77 + x1241*x47 + x127*x84 + x1326*x49 + x1353 + x51*(-x1236 - x1325) + x67*x84
-    del x1236, x1241, x1325, x1326
-    x1355 = -x636
-    x1356 = x114*x1349 + x115*x1345 + x1347*x62
-    del x1347, x1349
-    x1357 = x1355 + x1356
-    x1358 = x116*x84 + x117*x118 + x118*x127 + x1262*x47 + x1314*x49 + x1357 + x51*(-x1259 - x1311)
-    del x47, x49, x51, x1259, x1262, x1311, x1314
-    x1359 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x975 + i_Omega_dot_1*x1036 + i_Omega_dot_2*x1114 + x1159*x272 + x118*x1290 + x1180*x284 + x1201*x296 + x127*x1291 + x1289*x84 + x1351*x359 + x1354*x355 + x1358*x357 + x197*x783 + x209*x762 + x216*x856 + x227*x846 + x234*x916 + x245*x906 + x308*x678 + x314*x810 + x320*x870
-    del x678, x762, x783, x810, x846, x856, x870, x906, x916, x975, x1036, x1114, x1159, x1180, x1201
-    x1360 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x951 + i_Omega_dot_1*x1057 + i_Omega_dot_2*x1094 + x1156*x272 + x1177*x284 + x118*x1231 + x1198*x296 + x1230*x84 + x1232*x127 + x1351*x415 + x1354*x411 + x1358*x413 + x197*x792 + x209*x746 + x216*x860 + x227*x838 + x234*x920 + x245*x898 + x308*x697 + x314*x818 + x320*x878
-    del x697, x746, x792, x818, x838, x860, x878, x898, x920, x951, x1057, x1094, x1156, x1177, x1198
-    x1361 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x1006 + i_Omega_dot_1*x1073 + i_Omega_dot_2*x1130 + x1162*x272 + x118*x1303 + x1183*x284 + x1204*x296 + x127*x1304 + x1302*x84 + x1351*x195 + x1354*x185 + x1358*x190 + x197*x799 + x209*x772 + x216*x864 + x227*x850 + x234*x924 + x245*x910 + x308*x723 + x314*x832 + x320*x892
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x723, x772, x799, x832, x850, x864, x892, x910, x924, x1006, x1073, x1130, x1162, x1183, x1204, x1351, x1354, x1358
-    x1362 = x1342*x669 + x1343*x671 + x1344*x675 + x1359*x694 + x1360*x710 + x1361*x740
-    x1363 = x1362*x742
-    x1364 = x52 - x54
-    x1365 = -x1060 + x24 + x71
+    x992 = x115*x991 + x124*x987 + x66*x989
+    x993 = (x127*x127) + x47*x916 + x49*x972 + x51*(-x914 - x970) + x889 + x954 + x992
+    del x889, x914, x916, x954, x970, x972
+    x994 = x57*x989 + x62*x991 + x66*x987
+    x995 = x326 + x994
+    x996 = x118*x77 + x127*x84 + x47*x883 + x49*x965 + x51*(-x878 - x964) + x67*x84 + x995
+    del x878, x883, x964, x965
+    x997 = -x390
+    x998 = x114*x991 + x115*x987 + x62*x989
+    del x989, x991
+    x999 = x997 + x998
+    x1000 = x116*x84 + x117*x118 + x118*x127 + x47*x905 + x49*x953 + x51*(-x902 - x950) + x999
+    del x47, x49, x51, x902, x905, x950, x953
+    x1001 = -i_Q_0*x517 + i_Q_1*x514 + i_Q_2*x500 - i_Q_3*x506 + i_Q_4*x503 + i_Q_5*x581 - i_Q_6*x495 + i_Q_7*x511 + i_Q_8*x598 + i_Q_dot_2*x181 + i_Q_dot_5*x184 + i_Q_dot_8*x180 + x1000*x899 + x118*x871 + x127*x873 + x84*x869 + x874*x996 + x911*x993
+    del x180, x181, x184, x495, x500, x503, x506, x511, x514, x517, x581, x598
+    x1002 = -i_Q_0*x483 + i_Q_1*x476 + i_Q_2*x469 - i_Q_3*x462 + i_Q_4*x472 + i_Q_5*x571 - i_Q_6*x454 + i_Q_7*x450 + i_Q_8*x603 + i_Q_dot_2*x192 + i_Q_dot_5*x191 + i_Q_dot_8*x193 + x1000*x930 + x118*x926 + x127*x928 + x84*x924 + x929*x996 + x931*x993
+    del x191, x192, x193, x450, x454, x462, x469, x472, x476, x483, x571, x603
+    x1003 = -i_Q_0*x548 + i_Q_1*x545 + i_Q_2*x538 - i_Q_3*x534 + i_Q_4*x532 + i_Q_5*x587 - i_Q_6*x540 + i_Q_7*x528 + i_Q_8*x610 + i_Q_dot_2*x169 + i_Q_dot_5*x166 + i_Q_dot_8*x163 + x1000*x939 + x118*x935 + x127*x937 + x84*x933 + x938*x996 + x940*x993
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x163, x166, x169, x528, x532, x534, x538, x540, x545, x548, x587, x610, x993, x996, x1000
+    x1004 = x1001*x523 + x1002*x487 + x1003*x555 + x431*x984 + x436*x985 + x441*x986
+    x1005 = x1004*x557
+    x1006 = x52 - x54
+    x1007 = J_00*W0_2
+    x1008 = -x1007 + x24 + x71
     del x24, x71
-    x1366 = J_00*W0_1 - x30 - x79
+    x1009 = J_00*W0_1 - x30 - x79
     del x30, x79
-    x1367 = x1364*x57 + x1365*x62 + x1366*x66
-    x1368 = x1367 + x67
-    x1369 = -x550
-    x1370 = x114*x1365 + x115*x1366 + x1364*x62
-    x1371 = x1369 + x1370
-    x1372 = x116 + x1371
-    x1373 = x115*x1365 + x124*x1366 + x1364*x66
-    del x1365, x1366
-    x1374 = x1373 + x549
-    x1375 = x125 + x1374
-    x1376 = x1289 + x1368*x355 + x1372*x357 + x1375*x359
-    del x1289
-    x1377 = x1230 + x1368*x411 + x1372*x413 + x1375*x415
-    del x1230
-    x1378 = x1302 + x1368*x185 + x1372*x190 + x1375*x195
-    del x1302, x1368, x1372, x1375
-    x1379 = x1376*x694 + x1377*x710 + x1378*x740 + x185*x675 + x355*x669 + x411*x671
-    x1380 = x1379*x742
-    x1381 = J_11*W0_2 - x21 - x23 - x59
+    x1010 = x1006*x57 + x1008*x62 + x1009*x66
+    x1011 = x1010 + x67
+    x1012 = -x304
+    x1013 = x1006*x62 + x1008*x114 + x1009*x115
+    x1014 = x1012 + x1013
+    x1015 = x1014 + x116
+    x1016 = x1006*x66 + x1008*x115 + x1009*x124
+    del x1008, x1009
+    x1017 = x1016 + x303
+    x1018 = x1017 + x125
+    x1019 = x1011*x874 + x1015*x899 + x1018*x911 + x869
+    del x869
+    x1020 = x1011*x929 + x1015*x930 + x1018*x931 + x924
+    del x924
+    x1021 = x1011*x938 + x1015*x939 + x1018*x940 + x933
+    del x933, x1011, x1015, x1018
+    x1022 = x1019*x523 + x1020*x487 + x1021*x555 + x431*x874 + x436*x929 + x441*x938
+    x1023 = x1022*x557
+    x1024 = J_11*W0_2 - x21 - x23 - x59
     del x23, x59
-    x1382 = -x68
+    x1025 = -x68
     del x68
-    x1383 = -x1382 - x52
+    x1026 = -x1025 - x52
     del x52
-    x1384 = -x962
-    del x962
-    x1385 = x1384 + x38 + x82
+    x1027 = -J_11*W0_0
+    x1028 = x1027 + x38 + x82
     del x38, x82
-    x1386 = x1381*x57 + x1383*x62 + x1385*x66
-    x1387 = x1386 + x550
-    x1388 = x1387 + x77
-    x1389 = x114*x1383 + x115*x1385 + x1381*x62
-    x1390 = x117 + x1389
-    x1391 = -x635
-    x1392 = x115*x1383 + x124*x1385 + x1381*x66
-    del x1381, x1385
-    x1393 = x1391 + x1392
-    x1394 = x126 + x1393
-    x1395 = x1290 + x1388*x355 + x1390*x357 + x1394*x359
-    del x1290
-    x1396 = x1231 + x1388*x411 + x1390*x413 + x1394*x415
-    del x1231
-    x1397 = x1303 + x1388*x185 + x1390*x190 + x1394*x195
-    del x1303, x1388, x1390, x1394
-    x1398 = x1395*x694 + x1396*x710 + x1397*x740 + x190*x675 + x357*x669 + x413*x671
-    x1399 = x1398*x742
-    x1400 = -x549
-    x1401 = -x930
-    del x930
-    x1402 = x1401 + x27 + x29 + x64
+    x1029 = x1024*x57 + x1026*x62 + x1028*x66
+    x1030 = x1029 + x304
+    x1031 = x1030 + x77
+    x1032 = x1024*x62 + x1026*x114 + x1028*x115
+    x1033 = x1032 + x117
+    x1034 = -x389
+    x1035 = x1024*x66 + x1026*x115 + x1028*x124
+    del x1024, x1028
+    x1036 = x1034 + x1035
+    x1037 = x1036 + x126
+    x1038 = x1031*x874 + x1033*x899 + x1037*x911 + x871
+    del x871
+    x1039 = x1031*x929 + x1033*x930 + x1037*x931 + x926
+    del x926
+    x1040 = x1031*x938 + x1033*x939 + x1037*x940 + x935
+    del x935, x1031, x1033, x1037
+    x1041 = x1038*x523 + x1039*x487 + x1040*x555 + x431*x899 + x436*x930 + x441*x939
+    x1042 = x1041*x557
+    x1043 = -x303
+    x1044 = -J_22*W0_1
+    x1045 = x1044 + x27 + x29 + x64
     del x29, x64
-    x1403 = -J_22*W0_0
-    x1404 = -x1403 - x35 - x37 - x74
+    x1046 = -J_22*W0_0
+    x1047 = -x1046 - x35 - x37 - x74
     del x37, x74
-    x1405 = x1382 + x54
-    del x54, x1382
-    x1406 = x1402*x57 + x1404*x62 + x1405*x66
-    x1407 = x1400 + x1406
-    x1408 = x1407 + x84
-    x1409 = x114*x1404 + x115*x1405 + x1402*x62
-    x1410 = x1409 + x635
-    x1411 = x118 + x1410
-    x1412 = x115*x1404 + x124*x1405 + x1402*x66
-    del x1402, x1404
-    x1413 = x127 + x1412
-    x1414 = x1291 + x1408*x355 + x1411*x357 + x1413*x359
-    del x1291
-    x1415 = x1232 + x1408*x411 + x1411*x413 + x1413*x415
-    del x1232
-    x1416 = x1304 + x1408*x185 + x1411*x190 + x1413*x195
-    del x1304, x1408, x1411, x1413
-    x1417 = x1414*x694 + x1415*x710 + x1416*x740 + x195*x675 + x359*x669 + x415*x671
-    del x669, x671, x675
-    x1418 = x1417*x742
-    x1419 = x185*x740 + x355*x694 + x411*x710
-    x1420 = x1419*x742
-    x1421 = x190*x740 + x357*x694 + x413*x710
-    x1422 = x1421*x742
-    x1423 = x195*x740 + x359*x694 + x415*x710
-    del x694, x710, x740
-    x1424 = x1423*x742
-    x1425 = M_max*x475
-    del x475
-    x1426 = x1425*x670
-    x1427 = x1425*x674
-    x1428 = x1425*x667 + x673
-    x1429 = x1425*x709
-    x1430 = x1425*x739
-    x1431 = x1425*x693 + x738
-    x1432 = x1426*x419 + x1427*x313 + x1428*x369 + x1429*x708 + x1430*x737 + x1431*x691
-    x1433 = x1432*x742
-    x1434 = x1426*x416 + x1427*x214 + x1428*x384 + x1429*x755 + x1430*x778 + x1431*x769
-    x1435 = x1434*x742
-    x1436 = x1426*x431 + x1427*x208 + x1428*x362 + x1429*x796 + x1430*x805 + x1431*x789
-    x1437 = x1436*x742
-    x1438 = x1426*x420 + x1427*x319 + x1428*x370 + x1429*x820 + x1430*x833 + x1431*x815
-    x1439 = x1438*x742
-    x1440 = x1426*x417 + x1427*x232 + x1428*x385 + x1429*x840 + x1430*x851 + x1431*x847
-    x1441 = x1440*x742
-    x1442 = x1426*x432 + x1427*x226 + x1428*x365 + x1429*x861 + x1430*x865 + x1431*x857
-    x1443 = x1442*x742
-    x1444 = x1426*x421 + x1427*x325 + x1428*x371 + x1429*x880 + x1430*x893 + x1431*x875
-    x1445 = x1444*x742
-    x1446 = x1426*x418 + x1427*x250 + x1428*x386 + x1429*x900 + x1430*x911 + x1431*x907
-    x1447 = x1446*x742
-    x1448 = x1426*x433 + x1427*x244 + x1428*x368 + x1429*x921 + x1430*x925 + x1431*x917
-    x1449 = x1448*x742
-    x1450 = x1007*x1430 + x1426*x454 + x1427*x330 + x1428*x409 + x1429*x956 + x1431*x976
-    x1451 = x1450*x742
-    x1452 = x1042*x1431 + x1058*x1429 + x1074*x1430 + x1426*x457 + x1427*x349 + x1428*x388
-    x1453 = x1452*x742
-    x1454 = x1099*x1429 + x1115*x1431 + x1131*x1430 + x1426*x436 + x1427*x353 + x1428*x406
-    x1455 = x1454*x742
-    x1456 = x1137*x1425 + x1138*x1429 + x1139*x1431 + x1140*x1430
-    x1457 = x1456*x742
-    x1458 = x1135 + x1143*x1425 + x1144*x1429 + x1145*x1431 + x1146*x1430
-    x1459 = x1134 + x1458*x742
-    x1460 = x1149*x1425 + x1150*x1429 + x1151*x1431 + x1152*x1430
-    del x1425
-    x1461 = x1460*x742
-    x1462 = x1157*x1429 + x1160*x1431 + x1163*x1430 + x1426*x426 + x1427*x257 + x1428*x377
-    x1463 = x1462*x742
-    x1464 = x1166*x1429 + x1167*x1431 + x1168*x1430 + x1426*x425 + x1427*x283 + x1428*x372
-    x1465 = x1464*x742
-    x1466 = x1171*x1431 + x1172*x1429 + x1173*x1430 + x1426*x422 + x1427*x277 + x1428*x376
-    x1467 = x1466*x742
-    x1468 = x1178*x1429 + x1181*x1431 + x1184*x1430 + x1426*x428 + x1427*x264 + x1428*x380
-    x1469 = x1468*x742
-    x1470 = x1187*x1429 + x1188*x1431 + x1189*x1430 + x1426*x427 + x1427*x295 + x1428*x373
-    x1471 = x1470*x742
-    x1472 = x1192*x1431 + x1193*x1429 + x1194*x1430 + x1426*x423 + x1427*x289 + x1428*x379
-    x1473 = x1472*x742
-    x1474 = x1199*x1429 + x1202*x1431 + x1205*x1430 + x1426*x430 + x1427*x271 + x1428*x383
-    x1475 = x1474*x742
-    x1476 = x1208*x1429 + x1209*x1431 + x1210*x1430 + x1426*x429 + x1427*x307 + x1428*x374
-    x1477 = x1476*x742
-    x1478 = x1213*x1431 + x1214*x1429 + x1215*x1430 + x1426*x424 + x1427*x301 + x1428*x382
-    x1479 = x1478*x742
-    x1480 = x1218*x1428 + x1219*x1426 + x1220*x1427 + x1279*x1429 + x1292*x1431 + x1305*x1430
-    x1481 = x1480*x742
-    x1482 = x1308*x1428 + x1309*x1426 + x1310*x1427 + x1337*x1429 + x1338*x1431 + x1339*x1430
-    x1483 = x1482*x742
-    x1484 = x1342*x1428 + x1343*x1426 + x1344*x1427 + x1359*x1431 + x1360*x1429 + x1361*x1430
-    x1485 = x1484*x742
-    x1486 = x1376*x1431 + x1377*x1429 + x1378*x1430 + x1426*x411 + x1427*x185 + x1428*x355
-    x1487 = x1486*x742
-    x1488 = x1395*x1431 + x1396*x1429 + x1397*x1430 + x1426*x413 + x1427*x190 + x1428*x357
-    x1489 = x1488*x742
-    x1490 = x1414*x1431 + x1415*x1429 + x1416*x1430 + x1426*x415 + x1427*x195 + x1428*x359
-    del x1426, x1427, x1428
-    x1491 = x1490*x742
-    x1492 = x1429*x411 + x1430*x185 + x1431*x355
-    x1493 = x1492*x742
-    x1494 = x1429*x413 + x1430*x190 + x1431*x357
-    x1495 = x1494*x742
-    x1496 = x1429*x415 + x1430*x195 + x1431*x359
-    del x1429, x1430, x1431
-    x1497 = x1496*x742
-    x1498 = M_max*x476
-    del x476
-    x1499 = x1498*x667
-    del x667
-    x1500 = x1498*x674
-    del x674
-    x1501 = x1498*x670 + x673
-    del x670, x673
-    x1502 = x1498*x693
-    del x693
-    x1503 = x1498*x739
-    del x739
-    x1504 = x1498*x709 + x738
-    del x709, x738
-    x1505 = x1499*x369 + x1500*x313 + x1501*x419 + x1502*x691 + x1503*x737 + x1504*x708
-    del x313, x369, x419, x691, x708, x737
-    x1506 = x1505*x742
-    x1507 = x1499*x384 + x1500*x214 + x1501*x416 + x1502*x769 + x1503*x778 + x1504*x755
-    del x214, x384, x416, x755, x769, x778
-    x1508 = x1507*x742
-    x1509 = x1499*x362 + x1500*x208 + x1501*x431 + x1502*x789 + x1503*x805 + x1504*x796
-    del x208, x362, x431, x789, x796, x805
-    x1510 = x1509*x742
-    x1511 = x1499*x370 + x1500*x319 + x1501*x420 + x1502*x815 + x1503*x833 + x1504*x820
-    del x319, x370, x420, x815, x820, x833
-    x1512 = x1511*x742
-    x1513 = x1499*x385 + x1500*x232 + x1501*x417 + x1502*x847 + x1503*x851 + x1504*x840
-    del x232, x385, x417, x840, x847, x851
-    x1514 = x1513*x742
-    x1515 = x1499*x365 + x1500*x226 + x1501*x432 + x1502*x857 + x1503*x865 + x1504*x861
-    del x226, x365, x432, x857, x861, x865
-    x1516 = x1515*x742
-    x1517 = x1499*x371 + x1500*x325 + x1501*x421 + x1502*x875 + x1503*x893 + x1504*x880
-    del x325, x371, x421, x875, x880, x893
-    x1518 = x1517*x742
-    x1519 = x1499*x386 + x1500*x250 + x1501*x418 + x1502*x907 + x1503*x911 + x1504*x900
-    del x250, x386, x418, x900, x907, x911
-    x1520 = x1519*x742
-    x1521 = x1499*x368 + x1500*x244 + x1501*x433 + x1502*x917 + x1503*x925 + x1504*x921
-    del x244, x368, x433, x917, x921, x925
-    x1522 = x1521*x742
-    x1523 = x1007*x1503 + x1499*x409 + x1500*x330 + x1501*x454 + x1502*x976 + x1504*x956
-    del x330, x409, x454, x956, x976, x1007
-    x1524 = x1523*x742
-    x1525 = x1042*x1502 + x1058*x1504 + x1074*x1503 + x1499*x388 + x1500*x349 + x1501*x457
-    del x349, x388, x457, x1042, x1058, x1074
-    x1526 = x1525*x742
-    x1527 = x1099*x1504 + x1115*x1502 + x1131*x1503 + x1499*x406 + x1500*x353 + x1501*x436
-    del x353, x406, x436, x1099, x1115, x1131
-    x1528 = x1527*x742
-    x1529 = x1137*x1498 + x1138*x1504 + x1139*x1502 + x1140*x1503
-    del x1137, x1138, x1139, x1140
-    x1530 = x1529*x742
-    x1531 = x1143*x1498 + x1144*x1504 + x1145*x1502 + x1146*x1503
-    del x1143, x1144, x1145, x1146
-    x1532 = x1531*x742
-    x1533 = x1135 + x1149*x1498 + x1150*x1504 + x1151*x1502 + x1152*x1503
-    del x1135, x1149, x1150, x1151, x1152, x1498
-    x1534 = x1134 + x1533*x742
-    del x1134
-    x1535 = x1157*x1504 + x1160*x1502 + x1163*x1503 + x1499*x377 + x1500*x257 + x1501*x426
-    del x257, x377, x426, x1157, x1160, x1163
-    x1536 = x1535*x742
-    x1537 = x1166*x1504 + x1167*x1502 + x1168*x1503 + x1499*x372 + x1500*x283 + x1501*x425
-    del x283, x372, x425, x1166, x1167, x1168
-    x1538 = x1537*x742
-    x1539 = x1171*x1502 + x1172*x1504 + x1173*x1503 + x1499*x376 + x1500*x277 + x1501*x422
-    del x277, x376, x422, x1171, x1172, x1173
-    x1540 = x1539*x742
-    x1541 = x1178*x1504 + x1181*x1502 + x1184*x1503 + x1499*x380 + x1500*x264 + x1501*x428
-    del x264, x380, x428, x1178, x1181, x1184
-    x1542 = x1541*x742
-    x1543 = x1187*x1504 + x1188*x1502 + x1189*x1503 + x1499*x373 + x1500*x295 + x1501*x427
-    del x295, x373, x427, x1187, x1188, x1189
-    x1544 = x1543*x742
-    x1545 = x1192*x1502 + x1193*x1504 + x1194*x1503 + x1499*x379 + x1500*x289 + x1501*x423
-    del x289, x379, x423, x1192, x1193, x1194
-    x1546 = x1545*x742
-    x1547 = x1199*x1504 + x1202*x1502 + x1205*x1503 + x1499*x383 + x1500*x271 + x1501*x430
-    del x271, x383, x430, x1199, x1202, x1205
-    x1548 = x1547*x742
-    x1549 = x1208*x1504 + x1209*x1502 + x1210*x1503 + x1499*x374 + x1500*x307 + x1501*x429
-    del x307, x374, x429, x1208, x1209, x1210
-    x1550 = x1549*x742
-    x1551 = x1213*x1502 + x1214*x1504 + x1215*x1503 + x1499*x382 + x1500*x301 + x1501*x424
-    del x301, x382, x424, x1213, x1214, x1215
-    x1552 = x1551*x742
-    x1553 = x1218*x1499 + x1219*x1501 + x1220*x1500 + x1279*x1504 + x1292*x1502 + x1305*x1503
-    del x1218, x1219, x1220, x1279, x1292, x1305
-    x1554 = x1553*x742
-    x1555 = x1308*x1499 + x1309*x1501 + x1310*x1500 + x1337*x1504 + x1338*x1502 + x1339*x1503
-    del x1308, x1309, x1310, x1337, x1338, x1339
-    x1556 = x1555*x742
-    x1557 = x1342*x1499 + x1343*x1501 + x1344*x1500 + x1359*x1502 + x1360*x1504 + x1361*x1503
-    del x1342, x1343, x1344, x1359, x1360, x1361
-    x1558 = x1557*x742
-    x1559 = x1376*x1502 + x1377*x1504 + x1378*x1503 + x1499*x355 + x1500*x185 + x1501*x411
-    del x1376, x1377, x1378
-    x1560 = x1559*x742
-    x1561 = x1395*x1502 + x1396*x1504 + x1397*x1503 + x1499*x357 + x1500*x190 + x1501*x413
-    del x1395, x1396, x1397
-    x1562 = x1561*x742
-    x1563 = x1414*x1502 + x1415*x1504 + x1416*x1503 + x1499*x359 + x1500*x195 + x1501*x415
-    del x1414, x1415, x1416, x1499, x1500, x1501
-    x1564 = x1563*x742
-    x1565 = x1502*x355 + x1503*x185 + x1504*x411
-    del x185, x355, x411
-    x1566 = x1565*x742
-    x1567 = x1502*x357 + x1503*x190 + x1504*x413
-    del x190, x357, x413
-    x1568 = x1567*x742
-    x1569 = x1502*x359 + x1503*x195 + x1504*x415
-    del x195, x359, x415, x1502, x1503, x1504
-    x1570 = x1569*x742
-    x1571 = Jinv_00*x495
-    x1572 = K_p*x1571
-    x1573 = x1260*x742
-    x1574 = x1273*x742
-    x1575 = J_11*Jinv_01
-    x1576 = J_22*Jinv_02
-    x1577 = Jinv_01*x495
-    x1578 = K_p*x1577
-    x1579 = Jinv_02*x495
-    x1580 = K_p*x537
-    x1581 = x1572*x535 + x1578*x536 + x1579*x1580 + x532*(J_00*x1572 + x1573 + x1574) + x533*(x1237*x742 + x1238*x742 + x1575*x742) + x534*(x1242*x742 + x1243*x742 + x1576*x742)
-    del x1572
-    x1582 = J_11*Jinv_11
-    x1583 = x1261*x742
-    x1584 = J_22*Jinv_12
-    x1585 = Jinv_11*x495
-    x1586 = K_p*x536
-    x1587 = Jinv_12*x495
-    x1588 = x1578*x535 + x1580*x1587 + x1585*x1586 + x532*(J_00*x1578 + x1269*x742 + x1312*x742) + x533*(x1573 + x1582*x742 + x1583) + x534*(x1235*x742 + x1263*x742 + x1584*x742)
-    del x1573, x1578
-    x1589 = K_p*x1579
-    x1590 = J_22*Jinv_22
-    x1591 = Jinv_22*x495
-    del x495
-    x1592 = x1580*x1591 + x1586*x1587 + x1589*x535 + x532*(J_00*x1589 + x1257*x742 + x1332*x742) + x533*(J_11*K_p*x1587 + x1233*x742 + x1271*x742) + x534*(x1574 + x1583 + x1590*x742)
-    del x742, x1574, x1580, x1583, x1586, x1589
-    x1593 = x1432*x1588 + x1505*x1592 + x1581*x741
-    x1594 = x1434*x1588 + x1507*x1592 + x1581*x779
-    x1595 = x1436*x1588 + x1509*x1592 + x1581*x806
-    x1596 = x1438*x1588 + x1511*x1592 + x1581*x834
-    x1597 = x1440*x1588 + x1513*x1592 + x1581*x852
-    x1598 = x1442*x1588 + x1515*x1592 + x1581*x866
-    x1599 = x1444*x1588 + x1517*x1592 + x1581*x894
-    x1600 = x1446*x1588 + x1519*x1592 + x1581*x912
-    x1601 = x1448*x1588 + x1521*x1592 + x1581*x926
-    x1602 = J_01*x505
-    x1603 = J_02*x509
-    x1604 = x1602 - x1603
-    x1605 = -J_00*x505 + 2.0*x514 + x517
-    del x517
-    x1606 = J_00*x509 - 2.0*x519 - x522
+    x1048 = x1025 + x54
+    del x54, x1025
+    x1049 = x1045*x57 + x1047*x62 + x1048*x66
+    x1050 = x1043 + x1049
+    x1051 = x1050 + x84
+    x1052 = x1045*x62 + x1047*x114 + x1048*x115
+    x1053 = x1052 + x389
+    x1054 = x1053 + x118
+    x1055 = x1045*x66 + x1047*x115 + x1048*x124
+    del x1045, x1047
+    x1056 = x1055 + x127
+    x1057 = x1051*x874 + x1054*x899 + x1056*x911 + x873
+    del x873
+    x1058 = x1051*x929 + x1054*x930 + x1056*x931 + x928
+    del x928
+    x1059 = x1051*x938 + x1054*x939 + x1056*x940 + x937
+    del x937, x1051, x1054, x1056
+    x1060 = x1057*x523 + x1058*x487 + x1059*x555 + x431*x911 + x436*x931 + x441*x940
+    del x431, x436, x441
+    x1061 = x1060*x557
+    x1062 = x487*x929 + x523*x874 + x555*x938
+    x1063 = x1062*x557
+    x1064 = x487*x930 + x523*x899 + x555*x939
+    x1065 = x1064*x557
+    x1066 = x487*x931 + x523*x911 + x555*x940
+    del x487, x523, x555
+    x1067 = x1066*x557
+    x1068 = M_max*x211
+    del x211
+    x1069 = x1068*x440
+    x1070 = x1068*x435
+    x1071 = x1068*x429 + x439
+    x1072 = x1068*x486
+    x1073 = x1068*x554
+    x1074 = x1068*x522 + x553
+    x1075 = x1069*x437 + x1070*x434 + x1071*x426 + x1072*x484 + x1073*x552 + x1074*x521
+    x1076 = x1075*x557
+    x1077 = x1069*x563 + x1070*x562 + x1071*x559 + x1072*x575 + x1073*x588 + x1074*x582
+    x1078 = x1077*x557
+    x1079 = x1069*x593 + x1070*x591 + x1071*x592 + x1072*x604 + x1073*x611 + x1074*x599
+    x1080 = x1079*x557
+    x1081 = x1069*x622 + x1070*x621 + x1071*x618 + x1072*x629 + x1073*x631 + x1074*x630
+    x1082 = x1081*x557
+    x1083 = x1069*x638 + x1070*x637 + x1071*x634 + x1072*x642 + x1073*x644 + x1074*x643
+    x1084 = x1083*x557
+    x1085 = x1069*x649 + x1070*x647 + x1071*x648 + x1072*x651 + x1073*x652 + x1074*x650
+    x1086 = x1085*x557
+    x1087 = x1069*x663 + x1070*x662 + x1071*x659 + x1072*x670 + x1073*x672 + x1074*x671
+    x1088 = x1087*x557
+    x1089 = x1069*x679 + x1070*x678 + x1071*x675 + x1072*x683 + x1073*x685 + x1074*x684
+    x1090 = x1089*x557
+    x1091 = x1069*x690 + x1070*x688 + x1071*x689 + x1072*x692 + x1073*x693 + x1074*x691
+    x1092 = x1091*x557
+    x1093 = x1069*x152 + x1070*x188 + x1071*x178 + x1072*x701 + x1073*x707 + x1074*x704
+    x1094 = x1093*x557
+    x1095 = x1069*x158 + x1070*x190 + x1071*x173 + x1072*x717 + x1073*x719 + x1074*x716
+    x1096 = x1095*x557
+    x1097 = x1069*x161 + x1070*x186 + x1071*x176 + x1072*x726 + x1073*x728 + x1074*x727
+    x1098 = x1097*x557
+    x1099 = x1068*x734 + x1072*x735 + x1073*x737 + x1074*x736
+    x1100 = x1099*x557
+    x1101 = x1068*x740 + x1072*x741 + x1073*x743 + x1074*x742 + x732
+    x1102 = x1101*x557 + x731
+    x1103 = x1068*x746 + x1072*x747 + x1073*x749 + x1074*x748
+    del x1068
+    x1104 = x1103*x557
+    x1105 = x1069*x756 + x1070*x755 + x1071*x753 + x1072*x767 + x1073*x768 + x1074*x766
+    x1106 = x1105*x557
+    x1107 = x1069*x774 + x1070*x773 + x1071*x771 + x1072*x775 + x1073*x777 + x1074*x776
+    x1108 = x1107*x557
+    x1109 = x1069*x782 + x1070*x780 + x1071*x781 + x1072*x784 + x1073*x785 + x1074*x783
+    x1110 = x1109*x557
+    x1111 = x1069*x792 + x1070*x791 + x1071*x789 + x1072*x803 + x1073*x804 + x1074*x802
+    x1112 = x1111*x557
+    x1113 = x1069*x810 + x1070*x809 + x1071*x807 + x1072*x811 + x1073*x813 + x1074*x812
+    x1114 = x1113*x557
+    x1115 = x1069*x818 + x1070*x816 + x1071*x817 + x1072*x820 + x1073*x821 + x1074*x819
+    x1116 = x1115*x557
+    x1117 = x1069*x828 + x1070*x827 + x1071*x825 + x1072*x839 + x1073*x840 + x1074*x838
+    x1118 = x1117*x557
+    x1119 = x1069*x846 + x1070*x845 + x1071*x843 + x1072*x847 + x1073*x849 + x1074*x848
+    x1120 = x1119*x557
+    x1121 = x1069*x854 + x1070*x852 + x1071*x853 + x1072*x856 + x1073*x857 + x1074*x855
+    x1122 = x1121*x557
+    x1123 = x1069*x868 + x1070*x866 + x1071*x864 + x1072*x932 + x1073*x941 + x1074*x923
+    x1124 = x1123*x557
+    x1125 = x1069*x949 + x1070*x948 + x1071*x947 + x1072*x976 + x1073*x978 + x1074*x977
+    x1126 = x1125*x557
+    x1127 = x1001*x1074 + x1002*x1072 + x1003*x1073 + x1069*x986 + x1070*x985 + x1071*x984
+    x1128 = x1127*x557
+    x1129 = x1019*x1074 + x1020*x1072 + x1021*x1073 + x1069*x938 + x1070*x929 + x1071*x874
+    x1130 = x1129*x557
+    x1131 = x1038*x1074 + x1039*x1072 + x1040*x1073 + x1069*x939 + x1070*x930 + x1071*x899
+    x1132 = x1131*x557
+    x1133 = x1057*x1074 + x1058*x1072 + x1059*x1073 + x1069*x940 + x1070*x931 + x1071*x911
+    del x1069, x1070, x1071
+    x1134 = x1133*x557
+    x1135 = x1072*x929 + x1073*x938 + x1074*x874
+    x1136 = x1135*x557
+    x1137 = x1072*x930 + x1073*x939 + x1074*x899
+    x1138 = x1137*x557
+    x1139 = x1072*x931 + x1073*x940 + x1074*x911
+    del x1072, x1073, x1074
+    x1140 = x1139*x557
+    x1141 = M_max*x212
+    del x212
+    x1142 = x1141*x440
+    del x440
+    x1143 = x1141*x429
+    del x429
+    x1144 = x1141*x435 + x439
+    del x435, x439
+    x1145 = x1141*x522
     del x522
-    x1607 = -x1604*x57 - x1605*x62 - x1606*x66
-    x1608 = (0.5)*x502
-    del x502
-    x1609 = (0.5)*x503
-    del x503
-    x1610 = (0.5)*x504
-    del x504
-    x1611 = -x114*x1605 - x115*x1606 - x1604*x62 - x1608 - x1609 - x1610
-    x1612 = (0.5)*x506 + (0.5)*x507 + (0.5)*x508
-    del x506, x507, x508
-    x1613 = -x115*x1605 - x124*x1606 - x1604*x66 + x1612
-    del x1604, x1605, x1606
-    x1614 = x1008*x1581 + x1450*x1588 + x1523*x1592 + x1607*x535 + x1611*x536 + x1613*x537 + x532*(J_00*x1607 + J_01*x1611 + J_02*x1613) + x533*(J_01*x1607 + J_11*x1611 + J_12*x1613) + x534*(J_02*x1607 + J_12*x1611 + J_22*x1613)
-    del x1607, x1611, x1613
-    x1615 = -J_12*x513
-    x1616 = -x1602 - x1615
-    del x1602
-    x1617 = -J_11*x513 + 2.0*x525 + x528
-    del x528
-    x1618 = J_11*x505 - x514 - 2.0*x515 - x516
-    del x505, x514, x515, x516
-    x1619 = -x114*x1616 - x115*x1617 - x1618*x62
-    x1620 = x1608 + x1609 + x1610 - x1616*x62 - x1617*x66 - x1618*x57
-    del x1608, x1609, x1610
-    x1621 = (0.5)*x510 + (0.5)*x511 + (0.5)*x512
-    del x510, x511, x512
-    x1622 = -x115*x1616 - x124*x1617 - x1618*x66 - x1621
-    del x1616, x1617, x1618
-    x1623 = x1075*x1581 + x1452*x1588 + x1525*x1592 + x1619*x536 + x1620*x535 + x1622*x537 + x532*(J_00*x1620 + J_01*x1619 + J_02*x1622) + x533*(J_01*x1620 + J_11*x1619 + J_12*x1622) + x534*(J_02*x1620 + J_12*x1619 + J_22*x1622)
-    del x1619, x1620, x1622
-    x1624 = x1603 + x1615
-    del x1603, x1615
-    x1625 = -J_22*x509 + x519 + x520 + 2.0*x521
-    del x509, x519, x520, x521
-    x1626 = J_22*x513 - x525 - x526 - 2.0*x527
-    del x513, x525, x526, x527
-    x1627 = -x115*x1626 - x124*x1624 - x1625*x66
-    x1628 = -x1612 - x1624*x66 - x1625*x57 - x1626*x62
-    del x1612
-    x1629 = -x114*x1626 - x115*x1624 + x1621 - x1625*x62
-    del x1621, x1624, x1625, x1626
-    x1630 = x1132*x1581 + x1454*x1588 + x1527*x1592 + x1627*x537 + x1628*x535 + x1629*x536 + x532*(J_00*x1628 + J_01*x1629 + J_02*x1627) + x533*(J_01*x1628 + J_11*x1629 + J_12*x1627) + x534*(J_02*x1628 + J_12*x1629 + J_22*x1627)
-    del x1627, x1628, x1629
-    x1631 = Omega_2*x62
-    x1632 = Omega_1*x66
-    x1633 = Jinv_01*x9
-    x1634 = x1242 + x1243 + x1576
-    del x1242, x1243, x1576
-    x1635 = Jinv_02*x4
-    x1636 = x1237 + x1238 + x1575
-    del x1237, x1238, x1575
-    x1637 = -Omega_1*x1634 + Omega_2*x1636 - x1633 + x1635
-    x1638 = J_00*Jinv_00 + x1260 + x1273
-    x1639 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1634 - Omega_2*x1638
-    del x1634
-    x1640 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1636 + Omega_1*x1638
-    del x1636, x1638
-    x1641 = -x1571 - x1631 + x1632 - x1637*x57 - x1639*x62 - x1640*x66
-    del x1571
-    x1642 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1639 - x115*x1640 - x1577 - x1637*x62
-    x1643 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1639 - x124*x1640 - x1579 - x1637*x66
-    del x1637, x1639, x1640
-    x1644 = x1141*x1581 + x1456*x1588 + x1529*x1592 + x1641*x535 + x1642*x536 + x1643*x537 + x532*(J_00*x1641 + J_01*x1642 + J_02*x1643) + x533*(J_01*x1641 + J_11*x1642 + J_12*x1643) + x534*(J_02*x1641 + J_12*x1642 + J_22*x1643)
-    del x1641, x1642, x1643
-    x1645 = x1235 + x1263 + x1584
-    del x1235, x1263, x1584
-    x1646 = x1260 + x1261 + x1582
-    del x1260, x1582
-    x1647 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1645 + Omega_2*x1646
-    x1648 = -Jinv_12*x16
-    x1649 = J_00*Jinv_01 + x1269 + x1312
-    del x1269, x1312
-    x1650 = Omega_0*x1645 - Omega_2*x1649 + x1633 + x1648
-    del x1633, x1645
-    x1651 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1646 + Omega_1*x1649
-    del x1646, x1649
-    x1652 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1577 - x1647*x57 - x1650*x62 - x1651*x66
-    del x1577
-    x1653 = Omega_0*x115
-    x1654 = -x114*x1650 - x115*x1651 - x1585 + x1631 - x1647*x62 - x1653
-    del x1585, x1631
-    x1655 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1650 - x124*x1651 - x1587 - x1647*x66
-    del x1647, x1650, x1651
-    x1656 = x1147*x1581 + x1458*x1588 + x1531*x1592 + x1652*x535 + x1654*x536 + x1655*x537 + x532*(J_00*x1652 + J_01*x1654 + J_02*x1655) + x533*(J_01*x1652 + J_11*x1654 + J_12*x1655) + x534*(J_02*x1652 + J_12*x1654 + J_22*x1655)
-    del x1652, x1654, x1655
-    x1657 = x1261 + x1273 + x1590
-    del x1261, x1273, x1590
-    x1658 = J_11*Jinv_12 + x1233 + x1271
-    del x1233, x1271
-    x1659 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1657 + Omega_2*x1658
+    x1146 = x1141*x554
+    del x554
+    x1147 = x1141*x486 + x553
+    del x486, x553
+    x1148 = x1142*x437 + x1143*x426 + x1144*x434 + x1145*x521 + x1146*x552 + x1147*x484
+    del x426, x434, x437, x484, x521, x552
+    x1149 = x1148*x557
+    x1150 = x1142*x563 + x1143*x559 + x1144*x562 + x1145*x582 + x1146*x588 + x1147*x575
+    del x559, x562, x563, x575, x582, x588
+    x1151 = x1150*x557
+    x1152 = x1142*x593 + x1143*x592 + x1144*x591 + x1145*x599 + x1146*x611 + x1147*x604
+    del x591, x592, x593, x599, x604, x611
+    x1153 = x1152*x557
+    x1154 = x1142*x622 + x1143*x618 + x1144*x621 + x1145*x630 + x1146*x631 + x1147*x629
+    del x618, x621, x622, x629, x630, x631
+    x1155 = x1154*x557
+    x1156 = x1142*x638 + x1143*x634 + x1144*x637 + x1145*x643 + x1146*x644 + x1147*x642
+    del x634, x637, x638, x642, x643, x644
+    x1157 = x1156*x557
+    x1158 = x1142*x649 + x1143*x648 + x1144*x647 + x1145*x650 + x1146*x652 + x1147*x651
+    del x647, x648, x649, x650, x651, x652
+    x1159 = x1158*x557
+    x1160 = x1142*x663 + x1143*x659 + x1144*x662 + x1145*x671 + x1146*x672 + x1147*x670
+    del x659, x662, x663, x670, x671, x672
+    x1161 = x1160*x557
+    x1162 = x1142*x679 + x1143*x675 + x1144*x678 + x1145*x684 + x1146*x685 + x1147*x683
+    del x675, x678, x679, x683, x684, x685
+    x1163 = x1162*x557
+    x1164 = x1142*x690 + x1143*x689 + x1144*x688 + x1145*x691 + x1146*x693 + x1147*x692
+    del x688, x689, x690, x691, x692, x693
+    x1165 = x1164*x557
+    x1166 = x1142*x152 + x1143*x178 + x1144*x188 + x1145*x704 + x1146*x707 + x1147*x701
+    del x152, x178, x188, x701, x704, x707
+    x1167 = x1166*x557
+    x1168 = x1142*x158 + x1143*x173 + x1144*x190 + x1145*x716 + x1146*x719 + x1147*x717
+    del x158, x173, x190, x716, x717, x719
+    x1169 = x1168*x557
+    x1170 = x1142*x161 + x1143*x176 + x1144*x186 + x1145*x727 + x1146*x728 + x1147*x726
+    del x161, x176, x186, x726, x727, x728
+    x1171 = x1170*x557
+    x1172 = x1141*x734 + x1145*x736 + x1146*x737 + x1147*x735
+    del x734, x735, x736, x737
+    x1173 = x1172*x557
+    x1174 = x1141*x740 + x1145*x742 + x1146*x743 + x1147*x741
+    del x740, x741, x742, x743
+    x1175 = x1174*x557
+    x1176 = x1141*x746 + x1145*x748 + x1146*x749 + x1147*x747 + x732
+    del x732, x746, x747, x748, x749, x1141
+    x1177 = x1176*x557 + x731
+    del x731
+    x1178 = x1142*x756 + x1143*x753 + x1144*x755 + x1145*x766 + x1146*x768 + x1147*x767
+    del x753, x755, x756, x766, x767, x768
+    x1179 = x1178*x557
+    x1180 = x1142*x774 + x1143*x771 + x1144*x773 + x1145*x776 + x1146*x777 + x1147*x775
+    del x771, x773, x774, x775, x776, x777
+    x1181 = x1180*x557
+    x1182 = x1142*x782 + x1143*x781 + x1144*x780 + x1145*x783 + x1146*x785 + x1147*x784
+    del x780, x781, x782, x783, x784, x785
+    x1183 = x1182*x557
+    x1184 = x1142*x792 + x1143*x789 + x1144*x791 + x1145*x802 + x1146*x804 + x1147*x803
+    del x789, x791, x792, x802, x803, x804
+    x1185 = x1184*x557
+    x1186 = x1142*x810 + x1143*x807 + x1144*x809 + x1145*x812 + x1146*x813 + x1147*x811
+    del x807, x809, x810, x811, x812, x813
+    x1187 = x1186*x557
+    x1188 = x1142*x818 + x1143*x817 + x1144*x816 + x1145*x819 + x1146*x821 + x1147*x820
+    del x816, x817, x818, x819, x820, x821
+    x1189 = x1188*x557
+    x1190 = x1142*x828 + x1143*x825 + x1144*x827 + x1145*x838 + x1146*x840 + x1147*x839
+    del x825, x827, x828, x838, x839, x840
+    x1191 = x1190*x557
+    x1192 = x1142*x846 + x1143*x843 + x1144*x845 + x1145*x848 + x1146*x849 + x1147*x847
+    del x843, x845, x846, x847, x848, x849
+    x1193 = x1192*x557
+    x1194 = x1142*x854 + x1143*x853 + x1144*x852 + x1145*x855 + x1146*x857 + x1147*x856
+    del x852, x853, x854, x855, x856, x857
+    x1195 = x1194*x557
+    x1196 = x1142*x868 + x1143*x864 + x1144*x866 + x1145*x923 + x1146*x941 + x1147*x932
+    del x864, x866, x868, x923, x932, x941
+    x1197 = x1196*x557
+    x1198 = x1142*x949 + x1143*x947 + x1144*x948 + x1145*x977 + x1146*x978 + x1147*x976
+    del x947, x948, x949, x976, x977, x978
+    x1199 = x1198*x557
+    x1200 = x1001*x1145 + x1002*x1147 + x1003*x1146 + x1142*x986 + x1143*x984 + x1144*x985
+    del x984, x985, x986, x1001, x1002, x1003
+    x1201 = x1200*x557
+    x1202 = x1019*x1145 + x1020*x1147 + x1021*x1146 + x1142*x938 + x1143*x874 + x1144*x929
+    del x1019, x1020, x1021
+    x1203 = x1202*x557
+    x1204 = x1038*x1145 + x1039*x1147 + x1040*x1146 + x1142*x939 + x1143*x899 + x1144*x930
+    del x1038, x1039, x1040
+    x1205 = x1204*x557
+    x1206 = x1057*x1145 + x1058*x1147 + x1059*x1146 + x1142*x940 + x1143*x911 + x1144*x931
+    del x1057, x1058, x1059, x1142, x1143, x1144
+    x1207 = x1206*x557
+    x1208 = x1145*x874 + x1146*x938 + x1147*x929
+    del x874, x929, x938
+    x1209 = x1208*x557
+    x1210 = x1145*x899 + x1146*x939 + x1147*x930
+    del x899, x930, x939
+    x1211 = x1210*x557
+    x1212 = x1145*x911 + x1146*x940 + x1147*x931
+    del x911, x931, x940, x1145, x1146, x1147
+    x1213 = x1212*x557
+    x1214 = Jinv_00*x240
+    x1215 = K_p*x1214
+    x1216 = x557*x903
+    x1217 = x557*x917
+    x1218 = J_11*Jinv_01
+    x1219 = J_22*Jinv_02
+    x1220 = Jinv_01*x240
+    x1221 = K_p*x1220
+    x1222 = Jinv_02*x240
+    x1223 = K_p*x282
+    x1224 = x1215*x280 + x1221*x281 + x1222*x1223 + x277*(J_00*x1215 + x1216 + x1217) + x278*(x1218*x557 + x557*x879 + x557*x880) + x279*(x1219*x557 + x557*x884 + x557*x885)
+    del x1215
+    x1225 = J_11*Jinv_11
+    x1226 = x557*x904
+    x1227 = J_22*Jinv_12
+    x1228 = Jinv_11*x240
+    x1229 = K_p*x281
+    x1230 = Jinv_12*x240
+    x1231 = x1221*x280 + x1223*x1230 + x1228*x1229 + x277*(J_00*x1221 + x557*x913 + x557*x951) + x278*(x1216 + x1225*x557 + x1226) + x279*(x1227*x557 + x557*x877 + x557*x906)
+    del x1216, x1221
+    x1232 = K_p*x1222
+    x1233 = J_22*Jinv_22
+    x1234 = Jinv_22*x240
+    del x240
+    x1235 = x1223*x1234 + x1229*x1230 + x1232*x280 + x277*(J_00*x1232 + x557*x900 + x557*x971) + x278*(J_11*K_p*x1230 + x557*x875 + x557*x915) + x279*(x1217 + x1226 + x1233*x557)
+    del x557, x1217, x1223, x1226, x1229, x1232
+    x1236 = x1075*x1231 + x1148*x1235 + x1224*x556
+    x1237 = x1077*x1231 + x1150*x1235 + x1224*x589
+    x1238 = x1079*x1231 + x1152*x1235 + x1224*x612
+    x1239 = x1081*x1231 + x1154*x1235 + x1224*x632
+    x1240 = x1083*x1231 + x1156*x1235 + x1224*x645
+    x1241 = x1085*x1231 + x1158*x1235 + x1224*x653
+    x1242 = x1087*x1231 + x1160*x1235 + x1224*x673
+    x1243 = x1089*x1231 + x1162*x1235 + x1224*x686
+    x1244 = x1091*x1231 + x1164*x1235 + x1224*x694
+    x1245 = J_01*x250
+    x1246 = J_02*x254
+    x1247 = x1245 - x1246
+    x1248 = -J_00*x250 + 2.0*x259 + x262
+    del x262
+    x1249 = J_00*x254 - 2.0*x264 - x267
+    del x267
+    x1250 = -x1247*x57 - x1248*x62 - x1249*x66
+    x1251 = (0.5)*x247
+    del x247
+    x1252 = (0.5)*x248
+    del x248
+    x1253 = (0.5)*x249
+    del x249
+    x1254 = -x114*x1248 - x115*x1249 - x1247*x62 - x1251 - x1252 - x1253
+    x1255 = (0.5)*x251 + (0.5)*x252 + (0.5)*x253
+    del x251, x252, x253
+    x1256 = -x115*x1248 - x124*x1249 - x1247*x66 + x1255
+    del x1247, x1248, x1249
+    x1257 = x1093*x1231 + x1166*x1235 + x1224*x708 + x1250*x280 + x1254*x281 + x1256*x282 + x277*(J_00*x1250 + J_01*x1254 + J_02*x1256) + x278*(J_01*x1250 + J_11*x1254 + J_12*x1256) + x279*(J_02*x1250 + J_12*x1254 + J_22*x1256)
+    del x1250, x1254, x1256
+    x1258 = -J_12*x258
+    x1259 = -x1245 - x1258
+    del x1245
+    x1260 = -J_11*x258 + 2.0*x270 + x273
+    del x273
+    x1261 = J_11*x250 - x259 - 2.0*x260 - x261
+    del x250, x259, x260, x261
+    x1262 = -x114*x1259 - x115*x1260 - x1261*x62
+    x1263 = x1251 + x1252 + x1253 - x1259*x62 - x1260*x66 - x1261*x57
+    del x1251, x1252, x1253
+    x1264 = (0.5)*x255 + (0.5)*x256 + (0.5)*x257
+    del x255, x256, x257
+    x1265 = -x115*x1259 - x124*x1260 - x1261*x66 - x1264
+    del x1259, x1260, x1261
+    x1266 = x1095*x1231 + x1168*x1235 + x1224*x720 + x1262*x281 + x1263*x280 + x1265*x282 + x277*(J_00*x1263 + J_01*x1262 + J_02*x1265) + x278*(J_01*x1263 + J_11*x1262 + J_12*x1265) + x279*(J_02*x1263 + J_12*x1262 + J_22*x1265)
+    del x1262, x1263, x1265
+    x1267 = x1246 + x1258
+    del x1246, x1258
+    x1268 = -J_22*x254 + x264 + x265 + 2.0*x266
+    del x254, x264, x265, x266
+    x1269 = J_22*x258 - x270 - x271 - 2.0*x272
+    del x258, x270, x271, x272
+    x1270 = -x115*x1269 - x124*x1267 - x1268*x66
+    x1271 = -x1255 - x1267*x66 - x1268*x57 - x1269*x62
+    del x1255
+    x1272 = -x114*x1269 - x115*x1267 + x1264 - x1268*x62
+    del x1264, x1267, x1268, x1269
+    x1273 = x1097*x1231 + x1170*x1235 + x1224*x729 + x1270*x282 + x1271*x280 + x1272*x281 + x277*(J_00*x1271 + J_01*x1272 + J_02*x1270) + x278*(J_01*x1271 + J_11*x1272 + J_12*x1270) + x279*(J_02*x1271 + J_12*x1272 + J_22*x1270)
+    del x1270, x1271, x1272
+    x1274 = Omega_2*x62
+    x1275 = Omega_1*x66
+    x1276 = Jinv_01*x9
+    x1277 = x1219 + x884 + x885
+    del x884, x885, x1219
+    x1278 = Jinv_02*x4
+    x1279 = x1218 + x879 + x880
+    del x879, x880, x1218
+    x1280 = -Omega_1*x1277 + Omega_2*x1279 - x1276 + x1278
+    x1281 = J_00*Jinv_00 + x903 + x917
+    x1282 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1277 - Omega_2*x1281
+    del x1277
+    x1283 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1279 + Omega_1*x1281
+    del x1279, x1281
+    x1284 = -x1214 - x1274 + x1275 - x1280*x57 - x1282*x62 - x1283*x66
+    del x1214
+    x1285 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1282 - x115*x1283 - x1220 - x1280*x62
+    x1286 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1282 - x1222 - x124*x1283 - x1280*x66
+    del x1280, x1282, x1283
+    x1287 = x1099*x1231 + x1172*x1235 + x1224*x738 + x1284*x280 + x1285*x281 + x1286*x282 + x277*(J_00*x1284 + J_01*x1285 + J_02*x1286) + x278*(J_01*x1284 + J_11*x1285 + J_12*x1286) + x279*(J_02*x1284 + J_12*x1285 + J_22*x1286)
+    del x1284, x1285, x1286
+    x1288 = x1227 + x877 + x906
+    del x877, x906, x1227
+    x1289 = x1225 + x903 + x904
+    del x903, x1225
+    x1290 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1288 + Omega_2*x1289
+    x1291 = -Jinv_12*x16
+    x1292 = J_00*Jinv_01 + x913 + x951
+    del x913, x951
+    x1293 = Omega_0*x1288 - Omega_2*x1292 + x1276 + x1291
+    del x1276, x1288
+    x1294 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1289 + Omega_1*x1292
+    del x1289, x1292
+    x1295 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1220 - x1290*x57 - x1293*x62 - x1294*x66
+    del x1220
+    x1296 = Omega_0*x115
+    x1297 = -x114*x1293 - x115*x1294 - x1228 + x1274 - x1290*x62 - x1296
+    del x1228, x1274
+    x1298 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1293 - x1230 - x124*x1294 - x1290*x66
+    del x1290, x1293, x1294
+    x1299 = x1101*x1231 + x1174*x1235 + x1224*x744 + x1295*x280 + x1297*x281 + x1298*x282 + x277*(J_00*x1295 + J_01*x1297 + J_02*x1298) + x278*(J_01*x1295 + J_11*x1297 + J_12*x1298) + x279*(J_02*x1295 + J_12*x1297 + J_22*x1298)
+    del x1295, x1297, x1298
+    x1300 = x1233 + x904 + x917
+    del x904, x917, x1233
+    x1301 = J_11*Jinv_12 + x875 + x915
+    del x875, x915
+    x1302 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1300 + Omega_2*x1301
     del x4
-    x1660 = J_00*Jinv_02 + x1257 + x1332
-    del x1257, x1332
-    x1661 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1657 - Omega_2*x1660
-    del x9, x16, x1657
-    x1662 = -Omega_0*x1658 + Omega_1*x1660 - x1635 - x1648
-    del x1635, x1648, x1658, x1660
-    x1663 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1579 - x1659*x57 - x1661*x62 - x1662*x66
-    del x1579
-    x1664 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1661 - x115*x1662 - x1587 - x1659*x62
-    del x1587
-    x1665 = -x115*x1661 - x124*x1662 - x1591 - x1632 + x1653 - x1659*x66
-    del x1591, x1632, x1653, x1659, x1661, x1662
-    x1666 = x1153*x1581 + x1460*x1588 + x1533*x1592 + x1663*x535 + x1664*x536 + x1665*x537 + x532*(J_00*x1663 + J_01*x1664 + J_02*x1665) + x533*(J_01*x1663 + J_11*x1664 + J_12*x1665) + x534*(J_02*x1663 + J_12*x1664 + J_22*x1665)
-    del x532, x533, x534, x535, x536, x537, x1663, x1664, x1665
-    x1667 = x1164*x1581 + x1462*x1588 + x1535*x1592
-    x1668 = x1169*x1581 + x1464*x1588 + x1537*x1592
-    x1669 = x1174*x1581 + x1466*x1588 + x1539*x1592
-    x1670 = x1185*x1581 + x1468*x1588 + x1541*x1592
-    x1671 = x1190*x1581 + x1470*x1588 + x1543*x1592
-    x1672 = x1195*x1581 + x1472*x1588 + x1545*x1592
-    x1673 = x1206*x1581 + x1474*x1588 + x1547*x1592
-    x1674 = x1211*x1581 + x1476*x1588 + x1549*x1592
-    x1675 = x1216*x1581 + x1478*x1588 + x1551*x1592
-    x1676 = x1306*x1581 + x1480*x1588 + x1553*x1592
-    x1677 = x1340*x1581 + x1482*x1588 + x1555*x1592
-    x1678 = x1362*x1581 + x1484*x1588 + x1557*x1592
-    x1679 = x1379*x1581 + x1486*x1588 + x1559*x1592
-    x1680 = x1398*x1581 + x1488*x1588 + x1561*x1592
-    x1681 = x1417*x1581 + x1490*x1588 + x1563*x1592
-    x1682 = x1419*x1581 + x1492*x1588 + x1565*x1592
-    x1683 = x1421*x1581 + x1494*x1588 + x1567*x1592
-    x1684 = x1423*x1581 + x1496*x1588 + x1569*x1592
-    del x1581, x1588, x1592
-    x1685 = 2.0*x539 + 2.0*x540 + 2.0*x541
-    del x539, x540, x541
-    x1686 = 2.0*x542 + 2.0*x543 + 2.0*x544
-    del x542, x543, x544
-    x1687 = 2.0*x545 + 2.0*x546 + 2.0*x547
-    del x545, x546, x547
-    x1688 = x1432*x1686 + x1505*x1687 + x1685*x741
-    del x741, x1432, x1505
-    x1689 = x1434*x1686 + x1507*x1687 + x1685*x779
-    del x779, x1434, x1507
-    x1690 = x1436*x1686 + x1509*x1687 + x1685*x806
-    del x806, x1436, x1509
-    x1691 = x1438*x1686 + x1511*x1687 + x1685*x834
-    del x834, x1438, x1511
-    x1692 = x1440*x1686 + x1513*x1687 + x1685*x852
-    del x852, x1440, x1513
-    x1693 = x1442*x1686 + x1515*x1687 + x1685*x866
-    del x866, x1442, x1515
-    x1694 = x1444*x1686 + x1517*x1687 + x1685*x894
-    del x894, x1444, x1517
-    x1695 = x1446*x1686 + x1519*x1687 + x1685*x912
-    del x912, x1446, x1519
-    x1696 = x1448*x1686 + x1521*x1687 + x1685*x926
-    del x926, x1448, x1521
-    x1697 = x1008*x1685 + x1450*x1686 + x1523*x1687
-    del x1008, x1450, x1523
-    x1698 = x1075*x1685 + x1452*x1686 + x1525*x1687
-    del x1075, x1452, x1525
-    x1699 = x1132*x1685 + x1454*x1686 + x1527*x1687
-    del x1132, x1454, x1527
-    x1700 = x1141*x1685 + x1456*x1686 + x1529*x1687
-    del x1141, x1456, x1529
-    x1701 = x1147*x1685 + x1458*x1686 + x1531*x1687
-    del x1147, x1458, x1531
-    x1702 = x1153*x1685 + x1460*x1686 + x1533*x1687
-    del x1153, x1460, x1533
-    x1703 = x1164*x1685 + x1462*x1686 + x1535*x1687
-    del x1164, x1462, x1535
-    x1704 = x1169*x1685 + x1464*x1686 + x1537*x1687
-    del x1169, x1464, x1537
-    x1705 = x1174*x1685 + x1466*x1686 + x1539*x1687
-    del x1174, x1466, x1539
-    x1706 = x1185*x1685 + x1468*x1686 + x1541*x1687
-    del x1185, x1468, x1541
-    x1707 = x1190*x1685 + x1470*x1686 + x1543*x1687
-    del x1190, x1470, x1543
-    x1708 = x1195*x1685 + x1472*x1686 + x1545*x1687
-    del x1195, x1472, x1545
-    x1709 = x1206*x1685 + x1474*x1686 + x1547*x1687
-    del x1206, x1474, x1547
-    x1710 = x1211*x1685 + x1476*x1686 + x1549*x1687
-    del x1211, x1476, x1549
-    x1711 = x1216*x1685 + x1478*x1686 + x1551*x1687
-    del x1216, x1478, x1551
-    x1712 = x1306*x1685 + x1480*x1686 + x1553*x1687
-    del x1306, x1480, x1553
-    x1713 = x1340*x1685 + x1482*x1686 + x1555*x1687
-    del x1340, x1482, x1555
-    x1714 = x1362*x1685 + x1484*x1686 + x1557*x1687
-    del x1362, x1484, x1557
-    x1715 = x1379*x1685 + x1486*x1686 + x1559*x1687
-    del x1379, x1486, x1559
-    x1716 = x1398*x1685 + x1488*x1686 + x1561*x1687
-    del x1398, x1488, x1561
-    x1717 = x1417*x1685 + x1490*x1686 + x1563*x1687
-    del x1417, x1490, x1563
-    x1718 = x1419*x1685 + x1492*x1686 + x1565*x1687
-    del x1419, x1492, x1565
-    x1719 = x1421*x1685 + x1494*x1686 + x1567*x1687
-    del x1421, x1494, x1567
-    x1720 = x1423*x1685 + x1496*x1686 + x1569*x1687
-    del x1423, x1496, x1569, x1685, x1686, x1687
-    x1721 = -W0_1
-    x1722 = -W0_2
-    x1723 = -W0_0
-    x1724 = W0_1*x572
-    x1725 = W0_2*x574
-    x1726 = J_01*W2_2
-    x1727 = J_02*W2_1
-    x1728 = x1726 - x1727
-    x1729 = -J_00*W2_2 + 2.0*x553 + x556
-    del x556
-    x1730 = J_00*W2_1 - 2.0*x558 - x561
-    del x561
-    x1731 = -x1276 - x572
-    del x1276
-    x1732 = -x1265 - x1327
-    del x1265, x1327
-    x1733 = -x125
-    x1734 = -x116
-    x1735 = J_01*x551
-    x1736 = J_12*W1_1 - x1321
-    del x1321
-    x1737 = J_02*x552
-    x1738 = -x1346 - x95
-    del x95, x1346
-    x1739 = W1_1*x31
-    x1740 = W1_2*x25
-    x1741 = -W0_1*x1738 + W0_2*x1736 + x1735 - x1737 + x1739 + x1740
-    x1742 = -x1250
-    del x1250
-    x1743 = -J_00*x551 + W0_0*x1738 - W0_2*x1742 + x110 + 2.0*x576 + x579
-    del x110, x579, x1738
-    x1744 = J_00*x552 - W0_0*x1736 + W0_1*x1742 - x107 - 2.0*x581 - x584
-    del x107, x584, x1736, x1742
-    x1745 = -x67
-    x1746 = J_02*x1745 + J_12*x1734 + J_22*x1733
-    x1747 = J_01*x1745 + J_11*x1734 + J_12*x1733
-    x1748 = -W1_1*x1746 + W1_2*x1747 + x1733*x98 - x1734*x92
-    x1749 = J_00*x1745 + J_01*x1734 + J_02*x1733
-    x1750 = W1_0*x1746 - W1_2*x1749 - x106*x1733 + x1745*x92
-    del x1746
-    x1751 = -W1_0*x1747 + W1_1*x1749 + x106*x1734 - x1745*x98
-    del x1747, x1749
-    x1752 = -x1255
-    x1753 = J_01*x1752 + J_11*x1732 + J_12*x1731
-    x1754 = J_02*x1752 + J_12*x1732 + J_22*x1731
-    x1755 = J_01*x594
-    x1756 = J_02*x595
-    x1757 = -W0_1*x1754 + W0_2*x1753 + x1731*x31 - x1732*x25 + x1755 - x1756
-    x1758 = J_00*x1752 + J_01*x1732 + J_02*x1731
-    x1759 = -J_00*x594 + W0_0*x1754 - W0_2*x1758 - x1731*x39 + x1752*x25 + 2.0*x616 + x619
-    del x619, x1754
-    x1760 = J_00*x595 - W0_0*x1753 + W0_1*x1758 + x1732*x39 - x1752*x31 - 2.0*x621 - x624
-    del x624, x1753, x1758
-    x1761 = x1724 + x1725 + x1728*x57 + x1729*x62 + x1730*x66 + x1731*x549 - x1732*x550 - x1733*x572 + x1734*x574 + x1741*x57 + x1743*x62 + x1744*x66 + x1748*x57 + x1750*x62 + x1751*x66 - x1757*x57 - x1759*x62 - x1760*x66
-    x1762 = (0.5)*W2_2
-    x1763 = -J_12*W2_0
-    x1764 = -x1726 - x1763
-    del x1726
-    x1765 = -J_11*W2_0 + 2.0*x564 + x567
-    del x567
-    x1766 = J_11*W2_2 - x553 - 2.0*x554 - x555
-    del x553, x554, x555
-    x1767 = -x1323
-    x1768 = (0.25)*x100
+    x1303 = J_00*Jinv_02 + x900 + x971
+    del x900, x971
+    x1304 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1300 - Omega_2*x1303
+    del x9, x16, x1300
+    x1305 = -Omega_0*x1301 + Omega_1*x1303 - x1278 - x1291
+    del x1278, x1291, x1301, x1303
+    x1306 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1222 - x1302*x57 - x1304*x62 - x1305*x66
+    del x1222
+    x1307 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1304 - x115*x1305 - x1230 - x1302*x62
+    del x1230
+    x1308 = -x115*x1304 - x1234 - x124*x1305 - x1275 + x1296 - x1302*x66
+    del x1234, x1275, x1296, x1302, x1304, x1305
+    x1309 = x1103*x1231 + x1176*x1235 + x1224*x750 + x1306*x280 + x1307*x281 + x1308*x282 + x277*(J_00*x1306 + J_01*x1307 + J_02*x1308) + x278*(J_01*x1306 + J_11*x1307 + J_12*x1308) + x279*(J_02*x1306 + J_12*x1307 + J_22*x1308)
+    del x277, x278, x279, x280, x281, x282, x1306, x1307, x1308
+    x1310 = x1105*x1231 + x1178*x1235 + x1224*x769
+    x1311 = x1107*x1231 + x1180*x1235 + x1224*x778
+    x1312 = x1109*x1231 + x1182*x1235 + x1224*x786
+    x1313 = x1111*x1231 + x1184*x1235 + x1224*x805
+    x1314 = x1113*x1231 + x1186*x1235 + x1224*x814
+    x1315 = x1115*x1231 + x1188*x1235 + x1224*x822
+    x1316 = x1117*x1231 + x1190*x1235 + x1224*x841
+    x1317 = x1119*x1231 + x1192*x1235 + x1224*x850
+    x1318 = x1121*x1231 + x1194*x1235 + x1224*x858
+    x1319 = x1123*x1231 + x1196*x1235 + x1224*x942
+    x1320 = x1125*x1231 + x1198*x1235 + x1224*x979
+    x1321 = x1004*x1224 + x1127*x1231 + x1200*x1235
+    x1322 = x1022*x1224 + x1129*x1231 + x1202*x1235
+    x1323 = x1041*x1224 + x1131*x1231 + x1204*x1235
+    x1324 = x1060*x1224 + x1133*x1231 + x1206*x1235
+    x1325 = x1062*x1224 + x1135*x1231 + x1208*x1235
+    x1326 = x1064*x1224 + x1137*x1231 + x1210*x1235
+    x1327 = x1066*x1224 + x1139*x1231 + x1212*x1235
+    del x1224, x1231, x1235
+    x1328 = 2.0*x284 + 2.0*x285 + 2.0*x286
+    del x284, x285, x286
+    x1329 = 2.0*x287 + 2.0*x288 + 2.0*x289
+    del x287, x288, x289
+    x1330 = 2.0*x290 + 2.0*x291 + 2.0*x292
+    del x290, x291, x292
+    x1331 = x1075*x1329 + x1148*x1330 + x1328*x556
+    del x556, x1075, x1148
+    x1332 = x1077*x1329 + x1150*x1330 + x1328*x589
+    del x589, x1077, x1150
+    x1333 = x1079*x1329 + x1152*x1330 + x1328*x612
+    del x612, x1079, x1152
+    x1334 = x1081*x1329 + x1154*x1330 + x1328*x632
+    del x632, x1081, x1154
+    x1335 = x1083*x1329 + x1156*x1330 + x1328*x645
+    del x645, x1083, x1156
+    x1336 = x1085*x1329 + x1158*x1330 + x1328*x653
+    del x653, x1085, x1158
+    x1337 = x1087*x1329 + x1160*x1330 + x1328*x673
+    del x673, x1087, x1160
+    x1338 = x1089*x1329 + x1162*x1330 + x1328*x686
+    del x686, x1089, x1162
+    x1339 = x1091*x1329 + x1164*x1330 + x1328*x694
+    del x694, x1091, x1164
+    x1340 = x1093*x1329 + x1166*x1330 + x1328*x708
+    del x708, x1093, x1166
+    x1341 = x1095*x1329 + x1168*x1330 + x1328*x720
+    del x720, x1095, x1168
+    x1342 = x1097*x1329 + x1170*x1330 + x1328*x729
+    del x729, x1097, x1170
+    x1343 = x1099*x1329 + x1172*x1330 + x1328*x738
+    del x738, x1099, x1172
+    x1344 = x1101*x1329 + x1174*x1330 + x1328*x744
+    del x744, x1101, x1174
+    x1345 = x1103*x1329 + x1176*x1330 + x1328*x750
+    del x750, x1103, x1176
+    x1346 = x1105*x1329 + x1178*x1330 + x1328*x769
+    del x769, x1105, x1178
+    x1347 = x1107*x1329 + x1180*x1330 + x1328*x778
+    del x778, x1107, x1180
+    x1348 = x1109*x1329 + x1182*x1330 + x1328*x786
+    del x786, x1109, x1182
+    x1349 = x1111*x1329 + x1184*x1330 + x1328*x805
+    del x805, x1111, x1184
+    x1350 = x1113*x1329 + x1186*x1330 + x1328*x814
+    del x814, x1113, x1186
+    x1351 = x1115*x1329 + x1188*x1330 + x1328*x822
+    del x822, x1115, x1188
+    x1352 = x1117*x1329 + x1190*x1330 + x1328*x841
+    del x841, x1117, x1190
+    x1353 = x1119*x1329 + x1192*x1330 + x1328*x850
+    del x850, x1119, x1192
+    x1354 = x1121*x1329 + x1194*x1330 + x1328*x858
+    del x858, x1121, x1194
+    x1355 = x1123*x1329 + x1196*x1330 + x1328*x942
+    del x942, x1123, x1196
+    x1356 = x1125*x1329 + x1198*x1330 + x1328*x979
+    del x979, x1125, x1198
+    x1357 = x1004*x1328 + x1127*x1329 + x1200*x1330
+    del x1004, x1127, x1200
+    x1358 = x1022*x1328 + x1129*x1329 + x1202*x1330
+    del x1022, x1129, x1202
+    x1359 = x1041*x1328 + x1131*x1329 + x1204*x1330
+    del x1041, x1131, x1204
+    x1360 = x1060*x1328 + x1133*x1329 + x1206*x1330
+    del x1060, x1133, x1206
+    x1361 = x1062*x1328 + x1135*x1329 + x1208*x1330
+    del x1062, x1135, x1208
+    x1362 = x1064*x1328 + x1137*x1329 + x1210*x1330
+    del x1064, x1137, x1210
+    x1363 = x1066*x1328 + x1139*x1329 + x1212*x1330
+    del x1066, x1139, x1212, x1328, x1329, x1330
+    x1364 = -W0_1
+    x1365 = -W0_2
+    x1366 = -W0_0
+    x1367 = W0_1*x326
+    x1368 = W0_2*x328
+    x1369 = J_01*W2_2
+    x1370 = J_02*W2_1
+    x1371 = x1369 - x1370
+    x1372 = -J_00*W2_2 + 2.0*x307 + x310
+    del x310
+    x1373 = J_00*W2_1 - 2.0*x312 - x315
+    del x315
+    x1374 = -x326 - x920
+    del x920
+    x1375 = -x908 - x966
+    del x908, x966
+    x1376 = -x125
+    x1377 = -x116
+    x1378 = J_01*x305
+    x1379 = J_12*W1_1 - x960
+    del x960
+    x1380 = J_02*x306
+    x1381 = -x95 - x988
+    del x95, x988
+    x1382 = W1_1*x31
+    x1383 = W1_2*x25
+    x1384 = -W0_1*x1381 + W0_2*x1379 + x1378 - x1380 + x1382 + x1383
+    x1385 = -x892
+    del x892
+    x1386 = -J_00*x305 + W0_0*x1381 - W0_2*x1385 + x110 + 2.0*x330 + x333
+    del x110, x333, x1381
+    x1387 = J_00*x306 - W0_0*x1379 + W0_1*x1385 - x107 - 2.0*x335 - x338
+    del x107, x338, x1379, x1385
+    x1388 = -x67
+    x1389 = J_02*x1388 + J_12*x1377 + J_22*x1376
+    x1390 = J_01*x1388 + J_11*x1377 + J_12*x1376
+    x1391 = -W1_1*x1389 + W1_2*x1390 + x1376*x98 - x1377*x92
+    x1392 = J_00*x1388 + J_01*x1377 + J_02*x1376
+    x1393 = W1_0*x1389 - W1_2*x1392 - x106*x1376 + x1388*x92
+    del x1389
+    x1394 = -W1_0*x1390 + W1_1*x1392 + x106*x1377 - x1388*x98
+    del x1390, x1392
+    x1395 = -x897
+    x1396 = J_01*x1395 + J_11*x1375 + J_12*x1374
+    x1397 = J_02*x1395 + J_12*x1375 + J_22*x1374
+    x1398 = J_01*x348
+    x1399 = J_02*x349
+    x1400 = -W0_1*x1397 + W0_2*x1396 + x1374*x31 - x1375*x25 + x1398 - x1399
+    x1401 = J_00*x1395 + J_01*x1375 + J_02*x1374
+    x1402 = -J_00*x348 + W0_0*x1397 - W0_2*x1401 - x1374*x39 + x1395*x25 + 2.0*x370 + x373
+    del x373, x1397
+    x1403 = J_00*x349 - W0_0*x1396 + W0_1*x1401 + x1375*x39 - x1395*x31 - 2.0*x375 - x378
+    del x378, x1396, x1401
+    x1404 = x1367 + x1368 + x1371*x57 + x1372*x62 + x1373*x66 + x1374*x303 - x1375*x304 - x1376*x326 + x1377*x328 + x1384*x57 + x1386*x62 + x1387*x66 + x1391*x57 + x1393*x62 + x1394*x66 - x1400*x57 - x1402*x62 - x1403*x66
+    x1405 = (0.5)*W2_2
+    x1406 = -J_12*W2_0
+    x1407 = -x1369 - x1406
+    del x1369
+    x1408 = -J_11*W2_0 + 2.0*x318 + x321
+    del x321
+    x1409 = J_11*W2_2 - x307 - 2.0*x308 - x309
+    del x307, x308, x309
+    x1410 = -x962
+    x1411 = (0.25)*x100
     del x100
-    x1769 = Jinv_02*x1768
-    x1770 = (0.25)*x108
+    x1412 = Jinv_02*x1411
+    x1413 = (0.25)*x108
     del x108
-    x1771 = Jinv_12*x1770
-    x1772 = (0.25)*x111
+    x1414 = Jinv_12*x1413
+    x1415 = (0.25)*x111
     del x111
-    x1773 = Jinv_22*x1772
-    x1774 = -x1334 - x1355
-    del x1334, x1355
-    x1775 = -x126
-    x1776 = -x117
-    x1777 = J_12*x575
-    x1778 = x103 + x1348
-    del x103, x1348
-    x1779 = x1251 - x88
-    del x88, x1251
-    x1780 = W1_0*x39
-    x1781 = W0_0*x1778 - W0_2*x1779 - x1735 + x1740 + x1777 + x1780
-    del x1735, x1740
-    x1782 = -J_11*x575 - W0_0*x1317 + W0_1*x1779 + 2.0*x587 + x590 + x99
-    del x99, x590, x1779
-    x1783 = J_11*x551 - W0_1*x1778 + W0_2*x1317 - x109 - x576 - 2.0*x577 - x578
-    del x109, x551, x576, x577, x578, x1317, x1778
-    x1784 = -x77
-    x1785 = J_02*x1784 + J_12*x1776 + J_22*x1775
-    x1786 = J_01*x1784 + J_11*x1776 + J_12*x1775
-    x1787 = -W1_1*x1785 + W1_2*x1786 + x1775*x98 - x1776*x92
-    x1788 = J_00*x1784 + J_01*x1776 + J_02*x1775
-    x1789 = W1_0*x1785 - W1_2*x1788 - x106*x1775 + x1784*x92
-    del x1785
-    x1790 = -W1_0*x1786 + W1_1*x1788 + x106*x1776 - x1784*x98
-    del x1786, x1788
-    x1791 = -x1328 - x574
-    del x1328
-    x1792 = J_00*x1791 + J_01*x1767 + J_02*x1774
-    x1793 = J_02*x1791 + J_12*x1767 + J_22*x1774
-    x1794 = -J_12*x615
-    x1795 = W0_0*x1793 - W0_2*x1792 - x1755 - x1774*x39 + x1791*x25 - x1794
-    del x1755
-    x1796 = J_01*x1791 + J_11*x1767 + J_12*x1774
-    x1797 = -J_11*x615 - W0_0*x1796 + W0_1*x1792 + x1767*x39 - x1791*x31 + 2.0*x627 + x630
-    del x630, x1792
-    x1798 = J_11*x594 - W0_1*x1793 + W0_2*x1796 - x1767*x25 + x1774*x31 - x616 - 2.0*x617 - x618
-    del x594, x616, x617, x618, x1793, x1796
-    x1799 = -0.75*x128 + (0.25)*x129 - x1762 + x1764*x62 + x1765*x66 + x1766*x57 - x1767*x550 - x1769 - x1771 - x1773 + x1774*x549 - x1775*x572 + x1776*x574 + x1781*x62 + x1782*x66 + x1783*x57 + x1787*x57 + x1789*x62 + x1790*x66 - x1795*x62 - x1797*x66 - x1798*x57
-    x1800 = (0.5)*W2_1
-    x1801 = x1727 + x1763
-    del x1727, x1763
-    x1802 = -J_22*W2_1 + x558 + x559 + 2.0*x560
-    del x558, x559, x560
-    x1803 = J_22*W2_0 - x564 - x565 - 2.0*x566
-    del x564, x565, x566
-    x1804 = -x1350
-    x1805 = Jinv_01*x1768
-    x1806 = Jinv_11*x1770
-    x1807 = Jinv_12*x1772
-    x1808 = -x1356 - x636
-    del x1356
-    x1809 = -x127
-    x1810 = -x118
-    x1811 = J_01*W1_0 - x1253
-    del x1253
-    x1812 = -x102 - x1319
-    del x102, x1319
-    x1813 = -W0_0*x1812 + W0_1*x1811 + x1737 + x1739 - x1777 + x1780
-    del x1737, x1739, x1777, x1780
-    x1814 = -x1345
-    del x1345
-    x1815 = -J_22*x552 - W0_1*x1814 + W0_2*x1812 - x101 + x581 + x582 + 2.0*x583
-    del x101, x552, x581, x582, x583, x1812
-    x1816 = J_22*x575 + W0_0*x1814 - W0_2*x1811 - x587 - x588 - 2.0*x589 - x93
-    del x93, x575, x587, x588, x589, x1811, x1814
-    x1817 = -x84
-    x1818 = J_02*x1817 + J_12*x1810 + J_22*x1809
-    x1819 = J_01*x1817 + J_11*x1810 + J_12*x1809
-    x1820 = -W1_1*x1818 + W1_2*x1819 + x1809*x98 - x1810*x92
-    x1821 = J_00*x1817 + J_01*x1810 + J_02*x1809
-    x1822 = W1_0*x1818 - W1_2*x1821 - x106*x1809 + x1817*x92
-    del x92, x1818
-    x1823 = -W1_0*x1819 + W1_1*x1821 + x106*x1810 - x1817*x98
-    del x98, x106, x1819, x1821
-    x1824 = -x1275 - x1352
-    del x1275, x1352
-    x1825 = J_00*x1824 + J_01*x1808 + J_02*x1804
-    x1826 = J_01*x1824 + J_11*x1808 + J_12*x1804
-    x1827 = -W0_0*x1826 + W0_1*x1825 + x1756 + x1794 + x1808*x39 - x1824*x31
-    del x1756, x1794
-    x1828 = J_02*x1824 + J_12*x1808 + J_22*x1804
-    x1829 = -J_22*x595 - W0_1*x1828 + W0_2*x1826 + x1804*x31 - x1808*x25 + x621 + x622 + 2.0*x623
-    del x595, x621, x622, x623, x1826
-    x1830 = J_22*x615 + W0_0*x1828 - W0_2*x1825 - x1804*x39 + x1824*x25 - x627 - x628 - 2.0*x629
-    del x615, x627, x628, x629, x1825, x1828
-    x1831 = (0.25)*x119 - 0.75*x120 + x1800 + x1801*x66 + x1802*x57 + x1803*x62 + x1804*x549 + x1805 + x1806 + x1807 - x1808*x550 - x1809*x572 + x1810*x574 + x1813*x66 + x1815*x57 + x1816*x62 + x1820*x57 + x1822*x62 + x1823*x66 - x1827*x66 - x1829*x57 - x1830*x62
-    x1832 = -0.5*(W0_1*W0_1)
-    x1833 = -0.5*(W0_2*W0_2)
-    x1834 = x1401 + x28
-    del x28, x1401
-    x1835 = W0_0*x1834 + W0_1*x39 - W0_2*x1364
-    x1836 = -x22 + x959
-    del x22, x959
-    x1837 = -W0_0*x1836 + W0_1*x1364 + x40
-    del x40, x1364
-    x1838 = W0_1*x31
-    x1839 = W0_2*x25
-    x1840 = -W0_1*x1834 + W0_2*x1836 - x1838 - x1839
-    del x1834, x1836
-    x1841 = -x1373 - x1400
-    del x1373, x1400
-    x1842 = -x1370 - x550
-    del x1370
-    x1843 = J_01*x571
-    x1844 = J_02*x573
-    x1845 = x1843 - x1844
-    x1846 = -J_00*x571 + 2.0*x597 + x600
-    del x600
-    x1847 = J_00*x573 - 2.0*x602 - x605
-    del x605
-    x1848 = -x1367
-    x1849 = J_02*x1848 + J_12*x1842 + J_22*x1841
-    x1850 = J_00*x1848 + J_01*x1842 + J_02*x1841
-    x1851 = W0_0*x1849 - W0_2*x1850 - x1841*x39 + x1848*x25
-    x1852 = J_01*x1848 + J_11*x1842 + J_12*x1841
-    x1853 = -W0_0*x1852 + W0_1*x1850 + x1842*x39 - x1848*x31
-    del x1850
-    x1854 = -W0_1*x1849 + W0_2*x1852 + x1841*x31 - x1842*x25
-    del x1849, x1852
-    x1855 = x1832 + x1833 + x1835*x62 + x1837*x66 + x1840*x57 + x1841*x549 - x1842*x550 + x1845*x57 + x1846*x62 + x1847*x66 - x1851*x62 - x1853*x66 - x1854*x57
-    x1856 = W0_0*x549
-    x1857 = (0.25)*x32
+    x1416 = Jinv_22*x1415
+    x1417 = -x973 - x997
+    del x973, x997
+    x1418 = -x126
+    x1419 = -x117
+    x1420 = J_12*x329
+    x1421 = x103 + x990
+    del x103, x990
+    x1422 = -x88 + x893
+    del x88, x893
+    x1423 = W1_0*x39
+    x1424 = W0_0*x1421 - W0_2*x1422 - x1378 + x1383 + x1420 + x1423
+    del x1378, x1383
+    x1425 = -J_11*x329 - W0_0*x956 + W0_1*x1422 + 2.0*x341 + x344 + x99
+    del x99, x344, x1422
+    x1426 = J_11*x305 - W0_1*x1421 + W0_2*x956 - x109 - x330 - 2.0*x331 - x332
+    del x109, x305, x330, x331, x332, x956, x1421
+    x1427 = -x77
+    x1428 = J_02*x1427 + J_12*x1419 + J_22*x1418
+    x1429 = J_01*x1427 + J_11*x1419 + J_12*x1418
+    x1430 = -W1_1*x1428 + W1_2*x1429 + x1418*x98 - x1419*x92
+    x1431 = J_00*x1427 + J_01*x1419 + J_02*x1418
+    x1432 = W1_0*x1428 - W1_2*x1431 - x106*x1418 + x1427*x92
+    del x1428
+    x1433 = -W1_0*x1429 + W1_1*x1431 + x106*x1419 - x1427*x98
+    del x1429, x1431
+    x1434 = -x328 - x967
+    del x967
+    x1435 = J_00*x1434 + J_01*x1410 + J_02*x1417
+    x1436 = J_02*x1434 + J_12*x1410 + J_22*x1417
+    x1437 = -J_12*x369
+    x1438 = W0_0*x1436 - W0_2*x1435 - x1398 - x1417*x39 + x1434*x25 - x1437
+    del x1398
+    x1439 = J_01*x1434 + J_11*x1410 + J_12*x1417
+    x1440 = -J_11*x369 - W0_0*x1439 + W0_1*x1435 + x1410*x39 - x1434*x31 + 2.0*x381 + x384
+    del x384, x1435
+    x1441 = J_11*x348 - W0_1*x1436 + W0_2*x1439 - x1410*x25 + x1417*x31 - x370 - 2.0*x371 - x372
+    del x348, x370, x371, x372, x1436, x1439
+    x1442 = -0.75*x128 + (0.25)*x129 - x1405 + x1407*x62 + x1408*x66 + x1409*x57 - x1410*x304 - x1412 - x1414 - x1416 + x1417*x303 - x1418*x326 + x1419*x328 + x1424*x62 + x1425*x66 + x1426*x57 + x1430*x57 + x1432*x62 + x1433*x66 - x1438*x62 - x1440*x66 - x1441*x57
+    x1443 = (0.5)*W2_1
+    x1444 = x1370 + x1406
+    del x1370, x1406
+    x1445 = -J_22*W2_1 + x312 + x313 + 2.0*x314
+    del x312, x313, x314
+    x1446 = J_22*W2_0 - x318 - x319 - 2.0*x320
+    del x318, x319, x320
+    x1447 = -x992
+    x1448 = Jinv_01*x1411
+    x1449 = Jinv_11*x1413
+    x1450 = Jinv_12*x1415
+    x1451 = -x390 - x998
+    del x998
+    x1452 = -x127
+    x1453 = -x118
+    x1454 = J_01*W1_0 - x895
+    del x895
+    x1455 = -x102 - x958
+    del x102, x958
+    x1456 = -W0_0*x1455 + W0_1*x1454 + x1380 + x1382 - x1420 + x1423
+    del x1380, x1382, x1420, x1423
+    x1457 = -x987
+    del x987
+    x1458 = -J_22*x306 - W0_1*x1457 + W0_2*x1455 - x101 + x335 + x336 + 2.0*x337
+    del x101, x306, x335, x336, x337, x1455
+    x1459 = J_22*x329 + W0_0*x1457 - W0_2*x1454 - x341 - x342 - 2.0*x343 - x93
+    del x93, x329, x341, x342, x343, x1454, x1457
+    x1460 = -x84
+    x1461 = J_02*x1460 + J_12*x1453 + J_22*x1452
+    x1462 = J_01*x1460 + J_11*x1453 + J_12*x1452
+    x1463 = -W1_1*x1461 + W1_2*x1462 + x1452*x98 - x1453*x92
+    x1464 = J_00*x1460 + J_01*x1453 + J_02*x1452
+    x1465 = W1_0*x1461 - W1_2*x1464 - x106*x1452 + x1460*x92
+    del x92, x1461
+    x1466 = -W1_0*x1462 + W1_1*x1464 + x106*x1453 - x1460*x98
+    del x98, x106, x1462, x1464
+    x1467 = -x919 - x994
+    del x919, x994
+    x1468 = J_00*x1467 + J_01*x1451 + J_02*x1447
+    x1469 = J_01*x1467 + J_11*x1451 + J_12*x1447
+    x1470 = -W0_0*x1469 + W0_1*x1468 + x1399 + x1437 + x1451*x39 - x1467*x31
+    del x1399, x1437
+    x1471 = J_02*x1467 + J_12*x1451 + J_22*x1447
+    x1472 = -J_22*x349 - W0_1*x1471 + W0_2*x1469 + x1447*x31 - x1451*x25 + x375 + x376 + 2.0*x377
+    del x349, x375, x376, x377, x1469
+    x1473 = J_22*x369 + W0_0*x1471 - W0_2*x1468 - x1447*x39 + x1467*x25 - x381 - x382 - 2.0*x383
+    del x369, x381, x382, x383, x1468, x1471
+    x1474 = (0.25)*x119 - 0.75*x120 + x1443 + x1444*x66 + x1445*x57 + x1446*x62 + x1447*x303 + x1448 + x1449 + x1450 - x1451*x304 - x1452*x326 + x1453*x328 + x1456*x66 + x1458*x57 + x1459*x62 + x1463*x57 + x1465*x62 + x1466*x66 - x1470*x66 - x1472*x57 - x1473*x62
+    x1475 = -0.5*(W0_1*W0_1)
+    x1476 = -0.5*(W0_2*W0_2)
+    x1477 = x1044 + x28
+    del x28, x1044
+    x1478 = W0_0*x1477 + W0_1*x39 - W0_2*x1006
+    x1479 = J_11*W0_2 - x22
+    del x22
+    x1480 = -W0_0*x1479 + W0_1*x1006 + x40
+    del x40, x1006
+    x1481 = W0_1*x31
+    x1482 = W0_2*x25
+    x1483 = -W0_1*x1477 + W0_2*x1479 - x1481 - x1482
+    del x1477, x1479
+    x1484 = -x1016 - x1043
+    del x1016, x1043
+    x1485 = -x1013 - x304
+    del x1013
+    x1486 = J_01*x325
+    x1487 = J_02*x327
+    x1488 = x1486 - x1487
+    x1489 = -J_00*x325 + 2.0*x351 + x354
+    del x354
+    x1490 = J_00*x327 - 2.0*x356 - x359
+    del x359
+    x1491 = -x1010
+    x1492 = J_02*x1491 + J_12*x1485 + J_22*x1484
+    x1493 = J_00*x1491 + J_01*x1485 + J_02*x1484
+    x1494 = W0_0*x1492 - W0_2*x1493 - x1484*x39 + x1491*x25
+    x1495 = J_01*x1491 + J_11*x1485 + J_12*x1484
+    x1496 = -W0_0*x1495 + W0_1*x1493 + x1485*x39 - x1491*x31
+    del x1493
+    x1497 = -W0_1*x1492 + W0_2*x1495 + x1484*x31 - x1485*x25
+    del x1492, x1495
+    x1498 = x1475 + x1476 + x1478*x62 + x1480*x66 + x1483*x57 + x1484*x303 - x1485*x304 + x1488*x57 + x1489*x62 + x1490*x66 - x1494*x62 - x1496*x66 - x1497*x57
+    x1499 = W0_0*x303
+    x1500 = (0.25)*x32
     del x32
-    x1858 = Jinv_02*x1857
-    x1859 = (0.25)*x41
+    x1501 = Jinv_02*x1500
+    x1502 = (0.25)*x41
     del x41
-    x1860 = Jinv_12*x1859
-    x1861 = (0.25)*x44
+    x1503 = Jinv_12*x1502
+    x1504 = (0.25)*x44
     del x44
-    x1862 = Jinv_22*x1861
-    x1863 = -x1403 - x36
-    del x36, x1403
-    x1864 = -W0_1*x1863 + W0_2*x1383 + x43
+    x1505 = Jinv_22*x1504
+    x1506 = -x1046 - x36
+    del x36, x1046
+    x1507 = -W0_1*x1506 + W0_2*x1026 + x43
     del x43
-    x1865 = -x1060 + x21
-    del x21, x1060
-    x1866 = -W0_0*x1383 + W0_1*x1865 + W0_2*x31
-    del x1383
-    x1867 = W0_0*x39
-    x1868 = W0_0*x1863 - W0_2*x1865 - x1839 - x1867
-    del x1839, x1863, x1865
-    x1869 = -x1389
-    x1870 = -x1392 - x635
-    del x1392
-    x1871 = -J_12*x596
-    x1872 = -x1843 - x1871
-    del x1843
-    x1873 = -J_11*x596 + 2.0*x608 + x611
-    del x611
-    x1874 = J_11*x571 - x597 - 2.0*x598 - x599
-    del x571, x597, x598, x599
-    x1875 = -x1369 - x1386
-    del x1369, x1386
-    x1876 = J_02*x1875 + J_12*x1869 + J_22*x1870
-    x1877 = J_01*x1875 + J_11*x1869 + J_12*x1870
-    x1878 = -W0_1*x1876 + W0_2*x1877 - x1869*x25 + x1870*x31
-    x1879 = J_00*x1875 + J_01*x1869 + J_02*x1870
-    x1880 = -W0_0*x1877 + W0_1*x1879 + x1869*x39 - x1875*x31
-    del x1877
-    x1881 = W0_0*x1876 - W0_2*x1879 - x1870*x39 + x1875*x25
-    del x1876, x1879
-    x1882 = x1856 + x1858 + x1860 + x1862 + x1864*x57 + x1866*x66 + x1868*x62 - x1869*x550 + x1870*x549 + x1872*x62 + x1873*x66 + x1874*x57 - x1878*x57 - x1880*x66 - x1881*x62
-    x1883 = W0_0*x550
-    x1884 = Jinv_01*x1857
-    x1885 = Jinv_11*x1859
-    x1886 = Jinv_12*x1861
-    x1887 = x1384 + x35
-    del x35, x1384
-    x1888 = -W0_1*x1405 + W0_2*x1887 + x34
+    x1508 = -x1007 + x21
+    del x21, x1007
+    x1509 = -W0_0*x1026 + W0_1*x1508 + W0_2*x31
+    del x1026
+    x1510 = W0_0*x39
+    x1511 = W0_0*x1506 - W0_2*x1508 - x1482 - x1510
+    del x1482, x1506, x1508
+    x1512 = -x1032
+    x1513 = -x1035 - x389
+    del x1035
+    x1514 = -J_12*x350
+    x1515 = -x1486 - x1514
+    del x1486
+    x1516 = -J_11*x350 + 2.0*x362 + x365
+    del x365
+    x1517 = J_11*x325 - x351 - 2.0*x352 - x353
+    del x325, x351, x352, x353
+    x1518 = -x1012 - x1029
+    del x1012, x1029
+    x1519 = J_02*x1518 + J_12*x1512 + J_22*x1513
+    x1520 = J_01*x1518 + J_11*x1512 + J_12*x1513
+    x1521 = -W0_1*x1519 + W0_2*x1520 - x1512*x25 + x1513*x31
+    x1522 = J_00*x1518 + J_01*x1512 + J_02*x1513
+    x1523 = -W0_0*x1520 + W0_1*x1522 + x1512*x39 - x1518*x31
+    del x1520
+    x1524 = W0_0*x1519 - W0_2*x1522 - x1513*x39 + x1518*x25
+    del x1519, x1522
+    x1525 = x1499 + x1501 + x1503 + x1505 + x1507*x57 + x1509*x66 + x1511*x62 - x1512*x304 + x1513*x303 + x1515*x62 + x1516*x66 + x1517*x57 - x1521*x57 - x1523*x66 - x1524*x62
+    x1526 = W0_0*x304
+    x1527 = Jinv_01*x1500
+    x1528 = Jinv_11*x1502
+    x1529 = Jinv_12*x1504
+    x1530 = x1027 + x35
+    del x35, x1027
+    x1531 = -W0_1*x1048 + W0_2*x1530 + x34
     del x34
-    x1889 = x1062 - x27
-    del x27, x1062
-    x1890 = W0_0*x1405 - W0_2*x1889 + x26
-    del x26, x1405
-    x1891 = -W0_0*x1887 + W0_1*x1889 - x1838 - x1867
-    del x1838, x1867, x1887, x1889
-    x1892 = -x1412
-    x1893 = -x1391 - x1409
-    del x1391, x1409
-    x1894 = x1844 + x1871
-    del x1844, x1871
-    x1895 = -J_22*x573 + x602 + x603 + 2.0*x604
-    del x573, x602, x603, x604
-    x1896 = J_22*x596 - x608 - x609 - 2.0*x610
-    del x596, x608, x609, x610
-    x1897 = -x1406 - x549
-    del x1406
-    x1898 = J_02*x1897 + J_12*x1893 + J_22*x1892
-    x1899 = J_01*x1897 + J_11*x1893 + J_12*x1892
-    x1900 = -W0_1*x1898 + W0_2*x1899 + x1892*x31 - x1893*x25
-    x1901 = J_00*x1897 + J_01*x1893 + J_02*x1892
-    x1902 = W0_0*x1898 - W0_2*x1901 - x1892*x39 + x1897*x25
-    del x25, x1898
-    x1903 = -W0_0*x1899 + W0_1*x1901 + x1893*x39 - x1897*x31
-    del x31, x39, x1899, x1901
-    x1904 = x1883 - x1884 - x1885 - x1886 + x1888*x57 + x1890*x62 + x1891*x66 + x1892*x549 - x1893*x550 + x1894*x66 + x1895*x57 + x1896*x62 - x1900*x57 - x1902*x62 - x1903*x66
+    x1532 = J_00*W0_1 - x27
+    del x27
+    x1533 = W0_0*x1048 - W0_2*x1532 + x26
+    del x26, x1048
+    x1534 = -W0_0*x1530 + W0_1*x1532 - x1481 - x1510
+    del x1481, x1510, x1530, x1532
+    x1535 = -x1055
+    x1536 = -x1034 - x1052
+    del x1034, x1052
+    x1537 = x1487 + x1514
+    del x1487, x1514
+    x1538 = -J_22*x327 + x356 + x357 + 2.0*x358
+    del x327, x356, x357, x358
+    x1539 = J_22*x350 - x362 - x363 - 2.0*x364
+    del x350, x362, x363, x364
+    x1540 = -x1049 - x303
+    del x1049
+    x1541 = J_02*x1540 + J_12*x1536 + J_22*x1535
+    x1542 = J_01*x1540 + J_11*x1536 + J_12*x1535
+    x1543 = -W0_1*x1541 + W0_2*x1542 + x1535*x31 - x1536*x25
+    x1544 = J_00*x1540 + J_01*x1536 + J_02*x1535
+    x1545 = W0_0*x1541 - W0_2*x1544 - x1535*x39 + x1540*x25
+    del x25, x1541
+    x1546 = -W0_0*x1542 + W0_1*x1544 + x1536*x39 - x1540*x31
+    del x31, x39, x1542, x1544
+    x1547 = x1526 - x1527 - x1528 - x1529 + x1531*x57 + x1533*x62 + x1534*x66 + x1535*x303 - x1536*x304 + x1537*x66 + x1538*x57 + x1539*x62 - x1543*x57 - x1545*x62 - x1546*x66
     del x57
-    x1905 = x114*x1729 + x114*x1743 + x114*x1750 - x114*x1759 + x115*x1730 + x115*x1744 + x115*x1751 - x115*x1760 + (0.25)*x128 - 0.75*x129 + x1728*x62 - x1731*x635 + x1733*x636 + x1741*x62 - x1745*x574 + x1748*x62 + x1752*x550 - x1757*x62 + x1762 + x1769 + x1771 + x1773
-    del x128, x129, x1731, x1733, x1762, x1769, x1771, x1773
-    x1906 = W0_0*x636
-    x1907 = x114*x1764 + x114*x1781 + x114*x1789 - x114*x1795 + x115*x1765 + x115*x1782 + x115*x1790 - x115*x1797 + x1725 + x1766*x62 - x1774*x635 + x1775*x636 + x1783*x62 - x1784*x574 + x1787*x62 + x1791*x550 - x1798*x62 + x1906
-    del x1725, x1774, x1775
-    x1908 = (0.5)*W2_0
-    x1909 = Jinv_00*x1768
-    del x1768
-    x1910 = Jinv_01*x1770
-    del x1770
-    x1911 = Jinv_02*x1772
-    del x1772
-    x1912 = x114*x1803 + x114*x1816 + x114*x1822 - x114*x1830 + x115*x1801 + x115*x1813 + x115*x1823 - x115*x1827 + x1802*x62 - x1804*x635 + x1809*x636 + x1815*x62 - x1817*x574 + x1820*x62 + x1824*x550 - x1829*x62 - x1908 - x1909 - x1910 - x1911 - 0.75*x85 + (0.25)*x86
-    del x574, x1804, x1809
-    x1913 = x114*x1835 + x114*x1846 - x114*x1851 + x115*x1837 + x115*x1847 - x115*x1853 + x1840*x62 - x1841*x635 + x1845*x62 + x1848*x550 - x1854*x62 + x1856 - x1858 - x1860 - x1862
-    del x1841, x1856, x1858, x1860, x1862
-    x1914 = -0.5*(W0_0*W0_0)
-    x1915 = x114*x1868 + x114*x1872 - x114*x1881 + x115*x1866 + x115*x1873 - x115*x1880 + x1833 + x1864*x62 - x1870*x635 + x1874*x62 + x1875*x550 - x1878*x62 + x1914
-    del x1833, x1870
-    x1916 = W0_1*x550
-    x1917 = Jinv_00*x1857
-    del x1857
-    x1918 = Jinv_01*x1859
-    del x1859
-    x1919 = Jinv_02*x1861
-    del x1861
-    x1920 = x114*x1890 + x114*x1896 - x114*x1902 + x115*x1891 + x115*x1894 - x115*x1903 + x1888*x62 - x1892*x635 + x1895*x62 + x1897*x550 - x1900*x62 + x1916 + x1917 + x1918 + x1919
-    del x62, x114, x550, x1892
-    x1921 = x115*x1729 + x115*x1743 + x115*x1750 - x115*x1759 - 0.75*x119 + (0.25)*x120 + x124*x1730 + x124*x1744 + x124*x1751 - x124*x1760 + x1728*x66 + x1732*x635 - x1734*x636 + x1741*x66 + x1745*x572 + x1748*x66 - x1752*x549 - x1757*x66 - x1800 - x1805 - x1806 - x1807
-    del x119, x120, x1728, x1729, x1730, x1732, x1734, x1741, x1743, x1744, x1745, x1748, x1750, x1751, x1752, x1757, x1759, x1760, x1800, x1805, x1806, x1807
-    x1922 = x115*x1764 + x115*x1781 + x115*x1789 - x115*x1795 + x124*x1765 + x124*x1782 + x124*x1790 - x124*x1797 + x1766*x66 + x1767*x635 - x1776*x636 + x1783*x66 + x1784*x572 + x1787*x66 - x1791*x549 - x1798*x66 + x1908 + x1909 + x1910 + x1911 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1764, x1765, x1766, x1767, x1776, x1781, x1782, x1783, x1784, x1787, x1789, x1790, x1791, x1795, x1797, x1798, x1908, x1909, x1910, x1911
-    x1923 = x115*x1803 + x115*x1816 + x115*x1822 - x115*x1830 + x124*x1801 + x124*x1813 + x124*x1823 - x124*x1827 + x1724 + x1802*x66 + x1808*x635 - x1810*x636 + x1815*x66 + x1817*x572 + x1820*x66 - x1824*x549 - x1829*x66 + x1906
-    del x572, x636, x1724, x1801, x1802, x1803, x1808, x1810, x1813, x1815, x1816, x1817, x1820, x1822, x1823, x1824, x1827, x1829, x1830, x1906
-    x1924 = x115*x1835 + x115*x1846 - x115*x1851 + x124*x1837 + x124*x1847 - x124*x1853 + x1840*x66 + x1842*x635 + x1845*x66 - x1848*x549 - x1854*x66 + x1883 + x1884 + x1885 + x1886
-    del x1835, x1837, x1840, x1842, x1845, x1846, x1847, x1848, x1851, x1853, x1854, x1883, x1884, x1885, x1886
-    x1925 = x115*x1868 + x115*x1872 - x115*x1881 + x124*x1866 + x124*x1873 - x124*x1880 + x1864*x66 + x1869*x635 + x1874*x66 - x1875*x549 - x1878*x66 + x1916 - x1917 - x1918 - x1919
-    del x1864, x1866, x1868, x1869, x1872, x1873, x1874, x1875, x1878, x1880, x1881, x1916, x1917, x1918, x1919
-    x1926 = x115*x1890 + x115*x1896 - x115*x1902 + x124*x1891 + x124*x1894 - x124*x1903 + x1832 + x1888*x66 + x1893*x635 + x1895*x66 - x1897*x549 - x1900*x66 + x1914
-    del x66, x115, x124, x549, x635, x1832, x1888, x1890, x1891, x1893, x1894, x1895, x1896, x1897, x1900, x1902, x1903, x1914
-    x1927 = -w_d
+    x1548 = x114*x1372 + x114*x1386 + x114*x1393 - x114*x1402 + x115*x1373 + x115*x1387 + x115*x1394 - x115*x1403 + (0.25)*x128 - 0.75*x129 + x1371*x62 - x1374*x389 + x1376*x390 + x1384*x62 - x1388*x328 + x1391*x62 + x1395*x304 - x1400*x62 + x1405 + x1412 + x1414 + x1416
+    del x128, x129, x1374, x1376, x1405, x1412, x1414, x1416
+    x1549 = W0_0*x390
+    x1550 = x114*x1407 + x114*x1424 + x114*x1432 - x114*x1438 + x115*x1408 + x115*x1425 + x115*x1433 - x115*x1440 + x1368 + x1409*x62 - x1417*x389 + x1418*x390 + x1426*x62 - x1427*x328 + x1430*x62 + x1434*x304 - x1441*x62 + x1549
+    del x1368, x1417, x1418
+    x1551 = (0.5)*W2_0
+    x1552 = Jinv_00*x1411
+    del x1411
+    x1553 = Jinv_01*x1413
+    del x1413
+    x1554 = Jinv_02*x1415
+    del x1415
+    x1555 = x114*x1446 + x114*x1459 + x114*x1465 - x114*x1473 + x115*x1444 + x115*x1456 + x115*x1466 - x115*x1470 + x1445*x62 - x1447*x389 + x1452*x390 + x1458*x62 - x1460*x328 + x1463*x62 + x1467*x304 - x1472*x62 - x1551 - x1552 - x1553 - x1554 - 0.75*x85 + (0.25)*x86
+    del x328, x1447, x1452
+    x1556 = x114*x1478 + x114*x1489 - x114*x1494 + x115*x1480 + x115*x1490 - x115*x1496 + x1483*x62 - x1484*x389 + x1488*x62 + x1491*x304 - x1497*x62 + x1499 - x1501 - x1503 - x1505
+    del x1484, x1499, x1501, x1503, x1505
+    x1557 = -0.5*(W0_0*W0_0)
+    x1558 = x114*x1511 + x114*x1515 - x114*x1524 + x115*x1509 + x115*x1516 - x115*x1523 + x1476 + x1507*x62 - x1513*x389 + x1517*x62 + x1518*x304 - x1521*x62 + x1557
+    del x1476, x1513
+    x1559 = W0_1*x304
+    x1560 = Jinv_00*x1500
+    del x1500
+    x1561 = Jinv_01*x1502
+    del x1502
+    x1562 = Jinv_02*x1504
+    del x1504
+    x1563 = x114*x1533 + x114*x1539 - x114*x1545 + x115*x1534 + x115*x1537 - x115*x1546 + x1531*x62 - x1535*x389 + x1538*x62 + x1540*x304 - x1543*x62 + x1559 + x1560 + x1561 + x1562
+    del x62, x114, x304, x1535
+    x1564 = x115*x1372 + x115*x1386 + x115*x1393 - x115*x1402 - 0.75*x119 + (0.25)*x120 + x124*x1373 + x124*x1387 + x124*x1394 - x124*x1403 + x1371*x66 + x1375*x389 - x1377*x390 + x1384*x66 + x1388*x326 + x1391*x66 - x1395*x303 - x1400*x66 - x1443 - x1448 - x1449 - x1450
+    del x119, x120, x1371, x1372, x1373, x1375, x1377, x1384, x1386, x1387, x1388, x1391, x1393, x1394, x1395, x1400, x1402, x1403, x1443, x1448, x1449, x1450
+    x1565 = x115*x1407 + x115*x1424 + x115*x1432 - x115*x1438 + x124*x1408 + x124*x1425 + x124*x1433 - x124*x1440 + x1409*x66 + x1410*x389 - x1419*x390 + x1426*x66 + x1427*x326 + x1430*x66 - x1434*x303 - x1441*x66 + x1551 + x1552 + x1553 + x1554 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1407, x1408, x1409, x1410, x1419, x1424, x1425, x1426, x1427, x1430, x1432, x1433, x1434, x1438, x1440, x1441, x1551, x1552, x1553, x1554
+    x1566 = x115*x1446 + x115*x1459 + x115*x1465 - x115*x1473 + x124*x1444 + x124*x1456 + x124*x1466 - x124*x1470 + x1367 + x1445*x66 + x1451*x389 - x1453*x390 + x1458*x66 + x1460*x326 + x1463*x66 - x1467*x303 - x1472*x66 + x1549
+    del x326, x390, x1367, x1444, x1445, x1446, x1451, x1453, x1456, x1458, x1459, x1460, x1463, x1465, x1466, x1467, x1470, x1472, x1473, x1549
+    x1567 = x115*x1478 + x115*x1489 - x115*x1494 + x124*x1480 + x124*x1490 - x124*x1496 + x1483*x66 + x1485*x389 + x1488*x66 - x1491*x303 - x1497*x66 + x1526 + x1527 + x1528 + x1529
+    del x1478, x1480, x1483, x1485, x1488, x1489, x1490, x1491, x1494, x1496, x1497, x1526, x1527, x1528, x1529
+    x1568 = x115*x1511 + x115*x1515 - x115*x1524 + x124*x1509 + x124*x1516 - x124*x1523 + x1507*x66 + x1512*x389 + x1517*x66 - x1518*x303 - x1521*x66 + x1559 - x1560 - x1561 - x1562
+    del x1507, x1509, x1511, x1512, x1515, x1516, x1517, x1518, x1521, x1523, x1524, x1559, x1560, x1561, x1562
+    x1569 = x115*x1533 + x115*x1539 - x115*x1545 + x124*x1534 + x124*x1537 - x124*x1546 + x1475 + x1531*x66 + x1536*x389 + x1538*x66 - x1540*x303 - x1543*x66 + x1557
+    del x66, x115, x124, x303, x389, x1475, x1531, x1533, x1534, x1536, x1537, x1538, x1539, x1540, x1543, x1545, x1546, x1557
+    x1570 = -w_d
     return (
         Omega_2,
-        x173,
+        x395,
         -R_2,
         R_1,
-        x177,
+        x396,
         Omega_0,
         R_2,
         -R_0,
         Omega_1,
-        x169,
+        x397,
         -R_1,
         R_0,
         Omega_2,
-        x173,
+        x395,
         -R_5,
         R_4,
-        x177,
+        x396,
         Omega_0,
         R_5,
         -R_3,
         Omega_1,
-        x169,
+        x397,
         -R_4,
         R_3,
         Omega_2,
-        x173,
+        x395,
         -R_8,
         R_7,
-        x177,
+        x396,
         Omega_0,
         R_8,
         -R_6,
         Omega_1,
-        x169,
+        x397,
         -R_7,
         R_6,
-        x646,
-        x651,
-        x655,
+        x403,
+        x408,
+        x412,
         Jpinv_00,
         Jpinv_01,
         Jpinv_02,
-        x656,
-        x657,
-        x658,
-        x659,
+        x413,
+        x414,
+        x415,
+        x416,
         Jpinv_01,
         Jpinv_11,
         Jpinv_12,
-        x660,
-        x661,
-        x662,
-        x663,
+        x417,
+        x418,
+        x419,
+        x420,
         Jpinv_02,
         Jpinv_12,
         Jpinv_22,
-        x664,
-        x743,
-        x780,
-        x807,
-        x835,
-        x853,
-        x867,
-        x895,
-        x913,
-        x927,
-        x1009,
+        x421,
+        x558,
+        x590,
+        x613,
+        x633,
+        x646,
+        x654,
+        x674,
+        x687,
+        x695,
+        x709,
+        x721,
+        x730,
+        x739,
+        x745,
+        x751,
+        x770,
+        x779,
+        x787,
+        x806,
+        x815,
+        x823,
+        x842,
+        x851,
+        x859,
+        x943,
+        x980,
+        x1005,
+        x1023,
+        x1042,
+        x1061,
+        x1063,
+        x1065,
+        x1067,
         x1076,
-        x1133,
-        x1142,
-        x1148,
-        x1154,
+        x1078,
+        x1080,
+        x1082,
+        x1084,
+        x1086,
+        x1088,
+        x1090,
+        x1092,
+        x1094,
+        x1096,
+        x1098,
+        x1100,
+        x1102,
+        x1104,
+        x1106,
+        x1108,
+        x1110,
+        x1112,
+        x1114,
+        x1116,
+        x1118,
+        x1120,
+        x1122,
+        x1124,
+        x1126,
+        x1128,
+        x1130,
+        x1132,
+        x1134,
+        x1136,
+        x1138,
+        x1140,
+        x1149,
+        x1151,
+        x1153,
+        x1155,
+        x1157,
+        x1159,
+        x1161,
+        x1163,
         x1165,
-        x1170,
+        x1167,
+        x1169,
+        x1171,
+        x1173,
         x1175,
-        x1186,
+        x1177,
+        x1179,
+        x1181,
+        x1183,
+        x1185,
+        x1187,
+        x1189,
         x1191,
-        x1196,
+        x1193,
+        x1195,
+        x1197,
+        x1199,
+        x1201,
+        x1203,
+        x1205,
         x1207,
-        x1212,
-        x1217,
-        x1307,
+        x1209,
+        x1211,
+        x1213,
+        x1236,
+        x1237,
+        x1238,
+        x1239,
+        x1240,
+        x1241,
+        x1242,
+        x1243,
+        x1244,
+        x1257,
+        x1266,
+        x1273,
+        x1287,
+        x1299,
+        x1309,
+        x1310,
+        x1311,
+        x1312,
+        x1313,
+        x1314,
+        x1315,
+        x1316,
+        x1317,
+        x1318,
+        x1319,
+        x1320,
+        x1321,
+        x1322,
+        x1323,
+        x1324,
+        x1325,
+        x1326,
+        x1327,
+        x1331,
+        x1332,
+        x1333,
+        x1334,
+        x1335,
+        x1336,
+        x1337,
+        x1338,
+        x1339,
+        x1340,
         x1341,
+        x1342,
+        x1343,
+        x1344,
+        x1345,
+        x1346,
+        x1347,
+        x1348,
+        x1349,
+        x1350,
+        x1351,
+        x1352,
+        x1353,
+        x1354,
+        x1355,
+        x1356,
+        x1357,
+        x1358,
+        x1359,
+        x1360,
+        x1361,
+        x1362,
         x1363,
-        x1380,
-        x1399,
-        x1418,
-        x1420,
-        x1422,
-        x1424,
-        x1433,
-        x1435,
-        x1437,
-        x1439,
-        x1441,
-        x1443,
-        x1445,
-        x1447,
-        x1449,
-        x1451,
-        x1453,
-        x1455,
-        x1457,
-        x1459,
-        x1461,
-        x1463,
-        x1465,
-        x1467,
-        x1469,
-        x1471,
-        x1473,
-        x1475,
-        x1477,
-        x1479,
-        x1481,
-        x1483,
-        x1485,
-        x1487,
-        x1489,
-        x1491,
-        x1493,
-        x1495,
-        x1497,
-        x1506,
-        x1508,
-        x1510,
-        x1512,
-        x1514,
-        x1516,
-        x1518,
-        x1520,
-        x1522,
-        x1524,
-        x1526,
-        x1528,
-        x1530,
-        x1532,
-        x1534,
-        x1536,
-        x1538,
-        x1540,
-        x1542,
-        x1544,
-        x1546,
-        x1548,
-        x1550,
-        x1552,
-        x1554,
-        x1556,
-        x1558,
-        x1560,
-        x1562,
-        x1564,
-        x1566,
-        x1568,
-        x1570,
-        x1593,
-        x1594,
-        x1595,
-        x1596,
-        x1597,
-        x1598,
-        x1599,
-        x1600,
-        x1601,
-        x1614,
-        x1623,
-        x1630,
-        x1644,
-        x1656,
-        x1666,
-        x1667,
-        x1668,
-        x1669,
-        x1670,
-        x1671,
-        x1672,
-        x1673,
-        x1674,
-        x1675,
-        x1676,
-        x1677,
-        x1678,
-        x1679,
-        x1680,
-        x1681,
-        x1682,
-        x1683,
-        x1684,
-        x1688,
-        x1689,
-        x1690,
-        x1691,
-        x1692,
-        x1693,
-        x1694,
-        x1695,
-        x1696,
-        x1697,
-        x1698,
-        x1699,
-        x1700,
-        x1701,
-        x1702,
-        x1703,
-        x1704,
-        x1705,
-        x1706,
-        x1707,
-        x1708,
-        x1709,
-        x1710,
-        x1711,
-        x1712,
-        x1713,
-        x1714,
-        x1715,
-        x1716,
-        x1717,
-        x1718,
-        x1719,
-        x1720,
         W0_2,
-        x1721,
+        x1364,
         -Rd_2,
         Rd_1,
-        x1722,
+        x1365,
         W0_0,
         Rd_2,
         -Rd_0,
         W0_1,
-        x1723,
+        x1366,
         -Rd_1,
         Rd_0,
         W0_2,
-        x1721,
+        x1364,
         -Rd_5,
         Rd_4,
-        x1722,
+        x1365,
         W0_0,
         Rd_5,
         -Rd_3,
         W0_1,
-        x1723,
+        x1366,
         -Rd_4,
         Rd_3,
         W0_2,
-        x1721,
+        x1364,
         -Rd_8,
         Rd_7,
-        x1722,
+        x1365,
         W0_0,
         Rd_8,
         -Rd_6,
         W0_1,
-        x1723,
+        x1366,
         -Rd_7,
         Rd_6,
         x67,
@@ -3925,56 +3184,56 @@ def _jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02,
         x126,
         x127,
         1.0,
-        x1255,
-        x1329,
-        x1353,
-        x1367,
-        x1387,
-        x1407,
+        x897,
+        x968,
+        x995,
+        x1010,
+        x1030,
+        x1050,
         1.0,
-        x1266,
-        x1323,
-        x1357,
-        x1371,
-        x1389,
-        x1410,
+        x909,
+        x962,
+        x999,
+        x1014,
+        x1032,
+        x1053,
         1.0,
-        x1277,
-        x1335,
-        x1350,
-        x1374,
-        x1393,
-        x1412,
+        x921,
+        x974,
+        x992,
+        x1017,
+        x1036,
+        x1055,
         1.0,
-        x1761,
-        x1799,
-        x1831,
-        x1855,
-        x1882,
-        x1904,
-        x1367,
-        x1387,
-        x1407,
-        x1905,
-        x1907,
-        x1912,
-        x1913,
-        x1915,
-        x1920,
-        x1371,
-        x1389,
-        x1410,
-        x1921,
-        x1922,
-        x1923,
-        x1924,
-        x1925,
-        x1926,
-        x1374,
-        x1393,
-        x1412,
+        x1404,
+        x1442,
+        x1474,
+        x1498,
+        x1525,
+        x1547,
+        x1010,
+        x1030,
+        x1050,
+        x1548,
+        x1550,
+        x1555,
+        x1556,
+        x1558,
+        x1563,
+        x1014,
+        x1032,
+        x1053,
+        x1564,
+        x1565,
+        x1566,
+        x1567,
+        x1568,
+        x1569,
+        x1017,
+        x1036,
+        x1055,
         w_d,
-        x1927,
+        x1570,
     )
 
 
@@ -4062,11 +3321,10 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_0
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -4075,8 +3333,8 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_0
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -4236,738 +3494,422 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_0
     x131 = x100*x66 + x108*x115 + x111*x124
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x125, x126, x127
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461, x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x477 = Jp_01*Omega_0
-    x478 = Jp_12*Omega_2
-    x479 = Jp_11*Omega_1
-    x480 = x478 + x479
-    del x478, x479
-    x481 = x477 + x480
-    del x477, x480
-    x482 = Jp_02*Omega_0
-    x483 = Jp_12*Omega_1
-    x484 = Jp_22*Omega_2
-    x485 = x483 + x484
-    del x483, x484
-    x486 = x482 + x485
-    del x482, x485
-    x487 = -Omega_1*x486 + Omega_2*x481 + a_x*osc_0 + d_x + tau_0
-    x488 = Jp_01*Omega_1
-    x489 = Jp_02*Omega_2
-    x490 = Jp_00*Omega_0
-    x491 = x489 + x490
-    del x489, x490
-    x492 = x488 + x491
-    del x488, x491
-    x493 = Omega_0*x486 - Omega_2*x492 + a_y*osc_0 + d_y + tau_1
-    del x486
-    x494 = -Omega_0*x481 + Omega_1*x492 + a_z*osc_0 + d_z + tau_2
-    del x481, x492
-    x495 = (1.0/(C_p))
-    i_M_0 = x463*x474
-    del x463
-    x496 = K_p*i_M_0 + x459
-    del x459
-    x497 = x495*x496
-    i_M_1 = x474*x475
-    del x475
-    x498 = K_p*i_M_1 + x465
-    del x465
-    x499 = x495*x498
-    i_M_2 = x474*x476
-    del x474, x476
-    x500 = K_p*i_M_2 + x468
-    del x468
-    x501 = x495*x500
-    x502 = Jinv_02*tau_0
-    x503 = Jinv_12*tau_1
-    x504 = Jinv_22*tau_2
-    x505 = x502 + x503 + x504
-    del x502, x503, x504
-    x506 = Jinv_01*tau_0
-    x507 = Jinv_11*tau_1
-    x508 = Jinv_12*tau_2
-    x509 = x506 + x507 + x508
-    del x506, x507, x508
-    x510 = Jinv_00*tau_0
-    x511 = Jinv_01*tau_1
-    x512 = Jinv_02*tau_2
-    x513 = x510 + x511 + x512
-    del x510, x511, x512
-    x514 = J_02*x513
-    x515 = J_12*x509
-    x516 = J_22*x505
-    x517 = x515 + x516
-    del x515, x516
-    x518 = x514 + x517
-    del x514, x517
-    x519 = J_01*x513
-    x520 = J_11*x509
-    x521 = J_12*x505
-    x522 = x520 + x521
-    del x520, x521
-    x523 = x519 + x522
-    del x519, x522
-    x524 = -Omega_1*x518 + Omega_2*x523 + x4*x505 - x509*x9
-    x525 = J_01*x509
-    x526 = J_00*x513
-    x527 = J_02*x505
-    x528 = x526 + x527
-    del x526, x527
-    x529 = x525 + x528
-    del x525, x528
-    x530 = Omega_0*x518 - Omega_2*x529 - x16*x505 + x513*x9
-    del x9, x518
-    x531 = -Omega_0*x523 + Omega_1*x529 + x16*x509 - x4*x513
-    del x4, x16, x523, x529
-    x532 = Jinv_00*x495*x496 + Jinv_01*x495*x498 + Jinv_02*x495*x500 + (0.5)*Omega_1*x505 - 0.5*Omega_2*x509 - x524*x57 - x530*x62 - x531*x66
-    x533 = Jinv_01*x495*x496 + Jinv_11*x495*x498 + Jinv_12*x495*x500 - 0.5*Omega_0*x505 + (0.5)*Omega_2*x513 - x114*x530 - x115*x531 - x524*x62
-    del x505
-    x534 = Jinv_02*x495*x496 + Jinv_12*x495*x498 + Jinv_22*x495*x500 + (0.5)*Omega_0*x509 - 0.5*Omega_1*x513 - x115*x530 - x124*x531 - x524*x66
-    del x495, x496, x498, x500, x509, x513, x524, x530, x531
-    x535 = J_00*x532 + J_01*x533 + J_02*x534
-    x536 = J_01*x532 + J_11*x533 + J_12*x534
-    x537 = J_02*x532 + J_12*x533 + J_22*x534
-    x538 = x532*x535 + x533*x536 + x534*x537
-    del x532, x533, x534, x535, x536, x537
-    x539 = J_00*i_M_0
-    x540 = J_01*i_M_1
-    x541 = J_02*i_M_2
-    x542 = J_01*i_M_0
-    x543 = J_11*i_M_1
-    x544 = J_12*i_M_2
-    x545 = J_02*i_M_0
-    x546 = J_12*i_M_1
-    x547 = J_22*i_M_2
-    x548 = i_M_0*(x539 + x540 + x541) + i_M_1*(x542 + x543 + x544) + i_M_2*(x545 + x546 + x547)
-    del i_M_0, i_M_1, i_M_2, x539, x540, x541, x542, x543, x544, x545, x546, x547
-    x549 = (0.5)*W0_1
-    x550 = (0.5)*W0_2
-    x551 = -x128 + x129
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197, x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x213 = Jp_01*Omega_0
+    x214 = Jp_12*Omega_2
+    x215 = Jp_11*Omega_1
+    x216 = x214 + x215
+    del x214, x215
+    x217 = x213 + x216
+    del x213, x216
+    x218 = Jp_02*Omega_0
+    x219 = Jp_12*Omega_1
+    x220 = Jp_22*Omega_2
+    x221 = x219 + x220
+    del x219, x220
+    x222 = x218 + x221
+    del x218, x221
+    x223 = -Omega_1*x222 + Omega_2*x217 + a_x*osc_0 + d_x + tau_0
+    x224 = Jp_01*Omega_1
+    x225 = Jp_02*Omega_2
+    x226 = Jp_00*Omega_0
+    x227 = x225 + x226
+    del x225, x226
+    x228 = x224 + x227
+    del x224, x227
+    x229 = Omega_0*x222 - Omega_2*x228 + a_y*osc_0 + d_y + tau_1
+    del x222
+    x230 = -Omega_0*x217 + Omega_1*x228 + a_z*osc_0 + d_z + tau_2
+    del x217, x228
+    x240 = (1.0/(C_p))
+    i_M_0 = x199*x210
+    del x199
+    x241 = K_p*i_M_0 + x195
+    del x195
+    x242 = x240*x241
+    i_M_1 = x210*x211
+    del x211
+    x243 = K_p*i_M_1 + x201
+    del x201
+    x244 = x240*x243
+    i_M_2 = x210*x212
+    del x210, x212
+    x245 = K_p*i_M_2 + x204
+    del x204
+    x246 = x240*x245
+    x247 = Jinv_02*tau_0
+    x248 = Jinv_12*tau_1
+    x249 = Jinv_22*tau_2
+    x250 = x247 + x248 + x249
+    del x247, x248, x249
+    x251 = Jinv_01*tau_0
+    x252 = Jinv_11*tau_1
+    x253 = Jinv_12*tau_2
+    x254 = x251 + x252 + x253
+    del x251, x252, x253
+    x255 = Jinv_00*tau_0
+    x256 = Jinv_01*tau_1
+    x257 = Jinv_02*tau_2
+    x258 = x255 + x256 + x257
+    del x255, x256, x257
+    x259 = J_02*x258
+    x260 = J_12*x254
+    x261 = J_22*x250
+    x262 = x260 + x261
+    del x260, x261
+    x263 = x259 + x262
+    del x259, x262
+    x264 = J_01*x258
+    x265 = J_11*x254
+    x266 = J_12*x250
+    x267 = x265 + x266
+    del x265, x266
+    x268 = x264 + x267
+    del x264, x267
+    x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9
+    x270 = J_01*x254
+    x271 = J_00*x258
+    x272 = J_02*x250
+    x273 = x271 + x272
+    del x271, x272
+    x274 = x270 + x273
+    del x270, x273
+    x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9
+    del x9, x263
+    x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4
+    del x4, x16, x268, x274
+    x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (0.5)*Omega_1*x250 - 0.5*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66
+    x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 0.5*Omega_0*x250 + (0.5)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62
+    del x250
+    x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (0.5)*Omega_0*x254 - 0.5*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66
+    del x240, x241, x243, x245, x254, x258, x269, x275, x276
+    x280 = J_00*x277 + J_01*x278 + J_02*x279
+    x281 = J_01*x277 + J_11*x278 + J_12*x279
+    x282 = J_02*x277 + J_12*x278 + J_22*x279
+    x283 = x277*x280 + x278*x281 + x279*x282
+    del x277, x278, x279, x280, x281, x282
+    x284 = J_00*i_M_0
+    x285 = J_01*i_M_1
+    x286 = J_02*i_M_2
+    x287 = J_01*i_M_0
+    x288 = J_11*i_M_1
+    x289 = J_12*i_M_2
+    x290 = J_02*i_M_0
+    x291 = J_12*i_M_1
+    x292 = J_22*i_M_2
+    x293 = i_M_0*(x284 + x285 + x286) + i_M_1*(x287 + x288 + x289) + i_M_2*(x290 + x291 + x292)
+    del i_M_0, i_M_1, i_M_2, x284, x285, x286, x287, x288, x289, x290, x291, x292
+    x303 = (0.5)*W0_1
+    x304 = (0.5)*W0_2
+    x305 = -x128 + x129
     del x128, x129
-    x552 = W0_2*W1_0 - x119
+    x306 = W0_2*W1_0 - x119
     del x119
-    x553 = J_02*W2_0
-    x554 = J_12*W2_1
-    x555 = J_22*W2_2
-    x556 = x554 + x555
-    del x554, x555
-    x557 = x553 + x556
-    del x553, x556
-    x558 = J_01*W2_0
-    x559 = J_11*W2_1
-    x560 = J_12*W2_2
-    x561 = x559 + x560
-    del x559, x560
-    x562 = x558 + x561
-    del x558, x561
-    x563 = -W0_1*x557 + W0_2*x562 - W2_1*x25 + W2_2*x31
-    x564 = J_01*W2_1
-    x565 = J_00*W2_0
-    x566 = J_02*W2_2
-    x567 = x565 + x566
-    del x565, x566
-    x568 = x564 + x567
-    del x564, x567
-    x569 = W0_0*x557 - W0_2*x568 + W2_0*x25 - W2_2*x39
-    del x557
-    x570 = -W0_0*x562 + W0_1*x568 - W2_0*x31 + W2_1*x39
-    del x562, x568
-    x571 = -x50
+    x307 = J_02*W2_0
+    x308 = J_12*W2_1
+    x309 = J_22*W2_2
+    x310 = x308 + x309
+    del x308, x309
+    x311 = x307 + x310
+    del x307, x310
+    x312 = J_01*W2_0
+    x313 = J_11*W2_1
+    x314 = J_12*W2_2
+    x315 = x313 + x314
+    del x313, x314
+    x316 = x312 + x315
+    del x312, x315
+    x317 = -W0_1*x311 + W0_2*x316 - W2_1*x25 + W2_2*x31
+    x318 = J_01*W2_1
+    x319 = J_00*W2_0
+    x320 = J_02*W2_2
+    x321 = x319 + x320
+    del x319, x320
+    x322 = x318 + x321
+    del x318, x321
+    x323 = W0_0*x311 - W0_2*x322 + W2_0*x25 - W2_2*x39
+    del x311
+    x324 = -W0_0*x316 + W0_1*x322 - W2_0*x31 + W2_1*x39
+    del x316, x322
+    x325 = -x50
     del x50
-    x572 = (0.5)*W1_1
-    x573 = -x48
+    x326 = (0.5)*W1_1
+    x327 = -x48
     del x48
-    x574 = (0.5)*W1_2
-    x575 = -x85 + x86
+    x328 = (0.5)*W1_2
+    x329 = -x85 + x86
     del x85, x86
-    x576 = J_02*x575
-    x577 = J_12*x552
-    x578 = J_22*x551
-    x579 = x577 + x578
-    del x577, x578
-    x580 = x576 + x579
-    del x576, x579
-    x581 = J_01*x575
-    x582 = J_11*x552
-    x583 = J_12*x551
-    x584 = x582 + x583
-    del x582, x583
-    x585 = x581 + x584
-    del x581, x584
-    x586 = -W0_1*x580 + W0_2*x585 - x25*x552 + x31*x551
-    x587 = J_01*x552
-    x588 = J_00*x575
-    x589 = J_02*x551
-    x590 = x588 + x589
-    del x588, x589
-    x591 = x587 + x590
-    del x587, x590
-    x592 = W0_0*x580 - W0_2*x591 + x25*x575 - x39*x551
-    del x580
-    x593 = -W0_0*x585 + W0_1*x591 - x31*x575 + x39*x552
-    del x585, x591
-    x594 = (0.5)*W0_1*W1_0 - x130 - x131
+    x330 = J_02*x329
+    x331 = J_12*x306
+    x332 = J_22*x305
+    x333 = x331 + x332
+    del x331, x332
+    x334 = x330 + x333
+    del x330, x333
+    x335 = J_01*x329
+    x336 = J_11*x306
+    x337 = J_12*x305
+    x338 = x336 + x337
+    del x336, x337
+    x339 = x335 + x338
+    del x335, x338
+    x340 = -W0_1*x334 + W0_2*x339 - x25*x306 + x305*x31
+    x341 = J_01*x306
+    x342 = J_00*x329
+    x343 = J_02*x305
+    x344 = x342 + x343
+    del x342, x343
+    x345 = x341 + x344
+    del x341, x344
+    x346 = W0_0*x334 - W0_2*x345 + x25*x329 - x305*x39
+    del x334
+    x347 = -W0_0*x339 + W0_1*x345 + x306*x39 - x31*x329
+    del x339, x345
+    x348 = (0.5)*W0_1*W1_0 - x130 - x131
     del x130, x131
-    x595 = (0.5)*W0_0*W1_2 - x121 - x122
+    x349 = (0.5)*W0_0*W1_2 - x121 - x122
     del x121, x122
-    x596 = -x46
+    x350 = -x46
     del x46
-    x597 = J_02*x596
-    x598 = J_12*x573
-    x599 = J_22*x571
-    x600 = x598 + x599
-    del x598, x599
-    x601 = x597 + x600
-    del x597, x600
-    x602 = J_01*x596
-    x603 = J_11*x573
-    x604 = J_12*x571
-    x605 = x603 + x604
-    del x603, x604
-    x606 = x602 + x605
-    del x602, x605
-    x607 = -W1_1*x601 + W1_2*x606 + x571*x98 - x573*x92
-    x608 = J_01*x573
-    x609 = J_00*x596
-    x610 = J_02*x571
-    x611 = x609 + x610
-    del x609, x610
-    x612 = x608 + x611
-    del x608, x611
-    x613 = W1_0*x601 - W1_2*x612 - x106*x571 + x596*x92
-    del x92, x601
-    x614 = -W1_0*x606 + W1_1*x612 + x106*x573 - x596*x98
-    del x98, x106, x606, x612
-    x615 = (0.5)*W0_2*W1_1 - x112 - x87
+    x351 = J_02*x350
+    x352 = J_12*x327
+    x353 = J_22*x325
+    x354 = x352 + x353
+    del x352, x353
+    x355 = x351 + x354
+    del x351, x354
+    x356 = J_01*x350
+    x357 = J_11*x327
+    x358 = J_12*x325
+    x359 = x357 + x358
+    del x357, x358
+    x360 = x356 + x359
+    del x356, x359
+    x361 = -W1_1*x355 + W1_2*x360 + x325*x98 - x327*x92
+    x362 = J_01*x327
+    x363 = J_00*x350
+    x364 = J_02*x325
+    x365 = x363 + x364
+    del x363, x364
+    x366 = x362 + x365
+    del x362, x365
+    x367 = W1_0*x355 - W1_2*x366 - x106*x325 + x350*x92
+    del x92, x355
+    x368 = -W1_0*x360 + W1_1*x366 + x106*x327 - x350*x98
+    del x98, x106, x360, x366
+    x369 = (0.5)*W0_2*W1_1 - x112 - x87
     del x87, x112
-    x616 = J_02*x615
-    x617 = J_12*x595
-    x618 = J_22*x594
-    x619 = x617 + x618
-    del x617, x618
-    x620 = x616 + x619
-    del x616, x619
-    x621 = J_01*x615
-    x622 = J_11*x595
-    x623 = J_12*x594
-    x624 = x622 + x623
-    del x622, x623
-    x625 = x621 + x624
-    del x621, x624
-    x626 = -W0_1*x620 + W0_2*x625 - x25*x595 + x31*x594
-    x627 = J_01*x595
-    x628 = J_00*x615
-    x629 = J_02*x594
-    x630 = x628 + x629
-    del x628, x629
-    x631 = x627 + x630
-    del x627, x630
-    x632 = W0_0*x620 - W0_2*x631 + x25*x615 - x39*x594
-    del x25, x620
-    x633 = -W0_0*x625 + W0_1*x631 - x31*x615 + x39*x595
-    del x31, x39, x625, x631
-    x634 = W2_1*x550 - W2_2*x549 + x549*x551 + x549*x594 - x550*x552 - x550*x595 + x563*x57 + x569*x62 + x57*x586 + x57*x607 - x57*x626 + x570*x66 - x571*x572 + x573*x574 + x592*x62 + x593*x66 + x613*x62 + x614*x66 - x62*x632 - x633*x66
+    x370 = J_02*x369
+    x371 = J_12*x349
+    x372 = J_22*x348
+    x373 = x371 + x372
+    del x371, x372
+    x374 = x370 + x373
+    del x370, x373
+    x375 = J_01*x369
+    x376 = J_11*x349
+    x377 = J_12*x348
+    x378 = x376 + x377
+    del x376, x377
+    x379 = x375 + x378
+    del x375, x378
+    x380 = -W0_1*x374 + W0_2*x379 - x25*x349 + x31*x348
+    x381 = J_01*x349
+    x382 = J_00*x369
+    x383 = J_02*x348
+    x384 = x382 + x383
+    del x382, x383
+    x385 = x381 + x384
+    del x381, x384
+    x386 = W0_0*x374 - W0_2*x385 + x25*x369 - x348*x39
+    del x25, x374
+    x387 = -W0_0*x379 + W0_1*x385 - x31*x369 + x349*x39
+    del x31, x39, x379, x385
+    x388 = W2_1*x304 - W2_2*x303 + x303*x305 + x303*x348 - x304*x306 - x304*x349 + x317*x57 + x323*x62 + x324*x66 - x325*x326 + x327*x328 + x340*x57 + x346*x62 + x347*x66 + x361*x57 + x367*x62 + x368*x66 - x380*x57 - x386*x62 - x387*x66
     del x57
-    x635 = (0.5)*W0_0
-    x636 = (0.5)*W1_0
-    x637 = -W2_0*x550 + W2_2*x635 + x114*x569 + x114*x592 + x114*x613 - x114*x632 + x115*x570 + x115*x593 + x115*x614 - x115*x633 + x550*x575 + x550*x615 - x551*x635 + x563*x62 + x571*x636 - x574*x596 + x586*x62 - x594*x635 + x607*x62 - x62*x626
-    del x62, x114, x550, x551, x571, x574, x594
-    x638 = W2_0*x549 - W2_1*x635 + x115*x569 + x115*x592 + x115*x613 - x115*x632 + x124*x570 + x124*x593 + x124*x614 - x124*x633 - x549*x575 - x549*x615 + x552*x635 + x563*x66 + x572*x596 - x573*x636 + x586*x66 + x595*x635 + x607*x66 - x626*x66
-    del x66, x115, x124, x549, x552, x563, x569, x570, x572, x573, x575, x586, x592, x593, x595, x596, x607, x613, x614, x615, x626, x632, x633, x635, x636
-    x639 = osc_1*w_d
-    x640 = -osc_0*w_d
-    i_Omega_dot_p_0 = Jpinv_00*x487 + Jpinv_01*x493 + Jpinv_02*x494
-    i_Omega_dot_p_1 = Jpinv_01*x487 + Jpinv_11*x493 + Jpinv_12*x494
-    i_Omega_dot_p_2 = Jpinv_02*x487 + Jpinv_12*x493 + Jpinv_22*x494
-    del x487, x493, x494
+    x389 = (0.5)*W0_0
+    x390 = (0.5)*W1_0
+    x391 = -W2_0*x304 + W2_2*x389 + x114*x323 + x114*x346 + x114*x367 - x114*x386 + x115*x324 + x115*x347 + x115*x368 - x115*x387 + x304*x329 + x304*x369 - x305*x389 + x317*x62 + x325*x390 - x328*x350 + x340*x62 - x348*x389 + x361*x62 - x380*x62
+    del x62, x114, x304, x305, x325, x328, x348
+    x392 = W2_0*x303 - W2_1*x389 + x115*x323 + x115*x346 + x115*x367 - x115*x386 + x124*x324 + x124*x347 + x124*x368 - x124*x387 - x303*x329 - x303*x369 + x306*x389 + x317*x66 + x326*x350 - x327*x390 + x340*x66 + x349*x389 + x361*x66 - x380*x66
+    del x66, x115, x124, x303, x306, x317, x323, x324, x326, x327, x329, x340, x346, x347, x349, x350, x361, x367, x368, x369, x380, x386, x387, x389, x390
+    x393 = osc_1*w_d
+    x394 = -osc_0*w_d
+    i_Omega_dot_p_0 = Jpinv_00*x223 + Jpinv_01*x229 + Jpinv_02*x230
+    i_Omega_dot_p_1 = Jpinv_01*x223 + Jpinv_11*x229 + Jpinv_12*x230
+    i_Omega_dot_p_2 = Jpinv_02*x223 + Jpinv_12*x229 + Jpinv_22*x230
+    del x223, x229, x230
     return (
         Omega_0,
         Omega_1,
@@ -4978,22 +3920,22 @@ def _stage_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_0
         i_Omega_dot_p_0,
         i_Omega_dot_p_1,
         i_Omega_dot_p_2,
-        x497,
-        x499,
-        x501,
-        x538,
-        x548,
+        x242,
+        x244,
+        x246,
+        x283,
+        x293,
         x47,
         x49,
         x51,
         x113,
         x123,
         x132,
-        x634,
-        x637,
-        x638,
-        x639,
-        x640,
+        x388,
+        x391,
+        x392,
+        x393,
+        x394,
     )
 
 
@@ -5077,8 +4019,8 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, 
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -5089,8 +4031,8 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, 
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -5218,2325 +4160,1877 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, 
     x130 = (0.5)*x129
     x131 = x100*x66 + x108*x115 + x111*x124
     x132 = W2_2 + (0.5)*x128 - x130 + x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    x182 = -x146
-    x183 = J_01*x182
-    x184 = -x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    x186 = -x137
-    x187 = -x152
-    x188 = J_01*x187
-    x189 = -x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    x191 = -x141
-    x192 = -x158
-    x193 = J_01*x192
-    x194 = -x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    x311 = k_Omega*x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    x317 = k_Omega*x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    x323 = k_Omega*x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13
-    x406 = -J_01*x350 - J_11*x170 + x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x8
-    x409 = -J_11*x326 - J_12*x174 - x408
-    x410 = J_02*x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    x412 = J_02*x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    x414 = J_02*x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    x435 = x328 + x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350
-    x437 = k_Omega*x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    x442 = k_Omega*x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    x447 = k_Omega*x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x174, x326
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x15
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10, x171, x172
-    x460 = -i_tau_d_0 - x459
-    del i_tau_d_0
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    del x460, i_tau_d_dot_0
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
-    del x17, x175, x176
-    x466 = -i_tau_d_1 - x465
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    del x466, i_tau_d_dot_1
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168, x179, x180
-    x469 = -i_tau_d_2 - x468
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x469, i_tau_d_dot_2
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    x472 = numpy.sqrt(x471)
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472
-    x475 = x458*x467
-    x476 = x458*x470
-    x477 = Jp_01*Omega_0
-    x478 = Jp_12*Omega_2
-    x479 = Jp_11*Omega_1
-    x480 = x478 + x479
-    x482 = Jp_02*Omega_0
-    x483 = Jp_12*Omega_1
-    x484 = Jp_22*Omega_2
-    x485 = x483 + x484
-    x488 = Jp_01*Omega_1
-    x489 = Jp_02*Omega_2
-    x490 = Jp_00*Omega_0
-    x491 = x489 + x490
-    x495 = (1.0/(C_p))
-    i_M_0 = x463*x474
-    x496 = K_p*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x498 = K_p*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    x500 = K_p*i_M_2 + x468
-    del x468
-    x502 = Jinv_02*tau_0
-    x503 = Jinv_12*tau_1
-    x504 = Jinv_22*tau_2
-    x505 = x502 + x503 + x504
-    x506 = Jinv_01*tau_0
-    x507 = Jinv_11*tau_1
-    x508 = Jinv_12*tau_2
-    x509 = x506 + x507 + x508
-    x510 = Jinv_00*tau_0
-    x511 = Jinv_01*tau_1
-    x512 = Jinv_02*tau_2
-    x513 = x510 + x511 + x512
-    x514 = J_02*x513
-    x515 = J_12*x509
-    x516 = J_22*x505
-    x517 = x515 + x516
-    x518 = x514 + x517
-    x519 = J_01*x513
-    x520 = J_11*x509
-    x521 = J_12*x505
-    x522 = x520 + x521
-    x523 = x519 + x522
-    x524 = -Omega_1*x518 + Omega_2*x523 + x4*x505 - x509*x9
-    x525 = J_01*x509
-    x526 = J_00*x513
-    x527 = J_02*x505
-    x528 = x526 + x527
-    x529 = x525 + x528
-    x530 = Omega_0*x518 - Omega_2*x529 - x16*x505 + x513*x9
-    del x518
-    x531 = -Omega_0*x523 + Omega_1*x529 + x16*x509 - x4*x513
-    del x523, x529
-    x532 = Jinv_00*x495*x496 + Jinv_01*x495*x498 + Jinv_02*x495*x500 + (0.5)*Omega_1*x505 - 0.5*Omega_2*x509 - x524*x57 - x530*x62 - x531*x66
-    x533 = Jinv_01*x495*x496 + Jinv_11*x495*x498 + Jinv_12*x495*x500 - 0.5*Omega_0*x505 + (0.5)*Omega_2*x513 - x114*x530 - x115*x531 - x524*x62
-    x534 = Jinv_02*x495*x496 + Jinv_12*x495*x498 + Jinv_22*x495*x500 + (0.5)*Omega_0*x509 - 0.5*Omega_1*x513 - x115*x530 - x124*x531 - x524*x66
-    del x496, x498, x500, x524, x530, x531
-    x535 = J_00*x532 + J_01*x533 + J_02*x534
-    x536 = J_01*x532 + J_11*x533 + J_12*x534
-    x537 = J_02*x532 + J_12*x533 + J_22*x534
-    x539 = J_00*i_M_0
-    x540 = J_01*i_M_1
-    x541 = J_02*i_M_2
-    x542 = J_01*i_M_0
-    x543 = J_11*i_M_1
-    x544 = J_12*i_M_2
-    x545 = J_02*i_M_0
-    del i_M_0
-    x546 = J_12*i_M_1
-    del i_M_1
-    x547 = J_22*i_M_2
-    del i_M_2
-    x549 = (0.5)*W0_1
-    x550 = (0.5)*W0_2
-    x551 = -x128 + x129
-    x552 = W0_2*W1_0 - x119
-    x553 = J_02*W2_0
-    x554 = J_12*W2_1
-    x555 = J_22*W2_2
-    x556 = x554 + x555
-    x558 = J_01*W2_0
-    x559 = J_11*W2_1
-    x560 = J_12*W2_2
-    x561 = x559 + x560
-    x564 = J_01*W2_1
-    x565 = J_00*W2_0
-    x566 = J_02*W2_2
-    x567 = x565 + x566
-    x571 = -x50
-    del x50
-    x572 = (0.5)*W1_1
-    x573 = -x48
-    del x48
-    x574 = (0.5)*W1_2
-    x575 = -x85 + x86
-    x576 = J_02*x575
-    x577 = J_12*x552
-    x578 = J_22*x551
-    x579 = x577 + x578
-    x581 = J_01*x575
-    x582 = J_11*x552
-    x583 = J_12*x551
-    x584 = x582 + x583
-    x587 = J_01*x552
-    x588 = J_00*x575
-    x589 = J_02*x551
-    x590 = x588 + x589
-    x594 = (0.5)*W0_1*W1_0 - x130 - x131
-    del x130, x131
-    x595 = (0.5)*W0_0*W1_2 - x121 - x122
-    del x121, x122
-    x596 = -x46
-    del x46
-    x597 = J_02*x596
-    x598 = J_12*x573
-    x599 = J_22*x571
-    x600 = x598 + x599
-    x602 = J_01*x596
-    x603 = J_11*x573
-    x604 = J_12*x571
-    x605 = x603 + x604
-    x608 = J_01*x573
-    x609 = J_00*x596
-    x610 = J_02*x571
-    x611 = x609 + x610
-    x615 = (0.5)*W0_2*W1_1 - x112 - x87
-    del x87, x112
-    x616 = J_02*x615
-    x617 = J_12*x595
-    x618 = J_22*x594
-    x619 = x617 + x618
-    x621 = J_01*x615
-    x622 = J_11*x595
-    x623 = J_12*x594
-    x624 = x622 + x623
-    x627 = J_01*x595
-    x628 = J_00*x615
-    x629 = J_02*x594
-    x630 = x628 + x629
-    x635 = (0.5)*W0_0
-    x636 = (0.5)*W1_0
-    x641 = Jp_01*Omega_2
-    x642 = Jp_02*Omega_1
-    x643 = x641 - x642
-    x644 = -Jp_00*Omega_2 + 2.0*x482 + x485
-    del x485
-    x645 = Jp_00*Omega_1 - 2.0*x477 - x480
-    del x480
-    x646 = Jpinv_00*x643 + Jpinv_01*x644 + Jpinv_02*x645
-    x647 = -Jp_12*Omega_0
-    x648 = -x641 - x647
-    del x641
-    x649 = -Jp_11*Omega_0 + 2.0*x488 + x491
-    del x491
-    x650 = Jp_11*Omega_2 - x482 - 2.0*x483 - x484
-    del x482, x483, x484
-    x651 = Jpinv_00*x650 + Jpinv_01*x648 + Jpinv_02*x649
-    x652 = x642 + x647
-    del x642, x647
-    x653 = -Jp_22*Omega_1 + x477 + 2.0*x478 + x479
-    del x477, x478, x479
-    x654 = Jp_22*Omega_0 - x488 - 2.0*x489 - x490
-    del x488, x489, x490
-    x655 = Jpinv_00*x653 + Jpinv_01*x654 + Jpinv_02*x652
-    x656 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
-    x657 = Jpinv_01*x643 + Jpinv_11*x644 + Jpinv_12*x645
-    x658 = Jpinv_01*x650 + Jpinv_11*x648 + Jpinv_12*x649
-    x659 = Jpinv_01*x653 + Jpinv_11*x654 + Jpinv_12*x652
-    x660 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
-    x661 = Jpinv_02*x643 + Jpinv_12*x644 + Jpinv_22*x645
-    del x643, x644, x645
-    x662 = Jpinv_02*x650 + Jpinv_12*x648 + Jpinv_22*x649
-    del x648, x649, x650
-    x663 = Jpinv_02*x653 + Jpinv_12*x654 + Jpinv_22*x652
-    del x652, x653, x654
-    x664 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
-    x665 = x464/x471**(1.5)
-    del x464, x471
-    x666 = x461*x665
-    x667 = numpy.select([x473,True], [0.0,-x467*x666], default=numpy.nan)
-    x668 = M_max*x463
-    del x463
-    x669 = x667*x668
-    x670 = numpy.select([x473,True], [0.0,-x470*x666], default=numpy.nan)
-    x671 = x668*x670
-    x672 = x458*x474
-    del x458, x474
-    x673 = x461*x672
-    x674 = numpy.select([x473,True], [0.0,-x462*x666], default=numpy.nan)
-    del x666
-    x675 = x668*x674 + x673
-    x676 = J_12*Omega_1*Rd_0 - Rd_0*x346
-    x677 = J_12*Omega_1*Rd_1 - Rd_1*x346
-    x678 = J_12*Omega_1*Rd_2 - Rd_2*x346
-    x679 = J_01*i_Omega_d_dot_2
-    x680 = -W0_2*x346 + W0_2*x6 + x198 + x679
-    x681 = J_01*i_Omega_d_dot_0
-    x682 = -W0_0*x346 + W0_0*x6 + x681
-    x683 = J_01*i_Omega_d_dot_1
-    x684 = -Omega_2*x29 + W0_1*x6 + x683
-    del x6
-    x685 = J_11*i_Omega_dot_2
-    x686 = J_12*i_Omega_dot_1
-    x687 = Rd_0*i_Omega_d_ddot_0
-    x688 = Rd_1*i_Omega_d_ddot_1
-    x689 = Rd_2*i_Omega_d_ddot_2
-    x690 = J_01*x687 + J_01*x688 + J_01*x689
-    x691 = Omega_1*x362 - Omega_2*x384 + i_Omega_d_dot_0*x676 + i_Omega_d_dot_1*x677 + i_Omega_d_dot_2*x678 + x251*x682 + x272*x680 + x278*x684 - x309*x685 - x310*x686 + x690
-    x692 = C*x665
-    x693 = numpy.select([x473,True], [0.0,-x467*x692], default=numpy.nan)
-    x694 = x668*x693
-    x695 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x696 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x697 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x698 = J_02*i_Omega_d_dot_2
-    x699 = Omega_1*x23 - W0_2*x2 + x698
-    x700 = J_02*i_Omega_d_dot_0
-    x701 = -W0_0*x2 + W0_0*x351 + x700
-    x702 = -x198
-    x703 = J_02*i_Omega_d_dot_1
-    x704 = -W0_1*x2 + W0_1*x351 + x702 + x703
-    del x351
-    x705 = J_12*i_Omega_dot_2
-    x706 = J_22*i_Omega_dot_1
-    x707 = J_02*x687 + J_02*x688 + J_02*x689
-    x708 = Omega_1*x431 - Omega_2*x416 + i_Omega_d_dot_0*x695 + i_Omega_d_dot_1*x696 + i_Omega_d_dot_2*x697 + x251*x701 + x272*x699 + x278*x704 - x309*x705 - x310*x706 + x707
-    x709 = numpy.select([x473,True], [0.0,-x470*x692], default=numpy.nan)
-    x710 = x668*x709
-    x711 = J_01*i_Omega_dot_2
-    x712 = Rd_0*k_Omega
-    x713 = Rd_0*x328
-    x714 = Rd_0*x327
-    x715 = x712 + x713 - x714
-    x716 = Rd_1*k_Omega
-    x717 = Rd_1*x328
-    x718 = Rd_1*x327
-    x719 = x716 + x717 - x718
-    x720 = Rd_2*k_Omega
-    x721 = Rd_2*x328
-    x722 = Rd_2*x327
-    x723 = x720 + x721 - x722
-    x724 = J_02*i_Omega_dot_1
-    x725 = W0_2*k_Omega
-    x726 = Omega_1*x36
-    x727 = W0_2*x327
-    x728 = J_00*i_Omega_d_dot_2 + x725 + x726 - x727
-    x729 = W0_1*k_Omega
-    x730 = W0_1*x328
-    x731 = Omega_2*x35
-    x732 = J_00*i_Omega_d_dot_1 + x729 + x730 - x731
-    x733 = W0_0*k_Omega
-    x734 = Omega_1*x21
-    x735 = Omega_2*x27
-    x736 = J_00*i_Omega_d_dot_0 + x733 + x734 - x735
-    x737 = J_00*x687 + J_00*x688 + J_00*x689 + Omega_1*x208 - Omega_2*x214 + i_Omega_d_dot_0*x715 + i_Omega_d_dot_1*x719 + i_Omega_d_dot_2*x723 + x251*x736 + x272*x728 + x278*x732 - x309*x711 - x310*x724
-    x738 = C*x672
-    x739 = numpy.select([x473,True], [0.0,-x462*x692], default=numpy.nan)
-    del x692
-    x740 = x668*x739 + x738
-    x741 = x313*x675 + x369*x669 + x419*x671 + x691*x694 + x708*x710 + x737*x740
-    x742 = K_p*x495
-    x743 = x741*x742
-    x744 = Rd_0*x14 - Rd_0*x404
-    x745 = Rd_1*x14 - Rd_1*x404
-    x746 = Rd_2*x14 - Rd_2*x404
-    x747 = J_12*i_Omega_d_dot_2
-    x748 = -Omega_0*x23 + W0_2*x14 + x747
-    x749 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x404 + x198
-    x750 = J_12*i_Omega_d_dot_1
-    x751 = W0_1*x14 - W0_1*x404 + x750
-    x752 = J_02*i_Omega_dot_2
-    x753 = J_22*i_Omega_dot_0
-    x754 = J_12*x687 + J_12*x688 + J_12*x689
-    x755 = -Omega_0*x431 + Omega_2*x419 + i_Omega_d_dot_0*x744 + i_Omega_d_dot_1*x745 + i_Omega_d_dot_2*x746 + x251*x749 + x272*x748 + x278*x751 - x309*x753 - x310*x752 + x754
-    x756 = J_12*i_Omega_dot_0
-    x757 = Rd_0*x387
-    x758 = x712 + x714 - x757
-    del x714
-    x759 = Rd_1*x387
-    x760 = x716 + x718 - x759
-    del x718
-    x761 = Rd_2*x387
-    x762 = x720 + x722 - x761
-    del x722
-    x763 = Omega_0*x28
-    x764 = J_11*i_Omega_d_dot_2 + x725 + x727 - x763
-    del x727
-    x765 = Omega_0*x22
-    x766 = J_11*i_Omega_d_dot_1 + x729 + x731 - x765
-    del x731
-    x767 = W0_0*x387
-    x768 = J_11*i_Omega_d_dot_0 + x733 + x735 - x767
-    del x735
-    x769 = J_11*x687 + J_11*x688 + J_11*x689 - Omega_0*x362 + Omega_2*x369 + i_Omega_d_dot_0*x758 + i_Omega_d_dot_1*x760 + i_Omega_d_dot_2*x762 + x251*x768 + x272*x764 + x278*x766 - x309*x756 - x310*x711
-    x770 = Rd_0*x407 - Rd_0*x5
-    x771 = Rd_1*x407 - Rd_1*x5
-    x772 = Rd_2*x407 - Rd_2*x5
-    x773 = W0_2*x407 - W0_2*x5 + x679 + x702
-    del x679, x702
-    x774 = Omega_2*x37 - W0_0*x5 + x681
-    del x681
-    x775 = W0_1*x407 - W0_1*x5 + x683
-    del x683
-    x776 = J_00*i_Omega_dot_2
-    x777 = J_02*i_Omega_dot_0
-    x778 = -Omega_0*x208 + Omega_2*x313 + i_Omega_d_dot_0*x770 + i_Omega_d_dot_1*x771 + i_Omega_d_dot_2*x772 + x251*x774 + x272*x773 + x278*x775 - x309*x777 - x310*x776 + x690
-    del x690
-    x779 = x214*x675 + x384*x669 + x416*x671 + x694*x769 + x710*x755 + x740*x778
-    x780 = x742*x779
-    x781 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x782 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x783 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x784 = -W0_2*x12 + W0_2*x455 + x747
-    del x455, x747
-    x785 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x198
-    x786 = Omega_0*x29 - W0_1*x12 + x750
-    del x750
-    x787 = J_01*i_Omega_dot_1
-    x788 = J_11*i_Omega_dot_0
-    x789 = Omega_0*x384 - Omega_1*x369 + i_Omega_d_dot_0*x781 + i_Omega_d_dot_1*x782 + i_Omega_d_dot_2*x783 + x251*x785 + x272*x784 + x278*x786 - x309*x787 - x310*x788 + x754
-    del x754
-    x790 = x712 - x713 + x757
-    del x712, x713, x757
-    x791 = x716 - x717 + x759
-    del x716, x717, x759
-    x792 = x720 - x721 + x761
-    del x720, x721, x761
-    x793 = J_22*i_Omega_d_dot_2 + x725 - x726 + x763
-    del x725, x726, x763
-    x794 = J_22*i_Omega_d_dot_1 + x729 - x730 + x765
-    del x729, x730, x765
-    x795 = J_22*i_Omega_d_dot_0 + x733 - x734 + x767
-    del x733, x734, x767
-    x796 = J_22*x687 + J_22*x688 + J_22*x689 + Omega_0*x416 - Omega_1*x419 + i_Omega_d_dot_0*x790 + i_Omega_d_dot_1*x791 + i_Omega_d_dot_2*x792 + x251*x795 + x272*x793 + x278*x794 - x309*x724 - x310*x756
-    del x687, x688, x689
-    x797 = J_01*Omega_0*Rd_0 - Rd_0*x452
-    x798 = J_01*Omega_0*Rd_1 - Rd_1*x452
-    x799 = J_01*Omega_0*Rd_2 - Rd_2*x452
-    x800 = W0_2*x0 - W0_2*x452 + x698
-    del x698
-    x801 = -Omega_1*x37 + W0_0*x0 + x700
-    del x700
-    x802 = W0_1*x0 - W0_1*x452 + x198 + x703
-    del x0, x198, x703
-    x803 = J_00*i_Omega_dot_1
-    x804 = J_01*i_Omega_dot_0
-    x805 = Omega_0*x214 - Omega_1*x313 + i_Omega_d_dot_0*x797 + i_Omega_d_dot_1*x798 + i_Omega_d_dot_2*x799 + x251*x801 + x272*x800 + x278*x802 - x309*x803 - x310*x804 + x707
-    del x707
-    x806 = x208*x675 + x362*x669 + x431*x671 + x694*x789 + x710*x796 + x740*x805
-    x807 = x742*x806
-    x808 = J_12*Omega_1*Rd_3 - Rd_3*x346
-    x809 = J_12*Omega_1*Rd_4 - Rd_4*x346
-    x810 = J_12*Omega_1*Rd_5 - Rd_5*x346
-    x811 = Rd_3*i_Omega_d_ddot_0
-    x812 = Rd_4*i_Omega_d_ddot_1
-    x813 = Rd_5*i_Omega_d_ddot_2
-    x814 = J_01*x811 + J_01*x812 + J_01*x813
-    x815 = Omega_1*x365 - Omega_2*x385 + i_Omega_d_dot_0*x808 + i_Omega_d_dot_1*x809 + i_Omega_d_dot_2*x810 + x258*x682 + x284*x680 + x290*x684 - x315*x685 - x316*x686 + x814
-    x816 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x817 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x818 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x819 = J_02*x811 + J_02*x812 + J_02*x813
-    x820 = Omega_1*x432 - Omega_2*x417 + i_Omega_d_dot_0*x816 + i_Omega_d_dot_1*x817 + i_Omega_d_dot_2*x818 + x258*x701 + x284*x699 + x290*x704 - x315*x705 - x316*x706 + x819
-    x821 = Rd_3*k_Omega
-    x822 = Rd_3*x328
-    x823 = Rd_3*x327
-    x824 = x821 + x822 - x823
-    x825 = Rd_4*k_Omega
-    x826 = Rd_4*x328
-    x827 = Rd_4*x327
-    x828 = x825 + x826 - x827
-    x829 = Rd_5*k_Omega
-    x830 = Rd_5*x328
-    x831 = Rd_5*x327
-    x832 = x829 + x830 - x831
-    x833 = J_00*x811 + J_00*x812 + J_00*x813 + Omega_1*x226 - Omega_2*x232 + i_Omega_d_dot_0*x824 + i_Omega_d_dot_1*x828 + i_Omega_d_dot_2*x832 + x258*x736 + x284*x728 + x290*x732 - x315*x711 - x316*x724
-    x834 = x319*x675 + x370*x669 + x420*x671 + x694*x815 + x710*x820 + x740*x833
-    x835 = x742*x834
-    x836 = Rd_3*x14 - Rd_3*x404
-    x837 = Rd_4*x14 - Rd_4*x404
-    x838 = Rd_5*x14 - Rd_5*x404
-    x839 = J_12*x811 + J_12*x812 + J_12*x813
-    x840 = -Omega_0*x432 + Omega_2*x420 + i_Omega_d_dot_0*x836 + i_Omega_d_dot_1*x837 + i_Omega_d_dot_2*x838 + x258*x749 + x284*x748 + x290*x751 - x315*x753 - x316*x752 + x839
-    x841 = Rd_3*x387
-    x842 = x821 + x823 - x841
-    del x823
-    x843 = Rd_4*x387
-    x844 = x825 + x827 - x843
-    del x827
-    x845 = Rd_5*x387
-    x846 = x829 + x831 - x845
-    del x831
-    x847 = J_11*x811 + J_11*x812 + J_11*x813 - Omega_0*x365 + Omega_2*x370 + i_Omega_d_dot_0*x842 + i_Omega_d_dot_1*x844 + i_Omega_d_dot_2*x846 + x258*x768 + x284*x764 + x290*x766 - x315*x756 - x316*x711
-    x848 = Rd_3*x407 - Rd_3*x5
-    x849 = Rd_4*x407 - Rd_4*x5
-    x850 = Rd_5*x407 - Rd_5*x5
-    x851 = -Omega_0*x226 + Omega_2*x319 + i_Omega_d_dot_0*x848 + i_Omega_d_dot_1*x849 + i_Omega_d_dot_2*x850 + x258*x774 + x284*x773 + x290*x775 - x315*x777 - x316*x776 + x814
-    del x814
-    x852 = x232*x675 + x385*x669 + x417*x671 + x694*x847 + x710*x840 + x740*x851
-    x853 = x742*x852
-    x854 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x855 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x856 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x857 = Omega_0*x385 - Omega_1*x370 + i_Omega_d_dot_0*x854 + i_Omega_d_dot_1*x855 + i_Omega_d_dot_2*x856 + x258*x785 + x284*x784 + x290*x786 - x315*x787 - x316*x788 + x839
-    del x839
-    x858 = x821 - x822 + x841
-    del x821, x822, x841
-    x859 = x825 - x826 + x843
-    del x825, x826, x843
-    x860 = x829 - x830 + x845
-    del x829, x830, x845
-    x861 = J_22*x811 + J_22*x812 + J_22*x813 + Omega_0*x417 - Omega_1*x420 + i_Omega_d_dot_0*x858 + i_Omega_d_dot_1*x859 + i_Omega_d_dot_2*x860 + x258*x795 + x284*x793 + x290*x794 - x315*x724 - x316*x756
-    del x811, x812, x813
-    x862 = J_01*Omega_0*Rd_3 - Rd_3*x452
-    x863 = J_01*Omega_0*Rd_4 - Rd_4*x452
-    x864 = J_01*Omega_0*Rd_5 - Rd_5*x452
-    x865 = Omega_0*x232 - Omega_1*x319 + i_Omega_d_dot_0*x862 + i_Omega_d_dot_1*x863 + i_Omega_d_dot_2*x864 + x258*x801 + x284*x800 + x290*x802 - x315*x803 - x316*x804 + x819
-    del x819
-    x866 = x226*x675 + x365*x669 + x432*x671 + x694*x857 + x710*x861 + x740*x865
-    x867 = x742*x866
-    x868 = J_12*Omega_1*Rd_6 - Rd_6*x346
-    x869 = J_12*Omega_1*Rd_7 - Rd_7*x346
-    x870 = J_12*Omega_1*Rd_8 - Rd_8*x346
-    x871 = Rd_6*i_Omega_d_ddot_0
-    x872 = Rd_7*i_Omega_d_ddot_1
-    x873 = Rd_8*i_Omega_d_ddot_2
-    x874 = J_01*x871 + J_01*x872 + J_01*x873
-    x875 = Omega_1*x368 - Omega_2*x386 + i_Omega_d_dot_0*x868 + i_Omega_d_dot_1*x869 + i_Omega_d_dot_2*x870 + x265*x682 + x296*x680 + x302*x684 - x321*x685 - x322*x686 + x874
-    del x685
-    x876 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x877 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x878 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
     del x2
-    x879 = J_02*x871 + J_02*x872 + J_02*x873
-    x880 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x876 + i_Omega_d_dot_1*x877 + i_Omega_d_dot_2*x878 + x265*x701 + x296*x699 + x302*x704 - x321*x705 - x322*x706 + x879
-    del x706
-    x881 = Rd_6*k_Omega
-    x882 = Rd_6*x328
-    x883 = Rd_6*x327
-    x884 = x881 + x882 - x883
-    x885 = Rd_7*k_Omega
-    x886 = Rd_7*x328
-    x887 = Rd_7*x327
-    x888 = x885 + x886 - x887
-    x889 = Rd_8*k_Omega
-    x890 = Rd_8*x328
-    del x328
-    x891 = Rd_8*x327
-    x892 = x889 + x890 - x891
-    x893 = J_00*x871 + J_00*x872 + J_00*x873 + Omega_1*x244 - Omega_2*x250 + i_Omega_d_dot_0*x884 + i_Omega_d_dot_1*x888 + i_Omega_d_dot_2*x892 + x265*x736 + x296*x728 + x302*x732 - x321*x711 - x322*x724
-    x894 = x325*x675 + x371*x669 + x421*x671 + x694*x875 + x710*x880 + x740*x893
-    x895 = x742*x894
-    x896 = Rd_6*x14 - Rd_6*x404
-    x897 = Rd_7*x14 - Rd_7*x404
-    x898 = Rd_8*x14 - Rd_8*x404
-    del x14, x404
-    x899 = J_12*x871 + J_12*x872 + J_12*x873
-    x900 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x896 + i_Omega_d_dot_1*x897 + i_Omega_d_dot_2*x898 + x265*x749 + x296*x748 + x302*x751 - x321*x753 - x322*x752 + x899
-    del x753
-    x901 = Rd_6*x387
-    x902 = x881 + x883 - x901
-    del x883
-    x903 = Rd_7*x387
-    x904 = x885 + x887 - x903
-    del x887
-    x905 = Rd_8*x387
-    del x387
-    x906 = x889 + x891 - x905
-    del x891
-    x907 = J_11*x871 + J_11*x872 + J_11*x873 - Omega_0*x368 + Omega_2*x371 + i_Omega_d_dot_0*x902 + i_Omega_d_dot_1*x904 + i_Omega_d_dot_2*x906 + x265*x768 + x296*x764 + x302*x766 - x321*x756 - x322*x711
-    x908 = Rd_6*x407 - Rd_6*x5
-    x909 = Rd_7*x407 - Rd_7*x5
-    x910 = Rd_8*x407 - Rd_8*x5
-    del x407
-    x911 = -Omega_0*x244 + Omega_2*x325 + i_Omega_d_dot_0*x908 + i_Omega_d_dot_1*x909 + i_Omega_d_dot_2*x910 + x265*x774 + x296*x773 + x302*x775 - x321*x777 - x322*x776 + x874
-    del x776, x874
-    x912 = x250*x675 + x386*x669 + x418*x671 + x694*x907 + x710*x900 + x740*x911
-    x913 = x742*x912
-    x914 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x915 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x916 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x917 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x914 + i_Omega_d_dot_1*x915 + i_Omega_d_dot_2*x916 + x265*x785 + x296*x784 + x302*x786 - x321*x787 - x322*x788 + x899
-    del x788, x899
-    x918 = x881 - x882 + x901
-    del x881, x882, x901
-    x919 = x885 - x886 + x903
-    del x885, x886, x903
-    x920 = x889 - x890 + x905
-    del x889, x890, x905
-    x921 = J_22*x871 + J_22*x872 + J_22*x873 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x918 + i_Omega_d_dot_1*x919 + i_Omega_d_dot_2*x920 + x265*x795 + x296*x793 + x302*x794 - x321*x724 - x322*x756
-    del x871, x872, x873
-    x922 = J_01*Omega_0*Rd_6 - Rd_6*x452
-    x923 = J_01*Omega_0*Rd_7 - Rd_7*x452
-    x924 = J_01*Omega_0*Rd_8 - Rd_8*x452
-    x925 = Omega_0*x250 - Omega_1*x325 + i_Omega_d_dot_0*x922 + i_Omega_d_dot_1*x923 + i_Omega_d_dot_2*x924 + x265*x801 + x296*x800 + x302*x802 - x321*x803 - x322*x804 + x879
-    del x803, x879
-    x926 = x244*x675 + x368*x669 + x433*x671 + x694*x917 + x710*x921 + x740*x925
-    x927 = x742*x926
-    x928 = -J_00 + J_11
-    x929 = -R_1*x23 + R_2*x28
-    x930 = J_22*W0_1
-    x931 = -R_1*x930 + R_2*x22
-    x932 = J_12*R_2
-    x933 = J_22*W0_0
-    x934 = -R_1*x933 + W0_0*x932
-    x935 = -R_4*x23 + R_5*x28
-    x936 = -R_4*x930 + R_5*x22
-    x937 = J_12*R_5
-    x938 = -R_4*x933 + W0_0*x937
-    x939 = -R_7*x23 + R_8*x28
-    x940 = -R_7*x930 + R_8*x22
-    x941 = J_12*R_8
-    x942 = -R_7*x933 + W0_0*x941
-    del x933
-    x943 = x209*x309
-    x944 = x227*x315
-    x945 = x245*x321
-    x946 = x197*x310
-    x947 = x216*x316
-    x948 = x234*x322
-    x949 = -J_22*x146 - x354
-    del x354
-    x950 = -J_22*x152 - x356
-    del x356
-    x951 = -J_22*x158 - x358
-    del x358
-    x952 = -x3 + x452 - x453
-    del x3, x452, x453
-    x953 = Jinv_02*x329 + Jinv_12*x408 + Jinv_22*x952
-    x954 = Jinv_00*x329 + Jinv_01*x408 + Jinv_02*x952
-    x955 = Jinv_01*x329 + Jinv_11*x408 + Jinv_12*x952
-    del x329, x408, x952
-    x956 = -J_12*x946 - J_12*x947 - J_12*x948 - J_22*x943 - J_22*x944 - J_22*x945 - R_1*x431 + R_2*x416 - R_4*x432 + R_5*x417 - R_7*x433 + R_8*x418 + i_Omega_d_dot_0*x949 + i_Omega_d_dot_1*x950 + i_Omega_d_dot_2*x951 + i_Omega_dot_1*x928 + x251*x934 + x258*x938 + x265*x942 + x272*x929 + x278*x931 + x284*x935 + x290*x936 + x296*x939 + x302*x940 + x436*x953 + x454*x954 + x457*x955 + x705 + 2.0*x804
-    x957 = -J_22
-    x958 = J_00 + x957
-    x959 = J_11*W0_2
-    x960 = -R_1*x28 + R_2*x959
-    x961 = -R_1*x22 + R_2*x29
-    x962 = J_11*W0_0
-    x963 = J_12*R_1
-    x964 = R_2*x962 - W0_0*x963
-    x965 = -R_4*x28 + R_5*x959
-    x966 = -R_4*x22 + R_5*x29
-    x967 = J_12*R_4
-    x968 = R_5*x962 - W0_0*x967
-    x969 = -R_7*x28 + R_8*x959
-    x970 = -R_7*x22 + R_8*x29
-    x971 = J_12*R_7
-    x972 = R_8*x962 - W0_0*x971
-    x973 = -J_11*x184 - J_12*x146
-    x974 = -J_11*x189 - J_12*x152
-    x975 = -J_11*x194 - J_12*x158
-    x976 = -J_11*x946 - J_11*x947 - J_11*x948 - J_12*x943 - J_12*x944 - J_12*x945 - R_1*x362 + R_2*x384 - R_4*x365 + R_5*x385 - R_7*x368 + R_8*x386 + i_Omega_d_dot_0*x973 + i_Omega_d_dot_1*x974 + i_Omega_d_dot_2*x975 + i_Omega_dot_2*x958 + x251*x964 + x258*x968 + x265*x972 + x272*x960 + x278*x961 + x284*x965 + x290*x966 + x296*x969 + x302*x970 + x388*x955 + x406*x953 + x409*x954 - x686 - 2.0*x777
-    x977 = R_2*x52
-    x978 = R_1*x36
-    x979 = x977 - x978
-    x980 = R_2*x35
-    x981 = R_1*x54
-    x982 = x980 - x981
-    x983 = R_2*x27
-    x984 = R_1*x21
-    x985 = x983 - x984
-    x986 = R_5*x52
-    x987 = R_4*x36
-    x988 = x986 - x987
-    x989 = R_5*x35
-    x990 = R_4*x54
-    x991 = x989 - x990
-    x992 = R_5*x27
-    x993 = R_4*x21
-    x994 = x992 - x993
-    x995 = R_8*x52
-    x996 = R_7*x36
-    x997 = x995 - x996
-    x998 = R_8*x35
-    x999 = R_7*x54
-    x1000 = x998 - x999
-    x1001 = R_8*x27
-    x1002 = R_7*x21
-    x1003 = x1001 - x1002
-    x1004 = -J_01*x184 - J_02*x146
-    del x146, x184
-    x1005 = -J_01*x189 - J_02*x152
-    del x152, x189
-    x1006 = -J_01*x194 - J_02*x158
-    del x158, x194
-    x1007 = -J_01*x946 - J_01*x947 - J_01*x948 - J_02*x943 - J_02*x944 - J_02*x945 - R_1*x208 + R_2*x214 - R_4*x226 + R_5*x232 - R_7*x244 + R_8*x250 + i_Omega_d_dot_0*x1004 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1006 + x1000*x302 + x1003*x265 + x251*x985 + x258*x994 + x272*x979 + x278*x982 + x284*x988 + x290*x991 + x296*x997 + x330*x954 + x349*x955 + x353*x953 - x711 + x724
-    del x943, x944, x945, x946, x947, x948, x953, x954, x955
-    x1008 = x1007*x740 + x330*x675 + x409*x669 + x454*x671 + x694*x976 + x710*x956
-    x1009 = x1008*x742
-    x1010 = -R_0*x28
-    x1011 = -x1010 - x977
-    del x977
-    x1012 = -R_0*x22
-    x1013 = -x1012 - x980
-    del x980
-    x1014 = -R_0*x68
-    x1015 = -x1014 - x983
-    del x983
-    x1016 = -R_3*x28
-    x1017 = -x1016 - x986
-    del x986
-    x1018 = -R_3*x22
-    x1019 = -x1018 - x989
-    del x989
-    x1020 = -R_3*x68
-    x1021 = -x1020 - x992
-    del x992
-    x1022 = -R_6*x28
-    x1023 = -x1022 - x995
-    del x995
-    x1024 = -R_6*x22
-    x1025 = -x1024 - x998
-    del x998
-    x1026 = -R_6*x68
-    x1027 = -x1001 - x1026
-    del x1001
-    x1028 = x197*x309
-    x1029 = x216*x315
-    x1030 = x234*x321
-    x1031 = x308*x310
-    x1032 = x314*x316
-    x1033 = x320*x322
-    x1034 = -J_01*x142 - J_12*x181
-    x1035 = -J_01*x151 - J_12*x186
-    x1036 = -J_01*x154 - J_12*x191
-    x1037 = -x327 - x434
-    del x327, x434
-    x1038 = x346 - x347 - x5 - x7
-    del x5, x7, x346, x347
-    x1039 = Jinv_01*x1038 + Jinv_11*x1037 + Jinv_12*x456
-    x1040 = Jinv_02*x1038 + Jinv_12*x1037 + Jinv_22*x456
-    x1041 = Jinv_00*x1038 + Jinv_01*x1037 + Jinv_02*x456
-    del x456, x1037, x1038
-    x1042 = -J_01*x1028 - J_01*x1029 - J_01*x1030 - J_12*x1031 - J_12*x1032 - J_12*x1033 + R_0*x362 - R_2*x369 + R_3*x365 - R_5*x370 + R_6*x368 - R_8*x371 + i_Omega_d_dot_0*x1034 + i_Omega_d_dot_1*x1035 + i_Omega_d_dot_2*x1036 + x1011*x272 + x1013*x278 + x1015*x251 + x1017*x284 + x1019*x290 + x1021*x258 + x1023*x296 + x1025*x302 + x1027*x265 + x1039*x388 + x1040*x406 + x1041*x409 + x711 - x756
-    del x711
-    x1043 = J_22*R_0*W0_2 - R_2*x36
-    x1044 = J_02*R_2
-    x1045 = J_22*R_0*W0_1 - W0_1*x1044
-    x1046 = J_22*R_0*W0_0 - R_2*x21
-    x1047 = J_22*R_3*W0_2 - R_5*x36
-    x1048 = J_02*R_5
-    x1049 = J_22*R_3*W0_1 - W0_1*x1048
-    x1050 = J_22*R_3*W0_0 - R_5*x21
-    x1051 = J_22*R_6*W0_2 - R_8*x36
-    x1052 = J_02*R_8
-    x1053 = J_22*R_6*W0_1 - W0_1*x1052
-    x1054 = J_22*R_6*W0_0 - R_8*x21
-    x1055 = -J_02*x142 - J_22*x181
-    del x181
-    x1056 = -J_02*x151 - J_22*x186
-    del x186
-    x1057 = -J_02*x154 - J_22*x191
-    del x191
-    x1058 = -J_02*x1028 - J_02*x1029 - J_02*x1030 - J_22*x1031 - J_22*x1032 - J_22*x1033 + R_0*x431 - R_2*x419 + R_3*x432 - R_5*x420 + R_6*x433 - R_8*x421 + i_Omega_d_dot_0*x1055 + i_Omega_d_dot_1*x1056 + i_Omega_d_dot_2*x1057 + i_Omega_dot_0*x928 + x1039*x457 + x1040*x436 + x1041*x454 + x1043*x272 + x1045*x278 + x1046*x251 + x1047*x284 + x1049*x290 + x1050*x258 + x1051*x296 + x1053*x302 + x1054*x265 - x752 - 2.0*x787
-    del x928
-    x1059 = -J_11 - x957
-    del x957
-    x1060 = J_00*W0_2
-    x1061 = J_02*R_0*W0_2 - R_2*x1060
-    x1062 = J_00*W0_1
-    x1063 = J_02*R_0*W0_1 - R_2*x1062
-    x1064 = J_02*R_0*W0_0 - R_2*x37
-    x1065 = J_02*R_3*W0_2 - R_5*x1060
-    x1066 = J_02*R_3*W0_1 - R_5*x1062
-    x1067 = J_02*R_3*W0_0 - R_5*x37
-    x1068 = J_02*R_6*W0_2 - R_8*x1060
-    x1069 = J_02*R_6*W0_1 - R_8*x1062
-    x1070 = J_02*R_6*W0_0 - R_8*x37
-    x1071 = -J_00*x142 - x410
-    del x142, x410
-    x1072 = -J_00*x151 - x412
-    del x151, x412
-    x1073 = -J_00*x154 - x414
-    del x154, x414
-    x1074 = -J_00*x1028 - J_00*x1029 - J_00*x1030 - J_02*x1031 - J_02*x1032 - J_02*x1033 + R_0*x208 - R_2*x313 + R_3*x226 - R_5*x319 + R_6*x244 - R_8*x325 + i_Omega_d_dot_0*x1071 + i_Omega_d_dot_1*x1072 + i_Omega_d_dot_2*x1073 + i_Omega_dot_2*x1059 + x1039*x349 + x1040*x353 + x1041*x330 + x1061*x272 + x1063*x278 + x1064*x251 + x1065*x284 + x1066*x290 + x1067*x258 + x1068*x296 + x1069*x302 + x1070*x265 + 2.0*x686 + x777
-    del x686, x777, x1028, x1029, x1030, x1031, x1032, x1033, x1039, x1040, x1041
-    x1075 = x1042*x694 + x1058*x710 + x1074*x740 + x349*x675 + x388*x669 + x457*x671
-    x1076 = x1075*x742
-    x1077 = x1010 + x978
-    del x978, x1010
-    x1078 = x1012 + x981
-    del x981, x1012
-    x1079 = x1014 + x984
-    del x984, x1014
-    x1080 = x1016 + x987
-    del x987, x1016
-    x1081 = x1018 + x990
-    del x990, x1018
-    x1082 = x1020 + x993
-    del x993, x1020
-    x1083 = x1022 + x996
-    del x996, x1022
-    x1084 = x1024 + x999
-    del x999, x1024
-    x1085 = x1002 + x1026
-    del x1002, x1026
-    x1086 = x308*x309
-    del x309
-    x1087 = x314*x315
-    del x315
-    x1088 = x320*x321
-    del x321
-    x1089 = x209*x310
-    del x310
-    x1090 = x227*x316
-    del x316
-    x1091 = x245*x322
-    del x322
-    x1092 = -J_02*x182 - J_12*x133
-    x1093 = -J_02*x187 - J_12*x137
-    x1094 = -J_02*x192 - J_12*x141
-    x1095 = -x405
-    del x405
-    x1096 = Jinv_02*x352 + Jinv_12*x1095 + Jinv_22*x435
-    x1097 = Jinv_00*x352 + Jinv_01*x1095 + Jinv_02*x435
-    x1098 = Jinv_01*x352 + Jinv_11*x1095 + Jinv_12*x435
-    del x352, x435, x1095
-    x1099 = -J_02*x1089 - J_02*x1090 - J_02*x1091 - J_12*x1086 - J_12*x1087 - J_12*x1088 - R_0*x416 + R_1*x419 - R_3*x417 + R_4*x420 - R_6*x418 + R_7*x421 + i_Omega_d_dot_0*x1092 + i_Omega_d_dot_1*x1093 + i_Omega_d_dot_2*x1094 + x1077*x272 + x1078*x278 + x1079*x251 + x1080*x284 + x1081*x290 + x1082*x258 + x1083*x296 + x1084*x302 + x1085*x265 + x1096*x436 + x1097*x454 + x1098*x457 - x724 + x756
-    del x724, x756
-    x1100 = J_01*R_1
-    x1101 = -R_0*x959 + W0_2*x1100
-    x1102 = -R_0*x29 + R_1*x35
-    x1103 = -R_0*x962 + R_1*x27
-    x1104 = J_01*R_4
-    x1105 = -R_3*x959 + W0_2*x1104
-    x1106 = -R_3*x29 + R_4*x35
-    x1107 = -R_3*x962 + R_4*x27
-    x1108 = J_01*R_7
-    x1109 = -R_6*x959 + W0_2*x1108
-    x1110 = -R_6*x29 + R_7*x35
-    x1111 = -R_6*x962 + R_7*x27
-    x1112 = -J_11*x133 - x183
-    del x183
-    x1113 = -J_11*x137 - x188
-    del x188
-    x1114 = -J_11*x141 - x193
-    del x193
-    x1115 = -J_01*x1089 - J_01*x1090 - J_01*x1091 - J_11*x1086 - J_11*x1087 - J_11*x1088 - R_0*x384 + R_1*x369 - R_3*x385 + R_4*x370 - R_6*x386 + R_7*x371 + i_Omega_d_dot_0*x1112 + i_Omega_d_dot_1*x1113 + i_Omega_d_dot_2*x1114 + i_Omega_dot_0*x958 + x1096*x406 + x1097*x409 + x1098*x388 + x1101*x272 + x1102*x278 + x1103*x251 + x1105*x284 + x1106*x290 + x1107*x258 + x1109*x296 + x1110*x302 + x1111*x265 + 2.0*x752 + x787
-    del x752, x787, x958
-    x1116 = J_01*R_0
-    x1117 = R_1*x1060 - W0_2*x1116
-    x1118 = -R_0*x35 + R_1*x1062
-    x1119 = -R_0*x27 + R_1*x37
-    x1120 = J_01*R_3
-    x1121 = R_4*x1060 - W0_2*x1120
-    x1122 = -R_3*x35 + R_4*x1062
-    x1123 = -R_3*x27 + R_4*x37
-    x1124 = J_01*R_6
-    x1125 = R_7*x1060 - W0_2*x1124
-    x1126 = -R_6*x35 + R_7*x1062
-    x1127 = -R_6*x27 + R_7*x37
-    x1128 = -J_00*x182 - J_01*x133
-    del x133, x182
-    x1129 = -J_00*x187 - J_01*x137
-    del x137, x187
-    x1130 = -J_00*x192 - J_01*x141
-    del x141, x192
-    x1131 = -J_00*x1089 - J_00*x1090 - J_00*x1091 - J_01*x1086 - J_01*x1087 - J_01*x1088 - R_0*x214 + R_1*x313 - R_3*x232 + R_4*x319 - R_6*x250 + R_7*x325 + i_Omega_d_dot_0*x1128 + i_Omega_d_dot_1*x1129 + i_Omega_d_dot_2*x1130 + i_Omega_dot_1*x1059 + x1096*x353 + x1097*x330 + x1098*x349 + x1117*x272 + x1118*x278 + x1119*x251 + x1121*x284 + x1122*x290 + x1123*x258 + x1125*x296 + x1126*x302 + x1127*x265 - 2.0*x705 - x804
-    del x705, x804, x1059, x1086, x1087, x1088, x1089, x1090, x1091, x1096, x1097, x1098
-    x1132 = x1099*x710 + x1115*x694 + x1131*x740 + x353*x675 + x406*x669 + x436*x671
-    x1133 = x1132*x742
-    x1134 = -x495
-    x1135 = x672*(1.0 - x461)
-    del x672
-    x1136 = (0.5)*x665*(2.0 - 2.0*x461)
-    del x461, x665
-    x1137 = numpy.select([x473,True], [0.0,-x1136*x462], default=numpy.nan)
-    del x462
-    x1138 = Jinv_00*x454 + Jinv_01*x457 + Jinv_02*x436
-    x1139 = Jinv_00*x409 + Jinv_01*x388 + Jinv_02*x406
-    x1140 = Jinv_00*x330 + Jinv_01*x349 + Jinv_02*x353
-    x1141 = x1135 + x1137*x668 + x1138*x710 + x1139*x694 + x1140*x740
-    x1142 = x1134 + x1141*x742
-    x1143 = numpy.select([x473,True], [0.0,-x1136*x467], default=numpy.nan)
-    del x467
-    x1144 = Jinv_01*x454 + Jinv_11*x457 + Jinv_12*x436
-    x1145 = Jinv_01*x409 + Jinv_11*x388 + Jinv_12*x406
-    x1146 = Jinv_01*x330 + Jinv_11*x349 + Jinv_12*x353
-    x1147 = x1143*x668 + x1144*x710 + x1145*x694 + x1146*x740
-    x1148 = x1147*x742
-    x1149 = numpy.select([x473,True], [0.0,-x1136*x470], default=numpy.nan)
-    del x470, x473, x1136
-    x1150 = Jinv_02*x454 + Jinv_12*x457 + Jinv_22*x436
-    x1151 = Jinv_02*x409 + Jinv_12*x388 + Jinv_22*x406
-    x1152 = Jinv_02*x330 + Jinv_12*x349 + Jinv_22*x353
-    x1153 = x1149*x668 + x1150*x710 + x1151*x694 + x1152*x740
-    del x668
-    x1154 = x1153*x742
-    x1155 = J_02*R_0 + J_22*R_2 + x963
-    del x963
-    x1156 = -J_02*x252 - J_12*x254 - J_22*x196 + R_2*k_Omega
-    x1157 = W0_1*x422 - W0_2*x425 + i_Omega_d_ddot_0*x1155 + i_Omega_d_dot_0*x1156 + i_Omega_dot_0*x934 + i_Omega_dot_1*x1046 + i_Omega_dot_2*x1079 + x197*x795 + x209*x749 + x308*x701
-    del x934, x1046, x1079
-    x1158 = J_11*R_1 + x1116 + x932
-    del x932, x1116
-    x1159 = -J_01*x252 - J_11*x254 - J_12*x196 + R_1*k_Omega
-    x1160 = W0_1*x376 - W0_2*x372 + i_Omega_d_ddot_0*x1158 + i_Omega_d_dot_0*x1159 + i_Omega_dot_0*x964 + i_Omega_dot_1*x1015 + i_Omega_dot_2*x1103 + x197*x785 + x209*x768 + x308*x682
-    del x964, x1015, x1103
-    x1161 = J_00*R_0 + x1044 + x1100
-    del x1044, x1100
-    x1162 = -J_00*x252 - J_01*x254 - J_02*x196 + R_0*k_Omega
-    del x196, x252, x254
-    x1163 = W0_1*x277 - W0_2*x283 + i_Omega_d_ddot_0*x1161 + i_Omega_d_dot_0*x1162 + i_Omega_dot_0*x985 + i_Omega_dot_1*x1064 + i_Omega_dot_2*x1119 + x197*x801 + x209*x774 + x308*x736
-    del x985, x1064, x1119
-    x1164 = x1157*x710 + x1160*x694 + x1163*x740 + x257*x675 + x377*x669 + x426*x671
-    x1165 = x1164*x742
-    x1166 = -W0_0*x422 + W0_2*x426 + i_Omega_d_ddot_1*x1155 + i_Omega_d_dot_1*x1156 + i_Omega_dot_0*x931 + i_Omega_dot_1*x1045 + i_Omega_dot_2*x1078 + x197*x794 + x209*x751 + x308*x704
-    del x931, x1045, x1078
-    x1167 = -W0_0*x376 + W0_2*x377 + i_Omega_d_ddot_1*x1158 + i_Omega_d_dot_1*x1159 + i_Omega_dot_0*x961 + i_Omega_dot_1*x1013 + i_Omega_dot_2*x1102 + x197*x786 + x209*x766 + x308*x684
-    del x961, x1013, x1102
-    x1168 = -W0_0*x277 + W0_2*x257 + i_Omega_d_ddot_1*x1161 + i_Omega_d_dot_1*x1162 + i_Omega_dot_0*x982 + i_Omega_dot_1*x1063 + i_Omega_dot_2*x1118 + x197*x802 + x209*x775 + x308*x732
-    del x982, x1063, x1118
-    x1169 = x1166*x710 + x1167*x694 + x1168*x740 + x283*x675 + x372*x669 + x425*x671
-    x1170 = x1169*x742
-    x1171 = W0_0*x372 - W0_1*x377 + i_Omega_d_ddot_2*x1158 + i_Omega_d_dot_2*x1159 + i_Omega_dot_0*x960 + i_Omega_dot_1*x1011 + i_Omega_dot_2*x1101 + x197*x784 + x209*x764 + x308*x680
-    del x960, x1011, x1101
-    x1172 = W0_0*x425 - W0_1*x426 + i_Omega_d_ddot_2*x1155 + i_Omega_d_dot_2*x1156 + i_Omega_dot_0*x929 + i_Omega_dot_1*x1043 + i_Omega_dot_2*x1077 + x197*x793 + x209*x748 + x308*x699
-    del x929, x1043, x1077
-    x1173 = W0_0*x283 - W0_1*x257 + i_Omega_d_ddot_2*x1161 + i_Omega_d_dot_2*x1162 + i_Omega_dot_0*x979 + i_Omega_dot_1*x1061 + i_Omega_dot_2*x1117 + x197*x800 + x209*x773 + x308*x728
-    del x979, x1061, x1117
-    x1174 = x1171*x694 + x1172*x710 + x1173*x740 + x277*x675 + x376*x669 + x422*x671
-    x1175 = x1174*x742
-    x1176 = J_02*R_3 + J_22*R_5 + x967
-    del x967
-    x1177 = -J_02*x259 - J_12*x261 - J_22*x215 + R_5*k_Omega
-    x1178 = W0_1*x423 - W0_2*x427 + i_Omega_d_ddot_0*x1176 + i_Omega_d_dot_0*x1177 + i_Omega_dot_0*x938 + i_Omega_dot_1*x1050 + i_Omega_dot_2*x1082 + x216*x795 + x227*x749 + x314*x701
-    del x938, x1050, x1082
-    x1179 = J_11*R_4 + x1120 + x937
-    del x937, x1120
-    x1180 = -J_01*x259 - J_11*x261 - J_12*x215 + R_4*k_Omega
-    x1181 = W0_1*x379 - W0_2*x373 + i_Omega_d_ddot_0*x1179 + i_Omega_d_dot_0*x1180 + i_Omega_dot_0*x968 + i_Omega_dot_1*x1021 + i_Omega_dot_2*x1107 + x216*x785 + x227*x768 + x314*x682
-    del x968, x1021, x1107
-    x1182 = J_00*R_3 + x1048 + x1104
-    del x1048, x1104
-    x1183 = -J_00*x259 - J_01*x261 - J_02*x215 + R_3*k_Omega
-    del x215, x259, x261
-    x1184 = W0_1*x289 - W0_2*x295 + i_Omega_d_ddot_0*x1182 + i_Omega_d_dot_0*x1183 + i_Omega_dot_0*x994 + i_Omega_dot_1*x1067 + i_Omega_dot_2*x1123 + x216*x801 + x227*x774 + x314*x736
-    del x994, x1067, x1123
-    x1185 = x1178*x710 + x1181*x694 + x1184*x740 + x264*x675 + x380*x669 + x428*x671
-    x1186 = x1185*x742
-    x1187 = -W0_0*x423 + W0_2*x428 + i_Omega_d_ddot_1*x1176 + i_Omega_d_dot_1*x1177 + i_Omega_dot_0*x936 + i_Omega_dot_1*x1049 + i_Omega_dot_2*x1081 + x216*x794 + x227*x751 + x314*x704
-    del x936, x1049, x1081
-    x1188 = -W0_0*x379 + W0_2*x380 + i_Omega_d_ddot_1*x1179 + i_Omega_d_dot_1*x1180 + i_Omega_dot_0*x966 + i_Omega_dot_1*x1019 + i_Omega_dot_2*x1106 + x216*x786 + x227*x766 + x314*x684
-    del x966, x1019, x1106
-    x1189 = -W0_0*x289 + W0_2*x264 + i_Omega_d_ddot_1*x1182 + i_Omega_d_dot_1*x1183 + i_Omega_dot_0*x991 + i_Omega_dot_1*x1066 + i_Omega_dot_2*x1122 + x216*x802 + x227*x775 + x314*x732
-    del x991, x1066, x1122
-    x1190 = x1187*x710 + x1188*x694 + x1189*x740 + x295*x675 + x373*x669 + x427*x671
-    x1191 = x1190*x742
-    x1192 = W0_0*x373 - W0_1*x380 + i_Omega_d_ddot_2*x1179 + i_Omega_d_dot_2*x1180 + i_Omega_dot_0*x965 + i_Omega_dot_1*x1017 + i_Omega_dot_2*x1105 + x216*x784 + x227*x764 + x314*x680
-    del x965, x1017, x1105
-    x1193 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1176 + i_Omega_d_dot_2*x1177 + i_Omega_dot_0*x935 + i_Omega_dot_1*x1047 + i_Omega_dot_2*x1080 + x216*x793 + x227*x748 + x314*x699
-    del x935, x1047, x1080
-    x1194 = W0_0*x295 - W0_1*x264 + i_Omega_d_ddot_2*x1182 + i_Omega_d_dot_2*x1183 + i_Omega_dot_0*x988 + i_Omega_dot_1*x1065 + i_Omega_dot_2*x1121 + x216*x800 + x227*x773 + x314*x728
-    del x988, x1065, x1121
-    x1195 = x1192*x694 + x1193*x710 + x1194*x740 + x289*x675 + x379*x669 + x423*x671
-    x1196 = x1195*x742
-    x1197 = J_02*R_6 + J_22*R_8 + x971
-    del x971
-    x1198 = -J_02*x266 - J_12*x268 - J_22*x233 + R_8*k_Omega
-    x1199 = W0_1*x424 - W0_2*x429 + i_Omega_d_ddot_0*x1197 + i_Omega_d_dot_0*x1198 + i_Omega_dot_0*x942 + i_Omega_dot_1*x1054 + i_Omega_dot_2*x1085 + x234*x795 + x245*x749 + x320*x701
-    del x701, x749, x795, x942, x1054, x1085
-    x1200 = J_11*R_7 + x1124 + x941
-    del x941, x1124
-    x1201 = -J_01*x266 - J_11*x268 - J_12*x233 + R_7*k_Omega
-    x1202 = W0_1*x382 - W0_2*x374 + i_Omega_d_ddot_0*x1200 + i_Omega_d_dot_0*x1201 + i_Omega_dot_0*x972 + i_Omega_dot_1*x1027 + i_Omega_dot_2*x1111 + x234*x785 + x245*x768 + x320*x682
-    del x682, x768, x785, x972, x1027, x1111
-    x1203 = J_00*R_6 + x1052 + x1108
-    del x1052, x1108
-    x1204 = -J_00*x266 - J_01*x268 - J_02*x233 + R_6*k_Omega
-    del x233, x266, x268
-    x1205 = W0_1*x301 - W0_2*x307 + i_Omega_d_ddot_0*x1203 + i_Omega_d_dot_0*x1204 + i_Omega_dot_0*x1003 + i_Omega_dot_1*x1070 + i_Omega_dot_2*x1127 + x234*x801 + x245*x774 + x320*x736
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x736, x774, x801, x1003, x1070, x1127
-    x1206 = x1199*x710 + x1202*x694 + x1205*x740 + x271*x675 + x383*x669 + x430*x671
-    x1207 = x1206*x742
-    x1208 = -W0_0*x424 + W0_2*x430 + i_Omega_d_ddot_1*x1197 + i_Omega_d_dot_1*x1198 + i_Omega_dot_0*x940 + i_Omega_dot_1*x1053 + i_Omega_dot_2*x1084 + x234*x794 + x245*x751 + x320*x704
-    del x704, x751, x794, x940, x1053, x1084
-    x1209 = -W0_0*x382 + W0_2*x383 + i_Omega_d_ddot_1*x1200 + i_Omega_d_dot_1*x1201 + i_Omega_dot_0*x970 + i_Omega_dot_1*x1025 + i_Omega_dot_2*x1110 + x234*x786 + x245*x766 + x320*x684
-    del x684, x766, x786, x970, x1025, x1110
-    x1210 = -W0_0*x301 + W0_2*x271 + i_Omega_d_ddot_1*x1203 + i_Omega_d_dot_1*x1204 + i_Omega_dot_0*x1000 + i_Omega_dot_1*x1069 + i_Omega_dot_2*x1126 + x234*x802 + x245*x775 + x320*x732
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x732, x775, x802, x1000, x1069, x1126
-    x1211 = x1208*x710 + x1209*x694 + x1210*x740 + x307*x675 + x374*x669 + x429*x671
-    x1212 = x1211*x742
-    x1213 = W0_0*x374 - W0_1*x383 + i_Omega_d_ddot_2*x1200 + i_Omega_d_dot_2*x1201 + i_Omega_dot_0*x969 + i_Omega_dot_1*x1023 + i_Omega_dot_2*x1109 + x234*x784 + x245*x764 + x320*x680
-    del x680, x764, x784, x969, x1023, x1109
-    x1214 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1197 + i_Omega_d_dot_2*x1198 + i_Omega_dot_0*x939 + i_Omega_dot_1*x1051 + i_Omega_dot_2*x1083 + x234*x793 + x245*x748 + x320*x699
-    del x699, x748, x793, x939, x1051, x1083
-    x1215 = W0_0*x307 - W0_1*x271 + i_Omega_d_ddot_2*x1203 + i_Omega_d_dot_2*x1204 + i_Omega_dot_0*x997 + i_Omega_dot_1*x1068 + i_Omega_dot_2*x1125 + x234*x800 + x245*x773 + x320*x728
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x728, x773, x800, x997, x1068, x1125
-    x1216 = x1213*x694 + x1214*x710 + x1215*x740 + x301*x675 + x382*x669 + x424*x671
-    x1217 = x1216*x742
-    x1218 = x116*x357 + x125*x359 + x355*x67 - x393
-    del x393
-    x1219 = x116*x413 + x125*x415 + x411*x67 - x441
-    del x441
-    x1220 = x116*x190 + x125*x195 + x185*x67 - x335
-    del x335
-    x1221 = J_02*x308
-    x1222 = J_02*x314
-    x1223 = J_02*x320
-    x1224 = J_12*x209
-    x1225 = J_12*x227
-    x1226 = J_12*x245
-    x1227 = J_22*x197
-    x1228 = J_22*x216
-    x1229 = J_22*x234
-    x1230 = Rd_0*x1221 + Rd_0*x1224 + Rd_0*x1227 + Rd_3*x1222 + Rd_3*x1225 + Rd_3*x1228 + Rd_6*x1223 + Rd_6*x1226 + Rd_6*x1229 + x1155*x251 + x1176*x258 + x1197*x265 - x437 - x438 - x439 - x440
-    del x437, x438, x439, x440
-    x1231 = Rd_1*x1221 + Rd_1*x1224 + Rd_1*x1227 + Rd_4*x1222 + Rd_4*x1225 + Rd_4*x1228 + Rd_7*x1223 + Rd_7*x1226 + Rd_7*x1229 + x1155*x278 + x1176*x290 + x1197*x302 - x442 - x443 - x444 - x445
-    del x442, x443, x444, x445
-    x1232 = Rd_2*x1221 + Rd_2*x1224 + Rd_2*x1227 + Rd_5*x1222 + Rd_5*x1225 + Rd_5*x1228 + Rd_8*x1223 + Rd_8*x1226 + Rd_8*x1229 + x1155*x272 + x1176*x284 + x1197*x296 - x447 - x448 - x449 - x450
-    del x447, x448, x449, x450, x1155, x1176, x1197, x1221, x1222, x1223, x1224, x1225, x1226, x1227, x1228, x1229
-    x1233 = J_01*Jinv_02
-    x1234 = 2.0*x1233
-    x1235 = J_02*Jinv_01
-    x1236 = 2.0*x1235
-    x1237 = J_01*Jinv_00
-    x1238 = J_12*Jinv_02
-    x1239 = -x80
-    del x80
-    x1240 = -x1239 - x58
-    x1241 = x1237 - x1238 + x1240*x62
-    x1242 = J_12*Jinv_01
-    x1243 = J_02*Jinv_00
-    x1244 = x58 - x75
-    del x58
-    x1245 = x1242 - x1243 + x1244*x66
-    x1246 = x116*x77
-    x1247 = x125*x84
-    x1248 = J_01*W1_2
-    x1249 = J_02*W1_1
-    x1250 = x1248 - x1249
-    x1251 = J_00*W1_2
-    x1252 = -x1251 + 2.0*x88 + x91
-    del x91
-    x1253 = J_00*W1_1
-    x1254 = x1253 - 2.0*x94 - x97
-    del x97
-    x1255 = x1250*x57 + x1252*x62 + x1254*x66
-    x1256 = x1241*x51 + x1245*x49 + x1246 + x1247 + x1255 + x47*(-x1234 + x1236) + (x67*x67)
-    x1257 = J_01*Jinv_12
-    x1258 = 2.0*x1257
-    x1259 = 2.0*J_02*Jinv_11
-    x1260 = J_01*Jinv_01
-    x1261 = J_12*Jinv_12
-    x1262 = x114*x1240 + x1260 - x1261
-    x1263 = J_12*Jinv_11
-    x1264 = x115*x1244 - x1235 + x1263
-    x1265 = x114*x1252 + x115*x1254 + x1250*x62
-    x1266 = x1265 + x574
-    x1267 = x116*x117 + x116*x67 + x118*x125 + x1262*x51 + x1264*x49 + x1266 + x47*(-x1258 + x1259)
-    x1268 = 2.0*J_01*Jinv_22
-    x1269 = J_02*Jinv_12
-    x1270 = 2.0*x1269
-    x1271 = J_12*Jinv_22
-    x1272 = x115*x1240 + x1233 - x1271
-    del x1240
-    x1273 = J_02*Jinv_02
-    x1274 = x124*x1244 + x1261 - x1273
-    del x1244
-    x1275 = -x572
-    x1276 = x115*x1252 + x124*x1254 + x1250*x66
-    del x1252, x1254
-    x1277 = x1275 + x1276
-    x1278 = x116*x126 + x125*x127 + x125*x67 + x1272*x51 + x1274*x49 + x1277 + x47*(-x1268 + x1270)
-    x1279 = -Rd_1*x422 + Rd_2*x425 - Rd_4*x423 + Rd_5*x427 - Rd_7*x424 + Rd_8*x429 + i_Omega_dot_0*x949 + i_Omega_dot_1*x1055 + i_Omega_dot_2*x1092 + x1156*x251 + x116*x1231 + x1177*x258 + x1198*x265 + x1230*x67 + x1232*x125 + x1256*x411 + x1267*x413 + x1278*x415 + x197*x790 + x209*x744 + x216*x858 + x227*x836 + x234*x918 + x245*x896 + x308*x695 + x314*x816 + x320*x876
-    del x695, x744, x790, x816, x836, x858, x876, x896, x918, x949, x1055, x1092
-    x1280 = J_01*x308
-    x1281 = J_01*x314
-    x1282 = J_01*x320
-    x1283 = J_11*x209
-    x1284 = J_11*x227
-    x1285 = J_11*x245
-    x1286 = J_12*x197
-    x1287 = J_12*x216
-    x1288 = J_12*x234
-    x1289 = Rd_0*x1280 + Rd_0*x1283 + Rd_0*x1286 + Rd_3*x1281 + Rd_3*x1284 + Rd_3*x1287 + Rd_6*x1282 + Rd_6*x1285 + Rd_6*x1288 + x1158*x251 + x1179*x258 + x1200*x265 - x389 - x390 - x391 - x392
-    del x389, x390, x391, x392
-    x1290 = Rd_1*x1280 + Rd_1*x1283 + Rd_1*x1286 + Rd_4*x1281 + Rd_4*x1284 + Rd_4*x1287 + Rd_7*x1282 + Rd_7*x1285 + Rd_7*x1288 + x1158*x278 + x1179*x290 + x1200*x302 - x394 - x395 - x396 - x397
-    del x394, x395, x396, x397
-    x1291 = Rd_2*x1280 + Rd_2*x1283 + Rd_2*x1286 + Rd_5*x1281 + Rd_5*x1284 + Rd_5*x1287 + Rd_8*x1282 + Rd_8*x1285 + Rd_8*x1288 + x1158*x272 + x1179*x284 + x1200*x296 - x399 - x400 - x401 - x402
-    del x399, x400, x401, x402, x1158, x1179, x1200, x1280, x1281, x1282, x1283, x1284, x1285, x1286, x1287, x1288
-    x1292 = -Rd_1*x376 + Rd_2*x372 - Rd_4*x379 + Rd_5*x373 - Rd_7*x382 + Rd_8*x374 + i_Omega_dot_0*x973 + i_Omega_dot_1*x1034 + i_Omega_dot_2*x1112 + x1159*x251 + x116*x1290 + x1180*x258 + x1201*x265 + x125*x1291 + x1256*x355 + x1267*x357 + x1278*x359 + x1289*x67 + x197*x781 + x209*x758 + x216*x854 + x227*x842 + x234*x914 + x245*x902 + x308*x676 + x314*x808 + x320*x868
-    del x676, x758, x781, x808, x842, x854, x868, x902, x914, x973, x1034, x1112
-    x1293 = J_00*x308
-    x1294 = J_00*x314
-    x1295 = J_00*x320
-    x1296 = J_01*x209
-    x1297 = J_01*x227
-    x1298 = J_01*x245
-    x1299 = J_02*x197
-    x1300 = J_02*x216
-    x1301 = J_02*x234
-    x1302 = Rd_0*x1293 + Rd_0*x1296 + Rd_0*x1299 + Rd_3*x1294 + Rd_3*x1297 + Rd_3*x1300 + Rd_6*x1295 + Rd_6*x1298 + Rd_6*x1301 + x1161*x251 + x1182*x258 + x1203*x265 - x331 - x332 - x333 - x334
-    del x331, x332, x333, x334
-    x1303 = Rd_1*x1293 + Rd_1*x1296 + Rd_1*x1299 + Rd_4*x1294 + Rd_4*x1297 + Rd_4*x1300 + Rd_7*x1295 + Rd_7*x1298 + Rd_7*x1301 + x1161*x278 + x1182*x290 + x1203*x302 - x336 - x337 - x338 - x339
-    del x336, x337, x338, x339
-    x1304 = Rd_2*x1293 + Rd_2*x1296 + Rd_2*x1299 + Rd_5*x1294 + Rd_5*x1297 + Rd_5*x1300 + Rd_8*x1295 + Rd_8*x1298 + Rd_8*x1301 + x1161*x272 + x1182*x284 + x1203*x296 - x341 - x342 - x343 - x344
-    del x341, x342, x343, x344, x1161, x1182, x1203, x1293, x1294, x1295, x1296, x1297, x1298, x1299, x1300, x1301
-    x1305 = -Rd_1*x277 + Rd_2*x283 - Rd_4*x289 + Rd_5*x295 - Rd_7*x301 + Rd_8*x307 + i_Omega_dot_0*x1004 + i_Omega_dot_1*x1071 + i_Omega_dot_2*x1128 + x116*x1303 + x1162*x251 + x1183*x258 + x1204*x265 + x125*x1304 + x1256*x185 + x1267*x190 + x1278*x195 + x1302*x67 + x197*x797 + x209*x770 + x216*x862 + x227*x848 + x234*x922 + x245*x908 + x308*x715 + x314*x824 + x320*x884
-    del x251, x258, x265, x715, x770, x797, x824, x848, x862, x884, x908, x922, x1004, x1071, x1128, x1256, x1267, x1278
-    x1306 = x1218*x669 + x1219*x671 + x1220*x675 + x1279*x710 + x1292*x694 + x1305*x740
-    x1307 = x1306*x742
-    x1308 = x117*x357 + x126*x359 + x355*x77 - x398
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10, x139, x140
+    x196 = -i_tau_d_0 - x195
+    del i_tau_d_0
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    del x196, i_tau_d_dot_0
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
+    del x17, x141, x142
+    x202 = -i_tau_d_1 - x201
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    del x202, i_tau_d_dot_1
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138, x143, x144
+    x205 = -i_tau_d_2 - x204
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x153, x154, x155
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x205, i_tau_d_dot_2
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    x208 = numpy.sqrt(x207)
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208
+    x211 = x194*x203
+    x212 = x194*x206
+    x213 = Jp_01*Omega_0
+    x214 = Jp_12*Omega_2
+    x215 = Jp_11*Omega_1
+    x216 = x214 + x215
+    x218 = Jp_02*Omega_0
+    x219 = Jp_12*Omega_1
+    x220 = Jp_22*Omega_2
+    x221 = x219 + x220
+    x224 = Jp_01*Omega_1
+    x225 = Jp_02*Omega_2
+    x226 = Jp_00*Omega_0
+    x227 = x225 + x226
+    x231 = -Omega_1*R_2 + Omega_2*R_1
+    x232 = Omega_0*R_2 - Omega_2*R_0
+    x233 = -Omega_0*R_1 + Omega_1*R_0
+    x234 = -Omega_1*R_5 + Omega_2*R_4
+    x235 = Omega_0*R_5 - Omega_2*R_3
+    x236 = -Omega_0*R_4 + Omega_1*R_3
+    x237 = -Omega_1*R_8 + Omega_2*R_7
+    x238 = Omega_0*R_8 - Omega_2*R_6
+    x239 = -Omega_0*R_7 + Omega_1*R_6
+    x240 = (1.0/(C_p))
+    i_M_0 = x199*x210
+    x241 = K_p*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x243 = K_p*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    x245 = K_p*i_M_2 + x204
+    del x204
+    x247 = Jinv_02*tau_0
+    x248 = Jinv_12*tau_1
+    x249 = Jinv_22*tau_2
+    x250 = x247 + x248 + x249
+    x251 = Jinv_01*tau_0
+    x252 = Jinv_11*tau_1
+    x253 = Jinv_12*tau_2
+    x254 = x251 + x252 + x253
+    x255 = Jinv_00*tau_0
+    x256 = Jinv_01*tau_1
+    x257 = Jinv_02*tau_2
+    x258 = x255 + x256 + x257
+    x259 = J_02*x258
+    x260 = J_12*x254
+    x261 = J_22*x250
+    x262 = x260 + x261
+    x263 = x259 + x262
+    x264 = J_01*x258
+    x265 = J_11*x254
+    x266 = J_12*x250
+    x267 = x265 + x266
+    x268 = x264 + x267
+    x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9
+    x270 = J_01*x254
+    x271 = J_00*x258
+    x272 = J_02*x250
+    x273 = x271 + x272
+    x274 = x270 + x273
+    x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9
+    del x263
+    x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4
+    del x268, x274
+    x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (0.5)*Omega_1*x250 - 0.5*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66
+    x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 0.5*Omega_0*x250 + (0.5)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62
+    x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (0.5)*Omega_0*x254 - 0.5*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66
+    del x241, x243, x245, x269, x275, x276
+    x280 = J_00*x277 + J_01*x278 + J_02*x279
+    x281 = J_01*x277 + J_11*x278 + J_12*x279
+    x282 = J_02*x277 + J_12*x278 + J_22*x279
+    x284 = J_00*i_M_0
+    x285 = J_01*i_M_1
+    x286 = J_02*i_M_2
+    x287 = J_01*i_M_0
+    x288 = J_11*i_M_1
+    x289 = J_12*i_M_2
+    x290 = J_02*i_M_0
+    del i_M_0
+    x291 = J_12*i_M_1
+    del i_M_1
+    x292 = J_22*i_M_2
+    del i_M_2
+    x294 = Rd_1*W0_2 - Rd_2*W0_1
+    x295 = -Rd_0*W0_2 + Rd_2*W0_0
+    x296 = Rd_0*W0_1 - Rd_1*W0_0
+    x297 = Rd_4*W0_2 - Rd_5*W0_1
+    x298 = -Rd_3*W0_2 + Rd_5*W0_0
+    x299 = Rd_3*W0_1 - Rd_4*W0_0
+    x300 = Rd_7*W0_2 - Rd_8*W0_1
+    x301 = -Rd_6*W0_2 + Rd_8*W0_0
+    x302 = Rd_6*W0_1 - Rd_7*W0_0
+    x303 = (0.5)*W0_1
+    x304 = (0.5)*W0_2
+    x305 = -x128 + x129
+    x306 = W0_2*W1_0 - x119
+    x307 = J_02*W2_0
+    x308 = J_12*W2_1
+    x309 = J_22*W2_2
+    x310 = x308 + x309
+    x312 = J_01*W2_0
+    x313 = J_11*W2_1
+    x314 = J_12*W2_2
+    x315 = x313 + x314
+    x318 = J_01*W2_1
+    x319 = J_00*W2_0
+    x320 = J_02*W2_2
+    x321 = x319 + x320
+    x325 = -x50
+    del x50
+    x326 = (0.5)*W1_1
+    x327 = -x48
+    del x48
+    x328 = (0.5)*W1_2
+    x329 = -x85 + x86
+    x330 = J_02*x329
+    x331 = J_12*x306
+    x332 = J_22*x305
+    x333 = x331 + x332
+    x335 = J_01*x329
+    x336 = J_11*x306
+    x337 = J_12*x305
+    x338 = x336 + x337
+    x341 = J_01*x306
+    x342 = J_00*x329
+    x343 = J_02*x305
+    x344 = x342 + x343
+    x348 = (0.5)*W0_1*W1_0 - x130 - x131
+    del x130, x131
+    x349 = (0.5)*W0_0*W1_2 - x121 - x122
+    del x121, x122
+    x350 = -x46
+    del x46
+    x351 = J_02*x350
+    x352 = J_12*x327
+    x353 = J_22*x325
+    x354 = x352 + x353
+    x356 = J_01*x350
+    x357 = J_11*x327
+    x358 = J_12*x325
+    x359 = x357 + x358
+    x362 = J_01*x327
+    x363 = J_00*x350
+    x364 = J_02*x325
+    x365 = x363 + x364
+    x369 = (0.5)*W0_2*W1_1 - x112 - x87
+    del x87, x112
+    x370 = J_02*x369
+    x371 = J_12*x349
+    x372 = J_22*x348
+    x373 = x371 + x372
+    x375 = J_01*x369
+    x376 = J_11*x349
+    x377 = J_12*x348
+    x378 = x376 + x377
+    x381 = J_01*x349
+    x382 = J_00*x369
+    x383 = J_02*x348
+    x384 = x382 + x383
+    x389 = (0.5)*W0_0
+    x390 = (0.5)*W1_0
+    x398 = Jp_01*Omega_2
+    x399 = Jp_02*Omega_1
+    x400 = x398 - x399
+    x401 = -Jp_00*Omega_2 + 2.0*x218 + x221
+    del x221
+    x402 = Jp_00*Omega_1 - 2.0*x213 - x216
+    del x216
+    x403 = Jpinv_00*x400 + Jpinv_01*x401 + Jpinv_02*x402
+    x404 = -Jp_12*Omega_0
+    x405 = -x398 - x404
     del x398
-    x1309 = x117*x413 + x126*x415 + x411*x77 - x446
+    x406 = -Jp_11*Omega_0 + 2.0*x224 + x227
+    del x227
+    x407 = Jp_11*Omega_2 - x218 - 2.0*x219 - x220
+    del x218, x219, x220
+    x408 = Jpinv_00*x407 + Jpinv_01*x405 + Jpinv_02*x406
+    x409 = x399 + x404
+    del x399, x404
+    x410 = -Jp_22*Omega_1 + x213 + 2.0*x214 + x215
+    del x213, x214, x215
+    x411 = Jp_22*Omega_0 - x224 - 2.0*x225 - x226
+    del x224, x225, x226
+    x412 = Jpinv_00*x410 + Jpinv_01*x411 + Jpinv_02*x409
+    x413 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
+    x414 = Jpinv_01*x400 + Jpinv_11*x401 + Jpinv_12*x402
+    x415 = Jpinv_01*x407 + Jpinv_11*x405 + Jpinv_12*x406
+    x416 = Jpinv_01*x410 + Jpinv_11*x411 + Jpinv_12*x409
+    x417 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
+    x418 = Jpinv_02*x400 + Jpinv_12*x401 + Jpinv_22*x402
+    del x400, x401, x402
+    x419 = Jpinv_02*x407 + Jpinv_12*x405 + Jpinv_22*x406
+    del x405, x406, x407
+    x420 = Jpinv_02*x410 + Jpinv_12*x411 + Jpinv_22*x409
+    del x409, x410, x411
+    x421 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
+    x422 = Rd_2*x145
+    x423 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x424 = J_01*x423
+    x425 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x426 = x181*x425 + x422 + x424
+    x427 = x200/x207**(1.5)
+    del x200, x207
+    x428 = x197*x427
+    x429 = numpy.select([x209,True], [0.0,-x203*x428], default=numpy.nan)
+    x430 = M_max*x199
+    del x199
+    x431 = x429*x430
+    x432 = Rd_1*x145
+    x433 = J_02*x423
+    x434 = x192*x425 - x432 + x433
+    x435 = numpy.select([x209,True], [0.0,-x206*x428], default=numpy.nan)
+    x436 = x430*x435
+    x437 = J_00*x423 + x169*x425
+    x438 = x194*x210
+    del x194, x210
+    x439 = x197*x438
+    x440 = numpy.select([x209,True], [0.0,-x198*x428], default=numpy.nan)
+    del x428
+    x441 = x430*x440 + x439
+    x442 = J_02*i_Omega_d_ddot_0
+    x443 = i_Omega_d_dot_0*x192 + x442
+    x444 = J_02*i_Omega_d_ddot_1
+    x445 = i_Omega_d_dot_1*x192 + x444
+    x446 = J_02*i_Omega_d_ddot_2
+    x447 = i_Omega_d_dot_2*x192 + x446
+    x448 = J_22*i_Omega_d_dot_0
+    x449 = W0_0*x193
+    x450 = x448 + x449
+    x451 = Omega_1*Rd_0
+    x452 = J_22*i_Omega_d_dot_1
+    x453 = W0_1*x193
+    x454 = x452 + x453
+    x455 = Omega_1*Rd_1
+    x456 = J_22*i_Omega_d_dot_2
+    x457 = W0_2*x193
+    x458 = x456 + x457
+    x459 = Omega_1*Rd_2
+    x460 = J_12*i_Omega_d_dot_1
+    x461 = W0_1*x191
+    x462 = x460 + x461
+    x463 = Omega_2*Rd_1
+    x464 = J_12*i_Omega_d_dot_2
+    x465 = W0_2*x191
+    x466 = x464 + x465
+    x467 = Omega_2*Rd_2
+    x468 = J_12*i_Omega_dot_2
+    x469 = J_22*i_Omega_dot_1 - x468
+    x470 = J_12*i_Omega_d_dot_0
+    x471 = W0_0*x191
+    x472 = x145 + x470 + x471
+    x473 = Omega_2*Rd_0
+    x474 = J_02*i_Omega_d_dot_0
+    x475 = W0_0*x192
+    x476 = x474 + x475
+    x477 = J_02*i_Omega_d_dot_2
+    x478 = W0_2*x192
+    x479 = x477 + x478
+    x480 = -x145
+    x481 = J_02*i_Omega_d_dot_1
+    x482 = W0_1*x192
+    x483 = x480 + x481 + x482
+    x484 = Rd_0*x443 + Rd_1*x445 + Rd_2*x447 + x294*x476 + x295*x483 + x296*x479 + x425*x469 + x450*x451 + x454*x455 + x458*x459 - x462*x463 - x466*x467 - x472*x473
+    x485 = C*x427
+    x486 = numpy.select([x209,True], [0.0,-x206*x485], default=numpy.nan)
+    x487 = x430*x486
+    x488 = J_01*i_Omega_d_ddot_0
+    x489 = i_Omega_d_dot_0*x181 + x488
+    x490 = J_01*i_Omega_d_ddot_1
+    x491 = i_Omega_d_dot_1*x181 + x490
+    x492 = J_01*i_Omega_d_ddot_2
+    x493 = i_Omega_d_dot_2*x181 + x492
+    x494 = W0_1*x180
+    x495 = x460 + x494
+    x496 = W0_2*x180
+    x497 = x464 + x496
+    x498 = J_12*i_Omega_dot_1
+    x499 = -x498
+    x500 = -J_11*i_Omega_dot_2 - x499
+    x501 = J_11*i_Omega_d_dot_0
+    x502 = W0_0*x184
+    x503 = x501 + x502
+    x504 = J_11*i_Omega_d_dot_1
+    x505 = W0_1*x184
+    x506 = x504 + x505
+    x507 = J_11*i_Omega_d_dot_2
+    x508 = W0_2*x184
+    x509 = x507 + x508
+    x510 = W0_0*x180
+    x511 = x470 + x480 + x510
+    x512 = J_01*i_Omega_d_dot_0
+    x513 = W0_0*x181
+    x514 = x512 + x513
+    x515 = J_01*i_Omega_d_dot_1
+    x516 = W0_1*x181
+    x517 = x515 + x516
+    x518 = J_01*i_Omega_d_dot_2
+    x519 = W0_2*x181
+    x520 = x145 + x518 + x519
+    x521 = Rd_0*x489 + Rd_1*x491 + Rd_2*x493 + x294*x514 + x295*x517 + x296*x520 + x425*x500 + x451*x511 + x455*x495 + x459*x497 - x463*x506 - x467*x509 - x473*x503
+    x522 = numpy.select([x209,True], [0.0,-x203*x485], default=numpy.nan)
+    x523 = x430*x522
+    x524 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x169
+    x525 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x169
+    x526 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x169
+    x527 = W0_0*x163
+    x528 = x474 + x527
+    x529 = W0_2*x163
+    x530 = x477 + x529
+    x531 = W0_0*x166
+    x532 = x512 + x531
+    x533 = W0_1*x166
+    x534 = x515 + x533
+    x535 = J_01*i_Omega_dot_2
+    x536 = J_02*i_Omega_dot_1
+    x537 = -x536
+    x538 = -x535 - x537
+    x539 = W0_1*x163
+    x540 = x145 + x481 + x539
+    x541 = W0_2*x166
+    x542 = x480 + x518 + x541
+    del x480
+    x543 = J_00*i_Omega_d_dot_0
+    x544 = W0_0*x169
+    x545 = x543 + x544
+    x546 = J_00*i_Omega_d_dot_1
+    x547 = W0_1*x169
+    x548 = x546 + x547
+    x549 = J_00*i_Omega_d_dot_2
+    x550 = W0_2*x169
+    x551 = x549 + x550
+    x552 = Rd_0*x524 + Rd_1*x525 + Rd_2*x526 + x294*x545 + x295*x548 + x296*x551 + x425*x538 + x451*x528 + x455*x540 + x459*x530 - x463*x534 - x467*x542 - x473*x532
+    x553 = C*x438
+    x554 = numpy.select([x209,True], [0.0,-x198*x485], default=numpy.nan)
+    del x485
+    x555 = x430*x554 + x553
+    x556 = x426*x431 + x434*x436 + x437*x441 + x484*x487 + x521*x523 + x552*x555
+    x557 = K_p*x240
+    x558 = x556*x557
+    x559 = J_11*x423 + x184*x425
+    x560 = Rd_0*x145
+    x561 = J_12*x423
+    x562 = x191*x425 + x560 + x561
+    x563 = x166*x425 - x422 + x424
+    del x422, x424
+    x564 = J_12*i_Omega_d_ddot_0
+    x565 = i_Omega_d_dot_0*x191 + x564
+    x566 = J_12*i_Omega_d_ddot_1
+    x567 = i_Omega_d_dot_1*x191 + x566
+    x568 = J_12*i_Omega_d_ddot_2
+    x569 = i_Omega_d_dot_2*x191 + x568
+    x570 = J_02*i_Omega_dot_2
+    x571 = -J_22*i_Omega_dot_0 + x570
+    x572 = Omega_0*Rd_0
+    x573 = Omega_0*Rd_1
+    x574 = Omega_0*Rd_2
+    x575 = Rd_0*x565 + Rd_1*x567 + Rd_2*x569 + x294*x472 + x295*x462 + x296*x466 + x425*x571 - x450*x572 - x454*x573 - x458*x574 + x463*x483 + x467*x479 + x473*x476
+    x576 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x184
+    x577 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x184
+    x578 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x184
+    x579 = J_12*i_Omega_dot_0
+    x580 = -x579
+    x581 = x535 + x580
+    x582 = Rd_0*x576 + Rd_1*x577 + Rd_2*x578 + x294*x503 + x295*x506 + x296*x509 + x425*x581 + x463*x517 + x467*x520 + x473*x514 - x495*x573 - x497*x574 - x511*x572
+    x583 = i_Omega_d_dot_0*x166 + x488
+    del x488
+    x584 = i_Omega_d_dot_1*x166 + x490
+    del x490
+    x585 = i_Omega_d_dot_2*x166 + x492
+    del x492
+    x586 = J_02*i_Omega_dot_0
+    x587 = J_00*i_Omega_dot_2 - x586
+    x588 = Rd_0*x583 + Rd_1*x584 + Rd_2*x585 + x294*x532 + x295*x534 + x296*x542 + x425*x587 + x463*x548 + x467*x551 + x473*x545 - x528*x572 - x530*x574 - x540*x573
+    del x463, x467, x473
+    x589 = x431*x559 + x436*x562 + x441*x563 + x487*x575 + x523*x582 + x555*x588
+    x590 = x557*x589
+    x591 = J_22*x423 + x193*x425
+    del x423
+    x592 = x180*x425 - x560 + x561
+    del x560, x561
+    x593 = x163*x425 + x432 + x433
+    del x432, x433
+    x594 = i_Omega_d_dot_0*x180 + x564
+    del x564
+    x595 = i_Omega_d_dot_1*x180 + x566
+    del x566
+    x596 = i_Omega_d_dot_2*x180 + x568
+    del x568
+    x597 = J_01*i_Omega_dot_1
+    x598 = J_11*i_Omega_dot_0 - x597
+    x599 = Rd_0*x594 + Rd_1*x595 + Rd_2*x596 + x294*x511 + x295*x495 + x296*x497 + x425*x598 - x451*x514 - x455*x517 - x459*x520 + x503*x572 + x506*x573 + x509*x574
+    x600 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x193
+    del i_Omega_d_ddot_0
+    x601 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x193
+    del i_Omega_d_ddot_1
+    x602 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x193
+    del i_Omega_d_ddot_2
+    x603 = -x536 - x580
+    del x580
+    x604 = Rd_0*x600 + Rd_1*x601 + Rd_2*x602 + x294*x450 + x295*x454 + x296*x458 + x425*x603 - x451*x476 - x455*x483 - x459*x479 + x462*x573 + x466*x574 + x472*x572
+    x605 = i_Omega_d_dot_0*x163 + x442
+    del x442
+    x606 = i_Omega_d_dot_1*x163 + x444
+    del x444
+    x607 = i_Omega_d_dot_2*x163 + x446
     del x446
-    x1310 = x117*x190 + x126*x195 + x185*x77 - x340
-    del x340
-    x1311 = -2.0*x1242
-    x1312 = J_01*Jinv_11
-    x1313 = x1239 + x75
-    del x75, x1239
-    x1314 = x1269 - x1312 + x1313*x62
-    x1315 = x118*x126
-    x1316 = -J_12*W1_0
-    x1317 = x1248 + x1316
-    del x1248
-    x1318 = -x1317
-    x1319 = -J_11*W1_0
-    x1320 = 2.0*x102 + x105 + x1319
+    x608 = J_01*i_Omega_dot_0
+    x609 = -x608
+    x610 = -J_00*i_Omega_dot_1 - x609
+    x611 = Rd_0*x605 + Rd_1*x606 + Rd_2*x607 + x294*x528 + x295*x540 + x296*x530 + x425*x610 - x451*x545 - x455*x548 - x459*x551 + x532*x572 + x534*x573 + x542*x574
+    del x294, x295, x296, x425, x451, x455, x459, x572, x573, x574
+    x612 = x431*x592 + x436*x591 + x441*x593 + x487*x604 + x523*x599 + x555*x611
+    x613 = x557*x612
+    x614 = Rd_5*x145
+    x615 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x616 = J_01*x615
+    x617 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x618 = x181*x617 + x614 + x616
+    x619 = Rd_4*x145
+    x620 = J_02*x615
+    x621 = x192*x617 - x619 + x620
+    x622 = J_00*x615 + x169*x617
+    x623 = Omega_1*Rd_3
+    x624 = Omega_1*Rd_4
+    x625 = Omega_1*Rd_5
+    x626 = Omega_2*Rd_4
+    x627 = Omega_2*Rd_5
+    x628 = Omega_2*Rd_3
+    x629 = Rd_3*x443 + Rd_4*x445 + Rd_5*x447 + x297*x476 + x298*x483 + x299*x479 + x450*x623 + x454*x624 + x458*x625 - x462*x626 - x466*x627 + x469*x617 - x472*x628
+    x630 = Rd_3*x489 + Rd_4*x491 + Rd_5*x493 + x297*x514 + x298*x517 + x299*x520 + x495*x624 + x497*x625 + x500*x617 - x503*x628 - x506*x626 - x509*x627 + x511*x623
+    x631 = Rd_3*x524 + Rd_4*x525 + Rd_5*x526 + x297*x545 + x298*x548 + x299*x551 + x528*x623 + x530*x625 - x532*x628 - x534*x626 + x538*x617 + x540*x624 - x542*x627
+    x632 = x431*x618 + x436*x621 + x441*x622 + x487*x629 + x523*x630 + x555*x631
+    x633 = x557*x632
+    x634 = J_11*x615 + x184*x617
+    x635 = Rd_3*x145
+    x636 = J_12*x615
+    x637 = x191*x617 + x635 + x636
+    x638 = x166*x617 - x614 + x616
+    del x614, x616
+    x639 = Omega_0*Rd_3
+    x640 = Omega_0*Rd_4
+    x641 = Omega_0*Rd_5
+    x642 = Rd_3*x565 + Rd_4*x567 + Rd_5*x569 + x297*x472 + x298*x462 + x299*x466 - x450*x639 - x454*x640 - x458*x641 + x476*x628 + x479*x627 + x483*x626 + x571*x617
+    x643 = Rd_3*x576 + Rd_4*x577 + Rd_5*x578 + x297*x503 + x298*x506 + x299*x509 - x495*x640 - x497*x641 - x511*x639 + x514*x628 + x517*x626 + x520*x627 + x581*x617
+    x644 = Rd_3*x583 + Rd_4*x584 + Rd_5*x585 + x297*x532 + x298*x534 + x299*x542 - x528*x639 - x530*x641 - x540*x640 + x545*x628 + x548*x626 + x551*x627 + x587*x617
+    del x626, x627, x628
+    x645 = x431*x634 + x436*x637 + x441*x638 + x487*x642 + x523*x643 + x555*x644
+    x646 = x557*x645
+    x647 = J_22*x615 + x193*x617
+    del x615
+    x648 = x180*x617 - x635 + x636
+    del x635, x636
+    x649 = x163*x617 + x619 + x620
+    del x619, x620
+    x650 = Rd_3*x594 + Rd_4*x595 + Rd_5*x596 + x297*x511 + x298*x495 + x299*x497 + x503*x639 + x506*x640 + x509*x641 - x514*x623 - x517*x624 - x520*x625 + x598*x617
+    x651 = Rd_3*x600 + Rd_4*x601 + Rd_5*x602 + x297*x450 + x298*x454 + x299*x458 + x462*x640 + x466*x641 + x472*x639 - x476*x623 - x479*x625 - x483*x624 + x603*x617
+    x652 = Rd_3*x605 + Rd_4*x606 + Rd_5*x607 + x297*x528 + x298*x540 + x299*x530 + x532*x639 + x534*x640 + x542*x641 - x545*x623 - x548*x624 - x551*x625 + x610*x617
+    del x297, x298, x299, x617, x623, x624, x625, x639, x640, x641
+    x653 = x431*x648 + x436*x647 + x441*x649 + x487*x651 + x523*x650 + x555*x652
+    x654 = x557*x653
+    x655 = Rd_8*x145
+    x656 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x657 = J_01*x656
+    x658 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x659 = x181*x658 + x655 + x657
+    x660 = Rd_7*x145
+    x661 = J_02*x656
+    x662 = x192*x658 - x660 + x661
+    x663 = J_00*x656 + x169*x658
+    x664 = Omega_1*Rd_6
+    x665 = Omega_1*Rd_7
+    x666 = Omega_1*Rd_8
+    x667 = Omega_2*Rd_7
+    x668 = Omega_2*Rd_8
+    x669 = Omega_2*Rd_6
+    x670 = Rd_6*x443 + Rd_7*x445 + Rd_8*x447 + x300*x476 + x301*x483 + x302*x479 + x450*x664 + x454*x665 + x458*x666 - x462*x667 - x466*x668 + x469*x658 - x472*x669
+    x671 = Rd_6*x489 + Rd_7*x491 + Rd_8*x493 + x300*x514 + x301*x517 + x302*x520 + x495*x665 + x497*x666 + x500*x658 - x503*x669 - x506*x667 - x509*x668 + x511*x664
+    x672 = Rd_6*x524 + Rd_7*x525 + Rd_8*x526 + x300*x545 + x301*x548 + x302*x551 + x528*x664 + x530*x666 - x532*x669 - x534*x667 + x538*x658 + x540*x665 - x542*x668
+    x673 = x431*x659 + x436*x662 + x441*x663 + x487*x670 + x523*x671 + x555*x672
+    x674 = x557*x673
+    x675 = J_11*x656 + x184*x658
+    x676 = Rd_6*x145
+    x677 = J_12*x656
+    x678 = x191*x658 + x676 + x677
+    x679 = x166*x658 - x655 + x657
+    del x655, x657
+    x680 = Omega_0*Rd_6
+    x681 = Omega_0*Rd_7
+    x682 = Omega_0*Rd_8
+    x683 = Rd_6*x565 + Rd_7*x567 + Rd_8*x569 + x300*x472 + x301*x462 + x302*x466 - x450*x680 - x454*x681 - x458*x682 + x476*x669 + x479*x668 + x483*x667 + x571*x658
+    x684 = Rd_6*x576 + Rd_7*x577 + Rd_8*x578 + x300*x503 + x301*x506 + x302*x509 - x495*x681 - x497*x682 - x511*x680 + x514*x669 + x517*x667 + x520*x668 + x581*x658
+    x685 = Rd_6*x583 + Rd_7*x584 + Rd_8*x585 + x300*x532 + x301*x534 + x302*x542 - x528*x680 - x530*x682 - x540*x681 + x545*x669 + x548*x667 + x551*x668 + x587*x658
+    del x667, x668, x669
+    x686 = x431*x675 + x436*x678 + x441*x679 + x487*x683 + x523*x684 + x555*x685
+    x687 = x557*x686
+    x688 = J_22*x656 + x193*x658
+    del x656
+    x689 = x180*x658 - x676 + x677
+    del x676, x677
+    x690 = x163*x658 + x660 + x661
+    del x660, x661
+    x691 = Rd_6*x594 + Rd_7*x595 + Rd_8*x596 + x300*x511 + x301*x495 + x302*x497 + x503*x680 + x506*x681 + x509*x682 - x514*x664 - x517*x665 - x520*x666 + x598*x658
+    x692 = Rd_6*x600 + Rd_7*x601 + Rd_8*x602 + x300*x450 + x301*x454 + x302*x458 + x462*x681 + x466*x682 + x472*x680 - x476*x664 - x479*x666 - x483*x665 + x603*x658
+    x693 = Rd_6*x605 + Rd_7*x606 + Rd_8*x607 + x300*x528 + x301*x540 + x302*x530 + x532*x680 + x534*x681 + x542*x682 - x545*x664 - x548*x665 - x551*x666 + x610*x658
+    del x300, x301, x302, x658, x664, x665, x666, x680, x681, x682
+    x694 = x431*x689 + x436*x688 + x441*x690 + x487*x692 + x523*x691 + x555*x693
+    x695 = x557*x694
+    x696 = -J_00 + J_11
+    x697 = -x187
+    del x187
+    x698 = Jinv_02*x151 + Jinv_12*x177 + Jinv_22*x697
+    x699 = Jinv_00*x151 + Jinv_01*x177 + Jinv_02*x697
+    x700 = Jinv_01*x151 + Jinv_11*x177 + Jinv_12*x697
+    del x151, x177, x697
+    x701 = J_12*x164 - J_22*x167 + i_Omega_dot_1*x696 - i_Q_3*x450 - i_Q_4*x454 - i_Q_5*x458 + i_Q_6*x472 + i_Q_7*x462 + i_Q_8*x466 + x186*x698 + x188*x699 + x190*x700 + x468 + 2.0*x608
+    del x608
+    x702 = -J_22
+    x703 = J_00 + x702
+    x704 = J_11*x164 - J_12*x167 + i_Omega_dot_2*x703 - i_Q_3*x511 - i_Q_4*x495 - i_Q_5*x497 + i_Q_6*x503 + i_Q_7*x506 + i_Q_8*x509 + x173*x700 + x176*x698 + x178*x699 + x499 - 2.0*x586
+    del x499
+    x705 = J_01*x164
+    x706 = J_02*x167
+    x707 = -i_Q_3*x528 - i_Q_4*x540 - i_Q_5*x530 + i_Q_6*x532 + i_Q_7*x534 + i_Q_8*x542 + x152*x699 + x158*x700 + x161*x698 - x535 + x536 + x705 - x706
+    del x535, x536, x698, x699, x700
+    x708 = x152*x441 + x178*x431 + x188*x436 + x487*x701 + x523*x704 + x555*x707
+    x709 = x557*x708
+    x710 = J_12*x170
+    x711 = -x183
+    del x183
+    x712 = -x157
+    del x157
+    x713 = Jinv_00*x712 + Jinv_01*x711 + Jinv_02*x189
+    x714 = Jinv_01*x712 + Jinv_11*x711 + Jinv_12*x189
+    x715 = Jinv_02*x712 + Jinv_12*x711 + Jinv_22*x189
+    del x189, x711, x712
+    x716 = i_Q_0*x511 + i_Q_1*x495 + i_Q_2*x497 - i_Q_6*x514 - i_Q_7*x517 - i_Q_8*x520 + x173*x714 + x176*x715 + x178*x713 + x581 - x705 + x710
+    del x705
+    x717 = -J_02*x164 + J_22*x170 + i_Omega_dot_0*x696 + i_Q_0*x450 + i_Q_1*x454 + i_Q_2*x458 - i_Q_6*x476 - i_Q_7*x483 - i_Q_8*x479 + x186*x715 + x188*x713 + x190*x714 - x570 - 2.0*x597
+    del x696
+    x718 = -J_11 - x702
+    del x702
+    x719 = -J_00*x164 + J_02*x170 + i_Omega_dot_2*x718 + i_Q_0*x528 + i_Q_1*x540 + i_Q_2*x530 - i_Q_6*x545 - i_Q_7*x548 - i_Q_8*x551 + x152*x713 + x158*x714 + x161*x715 + 2.0*x498 + x586
+    del x164, i_Omega_dot_2, x498, x586, x713, x714, x715
+    x720 = x158*x441 + x173*x431 + x190*x436 + x487*x717 + x523*x716 + x555*x719
+    x721 = x557*x720
+    x722 = -x175
+    del x175
+    x723 = Jinv_02*x160 + Jinv_12*x722 + Jinv_22*x185
+    x724 = Jinv_00*x160 + Jinv_01*x722 + Jinv_02*x185
+    x725 = Jinv_01*x160 + Jinv_11*x722 + Jinv_12*x185
+    del x160, x185, x722
+    x726 = -i_Q_0*x472 - i_Q_1*x462 - i_Q_2*x466 + i_Q_3*x476 + i_Q_4*x483 + i_Q_5*x479 + x186*x723 + x188*x724 + x190*x725 + x537 + x579 + x706 - x710
+    del x537, x579, x706, x710
+    x727 = J_01*x167 - J_11*x170 + i_Omega_dot_0*x703 - i_Q_0*x503 - i_Q_1*x506 - i_Q_2*x509 + i_Q_3*x514 + i_Q_4*x517 + i_Q_5*x520 + x173*x725 + x176*x723 + x178*x724 + 2.0*x570 + x597
+    del i_Omega_dot_0, x570, x597, x703
+    x728 = J_00*x167 - J_01*x170 + i_Omega_dot_1*x718 - i_Q_0*x532 - i_Q_1*x534 - i_Q_2*x542 + i_Q_3*x545 + i_Q_4*x548 + i_Q_5*x551 + x152*x724 + x158*x725 + x161*x723 - 2.0*x468 + x609
+    del x167, x170, i_Omega_dot_1, x468, x609, x718, x723, x724, x725
+    x729 = x161*x441 + x176*x431 + x186*x436 + x487*x726 + x523*x727 + x555*x728
+    x730 = x557*x729
+    x731 = -x240
+    x732 = x438*(1.0 - x197)
+    del x438
+    x733 = (0.5)*x427*(2.0 - 2.0*x197)
+    del x197, x427
+    x734 = numpy.select([x209,True], [0.0,-x198*x733], default=numpy.nan)
+    del x198
+    x735 = Jinv_00*x188 + Jinv_01*x190 + Jinv_02*x186
+    x736 = Jinv_00*x178 + Jinv_01*x173 + Jinv_02*x176
+    x737 = Jinv_00*x152 + Jinv_01*x158 + Jinv_02*x161
+    x738 = x430*x734 + x487*x735 + x523*x736 + x555*x737 + x732
+    x739 = x557*x738 + x731
+    x740 = numpy.select([x209,True], [0.0,-x203*x733], default=numpy.nan)
+    del x203
+    x741 = Jinv_01*x188 + Jinv_11*x190 + Jinv_12*x186
+    x742 = Jinv_01*x178 + Jinv_11*x173 + Jinv_12*x176
+    x743 = Jinv_01*x152 + Jinv_11*x158 + Jinv_12*x161
+    x744 = x430*x740 + x487*x741 + x523*x742 + x555*x743
+    x745 = x557*x744
+    x746 = numpy.select([x209,True], [0.0,-x206*x733], default=numpy.nan)
+    del x206, x209, x733
+    x747 = Jinv_02*x188 + Jinv_12*x190 + Jinv_22*x186
+    x748 = Jinv_02*x178 + Jinv_12*x173 + Jinv_22*x176
+    x749 = Jinv_02*x152 + Jinv_12*x158 + Jinv_22*x161
+    x750 = x430*x746 + x487*x747 + x523*x748 + x555*x749
+    del x430
+    x751 = x557*x750
+    x752 = R_2*x145
+    x753 = R_0*x512 + R_0*x513 + R_1*x501 + R_1*x502 + R_2*x470 + R_2*x510 - x752
+    x754 = R_1*x145
+    x755 = R_0*x474 + R_0*x475 + R_1*x470 + R_1*x471 + R_2*x448 + R_2*x449 + x754
+    x756 = R_0*x543 + R_0*x544 + R_1*x512 + R_1*x531 + R_2*x474 + R_2*x527
+    x757 = R_0*W0_0
+    x758 = R_1*W0_0
+    x759 = R_2*W0_0
+    x760 = R_2*W0_1
+    x761 = R_0*W0_2
+    x762 = R_1*W0_1
+    x763 = R_2*W0_2
+    x764 = R_1*W0_2
+    x765 = R_0*W0_1
+    x766 = R_0*x489 + R_1*x576 + R_2*x594 + x231*x514 + x232*x503 + x233*x511 - x495*x763 + x497*x760 + x500*x757 - x506*x764 + x509*x762 - x517*x761 + x520*x765 + x581*x758 + x598*x759
+    x767 = R_0*x443 + R_1*x565 + R_2*x600 + x231*x476 + x232*x472 + x233*x450 - x454*x763 + x458*x760 - x462*x764 + x466*x762 + x469*x757 + x479*x765 - x483*x761 + x571*x758 + x603*x759
+    x768 = R_0*x524 + R_1*x583 + R_2*x605 + x231*x545 + x232*x532 + x233*x528 + x530*x760 - x534*x764 + x538*x757 - x540*x763 + x542*x762 - x548*x761 + x551*x765 + x587*x758 + x610*x759
+    x769 = x431*x753 + x436*x755 + x441*x756 + x487*x767 + x523*x766 + x555*x768
+    x770 = x557*x769
+    x771 = R_0*x515 + R_0*x516 + R_1*x504 + R_1*x505 + R_2*x460 + R_2*x494
+    x772 = R_0*x145
+    x773 = R_0*x481 + R_0*x482 + R_1*x460 + R_1*x461 + R_2*x452 + R_2*x453 - x772
+    x774 = R_0*x546 + R_0*x547 + R_1*x515 + R_1*x533 + R_2*x481 + R_2*x539 + x752
+    del x752
+    x775 = R_0*x445 + R_1*x567 + R_2*x601 + x231*x483 + x232*x462 + x233*x454 + x450*x763 - x458*x759 - x466*x758 + x469*x765 + x472*x764 + x476*x761 - x479*x757 + x571*x762 + x603*x760
+    x776 = R_0*x491 + R_1*x577 + R_2*x595 + x231*x517 + x232*x506 + x233*x495 - x497*x759 + x500*x765 + x503*x764 - x509*x758 + x511*x763 + x514*x761 - x520*x757 + x581*x762 + x598*x760
+    x777 = R_0*x525 + R_1*x584 + R_2*x606 + x231*x548 + x232*x534 + x233*x540 + x528*x763 - x530*x759 + x532*x764 + x538*x765 - x542*x758 + x545*x761 - x551*x757 + x587*x762 + x610*x760
+    x778 = x431*x771 + x436*x773 + x441*x774 + x487*x775 + x523*x776 + x555*x777
+    x779 = x557*x778
+    x780 = R_0*x477 + R_0*x478 + R_1*x464 + R_1*x465 + R_2*x456 + R_2*x457
+    x781 = R_0*x518 + R_0*x519 + R_1*x507 + R_1*x508 + R_2*x464 + R_2*x496 + x772
+    del x772
+    x782 = R_0*x549 + R_0*x550 + R_1*x518 + R_1*x541 + R_2*x477 + R_2*x529 - x754
+    del x754
+    x783 = R_0*x493 + R_1*x578 + R_2*x596 + x231*x520 + x232*x509 + x233*x497 + x495*x759 + x500*x761 - x503*x762 + x506*x758 - x511*x760 - x514*x765 + x517*x757 + x581*x764 + x598*x763
+    x784 = R_0*x447 + R_1*x569 + R_2*x602 + x231*x479 + x232*x466 + x233*x458 - x450*x760 + x454*x759 + x462*x758 + x469*x761 - x472*x762 - x476*x765 + x483*x757 + x571*x764 + x603*x763
+    x785 = R_0*x526 + R_1*x585 + R_2*x607 + x231*x551 + x232*x542 + x233*x530 - x528*x760 - x532*x762 + x534*x758 + x538*x761 + x540*x759 - x545*x765 + x548*x757 + x587*x764 + x610*x763
+    del x231, x232, x233, x757, x758, x759, x760, x761, x762, x763, x764, x765
+    x786 = x431*x781 + x436*x780 + x441*x782 + x487*x784 + x523*x783 + x555*x785
+    x787 = x557*x786
+    x788 = R_5*x145
+    x789 = R_3*x512 + R_3*x513 + R_4*x501 + R_4*x502 + R_5*x470 + R_5*x510 - x788
+    x790 = R_4*x145
+    x791 = R_3*x474 + R_3*x475 + R_4*x470 + R_4*x471 + R_5*x448 + R_5*x449 + x790
+    x792 = R_3*x543 + R_3*x544 + R_4*x512 + R_4*x531 + R_5*x474 + R_5*x527
+    x793 = R_3*W0_0
+    x794 = R_4*W0_0
+    x795 = R_5*W0_0
+    x796 = R_5*W0_1
+    x797 = R_3*W0_2
+    x798 = R_4*W0_1
+    x799 = R_5*W0_2
+    x800 = R_4*W0_2
+    x801 = R_3*W0_1
+    x802 = R_3*x489 + R_4*x576 + R_5*x594 + x234*x514 + x235*x503 + x236*x511 - x495*x799 + x497*x796 + x500*x793 - x506*x800 + x509*x798 - x517*x797 + x520*x801 + x581*x794 + x598*x795
+    x803 = R_3*x443 + R_4*x565 + R_5*x600 + x234*x476 + x235*x472 + x236*x450 - x454*x799 + x458*x796 - x462*x800 + x466*x798 + x469*x793 + x479*x801 - x483*x797 + x571*x794 + x603*x795
+    x804 = R_3*x524 + R_4*x583 + R_5*x605 + x234*x545 + x235*x532 + x236*x528 + x530*x796 - x534*x800 + x538*x793 - x540*x799 + x542*x798 - x548*x797 + x551*x801 + x587*x794 + x610*x795
+    x805 = x431*x789 + x436*x791 + x441*x792 + x487*x803 + x523*x802 + x555*x804
+    x806 = x557*x805
+    x807 = R_3*x515 + R_3*x516 + R_4*x504 + R_4*x505 + R_5*x460 + R_5*x494
+    x808 = R_3*x145
+    x809 = R_3*x481 + R_3*x482 + R_4*x460 + R_4*x461 + R_5*x452 + R_5*x453 - x808
+    x810 = R_3*x546 + R_3*x547 + R_4*x515 + R_4*x533 + R_5*x481 + R_5*x539 + x788
+    del x788
+    x811 = R_3*x445 + R_4*x567 + R_5*x601 + x234*x483 + x235*x462 + x236*x454 + x450*x799 - x458*x795 - x466*x794 + x469*x801 + x472*x800 + x476*x797 - x479*x793 + x571*x798 + x603*x796
+    x812 = R_3*x491 + R_4*x577 + R_5*x595 + x234*x517 + x235*x506 + x236*x495 - x497*x795 + x500*x801 + x503*x800 - x509*x794 + x511*x799 + x514*x797 - x520*x793 + x581*x798 + x598*x796
+    x813 = R_3*x525 + R_4*x584 + R_5*x606 + x234*x548 + x235*x534 + x236*x540 + x528*x799 - x530*x795 + x532*x800 + x538*x801 - x542*x794 + x545*x797 - x551*x793 + x587*x798 + x610*x796
+    x814 = x431*x807 + x436*x809 + x441*x810 + x487*x811 + x523*x812 + x555*x813
+    x815 = x557*x814
+    x816 = R_3*x477 + R_3*x478 + R_4*x464 + R_4*x465 + R_5*x456 + R_5*x457
+    x817 = R_3*x518 + R_3*x519 + R_4*x507 + R_4*x508 + R_5*x464 + R_5*x496 + x808
+    del x808
+    x818 = R_3*x549 + R_3*x550 + R_4*x518 + R_4*x541 + R_5*x477 + R_5*x529 - x790
+    del x790
+    x819 = R_3*x493 + R_4*x578 + R_5*x596 + x234*x520 + x235*x509 + x236*x497 + x495*x795 + x500*x797 - x503*x798 + x506*x794 - x511*x796 - x514*x801 + x517*x793 + x581*x800 + x598*x799
+    x820 = R_3*x447 + R_4*x569 + R_5*x602 + x234*x479 + x235*x466 + x236*x458 - x450*x796 + x454*x795 + x462*x794 + x469*x797 - x472*x798 - x476*x801 + x483*x793 + x571*x800 + x603*x799
+    x821 = R_3*x526 + R_4*x585 + R_5*x607 + x234*x551 + x235*x542 + x236*x530 - x528*x796 - x532*x798 + x534*x794 + x538*x797 + x540*x795 - x545*x801 + x548*x793 + x587*x800 + x610*x799
+    del x234, x235, x236, x793, x794, x795, x796, x797, x798, x799, x800, x801
+    x822 = x431*x817 + x436*x816 + x441*x818 + x487*x820 + x523*x819 + x555*x821
+    x823 = x557*x822
+    x824 = R_8*x145
+    x825 = R_6*x512 + R_6*x513 + R_7*x501 + R_7*x502 + R_8*x470 + R_8*x510 - x824
+    del x501, x502, x510, x513
+    x826 = R_7*x145
+    x827 = R_6*x474 + R_6*x475 + R_7*x470 + R_7*x471 + R_8*x448 + R_8*x449 + x826
+    del x448, x449, x470, x471, x475
+    x828 = R_6*x543 + R_6*x544 + R_7*x512 + R_7*x531 + R_8*x474 + R_8*x527
+    del x474, x512, x527, x531, x543, x544
+    x829 = R_6*W0_0
+    x830 = R_7*W0_0
+    x831 = R_8*W0_0
+    x832 = R_8*W0_1
+    x833 = R_6*W0_2
+    x834 = R_7*W0_1
+    x835 = R_8*W0_2
+    x836 = R_7*W0_2
+    x837 = R_6*W0_1
+    x838 = R_6*x489 + R_7*x576 + R_8*x594 + x237*x514 + x238*x503 + x239*x511 - x495*x835 + x497*x832 + x500*x829 - x506*x836 + x509*x834 - x517*x833 + x520*x837 + x581*x830 + x598*x831
+    del x489, x576, x594
+    x839 = R_6*x443 + R_7*x565 + R_8*x600 + x237*x476 + x238*x472 + x239*x450 - x454*x835 + x458*x832 - x462*x836 + x466*x834 + x469*x829 + x479*x837 - x483*x833 + x571*x830 + x603*x831
+    del x443, x565, x600
+    x840 = R_6*x524 + R_7*x583 + R_8*x605 + x237*x545 + x238*x532 + x239*x528 + x530*x832 - x534*x836 + x538*x829 - x540*x835 + x542*x834 - x548*x833 + x551*x837 + x587*x830 + x610*x831
+    del x524, x583, x605
+    x841 = x431*x825 + x436*x827 + x441*x828 + x487*x839 + x523*x838 + x555*x840
+    x842 = x557*x841
+    x843 = R_6*x515 + R_6*x516 + R_7*x504 + R_7*x505 + R_8*x460 + R_8*x494
+    del x494, x504, x505, x516
+    x844 = R_6*x145
+    del x145
+    x845 = R_6*x481 + R_6*x482 + R_7*x460 + R_7*x461 + R_8*x452 + R_8*x453 - x844
+    del x452, x453, x460, x461, x482
+    x846 = R_6*x546 + R_6*x547 + R_7*x515 + R_7*x533 + R_8*x481 + R_8*x539 + x824
+    del x481, x515, x533, x539, x546, x547, x824
+    x847 = R_6*x445 + R_7*x567 + R_8*x601 + x237*x483 + x238*x462 + x239*x454 + x450*x835 - x458*x831 - x466*x830 + x469*x837 + x472*x836 + x476*x833 - x479*x829 + x571*x834 + x603*x832
+    del x445, x567, x601
+    x848 = R_6*x491 + R_7*x577 + R_8*x595 + x237*x517 + x238*x506 + x239*x495 - x497*x831 + x500*x837 + x503*x836 - x509*x830 + x511*x835 + x514*x833 - x520*x829 + x581*x834 + x598*x832
+    del x491, x577, x595
+    x849 = R_6*x525 + R_7*x584 + R_8*x606 + x237*x548 + x238*x534 + x239*x540 + x528*x835 - x530*x831 + x532*x836 + x538*x837 - x542*x830 + x545*x833 - x551*x829 + x587*x834 + x610*x832
+    del x525, x584, x606
+    x850 = x431*x843 + x436*x845 + x441*x846 + x487*x847 + x523*x848 + x555*x849
+    x851 = x557*x850
+    x852 = R_6*x477 + R_6*x478 + R_7*x464 + R_7*x465 + R_8*x456 + R_8*x457
+    del x456, x457, x465, x478
+    x853 = R_6*x518 + R_6*x519 + R_7*x507 + R_7*x508 + R_8*x464 + R_8*x496 + x844
+    del x464, x496, x507, x508, x519, x844
+    x854 = R_6*x549 + R_6*x550 + R_7*x518 + R_7*x541 + R_8*x477 + R_8*x529 - x826
+    del x477, x518, x529, x541, x549, x550, x826
+    x855 = R_6*x493 + R_7*x578 + R_8*x596 + x237*x520 + x238*x509 + x239*x497 + x495*x831 + x500*x833 - x503*x834 + x506*x830 - x511*x832 - x514*x837 + x517*x829 + x581*x836 + x598*x835
+    del x493, x578, x596
+    x856 = R_6*x447 + R_7*x569 + R_8*x602 + x237*x479 + x238*x466 + x239*x458 - x450*x832 + x454*x831 + x462*x830 + x469*x833 - x472*x834 - x476*x837 + x483*x829 + x571*x836 + x603*x835
+    del x447, x569, x602
+    x857 = R_6*x526 + R_7*x585 + R_8*x607 + x237*x551 + x238*x542 + x239*x530 - x528*x832 - x532*x834 + x534*x830 + x538*x833 + x540*x831 - x545*x837 + x548*x829 + x587*x836 + x610*x835
+    del x237, x238, x239, x526, x585, x607, x829, x830, x831, x832, x833, x834, x835, x836, x837
+    x858 = x431*x853 + x436*x852 + x441*x854 + x487*x856 + x523*x855 + x555*x857
+    x859 = x557*x858
+    x860 = i_Q_0*x67 + i_Q_1*x116 + i_Q_2*x125
+    x861 = i_Q_3*x67 + i_Q_4*x116 + i_Q_5*x125
+    x862 = i_Q_6*x67 + i_Q_7*x116 + i_Q_8*x125
+    x863 = i_Q_0*x181 + i_Q_3*x184 + i_Q_6*x180
+    x864 = J_01*x860 + J_11*x861 + J_12*x862 + x863
+    x865 = i_Q_0*x192 + i_Q_3*x191 + i_Q_6*x193
+    x866 = J_02*x860 + J_12*x861 + J_22*x862 + x865
+    x867 = i_Q_0*x169 + i_Q_3*x166 + i_Q_6*x163
+    x868 = J_00*x860 + J_01*x861 + J_02*x862 + x867
+    del x860, x861, x862
+    x869 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x863
+    del x863
+    x870 = i_Q_1*x181 + i_Q_4*x184 + i_Q_7*x180
+    x871 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x870
+    x872 = i_Q_2*x181 + i_Q_5*x184 + i_Q_8*x180
+    x873 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x872
+    x874 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x875 = J_01*Jinv_02
+    x876 = 2.0*x875
+    x877 = J_02*Jinv_01
+    x878 = 2.0*x877
+    x879 = J_01*Jinv_00
+    x880 = J_12*Jinv_02
+    x881 = -x80
+    del x80
+    x882 = -x58 - x881
+    x883 = x62*x882 + x879 - x880
+    x884 = J_12*Jinv_01
+    x885 = J_02*Jinv_00
+    x886 = x58 - x75
+    del x58
+    x887 = x66*x886 + x884 - x885
+    x888 = x116*x77
+    x889 = x125*x84
+    x890 = J_01*W1_2
+    x891 = J_02*W1_1
+    x892 = x890 - x891
+    x893 = J_00*W1_2
+    x894 = 2.0*x88 - x893 + x91
+    del x91
+    x895 = J_00*W1_1
+    x896 = x895 - 2.0*x94 - x97
+    del x97
+    x897 = x57*x892 + x62*x894 + x66*x896
+    x898 = x47*(-x876 + x878) + x49*x887 + x51*x883 + (x67*x67) + x888 + x889 + x897
+    x899 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x900 = J_01*Jinv_12
+    x901 = 2.0*x900
+    x902 = 2.0*J_02*Jinv_11
+    x903 = J_01*Jinv_01
+    x904 = J_12*Jinv_12
+    x905 = x114*x882 + x903 - x904
+    x906 = J_12*Jinv_11
+    x907 = x115*x886 - x877 + x906
+    x908 = x114*x894 + x115*x896 + x62*x892
+    x909 = x328 + x908
+    x910 = x116*x117 + x116*x67 + x118*x125 + x47*(-x901 + x902) + x49*x907 + x51*x905 + x909
+    x911 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x912 = 2.0*J_01*Jinv_22
+    x913 = J_02*Jinv_12
+    x914 = 2.0*x913
+    x915 = J_12*Jinv_22
+    x916 = x115*x882 + x875 - x915
+    del x882
+    x917 = J_02*Jinv_02
+    x918 = x124*x886 + x904 - x917
+    del x886
+    x919 = -x326
+    x920 = x115*x894 + x124*x896 + x66*x892
+    del x894, x896
+    x921 = x919 + x920
+    x922 = x116*x126 + x125*x127 + x125*x67 + x47*(-x912 + x914) + x49*x918 + x51*x916 + x921
+    x923 = i_Q_0*x500 - i_Q_1*x520 + i_Q_2*x517 + i_Q_3*x581 - i_Q_4*x509 + i_Q_5*x506 + i_Q_6*x598 - i_Q_7*x497 + i_Q_8*x495 + i_Q_dot_0*x181 + i_Q_dot_3*x184 + i_Q_dot_6*x180 + x116*x871 + x125*x873 + x67*x869 + x874*x898 + x899*x910 + x911*x922
+    x924 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x865
+    del x865
+    x925 = i_Q_1*x192 + i_Q_4*x191 + i_Q_7*x193
+    x926 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x925
+    x927 = i_Q_2*x192 + i_Q_5*x191 + i_Q_8*x193
+    x928 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x927
+    x929 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x930 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x931 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x932 = i_Q_0*x469 - i_Q_1*x479 + i_Q_2*x483 + i_Q_3*x571 - i_Q_4*x466 + i_Q_5*x462 + i_Q_6*x603 - i_Q_7*x458 + i_Q_8*x454 + i_Q_dot_0*x192 + i_Q_dot_3*x191 + i_Q_dot_6*x193 + x116*x926 + x125*x928 + x67*x924 + x898*x929 + x910*x930 + x922*x931
+    x933 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x867
+    del x867
+    x934 = i_Q_1*x169 + i_Q_4*x166 + i_Q_7*x163
+    x935 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x934
+    x936 = i_Q_2*x169 + i_Q_5*x166 + i_Q_8*x163
+    x937 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x936
+    x938 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x939 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x940 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x941 = i_Q_0*x538 - i_Q_1*x551 + i_Q_2*x548 + i_Q_3*x587 - i_Q_4*x542 + i_Q_5*x534 + i_Q_6*x610 - i_Q_7*x530 + i_Q_8*x540 + i_Q_dot_0*x169 + i_Q_dot_3*x166 + i_Q_dot_6*x163 + x116*x935 + x125*x937 + x67*x933 + x898*x938 + x910*x939 + x922*x940
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x898, x910, x922
+    x942 = x431*x864 + x436*x866 + x441*x868 + x487*x932 + x523*x923 + x555*x941
+    x943 = x557*x942
+    x944 = i_Q_0*x77 + i_Q_1*x117 + i_Q_2*x126
+    x945 = i_Q_3*x77 + i_Q_4*x117 + i_Q_5*x126
+    x946 = i_Q_6*x77 + i_Q_7*x117 + i_Q_8*x126
+    x947 = J_01*x944 + J_11*x945 + J_12*x946 + x870
+    del x870
+    x948 = J_02*x944 + J_12*x945 + J_22*x946 + x925
+    del x925
+    x949 = J_00*x944 + J_01*x945 + J_02*x946 + x934
+    del x934, x944, x945, x946
+    x950 = -2.0*x884
+    x951 = J_01*Jinv_11
+    x952 = x75 + x881
+    del x75, x881
+    x953 = x62*x952 + x913 - x951
+    x954 = x118*x126
+    x955 = -J_12*W1_0
+    x956 = x890 + x955
+    del x890
+    x957 = -x956
+    x958 = -J_11*W1_0
+    x959 = 2.0*x102 + x105 + x958
     del x105
-    x1321 = J_11*W1_2
-    x1322 = x1321 - x88 - 2.0*x89 - x90
+    x960 = J_11*W1_2
+    x961 = -x88 - 2.0*x89 - x90 + x960
     del x89, x90
-    x1323 = x114*x1318 + x115*x1320 + x1322*x62
-    x1324 = (x117*x117) + x1246 + x1264*x47 + x1314*x51 + x1315 + x1323 + x49*(x1258 + x1311)
-    del x1246, x1258, x1264
-    x1325 = -2.0*J_12*Jinv_00
-    x1326 = -x1260 + x1273 + x1313*x57
-    x1327 = -x574
-    x1328 = x1318*x62 + x1320*x66 + x1322*x57
-    x1329 = x1327 + x1328
-    x1330 = x117*x77 + x1245*x47 + x126*x84 + x1326*x51 + x1329 + x49*(x1234 + x1325) + x67*x77
-    del x1234, x1245
-    x1331 = -2.0*x1238
-    x1332 = J_02*Jinv_22
-    x1333 = -x1257 + x1313*x66 + x1332
-    del x1313
-    x1334 = x115*x1318 + x124*x1320 + x1322*x66
-    del x1318, x1320, x1322
-    x1335 = x1334 + x636
-    x1336 = x117*x126 + x125*x77 + x126*x127 + x1274*x47 + x1333*x51 + x1335 + x49*(x1268 + x1331)
-    del x1268, x1274
-    x1337 = Rd_0*x422 - Rd_2*x426 + Rd_3*x423 - Rd_5*x428 + Rd_6*x424 - Rd_8*x430 + i_Omega_dot_0*x950 + i_Omega_dot_1*x1056 + i_Omega_dot_2*x1093 + x1156*x278 + x117*x1231 + x1177*x290 + x1198*x302 + x1230*x77 + x1232*x126 + x1324*x413 + x1330*x411 + x1336*x415 + x197*x791 + x209*x745 + x216*x859 + x227*x837 + x234*x919 + x245*x897 + x308*x696 + x314*x817 + x320*x877
-    del x696, x745, x791, x817, x837, x859, x877, x897, x919, x950, x1056, x1093
-    x1338 = Rd_0*x376 - Rd_2*x377 + Rd_3*x379 - Rd_5*x380 + Rd_6*x382 - Rd_8*x383 + i_Omega_dot_0*x974 + i_Omega_dot_1*x1035 + i_Omega_dot_2*x1113 + x1159*x278 + x117*x1290 + x1180*x290 + x1201*x302 + x126*x1291 + x1289*x77 + x1324*x357 + x1330*x355 + x1336*x359 + x197*x782 + x209*x760 + x216*x855 + x227*x844 + x234*x915 + x245*x904 + x308*x677 + x314*x809 + x320*x869
-    del x677, x760, x782, x809, x844, x855, x869, x904, x915, x974, x1035, x1113
-    x1339 = Rd_0*x277 - Rd_2*x257 + Rd_3*x289 - Rd_5*x264 + Rd_6*x301 - Rd_8*x271 + i_Omega_dot_0*x1005 + i_Omega_dot_1*x1072 + i_Omega_dot_2*x1129 + x1162*x278 + x117*x1303 + x1183*x290 + x1204*x302 + x126*x1304 + x1302*x77 + x1324*x190 + x1330*x185 + x1336*x195 + x197*x798 + x209*x771 + x216*x863 + x227*x849 + x234*x923 + x245*x909 + x308*x719 + x314*x828 + x320*x888
-    del x278, x290, x302, x719, x771, x798, x828, x849, x863, x888, x909, x923, x1005, x1072, x1129, x1324, x1330, x1336
-    x1340 = x1308*x669 + x1309*x671 + x1310*x675 + x1337*x710 + x1338*x694 + x1339*x740
-    x1341 = x1340*x742
-    x1342 = x118*x357 + x127*x359 + x355*x84 - x403
-    del x403
-    x1343 = x118*x413 + x127*x415 + x411*x84 - x451
-    del x451
-    x1344 = x118*x190 + x127*x195 + x185*x84 - x345
-    del x345
-    x1345 = x1249 + x1316
-    del x1249, x1316
-    x1346 = -J_22*W1_1
-    x1347 = x1346 + x94 + 2.0*x95 + x96
+    x962 = x114*x957 + x115*x959 + x62*x961
+    x963 = (x117*x117) + x47*x907 + x49*(x901 + x950) + x51*x953 + x888 + x954 + x962
+    del x888, x901, x907
+    x964 = -2.0*J_12*Jinv_00
+    x965 = x57*x952 - x903 + x917
+    x966 = -x328
+    x967 = x57*x961 + x62*x957 + x66*x959
+    x968 = x966 + x967
+    x969 = x117*x77 + x126*x84 + x47*x887 + x49*(x876 + x964) + x51*x965 + x67*x77 + x968
+    del x876, x887
+    x970 = -2.0*x880
+    x971 = J_02*Jinv_22
+    x972 = x66*x952 - x900 + x971
+    del x952
+    x973 = x115*x957 + x124*x959 + x66*x961
+    del x957, x959, x961
+    x974 = x390 + x973
+    x975 = x117*x126 + x125*x77 + x126*x127 + x47*x918 + x49*(x912 + x970) + x51*x972 + x974
+    del x912, x918
+    x976 = i_Q_0*x479 + i_Q_1*x469 - i_Q_2*x476 + i_Q_3*x466 + i_Q_4*x571 - i_Q_5*x472 + i_Q_6*x458 + i_Q_7*x603 - i_Q_8*x450 + i_Q_dot_1*x192 + i_Q_dot_4*x191 + i_Q_dot_7*x193 + x117*x926 + x126*x928 + x77*x924 + x929*x969 + x930*x963 + x931*x975
+    del x458, x466, x479
+    x977 = i_Q_0*x520 + i_Q_1*x500 - i_Q_2*x514 + i_Q_3*x509 + i_Q_4*x581 - i_Q_5*x503 + i_Q_6*x497 + i_Q_7*x598 - i_Q_8*x511 + i_Q_dot_1*x181 + i_Q_dot_4*x184 + i_Q_dot_7*x180 + x117*x871 + x126*x873 + x77*x869 + x874*x969 + x899*x963 + x911*x975
+    del x497, x509, x520
+    x978 = i_Q_0*x551 + i_Q_1*x538 - i_Q_2*x545 + i_Q_3*x542 + i_Q_4*x587 - i_Q_5*x532 + i_Q_6*x530 + i_Q_7*x610 - i_Q_8*x528 + i_Q_dot_1*x169 + i_Q_dot_4*x166 + i_Q_dot_7*x163 + x117*x935 + x126*x937 + x77*x933 + x938*x969 + x939*x963 + x940*x975
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x530, x542, x551, x963, x969, x975
+    x979 = x431*x947 + x436*x948 + x441*x949 + x487*x976 + x523*x977 + x555*x978
+    x980 = x557*x979
+    x981 = i_Q_0*x84 + i_Q_1*x118 + i_Q_2*x127
+    x982 = i_Q_3*x84 + i_Q_4*x118 + i_Q_5*x127
+    x983 = i_Q_6*x84 + i_Q_7*x118 + i_Q_8*x127
+    x984 = J_01*x981 + J_11*x982 + J_12*x983 + x872
+    del x872
+    x985 = J_02*x981 + J_12*x982 + J_22*x983 + x927
+    del x927
+    x986 = J_00*x981 + J_01*x982 + J_02*x983 + x936
+    del x936, x981, x982, x983
+    x987 = x891 + x955
+    del x891, x955
+    x988 = -J_22*W1_1
+    x989 = x94 + 2.0*x95 + x96 + x988
     del x94, x96
-    x1348 = -J_22*W1_0
-    x1349 = -x102 - 2.0*x103 - x104 - x1348
+    x990 = -J_22*W1_0
+    x991 = -x102 - 2.0*x103 - x104 - x990
     del x104
-    x1350 = x115*x1349 + x124*x1345 + x1347*x66
-    x1351 = x1247 + (x127*x127) + x1272*x47 + x1315 + x1333*x49 + x1350 + x51*(-x1270 - x1331)
-    del x1247, x1270, x1272, x1315, x1331, x1333
-    x1352 = x1345*x66 + x1347*x57 + x1349*x62
-    x1353 = x1352 + x572
-    x1354 = x118*x77 + x1241*x47 + x127*x84 + x1326*x49 + x1353 + x51*(-x1236 - x1325) + x67*x84
-    del x1236, x1241, x1325, x1326
-    x1355 = -x636
-    x1356 = x114*x1349 + x115*x1345 + x1347*x62
-    del x1347, x1349
-    x1357 = x1355 + x1356
-    x1358 = x116*x84 + x117*x118 + x118*x127 + x1262*x47 + x1314*x49 + x1357 + x51*(-x1259 - x1311)
-    del x47, x49, x51, x1259, x1262, x1311, x1314
-    x1359 = -Rd_0*x372 + Rd_1*x377 - Rd_3*x373 + Rd_4*x380 - Rd_6*x374 + Rd_7*x383 + i_Omega_dot_0*x975 + i_Omega_dot_1*x1036 + i_Omega_dot_2*x1114 + x1159*x272 + x118*x1290 + x1180*x284 + x1201*x296 + x127*x1291 + x1289*x84 + x1351*x359 + x1354*x355 + x1358*x357 + x197*x783 + x209*x762 + x216*x856 + x227*x846 + x234*x916 + x245*x906 + x308*x678 + x314*x810 + x320*x870
-    del x678, x762, x783, x810, x846, x856, x870, x906, x916, x975, x1036, x1114, x1159, x1180, x1201
-    x1360 = -Rd_0*x425 + Rd_1*x426 - Rd_3*x427 + Rd_4*x428 - Rd_6*x429 + Rd_7*x430 + i_Omega_dot_0*x951 + i_Omega_dot_1*x1057 + i_Omega_dot_2*x1094 + x1156*x272 + x1177*x284 + x118*x1231 + x1198*x296 + x1230*x84 + x1232*x127 + x1351*x415 + x1354*x411 + x1358*x413 + x197*x792 + x209*x746 + x216*x860 + x227*x838 + x234*x920 + x245*x898 + x308*x697 + x314*x818 + x320*x878
-    del x697, x746, x792, x818, x838, x860, x878, x898, x920, x951, x1057, x1094, x1156, x1177, x1198
-    x1361 = -Rd_0*x283 + Rd_1*x257 - Rd_3*x295 + Rd_4*x264 - Rd_6*x307 + Rd_7*x271 + i_Omega_dot_0*x1006 + i_Omega_dot_1*x1073 + i_Omega_dot_2*x1130 + x1162*x272 + x118*x1303 + x1183*x284 + x1204*x296 + x127*x1304 + x1302*x84 + x1351*x195 + x1354*x185 + x1358*x190 + x197*x799 + x209*x772 + x216*x864 + x227*x850 + x234*x924 + x245*x910 + x308*x723 + x314*x832 + x320*x892
-    del x197, x209, x216, x227, x234, x245, x272, x284, x296, x308, x314, x320, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x723, x772, x799, x832, x850, x864, x892, x910, x924, x1006, x1073, x1130, x1162, x1183, x1204, x1351, x1354, x1358
-    x1362 = x1342*x669 + x1343*x671 + x1344*x675 + x1359*x694 + x1360*x710 + x1361*x740
-    x1363 = x1362*x742
-    x1364 = x52 - x54
-    x1365 = -x1060 + x24 + x71
+    x992 = x115*x991 + x124*x987 + x66*x989
+    x993 = (x127*x127) + x47*x916 + x49*x972 + x51*(-x914 - x970) + x889 + x954 + x992
+    del x889, x914, x916, x954, x970, x972
+    x994 = x57*x989 + x62*x991 + x66*x987
+    x995 = x326 + x994
+    x996 = x118*x77 + x127*x84 + x47*x883 + x49*x965 + x51*(-x878 - x964) + x67*x84 + x995
+    del x878, x883, x964, x965
+    x997 = -x390
+    x998 = x114*x991 + x115*x987 + x62*x989
+    del x989, x991
+    x999 = x997 + x998
+    x1000 = x116*x84 + x117*x118 + x118*x127 + x47*x905 + x49*x953 + x51*(-x902 - x950) + x999
+    del x47, x49, x51, x902, x905, x950, x953
+    x1001 = -i_Q_0*x517 + i_Q_1*x514 + i_Q_2*x500 - i_Q_3*x506 + i_Q_4*x503 + i_Q_5*x581 - i_Q_6*x495 + i_Q_7*x511 + i_Q_8*x598 + i_Q_dot_2*x181 + i_Q_dot_5*x184 + i_Q_dot_8*x180 + x1000*x899 + x118*x871 + x127*x873 + x84*x869 + x874*x996 + x911*x993
+    del x180, x181, x184, x495, x500, x503, x506, x511, x514, x517, x581, x598
+    x1002 = -i_Q_0*x483 + i_Q_1*x476 + i_Q_2*x469 - i_Q_3*x462 + i_Q_4*x472 + i_Q_5*x571 - i_Q_6*x454 + i_Q_7*x450 + i_Q_8*x603 + i_Q_dot_2*x192 + i_Q_dot_5*x191 + i_Q_dot_8*x193 + x1000*x930 + x118*x926 + x127*x928 + x84*x924 + x929*x996 + x931*x993
+    del x191, x192, x193, x450, x454, x462, x469, x472, x476, x483, x571, x603
+    x1003 = -i_Q_0*x548 + i_Q_1*x545 + i_Q_2*x538 - i_Q_3*x534 + i_Q_4*x532 + i_Q_5*x587 - i_Q_6*x540 + i_Q_7*x528 + i_Q_8*x610 + i_Q_dot_2*x169 + i_Q_dot_5*x166 + i_Q_dot_8*x163 + x1000*x939 + x118*x935 + x127*x937 + x84*x933 + x938*x996 + x940*x993
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x163, x166, x169, x528, x532, x534, x538, x540, x545, x548, x587, x610, x993, x996, x1000
+    x1004 = x1001*x523 + x1002*x487 + x1003*x555 + x431*x984 + x436*x985 + x441*x986
+    x1005 = x1004*x557
+    x1006 = x52 - x54
+    x1007 = J_00*W0_2
+    x1008 = -x1007 + x24 + x71
     del x24, x71
-    x1366 = J_00*W0_1 - x30 - x79
+    x1009 = J_00*W0_1 - x30 - x79
     del x30, x79
-    x1367 = x1364*x57 + x1365*x62 + x1366*x66
-    x1368 = x1367 + x67
-    x1369 = -x550
-    x1370 = x114*x1365 + x115*x1366 + x1364*x62
-    x1371 = x1369 + x1370
-    x1372 = x116 + x1371
-    x1373 = x115*x1365 + x124*x1366 + x1364*x66
-    del x1365, x1366
-    x1374 = x1373 + x549
-    x1375 = x125 + x1374
-    x1376 = x1289 + x1368*x355 + x1372*x357 + x1375*x359
-    del x1289
-    x1377 = x1230 + x1368*x411 + x1372*x413 + x1375*x415
-    del x1230
-    x1378 = x1302 + x1368*x185 + x1372*x190 + x1375*x195
-    del x1302, x1368, x1372, x1375
-    x1379 = x1376*x694 + x1377*x710 + x1378*x740 + x185*x675 + x355*x669 + x411*x671
-    x1380 = x1379*x742
-    x1381 = J_11*W0_2 - x21 - x23 - x59
+    x1010 = x1006*x57 + x1008*x62 + x1009*x66
+    x1011 = x1010 + x67
+    x1012 = -x304
+    x1013 = x1006*x62 + x1008*x114 + x1009*x115
+    x1014 = x1012 + x1013
+    x1015 = x1014 + x116
+    x1016 = x1006*x66 + x1008*x115 + x1009*x124
+    del x1008, x1009
+    x1017 = x1016 + x303
+    x1018 = x1017 + x125
+    x1019 = x1011*x874 + x1015*x899 + x1018*x911 + x869
+    del x869
+    x1020 = x1011*x929 + x1015*x930 + x1018*x931 + x924
+    del x924
+    x1021 = x1011*x938 + x1015*x939 + x1018*x940 + x933
+    del x933, x1011, x1015, x1018
+    x1022 = x1019*x523 + x1020*x487 + x1021*x555 + x431*x874 + x436*x929 + x441*x938
+    x1023 = x1022*x557
+    x1024 = J_11*W0_2 - x21 - x23 - x59
     del x23, x59
-    x1382 = -x68
+    x1025 = -x68
     del x68
-    x1383 = -x1382 - x52
+    x1026 = -x1025 - x52
     del x52
-    x1384 = -x962
-    del x962
-    x1385 = x1384 + x38 + x82
+    x1027 = -J_11*W0_0
+    x1028 = x1027 + x38 + x82
     del x38, x82
-    x1386 = x1381*x57 + x1383*x62 + x1385*x66
-    x1387 = x1386 + x550
-    x1388 = x1387 + x77
-    x1389 = x114*x1383 + x115*x1385 + x1381*x62
-    x1390 = x117 + x1389
-    x1391 = -x635
-    x1392 = x115*x1383 + x124*x1385 + x1381*x66
-    del x1381, x1385
-    x1393 = x1391 + x1392
-    x1394 = x126 + x1393
-    x1395 = x1290 + x1388*x355 + x1390*x357 + x1394*x359
-    del x1290
-    x1396 = x1231 + x1388*x411 + x1390*x413 + x1394*x415
-    del x1231
-    x1397 = x1303 + x1388*x185 + x1390*x190 + x1394*x195
-    del x1303, x1388, x1390, x1394
-    x1398 = x1395*x694 + x1396*x710 + x1397*x740 + x190*x675 + x357*x669 + x413*x671
-    x1399 = x1398*x742
-    x1400 = -x549
-    x1401 = -x930
-    del x930
-    x1402 = x1401 + x27 + x29 + x64
+    x1029 = x1024*x57 + x1026*x62 + x1028*x66
+    x1030 = x1029 + x304
+    x1031 = x1030 + x77
+    x1032 = x1024*x62 + x1026*x114 + x1028*x115
+    x1033 = x1032 + x117
+    x1034 = -x389
+    x1035 = x1024*x66 + x1026*x115 + x1028*x124
+    del x1024, x1028
+    x1036 = x1034 + x1035
+    x1037 = x1036 + x126
+    x1038 = x1031*x874 + x1033*x899 + x1037*x911 + x871
+    del x871
+    x1039 = x1031*x929 + x1033*x930 + x1037*x931 + x926
+    del x926
+    x1040 = x1031*x938 + x1033*x939 + x1037*x940 + x935
+    del x935, x1031, x1033, x1037
+    x1041 = x1038*x523 + x1039*x487 + x1040*x555 + x431*x899 + x436*x930 + x441*x939
+    x1042 = x1041*x557
+    x1043 = -x303
+    x1044 = -J_22*W0_1
+    x1045 = x1044 + x27 + x29 + x64
     del x29, x64
-    x1403 = -J_22*W0_0
-    x1404 = -x1403 - x35 - x37 - x74
+    x1046 = -J_22*W0_0
+    x1047 = -x1046 - x35 - x37 - x74
     del x37, x74
-    x1405 = x1382 + x54
-    del x54, x1382
-    x1406 = x1402*x57 + x1404*x62 + x1405*x66
-    x1407 = x1400 + x1406
-    x1408 = x1407 + x84
-    x1409 = x114*x1404 + x115*x1405 + x1402*x62
-    x1410 = x1409 + x635
-    x1411 = x118 + x1410
-    x1412 = x115*x1404 + x124*x1405 + x1402*x66
-    del x1402, x1404
-    x1413 = x127 + x1412
-    x1414 = x1291 + x1408*x355 + x1411*x357 + x1413*x359
-    del x1291
-    x1415 = x1232 + x1408*x411 + x1411*x413 + x1413*x415
-    del x1232
-    x1416 = x1304 + x1408*x185 + x1411*x190 + x1413*x195
-    del x1304, x1408, x1411, x1413
-    x1417 = x1414*x694 + x1415*x710 + x1416*x740 + x195*x675 + x359*x669 + x415*x671
-    del x669, x671, x675
-    x1418 = x1417*x742
-    x1419 = x185*x740 + x355*x694 + x411*x710
-    x1420 = x1419*x742
-    x1421 = x190*x740 + x357*x694 + x413*x710
-    x1422 = x1421*x742
-    x1423 = x195*x740 + x359*x694 + x415*x710
-    del x694, x710, x740
-    x1424 = x1423*x742
-    x1425 = M_max*x475
-    del x475
-    x1426 = x1425*x670
-    x1427 = x1425*x674
-    x1428 = x1425*x667 + x673
-    x1429 = x1425*x709
-    x1430 = x1425*x739
-    x1431 = x1425*x693 + x738
-    x1432 = x1426*x419 + x1427*x313 + x1428*x369 + x1429*x708 + x1430*x737 + x1431*x691
-    x1433 = x1432*x742
-    x1434 = x1426*x416 + x1427*x214 + x1428*x384 + x1429*x755 + x1430*x778 + x1431*x769
-    x1435 = x1434*x742
-    x1436 = x1426*x431 + x1427*x208 + x1428*x362 + x1429*x796 + x1430*x805 + x1431*x789
-    x1437 = x1436*x742
-    x1438 = x1426*x420 + x1427*x319 + x1428*x370 + x1429*x820 + x1430*x833 + x1431*x815
-    x1439 = x1438*x742
-    x1440 = x1426*x417 + x1427*x232 + x1428*x385 + x1429*x840 + x1430*x851 + x1431*x847
-    x1441 = x1440*x742
-    x1442 = x1426*x432 + x1427*x226 + x1428*x365 + x1429*x861 + x1430*x865 + x1431*x857
-    x1443 = x1442*x742
-    x1444 = x1426*x421 + x1427*x325 + x1428*x371 + x1429*x880 + x1430*x893 + x1431*x875
-    x1445 = x1444*x742
-    x1446 = x1426*x418 + x1427*x250 + x1428*x386 + x1429*x900 + x1430*x911 + x1431*x907
-    x1447 = x1446*x742
-    x1448 = x1426*x433 + x1427*x244 + x1428*x368 + x1429*x921 + x1430*x925 + x1431*x917
-    x1449 = x1448*x742
-    x1450 = x1007*x1430 + x1426*x454 + x1427*x330 + x1428*x409 + x1429*x956 + x1431*x976
-    x1451 = x1450*x742
-    x1452 = x1042*x1431 + x1058*x1429 + x1074*x1430 + x1426*x457 + x1427*x349 + x1428*x388
-    x1453 = x1452*x742
-    x1454 = x1099*x1429 + x1115*x1431 + x1131*x1430 + x1426*x436 + x1427*x353 + x1428*x406
-    x1455 = x1454*x742
-    x1456 = x1137*x1425 + x1138*x1429 + x1139*x1431 + x1140*x1430
-    x1457 = x1456*x742
-    x1458 = x1135 + x1143*x1425 + x1144*x1429 + x1145*x1431 + x1146*x1430
-    x1459 = x1134 + x1458*x742
-    x1460 = x1149*x1425 + x1150*x1429 + x1151*x1431 + x1152*x1430
-    del x1425
-    x1461 = x1460*x742
-    x1462 = x1157*x1429 + x1160*x1431 + x1163*x1430 + x1426*x426 + x1427*x257 + x1428*x377
-    x1463 = x1462*x742
-    x1464 = x1166*x1429 + x1167*x1431 + x1168*x1430 + x1426*x425 + x1427*x283 + x1428*x372
-    x1465 = x1464*x742
-    x1466 = x1171*x1431 + x1172*x1429 + x1173*x1430 + x1426*x422 + x1427*x277 + x1428*x376
-    x1467 = x1466*x742
-    x1468 = x1178*x1429 + x1181*x1431 + x1184*x1430 + x1426*x428 + x1427*x264 + x1428*x380
-    x1469 = x1468*x742
-    x1470 = x1187*x1429 + x1188*x1431 + x1189*x1430 + x1426*x427 + x1427*x295 + x1428*x373
-    x1471 = x1470*x742
-    x1472 = x1192*x1431 + x1193*x1429 + x1194*x1430 + x1426*x423 + x1427*x289 + x1428*x379
-    x1473 = x1472*x742
-    x1474 = x1199*x1429 + x1202*x1431 + x1205*x1430 + x1426*x430 + x1427*x271 + x1428*x383
-    x1475 = x1474*x742
-    x1476 = x1208*x1429 + x1209*x1431 + x1210*x1430 + x1426*x429 + x1427*x307 + x1428*x374
-    x1477 = x1476*x742
-    x1478 = x1213*x1431 + x1214*x1429 + x1215*x1430 + x1426*x424 + x1427*x301 + x1428*x382
-    x1479 = x1478*x742
-    x1480 = x1218*x1428 + x1219*x1426 + x1220*x1427 + x1279*x1429 + x1292*x1431 + x1305*x1430
-    x1481 = x1480*x742
-    x1482 = x1308*x1428 + x1309*x1426 + x1310*x1427 + x1337*x1429 + x1338*x1431 + x1339*x1430
-    x1483 = x1482*x742
-    x1484 = x1342*x1428 + x1343*x1426 + x1344*x1427 + x1359*x1431 + x1360*x1429 + x1361*x1430
-    x1485 = x1484*x742
-    x1486 = x1376*x1431 + x1377*x1429 + x1378*x1430 + x1426*x411 + x1427*x185 + x1428*x355
-    x1487 = x1486*x742
-    x1488 = x1395*x1431 + x1396*x1429 + x1397*x1430 + x1426*x413 + x1427*x190 + x1428*x357
-    x1489 = x1488*x742
-    x1490 = x1414*x1431 + x1415*x1429 + x1416*x1430 + x1426*x415 + x1427*x195 + x1428*x359
-    del x1426, x1427, x1428
-    x1491 = x1490*x742
-    x1492 = x1429*x411 + x1430*x185 + x1431*x355
-    x1493 = x1492*x742
-    x1494 = x1429*x413 + x1430*x190 + x1431*x357
-    x1495 = x1494*x742
-    x1496 = x1429*x415 + x1430*x195 + x1431*x359
-    del x1429, x1430, x1431
-    x1497 = x1496*x742
-    x1498 = M_max*x476
-    del x476
-    x1499 = x1498*x667
-    del x667
-    x1500 = x1498*x674
-    del x674
-    x1501 = x1498*x670 + x673
-    del x670, x673
-    x1502 = x1498*x693
-    del x693
-    x1503 = x1498*x739
-    del x739
-    x1504 = x1498*x709 + x738
-    del x709, x738
-    x1505 = x1499*x369 + x1500*x313 + x1501*x419 + x1502*x691 + x1503*x737 + x1504*x708
-    del x313, x369, x419, x691, x708, x737
-    x1506 = x1505*x742
-    x1507 = x1499*x384 + x1500*x214 + x1501*x416 + x1502*x769 + x1503*x778 + x1504*x755
-    del x214, x384, x416, x755, x769, x778
-    x1508 = x1507*x742
-    x1509 = x1499*x362 + x1500*x208 + x1501*x431 + x1502*x789 + x1503*x805 + x1504*x796
-    del x208, x362, x431, x789, x796, x805
-    x1510 = x1509*x742
-    x1511 = x1499*x370 + x1500*x319 + x1501*x420 + x1502*x815 + x1503*x833 + x1504*x820
-    del x319, x370, x420, x815, x820, x833
-    x1512 = x1511*x742
-    x1513 = x1499*x385 + x1500*x232 + x1501*x417 + x1502*x847 + x1503*x851 + x1504*x840
-    del x232, x385, x417, x840, x847, x851
-    x1514 = x1513*x742
-    x1515 = x1499*x365 + x1500*x226 + x1501*x432 + x1502*x857 + x1503*x865 + x1504*x861
-    del x226, x365, x432, x857, x861, x865
-    x1516 = x1515*x742
-    x1517 = x1499*x371 + x1500*x325 + x1501*x421 + x1502*x875 + x1503*x893 + x1504*x880
-    del x325, x371, x421, x875, x880, x893
-    x1518 = x1517*x742
-    x1519 = x1499*x386 + x1500*x250 + x1501*x418 + x1502*x907 + x1503*x911 + x1504*x900
-    del x250, x386, x418, x900, x907, x911
-    x1520 = x1519*x742
-    x1521 = x1499*x368 + x1500*x244 + x1501*x433 + x1502*x917 + x1503*x925 + x1504*x921
-    del x244, x368, x433, x917, x921, x925
-    x1522 = x1521*x742
-    x1523 = x1007*x1503 + x1499*x409 + x1500*x330 + x1501*x454 + x1502*x976 + x1504*x956
-    del x330, x409, x454, x956, x976, x1007
-    x1524 = x1523*x742
-    x1525 = x1042*x1502 + x1058*x1504 + x1074*x1503 + x1499*x388 + x1500*x349 + x1501*x457
-    del x349, x388, x457, x1042, x1058, x1074
-    x1526 = x1525*x742
-    x1527 = x1099*x1504 + x1115*x1502 + x1131*x1503 + x1499*x406 + x1500*x353 + x1501*x436
-    del x353, x406, x436, x1099, x1115, x1131
-    x1528 = x1527*x742
-    x1529 = x1137*x1498 + x1138*x1504 + x1139*x1502 + x1140*x1503
-    del x1137, x1138, x1139, x1140
-    x1530 = x1529*x742
-    x1531 = x1143*x1498 + x1144*x1504 + x1145*x1502 + x1146*x1503
-    del x1143, x1144, x1145, x1146
-    x1532 = x1531*x742
-    x1533 = x1135 + x1149*x1498 + x1150*x1504 + x1151*x1502 + x1152*x1503
-    del x1135, x1149, x1150, x1151, x1152, x1498
-    x1534 = x1134 + x1533*x742
-    del x1134
-    x1535 = x1157*x1504 + x1160*x1502 + x1163*x1503 + x1499*x377 + x1500*x257 + x1501*x426
-    del x257, x377, x426, x1157, x1160, x1163
-    x1536 = x1535*x742
-    x1537 = x1166*x1504 + x1167*x1502 + x1168*x1503 + x1499*x372 + x1500*x283 + x1501*x425
-    del x283, x372, x425, x1166, x1167, x1168
-    x1538 = x1537*x742
-    x1539 = x1171*x1502 + x1172*x1504 + x1173*x1503 + x1499*x376 + x1500*x277 + x1501*x422
-    del x277, x376, x422, x1171, x1172, x1173
-    x1540 = x1539*x742
-    x1541 = x1178*x1504 + x1181*x1502 + x1184*x1503 + x1499*x380 + x1500*x264 + x1501*x428
-    del x264, x380, x428, x1178, x1181, x1184
-    x1542 = x1541*x742
-    x1543 = x1187*x1504 + x1188*x1502 + x1189*x1503 + x1499*x373 + x1500*x295 + x1501*x427
-    del x295, x373, x427, x1187, x1188, x1189
-    x1544 = x1543*x742
-    x1545 = x1192*x1502 + x1193*x1504 + x1194*x1503 + x1499*x379 + x1500*x289 + x1501*x423
-    del x289, x379, x423, x1192, x1193, x1194
-    x1546 = x1545*x742
-    x1547 = x1199*x1504 + x1202*x1502 + x1205*x1503 + x1499*x383 + x1500*x271 + x1501*x430
-    del x271, x383, x430, x1199, x1202, x1205
-    x1548 = x1547*x742
-    x1549 = x1208*x1504 + x1209*x1502 + x1210*x1503 + x1499*x374 + x1500*x307 + x1501*x429
-    del x307, x374, x429, x1208, x1209, x1210
-    x1550 = x1549*x742
-    x1551 = x1213*x1502 + x1214*x1504 + x1215*x1503 + x1499*x382 + x1500*x301 + x1501*x424
-    del x301, x382, x424, x1213, x1214, x1215
-    x1552 = x1551*x742
-    x1553 = x1218*x1499 + x1219*x1501 + x1220*x1500 + x1279*x1504 + x1292*x1502 + x1305*x1503
-    del x1218, x1219, x1220, x1279, x1292, x1305
-    x1554 = x1553*x742
-    x1555 = x1308*x1499 + x1309*x1501 + x1310*x1500 + x1337*x1504 + x1338*x1502 + x1339*x1503
-    del x1308, x1309, x1310, x1337, x1338, x1339
-    x1556 = x1555*x742
-    x1557 = x1342*x1499 + x1343*x1501 + x1344*x1500 + x1359*x1502 + x1360*x1504 + x1361*x1503
-    del x1342, x1343, x1344, x1359, x1360, x1361
-    x1558 = x1557*x742
-    x1559 = x1376*x1502 + x1377*x1504 + x1378*x1503 + x1499*x355 + x1500*x185 + x1501*x411
-    del x1376, x1377, x1378
-    x1560 = x1559*x742
-    x1561 = x1395*x1502 + x1396*x1504 + x1397*x1503 + x1499*x357 + x1500*x190 + x1501*x413
-    del x1395, x1396, x1397
-    x1562 = x1561*x742
-    x1563 = x1414*x1502 + x1415*x1504 + x1416*x1503 + x1499*x359 + x1500*x195 + x1501*x415
-    del x1414, x1415, x1416, x1499, x1500, x1501
-    x1564 = x1563*x742
-    x1565 = x1502*x355 + x1503*x185 + x1504*x411
-    del x185, x355, x411
-    x1566 = x1565*x742
-    x1567 = x1502*x357 + x1503*x190 + x1504*x413
-    del x190, x357, x413
-    x1568 = x1567*x742
-    x1569 = x1502*x359 + x1503*x195 + x1504*x415
-    del x195, x359, x415, x1502, x1503, x1504
-    x1570 = x1569*x742
-    x1571 = Jinv_00*x495
-    x1572 = K_p*x1571
-    x1573 = x1260*x742
-    x1574 = x1273*x742
-    x1575 = J_11*Jinv_01
-    x1576 = J_22*Jinv_02
-    x1577 = Jinv_01*x495
-    x1578 = K_p*x1577
-    x1579 = Jinv_02*x495
-    x1580 = K_p*x537
-    x1581 = x1572*x535 + x1578*x536 + x1579*x1580 + x532*(J_00*x1572 + x1573 + x1574) + x533*(x1237*x742 + x1238*x742 + x1575*x742) + x534*(x1242*x742 + x1243*x742 + x1576*x742)
-    del x1572
-    x1582 = J_11*Jinv_11
-    x1583 = x1261*x742
-    x1584 = J_22*Jinv_12
-    x1585 = Jinv_11*x495
-    x1586 = K_p*x536
-    x1587 = Jinv_12*x495
-    x1588 = x1578*x535 + x1580*x1587 + x1585*x1586 + x532*(J_00*x1578 + x1269*x742 + x1312*x742) + x533*(x1573 + x1582*x742 + x1583) + x534*(x1235*x742 + x1263*x742 + x1584*x742)
-    del x1573, x1578
-    x1589 = K_p*x1579
-    x1590 = J_22*Jinv_22
-    x1591 = Jinv_22*x495
-    x1592 = x1580*x1591 + x1586*x1587 + x1589*x535 + x532*(J_00*x1589 + x1257*x742 + x1332*x742) + x533*(J_11*K_p*x1587 + x1233*x742 + x1271*x742) + x534*(x1574 + x1583 + x1590*x742)
-    del x742, x1574, x1580, x1583, x1586, x1589
-    x1593 = x1432*x1588 + x1505*x1592 + x1581*x741
-    x1594 = x1434*x1588 + x1507*x1592 + x1581*x779
-    x1595 = x1436*x1588 + x1509*x1592 + x1581*x806
-    x1596 = x1438*x1588 + x1511*x1592 + x1581*x834
-    x1597 = x1440*x1588 + x1513*x1592 + x1581*x852
-    x1598 = x1442*x1588 + x1515*x1592 + x1581*x866
-    x1599 = x1444*x1588 + x1517*x1592 + x1581*x894
-    x1600 = x1446*x1588 + x1519*x1592 + x1581*x912
-    x1601 = x1448*x1588 + x1521*x1592 + x1581*x926
-    x1602 = J_01*x505
-    x1603 = J_02*x509
-    x1604 = x1602 - x1603
-    x1605 = -J_00*x505 + 2.0*x514 + x517
-    del x517
-    x1606 = J_00*x509 - 2.0*x519 - x522
+    x1048 = x1025 + x54
+    del x54, x1025
+    x1049 = x1045*x57 + x1047*x62 + x1048*x66
+    x1050 = x1043 + x1049
+    x1051 = x1050 + x84
+    x1052 = x1045*x62 + x1047*x114 + x1048*x115
+    x1053 = x1052 + x389
+    x1054 = x1053 + x118
+    x1055 = x1045*x66 + x1047*x115 + x1048*x124
+    del x1045, x1047
+    x1056 = x1055 + x127
+    x1057 = x1051*x874 + x1054*x899 + x1056*x911 + x873
+    del x873
+    x1058 = x1051*x929 + x1054*x930 + x1056*x931 + x928
+    del x928
+    x1059 = x1051*x938 + x1054*x939 + x1056*x940 + x937
+    del x937, x1051, x1054, x1056
+    x1060 = x1057*x523 + x1058*x487 + x1059*x555 + x431*x911 + x436*x931 + x441*x940
+    del x431, x436, x441
+    x1061 = x1060*x557
+    x1062 = x487*x929 + x523*x874 + x555*x938
+    x1063 = x1062*x557
+    x1064 = x487*x930 + x523*x899 + x555*x939
+    x1065 = x1064*x557
+    x1066 = x487*x931 + x523*x911 + x555*x940
+    del x487, x523, x555
+    x1067 = x1066*x557
+    x1068 = M_max*x211
+    del x211
+    x1069 = x1068*x440
+    x1070 = x1068*x435
+    x1071 = x1068*x429 + x439
+    x1072 = x1068*x486
+    x1073 = x1068*x554
+    x1074 = x1068*x522 + x553
+    x1075 = x1069*x437 + x1070*x434 + x1071*x426 + x1072*x484 + x1073*x552 + x1074*x521
+    x1076 = x1075*x557
+    x1077 = x1069*x563 + x1070*x562 + x1071*x559 + x1072*x575 + x1073*x588 + x1074*x582
+    x1078 = x1077*x557
+    x1079 = x1069*x593 + x1070*x591 + x1071*x592 + x1072*x604 + x1073*x611 + x1074*x599
+    x1080 = x1079*x557
+    x1081 = x1069*x622 + x1070*x621 + x1071*x618 + x1072*x629 + x1073*x631 + x1074*x630
+    x1082 = x1081*x557
+    x1083 = x1069*x638 + x1070*x637 + x1071*x634 + x1072*x642 + x1073*x644 + x1074*x643
+    x1084 = x1083*x557
+    x1085 = x1069*x649 + x1070*x647 + x1071*x648 + x1072*x651 + x1073*x652 + x1074*x650
+    x1086 = x1085*x557
+    x1087 = x1069*x663 + x1070*x662 + x1071*x659 + x1072*x670 + x1073*x672 + x1074*x671
+    x1088 = x1087*x557
+    x1089 = x1069*x679 + x1070*x678 + x1071*x675 + x1072*x683 + x1073*x685 + x1074*x684
+    x1090 = x1089*x557
+    x1091 = x1069*x690 + x1070*x688 + x1071*x689 + x1072*x692 + x1073*x693 + x1074*x691
+    x1092 = x1091*x557
+    x1093 = x1069*x152 + x1070*x188 + x1071*x178 + x1072*x701 + x1073*x707 + x1074*x704
+    x1094 = x1093*x557
+    x1095 = x1069*x158 + x1070*x190 + x1071*x173 + x1072*x717 + x1073*x719 + x1074*x716
+    x1096 = x1095*x557
+    x1097 = x1069*x161 + x1070*x186 + x1071*x176 + x1072*x726 + x1073*x728 + x1074*x727
+    x1098 = x1097*x557
+    x1099 = x1068*x734 + x1072*x735 + x1073*x737 + x1074*x736
+    x1100 = x1099*x557
+    x1101 = x1068*x740 + x1072*x741 + x1073*x743 + x1074*x742 + x732
+    x1102 = x1101*x557 + x731
+    x1103 = x1068*x746 + x1072*x747 + x1073*x749 + x1074*x748
+    del x1068
+    x1104 = x1103*x557
+    x1105 = x1069*x756 + x1070*x755 + x1071*x753 + x1072*x767 + x1073*x768 + x1074*x766
+    x1106 = x1105*x557
+    x1107 = x1069*x774 + x1070*x773 + x1071*x771 + x1072*x775 + x1073*x777 + x1074*x776
+    x1108 = x1107*x557
+    x1109 = x1069*x782 + x1070*x780 + x1071*x781 + x1072*x784 + x1073*x785 + x1074*x783
+    x1110 = x1109*x557
+    x1111 = x1069*x792 + x1070*x791 + x1071*x789 + x1072*x803 + x1073*x804 + x1074*x802
+    x1112 = x1111*x557
+    x1113 = x1069*x810 + x1070*x809 + x1071*x807 + x1072*x811 + x1073*x813 + x1074*x812
+    x1114 = x1113*x557
+    x1115 = x1069*x818 + x1070*x816 + x1071*x817 + x1072*x820 + x1073*x821 + x1074*x819
+    x1116 = x1115*x557
+    x1117 = x1069*x828 + x1070*x827 + x1071*x825 + x1072*x839 + x1073*x840 + x1074*x838
+    x1118 = x1117*x557
+    x1119 = x1069*x846 + x1070*x845 + x1071*x843 + x1072*x847 + x1073*x849 + x1074*x848
+    x1120 = x1119*x557
+    x1121 = x1069*x854 + x1070*x852 + x1071*x853 + x1072*x856 + x1073*x857 + x1074*x855
+    x1122 = x1121*x557
+    x1123 = x1069*x868 + x1070*x866 + x1071*x864 + x1072*x932 + x1073*x941 + x1074*x923
+    x1124 = x1123*x557
+    x1125 = x1069*x949 + x1070*x948 + x1071*x947 + x1072*x976 + x1073*x978 + x1074*x977
+    x1126 = x1125*x557
+    x1127 = x1001*x1074 + x1002*x1072 + x1003*x1073 + x1069*x986 + x1070*x985 + x1071*x984
+    x1128 = x1127*x557
+    x1129 = x1019*x1074 + x1020*x1072 + x1021*x1073 + x1069*x938 + x1070*x929 + x1071*x874
+    x1130 = x1129*x557
+    x1131 = x1038*x1074 + x1039*x1072 + x1040*x1073 + x1069*x939 + x1070*x930 + x1071*x899
+    x1132 = x1131*x557
+    x1133 = x1057*x1074 + x1058*x1072 + x1059*x1073 + x1069*x940 + x1070*x931 + x1071*x911
+    del x1069, x1070, x1071
+    x1134 = x1133*x557
+    x1135 = x1072*x929 + x1073*x938 + x1074*x874
+    x1136 = x1135*x557
+    x1137 = x1072*x930 + x1073*x939 + x1074*x899
+    x1138 = x1137*x557
+    x1139 = x1072*x931 + x1073*x940 + x1074*x911
+    del x1072, x1073, x1074
+    x1140 = x1139*x557
+    x1141 = M_max*x212
+    del x212
+    x1142 = x1141*x440
+    del x440
+    x1143 = x1141*x429
+    del x429
+    x1144 = x1141*x435 + x439
+    del x435, x439
+    x1145 = x1141*x522
     del x522
-    x1607 = -x1604*x57 - x1605*x62 - x1606*x66
-    x1608 = (0.5)*x502
-    del x502
-    x1609 = (0.5)*x503
-    del x503
-    x1610 = (0.5)*x504
-    del x504
-    x1611 = -x114*x1605 - x115*x1606 - x1604*x62 - x1608 - x1609 - x1610
-    x1612 = (0.5)*x506 + (0.5)*x507 + (0.5)*x508
-    del x506, x507, x508
-    x1613 = -x115*x1605 - x124*x1606 - x1604*x66 + x1612
-    del x1604, x1605, x1606
-    x1614 = x1008*x1581 + x1450*x1588 + x1523*x1592 + x1607*x535 + x1611*x536 + x1613*x537 + x532*(J_00*x1607 + J_01*x1611 + J_02*x1613) + x533*(J_01*x1607 + J_11*x1611 + J_12*x1613) + x534*(J_02*x1607 + J_12*x1611 + J_22*x1613)
-    del x1607, x1611, x1613
-    x1615 = -J_12*x513
-    x1616 = -x1602 - x1615
-    del x1602
-    x1617 = -J_11*x513 + 2.0*x525 + x528
-    del x528
-    x1618 = J_11*x505 - x514 - 2.0*x515 - x516
-    del x505, x514, x515, x516
-    x1619 = -x114*x1616 - x115*x1617 - x1618*x62
-    x1620 = x1608 + x1609 + x1610 - x1616*x62 - x1617*x66 - x1618*x57
-    del x1608, x1609, x1610
-    x1621 = (0.5)*x510 + (0.5)*x511 + (0.5)*x512
-    del x510, x511, x512
-    x1622 = -x115*x1616 - x124*x1617 - x1618*x66 - x1621
-    del x1616, x1617, x1618
-    x1623 = x1075*x1581 + x1452*x1588 + x1525*x1592 + x1619*x536 + x1620*x535 + x1622*x537 + x532*(J_00*x1620 + J_01*x1619 + J_02*x1622) + x533*(J_01*x1620 + J_11*x1619 + J_12*x1622) + x534*(J_02*x1620 + J_12*x1619 + J_22*x1622)
-    del x1619, x1620, x1622
-    x1624 = x1603 + x1615
-    del x1603, x1615
-    x1625 = -J_22*x509 + x519 + x520 + 2.0*x521
-    del x509, x519, x520, x521
-    x1626 = J_22*x513 - x525 - x526 - 2.0*x527
-    del x513, x525, x526, x527
-    x1627 = -x115*x1626 - x124*x1624 - x1625*x66
-    x1628 = -x1612 - x1624*x66 - x1625*x57 - x1626*x62
-    del x1612
-    x1629 = -x114*x1626 - x115*x1624 + x1621 - x1625*x62
-    del x1621, x1624, x1625, x1626
-    x1630 = x1132*x1581 + x1454*x1588 + x1527*x1592 + x1627*x537 + x1628*x535 + x1629*x536 + x532*(J_00*x1628 + J_01*x1629 + J_02*x1627) + x533*(J_01*x1628 + J_11*x1629 + J_12*x1627) + x534*(J_02*x1628 + J_12*x1629 + J_22*x1627)
-    del x1627, x1628, x1629
-    x1631 = Omega_2*x62
-    x1632 = Omega_1*x66
-    x1633 = Jinv_01*x9
-    x1634 = x1242 + x1243 + x1576
-    del x1242, x1243, x1576
-    x1635 = Jinv_02*x4
-    x1636 = x1237 + x1238 + x1575
-    del x1237, x1238, x1575
-    x1637 = -Omega_1*x1634 + Omega_2*x1636 - x1633 + x1635
-    x1638 = J_00*Jinv_00 + x1260 + x1273
-    x1639 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1634 - Omega_2*x1638
-    del x1634
-    x1640 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1636 + Omega_1*x1638
-    del x1636, x1638
-    x1641 = -x1571 - x1631 + x1632 - x1637*x57 - x1639*x62 - x1640*x66
-    del x1571
-    x1642 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1639 - x115*x1640 - x1577 - x1637*x62
-    x1643 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1639 - x124*x1640 - x1579 - x1637*x66
-    del x1637, x1639, x1640
-    x1644 = x1141*x1581 + x1456*x1588 + x1529*x1592 + x1641*x535 + x1642*x536 + x1643*x537 + x532*(J_00*x1641 + J_01*x1642 + J_02*x1643) + x533*(J_01*x1641 + J_11*x1642 + J_12*x1643) + x534*(J_02*x1641 + J_12*x1642 + J_22*x1643)
-    del x1641, x1642, x1643
-    x1645 = x1235 + x1263 + x1584
-    del x1235, x1263, x1584
-    x1646 = x1260 + x1261 + x1582
-    del x1260, x1582
-    x1647 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1645 + Omega_2*x1646
-    x1648 = -Jinv_12*x16
-    x1649 = J_00*Jinv_01 + x1269 + x1312
-    del x1269, x1312
-    x1650 = Omega_0*x1645 - Omega_2*x1649 + x1633 + x1648
-    del x1633, x1645
-    x1651 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1646 + Omega_1*x1649
-    del x1646, x1649
-    x1652 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1577 - x1647*x57 - x1650*x62 - x1651*x66
-    del x1577
-    x1653 = Omega_0*x115
-    x1654 = -x114*x1650 - x115*x1651 - x1585 + x1631 - x1647*x62 - x1653
-    del x1585, x1631
-    x1655 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1650 - x124*x1651 - x1587 - x1647*x66
-    del x1647, x1650, x1651
-    x1656 = x1147*x1581 + x1458*x1588 + x1531*x1592 + x1652*x535 + x1654*x536 + x1655*x537 + x532*(J_00*x1652 + J_01*x1654 + J_02*x1655) + x533*(J_01*x1652 + J_11*x1654 + J_12*x1655) + x534*(J_02*x1652 + J_12*x1654 + J_22*x1655)
-    del x1652, x1654, x1655
-    x1657 = x1261 + x1273 + x1590
-    del x1261, x1273, x1590
-    x1658 = J_11*Jinv_12 + x1233 + x1271
-    del x1233, x1271
-    x1659 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1657 + Omega_2*x1658
+    x1146 = x1141*x554
+    del x554
+    x1147 = x1141*x486 + x553
+    del x486, x553
+    x1148 = x1142*x437 + x1143*x426 + x1144*x434 + x1145*x521 + x1146*x552 + x1147*x484
+    del x426, x434, x437, x484, x521, x552
+    x1149 = x1148*x557
+    x1150 = x1142*x563 + x1143*x559 + x1144*x562 + x1145*x582 + x1146*x588 + x1147*x575
+    del x559, x562, x563, x575, x582, x588
+    x1151 = x1150*x557
+    x1152 = x1142*x593 + x1143*x592 + x1144*x591 + x1145*x599 + x1146*x611 + x1147*x604
+    del x591, x592, x593, x599, x604, x611
+    x1153 = x1152*x557
+    x1154 = x1142*x622 + x1143*x618 + x1144*x621 + x1145*x630 + x1146*x631 + x1147*x629
+    del x618, x621, x622, x629, x630, x631
+    x1155 = x1154*x557
+    x1156 = x1142*x638 + x1143*x634 + x1144*x637 + x1145*x643 + x1146*x644 + x1147*x642
+    del x634, x637, x638, x642, x643, x644
+    x1157 = x1156*x557
+    x1158 = x1142*x649 + x1143*x648 + x1144*x647 + x1145*x650 + x1146*x652 + x1147*x651
+    del x647, x648, x649, x650, x651, x652
+    x1159 = x1158*x557
+    x1160 = x1142*x663 + x1143*x659 + x1144*x662 + x1145*x671 + x1146*x672 + x1147*x670
+    del x659, x662, x663, x670, x671, x672
+    x1161 = x1160*x557
+    x1162 = x1142*x679 + x1143*x675 + x1144*x678 + x1145*x684 + x1146*x685 + x1147*x683
+    del x675, x678, x679, x683, x684, x685
+    x1163 = x1162*x557
+    x1164 = x1142*x690 + x1143*x689 + x1144*x688 + x1145*x691 + x1146*x693 + x1147*x692
+    del x688, x689, x690, x691, x692, x693
+    x1165 = x1164*x557
+    x1166 = x1142*x152 + x1143*x178 + x1144*x188 + x1145*x704 + x1146*x707 + x1147*x701
+    del x152, x178, x188, x701, x704, x707
+    x1167 = x1166*x557
+    x1168 = x1142*x158 + x1143*x173 + x1144*x190 + x1145*x716 + x1146*x719 + x1147*x717
+    del x158, x173, x190, x716, x717, x719
+    x1169 = x1168*x557
+    x1170 = x1142*x161 + x1143*x176 + x1144*x186 + x1145*x727 + x1146*x728 + x1147*x726
+    del x161, x176, x186, x726, x727, x728
+    x1171 = x1170*x557
+    x1172 = x1141*x734 + x1145*x736 + x1146*x737 + x1147*x735
+    del x734, x735, x736, x737
+    x1173 = x1172*x557
+    x1174 = x1141*x740 + x1145*x742 + x1146*x743 + x1147*x741
+    del x740, x741, x742, x743
+    x1175 = x1174*x557
+    x1176 = x1141*x746 + x1145*x748 + x1146*x749 + x1147*x747 + x732
+    del x732, x746, x747, x748, x749, x1141
+    x1177 = x1176*x557 + x731
+    del x731
+    x1178 = x1142*x756 + x1143*x753 + x1144*x755 + x1145*x766 + x1146*x768 + x1147*x767
+    del x753, x755, x756, x766, x767, x768
+    x1179 = x1178*x557
+    x1180 = x1142*x774 + x1143*x771 + x1144*x773 + x1145*x776 + x1146*x777 + x1147*x775
+    del x771, x773, x774, x775, x776, x777
+    x1181 = x1180*x557
+    x1182 = x1142*x782 + x1143*x781 + x1144*x780 + x1145*x783 + x1146*x785 + x1147*x784
+    del x780, x781, x782, x783, x784, x785
+    x1183 = x1182*x557
+    x1184 = x1142*x792 + x1143*x789 + x1144*x791 + x1145*x802 + x1146*x804 + x1147*x803
+    del x789, x791, x792, x802, x803, x804
+    x1185 = x1184*x557
+    x1186 = x1142*x810 + x1143*x807 + x1144*x809 + x1145*x812 + x1146*x813 + x1147*x811
+    del x807, x809, x810, x811, x812, x813
+    x1187 = x1186*x557
+    x1188 = x1142*x818 + x1143*x817 + x1144*x816 + x1145*x819 + x1146*x821 + x1147*x820
+    del x816, x817, x818, x819, x820, x821
+    x1189 = x1188*x557
+    x1190 = x1142*x828 + x1143*x825 + x1144*x827 + x1145*x838 + x1146*x840 + x1147*x839
+    del x825, x827, x828, x838, x839, x840
+    x1191 = x1190*x557
+    x1192 = x1142*x846 + x1143*x843 + x1144*x845 + x1145*x848 + x1146*x849 + x1147*x847
+    del x843, x845, x846, x847, x848, x849
+    x1193 = x1192*x557
+    x1194 = x1142*x854 + x1143*x853 + x1144*x852 + x1145*x855 + x1146*x857 + x1147*x856
+    del x852, x853, x854, x855, x856, x857
+    x1195 = x1194*x557
+    x1196 = x1142*x868 + x1143*x864 + x1144*x866 + x1145*x923 + x1146*x941 + x1147*x932
+    del x864, x866, x868, x923, x932, x941
+    x1197 = x1196*x557
+    x1198 = x1142*x949 + x1143*x947 + x1144*x948 + x1145*x977 + x1146*x978 + x1147*x976
+    del x947, x948, x949, x976, x977, x978
+    x1199 = x1198*x557
+    x1200 = x1001*x1145 + x1002*x1147 + x1003*x1146 + x1142*x986 + x1143*x984 + x1144*x985
+    del x984, x985, x986, x1001, x1002, x1003
+    x1201 = x1200*x557
+    x1202 = x1019*x1145 + x1020*x1147 + x1021*x1146 + x1142*x938 + x1143*x874 + x1144*x929
+    del x1019, x1020, x1021
+    x1203 = x1202*x557
+    x1204 = x1038*x1145 + x1039*x1147 + x1040*x1146 + x1142*x939 + x1143*x899 + x1144*x930
+    del x1038, x1039, x1040
+    x1205 = x1204*x557
+    x1206 = x1057*x1145 + x1058*x1147 + x1059*x1146 + x1142*x940 + x1143*x911 + x1144*x931
+    del x1057, x1058, x1059, x1142, x1143, x1144
+    x1207 = x1206*x557
+    x1208 = x1145*x874 + x1146*x938 + x1147*x929
+    del x874, x929, x938
+    x1209 = x1208*x557
+    x1210 = x1145*x899 + x1146*x939 + x1147*x930
+    del x899, x930, x939
+    x1211 = x1210*x557
+    x1212 = x1145*x911 + x1146*x940 + x1147*x931
+    del x911, x931, x940, x1145, x1146, x1147
+    x1213 = x1212*x557
+    x1214 = Jinv_00*x240
+    x1215 = K_p*x1214
+    x1216 = x557*x903
+    x1217 = x557*x917
+    x1218 = J_11*Jinv_01
+    x1219 = J_22*Jinv_02
+    x1220 = Jinv_01*x240
+    x1221 = K_p*x1220
+    x1222 = Jinv_02*x240
+    x1223 = K_p*x282
+    x1224 = x1215*x280 + x1221*x281 + x1222*x1223 + x277*(J_00*x1215 + x1216 + x1217) + x278*(x1218*x557 + x557*x879 + x557*x880) + x279*(x1219*x557 + x557*x884 + x557*x885)
+    del x1215
+    x1225 = J_11*Jinv_11
+    x1226 = x557*x904
+    x1227 = J_22*Jinv_12
+    x1228 = Jinv_11*x240
+    x1229 = K_p*x281
+    x1230 = Jinv_12*x240
+    x1231 = x1221*x280 + x1223*x1230 + x1228*x1229 + x277*(J_00*x1221 + x557*x913 + x557*x951) + x278*(x1216 + x1225*x557 + x1226) + x279*(x1227*x557 + x557*x877 + x557*x906)
+    del x1216, x1221
+    x1232 = K_p*x1222
+    x1233 = J_22*Jinv_22
+    x1234 = Jinv_22*x240
+    x1235 = x1223*x1234 + x1229*x1230 + x1232*x280 + x277*(J_00*x1232 + x557*x900 + x557*x971) + x278*(J_11*K_p*x1230 + x557*x875 + x557*x915) + x279*(x1217 + x1226 + x1233*x557)
+    del x557, x1217, x1223, x1226, x1229, x1232
+    x1236 = x1075*x1231 + x1148*x1235 + x1224*x556
+    x1237 = x1077*x1231 + x1150*x1235 + x1224*x589
+    x1238 = x1079*x1231 + x1152*x1235 + x1224*x612
+    x1239 = x1081*x1231 + x1154*x1235 + x1224*x632
+    x1240 = x1083*x1231 + x1156*x1235 + x1224*x645
+    x1241 = x1085*x1231 + x1158*x1235 + x1224*x653
+    x1242 = x1087*x1231 + x1160*x1235 + x1224*x673
+    x1243 = x1089*x1231 + x1162*x1235 + x1224*x686
+    x1244 = x1091*x1231 + x1164*x1235 + x1224*x694
+    x1245 = J_01*x250
+    x1246 = J_02*x254
+    x1247 = x1245 - x1246
+    x1248 = -J_00*x250 + 2.0*x259 + x262
+    del x262
+    x1249 = J_00*x254 - 2.0*x264 - x267
+    del x267
+    x1250 = -x1247*x57 - x1248*x62 - x1249*x66
+    x1251 = (0.5)*x247
+    del x247
+    x1252 = (0.5)*x248
+    del x248
+    x1253 = (0.5)*x249
+    del x249
+    x1254 = -x114*x1248 - x115*x1249 - x1247*x62 - x1251 - x1252 - x1253
+    x1255 = (0.5)*x251 + (0.5)*x252 + (0.5)*x253
+    del x251, x252, x253
+    x1256 = -x115*x1248 - x124*x1249 - x1247*x66 + x1255
+    del x1247, x1248, x1249
+    x1257 = x1093*x1231 + x1166*x1235 + x1224*x708 + x1250*x280 + x1254*x281 + x1256*x282 + x277*(J_00*x1250 + J_01*x1254 + J_02*x1256) + x278*(J_01*x1250 + J_11*x1254 + J_12*x1256) + x279*(J_02*x1250 + J_12*x1254 + J_22*x1256)
+    del x1250, x1254, x1256
+    x1258 = -J_12*x258
+    x1259 = -x1245 - x1258
+    del x1245
+    x1260 = -J_11*x258 + 2.0*x270 + x273
+    del x273
+    x1261 = J_11*x250 - x259 - 2.0*x260 - x261
+    del x250, x259, x260, x261
+    x1262 = -x114*x1259 - x115*x1260 - x1261*x62
+    x1263 = x1251 + x1252 + x1253 - x1259*x62 - x1260*x66 - x1261*x57
+    del x1251, x1252, x1253
+    x1264 = (0.5)*x255 + (0.5)*x256 + (0.5)*x257
+    del x255, x256, x257
+    x1265 = -x115*x1259 - x124*x1260 - x1261*x66 - x1264
+    del x1259, x1260, x1261
+    x1266 = x1095*x1231 + x1168*x1235 + x1224*x720 + x1262*x281 + x1263*x280 + x1265*x282 + x277*(J_00*x1263 + J_01*x1262 + J_02*x1265) + x278*(J_01*x1263 + J_11*x1262 + J_12*x1265) + x279*(J_02*x1263 + J_12*x1262 + J_22*x1265)
+    del x1262, x1263, x1265
+    x1267 = x1246 + x1258
+    del x1246, x1258
+    x1268 = -J_22*x254 + x264 + x265 + 2.0*x266
+    del x254, x264, x265, x266
+    x1269 = J_22*x258 - x270 - x271 - 2.0*x272
+    del x258, x270, x271, x272
+    x1270 = -x115*x1269 - x124*x1267 - x1268*x66
+    x1271 = -x1255 - x1267*x66 - x1268*x57 - x1269*x62
+    del x1255
+    x1272 = -x114*x1269 - x115*x1267 + x1264 - x1268*x62
+    del x1264, x1267, x1268, x1269
+    x1273 = x1097*x1231 + x1170*x1235 + x1224*x729 + x1270*x282 + x1271*x280 + x1272*x281 + x277*(J_00*x1271 + J_01*x1272 + J_02*x1270) + x278*(J_01*x1271 + J_11*x1272 + J_12*x1270) + x279*(J_02*x1271 + J_12*x1272 + J_22*x1270)
+    del x1270, x1271, x1272
+    x1274 = Omega_2*x62
+    x1275 = Omega_1*x66
+    x1276 = Jinv_01*x9
+    x1277 = x1219 + x884 + x885
+    del x884, x885, x1219
+    x1278 = Jinv_02*x4
+    x1279 = x1218 + x879 + x880
+    del x879, x880, x1218
+    x1280 = -Omega_1*x1277 + Omega_2*x1279 - x1276 + x1278
+    x1281 = J_00*Jinv_00 + x903 + x917
+    x1282 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1277 - Omega_2*x1281
+    del x1277
+    x1283 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1279 + Omega_1*x1281
+    del x1279, x1281
+    x1284 = -x1214 - x1274 + x1275 - x1280*x57 - x1282*x62 - x1283*x66
+    del x1214
+    x1285 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x114*x1282 - x115*x1283 - x1220 - x1280*x62
+    x1286 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x115*x1282 - x1222 - x124*x1283 - x1280*x66
+    del x1280, x1282, x1283
+    x1287 = x1099*x1231 + x1172*x1235 + x1224*x738 + x1284*x280 + x1285*x281 + x1286*x282 + x277*(J_00*x1284 + J_01*x1285 + J_02*x1286) + x278*(J_01*x1284 + J_11*x1285 + J_12*x1286) + x279*(J_02*x1284 + J_12*x1285 + J_22*x1286)
+    del x1284, x1285, x1286
+    x1288 = x1227 + x877 + x906
+    del x877, x906, x1227
+    x1289 = x1225 + x903 + x904
+    del x903, x1225
+    x1290 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1288 + Omega_2*x1289
+    x1291 = -Jinv_12*x16
+    x1292 = J_00*Jinv_01 + x913 + x951
+    del x913, x951
+    x1293 = Omega_0*x1288 - Omega_2*x1292 + x1276 + x1291
+    del x1276, x1288
+    x1294 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1289 + Omega_1*x1292
+    del x1289, x1292
+    x1295 = (0.5)*Jinv_12*Omega_1 - Omega_2*x114 - x1220 - x1290*x57 - x1293*x62 - x1294*x66
+    del x1220
+    x1296 = Omega_0*x115
+    x1297 = -x114*x1293 - x115*x1294 - x1228 + x1274 - x1290*x62 - x1296
+    del x1228, x1274
+    x1298 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x115*x1293 - x1230 - x124*x1294 - x1290*x66
+    del x1290, x1293, x1294
+    x1299 = x1101*x1231 + x1174*x1235 + x1224*x744 + x1295*x280 + x1297*x281 + x1298*x282 + x277*(J_00*x1295 + J_01*x1297 + J_02*x1298) + x278*(J_01*x1295 + J_11*x1297 + J_12*x1298) + x279*(J_02*x1295 + J_12*x1297 + J_22*x1298)
+    del x1295, x1297, x1298
+    x1300 = x1233 + x904 + x917
+    del x904, x917, x1233
+    x1301 = J_11*Jinv_12 + x875 + x915
+    del x875, x915
+    x1302 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1300 + Omega_2*x1301
     del x4
-    x1660 = J_00*Jinv_02 + x1257 + x1332
-    del x1257, x1332
-    x1661 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1657 - Omega_2*x1660
-    del x9, x16, x1657
-    x1662 = -Omega_0*x1658 + Omega_1*x1660 - x1635 - x1648
-    del x1635, x1648, x1658, x1660
-    x1663 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1579 - x1659*x57 - x1661*x62 - x1662*x66
-    del x1579
-    x1664 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1661 - x115*x1662 - x1587 - x1659*x62
-    del x1587
-    x1665 = -x115*x1661 - x124*x1662 - x1591 - x1632 + x1653 - x1659*x66
-    del x1591, x1632, x1653, x1659, x1661, x1662
-    x1666 = x1153*x1581 + x1460*x1588 + x1533*x1592 + x1663*x535 + x1664*x536 + x1665*x537 + x532*(J_00*x1663 + J_01*x1664 + J_02*x1665) + x533*(J_01*x1663 + J_11*x1664 + J_12*x1665) + x534*(J_02*x1663 + J_12*x1664 + J_22*x1665)
-    del x532, x533, x534, x535, x536, x537, x1663, x1664, x1665
-    x1667 = x1164*x1581 + x1462*x1588 + x1535*x1592
-    x1668 = x1169*x1581 + x1464*x1588 + x1537*x1592
-    x1669 = x1174*x1581 + x1466*x1588 + x1539*x1592
-    x1670 = x1185*x1581 + x1468*x1588 + x1541*x1592
-    x1671 = x1190*x1581 + x1470*x1588 + x1543*x1592
-    x1672 = x1195*x1581 + x1472*x1588 + x1545*x1592
-    x1673 = x1206*x1581 + x1474*x1588 + x1547*x1592
-    x1674 = x1211*x1581 + x1476*x1588 + x1549*x1592
-    x1675 = x1216*x1581 + x1478*x1588 + x1551*x1592
-    x1676 = x1306*x1581 + x1480*x1588 + x1553*x1592
-    x1677 = x1340*x1581 + x1482*x1588 + x1555*x1592
-    x1678 = x1362*x1581 + x1484*x1588 + x1557*x1592
-    x1679 = x1379*x1581 + x1486*x1588 + x1559*x1592
-    x1680 = x1398*x1581 + x1488*x1588 + x1561*x1592
-    x1681 = x1417*x1581 + x1490*x1588 + x1563*x1592
-    x1682 = x1419*x1581 + x1492*x1588 + x1565*x1592
-    x1683 = x1421*x1581 + x1494*x1588 + x1567*x1592
-    x1684 = x1423*x1581 + x1496*x1588 + x1569*x1592
-    del x1581, x1588, x1592
-    x1685 = 2.0*x539 + 2.0*x540 + 2.0*x541
-    del x539, x540, x541
-    x1686 = 2.0*x542 + 2.0*x543 + 2.0*x544
-    del x542, x543, x544
-    x1687 = 2.0*x545 + 2.0*x546 + 2.0*x547
-    del x545, x546, x547
-    x1688 = x1432*x1686 + x1505*x1687 + x1685*x741
-    x1689 = x1434*x1686 + x1507*x1687 + x1685*x779
-    x1690 = x1436*x1686 + x1509*x1687 + x1685*x806
-    del x806, x1436, x1509
-    x1691 = x1438*x1686 + x1511*x1687 + x1685*x834
-    x1692 = x1440*x1686 + x1513*x1687 + x1685*x852
-    x1693 = x1442*x1686 + x1515*x1687 + x1685*x866
-    del x866, x1442, x1515
-    x1694 = x1444*x1686 + x1517*x1687 + x1685*x894
-    x1695 = x1446*x1686 + x1519*x1687 + x1685*x912
-    x1696 = x1448*x1686 + x1521*x1687 + x1685*x926
-    del x926, x1448, x1521
-    x1697 = x1008*x1685 + x1450*x1686 + x1523*x1687
-    del x1008, x1450, x1523
-    x1698 = x1075*x1685 + x1452*x1686 + x1525*x1687
-    del x1075, x1452, x1525
-    x1699 = x1132*x1685 + x1454*x1686 + x1527*x1687
-    del x1132, x1454, x1527
-    x1700 = x1141*x1685 + x1456*x1686 + x1529*x1687
-    del x1141, x1456, x1529
-    x1701 = x1147*x1685 + x1458*x1686 + x1531*x1687
-    del x1147, x1458, x1531
-    x1702 = x1153*x1685 + x1460*x1686 + x1533*x1687
-    del x1153, x1460, x1533
-    x1703 = x1164*x1685 + x1462*x1686 + x1535*x1687
-    x1704 = x1169*x1685 + x1464*x1686 + x1537*x1687
-    x1705 = x1174*x1685 + x1466*x1686 + x1539*x1687
-    del x1174, x1466, x1539
-    x1706 = x1185*x1685 + x1468*x1686 + x1541*x1687
-    x1707 = x1190*x1685 + x1470*x1686 + x1543*x1687
-    x1708 = x1195*x1685 + x1472*x1686 + x1545*x1687
-    del x1195, x1472, x1545
-    x1709 = x1206*x1685 + x1474*x1686 + x1547*x1687
-    x1710 = x1211*x1685 + x1476*x1686 + x1549*x1687
-    x1711 = x1216*x1685 + x1478*x1686 + x1551*x1687
-    del x1216, x1478, x1551
-    x1712 = x1306*x1685 + x1480*x1686 + x1553*x1687
-    del x1306, x1480, x1553
-    x1713 = x1340*x1685 + x1482*x1686 + x1555*x1687
-    del x1340, x1482, x1555
-    x1714 = x1362*x1685 + x1484*x1686 + x1557*x1687
-    del x1362, x1484, x1557
-    x1715 = x1379*x1685 + x1486*x1686 + x1559*x1687
-    del x1379, x1486, x1559
-    x1716 = x1398*x1685 + x1488*x1686 + x1561*x1687
-    del x1398, x1488, x1561
-    x1717 = x1417*x1685 + x1490*x1686 + x1563*x1687
-    del x1417, x1490, x1563
-    x1718 = x1419*x1685 + x1492*x1686 + x1565*x1687
-    del x1419, x1492, x1565
-    x1719 = x1421*x1685 + x1494*x1686 + x1567*x1687
-    del x1421, x1494, x1567
-    x1720 = x1423*x1685 + x1496*x1686 + x1569*x1687
-    del x1423, x1496, x1569, x1685, x1686, x1687
-    x1724 = W0_1*x572
-    x1725 = W0_2*x574
-    x1726 = J_01*W2_2
-    x1727 = J_02*W2_1
-    x1728 = x1726 - x1727
-    x1729 = -J_00*W2_2 + 2.0*x553 + x556
-    del x556
-    x1730 = J_00*W2_1 - 2.0*x558 - x561
-    del x561
-    x1731 = -x1276 - x572
-    del x1276
-    x1732 = -x1265 - x1327
-    del x1265, x1327
-    x1733 = -x125
-    x1734 = -x116
-    x1735 = J_01*x551
-    x1736 = J_12*W1_1 - x1321
-    del x1321
-    x1737 = J_02*x552
-    x1738 = -x1346 - x95
-    del x95, x1346
-    x1739 = W1_1*x31
-    x1740 = W1_2*x25
-    x1741 = -W0_1*x1738 + W0_2*x1736 + x1735 - x1737 + x1739 + x1740
-    x1742 = -x1250
-    del x1250
-    x1743 = -J_00*x551 + W0_0*x1738 - W0_2*x1742 + x110 + 2.0*x576 + x579
-    del x110, x579, x1738
-    x1744 = J_00*x552 - W0_0*x1736 + W0_1*x1742 - x107 - 2.0*x581 - x584
-    del x107, x584, x1736, x1742
-    x1745 = -x67
-    x1746 = J_02*x1745 + J_12*x1734 + J_22*x1733
-    x1747 = J_01*x1745 + J_11*x1734 + J_12*x1733
-    x1748 = -W1_1*x1746 + W1_2*x1747 + x1733*x98 - x1734*x92
-    x1749 = J_00*x1745 + J_01*x1734 + J_02*x1733
-    x1750 = W1_0*x1746 - W1_2*x1749 - x106*x1733 + x1745*x92
-    del x1746
-    x1751 = -W1_0*x1747 + W1_1*x1749 + x106*x1734 - x1745*x98
-    del x1747, x1749
-    x1752 = -x1255
-    x1753 = J_01*x1752 + J_11*x1732 + J_12*x1731
-    x1754 = J_02*x1752 + J_12*x1732 + J_22*x1731
-    x1755 = J_01*x594
-    x1756 = J_02*x595
-    x1757 = -W0_1*x1754 + W0_2*x1753 + x1731*x31 - x1732*x25 + x1755 - x1756
-    x1758 = J_00*x1752 + J_01*x1732 + J_02*x1731
-    x1759 = -J_00*x594 + W0_0*x1754 - W0_2*x1758 - x1731*x39 + x1752*x25 + 2.0*x616 + x619
-    del x619, x1754
-    x1760 = J_00*x595 - W0_0*x1753 + W0_1*x1758 + x1732*x39 - x1752*x31 - 2.0*x621 - x624
-    del x624, x1753, x1758
-    x1761 = x1724 + x1725 + x1728*x57 + x1729*x62 + x1730*x66 + x1731*x549 - x1732*x550 - x1733*x572 + x1734*x574 + x1741*x57 + x1743*x62 + x1744*x66 + x1748*x57 + x1750*x62 + x1751*x66 - x1757*x57 - x1759*x62 - x1760*x66
-    x1762 = (0.5)*W2_2
-    x1763 = -J_12*W2_0
-    x1764 = -x1726 - x1763
-    del x1726
-    x1765 = -J_11*W2_0 + 2.0*x564 + x567
-    del x567
-    x1766 = J_11*W2_2 - x553 - 2.0*x554 - x555
-    del x553, x554, x555
-    x1767 = -x1323
-    x1768 = (0.25)*x100
+    x1303 = J_00*Jinv_02 + x900 + x971
+    del x900, x971
+    x1304 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1300 - Omega_2*x1303
+    del x9, x16, x1300
+    x1305 = -Omega_0*x1301 + Omega_1*x1303 - x1278 - x1291
+    del x1278, x1291, x1301, x1303
+    x1306 = (0.5)*Jinv_22*Omega_1 - Omega_2*x115 - x1222 - x1302*x57 - x1304*x62 - x1305*x66
+    del x1222
+    x1307 = (0.5)*Jinv_02*Omega_2 - Omega_0*x124 - x114*x1304 - x115*x1305 - x1230 - x1302*x62
+    del x1230
+    x1308 = -x115*x1304 - x1234 - x124*x1305 - x1275 + x1296 - x1302*x66
+    del x1234, x1275, x1296, x1302, x1304, x1305
+    x1309 = x1103*x1231 + x1176*x1235 + x1224*x750 + x1306*x280 + x1307*x281 + x1308*x282 + x277*(J_00*x1306 + J_01*x1307 + J_02*x1308) + x278*(J_01*x1306 + J_11*x1307 + J_12*x1308) + x279*(J_02*x1306 + J_12*x1307 + J_22*x1308)
+    del x277, x278, x279, x280, x281, x282, x1306, x1307, x1308
+    x1310 = x1105*x1231 + x1178*x1235 + x1224*x769
+    x1311 = x1107*x1231 + x1180*x1235 + x1224*x778
+    x1312 = x1109*x1231 + x1182*x1235 + x1224*x786
+    x1313 = x1111*x1231 + x1184*x1235 + x1224*x805
+    x1314 = x1113*x1231 + x1186*x1235 + x1224*x814
+    x1315 = x1115*x1231 + x1188*x1235 + x1224*x822
+    x1316 = x1117*x1231 + x1190*x1235 + x1224*x841
+    x1317 = x1119*x1231 + x1192*x1235 + x1224*x850
+    x1318 = x1121*x1231 + x1194*x1235 + x1224*x858
+    x1319 = x1123*x1231 + x1196*x1235 + x1224*x942
+    x1320 = x1125*x1231 + x1198*x1235 + x1224*x979
+    x1321 = x1004*x1224 + x1127*x1231 + x1200*x1235
+    x1322 = x1022*x1224 + x1129*x1231 + x1202*x1235
+    x1323 = x1041*x1224 + x1131*x1231 + x1204*x1235
+    x1324 = x1060*x1224 + x1133*x1231 + x1206*x1235
+    x1325 = x1062*x1224 + x1135*x1231 + x1208*x1235
+    x1326 = x1064*x1224 + x1137*x1231 + x1210*x1235
+    x1327 = x1066*x1224 + x1139*x1231 + x1212*x1235
+    del x1224, x1231, x1235
+    x1328 = 2.0*x284 + 2.0*x285 + 2.0*x286
+    del x284, x285, x286
+    x1329 = 2.0*x287 + 2.0*x288 + 2.0*x289
+    del x287, x288, x289
+    x1330 = 2.0*x290 + 2.0*x291 + 2.0*x292
+    del x290, x291, x292
+    x1331 = x1075*x1329 + x1148*x1330 + x1328*x556
+    x1332 = x1077*x1329 + x1150*x1330 + x1328*x589
+    x1333 = x1079*x1329 + x1152*x1330 + x1328*x612
+    del x612, x1079, x1152
+    x1334 = x1081*x1329 + x1154*x1330 + x1328*x632
+    x1335 = x1083*x1329 + x1156*x1330 + x1328*x645
+    x1336 = x1085*x1329 + x1158*x1330 + x1328*x653
+    del x653, x1085, x1158
+    x1337 = x1087*x1329 + x1160*x1330 + x1328*x673
+    x1338 = x1089*x1329 + x1162*x1330 + x1328*x686
+    x1339 = x1091*x1329 + x1164*x1330 + x1328*x694
+    del x694, x1091, x1164
+    x1340 = x1093*x1329 + x1166*x1330 + x1328*x708
+    del x708, x1093, x1166
+    x1341 = x1095*x1329 + x1168*x1330 + x1328*x720
+    del x720, x1095, x1168
+    x1342 = x1097*x1329 + x1170*x1330 + x1328*x729
+    del x729, x1097, x1170
+    x1343 = x1099*x1329 + x1172*x1330 + x1328*x738
+    del x738, x1099, x1172
+    x1344 = x1101*x1329 + x1174*x1330 + x1328*x744
+    del x744, x1101, x1174
+    x1345 = x1103*x1329 + x1176*x1330 + x1328*x750
+    del x750, x1103, x1176
+    x1346 = x1105*x1329 + x1178*x1330 + x1328*x769
+    x1347 = x1107*x1329 + x1180*x1330 + x1328*x778
+    x1348 = x1109*x1329 + x1182*x1330 + x1328*x786
+    del x786, x1109, x1182
+    x1349 = x1111*x1329 + x1184*x1330 + x1328*x805
+    x1350 = x1113*x1329 + x1186*x1330 + x1328*x814
+    x1351 = x1115*x1329 + x1188*x1330 + x1328*x822
+    del x822, x1115, x1188
+    x1352 = x1117*x1329 + x1190*x1330 + x1328*x841
+    x1353 = x1119*x1329 + x1192*x1330 + x1328*x850
+    x1354 = x1121*x1329 + x1194*x1330 + x1328*x858
+    del x858, x1121, x1194
+    x1355 = x1123*x1329 + x1196*x1330 + x1328*x942
+    del x942, x1123, x1196
+    x1356 = x1125*x1329 + x1198*x1330 + x1328*x979
+    del x979, x1125, x1198
+    x1357 = x1004*x1328 + x1127*x1329 + x1200*x1330
+    del x1004, x1127, x1200
+    x1358 = x1022*x1328 + x1129*x1329 + x1202*x1330
+    del x1022, x1129, x1202
+    x1359 = x1041*x1328 + x1131*x1329 + x1204*x1330
+    del x1041, x1131, x1204
+    x1360 = x1060*x1328 + x1133*x1329 + x1206*x1330
+    del x1060, x1133, x1206
+    x1361 = x1062*x1328 + x1135*x1329 + x1208*x1330
+    del x1062, x1135, x1208
+    x1362 = x1064*x1328 + x1137*x1329 + x1210*x1330
+    del x1064, x1137, x1210
+    x1363 = x1066*x1328 + x1139*x1329 + x1212*x1330
+    del x1066, x1139, x1212, x1328, x1329, x1330
+    x1367 = W0_1*x326
+    x1368 = W0_2*x328
+    x1369 = J_01*W2_2
+    x1370 = J_02*W2_1
+    x1371 = x1369 - x1370
+    x1372 = -J_00*W2_2 + 2.0*x307 + x310
+    del x310
+    x1373 = J_00*W2_1 - 2.0*x312 - x315
+    del x315
+    x1374 = -x326 - x920
+    del x920
+    x1375 = -x908 - x966
+    del x908, x966
+    x1376 = -x125
+    x1377 = -x116
+    x1378 = J_01*x305
+    x1379 = J_12*W1_1 - x960
+    del x960
+    x1380 = J_02*x306
+    x1381 = -x95 - x988
+    del x95, x988
+    x1382 = W1_1*x31
+    x1383 = W1_2*x25
+    x1384 = -W0_1*x1381 + W0_2*x1379 + x1378 - x1380 + x1382 + x1383
+    x1385 = -x892
+    del x892
+    x1386 = -J_00*x305 + W0_0*x1381 - W0_2*x1385 + x110 + 2.0*x330 + x333
+    del x110, x333, x1381
+    x1387 = J_00*x306 - W0_0*x1379 + W0_1*x1385 - x107 - 2.0*x335 - x338
+    del x107, x338, x1379, x1385
+    x1388 = -x67
+    x1389 = J_02*x1388 + J_12*x1377 + J_22*x1376
+    x1390 = J_01*x1388 + J_11*x1377 + J_12*x1376
+    x1391 = -W1_1*x1389 + W1_2*x1390 + x1376*x98 - x1377*x92
+    x1392 = J_00*x1388 + J_01*x1377 + J_02*x1376
+    x1393 = W1_0*x1389 - W1_2*x1392 - x106*x1376 + x1388*x92
+    del x1389
+    x1394 = -W1_0*x1390 + W1_1*x1392 + x106*x1377 - x1388*x98
+    del x1390, x1392
+    x1395 = -x897
+    x1396 = J_01*x1395 + J_11*x1375 + J_12*x1374
+    x1397 = J_02*x1395 + J_12*x1375 + J_22*x1374
+    x1398 = J_01*x348
+    x1399 = J_02*x349
+    x1400 = -W0_1*x1397 + W0_2*x1396 + x1374*x31 - x1375*x25 + x1398 - x1399
+    x1401 = J_00*x1395 + J_01*x1375 + J_02*x1374
+    x1402 = -J_00*x348 + W0_0*x1397 - W0_2*x1401 - x1374*x39 + x1395*x25 + 2.0*x370 + x373
+    del x373, x1397
+    x1403 = J_00*x349 - W0_0*x1396 + W0_1*x1401 + x1375*x39 - x1395*x31 - 2.0*x375 - x378
+    del x378, x1396, x1401
+    x1404 = x1367 + x1368 + x1371*x57 + x1372*x62 + x1373*x66 + x1374*x303 - x1375*x304 - x1376*x326 + x1377*x328 + x1384*x57 + x1386*x62 + x1387*x66 + x1391*x57 + x1393*x62 + x1394*x66 - x1400*x57 - x1402*x62 - x1403*x66
+    x1405 = (0.5)*W2_2
+    x1406 = -J_12*W2_0
+    x1407 = -x1369 - x1406
+    del x1369
+    x1408 = -J_11*W2_0 + 2.0*x318 + x321
+    del x321
+    x1409 = J_11*W2_2 - x307 - 2.0*x308 - x309
+    del x307, x308, x309
+    x1410 = -x962
+    x1411 = (0.25)*x100
     del x100
-    x1769 = Jinv_02*x1768
-    x1770 = (0.25)*x108
+    x1412 = Jinv_02*x1411
+    x1413 = (0.25)*x108
     del x108
-    x1771 = Jinv_12*x1770
-    x1772 = (0.25)*x111
+    x1414 = Jinv_12*x1413
+    x1415 = (0.25)*x111
     del x111
-    x1773 = Jinv_22*x1772
-    x1774 = -x1334 - x1355
-    del x1334, x1355
-    x1775 = -x126
-    x1776 = -x117
-    x1777 = J_12*x575
-    x1778 = x103 + x1348
-    del x103, x1348
-    x1779 = x1251 - x88
-    del x88, x1251
-    x1780 = W1_0*x39
-    x1781 = W0_0*x1778 - W0_2*x1779 - x1735 + x1740 + x1777 + x1780
-    del x1735, x1740
-    x1782 = -J_11*x575 - W0_0*x1317 + W0_1*x1779 + 2.0*x587 + x590 + x99
-    del x99, x590, x1779
-    x1783 = J_11*x551 - W0_1*x1778 + W0_2*x1317 - x109 - x576 - 2.0*x577 - x578
-    del x109, x551, x576, x577, x578, x1317, x1778
-    x1784 = -x77
-    x1785 = J_02*x1784 + J_12*x1776 + J_22*x1775
-    x1786 = J_01*x1784 + J_11*x1776 + J_12*x1775
-    x1787 = -W1_1*x1785 + W1_2*x1786 + x1775*x98 - x1776*x92
-    x1788 = J_00*x1784 + J_01*x1776 + J_02*x1775
-    x1789 = W1_0*x1785 - W1_2*x1788 - x106*x1775 + x1784*x92
-    del x1785
-    x1790 = -W1_0*x1786 + W1_1*x1788 + x106*x1776 - x1784*x98
-    del x1786, x1788
-    x1791 = -x1328 - x574
-    del x1328
-    x1792 = J_00*x1791 + J_01*x1767 + J_02*x1774
-    x1793 = J_02*x1791 + J_12*x1767 + J_22*x1774
-    x1794 = -J_12*x615
-    x1795 = W0_0*x1793 - W0_2*x1792 - x1755 - x1774*x39 + x1791*x25 - x1794
-    del x1755
-    x1796 = J_01*x1791 + J_11*x1767 + J_12*x1774
-    x1797 = -J_11*x615 - W0_0*x1796 + W0_1*x1792 + x1767*x39 - x1791*x31 + 2.0*x627 + x630
-    del x630, x1792
-    x1798 = J_11*x594 - W0_1*x1793 + W0_2*x1796 - x1767*x25 + x1774*x31 - x616 - 2.0*x617 - x618
-    del x594, x616, x617, x618, x1793, x1796
-    x1799 = -0.75*x128 + (0.25)*x129 - x1762 + x1764*x62 + x1765*x66 + x1766*x57 - x1767*x550 - x1769 - x1771 - x1773 + x1774*x549 - x1775*x572 + x1776*x574 + x1781*x62 + x1782*x66 + x1783*x57 + x1787*x57 + x1789*x62 + x1790*x66 - x1795*x62 - x1797*x66 - x1798*x57
-    x1800 = (0.5)*W2_1
-    x1801 = x1727 + x1763
-    del x1727, x1763
-    x1802 = -J_22*W2_1 + x558 + x559 + 2.0*x560
-    del x558, x559, x560
-    x1803 = J_22*W2_0 - x564 - x565 - 2.0*x566
-    del x564, x565, x566
-    x1804 = -x1350
-    x1805 = Jinv_01*x1768
-    x1806 = Jinv_11*x1770
-    x1807 = Jinv_12*x1772
-    x1808 = -x1356 - x636
-    del x1356
-    x1809 = -x127
-    x1810 = -x118
-    x1811 = J_01*W1_0 - x1253
-    del x1253
-    x1812 = -x102 - x1319
-    del x102, x1319
-    x1813 = -W0_0*x1812 + W0_1*x1811 + x1737 + x1739 - x1777 + x1780
-    del x1737, x1739, x1777, x1780
-    x1814 = -x1345
-    del x1345
-    x1815 = -J_22*x552 - W0_1*x1814 + W0_2*x1812 - x101 + x581 + x582 + 2.0*x583
-    del x101, x552, x581, x582, x583, x1812
-    x1816 = J_22*x575 + W0_0*x1814 - W0_2*x1811 - x587 - x588 - 2.0*x589 - x93
-    del x93, x575, x587, x588, x589, x1811, x1814
-    x1817 = -x84
-    x1818 = J_02*x1817 + J_12*x1810 + J_22*x1809
-    x1819 = J_01*x1817 + J_11*x1810 + J_12*x1809
-    x1820 = -W1_1*x1818 + W1_2*x1819 + x1809*x98 - x1810*x92
-    x1821 = J_00*x1817 + J_01*x1810 + J_02*x1809
-    x1822 = W1_0*x1818 - W1_2*x1821 - x106*x1809 + x1817*x92
-    del x92, x1818
-    x1823 = -W1_0*x1819 + W1_1*x1821 + x106*x1810 - x1817*x98
-    del x98, x106, x1819, x1821
-    x1824 = -x1275 - x1352
-    del x1275, x1352
-    x1825 = J_00*x1824 + J_01*x1808 + J_02*x1804
-    x1826 = J_01*x1824 + J_11*x1808 + J_12*x1804
-    x1827 = -W0_0*x1826 + W0_1*x1825 + x1756 + x1794 + x1808*x39 - x1824*x31
-    del x1756, x1794
-    x1828 = J_02*x1824 + J_12*x1808 + J_22*x1804
-    x1829 = -J_22*x595 - W0_1*x1828 + W0_2*x1826 + x1804*x31 - x1808*x25 + x621 + x622 + 2.0*x623
-    del x595, x621, x622, x623, x1826
-    x1830 = J_22*x615 + W0_0*x1828 - W0_2*x1825 - x1804*x39 + x1824*x25 - x627 - x628 - 2.0*x629
-    del x615, x627, x628, x629, x1825, x1828
-    x1831 = (0.25)*x119 - 0.75*x120 + x1800 + x1801*x66 + x1802*x57 + x1803*x62 + x1804*x549 + x1805 + x1806 + x1807 - x1808*x550 - x1809*x572 + x1810*x574 + x1813*x66 + x1815*x57 + x1816*x62 + x1820*x57 + x1822*x62 + x1823*x66 - x1827*x66 - x1829*x57 - x1830*x62
-    x1832 = -0.5*(W0_1*W0_1)
-    x1833 = -0.5*(W0_2*W0_2)
-    x1834 = x1401 + x28
-    del x28, x1401
-    x1835 = W0_0*x1834 + W0_1*x39 - W0_2*x1364
-    x1836 = -x22 + x959
-    del x22, x959
-    x1837 = -W0_0*x1836 + W0_1*x1364 + x40
-    del x40, x1364
-    x1838 = W0_1*x31
-    x1839 = W0_2*x25
-    x1840 = -W0_1*x1834 + W0_2*x1836 - x1838 - x1839
-    del x1834, x1836
-    x1841 = -x1373 - x1400
-    del x1373, x1400
-    x1842 = -x1370 - x550
-    del x1370
-    x1843 = J_01*x571
-    x1844 = J_02*x573
-    x1845 = x1843 - x1844
-    x1846 = -J_00*x571 + 2.0*x597 + x600
-    del x600
-    x1847 = J_00*x573 - 2.0*x602 - x605
-    del x605
-    x1848 = -x1367
-    x1849 = J_02*x1848 + J_12*x1842 + J_22*x1841
-    x1850 = J_00*x1848 + J_01*x1842 + J_02*x1841
-    x1851 = W0_0*x1849 - W0_2*x1850 - x1841*x39 + x1848*x25
-    x1852 = J_01*x1848 + J_11*x1842 + J_12*x1841
-    x1853 = -W0_0*x1852 + W0_1*x1850 + x1842*x39 - x1848*x31
-    del x1850
-    x1854 = -W0_1*x1849 + W0_2*x1852 + x1841*x31 - x1842*x25
-    del x1849, x1852
-    x1855 = x1832 + x1833 + x1835*x62 + x1837*x66 + x1840*x57 + x1841*x549 - x1842*x550 + x1845*x57 + x1846*x62 + x1847*x66 - x1851*x62 - x1853*x66 - x1854*x57
-    x1856 = W0_0*x549
-    x1857 = (0.25)*x32
+    x1416 = Jinv_22*x1415
+    x1417 = -x973 - x997
+    del x973, x997
+    x1418 = -x126
+    x1419 = -x117
+    x1420 = J_12*x329
+    x1421 = x103 + x990
+    del x103, x990
+    x1422 = -x88 + x893
+    del x88, x893
+    x1423 = W1_0*x39
+    x1424 = W0_0*x1421 - W0_2*x1422 - x1378 + x1383 + x1420 + x1423
+    del x1378, x1383
+    x1425 = -J_11*x329 - W0_0*x956 + W0_1*x1422 + 2.0*x341 + x344 + x99
+    del x99, x344, x1422
+    x1426 = J_11*x305 - W0_1*x1421 + W0_2*x956 - x109 - x330 - 2.0*x331 - x332
+    del x109, x305, x330, x331, x332, x956, x1421
+    x1427 = -x77
+    x1428 = J_02*x1427 + J_12*x1419 + J_22*x1418
+    x1429 = J_01*x1427 + J_11*x1419 + J_12*x1418
+    x1430 = -W1_1*x1428 + W1_2*x1429 + x1418*x98 - x1419*x92
+    x1431 = J_00*x1427 + J_01*x1419 + J_02*x1418
+    x1432 = W1_0*x1428 - W1_2*x1431 - x106*x1418 + x1427*x92
+    del x1428
+    x1433 = -W1_0*x1429 + W1_1*x1431 + x106*x1419 - x1427*x98
+    del x1429, x1431
+    x1434 = -x328 - x967
+    del x967
+    x1435 = J_00*x1434 + J_01*x1410 + J_02*x1417
+    x1436 = J_02*x1434 + J_12*x1410 + J_22*x1417
+    x1437 = -J_12*x369
+    x1438 = W0_0*x1436 - W0_2*x1435 - x1398 - x1417*x39 + x1434*x25 - x1437
+    del x1398
+    x1439 = J_01*x1434 + J_11*x1410 + J_12*x1417
+    x1440 = -J_11*x369 - W0_0*x1439 + W0_1*x1435 + x1410*x39 - x1434*x31 + 2.0*x381 + x384
+    del x384, x1435
+    x1441 = J_11*x348 - W0_1*x1436 + W0_2*x1439 - x1410*x25 + x1417*x31 - x370 - 2.0*x371 - x372
+    del x348, x370, x371, x372, x1436, x1439
+    x1442 = -0.75*x128 + (0.25)*x129 - x1405 + x1407*x62 + x1408*x66 + x1409*x57 - x1410*x304 - x1412 - x1414 - x1416 + x1417*x303 - x1418*x326 + x1419*x328 + x1424*x62 + x1425*x66 + x1426*x57 + x1430*x57 + x1432*x62 + x1433*x66 - x1438*x62 - x1440*x66 - x1441*x57
+    x1443 = (0.5)*W2_1
+    x1444 = x1370 + x1406
+    del x1370, x1406
+    x1445 = -J_22*W2_1 + x312 + x313 + 2.0*x314
+    del x312, x313, x314
+    x1446 = J_22*W2_0 - x318 - x319 - 2.0*x320
+    del x318, x319, x320
+    x1447 = -x992
+    x1448 = Jinv_01*x1411
+    x1449 = Jinv_11*x1413
+    x1450 = Jinv_12*x1415
+    x1451 = -x390 - x998
+    del x998
+    x1452 = -x127
+    x1453 = -x118
+    x1454 = J_01*W1_0 - x895
+    del x895
+    x1455 = -x102 - x958
+    del x102, x958
+    x1456 = -W0_0*x1455 + W0_1*x1454 + x1380 + x1382 - x1420 + x1423
+    del x1380, x1382, x1420, x1423
+    x1457 = -x987
+    del x987
+    x1458 = -J_22*x306 - W0_1*x1457 + W0_2*x1455 - x101 + x335 + x336 + 2.0*x337
+    del x101, x306, x335, x336, x337, x1455
+    x1459 = J_22*x329 + W0_0*x1457 - W0_2*x1454 - x341 - x342 - 2.0*x343 - x93
+    del x93, x329, x341, x342, x343, x1454, x1457
+    x1460 = -x84
+    x1461 = J_02*x1460 + J_12*x1453 + J_22*x1452
+    x1462 = J_01*x1460 + J_11*x1453 + J_12*x1452
+    x1463 = -W1_1*x1461 + W1_2*x1462 + x1452*x98 - x1453*x92
+    x1464 = J_00*x1460 + J_01*x1453 + J_02*x1452
+    x1465 = W1_0*x1461 - W1_2*x1464 - x106*x1452 + x1460*x92
+    del x92, x1461
+    x1466 = -W1_0*x1462 + W1_1*x1464 + x106*x1453 - x1460*x98
+    del x98, x106, x1462, x1464
+    x1467 = -x919 - x994
+    del x919, x994
+    x1468 = J_00*x1467 + J_01*x1451 + J_02*x1447
+    x1469 = J_01*x1467 + J_11*x1451 + J_12*x1447
+    x1470 = -W0_0*x1469 + W0_1*x1468 + x1399 + x1437 + x1451*x39 - x1467*x31
+    del x1399, x1437
+    x1471 = J_02*x1467 + J_12*x1451 + J_22*x1447
+    x1472 = -J_22*x349 - W0_1*x1471 + W0_2*x1469 + x1447*x31 - x1451*x25 + x375 + x376 + 2.0*x377
+    del x349, x375, x376, x377, x1469
+    x1473 = J_22*x369 + W0_0*x1471 - W0_2*x1468 - x1447*x39 + x1467*x25 - x381 - x382 - 2.0*x383
+    del x369, x381, x382, x383, x1468, x1471
+    x1474 = (0.25)*x119 - 0.75*x120 + x1443 + x1444*x66 + x1445*x57 + x1446*x62 + x1447*x303 + x1448 + x1449 + x1450 - x1451*x304 - x1452*x326 + x1453*x328 + x1456*x66 + x1458*x57 + x1459*x62 + x1463*x57 + x1465*x62 + x1466*x66 - x1470*x66 - x1472*x57 - x1473*x62
+    x1475 = -0.5*(W0_1*W0_1)
+    x1476 = -0.5*(W0_2*W0_2)
+    x1477 = x1044 + x28
+    del x28, x1044
+    x1478 = W0_0*x1477 + W0_1*x39 - W0_2*x1006
+    x1479 = J_11*W0_2 - x22
+    del x22
+    x1480 = -W0_0*x1479 + W0_1*x1006 + x40
+    del x40, x1006
+    x1481 = W0_1*x31
+    x1482 = W0_2*x25
+    x1483 = -W0_1*x1477 + W0_2*x1479 - x1481 - x1482
+    del x1477, x1479
+    x1484 = -x1016 - x1043
+    del x1016, x1043
+    x1485 = -x1013 - x304
+    del x1013
+    x1486 = J_01*x325
+    x1487 = J_02*x327
+    x1488 = x1486 - x1487
+    x1489 = -J_00*x325 + 2.0*x351 + x354
+    del x354
+    x1490 = J_00*x327 - 2.0*x356 - x359
+    del x359
+    x1491 = -x1010
+    x1492 = J_02*x1491 + J_12*x1485 + J_22*x1484
+    x1493 = J_00*x1491 + J_01*x1485 + J_02*x1484
+    x1494 = W0_0*x1492 - W0_2*x1493 - x1484*x39 + x1491*x25
+    x1495 = J_01*x1491 + J_11*x1485 + J_12*x1484
+    x1496 = -W0_0*x1495 + W0_1*x1493 + x1485*x39 - x1491*x31
+    del x1493
+    x1497 = -W0_1*x1492 + W0_2*x1495 + x1484*x31 - x1485*x25
+    del x1492, x1495
+    x1498 = x1475 + x1476 + x1478*x62 + x1480*x66 + x1483*x57 + x1484*x303 - x1485*x304 + x1488*x57 + x1489*x62 + x1490*x66 - x1494*x62 - x1496*x66 - x1497*x57
+    x1499 = W0_0*x303
+    x1500 = (0.25)*x32
     del x32
-    x1858 = Jinv_02*x1857
-    x1859 = (0.25)*x41
+    x1501 = Jinv_02*x1500
+    x1502 = (0.25)*x41
     del x41
-    x1860 = Jinv_12*x1859
-    x1861 = (0.25)*x44
+    x1503 = Jinv_12*x1502
+    x1504 = (0.25)*x44
     del x44
-    x1862 = Jinv_22*x1861
-    x1863 = -x1403 - x36
-    del x36, x1403
-    x1864 = -W0_1*x1863 + W0_2*x1383 + x43
+    x1505 = Jinv_22*x1504
+    x1506 = -x1046 - x36
+    del x36, x1046
+    x1507 = -W0_1*x1506 + W0_2*x1026 + x43
     del x43
-    x1865 = -x1060 + x21
-    del x21, x1060
-    x1866 = -W0_0*x1383 + W0_1*x1865 + W0_2*x31
-    del x1383
-    x1867 = W0_0*x39
-    x1868 = W0_0*x1863 - W0_2*x1865 - x1839 - x1867
-    del x1839, x1863, x1865
-    x1869 = -x1389
-    x1870 = -x1392 - x635
-    del x1392
-    x1871 = -J_12*x596
-    x1872 = -x1843 - x1871
-    del x1843
-    x1873 = -J_11*x596 + 2.0*x608 + x611
-    del x611
-    x1874 = J_11*x571 - x597 - 2.0*x598 - x599
-    del x571, x597, x598, x599
-    x1875 = -x1369 - x1386
-    del x1369, x1386
-    x1876 = J_02*x1875 + J_12*x1869 + J_22*x1870
-    x1877 = J_01*x1875 + J_11*x1869 + J_12*x1870
-    x1878 = -W0_1*x1876 + W0_2*x1877 - x1869*x25 + x1870*x31
-    x1879 = J_00*x1875 + J_01*x1869 + J_02*x1870
-    x1880 = -W0_0*x1877 + W0_1*x1879 + x1869*x39 - x1875*x31
-    del x1877
-    x1881 = W0_0*x1876 - W0_2*x1879 - x1870*x39 + x1875*x25
-    del x1876, x1879
-    x1882 = x1856 + x1858 + x1860 + x1862 + x1864*x57 + x1866*x66 + x1868*x62 - x1869*x550 + x1870*x549 + x1872*x62 + x1873*x66 + x1874*x57 - x1878*x57 - x1880*x66 - x1881*x62
-    x1883 = W0_0*x550
-    x1884 = Jinv_01*x1857
-    x1885 = Jinv_11*x1859
-    x1886 = Jinv_12*x1861
-    x1887 = x1384 + x35
-    del x35, x1384
-    x1888 = -W0_1*x1405 + W0_2*x1887 + x34
+    x1508 = -x1007 + x21
+    del x21, x1007
+    x1509 = -W0_0*x1026 + W0_1*x1508 + W0_2*x31
+    del x1026
+    x1510 = W0_0*x39
+    x1511 = W0_0*x1506 - W0_2*x1508 - x1482 - x1510
+    del x1482, x1506, x1508
+    x1512 = -x1032
+    x1513 = -x1035 - x389
+    del x1035
+    x1514 = -J_12*x350
+    x1515 = -x1486 - x1514
+    del x1486
+    x1516 = -J_11*x350 + 2.0*x362 + x365
+    del x365
+    x1517 = J_11*x325 - x351 - 2.0*x352 - x353
+    del x325, x351, x352, x353
+    x1518 = -x1012 - x1029
+    del x1012, x1029
+    x1519 = J_02*x1518 + J_12*x1512 + J_22*x1513
+    x1520 = J_01*x1518 + J_11*x1512 + J_12*x1513
+    x1521 = -W0_1*x1519 + W0_2*x1520 - x1512*x25 + x1513*x31
+    x1522 = J_00*x1518 + J_01*x1512 + J_02*x1513
+    x1523 = -W0_0*x1520 + W0_1*x1522 + x1512*x39 - x1518*x31
+    del x1520
+    x1524 = W0_0*x1519 - W0_2*x1522 - x1513*x39 + x1518*x25
+    del x1519, x1522
+    x1525 = x1499 + x1501 + x1503 + x1505 + x1507*x57 + x1509*x66 + x1511*x62 - x1512*x304 + x1513*x303 + x1515*x62 + x1516*x66 + x1517*x57 - x1521*x57 - x1523*x66 - x1524*x62
+    x1526 = W0_0*x304
+    x1527 = Jinv_01*x1500
+    x1528 = Jinv_11*x1502
+    x1529 = Jinv_12*x1504
+    x1530 = x1027 + x35
+    del x35, x1027
+    x1531 = -W0_1*x1048 + W0_2*x1530 + x34
     del x34
-    x1889 = x1062 - x27
-    del x27, x1062
-    x1890 = W0_0*x1405 - W0_2*x1889 + x26
-    del x26, x1405
-    x1891 = -W0_0*x1887 + W0_1*x1889 - x1838 - x1867
-    del x1838, x1867, x1887, x1889
-    x1892 = -x1412
-    x1893 = -x1391 - x1409
-    del x1391, x1409
-    x1894 = x1844 + x1871
-    del x1844, x1871
-    x1895 = -J_22*x573 + x602 + x603 + 2.0*x604
-    del x573, x602, x603, x604
-    x1896 = J_22*x596 - x608 - x609 - 2.0*x610
-    del x596, x608, x609, x610
-    x1897 = -x1406 - x549
-    del x1406
-    x1898 = J_02*x1897 + J_12*x1893 + J_22*x1892
-    x1899 = J_01*x1897 + J_11*x1893 + J_12*x1892
-    x1900 = -W0_1*x1898 + W0_2*x1899 + x1892*x31 - x1893*x25
-    x1901 = J_00*x1897 + J_01*x1893 + J_02*x1892
-    x1902 = W0_0*x1898 - W0_2*x1901 - x1892*x39 + x1897*x25
-    del x25, x1898
-    x1903 = -W0_0*x1899 + W0_1*x1901 + x1893*x39 - x1897*x31
-    del x31, x39, x1899, x1901
-    x1904 = x1883 - x1884 - x1885 - x1886 + x1888*x57 + x1890*x62 + x1891*x66 + x1892*x549 - x1893*x550 + x1894*x66 + x1895*x57 + x1896*x62 - x1900*x57 - x1902*x62 - x1903*x66
+    x1532 = J_00*W0_1 - x27
+    del x27
+    x1533 = W0_0*x1048 - W0_2*x1532 + x26
+    del x26, x1048
+    x1534 = -W0_0*x1530 + W0_1*x1532 - x1481 - x1510
+    del x1481, x1510, x1530, x1532
+    x1535 = -x1055
+    x1536 = -x1034 - x1052
+    del x1034, x1052
+    x1537 = x1487 + x1514
+    del x1487, x1514
+    x1538 = -J_22*x327 + x356 + x357 + 2.0*x358
+    del x327, x356, x357, x358
+    x1539 = J_22*x350 - x362 - x363 - 2.0*x364
+    del x350, x362, x363, x364
+    x1540 = -x1049 - x303
+    del x1049
+    x1541 = J_02*x1540 + J_12*x1536 + J_22*x1535
+    x1542 = J_01*x1540 + J_11*x1536 + J_12*x1535
+    x1543 = -W0_1*x1541 + W0_2*x1542 + x1535*x31 - x1536*x25
+    x1544 = J_00*x1540 + J_01*x1536 + J_02*x1535
+    x1545 = W0_0*x1541 - W0_2*x1544 - x1535*x39 + x1540*x25
+    del x25, x1541
+    x1546 = -W0_0*x1542 + W0_1*x1544 + x1536*x39 - x1540*x31
+    del x31, x39, x1542, x1544
+    x1547 = x1526 - x1527 - x1528 - x1529 + x1531*x57 + x1533*x62 + x1534*x66 + x1535*x303 - x1536*x304 + x1537*x66 + x1538*x57 + x1539*x62 - x1543*x57 - x1545*x62 - x1546*x66
     del x57
-    x1905 = x114*x1729 + x114*x1743 + x114*x1750 - x114*x1759 + x115*x1730 + x115*x1744 + x115*x1751 - x115*x1760 + (0.25)*x128 - 0.75*x129 + x1728*x62 - x1731*x635 + x1733*x636 + x1741*x62 - x1745*x574 + x1748*x62 + x1752*x550 - x1757*x62 + x1762 + x1769 + x1771 + x1773
-    del x128, x129, x1731, x1733, x1762, x1769, x1771, x1773
-    x1906 = W0_0*x636
-    x1907 = x114*x1764 + x114*x1781 + x114*x1789 - x114*x1795 + x115*x1765 + x115*x1782 + x115*x1790 - x115*x1797 + x1725 + x1766*x62 - x1774*x635 + x1775*x636 + x1783*x62 - x1784*x574 + x1787*x62 + x1791*x550 - x1798*x62 + x1906
-    del x1725, x1774, x1775
-    x1908 = (0.5)*W2_0
-    x1909 = Jinv_00*x1768
-    del x1768
-    x1910 = Jinv_01*x1770
-    del x1770
-    x1911 = Jinv_02*x1772
-    del x1772
-    x1912 = x114*x1803 + x114*x1816 + x114*x1822 - x114*x1830 + x115*x1801 + x115*x1813 + x115*x1823 - x115*x1827 + x1802*x62 - x1804*x635 + x1809*x636 + x1815*x62 - x1817*x574 + x1820*x62 + x1824*x550 - x1829*x62 - x1908 - x1909 - x1910 - x1911 - 0.75*x85 + (0.25)*x86
-    del x574, x1804, x1809
-    x1913 = x114*x1835 + x114*x1846 - x114*x1851 + x115*x1837 + x115*x1847 - x115*x1853 + x1840*x62 - x1841*x635 + x1845*x62 + x1848*x550 - x1854*x62 + x1856 - x1858 - x1860 - x1862
-    del x1841, x1856, x1858, x1860, x1862
-    x1914 = -0.5*(W0_0*W0_0)
-    x1915 = x114*x1868 + x114*x1872 - x114*x1881 + x115*x1866 + x115*x1873 - x115*x1880 + x1833 + x1864*x62 - x1870*x635 + x1874*x62 + x1875*x550 - x1878*x62 + x1914
-    del x1833, x1870
-    x1916 = W0_1*x550
-    x1917 = Jinv_00*x1857
-    del x1857
-    x1918 = Jinv_01*x1859
-    del x1859
-    x1919 = Jinv_02*x1861
-    del x1861
-    x1920 = x114*x1890 + x114*x1896 - x114*x1902 + x115*x1891 + x115*x1894 - x115*x1903 + x1888*x62 - x1892*x635 + x1895*x62 + x1897*x550 - x1900*x62 + x1916 + x1917 + x1918 + x1919
-    del x62, x114, x550, x1892
-    x1921 = x115*x1729 + x115*x1743 + x115*x1750 - x115*x1759 - 0.75*x119 + (0.25)*x120 + x124*x1730 + x124*x1744 + x124*x1751 - x124*x1760 + x1728*x66 + x1732*x635 - x1734*x636 + x1741*x66 + x1745*x572 + x1748*x66 - x1752*x549 - x1757*x66 - x1800 - x1805 - x1806 - x1807
-    del x119, x120, x1728, x1729, x1730, x1732, x1734, x1741, x1743, x1744, x1745, x1748, x1750, x1751, x1752, x1757, x1759, x1760, x1800, x1805, x1806, x1807
-    x1922 = x115*x1764 + x115*x1781 + x115*x1789 - x115*x1795 + x124*x1765 + x124*x1782 + x124*x1790 - x124*x1797 + x1766*x66 + x1767*x635 - x1776*x636 + x1783*x66 + x1784*x572 + x1787*x66 - x1791*x549 - x1798*x66 + x1908 + x1909 + x1910 + x1911 + (0.25)*x85 - 0.75*x86
-    del x85, x86, x1764, x1765, x1766, x1767, x1776, x1781, x1782, x1783, x1784, x1787, x1789, x1790, x1791, x1795, x1797, x1798, x1908, x1909, x1910, x1911
-    x1923 = x115*x1803 + x115*x1816 + x115*x1822 - x115*x1830 + x124*x1801 + x124*x1813 + x124*x1823 - x124*x1827 + x1724 + x1802*x66 + x1808*x635 - x1810*x636 + x1815*x66 + x1817*x572 + x1820*x66 - x1824*x549 - x1829*x66 + x1906
-    del x572, x636, x1724, x1801, x1802, x1803, x1808, x1810, x1813, x1815, x1816, x1817, x1820, x1822, x1823, x1824, x1827, x1829, x1830, x1906
-    x1924 = x115*x1835 + x115*x1846 - x115*x1851 + x124*x1837 + x124*x1847 - x124*x1853 + x1840*x66 + x1842*x635 + x1845*x66 - x1848*x549 - x1854*x66 + x1883 + x1884 + x1885 + x1886
-    del x1835, x1837, x1840, x1842, x1845, x1846, x1847, x1848, x1851, x1853, x1854, x1883, x1884, x1885, x1886
-    x1925 = x115*x1868 + x115*x1872 - x115*x1881 + x124*x1866 + x124*x1873 - x124*x1880 + x1864*x66 + x1869*x635 + x1874*x66 - x1875*x549 - x1878*x66 + x1916 - x1917 - x1918 - x1919
-    del x1864, x1866, x1868, x1869, x1872, x1873, x1874, x1875, x1878, x1880, x1881, x1916, x1917, x1918, x1919
-    x1926 = x115*x1890 + x115*x1896 - x115*x1902 + x124*x1891 + x124*x1894 - x124*x1903 + x1832 + x1888*x66 + x1893*x635 + x1895*x66 - x1897*x549 - x1900*x66 + x1914
-    del x66, x115, x124, x549, x635, x1832, x1888, x1890, x1891, x1893, x1894, x1895, x1896, x1897, x1900, x1902, x1903, x1914
-    x1927 = -w_d
+    x1548 = x114*x1372 + x114*x1386 + x114*x1393 - x114*x1402 + x115*x1373 + x115*x1387 + x115*x1394 - x115*x1403 + (0.25)*x128 - 0.75*x129 + x1371*x62 - x1374*x389 + x1376*x390 + x1384*x62 - x1388*x328 + x1391*x62 + x1395*x304 - x1400*x62 + x1405 + x1412 + x1414 + x1416
+    del x128, x129, x1374, x1376, x1405, x1412, x1414, x1416
+    x1549 = W0_0*x390
+    x1550 = x114*x1407 + x114*x1424 + x114*x1432 - x114*x1438 + x115*x1408 + x115*x1425 + x115*x1433 - x115*x1440 + x1368 + x1409*x62 - x1417*x389 + x1418*x390 + x1426*x62 - x1427*x328 + x1430*x62 + x1434*x304 - x1441*x62 + x1549
+    del x1368, x1417, x1418
+    x1551 = (0.5)*W2_0
+    x1552 = Jinv_00*x1411
+    del x1411
+    x1553 = Jinv_01*x1413
+    del x1413
+    x1554 = Jinv_02*x1415
+    del x1415
+    x1555 = x114*x1446 + x114*x1459 + x114*x1465 - x114*x1473 + x115*x1444 + x115*x1456 + x115*x1466 - x115*x1470 + x1445*x62 - x1447*x389 + x1452*x390 + x1458*x62 - x1460*x328 + x1463*x62 + x1467*x304 - x1472*x62 - x1551 - x1552 - x1553 - x1554 - 0.75*x85 + (0.25)*x86
+    del x328, x1447, x1452
+    x1556 = x114*x1478 + x114*x1489 - x114*x1494 + x115*x1480 + x115*x1490 - x115*x1496 + x1483*x62 - x1484*x389 + x1488*x62 + x1491*x304 - x1497*x62 + x1499 - x1501 - x1503 - x1505
+    del x1484, x1499, x1501, x1503, x1505
+    x1557 = -0.5*(W0_0*W0_0)
+    x1558 = x114*x1511 + x114*x1515 - x114*x1524 + x115*x1509 + x115*x1516 - x115*x1523 + x1476 + x1507*x62 - x1513*x389 + x1517*x62 + x1518*x304 - x1521*x62 + x1557
+    del x1476, x1513
+    x1559 = W0_1*x304
+    x1560 = Jinv_00*x1500
+    del x1500
+    x1561 = Jinv_01*x1502
+    del x1502
+    x1562 = Jinv_02*x1504
+    del x1504
+    x1563 = x114*x1533 + x114*x1539 - x114*x1545 + x115*x1534 + x115*x1537 - x115*x1546 + x1531*x62 - x1535*x389 + x1538*x62 + x1540*x304 - x1543*x62 + x1559 + x1560 + x1561 + x1562
+    del x62, x114, x304, x1535
+    x1564 = x115*x1372 + x115*x1386 + x115*x1393 - x115*x1402 - 0.75*x119 + (0.25)*x120 + x124*x1373 + x124*x1387 + x124*x1394 - x124*x1403 + x1371*x66 + x1375*x389 - x1377*x390 + x1384*x66 + x1388*x326 + x1391*x66 - x1395*x303 - x1400*x66 - x1443 - x1448 - x1449 - x1450
+    del x119, x120, x1371, x1372, x1373, x1375, x1377, x1384, x1386, x1387, x1388, x1391, x1393, x1394, x1395, x1400, x1402, x1403, x1443, x1448, x1449, x1450
+    x1565 = x115*x1407 + x115*x1424 + x115*x1432 - x115*x1438 + x124*x1408 + x124*x1425 + x124*x1433 - x124*x1440 + x1409*x66 + x1410*x389 - x1419*x390 + x1426*x66 + x1427*x326 + x1430*x66 - x1434*x303 - x1441*x66 + x1551 + x1552 + x1553 + x1554 + (0.25)*x85 - 0.75*x86
+    del x85, x86, x1407, x1408, x1409, x1410, x1419, x1424, x1425, x1426, x1427, x1430, x1432, x1433, x1434, x1438, x1440, x1441, x1551, x1552, x1553, x1554
+    x1566 = x115*x1446 + x115*x1459 + x115*x1465 - x115*x1473 + x124*x1444 + x124*x1456 + x124*x1466 - x124*x1470 + x1367 + x1445*x66 + x1451*x389 - x1453*x390 + x1458*x66 + x1460*x326 + x1463*x66 - x1467*x303 - x1472*x66 + x1549
+    del x326, x390, x1367, x1444, x1445, x1446, x1451, x1453, x1456, x1458, x1459, x1460, x1463, x1465, x1466, x1467, x1470, x1472, x1473, x1549
+    x1567 = x115*x1478 + x115*x1489 - x115*x1494 + x124*x1480 + x124*x1490 - x124*x1496 + x1483*x66 + x1485*x389 + x1488*x66 - x1491*x303 - x1497*x66 + x1526 + x1527 + x1528 + x1529
+    del x1478, x1480, x1483, x1485, x1488, x1489, x1490, x1491, x1494, x1496, x1497, x1526, x1527, x1528, x1529
+    x1568 = x115*x1511 + x115*x1515 - x115*x1524 + x124*x1509 + x124*x1516 - x124*x1523 + x1507*x66 + x1512*x389 + x1517*x66 - x1518*x303 - x1521*x66 + x1559 - x1560 - x1561 - x1562
+    del x1507, x1509, x1511, x1512, x1515, x1516, x1517, x1518, x1521, x1523, x1524, x1559, x1560, x1561, x1562
+    x1569 = x115*x1533 + x115*x1539 - x115*x1545 + x124*x1534 + x124*x1537 - x124*x1546 + x1475 + x1531*x66 + x1536*x389 + x1538*x66 - x1540*x303 - x1543*x66 + x1557
+    del x66, x115, x124, x303, x389, x1475, x1531, x1533, x1534, x1536, x1537, x1538, x1539, x1540, x1543, x1545, x1546, x1557
+    x1570 = -w_d
     return (
         1.0,
         1.0,
@@ -7544,132 +6038,132 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, 
         1.0,
         1.0,
         1.0,
-        x646,
-        x651,
-        x655,
+        x403,
+        x408,
+        x412,
         Jpinv_00,
         Jpinv_01,
         Jpinv_02,
-        x656,
-        x657,
-        x658,
-        x659,
+        x413,
+        x414,
+        x415,
+        x416,
         Jpinv_01,
         Jpinv_11,
         Jpinv_12,
-        x660,
-        x661,
-        x662,
-        x663,
+        x417,
+        x418,
+        x419,
+        x420,
         Jpinv_02,
         Jpinv_12,
         Jpinv_22,
-        x664,
-        K_p*R_2*x495*x779 + K_p*R_5*x495*x852 + K_p*R_8*x495*x912 - R_1*x807 - R_4*x867 - R_7*x927,
-        R_0*x807 - R_2*x743 + R_3*x867 - R_5*x835 + R_6*x927 - R_8*x895,
-        K_p*R_1*x495*x741 + K_p*R_4*x495*x834 + K_p*R_7*x495*x894 - R_0*x780 - R_3*x853 - R_6*x913,
-        x1009,
-        x1076,
-        x1133,
-        x1142,
-        x1148,
-        x1154,
-        K_p*Rd_2*x1169*x495 + K_p*Rd_5*x1190*x495 + K_p*Rd_8*x1211*x495 - Rd_1*x1175 - Rd_4*x1196 - Rd_7*x1217,
-        Rd_0*x1175 - Rd_2*x1165 + Rd_3*x1196 - Rd_5*x1186 + Rd_6*x1217 - Rd_8*x1207,
-        K_p*Rd_1*x1164*x495 + K_p*Rd_4*x1185*x495 + K_p*Rd_7*x1206*x495 - Rd_0*x1170 - Rd_3*x1191 - Rd_6*x1212,
-        x1307,
+        x421,
+        K_p*R_2*x240*x589 + K_p*R_5*x240*x645 + K_p*R_8*x240*x686 - R_1*x613 - R_4*x654 - R_7*x695,
+        R_0*x613 - R_2*x558 + R_3*x654 - R_5*x633 + R_6*x695 - R_8*x674,
+        K_p*R_1*x240*x556 + K_p*R_4*x240*x632 + K_p*R_7*x240*x673 - R_0*x590 - R_3*x646 - R_6*x687,
+        x709,
+        x721,
+        x730,
+        x739,
+        x745,
+        x751,
+        K_p*Rd_2*x240*x778 + K_p*Rd_5*x240*x814 + K_p*Rd_8*x240*x850 - Rd_1*x787 - Rd_4*x823 - Rd_7*x859,
+        Rd_0*x787 - Rd_2*x770 + Rd_3*x823 - Rd_5*x806 + Rd_6*x859 - Rd_8*x842,
+        K_p*Rd_1*x240*x769 + K_p*Rd_4*x240*x805 + K_p*Rd_7*x240*x841 - Rd_0*x779 - Rd_3*x815 - Rd_6*x851,
+        x943,
+        x980,
+        x1005,
+        x1023,
+        x1042,
+        x1061,
+        x1063,
+        x1065,
+        x1067,
+        K_p*R_2*x1077*x240 + K_p*R_5*x1083*x240 + K_p*R_8*x1089*x240 - R_1*x1080 - R_4*x1086 - R_7*x1092,
+        R_0*x1080 - R_2*x1076 + R_3*x1086 - R_5*x1082 + R_6*x1092 - R_8*x1088,
+        K_p*R_1*x1075*x240 + K_p*R_4*x1081*x240 + K_p*R_7*x1087*x240 - R_0*x1078 - R_3*x1084 - R_6*x1090,
+        x1094,
+        x1096,
+        x1098,
+        x1100,
+        x1102,
+        x1104,
+        K_p*Rd_2*x1107*x240 + K_p*Rd_5*x1113*x240 + K_p*Rd_8*x1119*x240 - Rd_1*x1110 - Rd_4*x1116 - Rd_7*x1122,
+        Rd_0*x1110 - Rd_2*x1106 + Rd_3*x1116 - Rd_5*x1112 + Rd_6*x1122 - Rd_8*x1118,
+        K_p*Rd_1*x1105*x240 + K_p*Rd_4*x1111*x240 + K_p*Rd_7*x1117*x240 - Rd_0*x1108 - Rd_3*x1114 - Rd_6*x1120,
+        x1124,
+        x1126,
+        x1128,
+        x1130,
+        x1132,
+        x1134,
+        x1136,
+        x1138,
+        x1140,
+        K_p*R_2*x1150*x240 + K_p*R_5*x1156*x240 + K_p*R_8*x1162*x240 - R_1*x1153 - R_4*x1159 - R_7*x1165,
+        R_0*x1153 - R_2*x1149 + R_3*x1159 - R_5*x1155 + R_6*x1165 - R_8*x1161,
+        K_p*R_1*x1148*x240 + K_p*R_4*x1154*x240 + K_p*R_7*x1160*x240 - R_0*x1151 - R_3*x1157 - R_6*x1163,
+        x1167,
+        x1169,
+        x1171,
+        x1173,
+        x1175,
+        x1177,
+        K_p*Rd_2*x1180*x240 + K_p*Rd_5*x1186*x240 + K_p*Rd_8*x1192*x240 - Rd_1*x1183 - Rd_4*x1189 - Rd_7*x1195,
+        Rd_0*x1183 - Rd_2*x1179 + Rd_3*x1189 - Rd_5*x1185 + Rd_6*x1195 - Rd_8*x1191,
+        K_p*Rd_1*x1178*x240 + K_p*Rd_4*x1184*x240 + K_p*Rd_7*x1190*x240 - Rd_0*x1181 - Rd_3*x1187 - Rd_6*x1193,
+        x1197,
+        x1199,
+        x1201,
+        x1203,
+        x1205,
+        x1207,
+        x1209,
+        x1211,
+        x1213,
+        -R_1*x1238 + R_2*x1237 - R_4*x1241 + R_5*x1240 - R_7*x1244 + R_8*x1243,
+        R_0*x1238 - R_2*x1236 + R_3*x1241 - R_5*x1239 + R_6*x1244 - R_8*x1242,
+        -R_0*x1237 + R_1*x1236 - R_3*x1240 + R_4*x1239 - R_6*x1243 + R_7*x1242,
+        x1257,
+        x1266,
+        x1273,
+        x1287,
+        x1299,
+        x1309,
+        -Rd_1*x1312 + Rd_2*x1311 - Rd_4*x1315 + Rd_5*x1314 - Rd_7*x1318 + Rd_8*x1317,
+        Rd_0*x1312 - Rd_2*x1310 + Rd_3*x1315 - Rd_5*x1313 + Rd_6*x1318 - Rd_8*x1316,
+        -Rd_0*x1311 + Rd_1*x1310 - Rd_3*x1314 + Rd_4*x1313 - Rd_6*x1317 + Rd_7*x1316,
+        x1319,
+        x1320,
+        x1321,
+        x1322,
+        x1323,
+        x1324,
+        x1325,
+        x1326,
+        x1327,
+        -R_1*x1333 + R_2*x1332 - R_4*x1336 + R_5*x1335 - R_7*x1339 + R_8*x1338,
+        R_0*x1333 - R_2*x1331 + R_3*x1336 - R_5*x1334 + R_6*x1339 - R_8*x1337,
+        -R_0*x1332 + R_1*x1331 - R_3*x1335 + R_4*x1334 - R_6*x1338 + R_7*x1337,
+        x1340,
         x1341,
+        x1342,
+        x1343,
+        x1344,
+        x1345,
+        -Rd_1*x1348 + Rd_2*x1347 - Rd_4*x1351 + Rd_5*x1350 - Rd_7*x1354 + Rd_8*x1353,
+        Rd_0*x1348 - Rd_2*x1346 + Rd_3*x1351 - Rd_5*x1349 + Rd_6*x1354 - Rd_8*x1352,
+        -Rd_0*x1347 + Rd_1*x1346 - Rd_3*x1350 + Rd_4*x1349 - Rd_6*x1353 + Rd_7*x1352,
+        x1355,
+        x1356,
+        x1357,
+        x1358,
+        x1359,
+        x1360,
+        x1361,
+        x1362,
         x1363,
-        x1380,
-        x1399,
-        x1418,
-        x1420,
-        x1422,
-        x1424,
-        K_p*R_2*x1434*x495 + K_p*R_5*x1440*x495 + K_p*R_8*x1446*x495 - R_1*x1437 - R_4*x1443 - R_7*x1449,
-        R_0*x1437 - R_2*x1433 + R_3*x1443 - R_5*x1439 + R_6*x1449 - R_8*x1445,
-        K_p*R_1*x1432*x495 + K_p*R_4*x1438*x495 + K_p*R_7*x1444*x495 - R_0*x1435 - R_3*x1441 - R_6*x1447,
-        x1451,
-        x1453,
-        x1455,
-        x1457,
-        x1459,
-        x1461,
-        K_p*Rd_2*x1464*x495 + K_p*Rd_5*x1470*x495 + K_p*Rd_8*x1476*x495 - Rd_1*x1467 - Rd_4*x1473 - Rd_7*x1479,
-        Rd_0*x1467 - Rd_2*x1463 + Rd_3*x1473 - Rd_5*x1469 + Rd_6*x1479 - Rd_8*x1475,
-        K_p*Rd_1*x1462*x495 + K_p*Rd_4*x1468*x495 + K_p*Rd_7*x1474*x495 - Rd_0*x1465 - Rd_3*x1471 - Rd_6*x1477,
-        x1481,
-        x1483,
-        x1485,
-        x1487,
-        x1489,
-        x1491,
-        x1493,
-        x1495,
-        x1497,
-        K_p*R_2*x1507*x495 + K_p*R_5*x1513*x495 + K_p*R_8*x1519*x495 - R_1*x1510 - R_4*x1516 - R_7*x1522,
-        R_0*x1510 - R_2*x1506 + R_3*x1516 - R_5*x1512 + R_6*x1522 - R_8*x1518,
-        K_p*R_1*x1505*x495 + K_p*R_4*x1511*x495 + K_p*R_7*x1517*x495 - R_0*x1508 - R_3*x1514 - R_6*x1520,
-        x1524,
-        x1526,
-        x1528,
-        x1530,
-        x1532,
-        x1534,
-        K_p*Rd_2*x1537*x495 + K_p*Rd_5*x1543*x495 + K_p*Rd_8*x1549*x495 - Rd_1*x1540 - Rd_4*x1546 - Rd_7*x1552,
-        Rd_0*x1540 - Rd_2*x1536 + Rd_3*x1546 - Rd_5*x1542 + Rd_6*x1552 - Rd_8*x1548,
-        K_p*Rd_1*x1535*x495 + K_p*Rd_4*x1541*x495 + K_p*Rd_7*x1547*x495 - Rd_0*x1538 - Rd_3*x1544 - Rd_6*x1550,
-        x1554,
-        x1556,
-        x1558,
-        x1560,
-        x1562,
-        x1564,
-        x1566,
-        x1568,
-        x1570,
-        -R_1*x1595 + R_2*x1594 - R_4*x1598 + R_5*x1597 - R_7*x1601 + R_8*x1600,
-        R_0*x1595 - R_2*x1593 + R_3*x1598 - R_5*x1596 + R_6*x1601 - R_8*x1599,
-        -R_0*x1594 + R_1*x1593 - R_3*x1597 + R_4*x1596 - R_6*x1600 + R_7*x1599,
-        x1614,
-        x1623,
-        x1630,
-        x1644,
-        x1656,
-        x1666,
-        -Rd_1*x1669 + Rd_2*x1668 - Rd_4*x1672 + Rd_5*x1671 - Rd_7*x1675 + Rd_8*x1674,
-        Rd_0*x1669 - Rd_2*x1667 + Rd_3*x1672 - Rd_5*x1670 + Rd_6*x1675 - Rd_8*x1673,
-        -Rd_0*x1668 + Rd_1*x1667 - Rd_3*x1671 + Rd_4*x1670 - Rd_6*x1674 + Rd_7*x1673,
-        x1676,
-        x1677,
-        x1678,
-        x1679,
-        x1680,
-        x1681,
-        x1682,
-        x1683,
-        x1684,
-        -R_1*x1690 + R_2*x1689 - R_4*x1693 + R_5*x1692 - R_7*x1696 + R_8*x1695,
-        R_0*x1690 - R_2*x1688 + R_3*x1693 - R_5*x1691 + R_6*x1696 - R_8*x1694,
-        -R_0*x1689 + R_1*x1688 - R_3*x1692 + R_4*x1691 - R_6*x1695 + R_7*x1694,
-        x1697,
-        x1698,
-        x1699,
-        x1700,
-        x1701,
-        x1702,
-        -Rd_1*x1705 + Rd_2*x1704 - Rd_4*x1708 + Rd_5*x1707 - Rd_7*x1711 + Rd_8*x1710,
-        Rd_0*x1705 - Rd_2*x1703 + Rd_3*x1708 - Rd_5*x1706 + Rd_6*x1711 - Rd_8*x1709,
-        -Rd_0*x1704 + Rd_1*x1703 - Rd_3*x1707 + Rd_4*x1706 - Rd_6*x1710 + Rd_7*x1709,
-        x1712,
-        x1713,
-        x1714,
-        x1715,
-        x1716,
-        x1717,
-        x1718,
-        x1719,
-        x1720,
         x67,
         x77,
         x84,
@@ -7682,56 +6176,56 @@ def _stage_jac_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, 
         x126,
         x127,
         1.0,
-        x1255,
-        x1329,
-        x1353,
-        x1367,
-        x1387,
-        x1407,
+        x897,
+        x968,
+        x995,
+        x1010,
+        x1030,
+        x1050,
         1.0,
-        x1266,
-        x1323,
-        x1357,
-        x1371,
-        x1389,
-        x1410,
+        x909,
+        x962,
+        x999,
+        x1014,
+        x1032,
+        x1053,
         1.0,
-        x1277,
-        x1335,
-        x1350,
-        x1374,
-        x1393,
-        x1412,
+        x921,
+        x974,
+        x992,
+        x1017,
+        x1036,
+        x1055,
         1.0,
-        x1761,
-        x1799,
-        x1831,
-        x1855,
-        x1882,
-        x1904,
-        x1367,
-        x1387,
-        x1407,
-        x1905,
-        x1907,
-        x1912,
-        x1913,
-        x1915,
-        x1920,
-        x1371,
-        x1389,
-        x1410,
-        x1921,
-        x1922,
-        x1923,
-        x1924,
-        x1925,
-        x1926,
-        x1374,
-        x1393,
-        x1412,
+        x1404,
+        x1442,
+        x1474,
+        x1498,
+        x1525,
+        x1547,
+        x1010,
+        x1030,
+        x1050,
+        x1548,
+        x1550,
+        x1555,
+        x1556,
+        x1558,
+        x1563,
+        x1014,
+        x1032,
+        x1053,
+        x1564,
+        x1565,
+        x1566,
+        x1567,
+        x1568,
+        x1569,
+        x1017,
+        x1036,
+        x1055,
         w_d,
-        x1927,
+        x1570,
     )
 
 
@@ -7798,11 +6292,10 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -7811,8 +6304,8 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -7983,557 +6476,241 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp
     del x100, x108, x111
     x132 = W2_2 + (0.5)*x128 - x130 + x131
     del x128, x130, x131
-    x133 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x134 = R_0*Rd_1
-    x135 = R_3*Rd_4
-    x136 = R_6*Rd_7
-    x137 = x134 + x135 + x136
-    x138 = R_0*Rd_2
-    x139 = R_3*Rd_5
-    x140 = R_6*Rd_8
-    x141 = x138 + x139 + x140
-    x142 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x143 = R_1*Rd_0
-    x144 = R_4*Rd_3
-    x145 = R_7*Rd_6
-    x146 = x143 + x144 + x145
-    x147 = Omega_1*x142 - Omega_2*x146
-    x148 = R_2*Rd_1
-    x149 = R_5*Rd_4
-    x150 = R_8*Rd_7
-    x151 = x148 + x149 + x150
-    x152 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x153 = Omega_1*x151 - Omega_2*x152
-    x154 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x155 = R_1*Rd_2
-    x156 = R_4*Rd_5
-    x157 = R_7*Rd_8
-    x158 = x155 + x156 + x157
-    x159 = Omega_1*x154 - Omega_2*x158
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x160 = W0_0*x147 + W0_1*x153 + W0_2*x159 - i_Omega_d_dot_0*x133 - i_Omega_d_dot_1*x137 - i_Omega_d_dot_2*x141
-    x161 = -Omega_0*x142 + Omega_2*x133
-    x162 = -Omega_0*x151 + Omega_2*x137
-    x163 = -Omega_0*x154 + Omega_2*x141
-    x164 = W0_0*x161 + W0_1*x162 + W0_2*x163 - i_Omega_d_dot_0*x146 - i_Omega_d_dot_1*x152 - i_Omega_d_dot_2*x158
-    x165 = Omega_0*x146 - Omega_1*x133
-    x166 = Omega_0*x152 - Omega_1*x137
-    x167 = Omega_0*x158 - Omega_1*x141
-    x168 = W0_0*x165 + W0_1*x166 + W0_2*x167 - i_Omega_d_dot_0*x142 - i_Omega_d_dot_1*x151 - i_Omega_d_dot_2*x154
-    x169 = -Omega_0
-    x170 = W0_0*x133 + W0_1*x137 + W0_2*x141
-    x171 = -x169 - x170
-    del x169
-    x172 = -0.5*x148 - 0.5*x149 - 0.5*x150 + (0.5)*x155 + (0.5)*x156 + (0.5)*x157
-    del x148, x149, x150, x155, x156, x157
-    x173 = -Omega_1
-    x174 = W0_0*x146 + W0_1*x152 + W0_2*x158
-    x175 = -x173 - x174
-    del x173
-    x176 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x138 - 0.5*x139 - 0.5*x140
-    del x138, x139, x140
-    x177 = -Omega_2
-    x178 = W0_0*x142 + W0_1*x151 + W0_2*x154
-    x179 = -x177 - x178
-    del x177
-    x180 = (0.5)*x134 + (0.5)*x135 + (0.5)*x136 - 0.5*x143 - 0.5*x144 - 0.5*x145
-    del x134, x135, x136, x143, x144, x145
-    x181 = -x133
-    del x133
-    x182 = -x146
-    del x146
-    x183 = J_01*x182
-    x184 = -x142
-    del x142
-    x185 = -J_00*x181 - J_02*x184 - x183
-    del x183
-    x186 = -x137
-    del x137
-    x187 = -x152
-    del x152
-    x188 = J_01*x187
-    x189 = -x151
+    x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x133
+    x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x134
+    x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x135
+    x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x139 = Omega_0 - i_Omega_d_body_0
+    x140 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x141 = Omega_1 - i_Omega_d_body_1
+    x142 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x143 = Omega_2 - i_Omega_d_body_2
+    x144 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x145 = (0.5)*k_R
+    x146 = J_02*i_Omega_d_body_1
+    x147 = J_01*i_Omega_d_body_2
+    x148 = J_01*Omega_2
+    x149 = J_02*Omega_1
+    x150 = -x149
+    x151 = x148 + x150
+    x152 = -k_Omega - x146 + x147 - x151
     del x151
-    x190 = -J_00*x186 - J_02*x189 - x188
-    del x188
-    x191 = -x141
-    del x141
-    x192 = -x158
-    del x158
-    x193 = J_01*x192
-    x194 = -x154
-    del x154
-    x195 = -J_00*x191 - J_02*x194 - x193
-    del x193
-    x196 = Omega_0*R_1 - Omega_1*R_0
-    x197 = -x196
-    x198 = (0.5)*k_R
-    x199 = Rd_1*x198
-    x200 = Rd_0*W0_0
-    x201 = Rd_1*W0_1
-    x202 = Rd_2*W0_2
-    x203 = Omega_1*x200 + Omega_1*x201 + Omega_1*x202
-    x204 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x205 = J_02*x204
-    x206 = Omega_0*x200 + Omega_0*x201 + Omega_0*x202
-    x207 = -x206
-    x208 = -J_00*x203 - J_01*x207 + x199 - x205
-    x209 = Omega_0*R_2 - Omega_2*R_0
-    x210 = Rd_2*x198
-    x211 = J_01*x204
-    x212 = Omega_2*x200 + Omega_2*x201 + Omega_2*x202
-    x213 = -x212
-    x214 = -J_00*x213 - J_02*x206 - x210 - x211
-    x215 = Omega_0*R_4 - Omega_1*R_3
-    x216 = -x215
-    x217 = Rd_4*x198
-    x218 = Rd_3*W0_0
-    x219 = Rd_4*W0_1
-    x220 = Rd_5*W0_2
-    x221 = Omega_1*x218 + Omega_1*x219 + Omega_1*x220
-    x222 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x223 = J_02*x222
-    x224 = Omega_0*x218 + Omega_0*x219 + Omega_0*x220
-    x225 = -x224
-    x226 = -J_00*x221 - J_01*x225 + x217 - x223
-    x227 = Omega_0*R_5 - Omega_2*R_3
-    x228 = Rd_5*x198
-    x229 = J_01*x222
-    x230 = Omega_2*x218 + Omega_2*x219 + Omega_2*x220
-    x231 = -x230
-    x232 = -J_00*x231 - J_02*x224 - x228 - x229
-    x233 = Omega_0*R_7 - Omega_1*R_6
-    x234 = -x233
-    x235 = Rd_7*x198
-    x236 = Rd_6*W0_0
-    x237 = Rd_7*W0_1
-    x238 = Rd_8*W0_2
-    x239 = Omega_1*x236 + Omega_1*x237 + Omega_1*x238
-    x240 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x241 = J_02*x240
-    x242 = Omega_0*x236 + Omega_0*x237 + Omega_0*x238
-    x243 = -x242
-    x244 = -J_00*x239 - J_01*x243 + x235 - x241
-    x245 = Omega_0*R_8 - Omega_2*R_6
-    x246 = Rd_8*x198
-    x247 = J_01*x240
-    x248 = Omega_2*x236 + Omega_2*x237 + Omega_2*x238
-    x249 = -x248
-    x250 = -J_00*x249 - J_02*x242 - x246 - x247
-    x251 = Rd_1*W0_2 - Rd_2*W0_1
-    x252 = Omega_1*R_2 - Omega_2*R_1
-    x253 = -R_0*i_Omega_d_dot_0 + W0_0*x252
-    x254 = -x209
-    x255 = -R_1*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -R_2*i_Omega_d_dot_0 + W0_0*x196
-    x257 = -J_00*x253 - J_01*x255 - J_02*x256 + R_0*W0_0*k_Omega
-    x258 = Rd_4*W0_2 - Rd_5*W0_1
-    x259 = Omega_1*R_5 - Omega_2*R_4
-    x260 = -R_3*i_Omega_d_dot_0 + W0_0*x259
-    x261 = -x227
-    x262 = -R_4*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -R_5*i_Omega_d_dot_0 + W0_0*x215
-    x264 = -J_00*x260 - J_01*x262 - J_02*x263 + R_3*W0_0*k_Omega
-    x265 = Rd_7*W0_2 - Rd_8*W0_1
-    x266 = Omega_1*R_8 - Omega_2*R_7
-    x267 = -R_6*i_Omega_d_dot_0 + W0_0*x266
-    x268 = -x245
-    x269 = -R_7*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -R_8*i_Omega_d_dot_0 + W0_0*x233
-    x271 = -J_00*x267 - J_01*x269 - J_02*x270 + R_6*W0_0*k_Omega
-    x272 = Rd_0*W0_1 - Rd_1*W0_0
-    x273 = R_1*x198
-    x274 = -R_0*i_Omega_d_dot_2 + W0_2*x252
-    x275 = -R_1*i_Omega_d_dot_2 + W0_2*x254
-    x276 = -R_2*i_Omega_d_dot_2 + W0_2*x196
-    x277 = -J_00*x274 - J_01*x275 - J_02*x276 + R_0*W0_2*k_Omega - x273
-    x278 = -Rd_0*W0_2 + Rd_2*W0_0
-    x279 = R_2*x198
-    x280 = -R_0*i_Omega_d_dot_1 + W0_1*x252
-    x281 = -R_1*i_Omega_d_dot_1 + W0_1*x254
-    del x254
-    x282 = -R_2*i_Omega_d_dot_1 + W0_1*x196
-    del x196
-    x283 = -J_00*x280 - J_01*x281 - J_02*x282 + R_0*W0_1*k_Omega + x279
-    x284 = Rd_3*W0_1 - Rd_4*W0_0
-    x285 = R_4*x198
-    x286 = -R_3*i_Omega_d_dot_2 + W0_2*x259
-    x287 = -R_4*i_Omega_d_dot_2 + W0_2*x261
-    x288 = -R_5*i_Omega_d_dot_2 + W0_2*x215
-    x289 = -J_00*x286 - J_01*x287 - J_02*x288 + R_3*W0_2*k_Omega - x285
-    x290 = -Rd_3*W0_2 + Rd_5*W0_0
-    x291 = R_5*x198
-    x292 = -R_3*i_Omega_d_dot_1 + W0_1*x259
-    x293 = -R_4*i_Omega_d_dot_1 + W0_1*x261
-    del x261
-    x294 = -R_5*i_Omega_d_dot_1 + W0_1*x215
-    del x215
-    x295 = -J_00*x292 - J_01*x293 - J_02*x294 + R_3*W0_1*k_Omega + x291
-    x296 = Rd_6*W0_1 - Rd_7*W0_0
-    x297 = R_7*x198
-    x298 = -R_6*i_Omega_d_dot_2 + W0_2*x266
-    x299 = -R_7*i_Omega_d_dot_2 + W0_2*x268
-    x300 = -R_8*i_Omega_d_dot_2 + W0_2*x233
-    x301 = -J_00*x298 - J_01*x299 - J_02*x300 + R_6*W0_2*k_Omega - x297
-    x302 = -Rd_6*W0_2 + Rd_8*W0_0
-    x303 = R_8*x198
-    x304 = -R_6*i_Omega_d_dot_1 + W0_1*x266
-    x305 = -R_7*i_Omega_d_dot_1 + W0_1*x268
-    del x268
-    x306 = -R_8*i_Omega_d_dot_1 + W0_1*x233
-    del x233
-    x307 = -J_00*x304 - J_01*x305 - J_02*x306 + R_6*W0_1*k_Omega + x303
-    x308 = -x252
-    del x252
-    x309 = x200 + x201 + x202
-    del x200, x201, x202
-    x310 = -x309
-    del x309
-    x311 = k_Omega*x310
-    del x310
-    x312 = -x203
-    x313 = -J_00*x204 - J_01*x212 - J_02*x312 - x311
-    x314 = -x259
-    del x259
-    x315 = x218 + x219 + x220
-    del x218, x219, x220
-    x316 = -x315
-    del x315
-    x317 = k_Omega*x316
-    del x316
-    x318 = -x221
-    x319 = -J_00*x222 - J_01*x230 - J_02*x318 - x317
-    x320 = -x266
-    del x266
-    x321 = x236 + x237 + x238
-    del x236, x237, x238
-    x322 = -x321
-    del x321
-    x323 = k_Omega*x322
-    del x322
-    x324 = -x239
-    x325 = -J_00*x240 - J_01*x248 - J_02*x324 - x323
-    x326 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x327 = J_01*Omega_2
-    x328 = J_02*Omega_1
-    x329 = x327 - x328
-    x330 = -J_01*x326 - J_02*x174 - k_Omega - x329
-    del x329
-    x331 = k_Omega*x181
-    x332 = J_00*x147
-    x333 = J_01*x161
-    x334 = J_02*x165
-    x335 = x331 + x332 + x333 + x334
-    del x331, x332, x333, x334
-    x336 = k_Omega*x186
-    x337 = J_00*x153
-    x338 = J_01*x162
-    x339 = J_02*x166
-    x340 = x336 + x337 + x338 + x339
-    del x336, x337, x338, x339
-    x341 = k_Omega*x191
-    x342 = J_00*x159
-    x343 = J_01*x163
-    x344 = J_02*x167
-    x345 = x341 + x342 + x343 + x344
-    del x341, x342, x343, x344
-    x346 = J_11*Omega_2
-    x347 = 2.0*x6
-    del x6
-    x348 = W0_0*x181 + W0_1*x186 + W0_2*x191
-    x349 = -J_00*x178 - J_02*x348 - x346 + x347 + x5 + x7
-    del x7, x346, x347
-    x350 = W0_0*x182 + W0_1*x187 + W0_2*x192
-    x351 = J_22*Omega_1
-    x352 = x0 + x1 + 2.0*x2 - x351
-    del x351
-    x353 = -J_00*x350 - J_01*x170 - x352
-    del x352
-    x354 = J_12*x184
-    x355 = -J_01*x181 - J_11*x182 - x354
-    del x354
-    x356 = J_12*x189
-    x357 = -J_01*x186 - J_11*x187 - x356
-    del x356
-    x358 = J_12*x194
-    x359 = -J_01*x191 - J_11*x192 - x358
-    del x358
-    x360 = Rd_0*x198
-    x361 = J_12*x204
-    x362 = -J_01*x203 - J_11*x207 - x360 - x361
-    x363 = Rd_3*x198
-    x364 = J_12*x222
-    x365 = -J_01*x221 - J_11*x225 - x363 - x364
-    x366 = Rd_6*x198
-    x367 = J_12*x240
-    x368 = -J_01*x239 - J_11*x243 - x366 - x367
-    x369 = -J_11*x212 - J_12*x312 + x210 - x211
-    del x210, x211
-    x370 = -J_11*x230 - J_12*x318 + x228 - x229
-    del x228, x229
-    x371 = -J_11*x248 - J_12*x324 + x246 - x247
-    del x246, x247
-    x372 = -J_01*x280 - J_11*x281 - J_12*x282 + R_1*W0_1*k_Omega
-    x373 = -J_01*x292 - J_11*x293 - J_12*x294 + R_4*W0_1*k_Omega
-    x374 = -J_01*x304 - J_11*x305 - J_12*x306 + R_7*W0_1*k_Omega
-    x375 = R_0*x198
-    x376 = -J_01*x274 - J_11*x275 - J_12*x276 + R_1*W0_2*k_Omega + x375
-    x377 = -J_01*x253 - J_11*x255 - J_12*x256 + R_1*W0_0*k_Omega - x279
-    del x279
-    x378 = R_3*x198
-    x379 = -J_01*x286 - J_11*x287 - J_12*x288 + R_4*W0_2*k_Omega + x378
-    x380 = -J_01*x260 - J_11*x262 - J_12*x263 + R_4*W0_0*k_Omega - x291
-    del x291
-    x381 = R_6*x198
-    del x198
-    x382 = -J_01*x298 - J_11*x299 - J_12*x300 + R_7*W0_2*k_Omega + x381
-    x383 = -J_01*x267 - J_11*x269 - J_12*x270 + R_7*W0_0*k_Omega - x303
-    del x303
-    x384 = -J_01*x213 - J_11*x204 - J_12*x206 - x311
-    x385 = -J_01*x231 - J_11*x222 - J_12*x224 - x317
-    x386 = -J_01*x249 - J_11*x240 - J_12*x242 - x323
-    x387 = J_12*Omega_0
-    x388 = -J_01*x178 - J_12*x348 - k_Omega + x327 - x387
-    del x327
-    x389 = k_Omega*x182
-    x390 = J_01*x147
-    x391 = J_11*x161
-    x392 = J_12*x165
-    x393 = x389 + x390 + x391 + x392
-    del x389, x390, x391, x392
-    x394 = k_Omega*x187
-    x395 = J_01*x153
-    x396 = J_11*x162
-    x397 = J_12*x166
-    x398 = x394 + x395 + x396 + x397
-    del x394, x395, x396, x397
-    x399 = k_Omega*x192
-    x400 = J_01*x159
-    x401 = J_11*x163
-    x402 = J_12*x167
-    x403 = x399 + x400 + x401 + x402
-    del x399, x400, x401, x402
-    x404 = J_22*Omega_0
-    x405 = x12 + x13 + 2.0*x14 - x404
-    del x13, x14, x404
-    x406 = -J_01*x350 - J_11*x170 + x405
-    del x405
-    x407 = J_00*Omega_2
-    x408 = -x407 + 2.0*x5 + x8
-    del x5, x8, x407
-    x409 = -J_11*x326 - J_12*x174 - x408
-    del x408
-    x410 = J_02*x181
-    del x181
-    x411 = -J_12*x182 - J_22*x184 - x410
-    del x182, x410
-    x412 = J_02*x186
-    del x186
-    x413 = -J_12*x187 - J_22*x189 - x412
-    del x187, x412
-    x414 = J_02*x191
-    del x191
-    x415 = -J_12*x192 - J_22*x194 - x414
-    del x192, x414
-    x416 = -J_02*x213 - J_22*x206 + x360 - x361
-    del x206, x213, x360, x361
-    x417 = -J_02*x231 - J_22*x224 + x363 - x364
-    del x224, x231, x363, x364
-    x418 = -J_02*x249 - J_22*x242 + x366 - x367
-    del x242, x249, x366, x367
-    x419 = -J_12*x212 - J_22*x312 - x199 - x205
-    del x199, x205, x212, x312
-    x420 = -J_12*x230 - J_22*x318 - x217 - x223
-    del x217, x223, x230, x318
-    x421 = -J_12*x248 - J_22*x324 - x235 - x241
-    del x235, x241, x248, x324
-    x422 = -J_02*x274 - J_12*x275 - J_22*x276 + R_2*W0_2*k_Omega
-    del x274, x275, x276
-    x423 = -J_02*x286 - J_12*x287 - J_22*x288 + R_5*W0_2*k_Omega
-    del x286, x287, x288
-    x424 = -J_02*x298 - J_12*x299 - J_22*x300 + R_8*W0_2*k_Omega
-    del x298, x299, x300
-    x425 = -J_02*x280 - J_12*x281 - J_22*x282 + R_2*W0_1*k_Omega - x375
-    del x280, x281, x282, x375
-    x426 = -J_02*x253 - J_12*x255 - J_22*x256 + R_2*W0_0*k_Omega + x273
-    del x253, x255, x256, x273
-    x427 = -J_02*x292 - J_12*x293 - J_22*x294 + R_5*W0_1*k_Omega - x378
-    del x292, x293, x294, x378
-    x428 = -J_02*x260 - J_12*x262 - J_22*x263 + R_5*W0_0*k_Omega + x285
-    del x260, x262, x263, x285
-    x429 = -J_02*x304 - J_12*x305 - J_22*x306 + R_8*W0_1*k_Omega - x381
-    del x304, x305, x306, x381
-    x430 = -J_02*x267 - J_12*x269 - J_22*x270 + R_8*W0_0*k_Omega + x297
-    del x267, x269, x270, x297
-    x431 = -J_02*x203 - J_12*x207 - J_22*x204 - x311
-    del x203, x204, x207, x311
-    x432 = -J_02*x221 - J_12*x225 - J_22*x222 - x317
-    del x221, x222, x225, x317
-    x433 = -J_02*x239 - J_12*x243 - J_22*x240 - x323
-    del x239, x240, x243, x323
-    x434 = -x387
-    del x387
-    x435 = x328 + x434
-    del x328, x434
-    x436 = -J_02*x350 - J_12*x170 - k_Omega - x435
-    del x170, x350, x435
-    x437 = k_Omega*x184
-    del x184
-    x438 = J_02*x147
-    del x147
-    x439 = J_12*x161
-    del x161
-    x440 = J_22*x165
-    del x165
-    x441 = x437 + x438 + x439 + x440
-    del x437, x438, x439, x440
-    x442 = k_Omega*x189
-    del x189
-    x443 = J_02*x153
-    del x153
-    x444 = J_12*x162
-    del x162
-    x445 = J_22*x166
-    del x166
-    x446 = x442 + x443 + x444 + x445
-    del x442, x443, x444, x445
-    x447 = k_Omega*x194
-    del x194
-    x448 = J_02*x159
-    del x159
-    x449 = J_12*x163
-    del x163
-    x450 = J_22*x167
-    del x167
-    x451 = x447 + x448 + x449 + x450
-    del x447, x448, x449, x450
-    x452 = J_00*Omega_1
-    x453 = 2.0*x0
-    del x0
-    x454 = -J_12*x326 - J_22*x174 + x1 + x2 - x452 + x453
-    del x1, x2, x174, x326, x452, x453
-    x455 = J_11*Omega_0
-    x456 = 2.0*x12 + x15 - x455
-    del x12, x15, x455
-    x457 = -J_02*x178 - J_22*x348 - x456
-    del x178, x348, x456
-    x458 = (1.0/(K))
-    x459 = -tau_0
-    i_tau_d_0 = -J_00*x160 - J_01*x164 - J_02*x168 - k_Omega*x171 - k_R*x172 - x10
-    del x10
-    x460 = -i_tau_d_0 - x459
-    x461 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84, x113
     i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123
     del x116, x117, x118, x123
     i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132
     del x47, x49, x51, x125, x126, x127, x132
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x185 + i_Omega_d_ddot_1*x190 + i_Omega_d_ddot_2*x195 - i_Omega_d_dot_0*x335 - i_Omega_d_dot_1*x340 - i_Omega_d_dot_2*x345 + i_Omega_dot_0*x330 + i_Omega_dot_1*x349 + i_Omega_dot_2*x353 + x197*x208 + x209*x214 + x216*x226 + x227*x232 + x234*x244 + x245*x250 + x251*x257 + x258*x264 + x265*x271 + x272*x277 + x278*x283 + x284*x289 + x290*x295 + x296*x301 + x302*x307 + x308*x313 + x314*x319 + x320*x325
-    del x185, x190, x195, x208, x214, x226, x232, x244, x250, x257, x264, x271, x277, x283, x289, x295, x301, x307, x313, x319, x325, x330, x335, x340, x345, x349, x353
-    x462 = C*i_tau_d_dot_0 + tau_0 - x460*x461
-    x463 = x458*x462
-    x464 = (1.0/(K*K))
-    x465 = -tau_1
-    i_tau_d_1 = -J_01*x160 - J_11*x164 - J_12*x168 - k_Omega*x175 - k_R*x176 - x17
+    x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x156 = J_11*Omega_2
+    x157 = -x156 + x5 + 2.0*x6 + x7
+    del x7
+    x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157
+    del x157
+    x159 = -J_22*Omega_1
+    x160 = x0 + 2.0*x1 + x159 + x2
+    del x2
+    x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160
+    del x160
+    x162 = J_00*Omega_1
+    x163 = x0 - x162
+    x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135
+    del x135, i_Q_dot_8
+    x165 = J_00*Omega_2
+    x166 = x165 - x5
+    x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134
+    del x134, i_Q_dot_4
+    x168 = k_Omega - x148
+    x169 = x149 + x168
+    x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133
+    del x133, i_Q_dot_0
+    x171 = J_12*Omega_0
+    x172 = J_12*i_Omega_d_body_0
+    x173 = -x147 - x168 - x171 + x172
+    del x147, x168
+    x174 = -J_22*Omega_0
+    x175 = x12 + 2.0*x13 + x14 + x174
+    del x14
+    x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175
+    del x175
+    x177 = -x165 + 2.0*x5 + x8
+    del x5, x8, x165
+    x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177
+    del x177
+    x179 = -J_11*Omega_0
+    x180 = -x12 - x179
+    x181 = -x156 + x6
+    del x6, x156
+    x182 = -x171
+    x183 = x148 + x182
+    del x148
+    x184 = k_Omega + x183
+    del x183
+    x185 = x149 + x182
+    del x149, x182
+    x186 = -k_Omega + x146 - x172 - x185
+    del x146, x172, x185
+    x187 = 2.0*x0 - x162 + x3
+    del x0, x3, x162
+    x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187
+    del i_Omega_d_body_1, x187
+    x189 = 2.0*x12 + x15 + x179
+    del x12, x15, x179
+    x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189
+    del i_Omega_d_body_2, i_Omega_d_body_0, x189
+    x191 = x13 + x174
+    del x13, x174
+    x192 = -x1 - x159
+    del x1, x159
+    x193 = k_Omega + x150 + x171
+    del x150, x171
+    x194 = (1.0/(K))
+    x195 = -tau_0
+    i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10
+    del x10
+    x196 = -i_tau_d_0 - x195
+    x197 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170
+    del x152, i_Q_dot_5, i_Q_dot_7, x158, x161, x163, x166, x169
+    x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197
+    x199 = x194*x198
+    x200 = (1.0/(K*K))
+    x201 = -tau_1
+    i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17
     del x17
-    x466 = -i_tau_d_1 - x465
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x355 + i_Omega_d_ddot_1*x357 + i_Omega_d_ddot_2*x359 - i_Omega_d_dot_0*x393 - i_Omega_d_dot_1*x398 - i_Omega_d_dot_2*x403 + i_Omega_dot_0*x409 + i_Omega_dot_1*x388 + i_Omega_dot_2*x406 + x197*x362 + x209*x384 + x216*x365 + x227*x385 + x234*x368 + x245*x386 + x251*x377 + x258*x380 + x265*x383 + x272*x376 + x278*x372 + x284*x379 + x290*x373 + x296*x382 + x302*x374 + x308*x369 + x314*x370 + x320*x371
-    del x355, x357, x359, x362, x365, x368, x369, x370, x371, x372, x373, x374, x376, x377, x379, x380, x382, x383, x384, x385, x386, x388, x393, x398, x403, x406, x409
-    x467 = C*i_tau_d_dot_1 + tau_1 - x461*x466
-    x468 = -tau_2
-    i_tau_d_2 = -J_02*x160 - J_12*x164 - J_22*x168 - k_Omega*x179 - k_R*x180 - x19
-    del x19, x160, x164, x168
-    x469 = -i_tau_d_2 - x468
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x411 + i_Omega_d_ddot_1*x413 + i_Omega_d_ddot_2*x415 - i_Omega_d_dot_0*x441 - i_Omega_d_dot_1*x446 - i_Omega_d_dot_2*x451 + i_Omega_dot_0*x454 + i_Omega_dot_1*x457 + i_Omega_dot_2*x436 + x197*x431 + x209*x416 + x216*x432 + x227*x417 + x234*x433 + x245*x418 + x251*x426 + x258*x428 + x265*x430 + x272*x422 + x278*x425 + x284*x423 + x290*x427 + x296*x424 + x302*x429 + x308*x419 + x314*x420 + x320*x421
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x197, x209, x216, x227, x234, x245, x251, x258, x265, x272, x278, x284, x290, x296, x302, x308, x314, x320, x411, x413, x415, x416, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x436, x441, x446, x451, x454, x457, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x470 = C*i_tau_d_dot_2 + tau_2 - x461*x469
-    del x461
-    x471 = (x462*x462)*x464 + x464*(x467*x467) + x464*(x470*x470)
-    del x462, x464
-    x472 = numpy.sqrt(x471)
-    del x471
-    x473 = numpy.greater_equal(M_max, x472)
-    x474 = M_max*numpy.select([x473,True], [(1.0/(M_max)),(1.0/(x472))], default=numpy.nan)
-    del x472, x473
-    x475 = x458*x467
-    del x467
-    x476 = x458*x470
-    del x458, x470
-    x495 = (1.0/(C_p))
-    i_M_0 = x463*x474
-    x496 = K_p*i_M_0 + x459
-    del x459
-    i_M_1 = x474*x475
-    x498 = K_p*i_M_1 + x465
-    del x465
-    i_M_2 = x474*x476
-    del x474
-    x500 = K_p*i_M_2 + x468
-    del x468
-    x502 = Jinv_02*tau_0
-    x503 = Jinv_12*tau_1
-    x504 = Jinv_22*tau_2
-    x505 = x502 + x503 + x504
-    del x502, x503, x504
-    x506 = Jinv_01*tau_0
-    x507 = Jinv_11*tau_1
-    x508 = Jinv_12*tau_2
-    x509 = x506 + x507 + x508
-    del x506, x507, x508
-    x510 = Jinv_00*tau_0
-    x511 = Jinv_01*tau_1
-    x512 = Jinv_02*tau_2
-    x513 = x510 + x511 + x512
-    del x510, x511, x512
-    x514 = J_02*x513
-    x515 = J_12*x509
-    x516 = J_22*x505
-    x517 = x515 + x516
-    del x515, x516
-    x518 = x514 + x517
-    del x514, x517
-    x519 = J_01*x513
-    x520 = J_11*x509
-    x521 = J_12*x505
-    x522 = x520 + x521
-    del x520, x521
-    x523 = x519 + x522
-    del x519, x522
-    x524 = -Omega_1*x518 + Omega_2*x523 + x4*x505 - x509*x9
-    x525 = J_01*x509
-    x526 = J_00*x513
-    x527 = J_02*x505
-    x528 = x526 + x527
-    del x526, x527
-    x529 = x525 + x528
-    del x525, x528
-    x530 = Omega_0*x518 - Omega_2*x529 - x16*x505 + x513*x9
-    del x9, x518
-    x531 = -Omega_0*x523 + Omega_1*x529 + x16*x509 - x4*x513
-    del x4, x16, x523, x529
-    x532 = Jinv_00*x495*x496 + Jinv_01*x495*x498 + Jinv_02*x495*x500 + (0.5)*Omega_1*x505 - 0.5*Omega_2*x509 - x524*x57 - x530*x62 - x531*x66
+    x202 = -i_tau_d_1 - x201
+    i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181
+    del i_Q_dot_2, i_Q_dot_6, x173, x176, x178, x180, x181, x184
+    x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202
+    x204 = -tau_2
+    i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19
+    del x19, x136, x137, x138
+    x205 = -i_tau_d_2 - x204
+    i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192
+    del x145, i_Q_dot_1, x153, i_Q_dot_3, x154, x155, x164, x167, x170, x186, x188, x190, x191, x192, x193, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205
+    del x197
+    x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206)
+    del x198, x200
+    x208 = numpy.sqrt(x207)
+    del x207
+    x209 = numpy.greater_equal(M_max, x208)
+    x210 = M_max*numpy.select([x209,True], [(1.0/(M_max)),(1.0/(x208))], default=numpy.nan)
+    del x208, x209
+    x211 = x194*x203
+    del x203
+    x212 = x194*x206
+    del x194, x206
+    x240 = (1.0/(C_p))
+    i_M_0 = x199*x210
+    x241 = K_p*i_M_0 + x195
+    del x195
+    i_M_1 = x210*x211
+    x243 = K_p*i_M_1 + x201
+    del x201
+    i_M_2 = x210*x212
+    del x210
+    x245 = K_p*i_M_2 + x204
+    del x204
+    x247 = Jinv_02*tau_0
+    x248 = Jinv_12*tau_1
+    x249 = Jinv_22*tau_2
+    x250 = x247 + x248 + x249
+    del x247, x248, x249
+    x251 = Jinv_01*tau_0
+    x252 = Jinv_11*tau_1
+    x253 = Jinv_12*tau_2
+    x254 = x251 + x252 + x253
+    del x251, x252, x253
+    x255 = Jinv_00*tau_0
+    x256 = Jinv_01*tau_1
+    x257 = Jinv_02*tau_2
+    x258 = x255 + x256 + x257
+    del x255, x256, x257
+    x259 = J_02*x258
+    x260 = J_12*x254
+    x261 = J_22*x250
+    x262 = x260 + x261
+    del x260, x261
+    x263 = x259 + x262
+    del x259, x262
+    x264 = J_01*x258
+    x265 = J_11*x254
+    x266 = J_12*x250
+    x267 = x265 + x266
+    del x265, x266
+    x268 = x264 + x267
+    del x264, x267
+    x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9
+    x270 = J_01*x254
+    x271 = J_00*x258
+    x272 = J_02*x250
+    x273 = x271 + x272
+    del x271, x272
+    x274 = x270 + x273
+    del x270, x273
+    x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9
+    del x9, x263
+    x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4
+    del x4, x16, x268, x274
+    x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (0.5)*Omega_1*x250 - 0.5*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66
     del x57
-    x533 = Jinv_01*x495*x496 + Jinv_11*x495*x498 + Jinv_12*x495*x500 - 0.5*Omega_0*x505 + (0.5)*Omega_2*x513 - x114*x530 - x115*x531 - x524*x62
-    del x62, x114, x505
-    x534 = Jinv_02*x495*x496 + Jinv_12*x495*x498 + Jinv_22*x495*x500 + (0.5)*Omega_0*x509 - 0.5*Omega_1*x513 - x115*x530 - x124*x531 - x524*x66
-    del x66, x115, x124, x495, x496, x498, x500, x509, x513, x524, x530, x531
+    x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 0.5*Omega_0*x250 + (0.5)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62
+    del x62, x114, x250
+    x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (0.5)*Omega_0*x254 - 0.5*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66
+    del x66, x115, x124, x240, x241, x243, x245, x254, x258, x269, x275, x276
     return (
-        x172,
-        x176,
-        x180,
-        x171,
-        x175,
-        x179,
-        x460,
-        x466,
-        x469,
+        x140,
+        x142,
+        x144,
+        x139,
+        x141,
+        x143,
+        x196,
+        x202,
+        x205,
         i_tau_d_0,
         i_tau_d_1,
         i_tau_d_2,
@@ -8543,12 +6720,12 @@ def _outputs_core(y, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp
         i_M_0,
         i_M_1,
         i_M_2,
-        x463,
-        x475,
-        x476,
-        x532,
-        x533,
-        x534,
+        x199,
+        x211,
+        x212,
+        x277,
+        x278,
+        x279,
     )
 
 

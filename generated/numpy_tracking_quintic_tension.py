@@ -139,11 +139,10 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -152,8 +151,8 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -317,992 +316,694 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x133 = x101*x66 + x109*x117 + x113*x126
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x127, x128, x129
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463, x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x479 = (1.0/(C))
-    i_M_0 = x465*x476
-    del x465
-    x480 = K*i_M_0 + x461
-    del x461
-    x481 = x479*x480
-    i_M_1 = x476*x477
-    del x477
-    x482 = K*i_M_1 + x467
-    del x467
-    x483 = x479*x482
-    i_M_2 = x476*x478
-    del x476, x478
-    x484 = K*i_M_2 + x470
-    del x470
-    x485 = x479*x484
-    x486 = Jinv_02*tau_0
-    x487 = Jinv_12*tau_1
-    x488 = Jinv_22*tau_2
-    x489 = x486 + x487 + x488
-    del x486, x487, x488
-    x490 = Jinv_01*tau_0
-    x491 = Jinv_11*tau_1
-    x492 = Jinv_12*tau_2
-    x493 = x490 + x491 + x492
-    del x490, x491, x492
-    x494 = Jinv_00*tau_0
-    x495 = Jinv_01*tau_1
-    x496 = Jinv_02*tau_2
-    x497 = x494 + x495 + x496
-    del x494, x495, x496
-    x498 = J_02*x497
-    x499 = J_12*x493
-    x500 = J_22*x489
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199, x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x215 = -Omega_1*R_2 + Omega_2*R_1
+    x216 = Omega_0*R_2 - Omega_2*R_0
+    x217 = -Omega_0*R_1 + Omega_1*R_0
+    x218 = -Omega_1*R_5 + Omega_2*R_4
+    x219 = Omega_0*R_5 - Omega_2*R_3
+    x220 = -Omega_0*R_4 + Omega_1*R_3
+    x221 = -Omega_1*R_8 + Omega_2*R_7
+    x222 = Omega_0*R_8 - Omega_2*R_6
+    x223 = -Omega_0*R_7 + Omega_1*R_6
+    x224 = (1.0/(C))
+    i_M_0 = x201*x212
+    del x201
+    x225 = K*i_M_0 + x197
+    del x197
+    x226 = x224*x225
+    i_M_1 = x212*x213
+    del x213
+    x227 = K*i_M_1 + x203
+    del x203
+    x228 = x224*x227
+    i_M_2 = x212*x214
+    del x212, x214
+    x229 = K*i_M_2 + x206
+    del x206
+    x230 = x224*x229
+    x231 = Jinv_02*tau_0
+    x232 = Jinv_12*tau_1
+    x233 = Jinv_22*tau_2
+    x234 = x231 + x232 + x233
+    del x231, x232, x233
+    x235 = Jinv_01*tau_0
+    x236 = Jinv_11*tau_1
+    x237 = Jinv_12*tau_2
+    x238 = x235 + x236 + x237
+    del x235, x236, x237
+    x239 = Jinv_00*tau_0
+    x240 = Jinv_01*tau_1
+    x241 = Jinv_02*tau_2
+    x242 = x239 + x240 + x241
+    del x239, x240, x241
+    x243 = J_02*x242
+    x244 = J_12*x238
+    x245 = J_22*x234
+    x246 = x244 + x245
+    del x244, x245
+    x247 = x243 + x246
+    del x243, x246
+    x248 = J_01*x242
+    x249 = J_11*x238
+    x250 = J_12*x234
+    x251 = x249 + x250
+    del x249, x250
+    x252 = x248 + x251
+    del x248, x251
+    x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9
+    x254 = J_01*x238
+    x255 = J_00*x242
+    x256 = J_02*x234
+    x257 = x255 + x256
+    del x255, x256
+    x258 = x254 + x257
+    del x254, x257
+    x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9
+    del x9, x247
+    x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4
+    del x4, x16, x252, x258
+    x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (0.5)*Omega_1*x234 - 0.5*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66
+    x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 0.5*Omega_0*x234 + (0.5)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62
+    del x234
+    x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (0.5)*Omega_0*x238 - 0.5*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66
+    del x224, x225, x227, x229, x238, x242, x253, x259, x260
+    x264 = J_00*x261 + J_01*x262 + J_02*x263
+    x265 = J_01*x261 + J_11*x262 + J_12*x263
+    x266 = J_02*x261 + J_12*x262 + J_22*x263
+    x267 = x261*x264 + x262*x265 + x263*x266
+    del x261, x262, x263, x264, x265, x266
+    x268 = J_00*i_M_0
+    x269 = J_01*i_M_1
+    x270 = J_02*i_M_2
+    x271 = J_01*i_M_0
+    x272 = J_11*i_M_1
+    x273 = J_12*i_M_2
+    x274 = J_02*i_M_0
+    x275 = J_12*i_M_1
+    x276 = J_22*i_M_2
+    x277 = i_M_0*(x268 + x269 + x270) + i_M_1*(x271 + x272 + x273) + i_M_2*(x274 + x275 + x276)
+    del i_M_0, i_M_1, i_M_2, x268, x269, x270, x271, x272, x273, x274, x275, x276
+    x278 = Rd_1*W0_2 - Rd_2*W0_1
+    x279 = -Rd_0*W0_2 + Rd_2*W0_0
+    x280 = Rd_0*W0_1 - Rd_1*W0_0
+    x281 = Rd_4*W0_2 - Rd_5*W0_1
+    x282 = -Rd_3*W0_2 + Rd_5*W0_0
+    x283 = Rd_3*W0_1 - Rd_4*W0_0
+    x284 = Rd_7*W0_2 - Rd_8*W0_1
+    x285 = -Rd_6*W0_2 + Rd_8*W0_0
+    x286 = Rd_6*W0_1 - Rd_7*W0_0
+    x287 = (0.5)*W0_2
+    x288 = (0.5)*W0_1
+    x289 = W2_2*x288
+    x290 = J_02*W2_0
+    x291 = J_12*W2_1
+    x292 = J_22*W2_2
+    x293 = x291 + x292
+    del x291, x292
+    x294 = x290 + x293
+    del x290, x293
+    x295 = W2_1*x25
+    x296 = J_01*W2_0
+    x297 = J_12*W2_2
+    x298 = J_11*W2_1
+    x299 = x297 + x298
+    del x297, x298
+    x300 = x296 + x299
+    del x296, x299
+    x301 = W2_2*x31
+    x302 = -W0_1*x294 + W0_2*x300 - x295 + x301
+    del x295, x301
+    x303 = W2_0*x25
+    x304 = J_01*W2_1
+    x305 = J_02*W2_2
+    x306 = J_00*W2_0
+    x307 = x305 + x306
+    del x305, x306
+    x308 = x304 + x307
+    del x304, x307
+    x309 = W2_2*x39
+    x310 = W0_0*x294 - W0_2*x308 + x303 - x309
+    del x303, x309
+    x311 = W2_0*x31
+    x312 = W2_1*x39
+    x313 = -W0_0*x300 + W0_1*x308 - x311 + x312
+    del x311, x312
+    x314 = x302*x57 + x310*x62 + x313*x66
+    x315 = W2_1*x287 + W3_0 - x289 + x314
+    x316 = (0.5)*W0_0
+    x317 = W2_0*x287
+    x318 = x116*x310 + x117*x313 + x302*x62
+    x319 = W2_2*x316 + W3_1 - x317 + x318
+    x320 = W2_1*x316
+    x321 = x117*x310 + x126*x313 + x302*x66
+    del x302, x310, x313
+    x322 = W2_0*x288 + W3_2 - x320 + x321
+    x323 = W0_2*W3_1
+    x324 = W0_1*W3_2
+    x325 = (0.5)*x324
+    x326 = J_02*W3_0
+    x327 = J_12*W3_1
+    x328 = J_22*W3_2
+    x329 = x327 + x328
+    del x327, x328
+    x330 = x326 + x329
+    del x326, x329
+    x331 = W3_1*x25
+    x332 = J_01*W3_0
+    x333 = J_12*W3_2
+    x334 = J_11*W3_1
+    x335 = x333 + x334
+    del x333, x334
+    x336 = x332 + x335
+    del x332, x335
+    x337 = -W3_2*x31
+    x338 = -W0_1*x330 + W0_2*x336 - x331 - x337
+    del x331, x337
+    x339 = W3_0*x25
+    x340 = J_01*W3_1
+    x341 = J_02*W3_2
+    x342 = J_00*W3_0
+    x343 = x341 + x342
+    del x341, x342
+    x344 = x340 + x343
+    del x340, x343
+    x345 = W3_2*x39
+    x346 = W0_0*x330 - W0_2*x344 + x339 - x345
+    del x339, x345
+    x347 = W3_0*x31
+    x348 = -W3_1*x39
+    x349 = -W0_0*x336 + W0_1*x344 - x347 - x348
+    del x347, x348
+    x350 = x338*x57 + x346*x62 + x349*x66
+    x351 = W4_0 + (0.5)*x323 - x325 + x350
+    x352 = W0_0*W3_2
+    x353 = W0_2*W3_0
+    x354 = (0.5)*x353
+    del x353
+    x355 = x116*x346 + x117*x349 + x338*x62
+    x356 = W4_1 + (0.5)*x352 - x354 + x355
+    x357 = W0_1*W3_0
+    x358 = W0_0*W3_1
+    x359 = (0.5)*x358
+    x360 = x117*x346 + x126*x349 + x338*x66
+    del x338, x346, x349
+    x361 = W4_2 + (0.5)*x357 - x359 + x360
+    x362 = (eps2*eps2)
+    x363 = (eps1*eps1)
+    x364 = -x357 + x358
+    del x357, x358
+    x365 = W1_0*W2_1
+    x366 = W1_1*W2_0
+    x367 = x365 - x366
+    del x365, x366
+    x368 = W0_2*W3_0 - x352
+    del x352
+    x369 = W1_0*W2_2
+    x370 = W1_2*W2_0 - x369
+    del x369
+    x371 = J_02*W4_0
+    x372 = J_12*W4_1
+    x373 = J_22*W4_2
+    x374 = x372 + x373
+    del x372, x373
+    x375 = x371 + x374
+    del x371, x374
+    x376 = J_01*W4_0
+    x377 = J_11*W4_1
+    x378 = J_12*W4_2
+    x379 = x377 + x378
+    del x377, x378
+    x380 = x376 + x379
+    del x376, x379
+    x381 = -W0_1*x375 + W0_2*x380 - W4_1*x25 + W4_2*x31
+    x382 = J_01*W4_1
+    x383 = J_00*W4_0
+    x384 = J_02*W4_2
+    x385 = x383 + x384
+    del x383, x384
+    x386 = x382 + x385
+    del x382, x385
+    x387 = W0_0*x375 - W0_2*x386 + W4_0*x25 - W4_2*x39
+    del x375
+    x388 = -W0_0*x380 + W0_1*x386 - W4_0*x31 + W4_1*x39
+    del x380, x386
+    x389 = -x50
+    del x50
+    x390 = (0.5)*W3_1
+    x391 = -x48
+    del x48
+    x392 = (0.5)*W3_2
+    x393 = -x323 + x324
+    del x323, x324
+    x394 = J_02*x393
+    x395 = J_12*x368
+    x396 = J_22*x364
+    x397 = x395 + x396
+    del x395, x396
+    x398 = x394 + x397
+    del x394, x397
+    x399 = J_01*x393
+    x400 = J_11*x368
+    x401 = J_12*x364
+    x402 = x400 + x401
+    del x400, x401
+    x403 = x399 + x402
+    del x399, x402
+    x404 = -W0_1*x398 + W0_2*x403 - x25*x368 + x31*x364
+    x405 = W1_1*W2_2
+    x406 = W1_2*W2_1
+    x407 = x405 - x406
+    del x405, x406
+    x408 = J_02*x407
+    x409 = J_12*x370
+    x410 = J_22*x367
+    x411 = x409 + x410
+    del x409, x410
+    x412 = x408 + x411
+    del x408, x411
+    x413 = J_01*x407
+    x414 = J_11*x370
+    x415 = J_12*x367
+    x416 = x414 + x415
+    del x414, x415
+    x417 = x413 + x416
+    del x413, x416
+    x418 = -W0_1*x412 + W0_2*x417 - x25*x370 + x31*x367
+    x419 = J_01*x368
+    x420 = J_00*x393
+    x421 = J_02*x364
+    x422 = x420 + x421
+    del x420, x421
+    x423 = x419 + x422
+    del x419, x422
+    x424 = W0_0*x398 - W0_2*x423 + x25*x393 - x364*x39
+    del x398
+    x425 = J_01*x370
+    x426 = J_00*x407
+    x427 = J_02*x367
+    x428 = x426 + x427
+    del x426, x427
+    x429 = x425 + x428
+    del x425, x428
+    x430 = W0_0*x412 - W0_2*x429 + x25*x407 - x367*x39
+    del x412
+    x431 = -W0_0*x403 + W0_1*x423 - x31*x393 + x368*x39
+    del x403, x423
+    x432 = -W0_0*x417 + W0_1*x429 - x31*x407 + x370*x39
+    del x417, x429
+    x433 = (0.5)*W0_1*W3_0 - x359 - x360
+    del x359, x360
+    x434 = (0.5)*W0_0*W3_2 - x354 - x355
+    del x354, x355
+    x435 = (0.5)*W0_1*W2_0 - x320 - x321
+    del x320, x321
+    x436 = (0.5)*W1_1
+    x437 = (0.5)*W0_0*W2_2 - x317 - x318
+    del x317, x318
+    x438 = (0.5)*W1_2
+    x439 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x440 = (0.5)*W2_1
+    x441 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x442 = (0.5)*W2_2
+    x443 = -x46
+    del x46
+    x444 = J_02*x443
+    x445 = J_12*x391
+    x446 = J_22*x389
+    x447 = x445 + x446
+    del x445, x446
+    x448 = x444 + x447
+    del x444, x447
+    x449 = J_01*x443
+    x450 = J_11*x391
+    x451 = J_12*x389
+    x452 = x450 + x451
+    del x450, x451
+    x453 = x449 + x452
+    del x449, x452
+    x454 = -W3_1*x448 + W3_2*x453 - x330*x391 + x336*x389
+    x455 = J_01*x391
+    x456 = J_00*x443
+    x457 = J_02*x389
+    x458 = x456 + x457
+    del x456, x457
+    x459 = x455 + x458
+    del x455, x458
+    x460 = W3_0*x448 - W3_2*x459 + x330*x443 - x344*x389
+    del x330
+    x461 = -W3_0*x453 + W3_1*x459 - x336*x443 + x344*x391
+    del x336, x344
+    x462 = (0.5)*W0_2*W3_1 - x325 - x350
+    del x325, x350
+    x463 = J_02*x462
+    x464 = J_12*x434
+    x465 = J_22*x433
+    x466 = x464 + x465
+    del x464, x465
+    x467 = x463 + x466
+    del x463, x466
+    x468 = J_01*x462
+    x469 = J_11*x434
+    x470 = J_12*x433
+    x471 = x469 + x470
+    del x469, x470
+    x472 = x468 + x471
+    del x468, x471
+    x473 = -W0_1*x467 + W0_2*x472 - x25*x434 + x31*x433
+    x474 = (0.5)*W0_2*W2_1 - x289 - x314
+    del x289, x314
+    x475 = J_02*x474
+    x476 = J_12*x437
+    x477 = J_22*x435
+    x478 = x476 + x477
+    del x476, x477
+    x479 = x475 + x478
+    del x475, x478
+    x480 = J_01*x474
+    x481 = J_11*x437
+    x482 = J_12*x435
+    x483 = x481 + x482
+    del x481, x482
+    x484 = x480 + x483
+    del x480, x483
+    x485 = -W1_1*x479 + W1_2*x484 + x435*x98 - x437*x92
+    x486 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x487 = J_02*x486
+    x488 = J_12*x441
+    x489 = J_22*x439
+    x490 = x488 + x489
+    del x488, x489
+    x491 = x487 + x490
+    del x487, x490
+    x492 = J_01*x486
+    x493 = J_11*x441
+    x494 = J_12*x439
+    x495 = x493 + x494
+    del x493, x494
+    x496 = x492 + x495
+    del x492, x495
+    x497 = -W2_1*x491 + W2_2*x496 - x294*x441 + x300*x439
+    x498 = J_01*x434
+    x499 = J_00*x462
+    x500 = J_02*x433
     x501 = x499 + x500
     del x499, x500
     x502 = x498 + x501
     del x498, x501
-    x503 = J_01*x497
-    x504 = J_11*x493
-    x505 = J_12*x489
-    x506 = x504 + x505
-    del x504, x505
-    x507 = x503 + x506
-    del x503, x506
-    x508 = -Omega_1*x502 + Omega_2*x507 + x4*x489 - x493*x9
-    x509 = J_01*x493
-    x510 = J_00*x497
-    x511 = J_02*x489
-    x512 = x510 + x511
-    del x510, x511
-    x513 = x509 + x512
-    del x509, x512
-    x514 = Omega_0*x502 - Omega_2*x513 - x16*x489 + x497*x9
-    del x9, x502
-    x515 = -Omega_0*x507 + Omega_1*x513 + x16*x493 - x4*x497
-    del x4, x16, x507, x513
-    x516 = Jinv_00*x479*x480 + Jinv_01*x479*x482 + Jinv_02*x479*x484 + (0.5)*Omega_1*x489 - 0.5*Omega_2*x493 - x508*x57 - x514*x62 - x515*x66
-    x517 = Jinv_01*x479*x480 + Jinv_11*x479*x482 + Jinv_12*x479*x484 - 0.5*Omega_0*x489 + (0.5)*Omega_2*x497 - x116*x514 - x117*x515 - x508*x62
-    del x489
-    x518 = Jinv_02*x479*x480 + Jinv_12*x479*x482 + Jinv_22*x479*x484 + (0.5)*Omega_0*x493 - 0.5*Omega_1*x497 - x117*x514 - x126*x515 - x508*x66
-    del x479, x480, x482, x484, x493, x497, x508, x514, x515
-    x519 = J_00*x516 + J_01*x517 + J_02*x518
-    x520 = J_01*x516 + J_11*x517 + J_12*x518
-    x521 = J_02*x516 + J_12*x517 + J_22*x518
-    x522 = x516*x519 + x517*x520 + x518*x521
-    del x516, x517, x518, x519, x520, x521
-    x523 = J_00*i_M_0
-    x524 = J_01*i_M_1
-    x525 = J_02*i_M_2
-    x526 = J_01*i_M_0
-    x527 = J_11*i_M_1
-    x528 = J_12*i_M_2
-    x529 = J_02*i_M_0
-    x530 = J_12*i_M_1
-    x531 = J_22*i_M_2
-    x532 = i_M_0*(x523 + x524 + x525) + i_M_1*(x526 + x527 + x528) + i_M_2*(x529 + x530 + x531)
-    del i_M_0, i_M_1, i_M_2, x523, x524, x525, x526, x527, x528, x529, x530, x531
-    x533 = (0.5)*W0_2
-    x534 = (0.5)*W0_1
-    x535 = W2_2*x534
-    x536 = J_02*W2_0
-    x537 = J_12*W2_1
-    x538 = J_22*W2_2
-    x539 = x537 + x538
-    del x537, x538
-    x540 = x536 + x539
-    del x536, x539
-    x541 = W2_1*x25
-    x542 = J_01*W2_0
-    x543 = J_12*W2_2
-    x544 = J_11*W2_1
-    x545 = x543 + x544
-    del x543, x544
-    x546 = x542 + x545
-    del x542, x545
-    x547 = W2_2*x31
-    x548 = -W0_1*x540 + W0_2*x546 - x541 + x547
-    del x541, x547
-    x549 = W2_0*x25
-    x550 = J_01*W2_1
-    x551 = J_02*W2_2
-    x552 = J_00*W2_0
-    x553 = x551 + x552
-    del x551, x552
-    x554 = x550 + x553
-    del x550, x553
-    x555 = W2_2*x39
-    x556 = W0_0*x540 - W0_2*x554 + x549 - x555
-    del x549, x555
-    x557 = W2_0*x31
-    x558 = W2_1*x39
-    x559 = -W0_0*x546 + W0_1*x554 - x557 + x558
-    del x557, x558
-    x560 = x548*x57 + x556*x62 + x559*x66
-    x561 = W2_1*x533 + W3_0 - x535 + x560
-    x562 = (0.5)*W0_0
-    x563 = W2_0*x533
-    x564 = x116*x556 + x117*x559 + x548*x62
-    x565 = W2_2*x562 + W3_1 - x563 + x564
-    x566 = W2_1*x562
-    x567 = x117*x556 + x126*x559 + x548*x66
-    del x548, x556, x559
-    x568 = W2_0*x534 + W3_2 - x566 + x567
-    x569 = W0_2*W3_1
-    x570 = W0_1*W3_2
-    x571 = (0.5)*x570
-    x572 = J_02*W3_0
-    x573 = J_12*W3_1
-    x574 = J_22*W3_2
-    x575 = x573 + x574
-    del x573, x574
-    x576 = x572 + x575
-    del x572, x575
-    x577 = W3_1*x25
-    x578 = J_01*W3_0
-    x579 = J_12*W3_2
-    x580 = J_11*W3_1
-    x581 = x579 + x580
-    del x579, x580
-    x582 = x578 + x581
-    del x578, x581
-    x583 = -W3_2*x31
-    x584 = -W0_1*x576 + W0_2*x582 - x577 - x583
-    del x577, x583
-    x585 = W3_0*x25
-    x586 = J_01*W3_1
-    x587 = J_02*W3_2
-    x588 = J_00*W3_0
-    x589 = x587 + x588
-    del x587, x588
-    x590 = x586 + x589
-    del x586, x589
-    x591 = W3_2*x39
-    x592 = W0_0*x576 - W0_2*x590 + x585 - x591
-    del x585, x591
-    x593 = W3_0*x31
-    x594 = -W3_1*x39
-    x595 = -W0_0*x582 + W0_1*x590 - x593 - x594
-    del x593, x594
-    x596 = x57*x584 + x592*x62 + x595*x66
-    x597 = W4_0 + (0.5)*x569 - x571 + x596
-    x598 = W0_0*W3_2
-    x599 = W0_2*W3_0
-    x600 = (0.5)*x599
-    del x599
-    x601 = x116*x592 + x117*x595 + x584*x62
-    x602 = W4_1 + (0.5)*x598 - x600 + x601
-    x603 = W0_1*W3_0
-    x604 = W0_0*W3_1
-    x605 = (0.5)*x604
-    x606 = x117*x592 + x126*x595 + x584*x66
-    del x584, x592, x595
-    x607 = W4_2 + (0.5)*x603 - x605 + x606
-    x608 = (eps2*eps2)
-    x609 = (eps1*eps1)
-    x610 = -x603 + x604
-    del x603, x604
-    x611 = W1_0*W2_1
-    x612 = W1_1*W2_0
-    x613 = x611 - x612
-    del x611, x612
-    x614 = W0_2*W3_0 - x598
-    del x598
-    x615 = W1_0*W2_2
-    x616 = W1_2*W2_0 - x615
-    del x615
-    x617 = J_02*W4_0
-    x618 = J_12*W4_1
-    x619 = J_22*W4_2
-    x620 = x618 + x619
-    del x618, x619
-    x621 = x617 + x620
-    del x617, x620
-    x622 = J_01*W4_0
-    x623 = J_11*W4_1
-    x624 = J_12*W4_2
-    x625 = x623 + x624
-    del x623, x624
-    x626 = x622 + x625
-    del x622, x625
-    x627 = -W0_1*x621 + W0_2*x626 - W4_1*x25 + W4_2*x31
-    x628 = J_01*W4_1
-    x629 = J_00*W4_0
-    x630 = J_02*W4_2
-    x631 = x629 + x630
-    del x629, x630
-    x632 = x628 + x631
-    del x628, x631
-    x633 = W0_0*x621 - W0_2*x632 + W4_0*x25 - W4_2*x39
-    del x621
-    x634 = -W0_0*x626 + W0_1*x632 - W4_0*x31 + W4_1*x39
-    del x626, x632
-    x635 = -x50
-    del x50
-    x636 = (0.5)*W3_1
-    x637 = -x48
-    del x48
-    x638 = (0.5)*W3_2
-    x639 = -x569 + x570
-    del x569, x570
-    x640 = J_02*x639
-    x641 = J_12*x614
-    x642 = J_22*x610
-    x643 = x641 + x642
-    del x641, x642
-    x644 = x640 + x643
-    del x640, x643
-    x645 = J_01*x639
-    x646 = J_11*x614
-    x647 = J_12*x610
-    x648 = x646 + x647
-    del x646, x647
-    x649 = x645 + x648
-    del x645, x648
-    x650 = -W0_1*x644 + W0_2*x649 - x25*x614 + x31*x610
-    x651 = W1_1*W2_2
-    x652 = W1_2*W2_1
-    x653 = x651 - x652
-    del x651, x652
-    x654 = J_02*x653
-    x655 = J_12*x616
-    x656 = J_22*x613
-    x657 = x655 + x656
-    del x655, x656
-    x658 = x654 + x657
-    del x654, x657
-    x659 = J_01*x653
-    x660 = J_11*x616
-    x661 = J_12*x613
-    x662 = x660 + x661
-    del x660, x661
-    x663 = x659 + x662
-    del x659, x662
-    x664 = -W0_1*x658 + W0_2*x663 - x25*x616 + x31*x613
-    x665 = J_01*x614
-    x666 = J_00*x639
-    x667 = J_02*x610
-    x668 = x666 + x667
-    del x666, x667
-    x669 = x665 + x668
-    del x665, x668
-    x670 = W0_0*x644 - W0_2*x669 + x25*x639 - x39*x610
-    del x644
-    x671 = J_01*x616
-    x672 = J_00*x653
-    x673 = J_02*x613
-    x674 = x672 + x673
-    del x672, x673
-    x675 = x671 + x674
-    del x671, x674
-    x676 = W0_0*x658 - W0_2*x675 + x25*x653 - x39*x613
-    del x658
-    x677 = -W0_0*x649 + W0_1*x669 - x31*x639 + x39*x614
-    del x649, x669
-    x678 = -W0_0*x663 + W0_1*x675 - x31*x653 + x39*x616
-    del x663, x675
-    x679 = (0.5)*W0_1*W3_0 - x605 - x606
-    del x605, x606
-    x680 = (0.5)*W0_0*W3_2 - x600 - x601
-    del x600, x601
-    x681 = (0.5)*W0_1*W2_0 - x566 - x567
-    del x566, x567
-    x682 = (0.5)*W1_1
-    x683 = (0.5)*W0_0*W2_2 - x563 - x564
-    del x563, x564
-    x684 = (0.5)*W1_2
-    x685 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x686 = (0.5)*W2_1
-    x687 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x688 = (0.5)*W2_2
-    x689 = -x46
-    del x46
-    x690 = J_02*x689
-    x691 = J_12*x637
-    x692 = J_22*x635
-    x693 = x691 + x692
-    del x691, x692
-    x694 = x690 + x693
-    del x690, x693
-    x695 = J_01*x689
-    x696 = J_11*x637
-    x697 = J_12*x635
-    x698 = x696 + x697
-    del x696, x697
-    x699 = x695 + x698
-    del x695, x698
-    x700 = -W3_1*x694 + W3_2*x699 - x576*x637 + x582*x635
-    x701 = J_01*x637
-    x702 = J_00*x689
-    x703 = J_02*x635
-    x704 = x702 + x703
-    del x702, x703
-    x705 = x701 + x704
-    del x701, x704
-    x706 = W3_0*x694 - W3_2*x705 + x576*x689 - x590*x635
-    del x576
-    x707 = -W3_0*x699 + W3_1*x705 - x582*x689 + x590*x637
-    del x582, x590
-    x708 = (0.5)*W0_2*W3_1 - x571 - x596
-    del x571, x596
-    x709 = J_02*x708
-    x710 = J_12*x680
-    x711 = J_22*x679
-    x712 = x710 + x711
-    del x710, x711
-    x713 = x709 + x712
-    del x709, x712
-    x714 = J_01*x708
-    x715 = J_11*x680
-    x716 = J_12*x679
-    x717 = x715 + x716
-    del x715, x716
-    x718 = x714 + x717
-    del x714, x717
-    x719 = -W0_1*x713 + W0_2*x718 - x25*x680 + x31*x679
-    x720 = (0.5)*W0_2*W2_1 - x535 - x560
-    del x535, x560
-    x721 = J_02*x720
-    x722 = J_12*x683
-    x723 = J_22*x681
-    x724 = x722 + x723
-    del x722, x723
-    x725 = x721 + x724
-    del x721, x724
-    x726 = J_01*x720
-    x727 = J_11*x683
-    x728 = J_12*x681
-    x729 = x727 + x728
-    del x727, x728
-    x730 = x726 + x729
-    del x726, x729
-    x731 = -W1_1*x725 + W1_2*x730 + x681*x98 - x683*x92
-    x732 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x733 = J_02*x732
-    x734 = J_12*x687
-    x735 = J_22*x685
-    x736 = x734 + x735
-    del x734, x735
-    x737 = x733 + x736
-    del x733, x736
-    x738 = J_01*x732
-    x739 = J_11*x687
-    x740 = J_12*x685
-    x741 = x739 + x740
-    del x739, x740
-    x742 = x738 + x741
-    del x738, x741
-    x743 = -W2_1*x737 + W2_2*x742 - x540*x687 + x546*x685
-    x744 = J_01*x680
-    x745 = J_00*x708
-    x746 = J_02*x679
-    x747 = x745 + x746
-    del x745, x746
-    x748 = x744 + x747
-    del x744, x747
-    x749 = W0_0*x713 - W0_2*x748 + x25*x708 - x39*x679
-    del x713
-    x750 = J_01*x683
-    x751 = J_00*x720
-    x752 = J_02*x681
-    x753 = x751 + x752
-    del x751, x752
-    x754 = x750 + x753
-    del x750, x753
-    x755 = W1_0*x725 - W1_2*x754 - x107*x681 + x720*x92
-    del x725
-    x756 = J_01*x687
-    x757 = J_00*x732
-    x758 = J_02*x685
-    x759 = x757 + x758
-    del x757, x758
-    x760 = x756 + x759
-    del x756, x759
-    x761 = W2_0*x737 - W2_2*x760 + x540*x732 - x554*x685
-    del x540
-    x762 = -W0_0*x718 + W0_1*x748 - x31*x708 + x39*x680
-    del x718, x748
-    x763 = -W1_0*x730 + W1_1*x754 + x107*x683 - x720*x98
-    del x730, x754
-    x764 = -W2_0*x742 + W2_1*x760 - x546*x732 + x554*x687
-    del x546, x554
-    x765 = -x130 + x131
+    x503 = W0_0*x467 - W0_2*x502 + x25*x462 - x39*x433
+    del x467
+    x504 = J_01*x437
+    x505 = J_00*x474
+    x506 = J_02*x435
+    x507 = x505 + x506
+    del x505, x506
+    x508 = x504 + x507
+    del x504, x507
+    x509 = W1_0*x479 - W1_2*x508 - x107*x435 + x474*x92
+    del x479
+    x510 = J_01*x441
+    x511 = J_00*x486
+    x512 = J_02*x439
+    x513 = x511 + x512
+    del x511, x512
+    x514 = x510 + x513
+    del x510, x513
+    x515 = W2_0*x491 - W2_2*x514 + x294*x486 - x308*x439
+    del x294
+    x516 = -W0_0*x472 + W0_1*x502 - x31*x462 + x39*x434
+    del x472, x502
+    x517 = -W1_0*x484 + W1_1*x508 + x107*x437 - x474*x98
+    del x484, x508
+    x518 = -W2_0*x496 + W2_1*x514 - x300*x486 + x308*x441
+    del x300, x308
+    x519 = -x130 + x131
     del x130, x131
-    x766 = W0_2*W1_0 - x121
+    x520 = W0_2*W1_0 - x121
     del x121
-    x767 = -x85 + x86
+    x521 = -x85 + x86
     del x85, x86
-    x768 = J_02*x767
-    x769 = J_12*x766
-    x770 = J_22*x765
-    x771 = x769 + x770
-    del x769, x770
-    x772 = x768 + x771
-    del x768, x771
-    x773 = J_01*x767
-    x774 = J_11*x766
-    x775 = J_12*x765
-    x776 = x774 + x775
-    del x774, x775
-    x777 = x773 + x776
-    del x773, x776
-    x778 = -W0_1*x772 + W0_2*x777 - x25*x766 + x31*x765
-    x779 = J_01*x766
-    x780 = J_00*x767
-    x781 = J_02*x765
-    x782 = x780 + x781
-    del x780, x781
-    x783 = x779 + x782
-    del x779, x782
-    x784 = W0_0*x772 - W0_2*x783 + x25*x767 - x39*x765
-    del x772
-    x785 = -W0_0*x777 + W0_1*x783 - x31*x767 + x39*x766
-    del x777, x783
-    x786 = -W1_1*x694 + W1_2*x699 + x635*x98 - x637*x92
-    x787 = W1_0*x694 - W1_2*x705 - x107*x635 + x689*x92
-    del x92, x694
-    x788 = -W1_0*x699 + W1_1*x705 + x107*x637 - x689*x98
-    del x98, x107, x699, x705
-    x789 = -W0_1*x737 + W0_2*x742 - x25*x687 + x31*x685
-    x790 = W0_0*x737 - W0_2*x760 + x25*x732 - x39*x685
-    del x25, x737
-    x791 = -W0_0*x742 + W0_1*x760 - x31*x732 + x39*x687
-    del x31, x39, x742, x760
-    x792 = -W1_0*x609 + W3_0*x608 + W4_1*x533 - W4_2*x534 - x533*x614 + x533*x616 - x533*x680 + x534*x610 - x534*x613 + x534*x679 + x57*x627 + x57*x650 - x57*x664 + x57*x700 - x57*x719 + x57*x731 - x57*x743 - x608*(-x533*x687 - x533*x766 + x534*x685 + x534*x765 + x57*x778 + x57*x786 - x57*x789 + x62*x784 + x62*x787 - x62*x790 - x635*x682 + x637*x684 + x66*x785 + x66*x788 - x66*x791) + x62*x633 + x62*x670 - x62*x676 + x62*x706 - x62*x749 + x62*x755 - x62*x761 + x634*x66 - x635*x636 + x637*x638 + x66*x677 - x66*x678 + x66*x707 - x66*x762 + x66*x763 - x66*x764 - x681*x682 + x683*x684 + x685*x686 - x687*x688
+    x522 = J_02*x521
+    x523 = J_12*x520
+    x524 = J_22*x519
+    x525 = x523 + x524
+    del x523, x524
+    x526 = x522 + x525
+    del x522, x525
+    x527 = J_01*x521
+    x528 = J_11*x520
+    x529 = J_12*x519
+    x530 = x528 + x529
+    del x528, x529
+    x531 = x527 + x530
+    del x527, x530
+    x532 = -W0_1*x526 + W0_2*x531 - x25*x520 + x31*x519
+    x533 = J_01*x520
+    x534 = J_00*x521
+    x535 = J_02*x519
+    x536 = x534 + x535
+    del x534, x535
+    x537 = x533 + x536
+    del x533, x536
+    x538 = W0_0*x526 - W0_2*x537 + x25*x521 - x39*x519
+    del x526
+    x539 = -W0_0*x531 + W0_1*x537 - x31*x521 + x39*x520
+    del x531, x537
+    x540 = -W1_1*x448 + W1_2*x453 + x389*x98 - x391*x92
+    x541 = W1_0*x448 - W1_2*x459 - x107*x389 + x443*x92
+    del x92, x448
+    x542 = -W1_0*x453 + W1_1*x459 + x107*x391 - x443*x98
+    del x98, x107, x453, x459
+    x543 = -W0_1*x491 + W0_2*x496 - x25*x441 + x31*x439
+    x544 = W0_0*x491 - W0_2*x514 + x25*x486 - x39*x439
+    del x25, x491
+    x545 = -W0_0*x496 + W0_1*x514 - x31*x486 + x39*x441
+    del x31, x39, x496, x514
+    x546 = -W1_0*x363 + W3_0*x362 + W4_1*x287 - W4_2*x288 - x287*x368 + x287*x370 - x287*x434 + x288*x364 - x288*x367 + x288*x433 - x362*(-x287*x441 - x287*x520 + x288*x439 + x288*x519 - x389*x436 + x391*x438 + x532*x57 + x538*x62 + x539*x66 + x540*x57 + x541*x62 + x542*x66 - x543*x57 - x544*x62 - x545*x66) + x381*x57 + x387*x62 + x388*x66 - x389*x390 + x391*x392 + x404*x57 - x418*x57 + x424*x62 - x430*x62 + x431*x66 - x432*x66 - x435*x436 + x437*x438 + x439*x440 - x441*x442 + x454*x57 + x460*x62 + x461*x66 - x473*x57 + x485*x57 - x497*x57 - x503*x62 + x509*x62 - x515*x62 - x516*x66 + x517*x66 - x518*x66
     del x57
-    x793 = (0.5)*W3_0
-    x794 = (0.5)*W1_0
-    x795 = (0.5)*W2_0
-    x796 = -W1_1*x609 + W3_1*x608 - W4_0*x533 + W4_2*x562 + x116*x633 + x116*x670 - x116*x676 + x116*x706 - x116*x749 + x116*x755 - x116*x761 + x117*x634 + x117*x677 - x117*x678 + x117*x707 - x117*x762 + x117*x763 - x117*x764 + x533*x639 - x533*x653 + x533*x708 - x562*x610 + x562*x613 - x562*x679 - x608*(x116*x784 + x116*x787 - x116*x790 + x117*x785 + x117*x788 - x117*x791 + x533*x732 + x533*x767 - x562*x685 - x562*x765 + x62*x778 + x62*x786 - x62*x789 + x635*x794 - x684*x689) + x62*x627 + x62*x650 - x62*x664 + x62*x700 - x62*x719 + x62*x731 - x62*x743 + x635*x793 - x638*x689 + x681*x794 - x684*x720 - x685*x795 + x688*x732
-    del x62, x116, x533, x610, x613, x635, x638, x679, x681, x684, x685, x688, x765
-    x797 = -W1_2*x609 + W3_2*x608 + W4_0*x534 - W4_1*x562 + x117*x633 + x117*x670 - x117*x676 + x117*x706 - x117*x749 + x117*x755 - x117*x761 + x126*x634 + x126*x677 - x126*x678 + x126*x707 - x126*x762 + x126*x763 - x126*x764 - x534*x639 + x534*x653 - x534*x708 + x562*x614 - x562*x616 + x562*x680 - x608*(x117*x784 + x117*x787 - x117*x790 + x126*x785 + x126*x788 - x126*x791 - x534*x732 - x534*x767 + x562*x687 + x562*x766 - x637*x794 + x66*x778 + x66*x786 - x66*x789 + x682*x689) + x627*x66 + x636*x689 - x637*x793 + x650*x66 - x66*x664 + x66*x700 - x66*x719 + x66*x731 - x66*x743 + x682*x720 - x683*x794 - x686*x732 + x687*x795
-    del x66, x117, x126, x534, x562, x608, x609, x614, x616, x627, x633, x634, x636, x637, x639, x650, x653, x664, x670, x676, x677, x678, x680, x682, x683, x686, x687, x689, x700, x706, x707, x708, x719, x720, x731, x732, x743, x749, x755, x761, x762, x763, x764, x766, x767, x778, x784, x785, x786, x787, x788, x789, x790, x791, x793, x794, x795
+    x547 = (0.5)*W3_0
+    x548 = (0.5)*W1_0
+    x549 = (0.5)*W2_0
+    x550 = -W1_1*x363 + W3_1*x362 - W4_0*x287 + W4_2*x316 + x116*x387 + x116*x424 - x116*x430 + x116*x460 - x116*x503 + x116*x509 - x116*x515 + x117*x388 + x117*x431 - x117*x432 + x117*x461 - x117*x516 + x117*x517 - x117*x518 + x287*x393 - x287*x407 + x287*x462 - x316*x364 + x316*x367 - x316*x433 - x362*(x116*x538 + x116*x541 - x116*x544 + x117*x539 + x117*x542 - x117*x545 + x287*x486 + x287*x521 - x316*x439 - x316*x519 + x389*x548 - x438*x443 + x532*x62 + x540*x62 - x543*x62) + x381*x62 + x389*x547 - x392*x443 + x404*x62 - x418*x62 + x435*x548 - x438*x474 - x439*x549 + x442*x486 + x454*x62 - x473*x62 + x485*x62 - x497*x62
+    del x62, x116, x287, x364, x367, x389, x392, x433, x435, x438, x439, x442, x519
+    x551 = -W1_2*x363 + W3_2*x362 + W4_0*x288 - W4_1*x316 + x117*x387 + x117*x424 - x117*x430 + x117*x460 - x117*x503 + x117*x509 - x117*x515 + x126*x388 + x126*x431 - x126*x432 + x126*x461 - x126*x516 + x126*x517 - x126*x518 - x288*x393 + x288*x407 - x288*x462 + x316*x368 - x316*x370 + x316*x434 - x362*(x117*x538 + x117*x541 - x117*x544 + x126*x539 + x126*x542 - x126*x545 - x288*x486 - x288*x521 + x316*x441 + x316*x520 - x391*x548 + x436*x443 + x532*x66 + x540*x66 - x543*x66) + x381*x66 + x390*x443 - x391*x547 + x404*x66 - x418*x66 + x436*x474 - x437*x548 - x440*x486 + x441*x549 + x454*x66 - x473*x66 + x485*x66 - x497*x66
+    del x66, x117, x126, x288, x316, x362, x363, x368, x370, x381, x387, x388, x390, x391, x393, x404, x407, x418, x424, x430, x431, x432, x434, x436, x437, x440, x441, x443, x454, x460, x461, x462, x473, x474, x485, x486, x497, x503, x509, x515, x516, x517, x518, x520, x521, x532, x538, x539, x540, x541, x542, x543, x544, x545, x547, x548, x549
     return (
-        x310,
-        x211,
-        x199,
-        x316,
-        x229,
+        x215,
+        x216,
+        x217,
         x218,
-        x322,
-        x247,
-        x236,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x481,
-        x483,
-        x485,
-        x522,
-        x532,
-        x253,
-        x280,
-        x274,
-        x260,
-        x292,
-        x286,
+        x226,
+        x228,
+        x230,
         x267,
-        x304,
-        x298,
+        x277,
+        x278,
+        x279,
+        x280,
+        x281,
+        x282,
+        x283,
+        x284,
+        x285,
+        x286,
         x47,
         x49,
         x51,
         x115,
         x125,
         x134,
-        x561,
-        x565,
-        x568,
-        x597,
-        x602,
-        x607,
-        x792,
-        x796,
-        x797,
+        x315,
+        x319,
+        x322,
+        x351,
+        x356,
+        x361,
+        x546,
+        x550,
+        x551,
     )
 
 
@@ -1376,8 +1077,8 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -1388,8 +1089,8 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -1519,3151 +1220,2706 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x132 = (0.5)*x131
     x133 = x101*x66 + x109*x117 + x113*x126
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    x184 = -x148
-    x185 = J_01*x184
-    x186 = -x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    x188 = -x139
-    x189 = -x154
-    x190 = J_01*x189
-    x191 = -x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    x193 = -x143
-    x194 = -x160
-    x195 = J_01*x194
-    x196 = -x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    x313 = k_Omega*x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    x319 = k_Omega*x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    x325 = k_Omega*x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13
-    x408 = -J_01*x352 - J_11*x172 + x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x8
-    x411 = -J_11*x328 - J_12*x176 - x410
-    x412 = J_02*x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    x414 = J_02*x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    x416 = J_02*x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    x437 = x330 + x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352
-    x439 = k_Omega*x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    x444 = k_Omega*x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    x449 = k_Omega*x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x176, x328
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x15
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    x474 = numpy.sqrt(x473)
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474
-    x477 = x460*x469
-    x478 = x460*x472
-    x479 = (1.0/(C))
-    i_M_0 = x465*x476
-    x480 = K*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x482 = K*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    x484 = K*i_M_2 + x470
-    del x470
-    x486 = Jinv_02*tau_0
-    x487 = Jinv_12*tau_1
-    x488 = Jinv_22*tau_2
-    x489 = x486 + x487 + x488
-    x490 = Jinv_01*tau_0
-    x491 = Jinv_11*tau_1
-    x492 = Jinv_12*tau_2
-    x493 = x490 + x491 + x492
-    x494 = Jinv_00*tau_0
-    x495 = Jinv_01*tau_1
-    x496 = Jinv_02*tau_2
-    x497 = x494 + x495 + x496
-    x498 = J_02*x497
-    x499 = J_12*x493
-    x500 = J_22*x489
-    x501 = x499 + x500
-    x502 = x498 + x501
-    x503 = J_01*x497
-    x504 = J_11*x493
-    x505 = J_12*x489
-    x506 = x504 + x505
-    x507 = x503 + x506
-    x508 = -Omega_1*x502 + Omega_2*x507 + x4*x489 - x493*x9
-    x509 = J_01*x493
-    x510 = J_00*x497
-    x511 = J_02*x489
-    x512 = x510 + x511
-    x513 = x509 + x512
-    x514 = Omega_0*x502 - Omega_2*x513 - x16*x489 + x497*x9
-    del x502
-    x515 = -Omega_0*x507 + Omega_1*x513 + x16*x493 - x4*x497
-    del x507, x513
-    x516 = Jinv_00*x479*x480 + Jinv_01*x479*x482 + Jinv_02*x479*x484 + (0.5)*Omega_1*x489 - 0.5*Omega_2*x493 - x508*x57 - x514*x62 - x515*x66
-    x517 = Jinv_01*x479*x480 + Jinv_11*x479*x482 + Jinv_12*x479*x484 - 0.5*Omega_0*x489 + (0.5)*Omega_2*x497 - x116*x514 - x117*x515 - x508*x62
-    x518 = Jinv_02*x479*x480 + Jinv_12*x479*x482 + Jinv_22*x479*x484 + (0.5)*Omega_0*x493 - 0.5*Omega_1*x497 - x117*x514 - x126*x515 - x508*x66
-    del x480, x482, x484, x508, x514, x515
-    x519 = J_00*x516 + J_01*x517 + J_02*x518
-    x520 = J_01*x516 + J_11*x517 + J_12*x518
-    x521 = J_02*x516 + J_12*x517 + J_22*x518
-    x523 = J_00*i_M_0
-    x524 = J_01*i_M_1
-    x525 = J_02*i_M_2
-    x526 = J_01*i_M_0
-    x527 = J_11*i_M_1
-    x528 = J_12*i_M_2
-    x529 = J_02*i_M_0
-    del i_M_0
-    x530 = J_12*i_M_1
-    del i_M_1
-    x531 = J_22*i_M_2
-    del i_M_2
-    x533 = (0.5)*W0_2
-    x534 = (0.5)*W0_1
-    x535 = W2_2*x534
-    x536 = J_02*W2_0
-    x537 = J_12*W2_1
-    x538 = J_22*W2_2
-    x539 = x537 + x538
-    x540 = x536 + x539
-    x541 = W2_1*x25
-    x542 = J_01*W2_0
-    x543 = J_12*W2_2
-    x544 = J_11*W2_1
-    x545 = x543 + x544
-    x546 = x542 + x545
-    x547 = W2_2*x31
-    x548 = -W0_1*x540 + W0_2*x546 - x541 + x547
-    x549 = W2_0*x25
-    x550 = J_01*W2_1
-    x551 = J_02*W2_2
-    x552 = J_00*W2_0
-    x553 = x551 + x552
-    x554 = x550 + x553
-    x555 = W2_2*x39
-    x556 = W0_0*x540 - W0_2*x554 + x549 - x555
-    x557 = W2_0*x31
-    x558 = W2_1*x39
-    x559 = -W0_0*x546 + W0_1*x554 - x557 + x558
-    x560 = x548*x57 + x556*x62 + x559*x66
-    x562 = (0.5)*W0_0
-    x563 = W2_0*x533
-    x564 = x116*x556 + x117*x559 + x548*x62
-    x566 = W2_1*x562
-    x567 = x117*x556 + x126*x559 + x548*x66
-    x569 = W0_2*W3_1
-    x570 = W0_1*W3_2
-    x571 = (0.5)*x570
-    x572 = J_02*W3_0
-    x573 = J_12*W3_1
-    x574 = J_22*W3_2
-    x575 = x573 + x574
-    x576 = x572 + x575
-    x577 = W3_1*x25
-    x578 = J_01*W3_0
-    x579 = J_12*W3_2
-    x580 = J_11*W3_1
-    x581 = x579 + x580
-    x582 = x578 + x581
-    x583 = -W3_2*x31
-    x584 = -W0_1*x576 + W0_2*x582 - x577 - x583
-    x585 = W3_0*x25
-    x586 = J_01*W3_1
-    x587 = J_02*W3_2
-    x588 = J_00*W3_0
-    x589 = x587 + x588
-    x590 = x586 + x589
-    x591 = W3_2*x39
-    x592 = W0_0*x576 - W0_2*x590 + x585 - x591
-    x593 = W3_0*x31
-    x594 = -W3_1*x39
-    x595 = -W0_0*x582 + W0_1*x590 - x593 - x594
-    x596 = x57*x584 + x592*x62 + x595*x66
-    x598 = W0_0*W3_2
-    x599 = W0_2*W3_0
-    x600 = (0.5)*x599
-    x601 = x116*x592 + x117*x595 + x584*x62
-    x603 = W0_1*W3_0
-    x604 = W0_0*W3_1
-    x605 = (0.5)*x604
-    x606 = x117*x592 + x126*x595 + x584*x66
-    x608 = (eps2*eps2)
-    x609 = (eps1*eps1)
-    x610 = -x603 + x604
-    x611 = W1_0*W2_1
-    x612 = W1_1*W2_0
-    x613 = x611 - x612
-    x614 = W0_2*W3_0 - x598
-    x615 = W1_0*W2_2
-    x616 = W1_2*W2_0 - x615
-    x617 = J_02*W4_0
-    x618 = J_12*W4_1
-    x619 = J_22*W4_2
-    x620 = x618 + x619
-    x622 = J_01*W4_0
-    x623 = J_11*W4_1
-    x624 = J_12*W4_2
-    x625 = x623 + x624
-    x628 = J_01*W4_1
-    x629 = J_00*W4_0
-    x630 = J_02*W4_2
-    x631 = x629 + x630
-    x635 = -x50
-    del x50
-    x636 = (0.5)*W3_1
-    x637 = -x48
-    del x48
-    x638 = (0.5)*W3_2
-    x639 = -x569 + x570
-    x640 = J_02*x639
-    x641 = J_12*x614
-    x642 = J_22*x610
-    x643 = x641 + x642
-    x645 = J_01*x639
-    x646 = J_11*x614
-    x647 = J_12*x610
-    x648 = x646 + x647
-    x651 = W1_1*W2_2
-    x652 = W1_2*W2_1
-    x653 = x651 - x652
-    x654 = J_02*x653
-    x655 = J_12*x616
-    x656 = J_22*x613
-    x657 = x655 + x656
-    x659 = J_01*x653
-    x660 = J_11*x616
-    x661 = J_12*x613
-    x662 = x660 + x661
-    x665 = J_01*x614
-    x666 = J_00*x639
-    x667 = J_02*x610
-    x668 = x666 + x667
-    x671 = J_01*x616
-    x672 = J_00*x653
-    x673 = J_02*x613
-    x674 = x672 + x673
-    x679 = (0.5)*W0_1*W3_0 - x605 - x606
-    del x605, x606
-    x680 = (0.5)*W0_0*W3_2 - x600 - x601
-    del x600, x601
-    x681 = (0.5)*W0_1*W2_0 - x566 - x567
-    del x566, x567
-    x682 = (0.5)*W1_1
-    x683 = (0.5)*W0_0*W2_2 - x563 - x564
-    del x563, x564
-    x684 = (0.5)*W1_2
-    x685 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x686 = (0.5)*W2_1
-    x687 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x688 = (0.5)*W2_2
-    x689 = -x46
-    del x46
-    x690 = J_02*x689
-    x691 = J_12*x637
-    x692 = J_22*x635
-    x693 = x691 + x692
-    x695 = J_01*x689
-    x696 = J_11*x637
-    x697 = J_12*x635
-    x698 = x696 + x697
-    x701 = J_01*x637
-    x702 = J_00*x689
-    x703 = J_02*x635
-    x704 = x702 + x703
-    x708 = (0.5)*W0_2*W3_1 - x571 - x596
-    del x571, x596
-    x709 = J_02*x708
-    x710 = J_12*x680
-    x711 = J_22*x679
-    x712 = x710 + x711
-    x714 = J_01*x708
-    x715 = J_11*x680
-    x716 = J_12*x679
-    x717 = x715 + x716
-    x720 = (0.5)*W0_2*W2_1 - x535 - x560
-    del x535, x560
-    x721 = J_02*x720
-    x722 = J_12*x683
-    x723 = J_22*x681
-    x724 = x722 + x723
-    x726 = J_01*x720
-    x727 = J_11*x683
-    x728 = J_12*x681
-    x729 = x727 + x728
-    x732 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x733 = J_02*x732
-    x734 = J_12*x687
-    x735 = J_22*x685
-    x736 = x734 + x735
-    x738 = J_01*x732
-    x739 = J_11*x687
-    x740 = J_12*x685
-    x741 = x739 + x740
-    x744 = J_01*x680
-    x745 = J_00*x708
-    x746 = J_02*x679
-    x747 = x745 + x746
-    x750 = J_01*x683
-    x751 = J_00*x720
-    x752 = J_02*x681
-    x753 = x751 + x752
-    x756 = J_01*x687
-    x757 = J_00*x732
-    x758 = J_02*x685
-    x759 = x757 + x758
-    x765 = -x130 + x131
-    x766 = W0_2*W1_0 - x121
-    x767 = -x85 + x86
-    x768 = J_02*x767
-    x769 = J_12*x766
-    x770 = J_22*x765
-    x771 = x769 + x770
-    x773 = J_01*x767
-    x774 = J_11*x766
-    x775 = J_12*x765
-    x776 = x774 + x775
-    x779 = J_01*x766
-    x780 = J_00*x767
-    x781 = J_02*x765
-    x782 = x780 + x781
-    x793 = (0.5)*W3_0
-    x794 = (0.5)*W1_0
-    x795 = (0.5)*W2_0
-    x798 = -x3 + x454 - x455
-    del x3, x455
-    x799 = Jinv_00*x331 + Jinv_01*x410 + Jinv_02*x798
-    x800 = -x329 - x436
-    del x436
-    x801 = x348 - x349 - x5 - x7
-    del x7, x349
-    x802 = Jinv_00*x801 + Jinv_01*x800 + Jinv_02*x458
-    x803 = -x407
-    del x407
-    x804 = Jinv_00*x354 + Jinv_01*x803 + Jinv_02*x437
-    x805 = Jinv_01*x331 + Jinv_11*x410 + Jinv_12*x798
-    x806 = Jinv_01*x801 + Jinv_11*x800 + Jinv_12*x458
-    x807 = Jinv_01*x354 + Jinv_11*x803 + Jinv_12*x437
-    x808 = Jinv_02*x331 + Jinv_12*x410 + Jinv_22*x798
-    del x331, x410, x798
-    x809 = Jinv_02*x801 + Jinv_12*x800 + Jinv_22*x458
-    del x458, x800, x801
-    x810 = Jinv_02*x354 + Jinv_12*x803 + Jinv_22*x437
-    del x354, x437, x803
-    x811 = x466/x473**(1.5)
-    del x466, x473
-    x812 = x463*x811
-    x813 = numpy.select([x475,True], [0.0,-x469*x812], default=numpy.nan)
-    x814 = M_max*x465
-    del x465
-    x815 = x813*x814
-    x816 = numpy.select([x475,True], [0.0,-x472*x812], default=numpy.nan)
-    x817 = x814*x816
-    x818 = x460*x476
-    del x460, x476
-    x819 = x463*x818
-    x820 = numpy.select([x475,True], [0.0,-x464*x812], default=numpy.nan)
-    del x812
-    x821 = x814*x820 + x819
-    x822 = J_12*Omega_1*Rd_0 - Rd_0*x348
-    x823 = J_12*Omega_1*Rd_1 - Rd_1*x348
-    x824 = J_12*Omega_1*Rd_2 - Rd_2*x348
-    x825 = J_01*i_Omega_d_dot_2
-    x826 = -W0_2*x348 + W0_2*x6 + x200 + x825
-    x827 = J_01*i_Omega_d_dot_0
-    x828 = -W0_0*x348 + W0_0*x6 + x827
-    x829 = J_01*i_Omega_d_dot_1
-    x830 = -Omega_2*x29 + W0_1*x6 + x829
-    del x6
-    x831 = J_11*i_Omega_dot_2
-    x832 = J_12*i_Omega_dot_1
-    x833 = Rd_0*i_Omega_d_ddot_0
-    x834 = Rd_1*i_Omega_d_ddot_1
-    x835 = Rd_2*i_Omega_d_ddot_2
-    x836 = J_01*x833 + J_01*x834 + J_01*x835
-    x837 = Omega_1*x364 - Omega_2*x386 + i_Omega_d_dot_0*x822 + i_Omega_d_dot_1*x823 + i_Omega_d_dot_2*x824 + x253*x828 + x274*x826 + x280*x830 - x311*x831 - x312*x832 + x836
-    x838 = C*x811
-    x839 = numpy.select([x475,True], [0.0,-x469*x838], default=numpy.nan)
-    x840 = x814*x839
-    x841 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x842 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x843 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x844 = J_02*i_Omega_d_dot_2
-    x845 = Omega_1*x23 - W0_2*x2 + x844
-    x846 = J_02*i_Omega_d_dot_0
-    x847 = -W0_0*x2 + W0_0*x353 + x846
-    x848 = -x200
-    x849 = J_02*i_Omega_d_dot_1
-    x850 = -W0_1*x2 + W0_1*x353 + x848 + x849
-    del x353
-    x851 = J_12*i_Omega_dot_2
-    x852 = J_22*i_Omega_dot_1
-    x853 = J_02*x833 + J_02*x834 + J_02*x835
-    x854 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x841 + i_Omega_d_dot_1*x842 + i_Omega_d_dot_2*x843 + x253*x847 + x274*x845 + x280*x850 - x311*x851 - x312*x852 + x853
-    x855 = numpy.select([x475,True], [0.0,-x472*x838], default=numpy.nan)
-    x856 = x814*x855
-    x857 = J_01*i_Omega_dot_2
-    x858 = Rd_0*k_Omega
-    x859 = Rd_0*x330
-    x860 = Rd_0*x329
-    x861 = x858 + x859 - x860
-    x862 = Rd_1*k_Omega
-    x863 = Rd_1*x330
-    x864 = Rd_1*x329
-    x865 = x862 + x863 - x864
-    x866 = Rd_2*k_Omega
-    x867 = Rd_2*x330
-    x868 = Rd_2*x329
-    x869 = x866 + x867 - x868
-    x870 = J_02*i_Omega_dot_1
-    x871 = W0_2*k_Omega
-    x872 = Omega_1*x36
-    x873 = W0_2*x329
-    x874 = J_00*i_Omega_d_dot_2 + x871 + x872 - x873
-    x875 = W0_1*k_Omega
-    x876 = W0_1*x330
-    x877 = Omega_2*x35
-    x878 = J_00*i_Omega_d_dot_1 + x875 + x876 - x877
-    x879 = W0_0*k_Omega
-    x880 = Omega_1*x21
-    x881 = Omega_2*x27
-    x882 = J_00*i_Omega_d_dot_0 + x879 + x880 - x881
-    x883 = J_00*x833 + J_00*x834 + J_00*x835 + Omega_1*x210 - Omega_2*x216 + i_Omega_d_dot_0*x861 + i_Omega_d_dot_1*x865 + i_Omega_d_dot_2*x869 + x253*x882 + x274*x874 + x280*x878 - x311*x857 - x312*x870
-    x884 = C*x818
-    x885 = numpy.select([x475,True], [0.0,-x464*x838], default=numpy.nan)
-    del x838
-    x886 = x814*x885 + x884
-    x887 = x315*x821 + x371*x815 + x421*x817 + x837*x840 + x854*x856 + x883*x886
-    x888 = K*x479
-    x889 = x887*x888
-    x890 = Rd_0*x14 - Rd_0*x406
-    x891 = Rd_1*x14 - Rd_1*x406
-    x892 = Rd_2*x14 - Rd_2*x406
-    x893 = J_12*i_Omega_d_dot_2
-    x894 = -Omega_0*x23 + W0_2*x14 + x893
-    x895 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x406 + x200
-    x896 = J_12*i_Omega_d_dot_1
-    x897 = W0_1*x14 - W0_1*x406 + x896
-    x898 = J_02*i_Omega_dot_2
-    x899 = J_22*i_Omega_dot_0
-    x900 = J_12*x833 + J_12*x834 + J_12*x835
-    x901 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x890 + i_Omega_d_dot_1*x891 + i_Omega_d_dot_2*x892 + x253*x895 + x274*x894 + x280*x897 - x311*x899 - x312*x898 + x900
-    x902 = J_12*i_Omega_dot_0
-    x903 = Rd_0*x389
-    x904 = x858 + x860 - x903
-    del x860
-    x905 = Rd_1*x389
-    x906 = x862 + x864 - x905
-    del x864
-    x907 = Rd_2*x389
-    x908 = x866 + x868 - x907
-    del x868
-    x909 = Omega_0*x28
-    x910 = J_11*i_Omega_d_dot_2 + x871 + x873 - x909
-    del x873
-    x911 = Omega_0*x22
-    x912 = J_11*i_Omega_d_dot_1 + x875 + x877 - x911
-    del x877
-    x913 = W0_0*x389
-    x914 = J_11*i_Omega_d_dot_0 + x879 + x881 - x913
-    del x881
-    x915 = J_11*x833 + J_11*x834 + J_11*x835 - Omega_0*x364 + Omega_2*x371 + i_Omega_d_dot_0*x904 + i_Omega_d_dot_1*x906 + i_Omega_d_dot_2*x908 + x253*x914 + x274*x910 + x280*x912 - x311*x902 - x312*x857
-    x916 = Rd_0*x409 - Rd_0*x5
-    x917 = Rd_1*x409 - Rd_1*x5
-    x918 = Rd_2*x409 - Rd_2*x5
-    x919 = W0_2*x409 - W0_2*x5 + x825 + x848
-    del x825, x848
-    x920 = Omega_2*x37 - W0_0*x5 + x827
-    del x827
-    x921 = W0_1*x409 - W0_1*x5 + x829
-    del x829
-    x922 = J_00*i_Omega_dot_2
-    x923 = J_02*i_Omega_dot_0
-    x924 = -Omega_0*x210 + Omega_2*x315 + i_Omega_d_dot_0*x916 + i_Omega_d_dot_1*x917 + i_Omega_d_dot_2*x918 + x253*x920 + x274*x919 + x280*x921 - x311*x923 - x312*x922 + x836
-    del x836
-    x925 = x216*x821 + x386*x815 + x418*x817 + x840*x915 + x856*x901 + x886*x924
-    x926 = x888*x925
-    x927 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x928 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x929 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x930 = -W0_2*x12 + W0_2*x457 + x893
-    del x457, x893
-    x931 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x200
-    x932 = Omega_0*x29 - W0_1*x12 + x896
-    del x896
-    x933 = J_01*i_Omega_dot_1
-    x934 = J_11*i_Omega_dot_0
-    x935 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x927 + i_Omega_d_dot_1*x928 + i_Omega_d_dot_2*x929 + x253*x931 + x274*x930 + x280*x932 - x311*x933 - x312*x934 + x900
-    del x900
-    x936 = x858 - x859 + x903
-    del x858, x859, x903
-    x937 = x862 - x863 + x905
-    del x862, x863, x905
-    x938 = x866 - x867 + x907
-    del x866, x867, x907
-    x939 = J_22*i_Omega_d_dot_2 + x871 - x872 + x909
-    del x871, x872, x909
-    x940 = J_22*i_Omega_d_dot_1 + x875 - x876 + x911
-    del x875, x876, x911
-    x941 = J_22*i_Omega_d_dot_0 + x879 - x880 + x913
-    del x879, x880, x913
-    x942 = J_22*x833 + J_22*x834 + J_22*x835 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x936 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x938 + x253*x941 + x274*x939 + x280*x940 - x311*x870 - x312*x902
-    del x833, x834, x835
-    x943 = J_01*Omega_0*Rd_0 - Rd_0*x454
-    x944 = J_01*Omega_0*Rd_1 - Rd_1*x454
-    x945 = J_01*Omega_0*Rd_2 - Rd_2*x454
-    x946 = W0_2*x0 - W0_2*x454 + x844
-    del x844
-    x947 = -Omega_1*x37 + W0_0*x0 + x846
-    del x846
-    x948 = W0_1*x0 - W0_1*x454 + x200 + x849
-    del x0, x200, x849
-    x949 = J_00*i_Omega_dot_1
-    x950 = J_01*i_Omega_dot_0
-    x951 = Omega_0*x216 - Omega_1*x315 + i_Omega_d_dot_0*x943 + i_Omega_d_dot_1*x944 + i_Omega_d_dot_2*x945 + x253*x947 + x274*x946 + x280*x948 - x311*x949 - x312*x950 + x853
-    del x853
-    x952 = x210*x821 + x364*x815 + x433*x817 + x840*x935 + x856*x942 + x886*x951
-    x953 = x888*x952
-    x954 = J_12*Omega_1*Rd_3 - Rd_3*x348
-    x955 = J_12*Omega_1*Rd_4 - Rd_4*x348
-    x956 = J_12*Omega_1*Rd_5 - Rd_5*x348
-    x957 = Rd_3*i_Omega_d_ddot_0
-    x958 = Rd_4*i_Omega_d_ddot_1
-    x959 = Rd_5*i_Omega_d_ddot_2
-    x960 = J_01*x957 + J_01*x958 + J_01*x959
-    x961 = Omega_1*x367 - Omega_2*x387 + i_Omega_d_dot_0*x954 + i_Omega_d_dot_1*x955 + i_Omega_d_dot_2*x956 + x260*x828 + x286*x826 + x292*x830 - x317*x831 - x318*x832 + x960
-    x962 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x963 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x964 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x965 = J_02*x957 + J_02*x958 + J_02*x959
-    x966 = Omega_1*x434 - Omega_2*x419 + i_Omega_d_dot_0*x962 + i_Omega_d_dot_1*x963 + i_Omega_d_dot_2*x964 + x260*x847 + x286*x845 + x292*x850 - x317*x851 - x318*x852 + x965
-    x967 = Rd_3*k_Omega
-    x968 = Rd_3*x330
-    x969 = Rd_3*x329
-    x970 = x967 + x968 - x969
-    x971 = Rd_4*k_Omega
-    x972 = Rd_4*x330
-    x973 = Rd_4*x329
-    x974 = x971 + x972 - x973
-    x975 = Rd_5*k_Omega
-    x976 = Rd_5*x330
-    x977 = Rd_5*x329
-    x978 = x975 + x976 - x977
-    x979 = J_00*x957 + J_00*x958 + J_00*x959 + Omega_1*x228 - Omega_2*x234 + i_Omega_d_dot_0*x970 + i_Omega_d_dot_1*x974 + i_Omega_d_dot_2*x978 + x260*x882 + x286*x874 + x292*x878 - x317*x857 - x318*x870
-    x980 = x321*x821 + x372*x815 + x422*x817 + x840*x961 + x856*x966 + x886*x979
-    x981 = x888*x980
-    x982 = Rd_3*x14 - Rd_3*x406
-    x983 = Rd_4*x14 - Rd_4*x406
-    x984 = Rd_5*x14 - Rd_5*x406
-    x985 = J_12*x957 + J_12*x958 + J_12*x959
-    x986 = -Omega_0*x434 + Omega_2*x422 + i_Omega_d_dot_0*x982 + i_Omega_d_dot_1*x983 + i_Omega_d_dot_2*x984 + x260*x895 + x286*x894 + x292*x897 - x317*x899 - x318*x898 + x985
-    x987 = Rd_3*x389
-    x988 = x967 + x969 - x987
-    del x969
-    x989 = Rd_4*x389
-    x990 = x971 + x973 - x989
-    del x973
-    x991 = Rd_5*x389
-    x992 = x975 + x977 - x991
-    del x977
-    x993 = J_11*x957 + J_11*x958 + J_11*x959 - Omega_0*x367 + Omega_2*x372 + i_Omega_d_dot_0*x988 + i_Omega_d_dot_1*x990 + i_Omega_d_dot_2*x992 + x260*x914 + x286*x910 + x292*x912 - x317*x902 - x318*x857
-    x994 = Rd_3*x409 - Rd_3*x5
-    x995 = Rd_4*x409 - Rd_4*x5
-    x996 = Rd_5*x409 - Rd_5*x5
-    x997 = -Omega_0*x228 + Omega_2*x321 + i_Omega_d_dot_0*x994 + i_Omega_d_dot_1*x995 + i_Omega_d_dot_2*x996 + x260*x920 + x286*x919 + x292*x921 - x317*x923 - x318*x922 + x960
-    del x960
-    x998 = x234*x821 + x387*x815 + x419*x817 + x840*x993 + x856*x986 + x886*x997
-    x999 = x888*x998
-    x1000 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x1001 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x1002 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x1003 = Omega_0*x387 - Omega_1*x372 + i_Omega_d_dot_0*x1000 + i_Omega_d_dot_1*x1001 + i_Omega_d_dot_2*x1002 + x260*x931 + x286*x930 + x292*x932 - x317*x933 - x318*x934 + x985
-    del x985
-    x1004 = x967 - x968 + x987
-    del x967, x968, x987
-    x1005 = x971 - x972 + x989
-    del x971, x972, x989
-    x1006 = x975 - x976 + x991
-    del x975, x976, x991
-    x1007 = J_22*x957 + J_22*x958 + J_22*x959 + Omega_0*x419 - Omega_1*x422 + i_Omega_d_dot_0*x1004 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1006 + x260*x941 + x286*x939 + x292*x940 - x317*x870 - x318*x902
-    del x957, x958, x959
-    x1008 = J_01*Omega_0*Rd_3 - Rd_3*x454
-    x1009 = J_01*Omega_0*Rd_4 - Rd_4*x454
-    x1010 = J_01*Omega_0*Rd_5 - Rd_5*x454
-    x1011 = Omega_0*x234 - Omega_1*x321 + i_Omega_d_dot_0*x1008 + i_Omega_d_dot_1*x1009 + i_Omega_d_dot_2*x1010 + x260*x947 + x286*x946 + x292*x948 - x317*x949 - x318*x950 + x965
-    del x965
-    x1012 = x1003*x840 + x1007*x856 + x1011*x886 + x228*x821 + x367*x815 + x434*x817
-    x1013 = x1012*x888
-    x1014 = J_12*Omega_1*Rd_6 - Rd_6*x348
-    x1015 = J_12*Omega_1*Rd_7 - Rd_7*x348
-    x1016 = J_12*Omega_1*Rd_8 - Rd_8*x348
-    del x348
-    x1017 = Rd_6*i_Omega_d_ddot_0
-    x1018 = Rd_7*i_Omega_d_ddot_1
-    x1019 = Rd_8*i_Omega_d_ddot_2
-    x1020 = J_01*x1017 + J_01*x1018 + J_01*x1019
-    x1021 = Omega_1*x370 - Omega_2*x388 + i_Omega_d_dot_0*x1014 + i_Omega_d_dot_1*x1015 + i_Omega_d_dot_2*x1016 + x1020 + x267*x828 + x298*x826 + x304*x830 - x323*x831 - x324*x832
-    del x831
-    x1022 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x1023 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x1024 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
     del x2
-    x1025 = J_02*x1017 + J_02*x1018 + J_02*x1019
-    x1026 = Omega_1*x435 - Omega_2*x420 + i_Omega_d_dot_0*x1022 + i_Omega_d_dot_1*x1023 + i_Omega_d_dot_2*x1024 + x1025 + x267*x847 + x298*x845 + x304*x850 - x323*x851 - x324*x852
-    del x852
-    x1027 = Rd_6*k_Omega
-    x1028 = Rd_6*x330
-    x1029 = Rd_6*x329
-    x1030 = x1027 + x1028 - x1029
-    x1031 = Rd_7*k_Omega
-    x1032 = Rd_7*x330
-    x1033 = Rd_7*x329
-    x1034 = x1031 + x1032 - x1033
-    x1035 = Rd_8*k_Omega
-    x1036 = Rd_8*x330
-    del x330
-    x1037 = Rd_8*x329
-    del x329
-    x1038 = x1035 + x1036 - x1037
-    x1039 = J_00*x1017 + J_00*x1018 + J_00*x1019 + Omega_1*x246 - Omega_2*x252 + i_Omega_d_dot_0*x1030 + i_Omega_d_dot_1*x1034 + i_Omega_d_dot_2*x1038 + x267*x882 + x298*x874 + x304*x878 - x323*x857 - x324*x870
-    x1040 = x1021*x840 + x1026*x856 + x1039*x886 + x327*x821 + x373*x815 + x423*x817
-    x1041 = x1040*x888
-    x1042 = Rd_6*x14 - Rd_6*x406
-    x1043 = Rd_7*x14 - Rd_7*x406
-    x1044 = Rd_8*x14 - Rd_8*x406
-    del x14, x406
-    x1045 = J_12*x1017 + J_12*x1018 + J_12*x1019
-    x1046 = -Omega_0*x435 + Omega_2*x423 + i_Omega_d_dot_0*x1042 + i_Omega_d_dot_1*x1043 + i_Omega_d_dot_2*x1044 + x1045 + x267*x895 + x298*x894 + x304*x897 - x323*x899 - x324*x898
-    del x899
-    x1047 = Rd_6*x389
-    x1048 = x1027 + x1029 - x1047
-    del x1029
-    x1049 = Rd_7*x389
-    x1050 = x1031 + x1033 - x1049
-    del x1033
-    x1051 = Rd_8*x389
-    del x389
-    x1052 = x1035 + x1037 - x1051
-    del x1037
-    x1053 = J_11*x1017 + J_11*x1018 + J_11*x1019 - Omega_0*x370 + Omega_2*x373 + i_Omega_d_dot_0*x1048 + i_Omega_d_dot_1*x1050 + i_Omega_d_dot_2*x1052 + x267*x914 + x298*x910 + x304*x912 - x323*x902 - x324*x857
-    x1054 = Rd_6*x409 - Rd_6*x5
-    x1055 = Rd_7*x409 - Rd_7*x5
-    x1056 = Rd_8*x409 - Rd_8*x5
-    del x5, x409
-    x1057 = -Omega_0*x246 + Omega_2*x327 + i_Omega_d_dot_0*x1054 + i_Omega_d_dot_1*x1055 + i_Omega_d_dot_2*x1056 + x1020 + x267*x920 + x298*x919 + x304*x921 - x323*x923 - x324*x922
-    del x922, x1020
-    x1058 = x1046*x856 + x1053*x840 + x1057*x886 + x252*x821 + x388*x815 + x420*x817
-    x1059 = x1058*x888
-    x1060 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x1061 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x1062 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x1063 = Omega_0*x388 - Omega_1*x373 + i_Omega_d_dot_0*x1060 + i_Omega_d_dot_1*x1061 + i_Omega_d_dot_2*x1062 + x1045 + x267*x931 + x298*x930 + x304*x932 - x323*x933 - x324*x934
-    del x934, x1045
-    x1064 = x1027 - x1028 + x1047
-    del x1027, x1028, x1047
-    x1065 = x1031 - x1032 + x1049
-    del x1031, x1032, x1049
-    x1066 = x1035 - x1036 + x1051
-    del x1035, x1036, x1051
-    x1067 = J_22*x1017 + J_22*x1018 + J_22*x1019 + Omega_0*x420 - Omega_1*x423 + i_Omega_d_dot_0*x1064 + i_Omega_d_dot_1*x1065 + i_Omega_d_dot_2*x1066 + x267*x941 + x298*x939 + x304*x940 - x323*x870 - x324*x902
-    del x1017, x1018, x1019
-    x1068 = J_01*Omega_0*Rd_6 - Rd_6*x454
-    x1069 = J_01*Omega_0*Rd_7 - Rd_7*x454
-    x1070 = J_01*Omega_0*Rd_8 - Rd_8*x454
-    del x454
-    x1071 = Omega_0*x252 - Omega_1*x327 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + x1025 + x267*x947 + x298*x946 + x304*x948 - x323*x949 - x324*x950
-    del x949, x1025
-    x1072 = x1063*x840 + x1067*x856 + x1071*x886 + x246*x821 + x370*x815 + x435*x817
-    x1073 = x1072*x888
-    x1074 = -J_00 + J_11
-    x1075 = -R_1*x23 + R_2*x28
-    x1076 = J_22*W0_1
-    x1077 = -R_1*x1076 + R_2*x22
-    x1078 = J_12*R_2
-    x1079 = J_22*W0_0
-    x1080 = -R_1*x1079 + W0_0*x1078
-    x1081 = -R_4*x23 + R_5*x28
-    x1082 = -R_4*x1076 + R_5*x22
-    x1083 = J_12*R_5
-    x1084 = -R_4*x1079 + W0_0*x1083
-    x1085 = -R_7*x23 + R_8*x28
-    x1086 = -R_7*x1076 + R_8*x22
-    x1087 = J_12*R_8
-    x1088 = -R_7*x1079 + W0_0*x1087
-    del x1079
-    x1089 = x211*x311
-    x1090 = x229*x317
-    x1091 = x247*x323
-    x1092 = x199*x312
-    x1093 = x218*x318
-    x1094 = x236*x324
-    x1095 = -J_22*x148 - x356
-    del x356
-    x1096 = -J_22*x154 - x358
-    del x358
-    x1097 = -J_22*x160 - x360
-    del x360
-    x1098 = -J_12*x1092 - J_12*x1093 - J_12*x1094 - J_22*x1089 - J_22*x1090 - J_22*x1091 - R_1*x433 + R_2*x418 - R_4*x434 + R_5*x419 - R_7*x435 + R_8*x420 + i_Omega_d_dot_0*x1095 + i_Omega_d_dot_1*x1096 + i_Omega_d_dot_2*x1097 + i_Omega_dot_1*x1074 + x1075*x274 + x1077*x280 + x1080*x253 + x1081*x286 + x1082*x292 + x1084*x260 + x1085*x298 + x1086*x304 + x1088*x267 + x438*x808 + x456*x799 + x459*x805 + x851 + 2.0*x950
-    x1099 = -J_22
-    x1100 = J_00 + x1099
-    x1101 = J_11*W0_2
-    x1102 = -R_1*x28 + R_2*x1101
-    x1103 = -R_1*x22 + R_2*x29
-    x1104 = J_11*W0_0
-    x1105 = J_12*R_1
-    x1106 = R_2*x1104 - W0_0*x1105
-    x1107 = -R_4*x28 + R_5*x1101
-    x1108 = -R_4*x22 + R_5*x29
-    x1109 = J_12*R_4
-    x1110 = R_5*x1104 - W0_0*x1109
-    x1111 = -R_7*x28 + R_8*x1101
-    x1112 = -R_7*x22 + R_8*x29
-    x1113 = J_12*R_7
-    x1114 = R_8*x1104 - W0_0*x1113
-    x1115 = -J_11*x186 - J_12*x148
-    x1116 = -J_11*x191 - J_12*x154
-    x1117 = -J_11*x196 - J_12*x160
-    x1118 = -J_11*x1092 - J_11*x1093 - J_11*x1094 - J_12*x1089 - J_12*x1090 - J_12*x1091 - R_1*x364 + R_2*x386 - R_4*x367 + R_5*x387 - R_7*x370 + R_8*x388 + i_Omega_d_dot_0*x1115 + i_Omega_d_dot_1*x1116 + i_Omega_d_dot_2*x1117 + i_Omega_dot_2*x1100 + x1102*x274 + x1103*x280 + x1106*x253 + x1107*x286 + x1108*x292 + x1110*x260 + x1111*x298 + x1112*x304 + x1114*x267 + x390*x805 + x408*x808 + x411*x799 - x832 - 2.0*x923
-    x1119 = R_2*x52
-    x1120 = R_1*x36
-    x1121 = x1119 - x1120
-    x1122 = R_2*x35
-    x1123 = R_1*x54
-    x1124 = x1122 - x1123
-    x1125 = R_2*x27
-    x1126 = R_1*x21
-    x1127 = x1125 - x1126
-    x1128 = R_5*x52
-    x1129 = R_4*x36
-    x1130 = x1128 - x1129
-    x1131 = R_5*x35
-    x1132 = R_4*x54
-    x1133 = x1131 - x1132
-    x1134 = R_5*x27
-    x1135 = R_4*x21
-    x1136 = x1134 - x1135
-    x1137 = R_8*x52
-    x1138 = R_7*x36
-    x1139 = x1137 - x1138
-    x1140 = R_8*x35
-    x1141 = R_7*x54
-    x1142 = x1140 - x1141
-    x1143 = R_8*x27
-    x1144 = R_7*x21
-    x1145 = x1143 - x1144
-    x1146 = -J_01*x186 - J_02*x148
-    del x148, x186
-    x1147 = -J_01*x191 - J_02*x154
-    del x154, x191
-    x1148 = -J_01*x196 - J_02*x160
-    del x160, x196
-    x1149 = -J_01*x1092 - J_01*x1093 - J_01*x1094 - J_02*x1089 - J_02*x1090 - J_02*x1091 - R_1*x210 + R_2*x216 - R_4*x228 + R_5*x234 - R_7*x246 + R_8*x252 + i_Omega_d_dot_0*x1146 + i_Omega_d_dot_1*x1147 + i_Omega_d_dot_2*x1148 + x1121*x274 + x1124*x280 + x1127*x253 + x1130*x286 + x1133*x292 + x1136*x260 + x1139*x298 + x1142*x304 + x1145*x267 + x332*x799 + x351*x805 + x355*x808 - x857 + x870
-    del x1089, x1090, x1091, x1092, x1093, x1094
-    x1150 = x1098*x856 + x1118*x840 + x1149*x886 + x332*x821 + x411*x815 + x456*x817
-    x1151 = x1150*x888
-    x1152 = -R_0*x28
-    x1153 = -x1119 - x1152
-    del x1119
-    x1154 = -R_0*x22
-    x1155 = -x1122 - x1154
-    del x1122
-    x1156 = -R_0*x68
-    x1157 = -x1125 - x1156
-    del x1125
-    x1158 = -R_3*x28
-    x1159 = -x1128 - x1158
-    del x1128
-    x1160 = -R_3*x22
-    x1161 = -x1131 - x1160
-    del x1131
-    x1162 = -R_3*x68
-    x1163 = -x1134 - x1162
-    del x1134
-    x1164 = -R_6*x28
-    x1165 = -x1137 - x1164
-    del x1137
-    x1166 = -R_6*x22
-    x1167 = -x1140 - x1166
-    del x1140
-    x1168 = -R_6*x68
-    x1169 = -x1143 - x1168
-    del x1143
-    x1170 = x199*x311
-    x1171 = x218*x317
-    x1172 = x236*x323
-    x1173 = x310*x312
-    x1174 = x316*x318
-    x1175 = x322*x324
-    x1176 = -J_01*x144 - J_12*x183
-    x1177 = -J_01*x153 - J_12*x188
-    x1178 = -J_01*x156 - J_12*x193
-    x1179 = -J_01*x1170 - J_01*x1171 - J_01*x1172 - J_12*x1173 - J_12*x1174 - J_12*x1175 + R_0*x364 - R_2*x371 + R_3*x367 - R_5*x372 + R_6*x370 - R_8*x373 + i_Omega_d_dot_0*x1176 + i_Omega_d_dot_1*x1177 + i_Omega_d_dot_2*x1178 + x1153*x274 + x1155*x280 + x1157*x253 + x1159*x286 + x1161*x292 + x1163*x260 + x1165*x298 + x1167*x304 + x1169*x267 + x390*x806 + x408*x809 + x411*x802 + x857 - x902
-    del x857
-    x1180 = J_22*R_0*W0_2 - R_2*x36
-    x1181 = J_02*R_2
-    x1182 = J_22*R_0*W0_1 - W0_1*x1181
-    x1183 = J_22*R_0*W0_0 - R_2*x21
-    x1184 = J_22*R_3*W0_2 - R_5*x36
-    x1185 = J_02*R_5
-    x1186 = J_22*R_3*W0_1 - W0_1*x1185
-    x1187 = J_22*R_3*W0_0 - R_5*x21
-    x1188 = J_22*R_6*W0_2 - R_8*x36
-    x1189 = J_02*R_8
-    x1190 = J_22*R_6*W0_1 - W0_1*x1189
-    x1191 = J_22*R_6*W0_0 - R_8*x21
-    x1192 = -J_02*x144 - J_22*x183
-    del x183
-    x1193 = -J_02*x153 - J_22*x188
-    del x188
-    x1194 = -J_02*x156 - J_22*x193
-    del x193
-    x1195 = -J_02*x1170 - J_02*x1171 - J_02*x1172 - J_22*x1173 - J_22*x1174 - J_22*x1175 + R_0*x433 - R_2*x421 + R_3*x434 - R_5*x422 + R_6*x435 - R_8*x423 + i_Omega_d_dot_0*x1192 + i_Omega_d_dot_1*x1193 + i_Omega_d_dot_2*x1194 + i_Omega_dot_0*x1074 + x1180*x274 + x1182*x280 + x1183*x253 + x1184*x286 + x1186*x292 + x1187*x260 + x1188*x298 + x1190*x304 + x1191*x267 + x438*x809 + x456*x802 + x459*x806 - x898 - 2.0*x933
-    del x1074
-    x1196 = -J_11 - x1099
-    del x1099
-    x1197 = J_00*W0_2
-    x1198 = J_02*R_0*W0_2 - R_2*x1197
-    x1199 = J_00*W0_1
-    x1200 = J_02*R_0*W0_1 - R_2*x1199
-    x1201 = J_02*R_0*W0_0 - R_2*x37
-    x1202 = J_02*R_3*W0_2 - R_5*x1197
-    x1203 = J_02*R_3*W0_1 - R_5*x1199
-    x1204 = J_02*R_3*W0_0 - R_5*x37
-    x1205 = J_02*R_6*W0_2 - R_8*x1197
-    x1206 = J_02*R_6*W0_1 - R_8*x1199
-    x1207 = J_02*R_6*W0_0 - R_8*x37
-    x1208 = -J_00*x144 - x412
-    del x144, x412
-    x1209 = -J_00*x153 - x414
-    del x153, x414
-    x1210 = -J_00*x156 - x416
-    del x156, x416
-    x1211 = -J_00*x1170 - J_00*x1171 - J_00*x1172 - J_02*x1173 - J_02*x1174 - J_02*x1175 + R_0*x210 - R_2*x315 + R_3*x228 - R_5*x321 + R_6*x246 - R_8*x327 + i_Omega_d_dot_0*x1208 + i_Omega_d_dot_1*x1209 + i_Omega_d_dot_2*x1210 + i_Omega_dot_2*x1196 + x1198*x274 + x1200*x280 + x1201*x253 + x1202*x286 + x1203*x292 + x1204*x260 + x1205*x298 + x1206*x304 + x1207*x267 + x332*x802 + x351*x806 + x355*x809 + 2.0*x832 + x923
-    del x832, x923, x1170, x1171, x1172, x1173, x1174, x1175
-    x1212 = x1179*x840 + x1195*x856 + x1211*x886 + x351*x821 + x390*x815 + x459*x817
-    x1213 = x1212*x888
-    x1214 = x1120 + x1152
-    del x1120, x1152
-    x1215 = x1123 + x1154
-    del x1123, x1154
-    x1216 = x1126 + x1156
-    del x1126, x1156
-    x1217 = x1129 + x1158
-    del x1129, x1158
-    x1218 = x1132 + x1160
-    del x1132, x1160
-    x1219 = x1135 + x1162
-    del x1135, x1162
-    x1220 = x1138 + x1164
-    del x1138, x1164
-    x1221 = x1141 + x1166
-    del x1141, x1166
-    x1222 = x1144 + x1168
-    del x1144, x1168
-    x1223 = x310*x311
-    del x311
-    x1224 = x316*x317
-    del x317
-    x1225 = x322*x323
-    del x323
-    x1226 = x211*x312
-    del x312
-    x1227 = x229*x318
-    del x318
-    x1228 = x247*x324
-    del x324
-    x1229 = -J_02*x184 - J_12*x135
-    x1230 = -J_02*x189 - J_12*x139
-    x1231 = -J_02*x194 - J_12*x143
-    x1232 = -J_02*x1226 - J_02*x1227 - J_02*x1228 - J_12*x1223 - J_12*x1224 - J_12*x1225 - R_0*x418 + R_1*x421 - R_3*x419 + R_4*x422 - R_6*x420 + R_7*x423 + i_Omega_d_dot_0*x1229 + i_Omega_d_dot_1*x1230 + i_Omega_d_dot_2*x1231 + x1214*x274 + x1215*x280 + x1216*x253 + x1217*x286 + x1218*x292 + x1219*x260 + x1220*x298 + x1221*x304 + x1222*x267 + x438*x810 + x456*x804 + x459*x807 - x870 + x902
-    del x870, x902
-    x1233 = J_01*R_1
-    x1234 = -R_0*x1101 + W0_2*x1233
-    x1235 = -R_0*x29 + R_1*x35
-    x1236 = -R_0*x1104 + R_1*x27
-    x1237 = J_01*R_4
-    x1238 = -R_3*x1101 + W0_2*x1237
-    x1239 = -R_3*x29 + R_4*x35
-    x1240 = -R_3*x1104 + R_4*x27
-    x1241 = J_01*R_7
-    x1242 = -R_6*x1101 + W0_2*x1241
-    x1243 = -R_6*x29 + R_7*x35
-    x1244 = -R_6*x1104 + R_7*x27
-    x1245 = -J_11*x135 - x185
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x155, x156, x157
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    x210 = numpy.sqrt(x209)
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210
+    x213 = x196*x205
+    x214 = x196*x208
+    x215 = -Omega_1*R_2 + Omega_2*R_1
+    x216 = Omega_0*R_2 - Omega_2*R_0
+    x217 = -Omega_0*R_1 + Omega_1*R_0
+    x218 = -Omega_1*R_5 + Omega_2*R_4
+    x219 = Omega_0*R_5 - Omega_2*R_3
+    x220 = -Omega_0*R_4 + Omega_1*R_3
+    x221 = -Omega_1*R_8 + Omega_2*R_7
+    x222 = Omega_0*R_8 - Omega_2*R_6
+    x223 = -Omega_0*R_7 + Omega_1*R_6
+    x224 = (1.0/(C))
+    i_M_0 = x201*x212
+    x225 = K*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x227 = K*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    x229 = K*i_M_2 + x206
+    del x206
+    x231 = Jinv_02*tau_0
+    x232 = Jinv_12*tau_1
+    x233 = Jinv_22*tau_2
+    x234 = x231 + x232 + x233
+    x235 = Jinv_01*tau_0
+    x236 = Jinv_11*tau_1
+    x237 = Jinv_12*tau_2
+    x238 = x235 + x236 + x237
+    x239 = Jinv_00*tau_0
+    x240 = Jinv_01*tau_1
+    x241 = Jinv_02*tau_2
+    x242 = x239 + x240 + x241
+    x243 = J_02*x242
+    x244 = J_12*x238
+    x245 = J_22*x234
+    x246 = x244 + x245
+    x247 = x243 + x246
+    x248 = J_01*x242
+    x249 = J_11*x238
+    x250 = J_12*x234
+    x251 = x249 + x250
+    x252 = x248 + x251
+    x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9
+    x254 = J_01*x238
+    x255 = J_00*x242
+    x256 = J_02*x234
+    x257 = x255 + x256
+    x258 = x254 + x257
+    x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9
+    del x247
+    x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4
+    del x252, x258
+    x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (0.5)*Omega_1*x234 - 0.5*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66
+    x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 0.5*Omega_0*x234 + (0.5)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62
+    x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (0.5)*Omega_0*x238 - 0.5*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66
+    del x225, x227, x229, x253, x259, x260
+    x264 = J_00*x261 + J_01*x262 + J_02*x263
+    x265 = J_01*x261 + J_11*x262 + J_12*x263
+    x266 = J_02*x261 + J_12*x262 + J_22*x263
+    x268 = J_00*i_M_0
+    x269 = J_01*i_M_1
+    x270 = J_02*i_M_2
+    x271 = J_01*i_M_0
+    x272 = J_11*i_M_1
+    x273 = J_12*i_M_2
+    x274 = J_02*i_M_0
+    del i_M_0
+    x275 = J_12*i_M_1
+    del i_M_1
+    x276 = J_22*i_M_2
+    del i_M_2
+    x278 = Rd_1*W0_2 - Rd_2*W0_1
+    x279 = -Rd_0*W0_2 + Rd_2*W0_0
+    x280 = Rd_0*W0_1 - Rd_1*W0_0
+    x281 = Rd_4*W0_2 - Rd_5*W0_1
+    x282 = -Rd_3*W0_2 + Rd_5*W0_0
+    x283 = Rd_3*W0_1 - Rd_4*W0_0
+    x284 = Rd_7*W0_2 - Rd_8*W0_1
+    x285 = -Rd_6*W0_2 + Rd_8*W0_0
+    x286 = Rd_6*W0_1 - Rd_7*W0_0
+    x287 = (0.5)*W0_2
+    x288 = (0.5)*W0_1
+    x289 = W2_2*x288
+    x290 = J_02*W2_0
+    x291 = J_12*W2_1
+    x292 = J_22*W2_2
+    x293 = x291 + x292
+    x294 = x290 + x293
+    x295 = W2_1*x25
+    x296 = J_01*W2_0
+    x297 = J_12*W2_2
+    x298 = J_11*W2_1
+    x299 = x297 + x298
+    x300 = x296 + x299
+    x301 = W2_2*x31
+    x302 = -W0_1*x294 + W0_2*x300 - x295 + x301
+    x303 = W2_0*x25
+    x304 = J_01*W2_1
+    x305 = J_02*W2_2
+    x306 = J_00*W2_0
+    x307 = x305 + x306
+    x308 = x304 + x307
+    x309 = W2_2*x39
+    x310 = W0_0*x294 - W0_2*x308 + x303 - x309
+    x311 = W2_0*x31
+    x312 = W2_1*x39
+    x313 = -W0_0*x300 + W0_1*x308 - x311 + x312
+    x314 = x302*x57 + x310*x62 + x313*x66
+    x316 = (0.5)*W0_0
+    x317 = W2_0*x287
+    x318 = x116*x310 + x117*x313 + x302*x62
+    x320 = W2_1*x316
+    x321 = x117*x310 + x126*x313 + x302*x66
+    x323 = W0_2*W3_1
+    x324 = W0_1*W3_2
+    x325 = (0.5)*x324
+    x326 = J_02*W3_0
+    x327 = J_12*W3_1
+    x328 = J_22*W3_2
+    x329 = x327 + x328
+    x330 = x326 + x329
+    x331 = W3_1*x25
+    x332 = J_01*W3_0
+    x333 = J_12*W3_2
+    x334 = J_11*W3_1
+    x335 = x333 + x334
+    x336 = x332 + x335
+    x337 = -W3_2*x31
+    x338 = -W0_1*x330 + W0_2*x336 - x331 - x337
+    x339 = W3_0*x25
+    x340 = J_01*W3_1
+    x341 = J_02*W3_2
+    x342 = J_00*W3_0
+    x343 = x341 + x342
+    x344 = x340 + x343
+    x345 = W3_2*x39
+    x346 = W0_0*x330 - W0_2*x344 + x339 - x345
+    x347 = W3_0*x31
+    x348 = -W3_1*x39
+    x349 = -W0_0*x336 + W0_1*x344 - x347 - x348
+    x350 = x338*x57 + x346*x62 + x349*x66
+    x352 = W0_0*W3_2
+    x353 = W0_2*W3_0
+    x354 = (0.5)*x353
+    x355 = x116*x346 + x117*x349 + x338*x62
+    x357 = W0_1*W3_0
+    x358 = W0_0*W3_1
+    x359 = (0.5)*x358
+    x360 = x117*x346 + x126*x349 + x338*x66
+    x362 = (eps2*eps2)
+    x363 = (eps1*eps1)
+    x364 = -x357 + x358
+    x365 = W1_0*W2_1
+    x366 = W1_1*W2_0
+    x367 = x365 - x366
+    x368 = W0_2*W3_0 - x352
+    x369 = W1_0*W2_2
+    x370 = W1_2*W2_0 - x369
+    x371 = J_02*W4_0
+    x372 = J_12*W4_1
+    x373 = J_22*W4_2
+    x374 = x372 + x373
+    x376 = J_01*W4_0
+    x377 = J_11*W4_1
+    x378 = J_12*W4_2
+    x379 = x377 + x378
+    x382 = J_01*W4_1
+    x383 = J_00*W4_0
+    x384 = J_02*W4_2
+    x385 = x383 + x384
+    x389 = -x50
+    del x50
+    x390 = (0.5)*W3_1
+    x391 = -x48
+    del x48
+    x392 = (0.5)*W3_2
+    x393 = -x323 + x324
+    x394 = J_02*x393
+    x395 = J_12*x368
+    x396 = J_22*x364
+    x397 = x395 + x396
+    x399 = J_01*x393
+    x400 = J_11*x368
+    x401 = J_12*x364
+    x402 = x400 + x401
+    x405 = W1_1*W2_2
+    x406 = W1_2*W2_1
+    x407 = x405 - x406
+    x408 = J_02*x407
+    x409 = J_12*x370
+    x410 = J_22*x367
+    x411 = x409 + x410
+    x413 = J_01*x407
+    x414 = J_11*x370
+    x415 = J_12*x367
+    x416 = x414 + x415
+    x419 = J_01*x368
+    x420 = J_00*x393
+    x421 = J_02*x364
+    x422 = x420 + x421
+    x425 = J_01*x370
+    x426 = J_00*x407
+    x427 = J_02*x367
+    x428 = x426 + x427
+    x433 = (0.5)*W0_1*W3_0 - x359 - x360
+    del x359, x360
+    x434 = (0.5)*W0_0*W3_2 - x354 - x355
+    del x354, x355
+    x435 = (0.5)*W0_1*W2_0 - x320 - x321
+    del x320, x321
+    x436 = (0.5)*W1_1
+    x437 = (0.5)*W0_0*W2_2 - x317 - x318
+    del x317, x318
+    x438 = (0.5)*W1_2
+    x439 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x440 = (0.5)*W2_1
+    x441 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x442 = (0.5)*W2_2
+    x443 = -x46
+    del x46
+    x444 = J_02*x443
+    x445 = J_12*x391
+    x446 = J_22*x389
+    x447 = x445 + x446
+    x449 = J_01*x443
+    x450 = J_11*x391
+    x451 = J_12*x389
+    x452 = x450 + x451
+    x455 = J_01*x391
+    x456 = J_00*x443
+    x457 = J_02*x389
+    x458 = x456 + x457
+    x462 = (0.5)*W0_2*W3_1 - x325 - x350
+    del x325, x350
+    x463 = J_02*x462
+    x464 = J_12*x434
+    x465 = J_22*x433
+    x466 = x464 + x465
+    x468 = J_01*x462
+    x469 = J_11*x434
+    x470 = J_12*x433
+    x471 = x469 + x470
+    x474 = (0.5)*W0_2*W2_1 - x289 - x314
+    del x289, x314
+    x475 = J_02*x474
+    x476 = J_12*x437
+    x477 = J_22*x435
+    x478 = x476 + x477
+    x480 = J_01*x474
+    x481 = J_11*x437
+    x482 = J_12*x435
+    x483 = x481 + x482
+    x486 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x487 = J_02*x486
+    x488 = J_12*x441
+    x489 = J_22*x439
+    x490 = x488 + x489
+    x492 = J_01*x486
+    x493 = J_11*x441
+    x494 = J_12*x439
+    x495 = x493 + x494
+    x498 = J_01*x434
+    x499 = J_00*x462
+    x500 = J_02*x433
+    x501 = x499 + x500
+    x504 = J_01*x437
+    x505 = J_00*x474
+    x506 = J_02*x435
+    x507 = x505 + x506
+    x510 = J_01*x441
+    x511 = J_00*x486
+    x512 = J_02*x439
+    x513 = x511 + x512
+    x519 = -x130 + x131
+    x520 = W0_2*W1_0 - x121
+    x521 = -x85 + x86
+    x522 = J_02*x521
+    x523 = J_12*x520
+    x524 = J_22*x519
+    x525 = x523 + x524
+    x527 = J_01*x521
+    x528 = J_11*x520
+    x529 = J_12*x519
+    x530 = x528 + x529
+    x533 = J_01*x520
+    x534 = J_00*x521
+    x535 = J_02*x519
+    x536 = x534 + x535
+    x547 = (0.5)*W3_0
+    x548 = (0.5)*W1_0
+    x549 = (0.5)*W2_0
+    x552 = -Omega_1
+    x553 = -Omega_2
+    x554 = -Omega_0
+    x555 = -x189
+    del x189
+    x556 = Jinv_00*x153 + Jinv_01*x179 + Jinv_02*x555
+    x557 = -x185
     del x185
-    x1246 = -J_11*x139 - x190
-    del x190
-    x1247 = -J_11*x143 - x195
-    del x195
-    x1248 = -J_01*x1226 - J_01*x1227 - J_01*x1228 - J_11*x1223 - J_11*x1224 - J_11*x1225 - R_0*x386 + R_1*x371 - R_3*x387 + R_4*x372 - R_6*x388 + R_7*x373 + i_Omega_d_dot_0*x1245 + i_Omega_d_dot_1*x1246 + i_Omega_d_dot_2*x1247 + i_Omega_dot_0*x1100 + x1234*x274 + x1235*x280 + x1236*x253 + x1238*x286 + x1239*x292 + x1240*x260 + x1242*x298 + x1243*x304 + x1244*x267 + x390*x807 + x408*x810 + x411*x804 + 2.0*x898 + x933
-    del x898, x933, x1100
-    x1249 = J_01*R_0
-    x1250 = R_1*x1197 - W0_2*x1249
-    x1251 = -R_0*x35 + R_1*x1199
-    x1252 = -R_0*x27 + R_1*x37
-    x1253 = J_01*R_3
-    x1254 = R_4*x1197 - W0_2*x1253
-    x1255 = -R_3*x35 + R_4*x1199
-    x1256 = -R_3*x27 + R_4*x37
-    x1257 = J_01*R_6
-    x1258 = R_7*x1197 - W0_2*x1257
-    x1259 = -R_6*x35 + R_7*x1199
-    x1260 = -R_6*x27 + R_7*x37
-    x1261 = -J_00*x184 - J_01*x135
-    del x135, x184
-    x1262 = -J_00*x189 - J_01*x139
-    del x139, x189
-    x1263 = -J_00*x194 - J_01*x143
-    del x143, x194
-    x1264 = -J_00*x1226 - J_00*x1227 - J_00*x1228 - J_01*x1223 - J_01*x1224 - J_01*x1225 - R_0*x216 + R_1*x315 - R_3*x234 + R_4*x321 - R_6*x252 + R_7*x327 + i_Omega_d_dot_0*x1261 + i_Omega_d_dot_1*x1262 + i_Omega_d_dot_2*x1263 + i_Omega_dot_1*x1196 + x1250*x274 + x1251*x280 + x1252*x253 + x1254*x286 + x1255*x292 + x1256*x260 + x1258*x298 + x1259*x304 + x1260*x267 + x332*x804 + x351*x807 + x355*x810 - 2.0*x851 - x950
-    del x851, x950, x1196, x1223, x1224, x1225, x1226, x1227, x1228
-    x1265 = x1232*x856 + x1248*x840 + x1264*x886 + x355*x821 + x408*x815 + x438*x817
-    x1266 = x1265*x888
-    x1267 = -x479
-    x1268 = x818*(1.0 - x463)
-    del x818
-    x1269 = (0.5)*x811*(2.0 - 2.0*x463)
-    del x463, x811
-    x1270 = numpy.select([x475,True], [0.0,-x1269*x464], default=numpy.nan)
-    del x464
-    x1271 = Jinv_00*x456 + Jinv_01*x459 + Jinv_02*x438
-    x1272 = Jinv_00*x411 + Jinv_01*x390 + Jinv_02*x408
-    x1273 = Jinv_00*x332 + Jinv_01*x351 + Jinv_02*x355
-    x1274 = x1268 + x1270*x814 + x1271*x856 + x1272*x840 + x1273*x886
-    x1275 = x1267 + x1274*x888
-    x1276 = numpy.select([x475,True], [0.0,-x1269*x469], default=numpy.nan)
-    del x469
-    x1277 = Jinv_01*x456 + Jinv_11*x459 + Jinv_12*x438
-    x1278 = Jinv_01*x411 + Jinv_11*x390 + Jinv_12*x408
-    x1279 = Jinv_01*x332 + Jinv_11*x351 + Jinv_12*x355
-    x1280 = x1276*x814 + x1277*x856 + x1278*x840 + x1279*x886
-    x1281 = x1280*x888
-    x1282 = numpy.select([x475,True], [0.0,-x1269*x472], default=numpy.nan)
-    del x472, x475, x1269
-    x1283 = Jinv_02*x456 + Jinv_12*x459 + Jinv_22*x438
-    x1284 = Jinv_02*x411 + Jinv_12*x390 + Jinv_22*x408
-    x1285 = Jinv_02*x332 + Jinv_12*x351 + Jinv_22*x355
-    x1286 = x1282*x814 + x1283*x856 + x1284*x840 + x1285*x886
-    del x814
-    x1287 = x1286*x888
-    x1288 = J_02*R_0 + J_22*R_2 + x1105
-    del x1105
-    x1289 = -J_02*x254 - J_12*x256 - J_22*x198 + R_2*k_Omega
-    x1290 = W0_1*x424 - W0_2*x427 + i_Omega_d_ddot_0*x1288 + i_Omega_d_dot_0*x1289 + i_Omega_dot_0*x1080 + i_Omega_dot_1*x1183 + i_Omega_dot_2*x1216 + x199*x941 + x211*x895 + x310*x847
-    del x1080, x1183, x1216
-    x1291 = J_11*R_1 + x1078 + x1249
-    del x1078, x1249
-    x1292 = -J_01*x254 - J_11*x256 - J_12*x198 + R_1*k_Omega
-    x1293 = W0_1*x378 - W0_2*x374 + i_Omega_d_ddot_0*x1291 + i_Omega_d_dot_0*x1292 + i_Omega_dot_0*x1106 + i_Omega_dot_1*x1157 + i_Omega_dot_2*x1236 + x199*x931 + x211*x914 + x310*x828
-    del x1106, x1157, x1236
-    x1294 = J_00*R_0 + x1181 + x1233
-    del x1181, x1233
-    x1295 = -J_00*x254 - J_01*x256 - J_02*x198 + R_0*k_Omega
-    del x198, x254, x256
-    x1296 = W0_1*x279 - W0_2*x285 + i_Omega_d_ddot_0*x1294 + i_Omega_d_dot_0*x1295 + i_Omega_dot_0*x1127 + i_Omega_dot_1*x1201 + i_Omega_dot_2*x1252 + x199*x947 + x211*x920 + x310*x882
-    del x1127, x1201, x1252
-    x1297 = x1290*x856 + x1293*x840 + x1296*x886 + x259*x821 + x379*x815 + x428*x817
-    x1298 = x1297*x888
-    x1299 = -W0_0*x424 + W0_2*x428 + i_Omega_d_ddot_1*x1288 + i_Omega_d_dot_1*x1289 + i_Omega_dot_0*x1077 + i_Omega_dot_1*x1182 + i_Omega_dot_2*x1215 + x199*x940 + x211*x897 + x310*x850
-    del x1077, x1182, x1215
-    x1300 = -W0_0*x378 + W0_2*x379 + i_Omega_d_ddot_1*x1291 + i_Omega_d_dot_1*x1292 + i_Omega_dot_0*x1103 + i_Omega_dot_1*x1155 + i_Omega_dot_2*x1235 + x199*x932 + x211*x912 + x310*x830
-    del x1103, x1155, x1235
-    x1301 = -W0_0*x279 + W0_2*x259 + i_Omega_d_ddot_1*x1294 + i_Omega_d_dot_1*x1295 + i_Omega_dot_0*x1124 + i_Omega_dot_1*x1200 + i_Omega_dot_2*x1251 + x199*x948 + x211*x921 + x310*x878
-    del x1124, x1200, x1251
-    x1302 = x1299*x856 + x1300*x840 + x1301*x886 + x285*x821 + x374*x815 + x427*x817
-    x1303 = x1302*x888
-    x1304 = W0_0*x374 - W0_1*x379 + i_Omega_d_ddot_2*x1291 + i_Omega_d_dot_2*x1292 + i_Omega_dot_0*x1102 + i_Omega_dot_1*x1153 + i_Omega_dot_2*x1234 + x199*x930 + x211*x910 + x310*x826
-    del x1102, x1153, x1234
-    x1305 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1288 + i_Omega_d_dot_2*x1289 + i_Omega_dot_0*x1075 + i_Omega_dot_1*x1180 + i_Omega_dot_2*x1214 + x199*x939 + x211*x894 + x310*x845
-    del x1075, x1180, x1214
-    x1306 = W0_0*x285 - W0_1*x259 + i_Omega_d_ddot_2*x1294 + i_Omega_d_dot_2*x1295 + i_Omega_dot_0*x1121 + i_Omega_dot_1*x1198 + i_Omega_dot_2*x1250 + x199*x946 + x211*x919 + x310*x874
-    del x1121, x1198, x1250
-    x1307 = x1304*x840 + x1305*x856 + x1306*x886 + x279*x821 + x378*x815 + x424*x817
-    x1308 = x1307*x888
-    x1309 = J_02*R_3 + J_22*R_5 + x1109
-    del x1109
-    x1310 = -J_02*x261 - J_12*x263 - J_22*x217 + R_5*k_Omega
-    x1311 = W0_1*x425 - W0_2*x429 + i_Omega_d_ddot_0*x1309 + i_Omega_d_dot_0*x1310 + i_Omega_dot_0*x1084 + i_Omega_dot_1*x1187 + i_Omega_dot_2*x1219 + x218*x941 + x229*x895 + x316*x847
-    del x1084, x1187, x1219
-    x1312 = J_11*R_4 + x1083 + x1253
-    del x1083, x1253
-    x1313 = -J_01*x261 - J_11*x263 - J_12*x217 + R_4*k_Omega
-    x1314 = W0_1*x381 - W0_2*x375 + i_Omega_d_ddot_0*x1312 + i_Omega_d_dot_0*x1313 + i_Omega_dot_0*x1110 + i_Omega_dot_1*x1163 + i_Omega_dot_2*x1240 + x218*x931 + x229*x914 + x316*x828
-    del x1110, x1163, x1240
-    x1315 = J_00*R_3 + x1185 + x1237
-    del x1185, x1237
-    x1316 = -J_00*x261 - J_01*x263 - J_02*x217 + R_3*k_Omega
-    del x217, x261, x263
-    x1317 = W0_1*x291 - W0_2*x297 + i_Omega_d_ddot_0*x1315 + i_Omega_d_dot_0*x1316 + i_Omega_dot_0*x1136 + i_Omega_dot_1*x1204 + i_Omega_dot_2*x1256 + x218*x947 + x229*x920 + x316*x882
-    del x1136, x1204, x1256
-    x1318 = x1311*x856 + x1314*x840 + x1317*x886 + x266*x821 + x382*x815 + x430*x817
-    x1319 = x1318*x888
-    x1320 = -W0_0*x425 + W0_2*x430 + i_Omega_d_ddot_1*x1309 + i_Omega_d_dot_1*x1310 + i_Omega_dot_0*x1082 + i_Omega_dot_1*x1186 + i_Omega_dot_2*x1218 + x218*x940 + x229*x897 + x316*x850
-    del x1082, x1186, x1218
-    x1321 = -W0_0*x381 + W0_2*x382 + i_Omega_d_ddot_1*x1312 + i_Omega_d_dot_1*x1313 + i_Omega_dot_0*x1108 + i_Omega_dot_1*x1161 + i_Omega_dot_2*x1239 + x218*x932 + x229*x912 + x316*x830
-    del x1108, x1161, x1239
-    x1322 = -W0_0*x291 + W0_2*x266 + i_Omega_d_ddot_1*x1315 + i_Omega_d_dot_1*x1316 + i_Omega_dot_0*x1133 + i_Omega_dot_1*x1203 + i_Omega_dot_2*x1255 + x218*x948 + x229*x921 + x316*x878
-    del x1133, x1203, x1255
-    x1323 = x1320*x856 + x1321*x840 + x1322*x886 + x297*x821 + x375*x815 + x429*x817
-    x1324 = x1323*x888
-    x1325 = W0_0*x375 - W0_1*x382 + i_Omega_d_ddot_2*x1312 + i_Omega_d_dot_2*x1313 + i_Omega_dot_0*x1107 + i_Omega_dot_1*x1159 + i_Omega_dot_2*x1238 + x218*x930 + x229*x910 + x316*x826
-    del x1107, x1159, x1238
-    x1326 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1309 + i_Omega_d_dot_2*x1310 + i_Omega_dot_0*x1081 + i_Omega_dot_1*x1184 + i_Omega_dot_2*x1217 + x218*x939 + x229*x894 + x316*x845
-    del x1081, x1184, x1217
-    x1327 = W0_0*x297 - W0_1*x266 + i_Omega_d_ddot_2*x1315 + i_Omega_d_dot_2*x1316 + i_Omega_dot_0*x1130 + i_Omega_dot_1*x1202 + i_Omega_dot_2*x1254 + x218*x946 + x229*x919 + x316*x874
-    del x1130, x1202, x1254
-    x1328 = x1325*x840 + x1326*x856 + x1327*x886 + x291*x821 + x381*x815 + x425*x817
-    x1329 = x1328*x888
-    x1330 = J_02*R_6 + J_22*R_8 + x1113
-    del x1113
-    x1331 = -J_02*x268 - J_12*x270 - J_22*x235 + R_8*k_Omega
-    x1332 = W0_1*x426 - W0_2*x431 + i_Omega_d_ddot_0*x1330 + i_Omega_d_dot_0*x1331 + i_Omega_dot_0*x1088 + i_Omega_dot_1*x1191 + i_Omega_dot_2*x1222 + x236*x941 + x247*x895 + x322*x847
-    del x847, x895, x941, x1088, x1191, x1222
-    x1333 = J_11*R_7 + x1087 + x1257
-    del x1087, x1257
-    x1334 = -J_01*x268 - J_11*x270 - J_12*x235 + R_7*k_Omega
-    x1335 = W0_1*x384 - W0_2*x376 + i_Omega_d_ddot_0*x1333 + i_Omega_d_dot_0*x1334 + i_Omega_dot_0*x1114 + i_Omega_dot_1*x1169 + i_Omega_dot_2*x1244 + x236*x931 + x247*x914 + x322*x828
-    del x828, x914, x931, x1114, x1169, x1244
-    x1336 = J_00*R_6 + x1189 + x1241
-    del x1189, x1241
-    x1337 = -J_00*x268 - J_01*x270 - J_02*x235 + R_6*k_Omega
-    del x235, x268, x270
-    x1338 = W0_1*x303 - W0_2*x309 + i_Omega_d_ddot_0*x1336 + i_Omega_d_dot_0*x1337 + i_Omega_dot_0*x1145 + i_Omega_dot_1*x1207 + i_Omega_dot_2*x1260 + x236*x947 + x247*x920 + x322*x882
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x882, x920, x947, x1145, x1207, x1260
-    x1339 = x1332*x856 + x1335*x840 + x1338*x886 + x273*x821 + x385*x815 + x432*x817
-    x1340 = x1339*x888
-    x1341 = -W0_0*x426 + W0_2*x432 + i_Omega_d_ddot_1*x1330 + i_Omega_d_dot_1*x1331 + i_Omega_dot_0*x1086 + i_Omega_dot_1*x1190 + i_Omega_dot_2*x1221 + x236*x940 + x247*x897 + x322*x850
-    del x850, x897, x940, x1086, x1190, x1221
-    x1342 = -W0_0*x384 + W0_2*x385 + i_Omega_d_ddot_1*x1333 + i_Omega_d_dot_1*x1334 + i_Omega_dot_0*x1112 + i_Omega_dot_1*x1167 + i_Omega_dot_2*x1243 + x236*x932 + x247*x912 + x322*x830
-    del x830, x912, x932, x1112, x1167, x1243
-    x1343 = -W0_0*x303 + W0_2*x273 + i_Omega_d_ddot_1*x1336 + i_Omega_d_dot_1*x1337 + i_Omega_dot_0*x1142 + i_Omega_dot_1*x1206 + i_Omega_dot_2*x1259 + x236*x948 + x247*x921 + x322*x878
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x878, x921, x948, x1142, x1206, x1259
-    x1344 = x1341*x856 + x1342*x840 + x1343*x886 + x309*x821 + x376*x815 + x431*x817
-    x1345 = x1344*x888
-    x1346 = W0_0*x376 - W0_1*x385 + i_Omega_d_ddot_2*x1333 + i_Omega_d_dot_2*x1334 + i_Omega_dot_0*x1111 + i_Omega_dot_1*x1165 + i_Omega_dot_2*x1242 + x236*x930 + x247*x910 + x322*x826
-    del x826, x910, x930, x1111, x1165, x1242
-    x1347 = W0_0*x431 - W0_1*x432 + i_Omega_d_ddot_2*x1330 + i_Omega_d_dot_2*x1331 + i_Omega_dot_0*x1085 + i_Omega_dot_1*x1188 + i_Omega_dot_2*x1220 + x236*x939 + x247*x894 + x322*x845
-    del x845, x894, x939, x1085, x1188, x1220
-    x1348 = W0_0*x309 - W0_1*x273 + i_Omega_d_ddot_2*x1336 + i_Omega_d_dot_2*x1337 + i_Omega_dot_0*x1139 + i_Omega_dot_1*x1205 + i_Omega_dot_2*x1258 + x236*x946 + x247*x919 + x322*x874
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x874, x919, x946, x1139, x1205, x1258
-    x1349 = x1346*x840 + x1347*x856 + x1348*x886 + x303*x821 + x384*x815 + x426*x817
-    x1350 = x1349*x888
-    x1351 = x118*x359 + x127*x361 + x357*x67 - x395
-    del x395
-    x1352 = x118*x415 + x127*x417 + x413*x67 - x443
-    del x443
-    x1353 = x118*x192 + x127*x197 + x187*x67 - x337
-    del x337
-    x1354 = J_02*x310
-    x1355 = J_02*x316
-    x1356 = J_02*x322
-    x1357 = J_12*x211
-    x1358 = J_12*x229
-    x1359 = J_12*x247
-    x1360 = J_22*x199
-    x1361 = J_22*x218
-    x1362 = J_22*x236
-    x1363 = Rd_0*x1354 + Rd_0*x1357 + Rd_0*x1360 + Rd_3*x1355 + Rd_3*x1358 + Rd_3*x1361 + Rd_6*x1356 + Rd_6*x1359 + Rd_6*x1362 + x1288*x253 + x1309*x260 + x1330*x267 - x439 - x440 - x441 - x442
-    del x439, x440, x441, x442
-    x1364 = Rd_1*x1354 + Rd_1*x1357 + Rd_1*x1360 + Rd_4*x1355 + Rd_4*x1358 + Rd_4*x1361 + Rd_7*x1356 + Rd_7*x1359 + Rd_7*x1362 + x1288*x280 + x1309*x292 + x1330*x304 - x444 - x445 - x446 - x447
-    del x444, x445, x446, x447
-    x1365 = Rd_2*x1354 + Rd_2*x1357 + Rd_2*x1360 + Rd_5*x1355 + Rd_5*x1358 + Rd_5*x1361 + Rd_8*x1356 + Rd_8*x1359 + Rd_8*x1362 + x1288*x274 + x1309*x286 + x1330*x298 - x449 - x450 - x451 - x452
-    del x449, x450, x451, x452, x1288, x1309, x1330, x1354, x1355, x1356, x1357, x1358, x1359, x1360, x1361, x1362
-    x1366 = J_01*Jinv_02
-    x1367 = 2.0*x1366
-    x1368 = J_02*Jinv_01
-    x1369 = 2.0*x1368
-    x1370 = J_01*Jinv_00
-    x1371 = J_12*Jinv_02
-    x1372 = -x80
-    del x80
-    x1373 = -x1372 - x58
-    x1374 = x1370 - x1371 + x1373*x62
-    x1375 = J_12*Jinv_01
-    x1376 = J_02*Jinv_00
-    x1377 = x58 - x75
-    del x58
-    x1378 = x1375 - x1376 + x1377*x66
-    x1379 = x118*x77
-    x1380 = x127*x84
-    x1381 = J_01*W1_2
-    x1382 = J_02*W1_1
-    x1383 = x1381 - x1382
-    x1384 = J_00*W1_2
-    x1385 = -x1384 + 2.0*x88 + x91
-    del x91
-    x1386 = J_00*W1_1
-    x1387 = x1386 - 2.0*x94 - x97
-    del x97
-    x1388 = x1383*x57 + x1385*x62 + x1387*x66
-    x1389 = x1374*x51 + x1378*x49 + x1379 + x1380 + x1388 + x47*(-x1367 + x1369) + (x67*x67)
-    x1390 = J_01*Jinv_12
-    x1391 = 2.0*x1390
-    x1392 = 2.0*J_02*Jinv_11
-    x1393 = J_01*Jinv_01
-    x1394 = J_12*Jinv_12
-    x1395 = x116*x1373 + x1393 - x1394
-    x1396 = J_12*Jinv_11
-    x1397 = x117*x1377 - x1368 + x1396
-    x1398 = x116*x1385 + x117*x1387 + x1383*x62
-    x1399 = x1398 + x684
-    x1400 = x118*x119 + x118*x67 + x120*x127 + x1395*x51 + x1397*x49 + x1399 + x47*(-x1391 + x1392)
-    x1401 = 2.0*J_01*Jinv_22
-    x1402 = J_02*Jinv_12
-    x1403 = 2.0*x1402
-    x1404 = J_12*Jinv_22
-    x1405 = x117*x1373 + x1366 - x1404
-    del x1373
-    x1406 = J_02*Jinv_02
-    x1407 = x126*x1377 + x1394 - x1406
-    del x1377
-    x1408 = -x682
-    x1409 = x117*x1385 + x126*x1387 + x1383*x66
-    del x1385, x1387
-    x1410 = x1408 + x1409
-    x1411 = x118*x128 + x127*x129 + x127*x67 + x1405*x51 + x1407*x49 + x1410 + x47*(-x1401 + x1403)
-    x1412 = -Rd_1*x424 + Rd_2*x427 - Rd_4*x425 + Rd_5*x429 - Rd_7*x426 + Rd_8*x431 + i_Omega_dot_0*x1095 + i_Omega_dot_1*x1192 + i_Omega_dot_2*x1229 + x1004*x218 + x1022*x322 + x1042*x247 + x1064*x236 + x118*x1364 + x127*x1365 + x1289*x253 + x1310*x260 + x1331*x267 + x1363*x67 + x1389*x413 + x1400*x415 + x1411*x417 + x199*x936 + x211*x890 + x229*x982 + x310*x841 + x316*x962
-    del x841, x890, x936, x962, x982, x1004, x1022, x1042, x1064, x1095, x1192, x1229
-    x1413 = J_01*x310
-    x1414 = J_01*x316
-    x1415 = J_01*x322
-    x1416 = J_11*x211
-    x1417 = J_11*x229
-    x1418 = J_11*x247
-    x1419 = J_12*x199
-    x1420 = J_12*x218
-    x1421 = J_12*x236
-    x1422 = Rd_0*x1413 + Rd_0*x1416 + Rd_0*x1419 + Rd_3*x1414 + Rd_3*x1417 + Rd_3*x1420 + Rd_6*x1415 + Rd_6*x1418 + Rd_6*x1421 + x1291*x253 + x1312*x260 + x1333*x267 - x391 - x392 - x393 - x394
-    del x391, x392, x393, x394
-    x1423 = Rd_1*x1413 + Rd_1*x1416 + Rd_1*x1419 + Rd_4*x1414 + Rd_4*x1417 + Rd_4*x1420 + Rd_7*x1415 + Rd_7*x1418 + Rd_7*x1421 + x1291*x280 + x1312*x292 + x1333*x304 - x396 - x397 - x398 - x399
-    del x396, x397, x398, x399
-    x1424 = Rd_2*x1413 + Rd_2*x1416 + Rd_2*x1419 + Rd_5*x1414 + Rd_5*x1417 + Rd_5*x1420 + Rd_8*x1415 + Rd_8*x1418 + Rd_8*x1421 + x1291*x274 + x1312*x286 + x1333*x298 - x401 - x402 - x403 - x404
-    del x401, x402, x403, x404, x1291, x1312, x1333, x1413, x1414, x1415, x1416, x1417, x1418, x1419, x1420, x1421
-    x1425 = -Rd_1*x378 + Rd_2*x374 - Rd_4*x381 + Rd_5*x375 - Rd_7*x384 + Rd_8*x376 + i_Omega_dot_0*x1115 + i_Omega_dot_1*x1176 + i_Omega_dot_2*x1245 + x1000*x218 + x1014*x322 + x1048*x247 + x1060*x236 + x118*x1423 + x127*x1424 + x1292*x253 + x1313*x260 + x1334*x267 + x1389*x357 + x1400*x359 + x1411*x361 + x1422*x67 + x199*x927 + x211*x904 + x229*x988 + x310*x822 + x316*x954
-    del x822, x904, x927, x954, x988, x1000, x1014, x1048, x1060, x1115, x1176, x1245
-    x1426 = J_00*x310
-    x1427 = J_00*x316
-    x1428 = J_00*x322
-    x1429 = J_01*x211
-    x1430 = J_01*x229
-    x1431 = J_01*x247
-    x1432 = J_02*x199
-    x1433 = J_02*x218
-    x1434 = J_02*x236
-    x1435 = Rd_0*x1426 + Rd_0*x1429 + Rd_0*x1432 + Rd_3*x1427 + Rd_3*x1430 + Rd_3*x1433 + Rd_6*x1428 + Rd_6*x1431 + Rd_6*x1434 + x1294*x253 + x1315*x260 + x1336*x267 - x333 - x334 - x335 - x336
-    del x333, x334, x335, x336
-    x1436 = Rd_1*x1426 + Rd_1*x1429 + Rd_1*x1432 + Rd_4*x1427 + Rd_4*x1430 + Rd_4*x1433 + Rd_7*x1428 + Rd_7*x1431 + Rd_7*x1434 + x1294*x280 + x1315*x292 + x1336*x304 - x338 - x339 - x340 - x341
-    del x338, x339, x340, x341
-    x1437 = Rd_2*x1426 + Rd_2*x1429 + Rd_2*x1432 + Rd_5*x1427 + Rd_5*x1430 + Rd_5*x1433 + Rd_8*x1428 + Rd_8*x1431 + Rd_8*x1434 + x1294*x274 + x1315*x286 + x1336*x298 - x343 - x344 - x345 - x346
-    del x343, x344, x345, x346, x1294, x1315, x1336, x1426, x1427, x1428, x1429, x1430, x1431, x1432, x1433, x1434
-    x1438 = -Rd_1*x279 + Rd_2*x285 - Rd_4*x291 + Rd_5*x297 - Rd_7*x303 + Rd_8*x309 + i_Omega_dot_0*x1146 + i_Omega_dot_1*x1208 + i_Omega_dot_2*x1261 + x1008*x218 + x1030*x322 + x1054*x247 + x1068*x236 + x118*x1436 + x127*x1437 + x1295*x253 + x1316*x260 + x1337*x267 + x1389*x187 + x1400*x192 + x1411*x197 + x1435*x67 + x199*x943 + x211*x916 + x229*x994 + x310*x861 + x316*x970
-    del x253, x260, x267, x861, x916, x943, x970, x994, x1008, x1030, x1054, x1068, x1146, x1208, x1261, x1389, x1400, x1411
-    x1439 = x1351*x815 + x1352*x817 + x1353*x821 + x1412*x856 + x1425*x840 + x1438*x886
-    x1440 = x1439*x888
-    x1441 = x119*x359 + x128*x361 + x357*x77 - x400
-    del x400
-    x1442 = x119*x415 + x128*x417 + x413*x77 - x448
-    del x448
-    x1443 = x119*x192 + x128*x197 + x187*x77 - x342
-    del x342
-    x1444 = -2.0*x1375
-    x1445 = J_01*Jinv_11
-    x1446 = x1372 + x75
-    del x75, x1372
-    x1447 = x1402 - x1445 + x1446*x62
-    x1448 = x120*x128
-    x1449 = -J_12*W1_0
-    x1450 = x1381 + x1449
-    del x1381
-    x1451 = -x1450
-    x1452 = -J_11*W1_0
-    x1453 = 2.0*x103 + x106 + x1452
-    del x106
-    x1454 = J_11*W1_2
-    x1455 = x1454 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1456 = x116*x1451 + x117*x1453 + x1455*x62
-    x1457 = (x119*x119) + x1379 + x1397*x47 + x1447*x51 + x1448 + x1456 + x49*(x1391 + x1444)
-    del x1379, x1391, x1397
-    x1458 = -2.0*J_12*Jinv_00
-    x1459 = -x1393 + x1406 + x1446*x57
-    x1460 = -x684
-    x1461 = x1451*x62 + x1453*x66 + x1455*x57
-    x1462 = x1460 + x1461
-    x1463 = x119*x77 + x128*x84 + x1378*x47 + x1459*x51 + x1462 + x49*(x1367 + x1458) + x67*x77
-    del x1367, x1378
-    x1464 = -2.0*x1371
-    x1465 = J_02*Jinv_22
-    x1466 = -x1390 + x1446*x66 + x1465
-    del x1446
-    x1467 = x117*x1451 + x126*x1453 + x1455*x66
-    del x1453, x1455
-    x1468 = x1467 + x794
-    x1469 = x119*x128 + x127*x77 + x128*x129 + x1407*x47 + x1466*x51 + x1468 + x49*(x1401 + x1464)
-    del x1401, x1407
-    x1470 = Rd_0*x424 - Rd_2*x428 + Rd_3*x425 - Rd_5*x430 + Rd_6*x426 - Rd_8*x432 + i_Omega_dot_0*x1096 + i_Omega_dot_1*x1193 + i_Omega_dot_2*x1230 + x1005*x218 + x1023*x322 + x1043*x247 + x1065*x236 + x119*x1364 + x128*x1365 + x1289*x280 + x1310*x292 + x1331*x304 + x1363*x77 + x1457*x415 + x1463*x413 + x1469*x417 + x199*x937 + x211*x891 + x229*x983 + x310*x842 + x316*x963
-    del x842, x891, x937, x963, x983, x1005, x1023, x1043, x1065, x1096, x1193, x1230
-    x1471 = Rd_0*x378 - Rd_2*x379 + Rd_3*x381 - Rd_5*x382 + Rd_6*x384 - Rd_8*x385 + i_Omega_dot_0*x1116 + i_Omega_dot_1*x1177 + i_Omega_dot_2*x1246 + x1001*x218 + x1015*x322 + x1050*x247 + x1061*x236 + x119*x1423 + x128*x1424 + x1292*x280 + x1313*x292 + x1334*x304 + x1422*x77 + x1457*x359 + x1463*x357 + x1469*x361 + x199*x928 + x211*x906 + x229*x990 + x310*x823 + x316*x955
-    del x823, x906, x928, x955, x990, x1001, x1015, x1050, x1061, x1116, x1177, x1246
-    x1472 = Rd_0*x279 - Rd_2*x259 + Rd_3*x291 - Rd_5*x266 + Rd_6*x303 - Rd_8*x273 + i_Omega_dot_0*x1147 + i_Omega_dot_1*x1209 + i_Omega_dot_2*x1262 + x1009*x218 + x1034*x322 + x1055*x247 + x1069*x236 + x119*x1436 + x128*x1437 + x1295*x280 + x1316*x292 + x1337*x304 + x1435*x77 + x1457*x192 + x1463*x187 + x1469*x197 + x199*x944 + x211*x917 + x229*x995 + x310*x865 + x316*x974
-    del x280, x292, x304, x865, x917, x944, x974, x995, x1009, x1034, x1055, x1069, x1147, x1209, x1262, x1457, x1463, x1469
-    x1473 = x1441*x815 + x1442*x817 + x1443*x821 + x1470*x856 + x1471*x840 + x1472*x886
-    x1474 = x1473*x888
-    x1475 = x120*x359 + x129*x361 + x357*x84 - x405
-    del x405
-    x1476 = x120*x415 + x129*x417 + x413*x84 - x453
-    del x453
-    x1477 = x120*x192 + x129*x197 + x187*x84 - x347
-    del x347
-    x1478 = x1382 + x1449
-    del x1382, x1449
-    x1479 = -J_22*W1_1
-    x1480 = x1479 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1481 = -J_22*W1_0
-    x1482 = -x103 - 2.0*x104 - x105 - x1481
-    del x105
-    x1483 = x117*x1482 + x126*x1478 + x1480*x66
-    x1484 = (x129*x129) + x1380 + x1405*x47 + x1448 + x1466*x49 + x1483 + x51*(-x1403 - x1464)
-    del x1380, x1403, x1405, x1448, x1464, x1466
-    x1485 = x1478*x66 + x1480*x57 + x1482*x62
-    x1486 = x1485 + x682
-    x1487 = x120*x77 + x129*x84 + x1374*x47 + x1459*x49 + x1486 + x51*(-x1369 - x1458) + x67*x84
-    del x1369, x1374, x1458, x1459
-    x1488 = -x794
-    x1489 = x116*x1482 + x117*x1478 + x1480*x62
-    del x1480, x1482
-    x1490 = x1488 + x1489
-    x1491 = x118*x84 + x119*x120 + x120*x129 + x1395*x47 + x1447*x49 + x1490 + x51*(-x1392 - x1444)
-    del x47, x49, x51, x1392, x1395, x1444, x1447
-    x1492 = -Rd_0*x374 + Rd_1*x379 - Rd_3*x375 + Rd_4*x382 - Rd_6*x376 + Rd_7*x385 + i_Omega_dot_0*x1117 + i_Omega_dot_1*x1178 + i_Omega_dot_2*x1247 + x1002*x218 + x1016*x322 + x1052*x247 + x1062*x236 + x120*x1423 + x129*x1424 + x1292*x274 + x1313*x286 + x1334*x298 + x1422*x84 + x1484*x361 + x1487*x357 + x1491*x359 + x199*x929 + x211*x908 + x229*x992 + x310*x824 + x316*x956
-    del x824, x908, x929, x956, x992, x1002, x1016, x1052, x1062, x1117, x1178, x1247, x1292, x1313, x1334
-    x1493 = -Rd_0*x427 + Rd_1*x428 - Rd_3*x429 + Rd_4*x430 - Rd_6*x431 + Rd_7*x432 + i_Omega_dot_0*x1097 + i_Omega_dot_1*x1194 + i_Omega_dot_2*x1231 + x1006*x218 + x1024*x322 + x1044*x247 + x1066*x236 + x120*x1364 + x1289*x274 + x129*x1365 + x1310*x286 + x1331*x298 + x1363*x84 + x1484*x417 + x1487*x413 + x1491*x415 + x199*x938 + x211*x892 + x229*x984 + x310*x843 + x316*x964
-    del x843, x892, x938, x964, x984, x1006, x1024, x1044, x1066, x1097, x1194, x1231, x1289, x1310, x1331
-    x1494 = -Rd_0*x285 + Rd_1*x259 - Rd_3*x297 + Rd_4*x266 - Rd_6*x309 + Rd_7*x273 + i_Omega_dot_0*x1148 + i_Omega_dot_1*x1210 + i_Omega_dot_2*x1263 + x1010*x218 + x1038*x322 + x1056*x247 + x1070*x236 + x120*x1436 + x129*x1437 + x1295*x274 + x1316*x286 + x1337*x298 + x1435*x84 + x1484*x197 + x1487*x187 + x1491*x192 + x199*x945 + x211*x918 + x229*x996 + x310*x869 + x316*x978
-    del x199, x211, x218, x229, x236, x247, x274, x286, x298, x310, x316, x322, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x869, x918, x945, x978, x996, x1010, x1038, x1056, x1070, x1148, x1210, x1263, x1295, x1316, x1337, x1484, x1487, x1491
-    x1495 = x1475*x815 + x1476*x817 + x1477*x821 + x1492*x840 + x1493*x856 + x1494*x886
-    x1496 = x1495*x888
-    x1497 = x52 - x54
-    x1498 = -x1197 + x24 + x71
-    del x24, x71
-    x1499 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1500 = x1497*x57 + x1498*x62 + x1499*x66
-    x1501 = x1500 + x67
-    x1502 = -x533
-    x1503 = x116*x1498 + x117*x1499 + x1497*x62
-    x1504 = x1502 + x1503
-    x1505 = x118 + x1504
-    x1506 = x117*x1498 + x126*x1499 + x1497*x66
-    del x1498, x1499
-    x1507 = x1506 + x534
-    x1508 = x127 + x1507
-    x1509 = x1422 + x1501*x357 + x1505*x359 + x1508*x361
-    del x1422
-    x1510 = x1363 + x1501*x413 + x1505*x415 + x1508*x417
-    del x1363
-    x1511 = x1435 + x1501*x187 + x1505*x192 + x1508*x197
-    del x1435, x1501, x1505, x1508
-    x1512 = x1509*x840 + x1510*x856 + x1511*x886 + x187*x821 + x357*x815 + x413*x817
-    x1513 = x1512*x888
-    x1514 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1515 = -x68
-    del x68
-    x1516 = -x1515 - x52
-    del x52
-    x1517 = -x1104
-    del x1104
-    x1518 = x1517 + x38 + x82
-    del x38, x82
-    x1519 = x1514*x57 + x1516*x62 + x1518*x66
-    x1520 = x1519 + x533
-    x1521 = x1520 + x77
-    x1522 = x116*x1516 + x117*x1518 + x1514*x62
-    x1523 = x119 + x1522
-    x1524 = -x562
-    x1525 = x117*x1516 + x126*x1518 + x1514*x66
-    del x1514, x1518
-    x1526 = x1524 + x1525
-    x1527 = x128 + x1526
-    x1528 = x1423 + x1521*x357 + x1523*x359 + x1527*x361
-    del x1423
-    x1529 = x1364 + x1521*x413 + x1523*x415 + x1527*x417
-    del x1364
-    x1530 = x1436 + x1521*x187 + x1523*x192 + x1527*x197
-    del x1436, x1521, x1523, x1527
-    x1531 = x1528*x840 + x1529*x856 + x1530*x886 + x192*x821 + x359*x815 + x415*x817
-    x1532 = x1531*x888
-    x1533 = -x534
-    x1534 = -x1076
-    del x1076
-    x1535 = x1534 + x27 + x29 + x64
-    del x29, x64
-    x1536 = -J_22*W0_0
-    x1537 = -x1536 - x35 - x37 - x74
-    del x37, x74
-    x1538 = x1515 + x54
-    del x54, x1515
-    x1539 = x1535*x57 + x1537*x62 + x1538*x66
-    x1540 = x1533 + x1539
-    x1541 = x1540 + x84
-    x1542 = x116*x1537 + x117*x1538 + x1535*x62
-    x1543 = x1542 + x562
-    x1544 = x120 + x1543
-    x1545 = x117*x1537 + x126*x1538 + x1535*x66
-    del x1535, x1537
-    x1546 = x129 + x1545
-    x1547 = x1424 + x1541*x357 + x1544*x359 + x1546*x361
-    del x1424
-    x1548 = x1365 + x1541*x413 + x1544*x415 + x1546*x417
-    del x1365
-    x1549 = x1437 + x1541*x187 + x1544*x192 + x1546*x197
-    del x1437, x1541, x1544, x1546
-    x1550 = x1547*x840 + x1548*x856 + x1549*x886 + x197*x821 + x361*x815 + x417*x817
-    del x815, x817, x821
-    x1551 = x1550*x888
-    x1552 = x187*x886 + x357*x840 + x413*x856
-    x1553 = x1552*x888
-    x1554 = x192*x886 + x359*x840 + x415*x856
-    x1555 = x1554*x888
-    x1556 = x197*x886 + x361*x840 + x417*x856
-    del x840, x856, x886
-    x1557 = x1556*x888
-    x1558 = M_max*x477
-    del x477
-    x1559 = x1558*x816
-    x1560 = x1558*x820
-    x1561 = x1558*x813 + x819
-    x1562 = x1558*x855
-    x1563 = x1558*x885
-    x1564 = x1558*x839 + x884
-    x1565 = x1559*x421 + x1560*x315 + x1561*x371 + x1562*x854 + x1563*x883 + x1564*x837
-    x1566 = x1565*x888
-    x1567 = x1559*x418 + x1560*x216 + x1561*x386 + x1562*x901 + x1563*x924 + x1564*x915
-    x1568 = x1567*x888
-    x1569 = x1559*x433 + x1560*x210 + x1561*x364 + x1562*x942 + x1563*x951 + x1564*x935
-    x1570 = x1569*x888
-    x1571 = x1559*x422 + x1560*x321 + x1561*x372 + x1562*x966 + x1563*x979 + x1564*x961
-    x1572 = x1571*x888
-    x1573 = x1559*x419 + x1560*x234 + x1561*x387 + x1562*x986 + x1563*x997 + x1564*x993
-    x1574 = x1573*x888
-    x1575 = x1003*x1564 + x1007*x1562 + x1011*x1563 + x1559*x434 + x1560*x228 + x1561*x367
-    x1576 = x1575*x888
-    x1577 = x1021*x1564 + x1026*x1562 + x1039*x1563 + x1559*x423 + x1560*x327 + x1561*x373
-    x1578 = x1577*x888
-    x1579 = x1046*x1562 + x1053*x1564 + x1057*x1563 + x1559*x420 + x1560*x252 + x1561*x388
-    x1580 = x1579*x888
-    x1581 = x1063*x1564 + x1067*x1562 + x1071*x1563 + x1559*x435 + x1560*x246 + x1561*x370
-    x1582 = x1581*x888
-    x1583 = x1098*x1562 + x1118*x1564 + x1149*x1563 + x1559*x456 + x1560*x332 + x1561*x411
-    x1584 = x1583*x888
-    x1585 = x1179*x1564 + x1195*x1562 + x1211*x1563 + x1559*x459 + x1560*x351 + x1561*x390
-    x1586 = x1585*x888
-    x1587 = x1232*x1562 + x1248*x1564 + x1264*x1563 + x1559*x438 + x1560*x355 + x1561*x408
-    x1588 = x1587*x888
-    x1589 = x1270*x1558 + x1271*x1562 + x1272*x1564 + x1273*x1563
-    x1590 = x1589*x888
-    x1591 = x1268 + x1276*x1558 + x1277*x1562 + x1278*x1564 + x1279*x1563
-    x1592 = x1267 + x1591*x888
-    x1593 = x1282*x1558 + x1283*x1562 + x1284*x1564 + x1285*x1563
-    del x1558
-    x1594 = x1593*x888
-    x1595 = x1290*x1562 + x1293*x1564 + x1296*x1563 + x1559*x428 + x1560*x259 + x1561*x379
-    x1596 = x1595*x888
-    x1597 = x1299*x1562 + x1300*x1564 + x1301*x1563 + x1559*x427 + x1560*x285 + x1561*x374
-    x1598 = x1597*x888
-    x1599 = x1304*x1564 + x1305*x1562 + x1306*x1563 + x1559*x424 + x1560*x279 + x1561*x378
-    x1600 = x1599*x888
-    x1601 = x1311*x1562 + x1314*x1564 + x1317*x1563 + x1559*x430 + x1560*x266 + x1561*x382
-    x1602 = x1601*x888
-    x1603 = x1320*x1562 + x1321*x1564 + x1322*x1563 + x1559*x429 + x1560*x297 + x1561*x375
-    x1604 = x1603*x888
-    x1605 = x1325*x1564 + x1326*x1562 + x1327*x1563 + x1559*x425 + x1560*x291 + x1561*x381
-    x1606 = x1605*x888
-    x1607 = x1332*x1562 + x1335*x1564 + x1338*x1563 + x1559*x432 + x1560*x273 + x1561*x385
-    x1608 = x1607*x888
-    x1609 = x1341*x1562 + x1342*x1564 + x1343*x1563 + x1559*x431 + x1560*x309 + x1561*x376
-    x1610 = x1609*x888
-    x1611 = x1346*x1564 + x1347*x1562 + x1348*x1563 + x1559*x426 + x1560*x303 + x1561*x384
-    x1612 = x1611*x888
-    x1613 = x1351*x1561 + x1352*x1559 + x1353*x1560 + x1412*x1562 + x1425*x1564 + x1438*x1563
-    x1614 = x1613*x888
-    x1615 = x1441*x1561 + x1442*x1559 + x1443*x1560 + x1470*x1562 + x1471*x1564 + x1472*x1563
-    x1616 = x1615*x888
-    x1617 = x1475*x1561 + x1476*x1559 + x1477*x1560 + x1492*x1564 + x1493*x1562 + x1494*x1563
-    x1618 = x1617*x888
-    x1619 = x1509*x1564 + x1510*x1562 + x1511*x1563 + x1559*x413 + x1560*x187 + x1561*x357
-    x1620 = x1619*x888
-    x1621 = x1528*x1564 + x1529*x1562 + x1530*x1563 + x1559*x415 + x1560*x192 + x1561*x359
-    x1622 = x1621*x888
-    x1623 = x1547*x1564 + x1548*x1562 + x1549*x1563 + x1559*x417 + x1560*x197 + x1561*x361
-    del x1559, x1560, x1561
-    x1624 = x1623*x888
-    x1625 = x1562*x413 + x1563*x187 + x1564*x357
-    x1626 = x1625*x888
-    x1627 = x1562*x415 + x1563*x192 + x1564*x359
-    x1628 = x1627*x888
-    x1629 = x1562*x417 + x1563*x197 + x1564*x361
-    del x1562, x1563, x1564
-    x1630 = x1629*x888
-    x1631 = M_max*x478
-    del x478
-    x1632 = x1631*x813
-    del x813
-    x1633 = x1631*x820
-    del x820
-    x1634 = x1631*x816 + x819
-    del x816, x819
-    x1635 = x1631*x839
-    del x839
-    x1636 = x1631*x885
-    del x885
-    x1637 = x1631*x855 + x884
-    del x855, x884
-    x1638 = x1632*x371 + x1633*x315 + x1634*x421 + x1635*x837 + x1636*x883 + x1637*x854
-    del x315, x371, x421, x837, x854, x883
-    x1639 = x1638*x888
-    x1640 = x1632*x386 + x1633*x216 + x1634*x418 + x1635*x915 + x1636*x924 + x1637*x901
-    del x216, x386, x418, x901, x915, x924
-    x1641 = x1640*x888
-    x1642 = x1632*x364 + x1633*x210 + x1634*x433 + x1635*x935 + x1636*x951 + x1637*x942
-    del x210, x364, x433, x935, x942, x951
-    x1643 = x1642*x888
-    x1644 = x1632*x372 + x1633*x321 + x1634*x422 + x1635*x961 + x1636*x979 + x1637*x966
-    del x321, x372, x422, x961, x966, x979
-    x1645 = x1644*x888
-    x1646 = x1632*x387 + x1633*x234 + x1634*x419 + x1635*x993 + x1636*x997 + x1637*x986
-    del x234, x387, x419, x986, x993, x997
-    x1647 = x1646*x888
-    x1648 = x1003*x1635 + x1007*x1637 + x1011*x1636 + x1632*x367 + x1633*x228 + x1634*x434
-    del x228, x367, x434, x1003, x1007, x1011
-    x1649 = x1648*x888
-    x1650 = x1021*x1635 + x1026*x1637 + x1039*x1636 + x1632*x373 + x1633*x327 + x1634*x423
-    del x327, x373, x423, x1021, x1026, x1039
-    x1651 = x1650*x888
-    x1652 = x1046*x1637 + x1053*x1635 + x1057*x1636 + x1632*x388 + x1633*x252 + x1634*x420
-    del x252, x388, x420, x1046, x1053, x1057
-    x1653 = x1652*x888
-    x1654 = x1063*x1635 + x1067*x1637 + x1071*x1636 + x1632*x370 + x1633*x246 + x1634*x435
-    del x246, x370, x435, x1063, x1067, x1071
-    x1655 = x1654*x888
-    x1656 = x1098*x1637 + x1118*x1635 + x1149*x1636 + x1632*x411 + x1633*x332 + x1634*x456
-    del x332, x411, x456, x1098, x1118, x1149
-    x1657 = x1656*x888
-    x1658 = x1179*x1635 + x1195*x1637 + x1211*x1636 + x1632*x390 + x1633*x351 + x1634*x459
-    del x351, x390, x459, x1179, x1195, x1211
-    x1659 = x1658*x888
-    x1660 = x1232*x1637 + x1248*x1635 + x1264*x1636 + x1632*x408 + x1633*x355 + x1634*x438
-    del x355, x408, x438, x1232, x1248, x1264
-    x1661 = x1660*x888
-    x1662 = x1270*x1631 + x1271*x1637 + x1272*x1635 + x1273*x1636
-    del x1270, x1271, x1272, x1273
-    x1663 = x1662*x888
-    x1664 = x1276*x1631 + x1277*x1637 + x1278*x1635 + x1279*x1636
-    del x1276, x1277, x1278, x1279
-    x1665 = x1664*x888
-    x1666 = x1268 + x1282*x1631 + x1283*x1637 + x1284*x1635 + x1285*x1636
-    del x1268, x1282, x1283, x1284, x1285, x1631
-    x1667 = x1267 + x1666*x888
-    del x1267
-    x1668 = x1290*x1637 + x1293*x1635 + x1296*x1636 + x1632*x379 + x1633*x259 + x1634*x428
-    del x259, x379, x428, x1290, x1293, x1296
-    x1669 = x1668*x888
-    x1670 = x1299*x1637 + x1300*x1635 + x1301*x1636 + x1632*x374 + x1633*x285 + x1634*x427
-    del x285, x374, x427, x1299, x1300, x1301
-    x1671 = x1670*x888
-    x1672 = x1304*x1635 + x1305*x1637 + x1306*x1636 + x1632*x378 + x1633*x279 + x1634*x424
-    del x279, x378, x424, x1304, x1305, x1306
-    x1673 = x1672*x888
-    x1674 = x1311*x1637 + x1314*x1635 + x1317*x1636 + x1632*x382 + x1633*x266 + x1634*x430
-    del x266, x382, x430, x1311, x1314, x1317
-    x1675 = x1674*x888
-    x1676 = x1320*x1637 + x1321*x1635 + x1322*x1636 + x1632*x375 + x1633*x297 + x1634*x429
-    del x297, x375, x429, x1320, x1321, x1322
-    x1677 = x1676*x888
-    x1678 = x1325*x1635 + x1326*x1637 + x1327*x1636 + x1632*x381 + x1633*x291 + x1634*x425
-    del x291, x381, x425, x1325, x1326, x1327
-    x1679 = x1678*x888
-    x1680 = x1332*x1637 + x1335*x1635 + x1338*x1636 + x1632*x385 + x1633*x273 + x1634*x432
-    del x273, x385, x432, x1332, x1335, x1338
-    x1681 = x1680*x888
-    x1682 = x1341*x1637 + x1342*x1635 + x1343*x1636 + x1632*x376 + x1633*x309 + x1634*x431
-    del x309, x376, x431, x1341, x1342, x1343
-    x1683 = x1682*x888
-    x1684 = x1346*x1635 + x1347*x1637 + x1348*x1636 + x1632*x384 + x1633*x303 + x1634*x426
-    del x303, x384, x426, x1346, x1347, x1348
-    x1685 = x1684*x888
-    x1686 = x1351*x1632 + x1352*x1634 + x1353*x1633 + x1412*x1637 + x1425*x1635 + x1438*x1636
-    del x1351, x1352, x1353, x1412, x1425, x1438
-    x1687 = x1686*x888
-    x1688 = x1441*x1632 + x1442*x1634 + x1443*x1633 + x1470*x1637 + x1471*x1635 + x1472*x1636
-    del x1441, x1442, x1443, x1470, x1471, x1472
-    x1689 = x1688*x888
-    x1690 = x1475*x1632 + x1476*x1634 + x1477*x1633 + x1492*x1635 + x1493*x1637 + x1494*x1636
-    del x1475, x1476, x1477, x1492, x1493, x1494
-    x1691 = x1690*x888
-    x1692 = x1509*x1635 + x1510*x1637 + x1511*x1636 + x1632*x357 + x1633*x187 + x1634*x413
-    del x1509, x1510, x1511
-    x1693 = x1692*x888
-    x1694 = x1528*x1635 + x1529*x1637 + x1530*x1636 + x1632*x359 + x1633*x192 + x1634*x415
-    del x1528, x1529, x1530
-    x1695 = x1694*x888
-    x1696 = x1547*x1635 + x1548*x1637 + x1549*x1636 + x1632*x361 + x1633*x197 + x1634*x417
-    del x1547, x1548, x1549, x1632, x1633, x1634
-    x1697 = x1696*x888
-    x1698 = x1635*x357 + x1636*x187 + x1637*x413
-    del x187, x357, x413
-    x1699 = x1698*x888
-    x1700 = x1635*x359 + x1636*x192 + x1637*x415
-    del x192, x359, x415
-    x1701 = x1700*x888
-    x1702 = x1635*x361 + x1636*x197 + x1637*x417
-    del x197, x361, x417, x1635, x1636, x1637
-    x1703 = x1702*x888
-    x1704 = Jinv_00*x479
-    x1705 = K*x1704
-    x1706 = x1393*x888
-    x1707 = x1406*x888
-    x1708 = J_11*Jinv_01
-    x1709 = J_22*Jinv_02
-    x1710 = Jinv_01*x479
-    x1711 = K*x1710
-    x1712 = Jinv_02*x479
-    x1713 = K*x521
-    x1714 = x1705*x519 + x1711*x520 + x1712*x1713 + x516*(J_00*x1705 + x1706 + x1707) + x517*(x1370*x888 + x1371*x888 + x1708*x888) + x518*(x1375*x888 + x1376*x888 + x1709*x888)
-    del x1705
-    x1715 = J_11*Jinv_11
-    x1716 = x1394*x888
-    x1717 = J_22*Jinv_12
-    x1718 = Jinv_11*x479
-    x1719 = K*x520
-    x1720 = Jinv_12*x479
-    x1721 = x1711*x519 + x1713*x1720 + x1718*x1719 + x516*(J_00*x1711 + x1402*x888 + x1445*x888) + x517*(x1706 + x1715*x888 + x1716) + x518*(x1368*x888 + x1396*x888 + x1717*x888)
-    del x1706, x1711
-    x1722 = K*x1712
-    x1723 = J_22*Jinv_22
-    x1724 = Jinv_22*x479
-    del x479
-    x1725 = x1713*x1724 + x1719*x1720 + x1722*x519 + x516*(J_00*x1722 + x1390*x888 + x1465*x888) + x517*(J_11*K*x1720 + x1366*x888 + x1404*x888) + x518*(x1707 + x1716 + x1723*x888)
-    del x888, x1707, x1713, x1716, x1719, x1722
-    x1726 = x1565*x1721 + x1638*x1725 + x1714*x887
-    x1727 = x1567*x1721 + x1640*x1725 + x1714*x925
-    x1728 = x1569*x1721 + x1642*x1725 + x1714*x952
-    x1729 = x1571*x1721 + x1644*x1725 + x1714*x980
-    x1730 = x1573*x1721 + x1646*x1725 + x1714*x998
-    x1731 = x1012*x1714 + x1575*x1721 + x1648*x1725
-    x1732 = x1040*x1714 + x1577*x1721 + x1650*x1725
-    x1733 = x1058*x1714 + x1579*x1721 + x1652*x1725
-    x1734 = x1072*x1714 + x1581*x1721 + x1654*x1725
-    x1735 = J_01*x489
-    x1736 = J_02*x493
-    x1737 = x1735 - x1736
-    x1738 = -J_00*x489 + 2.0*x498 + x501
-    del x501
-    x1739 = J_00*x493 - 2.0*x503 - x506
-    del x506
-    x1740 = -x1737*x57 - x1738*x62 - x1739*x66
-    x1741 = (0.5)*x486
-    del x486
-    x1742 = (0.5)*x487
-    del x487
-    x1743 = (0.5)*x488
-    del x488
-    x1744 = -x116*x1738 - x117*x1739 - x1737*x62 - x1741 - x1742 - x1743
-    x1745 = (0.5)*x490 + (0.5)*x491 + (0.5)*x492
-    del x490, x491, x492
-    x1746 = -x117*x1738 - x126*x1739 - x1737*x66 + x1745
-    del x1737, x1738, x1739
-    x1747 = x1150*x1714 + x1583*x1721 + x1656*x1725 + x1740*x519 + x1744*x520 + x1746*x521 + x516*(J_00*x1740 + J_01*x1744 + J_02*x1746) + x517*(J_01*x1740 + J_11*x1744 + J_12*x1746) + x518*(J_02*x1740 + J_12*x1744 + J_22*x1746)
-    del x1740, x1744, x1746
-    x1748 = -J_12*x497
-    x1749 = -x1735 - x1748
-    del x1735
-    x1750 = -J_11*x497 + 2.0*x509 + x512
-    del x512
-    x1751 = J_11*x489 - x498 - 2.0*x499 - x500
-    del x489, x498, x499, x500
-    x1752 = -x116*x1749 - x117*x1750 - x1751*x62
-    x1753 = x1741 + x1742 + x1743 - x1749*x62 - x1750*x66 - x1751*x57
-    del x1741, x1742, x1743
-    x1754 = (0.5)*x494 + (0.5)*x495 + (0.5)*x496
-    del x494, x495, x496
-    x1755 = -x117*x1749 - x126*x1750 - x1751*x66 - x1754
-    del x1749, x1750, x1751
-    x1756 = x1212*x1714 + x1585*x1721 + x1658*x1725 + x1752*x520 + x1753*x519 + x1755*x521 + x516*(J_00*x1753 + J_01*x1752 + J_02*x1755) + x517*(J_01*x1753 + J_11*x1752 + J_12*x1755) + x518*(J_02*x1753 + J_12*x1752 + J_22*x1755)
-    del x1752, x1753, x1755
-    x1757 = x1736 + x1748
-    del x1736, x1748
-    x1758 = -J_22*x493 + x503 + x504 + 2.0*x505
-    del x493, x503, x504, x505
-    x1759 = J_22*x497 - x509 - x510 - 2.0*x511
-    del x497, x509, x510, x511
-    x1760 = -x117*x1759 - x126*x1757 - x1758*x66
-    x1761 = -x1745 - x1757*x66 - x1758*x57 - x1759*x62
-    del x1745
-    x1762 = -x116*x1759 - x117*x1757 + x1754 - x1758*x62
-    del x1754, x1757, x1758, x1759
-    x1763 = x1265*x1714 + x1587*x1721 + x1660*x1725 + x1760*x521 + x1761*x519 + x1762*x520 + x516*(J_00*x1761 + J_01*x1762 + J_02*x1760) + x517*(J_01*x1761 + J_11*x1762 + J_12*x1760) + x518*(J_02*x1761 + J_12*x1762 + J_22*x1760)
-    del x1760, x1761, x1762
-    x1764 = Omega_2*x62
-    x1765 = Omega_1*x66
-    x1766 = Jinv_01*x9
-    x1767 = x1375 + x1376 + x1709
-    del x1375, x1376, x1709
-    x1768 = Jinv_02*x4
-    x1769 = x1370 + x1371 + x1708
-    del x1370, x1371, x1708
-    x1770 = -Omega_1*x1767 + Omega_2*x1769 - x1766 + x1768
-    x1771 = J_00*Jinv_00 + x1393 + x1406
-    x1772 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1767 - Omega_2*x1771
-    del x1767
-    x1773 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1769 + Omega_1*x1771
-    del x1769, x1771
-    x1774 = -x1704 - x1764 + x1765 - x1770*x57 - x1772*x62 - x1773*x66
-    del x1704
-    x1775 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1772 - x117*x1773 - x1710 - x1770*x62
-    x1776 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1772 - x126*x1773 - x1712 - x1770*x66
-    del x1770, x1772, x1773
-    x1777 = x1274*x1714 + x1589*x1721 + x1662*x1725 + x1774*x519 + x1775*x520 + x1776*x521 + x516*(J_00*x1774 + J_01*x1775 + J_02*x1776) + x517*(J_01*x1774 + J_11*x1775 + J_12*x1776) + x518*(J_02*x1774 + J_12*x1775 + J_22*x1776)
-    del x1774, x1775, x1776
-    x1778 = x1368 + x1396 + x1717
-    del x1368, x1396, x1717
-    x1779 = x1393 + x1394 + x1715
-    del x1393, x1715
-    x1780 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1778 + Omega_2*x1779
-    x1781 = -Jinv_12*x16
-    x1782 = J_00*Jinv_01 + x1402 + x1445
-    del x1402, x1445
-    x1783 = Omega_0*x1778 - Omega_2*x1782 + x1766 + x1781
-    del x1766, x1778
-    x1784 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1779 + Omega_1*x1782
-    del x1779, x1782
-    x1785 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1710 - x1780*x57 - x1783*x62 - x1784*x66
-    del x1710
-    x1786 = Omega_0*x117
-    x1787 = -x116*x1783 - x117*x1784 - x1718 + x1764 - x1780*x62 - x1786
-    del x1718, x1764
-    x1788 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1783 - x126*x1784 - x1720 - x1780*x66
-    del x1780, x1783, x1784
-    x1789 = x1280*x1714 + x1591*x1721 + x1664*x1725 + x1785*x519 + x1787*x520 + x1788*x521 + x516*(J_00*x1785 + J_01*x1787 + J_02*x1788) + x517*(J_01*x1785 + J_11*x1787 + J_12*x1788) + x518*(J_02*x1785 + J_12*x1787 + J_22*x1788)
-    del x1785, x1787, x1788
-    x1790 = x1394 + x1406 + x1723
-    del x1394, x1406, x1723
-    x1791 = J_11*Jinv_12 + x1366 + x1404
-    del x1366, x1404
-    x1792 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1790 + Omega_2*x1791
-    del x4
-    x1793 = J_00*Jinv_02 + x1390 + x1465
-    del x1390, x1465
-    x1794 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1790 - Omega_2*x1793
-    del x9, x16, x1790
-    x1795 = -Omega_0*x1791 + Omega_1*x1793 - x1768 - x1781
-    del x1768, x1781, x1791, x1793
-    x1796 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1712 - x1792*x57 - x1794*x62 - x1795*x66
-    del x1712
-    x1797 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1794 - x117*x1795 - x1720 - x1792*x62
-    del x1720
-    x1798 = -x117*x1794 - x126*x1795 - x1724 - x1765 + x1786 - x1792*x66
-    del x1724, x1765, x1786, x1792, x1794, x1795
-    x1799 = x1286*x1714 + x1593*x1721 + x1666*x1725 + x1796*x519 + x1797*x520 + x1798*x521 + x516*(J_00*x1796 + J_01*x1797 + J_02*x1798) + x517*(J_01*x1796 + J_11*x1797 + J_12*x1798) + x518*(J_02*x1796 + J_12*x1797 + J_22*x1798)
-    del x516, x517, x518, x519, x520, x521, x1796, x1797, x1798
-    x1800 = x1297*x1714 + x1595*x1721 + x1668*x1725
-    x1801 = x1302*x1714 + x1597*x1721 + x1670*x1725
-    x1802 = x1307*x1714 + x1599*x1721 + x1672*x1725
-    x1803 = x1318*x1714 + x1601*x1721 + x1674*x1725
-    x1804 = x1323*x1714 + x1603*x1721 + x1676*x1725
-    x1805 = x1328*x1714 + x1605*x1721 + x1678*x1725
-    x1806 = x1339*x1714 + x1607*x1721 + x1680*x1725
-    x1807 = x1344*x1714 + x1609*x1721 + x1682*x1725
-    x1808 = x1349*x1714 + x1611*x1721 + x1684*x1725
-    x1809 = x1439*x1714 + x1613*x1721 + x1686*x1725
-    x1810 = x1473*x1714 + x1615*x1721 + x1688*x1725
-    x1811 = x1495*x1714 + x1617*x1721 + x1690*x1725
-    x1812 = x1512*x1714 + x1619*x1721 + x1692*x1725
-    x1813 = x1531*x1714 + x1621*x1721 + x1694*x1725
-    x1814 = x1550*x1714 + x1623*x1721 + x1696*x1725
-    x1815 = x1552*x1714 + x1625*x1721 + x1698*x1725
-    x1816 = x1554*x1714 + x1627*x1721 + x1700*x1725
-    x1817 = x1556*x1714 + x1629*x1721 + x1702*x1725
-    del x1714, x1721, x1725
-    x1818 = 2.0*x523 + 2.0*x524 + 2.0*x525
-    del x523, x524, x525
-    x1819 = 2.0*x526 + 2.0*x527 + 2.0*x528
-    del x526, x527, x528
-    x1820 = 2.0*x529 + 2.0*x530 + 2.0*x531
-    del x529, x530, x531
-    x1821 = x1565*x1819 + x1638*x1820 + x1818*x887
-    del x887, x1565, x1638
-    x1822 = x1567*x1819 + x1640*x1820 + x1818*x925
-    del x925, x1567, x1640
-    x1823 = x1569*x1819 + x1642*x1820 + x1818*x952
-    del x952, x1569, x1642
-    x1824 = x1571*x1819 + x1644*x1820 + x1818*x980
-    del x980, x1571, x1644
-    x1825 = x1573*x1819 + x1646*x1820 + x1818*x998
-    del x998, x1573, x1646
-    x1826 = x1012*x1818 + x1575*x1819 + x1648*x1820
-    del x1012, x1575, x1648
-    x1827 = x1040*x1818 + x1577*x1819 + x1650*x1820
-    del x1040, x1577, x1650
-    x1828 = x1058*x1818 + x1579*x1819 + x1652*x1820
-    del x1058, x1579, x1652
-    x1829 = x1072*x1818 + x1581*x1819 + x1654*x1820
-    del x1072, x1581, x1654
-    x1830 = x1150*x1818 + x1583*x1819 + x1656*x1820
-    del x1150, x1583, x1656
-    x1831 = x1212*x1818 + x1585*x1819 + x1658*x1820
-    del x1212, x1585, x1658
-    x1832 = x1265*x1818 + x1587*x1819 + x1660*x1820
-    del x1265, x1587, x1660
-    x1833 = x1274*x1818 + x1589*x1819 + x1662*x1820
-    del x1274, x1589, x1662
-    x1834 = x1280*x1818 + x1591*x1819 + x1664*x1820
-    del x1280, x1591, x1664
-    x1835 = x1286*x1818 + x1593*x1819 + x1666*x1820
-    del x1286, x1593, x1666
-    x1836 = x1297*x1818 + x1595*x1819 + x1668*x1820
-    del x1297, x1595, x1668
-    x1837 = x1302*x1818 + x1597*x1819 + x1670*x1820
-    del x1302, x1597, x1670
-    x1838 = x1307*x1818 + x1599*x1819 + x1672*x1820
-    del x1307, x1599, x1672
-    x1839 = x1318*x1818 + x1601*x1819 + x1674*x1820
-    del x1318, x1601, x1674
-    x1840 = x1323*x1818 + x1603*x1819 + x1676*x1820
-    del x1323, x1603, x1676
-    x1841 = x1328*x1818 + x1605*x1819 + x1678*x1820
-    del x1328, x1605, x1678
-    x1842 = x1339*x1818 + x1607*x1819 + x1680*x1820
-    del x1339, x1607, x1680
-    x1843 = x1344*x1818 + x1609*x1819 + x1682*x1820
-    del x1344, x1609, x1682
-    x1844 = x1349*x1818 + x1611*x1819 + x1684*x1820
-    del x1349, x1611, x1684
-    x1845 = x1439*x1818 + x1613*x1819 + x1686*x1820
-    del x1439, x1613, x1686
-    x1846 = x1473*x1818 + x1615*x1819 + x1688*x1820
-    del x1473, x1615, x1688
-    x1847 = x1495*x1818 + x1617*x1819 + x1690*x1820
-    del x1495, x1617, x1690
-    x1848 = x1512*x1818 + x1619*x1819 + x1692*x1820
-    del x1512, x1619, x1692
-    x1849 = x1531*x1818 + x1621*x1819 + x1694*x1820
-    del x1531, x1621, x1694
-    x1850 = x1550*x1818 + x1623*x1819 + x1696*x1820
-    del x1550, x1623, x1696
-    x1851 = x1552*x1818 + x1625*x1819 + x1698*x1820
-    del x1552, x1625, x1698
-    x1852 = x1554*x1818 + x1627*x1819 + x1700*x1820
-    del x1554, x1627, x1700
-    x1853 = x1556*x1818 + x1629*x1819 + x1702*x1820
-    del x1556, x1629, x1702, x1818, x1819, x1820
-    x1854 = -W0_1
-    x1855 = -W0_2
-    x1856 = -W0_0
-    x1857 = J_01*W2_2
-    x1858 = J_02*W2_1
-    x1859 = x1857 - x1858
-    x1860 = J_00*W2_2
-    x1861 = -x1860 + 2.0*x536 + x539
-    del x539
-    x1862 = J_00*W2_1
-    x1863 = x1862 - 2.0*x542 - x545
-    del x545
-    x1864 = x1859*x57 + x1861*x62 + x1863*x66
-    x1865 = -x688
-    x1866 = J_11*W2_2
-    x1867 = x1866 - x536 - 2.0*x537 - x538
-    del x537, x538
-    x1868 = -J_12*W2_0
-    x1869 = x1857 + x1868
-    del x1857
-    x1870 = -x1869
-    x1871 = -J_11*W2_0
-    x1872 = x1871 + 2.0*x550 + x553
-    del x553
-    x1873 = x1867*x57 + x1870*x62 + x1872*x66
-    x1874 = x1865 + x1873
-    x1875 = -J_22*W2_1
-    x1876 = x1875 + x542 + 2.0*x543 + x544
-    del x542, x544
-    x1877 = -J_22*W2_0
-    x1878 = -x1877 - x550 - 2.0*x551 - x552
-    del x552
-    x1879 = x1858 + x1868
-    del x1858, x1868
-    x1880 = x1876*x57 + x1878*x62 + x1879*x66
-    x1881 = x1880 + x686
-    x1882 = x116*x1861 + x117*x1863 + x1859*x62
-    x1883 = x1882 + x688
-    x1884 = x116*x1870 + x117*x1872 + x1867*x62
-    x1885 = -x795
-    x1886 = x116*x1878 + x117*x1879 + x1876*x62
-    x1887 = x1885 + x1886
-    x1888 = -x686
-    x1889 = x117*x1861 + x126*x1863 + x1859*x66
-    del x1861, x1863
-    x1890 = x1888 + x1889
-    x1891 = x117*x1870 + x126*x1872 + x1867*x66
-    del x1867, x1870, x1872
-    x1892 = x1891 + x795
-    x1893 = x117*x1878 + x126*x1879 + x1876*x66
-    del x1876, x1878
-    x1894 = J_01*W3_2
-    x1895 = J_02*W3_1
-    x1896 = x1894 - x1895
-    x1897 = J_00*W3_2
-    x1898 = -x1897 + 2.0*x572 + x575
-    del x575
-    x1899 = J_00*W3_1
-    x1900 = x1899 - 2.0*x578 - x581
-    del x581
-    x1901 = x1896*x57 + x1898*x62 + x1900*x66
-    x1902 = -x638
-    x1903 = J_11*W3_2
-    x1904 = x1903 - x572 - 2.0*x573 - x574
-    del x573, x574
-    x1905 = -J_12*W3_0
-    x1906 = x1894 + x1905
-    del x1894
-    x1907 = -x1906
-    x1908 = -J_11*W3_0
-    x1909 = x1908 + 2.0*x586 + x589
-    del x589
-    x1910 = x1904*x57 + x1907*x62 + x1909*x66
-    x1911 = x1902 + x1910
-    x1912 = -J_22*W3_1
-    x1913 = x1912 + x578 + 2.0*x579 + x580
-    del x578, x580
-    x1914 = -J_22*W3_0
-    x1915 = -x1914 - x586 - 2.0*x587 - x588
-    del x588
-    x1916 = x1895 + x1905
-    del x1895, x1905
-    x1917 = x1913*x57 + x1915*x62 + x1916*x66
-    x1918 = x1917 + x636
-    x1919 = x116*x1898 + x117*x1900 + x1896*x62
-    x1920 = x1919 + x638
-    x1921 = x116*x1907 + x117*x1909 + x1904*x62
-    x1922 = -x793
-    x1923 = x116*x1915 + x117*x1916 + x1913*x62
-    x1924 = x1922 + x1923
-    x1925 = -x636
-    x1926 = x117*x1898 + x126*x1900 + x1896*x66
-    del x1898, x1900
-    x1927 = x1925 + x1926
-    x1928 = x117*x1907 + x126*x1909 + x1904*x66
-    del x1904, x1907, x1909
-    x1929 = x1928 + x793
-    x1930 = x117*x1915 + x126*x1916 + x1913*x66
-    del x1913, x1915
-    x1931 = W3_1*x534
-    x1932 = W3_2*x533
-    x1933 = J_01*W4_2
-    x1934 = J_02*W4_1
-    x1935 = x1933 - x1934
-    x1936 = -J_00*W4_2 + 2.0*x617 + x620
-    del x620
-    x1937 = J_00*W4_1 - 2.0*x622 - x625
-    del x625
-    x1938 = J_01*x613
-    x1939 = J_02*x616
-    x1940 = x1938 - x1939
-    x1941 = -J_00*x613 + 2.0*x654 + x657
-    del x657
-    x1942 = J_00*x616 - 2.0*x659 - x662
-    del x662
-    x1943 = -x1926 - x636
-    del x1926
-    x1944 = -x1902 - x1919
-    del x1902, x1919
-    x1945 = -x1889 - x686
-    del x1889
-    x1946 = -x1865 - x1882
-    del x1865, x1882
-    x1947 = -x1409 - x682
-    del x1409
-    x1948 = -x1398 - x1460
-    del x1398, x1460
-    x1949 = -x127
-    x1950 = -x118
-    x1951 = J_01*x610
-    x1952 = J_12*W3_1 - x1903
-    del x1903
-    x1953 = J_02*x614
-    x1954 = -x1912 - x579
-    del x579, x1912
-    x1955 = W3_1*x31
-    x1956 = W3_2*x25
-    x1957 = -W0_1*x1954 + W0_2*x1952 + x1951 - x1953 + x1955 + x1956
-    x1958 = -x1896
-    del x1896
-    x1959 = -J_00*x610 + W0_0*x1954 - W0_2*x1958 + x594 + 2.0*x640 + x643
-    del x594, x643, x1954
-    x1960 = J_00*x614 - W0_0*x1952 + W0_1*x1958 - x591 - 2.0*x645 - x648
-    del x591, x648, x1952, x1958
-    x1961 = -x1864
-    x1962 = J_02*x1961 + J_12*x1946 + J_22*x1945
-    x1963 = J_00*x1961 + J_01*x1946 + J_02*x1945
-    x1964 = W1_0*x1962 - W1_2*x1963 - x107*x1945 + x1961*x92
-    x1965 = -x1388
-    x1966 = J_02*x1965 + J_12*x1948 + J_22*x1947
-    x1967 = J_00*x1965 + J_01*x1948 + J_02*x1947
-    x1968 = W2_0*x1966 - W2_2*x1967 - x1947*x554 + x1965*x540
-    x1969 = J_01*x1961 + J_11*x1946 + J_12*x1945
-    x1970 = -W1_0*x1969 + W1_1*x1963 + x107*x1946 - x1961*x98
-    del x1963
-    x1971 = J_01*x1965 + J_11*x1948 + J_12*x1947
-    x1972 = -W2_0*x1971 + W2_1*x1967 + x1948*x554 - x1965*x546
-    x1973 = -W1_1*x1962 + W1_2*x1969 + x1945*x98 - x1946*x92
-    del x1962, x1969
-    x1974 = -W2_1*x1966 + W2_2*x1971 + x1947*x546 - x1948*x540
-    x1975 = -x67
-    x1976 = J_02*x1975 + J_12*x1950 + J_22*x1949
-    x1977 = J_01*x1975 + J_11*x1950 + J_12*x1949
-    x1978 = -W3_1*x1976 + W3_2*x1977 + x1949*x582 - x1950*x576
-    x1979 = J_00*x1975 + J_01*x1950 + J_02*x1949
-    x1980 = W3_0*x1976 - W3_2*x1979 - x1949*x590 + x1975*x576
-    x1981 = -W3_0*x1977 + W3_1*x1979 + x1950*x590 - x1975*x582
-    x1982 = -x1901
-    x1983 = J_01*x1982 + J_11*x1944 + J_12*x1943
-    x1984 = J_02*x1982 + J_12*x1944 + J_22*x1943
-    x1985 = J_01*x679
-    x1986 = J_02*x680
-    x1987 = -W0_1*x1984 + W0_2*x1983 + x1943*x31 - x1944*x25 + x1985 - x1986
-    x1988 = J_00*x1982 + J_01*x1944 + J_02*x1943
-    x1989 = -J_00*x679 + W0_0*x1984 - W0_2*x1988 - x1943*x39 + x1982*x25 + 2.0*x709 + x712
-    del x712, x1984
-    x1990 = J_00*x680 - W0_0*x1983 + W0_1*x1988 + x1944*x39 - x1982*x31 - 2.0*x714 - x717
-    del x717, x1983, x1988
-    x1991 = W0_1*x682
-    x1992 = W0_2*x684
-    x1993 = J_01*x765
-    x1994 = -J_12*W1_1 + x1454
-    del x1454
-    x1995 = -x1994
-    x1996 = J_02*x766
-    x1997 = x1479 + x95
-    del x95, x1479
-    x1998 = -x1997
-    x1999 = W1_1*x31
-    x2000 = W1_2*x25
-    x2001 = x1999 + x2000
-    x2002 = -W0_1*x1998 + W0_2*x1995 + x1993 - x1996 + x2001
-    x2003 = -x1383
-    x2004 = -J_00*x765 + W0_0*x1998 - W0_2*x2003 + x112 + 2.0*x768 + x771
-    del x112, x771, x1998
-    x2005 = J_00*x766 - W0_0*x1995 + W0_1*x2003 - x108 - 2.0*x773 - x776
-    del x776, x1995, x2003
-    x2006 = -W1_1*x1976 + W1_2*x1977 + x1949*x98 - x1950*x92
-    x2007 = W1_0*x1976 - W1_2*x1979 - x107*x1949 + x1975*x92
-    del x1976
-    x2008 = -W1_0*x1977 + W1_1*x1979 + x107*x1950 - x1975*x98
-    del x1977, x1979
-    x2009 = J_01*x685
-    x2010 = J_02*x687
-    x2011 = x2009 - x2010
-    x2012 = -W0_1*x1966 + W0_2*x1971 + x1947*x31 - x1948*x25 + x2011
-    x2013 = -J_00*x685 + 2.0*x733 + x736
-    del x736
-    x2014 = W0_0*x1966 - W0_2*x1967 - x1947*x39 + x1965*x25 + x2013
-    del x1966
-    x2015 = -J_00*x687 + 2.0*x738 + x741
-    del x741
-    x2016 = -W0_0*x1971 + W0_1*x1967 + x1948*x39 - x1965*x31 - x2015
-    del x1967, x1971
-    x2017 = x1931 + x1932 + x1935*x57 + x1936*x62 + x1937*x66 - x1940*x57 - x1941*x62 - x1942*x66 + x1943*x534 - x1944*x533 - x1945*x682 + x1946*x684 + x1947*x686 - x1948*x688 - x1949*x636 + x1950*x638 + x1957*x57 + x1959*x62 + x1960*x66 + x1964*x62 - x1968*x62 + x1970*x66 - x1972*x66 + x1973*x57 - x1974*x57 + x1978*x57 + x1980*x62 + x1981*x66 - x1987*x57 - x1989*x62 - x1990*x66 - x608*(x1947*x534 - x1948*x533 - x1949*x682 + x1950*x684 + x1991 + x1992 + x2002*x57 + x2004*x62 + x2005*x66 + x2006*x57 + x2007*x62 + x2008*x66 - x2012*x57 - x2014*x62 - x2016*x66)
-    x2018 = (0.25)*x131
-    x2019 = -x119
-    x2020 = -x128
-    x2021 = -x77
-    x2022 = J_02*x2021 + J_12*x2019 + J_22*x2020
-    x2023 = J_01*x2021 + J_11*x2019 + J_12*x2020
-    x2024 = -W1_1*x2022 + W1_2*x2023 - x2019*x92 + x2020*x98
-    x2025 = x104 + x1481
-    del x104, x1481
-    x2026 = J_11*x765 - W0_1*x2025 + W0_2*x1450 - x110 - x768 - 2.0*x769 - x770
-    del x765, x768, x769, x770
-    x2027 = J_00*x2021 + J_01*x2019 + J_02*x2020
-    x2028 = W1_0*x2022 - W1_2*x2027 - x107*x2020 + x2021*x92
-    x2029 = J_12*x767
-    x2030 = x1384 - x88
-    del x88, x1384
-    x2031 = W1_0*x39
-    x2032 = x2000 + x2031
-    del x2000
-    x2033 = W0_0*x2025 - W0_2*x2030 - x1993 + x2029 + x2032
-    del x1993
-    x2034 = -W1_0*x2023 + W1_1*x2027 + x107*x2019 - x2021*x98
-    x2035 = -J_11*x767 - W0_0*x1450 + W0_1*x2030 + x100 + 2.0*x779 + x782
-    del x100, x782, x1450
-    x2036 = -x1467 - x1488
-    del x1467, x1488
-    x2037 = -x1456
-    x2038 = -x1461 - x684
-    del x1461
-    x2039 = J_02*x2038 + J_12*x2037 + J_22*x2036
-    x2040 = J_01*x2038 + J_11*x2037 + J_12*x2036
-    x2041 = -J_11*x685 + x733 + 2.0*x734 + x735
-    del x685, x733, x734, x735
-    x2042 = -W0_1*x2039 + W0_2*x2040 + x2036*x31 - x2037*x25 - x2041
-    x2043 = J_00*x2038 + J_01*x2037 + J_02*x2036
-    x2044 = -J_12*x732
-    x2045 = x2009 + x2044
-    del x2009
-    x2046 = W0_0*x2039 - W0_2*x2043 - x2036*x39 + x2038*x25 - x2045
-    x2047 = -J_11*x732 + 2.0*x756 + x759
-    del x759
-    x2048 = -W0_0*x2040 + W0_1*x2043 + x2037*x39 - x2038*x31 + x2047
-    x2049 = (0.25)*Jinv_02
-    x2050 = x101*x2049
-    x2051 = (0.25)*Jinv_12
-    x2052 = x109*x2051
-    x2053 = (0.25)*Jinv_22
-    x2054 = x113*x2053
-    x2055 = -x2050 - x2052 - x2054
-    x2056 = J_11*x613 - x654 - 2.0*x655 - x656
-    del x613, x654, x655, x656
-    x2057 = -W2_1*x2039 + W2_2*x2040 + x2036*x546 - x2037*x540
-    x2058 = -x1921
-    x2059 = -x1922 - x1928
-    del x1922, x1928
-    x2060 = -x1910 - x638
-    del x1910
-    x2061 = J_02*x2060 + J_12*x2058 + J_22*x2059
-    x2062 = J_01*x2060 + J_11*x2058 + J_12*x2059
-    x2063 = J_11*x679 - W0_1*x2061 + W0_2*x2062 - x2058*x25 + x2059*x31 - x709 - 2.0*x710 - x711
-    del x679, x709, x710, x711
-    x2064 = -J_12*x653
-    x2065 = -x1938 - x2064
-    del x1938
-    x2066 = W2_0*x2039 - W2_2*x2043 - x2036*x554 + x2038*x540
-    del x2039
-    x2067 = J_00*x2060 + J_01*x2058 + J_02*x2059
-    x2068 = -J_12*x708
-    x2069 = W0_0*x2061 - W0_2*x2067 - x1985 - x2059*x39 + x2060*x25 - x2068
-    del x1985, x2061
-    x2070 = -J_11*x653 + 2.0*x671 + x674
-    del x674
-    x2071 = -W2_0*x2040 + W2_1*x2043 + x2037*x554 - x2038*x546
-    del x2040, x2043
-    x2072 = -J_11*x708 - W0_0*x2062 + W0_1*x2067 + x2058*x39 - x2060*x31 + 2.0*x744 + x747
-    del x747, x2062, x2067
-    x2073 = -x1885 - x1891
-    del x1885, x1891
-    x2074 = J_11*W4_2 - x617 - 2.0*x618 - x619
-    del x617, x618, x619
-    x2075 = -x1884
-    x2076 = -x1873 - x688
-    del x1873
-    x2077 = J_02*x2076 + J_12*x2075 + J_22*x2073
-    x2078 = J_01*x2076 + J_11*x2075 + J_12*x2073
-    x2079 = -W1_1*x2077 + W1_2*x2078 + x2073*x98 - x2075*x92
-    x2080 = -W3_1*x2022 + W3_2*x2023 - x2019*x576 + x2020*x582
-    x2081 = x1914 + x587
-    del x587, x1914
-    x2082 = J_11*x610 - W0_1*x2081 + W0_2*x1906 - x593 - x640 - 2.0*x641 - x642
-    del x593, x610, x640, x641, x642
-    x2083 = -J_12*W4_0
-    x2084 = -x1933 - x2083
-    del x1933
-    x2085 = J_00*x2076 + J_01*x2075 + J_02*x2073
-    x2086 = W1_0*x2077 - W1_2*x2085 - x107*x2073 + x2076*x92
-    del x2077
-    x2087 = W3_0*x2022 - W3_2*x2027 - x2020*x590 + x2021*x576
-    del x2022
-    x2088 = J_12*x639
-    x2089 = x1897 - x572
-    del x572, x1897
-    x2090 = W3_0*x39
-    x2091 = W0_0*x2081 - W0_2*x2089 - x1951 + x1956 + x2088 + x2090
-    del x1951, x1956, x2081
-    x2092 = -J_11*W4_0 + 2.0*x628 + x631
+    x558 = -x159
+    del x159
+    x559 = Jinv_00*x558 + Jinv_01*x557 + Jinv_02*x191
+    x560 = -x177
+    del x177
+    x561 = Jinv_00*x162 + Jinv_01*x560 + Jinv_02*x187
+    x562 = Jinv_01*x153 + Jinv_11*x179 + Jinv_12*x555
+    x563 = Jinv_01*x558 + Jinv_11*x557 + Jinv_12*x191
+    x564 = Jinv_01*x162 + Jinv_11*x560 + Jinv_12*x187
+    x565 = Jinv_02*x153 + Jinv_12*x179 + Jinv_22*x555
+    del x153, x179, x555
+    x566 = Jinv_02*x558 + Jinv_12*x557 + Jinv_22*x191
+    del x191, x557, x558
+    x567 = Jinv_02*x162 + Jinv_12*x560 + Jinv_22*x187
+    del x162, x187, x560
+    x568 = Rd_2*x147
+    x569 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x570 = J_01*x569
+    x571 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x572 = x183*x571 + x568 + x570
+    x573 = x202/x209**(1.5)
+    del x202, x209
+    x574 = x199*x573
+    x575 = numpy.select([x211,True], [0.0,-x205*x574], default=numpy.nan)
+    x576 = M_max*x201
+    del x201
+    x577 = x575*x576
+    x578 = Rd_1*x147
+    x579 = J_02*x569
+    x580 = x194*x571 - x578 + x579
+    x581 = numpy.select([x211,True], [0.0,-x208*x574], default=numpy.nan)
+    x582 = x576*x581
+    x583 = J_00*x569 + x171*x571
+    x584 = x196*x212
+    del x196, x212
+    x585 = x199*x584
+    x586 = numpy.select([x211,True], [0.0,-x200*x574], default=numpy.nan)
+    del x574
+    x587 = x576*x586 + x585
+    x588 = J_02*i_Omega_d_ddot_0
+    x589 = i_Omega_d_dot_0*x194 + x588
+    x590 = J_02*i_Omega_d_ddot_1
+    x591 = i_Omega_d_dot_1*x194 + x590
+    x592 = J_02*i_Omega_d_ddot_2
+    x593 = i_Omega_d_dot_2*x194 + x592
+    x594 = J_22*i_Omega_d_dot_0
+    x595 = W0_0*x195
+    x596 = x594 + x595
+    x597 = Omega_1*Rd_0
+    x598 = J_22*i_Omega_d_dot_1
+    x599 = W0_1*x195
+    x600 = x598 + x599
+    x601 = Omega_1*Rd_1
+    x602 = J_22*i_Omega_d_dot_2
+    x603 = W0_2*x195
+    x604 = x602 + x603
+    x605 = Omega_1*Rd_2
+    x606 = J_12*i_Omega_d_dot_1
+    x607 = W0_1*x193
+    x608 = x606 + x607
+    x609 = Omega_2*Rd_1
+    x610 = J_12*i_Omega_d_dot_2
+    x611 = W0_2*x193
+    x612 = x610 + x611
+    x613 = Omega_2*Rd_2
+    x614 = J_12*i_Omega_dot_2
+    x615 = J_22*i_Omega_dot_1 - x614
+    x616 = J_12*i_Omega_d_dot_0
+    x617 = W0_0*x193
+    x618 = x147 + x616 + x617
+    x619 = Omega_2*Rd_0
+    x620 = J_02*i_Omega_d_dot_0
+    x621 = W0_0*x194
+    x622 = x620 + x621
+    x623 = J_02*i_Omega_d_dot_2
+    x624 = W0_2*x194
+    x625 = x623 + x624
+    x626 = -x147
+    x627 = J_02*i_Omega_d_dot_1
+    x628 = W0_1*x194
+    x629 = x626 + x627 + x628
+    x630 = Rd_0*x589 + Rd_1*x591 + Rd_2*x593 + x278*x622 + x279*x629 + x280*x625 + x571*x615 + x596*x597 + x600*x601 + x604*x605 - x608*x609 - x612*x613 - x618*x619
+    x631 = C*x573
+    x632 = numpy.select([x211,True], [0.0,-x208*x631], default=numpy.nan)
+    x633 = x576*x632
+    x634 = J_01*i_Omega_d_ddot_0
+    x635 = i_Omega_d_dot_0*x183 + x634
+    x636 = J_01*i_Omega_d_ddot_1
+    x637 = i_Omega_d_dot_1*x183 + x636
+    x638 = J_01*i_Omega_d_ddot_2
+    x639 = i_Omega_d_dot_2*x183 + x638
+    x640 = W0_1*x182
+    x641 = x606 + x640
+    x642 = W0_2*x182
+    x643 = x610 + x642
+    x644 = J_12*i_Omega_dot_1
+    x645 = -x644
+    x646 = -J_11*i_Omega_dot_2 - x645
+    x647 = J_11*i_Omega_d_dot_0
+    x648 = W0_0*x186
+    x649 = x647 + x648
+    x650 = J_11*i_Omega_d_dot_1
+    x651 = W0_1*x186
+    x652 = x650 + x651
+    x653 = J_11*i_Omega_d_dot_2
+    x654 = W0_2*x186
+    x655 = x653 + x654
+    x656 = W0_0*x182
+    x657 = x616 + x626 + x656
+    x658 = J_01*i_Omega_d_dot_0
+    x659 = W0_0*x183
+    x660 = x658 + x659
+    x661 = J_01*i_Omega_d_dot_1
+    x662 = W0_1*x183
+    x663 = x661 + x662
+    x664 = J_01*i_Omega_d_dot_2
+    x665 = W0_2*x183
+    x666 = x147 + x664 + x665
+    x667 = Rd_0*x635 + Rd_1*x637 + Rd_2*x639 + x278*x660 + x279*x663 + x280*x666 + x571*x646 + x597*x657 + x601*x641 + x605*x643 - x609*x652 - x613*x655 - x619*x649
+    x668 = numpy.select([x211,True], [0.0,-x205*x631], default=numpy.nan)
+    x669 = x576*x668
+    x670 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x171
+    x671 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x171
+    x672 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x171
+    x673 = W0_0*x165
+    x674 = x620 + x673
+    x675 = W0_2*x165
+    x676 = x623 + x675
+    x677 = W0_0*x168
+    x678 = x658 + x677
+    x679 = W0_1*x168
+    x680 = x661 + x679
+    x681 = J_01*i_Omega_dot_2
+    x682 = J_02*i_Omega_dot_1
+    x683 = -x682
+    x684 = -x681 - x683
+    x685 = W0_1*x165
+    x686 = x147 + x627 + x685
+    x687 = W0_2*x168
+    x688 = x626 + x664 + x687
+    del x626
+    x689 = J_00*i_Omega_d_dot_0
+    x690 = W0_0*x171
+    x691 = x689 + x690
+    x692 = J_00*i_Omega_d_dot_1
+    x693 = W0_1*x171
+    x694 = x692 + x693
+    x695 = J_00*i_Omega_d_dot_2
+    x696 = W0_2*x171
+    x697 = x695 + x696
+    x698 = Rd_0*x670 + Rd_1*x671 + Rd_2*x672 + x278*x691 + x279*x694 + x280*x697 + x571*x684 + x597*x674 + x601*x686 + x605*x676 - x609*x680 - x613*x688 - x619*x678
+    x699 = C*x584
+    x700 = numpy.select([x211,True], [0.0,-x200*x631], default=numpy.nan)
     del x631
-    x2093 = -W1_0*x2078 + W1_1*x2085 + x107*x2075 - x2076*x98
-    del x2078, x2085
-    x2094 = -W3_0*x2023 + W3_1*x2027 + x2019*x590 - x2021*x582
-    del x2023, x2027
-    x2095 = -J_11*x639 - W0_0*x1906 + W0_1*x2089 + x583 + 2.0*x665 + x668
-    del x583, x668, x1906, x2089
-    x2096 = (0.5)*W4_2 + x2049*x584 + x2051*x592 + x2053*x595 + (0.5)*x611 - 0.5*x612
-    del x611, x612
-    x2097 = (0.5)*Jinv_00*x2074 + (0.5)*Jinv_00*x2079 + (0.5)*Jinv_00*x2080 + (0.5)*Jinv_00*x2082 + (0.5)*Jinv_01*x2084 + (0.5)*Jinv_01*x2086 + (0.5)*Jinv_01*x2087 + (0.5)*Jinv_01*x2091 + (0.5)*Jinv_02*x2092 + (0.5)*Jinv_02*x2093 + (0.5)*Jinv_02*x2094 + (0.5)*Jinv_02*x2095 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x2059 + (0.5)*W1_2*x2075 + (0.5)*W2_1*x2036 + (0.5)*W3_2*x2019 - x2020*x636 - x2037*x688 - x2056*x57 - x2057*x57 - x2058*x533 - x2063*x57 - x2065*x62 - x2066*x62 - x2069*x62 - x2070*x66 - x2071*x66 - x2072*x66 - x2073*x682 - x2096 - 0.75*x603 - x608*(-0.75*x130 + x2018 + x2019*x684 - x2020*x682 + x2024*x57 + x2026*x57 + x2028*x62 + x2033*x62 + x2034*x66 + x2035*x66 + x2036*x534 - x2037*x533 - x2042*x57 - x2046*x62 - x2048*x66 + x2055)
-    x2098 = -J_22*W4_1 + x622 + x623 + 2.0*x624
-    del x622, x623, x624
-    x2099 = -x1893
-    x2100 = -x1886 - x795
-    del x1886
-    x2101 = -x1880 - x1888
-    del x1880, x1888
-    x2102 = J_02*x2101 + J_12*x2100 + J_22*x2099
-    x2103 = J_01*x2101 + J_11*x2100 + J_12*x2099
-    x2104 = -W1_1*x2102 + W1_2*x2103 + x2099*x98 - x2100*x92
-    x2105 = -x120
-    x2106 = -x129
-    x2107 = -x84
-    x2108 = J_02*x2107 + J_12*x2105 + J_22*x2106
-    x2109 = J_01*x2107 + J_11*x2105 + J_12*x2106
-    x2110 = -W3_1*x2108 + W3_2*x2109 - x2105*x576 + x2106*x582
-    x2111 = -x1908 - x586
-    del x586, x1908
-    x2112 = -x1916
-    del x1916
-    x2113 = -J_22*x614 - W0_1*x2112 + W0_2*x2111 - x585 + x645 + x646 + 2.0*x647
-    del x585, x614, x645, x646, x647
-    x2114 = J_22*W4_0 - x628 - x629 - 2.0*x630
-    del x628, x629, x630
-    x2115 = J_00*x2101 + J_01*x2100 + J_02*x2099
-    x2116 = W1_0*x2102 - W1_2*x2115 - x107*x2099 + x2101*x92
-    del x2102
-    x2117 = J_00*x2107 + J_01*x2105 + J_02*x2106
-    x2118 = W3_0*x2108 - W3_2*x2117 - x2106*x590 + x2107*x576
+    x701 = x576*x700 + x699
+    x702 = x572*x577 + x580*x582 + x583*x587 + x630*x633 + x667*x669 + x698*x701
+    x703 = K*x224
+    x704 = x702*x703
+    x705 = J_11*x569 + x186*x571
+    x706 = Rd_0*x147
+    x707 = J_12*x569
+    x708 = x193*x571 + x706 + x707
+    x709 = x168*x571 - x568 + x570
+    del x568, x570
+    x710 = J_12*i_Omega_d_ddot_0
+    x711 = i_Omega_d_dot_0*x193 + x710
+    x712 = J_12*i_Omega_d_ddot_1
+    x713 = i_Omega_d_dot_1*x193 + x712
+    x714 = J_12*i_Omega_d_ddot_2
+    x715 = i_Omega_d_dot_2*x193 + x714
+    x716 = J_02*i_Omega_dot_2
+    x717 = -J_22*i_Omega_dot_0 + x716
+    x718 = Omega_0*Rd_0
+    x719 = Omega_0*Rd_1
+    x720 = Omega_0*Rd_2
+    x721 = Rd_0*x711 + Rd_1*x713 + Rd_2*x715 + x278*x618 + x279*x608 + x280*x612 + x571*x717 - x596*x718 - x600*x719 - x604*x720 + x609*x629 + x613*x625 + x619*x622
+    x722 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x186
+    x723 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x186
+    x724 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x186
+    x725 = J_12*i_Omega_dot_0
+    x726 = -x725
+    x727 = x681 + x726
+    x728 = Rd_0*x722 + Rd_1*x723 + Rd_2*x724 + x278*x649 + x279*x652 + x280*x655 + x571*x727 + x609*x663 + x613*x666 + x619*x660 - x641*x719 - x643*x720 - x657*x718
+    x729 = i_Omega_d_dot_0*x168 + x634
+    del x634
+    x730 = i_Omega_d_dot_1*x168 + x636
+    del x636
+    x731 = i_Omega_d_dot_2*x168 + x638
+    del x638
+    x732 = J_02*i_Omega_dot_0
+    x733 = J_00*i_Omega_dot_2 - x732
+    x734 = Rd_0*x729 + Rd_1*x730 + Rd_2*x731 + x278*x678 + x279*x680 + x280*x688 + x571*x733 + x609*x694 + x613*x697 + x619*x691 - x674*x718 - x676*x720 - x686*x719
+    del x609, x613, x619
+    x735 = x577*x705 + x582*x708 + x587*x709 + x633*x721 + x669*x728 + x701*x734
+    x736 = x703*x735
+    x737 = J_22*x569 + x195*x571
+    del x569
+    x738 = x182*x571 - x706 + x707
+    del x706, x707
+    x739 = x165*x571 + x578 + x579
+    del x578, x579
+    x740 = i_Omega_d_dot_0*x182 + x710
+    del x710
+    x741 = i_Omega_d_dot_1*x182 + x712
+    del x712
+    x742 = i_Omega_d_dot_2*x182 + x714
+    del x714
+    x743 = J_01*i_Omega_dot_1
+    x744 = J_11*i_Omega_dot_0 - x743
+    x745 = Rd_0*x740 + Rd_1*x741 + Rd_2*x742 + x278*x657 + x279*x641 + x280*x643 + x571*x744 - x597*x660 - x601*x663 - x605*x666 + x649*x718 + x652*x719 + x655*x720
+    x746 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x195
+    del i_Omega_d_ddot_0
+    x747 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x195
+    del i_Omega_d_ddot_1
+    x748 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x195
+    del i_Omega_d_ddot_2
+    x749 = -x682 - x726
+    del x726
+    x750 = Rd_0*x746 + Rd_1*x747 + Rd_2*x748 + x278*x596 + x279*x600 + x280*x604 + x571*x749 - x597*x622 - x601*x629 - x605*x625 + x608*x719 + x612*x720 + x618*x718
+    x751 = i_Omega_d_dot_0*x165 + x588
+    del x588
+    x752 = i_Omega_d_dot_1*x165 + x590
+    del x590
+    x753 = i_Omega_d_dot_2*x165 + x592
+    del x592
+    x754 = J_01*i_Omega_dot_0
+    x755 = -x754
+    x756 = -J_00*i_Omega_dot_1 - x755
+    x757 = Rd_0*x751 + Rd_1*x752 + Rd_2*x753 + x278*x674 + x279*x686 + x280*x676 + x571*x756 - x597*x691 - x601*x694 - x605*x697 + x678*x718 + x680*x719 + x688*x720
+    del x278, x279, x280, x571, x597, x601, x605, x718, x719, x720
+    x758 = x577*x738 + x582*x737 + x587*x739 + x633*x750 + x669*x745 + x701*x757
+    x759 = x703*x758
+    x760 = Rd_5*x147
+    x761 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x762 = J_01*x761
+    x763 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x764 = x183*x763 + x760 + x762
+    x765 = Rd_4*x147
+    x766 = J_02*x761
+    x767 = x194*x763 - x765 + x766
+    x768 = J_00*x761 + x171*x763
+    x769 = Omega_1*Rd_3
+    x770 = Omega_1*Rd_4
+    x771 = Omega_1*Rd_5
+    x772 = Omega_2*Rd_4
+    x773 = Omega_2*Rd_5
+    x774 = Omega_2*Rd_3
+    x775 = Rd_3*x589 + Rd_4*x591 + Rd_5*x593 + x281*x622 + x282*x629 + x283*x625 + x596*x769 + x600*x770 + x604*x771 - x608*x772 - x612*x773 + x615*x763 - x618*x774
+    x776 = Rd_3*x635 + Rd_4*x637 + Rd_5*x639 + x281*x660 + x282*x663 + x283*x666 + x641*x770 + x643*x771 + x646*x763 - x649*x774 - x652*x772 - x655*x773 + x657*x769
+    x777 = Rd_3*x670 + Rd_4*x671 + Rd_5*x672 + x281*x691 + x282*x694 + x283*x697 + x674*x769 + x676*x771 - x678*x774 - x680*x772 + x684*x763 + x686*x770 - x688*x773
+    x778 = x577*x764 + x582*x767 + x587*x768 + x633*x775 + x669*x776 + x701*x777
+    x779 = x703*x778
+    x780 = J_11*x761 + x186*x763
+    x781 = Rd_3*x147
+    x782 = J_12*x761
+    x783 = x193*x763 + x781 + x782
+    x784 = x168*x763 - x760 + x762
+    del x760, x762
+    x785 = Omega_0*Rd_3
+    x786 = Omega_0*Rd_4
+    x787 = Omega_0*Rd_5
+    x788 = Rd_3*x711 + Rd_4*x713 + Rd_5*x715 + x281*x618 + x282*x608 + x283*x612 - x596*x785 - x600*x786 - x604*x787 + x622*x774 + x625*x773 + x629*x772 + x717*x763
+    x789 = Rd_3*x722 + Rd_4*x723 + Rd_5*x724 + x281*x649 + x282*x652 + x283*x655 - x641*x786 - x643*x787 - x657*x785 + x660*x774 + x663*x772 + x666*x773 + x727*x763
+    x790 = Rd_3*x729 + Rd_4*x730 + Rd_5*x731 + x281*x678 + x282*x680 + x283*x688 - x674*x785 - x676*x787 - x686*x786 + x691*x774 + x694*x772 + x697*x773 + x733*x763
+    del x772, x773, x774
+    x791 = x577*x780 + x582*x783 + x587*x784 + x633*x788 + x669*x789 + x701*x790
+    x792 = x703*x791
+    x793 = J_22*x761 + x195*x763
+    del x761
+    x794 = x182*x763 - x781 + x782
+    del x781, x782
+    x795 = x165*x763 + x765 + x766
+    del x765, x766
+    x796 = Rd_3*x740 + Rd_4*x741 + Rd_5*x742 + x281*x657 + x282*x641 + x283*x643 + x649*x785 + x652*x786 + x655*x787 - x660*x769 - x663*x770 - x666*x771 + x744*x763
+    x797 = Rd_3*x746 + Rd_4*x747 + Rd_5*x748 + x281*x596 + x282*x600 + x283*x604 + x608*x786 + x612*x787 + x618*x785 - x622*x769 - x625*x771 - x629*x770 + x749*x763
+    x798 = Rd_3*x751 + Rd_4*x752 + Rd_5*x753 + x281*x674 + x282*x686 + x283*x676 + x678*x785 + x680*x786 + x688*x787 - x691*x769 - x694*x770 - x697*x771 + x756*x763
+    del x281, x282, x283, x763, x769, x770, x771, x785, x786, x787
+    x799 = x577*x794 + x582*x793 + x587*x795 + x633*x797 + x669*x796 + x701*x798
+    x800 = x703*x799
+    x801 = Rd_8*x147
+    x802 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x803 = J_01*x802
+    x804 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x805 = x183*x804 + x801 + x803
+    x806 = Rd_7*x147
+    x807 = J_02*x802
+    x808 = x194*x804 - x806 + x807
+    x809 = J_00*x802 + x171*x804
+    x810 = Omega_1*Rd_6
+    x811 = Omega_1*Rd_7
+    x812 = Omega_1*Rd_8
+    x813 = Omega_2*Rd_7
+    x814 = Omega_2*Rd_8
+    x815 = Omega_2*Rd_6
+    x816 = Rd_6*x589 + Rd_7*x591 + Rd_8*x593 + x284*x622 + x285*x629 + x286*x625 + x596*x810 + x600*x811 + x604*x812 - x608*x813 - x612*x814 + x615*x804 - x618*x815
+    x817 = Rd_6*x635 + Rd_7*x637 + Rd_8*x639 + x284*x660 + x285*x663 + x286*x666 + x641*x811 + x643*x812 + x646*x804 - x649*x815 - x652*x813 - x655*x814 + x657*x810
+    x818 = Rd_6*x670 + Rd_7*x671 + Rd_8*x672 + x284*x691 + x285*x694 + x286*x697 + x674*x810 + x676*x812 - x678*x815 - x680*x813 + x684*x804 + x686*x811 - x688*x814
+    x819 = x577*x805 + x582*x808 + x587*x809 + x633*x816 + x669*x817 + x701*x818
+    x820 = x703*x819
+    x821 = J_11*x802 + x186*x804
+    x822 = Rd_6*x147
+    x823 = J_12*x802
+    x824 = x193*x804 + x822 + x823
+    x825 = x168*x804 - x801 + x803
+    del x801, x803
+    x826 = Omega_0*Rd_6
+    x827 = Omega_0*Rd_7
+    x828 = Omega_0*Rd_8
+    x829 = Rd_6*x711 + Rd_7*x713 + Rd_8*x715 + x284*x618 + x285*x608 + x286*x612 - x596*x826 - x600*x827 - x604*x828 + x622*x815 + x625*x814 + x629*x813 + x717*x804
+    x830 = Rd_6*x722 + Rd_7*x723 + Rd_8*x724 + x284*x649 + x285*x652 + x286*x655 - x641*x827 - x643*x828 - x657*x826 + x660*x815 + x663*x813 + x666*x814 + x727*x804
+    x831 = Rd_6*x729 + Rd_7*x730 + Rd_8*x731 + x284*x678 + x285*x680 + x286*x688 - x674*x826 - x676*x828 - x686*x827 + x691*x815 + x694*x813 + x697*x814 + x733*x804
+    del x813, x814, x815
+    x832 = x577*x821 + x582*x824 + x587*x825 + x633*x829 + x669*x830 + x701*x831
+    x833 = x703*x832
+    x834 = J_22*x802 + x195*x804
+    del x802
+    x835 = x182*x804 - x822 + x823
+    del x822, x823
+    x836 = x165*x804 + x806 + x807
+    del x806, x807
+    x837 = Rd_6*x740 + Rd_7*x741 + Rd_8*x742 + x284*x657 + x285*x641 + x286*x643 + x649*x826 + x652*x827 + x655*x828 - x660*x810 - x663*x811 - x666*x812 + x744*x804
+    x838 = Rd_6*x746 + Rd_7*x747 + Rd_8*x748 + x284*x596 + x285*x600 + x286*x604 + x608*x827 + x612*x828 + x618*x826 - x622*x810 - x625*x812 - x629*x811 + x749*x804
+    x839 = Rd_6*x751 + Rd_7*x752 + Rd_8*x753 + x284*x674 + x285*x686 + x286*x676 + x678*x826 + x680*x827 + x688*x828 - x691*x810 - x694*x811 - x697*x812 + x756*x804
+    del x284, x285, x286, x804, x810, x811, x812, x826, x827, x828
+    x840 = x577*x835 + x582*x834 + x587*x836 + x633*x838 + x669*x837 + x701*x839
+    x841 = x703*x840
+    x842 = -J_00 + J_11
+    x843 = J_12*x166 - J_22*x169 + i_Omega_dot_1*x842 - i_Q_3*x596 - i_Q_4*x600 - i_Q_5*x604 + i_Q_6*x618 + i_Q_7*x608 + i_Q_8*x612 + x188*x565 + x190*x556 + x192*x562 + x614 + 2.0*x754
+    del x754
+    x844 = -J_22
+    x845 = J_00 + x844
+    x846 = J_11*x166 - J_12*x169 + i_Omega_dot_2*x845 - i_Q_3*x657 - i_Q_4*x641 - i_Q_5*x643 + i_Q_6*x649 + i_Q_7*x652 + i_Q_8*x655 + x175*x562 + x178*x565 + x180*x556 + x645 - 2.0*x732
+    del x645
+    x847 = J_01*x166
+    x848 = J_02*x169
+    x849 = -i_Q_3*x674 - i_Q_4*x686 - i_Q_5*x676 + i_Q_6*x678 + i_Q_7*x680 + i_Q_8*x688 + x154*x556 + x160*x562 + x163*x565 - x681 + x682 + x847 - x848
+    del x681, x682
+    x850 = x154*x587 + x180*x577 + x190*x582 + x633*x843 + x669*x846 + x701*x849
+    x851 = x703*x850
+    x852 = J_12*x172
+    x853 = i_Q_0*x657 + i_Q_1*x641 + i_Q_2*x643 - i_Q_6*x660 - i_Q_7*x663 - i_Q_8*x666 + x175*x563 + x178*x566 + x180*x559 + x727 - x847 + x852
+    del x847
+    x854 = -J_02*x166 + J_22*x172 + i_Omega_dot_0*x842 + i_Q_0*x596 + i_Q_1*x600 + i_Q_2*x604 - i_Q_6*x622 - i_Q_7*x629 - i_Q_8*x625 + x188*x566 + x190*x559 + x192*x563 - x716 - 2.0*x743
+    del x842
+    x855 = -J_11 - x844
+    del x844
+    x856 = -J_00*x166 + J_02*x172 + i_Omega_dot_2*x855 + i_Q_0*x674 + i_Q_1*x686 + i_Q_2*x676 - i_Q_6*x691 - i_Q_7*x694 - i_Q_8*x697 + x154*x559 + x160*x563 + x163*x566 + 2.0*x644 + x732
+    del x166, i_Omega_dot_2, x644, x732
+    x857 = x160*x587 + x175*x577 + x192*x582 + x633*x854 + x669*x853 + x701*x856
+    x858 = x703*x857
+    x859 = -i_Q_0*x618 - i_Q_1*x608 - i_Q_2*x612 + i_Q_3*x622 + i_Q_4*x629 + i_Q_5*x625 + x188*x567 + x190*x561 + x192*x564 + x683 + x725 + x848 - x852
+    del x683, x725, x848, x852
+    x860 = J_01*x169 - J_11*x172 + i_Omega_dot_0*x845 - i_Q_0*x649 - i_Q_1*x652 - i_Q_2*x655 + i_Q_3*x660 + i_Q_4*x663 + i_Q_5*x666 + x175*x564 + x178*x567 + x180*x561 + 2.0*x716 + x743
+    del i_Omega_dot_0, x716, x743, x845
+    x861 = J_00*x169 - J_01*x172 + i_Omega_dot_1*x855 - i_Q_0*x678 - i_Q_1*x680 - i_Q_2*x688 + i_Q_3*x691 + i_Q_4*x694 + i_Q_5*x697 + x154*x561 + x160*x564 + x163*x567 - 2.0*x614 + x755
+    del x169, x172, i_Omega_dot_1, x614, x755, x855
+    x862 = x163*x587 + x178*x577 + x188*x582 + x633*x859 + x669*x860 + x701*x861
+    x863 = x703*x862
+    x864 = -x224
+    x865 = x584*(1.0 - x199)
+    del x584
+    x866 = (0.5)*x573*(2.0 - 2.0*x199)
+    del x199, x573
+    x867 = numpy.select([x211,True], [0.0,-x200*x866], default=numpy.nan)
+    del x200
+    x868 = Jinv_00*x190 + Jinv_01*x192 + Jinv_02*x188
+    x869 = Jinv_00*x180 + Jinv_01*x175 + Jinv_02*x178
+    x870 = Jinv_00*x154 + Jinv_01*x160 + Jinv_02*x163
+    x871 = x576*x867 + x633*x868 + x669*x869 + x701*x870 + x865
+    x872 = x703*x871 + x864
+    x873 = numpy.select([x211,True], [0.0,-x205*x866], default=numpy.nan)
+    del x205
+    x874 = Jinv_01*x190 + Jinv_11*x192 + Jinv_12*x188
+    x875 = Jinv_01*x180 + Jinv_11*x175 + Jinv_12*x178
+    x876 = Jinv_01*x154 + Jinv_11*x160 + Jinv_12*x163
+    x877 = x576*x873 + x633*x874 + x669*x875 + x701*x876
+    x878 = x703*x877
+    x879 = numpy.select([x211,True], [0.0,-x208*x866], default=numpy.nan)
+    del x208, x211, x866
+    x880 = Jinv_02*x190 + Jinv_12*x192 + Jinv_22*x188
+    x881 = Jinv_02*x180 + Jinv_12*x175 + Jinv_22*x178
+    x882 = Jinv_02*x154 + Jinv_12*x160 + Jinv_22*x163
+    x883 = x576*x879 + x633*x880 + x669*x881 + x701*x882
     del x576
-    x2119 = J_01*W3_0 - x1899
-    del x1899
-    x2120 = J_22*x639 + W0_0*x2112 - W0_2*x2119 - x577 - x665 - x666 - 2.0*x667
-    del x577, x639, x665, x666, x667, x2112
-    x2121 = x1934 + x2083
-    del x1934, x2083
-    x2122 = -W1_0*x2103 + W1_1*x2115 + x107*x2100 - x2101*x98
-    del x2103, x2115
-    x2123 = -W3_0*x2109 + W3_1*x2117 + x2105*x590 - x2107*x582
-    del x582, x590
-    x2124 = -W0_0*x2111 + W0_1*x2119 + x1953 + x1955 - x2088 + x2090
-    del x1953, x1955, x2088, x2090, x2111, x2119
-    x2125 = -x1930
-    x2126 = -x1483
-    x2127 = (0.25)*x121
-    x2128 = -W1_1*x2108 + W1_2*x2109 - x2105*x92 + x2106*x98
-    x2129 = x103 + x1452
-    del x103, x1452
-    x2130 = -x2129
-    x2131 = -x1478
-    x2132 = -J_22*x766 - W0_1*x2131 + W0_2*x2130 - x102 + x773 + x774 + 2.0*x775
-    del x766, x773, x774, x775
-    x2133 = W1_0*x2108 - W1_2*x2117 - x107*x2106 + x2107*x92
-    del x2108
-    x2134 = -J_01*W1_0 + x1386
-    del x1386
-    x2135 = -x2134
-    x2136 = J_22*x767 + W0_0*x2131 - W0_2*x2135 - x779 - x780 - 2.0*x781 - x93
-    del x767, x779, x780, x781, x2131
-    x2137 = -W1_0*x2109 + W1_1*x2117 + x107*x2105 - x2107*x98
-    del x2109, x2117
-    x2138 = x1999 + x2031
-    del x1999, x2031
-    x2139 = -W0_0*x2130 + W0_1*x2135 + x1996 - x2029 + x2138
-    del x1996, x2029, x2130, x2135
-    x2140 = -x1408 - x1485
-    del x1408, x1485
-    x2141 = -x1489 - x794
-    del x1489
-    x2142 = J_01*x2140 + J_11*x2141 + J_12*x2126
-    x2143 = J_02*x2140 + J_12*x2141 + J_22*x2126
-    x2144 = -J_22*x687 + x738 + x739 + 2.0*x740
-    del x687, x738, x739, x740
-    x2145 = -W0_1*x2143 + W0_2*x2142 + x2126*x31 - x2141*x25 + x2144
-    x2146 = J_00*x2140 + J_01*x2141 + J_02*x2126
-    x2147 = -J_22*x732 + x756 + x757 + 2.0*x758
-    del x732, x756, x757, x758
-    x2148 = W0_0*x2143 - W0_2*x2146 - x2126*x39 + x2140*x25 - x2147
-    x2149 = x2010 + x2044
-    del x2010, x2044
-    x2150 = -W0_0*x2142 + W0_1*x2146 - x2140*x31 + x2141*x39 + x2149
-    x2151 = (0.25)*Jinv_01
-    x2152 = x101*x2151
-    x2153 = (0.25)*Jinv_11
-    x2154 = x109*x2153
-    x2155 = x113*x2051
-    x2156 = x2152 + x2154 + x2155
-    x2157 = -J_22*x616 + x659 + x660 + 2.0*x661
-    del x616, x659, x660, x661
-    x2158 = -W2_1*x2143 + W2_2*x2142 + x2126*x546 - x2141*x540
-    x2159 = -x1923 - x793
-    del x1923
-    x2160 = -x1917 - x1925
-    del x1917, x1925
-    x2161 = J_01*x2160 + J_11*x2159 + J_12*x2125
-    x2162 = J_02*x2160 + J_12*x2159 + J_22*x2125
-    x2163 = -J_22*x680 - W0_1*x2162 + W0_2*x2161 + x2125*x31 - x2159*x25 + x714 + x715 + 2.0*x716
-    del x680, x714, x715, x716
-    x2164 = J_22*x653 - x671 - x672 - 2.0*x673
-    del x653, x671, x672, x673
-    x2165 = W2_0*x2143 - W2_2*x2146 - x2126*x554 + x2140*x540
-    del x2143
-    x2166 = J_00*x2160 + J_01*x2159 + J_02*x2125
-    x2167 = J_22*x708 + W0_0*x2162 - W0_2*x2166 - x2125*x39 + x2160*x25 - x744 - x745 - 2.0*x746
-    del x708, x744, x745, x746, x2162
-    x2168 = x1939 + x2064
-    del x1939, x2064
-    x2169 = -W2_0*x2142 + W2_1*x2146 - x2140*x546 + x2141*x554
-    del x2142, x2146
-    x2170 = -W0_0*x2161 + W0_1*x2166 + x1986 + x2068 + x2159*x39 - x2160*x31
-    del x1986, x2068, x2161, x2166
-    x2171 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x2051*x595 + x2151*x584 + x2153*x592 - 0.5*x615
-    del x615
-    x2172 = x2098*x57 - x2099*x682 + x2100*x684 + x2104*x57 + x2105*x638 - x2106*x636 + x2110*x57 + x2113*x57 + x2114*x62 + x2116*x62 + x2118*x62 + x2120*x62 + x2121*x66 + x2122*x66 + x2123*x66 + x2124*x66 + x2125*x534 + x2126*x686 - x2141*x688 - x2157*x57 - x2158*x57 - x2159*x533 - x2163*x57 - x2164*x62 - x2165*x62 - x2167*x62 - x2168*x66 - x2169*x66 - x2170*x66 + x2171 + (0.25)*x598 - 0.75*x599 - x608*(-0.75*x122 + x2105*x684 - x2106*x682 + x2126*x534 + x2127 + x2128*x57 + x2132*x57 + x2133*x62 + x2136*x62 + x2137*x66 + x2139*x66 - x2141*x533 - x2145*x57 - x2148*x62 - x2150*x66 + x2156)
-    del x599
-    x2173 = -0.5*(W0_1*W0_1)
-    x2174 = -0.5*(W0_2*W0_2)
-    x2175 = x1534 + x28
-    del x28, x1534
-    x2176 = W0_0*x2175 + W0_1*x39 - W0_2*x1497
-    x2177 = x1101 - x22
-    del x22, x1101
-    x2178 = -W0_0*x2177 + W0_1*x1497 + x40
-    del x40, x1497
-    x2179 = W0_1*x31
-    x2180 = W0_2*x25
-    x2181 = -W0_1*x2175 + W0_2*x2177 - x2179 - x2180
-    del x2175, x2177
-    x2182 = -x1506 - x1533
-    del x1506, x1533
-    x2183 = -x1503 - x533
-    del x1503
-    x2184 = J_01*x635
-    x2185 = J_02*x637
-    x2186 = x2184 - x2185
-    x2187 = -J_00*x635 + 2.0*x690 + x693
-    del x693
-    x2188 = J_00*x637 - 2.0*x695 - x698
-    del x698
-    x2189 = -x1500
-    x2190 = J_02*x2189 + J_12*x2183 + J_22*x2182
-    x2191 = J_00*x2189 + J_01*x2183 + J_02*x2182
-    x2192 = W0_0*x2190 - W0_2*x2191 - x2182*x39 + x2189*x25
-    x2193 = J_01*x2189 + J_11*x2183 + J_12*x2182
-    x2194 = -W0_0*x2193 + W0_1*x2191 + x2183*x39 - x2189*x31
-    x2195 = -W0_1*x2190 + W0_2*x2193 + x2182*x31 - x2183*x25
-    x2196 = x2173 + x2174 + x2176*x62 + x2178*x66 + x2181*x57 + x2182*x534 - x2183*x533 + x2186*x57 + x2187*x62 + x2188*x66 - x2192*x62 - x2194*x66 - x2195*x57
-    x2197 = J_12*W2_1 - x1866
-    del x1866
-    x2198 = -x1875 - x543
-    del x543, x1875
-    x2199 = W2_1*x31
-    x2200 = W2_2*x25
-    x2201 = -W0_1*x2198 + W0_2*x2197 + x2199 + x2200
-    x2202 = -W2_1*x2190 + W2_2*x2193 + x2182*x546 - x2183*x540
-    x2203 = -x1859
-    del x1859
-    x2204 = W0_0*x2198 - W0_2*x2203 - x558
-    del x558, x2198
-    x2205 = W2_0*x2190 - W2_2*x2191 - x2182*x554 + x2189*x540
-    x2206 = -W0_0*x2197 + W0_1*x2203 - x555
-    del x555, x2197, x2203
-    x2207 = -W2_0*x2193 + W2_1*x2191 + x2183*x554 - x2189*x546
-    x2208 = W2_1*x534
-    x2209 = J_01*x681
-    x2210 = J_02*x683
-    x2211 = x2209 - x2210
-    x2212 = -J_00*x681 + 2.0*x721 + x724
-    del x724
-    x2213 = J_00*x683 - 2.0*x726 - x729
-    del x729
-    x2214 = W2_2*x533 + x609
-    x2215 = (0.5)*Jinv_00*x2211 + (0.5)*Jinv_01*x2212 + (0.5)*Jinv_02*x2213 + (0.5)*W2_1*x2182 - x2183*x688 - x2196*x608 - x2201*x57 - x2202*x57 - x2204*x62 - x2205*x62 - x2206*x66 - x2207*x66 - x2208 - x2214
-    x2216 = J_11*x681 - x721 - 2.0*x722 - x723
-    del x681, x721, x722, x723
-    x2217 = -J_12*x720
-    x2218 = -x2209 - x2217
-    del x2209
-    x2219 = -J_11*x720 + 2.0*x750 + x753
-    del x753
-    x2220 = -x1525 - x562
-    del x1525
-    x2221 = W0_0*x534
-    x2222 = x2049*x32
-    x2223 = x2051*x41
-    x2224 = x2053*x44
-    x2225 = -x1536 - x36
-    del x36, x1536
-    x2226 = -W0_1*x2225 + W0_2*x1516 + x43
-    del x43
-    x2227 = -x1197 + x21
-    del x21, x1197
-    x2228 = -W0_0*x1516 + W0_1*x2227 + W0_2*x31
-    del x1516
-    x2229 = W0_0*x39
-    x2230 = W0_0*x2225 - W0_2*x2227 - x2180 - x2229
-    del x2180, x2225, x2227
-    x2231 = -x1522
-    x2232 = -J_12*x689
-    x2233 = -x2184 - x2232
-    del x2184
-    x2234 = -J_11*x689 + 2.0*x701 + x704
-    del x704
-    x2235 = J_11*x635 - x690 - 2.0*x691 - x692
-    del x635, x690, x691, x692
-    x2236 = -x1502 - x1519
-    del x1502, x1519
-    x2237 = J_02*x2236 + J_12*x2231 + J_22*x2220
-    x2238 = J_01*x2236 + J_11*x2231 + J_12*x2220
-    x2239 = -W0_1*x2237 + W0_2*x2238 + x2220*x31 - x2231*x25
-    x2240 = J_00*x2236 + J_01*x2231 + J_02*x2220
-    x2241 = -W0_0*x2238 + W0_1*x2240 + x2231*x39 - x2236*x31
-    x2242 = W0_0*x2237 - W0_2*x2240 - x2220*x39 + x2236*x25
-    x2243 = x2220*x534 + x2221 + x2222 + x2223 + x2224 + x2226*x57 + x2228*x66 + x2230*x62 - x2231*x533 + x2233*x62 + x2234*x66 + x2235*x57 - x2239*x57 - x2241*x66 - x2242*x62
-    x2244 = x1877 + x551
-    del x551, x1877
-    x2245 = -W0_1*x2244 + W0_2*x1869 - x557
-    del x557
-    x2246 = -W2_1*x2237 + W2_2*x2238 + x2220*x546 - x2231*x540
-    x2247 = x1860 - x536
-    del x536, x1860
-    x2248 = W2_0*x39
-    x2249 = W0_0*x2244 - W0_2*x2247 + x2200 + x2248
-    del x2200, x2244
-    x2250 = W2_0*x2237 - W2_2*x2240 - x2220*x554 + x2236*x540
-    x2251 = -W0_0*x1869 + W0_1*x2247 - x547
-    del x547, x1869, x2247
-    x2252 = -W2_0*x2238 + W2_1*x2240 + x2231*x554 - x2236*x546
-    x2253 = (0.25)*W0_0
-    x2254 = (0.25)*W2_0
-    x2255 = x2049*x548 + x2051*x556 + x2053*x559
-    del x2053
-    x2256 = W0_1*x2254 + W2_1*x2253 + x2216*x57 + x2218*x62 + x2219*x66 + x2220*x686 - x2231*x688 - x2243*x608 - x2245*x57 - x2246*x57 - x2249*x62 - x2250*x62 - x2251*x66 - x2252*x66 + x2255
-    x2257 = W0_0*x533
-    x2258 = x2151*x32
-    x2259 = x2153*x41
-    x2260 = x2051*x44
-    x2261 = x1517 + x35
-    del x35, x1517
-    x2262 = -W0_1*x1538 + W0_2*x2261 + x34
-    del x34
-    x2263 = x1199 - x27
-    del x27, x1199
-    x2264 = W0_0*x1538 - W0_2*x2263 + x26
-    del x26, x1538
-    x2265 = -W0_0*x2261 + W0_1*x2263 - x2179 - x2229
-    del x2179, x2229, x2261, x2263
-    x2266 = -x1545
-    x2267 = -x1524 - x1542
-    del x1524, x1542
-    x2268 = x2185 + x2232
-    del x2185, x2232
-    x2269 = -J_22*x637 + x695 + x696 + 2.0*x697
-    del x637, x695, x696, x697
-    x2270 = J_22*x689 - x701 - x702 - 2.0*x703
-    del x689, x701, x702, x703
-    x2271 = -x1539 - x534
+    x884 = x703*x883
+    x885 = R_2*x147
+    x886 = R_0*x658 + R_0*x659 + R_1*x647 + R_1*x648 + R_2*x616 + R_2*x656 - x885
+    x887 = R_1*x147
+    x888 = R_0*x620 + R_0*x621 + R_1*x616 + R_1*x617 + R_2*x594 + R_2*x595 + x887
+    x889 = R_0*x689 + R_0*x690 + R_1*x658 + R_1*x677 + R_2*x620 + R_2*x673
+    x890 = R_0*W0_0
+    x891 = R_1*W0_0
+    x892 = R_2*W0_0
+    x893 = R_2*W0_1
+    x894 = R_0*W0_2
+    x895 = R_1*W0_1
+    x896 = R_2*W0_2
+    x897 = R_1*W0_2
+    x898 = R_0*W0_1
+    x899 = R_0*x635 + R_1*x722 + R_2*x740 + x215*x660 + x216*x649 + x217*x657 - x641*x896 + x643*x893 + x646*x890 - x652*x897 + x655*x895 - x663*x894 + x666*x898 + x727*x891 + x744*x892
+    x900 = R_0*x589 + R_1*x711 + R_2*x746 + x215*x622 + x216*x618 + x217*x596 - x600*x896 + x604*x893 - x608*x897 + x612*x895 + x615*x890 + x625*x898 - x629*x894 + x717*x891 + x749*x892
+    x901 = R_0*x670 + R_1*x729 + R_2*x751 + x215*x691 + x216*x678 + x217*x674 + x676*x893 - x680*x897 + x684*x890 - x686*x896 + x688*x895 - x694*x894 + x697*x898 + x733*x891 + x756*x892
+    x902 = x577*x886 + x582*x888 + x587*x889 + x633*x900 + x669*x899 + x701*x901
+    x903 = x703*x902
+    x904 = R_0*x661 + R_0*x662 + R_1*x650 + R_1*x651 + R_2*x606 + R_2*x640
+    x905 = R_0*x147
+    x906 = R_0*x627 + R_0*x628 + R_1*x606 + R_1*x607 + R_2*x598 + R_2*x599 - x905
+    x907 = R_0*x692 + R_0*x693 + R_1*x661 + R_1*x679 + R_2*x627 + R_2*x685 + x885
+    del x885
+    x908 = R_0*x591 + R_1*x713 + R_2*x747 + x215*x629 + x216*x608 + x217*x600 + x596*x896 - x604*x892 - x612*x891 + x615*x898 + x618*x897 + x622*x894 - x625*x890 + x717*x895 + x749*x893
+    x909 = R_0*x637 + R_1*x723 + R_2*x741 + x215*x663 + x216*x652 + x217*x641 - x643*x892 + x646*x898 + x649*x897 - x655*x891 + x657*x896 + x660*x894 - x666*x890 + x727*x895 + x744*x893
+    x910 = R_0*x671 + R_1*x730 + R_2*x752 + x215*x694 + x216*x680 + x217*x686 + x674*x896 - x676*x892 + x678*x897 + x684*x898 - x688*x891 + x691*x894 - x697*x890 + x733*x895 + x756*x893
+    x911 = x577*x904 + x582*x906 + x587*x907 + x633*x908 + x669*x909 + x701*x910
+    x912 = x703*x911
+    x913 = R_0*x623 + R_0*x624 + R_1*x610 + R_1*x611 + R_2*x602 + R_2*x603
+    x914 = R_0*x664 + R_0*x665 + R_1*x653 + R_1*x654 + R_2*x610 + R_2*x642 + x905
+    del x905
+    x915 = R_0*x695 + R_0*x696 + R_1*x664 + R_1*x687 + R_2*x623 + R_2*x675 - x887
+    del x887
+    x916 = R_0*x639 + R_1*x724 + R_2*x742 + x215*x666 + x216*x655 + x217*x643 + x641*x892 + x646*x894 - x649*x895 + x652*x891 - x657*x893 - x660*x898 + x663*x890 + x727*x897 + x744*x896
+    x917 = R_0*x593 + R_1*x715 + R_2*x748 + x215*x625 + x216*x612 + x217*x604 - x596*x893 + x600*x892 + x608*x891 + x615*x894 - x618*x895 - x622*x898 + x629*x890 + x717*x897 + x749*x896
+    x918 = R_0*x672 + R_1*x731 + R_2*x753 + x215*x697 + x216*x688 + x217*x676 - x674*x893 - x678*x895 + x680*x891 + x684*x894 + x686*x892 - x691*x898 + x694*x890 + x733*x897 + x756*x896
+    del x215, x216, x217, x890, x891, x892, x893, x894, x895, x896, x897, x898
+    x919 = x577*x914 + x582*x913 + x587*x915 + x633*x917 + x669*x916 + x701*x918
+    x920 = x703*x919
+    x921 = R_5*x147
+    x922 = R_3*x658 + R_3*x659 + R_4*x647 + R_4*x648 + R_5*x616 + R_5*x656 - x921
+    x923 = R_4*x147
+    x924 = R_3*x620 + R_3*x621 + R_4*x616 + R_4*x617 + R_5*x594 + R_5*x595 + x923
+    x925 = R_3*x689 + R_3*x690 + R_4*x658 + R_4*x677 + R_5*x620 + R_5*x673
+    x926 = R_3*W0_0
+    x927 = R_4*W0_0
+    x928 = R_5*W0_0
+    x929 = R_5*W0_1
+    x930 = R_3*W0_2
+    x931 = R_4*W0_1
+    x932 = R_5*W0_2
+    x933 = R_4*W0_2
+    x934 = R_3*W0_1
+    x935 = R_3*x635 + R_4*x722 + R_5*x740 + x218*x660 + x219*x649 + x220*x657 - x641*x932 + x643*x929 + x646*x926 - x652*x933 + x655*x931 - x663*x930 + x666*x934 + x727*x927 + x744*x928
+    x936 = R_3*x589 + R_4*x711 + R_5*x746 + x218*x622 + x219*x618 + x220*x596 - x600*x932 + x604*x929 - x608*x933 + x612*x931 + x615*x926 + x625*x934 - x629*x930 + x717*x927 + x749*x928
+    x937 = R_3*x670 + R_4*x729 + R_5*x751 + x218*x691 + x219*x678 + x220*x674 + x676*x929 - x680*x933 + x684*x926 - x686*x932 + x688*x931 - x694*x930 + x697*x934 + x733*x927 + x756*x928
+    x938 = x577*x922 + x582*x924 + x587*x925 + x633*x936 + x669*x935 + x701*x937
+    x939 = x703*x938
+    x940 = R_3*x661 + R_3*x662 + R_4*x650 + R_4*x651 + R_5*x606 + R_5*x640
+    x941 = R_3*x147
+    x942 = R_3*x627 + R_3*x628 + R_4*x606 + R_4*x607 + R_5*x598 + R_5*x599 - x941
+    x943 = R_3*x692 + R_3*x693 + R_4*x661 + R_4*x679 + R_5*x627 + R_5*x685 + x921
+    del x921
+    x944 = R_3*x591 + R_4*x713 + R_5*x747 + x218*x629 + x219*x608 + x220*x600 + x596*x932 - x604*x928 - x612*x927 + x615*x934 + x618*x933 + x622*x930 - x625*x926 + x717*x931 + x749*x929
+    x945 = R_3*x637 + R_4*x723 + R_5*x741 + x218*x663 + x219*x652 + x220*x641 - x643*x928 + x646*x934 + x649*x933 - x655*x927 + x657*x932 + x660*x930 - x666*x926 + x727*x931 + x744*x929
+    x946 = R_3*x671 + R_4*x730 + R_5*x752 + x218*x694 + x219*x680 + x220*x686 + x674*x932 - x676*x928 + x678*x933 + x684*x934 - x688*x927 + x691*x930 - x697*x926 + x733*x931 + x756*x929
+    x947 = x577*x940 + x582*x942 + x587*x943 + x633*x944 + x669*x945 + x701*x946
+    x948 = x703*x947
+    x949 = R_3*x623 + R_3*x624 + R_4*x610 + R_4*x611 + R_5*x602 + R_5*x603
+    x950 = R_3*x664 + R_3*x665 + R_4*x653 + R_4*x654 + R_5*x610 + R_5*x642 + x941
+    del x941
+    x951 = R_3*x695 + R_3*x696 + R_4*x664 + R_4*x687 + R_5*x623 + R_5*x675 - x923
+    del x923
+    x952 = R_3*x639 + R_4*x724 + R_5*x742 + x218*x666 + x219*x655 + x220*x643 + x641*x928 + x646*x930 - x649*x931 + x652*x927 - x657*x929 - x660*x934 + x663*x926 + x727*x933 + x744*x932
+    x953 = R_3*x593 + R_4*x715 + R_5*x748 + x218*x625 + x219*x612 + x220*x604 - x596*x929 + x600*x928 + x608*x927 + x615*x930 - x618*x931 - x622*x934 + x629*x926 + x717*x933 + x749*x932
+    x954 = R_3*x672 + R_4*x731 + R_5*x753 + x218*x697 + x219*x688 + x220*x676 - x674*x929 - x678*x931 + x680*x927 + x684*x930 + x686*x928 - x691*x934 + x694*x926 + x733*x933 + x756*x932
+    del x218, x219, x220, x926, x927, x928, x929, x930, x931, x932, x933, x934
+    x955 = x577*x950 + x582*x949 + x587*x951 + x633*x953 + x669*x952 + x701*x954
+    x956 = x703*x955
+    x957 = R_8*x147
+    x958 = R_6*x658 + R_6*x659 + R_7*x647 + R_7*x648 + R_8*x616 + R_8*x656 - x957
+    del x647, x648, x656, x659
+    x959 = R_7*x147
+    x960 = R_6*x620 + R_6*x621 + R_7*x616 + R_7*x617 + R_8*x594 + R_8*x595 + x959
+    del x594, x595, x616, x617, x621
+    x961 = R_6*x689 + R_6*x690 + R_7*x658 + R_7*x677 + R_8*x620 + R_8*x673
+    del x620, x658, x673, x677, x689, x690
+    x962 = R_6*W0_0
+    x963 = R_7*W0_0
+    x964 = R_8*W0_0
+    x965 = R_8*W0_1
+    x966 = R_6*W0_2
+    x967 = R_7*W0_1
+    x968 = R_8*W0_2
+    x969 = R_7*W0_2
+    x970 = R_6*W0_1
+    x971 = R_6*x635 + R_7*x722 + R_8*x740 + x221*x660 + x222*x649 + x223*x657 - x641*x968 + x643*x965 + x646*x962 - x652*x969 + x655*x967 - x663*x966 + x666*x970 + x727*x963 + x744*x964
+    del x635, x722, x740
+    x972 = R_6*x589 + R_7*x711 + R_8*x746 + x221*x622 + x222*x618 + x223*x596 - x600*x968 + x604*x965 - x608*x969 + x612*x967 + x615*x962 + x625*x970 - x629*x966 + x717*x963 + x749*x964
+    del x589, x711, x746
+    x973 = R_6*x670 + R_7*x729 + R_8*x751 + x221*x691 + x222*x678 + x223*x674 + x676*x965 - x680*x969 + x684*x962 - x686*x968 + x688*x967 - x694*x966 + x697*x970 + x733*x963 + x756*x964
+    del x670, x729, x751
+    x974 = x577*x958 + x582*x960 + x587*x961 + x633*x972 + x669*x971 + x701*x973
+    x975 = x703*x974
+    x976 = R_6*x661 + R_6*x662 + R_7*x650 + R_7*x651 + R_8*x606 + R_8*x640
+    del x640, x650, x651, x662
+    x977 = R_6*x147
+    del x147
+    x978 = R_6*x627 + R_6*x628 + R_7*x606 + R_7*x607 + R_8*x598 + R_8*x599 - x977
+    del x598, x599, x606, x607, x628
+    x979 = R_6*x692 + R_6*x693 + R_7*x661 + R_7*x679 + R_8*x627 + R_8*x685 + x957
+    del x627, x661, x679, x685, x692, x693, x957
+    x980 = R_6*x591 + R_7*x713 + R_8*x747 + x221*x629 + x222*x608 + x223*x600 + x596*x968 - x604*x964 - x612*x963 + x615*x970 + x618*x969 + x622*x966 - x625*x962 + x717*x967 + x749*x965
+    del x591, x713, x747
+    x981 = R_6*x637 + R_7*x723 + R_8*x741 + x221*x663 + x222*x652 + x223*x641 - x643*x964 + x646*x970 + x649*x969 - x655*x963 + x657*x968 + x660*x966 - x666*x962 + x727*x967 + x744*x965
+    del x637, x723, x741
+    x982 = R_6*x671 + R_7*x730 + R_8*x752 + x221*x694 + x222*x680 + x223*x686 + x674*x968 - x676*x964 + x678*x969 + x684*x970 - x688*x963 + x691*x966 - x697*x962 + x733*x967 + x756*x965
+    del x671, x730, x752
+    x983 = x577*x976 + x582*x978 + x587*x979 + x633*x980 + x669*x981 + x701*x982
+    x984 = x703*x983
+    x985 = R_6*x623 + R_6*x624 + R_7*x610 + R_7*x611 + R_8*x602 + R_8*x603
+    del x602, x603, x611, x624
+    x986 = R_6*x664 + R_6*x665 + R_7*x653 + R_7*x654 + R_8*x610 + R_8*x642 + x977
+    del x610, x642, x653, x654, x665, x977
+    x987 = R_6*x695 + R_6*x696 + R_7*x664 + R_7*x687 + R_8*x623 + R_8*x675 - x959
+    del x623, x664, x675, x687, x695, x696, x959
+    x988 = R_6*x639 + R_7*x724 + R_8*x742 + x221*x666 + x222*x655 + x223*x643 + x641*x964 + x646*x966 - x649*x967 + x652*x963 - x657*x965 - x660*x970 + x663*x962 + x727*x969 + x744*x968
+    del x639, x724, x742
+    x989 = R_6*x593 + R_7*x715 + R_8*x748 + x221*x625 + x222*x612 + x223*x604 - x596*x965 + x600*x964 + x608*x963 + x615*x966 - x618*x967 - x622*x970 + x629*x962 + x717*x969 + x749*x968
+    del x593, x715, x748
+    x990 = R_6*x672 + R_7*x731 + R_8*x753 + x221*x697 + x222*x688 + x223*x676 - x674*x965 - x678*x967 + x680*x963 + x684*x966 + x686*x964 - x691*x970 + x694*x962 + x733*x969 + x756*x968
+    del x221, x222, x223, x672, x731, x753, x962, x963, x964, x965, x966, x967, x968, x969, x970
+    x991 = x577*x986 + x582*x985 + x587*x987 + x633*x989 + x669*x988 + x701*x990
+    x992 = x703*x991
+    x993 = i_Q_0*x67 + i_Q_1*x118 + i_Q_2*x127
+    x994 = i_Q_3*x67 + i_Q_4*x118 + i_Q_5*x127
+    x995 = i_Q_6*x67 + i_Q_7*x118 + i_Q_8*x127
+    x996 = i_Q_0*x183 + i_Q_3*x186 + i_Q_6*x182
+    x997 = J_01*x993 + J_11*x994 + J_12*x995 + x996
+    x998 = i_Q_0*x194 + i_Q_3*x193 + i_Q_6*x195
+    x999 = J_02*x993 + J_12*x994 + J_22*x995 + x998
+    x1000 = i_Q_0*x171 + i_Q_3*x168 + i_Q_6*x165
+    x1001 = J_00*x993 + J_01*x994 + J_02*x995 + x1000
+    del x993, x994, x995
+    x1002 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x996
+    del x996
+    x1003 = i_Q_1*x183 + i_Q_4*x186 + i_Q_7*x182
+    x1004 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x1003
+    x1005 = i_Q_2*x183 + i_Q_5*x186 + i_Q_8*x182
+    x1006 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x1005
+    x1007 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x1008 = J_01*Jinv_02
+    x1009 = 2.0*x1008
+    x1010 = J_02*Jinv_01
+    x1011 = 2.0*x1010
+    x1012 = J_01*Jinv_00
+    x1013 = J_12*Jinv_02
+    x1014 = -x80
+    del x80
+    x1015 = -x1014 - x58
+    x1016 = x1012 - x1013 + x1015*x62
+    x1017 = J_12*Jinv_01
+    x1018 = J_02*Jinv_00
+    x1019 = x58 - x75
+    del x58
+    x1020 = x1017 - x1018 + x1019*x66
+    x1021 = x118*x77
+    x1022 = x127*x84
+    x1023 = J_01*W1_2
+    x1024 = J_02*W1_1
+    x1025 = x1023 - x1024
+    x1026 = J_00*W1_2
+    x1027 = -x1026 + 2.0*x88 + x91
+    del x91
+    x1028 = J_00*W1_1
+    x1029 = x1028 - 2.0*x94 - x97
+    del x97
+    x1030 = x1025*x57 + x1027*x62 + x1029*x66
+    x1031 = x1016*x51 + x1020*x49 + x1021 + x1022 + x1030 + x47*(-x1009 + x1011) + (x67*x67)
+    x1032 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x1033 = J_01*Jinv_12
+    x1034 = 2.0*x1033
+    x1035 = 2.0*J_02*Jinv_11
+    x1036 = J_01*Jinv_01
+    x1037 = J_12*Jinv_12
+    x1038 = x1015*x116 + x1036 - x1037
+    x1039 = J_12*Jinv_11
+    x1040 = -x1010 + x1019*x117 + x1039
+    x1041 = x1025*x62 + x1027*x116 + x1029*x117
+    x1042 = x1041 + x438
+    x1043 = x1038*x51 + x1040*x49 + x1042 + x118*x119 + x118*x67 + x120*x127 + x47*(-x1034 + x1035)
+    x1044 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x1045 = 2.0*J_01*Jinv_22
+    x1046 = J_02*Jinv_12
+    x1047 = 2.0*x1046
+    x1048 = J_12*Jinv_22
+    x1049 = x1008 + x1015*x117 - x1048
+    del x1015
+    x1050 = J_02*Jinv_02
+    x1051 = x1019*x126 + x1037 - x1050
+    del x1019
+    x1052 = -x436
+    x1053 = x1025*x66 + x1027*x117 + x1029*x126
+    del x1027, x1029
+    x1054 = x1052 + x1053
+    x1055 = x1049*x51 + x1051*x49 + x1054 + x118*x128 + x127*x129 + x127*x67 + x47*(-x1045 + x1047)
+    x1056 = i_Q_0*x646 - i_Q_1*x666 + i_Q_2*x663 + i_Q_3*x727 - i_Q_4*x655 + i_Q_5*x652 + i_Q_6*x744 - i_Q_7*x643 + i_Q_8*x641 + i_Q_dot_0*x183 + i_Q_dot_3*x186 + i_Q_dot_6*x182 + x1002*x67 + x1004*x118 + x1006*x127 + x1007*x1031 + x1032*x1043 + x1044*x1055
+    x1057 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x998
+    del x998
+    x1058 = i_Q_1*x194 + i_Q_4*x193 + i_Q_7*x195
+    x1059 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x1058
+    x1060 = i_Q_2*x194 + i_Q_5*x193 + i_Q_8*x195
+    x1061 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x1060
+    x1062 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x1063 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x1064 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x1065 = i_Q_0*x615 - i_Q_1*x625 + i_Q_2*x629 + i_Q_3*x717 - i_Q_4*x612 + i_Q_5*x608 + i_Q_6*x749 - i_Q_7*x604 + i_Q_8*x600 + i_Q_dot_0*x194 + i_Q_dot_3*x193 + i_Q_dot_6*x195 + x1031*x1062 + x1043*x1063 + x1055*x1064 + x1057*x67 + x1059*x118 + x1061*x127
+    x1066 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x1000
+    del x1000
+    x1067 = i_Q_1*x171 + i_Q_4*x168 + i_Q_7*x165
+    x1068 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x1067
+    x1069 = i_Q_2*x171 + i_Q_5*x168 + i_Q_8*x165
+    x1070 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x1069
+    x1071 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x1072 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x1073 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x1074 = i_Q_0*x684 - i_Q_1*x697 + i_Q_2*x694 + i_Q_3*x733 - i_Q_4*x688 + i_Q_5*x680 + i_Q_6*x756 - i_Q_7*x676 + i_Q_8*x686 + i_Q_dot_0*x171 + i_Q_dot_3*x168 + i_Q_dot_6*x165 + x1031*x1071 + x1043*x1072 + x1055*x1073 + x1066*x67 + x1068*x118 + x1070*x127
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x1031, x1043, x1055
+    x1075 = x1001*x587 + x1056*x669 + x1065*x633 + x1074*x701 + x577*x997 + x582*x999
+    x1076 = x1075*x703
+    x1077 = i_Q_0*x77 + i_Q_1*x119 + i_Q_2*x128
+    x1078 = i_Q_3*x77 + i_Q_4*x119 + i_Q_5*x128
+    x1079 = i_Q_6*x77 + i_Q_7*x119 + i_Q_8*x128
+    x1080 = J_01*x1077 + J_11*x1078 + J_12*x1079 + x1003
+    del x1003
+    x1081 = J_02*x1077 + J_12*x1078 + J_22*x1079 + x1058
+    del x1058
+    x1082 = J_00*x1077 + J_01*x1078 + J_02*x1079 + x1067
+    del x1067, x1077, x1078, x1079
+    x1083 = -2.0*x1017
+    x1084 = J_01*Jinv_11
+    x1085 = x1014 + x75
+    del x75, x1014
+    x1086 = x1046 - x1084 + x1085*x62
+    x1087 = x120*x128
+    x1088 = -J_12*W1_0
+    x1089 = x1023 + x1088
+    del x1023
+    x1090 = -x1089
+    x1091 = -J_11*W1_0
+    x1092 = 2.0*x103 + x106 + x1091
+    del x106
+    x1093 = J_11*W1_2
+    x1094 = x1093 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1095 = x1090*x116 + x1092*x117 + x1094*x62
+    x1096 = x1021 + x1040*x47 + x1086*x51 + x1087 + x1095 + (x119*x119) + x49*(x1034 + x1083)
+    del x1021, x1034, x1040
+    x1097 = -2.0*J_12*Jinv_00
+    x1098 = -x1036 + x1050 + x1085*x57
+    x1099 = -x438
+    x1100 = x1090*x62 + x1092*x66 + x1094*x57
+    x1101 = x1099 + x1100
+    x1102 = x1020*x47 + x1098*x51 + x1101 + x119*x77 + x128*x84 + x49*(x1009 + x1097) + x67*x77
+    del x1009, x1020
+    x1103 = -2.0*x1013
+    x1104 = J_02*Jinv_22
+    x1105 = -x1033 + x1085*x66 + x1104
+    del x1085
+    x1106 = x1090*x117 + x1092*x126 + x1094*x66
+    del x1092, x1094
+    x1107 = x1106 + x548
+    x1108 = x1051*x47 + x1105*x51 + x1107 + x119*x128 + x127*x77 + x128*x129 + x49*(x1045 + x1103)
+    del x1045, x1051
+    x1109 = i_Q_0*x625 + i_Q_1*x615 - i_Q_2*x622 + i_Q_3*x612 + i_Q_4*x717 - i_Q_5*x618 + i_Q_6*x604 + i_Q_7*x749 - i_Q_8*x596 + i_Q_dot_1*x194 + i_Q_dot_4*x193 + i_Q_dot_7*x195 + x1057*x77 + x1059*x119 + x1061*x128 + x1062*x1102 + x1063*x1096 + x1064*x1108
+    del x604, x612, x625
+    x1110 = i_Q_0*x666 + i_Q_1*x646 - i_Q_2*x660 + i_Q_3*x655 + i_Q_4*x727 - i_Q_5*x649 + i_Q_6*x643 + i_Q_7*x744 - i_Q_8*x657 + i_Q_dot_1*x183 + i_Q_dot_4*x186 + i_Q_dot_7*x182 + x1002*x77 + x1004*x119 + x1006*x128 + x1007*x1102 + x1032*x1096 + x1044*x1108
+    del x643, x655, x666
+    x1111 = i_Q_0*x697 + i_Q_1*x684 - i_Q_2*x691 + i_Q_3*x688 + i_Q_4*x733 - i_Q_5*x678 + i_Q_6*x676 + i_Q_7*x756 - i_Q_8*x674 + i_Q_dot_1*x171 + i_Q_dot_4*x168 + i_Q_dot_7*x165 + x1066*x77 + x1068*x119 + x1070*x128 + x1071*x1102 + x1072*x1096 + x1073*x1108
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x676, x688, x697, x1096, x1102, x1108
+    x1112 = x1080*x577 + x1081*x582 + x1082*x587 + x1109*x633 + x1110*x669 + x1111*x701
+    x1113 = x1112*x703
+    x1114 = i_Q_0*x84 + i_Q_1*x120 + i_Q_2*x129
+    x1115 = i_Q_3*x84 + i_Q_4*x120 + i_Q_5*x129
+    x1116 = i_Q_6*x84 + i_Q_7*x120 + i_Q_8*x129
+    x1117 = J_01*x1114 + J_11*x1115 + J_12*x1116 + x1005
+    del x1005
+    x1118 = J_02*x1114 + J_12*x1115 + J_22*x1116 + x1060
+    del x1060
+    x1119 = J_00*x1114 + J_01*x1115 + J_02*x1116 + x1069
+    del x1069, x1114, x1115, x1116
+    x1120 = x1024 + x1088
+    del x1024, x1088
+    x1121 = -J_22*W1_1
+    x1122 = x1121 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1123 = -J_22*W1_0
+    x1124 = -x103 - 2.0*x104 - x105 - x1123
+    del x105
+    x1125 = x1120*x126 + x1122*x66 + x1124*x117
+    x1126 = x1022 + x1049*x47 + x1087 + x1105*x49 + x1125 + (x129*x129) + x51*(-x1047 - x1103)
+    del x1022, x1047, x1049, x1087, x1103, x1105
+    x1127 = x1120*x66 + x1122*x57 + x1124*x62
+    x1128 = x1127 + x436
+    x1129 = x1016*x47 + x1098*x49 + x1128 + x120*x77 + x129*x84 + x51*(-x1011 - x1097) + x67*x84
+    del x1011, x1016, x1097, x1098
+    x1130 = -x548
+    x1131 = x1120*x117 + x1122*x62 + x1124*x116
+    del x1122, x1124
+    x1132 = x1130 + x1131
+    x1133 = x1038*x47 + x1086*x49 + x1132 + x118*x84 + x119*x120 + x120*x129 + x51*(-x1035 - x1083)
+    del x47, x49, x51, x1035, x1038, x1083, x1086
+    x1134 = -i_Q_0*x663 + i_Q_1*x660 + i_Q_2*x646 - i_Q_3*x652 + i_Q_4*x649 + i_Q_5*x727 - i_Q_6*x641 + i_Q_7*x657 + i_Q_8*x744 + i_Q_dot_2*x183 + i_Q_dot_5*x186 + i_Q_dot_8*x182 + x1002*x84 + x1004*x120 + x1006*x129 + x1007*x1129 + x1032*x1133 + x1044*x1126
+    del x182, x183, x186, x641, x646, x649, x652, x657, x660, x663, x727, x744
+    x1135 = -i_Q_0*x629 + i_Q_1*x622 + i_Q_2*x615 - i_Q_3*x608 + i_Q_4*x618 + i_Q_5*x717 - i_Q_6*x600 + i_Q_7*x596 + i_Q_8*x749 + i_Q_dot_2*x194 + i_Q_dot_5*x193 + i_Q_dot_8*x195 + x1057*x84 + x1059*x120 + x1061*x129 + x1062*x1129 + x1063*x1133 + x1064*x1126
+    del x193, x194, x195, x596, x600, x608, x615, x618, x622, x629, x717, x749
+    x1136 = -i_Q_0*x694 + i_Q_1*x691 + i_Q_2*x684 - i_Q_3*x680 + i_Q_4*x678 + i_Q_5*x733 - i_Q_6*x686 + i_Q_7*x674 + i_Q_8*x756 + i_Q_dot_2*x171 + i_Q_dot_5*x168 + i_Q_dot_8*x165 + x1066*x84 + x1068*x120 + x1070*x129 + x1071*x1129 + x1072*x1133 + x1073*x1126
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x165, x168, x171, x674, x678, x680, x684, x686, x691, x694, x733, x756, x1126, x1129, x1133
+    x1137 = x1117*x577 + x1118*x582 + x1119*x587 + x1134*x669 + x1135*x633 + x1136*x701
+    x1138 = x1137*x703
+    x1139 = x52 - x54
+    x1140 = J_00*W0_2
+    x1141 = -x1140 + x24 + x71
+    del x24, x71
+    x1142 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1143 = x1139*x57 + x1141*x62 + x1142*x66
+    x1144 = x1143 + x67
+    x1145 = -x287
+    x1146 = x1139*x62 + x1141*x116 + x1142*x117
+    x1147 = x1145 + x1146
+    x1148 = x1147 + x118
+    x1149 = x1139*x66 + x1141*x117 + x1142*x126
+    del x1141, x1142
+    x1150 = x1149 + x288
+    x1151 = x1150 + x127
+    x1152 = x1002 + x1007*x1144 + x1032*x1148 + x1044*x1151
+    del x1002
+    x1153 = x1057 + x1062*x1144 + x1063*x1148 + x1064*x1151
+    del x1057
+    x1154 = x1066 + x1071*x1144 + x1072*x1148 + x1073*x1151
+    del x1066, x1144, x1148, x1151
+    x1155 = x1007*x577 + x1062*x582 + x1071*x587 + x1152*x669 + x1153*x633 + x1154*x701
+    x1156 = x1155*x703
+    x1157 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1158 = -x68
+    del x68
+    x1159 = -x1158 - x52
+    del x52
+    x1160 = -J_11*W0_0
+    x1161 = x1160 + x38 + x82
+    del x38, x82
+    x1162 = x1157*x57 + x1159*x62 + x1161*x66
+    x1163 = x1162 + x287
+    x1164 = x1163 + x77
+    x1165 = x1157*x62 + x1159*x116 + x1161*x117
+    x1166 = x1165 + x119
+    x1167 = -x316
+    x1168 = x1157*x66 + x1159*x117 + x1161*x126
+    del x1157, x1161
+    x1169 = x1167 + x1168
+    x1170 = x1169 + x128
+    x1171 = x1004 + x1007*x1164 + x1032*x1166 + x1044*x1170
+    del x1004
+    x1172 = x1059 + x1062*x1164 + x1063*x1166 + x1064*x1170
+    del x1059
+    x1173 = x1068 + x1071*x1164 + x1072*x1166 + x1073*x1170
+    del x1068, x1164, x1166, x1170
+    x1174 = x1032*x577 + x1063*x582 + x1072*x587 + x1171*x669 + x1172*x633 + x1173*x701
+    x1175 = x1174*x703
+    x1176 = -x288
+    x1177 = -J_22*W0_1
+    x1178 = x1177 + x27 + x29 + x64
+    del x29, x64
+    x1179 = -J_22*W0_0
+    x1180 = -x1179 - x35 - x37 - x74
+    del x37, x74
+    x1181 = x1158 + x54
+    del x54, x1158
+    x1182 = x1178*x57 + x1180*x62 + x1181*x66
+    x1183 = x1176 + x1182
+    x1184 = x1183 + x84
+    x1185 = x116*x1180 + x117*x1181 + x1178*x62
+    x1186 = x1185 + x316
+    x1187 = x1186 + x120
+    x1188 = x117*x1180 + x1178*x66 + x1181*x126
+    del x1178, x1180
+    x1189 = x1188 + x129
+    x1190 = x1006 + x1007*x1184 + x1032*x1187 + x1044*x1189
+    del x1006
+    x1191 = x1061 + x1062*x1184 + x1063*x1187 + x1064*x1189
+    del x1061
+    x1192 = x1070 + x1071*x1184 + x1072*x1187 + x1073*x1189
+    del x1070, x1184, x1187, x1189
+    x1193 = x1044*x577 + x1064*x582 + x1073*x587 + x1190*x669 + x1191*x633 + x1192*x701
+    del x577, x582, x587
+    x1194 = x1193*x703
+    x1195 = x1007*x669 + x1062*x633 + x1071*x701
+    x1196 = x1195*x703
+    x1197 = x1032*x669 + x1063*x633 + x1072*x701
+    x1198 = x1197*x703
+    x1199 = x1044*x669 + x1064*x633 + x1073*x701
+    del x633, x669, x701
+    x1200 = x1199*x703
+    x1201 = M_max*x213
+    del x213
+    x1202 = x1201*x586
+    x1203 = x1201*x581
+    x1204 = x1201*x575 + x585
+    x1205 = x1201*x632
+    x1206 = x1201*x700
+    x1207 = x1201*x668 + x699
+    x1208 = x1202*x583 + x1203*x580 + x1204*x572 + x1205*x630 + x1206*x698 + x1207*x667
+    x1209 = x1208*x703
+    x1210 = x1202*x709 + x1203*x708 + x1204*x705 + x1205*x721 + x1206*x734 + x1207*x728
+    x1211 = x1210*x703
+    x1212 = x1202*x739 + x1203*x737 + x1204*x738 + x1205*x750 + x1206*x757 + x1207*x745
+    x1213 = x1212*x703
+    x1214 = x1202*x768 + x1203*x767 + x1204*x764 + x1205*x775 + x1206*x777 + x1207*x776
+    x1215 = x1214*x703
+    x1216 = x1202*x784 + x1203*x783 + x1204*x780 + x1205*x788 + x1206*x790 + x1207*x789
+    x1217 = x1216*x703
+    x1218 = x1202*x795 + x1203*x793 + x1204*x794 + x1205*x797 + x1206*x798 + x1207*x796
+    x1219 = x1218*x703
+    x1220 = x1202*x809 + x1203*x808 + x1204*x805 + x1205*x816 + x1206*x818 + x1207*x817
+    x1221 = x1220*x703
+    x1222 = x1202*x825 + x1203*x824 + x1204*x821 + x1205*x829 + x1206*x831 + x1207*x830
+    x1223 = x1222*x703
+    x1224 = x1202*x836 + x1203*x834 + x1204*x835 + x1205*x838 + x1206*x839 + x1207*x837
+    x1225 = x1224*x703
+    x1226 = x1202*x154 + x1203*x190 + x1204*x180 + x1205*x843 + x1206*x849 + x1207*x846
+    x1227 = x1226*x703
+    x1228 = x1202*x160 + x1203*x192 + x1204*x175 + x1205*x854 + x1206*x856 + x1207*x853
+    x1229 = x1228*x703
+    x1230 = x1202*x163 + x1203*x188 + x1204*x178 + x1205*x859 + x1206*x861 + x1207*x860
+    x1231 = x1230*x703
+    x1232 = x1201*x867 + x1205*x868 + x1206*x870 + x1207*x869
+    x1233 = x1232*x703
+    x1234 = x1201*x873 + x1205*x874 + x1206*x876 + x1207*x875 + x865
+    x1235 = x1234*x703 + x864
+    x1236 = x1201*x879 + x1205*x880 + x1206*x882 + x1207*x881
+    del x1201
+    x1237 = x1236*x703
+    x1238 = x1202*x889 + x1203*x888 + x1204*x886 + x1205*x900 + x1206*x901 + x1207*x899
+    x1239 = x1238*x703
+    x1240 = x1202*x907 + x1203*x906 + x1204*x904 + x1205*x908 + x1206*x910 + x1207*x909
+    x1241 = x1240*x703
+    x1242 = x1202*x915 + x1203*x913 + x1204*x914 + x1205*x917 + x1206*x918 + x1207*x916
+    x1243 = x1242*x703
+    x1244 = x1202*x925 + x1203*x924 + x1204*x922 + x1205*x936 + x1206*x937 + x1207*x935
+    x1245 = x1244*x703
+    x1246 = x1202*x943 + x1203*x942 + x1204*x940 + x1205*x944 + x1206*x946 + x1207*x945
+    x1247 = x1246*x703
+    x1248 = x1202*x951 + x1203*x949 + x1204*x950 + x1205*x953 + x1206*x954 + x1207*x952
+    x1249 = x1248*x703
+    x1250 = x1202*x961 + x1203*x960 + x1204*x958 + x1205*x972 + x1206*x973 + x1207*x971
+    x1251 = x1250*x703
+    x1252 = x1202*x979 + x1203*x978 + x1204*x976 + x1205*x980 + x1206*x982 + x1207*x981
+    x1253 = x1252*x703
+    x1254 = x1202*x987 + x1203*x985 + x1204*x986 + x1205*x989 + x1206*x990 + x1207*x988
+    x1255 = x1254*x703
+    x1256 = x1001*x1202 + x1056*x1207 + x1065*x1205 + x1074*x1206 + x1203*x999 + x1204*x997
+    x1257 = x1256*x703
+    x1258 = x1080*x1204 + x1081*x1203 + x1082*x1202 + x1109*x1205 + x1110*x1207 + x1111*x1206
+    x1259 = x1258*x703
+    x1260 = x1117*x1204 + x1118*x1203 + x1119*x1202 + x1134*x1207 + x1135*x1205 + x1136*x1206
+    x1261 = x1260*x703
+    x1262 = x1007*x1204 + x1062*x1203 + x1071*x1202 + x1152*x1207 + x1153*x1205 + x1154*x1206
+    x1263 = x1262*x703
+    x1264 = x1032*x1204 + x1063*x1203 + x1072*x1202 + x1171*x1207 + x1172*x1205 + x1173*x1206
+    x1265 = x1264*x703
+    x1266 = x1044*x1204 + x1064*x1203 + x1073*x1202 + x1190*x1207 + x1191*x1205 + x1192*x1206
+    del x1202, x1203, x1204
+    x1267 = x1266*x703
+    x1268 = x1007*x1207 + x1062*x1205 + x1071*x1206
+    x1269 = x1268*x703
+    x1270 = x1032*x1207 + x1063*x1205 + x1072*x1206
+    x1271 = x1270*x703
+    x1272 = x1044*x1207 + x1064*x1205 + x1073*x1206
+    del x1205, x1206, x1207
+    x1273 = x1272*x703
+    x1274 = M_max*x214
+    del x214
+    x1275 = x1274*x586
+    del x586
+    x1276 = x1274*x575
+    del x575
+    x1277 = x1274*x581 + x585
+    del x581, x585
+    x1278 = x1274*x668
+    del x668
+    x1279 = x1274*x700
+    del x700
+    x1280 = x1274*x632 + x699
+    del x632, x699
+    x1281 = x1275*x583 + x1276*x572 + x1277*x580 + x1278*x667 + x1279*x698 + x1280*x630
+    del x572, x580, x583, x630, x667, x698
+    x1282 = x1281*x703
+    x1283 = x1275*x709 + x1276*x705 + x1277*x708 + x1278*x728 + x1279*x734 + x1280*x721
+    del x705, x708, x709, x721, x728, x734
+    x1284 = x1283*x703
+    x1285 = x1275*x739 + x1276*x738 + x1277*x737 + x1278*x745 + x1279*x757 + x1280*x750
+    del x737, x738, x739, x745, x750, x757
+    x1286 = x1285*x703
+    x1287 = x1275*x768 + x1276*x764 + x1277*x767 + x1278*x776 + x1279*x777 + x1280*x775
+    del x764, x767, x768, x775, x776, x777
+    x1288 = x1287*x703
+    x1289 = x1275*x784 + x1276*x780 + x1277*x783 + x1278*x789 + x1279*x790 + x1280*x788
+    del x780, x783, x784, x788, x789, x790
+    x1290 = x1289*x703
+    x1291 = x1275*x795 + x1276*x794 + x1277*x793 + x1278*x796 + x1279*x798 + x1280*x797
+    del x793, x794, x795, x796, x797, x798
+    x1292 = x1291*x703
+    x1293 = x1275*x809 + x1276*x805 + x1277*x808 + x1278*x817 + x1279*x818 + x1280*x816
+    del x805, x808, x809, x816, x817, x818
+    x1294 = x1293*x703
+    x1295 = x1275*x825 + x1276*x821 + x1277*x824 + x1278*x830 + x1279*x831 + x1280*x829
+    del x821, x824, x825, x829, x830, x831
+    x1296 = x1295*x703
+    x1297 = x1275*x836 + x1276*x835 + x1277*x834 + x1278*x837 + x1279*x839 + x1280*x838
+    del x834, x835, x836, x837, x838, x839
+    x1298 = x1297*x703
+    x1299 = x1275*x154 + x1276*x180 + x1277*x190 + x1278*x846 + x1279*x849 + x1280*x843
+    del x154, x180, x190, x843, x846, x849
+    x1300 = x1299*x703
+    x1301 = x1275*x160 + x1276*x175 + x1277*x192 + x1278*x853 + x1279*x856 + x1280*x854
+    del x160, x175, x192, x853, x854, x856
+    x1302 = x1301*x703
+    x1303 = x1275*x163 + x1276*x178 + x1277*x188 + x1278*x860 + x1279*x861 + x1280*x859
+    del x163, x178, x188, x859, x860, x861
+    x1304 = x1303*x703
+    x1305 = x1274*x867 + x1278*x869 + x1279*x870 + x1280*x868
+    del x867, x868, x869, x870
+    x1306 = x1305*x703
+    x1307 = x1274*x873 + x1278*x875 + x1279*x876 + x1280*x874
+    del x873, x874, x875, x876
+    x1308 = x1307*x703
+    x1309 = x1274*x879 + x1278*x881 + x1279*x882 + x1280*x880 + x865
+    del x865, x879, x880, x881, x882, x1274
+    x1310 = x1309*x703 + x864
+    del x864
+    x1311 = x1275*x889 + x1276*x886 + x1277*x888 + x1278*x899 + x1279*x901 + x1280*x900
+    del x886, x888, x889, x899, x900, x901
+    x1312 = x1311*x703
+    x1313 = x1275*x907 + x1276*x904 + x1277*x906 + x1278*x909 + x1279*x910 + x1280*x908
+    del x904, x906, x907, x908, x909, x910
+    x1314 = x1313*x703
+    x1315 = x1275*x915 + x1276*x914 + x1277*x913 + x1278*x916 + x1279*x918 + x1280*x917
+    del x913, x914, x915, x916, x917, x918
+    x1316 = x1315*x703
+    x1317 = x1275*x925 + x1276*x922 + x1277*x924 + x1278*x935 + x1279*x937 + x1280*x936
+    del x922, x924, x925, x935, x936, x937
+    x1318 = x1317*x703
+    x1319 = x1275*x943 + x1276*x940 + x1277*x942 + x1278*x945 + x1279*x946 + x1280*x944
+    del x940, x942, x943, x944, x945, x946
+    x1320 = x1319*x703
+    x1321 = x1275*x951 + x1276*x950 + x1277*x949 + x1278*x952 + x1279*x954 + x1280*x953
+    del x949, x950, x951, x952, x953, x954
+    x1322 = x1321*x703
+    x1323 = x1275*x961 + x1276*x958 + x1277*x960 + x1278*x971 + x1279*x973 + x1280*x972
+    del x958, x960, x961, x971, x972, x973
+    x1324 = x1323*x703
+    x1325 = x1275*x979 + x1276*x976 + x1277*x978 + x1278*x981 + x1279*x982 + x1280*x980
+    del x976, x978, x979, x980, x981, x982
+    x1326 = x1325*x703
+    x1327 = x1275*x987 + x1276*x986 + x1277*x985 + x1278*x988 + x1279*x990 + x1280*x989
+    del x985, x986, x987, x988, x989, x990
+    x1328 = x1327*x703
+    x1329 = x1001*x1275 + x1056*x1278 + x1065*x1280 + x1074*x1279 + x1276*x997 + x1277*x999
+    del x997, x999, x1001, x1056, x1065, x1074
+    x1330 = x1329*x703
+    x1331 = x1080*x1276 + x1081*x1277 + x1082*x1275 + x1109*x1280 + x1110*x1278 + x1111*x1279
+    del x1080, x1081, x1082, x1109, x1110, x1111
+    x1332 = x1331*x703
+    x1333 = x1117*x1276 + x1118*x1277 + x1119*x1275 + x1134*x1278 + x1135*x1280 + x1136*x1279
+    del x1117, x1118, x1119, x1134, x1135, x1136
+    x1334 = x1333*x703
+    x1335 = x1007*x1276 + x1062*x1277 + x1071*x1275 + x1152*x1278 + x1153*x1280 + x1154*x1279
+    del x1152, x1153, x1154
+    x1336 = x1335*x703
+    x1337 = x1032*x1276 + x1063*x1277 + x1072*x1275 + x1171*x1278 + x1172*x1280 + x1173*x1279
+    del x1171, x1172, x1173
+    x1338 = x1337*x703
+    x1339 = x1044*x1276 + x1064*x1277 + x1073*x1275 + x1190*x1278 + x1191*x1280 + x1192*x1279
+    del x1190, x1191, x1192, x1275, x1276, x1277
+    x1340 = x1339*x703
+    x1341 = x1007*x1278 + x1062*x1280 + x1071*x1279
+    del x1007, x1062, x1071
+    x1342 = x1341*x703
+    x1343 = x1032*x1278 + x1063*x1280 + x1072*x1279
+    del x1032, x1063, x1072
+    x1344 = x1343*x703
+    x1345 = x1044*x1278 + x1064*x1280 + x1073*x1279
+    del x1044, x1064, x1073, x1278, x1279, x1280
+    x1346 = x1345*x703
+    x1347 = Jinv_00*x224
+    x1348 = K*x1347
+    x1349 = x1036*x703
+    x1350 = x1050*x703
+    x1351 = J_11*Jinv_01
+    x1352 = J_22*Jinv_02
+    x1353 = Jinv_01*x224
+    x1354 = K*x1353
+    x1355 = Jinv_02*x224
+    x1356 = K*x266
+    x1357 = x1348*x264 + x1354*x265 + x1355*x1356 + x261*(J_00*x1348 + x1349 + x1350) + x262*(x1012*x703 + x1013*x703 + x1351*x703) + x263*(x1017*x703 + x1018*x703 + x1352*x703)
+    del x1348
+    x1358 = J_11*Jinv_11
+    x1359 = x1037*x703
+    x1360 = J_22*Jinv_12
+    x1361 = Jinv_11*x224
+    x1362 = K*x265
+    x1363 = Jinv_12*x224
+    x1364 = x1354*x264 + x1356*x1363 + x1361*x1362 + x261*(J_00*x1354 + x1046*x703 + x1084*x703) + x262*(x1349 + x1358*x703 + x1359) + x263*(x1010*x703 + x1039*x703 + x1360*x703)
+    del x1349, x1354
+    x1365 = K*x1355
+    x1366 = J_22*Jinv_22
+    x1367 = Jinv_22*x224
+    del x224
+    x1368 = x1356*x1367 + x1362*x1363 + x1365*x264 + x261*(J_00*x1365 + x1033*x703 + x1104*x703) + x262*(J_11*K*x1363 + x1008*x703 + x1048*x703) + x263*(x1350 + x1359 + x1366*x703)
+    del x703, x1350, x1356, x1359, x1362, x1365
+    x1369 = x1208*x1364 + x1281*x1368 + x1357*x702
+    x1370 = x1210*x1364 + x1283*x1368 + x1357*x735
+    x1371 = x1212*x1364 + x1285*x1368 + x1357*x758
+    x1372 = x1214*x1364 + x1287*x1368 + x1357*x778
+    x1373 = x1216*x1364 + x1289*x1368 + x1357*x791
+    x1374 = x1218*x1364 + x1291*x1368 + x1357*x799
+    x1375 = x1220*x1364 + x1293*x1368 + x1357*x819
+    x1376 = x1222*x1364 + x1295*x1368 + x1357*x832
+    x1377 = x1224*x1364 + x1297*x1368 + x1357*x840
+    x1378 = J_01*x234
+    x1379 = J_02*x238
+    x1380 = x1378 - x1379
+    x1381 = -J_00*x234 + 2.0*x243 + x246
+    del x246
+    x1382 = J_00*x238 - 2.0*x248 - x251
+    del x251
+    x1383 = -x1380*x57 - x1381*x62 - x1382*x66
+    x1384 = (0.5)*x231
+    del x231
+    x1385 = (0.5)*x232
+    del x232
+    x1386 = (0.5)*x233
+    del x233
+    x1387 = -x116*x1381 - x117*x1382 - x1380*x62 - x1384 - x1385 - x1386
+    x1388 = (0.5)*x235 + (0.5)*x236 + (0.5)*x237
+    del x235, x236, x237
+    x1389 = -x117*x1381 - x126*x1382 - x1380*x66 + x1388
+    del x1380, x1381, x1382
+    x1390 = x1226*x1364 + x1299*x1368 + x1357*x850 + x1383*x264 + x1387*x265 + x1389*x266 + x261*(J_00*x1383 + J_01*x1387 + J_02*x1389) + x262*(J_01*x1383 + J_11*x1387 + J_12*x1389) + x263*(J_02*x1383 + J_12*x1387 + J_22*x1389)
+    del x1383, x1387, x1389
+    x1391 = -J_12*x242
+    x1392 = -x1378 - x1391
+    del x1378
+    x1393 = -J_11*x242 + 2.0*x254 + x257
+    del x257
+    x1394 = J_11*x234 - x243 - 2.0*x244 - x245
+    del x234, x243, x244, x245
+    x1395 = -x116*x1392 - x117*x1393 - x1394*x62
+    x1396 = x1384 + x1385 + x1386 - x1392*x62 - x1393*x66 - x1394*x57
+    del x1384, x1385, x1386
+    x1397 = (0.5)*x239 + (0.5)*x240 + (0.5)*x241
+    del x239, x240, x241
+    x1398 = -x117*x1392 - x126*x1393 - x1394*x66 - x1397
+    del x1392, x1393, x1394
+    x1399 = x1228*x1364 + x1301*x1368 + x1357*x857 + x1395*x265 + x1396*x264 + x1398*x266 + x261*(J_00*x1396 + J_01*x1395 + J_02*x1398) + x262*(J_01*x1396 + J_11*x1395 + J_12*x1398) + x263*(J_02*x1396 + J_12*x1395 + J_22*x1398)
+    del x1395, x1396, x1398
+    x1400 = x1379 + x1391
+    del x1379, x1391
+    x1401 = -J_22*x238 + x248 + x249 + 2.0*x250
+    del x238, x248, x249, x250
+    x1402 = J_22*x242 - x254 - x255 - 2.0*x256
+    del x242, x254, x255, x256
+    x1403 = -x117*x1402 - x126*x1400 - x1401*x66
+    x1404 = -x1388 - x1400*x66 - x1401*x57 - x1402*x62
+    del x1388
+    x1405 = -x116*x1402 - x117*x1400 + x1397 - x1401*x62
+    del x1397, x1400, x1401, x1402
+    x1406 = x1230*x1364 + x1303*x1368 + x1357*x862 + x1403*x266 + x1404*x264 + x1405*x265 + x261*(J_00*x1404 + J_01*x1405 + J_02*x1403) + x262*(J_01*x1404 + J_11*x1405 + J_12*x1403) + x263*(J_02*x1404 + J_12*x1405 + J_22*x1403)
+    del x1403, x1404, x1405
+    x1407 = Omega_2*x62
+    x1408 = Omega_1*x66
+    x1409 = Jinv_01*x9
+    x1410 = x1017 + x1018 + x1352
+    del x1017, x1018, x1352
+    x1411 = Jinv_02*x4
+    x1412 = x1012 + x1013 + x1351
+    del x1012, x1013, x1351
+    x1413 = -Omega_1*x1410 + Omega_2*x1412 - x1409 + x1411
+    x1414 = J_00*Jinv_00 + x1036 + x1050
+    x1415 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1410 - Omega_2*x1414
+    del x1410
+    x1416 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1412 + Omega_1*x1414
+    del x1412, x1414
+    x1417 = -x1347 - x1407 + x1408 - x1413*x57 - x1415*x62 - x1416*x66
+    del x1347
+    x1418 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1415 - x117*x1416 - x1353 - x1413*x62
+    x1419 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1415 - x126*x1416 - x1355 - x1413*x66
+    del x1413, x1415, x1416
+    x1420 = x1232*x1364 + x1305*x1368 + x1357*x871 + x1417*x264 + x1418*x265 + x1419*x266 + x261*(J_00*x1417 + J_01*x1418 + J_02*x1419) + x262*(J_01*x1417 + J_11*x1418 + J_12*x1419) + x263*(J_02*x1417 + J_12*x1418 + J_22*x1419)
+    del x1417, x1418, x1419
+    x1421 = x1010 + x1039 + x1360
+    del x1010, x1039, x1360
+    x1422 = x1036 + x1037 + x1358
+    del x1036, x1358
+    x1423 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1421 + Omega_2*x1422
+    x1424 = -Jinv_12*x16
+    x1425 = J_00*Jinv_01 + x1046 + x1084
+    del x1046, x1084
+    x1426 = Omega_0*x1421 - Omega_2*x1425 + x1409 + x1424
+    del x1409, x1421
+    x1427 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1422 + Omega_1*x1425
+    del x1422, x1425
+    x1428 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1353 - x1423*x57 - x1426*x62 - x1427*x66
+    del x1353
+    x1429 = Omega_0*x117
+    x1430 = -x116*x1426 - x117*x1427 - x1361 + x1407 - x1423*x62 - x1429
+    del x1361, x1407
+    x1431 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1426 - x126*x1427 - x1363 - x1423*x66
+    del x1423, x1426, x1427
+    x1432 = x1234*x1364 + x1307*x1368 + x1357*x877 + x1428*x264 + x1430*x265 + x1431*x266 + x261*(J_00*x1428 + J_01*x1430 + J_02*x1431) + x262*(J_01*x1428 + J_11*x1430 + J_12*x1431) + x263*(J_02*x1428 + J_12*x1430 + J_22*x1431)
+    del x1428, x1430, x1431
+    x1433 = x1037 + x1050 + x1366
+    del x1037, x1050, x1366
+    x1434 = J_11*Jinv_12 + x1008 + x1048
+    del x1008, x1048
+    x1435 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1433 + Omega_2*x1434
+    del x4
+    x1436 = J_00*Jinv_02 + x1033 + x1104
+    del x1033, x1104
+    x1437 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1433 - Omega_2*x1436
+    del x9, x16, x1433
+    x1438 = -Omega_0*x1434 + Omega_1*x1436 - x1411 - x1424
+    del x1411, x1424, x1434, x1436
+    x1439 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1355 - x1435*x57 - x1437*x62 - x1438*x66
+    del x1355
+    x1440 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1437 - x117*x1438 - x1363 - x1435*x62
+    del x1363
+    x1441 = -x117*x1437 - x126*x1438 - x1367 - x1408 + x1429 - x1435*x66
+    del x1367, x1408, x1429, x1435, x1437, x1438
+    x1442 = x1236*x1364 + x1309*x1368 + x1357*x883 + x1439*x264 + x1440*x265 + x1441*x266 + x261*(J_00*x1439 + J_01*x1440 + J_02*x1441) + x262*(J_01*x1439 + J_11*x1440 + J_12*x1441) + x263*(J_02*x1439 + J_12*x1440 + J_22*x1441)
+    del x261, x262, x263, x264, x265, x266, x1439, x1440, x1441
+    x1443 = x1238*x1364 + x1311*x1368 + x1357*x902
+    x1444 = x1240*x1364 + x1313*x1368 + x1357*x911
+    x1445 = x1242*x1364 + x1315*x1368 + x1357*x919
+    x1446 = x1244*x1364 + x1317*x1368 + x1357*x938
+    x1447 = x1246*x1364 + x1319*x1368 + x1357*x947
+    x1448 = x1248*x1364 + x1321*x1368 + x1357*x955
+    x1449 = x1250*x1364 + x1323*x1368 + x1357*x974
+    x1450 = x1252*x1364 + x1325*x1368 + x1357*x983
+    x1451 = x1254*x1364 + x1327*x1368 + x1357*x991
+    x1452 = x1075*x1357 + x1256*x1364 + x1329*x1368
+    x1453 = x1112*x1357 + x1258*x1364 + x1331*x1368
+    x1454 = x1137*x1357 + x1260*x1364 + x1333*x1368
+    x1455 = x1155*x1357 + x1262*x1364 + x1335*x1368
+    x1456 = x1174*x1357 + x1264*x1364 + x1337*x1368
+    x1457 = x1193*x1357 + x1266*x1364 + x1339*x1368
+    x1458 = x1195*x1357 + x1268*x1364 + x1341*x1368
+    x1459 = x1197*x1357 + x1270*x1364 + x1343*x1368
+    x1460 = x1199*x1357 + x1272*x1364 + x1345*x1368
+    del x1357, x1364, x1368
+    x1461 = 2.0*x268 + 2.0*x269 + 2.0*x270
+    del x268, x269, x270
+    x1462 = 2.0*x271 + 2.0*x272 + 2.0*x273
+    del x271, x272, x273
+    x1463 = 2.0*x274 + 2.0*x275 + 2.0*x276
+    del x274, x275, x276
+    x1464 = x1208*x1462 + x1281*x1463 + x1461*x702
+    del x702, x1208, x1281
+    x1465 = x1210*x1462 + x1283*x1463 + x1461*x735
+    del x735, x1210, x1283
+    x1466 = x1212*x1462 + x1285*x1463 + x1461*x758
+    del x758, x1212, x1285
+    x1467 = x1214*x1462 + x1287*x1463 + x1461*x778
+    del x778, x1214, x1287
+    x1468 = x1216*x1462 + x1289*x1463 + x1461*x791
+    del x791, x1216, x1289
+    x1469 = x1218*x1462 + x1291*x1463 + x1461*x799
+    del x799, x1218, x1291
+    x1470 = x1220*x1462 + x1293*x1463 + x1461*x819
+    del x819, x1220, x1293
+    x1471 = x1222*x1462 + x1295*x1463 + x1461*x832
+    del x832, x1222, x1295
+    x1472 = x1224*x1462 + x1297*x1463 + x1461*x840
+    del x840, x1224, x1297
+    x1473 = x1226*x1462 + x1299*x1463 + x1461*x850
+    del x850, x1226, x1299
+    x1474 = x1228*x1462 + x1301*x1463 + x1461*x857
+    del x857, x1228, x1301
+    x1475 = x1230*x1462 + x1303*x1463 + x1461*x862
+    del x862, x1230, x1303
+    x1476 = x1232*x1462 + x1305*x1463 + x1461*x871
+    del x871, x1232, x1305
+    x1477 = x1234*x1462 + x1307*x1463 + x1461*x877
+    del x877, x1234, x1307
+    x1478 = x1236*x1462 + x1309*x1463 + x1461*x883
+    del x883, x1236, x1309
+    x1479 = x1238*x1462 + x1311*x1463 + x1461*x902
+    del x902, x1238, x1311
+    x1480 = x1240*x1462 + x1313*x1463 + x1461*x911
+    del x911, x1240, x1313
+    x1481 = x1242*x1462 + x1315*x1463 + x1461*x919
+    del x919, x1242, x1315
+    x1482 = x1244*x1462 + x1317*x1463 + x1461*x938
+    del x938, x1244, x1317
+    x1483 = x1246*x1462 + x1319*x1463 + x1461*x947
+    del x947, x1246, x1319
+    x1484 = x1248*x1462 + x1321*x1463 + x1461*x955
+    del x955, x1248, x1321
+    x1485 = x1250*x1462 + x1323*x1463 + x1461*x974
+    del x974, x1250, x1323
+    x1486 = x1252*x1462 + x1325*x1463 + x1461*x983
+    del x983, x1252, x1325
+    x1487 = x1254*x1462 + x1327*x1463 + x1461*x991
+    del x991, x1254, x1327
+    x1488 = x1075*x1461 + x1256*x1462 + x1329*x1463
+    del x1075, x1256, x1329
+    x1489 = x1112*x1461 + x1258*x1462 + x1331*x1463
+    del x1112, x1258, x1331
+    x1490 = x1137*x1461 + x1260*x1462 + x1333*x1463
+    del x1137, x1260, x1333
+    x1491 = x1155*x1461 + x1262*x1462 + x1335*x1463
+    del x1155, x1262, x1335
+    x1492 = x1174*x1461 + x1264*x1462 + x1337*x1463
+    del x1174, x1264, x1337
+    x1493 = x1193*x1461 + x1266*x1462 + x1339*x1463
+    del x1193, x1266, x1339
+    x1494 = x1195*x1461 + x1268*x1462 + x1341*x1463
+    del x1195, x1268, x1341
+    x1495 = x1197*x1461 + x1270*x1462 + x1343*x1463
+    del x1197, x1270, x1343
+    x1496 = x1199*x1461 + x1272*x1462 + x1345*x1463
+    del x1199, x1272, x1345, x1461, x1462, x1463
+    x1497 = -W0_1
+    x1498 = -W0_2
+    x1499 = -W0_0
+    x1500 = J_01*W2_2
+    x1501 = J_02*W2_1
+    x1502 = x1500 - x1501
+    x1503 = J_00*W2_2
+    x1504 = -x1503 + 2.0*x290 + x293
+    del x293
+    x1505 = J_00*W2_1
+    x1506 = x1505 - 2.0*x296 - x299
+    del x299
+    x1507 = x1502*x57 + x1504*x62 + x1506*x66
+    x1508 = -x442
+    x1509 = J_11*W2_2
+    x1510 = x1509 - x290 - 2.0*x291 - x292
+    del x291, x292
+    x1511 = -J_12*W2_0
+    x1512 = x1500 + x1511
+    del x1500
+    x1513 = -x1512
+    x1514 = -J_11*W2_0
+    x1515 = x1514 + 2.0*x304 + x307
+    del x307
+    x1516 = x1510*x57 + x1513*x62 + x1515*x66
+    x1517 = x1508 + x1516
+    x1518 = -J_22*W2_1
+    x1519 = x1518 + x296 + 2.0*x297 + x298
+    del x296, x298
+    x1520 = -J_22*W2_0
+    x1521 = -x1520 - x304 - 2.0*x305 - x306
+    del x306
+    x1522 = x1501 + x1511
+    del x1501, x1511
+    x1523 = x1519*x57 + x1521*x62 + x1522*x66
+    x1524 = x1523 + x440
+    x1525 = x116*x1504 + x117*x1506 + x1502*x62
+    x1526 = x1525 + x442
+    x1527 = x116*x1513 + x117*x1515 + x1510*x62
+    x1528 = -x549
+    x1529 = x116*x1521 + x117*x1522 + x1519*x62
+    x1530 = x1528 + x1529
+    x1531 = -x440
+    x1532 = x117*x1504 + x126*x1506 + x1502*x66
+    del x1504, x1506
+    x1533 = x1531 + x1532
+    x1534 = x117*x1513 + x126*x1515 + x1510*x66
+    del x1510, x1513, x1515
+    x1535 = x1534 + x549
+    x1536 = x117*x1521 + x126*x1522 + x1519*x66
+    del x1519, x1521
+    x1537 = J_01*W3_2
+    x1538 = J_02*W3_1
+    x1539 = x1537 - x1538
+    x1540 = J_00*W3_2
+    x1541 = -x1540 + 2.0*x326 + x329
+    del x329
+    x1542 = J_00*W3_1
+    x1543 = x1542 - 2.0*x332 - x335
+    del x335
+    x1544 = x1539*x57 + x1541*x62 + x1543*x66
+    x1545 = -x392
+    x1546 = J_11*W3_2
+    x1547 = x1546 - x326 - 2.0*x327 - x328
+    del x327, x328
+    x1548 = -J_12*W3_0
+    x1549 = x1537 + x1548
+    del x1537
+    x1550 = -x1549
+    x1551 = -J_11*W3_0
+    x1552 = x1551 + 2.0*x340 + x343
+    del x343
+    x1553 = x1547*x57 + x1550*x62 + x1552*x66
+    x1554 = x1545 + x1553
+    x1555 = -J_22*W3_1
+    x1556 = x1555 + x332 + 2.0*x333 + x334
+    del x332, x334
+    x1557 = -J_22*W3_0
+    x1558 = -x1557 - x340 - 2.0*x341 - x342
+    del x342
+    x1559 = x1538 + x1548
+    del x1538, x1548
+    x1560 = x1556*x57 + x1558*x62 + x1559*x66
+    x1561 = x1560 + x390
+    x1562 = x116*x1541 + x117*x1543 + x1539*x62
+    x1563 = x1562 + x392
+    x1564 = x116*x1550 + x117*x1552 + x1547*x62
+    x1565 = -x547
+    x1566 = x116*x1558 + x117*x1559 + x1556*x62
+    x1567 = x1565 + x1566
+    x1568 = -x390
+    x1569 = x117*x1541 + x126*x1543 + x1539*x66
+    del x1541, x1543
+    x1570 = x1568 + x1569
+    x1571 = x117*x1550 + x126*x1552 + x1547*x66
+    del x1547, x1550, x1552
+    x1572 = x1571 + x547
+    x1573 = x117*x1558 + x126*x1559 + x1556*x66
+    del x1556, x1558
+    x1574 = W3_1*x288
+    x1575 = W3_2*x287
+    x1576 = J_01*W4_2
+    x1577 = J_02*W4_1
+    x1578 = x1576 - x1577
+    x1579 = -J_00*W4_2 + 2.0*x371 + x374
+    del x374
+    x1580 = J_00*W4_1 - 2.0*x376 - x379
+    del x379
+    x1581 = J_01*x367
+    x1582 = J_02*x370
+    x1583 = x1581 - x1582
+    x1584 = -J_00*x367 + 2.0*x408 + x411
+    del x411
+    x1585 = J_00*x370 - 2.0*x413 - x416
+    del x416
+    x1586 = -x1569 - x390
+    del x1569
+    x1587 = -x1545 - x1562
+    del x1545, x1562
+    x1588 = -x1532 - x440
+    del x1532
+    x1589 = -x1508 - x1525
+    del x1508, x1525
+    x1590 = -x1053 - x436
+    del x1053
+    x1591 = -x1041 - x1099
+    del x1041, x1099
+    x1592 = -x127
+    x1593 = -x118
+    x1594 = J_01*x364
+    x1595 = J_12*W3_1 - x1546
+    del x1546
+    x1596 = J_02*x368
+    x1597 = -x1555 - x333
+    del x333, x1555
+    x1598 = W3_1*x31
+    x1599 = W3_2*x25
+    x1600 = -W0_1*x1597 + W0_2*x1595 + x1594 - x1596 + x1598 + x1599
+    x1601 = -x1539
     del x1539
-    x2272 = J_02*x2271 + J_12*x2267 + J_22*x2266
-    x2273 = J_01*x2271 + J_11*x2267 + J_12*x2266
-    x2274 = -W0_1*x2272 + W0_2*x2273 + x2266*x31 - x2267*x25
-    x2275 = J_00*x2271 + J_01*x2267 + J_02*x2266
-    x2276 = W0_0*x2272 - W0_2*x2275 - x2266*x39 + x2271*x25
+    x1602 = -J_00*x364 + W0_0*x1597 - W0_2*x1601 + x348 + 2.0*x394 + x397
+    del x348, x397, x1597
+    x1603 = J_00*x368 - W0_0*x1595 + W0_1*x1601 - x345 - 2.0*x399 - x402
+    del x345, x402, x1595, x1601
+    x1604 = -x1507
+    x1605 = J_02*x1604 + J_12*x1589 + J_22*x1588
+    x1606 = J_00*x1604 + J_01*x1589 + J_02*x1588
+    x1607 = W1_0*x1605 - W1_2*x1606 - x107*x1588 + x1604*x92
+    x1608 = -x1030
+    x1609 = J_02*x1608 + J_12*x1591 + J_22*x1590
+    x1610 = J_00*x1608 + J_01*x1591 + J_02*x1590
+    x1611 = W2_0*x1609 - W2_2*x1610 - x1590*x308 + x1608*x294
+    x1612 = J_01*x1604 + J_11*x1589 + J_12*x1588
+    x1613 = -W1_0*x1612 + W1_1*x1606 + x107*x1589 - x1604*x98
+    del x1606
+    x1614 = J_01*x1608 + J_11*x1591 + J_12*x1590
+    x1615 = -W2_0*x1614 + W2_1*x1610 + x1591*x308 - x1608*x300
+    x1616 = -W1_1*x1605 + W1_2*x1612 + x1588*x98 - x1589*x92
+    del x1605, x1612
+    x1617 = -W2_1*x1609 + W2_2*x1614 + x1590*x300 - x1591*x294
+    x1618 = -x67
+    x1619 = J_02*x1618 + J_12*x1593 + J_22*x1592
+    x1620 = J_01*x1618 + J_11*x1593 + J_12*x1592
+    x1621 = -W3_1*x1619 + W3_2*x1620 + x1592*x336 - x1593*x330
+    x1622 = J_00*x1618 + J_01*x1593 + J_02*x1592
+    x1623 = W3_0*x1619 - W3_2*x1622 - x1592*x344 + x1618*x330
+    x1624 = -W3_0*x1620 + W3_1*x1622 + x1593*x344 - x1618*x336
+    x1625 = -x1544
+    x1626 = J_01*x1625 + J_11*x1587 + J_12*x1586
+    x1627 = J_02*x1625 + J_12*x1587 + J_22*x1586
+    x1628 = J_01*x433
+    x1629 = J_02*x434
+    x1630 = -W0_1*x1627 + W0_2*x1626 + x1586*x31 - x1587*x25 + x1628 - x1629
+    x1631 = J_00*x1625 + J_01*x1587 + J_02*x1586
+    x1632 = -J_00*x433 + W0_0*x1627 - W0_2*x1631 - x1586*x39 + x1625*x25 + 2.0*x463 + x466
+    del x466, x1627
+    x1633 = J_00*x434 - W0_0*x1626 + W0_1*x1631 + x1587*x39 - x1625*x31 - 2.0*x468 - x471
+    del x471, x1626, x1631
+    x1634 = W0_1*x436
+    x1635 = W0_2*x438
+    x1636 = J_01*x519
+    x1637 = -J_12*W1_1 + x1093
+    del x1093
+    x1638 = -x1637
+    x1639 = J_02*x520
+    x1640 = x1121 + x95
+    del x95, x1121
+    x1641 = -x1640
+    x1642 = W1_1*x31
+    x1643 = W1_2*x25
+    x1644 = x1642 + x1643
+    x1645 = -W0_1*x1641 + W0_2*x1638 + x1636 - x1639 + x1644
+    x1646 = -x1025
+    x1647 = -J_00*x519 + W0_0*x1641 - W0_2*x1646 + x112 + 2.0*x522 + x525
+    del x112, x525, x1641
+    x1648 = J_00*x520 - W0_0*x1638 + W0_1*x1646 - x108 - 2.0*x527 - x530
+    del x530, x1638, x1646
+    x1649 = -W1_1*x1619 + W1_2*x1620 + x1592*x98 - x1593*x92
+    x1650 = W1_0*x1619 - W1_2*x1622 - x107*x1592 + x1618*x92
+    del x1619
+    x1651 = -W1_0*x1620 + W1_1*x1622 + x107*x1593 - x1618*x98
+    del x1620, x1622
+    x1652 = J_01*x439
+    x1653 = J_02*x441
+    x1654 = x1652 - x1653
+    x1655 = -W0_1*x1609 + W0_2*x1614 + x1590*x31 - x1591*x25 + x1654
+    x1656 = -J_00*x439 + 2.0*x487 + x490
+    del x490
+    x1657 = W0_0*x1609 - W0_2*x1610 - x1590*x39 + x1608*x25 + x1656
+    del x1609
+    x1658 = -J_00*x441 + 2.0*x492 + x495
+    del x495
+    x1659 = -W0_0*x1614 + W0_1*x1610 + x1591*x39 - x1608*x31 - x1658
+    del x1610, x1614
+    x1660 = x1574 + x1575 + x1578*x57 + x1579*x62 + x1580*x66 - x1583*x57 - x1584*x62 - x1585*x66 + x1586*x288 - x1587*x287 - x1588*x436 + x1589*x438 + x1590*x440 - x1591*x442 - x1592*x390 + x1593*x392 + x1600*x57 + x1602*x62 + x1603*x66 + x1607*x62 - x1611*x62 + x1613*x66 - x1615*x66 + x1616*x57 - x1617*x57 + x1621*x57 + x1623*x62 + x1624*x66 - x1630*x57 - x1632*x62 - x1633*x66 - x362*(x1590*x288 - x1591*x287 - x1592*x436 + x1593*x438 + x1634 + x1635 + x1645*x57 + x1647*x62 + x1648*x66 + x1649*x57 + x1650*x62 + x1651*x66 - x1655*x57 - x1657*x62 - x1659*x66)
+    x1661 = (0.25)*x131
+    x1662 = -x119
+    x1663 = -x128
+    x1664 = -x77
+    x1665 = J_02*x1664 + J_12*x1662 + J_22*x1663
+    x1666 = J_01*x1664 + J_11*x1662 + J_12*x1663
+    x1667 = -W1_1*x1665 + W1_2*x1666 - x1662*x92 + x1663*x98
+    x1668 = x104 + x1123
+    del x104, x1123
+    x1669 = J_11*x519 - W0_1*x1668 + W0_2*x1089 - x110 - x522 - 2.0*x523 - x524
+    del x519, x522, x523, x524
+    x1670 = J_00*x1664 + J_01*x1662 + J_02*x1663
+    x1671 = W1_0*x1665 - W1_2*x1670 - x107*x1663 + x1664*x92
+    x1672 = J_12*x521
+    x1673 = x1026 - x88
+    del x88, x1026
+    x1674 = W1_0*x39
+    x1675 = x1643 + x1674
+    del x1643
+    x1676 = W0_0*x1668 - W0_2*x1673 - x1636 + x1672 + x1675
+    del x1636
+    x1677 = -W1_0*x1666 + W1_1*x1670 + x107*x1662 - x1664*x98
+    x1678 = -J_11*x521 - W0_0*x1089 + W0_1*x1673 + x100 + 2.0*x533 + x536
+    del x100, x536, x1089
+    x1679 = -x1106 - x1130
+    del x1106, x1130
+    x1680 = -x1095
+    x1681 = -x1100 - x438
+    del x1100
+    x1682 = J_02*x1681 + J_12*x1680 + J_22*x1679
+    x1683 = J_01*x1681 + J_11*x1680 + J_12*x1679
+    x1684 = -J_11*x439 + x487 + 2.0*x488 + x489
+    del x439, x487, x488, x489
+    x1685 = -W0_1*x1682 + W0_2*x1683 + x1679*x31 - x1680*x25 - x1684
+    x1686 = J_00*x1681 + J_01*x1680 + J_02*x1679
+    x1687 = -J_12*x486
+    x1688 = x1652 + x1687
+    del x1652
+    x1689 = W0_0*x1682 - W0_2*x1686 - x1679*x39 + x1681*x25 - x1688
+    x1690 = -J_11*x486 + 2.0*x510 + x513
+    del x513
+    x1691 = -W0_0*x1683 + W0_1*x1686 + x1680*x39 - x1681*x31 + x1690
+    x1692 = (0.25)*Jinv_02
+    x1693 = x101*x1692
+    x1694 = (0.25)*Jinv_12
+    x1695 = x109*x1694
+    x1696 = (0.25)*Jinv_22
+    x1697 = x113*x1696
+    x1698 = -x1693 - x1695 - x1697
+    x1699 = J_11*x367 - x408 - 2.0*x409 - x410
+    del x367, x408, x409, x410
+    x1700 = -W2_1*x1682 + W2_2*x1683 + x1679*x300 - x1680*x294
+    x1701 = -x1564
+    x1702 = -x1565 - x1571
+    del x1565, x1571
+    x1703 = -x1553 - x392
+    del x1553
+    x1704 = J_02*x1703 + J_12*x1701 + J_22*x1702
+    x1705 = J_01*x1703 + J_11*x1701 + J_12*x1702
+    x1706 = J_11*x433 - W0_1*x1704 + W0_2*x1705 - x1701*x25 + x1702*x31 - x463 - 2.0*x464 - x465
+    del x433, x463, x464, x465
+    x1707 = -J_12*x407
+    x1708 = -x1581 - x1707
+    del x1581
+    x1709 = W2_0*x1682 - W2_2*x1686 - x1679*x308 + x1681*x294
+    del x1682
+    x1710 = J_00*x1703 + J_01*x1701 + J_02*x1702
+    x1711 = -J_12*x462
+    x1712 = W0_0*x1704 - W0_2*x1710 - x1628 - x1702*x39 + x1703*x25 - x1711
+    del x1628, x1704
+    x1713 = -J_11*x407 + 2.0*x425 + x428
+    del x428
+    x1714 = -W2_0*x1683 + W2_1*x1686 + x1680*x308 - x1681*x300
+    del x1683, x1686
+    x1715 = -J_11*x462 - W0_0*x1705 + W0_1*x1710 + x1701*x39 - x1703*x31 + 2.0*x498 + x501
+    del x501, x1705, x1710
+    x1716 = -x1528 - x1534
+    del x1528, x1534
+    x1717 = J_11*W4_2 - x371 - 2.0*x372 - x373
+    del x371, x372, x373
+    x1718 = -x1527
+    x1719 = -x1516 - x442
+    del x1516
+    x1720 = J_02*x1719 + J_12*x1718 + J_22*x1716
+    x1721 = J_01*x1719 + J_11*x1718 + J_12*x1716
+    x1722 = -W1_1*x1720 + W1_2*x1721 + x1716*x98 - x1718*x92
+    x1723 = -W3_1*x1665 + W3_2*x1666 - x1662*x330 + x1663*x336
+    x1724 = x1557 + x341
+    del x341, x1557
+    x1725 = J_11*x364 - W0_1*x1724 + W0_2*x1549 - x347 - x394 - 2.0*x395 - x396
+    del x347, x364, x394, x395, x396
+    x1726 = -J_12*W4_0
+    x1727 = -x1576 - x1726
+    del x1576
+    x1728 = J_00*x1719 + J_01*x1718 + J_02*x1716
+    x1729 = W1_0*x1720 - W1_2*x1728 - x107*x1716 + x1719*x92
+    del x1720
+    x1730 = W3_0*x1665 - W3_2*x1670 - x1663*x344 + x1664*x330
+    del x1665
+    x1731 = J_12*x393
+    x1732 = x1540 - x326
+    del x326, x1540
+    x1733 = W3_0*x39
+    x1734 = W0_0*x1724 - W0_2*x1732 - x1594 + x1599 + x1731 + x1733
+    del x1594, x1599, x1724
+    x1735 = -J_11*W4_0 + 2.0*x382 + x385
+    del x385
+    x1736 = -W1_0*x1721 + W1_1*x1728 + x107*x1718 - x1719*x98
+    del x1721, x1728
+    x1737 = -W3_0*x1666 + W3_1*x1670 + x1662*x344 - x1664*x336
+    del x1666, x1670
+    x1738 = -J_11*x393 - W0_0*x1549 + W0_1*x1732 + x337 + 2.0*x419 + x422
+    del x337, x422, x1549, x1732
+    x1739 = (0.5)*W4_2 + x1692*x338 + x1694*x346 + x1696*x349 + (0.5)*x365 - 0.5*x366
+    del x365, x366
+    x1740 = (0.5)*Jinv_00*x1717 + (0.5)*Jinv_00*x1722 + (0.5)*Jinv_00*x1723 + (0.5)*Jinv_00*x1725 + (0.5)*Jinv_01*x1727 + (0.5)*Jinv_01*x1729 + (0.5)*Jinv_01*x1730 + (0.5)*Jinv_01*x1734 + (0.5)*Jinv_02*x1735 + (0.5)*Jinv_02*x1736 + (0.5)*Jinv_02*x1737 + (0.5)*Jinv_02*x1738 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x1702 + (0.5)*W1_2*x1718 + (0.5)*W2_1*x1679 + (0.5)*W3_2*x1662 - x1663*x390 - x1680*x442 - x1699*x57 - x1700*x57 - x1701*x287 - x1706*x57 - x1708*x62 - x1709*x62 - x1712*x62 - x1713*x66 - x1714*x66 - x1715*x66 - x1716*x436 - x1739 - 0.75*x357 - x362*(-0.75*x130 + x1661 + x1662*x438 - x1663*x436 + x1667*x57 + x1669*x57 + x1671*x62 + x1676*x62 + x1677*x66 + x1678*x66 + x1679*x288 - x1680*x287 - x1685*x57 - x1689*x62 - x1691*x66 + x1698)
+    x1741 = -J_22*W4_1 + x376 + x377 + 2.0*x378
+    del x376, x377, x378
+    x1742 = -x1536
+    x1743 = -x1529 - x549
+    del x1529
+    x1744 = -x1523 - x1531
+    del x1523, x1531
+    x1745 = J_02*x1744 + J_12*x1743 + J_22*x1742
+    x1746 = J_01*x1744 + J_11*x1743 + J_12*x1742
+    x1747 = -W1_1*x1745 + W1_2*x1746 + x1742*x98 - x1743*x92
+    x1748 = -x120
+    x1749 = -x129
+    x1750 = -x84
+    x1751 = J_02*x1750 + J_12*x1748 + J_22*x1749
+    x1752 = J_01*x1750 + J_11*x1748 + J_12*x1749
+    x1753 = -W3_1*x1751 + W3_2*x1752 - x1748*x330 + x1749*x336
+    x1754 = -x1551 - x340
+    del x340, x1551
+    x1755 = -x1559
+    del x1559
+    x1756 = -J_22*x368 - W0_1*x1755 + W0_2*x1754 - x339 + x399 + x400 + 2.0*x401
+    del x339, x368, x399, x400, x401
+    x1757 = J_22*W4_0 - x382 - x383 - 2.0*x384
+    del x382, x383, x384
+    x1758 = J_00*x1744 + J_01*x1743 + J_02*x1742
+    x1759 = W1_0*x1745 - W1_2*x1758 - x107*x1742 + x1744*x92
+    del x1745
+    x1760 = J_00*x1750 + J_01*x1748 + J_02*x1749
+    x1761 = W3_0*x1751 - W3_2*x1760 - x1749*x344 + x1750*x330
+    del x330
+    x1762 = J_01*W3_0 - x1542
+    del x1542
+    x1763 = J_22*x393 + W0_0*x1755 - W0_2*x1762 - x331 - x419 - x420 - 2.0*x421
+    del x331, x393, x419, x420, x421, x1755
+    x1764 = x1577 + x1726
+    del x1577, x1726
+    x1765 = -W1_0*x1746 + W1_1*x1758 + x107*x1743 - x1744*x98
+    del x1746, x1758
+    x1766 = -W3_0*x1752 + W3_1*x1760 + x1748*x344 - x1750*x336
+    del x336, x344
+    x1767 = -W0_0*x1754 + W0_1*x1762 + x1596 + x1598 - x1731 + x1733
+    del x1596, x1598, x1731, x1733, x1754, x1762
+    x1768 = -x1573
+    x1769 = -x1125
+    x1770 = (0.25)*x121
+    x1771 = -W1_1*x1751 + W1_2*x1752 - x1748*x92 + x1749*x98
+    x1772 = x103 + x1091
+    del x103, x1091
+    x1773 = -x1772
+    x1774 = -x1120
+    x1775 = -J_22*x520 - W0_1*x1774 + W0_2*x1773 - x102 + x527 + x528 + 2.0*x529
+    del x520, x527, x528, x529
+    x1776 = W1_0*x1751 - W1_2*x1760 - x107*x1749 + x1750*x92
+    del x1751
+    x1777 = -J_01*W1_0 + x1028
+    del x1028
+    x1778 = -x1777
+    x1779 = J_22*x521 + W0_0*x1774 - W0_2*x1778 - x533 - x534 - 2.0*x535 - x93
+    del x521, x533, x534, x535, x1774
+    x1780 = -W1_0*x1752 + W1_1*x1760 + x107*x1748 - x1750*x98
+    del x1752, x1760
+    x1781 = x1642 + x1674
+    del x1642, x1674
+    x1782 = -W0_0*x1773 + W0_1*x1778 + x1639 - x1672 + x1781
+    del x1639, x1672, x1773, x1778
+    x1783 = -x1052 - x1127
+    del x1052, x1127
+    x1784 = -x1131 - x548
+    del x1131
+    x1785 = J_01*x1783 + J_11*x1784 + J_12*x1769
+    x1786 = J_02*x1783 + J_12*x1784 + J_22*x1769
+    x1787 = -J_22*x441 + x492 + x493 + 2.0*x494
+    del x441, x492, x493, x494
+    x1788 = -W0_1*x1786 + W0_2*x1785 + x1769*x31 - x1784*x25 + x1787
+    x1789 = J_00*x1783 + J_01*x1784 + J_02*x1769
+    x1790 = -J_22*x486 + x510 + x511 + 2.0*x512
+    del x486, x510, x511, x512
+    x1791 = W0_0*x1786 - W0_2*x1789 - x1769*x39 + x1783*x25 - x1790
+    x1792 = x1653 + x1687
+    del x1653, x1687
+    x1793 = -W0_0*x1785 + W0_1*x1789 - x1783*x31 + x1784*x39 + x1792
+    x1794 = (0.25)*Jinv_01
+    x1795 = x101*x1794
+    x1796 = (0.25)*Jinv_11
+    x1797 = x109*x1796
+    x1798 = x113*x1694
+    x1799 = x1795 + x1797 + x1798
+    x1800 = -J_22*x370 + x413 + x414 + 2.0*x415
+    del x370, x413, x414, x415
+    x1801 = -W2_1*x1786 + W2_2*x1785 + x1769*x300 - x1784*x294
+    x1802 = -x1566 - x547
+    del x1566
+    x1803 = -x1560 - x1568
+    del x1560, x1568
+    x1804 = J_01*x1803 + J_11*x1802 + J_12*x1768
+    x1805 = J_02*x1803 + J_12*x1802 + J_22*x1768
+    x1806 = -J_22*x434 - W0_1*x1805 + W0_2*x1804 + x1768*x31 - x1802*x25 + x468 + x469 + 2.0*x470
+    del x434, x468, x469, x470
+    x1807 = J_22*x407 - x425 - x426 - 2.0*x427
+    del x407, x425, x426, x427
+    x1808 = W2_0*x1786 - W2_2*x1789 - x1769*x308 + x1783*x294
+    del x1786
+    x1809 = J_00*x1803 + J_01*x1802 + J_02*x1768
+    x1810 = J_22*x462 + W0_0*x1805 - W0_2*x1809 - x1768*x39 + x1803*x25 - x498 - x499 - 2.0*x500
+    del x462, x498, x499, x500, x1805
+    x1811 = x1582 + x1707
+    del x1582, x1707
+    x1812 = -W2_0*x1785 + W2_1*x1789 - x1783*x300 + x1784*x308
+    del x1785, x1789
+    x1813 = -W0_0*x1804 + W0_1*x1809 + x1629 + x1711 + x1802*x39 - x1803*x31
+    del x1629, x1711, x1804, x1809
+    x1814 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x1694*x349 + x1794*x338 + x1796*x346 - 0.5*x369
+    del x369
+    x1815 = x1741*x57 - x1742*x436 + x1743*x438 + x1747*x57 + x1748*x392 - x1749*x390 + x1753*x57 + x1756*x57 + x1757*x62 + x1759*x62 + x1761*x62 + x1763*x62 + x1764*x66 + x1765*x66 + x1766*x66 + x1767*x66 + x1768*x288 + x1769*x440 - x1784*x442 - x1800*x57 - x1801*x57 - x1802*x287 - x1806*x57 - x1807*x62 - x1808*x62 - x1810*x62 - x1811*x66 - x1812*x66 - x1813*x66 + x1814 + (0.25)*x352 - 0.75*x353 - x362*(-0.75*x122 + x1748*x438 - x1749*x436 + x1769*x288 + x1770 + x1771*x57 + x1775*x57 + x1776*x62 + x1779*x62 + x1780*x66 + x1782*x66 - x1784*x287 - x1788*x57 - x1791*x62 - x1793*x66 + x1799)
+    del x353
+    x1816 = -0.5*(W0_1*W0_1)
+    x1817 = -0.5*(W0_2*W0_2)
+    x1818 = x1177 + x28
+    del x28, x1177
+    x1819 = W0_0*x1818 + W0_1*x39 - W0_2*x1139
+    x1820 = J_11*W0_2 - x22
+    del x22
+    x1821 = -W0_0*x1820 + W0_1*x1139 + x40
+    del x40, x1139
+    x1822 = W0_1*x31
+    x1823 = W0_2*x25
+    x1824 = -W0_1*x1818 + W0_2*x1820 - x1822 - x1823
+    del x1818, x1820
+    x1825 = -x1149 - x1176
+    del x1149, x1176
+    x1826 = -x1146 - x287
+    del x1146
+    x1827 = J_01*x389
+    x1828 = J_02*x391
+    x1829 = x1827 - x1828
+    x1830 = -J_00*x389 + 2.0*x444 + x447
+    del x447
+    x1831 = J_00*x391 - 2.0*x449 - x452
+    del x452
+    x1832 = -x1143
+    x1833 = J_02*x1832 + J_12*x1826 + J_22*x1825
+    x1834 = J_00*x1832 + J_01*x1826 + J_02*x1825
+    x1835 = W0_0*x1833 - W0_2*x1834 - x1825*x39 + x1832*x25
+    x1836 = J_01*x1832 + J_11*x1826 + J_12*x1825
+    x1837 = -W0_0*x1836 + W0_1*x1834 + x1826*x39 - x1832*x31
+    x1838 = -W0_1*x1833 + W0_2*x1836 + x1825*x31 - x1826*x25
+    x1839 = x1816 + x1817 + x1819*x62 + x1821*x66 + x1824*x57 + x1825*x288 - x1826*x287 + x1829*x57 + x1830*x62 + x1831*x66 - x1835*x62 - x1837*x66 - x1838*x57
+    x1840 = J_12*W2_1 - x1509
+    del x1509
+    x1841 = -x1518 - x297
+    del x297, x1518
+    x1842 = W2_1*x31
+    x1843 = W2_2*x25
+    x1844 = -W0_1*x1841 + W0_2*x1840 + x1842 + x1843
+    x1845 = -W2_1*x1833 + W2_2*x1836 + x1825*x300 - x1826*x294
+    x1846 = -x1502
+    del x1502
+    x1847 = W0_0*x1841 - W0_2*x1846 - x312
+    del x312, x1841
+    x1848 = W2_0*x1833 - W2_2*x1834 - x1825*x308 + x1832*x294
+    x1849 = -W0_0*x1840 + W0_1*x1846 - x309
+    del x309, x1840, x1846
+    x1850 = -W2_0*x1836 + W2_1*x1834 + x1826*x308 - x1832*x300
+    x1851 = W2_1*x288
+    x1852 = J_01*x435
+    x1853 = J_02*x437
+    x1854 = x1852 - x1853
+    x1855 = -J_00*x435 + 2.0*x475 + x478
+    del x478
+    x1856 = J_00*x437 - 2.0*x480 - x483
+    del x483
+    x1857 = W2_2*x287 + x363
+    x1858 = (0.5)*Jinv_00*x1854 + (0.5)*Jinv_01*x1855 + (0.5)*Jinv_02*x1856 + (0.5)*W2_1*x1825 - x1826*x442 - x1839*x362 - x1844*x57 - x1845*x57 - x1847*x62 - x1848*x62 - x1849*x66 - x1850*x66 - x1851 - x1857
+    x1859 = J_11*x435 - x475 - 2.0*x476 - x477
+    del x435, x475, x476, x477
+    x1860 = -J_12*x474
+    x1861 = -x1852 - x1860
+    del x1852
+    x1862 = -J_11*x474 + 2.0*x504 + x507
+    del x507
+    x1863 = -x1168 - x316
+    del x1168
+    x1864 = W0_0*x288
+    x1865 = x1692*x32
+    x1866 = x1694*x41
+    x1867 = x1696*x44
+    x1868 = -x1179 - x36
+    del x36, x1179
+    x1869 = -W0_1*x1868 + W0_2*x1159 + x43
+    del x43
+    x1870 = -x1140 + x21
+    del x21, x1140
+    x1871 = -W0_0*x1159 + W0_1*x1870 + W0_2*x31
+    del x1159
+    x1872 = W0_0*x39
+    x1873 = W0_0*x1868 - W0_2*x1870 - x1823 - x1872
+    del x1823, x1868, x1870
+    x1874 = -x1165
+    x1875 = -J_12*x443
+    x1876 = -x1827 - x1875
+    del x1827
+    x1877 = -J_11*x443 + 2.0*x455 + x458
+    del x458
+    x1878 = J_11*x389 - x444 - 2.0*x445 - x446
+    del x389, x444, x445, x446
+    x1879 = -x1145 - x1162
+    del x1145, x1162
+    x1880 = J_02*x1879 + J_12*x1874 + J_22*x1863
+    x1881 = J_01*x1879 + J_11*x1874 + J_12*x1863
+    x1882 = -W0_1*x1880 + W0_2*x1881 + x1863*x31 - x1874*x25
+    x1883 = J_00*x1879 + J_01*x1874 + J_02*x1863
+    x1884 = -W0_0*x1881 + W0_1*x1883 + x1874*x39 - x1879*x31
+    x1885 = W0_0*x1880 - W0_2*x1883 - x1863*x39 + x1879*x25
+    x1886 = x1863*x288 + x1864 + x1865 + x1866 + x1867 + x1869*x57 + x1871*x66 + x1873*x62 - x1874*x287 + x1876*x62 + x1877*x66 + x1878*x57 - x1882*x57 - x1884*x66 - x1885*x62
+    x1887 = x1520 + x305
+    del x305, x1520
+    x1888 = -W0_1*x1887 + W0_2*x1512 - x311
+    del x311
+    x1889 = -W2_1*x1880 + W2_2*x1881 + x1863*x300 - x1874*x294
+    x1890 = x1503 - x290
+    del x290, x1503
+    x1891 = W2_0*x39
+    x1892 = W0_0*x1887 - W0_2*x1890 + x1843 + x1891
+    del x1843, x1887
+    x1893 = W2_0*x1880 - W2_2*x1883 - x1863*x308 + x1879*x294
+    x1894 = -W0_0*x1512 + W0_1*x1890 - x301
+    del x301, x1512, x1890
+    x1895 = -W2_0*x1881 + W2_1*x1883 + x1874*x308 - x1879*x300
+    x1896 = (0.25)*W0_0
+    x1897 = (0.25)*W2_0
+    x1898 = x1692*x302 + x1694*x310 + x1696*x313
+    del x1696
+    x1899 = W0_1*x1897 + W2_1*x1896 + x1859*x57 + x1861*x62 + x1862*x66 + x1863*x440 - x1874*x442 - x1886*x362 - x1888*x57 - x1889*x57 - x1892*x62 - x1893*x62 - x1894*x66 - x1895*x66 + x1898
+    x1900 = W0_0*x287
+    x1901 = x1794*x32
+    x1902 = x1796*x41
+    x1903 = x1694*x44
+    x1904 = x1160 + x35
+    del x35, x1160
+    x1905 = -W0_1*x1181 + W0_2*x1904 + x34
+    del x34
+    x1906 = J_00*W0_1 - x27
+    del x27
+    x1907 = W0_0*x1181 - W0_2*x1906 + x26
+    del x26, x1181
+    x1908 = -W0_0*x1904 + W0_1*x1906 - x1822 - x1872
+    del x1822, x1872, x1904, x1906
+    x1909 = -x1188
+    x1910 = -x1167 - x1185
+    del x1167, x1185
+    x1911 = x1828 + x1875
+    del x1828, x1875
+    x1912 = -J_22*x391 + x449 + x450 + 2.0*x451
+    del x391, x449, x450, x451
+    x1913 = J_22*x443 - x455 - x456 - 2.0*x457
+    del x443, x455, x456, x457
+    x1914 = -x1182 - x288
+    del x1182
+    x1915 = J_02*x1914 + J_12*x1910 + J_22*x1909
+    x1916 = J_01*x1914 + J_11*x1910 + J_12*x1909
+    x1917 = -W0_1*x1915 + W0_2*x1916 + x1909*x31 - x1910*x25
+    x1918 = J_00*x1914 + J_01*x1910 + J_02*x1909
+    x1919 = W0_0*x1915 - W0_2*x1918 - x1909*x39 + x1914*x25
     del x25
-    x2277 = -W0_0*x2273 + W0_1*x2275 + x2267*x39 - x2271*x31
+    x1920 = -W0_0*x1916 + W0_1*x1918 + x1910*x39 - x1914*x31
     del x31, x39
-    x2278 = x2257 - x2258 - x2259 - x2260 + x2262*x57 + x2264*x62 + x2265*x66 + x2266*x534 - x2267*x533 + x2268*x66 + x2269*x57 + x2270*x62 - x2274*x57 - x2276*x62 - x2277*x66
-    x2279 = -x1879
-    del x1879
-    x2280 = -x1871 - x550
-    del x550, x1871
-    x2281 = -W0_1*x2279 + W0_2*x2280 - x549
-    del x549
-    x2282 = -W2_1*x2272 + W2_2*x2273 + x2266*x546 - x2267*x540
-    x2283 = J_01*W2_0 - x1862
-    del x1862
-    x2284 = W0_0*x2279 - W0_2*x2283 - x541
-    del x541, x2279
-    x2285 = W2_0*x2272 - W2_2*x2275 - x2266*x554 + x2271*x540
-    del x540
-    x2286 = -W0_0*x2280 + W0_1*x2283 + x2199 + x2248
-    del x2199, x2248, x2280, x2283
-    x2287 = -W2_0*x2273 + W2_1*x2275 + x2267*x554 - x2271*x546
-    del x546, x554
-    x2288 = -J_22*x683 + x726 + x727 + 2.0*x728
-    del x683, x726, x727, x728
-    x2289 = J_22*x720 - x750 - x751 - 2.0*x752
-    del x720, x750, x751, x752
-    x2290 = x2210 + x2217
-    del x2210, x2217
-    x2291 = x2051*x559 + x2151*x548 + x2153*x556
-    del x2051, x2153
-    x2292 = (0.5)*Jinv_00*x2288 + (0.5)*Jinv_01*x2289 + (0.5)*Jinv_02*x2290 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x2266 - x2267*x688 - x2278*x608 - x2281*x57 - x2282*x57 - x2284*x62 - x2285*x62 - x2286*x66 - x2287*x66 - x2291
-    x2293 = -0.5*W0_1*W1_1
-    x2294 = -0.5*W0_2*W1_2
-    x2295 = W0_0*x1997 - W0_2*x1383 + x111
+    x1921 = x1900 - x1901 - x1902 - x1903 + x1905*x57 + x1907*x62 + x1908*x66 + x1909*x288 - x1910*x287 + x1911*x66 + x1912*x57 + x1913*x62 - x1917*x57 - x1919*x62 - x1920*x66
+    x1922 = -x1522
+    del x1522
+    x1923 = -x1514 - x304
+    del x304, x1514
+    x1924 = -W0_1*x1922 + W0_2*x1923 - x303
+    del x303
+    x1925 = -W2_1*x1915 + W2_2*x1916 + x1909*x300 - x1910*x294
+    x1926 = J_01*W2_0 - x1505
+    del x1505
+    x1927 = W0_0*x1922 - W0_2*x1926 - x295
+    del x295, x1922
+    x1928 = W2_0*x1915 - W2_2*x1918 - x1909*x308 + x1914*x294
+    del x294
+    x1929 = -W0_0*x1923 + W0_1*x1926 + x1842 + x1891
+    del x1842, x1891, x1923, x1926
+    x1930 = -W2_0*x1916 + W2_1*x1918 + x1910*x308 - x1914*x300
+    del x300, x308
+    x1931 = -J_22*x437 + x480 + x481 + 2.0*x482
+    del x437, x480, x481, x482
+    x1932 = J_22*x474 - x504 - x505 - 2.0*x506
+    del x474, x504, x505, x506
+    x1933 = x1853 + x1860
+    del x1853, x1860
+    x1934 = x1694*x313 + x1794*x302 + x1796*x310
+    del x1694, x1796
+    x1935 = (0.5)*Jinv_00*x1931 + (0.5)*Jinv_01*x1932 + (0.5)*Jinv_02*x1933 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x1909 - x1910*x442 - x1921*x362 - x1924*x57 - x1925*x57 - x1927*x62 - x1928*x62 - x1929*x66 - x1930*x66 - x1934
+    x1936 = -0.5*W0_1*W1_1
+    x1937 = -0.5*W0_2*W1_2
+    x1938 = W0_0*x1640 - W0_2*x1025 + x111
     del x111
-    x2296 = -W0_0*x1994 + W0_1*x1383 + x108
-    del x108, x1383
-    x2297 = -W0_1*x1997 + W0_2*x1994 - x2001
-    del x1994, x1997, x2001
-    x2298 = W1_0*x2190 - W1_2*x2191 - x107*x2182 + x2189*x92
-    x2299 = -W1_0*x2193 + W1_1*x2191 + x107*x2183 - x2189*x98
-    del x2191
-    x2300 = -W1_1*x2190 + W1_2*x2193 + x2182*x98 - x2183*x92
-    del x2190, x2193
-    x2301 = -x2015
-    del x2015
-    x2302 = (0.5)*Jinv_00*x2300 + (0.5)*Jinv_01*x2298 + (0.5)*Jinv_02*x2299 + (0.5)*W1_2*x2183 - x2011*x57 - x2013*x62 - x2182*x682 - x2293 - x2294 - x2295*x62 - x2296*x66 - x2297*x57 - x2301*x66
-    x2303 = -x2025
-    del x2025
-    x2304 = -W0_1*x2303 + W0_2*x1451 + x110
+    x1939 = -W0_0*x1637 + W0_1*x1025 + x108
+    del x108, x1025
+    x1940 = -W0_1*x1640 + W0_2*x1637 - x1644
+    del x1637, x1640, x1644
+    x1941 = W1_0*x1833 - W1_2*x1834 - x107*x1825 + x1832*x92
+    x1942 = -W1_0*x1836 + W1_1*x1834 + x107*x1826 - x1832*x98
+    del x1834
+    x1943 = -W1_1*x1833 + W1_2*x1836 + x1825*x98 - x1826*x92
+    del x1833, x1836
+    x1944 = -x1658
+    del x1658
+    x1945 = (0.5)*Jinv_00*x1943 + (0.5)*Jinv_01*x1941 + (0.5)*Jinv_02*x1942 + (0.5)*W1_2*x1826 - x1654*x57 - x1656*x62 - x1825*x436 - x1936 - x1937 - x1938*x62 - x1939*x66 - x1940*x57 - x1944*x66
+    x1946 = -x1668
+    del x1668
+    x1947 = -W0_1*x1946 + W0_2*x1090 + x110
     del x110
-    x2305 = -x2041
-    del x2041
-    x2306 = -x2045
-    del x2045
-    x2307 = -x2030
-    del x2030
-    x2308 = W0_0*x2303 - W0_2*x2307 - x2032
-    del x2032, x2303
-    x2309 = -W0_0*x1451 + W0_1*x2307 + x99
-    del x99, x1451, x2307
-    x2310 = -W1_1*x2237 + W1_2*x2238 + x2220*x98 - x2231*x92
-    x2311 = W1_0*x2237 - W1_2*x2240 - x107*x2220 + x2236*x92
-    del x2237
-    x2312 = -W1_0*x2238 + W1_1*x2240 + x107*x2231 - x2236*x98
-    del x2238, x2240
-    x2313 = (0.25)*x130
+    x1948 = -x1684
+    del x1684
+    x1949 = -x1688
+    del x1688
+    x1950 = -x1673
+    del x1673
+    x1951 = W0_0*x1946 - W0_2*x1950 - x1675
+    del x1675, x1946
+    x1952 = -W0_0*x1090 + W0_1*x1950 + x99
+    del x99, x1090, x1950
+    x1953 = -W1_1*x1880 + W1_2*x1881 + x1863*x98 - x1874*x92
+    x1954 = W1_0*x1880 - W1_2*x1883 - x107*x1863 + x1879*x92
+    del x1880
+    x1955 = -W1_0*x1881 + W1_1*x1883 + x107*x1874 - x1879*x98
+    del x1881, x1883
+    x1956 = (0.25)*x130
     del x130
-    x2314 = x2018 + x2313
-    del x2018
-    x2315 = x2050 + x2052 + x2054
-    del x2050, x2052, x2054
-    x2316 = (0.5)*Jinv_00*x2310 + (0.5)*Jinv_01*x2311 + (0.5)*Jinv_02*x2312 + (0.5)*W1_2*x2231 - x2047*x66 - x2220*x682 - x2304*x57 - x2305*x57 - x2306*x62 - x2308*x62 - x2309*x66 - x2314 - x2315
-    x2317 = -W0_1*x1478 + W0_2*x2129 + x102
+    x1957 = x1661 + x1956
+    del x1661
+    x1958 = x1693 + x1695 + x1697
+    del x1693, x1695, x1697
+    x1959 = (0.5)*Jinv_00*x1953 + (0.5)*Jinv_01*x1954 + (0.5)*Jinv_02*x1955 + (0.5)*W1_2*x1874 - x1690*x66 - x1863*x436 - x1947*x57 - x1948*x57 - x1949*x62 - x1951*x62 - x1952*x66 - x1957 - x1958
+    x1960 = -W0_1*x1120 + W0_2*x1772 + x102
     del x102
-    x2318 = W0_0*x1478 - W0_2*x2134 + x93
-    del x93, x1478
-    x2319 = -x2147
-    del x2147
-    x2320 = -W0_0*x2129 + W0_1*x2134 - x2138
-    del x2129, x2134, x2138
-    x2321 = -W1_1*x2272 + W1_2*x2273 + x2266*x98 - x2267*x92
-    x2322 = W1_0*x2272 - W1_2*x2275 - x107*x2266 + x2271*x92
-    del x92, x2272
-    x2323 = -W1_0*x2273 + W1_1*x2275 + x107*x2267 - x2271*x98
-    del x98, x107, x2273, x2275
-    x2324 = (0.25)*x122
+    x1961 = W0_0*x1120 - W0_2*x1777 + x93
+    del x93, x1120
+    x1962 = -x1790
+    del x1790
+    x1963 = -W0_0*x1772 + W0_1*x1777 - x1781
+    del x1772, x1777, x1781
+    x1964 = -W1_1*x1915 + W1_2*x1916 + x1909*x98 - x1910*x92
+    x1965 = W1_0*x1915 - W1_2*x1918 - x107*x1909 + x1914*x92
+    del x92, x1915
+    x1966 = -W1_0*x1916 + W1_1*x1918 + x107*x1910 - x1914*x98
+    del x98, x107, x1916, x1918
+    x1967 = (0.25)*x122
     del x122
-    x2325 = x2127 + x2324
-    del x2127
-    x2326 = (0.5)*Jinv_00*x2321 + (0.5)*Jinv_01*x2322 + (0.5)*Jinv_02*x2323 + (0.5)*W1_2*x2267 - x2144*x57 - x2149*x66 + x2152 + x2154 + x2155 - x2266*x682 - x2317*x57 - x2318*x62 - x2319*x62 - x2320*x66 - x2325
-    del x57, x2152, x2154, x2155
-    x2327 = x2196 + x608
-    del x2196
-    x2328 = x116*x1936 - x116*x1941 + x116*x1959 + x116*x1964 - x116*x1968 + x116*x1980 - x116*x1989 + x117*x1937 - x117*x1942 + x117*x1960 + x117*x1970 - x117*x1972 + x117*x1981 - x117*x1990 + x1935*x62 - x1940*x62 - x1943*x562 + x1945*x794 - x1947*x795 + x1949*x793 + x1957*x62 - x1961*x684 + x1965*x688 + x1973*x62 - x1974*x62 - x1975*x638 + x1978*x62 + x1982*x533 - x1987*x62 + x2096 + (0.25)*x603 - 0.75*x604 - x608*(x116*x2004 + x116*x2007 - x116*x2014 + x117*x2005 + x117*x2008 - x117*x2016 - 0.75*x131 - x1947*x562 + x1949*x794 + x1965*x533 - x1975*x684 + x2002*x62 + x2006*x62 - x2012*x62 + x2313 + x2315)
-    del x131, x603, x604, x1943, x1945, x1947, x1949, x2096, x2313, x2315
-    x2329 = W3_0*x562
-    x2330 = W0_0*x794
-    x2331 = -x116*x2065 - x116*x2066 - x116*x2069 + x116*x2084 + x116*x2086 + x116*x2087 + x116*x2091 - x117*x2070 - x117*x2071 - x117*x2072 + x117*x2092 + x117*x2093 + x117*x2094 + x117*x2095 + x1932 + x2020*x793 - x2021*x638 - x2036*x795 + x2038*x688 - x2056*x62 - x2057*x62 - x2059*x562 + x2060*x533 - x2063*x62 + x2073*x794 + x2074*x62 - x2076*x684 + x2079*x62 + x2080*x62 + x2082*x62 + x2329 - x608*(x116*x2028 + x116*x2033 - x116*x2046 + x117*x2034 + x117*x2035 - x117*x2048 + x1992 + x2020*x794 - x2021*x684 + x2024*x62 + x2026*x62 - x2036*x562 + x2038*x533 - x2042*x62 + x2330)
-    del x1932, x1992, x2020, x2036, x2059, x2073
-    x2332 = (0.25)*x86
-    x2333 = (0.25)*Jinv_00
-    x2334 = x101*x2333
+    x1968 = x1770 + x1967
+    del x1770
+    x1969 = (0.5)*Jinv_00*x1964 + (0.5)*Jinv_01*x1965 + (0.5)*Jinv_02*x1966 + (0.5)*W1_2*x1910 - x1787*x57 - x1792*x66 + x1795 + x1797 + x1798 - x1909*x436 - x1960*x57 - x1961*x62 - x1962*x62 - x1963*x66 - x1968
+    del x57, x1795, x1797, x1798
+    x1970 = x1839 + x362
+    del x1839
+    x1971 = x116*x1579 - x116*x1584 + x116*x1602 + x116*x1607 - x116*x1611 + x116*x1623 - x116*x1632 + x117*x1580 - x117*x1585 + x117*x1603 + x117*x1613 - x117*x1615 + x117*x1624 - x117*x1633 + x1578*x62 - x1583*x62 - x1586*x316 + x1588*x548 - x1590*x549 + x1592*x547 + x1600*x62 - x1604*x438 + x1608*x442 + x1616*x62 - x1617*x62 - x1618*x392 + x1621*x62 + x1625*x287 - x1630*x62 + x1739 + (0.25)*x357 - 0.75*x358 - x362*(x116*x1647 + x116*x1650 - x116*x1657 + x117*x1648 + x117*x1651 - x117*x1659 - 0.75*x131 - x1590*x316 + x1592*x548 + x1608*x287 - x1618*x438 + x1645*x62 + x1649*x62 - x1655*x62 + x1956 + x1958)
+    del x131, x357, x358, x1586, x1588, x1590, x1592, x1739, x1956, x1958
+    x1972 = W3_0*x316
+    x1973 = W0_0*x548
+    x1974 = -x116*x1708 - x116*x1709 - x116*x1712 + x116*x1727 + x116*x1729 + x116*x1730 + x116*x1734 - x117*x1713 - x117*x1714 - x117*x1715 + x117*x1735 + x117*x1736 + x117*x1737 + x117*x1738 + x1575 + x1663*x547 - x1664*x392 - x1679*x549 + x1681*x442 - x1699*x62 - x1700*x62 - x1702*x316 + x1703*x287 - x1706*x62 + x1716*x548 + x1717*x62 - x1719*x438 + x1722*x62 + x1723*x62 + x1725*x62 + x1972 - x362*(x116*x1671 + x116*x1676 - x116*x1689 + x117*x1677 + x117*x1678 - x117*x1691 + x1635 + x1663*x548 - x1664*x438 + x1667*x62 + x1669*x62 - x1679*x316 + x1681*x287 - x1685*x62 + x1973)
+    del x1575, x1635, x1663, x1679, x1702, x1716
+    x1975 = (0.25)*x86
+    x1976 = (0.25)*Jinv_00
+    x1977 = x101*x1976
     del x101
-    x2335 = x109*x2151
+    x1978 = x109*x1794
     del x109
-    x2336 = x113*x2049
+    x1979 = x113*x1692
     del x113
-    x2337 = x2334 + x2335 + x2336
-    x2338 = (0.5)*W4_0 + x2049*x595 + x2151*x592 + x2333*x584 + (0.5)*x651 - 0.5*x652
-    del x584, x592, x595, x651, x652
-    x2339 = (0.5)*Jinv_01*x2098 + (0.5)*Jinv_01*x2104 + (0.5)*Jinv_01*x2110 + (0.5)*Jinv_01*x2113 + (0.5)*Jinv_11*x2114 + (0.5)*Jinv_11*x2116 + (0.5)*Jinv_11*x2118 + (0.5)*Jinv_11*x2120 + (0.5)*Jinv_12*x2121 + (0.5)*Jinv_12*x2122 + (0.5)*Jinv_12*x2123 + (0.5)*Jinv_12*x2124 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x2160 + (0.5)*W1_0*x2099 + (0.5)*W2_2*x2140 + (0.5)*W3_0*x2106 - x116*x2164 - x116*x2165 - x116*x2167 - x117*x2168 - x117*x2169 - x117*x2170 - x2101*x684 - x2107*x638 - x2125*x562 - x2126*x795 - x2157*x62 - x2158*x62 - x2163*x62 - x2338 - 0.75*x569 - x608*((0.5)*Jinv_01*x2128 + (0.5)*Jinv_01*x2132 + (0.5)*Jinv_11*x2133 + (0.5)*Jinv_11*x2136 + (0.5)*Jinv_12*x2137 + (0.5)*Jinv_12*x2139 + (0.5)*W0_2*x2140 + (0.5)*W1_0*x2106 - x116*x2148 - x117*x2150 - x2107*x684 - x2126*x562 - x2145*x62 + x2332 - x2337 - 0.75*x85)
-    del x638, x2099, x2106, x2125, x2126
-    x2340 = x116*x2176 + x116*x2187 - x116*x2192 + x117*x2178 + x117*x2188 - x117*x2194 + x2181*x62 - x2182*x562 + x2186*x62 + x2189*x533 - x2195*x62 + x2221 - x2222 - x2223 - x2224
-    del x2221, x2222, x2223, x2224
-    x2341 = (0.5)*Jinv_01*x2211 + (0.5)*Jinv_11*x2212 + (0.5)*Jinv_12*x2213 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x2189 - x116*x2204 - x116*x2205 - x117*x2206 - x117*x2207 - x2182*x795 - x2201*x62 - x2202*x62 - x2255 - x2340*x608
-    del x2255
-    x2342 = -0.5*(W0_0*W0_0)
-    x2343 = x116*x2230 + x116*x2233 - x116*x2242 + x117*x2228 + x117*x2234 - x117*x2241 + x2174 - x2220*x562 + x2226*x62 + x2235*x62 + x2236*x533 - x2239*x62 + x2342
-    del x2174
-    x2344 = W2_0*x562
-    x2345 = (0.5)*Jinv_01*x2216 + (0.5)*Jinv_11*x2218 + (0.5)*Jinv_12*x2219 + (0.5)*W2_2*x2236 - x116*x2249 - x116*x2250 - x117*x2251 - x117*x2252 - x2214 - x2220*x795 - x2245*x62 - x2246*x62 - x2343*x608 - x2344
-    del x2214
-    x2346 = W0_1*x533
-    x2347 = x2333*x32
+    x1980 = x1977 + x1978 + x1979
+    x1981 = (0.5)*W4_0 + x1692*x349 + x1794*x346 + x1976*x338 + (0.5)*x405 - 0.5*x406
+    del x338, x346, x349, x405, x406
+    x1982 = (0.5)*Jinv_01*x1741 + (0.5)*Jinv_01*x1747 + (0.5)*Jinv_01*x1753 + (0.5)*Jinv_01*x1756 + (0.5)*Jinv_11*x1757 + (0.5)*Jinv_11*x1759 + (0.5)*Jinv_11*x1761 + (0.5)*Jinv_11*x1763 + (0.5)*Jinv_12*x1764 + (0.5)*Jinv_12*x1765 + (0.5)*Jinv_12*x1766 + (0.5)*Jinv_12*x1767 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x1803 + (0.5)*W1_0*x1742 + (0.5)*W2_2*x1783 + (0.5)*W3_0*x1749 - x116*x1807 - x116*x1808 - x116*x1810 - x117*x1811 - x117*x1812 - x117*x1813 - x1744*x438 - x1750*x392 - x1768*x316 - x1769*x549 - x1800*x62 - x1801*x62 - x1806*x62 - x1981 - 0.75*x323 - x362*((0.5)*Jinv_01*x1771 + (0.5)*Jinv_01*x1775 + (0.5)*Jinv_11*x1776 + (0.5)*Jinv_11*x1779 + (0.5)*Jinv_12*x1780 + (0.5)*Jinv_12*x1782 + (0.5)*W0_2*x1783 + (0.5)*W1_0*x1749 - x116*x1791 - x117*x1793 - x1750*x438 - x1769*x316 - x1788*x62 + x1975 - x1980 - 0.75*x85)
+    del x392, x1742, x1749, x1768, x1769
+    x1983 = x116*x1819 + x116*x1830 - x116*x1835 + x117*x1821 + x117*x1831 - x117*x1837 + x1824*x62 - x1825*x316 + x1829*x62 + x1832*x287 - x1838*x62 + x1864 - x1865 - x1866 - x1867
+    del x1864, x1865, x1866, x1867
+    x1984 = (0.5)*Jinv_01*x1854 + (0.5)*Jinv_11*x1855 + (0.5)*Jinv_12*x1856 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x1832 - x116*x1847 - x116*x1848 - x117*x1849 - x117*x1850 - x1825*x549 - x1844*x62 - x1845*x62 - x1898 - x1983*x362
+    del x1898
+    x1985 = -0.5*(W0_0*W0_0)
+    x1986 = x116*x1873 + x116*x1876 - x116*x1885 + x117*x1871 + x117*x1877 - x117*x1884 + x1817 - x1863*x316 + x1869*x62 + x1878*x62 + x1879*x287 - x1882*x62 + x1985
+    del x1817
+    x1987 = W2_0*x316
+    x1988 = (0.5)*Jinv_01*x1859 + (0.5)*Jinv_11*x1861 + (0.5)*Jinv_12*x1862 + (0.5)*W2_2*x1879 - x116*x1892 - x116*x1893 - x117*x1894 - x117*x1895 - x1857 - x1863*x549 - x1888*x62 - x1889*x62 - x1986*x362 - x1987
+    del x1857
+    x1989 = W0_1*x287
+    x1990 = x1976*x32
     del x32
-    x2348 = x2151*x41
+    x1991 = x1794*x41
     del x41
-    x2349 = x2049*x44
+    x1992 = x1692*x44
     del x44
-    x2350 = x116*x2264 + x116*x2270 - x116*x2276 + x117*x2265 + x117*x2268 - x117*x2277 + x2262*x62 - x2266*x562 + x2269*x62 + x2271*x533 - x2274*x62 + x2346 + x2347 + x2348 + x2349
-    del x533
-    x2351 = x2049*x559 + x2151*x556 + x2333*x548
-    del x548, x556, x559, x2049, x2151, x2333
-    x2352 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x2284 - x116*x2285 + x116*x2289 - x117*x2286 - x117*x2287 + x117*x2290 - x2266*x795 + x2271*x688 - x2281*x62 - x2282*x62 + x2288*x62 - x2350*x608 + x2351
-    del x688
-    x2353 = (0.5)*Jinv_01*x2300 + (0.5)*Jinv_11*x2298 + (0.5)*Jinv_12*x2299 + (0.5)*W1_0*x2182 - x116*x2013 - x116*x2295 - x117*x2296 - x117*x2301 - x2011*x62 - x2055 - x2189*x684 - x2297*x62 - x2314
-    del x2055, x2182, x2314
-    x2354 = -0.5*W0_0*W1_0
-    x2355 = (0.5)*Jinv_01*x2310 + (0.5)*Jinv_11*x2311 + (0.5)*Jinv_12*x2312 + (0.5)*W1_0*x2220 - x116*x2306 - x116*x2308 - x117*x2047 - x117*x2309 - x2236*x684 - x2294 - x2304*x62 - x2305*x62 - x2354
-    del x2220, x2294
-    x2356 = (0.25)*x85
+    x1993 = x116*x1907 + x116*x1913 - x116*x1919 + x117*x1908 + x117*x1911 - x117*x1920 + x1905*x62 - x1909*x316 + x1912*x62 + x1914*x287 - x1917*x62 + x1989 + x1990 + x1991 + x1992
+    del x287
+    x1994 = x1692*x313 + x1794*x310 + x1976*x302
+    del x302, x310, x313, x1692, x1794, x1976
+    x1995 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x1927 - x116*x1928 + x116*x1932 - x117*x1929 - x117*x1930 + x117*x1933 - x1909*x549 + x1914*x442 - x1924*x62 - x1925*x62 + x1931*x62 - x1993*x362 + x1994
+    del x442
+    x1996 = (0.5)*Jinv_01*x1943 + (0.5)*Jinv_11*x1941 + (0.5)*Jinv_12*x1942 + (0.5)*W1_0*x1825 - x116*x1656 - x116*x1938 - x117*x1939 - x117*x1944 - x1654*x62 - x1698 - x1832*x438 - x1940*x62 - x1957
+    del x1698, x1825, x1957
+    x1997 = -0.5*W0_0*W1_0
+    x1998 = (0.5)*Jinv_01*x1953 + (0.5)*Jinv_11*x1954 + (0.5)*Jinv_12*x1955 + (0.5)*W1_0*x1863 - x116*x1949 - x116*x1951 - x117*x1690 - x117*x1952 - x1879*x438 - x1937 - x1947*x62 - x1948*x62 - x1997
+    del x1863, x1937
+    x1999 = (0.25)*x85
     del x85
-    x2357 = x2332 + x2356
-    del x2332
-    x2358 = (0.5)*Jinv_01*x2321 + (0.5)*Jinv_11*x2322 + (0.5)*Jinv_12*x2323 + (0.5)*W1_0*x2266 - x116*x2318 - x116*x2319 - x117*x2149 - x117*x2320 - x2144*x62 - x2271*x684 - x2317*x62 - x2337 - x2357
-    del x62, x116, x684, x2266
-    x2359 = x2343 + x608
-    del x2343
-    x2360 = (0.5)*Jinv_02*x1935 + (0.5)*Jinv_02*x1957 + (0.5)*Jinv_02*x1973 + (0.5)*Jinv_02*x1978 + (0.5)*Jinv_12*x1936 + (0.5)*Jinv_12*x1959 + (0.5)*Jinv_12*x1964 + (0.5)*Jinv_12*x1980 + (0.5)*Jinv_22*x1937 + (0.5)*Jinv_22*x1960 + (0.5)*Jinv_22*x1970 + (0.5)*Jinv_22*x1981 + (0.5)*W0_0*x1944 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1961 + (0.5)*W2_0*x1948 + (0.5)*W3_1*x1975 - x117*x1941 - x117*x1968 - x117*x1989 - x126*x1942 - x126*x1972 - x126*x1990 - x1940*x66 - x1946*x794 - x1950*x793 - x1965*x686 - x1974*x66 - x1982*x534 - x1987*x66 - x2171 - 0.75*x598 - x608*((0.5)*Jinv_02*x2002 + (0.5)*Jinv_02*x2006 + (0.5)*Jinv_12*x2004 + (0.5)*Jinv_12*x2007 + (0.5)*Jinv_22*x2005 + (0.5)*Jinv_22*x2008 + (0.5)*W0_0*x1948 + (0.5)*W1_1*x1975 - x117*x2014 - 0.75*x121 - x126*x2016 - x1950*x794 - x1965*x534 - x2012*x66 - x2156 + x2324)
-    del x121, x598, x1935, x1936, x1937, x1940, x1941, x1942, x1944, x1946, x1948, x1950, x1957, x1959, x1960, x1961, x1964, x1965, x1968, x1970, x1972, x1973, x1974, x1975, x1978, x1980, x1981, x1982, x1987, x1989, x1990, x2002, x2004, x2005, x2006, x2007, x2008, x2012, x2014, x2016, x2171, x2324
-    x2361 = -x117*x2065 - x117*x2066 - x117*x2069 + x117*x2084 + x117*x2086 + x117*x2087 + x117*x2091 - x126*x2070 - x126*x2071 - x126*x2072 + x126*x2092 + x126*x2093 + x126*x2094 + x126*x2095 - x2019*x793 + x2021*x636 + x2037*x795 - x2038*x686 - x2056*x66 - x2057*x66 + x2058*x562 - x2060*x534 - x2063*x66 + x2074*x66 - x2075*x794 + x2076*x682 + x2079*x66 + x2080*x66 + x2082*x66 + x2338 + (0.25)*x569 - 0.75*x570 - x608*(x117*x2028 + x117*x2033 - x117*x2046 + x126*x2034 + x126*x2035 - x126*x2048 - x2019*x794 + x2021*x682 + x2024*x66 + x2026*x66 + x2037*x562 - x2038*x534 - x2042*x66 + x2337 + x2356 - 0.75*x86)
-    del x86, x569, x570, x2019, x2021, x2024, x2026, x2028, x2033, x2034, x2035, x2037, x2038, x2042, x2046, x2048, x2056, x2057, x2058, x2060, x2063, x2065, x2066, x2069, x2070, x2071, x2072, x2074, x2075, x2076, x2079, x2080, x2082, x2084, x2086, x2087, x2091, x2092, x2093, x2094, x2095, x2337, x2338, x2356
-    x2362 = x117*x2114 + x117*x2116 + x117*x2118 + x117*x2120 - x117*x2164 - x117*x2165 - x117*x2167 + x126*x2121 + x126*x2122 + x126*x2123 + x126*x2124 - x126*x2168 - x126*x2169 - x126*x2170 + x1931 + x2098*x66 - x2100*x794 + x2101*x682 + x2104*x66 - x2105*x793 + x2107*x636 + x2110*x66 + x2113*x66 - x2140*x686 + x2141*x795 - x2157*x66 - x2158*x66 + x2159*x562 - x2160*x534 - x2163*x66 + x2329 - x608*(x117*x2133 + x117*x2136 - x117*x2148 + x126*x2137 + x126*x2139 - x126*x2150 + x1991 - x2105*x794 + x2107*x682 + x2128*x66 + x2132*x66 - x2140*x534 + x2141*x562 - x2145*x66 + x2330)
-    del x636, x682, x793, x1931, x1991, x2098, x2100, x2101, x2104, x2105, x2107, x2110, x2113, x2114, x2116, x2118, x2120, x2121, x2122, x2123, x2124, x2128, x2132, x2133, x2136, x2137, x2139, x2140, x2141, x2145, x2148, x2150, x2157, x2158, x2159, x2160, x2163, x2164, x2165, x2167, x2168, x2169, x2170, x2329, x2330
-    x2363 = x117*x2176 + x117*x2187 - x117*x2192 + x126*x2178 + x126*x2188 - x126*x2194 + x2181*x66 + x2183*x562 + x2186*x66 - x2189*x534 - x2195*x66 + x2257 + x2258 + x2259 + x2260
-    del x2176, x2178, x2181, x2186, x2187, x2188, x2192, x2194, x2195, x2257, x2258, x2259, x2260
-    x2364 = W0_2*x2254 + W2_2*x2253 - x117*x2204 - x117*x2205 + x117*x2212 - x126*x2206 - x126*x2207 + x126*x2213 + x2183*x795 - x2189*x686 - x2201*x66 - x2202*x66 + x2211*x66 + x2291 - x2363*x608
-    del x795, x2201, x2202, x2204, x2205, x2206, x2207, x2211, x2212, x2213, x2253, x2254, x2291
-    x2365 = x117*x2230 + x117*x2233 - x117*x2242 + x126*x2228 + x126*x2234 - x126*x2241 + x2226*x66 + x2231*x562 + x2235*x66 - x2236*x534 - x2239*x66 + x2346 - x2347 - x2348 - x2349
-    del x2226, x2228, x2230, x2233, x2234, x2235, x2239, x2241, x2242, x2346, x2347, x2348, x2349
-    x2366 = (0.5)*Jinv_02*x2216 + (0.5)*Jinv_12*x2218 + (0.5)*Jinv_22*x2219 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x2231 - x117*x2249 - x117*x2250 - x126*x2251 - x126*x2252 - x2236*x686 - x2245*x66 - x2246*x66 - x2351 - x2365*x608
-    del x2216, x2218, x2219, x2245, x2246, x2249, x2250, x2251, x2252, x2351
-    x2367 = x117*x2264 + x117*x2270 - x117*x2276 + x126*x2265 + x126*x2268 - x126*x2277 + x2173 + x2262*x66 + x2267*x562 + x2269*x66 - x2271*x534 - x2274*x66 + x2342
-    del x534, x562, x2173, x2262, x2264, x2265, x2268, x2269, x2270, x2274, x2276, x2277, x2342
-    x2368 = (0.5)*Jinv_02*x2288 + (0.5)*Jinv_12*x2289 + (0.5)*Jinv_22*x2290 + (0.5)*W2_0*x2267 - x117*x2284 - x117*x2285 - x126*x2286 - x126*x2287 - x2208 - x2271*x686 - x2281*x66 - x2282*x66 - x2344 - x2367*x608 - x609
-    del x609, x686, x2208, x2281, x2282, x2284, x2285, x2286, x2287, x2288, x2289, x2290, x2344
-    x2369 = (0.5)*Jinv_02*x2300 + (0.5)*Jinv_12*x2298 + (0.5)*Jinv_22*x2299 + (0.5)*W1_1*x2189 - x117*x2013 - x117*x2295 - x126*x2296 - x126*x2301 - x2011*x66 - x2156 - x2183*x794 - x2297*x66 - x2325
-    del x2011, x2013, x2156, x2183, x2189, x2295, x2296, x2297, x2298, x2299, x2300, x2301, x2325
-    x2370 = (0.5)*Jinv_02*x2310 + (0.5)*Jinv_12*x2311 + (0.5)*Jinv_22*x2312 + (0.5)*W1_1*x2236 - x117*x2306 - x117*x2308 - x126*x2047 - x126*x2309 - x2231*x794 - x2304*x66 - x2305*x66 + x2334 + x2335 + x2336 - x2357
-    del x2047, x2231, x2236, x2304, x2305, x2306, x2308, x2309, x2310, x2311, x2312, x2334, x2335, x2336, x2357
-    x2371 = (0.5)*Jinv_02*x2321 + (0.5)*Jinv_12*x2322 + (0.5)*Jinv_22*x2323 + (0.5)*W1_1*x2271 - x117*x2318 - x117*x2319 - x126*x2149 - x126*x2320 - x2144*x66 - x2267*x794 - x2293 - x2317*x66 - x2354
-    del x66, x117, x126, x794, x2144, x2149, x2267, x2271, x2293, x2317, x2318, x2319, x2320, x2321, x2322, x2323, x2354
-    x2372 = x2367 + x608
-    del x608, x2367
+    x2000 = x1975 + x1999
+    del x1975
+    x2001 = (0.5)*Jinv_01*x1964 + (0.5)*Jinv_11*x1965 + (0.5)*Jinv_12*x1966 + (0.5)*W1_0*x1909 - x116*x1961 - x116*x1962 - x117*x1792 - x117*x1963 - x1787*x62 - x1914*x438 - x1960*x62 - x1980 - x2000
+    del x62, x116, x438, x1909
+    x2002 = x1986 + x362
+    del x1986
+    x2003 = (0.5)*Jinv_02*x1578 + (0.5)*Jinv_02*x1600 + (0.5)*Jinv_02*x1616 + (0.5)*Jinv_02*x1621 + (0.5)*Jinv_12*x1579 + (0.5)*Jinv_12*x1602 + (0.5)*Jinv_12*x1607 + (0.5)*Jinv_12*x1623 + (0.5)*Jinv_22*x1580 + (0.5)*Jinv_22*x1603 + (0.5)*Jinv_22*x1613 + (0.5)*Jinv_22*x1624 + (0.5)*W0_0*x1587 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1604 + (0.5)*W2_0*x1591 + (0.5)*W3_1*x1618 - x117*x1584 - x117*x1611 - x117*x1632 - x126*x1585 - x126*x1615 - x126*x1633 - x1583*x66 - x1589*x548 - x1593*x547 - x1608*x440 - x1617*x66 - x1625*x288 - x1630*x66 - x1814 - 0.75*x352 - x362*((0.5)*Jinv_02*x1645 + (0.5)*Jinv_02*x1649 + (0.5)*Jinv_12*x1647 + (0.5)*Jinv_12*x1650 + (0.5)*Jinv_22*x1648 + (0.5)*Jinv_22*x1651 + (0.5)*W0_0*x1591 + (0.5)*W1_1*x1618 - x117*x1657 - 0.75*x121 - x126*x1659 - x1593*x548 - x1608*x288 - x1655*x66 - x1799 + x1967)
+    del x121, x352, x1578, x1579, x1580, x1583, x1584, x1585, x1587, x1589, x1591, x1593, x1600, x1602, x1603, x1604, x1607, x1608, x1611, x1613, x1615, x1616, x1617, x1618, x1621, x1623, x1624, x1625, x1630, x1632, x1633, x1645, x1647, x1648, x1649, x1650, x1651, x1655, x1657, x1659, x1814, x1967
+    x2004 = -x117*x1708 - x117*x1709 - x117*x1712 + x117*x1727 + x117*x1729 + x117*x1730 + x117*x1734 - x126*x1713 - x126*x1714 - x126*x1715 + x126*x1735 + x126*x1736 + x126*x1737 + x126*x1738 - x1662*x547 + x1664*x390 + x1680*x549 - x1681*x440 - x1699*x66 - x1700*x66 + x1701*x316 - x1703*x288 - x1706*x66 + x1717*x66 - x1718*x548 + x1719*x436 + x1722*x66 + x1723*x66 + x1725*x66 + x1981 + (0.25)*x323 - 0.75*x324 - x362*(x117*x1671 + x117*x1676 - x117*x1689 + x126*x1677 + x126*x1678 - x126*x1691 - x1662*x548 + x1664*x436 + x1667*x66 + x1669*x66 + x1680*x316 - x1681*x288 - x1685*x66 + x1980 + x1999 - 0.75*x86)
+    del x86, x323, x324, x1662, x1664, x1667, x1669, x1671, x1676, x1677, x1678, x1680, x1681, x1685, x1689, x1691, x1699, x1700, x1701, x1703, x1706, x1708, x1709, x1712, x1713, x1714, x1715, x1717, x1718, x1719, x1722, x1723, x1725, x1727, x1729, x1730, x1734, x1735, x1736, x1737, x1738, x1980, x1981, x1999
+    x2005 = x117*x1757 + x117*x1759 + x117*x1761 + x117*x1763 - x117*x1807 - x117*x1808 - x117*x1810 + x126*x1764 + x126*x1765 + x126*x1766 + x126*x1767 - x126*x1811 - x126*x1812 - x126*x1813 + x1574 + x1741*x66 - x1743*x548 + x1744*x436 + x1747*x66 - x1748*x547 + x1750*x390 + x1753*x66 + x1756*x66 - x1783*x440 + x1784*x549 - x1800*x66 - x1801*x66 + x1802*x316 - x1803*x288 - x1806*x66 + x1972 - x362*(x117*x1776 + x117*x1779 - x117*x1791 + x126*x1780 + x126*x1782 - x126*x1793 + x1634 - x1748*x548 + x1750*x436 + x1771*x66 + x1775*x66 - x1783*x288 + x1784*x316 - x1788*x66 + x1973)
+    del x390, x436, x547, x1574, x1634, x1741, x1743, x1744, x1747, x1748, x1750, x1753, x1756, x1757, x1759, x1761, x1763, x1764, x1765, x1766, x1767, x1771, x1775, x1776, x1779, x1780, x1782, x1783, x1784, x1788, x1791, x1793, x1800, x1801, x1802, x1803, x1806, x1807, x1808, x1810, x1811, x1812, x1813, x1972, x1973
+    x2006 = x117*x1819 + x117*x1830 - x117*x1835 + x126*x1821 + x126*x1831 - x126*x1837 + x1824*x66 + x1826*x316 + x1829*x66 - x1832*x288 - x1838*x66 + x1900 + x1901 + x1902 + x1903
+    del x1819, x1821, x1824, x1829, x1830, x1831, x1835, x1837, x1838, x1900, x1901, x1902, x1903
+    x2007 = W0_2*x1897 + W2_2*x1896 - x117*x1847 - x117*x1848 + x117*x1855 - x126*x1849 - x126*x1850 + x126*x1856 + x1826*x549 - x1832*x440 - x1844*x66 - x1845*x66 + x1854*x66 + x1934 - x2006*x362
+    del x549, x1844, x1845, x1847, x1848, x1849, x1850, x1854, x1855, x1856, x1896, x1897, x1934
+    x2008 = x117*x1873 + x117*x1876 - x117*x1885 + x126*x1871 + x126*x1877 - x126*x1884 + x1869*x66 + x1874*x316 + x1878*x66 - x1879*x288 - x1882*x66 + x1989 - x1990 - x1991 - x1992
+    del x1869, x1871, x1873, x1876, x1877, x1878, x1882, x1884, x1885, x1989, x1990, x1991, x1992
+    x2009 = (0.5)*Jinv_02*x1859 + (0.5)*Jinv_12*x1861 + (0.5)*Jinv_22*x1862 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x1874 - x117*x1892 - x117*x1893 - x126*x1894 - x126*x1895 - x1879*x440 - x1888*x66 - x1889*x66 - x1994 - x2008*x362
+    del x1859, x1861, x1862, x1888, x1889, x1892, x1893, x1894, x1895, x1994
+    x2010 = x117*x1907 + x117*x1913 - x117*x1919 + x126*x1908 + x126*x1911 - x126*x1920 + x1816 + x1905*x66 + x1910*x316 + x1912*x66 - x1914*x288 - x1917*x66 + x1985
+    del x288, x316, x1816, x1905, x1907, x1908, x1911, x1912, x1913, x1917, x1919, x1920, x1985
+    x2011 = (0.5)*Jinv_02*x1931 + (0.5)*Jinv_12*x1932 + (0.5)*Jinv_22*x1933 + (0.5)*W2_0*x1910 - x117*x1927 - x117*x1928 - x126*x1929 - x126*x1930 - x1851 - x1914*x440 - x1924*x66 - x1925*x66 - x1987 - x2010*x362 - x363
+    del x363, x440, x1851, x1924, x1925, x1927, x1928, x1929, x1930, x1931, x1932, x1933, x1987
+    x2012 = (0.5)*Jinv_02*x1943 + (0.5)*Jinv_12*x1941 + (0.5)*Jinv_22*x1942 + (0.5)*W1_1*x1832 - x117*x1656 - x117*x1938 - x126*x1939 - x126*x1944 - x1654*x66 - x1799 - x1826*x548 - x1940*x66 - x1968
+    del x1654, x1656, x1799, x1826, x1832, x1938, x1939, x1940, x1941, x1942, x1943, x1944, x1968
+    x2013 = (0.5)*Jinv_02*x1953 + (0.5)*Jinv_12*x1954 + (0.5)*Jinv_22*x1955 + (0.5)*W1_1*x1879 - x117*x1949 - x117*x1951 - x126*x1690 - x126*x1952 - x1874*x548 - x1947*x66 - x1948*x66 + x1977 + x1978 + x1979 - x2000
+    del x1690, x1874, x1879, x1947, x1948, x1949, x1951, x1952, x1953, x1954, x1955, x1977, x1978, x1979, x2000
+    x2014 = (0.5)*Jinv_02*x1964 + (0.5)*Jinv_12*x1965 + (0.5)*Jinv_22*x1966 + (0.5)*W1_1*x1914 - x117*x1961 - x117*x1962 - x126*x1792 - x126*x1963 - x1787*x66 - x1910*x548 - x1936 - x1960*x66 - x1997
+    del x66, x117, x126, x548, x1787, x1792, x1910, x1914, x1936, x1960, x1961, x1962, x1963, x1964, x1965, x1966, x1997
+    x2015 = x2010 + x362
+    del x362, x2010
     return (
         Omega_2,
-        x175,
+        x552,
         -R_2,
         R_1,
-        x179,
+        x553,
         Omega_0,
         R_2,
         -R_0,
         Omega_1,
-        x171,
+        x554,
         -R_1,
         R_0,
         Omega_2,
-        x175,
+        x552,
         -R_5,
         R_4,
-        x179,
+        x553,
         Omega_0,
         R_5,
         -R_3,
         Omega_1,
-        x171,
+        x554,
         -R_4,
         R_3,
         Omega_2,
-        x175,
+        x552,
         -R_8,
         R_7,
-        x179,
+        x553,
         Omega_0,
         R_8,
         -R_6,
         Omega_1,
-        x171,
+        x554,
         -R_7,
         R_6,
-        x799,
-        x802,
-        x804,
+        x556,
+        x559,
+        x561,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x805,
-        x806,
-        x807,
+        x562,
+        x563,
+        x564,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x808,
-        x809,
-        x810,
+        x565,
+        x566,
+        x567,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        x889,
-        x926,
-        x953,
-        x981,
-        x999,
-        x1013,
-        x1041,
-        x1059,
-        x1073,
-        x1151,
+        x704,
+        x736,
+        x759,
+        x779,
+        x792,
+        x800,
+        x820,
+        x833,
+        x841,
+        x851,
+        x858,
+        x863,
+        x872,
+        x878,
+        x884,
+        x903,
+        x912,
+        x920,
+        x939,
+        x948,
+        x956,
+        x975,
+        x984,
+        x992,
+        x1076,
+        x1113,
+        x1138,
+        x1156,
+        x1175,
+        x1194,
+        x1196,
+        x1198,
+        x1200,
+        x1209,
+        x1211,
         x1213,
-        x1266,
-        x1275,
-        x1281,
-        x1287,
+        x1215,
+        x1217,
+        x1219,
+        x1221,
+        x1223,
+        x1225,
+        x1227,
+        x1229,
+        x1231,
+        x1233,
+        x1235,
+        x1237,
+        x1239,
+        x1241,
+        x1243,
+        x1245,
+        x1247,
+        x1249,
+        x1251,
+        x1253,
+        x1255,
+        x1257,
+        x1259,
+        x1261,
+        x1263,
+        x1265,
+        x1267,
+        x1269,
+        x1271,
+        x1273,
+        x1282,
+        x1284,
+        x1286,
+        x1288,
+        x1290,
+        x1292,
+        x1294,
+        x1296,
         x1298,
-        x1303,
+        x1300,
+        x1302,
+        x1304,
+        x1306,
         x1308,
-        x1319,
+        x1310,
+        x1312,
+        x1314,
+        x1316,
+        x1318,
+        x1320,
+        x1322,
         x1324,
-        x1329,
+        x1326,
+        x1328,
+        x1330,
+        x1332,
+        x1334,
+        x1336,
+        x1338,
         x1340,
-        x1345,
-        x1350,
-        x1440,
+        x1342,
+        x1344,
+        x1346,
+        x1369,
+        x1370,
+        x1371,
+        x1372,
+        x1373,
+        x1374,
+        x1375,
+        x1376,
+        x1377,
+        x1390,
+        x1399,
+        x1406,
+        x1420,
+        x1432,
+        x1442,
+        x1443,
+        x1444,
+        x1445,
+        x1446,
+        x1447,
+        x1448,
+        x1449,
+        x1450,
+        x1451,
+        x1452,
+        x1453,
+        x1454,
+        x1455,
+        x1456,
+        x1457,
+        x1458,
+        x1459,
+        x1460,
+        x1464,
+        x1465,
+        x1466,
+        x1467,
+        x1468,
+        x1469,
+        x1470,
+        x1471,
+        x1472,
+        x1473,
         x1474,
+        x1475,
+        x1476,
+        x1477,
+        x1478,
+        x1479,
+        x1480,
+        x1481,
+        x1482,
+        x1483,
+        x1484,
+        x1485,
+        x1486,
+        x1487,
+        x1488,
+        x1489,
+        x1490,
+        x1491,
+        x1492,
+        x1493,
+        x1494,
+        x1495,
         x1496,
-        x1513,
-        x1532,
-        x1551,
-        x1553,
-        x1555,
-        x1557,
-        x1566,
-        x1568,
-        x1570,
-        x1572,
-        x1574,
-        x1576,
-        x1578,
-        x1580,
-        x1582,
-        x1584,
-        x1586,
-        x1588,
-        x1590,
-        x1592,
-        x1594,
-        x1596,
-        x1598,
-        x1600,
-        x1602,
-        x1604,
-        x1606,
-        x1608,
-        x1610,
-        x1612,
-        x1614,
-        x1616,
-        x1618,
-        x1620,
-        x1622,
-        x1624,
-        x1626,
-        x1628,
-        x1630,
-        x1639,
-        x1641,
-        x1643,
-        x1645,
-        x1647,
-        x1649,
-        x1651,
-        x1653,
-        x1655,
-        x1657,
-        x1659,
-        x1661,
-        x1663,
-        x1665,
-        x1667,
-        x1669,
-        x1671,
-        x1673,
-        x1675,
-        x1677,
-        x1679,
-        x1681,
-        x1683,
-        x1685,
-        x1687,
-        x1689,
-        x1691,
-        x1693,
-        x1695,
-        x1697,
-        x1699,
-        x1701,
-        x1703,
-        x1726,
-        x1727,
-        x1728,
-        x1729,
-        x1730,
-        x1731,
-        x1732,
-        x1733,
-        x1734,
-        x1747,
-        x1756,
-        x1763,
-        x1777,
-        x1789,
-        x1799,
-        x1800,
-        x1801,
-        x1802,
-        x1803,
-        x1804,
-        x1805,
-        x1806,
-        x1807,
-        x1808,
-        x1809,
-        x1810,
-        x1811,
-        x1812,
-        x1813,
-        x1814,
-        x1815,
-        x1816,
-        x1817,
-        x1821,
-        x1822,
-        x1823,
-        x1824,
-        x1825,
-        x1826,
-        x1827,
-        x1828,
-        x1829,
-        x1830,
-        x1831,
-        x1832,
-        x1833,
-        x1834,
-        x1835,
-        x1836,
-        x1837,
-        x1838,
-        x1839,
-        x1840,
-        x1841,
-        x1842,
-        x1843,
-        x1844,
-        x1845,
-        x1846,
-        x1847,
-        x1848,
-        x1849,
-        x1850,
-        x1851,
-        x1852,
-        x1853,
         W0_2,
-        x1854,
+        x1497,
         -Rd_2,
         Rd_1,
-        x1855,
+        x1498,
         W0_0,
         Rd_2,
         -Rd_0,
         W0_1,
-        x1856,
+        x1499,
         -Rd_1,
         Rd_0,
         W0_2,
-        x1854,
+        x1497,
         -Rd_5,
         Rd_4,
-        x1855,
+        x1498,
         W0_0,
         Rd_5,
         -Rd_3,
         W0_1,
-        x1856,
+        x1499,
         -Rd_4,
         Rd_3,
         W0_2,
-        x1854,
+        x1497,
         -Rd_8,
         Rd_7,
-        x1855,
+        x1498,
         W0_0,
         Rd_8,
         -Rd_6,
         W0_1,
-        x1856,
+        x1499,
         -Rd_7,
         Rd_6,
         x67,
@@ -4678,114 +3934,114 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
         x128,
         x129,
         1.0,
-        x1388,
-        x1462,
-        x1486,
-        x1500,
-        x1520,
-        x1540,
+        x1030,
+        x1101,
+        x1128,
+        x1143,
+        x1163,
+        x1183,
         1.0,
-        x1399,
-        x1456,
-        x1490,
-        x1504,
-        x1522,
-        x1543,
+        x1042,
+        x1095,
+        x1132,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1410,
-        x1468,
-        x1483,
+        x1054,
+        x1107,
+        x1125,
+        x1150,
+        x1169,
+        x1188,
+        1.0,
         x1507,
+        x1517,
+        x1524,
+        x1143,
+        x1163,
+        x1183,
+        1.0,
         x1526,
-        x1545,
+        x1527,
+        x1530,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1864,
-        x1874,
-        x1881,
-        x1500,
-        x1520,
-        x1540,
+        x1533,
+        x1535,
+        x1536,
+        x1150,
+        x1169,
+        x1188,
         1.0,
-        x1883,
-        x1884,
-        x1887,
-        x1504,
-        x1522,
-        x1543,
+        x1544,
+        x1554,
+        x1561,
+        x1143,
+        x1163,
+        x1183,
         1.0,
-        x1890,
-        x1892,
-        x1893,
-        x1507,
-        x1526,
-        x1545,
+        x1563,
+        x1564,
+        x1567,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1901,
-        x1911,
-        x1918,
-        x1500,
-        x1520,
-        x1540,
+        x1570,
+        x1572,
+        x1573,
+        x1150,
+        x1169,
+        x1188,
         1.0,
-        x1920,
+        x1660,
+        x1740,
+        x1815,
+        x1858,
+        x1899,
+        x1935,
+        x1945,
+        x1959,
+        x1969,
+        x1970,
+        x1886,
         x1921,
-        x1924,
-        x1504,
-        x1522,
-        x1543,
-        1.0,
-        x1927,
-        x1929,
-        x1930,
-        x1507,
-        x1526,
-        x1545,
-        1.0,
-        x2017,
-        x2097,
-        x2172,
-        x2215,
-        x2256,
-        x2292,
-        x2302,
-        x2316,
-        x2326,
-        x2327,
-        x2243,
-        x2278,
-        x1500,
-        x1520,
-        x1540,
-        x2328,
-        x2331,
-        x2339,
-        x2341,
-        x2345,
-        x2352,
-        x2353,
-        x2355,
-        x2358,
-        x2340,
-        x2359,
-        x2350,
-        x1504,
-        x1522,
-        x1543,
-        x2360,
-        x2361,
-        x2362,
-        x2364,
-        x2366,
-        x2368,
-        x2369,
-        x2370,
-        x2371,
-        x2363,
-        x2365,
-        x2372,
-        x1507,
-        x1526,
-        x1545,
+        x1143,
+        x1163,
+        x1183,
+        x1971,
+        x1974,
+        x1982,
+        x1984,
+        x1988,
+        x1995,
+        x1996,
+        x1998,
+        x2001,
+        x1983,
+        x2002,
+        x1993,
+        x1147,
+        x1165,
+        x1186,
+        x2003,
+        x2004,
+        x2005,
+        x2007,
+        x2009,
+        x2011,
+        x2012,
+        x2013,
+        x2014,
+        x2006,
+        x2008,
+        x2015,
+        x1150,
+        x1169,
+        x1188,
     )
 
 
@@ -4858,11 +4114,10 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -4871,8 +4126,8 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -5036,950 +4291,634 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x133 = x101*x66 + x109*x117 + x113*x126
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x127, x128, x129
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x199, x211, x218, x229, x236, x247, x253, x260, x267, x274, x280, x286, x292, x298, x304, x310, x316, x322, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463, x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x479 = (1.0/(C))
-    i_M_0 = x465*x476
-    del x465
-    x480 = K*i_M_0 + x461
-    del x461
-    x481 = x479*x480
-    i_M_1 = x476*x477
-    del x477
-    x482 = K*i_M_1 + x467
-    del x467
-    x483 = x479*x482
-    i_M_2 = x476*x478
-    del x476, x478
-    x484 = K*i_M_2 + x470
-    del x470
-    x485 = x479*x484
-    x486 = Jinv_02*tau_0
-    x487 = Jinv_12*tau_1
-    x488 = Jinv_22*tau_2
-    x489 = x486 + x487 + x488
-    del x486, x487, x488
-    x490 = Jinv_01*tau_0
-    x491 = Jinv_11*tau_1
-    x492 = Jinv_12*tau_2
-    x493 = x490 + x491 + x492
-    del x490, x491, x492
-    x494 = Jinv_00*tau_0
-    x495 = Jinv_01*tau_1
-    x496 = Jinv_02*tau_2
-    x497 = x494 + x495 + x496
-    del x494, x495, x496
-    x498 = J_02*x497
-    x499 = J_12*x493
-    x500 = J_22*x489
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199, x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x224 = (1.0/(C))
+    i_M_0 = x201*x212
+    del x201
+    x225 = K*i_M_0 + x197
+    del x197
+    x226 = x224*x225
+    i_M_1 = x212*x213
+    del x213
+    x227 = K*i_M_1 + x203
+    del x203
+    x228 = x224*x227
+    i_M_2 = x212*x214
+    del x212, x214
+    x229 = K*i_M_2 + x206
+    del x206
+    x230 = x224*x229
+    x231 = Jinv_02*tau_0
+    x232 = Jinv_12*tau_1
+    x233 = Jinv_22*tau_2
+    x234 = x231 + x232 + x233
+    del x231, x232, x233
+    x235 = Jinv_01*tau_0
+    x236 = Jinv_11*tau_1
+    x237 = Jinv_12*tau_2
+    x238 = x235 + x236 + x237
+    del x235, x236, x237
+    x239 = Jinv_00*tau_0
+    x240 = Jinv_01*tau_1
+    x241 = Jinv_02*tau_2
+    x242 = x239 + x240 + x241
+    del x239, x240, x241
+    x243 = J_02*x242
+    x244 = J_12*x238
+    x245 = J_22*x234
+    x246 = x244 + x245
+    del x244, x245
+    x247 = x243 + x246
+    del x243, x246
+    x248 = J_01*x242
+    x249 = J_11*x238
+    x250 = J_12*x234
+    x251 = x249 + x250
+    del x249, x250
+    x252 = x248 + x251
+    del x248, x251
+    x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9
+    x254 = J_01*x238
+    x255 = J_00*x242
+    x256 = J_02*x234
+    x257 = x255 + x256
+    del x255, x256
+    x258 = x254 + x257
+    del x254, x257
+    x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9
+    del x9, x247
+    x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4
+    del x4, x16, x252, x258
+    x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (0.5)*Omega_1*x234 - 0.5*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66
+    x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 0.5*Omega_0*x234 + (0.5)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62
+    del x234
+    x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (0.5)*Omega_0*x238 - 0.5*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66
+    del x224, x225, x227, x229, x238, x242, x253, x259, x260
+    x264 = J_00*x261 + J_01*x262 + J_02*x263
+    x265 = J_01*x261 + J_11*x262 + J_12*x263
+    x266 = J_02*x261 + J_12*x262 + J_22*x263
+    x267 = x261*x264 + x262*x265 + x263*x266
+    del x261, x262, x263, x264, x265, x266
+    x268 = J_00*i_M_0
+    x269 = J_01*i_M_1
+    x270 = J_02*i_M_2
+    x271 = J_01*i_M_0
+    x272 = J_11*i_M_1
+    x273 = J_12*i_M_2
+    x274 = J_02*i_M_0
+    x275 = J_12*i_M_1
+    x276 = J_22*i_M_2
+    x277 = i_M_0*(x268 + x269 + x270) + i_M_1*(x271 + x272 + x273) + i_M_2*(x274 + x275 + x276)
+    del i_M_0, i_M_1, i_M_2, x268, x269, x270, x271, x272, x273, x274, x275, x276
+    x287 = (0.5)*W0_2
+    x288 = (0.5)*W0_1
+    x289 = W2_2*x288
+    x290 = J_02*W2_0
+    x291 = J_12*W2_1
+    x292 = J_22*W2_2
+    x293 = x291 + x292
+    del x291, x292
+    x294 = x290 + x293
+    del x290, x293
+    x295 = W2_1*x25
+    x296 = J_01*W2_0
+    x297 = J_12*W2_2
+    x298 = J_11*W2_1
+    x299 = x297 + x298
+    del x297, x298
+    x300 = x296 + x299
+    del x296, x299
+    x301 = W2_2*x31
+    x302 = -W0_1*x294 + W0_2*x300 - x295 + x301
+    del x295, x301
+    x303 = W2_0*x25
+    x304 = J_01*W2_1
+    x305 = J_02*W2_2
+    x306 = J_00*W2_0
+    x307 = x305 + x306
+    del x305, x306
+    x308 = x304 + x307
+    del x304, x307
+    x309 = W2_2*x39
+    x310 = W0_0*x294 - W0_2*x308 + x303 - x309
+    del x303, x309
+    x311 = W2_0*x31
+    x312 = W2_1*x39
+    x313 = -W0_0*x300 + W0_1*x308 - x311 + x312
+    del x311, x312
+    x314 = x302*x57 + x310*x62 + x313*x66
+    x315 = W2_1*x287 + W3_0 - x289 + x314
+    x316 = (0.5)*W0_0
+    x317 = W2_0*x287
+    x318 = x116*x310 + x117*x313 + x302*x62
+    x319 = W2_2*x316 + W3_1 - x317 + x318
+    x320 = W2_1*x316
+    x321 = x117*x310 + x126*x313 + x302*x66
+    del x302, x310, x313
+    x322 = W2_0*x288 + W3_2 - x320 + x321
+    x323 = W0_2*W3_1
+    x324 = W0_1*W3_2
+    x325 = (0.5)*x324
+    x326 = J_02*W3_0
+    x327 = J_12*W3_1
+    x328 = J_22*W3_2
+    x329 = x327 + x328
+    del x327, x328
+    x330 = x326 + x329
+    del x326, x329
+    x331 = W3_1*x25
+    x332 = J_01*W3_0
+    x333 = J_12*W3_2
+    x334 = J_11*W3_1
+    x335 = x333 + x334
+    del x333, x334
+    x336 = x332 + x335
+    del x332, x335
+    x337 = -W3_2*x31
+    x338 = -W0_1*x330 + W0_2*x336 - x331 - x337
+    del x331, x337
+    x339 = W3_0*x25
+    x340 = J_01*W3_1
+    x341 = J_02*W3_2
+    x342 = J_00*W3_0
+    x343 = x341 + x342
+    del x341, x342
+    x344 = x340 + x343
+    del x340, x343
+    x345 = W3_2*x39
+    x346 = W0_0*x330 - W0_2*x344 + x339 - x345
+    del x339, x345
+    x347 = W3_0*x31
+    x348 = -W3_1*x39
+    x349 = -W0_0*x336 + W0_1*x344 - x347 - x348
+    del x347, x348
+    x350 = x338*x57 + x346*x62 + x349*x66
+    x351 = W4_0 + (0.5)*x323 - x325 + x350
+    x352 = W0_0*W3_2
+    x353 = W0_2*W3_0
+    x354 = (0.5)*x353
+    del x353
+    x355 = x116*x346 + x117*x349 + x338*x62
+    x356 = W4_1 + (0.5)*x352 - x354 + x355
+    x357 = W0_1*W3_0
+    x358 = W0_0*W3_1
+    x359 = (0.5)*x358
+    x360 = x117*x346 + x126*x349 + x338*x66
+    del x338, x346, x349
+    x361 = W4_2 + (0.5)*x357 - x359 + x360
+    x362 = (eps2*eps2)
+    x363 = (eps1*eps1)
+    x364 = -x357 + x358
+    del x357, x358
+    x365 = W1_0*W2_1
+    x366 = W1_1*W2_0
+    x367 = x365 - x366
+    del x365, x366
+    x368 = W0_2*W3_0 - x352
+    del x352
+    x369 = W1_0*W2_2
+    x370 = W1_2*W2_0 - x369
+    del x369
+    x371 = J_02*W4_0
+    x372 = J_12*W4_1
+    x373 = J_22*W4_2
+    x374 = x372 + x373
+    del x372, x373
+    x375 = x371 + x374
+    del x371, x374
+    x376 = J_01*W4_0
+    x377 = J_11*W4_1
+    x378 = J_12*W4_2
+    x379 = x377 + x378
+    del x377, x378
+    x380 = x376 + x379
+    del x376, x379
+    x381 = -W0_1*x375 + W0_2*x380 - W4_1*x25 + W4_2*x31
+    x382 = J_01*W4_1
+    x383 = J_00*W4_0
+    x384 = J_02*W4_2
+    x385 = x383 + x384
+    del x383, x384
+    x386 = x382 + x385
+    del x382, x385
+    x387 = W0_0*x375 - W0_2*x386 + W4_0*x25 - W4_2*x39
+    del x375
+    x388 = -W0_0*x380 + W0_1*x386 - W4_0*x31 + W4_1*x39
+    del x380, x386
+    x389 = -x50
+    del x50
+    x390 = (0.5)*W3_1
+    x391 = -x48
+    del x48
+    x392 = (0.5)*W3_2
+    x393 = -x323 + x324
+    del x323, x324
+    x394 = J_02*x393
+    x395 = J_12*x368
+    x396 = J_22*x364
+    x397 = x395 + x396
+    del x395, x396
+    x398 = x394 + x397
+    del x394, x397
+    x399 = J_01*x393
+    x400 = J_11*x368
+    x401 = J_12*x364
+    x402 = x400 + x401
+    del x400, x401
+    x403 = x399 + x402
+    del x399, x402
+    x404 = -W0_1*x398 + W0_2*x403 - x25*x368 + x31*x364
+    x405 = W1_1*W2_2
+    x406 = W1_2*W2_1
+    x407 = x405 - x406
+    del x405, x406
+    x408 = J_02*x407
+    x409 = J_12*x370
+    x410 = J_22*x367
+    x411 = x409 + x410
+    del x409, x410
+    x412 = x408 + x411
+    del x408, x411
+    x413 = J_01*x407
+    x414 = J_11*x370
+    x415 = J_12*x367
+    x416 = x414 + x415
+    del x414, x415
+    x417 = x413 + x416
+    del x413, x416
+    x418 = -W0_1*x412 + W0_2*x417 - x25*x370 + x31*x367
+    x419 = J_01*x368
+    x420 = J_00*x393
+    x421 = J_02*x364
+    x422 = x420 + x421
+    del x420, x421
+    x423 = x419 + x422
+    del x419, x422
+    x424 = W0_0*x398 - W0_2*x423 + x25*x393 - x364*x39
+    del x398
+    x425 = J_01*x370
+    x426 = J_00*x407
+    x427 = J_02*x367
+    x428 = x426 + x427
+    del x426, x427
+    x429 = x425 + x428
+    del x425, x428
+    x430 = W0_0*x412 - W0_2*x429 + x25*x407 - x367*x39
+    del x412
+    x431 = -W0_0*x403 + W0_1*x423 - x31*x393 + x368*x39
+    del x403, x423
+    x432 = -W0_0*x417 + W0_1*x429 - x31*x407 + x370*x39
+    del x417, x429
+    x433 = (0.5)*W0_1*W3_0 - x359 - x360
+    del x359, x360
+    x434 = (0.5)*W0_0*W3_2 - x354 - x355
+    del x354, x355
+    x435 = (0.5)*W0_1*W2_0 - x320 - x321
+    del x320, x321
+    x436 = (0.5)*W1_1
+    x437 = (0.5)*W0_0*W2_2 - x317 - x318
+    del x317, x318
+    x438 = (0.5)*W1_2
+    x439 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x440 = (0.5)*W2_1
+    x441 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x442 = (0.5)*W2_2
+    x443 = -x46
+    del x46
+    x444 = J_02*x443
+    x445 = J_12*x391
+    x446 = J_22*x389
+    x447 = x445 + x446
+    del x445, x446
+    x448 = x444 + x447
+    del x444, x447
+    x449 = J_01*x443
+    x450 = J_11*x391
+    x451 = J_12*x389
+    x452 = x450 + x451
+    del x450, x451
+    x453 = x449 + x452
+    del x449, x452
+    x454 = -W3_1*x448 + W3_2*x453 - x330*x391 + x336*x389
+    x455 = J_01*x391
+    x456 = J_00*x443
+    x457 = J_02*x389
+    x458 = x456 + x457
+    del x456, x457
+    x459 = x455 + x458
+    del x455, x458
+    x460 = W3_0*x448 - W3_2*x459 + x330*x443 - x344*x389
+    del x330
+    x461 = -W3_0*x453 + W3_1*x459 - x336*x443 + x344*x391
+    del x336, x344
+    x462 = (0.5)*W0_2*W3_1 - x325 - x350
+    del x325, x350
+    x463 = J_02*x462
+    x464 = J_12*x434
+    x465 = J_22*x433
+    x466 = x464 + x465
+    del x464, x465
+    x467 = x463 + x466
+    del x463, x466
+    x468 = J_01*x462
+    x469 = J_11*x434
+    x470 = J_12*x433
+    x471 = x469 + x470
+    del x469, x470
+    x472 = x468 + x471
+    del x468, x471
+    x473 = -W0_1*x467 + W0_2*x472 - x25*x434 + x31*x433
+    x474 = (0.5)*W0_2*W2_1 - x289 - x314
+    del x289, x314
+    x475 = J_02*x474
+    x476 = J_12*x437
+    x477 = J_22*x435
+    x478 = x476 + x477
+    del x476, x477
+    x479 = x475 + x478
+    del x475, x478
+    x480 = J_01*x474
+    x481 = J_11*x437
+    x482 = J_12*x435
+    x483 = x481 + x482
+    del x481, x482
+    x484 = x480 + x483
+    del x480, x483
+    x485 = -W1_1*x479 + W1_2*x484 + x435*x98 - x437*x92
+    x486 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x487 = J_02*x486
+    x488 = J_12*x441
+    x489 = J_22*x439
+    x490 = x488 + x489
+    del x488, x489
+    x491 = x487 + x490
+    del x487, x490
+    x492 = J_01*x486
+    x493 = J_11*x441
+    x494 = J_12*x439
+    x495 = x493 + x494
+    del x493, x494
+    x496 = x492 + x495
+    del x492, x495
+    x497 = -W2_1*x491 + W2_2*x496 - x294*x441 + x300*x439
+    x498 = J_01*x434
+    x499 = J_00*x462
+    x500 = J_02*x433
     x501 = x499 + x500
     del x499, x500
     x502 = x498 + x501
     del x498, x501
-    x503 = J_01*x497
-    x504 = J_11*x493
-    x505 = J_12*x489
-    x506 = x504 + x505
-    del x504, x505
-    x507 = x503 + x506
-    del x503, x506
-    x508 = -Omega_1*x502 + Omega_2*x507 + x4*x489 - x493*x9
-    x509 = J_01*x493
-    x510 = J_00*x497
-    x511 = J_02*x489
-    x512 = x510 + x511
-    del x510, x511
-    x513 = x509 + x512
-    del x509, x512
-    x514 = Omega_0*x502 - Omega_2*x513 - x16*x489 + x497*x9
-    del x9, x502
-    x515 = -Omega_0*x507 + Omega_1*x513 + x16*x493 - x4*x497
-    del x4, x16, x507, x513
-    x516 = Jinv_00*x479*x480 + Jinv_01*x479*x482 + Jinv_02*x479*x484 + (0.5)*Omega_1*x489 - 0.5*Omega_2*x493 - x508*x57 - x514*x62 - x515*x66
-    x517 = Jinv_01*x479*x480 + Jinv_11*x479*x482 + Jinv_12*x479*x484 - 0.5*Omega_0*x489 + (0.5)*Omega_2*x497 - x116*x514 - x117*x515 - x508*x62
-    del x489
-    x518 = Jinv_02*x479*x480 + Jinv_12*x479*x482 + Jinv_22*x479*x484 + (0.5)*Omega_0*x493 - 0.5*Omega_1*x497 - x117*x514 - x126*x515 - x508*x66
-    del x479, x480, x482, x484, x493, x497, x508, x514, x515
-    x519 = J_00*x516 + J_01*x517 + J_02*x518
-    x520 = J_01*x516 + J_11*x517 + J_12*x518
-    x521 = J_02*x516 + J_12*x517 + J_22*x518
-    x522 = x516*x519 + x517*x520 + x518*x521
-    del x516, x517, x518, x519, x520, x521
-    x523 = J_00*i_M_0
-    x524 = J_01*i_M_1
-    x525 = J_02*i_M_2
-    x526 = J_01*i_M_0
-    x527 = J_11*i_M_1
-    x528 = J_12*i_M_2
-    x529 = J_02*i_M_0
-    x530 = J_12*i_M_1
-    x531 = J_22*i_M_2
-    x532 = i_M_0*(x523 + x524 + x525) + i_M_1*(x526 + x527 + x528) + i_M_2*(x529 + x530 + x531)
-    del i_M_0, i_M_1, i_M_2, x523, x524, x525, x526, x527, x528, x529, x530, x531
-    x533 = (0.5)*W0_2
-    x534 = (0.5)*W0_1
-    x535 = W2_2*x534
-    x536 = J_02*W2_0
-    x537 = J_12*W2_1
-    x538 = J_22*W2_2
-    x539 = x537 + x538
-    del x537, x538
-    x540 = x536 + x539
-    del x536, x539
-    x541 = W2_1*x25
-    x542 = J_01*W2_0
-    x543 = J_12*W2_2
-    x544 = J_11*W2_1
-    x545 = x543 + x544
-    del x543, x544
-    x546 = x542 + x545
-    del x542, x545
-    x547 = W2_2*x31
-    x548 = -W0_1*x540 + W0_2*x546 - x541 + x547
-    del x541, x547
-    x549 = W2_0*x25
-    x550 = J_01*W2_1
-    x551 = J_02*W2_2
-    x552 = J_00*W2_0
-    x553 = x551 + x552
-    del x551, x552
-    x554 = x550 + x553
-    del x550, x553
-    x555 = W2_2*x39
-    x556 = W0_0*x540 - W0_2*x554 + x549 - x555
-    del x549, x555
-    x557 = W2_0*x31
-    x558 = W2_1*x39
-    x559 = -W0_0*x546 + W0_1*x554 - x557 + x558
-    del x557, x558
-    x560 = x548*x57 + x556*x62 + x559*x66
-    x561 = W2_1*x533 + W3_0 - x535 + x560
-    x562 = (0.5)*W0_0
-    x563 = W2_0*x533
-    x564 = x116*x556 + x117*x559 + x548*x62
-    x565 = W2_2*x562 + W3_1 - x563 + x564
-    x566 = W2_1*x562
-    x567 = x117*x556 + x126*x559 + x548*x66
-    del x548, x556, x559
-    x568 = W2_0*x534 + W3_2 - x566 + x567
-    x569 = W0_2*W3_1
-    x570 = W0_1*W3_2
-    x571 = (0.5)*x570
-    x572 = J_02*W3_0
-    x573 = J_12*W3_1
-    x574 = J_22*W3_2
-    x575 = x573 + x574
-    del x573, x574
-    x576 = x572 + x575
-    del x572, x575
-    x577 = W3_1*x25
-    x578 = J_01*W3_0
-    x579 = J_12*W3_2
-    x580 = J_11*W3_1
-    x581 = x579 + x580
-    del x579, x580
-    x582 = x578 + x581
-    del x578, x581
-    x583 = -W3_2*x31
-    x584 = -W0_1*x576 + W0_2*x582 - x577 - x583
-    del x577, x583
-    x585 = W3_0*x25
-    x586 = J_01*W3_1
-    x587 = J_02*W3_2
-    x588 = J_00*W3_0
-    x589 = x587 + x588
-    del x587, x588
-    x590 = x586 + x589
-    del x586, x589
-    x591 = W3_2*x39
-    x592 = W0_0*x576 - W0_2*x590 + x585 - x591
-    del x585, x591
-    x593 = W3_0*x31
-    x594 = -W3_1*x39
-    x595 = -W0_0*x582 + W0_1*x590 - x593 - x594
-    del x593, x594
-    x596 = x57*x584 + x592*x62 + x595*x66
-    x597 = W4_0 + (0.5)*x569 - x571 + x596
-    x598 = W0_0*W3_2
-    x599 = W0_2*W3_0
-    x600 = (0.5)*x599
-    del x599
-    x601 = x116*x592 + x117*x595 + x584*x62
-    x602 = W4_1 + (0.5)*x598 - x600 + x601
-    x603 = W0_1*W3_0
-    x604 = W0_0*W3_1
-    x605 = (0.5)*x604
-    x606 = x117*x592 + x126*x595 + x584*x66
-    del x584, x592, x595
-    x607 = W4_2 + (0.5)*x603 - x605 + x606
-    x608 = (eps2*eps2)
-    x609 = (eps1*eps1)
-    x610 = -x603 + x604
-    del x603, x604
-    x611 = W1_0*W2_1
-    x612 = W1_1*W2_0
-    x613 = x611 - x612
-    del x611, x612
-    x614 = W0_2*W3_0 - x598
-    del x598
-    x615 = W1_0*W2_2
-    x616 = W1_2*W2_0 - x615
-    del x615
-    x617 = J_02*W4_0
-    x618 = J_12*W4_1
-    x619 = J_22*W4_2
-    x620 = x618 + x619
-    del x618, x619
-    x621 = x617 + x620
-    del x617, x620
-    x622 = J_01*W4_0
-    x623 = J_11*W4_1
-    x624 = J_12*W4_2
-    x625 = x623 + x624
-    del x623, x624
-    x626 = x622 + x625
-    del x622, x625
-    x627 = -W0_1*x621 + W0_2*x626 - W4_1*x25 + W4_2*x31
-    x628 = J_01*W4_1
-    x629 = J_00*W4_0
-    x630 = J_02*W4_2
-    x631 = x629 + x630
-    del x629, x630
-    x632 = x628 + x631
-    del x628, x631
-    x633 = W0_0*x621 - W0_2*x632 + W4_0*x25 - W4_2*x39
-    del x621
-    x634 = -W0_0*x626 + W0_1*x632 - W4_0*x31 + W4_1*x39
-    del x626, x632
-    x635 = -x50
-    del x50
-    x636 = (0.5)*W3_1
-    x637 = -x48
-    del x48
-    x638 = (0.5)*W3_2
-    x639 = -x569 + x570
-    del x569, x570
-    x640 = J_02*x639
-    x641 = J_12*x614
-    x642 = J_22*x610
-    x643 = x641 + x642
-    del x641, x642
-    x644 = x640 + x643
-    del x640, x643
-    x645 = J_01*x639
-    x646 = J_11*x614
-    x647 = J_12*x610
-    x648 = x646 + x647
-    del x646, x647
-    x649 = x645 + x648
-    del x645, x648
-    x650 = -W0_1*x644 + W0_2*x649 - x25*x614 + x31*x610
-    x651 = W1_1*W2_2
-    x652 = W1_2*W2_1
-    x653 = x651 - x652
-    del x651, x652
-    x654 = J_02*x653
-    x655 = J_12*x616
-    x656 = J_22*x613
-    x657 = x655 + x656
-    del x655, x656
-    x658 = x654 + x657
-    del x654, x657
-    x659 = J_01*x653
-    x660 = J_11*x616
-    x661 = J_12*x613
-    x662 = x660 + x661
-    del x660, x661
-    x663 = x659 + x662
-    del x659, x662
-    x664 = -W0_1*x658 + W0_2*x663 - x25*x616 + x31*x613
-    x665 = J_01*x614
-    x666 = J_00*x639
-    x667 = J_02*x610
-    x668 = x666 + x667
-    del x666, x667
-    x669 = x665 + x668
-    del x665, x668
-    x670 = W0_0*x644 - W0_2*x669 + x25*x639 - x39*x610
-    del x644
-    x671 = J_01*x616
-    x672 = J_00*x653
-    x673 = J_02*x613
-    x674 = x672 + x673
-    del x672, x673
-    x675 = x671 + x674
-    del x671, x674
-    x676 = W0_0*x658 - W0_2*x675 + x25*x653 - x39*x613
-    del x658
-    x677 = -W0_0*x649 + W0_1*x669 - x31*x639 + x39*x614
-    del x649, x669
-    x678 = -W0_0*x663 + W0_1*x675 - x31*x653 + x39*x616
-    del x663, x675
-    x679 = (0.5)*W0_1*W3_0 - x605 - x606
-    del x605, x606
-    x680 = (0.5)*W0_0*W3_2 - x600 - x601
-    del x600, x601
-    x681 = (0.5)*W0_1*W2_0 - x566 - x567
-    del x566, x567
-    x682 = (0.5)*W1_1
-    x683 = (0.5)*W0_0*W2_2 - x563 - x564
-    del x563, x564
-    x684 = (0.5)*W1_2
-    x685 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x686 = (0.5)*W2_1
-    x687 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x688 = (0.5)*W2_2
-    x689 = -x46
-    del x46
-    x690 = J_02*x689
-    x691 = J_12*x637
-    x692 = J_22*x635
-    x693 = x691 + x692
-    del x691, x692
-    x694 = x690 + x693
-    del x690, x693
-    x695 = J_01*x689
-    x696 = J_11*x637
-    x697 = J_12*x635
-    x698 = x696 + x697
-    del x696, x697
-    x699 = x695 + x698
-    del x695, x698
-    x700 = -W3_1*x694 + W3_2*x699 - x576*x637 + x582*x635
-    x701 = J_01*x637
-    x702 = J_00*x689
-    x703 = J_02*x635
-    x704 = x702 + x703
-    del x702, x703
-    x705 = x701 + x704
-    del x701, x704
-    x706 = W3_0*x694 - W3_2*x705 + x576*x689 - x590*x635
-    del x576
-    x707 = -W3_0*x699 + W3_1*x705 - x582*x689 + x590*x637
-    del x582, x590
-    x708 = (0.5)*W0_2*W3_1 - x571 - x596
-    del x571, x596
-    x709 = J_02*x708
-    x710 = J_12*x680
-    x711 = J_22*x679
-    x712 = x710 + x711
-    del x710, x711
-    x713 = x709 + x712
-    del x709, x712
-    x714 = J_01*x708
-    x715 = J_11*x680
-    x716 = J_12*x679
-    x717 = x715 + x716
-    del x715, x716
-    x718 = x714 + x717
-    del x714, x717
-    x719 = -W0_1*x713 + W0_2*x718 - x25*x680 + x31*x679
-    x720 = (0.5)*W0_2*W2_1 - x535 - x560
-    del x535, x560
-    x721 = J_02*x720
-    x722 = J_12*x683
-    x723 = J_22*x681
-    x724 = x722 + x723
-    del x722, x723
-    x725 = x721 + x724
-    del x721, x724
-    x726 = J_01*x720
-    x727 = J_11*x683
-    x728 = J_12*x681
-    x729 = x727 + x728
-    del x727, x728
-    x730 = x726 + x729
-    del x726, x729
-    x731 = -W1_1*x725 + W1_2*x730 + x681*x98 - x683*x92
-    x732 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x733 = J_02*x732
-    x734 = J_12*x687
-    x735 = J_22*x685
-    x736 = x734 + x735
-    del x734, x735
-    x737 = x733 + x736
-    del x733, x736
-    x738 = J_01*x732
-    x739 = J_11*x687
-    x740 = J_12*x685
-    x741 = x739 + x740
-    del x739, x740
-    x742 = x738 + x741
-    del x738, x741
-    x743 = -W2_1*x737 + W2_2*x742 - x540*x687 + x546*x685
-    x744 = J_01*x680
-    x745 = J_00*x708
-    x746 = J_02*x679
-    x747 = x745 + x746
-    del x745, x746
-    x748 = x744 + x747
-    del x744, x747
-    x749 = W0_0*x713 - W0_2*x748 + x25*x708 - x39*x679
-    del x713
-    x750 = J_01*x683
-    x751 = J_00*x720
-    x752 = J_02*x681
-    x753 = x751 + x752
-    del x751, x752
-    x754 = x750 + x753
-    del x750, x753
-    x755 = W1_0*x725 - W1_2*x754 - x107*x681 + x720*x92
-    del x725
-    x756 = J_01*x687
-    x757 = J_00*x732
-    x758 = J_02*x685
-    x759 = x757 + x758
-    del x757, x758
-    x760 = x756 + x759
-    del x756, x759
-    x761 = W2_0*x737 - W2_2*x760 + x540*x732 - x554*x685
-    del x540
-    x762 = -W0_0*x718 + W0_1*x748 - x31*x708 + x39*x680
-    del x718, x748
-    x763 = -W1_0*x730 + W1_1*x754 + x107*x683 - x720*x98
-    del x730, x754
-    x764 = -W2_0*x742 + W2_1*x760 - x546*x732 + x554*x687
-    del x546, x554
-    x765 = -x130 + x131
+    x503 = W0_0*x467 - W0_2*x502 + x25*x462 - x39*x433
+    del x467
+    x504 = J_01*x437
+    x505 = J_00*x474
+    x506 = J_02*x435
+    x507 = x505 + x506
+    del x505, x506
+    x508 = x504 + x507
+    del x504, x507
+    x509 = W1_0*x479 - W1_2*x508 - x107*x435 + x474*x92
+    del x479
+    x510 = J_01*x441
+    x511 = J_00*x486
+    x512 = J_02*x439
+    x513 = x511 + x512
+    del x511, x512
+    x514 = x510 + x513
+    del x510, x513
+    x515 = W2_0*x491 - W2_2*x514 + x294*x486 - x308*x439
+    del x294
+    x516 = -W0_0*x472 + W0_1*x502 - x31*x462 + x39*x434
+    del x472, x502
+    x517 = -W1_0*x484 + W1_1*x508 + x107*x437 - x474*x98
+    del x484, x508
+    x518 = -W2_0*x496 + W2_1*x514 - x300*x486 + x308*x441
+    del x300, x308
+    x519 = -x130 + x131
     del x130, x131
-    x766 = W0_2*W1_0 - x121
+    x520 = W0_2*W1_0 - x121
     del x121
-    x767 = -x85 + x86
+    x521 = -x85 + x86
     del x85, x86
-    x768 = J_02*x767
-    x769 = J_12*x766
-    x770 = J_22*x765
-    x771 = x769 + x770
-    del x769, x770
-    x772 = x768 + x771
-    del x768, x771
-    x773 = J_01*x767
-    x774 = J_11*x766
-    x775 = J_12*x765
-    x776 = x774 + x775
-    del x774, x775
-    x777 = x773 + x776
-    del x773, x776
-    x778 = -W0_1*x772 + W0_2*x777 - x25*x766 + x31*x765
-    x779 = J_01*x766
-    x780 = J_00*x767
-    x781 = J_02*x765
-    x782 = x780 + x781
-    del x780, x781
-    x783 = x779 + x782
-    del x779, x782
-    x784 = W0_0*x772 - W0_2*x783 + x25*x767 - x39*x765
-    del x772
-    x785 = -W0_0*x777 + W0_1*x783 - x31*x767 + x39*x766
-    del x777, x783
-    x786 = -W1_1*x694 + W1_2*x699 + x635*x98 - x637*x92
-    x787 = W1_0*x694 - W1_2*x705 - x107*x635 + x689*x92
-    del x92, x694
-    x788 = -W1_0*x699 + W1_1*x705 + x107*x637 - x689*x98
-    del x98, x107, x699, x705
-    x789 = -W0_1*x737 + W0_2*x742 - x25*x687 + x31*x685
-    x790 = W0_0*x737 - W0_2*x760 + x25*x732 - x39*x685
-    del x25, x737
-    x791 = -W0_0*x742 + W0_1*x760 - x31*x732 + x39*x687
-    del x31, x39, x742, x760
-    x792 = -W1_0*x609 + W3_0*x608 + W4_1*x533 - W4_2*x534 - x533*x614 + x533*x616 - x533*x680 + x534*x610 - x534*x613 + x534*x679 + x57*x627 + x57*x650 - x57*x664 + x57*x700 - x57*x719 + x57*x731 - x57*x743 - x608*(-x533*x687 - x533*x766 + x534*x685 + x534*x765 + x57*x778 + x57*x786 - x57*x789 + x62*x784 + x62*x787 - x62*x790 - x635*x682 + x637*x684 + x66*x785 + x66*x788 - x66*x791) + x62*x633 + x62*x670 - x62*x676 + x62*x706 - x62*x749 + x62*x755 - x62*x761 + x634*x66 - x635*x636 + x637*x638 + x66*x677 - x66*x678 + x66*x707 - x66*x762 + x66*x763 - x66*x764 - x681*x682 + x683*x684 + x685*x686 - x687*x688
+    x522 = J_02*x521
+    x523 = J_12*x520
+    x524 = J_22*x519
+    x525 = x523 + x524
+    del x523, x524
+    x526 = x522 + x525
+    del x522, x525
+    x527 = J_01*x521
+    x528 = J_11*x520
+    x529 = J_12*x519
+    x530 = x528 + x529
+    del x528, x529
+    x531 = x527 + x530
+    del x527, x530
+    x532 = -W0_1*x526 + W0_2*x531 - x25*x520 + x31*x519
+    x533 = J_01*x520
+    x534 = J_00*x521
+    x535 = J_02*x519
+    x536 = x534 + x535
+    del x534, x535
+    x537 = x533 + x536
+    del x533, x536
+    x538 = W0_0*x526 - W0_2*x537 + x25*x521 - x39*x519
+    del x526
+    x539 = -W0_0*x531 + W0_1*x537 - x31*x521 + x39*x520
+    del x531, x537
+    x540 = -W1_1*x448 + W1_2*x453 + x389*x98 - x391*x92
+    x541 = W1_0*x448 - W1_2*x459 - x107*x389 + x443*x92
+    del x92, x448
+    x542 = -W1_0*x453 + W1_1*x459 + x107*x391 - x443*x98
+    del x98, x107, x453, x459
+    x543 = -W0_1*x491 + W0_2*x496 - x25*x441 + x31*x439
+    x544 = W0_0*x491 - W0_2*x514 + x25*x486 - x39*x439
+    del x25, x491
+    x545 = -W0_0*x496 + W0_1*x514 - x31*x486 + x39*x441
+    del x31, x39, x496, x514
+    x546 = -W1_0*x363 + W3_0*x362 + W4_1*x287 - W4_2*x288 - x287*x368 + x287*x370 - x287*x434 + x288*x364 - x288*x367 + x288*x433 - x362*(-x287*x441 - x287*x520 + x288*x439 + x288*x519 - x389*x436 + x391*x438 + x532*x57 + x538*x62 + x539*x66 + x540*x57 + x541*x62 + x542*x66 - x543*x57 - x544*x62 - x545*x66) + x381*x57 + x387*x62 + x388*x66 - x389*x390 + x391*x392 + x404*x57 - x418*x57 + x424*x62 - x430*x62 + x431*x66 - x432*x66 - x435*x436 + x437*x438 + x439*x440 - x441*x442 + x454*x57 + x460*x62 + x461*x66 - x473*x57 + x485*x57 - x497*x57 - x503*x62 + x509*x62 - x515*x62 - x516*x66 + x517*x66 - x518*x66
     del x57
-    x793 = (0.5)*W3_0
-    x794 = (0.5)*W1_0
-    x795 = (0.5)*W2_0
-    x796 = -W1_1*x609 + W3_1*x608 - W4_0*x533 + W4_2*x562 + x116*x633 + x116*x670 - x116*x676 + x116*x706 - x116*x749 + x116*x755 - x116*x761 + x117*x634 + x117*x677 - x117*x678 + x117*x707 - x117*x762 + x117*x763 - x117*x764 + x533*x639 - x533*x653 + x533*x708 - x562*x610 + x562*x613 - x562*x679 - x608*(x116*x784 + x116*x787 - x116*x790 + x117*x785 + x117*x788 - x117*x791 + x533*x732 + x533*x767 - x562*x685 - x562*x765 + x62*x778 + x62*x786 - x62*x789 + x635*x794 - x684*x689) + x62*x627 + x62*x650 - x62*x664 + x62*x700 - x62*x719 + x62*x731 - x62*x743 + x635*x793 - x638*x689 + x681*x794 - x684*x720 - x685*x795 + x688*x732
-    del x62, x116, x533, x610, x613, x635, x638, x679, x681, x684, x685, x688, x765
-    x797 = -W1_2*x609 + W3_2*x608 + W4_0*x534 - W4_1*x562 + x117*x633 + x117*x670 - x117*x676 + x117*x706 - x117*x749 + x117*x755 - x117*x761 + x126*x634 + x126*x677 - x126*x678 + x126*x707 - x126*x762 + x126*x763 - x126*x764 - x534*x639 + x534*x653 - x534*x708 + x562*x614 - x562*x616 + x562*x680 - x608*(x117*x784 + x117*x787 - x117*x790 + x126*x785 + x126*x788 - x126*x791 - x534*x732 - x534*x767 + x562*x687 + x562*x766 - x637*x794 + x66*x778 + x66*x786 - x66*x789 + x682*x689) + x627*x66 + x636*x689 - x637*x793 + x650*x66 - x66*x664 + x66*x700 - x66*x719 + x66*x731 - x66*x743 + x682*x720 - x683*x794 - x686*x732 + x687*x795
-    del x66, x117, x126, x534, x562, x608, x609, x614, x616, x627, x633, x634, x636, x637, x639, x650, x653, x664, x670, x676, x677, x678, x680, x682, x683, x686, x687, x689, x700, x706, x707, x708, x719, x720, x731, x732, x743, x749, x755, x761, x762, x763, x764, x766, x767, x778, x784, x785, x786, x787, x788, x789, x790, x791, x793, x794, x795
+    x547 = (0.5)*W3_0
+    x548 = (0.5)*W1_0
+    x549 = (0.5)*W2_0
+    x550 = -W1_1*x363 + W3_1*x362 - W4_0*x287 + W4_2*x316 + x116*x387 + x116*x424 - x116*x430 + x116*x460 - x116*x503 + x116*x509 - x116*x515 + x117*x388 + x117*x431 - x117*x432 + x117*x461 - x117*x516 + x117*x517 - x117*x518 + x287*x393 - x287*x407 + x287*x462 - x316*x364 + x316*x367 - x316*x433 - x362*(x116*x538 + x116*x541 - x116*x544 + x117*x539 + x117*x542 - x117*x545 + x287*x486 + x287*x521 - x316*x439 - x316*x519 + x389*x548 - x438*x443 + x532*x62 + x540*x62 - x543*x62) + x381*x62 + x389*x547 - x392*x443 + x404*x62 - x418*x62 + x435*x548 - x438*x474 - x439*x549 + x442*x486 + x454*x62 - x473*x62 + x485*x62 - x497*x62
+    del x62, x116, x287, x364, x367, x389, x392, x433, x435, x438, x439, x442, x519
+    x551 = -W1_2*x363 + W3_2*x362 + W4_0*x288 - W4_1*x316 + x117*x387 + x117*x424 - x117*x430 + x117*x460 - x117*x503 + x117*x509 - x117*x515 + x126*x388 + x126*x431 - x126*x432 + x126*x461 - x126*x516 + x126*x517 - x126*x518 - x288*x393 + x288*x407 - x288*x462 + x316*x368 - x316*x370 + x316*x434 - x362*(x117*x538 + x117*x541 - x117*x544 + x126*x539 + x126*x542 - x126*x545 - x288*x486 - x288*x521 + x316*x441 + x316*x520 - x391*x548 + x436*x443 + x532*x66 + x540*x66 - x543*x66) + x381*x66 + x390*x443 - x391*x547 + x404*x66 - x418*x66 + x436*x474 - x437*x548 - x440*x486 + x441*x549 + x454*x66 - x473*x66 + x485*x66 - x497*x66
+    del x66, x117, x126, x288, x316, x362, x363, x368, x370, x381, x387, x388, x390, x391, x393, x404, x407, x418, x424, x430, x431, x432, x434, x436, x437, x440, x441, x443, x454, x460, x461, x462, x473, x474, x485, x486, x497, x503, x509, x515, x516, x517, x518, x520, x521, x532, x538, x539, x540, x541, x542, x543, x544, x545, x547, x548, x549
     return (
         Omega_0,
         Omega_1,
@@ -5990,26 +4929,26 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
         i_Omega_dot_0,
         i_Omega_dot_1,
         i_Omega_dot_2,
-        x481,
-        x483,
-        x485,
-        x522,
-        x532,
+        x226,
+        x228,
+        x230,
+        x267,
+        x277,
         x47,
         x49,
         x51,
         x115,
         x125,
         x134,
-        x561,
-        x565,
-        x568,
-        x597,
-        x602,
-        x607,
-        x792,
-        x796,
-        x797,
+        x315,
+        x319,
+        x322,
+        x351,
+        x356,
+        x361,
+        x546,
+        x550,
+        x551,
     )
 
 
@@ -6083,8 +5022,8 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -6095,8 +5034,8 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -6226,2884 +5165,2433 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x132 = (0.5)*x131
     x133 = x101*x66 + x109*x117 + x113*x126
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    x184 = -x148
-    x185 = J_01*x184
-    x186 = -x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    x188 = -x139
-    x189 = -x154
-    x190 = J_01*x189
-    x191 = -x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    x193 = -x143
-    x194 = -x160
-    x195 = J_01*x194
-    x196 = -x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    x313 = k_Omega*x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    x319 = k_Omega*x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    x325 = k_Omega*x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13
-    x408 = -J_01*x352 - J_11*x172 + x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x8
-    x411 = -J_11*x328 - J_12*x176 - x410
-    x412 = J_02*x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    x414 = J_02*x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    x416 = J_02*x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    x437 = x330 + x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352
-    x439 = k_Omega*x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    x444 = k_Omega*x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    x449 = k_Omega*x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x176, x328
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x15
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    x474 = numpy.sqrt(x473)
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474
-    x477 = x460*x469
-    x478 = x460*x472
-    x479 = (1.0/(C))
-    i_M_0 = x465*x476
-    x480 = K*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x482 = K*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    x484 = K*i_M_2 + x470
-    del x470
-    x486 = Jinv_02*tau_0
-    x487 = Jinv_12*tau_1
-    x488 = Jinv_22*tau_2
-    x489 = x486 + x487 + x488
-    x490 = Jinv_01*tau_0
-    x491 = Jinv_11*tau_1
-    x492 = Jinv_12*tau_2
-    x493 = x490 + x491 + x492
-    x494 = Jinv_00*tau_0
-    x495 = Jinv_01*tau_1
-    x496 = Jinv_02*tau_2
-    x497 = x494 + x495 + x496
-    x498 = J_02*x497
-    x499 = J_12*x493
-    x500 = J_22*x489
-    x501 = x499 + x500
-    x502 = x498 + x501
-    x503 = J_01*x497
-    x504 = J_11*x493
-    x505 = J_12*x489
-    x506 = x504 + x505
-    x507 = x503 + x506
-    x508 = -Omega_1*x502 + Omega_2*x507 + x4*x489 - x493*x9
-    x509 = J_01*x493
-    x510 = J_00*x497
-    x511 = J_02*x489
-    x512 = x510 + x511
-    x513 = x509 + x512
-    x514 = Omega_0*x502 - Omega_2*x513 - x16*x489 + x497*x9
-    del x502
-    x515 = -Omega_0*x507 + Omega_1*x513 + x16*x493 - x4*x497
-    del x507, x513
-    x516 = Jinv_00*x479*x480 + Jinv_01*x479*x482 + Jinv_02*x479*x484 + (0.5)*Omega_1*x489 - 0.5*Omega_2*x493 - x508*x57 - x514*x62 - x515*x66
-    x517 = Jinv_01*x479*x480 + Jinv_11*x479*x482 + Jinv_12*x479*x484 - 0.5*Omega_0*x489 + (0.5)*Omega_2*x497 - x116*x514 - x117*x515 - x508*x62
-    x518 = Jinv_02*x479*x480 + Jinv_12*x479*x482 + Jinv_22*x479*x484 + (0.5)*Omega_0*x493 - 0.5*Omega_1*x497 - x117*x514 - x126*x515 - x508*x66
-    del x480, x482, x484, x508, x514, x515
-    x519 = J_00*x516 + J_01*x517 + J_02*x518
-    x520 = J_01*x516 + J_11*x517 + J_12*x518
-    x521 = J_02*x516 + J_12*x517 + J_22*x518
-    x523 = J_00*i_M_0
-    x524 = J_01*i_M_1
-    x525 = J_02*i_M_2
-    x526 = J_01*i_M_0
-    x527 = J_11*i_M_1
-    x528 = J_12*i_M_2
-    x529 = J_02*i_M_0
-    del i_M_0
-    x530 = J_12*i_M_1
-    del i_M_1
-    x531 = J_22*i_M_2
-    del i_M_2
-    x533 = (0.5)*W0_2
-    x534 = (0.5)*W0_1
-    x535 = W2_2*x534
-    x536 = J_02*W2_0
-    x537 = J_12*W2_1
-    x538 = J_22*W2_2
-    x539 = x537 + x538
-    x540 = x536 + x539
-    x541 = W2_1*x25
-    x542 = J_01*W2_0
-    x543 = J_12*W2_2
-    x544 = J_11*W2_1
-    x545 = x543 + x544
-    x546 = x542 + x545
-    x547 = W2_2*x31
-    x548 = -W0_1*x540 + W0_2*x546 - x541 + x547
-    x549 = W2_0*x25
-    x550 = J_01*W2_1
-    x551 = J_02*W2_2
-    x552 = J_00*W2_0
-    x553 = x551 + x552
-    x554 = x550 + x553
-    x555 = W2_2*x39
-    x556 = W0_0*x540 - W0_2*x554 + x549 - x555
-    x557 = W2_0*x31
-    x558 = W2_1*x39
-    x559 = -W0_0*x546 + W0_1*x554 - x557 + x558
-    x560 = x548*x57 + x556*x62 + x559*x66
-    x562 = (0.5)*W0_0
-    x563 = W2_0*x533
-    x564 = x116*x556 + x117*x559 + x548*x62
-    x566 = W2_1*x562
-    x567 = x117*x556 + x126*x559 + x548*x66
-    x569 = W0_2*W3_1
-    x570 = W0_1*W3_2
-    x571 = (0.5)*x570
-    x572 = J_02*W3_0
-    x573 = J_12*W3_1
-    x574 = J_22*W3_2
-    x575 = x573 + x574
-    x576 = x572 + x575
-    x577 = W3_1*x25
-    x578 = J_01*W3_0
-    x579 = J_12*W3_2
-    x580 = J_11*W3_1
-    x581 = x579 + x580
-    x582 = x578 + x581
-    x583 = -W3_2*x31
-    x584 = -W0_1*x576 + W0_2*x582 - x577 - x583
-    x585 = W3_0*x25
-    x586 = J_01*W3_1
-    x587 = J_02*W3_2
-    x588 = J_00*W3_0
-    x589 = x587 + x588
-    x590 = x586 + x589
-    x591 = W3_2*x39
-    x592 = W0_0*x576 - W0_2*x590 + x585 - x591
-    x593 = W3_0*x31
-    x594 = -W3_1*x39
-    x595 = -W0_0*x582 + W0_1*x590 - x593 - x594
-    x596 = x57*x584 + x592*x62 + x595*x66
-    x598 = W0_0*W3_2
-    x599 = W0_2*W3_0
-    x600 = (0.5)*x599
-    x601 = x116*x592 + x117*x595 + x584*x62
-    x603 = W0_1*W3_0
-    x604 = W0_0*W3_1
-    x605 = (0.5)*x604
-    x606 = x117*x592 + x126*x595 + x584*x66
-    x608 = (eps2*eps2)
-    x609 = (eps1*eps1)
-    x610 = -x603 + x604
-    x611 = W1_0*W2_1
-    x612 = W1_1*W2_0
-    x613 = x611 - x612
-    x614 = W0_2*W3_0 - x598
-    x615 = W1_0*W2_2
-    x616 = W1_2*W2_0 - x615
-    x617 = J_02*W4_0
-    x618 = J_12*W4_1
-    x619 = J_22*W4_2
-    x620 = x618 + x619
-    x622 = J_01*W4_0
-    x623 = J_11*W4_1
-    x624 = J_12*W4_2
-    x625 = x623 + x624
-    x628 = J_01*W4_1
-    x629 = J_00*W4_0
-    x630 = J_02*W4_2
-    x631 = x629 + x630
-    x635 = -x50
-    del x50
-    x636 = (0.5)*W3_1
-    x637 = -x48
-    del x48
-    x638 = (0.5)*W3_2
-    x639 = -x569 + x570
-    x640 = J_02*x639
-    x641 = J_12*x614
-    x642 = J_22*x610
-    x643 = x641 + x642
-    x645 = J_01*x639
-    x646 = J_11*x614
-    x647 = J_12*x610
-    x648 = x646 + x647
-    x651 = W1_1*W2_2
-    x652 = W1_2*W2_1
-    x653 = x651 - x652
-    x654 = J_02*x653
-    x655 = J_12*x616
-    x656 = J_22*x613
-    x657 = x655 + x656
-    x659 = J_01*x653
-    x660 = J_11*x616
-    x661 = J_12*x613
-    x662 = x660 + x661
-    x665 = J_01*x614
-    x666 = J_00*x639
-    x667 = J_02*x610
-    x668 = x666 + x667
-    x671 = J_01*x616
-    x672 = J_00*x653
-    x673 = J_02*x613
-    x674 = x672 + x673
-    x679 = (0.5)*W0_1*W3_0 - x605 - x606
-    del x605, x606
-    x680 = (0.5)*W0_0*W3_2 - x600 - x601
-    del x600, x601
-    x681 = (0.5)*W0_1*W2_0 - x566 - x567
-    del x566, x567
-    x682 = (0.5)*W1_1
-    x683 = (0.5)*W0_0*W2_2 - x563 - x564
-    del x563, x564
-    x684 = (0.5)*W1_2
-    x685 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x686 = (0.5)*W2_1
-    x687 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x688 = (0.5)*W2_2
-    x689 = -x46
-    del x46
-    x690 = J_02*x689
-    x691 = J_12*x637
-    x692 = J_22*x635
-    x693 = x691 + x692
-    x695 = J_01*x689
-    x696 = J_11*x637
-    x697 = J_12*x635
-    x698 = x696 + x697
-    x701 = J_01*x637
-    x702 = J_00*x689
-    x703 = J_02*x635
-    x704 = x702 + x703
-    x708 = (0.5)*W0_2*W3_1 - x571 - x596
-    del x571, x596
-    x709 = J_02*x708
-    x710 = J_12*x680
-    x711 = J_22*x679
-    x712 = x710 + x711
-    x714 = J_01*x708
-    x715 = J_11*x680
-    x716 = J_12*x679
-    x717 = x715 + x716
-    x720 = (0.5)*W0_2*W2_1 - x535 - x560
-    del x535, x560
-    x721 = J_02*x720
-    x722 = J_12*x683
-    x723 = J_22*x681
-    x724 = x722 + x723
-    x726 = J_01*x720
-    x727 = J_11*x683
-    x728 = J_12*x681
-    x729 = x727 + x728
-    x732 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x733 = J_02*x732
-    x734 = J_12*x687
-    x735 = J_22*x685
-    x736 = x734 + x735
-    x738 = J_01*x732
-    x739 = J_11*x687
-    x740 = J_12*x685
-    x741 = x739 + x740
-    x744 = J_01*x680
-    x745 = J_00*x708
-    x746 = J_02*x679
-    x747 = x745 + x746
-    x750 = J_01*x683
-    x751 = J_00*x720
-    x752 = J_02*x681
-    x753 = x751 + x752
-    x756 = J_01*x687
-    x757 = J_00*x732
-    x758 = J_02*x685
-    x759 = x757 + x758
-    x765 = -x130 + x131
-    x766 = W0_2*W1_0 - x121
-    x767 = -x85 + x86
-    x768 = J_02*x767
-    x769 = J_12*x766
-    x770 = J_22*x765
-    x771 = x769 + x770
-    x773 = J_01*x767
-    x774 = J_11*x766
-    x775 = J_12*x765
-    x776 = x774 + x775
-    x779 = J_01*x766
-    x780 = J_00*x767
-    x781 = J_02*x765
-    x782 = x780 + x781
-    x793 = (0.5)*W3_0
-    x794 = (0.5)*W1_0
-    x795 = (0.5)*W2_0
-    x798 = -x3 + x454 - x455
-    del x3, x455
-    x799 = Jinv_00*x331 + Jinv_01*x410 + Jinv_02*x798
-    x800 = -x329 - x436
-    del x436
-    x801 = x348 - x349 - x5 - x7
-    del x7, x349
-    x802 = Jinv_00*x801 + Jinv_01*x800 + Jinv_02*x458
-    x803 = -x407
-    del x407
-    x804 = Jinv_00*x354 + Jinv_01*x803 + Jinv_02*x437
-    x805 = Jinv_01*x331 + Jinv_11*x410 + Jinv_12*x798
-    x806 = Jinv_01*x801 + Jinv_11*x800 + Jinv_12*x458
-    x807 = Jinv_01*x354 + Jinv_11*x803 + Jinv_12*x437
-    x808 = Jinv_02*x331 + Jinv_12*x410 + Jinv_22*x798
-    del x331, x410, x798
-    x809 = Jinv_02*x801 + Jinv_12*x800 + Jinv_22*x458
-    del x458, x800, x801
-    x810 = Jinv_02*x354 + Jinv_12*x803 + Jinv_22*x437
-    del x354, x437, x803
-    x811 = x466/x473**(1.5)
-    del x466, x473
-    x812 = x463*x811
-    x813 = numpy.select([x475,True], [0.0,-x469*x812], default=numpy.nan)
-    x814 = M_max*x465
-    del x465
-    x815 = x813*x814
-    x816 = numpy.select([x475,True], [0.0,-x472*x812], default=numpy.nan)
-    x817 = x814*x816
-    x818 = x460*x476
-    del x460, x476
-    x819 = x463*x818
-    x820 = numpy.select([x475,True], [0.0,-x464*x812], default=numpy.nan)
-    del x812
-    x821 = x814*x820 + x819
-    x822 = J_12*Omega_1*Rd_0 - Rd_0*x348
-    x823 = J_12*Omega_1*Rd_1 - Rd_1*x348
-    x824 = J_12*Omega_1*Rd_2 - Rd_2*x348
-    x825 = J_01*i_Omega_d_dot_2
-    x826 = -W0_2*x348 + W0_2*x6 + x200 + x825
-    x827 = J_01*i_Omega_d_dot_0
-    x828 = -W0_0*x348 + W0_0*x6 + x827
-    x829 = J_01*i_Omega_d_dot_1
-    x830 = -Omega_2*x29 + W0_1*x6 + x829
-    del x6
-    x831 = J_11*i_Omega_dot_2
-    x832 = J_12*i_Omega_dot_1
-    x833 = Rd_0*i_Omega_d_ddot_0
-    x834 = Rd_1*i_Omega_d_ddot_1
-    x835 = Rd_2*i_Omega_d_ddot_2
-    x836 = J_01*x833 + J_01*x834 + J_01*x835
-    x837 = Omega_1*x364 - Omega_2*x386 + i_Omega_d_dot_0*x822 + i_Omega_d_dot_1*x823 + i_Omega_d_dot_2*x824 + x253*x828 + x274*x826 + x280*x830 - x311*x831 - x312*x832 + x836
-    x838 = C*x811
-    x839 = numpy.select([x475,True], [0.0,-x469*x838], default=numpy.nan)
-    x840 = x814*x839
-    x841 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x842 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x843 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x844 = J_02*i_Omega_d_dot_2
-    x845 = Omega_1*x23 - W0_2*x2 + x844
-    x846 = J_02*i_Omega_d_dot_0
-    x847 = -W0_0*x2 + W0_0*x353 + x846
-    x848 = -x200
-    x849 = J_02*i_Omega_d_dot_1
-    x850 = -W0_1*x2 + W0_1*x353 + x848 + x849
-    del x353
-    x851 = J_12*i_Omega_dot_2
-    x852 = J_22*i_Omega_dot_1
-    x853 = J_02*x833 + J_02*x834 + J_02*x835
-    x854 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x841 + i_Omega_d_dot_1*x842 + i_Omega_d_dot_2*x843 + x253*x847 + x274*x845 + x280*x850 - x311*x851 - x312*x852 + x853
-    x855 = numpy.select([x475,True], [0.0,-x472*x838], default=numpy.nan)
-    x856 = x814*x855
-    x857 = J_01*i_Omega_dot_2
-    x858 = Rd_0*k_Omega
-    x859 = Rd_0*x330
-    x860 = Rd_0*x329
-    x861 = x858 + x859 - x860
-    x862 = Rd_1*k_Omega
-    x863 = Rd_1*x330
-    x864 = Rd_1*x329
-    x865 = x862 + x863 - x864
-    x866 = Rd_2*k_Omega
-    x867 = Rd_2*x330
-    x868 = Rd_2*x329
-    x869 = x866 + x867 - x868
-    x870 = J_02*i_Omega_dot_1
-    x871 = W0_2*k_Omega
-    x872 = Omega_1*x36
-    x873 = W0_2*x329
-    x874 = J_00*i_Omega_d_dot_2 + x871 + x872 - x873
-    x875 = W0_1*k_Omega
-    x876 = W0_1*x330
-    x877 = Omega_2*x35
-    x878 = J_00*i_Omega_d_dot_1 + x875 + x876 - x877
-    x879 = W0_0*k_Omega
-    x880 = Omega_1*x21
-    x881 = Omega_2*x27
-    x882 = J_00*i_Omega_d_dot_0 + x879 + x880 - x881
-    x883 = J_00*x833 + J_00*x834 + J_00*x835 + Omega_1*x210 - Omega_2*x216 + i_Omega_d_dot_0*x861 + i_Omega_d_dot_1*x865 + i_Omega_d_dot_2*x869 + x253*x882 + x274*x874 + x280*x878 - x311*x857 - x312*x870
-    x884 = C*x818
-    x885 = numpy.select([x475,True], [0.0,-x464*x838], default=numpy.nan)
-    del x838
-    x886 = x814*x885 + x884
-    x887 = x315*x821 + x371*x815 + x421*x817 + x837*x840 + x854*x856 + x883*x886
-    x888 = K*x479
-    x889 = x887*x888
-    x890 = Rd_0*x14 - Rd_0*x406
-    x891 = Rd_1*x14 - Rd_1*x406
-    x892 = Rd_2*x14 - Rd_2*x406
-    x893 = J_12*i_Omega_d_dot_2
-    x894 = -Omega_0*x23 + W0_2*x14 + x893
-    x895 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x406 + x200
-    x896 = J_12*i_Omega_d_dot_1
-    x897 = W0_1*x14 - W0_1*x406 + x896
-    x898 = J_02*i_Omega_dot_2
-    x899 = J_22*i_Omega_dot_0
-    x900 = J_12*x833 + J_12*x834 + J_12*x835
-    x901 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x890 + i_Omega_d_dot_1*x891 + i_Omega_d_dot_2*x892 + x253*x895 + x274*x894 + x280*x897 - x311*x899 - x312*x898 + x900
-    x902 = J_12*i_Omega_dot_0
-    x903 = Rd_0*x389
-    x904 = x858 + x860 - x903
-    del x860
-    x905 = Rd_1*x389
-    x906 = x862 + x864 - x905
-    del x864
-    x907 = Rd_2*x389
-    x908 = x866 + x868 - x907
-    del x868
-    x909 = Omega_0*x28
-    x910 = J_11*i_Omega_d_dot_2 + x871 + x873 - x909
-    del x873
-    x911 = Omega_0*x22
-    x912 = J_11*i_Omega_d_dot_1 + x875 + x877 - x911
-    del x877
-    x913 = W0_0*x389
-    x914 = J_11*i_Omega_d_dot_0 + x879 + x881 - x913
-    del x881
-    x915 = J_11*x833 + J_11*x834 + J_11*x835 - Omega_0*x364 + Omega_2*x371 + i_Omega_d_dot_0*x904 + i_Omega_d_dot_1*x906 + i_Omega_d_dot_2*x908 + x253*x914 + x274*x910 + x280*x912 - x311*x902 - x312*x857
-    x916 = Rd_0*x409 - Rd_0*x5
-    x917 = Rd_1*x409 - Rd_1*x5
-    x918 = Rd_2*x409 - Rd_2*x5
-    x919 = W0_2*x409 - W0_2*x5 + x825 + x848
-    del x825, x848
-    x920 = Omega_2*x37 - W0_0*x5 + x827
-    del x827
-    x921 = W0_1*x409 - W0_1*x5 + x829
-    del x829
-    x922 = J_00*i_Omega_dot_2
-    x923 = J_02*i_Omega_dot_0
-    x924 = -Omega_0*x210 + Omega_2*x315 + i_Omega_d_dot_0*x916 + i_Omega_d_dot_1*x917 + i_Omega_d_dot_2*x918 + x253*x920 + x274*x919 + x280*x921 - x311*x923 - x312*x922 + x836
-    del x836
-    x925 = x216*x821 + x386*x815 + x418*x817 + x840*x915 + x856*x901 + x886*x924
-    x926 = x888*x925
-    x927 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x928 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x929 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x930 = -W0_2*x12 + W0_2*x457 + x893
-    del x457, x893
-    x931 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x200
-    x932 = Omega_0*x29 - W0_1*x12 + x896
-    del x896
-    x933 = J_01*i_Omega_dot_1
-    x934 = J_11*i_Omega_dot_0
-    x935 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x927 + i_Omega_d_dot_1*x928 + i_Omega_d_dot_2*x929 + x253*x931 + x274*x930 + x280*x932 - x311*x933 - x312*x934 + x900
-    del x900
-    x936 = x858 - x859 + x903
-    del x858, x859, x903
-    x937 = x862 - x863 + x905
-    del x862, x863, x905
-    x938 = x866 - x867 + x907
-    del x866, x867, x907
-    x939 = J_22*i_Omega_d_dot_2 + x871 - x872 + x909
-    del x871, x872, x909
-    x940 = J_22*i_Omega_d_dot_1 + x875 - x876 + x911
-    del x875, x876, x911
-    x941 = J_22*i_Omega_d_dot_0 + x879 - x880 + x913
-    del x879, x880, x913
-    x942 = J_22*x833 + J_22*x834 + J_22*x835 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x936 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x938 + x253*x941 + x274*x939 + x280*x940 - x311*x870 - x312*x902
-    del x833, x834, x835
-    x943 = J_01*Omega_0*Rd_0 - Rd_0*x454
-    x944 = J_01*Omega_0*Rd_1 - Rd_1*x454
-    x945 = J_01*Omega_0*Rd_2 - Rd_2*x454
-    x946 = W0_2*x0 - W0_2*x454 + x844
-    del x844
-    x947 = -Omega_1*x37 + W0_0*x0 + x846
-    del x846
-    x948 = W0_1*x0 - W0_1*x454 + x200 + x849
-    del x0, x200, x849
-    x949 = J_00*i_Omega_dot_1
-    x950 = J_01*i_Omega_dot_0
-    x951 = Omega_0*x216 - Omega_1*x315 + i_Omega_d_dot_0*x943 + i_Omega_d_dot_1*x944 + i_Omega_d_dot_2*x945 + x253*x947 + x274*x946 + x280*x948 - x311*x949 - x312*x950 + x853
-    del x853
-    x952 = x210*x821 + x364*x815 + x433*x817 + x840*x935 + x856*x942 + x886*x951
-    x953 = x888*x952
-    x954 = J_12*Omega_1*Rd_3 - Rd_3*x348
-    x955 = J_12*Omega_1*Rd_4 - Rd_4*x348
-    x956 = J_12*Omega_1*Rd_5 - Rd_5*x348
-    x957 = Rd_3*i_Omega_d_ddot_0
-    x958 = Rd_4*i_Omega_d_ddot_1
-    x959 = Rd_5*i_Omega_d_ddot_2
-    x960 = J_01*x957 + J_01*x958 + J_01*x959
-    x961 = Omega_1*x367 - Omega_2*x387 + i_Omega_d_dot_0*x954 + i_Omega_d_dot_1*x955 + i_Omega_d_dot_2*x956 + x260*x828 + x286*x826 + x292*x830 - x317*x831 - x318*x832 + x960
-    x962 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x963 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x964 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x965 = J_02*x957 + J_02*x958 + J_02*x959
-    x966 = Omega_1*x434 - Omega_2*x419 + i_Omega_d_dot_0*x962 + i_Omega_d_dot_1*x963 + i_Omega_d_dot_2*x964 + x260*x847 + x286*x845 + x292*x850 - x317*x851 - x318*x852 + x965
-    x967 = Rd_3*k_Omega
-    x968 = Rd_3*x330
-    x969 = Rd_3*x329
-    x970 = x967 + x968 - x969
-    x971 = Rd_4*k_Omega
-    x972 = Rd_4*x330
-    x973 = Rd_4*x329
-    x974 = x971 + x972 - x973
-    x975 = Rd_5*k_Omega
-    x976 = Rd_5*x330
-    x977 = Rd_5*x329
-    x978 = x975 + x976 - x977
-    x979 = J_00*x957 + J_00*x958 + J_00*x959 + Omega_1*x228 - Omega_2*x234 + i_Omega_d_dot_0*x970 + i_Omega_d_dot_1*x974 + i_Omega_d_dot_2*x978 + x260*x882 + x286*x874 + x292*x878 - x317*x857 - x318*x870
-    x980 = x321*x821 + x372*x815 + x422*x817 + x840*x961 + x856*x966 + x886*x979
-    x981 = x888*x980
-    x982 = Rd_3*x14 - Rd_3*x406
-    x983 = Rd_4*x14 - Rd_4*x406
-    x984 = Rd_5*x14 - Rd_5*x406
-    x985 = J_12*x957 + J_12*x958 + J_12*x959
-    x986 = -Omega_0*x434 + Omega_2*x422 + i_Omega_d_dot_0*x982 + i_Omega_d_dot_1*x983 + i_Omega_d_dot_2*x984 + x260*x895 + x286*x894 + x292*x897 - x317*x899 - x318*x898 + x985
-    x987 = Rd_3*x389
-    x988 = x967 + x969 - x987
-    del x969
-    x989 = Rd_4*x389
-    x990 = x971 + x973 - x989
-    del x973
-    x991 = Rd_5*x389
-    x992 = x975 + x977 - x991
-    del x977
-    x993 = J_11*x957 + J_11*x958 + J_11*x959 - Omega_0*x367 + Omega_2*x372 + i_Omega_d_dot_0*x988 + i_Omega_d_dot_1*x990 + i_Omega_d_dot_2*x992 + x260*x914 + x286*x910 + x292*x912 - x317*x902 - x318*x857
-    x994 = Rd_3*x409 - Rd_3*x5
-    x995 = Rd_4*x409 - Rd_4*x5
-    x996 = Rd_5*x409 - Rd_5*x5
-    x997 = -Omega_0*x228 + Omega_2*x321 + i_Omega_d_dot_0*x994 + i_Omega_d_dot_1*x995 + i_Omega_d_dot_2*x996 + x260*x920 + x286*x919 + x292*x921 - x317*x923 - x318*x922 + x960
-    del x960
-    x998 = x234*x821 + x387*x815 + x419*x817 + x840*x993 + x856*x986 + x886*x997
-    x999 = x888*x998
-    x1000 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x1001 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x1002 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x1003 = Omega_0*x387 - Omega_1*x372 + i_Omega_d_dot_0*x1000 + i_Omega_d_dot_1*x1001 + i_Omega_d_dot_2*x1002 + x260*x931 + x286*x930 + x292*x932 - x317*x933 - x318*x934 + x985
-    del x985
-    x1004 = x967 - x968 + x987
-    del x967, x968, x987
-    x1005 = x971 - x972 + x989
-    del x971, x972, x989
-    x1006 = x975 - x976 + x991
-    del x975, x976, x991
-    x1007 = J_22*x957 + J_22*x958 + J_22*x959 + Omega_0*x419 - Omega_1*x422 + i_Omega_d_dot_0*x1004 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1006 + x260*x941 + x286*x939 + x292*x940 - x317*x870 - x318*x902
-    del x957, x958, x959
-    x1008 = J_01*Omega_0*Rd_3 - Rd_3*x454
-    x1009 = J_01*Omega_0*Rd_4 - Rd_4*x454
-    x1010 = J_01*Omega_0*Rd_5 - Rd_5*x454
-    x1011 = Omega_0*x234 - Omega_1*x321 + i_Omega_d_dot_0*x1008 + i_Omega_d_dot_1*x1009 + i_Omega_d_dot_2*x1010 + x260*x947 + x286*x946 + x292*x948 - x317*x949 - x318*x950 + x965
-    del x965
-    x1012 = x1003*x840 + x1007*x856 + x1011*x886 + x228*x821 + x367*x815 + x434*x817
-    x1013 = x1012*x888
-    x1014 = J_12*Omega_1*Rd_6 - Rd_6*x348
-    x1015 = J_12*Omega_1*Rd_7 - Rd_7*x348
-    x1016 = J_12*Omega_1*Rd_8 - Rd_8*x348
-    del x348
-    x1017 = Rd_6*i_Omega_d_ddot_0
-    x1018 = Rd_7*i_Omega_d_ddot_1
-    x1019 = Rd_8*i_Omega_d_ddot_2
-    x1020 = J_01*x1017 + J_01*x1018 + J_01*x1019
-    x1021 = Omega_1*x370 - Omega_2*x388 + i_Omega_d_dot_0*x1014 + i_Omega_d_dot_1*x1015 + i_Omega_d_dot_2*x1016 + x1020 + x267*x828 + x298*x826 + x304*x830 - x323*x831 - x324*x832
-    del x831
-    x1022 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x1023 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x1024 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
     del x2
-    x1025 = J_02*x1017 + J_02*x1018 + J_02*x1019
-    x1026 = Omega_1*x435 - Omega_2*x420 + i_Omega_d_dot_0*x1022 + i_Omega_d_dot_1*x1023 + i_Omega_d_dot_2*x1024 + x1025 + x267*x847 + x298*x845 + x304*x850 - x323*x851 - x324*x852
-    del x852
-    x1027 = Rd_6*k_Omega
-    x1028 = Rd_6*x330
-    x1029 = Rd_6*x329
-    x1030 = x1027 + x1028 - x1029
-    x1031 = Rd_7*k_Omega
-    x1032 = Rd_7*x330
-    x1033 = Rd_7*x329
-    x1034 = x1031 + x1032 - x1033
-    x1035 = Rd_8*k_Omega
-    x1036 = Rd_8*x330
-    del x330
-    x1037 = Rd_8*x329
-    del x329
-    x1038 = x1035 + x1036 - x1037
-    x1039 = J_00*x1017 + J_00*x1018 + J_00*x1019 + Omega_1*x246 - Omega_2*x252 + i_Omega_d_dot_0*x1030 + i_Omega_d_dot_1*x1034 + i_Omega_d_dot_2*x1038 + x267*x882 + x298*x874 + x304*x878 - x323*x857 - x324*x870
-    x1040 = x1021*x840 + x1026*x856 + x1039*x886 + x327*x821 + x373*x815 + x423*x817
-    x1041 = x1040*x888
-    x1042 = Rd_6*x14 - Rd_6*x406
-    x1043 = Rd_7*x14 - Rd_7*x406
-    x1044 = Rd_8*x14 - Rd_8*x406
-    del x14, x406
-    x1045 = J_12*x1017 + J_12*x1018 + J_12*x1019
-    x1046 = -Omega_0*x435 + Omega_2*x423 + i_Omega_d_dot_0*x1042 + i_Omega_d_dot_1*x1043 + i_Omega_d_dot_2*x1044 + x1045 + x267*x895 + x298*x894 + x304*x897 - x323*x899 - x324*x898
-    del x899
-    x1047 = Rd_6*x389
-    x1048 = x1027 + x1029 - x1047
-    del x1029
-    x1049 = Rd_7*x389
-    x1050 = x1031 + x1033 - x1049
-    del x1033
-    x1051 = Rd_8*x389
-    del x389
-    x1052 = x1035 + x1037 - x1051
-    del x1037
-    x1053 = J_11*x1017 + J_11*x1018 + J_11*x1019 - Omega_0*x370 + Omega_2*x373 + i_Omega_d_dot_0*x1048 + i_Omega_d_dot_1*x1050 + i_Omega_d_dot_2*x1052 + x267*x914 + x298*x910 + x304*x912 - x323*x902 - x324*x857
-    x1054 = Rd_6*x409 - Rd_6*x5
-    x1055 = Rd_7*x409 - Rd_7*x5
-    x1056 = Rd_8*x409 - Rd_8*x5
-    del x5, x409
-    x1057 = -Omega_0*x246 + Omega_2*x327 + i_Omega_d_dot_0*x1054 + i_Omega_d_dot_1*x1055 + i_Omega_d_dot_2*x1056 + x1020 + x267*x920 + x298*x919 + x304*x921 - x323*x923 - x324*x922
-    del x922, x1020
-    x1058 = x1046*x856 + x1053*x840 + x1057*x886 + x252*x821 + x388*x815 + x420*x817
-    x1059 = x1058*x888
-    x1060 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x1061 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x1062 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x1063 = Omega_0*x388 - Omega_1*x373 + i_Omega_d_dot_0*x1060 + i_Omega_d_dot_1*x1061 + i_Omega_d_dot_2*x1062 + x1045 + x267*x931 + x298*x930 + x304*x932 - x323*x933 - x324*x934
-    del x934, x1045
-    x1064 = x1027 - x1028 + x1047
-    del x1027, x1028, x1047
-    x1065 = x1031 - x1032 + x1049
-    del x1031, x1032, x1049
-    x1066 = x1035 - x1036 + x1051
-    del x1035, x1036, x1051
-    x1067 = J_22*x1017 + J_22*x1018 + J_22*x1019 + Omega_0*x420 - Omega_1*x423 + i_Omega_d_dot_0*x1064 + i_Omega_d_dot_1*x1065 + i_Omega_d_dot_2*x1066 + x267*x941 + x298*x939 + x304*x940 - x323*x870 - x324*x902
-    del x1017, x1018, x1019
-    x1068 = J_01*Omega_0*Rd_6 - Rd_6*x454
-    x1069 = J_01*Omega_0*Rd_7 - Rd_7*x454
-    x1070 = J_01*Omega_0*Rd_8 - Rd_8*x454
-    del x454
-    x1071 = Omega_0*x252 - Omega_1*x327 + i_Omega_d_dot_0*x1068 + i_Omega_d_dot_1*x1069 + i_Omega_d_dot_2*x1070 + x1025 + x267*x947 + x298*x946 + x304*x948 - x323*x949 - x324*x950
-    del x949, x1025
-    x1072 = x1063*x840 + x1067*x856 + x1071*x886 + x246*x821 + x370*x815 + x435*x817
-    x1073 = x1072*x888
-    x1074 = -J_00 + J_11
-    x1075 = -R_1*x23 + R_2*x28
-    x1076 = J_22*W0_1
-    x1077 = -R_1*x1076 + R_2*x22
-    x1078 = J_12*R_2
-    x1079 = J_22*W0_0
-    x1080 = -R_1*x1079 + W0_0*x1078
-    x1081 = -R_4*x23 + R_5*x28
-    x1082 = -R_4*x1076 + R_5*x22
-    x1083 = J_12*R_5
-    x1084 = -R_4*x1079 + W0_0*x1083
-    x1085 = -R_7*x23 + R_8*x28
-    x1086 = -R_7*x1076 + R_8*x22
-    x1087 = J_12*R_8
-    x1088 = -R_7*x1079 + W0_0*x1087
-    del x1079
-    x1089 = x211*x311
-    x1090 = x229*x317
-    x1091 = x247*x323
-    x1092 = x199*x312
-    x1093 = x218*x318
-    x1094 = x236*x324
-    x1095 = -J_22*x148 - x356
-    del x356
-    x1096 = -J_22*x154 - x358
-    del x358
-    x1097 = -J_22*x160 - x360
-    del x360
-    x1098 = -J_12*x1092 - J_12*x1093 - J_12*x1094 - J_22*x1089 - J_22*x1090 - J_22*x1091 - R_1*x433 + R_2*x418 - R_4*x434 + R_5*x419 - R_7*x435 + R_8*x420 + i_Omega_d_dot_0*x1095 + i_Omega_d_dot_1*x1096 + i_Omega_d_dot_2*x1097 + i_Omega_dot_1*x1074 + x1075*x274 + x1077*x280 + x1080*x253 + x1081*x286 + x1082*x292 + x1084*x260 + x1085*x298 + x1086*x304 + x1088*x267 + x438*x808 + x456*x799 + x459*x805 + x851 + 2.0*x950
-    x1099 = -J_22
-    x1100 = J_00 + x1099
-    x1101 = J_11*W0_2
-    x1102 = -R_1*x28 + R_2*x1101
-    x1103 = -R_1*x22 + R_2*x29
-    x1104 = J_11*W0_0
-    x1105 = J_12*R_1
-    x1106 = R_2*x1104 - W0_0*x1105
-    x1107 = -R_4*x28 + R_5*x1101
-    x1108 = -R_4*x22 + R_5*x29
-    x1109 = J_12*R_4
-    x1110 = R_5*x1104 - W0_0*x1109
-    x1111 = -R_7*x28 + R_8*x1101
-    x1112 = -R_7*x22 + R_8*x29
-    x1113 = J_12*R_7
-    x1114 = R_8*x1104 - W0_0*x1113
-    x1115 = -J_11*x186 - J_12*x148
-    x1116 = -J_11*x191 - J_12*x154
-    x1117 = -J_11*x196 - J_12*x160
-    x1118 = -J_11*x1092 - J_11*x1093 - J_11*x1094 - J_12*x1089 - J_12*x1090 - J_12*x1091 - R_1*x364 + R_2*x386 - R_4*x367 + R_5*x387 - R_7*x370 + R_8*x388 + i_Omega_d_dot_0*x1115 + i_Omega_d_dot_1*x1116 + i_Omega_d_dot_2*x1117 + i_Omega_dot_2*x1100 + x1102*x274 + x1103*x280 + x1106*x253 + x1107*x286 + x1108*x292 + x1110*x260 + x1111*x298 + x1112*x304 + x1114*x267 + x390*x805 + x408*x808 + x411*x799 - x832 - 2.0*x923
-    x1119 = R_2*x52
-    x1120 = R_1*x36
-    x1121 = x1119 - x1120
-    x1122 = R_2*x35
-    x1123 = R_1*x54
-    x1124 = x1122 - x1123
-    x1125 = R_2*x27
-    x1126 = R_1*x21
-    x1127 = x1125 - x1126
-    x1128 = R_5*x52
-    x1129 = R_4*x36
-    x1130 = x1128 - x1129
-    x1131 = R_5*x35
-    x1132 = R_4*x54
-    x1133 = x1131 - x1132
-    x1134 = R_5*x27
-    x1135 = R_4*x21
-    x1136 = x1134 - x1135
-    x1137 = R_8*x52
-    x1138 = R_7*x36
-    x1139 = x1137 - x1138
-    x1140 = R_8*x35
-    x1141 = R_7*x54
-    x1142 = x1140 - x1141
-    x1143 = R_8*x27
-    x1144 = R_7*x21
-    x1145 = x1143 - x1144
-    x1146 = -J_01*x186 - J_02*x148
-    del x148, x186
-    x1147 = -J_01*x191 - J_02*x154
-    del x154, x191
-    x1148 = -J_01*x196 - J_02*x160
-    del x160, x196
-    x1149 = -J_01*x1092 - J_01*x1093 - J_01*x1094 - J_02*x1089 - J_02*x1090 - J_02*x1091 - R_1*x210 + R_2*x216 - R_4*x228 + R_5*x234 - R_7*x246 + R_8*x252 + i_Omega_d_dot_0*x1146 + i_Omega_d_dot_1*x1147 + i_Omega_d_dot_2*x1148 + x1121*x274 + x1124*x280 + x1127*x253 + x1130*x286 + x1133*x292 + x1136*x260 + x1139*x298 + x1142*x304 + x1145*x267 + x332*x799 + x351*x805 + x355*x808 - x857 + x870
-    del x1089, x1090, x1091, x1092, x1093, x1094
-    x1150 = x1098*x856 + x1118*x840 + x1149*x886 + x332*x821 + x411*x815 + x456*x817
-    x1151 = x1150*x888
-    x1152 = -R_0*x28
-    x1153 = -x1119 - x1152
-    del x1119
-    x1154 = -R_0*x22
-    x1155 = -x1122 - x1154
-    del x1122
-    x1156 = -R_0*x68
-    x1157 = -x1125 - x1156
-    del x1125
-    x1158 = -R_3*x28
-    x1159 = -x1128 - x1158
-    del x1128
-    x1160 = -R_3*x22
-    x1161 = -x1131 - x1160
-    del x1131
-    x1162 = -R_3*x68
-    x1163 = -x1134 - x1162
-    del x1134
-    x1164 = -R_6*x28
-    x1165 = -x1137 - x1164
-    del x1137
-    x1166 = -R_6*x22
-    x1167 = -x1140 - x1166
-    del x1140
-    x1168 = -R_6*x68
-    x1169 = -x1143 - x1168
-    del x1143
-    x1170 = x199*x311
-    x1171 = x218*x317
-    x1172 = x236*x323
-    x1173 = x310*x312
-    x1174 = x316*x318
-    x1175 = x322*x324
-    x1176 = -J_01*x144 - J_12*x183
-    x1177 = -J_01*x153 - J_12*x188
-    x1178 = -J_01*x156 - J_12*x193
-    x1179 = -J_01*x1170 - J_01*x1171 - J_01*x1172 - J_12*x1173 - J_12*x1174 - J_12*x1175 + R_0*x364 - R_2*x371 + R_3*x367 - R_5*x372 + R_6*x370 - R_8*x373 + i_Omega_d_dot_0*x1176 + i_Omega_d_dot_1*x1177 + i_Omega_d_dot_2*x1178 + x1153*x274 + x1155*x280 + x1157*x253 + x1159*x286 + x1161*x292 + x1163*x260 + x1165*x298 + x1167*x304 + x1169*x267 + x390*x806 + x408*x809 + x411*x802 + x857 - x902
-    del x857
-    x1180 = J_22*R_0*W0_2 - R_2*x36
-    x1181 = J_02*R_2
-    x1182 = J_22*R_0*W0_1 - W0_1*x1181
-    x1183 = J_22*R_0*W0_0 - R_2*x21
-    x1184 = J_22*R_3*W0_2 - R_5*x36
-    x1185 = J_02*R_5
-    x1186 = J_22*R_3*W0_1 - W0_1*x1185
-    x1187 = J_22*R_3*W0_0 - R_5*x21
-    x1188 = J_22*R_6*W0_2 - R_8*x36
-    x1189 = J_02*R_8
-    x1190 = J_22*R_6*W0_1 - W0_1*x1189
-    x1191 = J_22*R_6*W0_0 - R_8*x21
-    x1192 = -J_02*x144 - J_22*x183
-    del x183
-    x1193 = -J_02*x153 - J_22*x188
-    del x188
-    x1194 = -J_02*x156 - J_22*x193
-    del x193
-    x1195 = -J_02*x1170 - J_02*x1171 - J_02*x1172 - J_22*x1173 - J_22*x1174 - J_22*x1175 + R_0*x433 - R_2*x421 + R_3*x434 - R_5*x422 + R_6*x435 - R_8*x423 + i_Omega_d_dot_0*x1192 + i_Omega_d_dot_1*x1193 + i_Omega_d_dot_2*x1194 + i_Omega_dot_0*x1074 + x1180*x274 + x1182*x280 + x1183*x253 + x1184*x286 + x1186*x292 + x1187*x260 + x1188*x298 + x1190*x304 + x1191*x267 + x438*x809 + x456*x802 + x459*x806 - x898 - 2.0*x933
-    del x1074
-    x1196 = -J_11 - x1099
-    del x1099
-    x1197 = J_00*W0_2
-    x1198 = J_02*R_0*W0_2 - R_2*x1197
-    x1199 = J_00*W0_1
-    x1200 = J_02*R_0*W0_1 - R_2*x1199
-    x1201 = J_02*R_0*W0_0 - R_2*x37
-    x1202 = J_02*R_3*W0_2 - R_5*x1197
-    x1203 = J_02*R_3*W0_1 - R_5*x1199
-    x1204 = J_02*R_3*W0_0 - R_5*x37
-    x1205 = J_02*R_6*W0_2 - R_8*x1197
-    x1206 = J_02*R_6*W0_1 - R_8*x1199
-    x1207 = J_02*R_6*W0_0 - R_8*x37
-    x1208 = -J_00*x144 - x412
-    del x144, x412
-    x1209 = -J_00*x153 - x414
-    del x153, x414
-    x1210 = -J_00*x156 - x416
-    del x156, x416
-    x1211 = -J_00*x1170 - J_00*x1171 - J_00*x1172 - J_02*x1173 - J_02*x1174 - J_02*x1175 + R_0*x210 - R_2*x315 + R_3*x228 - R_5*x321 + R_6*x246 - R_8*x327 + i_Omega_d_dot_0*x1208 + i_Omega_d_dot_1*x1209 + i_Omega_d_dot_2*x1210 + i_Omega_dot_2*x1196 + x1198*x274 + x1200*x280 + x1201*x253 + x1202*x286 + x1203*x292 + x1204*x260 + x1205*x298 + x1206*x304 + x1207*x267 + x332*x802 + x351*x806 + x355*x809 + 2.0*x832 + x923
-    del x832, x923, x1170, x1171, x1172, x1173, x1174, x1175
-    x1212 = x1179*x840 + x1195*x856 + x1211*x886 + x351*x821 + x390*x815 + x459*x817
-    x1213 = x1212*x888
-    x1214 = x1120 + x1152
-    del x1120, x1152
-    x1215 = x1123 + x1154
-    del x1123, x1154
-    x1216 = x1126 + x1156
-    del x1126, x1156
-    x1217 = x1129 + x1158
-    del x1129, x1158
-    x1218 = x1132 + x1160
-    del x1132, x1160
-    x1219 = x1135 + x1162
-    del x1135, x1162
-    x1220 = x1138 + x1164
-    del x1138, x1164
-    x1221 = x1141 + x1166
-    del x1141, x1166
-    x1222 = x1144 + x1168
-    del x1144, x1168
-    x1223 = x310*x311
-    del x311
-    x1224 = x316*x317
-    del x317
-    x1225 = x322*x323
-    del x323
-    x1226 = x211*x312
-    del x312
-    x1227 = x229*x318
-    del x318
-    x1228 = x247*x324
-    del x324
-    x1229 = -J_02*x184 - J_12*x135
-    x1230 = -J_02*x189 - J_12*x139
-    x1231 = -J_02*x194 - J_12*x143
-    x1232 = -J_02*x1226 - J_02*x1227 - J_02*x1228 - J_12*x1223 - J_12*x1224 - J_12*x1225 - R_0*x418 + R_1*x421 - R_3*x419 + R_4*x422 - R_6*x420 + R_7*x423 + i_Omega_d_dot_0*x1229 + i_Omega_d_dot_1*x1230 + i_Omega_d_dot_2*x1231 + x1214*x274 + x1215*x280 + x1216*x253 + x1217*x286 + x1218*x292 + x1219*x260 + x1220*x298 + x1221*x304 + x1222*x267 + x438*x810 + x456*x804 + x459*x807 - x870 + x902
-    del x870, x902
-    x1233 = J_01*R_1
-    x1234 = -R_0*x1101 + W0_2*x1233
-    x1235 = -R_0*x29 + R_1*x35
-    x1236 = -R_0*x1104 + R_1*x27
-    x1237 = J_01*R_4
-    x1238 = -R_3*x1101 + W0_2*x1237
-    x1239 = -R_3*x29 + R_4*x35
-    x1240 = -R_3*x1104 + R_4*x27
-    x1241 = J_01*R_7
-    x1242 = -R_6*x1101 + W0_2*x1241
-    x1243 = -R_6*x29 + R_7*x35
-    x1244 = -R_6*x1104 + R_7*x27
-    x1245 = -J_11*x135 - x185
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x155, x156, x157
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    x210 = numpy.sqrt(x209)
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210
+    x213 = x196*x205
+    x214 = x196*x208
+    x215 = -Omega_1*R_2 + Omega_2*R_1
+    x216 = Omega_0*R_2 - Omega_2*R_0
+    x217 = -Omega_0*R_1 + Omega_1*R_0
+    x218 = -Omega_1*R_5 + Omega_2*R_4
+    x219 = Omega_0*R_5 - Omega_2*R_3
+    x220 = -Omega_0*R_4 + Omega_1*R_3
+    x221 = -Omega_1*R_8 + Omega_2*R_7
+    x222 = Omega_0*R_8 - Omega_2*R_6
+    x223 = -Omega_0*R_7 + Omega_1*R_6
+    x224 = (1.0/(C))
+    i_M_0 = x201*x212
+    x225 = K*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x227 = K*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    x229 = K*i_M_2 + x206
+    del x206
+    x231 = Jinv_02*tau_0
+    x232 = Jinv_12*tau_1
+    x233 = Jinv_22*tau_2
+    x234 = x231 + x232 + x233
+    x235 = Jinv_01*tau_0
+    x236 = Jinv_11*tau_1
+    x237 = Jinv_12*tau_2
+    x238 = x235 + x236 + x237
+    x239 = Jinv_00*tau_0
+    x240 = Jinv_01*tau_1
+    x241 = Jinv_02*tau_2
+    x242 = x239 + x240 + x241
+    x243 = J_02*x242
+    x244 = J_12*x238
+    x245 = J_22*x234
+    x246 = x244 + x245
+    x247 = x243 + x246
+    x248 = J_01*x242
+    x249 = J_11*x238
+    x250 = J_12*x234
+    x251 = x249 + x250
+    x252 = x248 + x251
+    x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9
+    x254 = J_01*x238
+    x255 = J_00*x242
+    x256 = J_02*x234
+    x257 = x255 + x256
+    x258 = x254 + x257
+    x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9
+    del x247
+    x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4
+    del x252, x258
+    x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (0.5)*Omega_1*x234 - 0.5*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66
+    x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 0.5*Omega_0*x234 + (0.5)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62
+    x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (0.5)*Omega_0*x238 - 0.5*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66
+    del x225, x227, x229, x253, x259, x260
+    x264 = J_00*x261 + J_01*x262 + J_02*x263
+    x265 = J_01*x261 + J_11*x262 + J_12*x263
+    x266 = J_02*x261 + J_12*x262 + J_22*x263
+    x268 = J_00*i_M_0
+    x269 = J_01*i_M_1
+    x270 = J_02*i_M_2
+    x271 = J_01*i_M_0
+    x272 = J_11*i_M_1
+    x273 = J_12*i_M_2
+    x274 = J_02*i_M_0
+    del i_M_0
+    x275 = J_12*i_M_1
+    del i_M_1
+    x276 = J_22*i_M_2
+    del i_M_2
+    x278 = Rd_1*W0_2 - Rd_2*W0_1
+    x279 = -Rd_0*W0_2 + Rd_2*W0_0
+    x280 = Rd_0*W0_1 - Rd_1*W0_0
+    x281 = Rd_4*W0_2 - Rd_5*W0_1
+    x282 = -Rd_3*W0_2 + Rd_5*W0_0
+    x283 = Rd_3*W0_1 - Rd_4*W0_0
+    x284 = Rd_7*W0_2 - Rd_8*W0_1
+    x285 = -Rd_6*W0_2 + Rd_8*W0_0
+    x286 = Rd_6*W0_1 - Rd_7*W0_0
+    x287 = (0.5)*W0_2
+    x288 = (0.5)*W0_1
+    x289 = W2_2*x288
+    x290 = J_02*W2_0
+    x291 = J_12*W2_1
+    x292 = J_22*W2_2
+    x293 = x291 + x292
+    x294 = x290 + x293
+    x295 = W2_1*x25
+    x296 = J_01*W2_0
+    x297 = J_12*W2_2
+    x298 = J_11*W2_1
+    x299 = x297 + x298
+    x300 = x296 + x299
+    x301 = W2_2*x31
+    x302 = -W0_1*x294 + W0_2*x300 - x295 + x301
+    x303 = W2_0*x25
+    x304 = J_01*W2_1
+    x305 = J_02*W2_2
+    x306 = J_00*W2_0
+    x307 = x305 + x306
+    x308 = x304 + x307
+    x309 = W2_2*x39
+    x310 = W0_0*x294 - W0_2*x308 + x303 - x309
+    x311 = W2_0*x31
+    x312 = W2_1*x39
+    x313 = -W0_0*x300 + W0_1*x308 - x311 + x312
+    x314 = x302*x57 + x310*x62 + x313*x66
+    x316 = (0.5)*W0_0
+    x317 = W2_0*x287
+    x318 = x116*x310 + x117*x313 + x302*x62
+    x320 = W2_1*x316
+    x321 = x117*x310 + x126*x313 + x302*x66
+    x323 = W0_2*W3_1
+    x324 = W0_1*W3_2
+    x325 = (0.5)*x324
+    x326 = J_02*W3_0
+    x327 = J_12*W3_1
+    x328 = J_22*W3_2
+    x329 = x327 + x328
+    x330 = x326 + x329
+    x331 = W3_1*x25
+    x332 = J_01*W3_0
+    x333 = J_12*W3_2
+    x334 = J_11*W3_1
+    x335 = x333 + x334
+    x336 = x332 + x335
+    x337 = -W3_2*x31
+    x338 = -W0_1*x330 + W0_2*x336 - x331 - x337
+    x339 = W3_0*x25
+    x340 = J_01*W3_1
+    x341 = J_02*W3_2
+    x342 = J_00*W3_0
+    x343 = x341 + x342
+    x344 = x340 + x343
+    x345 = W3_2*x39
+    x346 = W0_0*x330 - W0_2*x344 + x339 - x345
+    x347 = W3_0*x31
+    x348 = -W3_1*x39
+    x349 = -W0_0*x336 + W0_1*x344 - x347 - x348
+    x350 = x338*x57 + x346*x62 + x349*x66
+    x352 = W0_0*W3_2
+    x353 = W0_2*W3_0
+    x354 = (0.5)*x353
+    x355 = x116*x346 + x117*x349 + x338*x62
+    x357 = W0_1*W3_0
+    x358 = W0_0*W3_1
+    x359 = (0.5)*x358
+    x360 = x117*x346 + x126*x349 + x338*x66
+    x362 = (eps2*eps2)
+    x363 = (eps1*eps1)
+    x364 = -x357 + x358
+    x365 = W1_0*W2_1
+    x366 = W1_1*W2_0
+    x367 = x365 - x366
+    x368 = W0_2*W3_0 - x352
+    x369 = W1_0*W2_2
+    x370 = W1_2*W2_0 - x369
+    x371 = J_02*W4_0
+    x372 = J_12*W4_1
+    x373 = J_22*W4_2
+    x374 = x372 + x373
+    x376 = J_01*W4_0
+    x377 = J_11*W4_1
+    x378 = J_12*W4_2
+    x379 = x377 + x378
+    x382 = J_01*W4_1
+    x383 = J_00*W4_0
+    x384 = J_02*W4_2
+    x385 = x383 + x384
+    x389 = -x50
+    del x50
+    x390 = (0.5)*W3_1
+    x391 = -x48
+    del x48
+    x392 = (0.5)*W3_2
+    x393 = -x323 + x324
+    x394 = J_02*x393
+    x395 = J_12*x368
+    x396 = J_22*x364
+    x397 = x395 + x396
+    x399 = J_01*x393
+    x400 = J_11*x368
+    x401 = J_12*x364
+    x402 = x400 + x401
+    x405 = W1_1*W2_2
+    x406 = W1_2*W2_1
+    x407 = x405 - x406
+    x408 = J_02*x407
+    x409 = J_12*x370
+    x410 = J_22*x367
+    x411 = x409 + x410
+    x413 = J_01*x407
+    x414 = J_11*x370
+    x415 = J_12*x367
+    x416 = x414 + x415
+    x419 = J_01*x368
+    x420 = J_00*x393
+    x421 = J_02*x364
+    x422 = x420 + x421
+    x425 = J_01*x370
+    x426 = J_00*x407
+    x427 = J_02*x367
+    x428 = x426 + x427
+    x433 = (0.5)*W0_1*W3_0 - x359 - x360
+    del x359, x360
+    x434 = (0.5)*W0_0*W3_2 - x354 - x355
+    del x354, x355
+    x435 = (0.5)*W0_1*W2_0 - x320 - x321
+    del x320, x321
+    x436 = (0.5)*W1_1
+    x437 = (0.5)*W0_0*W2_2 - x317 - x318
+    del x317, x318
+    x438 = (0.5)*W1_2
+    x439 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x440 = (0.5)*W2_1
+    x441 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x442 = (0.5)*W2_2
+    x443 = -x46
+    del x46
+    x444 = J_02*x443
+    x445 = J_12*x391
+    x446 = J_22*x389
+    x447 = x445 + x446
+    x449 = J_01*x443
+    x450 = J_11*x391
+    x451 = J_12*x389
+    x452 = x450 + x451
+    x455 = J_01*x391
+    x456 = J_00*x443
+    x457 = J_02*x389
+    x458 = x456 + x457
+    x462 = (0.5)*W0_2*W3_1 - x325 - x350
+    del x325, x350
+    x463 = J_02*x462
+    x464 = J_12*x434
+    x465 = J_22*x433
+    x466 = x464 + x465
+    x468 = J_01*x462
+    x469 = J_11*x434
+    x470 = J_12*x433
+    x471 = x469 + x470
+    x474 = (0.5)*W0_2*W2_1 - x289 - x314
+    del x289, x314
+    x475 = J_02*x474
+    x476 = J_12*x437
+    x477 = J_22*x435
+    x478 = x476 + x477
+    x480 = J_01*x474
+    x481 = J_11*x437
+    x482 = J_12*x435
+    x483 = x481 + x482
+    x486 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x487 = J_02*x486
+    x488 = J_12*x441
+    x489 = J_22*x439
+    x490 = x488 + x489
+    x492 = J_01*x486
+    x493 = J_11*x441
+    x494 = J_12*x439
+    x495 = x493 + x494
+    x498 = J_01*x434
+    x499 = J_00*x462
+    x500 = J_02*x433
+    x501 = x499 + x500
+    x504 = J_01*x437
+    x505 = J_00*x474
+    x506 = J_02*x435
+    x507 = x505 + x506
+    x510 = J_01*x441
+    x511 = J_00*x486
+    x512 = J_02*x439
+    x513 = x511 + x512
+    x519 = -x130 + x131
+    x520 = W0_2*W1_0 - x121
+    x521 = -x85 + x86
+    x522 = J_02*x521
+    x523 = J_12*x520
+    x524 = J_22*x519
+    x525 = x523 + x524
+    x527 = J_01*x521
+    x528 = J_11*x520
+    x529 = J_12*x519
+    x530 = x528 + x529
+    x533 = J_01*x520
+    x534 = J_00*x521
+    x535 = J_02*x519
+    x536 = x534 + x535
+    x547 = (0.5)*W3_0
+    x548 = (0.5)*W1_0
+    x549 = (0.5)*W2_0
+    x555 = -x189
+    del x189
+    x556 = Jinv_00*x153 + Jinv_01*x179 + Jinv_02*x555
+    x557 = -x185
     del x185
-    x1246 = -J_11*x139 - x190
-    del x190
-    x1247 = -J_11*x143 - x195
-    del x195
-    x1248 = -J_01*x1226 - J_01*x1227 - J_01*x1228 - J_11*x1223 - J_11*x1224 - J_11*x1225 - R_0*x386 + R_1*x371 - R_3*x387 + R_4*x372 - R_6*x388 + R_7*x373 + i_Omega_d_dot_0*x1245 + i_Omega_d_dot_1*x1246 + i_Omega_d_dot_2*x1247 + i_Omega_dot_0*x1100 + x1234*x274 + x1235*x280 + x1236*x253 + x1238*x286 + x1239*x292 + x1240*x260 + x1242*x298 + x1243*x304 + x1244*x267 + x390*x807 + x408*x810 + x411*x804 + 2.0*x898 + x933
-    del x898, x933, x1100
-    x1249 = J_01*R_0
-    x1250 = R_1*x1197 - W0_2*x1249
-    x1251 = -R_0*x35 + R_1*x1199
-    x1252 = -R_0*x27 + R_1*x37
-    x1253 = J_01*R_3
-    x1254 = R_4*x1197 - W0_2*x1253
-    x1255 = -R_3*x35 + R_4*x1199
-    x1256 = -R_3*x27 + R_4*x37
-    x1257 = J_01*R_6
-    x1258 = R_7*x1197 - W0_2*x1257
-    x1259 = -R_6*x35 + R_7*x1199
-    x1260 = -R_6*x27 + R_7*x37
-    x1261 = -J_00*x184 - J_01*x135
-    del x135, x184
-    x1262 = -J_00*x189 - J_01*x139
-    del x139, x189
-    x1263 = -J_00*x194 - J_01*x143
-    del x143, x194
-    x1264 = -J_00*x1226 - J_00*x1227 - J_00*x1228 - J_01*x1223 - J_01*x1224 - J_01*x1225 - R_0*x216 + R_1*x315 - R_3*x234 + R_4*x321 - R_6*x252 + R_7*x327 + i_Omega_d_dot_0*x1261 + i_Omega_d_dot_1*x1262 + i_Omega_d_dot_2*x1263 + i_Omega_dot_1*x1196 + x1250*x274 + x1251*x280 + x1252*x253 + x1254*x286 + x1255*x292 + x1256*x260 + x1258*x298 + x1259*x304 + x1260*x267 + x332*x804 + x351*x807 + x355*x810 - 2.0*x851 - x950
-    del x851, x950, x1196, x1223, x1224, x1225, x1226, x1227, x1228
-    x1265 = x1232*x856 + x1248*x840 + x1264*x886 + x355*x821 + x408*x815 + x438*x817
-    x1266 = x1265*x888
-    x1267 = -x479
-    x1268 = x818*(1.0 - x463)
-    del x818
-    x1269 = (0.5)*x811*(2.0 - 2.0*x463)
-    del x463, x811
-    x1270 = numpy.select([x475,True], [0.0,-x1269*x464], default=numpy.nan)
-    del x464
-    x1271 = Jinv_00*x456 + Jinv_01*x459 + Jinv_02*x438
-    x1272 = Jinv_00*x411 + Jinv_01*x390 + Jinv_02*x408
-    x1273 = Jinv_00*x332 + Jinv_01*x351 + Jinv_02*x355
-    x1274 = x1268 + x1270*x814 + x1271*x856 + x1272*x840 + x1273*x886
-    x1275 = x1267 + x1274*x888
-    x1276 = numpy.select([x475,True], [0.0,-x1269*x469], default=numpy.nan)
-    del x469
-    x1277 = Jinv_01*x456 + Jinv_11*x459 + Jinv_12*x438
-    x1278 = Jinv_01*x411 + Jinv_11*x390 + Jinv_12*x408
-    x1279 = Jinv_01*x332 + Jinv_11*x351 + Jinv_12*x355
-    x1280 = x1276*x814 + x1277*x856 + x1278*x840 + x1279*x886
-    x1281 = x1280*x888
-    x1282 = numpy.select([x475,True], [0.0,-x1269*x472], default=numpy.nan)
-    del x472, x475, x1269
-    x1283 = Jinv_02*x456 + Jinv_12*x459 + Jinv_22*x438
-    x1284 = Jinv_02*x411 + Jinv_12*x390 + Jinv_22*x408
-    x1285 = Jinv_02*x332 + Jinv_12*x351 + Jinv_22*x355
-    x1286 = x1282*x814 + x1283*x856 + x1284*x840 + x1285*x886
-    del x814
-    x1287 = x1286*x888
-    x1288 = J_02*R_0 + J_22*R_2 + x1105
-    del x1105
-    x1289 = -J_02*x254 - J_12*x256 - J_22*x198 + R_2*k_Omega
-    x1290 = W0_1*x424 - W0_2*x427 + i_Omega_d_ddot_0*x1288 + i_Omega_d_dot_0*x1289 + i_Omega_dot_0*x1080 + i_Omega_dot_1*x1183 + i_Omega_dot_2*x1216 + x199*x941 + x211*x895 + x310*x847
-    del x1080, x1183, x1216
-    x1291 = J_11*R_1 + x1078 + x1249
-    del x1078, x1249
-    x1292 = -J_01*x254 - J_11*x256 - J_12*x198 + R_1*k_Omega
-    x1293 = W0_1*x378 - W0_2*x374 + i_Omega_d_ddot_0*x1291 + i_Omega_d_dot_0*x1292 + i_Omega_dot_0*x1106 + i_Omega_dot_1*x1157 + i_Omega_dot_2*x1236 + x199*x931 + x211*x914 + x310*x828
-    del x1106, x1157, x1236
-    x1294 = J_00*R_0 + x1181 + x1233
-    del x1181, x1233
-    x1295 = -J_00*x254 - J_01*x256 - J_02*x198 + R_0*k_Omega
-    del x198, x254, x256
-    x1296 = W0_1*x279 - W0_2*x285 + i_Omega_d_ddot_0*x1294 + i_Omega_d_dot_0*x1295 + i_Omega_dot_0*x1127 + i_Omega_dot_1*x1201 + i_Omega_dot_2*x1252 + x199*x947 + x211*x920 + x310*x882
-    del x1127, x1201, x1252
-    x1297 = x1290*x856 + x1293*x840 + x1296*x886 + x259*x821 + x379*x815 + x428*x817
-    x1298 = x1297*x888
-    x1299 = -W0_0*x424 + W0_2*x428 + i_Omega_d_ddot_1*x1288 + i_Omega_d_dot_1*x1289 + i_Omega_dot_0*x1077 + i_Omega_dot_1*x1182 + i_Omega_dot_2*x1215 + x199*x940 + x211*x897 + x310*x850
-    del x1077, x1182, x1215
-    x1300 = -W0_0*x378 + W0_2*x379 + i_Omega_d_ddot_1*x1291 + i_Omega_d_dot_1*x1292 + i_Omega_dot_0*x1103 + i_Omega_dot_1*x1155 + i_Omega_dot_2*x1235 + x199*x932 + x211*x912 + x310*x830
-    del x1103, x1155, x1235
-    x1301 = -W0_0*x279 + W0_2*x259 + i_Omega_d_ddot_1*x1294 + i_Omega_d_dot_1*x1295 + i_Omega_dot_0*x1124 + i_Omega_dot_1*x1200 + i_Omega_dot_2*x1251 + x199*x948 + x211*x921 + x310*x878
-    del x1124, x1200, x1251
-    x1302 = x1299*x856 + x1300*x840 + x1301*x886 + x285*x821 + x374*x815 + x427*x817
-    x1303 = x1302*x888
-    x1304 = W0_0*x374 - W0_1*x379 + i_Omega_d_ddot_2*x1291 + i_Omega_d_dot_2*x1292 + i_Omega_dot_0*x1102 + i_Omega_dot_1*x1153 + i_Omega_dot_2*x1234 + x199*x930 + x211*x910 + x310*x826
-    del x1102, x1153, x1234
-    x1305 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1288 + i_Omega_d_dot_2*x1289 + i_Omega_dot_0*x1075 + i_Omega_dot_1*x1180 + i_Omega_dot_2*x1214 + x199*x939 + x211*x894 + x310*x845
-    del x1075, x1180, x1214
-    x1306 = W0_0*x285 - W0_1*x259 + i_Omega_d_ddot_2*x1294 + i_Omega_d_dot_2*x1295 + i_Omega_dot_0*x1121 + i_Omega_dot_1*x1198 + i_Omega_dot_2*x1250 + x199*x946 + x211*x919 + x310*x874
-    del x1121, x1198, x1250
-    x1307 = x1304*x840 + x1305*x856 + x1306*x886 + x279*x821 + x378*x815 + x424*x817
-    x1308 = x1307*x888
-    x1309 = J_02*R_3 + J_22*R_5 + x1109
-    del x1109
-    x1310 = -J_02*x261 - J_12*x263 - J_22*x217 + R_5*k_Omega
-    x1311 = W0_1*x425 - W0_2*x429 + i_Omega_d_ddot_0*x1309 + i_Omega_d_dot_0*x1310 + i_Omega_dot_0*x1084 + i_Omega_dot_1*x1187 + i_Omega_dot_2*x1219 + x218*x941 + x229*x895 + x316*x847
-    del x1084, x1187, x1219
-    x1312 = J_11*R_4 + x1083 + x1253
-    del x1083, x1253
-    x1313 = -J_01*x261 - J_11*x263 - J_12*x217 + R_4*k_Omega
-    x1314 = W0_1*x381 - W0_2*x375 + i_Omega_d_ddot_0*x1312 + i_Omega_d_dot_0*x1313 + i_Omega_dot_0*x1110 + i_Omega_dot_1*x1163 + i_Omega_dot_2*x1240 + x218*x931 + x229*x914 + x316*x828
-    del x1110, x1163, x1240
-    x1315 = J_00*R_3 + x1185 + x1237
-    del x1185, x1237
-    x1316 = -J_00*x261 - J_01*x263 - J_02*x217 + R_3*k_Omega
-    del x217, x261, x263
-    x1317 = W0_1*x291 - W0_2*x297 + i_Omega_d_ddot_0*x1315 + i_Omega_d_dot_0*x1316 + i_Omega_dot_0*x1136 + i_Omega_dot_1*x1204 + i_Omega_dot_2*x1256 + x218*x947 + x229*x920 + x316*x882
-    del x1136, x1204, x1256
-    x1318 = x1311*x856 + x1314*x840 + x1317*x886 + x266*x821 + x382*x815 + x430*x817
-    x1319 = x1318*x888
-    x1320 = -W0_0*x425 + W0_2*x430 + i_Omega_d_ddot_1*x1309 + i_Omega_d_dot_1*x1310 + i_Omega_dot_0*x1082 + i_Omega_dot_1*x1186 + i_Omega_dot_2*x1218 + x218*x940 + x229*x897 + x316*x850
-    del x1082, x1186, x1218
-    x1321 = -W0_0*x381 + W0_2*x382 + i_Omega_d_ddot_1*x1312 + i_Omega_d_dot_1*x1313 + i_Omega_dot_0*x1108 + i_Omega_dot_1*x1161 + i_Omega_dot_2*x1239 + x218*x932 + x229*x912 + x316*x830
-    del x1108, x1161, x1239
-    x1322 = -W0_0*x291 + W0_2*x266 + i_Omega_d_ddot_1*x1315 + i_Omega_d_dot_1*x1316 + i_Omega_dot_0*x1133 + i_Omega_dot_1*x1203 + i_Omega_dot_2*x1255 + x218*x948 + x229*x921 + x316*x878
-    del x1133, x1203, x1255
-    x1323 = x1320*x856 + x1321*x840 + x1322*x886 + x297*x821 + x375*x815 + x429*x817
-    x1324 = x1323*x888
-    x1325 = W0_0*x375 - W0_1*x382 + i_Omega_d_ddot_2*x1312 + i_Omega_d_dot_2*x1313 + i_Omega_dot_0*x1107 + i_Omega_dot_1*x1159 + i_Omega_dot_2*x1238 + x218*x930 + x229*x910 + x316*x826
-    del x1107, x1159, x1238
-    x1326 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1309 + i_Omega_d_dot_2*x1310 + i_Omega_dot_0*x1081 + i_Omega_dot_1*x1184 + i_Omega_dot_2*x1217 + x218*x939 + x229*x894 + x316*x845
-    del x1081, x1184, x1217
-    x1327 = W0_0*x297 - W0_1*x266 + i_Omega_d_ddot_2*x1315 + i_Omega_d_dot_2*x1316 + i_Omega_dot_0*x1130 + i_Omega_dot_1*x1202 + i_Omega_dot_2*x1254 + x218*x946 + x229*x919 + x316*x874
-    del x1130, x1202, x1254
-    x1328 = x1325*x840 + x1326*x856 + x1327*x886 + x291*x821 + x381*x815 + x425*x817
-    x1329 = x1328*x888
-    x1330 = J_02*R_6 + J_22*R_8 + x1113
-    del x1113
-    x1331 = -J_02*x268 - J_12*x270 - J_22*x235 + R_8*k_Omega
-    x1332 = W0_1*x426 - W0_2*x431 + i_Omega_d_ddot_0*x1330 + i_Omega_d_dot_0*x1331 + i_Omega_dot_0*x1088 + i_Omega_dot_1*x1191 + i_Omega_dot_2*x1222 + x236*x941 + x247*x895 + x322*x847
-    del x847, x895, x941, x1088, x1191, x1222
-    x1333 = J_11*R_7 + x1087 + x1257
-    del x1087, x1257
-    x1334 = -J_01*x268 - J_11*x270 - J_12*x235 + R_7*k_Omega
-    x1335 = W0_1*x384 - W0_2*x376 + i_Omega_d_ddot_0*x1333 + i_Omega_d_dot_0*x1334 + i_Omega_dot_0*x1114 + i_Omega_dot_1*x1169 + i_Omega_dot_2*x1244 + x236*x931 + x247*x914 + x322*x828
-    del x828, x914, x931, x1114, x1169, x1244
-    x1336 = J_00*R_6 + x1189 + x1241
-    del x1189, x1241
-    x1337 = -J_00*x268 - J_01*x270 - J_02*x235 + R_6*k_Omega
-    del x235, x268, x270
-    x1338 = W0_1*x303 - W0_2*x309 + i_Omega_d_ddot_0*x1336 + i_Omega_d_dot_0*x1337 + i_Omega_dot_0*x1145 + i_Omega_dot_1*x1207 + i_Omega_dot_2*x1260 + x236*x947 + x247*x920 + x322*x882
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x882, x920, x947, x1145, x1207, x1260
-    x1339 = x1332*x856 + x1335*x840 + x1338*x886 + x273*x821 + x385*x815 + x432*x817
-    x1340 = x1339*x888
-    x1341 = -W0_0*x426 + W0_2*x432 + i_Omega_d_ddot_1*x1330 + i_Omega_d_dot_1*x1331 + i_Omega_dot_0*x1086 + i_Omega_dot_1*x1190 + i_Omega_dot_2*x1221 + x236*x940 + x247*x897 + x322*x850
-    del x850, x897, x940, x1086, x1190, x1221
-    x1342 = -W0_0*x384 + W0_2*x385 + i_Omega_d_ddot_1*x1333 + i_Omega_d_dot_1*x1334 + i_Omega_dot_0*x1112 + i_Omega_dot_1*x1167 + i_Omega_dot_2*x1243 + x236*x932 + x247*x912 + x322*x830
-    del x830, x912, x932, x1112, x1167, x1243
-    x1343 = -W0_0*x303 + W0_2*x273 + i_Omega_d_ddot_1*x1336 + i_Omega_d_dot_1*x1337 + i_Omega_dot_0*x1142 + i_Omega_dot_1*x1206 + i_Omega_dot_2*x1259 + x236*x948 + x247*x921 + x322*x878
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x878, x921, x948, x1142, x1206, x1259
-    x1344 = x1341*x856 + x1342*x840 + x1343*x886 + x309*x821 + x376*x815 + x431*x817
-    x1345 = x1344*x888
-    x1346 = W0_0*x376 - W0_1*x385 + i_Omega_d_ddot_2*x1333 + i_Omega_d_dot_2*x1334 + i_Omega_dot_0*x1111 + i_Omega_dot_1*x1165 + i_Omega_dot_2*x1242 + x236*x930 + x247*x910 + x322*x826
-    del x826, x910, x930, x1111, x1165, x1242
-    x1347 = W0_0*x431 - W0_1*x432 + i_Omega_d_ddot_2*x1330 + i_Omega_d_dot_2*x1331 + i_Omega_dot_0*x1085 + i_Omega_dot_1*x1188 + i_Omega_dot_2*x1220 + x236*x939 + x247*x894 + x322*x845
-    del x845, x894, x939, x1085, x1188, x1220
-    x1348 = W0_0*x309 - W0_1*x273 + i_Omega_d_ddot_2*x1336 + i_Omega_d_dot_2*x1337 + i_Omega_dot_0*x1139 + i_Omega_dot_1*x1205 + i_Omega_dot_2*x1258 + x236*x946 + x247*x919 + x322*x874
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x874, x919, x946, x1139, x1205, x1258
-    x1349 = x1346*x840 + x1347*x856 + x1348*x886 + x303*x821 + x384*x815 + x426*x817
-    x1350 = x1349*x888
-    x1351 = x118*x359 + x127*x361 + x357*x67 - x395
-    del x395
-    x1352 = x118*x415 + x127*x417 + x413*x67 - x443
-    del x443
-    x1353 = x118*x192 + x127*x197 + x187*x67 - x337
-    del x337
-    x1354 = J_02*x310
-    x1355 = J_02*x316
-    x1356 = J_02*x322
-    x1357 = J_12*x211
-    x1358 = J_12*x229
-    x1359 = J_12*x247
-    x1360 = J_22*x199
-    x1361 = J_22*x218
-    x1362 = J_22*x236
-    x1363 = Rd_0*x1354 + Rd_0*x1357 + Rd_0*x1360 + Rd_3*x1355 + Rd_3*x1358 + Rd_3*x1361 + Rd_6*x1356 + Rd_6*x1359 + Rd_6*x1362 + x1288*x253 + x1309*x260 + x1330*x267 - x439 - x440 - x441 - x442
-    del x439, x440, x441, x442
-    x1364 = Rd_1*x1354 + Rd_1*x1357 + Rd_1*x1360 + Rd_4*x1355 + Rd_4*x1358 + Rd_4*x1361 + Rd_7*x1356 + Rd_7*x1359 + Rd_7*x1362 + x1288*x280 + x1309*x292 + x1330*x304 - x444 - x445 - x446 - x447
-    del x444, x445, x446, x447
-    x1365 = Rd_2*x1354 + Rd_2*x1357 + Rd_2*x1360 + Rd_5*x1355 + Rd_5*x1358 + Rd_5*x1361 + Rd_8*x1356 + Rd_8*x1359 + Rd_8*x1362 + x1288*x274 + x1309*x286 + x1330*x298 - x449 - x450 - x451 - x452
-    del x449, x450, x451, x452, x1288, x1309, x1330, x1354, x1355, x1356, x1357, x1358, x1359, x1360, x1361, x1362
-    x1366 = J_01*Jinv_02
-    x1367 = 2.0*x1366
-    x1368 = J_02*Jinv_01
-    x1369 = 2.0*x1368
-    x1370 = J_01*Jinv_00
-    x1371 = J_12*Jinv_02
-    x1372 = -x80
-    del x80
-    x1373 = -x1372 - x58
-    x1374 = x1370 - x1371 + x1373*x62
-    x1375 = J_12*Jinv_01
-    x1376 = J_02*Jinv_00
-    x1377 = x58 - x75
-    del x58
-    x1378 = x1375 - x1376 + x1377*x66
-    x1379 = x118*x77
-    x1380 = x127*x84
-    x1381 = J_01*W1_2
-    x1382 = J_02*W1_1
-    x1383 = x1381 - x1382
-    x1384 = J_00*W1_2
-    x1385 = -x1384 + 2.0*x88 + x91
-    del x91
-    x1386 = J_00*W1_1
-    x1387 = x1386 - 2.0*x94 - x97
-    del x97
-    x1388 = x1383*x57 + x1385*x62 + x1387*x66
-    x1389 = x1374*x51 + x1378*x49 + x1379 + x1380 + x1388 + x47*(-x1367 + x1369) + (x67*x67)
-    x1390 = J_01*Jinv_12
-    x1391 = 2.0*x1390
-    x1392 = 2.0*J_02*Jinv_11
-    x1393 = J_01*Jinv_01
-    x1394 = J_12*Jinv_12
-    x1395 = x116*x1373 + x1393 - x1394
-    x1396 = J_12*Jinv_11
-    x1397 = x117*x1377 - x1368 + x1396
-    x1398 = x116*x1385 + x117*x1387 + x1383*x62
-    x1399 = x1398 + x684
-    x1400 = x118*x119 + x118*x67 + x120*x127 + x1395*x51 + x1397*x49 + x1399 + x47*(-x1391 + x1392)
-    x1401 = 2.0*J_01*Jinv_22
-    x1402 = J_02*Jinv_12
-    x1403 = 2.0*x1402
-    x1404 = J_12*Jinv_22
-    x1405 = x117*x1373 + x1366 - x1404
-    del x1373
-    x1406 = J_02*Jinv_02
-    x1407 = x126*x1377 + x1394 - x1406
-    del x1377
-    x1408 = -x682
-    x1409 = x117*x1385 + x126*x1387 + x1383*x66
-    del x1385, x1387
-    x1410 = x1408 + x1409
-    x1411 = x118*x128 + x127*x129 + x127*x67 + x1405*x51 + x1407*x49 + x1410 + x47*(-x1401 + x1403)
-    x1412 = -Rd_1*x424 + Rd_2*x427 - Rd_4*x425 + Rd_5*x429 - Rd_7*x426 + Rd_8*x431 + i_Omega_dot_0*x1095 + i_Omega_dot_1*x1192 + i_Omega_dot_2*x1229 + x1004*x218 + x1022*x322 + x1042*x247 + x1064*x236 + x118*x1364 + x127*x1365 + x1289*x253 + x1310*x260 + x1331*x267 + x1363*x67 + x1389*x413 + x1400*x415 + x1411*x417 + x199*x936 + x211*x890 + x229*x982 + x310*x841 + x316*x962
-    del x841, x890, x936, x962, x982, x1004, x1022, x1042, x1064, x1095, x1192, x1229
-    x1413 = J_01*x310
-    x1414 = J_01*x316
-    x1415 = J_01*x322
-    x1416 = J_11*x211
-    x1417 = J_11*x229
-    x1418 = J_11*x247
-    x1419 = J_12*x199
-    x1420 = J_12*x218
-    x1421 = J_12*x236
-    x1422 = Rd_0*x1413 + Rd_0*x1416 + Rd_0*x1419 + Rd_3*x1414 + Rd_3*x1417 + Rd_3*x1420 + Rd_6*x1415 + Rd_6*x1418 + Rd_6*x1421 + x1291*x253 + x1312*x260 + x1333*x267 - x391 - x392 - x393 - x394
-    del x391, x392, x393, x394
-    x1423 = Rd_1*x1413 + Rd_1*x1416 + Rd_1*x1419 + Rd_4*x1414 + Rd_4*x1417 + Rd_4*x1420 + Rd_7*x1415 + Rd_7*x1418 + Rd_7*x1421 + x1291*x280 + x1312*x292 + x1333*x304 - x396 - x397 - x398 - x399
-    del x396, x397, x398, x399
-    x1424 = Rd_2*x1413 + Rd_2*x1416 + Rd_2*x1419 + Rd_5*x1414 + Rd_5*x1417 + Rd_5*x1420 + Rd_8*x1415 + Rd_8*x1418 + Rd_8*x1421 + x1291*x274 + x1312*x286 + x1333*x298 - x401 - x402 - x403 - x404
-    del x401, x402, x403, x404, x1291, x1312, x1333, x1413, x1414, x1415, x1416, x1417, x1418, x1419, x1420, x1421
-    x1425 = -Rd_1*x378 + Rd_2*x374 - Rd_4*x381 + Rd_5*x375 - Rd_7*x384 + Rd_8*x376 + i_Omega_dot_0*x1115 + i_Omega_dot_1*x1176 + i_Omega_dot_2*x1245 + x1000*x218 + x1014*x322 + x1048*x247 + x1060*x236 + x118*x1423 + x127*x1424 + x1292*x253 + x1313*x260 + x1334*x267 + x1389*x357 + x1400*x359 + x1411*x361 + x1422*x67 + x199*x927 + x211*x904 + x229*x988 + x310*x822 + x316*x954
-    del x822, x904, x927, x954, x988, x1000, x1014, x1048, x1060, x1115, x1176, x1245
-    x1426 = J_00*x310
-    x1427 = J_00*x316
-    x1428 = J_00*x322
-    x1429 = J_01*x211
-    x1430 = J_01*x229
-    x1431 = J_01*x247
-    x1432 = J_02*x199
-    x1433 = J_02*x218
-    x1434 = J_02*x236
-    x1435 = Rd_0*x1426 + Rd_0*x1429 + Rd_0*x1432 + Rd_3*x1427 + Rd_3*x1430 + Rd_3*x1433 + Rd_6*x1428 + Rd_6*x1431 + Rd_6*x1434 + x1294*x253 + x1315*x260 + x1336*x267 - x333 - x334 - x335 - x336
-    del x333, x334, x335, x336
-    x1436 = Rd_1*x1426 + Rd_1*x1429 + Rd_1*x1432 + Rd_4*x1427 + Rd_4*x1430 + Rd_4*x1433 + Rd_7*x1428 + Rd_7*x1431 + Rd_7*x1434 + x1294*x280 + x1315*x292 + x1336*x304 - x338 - x339 - x340 - x341
-    del x338, x339, x340, x341
-    x1437 = Rd_2*x1426 + Rd_2*x1429 + Rd_2*x1432 + Rd_5*x1427 + Rd_5*x1430 + Rd_5*x1433 + Rd_8*x1428 + Rd_8*x1431 + Rd_8*x1434 + x1294*x274 + x1315*x286 + x1336*x298 - x343 - x344 - x345 - x346
-    del x343, x344, x345, x346, x1294, x1315, x1336, x1426, x1427, x1428, x1429, x1430, x1431, x1432, x1433, x1434
-    x1438 = -Rd_1*x279 + Rd_2*x285 - Rd_4*x291 + Rd_5*x297 - Rd_7*x303 + Rd_8*x309 + i_Omega_dot_0*x1146 + i_Omega_dot_1*x1208 + i_Omega_dot_2*x1261 + x1008*x218 + x1030*x322 + x1054*x247 + x1068*x236 + x118*x1436 + x127*x1437 + x1295*x253 + x1316*x260 + x1337*x267 + x1389*x187 + x1400*x192 + x1411*x197 + x1435*x67 + x199*x943 + x211*x916 + x229*x994 + x310*x861 + x316*x970
-    del x253, x260, x267, x861, x916, x943, x970, x994, x1008, x1030, x1054, x1068, x1146, x1208, x1261, x1389, x1400, x1411
-    x1439 = x1351*x815 + x1352*x817 + x1353*x821 + x1412*x856 + x1425*x840 + x1438*x886
-    x1440 = x1439*x888
-    x1441 = x119*x359 + x128*x361 + x357*x77 - x400
-    del x400
-    x1442 = x119*x415 + x128*x417 + x413*x77 - x448
-    del x448
-    x1443 = x119*x192 + x128*x197 + x187*x77 - x342
-    del x342
-    x1444 = -2.0*x1375
-    x1445 = J_01*Jinv_11
-    x1446 = x1372 + x75
-    del x75, x1372
-    x1447 = x1402 - x1445 + x1446*x62
-    x1448 = x120*x128
-    x1449 = -J_12*W1_0
-    x1450 = x1381 + x1449
-    del x1381
-    x1451 = -x1450
-    x1452 = -J_11*W1_0
-    x1453 = 2.0*x103 + x106 + x1452
-    del x106
-    x1454 = J_11*W1_2
-    x1455 = x1454 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1456 = x116*x1451 + x117*x1453 + x1455*x62
-    x1457 = (x119*x119) + x1379 + x1397*x47 + x1447*x51 + x1448 + x1456 + x49*(x1391 + x1444)
-    del x1379, x1391, x1397
-    x1458 = -2.0*J_12*Jinv_00
-    x1459 = -x1393 + x1406 + x1446*x57
-    x1460 = -x684
-    x1461 = x1451*x62 + x1453*x66 + x1455*x57
-    x1462 = x1460 + x1461
-    x1463 = x119*x77 + x128*x84 + x1378*x47 + x1459*x51 + x1462 + x49*(x1367 + x1458) + x67*x77
-    del x1367, x1378
-    x1464 = -2.0*x1371
-    x1465 = J_02*Jinv_22
-    x1466 = -x1390 + x1446*x66 + x1465
-    del x1446
-    x1467 = x117*x1451 + x126*x1453 + x1455*x66
-    del x1453, x1455
-    x1468 = x1467 + x794
-    x1469 = x119*x128 + x127*x77 + x128*x129 + x1407*x47 + x1466*x51 + x1468 + x49*(x1401 + x1464)
-    del x1401, x1407
-    x1470 = Rd_0*x424 - Rd_2*x428 + Rd_3*x425 - Rd_5*x430 + Rd_6*x426 - Rd_8*x432 + i_Omega_dot_0*x1096 + i_Omega_dot_1*x1193 + i_Omega_dot_2*x1230 + x1005*x218 + x1023*x322 + x1043*x247 + x1065*x236 + x119*x1364 + x128*x1365 + x1289*x280 + x1310*x292 + x1331*x304 + x1363*x77 + x1457*x415 + x1463*x413 + x1469*x417 + x199*x937 + x211*x891 + x229*x983 + x310*x842 + x316*x963
-    del x842, x891, x937, x963, x983, x1005, x1023, x1043, x1065, x1096, x1193, x1230
-    x1471 = Rd_0*x378 - Rd_2*x379 + Rd_3*x381 - Rd_5*x382 + Rd_6*x384 - Rd_8*x385 + i_Omega_dot_0*x1116 + i_Omega_dot_1*x1177 + i_Omega_dot_2*x1246 + x1001*x218 + x1015*x322 + x1050*x247 + x1061*x236 + x119*x1423 + x128*x1424 + x1292*x280 + x1313*x292 + x1334*x304 + x1422*x77 + x1457*x359 + x1463*x357 + x1469*x361 + x199*x928 + x211*x906 + x229*x990 + x310*x823 + x316*x955
-    del x823, x906, x928, x955, x990, x1001, x1015, x1050, x1061, x1116, x1177, x1246
-    x1472 = Rd_0*x279 - Rd_2*x259 + Rd_3*x291 - Rd_5*x266 + Rd_6*x303 - Rd_8*x273 + i_Omega_dot_0*x1147 + i_Omega_dot_1*x1209 + i_Omega_dot_2*x1262 + x1009*x218 + x1034*x322 + x1055*x247 + x1069*x236 + x119*x1436 + x128*x1437 + x1295*x280 + x1316*x292 + x1337*x304 + x1435*x77 + x1457*x192 + x1463*x187 + x1469*x197 + x199*x944 + x211*x917 + x229*x995 + x310*x865 + x316*x974
-    del x280, x292, x304, x865, x917, x944, x974, x995, x1009, x1034, x1055, x1069, x1147, x1209, x1262, x1457, x1463, x1469
-    x1473 = x1441*x815 + x1442*x817 + x1443*x821 + x1470*x856 + x1471*x840 + x1472*x886
-    x1474 = x1473*x888
-    x1475 = x120*x359 + x129*x361 + x357*x84 - x405
-    del x405
-    x1476 = x120*x415 + x129*x417 + x413*x84 - x453
-    del x453
-    x1477 = x120*x192 + x129*x197 + x187*x84 - x347
-    del x347
-    x1478 = x1382 + x1449
-    del x1382, x1449
-    x1479 = -J_22*W1_1
-    x1480 = x1479 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1481 = -J_22*W1_0
-    x1482 = -x103 - 2.0*x104 - x105 - x1481
-    del x105
-    x1483 = x117*x1482 + x126*x1478 + x1480*x66
-    x1484 = (x129*x129) + x1380 + x1405*x47 + x1448 + x1466*x49 + x1483 + x51*(-x1403 - x1464)
-    del x1380, x1403, x1405, x1448, x1464, x1466
-    x1485 = x1478*x66 + x1480*x57 + x1482*x62
-    x1486 = x1485 + x682
-    x1487 = x120*x77 + x129*x84 + x1374*x47 + x1459*x49 + x1486 + x51*(-x1369 - x1458) + x67*x84
-    del x1369, x1374, x1458, x1459
-    x1488 = -x794
-    x1489 = x116*x1482 + x117*x1478 + x1480*x62
-    del x1480, x1482
-    x1490 = x1488 + x1489
-    x1491 = x118*x84 + x119*x120 + x120*x129 + x1395*x47 + x1447*x49 + x1490 + x51*(-x1392 - x1444)
-    del x47, x49, x51, x1392, x1395, x1444, x1447
-    x1492 = -Rd_0*x374 + Rd_1*x379 - Rd_3*x375 + Rd_4*x382 - Rd_6*x376 + Rd_7*x385 + i_Omega_dot_0*x1117 + i_Omega_dot_1*x1178 + i_Omega_dot_2*x1247 + x1002*x218 + x1016*x322 + x1052*x247 + x1062*x236 + x120*x1423 + x129*x1424 + x1292*x274 + x1313*x286 + x1334*x298 + x1422*x84 + x1484*x361 + x1487*x357 + x1491*x359 + x199*x929 + x211*x908 + x229*x992 + x310*x824 + x316*x956
-    del x824, x908, x929, x956, x992, x1002, x1016, x1052, x1062, x1117, x1178, x1247, x1292, x1313, x1334
-    x1493 = -Rd_0*x427 + Rd_1*x428 - Rd_3*x429 + Rd_4*x430 - Rd_6*x431 + Rd_7*x432 + i_Omega_dot_0*x1097 + i_Omega_dot_1*x1194 + i_Omega_dot_2*x1231 + x1006*x218 + x1024*x322 + x1044*x247 + x1066*x236 + x120*x1364 + x1289*x274 + x129*x1365 + x1310*x286 + x1331*x298 + x1363*x84 + x1484*x417 + x1487*x413 + x1491*x415 + x199*x938 + x211*x892 + x229*x984 + x310*x843 + x316*x964
-    del x843, x892, x938, x964, x984, x1006, x1024, x1044, x1066, x1097, x1194, x1231, x1289, x1310, x1331
-    x1494 = -Rd_0*x285 + Rd_1*x259 - Rd_3*x297 + Rd_4*x266 - Rd_6*x309 + Rd_7*x273 + i_Omega_dot_0*x1148 + i_Omega_dot_1*x1210 + i_Omega_dot_2*x1263 + x1010*x218 + x1038*x322 + x1056*x247 + x1070*x236 + x120*x1436 + x129*x1437 + x1295*x274 + x1316*x286 + x1337*x298 + x1435*x84 + x1484*x197 + x1487*x187 + x1491*x192 + x199*x945 + x211*x918 + x229*x996 + x310*x869 + x316*x978
-    del x199, x211, x218, x229, x236, x247, x274, x286, x298, x310, x316, x322, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x869, x918, x945, x978, x996, x1010, x1038, x1056, x1070, x1148, x1210, x1263, x1295, x1316, x1337, x1484, x1487, x1491
-    x1495 = x1475*x815 + x1476*x817 + x1477*x821 + x1492*x840 + x1493*x856 + x1494*x886
-    x1496 = x1495*x888
-    x1497 = x52 - x54
-    x1498 = -x1197 + x24 + x71
-    del x24, x71
-    x1499 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1500 = x1497*x57 + x1498*x62 + x1499*x66
-    x1501 = x1500 + x67
-    x1502 = -x533
-    x1503 = x116*x1498 + x117*x1499 + x1497*x62
-    x1504 = x1502 + x1503
-    x1505 = x118 + x1504
-    x1506 = x117*x1498 + x126*x1499 + x1497*x66
-    del x1498, x1499
-    x1507 = x1506 + x534
-    x1508 = x127 + x1507
-    x1509 = x1422 + x1501*x357 + x1505*x359 + x1508*x361
-    del x1422
-    x1510 = x1363 + x1501*x413 + x1505*x415 + x1508*x417
-    del x1363
-    x1511 = x1435 + x1501*x187 + x1505*x192 + x1508*x197
-    del x1435, x1501, x1505, x1508
-    x1512 = x1509*x840 + x1510*x856 + x1511*x886 + x187*x821 + x357*x815 + x413*x817
-    x1513 = x1512*x888
-    x1514 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1515 = -x68
-    del x68
-    x1516 = -x1515 - x52
-    del x52
-    x1517 = -x1104
-    del x1104
-    x1518 = x1517 + x38 + x82
-    del x38, x82
-    x1519 = x1514*x57 + x1516*x62 + x1518*x66
-    x1520 = x1519 + x533
-    x1521 = x1520 + x77
-    x1522 = x116*x1516 + x117*x1518 + x1514*x62
-    x1523 = x119 + x1522
-    x1524 = -x562
-    x1525 = x117*x1516 + x126*x1518 + x1514*x66
-    del x1514, x1518
-    x1526 = x1524 + x1525
-    x1527 = x128 + x1526
-    x1528 = x1423 + x1521*x357 + x1523*x359 + x1527*x361
-    del x1423
-    x1529 = x1364 + x1521*x413 + x1523*x415 + x1527*x417
-    del x1364
-    x1530 = x1436 + x1521*x187 + x1523*x192 + x1527*x197
-    del x1436, x1521, x1523, x1527
-    x1531 = x1528*x840 + x1529*x856 + x1530*x886 + x192*x821 + x359*x815 + x415*x817
-    x1532 = x1531*x888
-    x1533 = -x534
-    x1534 = -x1076
-    del x1076
-    x1535 = x1534 + x27 + x29 + x64
-    del x29, x64
-    x1536 = -J_22*W0_0
-    x1537 = -x1536 - x35 - x37 - x74
-    del x37, x74
-    x1538 = x1515 + x54
-    del x54, x1515
-    x1539 = x1535*x57 + x1537*x62 + x1538*x66
-    x1540 = x1533 + x1539
-    x1541 = x1540 + x84
-    x1542 = x116*x1537 + x117*x1538 + x1535*x62
-    x1543 = x1542 + x562
-    x1544 = x120 + x1543
-    x1545 = x117*x1537 + x126*x1538 + x1535*x66
-    del x1535, x1537
-    x1546 = x129 + x1545
-    x1547 = x1424 + x1541*x357 + x1544*x359 + x1546*x361
-    del x1424
-    x1548 = x1365 + x1541*x413 + x1544*x415 + x1546*x417
-    del x1365
-    x1549 = x1437 + x1541*x187 + x1544*x192 + x1546*x197
-    del x1437, x1541, x1544, x1546
-    x1550 = x1547*x840 + x1548*x856 + x1549*x886 + x197*x821 + x361*x815 + x417*x817
-    del x815, x817, x821
-    x1551 = x1550*x888
-    x1552 = x187*x886 + x357*x840 + x413*x856
-    x1553 = x1552*x888
-    x1554 = x192*x886 + x359*x840 + x415*x856
-    x1555 = x1554*x888
-    x1556 = x197*x886 + x361*x840 + x417*x856
-    del x840, x856, x886
-    x1557 = x1556*x888
-    x1558 = M_max*x477
-    del x477
-    x1559 = x1558*x816
-    x1560 = x1558*x820
-    x1561 = x1558*x813 + x819
-    x1562 = x1558*x855
-    x1563 = x1558*x885
-    x1564 = x1558*x839 + x884
-    x1565 = x1559*x421 + x1560*x315 + x1561*x371 + x1562*x854 + x1563*x883 + x1564*x837
-    x1566 = x1565*x888
-    x1567 = x1559*x418 + x1560*x216 + x1561*x386 + x1562*x901 + x1563*x924 + x1564*x915
-    x1568 = x1567*x888
-    x1569 = x1559*x433 + x1560*x210 + x1561*x364 + x1562*x942 + x1563*x951 + x1564*x935
-    x1570 = x1569*x888
-    x1571 = x1559*x422 + x1560*x321 + x1561*x372 + x1562*x966 + x1563*x979 + x1564*x961
-    x1572 = x1571*x888
-    x1573 = x1559*x419 + x1560*x234 + x1561*x387 + x1562*x986 + x1563*x997 + x1564*x993
-    x1574 = x1573*x888
-    x1575 = x1003*x1564 + x1007*x1562 + x1011*x1563 + x1559*x434 + x1560*x228 + x1561*x367
-    x1576 = x1575*x888
-    x1577 = x1021*x1564 + x1026*x1562 + x1039*x1563 + x1559*x423 + x1560*x327 + x1561*x373
-    x1578 = x1577*x888
-    x1579 = x1046*x1562 + x1053*x1564 + x1057*x1563 + x1559*x420 + x1560*x252 + x1561*x388
-    x1580 = x1579*x888
-    x1581 = x1063*x1564 + x1067*x1562 + x1071*x1563 + x1559*x435 + x1560*x246 + x1561*x370
-    x1582 = x1581*x888
-    x1583 = x1098*x1562 + x1118*x1564 + x1149*x1563 + x1559*x456 + x1560*x332 + x1561*x411
-    x1584 = x1583*x888
-    x1585 = x1179*x1564 + x1195*x1562 + x1211*x1563 + x1559*x459 + x1560*x351 + x1561*x390
-    x1586 = x1585*x888
-    x1587 = x1232*x1562 + x1248*x1564 + x1264*x1563 + x1559*x438 + x1560*x355 + x1561*x408
-    x1588 = x1587*x888
-    x1589 = x1270*x1558 + x1271*x1562 + x1272*x1564 + x1273*x1563
-    x1590 = x1589*x888
-    x1591 = x1268 + x1276*x1558 + x1277*x1562 + x1278*x1564 + x1279*x1563
-    x1592 = x1267 + x1591*x888
-    x1593 = x1282*x1558 + x1283*x1562 + x1284*x1564 + x1285*x1563
-    del x1558
-    x1594 = x1593*x888
-    x1595 = x1290*x1562 + x1293*x1564 + x1296*x1563 + x1559*x428 + x1560*x259 + x1561*x379
-    x1596 = x1595*x888
-    x1597 = x1299*x1562 + x1300*x1564 + x1301*x1563 + x1559*x427 + x1560*x285 + x1561*x374
-    x1598 = x1597*x888
-    x1599 = x1304*x1564 + x1305*x1562 + x1306*x1563 + x1559*x424 + x1560*x279 + x1561*x378
-    x1600 = x1599*x888
-    x1601 = x1311*x1562 + x1314*x1564 + x1317*x1563 + x1559*x430 + x1560*x266 + x1561*x382
-    x1602 = x1601*x888
-    x1603 = x1320*x1562 + x1321*x1564 + x1322*x1563 + x1559*x429 + x1560*x297 + x1561*x375
-    x1604 = x1603*x888
-    x1605 = x1325*x1564 + x1326*x1562 + x1327*x1563 + x1559*x425 + x1560*x291 + x1561*x381
-    x1606 = x1605*x888
-    x1607 = x1332*x1562 + x1335*x1564 + x1338*x1563 + x1559*x432 + x1560*x273 + x1561*x385
-    x1608 = x1607*x888
-    x1609 = x1341*x1562 + x1342*x1564 + x1343*x1563 + x1559*x431 + x1560*x309 + x1561*x376
-    x1610 = x1609*x888
-    x1611 = x1346*x1564 + x1347*x1562 + x1348*x1563 + x1559*x426 + x1560*x303 + x1561*x384
-    x1612 = x1611*x888
-    x1613 = x1351*x1561 + x1352*x1559 + x1353*x1560 + x1412*x1562 + x1425*x1564 + x1438*x1563
-    x1614 = x1613*x888
-    x1615 = x1441*x1561 + x1442*x1559 + x1443*x1560 + x1470*x1562 + x1471*x1564 + x1472*x1563
-    x1616 = x1615*x888
-    x1617 = x1475*x1561 + x1476*x1559 + x1477*x1560 + x1492*x1564 + x1493*x1562 + x1494*x1563
-    x1618 = x1617*x888
-    x1619 = x1509*x1564 + x1510*x1562 + x1511*x1563 + x1559*x413 + x1560*x187 + x1561*x357
-    x1620 = x1619*x888
-    x1621 = x1528*x1564 + x1529*x1562 + x1530*x1563 + x1559*x415 + x1560*x192 + x1561*x359
-    x1622 = x1621*x888
-    x1623 = x1547*x1564 + x1548*x1562 + x1549*x1563 + x1559*x417 + x1560*x197 + x1561*x361
-    del x1559, x1560, x1561
-    x1624 = x1623*x888
-    x1625 = x1562*x413 + x1563*x187 + x1564*x357
-    x1626 = x1625*x888
-    x1627 = x1562*x415 + x1563*x192 + x1564*x359
-    x1628 = x1627*x888
-    x1629 = x1562*x417 + x1563*x197 + x1564*x361
-    del x1562, x1563, x1564
-    x1630 = x1629*x888
-    x1631 = M_max*x478
-    del x478
-    x1632 = x1631*x813
-    del x813
-    x1633 = x1631*x820
-    del x820
-    x1634 = x1631*x816 + x819
-    del x816, x819
-    x1635 = x1631*x839
-    del x839
-    x1636 = x1631*x885
-    del x885
-    x1637 = x1631*x855 + x884
-    del x855, x884
-    x1638 = x1632*x371 + x1633*x315 + x1634*x421 + x1635*x837 + x1636*x883 + x1637*x854
-    del x315, x371, x421, x837, x854, x883
-    x1639 = x1638*x888
-    x1640 = x1632*x386 + x1633*x216 + x1634*x418 + x1635*x915 + x1636*x924 + x1637*x901
-    del x216, x386, x418, x901, x915, x924
-    x1641 = x1640*x888
-    x1642 = x1632*x364 + x1633*x210 + x1634*x433 + x1635*x935 + x1636*x951 + x1637*x942
-    del x210, x364, x433, x935, x942, x951
-    x1643 = x1642*x888
-    x1644 = x1632*x372 + x1633*x321 + x1634*x422 + x1635*x961 + x1636*x979 + x1637*x966
-    del x321, x372, x422, x961, x966, x979
-    x1645 = x1644*x888
-    x1646 = x1632*x387 + x1633*x234 + x1634*x419 + x1635*x993 + x1636*x997 + x1637*x986
-    del x234, x387, x419, x986, x993, x997
-    x1647 = x1646*x888
-    x1648 = x1003*x1635 + x1007*x1637 + x1011*x1636 + x1632*x367 + x1633*x228 + x1634*x434
-    del x228, x367, x434, x1003, x1007, x1011
-    x1649 = x1648*x888
-    x1650 = x1021*x1635 + x1026*x1637 + x1039*x1636 + x1632*x373 + x1633*x327 + x1634*x423
-    del x327, x373, x423, x1021, x1026, x1039
-    x1651 = x1650*x888
-    x1652 = x1046*x1637 + x1053*x1635 + x1057*x1636 + x1632*x388 + x1633*x252 + x1634*x420
-    del x252, x388, x420, x1046, x1053, x1057
-    x1653 = x1652*x888
-    x1654 = x1063*x1635 + x1067*x1637 + x1071*x1636 + x1632*x370 + x1633*x246 + x1634*x435
-    del x246, x370, x435, x1063, x1067, x1071
-    x1655 = x1654*x888
-    x1656 = x1098*x1637 + x1118*x1635 + x1149*x1636 + x1632*x411 + x1633*x332 + x1634*x456
-    del x332, x411, x456, x1098, x1118, x1149
-    x1657 = x1656*x888
-    x1658 = x1179*x1635 + x1195*x1637 + x1211*x1636 + x1632*x390 + x1633*x351 + x1634*x459
-    del x351, x390, x459, x1179, x1195, x1211
-    x1659 = x1658*x888
-    x1660 = x1232*x1637 + x1248*x1635 + x1264*x1636 + x1632*x408 + x1633*x355 + x1634*x438
-    del x355, x408, x438, x1232, x1248, x1264
-    x1661 = x1660*x888
-    x1662 = x1270*x1631 + x1271*x1637 + x1272*x1635 + x1273*x1636
-    del x1270, x1271, x1272, x1273
-    x1663 = x1662*x888
-    x1664 = x1276*x1631 + x1277*x1637 + x1278*x1635 + x1279*x1636
-    del x1276, x1277, x1278, x1279
-    x1665 = x1664*x888
-    x1666 = x1268 + x1282*x1631 + x1283*x1637 + x1284*x1635 + x1285*x1636
-    del x1268, x1282, x1283, x1284, x1285, x1631
-    x1667 = x1267 + x1666*x888
-    del x1267
-    x1668 = x1290*x1637 + x1293*x1635 + x1296*x1636 + x1632*x379 + x1633*x259 + x1634*x428
-    del x259, x379, x428, x1290, x1293, x1296
-    x1669 = x1668*x888
-    x1670 = x1299*x1637 + x1300*x1635 + x1301*x1636 + x1632*x374 + x1633*x285 + x1634*x427
-    del x285, x374, x427, x1299, x1300, x1301
-    x1671 = x1670*x888
-    x1672 = x1304*x1635 + x1305*x1637 + x1306*x1636 + x1632*x378 + x1633*x279 + x1634*x424
-    del x279, x378, x424, x1304, x1305, x1306
-    x1673 = x1672*x888
-    x1674 = x1311*x1637 + x1314*x1635 + x1317*x1636 + x1632*x382 + x1633*x266 + x1634*x430
-    del x266, x382, x430, x1311, x1314, x1317
-    x1675 = x1674*x888
-    x1676 = x1320*x1637 + x1321*x1635 + x1322*x1636 + x1632*x375 + x1633*x297 + x1634*x429
-    del x297, x375, x429, x1320, x1321, x1322
-    x1677 = x1676*x888
-    x1678 = x1325*x1635 + x1326*x1637 + x1327*x1636 + x1632*x381 + x1633*x291 + x1634*x425
-    del x291, x381, x425, x1325, x1326, x1327
-    x1679 = x1678*x888
-    x1680 = x1332*x1637 + x1335*x1635 + x1338*x1636 + x1632*x385 + x1633*x273 + x1634*x432
-    del x273, x385, x432, x1332, x1335, x1338
-    x1681 = x1680*x888
-    x1682 = x1341*x1637 + x1342*x1635 + x1343*x1636 + x1632*x376 + x1633*x309 + x1634*x431
-    del x309, x376, x431, x1341, x1342, x1343
-    x1683 = x1682*x888
-    x1684 = x1346*x1635 + x1347*x1637 + x1348*x1636 + x1632*x384 + x1633*x303 + x1634*x426
-    del x303, x384, x426, x1346, x1347, x1348
-    x1685 = x1684*x888
-    x1686 = x1351*x1632 + x1352*x1634 + x1353*x1633 + x1412*x1637 + x1425*x1635 + x1438*x1636
-    del x1351, x1352, x1353, x1412, x1425, x1438
-    x1687 = x1686*x888
-    x1688 = x1441*x1632 + x1442*x1634 + x1443*x1633 + x1470*x1637 + x1471*x1635 + x1472*x1636
-    del x1441, x1442, x1443, x1470, x1471, x1472
-    x1689 = x1688*x888
-    x1690 = x1475*x1632 + x1476*x1634 + x1477*x1633 + x1492*x1635 + x1493*x1637 + x1494*x1636
-    del x1475, x1476, x1477, x1492, x1493, x1494
-    x1691 = x1690*x888
-    x1692 = x1509*x1635 + x1510*x1637 + x1511*x1636 + x1632*x357 + x1633*x187 + x1634*x413
-    del x1509, x1510, x1511
-    x1693 = x1692*x888
-    x1694 = x1528*x1635 + x1529*x1637 + x1530*x1636 + x1632*x359 + x1633*x192 + x1634*x415
-    del x1528, x1529, x1530
-    x1695 = x1694*x888
-    x1696 = x1547*x1635 + x1548*x1637 + x1549*x1636 + x1632*x361 + x1633*x197 + x1634*x417
-    del x1547, x1548, x1549, x1632, x1633, x1634
-    x1697 = x1696*x888
-    x1698 = x1635*x357 + x1636*x187 + x1637*x413
-    del x187, x357, x413
-    x1699 = x1698*x888
-    x1700 = x1635*x359 + x1636*x192 + x1637*x415
-    del x192, x359, x415
-    x1701 = x1700*x888
-    x1702 = x1635*x361 + x1636*x197 + x1637*x417
-    del x197, x361, x417, x1635, x1636, x1637
-    x1703 = x1702*x888
-    x1704 = Jinv_00*x479
-    x1705 = K*x1704
-    x1706 = x1393*x888
-    x1707 = x1406*x888
-    x1708 = J_11*Jinv_01
-    x1709 = J_22*Jinv_02
-    x1710 = Jinv_01*x479
-    x1711 = K*x1710
-    x1712 = Jinv_02*x479
-    x1713 = K*x521
-    x1714 = x1705*x519 + x1711*x520 + x1712*x1713 + x516*(J_00*x1705 + x1706 + x1707) + x517*(x1370*x888 + x1371*x888 + x1708*x888) + x518*(x1375*x888 + x1376*x888 + x1709*x888)
-    del x1705
-    x1715 = J_11*Jinv_11
-    x1716 = x1394*x888
-    x1717 = J_22*Jinv_12
-    x1718 = Jinv_11*x479
-    x1719 = K*x520
-    x1720 = Jinv_12*x479
-    x1721 = x1711*x519 + x1713*x1720 + x1718*x1719 + x516*(J_00*x1711 + x1402*x888 + x1445*x888) + x517*(x1706 + x1715*x888 + x1716) + x518*(x1368*x888 + x1396*x888 + x1717*x888)
-    del x1706, x1711
-    x1722 = K*x1712
-    x1723 = J_22*Jinv_22
-    x1724 = Jinv_22*x479
-    x1725 = x1713*x1724 + x1719*x1720 + x1722*x519 + x516*(J_00*x1722 + x1390*x888 + x1465*x888) + x517*(J_11*K*x1720 + x1366*x888 + x1404*x888) + x518*(x1707 + x1716 + x1723*x888)
-    del x888, x1707, x1713, x1716, x1719, x1722
-    x1726 = x1565*x1721 + x1638*x1725 + x1714*x887
-    x1727 = x1567*x1721 + x1640*x1725 + x1714*x925
-    x1728 = x1569*x1721 + x1642*x1725 + x1714*x952
-    x1729 = x1571*x1721 + x1644*x1725 + x1714*x980
-    x1730 = x1573*x1721 + x1646*x1725 + x1714*x998
-    x1731 = x1012*x1714 + x1575*x1721 + x1648*x1725
-    x1732 = x1040*x1714 + x1577*x1721 + x1650*x1725
-    x1733 = x1058*x1714 + x1579*x1721 + x1652*x1725
-    x1734 = x1072*x1714 + x1581*x1721 + x1654*x1725
-    x1735 = J_01*x489
-    x1736 = J_02*x493
-    x1737 = x1735 - x1736
-    x1738 = -J_00*x489 + 2.0*x498 + x501
-    del x501
-    x1739 = J_00*x493 - 2.0*x503 - x506
-    del x506
-    x1740 = -x1737*x57 - x1738*x62 - x1739*x66
-    x1741 = (0.5)*x486
-    del x486
-    x1742 = (0.5)*x487
-    del x487
-    x1743 = (0.5)*x488
-    del x488
-    x1744 = -x116*x1738 - x117*x1739 - x1737*x62 - x1741 - x1742 - x1743
-    x1745 = (0.5)*x490 + (0.5)*x491 + (0.5)*x492
-    del x490, x491, x492
-    x1746 = -x117*x1738 - x126*x1739 - x1737*x66 + x1745
-    del x1737, x1738, x1739
-    x1747 = x1150*x1714 + x1583*x1721 + x1656*x1725 + x1740*x519 + x1744*x520 + x1746*x521 + x516*(J_00*x1740 + J_01*x1744 + J_02*x1746) + x517*(J_01*x1740 + J_11*x1744 + J_12*x1746) + x518*(J_02*x1740 + J_12*x1744 + J_22*x1746)
-    del x1740, x1744, x1746
-    x1748 = -J_12*x497
-    x1749 = -x1735 - x1748
-    del x1735
-    x1750 = -J_11*x497 + 2.0*x509 + x512
-    del x512
-    x1751 = J_11*x489 - x498 - 2.0*x499 - x500
-    del x489, x498, x499, x500
-    x1752 = -x116*x1749 - x117*x1750 - x1751*x62
-    x1753 = x1741 + x1742 + x1743 - x1749*x62 - x1750*x66 - x1751*x57
-    del x1741, x1742, x1743
-    x1754 = (0.5)*x494 + (0.5)*x495 + (0.5)*x496
-    del x494, x495, x496
-    x1755 = -x117*x1749 - x126*x1750 - x1751*x66 - x1754
-    del x1749, x1750, x1751
-    x1756 = x1212*x1714 + x1585*x1721 + x1658*x1725 + x1752*x520 + x1753*x519 + x1755*x521 + x516*(J_00*x1753 + J_01*x1752 + J_02*x1755) + x517*(J_01*x1753 + J_11*x1752 + J_12*x1755) + x518*(J_02*x1753 + J_12*x1752 + J_22*x1755)
-    del x1752, x1753, x1755
-    x1757 = x1736 + x1748
-    del x1736, x1748
-    x1758 = -J_22*x493 + x503 + x504 + 2.0*x505
-    del x493, x503, x504, x505
-    x1759 = J_22*x497 - x509 - x510 - 2.0*x511
-    del x497, x509, x510, x511
-    x1760 = -x117*x1759 - x126*x1757 - x1758*x66
-    x1761 = -x1745 - x1757*x66 - x1758*x57 - x1759*x62
-    del x1745
-    x1762 = -x116*x1759 - x117*x1757 + x1754 - x1758*x62
-    del x1754, x1757, x1758, x1759
-    x1763 = x1265*x1714 + x1587*x1721 + x1660*x1725 + x1760*x521 + x1761*x519 + x1762*x520 + x516*(J_00*x1761 + J_01*x1762 + J_02*x1760) + x517*(J_01*x1761 + J_11*x1762 + J_12*x1760) + x518*(J_02*x1761 + J_12*x1762 + J_22*x1760)
-    del x1760, x1761, x1762
-    x1764 = Omega_2*x62
-    x1765 = Omega_1*x66
-    x1766 = Jinv_01*x9
-    x1767 = x1375 + x1376 + x1709
-    del x1375, x1376, x1709
-    x1768 = Jinv_02*x4
-    x1769 = x1370 + x1371 + x1708
-    del x1370, x1371, x1708
-    x1770 = -Omega_1*x1767 + Omega_2*x1769 - x1766 + x1768
-    x1771 = J_00*Jinv_00 + x1393 + x1406
-    x1772 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1767 - Omega_2*x1771
-    del x1767
-    x1773 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1769 + Omega_1*x1771
-    del x1769, x1771
-    x1774 = -x1704 - x1764 + x1765 - x1770*x57 - x1772*x62 - x1773*x66
-    del x1704
-    x1775 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1772 - x117*x1773 - x1710 - x1770*x62
-    x1776 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1772 - x126*x1773 - x1712 - x1770*x66
-    del x1770, x1772, x1773
-    x1777 = x1274*x1714 + x1589*x1721 + x1662*x1725 + x1774*x519 + x1775*x520 + x1776*x521 + x516*(J_00*x1774 + J_01*x1775 + J_02*x1776) + x517*(J_01*x1774 + J_11*x1775 + J_12*x1776) + x518*(J_02*x1774 + J_12*x1775 + J_22*x1776)
-    del x1774, x1775, x1776
-    x1778 = x1368 + x1396 + x1717
-    del x1368, x1396, x1717
-    x1779 = x1393 + x1394 + x1715
-    del x1393, x1715
-    x1780 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1778 + Omega_2*x1779
-    x1781 = -Jinv_12*x16
-    x1782 = J_00*Jinv_01 + x1402 + x1445
-    del x1402, x1445
-    x1783 = Omega_0*x1778 - Omega_2*x1782 + x1766 + x1781
-    del x1766, x1778
-    x1784 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1779 + Omega_1*x1782
-    del x1779, x1782
-    x1785 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1710 - x1780*x57 - x1783*x62 - x1784*x66
-    del x1710
-    x1786 = Omega_0*x117
-    x1787 = -x116*x1783 - x117*x1784 - x1718 + x1764 - x1780*x62 - x1786
-    del x1718, x1764
-    x1788 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1783 - x126*x1784 - x1720 - x1780*x66
-    del x1780, x1783, x1784
-    x1789 = x1280*x1714 + x1591*x1721 + x1664*x1725 + x1785*x519 + x1787*x520 + x1788*x521 + x516*(J_00*x1785 + J_01*x1787 + J_02*x1788) + x517*(J_01*x1785 + J_11*x1787 + J_12*x1788) + x518*(J_02*x1785 + J_12*x1787 + J_22*x1788)
-    del x1785, x1787, x1788
-    x1790 = x1394 + x1406 + x1723
-    del x1394, x1406, x1723
-    x1791 = J_11*Jinv_12 + x1366 + x1404
-    del x1366, x1404
-    x1792 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1790 + Omega_2*x1791
-    del x4
-    x1793 = J_00*Jinv_02 + x1390 + x1465
-    del x1390, x1465
-    x1794 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1790 - Omega_2*x1793
-    del x9, x16, x1790
-    x1795 = -Omega_0*x1791 + Omega_1*x1793 - x1768 - x1781
-    del x1768, x1781, x1791, x1793
-    x1796 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1712 - x1792*x57 - x1794*x62 - x1795*x66
-    del x1712
-    x1797 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1794 - x117*x1795 - x1720 - x1792*x62
-    del x1720
-    x1798 = -x117*x1794 - x126*x1795 - x1724 - x1765 + x1786 - x1792*x66
-    del x1724, x1765, x1786, x1792, x1794, x1795
-    x1799 = x1286*x1714 + x1593*x1721 + x1666*x1725 + x1796*x519 + x1797*x520 + x1798*x521 + x516*(J_00*x1796 + J_01*x1797 + J_02*x1798) + x517*(J_01*x1796 + J_11*x1797 + J_12*x1798) + x518*(J_02*x1796 + J_12*x1797 + J_22*x1798)
-    del x516, x517, x518, x519, x520, x521, x1796, x1797, x1798
-    x1800 = x1297*x1714 + x1595*x1721 + x1668*x1725
-    x1801 = x1302*x1714 + x1597*x1721 + x1670*x1725
-    x1802 = x1307*x1714 + x1599*x1721 + x1672*x1725
-    x1803 = x1318*x1714 + x1601*x1721 + x1674*x1725
-    x1804 = x1323*x1714 + x1603*x1721 + x1676*x1725
-    x1805 = x1328*x1714 + x1605*x1721 + x1678*x1725
-    x1806 = x1339*x1714 + x1607*x1721 + x1680*x1725
-    x1807 = x1344*x1714 + x1609*x1721 + x1682*x1725
-    x1808 = x1349*x1714 + x1611*x1721 + x1684*x1725
-    x1809 = x1439*x1714 + x1613*x1721 + x1686*x1725
-    x1810 = x1473*x1714 + x1615*x1721 + x1688*x1725
-    x1811 = x1495*x1714 + x1617*x1721 + x1690*x1725
-    x1812 = x1512*x1714 + x1619*x1721 + x1692*x1725
-    x1813 = x1531*x1714 + x1621*x1721 + x1694*x1725
-    x1814 = x1550*x1714 + x1623*x1721 + x1696*x1725
-    x1815 = x1552*x1714 + x1625*x1721 + x1698*x1725
-    x1816 = x1554*x1714 + x1627*x1721 + x1700*x1725
-    x1817 = x1556*x1714 + x1629*x1721 + x1702*x1725
-    del x1714, x1721, x1725
-    x1818 = 2.0*x523 + 2.0*x524 + 2.0*x525
-    del x523, x524, x525
-    x1819 = 2.0*x526 + 2.0*x527 + 2.0*x528
-    del x526, x527, x528
-    x1820 = 2.0*x529 + 2.0*x530 + 2.0*x531
-    del x529, x530, x531
-    x1821 = x1565*x1819 + x1638*x1820 + x1818*x887
-    x1822 = x1567*x1819 + x1640*x1820 + x1818*x925
-    x1823 = x1569*x1819 + x1642*x1820 + x1818*x952
-    del x952, x1569, x1642
-    x1824 = x1571*x1819 + x1644*x1820 + x1818*x980
-    x1825 = x1573*x1819 + x1646*x1820 + x1818*x998
-    x1826 = x1012*x1818 + x1575*x1819 + x1648*x1820
-    del x1012, x1575, x1648
-    x1827 = x1040*x1818 + x1577*x1819 + x1650*x1820
-    x1828 = x1058*x1818 + x1579*x1819 + x1652*x1820
-    x1829 = x1072*x1818 + x1581*x1819 + x1654*x1820
-    del x1072, x1581, x1654
-    x1830 = x1150*x1818 + x1583*x1819 + x1656*x1820
-    del x1150, x1583, x1656
-    x1831 = x1212*x1818 + x1585*x1819 + x1658*x1820
-    del x1212, x1585, x1658
-    x1832 = x1265*x1818 + x1587*x1819 + x1660*x1820
-    del x1265, x1587, x1660
-    x1833 = x1274*x1818 + x1589*x1819 + x1662*x1820
-    del x1274, x1589, x1662
-    x1834 = x1280*x1818 + x1591*x1819 + x1664*x1820
-    del x1280, x1591, x1664
-    x1835 = x1286*x1818 + x1593*x1819 + x1666*x1820
-    del x1286, x1593, x1666
-    x1836 = x1297*x1818 + x1595*x1819 + x1668*x1820
-    x1837 = x1302*x1818 + x1597*x1819 + x1670*x1820
-    x1838 = x1307*x1818 + x1599*x1819 + x1672*x1820
-    del x1307, x1599, x1672
-    x1839 = x1318*x1818 + x1601*x1819 + x1674*x1820
-    x1840 = x1323*x1818 + x1603*x1819 + x1676*x1820
-    x1841 = x1328*x1818 + x1605*x1819 + x1678*x1820
-    del x1328, x1605, x1678
-    x1842 = x1339*x1818 + x1607*x1819 + x1680*x1820
-    x1843 = x1344*x1818 + x1609*x1819 + x1682*x1820
-    x1844 = x1349*x1818 + x1611*x1819 + x1684*x1820
-    del x1349, x1611, x1684
-    x1845 = x1439*x1818 + x1613*x1819 + x1686*x1820
-    del x1439, x1613, x1686
-    x1846 = x1473*x1818 + x1615*x1819 + x1688*x1820
-    del x1473, x1615, x1688
-    x1847 = x1495*x1818 + x1617*x1819 + x1690*x1820
-    del x1495, x1617, x1690
-    x1848 = x1512*x1818 + x1619*x1819 + x1692*x1820
-    del x1512, x1619, x1692
-    x1849 = x1531*x1818 + x1621*x1819 + x1694*x1820
-    del x1531, x1621, x1694
-    x1850 = x1550*x1818 + x1623*x1819 + x1696*x1820
-    del x1550, x1623, x1696
-    x1851 = x1552*x1818 + x1625*x1819 + x1698*x1820
-    del x1552, x1625, x1698
-    x1852 = x1554*x1818 + x1627*x1819 + x1700*x1820
-    del x1554, x1627, x1700
-    x1853 = x1556*x1818 + x1629*x1819 + x1702*x1820
-    del x1556, x1629, x1702, x1818, x1819, x1820
-    x1857 = J_01*W2_2
-    x1858 = J_02*W2_1
-    x1859 = x1857 - x1858
-    x1860 = J_00*W2_2
-    x1861 = -x1860 + 2.0*x536 + x539
-    del x539
-    x1862 = J_00*W2_1
-    x1863 = x1862 - 2.0*x542 - x545
-    del x545
-    x1864 = x1859*x57 + x1861*x62 + x1863*x66
-    x1865 = -x688
-    x1866 = J_11*W2_2
-    x1867 = x1866 - x536 - 2.0*x537 - x538
-    del x537, x538
-    x1868 = -J_12*W2_0
-    x1869 = x1857 + x1868
-    del x1857
-    x1870 = -x1869
-    x1871 = -J_11*W2_0
-    x1872 = x1871 + 2.0*x550 + x553
-    del x553
-    x1873 = x1867*x57 + x1870*x62 + x1872*x66
-    x1874 = x1865 + x1873
-    x1875 = -J_22*W2_1
-    x1876 = x1875 + x542 + 2.0*x543 + x544
-    del x542, x544
-    x1877 = -J_22*W2_0
-    x1878 = -x1877 - x550 - 2.0*x551 - x552
-    del x552
-    x1879 = x1858 + x1868
-    del x1858, x1868
-    x1880 = x1876*x57 + x1878*x62 + x1879*x66
-    x1881 = x1880 + x686
-    x1882 = x116*x1861 + x117*x1863 + x1859*x62
-    x1883 = x1882 + x688
-    x1884 = x116*x1870 + x117*x1872 + x1867*x62
-    x1885 = -x795
-    x1886 = x116*x1878 + x117*x1879 + x1876*x62
-    x1887 = x1885 + x1886
-    x1888 = -x686
-    x1889 = x117*x1861 + x126*x1863 + x1859*x66
-    del x1861, x1863
-    x1890 = x1888 + x1889
-    x1891 = x117*x1870 + x126*x1872 + x1867*x66
-    del x1867, x1870, x1872
-    x1892 = x1891 + x795
-    x1893 = x117*x1878 + x126*x1879 + x1876*x66
-    del x1876, x1878
-    x1894 = J_01*W3_2
-    x1895 = J_02*W3_1
-    x1896 = x1894 - x1895
-    x1897 = J_00*W3_2
-    x1898 = -x1897 + 2.0*x572 + x575
-    del x575
-    x1899 = J_00*W3_1
-    x1900 = x1899 - 2.0*x578 - x581
-    del x581
-    x1901 = x1896*x57 + x1898*x62 + x1900*x66
-    x1902 = -x638
-    x1903 = J_11*W3_2
-    x1904 = x1903 - x572 - 2.0*x573 - x574
-    del x573, x574
-    x1905 = -J_12*W3_0
-    x1906 = x1894 + x1905
-    del x1894
-    x1907 = -x1906
-    x1908 = -J_11*W3_0
-    x1909 = x1908 + 2.0*x586 + x589
-    del x589
-    x1910 = x1904*x57 + x1907*x62 + x1909*x66
-    x1911 = x1902 + x1910
-    x1912 = -J_22*W3_1
-    x1913 = x1912 + x578 + 2.0*x579 + x580
-    del x578, x580
-    x1914 = -J_22*W3_0
-    x1915 = -x1914 - x586 - 2.0*x587 - x588
-    del x588
-    x1916 = x1895 + x1905
-    del x1895, x1905
-    x1917 = x1913*x57 + x1915*x62 + x1916*x66
-    x1918 = x1917 + x636
-    x1919 = x116*x1898 + x117*x1900 + x1896*x62
-    x1920 = x1919 + x638
-    x1921 = x116*x1907 + x117*x1909 + x1904*x62
-    x1922 = -x793
-    x1923 = x116*x1915 + x117*x1916 + x1913*x62
-    x1924 = x1922 + x1923
-    x1925 = -x636
-    x1926 = x117*x1898 + x126*x1900 + x1896*x66
-    del x1898, x1900
-    x1927 = x1925 + x1926
-    x1928 = x117*x1907 + x126*x1909 + x1904*x66
-    del x1904, x1907, x1909
-    x1929 = x1928 + x793
-    x1930 = x117*x1915 + x126*x1916 + x1913*x66
-    del x1913, x1915
-    x1931 = W3_1*x534
-    x1932 = W3_2*x533
-    x1933 = J_01*W4_2
-    x1934 = J_02*W4_1
-    x1935 = x1933 - x1934
-    x1936 = -J_00*W4_2 + 2.0*x617 + x620
-    del x620
-    x1937 = J_00*W4_1 - 2.0*x622 - x625
-    del x625
-    x1938 = J_01*x613
-    x1939 = J_02*x616
-    x1940 = x1938 - x1939
-    x1941 = -J_00*x613 + 2.0*x654 + x657
-    del x657
-    x1942 = J_00*x616 - 2.0*x659 - x662
-    del x662
-    x1943 = -x1926 - x636
-    del x1926
-    x1944 = -x1902 - x1919
-    del x1902, x1919
-    x1945 = -x1889 - x686
-    del x1889
-    x1946 = -x1865 - x1882
-    del x1865, x1882
-    x1947 = -x1409 - x682
-    del x1409
-    x1948 = -x1398 - x1460
-    del x1398, x1460
-    x1949 = -x127
-    x1950 = -x118
-    x1951 = J_01*x610
-    x1952 = J_12*W3_1 - x1903
-    del x1903
-    x1953 = J_02*x614
-    x1954 = -x1912 - x579
-    del x579, x1912
-    x1955 = W3_1*x31
-    x1956 = W3_2*x25
-    x1957 = -W0_1*x1954 + W0_2*x1952 + x1951 - x1953 + x1955 + x1956
-    x1958 = -x1896
-    del x1896
-    x1959 = -J_00*x610 + W0_0*x1954 - W0_2*x1958 + x594 + 2.0*x640 + x643
-    del x594, x643, x1954
-    x1960 = J_00*x614 - W0_0*x1952 + W0_1*x1958 - x591 - 2.0*x645 - x648
-    del x591, x648, x1952, x1958
-    x1961 = -x1864
-    x1962 = J_02*x1961 + J_12*x1946 + J_22*x1945
-    x1963 = J_00*x1961 + J_01*x1946 + J_02*x1945
-    x1964 = W1_0*x1962 - W1_2*x1963 - x107*x1945 + x1961*x92
-    x1965 = -x1388
-    x1966 = J_02*x1965 + J_12*x1948 + J_22*x1947
-    x1967 = J_00*x1965 + J_01*x1948 + J_02*x1947
-    x1968 = W2_0*x1966 - W2_2*x1967 - x1947*x554 + x1965*x540
-    x1969 = J_01*x1961 + J_11*x1946 + J_12*x1945
-    x1970 = -W1_0*x1969 + W1_1*x1963 + x107*x1946 - x1961*x98
-    del x1963
-    x1971 = J_01*x1965 + J_11*x1948 + J_12*x1947
-    x1972 = -W2_0*x1971 + W2_1*x1967 + x1948*x554 - x1965*x546
-    x1973 = -W1_1*x1962 + W1_2*x1969 + x1945*x98 - x1946*x92
-    del x1962, x1969
-    x1974 = -W2_1*x1966 + W2_2*x1971 + x1947*x546 - x1948*x540
-    x1975 = -x67
-    x1976 = J_02*x1975 + J_12*x1950 + J_22*x1949
-    x1977 = J_01*x1975 + J_11*x1950 + J_12*x1949
-    x1978 = -W3_1*x1976 + W3_2*x1977 + x1949*x582 - x1950*x576
-    x1979 = J_00*x1975 + J_01*x1950 + J_02*x1949
-    x1980 = W3_0*x1976 - W3_2*x1979 - x1949*x590 + x1975*x576
-    x1981 = -W3_0*x1977 + W3_1*x1979 + x1950*x590 - x1975*x582
-    x1982 = -x1901
-    x1983 = J_01*x1982 + J_11*x1944 + J_12*x1943
-    x1984 = J_02*x1982 + J_12*x1944 + J_22*x1943
-    x1985 = J_01*x679
-    x1986 = J_02*x680
-    x1987 = -W0_1*x1984 + W0_2*x1983 + x1943*x31 - x1944*x25 + x1985 - x1986
-    x1988 = J_00*x1982 + J_01*x1944 + J_02*x1943
-    x1989 = -J_00*x679 + W0_0*x1984 - W0_2*x1988 - x1943*x39 + x1982*x25 + 2.0*x709 + x712
-    del x712, x1984
-    x1990 = J_00*x680 - W0_0*x1983 + W0_1*x1988 + x1944*x39 - x1982*x31 - 2.0*x714 - x717
-    del x717, x1983, x1988
-    x1991 = W0_1*x682
-    x1992 = W0_2*x684
-    x1993 = J_01*x765
-    x1994 = -J_12*W1_1 + x1454
-    del x1454
-    x1995 = -x1994
-    x1996 = J_02*x766
-    x1997 = x1479 + x95
-    del x95, x1479
-    x1998 = -x1997
-    x1999 = W1_1*x31
-    x2000 = W1_2*x25
-    x2001 = x1999 + x2000
-    x2002 = -W0_1*x1998 + W0_2*x1995 + x1993 - x1996 + x2001
-    x2003 = -x1383
-    x2004 = -J_00*x765 + W0_0*x1998 - W0_2*x2003 + x112 + 2.0*x768 + x771
-    del x112, x771, x1998
-    x2005 = J_00*x766 - W0_0*x1995 + W0_1*x2003 - x108 - 2.0*x773 - x776
-    del x776, x1995, x2003
-    x2006 = -W1_1*x1976 + W1_2*x1977 + x1949*x98 - x1950*x92
-    x2007 = W1_0*x1976 - W1_2*x1979 - x107*x1949 + x1975*x92
-    del x1976
-    x2008 = -W1_0*x1977 + W1_1*x1979 + x107*x1950 - x1975*x98
-    del x1977, x1979
-    x2009 = J_01*x685
-    x2010 = J_02*x687
-    x2011 = x2009 - x2010
-    x2012 = -W0_1*x1966 + W0_2*x1971 + x1947*x31 - x1948*x25 + x2011
-    x2013 = -J_00*x685 + 2.0*x733 + x736
-    del x736
-    x2014 = W0_0*x1966 - W0_2*x1967 - x1947*x39 + x1965*x25 + x2013
-    del x1966
-    x2015 = -J_00*x687 + 2.0*x738 + x741
-    del x741
-    x2016 = -W0_0*x1971 + W0_1*x1967 + x1948*x39 - x1965*x31 - x2015
-    del x1967, x1971
-    x2017 = x1931 + x1932 + x1935*x57 + x1936*x62 + x1937*x66 - x1940*x57 - x1941*x62 - x1942*x66 + x1943*x534 - x1944*x533 - x1945*x682 + x1946*x684 + x1947*x686 - x1948*x688 - x1949*x636 + x1950*x638 + x1957*x57 + x1959*x62 + x1960*x66 + x1964*x62 - x1968*x62 + x1970*x66 - x1972*x66 + x1973*x57 - x1974*x57 + x1978*x57 + x1980*x62 + x1981*x66 - x1987*x57 - x1989*x62 - x1990*x66 - x608*(x1947*x534 - x1948*x533 - x1949*x682 + x1950*x684 + x1991 + x1992 + x2002*x57 + x2004*x62 + x2005*x66 + x2006*x57 + x2007*x62 + x2008*x66 - x2012*x57 - x2014*x62 - x2016*x66)
-    x2018 = (0.25)*x131
-    x2019 = -x119
-    x2020 = -x128
-    x2021 = -x77
-    x2022 = J_02*x2021 + J_12*x2019 + J_22*x2020
-    x2023 = J_01*x2021 + J_11*x2019 + J_12*x2020
-    x2024 = -W1_1*x2022 + W1_2*x2023 - x2019*x92 + x2020*x98
-    x2025 = x104 + x1481
-    del x104, x1481
-    x2026 = J_11*x765 - W0_1*x2025 + W0_2*x1450 - x110 - x768 - 2.0*x769 - x770
-    del x765, x768, x769, x770
-    x2027 = J_00*x2021 + J_01*x2019 + J_02*x2020
-    x2028 = W1_0*x2022 - W1_2*x2027 - x107*x2020 + x2021*x92
-    x2029 = J_12*x767
-    x2030 = x1384 - x88
-    del x88, x1384
-    x2031 = W1_0*x39
-    x2032 = x2000 + x2031
-    del x2000
-    x2033 = W0_0*x2025 - W0_2*x2030 - x1993 + x2029 + x2032
-    del x1993
-    x2034 = -W1_0*x2023 + W1_1*x2027 + x107*x2019 - x2021*x98
-    x2035 = -J_11*x767 - W0_0*x1450 + W0_1*x2030 + x100 + 2.0*x779 + x782
-    del x100, x782, x1450
-    x2036 = -x1467 - x1488
-    del x1467, x1488
-    x2037 = -x1456
-    x2038 = -x1461 - x684
-    del x1461
-    x2039 = J_02*x2038 + J_12*x2037 + J_22*x2036
-    x2040 = J_01*x2038 + J_11*x2037 + J_12*x2036
-    x2041 = -J_11*x685 + x733 + 2.0*x734 + x735
-    del x685, x733, x734, x735
-    x2042 = -W0_1*x2039 + W0_2*x2040 + x2036*x31 - x2037*x25 - x2041
-    x2043 = J_00*x2038 + J_01*x2037 + J_02*x2036
-    x2044 = -J_12*x732
-    x2045 = x2009 + x2044
-    del x2009
-    x2046 = W0_0*x2039 - W0_2*x2043 - x2036*x39 + x2038*x25 - x2045
-    x2047 = -J_11*x732 + 2.0*x756 + x759
-    del x759
-    x2048 = -W0_0*x2040 + W0_1*x2043 + x2037*x39 - x2038*x31 + x2047
-    x2049 = (0.25)*Jinv_02
-    x2050 = x101*x2049
-    x2051 = (0.25)*Jinv_12
-    x2052 = x109*x2051
-    x2053 = (0.25)*Jinv_22
-    x2054 = x113*x2053
-    x2055 = -x2050 - x2052 - x2054
-    x2056 = J_11*x613 - x654 - 2.0*x655 - x656
-    del x613, x654, x655, x656
-    x2057 = -W2_1*x2039 + W2_2*x2040 + x2036*x546 - x2037*x540
-    x2058 = -x1921
-    x2059 = -x1922 - x1928
-    del x1922, x1928
-    x2060 = -x1910 - x638
-    del x1910
-    x2061 = J_02*x2060 + J_12*x2058 + J_22*x2059
-    x2062 = J_01*x2060 + J_11*x2058 + J_12*x2059
-    x2063 = J_11*x679 - W0_1*x2061 + W0_2*x2062 - x2058*x25 + x2059*x31 - x709 - 2.0*x710 - x711
-    del x679, x709, x710, x711
-    x2064 = -J_12*x653
-    x2065 = -x1938 - x2064
-    del x1938
-    x2066 = W2_0*x2039 - W2_2*x2043 - x2036*x554 + x2038*x540
-    del x2039
-    x2067 = J_00*x2060 + J_01*x2058 + J_02*x2059
-    x2068 = -J_12*x708
-    x2069 = W0_0*x2061 - W0_2*x2067 - x1985 - x2059*x39 + x2060*x25 - x2068
-    del x1985, x2061
-    x2070 = -J_11*x653 + 2.0*x671 + x674
-    del x674
-    x2071 = -W2_0*x2040 + W2_1*x2043 + x2037*x554 - x2038*x546
-    del x2040, x2043
-    x2072 = -J_11*x708 - W0_0*x2062 + W0_1*x2067 + x2058*x39 - x2060*x31 + 2.0*x744 + x747
-    del x747, x2062, x2067
-    x2073 = -x1885 - x1891
-    del x1885, x1891
-    x2074 = J_11*W4_2 - x617 - 2.0*x618 - x619
-    del x617, x618, x619
-    x2075 = -x1884
-    x2076 = -x1873 - x688
-    del x1873
-    x2077 = J_02*x2076 + J_12*x2075 + J_22*x2073
-    x2078 = J_01*x2076 + J_11*x2075 + J_12*x2073
-    x2079 = -W1_1*x2077 + W1_2*x2078 + x2073*x98 - x2075*x92
-    x2080 = -W3_1*x2022 + W3_2*x2023 - x2019*x576 + x2020*x582
-    x2081 = x1914 + x587
-    del x587, x1914
-    x2082 = J_11*x610 - W0_1*x2081 + W0_2*x1906 - x593 - x640 - 2.0*x641 - x642
-    del x593, x610, x640, x641, x642
-    x2083 = -J_12*W4_0
-    x2084 = -x1933 - x2083
-    del x1933
-    x2085 = J_00*x2076 + J_01*x2075 + J_02*x2073
-    x2086 = W1_0*x2077 - W1_2*x2085 - x107*x2073 + x2076*x92
-    del x2077
-    x2087 = W3_0*x2022 - W3_2*x2027 - x2020*x590 + x2021*x576
-    del x2022
-    x2088 = J_12*x639
-    x2089 = x1897 - x572
-    del x572, x1897
-    x2090 = W3_0*x39
-    x2091 = W0_0*x2081 - W0_2*x2089 - x1951 + x1956 + x2088 + x2090
-    del x1951, x1956, x2081
-    x2092 = -J_11*W4_0 + 2.0*x628 + x631
+    x558 = -x159
+    del x159
+    x559 = Jinv_00*x558 + Jinv_01*x557 + Jinv_02*x191
+    x560 = -x177
+    del x177
+    x561 = Jinv_00*x162 + Jinv_01*x560 + Jinv_02*x187
+    x562 = Jinv_01*x153 + Jinv_11*x179 + Jinv_12*x555
+    x563 = Jinv_01*x558 + Jinv_11*x557 + Jinv_12*x191
+    x564 = Jinv_01*x162 + Jinv_11*x560 + Jinv_12*x187
+    x565 = Jinv_02*x153 + Jinv_12*x179 + Jinv_22*x555
+    del x153, x179, x555
+    x566 = Jinv_02*x558 + Jinv_12*x557 + Jinv_22*x191
+    del x191, x557, x558
+    x567 = Jinv_02*x162 + Jinv_12*x560 + Jinv_22*x187
+    del x162, x187, x560
+    x568 = Rd_2*x147
+    x569 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x570 = J_01*x569
+    x571 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x572 = x183*x571 + x568 + x570
+    x573 = x202/x209**(1.5)
+    del x202, x209
+    x574 = x199*x573
+    x575 = numpy.select([x211,True], [0.0,-x205*x574], default=numpy.nan)
+    x576 = M_max*x201
+    del x201
+    x577 = x575*x576
+    x578 = Rd_1*x147
+    x579 = J_02*x569
+    x580 = x194*x571 - x578 + x579
+    x581 = numpy.select([x211,True], [0.0,-x208*x574], default=numpy.nan)
+    x582 = x576*x581
+    x583 = J_00*x569 + x171*x571
+    x584 = x196*x212
+    del x196, x212
+    x585 = x199*x584
+    x586 = numpy.select([x211,True], [0.0,-x200*x574], default=numpy.nan)
+    del x574
+    x587 = x576*x586 + x585
+    x588 = J_02*i_Omega_d_ddot_0
+    x589 = i_Omega_d_dot_0*x194 + x588
+    x590 = J_02*i_Omega_d_ddot_1
+    x591 = i_Omega_d_dot_1*x194 + x590
+    x592 = J_02*i_Omega_d_ddot_2
+    x593 = i_Omega_d_dot_2*x194 + x592
+    x594 = J_22*i_Omega_d_dot_0
+    x595 = W0_0*x195
+    x596 = x594 + x595
+    x597 = Omega_1*Rd_0
+    x598 = J_22*i_Omega_d_dot_1
+    x599 = W0_1*x195
+    x600 = x598 + x599
+    x601 = Omega_1*Rd_1
+    x602 = J_22*i_Omega_d_dot_2
+    x603 = W0_2*x195
+    x604 = x602 + x603
+    x605 = Omega_1*Rd_2
+    x606 = J_12*i_Omega_d_dot_1
+    x607 = W0_1*x193
+    x608 = x606 + x607
+    x609 = Omega_2*Rd_1
+    x610 = J_12*i_Omega_d_dot_2
+    x611 = W0_2*x193
+    x612 = x610 + x611
+    x613 = Omega_2*Rd_2
+    x614 = J_12*i_Omega_dot_2
+    x615 = J_22*i_Omega_dot_1 - x614
+    x616 = J_12*i_Omega_d_dot_0
+    x617 = W0_0*x193
+    x618 = x147 + x616 + x617
+    x619 = Omega_2*Rd_0
+    x620 = J_02*i_Omega_d_dot_0
+    x621 = W0_0*x194
+    x622 = x620 + x621
+    x623 = J_02*i_Omega_d_dot_2
+    x624 = W0_2*x194
+    x625 = x623 + x624
+    x626 = -x147
+    x627 = J_02*i_Omega_d_dot_1
+    x628 = W0_1*x194
+    x629 = x626 + x627 + x628
+    x630 = Rd_0*x589 + Rd_1*x591 + Rd_2*x593 + x278*x622 + x279*x629 + x280*x625 + x571*x615 + x596*x597 + x600*x601 + x604*x605 - x608*x609 - x612*x613 - x618*x619
+    x631 = C*x573
+    x632 = numpy.select([x211,True], [0.0,-x208*x631], default=numpy.nan)
+    x633 = x576*x632
+    x634 = J_01*i_Omega_d_ddot_0
+    x635 = i_Omega_d_dot_0*x183 + x634
+    x636 = J_01*i_Omega_d_ddot_1
+    x637 = i_Omega_d_dot_1*x183 + x636
+    x638 = J_01*i_Omega_d_ddot_2
+    x639 = i_Omega_d_dot_2*x183 + x638
+    x640 = W0_1*x182
+    x641 = x606 + x640
+    x642 = W0_2*x182
+    x643 = x610 + x642
+    x644 = J_12*i_Omega_dot_1
+    x645 = -x644
+    x646 = -J_11*i_Omega_dot_2 - x645
+    x647 = J_11*i_Omega_d_dot_0
+    x648 = W0_0*x186
+    x649 = x647 + x648
+    x650 = J_11*i_Omega_d_dot_1
+    x651 = W0_1*x186
+    x652 = x650 + x651
+    x653 = J_11*i_Omega_d_dot_2
+    x654 = W0_2*x186
+    x655 = x653 + x654
+    x656 = W0_0*x182
+    x657 = x616 + x626 + x656
+    x658 = J_01*i_Omega_d_dot_0
+    x659 = W0_0*x183
+    x660 = x658 + x659
+    x661 = J_01*i_Omega_d_dot_1
+    x662 = W0_1*x183
+    x663 = x661 + x662
+    x664 = J_01*i_Omega_d_dot_2
+    x665 = W0_2*x183
+    x666 = x147 + x664 + x665
+    x667 = Rd_0*x635 + Rd_1*x637 + Rd_2*x639 + x278*x660 + x279*x663 + x280*x666 + x571*x646 + x597*x657 + x601*x641 + x605*x643 - x609*x652 - x613*x655 - x619*x649
+    x668 = numpy.select([x211,True], [0.0,-x205*x631], default=numpy.nan)
+    x669 = x576*x668
+    x670 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x171
+    x671 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x171
+    x672 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x171
+    x673 = W0_0*x165
+    x674 = x620 + x673
+    x675 = W0_2*x165
+    x676 = x623 + x675
+    x677 = W0_0*x168
+    x678 = x658 + x677
+    x679 = W0_1*x168
+    x680 = x661 + x679
+    x681 = J_01*i_Omega_dot_2
+    x682 = J_02*i_Omega_dot_1
+    x683 = -x682
+    x684 = -x681 - x683
+    x685 = W0_1*x165
+    x686 = x147 + x627 + x685
+    x687 = W0_2*x168
+    x688 = x626 + x664 + x687
+    del x626
+    x689 = J_00*i_Omega_d_dot_0
+    x690 = W0_0*x171
+    x691 = x689 + x690
+    x692 = J_00*i_Omega_d_dot_1
+    x693 = W0_1*x171
+    x694 = x692 + x693
+    x695 = J_00*i_Omega_d_dot_2
+    x696 = W0_2*x171
+    x697 = x695 + x696
+    x698 = Rd_0*x670 + Rd_1*x671 + Rd_2*x672 + x278*x691 + x279*x694 + x280*x697 + x571*x684 + x597*x674 + x601*x686 + x605*x676 - x609*x680 - x613*x688 - x619*x678
+    x699 = C*x584
+    x700 = numpy.select([x211,True], [0.0,-x200*x631], default=numpy.nan)
     del x631
-    x2093 = -W1_0*x2078 + W1_1*x2085 + x107*x2075 - x2076*x98
-    del x2078, x2085
-    x2094 = -W3_0*x2023 + W3_1*x2027 + x2019*x590 - x2021*x582
-    del x2023, x2027
-    x2095 = -J_11*x639 - W0_0*x1906 + W0_1*x2089 + x583 + 2.0*x665 + x668
-    del x583, x668, x1906, x2089
-    x2096 = (0.5)*W4_2 + x2049*x584 + x2051*x592 + x2053*x595 + (0.5)*x611 - 0.5*x612
-    del x611, x612
-    x2097 = (0.5)*Jinv_00*x2074 + (0.5)*Jinv_00*x2079 + (0.5)*Jinv_00*x2080 + (0.5)*Jinv_00*x2082 + (0.5)*Jinv_01*x2084 + (0.5)*Jinv_01*x2086 + (0.5)*Jinv_01*x2087 + (0.5)*Jinv_01*x2091 + (0.5)*Jinv_02*x2092 + (0.5)*Jinv_02*x2093 + (0.5)*Jinv_02*x2094 + (0.5)*Jinv_02*x2095 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x2059 + (0.5)*W1_2*x2075 + (0.5)*W2_1*x2036 + (0.5)*W3_2*x2019 - x2020*x636 - x2037*x688 - x2056*x57 - x2057*x57 - x2058*x533 - x2063*x57 - x2065*x62 - x2066*x62 - x2069*x62 - x2070*x66 - x2071*x66 - x2072*x66 - x2073*x682 - x2096 - 0.75*x603 - x608*(-0.75*x130 + x2018 + x2019*x684 - x2020*x682 + x2024*x57 + x2026*x57 + x2028*x62 + x2033*x62 + x2034*x66 + x2035*x66 + x2036*x534 - x2037*x533 - x2042*x57 - x2046*x62 - x2048*x66 + x2055)
-    x2098 = -J_22*W4_1 + x622 + x623 + 2.0*x624
-    del x622, x623, x624
-    x2099 = -x1893
-    x2100 = -x1886 - x795
-    del x1886
-    x2101 = -x1880 - x1888
-    del x1880, x1888
-    x2102 = J_02*x2101 + J_12*x2100 + J_22*x2099
-    x2103 = J_01*x2101 + J_11*x2100 + J_12*x2099
-    x2104 = -W1_1*x2102 + W1_2*x2103 + x2099*x98 - x2100*x92
-    x2105 = -x120
-    x2106 = -x129
-    x2107 = -x84
-    x2108 = J_02*x2107 + J_12*x2105 + J_22*x2106
-    x2109 = J_01*x2107 + J_11*x2105 + J_12*x2106
-    x2110 = -W3_1*x2108 + W3_2*x2109 - x2105*x576 + x2106*x582
-    x2111 = -x1908 - x586
-    del x586, x1908
-    x2112 = -x1916
-    del x1916
-    x2113 = -J_22*x614 - W0_1*x2112 + W0_2*x2111 - x585 + x645 + x646 + 2.0*x647
-    del x585, x614, x645, x646, x647
-    x2114 = J_22*W4_0 - x628 - x629 - 2.0*x630
-    del x628, x629, x630
-    x2115 = J_00*x2101 + J_01*x2100 + J_02*x2099
-    x2116 = W1_0*x2102 - W1_2*x2115 - x107*x2099 + x2101*x92
-    del x2102
-    x2117 = J_00*x2107 + J_01*x2105 + J_02*x2106
-    x2118 = W3_0*x2108 - W3_2*x2117 - x2106*x590 + x2107*x576
+    x701 = x576*x700 + x699
+    x702 = x572*x577 + x580*x582 + x583*x587 + x630*x633 + x667*x669 + x698*x701
+    x703 = K*x224
+    x704 = x702*x703
+    x705 = J_11*x569 + x186*x571
+    x706 = Rd_0*x147
+    x707 = J_12*x569
+    x708 = x193*x571 + x706 + x707
+    x709 = x168*x571 - x568 + x570
+    del x568, x570
+    x710 = J_12*i_Omega_d_ddot_0
+    x711 = i_Omega_d_dot_0*x193 + x710
+    x712 = J_12*i_Omega_d_ddot_1
+    x713 = i_Omega_d_dot_1*x193 + x712
+    x714 = J_12*i_Omega_d_ddot_2
+    x715 = i_Omega_d_dot_2*x193 + x714
+    x716 = J_02*i_Omega_dot_2
+    x717 = -J_22*i_Omega_dot_0 + x716
+    x718 = Omega_0*Rd_0
+    x719 = Omega_0*Rd_1
+    x720 = Omega_0*Rd_2
+    x721 = Rd_0*x711 + Rd_1*x713 + Rd_2*x715 + x278*x618 + x279*x608 + x280*x612 + x571*x717 - x596*x718 - x600*x719 - x604*x720 + x609*x629 + x613*x625 + x619*x622
+    x722 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x186
+    x723 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x186
+    x724 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x186
+    x725 = J_12*i_Omega_dot_0
+    x726 = -x725
+    x727 = x681 + x726
+    x728 = Rd_0*x722 + Rd_1*x723 + Rd_2*x724 + x278*x649 + x279*x652 + x280*x655 + x571*x727 + x609*x663 + x613*x666 + x619*x660 - x641*x719 - x643*x720 - x657*x718
+    x729 = i_Omega_d_dot_0*x168 + x634
+    del x634
+    x730 = i_Omega_d_dot_1*x168 + x636
+    del x636
+    x731 = i_Omega_d_dot_2*x168 + x638
+    del x638
+    x732 = J_02*i_Omega_dot_0
+    x733 = J_00*i_Omega_dot_2 - x732
+    x734 = Rd_0*x729 + Rd_1*x730 + Rd_2*x731 + x278*x678 + x279*x680 + x280*x688 + x571*x733 + x609*x694 + x613*x697 + x619*x691 - x674*x718 - x676*x720 - x686*x719
+    del x609, x613, x619
+    x735 = x577*x705 + x582*x708 + x587*x709 + x633*x721 + x669*x728 + x701*x734
+    x736 = x703*x735
+    x737 = J_22*x569 + x195*x571
+    del x569
+    x738 = x182*x571 - x706 + x707
+    del x706, x707
+    x739 = x165*x571 + x578 + x579
+    del x578, x579
+    x740 = i_Omega_d_dot_0*x182 + x710
+    del x710
+    x741 = i_Omega_d_dot_1*x182 + x712
+    del x712
+    x742 = i_Omega_d_dot_2*x182 + x714
+    del x714
+    x743 = J_01*i_Omega_dot_1
+    x744 = J_11*i_Omega_dot_0 - x743
+    x745 = Rd_0*x740 + Rd_1*x741 + Rd_2*x742 + x278*x657 + x279*x641 + x280*x643 + x571*x744 - x597*x660 - x601*x663 - x605*x666 + x649*x718 + x652*x719 + x655*x720
+    x746 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x195
+    del i_Omega_d_ddot_0
+    x747 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x195
+    del i_Omega_d_ddot_1
+    x748 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x195
+    del i_Omega_d_ddot_2
+    x749 = -x682 - x726
+    del x726
+    x750 = Rd_0*x746 + Rd_1*x747 + Rd_2*x748 + x278*x596 + x279*x600 + x280*x604 + x571*x749 - x597*x622 - x601*x629 - x605*x625 + x608*x719 + x612*x720 + x618*x718
+    x751 = i_Omega_d_dot_0*x165 + x588
+    del x588
+    x752 = i_Omega_d_dot_1*x165 + x590
+    del x590
+    x753 = i_Omega_d_dot_2*x165 + x592
+    del x592
+    x754 = J_01*i_Omega_dot_0
+    x755 = -x754
+    x756 = -J_00*i_Omega_dot_1 - x755
+    x757 = Rd_0*x751 + Rd_1*x752 + Rd_2*x753 + x278*x674 + x279*x686 + x280*x676 + x571*x756 - x597*x691 - x601*x694 - x605*x697 + x678*x718 + x680*x719 + x688*x720
+    del x278, x279, x280, x571, x597, x601, x605, x718, x719, x720
+    x758 = x577*x738 + x582*x737 + x587*x739 + x633*x750 + x669*x745 + x701*x757
+    x759 = x703*x758
+    x760 = Rd_5*x147
+    x761 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x762 = J_01*x761
+    x763 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x764 = x183*x763 + x760 + x762
+    x765 = Rd_4*x147
+    x766 = J_02*x761
+    x767 = x194*x763 - x765 + x766
+    x768 = J_00*x761 + x171*x763
+    x769 = Omega_1*Rd_3
+    x770 = Omega_1*Rd_4
+    x771 = Omega_1*Rd_5
+    x772 = Omega_2*Rd_4
+    x773 = Omega_2*Rd_5
+    x774 = Omega_2*Rd_3
+    x775 = Rd_3*x589 + Rd_4*x591 + Rd_5*x593 + x281*x622 + x282*x629 + x283*x625 + x596*x769 + x600*x770 + x604*x771 - x608*x772 - x612*x773 + x615*x763 - x618*x774
+    x776 = Rd_3*x635 + Rd_4*x637 + Rd_5*x639 + x281*x660 + x282*x663 + x283*x666 + x641*x770 + x643*x771 + x646*x763 - x649*x774 - x652*x772 - x655*x773 + x657*x769
+    x777 = Rd_3*x670 + Rd_4*x671 + Rd_5*x672 + x281*x691 + x282*x694 + x283*x697 + x674*x769 + x676*x771 - x678*x774 - x680*x772 + x684*x763 + x686*x770 - x688*x773
+    x778 = x577*x764 + x582*x767 + x587*x768 + x633*x775 + x669*x776 + x701*x777
+    x779 = x703*x778
+    x780 = J_11*x761 + x186*x763
+    x781 = Rd_3*x147
+    x782 = J_12*x761
+    x783 = x193*x763 + x781 + x782
+    x784 = x168*x763 - x760 + x762
+    del x760, x762
+    x785 = Omega_0*Rd_3
+    x786 = Omega_0*Rd_4
+    x787 = Omega_0*Rd_5
+    x788 = Rd_3*x711 + Rd_4*x713 + Rd_5*x715 + x281*x618 + x282*x608 + x283*x612 - x596*x785 - x600*x786 - x604*x787 + x622*x774 + x625*x773 + x629*x772 + x717*x763
+    x789 = Rd_3*x722 + Rd_4*x723 + Rd_5*x724 + x281*x649 + x282*x652 + x283*x655 - x641*x786 - x643*x787 - x657*x785 + x660*x774 + x663*x772 + x666*x773 + x727*x763
+    x790 = Rd_3*x729 + Rd_4*x730 + Rd_5*x731 + x281*x678 + x282*x680 + x283*x688 - x674*x785 - x676*x787 - x686*x786 + x691*x774 + x694*x772 + x697*x773 + x733*x763
+    del x772, x773, x774
+    x791 = x577*x780 + x582*x783 + x587*x784 + x633*x788 + x669*x789 + x701*x790
+    x792 = x703*x791
+    x793 = J_22*x761 + x195*x763
+    del x761
+    x794 = x182*x763 - x781 + x782
+    del x781, x782
+    x795 = x165*x763 + x765 + x766
+    del x765, x766
+    x796 = Rd_3*x740 + Rd_4*x741 + Rd_5*x742 + x281*x657 + x282*x641 + x283*x643 + x649*x785 + x652*x786 + x655*x787 - x660*x769 - x663*x770 - x666*x771 + x744*x763
+    x797 = Rd_3*x746 + Rd_4*x747 + Rd_5*x748 + x281*x596 + x282*x600 + x283*x604 + x608*x786 + x612*x787 + x618*x785 - x622*x769 - x625*x771 - x629*x770 + x749*x763
+    x798 = Rd_3*x751 + Rd_4*x752 + Rd_5*x753 + x281*x674 + x282*x686 + x283*x676 + x678*x785 + x680*x786 + x688*x787 - x691*x769 - x694*x770 - x697*x771 + x756*x763
+    del x281, x282, x283, x763, x769, x770, x771, x785, x786, x787
+    x799 = x577*x794 + x582*x793 + x587*x795 + x633*x797 + x669*x796 + x701*x798
+    x800 = x703*x799
+    x801 = Rd_8*x147
+    x802 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x803 = J_01*x802
+    x804 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x805 = x183*x804 + x801 + x803
+    x806 = Rd_7*x147
+    x807 = J_02*x802
+    x808 = x194*x804 - x806 + x807
+    x809 = J_00*x802 + x171*x804
+    x810 = Omega_1*Rd_6
+    x811 = Omega_1*Rd_7
+    x812 = Omega_1*Rd_8
+    x813 = Omega_2*Rd_7
+    x814 = Omega_2*Rd_8
+    x815 = Omega_2*Rd_6
+    x816 = Rd_6*x589 + Rd_7*x591 + Rd_8*x593 + x284*x622 + x285*x629 + x286*x625 + x596*x810 + x600*x811 + x604*x812 - x608*x813 - x612*x814 + x615*x804 - x618*x815
+    x817 = Rd_6*x635 + Rd_7*x637 + Rd_8*x639 + x284*x660 + x285*x663 + x286*x666 + x641*x811 + x643*x812 + x646*x804 - x649*x815 - x652*x813 - x655*x814 + x657*x810
+    x818 = Rd_6*x670 + Rd_7*x671 + Rd_8*x672 + x284*x691 + x285*x694 + x286*x697 + x674*x810 + x676*x812 - x678*x815 - x680*x813 + x684*x804 + x686*x811 - x688*x814
+    x819 = x577*x805 + x582*x808 + x587*x809 + x633*x816 + x669*x817 + x701*x818
+    x820 = x703*x819
+    x821 = J_11*x802 + x186*x804
+    x822 = Rd_6*x147
+    x823 = J_12*x802
+    x824 = x193*x804 + x822 + x823
+    x825 = x168*x804 - x801 + x803
+    del x801, x803
+    x826 = Omega_0*Rd_6
+    x827 = Omega_0*Rd_7
+    x828 = Omega_0*Rd_8
+    x829 = Rd_6*x711 + Rd_7*x713 + Rd_8*x715 + x284*x618 + x285*x608 + x286*x612 - x596*x826 - x600*x827 - x604*x828 + x622*x815 + x625*x814 + x629*x813 + x717*x804
+    x830 = Rd_6*x722 + Rd_7*x723 + Rd_8*x724 + x284*x649 + x285*x652 + x286*x655 - x641*x827 - x643*x828 - x657*x826 + x660*x815 + x663*x813 + x666*x814 + x727*x804
+    x831 = Rd_6*x729 + Rd_7*x730 + Rd_8*x731 + x284*x678 + x285*x680 + x286*x688 - x674*x826 - x676*x828 - x686*x827 + x691*x815 + x694*x813 + x697*x814 + x733*x804
+    del x813, x814, x815
+    x832 = x577*x821 + x582*x824 + x587*x825 + x633*x829 + x669*x830 + x701*x831
+    x833 = x703*x832
+    x834 = J_22*x802 + x195*x804
+    del x802
+    x835 = x182*x804 - x822 + x823
+    del x822, x823
+    x836 = x165*x804 + x806 + x807
+    del x806, x807
+    x837 = Rd_6*x740 + Rd_7*x741 + Rd_8*x742 + x284*x657 + x285*x641 + x286*x643 + x649*x826 + x652*x827 + x655*x828 - x660*x810 - x663*x811 - x666*x812 + x744*x804
+    x838 = Rd_6*x746 + Rd_7*x747 + Rd_8*x748 + x284*x596 + x285*x600 + x286*x604 + x608*x827 + x612*x828 + x618*x826 - x622*x810 - x625*x812 - x629*x811 + x749*x804
+    x839 = Rd_6*x751 + Rd_7*x752 + Rd_8*x753 + x284*x674 + x285*x686 + x286*x676 + x678*x826 + x680*x827 + x688*x828 - x691*x810 - x694*x811 - x697*x812 + x756*x804
+    del x284, x285, x286, x804, x810, x811, x812, x826, x827, x828
+    x840 = x577*x835 + x582*x834 + x587*x836 + x633*x838 + x669*x837 + x701*x839
+    x841 = x703*x840
+    x842 = -J_00 + J_11
+    x843 = J_12*x166 - J_22*x169 + i_Omega_dot_1*x842 - i_Q_3*x596 - i_Q_4*x600 - i_Q_5*x604 + i_Q_6*x618 + i_Q_7*x608 + i_Q_8*x612 + x188*x565 + x190*x556 + x192*x562 + x614 + 2.0*x754
+    del x754
+    x844 = -J_22
+    x845 = J_00 + x844
+    x846 = J_11*x166 - J_12*x169 + i_Omega_dot_2*x845 - i_Q_3*x657 - i_Q_4*x641 - i_Q_5*x643 + i_Q_6*x649 + i_Q_7*x652 + i_Q_8*x655 + x175*x562 + x178*x565 + x180*x556 + x645 - 2.0*x732
+    del x645
+    x847 = J_01*x166
+    x848 = J_02*x169
+    x849 = -i_Q_3*x674 - i_Q_4*x686 - i_Q_5*x676 + i_Q_6*x678 + i_Q_7*x680 + i_Q_8*x688 + x154*x556 + x160*x562 + x163*x565 - x681 + x682 + x847 - x848
+    del x681, x682
+    x850 = x154*x587 + x180*x577 + x190*x582 + x633*x843 + x669*x846 + x701*x849
+    x851 = x703*x850
+    x852 = J_12*x172
+    x853 = i_Q_0*x657 + i_Q_1*x641 + i_Q_2*x643 - i_Q_6*x660 - i_Q_7*x663 - i_Q_8*x666 + x175*x563 + x178*x566 + x180*x559 + x727 - x847 + x852
+    del x847
+    x854 = -J_02*x166 + J_22*x172 + i_Omega_dot_0*x842 + i_Q_0*x596 + i_Q_1*x600 + i_Q_2*x604 - i_Q_6*x622 - i_Q_7*x629 - i_Q_8*x625 + x188*x566 + x190*x559 + x192*x563 - x716 - 2.0*x743
+    del x842
+    x855 = -J_11 - x844
+    del x844
+    x856 = -J_00*x166 + J_02*x172 + i_Omega_dot_2*x855 + i_Q_0*x674 + i_Q_1*x686 + i_Q_2*x676 - i_Q_6*x691 - i_Q_7*x694 - i_Q_8*x697 + x154*x559 + x160*x563 + x163*x566 + 2.0*x644 + x732
+    del x166, i_Omega_dot_2, x644, x732
+    x857 = x160*x587 + x175*x577 + x192*x582 + x633*x854 + x669*x853 + x701*x856
+    x858 = x703*x857
+    x859 = -i_Q_0*x618 - i_Q_1*x608 - i_Q_2*x612 + i_Q_3*x622 + i_Q_4*x629 + i_Q_5*x625 + x188*x567 + x190*x561 + x192*x564 + x683 + x725 + x848 - x852
+    del x683, x725, x848, x852
+    x860 = J_01*x169 - J_11*x172 + i_Omega_dot_0*x845 - i_Q_0*x649 - i_Q_1*x652 - i_Q_2*x655 + i_Q_3*x660 + i_Q_4*x663 + i_Q_5*x666 + x175*x564 + x178*x567 + x180*x561 + 2.0*x716 + x743
+    del i_Omega_dot_0, x716, x743, x845
+    x861 = J_00*x169 - J_01*x172 + i_Omega_dot_1*x855 - i_Q_0*x678 - i_Q_1*x680 - i_Q_2*x688 + i_Q_3*x691 + i_Q_4*x694 + i_Q_5*x697 + x154*x561 + x160*x564 + x163*x567 - 2.0*x614 + x755
+    del x169, x172, i_Omega_dot_1, x614, x755, x855
+    x862 = x163*x587 + x178*x577 + x188*x582 + x633*x859 + x669*x860 + x701*x861
+    x863 = x703*x862
+    x864 = -x224
+    x865 = x584*(1.0 - x199)
+    del x584
+    x866 = (0.5)*x573*(2.0 - 2.0*x199)
+    del x199, x573
+    x867 = numpy.select([x211,True], [0.0,-x200*x866], default=numpy.nan)
+    del x200
+    x868 = Jinv_00*x190 + Jinv_01*x192 + Jinv_02*x188
+    x869 = Jinv_00*x180 + Jinv_01*x175 + Jinv_02*x178
+    x870 = Jinv_00*x154 + Jinv_01*x160 + Jinv_02*x163
+    x871 = x576*x867 + x633*x868 + x669*x869 + x701*x870 + x865
+    x872 = x703*x871 + x864
+    x873 = numpy.select([x211,True], [0.0,-x205*x866], default=numpy.nan)
+    del x205
+    x874 = Jinv_01*x190 + Jinv_11*x192 + Jinv_12*x188
+    x875 = Jinv_01*x180 + Jinv_11*x175 + Jinv_12*x178
+    x876 = Jinv_01*x154 + Jinv_11*x160 + Jinv_12*x163
+    x877 = x576*x873 + x633*x874 + x669*x875 + x701*x876
+    x878 = x703*x877
+    x879 = numpy.select([x211,True], [0.0,-x208*x866], default=numpy.nan)
+    del x208, x211, x866
+    x880 = Jinv_02*x190 + Jinv_12*x192 + Jinv_22*x188
+    x881 = Jinv_02*x180 + Jinv_12*x175 + Jinv_22*x178
+    x882 = Jinv_02*x154 + Jinv_12*x160 + Jinv_22*x163
+    x883 = x576*x879 + x633*x880 + x669*x881 + x701*x882
     del x576
-    x2119 = J_01*W3_0 - x1899
-    del x1899
-    x2120 = J_22*x639 + W0_0*x2112 - W0_2*x2119 - x577 - x665 - x666 - 2.0*x667
-    del x577, x639, x665, x666, x667, x2112
-    x2121 = x1934 + x2083
-    del x1934, x2083
-    x2122 = -W1_0*x2103 + W1_1*x2115 + x107*x2100 - x2101*x98
-    del x2103, x2115
-    x2123 = -W3_0*x2109 + W3_1*x2117 + x2105*x590 - x2107*x582
-    del x582, x590
-    x2124 = -W0_0*x2111 + W0_1*x2119 + x1953 + x1955 - x2088 + x2090
-    del x1953, x1955, x2088, x2090, x2111, x2119
-    x2125 = -x1930
-    x2126 = -x1483
-    x2127 = (0.25)*x121
-    x2128 = -W1_1*x2108 + W1_2*x2109 - x2105*x92 + x2106*x98
-    x2129 = x103 + x1452
-    del x103, x1452
-    x2130 = -x2129
-    x2131 = -x1478
-    x2132 = -J_22*x766 - W0_1*x2131 + W0_2*x2130 - x102 + x773 + x774 + 2.0*x775
-    del x766, x773, x774, x775
-    x2133 = W1_0*x2108 - W1_2*x2117 - x107*x2106 + x2107*x92
-    del x2108
-    x2134 = -J_01*W1_0 + x1386
-    del x1386
-    x2135 = -x2134
-    x2136 = J_22*x767 + W0_0*x2131 - W0_2*x2135 - x779 - x780 - 2.0*x781 - x93
-    del x767, x779, x780, x781, x2131
-    x2137 = -W1_0*x2109 + W1_1*x2117 + x107*x2105 - x2107*x98
-    del x2109, x2117
-    x2138 = x1999 + x2031
-    del x1999, x2031
-    x2139 = -W0_0*x2130 + W0_1*x2135 + x1996 - x2029 + x2138
-    del x1996, x2029, x2130, x2135
-    x2140 = -x1408 - x1485
-    del x1408, x1485
-    x2141 = -x1489 - x794
-    del x1489
-    x2142 = J_01*x2140 + J_11*x2141 + J_12*x2126
-    x2143 = J_02*x2140 + J_12*x2141 + J_22*x2126
-    x2144 = -J_22*x687 + x738 + x739 + 2.0*x740
-    del x687, x738, x739, x740
-    x2145 = -W0_1*x2143 + W0_2*x2142 + x2126*x31 - x2141*x25 + x2144
-    x2146 = J_00*x2140 + J_01*x2141 + J_02*x2126
-    x2147 = -J_22*x732 + x756 + x757 + 2.0*x758
-    del x732, x756, x757, x758
-    x2148 = W0_0*x2143 - W0_2*x2146 - x2126*x39 + x2140*x25 - x2147
-    x2149 = x2010 + x2044
-    del x2010, x2044
-    x2150 = -W0_0*x2142 + W0_1*x2146 - x2140*x31 + x2141*x39 + x2149
-    x2151 = (0.25)*Jinv_01
-    x2152 = x101*x2151
-    x2153 = (0.25)*Jinv_11
-    x2154 = x109*x2153
-    x2155 = x113*x2051
-    x2156 = x2152 + x2154 + x2155
-    x2157 = -J_22*x616 + x659 + x660 + 2.0*x661
-    del x616, x659, x660, x661
-    x2158 = -W2_1*x2143 + W2_2*x2142 + x2126*x546 - x2141*x540
-    x2159 = -x1923 - x793
-    del x1923
-    x2160 = -x1917 - x1925
-    del x1917, x1925
-    x2161 = J_01*x2160 + J_11*x2159 + J_12*x2125
-    x2162 = J_02*x2160 + J_12*x2159 + J_22*x2125
-    x2163 = -J_22*x680 - W0_1*x2162 + W0_2*x2161 + x2125*x31 - x2159*x25 + x714 + x715 + 2.0*x716
-    del x680, x714, x715, x716
-    x2164 = J_22*x653 - x671 - x672 - 2.0*x673
-    del x653, x671, x672, x673
-    x2165 = W2_0*x2143 - W2_2*x2146 - x2126*x554 + x2140*x540
-    del x2143
-    x2166 = J_00*x2160 + J_01*x2159 + J_02*x2125
-    x2167 = J_22*x708 + W0_0*x2162 - W0_2*x2166 - x2125*x39 + x2160*x25 - x744 - x745 - 2.0*x746
-    del x708, x744, x745, x746, x2162
-    x2168 = x1939 + x2064
-    del x1939, x2064
-    x2169 = -W2_0*x2142 + W2_1*x2146 - x2140*x546 + x2141*x554
-    del x2142, x2146
-    x2170 = -W0_0*x2161 + W0_1*x2166 + x1986 + x2068 + x2159*x39 - x2160*x31
-    del x1986, x2068, x2161, x2166
-    x2171 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x2051*x595 + x2151*x584 + x2153*x592 - 0.5*x615
-    del x615
-    x2172 = x2098*x57 - x2099*x682 + x2100*x684 + x2104*x57 + x2105*x638 - x2106*x636 + x2110*x57 + x2113*x57 + x2114*x62 + x2116*x62 + x2118*x62 + x2120*x62 + x2121*x66 + x2122*x66 + x2123*x66 + x2124*x66 + x2125*x534 + x2126*x686 - x2141*x688 - x2157*x57 - x2158*x57 - x2159*x533 - x2163*x57 - x2164*x62 - x2165*x62 - x2167*x62 - x2168*x66 - x2169*x66 - x2170*x66 + x2171 + (0.25)*x598 - 0.75*x599 - x608*(-0.75*x122 + x2105*x684 - x2106*x682 + x2126*x534 + x2127 + x2128*x57 + x2132*x57 + x2133*x62 + x2136*x62 + x2137*x66 + x2139*x66 - x2141*x533 - x2145*x57 - x2148*x62 - x2150*x66 + x2156)
-    del x599
-    x2173 = -0.5*(W0_1*W0_1)
-    x2174 = -0.5*(W0_2*W0_2)
-    x2175 = x1534 + x28
-    del x28, x1534
-    x2176 = W0_0*x2175 + W0_1*x39 - W0_2*x1497
-    x2177 = x1101 - x22
-    del x22, x1101
-    x2178 = -W0_0*x2177 + W0_1*x1497 + x40
-    del x40, x1497
-    x2179 = W0_1*x31
-    x2180 = W0_2*x25
-    x2181 = -W0_1*x2175 + W0_2*x2177 - x2179 - x2180
-    del x2175, x2177
-    x2182 = -x1506 - x1533
-    del x1506, x1533
-    x2183 = -x1503 - x533
-    del x1503
-    x2184 = J_01*x635
-    x2185 = J_02*x637
-    x2186 = x2184 - x2185
-    x2187 = -J_00*x635 + 2.0*x690 + x693
-    del x693
-    x2188 = J_00*x637 - 2.0*x695 - x698
-    del x698
-    x2189 = -x1500
-    x2190 = J_02*x2189 + J_12*x2183 + J_22*x2182
-    x2191 = J_00*x2189 + J_01*x2183 + J_02*x2182
-    x2192 = W0_0*x2190 - W0_2*x2191 - x2182*x39 + x2189*x25
-    x2193 = J_01*x2189 + J_11*x2183 + J_12*x2182
-    x2194 = -W0_0*x2193 + W0_1*x2191 + x2183*x39 - x2189*x31
-    x2195 = -W0_1*x2190 + W0_2*x2193 + x2182*x31 - x2183*x25
-    x2196 = x2173 + x2174 + x2176*x62 + x2178*x66 + x2181*x57 + x2182*x534 - x2183*x533 + x2186*x57 + x2187*x62 + x2188*x66 - x2192*x62 - x2194*x66 - x2195*x57
-    x2197 = J_12*W2_1 - x1866
-    del x1866
-    x2198 = -x1875 - x543
-    del x543, x1875
-    x2199 = W2_1*x31
-    x2200 = W2_2*x25
-    x2201 = -W0_1*x2198 + W0_2*x2197 + x2199 + x2200
-    x2202 = -W2_1*x2190 + W2_2*x2193 + x2182*x546 - x2183*x540
-    x2203 = -x1859
-    del x1859
-    x2204 = W0_0*x2198 - W0_2*x2203 - x558
-    del x558, x2198
-    x2205 = W2_0*x2190 - W2_2*x2191 - x2182*x554 + x2189*x540
-    x2206 = -W0_0*x2197 + W0_1*x2203 - x555
-    del x555, x2197, x2203
-    x2207 = -W2_0*x2193 + W2_1*x2191 + x2183*x554 - x2189*x546
-    x2208 = W2_1*x534
-    x2209 = J_01*x681
-    x2210 = J_02*x683
-    x2211 = x2209 - x2210
-    x2212 = -J_00*x681 + 2.0*x721 + x724
-    del x724
-    x2213 = J_00*x683 - 2.0*x726 - x729
-    del x729
-    x2214 = W2_2*x533 + x609
-    x2215 = (0.5)*Jinv_00*x2211 + (0.5)*Jinv_01*x2212 + (0.5)*Jinv_02*x2213 + (0.5)*W2_1*x2182 - x2183*x688 - x2196*x608 - x2201*x57 - x2202*x57 - x2204*x62 - x2205*x62 - x2206*x66 - x2207*x66 - x2208 - x2214
-    x2216 = J_11*x681 - x721 - 2.0*x722 - x723
-    del x681, x721, x722, x723
-    x2217 = -J_12*x720
-    x2218 = -x2209 - x2217
-    del x2209
-    x2219 = -J_11*x720 + 2.0*x750 + x753
-    del x753
-    x2220 = -x1525 - x562
-    del x1525
-    x2221 = W0_0*x534
-    x2222 = x2049*x32
-    x2223 = x2051*x41
-    x2224 = x2053*x44
-    x2225 = -x1536 - x36
-    del x36, x1536
-    x2226 = -W0_1*x2225 + W0_2*x1516 + x43
-    del x43
-    x2227 = -x1197 + x21
-    del x21, x1197
-    x2228 = -W0_0*x1516 + W0_1*x2227 + W0_2*x31
-    del x1516
-    x2229 = W0_0*x39
-    x2230 = W0_0*x2225 - W0_2*x2227 - x2180 - x2229
-    del x2180, x2225, x2227
-    x2231 = -x1522
-    x2232 = -J_12*x689
-    x2233 = -x2184 - x2232
-    del x2184
-    x2234 = -J_11*x689 + 2.0*x701 + x704
-    del x704
-    x2235 = J_11*x635 - x690 - 2.0*x691 - x692
-    del x635, x690, x691, x692
-    x2236 = -x1502 - x1519
-    del x1502, x1519
-    x2237 = J_02*x2236 + J_12*x2231 + J_22*x2220
-    x2238 = J_01*x2236 + J_11*x2231 + J_12*x2220
-    x2239 = -W0_1*x2237 + W0_2*x2238 + x2220*x31 - x2231*x25
-    x2240 = J_00*x2236 + J_01*x2231 + J_02*x2220
-    x2241 = -W0_0*x2238 + W0_1*x2240 + x2231*x39 - x2236*x31
-    x2242 = W0_0*x2237 - W0_2*x2240 - x2220*x39 + x2236*x25
-    x2243 = x2220*x534 + x2221 + x2222 + x2223 + x2224 + x2226*x57 + x2228*x66 + x2230*x62 - x2231*x533 + x2233*x62 + x2234*x66 + x2235*x57 - x2239*x57 - x2241*x66 - x2242*x62
-    x2244 = x1877 + x551
-    del x551, x1877
-    x2245 = -W0_1*x2244 + W0_2*x1869 - x557
-    del x557
-    x2246 = -W2_1*x2237 + W2_2*x2238 + x2220*x546 - x2231*x540
-    x2247 = x1860 - x536
-    del x536, x1860
-    x2248 = W2_0*x39
-    x2249 = W0_0*x2244 - W0_2*x2247 + x2200 + x2248
-    del x2200, x2244
-    x2250 = W2_0*x2237 - W2_2*x2240 - x2220*x554 + x2236*x540
-    x2251 = -W0_0*x1869 + W0_1*x2247 - x547
-    del x547, x1869, x2247
-    x2252 = -W2_0*x2238 + W2_1*x2240 + x2231*x554 - x2236*x546
-    x2253 = (0.25)*W0_0
-    x2254 = (0.25)*W2_0
-    x2255 = x2049*x548 + x2051*x556 + x2053*x559
-    del x2053
-    x2256 = W0_1*x2254 + W2_1*x2253 + x2216*x57 + x2218*x62 + x2219*x66 + x2220*x686 - x2231*x688 - x2243*x608 - x2245*x57 - x2246*x57 - x2249*x62 - x2250*x62 - x2251*x66 - x2252*x66 + x2255
-    x2257 = W0_0*x533
-    x2258 = x2151*x32
-    x2259 = x2153*x41
-    x2260 = x2051*x44
-    x2261 = x1517 + x35
-    del x35, x1517
-    x2262 = -W0_1*x1538 + W0_2*x2261 + x34
-    del x34
-    x2263 = x1199 - x27
-    del x27, x1199
-    x2264 = W0_0*x1538 - W0_2*x2263 + x26
-    del x26, x1538
-    x2265 = -W0_0*x2261 + W0_1*x2263 - x2179 - x2229
-    del x2179, x2229, x2261, x2263
-    x2266 = -x1545
-    x2267 = -x1524 - x1542
-    del x1524, x1542
-    x2268 = x2185 + x2232
-    del x2185, x2232
-    x2269 = -J_22*x637 + x695 + x696 + 2.0*x697
-    del x637, x695, x696, x697
-    x2270 = J_22*x689 - x701 - x702 - 2.0*x703
-    del x689, x701, x702, x703
-    x2271 = -x1539 - x534
+    x884 = x703*x883
+    x885 = R_2*x147
+    x886 = R_0*x658 + R_0*x659 + R_1*x647 + R_1*x648 + R_2*x616 + R_2*x656 - x885
+    x887 = R_1*x147
+    x888 = R_0*x620 + R_0*x621 + R_1*x616 + R_1*x617 + R_2*x594 + R_2*x595 + x887
+    x889 = R_0*x689 + R_0*x690 + R_1*x658 + R_1*x677 + R_2*x620 + R_2*x673
+    x890 = R_0*W0_0
+    x891 = R_1*W0_0
+    x892 = R_2*W0_0
+    x893 = R_2*W0_1
+    x894 = R_0*W0_2
+    x895 = R_1*W0_1
+    x896 = R_2*W0_2
+    x897 = R_1*W0_2
+    x898 = R_0*W0_1
+    x899 = R_0*x635 + R_1*x722 + R_2*x740 + x215*x660 + x216*x649 + x217*x657 - x641*x896 + x643*x893 + x646*x890 - x652*x897 + x655*x895 - x663*x894 + x666*x898 + x727*x891 + x744*x892
+    x900 = R_0*x589 + R_1*x711 + R_2*x746 + x215*x622 + x216*x618 + x217*x596 - x600*x896 + x604*x893 - x608*x897 + x612*x895 + x615*x890 + x625*x898 - x629*x894 + x717*x891 + x749*x892
+    x901 = R_0*x670 + R_1*x729 + R_2*x751 + x215*x691 + x216*x678 + x217*x674 + x676*x893 - x680*x897 + x684*x890 - x686*x896 + x688*x895 - x694*x894 + x697*x898 + x733*x891 + x756*x892
+    x902 = x577*x886 + x582*x888 + x587*x889 + x633*x900 + x669*x899 + x701*x901
+    x903 = x703*x902
+    x904 = R_0*x661 + R_0*x662 + R_1*x650 + R_1*x651 + R_2*x606 + R_2*x640
+    x905 = R_0*x147
+    x906 = R_0*x627 + R_0*x628 + R_1*x606 + R_1*x607 + R_2*x598 + R_2*x599 - x905
+    x907 = R_0*x692 + R_0*x693 + R_1*x661 + R_1*x679 + R_2*x627 + R_2*x685 + x885
+    del x885
+    x908 = R_0*x591 + R_1*x713 + R_2*x747 + x215*x629 + x216*x608 + x217*x600 + x596*x896 - x604*x892 - x612*x891 + x615*x898 + x618*x897 + x622*x894 - x625*x890 + x717*x895 + x749*x893
+    x909 = R_0*x637 + R_1*x723 + R_2*x741 + x215*x663 + x216*x652 + x217*x641 - x643*x892 + x646*x898 + x649*x897 - x655*x891 + x657*x896 + x660*x894 - x666*x890 + x727*x895 + x744*x893
+    x910 = R_0*x671 + R_1*x730 + R_2*x752 + x215*x694 + x216*x680 + x217*x686 + x674*x896 - x676*x892 + x678*x897 + x684*x898 - x688*x891 + x691*x894 - x697*x890 + x733*x895 + x756*x893
+    x911 = x577*x904 + x582*x906 + x587*x907 + x633*x908 + x669*x909 + x701*x910
+    x912 = x703*x911
+    x913 = R_0*x623 + R_0*x624 + R_1*x610 + R_1*x611 + R_2*x602 + R_2*x603
+    x914 = R_0*x664 + R_0*x665 + R_1*x653 + R_1*x654 + R_2*x610 + R_2*x642 + x905
+    del x905
+    x915 = R_0*x695 + R_0*x696 + R_1*x664 + R_1*x687 + R_2*x623 + R_2*x675 - x887
+    del x887
+    x916 = R_0*x639 + R_1*x724 + R_2*x742 + x215*x666 + x216*x655 + x217*x643 + x641*x892 + x646*x894 - x649*x895 + x652*x891 - x657*x893 - x660*x898 + x663*x890 + x727*x897 + x744*x896
+    x917 = R_0*x593 + R_1*x715 + R_2*x748 + x215*x625 + x216*x612 + x217*x604 - x596*x893 + x600*x892 + x608*x891 + x615*x894 - x618*x895 - x622*x898 + x629*x890 + x717*x897 + x749*x896
+    x918 = R_0*x672 + R_1*x731 + R_2*x753 + x215*x697 + x216*x688 + x217*x676 - x674*x893 - x678*x895 + x680*x891 + x684*x894 + x686*x892 - x691*x898 + x694*x890 + x733*x897 + x756*x896
+    del x215, x216, x217, x890, x891, x892, x893, x894, x895, x896, x897, x898
+    x919 = x577*x914 + x582*x913 + x587*x915 + x633*x917 + x669*x916 + x701*x918
+    x920 = x703*x919
+    x921 = R_5*x147
+    x922 = R_3*x658 + R_3*x659 + R_4*x647 + R_4*x648 + R_5*x616 + R_5*x656 - x921
+    x923 = R_4*x147
+    x924 = R_3*x620 + R_3*x621 + R_4*x616 + R_4*x617 + R_5*x594 + R_5*x595 + x923
+    x925 = R_3*x689 + R_3*x690 + R_4*x658 + R_4*x677 + R_5*x620 + R_5*x673
+    x926 = R_3*W0_0
+    x927 = R_4*W0_0
+    x928 = R_5*W0_0
+    x929 = R_5*W0_1
+    x930 = R_3*W0_2
+    x931 = R_4*W0_1
+    x932 = R_5*W0_2
+    x933 = R_4*W0_2
+    x934 = R_3*W0_1
+    x935 = R_3*x635 + R_4*x722 + R_5*x740 + x218*x660 + x219*x649 + x220*x657 - x641*x932 + x643*x929 + x646*x926 - x652*x933 + x655*x931 - x663*x930 + x666*x934 + x727*x927 + x744*x928
+    x936 = R_3*x589 + R_4*x711 + R_5*x746 + x218*x622 + x219*x618 + x220*x596 - x600*x932 + x604*x929 - x608*x933 + x612*x931 + x615*x926 + x625*x934 - x629*x930 + x717*x927 + x749*x928
+    x937 = R_3*x670 + R_4*x729 + R_5*x751 + x218*x691 + x219*x678 + x220*x674 + x676*x929 - x680*x933 + x684*x926 - x686*x932 + x688*x931 - x694*x930 + x697*x934 + x733*x927 + x756*x928
+    x938 = x577*x922 + x582*x924 + x587*x925 + x633*x936 + x669*x935 + x701*x937
+    x939 = x703*x938
+    x940 = R_3*x661 + R_3*x662 + R_4*x650 + R_4*x651 + R_5*x606 + R_5*x640
+    x941 = R_3*x147
+    x942 = R_3*x627 + R_3*x628 + R_4*x606 + R_4*x607 + R_5*x598 + R_5*x599 - x941
+    x943 = R_3*x692 + R_3*x693 + R_4*x661 + R_4*x679 + R_5*x627 + R_5*x685 + x921
+    del x921
+    x944 = R_3*x591 + R_4*x713 + R_5*x747 + x218*x629 + x219*x608 + x220*x600 + x596*x932 - x604*x928 - x612*x927 + x615*x934 + x618*x933 + x622*x930 - x625*x926 + x717*x931 + x749*x929
+    x945 = R_3*x637 + R_4*x723 + R_5*x741 + x218*x663 + x219*x652 + x220*x641 - x643*x928 + x646*x934 + x649*x933 - x655*x927 + x657*x932 + x660*x930 - x666*x926 + x727*x931 + x744*x929
+    x946 = R_3*x671 + R_4*x730 + R_5*x752 + x218*x694 + x219*x680 + x220*x686 + x674*x932 - x676*x928 + x678*x933 + x684*x934 - x688*x927 + x691*x930 - x697*x926 + x733*x931 + x756*x929
+    x947 = x577*x940 + x582*x942 + x587*x943 + x633*x944 + x669*x945 + x701*x946
+    x948 = x703*x947
+    x949 = R_3*x623 + R_3*x624 + R_4*x610 + R_4*x611 + R_5*x602 + R_5*x603
+    x950 = R_3*x664 + R_3*x665 + R_4*x653 + R_4*x654 + R_5*x610 + R_5*x642 + x941
+    del x941
+    x951 = R_3*x695 + R_3*x696 + R_4*x664 + R_4*x687 + R_5*x623 + R_5*x675 - x923
+    del x923
+    x952 = R_3*x639 + R_4*x724 + R_5*x742 + x218*x666 + x219*x655 + x220*x643 + x641*x928 + x646*x930 - x649*x931 + x652*x927 - x657*x929 - x660*x934 + x663*x926 + x727*x933 + x744*x932
+    x953 = R_3*x593 + R_4*x715 + R_5*x748 + x218*x625 + x219*x612 + x220*x604 - x596*x929 + x600*x928 + x608*x927 + x615*x930 - x618*x931 - x622*x934 + x629*x926 + x717*x933 + x749*x932
+    x954 = R_3*x672 + R_4*x731 + R_5*x753 + x218*x697 + x219*x688 + x220*x676 - x674*x929 - x678*x931 + x680*x927 + x684*x930 + x686*x928 - x691*x934 + x694*x926 + x733*x933 + x756*x932
+    del x218, x219, x220, x926, x927, x928, x929, x930, x931, x932, x933, x934
+    x955 = x577*x950 + x582*x949 + x587*x951 + x633*x953 + x669*x952 + x701*x954
+    x956 = x703*x955
+    x957 = R_8*x147
+    x958 = R_6*x658 + R_6*x659 + R_7*x647 + R_7*x648 + R_8*x616 + R_8*x656 - x957
+    del x647, x648, x656, x659
+    x959 = R_7*x147
+    x960 = R_6*x620 + R_6*x621 + R_7*x616 + R_7*x617 + R_8*x594 + R_8*x595 + x959
+    del x594, x595, x616, x617, x621
+    x961 = R_6*x689 + R_6*x690 + R_7*x658 + R_7*x677 + R_8*x620 + R_8*x673
+    del x620, x658, x673, x677, x689, x690
+    x962 = R_6*W0_0
+    x963 = R_7*W0_0
+    x964 = R_8*W0_0
+    x965 = R_8*W0_1
+    x966 = R_6*W0_2
+    x967 = R_7*W0_1
+    x968 = R_8*W0_2
+    x969 = R_7*W0_2
+    x970 = R_6*W0_1
+    x971 = R_6*x635 + R_7*x722 + R_8*x740 + x221*x660 + x222*x649 + x223*x657 - x641*x968 + x643*x965 + x646*x962 - x652*x969 + x655*x967 - x663*x966 + x666*x970 + x727*x963 + x744*x964
+    del x635, x722, x740
+    x972 = R_6*x589 + R_7*x711 + R_8*x746 + x221*x622 + x222*x618 + x223*x596 - x600*x968 + x604*x965 - x608*x969 + x612*x967 + x615*x962 + x625*x970 - x629*x966 + x717*x963 + x749*x964
+    del x589, x711, x746
+    x973 = R_6*x670 + R_7*x729 + R_8*x751 + x221*x691 + x222*x678 + x223*x674 + x676*x965 - x680*x969 + x684*x962 - x686*x968 + x688*x967 - x694*x966 + x697*x970 + x733*x963 + x756*x964
+    del x670, x729, x751
+    x974 = x577*x958 + x582*x960 + x587*x961 + x633*x972 + x669*x971 + x701*x973
+    x975 = x703*x974
+    x976 = R_6*x661 + R_6*x662 + R_7*x650 + R_7*x651 + R_8*x606 + R_8*x640
+    del x640, x650, x651, x662
+    x977 = R_6*x147
+    del x147
+    x978 = R_6*x627 + R_6*x628 + R_7*x606 + R_7*x607 + R_8*x598 + R_8*x599 - x977
+    del x598, x599, x606, x607, x628
+    x979 = R_6*x692 + R_6*x693 + R_7*x661 + R_7*x679 + R_8*x627 + R_8*x685 + x957
+    del x627, x661, x679, x685, x692, x693, x957
+    x980 = R_6*x591 + R_7*x713 + R_8*x747 + x221*x629 + x222*x608 + x223*x600 + x596*x968 - x604*x964 - x612*x963 + x615*x970 + x618*x969 + x622*x966 - x625*x962 + x717*x967 + x749*x965
+    del x591, x713, x747
+    x981 = R_6*x637 + R_7*x723 + R_8*x741 + x221*x663 + x222*x652 + x223*x641 - x643*x964 + x646*x970 + x649*x969 - x655*x963 + x657*x968 + x660*x966 - x666*x962 + x727*x967 + x744*x965
+    del x637, x723, x741
+    x982 = R_6*x671 + R_7*x730 + R_8*x752 + x221*x694 + x222*x680 + x223*x686 + x674*x968 - x676*x964 + x678*x969 + x684*x970 - x688*x963 + x691*x966 - x697*x962 + x733*x967 + x756*x965
+    del x671, x730, x752
+    x983 = x577*x976 + x582*x978 + x587*x979 + x633*x980 + x669*x981 + x701*x982
+    x984 = x703*x983
+    x985 = R_6*x623 + R_6*x624 + R_7*x610 + R_7*x611 + R_8*x602 + R_8*x603
+    del x602, x603, x611, x624
+    x986 = R_6*x664 + R_6*x665 + R_7*x653 + R_7*x654 + R_8*x610 + R_8*x642 + x977
+    del x610, x642, x653, x654, x665, x977
+    x987 = R_6*x695 + R_6*x696 + R_7*x664 + R_7*x687 + R_8*x623 + R_8*x675 - x959
+    del x623, x664, x675, x687, x695, x696, x959
+    x988 = R_6*x639 + R_7*x724 + R_8*x742 + x221*x666 + x222*x655 + x223*x643 + x641*x964 + x646*x966 - x649*x967 + x652*x963 - x657*x965 - x660*x970 + x663*x962 + x727*x969 + x744*x968
+    del x639, x724, x742
+    x989 = R_6*x593 + R_7*x715 + R_8*x748 + x221*x625 + x222*x612 + x223*x604 - x596*x965 + x600*x964 + x608*x963 + x615*x966 - x618*x967 - x622*x970 + x629*x962 + x717*x969 + x749*x968
+    del x593, x715, x748
+    x990 = R_6*x672 + R_7*x731 + R_8*x753 + x221*x697 + x222*x688 + x223*x676 - x674*x965 - x678*x967 + x680*x963 + x684*x966 + x686*x964 - x691*x970 + x694*x962 + x733*x969 + x756*x968
+    del x221, x222, x223, x672, x731, x753, x962, x963, x964, x965, x966, x967, x968, x969, x970
+    x991 = x577*x986 + x582*x985 + x587*x987 + x633*x989 + x669*x988 + x701*x990
+    x992 = x703*x991
+    x993 = i_Q_0*x67 + i_Q_1*x118 + i_Q_2*x127
+    x994 = i_Q_3*x67 + i_Q_4*x118 + i_Q_5*x127
+    x995 = i_Q_6*x67 + i_Q_7*x118 + i_Q_8*x127
+    x996 = i_Q_0*x183 + i_Q_3*x186 + i_Q_6*x182
+    x997 = J_01*x993 + J_11*x994 + J_12*x995 + x996
+    x998 = i_Q_0*x194 + i_Q_3*x193 + i_Q_6*x195
+    x999 = J_02*x993 + J_12*x994 + J_22*x995 + x998
+    x1000 = i_Q_0*x171 + i_Q_3*x168 + i_Q_6*x165
+    x1001 = J_00*x993 + J_01*x994 + J_02*x995 + x1000
+    del x993, x994, x995
+    x1002 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x996
+    del x996
+    x1003 = i_Q_1*x183 + i_Q_4*x186 + i_Q_7*x182
+    x1004 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x1003
+    x1005 = i_Q_2*x183 + i_Q_5*x186 + i_Q_8*x182
+    x1006 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x1005
+    x1007 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x1008 = J_01*Jinv_02
+    x1009 = 2.0*x1008
+    x1010 = J_02*Jinv_01
+    x1011 = 2.0*x1010
+    x1012 = J_01*Jinv_00
+    x1013 = J_12*Jinv_02
+    x1014 = -x80
+    del x80
+    x1015 = -x1014 - x58
+    x1016 = x1012 - x1013 + x1015*x62
+    x1017 = J_12*Jinv_01
+    x1018 = J_02*Jinv_00
+    x1019 = x58 - x75
+    del x58
+    x1020 = x1017 - x1018 + x1019*x66
+    x1021 = x118*x77
+    x1022 = x127*x84
+    x1023 = J_01*W1_2
+    x1024 = J_02*W1_1
+    x1025 = x1023 - x1024
+    x1026 = J_00*W1_2
+    x1027 = -x1026 + 2.0*x88 + x91
+    del x91
+    x1028 = J_00*W1_1
+    x1029 = x1028 - 2.0*x94 - x97
+    del x97
+    x1030 = x1025*x57 + x1027*x62 + x1029*x66
+    x1031 = x1016*x51 + x1020*x49 + x1021 + x1022 + x1030 + x47*(-x1009 + x1011) + (x67*x67)
+    x1032 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x1033 = J_01*Jinv_12
+    x1034 = 2.0*x1033
+    x1035 = 2.0*J_02*Jinv_11
+    x1036 = J_01*Jinv_01
+    x1037 = J_12*Jinv_12
+    x1038 = x1015*x116 + x1036 - x1037
+    x1039 = J_12*Jinv_11
+    x1040 = -x1010 + x1019*x117 + x1039
+    x1041 = x1025*x62 + x1027*x116 + x1029*x117
+    x1042 = x1041 + x438
+    x1043 = x1038*x51 + x1040*x49 + x1042 + x118*x119 + x118*x67 + x120*x127 + x47*(-x1034 + x1035)
+    x1044 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x1045 = 2.0*J_01*Jinv_22
+    x1046 = J_02*Jinv_12
+    x1047 = 2.0*x1046
+    x1048 = J_12*Jinv_22
+    x1049 = x1008 + x1015*x117 - x1048
+    del x1015
+    x1050 = J_02*Jinv_02
+    x1051 = x1019*x126 + x1037 - x1050
+    del x1019
+    x1052 = -x436
+    x1053 = x1025*x66 + x1027*x117 + x1029*x126
+    del x1027, x1029
+    x1054 = x1052 + x1053
+    x1055 = x1049*x51 + x1051*x49 + x1054 + x118*x128 + x127*x129 + x127*x67 + x47*(-x1045 + x1047)
+    x1056 = i_Q_0*x646 - i_Q_1*x666 + i_Q_2*x663 + i_Q_3*x727 - i_Q_4*x655 + i_Q_5*x652 + i_Q_6*x744 - i_Q_7*x643 + i_Q_8*x641 + i_Q_dot_0*x183 + i_Q_dot_3*x186 + i_Q_dot_6*x182 + x1002*x67 + x1004*x118 + x1006*x127 + x1007*x1031 + x1032*x1043 + x1044*x1055
+    x1057 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x998
+    del x998
+    x1058 = i_Q_1*x194 + i_Q_4*x193 + i_Q_7*x195
+    x1059 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x1058
+    x1060 = i_Q_2*x194 + i_Q_5*x193 + i_Q_8*x195
+    x1061 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x1060
+    x1062 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x1063 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x1064 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x1065 = i_Q_0*x615 - i_Q_1*x625 + i_Q_2*x629 + i_Q_3*x717 - i_Q_4*x612 + i_Q_5*x608 + i_Q_6*x749 - i_Q_7*x604 + i_Q_8*x600 + i_Q_dot_0*x194 + i_Q_dot_3*x193 + i_Q_dot_6*x195 + x1031*x1062 + x1043*x1063 + x1055*x1064 + x1057*x67 + x1059*x118 + x1061*x127
+    x1066 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x1000
+    del x1000
+    x1067 = i_Q_1*x171 + i_Q_4*x168 + i_Q_7*x165
+    x1068 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x1067
+    x1069 = i_Q_2*x171 + i_Q_5*x168 + i_Q_8*x165
+    x1070 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x1069
+    x1071 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x1072 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x1073 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x1074 = i_Q_0*x684 - i_Q_1*x697 + i_Q_2*x694 + i_Q_3*x733 - i_Q_4*x688 + i_Q_5*x680 + i_Q_6*x756 - i_Q_7*x676 + i_Q_8*x686 + i_Q_dot_0*x171 + i_Q_dot_3*x168 + i_Q_dot_6*x165 + x1031*x1071 + x1043*x1072 + x1055*x1073 + x1066*x67 + x1068*x118 + x1070*x127
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x1031, x1043, x1055
+    x1075 = x1001*x587 + x1056*x669 + x1065*x633 + x1074*x701 + x577*x997 + x582*x999
+    x1076 = x1075*x703
+    x1077 = i_Q_0*x77 + i_Q_1*x119 + i_Q_2*x128
+    x1078 = i_Q_3*x77 + i_Q_4*x119 + i_Q_5*x128
+    x1079 = i_Q_6*x77 + i_Q_7*x119 + i_Q_8*x128
+    x1080 = J_01*x1077 + J_11*x1078 + J_12*x1079 + x1003
+    del x1003
+    x1081 = J_02*x1077 + J_12*x1078 + J_22*x1079 + x1058
+    del x1058
+    x1082 = J_00*x1077 + J_01*x1078 + J_02*x1079 + x1067
+    del x1067, x1077, x1078, x1079
+    x1083 = -2.0*x1017
+    x1084 = J_01*Jinv_11
+    x1085 = x1014 + x75
+    del x75, x1014
+    x1086 = x1046 - x1084 + x1085*x62
+    x1087 = x120*x128
+    x1088 = -J_12*W1_0
+    x1089 = x1023 + x1088
+    del x1023
+    x1090 = -x1089
+    x1091 = -J_11*W1_0
+    x1092 = 2.0*x103 + x106 + x1091
+    del x106
+    x1093 = J_11*W1_2
+    x1094 = x1093 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1095 = x1090*x116 + x1092*x117 + x1094*x62
+    x1096 = x1021 + x1040*x47 + x1086*x51 + x1087 + x1095 + (x119*x119) + x49*(x1034 + x1083)
+    del x1021, x1034, x1040
+    x1097 = -2.0*J_12*Jinv_00
+    x1098 = -x1036 + x1050 + x1085*x57
+    x1099 = -x438
+    x1100 = x1090*x62 + x1092*x66 + x1094*x57
+    x1101 = x1099 + x1100
+    x1102 = x1020*x47 + x1098*x51 + x1101 + x119*x77 + x128*x84 + x49*(x1009 + x1097) + x67*x77
+    del x1009, x1020
+    x1103 = -2.0*x1013
+    x1104 = J_02*Jinv_22
+    x1105 = -x1033 + x1085*x66 + x1104
+    del x1085
+    x1106 = x1090*x117 + x1092*x126 + x1094*x66
+    del x1092, x1094
+    x1107 = x1106 + x548
+    x1108 = x1051*x47 + x1105*x51 + x1107 + x119*x128 + x127*x77 + x128*x129 + x49*(x1045 + x1103)
+    del x1045, x1051
+    x1109 = i_Q_0*x625 + i_Q_1*x615 - i_Q_2*x622 + i_Q_3*x612 + i_Q_4*x717 - i_Q_5*x618 + i_Q_6*x604 + i_Q_7*x749 - i_Q_8*x596 + i_Q_dot_1*x194 + i_Q_dot_4*x193 + i_Q_dot_7*x195 + x1057*x77 + x1059*x119 + x1061*x128 + x1062*x1102 + x1063*x1096 + x1064*x1108
+    del x604, x612, x625
+    x1110 = i_Q_0*x666 + i_Q_1*x646 - i_Q_2*x660 + i_Q_3*x655 + i_Q_4*x727 - i_Q_5*x649 + i_Q_6*x643 + i_Q_7*x744 - i_Q_8*x657 + i_Q_dot_1*x183 + i_Q_dot_4*x186 + i_Q_dot_7*x182 + x1002*x77 + x1004*x119 + x1006*x128 + x1007*x1102 + x1032*x1096 + x1044*x1108
+    del x643, x655, x666
+    x1111 = i_Q_0*x697 + i_Q_1*x684 - i_Q_2*x691 + i_Q_3*x688 + i_Q_4*x733 - i_Q_5*x678 + i_Q_6*x676 + i_Q_7*x756 - i_Q_8*x674 + i_Q_dot_1*x171 + i_Q_dot_4*x168 + i_Q_dot_7*x165 + x1066*x77 + x1068*x119 + x1070*x128 + x1071*x1102 + x1072*x1096 + x1073*x1108
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x676, x688, x697, x1096, x1102, x1108
+    x1112 = x1080*x577 + x1081*x582 + x1082*x587 + x1109*x633 + x1110*x669 + x1111*x701
+    x1113 = x1112*x703
+    x1114 = i_Q_0*x84 + i_Q_1*x120 + i_Q_2*x129
+    x1115 = i_Q_3*x84 + i_Q_4*x120 + i_Q_5*x129
+    x1116 = i_Q_6*x84 + i_Q_7*x120 + i_Q_8*x129
+    x1117 = J_01*x1114 + J_11*x1115 + J_12*x1116 + x1005
+    del x1005
+    x1118 = J_02*x1114 + J_12*x1115 + J_22*x1116 + x1060
+    del x1060
+    x1119 = J_00*x1114 + J_01*x1115 + J_02*x1116 + x1069
+    del x1069, x1114, x1115, x1116
+    x1120 = x1024 + x1088
+    del x1024, x1088
+    x1121 = -J_22*W1_1
+    x1122 = x1121 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1123 = -J_22*W1_0
+    x1124 = -x103 - 2.0*x104 - x105 - x1123
+    del x105
+    x1125 = x1120*x126 + x1122*x66 + x1124*x117
+    x1126 = x1022 + x1049*x47 + x1087 + x1105*x49 + x1125 + (x129*x129) + x51*(-x1047 - x1103)
+    del x1022, x1047, x1049, x1087, x1103, x1105
+    x1127 = x1120*x66 + x1122*x57 + x1124*x62
+    x1128 = x1127 + x436
+    x1129 = x1016*x47 + x1098*x49 + x1128 + x120*x77 + x129*x84 + x51*(-x1011 - x1097) + x67*x84
+    del x1011, x1016, x1097, x1098
+    x1130 = -x548
+    x1131 = x1120*x117 + x1122*x62 + x1124*x116
+    del x1122, x1124
+    x1132 = x1130 + x1131
+    x1133 = x1038*x47 + x1086*x49 + x1132 + x118*x84 + x119*x120 + x120*x129 + x51*(-x1035 - x1083)
+    del x47, x49, x51, x1035, x1038, x1083, x1086
+    x1134 = -i_Q_0*x663 + i_Q_1*x660 + i_Q_2*x646 - i_Q_3*x652 + i_Q_4*x649 + i_Q_5*x727 - i_Q_6*x641 + i_Q_7*x657 + i_Q_8*x744 + i_Q_dot_2*x183 + i_Q_dot_5*x186 + i_Q_dot_8*x182 + x1002*x84 + x1004*x120 + x1006*x129 + x1007*x1129 + x1032*x1133 + x1044*x1126
+    del x182, x183, x186, x641, x646, x649, x652, x657, x660, x663, x727, x744
+    x1135 = -i_Q_0*x629 + i_Q_1*x622 + i_Q_2*x615 - i_Q_3*x608 + i_Q_4*x618 + i_Q_5*x717 - i_Q_6*x600 + i_Q_7*x596 + i_Q_8*x749 + i_Q_dot_2*x194 + i_Q_dot_5*x193 + i_Q_dot_8*x195 + x1057*x84 + x1059*x120 + x1061*x129 + x1062*x1129 + x1063*x1133 + x1064*x1126
+    del x193, x194, x195, x596, x600, x608, x615, x618, x622, x629, x717, x749
+    x1136 = -i_Q_0*x694 + i_Q_1*x691 + i_Q_2*x684 - i_Q_3*x680 + i_Q_4*x678 + i_Q_5*x733 - i_Q_6*x686 + i_Q_7*x674 + i_Q_8*x756 + i_Q_dot_2*x171 + i_Q_dot_5*x168 + i_Q_dot_8*x165 + x1066*x84 + x1068*x120 + x1070*x129 + x1071*x1129 + x1072*x1133 + x1073*x1126
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x165, x168, x171, x674, x678, x680, x684, x686, x691, x694, x733, x756, x1126, x1129, x1133
+    x1137 = x1117*x577 + x1118*x582 + x1119*x587 + x1134*x669 + x1135*x633 + x1136*x701
+    x1138 = x1137*x703
+    x1139 = x52 - x54
+    x1140 = J_00*W0_2
+    x1141 = -x1140 + x24 + x71
+    del x24, x71
+    x1142 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1143 = x1139*x57 + x1141*x62 + x1142*x66
+    x1144 = x1143 + x67
+    x1145 = -x287
+    x1146 = x1139*x62 + x1141*x116 + x1142*x117
+    x1147 = x1145 + x1146
+    x1148 = x1147 + x118
+    x1149 = x1139*x66 + x1141*x117 + x1142*x126
+    del x1141, x1142
+    x1150 = x1149 + x288
+    x1151 = x1150 + x127
+    x1152 = x1002 + x1007*x1144 + x1032*x1148 + x1044*x1151
+    del x1002
+    x1153 = x1057 + x1062*x1144 + x1063*x1148 + x1064*x1151
+    del x1057
+    x1154 = x1066 + x1071*x1144 + x1072*x1148 + x1073*x1151
+    del x1066, x1144, x1148, x1151
+    x1155 = x1007*x577 + x1062*x582 + x1071*x587 + x1152*x669 + x1153*x633 + x1154*x701
+    x1156 = x1155*x703
+    x1157 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1158 = -x68
+    del x68
+    x1159 = -x1158 - x52
+    del x52
+    x1160 = -J_11*W0_0
+    x1161 = x1160 + x38 + x82
+    del x38, x82
+    x1162 = x1157*x57 + x1159*x62 + x1161*x66
+    x1163 = x1162 + x287
+    x1164 = x1163 + x77
+    x1165 = x1157*x62 + x1159*x116 + x1161*x117
+    x1166 = x1165 + x119
+    x1167 = -x316
+    x1168 = x1157*x66 + x1159*x117 + x1161*x126
+    del x1157, x1161
+    x1169 = x1167 + x1168
+    x1170 = x1169 + x128
+    x1171 = x1004 + x1007*x1164 + x1032*x1166 + x1044*x1170
+    del x1004
+    x1172 = x1059 + x1062*x1164 + x1063*x1166 + x1064*x1170
+    del x1059
+    x1173 = x1068 + x1071*x1164 + x1072*x1166 + x1073*x1170
+    del x1068, x1164, x1166, x1170
+    x1174 = x1032*x577 + x1063*x582 + x1072*x587 + x1171*x669 + x1172*x633 + x1173*x701
+    x1175 = x1174*x703
+    x1176 = -x288
+    x1177 = -J_22*W0_1
+    x1178 = x1177 + x27 + x29 + x64
+    del x29, x64
+    x1179 = -J_22*W0_0
+    x1180 = -x1179 - x35 - x37 - x74
+    del x37, x74
+    x1181 = x1158 + x54
+    del x54, x1158
+    x1182 = x1178*x57 + x1180*x62 + x1181*x66
+    x1183 = x1176 + x1182
+    x1184 = x1183 + x84
+    x1185 = x116*x1180 + x117*x1181 + x1178*x62
+    x1186 = x1185 + x316
+    x1187 = x1186 + x120
+    x1188 = x117*x1180 + x1178*x66 + x1181*x126
+    del x1178, x1180
+    x1189 = x1188 + x129
+    x1190 = x1006 + x1007*x1184 + x1032*x1187 + x1044*x1189
+    del x1006
+    x1191 = x1061 + x1062*x1184 + x1063*x1187 + x1064*x1189
+    del x1061
+    x1192 = x1070 + x1071*x1184 + x1072*x1187 + x1073*x1189
+    del x1070, x1184, x1187, x1189
+    x1193 = x1044*x577 + x1064*x582 + x1073*x587 + x1190*x669 + x1191*x633 + x1192*x701
+    del x577, x582, x587
+    x1194 = x1193*x703
+    x1195 = x1007*x669 + x1062*x633 + x1071*x701
+    x1196 = x1195*x703
+    x1197 = x1032*x669 + x1063*x633 + x1072*x701
+    x1198 = x1197*x703
+    x1199 = x1044*x669 + x1064*x633 + x1073*x701
+    del x633, x669, x701
+    x1200 = x1199*x703
+    x1201 = M_max*x213
+    del x213
+    x1202 = x1201*x586
+    x1203 = x1201*x581
+    x1204 = x1201*x575 + x585
+    x1205 = x1201*x632
+    x1206 = x1201*x700
+    x1207 = x1201*x668 + x699
+    x1208 = x1202*x583 + x1203*x580 + x1204*x572 + x1205*x630 + x1206*x698 + x1207*x667
+    x1209 = x1208*x703
+    x1210 = x1202*x709 + x1203*x708 + x1204*x705 + x1205*x721 + x1206*x734 + x1207*x728
+    x1211 = x1210*x703
+    x1212 = x1202*x739 + x1203*x737 + x1204*x738 + x1205*x750 + x1206*x757 + x1207*x745
+    x1213 = x1212*x703
+    x1214 = x1202*x768 + x1203*x767 + x1204*x764 + x1205*x775 + x1206*x777 + x1207*x776
+    x1215 = x1214*x703
+    x1216 = x1202*x784 + x1203*x783 + x1204*x780 + x1205*x788 + x1206*x790 + x1207*x789
+    x1217 = x1216*x703
+    x1218 = x1202*x795 + x1203*x793 + x1204*x794 + x1205*x797 + x1206*x798 + x1207*x796
+    x1219 = x1218*x703
+    x1220 = x1202*x809 + x1203*x808 + x1204*x805 + x1205*x816 + x1206*x818 + x1207*x817
+    x1221 = x1220*x703
+    x1222 = x1202*x825 + x1203*x824 + x1204*x821 + x1205*x829 + x1206*x831 + x1207*x830
+    x1223 = x1222*x703
+    x1224 = x1202*x836 + x1203*x834 + x1204*x835 + x1205*x838 + x1206*x839 + x1207*x837
+    x1225 = x1224*x703
+    x1226 = x1202*x154 + x1203*x190 + x1204*x180 + x1205*x843 + x1206*x849 + x1207*x846
+    x1227 = x1226*x703
+    x1228 = x1202*x160 + x1203*x192 + x1204*x175 + x1205*x854 + x1206*x856 + x1207*x853
+    x1229 = x1228*x703
+    x1230 = x1202*x163 + x1203*x188 + x1204*x178 + x1205*x859 + x1206*x861 + x1207*x860
+    x1231 = x1230*x703
+    x1232 = x1201*x867 + x1205*x868 + x1206*x870 + x1207*x869
+    x1233 = x1232*x703
+    x1234 = x1201*x873 + x1205*x874 + x1206*x876 + x1207*x875 + x865
+    x1235 = x1234*x703 + x864
+    x1236 = x1201*x879 + x1205*x880 + x1206*x882 + x1207*x881
+    del x1201
+    x1237 = x1236*x703
+    x1238 = x1202*x889 + x1203*x888 + x1204*x886 + x1205*x900 + x1206*x901 + x1207*x899
+    x1239 = x1238*x703
+    x1240 = x1202*x907 + x1203*x906 + x1204*x904 + x1205*x908 + x1206*x910 + x1207*x909
+    x1241 = x1240*x703
+    x1242 = x1202*x915 + x1203*x913 + x1204*x914 + x1205*x917 + x1206*x918 + x1207*x916
+    x1243 = x1242*x703
+    x1244 = x1202*x925 + x1203*x924 + x1204*x922 + x1205*x936 + x1206*x937 + x1207*x935
+    x1245 = x1244*x703
+    x1246 = x1202*x943 + x1203*x942 + x1204*x940 + x1205*x944 + x1206*x946 + x1207*x945
+    x1247 = x1246*x703
+    x1248 = x1202*x951 + x1203*x949 + x1204*x950 + x1205*x953 + x1206*x954 + x1207*x952
+    x1249 = x1248*x703
+    x1250 = x1202*x961 + x1203*x960 + x1204*x958 + x1205*x972 + x1206*x973 + x1207*x971
+    x1251 = x1250*x703
+    x1252 = x1202*x979 + x1203*x978 + x1204*x976 + x1205*x980 + x1206*x982 + x1207*x981
+    x1253 = x1252*x703
+    x1254 = x1202*x987 + x1203*x985 + x1204*x986 + x1205*x989 + x1206*x990 + x1207*x988
+    x1255 = x1254*x703
+    x1256 = x1001*x1202 + x1056*x1207 + x1065*x1205 + x1074*x1206 + x1203*x999 + x1204*x997
+    x1257 = x1256*x703
+    x1258 = x1080*x1204 + x1081*x1203 + x1082*x1202 + x1109*x1205 + x1110*x1207 + x1111*x1206
+    x1259 = x1258*x703
+    x1260 = x1117*x1204 + x1118*x1203 + x1119*x1202 + x1134*x1207 + x1135*x1205 + x1136*x1206
+    x1261 = x1260*x703
+    x1262 = x1007*x1204 + x1062*x1203 + x1071*x1202 + x1152*x1207 + x1153*x1205 + x1154*x1206
+    x1263 = x1262*x703
+    x1264 = x1032*x1204 + x1063*x1203 + x1072*x1202 + x1171*x1207 + x1172*x1205 + x1173*x1206
+    x1265 = x1264*x703
+    x1266 = x1044*x1204 + x1064*x1203 + x1073*x1202 + x1190*x1207 + x1191*x1205 + x1192*x1206
+    del x1202, x1203, x1204
+    x1267 = x1266*x703
+    x1268 = x1007*x1207 + x1062*x1205 + x1071*x1206
+    x1269 = x1268*x703
+    x1270 = x1032*x1207 + x1063*x1205 + x1072*x1206
+    x1271 = x1270*x703
+    x1272 = x1044*x1207 + x1064*x1205 + x1073*x1206
+    del x1205, x1206, x1207
+    x1273 = x1272*x703
+    x1274 = M_max*x214
+    del x214
+    x1275 = x1274*x586
+    del x586
+    x1276 = x1274*x575
+    del x575
+    x1277 = x1274*x581 + x585
+    del x581, x585
+    x1278 = x1274*x668
+    del x668
+    x1279 = x1274*x700
+    del x700
+    x1280 = x1274*x632 + x699
+    del x632, x699
+    x1281 = x1275*x583 + x1276*x572 + x1277*x580 + x1278*x667 + x1279*x698 + x1280*x630
+    del x572, x580, x583, x630, x667, x698
+    x1282 = x1281*x703
+    x1283 = x1275*x709 + x1276*x705 + x1277*x708 + x1278*x728 + x1279*x734 + x1280*x721
+    del x705, x708, x709, x721, x728, x734
+    x1284 = x1283*x703
+    x1285 = x1275*x739 + x1276*x738 + x1277*x737 + x1278*x745 + x1279*x757 + x1280*x750
+    del x737, x738, x739, x745, x750, x757
+    x1286 = x1285*x703
+    x1287 = x1275*x768 + x1276*x764 + x1277*x767 + x1278*x776 + x1279*x777 + x1280*x775
+    del x764, x767, x768, x775, x776, x777
+    x1288 = x1287*x703
+    x1289 = x1275*x784 + x1276*x780 + x1277*x783 + x1278*x789 + x1279*x790 + x1280*x788
+    del x780, x783, x784, x788, x789, x790
+    x1290 = x1289*x703
+    x1291 = x1275*x795 + x1276*x794 + x1277*x793 + x1278*x796 + x1279*x798 + x1280*x797
+    del x793, x794, x795, x796, x797, x798
+    x1292 = x1291*x703
+    x1293 = x1275*x809 + x1276*x805 + x1277*x808 + x1278*x817 + x1279*x818 + x1280*x816
+    del x805, x808, x809, x816, x817, x818
+    x1294 = x1293*x703
+    x1295 = x1275*x825 + x1276*x821 + x1277*x824 + x1278*x830 + x1279*x831 + x1280*x829
+    del x821, x824, x825, x829, x830, x831
+    x1296 = x1295*x703
+    x1297 = x1275*x836 + x1276*x835 + x1277*x834 + x1278*x837 + x1279*x839 + x1280*x838
+    del x834, x835, x836, x837, x838, x839
+    x1298 = x1297*x703
+    x1299 = x1275*x154 + x1276*x180 + x1277*x190 + x1278*x846 + x1279*x849 + x1280*x843
+    del x154, x180, x190, x843, x846, x849
+    x1300 = x1299*x703
+    x1301 = x1275*x160 + x1276*x175 + x1277*x192 + x1278*x853 + x1279*x856 + x1280*x854
+    del x160, x175, x192, x853, x854, x856
+    x1302 = x1301*x703
+    x1303 = x1275*x163 + x1276*x178 + x1277*x188 + x1278*x860 + x1279*x861 + x1280*x859
+    del x163, x178, x188, x859, x860, x861
+    x1304 = x1303*x703
+    x1305 = x1274*x867 + x1278*x869 + x1279*x870 + x1280*x868
+    del x867, x868, x869, x870
+    x1306 = x1305*x703
+    x1307 = x1274*x873 + x1278*x875 + x1279*x876 + x1280*x874
+    del x873, x874, x875, x876
+    x1308 = x1307*x703
+    x1309 = x1274*x879 + x1278*x881 + x1279*x882 + x1280*x880 + x865
+    del x865, x879, x880, x881, x882, x1274
+    x1310 = x1309*x703 + x864
+    del x864
+    x1311 = x1275*x889 + x1276*x886 + x1277*x888 + x1278*x899 + x1279*x901 + x1280*x900
+    del x886, x888, x889, x899, x900, x901
+    x1312 = x1311*x703
+    x1313 = x1275*x907 + x1276*x904 + x1277*x906 + x1278*x909 + x1279*x910 + x1280*x908
+    del x904, x906, x907, x908, x909, x910
+    x1314 = x1313*x703
+    x1315 = x1275*x915 + x1276*x914 + x1277*x913 + x1278*x916 + x1279*x918 + x1280*x917
+    del x913, x914, x915, x916, x917, x918
+    x1316 = x1315*x703
+    x1317 = x1275*x925 + x1276*x922 + x1277*x924 + x1278*x935 + x1279*x937 + x1280*x936
+    del x922, x924, x925, x935, x936, x937
+    x1318 = x1317*x703
+    x1319 = x1275*x943 + x1276*x940 + x1277*x942 + x1278*x945 + x1279*x946 + x1280*x944
+    del x940, x942, x943, x944, x945, x946
+    x1320 = x1319*x703
+    x1321 = x1275*x951 + x1276*x950 + x1277*x949 + x1278*x952 + x1279*x954 + x1280*x953
+    del x949, x950, x951, x952, x953, x954
+    x1322 = x1321*x703
+    x1323 = x1275*x961 + x1276*x958 + x1277*x960 + x1278*x971 + x1279*x973 + x1280*x972
+    del x958, x960, x961, x971, x972, x973
+    x1324 = x1323*x703
+    x1325 = x1275*x979 + x1276*x976 + x1277*x978 + x1278*x981 + x1279*x982 + x1280*x980
+    del x976, x978, x979, x980, x981, x982
+    x1326 = x1325*x703
+    x1327 = x1275*x987 + x1276*x986 + x1277*x985 + x1278*x988 + x1279*x990 + x1280*x989
+    del x985, x986, x987, x988, x989, x990
+    x1328 = x1327*x703
+    x1329 = x1001*x1275 + x1056*x1278 + x1065*x1280 + x1074*x1279 + x1276*x997 + x1277*x999
+    del x997, x999, x1001, x1056, x1065, x1074
+    x1330 = x1329*x703
+    x1331 = x1080*x1276 + x1081*x1277 + x1082*x1275 + x1109*x1280 + x1110*x1278 + x1111*x1279
+    del x1080, x1081, x1082, x1109, x1110, x1111
+    x1332 = x1331*x703
+    x1333 = x1117*x1276 + x1118*x1277 + x1119*x1275 + x1134*x1278 + x1135*x1280 + x1136*x1279
+    del x1117, x1118, x1119, x1134, x1135, x1136
+    x1334 = x1333*x703
+    x1335 = x1007*x1276 + x1062*x1277 + x1071*x1275 + x1152*x1278 + x1153*x1280 + x1154*x1279
+    del x1152, x1153, x1154
+    x1336 = x1335*x703
+    x1337 = x1032*x1276 + x1063*x1277 + x1072*x1275 + x1171*x1278 + x1172*x1280 + x1173*x1279
+    del x1171, x1172, x1173
+    x1338 = x1337*x703
+    x1339 = x1044*x1276 + x1064*x1277 + x1073*x1275 + x1190*x1278 + x1191*x1280 + x1192*x1279
+    del x1190, x1191, x1192, x1275, x1276, x1277
+    x1340 = x1339*x703
+    x1341 = x1007*x1278 + x1062*x1280 + x1071*x1279
+    del x1007, x1062, x1071
+    x1342 = x1341*x703
+    x1343 = x1032*x1278 + x1063*x1280 + x1072*x1279
+    del x1032, x1063, x1072
+    x1344 = x1343*x703
+    x1345 = x1044*x1278 + x1064*x1280 + x1073*x1279
+    del x1044, x1064, x1073, x1278, x1279, x1280
+    x1346 = x1345*x703
+    x1347 = Jinv_00*x224
+    x1348 = K*x1347
+    x1349 = x1036*x703
+    x1350 = x1050*x703
+    x1351 = J_11*Jinv_01
+    x1352 = J_22*Jinv_02
+    x1353 = Jinv_01*x224
+    x1354 = K*x1353
+    x1355 = Jinv_02*x224
+    x1356 = K*x266
+    x1357 = x1348*x264 + x1354*x265 + x1355*x1356 + x261*(J_00*x1348 + x1349 + x1350) + x262*(x1012*x703 + x1013*x703 + x1351*x703) + x263*(x1017*x703 + x1018*x703 + x1352*x703)
+    del x1348
+    x1358 = J_11*Jinv_11
+    x1359 = x1037*x703
+    x1360 = J_22*Jinv_12
+    x1361 = Jinv_11*x224
+    x1362 = K*x265
+    x1363 = Jinv_12*x224
+    x1364 = x1354*x264 + x1356*x1363 + x1361*x1362 + x261*(J_00*x1354 + x1046*x703 + x1084*x703) + x262*(x1349 + x1358*x703 + x1359) + x263*(x1010*x703 + x1039*x703 + x1360*x703)
+    del x1349, x1354
+    x1365 = K*x1355
+    x1366 = J_22*Jinv_22
+    x1367 = Jinv_22*x224
+    x1368 = x1356*x1367 + x1362*x1363 + x1365*x264 + x261*(J_00*x1365 + x1033*x703 + x1104*x703) + x262*(J_11*K*x1363 + x1008*x703 + x1048*x703) + x263*(x1350 + x1359 + x1366*x703)
+    del x703, x1350, x1356, x1359, x1362, x1365
+    x1369 = x1208*x1364 + x1281*x1368 + x1357*x702
+    x1370 = x1210*x1364 + x1283*x1368 + x1357*x735
+    x1371 = x1212*x1364 + x1285*x1368 + x1357*x758
+    x1372 = x1214*x1364 + x1287*x1368 + x1357*x778
+    x1373 = x1216*x1364 + x1289*x1368 + x1357*x791
+    x1374 = x1218*x1364 + x1291*x1368 + x1357*x799
+    x1375 = x1220*x1364 + x1293*x1368 + x1357*x819
+    x1376 = x1222*x1364 + x1295*x1368 + x1357*x832
+    x1377 = x1224*x1364 + x1297*x1368 + x1357*x840
+    x1378 = J_01*x234
+    x1379 = J_02*x238
+    x1380 = x1378 - x1379
+    x1381 = -J_00*x234 + 2.0*x243 + x246
+    del x246
+    x1382 = J_00*x238 - 2.0*x248 - x251
+    del x251
+    x1383 = -x1380*x57 - x1381*x62 - x1382*x66
+    x1384 = (0.5)*x231
+    del x231
+    x1385 = (0.5)*x232
+    del x232
+    x1386 = (0.5)*x233
+    del x233
+    x1387 = -x116*x1381 - x117*x1382 - x1380*x62 - x1384 - x1385 - x1386
+    x1388 = (0.5)*x235 + (0.5)*x236 + (0.5)*x237
+    del x235, x236, x237
+    x1389 = -x117*x1381 - x126*x1382 - x1380*x66 + x1388
+    del x1380, x1381, x1382
+    x1390 = x1226*x1364 + x1299*x1368 + x1357*x850 + x1383*x264 + x1387*x265 + x1389*x266 + x261*(J_00*x1383 + J_01*x1387 + J_02*x1389) + x262*(J_01*x1383 + J_11*x1387 + J_12*x1389) + x263*(J_02*x1383 + J_12*x1387 + J_22*x1389)
+    del x1383, x1387, x1389
+    x1391 = -J_12*x242
+    x1392 = -x1378 - x1391
+    del x1378
+    x1393 = -J_11*x242 + 2.0*x254 + x257
+    del x257
+    x1394 = J_11*x234 - x243 - 2.0*x244 - x245
+    del x234, x243, x244, x245
+    x1395 = -x116*x1392 - x117*x1393 - x1394*x62
+    x1396 = x1384 + x1385 + x1386 - x1392*x62 - x1393*x66 - x1394*x57
+    del x1384, x1385, x1386
+    x1397 = (0.5)*x239 + (0.5)*x240 + (0.5)*x241
+    del x239, x240, x241
+    x1398 = -x117*x1392 - x126*x1393 - x1394*x66 - x1397
+    del x1392, x1393, x1394
+    x1399 = x1228*x1364 + x1301*x1368 + x1357*x857 + x1395*x265 + x1396*x264 + x1398*x266 + x261*(J_00*x1396 + J_01*x1395 + J_02*x1398) + x262*(J_01*x1396 + J_11*x1395 + J_12*x1398) + x263*(J_02*x1396 + J_12*x1395 + J_22*x1398)
+    del x1395, x1396, x1398
+    x1400 = x1379 + x1391
+    del x1379, x1391
+    x1401 = -J_22*x238 + x248 + x249 + 2.0*x250
+    del x238, x248, x249, x250
+    x1402 = J_22*x242 - x254 - x255 - 2.0*x256
+    del x242, x254, x255, x256
+    x1403 = -x117*x1402 - x126*x1400 - x1401*x66
+    x1404 = -x1388 - x1400*x66 - x1401*x57 - x1402*x62
+    del x1388
+    x1405 = -x116*x1402 - x117*x1400 + x1397 - x1401*x62
+    del x1397, x1400, x1401, x1402
+    x1406 = x1230*x1364 + x1303*x1368 + x1357*x862 + x1403*x266 + x1404*x264 + x1405*x265 + x261*(J_00*x1404 + J_01*x1405 + J_02*x1403) + x262*(J_01*x1404 + J_11*x1405 + J_12*x1403) + x263*(J_02*x1404 + J_12*x1405 + J_22*x1403)
+    del x1403, x1404, x1405
+    x1407 = Omega_2*x62
+    x1408 = Omega_1*x66
+    x1409 = Jinv_01*x9
+    x1410 = x1017 + x1018 + x1352
+    del x1017, x1018, x1352
+    x1411 = Jinv_02*x4
+    x1412 = x1012 + x1013 + x1351
+    del x1012, x1013, x1351
+    x1413 = -Omega_1*x1410 + Omega_2*x1412 - x1409 + x1411
+    x1414 = J_00*Jinv_00 + x1036 + x1050
+    x1415 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1410 - Omega_2*x1414
+    del x1410
+    x1416 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1412 + Omega_1*x1414
+    del x1412, x1414
+    x1417 = -x1347 - x1407 + x1408 - x1413*x57 - x1415*x62 - x1416*x66
+    del x1347
+    x1418 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1415 - x117*x1416 - x1353 - x1413*x62
+    x1419 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1415 - x126*x1416 - x1355 - x1413*x66
+    del x1413, x1415, x1416
+    x1420 = x1232*x1364 + x1305*x1368 + x1357*x871 + x1417*x264 + x1418*x265 + x1419*x266 + x261*(J_00*x1417 + J_01*x1418 + J_02*x1419) + x262*(J_01*x1417 + J_11*x1418 + J_12*x1419) + x263*(J_02*x1417 + J_12*x1418 + J_22*x1419)
+    del x1417, x1418, x1419
+    x1421 = x1010 + x1039 + x1360
+    del x1010, x1039, x1360
+    x1422 = x1036 + x1037 + x1358
+    del x1036, x1358
+    x1423 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1421 + Omega_2*x1422
+    x1424 = -Jinv_12*x16
+    x1425 = J_00*Jinv_01 + x1046 + x1084
+    del x1046, x1084
+    x1426 = Omega_0*x1421 - Omega_2*x1425 + x1409 + x1424
+    del x1409, x1421
+    x1427 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1422 + Omega_1*x1425
+    del x1422, x1425
+    x1428 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1353 - x1423*x57 - x1426*x62 - x1427*x66
+    del x1353
+    x1429 = Omega_0*x117
+    x1430 = -x116*x1426 - x117*x1427 - x1361 + x1407 - x1423*x62 - x1429
+    del x1361, x1407
+    x1431 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1426 - x126*x1427 - x1363 - x1423*x66
+    del x1423, x1426, x1427
+    x1432 = x1234*x1364 + x1307*x1368 + x1357*x877 + x1428*x264 + x1430*x265 + x1431*x266 + x261*(J_00*x1428 + J_01*x1430 + J_02*x1431) + x262*(J_01*x1428 + J_11*x1430 + J_12*x1431) + x263*(J_02*x1428 + J_12*x1430 + J_22*x1431)
+    del x1428, x1430, x1431
+    x1433 = x1037 + x1050 + x1366
+    del x1037, x1050, x1366
+    x1434 = J_11*Jinv_12 + x1008 + x1048
+    del x1008, x1048
+    x1435 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1433 + Omega_2*x1434
+    del x4
+    x1436 = J_00*Jinv_02 + x1033 + x1104
+    del x1033, x1104
+    x1437 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1433 - Omega_2*x1436
+    del x9, x16, x1433
+    x1438 = -Omega_0*x1434 + Omega_1*x1436 - x1411 - x1424
+    del x1411, x1424, x1434, x1436
+    x1439 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1355 - x1435*x57 - x1437*x62 - x1438*x66
+    del x1355
+    x1440 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1437 - x117*x1438 - x1363 - x1435*x62
+    del x1363
+    x1441 = -x117*x1437 - x126*x1438 - x1367 - x1408 + x1429 - x1435*x66
+    del x1367, x1408, x1429, x1435, x1437, x1438
+    x1442 = x1236*x1364 + x1309*x1368 + x1357*x883 + x1439*x264 + x1440*x265 + x1441*x266 + x261*(J_00*x1439 + J_01*x1440 + J_02*x1441) + x262*(J_01*x1439 + J_11*x1440 + J_12*x1441) + x263*(J_02*x1439 + J_12*x1440 + J_22*x1441)
+    del x261, x262, x263, x264, x265, x266, x1439, x1440, x1441
+    x1443 = x1238*x1364 + x1311*x1368 + x1357*x902
+    x1444 = x1240*x1364 + x1313*x1368 + x1357*x911
+    x1445 = x1242*x1364 + x1315*x1368 + x1357*x919
+    x1446 = x1244*x1364 + x1317*x1368 + x1357*x938
+    x1447 = x1246*x1364 + x1319*x1368 + x1357*x947
+    x1448 = x1248*x1364 + x1321*x1368 + x1357*x955
+    x1449 = x1250*x1364 + x1323*x1368 + x1357*x974
+    x1450 = x1252*x1364 + x1325*x1368 + x1357*x983
+    x1451 = x1254*x1364 + x1327*x1368 + x1357*x991
+    x1452 = x1075*x1357 + x1256*x1364 + x1329*x1368
+    x1453 = x1112*x1357 + x1258*x1364 + x1331*x1368
+    x1454 = x1137*x1357 + x1260*x1364 + x1333*x1368
+    x1455 = x1155*x1357 + x1262*x1364 + x1335*x1368
+    x1456 = x1174*x1357 + x1264*x1364 + x1337*x1368
+    x1457 = x1193*x1357 + x1266*x1364 + x1339*x1368
+    x1458 = x1195*x1357 + x1268*x1364 + x1341*x1368
+    x1459 = x1197*x1357 + x1270*x1364 + x1343*x1368
+    x1460 = x1199*x1357 + x1272*x1364 + x1345*x1368
+    del x1357, x1364, x1368
+    x1461 = 2.0*x268 + 2.0*x269 + 2.0*x270
+    del x268, x269, x270
+    x1462 = 2.0*x271 + 2.0*x272 + 2.0*x273
+    del x271, x272, x273
+    x1463 = 2.0*x274 + 2.0*x275 + 2.0*x276
+    del x274, x275, x276
+    x1464 = x1208*x1462 + x1281*x1463 + x1461*x702
+    x1465 = x1210*x1462 + x1283*x1463 + x1461*x735
+    x1466 = x1212*x1462 + x1285*x1463 + x1461*x758
+    del x758, x1212, x1285
+    x1467 = x1214*x1462 + x1287*x1463 + x1461*x778
+    x1468 = x1216*x1462 + x1289*x1463 + x1461*x791
+    x1469 = x1218*x1462 + x1291*x1463 + x1461*x799
+    del x799, x1218, x1291
+    x1470 = x1220*x1462 + x1293*x1463 + x1461*x819
+    x1471 = x1222*x1462 + x1295*x1463 + x1461*x832
+    x1472 = x1224*x1462 + x1297*x1463 + x1461*x840
+    del x840, x1224, x1297
+    x1473 = x1226*x1462 + x1299*x1463 + x1461*x850
+    del x850, x1226, x1299
+    x1474 = x1228*x1462 + x1301*x1463 + x1461*x857
+    del x857, x1228, x1301
+    x1475 = x1230*x1462 + x1303*x1463 + x1461*x862
+    del x862, x1230, x1303
+    x1476 = x1232*x1462 + x1305*x1463 + x1461*x871
+    del x871, x1232, x1305
+    x1477 = x1234*x1462 + x1307*x1463 + x1461*x877
+    del x877, x1234, x1307
+    x1478 = x1236*x1462 + x1309*x1463 + x1461*x883
+    del x883, x1236, x1309
+    x1479 = x1238*x1462 + x1311*x1463 + x1461*x902
+    x1480 = x1240*x1462 + x1313*x1463 + x1461*x911
+    x1481 = x1242*x1462 + x1315*x1463 + x1461*x919
+    del x919, x1242, x1315
+    x1482 = x1244*x1462 + x1317*x1463 + x1461*x938
+    x1483 = x1246*x1462 + x1319*x1463 + x1461*x947
+    x1484 = x1248*x1462 + x1321*x1463 + x1461*x955
+    del x955, x1248, x1321
+    x1485 = x1250*x1462 + x1323*x1463 + x1461*x974
+    x1486 = x1252*x1462 + x1325*x1463 + x1461*x983
+    x1487 = x1254*x1462 + x1327*x1463 + x1461*x991
+    del x991, x1254, x1327
+    x1488 = x1075*x1461 + x1256*x1462 + x1329*x1463
+    del x1075, x1256, x1329
+    x1489 = x1112*x1461 + x1258*x1462 + x1331*x1463
+    del x1112, x1258, x1331
+    x1490 = x1137*x1461 + x1260*x1462 + x1333*x1463
+    del x1137, x1260, x1333
+    x1491 = x1155*x1461 + x1262*x1462 + x1335*x1463
+    del x1155, x1262, x1335
+    x1492 = x1174*x1461 + x1264*x1462 + x1337*x1463
+    del x1174, x1264, x1337
+    x1493 = x1193*x1461 + x1266*x1462 + x1339*x1463
+    del x1193, x1266, x1339
+    x1494 = x1195*x1461 + x1268*x1462 + x1341*x1463
+    del x1195, x1268, x1341
+    x1495 = x1197*x1461 + x1270*x1462 + x1343*x1463
+    del x1197, x1270, x1343
+    x1496 = x1199*x1461 + x1272*x1462 + x1345*x1463
+    del x1199, x1272, x1345, x1461, x1462, x1463
+    x1500 = J_01*W2_2
+    x1501 = J_02*W2_1
+    x1502 = x1500 - x1501
+    x1503 = J_00*W2_2
+    x1504 = -x1503 + 2.0*x290 + x293
+    del x293
+    x1505 = J_00*W2_1
+    x1506 = x1505 - 2.0*x296 - x299
+    del x299
+    x1507 = x1502*x57 + x1504*x62 + x1506*x66
+    x1508 = -x442
+    x1509 = J_11*W2_2
+    x1510 = x1509 - x290 - 2.0*x291 - x292
+    del x291, x292
+    x1511 = -J_12*W2_0
+    x1512 = x1500 + x1511
+    del x1500
+    x1513 = -x1512
+    x1514 = -J_11*W2_0
+    x1515 = x1514 + 2.0*x304 + x307
+    del x307
+    x1516 = x1510*x57 + x1513*x62 + x1515*x66
+    x1517 = x1508 + x1516
+    x1518 = -J_22*W2_1
+    x1519 = x1518 + x296 + 2.0*x297 + x298
+    del x296, x298
+    x1520 = -J_22*W2_0
+    x1521 = -x1520 - x304 - 2.0*x305 - x306
+    del x306
+    x1522 = x1501 + x1511
+    del x1501, x1511
+    x1523 = x1519*x57 + x1521*x62 + x1522*x66
+    x1524 = x1523 + x440
+    x1525 = x116*x1504 + x117*x1506 + x1502*x62
+    x1526 = x1525 + x442
+    x1527 = x116*x1513 + x117*x1515 + x1510*x62
+    x1528 = -x549
+    x1529 = x116*x1521 + x117*x1522 + x1519*x62
+    x1530 = x1528 + x1529
+    x1531 = -x440
+    x1532 = x117*x1504 + x126*x1506 + x1502*x66
+    del x1504, x1506
+    x1533 = x1531 + x1532
+    x1534 = x117*x1513 + x126*x1515 + x1510*x66
+    del x1510, x1513, x1515
+    x1535 = x1534 + x549
+    x1536 = x117*x1521 + x126*x1522 + x1519*x66
+    del x1519, x1521
+    x1537 = J_01*W3_2
+    x1538 = J_02*W3_1
+    x1539 = x1537 - x1538
+    x1540 = J_00*W3_2
+    x1541 = -x1540 + 2.0*x326 + x329
+    del x329
+    x1542 = J_00*W3_1
+    x1543 = x1542 - 2.0*x332 - x335
+    del x335
+    x1544 = x1539*x57 + x1541*x62 + x1543*x66
+    x1545 = -x392
+    x1546 = J_11*W3_2
+    x1547 = x1546 - x326 - 2.0*x327 - x328
+    del x327, x328
+    x1548 = -J_12*W3_0
+    x1549 = x1537 + x1548
+    del x1537
+    x1550 = -x1549
+    x1551 = -J_11*W3_0
+    x1552 = x1551 + 2.0*x340 + x343
+    del x343
+    x1553 = x1547*x57 + x1550*x62 + x1552*x66
+    x1554 = x1545 + x1553
+    x1555 = -J_22*W3_1
+    x1556 = x1555 + x332 + 2.0*x333 + x334
+    del x332, x334
+    x1557 = -J_22*W3_0
+    x1558 = -x1557 - x340 - 2.0*x341 - x342
+    del x342
+    x1559 = x1538 + x1548
+    del x1538, x1548
+    x1560 = x1556*x57 + x1558*x62 + x1559*x66
+    x1561 = x1560 + x390
+    x1562 = x116*x1541 + x117*x1543 + x1539*x62
+    x1563 = x1562 + x392
+    x1564 = x116*x1550 + x117*x1552 + x1547*x62
+    x1565 = -x547
+    x1566 = x116*x1558 + x117*x1559 + x1556*x62
+    x1567 = x1565 + x1566
+    x1568 = -x390
+    x1569 = x117*x1541 + x126*x1543 + x1539*x66
+    del x1541, x1543
+    x1570 = x1568 + x1569
+    x1571 = x117*x1550 + x126*x1552 + x1547*x66
+    del x1547, x1550, x1552
+    x1572 = x1571 + x547
+    x1573 = x117*x1558 + x126*x1559 + x1556*x66
+    del x1556, x1558
+    x1574 = W3_1*x288
+    x1575 = W3_2*x287
+    x1576 = J_01*W4_2
+    x1577 = J_02*W4_1
+    x1578 = x1576 - x1577
+    x1579 = -J_00*W4_2 + 2.0*x371 + x374
+    del x374
+    x1580 = J_00*W4_1 - 2.0*x376 - x379
+    del x379
+    x1581 = J_01*x367
+    x1582 = J_02*x370
+    x1583 = x1581 - x1582
+    x1584 = -J_00*x367 + 2.0*x408 + x411
+    del x411
+    x1585 = J_00*x370 - 2.0*x413 - x416
+    del x416
+    x1586 = -x1569 - x390
+    del x1569
+    x1587 = -x1545 - x1562
+    del x1545, x1562
+    x1588 = -x1532 - x440
+    del x1532
+    x1589 = -x1508 - x1525
+    del x1508, x1525
+    x1590 = -x1053 - x436
+    del x1053
+    x1591 = -x1041 - x1099
+    del x1041, x1099
+    x1592 = -x127
+    x1593 = -x118
+    x1594 = J_01*x364
+    x1595 = J_12*W3_1 - x1546
+    del x1546
+    x1596 = J_02*x368
+    x1597 = -x1555 - x333
+    del x333, x1555
+    x1598 = W3_1*x31
+    x1599 = W3_2*x25
+    x1600 = -W0_1*x1597 + W0_2*x1595 + x1594 - x1596 + x1598 + x1599
+    x1601 = -x1539
     del x1539
-    x2272 = J_02*x2271 + J_12*x2267 + J_22*x2266
-    x2273 = J_01*x2271 + J_11*x2267 + J_12*x2266
-    x2274 = -W0_1*x2272 + W0_2*x2273 + x2266*x31 - x2267*x25
-    x2275 = J_00*x2271 + J_01*x2267 + J_02*x2266
-    x2276 = W0_0*x2272 - W0_2*x2275 - x2266*x39 + x2271*x25
+    x1602 = -J_00*x364 + W0_0*x1597 - W0_2*x1601 + x348 + 2.0*x394 + x397
+    del x348, x397, x1597
+    x1603 = J_00*x368 - W0_0*x1595 + W0_1*x1601 - x345 - 2.0*x399 - x402
+    del x345, x402, x1595, x1601
+    x1604 = -x1507
+    x1605 = J_02*x1604 + J_12*x1589 + J_22*x1588
+    x1606 = J_00*x1604 + J_01*x1589 + J_02*x1588
+    x1607 = W1_0*x1605 - W1_2*x1606 - x107*x1588 + x1604*x92
+    x1608 = -x1030
+    x1609 = J_02*x1608 + J_12*x1591 + J_22*x1590
+    x1610 = J_00*x1608 + J_01*x1591 + J_02*x1590
+    x1611 = W2_0*x1609 - W2_2*x1610 - x1590*x308 + x1608*x294
+    x1612 = J_01*x1604 + J_11*x1589 + J_12*x1588
+    x1613 = -W1_0*x1612 + W1_1*x1606 + x107*x1589 - x1604*x98
+    del x1606
+    x1614 = J_01*x1608 + J_11*x1591 + J_12*x1590
+    x1615 = -W2_0*x1614 + W2_1*x1610 + x1591*x308 - x1608*x300
+    x1616 = -W1_1*x1605 + W1_2*x1612 + x1588*x98 - x1589*x92
+    del x1605, x1612
+    x1617 = -W2_1*x1609 + W2_2*x1614 + x1590*x300 - x1591*x294
+    x1618 = -x67
+    x1619 = J_02*x1618 + J_12*x1593 + J_22*x1592
+    x1620 = J_01*x1618 + J_11*x1593 + J_12*x1592
+    x1621 = -W3_1*x1619 + W3_2*x1620 + x1592*x336 - x1593*x330
+    x1622 = J_00*x1618 + J_01*x1593 + J_02*x1592
+    x1623 = W3_0*x1619 - W3_2*x1622 - x1592*x344 + x1618*x330
+    x1624 = -W3_0*x1620 + W3_1*x1622 + x1593*x344 - x1618*x336
+    x1625 = -x1544
+    x1626 = J_01*x1625 + J_11*x1587 + J_12*x1586
+    x1627 = J_02*x1625 + J_12*x1587 + J_22*x1586
+    x1628 = J_01*x433
+    x1629 = J_02*x434
+    x1630 = -W0_1*x1627 + W0_2*x1626 + x1586*x31 - x1587*x25 + x1628 - x1629
+    x1631 = J_00*x1625 + J_01*x1587 + J_02*x1586
+    x1632 = -J_00*x433 + W0_0*x1627 - W0_2*x1631 - x1586*x39 + x1625*x25 + 2.0*x463 + x466
+    del x466, x1627
+    x1633 = J_00*x434 - W0_0*x1626 + W0_1*x1631 + x1587*x39 - x1625*x31 - 2.0*x468 - x471
+    del x471, x1626, x1631
+    x1634 = W0_1*x436
+    x1635 = W0_2*x438
+    x1636 = J_01*x519
+    x1637 = -J_12*W1_1 + x1093
+    del x1093
+    x1638 = -x1637
+    x1639 = J_02*x520
+    x1640 = x1121 + x95
+    del x95, x1121
+    x1641 = -x1640
+    x1642 = W1_1*x31
+    x1643 = W1_2*x25
+    x1644 = x1642 + x1643
+    x1645 = -W0_1*x1641 + W0_2*x1638 + x1636 - x1639 + x1644
+    x1646 = -x1025
+    x1647 = -J_00*x519 + W0_0*x1641 - W0_2*x1646 + x112 + 2.0*x522 + x525
+    del x112, x525, x1641
+    x1648 = J_00*x520 - W0_0*x1638 + W0_1*x1646 - x108 - 2.0*x527 - x530
+    del x530, x1638, x1646
+    x1649 = -W1_1*x1619 + W1_2*x1620 + x1592*x98 - x1593*x92
+    x1650 = W1_0*x1619 - W1_2*x1622 - x107*x1592 + x1618*x92
+    del x1619
+    x1651 = -W1_0*x1620 + W1_1*x1622 + x107*x1593 - x1618*x98
+    del x1620, x1622
+    x1652 = J_01*x439
+    x1653 = J_02*x441
+    x1654 = x1652 - x1653
+    x1655 = -W0_1*x1609 + W0_2*x1614 + x1590*x31 - x1591*x25 + x1654
+    x1656 = -J_00*x439 + 2.0*x487 + x490
+    del x490
+    x1657 = W0_0*x1609 - W0_2*x1610 - x1590*x39 + x1608*x25 + x1656
+    del x1609
+    x1658 = -J_00*x441 + 2.0*x492 + x495
+    del x495
+    x1659 = -W0_0*x1614 + W0_1*x1610 + x1591*x39 - x1608*x31 - x1658
+    del x1610, x1614
+    x1660 = x1574 + x1575 + x1578*x57 + x1579*x62 + x1580*x66 - x1583*x57 - x1584*x62 - x1585*x66 + x1586*x288 - x1587*x287 - x1588*x436 + x1589*x438 + x1590*x440 - x1591*x442 - x1592*x390 + x1593*x392 + x1600*x57 + x1602*x62 + x1603*x66 + x1607*x62 - x1611*x62 + x1613*x66 - x1615*x66 + x1616*x57 - x1617*x57 + x1621*x57 + x1623*x62 + x1624*x66 - x1630*x57 - x1632*x62 - x1633*x66 - x362*(x1590*x288 - x1591*x287 - x1592*x436 + x1593*x438 + x1634 + x1635 + x1645*x57 + x1647*x62 + x1648*x66 + x1649*x57 + x1650*x62 + x1651*x66 - x1655*x57 - x1657*x62 - x1659*x66)
+    x1661 = (0.25)*x131
+    x1662 = -x119
+    x1663 = -x128
+    x1664 = -x77
+    x1665 = J_02*x1664 + J_12*x1662 + J_22*x1663
+    x1666 = J_01*x1664 + J_11*x1662 + J_12*x1663
+    x1667 = -W1_1*x1665 + W1_2*x1666 - x1662*x92 + x1663*x98
+    x1668 = x104 + x1123
+    del x104, x1123
+    x1669 = J_11*x519 - W0_1*x1668 + W0_2*x1089 - x110 - x522 - 2.0*x523 - x524
+    del x519, x522, x523, x524
+    x1670 = J_00*x1664 + J_01*x1662 + J_02*x1663
+    x1671 = W1_0*x1665 - W1_2*x1670 - x107*x1663 + x1664*x92
+    x1672 = J_12*x521
+    x1673 = x1026 - x88
+    del x88, x1026
+    x1674 = W1_0*x39
+    x1675 = x1643 + x1674
+    del x1643
+    x1676 = W0_0*x1668 - W0_2*x1673 - x1636 + x1672 + x1675
+    del x1636
+    x1677 = -W1_0*x1666 + W1_1*x1670 + x107*x1662 - x1664*x98
+    x1678 = -J_11*x521 - W0_0*x1089 + W0_1*x1673 + x100 + 2.0*x533 + x536
+    del x100, x536, x1089
+    x1679 = -x1106 - x1130
+    del x1106, x1130
+    x1680 = -x1095
+    x1681 = -x1100 - x438
+    del x1100
+    x1682 = J_02*x1681 + J_12*x1680 + J_22*x1679
+    x1683 = J_01*x1681 + J_11*x1680 + J_12*x1679
+    x1684 = -J_11*x439 + x487 + 2.0*x488 + x489
+    del x439, x487, x488, x489
+    x1685 = -W0_1*x1682 + W0_2*x1683 + x1679*x31 - x1680*x25 - x1684
+    x1686 = J_00*x1681 + J_01*x1680 + J_02*x1679
+    x1687 = -J_12*x486
+    x1688 = x1652 + x1687
+    del x1652
+    x1689 = W0_0*x1682 - W0_2*x1686 - x1679*x39 + x1681*x25 - x1688
+    x1690 = -J_11*x486 + 2.0*x510 + x513
+    del x513
+    x1691 = -W0_0*x1683 + W0_1*x1686 + x1680*x39 - x1681*x31 + x1690
+    x1692 = (0.25)*Jinv_02
+    x1693 = x101*x1692
+    x1694 = (0.25)*Jinv_12
+    x1695 = x109*x1694
+    x1696 = (0.25)*Jinv_22
+    x1697 = x113*x1696
+    x1698 = -x1693 - x1695 - x1697
+    x1699 = J_11*x367 - x408 - 2.0*x409 - x410
+    del x367, x408, x409, x410
+    x1700 = -W2_1*x1682 + W2_2*x1683 + x1679*x300 - x1680*x294
+    x1701 = -x1564
+    x1702 = -x1565 - x1571
+    del x1565, x1571
+    x1703 = -x1553 - x392
+    del x1553
+    x1704 = J_02*x1703 + J_12*x1701 + J_22*x1702
+    x1705 = J_01*x1703 + J_11*x1701 + J_12*x1702
+    x1706 = J_11*x433 - W0_1*x1704 + W0_2*x1705 - x1701*x25 + x1702*x31 - x463 - 2.0*x464 - x465
+    del x433, x463, x464, x465
+    x1707 = -J_12*x407
+    x1708 = -x1581 - x1707
+    del x1581
+    x1709 = W2_0*x1682 - W2_2*x1686 - x1679*x308 + x1681*x294
+    del x1682
+    x1710 = J_00*x1703 + J_01*x1701 + J_02*x1702
+    x1711 = -J_12*x462
+    x1712 = W0_0*x1704 - W0_2*x1710 - x1628 - x1702*x39 + x1703*x25 - x1711
+    del x1628, x1704
+    x1713 = -J_11*x407 + 2.0*x425 + x428
+    del x428
+    x1714 = -W2_0*x1683 + W2_1*x1686 + x1680*x308 - x1681*x300
+    del x1683, x1686
+    x1715 = -J_11*x462 - W0_0*x1705 + W0_1*x1710 + x1701*x39 - x1703*x31 + 2.0*x498 + x501
+    del x501, x1705, x1710
+    x1716 = -x1528 - x1534
+    del x1528, x1534
+    x1717 = J_11*W4_2 - x371 - 2.0*x372 - x373
+    del x371, x372, x373
+    x1718 = -x1527
+    x1719 = -x1516 - x442
+    del x1516
+    x1720 = J_02*x1719 + J_12*x1718 + J_22*x1716
+    x1721 = J_01*x1719 + J_11*x1718 + J_12*x1716
+    x1722 = -W1_1*x1720 + W1_2*x1721 + x1716*x98 - x1718*x92
+    x1723 = -W3_1*x1665 + W3_2*x1666 - x1662*x330 + x1663*x336
+    x1724 = x1557 + x341
+    del x341, x1557
+    x1725 = J_11*x364 - W0_1*x1724 + W0_2*x1549 - x347 - x394 - 2.0*x395 - x396
+    del x347, x364, x394, x395, x396
+    x1726 = -J_12*W4_0
+    x1727 = -x1576 - x1726
+    del x1576
+    x1728 = J_00*x1719 + J_01*x1718 + J_02*x1716
+    x1729 = W1_0*x1720 - W1_2*x1728 - x107*x1716 + x1719*x92
+    del x1720
+    x1730 = W3_0*x1665 - W3_2*x1670 - x1663*x344 + x1664*x330
+    del x1665
+    x1731 = J_12*x393
+    x1732 = x1540 - x326
+    del x326, x1540
+    x1733 = W3_0*x39
+    x1734 = W0_0*x1724 - W0_2*x1732 - x1594 + x1599 + x1731 + x1733
+    del x1594, x1599, x1724
+    x1735 = -J_11*W4_0 + 2.0*x382 + x385
+    del x385
+    x1736 = -W1_0*x1721 + W1_1*x1728 + x107*x1718 - x1719*x98
+    del x1721, x1728
+    x1737 = -W3_0*x1666 + W3_1*x1670 + x1662*x344 - x1664*x336
+    del x1666, x1670
+    x1738 = -J_11*x393 - W0_0*x1549 + W0_1*x1732 + x337 + 2.0*x419 + x422
+    del x337, x422, x1549, x1732
+    x1739 = (0.5)*W4_2 + x1692*x338 + x1694*x346 + x1696*x349 + (0.5)*x365 - 0.5*x366
+    del x365, x366
+    x1740 = (0.5)*Jinv_00*x1717 + (0.5)*Jinv_00*x1722 + (0.5)*Jinv_00*x1723 + (0.5)*Jinv_00*x1725 + (0.5)*Jinv_01*x1727 + (0.5)*Jinv_01*x1729 + (0.5)*Jinv_01*x1730 + (0.5)*Jinv_01*x1734 + (0.5)*Jinv_02*x1735 + (0.5)*Jinv_02*x1736 + (0.5)*Jinv_02*x1737 + (0.5)*Jinv_02*x1738 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x1702 + (0.5)*W1_2*x1718 + (0.5)*W2_1*x1679 + (0.5)*W3_2*x1662 - x1663*x390 - x1680*x442 - x1699*x57 - x1700*x57 - x1701*x287 - x1706*x57 - x1708*x62 - x1709*x62 - x1712*x62 - x1713*x66 - x1714*x66 - x1715*x66 - x1716*x436 - x1739 - 0.75*x357 - x362*(-0.75*x130 + x1661 + x1662*x438 - x1663*x436 + x1667*x57 + x1669*x57 + x1671*x62 + x1676*x62 + x1677*x66 + x1678*x66 + x1679*x288 - x1680*x287 - x1685*x57 - x1689*x62 - x1691*x66 + x1698)
+    x1741 = -J_22*W4_1 + x376 + x377 + 2.0*x378
+    del x376, x377, x378
+    x1742 = -x1536
+    x1743 = -x1529 - x549
+    del x1529
+    x1744 = -x1523 - x1531
+    del x1523, x1531
+    x1745 = J_02*x1744 + J_12*x1743 + J_22*x1742
+    x1746 = J_01*x1744 + J_11*x1743 + J_12*x1742
+    x1747 = -W1_1*x1745 + W1_2*x1746 + x1742*x98 - x1743*x92
+    x1748 = -x120
+    x1749 = -x129
+    x1750 = -x84
+    x1751 = J_02*x1750 + J_12*x1748 + J_22*x1749
+    x1752 = J_01*x1750 + J_11*x1748 + J_12*x1749
+    x1753 = -W3_1*x1751 + W3_2*x1752 - x1748*x330 + x1749*x336
+    x1754 = -x1551 - x340
+    del x340, x1551
+    x1755 = -x1559
+    del x1559
+    x1756 = -J_22*x368 - W0_1*x1755 + W0_2*x1754 - x339 + x399 + x400 + 2.0*x401
+    del x339, x368, x399, x400, x401
+    x1757 = J_22*W4_0 - x382 - x383 - 2.0*x384
+    del x382, x383, x384
+    x1758 = J_00*x1744 + J_01*x1743 + J_02*x1742
+    x1759 = W1_0*x1745 - W1_2*x1758 - x107*x1742 + x1744*x92
+    del x1745
+    x1760 = J_00*x1750 + J_01*x1748 + J_02*x1749
+    x1761 = W3_0*x1751 - W3_2*x1760 - x1749*x344 + x1750*x330
+    del x330
+    x1762 = J_01*W3_0 - x1542
+    del x1542
+    x1763 = J_22*x393 + W0_0*x1755 - W0_2*x1762 - x331 - x419 - x420 - 2.0*x421
+    del x331, x393, x419, x420, x421, x1755
+    x1764 = x1577 + x1726
+    del x1577, x1726
+    x1765 = -W1_0*x1746 + W1_1*x1758 + x107*x1743 - x1744*x98
+    del x1746, x1758
+    x1766 = -W3_0*x1752 + W3_1*x1760 + x1748*x344 - x1750*x336
+    del x336, x344
+    x1767 = -W0_0*x1754 + W0_1*x1762 + x1596 + x1598 - x1731 + x1733
+    del x1596, x1598, x1731, x1733, x1754, x1762
+    x1768 = -x1573
+    x1769 = -x1125
+    x1770 = (0.25)*x121
+    x1771 = -W1_1*x1751 + W1_2*x1752 - x1748*x92 + x1749*x98
+    x1772 = x103 + x1091
+    del x103, x1091
+    x1773 = -x1772
+    x1774 = -x1120
+    x1775 = -J_22*x520 - W0_1*x1774 + W0_2*x1773 - x102 + x527 + x528 + 2.0*x529
+    del x520, x527, x528, x529
+    x1776 = W1_0*x1751 - W1_2*x1760 - x107*x1749 + x1750*x92
+    del x1751
+    x1777 = -J_01*W1_0 + x1028
+    del x1028
+    x1778 = -x1777
+    x1779 = J_22*x521 + W0_0*x1774 - W0_2*x1778 - x533 - x534 - 2.0*x535 - x93
+    del x521, x533, x534, x535, x1774
+    x1780 = -W1_0*x1752 + W1_1*x1760 + x107*x1748 - x1750*x98
+    del x1752, x1760
+    x1781 = x1642 + x1674
+    del x1642, x1674
+    x1782 = -W0_0*x1773 + W0_1*x1778 + x1639 - x1672 + x1781
+    del x1639, x1672, x1773, x1778
+    x1783 = -x1052 - x1127
+    del x1052, x1127
+    x1784 = -x1131 - x548
+    del x1131
+    x1785 = J_01*x1783 + J_11*x1784 + J_12*x1769
+    x1786 = J_02*x1783 + J_12*x1784 + J_22*x1769
+    x1787 = -J_22*x441 + x492 + x493 + 2.0*x494
+    del x441, x492, x493, x494
+    x1788 = -W0_1*x1786 + W0_2*x1785 + x1769*x31 - x1784*x25 + x1787
+    x1789 = J_00*x1783 + J_01*x1784 + J_02*x1769
+    x1790 = -J_22*x486 + x510 + x511 + 2.0*x512
+    del x486, x510, x511, x512
+    x1791 = W0_0*x1786 - W0_2*x1789 - x1769*x39 + x1783*x25 - x1790
+    x1792 = x1653 + x1687
+    del x1653, x1687
+    x1793 = -W0_0*x1785 + W0_1*x1789 - x1783*x31 + x1784*x39 + x1792
+    x1794 = (0.25)*Jinv_01
+    x1795 = x101*x1794
+    x1796 = (0.25)*Jinv_11
+    x1797 = x109*x1796
+    x1798 = x113*x1694
+    x1799 = x1795 + x1797 + x1798
+    x1800 = -J_22*x370 + x413 + x414 + 2.0*x415
+    del x370, x413, x414, x415
+    x1801 = -W2_1*x1786 + W2_2*x1785 + x1769*x300 - x1784*x294
+    x1802 = -x1566 - x547
+    del x1566
+    x1803 = -x1560 - x1568
+    del x1560, x1568
+    x1804 = J_01*x1803 + J_11*x1802 + J_12*x1768
+    x1805 = J_02*x1803 + J_12*x1802 + J_22*x1768
+    x1806 = -J_22*x434 - W0_1*x1805 + W0_2*x1804 + x1768*x31 - x1802*x25 + x468 + x469 + 2.0*x470
+    del x434, x468, x469, x470
+    x1807 = J_22*x407 - x425 - x426 - 2.0*x427
+    del x407, x425, x426, x427
+    x1808 = W2_0*x1786 - W2_2*x1789 - x1769*x308 + x1783*x294
+    del x1786
+    x1809 = J_00*x1803 + J_01*x1802 + J_02*x1768
+    x1810 = J_22*x462 + W0_0*x1805 - W0_2*x1809 - x1768*x39 + x1803*x25 - x498 - x499 - 2.0*x500
+    del x462, x498, x499, x500, x1805
+    x1811 = x1582 + x1707
+    del x1582, x1707
+    x1812 = -W2_0*x1785 + W2_1*x1789 - x1783*x300 + x1784*x308
+    del x1785, x1789
+    x1813 = -W0_0*x1804 + W0_1*x1809 + x1629 + x1711 + x1802*x39 - x1803*x31
+    del x1629, x1711, x1804, x1809
+    x1814 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x1694*x349 + x1794*x338 + x1796*x346 - 0.5*x369
+    del x369
+    x1815 = x1741*x57 - x1742*x436 + x1743*x438 + x1747*x57 + x1748*x392 - x1749*x390 + x1753*x57 + x1756*x57 + x1757*x62 + x1759*x62 + x1761*x62 + x1763*x62 + x1764*x66 + x1765*x66 + x1766*x66 + x1767*x66 + x1768*x288 + x1769*x440 - x1784*x442 - x1800*x57 - x1801*x57 - x1802*x287 - x1806*x57 - x1807*x62 - x1808*x62 - x1810*x62 - x1811*x66 - x1812*x66 - x1813*x66 + x1814 + (0.25)*x352 - 0.75*x353 - x362*(-0.75*x122 + x1748*x438 - x1749*x436 + x1769*x288 + x1770 + x1771*x57 + x1775*x57 + x1776*x62 + x1779*x62 + x1780*x66 + x1782*x66 - x1784*x287 - x1788*x57 - x1791*x62 - x1793*x66 + x1799)
+    del x353
+    x1816 = -0.5*(W0_1*W0_1)
+    x1817 = -0.5*(W0_2*W0_2)
+    x1818 = x1177 + x28
+    del x28, x1177
+    x1819 = W0_0*x1818 + W0_1*x39 - W0_2*x1139
+    x1820 = J_11*W0_2 - x22
+    del x22
+    x1821 = -W0_0*x1820 + W0_1*x1139 + x40
+    del x40, x1139
+    x1822 = W0_1*x31
+    x1823 = W0_2*x25
+    x1824 = -W0_1*x1818 + W0_2*x1820 - x1822 - x1823
+    del x1818, x1820
+    x1825 = -x1149 - x1176
+    del x1149, x1176
+    x1826 = -x1146 - x287
+    del x1146
+    x1827 = J_01*x389
+    x1828 = J_02*x391
+    x1829 = x1827 - x1828
+    x1830 = -J_00*x389 + 2.0*x444 + x447
+    del x447
+    x1831 = J_00*x391 - 2.0*x449 - x452
+    del x452
+    x1832 = -x1143
+    x1833 = J_02*x1832 + J_12*x1826 + J_22*x1825
+    x1834 = J_00*x1832 + J_01*x1826 + J_02*x1825
+    x1835 = W0_0*x1833 - W0_2*x1834 - x1825*x39 + x1832*x25
+    x1836 = J_01*x1832 + J_11*x1826 + J_12*x1825
+    x1837 = -W0_0*x1836 + W0_1*x1834 + x1826*x39 - x1832*x31
+    x1838 = -W0_1*x1833 + W0_2*x1836 + x1825*x31 - x1826*x25
+    x1839 = x1816 + x1817 + x1819*x62 + x1821*x66 + x1824*x57 + x1825*x288 - x1826*x287 + x1829*x57 + x1830*x62 + x1831*x66 - x1835*x62 - x1837*x66 - x1838*x57
+    x1840 = J_12*W2_1 - x1509
+    del x1509
+    x1841 = -x1518 - x297
+    del x297, x1518
+    x1842 = W2_1*x31
+    x1843 = W2_2*x25
+    x1844 = -W0_1*x1841 + W0_2*x1840 + x1842 + x1843
+    x1845 = -W2_1*x1833 + W2_2*x1836 + x1825*x300 - x1826*x294
+    x1846 = -x1502
+    del x1502
+    x1847 = W0_0*x1841 - W0_2*x1846 - x312
+    del x312, x1841
+    x1848 = W2_0*x1833 - W2_2*x1834 - x1825*x308 + x1832*x294
+    x1849 = -W0_0*x1840 + W0_1*x1846 - x309
+    del x309, x1840, x1846
+    x1850 = -W2_0*x1836 + W2_1*x1834 + x1826*x308 - x1832*x300
+    x1851 = W2_1*x288
+    x1852 = J_01*x435
+    x1853 = J_02*x437
+    x1854 = x1852 - x1853
+    x1855 = -J_00*x435 + 2.0*x475 + x478
+    del x478
+    x1856 = J_00*x437 - 2.0*x480 - x483
+    del x483
+    x1857 = W2_2*x287 + x363
+    x1858 = (0.5)*Jinv_00*x1854 + (0.5)*Jinv_01*x1855 + (0.5)*Jinv_02*x1856 + (0.5)*W2_1*x1825 - x1826*x442 - x1839*x362 - x1844*x57 - x1845*x57 - x1847*x62 - x1848*x62 - x1849*x66 - x1850*x66 - x1851 - x1857
+    x1859 = J_11*x435 - x475 - 2.0*x476 - x477
+    del x435, x475, x476, x477
+    x1860 = -J_12*x474
+    x1861 = -x1852 - x1860
+    del x1852
+    x1862 = -J_11*x474 + 2.0*x504 + x507
+    del x507
+    x1863 = -x1168 - x316
+    del x1168
+    x1864 = W0_0*x288
+    x1865 = x1692*x32
+    x1866 = x1694*x41
+    x1867 = x1696*x44
+    x1868 = -x1179 - x36
+    del x36, x1179
+    x1869 = -W0_1*x1868 + W0_2*x1159 + x43
+    del x43
+    x1870 = -x1140 + x21
+    del x21, x1140
+    x1871 = -W0_0*x1159 + W0_1*x1870 + W0_2*x31
+    del x1159
+    x1872 = W0_0*x39
+    x1873 = W0_0*x1868 - W0_2*x1870 - x1823 - x1872
+    del x1823, x1868, x1870
+    x1874 = -x1165
+    x1875 = -J_12*x443
+    x1876 = -x1827 - x1875
+    del x1827
+    x1877 = -J_11*x443 + 2.0*x455 + x458
+    del x458
+    x1878 = J_11*x389 - x444 - 2.0*x445 - x446
+    del x389, x444, x445, x446
+    x1879 = -x1145 - x1162
+    del x1145, x1162
+    x1880 = J_02*x1879 + J_12*x1874 + J_22*x1863
+    x1881 = J_01*x1879 + J_11*x1874 + J_12*x1863
+    x1882 = -W0_1*x1880 + W0_2*x1881 + x1863*x31 - x1874*x25
+    x1883 = J_00*x1879 + J_01*x1874 + J_02*x1863
+    x1884 = -W0_0*x1881 + W0_1*x1883 + x1874*x39 - x1879*x31
+    x1885 = W0_0*x1880 - W0_2*x1883 - x1863*x39 + x1879*x25
+    x1886 = x1863*x288 + x1864 + x1865 + x1866 + x1867 + x1869*x57 + x1871*x66 + x1873*x62 - x1874*x287 + x1876*x62 + x1877*x66 + x1878*x57 - x1882*x57 - x1884*x66 - x1885*x62
+    x1887 = x1520 + x305
+    del x305, x1520
+    x1888 = -W0_1*x1887 + W0_2*x1512 - x311
+    del x311
+    x1889 = -W2_1*x1880 + W2_2*x1881 + x1863*x300 - x1874*x294
+    x1890 = x1503 - x290
+    del x290, x1503
+    x1891 = W2_0*x39
+    x1892 = W0_0*x1887 - W0_2*x1890 + x1843 + x1891
+    del x1843, x1887
+    x1893 = W2_0*x1880 - W2_2*x1883 - x1863*x308 + x1879*x294
+    x1894 = -W0_0*x1512 + W0_1*x1890 - x301
+    del x301, x1512, x1890
+    x1895 = -W2_0*x1881 + W2_1*x1883 + x1874*x308 - x1879*x300
+    x1896 = (0.25)*W0_0
+    x1897 = (0.25)*W2_0
+    x1898 = x1692*x302 + x1694*x310 + x1696*x313
+    del x1696
+    x1899 = W0_1*x1897 + W2_1*x1896 + x1859*x57 + x1861*x62 + x1862*x66 + x1863*x440 - x1874*x442 - x1886*x362 - x1888*x57 - x1889*x57 - x1892*x62 - x1893*x62 - x1894*x66 - x1895*x66 + x1898
+    x1900 = W0_0*x287
+    x1901 = x1794*x32
+    x1902 = x1796*x41
+    x1903 = x1694*x44
+    x1904 = x1160 + x35
+    del x35, x1160
+    x1905 = -W0_1*x1181 + W0_2*x1904 + x34
+    del x34
+    x1906 = J_00*W0_1 - x27
+    del x27
+    x1907 = W0_0*x1181 - W0_2*x1906 + x26
+    del x26, x1181
+    x1908 = -W0_0*x1904 + W0_1*x1906 - x1822 - x1872
+    del x1822, x1872, x1904, x1906
+    x1909 = -x1188
+    x1910 = -x1167 - x1185
+    del x1167, x1185
+    x1911 = x1828 + x1875
+    del x1828, x1875
+    x1912 = -J_22*x391 + x449 + x450 + 2.0*x451
+    del x391, x449, x450, x451
+    x1913 = J_22*x443 - x455 - x456 - 2.0*x457
+    del x443, x455, x456, x457
+    x1914 = -x1182 - x288
+    del x1182
+    x1915 = J_02*x1914 + J_12*x1910 + J_22*x1909
+    x1916 = J_01*x1914 + J_11*x1910 + J_12*x1909
+    x1917 = -W0_1*x1915 + W0_2*x1916 + x1909*x31 - x1910*x25
+    x1918 = J_00*x1914 + J_01*x1910 + J_02*x1909
+    x1919 = W0_0*x1915 - W0_2*x1918 - x1909*x39 + x1914*x25
     del x25
-    x2277 = -W0_0*x2273 + W0_1*x2275 + x2267*x39 - x2271*x31
+    x1920 = -W0_0*x1916 + W0_1*x1918 + x1910*x39 - x1914*x31
     del x31, x39
-    x2278 = x2257 - x2258 - x2259 - x2260 + x2262*x57 + x2264*x62 + x2265*x66 + x2266*x534 - x2267*x533 + x2268*x66 + x2269*x57 + x2270*x62 - x2274*x57 - x2276*x62 - x2277*x66
-    x2279 = -x1879
-    del x1879
-    x2280 = -x1871 - x550
-    del x550, x1871
-    x2281 = -W0_1*x2279 + W0_2*x2280 - x549
-    del x549
-    x2282 = -W2_1*x2272 + W2_2*x2273 + x2266*x546 - x2267*x540
-    x2283 = J_01*W2_0 - x1862
-    del x1862
-    x2284 = W0_0*x2279 - W0_2*x2283 - x541
-    del x541, x2279
-    x2285 = W2_0*x2272 - W2_2*x2275 - x2266*x554 + x2271*x540
-    del x540
-    x2286 = -W0_0*x2280 + W0_1*x2283 + x2199 + x2248
-    del x2199, x2248, x2280, x2283
-    x2287 = -W2_0*x2273 + W2_1*x2275 + x2267*x554 - x2271*x546
-    del x546, x554
-    x2288 = -J_22*x683 + x726 + x727 + 2.0*x728
-    del x683, x726, x727, x728
-    x2289 = J_22*x720 - x750 - x751 - 2.0*x752
-    del x720, x750, x751, x752
-    x2290 = x2210 + x2217
-    del x2210, x2217
-    x2291 = x2051*x559 + x2151*x548 + x2153*x556
-    del x2051, x2153
-    x2292 = (0.5)*Jinv_00*x2288 + (0.5)*Jinv_01*x2289 + (0.5)*Jinv_02*x2290 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x2266 - x2267*x688 - x2278*x608 - x2281*x57 - x2282*x57 - x2284*x62 - x2285*x62 - x2286*x66 - x2287*x66 - x2291
-    x2293 = -0.5*W0_1*W1_1
-    x2294 = -0.5*W0_2*W1_2
-    x2295 = W0_0*x1997 - W0_2*x1383 + x111
+    x1921 = x1900 - x1901 - x1902 - x1903 + x1905*x57 + x1907*x62 + x1908*x66 + x1909*x288 - x1910*x287 + x1911*x66 + x1912*x57 + x1913*x62 - x1917*x57 - x1919*x62 - x1920*x66
+    x1922 = -x1522
+    del x1522
+    x1923 = -x1514 - x304
+    del x304, x1514
+    x1924 = -W0_1*x1922 + W0_2*x1923 - x303
+    del x303
+    x1925 = -W2_1*x1915 + W2_2*x1916 + x1909*x300 - x1910*x294
+    x1926 = J_01*W2_0 - x1505
+    del x1505
+    x1927 = W0_0*x1922 - W0_2*x1926 - x295
+    del x295, x1922
+    x1928 = W2_0*x1915 - W2_2*x1918 - x1909*x308 + x1914*x294
+    del x294
+    x1929 = -W0_0*x1923 + W0_1*x1926 + x1842 + x1891
+    del x1842, x1891, x1923, x1926
+    x1930 = -W2_0*x1916 + W2_1*x1918 + x1910*x308 - x1914*x300
+    del x300, x308
+    x1931 = -J_22*x437 + x480 + x481 + 2.0*x482
+    del x437, x480, x481, x482
+    x1932 = J_22*x474 - x504 - x505 - 2.0*x506
+    del x474, x504, x505, x506
+    x1933 = x1853 + x1860
+    del x1853, x1860
+    x1934 = x1694*x313 + x1794*x302 + x1796*x310
+    del x1694, x1796
+    x1935 = (0.5)*Jinv_00*x1931 + (0.5)*Jinv_01*x1932 + (0.5)*Jinv_02*x1933 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x1909 - x1910*x442 - x1921*x362 - x1924*x57 - x1925*x57 - x1927*x62 - x1928*x62 - x1929*x66 - x1930*x66 - x1934
+    x1936 = -0.5*W0_1*W1_1
+    x1937 = -0.5*W0_2*W1_2
+    x1938 = W0_0*x1640 - W0_2*x1025 + x111
     del x111
-    x2296 = -W0_0*x1994 + W0_1*x1383 + x108
-    del x108, x1383
-    x2297 = -W0_1*x1997 + W0_2*x1994 - x2001
-    del x1994, x1997, x2001
-    x2298 = W1_0*x2190 - W1_2*x2191 - x107*x2182 + x2189*x92
-    x2299 = -W1_0*x2193 + W1_1*x2191 + x107*x2183 - x2189*x98
-    del x2191
-    x2300 = -W1_1*x2190 + W1_2*x2193 + x2182*x98 - x2183*x92
-    del x2190, x2193
-    x2301 = -x2015
-    del x2015
-    x2302 = (0.5)*Jinv_00*x2300 + (0.5)*Jinv_01*x2298 + (0.5)*Jinv_02*x2299 + (0.5)*W1_2*x2183 - x2011*x57 - x2013*x62 - x2182*x682 - x2293 - x2294 - x2295*x62 - x2296*x66 - x2297*x57 - x2301*x66
-    x2303 = -x2025
-    del x2025
-    x2304 = -W0_1*x2303 + W0_2*x1451 + x110
+    x1939 = -W0_0*x1637 + W0_1*x1025 + x108
+    del x108, x1025
+    x1940 = -W0_1*x1640 + W0_2*x1637 - x1644
+    del x1637, x1640, x1644
+    x1941 = W1_0*x1833 - W1_2*x1834 - x107*x1825 + x1832*x92
+    x1942 = -W1_0*x1836 + W1_1*x1834 + x107*x1826 - x1832*x98
+    del x1834
+    x1943 = -W1_1*x1833 + W1_2*x1836 + x1825*x98 - x1826*x92
+    del x1833, x1836
+    x1944 = -x1658
+    del x1658
+    x1945 = (0.5)*Jinv_00*x1943 + (0.5)*Jinv_01*x1941 + (0.5)*Jinv_02*x1942 + (0.5)*W1_2*x1826 - x1654*x57 - x1656*x62 - x1825*x436 - x1936 - x1937 - x1938*x62 - x1939*x66 - x1940*x57 - x1944*x66
+    x1946 = -x1668
+    del x1668
+    x1947 = -W0_1*x1946 + W0_2*x1090 + x110
     del x110
-    x2305 = -x2041
-    del x2041
-    x2306 = -x2045
-    del x2045
-    x2307 = -x2030
-    del x2030
-    x2308 = W0_0*x2303 - W0_2*x2307 - x2032
-    del x2032, x2303
-    x2309 = -W0_0*x1451 + W0_1*x2307 + x99
-    del x99, x1451, x2307
-    x2310 = -W1_1*x2237 + W1_2*x2238 + x2220*x98 - x2231*x92
-    x2311 = W1_0*x2237 - W1_2*x2240 - x107*x2220 + x2236*x92
-    del x2237
-    x2312 = -W1_0*x2238 + W1_1*x2240 + x107*x2231 - x2236*x98
-    del x2238, x2240
-    x2313 = (0.25)*x130
+    x1948 = -x1684
+    del x1684
+    x1949 = -x1688
+    del x1688
+    x1950 = -x1673
+    del x1673
+    x1951 = W0_0*x1946 - W0_2*x1950 - x1675
+    del x1675, x1946
+    x1952 = -W0_0*x1090 + W0_1*x1950 + x99
+    del x99, x1090, x1950
+    x1953 = -W1_1*x1880 + W1_2*x1881 + x1863*x98 - x1874*x92
+    x1954 = W1_0*x1880 - W1_2*x1883 - x107*x1863 + x1879*x92
+    del x1880
+    x1955 = -W1_0*x1881 + W1_1*x1883 + x107*x1874 - x1879*x98
+    del x1881, x1883
+    x1956 = (0.25)*x130
     del x130
-    x2314 = x2018 + x2313
-    del x2018
-    x2315 = x2050 + x2052 + x2054
-    del x2050, x2052, x2054
-    x2316 = (0.5)*Jinv_00*x2310 + (0.5)*Jinv_01*x2311 + (0.5)*Jinv_02*x2312 + (0.5)*W1_2*x2231 - x2047*x66 - x2220*x682 - x2304*x57 - x2305*x57 - x2306*x62 - x2308*x62 - x2309*x66 - x2314 - x2315
-    x2317 = -W0_1*x1478 + W0_2*x2129 + x102
+    x1957 = x1661 + x1956
+    del x1661
+    x1958 = x1693 + x1695 + x1697
+    del x1693, x1695, x1697
+    x1959 = (0.5)*Jinv_00*x1953 + (0.5)*Jinv_01*x1954 + (0.5)*Jinv_02*x1955 + (0.5)*W1_2*x1874 - x1690*x66 - x1863*x436 - x1947*x57 - x1948*x57 - x1949*x62 - x1951*x62 - x1952*x66 - x1957 - x1958
+    x1960 = -W0_1*x1120 + W0_2*x1772 + x102
     del x102
-    x2318 = W0_0*x1478 - W0_2*x2134 + x93
-    del x93, x1478
-    x2319 = -x2147
-    del x2147
-    x2320 = -W0_0*x2129 + W0_1*x2134 - x2138
-    del x2129, x2134, x2138
-    x2321 = -W1_1*x2272 + W1_2*x2273 + x2266*x98 - x2267*x92
-    x2322 = W1_0*x2272 - W1_2*x2275 - x107*x2266 + x2271*x92
-    del x92, x2272
-    x2323 = -W1_0*x2273 + W1_1*x2275 + x107*x2267 - x2271*x98
-    del x98, x107, x2273, x2275
-    x2324 = (0.25)*x122
+    x1961 = W0_0*x1120 - W0_2*x1777 + x93
+    del x93, x1120
+    x1962 = -x1790
+    del x1790
+    x1963 = -W0_0*x1772 + W0_1*x1777 - x1781
+    del x1772, x1777, x1781
+    x1964 = -W1_1*x1915 + W1_2*x1916 + x1909*x98 - x1910*x92
+    x1965 = W1_0*x1915 - W1_2*x1918 - x107*x1909 + x1914*x92
+    del x92, x1915
+    x1966 = -W1_0*x1916 + W1_1*x1918 + x107*x1910 - x1914*x98
+    del x98, x107, x1916, x1918
+    x1967 = (0.25)*x122
     del x122
-    x2325 = x2127 + x2324
-    del x2127
-    x2326 = (0.5)*Jinv_00*x2321 + (0.5)*Jinv_01*x2322 + (0.5)*Jinv_02*x2323 + (0.5)*W1_2*x2267 - x2144*x57 - x2149*x66 + x2152 + x2154 + x2155 - x2266*x682 - x2317*x57 - x2318*x62 - x2319*x62 - x2320*x66 - x2325
-    del x57, x2152, x2154, x2155
-    x2327 = x2196 + x608
-    del x2196
-    x2328 = x116*x1936 - x116*x1941 + x116*x1959 + x116*x1964 - x116*x1968 + x116*x1980 - x116*x1989 + x117*x1937 - x117*x1942 + x117*x1960 + x117*x1970 - x117*x1972 + x117*x1981 - x117*x1990 + x1935*x62 - x1940*x62 - x1943*x562 + x1945*x794 - x1947*x795 + x1949*x793 + x1957*x62 - x1961*x684 + x1965*x688 + x1973*x62 - x1974*x62 - x1975*x638 + x1978*x62 + x1982*x533 - x1987*x62 + x2096 + (0.25)*x603 - 0.75*x604 - x608*(x116*x2004 + x116*x2007 - x116*x2014 + x117*x2005 + x117*x2008 - x117*x2016 - 0.75*x131 - x1947*x562 + x1949*x794 + x1965*x533 - x1975*x684 + x2002*x62 + x2006*x62 - x2012*x62 + x2313 + x2315)
-    del x131, x603, x604, x1943, x1945, x1947, x1949, x2096, x2313, x2315
-    x2329 = W3_0*x562
-    x2330 = W0_0*x794
-    x2331 = -x116*x2065 - x116*x2066 - x116*x2069 + x116*x2084 + x116*x2086 + x116*x2087 + x116*x2091 - x117*x2070 - x117*x2071 - x117*x2072 + x117*x2092 + x117*x2093 + x117*x2094 + x117*x2095 + x1932 + x2020*x793 - x2021*x638 - x2036*x795 + x2038*x688 - x2056*x62 - x2057*x62 - x2059*x562 + x2060*x533 - x2063*x62 + x2073*x794 + x2074*x62 - x2076*x684 + x2079*x62 + x2080*x62 + x2082*x62 + x2329 - x608*(x116*x2028 + x116*x2033 - x116*x2046 + x117*x2034 + x117*x2035 - x117*x2048 + x1992 + x2020*x794 - x2021*x684 + x2024*x62 + x2026*x62 - x2036*x562 + x2038*x533 - x2042*x62 + x2330)
-    del x1932, x1992, x2020, x2036, x2059, x2073
-    x2332 = (0.25)*x86
-    x2333 = (0.25)*Jinv_00
-    x2334 = x101*x2333
+    x1968 = x1770 + x1967
+    del x1770
+    x1969 = (0.5)*Jinv_00*x1964 + (0.5)*Jinv_01*x1965 + (0.5)*Jinv_02*x1966 + (0.5)*W1_2*x1910 - x1787*x57 - x1792*x66 + x1795 + x1797 + x1798 - x1909*x436 - x1960*x57 - x1961*x62 - x1962*x62 - x1963*x66 - x1968
+    del x57, x1795, x1797, x1798
+    x1970 = x1839 + x362
+    del x1839
+    x1971 = x116*x1579 - x116*x1584 + x116*x1602 + x116*x1607 - x116*x1611 + x116*x1623 - x116*x1632 + x117*x1580 - x117*x1585 + x117*x1603 + x117*x1613 - x117*x1615 + x117*x1624 - x117*x1633 + x1578*x62 - x1583*x62 - x1586*x316 + x1588*x548 - x1590*x549 + x1592*x547 + x1600*x62 - x1604*x438 + x1608*x442 + x1616*x62 - x1617*x62 - x1618*x392 + x1621*x62 + x1625*x287 - x1630*x62 + x1739 + (0.25)*x357 - 0.75*x358 - x362*(x116*x1647 + x116*x1650 - x116*x1657 + x117*x1648 + x117*x1651 - x117*x1659 - 0.75*x131 - x1590*x316 + x1592*x548 + x1608*x287 - x1618*x438 + x1645*x62 + x1649*x62 - x1655*x62 + x1956 + x1958)
+    del x131, x357, x358, x1586, x1588, x1590, x1592, x1739, x1956, x1958
+    x1972 = W3_0*x316
+    x1973 = W0_0*x548
+    x1974 = -x116*x1708 - x116*x1709 - x116*x1712 + x116*x1727 + x116*x1729 + x116*x1730 + x116*x1734 - x117*x1713 - x117*x1714 - x117*x1715 + x117*x1735 + x117*x1736 + x117*x1737 + x117*x1738 + x1575 + x1663*x547 - x1664*x392 - x1679*x549 + x1681*x442 - x1699*x62 - x1700*x62 - x1702*x316 + x1703*x287 - x1706*x62 + x1716*x548 + x1717*x62 - x1719*x438 + x1722*x62 + x1723*x62 + x1725*x62 + x1972 - x362*(x116*x1671 + x116*x1676 - x116*x1689 + x117*x1677 + x117*x1678 - x117*x1691 + x1635 + x1663*x548 - x1664*x438 + x1667*x62 + x1669*x62 - x1679*x316 + x1681*x287 - x1685*x62 + x1973)
+    del x1575, x1635, x1663, x1679, x1702, x1716
+    x1975 = (0.25)*x86
+    x1976 = (0.25)*Jinv_00
+    x1977 = x101*x1976
     del x101
-    x2335 = x109*x2151
+    x1978 = x109*x1794
     del x109
-    x2336 = x113*x2049
+    x1979 = x113*x1692
     del x113
-    x2337 = x2334 + x2335 + x2336
-    x2338 = (0.5)*W4_0 + x2049*x595 + x2151*x592 + x2333*x584 + (0.5)*x651 - 0.5*x652
-    del x584, x592, x595, x651, x652
-    x2339 = (0.5)*Jinv_01*x2098 + (0.5)*Jinv_01*x2104 + (0.5)*Jinv_01*x2110 + (0.5)*Jinv_01*x2113 + (0.5)*Jinv_11*x2114 + (0.5)*Jinv_11*x2116 + (0.5)*Jinv_11*x2118 + (0.5)*Jinv_11*x2120 + (0.5)*Jinv_12*x2121 + (0.5)*Jinv_12*x2122 + (0.5)*Jinv_12*x2123 + (0.5)*Jinv_12*x2124 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x2160 + (0.5)*W1_0*x2099 + (0.5)*W2_2*x2140 + (0.5)*W3_0*x2106 - x116*x2164 - x116*x2165 - x116*x2167 - x117*x2168 - x117*x2169 - x117*x2170 - x2101*x684 - x2107*x638 - x2125*x562 - x2126*x795 - x2157*x62 - x2158*x62 - x2163*x62 - x2338 - 0.75*x569 - x608*((0.5)*Jinv_01*x2128 + (0.5)*Jinv_01*x2132 + (0.5)*Jinv_11*x2133 + (0.5)*Jinv_11*x2136 + (0.5)*Jinv_12*x2137 + (0.5)*Jinv_12*x2139 + (0.5)*W0_2*x2140 + (0.5)*W1_0*x2106 - x116*x2148 - x117*x2150 - x2107*x684 - x2126*x562 - x2145*x62 + x2332 - x2337 - 0.75*x85)
-    del x638, x2099, x2106, x2125, x2126
-    x2340 = x116*x2176 + x116*x2187 - x116*x2192 + x117*x2178 + x117*x2188 - x117*x2194 + x2181*x62 - x2182*x562 + x2186*x62 + x2189*x533 - x2195*x62 + x2221 - x2222 - x2223 - x2224
-    del x2221, x2222, x2223, x2224
-    x2341 = (0.5)*Jinv_01*x2211 + (0.5)*Jinv_11*x2212 + (0.5)*Jinv_12*x2213 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x2189 - x116*x2204 - x116*x2205 - x117*x2206 - x117*x2207 - x2182*x795 - x2201*x62 - x2202*x62 - x2255 - x2340*x608
-    del x2255
-    x2342 = -0.5*(W0_0*W0_0)
-    x2343 = x116*x2230 + x116*x2233 - x116*x2242 + x117*x2228 + x117*x2234 - x117*x2241 + x2174 - x2220*x562 + x2226*x62 + x2235*x62 + x2236*x533 - x2239*x62 + x2342
-    del x2174
-    x2344 = W2_0*x562
-    x2345 = (0.5)*Jinv_01*x2216 + (0.5)*Jinv_11*x2218 + (0.5)*Jinv_12*x2219 + (0.5)*W2_2*x2236 - x116*x2249 - x116*x2250 - x117*x2251 - x117*x2252 - x2214 - x2220*x795 - x2245*x62 - x2246*x62 - x2343*x608 - x2344
-    del x2214
-    x2346 = W0_1*x533
-    x2347 = x2333*x32
+    x1980 = x1977 + x1978 + x1979
+    x1981 = (0.5)*W4_0 + x1692*x349 + x1794*x346 + x1976*x338 + (0.5)*x405 - 0.5*x406
+    del x338, x346, x349, x405, x406
+    x1982 = (0.5)*Jinv_01*x1741 + (0.5)*Jinv_01*x1747 + (0.5)*Jinv_01*x1753 + (0.5)*Jinv_01*x1756 + (0.5)*Jinv_11*x1757 + (0.5)*Jinv_11*x1759 + (0.5)*Jinv_11*x1761 + (0.5)*Jinv_11*x1763 + (0.5)*Jinv_12*x1764 + (0.5)*Jinv_12*x1765 + (0.5)*Jinv_12*x1766 + (0.5)*Jinv_12*x1767 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x1803 + (0.5)*W1_0*x1742 + (0.5)*W2_2*x1783 + (0.5)*W3_0*x1749 - x116*x1807 - x116*x1808 - x116*x1810 - x117*x1811 - x117*x1812 - x117*x1813 - x1744*x438 - x1750*x392 - x1768*x316 - x1769*x549 - x1800*x62 - x1801*x62 - x1806*x62 - x1981 - 0.75*x323 - x362*((0.5)*Jinv_01*x1771 + (0.5)*Jinv_01*x1775 + (0.5)*Jinv_11*x1776 + (0.5)*Jinv_11*x1779 + (0.5)*Jinv_12*x1780 + (0.5)*Jinv_12*x1782 + (0.5)*W0_2*x1783 + (0.5)*W1_0*x1749 - x116*x1791 - x117*x1793 - x1750*x438 - x1769*x316 - x1788*x62 + x1975 - x1980 - 0.75*x85)
+    del x392, x1742, x1749, x1768, x1769
+    x1983 = x116*x1819 + x116*x1830 - x116*x1835 + x117*x1821 + x117*x1831 - x117*x1837 + x1824*x62 - x1825*x316 + x1829*x62 + x1832*x287 - x1838*x62 + x1864 - x1865 - x1866 - x1867
+    del x1864, x1865, x1866, x1867
+    x1984 = (0.5)*Jinv_01*x1854 + (0.5)*Jinv_11*x1855 + (0.5)*Jinv_12*x1856 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x1832 - x116*x1847 - x116*x1848 - x117*x1849 - x117*x1850 - x1825*x549 - x1844*x62 - x1845*x62 - x1898 - x1983*x362
+    del x1898
+    x1985 = -0.5*(W0_0*W0_0)
+    x1986 = x116*x1873 + x116*x1876 - x116*x1885 + x117*x1871 + x117*x1877 - x117*x1884 + x1817 - x1863*x316 + x1869*x62 + x1878*x62 + x1879*x287 - x1882*x62 + x1985
+    del x1817
+    x1987 = W2_0*x316
+    x1988 = (0.5)*Jinv_01*x1859 + (0.5)*Jinv_11*x1861 + (0.5)*Jinv_12*x1862 + (0.5)*W2_2*x1879 - x116*x1892 - x116*x1893 - x117*x1894 - x117*x1895 - x1857 - x1863*x549 - x1888*x62 - x1889*x62 - x1986*x362 - x1987
+    del x1857
+    x1989 = W0_1*x287
+    x1990 = x1976*x32
     del x32
-    x2348 = x2151*x41
+    x1991 = x1794*x41
     del x41
-    x2349 = x2049*x44
+    x1992 = x1692*x44
     del x44
-    x2350 = x116*x2264 + x116*x2270 - x116*x2276 + x117*x2265 + x117*x2268 - x117*x2277 + x2262*x62 - x2266*x562 + x2269*x62 + x2271*x533 - x2274*x62 + x2346 + x2347 + x2348 + x2349
-    del x533
-    x2351 = x2049*x559 + x2151*x556 + x2333*x548
-    del x548, x556, x559, x2049, x2151, x2333
-    x2352 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x2284 - x116*x2285 + x116*x2289 - x117*x2286 - x117*x2287 + x117*x2290 - x2266*x795 + x2271*x688 - x2281*x62 - x2282*x62 + x2288*x62 - x2350*x608 + x2351
-    del x688
-    x2353 = (0.5)*Jinv_01*x2300 + (0.5)*Jinv_11*x2298 + (0.5)*Jinv_12*x2299 + (0.5)*W1_0*x2182 - x116*x2013 - x116*x2295 - x117*x2296 - x117*x2301 - x2011*x62 - x2055 - x2189*x684 - x2297*x62 - x2314
-    del x2055, x2182, x2314
-    x2354 = -0.5*W0_0*W1_0
-    x2355 = (0.5)*Jinv_01*x2310 + (0.5)*Jinv_11*x2311 + (0.5)*Jinv_12*x2312 + (0.5)*W1_0*x2220 - x116*x2306 - x116*x2308 - x117*x2047 - x117*x2309 - x2236*x684 - x2294 - x2304*x62 - x2305*x62 - x2354
-    del x2220, x2294
-    x2356 = (0.25)*x85
+    x1993 = x116*x1907 + x116*x1913 - x116*x1919 + x117*x1908 + x117*x1911 - x117*x1920 + x1905*x62 - x1909*x316 + x1912*x62 + x1914*x287 - x1917*x62 + x1989 + x1990 + x1991 + x1992
+    del x287
+    x1994 = x1692*x313 + x1794*x310 + x1976*x302
+    del x302, x310, x313, x1692, x1794, x1976
+    x1995 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x1927 - x116*x1928 + x116*x1932 - x117*x1929 - x117*x1930 + x117*x1933 - x1909*x549 + x1914*x442 - x1924*x62 - x1925*x62 + x1931*x62 - x1993*x362 + x1994
+    del x442
+    x1996 = (0.5)*Jinv_01*x1943 + (0.5)*Jinv_11*x1941 + (0.5)*Jinv_12*x1942 + (0.5)*W1_0*x1825 - x116*x1656 - x116*x1938 - x117*x1939 - x117*x1944 - x1654*x62 - x1698 - x1832*x438 - x1940*x62 - x1957
+    del x1698, x1825, x1957
+    x1997 = -0.5*W0_0*W1_0
+    x1998 = (0.5)*Jinv_01*x1953 + (0.5)*Jinv_11*x1954 + (0.5)*Jinv_12*x1955 + (0.5)*W1_0*x1863 - x116*x1949 - x116*x1951 - x117*x1690 - x117*x1952 - x1879*x438 - x1937 - x1947*x62 - x1948*x62 - x1997
+    del x1863, x1937
+    x1999 = (0.25)*x85
     del x85
-    x2357 = x2332 + x2356
-    del x2332
-    x2358 = (0.5)*Jinv_01*x2321 + (0.5)*Jinv_11*x2322 + (0.5)*Jinv_12*x2323 + (0.5)*W1_0*x2266 - x116*x2318 - x116*x2319 - x117*x2149 - x117*x2320 - x2144*x62 - x2271*x684 - x2317*x62 - x2337 - x2357
-    del x62, x116, x684, x2266
-    x2359 = x2343 + x608
-    del x2343
-    x2360 = (0.5)*Jinv_02*x1935 + (0.5)*Jinv_02*x1957 + (0.5)*Jinv_02*x1973 + (0.5)*Jinv_02*x1978 + (0.5)*Jinv_12*x1936 + (0.5)*Jinv_12*x1959 + (0.5)*Jinv_12*x1964 + (0.5)*Jinv_12*x1980 + (0.5)*Jinv_22*x1937 + (0.5)*Jinv_22*x1960 + (0.5)*Jinv_22*x1970 + (0.5)*Jinv_22*x1981 + (0.5)*W0_0*x1944 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1961 + (0.5)*W2_0*x1948 + (0.5)*W3_1*x1975 - x117*x1941 - x117*x1968 - x117*x1989 - x126*x1942 - x126*x1972 - x126*x1990 - x1940*x66 - x1946*x794 - x1950*x793 - x1965*x686 - x1974*x66 - x1982*x534 - x1987*x66 - x2171 - 0.75*x598 - x608*((0.5)*Jinv_02*x2002 + (0.5)*Jinv_02*x2006 + (0.5)*Jinv_12*x2004 + (0.5)*Jinv_12*x2007 + (0.5)*Jinv_22*x2005 + (0.5)*Jinv_22*x2008 + (0.5)*W0_0*x1948 + (0.5)*W1_1*x1975 - x117*x2014 - 0.75*x121 - x126*x2016 - x1950*x794 - x1965*x534 - x2012*x66 - x2156 + x2324)
-    del x121, x598, x1935, x1936, x1937, x1940, x1941, x1942, x1944, x1946, x1948, x1950, x1957, x1959, x1960, x1961, x1964, x1965, x1968, x1970, x1972, x1973, x1974, x1975, x1978, x1980, x1981, x1982, x1987, x1989, x1990, x2002, x2004, x2005, x2006, x2007, x2008, x2012, x2014, x2016, x2171, x2324
-    x2361 = -x117*x2065 - x117*x2066 - x117*x2069 + x117*x2084 + x117*x2086 + x117*x2087 + x117*x2091 - x126*x2070 - x126*x2071 - x126*x2072 + x126*x2092 + x126*x2093 + x126*x2094 + x126*x2095 - x2019*x793 + x2021*x636 + x2037*x795 - x2038*x686 - x2056*x66 - x2057*x66 + x2058*x562 - x2060*x534 - x2063*x66 + x2074*x66 - x2075*x794 + x2076*x682 + x2079*x66 + x2080*x66 + x2082*x66 + x2338 + (0.25)*x569 - 0.75*x570 - x608*(x117*x2028 + x117*x2033 - x117*x2046 + x126*x2034 + x126*x2035 - x126*x2048 - x2019*x794 + x2021*x682 + x2024*x66 + x2026*x66 + x2037*x562 - x2038*x534 - x2042*x66 + x2337 + x2356 - 0.75*x86)
-    del x86, x569, x570, x2019, x2021, x2024, x2026, x2028, x2033, x2034, x2035, x2037, x2038, x2042, x2046, x2048, x2056, x2057, x2058, x2060, x2063, x2065, x2066, x2069, x2070, x2071, x2072, x2074, x2075, x2076, x2079, x2080, x2082, x2084, x2086, x2087, x2091, x2092, x2093, x2094, x2095, x2337, x2338, x2356
-    x2362 = x117*x2114 + x117*x2116 + x117*x2118 + x117*x2120 - x117*x2164 - x117*x2165 - x117*x2167 + x126*x2121 + x126*x2122 + x126*x2123 + x126*x2124 - x126*x2168 - x126*x2169 - x126*x2170 + x1931 + x2098*x66 - x2100*x794 + x2101*x682 + x2104*x66 - x2105*x793 + x2107*x636 + x2110*x66 + x2113*x66 - x2140*x686 + x2141*x795 - x2157*x66 - x2158*x66 + x2159*x562 - x2160*x534 - x2163*x66 + x2329 - x608*(x117*x2133 + x117*x2136 - x117*x2148 + x126*x2137 + x126*x2139 - x126*x2150 + x1991 - x2105*x794 + x2107*x682 + x2128*x66 + x2132*x66 - x2140*x534 + x2141*x562 - x2145*x66 + x2330)
-    del x636, x682, x793, x1931, x1991, x2098, x2100, x2101, x2104, x2105, x2107, x2110, x2113, x2114, x2116, x2118, x2120, x2121, x2122, x2123, x2124, x2128, x2132, x2133, x2136, x2137, x2139, x2140, x2141, x2145, x2148, x2150, x2157, x2158, x2159, x2160, x2163, x2164, x2165, x2167, x2168, x2169, x2170, x2329, x2330
-    x2363 = x117*x2176 + x117*x2187 - x117*x2192 + x126*x2178 + x126*x2188 - x126*x2194 + x2181*x66 + x2183*x562 + x2186*x66 - x2189*x534 - x2195*x66 + x2257 + x2258 + x2259 + x2260
-    del x2176, x2178, x2181, x2186, x2187, x2188, x2192, x2194, x2195, x2257, x2258, x2259, x2260
-    x2364 = W0_2*x2254 + W2_2*x2253 - x117*x2204 - x117*x2205 + x117*x2212 - x126*x2206 - x126*x2207 + x126*x2213 + x2183*x795 - x2189*x686 - x2201*x66 - x2202*x66 + x2211*x66 + x2291 - x2363*x608
-    del x795, x2201, x2202, x2204, x2205, x2206, x2207, x2211, x2212, x2213, x2253, x2254, x2291
-    x2365 = x117*x2230 + x117*x2233 - x117*x2242 + x126*x2228 + x126*x2234 - x126*x2241 + x2226*x66 + x2231*x562 + x2235*x66 - x2236*x534 - x2239*x66 + x2346 - x2347 - x2348 - x2349
-    del x2226, x2228, x2230, x2233, x2234, x2235, x2239, x2241, x2242, x2346, x2347, x2348, x2349
-    x2366 = (0.5)*Jinv_02*x2216 + (0.5)*Jinv_12*x2218 + (0.5)*Jinv_22*x2219 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x2231 - x117*x2249 - x117*x2250 - x126*x2251 - x126*x2252 - x2236*x686 - x2245*x66 - x2246*x66 - x2351 - x2365*x608
-    del x2216, x2218, x2219, x2245, x2246, x2249, x2250, x2251, x2252, x2351
-    x2367 = x117*x2264 + x117*x2270 - x117*x2276 + x126*x2265 + x126*x2268 - x126*x2277 + x2173 + x2262*x66 + x2267*x562 + x2269*x66 - x2271*x534 - x2274*x66 + x2342
-    del x534, x562, x2173, x2262, x2264, x2265, x2268, x2269, x2270, x2274, x2276, x2277, x2342
-    x2368 = (0.5)*Jinv_02*x2288 + (0.5)*Jinv_12*x2289 + (0.5)*Jinv_22*x2290 + (0.5)*W2_0*x2267 - x117*x2284 - x117*x2285 - x126*x2286 - x126*x2287 - x2208 - x2271*x686 - x2281*x66 - x2282*x66 - x2344 - x2367*x608 - x609
-    del x609, x686, x2208, x2281, x2282, x2284, x2285, x2286, x2287, x2288, x2289, x2290, x2344
-    x2369 = (0.5)*Jinv_02*x2300 + (0.5)*Jinv_12*x2298 + (0.5)*Jinv_22*x2299 + (0.5)*W1_1*x2189 - x117*x2013 - x117*x2295 - x126*x2296 - x126*x2301 - x2011*x66 - x2156 - x2183*x794 - x2297*x66 - x2325
-    del x2011, x2013, x2156, x2183, x2189, x2295, x2296, x2297, x2298, x2299, x2300, x2301, x2325
-    x2370 = (0.5)*Jinv_02*x2310 + (0.5)*Jinv_12*x2311 + (0.5)*Jinv_22*x2312 + (0.5)*W1_1*x2236 - x117*x2306 - x117*x2308 - x126*x2047 - x126*x2309 - x2231*x794 - x2304*x66 - x2305*x66 + x2334 + x2335 + x2336 - x2357
-    del x2047, x2231, x2236, x2304, x2305, x2306, x2308, x2309, x2310, x2311, x2312, x2334, x2335, x2336, x2357
-    x2371 = (0.5)*Jinv_02*x2321 + (0.5)*Jinv_12*x2322 + (0.5)*Jinv_22*x2323 + (0.5)*W1_1*x2271 - x117*x2318 - x117*x2319 - x126*x2149 - x126*x2320 - x2144*x66 - x2267*x794 - x2293 - x2317*x66 - x2354
-    del x66, x117, x126, x794, x2144, x2149, x2267, x2271, x2293, x2317, x2318, x2319, x2320, x2321, x2322, x2323, x2354
-    x2372 = x2367 + x608
-    del x608, x2367
+    x2000 = x1975 + x1999
+    del x1975
+    x2001 = (0.5)*Jinv_01*x1964 + (0.5)*Jinv_11*x1965 + (0.5)*Jinv_12*x1966 + (0.5)*W1_0*x1909 - x116*x1961 - x116*x1962 - x117*x1792 - x117*x1963 - x1787*x62 - x1914*x438 - x1960*x62 - x1980 - x2000
+    del x62, x116, x438, x1909
+    x2002 = x1986 + x362
+    del x1986
+    x2003 = (0.5)*Jinv_02*x1578 + (0.5)*Jinv_02*x1600 + (0.5)*Jinv_02*x1616 + (0.5)*Jinv_02*x1621 + (0.5)*Jinv_12*x1579 + (0.5)*Jinv_12*x1602 + (0.5)*Jinv_12*x1607 + (0.5)*Jinv_12*x1623 + (0.5)*Jinv_22*x1580 + (0.5)*Jinv_22*x1603 + (0.5)*Jinv_22*x1613 + (0.5)*Jinv_22*x1624 + (0.5)*W0_0*x1587 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1604 + (0.5)*W2_0*x1591 + (0.5)*W3_1*x1618 - x117*x1584 - x117*x1611 - x117*x1632 - x126*x1585 - x126*x1615 - x126*x1633 - x1583*x66 - x1589*x548 - x1593*x547 - x1608*x440 - x1617*x66 - x1625*x288 - x1630*x66 - x1814 - 0.75*x352 - x362*((0.5)*Jinv_02*x1645 + (0.5)*Jinv_02*x1649 + (0.5)*Jinv_12*x1647 + (0.5)*Jinv_12*x1650 + (0.5)*Jinv_22*x1648 + (0.5)*Jinv_22*x1651 + (0.5)*W0_0*x1591 + (0.5)*W1_1*x1618 - x117*x1657 - 0.75*x121 - x126*x1659 - x1593*x548 - x1608*x288 - x1655*x66 - x1799 + x1967)
+    del x121, x352, x1578, x1579, x1580, x1583, x1584, x1585, x1587, x1589, x1591, x1593, x1600, x1602, x1603, x1604, x1607, x1608, x1611, x1613, x1615, x1616, x1617, x1618, x1621, x1623, x1624, x1625, x1630, x1632, x1633, x1645, x1647, x1648, x1649, x1650, x1651, x1655, x1657, x1659, x1814, x1967
+    x2004 = -x117*x1708 - x117*x1709 - x117*x1712 + x117*x1727 + x117*x1729 + x117*x1730 + x117*x1734 - x126*x1713 - x126*x1714 - x126*x1715 + x126*x1735 + x126*x1736 + x126*x1737 + x126*x1738 - x1662*x547 + x1664*x390 + x1680*x549 - x1681*x440 - x1699*x66 - x1700*x66 + x1701*x316 - x1703*x288 - x1706*x66 + x1717*x66 - x1718*x548 + x1719*x436 + x1722*x66 + x1723*x66 + x1725*x66 + x1981 + (0.25)*x323 - 0.75*x324 - x362*(x117*x1671 + x117*x1676 - x117*x1689 + x126*x1677 + x126*x1678 - x126*x1691 - x1662*x548 + x1664*x436 + x1667*x66 + x1669*x66 + x1680*x316 - x1681*x288 - x1685*x66 + x1980 + x1999 - 0.75*x86)
+    del x86, x323, x324, x1662, x1664, x1667, x1669, x1671, x1676, x1677, x1678, x1680, x1681, x1685, x1689, x1691, x1699, x1700, x1701, x1703, x1706, x1708, x1709, x1712, x1713, x1714, x1715, x1717, x1718, x1719, x1722, x1723, x1725, x1727, x1729, x1730, x1734, x1735, x1736, x1737, x1738, x1980, x1981, x1999
+    x2005 = x117*x1757 + x117*x1759 + x117*x1761 + x117*x1763 - x117*x1807 - x117*x1808 - x117*x1810 + x126*x1764 + x126*x1765 + x126*x1766 + x126*x1767 - x126*x1811 - x126*x1812 - x126*x1813 + x1574 + x1741*x66 - x1743*x548 + x1744*x436 + x1747*x66 - x1748*x547 + x1750*x390 + x1753*x66 + x1756*x66 - x1783*x440 + x1784*x549 - x1800*x66 - x1801*x66 + x1802*x316 - x1803*x288 - x1806*x66 + x1972 - x362*(x117*x1776 + x117*x1779 - x117*x1791 + x126*x1780 + x126*x1782 - x126*x1793 + x1634 - x1748*x548 + x1750*x436 + x1771*x66 + x1775*x66 - x1783*x288 + x1784*x316 - x1788*x66 + x1973)
+    del x390, x436, x547, x1574, x1634, x1741, x1743, x1744, x1747, x1748, x1750, x1753, x1756, x1757, x1759, x1761, x1763, x1764, x1765, x1766, x1767, x1771, x1775, x1776, x1779, x1780, x1782, x1783, x1784, x1788, x1791, x1793, x1800, x1801, x1802, x1803, x1806, x1807, x1808, x1810, x1811, x1812, x1813, x1972, x1973
+    x2006 = x117*x1819 + x117*x1830 - x117*x1835 + x126*x1821 + x126*x1831 - x126*x1837 + x1824*x66 + x1826*x316 + x1829*x66 - x1832*x288 - x1838*x66 + x1900 + x1901 + x1902 + x1903
+    del x1819, x1821, x1824, x1829, x1830, x1831, x1835, x1837, x1838, x1900, x1901, x1902, x1903
+    x2007 = W0_2*x1897 + W2_2*x1896 - x117*x1847 - x117*x1848 + x117*x1855 - x126*x1849 - x126*x1850 + x126*x1856 + x1826*x549 - x1832*x440 - x1844*x66 - x1845*x66 + x1854*x66 + x1934 - x2006*x362
+    del x549, x1844, x1845, x1847, x1848, x1849, x1850, x1854, x1855, x1856, x1896, x1897, x1934
+    x2008 = x117*x1873 + x117*x1876 - x117*x1885 + x126*x1871 + x126*x1877 - x126*x1884 + x1869*x66 + x1874*x316 + x1878*x66 - x1879*x288 - x1882*x66 + x1989 - x1990 - x1991 - x1992
+    del x1869, x1871, x1873, x1876, x1877, x1878, x1882, x1884, x1885, x1989, x1990, x1991, x1992
+    x2009 = (0.5)*Jinv_02*x1859 + (0.5)*Jinv_12*x1861 + (0.5)*Jinv_22*x1862 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x1874 - x117*x1892 - x117*x1893 - x126*x1894 - x126*x1895 - x1879*x440 - x1888*x66 - x1889*x66 - x1994 - x2008*x362
+    del x1859, x1861, x1862, x1888, x1889, x1892, x1893, x1894, x1895, x1994
+    x2010 = x117*x1907 + x117*x1913 - x117*x1919 + x126*x1908 + x126*x1911 - x126*x1920 + x1816 + x1905*x66 + x1910*x316 + x1912*x66 - x1914*x288 - x1917*x66 + x1985
+    del x288, x316, x1816, x1905, x1907, x1908, x1911, x1912, x1913, x1917, x1919, x1920, x1985
+    x2011 = (0.5)*Jinv_02*x1931 + (0.5)*Jinv_12*x1932 + (0.5)*Jinv_22*x1933 + (0.5)*W2_0*x1910 - x117*x1927 - x117*x1928 - x126*x1929 - x126*x1930 - x1851 - x1914*x440 - x1924*x66 - x1925*x66 - x1987 - x2010*x362 - x363
+    del x363, x440, x1851, x1924, x1925, x1927, x1928, x1929, x1930, x1931, x1932, x1933, x1987
+    x2012 = (0.5)*Jinv_02*x1943 + (0.5)*Jinv_12*x1941 + (0.5)*Jinv_22*x1942 + (0.5)*W1_1*x1832 - x117*x1656 - x117*x1938 - x126*x1939 - x126*x1944 - x1654*x66 - x1799 - x1826*x548 - x1940*x66 - x1968
+    del x1654, x1656, x1799, x1826, x1832, x1938, x1939, x1940, x1941, x1942, x1943, x1944, x1968
+    x2013 = (0.5)*Jinv_02*x1953 + (0.5)*Jinv_12*x1954 + (0.5)*Jinv_22*x1955 + (0.5)*W1_1*x1879 - x117*x1949 - x117*x1951 - x126*x1690 - x126*x1952 - x1874*x548 - x1947*x66 - x1948*x66 + x1977 + x1978 + x1979 - x2000
+    del x1690, x1874, x1879, x1947, x1948, x1949, x1951, x1952, x1953, x1954, x1955, x1977, x1978, x1979, x2000
+    x2014 = (0.5)*Jinv_02*x1964 + (0.5)*Jinv_12*x1965 + (0.5)*Jinv_22*x1966 + (0.5)*W1_1*x1914 - x117*x1961 - x117*x1962 - x126*x1792 - x126*x1963 - x1787*x66 - x1910*x548 - x1936 - x1960*x66 - x1997
+    del x66, x117, x126, x548, x1787, x1792, x1910, x1914, x1936, x1960, x1961, x1962, x1963, x1964, x1965, x1966, x1997
+    x2015 = x2010 + x362
+    del x362, x2010
     return (
         1.0,
         1.0,
@@ -9111,129 +7599,129 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
         1.0,
         1.0,
         1.0,
-        x799,
-        x802,
-        x804,
+        x556,
+        x559,
+        x561,
         Jinv_00,
         Jinv_01,
         Jinv_02,
-        x805,
-        x806,
-        x807,
+        x562,
+        x563,
+        x564,
         Jinv_01,
         Jinv_11,
         Jinv_12,
-        x808,
-        x809,
-        x810,
+        x565,
+        x566,
+        x567,
         Jinv_02,
         Jinv_12,
         Jinv_22,
-        K*R_2*x479*x925 + K*R_5*x479*x998 + K*R_8*x1058*x479 - R_1*x953 - R_4*x1013 - R_7*x1073,
-        R_0*x953 - R_2*x889 + R_3*x1013 - R_5*x981 + R_6*x1073 - R_8*x1041,
-        K*R_1*x479*x887 + K*R_4*x479*x980 + K*R_7*x1040*x479 - R_0*x926 - R_3*x999 - R_6*x1059,
-        x1151,
-        x1213,
-        x1266,
-        x1275,
-        x1281,
-        x1287,
-        K*Rd_2*x1302*x479 + K*Rd_5*x1323*x479 + K*Rd_8*x1344*x479 - Rd_1*x1308 - Rd_4*x1329 - Rd_7*x1350,
-        Rd_0*x1308 - Rd_2*x1298 + Rd_3*x1329 - Rd_5*x1319 + Rd_6*x1350 - Rd_8*x1340,
-        K*Rd_1*x1297*x479 + K*Rd_4*x1318*x479 + K*Rd_7*x1339*x479 - Rd_0*x1303 - Rd_3*x1324 - Rd_6*x1345,
-        x1440,
+        K*R_2*x224*x735 + K*R_5*x224*x791 + K*R_8*x224*x832 - R_1*x759 - R_4*x800 - R_7*x841,
+        R_0*x759 - R_2*x704 + R_3*x800 - R_5*x779 + R_6*x841 - R_8*x820,
+        K*R_1*x224*x702 + K*R_4*x224*x778 + K*R_7*x224*x819 - R_0*x736 - R_3*x792 - R_6*x833,
+        x851,
+        x858,
+        x863,
+        x872,
+        x878,
+        x884,
+        K*Rd_2*x224*x911 + K*Rd_5*x224*x947 + K*Rd_8*x224*x983 - Rd_1*x920 - Rd_4*x956 - Rd_7*x992,
+        Rd_0*x920 - Rd_2*x903 + Rd_3*x956 - Rd_5*x939 + Rd_6*x992 - Rd_8*x975,
+        K*Rd_1*x224*x902 + K*Rd_4*x224*x938 + K*Rd_7*x224*x974 - Rd_0*x912 - Rd_3*x948 - Rd_6*x984,
+        x1076,
+        x1113,
+        x1138,
+        x1156,
+        x1175,
+        x1194,
+        x1196,
+        x1198,
+        x1200,
+        K*R_2*x1210*x224 + K*R_5*x1216*x224 + K*R_8*x1222*x224 - R_1*x1213 - R_4*x1219 - R_7*x1225,
+        R_0*x1213 - R_2*x1209 + R_3*x1219 - R_5*x1215 + R_6*x1225 - R_8*x1221,
+        K*R_1*x1208*x224 + K*R_4*x1214*x224 + K*R_7*x1220*x224 - R_0*x1211 - R_3*x1217 - R_6*x1223,
+        x1227,
+        x1229,
+        x1231,
+        x1233,
+        x1235,
+        x1237,
+        K*Rd_2*x1240*x224 + K*Rd_5*x1246*x224 + K*Rd_8*x1252*x224 - Rd_1*x1243 - Rd_4*x1249 - Rd_7*x1255,
+        Rd_0*x1243 - Rd_2*x1239 + Rd_3*x1249 - Rd_5*x1245 + Rd_6*x1255 - Rd_8*x1251,
+        K*Rd_1*x1238*x224 + K*Rd_4*x1244*x224 + K*Rd_7*x1250*x224 - Rd_0*x1241 - Rd_3*x1247 - Rd_6*x1253,
+        x1257,
+        x1259,
+        x1261,
+        x1263,
+        x1265,
+        x1267,
+        x1269,
+        x1271,
+        x1273,
+        K*R_2*x1283*x224 + K*R_5*x1289*x224 + K*R_8*x1295*x224 - R_1*x1286 - R_4*x1292 - R_7*x1298,
+        R_0*x1286 - R_2*x1282 + R_3*x1292 - R_5*x1288 + R_6*x1298 - R_8*x1294,
+        K*R_1*x1281*x224 + K*R_4*x1287*x224 + K*R_7*x1293*x224 - R_0*x1284 - R_3*x1290 - R_6*x1296,
+        x1300,
+        x1302,
+        x1304,
+        x1306,
+        x1308,
+        x1310,
+        K*Rd_2*x1313*x224 + K*Rd_5*x1319*x224 + K*Rd_8*x1325*x224 - Rd_1*x1316 - Rd_4*x1322 - Rd_7*x1328,
+        Rd_0*x1316 - Rd_2*x1312 + Rd_3*x1322 - Rd_5*x1318 + Rd_6*x1328 - Rd_8*x1324,
+        K*Rd_1*x1311*x224 + K*Rd_4*x1317*x224 + K*Rd_7*x1323*x224 - Rd_0*x1314 - Rd_3*x1320 - Rd_6*x1326,
+        x1330,
+        x1332,
+        x1334,
+        x1336,
+        x1338,
+        x1340,
+        x1342,
+        x1344,
+        x1346,
+        -R_1*x1371 + R_2*x1370 - R_4*x1374 + R_5*x1373 - R_7*x1377 + R_8*x1376,
+        R_0*x1371 - R_2*x1369 + R_3*x1374 - R_5*x1372 + R_6*x1377 - R_8*x1375,
+        -R_0*x1370 + R_1*x1369 - R_3*x1373 + R_4*x1372 - R_6*x1376 + R_7*x1375,
+        x1390,
+        x1399,
+        x1406,
+        x1420,
+        x1432,
+        x1442,
+        -Rd_1*x1445 + Rd_2*x1444 - Rd_4*x1448 + Rd_5*x1447 - Rd_7*x1451 + Rd_8*x1450,
+        Rd_0*x1445 - Rd_2*x1443 + Rd_3*x1448 - Rd_5*x1446 + Rd_6*x1451 - Rd_8*x1449,
+        -Rd_0*x1444 + Rd_1*x1443 - Rd_3*x1447 + Rd_4*x1446 - Rd_6*x1450 + Rd_7*x1449,
+        x1452,
+        x1453,
+        x1454,
+        x1455,
+        x1456,
+        x1457,
+        x1458,
+        x1459,
+        x1460,
+        -R_1*x1466 + R_2*x1465 - R_4*x1469 + R_5*x1468 - R_7*x1472 + R_8*x1471,
+        R_0*x1466 - R_2*x1464 + R_3*x1469 - R_5*x1467 + R_6*x1472 - R_8*x1470,
+        -R_0*x1465 + R_1*x1464 - R_3*x1468 + R_4*x1467 - R_6*x1471 + R_7*x1470,
+        x1473,
         x1474,
+        x1475,
+        x1476,
+        x1477,
+        x1478,
+        -Rd_1*x1481 + Rd_2*x1480 - Rd_4*x1484 + Rd_5*x1483 - Rd_7*x1487 + Rd_8*x1486,
+        Rd_0*x1481 - Rd_2*x1479 + Rd_3*x1484 - Rd_5*x1482 + Rd_6*x1487 - Rd_8*x1485,
+        -Rd_0*x1480 + Rd_1*x1479 - Rd_3*x1483 + Rd_4*x1482 - Rd_6*x1486 + Rd_7*x1485,
+        x1488,
+        x1489,
+        x1490,
+        x1491,
+        x1492,
+        x1493,
+        x1494,
+        x1495,
         x1496,
-        x1513,
-        x1532,
-        x1551,
-        x1553,
-        x1555,
-        x1557,
-        K*R_2*x1567*x479 + K*R_5*x1573*x479 + K*R_8*x1579*x479 - R_1*x1570 - R_4*x1576 - R_7*x1582,
-        R_0*x1570 - R_2*x1566 + R_3*x1576 - R_5*x1572 + R_6*x1582 - R_8*x1578,
-        K*R_1*x1565*x479 + K*R_4*x1571*x479 + K*R_7*x1577*x479 - R_0*x1568 - R_3*x1574 - R_6*x1580,
-        x1584,
-        x1586,
-        x1588,
-        x1590,
-        x1592,
-        x1594,
-        K*Rd_2*x1597*x479 + K*Rd_5*x1603*x479 + K*Rd_8*x1609*x479 - Rd_1*x1600 - Rd_4*x1606 - Rd_7*x1612,
-        Rd_0*x1600 - Rd_2*x1596 + Rd_3*x1606 - Rd_5*x1602 + Rd_6*x1612 - Rd_8*x1608,
-        K*Rd_1*x1595*x479 + K*Rd_4*x1601*x479 + K*Rd_7*x1607*x479 - Rd_0*x1598 - Rd_3*x1604 - Rd_6*x1610,
-        x1614,
-        x1616,
-        x1618,
-        x1620,
-        x1622,
-        x1624,
-        x1626,
-        x1628,
-        x1630,
-        K*R_2*x1640*x479 + K*R_5*x1646*x479 + K*R_8*x1652*x479 - R_1*x1643 - R_4*x1649 - R_7*x1655,
-        R_0*x1643 - R_2*x1639 + R_3*x1649 - R_5*x1645 + R_6*x1655 - R_8*x1651,
-        K*R_1*x1638*x479 + K*R_4*x1644*x479 + K*R_7*x1650*x479 - R_0*x1641 - R_3*x1647 - R_6*x1653,
-        x1657,
-        x1659,
-        x1661,
-        x1663,
-        x1665,
-        x1667,
-        K*Rd_2*x1670*x479 + K*Rd_5*x1676*x479 + K*Rd_8*x1682*x479 - Rd_1*x1673 - Rd_4*x1679 - Rd_7*x1685,
-        Rd_0*x1673 - Rd_2*x1669 + Rd_3*x1679 - Rd_5*x1675 + Rd_6*x1685 - Rd_8*x1681,
-        K*Rd_1*x1668*x479 + K*Rd_4*x1674*x479 + K*Rd_7*x1680*x479 - Rd_0*x1671 - Rd_3*x1677 - Rd_6*x1683,
-        x1687,
-        x1689,
-        x1691,
-        x1693,
-        x1695,
-        x1697,
-        x1699,
-        x1701,
-        x1703,
-        -R_1*x1728 + R_2*x1727 - R_4*x1731 + R_5*x1730 - R_7*x1734 + R_8*x1733,
-        R_0*x1728 - R_2*x1726 + R_3*x1731 - R_5*x1729 + R_6*x1734 - R_8*x1732,
-        -R_0*x1727 + R_1*x1726 - R_3*x1730 + R_4*x1729 - R_6*x1733 + R_7*x1732,
-        x1747,
-        x1756,
-        x1763,
-        x1777,
-        x1789,
-        x1799,
-        -Rd_1*x1802 + Rd_2*x1801 - Rd_4*x1805 + Rd_5*x1804 - Rd_7*x1808 + Rd_8*x1807,
-        Rd_0*x1802 - Rd_2*x1800 + Rd_3*x1805 - Rd_5*x1803 + Rd_6*x1808 - Rd_8*x1806,
-        -Rd_0*x1801 + Rd_1*x1800 - Rd_3*x1804 + Rd_4*x1803 - Rd_6*x1807 + Rd_7*x1806,
-        x1809,
-        x1810,
-        x1811,
-        x1812,
-        x1813,
-        x1814,
-        x1815,
-        x1816,
-        x1817,
-        -R_1*x1823 + R_2*x1822 - R_4*x1826 + R_5*x1825 - R_7*x1829 + R_8*x1828,
-        R_0*x1823 - R_2*x1821 + R_3*x1826 - R_5*x1824 + R_6*x1829 - R_8*x1827,
-        -R_0*x1822 + R_1*x1821 - R_3*x1825 + R_4*x1824 - R_6*x1828 + R_7*x1827,
-        x1830,
-        x1831,
-        x1832,
-        x1833,
-        x1834,
-        x1835,
-        -Rd_1*x1838 + Rd_2*x1837 - Rd_4*x1841 + Rd_5*x1840 - Rd_7*x1844 + Rd_8*x1843,
-        Rd_0*x1838 - Rd_2*x1836 + Rd_3*x1841 - Rd_5*x1839 + Rd_6*x1844 - Rd_8*x1842,
-        -Rd_0*x1837 + Rd_1*x1836 - Rd_3*x1840 + Rd_4*x1839 - Rd_6*x1843 + Rd_7*x1842,
-        x1845,
-        x1846,
-        x1847,
-        x1848,
-        x1849,
-        x1850,
-        x1851,
-        x1852,
-        x1853,
         x67,
         x77,
         x84,
@@ -9246,114 +7734,114 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
         x128,
         x129,
         1.0,
-        x1388,
-        x1462,
-        x1486,
-        x1500,
-        x1520,
-        x1540,
+        x1030,
+        x1101,
+        x1128,
+        x1143,
+        x1163,
+        x1183,
         1.0,
-        x1399,
-        x1456,
-        x1490,
-        x1504,
-        x1522,
-        x1543,
+        x1042,
+        x1095,
+        x1132,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1410,
-        x1468,
-        x1483,
+        x1054,
+        x1107,
+        x1125,
+        x1150,
+        x1169,
+        x1188,
+        1.0,
         x1507,
+        x1517,
+        x1524,
+        x1143,
+        x1163,
+        x1183,
+        1.0,
         x1526,
-        x1545,
+        x1527,
+        x1530,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1864,
-        x1874,
-        x1881,
-        x1500,
-        x1520,
-        x1540,
+        x1533,
+        x1535,
+        x1536,
+        x1150,
+        x1169,
+        x1188,
         1.0,
-        x1883,
-        x1884,
-        x1887,
-        x1504,
-        x1522,
-        x1543,
+        x1544,
+        x1554,
+        x1561,
+        x1143,
+        x1163,
+        x1183,
         1.0,
-        x1890,
-        x1892,
-        x1893,
-        x1507,
-        x1526,
-        x1545,
+        x1563,
+        x1564,
+        x1567,
+        x1147,
+        x1165,
+        x1186,
         1.0,
-        x1901,
-        x1911,
-        x1918,
-        x1500,
-        x1520,
-        x1540,
+        x1570,
+        x1572,
+        x1573,
+        x1150,
+        x1169,
+        x1188,
         1.0,
-        x1920,
+        x1660,
+        x1740,
+        x1815,
+        x1858,
+        x1899,
+        x1935,
+        x1945,
+        x1959,
+        x1969,
+        x1970,
+        x1886,
         x1921,
-        x1924,
-        x1504,
-        x1522,
-        x1543,
-        1.0,
-        x1927,
-        x1929,
-        x1930,
-        x1507,
-        x1526,
-        x1545,
-        1.0,
-        x2017,
-        x2097,
-        x2172,
-        x2215,
-        x2256,
-        x2292,
-        x2302,
-        x2316,
-        x2326,
-        x2327,
-        x2243,
-        x2278,
-        x1500,
-        x1520,
-        x1540,
-        x2328,
-        x2331,
-        x2339,
-        x2341,
-        x2345,
-        x2352,
-        x2353,
-        x2355,
-        x2358,
-        x2340,
-        x2359,
-        x2350,
-        x1504,
-        x1522,
-        x1543,
-        x2360,
-        x2361,
-        x2362,
-        x2364,
-        x2366,
-        x2368,
-        x2369,
-        x2370,
-        x2371,
-        x2363,
-        x2365,
-        x2372,
-        x1507,
-        x1526,
-        x1545,
+        x1143,
+        x1163,
+        x1183,
+        x1971,
+        x1974,
+        x1982,
+        x1984,
+        x1988,
+        x1995,
+        x1996,
+        x1998,
+        x2001,
+        x1983,
+        x2002,
+        x1993,
+        x1147,
+        x1165,
+        x1186,
+        x2003,
+        x2004,
+        x2005,
+        x2007,
+        x2009,
+        x2011,
+        x2012,
+        x2013,
+        x2014,
+        x2006,
+        x2008,
+        x2015,
+        x1150,
+        x1169,
+        x1188,
     )
 
 
@@ -9418,11 +7906,10 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -9431,8 +7918,8 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -9607,557 +8094,241 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
     del x130, x132, x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10
-    x462 = -i_tau_d_0 - x461
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84, x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120, x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x47, x49, x51, x127, x128, x129, x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10
+    x198 = -i_tau_d_0 - x197
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
     del x17
-    x468 = -i_tau_d_1 - x467
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170
-    x471 = -i_tau_d_2 - x470
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x199, x211, x218, x229, x236, x247, x253, x260, x267, x274, x280, x286, x292, x298, x304, x310, x316, x322, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x479 = (1.0/(C))
-    i_M_0 = x465*x476
-    x480 = K*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x482 = K*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    del x476
-    x484 = K*i_M_2 + x470
-    del x470
-    x486 = Jinv_02*tau_0
-    x487 = Jinv_12*tau_1
-    x488 = Jinv_22*tau_2
-    x489 = x486 + x487 + x488
-    del x486, x487, x488
-    x490 = Jinv_01*tau_0
-    x491 = Jinv_11*tau_1
-    x492 = Jinv_12*tau_2
-    x493 = x490 + x491 + x492
-    del x490, x491, x492
-    x494 = Jinv_00*tau_0
-    x495 = Jinv_01*tau_1
-    x496 = Jinv_02*tau_2
-    x497 = x494 + x495 + x496
-    del x494, x495, x496
-    x498 = J_02*x497
-    x499 = J_12*x493
-    x500 = J_22*x489
-    x501 = x499 + x500
-    del x499, x500
-    x502 = x498 + x501
-    del x498, x501
-    x503 = J_01*x497
-    x504 = J_11*x493
-    x505 = J_12*x489
-    x506 = x504 + x505
-    del x504, x505
-    x507 = x503 + x506
-    del x503, x506
-    x508 = -Omega_1*x502 + Omega_2*x507 + x4*x489 - x493*x9
-    x509 = J_01*x493
-    x510 = J_00*x497
-    x511 = J_02*x489
-    x512 = x510 + x511
-    del x510, x511
-    x513 = x509 + x512
-    del x509, x512
-    x514 = Omega_0*x502 - Omega_2*x513 - x16*x489 + x497*x9
-    del x9, x502
-    x515 = -Omega_0*x507 + Omega_1*x513 + x16*x493 - x4*x497
-    del x4, x16, x507, x513
-    x516 = Jinv_00*x479*x480 + Jinv_01*x479*x482 + Jinv_02*x479*x484 + (0.5)*Omega_1*x489 - 0.5*Omega_2*x493 - x508*x57 - x514*x62 - x515*x66
+    x204 = -i_tau_d_1 - x203
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140
+    x207 = -i_tau_d_2 - x206
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x224 = (1.0/(C))
+    i_M_0 = x201*x212
+    x225 = K*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x227 = K*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    del x212
+    x229 = K*i_M_2 + x206
+    del x206
+    x231 = Jinv_02*tau_0
+    x232 = Jinv_12*tau_1
+    x233 = Jinv_22*tau_2
+    x234 = x231 + x232 + x233
+    del x231, x232, x233
+    x235 = Jinv_01*tau_0
+    x236 = Jinv_11*tau_1
+    x237 = Jinv_12*tau_2
+    x238 = x235 + x236 + x237
+    del x235, x236, x237
+    x239 = Jinv_00*tau_0
+    x240 = Jinv_01*tau_1
+    x241 = Jinv_02*tau_2
+    x242 = x239 + x240 + x241
+    del x239, x240, x241
+    x243 = J_02*x242
+    x244 = J_12*x238
+    x245 = J_22*x234
+    x246 = x244 + x245
+    del x244, x245
+    x247 = x243 + x246
+    del x243, x246
+    x248 = J_01*x242
+    x249 = J_11*x238
+    x250 = J_12*x234
+    x251 = x249 + x250
+    del x249, x250
+    x252 = x248 + x251
+    del x248, x251
+    x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9
+    x254 = J_01*x238
+    x255 = J_00*x242
+    x256 = J_02*x234
+    x257 = x255 + x256
+    del x255, x256
+    x258 = x254 + x257
+    del x254, x257
+    x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9
+    del x9, x247
+    x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4
+    del x4, x16, x252, x258
+    x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (0.5)*Omega_1*x234 - 0.5*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66
     del x57
-    x517 = Jinv_01*x479*x480 + Jinv_11*x479*x482 + Jinv_12*x479*x484 - 0.5*Omega_0*x489 + (0.5)*Omega_2*x497 - x116*x514 - x117*x515 - x508*x62
-    del x62, x116, x489
-    x518 = Jinv_02*x479*x480 + Jinv_12*x479*x482 + Jinv_22*x479*x484 + (0.5)*Omega_0*x493 - 0.5*Omega_1*x497 - x117*x514 - x126*x515 - x508*x66
-    del x66, x117, x126, x479, x480, x482, x484, x493, x497, x508, x514, x515
+    x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 0.5*Omega_0*x234 + (0.5)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62
+    del x62, x116, x234
+    x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (0.5)*Omega_0*x238 - 0.5*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66
+    del x66, x117, x126, x224, x225, x227, x229, x238, x242, x253, x259, x260
     return (
-        x174,
-        x178,
-        x182,
-        x173,
-        x177,
-        x181,
-        x462,
-        x468,
-        x471,
+        x142,
+        x144,
+        x146,
+        x141,
+        x143,
+        x145,
+        x198,
+        x204,
+        x207,
         i_tau_d_0,
         i_tau_d_1,
         i_tau_d_2,
@@ -10167,12 +8338,12 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max):
         i_M_0,
         i_M_1,
         i_M_2,
-        x465,
-        x477,
-        x478,
-        x516,
-        x517,
-        x518,
+        x201,
+        x213,
+        x214,
+        x261,
+        x262,
+        x263,
     )
 
 

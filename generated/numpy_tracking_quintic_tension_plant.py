@@ -162,11 +162,10 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -175,8 +174,8 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -340,1026 +339,728 @@ def _rhs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     x133 = x101*x66 + x109*x117 + x113*x126
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x127, x128, x129
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463, x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199, x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x215 = Jp_01*Omega_0
+    x216 = Jp_12*Omega_2
+    x217 = Jp_11*Omega_1
+    x218 = x216 + x217
+    del x216, x217
+    x219 = x215 + x218
+    del x215, x218
+    x220 = Jp_02*Omega_0
+    x221 = Jp_12*Omega_1
+    x222 = Jp_22*Omega_2
+    x223 = x221 + x222
+    del x221, x222
+    x224 = x220 + x223
+    del x220, x223
+    x225 = -Omega_1*x224 + Omega_2*x219 + a_x*osc_0 + d_x + tau_0
+    x226 = Jp_01*Omega_1
+    x227 = Jp_02*Omega_2
+    x228 = Jp_00*Omega_0
+    x229 = x227 + x228
+    del x227, x228
+    x230 = x226 + x229
+    del x226, x229
+    x231 = Omega_0*x224 - Omega_2*x230 + a_y*osc_0 + d_y + tau_1
+    del x224
+    x232 = -Omega_0*x219 + Omega_1*x230 + a_z*osc_0 + d_z + tau_2
+    del x219, x230
+    x233 = -Omega_1*R_2 + Omega_2*R_1
+    x234 = Omega_0*R_2 - Omega_2*R_0
+    x235 = -Omega_0*R_1 + Omega_1*R_0
+    x236 = -Omega_1*R_5 + Omega_2*R_4
+    x237 = Omega_0*R_5 - Omega_2*R_3
+    x238 = -Omega_0*R_4 + Omega_1*R_3
+    x239 = -Omega_1*R_8 + Omega_2*R_7
+    x240 = Omega_0*R_8 - Omega_2*R_6
+    x241 = -Omega_0*R_7 + Omega_1*R_6
+    x242 = (1.0/(C_p))
+    i_M_0 = x201*x212
+    del x201
+    x243 = K_p*i_M_0 + x197
+    del x197
+    x244 = x242*x243
+    i_M_1 = x212*x213
+    del x213
+    x245 = K_p*i_M_1 + x203
+    del x203
+    x246 = x242*x245
+    i_M_2 = x212*x214
+    del x212, x214
+    x247 = K_p*i_M_2 + x206
+    del x206
+    x248 = x242*x247
+    x249 = Jinv_02*tau_0
+    x250 = Jinv_12*tau_1
+    x251 = Jinv_22*tau_2
+    x252 = x249 + x250 + x251
+    del x249, x250, x251
+    x253 = Jinv_01*tau_0
+    x254 = Jinv_11*tau_1
+    x255 = Jinv_12*tau_2
+    x256 = x253 + x254 + x255
+    del x253, x254, x255
+    x257 = Jinv_00*tau_0
+    x258 = Jinv_01*tau_1
+    x259 = Jinv_02*tau_2
+    x260 = x257 + x258 + x259
+    del x257, x258, x259
+    x261 = J_02*x260
+    x262 = J_12*x256
+    x263 = J_22*x252
+    x264 = x262 + x263
+    del x262, x263
+    x265 = x261 + x264
+    del x261, x264
+    x266 = J_01*x260
+    x267 = J_11*x256
+    x268 = J_12*x252
+    x269 = x267 + x268
+    del x267, x268
+    x270 = x266 + x269
+    del x266, x269
+    x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9
+    x272 = J_01*x256
+    x273 = J_00*x260
+    x274 = J_02*x252
+    x275 = x273 + x274
+    del x273, x274
+    x276 = x272 + x275
+    del x272, x275
+    x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9
+    del x9, x265
+    x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4
+    del x4, x16, x270, x276
+    x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (0.5)*Omega_1*x252 - 0.5*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66
+    x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 0.5*Omega_0*x252 + (0.5)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62
+    del x252
+    x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (0.5)*Omega_0*x256 - 0.5*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66
+    del x242, x243, x245, x247, x256, x260, x271, x277, x278
+    x282 = J_00*x279 + J_01*x280 + J_02*x281
+    x283 = J_01*x279 + J_11*x280 + J_12*x281
+    x284 = J_02*x279 + J_12*x280 + J_22*x281
+    x285 = x279*x282 + x280*x283 + x281*x284
+    del x279, x280, x281, x282, x283, x284
+    x286 = J_00*i_M_0
+    x287 = J_01*i_M_1
+    x288 = J_02*i_M_2
+    x289 = J_01*i_M_0
+    x290 = J_11*i_M_1
+    x291 = J_12*i_M_2
+    x292 = J_02*i_M_0
+    x293 = J_12*i_M_1
+    x294 = J_22*i_M_2
+    x295 = i_M_0*(x286 + x287 + x288) + i_M_1*(x289 + x290 + x291) + i_M_2*(x292 + x293 + x294)
+    del i_M_0, i_M_1, i_M_2, x286, x287, x288, x289, x290, x291, x292, x293, x294
+    x296 = Rd_1*W0_2 - Rd_2*W0_1
+    x297 = -Rd_0*W0_2 + Rd_2*W0_0
+    x298 = Rd_0*W0_1 - Rd_1*W0_0
+    x299 = Rd_4*W0_2 - Rd_5*W0_1
+    x300 = -Rd_3*W0_2 + Rd_5*W0_0
+    x301 = Rd_3*W0_1 - Rd_4*W0_0
+    x302 = Rd_7*W0_2 - Rd_8*W0_1
+    x303 = -Rd_6*W0_2 + Rd_8*W0_0
+    x304 = Rd_6*W0_1 - Rd_7*W0_0
+    x305 = (0.5)*W0_2
+    x306 = (0.5)*W0_1
+    x307 = W2_2*x306
+    x308 = J_02*W2_0
+    x309 = J_12*W2_1
+    x310 = J_22*W2_2
+    x311 = x309 + x310
+    del x309, x310
+    x312 = x308 + x311
+    del x308, x311
+    x313 = W2_1*x25
+    x314 = J_01*W2_0
+    x315 = J_12*W2_2
+    x316 = J_11*W2_1
+    x317 = x315 + x316
+    del x315, x316
+    x318 = x314 + x317
+    del x314, x317
+    x319 = W2_2*x31
+    x320 = -W0_1*x312 + W0_2*x318 - x313 + x319
+    del x313, x319
+    x321 = W2_0*x25
+    x322 = J_01*W2_1
+    x323 = J_02*W2_2
+    x324 = J_00*W2_0
+    x325 = x323 + x324
+    del x323, x324
+    x326 = x322 + x325
+    del x322, x325
+    x327 = W2_2*x39
+    x328 = W0_0*x312 - W0_2*x326 + x321 - x327
+    del x321, x327
+    x329 = W2_0*x31
+    x330 = W2_1*x39
+    x331 = -W0_0*x318 + W0_1*x326 - x329 + x330
+    del x329, x330
+    x332 = x320*x57 + x328*x62 + x331*x66
+    x333 = W2_1*x305 + W3_0 - x307 + x332
+    x334 = (0.5)*W0_0
+    x335 = W2_0*x305
+    x336 = x116*x328 + x117*x331 + x320*x62
+    x337 = W2_2*x334 + W3_1 - x335 + x336
+    x338 = W2_1*x334
+    x339 = x117*x328 + x126*x331 + x320*x66
+    del x320, x328, x331
+    x340 = W2_0*x306 + W3_2 - x338 + x339
+    x341 = W0_2*W3_1
+    x342 = W0_1*W3_2
+    x343 = (0.5)*x342
+    x344 = J_02*W3_0
+    x345 = J_12*W3_1
+    x346 = J_22*W3_2
+    x347 = x345 + x346
+    del x345, x346
+    x348 = x344 + x347
+    del x344, x347
+    x349 = W3_1*x25
+    x350 = J_01*W3_0
+    x351 = J_12*W3_2
+    x352 = J_11*W3_1
+    x353 = x351 + x352
+    del x351, x352
+    x354 = x350 + x353
+    del x350, x353
+    x355 = -W3_2*x31
+    x356 = -W0_1*x348 + W0_2*x354 - x349 - x355
+    del x349, x355
+    x357 = W3_0*x25
+    x358 = J_01*W3_1
+    x359 = J_02*W3_2
+    x360 = J_00*W3_0
+    x361 = x359 + x360
+    del x359, x360
+    x362 = x358 + x361
+    del x358, x361
+    x363 = W3_2*x39
+    x364 = W0_0*x348 - W0_2*x362 + x357 - x363
+    del x357, x363
+    x365 = W3_0*x31
+    x366 = -W3_1*x39
+    x367 = -W0_0*x354 + W0_1*x362 - x365 - x366
+    del x365, x366
+    x368 = x356*x57 + x364*x62 + x367*x66
+    x369 = W4_0 + (0.5)*x341 - x343 + x368
+    x370 = W0_0*W3_2
+    x371 = W0_2*W3_0
+    x372 = (0.5)*x371
+    del x371
+    x373 = x116*x364 + x117*x367 + x356*x62
+    x374 = W4_1 + (0.5)*x370 - x372 + x373
+    x375 = W0_1*W3_0
+    x376 = W0_0*W3_1
+    x377 = (0.5)*x376
+    x378 = x117*x364 + x126*x367 + x356*x66
+    del x356, x364, x367
+    x379 = W4_2 + (0.5)*x375 - x377 + x378
+    x380 = (eps2*eps2)
+    x381 = (eps1*eps1)
+    x382 = -x375 + x376
+    del x375, x376
+    x383 = W1_0*W2_1
+    x384 = W1_1*W2_0
+    x385 = x383 - x384
+    del x383, x384
+    x386 = W0_2*W3_0 - x370
+    del x370
+    x387 = W1_0*W2_2
+    x388 = W1_2*W2_0 - x387
+    del x387
+    x389 = J_02*W4_0
+    x390 = J_12*W4_1
+    x391 = J_22*W4_2
+    x392 = x390 + x391
+    del x390, x391
+    x393 = x389 + x392
+    del x389, x392
+    x394 = J_01*W4_0
+    x395 = J_11*W4_1
+    x396 = J_12*W4_2
+    x397 = x395 + x396
+    del x395, x396
+    x398 = x394 + x397
+    del x394, x397
+    x399 = -W0_1*x393 + W0_2*x398 - W4_1*x25 + W4_2*x31
+    x400 = J_01*W4_1
+    x401 = J_00*W4_0
+    x402 = J_02*W4_2
+    x403 = x401 + x402
+    del x401, x402
+    x404 = x400 + x403
+    del x400, x403
+    x405 = W0_0*x393 - W0_2*x404 + W4_0*x25 - W4_2*x39
+    del x393
+    x406 = -W0_0*x398 + W0_1*x404 - W4_0*x31 + W4_1*x39
+    del x398, x404
+    x407 = -x50
+    del x50
+    x408 = (0.5)*W3_1
+    x409 = -x48
+    del x48
+    x410 = (0.5)*W3_2
+    x411 = -x341 + x342
+    del x341, x342
+    x412 = J_02*x411
+    x413 = J_12*x386
+    x414 = J_22*x382
+    x415 = x413 + x414
+    del x413, x414
+    x416 = x412 + x415
+    del x412, x415
+    x417 = J_01*x411
+    x418 = J_11*x386
+    x419 = J_12*x382
+    x420 = x418 + x419
+    del x418, x419
+    x421 = x417 + x420
+    del x417, x420
+    x422 = -W0_1*x416 + W0_2*x421 - x25*x386 + x31*x382
+    x423 = W1_1*W2_2
+    x424 = W1_2*W2_1
+    x425 = x423 - x424
+    del x423, x424
+    x426 = J_02*x425
+    x427 = J_12*x388
+    x428 = J_22*x385
+    x429 = x427 + x428
+    del x427, x428
+    x430 = x426 + x429
+    del x426, x429
+    x431 = J_01*x425
+    x432 = J_11*x388
+    x433 = J_12*x385
+    x434 = x432 + x433
+    del x432, x433
+    x435 = x431 + x434
+    del x431, x434
+    x436 = -W0_1*x430 + W0_2*x435 - x25*x388 + x31*x385
+    x437 = J_01*x386
+    x438 = J_00*x411
+    x439 = J_02*x382
+    x440 = x438 + x439
+    del x438, x439
+    x441 = x437 + x440
+    del x437, x440
+    x442 = W0_0*x416 - W0_2*x441 + x25*x411 - x382*x39
+    del x416
+    x443 = J_01*x388
+    x444 = J_00*x425
+    x445 = J_02*x385
+    x446 = x444 + x445
+    del x444, x445
+    x447 = x443 + x446
+    del x443, x446
+    x448 = W0_0*x430 - W0_2*x447 + x25*x425 - x385*x39
+    del x430
+    x449 = -W0_0*x421 + W0_1*x441 - x31*x411 + x386*x39
+    del x421, x441
+    x450 = -W0_0*x435 + W0_1*x447 - x31*x425 + x388*x39
+    del x435, x447
+    x451 = (0.5)*W0_1*W3_0 - x377 - x378
+    del x377, x378
+    x452 = (0.5)*W0_0*W3_2 - x372 - x373
+    del x372, x373
+    x453 = (0.5)*W0_1*W2_0 - x338 - x339
+    del x338, x339
+    x454 = (0.5)*W1_1
+    x455 = (0.5)*W0_0*W2_2 - x335 - x336
+    del x335, x336
+    x456 = (0.5)*W1_2
+    x457 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x458 = (0.5)*W2_1
+    x459 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x460 = (0.5)*W2_2
+    x461 = -x46
+    del x46
+    x462 = J_02*x461
+    x463 = J_12*x409
+    x464 = J_22*x407
+    x465 = x463 + x464
+    del x463, x464
+    x466 = x462 + x465
+    del x462, x465
+    x467 = J_01*x461
+    x468 = J_11*x409
+    x469 = J_12*x407
+    x470 = x468 + x469
+    del x468, x469
+    x471 = x467 + x470
+    del x467, x470
+    x472 = -W3_1*x466 + W3_2*x471 - x348*x409 + x354*x407
+    x473 = J_01*x409
+    x474 = J_00*x461
+    x475 = J_02*x407
+    x476 = x474 + x475
     del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x479 = Jp_01*Omega_0
-    x480 = Jp_12*Omega_2
-    x481 = Jp_11*Omega_1
-    x482 = x480 + x481
-    del x480, x481
-    x483 = x479 + x482
-    del x479, x482
-    x484 = Jp_02*Omega_0
-    x485 = Jp_12*Omega_1
-    x486 = Jp_22*Omega_2
-    x487 = x485 + x486
-    del x485, x486
-    x488 = x484 + x487
-    del x484, x487
-    x489 = -Omega_1*x488 + Omega_2*x483 + a_x*osc_0 + d_x + tau_0
-    x490 = Jp_01*Omega_1
-    x491 = Jp_02*Omega_2
-    x492 = Jp_00*Omega_0
-    x493 = x491 + x492
-    del x491, x492
-    x494 = x490 + x493
-    del x490, x493
-    x495 = Omega_0*x488 - Omega_2*x494 + a_y*osc_0 + d_y + tau_1
-    del x488
-    x496 = -Omega_0*x483 + Omega_1*x494 + a_z*osc_0 + d_z + tau_2
-    del x483, x494
-    x497 = (1.0/(C_p))
-    i_M_0 = x465*x476
-    del x465
-    x498 = K_p*i_M_0 + x461
-    del x461
-    x499 = x497*x498
-    i_M_1 = x476*x477
-    del x477
-    x500 = K_p*i_M_1 + x467
-    del x467
-    x501 = x497*x500
-    i_M_2 = x476*x478
-    del x476, x478
-    x502 = K_p*i_M_2 + x470
-    del x470
-    x503 = x497*x502
-    x504 = Jinv_02*tau_0
-    x505 = Jinv_12*tau_1
-    x506 = Jinv_22*tau_2
-    x507 = x504 + x505 + x506
-    del x504, x505, x506
-    x508 = Jinv_01*tau_0
-    x509 = Jinv_11*tau_1
-    x510 = Jinv_12*tau_2
-    x511 = x508 + x509 + x510
-    del x508, x509, x510
-    x512 = Jinv_00*tau_0
-    x513 = Jinv_01*tau_1
-    x514 = Jinv_02*tau_2
-    x515 = x512 + x513 + x514
-    del x512, x513, x514
-    x516 = J_02*x515
-    x517 = J_12*x511
-    x518 = J_22*x507
+    x477 = x473 + x476
+    del x473, x476
+    x478 = W3_0*x466 - W3_2*x477 + x348*x461 - x362*x407
+    del x348
+    x479 = -W3_0*x471 + W3_1*x477 - x354*x461 + x362*x409
+    del x354, x362
+    x480 = (0.5)*W0_2*W3_1 - x343 - x368
+    del x343, x368
+    x481 = J_02*x480
+    x482 = J_12*x452
+    x483 = J_22*x451
+    x484 = x482 + x483
+    del x482, x483
+    x485 = x481 + x484
+    del x481, x484
+    x486 = J_01*x480
+    x487 = J_11*x452
+    x488 = J_12*x451
+    x489 = x487 + x488
+    del x487, x488
+    x490 = x486 + x489
+    del x486, x489
+    x491 = -W0_1*x485 + W0_2*x490 - x25*x452 + x31*x451
+    x492 = (0.5)*W0_2*W2_1 - x307 - x332
+    del x307, x332
+    x493 = J_02*x492
+    x494 = J_12*x455
+    x495 = J_22*x453
+    x496 = x494 + x495
+    del x494, x495
+    x497 = x493 + x496
+    del x493, x496
+    x498 = J_01*x492
+    x499 = J_11*x455
+    x500 = J_12*x453
+    x501 = x499 + x500
+    del x499, x500
+    x502 = x498 + x501
+    del x498, x501
+    x503 = -W1_1*x497 + W1_2*x502 + x453*x98 - x455*x92
+    x504 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x505 = J_02*x504
+    x506 = J_12*x459
+    x507 = J_22*x457
+    x508 = x506 + x507
+    del x506, x507
+    x509 = x505 + x508
+    del x505, x508
+    x510 = J_01*x504
+    x511 = J_11*x459
+    x512 = J_12*x457
+    x513 = x511 + x512
+    del x511, x512
+    x514 = x510 + x513
+    del x510, x513
+    x515 = -W2_1*x509 + W2_2*x514 - x312*x459 + x318*x457
+    x516 = J_01*x452
+    x517 = J_00*x480
+    x518 = J_02*x451
     x519 = x517 + x518
     del x517, x518
     x520 = x516 + x519
     del x516, x519
-    x521 = J_01*x515
-    x522 = J_11*x511
-    x523 = J_12*x507
-    x524 = x522 + x523
-    del x522, x523
-    x525 = x521 + x524
-    del x521, x524
-    x526 = -Omega_1*x520 + Omega_2*x525 + x4*x507 - x511*x9
-    x527 = J_01*x511
-    x528 = J_00*x515
-    x529 = J_02*x507
-    x530 = x528 + x529
-    del x528, x529
-    x531 = x527 + x530
-    del x527, x530
-    x532 = Omega_0*x520 - Omega_2*x531 - x16*x507 + x515*x9
-    del x9, x520
-    x533 = -Omega_0*x525 + Omega_1*x531 + x16*x511 - x4*x515
-    del x4, x16, x525, x531
-    x534 = Jinv_00*x497*x498 + Jinv_01*x497*x500 + Jinv_02*x497*x502 + (0.5)*Omega_1*x507 - 0.5*Omega_2*x511 - x526*x57 - x532*x62 - x533*x66
-    x535 = Jinv_01*x497*x498 + Jinv_11*x497*x500 + Jinv_12*x497*x502 - 0.5*Omega_0*x507 + (0.5)*Omega_2*x515 - x116*x532 - x117*x533 - x526*x62
-    del x507
-    x536 = Jinv_02*x497*x498 + Jinv_12*x497*x500 + Jinv_22*x497*x502 + (0.5)*Omega_0*x511 - 0.5*Omega_1*x515 - x117*x532 - x126*x533 - x526*x66
-    del x497, x498, x500, x502, x511, x515, x526, x532, x533
-    x537 = J_00*x534 + J_01*x535 + J_02*x536
-    x538 = J_01*x534 + J_11*x535 + J_12*x536
-    x539 = J_02*x534 + J_12*x535 + J_22*x536
-    x540 = x534*x537 + x535*x538 + x536*x539
-    del x534, x535, x536, x537, x538, x539
-    x541 = J_00*i_M_0
-    x542 = J_01*i_M_1
-    x543 = J_02*i_M_2
-    x544 = J_01*i_M_0
-    x545 = J_11*i_M_1
-    x546 = J_12*i_M_2
-    x547 = J_02*i_M_0
-    x548 = J_12*i_M_1
-    x549 = J_22*i_M_2
-    x550 = i_M_0*(x541 + x542 + x543) + i_M_1*(x544 + x545 + x546) + i_M_2*(x547 + x548 + x549)
-    del i_M_0, i_M_1, i_M_2, x541, x542, x543, x544, x545, x546, x547, x548, x549
-    x551 = (0.5)*W0_2
-    x552 = (0.5)*W0_1
-    x553 = W2_2*x552
-    x554 = J_02*W2_0
-    x555 = J_12*W2_1
-    x556 = J_22*W2_2
-    x557 = x555 + x556
-    del x555, x556
-    x558 = x554 + x557
-    del x554, x557
-    x559 = W2_1*x25
-    x560 = J_01*W2_0
-    x561 = J_12*W2_2
-    x562 = J_11*W2_1
-    x563 = x561 + x562
-    del x561, x562
-    x564 = x560 + x563
-    del x560, x563
-    x565 = W2_2*x31
-    x566 = -W0_1*x558 + W0_2*x564 - x559 + x565
-    del x559, x565
-    x567 = W2_0*x25
-    x568 = J_01*W2_1
-    x569 = J_02*W2_2
-    x570 = J_00*W2_0
-    x571 = x569 + x570
-    del x569, x570
-    x572 = x568 + x571
-    del x568, x571
-    x573 = W2_2*x39
-    x574 = W0_0*x558 - W0_2*x572 + x567 - x573
-    del x567, x573
-    x575 = W2_0*x31
-    x576 = W2_1*x39
-    x577 = -W0_0*x564 + W0_1*x572 - x575 + x576
-    del x575, x576
-    x578 = x566*x57 + x574*x62 + x577*x66
-    x579 = W2_1*x551 + W3_0 - x553 + x578
-    x580 = (0.5)*W0_0
-    x581 = W2_0*x551
-    x582 = x116*x574 + x117*x577 + x566*x62
-    x583 = W2_2*x580 + W3_1 - x581 + x582
-    x584 = W2_1*x580
-    x585 = x117*x574 + x126*x577 + x566*x66
-    del x566, x574, x577
-    x586 = W2_0*x552 + W3_2 - x584 + x585
-    x587 = W0_2*W3_1
-    x588 = W0_1*W3_2
-    x589 = (0.5)*x588
-    x590 = J_02*W3_0
-    x591 = J_12*W3_1
-    x592 = J_22*W3_2
-    x593 = x591 + x592
-    del x591, x592
-    x594 = x590 + x593
-    del x590, x593
-    x595 = W3_1*x25
-    x596 = J_01*W3_0
-    x597 = J_12*W3_2
-    x598 = J_11*W3_1
-    x599 = x597 + x598
-    del x597, x598
-    x600 = x596 + x599
-    del x596, x599
-    x601 = -W3_2*x31
-    x602 = -W0_1*x594 + W0_2*x600 - x595 - x601
-    del x595, x601
-    x603 = W3_0*x25
-    x604 = J_01*W3_1
-    x605 = J_02*W3_2
-    x606 = J_00*W3_0
-    x607 = x605 + x606
-    del x605, x606
-    x608 = x604 + x607
-    del x604, x607
-    x609 = W3_2*x39
-    x610 = W0_0*x594 - W0_2*x608 + x603 - x609
-    del x603, x609
-    x611 = W3_0*x31
-    x612 = -W3_1*x39
-    x613 = -W0_0*x600 + W0_1*x608 - x611 - x612
-    del x611, x612
-    x614 = x57*x602 + x610*x62 + x613*x66
-    x615 = W4_0 + (0.5)*x587 - x589 + x614
-    x616 = W0_0*W3_2
-    x617 = W0_2*W3_0
-    x618 = (0.5)*x617
-    del x617
-    x619 = x116*x610 + x117*x613 + x602*x62
-    x620 = W4_1 + (0.5)*x616 - x618 + x619
-    x621 = W0_1*W3_0
-    x622 = W0_0*W3_1
-    x623 = (0.5)*x622
-    x624 = x117*x610 + x126*x613 + x602*x66
-    del x602, x610, x613
-    x625 = W4_2 + (0.5)*x621 - x623 + x624
-    x626 = (eps2*eps2)
-    x627 = (eps1*eps1)
-    x628 = -x621 + x622
-    del x621, x622
-    x629 = W1_0*W2_1
-    x630 = W1_1*W2_0
-    x631 = x629 - x630
-    del x629, x630
-    x632 = W0_2*W3_0 - x616
-    del x616
-    x633 = W1_0*W2_2
-    x634 = W1_2*W2_0 - x633
-    del x633
-    x635 = J_02*W4_0
-    x636 = J_12*W4_1
-    x637 = J_22*W4_2
-    x638 = x636 + x637
-    del x636, x637
-    x639 = x635 + x638
-    del x635, x638
-    x640 = J_01*W4_0
-    x641 = J_11*W4_1
-    x642 = J_12*W4_2
-    x643 = x641 + x642
-    del x641, x642
-    x644 = x640 + x643
-    del x640, x643
-    x645 = -W0_1*x639 + W0_2*x644 - W4_1*x25 + W4_2*x31
-    x646 = J_01*W4_1
-    x647 = J_00*W4_0
-    x648 = J_02*W4_2
-    x649 = x647 + x648
-    del x647, x648
-    x650 = x646 + x649
-    del x646, x649
-    x651 = W0_0*x639 - W0_2*x650 + W4_0*x25 - W4_2*x39
-    del x639
-    x652 = -W0_0*x644 + W0_1*x650 - W4_0*x31 + W4_1*x39
-    del x644, x650
-    x653 = -x50
-    del x50
-    x654 = (0.5)*W3_1
-    x655 = -x48
-    del x48
-    x656 = (0.5)*W3_2
-    x657 = -x587 + x588
-    del x587, x588
-    x658 = J_02*x657
-    x659 = J_12*x632
-    x660 = J_22*x628
-    x661 = x659 + x660
-    del x659, x660
-    x662 = x658 + x661
-    del x658, x661
-    x663 = J_01*x657
-    x664 = J_11*x632
-    x665 = J_12*x628
-    x666 = x664 + x665
-    del x664, x665
-    x667 = x663 + x666
-    del x663, x666
-    x668 = -W0_1*x662 + W0_2*x667 - x25*x632 + x31*x628
-    x669 = W1_1*W2_2
-    x670 = W1_2*W2_1
-    x671 = x669 - x670
-    del x669, x670
-    x672 = J_02*x671
-    x673 = J_12*x634
-    x674 = J_22*x631
-    x675 = x673 + x674
-    del x673, x674
-    x676 = x672 + x675
-    del x672, x675
-    x677 = J_01*x671
-    x678 = J_11*x634
-    x679 = J_12*x631
-    x680 = x678 + x679
-    del x678, x679
-    x681 = x677 + x680
-    del x677, x680
-    x682 = -W0_1*x676 + W0_2*x681 - x25*x634 + x31*x631
-    x683 = J_01*x632
-    x684 = J_00*x657
-    x685 = J_02*x628
-    x686 = x684 + x685
-    del x684, x685
-    x687 = x683 + x686
-    del x683, x686
-    x688 = W0_0*x662 - W0_2*x687 + x25*x657 - x39*x628
-    del x662
-    x689 = J_01*x634
-    x690 = J_00*x671
-    x691 = J_02*x631
-    x692 = x690 + x691
-    del x690, x691
-    x693 = x689 + x692
-    del x689, x692
-    x694 = W0_0*x676 - W0_2*x693 + x25*x671 - x39*x631
-    del x676
-    x695 = -W0_0*x667 + W0_1*x687 - x31*x657 + x39*x632
-    del x667, x687
-    x696 = -W0_0*x681 + W0_1*x693 - x31*x671 + x39*x634
-    del x681, x693
-    x697 = (0.5)*W0_1*W3_0 - x623 - x624
-    del x623, x624
-    x698 = (0.5)*W0_0*W3_2 - x618 - x619
-    del x618, x619
-    x699 = (0.5)*W0_1*W2_0 - x584 - x585
-    del x584, x585
-    x700 = (0.5)*W1_1
-    x701 = (0.5)*W0_0*W2_2 - x581 - x582
-    del x581, x582
-    x702 = (0.5)*W1_2
-    x703 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x704 = (0.5)*W2_1
-    x705 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x706 = (0.5)*W2_2
-    x707 = -x46
-    del x46
-    x708 = J_02*x707
-    x709 = J_12*x655
-    x710 = J_22*x653
-    x711 = x709 + x710
-    del x709, x710
-    x712 = x708 + x711
-    del x708, x711
-    x713 = J_01*x707
-    x714 = J_11*x655
-    x715 = J_12*x653
-    x716 = x714 + x715
-    del x714, x715
-    x717 = x713 + x716
-    del x713, x716
-    x718 = -W3_1*x712 + W3_2*x717 - x594*x655 + x600*x653
-    x719 = J_01*x655
-    x720 = J_00*x707
-    x721 = J_02*x653
-    x722 = x720 + x721
-    del x720, x721
-    x723 = x719 + x722
-    del x719, x722
-    x724 = W3_0*x712 - W3_2*x723 + x594*x707 - x608*x653
-    del x594
-    x725 = -W3_0*x717 + W3_1*x723 - x600*x707 + x608*x655
-    del x600, x608
-    x726 = (0.5)*W0_2*W3_1 - x589 - x614
-    del x589, x614
-    x727 = J_02*x726
-    x728 = J_12*x698
-    x729 = J_22*x697
-    x730 = x728 + x729
-    del x728, x729
-    x731 = x727 + x730
-    del x727, x730
-    x732 = J_01*x726
-    x733 = J_11*x698
-    x734 = J_12*x697
-    x735 = x733 + x734
-    del x733, x734
-    x736 = x732 + x735
-    del x732, x735
-    x737 = -W0_1*x731 + W0_2*x736 - x25*x698 + x31*x697
-    x738 = (0.5)*W0_2*W2_1 - x553 - x578
-    del x553, x578
-    x739 = J_02*x738
-    x740 = J_12*x701
-    x741 = J_22*x699
-    x742 = x740 + x741
-    del x740, x741
-    x743 = x739 + x742
-    del x739, x742
-    x744 = J_01*x738
-    x745 = J_11*x701
-    x746 = J_12*x699
-    x747 = x745 + x746
-    del x745, x746
-    x748 = x744 + x747
-    del x744, x747
-    x749 = -W1_1*x743 + W1_2*x748 + x699*x98 - x701*x92
-    x750 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x751 = J_02*x750
-    x752 = J_12*x705
-    x753 = J_22*x703
-    x754 = x752 + x753
-    del x752, x753
-    x755 = x751 + x754
-    del x751, x754
-    x756 = J_01*x750
-    x757 = J_11*x705
-    x758 = J_12*x703
-    x759 = x757 + x758
-    del x757, x758
-    x760 = x756 + x759
-    del x756, x759
-    x761 = -W2_1*x755 + W2_2*x760 - x558*x705 + x564*x703
-    x762 = J_01*x698
-    x763 = J_00*x726
-    x764 = J_02*x697
-    x765 = x763 + x764
-    del x763, x764
-    x766 = x762 + x765
-    del x762, x765
-    x767 = W0_0*x731 - W0_2*x766 + x25*x726 - x39*x697
-    del x731
-    x768 = J_01*x701
-    x769 = J_00*x738
-    x770 = J_02*x699
-    x771 = x769 + x770
-    del x769, x770
-    x772 = x768 + x771
-    del x768, x771
-    x773 = W1_0*x743 - W1_2*x772 - x107*x699 + x738*x92
-    del x743
-    x774 = J_01*x705
-    x775 = J_00*x750
-    x776 = J_02*x703
-    x777 = x775 + x776
-    del x775, x776
-    x778 = x774 + x777
-    del x774, x777
-    x779 = W2_0*x755 - W2_2*x778 + x558*x750 - x572*x703
-    del x558
-    x780 = -W0_0*x736 + W0_1*x766 - x31*x726 + x39*x698
-    del x736, x766
-    x781 = -W1_0*x748 + W1_1*x772 + x107*x701 - x738*x98
-    del x748, x772
-    x782 = -W2_0*x760 + W2_1*x778 - x564*x750 + x572*x705
-    del x564, x572
-    x783 = -x130 + x131
+    x521 = W0_0*x485 - W0_2*x520 + x25*x480 - x39*x451
+    del x485
+    x522 = J_01*x455
+    x523 = J_00*x492
+    x524 = J_02*x453
+    x525 = x523 + x524
+    del x523, x524
+    x526 = x522 + x525
+    del x522, x525
+    x527 = W1_0*x497 - W1_2*x526 - x107*x453 + x492*x92
+    del x497
+    x528 = J_01*x459
+    x529 = J_00*x504
+    x530 = J_02*x457
+    x531 = x529 + x530
+    del x529, x530
+    x532 = x528 + x531
+    del x528, x531
+    x533 = W2_0*x509 - W2_2*x532 + x312*x504 - x326*x457
+    del x312
+    x534 = -W0_0*x490 + W0_1*x520 - x31*x480 + x39*x452
+    del x490, x520
+    x535 = -W1_0*x502 + W1_1*x526 + x107*x455 - x492*x98
+    del x502, x526
+    x536 = -W2_0*x514 + W2_1*x532 - x318*x504 + x326*x459
+    del x318, x326
+    x537 = -x130 + x131
     del x130, x131
-    x784 = W0_2*W1_0 - x121
+    x538 = W0_2*W1_0 - x121
     del x121
-    x785 = -x85 + x86
+    x539 = -x85 + x86
     del x85, x86
-    x786 = J_02*x785
-    x787 = J_12*x784
-    x788 = J_22*x783
-    x789 = x787 + x788
-    del x787, x788
-    x790 = x786 + x789
-    del x786, x789
-    x791 = J_01*x785
-    x792 = J_11*x784
-    x793 = J_12*x783
-    x794 = x792 + x793
-    del x792, x793
-    x795 = x791 + x794
-    del x791, x794
-    x796 = -W0_1*x790 + W0_2*x795 - x25*x784 + x31*x783
-    x797 = J_01*x784
-    x798 = J_00*x785
-    x799 = J_02*x783
-    x800 = x798 + x799
-    del x798, x799
-    x801 = x797 + x800
-    del x797, x800
-    x802 = W0_0*x790 - W0_2*x801 + x25*x785 - x39*x783
-    del x790
-    x803 = -W0_0*x795 + W0_1*x801 - x31*x785 + x39*x784
-    del x795, x801
-    x804 = -W1_1*x712 + W1_2*x717 + x653*x98 - x655*x92
-    x805 = W1_0*x712 - W1_2*x723 - x107*x653 + x707*x92
-    del x92, x712
-    x806 = -W1_0*x717 + W1_1*x723 + x107*x655 - x707*x98
-    del x98, x107, x717, x723
-    x807 = -W0_1*x755 + W0_2*x760 - x25*x705 + x31*x703
-    x808 = W0_0*x755 - W0_2*x778 + x25*x750 - x39*x703
-    del x25, x755
-    x809 = -W0_0*x760 + W0_1*x778 - x31*x750 + x39*x705
-    del x31, x39, x760, x778
-    x810 = -W1_0*x627 + W3_0*x626 + W4_1*x551 - W4_2*x552 - x551*x632 + x551*x634 - x551*x698 + x552*x628 - x552*x631 + x552*x697 + x57*x645 + x57*x668 - x57*x682 + x57*x718 - x57*x737 + x57*x749 - x57*x761 + x62*x651 + x62*x688 - x62*x694 + x62*x724 - x62*x767 + x62*x773 - x62*x779 - x626*(-x551*x705 - x551*x784 + x552*x703 + x552*x783 + x57*x796 + x57*x804 - x57*x807 + x62*x802 + x62*x805 - x62*x808 - x653*x700 + x655*x702 + x66*x803 + x66*x806 - x66*x809) + x652*x66 - x653*x654 + x655*x656 + x66*x695 - x66*x696 + x66*x725 - x66*x780 + x66*x781 - x66*x782 - x699*x700 + x701*x702 + x703*x704 - x705*x706
+    x540 = J_02*x539
+    x541 = J_12*x538
+    x542 = J_22*x537
+    x543 = x541 + x542
+    del x541, x542
+    x544 = x540 + x543
+    del x540, x543
+    x545 = J_01*x539
+    x546 = J_11*x538
+    x547 = J_12*x537
+    x548 = x546 + x547
+    del x546, x547
+    x549 = x545 + x548
+    del x545, x548
+    x550 = -W0_1*x544 + W0_2*x549 - x25*x538 + x31*x537
+    x551 = J_01*x538
+    x552 = J_00*x539
+    x553 = J_02*x537
+    x554 = x552 + x553
+    del x552, x553
+    x555 = x551 + x554
+    del x551, x554
+    x556 = W0_0*x544 - W0_2*x555 + x25*x539 - x39*x537
+    del x544
+    x557 = -W0_0*x549 + W0_1*x555 - x31*x539 + x39*x538
+    del x549, x555
+    x558 = -W1_1*x466 + W1_2*x471 + x407*x98 - x409*x92
+    x559 = W1_0*x466 - W1_2*x477 - x107*x407 + x461*x92
+    del x92, x466
+    x560 = -W1_0*x471 + W1_1*x477 + x107*x409 - x461*x98
+    del x98, x107, x471, x477
+    x561 = -W0_1*x509 + W0_2*x514 - x25*x459 + x31*x457
+    x562 = W0_0*x509 - W0_2*x532 + x25*x504 - x39*x457
+    del x25, x509
+    x563 = -W0_0*x514 + W0_1*x532 - x31*x504 + x39*x459
+    del x31, x39, x514, x532
+    x564 = -W1_0*x381 + W3_0*x380 + W4_1*x305 - W4_2*x306 - x305*x386 + x305*x388 - x305*x452 + x306*x382 - x306*x385 + x306*x451 - x380*(-x305*x459 - x305*x538 + x306*x457 + x306*x537 - x407*x454 + x409*x456 + x550*x57 + x556*x62 + x557*x66 + x558*x57 + x559*x62 + x560*x66 - x561*x57 - x562*x62 - x563*x66) + x399*x57 + x405*x62 + x406*x66 - x407*x408 + x409*x410 + x422*x57 - x436*x57 + x442*x62 - x448*x62 + x449*x66 - x450*x66 - x453*x454 + x455*x456 + x457*x458 - x459*x460 + x472*x57 + x478*x62 + x479*x66 - x491*x57 + x503*x57 - x515*x57 - x521*x62 + x527*x62 - x533*x62 - x534*x66 + x535*x66 - x536*x66
     del x57
-    x811 = (0.5)*W3_0
-    x812 = (0.5)*W1_0
-    x813 = (0.5)*W2_0
-    x814 = -W1_1*x627 + W3_1*x626 - W4_0*x551 + W4_2*x580 + x116*x651 + x116*x688 - x116*x694 + x116*x724 - x116*x767 + x116*x773 - x116*x779 + x117*x652 + x117*x695 - x117*x696 + x117*x725 - x117*x780 + x117*x781 - x117*x782 + x551*x657 - x551*x671 + x551*x726 - x580*x628 + x580*x631 - x580*x697 + x62*x645 + x62*x668 - x62*x682 + x62*x718 - x62*x737 + x62*x749 - x62*x761 - x626*(x116*x802 + x116*x805 - x116*x808 + x117*x803 + x117*x806 - x117*x809 + x551*x750 + x551*x785 - x580*x703 - x580*x783 + x62*x796 + x62*x804 - x62*x807 + x653*x812 - x702*x707) + x653*x811 - x656*x707 + x699*x812 - x702*x738 - x703*x813 + x706*x750
-    del x62, x116, x551, x628, x631, x653, x656, x697, x699, x702, x703, x706, x783
-    x815 = -W1_2*x627 + W3_2*x626 + W4_0*x552 - W4_1*x580 + x117*x651 + x117*x688 - x117*x694 + x117*x724 - x117*x767 + x117*x773 - x117*x779 + x126*x652 + x126*x695 - x126*x696 + x126*x725 - x126*x780 + x126*x781 - x126*x782 - x552*x657 + x552*x671 - x552*x726 + x580*x632 - x580*x634 + x580*x698 - x626*(x117*x802 + x117*x805 - x117*x808 + x126*x803 + x126*x806 - x126*x809 - x552*x750 - x552*x785 + x580*x705 + x580*x784 - x655*x812 + x66*x796 + x66*x804 - x66*x807 + x700*x707) + x645*x66 + x654*x707 - x655*x811 + x66*x668 - x66*x682 + x66*x718 - x66*x737 + x66*x749 - x66*x761 + x700*x738 - x701*x812 - x704*x750 + x705*x813
-    del x66, x117, x126, x552, x580, x626, x627, x632, x634, x645, x651, x652, x654, x655, x657, x668, x671, x682, x688, x694, x695, x696, x698, x700, x701, x704, x705, x707, x718, x724, x725, x726, x737, x738, x749, x750, x761, x767, x773, x779, x780, x781, x782, x784, x785, x796, x802, x803, x804, x805, x806, x807, x808, x809, x811, x812, x813
-    x816 = osc_1*w_d
-    x817 = -osc_0*w_d
-    i_Omega_dot_p_0 = Jpinv_00*x489 + Jpinv_01*x495 + Jpinv_02*x496
-    i_Omega_dot_p_1 = Jpinv_01*x489 + Jpinv_11*x495 + Jpinv_12*x496
-    i_Omega_dot_p_2 = Jpinv_02*x489 + Jpinv_12*x495 + Jpinv_22*x496
-    del x489, x495, x496
+    x565 = (0.5)*W3_0
+    x566 = (0.5)*W1_0
+    x567 = (0.5)*W2_0
+    x568 = -W1_1*x381 + W3_1*x380 - W4_0*x305 + W4_2*x334 + x116*x405 + x116*x442 - x116*x448 + x116*x478 - x116*x521 + x116*x527 - x116*x533 + x117*x406 + x117*x449 - x117*x450 + x117*x479 - x117*x534 + x117*x535 - x117*x536 + x305*x411 - x305*x425 + x305*x480 - x334*x382 + x334*x385 - x334*x451 - x380*(x116*x556 + x116*x559 - x116*x562 + x117*x557 + x117*x560 - x117*x563 + x305*x504 + x305*x539 - x334*x457 - x334*x537 + x407*x566 - x456*x461 + x550*x62 + x558*x62 - x561*x62) + x399*x62 + x407*x565 - x410*x461 + x422*x62 - x436*x62 + x453*x566 - x456*x492 - x457*x567 + x460*x504 + x472*x62 - x491*x62 + x503*x62 - x515*x62
+    del x62, x116, x305, x382, x385, x407, x410, x451, x453, x456, x457, x460, x537
+    x569 = -W1_2*x381 + W3_2*x380 + W4_0*x306 - W4_1*x334 + x117*x405 + x117*x442 - x117*x448 + x117*x478 - x117*x521 + x117*x527 - x117*x533 + x126*x406 + x126*x449 - x126*x450 + x126*x479 - x126*x534 + x126*x535 - x126*x536 - x306*x411 + x306*x425 - x306*x480 + x334*x386 - x334*x388 + x334*x452 - x380*(x117*x556 + x117*x559 - x117*x562 + x126*x557 + x126*x560 - x126*x563 - x306*x504 - x306*x539 + x334*x459 + x334*x538 - x409*x566 + x454*x461 + x550*x66 + x558*x66 - x561*x66) + x399*x66 + x408*x461 - x409*x565 + x422*x66 - x436*x66 + x454*x492 - x455*x566 - x458*x504 + x459*x567 + x472*x66 - x491*x66 + x503*x66 - x515*x66
+    del x66, x117, x126, x306, x334, x380, x381, x386, x388, x399, x405, x406, x408, x409, x411, x422, x425, x436, x442, x448, x449, x450, x452, x454, x455, x458, x459, x461, x472, x478, x479, x480, x491, x492, x503, x504, x515, x521, x527, x533, x534, x535, x536, x538, x539, x550, x556, x557, x558, x559, x560, x561, x562, x563, x565, x566, x567
+    x570 = osc_1*w_d
+    x571 = -osc_0*w_d
+    i_Omega_dot_p_0 = Jpinv_00*x225 + Jpinv_01*x231 + Jpinv_02*x232
+    i_Omega_dot_p_1 = Jpinv_01*x225 + Jpinv_11*x231 + Jpinv_12*x232
+    i_Omega_dot_p_2 = Jpinv_02*x225 + Jpinv_12*x231 + Jpinv_22*x232
+    del x225, x231, x232
     return (
-        x310,
-        x211,
-        x199,
-        x316,
-        x229,
-        x218,
-        x322,
-        x247,
+        x233,
+        x234,
+        x235,
         x236,
+        x237,
+        x238,
+        x239,
+        x240,
+        x241,
         i_Omega_dot_p_0,
         i_Omega_dot_p_1,
         i_Omega_dot_p_2,
-        x499,
-        x501,
-        x503,
-        x540,
-        x550,
-        x253,
-        x280,
-        x274,
-        x260,
-        x292,
-        x286,
-        x267,
-        x304,
+        x244,
+        x246,
+        x248,
+        x285,
+        x295,
+        x296,
+        x297,
         x298,
+        x299,
+        x300,
+        x301,
+        x302,
+        x303,
+        x304,
         x47,
         x49,
         x51,
         x115,
         x125,
         x134,
-        x579,
-        x583,
-        x586,
-        x615,
-        x620,
-        x625,
-        x810,
-        x814,
-        x815,
-        x816,
-        x817,
+        x333,
+        x337,
+        x340,
+        x369,
+        x374,
+        x379,
+        x564,
+        x568,
+        x569,
+        x570,
+        x571,
     )
 
 
@@ -1451,8 +1152,8 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -1463,8 +1164,8 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -1594,3199 +1295,2757 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
     x132 = (0.5)*x131
     x133 = x101*x66 + x109*x117 + x113*x126
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    x184 = -x148
-    x185 = J_01*x184
-    x186 = -x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    x188 = -x139
-    x189 = -x154
-    x190 = J_01*x189
-    x191 = -x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    x193 = -x143
-    x194 = -x160
-    x195 = J_01*x194
-    x196 = -x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    x313 = k_Omega*x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    x319 = k_Omega*x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    x325 = k_Omega*x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13
-    x408 = -J_01*x352 - J_11*x172 + x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x8
-    x411 = -J_11*x328 - J_12*x176 - x410
-    x412 = J_02*x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    x414 = J_02*x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    x416 = J_02*x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    x437 = x330 + x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352
-    x439 = k_Omega*x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    x444 = k_Omega*x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    x449 = k_Omega*x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x176, x328
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x15
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    x474 = numpy.sqrt(x473)
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474
-    x477 = x460*x469
-    x478 = x460*x472
-    x479 = Jp_01*Omega_0
-    x480 = Jp_12*Omega_2
-    x481 = Jp_11*Omega_1
-    x482 = x480 + x481
-    x484 = Jp_02*Omega_0
-    x485 = Jp_12*Omega_1
-    x486 = Jp_22*Omega_2
-    x487 = x485 + x486
-    x490 = Jp_01*Omega_1
-    x491 = Jp_02*Omega_2
-    x492 = Jp_00*Omega_0
-    x493 = x491 + x492
-    x497 = (1.0/(C_p))
-    i_M_0 = x465*x476
-    x498 = K_p*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x500 = K_p*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    x502 = K_p*i_M_2 + x470
-    del x470
-    x504 = Jinv_02*tau_0
-    x505 = Jinv_12*tau_1
-    x506 = Jinv_22*tau_2
-    x507 = x504 + x505 + x506
-    x508 = Jinv_01*tau_0
-    x509 = Jinv_11*tau_1
-    x510 = Jinv_12*tau_2
-    x511 = x508 + x509 + x510
-    x512 = Jinv_00*tau_0
-    x513 = Jinv_01*tau_1
-    x514 = Jinv_02*tau_2
-    x515 = x512 + x513 + x514
-    x516 = J_02*x515
-    x517 = J_12*x511
-    x518 = J_22*x507
-    x519 = x517 + x518
-    x520 = x516 + x519
-    x521 = J_01*x515
-    x522 = J_11*x511
-    x523 = J_12*x507
-    x524 = x522 + x523
-    x525 = x521 + x524
-    x526 = -Omega_1*x520 + Omega_2*x525 + x4*x507 - x511*x9
-    x527 = J_01*x511
-    x528 = J_00*x515
-    x529 = J_02*x507
-    x530 = x528 + x529
-    x531 = x527 + x530
-    x532 = Omega_0*x520 - Omega_2*x531 - x16*x507 + x515*x9
-    del x520
-    x533 = -Omega_0*x525 + Omega_1*x531 + x16*x511 - x4*x515
-    del x525, x531
-    x534 = Jinv_00*x497*x498 + Jinv_01*x497*x500 + Jinv_02*x497*x502 + (0.5)*Omega_1*x507 - 0.5*Omega_2*x511 - x526*x57 - x532*x62 - x533*x66
-    x535 = Jinv_01*x497*x498 + Jinv_11*x497*x500 + Jinv_12*x497*x502 - 0.5*Omega_0*x507 + (0.5)*Omega_2*x515 - x116*x532 - x117*x533 - x526*x62
-    x536 = Jinv_02*x497*x498 + Jinv_12*x497*x500 + Jinv_22*x497*x502 + (0.5)*Omega_0*x511 - 0.5*Omega_1*x515 - x117*x532 - x126*x533 - x526*x66
-    del x498, x500, x502, x526, x532, x533
-    x537 = J_00*x534 + J_01*x535 + J_02*x536
-    x538 = J_01*x534 + J_11*x535 + J_12*x536
-    x539 = J_02*x534 + J_12*x535 + J_22*x536
-    x541 = J_00*i_M_0
-    x542 = J_01*i_M_1
-    x543 = J_02*i_M_2
-    x544 = J_01*i_M_0
-    x545 = J_11*i_M_1
-    x546 = J_12*i_M_2
-    x547 = J_02*i_M_0
-    del i_M_0
-    x548 = J_12*i_M_1
-    del i_M_1
-    x549 = J_22*i_M_2
-    del i_M_2
-    x551 = (0.5)*W0_2
-    x552 = (0.5)*W0_1
-    x553 = W2_2*x552
-    x554 = J_02*W2_0
-    x555 = J_12*W2_1
-    x556 = J_22*W2_2
-    x557 = x555 + x556
-    x558 = x554 + x557
-    x559 = W2_1*x25
-    x560 = J_01*W2_0
-    x561 = J_12*W2_2
-    x562 = J_11*W2_1
-    x563 = x561 + x562
-    x564 = x560 + x563
-    x565 = W2_2*x31
-    x566 = -W0_1*x558 + W0_2*x564 - x559 + x565
-    x567 = W2_0*x25
-    x568 = J_01*W2_1
-    x569 = J_02*W2_2
-    x570 = J_00*W2_0
-    x571 = x569 + x570
-    x572 = x568 + x571
-    x573 = W2_2*x39
-    x574 = W0_0*x558 - W0_2*x572 + x567 - x573
-    x575 = W2_0*x31
-    x576 = W2_1*x39
-    x577 = -W0_0*x564 + W0_1*x572 - x575 + x576
-    x578 = x566*x57 + x574*x62 + x577*x66
-    x580 = (0.5)*W0_0
-    x581 = W2_0*x551
-    x582 = x116*x574 + x117*x577 + x566*x62
-    x584 = W2_1*x580
-    x585 = x117*x574 + x126*x577 + x566*x66
-    x587 = W0_2*W3_1
-    x588 = W0_1*W3_2
-    x589 = (0.5)*x588
-    x590 = J_02*W3_0
-    x591 = J_12*W3_1
-    x592 = J_22*W3_2
-    x593 = x591 + x592
-    x594 = x590 + x593
-    x595 = W3_1*x25
-    x596 = J_01*W3_0
-    x597 = J_12*W3_2
-    x598 = J_11*W3_1
-    x599 = x597 + x598
-    x600 = x596 + x599
-    x601 = -W3_2*x31
-    x602 = -W0_1*x594 + W0_2*x600 - x595 - x601
-    x603 = W3_0*x25
-    x604 = J_01*W3_1
-    x605 = J_02*W3_2
-    x606 = J_00*W3_0
-    x607 = x605 + x606
-    x608 = x604 + x607
-    x609 = W3_2*x39
-    x610 = W0_0*x594 - W0_2*x608 + x603 - x609
-    x611 = W3_0*x31
-    x612 = -W3_1*x39
-    x613 = -W0_0*x600 + W0_1*x608 - x611 - x612
-    x614 = x57*x602 + x610*x62 + x613*x66
-    x616 = W0_0*W3_2
-    x617 = W0_2*W3_0
-    x618 = (0.5)*x617
-    x619 = x116*x610 + x117*x613 + x602*x62
-    x621 = W0_1*W3_0
-    x622 = W0_0*W3_1
-    x623 = (0.5)*x622
-    x624 = x117*x610 + x126*x613 + x602*x66
-    x626 = (eps2*eps2)
-    x627 = (eps1*eps1)
-    x628 = -x621 + x622
-    x629 = W1_0*W2_1
-    x630 = W1_1*W2_0
-    x631 = x629 - x630
-    x632 = W0_2*W3_0 - x616
-    x633 = W1_0*W2_2
-    x634 = W1_2*W2_0 - x633
-    x635 = J_02*W4_0
-    x636 = J_12*W4_1
-    x637 = J_22*W4_2
-    x638 = x636 + x637
-    x640 = J_01*W4_0
-    x641 = J_11*W4_1
-    x642 = J_12*W4_2
-    x643 = x641 + x642
-    x646 = J_01*W4_1
-    x647 = J_00*W4_0
-    x648 = J_02*W4_2
-    x649 = x647 + x648
-    x653 = -x50
-    del x50
-    x654 = (0.5)*W3_1
-    x655 = -x48
-    del x48
-    x656 = (0.5)*W3_2
-    x657 = -x587 + x588
-    x658 = J_02*x657
-    x659 = J_12*x632
-    x660 = J_22*x628
-    x661 = x659 + x660
-    x663 = J_01*x657
-    x664 = J_11*x632
-    x665 = J_12*x628
-    x666 = x664 + x665
-    x669 = W1_1*W2_2
-    x670 = W1_2*W2_1
-    x671 = x669 - x670
-    x672 = J_02*x671
-    x673 = J_12*x634
-    x674 = J_22*x631
-    x675 = x673 + x674
-    x677 = J_01*x671
-    x678 = J_11*x634
-    x679 = J_12*x631
-    x680 = x678 + x679
-    x683 = J_01*x632
-    x684 = J_00*x657
-    x685 = J_02*x628
-    x686 = x684 + x685
-    x689 = J_01*x634
-    x690 = J_00*x671
-    x691 = J_02*x631
-    x692 = x690 + x691
-    x697 = (0.5)*W0_1*W3_0 - x623 - x624
-    del x623, x624
-    x698 = (0.5)*W0_0*W3_2 - x618 - x619
-    del x618, x619
-    x699 = (0.5)*W0_1*W2_0 - x584 - x585
-    del x584, x585
-    x700 = (0.5)*W1_1
-    x701 = (0.5)*W0_0*W2_2 - x581 - x582
-    del x581, x582
-    x702 = (0.5)*W1_2
-    x703 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x704 = (0.5)*W2_1
-    x705 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x706 = (0.5)*W2_2
-    x707 = -x46
-    del x46
-    x708 = J_02*x707
-    x709 = J_12*x655
-    x710 = J_22*x653
-    x711 = x709 + x710
-    x713 = J_01*x707
-    x714 = J_11*x655
-    x715 = J_12*x653
-    x716 = x714 + x715
-    x719 = J_01*x655
-    x720 = J_00*x707
-    x721 = J_02*x653
-    x722 = x720 + x721
-    x726 = (0.5)*W0_2*W3_1 - x589 - x614
-    del x589, x614
-    x727 = J_02*x726
-    x728 = J_12*x698
-    x729 = J_22*x697
-    x730 = x728 + x729
-    x732 = J_01*x726
-    x733 = J_11*x698
-    x734 = J_12*x697
-    x735 = x733 + x734
-    x738 = (0.5)*W0_2*W2_1 - x553 - x578
-    del x553, x578
-    x739 = J_02*x738
-    x740 = J_12*x701
-    x741 = J_22*x699
-    x742 = x740 + x741
-    x744 = J_01*x738
-    x745 = J_11*x701
-    x746 = J_12*x699
-    x747 = x745 + x746
-    x750 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x751 = J_02*x750
-    x752 = J_12*x705
-    x753 = J_22*x703
-    x754 = x752 + x753
-    x756 = J_01*x750
-    x757 = J_11*x705
-    x758 = J_12*x703
-    x759 = x757 + x758
-    x762 = J_01*x698
-    x763 = J_00*x726
-    x764 = J_02*x697
-    x765 = x763 + x764
-    x768 = J_01*x701
-    x769 = J_00*x738
-    x770 = J_02*x699
-    x771 = x769 + x770
-    x774 = J_01*x705
-    x775 = J_00*x750
-    x776 = J_02*x703
-    x777 = x775 + x776
-    x783 = -x130 + x131
-    x784 = W0_2*W1_0 - x121
-    x785 = -x85 + x86
-    x786 = J_02*x785
-    x787 = J_12*x784
-    x788 = J_22*x783
-    x789 = x787 + x788
-    x791 = J_01*x785
-    x792 = J_11*x784
-    x793 = J_12*x783
-    x794 = x792 + x793
-    x797 = J_01*x784
-    x798 = J_00*x785
-    x799 = J_02*x783
-    x800 = x798 + x799
-    x811 = (0.5)*W3_0
-    x812 = (0.5)*W1_0
-    x813 = (0.5)*W2_0
-    x818 = Jp_01*Omega_2
-    x819 = Jp_02*Omega_1
-    x820 = x818 - x819
-    x821 = -Jp_00*Omega_2 + 2.0*x484 + x487
-    del x487
-    x822 = Jp_00*Omega_1 - 2.0*x479 - x482
-    del x482
-    x823 = Jpinv_00*x820 + Jpinv_01*x821 + Jpinv_02*x822
-    x824 = -Jp_12*Omega_0
-    x825 = -x818 - x824
-    del x818
-    x826 = -Jp_11*Omega_0 + 2.0*x490 + x493
-    del x493
-    x827 = Jp_11*Omega_2 - x484 - 2.0*x485 - x486
-    del x484, x485, x486
-    x828 = Jpinv_00*x827 + Jpinv_01*x825 + Jpinv_02*x826
-    x829 = x819 + x824
-    del x819, x824
-    x830 = -Jp_22*Omega_1 + x479 + 2.0*x480 + x481
-    del x479, x480, x481
-    x831 = Jp_22*Omega_0 - x490 - 2.0*x491 - x492
-    del x490, x491, x492
-    x832 = Jpinv_00*x830 + Jpinv_01*x831 + Jpinv_02*x829
-    x833 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
-    x834 = Jpinv_01*x820 + Jpinv_11*x821 + Jpinv_12*x822
-    x835 = Jpinv_01*x827 + Jpinv_11*x825 + Jpinv_12*x826
-    x836 = Jpinv_01*x830 + Jpinv_11*x831 + Jpinv_12*x829
-    x837 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
-    x838 = Jpinv_02*x820 + Jpinv_12*x821 + Jpinv_22*x822
-    del x820, x821, x822
-    x839 = Jpinv_02*x827 + Jpinv_12*x825 + Jpinv_22*x826
-    del x825, x826, x827
-    x840 = Jpinv_02*x830 + Jpinv_12*x831 + Jpinv_22*x829
-    del x829, x830, x831
-    x841 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
-    x842 = x466/x473**(1.5)
-    del x466, x473
-    x843 = x463*x842
-    x844 = numpy.select([x475,True], [0.0,-x469*x843], default=numpy.nan)
-    x845 = M_max*x465
-    del x465
-    x846 = x844*x845
-    x847 = numpy.select([x475,True], [0.0,-x472*x843], default=numpy.nan)
-    x848 = x845*x847
-    x849 = x460*x476
-    del x460, x476
-    x850 = x463*x849
-    x851 = numpy.select([x475,True], [0.0,-x464*x843], default=numpy.nan)
-    del x843
-    x852 = x845*x851 + x850
-    x853 = J_12*Omega_1*Rd_0 - Rd_0*x348
-    x854 = J_12*Omega_1*Rd_1 - Rd_1*x348
-    x855 = J_12*Omega_1*Rd_2 - Rd_2*x348
-    x856 = J_01*i_Omega_d_dot_2
-    x857 = -W0_2*x348 + W0_2*x6 + x200 + x856
-    x858 = J_01*i_Omega_d_dot_0
-    x859 = -W0_0*x348 + W0_0*x6 + x858
-    x860 = J_01*i_Omega_d_dot_1
-    x861 = -Omega_2*x29 + W0_1*x6 + x860
-    del x6
-    x862 = J_11*i_Omega_dot_2
-    x863 = J_12*i_Omega_dot_1
-    x864 = Rd_0*i_Omega_d_ddot_0
-    x865 = Rd_1*i_Omega_d_ddot_1
-    x866 = Rd_2*i_Omega_d_ddot_2
-    x867 = J_01*x864 + J_01*x865 + J_01*x866
-    x868 = Omega_1*x364 - Omega_2*x386 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x854 + i_Omega_d_dot_2*x855 + x253*x859 + x274*x857 + x280*x861 - x311*x862 - x312*x863 + x867
-    x869 = C*x842
-    x870 = numpy.select([x475,True], [0.0,-x469*x869], default=numpy.nan)
-    x871 = x845*x870
-    x872 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x873 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x874 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x875 = J_02*i_Omega_d_dot_2
-    x876 = Omega_1*x23 - W0_2*x2 + x875
-    x877 = J_02*i_Omega_d_dot_0
-    x878 = -W0_0*x2 + W0_0*x353 + x877
-    x879 = -x200
-    x880 = J_02*i_Omega_d_dot_1
-    x881 = -W0_1*x2 + W0_1*x353 + x879 + x880
-    del x353
-    x882 = J_12*i_Omega_dot_2
-    x883 = J_22*i_Omega_dot_1
-    x884 = J_02*x864 + J_02*x865 + J_02*x866
-    x885 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x872 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x874 + x253*x878 + x274*x876 + x280*x881 - x311*x882 - x312*x883 + x884
-    x886 = numpy.select([x475,True], [0.0,-x472*x869], default=numpy.nan)
-    x887 = x845*x886
-    x888 = J_01*i_Omega_dot_2
-    x889 = Rd_0*k_Omega
-    x890 = Rd_0*x330
-    x891 = Rd_0*x329
-    x892 = x889 + x890 - x891
-    x893 = Rd_1*k_Omega
-    x894 = Rd_1*x330
-    x895 = Rd_1*x329
-    x896 = x893 + x894 - x895
-    x897 = Rd_2*k_Omega
-    x898 = Rd_2*x330
-    x899 = Rd_2*x329
-    x900 = x897 + x898 - x899
-    x901 = J_02*i_Omega_dot_1
-    x902 = W0_2*k_Omega
-    x903 = Omega_1*x36
-    x904 = W0_2*x329
-    x905 = J_00*i_Omega_d_dot_2 + x902 + x903 - x904
-    x906 = W0_1*k_Omega
-    x907 = W0_1*x330
-    x908 = Omega_2*x35
-    x909 = J_00*i_Omega_d_dot_1 + x906 + x907 - x908
-    x910 = W0_0*k_Omega
-    x911 = Omega_1*x21
-    x912 = Omega_2*x27
-    x913 = J_00*i_Omega_d_dot_0 + x910 + x911 - x912
-    x914 = J_00*x864 + J_00*x865 + J_00*x866 + Omega_1*x210 - Omega_2*x216 + i_Omega_d_dot_0*x892 + i_Omega_d_dot_1*x896 + i_Omega_d_dot_2*x900 + x253*x913 + x274*x905 + x280*x909 - x311*x888 - x312*x901
-    x915 = C*x849
-    x916 = numpy.select([x475,True], [0.0,-x464*x869], default=numpy.nan)
-    del x869
-    x917 = x845*x916 + x915
-    x918 = x315*x852 + x371*x846 + x421*x848 + x868*x871 + x885*x887 + x914*x917
-    x919 = K_p*x497
-    x920 = x918*x919
-    x921 = Rd_0*x14 - Rd_0*x406
-    x922 = Rd_1*x14 - Rd_1*x406
-    x923 = Rd_2*x14 - Rd_2*x406
-    x924 = J_12*i_Omega_d_dot_2
-    x925 = -Omega_0*x23 + W0_2*x14 + x924
-    x926 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x406 + x200
-    x927 = J_12*i_Omega_d_dot_1
-    x928 = W0_1*x14 - W0_1*x406 + x927
-    x929 = J_02*i_Omega_dot_2
-    x930 = J_22*i_Omega_dot_0
-    x931 = J_12*x864 + J_12*x865 + J_12*x866
-    x932 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x921 + i_Omega_d_dot_1*x922 + i_Omega_d_dot_2*x923 + x253*x926 + x274*x925 + x280*x928 - x311*x930 - x312*x929 + x931
-    x933 = J_12*i_Omega_dot_0
-    x934 = Rd_0*x389
-    x935 = x889 + x891 - x934
-    del x891
-    x936 = Rd_1*x389
-    x937 = x893 + x895 - x936
-    del x895
-    x938 = Rd_2*x389
-    x939 = x897 + x899 - x938
-    del x899
-    x940 = Omega_0*x28
-    x941 = J_11*i_Omega_d_dot_2 + x902 + x904 - x940
-    del x904
-    x942 = Omega_0*x22
-    x943 = J_11*i_Omega_d_dot_1 + x906 + x908 - x942
-    del x908
-    x944 = W0_0*x389
-    x945 = J_11*i_Omega_d_dot_0 + x910 + x912 - x944
-    del x912
-    x946 = J_11*x864 + J_11*x865 + J_11*x866 - Omega_0*x364 + Omega_2*x371 + i_Omega_d_dot_0*x935 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x939 + x253*x945 + x274*x941 + x280*x943 - x311*x933 - x312*x888
-    x947 = Rd_0*x409 - Rd_0*x5
-    x948 = Rd_1*x409 - Rd_1*x5
-    x949 = Rd_2*x409 - Rd_2*x5
-    x950 = W0_2*x409 - W0_2*x5 + x856 + x879
-    del x856, x879
-    x951 = Omega_2*x37 - W0_0*x5 + x858
-    del x858
-    x952 = W0_1*x409 - W0_1*x5 + x860
-    del x860
-    x953 = J_00*i_Omega_dot_2
-    x954 = J_02*i_Omega_dot_0
-    x955 = -Omega_0*x210 + Omega_2*x315 + i_Omega_d_dot_0*x947 + i_Omega_d_dot_1*x948 + i_Omega_d_dot_2*x949 + x253*x951 + x274*x950 + x280*x952 - x311*x954 - x312*x953 + x867
-    del x867
-    x956 = x216*x852 + x386*x846 + x418*x848 + x871*x946 + x887*x932 + x917*x955
-    x957 = x919*x956
-    x958 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x959 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x960 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x961 = -W0_2*x12 + W0_2*x457 + x924
-    del x457, x924
-    x962 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x200
-    x963 = Omega_0*x29 - W0_1*x12 + x927
-    del x927
-    x964 = J_01*i_Omega_dot_1
-    x965 = J_11*i_Omega_dot_0
-    x966 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x958 + i_Omega_d_dot_1*x959 + i_Omega_d_dot_2*x960 + x253*x962 + x274*x961 + x280*x963 - x311*x964 - x312*x965 + x931
-    del x931
-    x967 = x889 - x890 + x934
-    del x889, x890, x934
-    x968 = x893 - x894 + x936
-    del x893, x894, x936
-    x969 = x897 - x898 + x938
-    del x897, x898, x938
-    x970 = J_22*i_Omega_d_dot_2 + x902 - x903 + x940
-    del x902, x903, x940
-    x971 = J_22*i_Omega_d_dot_1 + x906 - x907 + x942
-    del x906, x907, x942
-    x972 = J_22*i_Omega_d_dot_0 + x910 - x911 + x944
-    del x910, x911, x944
-    x973 = J_22*x864 + J_22*x865 + J_22*x866 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x967 + i_Omega_d_dot_1*x968 + i_Omega_d_dot_2*x969 + x253*x972 + x274*x970 + x280*x971 - x311*x901 - x312*x933
-    del x864, x865, x866
-    x974 = J_01*Omega_0*Rd_0 - Rd_0*x454
-    x975 = J_01*Omega_0*Rd_1 - Rd_1*x454
-    x976 = J_01*Omega_0*Rd_2 - Rd_2*x454
-    x977 = W0_2*x0 - W0_2*x454 + x875
-    del x875
-    x978 = -Omega_1*x37 + W0_0*x0 + x877
-    del x877
-    x979 = W0_1*x0 - W0_1*x454 + x200 + x880
-    del x0, x200, x880
-    x980 = J_00*i_Omega_dot_1
-    x981 = J_01*i_Omega_dot_0
-    x982 = Omega_0*x216 - Omega_1*x315 + i_Omega_d_dot_0*x974 + i_Omega_d_dot_1*x975 + i_Omega_d_dot_2*x976 + x253*x978 + x274*x977 + x280*x979 - x311*x980 - x312*x981 + x884
-    del x884
-    x983 = x210*x852 + x364*x846 + x433*x848 + x871*x966 + x887*x973 + x917*x982
-    x984 = x919*x983
-    x985 = J_12*Omega_1*Rd_3 - Rd_3*x348
-    x986 = J_12*Omega_1*Rd_4 - Rd_4*x348
-    x987 = J_12*Omega_1*Rd_5 - Rd_5*x348
-    x988 = Rd_3*i_Omega_d_ddot_0
-    x989 = Rd_4*i_Omega_d_ddot_1
-    x990 = Rd_5*i_Omega_d_ddot_2
-    x991 = J_01*x988 + J_01*x989 + J_01*x990
-    x992 = Omega_1*x367 - Omega_2*x387 + i_Omega_d_dot_0*x985 + i_Omega_d_dot_1*x986 + i_Omega_d_dot_2*x987 + x260*x859 + x286*x857 + x292*x861 - x317*x862 - x318*x863 + x991
-    x993 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x994 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x995 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x996 = J_02*x988 + J_02*x989 + J_02*x990
-    x997 = Omega_1*x434 - Omega_2*x419 + i_Omega_d_dot_0*x993 + i_Omega_d_dot_1*x994 + i_Omega_d_dot_2*x995 + x260*x878 + x286*x876 + x292*x881 - x317*x882 - x318*x883 + x996
-    x998 = Rd_3*k_Omega
-    x999 = Rd_3*x330
-    x1000 = Rd_3*x329
-    x1001 = -x1000 + x998 + x999
-    x1002 = Rd_4*k_Omega
-    x1003 = Rd_4*x330
-    x1004 = Rd_4*x329
-    x1005 = x1002 + x1003 - x1004
-    x1006 = Rd_5*k_Omega
-    x1007 = Rd_5*x330
-    x1008 = Rd_5*x329
-    x1009 = x1006 + x1007 - x1008
-    x1010 = J_00*x988 + J_00*x989 + J_00*x990 + Omega_1*x228 - Omega_2*x234 + i_Omega_d_dot_0*x1001 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1009 + x260*x913 + x286*x905 + x292*x909 - x317*x888 - x318*x901
-    x1011 = x1010*x917 + x321*x852 + x372*x846 + x422*x848 + x871*x992 + x887*x997
-    x1012 = x1011*x919
-    x1013 = Rd_3*x14 - Rd_3*x406
-    x1014 = Rd_4*x14 - Rd_4*x406
-    x1015 = Rd_5*x14 - Rd_5*x406
-    x1016 = J_12*x988 + J_12*x989 + J_12*x990
-    x1017 = -Omega_0*x434 + Omega_2*x422 + i_Omega_d_dot_0*x1013 + i_Omega_d_dot_1*x1014 + i_Omega_d_dot_2*x1015 + x1016 + x260*x926 + x286*x925 + x292*x928 - x317*x930 - x318*x929
-    x1018 = Rd_3*x389
-    x1019 = x1000 - x1018 + x998
-    del x1000
-    x1020 = Rd_4*x389
-    x1021 = x1002 + x1004 - x1020
-    del x1004
-    x1022 = Rd_5*x389
-    x1023 = x1006 + x1008 - x1022
-    del x1008
-    x1024 = J_11*x988 + J_11*x989 + J_11*x990 - Omega_0*x367 + Omega_2*x372 + i_Omega_d_dot_0*x1019 + i_Omega_d_dot_1*x1021 + i_Omega_d_dot_2*x1023 + x260*x945 + x286*x941 + x292*x943 - x317*x933 - x318*x888
-    x1025 = Rd_3*x409 - Rd_3*x5
-    x1026 = Rd_4*x409 - Rd_4*x5
-    x1027 = Rd_5*x409 - Rd_5*x5
-    x1028 = -Omega_0*x228 + Omega_2*x321 + i_Omega_d_dot_0*x1025 + i_Omega_d_dot_1*x1026 + i_Omega_d_dot_2*x1027 + x260*x951 + x286*x950 + x292*x952 - x317*x954 - x318*x953 + x991
-    del x991
-    x1029 = x1017*x887 + x1024*x871 + x1028*x917 + x234*x852 + x387*x846 + x419*x848
-    x1030 = x1029*x919
-    x1031 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x1032 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x1033 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x1034 = Omega_0*x387 - Omega_1*x372 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + x1016 + x260*x962 + x286*x961 + x292*x963 - x317*x964 - x318*x965
-    del x1016
-    x1035 = x1018 + x998 - x999
-    del x998, x999, x1018
-    x1036 = x1002 - x1003 + x1020
-    del x1002, x1003, x1020
-    x1037 = x1006 - x1007 + x1022
-    del x1006, x1007, x1022
-    x1038 = J_22*x988 + J_22*x989 + J_22*x990 + Omega_0*x419 - Omega_1*x422 + i_Omega_d_dot_0*x1035 + i_Omega_d_dot_1*x1036 + i_Omega_d_dot_2*x1037 + x260*x972 + x286*x970 + x292*x971 - x317*x901 - x318*x933
-    del x988, x989, x990
-    x1039 = J_01*Omega_0*Rd_3 - Rd_3*x454
-    x1040 = J_01*Omega_0*Rd_4 - Rd_4*x454
-    x1041 = J_01*Omega_0*Rd_5 - Rd_5*x454
-    x1042 = Omega_0*x234 - Omega_1*x321 + i_Omega_d_dot_0*x1039 + i_Omega_d_dot_1*x1040 + i_Omega_d_dot_2*x1041 + x260*x978 + x286*x977 + x292*x979 - x317*x980 - x318*x981 + x996
-    del x996
-    x1043 = x1034*x871 + x1038*x887 + x1042*x917 + x228*x852 + x367*x846 + x434*x848
-    x1044 = x1043*x919
-    x1045 = J_12*Omega_1*Rd_6 - Rd_6*x348
-    x1046 = J_12*Omega_1*Rd_7 - Rd_7*x348
-    x1047 = J_12*Omega_1*Rd_8 - Rd_8*x348
-    x1048 = Rd_6*i_Omega_d_ddot_0
-    x1049 = Rd_7*i_Omega_d_ddot_1
-    x1050 = Rd_8*i_Omega_d_ddot_2
-    x1051 = J_01*x1048 + J_01*x1049 + J_01*x1050
-    x1052 = Omega_1*x370 - Omega_2*x388 + i_Omega_d_dot_0*x1045 + i_Omega_d_dot_1*x1046 + i_Omega_d_dot_2*x1047 + x1051 + x267*x859 + x298*x857 + x304*x861 - x323*x862 - x324*x863
-    del x862
-    x1053 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x1054 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x1055 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
     del x2
-    x1056 = J_02*x1048 + J_02*x1049 + J_02*x1050
-    x1057 = Omega_1*x435 - Omega_2*x420 + i_Omega_d_dot_0*x1053 + i_Omega_d_dot_1*x1054 + i_Omega_d_dot_2*x1055 + x1056 + x267*x878 + x298*x876 + x304*x881 - x323*x882 - x324*x883
-    del x883
-    x1058 = Rd_6*k_Omega
-    x1059 = Rd_6*x330
-    x1060 = Rd_6*x329
-    x1061 = x1058 + x1059 - x1060
-    x1062 = Rd_7*k_Omega
-    x1063 = Rd_7*x330
-    x1064 = Rd_7*x329
-    x1065 = x1062 + x1063 - x1064
-    x1066 = Rd_8*k_Omega
-    x1067 = Rd_8*x330
-    del x330
-    x1068 = Rd_8*x329
-    x1069 = x1066 + x1067 - x1068
-    x1070 = J_00*x1048 + J_00*x1049 + J_00*x1050 + Omega_1*x246 - Omega_2*x252 + i_Omega_d_dot_0*x1061 + i_Omega_d_dot_1*x1065 + i_Omega_d_dot_2*x1069 + x267*x913 + x298*x905 + x304*x909 - x323*x888 - x324*x901
-    x1071 = x1052*x871 + x1057*x887 + x1070*x917 + x327*x852 + x373*x846 + x423*x848
-    x1072 = x1071*x919
-    x1073 = Rd_6*x14 - Rd_6*x406
-    x1074 = Rd_7*x14 - Rd_7*x406
-    x1075 = Rd_8*x14 - Rd_8*x406
-    del x14, x406
-    x1076 = J_12*x1048 + J_12*x1049 + J_12*x1050
-    x1077 = -Omega_0*x435 + Omega_2*x423 + i_Omega_d_dot_0*x1073 + i_Omega_d_dot_1*x1074 + i_Omega_d_dot_2*x1075 + x1076 + x267*x926 + x298*x925 + x304*x928 - x323*x930 - x324*x929
-    del x930
-    x1078 = Rd_6*x389
-    x1079 = x1058 + x1060 - x1078
-    del x1060
-    x1080 = Rd_7*x389
-    x1081 = x1062 + x1064 - x1080
-    del x1064
-    x1082 = Rd_8*x389
-    del x389
-    x1083 = x1066 + x1068 - x1082
-    del x1068
-    x1084 = J_11*x1048 + J_11*x1049 + J_11*x1050 - Omega_0*x370 + Omega_2*x373 + i_Omega_d_dot_0*x1079 + i_Omega_d_dot_1*x1081 + i_Omega_d_dot_2*x1083 + x267*x945 + x298*x941 + x304*x943 - x323*x933 - x324*x888
-    x1085 = Rd_6*x409 - Rd_6*x5
-    x1086 = Rd_7*x409 - Rd_7*x5
-    x1087 = Rd_8*x409 - Rd_8*x5
-    del x409
-    x1088 = -Omega_0*x246 + Omega_2*x327 + i_Omega_d_dot_0*x1085 + i_Omega_d_dot_1*x1086 + i_Omega_d_dot_2*x1087 + x1051 + x267*x951 + x298*x950 + x304*x952 - x323*x954 - x324*x953
-    del x953, x1051
-    x1089 = x1077*x887 + x1084*x871 + x1088*x917 + x252*x852 + x388*x846 + x420*x848
-    x1090 = x1089*x919
-    x1091 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x1092 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x1093 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x1094 = Omega_0*x388 - Omega_1*x373 + i_Omega_d_dot_0*x1091 + i_Omega_d_dot_1*x1092 + i_Omega_d_dot_2*x1093 + x1076 + x267*x962 + x298*x961 + x304*x963 - x323*x964 - x324*x965
-    del x965, x1076
-    x1095 = x1058 - x1059 + x1078
-    del x1058, x1059, x1078
-    x1096 = x1062 - x1063 + x1080
-    del x1062, x1063, x1080
-    x1097 = x1066 - x1067 + x1082
-    del x1066, x1067, x1082
-    x1098 = J_22*x1048 + J_22*x1049 + J_22*x1050 + Omega_0*x420 - Omega_1*x423 + i_Omega_d_dot_0*x1095 + i_Omega_d_dot_1*x1096 + i_Omega_d_dot_2*x1097 + x267*x972 + x298*x970 + x304*x971 - x323*x901 - x324*x933
-    del x1048, x1049, x1050
-    x1099 = J_01*Omega_0*Rd_6 - Rd_6*x454
-    x1100 = J_01*Omega_0*Rd_7 - Rd_7*x454
-    x1101 = J_01*Omega_0*Rd_8 - Rd_8*x454
-    x1102 = Omega_0*x252 - Omega_1*x327 + i_Omega_d_dot_0*x1099 + i_Omega_d_dot_1*x1100 + i_Omega_d_dot_2*x1101 + x1056 + x267*x978 + x298*x977 + x304*x979 - x323*x980 - x324*x981
-    del x980, x1056
-    x1103 = x1094*x871 + x1098*x887 + x1102*x917 + x246*x852 + x370*x846 + x435*x848
-    x1104 = x1103*x919
-    x1105 = -J_00 + J_11
-    x1106 = -R_1*x23 + R_2*x28
-    x1107 = J_22*W0_1
-    x1108 = -R_1*x1107 + R_2*x22
-    x1109 = J_12*R_2
-    x1110 = J_22*W0_0
-    x1111 = -R_1*x1110 + W0_0*x1109
-    x1112 = -R_4*x23 + R_5*x28
-    x1113 = -R_4*x1107 + R_5*x22
-    x1114 = J_12*R_5
-    x1115 = -R_4*x1110 + W0_0*x1114
-    x1116 = -R_7*x23 + R_8*x28
-    x1117 = -R_7*x1107 + R_8*x22
-    x1118 = J_12*R_8
-    x1119 = -R_7*x1110 + W0_0*x1118
-    del x1110
-    x1120 = x211*x311
-    x1121 = x229*x317
-    x1122 = x247*x323
-    x1123 = x199*x312
-    x1124 = x218*x318
-    x1125 = x236*x324
-    x1126 = -J_22*x148 - x356
-    del x356
-    x1127 = -J_22*x154 - x358
-    del x358
-    x1128 = -J_22*x160 - x360
-    del x360
-    x1129 = -x3 + x454 - x455
-    del x3, x454, x455
-    x1130 = Jinv_02*x331 + Jinv_12*x410 + Jinv_22*x1129
-    x1131 = Jinv_00*x331 + Jinv_01*x410 + Jinv_02*x1129
-    x1132 = Jinv_01*x331 + Jinv_11*x410 + Jinv_12*x1129
-    del x331, x410, x1129
-    x1133 = -J_12*x1123 - J_12*x1124 - J_12*x1125 - J_22*x1120 - J_22*x1121 - J_22*x1122 - R_1*x433 + R_2*x418 - R_4*x434 + R_5*x419 - R_7*x435 + R_8*x420 + i_Omega_d_dot_0*x1126 + i_Omega_d_dot_1*x1127 + i_Omega_d_dot_2*x1128 + i_Omega_dot_1*x1105 + x1106*x274 + x1108*x280 + x1111*x253 + x1112*x286 + x1113*x292 + x1115*x260 + x1116*x298 + x1117*x304 + x1119*x267 + x1130*x438 + x1131*x456 + x1132*x459 + x882 + 2.0*x981
-    x1134 = -J_22
-    x1135 = J_00 + x1134
-    x1136 = J_11*W0_2
-    x1137 = -R_1*x28 + R_2*x1136
-    x1138 = -R_1*x22 + R_2*x29
-    x1139 = J_11*W0_0
-    x1140 = J_12*R_1
-    x1141 = R_2*x1139 - W0_0*x1140
-    x1142 = -R_4*x28 + R_5*x1136
-    x1143 = -R_4*x22 + R_5*x29
-    x1144 = J_12*R_4
-    x1145 = R_5*x1139 - W0_0*x1144
-    x1146 = -R_7*x28 + R_8*x1136
-    x1147 = -R_7*x22 + R_8*x29
-    x1148 = J_12*R_7
-    x1149 = R_8*x1139 - W0_0*x1148
-    x1150 = -J_11*x186 - J_12*x148
-    x1151 = -J_11*x191 - J_12*x154
-    x1152 = -J_11*x196 - J_12*x160
-    x1153 = -J_11*x1123 - J_11*x1124 - J_11*x1125 - J_12*x1120 - J_12*x1121 - J_12*x1122 - R_1*x364 + R_2*x386 - R_4*x367 + R_5*x387 - R_7*x370 + R_8*x388 + i_Omega_d_dot_0*x1150 + i_Omega_d_dot_1*x1151 + i_Omega_d_dot_2*x1152 + i_Omega_dot_2*x1135 + x1130*x408 + x1131*x411 + x1132*x390 + x1137*x274 + x1138*x280 + x1141*x253 + x1142*x286 + x1143*x292 + x1145*x260 + x1146*x298 + x1147*x304 + x1149*x267 - x863 - 2.0*x954
-    x1154 = R_2*x52
-    x1155 = R_1*x36
-    x1156 = x1154 - x1155
-    x1157 = R_2*x35
-    x1158 = R_1*x54
-    x1159 = x1157 - x1158
-    x1160 = R_2*x27
-    x1161 = R_1*x21
-    x1162 = x1160 - x1161
-    x1163 = R_5*x52
-    x1164 = R_4*x36
-    x1165 = x1163 - x1164
-    x1166 = R_5*x35
-    x1167 = R_4*x54
-    x1168 = x1166 - x1167
-    x1169 = R_5*x27
-    x1170 = R_4*x21
-    x1171 = x1169 - x1170
-    x1172 = R_8*x52
-    x1173 = R_7*x36
-    x1174 = x1172 - x1173
-    x1175 = R_8*x35
-    x1176 = R_7*x54
-    x1177 = x1175 - x1176
-    x1178 = R_8*x27
-    x1179 = R_7*x21
-    x1180 = x1178 - x1179
-    x1181 = -J_01*x186 - J_02*x148
-    del x148, x186
-    x1182 = -J_01*x191 - J_02*x154
-    del x154, x191
-    x1183 = -J_01*x196 - J_02*x160
-    del x160, x196
-    x1184 = -J_01*x1123 - J_01*x1124 - J_01*x1125 - J_02*x1120 - J_02*x1121 - J_02*x1122 - R_1*x210 + R_2*x216 - R_4*x228 + R_5*x234 - R_7*x246 + R_8*x252 + i_Omega_d_dot_0*x1181 + i_Omega_d_dot_1*x1182 + i_Omega_d_dot_2*x1183 + x1130*x355 + x1131*x332 + x1132*x351 + x1156*x274 + x1159*x280 + x1162*x253 + x1165*x286 + x1168*x292 + x1171*x260 + x1174*x298 + x1177*x304 + x1180*x267 - x888 + x901
-    del x1120, x1121, x1122, x1123, x1124, x1125, x1130, x1131, x1132
-    x1185 = x1133*x887 + x1153*x871 + x1184*x917 + x332*x852 + x411*x846 + x456*x848
-    x1186 = x1185*x919
-    x1187 = -R_0*x28
-    x1188 = -x1154 - x1187
-    del x1154
-    x1189 = -R_0*x22
-    x1190 = -x1157 - x1189
-    del x1157
-    x1191 = -R_0*x68
-    x1192 = -x1160 - x1191
-    del x1160
-    x1193 = -R_3*x28
-    x1194 = -x1163 - x1193
-    del x1163
-    x1195 = -R_3*x22
-    x1196 = -x1166 - x1195
-    del x1166
-    x1197 = -R_3*x68
-    x1198 = -x1169 - x1197
-    del x1169
-    x1199 = -R_6*x28
-    x1200 = -x1172 - x1199
-    del x1172
-    x1201 = -R_6*x22
-    x1202 = -x1175 - x1201
-    del x1175
-    x1203 = -R_6*x68
-    x1204 = -x1178 - x1203
-    del x1178
-    x1205 = x199*x311
-    x1206 = x218*x317
-    x1207 = x236*x323
-    x1208 = x310*x312
-    x1209 = x316*x318
-    x1210 = x322*x324
-    x1211 = -J_01*x144 - J_12*x183
-    x1212 = -J_01*x153 - J_12*x188
-    x1213 = -J_01*x156 - J_12*x193
-    x1214 = -x329 - x436
-    del x329, x436
-    x1215 = x348 - x349 - x5 - x7
-    del x5, x7, x348, x349
-    x1216 = Jinv_01*x1215 + Jinv_11*x1214 + Jinv_12*x458
-    x1217 = Jinv_02*x1215 + Jinv_12*x1214 + Jinv_22*x458
-    x1218 = Jinv_00*x1215 + Jinv_01*x1214 + Jinv_02*x458
-    del x458, x1214, x1215
-    x1219 = -J_01*x1205 - J_01*x1206 - J_01*x1207 - J_12*x1208 - J_12*x1209 - J_12*x1210 + R_0*x364 - R_2*x371 + R_3*x367 - R_5*x372 + R_6*x370 - R_8*x373 + i_Omega_d_dot_0*x1211 + i_Omega_d_dot_1*x1212 + i_Omega_d_dot_2*x1213 + x1188*x274 + x1190*x280 + x1192*x253 + x1194*x286 + x1196*x292 + x1198*x260 + x1200*x298 + x1202*x304 + x1204*x267 + x1216*x390 + x1217*x408 + x1218*x411 + x888 - x933
-    del x888
-    x1220 = J_22*R_0*W0_2 - R_2*x36
-    x1221 = J_02*R_2
-    x1222 = J_22*R_0*W0_1 - W0_1*x1221
-    x1223 = J_22*R_0*W0_0 - R_2*x21
-    x1224 = J_22*R_3*W0_2 - R_5*x36
-    x1225 = J_02*R_5
-    x1226 = J_22*R_3*W0_1 - W0_1*x1225
-    x1227 = J_22*R_3*W0_0 - R_5*x21
-    x1228 = J_22*R_6*W0_2 - R_8*x36
-    x1229 = J_02*R_8
-    x1230 = J_22*R_6*W0_1 - W0_1*x1229
-    x1231 = J_22*R_6*W0_0 - R_8*x21
-    x1232 = -J_02*x144 - J_22*x183
-    del x183
-    x1233 = -J_02*x153 - J_22*x188
-    del x188
-    x1234 = -J_02*x156 - J_22*x193
-    del x193
-    x1235 = -J_02*x1205 - J_02*x1206 - J_02*x1207 - J_22*x1208 - J_22*x1209 - J_22*x1210 + R_0*x433 - R_2*x421 + R_3*x434 - R_5*x422 + R_6*x435 - R_8*x423 + i_Omega_d_dot_0*x1232 + i_Omega_d_dot_1*x1233 + i_Omega_d_dot_2*x1234 + i_Omega_dot_0*x1105 + x1216*x459 + x1217*x438 + x1218*x456 + x1220*x274 + x1222*x280 + x1223*x253 + x1224*x286 + x1226*x292 + x1227*x260 + x1228*x298 + x1230*x304 + x1231*x267 - x929 - 2.0*x964
-    del x1105
-    x1236 = -J_11 - x1134
-    del x1134
-    x1237 = J_00*W0_2
-    x1238 = J_02*R_0*W0_2 - R_2*x1237
-    x1239 = J_00*W0_1
-    x1240 = J_02*R_0*W0_1 - R_2*x1239
-    x1241 = J_02*R_0*W0_0 - R_2*x37
-    x1242 = J_02*R_3*W0_2 - R_5*x1237
-    x1243 = J_02*R_3*W0_1 - R_5*x1239
-    x1244 = J_02*R_3*W0_0 - R_5*x37
-    x1245 = J_02*R_6*W0_2 - R_8*x1237
-    x1246 = J_02*R_6*W0_1 - R_8*x1239
-    x1247 = J_02*R_6*W0_0 - R_8*x37
-    x1248 = -J_00*x144 - x412
-    del x144, x412
-    x1249 = -J_00*x153 - x414
-    del x153, x414
-    x1250 = -J_00*x156 - x416
-    del x156, x416
-    x1251 = -J_00*x1205 - J_00*x1206 - J_00*x1207 - J_02*x1208 - J_02*x1209 - J_02*x1210 + R_0*x210 - R_2*x315 + R_3*x228 - R_5*x321 + R_6*x246 - R_8*x327 + i_Omega_d_dot_0*x1248 + i_Omega_d_dot_1*x1249 + i_Omega_d_dot_2*x1250 + i_Omega_dot_2*x1236 + x1216*x351 + x1217*x355 + x1218*x332 + x1238*x274 + x1240*x280 + x1241*x253 + x1242*x286 + x1243*x292 + x1244*x260 + x1245*x298 + x1246*x304 + x1247*x267 + 2.0*x863 + x954
-    del x863, x954, x1205, x1206, x1207, x1208, x1209, x1210, x1216, x1217, x1218
-    x1252 = x1219*x871 + x1235*x887 + x1251*x917 + x351*x852 + x390*x846 + x459*x848
-    x1253 = x1252*x919
-    x1254 = x1155 + x1187
-    del x1155, x1187
-    x1255 = x1158 + x1189
-    del x1158, x1189
-    x1256 = x1161 + x1191
-    del x1161, x1191
-    x1257 = x1164 + x1193
-    del x1164, x1193
-    x1258 = x1167 + x1195
-    del x1167, x1195
-    x1259 = x1170 + x1197
-    del x1170, x1197
-    x1260 = x1173 + x1199
-    del x1173, x1199
-    x1261 = x1176 + x1201
-    del x1176, x1201
-    x1262 = x1179 + x1203
-    del x1179, x1203
-    x1263 = x310*x311
-    del x311
-    x1264 = x316*x317
-    del x317
-    x1265 = x322*x323
-    del x323
-    x1266 = x211*x312
-    del x312
-    x1267 = x229*x318
-    del x318
-    x1268 = x247*x324
-    del x324
-    x1269 = -J_02*x184 - J_12*x135
-    x1270 = -J_02*x189 - J_12*x139
-    x1271 = -J_02*x194 - J_12*x143
-    x1272 = -x407
-    del x407
-    x1273 = Jinv_02*x354 + Jinv_12*x1272 + Jinv_22*x437
-    x1274 = Jinv_00*x354 + Jinv_01*x1272 + Jinv_02*x437
-    x1275 = Jinv_01*x354 + Jinv_11*x1272 + Jinv_12*x437
-    del x354, x437, x1272
-    x1276 = -J_02*x1266 - J_02*x1267 - J_02*x1268 - J_12*x1263 - J_12*x1264 - J_12*x1265 - R_0*x418 + R_1*x421 - R_3*x419 + R_4*x422 - R_6*x420 + R_7*x423 + i_Omega_d_dot_0*x1269 + i_Omega_d_dot_1*x1270 + i_Omega_d_dot_2*x1271 + x1254*x274 + x1255*x280 + x1256*x253 + x1257*x286 + x1258*x292 + x1259*x260 + x1260*x298 + x1261*x304 + x1262*x267 + x1273*x438 + x1274*x456 + x1275*x459 - x901 + x933
-    del x901, x933
-    x1277 = J_01*R_1
-    x1278 = -R_0*x1136 + W0_2*x1277
-    x1279 = -R_0*x29 + R_1*x35
-    x1280 = -R_0*x1139 + R_1*x27
-    x1281 = J_01*R_4
-    x1282 = -R_3*x1136 + W0_2*x1281
-    x1283 = -R_3*x29 + R_4*x35
-    x1284 = -R_3*x1139 + R_4*x27
-    x1285 = J_01*R_7
-    x1286 = -R_6*x1136 + W0_2*x1285
-    x1287 = -R_6*x29 + R_7*x35
-    x1288 = -R_6*x1139 + R_7*x27
-    x1289 = -J_11*x135 - x185
-    del x185
-    x1290 = -J_11*x139 - x190
-    del x190
-    x1291 = -J_11*x143 - x195
-    del x195
-    x1292 = -J_01*x1266 - J_01*x1267 - J_01*x1268 - J_11*x1263 - J_11*x1264 - J_11*x1265 - R_0*x386 + R_1*x371 - R_3*x387 + R_4*x372 - R_6*x388 + R_7*x373 + i_Omega_d_dot_0*x1289 + i_Omega_d_dot_1*x1290 + i_Omega_d_dot_2*x1291 + i_Omega_dot_0*x1135 + x1273*x408 + x1274*x411 + x1275*x390 + x1278*x274 + x1279*x280 + x1280*x253 + x1282*x286 + x1283*x292 + x1284*x260 + x1286*x298 + x1287*x304 + x1288*x267 + 2.0*x929 + x964
-    del x929, x964, x1135
-    x1293 = J_01*R_0
-    x1294 = R_1*x1237 - W0_2*x1293
-    x1295 = -R_0*x35 + R_1*x1239
-    x1296 = -R_0*x27 + R_1*x37
-    x1297 = J_01*R_3
-    x1298 = R_4*x1237 - W0_2*x1297
-    x1299 = -R_3*x35 + R_4*x1239
-    x1300 = -R_3*x27 + R_4*x37
-    x1301 = J_01*R_6
-    x1302 = R_7*x1237 - W0_2*x1301
-    x1303 = -R_6*x35 + R_7*x1239
-    x1304 = -R_6*x27 + R_7*x37
-    x1305 = -J_00*x184 - J_01*x135
-    del x135, x184
-    x1306 = -J_00*x189 - J_01*x139
-    del x139, x189
-    x1307 = -J_00*x194 - J_01*x143
-    del x143, x194
-    x1308 = -J_00*x1266 - J_00*x1267 - J_00*x1268 - J_01*x1263 - J_01*x1264 - J_01*x1265 - R_0*x216 + R_1*x315 - R_3*x234 + R_4*x321 - R_6*x252 + R_7*x327 + i_Omega_d_dot_0*x1305 + i_Omega_d_dot_1*x1306 + i_Omega_d_dot_2*x1307 + i_Omega_dot_1*x1236 + x1273*x355 + x1274*x332 + x1275*x351 + x1294*x274 + x1295*x280 + x1296*x253 + x1298*x286 + x1299*x292 + x1300*x260 + x1302*x298 + x1303*x304 + x1304*x267 - 2.0*x882 - x981
-    del x882, x981, x1236, x1263, x1264, x1265, x1266, x1267, x1268, x1273, x1274, x1275
-    x1309 = x1276*x887 + x1292*x871 + x1308*x917 + x355*x852 + x408*x846 + x438*x848
-    x1310 = x1309*x919
-    x1311 = -x497
-    x1312 = x849*(1.0 - x463)
-    del x849
-    x1313 = (0.5)*x842*(2.0 - 2.0*x463)
-    del x463, x842
-    x1314 = numpy.select([x475,True], [0.0,-x1313*x464], default=numpy.nan)
-    del x464
-    x1315 = Jinv_00*x456 + Jinv_01*x459 + Jinv_02*x438
-    x1316 = Jinv_00*x411 + Jinv_01*x390 + Jinv_02*x408
-    x1317 = Jinv_00*x332 + Jinv_01*x351 + Jinv_02*x355
-    x1318 = x1312 + x1314*x845 + x1315*x887 + x1316*x871 + x1317*x917
-    x1319 = x1311 + x1318*x919
-    x1320 = numpy.select([x475,True], [0.0,-x1313*x469], default=numpy.nan)
-    del x469
-    x1321 = Jinv_01*x456 + Jinv_11*x459 + Jinv_12*x438
-    x1322 = Jinv_01*x411 + Jinv_11*x390 + Jinv_12*x408
-    x1323 = Jinv_01*x332 + Jinv_11*x351 + Jinv_12*x355
-    x1324 = x1320*x845 + x1321*x887 + x1322*x871 + x1323*x917
-    x1325 = x1324*x919
-    x1326 = numpy.select([x475,True], [0.0,-x1313*x472], default=numpy.nan)
-    del x472, x475, x1313
-    x1327 = Jinv_02*x456 + Jinv_12*x459 + Jinv_22*x438
-    x1328 = Jinv_02*x411 + Jinv_12*x390 + Jinv_22*x408
-    x1329 = Jinv_02*x332 + Jinv_12*x351 + Jinv_22*x355
-    x1330 = x1326*x845 + x1327*x887 + x1328*x871 + x1329*x917
-    del x845
-    x1331 = x1330*x919
-    x1332 = J_02*R_0 + J_22*R_2 + x1140
-    del x1140
-    x1333 = -J_02*x254 - J_12*x256 - J_22*x198 + R_2*k_Omega
-    x1334 = W0_1*x424 - W0_2*x427 + i_Omega_d_ddot_0*x1332 + i_Omega_d_dot_0*x1333 + i_Omega_dot_0*x1111 + i_Omega_dot_1*x1223 + i_Omega_dot_2*x1256 + x199*x972 + x211*x926 + x310*x878
-    del x1111, x1223, x1256
-    x1335 = J_11*R_1 + x1109 + x1293
-    del x1109, x1293
-    x1336 = -J_01*x254 - J_11*x256 - J_12*x198 + R_1*k_Omega
-    x1337 = W0_1*x378 - W0_2*x374 + i_Omega_d_ddot_0*x1335 + i_Omega_d_dot_0*x1336 + i_Omega_dot_0*x1141 + i_Omega_dot_1*x1192 + i_Omega_dot_2*x1280 + x199*x962 + x211*x945 + x310*x859
-    del x1141, x1192, x1280
-    x1338 = J_00*R_0 + x1221 + x1277
-    del x1221, x1277
-    x1339 = -J_00*x254 - J_01*x256 - J_02*x198 + R_0*k_Omega
-    del x198, x254, x256
-    x1340 = W0_1*x279 - W0_2*x285 + i_Omega_d_ddot_0*x1338 + i_Omega_d_dot_0*x1339 + i_Omega_dot_0*x1162 + i_Omega_dot_1*x1241 + i_Omega_dot_2*x1296 + x199*x978 + x211*x951 + x310*x913
-    del x1162, x1241, x1296
-    x1341 = x1334*x887 + x1337*x871 + x1340*x917 + x259*x852 + x379*x846 + x428*x848
-    x1342 = x1341*x919
-    x1343 = -W0_0*x424 + W0_2*x428 + i_Omega_d_ddot_1*x1332 + i_Omega_d_dot_1*x1333 + i_Omega_dot_0*x1108 + i_Omega_dot_1*x1222 + i_Omega_dot_2*x1255 + x199*x971 + x211*x928 + x310*x881
-    del x1108, x1222, x1255
-    x1344 = -W0_0*x378 + W0_2*x379 + i_Omega_d_ddot_1*x1335 + i_Omega_d_dot_1*x1336 + i_Omega_dot_0*x1138 + i_Omega_dot_1*x1190 + i_Omega_dot_2*x1279 + x199*x963 + x211*x943 + x310*x861
-    del x1138, x1190, x1279
-    x1345 = -W0_0*x279 + W0_2*x259 + i_Omega_d_ddot_1*x1338 + i_Omega_d_dot_1*x1339 + i_Omega_dot_0*x1159 + i_Omega_dot_1*x1240 + i_Omega_dot_2*x1295 + x199*x979 + x211*x952 + x310*x909
-    del x1159, x1240, x1295
-    x1346 = x1343*x887 + x1344*x871 + x1345*x917 + x285*x852 + x374*x846 + x427*x848
-    x1347 = x1346*x919
-    x1348 = W0_0*x374 - W0_1*x379 + i_Omega_d_ddot_2*x1335 + i_Omega_d_dot_2*x1336 + i_Omega_dot_0*x1137 + i_Omega_dot_1*x1188 + i_Omega_dot_2*x1278 + x199*x961 + x211*x941 + x310*x857
-    del x1137, x1188, x1278
-    x1349 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1332 + i_Omega_d_dot_2*x1333 + i_Omega_dot_0*x1106 + i_Omega_dot_1*x1220 + i_Omega_dot_2*x1254 + x199*x970 + x211*x925 + x310*x876
-    del x1106, x1220, x1254
-    x1350 = W0_0*x285 - W0_1*x259 + i_Omega_d_ddot_2*x1338 + i_Omega_d_dot_2*x1339 + i_Omega_dot_0*x1156 + i_Omega_dot_1*x1238 + i_Omega_dot_2*x1294 + x199*x977 + x211*x950 + x310*x905
-    del x1156, x1238, x1294
-    x1351 = x1348*x871 + x1349*x887 + x1350*x917 + x279*x852 + x378*x846 + x424*x848
-    x1352 = x1351*x919
-    x1353 = J_02*R_3 + J_22*R_5 + x1144
-    del x1144
-    x1354 = -J_02*x261 - J_12*x263 - J_22*x217 + R_5*k_Omega
-    x1355 = W0_1*x425 - W0_2*x429 + i_Omega_d_ddot_0*x1353 + i_Omega_d_dot_0*x1354 + i_Omega_dot_0*x1115 + i_Omega_dot_1*x1227 + i_Omega_dot_2*x1259 + x218*x972 + x229*x926 + x316*x878
-    del x1115, x1227, x1259
-    x1356 = J_11*R_4 + x1114 + x1297
-    del x1114, x1297
-    x1357 = -J_01*x261 - J_11*x263 - J_12*x217 + R_4*k_Omega
-    x1358 = W0_1*x381 - W0_2*x375 + i_Omega_d_ddot_0*x1356 + i_Omega_d_dot_0*x1357 + i_Omega_dot_0*x1145 + i_Omega_dot_1*x1198 + i_Omega_dot_2*x1284 + x218*x962 + x229*x945 + x316*x859
-    del x1145, x1198, x1284
-    x1359 = J_00*R_3 + x1225 + x1281
-    del x1225, x1281
-    x1360 = -J_00*x261 - J_01*x263 - J_02*x217 + R_3*k_Omega
-    del x217, x261, x263
-    x1361 = W0_1*x291 - W0_2*x297 + i_Omega_d_ddot_0*x1359 + i_Omega_d_dot_0*x1360 + i_Omega_dot_0*x1171 + i_Omega_dot_1*x1244 + i_Omega_dot_2*x1300 + x218*x978 + x229*x951 + x316*x913
-    del x1171, x1244, x1300
-    x1362 = x1355*x887 + x1358*x871 + x1361*x917 + x266*x852 + x382*x846 + x430*x848
-    x1363 = x1362*x919
-    x1364 = -W0_0*x425 + W0_2*x430 + i_Omega_d_ddot_1*x1353 + i_Omega_d_dot_1*x1354 + i_Omega_dot_0*x1113 + i_Omega_dot_1*x1226 + i_Omega_dot_2*x1258 + x218*x971 + x229*x928 + x316*x881
-    del x1113, x1226, x1258
-    x1365 = -W0_0*x381 + W0_2*x382 + i_Omega_d_ddot_1*x1356 + i_Omega_d_dot_1*x1357 + i_Omega_dot_0*x1143 + i_Omega_dot_1*x1196 + i_Omega_dot_2*x1283 + x218*x963 + x229*x943 + x316*x861
-    del x1143, x1196, x1283
-    x1366 = -W0_0*x291 + W0_2*x266 + i_Omega_d_ddot_1*x1359 + i_Omega_d_dot_1*x1360 + i_Omega_dot_0*x1168 + i_Omega_dot_1*x1243 + i_Omega_dot_2*x1299 + x218*x979 + x229*x952 + x316*x909
-    del x1168, x1243, x1299
-    x1367 = x1364*x887 + x1365*x871 + x1366*x917 + x297*x852 + x375*x846 + x429*x848
-    x1368 = x1367*x919
-    x1369 = W0_0*x375 - W0_1*x382 + i_Omega_d_ddot_2*x1356 + i_Omega_d_dot_2*x1357 + i_Omega_dot_0*x1142 + i_Omega_dot_1*x1194 + i_Omega_dot_2*x1282 + x218*x961 + x229*x941 + x316*x857
-    del x1142, x1194, x1282
-    x1370 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1353 + i_Omega_d_dot_2*x1354 + i_Omega_dot_0*x1112 + i_Omega_dot_1*x1224 + i_Omega_dot_2*x1257 + x218*x970 + x229*x925 + x316*x876
-    del x1112, x1224, x1257
-    x1371 = W0_0*x297 - W0_1*x266 + i_Omega_d_ddot_2*x1359 + i_Omega_d_dot_2*x1360 + i_Omega_dot_0*x1165 + i_Omega_dot_1*x1242 + i_Omega_dot_2*x1298 + x218*x977 + x229*x950 + x316*x905
-    del x1165, x1242, x1298
-    x1372 = x1369*x871 + x1370*x887 + x1371*x917 + x291*x852 + x381*x846 + x425*x848
-    x1373 = x1372*x919
-    x1374 = J_02*R_6 + J_22*R_8 + x1148
-    del x1148
-    x1375 = -J_02*x268 - J_12*x270 - J_22*x235 + R_8*k_Omega
-    x1376 = W0_1*x426 - W0_2*x431 + i_Omega_d_ddot_0*x1374 + i_Omega_d_dot_0*x1375 + i_Omega_dot_0*x1119 + i_Omega_dot_1*x1231 + i_Omega_dot_2*x1262 + x236*x972 + x247*x926 + x322*x878
-    del x878, x926, x972, x1119, x1231, x1262
-    x1377 = J_11*R_7 + x1118 + x1301
-    del x1118, x1301
-    x1378 = -J_01*x268 - J_11*x270 - J_12*x235 + R_7*k_Omega
-    x1379 = W0_1*x384 - W0_2*x376 + i_Omega_d_ddot_0*x1377 + i_Omega_d_dot_0*x1378 + i_Omega_dot_0*x1149 + i_Omega_dot_1*x1204 + i_Omega_dot_2*x1288 + x236*x962 + x247*x945 + x322*x859
-    del x859, x945, x962, x1149, x1204, x1288
-    x1380 = J_00*R_6 + x1229 + x1285
-    del x1229, x1285
-    x1381 = -J_00*x268 - J_01*x270 - J_02*x235 + R_6*k_Omega
-    del x235, x268, x270
-    x1382 = W0_1*x303 - W0_2*x309 + i_Omega_d_ddot_0*x1380 + i_Omega_d_dot_0*x1381 + i_Omega_dot_0*x1180 + i_Omega_dot_1*x1247 + i_Omega_dot_2*x1304 + x236*x978 + x247*x951 + x322*x913
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x913, x951, x978, x1180, x1247, x1304
-    x1383 = x1376*x887 + x1379*x871 + x1382*x917 + x273*x852 + x385*x846 + x432*x848
-    x1384 = x1383*x919
-    x1385 = -W0_0*x426 + W0_2*x432 + i_Omega_d_ddot_1*x1374 + i_Omega_d_dot_1*x1375 + i_Omega_dot_0*x1117 + i_Omega_dot_1*x1230 + i_Omega_dot_2*x1261 + x236*x971 + x247*x928 + x322*x881
-    del x881, x928, x971, x1117, x1230, x1261
-    x1386 = -W0_0*x384 + W0_2*x385 + i_Omega_d_ddot_1*x1377 + i_Omega_d_dot_1*x1378 + i_Omega_dot_0*x1147 + i_Omega_dot_1*x1202 + i_Omega_dot_2*x1287 + x236*x963 + x247*x943 + x322*x861
-    del x861, x943, x963, x1147, x1202, x1287
-    x1387 = -W0_0*x303 + W0_2*x273 + i_Omega_d_ddot_1*x1380 + i_Omega_d_dot_1*x1381 + i_Omega_dot_0*x1177 + i_Omega_dot_1*x1246 + i_Omega_dot_2*x1303 + x236*x979 + x247*x952 + x322*x909
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x909, x952, x979, x1177, x1246, x1303
-    x1388 = x1385*x887 + x1386*x871 + x1387*x917 + x309*x852 + x376*x846 + x431*x848
-    x1389 = x1388*x919
-    x1390 = W0_0*x376 - W0_1*x385 + i_Omega_d_ddot_2*x1377 + i_Omega_d_dot_2*x1378 + i_Omega_dot_0*x1146 + i_Omega_dot_1*x1200 + i_Omega_dot_2*x1286 + x236*x961 + x247*x941 + x322*x857
-    del x857, x941, x961, x1146, x1200, x1286
-    x1391 = W0_0*x431 - W0_1*x432 + i_Omega_d_ddot_2*x1374 + i_Omega_d_dot_2*x1375 + i_Omega_dot_0*x1116 + i_Omega_dot_1*x1228 + i_Omega_dot_2*x1260 + x236*x970 + x247*x925 + x322*x876
-    del x876, x925, x970, x1116, x1228, x1260
-    x1392 = W0_0*x309 - W0_1*x273 + i_Omega_d_ddot_2*x1380 + i_Omega_d_dot_2*x1381 + i_Omega_dot_0*x1174 + i_Omega_dot_1*x1245 + i_Omega_dot_2*x1302 + x236*x977 + x247*x950 + x322*x905
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x905, x950, x977, x1174, x1245, x1302
-    x1393 = x1390*x871 + x1391*x887 + x1392*x917 + x303*x852 + x384*x846 + x426*x848
-    x1394 = x1393*x919
-    x1395 = x118*x359 + x127*x361 + x357*x67 - x395
-    del x395
-    x1396 = x118*x415 + x127*x417 + x413*x67 - x443
-    del x443
-    x1397 = x118*x192 + x127*x197 + x187*x67 - x337
-    del x337
-    x1398 = J_02*x310
-    x1399 = J_02*x316
-    x1400 = J_02*x322
-    x1401 = J_12*x211
-    x1402 = J_12*x229
-    x1403 = J_12*x247
-    x1404 = J_22*x199
-    x1405 = J_22*x218
-    x1406 = J_22*x236
-    x1407 = Rd_0*x1398 + Rd_0*x1401 + Rd_0*x1404 + Rd_3*x1399 + Rd_3*x1402 + Rd_3*x1405 + Rd_6*x1400 + Rd_6*x1403 + Rd_6*x1406 + x1332*x253 + x1353*x260 + x1374*x267 - x439 - x440 - x441 - x442
-    del x439, x440, x441, x442
-    x1408 = Rd_1*x1398 + Rd_1*x1401 + Rd_1*x1404 + Rd_4*x1399 + Rd_4*x1402 + Rd_4*x1405 + Rd_7*x1400 + Rd_7*x1403 + Rd_7*x1406 + x1332*x280 + x1353*x292 + x1374*x304 - x444 - x445 - x446 - x447
-    del x444, x445, x446, x447
-    x1409 = Rd_2*x1398 + Rd_2*x1401 + Rd_2*x1404 + Rd_5*x1399 + Rd_5*x1402 + Rd_5*x1405 + Rd_8*x1400 + Rd_8*x1403 + Rd_8*x1406 + x1332*x274 + x1353*x286 + x1374*x298 - x449 - x450 - x451 - x452
-    del x449, x450, x451, x452, x1332, x1353, x1374, x1398, x1399, x1400, x1401, x1402, x1403, x1404, x1405, x1406
-    x1410 = J_01*Jinv_02
-    x1411 = 2.0*x1410
-    x1412 = J_02*Jinv_01
-    x1413 = 2.0*x1412
-    x1414 = J_01*Jinv_00
-    x1415 = J_12*Jinv_02
-    x1416 = -x80
-    del x80
-    x1417 = -x1416 - x58
-    x1418 = x1414 - x1415 + x1417*x62
-    x1419 = J_12*Jinv_01
-    x1420 = J_02*Jinv_00
-    x1421 = x58 - x75
-    del x58
-    x1422 = x1419 - x1420 + x1421*x66
-    x1423 = x118*x77
-    x1424 = x127*x84
-    x1425 = J_01*W1_2
-    x1426 = J_02*W1_1
-    x1427 = x1425 - x1426
-    x1428 = J_00*W1_2
-    x1429 = -x1428 + 2.0*x88 + x91
-    del x91
-    x1430 = J_00*W1_1
-    x1431 = x1430 - 2.0*x94 - x97
-    del x97
-    x1432 = x1427*x57 + x1429*x62 + x1431*x66
-    x1433 = x1418*x51 + x1422*x49 + x1423 + x1424 + x1432 + x47*(-x1411 + x1413) + (x67*x67)
-    x1434 = J_01*Jinv_12
-    x1435 = 2.0*x1434
-    x1436 = 2.0*J_02*Jinv_11
-    x1437 = J_01*Jinv_01
-    x1438 = J_12*Jinv_12
-    x1439 = x116*x1417 + x1437 - x1438
-    x1440 = J_12*Jinv_11
-    x1441 = x117*x1421 - x1412 + x1440
-    x1442 = x116*x1429 + x117*x1431 + x1427*x62
-    x1443 = x1442 + x702
-    x1444 = x118*x119 + x118*x67 + x120*x127 + x1439*x51 + x1441*x49 + x1443 + x47*(-x1435 + x1436)
-    x1445 = 2.0*J_01*Jinv_22
-    x1446 = J_02*Jinv_12
-    x1447 = 2.0*x1446
-    x1448 = J_12*Jinv_22
-    x1449 = x117*x1417 + x1410 - x1448
-    del x1417
-    x1450 = J_02*Jinv_02
-    x1451 = x126*x1421 + x1438 - x1450
-    del x1421
-    x1452 = -x700
-    x1453 = x117*x1429 + x126*x1431 + x1427*x66
-    del x1429, x1431
-    x1454 = x1452 + x1453
-    x1455 = x118*x128 + x127*x129 + x127*x67 + x1449*x51 + x1451*x49 + x1454 + x47*(-x1445 + x1447)
-    x1456 = -Rd_1*x424 + Rd_2*x427 - Rd_4*x425 + Rd_5*x429 - Rd_7*x426 + Rd_8*x431 + i_Omega_dot_0*x1126 + i_Omega_dot_1*x1232 + i_Omega_dot_2*x1269 + x1013*x229 + x1035*x218 + x1053*x322 + x1073*x247 + x1095*x236 + x118*x1408 + x127*x1409 + x1333*x253 + x1354*x260 + x1375*x267 + x1407*x67 + x1433*x413 + x1444*x415 + x1455*x417 + x199*x967 + x211*x921 + x310*x872 + x316*x993
-    del x872, x921, x967, x993, x1013, x1035, x1053, x1073, x1095, x1126, x1232, x1269
-    x1457 = J_01*x310
-    x1458 = J_01*x316
-    x1459 = J_01*x322
-    x1460 = J_11*x211
-    x1461 = J_11*x229
-    x1462 = J_11*x247
-    x1463 = J_12*x199
-    x1464 = J_12*x218
-    x1465 = J_12*x236
-    x1466 = Rd_0*x1457 + Rd_0*x1460 + Rd_0*x1463 + Rd_3*x1458 + Rd_3*x1461 + Rd_3*x1464 + Rd_6*x1459 + Rd_6*x1462 + Rd_6*x1465 + x1335*x253 + x1356*x260 + x1377*x267 - x391 - x392 - x393 - x394
-    del x391, x392, x393, x394
-    x1467 = Rd_1*x1457 + Rd_1*x1460 + Rd_1*x1463 + Rd_4*x1458 + Rd_4*x1461 + Rd_4*x1464 + Rd_7*x1459 + Rd_7*x1462 + Rd_7*x1465 + x1335*x280 + x1356*x292 + x1377*x304 - x396 - x397 - x398 - x399
-    del x396, x397, x398, x399
-    x1468 = Rd_2*x1457 + Rd_2*x1460 + Rd_2*x1463 + Rd_5*x1458 + Rd_5*x1461 + Rd_5*x1464 + Rd_8*x1459 + Rd_8*x1462 + Rd_8*x1465 + x1335*x274 + x1356*x286 + x1377*x298 - x401 - x402 - x403 - x404
-    del x401, x402, x403, x404, x1335, x1356, x1377, x1457, x1458, x1459, x1460, x1461, x1462, x1463, x1464, x1465
-    x1469 = -Rd_1*x378 + Rd_2*x374 - Rd_4*x381 + Rd_5*x375 - Rd_7*x384 + Rd_8*x376 + i_Omega_dot_0*x1150 + i_Omega_dot_1*x1211 + i_Omega_dot_2*x1289 + x1019*x229 + x1031*x218 + x1045*x322 + x1079*x247 + x1091*x236 + x118*x1467 + x127*x1468 + x1336*x253 + x1357*x260 + x1378*x267 + x1433*x357 + x1444*x359 + x1455*x361 + x1466*x67 + x199*x958 + x211*x935 + x310*x853 + x316*x985
-    del x853, x935, x958, x985, x1019, x1031, x1045, x1079, x1091, x1150, x1211, x1289
-    x1470 = J_00*x310
-    x1471 = J_00*x316
-    x1472 = J_00*x322
-    x1473 = J_01*x211
-    x1474 = J_01*x229
-    x1475 = J_01*x247
-    x1476 = J_02*x199
-    x1477 = J_02*x218
-    x1478 = J_02*x236
-    x1479 = Rd_0*x1470 + Rd_0*x1473 + Rd_0*x1476 + Rd_3*x1471 + Rd_3*x1474 + Rd_3*x1477 + Rd_6*x1472 + Rd_6*x1475 + Rd_6*x1478 + x1338*x253 + x1359*x260 + x1380*x267 - x333 - x334 - x335 - x336
-    del x333, x334, x335, x336
-    x1480 = Rd_1*x1470 + Rd_1*x1473 + Rd_1*x1476 + Rd_4*x1471 + Rd_4*x1474 + Rd_4*x1477 + Rd_7*x1472 + Rd_7*x1475 + Rd_7*x1478 + x1338*x280 + x1359*x292 + x1380*x304 - x338 - x339 - x340 - x341
-    del x338, x339, x340, x341
-    x1481 = Rd_2*x1470 + Rd_2*x1473 + Rd_2*x1476 + Rd_5*x1471 + Rd_5*x1474 + Rd_5*x1477 + Rd_8*x1472 + Rd_8*x1475 + Rd_8*x1478 + x1338*x274 + x1359*x286 + x1380*x298 - x343 - x344 - x345 - x346
-    del x343, x344, x345, x346, x1338, x1359, x1380, x1470, x1471, x1472, x1473, x1474, x1475, x1476, x1477, x1478
-    x1482 = -Rd_1*x279 + Rd_2*x285 - Rd_4*x291 + Rd_5*x297 - Rd_7*x303 + Rd_8*x309 + i_Omega_dot_0*x1181 + i_Omega_dot_1*x1248 + i_Omega_dot_2*x1305 + x1001*x316 + x1025*x229 + x1039*x218 + x1061*x322 + x1085*x247 + x1099*x236 + x118*x1480 + x127*x1481 + x1339*x253 + x1360*x260 + x1381*x267 + x1433*x187 + x1444*x192 + x1455*x197 + x1479*x67 + x199*x974 + x211*x947 + x310*x892
-    del x253, x260, x267, x892, x947, x974, x1001, x1025, x1039, x1061, x1085, x1099, x1181, x1248, x1305, x1433, x1444, x1455
-    x1483 = x1395*x846 + x1396*x848 + x1397*x852 + x1456*x887 + x1469*x871 + x1482*x917
-    x1484 = x1483*x919
-    x1485 = x119*x359 + x128*x361 + x357*x77 - x400
-    del x400
-    x1486 = x119*x415 + x128*x417 + x413*x77 - x448
-    del x448
-    x1487 = x119*x192 + x128*x197 + x187*x77 - x342
-    del x342
-    x1488 = -2.0*x1419
-    x1489 = J_01*Jinv_11
-    x1490 = x1416 + x75
-    del x75, x1416
-    x1491 = x1446 - x1489 + x1490*x62
-    x1492 = x120*x128
-    x1493 = -J_12*W1_0
-    x1494 = x1425 + x1493
-    del x1425
-    x1495 = -x1494
-    x1496 = -J_11*W1_0
-    x1497 = 2.0*x103 + x106 + x1496
-    del x106
-    x1498 = J_11*W1_2
-    x1499 = x1498 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1500 = x116*x1495 + x117*x1497 + x1499*x62
-    x1501 = (x119*x119) + x1423 + x1441*x47 + x1491*x51 + x1492 + x1500 + x49*(x1435 + x1488)
-    del x1423, x1435, x1441
-    x1502 = -2.0*J_12*Jinv_00
-    x1503 = -x1437 + x1450 + x1490*x57
-    x1504 = -x702
-    x1505 = x1495*x62 + x1497*x66 + x1499*x57
-    x1506 = x1504 + x1505
-    x1507 = x119*x77 + x128*x84 + x1422*x47 + x1503*x51 + x1506 + x49*(x1411 + x1502) + x67*x77
-    del x1411, x1422
-    x1508 = -2.0*x1415
-    x1509 = J_02*Jinv_22
-    x1510 = -x1434 + x1490*x66 + x1509
-    del x1490
-    x1511 = x117*x1495 + x126*x1497 + x1499*x66
-    del x1497, x1499
-    x1512 = x1511 + x812
-    x1513 = x119*x128 + x127*x77 + x128*x129 + x1451*x47 + x1510*x51 + x1512 + x49*(x1445 + x1508)
-    del x1445, x1451
-    x1514 = Rd_0*x424 - Rd_2*x428 + Rd_3*x425 - Rd_5*x430 + Rd_6*x426 - Rd_8*x432 + i_Omega_dot_0*x1127 + i_Omega_dot_1*x1233 + i_Omega_dot_2*x1270 + x1014*x229 + x1036*x218 + x1054*x322 + x1074*x247 + x1096*x236 + x119*x1408 + x128*x1409 + x1333*x280 + x1354*x292 + x1375*x304 + x1407*x77 + x1501*x415 + x1507*x413 + x1513*x417 + x199*x968 + x211*x922 + x310*x873 + x316*x994
-    del x873, x922, x968, x994, x1014, x1036, x1054, x1074, x1096, x1127, x1233, x1270
-    x1515 = Rd_0*x378 - Rd_2*x379 + Rd_3*x381 - Rd_5*x382 + Rd_6*x384 - Rd_8*x385 + i_Omega_dot_0*x1151 + i_Omega_dot_1*x1212 + i_Omega_dot_2*x1290 + x1021*x229 + x1032*x218 + x1046*x322 + x1081*x247 + x1092*x236 + x119*x1467 + x128*x1468 + x1336*x280 + x1357*x292 + x1378*x304 + x1466*x77 + x1501*x359 + x1507*x357 + x1513*x361 + x199*x959 + x211*x937 + x310*x854 + x316*x986
-    del x854, x937, x959, x986, x1021, x1032, x1046, x1081, x1092, x1151, x1212, x1290
-    x1516 = Rd_0*x279 - Rd_2*x259 + Rd_3*x291 - Rd_5*x266 + Rd_6*x303 - Rd_8*x273 + i_Omega_dot_0*x1182 + i_Omega_dot_1*x1249 + i_Omega_dot_2*x1306 + x1005*x316 + x1026*x229 + x1040*x218 + x1065*x322 + x1086*x247 + x1100*x236 + x119*x1480 + x128*x1481 + x1339*x280 + x1360*x292 + x1381*x304 + x1479*x77 + x1501*x192 + x1507*x187 + x1513*x197 + x199*x975 + x211*x948 + x310*x896
-    del x280, x292, x304, x896, x948, x975, x1005, x1026, x1040, x1065, x1086, x1100, x1182, x1249, x1306, x1501, x1507, x1513
-    x1517 = x1485*x846 + x1486*x848 + x1487*x852 + x1514*x887 + x1515*x871 + x1516*x917
-    x1518 = x1517*x919
-    x1519 = x120*x359 + x129*x361 + x357*x84 - x405
-    del x405
-    x1520 = x120*x415 + x129*x417 + x413*x84 - x453
-    del x453
-    x1521 = x120*x192 + x129*x197 + x187*x84 - x347
-    del x347
-    x1522 = x1426 + x1493
-    del x1426, x1493
-    x1523 = -J_22*W1_1
-    x1524 = x1523 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1525 = -J_22*W1_0
-    x1526 = -x103 - 2.0*x104 - x105 - x1525
-    del x105
-    x1527 = x117*x1526 + x126*x1522 + x1524*x66
-    x1528 = (x129*x129) + x1424 + x1449*x47 + x1492 + x1510*x49 + x1527 + x51*(-x1447 - x1508)
-    del x1424, x1447, x1449, x1492, x1508, x1510
-    x1529 = x1522*x66 + x1524*x57 + x1526*x62
-    x1530 = x1529 + x700
-    x1531 = x120*x77 + x129*x84 + x1418*x47 + x1503*x49 + x1530 + x51*(-x1413 - x1502) + x67*x84
-    del x1413, x1418, x1502, x1503
-    x1532 = -x812
-    x1533 = x116*x1526 + x117*x1522 + x1524*x62
-    del x1524, x1526
-    x1534 = x1532 + x1533
-    x1535 = x118*x84 + x119*x120 + x120*x129 + x1439*x47 + x1491*x49 + x1534 + x51*(-x1436 - x1488)
-    del x47, x49, x51, x1436, x1439, x1488, x1491
-    x1536 = -Rd_0*x374 + Rd_1*x379 - Rd_3*x375 + Rd_4*x382 - Rd_6*x376 + Rd_7*x385 + i_Omega_dot_0*x1152 + i_Omega_dot_1*x1213 + i_Omega_dot_2*x1291 + x1023*x229 + x1033*x218 + x1047*x322 + x1083*x247 + x1093*x236 + x120*x1467 + x129*x1468 + x1336*x274 + x1357*x286 + x1378*x298 + x1466*x84 + x1528*x361 + x1531*x357 + x1535*x359 + x199*x960 + x211*x939 + x310*x855 + x316*x987
-    del x855, x939, x960, x987, x1023, x1033, x1047, x1083, x1093, x1152, x1213, x1291, x1336, x1357, x1378
-    x1537 = -Rd_0*x427 + Rd_1*x428 - Rd_3*x429 + Rd_4*x430 - Rd_6*x431 + Rd_7*x432 + i_Omega_dot_0*x1128 + i_Omega_dot_1*x1234 + i_Omega_dot_2*x1271 + x1015*x229 + x1037*x218 + x1055*x322 + x1075*x247 + x1097*x236 + x120*x1408 + x129*x1409 + x1333*x274 + x1354*x286 + x1375*x298 + x1407*x84 + x1528*x417 + x1531*x413 + x1535*x415 + x199*x969 + x211*x923 + x310*x874 + x316*x995
-    del x874, x923, x969, x995, x1015, x1037, x1055, x1075, x1097, x1128, x1234, x1271, x1333, x1354, x1375
-    x1538 = -Rd_0*x285 + Rd_1*x259 - Rd_3*x297 + Rd_4*x266 - Rd_6*x309 + Rd_7*x273 + i_Omega_dot_0*x1183 + i_Omega_dot_1*x1250 + i_Omega_dot_2*x1307 + x1009*x316 + x1027*x229 + x1041*x218 + x1069*x322 + x1087*x247 + x1101*x236 + x120*x1480 + x129*x1481 + x1339*x274 + x1360*x286 + x1381*x298 + x1479*x84 + x1528*x197 + x1531*x187 + x1535*x192 + x199*x976 + x211*x949 + x310*x900
-    del x199, x211, x218, x229, x236, x247, x274, x286, x298, x310, x316, x322, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x900, x949, x976, x1009, x1027, x1041, x1069, x1087, x1101, x1183, x1250, x1307, x1339, x1360, x1381, x1528, x1531, x1535
-    x1539 = x1519*x846 + x1520*x848 + x1521*x852 + x1536*x871 + x1537*x887 + x1538*x917
-    x1540 = x1539*x919
-    x1541 = x52 - x54
-    x1542 = -x1237 + x24 + x71
-    del x24, x71
-    x1543 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1544 = x1541*x57 + x1542*x62 + x1543*x66
-    x1545 = x1544 + x67
-    x1546 = -x551
-    x1547 = x116*x1542 + x117*x1543 + x1541*x62
-    x1548 = x1546 + x1547
-    x1549 = x118 + x1548
-    x1550 = x117*x1542 + x126*x1543 + x1541*x66
-    del x1542, x1543
-    x1551 = x1550 + x552
-    x1552 = x127 + x1551
-    x1553 = x1466 + x1545*x357 + x1549*x359 + x1552*x361
-    del x1466
-    x1554 = x1407 + x1545*x413 + x1549*x415 + x1552*x417
-    del x1407
-    x1555 = x1479 + x1545*x187 + x1549*x192 + x1552*x197
-    del x1479, x1545, x1549, x1552
-    x1556 = x1553*x871 + x1554*x887 + x1555*x917 + x187*x852 + x357*x846 + x413*x848
-    x1557 = x1556*x919
-    x1558 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1559 = -x68
-    del x68
-    x1560 = -x1559 - x52
-    del x52
-    x1561 = -x1139
-    del x1139
-    x1562 = x1561 + x38 + x82
-    del x38, x82
-    x1563 = x1558*x57 + x1560*x62 + x1562*x66
-    x1564 = x1563 + x551
-    x1565 = x1564 + x77
-    x1566 = x116*x1560 + x117*x1562 + x1558*x62
-    x1567 = x119 + x1566
-    x1568 = -x580
-    x1569 = x117*x1560 + x126*x1562 + x1558*x66
-    del x1558, x1562
-    x1570 = x1568 + x1569
-    x1571 = x128 + x1570
-    x1572 = x1467 + x1565*x357 + x1567*x359 + x1571*x361
-    del x1467
-    x1573 = x1408 + x1565*x413 + x1567*x415 + x1571*x417
-    del x1408
-    x1574 = x1480 + x1565*x187 + x1567*x192 + x1571*x197
-    del x1480, x1565, x1567, x1571
-    x1575 = x1572*x871 + x1573*x887 + x1574*x917 + x192*x852 + x359*x846 + x415*x848
-    x1576 = x1575*x919
-    x1577 = -x552
-    x1578 = -x1107
-    del x1107
-    x1579 = x1578 + x27 + x29 + x64
-    del x29, x64
-    x1580 = -J_22*W0_0
-    x1581 = -x1580 - x35 - x37 - x74
-    del x37, x74
-    x1582 = x1559 + x54
-    del x54, x1559
-    x1583 = x1579*x57 + x1581*x62 + x1582*x66
-    x1584 = x1577 + x1583
-    x1585 = x1584 + x84
-    x1586 = x116*x1581 + x117*x1582 + x1579*x62
-    x1587 = x1586 + x580
-    x1588 = x120 + x1587
-    x1589 = x117*x1581 + x126*x1582 + x1579*x66
-    del x1579, x1581
-    x1590 = x129 + x1589
-    x1591 = x1468 + x1585*x357 + x1588*x359 + x1590*x361
-    del x1468
-    x1592 = x1409 + x1585*x413 + x1588*x415 + x1590*x417
-    del x1409
-    x1593 = x1481 + x1585*x187 + x1588*x192 + x1590*x197
-    del x1481, x1585, x1588, x1590
-    x1594 = x1591*x871 + x1592*x887 + x1593*x917 + x197*x852 + x361*x846 + x417*x848
-    del x846, x848, x852
-    x1595 = x1594*x919
-    x1596 = x187*x917 + x357*x871 + x413*x887
-    x1597 = x1596*x919
-    x1598 = x192*x917 + x359*x871 + x415*x887
-    x1599 = x1598*x919
-    x1600 = x197*x917 + x361*x871 + x417*x887
-    del x871, x887, x917
-    x1601 = x1600*x919
-    x1602 = M_max*x477
-    del x477
-    x1603 = x1602*x847
-    x1604 = x1602*x851
-    x1605 = x1602*x844 + x850
-    x1606 = x1602*x886
-    x1607 = x1602*x916
-    x1608 = x1602*x870 + x915
-    x1609 = x1603*x421 + x1604*x315 + x1605*x371 + x1606*x885 + x1607*x914 + x1608*x868
-    x1610 = x1609*x919
-    x1611 = x1603*x418 + x1604*x216 + x1605*x386 + x1606*x932 + x1607*x955 + x1608*x946
-    x1612 = x1611*x919
-    x1613 = x1603*x433 + x1604*x210 + x1605*x364 + x1606*x973 + x1607*x982 + x1608*x966
-    x1614 = x1613*x919
-    x1615 = x1010*x1607 + x1603*x422 + x1604*x321 + x1605*x372 + x1606*x997 + x1608*x992
-    x1616 = x1615*x919
-    x1617 = x1017*x1606 + x1024*x1608 + x1028*x1607 + x1603*x419 + x1604*x234 + x1605*x387
-    x1618 = x1617*x919
-    x1619 = x1034*x1608 + x1038*x1606 + x1042*x1607 + x1603*x434 + x1604*x228 + x1605*x367
-    x1620 = x1619*x919
-    x1621 = x1052*x1608 + x1057*x1606 + x1070*x1607 + x1603*x423 + x1604*x327 + x1605*x373
-    x1622 = x1621*x919
-    x1623 = x1077*x1606 + x1084*x1608 + x1088*x1607 + x1603*x420 + x1604*x252 + x1605*x388
-    x1624 = x1623*x919
-    x1625 = x1094*x1608 + x1098*x1606 + x1102*x1607 + x1603*x435 + x1604*x246 + x1605*x370
-    x1626 = x1625*x919
-    x1627 = x1133*x1606 + x1153*x1608 + x1184*x1607 + x1603*x456 + x1604*x332 + x1605*x411
-    x1628 = x1627*x919
-    x1629 = x1219*x1608 + x1235*x1606 + x1251*x1607 + x1603*x459 + x1604*x351 + x1605*x390
-    x1630 = x1629*x919
-    x1631 = x1276*x1606 + x1292*x1608 + x1308*x1607 + x1603*x438 + x1604*x355 + x1605*x408
-    x1632 = x1631*x919
-    x1633 = x1314*x1602 + x1315*x1606 + x1316*x1608 + x1317*x1607
-    x1634 = x1633*x919
-    x1635 = x1312 + x1320*x1602 + x1321*x1606 + x1322*x1608 + x1323*x1607
-    x1636 = x1311 + x1635*x919
-    x1637 = x1326*x1602 + x1327*x1606 + x1328*x1608 + x1329*x1607
-    del x1602
-    x1638 = x1637*x919
-    x1639 = x1334*x1606 + x1337*x1608 + x1340*x1607 + x1603*x428 + x1604*x259 + x1605*x379
-    x1640 = x1639*x919
-    x1641 = x1343*x1606 + x1344*x1608 + x1345*x1607 + x1603*x427 + x1604*x285 + x1605*x374
-    x1642 = x1641*x919
-    x1643 = x1348*x1608 + x1349*x1606 + x1350*x1607 + x1603*x424 + x1604*x279 + x1605*x378
-    x1644 = x1643*x919
-    x1645 = x1355*x1606 + x1358*x1608 + x1361*x1607 + x1603*x430 + x1604*x266 + x1605*x382
-    x1646 = x1645*x919
-    x1647 = x1364*x1606 + x1365*x1608 + x1366*x1607 + x1603*x429 + x1604*x297 + x1605*x375
-    x1648 = x1647*x919
-    x1649 = x1369*x1608 + x1370*x1606 + x1371*x1607 + x1603*x425 + x1604*x291 + x1605*x381
-    x1650 = x1649*x919
-    x1651 = x1376*x1606 + x1379*x1608 + x1382*x1607 + x1603*x432 + x1604*x273 + x1605*x385
-    x1652 = x1651*x919
-    x1653 = x1385*x1606 + x1386*x1608 + x1387*x1607 + x1603*x431 + x1604*x309 + x1605*x376
-    x1654 = x1653*x919
-    x1655 = x1390*x1608 + x1391*x1606 + x1392*x1607 + x1603*x426 + x1604*x303 + x1605*x384
-    x1656 = x1655*x919
-    x1657 = x1395*x1605 + x1396*x1603 + x1397*x1604 + x1456*x1606 + x1469*x1608 + x1482*x1607
-    x1658 = x1657*x919
-    x1659 = x1485*x1605 + x1486*x1603 + x1487*x1604 + x1514*x1606 + x1515*x1608 + x1516*x1607
-    x1660 = x1659*x919
-    x1661 = x1519*x1605 + x1520*x1603 + x1521*x1604 + x1536*x1608 + x1537*x1606 + x1538*x1607
-    x1662 = x1661*x919
-    x1663 = x1553*x1608 + x1554*x1606 + x1555*x1607 + x1603*x413 + x1604*x187 + x1605*x357
-    x1664 = x1663*x919
-    x1665 = x1572*x1608 + x1573*x1606 + x1574*x1607 + x1603*x415 + x1604*x192 + x1605*x359
-    x1666 = x1665*x919
-    x1667 = x1591*x1608 + x1592*x1606 + x1593*x1607 + x1603*x417 + x1604*x197 + x1605*x361
-    del x1603, x1604, x1605
-    x1668 = x1667*x919
-    x1669 = x1606*x413 + x1607*x187 + x1608*x357
-    x1670 = x1669*x919
-    x1671 = x1606*x415 + x1607*x192 + x1608*x359
-    x1672 = x1671*x919
-    x1673 = x1606*x417 + x1607*x197 + x1608*x361
-    del x1606, x1607, x1608
-    x1674 = x1673*x919
-    x1675 = M_max*x478
-    del x478
-    x1676 = x1675*x844
-    del x844
-    x1677 = x1675*x851
-    del x851
-    x1678 = x1675*x847 + x850
-    del x847, x850
-    x1679 = x1675*x870
-    del x870
-    x1680 = x1675*x916
-    del x916
-    x1681 = x1675*x886 + x915
-    del x886, x915
-    x1682 = x1676*x371 + x1677*x315 + x1678*x421 + x1679*x868 + x1680*x914 + x1681*x885
-    del x315, x371, x421, x868, x885, x914
-    x1683 = x1682*x919
-    x1684 = x1676*x386 + x1677*x216 + x1678*x418 + x1679*x946 + x1680*x955 + x1681*x932
-    del x216, x386, x418, x932, x946, x955
-    x1685 = x1684*x919
-    x1686 = x1676*x364 + x1677*x210 + x1678*x433 + x1679*x966 + x1680*x982 + x1681*x973
-    del x210, x364, x433, x966, x973, x982
-    x1687 = x1686*x919
-    x1688 = x1010*x1680 + x1676*x372 + x1677*x321 + x1678*x422 + x1679*x992 + x1681*x997
-    del x321, x372, x422, x992, x997, x1010
-    x1689 = x1688*x919
-    x1690 = x1017*x1681 + x1024*x1679 + x1028*x1680 + x1676*x387 + x1677*x234 + x1678*x419
-    del x234, x387, x419, x1017, x1024, x1028
-    x1691 = x1690*x919
-    x1692 = x1034*x1679 + x1038*x1681 + x1042*x1680 + x1676*x367 + x1677*x228 + x1678*x434
-    del x228, x367, x434, x1034, x1038, x1042
-    x1693 = x1692*x919
-    x1694 = x1052*x1679 + x1057*x1681 + x1070*x1680 + x1676*x373 + x1677*x327 + x1678*x423
-    del x327, x373, x423, x1052, x1057, x1070
-    x1695 = x1694*x919
-    x1696 = x1077*x1681 + x1084*x1679 + x1088*x1680 + x1676*x388 + x1677*x252 + x1678*x420
-    del x252, x388, x420, x1077, x1084, x1088
-    x1697 = x1696*x919
-    x1698 = x1094*x1679 + x1098*x1681 + x1102*x1680 + x1676*x370 + x1677*x246 + x1678*x435
-    del x246, x370, x435, x1094, x1098, x1102
-    x1699 = x1698*x919
-    x1700 = x1133*x1681 + x1153*x1679 + x1184*x1680 + x1676*x411 + x1677*x332 + x1678*x456
-    del x332, x411, x456, x1133, x1153, x1184
-    x1701 = x1700*x919
-    x1702 = x1219*x1679 + x1235*x1681 + x1251*x1680 + x1676*x390 + x1677*x351 + x1678*x459
-    del x351, x390, x459, x1219, x1235, x1251
-    x1703 = x1702*x919
-    x1704 = x1276*x1681 + x1292*x1679 + x1308*x1680 + x1676*x408 + x1677*x355 + x1678*x438
-    del x355, x408, x438, x1276, x1292, x1308
-    x1705 = x1704*x919
-    x1706 = x1314*x1675 + x1315*x1681 + x1316*x1679 + x1317*x1680
-    del x1314, x1315, x1316, x1317
-    x1707 = x1706*x919
-    x1708 = x1320*x1675 + x1321*x1681 + x1322*x1679 + x1323*x1680
-    del x1320, x1321, x1322, x1323
-    x1709 = x1708*x919
-    x1710 = x1312 + x1326*x1675 + x1327*x1681 + x1328*x1679 + x1329*x1680
-    del x1312, x1326, x1327, x1328, x1329, x1675
-    x1711 = x1311 + x1710*x919
-    del x1311
-    x1712 = x1334*x1681 + x1337*x1679 + x1340*x1680 + x1676*x379 + x1677*x259 + x1678*x428
-    del x259, x379, x428, x1334, x1337, x1340
-    x1713 = x1712*x919
-    x1714 = x1343*x1681 + x1344*x1679 + x1345*x1680 + x1676*x374 + x1677*x285 + x1678*x427
-    del x285, x374, x427, x1343, x1344, x1345
-    x1715 = x1714*x919
-    x1716 = x1348*x1679 + x1349*x1681 + x1350*x1680 + x1676*x378 + x1677*x279 + x1678*x424
-    del x279, x378, x424, x1348, x1349, x1350
-    x1717 = x1716*x919
-    x1718 = x1355*x1681 + x1358*x1679 + x1361*x1680 + x1676*x382 + x1677*x266 + x1678*x430
-    del x266, x382, x430, x1355, x1358, x1361
-    x1719 = x1718*x919
-    x1720 = x1364*x1681 + x1365*x1679 + x1366*x1680 + x1676*x375 + x1677*x297 + x1678*x429
-    del x297, x375, x429, x1364, x1365, x1366
-    x1721 = x1720*x919
-    x1722 = x1369*x1679 + x1370*x1681 + x1371*x1680 + x1676*x381 + x1677*x291 + x1678*x425
-    del x291, x381, x425, x1369, x1370, x1371
-    x1723 = x1722*x919
-    x1724 = x1376*x1681 + x1379*x1679 + x1382*x1680 + x1676*x385 + x1677*x273 + x1678*x432
-    del x273, x385, x432, x1376, x1379, x1382
-    x1725 = x1724*x919
-    x1726 = x1385*x1681 + x1386*x1679 + x1387*x1680 + x1676*x376 + x1677*x309 + x1678*x431
-    del x309, x376, x431, x1385, x1386, x1387
-    x1727 = x1726*x919
-    x1728 = x1390*x1679 + x1391*x1681 + x1392*x1680 + x1676*x384 + x1677*x303 + x1678*x426
-    del x303, x384, x426, x1390, x1391, x1392
-    x1729 = x1728*x919
-    x1730 = x1395*x1676 + x1396*x1678 + x1397*x1677 + x1456*x1681 + x1469*x1679 + x1482*x1680
-    del x1395, x1396, x1397, x1456, x1469, x1482
-    x1731 = x1730*x919
-    x1732 = x1485*x1676 + x1486*x1678 + x1487*x1677 + x1514*x1681 + x1515*x1679 + x1516*x1680
-    del x1485, x1486, x1487, x1514, x1515, x1516
-    x1733 = x1732*x919
-    x1734 = x1519*x1676 + x1520*x1678 + x1521*x1677 + x1536*x1679 + x1537*x1681 + x1538*x1680
-    del x1519, x1520, x1521, x1536, x1537, x1538
-    x1735 = x1734*x919
-    x1736 = x1553*x1679 + x1554*x1681 + x1555*x1680 + x1676*x357 + x1677*x187 + x1678*x413
-    del x1553, x1554, x1555
-    x1737 = x1736*x919
-    x1738 = x1572*x1679 + x1573*x1681 + x1574*x1680 + x1676*x359 + x1677*x192 + x1678*x415
-    del x1572, x1573, x1574
-    x1739 = x1738*x919
-    x1740 = x1591*x1679 + x1592*x1681 + x1593*x1680 + x1676*x361 + x1677*x197 + x1678*x417
-    del x1591, x1592, x1593, x1676, x1677, x1678
-    x1741 = x1740*x919
-    x1742 = x1679*x357 + x1680*x187 + x1681*x413
-    del x187, x357, x413
-    x1743 = x1742*x919
-    x1744 = x1679*x359 + x1680*x192 + x1681*x415
-    del x192, x359, x415
-    x1745 = x1744*x919
-    x1746 = x1679*x361 + x1680*x197 + x1681*x417
-    del x197, x361, x417, x1679, x1680, x1681
-    x1747 = x1746*x919
-    x1748 = Jinv_00*x497
-    x1749 = K_p*x1748
-    x1750 = x1437*x919
-    x1751 = x1450*x919
-    x1752 = J_11*Jinv_01
-    x1753 = J_22*Jinv_02
-    x1754 = Jinv_01*x497
-    x1755 = K_p*x1754
-    x1756 = Jinv_02*x497
-    x1757 = K_p*x539
-    x1758 = x1749*x537 + x1755*x538 + x1756*x1757 + x534*(J_00*x1749 + x1750 + x1751) + x535*(x1414*x919 + x1415*x919 + x1752*x919) + x536*(x1419*x919 + x1420*x919 + x1753*x919)
-    del x1749
-    x1759 = J_11*Jinv_11
-    x1760 = x1438*x919
-    x1761 = J_22*Jinv_12
-    x1762 = Jinv_11*x497
-    x1763 = K_p*x538
-    x1764 = Jinv_12*x497
-    x1765 = x1755*x537 + x1757*x1764 + x1762*x1763 + x534*(J_00*x1755 + x1446*x919 + x1489*x919) + x535*(x1750 + x1759*x919 + x1760) + x536*(x1412*x919 + x1440*x919 + x1761*x919)
-    del x1750, x1755
-    x1766 = K_p*x1756
-    x1767 = J_22*Jinv_22
-    x1768 = Jinv_22*x497
-    del x497
-    x1769 = x1757*x1768 + x1763*x1764 + x1766*x537 + x534*(J_00*x1766 + x1434*x919 + x1509*x919) + x535*(J_11*K_p*x1764 + x1410*x919 + x1448*x919) + x536*(x1751 + x1760 + x1767*x919)
-    del x919, x1751, x1757, x1760, x1763, x1766
-    x1770 = x1609*x1765 + x1682*x1769 + x1758*x918
-    x1771 = x1611*x1765 + x1684*x1769 + x1758*x956
-    x1772 = x1613*x1765 + x1686*x1769 + x1758*x983
-    x1773 = x1011*x1758 + x1615*x1765 + x1688*x1769
-    x1774 = x1029*x1758 + x1617*x1765 + x1690*x1769
-    x1775 = x1043*x1758 + x1619*x1765 + x1692*x1769
-    x1776 = x1071*x1758 + x1621*x1765 + x1694*x1769
-    x1777 = x1089*x1758 + x1623*x1765 + x1696*x1769
-    x1778 = x1103*x1758 + x1625*x1765 + x1698*x1769
-    x1779 = J_01*x507
-    x1780 = J_02*x511
-    x1781 = x1779 - x1780
-    x1782 = -J_00*x507 + 2.0*x516 + x519
-    del x519
-    x1783 = J_00*x511 - 2.0*x521 - x524
-    del x524
-    x1784 = -x1781*x57 - x1782*x62 - x1783*x66
-    x1785 = (0.5)*x504
-    del x504
-    x1786 = (0.5)*x505
-    del x505
-    x1787 = (0.5)*x506
-    del x506
-    x1788 = -x116*x1782 - x117*x1783 - x1781*x62 - x1785 - x1786 - x1787
-    x1789 = (0.5)*x508 + (0.5)*x509 + (0.5)*x510
-    del x508, x509, x510
-    x1790 = -x117*x1782 - x126*x1783 - x1781*x66 + x1789
-    del x1781, x1782, x1783
-    x1791 = x1185*x1758 + x1627*x1765 + x1700*x1769 + x1784*x537 + x1788*x538 + x1790*x539 + x534*(J_00*x1784 + J_01*x1788 + J_02*x1790) + x535*(J_01*x1784 + J_11*x1788 + J_12*x1790) + x536*(J_02*x1784 + J_12*x1788 + J_22*x1790)
-    del x1784, x1788, x1790
-    x1792 = -J_12*x515
-    x1793 = -x1779 - x1792
-    del x1779
-    x1794 = -J_11*x515 + 2.0*x527 + x530
-    del x530
-    x1795 = J_11*x507 - x516 - 2.0*x517 - x518
-    del x507, x516, x517, x518
-    x1796 = -x116*x1793 - x117*x1794 - x1795*x62
-    x1797 = x1785 + x1786 + x1787 - x1793*x62 - x1794*x66 - x1795*x57
-    del x1785, x1786, x1787
-    x1798 = (0.5)*x512 + (0.5)*x513 + (0.5)*x514
-    del x512, x513, x514
-    x1799 = -x117*x1793 - x126*x1794 - x1795*x66 - x1798
-    del x1793, x1794, x1795
-    x1800 = x1252*x1758 + x1629*x1765 + x1702*x1769 + x1796*x538 + x1797*x537 + x1799*x539 + x534*(J_00*x1797 + J_01*x1796 + J_02*x1799) + x535*(J_01*x1797 + J_11*x1796 + J_12*x1799) + x536*(J_02*x1797 + J_12*x1796 + J_22*x1799)
-    del x1796, x1797, x1799
-    x1801 = x1780 + x1792
-    del x1780, x1792
-    x1802 = -J_22*x511 + x521 + x522 + 2.0*x523
-    del x511, x521, x522, x523
-    x1803 = J_22*x515 - x527 - x528 - 2.0*x529
-    del x515, x527, x528, x529
-    x1804 = -x117*x1803 - x126*x1801 - x1802*x66
-    x1805 = -x1789 - x1801*x66 - x1802*x57 - x1803*x62
-    del x1789
-    x1806 = -x116*x1803 - x117*x1801 + x1798 - x1802*x62
-    del x1798, x1801, x1802, x1803
-    x1807 = x1309*x1758 + x1631*x1765 + x1704*x1769 + x1804*x539 + x1805*x537 + x1806*x538 + x534*(J_00*x1805 + J_01*x1806 + J_02*x1804) + x535*(J_01*x1805 + J_11*x1806 + J_12*x1804) + x536*(J_02*x1805 + J_12*x1806 + J_22*x1804)
-    del x1804, x1805, x1806
-    x1808 = Omega_2*x62
-    x1809 = Omega_1*x66
-    x1810 = Jinv_01*x9
-    x1811 = x1419 + x1420 + x1753
-    del x1419, x1420, x1753
-    x1812 = Jinv_02*x4
-    x1813 = x1414 + x1415 + x1752
-    del x1414, x1415, x1752
-    x1814 = -Omega_1*x1811 + Omega_2*x1813 - x1810 + x1812
-    x1815 = J_00*Jinv_00 + x1437 + x1450
-    x1816 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1811 - Omega_2*x1815
-    del x1811
-    x1817 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1813 + Omega_1*x1815
-    del x1813, x1815
-    x1818 = -x1748 - x1808 + x1809 - x1814*x57 - x1816*x62 - x1817*x66
-    del x1748
-    x1819 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1816 - x117*x1817 - x1754 - x1814*x62
-    x1820 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1816 - x126*x1817 - x1756 - x1814*x66
-    del x1814, x1816, x1817
-    x1821 = x1318*x1758 + x1633*x1765 + x1706*x1769 + x1818*x537 + x1819*x538 + x1820*x539 + x534*(J_00*x1818 + J_01*x1819 + J_02*x1820) + x535*(J_01*x1818 + J_11*x1819 + J_12*x1820) + x536*(J_02*x1818 + J_12*x1819 + J_22*x1820)
-    del x1818, x1819, x1820
-    x1822 = x1412 + x1440 + x1761
-    del x1412, x1440, x1761
-    x1823 = x1437 + x1438 + x1759
-    del x1437, x1759
-    x1824 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1822 + Omega_2*x1823
-    x1825 = -Jinv_12*x16
-    x1826 = J_00*Jinv_01 + x1446 + x1489
-    del x1446, x1489
-    x1827 = Omega_0*x1822 - Omega_2*x1826 + x1810 + x1825
-    del x1810, x1822
-    x1828 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1823 + Omega_1*x1826
-    del x1823, x1826
-    x1829 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1754 - x1824*x57 - x1827*x62 - x1828*x66
-    del x1754
-    x1830 = Omega_0*x117
-    x1831 = -x116*x1827 - x117*x1828 - x1762 + x1808 - x1824*x62 - x1830
-    del x1762, x1808
-    x1832 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1827 - x126*x1828 - x1764 - x1824*x66
-    del x1824, x1827, x1828
-    x1833 = x1324*x1758 + x1635*x1765 + x1708*x1769 + x1829*x537 + x1831*x538 + x1832*x539 + x534*(J_00*x1829 + J_01*x1831 + J_02*x1832) + x535*(J_01*x1829 + J_11*x1831 + J_12*x1832) + x536*(J_02*x1829 + J_12*x1831 + J_22*x1832)
-    del x1829, x1831, x1832
-    x1834 = x1438 + x1450 + x1767
-    del x1438, x1450, x1767
-    x1835 = J_11*Jinv_12 + x1410 + x1448
-    del x1410, x1448
-    x1836 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1834 + Omega_2*x1835
-    del x4
-    x1837 = J_00*Jinv_02 + x1434 + x1509
-    del x1434, x1509
-    x1838 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1834 - Omega_2*x1837
-    del x9, x16, x1834
-    x1839 = -Omega_0*x1835 + Omega_1*x1837 - x1812 - x1825
-    del x1812, x1825, x1835, x1837
-    x1840 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1756 - x1836*x57 - x1838*x62 - x1839*x66
-    del x1756
-    x1841 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1838 - x117*x1839 - x1764 - x1836*x62
-    del x1764
-    x1842 = -x117*x1838 - x126*x1839 - x1768 - x1809 + x1830 - x1836*x66
-    del x1768, x1809, x1830, x1836, x1838, x1839
-    x1843 = x1330*x1758 + x1637*x1765 + x1710*x1769 + x1840*x537 + x1841*x538 + x1842*x539 + x534*(J_00*x1840 + J_01*x1841 + J_02*x1842) + x535*(J_01*x1840 + J_11*x1841 + J_12*x1842) + x536*(J_02*x1840 + J_12*x1841 + J_22*x1842)
-    del x534, x535, x536, x537, x538, x539, x1840, x1841, x1842
-    x1844 = x1341*x1758 + x1639*x1765 + x1712*x1769
-    x1845 = x1346*x1758 + x1641*x1765 + x1714*x1769
-    x1846 = x1351*x1758 + x1643*x1765 + x1716*x1769
-    x1847 = x1362*x1758 + x1645*x1765 + x1718*x1769
-    x1848 = x1367*x1758 + x1647*x1765 + x1720*x1769
-    x1849 = x1372*x1758 + x1649*x1765 + x1722*x1769
-    x1850 = x1383*x1758 + x1651*x1765 + x1724*x1769
-    x1851 = x1388*x1758 + x1653*x1765 + x1726*x1769
-    x1852 = x1393*x1758 + x1655*x1765 + x1728*x1769
-    x1853 = x1483*x1758 + x1657*x1765 + x1730*x1769
-    x1854 = x1517*x1758 + x1659*x1765 + x1732*x1769
-    x1855 = x1539*x1758 + x1661*x1765 + x1734*x1769
-    x1856 = x1556*x1758 + x1663*x1765 + x1736*x1769
-    x1857 = x1575*x1758 + x1665*x1765 + x1738*x1769
-    x1858 = x1594*x1758 + x1667*x1765 + x1740*x1769
-    x1859 = x1596*x1758 + x1669*x1765 + x1742*x1769
-    x1860 = x1598*x1758 + x1671*x1765 + x1744*x1769
-    x1861 = x1600*x1758 + x1673*x1765 + x1746*x1769
-    del x1758, x1765, x1769
-    x1862 = 2.0*x541 + 2.0*x542 + 2.0*x543
-    del x541, x542, x543
-    x1863 = 2.0*x544 + 2.0*x545 + 2.0*x546
-    del x544, x545, x546
-    x1864 = 2.0*x547 + 2.0*x548 + 2.0*x549
-    del x547, x548, x549
-    x1865 = x1609*x1863 + x1682*x1864 + x1862*x918
-    del x918, x1609, x1682
-    x1866 = x1611*x1863 + x1684*x1864 + x1862*x956
-    del x956, x1611, x1684
-    x1867 = x1613*x1863 + x1686*x1864 + x1862*x983
-    del x983, x1613, x1686
-    x1868 = x1011*x1862 + x1615*x1863 + x1688*x1864
-    del x1011, x1615, x1688
-    x1869 = x1029*x1862 + x1617*x1863 + x1690*x1864
-    del x1029, x1617, x1690
-    x1870 = x1043*x1862 + x1619*x1863 + x1692*x1864
-    del x1043, x1619, x1692
-    x1871 = x1071*x1862 + x1621*x1863 + x1694*x1864
-    del x1071, x1621, x1694
-    x1872 = x1089*x1862 + x1623*x1863 + x1696*x1864
-    del x1089, x1623, x1696
-    x1873 = x1103*x1862 + x1625*x1863 + x1698*x1864
-    del x1103, x1625, x1698
-    x1874 = x1185*x1862 + x1627*x1863 + x1700*x1864
-    del x1185, x1627, x1700
-    x1875 = x1252*x1862 + x1629*x1863 + x1702*x1864
-    del x1252, x1629, x1702
-    x1876 = x1309*x1862 + x1631*x1863 + x1704*x1864
-    del x1309, x1631, x1704
-    x1877 = x1318*x1862 + x1633*x1863 + x1706*x1864
-    del x1318, x1633, x1706
-    x1878 = x1324*x1862 + x1635*x1863 + x1708*x1864
-    del x1324, x1635, x1708
-    x1879 = x1330*x1862 + x1637*x1863 + x1710*x1864
-    del x1330, x1637, x1710
-    x1880 = x1341*x1862 + x1639*x1863 + x1712*x1864
-    del x1341, x1639, x1712
-    x1881 = x1346*x1862 + x1641*x1863 + x1714*x1864
-    del x1346, x1641, x1714
-    x1882 = x1351*x1862 + x1643*x1863 + x1716*x1864
-    del x1351, x1643, x1716
-    x1883 = x1362*x1862 + x1645*x1863 + x1718*x1864
-    del x1362, x1645, x1718
-    x1884 = x1367*x1862 + x1647*x1863 + x1720*x1864
-    del x1367, x1647, x1720
-    x1885 = x1372*x1862 + x1649*x1863 + x1722*x1864
-    del x1372, x1649, x1722
-    x1886 = x1383*x1862 + x1651*x1863 + x1724*x1864
-    del x1383, x1651, x1724
-    x1887 = x1388*x1862 + x1653*x1863 + x1726*x1864
-    del x1388, x1653, x1726
-    x1888 = x1393*x1862 + x1655*x1863 + x1728*x1864
-    del x1393, x1655, x1728
-    x1889 = x1483*x1862 + x1657*x1863 + x1730*x1864
-    del x1483, x1657, x1730
-    x1890 = x1517*x1862 + x1659*x1863 + x1732*x1864
-    del x1517, x1659, x1732
-    x1891 = x1539*x1862 + x1661*x1863 + x1734*x1864
-    del x1539, x1661, x1734
-    x1892 = x1556*x1862 + x1663*x1863 + x1736*x1864
-    del x1556, x1663, x1736
-    x1893 = x1575*x1862 + x1665*x1863 + x1738*x1864
-    del x1575, x1665, x1738
-    x1894 = x1594*x1862 + x1667*x1863 + x1740*x1864
-    del x1594, x1667, x1740
-    x1895 = x1596*x1862 + x1669*x1863 + x1742*x1864
-    del x1596, x1669, x1742
-    x1896 = x1598*x1862 + x1671*x1863 + x1744*x1864
-    del x1598, x1671, x1744
-    x1897 = x1600*x1862 + x1673*x1863 + x1746*x1864
-    del x1600, x1673, x1746, x1862, x1863, x1864
-    x1898 = -W0_1
-    x1899 = -W0_2
-    x1900 = -W0_0
-    x1901 = J_01*W2_2
-    x1902 = J_02*W2_1
-    x1903 = x1901 - x1902
-    x1904 = J_00*W2_2
-    x1905 = -x1904 + 2.0*x554 + x557
-    del x557
-    x1906 = J_00*W2_1
-    x1907 = x1906 - 2.0*x560 - x563
-    del x563
-    x1908 = x1903*x57 + x1905*x62 + x1907*x66
-    x1909 = -x706
-    x1910 = J_11*W2_2
-    x1911 = x1910 - x554 - 2.0*x555 - x556
-    del x555, x556
-    x1912 = -J_12*W2_0
-    x1913 = x1901 + x1912
-    del x1901
-    x1914 = -x1913
-    x1915 = -J_11*W2_0
-    x1916 = x1915 + 2.0*x568 + x571
-    del x571
-    x1917 = x1911*x57 + x1914*x62 + x1916*x66
-    x1918 = x1909 + x1917
-    x1919 = -J_22*W2_1
-    x1920 = x1919 + x560 + 2.0*x561 + x562
-    del x560, x562
-    x1921 = -J_22*W2_0
-    x1922 = -x1921 - x568 - 2.0*x569 - x570
-    del x570
-    x1923 = x1902 + x1912
-    del x1902, x1912
-    x1924 = x1920*x57 + x1922*x62 + x1923*x66
-    x1925 = x1924 + x704
-    x1926 = x116*x1905 + x117*x1907 + x1903*x62
-    x1927 = x1926 + x706
-    x1928 = x116*x1914 + x117*x1916 + x1911*x62
-    x1929 = -x813
-    x1930 = x116*x1922 + x117*x1923 + x1920*x62
-    x1931 = x1929 + x1930
-    x1932 = -x704
-    x1933 = x117*x1905 + x126*x1907 + x1903*x66
-    del x1905, x1907
-    x1934 = x1932 + x1933
-    x1935 = x117*x1914 + x126*x1916 + x1911*x66
-    del x1911, x1914, x1916
-    x1936 = x1935 + x813
-    x1937 = x117*x1922 + x126*x1923 + x1920*x66
-    del x1920, x1922
-    x1938 = J_01*W3_2
-    x1939 = J_02*W3_1
-    x1940 = x1938 - x1939
-    x1941 = J_00*W3_2
-    x1942 = -x1941 + 2.0*x590 + x593
-    del x593
-    x1943 = J_00*W3_1
-    x1944 = x1943 - 2.0*x596 - x599
-    del x599
-    x1945 = x1940*x57 + x1942*x62 + x1944*x66
-    x1946 = -x656
-    x1947 = J_11*W3_2
-    x1948 = x1947 - x590 - 2.0*x591 - x592
-    del x591, x592
-    x1949 = -J_12*W3_0
-    x1950 = x1938 + x1949
-    del x1938
-    x1951 = -x1950
-    x1952 = -J_11*W3_0
-    x1953 = x1952 + 2.0*x604 + x607
-    del x607
-    x1954 = x1948*x57 + x1951*x62 + x1953*x66
-    x1955 = x1946 + x1954
-    x1956 = -J_22*W3_1
-    x1957 = x1956 + x596 + 2.0*x597 + x598
-    del x596, x598
-    x1958 = -J_22*W3_0
-    x1959 = -x1958 - x604 - 2.0*x605 - x606
-    del x606
-    x1960 = x1939 + x1949
-    del x1939, x1949
-    x1961 = x1957*x57 + x1959*x62 + x1960*x66
-    x1962 = x1961 + x654
-    x1963 = x116*x1942 + x117*x1944 + x1940*x62
-    x1964 = x1963 + x656
-    x1965 = x116*x1951 + x117*x1953 + x1948*x62
-    x1966 = -x811
-    x1967 = x116*x1959 + x117*x1960 + x1957*x62
-    x1968 = x1966 + x1967
-    x1969 = -x654
-    x1970 = x117*x1942 + x126*x1944 + x1940*x66
-    del x1942, x1944
-    x1971 = x1969 + x1970
-    x1972 = x117*x1951 + x126*x1953 + x1948*x66
-    del x1948, x1951, x1953
-    x1973 = x1972 + x811
-    x1974 = x117*x1959 + x126*x1960 + x1957*x66
-    del x1957, x1959
-    x1975 = W3_1*x552
-    x1976 = W3_2*x551
-    x1977 = J_01*W4_2
-    x1978 = J_02*W4_1
-    x1979 = x1977 - x1978
-    x1980 = -J_00*W4_2 + 2.0*x635 + x638
-    del x638
-    x1981 = J_00*W4_1 - 2.0*x640 - x643
-    del x643
-    x1982 = J_01*x631
-    x1983 = J_02*x634
-    x1984 = x1982 - x1983
-    x1985 = -J_00*x631 + 2.0*x672 + x675
-    del x675
-    x1986 = J_00*x634 - 2.0*x677 - x680
-    del x680
-    x1987 = -x1970 - x654
-    del x1970
-    x1988 = -x1946 - x1963
-    del x1946, x1963
-    x1989 = -x1933 - x704
-    del x1933
-    x1990 = -x1909 - x1926
-    del x1909, x1926
-    x1991 = -x1453 - x700
-    del x1453
-    x1992 = -x1442 - x1504
-    del x1442, x1504
-    x1993 = -x127
-    x1994 = -x118
-    x1995 = J_01*x628
-    x1996 = J_12*W3_1 - x1947
-    del x1947
-    x1997 = J_02*x632
-    x1998 = -x1956 - x597
-    del x597, x1956
-    x1999 = W3_1*x31
-    x2000 = W3_2*x25
-    x2001 = -W0_1*x1998 + W0_2*x1996 + x1995 - x1997 + x1999 + x2000
-    x2002 = -x1940
-    del x1940
-    x2003 = -J_00*x628 + W0_0*x1998 - W0_2*x2002 + x612 + 2.0*x658 + x661
-    del x612, x661, x1998
-    x2004 = J_00*x632 - W0_0*x1996 + W0_1*x2002 - x609 - 2.0*x663 - x666
-    del x609, x666, x1996, x2002
-    x2005 = -x1908
-    x2006 = J_02*x2005 + J_12*x1990 + J_22*x1989
-    x2007 = J_00*x2005 + J_01*x1990 + J_02*x1989
-    x2008 = W1_0*x2006 - W1_2*x2007 - x107*x1989 + x2005*x92
-    x2009 = -x1432
-    x2010 = J_02*x2009 + J_12*x1992 + J_22*x1991
-    x2011 = J_00*x2009 + J_01*x1992 + J_02*x1991
-    x2012 = W2_0*x2010 - W2_2*x2011 - x1991*x572 + x2009*x558
-    x2013 = J_01*x2005 + J_11*x1990 + J_12*x1989
-    x2014 = -W1_0*x2013 + W1_1*x2007 + x107*x1990 - x2005*x98
-    del x2007
-    x2015 = J_01*x2009 + J_11*x1992 + J_12*x1991
-    x2016 = -W2_0*x2015 + W2_1*x2011 + x1992*x572 - x2009*x564
-    x2017 = -W1_1*x2006 + W1_2*x2013 + x1989*x98 - x1990*x92
-    del x2006, x2013
-    x2018 = -W2_1*x2010 + W2_2*x2015 + x1991*x564 - x1992*x558
-    x2019 = -x67
-    x2020 = J_02*x2019 + J_12*x1994 + J_22*x1993
-    x2021 = J_01*x2019 + J_11*x1994 + J_12*x1993
-    x2022 = -W3_1*x2020 + W3_2*x2021 + x1993*x600 - x1994*x594
-    x2023 = J_00*x2019 + J_01*x1994 + J_02*x1993
-    x2024 = W3_0*x2020 - W3_2*x2023 - x1993*x608 + x2019*x594
-    x2025 = -W3_0*x2021 + W3_1*x2023 + x1994*x608 - x2019*x600
-    x2026 = -x1945
-    x2027 = J_01*x2026 + J_11*x1988 + J_12*x1987
-    x2028 = J_02*x2026 + J_12*x1988 + J_22*x1987
-    x2029 = J_01*x697
-    x2030 = J_02*x698
-    x2031 = -W0_1*x2028 + W0_2*x2027 + x1987*x31 - x1988*x25 + x2029 - x2030
-    x2032 = J_00*x2026 + J_01*x1988 + J_02*x1987
-    x2033 = -J_00*x697 + W0_0*x2028 - W0_2*x2032 - x1987*x39 + x2026*x25 + 2.0*x727 + x730
-    del x730, x2028
-    x2034 = J_00*x698 - W0_0*x2027 + W0_1*x2032 + x1988*x39 - x2026*x31 - 2.0*x732 - x735
-    del x735, x2027, x2032
-    x2035 = W0_1*x700
-    x2036 = W0_2*x702
-    x2037 = J_01*x783
-    x2038 = -J_12*W1_1 + x1498
-    del x1498
-    x2039 = -x2038
-    x2040 = J_02*x784
-    x2041 = x1523 + x95
-    del x95, x1523
-    x2042 = -x2041
-    x2043 = W1_1*x31
-    x2044 = W1_2*x25
-    x2045 = x2043 + x2044
-    x2046 = -W0_1*x2042 + W0_2*x2039 + x2037 - x2040 + x2045
-    x2047 = -x1427
-    x2048 = -J_00*x783 + W0_0*x2042 - W0_2*x2047 + x112 + 2.0*x786 + x789
-    del x112, x789, x2042
-    x2049 = J_00*x784 - W0_0*x2039 + W0_1*x2047 - x108 - 2.0*x791 - x794
-    del x794, x2039, x2047
-    x2050 = -W1_1*x2020 + W1_2*x2021 + x1993*x98 - x1994*x92
-    x2051 = W1_0*x2020 - W1_2*x2023 - x107*x1993 + x2019*x92
-    del x2020
-    x2052 = -W1_0*x2021 + W1_1*x2023 + x107*x1994 - x2019*x98
-    del x2021, x2023
-    x2053 = J_01*x703
-    x2054 = J_02*x705
-    x2055 = x2053 - x2054
-    x2056 = -W0_1*x2010 + W0_2*x2015 + x1991*x31 - x1992*x25 + x2055
-    x2057 = -J_00*x703 + 2.0*x751 + x754
-    del x754
-    x2058 = W0_0*x2010 - W0_2*x2011 - x1991*x39 + x2009*x25 + x2057
-    del x2010
-    x2059 = -J_00*x705 + 2.0*x756 + x759
-    del x759
-    x2060 = -W0_0*x2015 + W0_1*x2011 + x1992*x39 - x2009*x31 - x2059
-    del x2011, x2015
-    x2061 = x1975 + x1976 + x1979*x57 + x1980*x62 + x1981*x66 - x1984*x57 - x1985*x62 - x1986*x66 + x1987*x552 - x1988*x551 - x1989*x700 + x1990*x702 + x1991*x704 - x1992*x706 - x1993*x654 + x1994*x656 + x2001*x57 + x2003*x62 + x2004*x66 + x2008*x62 - x2012*x62 + x2014*x66 - x2016*x66 + x2017*x57 - x2018*x57 + x2022*x57 + x2024*x62 + x2025*x66 - x2031*x57 - x2033*x62 - x2034*x66 - x626*(x1991*x552 - x1992*x551 - x1993*x700 + x1994*x702 + x2035 + x2036 + x2046*x57 + x2048*x62 + x2049*x66 + x2050*x57 + x2051*x62 + x2052*x66 - x2056*x57 - x2058*x62 - x2060*x66)
-    x2062 = (0.25)*x131
-    x2063 = -x119
-    x2064 = -x128
-    x2065 = -x77
-    x2066 = J_02*x2065 + J_12*x2063 + J_22*x2064
-    x2067 = J_01*x2065 + J_11*x2063 + J_12*x2064
-    x2068 = -W1_1*x2066 + W1_2*x2067 - x2063*x92 + x2064*x98
-    x2069 = x104 + x1525
-    del x104, x1525
-    x2070 = J_11*x783 - W0_1*x2069 + W0_2*x1494 - x110 - x786 - 2.0*x787 - x788
-    del x783, x786, x787, x788
-    x2071 = J_00*x2065 + J_01*x2063 + J_02*x2064
-    x2072 = W1_0*x2066 - W1_2*x2071 - x107*x2064 + x2065*x92
-    x2073 = J_12*x785
-    x2074 = x1428 - x88
-    del x88, x1428
-    x2075 = W1_0*x39
-    x2076 = x2044 + x2075
-    del x2044
-    x2077 = W0_0*x2069 - W0_2*x2074 - x2037 + x2073 + x2076
-    del x2037
-    x2078 = -W1_0*x2067 + W1_1*x2071 + x107*x2063 - x2065*x98
-    x2079 = -J_11*x785 - W0_0*x1494 + W0_1*x2074 + x100 + 2.0*x797 + x800
-    del x100, x800, x1494
-    x2080 = -x1511 - x1532
-    del x1511, x1532
-    x2081 = -x1500
-    x2082 = -x1505 - x702
-    del x1505
-    x2083 = J_02*x2082 + J_12*x2081 + J_22*x2080
-    x2084 = J_01*x2082 + J_11*x2081 + J_12*x2080
-    x2085 = -J_11*x703 + x751 + 2.0*x752 + x753
-    del x703, x751, x752, x753
-    x2086 = -W0_1*x2083 + W0_2*x2084 + x2080*x31 - x2081*x25 - x2085
-    x2087 = J_00*x2082 + J_01*x2081 + J_02*x2080
-    x2088 = -J_12*x750
-    x2089 = x2053 + x2088
-    del x2053
-    x2090 = W0_0*x2083 - W0_2*x2087 - x2080*x39 + x2082*x25 - x2089
-    x2091 = -J_11*x750 + 2.0*x774 + x777
-    del x777
-    x2092 = -W0_0*x2084 + W0_1*x2087 + x2081*x39 - x2082*x31 + x2091
-    x2093 = (0.25)*Jinv_02
-    x2094 = x101*x2093
-    x2095 = (0.25)*Jinv_12
-    x2096 = x109*x2095
-    x2097 = (0.25)*Jinv_22
-    x2098 = x113*x2097
-    x2099 = -x2094 - x2096 - x2098
-    x2100 = J_11*x631 - x672 - 2.0*x673 - x674
-    del x631, x672, x673, x674
-    x2101 = -W2_1*x2083 + W2_2*x2084 + x2080*x564 - x2081*x558
-    x2102 = -x1965
-    x2103 = -x1966 - x1972
-    del x1966, x1972
-    x2104 = -x1954 - x656
-    del x1954
-    x2105 = J_02*x2104 + J_12*x2102 + J_22*x2103
-    x2106 = J_01*x2104 + J_11*x2102 + J_12*x2103
-    x2107 = J_11*x697 - W0_1*x2105 + W0_2*x2106 - x2102*x25 + x2103*x31 - x727 - 2.0*x728 - x729
-    del x697, x727, x728, x729
-    x2108 = -J_12*x671
-    x2109 = -x1982 - x2108
-    del x1982
-    x2110 = W2_0*x2083 - W2_2*x2087 - x2080*x572 + x2082*x558
-    del x2083
-    x2111 = J_00*x2104 + J_01*x2102 + J_02*x2103
-    x2112 = -J_12*x726
-    x2113 = W0_0*x2105 - W0_2*x2111 - x2029 - x2103*x39 + x2104*x25 - x2112
-    del x2029, x2105
-    x2114 = -J_11*x671 + 2.0*x689 + x692
-    del x692
-    x2115 = -W2_0*x2084 + W2_1*x2087 + x2081*x572 - x2082*x564
-    del x2084, x2087
-    x2116 = -J_11*x726 - W0_0*x2106 + W0_1*x2111 + x2102*x39 - x2104*x31 + 2.0*x762 + x765
-    del x765, x2106, x2111
-    x2117 = -x1929 - x1935
-    del x1929, x1935
-    x2118 = J_11*W4_2 - x635 - 2.0*x636 - x637
-    del x635, x636, x637
-    x2119 = -x1928
-    x2120 = -x1917 - x706
-    del x1917
-    x2121 = J_02*x2120 + J_12*x2119 + J_22*x2117
-    x2122 = J_01*x2120 + J_11*x2119 + J_12*x2117
-    x2123 = -W1_1*x2121 + W1_2*x2122 + x2117*x98 - x2119*x92
-    x2124 = -W3_1*x2066 + W3_2*x2067 - x2063*x594 + x2064*x600
-    x2125 = x1958 + x605
-    del x605, x1958
-    x2126 = J_11*x628 - W0_1*x2125 + W0_2*x1950 - x611 - x658 - 2.0*x659 - x660
-    del x611, x628, x658, x659, x660
-    x2127 = -J_12*W4_0
-    x2128 = -x1977 - x2127
-    del x1977
-    x2129 = J_00*x2120 + J_01*x2119 + J_02*x2117
-    x2130 = W1_0*x2121 - W1_2*x2129 - x107*x2117 + x2120*x92
-    del x2121
-    x2131 = W3_0*x2066 - W3_2*x2071 - x2064*x608 + x2065*x594
-    del x2066
-    x2132 = J_12*x657
-    x2133 = x1941 - x590
-    del x590, x1941
-    x2134 = W3_0*x39
-    x2135 = W0_0*x2125 - W0_2*x2133 - x1995 + x2000 + x2132 + x2134
-    del x1995, x2000, x2125
-    x2136 = -J_11*W4_0 + 2.0*x646 + x649
-    del x649
-    x2137 = -W1_0*x2122 + W1_1*x2129 + x107*x2119 - x2120*x98
-    del x2122, x2129
-    x2138 = -W3_0*x2067 + W3_1*x2071 + x2063*x608 - x2065*x600
-    del x2067, x2071
-    x2139 = -J_11*x657 - W0_0*x1950 + W0_1*x2133 + x601 + 2.0*x683 + x686
-    del x601, x686, x1950, x2133
-    x2140 = (0.5)*W4_2 + x2093*x602 + x2095*x610 + x2097*x613 + (0.5)*x629 - 0.5*x630
-    del x629, x630
-    x2141 = (0.5)*Jinv_00*x2118 + (0.5)*Jinv_00*x2123 + (0.5)*Jinv_00*x2124 + (0.5)*Jinv_00*x2126 + (0.5)*Jinv_01*x2128 + (0.5)*Jinv_01*x2130 + (0.5)*Jinv_01*x2131 + (0.5)*Jinv_01*x2135 + (0.5)*Jinv_02*x2136 + (0.5)*Jinv_02*x2137 + (0.5)*Jinv_02*x2138 + (0.5)*Jinv_02*x2139 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x2103 + (0.5)*W1_2*x2119 + (0.5)*W2_1*x2080 + (0.5)*W3_2*x2063 - x2064*x654 - x2081*x706 - x2100*x57 - x2101*x57 - x2102*x551 - x2107*x57 - x2109*x62 - x2110*x62 - x2113*x62 - x2114*x66 - x2115*x66 - x2116*x66 - x2117*x700 - x2140 - 0.75*x621 - x626*(-0.75*x130 + x2062 + x2063*x702 - x2064*x700 + x2068*x57 + x2070*x57 + x2072*x62 + x2077*x62 + x2078*x66 + x2079*x66 + x2080*x552 - x2081*x551 - x2086*x57 - x2090*x62 - x2092*x66 + x2099)
-    x2142 = -J_22*W4_1 + x640 + x641 + 2.0*x642
-    del x640, x641, x642
-    x2143 = -x1937
-    x2144 = -x1930 - x813
-    del x1930
-    x2145 = -x1924 - x1932
-    del x1924, x1932
-    x2146 = J_02*x2145 + J_12*x2144 + J_22*x2143
-    x2147 = J_01*x2145 + J_11*x2144 + J_12*x2143
-    x2148 = -W1_1*x2146 + W1_2*x2147 + x2143*x98 - x2144*x92
-    x2149 = -x120
-    x2150 = -x129
-    x2151 = -x84
-    x2152 = J_02*x2151 + J_12*x2149 + J_22*x2150
-    x2153 = J_01*x2151 + J_11*x2149 + J_12*x2150
-    x2154 = -W3_1*x2152 + W3_2*x2153 - x2149*x594 + x2150*x600
-    x2155 = -x1952 - x604
-    del x604, x1952
-    x2156 = -x1960
-    del x1960
-    x2157 = -J_22*x632 - W0_1*x2156 + W0_2*x2155 - x603 + x663 + x664 + 2.0*x665
-    del x603, x632, x663, x664, x665
-    x2158 = J_22*W4_0 - x646 - x647 - 2.0*x648
-    del x646, x647, x648
-    x2159 = J_00*x2145 + J_01*x2144 + J_02*x2143
-    x2160 = W1_0*x2146 - W1_2*x2159 - x107*x2143 + x2145*x92
-    del x2146
-    x2161 = J_00*x2151 + J_01*x2149 + J_02*x2150
-    x2162 = W3_0*x2152 - W3_2*x2161 - x2150*x608 + x2151*x594
-    del x594
-    x2163 = J_01*W3_0 - x1943
-    del x1943
-    x2164 = J_22*x657 + W0_0*x2156 - W0_2*x2163 - x595 - x683 - x684 - 2.0*x685
-    del x595, x657, x683, x684, x685, x2156
-    x2165 = x1978 + x2127
-    del x1978, x2127
-    x2166 = -W1_0*x2147 + W1_1*x2159 + x107*x2144 - x2145*x98
-    del x2147, x2159
-    x2167 = -W3_0*x2153 + W3_1*x2161 + x2149*x608 - x2151*x600
-    del x600, x608
-    x2168 = -W0_0*x2155 + W0_1*x2163 + x1997 + x1999 - x2132 + x2134
-    del x1997, x1999, x2132, x2134, x2155, x2163
-    x2169 = -x1974
-    x2170 = -x1527
-    x2171 = (0.25)*x121
-    x2172 = -W1_1*x2152 + W1_2*x2153 - x2149*x92 + x2150*x98
-    x2173 = x103 + x1496
-    del x103, x1496
-    x2174 = -x2173
-    x2175 = -x1522
-    x2176 = -J_22*x784 - W0_1*x2175 + W0_2*x2174 - x102 + x791 + x792 + 2.0*x793
-    del x784, x791, x792, x793
-    x2177 = W1_0*x2152 - W1_2*x2161 - x107*x2150 + x2151*x92
-    del x2152
-    x2178 = -J_01*W1_0 + x1430
-    del x1430
-    x2179 = -x2178
-    x2180 = J_22*x785 + W0_0*x2175 - W0_2*x2179 - x797 - x798 - 2.0*x799 - x93
-    del x785, x797, x798, x799, x2175
-    x2181 = -W1_0*x2153 + W1_1*x2161 + x107*x2149 - x2151*x98
-    del x2153, x2161
-    x2182 = x2043 + x2075
-    del x2043, x2075
-    x2183 = -W0_0*x2174 + W0_1*x2179 + x2040 - x2073 + x2182
-    del x2040, x2073, x2174, x2179
-    x2184 = -x1452 - x1529
-    del x1452, x1529
-    x2185 = -x1533 - x812
-    del x1533
-    x2186 = J_01*x2184 + J_11*x2185 + J_12*x2170
-    x2187 = J_02*x2184 + J_12*x2185 + J_22*x2170
-    x2188 = -J_22*x705 + x756 + x757 + 2.0*x758
-    del x705, x756, x757, x758
-    x2189 = -W0_1*x2187 + W0_2*x2186 + x2170*x31 - x2185*x25 + x2188
-    x2190 = J_00*x2184 + J_01*x2185 + J_02*x2170
-    x2191 = -J_22*x750 + x774 + x775 + 2.0*x776
-    del x750, x774, x775, x776
-    x2192 = W0_0*x2187 - W0_2*x2190 - x2170*x39 + x2184*x25 - x2191
-    x2193 = x2054 + x2088
-    del x2054, x2088
-    x2194 = -W0_0*x2186 + W0_1*x2190 - x2184*x31 + x2185*x39 + x2193
-    x2195 = (0.25)*Jinv_01
-    x2196 = x101*x2195
-    x2197 = (0.25)*Jinv_11
-    x2198 = x109*x2197
-    x2199 = x113*x2095
-    x2200 = x2196 + x2198 + x2199
-    x2201 = -J_22*x634 + x677 + x678 + 2.0*x679
-    del x634, x677, x678, x679
-    x2202 = -W2_1*x2187 + W2_2*x2186 + x2170*x564 - x2185*x558
-    x2203 = -x1967 - x811
-    del x1967
-    x2204 = -x1961 - x1969
-    del x1961, x1969
-    x2205 = J_01*x2204 + J_11*x2203 + J_12*x2169
-    x2206 = J_02*x2204 + J_12*x2203 + J_22*x2169
-    x2207 = -J_22*x698 - W0_1*x2206 + W0_2*x2205 + x2169*x31 - x2203*x25 + x732 + x733 + 2.0*x734
-    del x698, x732, x733, x734
-    x2208 = J_22*x671 - x689 - x690 - 2.0*x691
-    del x671, x689, x690, x691
-    x2209 = W2_0*x2187 - W2_2*x2190 - x2170*x572 + x2184*x558
-    del x2187
-    x2210 = J_00*x2204 + J_01*x2203 + J_02*x2169
-    x2211 = J_22*x726 + W0_0*x2206 - W0_2*x2210 - x2169*x39 + x2204*x25 - x762 - x763 - 2.0*x764
-    del x726, x762, x763, x764, x2206
-    x2212 = x1983 + x2108
-    del x1983, x2108
-    x2213 = -W2_0*x2186 + W2_1*x2190 - x2184*x564 + x2185*x572
-    del x2186, x2190
-    x2214 = -W0_0*x2205 + W0_1*x2210 + x2030 + x2112 + x2203*x39 - x2204*x31
-    del x2030, x2112, x2205, x2210
-    x2215 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x2095*x613 + x2195*x602 + x2197*x610 - 0.5*x633
-    del x633
-    x2216 = x2142*x57 - x2143*x700 + x2144*x702 + x2148*x57 + x2149*x656 - x2150*x654 + x2154*x57 + x2157*x57 + x2158*x62 + x2160*x62 + x2162*x62 + x2164*x62 + x2165*x66 + x2166*x66 + x2167*x66 + x2168*x66 + x2169*x552 + x2170*x704 - x2185*x706 - x2201*x57 - x2202*x57 - x2203*x551 - x2207*x57 - x2208*x62 - x2209*x62 - x2211*x62 - x2212*x66 - x2213*x66 - x2214*x66 + x2215 + (0.25)*x616 - 0.75*x617 - x626*(-0.75*x122 + x2149*x702 - x2150*x700 + x2170*x552 + x2171 + x2172*x57 + x2176*x57 + x2177*x62 + x2180*x62 + x2181*x66 + x2183*x66 - x2185*x551 - x2189*x57 - x2192*x62 - x2194*x66 + x2200)
-    del x617
-    x2217 = -0.5*(W0_1*W0_1)
-    x2218 = -0.5*(W0_2*W0_2)
-    x2219 = x1578 + x28
-    del x28, x1578
-    x2220 = W0_0*x2219 + W0_1*x39 - W0_2*x1541
-    x2221 = x1136 - x22
-    del x22, x1136
-    x2222 = -W0_0*x2221 + W0_1*x1541 + x40
-    del x40, x1541
-    x2223 = W0_1*x31
-    x2224 = W0_2*x25
-    x2225 = -W0_1*x2219 + W0_2*x2221 - x2223 - x2224
-    del x2219, x2221
-    x2226 = -x1550 - x1577
-    del x1550, x1577
-    x2227 = -x1547 - x551
-    del x1547
-    x2228 = J_01*x653
-    x2229 = J_02*x655
-    x2230 = x2228 - x2229
-    x2231 = -J_00*x653 + 2.0*x708 + x711
-    del x711
-    x2232 = J_00*x655 - 2.0*x713 - x716
-    del x716
-    x2233 = -x1544
-    x2234 = J_02*x2233 + J_12*x2227 + J_22*x2226
-    x2235 = J_00*x2233 + J_01*x2227 + J_02*x2226
-    x2236 = W0_0*x2234 - W0_2*x2235 - x2226*x39 + x2233*x25
-    x2237 = J_01*x2233 + J_11*x2227 + J_12*x2226
-    x2238 = -W0_0*x2237 + W0_1*x2235 + x2227*x39 - x2233*x31
-    x2239 = -W0_1*x2234 + W0_2*x2237 + x2226*x31 - x2227*x25
-    x2240 = x2217 + x2218 + x2220*x62 + x2222*x66 + x2225*x57 + x2226*x552 - x2227*x551 + x2230*x57 + x2231*x62 + x2232*x66 - x2236*x62 - x2238*x66 - x2239*x57
-    x2241 = J_12*W2_1 - x1910
-    del x1910
-    x2242 = -x1919 - x561
-    del x561, x1919
-    x2243 = W2_1*x31
-    x2244 = W2_2*x25
-    x2245 = -W0_1*x2242 + W0_2*x2241 + x2243 + x2244
-    x2246 = -W2_1*x2234 + W2_2*x2237 + x2226*x564 - x2227*x558
-    x2247 = -x1903
-    del x1903
-    x2248 = W0_0*x2242 - W0_2*x2247 - x576
-    del x576, x2242
-    x2249 = W2_0*x2234 - W2_2*x2235 - x2226*x572 + x2233*x558
-    x2250 = -W0_0*x2241 + W0_1*x2247 - x573
-    del x573, x2241, x2247
-    x2251 = -W2_0*x2237 + W2_1*x2235 + x2227*x572 - x2233*x564
-    x2252 = W2_1*x552
-    x2253 = J_01*x699
-    x2254 = J_02*x701
-    x2255 = x2253 - x2254
-    x2256 = -J_00*x699 + 2.0*x739 + x742
-    del x742
-    x2257 = J_00*x701 - 2.0*x744 - x747
-    del x747
-    x2258 = W2_2*x551 + x627
-    x2259 = (0.5)*Jinv_00*x2255 + (0.5)*Jinv_01*x2256 + (0.5)*Jinv_02*x2257 + (0.5)*W2_1*x2226 - x2227*x706 - x2240*x626 - x2245*x57 - x2246*x57 - x2248*x62 - x2249*x62 - x2250*x66 - x2251*x66 - x2252 - x2258
-    x2260 = J_11*x699 - x739 - 2.0*x740 - x741
-    del x699, x739, x740, x741
-    x2261 = -J_12*x738
-    x2262 = -x2253 - x2261
-    del x2253
-    x2263 = -J_11*x738 + 2.0*x768 + x771
-    del x771
-    x2264 = -x1569 - x580
-    del x1569
-    x2265 = W0_0*x552
-    x2266 = x2093*x32
-    x2267 = x2095*x41
-    x2268 = x2097*x44
-    x2269 = -x1580 - x36
-    del x36, x1580
-    x2270 = -W0_1*x2269 + W0_2*x1560 + x43
-    del x43
-    x2271 = -x1237 + x21
-    del x21, x1237
-    x2272 = -W0_0*x1560 + W0_1*x2271 + W0_2*x31
-    del x1560
-    x2273 = W0_0*x39
-    x2274 = W0_0*x2269 - W0_2*x2271 - x2224 - x2273
-    del x2224, x2269, x2271
-    x2275 = -x1566
-    x2276 = -J_12*x707
-    x2277 = -x2228 - x2276
-    del x2228
-    x2278 = -J_11*x707 + 2.0*x719 + x722
-    del x722
-    x2279 = J_11*x653 - x708 - 2.0*x709 - x710
-    del x653, x708, x709, x710
-    x2280 = -x1546 - x1563
-    del x1546, x1563
-    x2281 = J_02*x2280 + J_12*x2275 + J_22*x2264
-    x2282 = J_01*x2280 + J_11*x2275 + J_12*x2264
-    x2283 = -W0_1*x2281 + W0_2*x2282 + x2264*x31 - x2275*x25
-    x2284 = J_00*x2280 + J_01*x2275 + J_02*x2264
-    x2285 = -W0_0*x2282 + W0_1*x2284 + x2275*x39 - x2280*x31
-    x2286 = W0_0*x2281 - W0_2*x2284 - x2264*x39 + x2280*x25
-    x2287 = x2264*x552 + x2265 + x2266 + x2267 + x2268 + x2270*x57 + x2272*x66 + x2274*x62 - x2275*x551 + x2277*x62 + x2278*x66 + x2279*x57 - x2283*x57 - x2285*x66 - x2286*x62
-    x2288 = x1921 + x569
-    del x569, x1921
-    x2289 = -W0_1*x2288 + W0_2*x1913 - x575
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x155, x156, x157
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    x210 = numpy.sqrt(x209)
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210
+    x213 = x196*x205
+    x214 = x196*x208
+    x215 = Jp_01*Omega_0
+    x216 = Jp_12*Omega_2
+    x217 = Jp_11*Omega_1
+    x218 = x216 + x217
+    x220 = Jp_02*Omega_0
+    x221 = Jp_12*Omega_1
+    x222 = Jp_22*Omega_2
+    x223 = x221 + x222
+    x226 = Jp_01*Omega_1
+    x227 = Jp_02*Omega_2
+    x228 = Jp_00*Omega_0
+    x229 = x227 + x228
+    x233 = -Omega_1*R_2 + Omega_2*R_1
+    x234 = Omega_0*R_2 - Omega_2*R_0
+    x235 = -Omega_0*R_1 + Omega_1*R_0
+    x236 = -Omega_1*R_5 + Omega_2*R_4
+    x237 = Omega_0*R_5 - Omega_2*R_3
+    x238 = -Omega_0*R_4 + Omega_1*R_3
+    x239 = -Omega_1*R_8 + Omega_2*R_7
+    x240 = Omega_0*R_8 - Omega_2*R_6
+    x241 = -Omega_0*R_7 + Omega_1*R_6
+    x242 = (1.0/(C_p))
+    i_M_0 = x201*x212
+    x243 = K_p*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x245 = K_p*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    x247 = K_p*i_M_2 + x206
+    del x206
+    x249 = Jinv_02*tau_0
+    x250 = Jinv_12*tau_1
+    x251 = Jinv_22*tau_2
+    x252 = x249 + x250 + x251
+    x253 = Jinv_01*tau_0
+    x254 = Jinv_11*tau_1
+    x255 = Jinv_12*tau_2
+    x256 = x253 + x254 + x255
+    x257 = Jinv_00*tau_0
+    x258 = Jinv_01*tau_1
+    x259 = Jinv_02*tau_2
+    x260 = x257 + x258 + x259
+    x261 = J_02*x260
+    x262 = J_12*x256
+    x263 = J_22*x252
+    x264 = x262 + x263
+    x265 = x261 + x264
+    x266 = J_01*x260
+    x267 = J_11*x256
+    x268 = J_12*x252
+    x269 = x267 + x268
+    x270 = x266 + x269
+    x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9
+    x272 = J_01*x256
+    x273 = J_00*x260
+    x274 = J_02*x252
+    x275 = x273 + x274
+    x276 = x272 + x275
+    x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9
+    del x265
+    x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4
+    del x270, x276
+    x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (0.5)*Omega_1*x252 - 0.5*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66
+    x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 0.5*Omega_0*x252 + (0.5)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62
+    x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (0.5)*Omega_0*x256 - 0.5*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66
+    del x243, x245, x247, x271, x277, x278
+    x282 = J_00*x279 + J_01*x280 + J_02*x281
+    x283 = J_01*x279 + J_11*x280 + J_12*x281
+    x284 = J_02*x279 + J_12*x280 + J_22*x281
+    x286 = J_00*i_M_0
+    x287 = J_01*i_M_1
+    x288 = J_02*i_M_2
+    x289 = J_01*i_M_0
+    x290 = J_11*i_M_1
+    x291 = J_12*i_M_2
+    x292 = J_02*i_M_0
+    del i_M_0
+    x293 = J_12*i_M_1
+    del i_M_1
+    x294 = J_22*i_M_2
+    del i_M_2
+    x296 = Rd_1*W0_2 - Rd_2*W0_1
+    x297 = -Rd_0*W0_2 + Rd_2*W0_0
+    x298 = Rd_0*W0_1 - Rd_1*W0_0
+    x299 = Rd_4*W0_2 - Rd_5*W0_1
+    x300 = -Rd_3*W0_2 + Rd_5*W0_0
+    x301 = Rd_3*W0_1 - Rd_4*W0_0
+    x302 = Rd_7*W0_2 - Rd_8*W0_1
+    x303 = -Rd_6*W0_2 + Rd_8*W0_0
+    x304 = Rd_6*W0_1 - Rd_7*W0_0
+    x305 = (0.5)*W0_2
+    x306 = (0.5)*W0_1
+    x307 = W2_2*x306
+    x308 = J_02*W2_0
+    x309 = J_12*W2_1
+    x310 = J_22*W2_2
+    x311 = x309 + x310
+    x312 = x308 + x311
+    x313 = W2_1*x25
+    x314 = J_01*W2_0
+    x315 = J_12*W2_2
+    x316 = J_11*W2_1
+    x317 = x315 + x316
+    x318 = x314 + x317
+    x319 = W2_2*x31
+    x320 = -W0_1*x312 + W0_2*x318 - x313 + x319
+    x321 = W2_0*x25
+    x322 = J_01*W2_1
+    x323 = J_02*W2_2
+    x324 = J_00*W2_0
+    x325 = x323 + x324
+    x326 = x322 + x325
+    x327 = W2_2*x39
+    x328 = W0_0*x312 - W0_2*x326 + x321 - x327
+    x329 = W2_0*x31
+    x330 = W2_1*x39
+    x331 = -W0_0*x318 + W0_1*x326 - x329 + x330
+    x332 = x320*x57 + x328*x62 + x331*x66
+    x334 = (0.5)*W0_0
+    x335 = W2_0*x305
+    x336 = x116*x328 + x117*x331 + x320*x62
+    x338 = W2_1*x334
+    x339 = x117*x328 + x126*x331 + x320*x66
+    x341 = W0_2*W3_1
+    x342 = W0_1*W3_2
+    x343 = (0.5)*x342
+    x344 = J_02*W3_0
+    x345 = J_12*W3_1
+    x346 = J_22*W3_2
+    x347 = x345 + x346
+    x348 = x344 + x347
+    x349 = W3_1*x25
+    x350 = J_01*W3_0
+    x351 = J_12*W3_2
+    x352 = J_11*W3_1
+    x353 = x351 + x352
+    x354 = x350 + x353
+    x355 = -W3_2*x31
+    x356 = -W0_1*x348 + W0_2*x354 - x349 - x355
+    x357 = W3_0*x25
+    x358 = J_01*W3_1
+    x359 = J_02*W3_2
+    x360 = J_00*W3_0
+    x361 = x359 + x360
+    x362 = x358 + x361
+    x363 = W3_2*x39
+    x364 = W0_0*x348 - W0_2*x362 + x357 - x363
+    x365 = W3_0*x31
+    x366 = -W3_1*x39
+    x367 = -W0_0*x354 + W0_1*x362 - x365 - x366
+    x368 = x356*x57 + x364*x62 + x367*x66
+    x370 = W0_0*W3_2
+    x371 = W0_2*W3_0
+    x372 = (0.5)*x371
+    x373 = x116*x364 + x117*x367 + x356*x62
+    x375 = W0_1*W3_0
+    x376 = W0_0*W3_1
+    x377 = (0.5)*x376
+    x378 = x117*x364 + x126*x367 + x356*x66
+    x380 = (eps2*eps2)
+    x381 = (eps1*eps1)
+    x382 = -x375 + x376
+    x383 = W1_0*W2_1
+    x384 = W1_1*W2_0
+    x385 = x383 - x384
+    x386 = W0_2*W3_0 - x370
+    x387 = W1_0*W2_2
+    x388 = W1_2*W2_0 - x387
+    x389 = J_02*W4_0
+    x390 = J_12*W4_1
+    x391 = J_22*W4_2
+    x392 = x390 + x391
+    x394 = J_01*W4_0
+    x395 = J_11*W4_1
+    x396 = J_12*W4_2
+    x397 = x395 + x396
+    x400 = J_01*W4_1
+    x401 = J_00*W4_0
+    x402 = J_02*W4_2
+    x403 = x401 + x402
+    x407 = -x50
+    del x50
+    x408 = (0.5)*W3_1
+    x409 = -x48
+    del x48
+    x410 = (0.5)*W3_2
+    x411 = -x341 + x342
+    x412 = J_02*x411
+    x413 = J_12*x386
+    x414 = J_22*x382
+    x415 = x413 + x414
+    x417 = J_01*x411
+    x418 = J_11*x386
+    x419 = J_12*x382
+    x420 = x418 + x419
+    x423 = W1_1*W2_2
+    x424 = W1_2*W2_1
+    x425 = x423 - x424
+    x426 = J_02*x425
+    x427 = J_12*x388
+    x428 = J_22*x385
+    x429 = x427 + x428
+    x431 = J_01*x425
+    x432 = J_11*x388
+    x433 = J_12*x385
+    x434 = x432 + x433
+    x437 = J_01*x386
+    x438 = J_00*x411
+    x439 = J_02*x382
+    x440 = x438 + x439
+    x443 = J_01*x388
+    x444 = J_00*x425
+    x445 = J_02*x385
+    x446 = x444 + x445
+    x451 = (0.5)*W0_1*W3_0 - x377 - x378
+    del x377, x378
+    x452 = (0.5)*W0_0*W3_2 - x372 - x373
+    del x372, x373
+    x453 = (0.5)*W0_1*W2_0 - x338 - x339
+    del x338, x339
+    x454 = (0.5)*W1_1
+    x455 = (0.5)*W0_0*W2_2 - x335 - x336
+    del x335, x336
+    x456 = (0.5)*W1_2
+    x457 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x458 = (0.5)*W2_1
+    x459 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x460 = (0.5)*W2_2
+    x461 = -x46
+    del x46
+    x462 = J_02*x461
+    x463 = J_12*x409
+    x464 = J_22*x407
+    x465 = x463 + x464
+    x467 = J_01*x461
+    x468 = J_11*x409
+    x469 = J_12*x407
+    x470 = x468 + x469
+    x473 = J_01*x409
+    x474 = J_00*x461
+    x475 = J_02*x407
+    x476 = x474 + x475
+    x480 = (0.5)*W0_2*W3_1 - x343 - x368
+    del x343, x368
+    x481 = J_02*x480
+    x482 = J_12*x452
+    x483 = J_22*x451
+    x484 = x482 + x483
+    x486 = J_01*x480
+    x487 = J_11*x452
+    x488 = J_12*x451
+    x489 = x487 + x488
+    x492 = (0.5)*W0_2*W2_1 - x307 - x332
+    del x307, x332
+    x493 = J_02*x492
+    x494 = J_12*x455
+    x495 = J_22*x453
+    x496 = x494 + x495
+    x498 = J_01*x492
+    x499 = J_11*x455
+    x500 = J_12*x453
+    x501 = x499 + x500
+    x504 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x505 = J_02*x504
+    x506 = J_12*x459
+    x507 = J_22*x457
+    x508 = x506 + x507
+    x510 = J_01*x504
+    x511 = J_11*x459
+    x512 = J_12*x457
+    x513 = x511 + x512
+    x516 = J_01*x452
+    x517 = J_00*x480
+    x518 = J_02*x451
+    x519 = x517 + x518
+    x522 = J_01*x455
+    x523 = J_00*x492
+    x524 = J_02*x453
+    x525 = x523 + x524
+    x528 = J_01*x459
+    x529 = J_00*x504
+    x530 = J_02*x457
+    x531 = x529 + x530
+    x537 = -x130 + x131
+    x538 = W0_2*W1_0 - x121
+    x539 = -x85 + x86
+    x540 = J_02*x539
+    x541 = J_12*x538
+    x542 = J_22*x537
+    x543 = x541 + x542
+    x545 = J_01*x539
+    x546 = J_11*x538
+    x547 = J_12*x537
+    x548 = x546 + x547
+    x551 = J_01*x538
+    x552 = J_00*x539
+    x553 = J_02*x537
+    x554 = x552 + x553
+    x565 = (0.5)*W3_0
+    x566 = (0.5)*W1_0
+    x567 = (0.5)*W2_0
+    x572 = -Omega_1
+    x573 = -Omega_2
+    x574 = -Omega_0
+    x575 = Jp_01*Omega_2
+    x576 = Jp_02*Omega_1
+    x577 = x575 - x576
+    x578 = -Jp_00*Omega_2 + 2.0*x220 + x223
+    del x223
+    x579 = Jp_00*Omega_1 - 2.0*x215 - x218
+    del x218
+    x580 = Jpinv_00*x577 + Jpinv_01*x578 + Jpinv_02*x579
+    x581 = -Jp_12*Omega_0
+    x582 = -x575 - x581
     del x575
-    x2290 = -W2_1*x2281 + W2_2*x2282 + x2264*x564 - x2275*x558
-    x2291 = x1904 - x554
-    del x554, x1904
-    x2292 = W2_0*x39
-    x2293 = W0_0*x2288 - W0_2*x2291 + x2244 + x2292
-    del x2244, x2288
-    x2294 = W2_0*x2281 - W2_2*x2284 - x2264*x572 + x2280*x558
-    x2295 = -W0_0*x1913 + W0_1*x2291 - x565
-    del x565, x1913, x2291
-    x2296 = -W2_0*x2282 + W2_1*x2284 + x2275*x572 - x2280*x564
-    x2297 = (0.25)*W0_0
-    x2298 = (0.25)*W2_0
-    x2299 = x2093*x566 + x2095*x574 + x2097*x577
-    del x2097
-    x2300 = W0_1*x2298 + W2_1*x2297 + x2260*x57 + x2262*x62 + x2263*x66 + x2264*x704 - x2275*x706 - x2287*x626 - x2289*x57 - x2290*x57 - x2293*x62 - x2294*x62 - x2295*x66 - x2296*x66 + x2299
-    x2301 = W0_0*x551
-    x2302 = x2195*x32
-    x2303 = x2197*x41
-    x2304 = x2095*x44
-    x2305 = x1561 + x35
-    del x35, x1561
-    x2306 = -W0_1*x1582 + W0_2*x2305 + x34
-    del x34
-    x2307 = x1239 - x27
-    del x27, x1239
-    x2308 = W0_0*x1582 - W0_2*x2307 + x26
-    del x26, x1582
-    x2309 = -W0_0*x2305 + W0_1*x2307 - x2223 - x2273
-    del x2223, x2273, x2305, x2307
-    x2310 = -x1589
-    x2311 = -x1568 - x1586
-    del x1568, x1586
-    x2312 = x2229 + x2276
-    del x2229, x2276
-    x2313 = -J_22*x655 + x713 + x714 + 2.0*x715
-    del x655, x713, x714, x715
-    x2314 = J_22*x707 - x719 - x720 - 2.0*x721
-    del x707, x719, x720, x721
-    x2315 = -x1583 - x552
+    x583 = -Jp_11*Omega_0 + 2.0*x226 + x229
+    del x229
+    x584 = Jp_11*Omega_2 - x220 - 2.0*x221 - x222
+    del x220, x221, x222
+    x585 = Jpinv_00*x584 + Jpinv_01*x582 + Jpinv_02*x583
+    x586 = x576 + x581
+    del x576, x581
+    x587 = -Jp_22*Omega_1 + x215 + 2.0*x216 + x217
+    del x215, x216, x217
+    x588 = Jp_22*Omega_0 - x226 - 2.0*x227 - x228
+    del x226, x227, x228
+    x589 = Jpinv_00*x587 + Jpinv_01*x588 + Jpinv_02*x586
+    x590 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
+    x591 = Jpinv_01*x577 + Jpinv_11*x578 + Jpinv_12*x579
+    x592 = Jpinv_01*x584 + Jpinv_11*x582 + Jpinv_12*x583
+    x593 = Jpinv_01*x587 + Jpinv_11*x588 + Jpinv_12*x586
+    x594 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
+    x595 = Jpinv_02*x577 + Jpinv_12*x578 + Jpinv_22*x579
+    del x577, x578, x579
+    x596 = Jpinv_02*x584 + Jpinv_12*x582 + Jpinv_22*x583
+    del x582, x583, x584
+    x597 = Jpinv_02*x587 + Jpinv_12*x588 + Jpinv_22*x586
+    del x586, x587, x588
+    x598 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
+    x599 = Rd_2*x147
+    x600 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x601 = J_01*x600
+    x602 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x603 = x183*x602 + x599 + x601
+    x604 = x202/x209**(1.5)
+    del x202, x209
+    x605 = x199*x604
+    x606 = numpy.select([x211,True], [0.0,-x205*x605], default=numpy.nan)
+    x607 = M_max*x201
+    del x201
+    x608 = x606*x607
+    x609 = Rd_1*x147
+    x610 = J_02*x600
+    x611 = x194*x602 - x609 + x610
+    x612 = numpy.select([x211,True], [0.0,-x208*x605], default=numpy.nan)
+    x613 = x607*x612
+    x614 = J_00*x600 + x171*x602
+    x615 = x196*x212
+    del x196, x212
+    x616 = x199*x615
+    x617 = numpy.select([x211,True], [0.0,-x200*x605], default=numpy.nan)
+    del x605
+    x618 = x607*x617 + x616
+    x619 = J_02*i_Omega_d_ddot_0
+    x620 = i_Omega_d_dot_0*x194 + x619
+    x621 = J_02*i_Omega_d_ddot_1
+    x622 = i_Omega_d_dot_1*x194 + x621
+    x623 = J_02*i_Omega_d_ddot_2
+    x624 = i_Omega_d_dot_2*x194 + x623
+    x625 = J_22*i_Omega_d_dot_0
+    x626 = W0_0*x195
+    x627 = x625 + x626
+    x628 = Omega_1*Rd_0
+    x629 = J_22*i_Omega_d_dot_1
+    x630 = W0_1*x195
+    x631 = x629 + x630
+    x632 = Omega_1*Rd_1
+    x633 = J_22*i_Omega_d_dot_2
+    x634 = W0_2*x195
+    x635 = x633 + x634
+    x636 = Omega_1*Rd_2
+    x637 = J_12*i_Omega_d_dot_1
+    x638 = W0_1*x193
+    x639 = x637 + x638
+    x640 = Omega_2*Rd_1
+    x641 = J_12*i_Omega_d_dot_2
+    x642 = W0_2*x193
+    x643 = x641 + x642
+    x644 = Omega_2*Rd_2
+    x645 = J_12*i_Omega_dot_2
+    x646 = J_22*i_Omega_dot_1 - x645
+    x647 = J_12*i_Omega_d_dot_0
+    x648 = W0_0*x193
+    x649 = x147 + x647 + x648
+    x650 = Omega_2*Rd_0
+    x651 = J_02*i_Omega_d_dot_0
+    x652 = W0_0*x194
+    x653 = x651 + x652
+    x654 = J_02*i_Omega_d_dot_2
+    x655 = W0_2*x194
+    x656 = x654 + x655
+    x657 = -x147
+    x658 = J_02*i_Omega_d_dot_1
+    x659 = W0_1*x194
+    x660 = x657 + x658 + x659
+    x661 = Rd_0*x620 + Rd_1*x622 + Rd_2*x624 + x296*x653 + x297*x660 + x298*x656 + x602*x646 + x627*x628 + x631*x632 + x635*x636 - x639*x640 - x643*x644 - x649*x650
+    x662 = C*x604
+    x663 = numpy.select([x211,True], [0.0,-x208*x662], default=numpy.nan)
+    x664 = x607*x663
+    x665 = J_01*i_Omega_d_ddot_0
+    x666 = i_Omega_d_dot_0*x183 + x665
+    x667 = J_01*i_Omega_d_ddot_1
+    x668 = i_Omega_d_dot_1*x183 + x667
+    x669 = J_01*i_Omega_d_ddot_2
+    x670 = i_Omega_d_dot_2*x183 + x669
+    x671 = W0_1*x182
+    x672 = x637 + x671
+    x673 = W0_2*x182
+    x674 = x641 + x673
+    x675 = J_12*i_Omega_dot_1
+    x676 = -x675
+    x677 = -J_11*i_Omega_dot_2 - x676
+    x678 = J_11*i_Omega_d_dot_0
+    x679 = W0_0*x186
+    x680 = x678 + x679
+    x681 = J_11*i_Omega_d_dot_1
+    x682 = W0_1*x186
+    x683 = x681 + x682
+    x684 = J_11*i_Omega_d_dot_2
+    x685 = W0_2*x186
+    x686 = x684 + x685
+    x687 = W0_0*x182
+    x688 = x647 + x657 + x687
+    x689 = J_01*i_Omega_d_dot_0
+    x690 = W0_0*x183
+    x691 = x689 + x690
+    x692 = J_01*i_Omega_d_dot_1
+    x693 = W0_1*x183
+    x694 = x692 + x693
+    x695 = J_01*i_Omega_d_dot_2
+    x696 = W0_2*x183
+    x697 = x147 + x695 + x696
+    x698 = Rd_0*x666 + Rd_1*x668 + Rd_2*x670 + x296*x691 + x297*x694 + x298*x697 + x602*x677 + x628*x688 + x632*x672 + x636*x674 - x640*x683 - x644*x686 - x650*x680
+    x699 = numpy.select([x211,True], [0.0,-x205*x662], default=numpy.nan)
+    x700 = x607*x699
+    x701 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x171
+    x702 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x171
+    x703 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x171
+    x704 = W0_0*x165
+    x705 = x651 + x704
+    x706 = W0_2*x165
+    x707 = x654 + x706
+    x708 = W0_0*x168
+    x709 = x689 + x708
+    x710 = W0_1*x168
+    x711 = x692 + x710
+    x712 = J_01*i_Omega_dot_2
+    x713 = J_02*i_Omega_dot_1
+    x714 = -x713
+    x715 = -x712 - x714
+    x716 = W0_1*x165
+    x717 = x147 + x658 + x716
+    x718 = W0_2*x168
+    x719 = x657 + x695 + x718
+    del x657
+    x720 = J_00*i_Omega_d_dot_0
+    x721 = W0_0*x171
+    x722 = x720 + x721
+    x723 = J_00*i_Omega_d_dot_1
+    x724 = W0_1*x171
+    x725 = x723 + x724
+    x726 = J_00*i_Omega_d_dot_2
+    x727 = W0_2*x171
+    x728 = x726 + x727
+    x729 = Rd_0*x701 + Rd_1*x702 + Rd_2*x703 + x296*x722 + x297*x725 + x298*x728 + x602*x715 + x628*x705 + x632*x717 + x636*x707 - x640*x711 - x644*x719 - x650*x709
+    x730 = C*x615
+    x731 = numpy.select([x211,True], [0.0,-x200*x662], default=numpy.nan)
+    del x662
+    x732 = x607*x731 + x730
+    x733 = x603*x608 + x611*x613 + x614*x618 + x661*x664 + x698*x700 + x729*x732
+    x734 = K_p*x242
+    x735 = x733*x734
+    x736 = J_11*x600 + x186*x602
+    x737 = Rd_0*x147
+    x738 = J_12*x600
+    x739 = x193*x602 + x737 + x738
+    x740 = x168*x602 - x599 + x601
+    del x599, x601
+    x741 = J_12*i_Omega_d_ddot_0
+    x742 = i_Omega_d_dot_0*x193 + x741
+    x743 = J_12*i_Omega_d_ddot_1
+    x744 = i_Omega_d_dot_1*x193 + x743
+    x745 = J_12*i_Omega_d_ddot_2
+    x746 = i_Omega_d_dot_2*x193 + x745
+    x747 = J_02*i_Omega_dot_2
+    x748 = -J_22*i_Omega_dot_0 + x747
+    x749 = Omega_0*Rd_0
+    x750 = Omega_0*Rd_1
+    x751 = Omega_0*Rd_2
+    x752 = Rd_0*x742 + Rd_1*x744 + Rd_2*x746 + x296*x649 + x297*x639 + x298*x643 + x602*x748 - x627*x749 - x631*x750 - x635*x751 + x640*x660 + x644*x656 + x650*x653
+    x753 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x186
+    x754 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x186
+    x755 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x186
+    x756 = J_12*i_Omega_dot_0
+    x757 = -x756
+    x758 = x712 + x757
+    x759 = Rd_0*x753 + Rd_1*x754 + Rd_2*x755 + x296*x680 + x297*x683 + x298*x686 + x602*x758 + x640*x694 + x644*x697 + x650*x691 - x672*x750 - x674*x751 - x688*x749
+    x760 = i_Omega_d_dot_0*x168 + x665
+    del x665
+    x761 = i_Omega_d_dot_1*x168 + x667
+    del x667
+    x762 = i_Omega_d_dot_2*x168 + x669
+    del x669
+    x763 = J_02*i_Omega_dot_0
+    x764 = J_00*i_Omega_dot_2 - x763
+    x765 = Rd_0*x760 + Rd_1*x761 + Rd_2*x762 + x296*x709 + x297*x711 + x298*x719 + x602*x764 + x640*x725 + x644*x728 + x650*x722 - x705*x749 - x707*x751 - x717*x750
+    del x640, x644, x650
+    x766 = x608*x736 + x613*x739 + x618*x740 + x664*x752 + x700*x759 + x732*x765
+    x767 = x734*x766
+    x768 = J_22*x600 + x195*x602
+    del x600
+    x769 = x182*x602 - x737 + x738
+    del x737, x738
+    x770 = x165*x602 + x609 + x610
+    del x609, x610
+    x771 = i_Omega_d_dot_0*x182 + x741
+    del x741
+    x772 = i_Omega_d_dot_1*x182 + x743
+    del x743
+    x773 = i_Omega_d_dot_2*x182 + x745
+    del x745
+    x774 = J_01*i_Omega_dot_1
+    x775 = J_11*i_Omega_dot_0 - x774
+    x776 = Rd_0*x771 + Rd_1*x772 + Rd_2*x773 + x296*x688 + x297*x672 + x298*x674 + x602*x775 - x628*x691 - x632*x694 - x636*x697 + x680*x749 + x683*x750 + x686*x751
+    x777 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x195
+    del i_Omega_d_ddot_0
+    x778 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x195
+    del i_Omega_d_ddot_1
+    x779 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x195
+    del i_Omega_d_ddot_2
+    x780 = -x713 - x757
+    del x757
+    x781 = Rd_0*x777 + Rd_1*x778 + Rd_2*x779 + x296*x627 + x297*x631 + x298*x635 + x602*x780 - x628*x653 - x632*x660 - x636*x656 + x639*x750 + x643*x751 + x649*x749
+    x782 = i_Omega_d_dot_0*x165 + x619
+    del x619
+    x783 = i_Omega_d_dot_1*x165 + x621
+    del x621
+    x784 = i_Omega_d_dot_2*x165 + x623
+    del x623
+    x785 = J_01*i_Omega_dot_0
+    x786 = -x785
+    x787 = -J_00*i_Omega_dot_1 - x786
+    x788 = Rd_0*x782 + Rd_1*x783 + Rd_2*x784 + x296*x705 + x297*x717 + x298*x707 + x602*x787 - x628*x722 - x632*x725 - x636*x728 + x709*x749 + x711*x750 + x719*x751
+    del x296, x297, x298, x602, x628, x632, x636, x749, x750, x751
+    x789 = x608*x769 + x613*x768 + x618*x770 + x664*x781 + x700*x776 + x732*x788
+    x790 = x734*x789
+    x791 = Rd_5*x147
+    x792 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x793 = J_01*x792
+    x794 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x795 = x183*x794 + x791 + x793
+    x796 = Rd_4*x147
+    x797 = J_02*x792
+    x798 = x194*x794 - x796 + x797
+    x799 = J_00*x792 + x171*x794
+    x800 = Omega_1*Rd_3
+    x801 = Omega_1*Rd_4
+    x802 = Omega_1*Rd_5
+    x803 = Omega_2*Rd_4
+    x804 = Omega_2*Rd_5
+    x805 = Omega_2*Rd_3
+    x806 = Rd_3*x620 + Rd_4*x622 + Rd_5*x624 + x299*x653 + x300*x660 + x301*x656 + x627*x800 + x631*x801 + x635*x802 - x639*x803 - x643*x804 + x646*x794 - x649*x805
+    x807 = Rd_3*x666 + Rd_4*x668 + Rd_5*x670 + x299*x691 + x300*x694 + x301*x697 + x672*x801 + x674*x802 + x677*x794 - x680*x805 - x683*x803 - x686*x804 + x688*x800
+    x808 = Rd_3*x701 + Rd_4*x702 + Rd_5*x703 + x299*x722 + x300*x725 + x301*x728 + x705*x800 + x707*x802 - x709*x805 - x711*x803 + x715*x794 + x717*x801 - x719*x804
+    x809 = x608*x795 + x613*x798 + x618*x799 + x664*x806 + x700*x807 + x732*x808
+    x810 = x734*x809
+    x811 = J_11*x792 + x186*x794
+    x812 = Rd_3*x147
+    x813 = J_12*x792
+    x814 = x193*x794 + x812 + x813
+    x815 = x168*x794 - x791 + x793
+    del x791, x793
+    x816 = Omega_0*Rd_3
+    x817 = Omega_0*Rd_4
+    x818 = Omega_0*Rd_5
+    x819 = Rd_3*x742 + Rd_4*x744 + Rd_5*x746 + x299*x649 + x300*x639 + x301*x643 - x627*x816 - x631*x817 - x635*x818 + x653*x805 + x656*x804 + x660*x803 + x748*x794
+    x820 = Rd_3*x753 + Rd_4*x754 + Rd_5*x755 + x299*x680 + x300*x683 + x301*x686 - x672*x817 - x674*x818 - x688*x816 + x691*x805 + x694*x803 + x697*x804 + x758*x794
+    x821 = Rd_3*x760 + Rd_4*x761 + Rd_5*x762 + x299*x709 + x300*x711 + x301*x719 - x705*x816 - x707*x818 - x717*x817 + x722*x805 + x725*x803 + x728*x804 + x764*x794
+    del x803, x804, x805
+    x822 = x608*x811 + x613*x814 + x618*x815 + x664*x819 + x700*x820 + x732*x821
+    x823 = x734*x822
+    x824 = J_22*x792 + x195*x794
+    del x792
+    x825 = x182*x794 - x812 + x813
+    del x812, x813
+    x826 = x165*x794 + x796 + x797
+    del x796, x797
+    x827 = Rd_3*x771 + Rd_4*x772 + Rd_5*x773 + x299*x688 + x300*x672 + x301*x674 + x680*x816 + x683*x817 + x686*x818 - x691*x800 - x694*x801 - x697*x802 + x775*x794
+    x828 = Rd_3*x777 + Rd_4*x778 + Rd_5*x779 + x299*x627 + x300*x631 + x301*x635 + x639*x817 + x643*x818 + x649*x816 - x653*x800 - x656*x802 - x660*x801 + x780*x794
+    x829 = Rd_3*x782 + Rd_4*x783 + Rd_5*x784 + x299*x705 + x300*x717 + x301*x707 + x709*x816 + x711*x817 + x719*x818 - x722*x800 - x725*x801 - x728*x802 + x787*x794
+    del x299, x300, x301, x794, x800, x801, x802, x816, x817, x818
+    x830 = x608*x825 + x613*x824 + x618*x826 + x664*x828 + x700*x827 + x732*x829
+    x831 = x734*x830
+    x832 = Rd_8*x147
+    x833 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x834 = J_01*x833
+    x835 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x836 = x183*x835 + x832 + x834
+    x837 = Rd_7*x147
+    x838 = J_02*x833
+    x839 = x194*x835 - x837 + x838
+    x840 = J_00*x833 + x171*x835
+    x841 = Omega_1*Rd_6
+    x842 = Omega_1*Rd_7
+    x843 = Omega_1*Rd_8
+    x844 = Omega_2*Rd_7
+    x845 = Omega_2*Rd_8
+    x846 = Omega_2*Rd_6
+    x847 = Rd_6*x620 + Rd_7*x622 + Rd_8*x624 + x302*x653 + x303*x660 + x304*x656 + x627*x841 + x631*x842 + x635*x843 - x639*x844 - x643*x845 + x646*x835 - x649*x846
+    x848 = Rd_6*x666 + Rd_7*x668 + Rd_8*x670 + x302*x691 + x303*x694 + x304*x697 + x672*x842 + x674*x843 + x677*x835 - x680*x846 - x683*x844 - x686*x845 + x688*x841
+    x849 = Rd_6*x701 + Rd_7*x702 + Rd_8*x703 + x302*x722 + x303*x725 + x304*x728 + x705*x841 + x707*x843 - x709*x846 - x711*x844 + x715*x835 + x717*x842 - x719*x845
+    x850 = x608*x836 + x613*x839 + x618*x840 + x664*x847 + x700*x848 + x732*x849
+    x851 = x734*x850
+    x852 = J_11*x833 + x186*x835
+    x853 = Rd_6*x147
+    x854 = J_12*x833
+    x855 = x193*x835 + x853 + x854
+    x856 = x168*x835 - x832 + x834
+    del x832, x834
+    x857 = Omega_0*Rd_6
+    x858 = Omega_0*Rd_7
+    x859 = Omega_0*Rd_8
+    x860 = Rd_6*x742 + Rd_7*x744 + Rd_8*x746 + x302*x649 + x303*x639 + x304*x643 - x627*x857 - x631*x858 - x635*x859 + x653*x846 + x656*x845 + x660*x844 + x748*x835
+    x861 = Rd_6*x753 + Rd_7*x754 + Rd_8*x755 + x302*x680 + x303*x683 + x304*x686 - x672*x858 - x674*x859 - x688*x857 + x691*x846 + x694*x844 + x697*x845 + x758*x835
+    x862 = Rd_6*x760 + Rd_7*x761 + Rd_8*x762 + x302*x709 + x303*x711 + x304*x719 - x705*x857 - x707*x859 - x717*x858 + x722*x846 + x725*x844 + x728*x845 + x764*x835
+    del x844, x845, x846
+    x863 = x608*x852 + x613*x855 + x618*x856 + x664*x860 + x700*x861 + x732*x862
+    x864 = x734*x863
+    x865 = J_22*x833 + x195*x835
+    del x833
+    x866 = x182*x835 - x853 + x854
+    del x853, x854
+    x867 = x165*x835 + x837 + x838
+    del x837, x838
+    x868 = Rd_6*x771 + Rd_7*x772 + Rd_8*x773 + x302*x688 + x303*x672 + x304*x674 + x680*x857 + x683*x858 + x686*x859 - x691*x841 - x694*x842 - x697*x843 + x775*x835
+    x869 = Rd_6*x777 + Rd_7*x778 + Rd_8*x779 + x302*x627 + x303*x631 + x304*x635 + x639*x858 + x643*x859 + x649*x857 - x653*x841 - x656*x843 - x660*x842 + x780*x835
+    x870 = Rd_6*x782 + Rd_7*x783 + Rd_8*x784 + x302*x705 + x303*x717 + x304*x707 + x709*x857 + x711*x858 + x719*x859 - x722*x841 - x725*x842 - x728*x843 + x787*x835
+    del x302, x303, x304, x835, x841, x842, x843, x857, x858, x859
+    x871 = x608*x866 + x613*x865 + x618*x867 + x664*x869 + x700*x868 + x732*x870
+    x872 = x734*x871
+    x873 = -J_00 + J_11
+    x874 = -x189
+    del x189
+    x875 = Jinv_02*x153 + Jinv_12*x179 + Jinv_22*x874
+    x876 = Jinv_00*x153 + Jinv_01*x179 + Jinv_02*x874
+    x877 = Jinv_01*x153 + Jinv_11*x179 + Jinv_12*x874
+    del x153, x179, x874
+    x878 = J_12*x166 - J_22*x169 + i_Omega_dot_1*x873 - i_Q_3*x627 - i_Q_4*x631 - i_Q_5*x635 + i_Q_6*x649 + i_Q_7*x639 + i_Q_8*x643 + x188*x875 + x190*x876 + x192*x877 + x645 + 2.0*x785
+    del x785
+    x879 = -J_22
+    x880 = J_00 + x879
+    x881 = J_11*x166 - J_12*x169 + i_Omega_dot_2*x880 - i_Q_3*x688 - i_Q_4*x672 - i_Q_5*x674 + i_Q_6*x680 + i_Q_7*x683 + i_Q_8*x686 + x175*x877 + x178*x875 + x180*x876 + x676 - 2.0*x763
+    del x676
+    x882 = J_01*x166
+    x883 = J_02*x169
+    x884 = -i_Q_3*x705 - i_Q_4*x717 - i_Q_5*x707 + i_Q_6*x709 + i_Q_7*x711 + i_Q_8*x719 + x154*x876 + x160*x877 + x163*x875 - x712 + x713 + x882 - x883
+    del x712, x713, x875, x876, x877
+    x885 = x154*x618 + x180*x608 + x190*x613 + x664*x878 + x700*x881 + x732*x884
+    x886 = x734*x885
+    x887 = J_12*x172
+    x888 = -x185
+    del x185
+    x889 = -x159
+    del x159
+    x890 = Jinv_00*x889 + Jinv_01*x888 + Jinv_02*x191
+    x891 = Jinv_01*x889 + Jinv_11*x888 + Jinv_12*x191
+    x892 = Jinv_02*x889 + Jinv_12*x888 + Jinv_22*x191
+    del x191, x888, x889
+    x893 = i_Q_0*x688 + i_Q_1*x672 + i_Q_2*x674 - i_Q_6*x691 - i_Q_7*x694 - i_Q_8*x697 + x175*x891 + x178*x892 + x180*x890 + x758 - x882 + x887
+    del x882
+    x894 = -J_02*x166 + J_22*x172 + i_Omega_dot_0*x873 + i_Q_0*x627 + i_Q_1*x631 + i_Q_2*x635 - i_Q_6*x653 - i_Q_7*x660 - i_Q_8*x656 + x188*x892 + x190*x890 + x192*x891 - x747 - 2.0*x774
+    del x873
+    x895 = -J_11 - x879
+    del x879
+    x896 = -J_00*x166 + J_02*x172 + i_Omega_dot_2*x895 + i_Q_0*x705 + i_Q_1*x717 + i_Q_2*x707 - i_Q_6*x722 - i_Q_7*x725 - i_Q_8*x728 + x154*x890 + x160*x891 + x163*x892 + 2.0*x675 + x763
+    del x166, i_Omega_dot_2, x675, x763, x890, x891, x892
+    x897 = x160*x618 + x175*x608 + x192*x613 + x664*x894 + x700*x893 + x732*x896
+    x898 = x734*x897
+    x899 = -x177
+    del x177
+    x900 = Jinv_02*x162 + Jinv_12*x899 + Jinv_22*x187
+    x901 = Jinv_00*x162 + Jinv_01*x899 + Jinv_02*x187
+    x902 = Jinv_01*x162 + Jinv_11*x899 + Jinv_12*x187
+    del x162, x187, x899
+    x903 = -i_Q_0*x649 - i_Q_1*x639 - i_Q_2*x643 + i_Q_3*x653 + i_Q_4*x660 + i_Q_5*x656 + x188*x900 + x190*x901 + x192*x902 + x714 + x756 + x883 - x887
+    del x714, x756, x883, x887
+    x904 = J_01*x169 - J_11*x172 + i_Omega_dot_0*x880 - i_Q_0*x680 - i_Q_1*x683 - i_Q_2*x686 + i_Q_3*x691 + i_Q_4*x694 + i_Q_5*x697 + x175*x902 + x178*x900 + x180*x901 + 2.0*x747 + x774
+    del i_Omega_dot_0, x747, x774, x880
+    x905 = J_00*x169 - J_01*x172 + i_Omega_dot_1*x895 - i_Q_0*x709 - i_Q_1*x711 - i_Q_2*x719 + i_Q_3*x722 + i_Q_4*x725 + i_Q_5*x728 + x154*x901 + x160*x902 + x163*x900 - 2.0*x645 + x786
+    del x169, x172, i_Omega_dot_1, x645, x786, x895, x900, x901, x902
+    x906 = x163*x618 + x178*x608 + x188*x613 + x664*x903 + x700*x904 + x732*x905
+    x907 = x734*x906
+    x908 = -x242
+    x909 = x615*(1.0 - x199)
+    del x615
+    x910 = (0.5)*x604*(2.0 - 2.0*x199)
+    del x199, x604
+    x911 = numpy.select([x211,True], [0.0,-x200*x910], default=numpy.nan)
+    del x200
+    x912 = Jinv_00*x190 + Jinv_01*x192 + Jinv_02*x188
+    x913 = Jinv_00*x180 + Jinv_01*x175 + Jinv_02*x178
+    x914 = Jinv_00*x154 + Jinv_01*x160 + Jinv_02*x163
+    x915 = x607*x911 + x664*x912 + x700*x913 + x732*x914 + x909
+    x916 = x734*x915 + x908
+    x917 = numpy.select([x211,True], [0.0,-x205*x910], default=numpy.nan)
+    del x205
+    x918 = Jinv_01*x190 + Jinv_11*x192 + Jinv_12*x188
+    x919 = Jinv_01*x180 + Jinv_11*x175 + Jinv_12*x178
+    x920 = Jinv_01*x154 + Jinv_11*x160 + Jinv_12*x163
+    x921 = x607*x917 + x664*x918 + x700*x919 + x732*x920
+    x922 = x734*x921
+    x923 = numpy.select([x211,True], [0.0,-x208*x910], default=numpy.nan)
+    del x208, x211, x910
+    x924 = Jinv_02*x190 + Jinv_12*x192 + Jinv_22*x188
+    x925 = Jinv_02*x180 + Jinv_12*x175 + Jinv_22*x178
+    x926 = Jinv_02*x154 + Jinv_12*x160 + Jinv_22*x163
+    x927 = x607*x923 + x664*x924 + x700*x925 + x732*x926
+    del x607
+    x928 = x734*x927
+    x929 = R_2*x147
+    x930 = R_0*x689 + R_0*x690 + R_1*x678 + R_1*x679 + R_2*x647 + R_2*x687 - x929
+    x931 = R_1*x147
+    x932 = R_0*x651 + R_0*x652 + R_1*x647 + R_1*x648 + R_2*x625 + R_2*x626 + x931
+    x933 = R_0*x720 + R_0*x721 + R_1*x689 + R_1*x708 + R_2*x651 + R_2*x704
+    x934 = R_0*W0_0
+    x935 = R_1*W0_0
+    x936 = R_2*W0_0
+    x937 = R_2*W0_1
+    x938 = R_0*W0_2
+    x939 = R_1*W0_1
+    x940 = R_2*W0_2
+    x941 = R_1*W0_2
+    x942 = R_0*W0_1
+    x943 = R_0*x666 + R_1*x753 + R_2*x771 + x233*x691 + x234*x680 + x235*x688 - x672*x940 + x674*x937 + x677*x934 - x683*x941 + x686*x939 - x694*x938 + x697*x942 + x758*x935 + x775*x936
+    x944 = R_0*x620 + R_1*x742 + R_2*x777 + x233*x653 + x234*x649 + x235*x627 - x631*x940 + x635*x937 - x639*x941 + x643*x939 + x646*x934 + x656*x942 - x660*x938 + x748*x935 + x780*x936
+    x945 = R_0*x701 + R_1*x760 + R_2*x782 + x233*x722 + x234*x709 + x235*x705 + x707*x937 - x711*x941 + x715*x934 - x717*x940 + x719*x939 - x725*x938 + x728*x942 + x764*x935 + x787*x936
+    x946 = x608*x930 + x613*x932 + x618*x933 + x664*x944 + x700*x943 + x732*x945
+    x947 = x734*x946
+    x948 = R_0*x692 + R_0*x693 + R_1*x681 + R_1*x682 + R_2*x637 + R_2*x671
+    x949 = R_0*x147
+    x950 = R_0*x658 + R_0*x659 + R_1*x637 + R_1*x638 + R_2*x629 + R_2*x630 - x949
+    x951 = R_0*x723 + R_0*x724 + R_1*x692 + R_1*x710 + R_2*x658 + R_2*x716 + x929
+    del x929
+    x952 = R_0*x622 + R_1*x744 + R_2*x778 + x233*x660 + x234*x639 + x235*x631 + x627*x940 - x635*x936 - x643*x935 + x646*x942 + x649*x941 + x653*x938 - x656*x934 + x748*x939 + x780*x937
+    x953 = R_0*x668 + R_1*x754 + R_2*x772 + x233*x694 + x234*x683 + x235*x672 - x674*x936 + x677*x942 + x680*x941 - x686*x935 + x688*x940 + x691*x938 - x697*x934 + x758*x939 + x775*x937
+    x954 = R_0*x702 + R_1*x761 + R_2*x783 + x233*x725 + x234*x711 + x235*x717 + x705*x940 - x707*x936 + x709*x941 + x715*x942 - x719*x935 + x722*x938 - x728*x934 + x764*x939 + x787*x937
+    x955 = x608*x948 + x613*x950 + x618*x951 + x664*x952 + x700*x953 + x732*x954
+    x956 = x734*x955
+    x957 = R_0*x654 + R_0*x655 + R_1*x641 + R_1*x642 + R_2*x633 + R_2*x634
+    x958 = R_0*x695 + R_0*x696 + R_1*x684 + R_1*x685 + R_2*x641 + R_2*x673 + x949
+    del x949
+    x959 = R_0*x726 + R_0*x727 + R_1*x695 + R_1*x718 + R_2*x654 + R_2*x706 - x931
+    del x931
+    x960 = R_0*x670 + R_1*x755 + R_2*x773 + x233*x697 + x234*x686 + x235*x674 + x672*x936 + x677*x938 - x680*x939 + x683*x935 - x688*x937 - x691*x942 + x694*x934 + x758*x941 + x775*x940
+    x961 = R_0*x624 + R_1*x746 + R_2*x779 + x233*x656 + x234*x643 + x235*x635 - x627*x937 + x631*x936 + x639*x935 + x646*x938 - x649*x939 - x653*x942 + x660*x934 + x748*x941 + x780*x940
+    x962 = R_0*x703 + R_1*x762 + R_2*x784 + x233*x728 + x234*x719 + x235*x707 - x705*x937 - x709*x939 + x711*x935 + x715*x938 + x717*x936 - x722*x942 + x725*x934 + x764*x941 + x787*x940
+    del x233, x234, x235, x934, x935, x936, x937, x938, x939, x940, x941, x942
+    x963 = x608*x958 + x613*x957 + x618*x959 + x664*x961 + x700*x960 + x732*x962
+    x964 = x734*x963
+    x965 = R_5*x147
+    x966 = R_3*x689 + R_3*x690 + R_4*x678 + R_4*x679 + R_5*x647 + R_5*x687 - x965
+    x967 = R_4*x147
+    x968 = R_3*x651 + R_3*x652 + R_4*x647 + R_4*x648 + R_5*x625 + R_5*x626 + x967
+    x969 = R_3*x720 + R_3*x721 + R_4*x689 + R_4*x708 + R_5*x651 + R_5*x704
+    x970 = R_3*W0_0
+    x971 = R_4*W0_0
+    x972 = R_5*W0_0
+    x973 = R_5*W0_1
+    x974 = R_3*W0_2
+    x975 = R_4*W0_1
+    x976 = R_5*W0_2
+    x977 = R_4*W0_2
+    x978 = R_3*W0_1
+    x979 = R_3*x666 + R_4*x753 + R_5*x771 + x236*x691 + x237*x680 + x238*x688 - x672*x976 + x674*x973 + x677*x970 - x683*x977 + x686*x975 - x694*x974 + x697*x978 + x758*x971 + x775*x972
+    x980 = R_3*x620 + R_4*x742 + R_5*x777 + x236*x653 + x237*x649 + x238*x627 - x631*x976 + x635*x973 - x639*x977 + x643*x975 + x646*x970 + x656*x978 - x660*x974 + x748*x971 + x780*x972
+    x981 = R_3*x701 + R_4*x760 + R_5*x782 + x236*x722 + x237*x709 + x238*x705 + x707*x973 - x711*x977 + x715*x970 - x717*x976 + x719*x975 - x725*x974 + x728*x978 + x764*x971 + x787*x972
+    x982 = x608*x966 + x613*x968 + x618*x969 + x664*x980 + x700*x979 + x732*x981
+    x983 = x734*x982
+    x984 = R_3*x692 + R_3*x693 + R_4*x681 + R_4*x682 + R_5*x637 + R_5*x671
+    x985 = R_3*x147
+    x986 = R_3*x658 + R_3*x659 + R_4*x637 + R_4*x638 + R_5*x629 + R_5*x630 - x985
+    x987 = R_3*x723 + R_3*x724 + R_4*x692 + R_4*x710 + R_5*x658 + R_5*x716 + x965
+    del x965
+    x988 = R_3*x622 + R_4*x744 + R_5*x778 + x236*x660 + x237*x639 + x238*x631 + x627*x976 - x635*x972 - x643*x971 + x646*x978 + x649*x977 + x653*x974 - x656*x970 + x748*x975 + x780*x973
+    x989 = R_3*x668 + R_4*x754 + R_5*x772 + x236*x694 + x237*x683 + x238*x672 - x674*x972 + x677*x978 + x680*x977 - x686*x971 + x688*x976 + x691*x974 - x697*x970 + x758*x975 + x775*x973
+    x990 = R_3*x702 + R_4*x761 + R_5*x783 + x236*x725 + x237*x711 + x238*x717 + x705*x976 - x707*x972 + x709*x977 + x715*x978 - x719*x971 + x722*x974 - x728*x970 + x764*x975 + x787*x973
+    x991 = x608*x984 + x613*x986 + x618*x987 + x664*x988 + x700*x989 + x732*x990
+    x992 = x734*x991
+    x993 = R_3*x654 + R_3*x655 + R_4*x641 + R_4*x642 + R_5*x633 + R_5*x634
+    x994 = R_3*x695 + R_3*x696 + R_4*x684 + R_4*x685 + R_5*x641 + R_5*x673 + x985
+    del x985
+    x995 = R_3*x726 + R_3*x727 + R_4*x695 + R_4*x718 + R_5*x654 + R_5*x706 - x967
+    del x967
+    x996 = R_3*x670 + R_4*x755 + R_5*x773 + x236*x697 + x237*x686 + x238*x674 + x672*x972 + x677*x974 - x680*x975 + x683*x971 - x688*x973 - x691*x978 + x694*x970 + x758*x977 + x775*x976
+    x997 = R_3*x624 + R_4*x746 + R_5*x779 + x236*x656 + x237*x643 + x238*x635 - x627*x973 + x631*x972 + x639*x971 + x646*x974 - x649*x975 - x653*x978 + x660*x970 + x748*x977 + x780*x976
+    x998 = R_3*x703 + R_4*x762 + R_5*x784 + x236*x728 + x237*x719 + x238*x707 - x705*x973 - x709*x975 + x711*x971 + x715*x974 + x717*x972 - x722*x978 + x725*x970 + x764*x977 + x787*x976
+    del x236, x237, x238, x970, x971, x972, x973, x974, x975, x976, x977, x978
+    x999 = x608*x994 + x613*x993 + x618*x995 + x664*x997 + x700*x996 + x732*x998
+    x1000 = x734*x999
+    x1001 = R_8*x147
+    x1002 = R_6*x689 + R_6*x690 + R_7*x678 + R_7*x679 + R_8*x647 + R_8*x687 - x1001
+    del x678, x679, x687, x690
+    x1003 = R_7*x147
+    x1004 = R_6*x651 + R_6*x652 + R_7*x647 + R_7*x648 + R_8*x625 + R_8*x626 + x1003
+    del x625, x626, x647, x648, x652
+    x1005 = R_6*x720 + R_6*x721 + R_7*x689 + R_7*x708 + R_8*x651 + R_8*x704
+    del x651, x689, x704, x708, x720, x721
+    x1006 = R_6*W0_0
+    x1007 = R_7*W0_0
+    x1008 = R_8*W0_0
+    x1009 = R_8*W0_1
+    x1010 = R_6*W0_2
+    x1011 = R_7*W0_1
+    x1012 = R_8*W0_2
+    x1013 = R_7*W0_2
+    x1014 = R_6*W0_1
+    x1015 = R_6*x666 + R_7*x753 + R_8*x771 + x1006*x677 + x1007*x758 + x1008*x775 + x1009*x674 - x1010*x694 + x1011*x686 - x1012*x672 - x1013*x683 + x1014*x697 + x239*x691 + x240*x680 + x241*x688
+    del x666, x753, x771
+    x1016 = R_6*x620 + R_7*x742 + R_8*x777 + x1006*x646 + x1007*x748 + x1008*x780 + x1009*x635 - x1010*x660 + x1011*x643 - x1012*x631 - x1013*x639 + x1014*x656 + x239*x653 + x240*x649 + x241*x627
+    del x620, x742, x777
+    x1017 = R_6*x701 + R_7*x760 + R_8*x782 + x1006*x715 + x1007*x764 + x1008*x787 + x1009*x707 - x1010*x725 + x1011*x719 - x1012*x717 - x1013*x711 + x1014*x728 + x239*x722 + x240*x709 + x241*x705
+    del x701, x760, x782
+    x1018 = x1002*x608 + x1004*x613 + x1005*x618 + x1015*x700 + x1016*x664 + x1017*x732
+    x1019 = x1018*x734
+    x1020 = R_6*x692 + R_6*x693 + R_7*x681 + R_7*x682 + R_8*x637 + R_8*x671
+    del x671, x681, x682, x693
+    x1021 = R_6*x147
+    del x147
+    x1022 = R_6*x658 + R_6*x659 + R_7*x637 + R_7*x638 + R_8*x629 + R_8*x630 - x1021
+    del x629, x630, x637, x638, x659
+    x1023 = R_6*x723 + R_6*x724 + R_7*x692 + R_7*x710 + R_8*x658 + R_8*x716 + x1001
+    del x658, x692, x710, x716, x723, x724, x1001
+    x1024 = R_6*x622 + R_7*x744 + R_8*x778 - x1006*x656 - x1007*x643 - x1008*x635 + x1009*x780 + x1010*x653 + x1011*x748 + x1012*x627 + x1013*x649 + x1014*x646 + x239*x660 + x240*x639 + x241*x631
+    del x622, x744, x778
+    x1025 = R_6*x668 + R_7*x754 + R_8*x772 - x1006*x697 - x1007*x686 - x1008*x674 + x1009*x775 + x1010*x691 + x1011*x758 + x1012*x688 + x1013*x680 + x1014*x677 + x239*x694 + x240*x683 + x241*x672
+    del x668, x754, x772
+    x1026 = R_6*x702 + R_7*x761 + R_8*x783 - x1006*x728 - x1007*x719 - x1008*x707 + x1009*x787 + x1010*x722 + x1011*x764 + x1012*x705 + x1013*x709 + x1014*x715 + x239*x725 + x240*x711 + x241*x717
+    del x702, x761, x783
+    x1027 = x1020*x608 + x1022*x613 + x1023*x618 + x1024*x664 + x1025*x700 + x1026*x732
+    x1028 = x1027*x734
+    x1029 = R_6*x654 + R_6*x655 + R_7*x641 + R_7*x642 + R_8*x633 + R_8*x634
+    del x633, x634, x642, x655
+    x1030 = R_6*x695 + R_6*x696 + R_7*x684 + R_7*x685 + R_8*x641 + R_8*x673 + x1021
+    del x641, x673, x684, x685, x696, x1021
+    x1031 = R_6*x726 + R_6*x727 + R_7*x695 + R_7*x718 + R_8*x654 + R_8*x706 - x1003
+    del x654, x695, x706, x718, x726, x727, x1003
+    x1032 = R_6*x670 + R_7*x755 + R_8*x773 + x1006*x694 + x1007*x683 + x1008*x672 - x1009*x688 + x1010*x677 - x1011*x680 + x1012*x775 + x1013*x758 - x1014*x691 + x239*x697 + x240*x686 + x241*x674
+    del x670, x755, x773
+    x1033 = R_6*x624 + R_7*x746 + R_8*x779 + x1006*x660 + x1007*x639 + x1008*x631 - x1009*x627 + x1010*x646 - x1011*x649 + x1012*x780 + x1013*x748 - x1014*x653 + x239*x656 + x240*x643 + x241*x635
+    del x624, x746, x779
+    x1034 = R_6*x703 + R_7*x762 + R_8*x784 + x1006*x725 + x1007*x711 + x1008*x717 - x1009*x705 + x1010*x715 - x1011*x709 + x1012*x787 + x1013*x764 - x1014*x722 + x239*x728 + x240*x719 + x241*x707
+    del x239, x240, x241, x703, x762, x784, x1006, x1007, x1008, x1009, x1010, x1011, x1012, x1013, x1014
+    x1035 = x1029*x613 + x1030*x608 + x1031*x618 + x1032*x700 + x1033*x664 + x1034*x732
+    x1036 = x1035*x734
+    x1037 = i_Q_0*x67 + i_Q_1*x118 + i_Q_2*x127
+    x1038 = i_Q_3*x67 + i_Q_4*x118 + i_Q_5*x127
+    x1039 = i_Q_6*x67 + i_Q_7*x118 + i_Q_8*x127
+    x1040 = i_Q_0*x183 + i_Q_3*x186 + i_Q_6*x182
+    x1041 = J_01*x1037 + J_11*x1038 + J_12*x1039 + x1040
+    x1042 = i_Q_0*x194 + i_Q_3*x193 + i_Q_6*x195
+    x1043 = J_02*x1037 + J_12*x1038 + J_22*x1039 + x1042
+    x1044 = i_Q_0*x171 + i_Q_3*x168 + i_Q_6*x165
+    x1045 = J_00*x1037 + J_01*x1038 + J_02*x1039 + x1044
+    del x1037, x1038, x1039
+    x1046 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x1040
+    del x1040
+    x1047 = i_Q_1*x183 + i_Q_4*x186 + i_Q_7*x182
+    x1048 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x1047
+    x1049 = i_Q_2*x183 + i_Q_5*x186 + i_Q_8*x182
+    x1050 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x1049
+    x1051 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x1052 = J_01*Jinv_02
+    x1053 = 2.0*x1052
+    x1054 = J_02*Jinv_01
+    x1055 = 2.0*x1054
+    x1056 = J_01*Jinv_00
+    x1057 = J_12*Jinv_02
+    x1058 = -x80
+    del x80
+    x1059 = -x1058 - x58
+    x1060 = x1056 - x1057 + x1059*x62
+    x1061 = J_12*Jinv_01
+    x1062 = J_02*Jinv_00
+    x1063 = x58 - x75
+    del x58
+    x1064 = x1061 - x1062 + x1063*x66
+    x1065 = x118*x77
+    x1066 = x127*x84
+    x1067 = J_01*W1_2
+    x1068 = J_02*W1_1
+    x1069 = x1067 - x1068
+    x1070 = J_00*W1_2
+    x1071 = -x1070 + 2.0*x88 + x91
+    del x91
+    x1072 = J_00*W1_1
+    x1073 = x1072 - 2.0*x94 - x97
+    del x97
+    x1074 = x1069*x57 + x1071*x62 + x1073*x66
+    x1075 = x1060*x51 + x1064*x49 + x1065 + x1066 + x1074 + x47*(-x1053 + x1055) + (x67*x67)
+    x1076 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x1077 = J_01*Jinv_12
+    x1078 = 2.0*x1077
+    x1079 = 2.0*J_02*Jinv_11
+    x1080 = J_01*Jinv_01
+    x1081 = J_12*Jinv_12
+    x1082 = x1059*x116 + x1080 - x1081
+    x1083 = J_12*Jinv_11
+    x1084 = -x1054 + x1063*x117 + x1083
+    x1085 = x1069*x62 + x1071*x116 + x1073*x117
+    x1086 = x1085 + x456
+    x1087 = x1082*x51 + x1084*x49 + x1086 + x118*x119 + x118*x67 + x120*x127 + x47*(-x1078 + x1079)
+    x1088 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x1089 = 2.0*J_01*Jinv_22
+    x1090 = J_02*Jinv_12
+    x1091 = 2.0*x1090
+    x1092 = J_12*Jinv_22
+    x1093 = x1052 + x1059*x117 - x1092
+    del x1059
+    x1094 = J_02*Jinv_02
+    x1095 = x1063*x126 + x1081 - x1094
+    del x1063
+    x1096 = -x454
+    x1097 = x1069*x66 + x1071*x117 + x1073*x126
+    del x1071, x1073
+    x1098 = x1096 + x1097
+    x1099 = x1093*x51 + x1095*x49 + x1098 + x118*x128 + x127*x129 + x127*x67 + x47*(-x1089 + x1091)
+    x1100 = i_Q_0*x677 - i_Q_1*x697 + i_Q_2*x694 + i_Q_3*x758 - i_Q_4*x686 + i_Q_5*x683 + i_Q_6*x775 - i_Q_7*x674 + i_Q_8*x672 + i_Q_dot_0*x183 + i_Q_dot_3*x186 + i_Q_dot_6*x182 + x1046*x67 + x1048*x118 + x1050*x127 + x1051*x1075 + x1076*x1087 + x1088*x1099
+    x1101 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x1042
+    del x1042
+    x1102 = i_Q_1*x194 + i_Q_4*x193 + i_Q_7*x195
+    x1103 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x1102
+    x1104 = i_Q_2*x194 + i_Q_5*x193 + i_Q_8*x195
+    x1105 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x1104
+    x1106 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x1107 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x1108 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x1109 = i_Q_0*x646 - i_Q_1*x656 + i_Q_2*x660 + i_Q_3*x748 - i_Q_4*x643 + i_Q_5*x639 + i_Q_6*x780 - i_Q_7*x635 + i_Q_8*x631 + i_Q_dot_0*x194 + i_Q_dot_3*x193 + i_Q_dot_6*x195 + x1075*x1106 + x1087*x1107 + x1099*x1108 + x1101*x67 + x1103*x118 + x1105*x127
+    x1110 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x1044
+    del x1044
+    x1111 = i_Q_1*x171 + i_Q_4*x168 + i_Q_7*x165
+    x1112 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x1111
+    x1113 = i_Q_2*x171 + i_Q_5*x168 + i_Q_8*x165
+    x1114 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x1113
+    x1115 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x1116 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x1117 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x1118 = i_Q_0*x715 - i_Q_1*x728 + i_Q_2*x725 + i_Q_3*x764 - i_Q_4*x719 + i_Q_5*x711 + i_Q_6*x787 - i_Q_7*x707 + i_Q_8*x717 + i_Q_dot_0*x171 + i_Q_dot_3*x168 + i_Q_dot_6*x165 + x1075*x1115 + x1087*x1116 + x1099*x1117 + x1110*x67 + x1112*x118 + x1114*x127
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x1075, x1087, x1099
+    x1119 = x1041*x608 + x1043*x613 + x1045*x618 + x1100*x700 + x1109*x664 + x1118*x732
+    x1120 = x1119*x734
+    x1121 = i_Q_0*x77 + i_Q_1*x119 + i_Q_2*x128
+    x1122 = i_Q_3*x77 + i_Q_4*x119 + i_Q_5*x128
+    x1123 = i_Q_6*x77 + i_Q_7*x119 + i_Q_8*x128
+    x1124 = J_01*x1121 + J_11*x1122 + J_12*x1123 + x1047
+    del x1047
+    x1125 = J_02*x1121 + J_12*x1122 + J_22*x1123 + x1102
+    del x1102
+    x1126 = J_00*x1121 + J_01*x1122 + J_02*x1123 + x1111
+    del x1111, x1121, x1122, x1123
+    x1127 = -2.0*x1061
+    x1128 = J_01*Jinv_11
+    x1129 = x1058 + x75
+    del x75, x1058
+    x1130 = x1090 - x1128 + x1129*x62
+    x1131 = x120*x128
+    x1132 = -J_12*W1_0
+    x1133 = x1067 + x1132
+    del x1067
+    x1134 = -x1133
+    x1135 = -J_11*W1_0
+    x1136 = 2.0*x103 + x106 + x1135
+    del x106
+    x1137 = J_11*W1_2
+    x1138 = x1137 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1139 = x1134*x116 + x1136*x117 + x1138*x62
+    x1140 = x1065 + x1084*x47 + x1130*x51 + x1131 + x1139 + (x119*x119) + x49*(x1078 + x1127)
+    del x1065, x1078, x1084
+    x1141 = -2.0*J_12*Jinv_00
+    x1142 = -x1080 + x1094 + x1129*x57
+    x1143 = -x456
+    x1144 = x1134*x62 + x1136*x66 + x1138*x57
+    x1145 = x1143 + x1144
+    x1146 = x1064*x47 + x1142*x51 + x1145 + x119*x77 + x128*x84 + x49*(x1053 + x1141) + x67*x77
+    del x1053, x1064
+    x1147 = -2.0*x1057
+    x1148 = J_02*Jinv_22
+    x1149 = -x1077 + x1129*x66 + x1148
+    del x1129
+    x1150 = x1134*x117 + x1136*x126 + x1138*x66
+    del x1136, x1138
+    x1151 = x1150 + x566
+    x1152 = x1095*x47 + x1149*x51 + x1151 + x119*x128 + x127*x77 + x128*x129 + x49*(x1089 + x1147)
+    del x1089, x1095
+    x1153 = i_Q_0*x656 + i_Q_1*x646 - i_Q_2*x653 + i_Q_3*x643 + i_Q_4*x748 - i_Q_5*x649 + i_Q_6*x635 + i_Q_7*x780 - i_Q_8*x627 + i_Q_dot_1*x194 + i_Q_dot_4*x193 + i_Q_dot_7*x195 + x1101*x77 + x1103*x119 + x1105*x128 + x1106*x1146 + x1107*x1140 + x1108*x1152
+    del x635, x643, x656
+    x1154 = i_Q_0*x697 + i_Q_1*x677 - i_Q_2*x691 + i_Q_3*x686 + i_Q_4*x758 - i_Q_5*x680 + i_Q_6*x674 + i_Q_7*x775 - i_Q_8*x688 + i_Q_dot_1*x183 + i_Q_dot_4*x186 + i_Q_dot_7*x182 + x1046*x77 + x1048*x119 + x1050*x128 + x1051*x1146 + x1076*x1140 + x1088*x1152
+    del x674, x686, x697
+    x1155 = i_Q_0*x728 + i_Q_1*x715 - i_Q_2*x722 + i_Q_3*x719 + i_Q_4*x764 - i_Q_5*x709 + i_Q_6*x707 + i_Q_7*x787 - i_Q_8*x705 + i_Q_dot_1*x171 + i_Q_dot_4*x168 + i_Q_dot_7*x165 + x1110*x77 + x1112*x119 + x1114*x128 + x1115*x1146 + x1116*x1140 + x1117*x1152
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x707, x719, x728, x1140, x1146, x1152
+    x1156 = x1124*x608 + x1125*x613 + x1126*x618 + x1153*x664 + x1154*x700 + x1155*x732
+    x1157 = x1156*x734
+    x1158 = i_Q_0*x84 + i_Q_1*x120 + i_Q_2*x129
+    x1159 = i_Q_3*x84 + i_Q_4*x120 + i_Q_5*x129
+    x1160 = i_Q_6*x84 + i_Q_7*x120 + i_Q_8*x129
+    x1161 = J_01*x1158 + J_11*x1159 + J_12*x1160 + x1049
+    del x1049
+    x1162 = J_02*x1158 + J_12*x1159 + J_22*x1160 + x1104
+    del x1104
+    x1163 = J_00*x1158 + J_01*x1159 + J_02*x1160 + x1113
+    del x1113, x1158, x1159, x1160
+    x1164 = x1068 + x1132
+    del x1068, x1132
+    x1165 = -J_22*W1_1
+    x1166 = x1165 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1167 = -J_22*W1_0
+    x1168 = -x103 - 2.0*x104 - x105 - x1167
+    del x105
+    x1169 = x1164*x126 + x1166*x66 + x1168*x117
+    x1170 = x1066 + x1093*x47 + x1131 + x1149*x49 + x1169 + (x129*x129) + x51*(-x1091 - x1147)
+    del x1066, x1091, x1093, x1131, x1147, x1149
+    x1171 = x1164*x66 + x1166*x57 + x1168*x62
+    x1172 = x1171 + x454
+    x1173 = x1060*x47 + x1142*x49 + x1172 + x120*x77 + x129*x84 + x51*(-x1055 - x1141) + x67*x84
+    del x1055, x1060, x1141, x1142
+    x1174 = -x566
+    x1175 = x116*x1168 + x1164*x117 + x1166*x62
+    del x1166, x1168
+    x1176 = x1174 + x1175
+    x1177 = x1082*x47 + x1130*x49 + x1176 + x118*x84 + x119*x120 + x120*x129 + x51*(-x1079 - x1127)
+    del x47, x49, x51, x1079, x1082, x1127, x1130
+    x1178 = -i_Q_0*x694 + i_Q_1*x691 + i_Q_2*x677 - i_Q_3*x683 + i_Q_4*x680 + i_Q_5*x758 - i_Q_6*x672 + i_Q_7*x688 + i_Q_8*x775 + i_Q_dot_2*x183 + i_Q_dot_5*x186 + i_Q_dot_8*x182 + x1046*x84 + x1048*x120 + x1050*x129 + x1051*x1173 + x1076*x1177 + x1088*x1170
+    del x182, x183, x186, x672, x677, x680, x683, x688, x691, x694, x758, x775
+    x1179 = -i_Q_0*x660 + i_Q_1*x653 + i_Q_2*x646 - i_Q_3*x639 + i_Q_4*x649 + i_Q_5*x748 - i_Q_6*x631 + i_Q_7*x627 + i_Q_8*x780 + i_Q_dot_2*x194 + i_Q_dot_5*x193 + i_Q_dot_8*x195 + x1101*x84 + x1103*x120 + x1105*x129 + x1106*x1173 + x1107*x1177 + x1108*x1170
+    del x193, x194, x195, x627, x631, x639, x646, x649, x653, x660, x748, x780
+    x1180 = -i_Q_0*x725 + i_Q_1*x722 + i_Q_2*x715 - i_Q_3*x711 + i_Q_4*x709 + i_Q_5*x764 - i_Q_6*x717 + i_Q_7*x705 + i_Q_8*x787 + i_Q_dot_2*x171 + i_Q_dot_5*x168 + i_Q_dot_8*x165 + x1110*x84 + x1112*x120 + x1114*x129 + x1115*x1173 + x1116*x1177 + x1117*x1170
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x165, x168, x171, x705, x709, x711, x715, x717, x722, x725, x764, x787, x1170, x1173, x1177
+    x1181 = x1161*x608 + x1162*x613 + x1163*x618 + x1178*x700 + x1179*x664 + x1180*x732
+    x1182 = x1181*x734
+    x1183 = x52 - x54
+    x1184 = J_00*W0_2
+    x1185 = -x1184 + x24 + x71
+    del x24, x71
+    x1186 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1187 = x1183*x57 + x1185*x62 + x1186*x66
+    x1188 = x1187 + x67
+    x1189 = -x305
+    x1190 = x116*x1185 + x117*x1186 + x1183*x62
+    x1191 = x1189 + x1190
+    x1192 = x118 + x1191
+    x1193 = x117*x1185 + x1183*x66 + x1186*x126
+    del x1185, x1186
+    x1194 = x1193 + x306
+    x1195 = x1194 + x127
+    x1196 = x1046 + x1051*x1188 + x1076*x1192 + x1088*x1195
+    del x1046
+    x1197 = x1101 + x1106*x1188 + x1107*x1192 + x1108*x1195
+    del x1101
+    x1198 = x1110 + x1115*x1188 + x1116*x1192 + x1117*x1195
+    del x1110, x1188, x1192, x1195
+    x1199 = x1051*x608 + x1106*x613 + x1115*x618 + x1196*x700 + x1197*x664 + x1198*x732
+    x1200 = x1199*x734
+    x1201 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1202 = -x68
+    del x68
+    x1203 = -x1202 - x52
+    del x52
+    x1204 = -J_11*W0_0
+    x1205 = x1204 + x38 + x82
+    del x38, x82
+    x1206 = x1201*x57 + x1203*x62 + x1205*x66
+    x1207 = x1206 + x305
+    x1208 = x1207 + x77
+    x1209 = x116*x1203 + x117*x1205 + x1201*x62
+    x1210 = x119 + x1209
+    x1211 = -x334
+    x1212 = x117*x1203 + x1201*x66 + x1205*x126
+    del x1201, x1205
+    x1213 = x1211 + x1212
+    x1214 = x1213 + x128
+    x1215 = x1048 + x1051*x1208 + x1076*x1210 + x1088*x1214
+    del x1048
+    x1216 = x1103 + x1106*x1208 + x1107*x1210 + x1108*x1214
+    del x1103
+    x1217 = x1112 + x1115*x1208 + x1116*x1210 + x1117*x1214
+    del x1112, x1208, x1210, x1214
+    x1218 = x1076*x608 + x1107*x613 + x1116*x618 + x1215*x700 + x1216*x664 + x1217*x732
+    x1219 = x1218*x734
+    x1220 = -x306
+    x1221 = -J_22*W0_1
+    x1222 = x1221 + x27 + x29 + x64
+    del x29, x64
+    x1223 = -J_22*W0_0
+    x1224 = -x1223 - x35 - x37 - x74
+    del x37, x74
+    x1225 = x1202 + x54
+    del x54, x1202
+    x1226 = x1222*x57 + x1224*x62 + x1225*x66
+    x1227 = x1220 + x1226
+    x1228 = x1227 + x84
+    x1229 = x116*x1224 + x117*x1225 + x1222*x62
+    x1230 = x1229 + x334
+    x1231 = x120 + x1230
+    x1232 = x117*x1224 + x1222*x66 + x1225*x126
+    del x1222, x1224
+    x1233 = x1232 + x129
+    x1234 = x1050 + x1051*x1228 + x1076*x1231 + x1088*x1233
+    del x1050
+    x1235 = x1105 + x1106*x1228 + x1107*x1231 + x1108*x1233
+    del x1105
+    x1236 = x1114 + x1115*x1228 + x1116*x1231 + x1117*x1233
+    del x1114, x1228, x1231, x1233
+    x1237 = x1088*x608 + x1108*x613 + x1117*x618 + x1234*x700 + x1235*x664 + x1236*x732
+    del x608, x613, x618
+    x1238 = x1237*x734
+    x1239 = x1051*x700 + x1106*x664 + x1115*x732
+    x1240 = x1239*x734
+    x1241 = x1076*x700 + x1107*x664 + x1116*x732
+    x1242 = x1241*x734
+    x1243 = x1088*x700 + x1108*x664 + x1117*x732
+    del x664, x700, x732
+    x1244 = x1243*x734
+    x1245 = M_max*x213
+    del x213
+    x1246 = x1245*x617
+    x1247 = x1245*x612
+    x1248 = x1245*x606 + x616
+    x1249 = x1245*x663
+    x1250 = x1245*x731
+    x1251 = x1245*x699 + x730
+    x1252 = x1246*x614 + x1247*x611 + x1248*x603 + x1249*x661 + x1250*x729 + x1251*x698
+    x1253 = x1252*x734
+    x1254 = x1246*x740 + x1247*x739 + x1248*x736 + x1249*x752 + x1250*x765 + x1251*x759
+    x1255 = x1254*x734
+    x1256 = x1246*x770 + x1247*x768 + x1248*x769 + x1249*x781 + x1250*x788 + x1251*x776
+    x1257 = x1256*x734
+    x1258 = x1246*x799 + x1247*x798 + x1248*x795 + x1249*x806 + x1250*x808 + x1251*x807
+    x1259 = x1258*x734
+    x1260 = x1246*x815 + x1247*x814 + x1248*x811 + x1249*x819 + x1250*x821 + x1251*x820
+    x1261 = x1260*x734
+    x1262 = x1246*x826 + x1247*x824 + x1248*x825 + x1249*x828 + x1250*x829 + x1251*x827
+    x1263 = x1262*x734
+    x1264 = x1246*x840 + x1247*x839 + x1248*x836 + x1249*x847 + x1250*x849 + x1251*x848
+    x1265 = x1264*x734
+    x1266 = x1246*x856 + x1247*x855 + x1248*x852 + x1249*x860 + x1250*x862 + x1251*x861
+    x1267 = x1266*x734
+    x1268 = x1246*x867 + x1247*x865 + x1248*x866 + x1249*x869 + x1250*x870 + x1251*x868
+    x1269 = x1268*x734
+    x1270 = x1246*x154 + x1247*x190 + x1248*x180 + x1249*x878 + x1250*x884 + x1251*x881
+    x1271 = x1270*x734
+    x1272 = x1246*x160 + x1247*x192 + x1248*x175 + x1249*x894 + x1250*x896 + x1251*x893
+    x1273 = x1272*x734
+    x1274 = x1246*x163 + x1247*x188 + x1248*x178 + x1249*x903 + x1250*x905 + x1251*x904
+    x1275 = x1274*x734
+    x1276 = x1245*x911 + x1249*x912 + x1250*x914 + x1251*x913
+    x1277 = x1276*x734
+    x1278 = x1245*x917 + x1249*x918 + x1250*x920 + x1251*x919 + x909
+    x1279 = x1278*x734 + x908
+    x1280 = x1245*x923 + x1249*x924 + x1250*x926 + x1251*x925
+    del x1245
+    x1281 = x1280*x734
+    x1282 = x1246*x933 + x1247*x932 + x1248*x930 + x1249*x944 + x1250*x945 + x1251*x943
+    x1283 = x1282*x734
+    x1284 = x1246*x951 + x1247*x950 + x1248*x948 + x1249*x952 + x1250*x954 + x1251*x953
+    x1285 = x1284*x734
+    x1286 = x1246*x959 + x1247*x957 + x1248*x958 + x1249*x961 + x1250*x962 + x1251*x960
+    x1287 = x1286*x734
+    x1288 = x1246*x969 + x1247*x968 + x1248*x966 + x1249*x980 + x1250*x981 + x1251*x979
+    x1289 = x1288*x734
+    x1290 = x1246*x987 + x1247*x986 + x1248*x984 + x1249*x988 + x1250*x990 + x1251*x989
+    x1291 = x1290*x734
+    x1292 = x1246*x995 + x1247*x993 + x1248*x994 + x1249*x997 + x1250*x998 + x1251*x996
+    x1293 = x1292*x734
+    x1294 = x1002*x1248 + x1004*x1247 + x1005*x1246 + x1015*x1251 + x1016*x1249 + x1017*x1250
+    x1295 = x1294*x734
+    x1296 = x1020*x1248 + x1022*x1247 + x1023*x1246 + x1024*x1249 + x1025*x1251 + x1026*x1250
+    x1297 = x1296*x734
+    x1298 = x1029*x1247 + x1030*x1248 + x1031*x1246 + x1032*x1251 + x1033*x1249 + x1034*x1250
+    x1299 = x1298*x734
+    x1300 = x1041*x1248 + x1043*x1247 + x1045*x1246 + x1100*x1251 + x1109*x1249 + x1118*x1250
+    x1301 = x1300*x734
+    x1302 = x1124*x1248 + x1125*x1247 + x1126*x1246 + x1153*x1249 + x1154*x1251 + x1155*x1250
+    x1303 = x1302*x734
+    x1304 = x1161*x1248 + x1162*x1247 + x1163*x1246 + x1178*x1251 + x1179*x1249 + x1180*x1250
+    x1305 = x1304*x734
+    x1306 = x1051*x1248 + x1106*x1247 + x1115*x1246 + x1196*x1251 + x1197*x1249 + x1198*x1250
+    x1307 = x1306*x734
+    x1308 = x1076*x1248 + x1107*x1247 + x1116*x1246 + x1215*x1251 + x1216*x1249 + x1217*x1250
+    x1309 = x1308*x734
+    x1310 = x1088*x1248 + x1108*x1247 + x1117*x1246 + x1234*x1251 + x1235*x1249 + x1236*x1250
+    del x1246, x1247, x1248
+    x1311 = x1310*x734
+    x1312 = x1051*x1251 + x1106*x1249 + x1115*x1250
+    x1313 = x1312*x734
+    x1314 = x1076*x1251 + x1107*x1249 + x1116*x1250
+    x1315 = x1314*x734
+    x1316 = x1088*x1251 + x1108*x1249 + x1117*x1250
+    del x1249, x1250, x1251
+    x1317 = x1316*x734
+    x1318 = M_max*x214
+    del x214
+    x1319 = x1318*x617
+    del x617
+    x1320 = x1318*x606
+    del x606
+    x1321 = x1318*x612 + x616
+    del x612, x616
+    x1322 = x1318*x699
+    del x699
+    x1323 = x1318*x731
+    del x731
+    x1324 = x1318*x663 + x730
+    del x663, x730
+    x1325 = x1319*x614 + x1320*x603 + x1321*x611 + x1322*x698 + x1323*x729 + x1324*x661
+    del x603, x611, x614, x661, x698, x729
+    x1326 = x1325*x734
+    x1327 = x1319*x740 + x1320*x736 + x1321*x739 + x1322*x759 + x1323*x765 + x1324*x752
+    del x736, x739, x740, x752, x759, x765
+    x1328 = x1327*x734
+    x1329 = x1319*x770 + x1320*x769 + x1321*x768 + x1322*x776 + x1323*x788 + x1324*x781
+    del x768, x769, x770, x776, x781, x788
+    x1330 = x1329*x734
+    x1331 = x1319*x799 + x1320*x795 + x1321*x798 + x1322*x807 + x1323*x808 + x1324*x806
+    del x795, x798, x799, x806, x807, x808
+    x1332 = x1331*x734
+    x1333 = x1319*x815 + x1320*x811 + x1321*x814 + x1322*x820 + x1323*x821 + x1324*x819
+    del x811, x814, x815, x819, x820, x821
+    x1334 = x1333*x734
+    x1335 = x1319*x826 + x1320*x825 + x1321*x824 + x1322*x827 + x1323*x829 + x1324*x828
+    del x824, x825, x826, x827, x828, x829
+    x1336 = x1335*x734
+    x1337 = x1319*x840 + x1320*x836 + x1321*x839 + x1322*x848 + x1323*x849 + x1324*x847
+    del x836, x839, x840, x847, x848, x849
+    x1338 = x1337*x734
+    x1339 = x1319*x856 + x1320*x852 + x1321*x855 + x1322*x861 + x1323*x862 + x1324*x860
+    del x852, x855, x856, x860, x861, x862
+    x1340 = x1339*x734
+    x1341 = x1319*x867 + x1320*x866 + x1321*x865 + x1322*x868 + x1323*x870 + x1324*x869
+    del x865, x866, x867, x868, x869, x870
+    x1342 = x1341*x734
+    x1343 = x1319*x154 + x1320*x180 + x1321*x190 + x1322*x881 + x1323*x884 + x1324*x878
+    del x154, x180, x190, x878, x881, x884
+    x1344 = x1343*x734
+    x1345 = x1319*x160 + x1320*x175 + x1321*x192 + x1322*x893 + x1323*x896 + x1324*x894
+    del x160, x175, x192, x893, x894, x896
+    x1346 = x1345*x734
+    x1347 = x1319*x163 + x1320*x178 + x1321*x188 + x1322*x904 + x1323*x905 + x1324*x903
+    del x163, x178, x188, x903, x904, x905
+    x1348 = x1347*x734
+    x1349 = x1318*x911 + x1322*x913 + x1323*x914 + x1324*x912
+    del x911, x912, x913, x914
+    x1350 = x1349*x734
+    x1351 = x1318*x917 + x1322*x919 + x1323*x920 + x1324*x918
+    del x917, x918, x919, x920
+    x1352 = x1351*x734
+    x1353 = x1318*x923 + x1322*x925 + x1323*x926 + x1324*x924 + x909
+    del x909, x923, x924, x925, x926, x1318
+    x1354 = x1353*x734 + x908
+    del x908
+    x1355 = x1319*x933 + x1320*x930 + x1321*x932 + x1322*x943 + x1323*x945 + x1324*x944
+    del x930, x932, x933, x943, x944, x945
+    x1356 = x1355*x734
+    x1357 = x1319*x951 + x1320*x948 + x1321*x950 + x1322*x953 + x1323*x954 + x1324*x952
+    del x948, x950, x951, x952, x953, x954
+    x1358 = x1357*x734
+    x1359 = x1319*x959 + x1320*x958 + x1321*x957 + x1322*x960 + x1323*x962 + x1324*x961
+    del x957, x958, x959, x960, x961, x962
+    x1360 = x1359*x734
+    x1361 = x1319*x969 + x1320*x966 + x1321*x968 + x1322*x979 + x1323*x981 + x1324*x980
+    del x966, x968, x969, x979, x980, x981
+    x1362 = x1361*x734
+    x1363 = x1319*x987 + x1320*x984 + x1321*x986 + x1322*x989 + x1323*x990 + x1324*x988
+    del x984, x986, x987, x988, x989, x990
+    x1364 = x1363*x734
+    x1365 = x1319*x995 + x1320*x994 + x1321*x993 + x1322*x996 + x1323*x998 + x1324*x997
+    del x993, x994, x995, x996, x997, x998
+    x1366 = x1365*x734
+    x1367 = x1002*x1320 + x1004*x1321 + x1005*x1319 + x1015*x1322 + x1016*x1324 + x1017*x1323
+    del x1002, x1004, x1005, x1015, x1016, x1017
+    x1368 = x1367*x734
+    x1369 = x1020*x1320 + x1022*x1321 + x1023*x1319 + x1024*x1324 + x1025*x1322 + x1026*x1323
+    del x1020, x1022, x1023, x1024, x1025, x1026
+    x1370 = x1369*x734
+    x1371 = x1029*x1321 + x1030*x1320 + x1031*x1319 + x1032*x1322 + x1033*x1324 + x1034*x1323
+    del x1029, x1030, x1031, x1032, x1033, x1034
+    x1372 = x1371*x734
+    x1373 = x1041*x1320 + x1043*x1321 + x1045*x1319 + x1100*x1322 + x1109*x1324 + x1118*x1323
+    del x1041, x1043, x1045, x1100, x1109, x1118
+    x1374 = x1373*x734
+    x1375 = x1124*x1320 + x1125*x1321 + x1126*x1319 + x1153*x1324 + x1154*x1322 + x1155*x1323
+    del x1124, x1125, x1126, x1153, x1154, x1155
+    x1376 = x1375*x734
+    x1377 = x1161*x1320 + x1162*x1321 + x1163*x1319 + x1178*x1322 + x1179*x1324 + x1180*x1323
+    del x1161, x1162, x1163, x1178, x1179, x1180
+    x1378 = x1377*x734
+    x1379 = x1051*x1320 + x1106*x1321 + x1115*x1319 + x1196*x1322 + x1197*x1324 + x1198*x1323
+    del x1196, x1197, x1198
+    x1380 = x1379*x734
+    x1381 = x1076*x1320 + x1107*x1321 + x1116*x1319 + x1215*x1322 + x1216*x1324 + x1217*x1323
+    del x1215, x1216, x1217
+    x1382 = x1381*x734
+    x1383 = x1088*x1320 + x1108*x1321 + x1117*x1319 + x1234*x1322 + x1235*x1324 + x1236*x1323
+    del x1234, x1235, x1236, x1319, x1320, x1321
+    x1384 = x1383*x734
+    x1385 = x1051*x1322 + x1106*x1324 + x1115*x1323
+    del x1051, x1106, x1115
+    x1386 = x1385*x734
+    x1387 = x1076*x1322 + x1107*x1324 + x1116*x1323
+    del x1076, x1107, x1116
+    x1388 = x1387*x734
+    x1389 = x1088*x1322 + x1108*x1324 + x1117*x1323
+    del x1088, x1108, x1117, x1322, x1323, x1324
+    x1390 = x1389*x734
+    x1391 = Jinv_00*x242
+    x1392 = K_p*x1391
+    x1393 = x1080*x734
+    x1394 = x1094*x734
+    x1395 = J_11*Jinv_01
+    x1396 = J_22*Jinv_02
+    x1397 = Jinv_01*x242
+    x1398 = K_p*x1397
+    x1399 = Jinv_02*x242
+    x1400 = K_p*x284
+    x1401 = x1392*x282 + x1398*x283 + x1399*x1400 + x279*(J_00*x1392 + x1393 + x1394) + x280*(x1056*x734 + x1057*x734 + x1395*x734) + x281*(x1061*x734 + x1062*x734 + x1396*x734)
+    del x1392
+    x1402 = J_11*Jinv_11
+    x1403 = x1081*x734
+    x1404 = J_22*Jinv_12
+    x1405 = Jinv_11*x242
+    x1406 = K_p*x283
+    x1407 = Jinv_12*x242
+    x1408 = x1398*x282 + x1400*x1407 + x1405*x1406 + x279*(J_00*x1398 + x1090*x734 + x1128*x734) + x280*(x1393 + x1402*x734 + x1403) + x281*(x1054*x734 + x1083*x734 + x1404*x734)
+    del x1393, x1398
+    x1409 = K_p*x1399
+    x1410 = J_22*Jinv_22
+    x1411 = Jinv_22*x242
+    del x242
+    x1412 = x1400*x1411 + x1406*x1407 + x1409*x282 + x279*(J_00*x1409 + x1077*x734 + x1148*x734) + x280*(J_11*K_p*x1407 + x1052*x734 + x1092*x734) + x281*(x1394 + x1403 + x1410*x734)
+    del x734, x1394, x1400, x1403, x1406, x1409
+    x1413 = x1252*x1408 + x1325*x1412 + x1401*x733
+    x1414 = x1254*x1408 + x1327*x1412 + x1401*x766
+    x1415 = x1256*x1408 + x1329*x1412 + x1401*x789
+    x1416 = x1258*x1408 + x1331*x1412 + x1401*x809
+    x1417 = x1260*x1408 + x1333*x1412 + x1401*x822
+    x1418 = x1262*x1408 + x1335*x1412 + x1401*x830
+    x1419 = x1264*x1408 + x1337*x1412 + x1401*x850
+    x1420 = x1266*x1408 + x1339*x1412 + x1401*x863
+    x1421 = x1268*x1408 + x1341*x1412 + x1401*x871
+    x1422 = J_01*x252
+    x1423 = J_02*x256
+    x1424 = x1422 - x1423
+    x1425 = -J_00*x252 + 2.0*x261 + x264
+    del x264
+    x1426 = J_00*x256 - 2.0*x266 - x269
+    del x269
+    x1427 = -x1424*x57 - x1425*x62 - x1426*x66
+    x1428 = (0.5)*x249
+    del x249
+    x1429 = (0.5)*x250
+    del x250
+    x1430 = (0.5)*x251
+    del x251
+    x1431 = -x116*x1425 - x117*x1426 - x1424*x62 - x1428 - x1429 - x1430
+    x1432 = (0.5)*x253 + (0.5)*x254 + (0.5)*x255
+    del x253, x254, x255
+    x1433 = -x117*x1425 - x126*x1426 - x1424*x66 + x1432
+    del x1424, x1425, x1426
+    x1434 = x1270*x1408 + x1343*x1412 + x1401*x885 + x1427*x282 + x1431*x283 + x1433*x284 + x279*(J_00*x1427 + J_01*x1431 + J_02*x1433) + x280*(J_01*x1427 + J_11*x1431 + J_12*x1433) + x281*(J_02*x1427 + J_12*x1431 + J_22*x1433)
+    del x1427, x1431, x1433
+    x1435 = -J_12*x260
+    x1436 = -x1422 - x1435
+    del x1422
+    x1437 = -J_11*x260 + 2.0*x272 + x275
+    del x275
+    x1438 = J_11*x252 - x261 - 2.0*x262 - x263
+    del x252, x261, x262, x263
+    x1439 = -x116*x1436 - x117*x1437 - x1438*x62
+    x1440 = x1428 + x1429 + x1430 - x1436*x62 - x1437*x66 - x1438*x57
+    del x1428, x1429, x1430
+    x1441 = (0.5)*x257 + (0.5)*x258 + (0.5)*x259
+    del x257, x258, x259
+    x1442 = -x117*x1436 - x126*x1437 - x1438*x66 - x1441
+    del x1436, x1437, x1438
+    x1443 = x1272*x1408 + x1345*x1412 + x1401*x897 + x1439*x283 + x1440*x282 + x1442*x284 + x279*(J_00*x1440 + J_01*x1439 + J_02*x1442) + x280*(J_01*x1440 + J_11*x1439 + J_12*x1442) + x281*(J_02*x1440 + J_12*x1439 + J_22*x1442)
+    del x1439, x1440, x1442
+    x1444 = x1423 + x1435
+    del x1423, x1435
+    x1445 = -J_22*x256 + x266 + x267 + 2.0*x268
+    del x256, x266, x267, x268
+    x1446 = J_22*x260 - x272 - x273 - 2.0*x274
+    del x260, x272, x273, x274
+    x1447 = -x117*x1446 - x126*x1444 - x1445*x66
+    x1448 = -x1432 - x1444*x66 - x1445*x57 - x1446*x62
+    del x1432
+    x1449 = -x116*x1446 - x117*x1444 + x1441 - x1445*x62
+    del x1441, x1444, x1445, x1446
+    x1450 = x1274*x1408 + x1347*x1412 + x1401*x906 + x1447*x284 + x1448*x282 + x1449*x283 + x279*(J_00*x1448 + J_01*x1449 + J_02*x1447) + x280*(J_01*x1448 + J_11*x1449 + J_12*x1447) + x281*(J_02*x1448 + J_12*x1449 + J_22*x1447)
+    del x1447, x1448, x1449
+    x1451 = Omega_2*x62
+    x1452 = Omega_1*x66
+    x1453 = Jinv_01*x9
+    x1454 = x1061 + x1062 + x1396
+    del x1061, x1062, x1396
+    x1455 = Jinv_02*x4
+    x1456 = x1056 + x1057 + x1395
+    del x1056, x1057, x1395
+    x1457 = -Omega_1*x1454 + Omega_2*x1456 - x1453 + x1455
+    x1458 = J_00*Jinv_00 + x1080 + x1094
+    x1459 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1454 - Omega_2*x1458
+    del x1454
+    x1460 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1456 + Omega_1*x1458
+    del x1456, x1458
+    x1461 = -x1391 - x1451 + x1452 - x1457*x57 - x1459*x62 - x1460*x66
+    del x1391
+    x1462 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1459 - x117*x1460 - x1397 - x1457*x62
+    x1463 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1459 - x126*x1460 - x1399 - x1457*x66
+    del x1457, x1459, x1460
+    x1464 = x1276*x1408 + x1349*x1412 + x1401*x915 + x1461*x282 + x1462*x283 + x1463*x284 + x279*(J_00*x1461 + J_01*x1462 + J_02*x1463) + x280*(J_01*x1461 + J_11*x1462 + J_12*x1463) + x281*(J_02*x1461 + J_12*x1462 + J_22*x1463)
+    del x1461, x1462, x1463
+    x1465 = x1054 + x1083 + x1404
+    del x1054, x1083, x1404
+    x1466 = x1080 + x1081 + x1402
+    del x1080, x1402
+    x1467 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1465 + Omega_2*x1466
+    x1468 = -Jinv_12*x16
+    x1469 = J_00*Jinv_01 + x1090 + x1128
+    del x1090, x1128
+    x1470 = Omega_0*x1465 - Omega_2*x1469 + x1453 + x1468
+    del x1453, x1465
+    x1471 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1466 + Omega_1*x1469
+    del x1466, x1469
+    x1472 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1397 - x1467*x57 - x1470*x62 - x1471*x66
+    del x1397
+    x1473 = Omega_0*x117
+    x1474 = -x116*x1470 - x117*x1471 - x1405 + x1451 - x1467*x62 - x1473
+    del x1405, x1451
+    x1475 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1470 - x126*x1471 - x1407 - x1467*x66
+    del x1467, x1470, x1471
+    x1476 = x1278*x1408 + x1351*x1412 + x1401*x921 + x1472*x282 + x1474*x283 + x1475*x284 + x279*(J_00*x1472 + J_01*x1474 + J_02*x1475) + x280*(J_01*x1472 + J_11*x1474 + J_12*x1475) + x281*(J_02*x1472 + J_12*x1474 + J_22*x1475)
+    del x1472, x1474, x1475
+    x1477 = x1081 + x1094 + x1410
+    del x1081, x1094, x1410
+    x1478 = J_11*Jinv_12 + x1052 + x1092
+    del x1052, x1092
+    x1479 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1477 + Omega_2*x1478
+    del x4
+    x1480 = J_00*Jinv_02 + x1077 + x1148
+    del x1077, x1148
+    x1481 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1477 - Omega_2*x1480
+    del x9, x16, x1477
+    x1482 = -Omega_0*x1478 + Omega_1*x1480 - x1455 - x1468
+    del x1455, x1468, x1478, x1480
+    x1483 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1399 - x1479*x57 - x1481*x62 - x1482*x66
+    del x1399
+    x1484 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1481 - x117*x1482 - x1407 - x1479*x62
+    del x1407
+    x1485 = -x117*x1481 - x126*x1482 - x1411 - x1452 + x1473 - x1479*x66
+    del x1411, x1452, x1473, x1479, x1481, x1482
+    x1486 = x1280*x1408 + x1353*x1412 + x1401*x927 + x1483*x282 + x1484*x283 + x1485*x284 + x279*(J_00*x1483 + J_01*x1484 + J_02*x1485) + x280*(J_01*x1483 + J_11*x1484 + J_12*x1485) + x281*(J_02*x1483 + J_12*x1484 + J_22*x1485)
+    del x279, x280, x281, x282, x283, x284, x1483, x1484, x1485
+    x1487 = x1282*x1408 + x1355*x1412 + x1401*x946
+    x1488 = x1284*x1408 + x1357*x1412 + x1401*x955
+    x1489 = x1286*x1408 + x1359*x1412 + x1401*x963
+    x1490 = x1288*x1408 + x1361*x1412 + x1401*x982
+    x1491 = x1290*x1408 + x1363*x1412 + x1401*x991
+    x1492 = x1292*x1408 + x1365*x1412 + x1401*x999
+    x1493 = x1018*x1401 + x1294*x1408 + x1367*x1412
+    x1494 = x1027*x1401 + x1296*x1408 + x1369*x1412
+    x1495 = x1035*x1401 + x1298*x1408 + x1371*x1412
+    x1496 = x1119*x1401 + x1300*x1408 + x1373*x1412
+    x1497 = x1156*x1401 + x1302*x1408 + x1375*x1412
+    x1498 = x1181*x1401 + x1304*x1408 + x1377*x1412
+    x1499 = x1199*x1401 + x1306*x1408 + x1379*x1412
+    x1500 = x1218*x1401 + x1308*x1408 + x1381*x1412
+    x1501 = x1237*x1401 + x1310*x1408 + x1383*x1412
+    x1502 = x1239*x1401 + x1312*x1408 + x1385*x1412
+    x1503 = x1241*x1401 + x1314*x1408 + x1387*x1412
+    x1504 = x1243*x1401 + x1316*x1408 + x1389*x1412
+    del x1401, x1408, x1412
+    x1505 = 2.0*x286 + 2.0*x287 + 2.0*x288
+    del x286, x287, x288
+    x1506 = 2.0*x289 + 2.0*x290 + 2.0*x291
+    del x289, x290, x291
+    x1507 = 2.0*x292 + 2.0*x293 + 2.0*x294
+    del x292, x293, x294
+    x1508 = x1252*x1506 + x1325*x1507 + x1505*x733
+    del x733, x1252, x1325
+    x1509 = x1254*x1506 + x1327*x1507 + x1505*x766
+    del x766, x1254, x1327
+    x1510 = x1256*x1506 + x1329*x1507 + x1505*x789
+    del x789, x1256, x1329
+    x1511 = x1258*x1506 + x1331*x1507 + x1505*x809
+    del x809, x1258, x1331
+    x1512 = x1260*x1506 + x1333*x1507 + x1505*x822
+    del x822, x1260, x1333
+    x1513 = x1262*x1506 + x1335*x1507 + x1505*x830
+    del x830, x1262, x1335
+    x1514 = x1264*x1506 + x1337*x1507 + x1505*x850
+    del x850, x1264, x1337
+    x1515 = x1266*x1506 + x1339*x1507 + x1505*x863
+    del x863, x1266, x1339
+    x1516 = x1268*x1506 + x1341*x1507 + x1505*x871
+    del x871, x1268, x1341
+    x1517 = x1270*x1506 + x1343*x1507 + x1505*x885
+    del x885, x1270, x1343
+    x1518 = x1272*x1506 + x1345*x1507 + x1505*x897
+    del x897, x1272, x1345
+    x1519 = x1274*x1506 + x1347*x1507 + x1505*x906
+    del x906, x1274, x1347
+    x1520 = x1276*x1506 + x1349*x1507 + x1505*x915
+    del x915, x1276, x1349
+    x1521 = x1278*x1506 + x1351*x1507 + x1505*x921
+    del x921, x1278, x1351
+    x1522 = x1280*x1506 + x1353*x1507 + x1505*x927
+    del x927, x1280, x1353
+    x1523 = x1282*x1506 + x1355*x1507 + x1505*x946
+    del x946, x1282, x1355
+    x1524 = x1284*x1506 + x1357*x1507 + x1505*x955
+    del x955, x1284, x1357
+    x1525 = x1286*x1506 + x1359*x1507 + x1505*x963
+    del x963, x1286, x1359
+    x1526 = x1288*x1506 + x1361*x1507 + x1505*x982
+    del x982, x1288, x1361
+    x1527 = x1290*x1506 + x1363*x1507 + x1505*x991
+    del x991, x1290, x1363
+    x1528 = x1292*x1506 + x1365*x1507 + x1505*x999
+    del x999, x1292, x1365
+    x1529 = x1018*x1505 + x1294*x1506 + x1367*x1507
+    del x1018, x1294, x1367
+    x1530 = x1027*x1505 + x1296*x1506 + x1369*x1507
+    del x1027, x1296, x1369
+    x1531 = x1035*x1505 + x1298*x1506 + x1371*x1507
+    del x1035, x1298, x1371
+    x1532 = x1119*x1505 + x1300*x1506 + x1373*x1507
+    del x1119, x1300, x1373
+    x1533 = x1156*x1505 + x1302*x1506 + x1375*x1507
+    del x1156, x1302, x1375
+    x1534 = x1181*x1505 + x1304*x1506 + x1377*x1507
+    del x1181, x1304, x1377
+    x1535 = x1199*x1505 + x1306*x1506 + x1379*x1507
+    del x1199, x1306, x1379
+    x1536 = x1218*x1505 + x1308*x1506 + x1381*x1507
+    del x1218, x1308, x1381
+    x1537 = x1237*x1505 + x1310*x1506 + x1383*x1507
+    del x1237, x1310, x1383
+    x1538 = x1239*x1505 + x1312*x1506 + x1385*x1507
+    del x1239, x1312, x1385
+    x1539 = x1241*x1505 + x1314*x1506 + x1387*x1507
+    del x1241, x1314, x1387
+    x1540 = x1243*x1505 + x1316*x1506 + x1389*x1507
+    del x1243, x1316, x1389, x1505, x1506, x1507
+    x1541 = -W0_1
+    x1542 = -W0_2
+    x1543 = -W0_0
+    x1544 = J_01*W2_2
+    x1545 = J_02*W2_1
+    x1546 = x1544 - x1545
+    x1547 = J_00*W2_2
+    x1548 = -x1547 + 2.0*x308 + x311
+    del x311
+    x1549 = J_00*W2_1
+    x1550 = x1549 - 2.0*x314 - x317
+    del x317
+    x1551 = x1546*x57 + x1548*x62 + x1550*x66
+    x1552 = -x460
+    x1553 = J_11*W2_2
+    x1554 = x1553 - x308 - 2.0*x309 - x310
+    del x309, x310
+    x1555 = -J_12*W2_0
+    x1556 = x1544 + x1555
+    del x1544
+    x1557 = -x1556
+    x1558 = -J_11*W2_0
+    x1559 = x1558 + 2.0*x322 + x325
+    del x325
+    x1560 = x1554*x57 + x1557*x62 + x1559*x66
+    x1561 = x1552 + x1560
+    x1562 = -J_22*W2_1
+    x1563 = x1562 + x314 + 2.0*x315 + x316
+    del x314, x316
+    x1564 = -J_22*W2_0
+    x1565 = -x1564 - x322 - 2.0*x323 - x324
+    del x324
+    x1566 = x1545 + x1555
+    del x1545, x1555
+    x1567 = x1563*x57 + x1565*x62 + x1566*x66
+    x1568 = x1567 + x458
+    x1569 = x116*x1548 + x117*x1550 + x1546*x62
+    x1570 = x1569 + x460
+    x1571 = x116*x1557 + x117*x1559 + x1554*x62
+    x1572 = -x567
+    x1573 = x116*x1565 + x117*x1566 + x1563*x62
+    x1574 = x1572 + x1573
+    x1575 = -x458
+    x1576 = x117*x1548 + x126*x1550 + x1546*x66
+    del x1548, x1550
+    x1577 = x1575 + x1576
+    x1578 = x117*x1557 + x126*x1559 + x1554*x66
+    del x1554, x1557, x1559
+    x1579 = x1578 + x567
+    x1580 = x117*x1565 + x126*x1566 + x1563*x66
+    del x1563, x1565
+    x1581 = J_01*W3_2
+    x1582 = J_02*W3_1
+    x1583 = x1581 - x1582
+    x1584 = J_00*W3_2
+    x1585 = -x1584 + 2.0*x344 + x347
+    del x347
+    x1586 = J_00*W3_1
+    x1587 = x1586 - 2.0*x350 - x353
+    del x353
+    x1588 = x1583*x57 + x1585*x62 + x1587*x66
+    x1589 = -x410
+    x1590 = J_11*W3_2
+    x1591 = x1590 - x344 - 2.0*x345 - x346
+    del x345, x346
+    x1592 = -J_12*W3_0
+    x1593 = x1581 + x1592
+    del x1581
+    x1594 = -x1593
+    x1595 = -J_11*W3_0
+    x1596 = x1595 + 2.0*x358 + x361
+    del x361
+    x1597 = x1591*x57 + x1594*x62 + x1596*x66
+    x1598 = x1589 + x1597
+    x1599 = -J_22*W3_1
+    x1600 = x1599 + x350 + 2.0*x351 + x352
+    del x350, x352
+    x1601 = -J_22*W3_0
+    x1602 = -x1601 - x358 - 2.0*x359 - x360
+    del x360
+    x1603 = x1582 + x1592
+    del x1582, x1592
+    x1604 = x1600*x57 + x1602*x62 + x1603*x66
+    x1605 = x1604 + x408
+    x1606 = x116*x1585 + x117*x1587 + x1583*x62
+    x1607 = x1606 + x410
+    x1608 = x116*x1594 + x117*x1596 + x1591*x62
+    x1609 = -x565
+    x1610 = x116*x1602 + x117*x1603 + x1600*x62
+    x1611 = x1609 + x1610
+    x1612 = -x408
+    x1613 = x117*x1585 + x126*x1587 + x1583*x66
+    del x1585, x1587
+    x1614 = x1612 + x1613
+    x1615 = x117*x1594 + x126*x1596 + x1591*x66
+    del x1591, x1594, x1596
+    x1616 = x1615 + x565
+    x1617 = x117*x1602 + x126*x1603 + x1600*x66
+    del x1600, x1602
+    x1618 = W3_1*x306
+    x1619 = W3_2*x305
+    x1620 = J_01*W4_2
+    x1621 = J_02*W4_1
+    x1622 = x1620 - x1621
+    x1623 = -J_00*W4_2 + 2.0*x389 + x392
+    del x392
+    x1624 = J_00*W4_1 - 2.0*x394 - x397
+    del x397
+    x1625 = J_01*x385
+    x1626 = J_02*x388
+    x1627 = x1625 - x1626
+    x1628 = -J_00*x385 + 2.0*x426 + x429
+    del x429
+    x1629 = J_00*x388 - 2.0*x431 - x434
+    del x434
+    x1630 = -x1613 - x408
+    del x1613
+    x1631 = -x1589 - x1606
+    del x1589, x1606
+    x1632 = -x1576 - x458
+    del x1576
+    x1633 = -x1552 - x1569
+    del x1552, x1569
+    x1634 = -x1097 - x454
+    del x1097
+    x1635 = -x1085 - x1143
+    del x1085, x1143
+    x1636 = -x127
+    x1637 = -x118
+    x1638 = J_01*x382
+    x1639 = J_12*W3_1 - x1590
+    del x1590
+    x1640 = J_02*x386
+    x1641 = -x1599 - x351
+    del x351, x1599
+    x1642 = W3_1*x31
+    x1643 = W3_2*x25
+    x1644 = -W0_1*x1641 + W0_2*x1639 + x1638 - x1640 + x1642 + x1643
+    x1645 = -x1583
     del x1583
-    x2316 = J_02*x2315 + J_12*x2311 + J_22*x2310
-    x2317 = J_01*x2315 + J_11*x2311 + J_12*x2310
-    x2318 = -W0_1*x2316 + W0_2*x2317 + x2310*x31 - x2311*x25
-    x2319 = J_00*x2315 + J_01*x2311 + J_02*x2310
-    x2320 = W0_0*x2316 - W0_2*x2319 - x2310*x39 + x2315*x25
+    x1646 = -J_00*x382 + W0_0*x1641 - W0_2*x1645 + x366 + 2.0*x412 + x415
+    del x366, x415, x1641
+    x1647 = J_00*x386 - W0_0*x1639 + W0_1*x1645 - x363 - 2.0*x417 - x420
+    del x363, x420, x1639, x1645
+    x1648 = -x1551
+    x1649 = J_02*x1648 + J_12*x1633 + J_22*x1632
+    x1650 = J_00*x1648 + J_01*x1633 + J_02*x1632
+    x1651 = W1_0*x1649 - W1_2*x1650 - x107*x1632 + x1648*x92
+    x1652 = -x1074
+    x1653 = J_02*x1652 + J_12*x1635 + J_22*x1634
+    x1654 = J_00*x1652 + J_01*x1635 + J_02*x1634
+    x1655 = W2_0*x1653 - W2_2*x1654 - x1634*x326 + x1652*x312
+    x1656 = J_01*x1648 + J_11*x1633 + J_12*x1632
+    x1657 = -W1_0*x1656 + W1_1*x1650 + x107*x1633 - x1648*x98
+    del x1650
+    x1658 = J_01*x1652 + J_11*x1635 + J_12*x1634
+    x1659 = -W2_0*x1658 + W2_1*x1654 + x1635*x326 - x1652*x318
+    x1660 = -W1_1*x1649 + W1_2*x1656 + x1632*x98 - x1633*x92
+    del x1649, x1656
+    x1661 = -W2_1*x1653 + W2_2*x1658 + x1634*x318 - x1635*x312
+    x1662 = -x67
+    x1663 = J_02*x1662 + J_12*x1637 + J_22*x1636
+    x1664 = J_01*x1662 + J_11*x1637 + J_12*x1636
+    x1665 = -W3_1*x1663 + W3_2*x1664 + x1636*x354 - x1637*x348
+    x1666 = J_00*x1662 + J_01*x1637 + J_02*x1636
+    x1667 = W3_0*x1663 - W3_2*x1666 - x1636*x362 + x1662*x348
+    x1668 = -W3_0*x1664 + W3_1*x1666 + x1637*x362 - x1662*x354
+    x1669 = -x1588
+    x1670 = J_01*x1669 + J_11*x1631 + J_12*x1630
+    x1671 = J_02*x1669 + J_12*x1631 + J_22*x1630
+    x1672 = J_01*x451
+    x1673 = J_02*x452
+    x1674 = -W0_1*x1671 + W0_2*x1670 + x1630*x31 - x1631*x25 + x1672 - x1673
+    x1675 = J_00*x1669 + J_01*x1631 + J_02*x1630
+    x1676 = -J_00*x451 + W0_0*x1671 - W0_2*x1675 - x1630*x39 + x1669*x25 + 2.0*x481 + x484
+    del x484, x1671
+    x1677 = J_00*x452 - W0_0*x1670 + W0_1*x1675 + x1631*x39 - x1669*x31 - 2.0*x486 - x489
+    del x489, x1670, x1675
+    x1678 = W0_1*x454
+    x1679 = W0_2*x456
+    x1680 = J_01*x537
+    x1681 = -J_12*W1_1 + x1137
+    del x1137
+    x1682 = -x1681
+    x1683 = J_02*x538
+    x1684 = x1165 + x95
+    del x95, x1165
+    x1685 = -x1684
+    x1686 = W1_1*x31
+    x1687 = W1_2*x25
+    x1688 = x1686 + x1687
+    x1689 = -W0_1*x1685 + W0_2*x1682 + x1680 - x1683 + x1688
+    x1690 = -x1069
+    x1691 = -J_00*x537 + W0_0*x1685 - W0_2*x1690 + x112 + 2.0*x540 + x543
+    del x112, x543, x1685
+    x1692 = J_00*x538 - W0_0*x1682 + W0_1*x1690 - x108 - 2.0*x545 - x548
+    del x548, x1682, x1690
+    x1693 = -W1_1*x1663 + W1_2*x1664 + x1636*x98 - x1637*x92
+    x1694 = W1_0*x1663 - W1_2*x1666 - x107*x1636 + x1662*x92
+    del x1663
+    x1695 = -W1_0*x1664 + W1_1*x1666 + x107*x1637 - x1662*x98
+    del x1664, x1666
+    x1696 = J_01*x457
+    x1697 = J_02*x459
+    x1698 = x1696 - x1697
+    x1699 = -W0_1*x1653 + W0_2*x1658 + x1634*x31 - x1635*x25 + x1698
+    x1700 = -J_00*x457 + 2.0*x505 + x508
+    del x508
+    x1701 = W0_0*x1653 - W0_2*x1654 - x1634*x39 + x1652*x25 + x1700
+    del x1653
+    x1702 = -J_00*x459 + 2.0*x510 + x513
+    del x513
+    x1703 = -W0_0*x1658 + W0_1*x1654 + x1635*x39 - x1652*x31 - x1702
+    del x1654, x1658
+    x1704 = x1618 + x1619 + x1622*x57 + x1623*x62 + x1624*x66 - x1627*x57 - x1628*x62 - x1629*x66 + x1630*x306 - x1631*x305 - x1632*x454 + x1633*x456 + x1634*x458 - x1635*x460 - x1636*x408 + x1637*x410 + x1644*x57 + x1646*x62 + x1647*x66 + x1651*x62 - x1655*x62 + x1657*x66 - x1659*x66 + x1660*x57 - x1661*x57 + x1665*x57 + x1667*x62 + x1668*x66 - x1674*x57 - x1676*x62 - x1677*x66 - x380*(x1634*x306 - x1635*x305 - x1636*x454 + x1637*x456 + x1678 + x1679 + x1689*x57 + x1691*x62 + x1692*x66 + x1693*x57 + x1694*x62 + x1695*x66 - x1699*x57 - x1701*x62 - x1703*x66)
+    x1705 = (0.25)*x131
+    x1706 = -x119
+    x1707 = -x128
+    x1708 = -x77
+    x1709 = J_02*x1708 + J_12*x1706 + J_22*x1707
+    x1710 = J_01*x1708 + J_11*x1706 + J_12*x1707
+    x1711 = -W1_1*x1709 + W1_2*x1710 - x1706*x92 + x1707*x98
+    x1712 = x104 + x1167
+    del x104, x1167
+    x1713 = J_11*x537 - W0_1*x1712 + W0_2*x1133 - x110 - x540 - 2.0*x541 - x542
+    del x537, x540, x541, x542
+    x1714 = J_00*x1708 + J_01*x1706 + J_02*x1707
+    x1715 = W1_0*x1709 - W1_2*x1714 - x107*x1707 + x1708*x92
+    x1716 = J_12*x539
+    x1717 = x1070 - x88
+    del x88, x1070
+    x1718 = W1_0*x39
+    x1719 = x1687 + x1718
+    del x1687
+    x1720 = W0_0*x1712 - W0_2*x1717 - x1680 + x1716 + x1719
+    del x1680
+    x1721 = -W1_0*x1710 + W1_1*x1714 + x107*x1706 - x1708*x98
+    x1722 = -J_11*x539 - W0_0*x1133 + W0_1*x1717 + x100 + 2.0*x551 + x554
+    del x100, x554, x1133
+    x1723 = -x1150 - x1174
+    del x1150, x1174
+    x1724 = -x1139
+    x1725 = -x1144 - x456
+    del x1144
+    x1726 = J_02*x1725 + J_12*x1724 + J_22*x1723
+    x1727 = J_01*x1725 + J_11*x1724 + J_12*x1723
+    x1728 = -J_11*x457 + x505 + 2.0*x506 + x507
+    del x457, x505, x506, x507
+    x1729 = -W0_1*x1726 + W0_2*x1727 + x1723*x31 - x1724*x25 - x1728
+    x1730 = J_00*x1725 + J_01*x1724 + J_02*x1723
+    x1731 = -J_12*x504
+    x1732 = x1696 + x1731
+    del x1696
+    x1733 = W0_0*x1726 - W0_2*x1730 - x1723*x39 + x1725*x25 - x1732
+    x1734 = -J_11*x504 + 2.0*x528 + x531
+    del x531
+    x1735 = -W0_0*x1727 + W0_1*x1730 + x1724*x39 - x1725*x31 + x1734
+    x1736 = (0.25)*Jinv_02
+    x1737 = x101*x1736
+    x1738 = (0.25)*Jinv_12
+    x1739 = x109*x1738
+    x1740 = (0.25)*Jinv_22
+    x1741 = x113*x1740
+    x1742 = -x1737 - x1739 - x1741
+    x1743 = J_11*x385 - x426 - 2.0*x427 - x428
+    del x385, x426, x427, x428
+    x1744 = -W2_1*x1726 + W2_2*x1727 + x1723*x318 - x1724*x312
+    x1745 = -x1608
+    x1746 = -x1609 - x1615
+    del x1609, x1615
+    x1747 = -x1597 - x410
+    del x1597
+    x1748 = J_02*x1747 + J_12*x1745 + J_22*x1746
+    x1749 = J_01*x1747 + J_11*x1745 + J_12*x1746
+    x1750 = J_11*x451 - W0_1*x1748 + W0_2*x1749 - x1745*x25 + x1746*x31 - x481 - 2.0*x482 - x483
+    del x451, x481, x482, x483
+    x1751 = -J_12*x425
+    x1752 = -x1625 - x1751
+    del x1625
+    x1753 = W2_0*x1726 - W2_2*x1730 - x1723*x326 + x1725*x312
+    del x1726
+    x1754 = J_00*x1747 + J_01*x1745 + J_02*x1746
+    x1755 = -J_12*x480
+    x1756 = W0_0*x1748 - W0_2*x1754 - x1672 - x1746*x39 + x1747*x25 - x1755
+    del x1672, x1748
+    x1757 = -J_11*x425 + 2.0*x443 + x446
+    del x446
+    x1758 = -W2_0*x1727 + W2_1*x1730 + x1724*x326 - x1725*x318
+    del x1727, x1730
+    x1759 = -J_11*x480 - W0_0*x1749 + W0_1*x1754 + x1745*x39 - x1747*x31 + 2.0*x516 + x519
+    del x519, x1749, x1754
+    x1760 = -x1572 - x1578
+    del x1572, x1578
+    x1761 = J_11*W4_2 - x389 - 2.0*x390 - x391
+    del x389, x390, x391
+    x1762 = -x1571
+    x1763 = -x1560 - x460
+    del x1560
+    x1764 = J_02*x1763 + J_12*x1762 + J_22*x1760
+    x1765 = J_01*x1763 + J_11*x1762 + J_12*x1760
+    x1766 = -W1_1*x1764 + W1_2*x1765 + x1760*x98 - x1762*x92
+    x1767 = -W3_1*x1709 + W3_2*x1710 - x1706*x348 + x1707*x354
+    x1768 = x1601 + x359
+    del x359, x1601
+    x1769 = J_11*x382 - W0_1*x1768 + W0_2*x1593 - x365 - x412 - 2.0*x413 - x414
+    del x365, x382, x412, x413, x414
+    x1770 = -J_12*W4_0
+    x1771 = -x1620 - x1770
+    del x1620
+    x1772 = J_00*x1763 + J_01*x1762 + J_02*x1760
+    x1773 = W1_0*x1764 - W1_2*x1772 - x107*x1760 + x1763*x92
+    del x1764
+    x1774 = W3_0*x1709 - W3_2*x1714 - x1707*x362 + x1708*x348
+    del x1709
+    x1775 = J_12*x411
+    x1776 = x1584 - x344
+    del x344, x1584
+    x1777 = W3_0*x39
+    x1778 = W0_0*x1768 - W0_2*x1776 - x1638 + x1643 + x1775 + x1777
+    del x1638, x1643, x1768
+    x1779 = -J_11*W4_0 + 2.0*x400 + x403
+    del x403
+    x1780 = -W1_0*x1765 + W1_1*x1772 + x107*x1762 - x1763*x98
+    del x1765, x1772
+    x1781 = -W3_0*x1710 + W3_1*x1714 + x1706*x362 - x1708*x354
+    del x1710, x1714
+    x1782 = -J_11*x411 - W0_0*x1593 + W0_1*x1776 + x355 + 2.0*x437 + x440
+    del x355, x440, x1593, x1776
+    x1783 = (0.5)*W4_2 + x1736*x356 + x1738*x364 + x1740*x367 + (0.5)*x383 - 0.5*x384
+    del x383, x384
+    x1784 = (0.5)*Jinv_00*x1761 + (0.5)*Jinv_00*x1766 + (0.5)*Jinv_00*x1767 + (0.5)*Jinv_00*x1769 + (0.5)*Jinv_01*x1771 + (0.5)*Jinv_01*x1773 + (0.5)*Jinv_01*x1774 + (0.5)*Jinv_01*x1778 + (0.5)*Jinv_02*x1779 + (0.5)*Jinv_02*x1780 + (0.5)*Jinv_02*x1781 + (0.5)*Jinv_02*x1782 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x1746 + (0.5)*W1_2*x1762 + (0.5)*W2_1*x1723 + (0.5)*W3_2*x1706 - x1707*x408 - x1724*x460 - x1743*x57 - x1744*x57 - x1745*x305 - x1750*x57 - x1752*x62 - x1753*x62 - x1756*x62 - x1757*x66 - x1758*x66 - x1759*x66 - x1760*x454 - x1783 - 0.75*x375 - x380*(-0.75*x130 + x1705 + x1706*x456 - x1707*x454 + x1711*x57 + x1713*x57 + x1715*x62 + x1720*x62 + x1721*x66 + x1722*x66 + x1723*x306 - x1724*x305 - x1729*x57 - x1733*x62 - x1735*x66 + x1742)
+    x1785 = -J_22*W4_1 + x394 + x395 + 2.0*x396
+    del x394, x395, x396
+    x1786 = -x1580
+    x1787 = -x1573 - x567
+    del x1573
+    x1788 = -x1567 - x1575
+    del x1567, x1575
+    x1789 = J_02*x1788 + J_12*x1787 + J_22*x1786
+    x1790 = J_01*x1788 + J_11*x1787 + J_12*x1786
+    x1791 = -W1_1*x1789 + W1_2*x1790 + x1786*x98 - x1787*x92
+    x1792 = -x120
+    x1793 = -x129
+    x1794 = -x84
+    x1795 = J_02*x1794 + J_12*x1792 + J_22*x1793
+    x1796 = J_01*x1794 + J_11*x1792 + J_12*x1793
+    x1797 = -W3_1*x1795 + W3_2*x1796 - x1792*x348 + x1793*x354
+    x1798 = -x1595 - x358
+    del x358, x1595
+    x1799 = -x1603
+    del x1603
+    x1800 = -J_22*x386 - W0_1*x1799 + W0_2*x1798 - x357 + x417 + x418 + 2.0*x419
+    del x357, x386, x417, x418, x419
+    x1801 = J_22*W4_0 - x400 - x401 - 2.0*x402
+    del x400, x401, x402
+    x1802 = J_00*x1788 + J_01*x1787 + J_02*x1786
+    x1803 = W1_0*x1789 - W1_2*x1802 - x107*x1786 + x1788*x92
+    del x1789
+    x1804 = J_00*x1794 + J_01*x1792 + J_02*x1793
+    x1805 = W3_0*x1795 - W3_2*x1804 - x1793*x362 + x1794*x348
+    del x348
+    x1806 = J_01*W3_0 - x1586
+    del x1586
+    x1807 = J_22*x411 + W0_0*x1799 - W0_2*x1806 - x349 - x437 - x438 - 2.0*x439
+    del x349, x411, x437, x438, x439, x1799
+    x1808 = x1621 + x1770
+    del x1621, x1770
+    x1809 = -W1_0*x1790 + W1_1*x1802 + x107*x1787 - x1788*x98
+    del x1790, x1802
+    x1810 = -W3_0*x1796 + W3_1*x1804 + x1792*x362 - x1794*x354
+    del x354, x362
+    x1811 = -W0_0*x1798 + W0_1*x1806 + x1640 + x1642 - x1775 + x1777
+    del x1640, x1642, x1775, x1777, x1798, x1806
+    x1812 = -x1617
+    x1813 = -x1169
+    x1814 = (0.25)*x121
+    x1815 = -W1_1*x1795 + W1_2*x1796 - x1792*x92 + x1793*x98
+    x1816 = x103 + x1135
+    del x103, x1135
+    x1817 = -x1816
+    x1818 = -x1164
+    x1819 = -J_22*x538 - W0_1*x1818 + W0_2*x1817 - x102 + x545 + x546 + 2.0*x547
+    del x538, x545, x546, x547
+    x1820 = W1_0*x1795 - W1_2*x1804 - x107*x1793 + x1794*x92
+    del x1795
+    x1821 = -J_01*W1_0 + x1072
+    del x1072
+    x1822 = -x1821
+    x1823 = J_22*x539 + W0_0*x1818 - W0_2*x1822 - x551 - x552 - 2.0*x553 - x93
+    del x539, x551, x552, x553, x1818
+    x1824 = -W1_0*x1796 + W1_1*x1804 + x107*x1792 - x1794*x98
+    del x1796, x1804
+    x1825 = x1686 + x1718
+    del x1686, x1718
+    x1826 = -W0_0*x1817 + W0_1*x1822 + x1683 - x1716 + x1825
+    del x1683, x1716, x1817, x1822
+    x1827 = -x1096 - x1171
+    del x1096, x1171
+    x1828 = -x1175 - x566
+    del x1175
+    x1829 = J_01*x1827 + J_11*x1828 + J_12*x1813
+    x1830 = J_02*x1827 + J_12*x1828 + J_22*x1813
+    x1831 = -J_22*x459 + x510 + x511 + 2.0*x512
+    del x459, x510, x511, x512
+    x1832 = -W0_1*x1830 + W0_2*x1829 + x1813*x31 - x1828*x25 + x1831
+    x1833 = J_00*x1827 + J_01*x1828 + J_02*x1813
+    x1834 = -J_22*x504 + x528 + x529 + 2.0*x530
+    del x504, x528, x529, x530
+    x1835 = W0_0*x1830 - W0_2*x1833 - x1813*x39 + x1827*x25 - x1834
+    x1836 = x1697 + x1731
+    del x1697, x1731
+    x1837 = -W0_0*x1829 + W0_1*x1833 - x1827*x31 + x1828*x39 + x1836
+    x1838 = (0.25)*Jinv_01
+    x1839 = x101*x1838
+    x1840 = (0.25)*Jinv_11
+    x1841 = x109*x1840
+    x1842 = x113*x1738
+    x1843 = x1839 + x1841 + x1842
+    x1844 = -J_22*x388 + x431 + x432 + 2.0*x433
+    del x388, x431, x432, x433
+    x1845 = -W2_1*x1830 + W2_2*x1829 + x1813*x318 - x1828*x312
+    x1846 = -x1610 - x565
+    del x1610
+    x1847 = -x1604 - x1612
+    del x1604, x1612
+    x1848 = J_01*x1847 + J_11*x1846 + J_12*x1812
+    x1849 = J_02*x1847 + J_12*x1846 + J_22*x1812
+    x1850 = -J_22*x452 - W0_1*x1849 + W0_2*x1848 + x1812*x31 - x1846*x25 + x486 + x487 + 2.0*x488
+    del x452, x486, x487, x488
+    x1851 = J_22*x425 - x443 - x444 - 2.0*x445
+    del x425, x443, x444, x445
+    x1852 = W2_0*x1830 - W2_2*x1833 - x1813*x326 + x1827*x312
+    del x1830
+    x1853 = J_00*x1847 + J_01*x1846 + J_02*x1812
+    x1854 = J_22*x480 + W0_0*x1849 - W0_2*x1853 - x1812*x39 + x1847*x25 - x516 - x517 - 2.0*x518
+    del x480, x516, x517, x518, x1849
+    x1855 = x1626 + x1751
+    del x1626, x1751
+    x1856 = -W2_0*x1829 + W2_1*x1833 - x1827*x318 + x1828*x326
+    del x1829, x1833
+    x1857 = -W0_0*x1848 + W0_1*x1853 + x1673 + x1755 + x1846*x39 - x1847*x31
+    del x1673, x1755, x1848, x1853
+    x1858 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x1738*x367 + x1838*x356 + x1840*x364 - 0.5*x387
+    del x387
+    x1859 = x1785*x57 - x1786*x454 + x1787*x456 + x1791*x57 + x1792*x410 - x1793*x408 + x1797*x57 + x1800*x57 + x1801*x62 + x1803*x62 + x1805*x62 + x1807*x62 + x1808*x66 + x1809*x66 + x1810*x66 + x1811*x66 + x1812*x306 + x1813*x458 - x1828*x460 - x1844*x57 - x1845*x57 - x1846*x305 - x1850*x57 - x1851*x62 - x1852*x62 - x1854*x62 - x1855*x66 - x1856*x66 - x1857*x66 + x1858 + (0.25)*x370 - 0.75*x371 - x380*(-0.75*x122 + x1792*x456 - x1793*x454 + x1813*x306 + x1814 + x1815*x57 + x1819*x57 + x1820*x62 + x1823*x62 + x1824*x66 + x1826*x66 - x1828*x305 - x1832*x57 - x1835*x62 - x1837*x66 + x1843)
+    del x371
+    x1860 = -0.5*(W0_1*W0_1)
+    x1861 = -0.5*(W0_2*W0_2)
+    x1862 = x1221 + x28
+    del x28, x1221
+    x1863 = W0_0*x1862 + W0_1*x39 - W0_2*x1183
+    x1864 = J_11*W0_2 - x22
+    del x22
+    x1865 = -W0_0*x1864 + W0_1*x1183 + x40
+    del x40, x1183
+    x1866 = W0_1*x31
+    x1867 = W0_2*x25
+    x1868 = -W0_1*x1862 + W0_2*x1864 - x1866 - x1867
+    del x1862, x1864
+    x1869 = -x1193 - x1220
+    del x1193, x1220
+    x1870 = -x1190 - x305
+    del x1190
+    x1871 = J_01*x407
+    x1872 = J_02*x409
+    x1873 = x1871 - x1872
+    x1874 = -J_00*x407 + 2.0*x462 + x465
+    del x465
+    x1875 = J_00*x409 - 2.0*x467 - x470
+    del x470
+    x1876 = -x1187
+    x1877 = J_02*x1876 + J_12*x1870 + J_22*x1869
+    x1878 = J_00*x1876 + J_01*x1870 + J_02*x1869
+    x1879 = W0_0*x1877 - W0_2*x1878 - x1869*x39 + x1876*x25
+    x1880 = J_01*x1876 + J_11*x1870 + J_12*x1869
+    x1881 = -W0_0*x1880 + W0_1*x1878 + x1870*x39 - x1876*x31
+    x1882 = -W0_1*x1877 + W0_2*x1880 + x1869*x31 - x1870*x25
+    x1883 = x1860 + x1861 + x1863*x62 + x1865*x66 + x1868*x57 + x1869*x306 - x1870*x305 + x1873*x57 + x1874*x62 + x1875*x66 - x1879*x62 - x1881*x66 - x1882*x57
+    x1884 = J_12*W2_1 - x1553
+    del x1553
+    x1885 = -x1562 - x315
+    del x315, x1562
+    x1886 = W2_1*x31
+    x1887 = W2_2*x25
+    x1888 = -W0_1*x1885 + W0_2*x1884 + x1886 + x1887
+    x1889 = -W2_1*x1877 + W2_2*x1880 + x1869*x318 - x1870*x312
+    x1890 = -x1546
+    del x1546
+    x1891 = W0_0*x1885 - W0_2*x1890 - x330
+    del x330, x1885
+    x1892 = W2_0*x1877 - W2_2*x1878 - x1869*x326 + x1876*x312
+    x1893 = -W0_0*x1884 + W0_1*x1890 - x327
+    del x327, x1884, x1890
+    x1894 = -W2_0*x1880 + W2_1*x1878 + x1870*x326 - x1876*x318
+    x1895 = W2_1*x306
+    x1896 = J_01*x453
+    x1897 = J_02*x455
+    x1898 = x1896 - x1897
+    x1899 = -J_00*x453 + 2.0*x493 + x496
+    del x496
+    x1900 = J_00*x455 - 2.0*x498 - x501
+    del x501
+    x1901 = W2_2*x305 + x381
+    x1902 = (0.5)*Jinv_00*x1898 + (0.5)*Jinv_01*x1899 + (0.5)*Jinv_02*x1900 + (0.5)*W2_1*x1869 - x1870*x460 - x1883*x380 - x1888*x57 - x1889*x57 - x1891*x62 - x1892*x62 - x1893*x66 - x1894*x66 - x1895 - x1901
+    x1903 = J_11*x453 - x493 - 2.0*x494 - x495
+    del x453, x493, x494, x495
+    x1904 = -J_12*x492
+    x1905 = -x1896 - x1904
+    del x1896
+    x1906 = -J_11*x492 + 2.0*x522 + x525
+    del x525
+    x1907 = -x1212 - x334
+    del x1212
+    x1908 = W0_0*x306
+    x1909 = x1736*x32
+    x1910 = x1738*x41
+    x1911 = x1740*x44
+    x1912 = -x1223 - x36
+    del x36, x1223
+    x1913 = -W0_1*x1912 + W0_2*x1203 + x43
+    del x43
+    x1914 = -x1184 + x21
+    del x21, x1184
+    x1915 = -W0_0*x1203 + W0_1*x1914 + W0_2*x31
+    del x1203
+    x1916 = W0_0*x39
+    x1917 = W0_0*x1912 - W0_2*x1914 - x1867 - x1916
+    del x1867, x1912, x1914
+    x1918 = -x1209
+    x1919 = -J_12*x461
+    x1920 = -x1871 - x1919
+    del x1871
+    x1921 = -J_11*x461 + 2.0*x473 + x476
+    del x476
+    x1922 = J_11*x407 - x462 - 2.0*x463 - x464
+    del x407, x462, x463, x464
+    x1923 = -x1189 - x1206
+    del x1189, x1206
+    x1924 = J_02*x1923 + J_12*x1918 + J_22*x1907
+    x1925 = J_01*x1923 + J_11*x1918 + J_12*x1907
+    x1926 = -W0_1*x1924 + W0_2*x1925 + x1907*x31 - x1918*x25
+    x1927 = J_00*x1923 + J_01*x1918 + J_02*x1907
+    x1928 = -W0_0*x1925 + W0_1*x1927 + x1918*x39 - x1923*x31
+    x1929 = W0_0*x1924 - W0_2*x1927 - x1907*x39 + x1923*x25
+    x1930 = x1907*x306 + x1908 + x1909 + x1910 + x1911 + x1913*x57 + x1915*x66 + x1917*x62 - x1918*x305 + x1920*x62 + x1921*x66 + x1922*x57 - x1926*x57 - x1928*x66 - x1929*x62
+    x1931 = x1564 + x323
+    del x323, x1564
+    x1932 = -W0_1*x1931 + W0_2*x1556 - x329
+    del x329
+    x1933 = -W2_1*x1924 + W2_2*x1925 + x1907*x318 - x1918*x312
+    x1934 = x1547 - x308
+    del x308, x1547
+    x1935 = W2_0*x39
+    x1936 = W0_0*x1931 - W0_2*x1934 + x1887 + x1935
+    del x1887, x1931
+    x1937 = W2_0*x1924 - W2_2*x1927 - x1907*x326 + x1923*x312
+    x1938 = -W0_0*x1556 + W0_1*x1934 - x319
+    del x319, x1556, x1934
+    x1939 = -W2_0*x1925 + W2_1*x1927 + x1918*x326 - x1923*x318
+    x1940 = (0.25)*W0_0
+    x1941 = (0.25)*W2_0
+    x1942 = x1736*x320 + x1738*x328 + x1740*x331
+    del x1740
+    x1943 = W0_1*x1941 + W2_1*x1940 + x1903*x57 + x1905*x62 + x1906*x66 + x1907*x458 - x1918*x460 - x1930*x380 - x1932*x57 - x1933*x57 - x1936*x62 - x1937*x62 - x1938*x66 - x1939*x66 + x1942
+    x1944 = W0_0*x305
+    x1945 = x1838*x32
+    x1946 = x1840*x41
+    x1947 = x1738*x44
+    x1948 = x1204 + x35
+    del x35, x1204
+    x1949 = -W0_1*x1225 + W0_2*x1948 + x34
+    del x34
+    x1950 = J_00*W0_1 - x27
+    del x27
+    x1951 = W0_0*x1225 - W0_2*x1950 + x26
+    del x26, x1225
+    x1952 = -W0_0*x1948 + W0_1*x1950 - x1866 - x1916
+    del x1866, x1916, x1948, x1950
+    x1953 = -x1232
+    x1954 = -x1211 - x1229
+    del x1211, x1229
+    x1955 = x1872 + x1919
+    del x1872, x1919
+    x1956 = -J_22*x409 + x467 + x468 + 2.0*x469
+    del x409, x467, x468, x469
+    x1957 = J_22*x461 - x473 - x474 - 2.0*x475
+    del x461, x473, x474, x475
+    x1958 = -x1226 - x306
+    del x1226
+    x1959 = J_02*x1958 + J_12*x1954 + J_22*x1953
+    x1960 = J_01*x1958 + J_11*x1954 + J_12*x1953
+    x1961 = -W0_1*x1959 + W0_2*x1960 + x1953*x31 - x1954*x25
+    x1962 = J_00*x1958 + J_01*x1954 + J_02*x1953
+    x1963 = W0_0*x1959 - W0_2*x1962 - x1953*x39 + x1958*x25
     del x25
-    x2321 = -W0_0*x2317 + W0_1*x2319 + x2311*x39 - x2315*x31
+    x1964 = -W0_0*x1960 + W0_1*x1962 + x1954*x39 - x1958*x31
     del x31, x39
-    x2322 = x2301 - x2302 - x2303 - x2304 + x2306*x57 + x2308*x62 + x2309*x66 + x2310*x552 - x2311*x551 + x2312*x66 + x2313*x57 + x2314*x62 - x2318*x57 - x2320*x62 - x2321*x66
-    x2323 = -x1923
-    del x1923
-    x2324 = -x1915 - x568
-    del x568, x1915
-    x2325 = -W0_1*x2323 + W0_2*x2324 - x567
-    del x567
-    x2326 = -W2_1*x2316 + W2_2*x2317 + x2310*x564 - x2311*x558
-    x2327 = J_01*W2_0 - x1906
-    del x1906
-    x2328 = W0_0*x2323 - W0_2*x2327 - x559
-    del x559, x2323
-    x2329 = W2_0*x2316 - W2_2*x2319 - x2310*x572 + x2315*x558
-    del x558
-    x2330 = -W0_0*x2324 + W0_1*x2327 + x2243 + x2292
-    del x2243, x2292, x2324, x2327
-    x2331 = -W2_0*x2317 + W2_1*x2319 + x2311*x572 - x2315*x564
-    del x564, x572
-    x2332 = -J_22*x701 + x744 + x745 + 2.0*x746
-    del x701, x744, x745, x746
-    x2333 = J_22*x738 - x768 - x769 - 2.0*x770
-    del x738, x768, x769, x770
-    x2334 = x2254 + x2261
-    del x2254, x2261
-    x2335 = x2095*x577 + x2195*x566 + x2197*x574
-    del x2095, x2197
-    x2336 = (0.5)*Jinv_00*x2332 + (0.5)*Jinv_01*x2333 + (0.5)*Jinv_02*x2334 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x2310 - x2311*x706 - x2322*x626 - x2325*x57 - x2326*x57 - x2328*x62 - x2329*x62 - x2330*x66 - x2331*x66 - x2335
-    x2337 = -0.5*W0_1*W1_1
-    x2338 = -0.5*W0_2*W1_2
-    x2339 = W0_0*x2041 - W0_2*x1427 + x111
+    x1965 = x1944 - x1945 - x1946 - x1947 + x1949*x57 + x1951*x62 + x1952*x66 + x1953*x306 - x1954*x305 + x1955*x66 + x1956*x57 + x1957*x62 - x1961*x57 - x1963*x62 - x1964*x66
+    x1966 = -x1566
+    del x1566
+    x1967 = -x1558 - x322
+    del x322, x1558
+    x1968 = -W0_1*x1966 + W0_2*x1967 - x321
+    del x321
+    x1969 = -W2_1*x1959 + W2_2*x1960 + x1953*x318 - x1954*x312
+    x1970 = J_01*W2_0 - x1549
+    del x1549
+    x1971 = W0_0*x1966 - W0_2*x1970 - x313
+    del x313, x1966
+    x1972 = W2_0*x1959 - W2_2*x1962 - x1953*x326 + x1958*x312
+    del x312
+    x1973 = -W0_0*x1967 + W0_1*x1970 + x1886 + x1935
+    del x1886, x1935, x1967, x1970
+    x1974 = -W2_0*x1960 + W2_1*x1962 + x1954*x326 - x1958*x318
+    del x318, x326
+    x1975 = -J_22*x455 + x498 + x499 + 2.0*x500
+    del x455, x498, x499, x500
+    x1976 = J_22*x492 - x522 - x523 - 2.0*x524
+    del x492, x522, x523, x524
+    x1977 = x1897 + x1904
+    del x1897, x1904
+    x1978 = x1738*x331 + x1838*x320 + x1840*x328
+    del x1738, x1840
+    x1979 = (0.5)*Jinv_00*x1975 + (0.5)*Jinv_01*x1976 + (0.5)*Jinv_02*x1977 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x1953 - x1954*x460 - x1965*x380 - x1968*x57 - x1969*x57 - x1971*x62 - x1972*x62 - x1973*x66 - x1974*x66 - x1978
+    x1980 = -0.5*W0_1*W1_1
+    x1981 = -0.5*W0_2*W1_2
+    x1982 = W0_0*x1684 - W0_2*x1069 + x111
     del x111
-    x2340 = -W0_0*x2038 + W0_1*x1427 + x108
-    del x108, x1427
-    x2341 = -W0_1*x2041 + W0_2*x2038 - x2045
-    del x2038, x2041, x2045
-    x2342 = W1_0*x2234 - W1_2*x2235 - x107*x2226 + x2233*x92
-    x2343 = -W1_0*x2237 + W1_1*x2235 + x107*x2227 - x2233*x98
-    del x2235
-    x2344 = -W1_1*x2234 + W1_2*x2237 + x2226*x98 - x2227*x92
-    del x2234, x2237
-    x2345 = -x2059
-    del x2059
-    x2346 = (0.5)*Jinv_00*x2344 + (0.5)*Jinv_01*x2342 + (0.5)*Jinv_02*x2343 + (0.5)*W1_2*x2227 - x2055*x57 - x2057*x62 - x2226*x700 - x2337 - x2338 - x2339*x62 - x2340*x66 - x2341*x57 - x2345*x66
-    x2347 = -x2069
-    del x2069
-    x2348 = -W0_1*x2347 + W0_2*x1495 + x110
+    x1983 = -W0_0*x1681 + W0_1*x1069 + x108
+    del x108, x1069
+    x1984 = -W0_1*x1684 + W0_2*x1681 - x1688
+    del x1681, x1684, x1688
+    x1985 = W1_0*x1877 - W1_2*x1878 - x107*x1869 + x1876*x92
+    x1986 = -W1_0*x1880 + W1_1*x1878 + x107*x1870 - x1876*x98
+    del x1878
+    x1987 = -W1_1*x1877 + W1_2*x1880 + x1869*x98 - x1870*x92
+    del x1877, x1880
+    x1988 = -x1702
+    del x1702
+    x1989 = (0.5)*Jinv_00*x1987 + (0.5)*Jinv_01*x1985 + (0.5)*Jinv_02*x1986 + (0.5)*W1_2*x1870 - x1698*x57 - x1700*x62 - x1869*x454 - x1980 - x1981 - x1982*x62 - x1983*x66 - x1984*x57 - x1988*x66
+    x1990 = -x1712
+    del x1712
+    x1991 = -W0_1*x1990 + W0_2*x1134 + x110
     del x110
-    x2349 = -x2085
-    del x2085
-    x2350 = -x2089
-    del x2089
-    x2351 = -x2074
-    del x2074
-    x2352 = W0_0*x2347 - W0_2*x2351 - x2076
-    del x2076, x2347
-    x2353 = -W0_0*x1495 + W0_1*x2351 + x99
-    del x99, x1495, x2351
-    x2354 = -W1_1*x2281 + W1_2*x2282 + x2264*x98 - x2275*x92
-    x2355 = W1_0*x2281 - W1_2*x2284 - x107*x2264 + x2280*x92
-    del x2281
-    x2356 = -W1_0*x2282 + W1_1*x2284 + x107*x2275 - x2280*x98
-    del x2282, x2284
-    x2357 = (0.25)*x130
+    x1992 = -x1728
+    del x1728
+    x1993 = -x1732
+    del x1732
+    x1994 = -x1717
+    del x1717
+    x1995 = W0_0*x1990 - W0_2*x1994 - x1719
+    del x1719, x1990
+    x1996 = -W0_0*x1134 + W0_1*x1994 + x99
+    del x99, x1134, x1994
+    x1997 = -W1_1*x1924 + W1_2*x1925 + x1907*x98 - x1918*x92
+    x1998 = W1_0*x1924 - W1_2*x1927 - x107*x1907 + x1923*x92
+    del x1924
+    x1999 = -W1_0*x1925 + W1_1*x1927 + x107*x1918 - x1923*x98
+    del x1925, x1927
+    x2000 = (0.25)*x130
     del x130
-    x2358 = x2062 + x2357
-    del x2062
-    x2359 = x2094 + x2096 + x2098
-    del x2094, x2096, x2098
-    x2360 = (0.5)*Jinv_00*x2354 + (0.5)*Jinv_01*x2355 + (0.5)*Jinv_02*x2356 + (0.5)*W1_2*x2275 - x2091*x66 - x2264*x700 - x2348*x57 - x2349*x57 - x2350*x62 - x2352*x62 - x2353*x66 - x2358 - x2359
-    x2361 = -W0_1*x1522 + W0_2*x2173 + x102
+    x2001 = x1705 + x2000
+    del x1705
+    x2002 = x1737 + x1739 + x1741
+    del x1737, x1739, x1741
+    x2003 = (0.5)*Jinv_00*x1997 + (0.5)*Jinv_01*x1998 + (0.5)*Jinv_02*x1999 + (0.5)*W1_2*x1918 - x1734*x66 - x1907*x454 - x1991*x57 - x1992*x57 - x1993*x62 - x1995*x62 - x1996*x66 - x2001 - x2002
+    x2004 = -W0_1*x1164 + W0_2*x1816 + x102
     del x102
-    x2362 = W0_0*x1522 - W0_2*x2178 + x93
-    del x93, x1522
-    x2363 = -x2191
-    del x2191
-    x2364 = -W0_0*x2173 + W0_1*x2178 - x2182
-    del x2173, x2178, x2182
-    x2365 = -W1_1*x2316 + W1_2*x2317 + x2310*x98 - x2311*x92
-    x2366 = W1_0*x2316 - W1_2*x2319 - x107*x2310 + x2315*x92
-    del x92, x2316
-    x2367 = -W1_0*x2317 + W1_1*x2319 + x107*x2311 - x2315*x98
-    del x98, x107, x2317, x2319
-    x2368 = (0.25)*x122
+    x2005 = W0_0*x1164 - W0_2*x1821 + x93
+    del x93, x1164
+    x2006 = -x1834
+    del x1834
+    x2007 = -W0_0*x1816 + W0_1*x1821 - x1825
+    del x1816, x1821, x1825
+    x2008 = -W1_1*x1959 + W1_2*x1960 + x1953*x98 - x1954*x92
+    x2009 = W1_0*x1959 - W1_2*x1962 - x107*x1953 + x1958*x92
+    del x92, x1959
+    x2010 = -W1_0*x1960 + W1_1*x1962 + x107*x1954 - x1958*x98
+    del x98, x107, x1960, x1962
+    x2011 = (0.25)*x122
     del x122
-    x2369 = x2171 + x2368
-    del x2171
-    x2370 = (0.5)*Jinv_00*x2365 + (0.5)*Jinv_01*x2366 + (0.5)*Jinv_02*x2367 + (0.5)*W1_2*x2311 - x2188*x57 - x2193*x66 + x2196 + x2198 + x2199 - x2310*x700 - x2361*x57 - x2362*x62 - x2363*x62 - x2364*x66 - x2369
-    del x57, x2196, x2198, x2199
-    x2371 = x2240 + x626
-    del x2240
-    x2372 = x116*x1980 - x116*x1985 + x116*x2003 + x116*x2008 - x116*x2012 + x116*x2024 - x116*x2033 + x117*x1981 - x117*x1986 + x117*x2004 + x117*x2014 - x117*x2016 + x117*x2025 - x117*x2034 + x1979*x62 - x1984*x62 - x1987*x580 + x1989*x812 - x1991*x813 + x1993*x811 + x2001*x62 - x2005*x702 + x2009*x706 + x2017*x62 - x2018*x62 - x2019*x656 + x2022*x62 + x2026*x551 - x2031*x62 + x2140 + (0.25)*x621 - 0.75*x622 - x626*(x116*x2048 + x116*x2051 - x116*x2058 + x117*x2049 + x117*x2052 - x117*x2060 - 0.75*x131 - x1991*x580 + x1993*x812 + x2009*x551 - x2019*x702 + x2046*x62 + x2050*x62 - x2056*x62 + x2357 + x2359)
-    del x131, x621, x622, x1987, x1989, x1991, x1993, x2140, x2357, x2359
-    x2373 = W3_0*x580
-    x2374 = W0_0*x812
-    x2375 = -x116*x2109 - x116*x2110 - x116*x2113 + x116*x2128 + x116*x2130 + x116*x2131 + x116*x2135 - x117*x2114 - x117*x2115 - x117*x2116 + x117*x2136 + x117*x2137 + x117*x2138 + x117*x2139 + x1976 + x2064*x811 - x2065*x656 - x2080*x813 + x2082*x706 - x2100*x62 - x2101*x62 - x2103*x580 + x2104*x551 - x2107*x62 + x2117*x812 + x2118*x62 - x2120*x702 + x2123*x62 + x2124*x62 + x2126*x62 + x2373 - x626*(x116*x2072 + x116*x2077 - x116*x2090 + x117*x2078 + x117*x2079 - x117*x2092 + x2036 + x2064*x812 - x2065*x702 + x2068*x62 + x2070*x62 - x2080*x580 + x2082*x551 - x2086*x62 + x2374)
-    del x1976, x2036, x2064, x2080, x2103, x2117
-    x2376 = (0.25)*x86
-    x2377 = (0.25)*Jinv_00
-    x2378 = x101*x2377
+    x2012 = x1814 + x2011
+    del x1814
+    x2013 = (0.5)*Jinv_00*x2008 + (0.5)*Jinv_01*x2009 + (0.5)*Jinv_02*x2010 + (0.5)*W1_2*x1954 - x1831*x57 - x1836*x66 + x1839 + x1841 + x1842 - x1953*x454 - x2004*x57 - x2005*x62 - x2006*x62 - x2007*x66 - x2012
+    del x57, x1839, x1841, x1842
+    x2014 = x1883 + x380
+    del x1883
+    x2015 = x116*x1623 - x116*x1628 + x116*x1646 + x116*x1651 - x116*x1655 + x116*x1667 - x116*x1676 + x117*x1624 - x117*x1629 + x117*x1647 + x117*x1657 - x117*x1659 + x117*x1668 - x117*x1677 + x1622*x62 - x1627*x62 - x1630*x334 + x1632*x566 - x1634*x567 + x1636*x565 + x1644*x62 - x1648*x456 + x1652*x460 + x1660*x62 - x1661*x62 - x1662*x410 + x1665*x62 + x1669*x305 - x1674*x62 + x1783 + (0.25)*x375 - 0.75*x376 - x380*(x116*x1691 + x116*x1694 - x116*x1701 + x117*x1692 + x117*x1695 - x117*x1703 - 0.75*x131 - x1634*x334 + x1636*x566 + x1652*x305 - x1662*x456 + x1689*x62 + x1693*x62 - x1699*x62 + x2000 + x2002)
+    del x131, x375, x376, x1630, x1632, x1634, x1636, x1783, x2000, x2002
+    x2016 = W3_0*x334
+    x2017 = W0_0*x566
+    x2018 = -x116*x1752 - x116*x1753 - x116*x1756 + x116*x1771 + x116*x1773 + x116*x1774 + x116*x1778 - x117*x1757 - x117*x1758 - x117*x1759 + x117*x1779 + x117*x1780 + x117*x1781 + x117*x1782 + x1619 + x1707*x565 - x1708*x410 - x1723*x567 + x1725*x460 - x1743*x62 - x1744*x62 - x1746*x334 + x1747*x305 - x1750*x62 + x1760*x566 + x1761*x62 - x1763*x456 + x1766*x62 + x1767*x62 + x1769*x62 + x2016 - x380*(x116*x1715 + x116*x1720 - x116*x1733 + x117*x1721 + x117*x1722 - x117*x1735 + x1679 + x1707*x566 - x1708*x456 + x1711*x62 + x1713*x62 - x1723*x334 + x1725*x305 - x1729*x62 + x2017)
+    del x1619, x1679, x1707, x1723, x1746, x1760
+    x2019 = (0.25)*x86
+    x2020 = (0.25)*Jinv_00
+    x2021 = x101*x2020
     del x101
-    x2379 = x109*x2195
+    x2022 = x109*x1838
     del x109
-    x2380 = x113*x2093
+    x2023 = x113*x1736
     del x113
-    x2381 = x2378 + x2379 + x2380
-    x2382 = (0.5)*W4_0 + x2093*x613 + x2195*x610 + x2377*x602 + (0.5)*x669 - 0.5*x670
-    del x602, x610, x613, x669, x670
-    x2383 = (0.5)*Jinv_01*x2142 + (0.5)*Jinv_01*x2148 + (0.5)*Jinv_01*x2154 + (0.5)*Jinv_01*x2157 + (0.5)*Jinv_11*x2158 + (0.5)*Jinv_11*x2160 + (0.5)*Jinv_11*x2162 + (0.5)*Jinv_11*x2164 + (0.5)*Jinv_12*x2165 + (0.5)*Jinv_12*x2166 + (0.5)*Jinv_12*x2167 + (0.5)*Jinv_12*x2168 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x2204 + (0.5)*W1_0*x2143 + (0.5)*W2_2*x2184 + (0.5)*W3_0*x2150 - x116*x2208 - x116*x2209 - x116*x2211 - x117*x2212 - x117*x2213 - x117*x2214 - x2145*x702 - x2151*x656 - x2169*x580 - x2170*x813 - x2201*x62 - x2202*x62 - x2207*x62 - x2382 - 0.75*x587 - x626*((0.5)*Jinv_01*x2172 + (0.5)*Jinv_01*x2176 + (0.5)*Jinv_11*x2177 + (0.5)*Jinv_11*x2180 + (0.5)*Jinv_12*x2181 + (0.5)*Jinv_12*x2183 + (0.5)*W0_2*x2184 + (0.5)*W1_0*x2150 - x116*x2192 - x117*x2194 - x2151*x702 - x2170*x580 - x2189*x62 + x2376 - x2381 - 0.75*x85)
-    del x656, x2143, x2150, x2169, x2170
-    x2384 = x116*x2220 + x116*x2231 - x116*x2236 + x117*x2222 + x117*x2232 - x117*x2238 + x2225*x62 - x2226*x580 + x2230*x62 + x2233*x551 - x2239*x62 + x2265 - x2266 - x2267 - x2268
-    del x2265, x2266, x2267, x2268
-    x2385 = (0.5)*Jinv_01*x2255 + (0.5)*Jinv_11*x2256 + (0.5)*Jinv_12*x2257 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x2233 - x116*x2248 - x116*x2249 - x117*x2250 - x117*x2251 - x2226*x813 - x2245*x62 - x2246*x62 - x2299 - x2384*x626
-    del x2299
-    x2386 = -0.5*(W0_0*W0_0)
-    x2387 = x116*x2274 + x116*x2277 - x116*x2286 + x117*x2272 + x117*x2278 - x117*x2285 + x2218 - x2264*x580 + x2270*x62 + x2279*x62 + x2280*x551 - x2283*x62 + x2386
-    del x2218
-    x2388 = W2_0*x580
-    x2389 = (0.5)*Jinv_01*x2260 + (0.5)*Jinv_11*x2262 + (0.5)*Jinv_12*x2263 + (0.5)*W2_2*x2280 - x116*x2293 - x116*x2294 - x117*x2295 - x117*x2296 - x2258 - x2264*x813 - x2289*x62 - x2290*x62 - x2387*x626 - x2388
-    del x2258
-    x2390 = W0_1*x551
-    x2391 = x2377*x32
+    x2024 = x2021 + x2022 + x2023
+    x2025 = (0.5)*W4_0 + x1736*x367 + x1838*x364 + x2020*x356 + (0.5)*x423 - 0.5*x424
+    del x356, x364, x367, x423, x424
+    x2026 = (0.5)*Jinv_01*x1785 + (0.5)*Jinv_01*x1791 + (0.5)*Jinv_01*x1797 + (0.5)*Jinv_01*x1800 + (0.5)*Jinv_11*x1801 + (0.5)*Jinv_11*x1803 + (0.5)*Jinv_11*x1805 + (0.5)*Jinv_11*x1807 + (0.5)*Jinv_12*x1808 + (0.5)*Jinv_12*x1809 + (0.5)*Jinv_12*x1810 + (0.5)*Jinv_12*x1811 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x1847 + (0.5)*W1_0*x1786 + (0.5)*W2_2*x1827 + (0.5)*W3_0*x1793 - x116*x1851 - x116*x1852 - x116*x1854 - x117*x1855 - x117*x1856 - x117*x1857 - x1788*x456 - x1794*x410 - x1812*x334 - x1813*x567 - x1844*x62 - x1845*x62 - x1850*x62 - x2025 - 0.75*x341 - x380*((0.5)*Jinv_01*x1815 + (0.5)*Jinv_01*x1819 + (0.5)*Jinv_11*x1820 + (0.5)*Jinv_11*x1823 + (0.5)*Jinv_12*x1824 + (0.5)*Jinv_12*x1826 + (0.5)*W0_2*x1827 + (0.5)*W1_0*x1793 - x116*x1835 - x117*x1837 - x1794*x456 - x1813*x334 - x1832*x62 + x2019 - x2024 - 0.75*x85)
+    del x410, x1786, x1793, x1812, x1813
+    x2027 = x116*x1863 + x116*x1874 - x116*x1879 + x117*x1865 + x117*x1875 - x117*x1881 + x1868*x62 - x1869*x334 + x1873*x62 + x1876*x305 - x1882*x62 + x1908 - x1909 - x1910 - x1911
+    del x1908, x1909, x1910, x1911
+    x2028 = (0.5)*Jinv_01*x1898 + (0.5)*Jinv_11*x1899 + (0.5)*Jinv_12*x1900 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x1876 - x116*x1891 - x116*x1892 - x117*x1893 - x117*x1894 - x1869*x567 - x1888*x62 - x1889*x62 - x1942 - x2027*x380
+    del x1942
+    x2029 = -0.5*(W0_0*W0_0)
+    x2030 = x116*x1917 + x116*x1920 - x116*x1929 + x117*x1915 + x117*x1921 - x117*x1928 + x1861 - x1907*x334 + x1913*x62 + x1922*x62 + x1923*x305 - x1926*x62 + x2029
+    del x1861
+    x2031 = W2_0*x334
+    x2032 = (0.5)*Jinv_01*x1903 + (0.5)*Jinv_11*x1905 + (0.5)*Jinv_12*x1906 + (0.5)*W2_2*x1923 - x116*x1936 - x116*x1937 - x117*x1938 - x117*x1939 - x1901 - x1907*x567 - x1932*x62 - x1933*x62 - x2030*x380 - x2031
+    del x1901
+    x2033 = W0_1*x305
+    x2034 = x2020*x32
     del x32
-    x2392 = x2195*x41
+    x2035 = x1838*x41
     del x41
-    x2393 = x2093*x44
+    x2036 = x1736*x44
     del x44
-    x2394 = x116*x2308 + x116*x2314 - x116*x2320 + x117*x2309 + x117*x2312 - x117*x2321 + x2306*x62 - x2310*x580 + x2313*x62 + x2315*x551 - x2318*x62 + x2390 + x2391 + x2392 + x2393
-    del x551
-    x2395 = x2093*x577 + x2195*x574 + x2377*x566
-    del x566, x574, x577, x2093, x2195, x2377
-    x2396 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x2328 - x116*x2329 + x116*x2333 - x117*x2330 - x117*x2331 + x117*x2334 - x2310*x813 + x2315*x706 - x2325*x62 - x2326*x62 + x2332*x62 - x2394*x626 + x2395
-    del x706
-    x2397 = (0.5)*Jinv_01*x2344 + (0.5)*Jinv_11*x2342 + (0.5)*Jinv_12*x2343 + (0.5)*W1_0*x2226 - x116*x2057 - x116*x2339 - x117*x2340 - x117*x2345 - x2055*x62 - x2099 - x2233*x702 - x2341*x62 - x2358
-    del x2099, x2226, x2358
-    x2398 = -0.5*W0_0*W1_0
-    x2399 = (0.5)*Jinv_01*x2354 + (0.5)*Jinv_11*x2355 + (0.5)*Jinv_12*x2356 + (0.5)*W1_0*x2264 - x116*x2350 - x116*x2352 - x117*x2091 - x117*x2353 - x2280*x702 - x2338 - x2348*x62 - x2349*x62 - x2398
-    del x2264, x2338
-    x2400 = (0.25)*x85
+    x2037 = x116*x1951 + x116*x1957 - x116*x1963 + x117*x1952 + x117*x1955 - x117*x1964 + x1949*x62 - x1953*x334 + x1956*x62 + x1958*x305 - x1961*x62 + x2033 + x2034 + x2035 + x2036
+    del x305
+    x2038 = x1736*x331 + x1838*x328 + x2020*x320
+    del x320, x328, x331, x1736, x1838, x2020
+    x2039 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x1971 - x116*x1972 + x116*x1976 - x117*x1973 - x117*x1974 + x117*x1977 - x1953*x567 + x1958*x460 - x1968*x62 - x1969*x62 + x1975*x62 - x2037*x380 + x2038
+    del x460
+    x2040 = (0.5)*Jinv_01*x1987 + (0.5)*Jinv_11*x1985 + (0.5)*Jinv_12*x1986 + (0.5)*W1_0*x1869 - x116*x1700 - x116*x1982 - x117*x1983 - x117*x1988 - x1698*x62 - x1742 - x1876*x456 - x1984*x62 - x2001
+    del x1742, x1869, x2001
+    x2041 = -0.5*W0_0*W1_0
+    x2042 = (0.5)*Jinv_01*x1997 + (0.5)*Jinv_11*x1998 + (0.5)*Jinv_12*x1999 + (0.5)*W1_0*x1907 - x116*x1993 - x116*x1995 - x117*x1734 - x117*x1996 - x1923*x456 - x1981 - x1991*x62 - x1992*x62 - x2041
+    del x1907, x1981
+    x2043 = (0.25)*x85
     del x85
-    x2401 = x2376 + x2400
-    del x2376
-    x2402 = (0.5)*Jinv_01*x2365 + (0.5)*Jinv_11*x2366 + (0.5)*Jinv_12*x2367 + (0.5)*W1_0*x2310 - x116*x2362 - x116*x2363 - x117*x2193 - x117*x2364 - x2188*x62 - x2315*x702 - x2361*x62 - x2381 - x2401
-    del x62, x116, x702, x2310
-    x2403 = x2387 + x626
-    del x2387
-    x2404 = (0.5)*Jinv_02*x1979 + (0.5)*Jinv_02*x2001 + (0.5)*Jinv_02*x2017 + (0.5)*Jinv_02*x2022 + (0.5)*Jinv_12*x1980 + (0.5)*Jinv_12*x2003 + (0.5)*Jinv_12*x2008 + (0.5)*Jinv_12*x2024 + (0.5)*Jinv_22*x1981 + (0.5)*Jinv_22*x2004 + (0.5)*Jinv_22*x2014 + (0.5)*Jinv_22*x2025 + (0.5)*W0_0*x1988 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x2005 + (0.5)*W2_0*x1992 + (0.5)*W3_1*x2019 - x117*x1985 - x117*x2012 - x117*x2033 - x126*x1986 - x126*x2016 - x126*x2034 - x1984*x66 - x1990*x812 - x1994*x811 - x2009*x704 - x2018*x66 - x2026*x552 - x2031*x66 - x2215 - 0.75*x616 - x626*((0.5)*Jinv_02*x2046 + (0.5)*Jinv_02*x2050 + (0.5)*Jinv_12*x2048 + (0.5)*Jinv_12*x2051 + (0.5)*Jinv_22*x2049 + (0.5)*Jinv_22*x2052 + (0.5)*W0_0*x1992 + (0.5)*W1_1*x2019 - x117*x2058 - 0.75*x121 - x126*x2060 - x1994*x812 - x2009*x552 - x2056*x66 - x2200 + x2368)
-    del x121, x616, x1979, x1980, x1981, x1984, x1985, x1986, x1988, x1990, x1992, x1994, x2001, x2003, x2004, x2005, x2008, x2009, x2012, x2014, x2016, x2017, x2018, x2019, x2022, x2024, x2025, x2026, x2031, x2033, x2034, x2046, x2048, x2049, x2050, x2051, x2052, x2056, x2058, x2060, x2215, x2368
-    x2405 = -x117*x2109 - x117*x2110 - x117*x2113 + x117*x2128 + x117*x2130 + x117*x2131 + x117*x2135 - x126*x2114 - x126*x2115 - x126*x2116 + x126*x2136 + x126*x2137 + x126*x2138 + x126*x2139 - x2063*x811 + x2065*x654 + x2081*x813 - x2082*x704 - x2100*x66 - x2101*x66 + x2102*x580 - x2104*x552 - x2107*x66 + x2118*x66 - x2119*x812 + x2120*x700 + x2123*x66 + x2124*x66 + x2126*x66 + x2382 + (0.25)*x587 - 0.75*x588 - x626*(x117*x2072 + x117*x2077 - x117*x2090 + x126*x2078 + x126*x2079 - x126*x2092 - x2063*x812 + x2065*x700 + x2068*x66 + x2070*x66 + x2081*x580 - x2082*x552 - x2086*x66 + x2381 + x2400 - 0.75*x86)
-    del x86, x587, x588, x2063, x2065, x2068, x2070, x2072, x2077, x2078, x2079, x2081, x2082, x2086, x2090, x2092, x2100, x2101, x2102, x2104, x2107, x2109, x2110, x2113, x2114, x2115, x2116, x2118, x2119, x2120, x2123, x2124, x2126, x2128, x2130, x2131, x2135, x2136, x2137, x2138, x2139, x2381, x2382, x2400
-    x2406 = x117*x2158 + x117*x2160 + x117*x2162 + x117*x2164 - x117*x2208 - x117*x2209 - x117*x2211 + x126*x2165 + x126*x2166 + x126*x2167 + x126*x2168 - x126*x2212 - x126*x2213 - x126*x2214 + x1975 + x2142*x66 - x2144*x812 + x2145*x700 + x2148*x66 - x2149*x811 + x2151*x654 + x2154*x66 + x2157*x66 - x2184*x704 + x2185*x813 - x2201*x66 - x2202*x66 + x2203*x580 - x2204*x552 - x2207*x66 + x2373 - x626*(x117*x2177 + x117*x2180 - x117*x2192 + x126*x2181 + x126*x2183 - x126*x2194 + x2035 - x2149*x812 + x2151*x700 + x2172*x66 + x2176*x66 - x2184*x552 + x2185*x580 - x2189*x66 + x2374)
-    del x654, x700, x811, x1975, x2035, x2142, x2144, x2145, x2148, x2149, x2151, x2154, x2157, x2158, x2160, x2162, x2164, x2165, x2166, x2167, x2168, x2172, x2176, x2177, x2180, x2181, x2183, x2184, x2185, x2189, x2192, x2194, x2201, x2202, x2203, x2204, x2207, x2208, x2209, x2211, x2212, x2213, x2214, x2373, x2374
-    x2407 = x117*x2220 + x117*x2231 - x117*x2236 + x126*x2222 + x126*x2232 - x126*x2238 + x2225*x66 + x2227*x580 + x2230*x66 - x2233*x552 - x2239*x66 + x2301 + x2302 + x2303 + x2304
-    del x2220, x2222, x2225, x2230, x2231, x2232, x2236, x2238, x2239, x2301, x2302, x2303, x2304
-    x2408 = W0_2*x2298 + W2_2*x2297 - x117*x2248 - x117*x2249 + x117*x2256 - x126*x2250 - x126*x2251 + x126*x2257 + x2227*x813 - x2233*x704 - x2245*x66 - x2246*x66 + x2255*x66 + x2335 - x2407*x626
-    del x813, x2245, x2246, x2248, x2249, x2250, x2251, x2255, x2256, x2257, x2297, x2298, x2335
-    x2409 = x117*x2274 + x117*x2277 - x117*x2286 + x126*x2272 + x126*x2278 - x126*x2285 + x2270*x66 + x2275*x580 + x2279*x66 - x2280*x552 - x2283*x66 + x2390 - x2391 - x2392 - x2393
-    del x2270, x2272, x2274, x2277, x2278, x2279, x2283, x2285, x2286, x2390, x2391, x2392, x2393
-    x2410 = (0.5)*Jinv_02*x2260 + (0.5)*Jinv_12*x2262 + (0.5)*Jinv_22*x2263 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x2275 - x117*x2293 - x117*x2294 - x126*x2295 - x126*x2296 - x2280*x704 - x2289*x66 - x2290*x66 - x2395 - x2409*x626
-    del x2260, x2262, x2263, x2289, x2290, x2293, x2294, x2295, x2296, x2395
-    x2411 = x117*x2308 + x117*x2314 - x117*x2320 + x126*x2309 + x126*x2312 - x126*x2321 + x2217 + x2306*x66 + x2311*x580 + x2313*x66 - x2315*x552 - x2318*x66 + x2386
-    del x552, x580, x2217, x2306, x2308, x2309, x2312, x2313, x2314, x2318, x2320, x2321, x2386
-    x2412 = (0.5)*Jinv_02*x2332 + (0.5)*Jinv_12*x2333 + (0.5)*Jinv_22*x2334 + (0.5)*W2_0*x2311 - x117*x2328 - x117*x2329 - x126*x2330 - x126*x2331 - x2252 - x2315*x704 - x2325*x66 - x2326*x66 - x2388 - x2411*x626 - x627
-    del x627, x704, x2252, x2325, x2326, x2328, x2329, x2330, x2331, x2332, x2333, x2334, x2388
-    x2413 = (0.5)*Jinv_02*x2344 + (0.5)*Jinv_12*x2342 + (0.5)*Jinv_22*x2343 + (0.5)*W1_1*x2233 - x117*x2057 - x117*x2339 - x126*x2340 - x126*x2345 - x2055*x66 - x2200 - x2227*x812 - x2341*x66 - x2369
-    del x2055, x2057, x2200, x2227, x2233, x2339, x2340, x2341, x2342, x2343, x2344, x2345, x2369
-    x2414 = (0.5)*Jinv_02*x2354 + (0.5)*Jinv_12*x2355 + (0.5)*Jinv_22*x2356 + (0.5)*W1_1*x2280 - x117*x2350 - x117*x2352 - x126*x2091 - x126*x2353 - x2275*x812 - x2348*x66 - x2349*x66 + x2378 + x2379 + x2380 - x2401
-    del x2091, x2275, x2280, x2348, x2349, x2350, x2352, x2353, x2354, x2355, x2356, x2378, x2379, x2380, x2401
-    x2415 = (0.5)*Jinv_02*x2365 + (0.5)*Jinv_12*x2366 + (0.5)*Jinv_22*x2367 + (0.5)*W1_1*x2315 - x117*x2362 - x117*x2363 - x126*x2193 - x126*x2364 - x2188*x66 - x2311*x812 - x2337 - x2361*x66 - x2398
-    del x66, x117, x126, x812, x2188, x2193, x2311, x2315, x2337, x2361, x2362, x2363, x2364, x2365, x2366, x2367, x2398
-    x2416 = x2411 + x626
-    del x626, x2411
-    x2417 = -w_d
+    x2044 = x2019 + x2043
+    del x2019
+    x2045 = (0.5)*Jinv_01*x2008 + (0.5)*Jinv_11*x2009 + (0.5)*Jinv_12*x2010 + (0.5)*W1_0*x1953 - x116*x2005 - x116*x2006 - x117*x1836 - x117*x2007 - x1831*x62 - x1958*x456 - x2004*x62 - x2024 - x2044
+    del x62, x116, x456, x1953
+    x2046 = x2030 + x380
+    del x2030
+    x2047 = (0.5)*Jinv_02*x1622 + (0.5)*Jinv_02*x1644 + (0.5)*Jinv_02*x1660 + (0.5)*Jinv_02*x1665 + (0.5)*Jinv_12*x1623 + (0.5)*Jinv_12*x1646 + (0.5)*Jinv_12*x1651 + (0.5)*Jinv_12*x1667 + (0.5)*Jinv_22*x1624 + (0.5)*Jinv_22*x1647 + (0.5)*Jinv_22*x1657 + (0.5)*Jinv_22*x1668 + (0.5)*W0_0*x1631 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1648 + (0.5)*W2_0*x1635 + (0.5)*W3_1*x1662 - x117*x1628 - x117*x1655 - x117*x1676 - x126*x1629 - x126*x1659 - x126*x1677 - x1627*x66 - x1633*x566 - x1637*x565 - x1652*x458 - x1661*x66 - x1669*x306 - x1674*x66 - x1858 - 0.75*x370 - x380*((0.5)*Jinv_02*x1689 + (0.5)*Jinv_02*x1693 + (0.5)*Jinv_12*x1691 + (0.5)*Jinv_12*x1694 + (0.5)*Jinv_22*x1692 + (0.5)*Jinv_22*x1695 + (0.5)*W0_0*x1635 + (0.5)*W1_1*x1662 - x117*x1701 - 0.75*x121 - x126*x1703 - x1637*x566 - x1652*x306 - x1699*x66 - x1843 + x2011)
+    del x121, x370, x1622, x1623, x1624, x1627, x1628, x1629, x1631, x1633, x1635, x1637, x1644, x1646, x1647, x1648, x1651, x1652, x1655, x1657, x1659, x1660, x1661, x1662, x1665, x1667, x1668, x1669, x1674, x1676, x1677, x1689, x1691, x1692, x1693, x1694, x1695, x1699, x1701, x1703, x1858, x2011
+    x2048 = -x117*x1752 - x117*x1753 - x117*x1756 + x117*x1771 + x117*x1773 + x117*x1774 + x117*x1778 - x126*x1757 - x126*x1758 - x126*x1759 + x126*x1779 + x126*x1780 + x126*x1781 + x126*x1782 - x1706*x565 + x1708*x408 + x1724*x567 - x1725*x458 - x1743*x66 - x1744*x66 + x1745*x334 - x1747*x306 - x1750*x66 + x1761*x66 - x1762*x566 + x1763*x454 + x1766*x66 + x1767*x66 + x1769*x66 + x2025 + (0.25)*x341 - 0.75*x342 - x380*(x117*x1715 + x117*x1720 - x117*x1733 + x126*x1721 + x126*x1722 - x126*x1735 - x1706*x566 + x1708*x454 + x1711*x66 + x1713*x66 + x1724*x334 - x1725*x306 - x1729*x66 + x2024 + x2043 - 0.75*x86)
+    del x86, x341, x342, x1706, x1708, x1711, x1713, x1715, x1720, x1721, x1722, x1724, x1725, x1729, x1733, x1735, x1743, x1744, x1745, x1747, x1750, x1752, x1753, x1756, x1757, x1758, x1759, x1761, x1762, x1763, x1766, x1767, x1769, x1771, x1773, x1774, x1778, x1779, x1780, x1781, x1782, x2024, x2025, x2043
+    x2049 = x117*x1801 + x117*x1803 + x117*x1805 + x117*x1807 - x117*x1851 - x117*x1852 - x117*x1854 + x126*x1808 + x126*x1809 + x126*x1810 + x126*x1811 - x126*x1855 - x126*x1856 - x126*x1857 + x1618 + x1785*x66 - x1787*x566 + x1788*x454 + x1791*x66 - x1792*x565 + x1794*x408 + x1797*x66 + x1800*x66 - x1827*x458 + x1828*x567 - x1844*x66 - x1845*x66 + x1846*x334 - x1847*x306 - x1850*x66 + x2016 - x380*(x117*x1820 + x117*x1823 - x117*x1835 + x126*x1824 + x126*x1826 - x126*x1837 + x1678 - x1792*x566 + x1794*x454 + x1815*x66 + x1819*x66 - x1827*x306 + x1828*x334 - x1832*x66 + x2017)
+    del x408, x454, x565, x1618, x1678, x1785, x1787, x1788, x1791, x1792, x1794, x1797, x1800, x1801, x1803, x1805, x1807, x1808, x1809, x1810, x1811, x1815, x1819, x1820, x1823, x1824, x1826, x1827, x1828, x1832, x1835, x1837, x1844, x1845, x1846, x1847, x1850, x1851, x1852, x1854, x1855, x1856, x1857, x2016, x2017
+    x2050 = x117*x1863 + x117*x1874 - x117*x1879 + x126*x1865 + x126*x1875 - x126*x1881 + x1868*x66 + x1870*x334 + x1873*x66 - x1876*x306 - x1882*x66 + x1944 + x1945 + x1946 + x1947
+    del x1863, x1865, x1868, x1873, x1874, x1875, x1879, x1881, x1882, x1944, x1945, x1946, x1947
+    x2051 = W0_2*x1941 + W2_2*x1940 - x117*x1891 - x117*x1892 + x117*x1899 - x126*x1893 - x126*x1894 + x126*x1900 + x1870*x567 - x1876*x458 - x1888*x66 - x1889*x66 + x1898*x66 + x1978 - x2050*x380
+    del x567, x1888, x1889, x1891, x1892, x1893, x1894, x1898, x1899, x1900, x1940, x1941, x1978
+    x2052 = x117*x1917 + x117*x1920 - x117*x1929 + x126*x1915 + x126*x1921 - x126*x1928 + x1913*x66 + x1918*x334 + x1922*x66 - x1923*x306 - x1926*x66 + x2033 - x2034 - x2035 - x2036
+    del x1913, x1915, x1917, x1920, x1921, x1922, x1926, x1928, x1929, x2033, x2034, x2035, x2036
+    x2053 = (0.5)*Jinv_02*x1903 + (0.5)*Jinv_12*x1905 + (0.5)*Jinv_22*x1906 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x1918 - x117*x1936 - x117*x1937 - x126*x1938 - x126*x1939 - x1923*x458 - x1932*x66 - x1933*x66 - x2038 - x2052*x380
+    del x1903, x1905, x1906, x1932, x1933, x1936, x1937, x1938, x1939, x2038
+    x2054 = x117*x1951 + x117*x1957 - x117*x1963 + x126*x1952 + x126*x1955 - x126*x1964 + x1860 + x1949*x66 + x1954*x334 + x1956*x66 - x1958*x306 - x1961*x66 + x2029
+    del x306, x334, x1860, x1949, x1951, x1952, x1955, x1956, x1957, x1961, x1963, x1964, x2029
+    x2055 = (0.5)*Jinv_02*x1975 + (0.5)*Jinv_12*x1976 + (0.5)*Jinv_22*x1977 + (0.5)*W2_0*x1954 - x117*x1971 - x117*x1972 - x126*x1973 - x126*x1974 - x1895 - x1958*x458 - x1968*x66 - x1969*x66 - x2031 - x2054*x380 - x381
+    del x381, x458, x1895, x1968, x1969, x1971, x1972, x1973, x1974, x1975, x1976, x1977, x2031
+    x2056 = (0.5)*Jinv_02*x1987 + (0.5)*Jinv_12*x1985 + (0.5)*Jinv_22*x1986 + (0.5)*W1_1*x1876 - x117*x1700 - x117*x1982 - x126*x1983 - x126*x1988 - x1698*x66 - x1843 - x1870*x566 - x1984*x66 - x2012
+    del x1698, x1700, x1843, x1870, x1876, x1982, x1983, x1984, x1985, x1986, x1987, x1988, x2012
+    x2057 = (0.5)*Jinv_02*x1997 + (0.5)*Jinv_12*x1998 + (0.5)*Jinv_22*x1999 + (0.5)*W1_1*x1923 - x117*x1993 - x117*x1995 - x126*x1734 - x126*x1996 - x1918*x566 - x1991*x66 - x1992*x66 + x2021 + x2022 + x2023 - x2044
+    del x1734, x1918, x1923, x1991, x1992, x1993, x1995, x1996, x1997, x1998, x1999, x2021, x2022, x2023, x2044
+    x2058 = (0.5)*Jinv_02*x2008 + (0.5)*Jinv_12*x2009 + (0.5)*Jinv_22*x2010 + (0.5)*W1_1*x1958 - x117*x2005 - x117*x2006 - x126*x1836 - x126*x2007 - x1831*x66 - x1954*x566 - x1980 - x2004*x66 - x2041
+    del x66, x117, x126, x566, x1831, x1836, x1954, x1958, x1980, x2004, x2005, x2006, x2007, x2008, x2009, x2010, x2041
+    x2059 = x2054 + x380
+    del x380, x2054
+    x2060 = -w_d
     return (
         Omega_2,
-        x175,
+        x572,
         -R_2,
         R_1,
-        x179,
+        x573,
         Omega_0,
         R_2,
         -R_0,
         Omega_1,
-        x171,
+        x574,
         -R_1,
         R_0,
         Omega_2,
-        x175,
+        x572,
         -R_5,
         R_4,
-        x179,
+        x573,
         Omega_0,
         R_5,
         -R_3,
         Omega_1,
-        x171,
+        x574,
         -R_4,
         R_3,
         Omega_2,
-        x175,
+        x572,
         -R_8,
         R_7,
-        x179,
+        x573,
         Omega_0,
         R_8,
         -R_6,
         Omega_1,
-        x171,
+        x574,
         -R_7,
         R_6,
-        x823,
-        x828,
-        x832,
+        x580,
+        x585,
+        x589,
         Jpinv_00,
         Jpinv_01,
         Jpinv_02,
-        x833,
-        x834,
-        x835,
-        x836,
+        x590,
+        x591,
+        x592,
+        x593,
         Jpinv_01,
         Jpinv_11,
         Jpinv_12,
-        x837,
-        x838,
-        x839,
-        x840,
+        x594,
+        x595,
+        x596,
+        x597,
         Jpinv_02,
         Jpinv_12,
         Jpinv_22,
-        x841,
-        x920,
-        x957,
-        x984,
-        x1012,
-        x1030,
-        x1044,
-        x1072,
-        x1090,
-        x1104,
-        x1186,
+        x598,
+        x735,
+        x767,
+        x790,
+        x810,
+        x823,
+        x831,
+        x851,
+        x864,
+        x872,
+        x886,
+        x898,
+        x907,
+        x916,
+        x922,
+        x928,
+        x947,
+        x956,
+        x964,
+        x983,
+        x992,
+        x1000,
+        x1019,
+        x1028,
+        x1036,
+        x1120,
+        x1157,
+        x1182,
+        x1200,
+        x1219,
+        x1238,
+        x1240,
+        x1242,
+        x1244,
         x1253,
-        x1310,
-        x1319,
-        x1325,
-        x1331,
+        x1255,
+        x1257,
+        x1259,
+        x1261,
+        x1263,
+        x1265,
+        x1267,
+        x1269,
+        x1271,
+        x1273,
+        x1275,
+        x1277,
+        x1279,
+        x1281,
+        x1283,
+        x1285,
+        x1287,
+        x1289,
+        x1291,
+        x1293,
+        x1295,
+        x1297,
+        x1299,
+        x1301,
+        x1303,
+        x1305,
+        x1307,
+        x1309,
+        x1311,
+        x1313,
+        x1315,
+        x1317,
+        x1326,
+        x1328,
+        x1330,
+        x1332,
+        x1334,
+        x1336,
+        x1338,
+        x1340,
         x1342,
-        x1347,
+        x1344,
+        x1346,
+        x1348,
+        x1350,
         x1352,
-        x1363,
+        x1354,
+        x1356,
+        x1358,
+        x1360,
+        x1362,
+        x1364,
+        x1366,
         x1368,
-        x1373,
+        x1370,
+        x1372,
+        x1374,
+        x1376,
+        x1378,
+        x1380,
+        x1382,
         x1384,
-        x1389,
-        x1394,
-        x1484,
+        x1386,
+        x1388,
+        x1390,
+        x1413,
+        x1414,
+        x1415,
+        x1416,
+        x1417,
+        x1418,
+        x1419,
+        x1420,
+        x1421,
+        x1434,
+        x1443,
+        x1450,
+        x1464,
+        x1476,
+        x1486,
+        x1487,
+        x1488,
+        x1489,
+        x1490,
+        x1491,
+        x1492,
+        x1493,
+        x1494,
+        x1495,
+        x1496,
+        x1497,
+        x1498,
+        x1499,
+        x1500,
+        x1501,
+        x1502,
+        x1503,
+        x1504,
+        x1508,
+        x1509,
+        x1510,
+        x1511,
+        x1512,
+        x1513,
+        x1514,
+        x1515,
+        x1516,
+        x1517,
         x1518,
+        x1519,
+        x1520,
+        x1521,
+        x1522,
+        x1523,
+        x1524,
+        x1525,
+        x1526,
+        x1527,
+        x1528,
+        x1529,
+        x1530,
+        x1531,
+        x1532,
+        x1533,
+        x1534,
+        x1535,
+        x1536,
+        x1537,
+        x1538,
+        x1539,
         x1540,
-        x1557,
-        x1576,
-        x1595,
-        x1597,
-        x1599,
-        x1601,
-        x1610,
-        x1612,
-        x1614,
-        x1616,
-        x1618,
-        x1620,
-        x1622,
-        x1624,
-        x1626,
-        x1628,
-        x1630,
-        x1632,
-        x1634,
-        x1636,
-        x1638,
-        x1640,
-        x1642,
-        x1644,
-        x1646,
-        x1648,
-        x1650,
-        x1652,
-        x1654,
-        x1656,
-        x1658,
-        x1660,
-        x1662,
-        x1664,
-        x1666,
-        x1668,
-        x1670,
-        x1672,
-        x1674,
-        x1683,
-        x1685,
-        x1687,
-        x1689,
-        x1691,
-        x1693,
-        x1695,
-        x1697,
-        x1699,
-        x1701,
-        x1703,
-        x1705,
-        x1707,
-        x1709,
-        x1711,
-        x1713,
-        x1715,
-        x1717,
-        x1719,
-        x1721,
-        x1723,
-        x1725,
-        x1727,
-        x1729,
-        x1731,
-        x1733,
-        x1735,
-        x1737,
-        x1739,
-        x1741,
-        x1743,
-        x1745,
-        x1747,
-        x1770,
-        x1771,
-        x1772,
-        x1773,
-        x1774,
-        x1775,
-        x1776,
-        x1777,
-        x1778,
-        x1791,
-        x1800,
-        x1807,
-        x1821,
-        x1833,
-        x1843,
-        x1844,
-        x1845,
-        x1846,
-        x1847,
-        x1848,
-        x1849,
-        x1850,
-        x1851,
-        x1852,
-        x1853,
-        x1854,
-        x1855,
-        x1856,
-        x1857,
-        x1858,
-        x1859,
-        x1860,
-        x1861,
-        x1865,
-        x1866,
-        x1867,
-        x1868,
-        x1869,
-        x1870,
-        x1871,
-        x1872,
-        x1873,
-        x1874,
-        x1875,
-        x1876,
-        x1877,
-        x1878,
-        x1879,
-        x1880,
-        x1881,
-        x1882,
-        x1883,
-        x1884,
-        x1885,
-        x1886,
-        x1887,
-        x1888,
-        x1889,
-        x1890,
-        x1891,
-        x1892,
-        x1893,
-        x1894,
-        x1895,
-        x1896,
-        x1897,
         W0_2,
-        x1898,
+        x1541,
         -Rd_2,
         Rd_1,
-        x1899,
+        x1542,
         W0_0,
         Rd_2,
         -Rd_0,
         W0_1,
-        x1900,
+        x1543,
         -Rd_1,
         Rd_0,
         W0_2,
-        x1898,
+        x1541,
         -Rd_5,
         Rd_4,
-        x1899,
+        x1542,
         W0_0,
         Rd_5,
         -Rd_3,
         W0_1,
-        x1900,
+        x1543,
         -Rd_4,
         Rd_3,
         W0_2,
-        x1898,
+        x1541,
         -Rd_8,
         Rd_7,
-        x1899,
+        x1542,
         W0_0,
         Rd_8,
         -Rd_6,
         W0_1,
-        x1900,
+        x1543,
         -Rd_7,
         Rd_6,
         x67,
@@ -4801,116 +4060,116 @@ def _jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, J
         x128,
         x129,
         1.0,
-        x1432,
-        x1506,
-        x1530,
-        x1544,
-        x1564,
-        x1584,
+        x1074,
+        x1145,
+        x1172,
+        x1187,
+        x1207,
+        x1227,
         1.0,
-        x1443,
-        x1500,
-        x1534,
-        x1548,
-        x1566,
-        x1587,
+        x1086,
+        x1139,
+        x1176,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1454,
-        x1512,
-        x1527,
+        x1098,
+        x1151,
+        x1169,
+        x1194,
+        x1213,
+        x1232,
+        1.0,
         x1551,
+        x1561,
+        x1568,
+        x1187,
+        x1207,
+        x1227,
+        1.0,
         x1570,
-        x1589,
+        x1571,
+        x1574,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1908,
-        x1918,
-        x1925,
-        x1544,
-        x1564,
-        x1584,
+        x1577,
+        x1579,
+        x1580,
+        x1194,
+        x1213,
+        x1232,
         1.0,
-        x1927,
-        x1928,
-        x1931,
-        x1548,
-        x1566,
-        x1587,
+        x1588,
+        x1598,
+        x1605,
+        x1187,
+        x1207,
+        x1227,
         1.0,
-        x1934,
-        x1936,
-        x1937,
-        x1551,
-        x1570,
-        x1589,
+        x1607,
+        x1608,
+        x1611,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1945,
-        x1955,
-        x1962,
-        x1544,
-        x1564,
-        x1584,
+        x1614,
+        x1616,
+        x1617,
+        x1194,
+        x1213,
+        x1232,
         1.0,
-        x1964,
+        x1704,
+        x1784,
+        x1859,
+        x1902,
+        x1943,
+        x1979,
+        x1989,
+        x2003,
+        x2013,
+        x2014,
+        x1930,
         x1965,
-        x1968,
-        x1548,
-        x1566,
-        x1587,
-        1.0,
-        x1971,
-        x1973,
-        x1974,
-        x1551,
-        x1570,
-        x1589,
-        1.0,
-        x2061,
-        x2141,
-        x2216,
-        x2259,
-        x2300,
-        x2336,
-        x2346,
-        x2360,
-        x2370,
-        x2371,
-        x2287,
-        x2322,
-        x1544,
-        x1564,
-        x1584,
-        x2372,
-        x2375,
-        x2383,
-        x2385,
-        x2389,
-        x2396,
-        x2397,
-        x2399,
-        x2402,
-        x2384,
-        x2403,
-        x2394,
-        x1548,
-        x1566,
-        x1587,
-        x2404,
-        x2405,
-        x2406,
-        x2408,
-        x2410,
-        x2412,
-        x2413,
-        x2414,
-        x2415,
-        x2407,
-        x2409,
-        x2416,
-        x1551,
-        x1570,
-        x1589,
+        x1187,
+        x1207,
+        x1227,
+        x2015,
+        x2018,
+        x2026,
+        x2028,
+        x2032,
+        x2039,
+        x2040,
+        x2042,
+        x2045,
+        x2027,
+        x2046,
+        x2037,
+        x1191,
+        x1209,
+        x1230,
+        x2047,
+        x2048,
+        x2049,
+        x2051,
+        x2053,
+        x2055,
+        x2056,
+        x2057,
+        x2058,
+        x2050,
+        x2052,
+        x2059,
+        x1194,
+        x1213,
+        x1232,
         w_d,
-        x2417,
+        x2060,
     )
 
 
@@ -5006,11 +4265,10 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00,
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -5019,8 +4277,8 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00,
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -5184,982 +4442,666 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00,
     x133 = x101*x66 + x109*x117 + x113*x126
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x127, x128, x129
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
     del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
     del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x199, x211, x218, x229, x236, x247, x253, x260, x267, x274, x280, x286, x292, x298, x304, x310, x316, x322, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463, x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199, x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x215 = Jp_01*Omega_0
+    x216 = Jp_12*Omega_2
+    x217 = Jp_11*Omega_1
+    x218 = x216 + x217
+    del x216, x217
+    x219 = x215 + x218
+    del x215, x218
+    x220 = Jp_02*Omega_0
+    x221 = Jp_12*Omega_1
+    x222 = Jp_22*Omega_2
+    x223 = x221 + x222
+    del x221, x222
+    x224 = x220 + x223
+    del x220, x223
+    x225 = -Omega_1*x224 + Omega_2*x219 + a_x*osc_0 + d_x + tau_0
+    x226 = Jp_01*Omega_1
+    x227 = Jp_02*Omega_2
+    x228 = Jp_00*Omega_0
+    x229 = x227 + x228
+    del x227, x228
+    x230 = x226 + x229
+    del x226, x229
+    x231 = Omega_0*x224 - Omega_2*x230 + a_y*osc_0 + d_y + tau_1
+    del x224
+    x232 = -Omega_0*x219 + Omega_1*x230 + a_z*osc_0 + d_z + tau_2
+    del x219, x230
+    x242 = (1.0/(C_p))
+    i_M_0 = x201*x212
+    del x201
+    x243 = K_p*i_M_0 + x197
+    del x197
+    x244 = x242*x243
+    i_M_1 = x212*x213
+    del x213
+    x245 = K_p*i_M_1 + x203
+    del x203
+    x246 = x242*x245
+    i_M_2 = x212*x214
+    del x212, x214
+    x247 = K_p*i_M_2 + x206
+    del x206
+    x248 = x242*x247
+    x249 = Jinv_02*tau_0
+    x250 = Jinv_12*tau_1
+    x251 = Jinv_22*tau_2
+    x252 = x249 + x250 + x251
+    del x249, x250, x251
+    x253 = Jinv_01*tau_0
+    x254 = Jinv_11*tau_1
+    x255 = Jinv_12*tau_2
+    x256 = x253 + x254 + x255
+    del x253, x254, x255
+    x257 = Jinv_00*tau_0
+    x258 = Jinv_01*tau_1
+    x259 = Jinv_02*tau_2
+    x260 = x257 + x258 + x259
+    del x257, x258, x259
+    x261 = J_02*x260
+    x262 = J_12*x256
+    x263 = J_22*x252
+    x264 = x262 + x263
+    del x262, x263
+    x265 = x261 + x264
+    del x261, x264
+    x266 = J_01*x260
+    x267 = J_11*x256
+    x268 = J_12*x252
+    x269 = x267 + x268
+    del x267, x268
+    x270 = x266 + x269
+    del x266, x269
+    x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9
+    x272 = J_01*x256
+    x273 = J_00*x260
+    x274 = J_02*x252
+    x275 = x273 + x274
+    del x273, x274
+    x276 = x272 + x275
+    del x272, x275
+    x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9
+    del x9, x265
+    x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4
+    del x4, x16, x270, x276
+    x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (0.5)*Omega_1*x252 - 0.5*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66
+    x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 0.5*Omega_0*x252 + (0.5)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62
+    del x252
+    x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (0.5)*Omega_0*x256 - 0.5*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66
+    del x242, x243, x245, x247, x256, x260, x271, x277, x278
+    x282 = J_00*x279 + J_01*x280 + J_02*x281
+    x283 = J_01*x279 + J_11*x280 + J_12*x281
+    x284 = J_02*x279 + J_12*x280 + J_22*x281
+    x285 = x279*x282 + x280*x283 + x281*x284
+    del x279, x280, x281, x282, x283, x284
+    x286 = J_00*i_M_0
+    x287 = J_01*i_M_1
+    x288 = J_02*i_M_2
+    x289 = J_01*i_M_0
+    x290 = J_11*i_M_1
+    x291 = J_12*i_M_2
+    x292 = J_02*i_M_0
+    x293 = J_12*i_M_1
+    x294 = J_22*i_M_2
+    x295 = i_M_0*(x286 + x287 + x288) + i_M_1*(x289 + x290 + x291) + i_M_2*(x292 + x293 + x294)
+    del i_M_0, i_M_1, i_M_2, x286, x287, x288, x289, x290, x291, x292, x293, x294
+    x305 = (0.5)*W0_2
+    x306 = (0.5)*W0_1
+    x307 = W2_2*x306
+    x308 = J_02*W2_0
+    x309 = J_12*W2_1
+    x310 = J_22*W2_2
+    x311 = x309 + x310
+    del x309, x310
+    x312 = x308 + x311
+    del x308, x311
+    x313 = W2_1*x25
+    x314 = J_01*W2_0
+    x315 = J_12*W2_2
+    x316 = J_11*W2_1
+    x317 = x315 + x316
+    del x315, x316
+    x318 = x314 + x317
+    del x314, x317
+    x319 = W2_2*x31
+    x320 = -W0_1*x312 + W0_2*x318 - x313 + x319
+    del x313, x319
+    x321 = W2_0*x25
+    x322 = J_01*W2_1
+    x323 = J_02*W2_2
+    x324 = J_00*W2_0
+    x325 = x323 + x324
+    del x323, x324
+    x326 = x322 + x325
+    del x322, x325
+    x327 = W2_2*x39
+    x328 = W0_0*x312 - W0_2*x326 + x321 - x327
+    del x321, x327
+    x329 = W2_0*x31
+    x330 = W2_1*x39
+    x331 = -W0_0*x318 + W0_1*x326 - x329 + x330
+    del x329, x330
+    x332 = x320*x57 + x328*x62 + x331*x66
+    x333 = W2_1*x305 + W3_0 - x307 + x332
+    x334 = (0.5)*W0_0
+    x335 = W2_0*x305
+    x336 = x116*x328 + x117*x331 + x320*x62
+    x337 = W2_2*x334 + W3_1 - x335 + x336
+    x338 = W2_1*x334
+    x339 = x117*x328 + x126*x331 + x320*x66
+    del x320, x328, x331
+    x340 = W2_0*x306 + W3_2 - x338 + x339
+    x341 = W0_2*W3_1
+    x342 = W0_1*W3_2
+    x343 = (0.5)*x342
+    x344 = J_02*W3_0
+    x345 = J_12*W3_1
+    x346 = J_22*W3_2
+    x347 = x345 + x346
+    del x345, x346
+    x348 = x344 + x347
+    del x344, x347
+    x349 = W3_1*x25
+    x350 = J_01*W3_0
+    x351 = J_12*W3_2
+    x352 = J_11*W3_1
+    x353 = x351 + x352
+    del x351, x352
+    x354 = x350 + x353
+    del x350, x353
+    x355 = -W3_2*x31
+    x356 = -W0_1*x348 + W0_2*x354 - x349 - x355
+    del x349, x355
+    x357 = W3_0*x25
+    x358 = J_01*W3_1
+    x359 = J_02*W3_2
+    x360 = J_00*W3_0
+    x361 = x359 + x360
+    del x359, x360
+    x362 = x358 + x361
+    del x358, x361
+    x363 = W3_2*x39
+    x364 = W0_0*x348 - W0_2*x362 + x357 - x363
+    del x357, x363
+    x365 = W3_0*x31
+    x366 = -W3_1*x39
+    x367 = -W0_0*x354 + W0_1*x362 - x365 - x366
+    del x365, x366
+    x368 = x356*x57 + x364*x62 + x367*x66
+    x369 = W4_0 + (0.5)*x341 - x343 + x368
+    x370 = W0_0*W3_2
+    x371 = W0_2*W3_0
+    x372 = (0.5)*x371
+    del x371
+    x373 = x116*x364 + x117*x367 + x356*x62
+    x374 = W4_1 + (0.5)*x370 - x372 + x373
+    x375 = W0_1*W3_0
+    x376 = W0_0*W3_1
+    x377 = (0.5)*x376
+    x378 = x117*x364 + x126*x367 + x356*x66
+    del x356, x364, x367
+    x379 = W4_2 + (0.5)*x375 - x377 + x378
+    x380 = (eps2*eps2)
+    x381 = (eps1*eps1)
+    x382 = -x375 + x376
+    del x375, x376
+    x383 = W1_0*W2_1
+    x384 = W1_1*W2_0
+    x385 = x383 - x384
+    del x383, x384
+    x386 = W0_2*W3_0 - x370
+    del x370
+    x387 = W1_0*W2_2
+    x388 = W1_2*W2_0 - x387
+    del x387
+    x389 = J_02*W4_0
+    x390 = J_12*W4_1
+    x391 = J_22*W4_2
+    x392 = x390 + x391
+    del x390, x391
+    x393 = x389 + x392
+    del x389, x392
+    x394 = J_01*W4_0
+    x395 = J_11*W4_1
+    x396 = J_12*W4_2
+    x397 = x395 + x396
+    del x395, x396
+    x398 = x394 + x397
+    del x394, x397
+    x399 = -W0_1*x393 + W0_2*x398 - W4_1*x25 + W4_2*x31
+    x400 = J_01*W4_1
+    x401 = J_00*W4_0
+    x402 = J_02*W4_2
+    x403 = x401 + x402
+    del x401, x402
+    x404 = x400 + x403
+    del x400, x403
+    x405 = W0_0*x393 - W0_2*x404 + W4_0*x25 - W4_2*x39
+    del x393
+    x406 = -W0_0*x398 + W0_1*x404 - W4_0*x31 + W4_1*x39
+    del x398, x404
+    x407 = -x50
+    del x50
+    x408 = (0.5)*W3_1
+    x409 = -x48
+    del x48
+    x410 = (0.5)*W3_2
+    x411 = -x341 + x342
+    del x341, x342
+    x412 = J_02*x411
+    x413 = J_12*x386
+    x414 = J_22*x382
+    x415 = x413 + x414
+    del x413, x414
+    x416 = x412 + x415
+    del x412, x415
+    x417 = J_01*x411
+    x418 = J_11*x386
+    x419 = J_12*x382
+    x420 = x418 + x419
+    del x418, x419
+    x421 = x417 + x420
+    del x417, x420
+    x422 = -W0_1*x416 + W0_2*x421 - x25*x386 + x31*x382
+    x423 = W1_1*W2_2
+    x424 = W1_2*W2_1
+    x425 = x423 - x424
+    del x423, x424
+    x426 = J_02*x425
+    x427 = J_12*x388
+    x428 = J_22*x385
+    x429 = x427 + x428
+    del x427, x428
+    x430 = x426 + x429
+    del x426, x429
+    x431 = J_01*x425
+    x432 = J_11*x388
+    x433 = J_12*x385
+    x434 = x432 + x433
+    del x432, x433
+    x435 = x431 + x434
+    del x431, x434
+    x436 = -W0_1*x430 + W0_2*x435 - x25*x388 + x31*x385
+    x437 = J_01*x386
+    x438 = J_00*x411
+    x439 = J_02*x382
+    x440 = x438 + x439
+    del x438, x439
+    x441 = x437 + x440
+    del x437, x440
+    x442 = W0_0*x416 - W0_2*x441 + x25*x411 - x382*x39
+    del x416
+    x443 = J_01*x388
+    x444 = J_00*x425
+    x445 = J_02*x385
+    x446 = x444 + x445
+    del x444, x445
+    x447 = x443 + x446
+    del x443, x446
+    x448 = W0_0*x430 - W0_2*x447 + x25*x425 - x385*x39
+    del x430
+    x449 = -W0_0*x421 + W0_1*x441 - x31*x411 + x386*x39
+    del x421, x441
+    x450 = -W0_0*x435 + W0_1*x447 - x31*x425 + x388*x39
+    del x435, x447
+    x451 = (0.5)*W0_1*W3_0 - x377 - x378
+    del x377, x378
+    x452 = (0.5)*W0_0*W3_2 - x372 - x373
+    del x372, x373
+    x453 = (0.5)*W0_1*W2_0 - x338 - x339
+    del x338, x339
+    x454 = (0.5)*W1_1
+    x455 = (0.5)*W0_0*W2_2 - x335 - x336
+    del x335, x336
+    x456 = (0.5)*W1_2
+    x457 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x458 = (0.5)*W2_1
+    x459 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x460 = (0.5)*W2_2
+    x461 = -x46
+    del x46
+    x462 = J_02*x461
+    x463 = J_12*x409
+    x464 = J_22*x407
+    x465 = x463 + x464
+    del x463, x464
+    x466 = x462 + x465
+    del x462, x465
+    x467 = J_01*x461
+    x468 = J_11*x409
+    x469 = J_12*x407
+    x470 = x468 + x469
+    del x468, x469
+    x471 = x467 + x470
+    del x467, x470
+    x472 = -W3_1*x466 + W3_2*x471 - x348*x409 + x354*x407
+    x473 = J_01*x409
+    x474 = J_00*x461
+    x475 = J_02*x407
+    x476 = x474 + x475
     del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x479 = Jp_01*Omega_0
-    x480 = Jp_12*Omega_2
-    x481 = Jp_11*Omega_1
-    x482 = x480 + x481
-    del x480, x481
-    x483 = x479 + x482
-    del x479, x482
-    x484 = Jp_02*Omega_0
-    x485 = Jp_12*Omega_1
-    x486 = Jp_22*Omega_2
-    x487 = x485 + x486
-    del x485, x486
-    x488 = x484 + x487
-    del x484, x487
-    x489 = -Omega_1*x488 + Omega_2*x483 + a_x*osc_0 + d_x + tau_0
-    x490 = Jp_01*Omega_1
-    x491 = Jp_02*Omega_2
-    x492 = Jp_00*Omega_0
-    x493 = x491 + x492
-    del x491, x492
-    x494 = x490 + x493
-    del x490, x493
-    x495 = Omega_0*x488 - Omega_2*x494 + a_y*osc_0 + d_y + tau_1
-    del x488
-    x496 = -Omega_0*x483 + Omega_1*x494 + a_z*osc_0 + d_z + tau_2
-    del x483, x494
-    x497 = (1.0/(C_p))
-    i_M_0 = x465*x476
-    del x465
-    x498 = K_p*i_M_0 + x461
-    del x461
-    x499 = x497*x498
-    i_M_1 = x476*x477
-    del x477
-    x500 = K_p*i_M_1 + x467
-    del x467
-    x501 = x497*x500
-    i_M_2 = x476*x478
-    del x476, x478
-    x502 = K_p*i_M_2 + x470
-    del x470
-    x503 = x497*x502
-    x504 = Jinv_02*tau_0
-    x505 = Jinv_12*tau_1
-    x506 = Jinv_22*tau_2
-    x507 = x504 + x505 + x506
-    del x504, x505, x506
-    x508 = Jinv_01*tau_0
-    x509 = Jinv_11*tau_1
-    x510 = Jinv_12*tau_2
-    x511 = x508 + x509 + x510
-    del x508, x509, x510
-    x512 = Jinv_00*tau_0
-    x513 = Jinv_01*tau_1
-    x514 = Jinv_02*tau_2
-    x515 = x512 + x513 + x514
-    del x512, x513, x514
-    x516 = J_02*x515
-    x517 = J_12*x511
-    x518 = J_22*x507
+    x477 = x473 + x476
+    del x473, x476
+    x478 = W3_0*x466 - W3_2*x477 + x348*x461 - x362*x407
+    del x348
+    x479 = -W3_0*x471 + W3_1*x477 - x354*x461 + x362*x409
+    del x354, x362
+    x480 = (0.5)*W0_2*W3_1 - x343 - x368
+    del x343, x368
+    x481 = J_02*x480
+    x482 = J_12*x452
+    x483 = J_22*x451
+    x484 = x482 + x483
+    del x482, x483
+    x485 = x481 + x484
+    del x481, x484
+    x486 = J_01*x480
+    x487 = J_11*x452
+    x488 = J_12*x451
+    x489 = x487 + x488
+    del x487, x488
+    x490 = x486 + x489
+    del x486, x489
+    x491 = -W0_1*x485 + W0_2*x490 - x25*x452 + x31*x451
+    x492 = (0.5)*W0_2*W2_1 - x307 - x332
+    del x307, x332
+    x493 = J_02*x492
+    x494 = J_12*x455
+    x495 = J_22*x453
+    x496 = x494 + x495
+    del x494, x495
+    x497 = x493 + x496
+    del x493, x496
+    x498 = J_01*x492
+    x499 = J_11*x455
+    x500 = J_12*x453
+    x501 = x499 + x500
+    del x499, x500
+    x502 = x498 + x501
+    del x498, x501
+    x503 = -W1_1*x497 + W1_2*x502 + x453*x98 - x455*x92
+    x504 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x505 = J_02*x504
+    x506 = J_12*x459
+    x507 = J_22*x457
+    x508 = x506 + x507
+    del x506, x507
+    x509 = x505 + x508
+    del x505, x508
+    x510 = J_01*x504
+    x511 = J_11*x459
+    x512 = J_12*x457
+    x513 = x511 + x512
+    del x511, x512
+    x514 = x510 + x513
+    del x510, x513
+    x515 = -W2_1*x509 + W2_2*x514 - x312*x459 + x318*x457
+    x516 = J_01*x452
+    x517 = J_00*x480
+    x518 = J_02*x451
     x519 = x517 + x518
     del x517, x518
     x520 = x516 + x519
     del x516, x519
-    x521 = J_01*x515
-    x522 = J_11*x511
-    x523 = J_12*x507
-    x524 = x522 + x523
-    del x522, x523
-    x525 = x521 + x524
-    del x521, x524
-    x526 = -Omega_1*x520 + Omega_2*x525 + x4*x507 - x511*x9
-    x527 = J_01*x511
-    x528 = J_00*x515
-    x529 = J_02*x507
-    x530 = x528 + x529
-    del x528, x529
-    x531 = x527 + x530
-    del x527, x530
-    x532 = Omega_0*x520 - Omega_2*x531 - x16*x507 + x515*x9
-    del x9, x520
-    x533 = -Omega_0*x525 + Omega_1*x531 + x16*x511 - x4*x515
-    del x4, x16, x525, x531
-    x534 = Jinv_00*x497*x498 + Jinv_01*x497*x500 + Jinv_02*x497*x502 + (0.5)*Omega_1*x507 - 0.5*Omega_2*x511 - x526*x57 - x532*x62 - x533*x66
-    x535 = Jinv_01*x497*x498 + Jinv_11*x497*x500 + Jinv_12*x497*x502 - 0.5*Omega_0*x507 + (0.5)*Omega_2*x515 - x116*x532 - x117*x533 - x526*x62
-    del x507
-    x536 = Jinv_02*x497*x498 + Jinv_12*x497*x500 + Jinv_22*x497*x502 + (0.5)*Omega_0*x511 - 0.5*Omega_1*x515 - x117*x532 - x126*x533 - x526*x66
-    del x497, x498, x500, x502, x511, x515, x526, x532, x533
-    x537 = J_00*x534 + J_01*x535 + J_02*x536
-    x538 = J_01*x534 + J_11*x535 + J_12*x536
-    x539 = J_02*x534 + J_12*x535 + J_22*x536
-    x540 = x534*x537 + x535*x538 + x536*x539
-    del x534, x535, x536, x537, x538, x539
-    x541 = J_00*i_M_0
-    x542 = J_01*i_M_1
-    x543 = J_02*i_M_2
-    x544 = J_01*i_M_0
-    x545 = J_11*i_M_1
-    x546 = J_12*i_M_2
-    x547 = J_02*i_M_0
-    x548 = J_12*i_M_1
-    x549 = J_22*i_M_2
-    x550 = i_M_0*(x541 + x542 + x543) + i_M_1*(x544 + x545 + x546) + i_M_2*(x547 + x548 + x549)
-    del i_M_0, i_M_1, i_M_2, x541, x542, x543, x544, x545, x546, x547, x548, x549
-    x551 = (0.5)*W0_2
-    x552 = (0.5)*W0_1
-    x553 = W2_2*x552
-    x554 = J_02*W2_0
-    x555 = J_12*W2_1
-    x556 = J_22*W2_2
-    x557 = x555 + x556
-    del x555, x556
-    x558 = x554 + x557
-    del x554, x557
-    x559 = W2_1*x25
-    x560 = J_01*W2_0
-    x561 = J_12*W2_2
-    x562 = J_11*W2_1
-    x563 = x561 + x562
-    del x561, x562
-    x564 = x560 + x563
-    del x560, x563
-    x565 = W2_2*x31
-    x566 = -W0_1*x558 + W0_2*x564 - x559 + x565
-    del x559, x565
-    x567 = W2_0*x25
-    x568 = J_01*W2_1
-    x569 = J_02*W2_2
-    x570 = J_00*W2_0
-    x571 = x569 + x570
-    del x569, x570
-    x572 = x568 + x571
-    del x568, x571
-    x573 = W2_2*x39
-    x574 = W0_0*x558 - W0_2*x572 + x567 - x573
-    del x567, x573
-    x575 = W2_0*x31
-    x576 = W2_1*x39
-    x577 = -W0_0*x564 + W0_1*x572 - x575 + x576
-    del x575, x576
-    x578 = x566*x57 + x574*x62 + x577*x66
-    x579 = W2_1*x551 + W3_0 - x553 + x578
-    x580 = (0.5)*W0_0
-    x581 = W2_0*x551
-    x582 = x116*x574 + x117*x577 + x566*x62
-    x583 = W2_2*x580 + W3_1 - x581 + x582
-    x584 = W2_1*x580
-    x585 = x117*x574 + x126*x577 + x566*x66
-    del x566, x574, x577
-    x586 = W2_0*x552 + W3_2 - x584 + x585
-    x587 = W0_2*W3_1
-    x588 = W0_1*W3_2
-    x589 = (0.5)*x588
-    x590 = J_02*W3_0
-    x591 = J_12*W3_1
-    x592 = J_22*W3_2
-    x593 = x591 + x592
-    del x591, x592
-    x594 = x590 + x593
-    del x590, x593
-    x595 = W3_1*x25
-    x596 = J_01*W3_0
-    x597 = J_12*W3_2
-    x598 = J_11*W3_1
-    x599 = x597 + x598
-    del x597, x598
-    x600 = x596 + x599
-    del x596, x599
-    x601 = -W3_2*x31
-    x602 = -W0_1*x594 + W0_2*x600 - x595 - x601
-    del x595, x601
-    x603 = W3_0*x25
-    x604 = J_01*W3_1
-    x605 = J_02*W3_2
-    x606 = J_00*W3_0
-    x607 = x605 + x606
-    del x605, x606
-    x608 = x604 + x607
-    del x604, x607
-    x609 = W3_2*x39
-    x610 = W0_0*x594 - W0_2*x608 + x603 - x609
-    del x603, x609
-    x611 = W3_0*x31
-    x612 = -W3_1*x39
-    x613 = -W0_0*x600 + W0_1*x608 - x611 - x612
-    del x611, x612
-    x614 = x57*x602 + x610*x62 + x613*x66
-    x615 = W4_0 + (0.5)*x587 - x589 + x614
-    x616 = W0_0*W3_2
-    x617 = W0_2*W3_0
-    x618 = (0.5)*x617
-    del x617
-    x619 = x116*x610 + x117*x613 + x602*x62
-    x620 = W4_1 + (0.5)*x616 - x618 + x619
-    x621 = W0_1*W3_0
-    x622 = W0_0*W3_1
-    x623 = (0.5)*x622
-    x624 = x117*x610 + x126*x613 + x602*x66
-    del x602, x610, x613
-    x625 = W4_2 + (0.5)*x621 - x623 + x624
-    x626 = (eps2*eps2)
-    x627 = (eps1*eps1)
-    x628 = -x621 + x622
-    del x621, x622
-    x629 = W1_0*W2_1
-    x630 = W1_1*W2_0
-    x631 = x629 - x630
-    del x629, x630
-    x632 = W0_2*W3_0 - x616
-    del x616
-    x633 = W1_0*W2_2
-    x634 = W1_2*W2_0 - x633
-    del x633
-    x635 = J_02*W4_0
-    x636 = J_12*W4_1
-    x637 = J_22*W4_2
-    x638 = x636 + x637
-    del x636, x637
-    x639 = x635 + x638
-    del x635, x638
-    x640 = J_01*W4_0
-    x641 = J_11*W4_1
-    x642 = J_12*W4_2
-    x643 = x641 + x642
-    del x641, x642
-    x644 = x640 + x643
-    del x640, x643
-    x645 = -W0_1*x639 + W0_2*x644 - W4_1*x25 + W4_2*x31
-    x646 = J_01*W4_1
-    x647 = J_00*W4_0
-    x648 = J_02*W4_2
-    x649 = x647 + x648
-    del x647, x648
-    x650 = x646 + x649
-    del x646, x649
-    x651 = W0_0*x639 - W0_2*x650 + W4_0*x25 - W4_2*x39
-    del x639
-    x652 = -W0_0*x644 + W0_1*x650 - W4_0*x31 + W4_1*x39
-    del x644, x650
-    x653 = -x50
-    del x50
-    x654 = (0.5)*W3_1
-    x655 = -x48
-    del x48
-    x656 = (0.5)*W3_2
-    x657 = -x587 + x588
-    del x587, x588
-    x658 = J_02*x657
-    x659 = J_12*x632
-    x660 = J_22*x628
-    x661 = x659 + x660
-    del x659, x660
-    x662 = x658 + x661
-    del x658, x661
-    x663 = J_01*x657
-    x664 = J_11*x632
-    x665 = J_12*x628
-    x666 = x664 + x665
-    del x664, x665
-    x667 = x663 + x666
-    del x663, x666
-    x668 = -W0_1*x662 + W0_2*x667 - x25*x632 + x31*x628
-    x669 = W1_1*W2_2
-    x670 = W1_2*W2_1
-    x671 = x669 - x670
-    del x669, x670
-    x672 = J_02*x671
-    x673 = J_12*x634
-    x674 = J_22*x631
-    x675 = x673 + x674
-    del x673, x674
-    x676 = x672 + x675
-    del x672, x675
-    x677 = J_01*x671
-    x678 = J_11*x634
-    x679 = J_12*x631
-    x680 = x678 + x679
-    del x678, x679
-    x681 = x677 + x680
-    del x677, x680
-    x682 = -W0_1*x676 + W0_2*x681 - x25*x634 + x31*x631
-    x683 = J_01*x632
-    x684 = J_00*x657
-    x685 = J_02*x628
-    x686 = x684 + x685
-    del x684, x685
-    x687 = x683 + x686
-    del x683, x686
-    x688 = W0_0*x662 - W0_2*x687 + x25*x657 - x39*x628
-    del x662
-    x689 = J_01*x634
-    x690 = J_00*x671
-    x691 = J_02*x631
-    x692 = x690 + x691
-    del x690, x691
-    x693 = x689 + x692
-    del x689, x692
-    x694 = W0_0*x676 - W0_2*x693 + x25*x671 - x39*x631
-    del x676
-    x695 = -W0_0*x667 + W0_1*x687 - x31*x657 + x39*x632
-    del x667, x687
-    x696 = -W0_0*x681 + W0_1*x693 - x31*x671 + x39*x634
-    del x681, x693
-    x697 = (0.5)*W0_1*W3_0 - x623 - x624
-    del x623, x624
-    x698 = (0.5)*W0_0*W3_2 - x618 - x619
-    del x618, x619
-    x699 = (0.5)*W0_1*W2_0 - x584 - x585
-    del x584, x585
-    x700 = (0.5)*W1_1
-    x701 = (0.5)*W0_0*W2_2 - x581 - x582
-    del x581, x582
-    x702 = (0.5)*W1_2
-    x703 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x704 = (0.5)*W2_1
-    x705 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x706 = (0.5)*W2_2
-    x707 = -x46
-    del x46
-    x708 = J_02*x707
-    x709 = J_12*x655
-    x710 = J_22*x653
-    x711 = x709 + x710
-    del x709, x710
-    x712 = x708 + x711
-    del x708, x711
-    x713 = J_01*x707
-    x714 = J_11*x655
-    x715 = J_12*x653
-    x716 = x714 + x715
-    del x714, x715
-    x717 = x713 + x716
-    del x713, x716
-    x718 = -W3_1*x712 + W3_2*x717 - x594*x655 + x600*x653
-    x719 = J_01*x655
-    x720 = J_00*x707
-    x721 = J_02*x653
-    x722 = x720 + x721
-    del x720, x721
-    x723 = x719 + x722
-    del x719, x722
-    x724 = W3_0*x712 - W3_2*x723 + x594*x707 - x608*x653
-    del x594
-    x725 = -W3_0*x717 + W3_1*x723 - x600*x707 + x608*x655
-    del x600, x608
-    x726 = (0.5)*W0_2*W3_1 - x589 - x614
-    del x589, x614
-    x727 = J_02*x726
-    x728 = J_12*x698
-    x729 = J_22*x697
-    x730 = x728 + x729
-    del x728, x729
-    x731 = x727 + x730
-    del x727, x730
-    x732 = J_01*x726
-    x733 = J_11*x698
-    x734 = J_12*x697
-    x735 = x733 + x734
-    del x733, x734
-    x736 = x732 + x735
-    del x732, x735
-    x737 = -W0_1*x731 + W0_2*x736 - x25*x698 + x31*x697
-    x738 = (0.5)*W0_2*W2_1 - x553 - x578
-    del x553, x578
-    x739 = J_02*x738
-    x740 = J_12*x701
-    x741 = J_22*x699
-    x742 = x740 + x741
-    del x740, x741
-    x743 = x739 + x742
-    del x739, x742
-    x744 = J_01*x738
-    x745 = J_11*x701
-    x746 = J_12*x699
-    x747 = x745 + x746
-    del x745, x746
-    x748 = x744 + x747
-    del x744, x747
-    x749 = -W1_1*x743 + W1_2*x748 + x699*x98 - x701*x92
-    x750 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x751 = J_02*x750
-    x752 = J_12*x705
-    x753 = J_22*x703
-    x754 = x752 + x753
-    del x752, x753
-    x755 = x751 + x754
-    del x751, x754
-    x756 = J_01*x750
-    x757 = J_11*x705
-    x758 = J_12*x703
-    x759 = x757 + x758
-    del x757, x758
-    x760 = x756 + x759
-    del x756, x759
-    x761 = -W2_1*x755 + W2_2*x760 - x558*x705 + x564*x703
-    x762 = J_01*x698
-    x763 = J_00*x726
-    x764 = J_02*x697
-    x765 = x763 + x764
-    del x763, x764
-    x766 = x762 + x765
-    del x762, x765
-    x767 = W0_0*x731 - W0_2*x766 + x25*x726 - x39*x697
-    del x731
-    x768 = J_01*x701
-    x769 = J_00*x738
-    x770 = J_02*x699
-    x771 = x769 + x770
-    del x769, x770
-    x772 = x768 + x771
-    del x768, x771
-    x773 = W1_0*x743 - W1_2*x772 - x107*x699 + x738*x92
-    del x743
-    x774 = J_01*x705
-    x775 = J_00*x750
-    x776 = J_02*x703
-    x777 = x775 + x776
-    del x775, x776
-    x778 = x774 + x777
-    del x774, x777
-    x779 = W2_0*x755 - W2_2*x778 + x558*x750 - x572*x703
-    del x558
-    x780 = -W0_0*x736 + W0_1*x766 - x31*x726 + x39*x698
-    del x736, x766
-    x781 = -W1_0*x748 + W1_1*x772 + x107*x701 - x738*x98
-    del x748, x772
-    x782 = -W2_0*x760 + W2_1*x778 - x564*x750 + x572*x705
-    del x564, x572
-    x783 = -x130 + x131
+    x521 = W0_0*x485 - W0_2*x520 + x25*x480 - x39*x451
+    del x485
+    x522 = J_01*x455
+    x523 = J_00*x492
+    x524 = J_02*x453
+    x525 = x523 + x524
+    del x523, x524
+    x526 = x522 + x525
+    del x522, x525
+    x527 = W1_0*x497 - W1_2*x526 - x107*x453 + x492*x92
+    del x497
+    x528 = J_01*x459
+    x529 = J_00*x504
+    x530 = J_02*x457
+    x531 = x529 + x530
+    del x529, x530
+    x532 = x528 + x531
+    del x528, x531
+    x533 = W2_0*x509 - W2_2*x532 + x312*x504 - x326*x457
+    del x312
+    x534 = -W0_0*x490 + W0_1*x520 - x31*x480 + x39*x452
+    del x490, x520
+    x535 = -W1_0*x502 + W1_1*x526 + x107*x455 - x492*x98
+    del x502, x526
+    x536 = -W2_0*x514 + W2_1*x532 - x318*x504 + x326*x459
+    del x318, x326
+    x537 = -x130 + x131
     del x130, x131
-    x784 = W0_2*W1_0 - x121
+    x538 = W0_2*W1_0 - x121
     del x121
-    x785 = -x85 + x86
+    x539 = -x85 + x86
     del x85, x86
-    x786 = J_02*x785
-    x787 = J_12*x784
-    x788 = J_22*x783
-    x789 = x787 + x788
-    del x787, x788
-    x790 = x786 + x789
-    del x786, x789
-    x791 = J_01*x785
-    x792 = J_11*x784
-    x793 = J_12*x783
-    x794 = x792 + x793
-    del x792, x793
-    x795 = x791 + x794
-    del x791, x794
-    x796 = -W0_1*x790 + W0_2*x795 - x25*x784 + x31*x783
-    x797 = J_01*x784
-    x798 = J_00*x785
-    x799 = J_02*x783
-    x800 = x798 + x799
-    del x798, x799
-    x801 = x797 + x800
-    del x797, x800
-    x802 = W0_0*x790 - W0_2*x801 + x25*x785 - x39*x783
-    del x790
-    x803 = -W0_0*x795 + W0_1*x801 - x31*x785 + x39*x784
-    del x795, x801
-    x804 = -W1_1*x712 + W1_2*x717 + x653*x98 - x655*x92
-    x805 = W1_0*x712 - W1_2*x723 - x107*x653 + x707*x92
-    del x92, x712
-    x806 = -W1_0*x717 + W1_1*x723 + x107*x655 - x707*x98
-    del x98, x107, x717, x723
-    x807 = -W0_1*x755 + W0_2*x760 - x25*x705 + x31*x703
-    x808 = W0_0*x755 - W0_2*x778 + x25*x750 - x39*x703
-    del x25, x755
-    x809 = -W0_0*x760 + W0_1*x778 - x31*x750 + x39*x705
-    del x31, x39, x760, x778
-    x810 = -W1_0*x627 + W3_0*x626 + W4_1*x551 - W4_2*x552 - x551*x632 + x551*x634 - x551*x698 + x552*x628 - x552*x631 + x552*x697 + x57*x645 + x57*x668 - x57*x682 + x57*x718 - x57*x737 + x57*x749 - x57*x761 + x62*x651 + x62*x688 - x62*x694 + x62*x724 - x62*x767 + x62*x773 - x62*x779 - x626*(-x551*x705 - x551*x784 + x552*x703 + x552*x783 + x57*x796 + x57*x804 - x57*x807 + x62*x802 + x62*x805 - x62*x808 - x653*x700 + x655*x702 + x66*x803 + x66*x806 - x66*x809) + x652*x66 - x653*x654 + x655*x656 + x66*x695 - x66*x696 + x66*x725 - x66*x780 + x66*x781 - x66*x782 - x699*x700 + x701*x702 + x703*x704 - x705*x706
+    x540 = J_02*x539
+    x541 = J_12*x538
+    x542 = J_22*x537
+    x543 = x541 + x542
+    del x541, x542
+    x544 = x540 + x543
+    del x540, x543
+    x545 = J_01*x539
+    x546 = J_11*x538
+    x547 = J_12*x537
+    x548 = x546 + x547
+    del x546, x547
+    x549 = x545 + x548
+    del x545, x548
+    x550 = -W0_1*x544 + W0_2*x549 - x25*x538 + x31*x537
+    x551 = J_01*x538
+    x552 = J_00*x539
+    x553 = J_02*x537
+    x554 = x552 + x553
+    del x552, x553
+    x555 = x551 + x554
+    del x551, x554
+    x556 = W0_0*x544 - W0_2*x555 + x25*x539 - x39*x537
+    del x544
+    x557 = -W0_0*x549 + W0_1*x555 - x31*x539 + x39*x538
+    del x549, x555
+    x558 = -W1_1*x466 + W1_2*x471 + x407*x98 - x409*x92
+    x559 = W1_0*x466 - W1_2*x477 - x107*x407 + x461*x92
+    del x92, x466
+    x560 = -W1_0*x471 + W1_1*x477 + x107*x409 - x461*x98
+    del x98, x107, x471, x477
+    x561 = -W0_1*x509 + W0_2*x514 - x25*x459 + x31*x457
+    x562 = W0_0*x509 - W0_2*x532 + x25*x504 - x39*x457
+    del x25, x509
+    x563 = -W0_0*x514 + W0_1*x532 - x31*x504 + x39*x459
+    del x31, x39, x514, x532
+    x564 = -W1_0*x381 + W3_0*x380 + W4_1*x305 - W4_2*x306 - x305*x386 + x305*x388 - x305*x452 + x306*x382 - x306*x385 + x306*x451 - x380*(-x305*x459 - x305*x538 + x306*x457 + x306*x537 - x407*x454 + x409*x456 + x550*x57 + x556*x62 + x557*x66 + x558*x57 + x559*x62 + x560*x66 - x561*x57 - x562*x62 - x563*x66) + x399*x57 + x405*x62 + x406*x66 - x407*x408 + x409*x410 + x422*x57 - x436*x57 + x442*x62 - x448*x62 + x449*x66 - x450*x66 - x453*x454 + x455*x456 + x457*x458 - x459*x460 + x472*x57 + x478*x62 + x479*x66 - x491*x57 + x503*x57 - x515*x57 - x521*x62 + x527*x62 - x533*x62 - x534*x66 + x535*x66 - x536*x66
     del x57
-    x811 = (0.5)*W3_0
-    x812 = (0.5)*W1_0
-    x813 = (0.5)*W2_0
-    x814 = -W1_1*x627 + W3_1*x626 - W4_0*x551 + W4_2*x580 + x116*x651 + x116*x688 - x116*x694 + x116*x724 - x116*x767 + x116*x773 - x116*x779 + x117*x652 + x117*x695 - x117*x696 + x117*x725 - x117*x780 + x117*x781 - x117*x782 + x551*x657 - x551*x671 + x551*x726 - x580*x628 + x580*x631 - x580*x697 + x62*x645 + x62*x668 - x62*x682 + x62*x718 - x62*x737 + x62*x749 - x62*x761 - x626*(x116*x802 + x116*x805 - x116*x808 + x117*x803 + x117*x806 - x117*x809 + x551*x750 + x551*x785 - x580*x703 - x580*x783 + x62*x796 + x62*x804 - x62*x807 + x653*x812 - x702*x707) + x653*x811 - x656*x707 + x699*x812 - x702*x738 - x703*x813 + x706*x750
-    del x62, x116, x551, x628, x631, x653, x656, x697, x699, x702, x703, x706, x783
-    x815 = -W1_2*x627 + W3_2*x626 + W4_0*x552 - W4_1*x580 + x117*x651 + x117*x688 - x117*x694 + x117*x724 - x117*x767 + x117*x773 - x117*x779 + x126*x652 + x126*x695 - x126*x696 + x126*x725 - x126*x780 + x126*x781 - x126*x782 - x552*x657 + x552*x671 - x552*x726 + x580*x632 - x580*x634 + x580*x698 - x626*(x117*x802 + x117*x805 - x117*x808 + x126*x803 + x126*x806 - x126*x809 - x552*x750 - x552*x785 + x580*x705 + x580*x784 - x655*x812 + x66*x796 + x66*x804 - x66*x807 + x700*x707) + x645*x66 + x654*x707 - x655*x811 + x66*x668 - x66*x682 + x66*x718 - x66*x737 + x66*x749 - x66*x761 + x700*x738 - x701*x812 - x704*x750 + x705*x813
-    del x66, x117, x126, x552, x580, x626, x627, x632, x634, x645, x651, x652, x654, x655, x657, x668, x671, x682, x688, x694, x695, x696, x698, x700, x701, x704, x705, x707, x718, x724, x725, x726, x737, x738, x749, x750, x761, x767, x773, x779, x780, x781, x782, x784, x785, x796, x802, x803, x804, x805, x806, x807, x808, x809, x811, x812, x813
-    x816 = osc_1*w_d
-    x817 = -osc_0*w_d
-    i_Omega_dot_p_0 = Jpinv_00*x489 + Jpinv_01*x495 + Jpinv_02*x496
-    i_Omega_dot_p_1 = Jpinv_01*x489 + Jpinv_11*x495 + Jpinv_12*x496
-    i_Omega_dot_p_2 = Jpinv_02*x489 + Jpinv_12*x495 + Jpinv_22*x496
-    del x489, x495, x496
+    x565 = (0.5)*W3_0
+    x566 = (0.5)*W1_0
+    x567 = (0.5)*W2_0
+    x568 = -W1_1*x381 + W3_1*x380 - W4_0*x305 + W4_2*x334 + x116*x405 + x116*x442 - x116*x448 + x116*x478 - x116*x521 + x116*x527 - x116*x533 + x117*x406 + x117*x449 - x117*x450 + x117*x479 - x117*x534 + x117*x535 - x117*x536 + x305*x411 - x305*x425 + x305*x480 - x334*x382 + x334*x385 - x334*x451 - x380*(x116*x556 + x116*x559 - x116*x562 + x117*x557 + x117*x560 - x117*x563 + x305*x504 + x305*x539 - x334*x457 - x334*x537 + x407*x566 - x456*x461 + x550*x62 + x558*x62 - x561*x62) + x399*x62 + x407*x565 - x410*x461 + x422*x62 - x436*x62 + x453*x566 - x456*x492 - x457*x567 + x460*x504 + x472*x62 - x491*x62 + x503*x62 - x515*x62
+    del x62, x116, x305, x382, x385, x407, x410, x451, x453, x456, x457, x460, x537
+    x569 = -W1_2*x381 + W3_2*x380 + W4_0*x306 - W4_1*x334 + x117*x405 + x117*x442 - x117*x448 + x117*x478 - x117*x521 + x117*x527 - x117*x533 + x126*x406 + x126*x449 - x126*x450 + x126*x479 - x126*x534 + x126*x535 - x126*x536 - x306*x411 + x306*x425 - x306*x480 + x334*x386 - x334*x388 + x334*x452 - x380*(x117*x556 + x117*x559 - x117*x562 + x126*x557 + x126*x560 - x126*x563 - x306*x504 - x306*x539 + x334*x459 + x334*x538 - x409*x566 + x454*x461 + x550*x66 + x558*x66 - x561*x66) + x399*x66 + x408*x461 - x409*x565 + x422*x66 - x436*x66 + x454*x492 - x455*x566 - x458*x504 + x459*x567 + x472*x66 - x491*x66 + x503*x66 - x515*x66
+    del x66, x117, x126, x306, x334, x380, x381, x386, x388, x399, x405, x406, x408, x409, x411, x422, x425, x436, x442, x448, x449, x450, x452, x454, x455, x458, x459, x461, x472, x478, x479, x480, x491, x492, x503, x504, x515, x521, x527, x533, x534, x535, x536, x538, x539, x550, x556, x557, x558, x559, x560, x561, x562, x563, x565, x566, x567
+    x570 = osc_1*w_d
+    x571 = -osc_0*w_d
+    i_Omega_dot_p_0 = Jpinv_00*x225 + Jpinv_01*x231 + Jpinv_02*x232
+    i_Omega_dot_p_1 = Jpinv_01*x225 + Jpinv_11*x231 + Jpinv_12*x232
+    i_Omega_dot_p_2 = Jpinv_02*x225 + Jpinv_12*x231 + Jpinv_22*x232
+    del x225, x231, x232
     return (
         Omega_0,
         Omega_1,
@@ -6170,28 +5112,28 @@ def _stage_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00,
         i_Omega_dot_p_0,
         i_Omega_dot_p_1,
         i_Omega_dot_p_2,
-        x499,
-        x501,
-        x503,
-        x540,
-        x550,
+        x244,
+        x246,
+        x248,
+        x285,
+        x295,
         x47,
         x49,
         x51,
         x115,
         x125,
         x134,
-        x579,
-        x583,
-        x586,
-        x615,
-        x620,
-        x625,
-        x810,
-        x814,
-        x815,
-        x816,
-        x817,
+        x333,
+        x337,
+        x340,
+        x369,
+        x374,
+        x379,
+        x564,
+        x568,
+        x569,
+        x570,
+        x571,
     )
 
 
@@ -6283,8 +5225,8 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp
     k_tau = k_tau
     w_d = w_d
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
     x5 = J_02*Omega_0
@@ -6295,8 +5237,8 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -6426,2929 +5368,2481 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp
     x132 = (0.5)*x131
     x133 = x101*x66 + x109*x117 + x113*x126
     x134 = W2_2 + (0.5)*x130 - x132 + x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    x184 = -x148
-    x185 = J_01*x184
-    x186 = -x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    x188 = -x139
-    x189 = -x154
-    x190 = J_01*x189
-    x191 = -x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    x193 = -x143
-    x194 = -x160
-    x195 = J_01*x194
-    x196 = -x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    x313 = k_Omega*x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    x319 = k_Omega*x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    x325 = k_Omega*x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13
-    x408 = -J_01*x352 - J_11*x172 + x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x8
-    x411 = -J_11*x328 - J_12*x176 - x410
-    x412 = J_02*x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    x414 = J_02*x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    x416 = J_02*x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    x437 = x330 + x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352
-    x439 = k_Omega*x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    x444 = k_Omega*x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    x449 = k_Omega*x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x176, x328
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x15
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10, x173, x174
-    x462 = -i_tau_d_0 - x461
-    del i_tau_d_0
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    del x462, i_tau_d_dot_0
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
-    del x17, x177, x178
-    x468 = -i_tau_d_1 - x467
-    del i_tau_d_1
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    del x468, i_tau_d_dot_1
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170, x181, x182
-    x471 = -i_tau_d_2 - x470
-    del i_tau_d_2
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x471, i_tau_d_dot_2
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    x474 = numpy.sqrt(x473)
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474
-    x477 = x460*x469
-    x478 = x460*x472
-    x479 = Jp_01*Omega_0
-    x480 = Jp_12*Omega_2
-    x481 = Jp_11*Omega_1
-    x482 = x480 + x481
-    x484 = Jp_02*Omega_0
-    x485 = Jp_12*Omega_1
-    x486 = Jp_22*Omega_2
-    x487 = x485 + x486
-    x490 = Jp_01*Omega_1
-    x491 = Jp_02*Omega_2
-    x492 = Jp_00*Omega_0
-    x493 = x491 + x492
-    x497 = (1.0/(C_p))
-    i_M_0 = x465*x476
-    x498 = K_p*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x500 = K_p*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    x502 = K_p*i_M_2 + x470
-    del x470
-    x504 = Jinv_02*tau_0
-    x505 = Jinv_12*tau_1
-    x506 = Jinv_22*tau_2
-    x507 = x504 + x505 + x506
-    x508 = Jinv_01*tau_0
-    x509 = Jinv_11*tau_1
-    x510 = Jinv_12*tau_2
-    x511 = x508 + x509 + x510
-    x512 = Jinv_00*tau_0
-    x513 = Jinv_01*tau_1
-    x514 = Jinv_02*tau_2
-    x515 = x512 + x513 + x514
-    x516 = J_02*x515
-    x517 = J_12*x511
-    x518 = J_22*x507
-    x519 = x517 + x518
-    x520 = x516 + x519
-    x521 = J_01*x515
-    x522 = J_11*x511
-    x523 = J_12*x507
-    x524 = x522 + x523
-    x525 = x521 + x524
-    x526 = -Omega_1*x520 + Omega_2*x525 + x4*x507 - x511*x9
-    x527 = J_01*x511
-    x528 = J_00*x515
-    x529 = J_02*x507
-    x530 = x528 + x529
-    x531 = x527 + x530
-    x532 = Omega_0*x520 - Omega_2*x531 - x16*x507 + x515*x9
-    del x520
-    x533 = -Omega_0*x525 + Omega_1*x531 + x16*x511 - x4*x515
-    del x525, x531
-    x534 = Jinv_00*x497*x498 + Jinv_01*x497*x500 + Jinv_02*x497*x502 + (0.5)*Omega_1*x507 - 0.5*Omega_2*x511 - x526*x57 - x532*x62 - x533*x66
-    x535 = Jinv_01*x497*x498 + Jinv_11*x497*x500 + Jinv_12*x497*x502 - 0.5*Omega_0*x507 + (0.5)*Omega_2*x515 - x116*x532 - x117*x533 - x526*x62
-    x536 = Jinv_02*x497*x498 + Jinv_12*x497*x500 + Jinv_22*x497*x502 + (0.5)*Omega_0*x511 - 0.5*Omega_1*x515 - x117*x532 - x126*x533 - x526*x66
-    del x498, x500, x502, x526, x532, x533
-    x537 = J_00*x534 + J_01*x535 + J_02*x536
-    x538 = J_01*x534 + J_11*x535 + J_12*x536
-    x539 = J_02*x534 + J_12*x535 + J_22*x536
-    x541 = J_00*i_M_0
-    x542 = J_01*i_M_1
-    x543 = J_02*i_M_2
-    x544 = J_01*i_M_0
-    x545 = J_11*i_M_1
-    x546 = J_12*i_M_2
-    x547 = J_02*i_M_0
-    del i_M_0
-    x548 = J_12*i_M_1
-    del i_M_1
-    x549 = J_22*i_M_2
-    del i_M_2
-    x551 = (0.5)*W0_2
-    x552 = (0.5)*W0_1
-    x553 = W2_2*x552
-    x554 = J_02*W2_0
-    x555 = J_12*W2_1
-    x556 = J_22*W2_2
-    x557 = x555 + x556
-    x558 = x554 + x557
-    x559 = W2_1*x25
-    x560 = J_01*W2_0
-    x561 = J_12*W2_2
-    x562 = J_11*W2_1
-    x563 = x561 + x562
-    x564 = x560 + x563
-    x565 = W2_2*x31
-    x566 = -W0_1*x558 + W0_2*x564 - x559 + x565
-    x567 = W2_0*x25
-    x568 = J_01*W2_1
-    x569 = J_02*W2_2
-    x570 = J_00*W2_0
-    x571 = x569 + x570
-    x572 = x568 + x571
-    x573 = W2_2*x39
-    x574 = W0_0*x558 - W0_2*x572 + x567 - x573
-    x575 = W2_0*x31
-    x576 = W2_1*x39
-    x577 = -W0_0*x564 + W0_1*x572 - x575 + x576
-    x578 = x566*x57 + x574*x62 + x577*x66
-    x580 = (0.5)*W0_0
-    x581 = W2_0*x551
-    x582 = x116*x574 + x117*x577 + x566*x62
-    x584 = W2_1*x580
-    x585 = x117*x574 + x126*x577 + x566*x66
-    x587 = W0_2*W3_1
-    x588 = W0_1*W3_2
-    x589 = (0.5)*x588
-    x590 = J_02*W3_0
-    x591 = J_12*W3_1
-    x592 = J_22*W3_2
-    x593 = x591 + x592
-    x594 = x590 + x593
-    x595 = W3_1*x25
-    x596 = J_01*W3_0
-    x597 = J_12*W3_2
-    x598 = J_11*W3_1
-    x599 = x597 + x598
-    x600 = x596 + x599
-    x601 = -W3_2*x31
-    x602 = -W0_1*x594 + W0_2*x600 - x595 - x601
-    x603 = W3_0*x25
-    x604 = J_01*W3_1
-    x605 = J_02*W3_2
-    x606 = J_00*W3_0
-    x607 = x605 + x606
-    x608 = x604 + x607
-    x609 = W3_2*x39
-    x610 = W0_0*x594 - W0_2*x608 + x603 - x609
-    x611 = W3_0*x31
-    x612 = -W3_1*x39
-    x613 = -W0_0*x600 + W0_1*x608 - x611 - x612
-    x614 = x57*x602 + x610*x62 + x613*x66
-    x616 = W0_0*W3_2
-    x617 = W0_2*W3_0
-    x618 = (0.5)*x617
-    x619 = x116*x610 + x117*x613 + x602*x62
-    x621 = W0_1*W3_0
-    x622 = W0_0*W3_1
-    x623 = (0.5)*x622
-    x624 = x117*x610 + x126*x613 + x602*x66
-    x626 = (eps2*eps2)
-    x627 = (eps1*eps1)
-    x628 = -x621 + x622
-    x629 = W1_0*W2_1
-    x630 = W1_1*W2_0
-    x631 = x629 - x630
-    x632 = W0_2*W3_0 - x616
-    x633 = W1_0*W2_2
-    x634 = W1_2*W2_0 - x633
-    x635 = J_02*W4_0
-    x636 = J_12*W4_1
-    x637 = J_22*W4_2
-    x638 = x636 + x637
-    x640 = J_01*W4_0
-    x641 = J_11*W4_1
-    x642 = J_12*W4_2
-    x643 = x641 + x642
-    x646 = J_01*W4_1
-    x647 = J_00*W4_0
-    x648 = J_02*W4_2
-    x649 = x647 + x648
-    x653 = -x50
-    del x50
-    x654 = (0.5)*W3_1
-    x655 = -x48
-    del x48
-    x656 = (0.5)*W3_2
-    x657 = -x587 + x588
-    x658 = J_02*x657
-    x659 = J_12*x632
-    x660 = J_22*x628
-    x661 = x659 + x660
-    x663 = J_01*x657
-    x664 = J_11*x632
-    x665 = J_12*x628
-    x666 = x664 + x665
-    x669 = W1_1*W2_2
-    x670 = W1_2*W2_1
-    x671 = x669 - x670
-    x672 = J_02*x671
-    x673 = J_12*x634
-    x674 = J_22*x631
-    x675 = x673 + x674
-    x677 = J_01*x671
-    x678 = J_11*x634
-    x679 = J_12*x631
-    x680 = x678 + x679
-    x683 = J_01*x632
-    x684 = J_00*x657
-    x685 = J_02*x628
-    x686 = x684 + x685
-    x689 = J_01*x634
-    x690 = J_00*x671
-    x691 = J_02*x631
-    x692 = x690 + x691
-    x697 = (0.5)*W0_1*W3_0 - x623 - x624
-    del x623, x624
-    x698 = (0.5)*W0_0*W3_2 - x618 - x619
-    del x618, x619
-    x699 = (0.5)*W0_1*W2_0 - x584 - x585
-    del x584, x585
-    x700 = (0.5)*W1_1
-    x701 = (0.5)*W0_0*W2_2 - x581 - x582
-    del x581, x582
-    x702 = (0.5)*W1_2
-    x703 = (0.5)*W0_1*W1_0 - x132 - x133
-    del x132, x133
-    x704 = (0.5)*W2_1
-    x705 = (0.5)*W0_0*W1_2 - x123 - x124
-    del x123, x124
-    x706 = (0.5)*W2_2
-    x707 = -x46
-    del x46
-    x708 = J_02*x707
-    x709 = J_12*x655
-    x710 = J_22*x653
-    x711 = x709 + x710
-    x713 = J_01*x707
-    x714 = J_11*x655
-    x715 = J_12*x653
-    x716 = x714 + x715
-    x719 = J_01*x655
-    x720 = J_00*x707
-    x721 = J_02*x653
-    x722 = x720 + x721
-    x726 = (0.5)*W0_2*W3_1 - x589 - x614
-    del x589, x614
-    x727 = J_02*x726
-    x728 = J_12*x698
-    x729 = J_22*x697
-    x730 = x728 + x729
-    x732 = J_01*x726
-    x733 = J_11*x698
-    x734 = J_12*x697
-    x735 = x733 + x734
-    x738 = (0.5)*W0_2*W2_1 - x553 - x578
-    del x553, x578
-    x739 = J_02*x738
-    x740 = J_12*x701
-    x741 = J_22*x699
-    x742 = x740 + x741
-    x744 = J_01*x738
-    x745 = J_11*x701
-    x746 = J_12*x699
-    x747 = x745 + x746
-    x750 = (0.5)*W0_2*W1_1 - x114 - x87
-    del x87, x114
-    x751 = J_02*x750
-    x752 = J_12*x705
-    x753 = J_22*x703
-    x754 = x752 + x753
-    x756 = J_01*x750
-    x757 = J_11*x705
-    x758 = J_12*x703
-    x759 = x757 + x758
-    x762 = J_01*x698
-    x763 = J_00*x726
-    x764 = J_02*x697
-    x765 = x763 + x764
-    x768 = J_01*x701
-    x769 = J_00*x738
-    x770 = J_02*x699
-    x771 = x769 + x770
-    x774 = J_01*x705
-    x775 = J_00*x750
-    x776 = J_02*x703
-    x777 = x775 + x776
-    x783 = -x130 + x131
-    x784 = W0_2*W1_0 - x121
-    x785 = -x85 + x86
-    x786 = J_02*x785
-    x787 = J_12*x784
-    x788 = J_22*x783
-    x789 = x787 + x788
-    x791 = J_01*x785
-    x792 = J_11*x784
-    x793 = J_12*x783
-    x794 = x792 + x793
-    x797 = J_01*x784
-    x798 = J_00*x785
-    x799 = J_02*x783
-    x800 = x798 + x799
-    x811 = (0.5)*W3_0
-    x812 = (0.5)*W1_0
-    x813 = (0.5)*W2_0
-    x818 = Jp_01*Omega_2
-    x819 = Jp_02*Omega_1
-    x820 = x818 - x819
-    x821 = -Jp_00*Omega_2 + 2.0*x484 + x487
-    del x487
-    x822 = Jp_00*Omega_1 - 2.0*x479 - x482
-    del x482
-    x823 = Jpinv_00*x820 + Jpinv_01*x821 + Jpinv_02*x822
-    x824 = -Jp_12*Omega_0
-    x825 = -x818 - x824
-    del x818
-    x826 = -Jp_11*Omega_0 + 2.0*x490 + x493
-    del x493
-    x827 = Jp_11*Omega_2 - x484 - 2.0*x485 - x486
-    del x484, x485, x486
-    x828 = Jpinv_00*x827 + Jpinv_01*x825 + Jpinv_02*x826
-    x829 = x819 + x824
-    del x819, x824
-    x830 = -Jp_22*Omega_1 + x479 + 2.0*x480 + x481
-    del x479, x480, x481
-    x831 = Jp_22*Omega_0 - x490 - 2.0*x491 - x492
-    del x490, x491, x492
-    x832 = Jpinv_00*x830 + Jpinv_01*x831 + Jpinv_02*x829
-    x833 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
-    x834 = Jpinv_01*x820 + Jpinv_11*x821 + Jpinv_12*x822
-    x835 = Jpinv_01*x827 + Jpinv_11*x825 + Jpinv_12*x826
-    x836 = Jpinv_01*x830 + Jpinv_11*x831 + Jpinv_12*x829
-    x837 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
-    x838 = Jpinv_02*x820 + Jpinv_12*x821 + Jpinv_22*x822
-    del x820, x821, x822
-    x839 = Jpinv_02*x827 + Jpinv_12*x825 + Jpinv_22*x826
-    del x825, x826, x827
-    x840 = Jpinv_02*x830 + Jpinv_12*x831 + Jpinv_22*x829
-    del x829, x830, x831
-    x841 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
-    x842 = x466/x473**(1.5)
-    del x466, x473
-    x843 = x463*x842
-    x844 = numpy.select([x475,True], [0.0,-x469*x843], default=numpy.nan)
-    x845 = M_max*x465
-    del x465
-    x846 = x844*x845
-    x847 = numpy.select([x475,True], [0.0,-x472*x843], default=numpy.nan)
-    x848 = x845*x847
-    x849 = x460*x476
-    del x460, x476
-    x850 = x463*x849
-    x851 = numpy.select([x475,True], [0.0,-x464*x843], default=numpy.nan)
-    del x843
-    x852 = x845*x851 + x850
-    x853 = J_12*Omega_1*Rd_0 - Rd_0*x348
-    x854 = J_12*Omega_1*Rd_1 - Rd_1*x348
-    x855 = J_12*Omega_1*Rd_2 - Rd_2*x348
-    x856 = J_01*i_Omega_d_dot_2
-    x857 = -W0_2*x348 + W0_2*x6 + x200 + x856
-    x858 = J_01*i_Omega_d_dot_0
-    x859 = -W0_0*x348 + W0_0*x6 + x858
-    x860 = J_01*i_Omega_d_dot_1
-    x861 = -Omega_2*x29 + W0_1*x6 + x860
-    del x6
-    x862 = J_11*i_Omega_dot_2
-    x863 = J_12*i_Omega_dot_1
-    x864 = Rd_0*i_Omega_d_ddot_0
-    x865 = Rd_1*i_Omega_d_ddot_1
-    x866 = Rd_2*i_Omega_d_ddot_2
-    x867 = J_01*x864 + J_01*x865 + J_01*x866
-    x868 = Omega_1*x364 - Omega_2*x386 + i_Omega_d_dot_0*x853 + i_Omega_d_dot_1*x854 + i_Omega_d_dot_2*x855 + x253*x859 + x274*x857 + x280*x861 - x311*x862 - x312*x863 + x867
-    x869 = C*x842
-    x870 = numpy.select([x475,True], [0.0,-x469*x869], default=numpy.nan)
-    x871 = x845*x870
-    x872 = J_22*Omega_1*Rd_0 - Rd_0*x2
-    x873 = J_22*Omega_1*Rd_1 - Rd_1*x2
-    x874 = J_22*Omega_1*Rd_2 - Rd_2*x2
-    x875 = J_02*i_Omega_d_dot_2
-    x876 = Omega_1*x23 - W0_2*x2 + x875
-    x877 = J_02*i_Omega_d_dot_0
-    x878 = -W0_0*x2 + W0_0*x353 + x877
-    x879 = -x200
-    x880 = J_02*i_Omega_d_dot_1
-    x881 = -W0_1*x2 + W0_1*x353 + x879 + x880
-    del x353
-    x882 = J_12*i_Omega_dot_2
-    x883 = J_22*i_Omega_dot_1
-    x884 = J_02*x864 + J_02*x865 + J_02*x866
-    x885 = Omega_1*x433 - Omega_2*x418 + i_Omega_d_dot_0*x872 + i_Omega_d_dot_1*x873 + i_Omega_d_dot_2*x874 + x253*x878 + x274*x876 + x280*x881 - x311*x882 - x312*x883 + x884
-    x886 = numpy.select([x475,True], [0.0,-x472*x869], default=numpy.nan)
-    x887 = x845*x886
-    x888 = J_01*i_Omega_dot_2
-    x889 = Rd_0*k_Omega
-    x890 = Rd_0*x330
-    x891 = Rd_0*x329
-    x892 = x889 + x890 - x891
-    x893 = Rd_1*k_Omega
-    x894 = Rd_1*x330
-    x895 = Rd_1*x329
-    x896 = x893 + x894 - x895
-    x897 = Rd_2*k_Omega
-    x898 = Rd_2*x330
-    x899 = Rd_2*x329
-    x900 = x897 + x898 - x899
-    x901 = J_02*i_Omega_dot_1
-    x902 = W0_2*k_Omega
-    x903 = Omega_1*x36
-    x904 = W0_2*x329
-    x905 = J_00*i_Omega_d_dot_2 + x902 + x903 - x904
-    x906 = W0_1*k_Omega
-    x907 = W0_1*x330
-    x908 = Omega_2*x35
-    x909 = J_00*i_Omega_d_dot_1 + x906 + x907 - x908
-    x910 = W0_0*k_Omega
-    x911 = Omega_1*x21
-    x912 = Omega_2*x27
-    x913 = J_00*i_Omega_d_dot_0 + x910 + x911 - x912
-    x914 = J_00*x864 + J_00*x865 + J_00*x866 + Omega_1*x210 - Omega_2*x216 + i_Omega_d_dot_0*x892 + i_Omega_d_dot_1*x896 + i_Omega_d_dot_2*x900 + x253*x913 + x274*x905 + x280*x909 - x311*x888 - x312*x901
-    x915 = C*x849
-    x916 = numpy.select([x475,True], [0.0,-x464*x869], default=numpy.nan)
-    del x869
-    x917 = x845*x916 + x915
-    x918 = x315*x852 + x371*x846 + x421*x848 + x868*x871 + x885*x887 + x914*x917
-    x919 = K_p*x497
-    x920 = x918*x919
-    x921 = Rd_0*x14 - Rd_0*x406
-    x922 = Rd_1*x14 - Rd_1*x406
-    x923 = Rd_2*x14 - Rd_2*x406
-    x924 = J_12*i_Omega_d_dot_2
-    x925 = -Omega_0*x23 + W0_2*x14 + x924
-    x926 = J_12*i_Omega_d_dot_0 + W0_0*x14 - W0_0*x406 + x200
-    x927 = J_12*i_Omega_d_dot_1
-    x928 = W0_1*x14 - W0_1*x406 + x927
-    x929 = J_02*i_Omega_dot_2
-    x930 = J_22*i_Omega_dot_0
-    x931 = J_12*x864 + J_12*x865 + J_12*x866
-    x932 = -Omega_0*x433 + Omega_2*x421 + i_Omega_d_dot_0*x921 + i_Omega_d_dot_1*x922 + i_Omega_d_dot_2*x923 + x253*x926 + x274*x925 + x280*x928 - x311*x930 - x312*x929 + x931
-    x933 = J_12*i_Omega_dot_0
-    x934 = Rd_0*x389
-    x935 = x889 + x891 - x934
-    del x891
-    x936 = Rd_1*x389
-    x937 = x893 + x895 - x936
-    del x895
-    x938 = Rd_2*x389
-    x939 = x897 + x899 - x938
-    del x899
-    x940 = Omega_0*x28
-    x941 = J_11*i_Omega_d_dot_2 + x902 + x904 - x940
-    del x904
-    x942 = Omega_0*x22
-    x943 = J_11*i_Omega_d_dot_1 + x906 + x908 - x942
-    del x908
-    x944 = W0_0*x389
-    x945 = J_11*i_Omega_d_dot_0 + x910 + x912 - x944
-    del x912
-    x946 = J_11*x864 + J_11*x865 + J_11*x866 - Omega_0*x364 + Omega_2*x371 + i_Omega_d_dot_0*x935 + i_Omega_d_dot_1*x937 + i_Omega_d_dot_2*x939 + x253*x945 + x274*x941 + x280*x943 - x311*x933 - x312*x888
-    x947 = Rd_0*x409 - Rd_0*x5
-    x948 = Rd_1*x409 - Rd_1*x5
-    x949 = Rd_2*x409 - Rd_2*x5
-    x950 = W0_2*x409 - W0_2*x5 + x856 + x879
-    del x856, x879
-    x951 = Omega_2*x37 - W0_0*x5 + x858
-    del x858
-    x952 = W0_1*x409 - W0_1*x5 + x860
-    del x860
-    x953 = J_00*i_Omega_dot_2
-    x954 = J_02*i_Omega_dot_0
-    x955 = -Omega_0*x210 + Omega_2*x315 + i_Omega_d_dot_0*x947 + i_Omega_d_dot_1*x948 + i_Omega_d_dot_2*x949 + x253*x951 + x274*x950 + x280*x952 - x311*x954 - x312*x953 + x867
-    del x867
-    x956 = x216*x852 + x386*x846 + x418*x848 + x871*x946 + x887*x932 + x917*x955
-    x957 = x919*x956
-    x958 = J_11*Omega_0*Rd_0 - Rd_0*x12
-    x959 = J_11*Omega_0*Rd_1 - Rd_1*x12
-    x960 = J_11*Omega_0*Rd_2 - Rd_2*x12
-    x961 = -W0_2*x12 + W0_2*x457 + x924
-    del x457, x924
-    x962 = J_11*Omega_0*W0_0 + J_12*i_Omega_d_dot_0 - W0_0*x12 - x200
-    x963 = Omega_0*x29 - W0_1*x12 + x927
-    del x927
-    x964 = J_01*i_Omega_dot_1
-    x965 = J_11*i_Omega_dot_0
-    x966 = Omega_0*x386 - Omega_1*x371 + i_Omega_d_dot_0*x958 + i_Omega_d_dot_1*x959 + i_Omega_d_dot_2*x960 + x253*x962 + x274*x961 + x280*x963 - x311*x964 - x312*x965 + x931
-    del x931
-    x967 = x889 - x890 + x934
-    del x889, x890, x934
-    x968 = x893 - x894 + x936
-    del x893, x894, x936
-    x969 = x897 - x898 + x938
-    del x897, x898, x938
-    x970 = J_22*i_Omega_d_dot_2 + x902 - x903 + x940
-    del x902, x903, x940
-    x971 = J_22*i_Omega_d_dot_1 + x906 - x907 + x942
-    del x906, x907, x942
-    x972 = J_22*i_Omega_d_dot_0 + x910 - x911 + x944
-    del x910, x911, x944
-    x973 = J_22*x864 + J_22*x865 + J_22*x866 + Omega_0*x418 - Omega_1*x421 + i_Omega_d_dot_0*x967 + i_Omega_d_dot_1*x968 + i_Omega_d_dot_2*x969 + x253*x972 + x274*x970 + x280*x971 - x311*x901 - x312*x933
-    del x864, x865, x866
-    x974 = J_01*Omega_0*Rd_0 - Rd_0*x454
-    x975 = J_01*Omega_0*Rd_1 - Rd_1*x454
-    x976 = J_01*Omega_0*Rd_2 - Rd_2*x454
-    x977 = W0_2*x0 - W0_2*x454 + x875
-    del x875
-    x978 = -Omega_1*x37 + W0_0*x0 + x877
-    del x877
-    x979 = W0_1*x0 - W0_1*x454 + x200 + x880
-    del x0, x200, x880
-    x980 = J_00*i_Omega_dot_1
-    x981 = J_01*i_Omega_dot_0
-    x982 = Omega_0*x216 - Omega_1*x315 + i_Omega_d_dot_0*x974 + i_Omega_d_dot_1*x975 + i_Omega_d_dot_2*x976 + x253*x978 + x274*x977 + x280*x979 - x311*x980 - x312*x981 + x884
-    del x884
-    x983 = x210*x852 + x364*x846 + x433*x848 + x871*x966 + x887*x973 + x917*x982
-    x984 = x919*x983
-    x985 = J_12*Omega_1*Rd_3 - Rd_3*x348
-    x986 = J_12*Omega_1*Rd_4 - Rd_4*x348
-    x987 = J_12*Omega_1*Rd_5 - Rd_5*x348
-    x988 = Rd_3*i_Omega_d_ddot_0
-    x989 = Rd_4*i_Omega_d_ddot_1
-    x990 = Rd_5*i_Omega_d_ddot_2
-    x991 = J_01*x988 + J_01*x989 + J_01*x990
-    x992 = Omega_1*x367 - Omega_2*x387 + i_Omega_d_dot_0*x985 + i_Omega_d_dot_1*x986 + i_Omega_d_dot_2*x987 + x260*x859 + x286*x857 + x292*x861 - x317*x862 - x318*x863 + x991
-    x993 = J_22*Omega_1*Rd_3 - Rd_3*x2
-    x994 = J_22*Omega_1*Rd_4 - Rd_4*x2
-    x995 = J_22*Omega_1*Rd_5 - Rd_5*x2
-    x996 = J_02*x988 + J_02*x989 + J_02*x990
-    x997 = Omega_1*x434 - Omega_2*x419 + i_Omega_d_dot_0*x993 + i_Omega_d_dot_1*x994 + i_Omega_d_dot_2*x995 + x260*x878 + x286*x876 + x292*x881 - x317*x882 - x318*x883 + x996
-    x998 = Rd_3*k_Omega
-    x999 = Rd_3*x330
-    x1000 = Rd_3*x329
-    x1001 = -x1000 + x998 + x999
-    x1002 = Rd_4*k_Omega
-    x1003 = Rd_4*x330
-    x1004 = Rd_4*x329
-    x1005 = x1002 + x1003 - x1004
-    x1006 = Rd_5*k_Omega
-    x1007 = Rd_5*x330
-    x1008 = Rd_5*x329
-    x1009 = x1006 + x1007 - x1008
-    x1010 = J_00*x988 + J_00*x989 + J_00*x990 + Omega_1*x228 - Omega_2*x234 + i_Omega_d_dot_0*x1001 + i_Omega_d_dot_1*x1005 + i_Omega_d_dot_2*x1009 + x260*x913 + x286*x905 + x292*x909 - x317*x888 - x318*x901
-    x1011 = x1010*x917 + x321*x852 + x372*x846 + x422*x848 + x871*x992 + x887*x997
-    x1012 = x1011*x919
-    x1013 = Rd_3*x14 - Rd_3*x406
-    x1014 = Rd_4*x14 - Rd_4*x406
-    x1015 = Rd_5*x14 - Rd_5*x406
-    x1016 = J_12*x988 + J_12*x989 + J_12*x990
-    x1017 = -Omega_0*x434 + Omega_2*x422 + i_Omega_d_dot_0*x1013 + i_Omega_d_dot_1*x1014 + i_Omega_d_dot_2*x1015 + x1016 + x260*x926 + x286*x925 + x292*x928 - x317*x930 - x318*x929
-    x1018 = Rd_3*x389
-    x1019 = x1000 - x1018 + x998
-    del x1000
-    x1020 = Rd_4*x389
-    x1021 = x1002 + x1004 - x1020
-    del x1004
-    x1022 = Rd_5*x389
-    x1023 = x1006 + x1008 - x1022
-    del x1008
-    x1024 = J_11*x988 + J_11*x989 + J_11*x990 - Omega_0*x367 + Omega_2*x372 + i_Omega_d_dot_0*x1019 + i_Omega_d_dot_1*x1021 + i_Omega_d_dot_2*x1023 + x260*x945 + x286*x941 + x292*x943 - x317*x933 - x318*x888
-    x1025 = Rd_3*x409 - Rd_3*x5
-    x1026 = Rd_4*x409 - Rd_4*x5
-    x1027 = Rd_5*x409 - Rd_5*x5
-    x1028 = -Omega_0*x228 + Omega_2*x321 + i_Omega_d_dot_0*x1025 + i_Omega_d_dot_1*x1026 + i_Omega_d_dot_2*x1027 + x260*x951 + x286*x950 + x292*x952 - x317*x954 - x318*x953 + x991
-    del x991
-    x1029 = x1017*x887 + x1024*x871 + x1028*x917 + x234*x852 + x387*x846 + x419*x848
-    x1030 = x1029*x919
-    x1031 = J_11*Omega_0*Rd_3 - Rd_3*x12
-    x1032 = J_11*Omega_0*Rd_4 - Rd_4*x12
-    x1033 = J_11*Omega_0*Rd_5 - Rd_5*x12
-    x1034 = Omega_0*x387 - Omega_1*x372 + i_Omega_d_dot_0*x1031 + i_Omega_d_dot_1*x1032 + i_Omega_d_dot_2*x1033 + x1016 + x260*x962 + x286*x961 + x292*x963 - x317*x964 - x318*x965
-    del x1016
-    x1035 = x1018 + x998 - x999
-    del x998, x999, x1018
-    x1036 = x1002 - x1003 + x1020
-    del x1002, x1003, x1020
-    x1037 = x1006 - x1007 + x1022
-    del x1006, x1007, x1022
-    x1038 = J_22*x988 + J_22*x989 + J_22*x990 + Omega_0*x419 - Omega_1*x422 + i_Omega_d_dot_0*x1035 + i_Omega_d_dot_1*x1036 + i_Omega_d_dot_2*x1037 + x260*x972 + x286*x970 + x292*x971 - x317*x901 - x318*x933
-    del x988, x989, x990
-    x1039 = J_01*Omega_0*Rd_3 - Rd_3*x454
-    x1040 = J_01*Omega_0*Rd_4 - Rd_4*x454
-    x1041 = J_01*Omega_0*Rd_5 - Rd_5*x454
-    x1042 = Omega_0*x234 - Omega_1*x321 + i_Omega_d_dot_0*x1039 + i_Omega_d_dot_1*x1040 + i_Omega_d_dot_2*x1041 + x260*x978 + x286*x977 + x292*x979 - x317*x980 - x318*x981 + x996
-    del x996
-    x1043 = x1034*x871 + x1038*x887 + x1042*x917 + x228*x852 + x367*x846 + x434*x848
-    x1044 = x1043*x919
-    x1045 = J_12*Omega_1*Rd_6 - Rd_6*x348
-    x1046 = J_12*Omega_1*Rd_7 - Rd_7*x348
-    x1047 = J_12*Omega_1*Rd_8 - Rd_8*x348
-    x1048 = Rd_6*i_Omega_d_ddot_0
-    x1049 = Rd_7*i_Omega_d_ddot_1
-    x1050 = Rd_8*i_Omega_d_ddot_2
-    x1051 = J_01*x1048 + J_01*x1049 + J_01*x1050
-    x1052 = Omega_1*x370 - Omega_2*x388 + i_Omega_d_dot_0*x1045 + i_Omega_d_dot_1*x1046 + i_Omega_d_dot_2*x1047 + x1051 + x267*x859 + x298*x857 + x304*x861 - x323*x862 - x324*x863
-    del x862
-    x1053 = J_22*Omega_1*Rd_6 - Rd_6*x2
-    x1054 = J_22*Omega_1*Rd_7 - Rd_7*x2
-    x1055 = J_22*Omega_1*Rd_8 - Rd_8*x2
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
     del x2
-    x1056 = J_02*x1048 + J_02*x1049 + J_02*x1050
-    x1057 = Omega_1*x435 - Omega_2*x420 + i_Omega_d_dot_0*x1053 + i_Omega_d_dot_1*x1054 + i_Omega_d_dot_2*x1055 + x1056 + x267*x878 + x298*x876 + x304*x881 - x323*x882 - x324*x883
-    del x883
-    x1058 = Rd_6*k_Omega
-    x1059 = Rd_6*x330
-    x1060 = Rd_6*x329
-    x1061 = x1058 + x1059 - x1060
-    x1062 = Rd_7*k_Omega
-    x1063 = Rd_7*x330
-    x1064 = Rd_7*x329
-    x1065 = x1062 + x1063 - x1064
-    x1066 = Rd_8*k_Omega
-    x1067 = Rd_8*x330
-    del x330
-    x1068 = Rd_8*x329
-    x1069 = x1066 + x1067 - x1068
-    x1070 = J_00*x1048 + J_00*x1049 + J_00*x1050 + Omega_1*x246 - Omega_2*x252 + i_Omega_d_dot_0*x1061 + i_Omega_d_dot_1*x1065 + i_Omega_d_dot_2*x1069 + x267*x913 + x298*x905 + x304*x909 - x323*x888 - x324*x901
-    x1071 = x1052*x871 + x1057*x887 + x1070*x917 + x327*x852 + x373*x846 + x423*x848
-    x1072 = x1071*x919
-    x1073 = Rd_6*x14 - Rd_6*x406
-    x1074 = Rd_7*x14 - Rd_7*x406
-    x1075 = Rd_8*x14 - Rd_8*x406
-    del x14, x406
-    x1076 = J_12*x1048 + J_12*x1049 + J_12*x1050
-    x1077 = -Omega_0*x435 + Omega_2*x423 + i_Omega_d_dot_0*x1073 + i_Omega_d_dot_1*x1074 + i_Omega_d_dot_2*x1075 + x1076 + x267*x926 + x298*x925 + x304*x928 - x323*x930 - x324*x929
-    del x930
-    x1078 = Rd_6*x389
-    x1079 = x1058 + x1060 - x1078
-    del x1060
-    x1080 = Rd_7*x389
-    x1081 = x1062 + x1064 - x1080
-    del x1064
-    x1082 = Rd_8*x389
-    del x389
-    x1083 = x1066 + x1068 - x1082
-    del x1068
-    x1084 = J_11*x1048 + J_11*x1049 + J_11*x1050 - Omega_0*x370 + Omega_2*x373 + i_Omega_d_dot_0*x1079 + i_Omega_d_dot_1*x1081 + i_Omega_d_dot_2*x1083 + x267*x945 + x298*x941 + x304*x943 - x323*x933 - x324*x888
-    x1085 = Rd_6*x409 - Rd_6*x5
-    x1086 = Rd_7*x409 - Rd_7*x5
-    x1087 = Rd_8*x409 - Rd_8*x5
-    del x409
-    x1088 = -Omega_0*x246 + Omega_2*x327 + i_Omega_d_dot_0*x1085 + i_Omega_d_dot_1*x1086 + i_Omega_d_dot_2*x1087 + x1051 + x267*x951 + x298*x950 + x304*x952 - x323*x954 - x324*x953
-    del x953, x1051
-    x1089 = x1077*x887 + x1084*x871 + x1088*x917 + x252*x852 + x388*x846 + x420*x848
-    x1090 = x1089*x919
-    x1091 = J_11*Omega_0*Rd_6 - Rd_6*x12
-    x1092 = J_11*Omega_0*Rd_7 - Rd_7*x12
-    x1093 = J_11*Omega_0*Rd_8 - Rd_8*x12
-    del x12
-    x1094 = Omega_0*x388 - Omega_1*x373 + i_Omega_d_dot_0*x1091 + i_Omega_d_dot_1*x1092 + i_Omega_d_dot_2*x1093 + x1076 + x267*x962 + x298*x961 + x304*x963 - x323*x964 - x324*x965
-    del x965, x1076
-    x1095 = x1058 - x1059 + x1078
-    del x1058, x1059, x1078
-    x1096 = x1062 - x1063 + x1080
-    del x1062, x1063, x1080
-    x1097 = x1066 - x1067 + x1082
-    del x1066, x1067, x1082
-    x1098 = J_22*x1048 + J_22*x1049 + J_22*x1050 + Omega_0*x420 - Omega_1*x423 + i_Omega_d_dot_0*x1095 + i_Omega_d_dot_1*x1096 + i_Omega_d_dot_2*x1097 + x267*x972 + x298*x970 + x304*x971 - x323*x901 - x324*x933
-    del x1048, x1049, x1050
-    x1099 = J_01*Omega_0*Rd_6 - Rd_6*x454
-    x1100 = J_01*Omega_0*Rd_7 - Rd_7*x454
-    x1101 = J_01*Omega_0*Rd_8 - Rd_8*x454
-    x1102 = Omega_0*x252 - Omega_1*x327 + i_Omega_d_dot_0*x1099 + i_Omega_d_dot_1*x1100 + i_Omega_d_dot_2*x1101 + x1056 + x267*x978 + x298*x977 + x304*x979 - x323*x980 - x324*x981
-    del x980, x1056
-    x1103 = x1094*x871 + x1098*x887 + x1102*x917 + x246*x852 + x370*x846 + x435*x848
-    x1104 = x1103*x919
-    x1105 = -J_00 + J_11
-    x1106 = -R_1*x23 + R_2*x28
-    x1107 = J_22*W0_1
-    x1108 = -R_1*x1107 + R_2*x22
-    x1109 = J_12*R_2
-    x1110 = J_22*W0_0
-    x1111 = -R_1*x1110 + W0_0*x1109
-    x1112 = -R_4*x23 + R_5*x28
-    x1113 = -R_4*x1107 + R_5*x22
-    x1114 = J_12*R_5
-    x1115 = -R_4*x1110 + W0_0*x1114
-    x1116 = -R_7*x23 + R_8*x28
-    x1117 = -R_7*x1107 + R_8*x22
-    x1118 = J_12*R_8
-    x1119 = -R_7*x1110 + W0_0*x1118
-    del x1110
-    x1120 = x211*x311
-    x1121 = x229*x317
-    x1122 = x247*x323
-    x1123 = x199*x312
-    x1124 = x218*x318
-    x1125 = x236*x324
-    x1126 = -J_22*x148 - x356
-    del x356
-    x1127 = -J_22*x154 - x358
-    del x358
-    x1128 = -J_22*x160 - x360
-    del x360
-    x1129 = -x3 + x454 - x455
-    del x3, x454, x455
-    x1130 = Jinv_02*x331 + Jinv_12*x410 + Jinv_22*x1129
-    x1131 = Jinv_00*x331 + Jinv_01*x410 + Jinv_02*x1129
-    x1132 = Jinv_01*x331 + Jinv_11*x410 + Jinv_12*x1129
-    del x331, x410, x1129
-    x1133 = -J_12*x1123 - J_12*x1124 - J_12*x1125 - J_22*x1120 - J_22*x1121 - J_22*x1122 - R_1*x433 + R_2*x418 - R_4*x434 + R_5*x419 - R_7*x435 + R_8*x420 + i_Omega_d_dot_0*x1126 + i_Omega_d_dot_1*x1127 + i_Omega_d_dot_2*x1128 + i_Omega_dot_1*x1105 + x1106*x274 + x1108*x280 + x1111*x253 + x1112*x286 + x1113*x292 + x1115*x260 + x1116*x298 + x1117*x304 + x1119*x267 + x1130*x438 + x1131*x456 + x1132*x459 + x882 + 2.0*x981
-    x1134 = -J_22
-    x1135 = J_00 + x1134
-    x1136 = J_11*W0_2
-    x1137 = -R_1*x28 + R_2*x1136
-    x1138 = -R_1*x22 + R_2*x29
-    x1139 = J_11*W0_0
-    x1140 = J_12*R_1
-    x1141 = R_2*x1139 - W0_0*x1140
-    x1142 = -R_4*x28 + R_5*x1136
-    x1143 = -R_4*x22 + R_5*x29
-    x1144 = J_12*R_4
-    x1145 = R_5*x1139 - W0_0*x1144
-    x1146 = -R_7*x28 + R_8*x1136
-    x1147 = -R_7*x22 + R_8*x29
-    x1148 = J_12*R_7
-    x1149 = R_8*x1139 - W0_0*x1148
-    x1150 = -J_11*x186 - J_12*x148
-    x1151 = -J_11*x191 - J_12*x154
-    x1152 = -J_11*x196 - J_12*x160
-    x1153 = -J_11*x1123 - J_11*x1124 - J_11*x1125 - J_12*x1120 - J_12*x1121 - J_12*x1122 - R_1*x364 + R_2*x386 - R_4*x367 + R_5*x387 - R_7*x370 + R_8*x388 + i_Omega_d_dot_0*x1150 + i_Omega_d_dot_1*x1151 + i_Omega_d_dot_2*x1152 + i_Omega_dot_2*x1135 + x1130*x408 + x1131*x411 + x1132*x390 + x1137*x274 + x1138*x280 + x1141*x253 + x1142*x286 + x1143*x292 + x1145*x260 + x1146*x298 + x1147*x304 + x1149*x267 - x863 - 2.0*x954
-    x1154 = R_2*x52
-    x1155 = R_1*x36
-    x1156 = x1154 - x1155
-    x1157 = R_2*x35
-    x1158 = R_1*x54
-    x1159 = x1157 - x1158
-    x1160 = R_2*x27
-    x1161 = R_1*x21
-    x1162 = x1160 - x1161
-    x1163 = R_5*x52
-    x1164 = R_4*x36
-    x1165 = x1163 - x1164
-    x1166 = R_5*x35
-    x1167 = R_4*x54
-    x1168 = x1166 - x1167
-    x1169 = R_5*x27
-    x1170 = R_4*x21
-    x1171 = x1169 - x1170
-    x1172 = R_8*x52
-    x1173 = R_7*x36
-    x1174 = x1172 - x1173
-    x1175 = R_8*x35
-    x1176 = R_7*x54
-    x1177 = x1175 - x1176
-    x1178 = R_8*x27
-    x1179 = R_7*x21
-    x1180 = x1178 - x1179
-    x1181 = -J_01*x186 - J_02*x148
-    del x148, x186
-    x1182 = -J_01*x191 - J_02*x154
-    del x154, x191
-    x1183 = -J_01*x196 - J_02*x160
-    del x160, x196
-    x1184 = -J_01*x1123 - J_01*x1124 - J_01*x1125 - J_02*x1120 - J_02*x1121 - J_02*x1122 - R_1*x210 + R_2*x216 - R_4*x228 + R_5*x234 - R_7*x246 + R_8*x252 + i_Omega_d_dot_0*x1181 + i_Omega_d_dot_1*x1182 + i_Omega_d_dot_2*x1183 + x1130*x355 + x1131*x332 + x1132*x351 + x1156*x274 + x1159*x280 + x1162*x253 + x1165*x286 + x1168*x292 + x1171*x260 + x1174*x298 + x1177*x304 + x1180*x267 - x888 + x901
-    del x1120, x1121, x1122, x1123, x1124, x1125, x1130, x1131, x1132
-    x1185 = x1133*x887 + x1153*x871 + x1184*x917 + x332*x852 + x411*x846 + x456*x848
-    x1186 = x1185*x919
-    x1187 = -R_0*x28
-    x1188 = -x1154 - x1187
-    del x1154
-    x1189 = -R_0*x22
-    x1190 = -x1157 - x1189
-    del x1157
-    x1191 = -R_0*x68
-    x1192 = -x1160 - x1191
-    del x1160
-    x1193 = -R_3*x28
-    x1194 = -x1163 - x1193
-    del x1163
-    x1195 = -R_3*x22
-    x1196 = -x1166 - x1195
-    del x1166
-    x1197 = -R_3*x68
-    x1198 = -x1169 - x1197
-    del x1169
-    x1199 = -R_6*x28
-    x1200 = -x1172 - x1199
-    del x1172
-    x1201 = -R_6*x22
-    x1202 = -x1175 - x1201
-    del x1175
-    x1203 = -R_6*x68
-    x1204 = -x1178 - x1203
-    del x1178
-    x1205 = x199*x311
-    x1206 = x218*x317
-    x1207 = x236*x323
-    x1208 = x310*x312
-    x1209 = x316*x318
-    x1210 = x322*x324
-    x1211 = -J_01*x144 - J_12*x183
-    x1212 = -J_01*x153 - J_12*x188
-    x1213 = -J_01*x156 - J_12*x193
-    x1214 = -x329 - x436
-    del x329, x436
-    x1215 = x348 - x349 - x5 - x7
-    del x5, x7, x348, x349
-    x1216 = Jinv_01*x1215 + Jinv_11*x1214 + Jinv_12*x458
-    x1217 = Jinv_02*x1215 + Jinv_12*x1214 + Jinv_22*x458
-    x1218 = Jinv_00*x1215 + Jinv_01*x1214 + Jinv_02*x458
-    del x458, x1214, x1215
-    x1219 = -J_01*x1205 - J_01*x1206 - J_01*x1207 - J_12*x1208 - J_12*x1209 - J_12*x1210 + R_0*x364 - R_2*x371 + R_3*x367 - R_5*x372 + R_6*x370 - R_8*x373 + i_Omega_d_dot_0*x1211 + i_Omega_d_dot_1*x1212 + i_Omega_d_dot_2*x1213 + x1188*x274 + x1190*x280 + x1192*x253 + x1194*x286 + x1196*x292 + x1198*x260 + x1200*x298 + x1202*x304 + x1204*x267 + x1216*x390 + x1217*x408 + x1218*x411 + x888 - x933
-    del x888
-    x1220 = J_22*R_0*W0_2 - R_2*x36
-    x1221 = J_02*R_2
-    x1222 = J_22*R_0*W0_1 - W0_1*x1221
-    x1223 = J_22*R_0*W0_0 - R_2*x21
-    x1224 = J_22*R_3*W0_2 - R_5*x36
-    x1225 = J_02*R_5
-    x1226 = J_22*R_3*W0_1 - W0_1*x1225
-    x1227 = J_22*R_3*W0_0 - R_5*x21
-    x1228 = J_22*R_6*W0_2 - R_8*x36
-    x1229 = J_02*R_8
-    x1230 = J_22*R_6*W0_1 - W0_1*x1229
-    x1231 = J_22*R_6*W0_0 - R_8*x21
-    x1232 = -J_02*x144 - J_22*x183
-    del x183
-    x1233 = -J_02*x153 - J_22*x188
-    del x188
-    x1234 = -J_02*x156 - J_22*x193
-    del x193
-    x1235 = -J_02*x1205 - J_02*x1206 - J_02*x1207 - J_22*x1208 - J_22*x1209 - J_22*x1210 + R_0*x433 - R_2*x421 + R_3*x434 - R_5*x422 + R_6*x435 - R_8*x423 + i_Omega_d_dot_0*x1232 + i_Omega_d_dot_1*x1233 + i_Omega_d_dot_2*x1234 + i_Omega_dot_0*x1105 + x1216*x459 + x1217*x438 + x1218*x456 + x1220*x274 + x1222*x280 + x1223*x253 + x1224*x286 + x1226*x292 + x1227*x260 + x1228*x298 + x1230*x304 + x1231*x267 - x929 - 2.0*x964
-    del x1105
-    x1236 = -J_11 - x1134
-    del x1134
-    x1237 = J_00*W0_2
-    x1238 = J_02*R_0*W0_2 - R_2*x1237
-    x1239 = J_00*W0_1
-    x1240 = J_02*R_0*W0_1 - R_2*x1239
-    x1241 = J_02*R_0*W0_0 - R_2*x37
-    x1242 = J_02*R_3*W0_2 - R_5*x1237
-    x1243 = J_02*R_3*W0_1 - R_5*x1239
-    x1244 = J_02*R_3*W0_0 - R_5*x37
-    x1245 = J_02*R_6*W0_2 - R_8*x1237
-    x1246 = J_02*R_6*W0_1 - R_8*x1239
-    x1247 = J_02*R_6*W0_0 - R_8*x37
-    x1248 = -J_00*x144 - x412
-    del x144, x412
-    x1249 = -J_00*x153 - x414
-    del x153, x414
-    x1250 = -J_00*x156 - x416
-    del x156, x416
-    x1251 = -J_00*x1205 - J_00*x1206 - J_00*x1207 - J_02*x1208 - J_02*x1209 - J_02*x1210 + R_0*x210 - R_2*x315 + R_3*x228 - R_5*x321 + R_6*x246 - R_8*x327 + i_Omega_d_dot_0*x1248 + i_Omega_d_dot_1*x1249 + i_Omega_d_dot_2*x1250 + i_Omega_dot_2*x1236 + x1216*x351 + x1217*x355 + x1218*x332 + x1238*x274 + x1240*x280 + x1241*x253 + x1242*x286 + x1243*x292 + x1244*x260 + x1245*x298 + x1246*x304 + x1247*x267 + 2.0*x863 + x954
-    del x863, x954, x1205, x1206, x1207, x1208, x1209, x1210, x1216, x1217, x1218
-    x1252 = x1219*x871 + x1235*x887 + x1251*x917 + x351*x852 + x390*x846 + x459*x848
-    x1253 = x1252*x919
-    x1254 = x1155 + x1187
-    del x1155, x1187
-    x1255 = x1158 + x1189
-    del x1158, x1189
-    x1256 = x1161 + x1191
-    del x1161, x1191
-    x1257 = x1164 + x1193
-    del x1164, x1193
-    x1258 = x1167 + x1195
-    del x1167, x1195
-    x1259 = x1170 + x1197
-    del x1170, x1197
-    x1260 = x1173 + x1199
-    del x1173, x1199
-    x1261 = x1176 + x1201
-    del x1176, x1201
-    x1262 = x1179 + x1203
-    del x1179, x1203
-    x1263 = x310*x311
-    del x311
-    x1264 = x316*x317
-    del x317
-    x1265 = x322*x323
-    del x323
-    x1266 = x211*x312
-    del x312
-    x1267 = x229*x318
-    del x318
-    x1268 = x247*x324
-    del x324
-    x1269 = -J_02*x184 - J_12*x135
-    x1270 = -J_02*x189 - J_12*x139
-    x1271 = -J_02*x194 - J_12*x143
-    x1272 = -x407
-    del x407
-    x1273 = Jinv_02*x354 + Jinv_12*x1272 + Jinv_22*x437
-    x1274 = Jinv_00*x354 + Jinv_01*x1272 + Jinv_02*x437
-    x1275 = Jinv_01*x354 + Jinv_11*x1272 + Jinv_12*x437
-    del x354, x437, x1272
-    x1276 = -J_02*x1266 - J_02*x1267 - J_02*x1268 - J_12*x1263 - J_12*x1264 - J_12*x1265 - R_0*x418 + R_1*x421 - R_3*x419 + R_4*x422 - R_6*x420 + R_7*x423 + i_Omega_d_dot_0*x1269 + i_Omega_d_dot_1*x1270 + i_Omega_d_dot_2*x1271 + x1254*x274 + x1255*x280 + x1256*x253 + x1257*x286 + x1258*x292 + x1259*x260 + x1260*x298 + x1261*x304 + x1262*x267 + x1273*x438 + x1274*x456 + x1275*x459 - x901 + x933
-    del x901, x933
-    x1277 = J_01*R_1
-    x1278 = -R_0*x1136 + W0_2*x1277
-    x1279 = -R_0*x29 + R_1*x35
-    x1280 = -R_0*x1139 + R_1*x27
-    x1281 = J_01*R_4
-    x1282 = -R_3*x1136 + W0_2*x1281
-    x1283 = -R_3*x29 + R_4*x35
-    x1284 = -R_3*x1139 + R_4*x27
-    x1285 = J_01*R_7
-    x1286 = -R_6*x1136 + W0_2*x1285
-    x1287 = -R_6*x29 + R_7*x35
-    x1288 = -R_6*x1139 + R_7*x27
-    x1289 = -J_11*x135 - x185
-    del x185
-    x1290 = -J_11*x139 - x190
-    del x190
-    x1291 = -J_11*x143 - x195
-    del x195
-    x1292 = -J_01*x1266 - J_01*x1267 - J_01*x1268 - J_11*x1263 - J_11*x1264 - J_11*x1265 - R_0*x386 + R_1*x371 - R_3*x387 + R_4*x372 - R_6*x388 + R_7*x373 + i_Omega_d_dot_0*x1289 + i_Omega_d_dot_1*x1290 + i_Omega_d_dot_2*x1291 + i_Omega_dot_0*x1135 + x1273*x408 + x1274*x411 + x1275*x390 + x1278*x274 + x1279*x280 + x1280*x253 + x1282*x286 + x1283*x292 + x1284*x260 + x1286*x298 + x1287*x304 + x1288*x267 + 2.0*x929 + x964
-    del x929, x964, x1135
-    x1293 = J_01*R_0
-    x1294 = R_1*x1237 - W0_2*x1293
-    x1295 = -R_0*x35 + R_1*x1239
-    x1296 = -R_0*x27 + R_1*x37
-    x1297 = J_01*R_3
-    x1298 = R_4*x1237 - W0_2*x1297
-    x1299 = -R_3*x35 + R_4*x1239
-    x1300 = -R_3*x27 + R_4*x37
-    x1301 = J_01*R_6
-    x1302 = R_7*x1237 - W0_2*x1301
-    x1303 = -R_6*x35 + R_7*x1239
-    x1304 = -R_6*x27 + R_7*x37
-    x1305 = -J_00*x184 - J_01*x135
-    del x135, x184
-    x1306 = -J_00*x189 - J_01*x139
-    del x139, x189
-    x1307 = -J_00*x194 - J_01*x143
-    del x143, x194
-    x1308 = -J_00*x1266 - J_00*x1267 - J_00*x1268 - J_01*x1263 - J_01*x1264 - J_01*x1265 - R_0*x216 + R_1*x315 - R_3*x234 + R_4*x321 - R_6*x252 + R_7*x327 + i_Omega_d_dot_0*x1305 + i_Omega_d_dot_1*x1306 + i_Omega_d_dot_2*x1307 + i_Omega_dot_1*x1236 + x1273*x355 + x1274*x332 + x1275*x351 + x1294*x274 + x1295*x280 + x1296*x253 + x1298*x286 + x1299*x292 + x1300*x260 + x1302*x298 + x1303*x304 + x1304*x267 - 2.0*x882 - x981
-    del x882, x981, x1236, x1263, x1264, x1265, x1266, x1267, x1268, x1273, x1274, x1275
-    x1309 = x1276*x887 + x1292*x871 + x1308*x917 + x355*x852 + x408*x846 + x438*x848
-    x1310 = x1309*x919
-    x1311 = -x497
-    x1312 = x849*(1.0 - x463)
-    del x849
-    x1313 = (0.5)*x842*(2.0 - 2.0*x463)
-    del x463, x842
-    x1314 = numpy.select([x475,True], [0.0,-x1313*x464], default=numpy.nan)
-    del x464
-    x1315 = Jinv_00*x456 + Jinv_01*x459 + Jinv_02*x438
-    x1316 = Jinv_00*x411 + Jinv_01*x390 + Jinv_02*x408
-    x1317 = Jinv_00*x332 + Jinv_01*x351 + Jinv_02*x355
-    x1318 = x1312 + x1314*x845 + x1315*x887 + x1316*x871 + x1317*x917
-    x1319 = x1311 + x1318*x919
-    x1320 = numpy.select([x475,True], [0.0,-x1313*x469], default=numpy.nan)
-    del x469
-    x1321 = Jinv_01*x456 + Jinv_11*x459 + Jinv_12*x438
-    x1322 = Jinv_01*x411 + Jinv_11*x390 + Jinv_12*x408
-    x1323 = Jinv_01*x332 + Jinv_11*x351 + Jinv_12*x355
-    x1324 = x1320*x845 + x1321*x887 + x1322*x871 + x1323*x917
-    x1325 = x1324*x919
-    x1326 = numpy.select([x475,True], [0.0,-x1313*x472], default=numpy.nan)
-    del x472, x475, x1313
-    x1327 = Jinv_02*x456 + Jinv_12*x459 + Jinv_22*x438
-    x1328 = Jinv_02*x411 + Jinv_12*x390 + Jinv_22*x408
-    x1329 = Jinv_02*x332 + Jinv_12*x351 + Jinv_22*x355
-    x1330 = x1326*x845 + x1327*x887 + x1328*x871 + x1329*x917
-    del x845
-    x1331 = x1330*x919
-    x1332 = J_02*R_0 + J_22*R_2 + x1140
-    del x1140
-    x1333 = -J_02*x254 - J_12*x256 - J_22*x198 + R_2*k_Omega
-    x1334 = W0_1*x424 - W0_2*x427 + i_Omega_d_ddot_0*x1332 + i_Omega_d_dot_0*x1333 + i_Omega_dot_0*x1111 + i_Omega_dot_1*x1223 + i_Omega_dot_2*x1256 + x199*x972 + x211*x926 + x310*x878
-    del x1111, x1223, x1256
-    x1335 = J_11*R_1 + x1109 + x1293
-    del x1109, x1293
-    x1336 = -J_01*x254 - J_11*x256 - J_12*x198 + R_1*k_Omega
-    x1337 = W0_1*x378 - W0_2*x374 + i_Omega_d_ddot_0*x1335 + i_Omega_d_dot_0*x1336 + i_Omega_dot_0*x1141 + i_Omega_dot_1*x1192 + i_Omega_dot_2*x1280 + x199*x962 + x211*x945 + x310*x859
-    del x1141, x1192, x1280
-    x1338 = J_00*R_0 + x1221 + x1277
-    del x1221, x1277
-    x1339 = -J_00*x254 - J_01*x256 - J_02*x198 + R_0*k_Omega
-    del x198, x254, x256
-    x1340 = W0_1*x279 - W0_2*x285 + i_Omega_d_ddot_0*x1338 + i_Omega_d_dot_0*x1339 + i_Omega_dot_0*x1162 + i_Omega_dot_1*x1241 + i_Omega_dot_2*x1296 + x199*x978 + x211*x951 + x310*x913
-    del x1162, x1241, x1296
-    x1341 = x1334*x887 + x1337*x871 + x1340*x917 + x259*x852 + x379*x846 + x428*x848
-    x1342 = x1341*x919
-    x1343 = -W0_0*x424 + W0_2*x428 + i_Omega_d_ddot_1*x1332 + i_Omega_d_dot_1*x1333 + i_Omega_dot_0*x1108 + i_Omega_dot_1*x1222 + i_Omega_dot_2*x1255 + x199*x971 + x211*x928 + x310*x881
-    del x1108, x1222, x1255
-    x1344 = -W0_0*x378 + W0_2*x379 + i_Omega_d_ddot_1*x1335 + i_Omega_d_dot_1*x1336 + i_Omega_dot_0*x1138 + i_Omega_dot_1*x1190 + i_Omega_dot_2*x1279 + x199*x963 + x211*x943 + x310*x861
-    del x1138, x1190, x1279
-    x1345 = -W0_0*x279 + W0_2*x259 + i_Omega_d_ddot_1*x1338 + i_Omega_d_dot_1*x1339 + i_Omega_dot_0*x1159 + i_Omega_dot_1*x1240 + i_Omega_dot_2*x1295 + x199*x979 + x211*x952 + x310*x909
-    del x1159, x1240, x1295
-    x1346 = x1343*x887 + x1344*x871 + x1345*x917 + x285*x852 + x374*x846 + x427*x848
-    x1347 = x1346*x919
-    x1348 = W0_0*x374 - W0_1*x379 + i_Omega_d_ddot_2*x1335 + i_Omega_d_dot_2*x1336 + i_Omega_dot_0*x1137 + i_Omega_dot_1*x1188 + i_Omega_dot_2*x1278 + x199*x961 + x211*x941 + x310*x857
-    del x1137, x1188, x1278
-    x1349 = W0_0*x427 - W0_1*x428 + i_Omega_d_ddot_2*x1332 + i_Omega_d_dot_2*x1333 + i_Omega_dot_0*x1106 + i_Omega_dot_1*x1220 + i_Omega_dot_2*x1254 + x199*x970 + x211*x925 + x310*x876
-    del x1106, x1220, x1254
-    x1350 = W0_0*x285 - W0_1*x259 + i_Omega_d_ddot_2*x1338 + i_Omega_d_dot_2*x1339 + i_Omega_dot_0*x1156 + i_Omega_dot_1*x1238 + i_Omega_dot_2*x1294 + x199*x977 + x211*x950 + x310*x905
-    del x1156, x1238, x1294
-    x1351 = x1348*x871 + x1349*x887 + x1350*x917 + x279*x852 + x378*x846 + x424*x848
-    x1352 = x1351*x919
-    x1353 = J_02*R_3 + J_22*R_5 + x1144
-    del x1144
-    x1354 = -J_02*x261 - J_12*x263 - J_22*x217 + R_5*k_Omega
-    x1355 = W0_1*x425 - W0_2*x429 + i_Omega_d_ddot_0*x1353 + i_Omega_d_dot_0*x1354 + i_Omega_dot_0*x1115 + i_Omega_dot_1*x1227 + i_Omega_dot_2*x1259 + x218*x972 + x229*x926 + x316*x878
-    del x1115, x1227, x1259
-    x1356 = J_11*R_4 + x1114 + x1297
-    del x1114, x1297
-    x1357 = -J_01*x261 - J_11*x263 - J_12*x217 + R_4*k_Omega
-    x1358 = W0_1*x381 - W0_2*x375 + i_Omega_d_ddot_0*x1356 + i_Omega_d_dot_0*x1357 + i_Omega_dot_0*x1145 + i_Omega_dot_1*x1198 + i_Omega_dot_2*x1284 + x218*x962 + x229*x945 + x316*x859
-    del x1145, x1198, x1284
-    x1359 = J_00*R_3 + x1225 + x1281
-    del x1225, x1281
-    x1360 = -J_00*x261 - J_01*x263 - J_02*x217 + R_3*k_Omega
-    del x217, x261, x263
-    x1361 = W0_1*x291 - W0_2*x297 + i_Omega_d_ddot_0*x1359 + i_Omega_d_dot_0*x1360 + i_Omega_dot_0*x1171 + i_Omega_dot_1*x1244 + i_Omega_dot_2*x1300 + x218*x978 + x229*x951 + x316*x913
-    del x1171, x1244, x1300
-    x1362 = x1355*x887 + x1358*x871 + x1361*x917 + x266*x852 + x382*x846 + x430*x848
-    x1363 = x1362*x919
-    x1364 = -W0_0*x425 + W0_2*x430 + i_Omega_d_ddot_1*x1353 + i_Omega_d_dot_1*x1354 + i_Omega_dot_0*x1113 + i_Omega_dot_1*x1226 + i_Omega_dot_2*x1258 + x218*x971 + x229*x928 + x316*x881
-    del x1113, x1226, x1258
-    x1365 = -W0_0*x381 + W0_2*x382 + i_Omega_d_ddot_1*x1356 + i_Omega_d_dot_1*x1357 + i_Omega_dot_0*x1143 + i_Omega_dot_1*x1196 + i_Omega_dot_2*x1283 + x218*x963 + x229*x943 + x316*x861
-    del x1143, x1196, x1283
-    x1366 = -W0_0*x291 + W0_2*x266 + i_Omega_d_ddot_1*x1359 + i_Omega_d_dot_1*x1360 + i_Omega_dot_0*x1168 + i_Omega_dot_1*x1243 + i_Omega_dot_2*x1299 + x218*x979 + x229*x952 + x316*x909
-    del x1168, x1243, x1299
-    x1367 = x1364*x887 + x1365*x871 + x1366*x917 + x297*x852 + x375*x846 + x429*x848
-    x1368 = x1367*x919
-    x1369 = W0_0*x375 - W0_1*x382 + i_Omega_d_ddot_2*x1356 + i_Omega_d_dot_2*x1357 + i_Omega_dot_0*x1142 + i_Omega_dot_1*x1194 + i_Omega_dot_2*x1282 + x218*x961 + x229*x941 + x316*x857
-    del x1142, x1194, x1282
-    x1370 = W0_0*x429 - W0_1*x430 + i_Omega_d_ddot_2*x1353 + i_Omega_d_dot_2*x1354 + i_Omega_dot_0*x1112 + i_Omega_dot_1*x1224 + i_Omega_dot_2*x1257 + x218*x970 + x229*x925 + x316*x876
-    del x1112, x1224, x1257
-    x1371 = W0_0*x297 - W0_1*x266 + i_Omega_d_ddot_2*x1359 + i_Omega_d_dot_2*x1360 + i_Omega_dot_0*x1165 + i_Omega_dot_1*x1242 + i_Omega_dot_2*x1298 + x218*x977 + x229*x950 + x316*x905
-    del x1165, x1242, x1298
-    x1372 = x1369*x871 + x1370*x887 + x1371*x917 + x291*x852 + x381*x846 + x425*x848
-    x1373 = x1372*x919
-    x1374 = J_02*R_6 + J_22*R_8 + x1148
-    del x1148
-    x1375 = -J_02*x268 - J_12*x270 - J_22*x235 + R_8*k_Omega
-    x1376 = W0_1*x426 - W0_2*x431 + i_Omega_d_ddot_0*x1374 + i_Omega_d_dot_0*x1375 + i_Omega_dot_0*x1119 + i_Omega_dot_1*x1231 + i_Omega_dot_2*x1262 + x236*x972 + x247*x926 + x322*x878
-    del x878, x926, x972, x1119, x1231, x1262
-    x1377 = J_11*R_7 + x1118 + x1301
-    del x1118, x1301
-    x1378 = -J_01*x268 - J_11*x270 - J_12*x235 + R_7*k_Omega
-    x1379 = W0_1*x384 - W0_2*x376 + i_Omega_d_ddot_0*x1377 + i_Omega_d_dot_0*x1378 + i_Omega_dot_0*x1149 + i_Omega_dot_1*x1204 + i_Omega_dot_2*x1288 + x236*x962 + x247*x945 + x322*x859
-    del x859, x945, x962, x1149, x1204, x1288
-    x1380 = J_00*R_6 + x1229 + x1285
-    del x1229, x1285
-    x1381 = -J_00*x268 - J_01*x270 - J_02*x235 + R_6*k_Omega
-    del x235, x268, x270
-    x1382 = W0_1*x303 - W0_2*x309 + i_Omega_d_ddot_0*x1380 + i_Omega_d_dot_0*x1381 + i_Omega_dot_0*x1180 + i_Omega_dot_1*x1247 + i_Omega_dot_2*x1304 + x236*x978 + x247*x951 + x322*x913
-    del i_Omega_d_dot_0, i_Omega_d_ddot_0, x913, x951, x978, x1180, x1247, x1304
-    x1383 = x1376*x887 + x1379*x871 + x1382*x917 + x273*x852 + x385*x846 + x432*x848
-    x1384 = x1383*x919
-    x1385 = -W0_0*x426 + W0_2*x432 + i_Omega_d_ddot_1*x1374 + i_Omega_d_dot_1*x1375 + i_Omega_dot_0*x1117 + i_Omega_dot_1*x1230 + i_Omega_dot_2*x1261 + x236*x971 + x247*x928 + x322*x881
-    del x881, x928, x971, x1117, x1230, x1261
-    x1386 = -W0_0*x384 + W0_2*x385 + i_Omega_d_ddot_1*x1377 + i_Omega_d_dot_1*x1378 + i_Omega_dot_0*x1147 + i_Omega_dot_1*x1202 + i_Omega_dot_2*x1287 + x236*x963 + x247*x943 + x322*x861
-    del x861, x943, x963, x1147, x1202, x1287
-    x1387 = -W0_0*x303 + W0_2*x273 + i_Omega_d_ddot_1*x1380 + i_Omega_d_dot_1*x1381 + i_Omega_dot_0*x1177 + i_Omega_dot_1*x1246 + i_Omega_dot_2*x1303 + x236*x979 + x247*x952 + x322*x909
-    del i_Omega_d_dot_1, i_Omega_d_ddot_1, x909, x952, x979, x1177, x1246, x1303
-    x1388 = x1385*x887 + x1386*x871 + x1387*x917 + x309*x852 + x376*x846 + x431*x848
-    x1389 = x1388*x919
-    x1390 = W0_0*x376 - W0_1*x385 + i_Omega_d_ddot_2*x1377 + i_Omega_d_dot_2*x1378 + i_Omega_dot_0*x1146 + i_Omega_dot_1*x1200 + i_Omega_dot_2*x1286 + x236*x961 + x247*x941 + x322*x857
-    del x857, x941, x961, x1146, x1200, x1286
-    x1391 = W0_0*x431 - W0_1*x432 + i_Omega_d_ddot_2*x1374 + i_Omega_d_dot_2*x1375 + i_Omega_dot_0*x1116 + i_Omega_dot_1*x1228 + i_Omega_dot_2*x1260 + x236*x970 + x247*x925 + x322*x876
-    del x876, x925, x970, x1116, x1228, x1260
-    x1392 = W0_0*x309 - W0_1*x273 + i_Omega_d_ddot_2*x1380 + i_Omega_d_dot_2*x1381 + i_Omega_dot_0*x1174 + i_Omega_dot_1*x1245 + i_Omega_dot_2*x1302 + x236*x977 + x247*x950 + x322*x905
-    del i_Omega_d_dot_2, i_Omega_d_ddot_2, x905, x950, x977, x1174, x1245, x1302
-    x1393 = x1390*x871 + x1391*x887 + x1392*x917 + x303*x852 + x384*x846 + x426*x848
-    x1394 = x1393*x919
-    x1395 = x118*x359 + x127*x361 + x357*x67 - x395
-    del x395
-    x1396 = x118*x415 + x127*x417 + x413*x67 - x443
-    del x443
-    x1397 = x118*x192 + x127*x197 + x187*x67 - x337
-    del x337
-    x1398 = J_02*x310
-    x1399 = J_02*x316
-    x1400 = J_02*x322
-    x1401 = J_12*x211
-    x1402 = J_12*x229
-    x1403 = J_12*x247
-    x1404 = J_22*x199
-    x1405 = J_22*x218
-    x1406 = J_22*x236
-    x1407 = Rd_0*x1398 + Rd_0*x1401 + Rd_0*x1404 + Rd_3*x1399 + Rd_3*x1402 + Rd_3*x1405 + Rd_6*x1400 + Rd_6*x1403 + Rd_6*x1406 + x1332*x253 + x1353*x260 + x1374*x267 - x439 - x440 - x441 - x442
-    del x439, x440, x441, x442
-    x1408 = Rd_1*x1398 + Rd_1*x1401 + Rd_1*x1404 + Rd_4*x1399 + Rd_4*x1402 + Rd_4*x1405 + Rd_7*x1400 + Rd_7*x1403 + Rd_7*x1406 + x1332*x280 + x1353*x292 + x1374*x304 - x444 - x445 - x446 - x447
-    del x444, x445, x446, x447
-    x1409 = Rd_2*x1398 + Rd_2*x1401 + Rd_2*x1404 + Rd_5*x1399 + Rd_5*x1402 + Rd_5*x1405 + Rd_8*x1400 + Rd_8*x1403 + Rd_8*x1406 + x1332*x274 + x1353*x286 + x1374*x298 - x449 - x450 - x451 - x452
-    del x449, x450, x451, x452, x1332, x1353, x1374, x1398, x1399, x1400, x1401, x1402, x1403, x1404, x1405, x1406
-    x1410 = J_01*Jinv_02
-    x1411 = 2.0*x1410
-    x1412 = J_02*Jinv_01
-    x1413 = 2.0*x1412
-    x1414 = J_01*Jinv_00
-    x1415 = J_12*Jinv_02
-    x1416 = -x80
-    del x80
-    x1417 = -x1416 - x58
-    x1418 = x1414 - x1415 + x1417*x62
-    x1419 = J_12*Jinv_01
-    x1420 = J_02*Jinv_00
-    x1421 = x58 - x75
-    del x58
-    x1422 = x1419 - x1420 + x1421*x66
-    x1423 = x118*x77
-    x1424 = x127*x84
-    x1425 = J_01*W1_2
-    x1426 = J_02*W1_1
-    x1427 = x1425 - x1426
-    x1428 = J_00*W1_2
-    x1429 = -x1428 + 2.0*x88 + x91
-    del x91
-    x1430 = J_00*W1_1
-    x1431 = x1430 - 2.0*x94 - x97
-    del x97
-    x1432 = x1427*x57 + x1429*x62 + x1431*x66
-    x1433 = x1418*x51 + x1422*x49 + x1423 + x1424 + x1432 + x47*(-x1411 + x1413) + (x67*x67)
-    x1434 = J_01*Jinv_12
-    x1435 = 2.0*x1434
-    x1436 = 2.0*J_02*Jinv_11
-    x1437 = J_01*Jinv_01
-    x1438 = J_12*Jinv_12
-    x1439 = x116*x1417 + x1437 - x1438
-    x1440 = J_12*Jinv_11
-    x1441 = x117*x1421 - x1412 + x1440
-    x1442 = x116*x1429 + x117*x1431 + x1427*x62
-    x1443 = x1442 + x702
-    x1444 = x118*x119 + x118*x67 + x120*x127 + x1439*x51 + x1441*x49 + x1443 + x47*(-x1435 + x1436)
-    x1445 = 2.0*J_01*Jinv_22
-    x1446 = J_02*Jinv_12
-    x1447 = 2.0*x1446
-    x1448 = J_12*Jinv_22
-    x1449 = x117*x1417 + x1410 - x1448
-    del x1417
-    x1450 = J_02*Jinv_02
-    x1451 = x126*x1421 + x1438 - x1450
-    del x1421
-    x1452 = -x700
-    x1453 = x117*x1429 + x126*x1431 + x1427*x66
-    del x1429, x1431
-    x1454 = x1452 + x1453
-    x1455 = x118*x128 + x127*x129 + x127*x67 + x1449*x51 + x1451*x49 + x1454 + x47*(-x1445 + x1447)
-    x1456 = -Rd_1*x424 + Rd_2*x427 - Rd_4*x425 + Rd_5*x429 - Rd_7*x426 + Rd_8*x431 + i_Omega_dot_0*x1126 + i_Omega_dot_1*x1232 + i_Omega_dot_2*x1269 + x1013*x229 + x1035*x218 + x1053*x322 + x1073*x247 + x1095*x236 + x118*x1408 + x127*x1409 + x1333*x253 + x1354*x260 + x1375*x267 + x1407*x67 + x1433*x413 + x1444*x415 + x1455*x417 + x199*x967 + x211*x921 + x310*x872 + x316*x993
-    del x872, x921, x967, x993, x1013, x1035, x1053, x1073, x1095, x1126, x1232, x1269
-    x1457 = J_01*x310
-    x1458 = J_01*x316
-    x1459 = J_01*x322
-    x1460 = J_11*x211
-    x1461 = J_11*x229
-    x1462 = J_11*x247
-    x1463 = J_12*x199
-    x1464 = J_12*x218
-    x1465 = J_12*x236
-    x1466 = Rd_0*x1457 + Rd_0*x1460 + Rd_0*x1463 + Rd_3*x1458 + Rd_3*x1461 + Rd_3*x1464 + Rd_6*x1459 + Rd_6*x1462 + Rd_6*x1465 + x1335*x253 + x1356*x260 + x1377*x267 - x391 - x392 - x393 - x394
-    del x391, x392, x393, x394
-    x1467 = Rd_1*x1457 + Rd_1*x1460 + Rd_1*x1463 + Rd_4*x1458 + Rd_4*x1461 + Rd_4*x1464 + Rd_7*x1459 + Rd_7*x1462 + Rd_7*x1465 + x1335*x280 + x1356*x292 + x1377*x304 - x396 - x397 - x398 - x399
-    del x396, x397, x398, x399
-    x1468 = Rd_2*x1457 + Rd_2*x1460 + Rd_2*x1463 + Rd_5*x1458 + Rd_5*x1461 + Rd_5*x1464 + Rd_8*x1459 + Rd_8*x1462 + Rd_8*x1465 + x1335*x274 + x1356*x286 + x1377*x298 - x401 - x402 - x403 - x404
-    del x401, x402, x403, x404, x1335, x1356, x1377, x1457, x1458, x1459, x1460, x1461, x1462, x1463, x1464, x1465
-    x1469 = -Rd_1*x378 + Rd_2*x374 - Rd_4*x381 + Rd_5*x375 - Rd_7*x384 + Rd_8*x376 + i_Omega_dot_0*x1150 + i_Omega_dot_1*x1211 + i_Omega_dot_2*x1289 + x1019*x229 + x1031*x218 + x1045*x322 + x1079*x247 + x1091*x236 + x118*x1467 + x127*x1468 + x1336*x253 + x1357*x260 + x1378*x267 + x1433*x357 + x1444*x359 + x1455*x361 + x1466*x67 + x199*x958 + x211*x935 + x310*x853 + x316*x985
-    del x853, x935, x958, x985, x1019, x1031, x1045, x1079, x1091, x1150, x1211, x1289
-    x1470 = J_00*x310
-    x1471 = J_00*x316
-    x1472 = J_00*x322
-    x1473 = J_01*x211
-    x1474 = J_01*x229
-    x1475 = J_01*x247
-    x1476 = J_02*x199
-    x1477 = J_02*x218
-    x1478 = J_02*x236
-    x1479 = Rd_0*x1470 + Rd_0*x1473 + Rd_0*x1476 + Rd_3*x1471 + Rd_3*x1474 + Rd_3*x1477 + Rd_6*x1472 + Rd_6*x1475 + Rd_6*x1478 + x1338*x253 + x1359*x260 + x1380*x267 - x333 - x334 - x335 - x336
-    del x333, x334, x335, x336
-    x1480 = Rd_1*x1470 + Rd_1*x1473 + Rd_1*x1476 + Rd_4*x1471 + Rd_4*x1474 + Rd_4*x1477 + Rd_7*x1472 + Rd_7*x1475 + Rd_7*x1478 + x1338*x280 + x1359*x292 + x1380*x304 - x338 - x339 - x340 - x341
-    del x338, x339, x340, x341
-    x1481 = Rd_2*x1470 + Rd_2*x1473 + Rd_2*x1476 + Rd_5*x1471 + Rd_5*x1474 + Rd_5*x1477 + Rd_8*x1472 + Rd_8*x1475 + Rd_8*x1478 + x1338*x274 + x1359*x286 + x1380*x298 - x343 - x344 - x345 - x346
-    del x343, x344, x345, x346, x1338, x1359, x1380, x1470, x1471, x1472, x1473, x1474, x1475, x1476, x1477, x1478
-    x1482 = -Rd_1*x279 + Rd_2*x285 - Rd_4*x291 + Rd_5*x297 - Rd_7*x303 + Rd_8*x309 + i_Omega_dot_0*x1181 + i_Omega_dot_1*x1248 + i_Omega_dot_2*x1305 + x1001*x316 + x1025*x229 + x1039*x218 + x1061*x322 + x1085*x247 + x1099*x236 + x118*x1480 + x127*x1481 + x1339*x253 + x1360*x260 + x1381*x267 + x1433*x187 + x1444*x192 + x1455*x197 + x1479*x67 + x199*x974 + x211*x947 + x310*x892
-    del x253, x260, x267, x892, x947, x974, x1001, x1025, x1039, x1061, x1085, x1099, x1181, x1248, x1305, x1433, x1444, x1455
-    x1483 = x1395*x846 + x1396*x848 + x1397*x852 + x1456*x887 + x1469*x871 + x1482*x917
-    x1484 = x1483*x919
-    x1485 = x119*x359 + x128*x361 + x357*x77 - x400
-    del x400
-    x1486 = x119*x415 + x128*x417 + x413*x77 - x448
-    del x448
-    x1487 = x119*x192 + x128*x197 + x187*x77 - x342
-    del x342
-    x1488 = -2.0*x1419
-    x1489 = J_01*Jinv_11
-    x1490 = x1416 + x75
-    del x75, x1416
-    x1491 = x1446 - x1489 + x1490*x62
-    x1492 = x120*x128
-    x1493 = -J_12*W1_0
-    x1494 = x1425 + x1493
-    del x1425
-    x1495 = -x1494
-    x1496 = -J_11*W1_0
-    x1497 = 2.0*x103 + x106 + x1496
-    del x106
-    x1498 = J_11*W1_2
-    x1499 = x1498 - x88 - 2.0*x89 - x90
-    del x89, x90
-    x1500 = x116*x1495 + x117*x1497 + x1499*x62
-    x1501 = (x119*x119) + x1423 + x1441*x47 + x1491*x51 + x1492 + x1500 + x49*(x1435 + x1488)
-    del x1423, x1435, x1441
-    x1502 = -2.0*J_12*Jinv_00
-    x1503 = -x1437 + x1450 + x1490*x57
-    x1504 = -x702
-    x1505 = x1495*x62 + x1497*x66 + x1499*x57
-    x1506 = x1504 + x1505
-    x1507 = x119*x77 + x128*x84 + x1422*x47 + x1503*x51 + x1506 + x49*(x1411 + x1502) + x67*x77
-    del x1411, x1422
-    x1508 = -2.0*x1415
-    x1509 = J_02*Jinv_22
-    x1510 = -x1434 + x1490*x66 + x1509
-    del x1490
-    x1511 = x117*x1495 + x126*x1497 + x1499*x66
-    del x1497, x1499
-    x1512 = x1511 + x812
-    x1513 = x119*x128 + x127*x77 + x128*x129 + x1451*x47 + x1510*x51 + x1512 + x49*(x1445 + x1508)
-    del x1445, x1451
-    x1514 = Rd_0*x424 - Rd_2*x428 + Rd_3*x425 - Rd_5*x430 + Rd_6*x426 - Rd_8*x432 + i_Omega_dot_0*x1127 + i_Omega_dot_1*x1233 + i_Omega_dot_2*x1270 + x1014*x229 + x1036*x218 + x1054*x322 + x1074*x247 + x1096*x236 + x119*x1408 + x128*x1409 + x1333*x280 + x1354*x292 + x1375*x304 + x1407*x77 + x1501*x415 + x1507*x413 + x1513*x417 + x199*x968 + x211*x922 + x310*x873 + x316*x994
-    del x873, x922, x968, x994, x1014, x1036, x1054, x1074, x1096, x1127, x1233, x1270
-    x1515 = Rd_0*x378 - Rd_2*x379 + Rd_3*x381 - Rd_5*x382 + Rd_6*x384 - Rd_8*x385 + i_Omega_dot_0*x1151 + i_Omega_dot_1*x1212 + i_Omega_dot_2*x1290 + x1021*x229 + x1032*x218 + x1046*x322 + x1081*x247 + x1092*x236 + x119*x1467 + x128*x1468 + x1336*x280 + x1357*x292 + x1378*x304 + x1466*x77 + x1501*x359 + x1507*x357 + x1513*x361 + x199*x959 + x211*x937 + x310*x854 + x316*x986
-    del x854, x937, x959, x986, x1021, x1032, x1046, x1081, x1092, x1151, x1212, x1290
-    x1516 = Rd_0*x279 - Rd_2*x259 + Rd_3*x291 - Rd_5*x266 + Rd_6*x303 - Rd_8*x273 + i_Omega_dot_0*x1182 + i_Omega_dot_1*x1249 + i_Omega_dot_2*x1306 + x1005*x316 + x1026*x229 + x1040*x218 + x1065*x322 + x1086*x247 + x1100*x236 + x119*x1480 + x128*x1481 + x1339*x280 + x1360*x292 + x1381*x304 + x1479*x77 + x1501*x192 + x1507*x187 + x1513*x197 + x199*x975 + x211*x948 + x310*x896
-    del x280, x292, x304, x896, x948, x975, x1005, x1026, x1040, x1065, x1086, x1100, x1182, x1249, x1306, x1501, x1507, x1513
-    x1517 = x1485*x846 + x1486*x848 + x1487*x852 + x1514*x887 + x1515*x871 + x1516*x917
-    x1518 = x1517*x919
-    x1519 = x120*x359 + x129*x361 + x357*x84 - x405
-    del x405
-    x1520 = x120*x415 + x129*x417 + x413*x84 - x453
-    del x453
-    x1521 = x120*x192 + x129*x197 + x187*x84 - x347
-    del x347
-    x1522 = x1426 + x1493
-    del x1426, x1493
-    x1523 = -J_22*W1_1
-    x1524 = x1523 + x94 + 2.0*x95 + x96
-    del x94, x96
-    x1525 = -J_22*W1_0
-    x1526 = -x103 - 2.0*x104 - x105 - x1525
-    del x105
-    x1527 = x117*x1526 + x126*x1522 + x1524*x66
-    x1528 = (x129*x129) + x1424 + x1449*x47 + x1492 + x1510*x49 + x1527 + x51*(-x1447 - x1508)
-    del x1424, x1447, x1449, x1492, x1508, x1510
-    x1529 = x1522*x66 + x1524*x57 + x1526*x62
-    x1530 = x1529 + x700
-    x1531 = x120*x77 + x129*x84 + x1418*x47 + x1503*x49 + x1530 + x51*(-x1413 - x1502) + x67*x84
-    del x1413, x1418, x1502, x1503
-    x1532 = -x812
-    x1533 = x116*x1526 + x117*x1522 + x1524*x62
-    del x1524, x1526
-    x1534 = x1532 + x1533
-    x1535 = x118*x84 + x119*x120 + x120*x129 + x1439*x47 + x1491*x49 + x1534 + x51*(-x1436 - x1488)
-    del x47, x49, x51, x1436, x1439, x1488, x1491
-    x1536 = -Rd_0*x374 + Rd_1*x379 - Rd_3*x375 + Rd_4*x382 - Rd_6*x376 + Rd_7*x385 + i_Omega_dot_0*x1152 + i_Omega_dot_1*x1213 + i_Omega_dot_2*x1291 + x1023*x229 + x1033*x218 + x1047*x322 + x1083*x247 + x1093*x236 + x120*x1467 + x129*x1468 + x1336*x274 + x1357*x286 + x1378*x298 + x1466*x84 + x1528*x361 + x1531*x357 + x1535*x359 + x199*x960 + x211*x939 + x310*x855 + x316*x987
-    del x855, x939, x960, x987, x1023, x1033, x1047, x1083, x1093, x1152, x1213, x1291, x1336, x1357, x1378
-    x1537 = -Rd_0*x427 + Rd_1*x428 - Rd_3*x429 + Rd_4*x430 - Rd_6*x431 + Rd_7*x432 + i_Omega_dot_0*x1128 + i_Omega_dot_1*x1234 + i_Omega_dot_2*x1271 + x1015*x229 + x1037*x218 + x1055*x322 + x1075*x247 + x1097*x236 + x120*x1408 + x129*x1409 + x1333*x274 + x1354*x286 + x1375*x298 + x1407*x84 + x1528*x417 + x1531*x413 + x1535*x415 + x199*x969 + x211*x923 + x310*x874 + x316*x995
-    del x874, x923, x969, x995, x1015, x1037, x1055, x1075, x1097, x1128, x1234, x1271, x1333, x1354, x1375
-    x1538 = -Rd_0*x285 + Rd_1*x259 - Rd_3*x297 + Rd_4*x266 - Rd_6*x309 + Rd_7*x273 + i_Omega_dot_0*x1183 + i_Omega_dot_1*x1250 + i_Omega_dot_2*x1307 + x1009*x316 + x1027*x229 + x1041*x218 + x1069*x322 + x1087*x247 + x1101*x236 + x120*x1480 + x129*x1481 + x1339*x274 + x1360*x286 + x1381*x298 + x1479*x84 + x1528*x197 + x1531*x187 + x1535*x192 + x199*x976 + x211*x949 + x310*x900
-    del x199, x211, x218, x229, x236, x247, x274, x286, x298, x310, x316, x322, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, x900, x949, x976, x1009, x1027, x1041, x1069, x1087, x1101, x1183, x1250, x1307, x1339, x1360, x1381, x1528, x1531, x1535
-    x1539 = x1519*x846 + x1520*x848 + x1521*x852 + x1536*x871 + x1537*x887 + x1538*x917
-    x1540 = x1539*x919
-    x1541 = x52 - x54
-    x1542 = -x1237 + x24 + x71
-    del x24, x71
-    x1543 = J_00*W0_1 - x30 - x79
-    del x30, x79
-    x1544 = x1541*x57 + x1542*x62 + x1543*x66
-    x1545 = x1544 + x67
-    x1546 = -x551
-    x1547 = x116*x1542 + x117*x1543 + x1541*x62
-    x1548 = x1546 + x1547
-    x1549 = x118 + x1548
-    x1550 = x117*x1542 + x126*x1543 + x1541*x66
-    del x1542, x1543
-    x1551 = x1550 + x552
-    x1552 = x127 + x1551
-    x1553 = x1466 + x1545*x357 + x1549*x359 + x1552*x361
-    del x1466
-    x1554 = x1407 + x1545*x413 + x1549*x415 + x1552*x417
-    del x1407
-    x1555 = x1479 + x1545*x187 + x1549*x192 + x1552*x197
-    del x1479, x1545, x1549, x1552
-    x1556 = x1553*x871 + x1554*x887 + x1555*x917 + x187*x852 + x357*x846 + x413*x848
-    x1557 = x1556*x919
-    x1558 = J_11*W0_2 - x21 - x23 - x59
-    del x23, x59
-    x1559 = -x68
-    del x68
-    x1560 = -x1559 - x52
-    del x52
-    x1561 = -x1139
-    del x1139
-    x1562 = x1561 + x38 + x82
-    del x38, x82
-    x1563 = x1558*x57 + x1560*x62 + x1562*x66
-    x1564 = x1563 + x551
-    x1565 = x1564 + x77
-    x1566 = x116*x1560 + x117*x1562 + x1558*x62
-    x1567 = x119 + x1566
-    x1568 = -x580
-    x1569 = x117*x1560 + x126*x1562 + x1558*x66
-    del x1558, x1562
-    x1570 = x1568 + x1569
-    x1571 = x128 + x1570
-    x1572 = x1467 + x1565*x357 + x1567*x359 + x1571*x361
-    del x1467
-    x1573 = x1408 + x1565*x413 + x1567*x415 + x1571*x417
-    del x1408
-    x1574 = x1480 + x1565*x187 + x1567*x192 + x1571*x197
-    del x1480, x1565, x1567, x1571
-    x1575 = x1572*x871 + x1573*x887 + x1574*x917 + x192*x852 + x359*x846 + x415*x848
-    x1576 = x1575*x919
-    x1577 = -x552
-    x1578 = -x1107
-    del x1107
-    x1579 = x1578 + x27 + x29 + x64
-    del x29, x64
-    x1580 = -J_22*W0_0
-    x1581 = -x1580 - x35 - x37 - x74
-    del x37, x74
-    x1582 = x1559 + x54
-    del x54, x1559
-    x1583 = x1579*x57 + x1581*x62 + x1582*x66
-    x1584 = x1577 + x1583
-    x1585 = x1584 + x84
-    x1586 = x116*x1581 + x117*x1582 + x1579*x62
-    x1587 = x1586 + x580
-    x1588 = x120 + x1587
-    x1589 = x117*x1581 + x126*x1582 + x1579*x66
-    del x1579, x1581
-    x1590 = x129 + x1589
-    x1591 = x1468 + x1585*x357 + x1588*x359 + x1590*x361
-    del x1468
-    x1592 = x1409 + x1585*x413 + x1588*x415 + x1590*x417
-    del x1409
-    x1593 = x1481 + x1585*x187 + x1588*x192 + x1590*x197
-    del x1481, x1585, x1588, x1590
-    x1594 = x1591*x871 + x1592*x887 + x1593*x917 + x197*x852 + x361*x846 + x417*x848
-    del x846, x848, x852
-    x1595 = x1594*x919
-    x1596 = x187*x917 + x357*x871 + x413*x887
-    x1597 = x1596*x919
-    x1598 = x192*x917 + x359*x871 + x415*x887
-    x1599 = x1598*x919
-    x1600 = x197*x917 + x361*x871 + x417*x887
-    del x871, x887, x917
-    x1601 = x1600*x919
-    x1602 = M_max*x477
-    del x477
-    x1603 = x1602*x847
-    x1604 = x1602*x851
-    x1605 = x1602*x844 + x850
-    x1606 = x1602*x886
-    x1607 = x1602*x916
-    x1608 = x1602*x870 + x915
-    x1609 = x1603*x421 + x1604*x315 + x1605*x371 + x1606*x885 + x1607*x914 + x1608*x868
-    x1610 = x1609*x919
-    x1611 = x1603*x418 + x1604*x216 + x1605*x386 + x1606*x932 + x1607*x955 + x1608*x946
-    x1612 = x1611*x919
-    x1613 = x1603*x433 + x1604*x210 + x1605*x364 + x1606*x973 + x1607*x982 + x1608*x966
-    x1614 = x1613*x919
-    x1615 = x1010*x1607 + x1603*x422 + x1604*x321 + x1605*x372 + x1606*x997 + x1608*x992
-    x1616 = x1615*x919
-    x1617 = x1017*x1606 + x1024*x1608 + x1028*x1607 + x1603*x419 + x1604*x234 + x1605*x387
-    x1618 = x1617*x919
-    x1619 = x1034*x1608 + x1038*x1606 + x1042*x1607 + x1603*x434 + x1604*x228 + x1605*x367
-    x1620 = x1619*x919
-    x1621 = x1052*x1608 + x1057*x1606 + x1070*x1607 + x1603*x423 + x1604*x327 + x1605*x373
-    x1622 = x1621*x919
-    x1623 = x1077*x1606 + x1084*x1608 + x1088*x1607 + x1603*x420 + x1604*x252 + x1605*x388
-    x1624 = x1623*x919
-    x1625 = x1094*x1608 + x1098*x1606 + x1102*x1607 + x1603*x435 + x1604*x246 + x1605*x370
-    x1626 = x1625*x919
-    x1627 = x1133*x1606 + x1153*x1608 + x1184*x1607 + x1603*x456 + x1604*x332 + x1605*x411
-    x1628 = x1627*x919
-    x1629 = x1219*x1608 + x1235*x1606 + x1251*x1607 + x1603*x459 + x1604*x351 + x1605*x390
-    x1630 = x1629*x919
-    x1631 = x1276*x1606 + x1292*x1608 + x1308*x1607 + x1603*x438 + x1604*x355 + x1605*x408
-    x1632 = x1631*x919
-    x1633 = x1314*x1602 + x1315*x1606 + x1316*x1608 + x1317*x1607
-    x1634 = x1633*x919
-    x1635 = x1312 + x1320*x1602 + x1321*x1606 + x1322*x1608 + x1323*x1607
-    x1636 = x1311 + x1635*x919
-    x1637 = x1326*x1602 + x1327*x1606 + x1328*x1608 + x1329*x1607
-    del x1602
-    x1638 = x1637*x919
-    x1639 = x1334*x1606 + x1337*x1608 + x1340*x1607 + x1603*x428 + x1604*x259 + x1605*x379
-    x1640 = x1639*x919
-    x1641 = x1343*x1606 + x1344*x1608 + x1345*x1607 + x1603*x427 + x1604*x285 + x1605*x374
-    x1642 = x1641*x919
-    x1643 = x1348*x1608 + x1349*x1606 + x1350*x1607 + x1603*x424 + x1604*x279 + x1605*x378
-    x1644 = x1643*x919
-    x1645 = x1355*x1606 + x1358*x1608 + x1361*x1607 + x1603*x430 + x1604*x266 + x1605*x382
-    x1646 = x1645*x919
-    x1647 = x1364*x1606 + x1365*x1608 + x1366*x1607 + x1603*x429 + x1604*x297 + x1605*x375
-    x1648 = x1647*x919
-    x1649 = x1369*x1608 + x1370*x1606 + x1371*x1607 + x1603*x425 + x1604*x291 + x1605*x381
-    x1650 = x1649*x919
-    x1651 = x1376*x1606 + x1379*x1608 + x1382*x1607 + x1603*x432 + x1604*x273 + x1605*x385
-    x1652 = x1651*x919
-    x1653 = x1385*x1606 + x1386*x1608 + x1387*x1607 + x1603*x431 + x1604*x309 + x1605*x376
-    x1654 = x1653*x919
-    x1655 = x1390*x1608 + x1391*x1606 + x1392*x1607 + x1603*x426 + x1604*x303 + x1605*x384
-    x1656 = x1655*x919
-    x1657 = x1395*x1605 + x1396*x1603 + x1397*x1604 + x1456*x1606 + x1469*x1608 + x1482*x1607
-    x1658 = x1657*x919
-    x1659 = x1485*x1605 + x1486*x1603 + x1487*x1604 + x1514*x1606 + x1515*x1608 + x1516*x1607
-    x1660 = x1659*x919
-    x1661 = x1519*x1605 + x1520*x1603 + x1521*x1604 + x1536*x1608 + x1537*x1606 + x1538*x1607
-    x1662 = x1661*x919
-    x1663 = x1553*x1608 + x1554*x1606 + x1555*x1607 + x1603*x413 + x1604*x187 + x1605*x357
-    x1664 = x1663*x919
-    x1665 = x1572*x1608 + x1573*x1606 + x1574*x1607 + x1603*x415 + x1604*x192 + x1605*x359
-    x1666 = x1665*x919
-    x1667 = x1591*x1608 + x1592*x1606 + x1593*x1607 + x1603*x417 + x1604*x197 + x1605*x361
-    del x1603, x1604, x1605
-    x1668 = x1667*x919
-    x1669 = x1606*x413 + x1607*x187 + x1608*x357
-    x1670 = x1669*x919
-    x1671 = x1606*x415 + x1607*x192 + x1608*x359
-    x1672 = x1671*x919
-    x1673 = x1606*x417 + x1607*x197 + x1608*x361
-    del x1606, x1607, x1608
-    x1674 = x1673*x919
-    x1675 = M_max*x478
-    del x478
-    x1676 = x1675*x844
-    del x844
-    x1677 = x1675*x851
-    del x851
-    x1678 = x1675*x847 + x850
-    del x847, x850
-    x1679 = x1675*x870
-    del x870
-    x1680 = x1675*x916
-    del x916
-    x1681 = x1675*x886 + x915
-    del x886, x915
-    x1682 = x1676*x371 + x1677*x315 + x1678*x421 + x1679*x868 + x1680*x914 + x1681*x885
-    del x315, x371, x421, x868, x885, x914
-    x1683 = x1682*x919
-    x1684 = x1676*x386 + x1677*x216 + x1678*x418 + x1679*x946 + x1680*x955 + x1681*x932
-    del x216, x386, x418, x932, x946, x955
-    x1685 = x1684*x919
-    x1686 = x1676*x364 + x1677*x210 + x1678*x433 + x1679*x966 + x1680*x982 + x1681*x973
-    del x210, x364, x433, x966, x973, x982
-    x1687 = x1686*x919
-    x1688 = x1010*x1680 + x1676*x372 + x1677*x321 + x1678*x422 + x1679*x992 + x1681*x997
-    del x321, x372, x422, x992, x997, x1010
-    x1689 = x1688*x919
-    x1690 = x1017*x1681 + x1024*x1679 + x1028*x1680 + x1676*x387 + x1677*x234 + x1678*x419
-    del x234, x387, x419, x1017, x1024, x1028
-    x1691 = x1690*x919
-    x1692 = x1034*x1679 + x1038*x1681 + x1042*x1680 + x1676*x367 + x1677*x228 + x1678*x434
-    del x228, x367, x434, x1034, x1038, x1042
-    x1693 = x1692*x919
-    x1694 = x1052*x1679 + x1057*x1681 + x1070*x1680 + x1676*x373 + x1677*x327 + x1678*x423
-    del x327, x373, x423, x1052, x1057, x1070
-    x1695 = x1694*x919
-    x1696 = x1077*x1681 + x1084*x1679 + x1088*x1680 + x1676*x388 + x1677*x252 + x1678*x420
-    del x252, x388, x420, x1077, x1084, x1088
-    x1697 = x1696*x919
-    x1698 = x1094*x1679 + x1098*x1681 + x1102*x1680 + x1676*x370 + x1677*x246 + x1678*x435
-    del x246, x370, x435, x1094, x1098, x1102
-    x1699 = x1698*x919
-    x1700 = x1133*x1681 + x1153*x1679 + x1184*x1680 + x1676*x411 + x1677*x332 + x1678*x456
-    del x332, x411, x456, x1133, x1153, x1184
-    x1701 = x1700*x919
-    x1702 = x1219*x1679 + x1235*x1681 + x1251*x1680 + x1676*x390 + x1677*x351 + x1678*x459
-    del x351, x390, x459, x1219, x1235, x1251
-    x1703 = x1702*x919
-    x1704 = x1276*x1681 + x1292*x1679 + x1308*x1680 + x1676*x408 + x1677*x355 + x1678*x438
-    del x355, x408, x438, x1276, x1292, x1308
-    x1705 = x1704*x919
-    x1706 = x1314*x1675 + x1315*x1681 + x1316*x1679 + x1317*x1680
-    del x1314, x1315, x1316, x1317
-    x1707 = x1706*x919
-    x1708 = x1320*x1675 + x1321*x1681 + x1322*x1679 + x1323*x1680
-    del x1320, x1321, x1322, x1323
-    x1709 = x1708*x919
-    x1710 = x1312 + x1326*x1675 + x1327*x1681 + x1328*x1679 + x1329*x1680
-    del x1312, x1326, x1327, x1328, x1329, x1675
-    x1711 = x1311 + x1710*x919
-    del x1311
-    x1712 = x1334*x1681 + x1337*x1679 + x1340*x1680 + x1676*x379 + x1677*x259 + x1678*x428
-    del x259, x379, x428, x1334, x1337, x1340
-    x1713 = x1712*x919
-    x1714 = x1343*x1681 + x1344*x1679 + x1345*x1680 + x1676*x374 + x1677*x285 + x1678*x427
-    del x285, x374, x427, x1343, x1344, x1345
-    x1715 = x1714*x919
-    x1716 = x1348*x1679 + x1349*x1681 + x1350*x1680 + x1676*x378 + x1677*x279 + x1678*x424
-    del x279, x378, x424, x1348, x1349, x1350
-    x1717 = x1716*x919
-    x1718 = x1355*x1681 + x1358*x1679 + x1361*x1680 + x1676*x382 + x1677*x266 + x1678*x430
-    del x266, x382, x430, x1355, x1358, x1361
-    x1719 = x1718*x919
-    x1720 = x1364*x1681 + x1365*x1679 + x1366*x1680 + x1676*x375 + x1677*x297 + x1678*x429
-    del x297, x375, x429, x1364, x1365, x1366
-    x1721 = x1720*x919
-    x1722 = x1369*x1679 + x1370*x1681 + x1371*x1680 + x1676*x381 + x1677*x291 + x1678*x425
-    del x291, x381, x425, x1369, x1370, x1371
-    x1723 = x1722*x919
-    x1724 = x1376*x1681 + x1379*x1679 + x1382*x1680 + x1676*x385 + x1677*x273 + x1678*x432
-    del x273, x385, x432, x1376, x1379, x1382
-    x1725 = x1724*x919
-    x1726 = x1385*x1681 + x1386*x1679 + x1387*x1680 + x1676*x376 + x1677*x309 + x1678*x431
-    del x309, x376, x431, x1385, x1386, x1387
-    x1727 = x1726*x919
-    x1728 = x1390*x1679 + x1391*x1681 + x1392*x1680 + x1676*x384 + x1677*x303 + x1678*x426
-    del x303, x384, x426, x1390, x1391, x1392
-    x1729 = x1728*x919
-    x1730 = x1395*x1676 + x1396*x1678 + x1397*x1677 + x1456*x1681 + x1469*x1679 + x1482*x1680
-    del x1395, x1396, x1397, x1456, x1469, x1482
-    x1731 = x1730*x919
-    x1732 = x1485*x1676 + x1486*x1678 + x1487*x1677 + x1514*x1681 + x1515*x1679 + x1516*x1680
-    del x1485, x1486, x1487, x1514, x1515, x1516
-    x1733 = x1732*x919
-    x1734 = x1519*x1676 + x1520*x1678 + x1521*x1677 + x1536*x1679 + x1537*x1681 + x1538*x1680
-    del x1519, x1520, x1521, x1536, x1537, x1538
-    x1735 = x1734*x919
-    x1736 = x1553*x1679 + x1554*x1681 + x1555*x1680 + x1676*x357 + x1677*x187 + x1678*x413
-    del x1553, x1554, x1555
-    x1737 = x1736*x919
-    x1738 = x1572*x1679 + x1573*x1681 + x1574*x1680 + x1676*x359 + x1677*x192 + x1678*x415
-    del x1572, x1573, x1574
-    x1739 = x1738*x919
-    x1740 = x1591*x1679 + x1592*x1681 + x1593*x1680 + x1676*x361 + x1677*x197 + x1678*x417
-    del x1591, x1592, x1593, x1676, x1677, x1678
-    x1741 = x1740*x919
-    x1742 = x1679*x357 + x1680*x187 + x1681*x413
-    del x187, x357, x413
-    x1743 = x1742*x919
-    x1744 = x1679*x359 + x1680*x192 + x1681*x415
-    del x192, x359, x415
-    x1745 = x1744*x919
-    x1746 = x1679*x361 + x1680*x197 + x1681*x417
-    del x197, x361, x417, x1679, x1680, x1681
-    x1747 = x1746*x919
-    x1748 = Jinv_00*x497
-    x1749 = K_p*x1748
-    x1750 = x1437*x919
-    x1751 = x1450*x919
-    x1752 = J_11*Jinv_01
-    x1753 = J_22*Jinv_02
-    x1754 = Jinv_01*x497
-    x1755 = K_p*x1754
-    x1756 = Jinv_02*x497
-    x1757 = K_p*x539
-    x1758 = x1749*x537 + x1755*x538 + x1756*x1757 + x534*(J_00*x1749 + x1750 + x1751) + x535*(x1414*x919 + x1415*x919 + x1752*x919) + x536*(x1419*x919 + x1420*x919 + x1753*x919)
-    del x1749
-    x1759 = J_11*Jinv_11
-    x1760 = x1438*x919
-    x1761 = J_22*Jinv_12
-    x1762 = Jinv_11*x497
-    x1763 = K_p*x538
-    x1764 = Jinv_12*x497
-    x1765 = x1755*x537 + x1757*x1764 + x1762*x1763 + x534*(J_00*x1755 + x1446*x919 + x1489*x919) + x535*(x1750 + x1759*x919 + x1760) + x536*(x1412*x919 + x1440*x919 + x1761*x919)
-    del x1750, x1755
-    x1766 = K_p*x1756
-    x1767 = J_22*Jinv_22
-    x1768 = Jinv_22*x497
-    x1769 = x1757*x1768 + x1763*x1764 + x1766*x537 + x534*(J_00*x1766 + x1434*x919 + x1509*x919) + x535*(J_11*K_p*x1764 + x1410*x919 + x1448*x919) + x536*(x1751 + x1760 + x1767*x919)
-    del x919, x1751, x1757, x1760, x1763, x1766
-    x1770 = x1609*x1765 + x1682*x1769 + x1758*x918
-    x1771 = x1611*x1765 + x1684*x1769 + x1758*x956
-    x1772 = x1613*x1765 + x1686*x1769 + x1758*x983
-    x1773 = x1011*x1758 + x1615*x1765 + x1688*x1769
-    x1774 = x1029*x1758 + x1617*x1765 + x1690*x1769
-    x1775 = x1043*x1758 + x1619*x1765 + x1692*x1769
-    x1776 = x1071*x1758 + x1621*x1765 + x1694*x1769
-    x1777 = x1089*x1758 + x1623*x1765 + x1696*x1769
-    x1778 = x1103*x1758 + x1625*x1765 + x1698*x1769
-    x1779 = J_01*x507
-    x1780 = J_02*x511
-    x1781 = x1779 - x1780
-    x1782 = -J_00*x507 + 2.0*x516 + x519
-    del x519
-    x1783 = J_00*x511 - 2.0*x521 - x524
-    del x524
-    x1784 = -x1781*x57 - x1782*x62 - x1783*x66
-    x1785 = (0.5)*x504
-    del x504
-    x1786 = (0.5)*x505
-    del x505
-    x1787 = (0.5)*x506
-    del x506
-    x1788 = -x116*x1782 - x117*x1783 - x1781*x62 - x1785 - x1786 - x1787
-    x1789 = (0.5)*x508 + (0.5)*x509 + (0.5)*x510
-    del x508, x509, x510
-    x1790 = -x117*x1782 - x126*x1783 - x1781*x66 + x1789
-    del x1781, x1782, x1783
-    x1791 = x1185*x1758 + x1627*x1765 + x1700*x1769 + x1784*x537 + x1788*x538 + x1790*x539 + x534*(J_00*x1784 + J_01*x1788 + J_02*x1790) + x535*(J_01*x1784 + J_11*x1788 + J_12*x1790) + x536*(J_02*x1784 + J_12*x1788 + J_22*x1790)
-    del x1784, x1788, x1790
-    x1792 = -J_12*x515
-    x1793 = -x1779 - x1792
-    del x1779
-    x1794 = -J_11*x515 + 2.0*x527 + x530
-    del x530
-    x1795 = J_11*x507 - x516 - 2.0*x517 - x518
-    del x507, x516, x517, x518
-    x1796 = -x116*x1793 - x117*x1794 - x1795*x62
-    x1797 = x1785 + x1786 + x1787 - x1793*x62 - x1794*x66 - x1795*x57
-    del x1785, x1786, x1787
-    x1798 = (0.5)*x512 + (0.5)*x513 + (0.5)*x514
-    del x512, x513, x514
-    x1799 = -x117*x1793 - x126*x1794 - x1795*x66 - x1798
-    del x1793, x1794, x1795
-    x1800 = x1252*x1758 + x1629*x1765 + x1702*x1769 + x1796*x538 + x1797*x537 + x1799*x539 + x534*(J_00*x1797 + J_01*x1796 + J_02*x1799) + x535*(J_01*x1797 + J_11*x1796 + J_12*x1799) + x536*(J_02*x1797 + J_12*x1796 + J_22*x1799)
-    del x1796, x1797, x1799
-    x1801 = x1780 + x1792
-    del x1780, x1792
-    x1802 = -J_22*x511 + x521 + x522 + 2.0*x523
-    del x511, x521, x522, x523
-    x1803 = J_22*x515 - x527 - x528 - 2.0*x529
-    del x515, x527, x528, x529
-    x1804 = -x117*x1803 - x126*x1801 - x1802*x66
-    x1805 = -x1789 - x1801*x66 - x1802*x57 - x1803*x62
-    del x1789
-    x1806 = -x116*x1803 - x117*x1801 + x1798 - x1802*x62
-    del x1798, x1801, x1802, x1803
-    x1807 = x1309*x1758 + x1631*x1765 + x1704*x1769 + x1804*x539 + x1805*x537 + x1806*x538 + x534*(J_00*x1805 + J_01*x1806 + J_02*x1804) + x535*(J_01*x1805 + J_11*x1806 + J_12*x1804) + x536*(J_02*x1805 + J_12*x1806 + J_22*x1804)
-    del x1804, x1805, x1806
-    x1808 = Omega_2*x62
-    x1809 = Omega_1*x66
-    x1810 = Jinv_01*x9
-    x1811 = x1419 + x1420 + x1753
-    del x1419, x1420, x1753
-    x1812 = Jinv_02*x4
-    x1813 = x1414 + x1415 + x1752
-    del x1414, x1415, x1752
-    x1814 = -Omega_1*x1811 + Omega_2*x1813 - x1810 + x1812
-    x1815 = J_00*Jinv_00 + x1437 + x1450
-    x1816 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1811 - Omega_2*x1815
-    del x1811
-    x1817 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1813 + Omega_1*x1815
-    del x1813, x1815
-    x1818 = -x1748 - x1808 + x1809 - x1814*x57 - x1816*x62 - x1817*x66
-    del x1748
-    x1819 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1816 - x117*x1817 - x1754 - x1814*x62
-    x1820 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1816 - x126*x1817 - x1756 - x1814*x66
-    del x1814, x1816, x1817
-    x1821 = x1318*x1758 + x1633*x1765 + x1706*x1769 + x1818*x537 + x1819*x538 + x1820*x539 + x534*(J_00*x1818 + J_01*x1819 + J_02*x1820) + x535*(J_01*x1818 + J_11*x1819 + J_12*x1820) + x536*(J_02*x1818 + J_12*x1819 + J_22*x1820)
-    del x1818, x1819, x1820
-    x1822 = x1412 + x1440 + x1761
-    del x1412, x1440, x1761
-    x1823 = x1437 + x1438 + x1759
-    del x1437, x1759
-    x1824 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1822 + Omega_2*x1823
-    x1825 = -Jinv_12*x16
-    x1826 = J_00*Jinv_01 + x1446 + x1489
-    del x1446, x1489
-    x1827 = Omega_0*x1822 - Omega_2*x1826 + x1810 + x1825
-    del x1810, x1822
-    x1828 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1823 + Omega_1*x1826
-    del x1823, x1826
-    x1829 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1754 - x1824*x57 - x1827*x62 - x1828*x66
-    del x1754
-    x1830 = Omega_0*x117
-    x1831 = -x116*x1827 - x117*x1828 - x1762 + x1808 - x1824*x62 - x1830
-    del x1762, x1808
-    x1832 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1827 - x126*x1828 - x1764 - x1824*x66
-    del x1824, x1827, x1828
-    x1833 = x1324*x1758 + x1635*x1765 + x1708*x1769 + x1829*x537 + x1831*x538 + x1832*x539 + x534*(J_00*x1829 + J_01*x1831 + J_02*x1832) + x535*(J_01*x1829 + J_11*x1831 + J_12*x1832) + x536*(J_02*x1829 + J_12*x1831 + J_22*x1832)
-    del x1829, x1831, x1832
-    x1834 = x1438 + x1450 + x1767
-    del x1438, x1450, x1767
-    x1835 = J_11*Jinv_12 + x1410 + x1448
-    del x1410, x1448
-    x1836 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1834 + Omega_2*x1835
-    del x4
-    x1837 = J_00*Jinv_02 + x1434 + x1509
-    del x1434, x1509
-    x1838 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1834 - Omega_2*x1837
-    del x9, x16, x1834
-    x1839 = -Omega_0*x1835 + Omega_1*x1837 - x1812 - x1825
-    del x1812, x1825, x1835, x1837
-    x1840 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1756 - x1836*x57 - x1838*x62 - x1839*x66
-    del x1756
-    x1841 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1838 - x117*x1839 - x1764 - x1836*x62
-    del x1764
-    x1842 = -x117*x1838 - x126*x1839 - x1768 - x1809 + x1830 - x1836*x66
-    del x1768, x1809, x1830, x1836, x1838, x1839
-    x1843 = x1330*x1758 + x1637*x1765 + x1710*x1769 + x1840*x537 + x1841*x538 + x1842*x539 + x534*(J_00*x1840 + J_01*x1841 + J_02*x1842) + x535*(J_01*x1840 + J_11*x1841 + J_12*x1842) + x536*(J_02*x1840 + J_12*x1841 + J_22*x1842)
-    del x534, x535, x536, x537, x538, x539, x1840, x1841, x1842
-    x1844 = x1341*x1758 + x1639*x1765 + x1712*x1769
-    x1845 = x1346*x1758 + x1641*x1765 + x1714*x1769
-    x1846 = x1351*x1758 + x1643*x1765 + x1716*x1769
-    x1847 = x1362*x1758 + x1645*x1765 + x1718*x1769
-    x1848 = x1367*x1758 + x1647*x1765 + x1720*x1769
-    x1849 = x1372*x1758 + x1649*x1765 + x1722*x1769
-    x1850 = x1383*x1758 + x1651*x1765 + x1724*x1769
-    x1851 = x1388*x1758 + x1653*x1765 + x1726*x1769
-    x1852 = x1393*x1758 + x1655*x1765 + x1728*x1769
-    x1853 = x1483*x1758 + x1657*x1765 + x1730*x1769
-    x1854 = x1517*x1758 + x1659*x1765 + x1732*x1769
-    x1855 = x1539*x1758 + x1661*x1765 + x1734*x1769
-    x1856 = x1556*x1758 + x1663*x1765 + x1736*x1769
-    x1857 = x1575*x1758 + x1665*x1765 + x1738*x1769
-    x1858 = x1594*x1758 + x1667*x1765 + x1740*x1769
-    x1859 = x1596*x1758 + x1669*x1765 + x1742*x1769
-    x1860 = x1598*x1758 + x1671*x1765 + x1744*x1769
-    x1861 = x1600*x1758 + x1673*x1765 + x1746*x1769
-    del x1758, x1765, x1769
-    x1862 = 2.0*x541 + 2.0*x542 + 2.0*x543
-    del x541, x542, x543
-    x1863 = 2.0*x544 + 2.0*x545 + 2.0*x546
-    del x544, x545, x546
-    x1864 = 2.0*x547 + 2.0*x548 + 2.0*x549
-    del x547, x548, x549
-    x1865 = x1609*x1863 + x1682*x1864 + x1862*x918
-    x1866 = x1611*x1863 + x1684*x1864 + x1862*x956
-    x1867 = x1613*x1863 + x1686*x1864 + x1862*x983
-    del x983, x1613, x1686
-    x1868 = x1011*x1862 + x1615*x1863 + x1688*x1864
-    x1869 = x1029*x1862 + x1617*x1863 + x1690*x1864
-    x1870 = x1043*x1862 + x1619*x1863 + x1692*x1864
-    del x1043, x1619, x1692
-    x1871 = x1071*x1862 + x1621*x1863 + x1694*x1864
-    x1872 = x1089*x1862 + x1623*x1863 + x1696*x1864
-    x1873 = x1103*x1862 + x1625*x1863 + x1698*x1864
-    del x1103, x1625, x1698
-    x1874 = x1185*x1862 + x1627*x1863 + x1700*x1864
-    del x1185, x1627, x1700
-    x1875 = x1252*x1862 + x1629*x1863 + x1702*x1864
-    del x1252, x1629, x1702
-    x1876 = x1309*x1862 + x1631*x1863 + x1704*x1864
-    del x1309, x1631, x1704
-    x1877 = x1318*x1862 + x1633*x1863 + x1706*x1864
-    del x1318, x1633, x1706
-    x1878 = x1324*x1862 + x1635*x1863 + x1708*x1864
-    del x1324, x1635, x1708
-    x1879 = x1330*x1862 + x1637*x1863 + x1710*x1864
-    del x1330, x1637, x1710
-    x1880 = x1341*x1862 + x1639*x1863 + x1712*x1864
-    x1881 = x1346*x1862 + x1641*x1863 + x1714*x1864
-    x1882 = x1351*x1862 + x1643*x1863 + x1716*x1864
-    del x1351, x1643, x1716
-    x1883 = x1362*x1862 + x1645*x1863 + x1718*x1864
-    x1884 = x1367*x1862 + x1647*x1863 + x1720*x1864
-    x1885 = x1372*x1862 + x1649*x1863 + x1722*x1864
-    del x1372, x1649, x1722
-    x1886 = x1383*x1862 + x1651*x1863 + x1724*x1864
-    x1887 = x1388*x1862 + x1653*x1863 + x1726*x1864
-    x1888 = x1393*x1862 + x1655*x1863 + x1728*x1864
-    del x1393, x1655, x1728
-    x1889 = x1483*x1862 + x1657*x1863 + x1730*x1864
-    del x1483, x1657, x1730
-    x1890 = x1517*x1862 + x1659*x1863 + x1732*x1864
-    del x1517, x1659, x1732
-    x1891 = x1539*x1862 + x1661*x1863 + x1734*x1864
-    del x1539, x1661, x1734
-    x1892 = x1556*x1862 + x1663*x1863 + x1736*x1864
-    del x1556, x1663, x1736
-    x1893 = x1575*x1862 + x1665*x1863 + x1738*x1864
-    del x1575, x1665, x1738
-    x1894 = x1594*x1862 + x1667*x1863 + x1740*x1864
-    del x1594, x1667, x1740
-    x1895 = x1596*x1862 + x1669*x1863 + x1742*x1864
-    del x1596, x1669, x1742
-    x1896 = x1598*x1862 + x1671*x1863 + x1744*x1864
-    del x1598, x1671, x1744
-    x1897 = x1600*x1862 + x1673*x1863 + x1746*x1864
-    del x1600, x1673, x1746, x1862, x1863, x1864
-    x1901 = J_01*W2_2
-    x1902 = J_02*W2_1
-    x1903 = x1901 - x1902
-    x1904 = J_00*W2_2
-    x1905 = -x1904 + 2.0*x554 + x557
-    del x557
-    x1906 = J_00*W2_1
-    x1907 = x1906 - 2.0*x560 - x563
-    del x563
-    x1908 = x1903*x57 + x1905*x62 + x1907*x66
-    x1909 = -x706
-    x1910 = J_11*W2_2
-    x1911 = x1910 - x554 - 2.0*x555 - x556
-    del x555, x556
-    x1912 = -J_12*W2_0
-    x1913 = x1901 + x1912
-    del x1901
-    x1914 = -x1913
-    x1915 = -J_11*W2_0
-    x1916 = x1915 + 2.0*x568 + x571
-    del x571
-    x1917 = x1911*x57 + x1914*x62 + x1916*x66
-    x1918 = x1909 + x1917
-    x1919 = -J_22*W2_1
-    x1920 = x1919 + x560 + 2.0*x561 + x562
-    del x560, x562
-    x1921 = -J_22*W2_0
-    x1922 = -x1921 - x568 - 2.0*x569 - x570
-    del x570
-    x1923 = x1902 + x1912
-    del x1902, x1912
-    x1924 = x1920*x57 + x1922*x62 + x1923*x66
-    x1925 = x1924 + x704
-    x1926 = x116*x1905 + x117*x1907 + x1903*x62
-    x1927 = x1926 + x706
-    x1928 = x116*x1914 + x117*x1916 + x1911*x62
-    x1929 = -x813
-    x1930 = x116*x1922 + x117*x1923 + x1920*x62
-    x1931 = x1929 + x1930
-    x1932 = -x704
-    x1933 = x117*x1905 + x126*x1907 + x1903*x66
-    del x1905, x1907
-    x1934 = x1932 + x1933
-    x1935 = x117*x1914 + x126*x1916 + x1911*x66
-    del x1911, x1914, x1916
-    x1936 = x1935 + x813
-    x1937 = x117*x1922 + x126*x1923 + x1920*x66
-    del x1920, x1922
-    x1938 = J_01*W3_2
-    x1939 = J_02*W3_1
-    x1940 = x1938 - x1939
-    x1941 = J_00*W3_2
-    x1942 = -x1941 + 2.0*x590 + x593
-    del x593
-    x1943 = J_00*W3_1
-    x1944 = x1943 - 2.0*x596 - x599
-    del x599
-    x1945 = x1940*x57 + x1942*x62 + x1944*x66
-    x1946 = -x656
-    x1947 = J_11*W3_2
-    x1948 = x1947 - x590 - 2.0*x591 - x592
-    del x591, x592
-    x1949 = -J_12*W3_0
-    x1950 = x1938 + x1949
-    del x1938
-    x1951 = -x1950
-    x1952 = -J_11*W3_0
-    x1953 = x1952 + 2.0*x604 + x607
-    del x607
-    x1954 = x1948*x57 + x1951*x62 + x1953*x66
-    x1955 = x1946 + x1954
-    x1956 = -J_22*W3_1
-    x1957 = x1956 + x596 + 2.0*x597 + x598
-    del x596, x598
-    x1958 = -J_22*W3_0
-    x1959 = -x1958 - x604 - 2.0*x605 - x606
-    del x606
-    x1960 = x1939 + x1949
-    del x1939, x1949
-    x1961 = x1957*x57 + x1959*x62 + x1960*x66
-    x1962 = x1961 + x654
-    x1963 = x116*x1942 + x117*x1944 + x1940*x62
-    x1964 = x1963 + x656
-    x1965 = x116*x1951 + x117*x1953 + x1948*x62
-    x1966 = -x811
-    x1967 = x116*x1959 + x117*x1960 + x1957*x62
-    x1968 = x1966 + x1967
-    x1969 = -x654
-    x1970 = x117*x1942 + x126*x1944 + x1940*x66
-    del x1942, x1944
-    x1971 = x1969 + x1970
-    x1972 = x117*x1951 + x126*x1953 + x1948*x66
-    del x1948, x1951, x1953
-    x1973 = x1972 + x811
-    x1974 = x117*x1959 + x126*x1960 + x1957*x66
-    del x1957, x1959
-    x1975 = W3_1*x552
-    x1976 = W3_2*x551
-    x1977 = J_01*W4_2
-    x1978 = J_02*W4_1
-    x1979 = x1977 - x1978
-    x1980 = -J_00*W4_2 + 2.0*x635 + x638
-    del x638
-    x1981 = J_00*W4_1 - 2.0*x640 - x643
-    del x643
-    x1982 = J_01*x631
-    x1983 = J_02*x634
-    x1984 = x1982 - x1983
-    x1985 = -J_00*x631 + 2.0*x672 + x675
-    del x675
-    x1986 = J_00*x634 - 2.0*x677 - x680
-    del x680
-    x1987 = -x1970 - x654
-    del x1970
-    x1988 = -x1946 - x1963
-    del x1946, x1963
-    x1989 = -x1933 - x704
-    del x1933
-    x1990 = -x1909 - x1926
-    del x1909, x1926
-    x1991 = -x1453 - x700
-    del x1453
-    x1992 = -x1442 - x1504
-    del x1442, x1504
-    x1993 = -x127
-    x1994 = -x118
-    x1995 = J_01*x628
-    x1996 = J_12*W3_1 - x1947
-    del x1947
-    x1997 = J_02*x632
-    x1998 = -x1956 - x597
-    del x597, x1956
-    x1999 = W3_1*x31
-    x2000 = W3_2*x25
-    x2001 = -W0_1*x1998 + W0_2*x1996 + x1995 - x1997 + x1999 + x2000
-    x2002 = -x1940
-    del x1940
-    x2003 = -J_00*x628 + W0_0*x1998 - W0_2*x2002 + x612 + 2.0*x658 + x661
-    del x612, x661, x1998
-    x2004 = J_00*x632 - W0_0*x1996 + W0_1*x2002 - x609 - 2.0*x663 - x666
-    del x609, x666, x1996, x2002
-    x2005 = -x1908
-    x2006 = J_02*x2005 + J_12*x1990 + J_22*x1989
-    x2007 = J_00*x2005 + J_01*x1990 + J_02*x1989
-    x2008 = W1_0*x2006 - W1_2*x2007 - x107*x1989 + x2005*x92
-    x2009 = -x1432
-    x2010 = J_02*x2009 + J_12*x1992 + J_22*x1991
-    x2011 = J_00*x2009 + J_01*x1992 + J_02*x1991
-    x2012 = W2_0*x2010 - W2_2*x2011 - x1991*x572 + x2009*x558
-    x2013 = J_01*x2005 + J_11*x1990 + J_12*x1989
-    x2014 = -W1_0*x2013 + W1_1*x2007 + x107*x1990 - x2005*x98
-    del x2007
-    x2015 = J_01*x2009 + J_11*x1992 + J_12*x1991
-    x2016 = -W2_0*x2015 + W2_1*x2011 + x1992*x572 - x2009*x564
-    x2017 = -W1_1*x2006 + W1_2*x2013 + x1989*x98 - x1990*x92
-    del x2006, x2013
-    x2018 = -W2_1*x2010 + W2_2*x2015 + x1991*x564 - x1992*x558
-    x2019 = -x67
-    x2020 = J_02*x2019 + J_12*x1994 + J_22*x1993
-    x2021 = J_01*x2019 + J_11*x1994 + J_12*x1993
-    x2022 = -W3_1*x2020 + W3_2*x2021 + x1993*x600 - x1994*x594
-    x2023 = J_00*x2019 + J_01*x1994 + J_02*x1993
-    x2024 = W3_0*x2020 - W3_2*x2023 - x1993*x608 + x2019*x594
-    x2025 = -W3_0*x2021 + W3_1*x2023 + x1994*x608 - x2019*x600
-    x2026 = -x1945
-    x2027 = J_01*x2026 + J_11*x1988 + J_12*x1987
-    x2028 = J_02*x2026 + J_12*x1988 + J_22*x1987
-    x2029 = J_01*x697
-    x2030 = J_02*x698
-    x2031 = -W0_1*x2028 + W0_2*x2027 + x1987*x31 - x1988*x25 + x2029 - x2030
-    x2032 = J_00*x2026 + J_01*x1988 + J_02*x1987
-    x2033 = -J_00*x697 + W0_0*x2028 - W0_2*x2032 - x1987*x39 + x2026*x25 + 2.0*x727 + x730
-    del x730, x2028
-    x2034 = J_00*x698 - W0_0*x2027 + W0_1*x2032 + x1988*x39 - x2026*x31 - 2.0*x732 - x735
-    del x735, x2027, x2032
-    x2035 = W0_1*x700
-    x2036 = W0_2*x702
-    x2037 = J_01*x783
-    x2038 = -J_12*W1_1 + x1498
-    del x1498
-    x2039 = -x2038
-    x2040 = J_02*x784
-    x2041 = x1523 + x95
-    del x95, x1523
-    x2042 = -x2041
-    x2043 = W1_1*x31
-    x2044 = W1_2*x25
-    x2045 = x2043 + x2044
-    x2046 = -W0_1*x2042 + W0_2*x2039 + x2037 - x2040 + x2045
-    x2047 = -x1427
-    x2048 = -J_00*x783 + W0_0*x2042 - W0_2*x2047 + x112 + 2.0*x786 + x789
-    del x112, x789, x2042
-    x2049 = J_00*x784 - W0_0*x2039 + W0_1*x2047 - x108 - 2.0*x791 - x794
-    del x794, x2039, x2047
-    x2050 = -W1_1*x2020 + W1_2*x2021 + x1993*x98 - x1994*x92
-    x2051 = W1_0*x2020 - W1_2*x2023 - x107*x1993 + x2019*x92
-    del x2020
-    x2052 = -W1_0*x2021 + W1_1*x2023 + x107*x1994 - x2019*x98
-    del x2021, x2023
-    x2053 = J_01*x703
-    x2054 = J_02*x705
-    x2055 = x2053 - x2054
-    x2056 = -W0_1*x2010 + W0_2*x2015 + x1991*x31 - x1992*x25 + x2055
-    x2057 = -J_00*x703 + 2.0*x751 + x754
-    del x754
-    x2058 = W0_0*x2010 - W0_2*x2011 - x1991*x39 + x2009*x25 + x2057
-    del x2010
-    x2059 = -J_00*x705 + 2.0*x756 + x759
-    del x759
-    x2060 = -W0_0*x2015 + W0_1*x2011 + x1992*x39 - x2009*x31 - x2059
-    del x2011, x2015
-    x2061 = x1975 + x1976 + x1979*x57 + x1980*x62 + x1981*x66 - x1984*x57 - x1985*x62 - x1986*x66 + x1987*x552 - x1988*x551 - x1989*x700 + x1990*x702 + x1991*x704 - x1992*x706 - x1993*x654 + x1994*x656 + x2001*x57 + x2003*x62 + x2004*x66 + x2008*x62 - x2012*x62 + x2014*x66 - x2016*x66 + x2017*x57 - x2018*x57 + x2022*x57 + x2024*x62 + x2025*x66 - x2031*x57 - x2033*x62 - x2034*x66 - x626*(x1991*x552 - x1992*x551 - x1993*x700 + x1994*x702 + x2035 + x2036 + x2046*x57 + x2048*x62 + x2049*x66 + x2050*x57 + x2051*x62 + x2052*x66 - x2056*x57 - x2058*x62 - x2060*x66)
-    x2062 = (0.25)*x131
-    x2063 = -x119
-    x2064 = -x128
-    x2065 = -x77
-    x2066 = J_02*x2065 + J_12*x2063 + J_22*x2064
-    x2067 = J_01*x2065 + J_11*x2063 + J_12*x2064
-    x2068 = -W1_1*x2066 + W1_2*x2067 - x2063*x92 + x2064*x98
-    x2069 = x104 + x1525
-    del x104, x1525
-    x2070 = J_11*x783 - W0_1*x2069 + W0_2*x1494 - x110 - x786 - 2.0*x787 - x788
-    del x783, x786, x787, x788
-    x2071 = J_00*x2065 + J_01*x2063 + J_02*x2064
-    x2072 = W1_0*x2066 - W1_2*x2071 - x107*x2064 + x2065*x92
-    x2073 = J_12*x785
-    x2074 = x1428 - x88
-    del x88, x1428
-    x2075 = W1_0*x39
-    x2076 = x2044 + x2075
-    del x2044
-    x2077 = W0_0*x2069 - W0_2*x2074 - x2037 + x2073 + x2076
-    del x2037
-    x2078 = -W1_0*x2067 + W1_1*x2071 + x107*x2063 - x2065*x98
-    x2079 = -J_11*x785 - W0_0*x1494 + W0_1*x2074 + x100 + 2.0*x797 + x800
-    del x100, x800, x1494
-    x2080 = -x1511 - x1532
-    del x1511, x1532
-    x2081 = -x1500
-    x2082 = -x1505 - x702
-    del x1505
-    x2083 = J_02*x2082 + J_12*x2081 + J_22*x2080
-    x2084 = J_01*x2082 + J_11*x2081 + J_12*x2080
-    x2085 = -J_11*x703 + x751 + 2.0*x752 + x753
-    del x703, x751, x752, x753
-    x2086 = -W0_1*x2083 + W0_2*x2084 + x2080*x31 - x2081*x25 - x2085
-    x2087 = J_00*x2082 + J_01*x2081 + J_02*x2080
-    x2088 = -J_12*x750
-    x2089 = x2053 + x2088
-    del x2053
-    x2090 = W0_0*x2083 - W0_2*x2087 - x2080*x39 + x2082*x25 - x2089
-    x2091 = -J_11*x750 + 2.0*x774 + x777
-    del x777
-    x2092 = -W0_0*x2084 + W0_1*x2087 + x2081*x39 - x2082*x31 + x2091
-    x2093 = (0.25)*Jinv_02
-    x2094 = x101*x2093
-    x2095 = (0.25)*Jinv_12
-    x2096 = x109*x2095
-    x2097 = (0.25)*Jinv_22
-    x2098 = x113*x2097
-    x2099 = -x2094 - x2096 - x2098
-    x2100 = J_11*x631 - x672 - 2.0*x673 - x674
-    del x631, x672, x673, x674
-    x2101 = -W2_1*x2083 + W2_2*x2084 + x2080*x564 - x2081*x558
-    x2102 = -x1965
-    x2103 = -x1966 - x1972
-    del x1966, x1972
-    x2104 = -x1954 - x656
-    del x1954
-    x2105 = J_02*x2104 + J_12*x2102 + J_22*x2103
-    x2106 = J_01*x2104 + J_11*x2102 + J_12*x2103
-    x2107 = J_11*x697 - W0_1*x2105 + W0_2*x2106 - x2102*x25 + x2103*x31 - x727 - 2.0*x728 - x729
-    del x697, x727, x728, x729
-    x2108 = -J_12*x671
-    x2109 = -x1982 - x2108
-    del x1982
-    x2110 = W2_0*x2083 - W2_2*x2087 - x2080*x572 + x2082*x558
-    del x2083
-    x2111 = J_00*x2104 + J_01*x2102 + J_02*x2103
-    x2112 = -J_12*x726
-    x2113 = W0_0*x2105 - W0_2*x2111 - x2029 - x2103*x39 + x2104*x25 - x2112
-    del x2029, x2105
-    x2114 = -J_11*x671 + 2.0*x689 + x692
-    del x692
-    x2115 = -W2_0*x2084 + W2_1*x2087 + x2081*x572 - x2082*x564
-    del x2084, x2087
-    x2116 = -J_11*x726 - W0_0*x2106 + W0_1*x2111 + x2102*x39 - x2104*x31 + 2.0*x762 + x765
-    del x765, x2106, x2111
-    x2117 = -x1929 - x1935
-    del x1929, x1935
-    x2118 = J_11*W4_2 - x635 - 2.0*x636 - x637
-    del x635, x636, x637
-    x2119 = -x1928
-    x2120 = -x1917 - x706
-    del x1917
-    x2121 = J_02*x2120 + J_12*x2119 + J_22*x2117
-    x2122 = J_01*x2120 + J_11*x2119 + J_12*x2117
-    x2123 = -W1_1*x2121 + W1_2*x2122 + x2117*x98 - x2119*x92
-    x2124 = -W3_1*x2066 + W3_2*x2067 - x2063*x594 + x2064*x600
-    x2125 = x1958 + x605
-    del x605, x1958
-    x2126 = J_11*x628 - W0_1*x2125 + W0_2*x1950 - x611 - x658 - 2.0*x659 - x660
-    del x611, x628, x658, x659, x660
-    x2127 = -J_12*W4_0
-    x2128 = -x1977 - x2127
-    del x1977
-    x2129 = J_00*x2120 + J_01*x2119 + J_02*x2117
-    x2130 = W1_0*x2121 - W1_2*x2129 - x107*x2117 + x2120*x92
-    del x2121
-    x2131 = W3_0*x2066 - W3_2*x2071 - x2064*x608 + x2065*x594
-    del x2066
-    x2132 = J_12*x657
-    x2133 = x1941 - x590
-    del x590, x1941
-    x2134 = W3_0*x39
-    x2135 = W0_0*x2125 - W0_2*x2133 - x1995 + x2000 + x2132 + x2134
-    del x1995, x2000, x2125
-    x2136 = -J_11*W4_0 + 2.0*x646 + x649
-    del x649
-    x2137 = -W1_0*x2122 + W1_1*x2129 + x107*x2119 - x2120*x98
-    del x2122, x2129
-    x2138 = -W3_0*x2067 + W3_1*x2071 + x2063*x608 - x2065*x600
-    del x2067, x2071
-    x2139 = -J_11*x657 - W0_0*x1950 + W0_1*x2133 + x601 + 2.0*x683 + x686
-    del x601, x686, x1950, x2133
-    x2140 = (0.5)*W4_2 + x2093*x602 + x2095*x610 + x2097*x613 + (0.5)*x629 - 0.5*x630
-    del x629, x630
-    x2141 = (0.5)*Jinv_00*x2118 + (0.5)*Jinv_00*x2123 + (0.5)*Jinv_00*x2124 + (0.5)*Jinv_00*x2126 + (0.5)*Jinv_01*x2128 + (0.5)*Jinv_01*x2130 + (0.5)*Jinv_01*x2131 + (0.5)*Jinv_01*x2135 + (0.5)*Jinv_02*x2136 + (0.5)*Jinv_02*x2137 + (0.5)*Jinv_02*x2138 + (0.5)*Jinv_02*x2139 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x2103 + (0.5)*W1_2*x2119 + (0.5)*W2_1*x2080 + (0.5)*W3_2*x2063 - x2064*x654 - x2081*x706 - x2100*x57 - x2101*x57 - x2102*x551 - x2107*x57 - x2109*x62 - x2110*x62 - x2113*x62 - x2114*x66 - x2115*x66 - x2116*x66 - x2117*x700 - x2140 - 0.75*x621 - x626*(-0.75*x130 + x2062 + x2063*x702 - x2064*x700 + x2068*x57 + x2070*x57 + x2072*x62 + x2077*x62 + x2078*x66 + x2079*x66 + x2080*x552 - x2081*x551 - x2086*x57 - x2090*x62 - x2092*x66 + x2099)
-    x2142 = -J_22*W4_1 + x640 + x641 + 2.0*x642
-    del x640, x641, x642
-    x2143 = -x1937
-    x2144 = -x1930 - x813
-    del x1930
-    x2145 = -x1924 - x1932
-    del x1924, x1932
-    x2146 = J_02*x2145 + J_12*x2144 + J_22*x2143
-    x2147 = J_01*x2145 + J_11*x2144 + J_12*x2143
-    x2148 = -W1_1*x2146 + W1_2*x2147 + x2143*x98 - x2144*x92
-    x2149 = -x120
-    x2150 = -x129
-    x2151 = -x84
-    x2152 = J_02*x2151 + J_12*x2149 + J_22*x2150
-    x2153 = J_01*x2151 + J_11*x2149 + J_12*x2150
-    x2154 = -W3_1*x2152 + W3_2*x2153 - x2149*x594 + x2150*x600
-    x2155 = -x1952 - x604
-    del x604, x1952
-    x2156 = -x1960
-    del x1960
-    x2157 = -J_22*x632 - W0_1*x2156 + W0_2*x2155 - x603 + x663 + x664 + 2.0*x665
-    del x603, x632, x663, x664, x665
-    x2158 = J_22*W4_0 - x646 - x647 - 2.0*x648
-    del x646, x647, x648
-    x2159 = J_00*x2145 + J_01*x2144 + J_02*x2143
-    x2160 = W1_0*x2146 - W1_2*x2159 - x107*x2143 + x2145*x92
-    del x2146
-    x2161 = J_00*x2151 + J_01*x2149 + J_02*x2150
-    x2162 = W3_0*x2152 - W3_2*x2161 - x2150*x608 + x2151*x594
-    del x594
-    x2163 = J_01*W3_0 - x1943
-    del x1943
-    x2164 = J_22*x657 + W0_0*x2156 - W0_2*x2163 - x595 - x683 - x684 - 2.0*x685
-    del x595, x657, x683, x684, x685, x2156
-    x2165 = x1978 + x2127
-    del x1978, x2127
-    x2166 = -W1_0*x2147 + W1_1*x2159 + x107*x2144 - x2145*x98
-    del x2147, x2159
-    x2167 = -W3_0*x2153 + W3_1*x2161 + x2149*x608 - x2151*x600
-    del x600, x608
-    x2168 = -W0_0*x2155 + W0_1*x2163 + x1997 + x1999 - x2132 + x2134
-    del x1997, x1999, x2132, x2134, x2155, x2163
-    x2169 = -x1974
-    x2170 = -x1527
-    x2171 = (0.25)*x121
-    x2172 = -W1_1*x2152 + W1_2*x2153 - x2149*x92 + x2150*x98
-    x2173 = x103 + x1496
-    del x103, x1496
-    x2174 = -x2173
-    x2175 = -x1522
-    x2176 = -J_22*x784 - W0_1*x2175 + W0_2*x2174 - x102 + x791 + x792 + 2.0*x793
-    del x784, x791, x792, x793
-    x2177 = W1_0*x2152 - W1_2*x2161 - x107*x2150 + x2151*x92
-    del x2152
-    x2178 = -J_01*W1_0 + x1430
-    del x1430
-    x2179 = -x2178
-    x2180 = J_22*x785 + W0_0*x2175 - W0_2*x2179 - x797 - x798 - 2.0*x799 - x93
-    del x785, x797, x798, x799, x2175
-    x2181 = -W1_0*x2153 + W1_1*x2161 + x107*x2149 - x2151*x98
-    del x2153, x2161
-    x2182 = x2043 + x2075
-    del x2043, x2075
-    x2183 = -W0_0*x2174 + W0_1*x2179 + x2040 - x2073 + x2182
-    del x2040, x2073, x2174, x2179
-    x2184 = -x1452 - x1529
-    del x1452, x1529
-    x2185 = -x1533 - x812
-    del x1533
-    x2186 = J_01*x2184 + J_11*x2185 + J_12*x2170
-    x2187 = J_02*x2184 + J_12*x2185 + J_22*x2170
-    x2188 = -J_22*x705 + x756 + x757 + 2.0*x758
-    del x705, x756, x757, x758
-    x2189 = -W0_1*x2187 + W0_2*x2186 + x2170*x31 - x2185*x25 + x2188
-    x2190 = J_00*x2184 + J_01*x2185 + J_02*x2170
-    x2191 = -J_22*x750 + x774 + x775 + 2.0*x776
-    del x750, x774, x775, x776
-    x2192 = W0_0*x2187 - W0_2*x2190 - x2170*x39 + x2184*x25 - x2191
-    x2193 = x2054 + x2088
-    del x2054, x2088
-    x2194 = -W0_0*x2186 + W0_1*x2190 - x2184*x31 + x2185*x39 + x2193
-    x2195 = (0.25)*Jinv_01
-    x2196 = x101*x2195
-    x2197 = (0.25)*Jinv_11
-    x2198 = x109*x2197
-    x2199 = x113*x2095
-    x2200 = x2196 + x2198 + x2199
-    x2201 = -J_22*x634 + x677 + x678 + 2.0*x679
-    del x634, x677, x678, x679
-    x2202 = -W2_1*x2187 + W2_2*x2186 + x2170*x564 - x2185*x558
-    x2203 = -x1967 - x811
-    del x1967
-    x2204 = -x1961 - x1969
-    del x1961, x1969
-    x2205 = J_01*x2204 + J_11*x2203 + J_12*x2169
-    x2206 = J_02*x2204 + J_12*x2203 + J_22*x2169
-    x2207 = -J_22*x698 - W0_1*x2206 + W0_2*x2205 + x2169*x31 - x2203*x25 + x732 + x733 + 2.0*x734
-    del x698, x732, x733, x734
-    x2208 = J_22*x671 - x689 - x690 - 2.0*x691
-    del x671, x689, x690, x691
-    x2209 = W2_0*x2187 - W2_2*x2190 - x2170*x572 + x2184*x558
-    del x2187
-    x2210 = J_00*x2204 + J_01*x2203 + J_02*x2169
-    x2211 = J_22*x726 + W0_0*x2206 - W0_2*x2210 - x2169*x39 + x2204*x25 - x762 - x763 - 2.0*x764
-    del x726, x762, x763, x764, x2206
-    x2212 = x1983 + x2108
-    del x1983, x2108
-    x2213 = -W2_0*x2186 + W2_1*x2190 - x2184*x564 + x2185*x572
-    del x2186, x2190
-    x2214 = -W0_0*x2205 + W0_1*x2210 + x2030 + x2112 + x2203*x39 - x2204*x31
-    del x2030, x2112, x2205, x2210
-    x2215 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x2095*x613 + x2195*x602 + x2197*x610 - 0.5*x633
-    del x633
-    x2216 = x2142*x57 - x2143*x700 + x2144*x702 + x2148*x57 + x2149*x656 - x2150*x654 + x2154*x57 + x2157*x57 + x2158*x62 + x2160*x62 + x2162*x62 + x2164*x62 + x2165*x66 + x2166*x66 + x2167*x66 + x2168*x66 + x2169*x552 + x2170*x704 - x2185*x706 - x2201*x57 - x2202*x57 - x2203*x551 - x2207*x57 - x2208*x62 - x2209*x62 - x2211*x62 - x2212*x66 - x2213*x66 - x2214*x66 + x2215 + (0.25)*x616 - 0.75*x617 - x626*(-0.75*x122 + x2149*x702 - x2150*x700 + x2170*x552 + x2171 + x2172*x57 + x2176*x57 + x2177*x62 + x2180*x62 + x2181*x66 + x2183*x66 - x2185*x551 - x2189*x57 - x2192*x62 - x2194*x66 + x2200)
-    del x617
-    x2217 = -0.5*(W0_1*W0_1)
-    x2218 = -0.5*(W0_2*W0_2)
-    x2219 = x1578 + x28
-    del x28, x1578
-    x2220 = W0_0*x2219 + W0_1*x39 - W0_2*x1541
-    x2221 = x1136 - x22
-    del x22, x1136
-    x2222 = -W0_0*x2221 + W0_1*x1541 + x40
-    del x40, x1541
-    x2223 = W0_1*x31
-    x2224 = W0_2*x25
-    x2225 = -W0_1*x2219 + W0_2*x2221 - x2223 - x2224
-    del x2219, x2221
-    x2226 = -x1550 - x1577
-    del x1550, x1577
-    x2227 = -x1547 - x551
-    del x1547
-    x2228 = J_01*x653
-    x2229 = J_02*x655
-    x2230 = x2228 - x2229
-    x2231 = -J_00*x653 + 2.0*x708 + x711
-    del x711
-    x2232 = J_00*x655 - 2.0*x713 - x716
-    del x716
-    x2233 = -x1544
-    x2234 = J_02*x2233 + J_12*x2227 + J_22*x2226
-    x2235 = J_00*x2233 + J_01*x2227 + J_02*x2226
-    x2236 = W0_0*x2234 - W0_2*x2235 - x2226*x39 + x2233*x25
-    x2237 = J_01*x2233 + J_11*x2227 + J_12*x2226
-    x2238 = -W0_0*x2237 + W0_1*x2235 + x2227*x39 - x2233*x31
-    x2239 = -W0_1*x2234 + W0_2*x2237 + x2226*x31 - x2227*x25
-    x2240 = x2217 + x2218 + x2220*x62 + x2222*x66 + x2225*x57 + x2226*x552 - x2227*x551 + x2230*x57 + x2231*x62 + x2232*x66 - x2236*x62 - x2238*x66 - x2239*x57
-    x2241 = J_12*W2_1 - x1910
-    del x1910
-    x2242 = -x1919 - x561
-    del x561, x1919
-    x2243 = W2_1*x31
-    x2244 = W2_2*x25
-    x2245 = -W0_1*x2242 + W0_2*x2241 + x2243 + x2244
-    x2246 = -W2_1*x2234 + W2_2*x2237 + x2226*x564 - x2227*x558
-    x2247 = -x1903
-    del x1903
-    x2248 = W0_0*x2242 - W0_2*x2247 - x576
-    del x576, x2242
-    x2249 = W2_0*x2234 - W2_2*x2235 - x2226*x572 + x2233*x558
-    x2250 = -W0_0*x2241 + W0_1*x2247 - x573
-    del x573, x2241, x2247
-    x2251 = -W2_0*x2237 + W2_1*x2235 + x2227*x572 - x2233*x564
-    x2252 = W2_1*x552
-    x2253 = J_01*x699
-    x2254 = J_02*x701
-    x2255 = x2253 - x2254
-    x2256 = -J_00*x699 + 2.0*x739 + x742
-    del x742
-    x2257 = J_00*x701 - 2.0*x744 - x747
-    del x747
-    x2258 = W2_2*x551 + x627
-    x2259 = (0.5)*Jinv_00*x2255 + (0.5)*Jinv_01*x2256 + (0.5)*Jinv_02*x2257 + (0.5)*W2_1*x2226 - x2227*x706 - x2240*x626 - x2245*x57 - x2246*x57 - x2248*x62 - x2249*x62 - x2250*x66 - x2251*x66 - x2252 - x2258
-    x2260 = J_11*x699 - x739 - 2.0*x740 - x741
-    del x699, x739, x740, x741
-    x2261 = -J_12*x738
-    x2262 = -x2253 - x2261
-    del x2253
-    x2263 = -J_11*x738 + 2.0*x768 + x771
-    del x771
-    x2264 = -x1569 - x580
-    del x1569
-    x2265 = W0_0*x552
-    x2266 = x2093*x32
-    x2267 = x2095*x41
-    x2268 = x2097*x44
-    x2269 = -x1580 - x36
-    del x36, x1580
-    x2270 = -W0_1*x2269 + W0_2*x1560 + x43
-    del x43
-    x2271 = -x1237 + x21
-    del x21, x1237
-    x2272 = -W0_0*x1560 + W0_1*x2271 + W0_2*x31
-    del x1560
-    x2273 = W0_0*x39
-    x2274 = W0_0*x2269 - W0_2*x2271 - x2224 - x2273
-    del x2224, x2269, x2271
-    x2275 = -x1566
-    x2276 = -J_12*x707
-    x2277 = -x2228 - x2276
-    del x2228
-    x2278 = -J_11*x707 + 2.0*x719 + x722
-    del x722
-    x2279 = J_11*x653 - x708 - 2.0*x709 - x710
-    del x653, x708, x709, x710
-    x2280 = -x1546 - x1563
-    del x1546, x1563
-    x2281 = J_02*x2280 + J_12*x2275 + J_22*x2264
-    x2282 = J_01*x2280 + J_11*x2275 + J_12*x2264
-    x2283 = -W0_1*x2281 + W0_2*x2282 + x2264*x31 - x2275*x25
-    x2284 = J_00*x2280 + J_01*x2275 + J_02*x2264
-    x2285 = -W0_0*x2282 + W0_1*x2284 + x2275*x39 - x2280*x31
-    x2286 = W0_0*x2281 - W0_2*x2284 - x2264*x39 + x2280*x25
-    x2287 = x2264*x552 + x2265 + x2266 + x2267 + x2268 + x2270*x57 + x2272*x66 + x2274*x62 - x2275*x551 + x2277*x62 + x2278*x66 + x2279*x57 - x2283*x57 - x2285*x66 - x2286*x62
-    x2288 = x1921 + x569
-    del x569, x1921
-    x2289 = -W0_1*x2288 + W0_2*x1913 - x575
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10, x141, x142
+    x198 = -i_tau_d_0 - x197
+    del i_tau_d_0
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    del x198, i_tau_d_dot_0
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
+    del x17, x143, x144
+    x204 = -i_tau_d_1 - x203
+    del i_tau_d_1
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    del x204, i_tau_d_dot_1
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140, x145, x146
+    x207 = -i_tau_d_2 - x206
+    del i_tau_d_2
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x155, x156, x157
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x207, i_tau_d_dot_2
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    x210 = numpy.sqrt(x209)
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210
+    x213 = x196*x205
+    x214 = x196*x208
+    x215 = Jp_01*Omega_0
+    x216 = Jp_12*Omega_2
+    x217 = Jp_11*Omega_1
+    x218 = x216 + x217
+    x220 = Jp_02*Omega_0
+    x221 = Jp_12*Omega_1
+    x222 = Jp_22*Omega_2
+    x223 = x221 + x222
+    x226 = Jp_01*Omega_1
+    x227 = Jp_02*Omega_2
+    x228 = Jp_00*Omega_0
+    x229 = x227 + x228
+    x233 = -Omega_1*R_2 + Omega_2*R_1
+    x234 = Omega_0*R_2 - Omega_2*R_0
+    x235 = -Omega_0*R_1 + Omega_1*R_0
+    x236 = -Omega_1*R_5 + Omega_2*R_4
+    x237 = Omega_0*R_5 - Omega_2*R_3
+    x238 = -Omega_0*R_4 + Omega_1*R_3
+    x239 = -Omega_1*R_8 + Omega_2*R_7
+    x240 = Omega_0*R_8 - Omega_2*R_6
+    x241 = -Omega_0*R_7 + Omega_1*R_6
+    x242 = (1.0/(C_p))
+    i_M_0 = x201*x212
+    x243 = K_p*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x245 = K_p*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    x247 = K_p*i_M_2 + x206
+    del x206
+    x249 = Jinv_02*tau_0
+    x250 = Jinv_12*tau_1
+    x251 = Jinv_22*tau_2
+    x252 = x249 + x250 + x251
+    x253 = Jinv_01*tau_0
+    x254 = Jinv_11*tau_1
+    x255 = Jinv_12*tau_2
+    x256 = x253 + x254 + x255
+    x257 = Jinv_00*tau_0
+    x258 = Jinv_01*tau_1
+    x259 = Jinv_02*tau_2
+    x260 = x257 + x258 + x259
+    x261 = J_02*x260
+    x262 = J_12*x256
+    x263 = J_22*x252
+    x264 = x262 + x263
+    x265 = x261 + x264
+    x266 = J_01*x260
+    x267 = J_11*x256
+    x268 = J_12*x252
+    x269 = x267 + x268
+    x270 = x266 + x269
+    x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9
+    x272 = J_01*x256
+    x273 = J_00*x260
+    x274 = J_02*x252
+    x275 = x273 + x274
+    x276 = x272 + x275
+    x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9
+    del x265
+    x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4
+    del x270, x276
+    x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (0.5)*Omega_1*x252 - 0.5*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66
+    x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 0.5*Omega_0*x252 + (0.5)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62
+    x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (0.5)*Omega_0*x256 - 0.5*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66
+    del x243, x245, x247, x271, x277, x278
+    x282 = J_00*x279 + J_01*x280 + J_02*x281
+    x283 = J_01*x279 + J_11*x280 + J_12*x281
+    x284 = J_02*x279 + J_12*x280 + J_22*x281
+    x286 = J_00*i_M_0
+    x287 = J_01*i_M_1
+    x288 = J_02*i_M_2
+    x289 = J_01*i_M_0
+    x290 = J_11*i_M_1
+    x291 = J_12*i_M_2
+    x292 = J_02*i_M_0
+    del i_M_0
+    x293 = J_12*i_M_1
+    del i_M_1
+    x294 = J_22*i_M_2
+    del i_M_2
+    x296 = Rd_1*W0_2 - Rd_2*W0_1
+    x297 = -Rd_0*W0_2 + Rd_2*W0_0
+    x298 = Rd_0*W0_1 - Rd_1*W0_0
+    x299 = Rd_4*W0_2 - Rd_5*W0_1
+    x300 = -Rd_3*W0_2 + Rd_5*W0_0
+    x301 = Rd_3*W0_1 - Rd_4*W0_0
+    x302 = Rd_7*W0_2 - Rd_8*W0_1
+    x303 = -Rd_6*W0_2 + Rd_8*W0_0
+    x304 = Rd_6*W0_1 - Rd_7*W0_0
+    x305 = (0.5)*W0_2
+    x306 = (0.5)*W0_1
+    x307 = W2_2*x306
+    x308 = J_02*W2_0
+    x309 = J_12*W2_1
+    x310 = J_22*W2_2
+    x311 = x309 + x310
+    x312 = x308 + x311
+    x313 = W2_1*x25
+    x314 = J_01*W2_0
+    x315 = J_12*W2_2
+    x316 = J_11*W2_1
+    x317 = x315 + x316
+    x318 = x314 + x317
+    x319 = W2_2*x31
+    x320 = -W0_1*x312 + W0_2*x318 - x313 + x319
+    x321 = W2_0*x25
+    x322 = J_01*W2_1
+    x323 = J_02*W2_2
+    x324 = J_00*W2_0
+    x325 = x323 + x324
+    x326 = x322 + x325
+    x327 = W2_2*x39
+    x328 = W0_0*x312 - W0_2*x326 + x321 - x327
+    x329 = W2_0*x31
+    x330 = W2_1*x39
+    x331 = -W0_0*x318 + W0_1*x326 - x329 + x330
+    x332 = x320*x57 + x328*x62 + x331*x66
+    x334 = (0.5)*W0_0
+    x335 = W2_0*x305
+    x336 = x116*x328 + x117*x331 + x320*x62
+    x338 = W2_1*x334
+    x339 = x117*x328 + x126*x331 + x320*x66
+    x341 = W0_2*W3_1
+    x342 = W0_1*W3_2
+    x343 = (0.5)*x342
+    x344 = J_02*W3_0
+    x345 = J_12*W3_1
+    x346 = J_22*W3_2
+    x347 = x345 + x346
+    x348 = x344 + x347
+    x349 = W3_1*x25
+    x350 = J_01*W3_0
+    x351 = J_12*W3_2
+    x352 = J_11*W3_1
+    x353 = x351 + x352
+    x354 = x350 + x353
+    x355 = -W3_2*x31
+    x356 = -W0_1*x348 + W0_2*x354 - x349 - x355
+    x357 = W3_0*x25
+    x358 = J_01*W3_1
+    x359 = J_02*W3_2
+    x360 = J_00*W3_0
+    x361 = x359 + x360
+    x362 = x358 + x361
+    x363 = W3_2*x39
+    x364 = W0_0*x348 - W0_2*x362 + x357 - x363
+    x365 = W3_0*x31
+    x366 = -W3_1*x39
+    x367 = -W0_0*x354 + W0_1*x362 - x365 - x366
+    x368 = x356*x57 + x364*x62 + x367*x66
+    x370 = W0_0*W3_2
+    x371 = W0_2*W3_0
+    x372 = (0.5)*x371
+    x373 = x116*x364 + x117*x367 + x356*x62
+    x375 = W0_1*W3_0
+    x376 = W0_0*W3_1
+    x377 = (0.5)*x376
+    x378 = x117*x364 + x126*x367 + x356*x66
+    x380 = (eps2*eps2)
+    x381 = (eps1*eps1)
+    x382 = -x375 + x376
+    x383 = W1_0*W2_1
+    x384 = W1_1*W2_0
+    x385 = x383 - x384
+    x386 = W0_2*W3_0 - x370
+    x387 = W1_0*W2_2
+    x388 = W1_2*W2_0 - x387
+    x389 = J_02*W4_0
+    x390 = J_12*W4_1
+    x391 = J_22*W4_2
+    x392 = x390 + x391
+    x394 = J_01*W4_0
+    x395 = J_11*W4_1
+    x396 = J_12*W4_2
+    x397 = x395 + x396
+    x400 = J_01*W4_1
+    x401 = J_00*W4_0
+    x402 = J_02*W4_2
+    x403 = x401 + x402
+    x407 = -x50
+    del x50
+    x408 = (0.5)*W3_1
+    x409 = -x48
+    del x48
+    x410 = (0.5)*W3_2
+    x411 = -x341 + x342
+    x412 = J_02*x411
+    x413 = J_12*x386
+    x414 = J_22*x382
+    x415 = x413 + x414
+    x417 = J_01*x411
+    x418 = J_11*x386
+    x419 = J_12*x382
+    x420 = x418 + x419
+    x423 = W1_1*W2_2
+    x424 = W1_2*W2_1
+    x425 = x423 - x424
+    x426 = J_02*x425
+    x427 = J_12*x388
+    x428 = J_22*x385
+    x429 = x427 + x428
+    x431 = J_01*x425
+    x432 = J_11*x388
+    x433 = J_12*x385
+    x434 = x432 + x433
+    x437 = J_01*x386
+    x438 = J_00*x411
+    x439 = J_02*x382
+    x440 = x438 + x439
+    x443 = J_01*x388
+    x444 = J_00*x425
+    x445 = J_02*x385
+    x446 = x444 + x445
+    x451 = (0.5)*W0_1*W3_0 - x377 - x378
+    del x377, x378
+    x452 = (0.5)*W0_0*W3_2 - x372 - x373
+    del x372, x373
+    x453 = (0.5)*W0_1*W2_0 - x338 - x339
+    del x338, x339
+    x454 = (0.5)*W1_1
+    x455 = (0.5)*W0_0*W2_2 - x335 - x336
+    del x335, x336
+    x456 = (0.5)*W1_2
+    x457 = (0.5)*W0_1*W1_0 - x132 - x133
+    del x132, x133
+    x458 = (0.5)*W2_1
+    x459 = (0.5)*W0_0*W1_2 - x123 - x124
+    del x123, x124
+    x460 = (0.5)*W2_2
+    x461 = -x46
+    del x46
+    x462 = J_02*x461
+    x463 = J_12*x409
+    x464 = J_22*x407
+    x465 = x463 + x464
+    x467 = J_01*x461
+    x468 = J_11*x409
+    x469 = J_12*x407
+    x470 = x468 + x469
+    x473 = J_01*x409
+    x474 = J_00*x461
+    x475 = J_02*x407
+    x476 = x474 + x475
+    x480 = (0.5)*W0_2*W3_1 - x343 - x368
+    del x343, x368
+    x481 = J_02*x480
+    x482 = J_12*x452
+    x483 = J_22*x451
+    x484 = x482 + x483
+    x486 = J_01*x480
+    x487 = J_11*x452
+    x488 = J_12*x451
+    x489 = x487 + x488
+    x492 = (0.5)*W0_2*W2_1 - x307 - x332
+    del x307, x332
+    x493 = J_02*x492
+    x494 = J_12*x455
+    x495 = J_22*x453
+    x496 = x494 + x495
+    x498 = J_01*x492
+    x499 = J_11*x455
+    x500 = J_12*x453
+    x501 = x499 + x500
+    x504 = (0.5)*W0_2*W1_1 - x114 - x87
+    del x87, x114
+    x505 = J_02*x504
+    x506 = J_12*x459
+    x507 = J_22*x457
+    x508 = x506 + x507
+    x510 = J_01*x504
+    x511 = J_11*x459
+    x512 = J_12*x457
+    x513 = x511 + x512
+    x516 = J_01*x452
+    x517 = J_00*x480
+    x518 = J_02*x451
+    x519 = x517 + x518
+    x522 = J_01*x455
+    x523 = J_00*x492
+    x524 = J_02*x453
+    x525 = x523 + x524
+    x528 = J_01*x459
+    x529 = J_00*x504
+    x530 = J_02*x457
+    x531 = x529 + x530
+    x537 = -x130 + x131
+    x538 = W0_2*W1_0 - x121
+    x539 = -x85 + x86
+    x540 = J_02*x539
+    x541 = J_12*x538
+    x542 = J_22*x537
+    x543 = x541 + x542
+    x545 = J_01*x539
+    x546 = J_11*x538
+    x547 = J_12*x537
+    x548 = x546 + x547
+    x551 = J_01*x538
+    x552 = J_00*x539
+    x553 = J_02*x537
+    x554 = x552 + x553
+    x565 = (0.5)*W3_0
+    x566 = (0.5)*W1_0
+    x567 = (0.5)*W2_0
+    x575 = Jp_01*Omega_2
+    x576 = Jp_02*Omega_1
+    x577 = x575 - x576
+    x578 = -Jp_00*Omega_2 + 2.0*x220 + x223
+    del x223
+    x579 = Jp_00*Omega_1 - 2.0*x215 - x218
+    del x218
+    x580 = Jpinv_00*x577 + Jpinv_01*x578 + Jpinv_02*x579
+    x581 = -Jp_12*Omega_0
+    x582 = -x575 - x581
     del x575
-    x2290 = -W2_1*x2281 + W2_2*x2282 + x2264*x564 - x2275*x558
-    x2291 = x1904 - x554
-    del x554, x1904
-    x2292 = W2_0*x39
-    x2293 = W0_0*x2288 - W0_2*x2291 + x2244 + x2292
-    del x2244, x2288
-    x2294 = W2_0*x2281 - W2_2*x2284 - x2264*x572 + x2280*x558
-    x2295 = -W0_0*x1913 + W0_1*x2291 - x565
-    del x565, x1913, x2291
-    x2296 = -W2_0*x2282 + W2_1*x2284 + x2275*x572 - x2280*x564
-    x2297 = (0.25)*W0_0
-    x2298 = (0.25)*W2_0
-    x2299 = x2093*x566 + x2095*x574 + x2097*x577
-    del x2097
-    x2300 = W0_1*x2298 + W2_1*x2297 + x2260*x57 + x2262*x62 + x2263*x66 + x2264*x704 - x2275*x706 - x2287*x626 - x2289*x57 - x2290*x57 - x2293*x62 - x2294*x62 - x2295*x66 - x2296*x66 + x2299
-    x2301 = W0_0*x551
-    x2302 = x2195*x32
-    x2303 = x2197*x41
-    x2304 = x2095*x44
-    x2305 = x1561 + x35
-    del x35, x1561
-    x2306 = -W0_1*x1582 + W0_2*x2305 + x34
-    del x34
-    x2307 = x1239 - x27
-    del x27, x1239
-    x2308 = W0_0*x1582 - W0_2*x2307 + x26
-    del x26, x1582
-    x2309 = -W0_0*x2305 + W0_1*x2307 - x2223 - x2273
-    del x2223, x2273, x2305, x2307
-    x2310 = -x1589
-    x2311 = -x1568 - x1586
-    del x1568, x1586
-    x2312 = x2229 + x2276
-    del x2229, x2276
-    x2313 = -J_22*x655 + x713 + x714 + 2.0*x715
-    del x655, x713, x714, x715
-    x2314 = J_22*x707 - x719 - x720 - 2.0*x721
-    del x707, x719, x720, x721
-    x2315 = -x1583 - x552
+    x583 = -Jp_11*Omega_0 + 2.0*x226 + x229
+    del x229
+    x584 = Jp_11*Omega_2 - x220 - 2.0*x221 - x222
+    del x220, x221, x222
+    x585 = Jpinv_00*x584 + Jpinv_01*x582 + Jpinv_02*x583
+    x586 = x576 + x581
+    del x576, x581
+    x587 = -Jp_22*Omega_1 + x215 + 2.0*x216 + x217
+    del x215, x216, x217
+    x588 = Jp_22*Omega_0 - x226 - 2.0*x227 - x228
+    del x226, x227, x228
+    x589 = Jpinv_00*x587 + Jpinv_01*x588 + Jpinv_02*x586
+    x590 = Jpinv_00*a_x + Jpinv_01*a_y + Jpinv_02*a_z
+    x591 = Jpinv_01*x577 + Jpinv_11*x578 + Jpinv_12*x579
+    x592 = Jpinv_01*x584 + Jpinv_11*x582 + Jpinv_12*x583
+    x593 = Jpinv_01*x587 + Jpinv_11*x588 + Jpinv_12*x586
+    x594 = Jpinv_01*a_x + Jpinv_11*a_y + Jpinv_12*a_z
+    x595 = Jpinv_02*x577 + Jpinv_12*x578 + Jpinv_22*x579
+    del x577, x578, x579
+    x596 = Jpinv_02*x584 + Jpinv_12*x582 + Jpinv_22*x583
+    del x582, x583, x584
+    x597 = Jpinv_02*x587 + Jpinv_12*x588 + Jpinv_22*x586
+    del x586, x587, x588
+    x598 = Jpinv_02*a_x + Jpinv_12*a_y + Jpinv_22*a_z
+    x599 = Rd_2*x147
+    x600 = Rd_0*i_Omega_d_dot_0 + Rd_1*i_Omega_d_dot_1 + Rd_2*i_Omega_d_dot_2
+    x601 = J_01*x600
+    x602 = Rd_0*W0_0 + Rd_1*W0_1 + Rd_2*W0_2
+    x603 = x183*x602 + x599 + x601
+    x604 = x202/x209**(1.5)
+    del x202, x209
+    x605 = x199*x604
+    x606 = numpy.select([x211,True], [0.0,-x205*x605], default=numpy.nan)
+    x607 = M_max*x201
+    del x201
+    x608 = x606*x607
+    x609 = Rd_1*x147
+    x610 = J_02*x600
+    x611 = x194*x602 - x609 + x610
+    x612 = numpy.select([x211,True], [0.0,-x208*x605], default=numpy.nan)
+    x613 = x607*x612
+    x614 = J_00*x600 + x171*x602
+    x615 = x196*x212
+    del x196, x212
+    x616 = x199*x615
+    x617 = numpy.select([x211,True], [0.0,-x200*x605], default=numpy.nan)
+    del x605
+    x618 = x607*x617 + x616
+    x619 = J_02*i_Omega_d_ddot_0
+    x620 = i_Omega_d_dot_0*x194 + x619
+    x621 = J_02*i_Omega_d_ddot_1
+    x622 = i_Omega_d_dot_1*x194 + x621
+    x623 = J_02*i_Omega_d_ddot_2
+    x624 = i_Omega_d_dot_2*x194 + x623
+    x625 = J_22*i_Omega_d_dot_0
+    x626 = W0_0*x195
+    x627 = x625 + x626
+    x628 = Omega_1*Rd_0
+    x629 = J_22*i_Omega_d_dot_1
+    x630 = W0_1*x195
+    x631 = x629 + x630
+    x632 = Omega_1*Rd_1
+    x633 = J_22*i_Omega_d_dot_2
+    x634 = W0_2*x195
+    x635 = x633 + x634
+    x636 = Omega_1*Rd_2
+    x637 = J_12*i_Omega_d_dot_1
+    x638 = W0_1*x193
+    x639 = x637 + x638
+    x640 = Omega_2*Rd_1
+    x641 = J_12*i_Omega_d_dot_2
+    x642 = W0_2*x193
+    x643 = x641 + x642
+    x644 = Omega_2*Rd_2
+    x645 = J_12*i_Omega_dot_2
+    x646 = J_22*i_Omega_dot_1 - x645
+    x647 = J_12*i_Omega_d_dot_0
+    x648 = W0_0*x193
+    x649 = x147 + x647 + x648
+    x650 = Omega_2*Rd_0
+    x651 = J_02*i_Omega_d_dot_0
+    x652 = W0_0*x194
+    x653 = x651 + x652
+    x654 = J_02*i_Omega_d_dot_2
+    x655 = W0_2*x194
+    x656 = x654 + x655
+    x657 = -x147
+    x658 = J_02*i_Omega_d_dot_1
+    x659 = W0_1*x194
+    x660 = x657 + x658 + x659
+    x661 = Rd_0*x620 + Rd_1*x622 + Rd_2*x624 + x296*x653 + x297*x660 + x298*x656 + x602*x646 + x627*x628 + x631*x632 + x635*x636 - x639*x640 - x643*x644 - x649*x650
+    x662 = C*x604
+    x663 = numpy.select([x211,True], [0.0,-x208*x662], default=numpy.nan)
+    x664 = x607*x663
+    x665 = J_01*i_Omega_d_ddot_0
+    x666 = i_Omega_d_dot_0*x183 + x665
+    x667 = J_01*i_Omega_d_ddot_1
+    x668 = i_Omega_d_dot_1*x183 + x667
+    x669 = J_01*i_Omega_d_ddot_2
+    x670 = i_Omega_d_dot_2*x183 + x669
+    x671 = W0_1*x182
+    x672 = x637 + x671
+    x673 = W0_2*x182
+    x674 = x641 + x673
+    x675 = J_12*i_Omega_dot_1
+    x676 = -x675
+    x677 = -J_11*i_Omega_dot_2 - x676
+    x678 = J_11*i_Omega_d_dot_0
+    x679 = W0_0*x186
+    x680 = x678 + x679
+    x681 = J_11*i_Omega_d_dot_1
+    x682 = W0_1*x186
+    x683 = x681 + x682
+    x684 = J_11*i_Omega_d_dot_2
+    x685 = W0_2*x186
+    x686 = x684 + x685
+    x687 = W0_0*x182
+    x688 = x647 + x657 + x687
+    x689 = J_01*i_Omega_d_dot_0
+    x690 = W0_0*x183
+    x691 = x689 + x690
+    x692 = J_01*i_Omega_d_dot_1
+    x693 = W0_1*x183
+    x694 = x692 + x693
+    x695 = J_01*i_Omega_d_dot_2
+    x696 = W0_2*x183
+    x697 = x147 + x695 + x696
+    x698 = Rd_0*x666 + Rd_1*x668 + Rd_2*x670 + x296*x691 + x297*x694 + x298*x697 + x602*x677 + x628*x688 + x632*x672 + x636*x674 - x640*x683 - x644*x686 - x650*x680
+    x699 = numpy.select([x211,True], [0.0,-x205*x662], default=numpy.nan)
+    x700 = x607*x699
+    x701 = J_00*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x171
+    x702 = J_00*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x171
+    x703 = J_00*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x171
+    x704 = W0_0*x165
+    x705 = x651 + x704
+    x706 = W0_2*x165
+    x707 = x654 + x706
+    x708 = W0_0*x168
+    x709 = x689 + x708
+    x710 = W0_1*x168
+    x711 = x692 + x710
+    x712 = J_01*i_Omega_dot_2
+    x713 = J_02*i_Omega_dot_1
+    x714 = -x713
+    x715 = -x712 - x714
+    x716 = W0_1*x165
+    x717 = x147 + x658 + x716
+    x718 = W0_2*x168
+    x719 = x657 + x695 + x718
+    del x657
+    x720 = J_00*i_Omega_d_dot_0
+    x721 = W0_0*x171
+    x722 = x720 + x721
+    x723 = J_00*i_Omega_d_dot_1
+    x724 = W0_1*x171
+    x725 = x723 + x724
+    x726 = J_00*i_Omega_d_dot_2
+    x727 = W0_2*x171
+    x728 = x726 + x727
+    x729 = Rd_0*x701 + Rd_1*x702 + Rd_2*x703 + x296*x722 + x297*x725 + x298*x728 + x602*x715 + x628*x705 + x632*x717 + x636*x707 - x640*x711 - x644*x719 - x650*x709
+    x730 = C*x615
+    x731 = numpy.select([x211,True], [0.0,-x200*x662], default=numpy.nan)
+    del x662
+    x732 = x607*x731 + x730
+    x733 = x603*x608 + x611*x613 + x614*x618 + x661*x664 + x698*x700 + x729*x732
+    x734 = K_p*x242
+    x735 = x733*x734
+    x736 = J_11*x600 + x186*x602
+    x737 = Rd_0*x147
+    x738 = J_12*x600
+    x739 = x193*x602 + x737 + x738
+    x740 = x168*x602 - x599 + x601
+    del x599, x601
+    x741 = J_12*i_Omega_d_ddot_0
+    x742 = i_Omega_d_dot_0*x193 + x741
+    x743 = J_12*i_Omega_d_ddot_1
+    x744 = i_Omega_d_dot_1*x193 + x743
+    x745 = J_12*i_Omega_d_ddot_2
+    x746 = i_Omega_d_dot_2*x193 + x745
+    x747 = J_02*i_Omega_dot_2
+    x748 = -J_22*i_Omega_dot_0 + x747
+    x749 = Omega_0*Rd_0
+    x750 = Omega_0*Rd_1
+    x751 = Omega_0*Rd_2
+    x752 = Rd_0*x742 + Rd_1*x744 + Rd_2*x746 + x296*x649 + x297*x639 + x298*x643 + x602*x748 - x627*x749 - x631*x750 - x635*x751 + x640*x660 + x644*x656 + x650*x653
+    x753 = J_11*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x186
+    x754 = J_11*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x186
+    x755 = J_11*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x186
+    x756 = J_12*i_Omega_dot_0
+    x757 = -x756
+    x758 = x712 + x757
+    x759 = Rd_0*x753 + Rd_1*x754 + Rd_2*x755 + x296*x680 + x297*x683 + x298*x686 + x602*x758 + x640*x694 + x644*x697 + x650*x691 - x672*x750 - x674*x751 - x688*x749
+    x760 = i_Omega_d_dot_0*x168 + x665
+    del x665
+    x761 = i_Omega_d_dot_1*x168 + x667
+    del x667
+    x762 = i_Omega_d_dot_2*x168 + x669
+    del x669
+    x763 = J_02*i_Omega_dot_0
+    x764 = J_00*i_Omega_dot_2 - x763
+    x765 = Rd_0*x760 + Rd_1*x761 + Rd_2*x762 + x296*x709 + x297*x711 + x298*x719 + x602*x764 + x640*x725 + x644*x728 + x650*x722 - x705*x749 - x707*x751 - x717*x750
+    del x640, x644, x650
+    x766 = x608*x736 + x613*x739 + x618*x740 + x664*x752 + x700*x759 + x732*x765
+    x767 = x734*x766
+    x768 = J_22*x600 + x195*x602
+    del x600
+    x769 = x182*x602 - x737 + x738
+    del x737, x738
+    x770 = x165*x602 + x609 + x610
+    del x609, x610
+    x771 = i_Omega_d_dot_0*x182 + x741
+    del x741
+    x772 = i_Omega_d_dot_1*x182 + x743
+    del x743
+    x773 = i_Omega_d_dot_2*x182 + x745
+    del x745
+    x774 = J_01*i_Omega_dot_1
+    x775 = J_11*i_Omega_dot_0 - x774
+    x776 = Rd_0*x771 + Rd_1*x772 + Rd_2*x773 + x296*x688 + x297*x672 + x298*x674 + x602*x775 - x628*x691 - x632*x694 - x636*x697 + x680*x749 + x683*x750 + x686*x751
+    x777 = J_22*i_Omega_d_ddot_0 + i_Omega_d_dot_0*x195
+    del i_Omega_d_ddot_0
+    x778 = J_22*i_Omega_d_ddot_1 + i_Omega_d_dot_1*x195
+    del i_Omega_d_ddot_1
+    x779 = J_22*i_Omega_d_ddot_2 + i_Omega_d_dot_2*x195
+    del i_Omega_d_ddot_2
+    x780 = -x713 - x757
+    del x757
+    x781 = Rd_0*x777 + Rd_1*x778 + Rd_2*x779 + x296*x627 + x297*x631 + x298*x635 + x602*x780 - x628*x653 - x632*x660 - x636*x656 + x639*x750 + x643*x751 + x649*x749
+    x782 = i_Omega_d_dot_0*x165 + x619
+    del x619
+    x783 = i_Omega_d_dot_1*x165 + x621
+    del x621
+    x784 = i_Omega_d_dot_2*x165 + x623
+    del x623
+    x785 = J_01*i_Omega_dot_0
+    x786 = -x785
+    x787 = -J_00*i_Omega_dot_1 - x786
+    x788 = Rd_0*x782 + Rd_1*x783 + Rd_2*x784 + x296*x705 + x297*x717 + x298*x707 + x602*x787 - x628*x722 - x632*x725 - x636*x728 + x709*x749 + x711*x750 + x719*x751
+    del x296, x297, x298, x602, x628, x632, x636, x749, x750, x751
+    x789 = x608*x769 + x613*x768 + x618*x770 + x664*x781 + x700*x776 + x732*x788
+    x790 = x734*x789
+    x791 = Rd_5*x147
+    x792 = Rd_3*i_Omega_d_dot_0 + Rd_4*i_Omega_d_dot_1 + Rd_5*i_Omega_d_dot_2
+    x793 = J_01*x792
+    x794 = Rd_3*W0_0 + Rd_4*W0_1 + Rd_5*W0_2
+    x795 = x183*x794 + x791 + x793
+    x796 = Rd_4*x147
+    x797 = J_02*x792
+    x798 = x194*x794 - x796 + x797
+    x799 = J_00*x792 + x171*x794
+    x800 = Omega_1*Rd_3
+    x801 = Omega_1*Rd_4
+    x802 = Omega_1*Rd_5
+    x803 = Omega_2*Rd_4
+    x804 = Omega_2*Rd_5
+    x805 = Omega_2*Rd_3
+    x806 = Rd_3*x620 + Rd_4*x622 + Rd_5*x624 + x299*x653 + x300*x660 + x301*x656 + x627*x800 + x631*x801 + x635*x802 - x639*x803 - x643*x804 + x646*x794 - x649*x805
+    x807 = Rd_3*x666 + Rd_4*x668 + Rd_5*x670 + x299*x691 + x300*x694 + x301*x697 + x672*x801 + x674*x802 + x677*x794 - x680*x805 - x683*x803 - x686*x804 + x688*x800
+    x808 = Rd_3*x701 + Rd_4*x702 + Rd_5*x703 + x299*x722 + x300*x725 + x301*x728 + x705*x800 + x707*x802 - x709*x805 - x711*x803 + x715*x794 + x717*x801 - x719*x804
+    x809 = x608*x795 + x613*x798 + x618*x799 + x664*x806 + x700*x807 + x732*x808
+    x810 = x734*x809
+    x811 = J_11*x792 + x186*x794
+    x812 = Rd_3*x147
+    x813 = J_12*x792
+    x814 = x193*x794 + x812 + x813
+    x815 = x168*x794 - x791 + x793
+    del x791, x793
+    x816 = Omega_0*Rd_3
+    x817 = Omega_0*Rd_4
+    x818 = Omega_0*Rd_5
+    x819 = Rd_3*x742 + Rd_4*x744 + Rd_5*x746 + x299*x649 + x300*x639 + x301*x643 - x627*x816 - x631*x817 - x635*x818 + x653*x805 + x656*x804 + x660*x803 + x748*x794
+    x820 = Rd_3*x753 + Rd_4*x754 + Rd_5*x755 + x299*x680 + x300*x683 + x301*x686 - x672*x817 - x674*x818 - x688*x816 + x691*x805 + x694*x803 + x697*x804 + x758*x794
+    x821 = Rd_3*x760 + Rd_4*x761 + Rd_5*x762 + x299*x709 + x300*x711 + x301*x719 - x705*x816 - x707*x818 - x717*x817 + x722*x805 + x725*x803 + x728*x804 + x764*x794
+    del x803, x804, x805
+    x822 = x608*x811 + x613*x814 + x618*x815 + x664*x819 + x700*x820 + x732*x821
+    x823 = x734*x822
+    x824 = J_22*x792 + x195*x794
+    del x792
+    x825 = x182*x794 - x812 + x813
+    del x812, x813
+    x826 = x165*x794 + x796 + x797
+    del x796, x797
+    x827 = Rd_3*x771 + Rd_4*x772 + Rd_5*x773 + x299*x688 + x300*x672 + x301*x674 + x680*x816 + x683*x817 + x686*x818 - x691*x800 - x694*x801 - x697*x802 + x775*x794
+    x828 = Rd_3*x777 + Rd_4*x778 + Rd_5*x779 + x299*x627 + x300*x631 + x301*x635 + x639*x817 + x643*x818 + x649*x816 - x653*x800 - x656*x802 - x660*x801 + x780*x794
+    x829 = Rd_3*x782 + Rd_4*x783 + Rd_5*x784 + x299*x705 + x300*x717 + x301*x707 + x709*x816 + x711*x817 + x719*x818 - x722*x800 - x725*x801 - x728*x802 + x787*x794
+    del x299, x300, x301, x794, x800, x801, x802, x816, x817, x818
+    x830 = x608*x825 + x613*x824 + x618*x826 + x664*x828 + x700*x827 + x732*x829
+    x831 = x734*x830
+    x832 = Rd_8*x147
+    x833 = Rd_6*i_Omega_d_dot_0 + Rd_7*i_Omega_d_dot_1 + Rd_8*i_Omega_d_dot_2
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2
+    x834 = J_01*x833
+    x835 = Rd_6*W0_0 + Rd_7*W0_1 + Rd_8*W0_2
+    x836 = x183*x835 + x832 + x834
+    x837 = Rd_7*x147
+    x838 = J_02*x833
+    x839 = x194*x835 - x837 + x838
+    x840 = J_00*x833 + x171*x835
+    x841 = Omega_1*Rd_6
+    x842 = Omega_1*Rd_7
+    x843 = Omega_1*Rd_8
+    x844 = Omega_2*Rd_7
+    x845 = Omega_2*Rd_8
+    x846 = Omega_2*Rd_6
+    x847 = Rd_6*x620 + Rd_7*x622 + Rd_8*x624 + x302*x653 + x303*x660 + x304*x656 + x627*x841 + x631*x842 + x635*x843 - x639*x844 - x643*x845 + x646*x835 - x649*x846
+    x848 = Rd_6*x666 + Rd_7*x668 + Rd_8*x670 + x302*x691 + x303*x694 + x304*x697 + x672*x842 + x674*x843 + x677*x835 - x680*x846 - x683*x844 - x686*x845 + x688*x841
+    x849 = Rd_6*x701 + Rd_7*x702 + Rd_8*x703 + x302*x722 + x303*x725 + x304*x728 + x705*x841 + x707*x843 - x709*x846 - x711*x844 + x715*x835 + x717*x842 - x719*x845
+    x850 = x608*x836 + x613*x839 + x618*x840 + x664*x847 + x700*x848 + x732*x849
+    x851 = x734*x850
+    x852 = J_11*x833 + x186*x835
+    x853 = Rd_6*x147
+    x854 = J_12*x833
+    x855 = x193*x835 + x853 + x854
+    x856 = x168*x835 - x832 + x834
+    del x832, x834
+    x857 = Omega_0*Rd_6
+    x858 = Omega_0*Rd_7
+    x859 = Omega_0*Rd_8
+    x860 = Rd_6*x742 + Rd_7*x744 + Rd_8*x746 + x302*x649 + x303*x639 + x304*x643 - x627*x857 - x631*x858 - x635*x859 + x653*x846 + x656*x845 + x660*x844 + x748*x835
+    x861 = Rd_6*x753 + Rd_7*x754 + Rd_8*x755 + x302*x680 + x303*x683 + x304*x686 - x672*x858 - x674*x859 - x688*x857 + x691*x846 + x694*x844 + x697*x845 + x758*x835
+    x862 = Rd_6*x760 + Rd_7*x761 + Rd_8*x762 + x302*x709 + x303*x711 + x304*x719 - x705*x857 - x707*x859 - x717*x858 + x722*x846 + x725*x844 + x728*x845 + x764*x835
+    del x844, x845, x846
+    x863 = x608*x852 + x613*x855 + x618*x856 + x664*x860 + x700*x861 + x732*x862
+    x864 = x734*x863
+    x865 = J_22*x833 + x195*x835
+    del x833
+    x866 = x182*x835 - x853 + x854
+    del x853, x854
+    x867 = x165*x835 + x837 + x838
+    del x837, x838
+    x868 = Rd_6*x771 + Rd_7*x772 + Rd_8*x773 + x302*x688 + x303*x672 + x304*x674 + x680*x857 + x683*x858 + x686*x859 - x691*x841 - x694*x842 - x697*x843 + x775*x835
+    x869 = Rd_6*x777 + Rd_7*x778 + Rd_8*x779 + x302*x627 + x303*x631 + x304*x635 + x639*x858 + x643*x859 + x649*x857 - x653*x841 - x656*x843 - x660*x842 + x780*x835
+    x870 = Rd_6*x782 + Rd_7*x783 + Rd_8*x784 + x302*x705 + x303*x717 + x304*x707 + x709*x857 + x711*x858 + x719*x859 - x722*x841 - x725*x842 - x728*x843 + x787*x835
+    del x302, x303, x304, x835, x841, x842, x843, x857, x858, x859
+    x871 = x608*x866 + x613*x865 + x618*x867 + x664*x869 + x700*x868 + x732*x870
+    x872 = x734*x871
+    x873 = -J_00 + J_11
+    x874 = -x189
+    del x189
+    x875 = Jinv_02*x153 + Jinv_12*x179 + Jinv_22*x874
+    x876 = Jinv_00*x153 + Jinv_01*x179 + Jinv_02*x874
+    x877 = Jinv_01*x153 + Jinv_11*x179 + Jinv_12*x874
+    del x153, x179, x874
+    x878 = J_12*x166 - J_22*x169 + i_Omega_dot_1*x873 - i_Q_3*x627 - i_Q_4*x631 - i_Q_5*x635 + i_Q_6*x649 + i_Q_7*x639 + i_Q_8*x643 + x188*x875 + x190*x876 + x192*x877 + x645 + 2.0*x785
+    del x785
+    x879 = -J_22
+    x880 = J_00 + x879
+    x881 = J_11*x166 - J_12*x169 + i_Omega_dot_2*x880 - i_Q_3*x688 - i_Q_4*x672 - i_Q_5*x674 + i_Q_6*x680 + i_Q_7*x683 + i_Q_8*x686 + x175*x877 + x178*x875 + x180*x876 + x676 - 2.0*x763
+    del x676
+    x882 = J_01*x166
+    x883 = J_02*x169
+    x884 = -i_Q_3*x705 - i_Q_4*x717 - i_Q_5*x707 + i_Q_6*x709 + i_Q_7*x711 + i_Q_8*x719 + x154*x876 + x160*x877 + x163*x875 - x712 + x713 + x882 - x883
+    del x712, x713, x875, x876, x877
+    x885 = x154*x618 + x180*x608 + x190*x613 + x664*x878 + x700*x881 + x732*x884
+    x886 = x734*x885
+    x887 = J_12*x172
+    x888 = -x185
+    del x185
+    x889 = -x159
+    del x159
+    x890 = Jinv_00*x889 + Jinv_01*x888 + Jinv_02*x191
+    x891 = Jinv_01*x889 + Jinv_11*x888 + Jinv_12*x191
+    x892 = Jinv_02*x889 + Jinv_12*x888 + Jinv_22*x191
+    del x191, x888, x889
+    x893 = i_Q_0*x688 + i_Q_1*x672 + i_Q_2*x674 - i_Q_6*x691 - i_Q_7*x694 - i_Q_8*x697 + x175*x891 + x178*x892 + x180*x890 + x758 - x882 + x887
+    del x882
+    x894 = -J_02*x166 + J_22*x172 + i_Omega_dot_0*x873 + i_Q_0*x627 + i_Q_1*x631 + i_Q_2*x635 - i_Q_6*x653 - i_Q_7*x660 - i_Q_8*x656 + x188*x892 + x190*x890 + x192*x891 - x747 - 2.0*x774
+    del x873
+    x895 = -J_11 - x879
+    del x879
+    x896 = -J_00*x166 + J_02*x172 + i_Omega_dot_2*x895 + i_Q_0*x705 + i_Q_1*x717 + i_Q_2*x707 - i_Q_6*x722 - i_Q_7*x725 - i_Q_8*x728 + x154*x890 + x160*x891 + x163*x892 + 2.0*x675 + x763
+    del x166, i_Omega_dot_2, x675, x763, x890, x891, x892
+    x897 = x160*x618 + x175*x608 + x192*x613 + x664*x894 + x700*x893 + x732*x896
+    x898 = x734*x897
+    x899 = -x177
+    del x177
+    x900 = Jinv_02*x162 + Jinv_12*x899 + Jinv_22*x187
+    x901 = Jinv_00*x162 + Jinv_01*x899 + Jinv_02*x187
+    x902 = Jinv_01*x162 + Jinv_11*x899 + Jinv_12*x187
+    del x162, x187, x899
+    x903 = -i_Q_0*x649 - i_Q_1*x639 - i_Q_2*x643 + i_Q_3*x653 + i_Q_4*x660 + i_Q_5*x656 + x188*x900 + x190*x901 + x192*x902 + x714 + x756 + x883 - x887
+    del x714, x756, x883, x887
+    x904 = J_01*x169 - J_11*x172 + i_Omega_dot_0*x880 - i_Q_0*x680 - i_Q_1*x683 - i_Q_2*x686 + i_Q_3*x691 + i_Q_4*x694 + i_Q_5*x697 + x175*x902 + x178*x900 + x180*x901 + 2.0*x747 + x774
+    del i_Omega_dot_0, x747, x774, x880
+    x905 = J_00*x169 - J_01*x172 + i_Omega_dot_1*x895 - i_Q_0*x709 - i_Q_1*x711 - i_Q_2*x719 + i_Q_3*x722 + i_Q_4*x725 + i_Q_5*x728 + x154*x901 + x160*x902 + x163*x900 - 2.0*x645 + x786
+    del x169, x172, i_Omega_dot_1, x645, x786, x895, x900, x901, x902
+    x906 = x163*x618 + x178*x608 + x188*x613 + x664*x903 + x700*x904 + x732*x905
+    x907 = x734*x906
+    x908 = -x242
+    x909 = x615*(1.0 - x199)
+    del x615
+    x910 = (0.5)*x604*(2.0 - 2.0*x199)
+    del x199, x604
+    x911 = numpy.select([x211,True], [0.0,-x200*x910], default=numpy.nan)
+    del x200
+    x912 = Jinv_00*x190 + Jinv_01*x192 + Jinv_02*x188
+    x913 = Jinv_00*x180 + Jinv_01*x175 + Jinv_02*x178
+    x914 = Jinv_00*x154 + Jinv_01*x160 + Jinv_02*x163
+    x915 = x607*x911 + x664*x912 + x700*x913 + x732*x914 + x909
+    x916 = x734*x915 + x908
+    x917 = numpy.select([x211,True], [0.0,-x205*x910], default=numpy.nan)
+    del x205
+    x918 = Jinv_01*x190 + Jinv_11*x192 + Jinv_12*x188
+    x919 = Jinv_01*x180 + Jinv_11*x175 + Jinv_12*x178
+    x920 = Jinv_01*x154 + Jinv_11*x160 + Jinv_12*x163
+    x921 = x607*x917 + x664*x918 + x700*x919 + x732*x920
+    x922 = x734*x921
+    x923 = numpy.select([x211,True], [0.0,-x208*x910], default=numpy.nan)
+    del x208, x211, x910
+    x924 = Jinv_02*x190 + Jinv_12*x192 + Jinv_22*x188
+    x925 = Jinv_02*x180 + Jinv_12*x175 + Jinv_22*x178
+    x926 = Jinv_02*x154 + Jinv_12*x160 + Jinv_22*x163
+    x927 = x607*x923 + x664*x924 + x700*x925 + x732*x926
+    del x607
+    x928 = x734*x927
+    x929 = R_2*x147
+    x930 = R_0*x689 + R_0*x690 + R_1*x678 + R_1*x679 + R_2*x647 + R_2*x687 - x929
+    x931 = R_1*x147
+    x932 = R_0*x651 + R_0*x652 + R_1*x647 + R_1*x648 + R_2*x625 + R_2*x626 + x931
+    x933 = R_0*x720 + R_0*x721 + R_1*x689 + R_1*x708 + R_2*x651 + R_2*x704
+    x934 = R_0*W0_0
+    x935 = R_1*W0_0
+    x936 = R_2*W0_0
+    x937 = R_2*W0_1
+    x938 = R_0*W0_2
+    x939 = R_1*W0_1
+    x940 = R_2*W0_2
+    x941 = R_1*W0_2
+    x942 = R_0*W0_1
+    x943 = R_0*x666 + R_1*x753 + R_2*x771 + x233*x691 + x234*x680 + x235*x688 - x672*x940 + x674*x937 + x677*x934 - x683*x941 + x686*x939 - x694*x938 + x697*x942 + x758*x935 + x775*x936
+    x944 = R_0*x620 + R_1*x742 + R_2*x777 + x233*x653 + x234*x649 + x235*x627 - x631*x940 + x635*x937 - x639*x941 + x643*x939 + x646*x934 + x656*x942 - x660*x938 + x748*x935 + x780*x936
+    x945 = R_0*x701 + R_1*x760 + R_2*x782 + x233*x722 + x234*x709 + x235*x705 + x707*x937 - x711*x941 + x715*x934 - x717*x940 + x719*x939 - x725*x938 + x728*x942 + x764*x935 + x787*x936
+    x946 = x608*x930 + x613*x932 + x618*x933 + x664*x944 + x700*x943 + x732*x945
+    x947 = x734*x946
+    x948 = R_0*x692 + R_0*x693 + R_1*x681 + R_1*x682 + R_2*x637 + R_2*x671
+    x949 = R_0*x147
+    x950 = R_0*x658 + R_0*x659 + R_1*x637 + R_1*x638 + R_2*x629 + R_2*x630 - x949
+    x951 = R_0*x723 + R_0*x724 + R_1*x692 + R_1*x710 + R_2*x658 + R_2*x716 + x929
+    del x929
+    x952 = R_0*x622 + R_1*x744 + R_2*x778 + x233*x660 + x234*x639 + x235*x631 + x627*x940 - x635*x936 - x643*x935 + x646*x942 + x649*x941 + x653*x938 - x656*x934 + x748*x939 + x780*x937
+    x953 = R_0*x668 + R_1*x754 + R_2*x772 + x233*x694 + x234*x683 + x235*x672 - x674*x936 + x677*x942 + x680*x941 - x686*x935 + x688*x940 + x691*x938 - x697*x934 + x758*x939 + x775*x937
+    x954 = R_0*x702 + R_1*x761 + R_2*x783 + x233*x725 + x234*x711 + x235*x717 + x705*x940 - x707*x936 + x709*x941 + x715*x942 - x719*x935 + x722*x938 - x728*x934 + x764*x939 + x787*x937
+    x955 = x608*x948 + x613*x950 + x618*x951 + x664*x952 + x700*x953 + x732*x954
+    x956 = x734*x955
+    x957 = R_0*x654 + R_0*x655 + R_1*x641 + R_1*x642 + R_2*x633 + R_2*x634
+    x958 = R_0*x695 + R_0*x696 + R_1*x684 + R_1*x685 + R_2*x641 + R_2*x673 + x949
+    del x949
+    x959 = R_0*x726 + R_0*x727 + R_1*x695 + R_1*x718 + R_2*x654 + R_2*x706 - x931
+    del x931
+    x960 = R_0*x670 + R_1*x755 + R_2*x773 + x233*x697 + x234*x686 + x235*x674 + x672*x936 + x677*x938 - x680*x939 + x683*x935 - x688*x937 - x691*x942 + x694*x934 + x758*x941 + x775*x940
+    x961 = R_0*x624 + R_1*x746 + R_2*x779 + x233*x656 + x234*x643 + x235*x635 - x627*x937 + x631*x936 + x639*x935 + x646*x938 - x649*x939 - x653*x942 + x660*x934 + x748*x941 + x780*x940
+    x962 = R_0*x703 + R_1*x762 + R_2*x784 + x233*x728 + x234*x719 + x235*x707 - x705*x937 - x709*x939 + x711*x935 + x715*x938 + x717*x936 - x722*x942 + x725*x934 + x764*x941 + x787*x940
+    del x233, x234, x235, x934, x935, x936, x937, x938, x939, x940, x941, x942
+    x963 = x608*x958 + x613*x957 + x618*x959 + x664*x961 + x700*x960 + x732*x962
+    x964 = x734*x963
+    x965 = R_5*x147
+    x966 = R_3*x689 + R_3*x690 + R_4*x678 + R_4*x679 + R_5*x647 + R_5*x687 - x965
+    x967 = R_4*x147
+    x968 = R_3*x651 + R_3*x652 + R_4*x647 + R_4*x648 + R_5*x625 + R_5*x626 + x967
+    x969 = R_3*x720 + R_3*x721 + R_4*x689 + R_4*x708 + R_5*x651 + R_5*x704
+    x970 = R_3*W0_0
+    x971 = R_4*W0_0
+    x972 = R_5*W0_0
+    x973 = R_5*W0_1
+    x974 = R_3*W0_2
+    x975 = R_4*W0_1
+    x976 = R_5*W0_2
+    x977 = R_4*W0_2
+    x978 = R_3*W0_1
+    x979 = R_3*x666 + R_4*x753 + R_5*x771 + x236*x691 + x237*x680 + x238*x688 - x672*x976 + x674*x973 + x677*x970 - x683*x977 + x686*x975 - x694*x974 + x697*x978 + x758*x971 + x775*x972
+    x980 = R_3*x620 + R_4*x742 + R_5*x777 + x236*x653 + x237*x649 + x238*x627 - x631*x976 + x635*x973 - x639*x977 + x643*x975 + x646*x970 + x656*x978 - x660*x974 + x748*x971 + x780*x972
+    x981 = R_3*x701 + R_4*x760 + R_5*x782 + x236*x722 + x237*x709 + x238*x705 + x707*x973 - x711*x977 + x715*x970 - x717*x976 + x719*x975 - x725*x974 + x728*x978 + x764*x971 + x787*x972
+    x982 = x608*x966 + x613*x968 + x618*x969 + x664*x980 + x700*x979 + x732*x981
+    x983 = x734*x982
+    x984 = R_3*x692 + R_3*x693 + R_4*x681 + R_4*x682 + R_5*x637 + R_5*x671
+    x985 = R_3*x147
+    x986 = R_3*x658 + R_3*x659 + R_4*x637 + R_4*x638 + R_5*x629 + R_5*x630 - x985
+    x987 = R_3*x723 + R_3*x724 + R_4*x692 + R_4*x710 + R_5*x658 + R_5*x716 + x965
+    del x965
+    x988 = R_3*x622 + R_4*x744 + R_5*x778 + x236*x660 + x237*x639 + x238*x631 + x627*x976 - x635*x972 - x643*x971 + x646*x978 + x649*x977 + x653*x974 - x656*x970 + x748*x975 + x780*x973
+    x989 = R_3*x668 + R_4*x754 + R_5*x772 + x236*x694 + x237*x683 + x238*x672 - x674*x972 + x677*x978 + x680*x977 - x686*x971 + x688*x976 + x691*x974 - x697*x970 + x758*x975 + x775*x973
+    x990 = R_3*x702 + R_4*x761 + R_5*x783 + x236*x725 + x237*x711 + x238*x717 + x705*x976 - x707*x972 + x709*x977 + x715*x978 - x719*x971 + x722*x974 - x728*x970 + x764*x975 + x787*x973
+    x991 = x608*x984 + x613*x986 + x618*x987 + x664*x988 + x700*x989 + x732*x990
+    x992 = x734*x991
+    x993 = R_3*x654 + R_3*x655 + R_4*x641 + R_4*x642 + R_5*x633 + R_5*x634
+    x994 = R_3*x695 + R_3*x696 + R_4*x684 + R_4*x685 + R_5*x641 + R_5*x673 + x985
+    del x985
+    x995 = R_3*x726 + R_3*x727 + R_4*x695 + R_4*x718 + R_5*x654 + R_5*x706 - x967
+    del x967
+    x996 = R_3*x670 + R_4*x755 + R_5*x773 + x236*x697 + x237*x686 + x238*x674 + x672*x972 + x677*x974 - x680*x975 + x683*x971 - x688*x973 - x691*x978 + x694*x970 + x758*x977 + x775*x976
+    x997 = R_3*x624 + R_4*x746 + R_5*x779 + x236*x656 + x237*x643 + x238*x635 - x627*x973 + x631*x972 + x639*x971 + x646*x974 - x649*x975 - x653*x978 + x660*x970 + x748*x977 + x780*x976
+    x998 = R_3*x703 + R_4*x762 + R_5*x784 + x236*x728 + x237*x719 + x238*x707 - x705*x973 - x709*x975 + x711*x971 + x715*x974 + x717*x972 - x722*x978 + x725*x970 + x764*x977 + x787*x976
+    del x236, x237, x238, x970, x971, x972, x973, x974, x975, x976, x977, x978
+    x999 = x608*x994 + x613*x993 + x618*x995 + x664*x997 + x700*x996 + x732*x998
+    x1000 = x734*x999
+    x1001 = R_8*x147
+    x1002 = R_6*x689 + R_6*x690 + R_7*x678 + R_7*x679 + R_8*x647 + R_8*x687 - x1001
+    del x678, x679, x687, x690
+    x1003 = R_7*x147
+    x1004 = R_6*x651 + R_6*x652 + R_7*x647 + R_7*x648 + R_8*x625 + R_8*x626 + x1003
+    del x625, x626, x647, x648, x652
+    x1005 = R_6*x720 + R_6*x721 + R_7*x689 + R_7*x708 + R_8*x651 + R_8*x704
+    del x651, x689, x704, x708, x720, x721
+    x1006 = R_6*W0_0
+    x1007 = R_7*W0_0
+    x1008 = R_8*W0_0
+    x1009 = R_8*W0_1
+    x1010 = R_6*W0_2
+    x1011 = R_7*W0_1
+    x1012 = R_8*W0_2
+    x1013 = R_7*W0_2
+    x1014 = R_6*W0_1
+    x1015 = R_6*x666 + R_7*x753 + R_8*x771 + x1006*x677 + x1007*x758 + x1008*x775 + x1009*x674 - x1010*x694 + x1011*x686 - x1012*x672 - x1013*x683 + x1014*x697 + x239*x691 + x240*x680 + x241*x688
+    del x666, x753, x771
+    x1016 = R_6*x620 + R_7*x742 + R_8*x777 + x1006*x646 + x1007*x748 + x1008*x780 + x1009*x635 - x1010*x660 + x1011*x643 - x1012*x631 - x1013*x639 + x1014*x656 + x239*x653 + x240*x649 + x241*x627
+    del x620, x742, x777
+    x1017 = R_6*x701 + R_7*x760 + R_8*x782 + x1006*x715 + x1007*x764 + x1008*x787 + x1009*x707 - x1010*x725 + x1011*x719 - x1012*x717 - x1013*x711 + x1014*x728 + x239*x722 + x240*x709 + x241*x705
+    del x701, x760, x782
+    x1018 = x1002*x608 + x1004*x613 + x1005*x618 + x1015*x700 + x1016*x664 + x1017*x732
+    x1019 = x1018*x734
+    x1020 = R_6*x692 + R_6*x693 + R_7*x681 + R_7*x682 + R_8*x637 + R_8*x671
+    del x671, x681, x682, x693
+    x1021 = R_6*x147
+    del x147
+    x1022 = R_6*x658 + R_6*x659 + R_7*x637 + R_7*x638 + R_8*x629 + R_8*x630 - x1021
+    del x629, x630, x637, x638, x659
+    x1023 = R_6*x723 + R_6*x724 + R_7*x692 + R_7*x710 + R_8*x658 + R_8*x716 + x1001
+    del x658, x692, x710, x716, x723, x724, x1001
+    x1024 = R_6*x622 + R_7*x744 + R_8*x778 - x1006*x656 - x1007*x643 - x1008*x635 + x1009*x780 + x1010*x653 + x1011*x748 + x1012*x627 + x1013*x649 + x1014*x646 + x239*x660 + x240*x639 + x241*x631
+    del x622, x744, x778
+    x1025 = R_6*x668 + R_7*x754 + R_8*x772 - x1006*x697 - x1007*x686 - x1008*x674 + x1009*x775 + x1010*x691 + x1011*x758 + x1012*x688 + x1013*x680 + x1014*x677 + x239*x694 + x240*x683 + x241*x672
+    del x668, x754, x772
+    x1026 = R_6*x702 + R_7*x761 + R_8*x783 - x1006*x728 - x1007*x719 - x1008*x707 + x1009*x787 + x1010*x722 + x1011*x764 + x1012*x705 + x1013*x709 + x1014*x715 + x239*x725 + x240*x711 + x241*x717
+    del x702, x761, x783
+    x1027 = x1020*x608 + x1022*x613 + x1023*x618 + x1024*x664 + x1025*x700 + x1026*x732
+    x1028 = x1027*x734
+    x1029 = R_6*x654 + R_6*x655 + R_7*x641 + R_7*x642 + R_8*x633 + R_8*x634
+    del x633, x634, x642, x655
+    x1030 = R_6*x695 + R_6*x696 + R_7*x684 + R_7*x685 + R_8*x641 + R_8*x673 + x1021
+    del x641, x673, x684, x685, x696, x1021
+    x1031 = R_6*x726 + R_6*x727 + R_7*x695 + R_7*x718 + R_8*x654 + R_8*x706 - x1003
+    del x654, x695, x706, x718, x726, x727, x1003
+    x1032 = R_6*x670 + R_7*x755 + R_8*x773 + x1006*x694 + x1007*x683 + x1008*x672 - x1009*x688 + x1010*x677 - x1011*x680 + x1012*x775 + x1013*x758 - x1014*x691 + x239*x697 + x240*x686 + x241*x674
+    del x670, x755, x773
+    x1033 = R_6*x624 + R_7*x746 + R_8*x779 + x1006*x660 + x1007*x639 + x1008*x631 - x1009*x627 + x1010*x646 - x1011*x649 + x1012*x780 + x1013*x748 - x1014*x653 + x239*x656 + x240*x643 + x241*x635
+    del x624, x746, x779
+    x1034 = R_6*x703 + R_7*x762 + R_8*x784 + x1006*x725 + x1007*x711 + x1008*x717 - x1009*x705 + x1010*x715 - x1011*x709 + x1012*x787 + x1013*x764 - x1014*x722 + x239*x728 + x240*x719 + x241*x707
+    del x239, x240, x241, x703, x762, x784, x1006, x1007, x1008, x1009, x1010, x1011, x1012, x1013, x1014
+    x1035 = x1029*x613 + x1030*x608 + x1031*x618 + x1032*x700 + x1033*x664 + x1034*x732
+    x1036 = x1035*x734
+    x1037 = i_Q_0*x67 + i_Q_1*x118 + i_Q_2*x127
+    x1038 = i_Q_3*x67 + i_Q_4*x118 + i_Q_5*x127
+    x1039 = i_Q_6*x67 + i_Q_7*x118 + i_Q_8*x127
+    x1040 = i_Q_0*x183 + i_Q_3*x186 + i_Q_6*x182
+    x1041 = J_01*x1037 + J_11*x1038 + J_12*x1039 + x1040
+    x1042 = i_Q_0*x194 + i_Q_3*x193 + i_Q_6*x195
+    x1043 = J_02*x1037 + J_12*x1038 + J_22*x1039 + x1042
+    x1044 = i_Q_0*x171 + i_Q_3*x168 + i_Q_6*x165
+    x1045 = J_00*x1037 + J_01*x1038 + J_02*x1039 + x1044
+    del x1037, x1038, x1039
+    x1046 = J_01*i_Q_dot_0 + J_11*i_Q_dot_3 + J_12*i_Q_dot_6 + x1040
+    del x1040
+    x1047 = i_Q_1*x183 + i_Q_4*x186 + i_Q_7*x182
+    x1048 = J_01*i_Q_dot_1 + J_11*i_Q_dot_4 + J_12*i_Q_dot_7 + x1047
+    x1049 = i_Q_2*x183 + i_Q_5*x186 + i_Q_8*x182
+    x1050 = J_01*i_Q_dot_2 + J_11*i_Q_dot_5 + J_12*i_Q_dot_8 + x1049
+    x1051 = J_01*i_Q_0 + J_11*i_Q_3 + J_12*i_Q_6
+    x1052 = J_01*Jinv_02
+    x1053 = 2.0*x1052
+    x1054 = J_02*Jinv_01
+    x1055 = 2.0*x1054
+    x1056 = J_01*Jinv_00
+    x1057 = J_12*Jinv_02
+    x1058 = -x80
+    del x80
+    x1059 = -x1058 - x58
+    x1060 = x1056 - x1057 + x1059*x62
+    x1061 = J_12*Jinv_01
+    x1062 = J_02*Jinv_00
+    x1063 = x58 - x75
+    del x58
+    x1064 = x1061 - x1062 + x1063*x66
+    x1065 = x118*x77
+    x1066 = x127*x84
+    x1067 = J_01*W1_2
+    x1068 = J_02*W1_1
+    x1069 = x1067 - x1068
+    x1070 = J_00*W1_2
+    x1071 = -x1070 + 2.0*x88 + x91
+    del x91
+    x1072 = J_00*W1_1
+    x1073 = x1072 - 2.0*x94 - x97
+    del x97
+    x1074 = x1069*x57 + x1071*x62 + x1073*x66
+    x1075 = x1060*x51 + x1064*x49 + x1065 + x1066 + x1074 + x47*(-x1053 + x1055) + (x67*x67)
+    x1076 = J_01*i_Q_1 + J_11*i_Q_4 + J_12*i_Q_7
+    x1077 = J_01*Jinv_12
+    x1078 = 2.0*x1077
+    x1079 = 2.0*J_02*Jinv_11
+    x1080 = J_01*Jinv_01
+    x1081 = J_12*Jinv_12
+    x1082 = x1059*x116 + x1080 - x1081
+    x1083 = J_12*Jinv_11
+    x1084 = -x1054 + x1063*x117 + x1083
+    x1085 = x1069*x62 + x1071*x116 + x1073*x117
+    x1086 = x1085 + x456
+    x1087 = x1082*x51 + x1084*x49 + x1086 + x118*x119 + x118*x67 + x120*x127 + x47*(-x1078 + x1079)
+    x1088 = J_01*i_Q_2 + J_11*i_Q_5 + J_12*i_Q_8
+    x1089 = 2.0*J_01*Jinv_22
+    x1090 = J_02*Jinv_12
+    x1091 = 2.0*x1090
+    x1092 = J_12*Jinv_22
+    x1093 = x1052 + x1059*x117 - x1092
+    del x1059
+    x1094 = J_02*Jinv_02
+    x1095 = x1063*x126 + x1081 - x1094
+    del x1063
+    x1096 = -x454
+    x1097 = x1069*x66 + x1071*x117 + x1073*x126
+    del x1071, x1073
+    x1098 = x1096 + x1097
+    x1099 = x1093*x51 + x1095*x49 + x1098 + x118*x128 + x127*x129 + x127*x67 + x47*(-x1089 + x1091)
+    x1100 = i_Q_0*x677 - i_Q_1*x697 + i_Q_2*x694 + i_Q_3*x758 - i_Q_4*x686 + i_Q_5*x683 + i_Q_6*x775 - i_Q_7*x674 + i_Q_8*x672 + i_Q_dot_0*x183 + i_Q_dot_3*x186 + i_Q_dot_6*x182 + x1046*x67 + x1048*x118 + x1050*x127 + x1051*x1075 + x1076*x1087 + x1088*x1099
+    x1101 = J_02*i_Q_dot_0 + J_12*i_Q_dot_3 + J_22*i_Q_dot_6 + x1042
+    del x1042
+    x1102 = i_Q_1*x194 + i_Q_4*x193 + i_Q_7*x195
+    x1103 = J_02*i_Q_dot_1 + J_12*i_Q_dot_4 + J_22*i_Q_dot_7 + x1102
+    x1104 = i_Q_2*x194 + i_Q_5*x193 + i_Q_8*x195
+    x1105 = J_02*i_Q_dot_2 + J_12*i_Q_dot_5 + J_22*i_Q_dot_8 + x1104
+    x1106 = J_02*i_Q_0 + J_12*i_Q_3 + J_22*i_Q_6
+    x1107 = J_02*i_Q_1 + J_12*i_Q_4 + J_22*i_Q_7
+    x1108 = J_02*i_Q_2 + J_12*i_Q_5 + J_22*i_Q_8
+    x1109 = i_Q_0*x646 - i_Q_1*x656 + i_Q_2*x660 + i_Q_3*x748 - i_Q_4*x643 + i_Q_5*x639 + i_Q_6*x780 - i_Q_7*x635 + i_Q_8*x631 + i_Q_dot_0*x194 + i_Q_dot_3*x193 + i_Q_dot_6*x195 + x1075*x1106 + x1087*x1107 + x1099*x1108 + x1101*x67 + x1103*x118 + x1105*x127
+    x1110 = J_00*i_Q_dot_0 + J_01*i_Q_dot_3 + J_02*i_Q_dot_6 + x1044
+    del x1044
+    x1111 = i_Q_1*x171 + i_Q_4*x168 + i_Q_7*x165
+    x1112 = J_00*i_Q_dot_1 + J_01*i_Q_dot_4 + J_02*i_Q_dot_7 + x1111
+    x1113 = i_Q_2*x171 + i_Q_5*x168 + i_Q_8*x165
+    x1114 = J_00*i_Q_dot_2 + J_01*i_Q_dot_5 + J_02*i_Q_dot_8 + x1113
+    x1115 = J_00*i_Q_0 + J_01*i_Q_3 + J_02*i_Q_6
+    x1116 = J_00*i_Q_1 + J_01*i_Q_4 + J_02*i_Q_7
+    x1117 = J_00*i_Q_2 + J_01*i_Q_5 + J_02*i_Q_8
+    x1118 = i_Q_0*x715 - i_Q_1*x728 + i_Q_2*x725 + i_Q_3*x764 - i_Q_4*x719 + i_Q_5*x711 + i_Q_6*x787 - i_Q_7*x707 + i_Q_8*x717 + i_Q_dot_0*x171 + i_Q_dot_3*x168 + i_Q_dot_6*x165 + x1075*x1115 + x1087*x1116 + x1099*x1117 + x1110*x67 + x1112*x118 + x1114*x127
+    del i_Q_dot_0, i_Q_dot_3, i_Q_dot_6, x1075, x1087, x1099
+    x1119 = x1041*x608 + x1043*x613 + x1045*x618 + x1100*x700 + x1109*x664 + x1118*x732
+    x1120 = x1119*x734
+    x1121 = i_Q_0*x77 + i_Q_1*x119 + i_Q_2*x128
+    x1122 = i_Q_3*x77 + i_Q_4*x119 + i_Q_5*x128
+    x1123 = i_Q_6*x77 + i_Q_7*x119 + i_Q_8*x128
+    x1124 = J_01*x1121 + J_11*x1122 + J_12*x1123 + x1047
+    del x1047
+    x1125 = J_02*x1121 + J_12*x1122 + J_22*x1123 + x1102
+    del x1102
+    x1126 = J_00*x1121 + J_01*x1122 + J_02*x1123 + x1111
+    del x1111, x1121, x1122, x1123
+    x1127 = -2.0*x1061
+    x1128 = J_01*Jinv_11
+    x1129 = x1058 + x75
+    del x75, x1058
+    x1130 = x1090 - x1128 + x1129*x62
+    x1131 = x120*x128
+    x1132 = -J_12*W1_0
+    x1133 = x1067 + x1132
+    del x1067
+    x1134 = -x1133
+    x1135 = -J_11*W1_0
+    x1136 = 2.0*x103 + x106 + x1135
+    del x106
+    x1137 = J_11*W1_2
+    x1138 = x1137 - x88 - 2.0*x89 - x90
+    del x89, x90
+    x1139 = x1134*x116 + x1136*x117 + x1138*x62
+    x1140 = x1065 + x1084*x47 + x1130*x51 + x1131 + x1139 + (x119*x119) + x49*(x1078 + x1127)
+    del x1065, x1078, x1084
+    x1141 = -2.0*J_12*Jinv_00
+    x1142 = -x1080 + x1094 + x1129*x57
+    x1143 = -x456
+    x1144 = x1134*x62 + x1136*x66 + x1138*x57
+    x1145 = x1143 + x1144
+    x1146 = x1064*x47 + x1142*x51 + x1145 + x119*x77 + x128*x84 + x49*(x1053 + x1141) + x67*x77
+    del x1053, x1064
+    x1147 = -2.0*x1057
+    x1148 = J_02*Jinv_22
+    x1149 = -x1077 + x1129*x66 + x1148
+    del x1129
+    x1150 = x1134*x117 + x1136*x126 + x1138*x66
+    del x1136, x1138
+    x1151 = x1150 + x566
+    x1152 = x1095*x47 + x1149*x51 + x1151 + x119*x128 + x127*x77 + x128*x129 + x49*(x1089 + x1147)
+    del x1089, x1095
+    x1153 = i_Q_0*x656 + i_Q_1*x646 - i_Q_2*x653 + i_Q_3*x643 + i_Q_4*x748 - i_Q_5*x649 + i_Q_6*x635 + i_Q_7*x780 - i_Q_8*x627 + i_Q_dot_1*x194 + i_Q_dot_4*x193 + i_Q_dot_7*x195 + x1101*x77 + x1103*x119 + x1105*x128 + x1106*x1146 + x1107*x1140 + x1108*x1152
+    del x635, x643, x656
+    x1154 = i_Q_0*x697 + i_Q_1*x677 - i_Q_2*x691 + i_Q_3*x686 + i_Q_4*x758 - i_Q_5*x680 + i_Q_6*x674 + i_Q_7*x775 - i_Q_8*x688 + i_Q_dot_1*x183 + i_Q_dot_4*x186 + i_Q_dot_7*x182 + x1046*x77 + x1048*x119 + x1050*x128 + x1051*x1146 + x1076*x1140 + x1088*x1152
+    del x674, x686, x697
+    x1155 = i_Q_0*x728 + i_Q_1*x715 - i_Q_2*x722 + i_Q_3*x719 + i_Q_4*x764 - i_Q_5*x709 + i_Q_6*x707 + i_Q_7*x787 - i_Q_8*x705 + i_Q_dot_1*x171 + i_Q_dot_4*x168 + i_Q_dot_7*x165 + x1110*x77 + x1112*x119 + x1114*x128 + x1115*x1146 + x1116*x1140 + x1117*x1152
+    del i_Q_dot_1, i_Q_dot_4, i_Q_dot_7, x707, x719, x728, x1140, x1146, x1152
+    x1156 = x1124*x608 + x1125*x613 + x1126*x618 + x1153*x664 + x1154*x700 + x1155*x732
+    x1157 = x1156*x734
+    x1158 = i_Q_0*x84 + i_Q_1*x120 + i_Q_2*x129
+    x1159 = i_Q_3*x84 + i_Q_4*x120 + i_Q_5*x129
+    x1160 = i_Q_6*x84 + i_Q_7*x120 + i_Q_8*x129
+    x1161 = J_01*x1158 + J_11*x1159 + J_12*x1160 + x1049
+    del x1049
+    x1162 = J_02*x1158 + J_12*x1159 + J_22*x1160 + x1104
+    del x1104
+    x1163 = J_00*x1158 + J_01*x1159 + J_02*x1160 + x1113
+    del x1113, x1158, x1159, x1160
+    x1164 = x1068 + x1132
+    del x1068, x1132
+    x1165 = -J_22*W1_1
+    x1166 = x1165 + x94 + 2.0*x95 + x96
+    del x94, x96
+    x1167 = -J_22*W1_0
+    x1168 = -x103 - 2.0*x104 - x105 - x1167
+    del x105
+    x1169 = x1164*x126 + x1166*x66 + x1168*x117
+    x1170 = x1066 + x1093*x47 + x1131 + x1149*x49 + x1169 + (x129*x129) + x51*(-x1091 - x1147)
+    del x1066, x1091, x1093, x1131, x1147, x1149
+    x1171 = x1164*x66 + x1166*x57 + x1168*x62
+    x1172 = x1171 + x454
+    x1173 = x1060*x47 + x1142*x49 + x1172 + x120*x77 + x129*x84 + x51*(-x1055 - x1141) + x67*x84
+    del x1055, x1060, x1141, x1142
+    x1174 = -x566
+    x1175 = x116*x1168 + x1164*x117 + x1166*x62
+    del x1166, x1168
+    x1176 = x1174 + x1175
+    x1177 = x1082*x47 + x1130*x49 + x1176 + x118*x84 + x119*x120 + x120*x129 + x51*(-x1079 - x1127)
+    del x47, x49, x51, x1079, x1082, x1127, x1130
+    x1178 = -i_Q_0*x694 + i_Q_1*x691 + i_Q_2*x677 - i_Q_3*x683 + i_Q_4*x680 + i_Q_5*x758 - i_Q_6*x672 + i_Q_7*x688 + i_Q_8*x775 + i_Q_dot_2*x183 + i_Q_dot_5*x186 + i_Q_dot_8*x182 + x1046*x84 + x1048*x120 + x1050*x129 + x1051*x1173 + x1076*x1177 + x1088*x1170
+    del x182, x183, x186, x672, x677, x680, x683, x688, x691, x694, x758, x775
+    x1179 = -i_Q_0*x660 + i_Q_1*x653 + i_Q_2*x646 - i_Q_3*x639 + i_Q_4*x649 + i_Q_5*x748 - i_Q_6*x631 + i_Q_7*x627 + i_Q_8*x780 + i_Q_dot_2*x194 + i_Q_dot_5*x193 + i_Q_dot_8*x195 + x1101*x84 + x1103*x120 + x1105*x129 + x1106*x1173 + x1107*x1177 + x1108*x1170
+    del x193, x194, x195, x627, x631, x639, x646, x649, x653, x660, x748, x780
+    x1180 = -i_Q_0*x725 + i_Q_1*x722 + i_Q_2*x715 - i_Q_3*x711 + i_Q_4*x709 + i_Q_5*x764 - i_Q_6*x717 + i_Q_7*x705 + i_Q_8*x787 + i_Q_dot_2*x171 + i_Q_dot_5*x168 + i_Q_dot_8*x165 + x1110*x84 + x1112*x120 + x1114*x129 + x1115*x1173 + x1116*x1177 + x1117*x1170
+    del i_Q_0, i_Q_1, i_Q_2, i_Q_3, i_Q_4, i_Q_5, i_Q_6, i_Q_7, i_Q_8, i_Q_dot_2, i_Q_dot_5, i_Q_dot_8, x165, x168, x171, x705, x709, x711, x715, x717, x722, x725, x764, x787, x1170, x1173, x1177
+    x1181 = x1161*x608 + x1162*x613 + x1163*x618 + x1178*x700 + x1179*x664 + x1180*x732
+    x1182 = x1181*x734
+    x1183 = x52 - x54
+    x1184 = J_00*W0_2
+    x1185 = -x1184 + x24 + x71
+    del x24, x71
+    x1186 = J_00*W0_1 - x30 - x79
+    del x30, x79
+    x1187 = x1183*x57 + x1185*x62 + x1186*x66
+    x1188 = x1187 + x67
+    x1189 = -x305
+    x1190 = x116*x1185 + x117*x1186 + x1183*x62
+    x1191 = x1189 + x1190
+    x1192 = x118 + x1191
+    x1193 = x117*x1185 + x1183*x66 + x1186*x126
+    del x1185, x1186
+    x1194 = x1193 + x306
+    x1195 = x1194 + x127
+    x1196 = x1046 + x1051*x1188 + x1076*x1192 + x1088*x1195
+    del x1046
+    x1197 = x1101 + x1106*x1188 + x1107*x1192 + x1108*x1195
+    del x1101
+    x1198 = x1110 + x1115*x1188 + x1116*x1192 + x1117*x1195
+    del x1110, x1188, x1192, x1195
+    x1199 = x1051*x608 + x1106*x613 + x1115*x618 + x1196*x700 + x1197*x664 + x1198*x732
+    x1200 = x1199*x734
+    x1201 = J_11*W0_2 - x21 - x23 - x59
+    del x23, x59
+    x1202 = -x68
+    del x68
+    x1203 = -x1202 - x52
+    del x52
+    x1204 = -J_11*W0_0
+    x1205 = x1204 + x38 + x82
+    del x38, x82
+    x1206 = x1201*x57 + x1203*x62 + x1205*x66
+    x1207 = x1206 + x305
+    x1208 = x1207 + x77
+    x1209 = x116*x1203 + x117*x1205 + x1201*x62
+    x1210 = x119 + x1209
+    x1211 = -x334
+    x1212 = x117*x1203 + x1201*x66 + x1205*x126
+    del x1201, x1205
+    x1213 = x1211 + x1212
+    x1214 = x1213 + x128
+    x1215 = x1048 + x1051*x1208 + x1076*x1210 + x1088*x1214
+    del x1048
+    x1216 = x1103 + x1106*x1208 + x1107*x1210 + x1108*x1214
+    del x1103
+    x1217 = x1112 + x1115*x1208 + x1116*x1210 + x1117*x1214
+    del x1112, x1208, x1210, x1214
+    x1218 = x1076*x608 + x1107*x613 + x1116*x618 + x1215*x700 + x1216*x664 + x1217*x732
+    x1219 = x1218*x734
+    x1220 = -x306
+    x1221 = -J_22*W0_1
+    x1222 = x1221 + x27 + x29 + x64
+    del x29, x64
+    x1223 = -J_22*W0_0
+    x1224 = -x1223 - x35 - x37 - x74
+    del x37, x74
+    x1225 = x1202 + x54
+    del x54, x1202
+    x1226 = x1222*x57 + x1224*x62 + x1225*x66
+    x1227 = x1220 + x1226
+    x1228 = x1227 + x84
+    x1229 = x116*x1224 + x117*x1225 + x1222*x62
+    x1230 = x1229 + x334
+    x1231 = x120 + x1230
+    x1232 = x117*x1224 + x1222*x66 + x1225*x126
+    del x1222, x1224
+    x1233 = x1232 + x129
+    x1234 = x1050 + x1051*x1228 + x1076*x1231 + x1088*x1233
+    del x1050
+    x1235 = x1105 + x1106*x1228 + x1107*x1231 + x1108*x1233
+    del x1105
+    x1236 = x1114 + x1115*x1228 + x1116*x1231 + x1117*x1233
+    del x1114, x1228, x1231, x1233
+    x1237 = x1088*x608 + x1108*x613 + x1117*x618 + x1234*x700 + x1235*x664 + x1236*x732
+    del x608, x613, x618
+    x1238 = x1237*x734
+    x1239 = x1051*x700 + x1106*x664 + x1115*x732
+    x1240 = x1239*x734
+    x1241 = x1076*x700 + x1107*x664 + x1116*x732
+    x1242 = x1241*x734
+    x1243 = x1088*x700 + x1108*x664 + x1117*x732
+    del x664, x700, x732
+    x1244 = x1243*x734
+    x1245 = M_max*x213
+    del x213
+    x1246 = x1245*x617
+    x1247 = x1245*x612
+    x1248 = x1245*x606 + x616
+    x1249 = x1245*x663
+    x1250 = x1245*x731
+    x1251 = x1245*x699 + x730
+    x1252 = x1246*x614 + x1247*x611 + x1248*x603 + x1249*x661 + x1250*x729 + x1251*x698
+    x1253 = x1252*x734
+    x1254 = x1246*x740 + x1247*x739 + x1248*x736 + x1249*x752 + x1250*x765 + x1251*x759
+    x1255 = x1254*x734
+    x1256 = x1246*x770 + x1247*x768 + x1248*x769 + x1249*x781 + x1250*x788 + x1251*x776
+    x1257 = x1256*x734
+    x1258 = x1246*x799 + x1247*x798 + x1248*x795 + x1249*x806 + x1250*x808 + x1251*x807
+    x1259 = x1258*x734
+    x1260 = x1246*x815 + x1247*x814 + x1248*x811 + x1249*x819 + x1250*x821 + x1251*x820
+    x1261 = x1260*x734
+    x1262 = x1246*x826 + x1247*x824 + x1248*x825 + x1249*x828 + x1250*x829 + x1251*x827
+    x1263 = x1262*x734
+    x1264 = x1246*x840 + x1247*x839 + x1248*x836 + x1249*x847 + x1250*x849 + x1251*x848
+    x1265 = x1264*x734
+    x1266 = x1246*x856 + x1247*x855 + x1248*x852 + x1249*x860 + x1250*x862 + x1251*x861
+    x1267 = x1266*x734
+    x1268 = x1246*x867 + x1247*x865 + x1248*x866 + x1249*x869 + x1250*x870 + x1251*x868
+    x1269 = x1268*x734
+    x1270 = x1246*x154 + x1247*x190 + x1248*x180 + x1249*x878 + x1250*x884 + x1251*x881
+    x1271 = x1270*x734
+    x1272 = x1246*x160 + x1247*x192 + x1248*x175 + x1249*x894 + x1250*x896 + x1251*x893
+    x1273 = x1272*x734
+    x1274 = x1246*x163 + x1247*x188 + x1248*x178 + x1249*x903 + x1250*x905 + x1251*x904
+    x1275 = x1274*x734
+    x1276 = x1245*x911 + x1249*x912 + x1250*x914 + x1251*x913
+    x1277 = x1276*x734
+    x1278 = x1245*x917 + x1249*x918 + x1250*x920 + x1251*x919 + x909
+    x1279 = x1278*x734 + x908
+    x1280 = x1245*x923 + x1249*x924 + x1250*x926 + x1251*x925
+    del x1245
+    x1281 = x1280*x734
+    x1282 = x1246*x933 + x1247*x932 + x1248*x930 + x1249*x944 + x1250*x945 + x1251*x943
+    x1283 = x1282*x734
+    x1284 = x1246*x951 + x1247*x950 + x1248*x948 + x1249*x952 + x1250*x954 + x1251*x953
+    x1285 = x1284*x734
+    x1286 = x1246*x959 + x1247*x957 + x1248*x958 + x1249*x961 + x1250*x962 + x1251*x960
+    x1287 = x1286*x734
+    x1288 = x1246*x969 + x1247*x968 + x1248*x966 + x1249*x980 + x1250*x981 + x1251*x979
+    x1289 = x1288*x734
+    x1290 = x1246*x987 + x1247*x986 + x1248*x984 + x1249*x988 + x1250*x990 + x1251*x989
+    x1291 = x1290*x734
+    x1292 = x1246*x995 + x1247*x993 + x1248*x994 + x1249*x997 + x1250*x998 + x1251*x996
+    x1293 = x1292*x734
+    x1294 = x1002*x1248 + x1004*x1247 + x1005*x1246 + x1015*x1251 + x1016*x1249 + x1017*x1250
+    x1295 = x1294*x734
+    x1296 = x1020*x1248 + x1022*x1247 + x1023*x1246 + x1024*x1249 + x1025*x1251 + x1026*x1250
+    x1297 = x1296*x734
+    x1298 = x1029*x1247 + x1030*x1248 + x1031*x1246 + x1032*x1251 + x1033*x1249 + x1034*x1250
+    x1299 = x1298*x734
+    x1300 = x1041*x1248 + x1043*x1247 + x1045*x1246 + x1100*x1251 + x1109*x1249 + x1118*x1250
+    x1301 = x1300*x734
+    x1302 = x1124*x1248 + x1125*x1247 + x1126*x1246 + x1153*x1249 + x1154*x1251 + x1155*x1250
+    x1303 = x1302*x734
+    x1304 = x1161*x1248 + x1162*x1247 + x1163*x1246 + x1178*x1251 + x1179*x1249 + x1180*x1250
+    x1305 = x1304*x734
+    x1306 = x1051*x1248 + x1106*x1247 + x1115*x1246 + x1196*x1251 + x1197*x1249 + x1198*x1250
+    x1307 = x1306*x734
+    x1308 = x1076*x1248 + x1107*x1247 + x1116*x1246 + x1215*x1251 + x1216*x1249 + x1217*x1250
+    x1309 = x1308*x734
+    x1310 = x1088*x1248 + x1108*x1247 + x1117*x1246 + x1234*x1251 + x1235*x1249 + x1236*x1250
+    del x1246, x1247, x1248
+    x1311 = x1310*x734
+    x1312 = x1051*x1251 + x1106*x1249 + x1115*x1250
+    x1313 = x1312*x734
+    x1314 = x1076*x1251 + x1107*x1249 + x1116*x1250
+    x1315 = x1314*x734
+    x1316 = x1088*x1251 + x1108*x1249 + x1117*x1250
+    del x1249, x1250, x1251
+    x1317 = x1316*x734
+    x1318 = M_max*x214
+    del x214
+    x1319 = x1318*x617
+    del x617
+    x1320 = x1318*x606
+    del x606
+    x1321 = x1318*x612 + x616
+    del x612, x616
+    x1322 = x1318*x699
+    del x699
+    x1323 = x1318*x731
+    del x731
+    x1324 = x1318*x663 + x730
+    del x663, x730
+    x1325 = x1319*x614 + x1320*x603 + x1321*x611 + x1322*x698 + x1323*x729 + x1324*x661
+    del x603, x611, x614, x661, x698, x729
+    x1326 = x1325*x734
+    x1327 = x1319*x740 + x1320*x736 + x1321*x739 + x1322*x759 + x1323*x765 + x1324*x752
+    del x736, x739, x740, x752, x759, x765
+    x1328 = x1327*x734
+    x1329 = x1319*x770 + x1320*x769 + x1321*x768 + x1322*x776 + x1323*x788 + x1324*x781
+    del x768, x769, x770, x776, x781, x788
+    x1330 = x1329*x734
+    x1331 = x1319*x799 + x1320*x795 + x1321*x798 + x1322*x807 + x1323*x808 + x1324*x806
+    del x795, x798, x799, x806, x807, x808
+    x1332 = x1331*x734
+    x1333 = x1319*x815 + x1320*x811 + x1321*x814 + x1322*x820 + x1323*x821 + x1324*x819
+    del x811, x814, x815, x819, x820, x821
+    x1334 = x1333*x734
+    x1335 = x1319*x826 + x1320*x825 + x1321*x824 + x1322*x827 + x1323*x829 + x1324*x828
+    del x824, x825, x826, x827, x828, x829
+    x1336 = x1335*x734
+    x1337 = x1319*x840 + x1320*x836 + x1321*x839 + x1322*x848 + x1323*x849 + x1324*x847
+    del x836, x839, x840, x847, x848, x849
+    x1338 = x1337*x734
+    x1339 = x1319*x856 + x1320*x852 + x1321*x855 + x1322*x861 + x1323*x862 + x1324*x860
+    del x852, x855, x856, x860, x861, x862
+    x1340 = x1339*x734
+    x1341 = x1319*x867 + x1320*x866 + x1321*x865 + x1322*x868 + x1323*x870 + x1324*x869
+    del x865, x866, x867, x868, x869, x870
+    x1342 = x1341*x734
+    x1343 = x1319*x154 + x1320*x180 + x1321*x190 + x1322*x881 + x1323*x884 + x1324*x878
+    del x154, x180, x190, x878, x881, x884
+    x1344 = x1343*x734
+    x1345 = x1319*x160 + x1320*x175 + x1321*x192 + x1322*x893 + x1323*x896 + x1324*x894
+    del x160, x175, x192, x893, x894, x896
+    x1346 = x1345*x734
+    x1347 = x1319*x163 + x1320*x178 + x1321*x188 + x1322*x904 + x1323*x905 + x1324*x903
+    del x163, x178, x188, x903, x904, x905
+    x1348 = x1347*x734
+    x1349 = x1318*x911 + x1322*x913 + x1323*x914 + x1324*x912
+    del x911, x912, x913, x914
+    x1350 = x1349*x734
+    x1351 = x1318*x917 + x1322*x919 + x1323*x920 + x1324*x918
+    del x917, x918, x919, x920
+    x1352 = x1351*x734
+    x1353 = x1318*x923 + x1322*x925 + x1323*x926 + x1324*x924 + x909
+    del x909, x923, x924, x925, x926, x1318
+    x1354 = x1353*x734 + x908
+    del x908
+    x1355 = x1319*x933 + x1320*x930 + x1321*x932 + x1322*x943 + x1323*x945 + x1324*x944
+    del x930, x932, x933, x943, x944, x945
+    x1356 = x1355*x734
+    x1357 = x1319*x951 + x1320*x948 + x1321*x950 + x1322*x953 + x1323*x954 + x1324*x952
+    del x948, x950, x951, x952, x953, x954
+    x1358 = x1357*x734
+    x1359 = x1319*x959 + x1320*x958 + x1321*x957 + x1322*x960 + x1323*x962 + x1324*x961
+    del x957, x958, x959, x960, x961, x962
+    x1360 = x1359*x734
+    x1361 = x1319*x969 + x1320*x966 + x1321*x968 + x1322*x979 + x1323*x981 + x1324*x980
+    del x966, x968, x969, x979, x980, x981
+    x1362 = x1361*x734
+    x1363 = x1319*x987 + x1320*x984 + x1321*x986 + x1322*x989 + x1323*x990 + x1324*x988
+    del x984, x986, x987, x988, x989, x990
+    x1364 = x1363*x734
+    x1365 = x1319*x995 + x1320*x994 + x1321*x993 + x1322*x996 + x1323*x998 + x1324*x997
+    del x993, x994, x995, x996, x997, x998
+    x1366 = x1365*x734
+    x1367 = x1002*x1320 + x1004*x1321 + x1005*x1319 + x1015*x1322 + x1016*x1324 + x1017*x1323
+    del x1002, x1004, x1005, x1015, x1016, x1017
+    x1368 = x1367*x734
+    x1369 = x1020*x1320 + x1022*x1321 + x1023*x1319 + x1024*x1324 + x1025*x1322 + x1026*x1323
+    del x1020, x1022, x1023, x1024, x1025, x1026
+    x1370 = x1369*x734
+    x1371 = x1029*x1321 + x1030*x1320 + x1031*x1319 + x1032*x1322 + x1033*x1324 + x1034*x1323
+    del x1029, x1030, x1031, x1032, x1033, x1034
+    x1372 = x1371*x734
+    x1373 = x1041*x1320 + x1043*x1321 + x1045*x1319 + x1100*x1322 + x1109*x1324 + x1118*x1323
+    del x1041, x1043, x1045, x1100, x1109, x1118
+    x1374 = x1373*x734
+    x1375 = x1124*x1320 + x1125*x1321 + x1126*x1319 + x1153*x1324 + x1154*x1322 + x1155*x1323
+    del x1124, x1125, x1126, x1153, x1154, x1155
+    x1376 = x1375*x734
+    x1377 = x1161*x1320 + x1162*x1321 + x1163*x1319 + x1178*x1322 + x1179*x1324 + x1180*x1323
+    del x1161, x1162, x1163, x1178, x1179, x1180
+    x1378 = x1377*x734
+    x1379 = x1051*x1320 + x1106*x1321 + x1115*x1319 + x1196*x1322 + x1197*x1324 + x1198*x1323
+    del x1196, x1197, x1198
+    x1380 = x1379*x734
+    x1381 = x1076*x1320 + x1107*x1321 + x1116*x1319 + x1215*x1322 + x1216*x1324 + x1217*x1323
+    del x1215, x1216, x1217
+    x1382 = x1381*x734
+    x1383 = x1088*x1320 + x1108*x1321 + x1117*x1319 + x1234*x1322 + x1235*x1324 + x1236*x1323
+    del x1234, x1235, x1236, x1319, x1320, x1321
+    x1384 = x1383*x734
+    x1385 = x1051*x1322 + x1106*x1324 + x1115*x1323
+    del x1051, x1106, x1115
+    x1386 = x1385*x734
+    x1387 = x1076*x1322 + x1107*x1324 + x1116*x1323
+    del x1076, x1107, x1116
+    x1388 = x1387*x734
+    x1389 = x1088*x1322 + x1108*x1324 + x1117*x1323
+    del x1088, x1108, x1117, x1322, x1323, x1324
+    x1390 = x1389*x734
+    x1391 = Jinv_00*x242
+    x1392 = K_p*x1391
+    x1393 = x1080*x734
+    x1394 = x1094*x734
+    x1395 = J_11*Jinv_01
+    x1396 = J_22*Jinv_02
+    x1397 = Jinv_01*x242
+    x1398 = K_p*x1397
+    x1399 = Jinv_02*x242
+    x1400 = K_p*x284
+    x1401 = x1392*x282 + x1398*x283 + x1399*x1400 + x279*(J_00*x1392 + x1393 + x1394) + x280*(x1056*x734 + x1057*x734 + x1395*x734) + x281*(x1061*x734 + x1062*x734 + x1396*x734)
+    del x1392
+    x1402 = J_11*Jinv_11
+    x1403 = x1081*x734
+    x1404 = J_22*Jinv_12
+    x1405 = Jinv_11*x242
+    x1406 = K_p*x283
+    x1407 = Jinv_12*x242
+    x1408 = x1398*x282 + x1400*x1407 + x1405*x1406 + x279*(J_00*x1398 + x1090*x734 + x1128*x734) + x280*(x1393 + x1402*x734 + x1403) + x281*(x1054*x734 + x1083*x734 + x1404*x734)
+    del x1393, x1398
+    x1409 = K_p*x1399
+    x1410 = J_22*Jinv_22
+    x1411 = Jinv_22*x242
+    x1412 = x1400*x1411 + x1406*x1407 + x1409*x282 + x279*(J_00*x1409 + x1077*x734 + x1148*x734) + x280*(J_11*K_p*x1407 + x1052*x734 + x1092*x734) + x281*(x1394 + x1403 + x1410*x734)
+    del x734, x1394, x1400, x1403, x1406, x1409
+    x1413 = x1252*x1408 + x1325*x1412 + x1401*x733
+    x1414 = x1254*x1408 + x1327*x1412 + x1401*x766
+    x1415 = x1256*x1408 + x1329*x1412 + x1401*x789
+    x1416 = x1258*x1408 + x1331*x1412 + x1401*x809
+    x1417 = x1260*x1408 + x1333*x1412 + x1401*x822
+    x1418 = x1262*x1408 + x1335*x1412 + x1401*x830
+    x1419 = x1264*x1408 + x1337*x1412 + x1401*x850
+    x1420 = x1266*x1408 + x1339*x1412 + x1401*x863
+    x1421 = x1268*x1408 + x1341*x1412 + x1401*x871
+    x1422 = J_01*x252
+    x1423 = J_02*x256
+    x1424 = x1422 - x1423
+    x1425 = -J_00*x252 + 2.0*x261 + x264
+    del x264
+    x1426 = J_00*x256 - 2.0*x266 - x269
+    del x269
+    x1427 = -x1424*x57 - x1425*x62 - x1426*x66
+    x1428 = (0.5)*x249
+    del x249
+    x1429 = (0.5)*x250
+    del x250
+    x1430 = (0.5)*x251
+    del x251
+    x1431 = -x116*x1425 - x117*x1426 - x1424*x62 - x1428 - x1429 - x1430
+    x1432 = (0.5)*x253 + (0.5)*x254 + (0.5)*x255
+    del x253, x254, x255
+    x1433 = -x117*x1425 - x126*x1426 - x1424*x66 + x1432
+    del x1424, x1425, x1426
+    x1434 = x1270*x1408 + x1343*x1412 + x1401*x885 + x1427*x282 + x1431*x283 + x1433*x284 + x279*(J_00*x1427 + J_01*x1431 + J_02*x1433) + x280*(J_01*x1427 + J_11*x1431 + J_12*x1433) + x281*(J_02*x1427 + J_12*x1431 + J_22*x1433)
+    del x1427, x1431, x1433
+    x1435 = -J_12*x260
+    x1436 = -x1422 - x1435
+    del x1422
+    x1437 = -J_11*x260 + 2.0*x272 + x275
+    del x275
+    x1438 = J_11*x252 - x261 - 2.0*x262 - x263
+    del x252, x261, x262, x263
+    x1439 = -x116*x1436 - x117*x1437 - x1438*x62
+    x1440 = x1428 + x1429 + x1430 - x1436*x62 - x1437*x66 - x1438*x57
+    del x1428, x1429, x1430
+    x1441 = (0.5)*x257 + (0.5)*x258 + (0.5)*x259
+    del x257, x258, x259
+    x1442 = -x117*x1436 - x126*x1437 - x1438*x66 - x1441
+    del x1436, x1437, x1438
+    x1443 = x1272*x1408 + x1345*x1412 + x1401*x897 + x1439*x283 + x1440*x282 + x1442*x284 + x279*(J_00*x1440 + J_01*x1439 + J_02*x1442) + x280*(J_01*x1440 + J_11*x1439 + J_12*x1442) + x281*(J_02*x1440 + J_12*x1439 + J_22*x1442)
+    del x1439, x1440, x1442
+    x1444 = x1423 + x1435
+    del x1423, x1435
+    x1445 = -J_22*x256 + x266 + x267 + 2.0*x268
+    del x256, x266, x267, x268
+    x1446 = J_22*x260 - x272 - x273 - 2.0*x274
+    del x260, x272, x273, x274
+    x1447 = -x117*x1446 - x126*x1444 - x1445*x66
+    x1448 = -x1432 - x1444*x66 - x1445*x57 - x1446*x62
+    del x1432
+    x1449 = -x116*x1446 - x117*x1444 + x1441 - x1445*x62
+    del x1441, x1444, x1445, x1446
+    x1450 = x1274*x1408 + x1347*x1412 + x1401*x906 + x1447*x284 + x1448*x282 + x1449*x283 + x279*(J_00*x1448 + J_01*x1449 + J_02*x1447) + x280*(J_01*x1448 + J_11*x1449 + J_12*x1447) + x281*(J_02*x1448 + J_12*x1449 + J_22*x1447)
+    del x1447, x1448, x1449
+    x1451 = Omega_2*x62
+    x1452 = Omega_1*x66
+    x1453 = Jinv_01*x9
+    x1454 = x1061 + x1062 + x1396
+    del x1061, x1062, x1396
+    x1455 = Jinv_02*x4
+    x1456 = x1056 + x1057 + x1395
+    del x1056, x1057, x1395
+    x1457 = -Omega_1*x1454 + Omega_2*x1456 - x1453 + x1455
+    x1458 = J_00*Jinv_00 + x1080 + x1094
+    x1459 = Jinv_00*x9 - Jinv_02*x16 + Omega_0*x1454 - Omega_2*x1458
+    del x1454
+    x1460 = -Jinv_00*x4 + Jinv_01*x16 - Omega_0*x1456 + Omega_1*x1458
+    del x1456, x1458
+    x1461 = -x1391 - x1451 + x1452 - x1457*x57 - x1459*x62 - x1460*x66
+    del x1391
+    x1462 = (0.5)*Jinv_00*Omega_2 - Omega_0*x66 - x116*x1459 - x117*x1460 - x1397 - x1457*x62
+    x1463 = (0.5)*Jinv_01*Omega_0 - Omega_1*x57 - x117*x1459 - x126*x1460 - x1399 - x1457*x66
+    del x1457, x1459, x1460
+    x1464 = x1276*x1408 + x1349*x1412 + x1401*x915 + x1461*x282 + x1462*x283 + x1463*x284 + x279*(J_00*x1461 + J_01*x1462 + J_02*x1463) + x280*(J_01*x1461 + J_11*x1462 + J_12*x1463) + x281*(J_02*x1461 + J_12*x1462 + J_22*x1463)
+    del x1461, x1462, x1463
+    x1465 = x1054 + x1083 + x1404
+    del x1054, x1083, x1404
+    x1466 = x1080 + x1081 + x1402
+    del x1080, x1402
+    x1467 = -Jinv_11*x9 + Jinv_12*x4 - Omega_1*x1465 + Omega_2*x1466
+    x1468 = -Jinv_12*x16
+    x1469 = J_00*Jinv_01 + x1090 + x1128
+    del x1090, x1128
+    x1470 = Omega_0*x1465 - Omega_2*x1469 + x1453 + x1468
+    del x1453, x1465
+    x1471 = -Jinv_01*x4 + Jinv_11*x16 - Omega_0*x1466 + Omega_1*x1469
+    del x1466, x1469
+    x1472 = (0.5)*Jinv_12*Omega_1 - Omega_2*x116 - x1397 - x1467*x57 - x1470*x62 - x1471*x66
+    del x1397
+    x1473 = Omega_0*x117
+    x1474 = -x116*x1470 - x117*x1471 - x1405 + x1451 - x1467*x62 - x1473
+    del x1405, x1451
+    x1475 = (0.5)*Jinv_11*Omega_0 - Omega_1*x62 - x117*x1470 - x126*x1471 - x1407 - x1467*x66
+    del x1467, x1470, x1471
+    x1476 = x1278*x1408 + x1351*x1412 + x1401*x921 + x1472*x282 + x1474*x283 + x1475*x284 + x279*(J_00*x1472 + J_01*x1474 + J_02*x1475) + x280*(J_01*x1472 + J_11*x1474 + J_12*x1475) + x281*(J_02*x1472 + J_12*x1474 + J_22*x1475)
+    del x1472, x1474, x1475
+    x1477 = x1081 + x1094 + x1410
+    del x1081, x1094, x1410
+    x1478 = J_11*Jinv_12 + x1052 + x1092
+    del x1052, x1092
+    x1479 = -Jinv_12*x9 + Jinv_22*x4 - Omega_1*x1477 + Omega_2*x1478
+    del x4
+    x1480 = J_00*Jinv_02 + x1077 + x1148
+    del x1077, x1148
+    x1481 = Jinv_02*x9 - Jinv_22*x16 + Omega_0*x1477 - Omega_2*x1480
+    del x9, x16, x1477
+    x1482 = -Omega_0*x1478 + Omega_1*x1480 - x1455 - x1468
+    del x1455, x1468, x1478, x1480
+    x1483 = (0.5)*Jinv_22*Omega_1 - Omega_2*x117 - x1399 - x1479*x57 - x1481*x62 - x1482*x66
+    del x1399
+    x1484 = (0.5)*Jinv_02*Omega_2 - Omega_0*x126 - x116*x1481 - x117*x1482 - x1407 - x1479*x62
+    del x1407
+    x1485 = -x117*x1481 - x126*x1482 - x1411 - x1452 + x1473 - x1479*x66
+    del x1411, x1452, x1473, x1479, x1481, x1482
+    x1486 = x1280*x1408 + x1353*x1412 + x1401*x927 + x1483*x282 + x1484*x283 + x1485*x284 + x279*(J_00*x1483 + J_01*x1484 + J_02*x1485) + x280*(J_01*x1483 + J_11*x1484 + J_12*x1485) + x281*(J_02*x1483 + J_12*x1484 + J_22*x1485)
+    del x279, x280, x281, x282, x283, x284, x1483, x1484, x1485
+    x1487 = x1282*x1408 + x1355*x1412 + x1401*x946
+    x1488 = x1284*x1408 + x1357*x1412 + x1401*x955
+    x1489 = x1286*x1408 + x1359*x1412 + x1401*x963
+    x1490 = x1288*x1408 + x1361*x1412 + x1401*x982
+    x1491 = x1290*x1408 + x1363*x1412 + x1401*x991
+    x1492 = x1292*x1408 + x1365*x1412 + x1401*x999
+    x1493 = x1018*x1401 + x1294*x1408 + x1367*x1412
+    x1494 = x1027*x1401 + x1296*x1408 + x1369*x1412
+    x1495 = x1035*x1401 + x1298*x1408 + x1371*x1412
+    x1496 = x1119*x1401 + x1300*x1408 + x1373*x1412
+    x1497 = x1156*x1401 + x1302*x1408 + x1375*x1412
+    x1498 = x1181*x1401 + x1304*x1408 + x1377*x1412
+    x1499 = x1199*x1401 + x1306*x1408 + x1379*x1412
+    x1500 = x1218*x1401 + x1308*x1408 + x1381*x1412
+    x1501 = x1237*x1401 + x1310*x1408 + x1383*x1412
+    x1502 = x1239*x1401 + x1312*x1408 + x1385*x1412
+    x1503 = x1241*x1401 + x1314*x1408 + x1387*x1412
+    x1504 = x1243*x1401 + x1316*x1408 + x1389*x1412
+    del x1401, x1408, x1412
+    x1505 = 2.0*x286 + 2.0*x287 + 2.0*x288
+    del x286, x287, x288
+    x1506 = 2.0*x289 + 2.0*x290 + 2.0*x291
+    del x289, x290, x291
+    x1507 = 2.0*x292 + 2.0*x293 + 2.0*x294
+    del x292, x293, x294
+    x1508 = x1252*x1506 + x1325*x1507 + x1505*x733
+    x1509 = x1254*x1506 + x1327*x1507 + x1505*x766
+    x1510 = x1256*x1506 + x1329*x1507 + x1505*x789
+    del x789, x1256, x1329
+    x1511 = x1258*x1506 + x1331*x1507 + x1505*x809
+    x1512 = x1260*x1506 + x1333*x1507 + x1505*x822
+    x1513 = x1262*x1506 + x1335*x1507 + x1505*x830
+    del x830, x1262, x1335
+    x1514 = x1264*x1506 + x1337*x1507 + x1505*x850
+    x1515 = x1266*x1506 + x1339*x1507 + x1505*x863
+    x1516 = x1268*x1506 + x1341*x1507 + x1505*x871
+    del x871, x1268, x1341
+    x1517 = x1270*x1506 + x1343*x1507 + x1505*x885
+    del x885, x1270, x1343
+    x1518 = x1272*x1506 + x1345*x1507 + x1505*x897
+    del x897, x1272, x1345
+    x1519 = x1274*x1506 + x1347*x1507 + x1505*x906
+    del x906, x1274, x1347
+    x1520 = x1276*x1506 + x1349*x1507 + x1505*x915
+    del x915, x1276, x1349
+    x1521 = x1278*x1506 + x1351*x1507 + x1505*x921
+    del x921, x1278, x1351
+    x1522 = x1280*x1506 + x1353*x1507 + x1505*x927
+    del x927, x1280, x1353
+    x1523 = x1282*x1506 + x1355*x1507 + x1505*x946
+    x1524 = x1284*x1506 + x1357*x1507 + x1505*x955
+    x1525 = x1286*x1506 + x1359*x1507 + x1505*x963
+    del x963, x1286, x1359
+    x1526 = x1288*x1506 + x1361*x1507 + x1505*x982
+    x1527 = x1290*x1506 + x1363*x1507 + x1505*x991
+    x1528 = x1292*x1506 + x1365*x1507 + x1505*x999
+    del x999, x1292, x1365
+    x1529 = x1018*x1505 + x1294*x1506 + x1367*x1507
+    x1530 = x1027*x1505 + x1296*x1506 + x1369*x1507
+    x1531 = x1035*x1505 + x1298*x1506 + x1371*x1507
+    del x1035, x1298, x1371
+    x1532 = x1119*x1505 + x1300*x1506 + x1373*x1507
+    del x1119, x1300, x1373
+    x1533 = x1156*x1505 + x1302*x1506 + x1375*x1507
+    del x1156, x1302, x1375
+    x1534 = x1181*x1505 + x1304*x1506 + x1377*x1507
+    del x1181, x1304, x1377
+    x1535 = x1199*x1505 + x1306*x1506 + x1379*x1507
+    del x1199, x1306, x1379
+    x1536 = x1218*x1505 + x1308*x1506 + x1381*x1507
+    del x1218, x1308, x1381
+    x1537 = x1237*x1505 + x1310*x1506 + x1383*x1507
+    del x1237, x1310, x1383
+    x1538 = x1239*x1505 + x1312*x1506 + x1385*x1507
+    del x1239, x1312, x1385
+    x1539 = x1241*x1505 + x1314*x1506 + x1387*x1507
+    del x1241, x1314, x1387
+    x1540 = x1243*x1505 + x1316*x1506 + x1389*x1507
+    del x1243, x1316, x1389, x1505, x1506, x1507
+    x1544 = J_01*W2_2
+    x1545 = J_02*W2_1
+    x1546 = x1544 - x1545
+    x1547 = J_00*W2_2
+    x1548 = -x1547 + 2.0*x308 + x311
+    del x311
+    x1549 = J_00*W2_1
+    x1550 = x1549 - 2.0*x314 - x317
+    del x317
+    x1551 = x1546*x57 + x1548*x62 + x1550*x66
+    x1552 = -x460
+    x1553 = J_11*W2_2
+    x1554 = x1553 - x308 - 2.0*x309 - x310
+    del x309, x310
+    x1555 = -J_12*W2_0
+    x1556 = x1544 + x1555
+    del x1544
+    x1557 = -x1556
+    x1558 = -J_11*W2_0
+    x1559 = x1558 + 2.0*x322 + x325
+    del x325
+    x1560 = x1554*x57 + x1557*x62 + x1559*x66
+    x1561 = x1552 + x1560
+    x1562 = -J_22*W2_1
+    x1563 = x1562 + x314 + 2.0*x315 + x316
+    del x314, x316
+    x1564 = -J_22*W2_0
+    x1565 = -x1564 - x322 - 2.0*x323 - x324
+    del x324
+    x1566 = x1545 + x1555
+    del x1545, x1555
+    x1567 = x1563*x57 + x1565*x62 + x1566*x66
+    x1568 = x1567 + x458
+    x1569 = x116*x1548 + x117*x1550 + x1546*x62
+    x1570 = x1569 + x460
+    x1571 = x116*x1557 + x117*x1559 + x1554*x62
+    x1572 = -x567
+    x1573 = x116*x1565 + x117*x1566 + x1563*x62
+    x1574 = x1572 + x1573
+    x1575 = -x458
+    x1576 = x117*x1548 + x126*x1550 + x1546*x66
+    del x1548, x1550
+    x1577 = x1575 + x1576
+    x1578 = x117*x1557 + x126*x1559 + x1554*x66
+    del x1554, x1557, x1559
+    x1579 = x1578 + x567
+    x1580 = x117*x1565 + x126*x1566 + x1563*x66
+    del x1563, x1565
+    x1581 = J_01*W3_2
+    x1582 = J_02*W3_1
+    x1583 = x1581 - x1582
+    x1584 = J_00*W3_2
+    x1585 = -x1584 + 2.0*x344 + x347
+    del x347
+    x1586 = J_00*W3_1
+    x1587 = x1586 - 2.0*x350 - x353
+    del x353
+    x1588 = x1583*x57 + x1585*x62 + x1587*x66
+    x1589 = -x410
+    x1590 = J_11*W3_2
+    x1591 = x1590 - x344 - 2.0*x345 - x346
+    del x345, x346
+    x1592 = -J_12*W3_0
+    x1593 = x1581 + x1592
+    del x1581
+    x1594 = -x1593
+    x1595 = -J_11*W3_0
+    x1596 = x1595 + 2.0*x358 + x361
+    del x361
+    x1597 = x1591*x57 + x1594*x62 + x1596*x66
+    x1598 = x1589 + x1597
+    x1599 = -J_22*W3_1
+    x1600 = x1599 + x350 + 2.0*x351 + x352
+    del x350, x352
+    x1601 = -J_22*W3_0
+    x1602 = -x1601 - x358 - 2.0*x359 - x360
+    del x360
+    x1603 = x1582 + x1592
+    del x1582, x1592
+    x1604 = x1600*x57 + x1602*x62 + x1603*x66
+    x1605 = x1604 + x408
+    x1606 = x116*x1585 + x117*x1587 + x1583*x62
+    x1607 = x1606 + x410
+    x1608 = x116*x1594 + x117*x1596 + x1591*x62
+    x1609 = -x565
+    x1610 = x116*x1602 + x117*x1603 + x1600*x62
+    x1611 = x1609 + x1610
+    x1612 = -x408
+    x1613 = x117*x1585 + x126*x1587 + x1583*x66
+    del x1585, x1587
+    x1614 = x1612 + x1613
+    x1615 = x117*x1594 + x126*x1596 + x1591*x66
+    del x1591, x1594, x1596
+    x1616 = x1615 + x565
+    x1617 = x117*x1602 + x126*x1603 + x1600*x66
+    del x1600, x1602
+    x1618 = W3_1*x306
+    x1619 = W3_2*x305
+    x1620 = J_01*W4_2
+    x1621 = J_02*W4_1
+    x1622 = x1620 - x1621
+    x1623 = -J_00*W4_2 + 2.0*x389 + x392
+    del x392
+    x1624 = J_00*W4_1 - 2.0*x394 - x397
+    del x397
+    x1625 = J_01*x385
+    x1626 = J_02*x388
+    x1627 = x1625 - x1626
+    x1628 = -J_00*x385 + 2.0*x426 + x429
+    del x429
+    x1629 = J_00*x388 - 2.0*x431 - x434
+    del x434
+    x1630 = -x1613 - x408
+    del x1613
+    x1631 = -x1589 - x1606
+    del x1589, x1606
+    x1632 = -x1576 - x458
+    del x1576
+    x1633 = -x1552 - x1569
+    del x1552, x1569
+    x1634 = -x1097 - x454
+    del x1097
+    x1635 = -x1085 - x1143
+    del x1085, x1143
+    x1636 = -x127
+    x1637 = -x118
+    x1638 = J_01*x382
+    x1639 = J_12*W3_1 - x1590
+    del x1590
+    x1640 = J_02*x386
+    x1641 = -x1599 - x351
+    del x351, x1599
+    x1642 = W3_1*x31
+    x1643 = W3_2*x25
+    x1644 = -W0_1*x1641 + W0_2*x1639 + x1638 - x1640 + x1642 + x1643
+    x1645 = -x1583
     del x1583
-    x2316 = J_02*x2315 + J_12*x2311 + J_22*x2310
-    x2317 = J_01*x2315 + J_11*x2311 + J_12*x2310
-    x2318 = -W0_1*x2316 + W0_2*x2317 + x2310*x31 - x2311*x25
-    x2319 = J_00*x2315 + J_01*x2311 + J_02*x2310
-    x2320 = W0_0*x2316 - W0_2*x2319 - x2310*x39 + x2315*x25
+    x1646 = -J_00*x382 + W0_0*x1641 - W0_2*x1645 + x366 + 2.0*x412 + x415
+    del x366, x415, x1641
+    x1647 = J_00*x386 - W0_0*x1639 + W0_1*x1645 - x363 - 2.0*x417 - x420
+    del x363, x420, x1639, x1645
+    x1648 = -x1551
+    x1649 = J_02*x1648 + J_12*x1633 + J_22*x1632
+    x1650 = J_00*x1648 + J_01*x1633 + J_02*x1632
+    x1651 = W1_0*x1649 - W1_2*x1650 - x107*x1632 + x1648*x92
+    x1652 = -x1074
+    x1653 = J_02*x1652 + J_12*x1635 + J_22*x1634
+    x1654 = J_00*x1652 + J_01*x1635 + J_02*x1634
+    x1655 = W2_0*x1653 - W2_2*x1654 - x1634*x326 + x1652*x312
+    x1656 = J_01*x1648 + J_11*x1633 + J_12*x1632
+    x1657 = -W1_0*x1656 + W1_1*x1650 + x107*x1633 - x1648*x98
+    del x1650
+    x1658 = J_01*x1652 + J_11*x1635 + J_12*x1634
+    x1659 = -W2_0*x1658 + W2_1*x1654 + x1635*x326 - x1652*x318
+    x1660 = -W1_1*x1649 + W1_2*x1656 + x1632*x98 - x1633*x92
+    del x1649, x1656
+    x1661 = -W2_1*x1653 + W2_2*x1658 + x1634*x318 - x1635*x312
+    x1662 = -x67
+    x1663 = J_02*x1662 + J_12*x1637 + J_22*x1636
+    x1664 = J_01*x1662 + J_11*x1637 + J_12*x1636
+    x1665 = -W3_1*x1663 + W3_2*x1664 + x1636*x354 - x1637*x348
+    x1666 = J_00*x1662 + J_01*x1637 + J_02*x1636
+    x1667 = W3_0*x1663 - W3_2*x1666 - x1636*x362 + x1662*x348
+    x1668 = -W3_0*x1664 + W3_1*x1666 + x1637*x362 - x1662*x354
+    x1669 = -x1588
+    x1670 = J_01*x1669 + J_11*x1631 + J_12*x1630
+    x1671 = J_02*x1669 + J_12*x1631 + J_22*x1630
+    x1672 = J_01*x451
+    x1673 = J_02*x452
+    x1674 = -W0_1*x1671 + W0_2*x1670 + x1630*x31 - x1631*x25 + x1672 - x1673
+    x1675 = J_00*x1669 + J_01*x1631 + J_02*x1630
+    x1676 = -J_00*x451 + W0_0*x1671 - W0_2*x1675 - x1630*x39 + x1669*x25 + 2.0*x481 + x484
+    del x484, x1671
+    x1677 = J_00*x452 - W0_0*x1670 + W0_1*x1675 + x1631*x39 - x1669*x31 - 2.0*x486 - x489
+    del x489, x1670, x1675
+    x1678 = W0_1*x454
+    x1679 = W0_2*x456
+    x1680 = J_01*x537
+    x1681 = -J_12*W1_1 + x1137
+    del x1137
+    x1682 = -x1681
+    x1683 = J_02*x538
+    x1684 = x1165 + x95
+    del x95, x1165
+    x1685 = -x1684
+    x1686 = W1_1*x31
+    x1687 = W1_2*x25
+    x1688 = x1686 + x1687
+    x1689 = -W0_1*x1685 + W0_2*x1682 + x1680 - x1683 + x1688
+    x1690 = -x1069
+    x1691 = -J_00*x537 + W0_0*x1685 - W0_2*x1690 + x112 + 2.0*x540 + x543
+    del x112, x543, x1685
+    x1692 = J_00*x538 - W0_0*x1682 + W0_1*x1690 - x108 - 2.0*x545 - x548
+    del x548, x1682, x1690
+    x1693 = -W1_1*x1663 + W1_2*x1664 + x1636*x98 - x1637*x92
+    x1694 = W1_0*x1663 - W1_2*x1666 - x107*x1636 + x1662*x92
+    del x1663
+    x1695 = -W1_0*x1664 + W1_1*x1666 + x107*x1637 - x1662*x98
+    del x1664, x1666
+    x1696 = J_01*x457
+    x1697 = J_02*x459
+    x1698 = x1696 - x1697
+    x1699 = -W0_1*x1653 + W0_2*x1658 + x1634*x31 - x1635*x25 + x1698
+    x1700 = -J_00*x457 + 2.0*x505 + x508
+    del x508
+    x1701 = W0_0*x1653 - W0_2*x1654 - x1634*x39 + x1652*x25 + x1700
+    del x1653
+    x1702 = -J_00*x459 + 2.0*x510 + x513
+    del x513
+    x1703 = -W0_0*x1658 + W0_1*x1654 + x1635*x39 - x1652*x31 - x1702
+    del x1654, x1658
+    x1704 = x1618 + x1619 + x1622*x57 + x1623*x62 + x1624*x66 - x1627*x57 - x1628*x62 - x1629*x66 + x1630*x306 - x1631*x305 - x1632*x454 + x1633*x456 + x1634*x458 - x1635*x460 - x1636*x408 + x1637*x410 + x1644*x57 + x1646*x62 + x1647*x66 + x1651*x62 - x1655*x62 + x1657*x66 - x1659*x66 + x1660*x57 - x1661*x57 + x1665*x57 + x1667*x62 + x1668*x66 - x1674*x57 - x1676*x62 - x1677*x66 - x380*(x1634*x306 - x1635*x305 - x1636*x454 + x1637*x456 + x1678 + x1679 + x1689*x57 + x1691*x62 + x1692*x66 + x1693*x57 + x1694*x62 + x1695*x66 - x1699*x57 - x1701*x62 - x1703*x66)
+    x1705 = (0.25)*x131
+    x1706 = -x119
+    x1707 = -x128
+    x1708 = -x77
+    x1709 = J_02*x1708 + J_12*x1706 + J_22*x1707
+    x1710 = J_01*x1708 + J_11*x1706 + J_12*x1707
+    x1711 = -W1_1*x1709 + W1_2*x1710 - x1706*x92 + x1707*x98
+    x1712 = x104 + x1167
+    del x104, x1167
+    x1713 = J_11*x537 - W0_1*x1712 + W0_2*x1133 - x110 - x540 - 2.0*x541 - x542
+    del x537, x540, x541, x542
+    x1714 = J_00*x1708 + J_01*x1706 + J_02*x1707
+    x1715 = W1_0*x1709 - W1_2*x1714 - x107*x1707 + x1708*x92
+    x1716 = J_12*x539
+    x1717 = x1070 - x88
+    del x88, x1070
+    x1718 = W1_0*x39
+    x1719 = x1687 + x1718
+    del x1687
+    x1720 = W0_0*x1712 - W0_2*x1717 - x1680 + x1716 + x1719
+    del x1680
+    x1721 = -W1_0*x1710 + W1_1*x1714 + x107*x1706 - x1708*x98
+    x1722 = -J_11*x539 - W0_0*x1133 + W0_1*x1717 + x100 + 2.0*x551 + x554
+    del x100, x554, x1133
+    x1723 = -x1150 - x1174
+    del x1150, x1174
+    x1724 = -x1139
+    x1725 = -x1144 - x456
+    del x1144
+    x1726 = J_02*x1725 + J_12*x1724 + J_22*x1723
+    x1727 = J_01*x1725 + J_11*x1724 + J_12*x1723
+    x1728 = -J_11*x457 + x505 + 2.0*x506 + x507
+    del x457, x505, x506, x507
+    x1729 = -W0_1*x1726 + W0_2*x1727 + x1723*x31 - x1724*x25 - x1728
+    x1730 = J_00*x1725 + J_01*x1724 + J_02*x1723
+    x1731 = -J_12*x504
+    x1732 = x1696 + x1731
+    del x1696
+    x1733 = W0_0*x1726 - W0_2*x1730 - x1723*x39 + x1725*x25 - x1732
+    x1734 = -J_11*x504 + 2.0*x528 + x531
+    del x531
+    x1735 = -W0_0*x1727 + W0_1*x1730 + x1724*x39 - x1725*x31 + x1734
+    x1736 = (0.25)*Jinv_02
+    x1737 = x101*x1736
+    x1738 = (0.25)*Jinv_12
+    x1739 = x109*x1738
+    x1740 = (0.25)*Jinv_22
+    x1741 = x113*x1740
+    x1742 = -x1737 - x1739 - x1741
+    x1743 = J_11*x385 - x426 - 2.0*x427 - x428
+    del x385, x426, x427, x428
+    x1744 = -W2_1*x1726 + W2_2*x1727 + x1723*x318 - x1724*x312
+    x1745 = -x1608
+    x1746 = -x1609 - x1615
+    del x1609, x1615
+    x1747 = -x1597 - x410
+    del x1597
+    x1748 = J_02*x1747 + J_12*x1745 + J_22*x1746
+    x1749 = J_01*x1747 + J_11*x1745 + J_12*x1746
+    x1750 = J_11*x451 - W0_1*x1748 + W0_2*x1749 - x1745*x25 + x1746*x31 - x481 - 2.0*x482 - x483
+    del x451, x481, x482, x483
+    x1751 = -J_12*x425
+    x1752 = -x1625 - x1751
+    del x1625
+    x1753 = W2_0*x1726 - W2_2*x1730 - x1723*x326 + x1725*x312
+    del x1726
+    x1754 = J_00*x1747 + J_01*x1745 + J_02*x1746
+    x1755 = -J_12*x480
+    x1756 = W0_0*x1748 - W0_2*x1754 - x1672 - x1746*x39 + x1747*x25 - x1755
+    del x1672, x1748
+    x1757 = -J_11*x425 + 2.0*x443 + x446
+    del x446
+    x1758 = -W2_0*x1727 + W2_1*x1730 + x1724*x326 - x1725*x318
+    del x1727, x1730
+    x1759 = -J_11*x480 - W0_0*x1749 + W0_1*x1754 + x1745*x39 - x1747*x31 + 2.0*x516 + x519
+    del x519, x1749, x1754
+    x1760 = -x1572 - x1578
+    del x1572, x1578
+    x1761 = J_11*W4_2 - x389 - 2.0*x390 - x391
+    del x389, x390, x391
+    x1762 = -x1571
+    x1763 = -x1560 - x460
+    del x1560
+    x1764 = J_02*x1763 + J_12*x1762 + J_22*x1760
+    x1765 = J_01*x1763 + J_11*x1762 + J_12*x1760
+    x1766 = -W1_1*x1764 + W1_2*x1765 + x1760*x98 - x1762*x92
+    x1767 = -W3_1*x1709 + W3_2*x1710 - x1706*x348 + x1707*x354
+    x1768 = x1601 + x359
+    del x359, x1601
+    x1769 = J_11*x382 - W0_1*x1768 + W0_2*x1593 - x365 - x412 - 2.0*x413 - x414
+    del x365, x382, x412, x413, x414
+    x1770 = -J_12*W4_0
+    x1771 = -x1620 - x1770
+    del x1620
+    x1772 = J_00*x1763 + J_01*x1762 + J_02*x1760
+    x1773 = W1_0*x1764 - W1_2*x1772 - x107*x1760 + x1763*x92
+    del x1764
+    x1774 = W3_0*x1709 - W3_2*x1714 - x1707*x362 + x1708*x348
+    del x1709
+    x1775 = J_12*x411
+    x1776 = x1584 - x344
+    del x344, x1584
+    x1777 = W3_0*x39
+    x1778 = W0_0*x1768 - W0_2*x1776 - x1638 + x1643 + x1775 + x1777
+    del x1638, x1643, x1768
+    x1779 = -J_11*W4_0 + 2.0*x400 + x403
+    del x403
+    x1780 = -W1_0*x1765 + W1_1*x1772 + x107*x1762 - x1763*x98
+    del x1765, x1772
+    x1781 = -W3_0*x1710 + W3_1*x1714 + x1706*x362 - x1708*x354
+    del x1710, x1714
+    x1782 = -J_11*x411 - W0_0*x1593 + W0_1*x1776 + x355 + 2.0*x437 + x440
+    del x355, x440, x1593, x1776
+    x1783 = (0.5)*W4_2 + x1736*x356 + x1738*x364 + x1740*x367 + (0.5)*x383 - 0.5*x384
+    del x383, x384
+    x1784 = (0.5)*Jinv_00*x1761 + (0.5)*Jinv_00*x1766 + (0.5)*Jinv_00*x1767 + (0.5)*Jinv_00*x1769 + (0.5)*Jinv_01*x1771 + (0.5)*Jinv_01*x1773 + (0.5)*Jinv_01*x1774 + (0.5)*Jinv_01*x1778 + (0.5)*Jinv_02*x1779 + (0.5)*Jinv_02*x1780 + (0.5)*Jinv_02*x1781 + (0.5)*Jinv_02*x1782 + (0.25)*W0_0*W3_1 + (0.5)*W0_1*x1746 + (0.5)*W1_2*x1762 + (0.5)*W2_1*x1723 + (0.5)*W3_2*x1706 - x1707*x408 - x1724*x460 - x1743*x57 - x1744*x57 - x1745*x305 - x1750*x57 - x1752*x62 - x1753*x62 - x1756*x62 - x1757*x66 - x1758*x66 - x1759*x66 - x1760*x454 - x1783 - 0.75*x375 - x380*(-0.75*x130 + x1705 + x1706*x456 - x1707*x454 + x1711*x57 + x1713*x57 + x1715*x62 + x1720*x62 + x1721*x66 + x1722*x66 + x1723*x306 - x1724*x305 - x1729*x57 - x1733*x62 - x1735*x66 + x1742)
+    x1785 = -J_22*W4_1 + x394 + x395 + 2.0*x396
+    del x394, x395, x396
+    x1786 = -x1580
+    x1787 = -x1573 - x567
+    del x1573
+    x1788 = -x1567 - x1575
+    del x1567, x1575
+    x1789 = J_02*x1788 + J_12*x1787 + J_22*x1786
+    x1790 = J_01*x1788 + J_11*x1787 + J_12*x1786
+    x1791 = -W1_1*x1789 + W1_2*x1790 + x1786*x98 - x1787*x92
+    x1792 = -x120
+    x1793 = -x129
+    x1794 = -x84
+    x1795 = J_02*x1794 + J_12*x1792 + J_22*x1793
+    x1796 = J_01*x1794 + J_11*x1792 + J_12*x1793
+    x1797 = -W3_1*x1795 + W3_2*x1796 - x1792*x348 + x1793*x354
+    x1798 = -x1595 - x358
+    del x358, x1595
+    x1799 = -x1603
+    del x1603
+    x1800 = -J_22*x386 - W0_1*x1799 + W0_2*x1798 - x357 + x417 + x418 + 2.0*x419
+    del x357, x386, x417, x418, x419
+    x1801 = J_22*W4_0 - x400 - x401 - 2.0*x402
+    del x400, x401, x402
+    x1802 = J_00*x1788 + J_01*x1787 + J_02*x1786
+    x1803 = W1_0*x1789 - W1_2*x1802 - x107*x1786 + x1788*x92
+    del x1789
+    x1804 = J_00*x1794 + J_01*x1792 + J_02*x1793
+    x1805 = W3_0*x1795 - W3_2*x1804 - x1793*x362 + x1794*x348
+    del x348
+    x1806 = J_01*W3_0 - x1586
+    del x1586
+    x1807 = J_22*x411 + W0_0*x1799 - W0_2*x1806 - x349 - x437 - x438 - 2.0*x439
+    del x349, x411, x437, x438, x439, x1799
+    x1808 = x1621 + x1770
+    del x1621, x1770
+    x1809 = -W1_0*x1790 + W1_1*x1802 + x107*x1787 - x1788*x98
+    del x1790, x1802
+    x1810 = -W3_0*x1796 + W3_1*x1804 + x1792*x362 - x1794*x354
+    del x354, x362
+    x1811 = -W0_0*x1798 + W0_1*x1806 + x1640 + x1642 - x1775 + x1777
+    del x1640, x1642, x1775, x1777, x1798, x1806
+    x1812 = -x1617
+    x1813 = -x1169
+    x1814 = (0.25)*x121
+    x1815 = -W1_1*x1795 + W1_2*x1796 - x1792*x92 + x1793*x98
+    x1816 = x103 + x1135
+    del x103, x1135
+    x1817 = -x1816
+    x1818 = -x1164
+    x1819 = -J_22*x538 - W0_1*x1818 + W0_2*x1817 - x102 + x545 + x546 + 2.0*x547
+    del x538, x545, x546, x547
+    x1820 = W1_0*x1795 - W1_2*x1804 - x107*x1793 + x1794*x92
+    del x1795
+    x1821 = -J_01*W1_0 + x1072
+    del x1072
+    x1822 = -x1821
+    x1823 = J_22*x539 + W0_0*x1818 - W0_2*x1822 - x551 - x552 - 2.0*x553 - x93
+    del x539, x551, x552, x553, x1818
+    x1824 = -W1_0*x1796 + W1_1*x1804 + x107*x1792 - x1794*x98
+    del x1796, x1804
+    x1825 = x1686 + x1718
+    del x1686, x1718
+    x1826 = -W0_0*x1817 + W0_1*x1822 + x1683 - x1716 + x1825
+    del x1683, x1716, x1817, x1822
+    x1827 = -x1096 - x1171
+    del x1096, x1171
+    x1828 = -x1175 - x566
+    del x1175
+    x1829 = J_01*x1827 + J_11*x1828 + J_12*x1813
+    x1830 = J_02*x1827 + J_12*x1828 + J_22*x1813
+    x1831 = -J_22*x459 + x510 + x511 + 2.0*x512
+    del x459, x510, x511, x512
+    x1832 = -W0_1*x1830 + W0_2*x1829 + x1813*x31 - x1828*x25 + x1831
+    x1833 = J_00*x1827 + J_01*x1828 + J_02*x1813
+    x1834 = -J_22*x504 + x528 + x529 + 2.0*x530
+    del x504, x528, x529, x530
+    x1835 = W0_0*x1830 - W0_2*x1833 - x1813*x39 + x1827*x25 - x1834
+    x1836 = x1697 + x1731
+    del x1697, x1731
+    x1837 = -W0_0*x1829 + W0_1*x1833 - x1827*x31 + x1828*x39 + x1836
+    x1838 = (0.25)*Jinv_01
+    x1839 = x101*x1838
+    x1840 = (0.25)*Jinv_11
+    x1841 = x109*x1840
+    x1842 = x113*x1738
+    x1843 = x1839 + x1841 + x1842
+    x1844 = -J_22*x388 + x431 + x432 + 2.0*x433
+    del x388, x431, x432, x433
+    x1845 = -W2_1*x1830 + W2_2*x1829 + x1813*x318 - x1828*x312
+    x1846 = -x1610 - x565
+    del x1610
+    x1847 = -x1604 - x1612
+    del x1604, x1612
+    x1848 = J_01*x1847 + J_11*x1846 + J_12*x1812
+    x1849 = J_02*x1847 + J_12*x1846 + J_22*x1812
+    x1850 = -J_22*x452 - W0_1*x1849 + W0_2*x1848 + x1812*x31 - x1846*x25 + x486 + x487 + 2.0*x488
+    del x452, x486, x487, x488
+    x1851 = J_22*x425 - x443 - x444 - 2.0*x445
+    del x425, x443, x444, x445
+    x1852 = W2_0*x1830 - W2_2*x1833 - x1813*x326 + x1827*x312
+    del x1830
+    x1853 = J_00*x1847 + J_01*x1846 + J_02*x1812
+    x1854 = J_22*x480 + W0_0*x1849 - W0_2*x1853 - x1812*x39 + x1847*x25 - x516 - x517 - 2.0*x518
+    del x480, x516, x517, x518, x1849
+    x1855 = x1626 + x1751
+    del x1626, x1751
+    x1856 = -W2_0*x1829 + W2_1*x1833 - x1827*x318 + x1828*x326
+    del x1829, x1833
+    x1857 = -W0_0*x1848 + W0_1*x1853 + x1673 + x1755 + x1846*x39 - x1847*x31
+    del x1673, x1755, x1848, x1853
+    x1858 = (0.5)*W1_2*W2_0 + (0.5)*W4_1 + x1738*x367 + x1838*x356 + x1840*x364 - 0.5*x387
+    del x387
+    x1859 = x1785*x57 - x1786*x454 + x1787*x456 + x1791*x57 + x1792*x410 - x1793*x408 + x1797*x57 + x1800*x57 + x1801*x62 + x1803*x62 + x1805*x62 + x1807*x62 + x1808*x66 + x1809*x66 + x1810*x66 + x1811*x66 + x1812*x306 + x1813*x458 - x1828*x460 - x1844*x57 - x1845*x57 - x1846*x305 - x1850*x57 - x1851*x62 - x1852*x62 - x1854*x62 - x1855*x66 - x1856*x66 - x1857*x66 + x1858 + (0.25)*x370 - 0.75*x371 - x380*(-0.75*x122 + x1792*x456 - x1793*x454 + x1813*x306 + x1814 + x1815*x57 + x1819*x57 + x1820*x62 + x1823*x62 + x1824*x66 + x1826*x66 - x1828*x305 - x1832*x57 - x1835*x62 - x1837*x66 + x1843)
+    del x371
+    x1860 = -0.5*(W0_1*W0_1)
+    x1861 = -0.5*(W0_2*W0_2)
+    x1862 = x1221 + x28
+    del x28, x1221
+    x1863 = W0_0*x1862 + W0_1*x39 - W0_2*x1183
+    x1864 = J_11*W0_2 - x22
+    del x22
+    x1865 = -W0_0*x1864 + W0_1*x1183 + x40
+    del x40, x1183
+    x1866 = W0_1*x31
+    x1867 = W0_2*x25
+    x1868 = -W0_1*x1862 + W0_2*x1864 - x1866 - x1867
+    del x1862, x1864
+    x1869 = -x1193 - x1220
+    del x1193, x1220
+    x1870 = -x1190 - x305
+    del x1190
+    x1871 = J_01*x407
+    x1872 = J_02*x409
+    x1873 = x1871 - x1872
+    x1874 = -J_00*x407 + 2.0*x462 + x465
+    del x465
+    x1875 = J_00*x409 - 2.0*x467 - x470
+    del x470
+    x1876 = -x1187
+    x1877 = J_02*x1876 + J_12*x1870 + J_22*x1869
+    x1878 = J_00*x1876 + J_01*x1870 + J_02*x1869
+    x1879 = W0_0*x1877 - W0_2*x1878 - x1869*x39 + x1876*x25
+    x1880 = J_01*x1876 + J_11*x1870 + J_12*x1869
+    x1881 = -W0_0*x1880 + W0_1*x1878 + x1870*x39 - x1876*x31
+    x1882 = -W0_1*x1877 + W0_2*x1880 + x1869*x31 - x1870*x25
+    x1883 = x1860 + x1861 + x1863*x62 + x1865*x66 + x1868*x57 + x1869*x306 - x1870*x305 + x1873*x57 + x1874*x62 + x1875*x66 - x1879*x62 - x1881*x66 - x1882*x57
+    x1884 = J_12*W2_1 - x1553
+    del x1553
+    x1885 = -x1562 - x315
+    del x315, x1562
+    x1886 = W2_1*x31
+    x1887 = W2_2*x25
+    x1888 = -W0_1*x1885 + W0_2*x1884 + x1886 + x1887
+    x1889 = -W2_1*x1877 + W2_2*x1880 + x1869*x318 - x1870*x312
+    x1890 = -x1546
+    del x1546
+    x1891 = W0_0*x1885 - W0_2*x1890 - x330
+    del x330, x1885
+    x1892 = W2_0*x1877 - W2_2*x1878 - x1869*x326 + x1876*x312
+    x1893 = -W0_0*x1884 + W0_1*x1890 - x327
+    del x327, x1884, x1890
+    x1894 = -W2_0*x1880 + W2_1*x1878 + x1870*x326 - x1876*x318
+    x1895 = W2_1*x306
+    x1896 = J_01*x453
+    x1897 = J_02*x455
+    x1898 = x1896 - x1897
+    x1899 = -J_00*x453 + 2.0*x493 + x496
+    del x496
+    x1900 = J_00*x455 - 2.0*x498 - x501
+    del x501
+    x1901 = W2_2*x305 + x381
+    x1902 = (0.5)*Jinv_00*x1898 + (0.5)*Jinv_01*x1899 + (0.5)*Jinv_02*x1900 + (0.5)*W2_1*x1869 - x1870*x460 - x1883*x380 - x1888*x57 - x1889*x57 - x1891*x62 - x1892*x62 - x1893*x66 - x1894*x66 - x1895 - x1901
+    x1903 = J_11*x453 - x493 - 2.0*x494 - x495
+    del x453, x493, x494, x495
+    x1904 = -J_12*x492
+    x1905 = -x1896 - x1904
+    del x1896
+    x1906 = -J_11*x492 + 2.0*x522 + x525
+    del x525
+    x1907 = -x1212 - x334
+    del x1212
+    x1908 = W0_0*x306
+    x1909 = x1736*x32
+    x1910 = x1738*x41
+    x1911 = x1740*x44
+    x1912 = -x1223 - x36
+    del x36, x1223
+    x1913 = -W0_1*x1912 + W0_2*x1203 + x43
+    del x43
+    x1914 = -x1184 + x21
+    del x21, x1184
+    x1915 = -W0_0*x1203 + W0_1*x1914 + W0_2*x31
+    del x1203
+    x1916 = W0_0*x39
+    x1917 = W0_0*x1912 - W0_2*x1914 - x1867 - x1916
+    del x1867, x1912, x1914
+    x1918 = -x1209
+    x1919 = -J_12*x461
+    x1920 = -x1871 - x1919
+    del x1871
+    x1921 = -J_11*x461 + 2.0*x473 + x476
+    del x476
+    x1922 = J_11*x407 - x462 - 2.0*x463 - x464
+    del x407, x462, x463, x464
+    x1923 = -x1189 - x1206
+    del x1189, x1206
+    x1924 = J_02*x1923 + J_12*x1918 + J_22*x1907
+    x1925 = J_01*x1923 + J_11*x1918 + J_12*x1907
+    x1926 = -W0_1*x1924 + W0_2*x1925 + x1907*x31 - x1918*x25
+    x1927 = J_00*x1923 + J_01*x1918 + J_02*x1907
+    x1928 = -W0_0*x1925 + W0_1*x1927 + x1918*x39 - x1923*x31
+    x1929 = W0_0*x1924 - W0_2*x1927 - x1907*x39 + x1923*x25
+    x1930 = x1907*x306 + x1908 + x1909 + x1910 + x1911 + x1913*x57 + x1915*x66 + x1917*x62 - x1918*x305 + x1920*x62 + x1921*x66 + x1922*x57 - x1926*x57 - x1928*x66 - x1929*x62
+    x1931 = x1564 + x323
+    del x323, x1564
+    x1932 = -W0_1*x1931 + W0_2*x1556 - x329
+    del x329
+    x1933 = -W2_1*x1924 + W2_2*x1925 + x1907*x318 - x1918*x312
+    x1934 = x1547 - x308
+    del x308, x1547
+    x1935 = W2_0*x39
+    x1936 = W0_0*x1931 - W0_2*x1934 + x1887 + x1935
+    del x1887, x1931
+    x1937 = W2_0*x1924 - W2_2*x1927 - x1907*x326 + x1923*x312
+    x1938 = -W0_0*x1556 + W0_1*x1934 - x319
+    del x319, x1556, x1934
+    x1939 = -W2_0*x1925 + W2_1*x1927 + x1918*x326 - x1923*x318
+    x1940 = (0.25)*W0_0
+    x1941 = (0.25)*W2_0
+    x1942 = x1736*x320 + x1738*x328 + x1740*x331
+    del x1740
+    x1943 = W0_1*x1941 + W2_1*x1940 + x1903*x57 + x1905*x62 + x1906*x66 + x1907*x458 - x1918*x460 - x1930*x380 - x1932*x57 - x1933*x57 - x1936*x62 - x1937*x62 - x1938*x66 - x1939*x66 + x1942
+    x1944 = W0_0*x305
+    x1945 = x1838*x32
+    x1946 = x1840*x41
+    x1947 = x1738*x44
+    x1948 = x1204 + x35
+    del x35, x1204
+    x1949 = -W0_1*x1225 + W0_2*x1948 + x34
+    del x34
+    x1950 = J_00*W0_1 - x27
+    del x27
+    x1951 = W0_0*x1225 - W0_2*x1950 + x26
+    del x26, x1225
+    x1952 = -W0_0*x1948 + W0_1*x1950 - x1866 - x1916
+    del x1866, x1916, x1948, x1950
+    x1953 = -x1232
+    x1954 = -x1211 - x1229
+    del x1211, x1229
+    x1955 = x1872 + x1919
+    del x1872, x1919
+    x1956 = -J_22*x409 + x467 + x468 + 2.0*x469
+    del x409, x467, x468, x469
+    x1957 = J_22*x461 - x473 - x474 - 2.0*x475
+    del x461, x473, x474, x475
+    x1958 = -x1226 - x306
+    del x1226
+    x1959 = J_02*x1958 + J_12*x1954 + J_22*x1953
+    x1960 = J_01*x1958 + J_11*x1954 + J_12*x1953
+    x1961 = -W0_1*x1959 + W0_2*x1960 + x1953*x31 - x1954*x25
+    x1962 = J_00*x1958 + J_01*x1954 + J_02*x1953
+    x1963 = W0_0*x1959 - W0_2*x1962 - x1953*x39 + x1958*x25
     del x25
-    x2321 = -W0_0*x2317 + W0_1*x2319 + x2311*x39 - x2315*x31
+    x1964 = -W0_0*x1960 + W0_1*x1962 + x1954*x39 - x1958*x31
     del x31, x39
-    x2322 = x2301 - x2302 - x2303 - x2304 + x2306*x57 + x2308*x62 + x2309*x66 + x2310*x552 - x2311*x551 + x2312*x66 + x2313*x57 + x2314*x62 - x2318*x57 - x2320*x62 - x2321*x66
-    x2323 = -x1923
-    del x1923
-    x2324 = -x1915 - x568
-    del x568, x1915
-    x2325 = -W0_1*x2323 + W0_2*x2324 - x567
-    del x567
-    x2326 = -W2_1*x2316 + W2_2*x2317 + x2310*x564 - x2311*x558
-    x2327 = J_01*W2_0 - x1906
-    del x1906
-    x2328 = W0_0*x2323 - W0_2*x2327 - x559
-    del x559, x2323
-    x2329 = W2_0*x2316 - W2_2*x2319 - x2310*x572 + x2315*x558
-    del x558
-    x2330 = -W0_0*x2324 + W0_1*x2327 + x2243 + x2292
-    del x2243, x2292, x2324, x2327
-    x2331 = -W2_0*x2317 + W2_1*x2319 + x2311*x572 - x2315*x564
-    del x564, x572
-    x2332 = -J_22*x701 + x744 + x745 + 2.0*x746
-    del x701, x744, x745, x746
-    x2333 = J_22*x738 - x768 - x769 - 2.0*x770
-    del x738, x768, x769, x770
-    x2334 = x2254 + x2261
-    del x2254, x2261
-    x2335 = x2095*x577 + x2195*x566 + x2197*x574
-    del x2095, x2197
-    x2336 = (0.5)*Jinv_00*x2332 + (0.5)*Jinv_01*x2333 + (0.5)*Jinv_02*x2334 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x2310 - x2311*x706 - x2322*x626 - x2325*x57 - x2326*x57 - x2328*x62 - x2329*x62 - x2330*x66 - x2331*x66 - x2335
-    x2337 = -0.5*W0_1*W1_1
-    x2338 = -0.5*W0_2*W1_2
-    x2339 = W0_0*x2041 - W0_2*x1427 + x111
+    x1965 = x1944 - x1945 - x1946 - x1947 + x1949*x57 + x1951*x62 + x1952*x66 + x1953*x306 - x1954*x305 + x1955*x66 + x1956*x57 + x1957*x62 - x1961*x57 - x1963*x62 - x1964*x66
+    x1966 = -x1566
+    del x1566
+    x1967 = -x1558 - x322
+    del x322, x1558
+    x1968 = -W0_1*x1966 + W0_2*x1967 - x321
+    del x321
+    x1969 = -W2_1*x1959 + W2_2*x1960 + x1953*x318 - x1954*x312
+    x1970 = J_01*W2_0 - x1549
+    del x1549
+    x1971 = W0_0*x1966 - W0_2*x1970 - x313
+    del x313, x1966
+    x1972 = W2_0*x1959 - W2_2*x1962 - x1953*x326 + x1958*x312
+    del x312
+    x1973 = -W0_0*x1967 + W0_1*x1970 + x1886 + x1935
+    del x1886, x1935, x1967, x1970
+    x1974 = -W2_0*x1960 + W2_1*x1962 + x1954*x326 - x1958*x318
+    del x318, x326
+    x1975 = -J_22*x455 + x498 + x499 + 2.0*x500
+    del x455, x498, x499, x500
+    x1976 = J_22*x492 - x522 - x523 - 2.0*x524
+    del x492, x522, x523, x524
+    x1977 = x1897 + x1904
+    del x1897, x1904
+    x1978 = x1738*x331 + x1838*x320 + x1840*x328
+    del x1738, x1840
+    x1979 = (0.5)*Jinv_00*x1975 + (0.5)*Jinv_01*x1976 + (0.5)*Jinv_02*x1977 + (0.25)*W0_0*W2_2 + (0.25)*W0_2*W2_0 + (0.5)*W2_1*x1953 - x1954*x460 - x1965*x380 - x1968*x57 - x1969*x57 - x1971*x62 - x1972*x62 - x1973*x66 - x1974*x66 - x1978
+    x1980 = -0.5*W0_1*W1_1
+    x1981 = -0.5*W0_2*W1_2
+    x1982 = W0_0*x1684 - W0_2*x1069 + x111
     del x111
-    x2340 = -W0_0*x2038 + W0_1*x1427 + x108
-    del x108, x1427
-    x2341 = -W0_1*x2041 + W0_2*x2038 - x2045
-    del x2038, x2041, x2045
-    x2342 = W1_0*x2234 - W1_2*x2235 - x107*x2226 + x2233*x92
-    x2343 = -W1_0*x2237 + W1_1*x2235 + x107*x2227 - x2233*x98
-    del x2235
-    x2344 = -W1_1*x2234 + W1_2*x2237 + x2226*x98 - x2227*x92
-    del x2234, x2237
-    x2345 = -x2059
-    del x2059
-    x2346 = (0.5)*Jinv_00*x2344 + (0.5)*Jinv_01*x2342 + (0.5)*Jinv_02*x2343 + (0.5)*W1_2*x2227 - x2055*x57 - x2057*x62 - x2226*x700 - x2337 - x2338 - x2339*x62 - x2340*x66 - x2341*x57 - x2345*x66
-    x2347 = -x2069
-    del x2069
-    x2348 = -W0_1*x2347 + W0_2*x1495 + x110
+    x1983 = -W0_0*x1681 + W0_1*x1069 + x108
+    del x108, x1069
+    x1984 = -W0_1*x1684 + W0_2*x1681 - x1688
+    del x1681, x1684, x1688
+    x1985 = W1_0*x1877 - W1_2*x1878 - x107*x1869 + x1876*x92
+    x1986 = -W1_0*x1880 + W1_1*x1878 + x107*x1870 - x1876*x98
+    del x1878
+    x1987 = -W1_1*x1877 + W1_2*x1880 + x1869*x98 - x1870*x92
+    del x1877, x1880
+    x1988 = -x1702
+    del x1702
+    x1989 = (0.5)*Jinv_00*x1987 + (0.5)*Jinv_01*x1985 + (0.5)*Jinv_02*x1986 + (0.5)*W1_2*x1870 - x1698*x57 - x1700*x62 - x1869*x454 - x1980 - x1981 - x1982*x62 - x1983*x66 - x1984*x57 - x1988*x66
+    x1990 = -x1712
+    del x1712
+    x1991 = -W0_1*x1990 + W0_2*x1134 + x110
     del x110
-    x2349 = -x2085
-    del x2085
-    x2350 = -x2089
-    del x2089
-    x2351 = -x2074
-    del x2074
-    x2352 = W0_0*x2347 - W0_2*x2351 - x2076
-    del x2076, x2347
-    x2353 = -W0_0*x1495 + W0_1*x2351 + x99
-    del x99, x1495, x2351
-    x2354 = -W1_1*x2281 + W1_2*x2282 + x2264*x98 - x2275*x92
-    x2355 = W1_0*x2281 - W1_2*x2284 - x107*x2264 + x2280*x92
-    del x2281
-    x2356 = -W1_0*x2282 + W1_1*x2284 + x107*x2275 - x2280*x98
-    del x2282, x2284
-    x2357 = (0.25)*x130
+    x1992 = -x1728
+    del x1728
+    x1993 = -x1732
+    del x1732
+    x1994 = -x1717
+    del x1717
+    x1995 = W0_0*x1990 - W0_2*x1994 - x1719
+    del x1719, x1990
+    x1996 = -W0_0*x1134 + W0_1*x1994 + x99
+    del x99, x1134, x1994
+    x1997 = -W1_1*x1924 + W1_2*x1925 + x1907*x98 - x1918*x92
+    x1998 = W1_0*x1924 - W1_2*x1927 - x107*x1907 + x1923*x92
+    del x1924
+    x1999 = -W1_0*x1925 + W1_1*x1927 + x107*x1918 - x1923*x98
+    del x1925, x1927
+    x2000 = (0.25)*x130
     del x130
-    x2358 = x2062 + x2357
-    del x2062
-    x2359 = x2094 + x2096 + x2098
-    del x2094, x2096, x2098
-    x2360 = (0.5)*Jinv_00*x2354 + (0.5)*Jinv_01*x2355 + (0.5)*Jinv_02*x2356 + (0.5)*W1_2*x2275 - x2091*x66 - x2264*x700 - x2348*x57 - x2349*x57 - x2350*x62 - x2352*x62 - x2353*x66 - x2358 - x2359
-    x2361 = -W0_1*x1522 + W0_2*x2173 + x102
+    x2001 = x1705 + x2000
+    del x1705
+    x2002 = x1737 + x1739 + x1741
+    del x1737, x1739, x1741
+    x2003 = (0.5)*Jinv_00*x1997 + (0.5)*Jinv_01*x1998 + (0.5)*Jinv_02*x1999 + (0.5)*W1_2*x1918 - x1734*x66 - x1907*x454 - x1991*x57 - x1992*x57 - x1993*x62 - x1995*x62 - x1996*x66 - x2001 - x2002
+    x2004 = -W0_1*x1164 + W0_2*x1816 + x102
     del x102
-    x2362 = W0_0*x1522 - W0_2*x2178 + x93
-    del x93, x1522
-    x2363 = -x2191
-    del x2191
-    x2364 = -W0_0*x2173 + W0_1*x2178 - x2182
-    del x2173, x2178, x2182
-    x2365 = -W1_1*x2316 + W1_2*x2317 + x2310*x98 - x2311*x92
-    x2366 = W1_0*x2316 - W1_2*x2319 - x107*x2310 + x2315*x92
-    del x92, x2316
-    x2367 = -W1_0*x2317 + W1_1*x2319 + x107*x2311 - x2315*x98
-    del x98, x107, x2317, x2319
-    x2368 = (0.25)*x122
+    x2005 = W0_0*x1164 - W0_2*x1821 + x93
+    del x93, x1164
+    x2006 = -x1834
+    del x1834
+    x2007 = -W0_0*x1816 + W0_1*x1821 - x1825
+    del x1816, x1821, x1825
+    x2008 = -W1_1*x1959 + W1_2*x1960 + x1953*x98 - x1954*x92
+    x2009 = W1_0*x1959 - W1_2*x1962 - x107*x1953 + x1958*x92
+    del x92, x1959
+    x2010 = -W1_0*x1960 + W1_1*x1962 + x107*x1954 - x1958*x98
+    del x98, x107, x1960, x1962
+    x2011 = (0.25)*x122
     del x122
-    x2369 = x2171 + x2368
-    del x2171
-    x2370 = (0.5)*Jinv_00*x2365 + (0.5)*Jinv_01*x2366 + (0.5)*Jinv_02*x2367 + (0.5)*W1_2*x2311 - x2188*x57 - x2193*x66 + x2196 + x2198 + x2199 - x2310*x700 - x2361*x57 - x2362*x62 - x2363*x62 - x2364*x66 - x2369
-    del x57, x2196, x2198, x2199
-    x2371 = x2240 + x626
-    del x2240
-    x2372 = x116*x1980 - x116*x1985 + x116*x2003 + x116*x2008 - x116*x2012 + x116*x2024 - x116*x2033 + x117*x1981 - x117*x1986 + x117*x2004 + x117*x2014 - x117*x2016 + x117*x2025 - x117*x2034 + x1979*x62 - x1984*x62 - x1987*x580 + x1989*x812 - x1991*x813 + x1993*x811 + x2001*x62 - x2005*x702 + x2009*x706 + x2017*x62 - x2018*x62 - x2019*x656 + x2022*x62 + x2026*x551 - x2031*x62 + x2140 + (0.25)*x621 - 0.75*x622 - x626*(x116*x2048 + x116*x2051 - x116*x2058 + x117*x2049 + x117*x2052 - x117*x2060 - 0.75*x131 - x1991*x580 + x1993*x812 + x2009*x551 - x2019*x702 + x2046*x62 + x2050*x62 - x2056*x62 + x2357 + x2359)
-    del x131, x621, x622, x1987, x1989, x1991, x1993, x2140, x2357, x2359
-    x2373 = W3_0*x580
-    x2374 = W0_0*x812
-    x2375 = -x116*x2109 - x116*x2110 - x116*x2113 + x116*x2128 + x116*x2130 + x116*x2131 + x116*x2135 - x117*x2114 - x117*x2115 - x117*x2116 + x117*x2136 + x117*x2137 + x117*x2138 + x117*x2139 + x1976 + x2064*x811 - x2065*x656 - x2080*x813 + x2082*x706 - x2100*x62 - x2101*x62 - x2103*x580 + x2104*x551 - x2107*x62 + x2117*x812 + x2118*x62 - x2120*x702 + x2123*x62 + x2124*x62 + x2126*x62 + x2373 - x626*(x116*x2072 + x116*x2077 - x116*x2090 + x117*x2078 + x117*x2079 - x117*x2092 + x2036 + x2064*x812 - x2065*x702 + x2068*x62 + x2070*x62 - x2080*x580 + x2082*x551 - x2086*x62 + x2374)
-    del x1976, x2036, x2064, x2080, x2103, x2117
-    x2376 = (0.25)*x86
-    x2377 = (0.25)*Jinv_00
-    x2378 = x101*x2377
+    x2012 = x1814 + x2011
+    del x1814
+    x2013 = (0.5)*Jinv_00*x2008 + (0.5)*Jinv_01*x2009 + (0.5)*Jinv_02*x2010 + (0.5)*W1_2*x1954 - x1831*x57 - x1836*x66 + x1839 + x1841 + x1842 - x1953*x454 - x2004*x57 - x2005*x62 - x2006*x62 - x2007*x66 - x2012
+    del x57, x1839, x1841, x1842
+    x2014 = x1883 + x380
+    del x1883
+    x2015 = x116*x1623 - x116*x1628 + x116*x1646 + x116*x1651 - x116*x1655 + x116*x1667 - x116*x1676 + x117*x1624 - x117*x1629 + x117*x1647 + x117*x1657 - x117*x1659 + x117*x1668 - x117*x1677 + x1622*x62 - x1627*x62 - x1630*x334 + x1632*x566 - x1634*x567 + x1636*x565 + x1644*x62 - x1648*x456 + x1652*x460 + x1660*x62 - x1661*x62 - x1662*x410 + x1665*x62 + x1669*x305 - x1674*x62 + x1783 + (0.25)*x375 - 0.75*x376 - x380*(x116*x1691 + x116*x1694 - x116*x1701 + x117*x1692 + x117*x1695 - x117*x1703 - 0.75*x131 - x1634*x334 + x1636*x566 + x1652*x305 - x1662*x456 + x1689*x62 + x1693*x62 - x1699*x62 + x2000 + x2002)
+    del x131, x375, x376, x1630, x1632, x1634, x1636, x1783, x2000, x2002
+    x2016 = W3_0*x334
+    x2017 = W0_0*x566
+    x2018 = -x116*x1752 - x116*x1753 - x116*x1756 + x116*x1771 + x116*x1773 + x116*x1774 + x116*x1778 - x117*x1757 - x117*x1758 - x117*x1759 + x117*x1779 + x117*x1780 + x117*x1781 + x117*x1782 + x1619 + x1707*x565 - x1708*x410 - x1723*x567 + x1725*x460 - x1743*x62 - x1744*x62 - x1746*x334 + x1747*x305 - x1750*x62 + x1760*x566 + x1761*x62 - x1763*x456 + x1766*x62 + x1767*x62 + x1769*x62 + x2016 - x380*(x116*x1715 + x116*x1720 - x116*x1733 + x117*x1721 + x117*x1722 - x117*x1735 + x1679 + x1707*x566 - x1708*x456 + x1711*x62 + x1713*x62 - x1723*x334 + x1725*x305 - x1729*x62 + x2017)
+    del x1619, x1679, x1707, x1723, x1746, x1760
+    x2019 = (0.25)*x86
+    x2020 = (0.25)*Jinv_00
+    x2021 = x101*x2020
     del x101
-    x2379 = x109*x2195
+    x2022 = x109*x1838
     del x109
-    x2380 = x113*x2093
+    x2023 = x113*x1736
     del x113
-    x2381 = x2378 + x2379 + x2380
-    x2382 = (0.5)*W4_0 + x2093*x613 + x2195*x610 + x2377*x602 + (0.5)*x669 - 0.5*x670
-    del x602, x610, x613, x669, x670
-    x2383 = (0.5)*Jinv_01*x2142 + (0.5)*Jinv_01*x2148 + (0.5)*Jinv_01*x2154 + (0.5)*Jinv_01*x2157 + (0.5)*Jinv_11*x2158 + (0.5)*Jinv_11*x2160 + (0.5)*Jinv_11*x2162 + (0.5)*Jinv_11*x2164 + (0.5)*Jinv_12*x2165 + (0.5)*Jinv_12*x2166 + (0.5)*Jinv_12*x2167 + (0.5)*Jinv_12*x2168 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x2204 + (0.5)*W1_0*x2143 + (0.5)*W2_2*x2184 + (0.5)*W3_0*x2150 - x116*x2208 - x116*x2209 - x116*x2211 - x117*x2212 - x117*x2213 - x117*x2214 - x2145*x702 - x2151*x656 - x2169*x580 - x2170*x813 - x2201*x62 - x2202*x62 - x2207*x62 - x2382 - 0.75*x587 - x626*((0.5)*Jinv_01*x2172 + (0.5)*Jinv_01*x2176 + (0.5)*Jinv_11*x2177 + (0.5)*Jinv_11*x2180 + (0.5)*Jinv_12*x2181 + (0.5)*Jinv_12*x2183 + (0.5)*W0_2*x2184 + (0.5)*W1_0*x2150 - x116*x2192 - x117*x2194 - x2151*x702 - x2170*x580 - x2189*x62 + x2376 - x2381 - 0.75*x85)
-    del x656, x2143, x2150, x2169, x2170
-    x2384 = x116*x2220 + x116*x2231 - x116*x2236 + x117*x2222 + x117*x2232 - x117*x2238 + x2225*x62 - x2226*x580 + x2230*x62 + x2233*x551 - x2239*x62 + x2265 - x2266 - x2267 - x2268
-    del x2265, x2266, x2267, x2268
-    x2385 = (0.5)*Jinv_01*x2255 + (0.5)*Jinv_11*x2256 + (0.5)*Jinv_12*x2257 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x2233 - x116*x2248 - x116*x2249 - x117*x2250 - x117*x2251 - x2226*x813 - x2245*x62 - x2246*x62 - x2299 - x2384*x626
-    del x2299
-    x2386 = -0.5*(W0_0*W0_0)
-    x2387 = x116*x2274 + x116*x2277 - x116*x2286 + x117*x2272 + x117*x2278 - x117*x2285 + x2218 - x2264*x580 + x2270*x62 + x2279*x62 + x2280*x551 - x2283*x62 + x2386
-    del x2218
-    x2388 = W2_0*x580
-    x2389 = (0.5)*Jinv_01*x2260 + (0.5)*Jinv_11*x2262 + (0.5)*Jinv_12*x2263 + (0.5)*W2_2*x2280 - x116*x2293 - x116*x2294 - x117*x2295 - x117*x2296 - x2258 - x2264*x813 - x2289*x62 - x2290*x62 - x2387*x626 - x2388
-    del x2258
-    x2390 = W0_1*x551
-    x2391 = x2377*x32
+    x2024 = x2021 + x2022 + x2023
+    x2025 = (0.5)*W4_0 + x1736*x367 + x1838*x364 + x2020*x356 + (0.5)*x423 - 0.5*x424
+    del x356, x364, x367, x423, x424
+    x2026 = (0.5)*Jinv_01*x1785 + (0.5)*Jinv_01*x1791 + (0.5)*Jinv_01*x1797 + (0.5)*Jinv_01*x1800 + (0.5)*Jinv_11*x1801 + (0.5)*Jinv_11*x1803 + (0.5)*Jinv_11*x1805 + (0.5)*Jinv_11*x1807 + (0.5)*Jinv_12*x1808 + (0.5)*Jinv_12*x1809 + (0.5)*Jinv_12*x1810 + (0.5)*Jinv_12*x1811 + (0.25)*W0_1*W3_2 + (0.5)*W0_2*x1847 + (0.5)*W1_0*x1786 + (0.5)*W2_2*x1827 + (0.5)*W3_0*x1793 - x116*x1851 - x116*x1852 - x116*x1854 - x117*x1855 - x117*x1856 - x117*x1857 - x1788*x456 - x1794*x410 - x1812*x334 - x1813*x567 - x1844*x62 - x1845*x62 - x1850*x62 - x2025 - 0.75*x341 - x380*((0.5)*Jinv_01*x1815 + (0.5)*Jinv_01*x1819 + (0.5)*Jinv_11*x1820 + (0.5)*Jinv_11*x1823 + (0.5)*Jinv_12*x1824 + (0.5)*Jinv_12*x1826 + (0.5)*W0_2*x1827 + (0.5)*W1_0*x1793 - x116*x1835 - x117*x1837 - x1794*x456 - x1813*x334 - x1832*x62 + x2019 - x2024 - 0.75*x85)
+    del x410, x1786, x1793, x1812, x1813
+    x2027 = x116*x1863 + x116*x1874 - x116*x1879 + x117*x1865 + x117*x1875 - x117*x1881 + x1868*x62 - x1869*x334 + x1873*x62 + x1876*x305 - x1882*x62 + x1908 - x1909 - x1910 - x1911
+    del x1908, x1909, x1910, x1911
+    x2028 = (0.5)*Jinv_01*x1898 + (0.5)*Jinv_11*x1899 + (0.5)*Jinv_12*x1900 + (0.25)*W0_0*W2_1 + (0.25)*W0_1*W2_0 + (0.5)*W2_2*x1876 - x116*x1891 - x116*x1892 - x117*x1893 - x117*x1894 - x1869*x567 - x1888*x62 - x1889*x62 - x1942 - x2027*x380
+    del x1942
+    x2029 = -0.5*(W0_0*W0_0)
+    x2030 = x116*x1917 + x116*x1920 - x116*x1929 + x117*x1915 + x117*x1921 - x117*x1928 + x1861 - x1907*x334 + x1913*x62 + x1922*x62 + x1923*x305 - x1926*x62 + x2029
+    del x1861
+    x2031 = W2_0*x334
+    x2032 = (0.5)*Jinv_01*x1903 + (0.5)*Jinv_11*x1905 + (0.5)*Jinv_12*x1906 + (0.5)*W2_2*x1923 - x116*x1936 - x116*x1937 - x117*x1938 - x117*x1939 - x1901 - x1907*x567 - x1932*x62 - x1933*x62 - x2030*x380 - x2031
+    del x1901
+    x2033 = W0_1*x305
+    x2034 = x2020*x32
     del x32
-    x2392 = x2195*x41
+    x2035 = x1838*x41
     del x41
-    x2393 = x2093*x44
+    x2036 = x1736*x44
     del x44
-    x2394 = x116*x2308 + x116*x2314 - x116*x2320 + x117*x2309 + x117*x2312 - x117*x2321 + x2306*x62 - x2310*x580 + x2313*x62 + x2315*x551 - x2318*x62 + x2390 + x2391 + x2392 + x2393
-    del x551
-    x2395 = x2093*x577 + x2195*x574 + x2377*x566
-    del x566, x574, x577, x2093, x2195, x2377
-    x2396 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x2328 - x116*x2329 + x116*x2333 - x117*x2330 - x117*x2331 + x117*x2334 - x2310*x813 + x2315*x706 - x2325*x62 - x2326*x62 + x2332*x62 - x2394*x626 + x2395
-    del x706
-    x2397 = (0.5)*Jinv_01*x2344 + (0.5)*Jinv_11*x2342 + (0.5)*Jinv_12*x2343 + (0.5)*W1_0*x2226 - x116*x2057 - x116*x2339 - x117*x2340 - x117*x2345 - x2055*x62 - x2099 - x2233*x702 - x2341*x62 - x2358
-    del x2099, x2226, x2358
-    x2398 = -0.5*W0_0*W1_0
-    x2399 = (0.5)*Jinv_01*x2354 + (0.5)*Jinv_11*x2355 + (0.5)*Jinv_12*x2356 + (0.5)*W1_0*x2264 - x116*x2350 - x116*x2352 - x117*x2091 - x117*x2353 - x2280*x702 - x2338 - x2348*x62 - x2349*x62 - x2398
-    del x2264, x2338
-    x2400 = (0.25)*x85
+    x2037 = x116*x1951 + x116*x1957 - x116*x1963 + x117*x1952 + x117*x1955 - x117*x1964 + x1949*x62 - x1953*x334 + x1956*x62 + x1958*x305 - x1961*x62 + x2033 + x2034 + x2035 + x2036
+    del x305
+    x2038 = x1736*x331 + x1838*x328 + x2020*x320
+    del x320, x328, x331, x1736, x1838, x2020
+    x2039 = (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 - x116*x1971 - x116*x1972 + x116*x1976 - x117*x1973 - x117*x1974 + x117*x1977 - x1953*x567 + x1958*x460 - x1968*x62 - x1969*x62 + x1975*x62 - x2037*x380 + x2038
+    del x460
+    x2040 = (0.5)*Jinv_01*x1987 + (0.5)*Jinv_11*x1985 + (0.5)*Jinv_12*x1986 + (0.5)*W1_0*x1869 - x116*x1700 - x116*x1982 - x117*x1983 - x117*x1988 - x1698*x62 - x1742 - x1876*x456 - x1984*x62 - x2001
+    del x1742, x1869, x2001
+    x2041 = -0.5*W0_0*W1_0
+    x2042 = (0.5)*Jinv_01*x1997 + (0.5)*Jinv_11*x1998 + (0.5)*Jinv_12*x1999 + (0.5)*W1_0*x1907 - x116*x1993 - x116*x1995 - x117*x1734 - x117*x1996 - x1923*x456 - x1981 - x1991*x62 - x1992*x62 - x2041
+    del x1907, x1981
+    x2043 = (0.25)*x85
     del x85
-    x2401 = x2376 + x2400
-    del x2376
-    x2402 = (0.5)*Jinv_01*x2365 + (0.5)*Jinv_11*x2366 + (0.5)*Jinv_12*x2367 + (0.5)*W1_0*x2310 - x116*x2362 - x116*x2363 - x117*x2193 - x117*x2364 - x2188*x62 - x2315*x702 - x2361*x62 - x2381 - x2401
-    del x62, x116, x702, x2310
-    x2403 = x2387 + x626
-    del x2387
-    x2404 = (0.5)*Jinv_02*x1979 + (0.5)*Jinv_02*x2001 + (0.5)*Jinv_02*x2017 + (0.5)*Jinv_02*x2022 + (0.5)*Jinv_12*x1980 + (0.5)*Jinv_12*x2003 + (0.5)*Jinv_12*x2008 + (0.5)*Jinv_12*x2024 + (0.5)*Jinv_22*x1981 + (0.5)*Jinv_22*x2004 + (0.5)*Jinv_22*x2014 + (0.5)*Jinv_22*x2025 + (0.5)*W0_0*x1988 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x2005 + (0.5)*W2_0*x1992 + (0.5)*W3_1*x2019 - x117*x1985 - x117*x2012 - x117*x2033 - x126*x1986 - x126*x2016 - x126*x2034 - x1984*x66 - x1990*x812 - x1994*x811 - x2009*x704 - x2018*x66 - x2026*x552 - x2031*x66 - x2215 - 0.75*x616 - x626*((0.5)*Jinv_02*x2046 + (0.5)*Jinv_02*x2050 + (0.5)*Jinv_12*x2048 + (0.5)*Jinv_12*x2051 + (0.5)*Jinv_22*x2049 + (0.5)*Jinv_22*x2052 + (0.5)*W0_0*x1992 + (0.5)*W1_1*x2019 - x117*x2058 - 0.75*x121 - x126*x2060 - x1994*x812 - x2009*x552 - x2056*x66 - x2200 + x2368)
-    del x121, x616, x1979, x1980, x1981, x1984, x1985, x1986, x1988, x1990, x1992, x1994, x2001, x2003, x2004, x2005, x2008, x2009, x2012, x2014, x2016, x2017, x2018, x2019, x2022, x2024, x2025, x2026, x2031, x2033, x2034, x2046, x2048, x2049, x2050, x2051, x2052, x2056, x2058, x2060, x2215, x2368
-    x2405 = -x117*x2109 - x117*x2110 - x117*x2113 + x117*x2128 + x117*x2130 + x117*x2131 + x117*x2135 - x126*x2114 - x126*x2115 - x126*x2116 + x126*x2136 + x126*x2137 + x126*x2138 + x126*x2139 - x2063*x811 + x2065*x654 + x2081*x813 - x2082*x704 - x2100*x66 - x2101*x66 + x2102*x580 - x2104*x552 - x2107*x66 + x2118*x66 - x2119*x812 + x2120*x700 + x2123*x66 + x2124*x66 + x2126*x66 + x2382 + (0.25)*x587 - 0.75*x588 - x626*(x117*x2072 + x117*x2077 - x117*x2090 + x126*x2078 + x126*x2079 - x126*x2092 - x2063*x812 + x2065*x700 + x2068*x66 + x2070*x66 + x2081*x580 - x2082*x552 - x2086*x66 + x2381 + x2400 - 0.75*x86)
-    del x86, x587, x588, x2063, x2065, x2068, x2070, x2072, x2077, x2078, x2079, x2081, x2082, x2086, x2090, x2092, x2100, x2101, x2102, x2104, x2107, x2109, x2110, x2113, x2114, x2115, x2116, x2118, x2119, x2120, x2123, x2124, x2126, x2128, x2130, x2131, x2135, x2136, x2137, x2138, x2139, x2381, x2382, x2400
-    x2406 = x117*x2158 + x117*x2160 + x117*x2162 + x117*x2164 - x117*x2208 - x117*x2209 - x117*x2211 + x126*x2165 + x126*x2166 + x126*x2167 + x126*x2168 - x126*x2212 - x126*x2213 - x126*x2214 + x1975 + x2142*x66 - x2144*x812 + x2145*x700 + x2148*x66 - x2149*x811 + x2151*x654 + x2154*x66 + x2157*x66 - x2184*x704 + x2185*x813 - x2201*x66 - x2202*x66 + x2203*x580 - x2204*x552 - x2207*x66 + x2373 - x626*(x117*x2177 + x117*x2180 - x117*x2192 + x126*x2181 + x126*x2183 - x126*x2194 + x2035 - x2149*x812 + x2151*x700 + x2172*x66 + x2176*x66 - x2184*x552 + x2185*x580 - x2189*x66 + x2374)
-    del x654, x700, x811, x1975, x2035, x2142, x2144, x2145, x2148, x2149, x2151, x2154, x2157, x2158, x2160, x2162, x2164, x2165, x2166, x2167, x2168, x2172, x2176, x2177, x2180, x2181, x2183, x2184, x2185, x2189, x2192, x2194, x2201, x2202, x2203, x2204, x2207, x2208, x2209, x2211, x2212, x2213, x2214, x2373, x2374
-    x2407 = x117*x2220 + x117*x2231 - x117*x2236 + x126*x2222 + x126*x2232 - x126*x2238 + x2225*x66 + x2227*x580 + x2230*x66 - x2233*x552 - x2239*x66 + x2301 + x2302 + x2303 + x2304
-    del x2220, x2222, x2225, x2230, x2231, x2232, x2236, x2238, x2239, x2301, x2302, x2303, x2304
-    x2408 = W0_2*x2298 + W2_2*x2297 - x117*x2248 - x117*x2249 + x117*x2256 - x126*x2250 - x126*x2251 + x126*x2257 + x2227*x813 - x2233*x704 - x2245*x66 - x2246*x66 + x2255*x66 + x2335 - x2407*x626
-    del x813, x2245, x2246, x2248, x2249, x2250, x2251, x2255, x2256, x2257, x2297, x2298, x2335
-    x2409 = x117*x2274 + x117*x2277 - x117*x2286 + x126*x2272 + x126*x2278 - x126*x2285 + x2270*x66 + x2275*x580 + x2279*x66 - x2280*x552 - x2283*x66 + x2390 - x2391 - x2392 - x2393
-    del x2270, x2272, x2274, x2277, x2278, x2279, x2283, x2285, x2286, x2390, x2391, x2392, x2393
-    x2410 = (0.5)*Jinv_02*x2260 + (0.5)*Jinv_12*x2262 + (0.5)*Jinv_22*x2263 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x2275 - x117*x2293 - x117*x2294 - x126*x2295 - x126*x2296 - x2280*x704 - x2289*x66 - x2290*x66 - x2395 - x2409*x626
-    del x2260, x2262, x2263, x2289, x2290, x2293, x2294, x2295, x2296, x2395
-    x2411 = x117*x2308 + x117*x2314 - x117*x2320 + x126*x2309 + x126*x2312 - x126*x2321 + x2217 + x2306*x66 + x2311*x580 + x2313*x66 - x2315*x552 - x2318*x66 + x2386
-    del x552, x580, x2217, x2306, x2308, x2309, x2312, x2313, x2314, x2318, x2320, x2321, x2386
-    x2412 = (0.5)*Jinv_02*x2332 + (0.5)*Jinv_12*x2333 + (0.5)*Jinv_22*x2334 + (0.5)*W2_0*x2311 - x117*x2328 - x117*x2329 - x126*x2330 - x126*x2331 - x2252 - x2315*x704 - x2325*x66 - x2326*x66 - x2388 - x2411*x626 - x627
-    del x627, x704, x2252, x2325, x2326, x2328, x2329, x2330, x2331, x2332, x2333, x2334, x2388
-    x2413 = (0.5)*Jinv_02*x2344 + (0.5)*Jinv_12*x2342 + (0.5)*Jinv_22*x2343 + (0.5)*W1_1*x2233 - x117*x2057 - x117*x2339 - x126*x2340 - x126*x2345 - x2055*x66 - x2200 - x2227*x812 - x2341*x66 - x2369
-    del x2055, x2057, x2200, x2227, x2233, x2339, x2340, x2341, x2342, x2343, x2344, x2345, x2369
-    x2414 = (0.5)*Jinv_02*x2354 + (0.5)*Jinv_12*x2355 + (0.5)*Jinv_22*x2356 + (0.5)*W1_1*x2280 - x117*x2350 - x117*x2352 - x126*x2091 - x126*x2353 - x2275*x812 - x2348*x66 - x2349*x66 + x2378 + x2379 + x2380 - x2401
-    del x2091, x2275, x2280, x2348, x2349, x2350, x2352, x2353, x2354, x2355, x2356, x2378, x2379, x2380, x2401
-    x2415 = (0.5)*Jinv_02*x2365 + (0.5)*Jinv_12*x2366 + (0.5)*Jinv_22*x2367 + (0.5)*W1_1*x2315 - x117*x2362 - x117*x2363 - x126*x2193 - x126*x2364 - x2188*x66 - x2311*x812 - x2337 - x2361*x66 - x2398
-    del x66, x117, x126, x812, x2188, x2193, x2311, x2315, x2337, x2361, x2362, x2363, x2364, x2365, x2366, x2367, x2398
-    x2416 = x2411 + x626
-    del x626, x2411
-    x2417 = -w_d
+    x2044 = x2019 + x2043
+    del x2019
+    x2045 = (0.5)*Jinv_01*x2008 + (0.5)*Jinv_11*x2009 + (0.5)*Jinv_12*x2010 + (0.5)*W1_0*x1953 - x116*x2005 - x116*x2006 - x117*x1836 - x117*x2007 - x1831*x62 - x1958*x456 - x2004*x62 - x2024 - x2044
+    del x62, x116, x456, x1953
+    x2046 = x2030 + x380
+    del x2030
+    x2047 = (0.5)*Jinv_02*x1622 + (0.5)*Jinv_02*x1644 + (0.5)*Jinv_02*x1660 + (0.5)*Jinv_02*x1665 + (0.5)*Jinv_12*x1623 + (0.5)*Jinv_12*x1646 + (0.5)*Jinv_12*x1651 + (0.5)*Jinv_12*x1667 + (0.5)*Jinv_22*x1624 + (0.5)*Jinv_22*x1647 + (0.5)*Jinv_22*x1657 + (0.5)*Jinv_22*x1668 + (0.5)*W0_0*x1631 + (0.25)*W0_2*W3_0 + (0.5)*W1_1*x1648 + (0.5)*W2_0*x1635 + (0.5)*W3_1*x1662 - x117*x1628 - x117*x1655 - x117*x1676 - x126*x1629 - x126*x1659 - x126*x1677 - x1627*x66 - x1633*x566 - x1637*x565 - x1652*x458 - x1661*x66 - x1669*x306 - x1674*x66 - x1858 - 0.75*x370 - x380*((0.5)*Jinv_02*x1689 + (0.5)*Jinv_02*x1693 + (0.5)*Jinv_12*x1691 + (0.5)*Jinv_12*x1694 + (0.5)*Jinv_22*x1692 + (0.5)*Jinv_22*x1695 + (0.5)*W0_0*x1635 + (0.5)*W1_1*x1662 - x117*x1701 - 0.75*x121 - x126*x1703 - x1637*x566 - x1652*x306 - x1699*x66 - x1843 + x2011)
+    del x121, x370, x1622, x1623, x1624, x1627, x1628, x1629, x1631, x1633, x1635, x1637, x1644, x1646, x1647, x1648, x1651, x1652, x1655, x1657, x1659, x1660, x1661, x1662, x1665, x1667, x1668, x1669, x1674, x1676, x1677, x1689, x1691, x1692, x1693, x1694, x1695, x1699, x1701, x1703, x1858, x2011
+    x2048 = -x117*x1752 - x117*x1753 - x117*x1756 + x117*x1771 + x117*x1773 + x117*x1774 + x117*x1778 - x126*x1757 - x126*x1758 - x126*x1759 + x126*x1779 + x126*x1780 + x126*x1781 + x126*x1782 - x1706*x565 + x1708*x408 + x1724*x567 - x1725*x458 - x1743*x66 - x1744*x66 + x1745*x334 - x1747*x306 - x1750*x66 + x1761*x66 - x1762*x566 + x1763*x454 + x1766*x66 + x1767*x66 + x1769*x66 + x2025 + (0.25)*x341 - 0.75*x342 - x380*(x117*x1715 + x117*x1720 - x117*x1733 + x126*x1721 + x126*x1722 - x126*x1735 - x1706*x566 + x1708*x454 + x1711*x66 + x1713*x66 + x1724*x334 - x1725*x306 - x1729*x66 + x2024 + x2043 - 0.75*x86)
+    del x86, x341, x342, x1706, x1708, x1711, x1713, x1715, x1720, x1721, x1722, x1724, x1725, x1729, x1733, x1735, x1743, x1744, x1745, x1747, x1750, x1752, x1753, x1756, x1757, x1758, x1759, x1761, x1762, x1763, x1766, x1767, x1769, x1771, x1773, x1774, x1778, x1779, x1780, x1781, x1782, x2024, x2025, x2043
+    x2049 = x117*x1801 + x117*x1803 + x117*x1805 + x117*x1807 - x117*x1851 - x117*x1852 - x117*x1854 + x126*x1808 + x126*x1809 + x126*x1810 + x126*x1811 - x126*x1855 - x126*x1856 - x126*x1857 + x1618 + x1785*x66 - x1787*x566 + x1788*x454 + x1791*x66 - x1792*x565 + x1794*x408 + x1797*x66 + x1800*x66 - x1827*x458 + x1828*x567 - x1844*x66 - x1845*x66 + x1846*x334 - x1847*x306 - x1850*x66 + x2016 - x380*(x117*x1820 + x117*x1823 - x117*x1835 + x126*x1824 + x126*x1826 - x126*x1837 + x1678 - x1792*x566 + x1794*x454 + x1815*x66 + x1819*x66 - x1827*x306 + x1828*x334 - x1832*x66 + x2017)
+    del x408, x454, x565, x1618, x1678, x1785, x1787, x1788, x1791, x1792, x1794, x1797, x1800, x1801, x1803, x1805, x1807, x1808, x1809, x1810, x1811, x1815, x1819, x1820, x1823, x1824, x1826, x1827, x1828, x1832, x1835, x1837, x1844, x1845, x1846, x1847, x1850, x1851, x1852, x1854, x1855, x1856, x1857, x2016, x2017
+    x2050 = x117*x1863 + x117*x1874 - x117*x1879 + x126*x1865 + x126*x1875 - x126*x1881 + x1868*x66 + x1870*x334 + x1873*x66 - x1876*x306 - x1882*x66 + x1944 + x1945 + x1946 + x1947
+    del x1863, x1865, x1868, x1873, x1874, x1875, x1879, x1881, x1882, x1944, x1945, x1946, x1947
+    x2051 = W0_2*x1941 + W2_2*x1940 - x117*x1891 - x117*x1892 + x117*x1899 - x126*x1893 - x126*x1894 + x126*x1900 + x1870*x567 - x1876*x458 - x1888*x66 - x1889*x66 + x1898*x66 + x1978 - x2050*x380
+    del x567, x1888, x1889, x1891, x1892, x1893, x1894, x1898, x1899, x1900, x1940, x1941, x1978
+    x2052 = x117*x1917 + x117*x1920 - x117*x1929 + x126*x1915 + x126*x1921 - x126*x1928 + x1913*x66 + x1918*x334 + x1922*x66 - x1923*x306 - x1926*x66 + x2033 - x2034 - x2035 - x2036
+    del x1913, x1915, x1917, x1920, x1921, x1922, x1926, x1928, x1929, x2033, x2034, x2035, x2036
+    x2053 = (0.5)*Jinv_02*x1903 + (0.5)*Jinv_12*x1905 + (0.5)*Jinv_22*x1906 + (0.25)*W0_1*W2_2 + (0.25)*W0_2*W2_1 + (0.5)*W2_0*x1918 - x117*x1936 - x117*x1937 - x126*x1938 - x126*x1939 - x1923*x458 - x1932*x66 - x1933*x66 - x2038 - x2052*x380
+    del x1903, x1905, x1906, x1932, x1933, x1936, x1937, x1938, x1939, x2038
+    x2054 = x117*x1951 + x117*x1957 - x117*x1963 + x126*x1952 + x126*x1955 - x126*x1964 + x1860 + x1949*x66 + x1954*x334 + x1956*x66 - x1958*x306 - x1961*x66 + x2029
+    del x306, x334, x1860, x1949, x1951, x1952, x1955, x1956, x1957, x1961, x1963, x1964, x2029
+    x2055 = (0.5)*Jinv_02*x1975 + (0.5)*Jinv_12*x1976 + (0.5)*Jinv_22*x1977 + (0.5)*W2_0*x1954 - x117*x1971 - x117*x1972 - x126*x1973 - x126*x1974 - x1895 - x1958*x458 - x1968*x66 - x1969*x66 - x2031 - x2054*x380 - x381
+    del x381, x458, x1895, x1968, x1969, x1971, x1972, x1973, x1974, x1975, x1976, x1977, x2031
+    x2056 = (0.5)*Jinv_02*x1987 + (0.5)*Jinv_12*x1985 + (0.5)*Jinv_22*x1986 + (0.5)*W1_1*x1876 - x117*x1700 - x117*x1982 - x126*x1983 - x126*x1988 - x1698*x66 - x1843 - x1870*x566 - x1984*x66 - x2012
+    del x1698, x1700, x1843, x1870, x1876, x1982, x1983, x1984, x1985, x1986, x1987, x1988, x2012
+    x2057 = (0.5)*Jinv_02*x1997 + (0.5)*Jinv_12*x1998 + (0.5)*Jinv_22*x1999 + (0.5)*W1_1*x1923 - x117*x1993 - x117*x1995 - x126*x1734 - x126*x1996 - x1918*x566 - x1991*x66 - x1992*x66 + x2021 + x2022 + x2023 - x2044
+    del x1734, x1918, x1923, x1991, x1992, x1993, x1995, x1996, x1997, x1998, x1999, x2021, x2022, x2023, x2044
+    x2058 = (0.5)*Jinv_02*x2008 + (0.5)*Jinv_12*x2009 + (0.5)*Jinv_22*x2010 + (0.5)*W1_1*x1958 - x117*x2005 - x117*x2006 - x126*x1836 - x126*x2007 - x1831*x66 - x1954*x566 - x1980 - x2004*x66 - x2041
+    del x66, x117, x126, x566, x1831, x1836, x1954, x1958, x1980, x2004, x2005, x2006, x2007, x2008, x2009, x2010, x2041
+    x2059 = x2054 + x380
+    del x380, x2054
+    x2060 = -w_d
     return (
         1.0,
         1.0,
@@ -9356,132 +7850,132 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp
         1.0,
         1.0,
         1.0,
-        x823,
-        x828,
-        x832,
+        x580,
+        x585,
+        x589,
         Jpinv_00,
         Jpinv_01,
         Jpinv_02,
-        x833,
-        x834,
-        x835,
-        x836,
+        x590,
+        x591,
+        x592,
+        x593,
         Jpinv_01,
         Jpinv_11,
         Jpinv_12,
-        x837,
-        x838,
-        x839,
-        x840,
+        x594,
+        x595,
+        x596,
+        x597,
         Jpinv_02,
         Jpinv_12,
         Jpinv_22,
-        x841,
-        K_p*R_2*x497*x956 + K_p*R_5*x1029*x497 + K_p*R_8*x1089*x497 - R_1*x984 - R_4*x1044 - R_7*x1104,
-        R_0*x984 - R_2*x920 + R_3*x1044 - R_5*x1012 + R_6*x1104 - R_8*x1072,
-        K_p*R_1*x497*x918 + K_p*R_4*x1011*x497 + K_p*R_7*x1071*x497 - R_0*x957 - R_3*x1030 - R_6*x1090,
-        x1186,
-        x1253,
-        x1310,
-        x1319,
-        x1325,
-        x1331,
-        K_p*Rd_2*x1346*x497 + K_p*Rd_5*x1367*x497 + K_p*Rd_8*x1388*x497 - Rd_1*x1352 - Rd_4*x1373 - Rd_7*x1394,
-        Rd_0*x1352 - Rd_2*x1342 + Rd_3*x1373 - Rd_5*x1363 + Rd_6*x1394 - Rd_8*x1384,
-        K_p*Rd_1*x1341*x497 + K_p*Rd_4*x1362*x497 + K_p*Rd_7*x1383*x497 - Rd_0*x1347 - Rd_3*x1368 - Rd_6*x1389,
-        x1484,
+        x598,
+        K_p*R_2*x242*x766 + K_p*R_5*x242*x822 + K_p*R_8*x242*x863 - R_1*x790 - R_4*x831 - R_7*x872,
+        R_0*x790 - R_2*x735 + R_3*x831 - R_5*x810 + R_6*x872 - R_8*x851,
+        K_p*R_1*x242*x733 + K_p*R_4*x242*x809 + K_p*R_7*x242*x850 - R_0*x767 - R_3*x823 - R_6*x864,
+        x886,
+        x898,
+        x907,
+        x916,
+        x922,
+        x928,
+        K_p*Rd_2*x242*x955 + K_p*Rd_5*x242*x991 + K_p*Rd_8*x1027*x242 - Rd_1*x964 - Rd_4*x1000 - Rd_7*x1036,
+        Rd_0*x964 - Rd_2*x947 + Rd_3*x1000 - Rd_5*x983 + Rd_6*x1036 - Rd_8*x1019,
+        K_p*Rd_1*x242*x946 + K_p*Rd_4*x242*x982 + K_p*Rd_7*x1018*x242 - Rd_0*x956 - Rd_3*x992 - Rd_6*x1028,
+        x1120,
+        x1157,
+        x1182,
+        x1200,
+        x1219,
+        x1238,
+        x1240,
+        x1242,
+        x1244,
+        K_p*R_2*x1254*x242 + K_p*R_5*x1260*x242 + K_p*R_8*x1266*x242 - R_1*x1257 - R_4*x1263 - R_7*x1269,
+        R_0*x1257 - R_2*x1253 + R_3*x1263 - R_5*x1259 + R_6*x1269 - R_8*x1265,
+        K_p*R_1*x1252*x242 + K_p*R_4*x1258*x242 + K_p*R_7*x1264*x242 - R_0*x1255 - R_3*x1261 - R_6*x1267,
+        x1271,
+        x1273,
+        x1275,
+        x1277,
+        x1279,
+        x1281,
+        K_p*Rd_2*x1284*x242 + K_p*Rd_5*x1290*x242 + K_p*Rd_8*x1296*x242 - Rd_1*x1287 - Rd_4*x1293 - Rd_7*x1299,
+        Rd_0*x1287 - Rd_2*x1283 + Rd_3*x1293 - Rd_5*x1289 + Rd_6*x1299 - Rd_8*x1295,
+        K_p*Rd_1*x1282*x242 + K_p*Rd_4*x1288*x242 + K_p*Rd_7*x1294*x242 - Rd_0*x1285 - Rd_3*x1291 - Rd_6*x1297,
+        x1301,
+        x1303,
+        x1305,
+        x1307,
+        x1309,
+        x1311,
+        x1313,
+        x1315,
+        x1317,
+        K_p*R_2*x1327*x242 + K_p*R_5*x1333*x242 + K_p*R_8*x1339*x242 - R_1*x1330 - R_4*x1336 - R_7*x1342,
+        R_0*x1330 - R_2*x1326 + R_3*x1336 - R_5*x1332 + R_6*x1342 - R_8*x1338,
+        K_p*R_1*x1325*x242 + K_p*R_4*x1331*x242 + K_p*R_7*x1337*x242 - R_0*x1328 - R_3*x1334 - R_6*x1340,
+        x1344,
+        x1346,
+        x1348,
+        x1350,
+        x1352,
+        x1354,
+        K_p*Rd_2*x1357*x242 + K_p*Rd_5*x1363*x242 + K_p*Rd_8*x1369*x242 - Rd_1*x1360 - Rd_4*x1366 - Rd_7*x1372,
+        Rd_0*x1360 - Rd_2*x1356 + Rd_3*x1366 - Rd_5*x1362 + Rd_6*x1372 - Rd_8*x1368,
+        K_p*Rd_1*x1355*x242 + K_p*Rd_4*x1361*x242 + K_p*Rd_7*x1367*x242 - Rd_0*x1358 - Rd_3*x1364 - Rd_6*x1370,
+        x1374,
+        x1376,
+        x1378,
+        x1380,
+        x1382,
+        x1384,
+        x1386,
+        x1388,
+        x1390,
+        -R_1*x1415 + R_2*x1414 - R_4*x1418 + R_5*x1417 - R_7*x1421 + R_8*x1420,
+        R_0*x1415 - R_2*x1413 + R_3*x1418 - R_5*x1416 + R_6*x1421 - R_8*x1419,
+        -R_0*x1414 + R_1*x1413 - R_3*x1417 + R_4*x1416 - R_6*x1420 + R_7*x1419,
+        x1434,
+        x1443,
+        x1450,
+        x1464,
+        x1476,
+        x1486,
+        -Rd_1*x1489 + Rd_2*x1488 - Rd_4*x1492 + Rd_5*x1491 - Rd_7*x1495 + Rd_8*x1494,
+        Rd_0*x1489 - Rd_2*x1487 + Rd_3*x1492 - Rd_5*x1490 + Rd_6*x1495 - Rd_8*x1493,
+        -Rd_0*x1488 + Rd_1*x1487 - Rd_3*x1491 + Rd_4*x1490 - Rd_6*x1494 + Rd_7*x1493,
+        x1496,
+        x1497,
+        x1498,
+        x1499,
+        x1500,
+        x1501,
+        x1502,
+        x1503,
+        x1504,
+        -R_1*x1510 + R_2*x1509 - R_4*x1513 + R_5*x1512 - R_7*x1516 + R_8*x1515,
+        R_0*x1510 - R_2*x1508 + R_3*x1513 - R_5*x1511 + R_6*x1516 - R_8*x1514,
+        -R_0*x1509 + R_1*x1508 - R_3*x1512 + R_4*x1511 - R_6*x1515 + R_7*x1514,
+        x1517,
         x1518,
+        x1519,
+        x1520,
+        x1521,
+        x1522,
+        -Rd_1*x1525 + Rd_2*x1524 - Rd_4*x1528 + Rd_5*x1527 - Rd_7*x1531 + Rd_8*x1530,
+        Rd_0*x1525 - Rd_2*x1523 + Rd_3*x1528 - Rd_5*x1526 + Rd_6*x1531 - Rd_8*x1529,
+        -Rd_0*x1524 + Rd_1*x1523 - Rd_3*x1527 + Rd_4*x1526 - Rd_6*x1530 + Rd_7*x1529,
+        x1532,
+        x1533,
+        x1534,
+        x1535,
+        x1536,
+        x1537,
+        x1538,
+        x1539,
         x1540,
-        x1557,
-        x1576,
-        x1595,
-        x1597,
-        x1599,
-        x1601,
-        K_p*R_2*x1611*x497 + K_p*R_5*x1617*x497 + K_p*R_8*x1623*x497 - R_1*x1614 - R_4*x1620 - R_7*x1626,
-        R_0*x1614 - R_2*x1610 + R_3*x1620 - R_5*x1616 + R_6*x1626 - R_8*x1622,
-        K_p*R_1*x1609*x497 + K_p*R_4*x1615*x497 + K_p*R_7*x1621*x497 - R_0*x1612 - R_3*x1618 - R_6*x1624,
-        x1628,
-        x1630,
-        x1632,
-        x1634,
-        x1636,
-        x1638,
-        K_p*Rd_2*x1641*x497 + K_p*Rd_5*x1647*x497 + K_p*Rd_8*x1653*x497 - Rd_1*x1644 - Rd_4*x1650 - Rd_7*x1656,
-        Rd_0*x1644 - Rd_2*x1640 + Rd_3*x1650 - Rd_5*x1646 + Rd_6*x1656 - Rd_8*x1652,
-        K_p*Rd_1*x1639*x497 + K_p*Rd_4*x1645*x497 + K_p*Rd_7*x1651*x497 - Rd_0*x1642 - Rd_3*x1648 - Rd_6*x1654,
-        x1658,
-        x1660,
-        x1662,
-        x1664,
-        x1666,
-        x1668,
-        x1670,
-        x1672,
-        x1674,
-        K_p*R_2*x1684*x497 + K_p*R_5*x1690*x497 + K_p*R_8*x1696*x497 - R_1*x1687 - R_4*x1693 - R_7*x1699,
-        R_0*x1687 - R_2*x1683 + R_3*x1693 - R_5*x1689 + R_6*x1699 - R_8*x1695,
-        K_p*R_1*x1682*x497 + K_p*R_4*x1688*x497 + K_p*R_7*x1694*x497 - R_0*x1685 - R_3*x1691 - R_6*x1697,
-        x1701,
-        x1703,
-        x1705,
-        x1707,
-        x1709,
-        x1711,
-        K_p*Rd_2*x1714*x497 + K_p*Rd_5*x1720*x497 + K_p*Rd_8*x1726*x497 - Rd_1*x1717 - Rd_4*x1723 - Rd_7*x1729,
-        Rd_0*x1717 - Rd_2*x1713 + Rd_3*x1723 - Rd_5*x1719 + Rd_6*x1729 - Rd_8*x1725,
-        K_p*Rd_1*x1712*x497 + K_p*Rd_4*x1718*x497 + K_p*Rd_7*x1724*x497 - Rd_0*x1715 - Rd_3*x1721 - Rd_6*x1727,
-        x1731,
-        x1733,
-        x1735,
-        x1737,
-        x1739,
-        x1741,
-        x1743,
-        x1745,
-        x1747,
-        -R_1*x1772 + R_2*x1771 - R_4*x1775 + R_5*x1774 - R_7*x1778 + R_8*x1777,
-        R_0*x1772 - R_2*x1770 + R_3*x1775 - R_5*x1773 + R_6*x1778 - R_8*x1776,
-        -R_0*x1771 + R_1*x1770 - R_3*x1774 + R_4*x1773 - R_6*x1777 + R_7*x1776,
-        x1791,
-        x1800,
-        x1807,
-        x1821,
-        x1833,
-        x1843,
-        -Rd_1*x1846 + Rd_2*x1845 - Rd_4*x1849 + Rd_5*x1848 - Rd_7*x1852 + Rd_8*x1851,
-        Rd_0*x1846 - Rd_2*x1844 + Rd_3*x1849 - Rd_5*x1847 + Rd_6*x1852 - Rd_8*x1850,
-        -Rd_0*x1845 + Rd_1*x1844 - Rd_3*x1848 + Rd_4*x1847 - Rd_6*x1851 + Rd_7*x1850,
-        x1853,
-        x1854,
-        x1855,
-        x1856,
-        x1857,
-        x1858,
-        x1859,
-        x1860,
-        x1861,
-        -R_1*x1867 + R_2*x1866 - R_4*x1870 + R_5*x1869 - R_7*x1873 + R_8*x1872,
-        R_0*x1867 - R_2*x1865 + R_3*x1870 - R_5*x1868 + R_6*x1873 - R_8*x1871,
-        -R_0*x1866 + R_1*x1865 - R_3*x1869 + R_4*x1868 - R_6*x1872 + R_7*x1871,
-        x1874,
-        x1875,
-        x1876,
-        x1877,
-        x1878,
-        x1879,
-        -Rd_1*x1882 + Rd_2*x1881 - Rd_4*x1885 + Rd_5*x1884 - Rd_7*x1888 + Rd_8*x1887,
-        Rd_0*x1882 - Rd_2*x1880 + Rd_3*x1885 - Rd_5*x1883 + Rd_6*x1888 - Rd_8*x1886,
-        -Rd_0*x1881 + Rd_1*x1880 - Rd_3*x1884 + Rd_4*x1883 - Rd_6*x1887 + Rd_7*x1886,
-        x1889,
-        x1890,
-        x1891,
-        x1892,
-        x1893,
-        x1894,
-        x1895,
-        x1896,
-        x1897,
         x67,
         x77,
         x84,
@@ -9494,116 +7988,116 @@ def _stage_jac_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp
         x128,
         x129,
         1.0,
-        x1432,
-        x1506,
-        x1530,
-        x1544,
-        x1564,
-        x1584,
+        x1074,
+        x1145,
+        x1172,
+        x1187,
+        x1207,
+        x1227,
         1.0,
-        x1443,
-        x1500,
-        x1534,
-        x1548,
-        x1566,
-        x1587,
+        x1086,
+        x1139,
+        x1176,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1454,
-        x1512,
-        x1527,
+        x1098,
+        x1151,
+        x1169,
+        x1194,
+        x1213,
+        x1232,
+        1.0,
         x1551,
+        x1561,
+        x1568,
+        x1187,
+        x1207,
+        x1227,
+        1.0,
         x1570,
-        x1589,
+        x1571,
+        x1574,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1908,
-        x1918,
-        x1925,
-        x1544,
-        x1564,
-        x1584,
+        x1577,
+        x1579,
+        x1580,
+        x1194,
+        x1213,
+        x1232,
         1.0,
-        x1927,
-        x1928,
-        x1931,
-        x1548,
-        x1566,
-        x1587,
+        x1588,
+        x1598,
+        x1605,
+        x1187,
+        x1207,
+        x1227,
         1.0,
-        x1934,
-        x1936,
-        x1937,
-        x1551,
-        x1570,
-        x1589,
+        x1607,
+        x1608,
+        x1611,
+        x1191,
+        x1209,
+        x1230,
         1.0,
-        x1945,
-        x1955,
-        x1962,
-        x1544,
-        x1564,
-        x1584,
+        x1614,
+        x1616,
+        x1617,
+        x1194,
+        x1213,
+        x1232,
         1.0,
-        x1964,
+        x1704,
+        x1784,
+        x1859,
+        x1902,
+        x1943,
+        x1979,
+        x1989,
+        x2003,
+        x2013,
+        x2014,
+        x1930,
         x1965,
-        x1968,
-        x1548,
-        x1566,
-        x1587,
-        1.0,
-        x1971,
-        x1973,
-        x1974,
-        x1551,
-        x1570,
-        x1589,
-        1.0,
-        x2061,
-        x2141,
-        x2216,
-        x2259,
-        x2300,
-        x2336,
-        x2346,
-        x2360,
-        x2370,
-        x2371,
-        x2287,
-        x2322,
-        x1544,
-        x1564,
-        x1584,
-        x2372,
-        x2375,
-        x2383,
-        x2385,
-        x2389,
-        x2396,
-        x2397,
-        x2399,
-        x2402,
-        x2384,
-        x2403,
-        x2394,
-        x1548,
-        x1566,
-        x1587,
-        x2404,
-        x2405,
-        x2406,
-        x2408,
-        x2410,
-        x2412,
-        x2413,
-        x2414,
-        x2415,
-        x2407,
-        x2409,
-        x2416,
-        x1551,
-        x1570,
-        x1589,
+        x1187,
+        x1207,
+        x1227,
+        x2015,
+        x2018,
+        x2026,
+        x2028,
+        x2032,
+        x2039,
+        x2040,
+        x2042,
+        x2045,
+        x2027,
+        x2046,
+        x2037,
+        x1191,
+        x1209,
+        x1230,
+        x2047,
+        x2048,
+        x2049,
+        x2051,
+        x2053,
+        x2055,
+        x2056,
+        x2057,
+        x2058,
+        x2050,
+        x2052,
+        x2059,
+        x1194,
+        x1213,
+        x1232,
         w_d,
-        x2417,
+        x2060,
     )
 
 
@@ -9670,11 +8164,10 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_0
     k_R = k_R
     k_tau = k_tau
     x0 = J_01*Omega_0
-    x1 = J_11*Omega_1
-    x2 = J_12*Omega_2
+    x1 = J_12*Omega_2
+    x2 = J_11*Omega_1
     x3 = x1 + x2
     x4 = x0 + x3
-    del x3
     x5 = J_02*Omega_0
     x6 = J_12*Omega_1
     x7 = J_22*Omega_2
@@ -9683,8 +8176,8 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_0
     x10 = -Omega_1*x9 + Omega_2*x4
     x11 = tau_0 + x10
     x12 = J_01*Omega_1
-    x13 = J_00*Omega_0
-    x14 = J_02*Omega_2
+    x13 = J_02*Omega_2
+    x14 = J_00*Omega_0
     x15 = x13 + x14
     x16 = x12 + x15
     x17 = Omega_0*x9 - Omega_2*x16
@@ -9859,557 +8352,241 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_0
     del x101, x109, x113
     x134 = W2_2 + (0.5)*x130 - x132 + x133
     del x130, x132, x133
-    x135 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
-    x136 = R_0*Rd_1
-    x137 = R_3*Rd_4
-    x138 = R_6*Rd_7
-    x139 = x136 + x137 + x138
-    x140 = R_0*Rd_2
-    x141 = R_3*Rd_5
-    x142 = R_6*Rd_8
-    x143 = x140 + x141 + x142
-    x144 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
-    x145 = R_1*Rd_0
-    x146 = R_4*Rd_3
-    x147 = R_7*Rd_6
-    x148 = x145 + x146 + x147
-    x149 = Omega_1*x144 - Omega_2*x148
-    x150 = R_2*Rd_1
-    x151 = R_5*Rd_4
-    x152 = R_8*Rd_7
-    x153 = x150 + x151 + x152
-    x154 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
-    x155 = Omega_1*x153 - Omega_2*x154
-    x156 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
-    x157 = R_1*Rd_2
-    x158 = R_4*Rd_5
-    x159 = R_7*Rd_8
-    x160 = x157 + x158 + x159
-    x161 = Omega_1*x156 - Omega_2*x160
+    i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6
+    i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7
+    i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8
     i_Omega_d_dot_0 = x47
     i_Omega_d_dot_1 = x49
     i_Omega_d_dot_2 = x51
-    x162 = W0_0*x149 + W0_1*x155 + W0_2*x161 - i_Omega_d_dot_0*x135 - i_Omega_d_dot_1*x139 - i_Omega_d_dot_2*x143
-    x163 = -Omega_0*x144 + Omega_2*x135
-    x164 = -Omega_0*x153 + Omega_2*x139
-    x165 = -Omega_0*x156 + Omega_2*x143
-    x166 = W0_0*x163 + W0_1*x164 + W0_2*x165 - i_Omega_d_dot_0*x148 - i_Omega_d_dot_1*x154 - i_Omega_d_dot_2*x160
-    x167 = Omega_0*x148 - Omega_1*x135
-    x168 = Omega_0*x154 - Omega_1*x139
-    x169 = Omega_0*x160 - Omega_1*x143
-    x170 = W0_0*x167 + W0_1*x168 + W0_2*x169 - i_Omega_d_dot_0*x144 - i_Omega_d_dot_1*x153 - i_Omega_d_dot_2*x156
-    x171 = -Omega_0
-    x172 = W0_0*x135 + W0_1*x139 + W0_2*x143
-    x173 = -x171 - x172
-    del x171
-    x174 = -0.5*x150 - 0.5*x151 - 0.5*x152 + (0.5)*x157 + (0.5)*x158 + (0.5)*x159
-    del x150, x151, x152, x157, x158, x159
-    x175 = -Omega_1
-    x176 = W0_0*x148 + W0_1*x154 + W0_2*x160
-    x177 = -x175 - x176
-    del x175
-    x178 = (0.5)*R_2*Rd_0 + (0.5)*R_5*Rd_3 + (0.5)*R_8*Rd_6 - 0.5*x140 - 0.5*x141 - 0.5*x142
-    del x140, x141, x142
-    x179 = -Omega_2
-    x180 = W0_0*x144 + W0_1*x153 + W0_2*x156
-    x181 = -x179 - x180
-    del x179
-    x182 = (0.5)*x136 + (0.5)*x137 + (0.5)*x138 - 0.5*x145 - 0.5*x146 - 0.5*x147
-    del x136, x137, x138, x145, x146, x147
-    x183 = -x135
-    del x135
-    x184 = -x148
-    del x148
-    x185 = J_01*x184
-    x186 = -x144
-    del x144
-    x187 = -J_00*x183 - J_02*x186 - x185
-    del x185
-    x188 = -x139
-    del x139
-    x189 = -x154
-    del x154
-    x190 = J_01*x189
-    x191 = -x153
+    x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2
+    i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6
+    i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7
+    i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8
+    x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5
+    i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6
+    i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7
+    i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8
+    x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8
+    i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5
+    i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8
+    i_Omega_d_dot_body_0 = x135
+    x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0
+    del i_Omega_d_dot_body_0
+    i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2
+    i_Omega_d_dot_body_1 = x136
+    x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1
+    del i_Omega_d_dot_body_1
+    i_Omega_d_dot_body_2 = x137
+    x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2
+    del i_Omega_d_dot_body_2
+    x141 = Omega_0 - i_Omega_d_body_0
+    x142 = (0.5)*i_Q_5 - 0.5*i_Q_7
+    x143 = Omega_1 - i_Omega_d_body_1
+    x144 = -0.5*i_Q_2 + (0.5)*i_Q_6
+    x145 = Omega_2 - i_Omega_d_body_2
+    x146 = (0.5)*i_Q_1 - 0.5*i_Q_3
+    x147 = (0.5)*k_R
+    x148 = J_02*i_Omega_d_body_1
+    x149 = J_01*i_Omega_d_body_2
+    x150 = J_01*Omega_2
+    x151 = J_02*Omega_1
+    x152 = -x151
+    x153 = x150 + x152
+    x154 = -k_Omega - x148 + x149 - x153
     del x153
-    x192 = -J_00*x188 - J_02*x191 - x190
-    del x190
-    x193 = -x143
-    del x143
-    x194 = -x160
-    del x160
-    x195 = J_01*x194
-    x196 = -x156
-    del x156
-    x197 = -J_00*x193 - J_02*x196 - x195
-    del x195
-    x198 = Omega_0*R_1 - Omega_1*R_0
-    x199 = -x198
-    x200 = (0.5)*k_R
-    x201 = Rd_1*x200
-    x202 = Rd_0*W0_0
-    x203 = Rd_1*W0_1
-    x204 = Rd_2*W0_2
-    x205 = Omega_1*x202 + Omega_1*x203 + Omega_1*x204
-    x206 = -Rd_0*i_Omega_d_dot_0 - Rd_1*i_Omega_d_dot_1 - Rd_2*i_Omega_d_dot_2
-    x207 = J_02*x206
-    x208 = Omega_0*x202 + Omega_0*x203 + Omega_0*x204
-    x209 = -x208
-    x210 = -J_00*x205 - J_01*x209 + x201 - x207
-    x211 = Omega_0*R_2 - Omega_2*R_0
-    x212 = Rd_2*x200
-    x213 = J_01*x206
-    x214 = Omega_2*x202 + Omega_2*x203 + Omega_2*x204
-    x215 = -x214
-    x216 = -J_00*x215 - J_02*x208 - x212 - x213
-    x217 = Omega_0*R_4 - Omega_1*R_3
-    x218 = -x217
-    x219 = Rd_4*x200
-    x220 = Rd_3*W0_0
-    x221 = Rd_4*W0_1
-    x222 = Rd_5*W0_2
-    x223 = Omega_1*x220 + Omega_1*x221 + Omega_1*x222
-    x224 = -Rd_3*i_Omega_d_dot_0 - Rd_4*i_Omega_d_dot_1 - Rd_5*i_Omega_d_dot_2
-    x225 = J_02*x224
-    x226 = Omega_0*x220 + Omega_0*x221 + Omega_0*x222
-    x227 = -x226
-    x228 = -J_00*x223 - J_01*x227 + x219 - x225
-    x229 = Omega_0*R_5 - Omega_2*R_3
-    x230 = Rd_5*x200
-    x231 = J_01*x224
-    x232 = Omega_2*x220 + Omega_2*x221 + Omega_2*x222
-    x233 = -x232
-    x234 = -J_00*x233 - J_02*x226 - x230 - x231
-    x235 = Omega_0*R_7 - Omega_1*R_6
-    x236 = -x235
-    x237 = Rd_7*x200
-    x238 = Rd_6*W0_0
-    x239 = Rd_7*W0_1
-    x240 = Rd_8*W0_2
-    x241 = Omega_1*x238 + Omega_1*x239 + Omega_1*x240
-    x242 = -Rd_6*i_Omega_d_dot_0 - Rd_7*i_Omega_d_dot_1 - Rd_8*i_Omega_d_dot_2
-    x243 = J_02*x242
-    x244 = Omega_0*x238 + Omega_0*x239 + Omega_0*x240
-    x245 = -x244
-    x246 = -J_00*x241 - J_01*x245 + x237 - x243
-    x247 = Omega_0*R_8 - Omega_2*R_6
-    x248 = Rd_8*x200
-    x249 = J_01*x242
-    x250 = Omega_2*x238 + Omega_2*x239 + Omega_2*x240
-    x251 = -x250
-    x252 = -J_00*x251 - J_02*x244 - x248 - x249
-    x253 = Rd_1*W0_2 - Rd_2*W0_1
-    x254 = Omega_1*R_2 - Omega_2*R_1
-    x255 = -R_0*i_Omega_d_dot_0 + W0_0*x254
-    x256 = -x211
-    x257 = -R_1*i_Omega_d_dot_0 + W0_0*x256
-    x258 = -R_2*i_Omega_d_dot_0 + W0_0*x198
-    x259 = -J_00*x255 - J_01*x257 - J_02*x258 + R_0*W0_0*k_Omega
-    x260 = Rd_4*W0_2 - Rd_5*W0_1
-    x261 = Omega_1*R_5 - Omega_2*R_4
-    x262 = -R_3*i_Omega_d_dot_0 + W0_0*x261
-    x263 = -x229
-    x264 = -R_4*i_Omega_d_dot_0 + W0_0*x263
-    x265 = -R_5*i_Omega_d_dot_0 + W0_0*x217
-    x266 = -J_00*x262 - J_01*x264 - J_02*x265 + R_3*W0_0*k_Omega
-    x267 = Rd_7*W0_2 - Rd_8*W0_1
-    x268 = Omega_1*R_8 - Omega_2*R_7
-    x269 = -R_6*i_Omega_d_dot_0 + W0_0*x268
-    x270 = -x247
-    x271 = -R_7*i_Omega_d_dot_0 + W0_0*x270
-    x272 = -R_8*i_Omega_d_dot_0 + W0_0*x235
-    x273 = -J_00*x269 - J_01*x271 - J_02*x272 + R_6*W0_0*k_Omega
-    x274 = Rd_0*W0_1 - Rd_1*W0_0
-    x275 = R_1*x200
-    x276 = -R_0*i_Omega_d_dot_2 + W0_2*x254
-    x277 = -R_1*i_Omega_d_dot_2 + W0_2*x256
-    x278 = -R_2*i_Omega_d_dot_2 + W0_2*x198
-    x279 = -J_00*x276 - J_01*x277 - J_02*x278 + R_0*W0_2*k_Omega - x275
-    x280 = -Rd_0*W0_2 + Rd_2*W0_0
-    x281 = R_2*x200
-    x282 = -R_0*i_Omega_d_dot_1 + W0_1*x254
-    x283 = -R_1*i_Omega_d_dot_1 + W0_1*x256
-    del x256
-    x284 = -R_2*i_Omega_d_dot_1 + W0_1*x198
-    del x198
-    x285 = -J_00*x282 - J_01*x283 - J_02*x284 + R_0*W0_1*k_Omega + x281
-    x286 = Rd_3*W0_1 - Rd_4*W0_0
-    x287 = R_4*x200
-    x288 = -R_3*i_Omega_d_dot_2 + W0_2*x261
-    x289 = -R_4*i_Omega_d_dot_2 + W0_2*x263
-    x290 = -R_5*i_Omega_d_dot_2 + W0_2*x217
-    x291 = -J_00*x288 - J_01*x289 - J_02*x290 + R_3*W0_2*k_Omega - x287
-    x292 = -Rd_3*W0_2 + Rd_5*W0_0
-    x293 = R_5*x200
-    x294 = -R_3*i_Omega_d_dot_1 + W0_1*x261
-    x295 = -R_4*i_Omega_d_dot_1 + W0_1*x263
-    del x263
-    x296 = -R_5*i_Omega_d_dot_1 + W0_1*x217
-    del x217
-    x297 = -J_00*x294 - J_01*x295 - J_02*x296 + R_3*W0_1*k_Omega + x293
-    x298 = Rd_6*W0_1 - Rd_7*W0_0
-    x299 = R_7*x200
-    x300 = -R_6*i_Omega_d_dot_2 + W0_2*x268
-    x301 = -R_7*i_Omega_d_dot_2 + W0_2*x270
-    x302 = -R_8*i_Omega_d_dot_2 + W0_2*x235
-    x303 = -J_00*x300 - J_01*x301 - J_02*x302 + R_6*W0_2*k_Omega - x299
-    x304 = -Rd_6*W0_2 + Rd_8*W0_0
-    x305 = R_8*x200
-    x306 = -R_6*i_Omega_d_dot_1 + W0_1*x268
-    x307 = -R_7*i_Omega_d_dot_1 + W0_1*x270
-    del x270
-    x308 = -R_8*i_Omega_d_dot_1 + W0_1*x235
-    del x235
-    x309 = -J_00*x306 - J_01*x307 - J_02*x308 + R_6*W0_1*k_Omega + x305
-    x310 = -x254
-    del x254
-    x311 = x202 + x203 + x204
-    del x202, x203, x204
-    x312 = -x311
-    del x311
-    x313 = k_Omega*x312
-    del x312
-    x314 = -x205
-    x315 = -J_00*x206 - J_01*x214 - J_02*x314 - x313
-    x316 = -x261
-    del x261
-    x317 = x220 + x221 + x222
-    del x220, x221, x222
-    x318 = -x317
-    del x317
-    x319 = k_Omega*x318
-    del x318
-    x320 = -x223
-    x321 = -J_00*x224 - J_01*x232 - J_02*x320 - x319
-    x322 = -x268
-    del x268
-    x323 = x238 + x239 + x240
-    del x238, x239, x240
-    x324 = -x323
-    del x323
-    x325 = k_Omega*x324
-    del x324
-    x326 = -x241
-    x327 = -J_00*x242 - J_01*x250 - J_02*x326 - x325
-    x328 = W0_0*x186 + W0_1*x191 + W0_2*x196
-    x329 = J_01*Omega_2
-    x330 = J_02*Omega_1
-    x331 = x329 - x330
-    x332 = -J_01*x328 - J_02*x176 - k_Omega - x331
-    del x331
-    x333 = k_Omega*x183
-    x334 = J_00*x149
-    x335 = J_01*x163
-    x336 = J_02*x167
-    x337 = x333 + x334 + x335 + x336
-    del x333, x334, x335, x336
-    x338 = k_Omega*x188
-    x339 = J_00*x155
-    x340 = J_01*x164
-    x341 = J_02*x168
-    x342 = x338 + x339 + x340 + x341
-    del x338, x339, x340, x341
-    x343 = k_Omega*x193
-    x344 = J_00*x161
-    x345 = J_01*x165
-    x346 = J_02*x169
-    x347 = x343 + x344 + x345 + x346
-    del x343, x344, x345, x346
-    x348 = J_11*Omega_2
-    x349 = 2.0*x6
-    del x6
-    x350 = W0_0*x183 + W0_1*x188 + W0_2*x193
-    x351 = -J_00*x180 - J_02*x350 - x348 + x349 + x5 + x7
-    del x7, x348, x349
-    x352 = W0_0*x184 + W0_1*x189 + W0_2*x194
-    x353 = J_22*Omega_1
-    x354 = x0 + x1 + 2.0*x2 - x353
-    del x353
-    x355 = -J_00*x352 - J_01*x172 - x354
-    del x354
-    x356 = J_12*x186
-    x357 = -J_01*x183 - J_11*x184 - x356
-    del x356
-    x358 = J_12*x191
-    x359 = -J_01*x188 - J_11*x189 - x358
-    del x358
-    x360 = J_12*x196
-    x361 = -J_01*x193 - J_11*x194 - x360
-    del x360
-    x362 = Rd_0*x200
-    x363 = J_12*x206
-    x364 = -J_01*x205 - J_11*x209 - x362 - x363
-    x365 = Rd_3*x200
-    x366 = J_12*x224
-    x367 = -J_01*x223 - J_11*x227 - x365 - x366
-    x368 = Rd_6*x200
-    x369 = J_12*x242
-    x370 = -J_01*x241 - J_11*x245 - x368 - x369
-    x371 = -J_11*x214 - J_12*x314 + x212 - x213
-    del x212, x213
-    x372 = -J_11*x232 - J_12*x320 + x230 - x231
-    del x230, x231
-    x373 = -J_11*x250 - J_12*x326 + x248 - x249
-    del x248, x249
-    x374 = -J_01*x282 - J_11*x283 - J_12*x284 + R_1*W0_1*k_Omega
-    x375 = -J_01*x294 - J_11*x295 - J_12*x296 + R_4*W0_1*k_Omega
-    x376 = -J_01*x306 - J_11*x307 - J_12*x308 + R_7*W0_1*k_Omega
-    x377 = R_0*x200
-    x378 = -J_01*x276 - J_11*x277 - J_12*x278 + R_1*W0_2*k_Omega + x377
-    x379 = -J_01*x255 - J_11*x257 - J_12*x258 + R_1*W0_0*k_Omega - x281
-    del x281
-    x380 = R_3*x200
-    x381 = -J_01*x288 - J_11*x289 - J_12*x290 + R_4*W0_2*k_Omega + x380
-    x382 = -J_01*x262 - J_11*x264 - J_12*x265 + R_4*W0_0*k_Omega - x293
-    del x293
-    x383 = R_6*x200
-    del x200
-    x384 = -J_01*x300 - J_11*x301 - J_12*x302 + R_7*W0_2*k_Omega + x383
-    x385 = -J_01*x269 - J_11*x271 - J_12*x272 + R_7*W0_0*k_Omega - x305
-    del x305
-    x386 = -J_01*x215 - J_11*x206 - J_12*x208 - x313
-    x387 = -J_01*x233 - J_11*x224 - J_12*x226 - x319
-    x388 = -J_01*x251 - J_11*x242 - J_12*x244 - x325
-    x389 = J_12*Omega_0
-    x390 = -J_01*x180 - J_12*x350 - k_Omega + x329 - x389
-    del x329
-    x391 = k_Omega*x184
-    x392 = J_01*x149
-    x393 = J_11*x163
-    x394 = J_12*x167
-    x395 = x391 + x392 + x393 + x394
-    del x391, x392, x393, x394
-    x396 = k_Omega*x189
-    x397 = J_01*x155
-    x398 = J_11*x164
-    x399 = J_12*x168
-    x400 = x396 + x397 + x398 + x399
-    del x396, x397, x398, x399
-    x401 = k_Omega*x194
-    x402 = J_01*x161
-    x403 = J_11*x165
-    x404 = J_12*x169
-    x405 = x401 + x402 + x403 + x404
-    del x401, x402, x403, x404
-    x406 = J_22*Omega_0
-    x407 = x12 + x13 + 2.0*x14 - x406
-    del x13, x14, x406
-    x408 = -J_01*x352 - J_11*x172 + x407
-    del x407
-    x409 = J_00*Omega_2
-    x410 = -x409 + 2.0*x5 + x8
-    del x5, x8, x409
-    x411 = -J_11*x328 - J_12*x176 - x410
-    del x410
-    x412 = J_02*x183
-    del x183
-    x413 = -J_12*x184 - J_22*x186 - x412
-    del x184, x412
-    x414 = J_02*x188
-    del x188
-    x415 = -J_12*x189 - J_22*x191 - x414
-    del x189, x414
-    x416 = J_02*x193
-    del x193
-    x417 = -J_12*x194 - J_22*x196 - x416
-    del x194, x416
-    x418 = -J_02*x215 - J_22*x208 + x362 - x363
-    del x208, x215, x362, x363
-    x419 = -J_02*x233 - J_22*x226 + x365 - x366
-    del x226, x233, x365, x366
-    x420 = -J_02*x251 - J_22*x244 + x368 - x369
-    del x244, x251, x368, x369
-    x421 = -J_12*x214 - J_22*x314 - x201 - x207
-    del x201, x207, x214, x314
-    x422 = -J_12*x232 - J_22*x320 - x219 - x225
-    del x219, x225, x232, x320
-    x423 = -J_12*x250 - J_22*x326 - x237 - x243
-    del x237, x243, x250, x326
-    x424 = -J_02*x276 - J_12*x277 - J_22*x278 + R_2*W0_2*k_Omega
-    del x276, x277, x278
-    x425 = -J_02*x288 - J_12*x289 - J_22*x290 + R_5*W0_2*k_Omega
-    del x288, x289, x290
-    x426 = -J_02*x300 - J_12*x301 - J_22*x302 + R_8*W0_2*k_Omega
-    del x300, x301, x302
-    x427 = -J_02*x282 - J_12*x283 - J_22*x284 + R_2*W0_1*k_Omega - x377
-    del x282, x283, x284, x377
-    x428 = -J_02*x255 - J_12*x257 - J_22*x258 + R_2*W0_0*k_Omega + x275
-    del x255, x257, x258, x275
-    x429 = -J_02*x294 - J_12*x295 - J_22*x296 + R_5*W0_1*k_Omega - x380
-    del x294, x295, x296, x380
-    x430 = -J_02*x262 - J_12*x264 - J_22*x265 + R_5*W0_0*k_Omega + x287
-    del x262, x264, x265, x287
-    x431 = -J_02*x306 - J_12*x307 - J_22*x308 + R_8*W0_1*k_Omega - x383
-    del x306, x307, x308, x383
-    x432 = -J_02*x269 - J_12*x271 - J_22*x272 + R_8*W0_0*k_Omega + x299
-    del x269, x271, x272, x299
-    x433 = -J_02*x205 - J_12*x209 - J_22*x206 - x313
-    del x205, x206, x209, x313
-    x434 = -J_02*x223 - J_12*x227 - J_22*x224 - x319
-    del x223, x224, x227, x319
-    x435 = -J_02*x241 - J_12*x245 - J_22*x242 - x325
-    del x241, x242, x245, x325
-    x436 = -x389
-    del x389
-    x437 = x330 + x436
-    del x330, x436
-    x438 = -J_02*x352 - J_12*x172 - k_Omega - x437
-    del x172, x352, x437
-    x439 = k_Omega*x186
-    del x186
-    x440 = J_02*x149
-    del x149
-    x441 = J_12*x163
-    del x163
-    x442 = J_22*x167
-    del x167
-    x443 = x439 + x440 + x441 + x442
-    del x439, x440, x441, x442
-    x444 = k_Omega*x191
-    del x191
-    x445 = J_02*x155
-    del x155
-    x446 = J_12*x164
-    del x164
-    x447 = J_22*x168
-    del x168
-    x448 = x444 + x445 + x446 + x447
-    del x444, x445, x446, x447
-    x449 = k_Omega*x196
-    del x196
-    x450 = J_02*x161
-    del x161
-    x451 = J_12*x165
-    del x165
-    x452 = J_22*x169
-    del x169
-    x453 = x449 + x450 + x451 + x452
-    del x449, x450, x451, x452
-    x454 = J_00*Omega_1
-    x455 = 2.0*x0
-    del x0
-    x456 = -J_12*x328 - J_22*x176 + x1 + x2 - x454 + x455
-    del x1, x2, x176, x328, x454, x455
-    x457 = J_11*Omega_0
-    x458 = 2.0*x12 + x15 - x457
-    del x12, x15, x457
-    x459 = -J_02*x180 - J_22*x350 - x458
-    del x180, x350, x458
-    x460 = (1.0/(K))
-    x461 = -tau_0
-    i_tau_d_0 = -J_00*x162 - J_01*x166 - J_02*x170 - k_Omega*x173 - k_R*x174 - x10
-    del x10
-    x462 = -i_tau_d_0 - x461
-    x463 = C*k_tau
-    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
-    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
-    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
-    del x11, x18, x20
+    i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1
+    i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0
+    i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0
     i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84
     del x67, x77, x84, x115
     i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125
     del x118, x119, x120, x125
     i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134
     del x47, x49, x51, x127, x128, x129, x134
-    i_tau_d_dot_0 = i_Omega_d_ddot_0*x187 + i_Omega_d_ddot_1*x192 + i_Omega_d_ddot_2*x197 - i_Omega_d_dot_0*x337 - i_Omega_d_dot_1*x342 - i_Omega_d_dot_2*x347 + i_Omega_dot_0*x332 + i_Omega_dot_1*x351 + i_Omega_dot_2*x355 + x199*x210 + x211*x216 + x218*x228 + x229*x234 + x236*x246 + x247*x252 + x253*x259 + x260*x266 + x267*x273 + x274*x279 + x280*x285 + x286*x291 + x292*x297 + x298*x303 + x304*x309 + x310*x315 + x316*x321 + x322*x327
-    del x187, x192, x197, x210, x216, x228, x234, x246, x252, x259, x266, x273, x279, x285, x291, x297, x303, x309, x315, x321, x327, x332, x337, x342, x347, x351, x355
-    x464 = C*i_tau_d_dot_0 + tau_0 - x462*x463
-    x465 = x460*x464
-    x466 = (1.0/(K*K))
-    x467 = -tau_1
-    i_tau_d_1 = -J_01*x162 - J_11*x166 - J_12*x170 - k_Omega*x177 - k_R*x178 - x17
+    x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2
+    i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4
+    i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3
+    i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3
+    x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5
+    i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7
+    del i_Q_0, i_Q_3
+    i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6
+    del i_Q_1, i_Q_4
+    i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6
+    del i_Q_2, i_Q_5
+    x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8
+    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, i_Q_6, i_Q_7, i_Q_8, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
+    x158 = J_11*Omega_2
+    x159 = -x158 + x5 + 2.0*x6 + x7
+    del x7
+    x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159
+    del x159
+    x161 = -J_22*Omega_1
+    x162 = x0 + 2.0*x1 + x161 + x2
+    del x2
+    x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162
+    del x162
+    x164 = J_00*Omega_1
+    x165 = x0 - x164
+    x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137
+    del x137, i_Q_dot_8
+    x167 = J_00*Omega_2
+    x168 = x167 - x5
+    x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136
+    del x136, i_Q_dot_4
+    x170 = k_Omega - x150
+    x171 = x151 + x170
+    x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135
+    del x135, i_Q_dot_0
+    x173 = J_12*Omega_0
+    x174 = J_12*i_Omega_d_body_0
+    x175 = -x149 - x170 - x173 + x174
+    del x149, x170
+    x176 = -J_22*Omega_0
+    x177 = x12 + 2.0*x13 + x14 + x176
+    del x14
+    x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177
+    del x177
+    x179 = -x167 + 2.0*x5 + x8
+    del x5, x8, x167
+    x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179
+    del x179
+    x181 = -J_11*Omega_0
+    x182 = -x12 - x181
+    x183 = -x158 + x6
+    del x6, x158
+    x184 = -x173
+    x185 = x150 + x184
+    del x150
+    x186 = k_Omega + x185
+    del x185
+    x187 = x151 + x184
+    del x151, x184
+    x188 = -k_Omega + x148 - x174 - x187
+    del x148, x174, x187
+    x189 = 2.0*x0 - x164 + x3
+    del x0, x3, x164
+    x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189
+    del i_Omega_d_body_1, x189
+    x191 = 2.0*x12 + x15 + x181
+    del x12, x15, x181
+    x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191
+    del i_Omega_d_body_2, i_Omega_d_body_0, x191
+    x193 = x13 + x176
+    del x13, x176
+    x194 = -x1 - x161
+    del x1, x161
+    x195 = k_Omega + x152 + x173
+    del x152, x173
+    x196 = (1.0/(K))
+    x197 = -tau_0
+    i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10
+    del x10
+    x198 = -i_tau_d_0 - x197
+    x199 = C*k_tau
+    i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20
+    i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20
+    i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20
+    del x11, x18, x20
+    i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172
+    del x154, i_Q_dot_5, i_Q_dot_7, x160, x163, x165, x168, x171
+    x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199
+    x201 = x196*x200
+    x202 = (1.0/(K*K))
+    x203 = -tau_1
+    i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17
     del x17
-    x468 = -i_tau_d_1 - x467
-    i_tau_d_dot_1 = i_Omega_d_ddot_0*x357 + i_Omega_d_ddot_1*x359 + i_Omega_d_ddot_2*x361 - i_Omega_d_dot_0*x395 - i_Omega_d_dot_1*x400 - i_Omega_d_dot_2*x405 + i_Omega_dot_0*x411 + i_Omega_dot_1*x390 + i_Omega_dot_2*x408 + x199*x364 + x211*x386 + x218*x367 + x229*x387 + x236*x370 + x247*x388 + x253*x379 + x260*x382 + x267*x385 + x274*x378 + x280*x374 + x286*x381 + x292*x375 + x298*x384 + x304*x376 + x310*x371 + x316*x372 + x322*x373
-    del x357, x359, x361, x364, x367, x370, x371, x372, x373, x374, x375, x376, x378, x379, x381, x382, x384, x385, x386, x387, x388, x390, x395, x400, x405, x408, x411
-    x469 = C*i_tau_d_dot_1 + tau_1 - x463*x468
-    x470 = -tau_2
-    i_tau_d_2 = -J_02*x162 - J_12*x166 - J_22*x170 - k_Omega*x181 - k_R*x182 - x19
-    del x19, x162, x166, x170
-    x471 = -i_tau_d_2 - x470
-    i_tau_d_dot_2 = i_Omega_d_ddot_0*x413 + i_Omega_d_ddot_1*x415 + i_Omega_d_ddot_2*x417 - i_Omega_d_dot_0*x443 - i_Omega_d_dot_1*x448 - i_Omega_d_dot_2*x453 + i_Omega_dot_0*x456 + i_Omega_dot_1*x459 + i_Omega_dot_2*x438 + x199*x433 + x211*x418 + x218*x434 + x229*x419 + x236*x435 + x247*x420 + x253*x428 + x260*x430 + x267*x432 + x274*x424 + x280*x427 + x286*x425 + x292*x429 + x298*x426 + x304*x431 + x310*x421 + x316*x422 + x322*x423
-    del i_Omega_d_dot_0, i_Omega_d_dot_1, i_Omega_d_dot_2, x199, x211, x218, x229, x236, x247, x253, x260, x267, x274, x280, x286, x292, x298, x304, x310, x316, x322, x413, x415, x417, x418, x419, x420, x421, x422, x423, x424, x425, x426, x427, x428, x429, x430, x431, x432, x433, x434, x435, x438, x443, x448, x453, x456, x459, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2, i_Omega_d_ddot_0, i_Omega_d_ddot_1, i_Omega_d_ddot_2
-    x472 = C*i_tau_d_dot_2 + tau_2 - x463*x471
-    del x463
-    x473 = (x464*x464)*x466 + x466*(x469*x469) + x466*(x472*x472)
-    del x464, x466
-    x474 = numpy.sqrt(x473)
-    del x473
-    x475 = numpy.greater_equal(M_max, x474)
-    x476 = M_max*numpy.select([x475,True], [(1.0/(M_max)),(1.0/(x474))], default=numpy.nan)
-    del x474, x475
-    x477 = x460*x469
-    del x469
-    x478 = x460*x472
-    del x460, x472
-    x497 = (1.0/(C_p))
-    i_M_0 = x465*x476
-    x498 = K_p*i_M_0 + x461
-    del x461
-    i_M_1 = x476*x477
-    x500 = K_p*i_M_1 + x467
-    del x467
-    i_M_2 = x476*x478
-    del x476
-    x502 = K_p*i_M_2 + x470
-    del x470
-    x504 = Jinv_02*tau_0
-    x505 = Jinv_12*tau_1
-    x506 = Jinv_22*tau_2
-    x507 = x504 + x505 + x506
-    del x504, x505, x506
-    x508 = Jinv_01*tau_0
-    x509 = Jinv_11*tau_1
-    x510 = Jinv_12*tau_2
-    x511 = x508 + x509 + x510
-    del x508, x509, x510
-    x512 = Jinv_00*tau_0
-    x513 = Jinv_01*tau_1
-    x514 = Jinv_02*tau_2
-    x515 = x512 + x513 + x514
-    del x512, x513, x514
-    x516 = J_02*x515
-    x517 = J_12*x511
-    x518 = J_22*x507
-    x519 = x517 + x518
-    del x517, x518
-    x520 = x516 + x519
-    del x516, x519
-    x521 = J_01*x515
-    x522 = J_11*x511
-    x523 = J_12*x507
-    x524 = x522 + x523
-    del x522, x523
-    x525 = x521 + x524
-    del x521, x524
-    x526 = -Omega_1*x520 + Omega_2*x525 + x4*x507 - x511*x9
-    x527 = J_01*x511
-    x528 = J_00*x515
-    x529 = J_02*x507
-    x530 = x528 + x529
-    del x528, x529
-    x531 = x527 + x530
-    del x527, x530
-    x532 = Omega_0*x520 - Omega_2*x531 - x16*x507 + x515*x9
-    del x9, x520
-    x533 = -Omega_0*x525 + Omega_1*x531 + x16*x511 - x4*x515
-    del x4, x16, x525, x531
-    x534 = Jinv_00*x497*x498 + Jinv_01*x497*x500 + Jinv_02*x497*x502 + (0.5)*Omega_1*x507 - 0.5*Omega_2*x511 - x526*x57 - x532*x62 - x533*x66
+    x204 = -i_tau_d_1 - x203
+    i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183
+    del i_Q_dot_2, i_Q_dot_6, x175, x178, x180, x182, x183, x186
+    x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204
+    x206 = -tau_2
+    i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19
+    del x19, x138, x139, x140
+    x207 = -i_tau_d_2 - x206
+    i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194
+    del x147, i_Q_dot_1, x155, i_Q_dot_3, x156, x157, x166, x169, x172, x188, x190, x192, x193, x194, x195, i_Omega_dot_0, i_Omega_dot_1, i_Omega_dot_2
+    x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207
+    del x199
+    x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208)
+    del x200, x202
+    x210 = numpy.sqrt(x209)
+    del x209
+    x211 = numpy.greater_equal(M_max, x210)
+    x212 = M_max*numpy.select([x211,True], [(1.0/(M_max)),(1.0/(x210))], default=numpy.nan)
+    del x210, x211
+    x213 = x196*x205
+    del x205
+    x214 = x196*x208
+    del x196, x208
+    x242 = (1.0/(C_p))
+    i_M_0 = x201*x212
+    x243 = K_p*i_M_0 + x197
+    del x197
+    i_M_1 = x212*x213
+    x245 = K_p*i_M_1 + x203
+    del x203
+    i_M_2 = x212*x214
+    del x212
+    x247 = K_p*i_M_2 + x206
+    del x206
+    x249 = Jinv_02*tau_0
+    x250 = Jinv_12*tau_1
+    x251 = Jinv_22*tau_2
+    x252 = x249 + x250 + x251
+    del x249, x250, x251
+    x253 = Jinv_01*tau_0
+    x254 = Jinv_11*tau_1
+    x255 = Jinv_12*tau_2
+    x256 = x253 + x254 + x255
+    del x253, x254, x255
+    x257 = Jinv_00*tau_0
+    x258 = Jinv_01*tau_1
+    x259 = Jinv_02*tau_2
+    x260 = x257 + x258 + x259
+    del x257, x258, x259
+    x261 = J_02*x260
+    x262 = J_12*x256
+    x263 = J_22*x252
+    x264 = x262 + x263
+    del x262, x263
+    x265 = x261 + x264
+    del x261, x264
+    x266 = J_01*x260
+    x267 = J_11*x256
+    x268 = J_12*x252
+    x269 = x267 + x268
+    del x267, x268
+    x270 = x266 + x269
+    del x266, x269
+    x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9
+    x272 = J_01*x256
+    x273 = J_00*x260
+    x274 = J_02*x252
+    x275 = x273 + x274
+    del x273, x274
+    x276 = x272 + x275
+    del x272, x275
+    x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9
+    del x9, x265
+    x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4
+    del x4, x16, x270, x276
+    x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (0.5)*Omega_1*x252 - 0.5*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66
     del x57
-    x535 = Jinv_01*x497*x498 + Jinv_11*x497*x500 + Jinv_12*x497*x502 - 0.5*Omega_0*x507 + (0.5)*Omega_2*x515 - x116*x532 - x117*x533 - x526*x62
-    del x62, x116, x507
-    x536 = Jinv_02*x497*x498 + Jinv_12*x497*x500 + Jinv_22*x497*x502 + (0.5)*Omega_0*x511 - 0.5*Omega_1*x515 - x117*x532 - x126*x533 - x526*x66
-    del x66, x117, x126, x497, x498, x500, x502, x511, x515, x526, x532, x533
+    x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 0.5*Omega_0*x252 + (0.5)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62
+    del x62, x116, x252
+    x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (0.5)*Omega_0*x256 - 0.5*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66
+    del x66, x117, x126, x242, x243, x245, x247, x256, x260, x271, x277, x278
     return (
-        x174,
-        x178,
-        x182,
-        x173,
-        x177,
-        x181,
-        x462,
-        x468,
-        x471,
+        x142,
+        x144,
+        x146,
+        x141,
+        x143,
+        x145,
+        x198,
+        x204,
+        x207,
         i_tau_d_0,
         i_tau_d_1,
         i_tau_d_2,
@@ -10419,12 +8596,12 @@ def _outputs_core(y, J, Jinv, eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_0
         i_M_0,
         i_M_1,
         i_M_2,
-        x465,
-        x477,
-        x478,
-        x534,
-        x535,
-        x536,
+        x201,
+        x213,
+        x214,
+        x279,
+        x280,
+        x281,
     )
 
 

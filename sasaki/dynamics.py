@@ -314,6 +314,36 @@ class BoundSystem:
         fn(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, states.ctypes.data)
         return states
 
+    def integrate_located(self, y0, h, n_steps, M_max, max_switches):
+        """CF4 with every crossing of ``|M_raw|_2 = M_max`` located, in one C call
+        (``kernels/located.h``; systems with the output ``M_raw``, the closed loops).
+
+        Returns ``(states shape=[n_steps + 1, n], switch times list)``, or None
+        without the C entry point (the numpy backend; the caller then runs the
+        reference loop of :func:`sasaki.tracking._integrate_located`).  Raises
+        ``RuntimeError`` past ``max_switches`` switches.
+        """
+        fn = None if self.system.clib is None else self.system.clib.cf4_located_p
+        if fn is None or "M_raw" not in self.system.output_slices:
+            return None
+        y0 = self._y0(y0)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        states = np.empty((n_steps + 1, self.n))
+        events = np.empty(max(int(max_switches), 1))
+        rc = fn(y0.ctypes.data, float(h), n_steps, self._Pp,
+                self.system.output_slices["M_raw"].start, float(M_max),
+                states.ctypes.data, events.ctypes.data, int(max_switches))
+        if rc == -2:
+            raise RuntimeError(
+                f"more than {max_switches} saturation switches (|M|_2 = M_max chattering); "
+                "refine the step (output.steps_per_sample) or change the gains"
+            )
+        if rc < 0:
+            raise RuntimeError(f"{self.system.name}: cf4_located_p failed ({rc})")
+        return states, [float(k) * h for k in events[:rc]]
+
     def _kernel(self, method, cols):
         """The C entry point of ``method`` (``cols``: the column-sensitivity one), or None."""
         if method not in ("cf4", "rk8"):
@@ -438,4 +468,13 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
     which = resolve_backend(backend)
     module = load_numpy_module(name, directory)
     clib = load_c_library(name, directory) if which == "c" else None
-    return System(name, which, module, clib)
+    # one System per loaded code, so its cache of bound parameter sets (and what
+    # a solver keeps on it) outlives a call: a sweep loads its systems at every point
+    key = (name, which, id(module), id(clib))
+    system = _SYSTEMS.get(key)
+    if system is None or system.module is not module or system.clib is not clib:
+        system = _SYSTEMS[key] = System(name, which, module, clib)
+    return system
+
+
+_SYSTEMS: dict = {}

@@ -35,6 +35,7 @@ row-major entries, then the vector fields); ``tr(t)`` is ``(n,)`` for scalar
 """
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -133,10 +134,14 @@ def cf4_step(bound, Y, h):
 # ---------------------------------------------------------------------------
 # Trajectories
 # ---------------------------------------------------------------------------
+@functools.lru_cache(maxsize=16)
 def gauss_legendre(order):
-    """Nodes in ``[0, 1]`` and weights (summing to 1) of the ``order``-point rule."""
+    """Nodes in ``[0, 1]`` and weights (summing to 1) of the ``order``-point rule
+    (read-only arrays, computed once per order)."""
     x, w = np.polynomial.legendre.leggauss(int(order))
-    return 0.5 * (x + 1.0), 0.5 * w
+    x, w = 0.5 * (x + 1.0), 0.5 * w
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
 
 
 class Trajectory:
@@ -261,6 +266,9 @@ class Trajectory:
         if self.method == "cf4":
             return cf4_step(self.bound, self.states[ks], dts)
         if self.method == "rk8":
+            if self.system.clib is not None:  # one C call: each node a one-step segment
+                ones = np.ones(len(ks), dtype=np.int64)
+                return self.bound.integrate_segments(self.states[ks], dts, ones)[0][1::2]
             rot, vec = _geometry(self.system)
             return _rkmk.rkmk_step(self.bound.stage, self.states[ks], dts, rot, vec)
         return self._dopri_dense(ks, dts)

@@ -430,6 +430,14 @@ def _check_accuracy(err: float, h: float) -> None:
 #: sphere, which fixed steps cannot resolve honestly
 MAX_SWITCHES = 1000
 
+#: steps integrated past the last step known to be on one side of the
+#: saturation sphere, at first and after a switch (redoing the whole rest of
+#: the run once made a run with an early switch cost two runs); the window
+#: doubles after each window without a switch, up to LOCATE_WINDOW_MAX, so a
+#: switch redoes at most that many steps and a run without one makes few calls
+LOCATE_WINDOW = 64
+LOCATE_WINDOW_MAX = 1024
+
 
 def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
     """CF4 on the uniform grid, with each saturation switch located exactly.
@@ -440,41 +448,64 @@ def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
     on the paper's scenario).  So each step whose end points lie on
     different sides is redone as two steps, to the switch and from it, with
     the switch time found by Brent's method on the step fraction; both parts
-    then see a smooth field and the run stays fourth order.
+    then see a smooth field and the run stays fourth order.  The run goes
+    :data:`LOCATE_WINDOW` steps at a time, so the steps after a switch are
+    integrated once from its corrected state, not twice.  With the C backend
+    the same loop runs in one call (:meth:`~sasaki.dynamics.BoundSystem.integrate_located`,
+    Brent's method in C); this one is its reference.
 
     Returns the states, shape=[n_steps + 1, n], and the switch times.
     """
-    from scipy.optimize import brentq
-
-    states = bound.integrate_fixed(y0, 0.0, h, n_steps)
     if M_max is None:
-        return states, []
+        return bound.integrate_fixed(y0, 0.0, h, n_steps), []
+    located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES)
+    if located is not None:
+        return located
+    return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw)
 
-    def g(Y):
+
+def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw):
+    """:func:`_integrate_located` in Python (windows of steps, scipy's brentq)."""
+
+    def outside(Y):
         m = bound.outputs(Y)[..., M_raw]
         return np.einsum("...i,...i->...", m, m) - M_max**2
 
+    states = np.empty((n_steps + 1, len(y0)))
+    states[0] = y0
     events: list[float] = []
-    k0 = 0
-    while True:
-        side = g(states[k0:]) > 0
-        flips = np.nonzero(side[1:] != side[:-1])[0]
-        if len(flips) == 0:
-            return states, events
-        if len(events) >= MAX_SWITCHES:
-            raise RuntimeError(
-                f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
-                "refine the step (output.steps_per_sample) or change the gains"
-            )
-        k = k0 + int(flips[0])
-        yk = states[k]
+    k, side = 0, bool(outside(states[:1])[0] > 0)
+    window = LOCATE_WINDOW
+    while k < n_steps:
+        m = min(window, n_steps - k)
+        run = bound.integrate_fixed(states[k], 0.0, h, m)
+        flips = np.nonzero((outside(run[1:]) > 0) != side)[0]
+        j = m if len(flips) == 0 else int(flips[0])
+        states[k + 1 : k + j + 1] = run[1 : j + 1]
+        k += j
+        window = min(2 * window, LOCATE_WINDOW_MAX) if j == m else LOCATE_WINDOW
+        if j < m:  # the step from k crosses the sphere
+            if len(events) >= MAX_SWITCHES:
+                raise RuntimeError(
+                    f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
+                    "refine the step (output.steps_per_sample) or change the gains"
+                )
+            states[k + 1], theta = _split_step(bound, states[k], h, outside)
+            events.append((k + theta) * h)
+            k += 1
+            side = bool(outside(states[k : k + 1])[0] > 0)
+    return states, events
 
-        def part(theta, yk=yk):
-            return bound.integrate_fixed(yk, 0.0, theta * h, 1)[1]
 
-        theta = brentq(lambda th: g(part(th)), 0.0, 1.0, xtol=1e-14, rtol=1e-15)
-        ye = part(theta)
-        y1 = bound.integrate_fixed(ye, 0.0, (1.0 - theta) * h, 1)[1]
-        states[k + 1 :] = bound.integrate_fixed(y1, 0.0, h, n_steps - k - 1)
-        events.append((k + theta) * h)
-        k0 = k + 1
+def _split_step(bound, yk, h, outside) -> tuple[np.ndarray, float]:
+    """The step of ``h`` from ``yk`` across the saturation sphere, taken as two
+    steps: to the switch (fraction ``theta`` of ``h``, by Brent's method on
+    ``outside``, which changes sign over the step) and from it."""
+    from scipy.optimize import brentq
+
+    def part(theta):
+        return bound.integrate_fixed(yk, 0.0, theta * h, 1)[1]
+
+    theta = brentq(lambda th: outside(part(th)), 0.0, 1.0, xtol=1e-14, rtol=1e-15)
+    y1 = bound.integrate_fixed(part(theta), 0.0, (1.0 - theta) * h, 1)[1]
+    return y1, theta

@@ -76,9 +76,15 @@ def test_c_source_inlines_the_kernel_headers_verbatim(files):
     unchanged, after the ones it builds on (cf4, then rkmk, then shoot)."""
     c = files["c_cubic_tension.c"]
     kernels = REPO / "templates" / "c" / "kernels"
-    assert sorted(p.name for p in kernels.glob("*.h")) == ["cf4.h", "rkmk.h", "shoot.h"]
+    assert sorted(p.name for p in kernels.glob("*.h")) == ["cf4.h", "located.h", "rkmk.h",
+                                                            "shoot.h"]
     at = [c.find((kernels / h).read_text()) for h in ("cf4.h", "rkmk.h", "shoot.h")]
     assert min(at) > 0 and at == sorted(at), at
+    # the switch-located CF4 only where there are outputs (the closed loops), after cf4.h
+    located = (kernels / "located.h").read_text()
+    assert located not in c
+    loop = (REPO / "generated" / "c_tracking_cubic.c").read_text()
+    assert 0 < loop.find((kernels / "cf4.h").read_text()) < loop.find(located)
 
 def test_one_cse_feeds_both_printers(data, files):
     names = [str(s) for s, _ in data.replacements]

@@ -67,3 +67,20 @@ def test_range_shapes_and_quadrature(setup):
 
     assert abs(tr.quad(f) - fine.quad(f)) < 1e-8 * abs(fine.quad(f))
     assert np.array_equal(sasaki.integrate(s, y0, 2.0, n_steps=400, **P)(1.3), tr(1.3))
+
+
+def test_rk8_partial_steps_in_c_match_the_python_steps():
+    """Trajectory quadrature takes its RKMK8 partial steps in one C call
+    (``integrate_segments``); the Python stepper of sasaki.backends.rkmk is the reference."""
+    from sasaki import solve_bvp
+    from sasaki.backends import rkmk
+    from sasaki.integration import _geometry
+    from sasaki.scenario import PAPER
+
+    tr = solve_bvp("natural_quintic_tension", **PAPER.bvp_data("quintic_tension")).trajectory
+    assert tr.method == "rk8" and tr.system.clib is not None
+    ks = np.repeat(np.arange(len(tr.t) - 1), 3)
+    dts = np.tile([0.1, 0.5, 0.9], len(tr.t) - 1) * np.diff(tr.t)[ks]
+    rot, vec = _geometry(tr.system)
+    ref = rkmk.rkmk_step(tr.bound.stage, tr.states[ks], dts, rot, vec)
+    assert np.abs(tr._partial(ks, dts) - ref).max() < 1e-14

@@ -270,6 +270,41 @@ def test_numpy_and_c_closed_loops_agree(nominal):
     assert a.switches == pytest.approx(b.switches, abs=1e-12)
 
 
+@pytest.mark.parametrize("nominal", NOMINALS)
+def test_c_switch_location_matches_the_python_reference(solutions, nominal):
+    """The one-call C loop (kernels/located.h, Brent in C) against the Python loop
+    (windows of steps, scipy's brentq) on the same C steps: with M_max = 3 the
+    paper's runs switch 2-3 times; states agree to round-off, switch times to
+    the root finders' tolerances (1e-14 of a step)."""
+    from sasaki.dynamics import load_system
+    from sasaki.tracking import _integrate_located, _integrate_located_py, initial_state
+
+    sc = PAPER.with_(M_max=3.0)
+    system = load_system(f"tracking_{nominal}")
+    b = system.bind(**tracking_params(sc, nominal))
+    y0 = initial_state(sc, nominal, solutions[nominal].y0)
+    h, M_raw = sc.T / sc.n_steps, system.output_slices["M_raw"]
+    states, events = _integrate_located(b, y0, h, sc.n_steps, sc.M_max, M_raw)
+    ref, ref_events = _integrate_located_py(b, y0, h, sc.n_steps, sc.M_max, M_raw)
+    assert len(events) == len(ref_events) >= 2
+    assert np.abs(np.array(events) - ref_events).max() < 1e-13 * sc.T
+    assert np.abs(states - ref).max() < 1e-12
+
+
+def test_too_many_switches_are_refused_by_both_loops(solutions, monkeypatch):
+    import sasaki.tracking as tr
+    from sasaki.dynamics import load_system
+
+    monkeypatch.setattr(tr, "MAX_SWITCHES", 1)
+    sc = PAPER.with_(M_max=3.0)
+    system = load_system("tracking_quintic_tension")
+    b = system.bind(**tracking_params(sc, "quintic_tension"))
+    y0 = tr.initial_state(sc, "quintic_tension", solutions["quintic_tension"].y0)
+    for loop in (tr._integrate_located, tr._integrate_located_py):
+        with pytest.raises(RuntimeError, match="more than 1 saturation switches"):
+            loop(b, y0, sc.T / sc.n_steps, sc.n_steps, sc.M_max, system.output_slices["M_raw"])
+
+
 # ---------------------------------------------------------------------------
 # the run's own integration-error estimate
 # ---------------------------------------------------------------------------

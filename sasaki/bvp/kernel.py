@@ -48,16 +48,24 @@ class SensKernel:
         return k
 
     def _check_left_invariant(self):
+        # a property of the system's equations, not of its parameters: checked
+        # once per system (a sweep binds new parameters at every point)
+        system = self.bound.system
+        known = getattr(system, "_sasaki_left_invariant", None)
+        if known is not None:
+            return known
         rng = np.random.default_rng(0)
         from sasaki import so3
 
+        known = True
         for _ in range(2):
             y = np.empty(self.n)
             y[:9] = so3.exp(rng.normal(size=3)).ravel()
             y[9:] = rng.normal(size=self.n - 9)
             if np.any(self.bound.stage_jacobian(y)[:, :3] != 0.0):
-                return False
-        return True
+                known = False
+        system._sasaki_left_invariant = known
+        return known
 
     def run(self, y0, t0, h, n_steps, cols, method="rk8"):
         """``method`` states and the STM columns ``cols`` (indices into the trivialised layout)."""

@@ -105,19 +105,22 @@ class BVPSolution:
             M = command(J, C, K, *(Y[:, 9 + 3 * k : 12 + 3 * k] for k in range(3)))
             return np.einsum("mi,ij,mj->m", M, J, M)
 
-        order = 8 if self.trajectory.method == "rk8" else 4
-        return 0.5 * float(self.trajectory.quad(dens, order=order))
+        return 0.5 * self._quad(dens)
+
+    def _quad(self, density) -> float:
+        """``int density(y(t)) dt`` by Gauss-Legendre on every step with the
+        integrator's order (4 points for RKMK8, 2 for CF4), at exact partial
+        steps, so the quadrature adds no error of a lower order than the curve's."""
+        points = 4 if self.trajectory.method == "rk8" else 2
+        return float(self.trajectory.quad(density, order=points))
 
     @property
     def cost(self):
         if self._cost is None:
-            # Gauss-Legendre of at least the integrator's order per step (exact partial
-            # steps at the nodes), so the quadrature adds no error of its own
             if self.system_name == "min_command":
                 self._cost = self.feedforward_cost(self.params["C"], self.data["K"])
                 return self._cost
-            order = 8 if self.trajectory.method == "rk8" else 4
-            self._cost = 0.5 * float(self.trajectory.quad(self.cost_integrand, order=order))
+            self._cost = 0.5 * self._quad(self.cost_integrand)
         return self._cost
 
     # -- persistence -------------------------------------------------------------

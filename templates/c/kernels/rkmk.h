@@ -124,7 +124,7 @@ static void rk_combine(const double* y, const double* Phi, const rk_work* wk, in
         if (!full)
             continue;
         double s1, s2, s3;
-        so3_coeffs(a, &s1, &s2, &s3);
+        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
         so3_exp(a, s1, s2, E[r]);
         if (nc)
             so3_jr(a, s2, s3, Jr[r]);

@@ -282,8 +282,8 @@ static void sh_apply(const sh_prob* p, const double* z, const double* dz, double
         const double* zi = z + p->k0 + i * N;
         const double* d = dz + p->k0 + i * NT;
         double* o = out + p->k0 + i * N;
-        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, s3, E[9];
-        so3_coeffs(a, &s1, &s2, &s3);
+        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, E[9];
+        so3_coeffs(a, &s1, &s2, 0);
         so3_exp(a, s1, s2, E);
         for (int r = 0; r < 3; ++r)
             for (int k = 0; k < 3; ++k)

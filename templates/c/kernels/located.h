@@ -1,0 +1,130 @@
+/* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
+ * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
+ * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
+ * size of eval_outputs) besides what cf4.h needs.
+ *
+ * The closed loop's command is the radial projection of M_raw onto the ball
+ * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
+ * and a fixed step straddling the crossing loses the method's order (first to
+ * second order in h on the paper's scenario).  Each step whose end points lie on
+ * different sides of g(y) = |M_raw(y)|^2 - M_max^2 = 0 is therefore redone as
+ * two steps, to the switch and from it, with the switch at the step fraction
+ * theta where g(step(y_k, theta h)) = 0, found by Brent's method.  Both parts
+ * then see a smooth field and the run stays fourth order.  This is the loop of
+ * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
+ * moved here so that a tracking run is one call: it made a sweep point's
+ * Python overhead about a third of its integration.
+ * ------------------------------------------------------------------------ */
+
+/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
+static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+{
+    double out[NOUT];
+    eval_outputs(y, P, out);
+    const double* m = out + m_raw;
+    return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
+}
+
+/* one CF4 step of dt from y (no tangents) */
+static void lc_step(const double* y, double dt, const double* P, double* ynew, cf4_stage* st,
+                    double* SJ)
+{
+    cf4_step(y, 0, dt, P, 0, ynew, 0, st, SJ);
+}
+
+/* the root in (0, 1) of f(theta) = g(step(y, theta h)), given f(0) = fa, f(1) = fb of
+ * opposite signs: Brent's method (inverse quadratic interpolation, secant and
+ * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
+ * with xtol = 1e-14, rtol = 1e-15 */
+static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
+                       double fa, double fb, cf4_stage* st, double* SJ)
+{
+    const double XTOL = 1e-14, RTOL = 1e-15;
+    double ynew[N];
+    double a = 0.0, b = 1.0, c = 0.0, fc = fa, d = 1.0, e = 1.0;
+    for (int it = 0; it < 100; ++it) {
+        if ((fb > 0.0) == (fc > 0.0)) { /* keep the root between b and c */
+            c = a;
+            fc = fa;
+            d = e = b - a;
+        }
+        if (fabs(fc) < fabs(fb)) {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        const double tol = 0.5 * (XTOL + RTOL * fabs(b));
+        const double m = 0.5 * (c - b);
+        if (fb == 0.0 || fabs(m) <= tol)
+            return b;
+        if (fabs(e) >= tol && fabs(fa) > fabs(fb)) {
+            double p, q, s = fb / fa;
+            if (a == c) { /* secant */
+                p = 2.0 * m * s;
+                q = 1.0 - s;
+            } else { /* inverse quadratic interpolation */
+                const double qa = fa / fc, r = fb / fc;
+                p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if (p > 0.0)
+                q = -q;
+            else
+                p = -p;
+            if (2.0 * p < fmin(3.0 * m * q - fabs(tol * q), fabs(e * q))) {
+                e = d;
+                d = p / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
+        lc_step(y, b * h, P, ynew, st, SJ);
+        fb = lc_g(ynew, P, m_raw, M_max);
+    }
+    return b;
+}
+
+/* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
+ * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
+ * times in steps (k + theta for the step from k).  Returns the number of
+ * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
+ * a switch beyond max_events (the states after it are then not computed).  A
+ * non-finite g never counts as a crossing (the caller checks the states). */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
+                       double M_max, double* states, double* events, int max_events)
+{
+    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+        return -1;
+    cf4_stage st[5];
+    double SJ[NG * NT], ye[N];
+    memcpy(states, y0, sizeof(double) * N);
+    double g0 = lc_g(states, P, m_raw, M_max);
+    int ne = 0;
+    for (long k = 0; k < n_steps; ++k) {
+        const double* yk = states + k * N;
+        double* y1 = states + (k + 1) * N;
+        lc_step(yk, h, P, y1, st, SJ);
+        double g1 = lc_g(y1, P, m_raw, M_max);
+        if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
+            if (ne >= max_events)
+                return -2;
+            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            lc_step(yk, theta * h, P, ye, st, SJ);
+            lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
+            events[ne++] = (double)k + theta;
+            g1 = lc_g(y1, P, m_raw, M_max);
+        }
+        g0 = g1;
+    }
+    return ne;
+}
