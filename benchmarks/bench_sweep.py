@@ -5,7 +5,8 @@ the paper's 1001 samples); the points vary the rotation angle, the actuator's
 C and the tension eps2 around the paper's values, so no two points share a
 boundary problem (none is reused, see ``sasaki.sweep.point._MEMO``).
 The pool's and the cluster's figures are given with and without their start
-(measured as the wall time of a 2-point run).
+and shutdown (``sweep.run``'s ``running_seconds``: from the first task's
+submission to the last result, the workers up and their libraries loaded).
 Figures of one run (the machine is shared):
 
 * one worker: serial in this process (``workers=0``), points/s;
@@ -57,31 +58,32 @@ def run(count: int = 256) -> list[tuple[str, float, str, str]]:
         tmp = Path(tmp)
         # warm: C libraries loaded in this process (the pool's workers load theirs at start)
         sweep.run(tiny, tmp / "warm", workers=0, progress=False)
-        wall1, _ = _timed_run(spec, tmp / "one", workers=0)
+        wall1, one = _timed_run(spec, tmp / "one", workers=0)
         df = sweep.load(tmp / "one")
         own = df["seconds"].sum()
         reused = int(df[[c for c in df.columns if c.endswith("bvp_reused")]].to_numpy().sum())
-        start2, _ = _timed_run(tiny, tmp / "pool-start", workers=2)
-        wall2, _ = _timed_run(spec, tmp / "pool", workers=2)
+        wall2, pool = _timed_run(spec, tmp / "pool", workers=2)
+        run1, run2 = one["running_seconds"], pool["running_seconds"]
         rows += [
             ("one worker", count / wall1, "points/s", f"{count} points ({reused} solves "
                                                      "reused), target >= 50"),
-            ("pool, 2 workers", count / wall2, "points/s", "with its start"),
-            ("pool start", start2, "s", "2 spawned workers loading the C libraries"),
-            ("pool, 2 workers, running", count / (wall2 - start2), "points/s", "without it"),
-            ("pool / one worker", wall1 / (wall2 - start2), "x", "running; target >= 1.8"),
+            ("pool, 2 workers", count / wall2, "points/s", "with its start and shutdown"),
+            ("pool start + shutdown", wall2 - run2, "s", "2 spawned workers loading the C libraries"),
+            ("pool, 2 workers, running", count / run2, "points/s", "without them"),
+            ("pool / one worker", run1 / run2, "x", "running; target >= 1.8"),
             ("store + progress share", 1 - own / wall1, "", "of the serial run, target <= 0.05"),
         ]
         try:
             import distributed  # noqa: F401
         except ImportError:
             return rows
-        start3, _ = _timed_run(tiny, tmp / "dask-start", workers=2, dask_local=True)
-        wall3, _ = _timed_run(spec, tmp / "dask", workers=2, dask_local=True)
+        wall3, dask = _timed_run(spec, tmp / "dask", workers=2, dask_local=True)
+        run3 = dask["running_seconds"]
         rows += [("dask LocalCluster, 2 workers", count / wall3, "points/s", "with its start"),
-                 ("dask start", start3, "s", "LocalCluster of 2 workers, C libraries loaded"),
-                 ("dask / pool", (wall2 - start2) / (wall3 - start3), "x",
-                  "running; target >= 0.9")]
+                 ("dask start + shutdown", wall3 - run3, "s",
+                  "LocalCluster of 2 workers, C libraries loaded"),
+                 ("dask, running", count / run3, "points/s", "without them"),
+                 ("dask / pool", run2 / run3, "x", "running; target >= 0.9")]
     return rows
 
 

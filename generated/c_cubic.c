@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "f48cc56b03d08e72951bfb266daa702e041dcf36c631789e9636a882ec90365d"
+#define SASAKI_SOURCE_SHA256 "f24c6717efee7729b5dff1cce722f5e3032cb3d8a654518e4d1408bc217d0f33"
 
 #define N 18
 #define NT 12
@@ -1803,18 +1803,35 @@ static void cf4_eval(cf4_stage* s, const double* P, int nc, double* SJ)
     }
 }
 
+/* the stages j with c[j] != 0 (at least one), in stage order: their coefficients w and
+ * stage maps g + off.  Sums over them are the same floating-point operations, in the
+ * same order, as over all four stages; three of the five updates use one stage. */
+static int cf4_terms(const cf4_stage* st, const double* c, int off, const double** g, double* w)
+{
+    int nj = 0;
+    for (int j = 0; j < 4; ++j)
+        if (c[j] != 0.0) {
+            g[nj] = st[j].g + off;
+            w[nj++] = c[j];
+        }
+    return nj;
+}
+
 /* rotations of ydst = rotations of ybase times exp(h sum_j c_j omega_j) */
 static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_stage* st,
                            const double* c, double h, int nc, double* ydst, double* Tdst)
 {
+    const double* g[4];
+    double w[4];
+    const int nj = cf4_terms(st, c, 0, g, w);
     for (int r = 0; r < NROT; ++r) {
-        double a[3] = {0.0, 0.0, 0.0}, s1, s2, s3, E[9], Rn[9], Jr[9];
-        for (int j = 0; j < 4; ++j)
-            if (c[j] != 0.0)
-                for (int q = 0; q < 3; ++q)
-                    a[q] += c[j] * st[j].g[3 * r + q];
-        for (int q = 0; q < 3; ++q)
-            a[q] *= h;
+        double a[3], s1, s2, s3, E[9], Rn[9], Jr[9];
+        for (int q = 0; q < 3; ++q) {
+            double acc = w[0] * g[0][3 * r + q];
+            for (int m = 1; m < nj; ++m)
+                acc += w[m] * g[m][3 * r + q];
+            a[q] = acc * h;
+        }
         so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
         so3_exp(a, s1, s2, E);
         const double* R = ybase + ROT_OFF[r];
@@ -1832,10 +1849,10 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
         for (int j = 0; j < 4; ++j) {
             if (c[j] == 0.0)
                 continue;
-            const double w = h * c[j];
+            const double wj = h * c[j];
             const double* src = st[j].dg + 3 * r * nc;
             for (int q = 0; q < 3 * nc; ++q)
-                dc[q] += w * src[q];
+                dc[q] += wj * src[q];
         }
         /* theta' = E^T theta + Jr dc */
         const double* th = Tbase + ROT_TOFF[r] * nc;
@@ -1853,19 +1870,18 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
 static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_stage* st,
                            const double* c, double h, int nc, double* ydst, double* Tdst)
 {
-    /* the stages with a coefficient (one for three of the four updates), in order,
-     * so the sums are the same floating-point operations as over all four */
-    int js[4], nj = 0;
-    for (int j = 0; j < 4; ++j)
-        if (c[j] != 0.0)
-            js[nj++] = j;
+    const double* g[4];
+    double w[4];
+    const int nj = cf4_terms(st, c, 3 * NROT, g, w);
     for (int q = 0; q < NV; ++q) {
-        double acc = 0.0;
-        for (int m = 0; m < nj; ++m)
-            acc += c[js[m]] * st[js[m]].g[3 * NROT + q];
+        double acc = w[0] * g[0][q];
+        for (int m = 1; m < nj; ++m)
+            acc += w[m] * g[m][q];
         ydst[VEC_IDX[q]] = ybase[VEC_IDX[q]] + h * acc;
-        if (nc == 0)
-            continue;
+    }
+    if (nc == 0)
+        return;
+    for (int q = 0; q < NV; ++q) {
         double* out = Tdst + VEC_TIDX[q] * nc;
         const double* base = Tbase + VEC_TIDX[q] * nc;
         for (int col = 0; col < nc; ++col)
@@ -1873,10 +1889,10 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
         for (int j = 0; j < 4; ++j) {
             if (c[j] == 0.0)
                 continue;
-            const double w = h * c[j];
+            const double wj = h * c[j];
             const double* src = st[j].dg + (3 * NROT + q) * nc;
             for (int col = 0; col < nc; ++col)
-                out[col] += w * src[col];
+                out[col] += wj * src[col];
         }
     }
 }

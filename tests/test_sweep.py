@@ -206,6 +206,8 @@ def test_serial_and_pool_give_identical_tables(tmp_path):
     a = sweep.run(s, tmp_path / "serial", workers=0, progress=False)
     b = sweep.run(s, tmp_path / "pool", workers=2, progress=False)
     assert a["computed"] == b["computed"] == 12 and b["workers"] == 2
+    # the running time excludes the pool's start (spawn, libraries) and shutdown
+    assert 0 < b["running_seconds"] < b["seconds"] and a["running_seconds"] <= a["seconds"]
     da, db = sweep.load(tmp_path / "serial"), sweep.load(tmp_path / "pool")
     assert list(da["point_id"]) == list(range(12))
     assert _results(da).equals(_results(db))
@@ -286,7 +288,7 @@ def test_dask_local_cluster_gives_the_same_table(tmp_path):
     s = _spec(batch=3)
     sweep.run(s, tmp_path / "serial", workers=0, progress=False)
     st = sweep.run(s, tmp_path / "dask", workers=2, dask_local=True, progress=False)
-    assert st["workers"] == 2
+    assert st["workers"] == 2 and 0 < st["running_seconds"] < st["seconds"]
     assert _results(sweep.load(tmp_path / "serial")).equals(_results(sweep.load(tmp_path / "dask")))
 
 

@@ -14,6 +14,7 @@
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -42,8 +43,10 @@ class BackendFallbackWarning(RuntimeWarning):
 _warned = False
 
 
+@functools.lru_cache(maxsize=1)
 def generated_dir() -> Path:
-    """The directory of the ``sasaki.generated`` package."""
+    """The directory of the ``sasaki.generated`` package (resolved once: a sweep
+    loads its systems at every point)."""
     import sasaki.generated as g
 
     return Path(g.__file__).resolve().parent

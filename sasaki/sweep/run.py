@@ -158,7 +158,7 @@ def executor(spec: SweepSpec, backend: str, workers: int | None, scheduler: str 
              dask_local: bool) -> Iterator[tuple[cf.Executor, int]]:
     """The executor of a run and its number of workers (see the module doc)."""
     if scheduler or dask_local:
-        with _dask(scheduler, workers) as pair:
+        with _dask(scheduler, workers, spec, backend) as pair:
             yield pair
         return
     if workers == 0:
@@ -181,7 +181,8 @@ def _noop(_: int) -> None:
 
 
 @contextlib.contextmanager
-def _dask(scheduler: str | None, workers: int | None) -> Iterator[tuple[cf.Executor, int]]:
+def _dask(scheduler: str | None, workers: int | None, spec: SweepSpec,
+          backend: str) -> Iterator[tuple[cf.Executor, int]]:
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -195,6 +196,10 @@ def _dask(scheduler: str | None, workers: int | None) -> Iterator[tuple[cf.Execu
     try:
         n = max(1, sum(w.get("nthreads", 1)
                        for w in client.scheduler_info()["workers"].values()))
+        # every worker loads (or builds) the C libraries now, as the pool's
+        # initializer does, not inside its first task; a worker that joins
+        # later loads them on its first task (run_batch)
+        client.run(_init_worker, dataclasses.replace(spec, points=[]), backend)
         yield client.get_executor(), n
     finally:
         client.close()
@@ -259,13 +264,17 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     Returns
     -------
     dict
-        ``points``, ``computed``, ``failed``, ``seconds``, ``workers``.
+        ``points``, ``computed``, ``failed``, ``seconds`` (the whole call),
+        ``running_seconds`` (from the first task's submission to the last
+        result, with the workers started and their libraries loaded: the
+        executors' throughput), ``workers``.
     """
     cols = columns(spec.axes, spec.nominals)
     store = Store(out, manifest(spec), cols, axis_types(spec), force=force)
     todo = sorted(set(range(len(spec.points))) - store.done())
     t0 = time.perf_counter()
-    stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0}
+    stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0,
+             "running_seconds": 0.0}
     if todo:
         with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
             stats["workers"] = n
@@ -281,6 +290,7 @@ def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[in
     # unless the sweep is small
     size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(len(todo) / (2 * n))))
     progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
+    t0 = time.perf_counter()
     try:
         # a task carries its own points only, not the sweep's (pickled once per task)
         light = dataclasses.replace(spec, points=[])
@@ -292,6 +302,7 @@ def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[in
             stats["computed"] += len(rows)
             stats["failed"] += sum(r["status"] != "ok" for r in rows)
             progress.update(rows)
+        stats["running_seconds"] = time.perf_counter() - t0
     finally:
         progress.close()
         log.info("%s", progress.line())
