@@ -68,7 +68,8 @@ def run(count: int = 256) -> list[tuple[str, float, str, str]]:
             ("one worker", count / wall1, "points/s", f"{count} points ({reused} solves "
                                                      "reused), target >= 50"),
             ("pool, 2 workers", count / wall2, "points/s", "with its start and shutdown"),
-            ("pool start + shutdown", wall2 - run2, "s", "2 spawned workers loading the C libraries"),
+            ("pool start + shutdown", wall2 - run2, "s",
+             "2 spawned workers loading the C libraries"),
             ("pool, 2 workers, running", count / run2, "points/s", "without them"),
             ("pool / one worker", run1 / run2, "x", "running; target >= 1.8"),
             ("store + progress share", 1 - own / wall1, "", "of the serial run, target <= 0.05"),
