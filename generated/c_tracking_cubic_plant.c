@@ -23,7 +23,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "d1e89932c59004c4aff406d34b7b016bf4c941c6637a248215e6936beda2141d"
+#define SASAKI_SOURCE_SHA256 "8224d9d24c31786bc2627045862b8caaeeaf0b4d6f77658aa6a6d3e0673cec9c"
 
 #define N 37
 #define NT 25
@@ -5571,8 +5571,14 @@ static const double SO3_FACT[3] = {1.0, 0.5, 1.0 / 6.0};
 static double so3_series(double t2, int m)
 {
     const double* q = SO3_RATIO[m - 1];
+    if (t2 < 1e-3) { /* the loop below from k = 3, written out */
+        double r = 1.0 - t2 * q[3];
+        r = 1.0 - t2 * q[2] * r;
+        r = 1.0 - t2 * q[1] * r;
+        return r * SO3_FACT[m - 1];
+    }
     double r = 1.0;
-    for (int k = t2 < 1e-3 ? 3 : 7; k >= 1; --k)
+    for (int k = 7; k >= 1; --k)
         r = 1.0 - t2 * q[k] * r;
     return r * SO3_FACT[m - 1];
 }
@@ -5594,6 +5600,21 @@ static void so3_coeffs(const double* a, double* s1, double* s2, double* s3)
         if (s3)
             *s3 = (t - s) / (t2 * t);
     }
+}
+
+/* C = A B, 3 x 3 row-major, C[3i+k] = A[3i] B[k] + A[3i+1] B[3+k] + A[3i+2] B[6+k]
+ * (written out: at -O2 the loops cost as much as the products); C may not alias */
+static void so3_mul(const double* A, const double* B, double* C)
+{
+    C[0] = A[0] * B[0] + A[1] * B[3] + A[2] * B[6];
+    C[1] = A[0] * B[1] + A[1] * B[4] + A[2] * B[7];
+    C[2] = A[0] * B[2] + A[1] * B[5] + A[2] * B[8];
+    C[3] = A[3] * B[0] + A[4] * B[3] + A[5] * B[6];
+    C[4] = A[3] * B[1] + A[4] * B[4] + A[5] * B[7];
+    C[5] = A[3] * B[2] + A[4] * B[5] + A[5] * B[8];
+    C[6] = A[6] * B[0] + A[7] * B[3] + A[8] * B[6];
+    C[7] = A[6] * B[1] + A[7] * B[4] + A[8] * B[7];
+    C[8] = A[6] * B[2] + A[7] * B[5] + A[8] * B[8];
 }
 
 /* E = exp(hat(a)) = cos t I + s1 hat(a) + s2 a a^T (row-major) */
@@ -5687,10 +5708,7 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
         }
         so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
         so3_exp(a, s1, s2, E);
-        const double* R = ybase + ROT_OFF[r];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                Rn[3 * i + k] = R[3 * i] * E[k] + R[3 * i + 1] * E[3 + k] + R[3 * i + 2] * E[6 + k];
+        so3_mul(ybase + ROT_OFF[r], E, Rn);
         memcpy(ydst + ROT_OFF[r], Rn, sizeof Rn);
         if (nc == 0)
             continue;
@@ -5770,9 +5788,7 @@ static void cf4_reorthogonalise(double* y)
         M[0] += 1.5;
         M[4] += 1.5;
         M[8] += 1.5;
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                Rn[3 * i + k] = R[3 * i] * M[k] + R[3 * i + 1] * M[3 + k] + R[3 * i + 2] * M[6 + k];
+        so3_mul(R, M, Rn);
         memcpy(R, Rn, sizeof Rn);
     }
 }
@@ -6123,12 +6139,7 @@ static void rk_combine(const double* y, const double* Phi, const rk_work* wk, in
         so3_exp(a, s1, s2, E[r]);
         if (nc)
             so3_jr(a, s2, s3, Jr[r]);
-        const double* R = y + ROT_OFF[r];
-        double* Rn = ydst + ROT_OFF[r];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                Rn[3 * i + k] = R[3 * i] * E[r][k] + R[3 * i + 1] * E[r][3 + k]
-                              + R[3 * i + 2] * E[r][6 + k];
+        so3_mul(y + ROT_OFF[r], E[r], ydst + ROT_OFF[r]);
     }
     for (int q = 0; q < NV; ++q)
         ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[3 * NROT + q];

@@ -128,12 +128,7 @@ static void rk_combine(const double* y, const double* Phi, const rk_work* wk, in
         so3_exp(a, s1, s2, E[r]);
         if (nc)
             so3_jr(a, s2, s3, Jr[r]);
-        const double* R = y + ROT_OFF[r];
-        double* Rn = ydst + ROT_OFF[r];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                Rn[3 * i + k] = R[3 * i] * E[r][k] + R[3 * i + 1] * E[r][3 + k]
-                              + R[3 * i + 2] * E[r][6 + k];
+        so3_mul(y + ROT_OFF[r], E[r], ydst + ROT_OFF[r]);
     }
     for (int q = 0; q < NV; ++q)
         ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[3 * NROT + q];
