@@ -19,7 +19,7 @@ casadi = pytest.importorskip("casadi")
 
 from sasaki import so3  # noqa: E402
 from sasaki.errors import BVPConvergenceError  # noqa: E402
-from sasaki.ocp import OCPConvergenceError, direct, solve_min_command  # noqa: E402
+from sasaki.ocp import OCPConvergenceError, collocation, solve_min_command  # noqa: E402
 from sasaki.scenario import PAPER  # noqa: E402
 
 PAPER_DATA = dict(T=PAPER.T, R0=PAPER.R0, R1=PAPER.RT, Omega0=PAPER.Omega0,
@@ -41,8 +41,8 @@ def test_casadi_exp_and_jacobian_inverse_match_so3(angle):
     th = angle * axis
     om = np.array([0.3, -1.1, 0.7])
     x = casadi.SX.sym("x", 3)
-    E = casadi.Function("E", [x], [direct._sx_exp(casadi, x)])
-    Ji = casadi.Function("Ji", [x], [direct._sx_jr_inv_apply(casadi, x, casadi.DM(om))])
+    E = casadi.Function("E", [x], [collocation.sx_exp(casadi, x)])
+    Ji = casadi.Function("Ji", [x], [collocation.sx_jr_inv_apply(casadi, x, casadi.DM(om))])
     # both formulas are a few flops from exact: 4 ulp of their O(1) size
     np.testing.assert_allclose(np.array(E(th)), so3.exp(th), rtol=0, atol=1e-15)
     np.testing.assert_allclose(np.array(Ji(th)).ravel(), so3.right_jacobian_inv(th) @ om,

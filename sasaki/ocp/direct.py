@@ -9,34 +9,10 @@ the cost ``1/2 int_0^T M^T J M dt``, and the boundary data ``R(0) = R0``,
 ends ``"free"`` (``tau(0)``, ``tau(T)`` free), ``"clamped"`` (both given) or
 ``"mixed"`` (``tau(0)`` given, ``tau(T)`` free); optionally ``|M(t)|_2 <= M_max``.
 
-Transcription
--------------
-The horizon is cut into ``intervals`` equal intervals ``[t_k, t_k + h]``.  On
-interval ``k`` the attitude is written in a chart centred at the node,
-``R(t) = R_k exp(hat(theta(t)))`` with ``theta(t_k) = 0`` and
-``thetadot = J_r(theta)^{-1} Omega`` (the closed-form inverse right Jacobian
-of :mod:`sasaki.so3`, its coefficient by the same Bernoulli series below
-``|theta| = 2``).  ``x = (theta, Omega, tau)`` is a polynomial of degree ``d``
-through the node and the ``d`` Gauss-Legendre points, and ``M`` a polynomial
-of degree ``d - 1`` through the Gauss-Legendre points (an algebraic variable);
-the ODE is collocated at the Gauss-Legendre points.  This is the Gauss
-Runge-Kutta method of order ``2d``; it is symplectic, so its discrete
-optimality system is the same Gauss method applied to Pontryagin's
-boundary-value problem and the node values and the cost converge with order
-``2d`` (observed: see ``tests/test_ocp.py``).  The cost is the
+Transcription: :mod:`sasaki.ocp.collocation` (Gauss-Legendre collocation of
+degree ``d`` in node-centred charts, the Gauss Runge-Kutta method of order
+``2d``) with ``v = (Omega, tau)`` and the control ``u = M``; the cost is the
 Gauss quadrature of ``M^T J M``, exact for the polynomial ``M``.
-
-The node attitudes ``R_1..R_N`` are NLP variables (9 entries each) tied by
-``R_{k+1} = R_k exp(hat(theta_k(h)))``: these 9 equations determine
-``R_{k+1}`` (their Jacobian in ``R_{k+1}`` is the identity), so the
-rotations stay on SO(3) with no orthogonality or quaternion-norm constraint.
-The end condition ``R_N = R1`` is the 3 equations
-``vee((Q - Q^T)/2) = 0``, ``Q = R1^T R_N`` (that is ``sin(phi) n = 0``): smooth,
-of full rank 3 wherever the angle ``phi`` of ``Q`` is below ``pi/2``, and
-``0`` only at ``Q = I`` among angles below ``pi``; the initial guess starts at
-``Q = I``, and the result is checked to be at angle ``< pi/2`` from ``R1``.
-(9 entry equations ``R_N = R1`` would be rank-deficient, and
-``log(Q) = 0`` needs a branch at ``0`` for its derivatives.)
 
 CasADi is imported on the first solve, so ``import sasaki.ocp`` works without it.
 """
@@ -52,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import so3, validation
 from ..errors import BVPConvergenceError
-from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
+from .collocation import Gauss, Transcription, Unpacked, casadi_module, evaluate, run_ipopt, unpack
 
 __all__ = ["solve_min_command", "OCPSolution", "OCPConvergenceError", "ENDS"]
 
@@ -65,12 +41,6 @@ ENDS = ("free", "clamped", "mixed")
 #: paper's data (3 torque ends), a 90 deg rest-to-rest, a spin and an anisotropic J
 DEFAULT_INTERVALS = 40
 DEFAULT_DEGREE = 5
-
-# Taylor coefficients in s = t^2 of sin(t)/t and (1 - cos t)/t^2, used for
-# s < 1: the first omitted terms are below 1e-18 there.
-_SINC_S = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(10))
-_COSC_S = tuple((-1) ** k / math.factorial(2 * k + 2) for k in range(10))
-
 
 class OCPConvergenceError(BVPConvergenceError):
     """IPOPT did not solve the transcribed problem (or its answer failed a check).
@@ -92,104 +62,6 @@ class OCPConvergenceError(BVPConvergenceError):
         super().__init__(message, best_residual=infeasibility, hint=hint)
 
 
-def _casadi() -> Any:
-    try:
-        import casadi
-    except ImportError as exc:  # the optional extra is missing
-        raise ImportError(
-            "sasaki.ocp needs CasADi: pip install sasaki[ocp]"
-        ) from exc
-    return casadi
-
-
-# ---------------------------------------------------------------------------
-# Collocation coefficients
-# ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class _Gauss:
-    """Gauss-Legendre collocation of degree ``d`` on ``[0, 1]``.
-
-    ``c`` (d+1,): ``0`` and the Gauss points; ``D`` (d, d+1): ``D[i, j]`` is the
-    derivative at ``c[i+1]`` of the Lagrange polynomial of ``c[j]``; ``end``
-    (d+1,): those polynomials at 1; ``w`` (d,): the quadrature weights.
-    """
-
-    c: Array
-    D: Array
-    end: Array
-    w: Array
-
-    @classmethod
-    def of_degree(cls, d: int) -> _Gauss:
-        x, w = np.polynomial.legendre.leggauss(d)
-        c = np.concatenate(([0.0], 0.5 * (x + 1.0)))
-        D = _differentiation_matrix(c)[1:]
-        return cls(c=c, D=D, end=_lagrange(c, np.array([1.0]))[0], w=0.5 * w)
-
-
-def _lagrange(nodes: Array, s: Array) -> Array:
-    """Lagrange basis of ``nodes`` (m,) at ``s`` (n,), shape (n, m).
-
-    As products of ``(s - x_k) / (x_j - x_k)``: expanding the polynomials'
-    coefficients (``np.poly1d``) loses ~1e-12 at degree 7.
-    """
-    s = np.asarray(s, dtype=float)
-    out = np.ones((len(s), len(nodes)))
-    for j, xj in enumerate(nodes):
-        for k, xk in enumerate(nodes):
-            if k != j:
-                out[:, j] *= (s - xk) / (xj - xk)
-    return out
-
-
-def _differentiation_matrix(nodes: Array) -> Array:
-    """``D[i, j] = l_j'(x_i)`` by the barycentric formula, shape (m, m).
-
-    ``D[i, j] = (w_j / w_i) / (x_i - x_j)`` with ``w_j = 1 / prod_k (x_j - x_k)``,
-    and the diagonal makes each row sum to exactly 0 (constants have derivative 0).
-    """
-    diff = nodes[:, None] - nodes[None, :]
-    np.fill_diagonal(diff, 1.0)
-    w = 1.0 / np.prod(diff, axis=1)
-    D = (w[None, :] / w[:, None]) / diff
-    np.fill_diagonal(D, 0.0)
-    np.fill_diagonal(D, -D.sum(axis=1))
-    return D
-
-
-# ---------------------------------------------------------------------------
-# SO(3) in CasADi (functions of s = |theta|^2, which is smooth at 0)
-# ---------------------------------------------------------------------------
-def _series(coeffs: tuple[float, ...], s: Any) -> Any:
-    out = coeffs[-1]
-    for c in coeffs[-2::-1]:
-        out = out * s + c
-    return out
-
-
-def _sx_exp(ca: Any, th: Any) -> Any:
-    """``exp(hat(th))`` as a 3x3 SX, Rodrigues with ``cos t = 1 - s (1 - cos t)/s``."""
-    s = ca.dot(th, th)
-    big = ca.fmax(s, 1.0)  # the closed forms never see s < 1
-    t = ca.sqrt(big)
-    a = ca.if_else(s < 1.0, _series(_SINC_S, s), ca.sin(t) / t)
-    b = ca.if_else(s < 1.0, _series(_COSC_S, s), (1.0 - ca.cos(t)) / big)
-    return (1.0 - s * b) * ca.SX.eye(3) + a * ca.skew(th) + b * ca.mtimes(th, th.T)
-
-
-def _sx_jr_inv_apply(ca: Any, th: Any, om: Any) -> Any:
-    """``J_r(th)^{-1} om = om + th x om / 2 + d(s) th x (th x om)`` (so3.right_jacobian_inv)."""
-    s = ca.dot(th, th)
-    big = ca.fmax(s, 4.0)  # so3 switches at |theta| = 2
-    h = 0.5 * ca.sqrt(big)
-    d = ca.if_else(s < 4.0, _series(D_SERIES, s), (1.0 - h * ca.cos(h) / ca.sin(h)) / big)
-    tx = ca.cross(th, om)
-    return om + 0.5 * tx + d * ca.cross(th, tx)
-
-
-# ---------------------------------------------------------------------------
-# The NLP
-# ---------------------------------------------------------------------------
 @dataclass
 class _Problem:
     """The validated data of one solve."""
@@ -206,140 +78,29 @@ class _Problem:
     tauT: Array | None
     M_max: float | None
     N: int
-    col: _Gauss
+    col: Gauss
 
-    @property
-    def h(self) -> float:
-        return self.T / self.N
+    def transcription(self) -> Transcription:
+        """The collocation problem: ``v = (Omega, tau)``, ``u = M``, ``L = 1/2 M^T J M``."""
+        J, Jinv = self.J, np.linalg.inv(self.J)
+        C, K, M_max = self.C, self.K, self.M_max
 
-    def stage_times(self) -> Array:
-        """``t_k + c_j h`` for every interval ``k`` and ``j = 0..d``, shape (N, d+1)."""
-        return self.h * (np.arange(self.N)[:, None] + self.col.c[None, :])
+        def rhs(ca: Any, v: Any, M: Any) -> Any:
+            om, tau = v[0:3], v[3:6]
+            om_dot = ca.mtimes(ca.DM(Jinv), ca.cross(ca.mtimes(ca.DM(J), om), om) + tau)
+            return ca.vertcat(om_dot, (K * M - tau) / C)
 
+        def cost(ca: Any, v: Any, M: Any) -> Any:
+            return 0.5 * ca.dot(M, ca.mtimes(ca.DM(J), M))
 
-class _Vars:
-    """Sequential allocation of NLP variables with their bounds and initial values."""
+        def path(ca: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
+            return ca.dot(M, M) / M_max**2
 
-    def __init__(self, ca: Any) -> None:
-        self.ca, self.syms, self.lb, self.ub, self.x0 = ca, [], [], [], []
-        self.n = 0
-
-    def add(self, size: int, x0: ArrayLike, fixed: ArrayLike | None = None) -> tuple[Any, slice]:
-        sym = self.ca.MX.sym(f"v{len(self.syms)}", size)
-        x0 = np.asarray(x0, dtype=float).ravel()
-        lo = np.full(size, -np.inf) if fixed is None else np.ravel(fixed)
-        hi = np.full(size, np.inf) if fixed is None else np.ravel(fixed)
-        self.syms.append(sym)
-        self.lb.append(lo)
-        self.ub.append(hi)
-        self.x0.append(x0 if fixed is None else np.ravel(fixed))
-        sl = slice(self.n, self.n + size)
-        self.n += size
-        return sym, sl
-
-
-class _Constraints:
-    """The NLP constraints with their bounds."""
-
-    def __init__(self, ca: Any) -> None:
-        self.ca, self.g, self.lb, self.ub = ca, [], [], []
-
-    def eq(self, expr: Any) -> None:
-        self.g.append(expr)
-        self.lb += [0.0] * expr.numel()
-        self.ub += [0.0] * expr.numel()
-
-    def le(self, expr: Any, upper: float) -> None:
-        self.g.append(expr)
-        self.lb += [-np.inf] * expr.numel()
-        self.ub += [upper] * expr.numel()
-
-
-def _plant_function(ca: Any, P: _Problem) -> Any:
-    """CasADi function ``(x = (theta, Omega, tau), M) -> xdot`` in the interval's chart."""
-    x, M = ca.SX.sym("x", 9), ca.SX.sym("M", 3)
-    th, om, tau = x[0:3], x[3:6], x[6:9]
-    J = ca.DM(P.J)
-    om_dot = ca.mtimes(ca.DM(np.linalg.inv(P.J)), ca.cross(ca.mtimes(J, om), om) + tau)
-    tau_dot = (P.K * M - tau) / P.C
-    xdot = ca.vertcat(_sx_jr_inv_apply(ca, th, om), om_dot, tau_dot)
-    return ca.Function("plant", [x, M], [xdot])
-
-
-def _interval_function(ca: Any, P: _Problem) -> Any:
-    """One interval's constraints and cost as a CasADi SX function.
-
-    Inputs: the node values ``R_k`` (9, column-major), ``Omega_k``, ``tau_k``,
-    ``Omega_{k+1}``, ``tau_{k+1}``, ``R_{k+1}`` and the Gauss-point values
-    ``X`` (9 d: ``theta, Omega, tau`` per point) and ``M`` (3 d).  Outputs: the
-    constraints (collocation 9 d, then ``|M|^2 / M_max^2`` at the d points if
-    saturated, then continuity 6 + 9) and the interval's cost.  The NLP calls
-    it once per interval, so CasADi differentiates it once, not N times.
-    """
-    d, h, col = len(P.col.w), P.h, P.col
-    plant = _plant_function(ca, P)
-    Rk, Rk1 = ca.SX.sym("Rk", 9), ca.SX.sym("Rk1", 9)
-    Ok, Tk, Ok1, Tk1 = (ca.SX.sym(n, 3) for n in ("Ok", "Tk", "Ok1", "Tk1"))
-    Xv, Mv = ca.SX.sym("X", 9 * d), ca.SX.sym("M", 3 * d)
-    Xs = [Xv[9 * i : 9 * i + 9] for i in range(d)]
-    Ms = [Mv[3 * i : 3 * i + 3] for i in range(d)]
-    allX = [ca.vertcat(ca.SX.zeros(3), Ok, Tk)] + Xs
-    g, sat, cost = [], [], 0
-    Jd = ca.DM(P.J)
-    for i in range(d):
-        g.append(sum(col.D[i, j] * allX[j] for j in range(d + 1)) - h * plant(Xs[i], Ms[i]))
-        cost = cost + 0.5 * h * col.w[i] * ca.dot(Ms[i], ca.mtimes(Jd, Ms[i]))
-        if P.M_max is not None:
-            sat.append(ca.dot(Ms[i], Ms[i]) / P.M_max**2)
-    x_end = sum(col.end[j] * allX[j] for j in range(d + 1))
-    R_end = ca.mtimes(ca.reshape(Rk, 3, 3), _sx_exp(ca, x_end[0:3]))
-    g += sat + [Ok1 - x_end[3:6], Tk1 - x_end[6:9], Rk1 - ca.reshape(R_end, 9, 1)]
-    return ca.Function("interval", [Rk, Ok, Tk, Ok1, Tk1, Rk1, Xv, Mv],
-                       [ca.vertcat(*g), cost])
-
-
-def _build_nlp(ca: Any, P: _Problem, guess: Callable) -> tuple[dict, dict, dict]:
-    """The NLP ``{x, f, g}`` (MX), its bounds and initial point, and the variables' slices."""
-    d, N = len(P.col.w), P.N
-    F = _interval_function(ca, P)
-    g0 = guess(P.stage_times().ravel(), P)  # (R, Omega, tau, M) at every stage time
-    Rg, Og, Tg, Mg = (a.reshape((N, d + 1) + a.shape[1:]) for a in g0)
-    end_g = [a[0] for a in guess(np.array([P.T]), P)]
-    V = _Vars(ca)
-    sl: dict[str, list] = {"Om": [], "tau": [], "R": [], "X": [], "M": []}
-    node = {"Om": [], "tau": [], "R": [ca.reshape(ca.DM(P.R0), 9, 1)]}
-    for k in range(N + 1):
-        R_g, O_g, T_g = (a[k, 0] for a in (Rg, Og, Tg)) if k < N else end_g[:3]
-        fixO = P.Omega0 if k == 0 else (P.Omega1 if k == N else None)
-        fixT = P.tau0 if k == 0 else (P.tauT if k == N else None)
-        for name, size, x0, fix in (("Om", 3, O_g, fixO), ("tau", 3, T_g, fixT),
-                                    ("R", 9, R_g.T, None)):
-            if name == "R" and k == 0:
-                continue
-            sym, i = V.add(size, x0, fix)  # R column-major, as ca.reshape reads it
-            node[name].append(sym)
-            sl[name].append(i)
-    G = _Constraints(ca)
-    cost = 0
-    for k in range(N):
-        th_g = so3.log(np.einsum("ji,njk->nik", Rg[k, 0], Rg[k, 1:]))
-        X, i = V.add(9 * d, np.concatenate((th_g, Og[k, 1:], Tg[k, 1:]), axis=1))
-        sl["X"].append(i)
-        M, i = V.add(3 * d, Mg[k, 1:])
-        sl["M"].append(i)
-        gk, ck = F(node["R"][k], node["Om"][k], node["tau"][k], node["Om"][k + 1],
-                   node["tau"][k + 1], node["R"][k + 1], X, M)
-        cost = cost + ck
-        G.eq(gk[: 9 * d])
-        if P.M_max is not None:  # |M|^2 / M_max^2 <= 1 at the Gauss points
-            G.le(gk[9 * d : 10 * d], 1.0)
-        G.eq(gk[gk.numel() - 15 :])
-    Q = ca.mtimes(ca.DM(P.R1).T, ca.reshape(node["R"][N], 3, 3))
-    G.eq(0.5 * ca.vertcat(Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]))
-    nlp = {"x": ca.vertcat(*V.syms), "f": cost, "g": ca.vertcat(*G.g)}
-    bounds = {"lbx": np.concatenate(V.lb), "ubx": np.concatenate(V.ub),
-              "lbg": np.array(G.lb), "ubg": np.array(G.ub), "x0": np.concatenate(V.x0)}
-    return nlp, bounds, sl
+        free = np.full(3, np.nan)
+        v0 = np.concatenate((self.Omega0, free if self.tau0 is None else self.tau0))
+        v1 = np.concatenate((self.Omega1, free if self.tauT is None else self.tauT))
+        return Transcription(self.T, self.R0, self.R1, self.N, self.col, 6, 3, rhs, cost,
+                             v0, v1, None if M_max is None else path)
 
 
 # ---------------------------------------------------------------------------
@@ -440,20 +201,9 @@ class OCPSolution:
             ``Omega`` and ``tau`` (degree ``d``) and ``M`` (degree ``d - 1``) of
             the interval containing each time (the right one at a node).
         """
-        D = self._data
-        N, h, c = D["N"], D["h"], D["c"]
-        t = np.clip(np.atleast_1d(np.asarray(t, dtype=float)), 0.0, N * h)
-        k = np.minimum((t / h).astype(int), N - 1)
-        s = t / h - k
-        out = [np.empty((len(t), 3)) for _ in range(3)] + [np.empty((len(t), 3, 3))]
-        for kk in np.unique(k):
-            m = k == kk
-            L, Lm = _lagrange(c, s[m]), _lagrange(c[1:], s[m])
-            X = D["X"][kk]  # (d+1, 9), row 0 the node (theta = 0)
-            x = L @ X
-            out[0][m], out[1][m], out[2][m] = x[:, 3:6], x[:, 6:9], Lm @ D["M"][kk]
-            out[3][m] = D["R_nodes"][kk] @ so3.exp(x[:, 0:3])
-        return out[3], out[0], out[1], out[2]
+        P, sol = self._data["transcription"], self._data["unpacked"]
+        R, v, M = evaluate(P, sol, t)
+        return R, v[:, 0:3], v[:, 3:6], M
 
 
 # ---------------------------------------------------------------------------
@@ -479,7 +229,7 @@ def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, inter
         tau0=taus[0], tauT=taus[1],
         M_max=None if M_max is None else validation.positive(M_max, "M_max"),
         N=validation.integer(intervals, "intervals", 1),
-        col=_Gauss.of_degree(validation.integer(degree, "degree", 1)),
+        col=Gauss.of_degree(validation.integer(degree, "degree", 1)),
     )
     return P, validation.positive(tol, "tol")
 
@@ -590,73 +340,41 @@ def solve_min_command(
     opts = {"tol": tol, "constr_viol_tol": tol, "acceptable_iter": 0, "print_level": 0,
             "bound_relax_factor": 0.0, "max_iter": max_iter, "sb": "yes",
             **(ipopt_options or {})}
-    x, f, sl, stats = _run_ipopt(_casadi(), P, guess_fn, opts)
-    stats["ends"] = ends
-    return _package(P, x, f, sl, stats)
+    Ptr = P.transcription()
 
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        R, Om, tau, M = guess_fn(t, P)
+        return R, np.concatenate((Om, tau), axis=1), M
 
-def _run_ipopt(ca: Any, P: _Problem, guess_fn: Callable, opts: dict):
-    """Build the NLP, solve it: ``(x, cost, slices, stats)``; raises
-    :class:`OCPConvergenceError` unless IPOPT reports ``Solve_Succeeded``."""
-    import time
-
-    start = time.perf_counter()
-    nlp, bounds, sl = _build_nlp(ca, P, guess_fn)
-    solver = ca.nlpsol("ocp", "ipopt", nlp, {"print_time": False,
-                                             **{f"ipopt.{k}": v for k, v in opts.items()}})
-    build = time.perf_counter() - start
-    x0 = bounds.pop("x0")
-    start = time.perf_counter()
-    res = solver(x0=x0, **bounds)
-    seconds = time.perf_counter() - start
-    st = solver.stats()
-    x, gval = np.asarray(res["x"]).ravel(), np.asarray(res["g"]).ravel()
-    infeas = float(max(np.max(bounds["lbg"] - gval, initial=0.0),
-                       np.max(gval - bounds["ubg"], initial=0.0)))
-    stats = {"iterations": int(st["iter_count"]), "status": st["return_status"],
-             "seconds": seconds, "build_seconds": build,
-             "infeasibility": infeas, "n_variables": int(x.size), "n_constraints": int(gval.size),
-             "intervals": P.N, "degree": len(P.col.w), "M_max": P.M_max}
-    if st["return_status"] != "Solve_Succeeded":
+    x, f, sl, stats = run_ipopt(casadi_module(), Ptr, guess, opts)
+    stats.update(ends=ends, M_max=P.M_max)
+    if stats["status"] != "Solve_Succeeded":
         raise OCPConvergenceError(
-            f"IPOPT did not solve the minimum-command problem: status {st['return_status']} "
-            f"after {stats['iterations']} iterations, constraint violation {infeas:.3g}",
-            status=st["return_status"], infeasibility=infeas, iterations=stats["iterations"],
+            f"IPOPT did not solve the minimum-command problem: status {stats['status']} "
+            f"after {stats['iterations']} iterations, constraint violation "
+            f"{stats['infeasibility']:.3g}",
+            status=stats["status"], infeasibility=stats["infeasibility"],
+            iterations=stats["iterations"],
             hint="try a guess from a coarser solve, more intervals, or a looser tol")
-    return x, float(res["f"]), sl, stats
+    return _package(Ptr, unpack(Ptr, x, sl), f, stats)
 
 
-def _package(P: _Problem, x: Array, cost: float, sl: dict, stats: dict) -> OCPSolution:
+def _package(P: Transcription, sol: Unpacked, cost: float, stats: dict) -> OCPSolution:
     """The NLP's solution as an :class:`OCPSolution` (after checking the chart and end)."""
-    N, d = P.N, len(P.col.w)
-    Om = np.array([x[i] for i in sl["Om"]])
-    tau = np.array([x[i] for i in sl["tau"]])
-    Xc = np.array([x[i] for i in sl["X"]]).reshape(N, d, 9)
-    Mc = np.array([x[i] for i in sl["M"]]).reshape(N, d, 3)
-    X = np.concatenate((np.concatenate((np.zeros((N, 1, 3)), Om[:-1, None], tau[:-1, None]),
-                                       axis=2), Xc), axis=1)
-    # node attitudes recomposed from R0 (on SO(3) to rounding; they equal the NLP's
-    # R_k to its constraint violation)
-    theta_end = np.einsum("j,kjc->kc", P.col.end, X[:, :, 0:3])
-    R_nodes = [P.R0]
-    for k in range(N):
-        R_nodes.append(R_nodes[-1] @ so3.exp(theta_end[k]))
-    R_nodes = np.array(R_nodes)
-    worst = float(np.max(np.linalg.norm(Xc[:, :, 0:3], axis=-1)))
-    end_err = float(so3.distance(R_nodes[-1], P.R1))
-    if worst >= math.pi or end_err > 1e-6:
+    N, d = P.N, P.col.degree
+    if sol.worst_angle >= math.pi or sol.end_error > 1e-6:
         raise OCPConvergenceError(
-            f"the NLP's solution fails a check: largest chart angle {worst:.3g} rad (must be "
-            f"< pi), distance of R(T) from R1 {end_err:.3g} rad",
+            f"the NLP's solution fails a check: largest chart angle {sol.worst_angle:.3g} rad "
+            f"(must be < pi), distance of R(T) from R1 {sol.end_error:.3g} rad",
             status=stats["status"], infeasibility=stats["infeasibility"],
             iterations=stats["iterations"], hint="use more intervals")
-    data = {"N": N, "h": P.h, "c": P.col.c, "X": X, "M": Mc, "R_nodes": R_nodes}
+    data = {"transcription": P, "unpacked": sol}
     t = np.concatenate((P.stage_times().ravel(), [P.T]))
     shell = OCPSolution(t=t, R=None, Omega=None, tau=None, M=None, node_index=None,
                         cost=cost, stats=stats, _data=data)
     R, Omega, tau_t, M = shell.evaluate(t)
     # the last node: its node values (evaluate gives the polynomials of the last interval)
-    R[-1], Omega[-1], tau_t[-1] = R_nodes[-1], Om[-1], tau[-1]
+    R[-1], Omega[-1], tau_t[-1] = sol.R_nodes[-1], sol.v[-1, 0:3], sol.v[-1, 3:6]
     return OCPSolution(t=t, R=R, Omega=Omega, tau=tau_t, M=M,
                        node_index=np.arange(0, N * (d + 1) + 1, d + 1), cost=cost,
                        stats=stats, _data=data)
