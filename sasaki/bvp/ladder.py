@@ -28,7 +28,8 @@ from .budget import (
     TooLarge,
     seconds_per_residual,
 )
-from .level import Context, LevelResult, solve_level
+from . import direct
+from .level import Context, LevelResult, initial_guess, solve_level
 from .natural import follow
 from .paths import ARCLENGTH_PATHS, PATHS
 from .rung import Outcome, Rung
@@ -128,6 +129,28 @@ class Continuation:
             return Outcome(None, rung, rung.M, rung.n)
         res, s = follow(ctx, fam, rung.M, rung.n, final=True)
         return Outcome(res, rung, rung.M, rung.n, s_reached=s)
+
+
+@dataclass(frozen=True)
+class Direct:
+    """Newton from the optimum of the problem's functional (:mod:`sasaki.bvp.direct`:
+    collocation and IPOPT, which meet no folds), then the final level: the answer is
+    the shooting solution, the optimum only its first iterate.  IPOPT may take
+    ``share`` of the remaining time (the rest is the shooting's); without CasADi the
+    step does nothing (one INFO line)."""
+
+    share: float = 0.6
+    stage: Stage = Stage.DIRECT
+
+    def run(self, ctx: Context, rung: Rung) -> Outcome:
+        found = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
+                                self.share * ctx.budget.remaining())
+        if found is None:
+            return Outcome(None, rung, rung.M, rung.n)
+        it, jets = initial_guess(ctx.spec, ctx.full, found.curve, rung.M)
+        n = max(rung.n, ctx.coarse_steps(jets, rung.M))
+        res = solve_level(ctx, ctx.full, it, rung.M, n, final=True)
+        return Outcome(_solved(res), rung, rung.M, n)
 
 
 @dataclass(frozen=True)

@@ -28,6 +28,8 @@ class Stage(enum.Enum):
     ARCLENGTH_INERTIA = "continuation:arclength,inertia"
     ARCLENGTH_DATA_INERTIA = "continuation:arclength,data+inertia"
     MORE_SEGMENTS = "more-segments"  # the ladder again from a guess on more segments
+    # Newton from the optimum of the functional itself (IPOPT, sasaki.bvp.direct)
+    DIRECT = "direct"
 
     @property
     def is_continuation(self) -> bool:

@@ -29,17 +29,19 @@ boundary-value problem and the node values and the cost converge with order
 ``2d`` (observed: ``tests/test_ocp.py``, ``tests/test_bvp_direct.py``).  The
 cost is the Gauss quadrature of ``L``.
 
-The node attitudes ``R_1..R_N`` are NLP variables (9 entries each) tied by
-``R_{k+1} = R_k exp(hat(theta_k(h)))``: these 9 equations determine
-``R_{k+1}`` (their Jacobian in ``R_{k+1}`` is the identity), so the
-rotations stay on SO(3) with no orthogonality or quaternion-norm constraint.
-The end condition ``R_N = R1`` is the 3 equations
-``vee((Q - Q^T)/2) = 0``, ``Q = R1^T R_N`` (that is ``sin(phi) n = 0``): smooth,
-of full rank 3 wherever the angle ``phi`` of ``Q`` is below ``pi/2``, and
-``0`` only at ``Q = I`` among angles below ``pi``; the initial guess starts at
-``Q = I``, and :func:`unpack` checks the result is at angle ``< pi/2`` from ``R1``.
-(9 entry equations ``R_N = R1`` would be rank-deficient, and
-``log(Q) = 0`` needs a branch at ``0`` for its derivatives.)
+The node attitudes are unit quaternions ``q_1..q_N``, NLP variables (4 entries
+each) tied by ``q_{k+1} = q_k (x) exp(theta_k(h) / 2)``: these 4 equations
+determine ``q_{k+1}`` (their Jacobian in ``q_{k+1}`` is the identity) and keep
+its norm, so the attitudes stay on the sphere with no norm constraint.  The
+end condition ``R_N = R1`` is the 3 equations ``vec(conj(q1) (x) q_N) = 0``:
+zero exactly where ``q_N = +-q1``, that is ``R_N = R1``, and of full rank 3
+there.  (In rotation matrices ``vee((Q - Q^T)/2) = sin(phi) n``, ``Q = R1^T
+R_N``, is zero at ``phi = pi`` too, with a singular Jacobian, and IPOPT's
+iterates on long, fast battery problems converged there; every 3-equation
+function of ``Q`` alone has such a spurious zero or a singularity, a
+quaternion has neither.  9 entry equations ``R_N = R1`` are rank-deficient.)
+:func:`unpack` recomposes the node matrices from ``R0`` and the charts and
+reports the distance of ``R_N`` from ``R1``.
 
 CasADi is imported by :func:`casadi_module` on the first solve, so importing
 this module works without it.
@@ -58,7 +60,8 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3
 from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
 
-__all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module", "evaluate",
+__all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
+           "differentiation_matrix", "evaluate",
            "lagrange", "run_ipopt", "sx_exp", "sx_jr_inv_apply", "unpack"]
 
 Array = NDArray[np.float64]
@@ -157,6 +160,37 @@ def sx_exp(ca: Any, th: Any) -> Any:
     return (1.0 - s * b) * ca.SX.eye(3) + a * ca.skew(th) + b * ca.mtimes(th, th.T)
 
 
+def sx_quat_exp(ca: Any, th: Any) -> Any:
+    """The unit quaternion ``(cos(t/2), sin(t/2) th / t)`` of ``exp(hat(th))``, ``t = |th|``,
+    scalar first, as a 4-vector SX."""
+    s = 0.25 * ca.dot(th, th)  # (t/2)^2
+    big = ca.fmax(s, 1.0)
+    u = ca.sqrt(big)
+    a = ca.if_else(s < 1.0, _series(_SINC_S, s), ca.sin(u) / u)
+    b = ca.if_else(s < 1.0, _series(_COSC_S, s), (1.0 - ca.cos(u)) / big)
+    return ca.vertcat(1.0 - s * b, 0.5 * a * th)
+
+
+def sx_quat_mul(ca: Any, p: Any, q: Any) -> Any:
+    """The quaternion product ``p (x) q`` (scalar first) as a 4-vector SX."""
+    pv, qv = p[1:4], q[1:4]
+    return ca.vertcat(p[0] * q[0] - ca.dot(pv, qv), p[0] * qv + q[0] * pv + ca.cross(pv, qv))
+
+
+def _quat_of(R: Array) -> Array:
+    """Unit quaternions (scalar first) of rotation matrices ``(n, 3, 3)`` through their
+    rotation vectors (:func:`sasaki.so3.log`): ``(cos(t/2), sin(t/2) x / t)``."""
+    x = so3.log(R)
+    t = np.linalg.norm(x, axis=-1, keepdims=True)
+    return np.concatenate((np.cos(0.5 * t), 0.5 * np.sinc(0.5 * t / np.pi) * x), axis=-1)
+
+
+def _quat_mul(p: Array, q: Array) -> Array:
+    w = p[..., :1] * q[..., :1] - np.sum(p[..., 1:] * q[..., 1:], axis=-1, keepdims=True)
+    v = p[..., :1] * q[..., 1:] + q[..., :1] * p[..., 1:] + np.cross(p[..., 1:], q[..., 1:])
+    return np.concatenate((w, v), axis=-1)
+
+
 def sx_jr_inv_apply(ca: Any, th: Any, om: Any) -> Any:
     """``J_r(th)^{-1} om = om + th x om / 2 + d(s) th x (th x om)`` (so3.right_jacobian_inv)."""
     s = ca.dot(th, th)
@@ -210,46 +244,6 @@ class Transcription:
         return self.h * (np.arange(self.N)[:, None] + self.col.c[None, :])
 
 
-class _Vars:
-    """Sequential allocation of NLP variables with their bounds and initial values."""
-
-    def __init__(self, ca: Any) -> None:
-        self.ca, self.syms, self.lb, self.ub, self.x0 = ca, [], [], [], []
-        self.n = 0
-
-    def add(self, size: int, x0: ArrayLike, fixed: ArrayLike | None = None) -> tuple[Any, slice]:
-        """``size`` variables starting at ``x0``; the finite entries of ``fixed`` are fixed."""
-        sym = self.ca.MX.sym(f"v{len(self.syms)}", size)
-        x0 = np.asarray(x0, dtype=float).ravel().copy()
-        fix = np.full(size, np.nan) if fixed is None else np.asarray(fixed, float).ravel()
-        given = np.isfinite(fix)
-        x0[given] = fix[given]
-        self.syms.append(sym)
-        self.lb.append(np.where(given, fix, -np.inf))
-        self.ub.append(np.where(given, fix, np.inf))
-        self.x0.append(x0)
-        sl = slice(self.n, self.n + size)
-        self.n += size
-        return sym, sl
-
-
-class _Constraints:
-    """The NLP constraints with their bounds."""
-
-    def __init__(self, ca: Any) -> None:
-        self.ca, self.g, self.lb, self.ub = ca, [], [], []
-
-    def eq(self, expr: Any) -> None:
-        self.g.append(expr)
-        self.lb += [0.0] * expr.numel()
-        self.ub += [0.0] * expr.numel()
-
-    def le(self, expr: Any, upper: float) -> None:
-        self.g.append(expr)
-        self.lb += [-np.inf] * expr.numel()
-        self.ub += [upper] * expr.numel()
-
-
 def _n_path(ca: Any, P: Transcription) -> int:
     return 0 if P.path is None else int(P.path(ca, ca.SX.sym("u", P.nu)).numel())
 
@@ -257,15 +251,14 @@ def _n_path(ca: Any, P: Transcription) -> int:
 def _interval_function(ca: Any, P: Transcription) -> Any:
     """One interval's constraints and cost as a CasADi SX function.
 
-    Inputs: the node values ``R_k`` (9, column-major), ``v_k``, ``v_{k+1}``,
-    ``R_{k+1}`` and the Gauss-point values ``X`` (``nx d``: ``theta, v`` per
-    point) and ``U`` (``nu d``).  Outputs: the constraints (collocation
-    ``nx d``, then the path constraints at the d points, then continuity
-    ``nv + 9``) and the interval's cost.  The NLP calls it once per interval, so
-    CasADi differentiates it once, not N times.
+    Inputs: the node values ``q_k`` (4), ``v_k``, ``v_{k+1}``, ``q_{k+1}`` and the
+    Gauss-point values ``X`` (``nx d``: ``theta, v`` per point) and ``U`` (``nu d``).
+    Outputs: the constraints (collocation ``nx d``, then the path constraints at
+    the d points, then continuity ``nv + 4``) and the interval's cost.  The NLP maps
+    it over the intervals, so CasADi differentiates it once, not N times.
     """
     d, h, col, nx, nu = P.col.degree, P.h, P.col, P.nx, P.nu
-    Rk, Rk1 = ca.SX.sym("Rk", 9), ca.SX.sym("Rk1", 9)
+    qk, qk1 = ca.SX.sym("qk", 4), ca.SX.sym("qk1", 4)
     vk, vk1 = ca.SX.sym("vk", P.nv), ca.SX.sym("vk1", P.nv)
     Xv, Uv = ca.SX.sym("X", nx * d), ca.SX.sym("U", nu * d)
     Xs = [Xv[nx * i : nx * i + nx] for i in range(d)]
@@ -280,64 +273,149 @@ def _interval_function(ca: Any, P: Transcription) -> Any:
         if P.path is not None:
             path.append(P.path(ca, Us[i]))
     x_end = sum(col.end[j] * allX[j] for j in range(d + 1))
-    R_end = ca.mtimes(ca.reshape(Rk, 3, 3), sx_exp(ca, x_end[0:3]))
-    g += path + [vk1 - x_end[3:], Rk1 - ca.reshape(R_end, 9, 1)]
-    return ca.Function("interval", [Rk, vk, vk1, Rk1, Xv, Uv], [ca.vertcat(*g), cost])
+    q_end = sx_quat_mul(ca, qk, sx_quat_exp(ca, x_end[0:3]))
+    g += path + [vk1 - x_end[3:], qk1 - q_end]
+    return ca.Function("interval", [qk, vk, vk1, qk1, Xv, Uv], [ca.vertcat(*g), cost])
 
 
-def build_nlp(ca: Any, P: Transcription, guess: Guess) -> tuple[dict, dict, dict]:
-    """The NLP ``{x, f, g}`` (MX), its bounds and initial point ``x0``, and the slices of
-    the variables ``"v"``, ``"R"`` (per node; ``R_0`` is not a variable), ``"X"``,
-    ``"U"`` (per interval)."""
-    d, N, nx = P.col.degree, P.N, P.nx
-    F = _interval_function(ca, P)
+def _initial_point(P: Transcription, guess: Guess) -> dict[str, Array]:
+    """The guess on the grid, shaped like the NLP's variables (:func:`build_nlp`)."""
+    d, N = P.col.degree, P.N
     Rg, Vg, Ug = (a.reshape((N, d + 1) + a.shape[1:]) for a in guess(P.stage_times().ravel()))
-    end_g = [a[0] for a in guess(np.array([P.T]))]
-    V = _Vars(ca)
-    sl: dict[str, list] = {"v": [], "R": [], "X": [], "U": []}
-    node = {"v": [], "R": [ca.reshape(ca.DM(P.R0), 9, 1)]}
-    for k in range(N + 1):
-        R_g, v_g = (Rg[k, 0], Vg[k, 0]) if k < N else end_g[:2]
-        fix = P.v0 if k == 0 else (P.v1 if k == N else None)
-        sym, i = V.add(P.nv, v_g, fix)
-        node["v"].append(sym)
-        sl["v"].append(i)
-        if k > 0:
-            sym, i = V.add(9, R_g.T)  # column-major, as ca.reshape reads it
-            node["R"].append(sym)
-            sl["R"].append(i)
-    G = _Constraints(ca)
-    cost, n_col, n_path = 0, nx * d, d * _n_path(ca, P)
-    for k in range(N):
-        th_g = so3.log(np.einsum("ji,njk->nik", Rg[k, 0], Rg[k, 1:]))
-        X, i = V.add(nx * d, np.concatenate((th_g, Vg[k, 1:]), axis=1))
-        sl["X"].append(i)
-        U, i = V.add(P.nu * d, Ug[k, 1:])
-        sl["U"].append(i)
-        gk, ck = F(node["R"][k], node["v"][k], node["v"][k + 1], node["R"][k + 1], X, U)
-        cost = cost + ck
-        G.eq(gk[:n_col])
-        if n_path:
-            G.le(gk[n_col : n_col + n_path], 1.0)
-        G.eq(gk[n_col + n_path :])
-    Q = ca.mtimes(ca.DM(P.R1).T, ca.reshape(node["R"][N], 3, 3))
-    G.eq(0.5 * ca.vertcat(Q[2, 1] - Q[1, 2], Q[0, 2] - Q[2, 0], Q[1, 0] - Q[0, 1]))
-    nlp = {"x": ca.vertcat(*V.syms), "f": cost, "g": ca.vertcat(*G.g)}
-    bounds = {"lbx": np.concatenate(V.lb), "ubx": np.concatenate(V.ub),
-              "lbg": np.array(G.lb), "ubg": np.array(G.ub), "x0": np.concatenate(V.x0)}
-    return nlp, bounds, sl
+    R_end, v_end, _ = (a[0] for a in guess(np.array([P.T])))
+    # the chart angles of the Gauss points from their interval's node
+    th = so3.log(np.einsum("kji,kcjl->kcil", Rg[:, 0], Rg[:, 1:]).reshape(-1, 3, 3))
+    th = th.reshape(N, d, 3)
+    Rn = np.concatenate((Rg[:, 0], R_end[None]))  # R_0 .. R_N
+    # q_0 of R0, then the relative rotations of the nodes: consecutive quaternions on
+    # the same sheet, as the continuity equations chain them
+    rel = _quat_of(np.einsum("kji,kjl->kil", Rn[:-1], Rn[1:]))
+    q = [_quat_of(P.R0[None])[0]]
+    for r in rel:
+        q.append(_quat_mul(q[-1], r))
+    return {"v": np.concatenate((Vg[:, 0], v_end[None])),
+            "q": np.array(q),
+            "X": np.concatenate((th, Vg[:, 1:]), axis=2).reshape(N, -1),
+            "U": Ug[:, 1:].reshape(N, -1)}
+
+
+def _scatter(ca: Any, nz: Any, rows: NDArray[np.int_], cols: NDArray[np.int_],
+             shape: tuple[int, int]) -> Any:
+    """The sparse MX matrix with entries ``nz[i]`` at ``(rows[i], cols[i])``, duplicates
+    summed: one sparse 0/1 product orders (and sums) them as the CCS pattern needs."""
+    key = cols.astype(np.int64) * shape[0] + rows
+    uniq, pos = np.unique(key, return_inverse=True)  # sorted by column, then row
+    sp = ca.Sparsity.triplet(shape[0], shape[1], (uniq % shape[0]).tolist(),
+                             (uniq // shape[0]).tolist())
+    S = ca.DM(ca.Sparsity.triplet(len(uniq), len(key), pos.tolist(), list(range(len(key)))),
+              1.0)
+    return ca.MX(sp, ca.mtimes(S, nz))
+
+
+def _block_nz(ca: Any, f: Any, N: int, *args: Any) -> tuple[Any, Array, Array]:
+    """``f`` mapped over the ``N`` intervals: the nonzeros of its ``N`` blocks (each of
+    ``f``'s output pattern) in order, with the pattern's rows and columns."""
+    out = f.map(N)(*args)
+    r, c = f.sparsity_out(0).get_triplet()
+    return out.nz[:], np.asarray(r), np.asarray(c)
+
+
+def _derivatives(ca: Any, F: Any, x: Any, Z: Any, idx: NDArray[np.int_], end: Any,
+                 ng: int) -> dict:
+    """``jac_g`` and ``hess_lag`` of the NLP for IPOPT, assembled from the interval
+    function's own sparse Jacobian and Hessian (SX, once) mapped over the intervals.
+
+    CasADi's AD of the mapped NLP colours the whole Jacobian (~100 directional
+    derivatives of every interval: ~80 ms per evaluation at ``N = 168``), and
+    expanding it to SX took 6 s to differentiate; these take ~1/10 of the first.
+    ``idx`` (N, nz): the variables of each interval's input ``z``.
+    """
+    N, nz = idx.shape
+    n, m = x.shape[0], ng * N + 3
+    z, lam, lf = ca.SX.sym("z", nz), ca.SX.sym("lam", ng), ca.SX.sym("lf")
+    g, c = F(z)
+    Jf = ca.Function("jz", [z], [ca.jacobian(g, z)])
+    Hf = ca.Function("hz", [z, lam, lf], [ca.hessian(lf * c + ca.dot(lam, g), z)[0]])
+    nzJ, r, cc = _block_nz(ca, Jf, N, Z)
+    k = np.repeat(np.arange(N), len(r))
+    Jg = _scatter(ca, nzJ, np.tile(r, N) + ng * k, idx[k, np.tile(cc, N)], (ng * N, n))
+    xs, p, lam_f, lam_g = x, ca.MX.sym("p", 0), ca.MX.sym("lam_f"), ca.MX.sym("lam_g", m)
+    Lk = ca.reshape(lam_g[: ng * N], ng, N)
+    nzH, r, cc = _block_nz(ca, Hf, N, Z, Lk, ca.repmat(lam_f, 1, N))
+    k = np.repeat(np.arange(N), len(r))
+    gr, gc = idx[k, np.tile(r, N)], idx[k, np.tile(cc, N)]
+    upper = np.flatnonzero(gr <= gc)  # the pattern is symmetric: one of each pair
+    H = _scatter(ca, nzH[upper.tolist()], gr[upper], gc[upper], (n, n))
+    H_end = ca.triu(ca.hessian(ca.dot(lam_g[ng * N :], end), xs)[0])
+    g_all = ca.vertcat(ca.vec(F.map(N)(Z)[0]), end)
+    return {"jac_g": ca.Function("jac_g", [xs, p], [g_all, ca.vertcat(Jg, ca.jacobian(end, xs))]),
+            "hess_lag": ca.Function("hess_lag", [xs, p, lam_f, lam_g], [H + H_end])}
+
+
+def build_nlp(ca: Any, P: Transcription, guess: Guess) -> tuple[dict, dict, dict, dict]:
+    """The NLP ``{x, f, g}`` (MX), its bounds and initial point ``x0``, the indices of
+    the variables in ``x`` (``"v"`` (N+1, nv) per node, ``"q"`` (N+1, 4) per node
+    (``q_0``, of ``R0``, fixed), ``"X"`` (N, nx d) and ``"U"`` (N, nu d) per
+    interval), and ``nlpsol`` options with its derivatives (:func:`_derivatives`).
+
+    The variables are matrices with a column per node or interval and the interval
+    function is mapped over the columns (``Function.map``): CasADi builds and
+    differentiates one call, not ``N`` (an ``N``-call graph took ~0.5 ms per
+    interval and evaluation at ``N = 330``, more than IPOPT's own work).
+    """
+    d, N, nx, nv, nu = P.col.degree, P.N, P.nx, P.nv, P.nu
+    sizes = {"v": (nv, N + 1), "q": (4, N + 1), "X": (nx * d, N), "U": (nu * d, N)}
+    idx, start = {}, 0
+    for k, (r, c) in sizes.items():
+        idx[k] = np.arange(start, start + r * c).reshape(c, r)  # column-major vec
+        start += r * c
+    x0 = _initial_point(P, guess)
+    lbx, ubx = np.full(start, -np.inf), np.full(start, np.inf)
+    lbx[idx["q"][0]] = ubx[idx["q"][0]] = x0["q"][0]
+    for k_node, fix in ((0, P.v0), (N, P.v1)):
+        given = np.isfinite(fix)
+        i = idx["v"][k_node][given]
+        lbx[i] = ubx[i] = x0["v"][k_node][given] = fix[given]
+    # each interval's input z = (q_k, v_k, v_{k+1}, q_{k+1}, X_k, U_k)
+    zi = np.concatenate((idx["q"][:-1], idx["v"][:-1], idx["v"][1:], idx["q"][1:], idx["X"],
+                         idx["U"]), axis=1)
+    x = ca.MX.sym("x", start)
+    Z = ca.reshape(x[zi.ravel().tolist()], zi.shape[1], N)
+    F = _interval_z(ca, P)
+    g, cost = F.map(N)(Z)
+    n_col, n_path = nx * d, d * _n_path(ca, P)
+    ng = n_col + n_path + nv + 4
+    lbg, ubg = np.zeros((N, ng)), np.zeros((N, ng))
+    lbg[:, n_col : n_col + n_path], ubg[:, n_col : n_col + n_path] = -np.inf, 1.0
+    q1 = _quat_of(P.R1[None])[0] * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q1)
+    end = sx_quat_mul(ca, ca.DM(q1), x[idx["q"][N].tolist()])[1:4]
+    nlp = {"x": x, "f": ca.sum2(cost), "g": ca.vertcat(ca.vec(g), end)}
+    bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.concatenate((lbg.ravel(), np.zeros(3))),
+              "ubg": np.concatenate((ubg.ravel(), np.zeros(3))),
+              "x0": np.concatenate([x0[k].ravel() for k in sizes])}
+    return nlp, bounds, idx, _derivatives(ca, F, x, Z, zi, end, ng)
+
+
+def _interval_z(ca: Any, P: Transcription) -> Any:
+    """:func:`_interval_function` of one stacked input ``z`` (:func:`build_nlp`)."""
+    F = _interval_function(ca, P)
+    sizes = [F.size1_in(i) for i in range(F.n_in())]
+    z = ca.SX.sym("z", sum(sizes))
+    parts = ca.vertsplit(z, np.cumsum([0] + sizes).tolist())
+    g, c = F(*parts)
+    return ca.Function("interval_z", [z], [g, c])
 
 
 def run_ipopt(ca: Any, P: Transcription, guess: Guess, opts: dict) -> tuple[Array, float, dict,
                                                                              dict]:
     """Build the NLP and solve it with IPOPT (options ``opts``, without the ``ipopt.``
-    prefix): ``(x, cost, slices, stats)``.  ``stats``: ``iterations``, ``status``
+    prefix): ``(x, cost, indices, stats)``.  ``stats``: ``iterations``, ``status``
     (IPOPT's return status), ``seconds`` (IPOPT), ``build_seconds``,
     ``infeasibility`` (max constraint violation), ``n_variables``,
     ``n_constraints``, ``intervals``, ``degree``.  The caller judges the status."""
     start = time.perf_counter()
-    nlp, bounds, sl = build_nlp(ca, P, guess)
-    solver = ca.nlpsol("ocp", "ipopt", nlp, {"print_time": False,
+    nlp, bounds, idx, derivatives = build_nlp(ca, P, guess)
+    solver = ca.nlpsol("ocp", "ipopt", nlp, {"print_time": False, **derivatives,
                                              **{f"ipopt.{k}": v for k, v in opts.items()}})
     build = time.perf_counter() - start
     x0 = bounds.pop("x0")
@@ -352,7 +430,7 @@ def run_ipopt(ca: Any, P: Transcription, guess: Guess, opts: dict) -> tuple[Arra
              "seconds": seconds, "build_seconds": build,
              "infeasibility": infeas, "n_variables": int(x.size), "n_constraints": int(gval.size),
              "intervals": P.N, "degree": P.col.degree}
-    return x, float(res["f"]), sl, stats
+    return x, float(res["f"]), idx, stats
 
 
 # ---------------------------------------------------------------------------
@@ -377,12 +455,12 @@ class Unpacked:
     end_error: float
 
 
-def unpack(P: Transcription, x: Array, sl: dict) -> Unpacked:
+def unpack(P: Transcription, x: Array, idx: dict) -> Unpacked:
     """The solution vector ``x`` of :func:`build_nlp`'s NLP on its grid."""
     N, d = P.N, P.col.degree
-    v = np.array([x[i] for i in sl["v"]])
-    Xc = np.array([x[i] for i in sl["X"]]).reshape(N, d, P.nx)
-    U = np.array([x[i] for i in sl["U"]]).reshape(N, d, P.nu)
+    v = x[idx["v"]]  # (N+1, nv)
+    Xc = x[idx["X"]].reshape(N, d, P.nx)
+    U = x[idx["U"]].reshape(N, d, P.nu)
     X = np.concatenate((np.concatenate((np.zeros((N, 1, 3)), v[:-1, None]), axis=2), Xc),
                        axis=1)
     # node attitudes recomposed from R0 (on SO(3) to rounding; they equal the NLP's

@@ -1,0 +1,215 @@
+"""The direct rung of :func:`sasaki.solve_bvp`: minimise the problem's functional itself.
+
+The functionals of the four jet problems (:mod:`sasaki.bvp.problems`; the
+paper's ``E^(1)``, eq. ``cubic_in_tension_variational_principle``, and
+``E^(2)``, eq. ``quintic_in_tension_variational_principle``) are
+``1/2 int sum_k w_k |W_k|_J^2`` with the weights of
+:meth:`~sasaki.bvp.problems.ProblemSpec.cost_weights` and the covariant jets
+``W_0 = Omega``, ``W_{k+1} = D_t W_k = Wdot_k + nabla_{W_0} W_k`` (the
+connection of :func:`sasaki.so3.nabla_matrix`).  They are bounded below and
+coercive, so a minimiser exists and solves the Euler-Lagrange equations; a
+direct method meets no folds.  With ``p = order / 2`` (1: cubic, 2:
+quintic), ``v = (W_0 .. W_{p-1})`` is the state, ``u = W_p`` the control::
+
+    Rdot = R hat(W_0),   Wdot_k = W_{k+1} - nabla_{W_0} W_k   (k < p),
+
+transcribed by Gauss-Legendre collocation (:mod:`sasaki.ocp.collocation`, the
+machinery of :func:`sasaki.solve_min_command`) and solved with IPOPT.  The
+given ends are the problem's (``R``, ``W_0`` and, for the clamped quintic,
+``W_1``); the natural quintic leaves ``W_1`` free at both ends, and its
+natural condition ``J W_2 = 0`` comes out of the optimum.
+
+The optimum is only a first guess: :func:`minimise` returns a curve whose
+jets at the shooting nodes start the multiple-shooting Newton
+(:class:`sasaki.bvp.ladder.Direct`), so the answer is the shooting solution
+with all its checks.  The higher jets ``W_{p+1} ..`` at the nodes are the
+covariant derivatives of the control polynomial.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from sasaki import so3
+from sasaki.ocp import collocation as col
+
+from .flat import euclidean_guess
+from .instance import Instance, frequency
+from .problems import ProblemSpec
+
+__all__ = ["DirectResult", "available", "intervals", "minimise", "transcription"]
+
+Array = NDArray[np.float64]
+_log = logging.getLogger("sasaki.bvp")
+
+#: Gauss points per interval: order 2 d = 10 at the nodes, so the intervals can be
+#: long (``_PER_RADIAN``) and the NLP small
+DEGREE = 5
+#: intervals per radian of ``T * frequency`` (``sasaki.bvp.instance.frequency``: the
+#: fastest rate of the guess's jets and of the free body's nutation); see ``intervals``
+import os; _PER_RADIAN = float(os.environ.get("PERRAD", "0.5"))
+#: intervals per shooting segment at least (the nodes must be interval ends)
+_MIN_PER_SEGMENT = 4
+#: IPOPT's tolerance: the optimum only starts Newton, whose basin is far wider
+_TOL = 1e-8
+_MAX_ITER = 500
+#: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
+_FEASIBLE = 1e-4
+_PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
+
+
+@functools.cache
+def available() -> bool:
+    """CasADi is importable (the optional extra ``sasaki[ocp]``)."""
+    try:
+        col.casadi_module()
+    except ImportError:
+        return False
+    return True
+
+
+def _nabla_basis(J: Array) -> Array:
+    """``N[i] = nabla_matrix(J, e_i)``, shape (3, 3, 3): ``nabla_a b = sum_i a_i N[i] b``
+    (the connection is linear in ``a``), so CasADi expressions reuse so3's formula."""
+    return np.array([so3.nabla_matrix(J, e) for e in np.eye(3)])
+
+
+def _ca_nabla(ca: Any, N: Array, a: Any, b: Any) -> Any:
+    return sum(a[i] * ca.mtimes(ca.DM(N[i]), b) for i in range(3))
+
+
+def transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
+                  degree: int = DEGREE) -> col.Transcription:
+    """The collocation problem of ``spec``'s functional with ``inst``'s data on ``N``
+    intervals (module docstring)."""
+    p = spec.order // 2
+    J = np.asarray(params["J"], float)
+    Nb, w = _nabla_basis(J), spec.cost_weights(params)
+
+    def rhs(ca: Any, v: Any, u: Any) -> Any:
+        W = [v[3 * k : 3 * k + 3] for k in range(p)] + [u]
+        return ca.vertcat(*(W[k + 1] - _ca_nabla(ca, Nb, W[0], W[k]) for k in range(p)))
+
+    def lagrangian(ca: Any, v: Any, u: Any) -> Any:
+        W = [v[3 * k : 3 * k + 3] for k in range(p)] + [u]
+        Jd = ca.DM(J)
+        return 0.5 * sum(wk * ca.dot(W[k], ca.mtimes(Jd, W[k])) for k, wk in enumerate(w) if wk)
+
+    free = np.full(3, np.nan)
+    v0, v1 = [inst.Om0], [inst.Om1]
+    if p == 2:
+        v0.append(inst.jets0.get("W1", free))
+        v1.append(inst.jetsT.get("W1", free))
+    return col.Transcription(inst.T, inst.R0, inst.R1, N, col.Gauss.of_degree(degree), 3 * p, 3,
+                             rhs, lagrangian, np.concatenate(v0), np.concatenate(v1))
+
+
+def intervals(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> int:
+    """Collocation intervals for ``M`` shooting segments: a multiple of ``M``, at least
+    ``_MIN_PER_SEGMENT`` per segment and ``_PER_RADIAN`` per radian of ``T *
+    frequency`` (the flat guess's jets and the free body's nutation bound
+    ``(l_max / l_min - 1) |W_0|``).  Order-10 Gauss steps of ``h lambda = 2`` rad
+    are accurate to ~1e-4 on a linear oscillation (the local error
+    ``(h lambda)^11 / (11! (2 d choose d)^2)`` per step, summed), far inside the basin
+    of the shooting Newton the optimum only starts."""
+    _, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                              *inst.guess_jets(),
+                              [inst.T * i / M for i in range(M + 1)])
+    lam = frequency(spec, params, jets)
+    per = max(_MIN_PER_SEGMENT, math.ceil(_PER_RADIAN * inst.T * lam / M))
+    return per * M
+
+
+def _flat_start(spec: ProblemSpec, params: dict, inst: Instance) -> col.Guess:
+    """The NLP's initial point: the flat guess (:func:`~sasaki.bvp.flat.euclidean_guess`)."""
+    p = spec.order // 2
+
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        x, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                                  *inst.guess_jets(), t)
+        return inst.R0 @ so3.exp(x), jets[:, :p].reshape(len(t), 3 * p), jets[:, p]
+
+    return guess
+
+
+@dataclass(frozen=True)
+class DirectResult:
+    """IPOPT's optimum: ``curve(t) -> states (m, n)`` (the jet system's layout), its
+    ``cost`` and IPOPT's ``stats`` (:func:`sasaki.ocp.collocation.run_ipopt`)."""
+
+    curve: Callable[[Array], Array]
+    cost: float
+    stats: dict
+
+
+def _states(spec: ProblemSpec, J: Array, P: col.Transcription, sol: col.Unpacked,
+            t: Array) -> Array:
+    """The states ``(m, 9 + 3 (order + 1))`` of the optimum at ``t``: ``R`` row-major, the
+    jets of the polynomials, and ``W_{p+1} .. W_order`` as the covariant derivatives
+    ``D_t u = udot + nabla_{W_0} u`` of the control polynomial (and ``D_t`` of those)."""
+    p, c, h = spec.order // 2, P.col.c, P.h
+    t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, P.T)
+    k = np.minimum((t / h).astype(int), P.N - 1)
+    s = t / h - k
+    Dx, Du = col.differentiation_matrix(c), col.differentiation_matrix(c[1:])
+    Nb = _nabla_basis(J)
+    out = np.empty((len(t), 9 + 3 * (spec.order + 1)))
+    for kk in np.unique(k):
+        m = k == kk
+        Lx, Lu = col.lagrange(c, s[m]), col.lagrange(c[1:], s[m])
+        X, U = sol.X[kk], sol.U[kk]
+        W0 = Lx @ X[:, 3:6]
+        W0dot = Lx @ (Dx @ X[:, 3:6]) / h
+        u = [Lu @ U, Lu @ (Du @ U) / h, Lu @ (Du @ (Du @ U)) / h**2]  # u, u', u''
+        jets = [(Lx @ X[:, 3 + 3 * j : 6 + 3 * j]) for j in range(p)] + [u[0]]
+        nab = np.einsum("mi,ijk->mjk", W0, Nb)  # nabla_{W0} as a matrix per time
+        nab_dot = np.einsum("mi,ijk->mjk", W0dot, Nb)
+        if spec.order > p:  # D_t u
+            jets.append(u[1] + np.einsum("mjk,mk->mj", nab, u[0]))
+        if spec.order > p + 1:  # D_t^2 u = u'' + nabla_{W0'} u + 2 nabla_{W0} u' + nabla^2 u
+            jets.append(u[2] + np.einsum("mjk,mk->mj", nab_dot, u[0])
+                        + 2.0 * np.einsum("mjk,mk->mj", nab, u[1])
+                        + np.einsum("mjk,mkl,ml->mj", nab, nab, u[0]))
+        R = sol.R_nodes[kk] @ so3.exp(Lx @ X[:, 0:3])
+        out[m, :9] = R.reshape(-1, 9)
+        out[m, 9:] = np.concatenate(jets[: spec.order + 1], axis=1)
+    return out
+
+
+def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int,
+             seconds: float) -> DirectResult | None:
+    """IPOPT's optimum of the problem's functional with ``inst``'s data, on
+    :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time;
+    ``None`` when CasADi is missing (logged at INFO), the problem has no jet
+    functional here, or IPOPT finds no acceptable point, leaves an interval's chart
+    or misses ``R1`` (then the reason is logged at INFO)."""
+    if spec.name not in _PROBLEMS:
+        return None
+    if not available():
+        _log.info("direct rung skipped: CasADi is not installed (pip install sasaki[ocp])")
+        return None
+    P = transcription(spec, params, inst, intervals(spec, params, inst, M))
+    opts = {"tol": _TOL, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
+            "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
+            "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
+    x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P, _flat_start(spec, params, inst),
+                                       opts)
+    sol = col.unpack(P, x, sl)
+    # any status with a feasible point: the shooting Newton judges the guess, and a
+    # point IPOPT cannot improve further (its multipliers blow up on some of the
+    # battery's problems) is often in that Newton's basin
+    if not (stats["infeasibility"] <= _FEASIBLE and sol.worst_angle < math.pi
+            and sol.end_error <= _FEASIBLE):
+        _log.info("direct rung: IPOPT %s after %d iterations (%.3g s), chart angle %.3g, "
+                  "R(T) off by %.3g rad", stats["status"], stats["iterations"],
+                  stats["seconds"], sol.worst_angle, sol.end_error)
+        return None
+    J = np.asarray(params["J"], float)
+    return DirectResult(lambda t: _states(spec, J, P, sol, t), cost, stats)
