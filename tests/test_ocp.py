@@ -41,10 +41,12 @@ def test_casadi_exp_and_jacobian_inverse_match_so3(angle):
     th = angle * axis
     om = np.array([0.3, -1.1, 0.7])
     x = casadi.SX.sym("x", 3)
-    E = casadi.Function("E", [x], [collocation.sx_exp(casadi, x)])
+    E = casadi.Function("E", [x], [collocation.sx_quat_exp(casadi, x)])
     Ji = casadi.Function("Ji", [x], [collocation.sx_jr_inv_apply(casadi, x, casadi.DM(om))])
     # both formulas are a few flops from exact: 4 ulp of their O(1) size
-    np.testing.assert_allclose(np.array(E(th)), so3.exp(th), rtol=0, atol=1e-15)
+    q = np.array(E(th)).ravel()
+    np.testing.assert_allclose(so3.quaternion_matrix(q), so3.exp(th), rtol=0, atol=2e-15)
+    assert abs(q @ q - 1.0) <= 4e-16 and q[0] >= 0.0
     np.testing.assert_allclose(np.array(Ji(th)).ravel(), so3.right_jacobian_inv(th) @ om,
                                rtol=0, atol=4 * 2.2e-16 * np.linalg.norm(om) * (1 + angle) ** 2)
 

@@ -44,7 +44,8 @@ from .flat import euclidean_guess
 from .instance import Instance, frequency
 from .problems import ProblemSpec
 
-__all__ = ["DirectResult", "available", "intervals", "minimise", "transcription"]
+__all__ = ["DirectResult", "HARD_TURNS", "available", "intervals", "looks_hard", "minimise",
+           "transcription"]
 
 Array = NDArray[np.float64]
 _log = logging.getLogger("sasaki.bvp")
@@ -53,15 +54,25 @@ _log = logging.getLogger("sasaki.bvp")
 #: long (``_PER_RADIAN``) and the NLP small
 DEGREE = 5
 #: intervals per radian of ``T * frequency`` (``sasaki.bvp.instance.frequency``: the
-#: fastest rate of the guess's jets and of the free body's nutation); see ``intervals``
-import os; _PER_RADIAN = float(os.environ.get("PERRAD", "0.5"))
-#: intervals per shooting segment at least (the nodes must be interval ends)
-_MIN_PER_SEGMENT = 4
-#: IPOPT's tolerance: the optimum only starts Newton, whose basin is far wider
-_TOL = 1e-8
+#: fastest rate of the guess's jets and of the free body's nutation; it overestimates
+#: the optimum's rates).  Seed 2024 #33 quintic (T lambda = 660 rad): 0.5 (330
+#: intervals) and 0.25 (168) gave optima Newton polished, IPOPT in 18 s and 8 s;
+#: 0.125 (84) gave one outside Newton's basin (|F| 76)
+_PER_RADIAN = 0.25
+#: intervals per shooting segment at least (h <= 0.25 s on the default 2 s segments):
+#: on the paper's data and four easy battery problems the optimum is then within
+#: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and
+#: 2e-8 at 4 (tests/test_bvp_direct.py)
+_MIN_PER_SEGMENT = 8
+#: IPOPT's tolerance (its scaled KKT error): the optimum only starts Newton
+TOL = 1e-8
 _MAX_ITER = 500
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
 _FEASIBLE = 1e-4
+#: ``T * frequency`` (rad) from which the data look hard (:func:`looks_hard`): in the
+#: battery's seeds 2024, 7 and 90210 (2,400 solves) 11 of the 12 failures of the
+#: ladder without this rung were above 150, and so were 9 of its 12 slowest successes
+HARD_TURNS = 150.0
 _PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
 
 
@@ -115,16 +126,30 @@ def intervals(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> int:
     """Collocation intervals for ``M`` shooting segments: a multiple of ``M``, at least
     ``_MIN_PER_SEGMENT`` per segment and ``_PER_RADIAN`` per radian of ``T *
     frequency`` (the flat guess's jets and the free body's nutation bound
-    ``(l_max / l_min - 1) |W_0|``).  Order-10 Gauss steps of ``h lambda = 2`` rad
-    are accurate to ~1e-4 on a linear oscillation (the local error
-    ``(h lambda)^11 / (11! (2 d choose d)^2)`` per step, summed), far inside the basin
-    of the shooting Newton the optimum only starts."""
-    _, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
-                              *inst.guess_jets(),
-                              [inst.T * i / M for i in range(M + 1)])
-    lam = frequency(spec, params, jets)
-    per = max(_MIN_PER_SEGMENT, math.ceil(_PER_RADIAN * inst.T * lam / M))
+    ``(l_max / l_min - 1) |W_0|``).  That bound is far above the optimum's own rates:
+    its velocity turns slowly instead of following the free body's nutation.  So
+    ``h lambda = 4`` rad is no step of the linear theory (where the Gauss method
+    of order ``2 d = 10`` has the local error ``~1.4e-6 (h lambda)^11``, 1e-6 at
+    ``h lambda = 1``); the measured check is the optimum's distance from the
+    shooting solution it starts (tests/test_bvp_direct.py), and that Newton's
+    basin is wide.  On easy data the floor of 8 intervals per segment rules.
+    """
+    per = max(_MIN_PER_SEGMENT, math.ceil(_PER_RADIAN * _turns(spec, params, inst, M) / M))
     return per * M
+
+
+def _turns(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> float:
+    """``T * frequency`` of the flat guess on ``M`` segments (radians)."""
+    _, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                              *inst.guess_jets(), [inst.T * i / M for i in range(M + 1)])
+    return inst.T * frequency(spec, params, jets)
+
+
+def looks_hard(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> bool:
+    """The data look hard for the shooting from the flat guess: ``T * frequency`` (the
+    turns of the fastest rate, :func:`intervals`) at least ``HARD_TURNS``.  Then the
+    direct rung runs right after Newton from the flat guess."""
+    return _turns(spec, params, inst, M) >= HARD_TURNS
 
 
 def _flat_start(spec: ProblemSpec, params: dict, inst: Instance) -> col.Guess:
@@ -183,10 +208,11 @@ def _states(spec: ProblemSpec, J: Array, P: col.Transcription, sol: col.Unpacked
     return out
 
 
-def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int,
-             seconds: float) -> DirectResult | None:
+def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
+             tol: float = TOL) -> DirectResult | None:
     """IPOPT's optimum of the problem's functional with ``inst``'s data, on
-    :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time;
+    :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time
+    (IPOPT's ``tol``: ``tol``);
     ``None`` when CasADi is missing (logged at INFO), the problem has no jet
     functional here, or IPOPT finds no acceptable point, leaves an interval's chart
     or misses ``R1`` (then the reason is logged at INFO)."""
@@ -196,15 +222,18 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int,
         _log.info("direct rung skipped: CasADi is not installed (pip install sasaki[ocp])")
         return None
     P = transcription(spec, params, inst, intervals(spec, params, inst, M))
-    opts = {"tol": _TOL, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
+    opts = {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
             "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
             "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
-    x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P, _flat_start(spec, params, inst),
-                                       opts)
+    try:
+        x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P,
+                                           _flat_start(spec, params, inst), opts)
+    except RuntimeError as e:  # CasADi's own failures (an evaluation error, say)
+        _log.info("direct rung: CasADi failed: %s", e)
+        return None
     sol = col.unpack(P, x, sl)
-    # any status with a feasible point: the shooting Newton judges the guess, and a
-    # point IPOPT cannot improve further (its multipliers blow up on some of the
-    # battery's problems) is often in that Newton's basin
+    # any status with a feasible point (out of time or iterations short of tol too):
+    # the shooting Newton judges the guess
     if not (stats["infeasibility"] <= _FEASIBLE and sol.worst_angle < math.pi
             and sol.end_error <= _FEASIBLE):
         _log.info("direct rung: IPOPT %s after %d iterations (%.3g s), chart angle %.3g, "

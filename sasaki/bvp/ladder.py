@@ -19,6 +19,7 @@ from typing import Protocol
 
 import numpy as np
 
+from . import direct
 from .arclength import Arclength
 from .budget import (
     NO_DEADLINE,
@@ -28,7 +29,6 @@ from .budget import (
     TooLarge,
     seconds_per_residual,
 )
-from . import direct
 from .level import Context, LevelResult, initial_guess, solve_level
 from .natural import follow
 from .paths import ARCLENGTH_PATHS, PATHS
@@ -42,6 +42,11 @@ _LM_ITERS = 150  # Levenberg-Marquardt iterations without a time limit
 # coarse level took the whole time budget, seed 7 #44 of the battery) and is skipped.
 _LIFT_MIN_ANGLE = 0.25
 _LIFT_MAX_STEPS = 4  # the lifted guess's coarse steps at most this times the rung's
+# The direct rung hands its optimum to these multiples of the rung's segments in turn: a
+# Newton costs little beside IPOPT, and on long segments of fast data the shooting's
+# sensitivities grow too much for it (seed 90210 #33 cubic: no convergence on the 3
+# segments of T = 5.1 s from an optimum it polished in 12 ms on 6)
+_DIRECT_SEGMENTS = (1, 2, 4)
 
 __all__ = ["NO_DEADLINE", "Deadline", "Outcome", "Rung", "Step", "ladder", "walk"]
 
@@ -135,22 +140,39 @@ class Continuation:
 class Direct:
     """Newton from the optimum of the problem's functional (:mod:`sasaki.bvp.direct`:
     collocation and IPOPT, which meet no folds), then the final level: the answer is
-    the shooting solution, the optimum only its first iterate.  IPOPT may take
-    ``share`` of the remaining time (the rest is the shooting's); without CasADi the
-    step does nothing (one INFO line)."""
+    the shooting solution, the optimum only its first iterate.
 
-    share: float = 0.6
+    ``early``: the step applies only to data that look hard
+    (:func:`~sasaki.bvp.direct.looks_hard`), else only to the others (a later
+    place in the ladder).  IPOPT runs once per solve, with ``share`` of the
+    remaining time (the rest is the shooting's); later rungs hand the same
+    optimum to their segments.  Without CasADi the step does nothing (one INFO
+    line).
+    """
+
+    early: bool
+    #: hard data rarely solve without the optimum (the battery's failures before this
+    #: step), so IPOPT may take most of their time
+    share: float = 0.75
     stage: Stage = Stage.DIRECT
 
+    def applies(self, ctx: Context, rung: Rung) -> bool:
+        return direct.looks_hard(ctx.spec, ctx.params, ctx.full, rung.M) == self.early
+
     def run(self, ctx: Context, rung: Rung) -> Outcome:
-        found = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
-                                self.share * ctx.budget.remaining())
-        if found is None:
+        if not ctx.tried_direct:
+            ctx.tried_direct = True
+            ctx.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
+                                          self.share * ctx.budget.remaining())
+        if ctx.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
-        it, jets = initial_guess(ctx.spec, ctx.full, found.curve, rung.M)
-        n = max(rung.n, ctx.coarse_steps(jets, rung.M))
-        res = solve_level(ctx, ctx.full, it, rung.M, n, final=True)
-        return Outcome(_solved(res), rung, rung.M, n)
+        for M in (rung.M * f for f in _DIRECT_SEGMENTS):
+            it, jets = initial_guess(ctx.spec, ctx.full, ctx.optimum.curve, M)
+            n = ctx.coarse_steps(jets, M)
+            res = solve_level(ctx, ctx.full, it, M, n, final=True)
+            if res.ok:
+                break
+        return Outcome(_solved(res), rung, M, n)
 
 
 @dataclass(frozen=True)
@@ -171,8 +193,11 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     """The steps of :func:`sasaki.solve_bvp`, in order (``continuation=False``: Newton only).
 
     Per rung, cheapest and most often successful first: Newton from the flat
-    guess; natural continuation from the free motion and in the inertia; Newton
-    with 4x the coarse steps; the guess wound once more either way; the other
+    guess; for data that look hard (long, fast, anisotropic:
+    :func:`~sasaki.bvp.direct.looks_hard`) Newton from the optimum of the
+    functional (:class:`Direct`); natural continuation from the free motion and
+    in the inertia; Newton with 4x the coarse steps; the guess wound once more
+    either way; for the other data :class:`Direct` here; the other
     natural continuation paths (``PATHS``: the data, the data and the inertia,
     the rotation then the velocities, the reverse); pseudo-arclength
     continuation (``ARCLENGTH_PATHS``); Levenberg-Marquardt.  Then all of it on
@@ -183,15 +208,21 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     first = (Stage.CONTINUATION_FREE_MOTION, Stage.CONTINUATION_INERTIA)
     per_rung = (
         FromGuess(Stage.NEWTON),
+        Direct(early=True),
         *(Continuation(stage) for stage in first),
         FromGuess(Stage.MORE_STEPS, more_steps=4),
         FromGuess(Stage.LIFT, winding=1),
         FromGuess(Stage.LIFT, winding=-1),
+        Direct(early=False),
         *(Continuation(stage) for stage in PATHS if stage not in first),
         *(Arclength(stage) for stage in ARCLENGTH_PATHS),
         LevenbergMarquardt(),
     )
     return per_rung + (MoreSegments(4),) + per_rung + (MoreSegments(2),) + per_rung
+
+
+def _always(ctx: Context, rung: Rung) -> bool:
+    return True
 
 
 def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageRecord],
@@ -205,6 +236,8 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
     allocate more than ``MEMORY_LIMIT`` fails, and the next one runs.
     """
     for step in steps:
+        if not getattr(step, "applies", _always)(ctx, rung):
+            continue  # not for these data: no record
         if deadline.expired():
             ctx.spent = "the deadline expired"
             return None

@@ -107,6 +107,10 @@ class Context:
     c_status: list = field(default_factory=list, init=False)  # of C level solves, per step
     spent: str = field(default="", init=False)  # why the budget ended the ladder
     too_large: str = field(default="", init=False)  # the last step refused for its memory
+    #: the direct rung's optimum (:func:`sasaki.bvp.direct.minimise`), once tried: the
+    #: same NLP on every rung, so later rungs only hand it to more segments
+    optimum: object = field(default=None, init=False)
+    tried_direct: bool = field(default=False, init=False)
     _shooters: dict = field(default_factory=dict, init=False)  # (id(inst), M) -> (inst, Shooter)
 
     def __post_init__(self):

@@ -62,7 +62,7 @@ from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
 
 __all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
            "differentiation_matrix", "evaluate",
-           "lagrange", "run_ipopt", "sx_exp", "sx_jr_inv_apply", "unpack"]
+           "lagrange", "run_ipopt", "sx_jr_inv_apply", "sx_quat_exp", "sx_quat_mul", "unpack"]
 
 Array = NDArray[np.float64]
 
@@ -148,16 +148,6 @@ def _series(coeffs: tuple[float, ...], s: Any) -> Any:
     for c in coeffs[-2::-1]:
         out = out * s + c
     return out
-
-
-def sx_exp(ca: Any, th: Any) -> Any:
-    """``exp(hat(th))`` as a 3x3 SX, Rodrigues with ``cos t = 1 - s (1 - cos t)/s``."""
-    s = ca.dot(th, th)
-    big = ca.fmax(s, 1.0)  # the closed forms never see s < 1
-    t = ca.sqrt(big)
-    a = ca.if_else(s < 1.0, _series(_SINC_S, s), ca.sin(t) / t)
-    b = ca.if_else(s < 1.0, _series(_COSC_S, s), (1.0 - ca.cos(t)) / big)
-    return (1.0 - s * b) * ca.SX.eye(3) + a * ca.skew(th) + b * ca.mtimes(th, th.T)
 
 
 def sx_quat_exp(ca: Any, th: Any) -> Any:
