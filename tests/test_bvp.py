@@ -16,7 +16,7 @@ import pytest
 
 import sasaki
 from sasaki import so3
-from sasaki.bvp import Stage, load_solution, solve_bvp
+from sasaki.bvp import Stage, direct, load_solution, solve_bvp
 from sasaki.bvp.instance import Instance, flat_guess
 from sasaki.bvp.problems import STATE, get_problem
 from sasaki.bvp.shooting import Shooter
@@ -419,7 +419,10 @@ def test_battery_full(seed):
         (2024, 12, "cubic", Stage.ARCLENGTH_FREE_MOTION),
     ],
 )
-def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage):
+def test_hard_battery_problems_take_their_rescue_path(seed, index, problem, stage, monkeypatch):
+    # without the direct rung (as without CasADi), which solves some of these before
+    # their path (tests/test_bvp_direct.py): every path must still work
+    monkeypatch.setattr(direct, "available", lambda: False)
     d, kw = battery.problem(seed, index, problem)
     sol = solve(problem, **d, **kw, time_limit=None)
     stages = sol.stages

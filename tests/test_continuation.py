@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from sasaki import so3
-from sasaki.bvp import Stage, solve_bvp
+from sasaki.bvp import Stage, direct, solve_bvp
 from sasaki.bvp import solve as S
 from sasaki.bvp.arclength import Arclength
 from sasaki.bvp.budget import TimeBudget
@@ -91,7 +91,7 @@ def test_toward_interpolates_the_end_data():
     assert half.R0 is full.R0 and half.Om0 is full.Om0
 
 
-def test_natural_continuation_stops_where_pseudo_arclength_goes_on():
+def test_natural_continuation_stops_where_pseudo_arclength_goes_on(monkeypatch):
     """Battery problem 12 of seed 2024 (cubic, T = 11.1 s): from the free motion the
     solution moves fast with s; natural continuation stops short of s = 1, the
     pseudo-arclength branch reaches it, and the curve it returns meets the data."""
@@ -103,7 +103,9 @@ def test_natural_continuation_stops_where_pseudo_arclength_goes_on():
     out = Arclength(Stage.ARCLENGTH_FREE_MOTION).run(ctx, rung)
     assert out.solution is not None and out.s_reached == 1.0
     assert ctx.history[-1] <= 1e-10
-    # the same problem through solve_bvp: that step is the one that solves it
+    # the same problem through solve_bvp: that step is the one that solves it (without
+    # the direct rung, as without CasADi: it solves this one before, at its own place)
+    monkeypatch.setattr(direct, "available", lambda: False)
     sol = solve_bvp("cubic", **d, time_limit=None)
     assert sol.stages[-1].stage is Stage.ARCLENGTH_FREE_MOTION
     battery.check(sol, d)

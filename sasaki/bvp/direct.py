@@ -44,8 +44,8 @@ from .flat import euclidean_guess
 from .instance import Instance, frequency
 from .problems import ProblemSpec
 
-__all__ = ["DirectResult", "HARD_TURNS", "available", "intervals", "looks_hard", "minimise",
-           "transcription"]
+__all__ = ["DirectResult", "HARD_TURNS", "MAX_INTERVALS", "available", "intervals",
+           "looks_hard", "minimise", "transcription"]
 
 Array = NDArray[np.float64]
 _log = logging.getLogger("sasaki.bvp")
@@ -64,6 +64,12 @@ _PER_RADIAN = 0.25
 #: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and
 #: 2e-8 at 4 (tests/test_bvp_direct.py)
 _MIN_PER_SEGMENT = 8
+#: the most intervals the rung builds: 6x the hardest of the battery's 2,400 solves (168,
+#: T lambda = 660 rad); beyond it the NLP's build alone takes seconds
+MAX_INTERVALS = 1000
+#: seconds per interval of building the NLP and a few IPOPT iterations (measured 0.3 s
+#: to build 168 intervals, 0.1 s per iteration there): less time left skips the rung
+_SECONDS_PER_INTERVAL = 5e-3
 #: IPOPT's tolerance (its scaled KKT error): the optimum only starts Newton
 TOL = 1e-8
 _MAX_ITER = 500
@@ -213,15 +219,21 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     """IPOPT's optimum of the problem's functional with ``inst``'s data, on
     :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time
     (IPOPT's ``tol``: ``tol``);
-    ``None`` when CasADi is missing (logged at INFO), the problem has no jet
-    functional here, or IPOPT finds no acceptable point, leaves an interval's chart
-    or misses ``R1`` (then the reason is logged at INFO)."""
+    ``None`` (the reason logged at INFO) when CasADi is missing, the problem has
+    no jet functional here, the NLP would need more than ``MAX_INTERVALS``
+    intervals or more time than ``seconds``, or IPOPT ends at no feasible point,
+    leaves an interval's chart or misses ``R1``."""
     if spec.name not in _PROBLEMS:
         return None
     if not available():
         _log.info("direct rung skipped: CasADi is not installed (pip install sasaki[ocp])")
         return None
-    P = transcription(spec, params, inst, intervals(spec, params, inst, M))
+    N = intervals(spec, params, inst, M)
+    if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
+        _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
+                  MAX_INTERVALS, seconds)
+        return None
+    P = transcription(spec, params, inst, N)
     opts = {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
             "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
             "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
