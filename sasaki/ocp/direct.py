@@ -348,6 +348,12 @@ def solve_min_command(
 
     x, f, sl, stats = run_ipopt(casadi_module(), Ptr, guess, opts)
     stats.update(ends=ends, M_max=P.M_max)
+    _check_status(stats)
+    return _package(Ptr, unpack(Ptr, x, sl), f, stats)
+
+
+def _check_status(stats: dict) -> None:
+    """Raise :class:`OCPConvergenceError` unless IPOPT reports ``Solve_Succeeded``."""
     if stats["status"] != "Solve_Succeeded":
         raise OCPConvergenceError(
             f"IPOPT did not solve the minimum-command problem: status {stats['status']} "
@@ -356,7 +362,6 @@ def solve_min_command(
             status=stats["status"], infeasibility=stats["infeasibility"],
             iterations=stats["iterations"],
             hint="try a guess from a coarser solve, more intervals, or a looser tol")
-    return _package(Ptr, unpack(Ptr, x, sl), f, stats)
 
 
 def _package(P: Transcription, sol: Unpacked, cost: float, stats: dict) -> OCPSolution:
