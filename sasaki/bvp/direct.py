@@ -76,8 +76,9 @@ _MAX_ITER = 500
 #: the largest constraint violation (and distance of R(T) from R1, rad) of a usable optimum
 _FEASIBLE = 1e-4
 #: ``T * frequency`` (rad) from which the data look hard (:func:`looks_hard`): in the
-#: battery's seeds 2024, 7 and 90210 (2,400 solves) 11 of the 12 failures of the
-#: ladder without this rung were above 150, and so were 9 of its 12 slowest successes
+#: battery's seeds 2024, 7 and 90210 (2,400 solves) 13 of the 14 failures of the
+#: ladder without this rung were above 150 (not seed 7 #122: 22), and so were its 12
+#: slowest successes
 HARD_TURNS = 150.0
 _PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
 
