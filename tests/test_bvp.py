@@ -381,12 +381,13 @@ def test_battery_subset():
 
 
 # the battery's seeds: two it was developed on, and one it never saw before its
-# figures were recorded (issue 11).  Measured alone on 2 cores (README): 795, 795 and
-# 796 of 800, at least 196/200 per problem.  The floors leave room for a slower
-# machine (the limit is in seconds) and catch a regression of a few solves.
+# figures were recorded (issue 11).  With the direct rung (sasaki.bvp.direct, CasADi
+# installed) all 2,400 solve, the slowest in 10.1 s of the 20 s limit (README).
+# Issue 11's target is the floor: every solve on the two development seeds, and
+# 99.5 % (796 of 800) on the untuned one.
 BATTERY_SEEDS = (2024, 7, 90210)
-BATTERY_FLOOR = 788  # of 800 (98.5 %)
-BATTERY_PROBLEM_FLOOR = 194  # of 200 per problem (97 %)
+BATTERY_FLOOR = {2024: 800, 7: 800, 90210: 796}  # of 800
+BATTERY_PROBLEM_FLOOR = {2024: 200, 7: 200, 90210: 196}  # of 200 per problem
 
 
 @pytest.mark.slow
@@ -395,10 +396,10 @@ BATTERY_PROBLEM_FLOOR = 194  # of 200 per problem (97 %)
 def test_battery_full(seed):
     res = battery.run(seed, 200, jobs=2)
     print(battery.report(res))
-    assert sum(r.ok for r in res) >= BATTERY_FLOOR, battery.report(res)
+    assert sum(r.ok for r in res) >= BATTERY_FLOOR[seed], battery.report(res)
     for p in PROBLEMS:
         ok = sum(r.ok for r in res if r.problem == p)
-        assert ok >= BATTERY_PROBLEM_FLOOR, (p, battery.report(res))
+        assert ok >= BATTERY_PROBLEM_FLOOR[seed], (p, battery.report(res))
     # the default time limit holds for every solve and every failure (a solve ends a
     # little after the limit: the budget is checked between residuals)
     assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
