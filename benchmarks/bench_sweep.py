@@ -15,7 +15,12 @@ Figures of one run (the machine is shared):
 * the store and the progress: 1 - (sum of the points' own seconds) / wall
   of the serial run (target <= 5 %).
 
-Run alone: ``python benchmarks/bench_sweep.py [POINTS]``.
+Each figure is the median of ROUNDS rounds (default 3), a round being the
+serial run, the pool and the cluster on the same points in turn, and each
+ratio is taken within its round: the machine's speed drifts by tens of per
+cent between minutes.
+
+Run alone: ``python benchmarks/bench_sweep.py [POINTS [ROUNDS]]``.
 """
 from __future__ import annotations
 
@@ -48,47 +53,75 @@ def _timed_run(spec, out, **kw) -> tuple[float, dict]:
     return time.perf_counter() - t, stats
 
 
-def run(count: int = 256) -> list[tuple[str, float, str, str]]:
+def _round(spec, tmp: Path, k: int, dask: bool) -> dict:
+    """One round: serial, pool and (with ``dask``) a LocalCluster on the same points."""
+    from sasaki import sweep
+
+    out = {}
+    out["wall1"], one = _timed_run(spec, tmp / f"one{k}", workers=0)
+    df = sweep.load(tmp / f"one{k}")
+    out["own"] = df["seconds"].sum()
+    out["reused"] = int(df[[c for c in df.columns if c.endswith("bvp_reused")]].to_numpy().sum())
+    out["run1"] = one["running_seconds"]
+    out["wall2"], pool = _timed_run(spec, tmp / f"pool{k}", workers=2)
+    out["run2"] = pool["running_seconds"]
+    if dask:
+        out["wall3"], d = _timed_run(spec, tmp / f"dask{k}", workers=2, dask_local=True)
+        out["run3"] = d["running_seconds"]
+    return out
+
+
+def run(count: int = 256, rounds: int = 3) -> list[tuple[str, float, str, str]]:
+    """Figures of ``rounds`` rounds (each: serial, pool, Dask, in turn), as medians:
+    the machine's speed drifts between minutes, so each ratio is taken within a round."""
+    from statistics import median
+
     from sasaki import sweep
 
     spec = sweep.loads_spec(SPEC.format(count=count))
     tiny = sweep.loads_spec(SPEC.format(count=2))
-    rows = []
+    try:
+        import distributed  # noqa: F401
+        dask = True
+    except ImportError:
+        dask = False
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         # warm: C libraries loaded in this process (the pool's workers load theirs at start)
         sweep.run(tiny, tmp / "warm", workers=0, progress=False)
-        wall1, one = _timed_run(spec, tmp / "one", workers=0)
-        df = sweep.load(tmp / "one")
-        own = df["seconds"].sum()
-        reused = int(df[[c for c in df.columns if c.endswith("bvp_reused")]].to_numpy().sum())
-        wall2, pool = _timed_run(spec, tmp / "pool", workers=2)
-        run1, run2 = one["running_seconds"], pool["running_seconds"]
+        rs = [_round(spec, tmp, k, dask) for k in range(rounds)]
+
+    def med(f):
+        return median(f(r) for r in rs)
+
+    rows = [
+        ("one worker", med(lambda r: count / r["wall1"]), "points/s",
+         f"{count} points x {rounds} rounds ({rs[0]['reused']} solves reused), target >= 50"),
+        ("pool, 2 workers", med(lambda r: count / r["wall2"]), "points/s",
+         "with its start and shutdown"),
+        ("pool start + shutdown", med(lambda r: r["wall2"] - r["run2"]), "s",
+         "2 spawned workers loading the C libraries"),
+        ("pool, 2 workers, running", med(lambda r: count / r["run2"]), "points/s", "without them"),
+        ("pool / one worker", med(lambda r: r["run1"] / r["run2"]), "x",
+         "running, within a round; target >= 1.8"),
+        ("store + progress share", med(lambda r: 1 - r["own"] / r["wall1"]), "",
+         "of the serial run, target <= 0.05"),
+    ]
+    if dask:
         rows += [
-            ("one worker", count / wall1, "points/s", f"{count} points ({reused} solves "
-                                                     "reused), target >= 50"),
-            ("pool, 2 workers", count / wall2, "points/s", "with its start and shutdown"),
-            ("pool start + shutdown", wall2 - run2, "s",
-             "2 spawned workers loading the C libraries"),
-            ("pool, 2 workers, running", count / run2, "points/s", "without them"),
-            ("pool / one worker", run1 / run2, "x", "running; target >= 1.8"),
-            ("store + progress share", 1 - own / wall1, "", "of the serial run, target <= 0.05"),
+            ("dask LocalCluster, 2 workers", med(lambda r: count / r["wall3"]), "points/s",
+             "with its start"),
+            ("dask start + shutdown", med(lambda r: r["wall3"] - r["run3"]), "s",
+             "LocalCluster of 2 workers, C libraries loaded"),
+            ("dask, running", med(lambda r: count / r["run3"]), "points/s", "without them"),
+            ("dask / pool", med(lambda r: r["run2"] / r["run3"]), "x",
+             "running, within a round; target >= 0.9"),
         ]
-        try:
-            import distributed  # noqa: F401
-        except ImportError:
-            return rows
-        wall3, dask = _timed_run(spec, tmp / "dask", workers=2, dask_local=True)
-        run3 = dask["running_seconds"]
-        rows += [("dask LocalCluster, 2 workers", count / wall3, "points/s", "with its start"),
-                 ("dask start + shutdown", wall3 - run3, "s",
-                  "LocalCluster of 2 workers, C libraries loaded"),
-                 ("dask, running", count / run3, "points/s", "without them"),
-                 ("dask / pool", run2 / run3, "x", "running; target >= 0.9")]
     return rows
 
 
 if __name__ == "__main__":
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 256
-    for name, value, unit, note in run(n):
+    k = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    for name, value, unit, note in run(n, k):
         print(f"{name:<30s} {value:10.4g} {unit:<9s} {note}")
