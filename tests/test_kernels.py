@@ -267,6 +267,10 @@ def test_generated_source_compiles_with_every_warning_an_error(tmp_path):
     if not source.is_file():
         source = toys.toy_directory("cubic") / "c_cubic.c"
     _strict_compile(source, tmp_path / "c_cubic.o")
+    # a closed loop: the switch-located CF4 (kernels/located.h) is only in systems with outputs
+    loop = toys.generated_dir() / "c_tracking_cubic.c"
+    if loop.is_file():
+        _strict_compile(loop, tmp_path / "c_tracking_cubic.o")
 
 
 @needs_cc
