@@ -77,7 +77,8 @@ def test_the_message_of_a_plain_failure_is_one_line():
 def test_one_info_line_per_stage_and_no_warning(caplog):
     import battery
 
-    # a battery problem that pseudo-arclength solves, at the eleventh step
+    # a battery problem the ladder solves at its seventh step (the direct rung; without
+    # it, pseudo-arclength at the eleventh)
     d, kw = battery.problem(2024, 12, "cubic")
     with caplog.at_level(logging.INFO, logger="sasaki"):
         sol = solve_bvp("cubic", **d, **kw)

@@ -253,7 +253,8 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
                   "R(T) off by %.3g rad", stats["status"], stats["iterations"],
                   stats["seconds"], sol.worst_angle, sol.end_error)
         return None
-    _log.info("direct rung: IPOPT %s after %d iterations (%.3g s) on %d intervals",
+    # DEBUG: the ladder's INFO line for the stage follows (one INFO line per stage)
+    _log.debug("direct rung: IPOPT %s after %d iterations (%.3g s) on %d intervals",
               stats["status"], stats["iterations"], stats["seconds"], N)
     J = np.asarray(params["J"], float)
     return DirectResult(lambda t: _states(spec, J, P, sol, t), cost, stats)
