@@ -318,10 +318,11 @@ class BoundSystem:
         """CF4 with every crossing of ``|M_raw|_2 = M_max`` located, in one C call
         (``kernels/located.h``; systems with the output ``M_raw``, the closed loops).
 
-        Returns ``(states shape=[n_steps + 1, n], switch times list)``, or None
+        Returns ``(states shape=[n_steps + 1, n], switch times list, complete)``,
+        ``complete`` False when a switch beyond ``max_switches`` stopped the run
+        (the states after it are not computed; the caller says why); or None
         without the C entry point (the numpy backend; the caller then runs the
-        reference loop of :func:`sasaki.tracking._integrate_located`).  Raises
-        ``RuntimeError`` past ``max_switches`` switches.
+        reference loop of :func:`sasaki.tracking._integrate_located_py`).
         """
         fn = None if self.system.clib is None else self.system.clib.cf4_located_p
         if fn is None or "M_raw" not in self.system.output_slices:
@@ -336,13 +337,10 @@ class BoundSystem:
                 self.system.output_slices["M_raw"].start, float(M_max),
                 states.ctypes.data, events.ctypes.data, int(max_switches))
         if rc == -2:
-            raise RuntimeError(
-                f"more than {max_switches} saturation switches (|M|_2 = M_max chattering); "
-                "refine the step (output.steps_per_sample) or change the gains"
-            )
+            return states, [float(k) * h for k in events], False
         if rc < 0:
             raise RuntimeError(f"{self.system.name}: cf4_located_p failed ({rc})")
-        return states, [float(k) * h for k in events[:rc]]
+        return states, [float(k) * h for k in events[:rc]], True
 
     def _kernel(self, method, cols):
         """The C entry point of ``method`` (``cols``: the column-sensitivity one), or None."""

@@ -449,24 +449,34 @@ def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
     on the paper's scenario).  So each step whose end points lie on
     different sides is redone as two steps, to the switch and from it, with
     the switch time found by Brent's method on the step fraction; both parts
-    then see a smooth field and the run stays fourth order.  The run goes
-    :data:`LOCATE_WINDOW` steps at a time, so the steps after a switch are
-    integrated once from its corrected state, not twice.  With the C backend
-    the same loop runs in one call (:meth:`~sasaki.dynamics.BoundSystem.integrate_located`,
-    Brent's method in C); this one is its reference.
+    then see a smooth field and the run stays fourth order.  With the C
+    backend the loop is one call (:meth:`~sasaki.dynamics.BoundSystem.integrate_located`,
+    Brent's method in C); :func:`_integrate_located_py` is its reference.
 
     Returns the states, shape=[n_steps + 1, n], and the switch times.
     """
     if M_max is None:
         return bound.integrate_fixed(y0, 0.0, h, n_steps), []
     located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES)
-    if located is not None:
-        return located
-    return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw)
+    if located is None:
+        return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw)
+    states, events, complete = located
+    if not complete:
+        raise _chattering()
+    return states, events
+
+
+def _chattering() -> RuntimeError:
+    return RuntimeError(
+        f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
+        "refine the step (output.steps_per_sample) or change the gains"
+    )
 
 
 def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw):
-    """:func:`_integrate_located` in Python (windows of steps, scipy's brentq)."""
+    """:func:`_integrate_located` in Python, scipy's brentq for the switches.  The run
+    goes :data:`LOCATE_WINDOW` steps at a time, so the steps after a switch are
+    integrated once from its corrected state, not twice."""
 
     def outside(Y):
         m = bound.outputs(Y)[..., M_raw]
@@ -487,10 +497,7 @@ def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw):
         window = min(2 * window, LOCATE_WINDOW_MAX) if j == m else LOCATE_WINDOW
         if j < m:  # the step from k crosses the sphere
             if len(events) >= MAX_SWITCHES:
-                raise RuntimeError(
-                    f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
-                    "refine the step (output.steps_per_sample) or change the gains"
-                )
+                raise _chattering()
             states[k + 1], theta = _split_step(bound, states[k], h, outside)
             events.append((k + theta) * h)
             k += 1
