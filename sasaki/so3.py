@@ -66,6 +66,8 @@ __all__ = [
     "Quaternion",
     "QUATERNION_ORDERS",
     "quaternion_matrix",
+    "matrix_quaternion",
+    "quaternion_multiply",
 ]
 
 Array = NDArray[np.float64]
@@ -389,6 +391,27 @@ def quaternion_matrix(q: ArrayLike) -> Array:
     out[..., 2, 1] = 2.0 * (y * z + w * x)
     out[..., 2, 2] = 1.0 - 2.0 * (x * x + y * y)
     return out
+
+
+def matrix_quaternion(R: ArrayLike) -> Array:
+    """Unit quaternions (scalar first) of rotation matrices, the inverse of
+    :func:`quaternion_matrix`: ``(cos(t/2), sin(t/2) x / t)`` with ``x = log(R)``,
+    ``t = |x|`` (so ``w >= 0``).
+
+    ``R`` shape=[..., 3, 3] -> shape=[..., 4].
+    """
+    x = log(R)
+    t = np.linalg.norm(x, axis=-1, keepdims=True)
+    return np.concatenate((np.cos(0.5 * t), 0.5 * np.sinc(0.5 * t / np.pi) * x), axis=-1)
+
+
+def quaternion_multiply(p: ArrayLike, q: ArrayLike) -> Array:
+    """The product ``p (x) q`` of quaternions in scalar-first order (the rotation
+    ``quaternion_matrix(p) @ quaternion_matrix(q)``); shape=[..., 4]."""
+    p, q = np.asarray(p, dtype=float), np.asarray(q, dtype=float)
+    w = p[..., :1] * q[..., :1] - np.sum(p[..., 1:] * q[..., 1:], axis=-1, keepdims=True)
+    v = p[..., :1] * q[..., 1:] + q[..., :1] * p[..., 1:] + np.cross(p[..., 1:], q[..., 1:])
+    return np.concatenate((w, v), axis=-1)
 
 
 def distance(R1: ArrayLike, R2: ArrayLike) -> Array:

@@ -467,3 +467,15 @@ def test_log_near_pi_of_slightly_non_orthogonal_matrix():
     for L in (so3.log(R), so3.log(R[None])[0]):
         np.testing.assert_allclose(L, v, rtol=0, atol=1e-11)
         np.testing.assert_allclose(so3.exp(L), R, rtol=0, atol=1e-11)
+
+
+def test_matrix_quaternion_inverts_quaternion_matrix_and_the_product_composes():
+    """Round trip through the independent closed form of quaternion_matrix, and the
+    quaternion product against the matrix product, at random rotations."""
+    rng = np.random.default_rng(3)
+    R = so3.exp(rng.normal(size=(20, 3)))
+    q = so3.matrix_quaternion(R)
+    assert np.abs(np.linalg.norm(q, axis=-1) - 1.0).max() < 1e-15
+    assert np.abs(so3.quaternion_matrix(q) - R).max() < 1e-14
+    pq = so3.quaternion_multiply(q[:10], q[10:])
+    assert np.abs(so3.quaternion_matrix(pq) - R[:10] @ R[10:]).max() < 1e-14

@@ -167,20 +167,6 @@ def sx_quat_mul(ca: Any, p: Any, q: Any) -> Any:
     return ca.vertcat(p[0] * q[0] - ca.dot(pv, qv), p[0] * qv + q[0] * pv + ca.cross(pv, qv))
 
 
-def _quat_of(R: Array) -> Array:
-    """Unit quaternions (scalar first) of rotation matrices ``(n, 3, 3)`` through their
-    rotation vectors (:func:`sasaki.so3.log`): ``(cos(t/2), sin(t/2) x / t)``."""
-    x = so3.log(R)
-    t = np.linalg.norm(x, axis=-1, keepdims=True)
-    return np.concatenate((np.cos(0.5 * t), 0.5 * np.sinc(0.5 * t / np.pi) * x), axis=-1)
-
-
-def _quat_mul(p: Array, q: Array) -> Array:
-    w = p[..., :1] * q[..., :1] - np.sum(p[..., 1:] * q[..., 1:], axis=-1, keepdims=True)
-    v = p[..., :1] * q[..., 1:] + q[..., :1] * p[..., 1:] + np.cross(p[..., 1:], q[..., 1:])
-    return np.concatenate((w, v), axis=-1)
-
-
 def sx_jr_inv_apply(ca: Any, th: Any, om: Any) -> Any:
     """``J_r(th)^{-1} om = om + th x om / 2 + d(s) th x (th x om)`` (so3.right_jacobian_inv)."""
     s = ca.dot(th, th)
@@ -279,10 +265,10 @@ def _initial_point(P: Transcription, guess: Guess) -> dict[str, Array]:
     Rn = np.concatenate((Rg[:, 0], R_end[None]))  # R_0 .. R_N
     # q_0 of R0, then the relative rotations of the nodes: consecutive quaternions on
     # the same sheet, as the continuity equations chain them
-    rel = _quat_of(np.einsum("kji,kjl->kil", Rn[:-1], Rn[1:]))
-    q = [_quat_of(P.R0[None])[0]]
+    rel = so3.matrix_quaternion(np.einsum("kji,kjl->kil", Rn[:-1], Rn[1:]))
+    q = [so3.matrix_quaternion(P.R0[None])[0]]
     for r in rel:
-        q.append(_quat_mul(q[-1], r))
+        q.append(so3.quaternion_multiply(q[-1], r))
     return {"v": np.concatenate((Vg[:, 0], v_end[None])),
             "q": np.array(q),
             "X": np.concatenate((th, Vg[:, 1:]), axis=2).reshape(N, -1),
@@ -377,7 +363,7 @@ def build_nlp(ca: Any, P: Transcription, guess: Guess) -> tuple[dict, dict, dict
     ng = n_col + n_path + nv + 4
     lbg, ubg = np.zeros((N, ng)), np.zeros((N, ng))
     lbg[:, n_col : n_col + n_path], ubg[:, n_col : n_col + n_path] = -np.inf, 1.0
-    q1 = _quat_of(P.R1[None])[0] * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q1)
+    q1 = so3.matrix_quaternion(P.R1[None])[0] * np.array([1.0, -1.0, -1.0, -1.0])  # conj(q1)
     end = sx_quat_mul(ca, ca.DM(q1), x[idx["q"][N].tolist()])[1:4]
     nlp = {"x": x, "f": ca.sum2(cost), "g": ca.vertcat(ca.vec(g), end)}
     bounds = {"lbx": lbx, "ubx": ubx, "lbg": np.concatenate((lbg.ravel(), np.zeros(3))),
