@@ -487,3 +487,46 @@ def _start_method() -> str:
     import multiprocessing
 
     return multiprocessing.get_start_method()
+
+
+def _thread_faults(thresholds: dict[int, int] | None) -> int:
+    """Minor page faults of this thread while it allocates and frees a 1 MiB array
+    50 times (after 20 times), under ``thresholds`` (glibc mallopt; None: as the
+    worker has them)."""
+    import ctypes
+    import resource
+
+    import numpy as np
+
+    if thresholds:
+        for k, v in thresholds.items():
+            ctypes.CDLL("libc.so.6").mallopt(k, v)
+    for k in range(70):
+        if k == 20:  # the arena's first growth is not what is measured
+            before = resource.getrusage(resource.RUSAGE_THREAD).ru_minflt
+        a = np.ones(1 << 17)  # 1 MiB, touched
+        del a
+    return resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before
+
+
+def test_dask_workers_keep_their_arrays_mapped(tmp_path):
+    """Issue 14's Dask/pool gap: with Dask's MALLOC_TRIM_THRESHOLD_ (which fixes the
+    mmap threshold at 128 KiB) a task thread faults in every page of every array
+    it allocates; the sweep's worker init raises both thresholds (run._tune_malloc)."""
+    pytest.importorskip("distributed")
+    import importlib
+    import platform
+
+    if platform.libc_ver()[0] != "glibc":
+        pytest.skip("mallopt thresholds are glibc's")
+    R = importlib.import_module("sasaki.sweep.run")
+    dask_values = {R.M_TRIM_THRESHOLD: 65536, R.M_MMAP_THRESHOLD: 128 << 10}
+    with R.executor(_spec(), "auto", 1, None, True) as (ex, _):
+        ours = ex.submit(_thread_faults, None).result()
+        theirs = ex.submit(_thread_faults, dask_values).result()
+        again = ex.submit(_thread_faults, R.MALLOC_THRESHOLDS).result()
+    # 50 arrays of 256 pages: every page faulted with Dask's values; with ours at most
+    # a few, when one of the worker's other threads took the freed block (seen once
+    # or twice in a worker's first task)
+    assert theirs >= 50 * 200, theirs
+    assert ours < 5 * 256 and again < 5 * 256, (ours, again)

@@ -31,6 +31,7 @@ import math
 import multiprocessing as mp
 import os
 import sys
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -115,12 +116,46 @@ def _axes_model_error(spec: SweepSpec) -> bool:
     return any(a.startswith(("plant", "disturbance")) for a in spec.axes)
 
 
+#: glibc ``mallopt`` parameters and the values a worker sets (:func:`_tune_malloc`)
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+MALLOC_THRESHOLDS = {M_TRIM_THRESHOLD: 64 << 20, M_MMAP_THRESHOLD: 32 << 20}
+_MALLOC_TUNED: bool | None = None
+
+
+def _tune_malloc() -> bool:
+    """Raise glibc's trim and mmap thresholds in this worker process, once; ``False``
+    where the C library is not glibc (nothing to tune).
+
+    Why: a Dask worker runs its tasks in a thread, so their memory comes from a
+    thread arena, and Dask starts workers with ``MALLOC_TRIM_THRESHOLD_=65536``,
+    which also fixes the mmap threshold at 128 KiB.  A point's arrays (a
+    tracking run's states are ~0.7 MB) were then mapped and unmapped, or
+    trimmed off the arena, on every call: 1,450 page faults a point against 2
+    in a pool worker, and 15-30 % more CPU time a point (session 9).  These
+    values are glibc's own dynamic ceilings; a sweep worker's memory is small.
+    """
+    global _MALLOC_TUNED
+    if _MALLOC_TUNED is None:
+        import ctypes
+
+        try:
+            mallopt = ctypes.CDLL("libc.so.6").mallopt
+        except (OSError, AttributeError):
+            _MALLOC_TUNED = False
+        else:
+            _MALLOC_TUNED = all(mallopt(k, v) == 1 for k, v in MALLOC_THRESHOLDS.items())
+    return _MALLOC_TUNED
+
+
 def _init_worker(spec: SweepSpec, backend: str) -> None:
+    _tune_malloc()
     _worker_ready(spec, backend)
 
 
 def run_batch(spec: SweepSpec, items: list[tuple[int, dict]], backend: str = "auto") -> list[dict]:
     """The rows of the points ``items`` (``(id, axes)`` pairs; the task each worker runs)."""
+    if threading.current_thread() is not threading.main_thread():
+        _tune_malloc()  # a Dask worker that joined after the start (see _tune_malloc)
     b = _worker_ready(spec, backend)
     return [run_point(spec, i, b, p) for i, p in items]
 
