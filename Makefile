@@ -79,8 +79,10 @@ test: $(STAMP)
 	SASAKI_BACKEND=numpy CC=/nonexistent $(PY) -m pytest -q -m 'numpy_only and not slow' $(PYTEST_ARGS) \
 	  || test $$? -eq 5
 
+# The checks marked slow (full re-derivations, exhaustive backend agreement, the wheel
+# in a fresh venv, fuzzing at 1,500 examples), on the default pass's two xdist workers.
 test-slow: $(STAMP)
-	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_ARGS) || test $$? -eq 5
+	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_PAR) $(PYTEST_ARGS) || test $$? -eq 5
 
 # The full BVP robustness battery (issue 11, tests/battery.py): 3 seeds x 800 solves,
 # each under the 20 s time limit, ~3-4 min per seed on 2 cores (one solver per core);

@@ -2,7 +2,7 @@
 
 * ``--check`` compares every generated file byte for byte and never reads
   the cache: a corrupted copy of ``generated/`` fails it (fast, on the
-  comparison function; the full re-derivation in a slow test).
+  comparison function; on the full re-derivation in the slow cold-cache test).
 * The cache key of each unit changes exactly when an input it reads changes
   (the functional fingerprint, import closure, templates, tool versions).
 * The output does not depend on the number of processes or on the cache:
@@ -82,23 +82,6 @@ def test_check_never_uses_the_cache(monkeypatch, tmp_path):
     assert cli.main(["--check", "--quiet", "--out", str(tmp_path / "g")]) == 1
     assert cli.main(["--quiet", "--out", str(tmp_path / "h")]) == 0
     assert isinstance(seen["store"], cache.Store)
-
-
-@pytest.mark.slow
-def test_full_check_fails_on_a_corrupted_copy(tmp_path):
-    """The real ``--check`` (uncached re-derivation) on a copy with one byte changed."""
-    shutil.copytree(GENERATED, tmp_path / "g")
-    path = tmp_path / "g" / "numpy_quintic.py"
-    path.write_text(path.read_text().replace("def ", "def  ", 1))
-    r = subprocess.run(
-        [sys.executable, "-m", "sasaki.derive", "--check", "--out", str(tmp_path / "g")],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-    )
-    assert r.returncode == 1, r.stderr
-    assert "generated/numpy_quintic.py" in r.stderr
-    assert "generated/c_" not in r.stderr  # every other file matched
 
 
 # --- the functional fingerprint ----------------------------------------------
@@ -329,3 +312,11 @@ def test_cold_and_warm_cache_give_the_committed_files(tmp_path):
     warm = driver.render_all(lambda *a: None, 2, store)
     assert warm == cold
     assert cli.check_folder(cold, GENERATED) == []
+    # the same derivation against a copy with one byte changed flags that file, no other
+    # (this was a second full re-derivation through ``--check``; the CLI's branch on the
+    # result is test_check_never_uses_the_cache's, and `make test` runs the real --check)
+    shutil.copytree(GENERATED, tmp_path / "g")
+    path = tmp_path / "g" / "numpy_quintic.py"
+    path.write_text(path.read_text().replace("def ", "def  ", 1))
+    problems = cli.check_folder(cold, tmp_path / "g")
+    assert len(problems) == 1 and "generated/numpy_quintic.py" in problems[0], problems
