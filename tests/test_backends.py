@@ -557,3 +557,45 @@ def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
     env = {"CC": "/nonexistent/cc", "SASAKI_BACKEND": "numpy", "SASAKI_CACHE_DIR": str(tmp_path)}
     r = _run(code, env)
     assert r.returncode == 0 and "OK" in r.stdout, r.stdout + r.stderr
+
+
+@needs_cc
+@pytest.mark.skipif(not build.isa_flags(), reason="no instruction-set flags on this machine")
+def test_isa_flags_change_no_bit_of_any_result(tmp_path, monkeypatch):
+    """build.isa_flags (-mavx) changes the encoding only: the CF4 and RKMK8 steps, their
+    sensitivities and a switch-located tracking run are bit for bit the baseline build's."""
+    from sasaki import tracking
+    from sasaki.backends import generated_dir, load_numpy_module
+    from sasaki.backends.c_backend import load_c
+    from sasaki.bvp import solve_bvp
+    from sasaki.dynamics import System
+
+    def systems(name: str) -> list[System]:
+        out = []
+        for isa, cache in ((None, None), ("", tmp_path / "baseline")):
+            if isa is None:
+                monkeypatch.delenv("SASAKI_ISA_FLAGS", raising=False)
+            else:
+                monkeypatch.setenv("SASAKI_ISA_FLAGS", isa)
+                monkeypatch.setenv("SASAKI_CACHE_DIR", str(cache))
+            clib = load_c(name, generated_dir() / f"c_{name}.c")
+            out.append(System(name, "c", load_numpy_module(name), clib))
+        assert out[0].clib.path != out[1].clib.path
+        return out
+
+    sol = solve_bvp("cubic", **PAPER.bvp_data("cubic"))
+    runs = []
+    for s in systems("cubic"):
+        b = s.bind(J=PAPER.J)
+        runs.append([b.integrate_fixed(sol.y0, 0.0, 1e-2, 300, method=m) for m in ("cf4", "rk8")]
+                    + list(b.integrate_sens_cols(sol.y0, 0.0, 1e-2, 300, [0, 4, 11])))
+    name = tracking.tracking_system(PAPER, "cubic")
+    y0 = tracking.initial_state(PAPER, "cubic", sol.y0)
+    for s in systems(name):
+        b = s.bind(**tracking.tracking_params(PAPER, "cubic"))
+        states, events, complete = b.integrate_located(y0, PAPER.T / PAPER.n_steps,
+                                                       PAPER.n_steps, 1.2, 16)
+        runs.append([states, np.array(events)])
+        assert complete and events  # M_max = 1.2 saturates the paper's command
+    for a, b in zip(runs[0] + runs[2], runs[1] + runs[3]):
+        assert np.array_equal(a, b)

@@ -23,7 +23,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from .build import have_compiler
+from .build import have_compiler, isa_flags
 
 __all__ = [
     "BackendFallbackWarning",
@@ -91,7 +91,7 @@ def load_c_library(name: str, directory=None):
     if not path.exists():
         raise FileNotFoundError(path)
     st = path.stat()
-    key = (str(path), st.st_mtime_ns, st.st_size, os.environ.get("CC", "cc"))
+    key = (str(path), st.st_mtime_ns, st.st_size, os.environ.get("CC", "cc"), isa_flags())
     lib = _clib_cache.get(key)
     if lib is None:
         lib = _clib_cache[key] = load_c(name, path)

@@ -19,7 +19,8 @@
   a millisecond.
 * Compiler: ``$CC`` (default ``cc``).  Flags: :data:`DEFAULT_CFLAGS`
   (``-O2``, C99, strict IEEE: never ``-ffast-math``; ``-ffp-contract=off`` so
-  no FMA contraction changes the rounding).  A failed compile raises
+  no FMA contraction changes the rounding), then :func:`isa_flags`: ``-mavx``
+  on an x86-64 CPU that has AVX.  A failed compile raises
   :class:`sasaki.errors.CompilationError` with the command and stderr.
 
 Source digests: a generated C file contains the line
@@ -59,6 +60,7 @@ __all__ = [
     "compiler_version",
     "have_compiler",
     "build_shared",
+    "isa_flags",
     "source_digest",
     "embedded_digest",
     "embed_digest",
@@ -109,6 +111,57 @@ def have_compiler() -> bool:
     return compiler_version() is not None
 
 
+#: what :func:`isa_flags` adds on an x86-64 CPU with AVX
+AVX_FLAGS: tuple[str, ...] = ("-mavx",)
+
+
+def isa_flags() -> tuple[str, ...]:
+    """The instruction-set flags every build adds to :data:`DEFAULT_CFLAGS`.
+
+    ``$SASAKI_ISA_FLAGS`` if set (split like a shell; empty: none), else
+    :data:`AVX_FLAGS` when ``/proc/cpuinfo`` shows an x86-64 CPU with AVX and
+    the compiler accepts them, else none.
+
+    Why: with the VEX (three-operand) encoding of AVX the generated stage maps
+    lose the register copies of SSE's two-operand form, ~23 % of their
+    instructions, and a tracking step costs ~25 % less (session 9,
+    ``benchmarks/bench_isa.py``).  Only the encoding changes: every
+    operation is the same IEEE operation (no FMA: ``-ffp-contract=off``; no
+    reassociation without ``-ffast-math``), so the results are bit for bit
+    those of the baseline build (``tests/test_backends.py``).  The flags are
+    part of the cache key, so a machine without AVX never loads such a build
+    from a shared cache.
+    """
+    env = os.environ.get("SASAKI_ISA_FLAGS")
+    if env is not None:
+        return tuple(shlex.split(env))
+    return _detected_isa(tuple(compiler()))
+
+
+@functools.cache
+def _detected_isa(cmd: tuple[str, ...]) -> tuple[str, ...]:
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next((ln for ln in f if ln.startswith("flags")), "")
+    except OSError:
+        return ()
+    if "avx" not in cpu.split() or "lm" not in cpu.split() or not _accepts(cmd, AVX_FLAGS):
+        return ()
+    return AVX_FLAGS
+
+
+def _accepts(cmd: tuple[str, ...], flags: tuple[str, ...]) -> bool:
+    """Whether the compiler ``cmd`` takes ``flags`` (a syntax-only compile of an empty unit)."""
+    if _version(cmd) is None:
+        return False
+    try:
+        r = subprocess.run([*cmd, *flags, "-fsyntax-only", "-x", "c", os.devnull],
+                           capture_output=True, timeout=30)
+    except (OSError, subprocess.SubprocessError):
+        return False
+    return r.returncode == 0
+
+
 def _record(lib: Path) -> Path:
     return lib.with_name(lib.name + ".sha256")
 
@@ -147,10 +200,12 @@ def _defect(lib: Path, reject: str | None) -> str | None:
 def build_shared(
     source: str,
     stem: str,
-    flags: tuple[str, ...] = DEFAULT_CFLAGS,
+    flags: tuple[str, ...] | None = None,
     reject: str | None = None,
 ) -> Path:
     """Compile ``source`` (C text) to a cached shared library and return its path.
+
+    ``flags`` default to :data:`DEFAULT_CFLAGS` plus :func:`isa_flags`.
 
     The returned library matches its recorded checksum (see the module
     docstring); a cached one that does not is rebuilt, with one warning.
@@ -169,6 +224,8 @@ def build_shared(
     version = compiler_version()
     if version is None:
         raise CompilationError(cmd, f"compiler {cmd[0]!r} not found or not runnable")
+    if flags is None:
+        flags = DEFAULT_CFLAGS + isa_flags()
     h = hashlib.sha256()
     for part in (source, "\0".join(flags), "\0".join(cmd), version, CACHE_FORMAT):
         h.update(part.encode())
