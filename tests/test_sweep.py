@@ -509,6 +509,12 @@ def _thread_faults(thresholds: dict[int, int] | None) -> int:
     return resource.getrusage(resource.RUSAGE_THREAD).ru_minflt - before
 
 
+def _dask_config(key: str):
+    import dask
+
+    return dask.config.get(key)
+
+
 def test_dask_workers_keep_their_arrays_mapped(tmp_path):
     """Issue 14's Dask/pool gap: with Dask's MALLOC_TRIM_THRESHOLD_ (which fixes the
     mmap threshold at 128 KiB) a task thread faults in every page of every array
@@ -525,6 +531,9 @@ def test_dask_workers_keep_their_arrays_mapped(tmp_path):
         ours = ex.submit(_thread_faults, None).result()
         theirs = ex.submit(_thread_faults, dask_values).result()
         again = ex.submit(_thread_faults, R.MALLOC_THRESHOLDS).result()
+        config = {k: ex.submit(_dask_config, k).result() for k in R.LOCAL_DASK_CONFIG}
+    # the local cluster's workers run without the profiler, with slow periodic checks
+    assert config == R.LOCAL_DASK_CONFIG
     # 50 arrays of 256 pages: every page faulted with Dask's values; with ours at most
     # a few, when one of the worker's other threads took the freed block (seen once
     # or twice in a worker's first task)

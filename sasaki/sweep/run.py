@@ -12,10 +12,13 @@ Executors (:func:`executor`):
 * ``scheduler="tcp://HOST:PORT"``: a running Dask cluster, through the
   ``concurrent.futures`` interface of ``distributed.Client.get_executor``;
   ``dask_local=True``: a ``distributed.LocalCluster`` of ``workers``
-  single-threaded worker processes.  Dask's nannies start their workers
-  with the same one-thread BLAS environment (``distributed.nanny.pre-spawn-environ``);
-  a worker loads the C libraries on its first task (:func:`_worker_ready`),
-  building them from the shipped source if its file system has no cache.
+  single-threaded worker processes, with :data:`LOCAL_DASK_CONFIG`.  Dask's
+  nannies start their workers with the same one-thread BLAS environment
+  (``distributed.nanny.pre-spawn-environ``).  Every worker loads the C
+  libraries before the first task (``Client.run``), building them from the
+  shipped source if its file system has no cache, and raises glibc's
+  allocation thresholds (:func:`_tune_malloc`); one that joins later does both
+  on its first task.
 
 Points go out in batches of at least about half a second of work (a task
 costs about a millisecond on Dask), and each finished batch becomes one
@@ -52,6 +55,17 @@ DEFAULT_BATCH = 16
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 #: seconds between two progress lines when stderr is not a terminal
 LOG_EVERY = 60.0
+#: the Dask configuration of a local cluster (``dask_local=True``): no statistical
+#: profiler (a thread that takes the GIL every 10 ms to sample the task's stack),
+#: and the event loops' periodic checks at 1-5 s, not 20-500 ms.  On 2 cores with
+#: both busy, the defaults cost ~6 % of the throughput (session 9: Dask / pool
+#: 0.90 -> 0.96, medians of 5 rounds); there is no dashboard to show the profiles.
+LOCAL_DASK_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+}
 
 
 def manifest(spec: SweepSpec) -> dict:
@@ -224,7 +238,9 @@ def _dask(scheduler: str | None, workers: int | None, spec: SweepSpec,
         raise ImportError("Dask needs the extra: pip install 'sasaki[sweep]'") from None
     cluster = None
     if scheduler is None:
-        with _blas_env():
+        import dask
+
+        with _blas_env(), dask.config.set(LOCAL_DASK_CONFIG):
             cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
                                    processes=True, dashboard_address=None)
     client = Client(scheduler or cluster)
