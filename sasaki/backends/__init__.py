@@ -87,14 +87,16 @@ def load_c_library(name: str, directory=None):
     from .c_backend import load_c
 
     d = generated_dir() if directory is None else Path(directory).resolve()
-    path = d / f"c_{name}.c"
-    if not path.exists():
-        raise FileNotFoundError(path)
-    st = path.stat()
-    key = (str(path), st.st_mtime_ns, st.st_size, os.environ.get("CC", "cc"), isa_flags())
+    # os.path and os.stat, not pathlib: a sweep loads its systems at every point
+    path = os.path.join(d, f"c_{name}.c")
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        raise FileNotFoundError(path) from None
+    key = (path, st.st_mtime_ns, st.st_size, os.environ.get("CC", "cc"), isa_flags())
     lib = _clib_cache.get(key)
     if lib is None:
-        lib = _clib_cache[key] = load_c(name, path)
+        lib = _clib_cache[key] = load_c(name, Path(path))
     return lib
 
 

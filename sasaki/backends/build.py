@@ -83,7 +83,13 @@ def cache_dir() -> Path:
 
 def compiler() -> list[str]:
     """The compiler command, from ``$CC`` (default ``cc``), split like a shell."""
-    return shlex.split(os.environ.get("CC", "cc")) or ["cc"]
+    return list(_split_cc(os.environ.get("CC", "cc")))
+
+
+@functools.lru_cache(maxsize=8)
+def _split_cc(cc: str) -> tuple[str, ...]:
+    # cached: a sweep asks at every point (through resolve_backend and the loader)
+    return tuple(shlex.split(cc)) or ("cc",)
 
 
 @functools.cache
@@ -104,7 +110,7 @@ def _version(cmd: tuple[str, ...]) -> str | None:
 
 def compiler_version() -> str | None:
     """``$CC --version`` output (with the resolved path), or None if no compiler."""
-    return _version(tuple(compiler()))
+    return _version(_split_cc(os.environ.get("CC", "cc")))
 
 
 def have_compiler() -> bool:
@@ -135,7 +141,7 @@ def isa_flags() -> tuple[str, ...]:
     env = os.environ.get("SASAKI_ISA_FLAGS")
     if env is not None:
         return tuple(shlex.split(env))
-    return _detected_isa(tuple(compiler()))
+    return _detected_isa(_split_cc(os.environ.get("CC", "cc")))
 
 
 @functools.cache
