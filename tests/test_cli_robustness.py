@@ -229,10 +229,13 @@ def test_ctrl_c_during_paper(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO_ROOT)}
     # an explicit backend: without a compiler, auto adds its fallback notice to stderr
     backend = "c" if build.have_compiler() else "numpy"
+    # SIGINT as at a terminal: a shell without job control starts background jobs with
+    # it ignored, and Python keeps an ignored SIGINT ignored (the run then finishes)
     proc = subprocess.Popen([sys.executable, "-m", "sasaki.cli", "paper", "--out", str(out),
                              "--backend", backend],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=env, cwd=work)
+                            env=env, cwd=work,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # the command creates --out once its checks pass, just before it computes
     deadline = time.monotonic() + 120
     while not out.exists() and proc.poll() is None and time.monotonic() < deadline:
