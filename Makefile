@@ -17,6 +17,7 @@ PY ?= $(VENV)/bin/python
 PYTEST_ARGS ?=
 PYTEST_PAR ?= -n 2 --dist loadgroup
 STAMP := $(VENV)/.stamp
+CHECK_RECORD := .cache/derive-check
 LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
@@ -51,6 +52,9 @@ check-generated: $(STAMP)
 # priority, so it uses the CPU time the pytest workers leave idle; make test
 # fails if either fails, and prints the check's log after pytest's.
 #
+# The check saves the units it derives into $(CHECK_RECORD) (emptied first), which
+# `make test-slow`'s warm-cache test reuses instead of a second cold derivation.
+#
 # The default pass runs on two pytest-xdist workers; the tests that share the
 # sympy derivation caches stay in one of them (xdist_group "derive", see
 # tests/conftest.py).  Meanwhile a background job compiles the generated C
@@ -67,7 +71,7 @@ PREBUILD := $(PY) -c 'from sasaki.dynamics import load_system as L; \
 
 test: $(STAMP)
 	@rm -f .check-generated.log .check-generated.rc
-	( nice -n 10 $(PY) -m sasaki.derive --check >.check-generated.log 2>&1; \
+	( nice -n 10 $(PY) -m sasaki.derive --check --record $(CHECK_RECORD) >.check-generated.log 2>&1; \
 	  echo $$? >.check-generated.rc ) & cg=$$!; \
 	pid=; if [ "$${SASAKI_BACKEND:-auto}" != numpy ] && command -v "$${CC:-cc}" >/dev/null 2>&1; then \
 	  $(PREBUILD) >/dev/null 2>&1 & pid=$$!; fi; \

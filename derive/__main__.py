@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import shutil
 import sys
 import tempfile
 import time
@@ -93,6 +94,13 @@ def main(argv: list[str] | None = None) -> int:
         "--out", type=Path, default=GENERATED, help="output folder (default: generated/)"
     )
     p.add_argument("--no-cache", action="store_true", help="neither read nor write the cache")
+    p.add_argument(
+        "--record",
+        type=Path,
+        default=None,
+        help="with --check: save the units it derives into DIR, emptied first "
+        "(a cache the slow warm-cache test reuses)",
+    )
     p.add_argument("--workers", type=int, default=None, help="processes (default: up to 2)")
     p.add_argument("--quiet", action="store_true")
     a = p.parse_args(argv)
@@ -101,6 +109,12 @@ def main(argv: list[str] | None = None) -> int:
     unbounded_sympy_cache()
     # an installed copy has no source tree to key on: derive everything
     store = None if a.check or a.no_cache or not cache_available() else Store()
+    if a.record is not None:
+        if not a.check:
+            p.error("--record goes with --check")
+        # an empty store: the check still reads nothing it did not derive itself
+        shutil.rmtree(a.record, ignore_errors=True)
+        store = Store(a.record)
     out = render_all(log, a.workers, store)
     if a.check:
         problems = check_folder(out, a.out)

@@ -82,6 +82,14 @@ def test_check_never_uses_the_cache(monkeypatch, tmp_path):
     assert cli.main(["--check", "--quiet", "--out", str(tmp_path / "g")]) == 1
     assert cli.main(["--quiet", "--out", str(tmp_path / "h")]) == 0
     assert isinstance(seen["store"], cache.Store)
+    # --record: the check derives into an emptied store of its own, and reads nothing else
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    (rec / "stale.pkl").write_bytes(b"old")
+    assert cli.main(["--check", "--quiet", "--record", str(rec), "--out", str(GENERATED)]) == 0
+    assert seen["store"].folder == rec and not (rec / "stale.pkl").exists()
+    with pytest.raises(SystemExit):
+        cli.main(["--quiet", "--record", str(rec), "--out", str(tmp_path / "h")])
 
 
 # --- the functional fingerprint ----------------------------------------------
@@ -304,19 +312,39 @@ def test_schedule_respects_dependencies_and_pins():
     assert calls == [("e", None), ("d", None), ("a", None), ("b", {"a": "A"}), ("c", None)]
 
 
+#: where ``make test``'s check-generated saves the units it derives (``--record``)
+CHECK_RECORD = REPO / ".cache" / "derive-check"
+
+
 @pytest.mark.slow
 def test_cold_and_warm_cache_give_the_committed_files(tmp_path):
-    """Every unit on two lanes into an empty cache, then every unit from it."""
-    store = cache.Store(tmp_path / "cache")
-    cold = driver.render_all(lambda *a: None, 2, store)
-    warm = driver.render_all(lambda *a: None, 2, store)
-    assert warm == cold
-    assert cli.check_folder(cold, GENERATED) == []
+    """Every unit on two lanes into an empty cache, then every unit from it.
+
+    The cold pass is ``make test``'s check-generated when its store holds every
+    unit of this tree (``--check --record``: derived into an empty store, and
+    its files matched the committed ones, or make test failed); otherwise, as
+    after an edit since, it runs here.
+    """
+    folder = tmp_path / "cache"
+    cold = None
+    recorded = cache.Store(CHECK_RECORD)
+    if CHECK_RECORD.is_dir() and all(recorded.get(u.key)[0] for u in driver.plan()):
+        shutil.copytree(CHECK_RECORD, folder)
+    else:
+        cold = driver.render_all(lambda *a: None, 2, cache.Store(folder))
+    lines: list[str] = []
+    warm = driver.render_all(lambda *a: lines.append(" ".join(map(str, a))), 2,
+                             cache.Store(folder))
+    n = len(driver.plan())
+    assert any(f"{n} of {n} units cached, 0 to compute" in ln for ln in lines), lines
+    if cold is not None:
+        assert warm == cold
+    assert cli.check_folder(warm, GENERATED) == []
     # the same derivation against a copy with one byte changed flags that file, no other
     # (this was a second full re-derivation through ``--check``; the CLI's branch on the
     # result is test_check_never_uses_the_cache's, and `make test` runs the real --check)
     shutil.copytree(GENERATED, tmp_path / "g")
     path = tmp_path / "g" / "numpy_quintic.py"
     path.write_text(path.read_text().replace("def ", "def  ", 1))
-    problems = cli.check_folder(cold, tmp_path / "g")
+    problems = cli.check_folder(warm, tmp_path / "g")
     assert len(problems) == 1 and "generated/numpy_quintic.py" in problems[0], problems
