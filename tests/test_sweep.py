@@ -532,6 +532,9 @@ def test_dask_workers_keep_their_arrays_mapped(tmp_path):
         theirs = ex.submit(_thread_faults, dask_values).result()
         again = ex.submit(_thread_faults, R.MALLOC_THRESHOLDS).result()
         config = {k: ex.submit(_dask_config, k).result() for k in R.LOCAL_DASK_CONFIG}
+        # a worker that joins late tunes on its first task: run_batch sees it is in one
+        in_worker = ex.submit(R._in_dask_worker).result()
+    assert in_worker and not R._in_dask_worker()
     # the local cluster's workers run without the profiler, with slow periodic checks
     assert config == R.LOCAL_DASK_CONFIG
     # 50 arrays of 256 pages: every page faulted with Dask's values; with ours at most

@@ -34,7 +34,6 @@ import math
 import multiprocessing as mp
 import os
 import sys
-import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -145,7 +144,7 @@ def _tune_malloc() -> bool:
     which also fixes the mmap threshold at 128 KiB.  A point's arrays (a
     tracking run's states are ~0.7 MB) were then mapped and unmapped, or
     trimmed off the arena, on every call: 1,450 page faults a point against 2
-    in a pool worker, and 15-30 % more CPU time a point (session 9).  These
+    in a pool worker, and 10-40 % more CPU time a point (session 9).  These
     values are glibc's own dynamic ceilings; a sweep worker's memory is small.
     """
     global _MALLOC_TUNED
@@ -161,6 +160,18 @@ def _tune_malloc() -> bool:
     return _MALLOC_TUNED
 
 
+def _in_dask_worker() -> bool:
+    """Whether this is a task of a Dask worker (never imports ``distributed``)."""
+    mod = sys.modules.get("distributed")
+    if mod is None:
+        return False
+    try:
+        mod.get_worker()
+    except ValueError:
+        return False
+    return True
+
+
 def _init_worker(spec: SweepSpec, backend: str) -> None:
     _tune_malloc()
     _worker_ready(spec, backend)
@@ -168,7 +179,7 @@ def _init_worker(spec: SweepSpec, backend: str) -> None:
 
 def run_batch(spec: SweepSpec, items: list[tuple[int, dict]], backend: str = "auto") -> list[dict]:
     """The rows of the points ``items`` (``(id, axes)`` pairs; the task each worker runs)."""
-    if threading.current_thread() is not threading.main_thread():
+    if _in_dask_worker():
         _tune_malloc()  # a Dask worker that joined after the start (see _tune_malloc)
     b = _worker_ready(spec, backend)
     return [run_point(spec, i, b, p) for i, p in items]
