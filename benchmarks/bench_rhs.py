@@ -113,8 +113,12 @@ def run():
     Y64 = np.ascontiguousarray(_states(n, rng, 64))
     sink = np.zeros(1)
     iters = 200_000
-    t_gen = min(loop(0, iters, Y64.ctypes.data, P.ctypes.data, sink.ctypes.data) for _ in range(7))
-    t_hand = min(loop(1, iters, Y64.ctypes.data, P.ctypes.data, sink.ctypes.data) for _ in range(7))
+    # the two in turn, best of 9 each: the machine's speed drifts between seconds
+    ts: dict[int, list[float]] = {0: [], 1: []}
+    for _ in range(9):
+        for which in (0, 1):
+            ts[which].append(loop(which, iters, Y64.ctypes.data, P.ctypes.data, sink.ctypes.data))
+    t_gen, t_hand = min(ts[0]), min(ts[1])
     rows += [
         ("C loop: generated rhs", t_gen, "ns/rhs", ""),
         ("C loop: hand-written structured rhs", t_hand, "ns/rhs", ""),
