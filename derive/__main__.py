@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import argparse
 import difflib
-import shutil
 import sys
 import tempfile
 import time
@@ -112,9 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     if a.record is not None:
         if not a.check:
             p.error("--record goes with --check")
-        # an empty store: the check still reads nothing it did not derive itself
-        shutil.rmtree(a.record, ignore_errors=True)
+        # an empty store: the check still reads nothing it did not derive itself.
+        # Only the store's own entries go (DIR is a user's path: never rmtree it)
         store = Store(a.record)
+        store.clear()
     out = render_all(log, a.workers, store)
     if a.check:
         problems = check_folder(out, a.out)

@@ -303,6 +303,13 @@ class Store:
         tmp.write_bytes(pickle.dumps((key, value), protocol=pickle.HIGHEST_PROTOCOL))
         os.replace(tmp, path)
 
+    def clear(self) -> None:
+        """Delete every entry (``*.pkl``) and stray temporary; nothing else in the folder."""
+        if not self.folder.is_dir():
+            return
+        for path in [*self.folder.glob("*.pkl"), *self.folder.glob(".*.pkl.*.tmp")]:
+            path.unlink(missing_ok=True)
+
     def prune(self, max_age_days: float = MAX_AGE_DAYS) -> None:
         """Delete entries not used for ``max_age_days``."""
         if not self.folder.is_dir():

@@ -86,8 +86,10 @@ def test_check_never_uses_the_cache(monkeypatch, tmp_path):
     rec = tmp_path / "rec"
     rec.mkdir()
     (rec / "stale.pkl").write_bytes(b"old")
+    (rec / "notes.txt").write_text("a user's file")  # not the store's: kept
     assert cli.main(["--check", "--quiet", "--record", str(rec), "--out", str(GENERATED)]) == 0
     assert seen["store"].folder == rec and not (rec / "stale.pkl").exists()
+    assert (rec / "notes.txt").read_text() == "a user's file"
     with pytest.raises(SystemExit):
         cli.main(["--quiet", "--record", str(rec), "--out", str(tmp_path / "h")])
 

@@ -151,7 +151,8 @@ def _detected_isa(cmd: tuple[str, ...]) -> tuple[str, ...]:
             cpu = next((ln for ln in f if ln.startswith("flags")), "")
     except OSError:
         return ()
-    if "avx" not in cpu.split() or "lm" not in cpu.split() or not _accepts(cmd, AVX_FLAGS):
+    flags = cpu.split()
+    if "avx" not in flags or "lm" not in flags or not _accepts(cmd, AVX_FLAGS):
         return ()
     return AVX_FLAGS
 
