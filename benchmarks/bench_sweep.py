@@ -13,7 +13,16 @@ Figures of one run (the machine is shared):
 * the pool with 2 workers, and its ratio to one worker (target >= 1.8);
 * a Dask ``LocalCluster`` of 2 workers, its ratio to the pool (target >= 0.9);
 * the store and the progress: 1 - (sum of the points' own seconds) / wall
-  of the serial run (target <= 5 %).
+  of the serial run (target <= 5 %);
+* the issue's own baseline: the issue asks for 50 points/s where
+  ``experiment.run`` without plots took about 54 ms, so a point must cost at
+  most 20/54 = 0.370 of that run.  The benchmark times ``experiment.run`` of
+  the commit the issue was filed against (:data:`ISSUE_COMMIT`, exported
+  from this repository's history with ``git archive`` into a temporary
+  folder) in a subprocess, once per round, and gives the serial point's
+  time as a fraction of it: the machine-independent form of the 50
+  points/s target (a faster machine meets 50 points/s by itself).  Without
+  the repository's history (a source tarball) that row is left out.
 
 Each figure is the median of ROUNDS rounds (default 3), a round being the
 serial run, the pool and the cluster on the same points in turn, and each
@@ -24,10 +33,33 @@ Run alone: ``python benchmarks/bench_sweep.py [POINTS [ROUNDS]]``.
 """
 from __future__ import annotations
 
+import os
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+#: the commit issue 14 was filed against: its ``experiment.run`` took about
+#: 54 ms per scenario on the machine of the issue, and 50 points/s is 20 ms
+ISSUE_COMMIT = "8ba0f6c8931b165f99a7f6fee09855c7986a5c4d"
+#: a point's time over that run's, at most: 20 ms / 54 ms
+ISSUE_RATIO = 20.0 / 54.0
+
+_BASELINE = """
+import statistics, sys, time
+from sasaki import experiment
+from sasaki.scenario import builtin
+s = builtin("paper")
+experiment.run(s, None, plots=False)
+ts = []
+for _ in range({reps}):
+    t = time.perf_counter()
+    experiment.run(s, None, plots=False)
+    ts.append(time.perf_counter() - t)
+assert experiment.__file__.startswith({root!r}), experiment.__file__
+print(statistics.median(ts))
+"""
 
 SPEC = """
 [sweep]
@@ -53,11 +85,36 @@ def _timed_run(spec, out, **kw) -> tuple[float, dict]:
     return time.perf_counter() - t, stats
 
 
-def _round(spec, tmp: Path, k: int, dask: bool) -> dict:
+def _export_issue_commit(tmp: Path) -> Path | None:
+    """:data:`ISSUE_COMMIT`'s tree under ``tmp``, or None without the git history."""
+    repo = Path(__file__).resolve().parents[1]
+    dest = tmp / "issue-baseline"
+    dest.mkdir()
+    try:
+        archive = subprocess.run(["git", "-C", str(repo), "archive", ISSUE_COMMIT],
+                                 capture_output=True, check=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    return dest
+
+
+def _issue_baseline(root: Path, reps: int = 40) -> float:
+    """Median seconds of the issue commit's ``experiment.run`` (no plots), timed in a
+    subprocess that imports that commit's package (its C built into the same cache)."""
+    env = dict(os.environ, PYTHONPATH=str(root), OPENBLAS_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", _BASELINE.format(reps=reps, root=str(root))],
+                         env=env, cwd=root, capture_output=True, text=True, check=True)
+    return float(out.stdout.split()[-1])
+
+
+def _round(spec, tmp: Path, k: int, dask: bool, base: Path | None = None) -> dict:
     """One round: serial, pool and (with ``dask``) a LocalCluster on the same points."""
     from sasaki import sweep
 
     out = {}
+    if base is not None:
+        out["issue"] = _issue_baseline(base)
     out["wall1"], one = _timed_run(spec, tmp / f"one{k}", workers=0)
     df = sweep.load(tmp / f"one{k}")
     out["own"] = df["seconds"].sum()
@@ -89,7 +146,8 @@ def run(count: int = 256, rounds: int = 3) -> list[tuple[str, float, str, str]]:
         tmp = Path(tmp)
         # warm: C libraries loaded in this process (the pool's workers load theirs at start)
         sweep.run(tiny, tmp / "warm", workers=0, progress=False)
-        rs = [_round(spec, tmp, k, dask) for k in range(rounds)]
+        base = _export_issue_commit(tmp)
+        rs = [_round(spec, tmp, k, dask, base) for k in range(rounds)]
 
     def med(f):
         return median(f(r) for r in rs)
@@ -107,6 +165,13 @@ def run(count: int = 256, rounds: int = 3) -> list[tuple[str, float, str, str]]:
         ("store + progress share", med(lambda r: 1 - r["own"] / r["wall1"]), "",
          "of the serial run, target <= 0.05"),
     ]
+    if "issue" in rs[0]:
+        rows += [
+            ("issue baseline experiment.run", med(lambda r: 1e3 * r["issue"]), "ms",
+             f"commit {ISSUE_COMMIT[:7]}, no plots, median of 40 (54 ms on the issue's machine)"),
+            ("point / issue baseline", med(lambda r: r["wall1"] / count / r["issue"]), "",
+             f"serial, within a round; target <= {ISSUE_RATIO:.3f} (50 points/s at 54 ms)"),
+        ]
     if dask:
         rows += [
             ("dask LocalCluster, 2 workers", med(lambda r: count / r["wall3"]), "points/s",
