@@ -57,7 +57,9 @@ for _ in range({reps}):
     t = time.perf_counter()
     experiment.run(s, None, plots=False)
     ts.append(time.perf_counter() - t)
-assert experiment.__file__.startswith({root!r}), experiment.__file__
+import sasaki.generated
+for m in (experiment, sasaki.generated):
+    assert m.__file__.startswith({root!r}), m.__file__
 print(statistics.median(ts))
 """
 
@@ -96,6 +98,10 @@ def _export_issue_commit(tmp: Path) -> Path | None:
     except (OSError, subprocess.CalledProcessError):
         return None
     subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
+    # the package layout of pyproject's package-dir, so that sasaki.generated is that
+    # commit's (else this checkout's editable install would supply its own)
+    for sub in ("derive", "generated", "templates"):
+        (dest / "sasaki" / sub).symlink_to(Path("..") / sub)
     return dest
 
 
