@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "3ddf201e4265e4e4f102412ee88301639b06a0c2cfb112a87324a4aef15902ec"
+#define SASAKI_SOURCE_SHA256 "dcf20adfbd95a0d2f64008dde9b97ce4c7d1221b9999b1455960c8003c67b608"
 
 #define N 18
 #define NT 12
@@ -1951,15 +1951,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -1976,6 +1971,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "9b43aab4c434db7de8c3cc8f77a56e8d93e9f270254fa3c238bb3914fbbac0c1"
+#define SASAKI_SOURCE_SHA256 "09a740497475413cacca9793dc061566ede96190b06e0c6a5b955167f06f4620"
 
 #define N 24
 #define NT 18
@@ -3569,15 +3569,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -3594,6 +3589,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the

@@ -21,7 +21,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "ef610df905215428c343210511dc987efe9be54a13491e36aefbc25aab6c6a97"
+#define SASAKI_SOURCE_SHA256 "2071d65bd9090e66cb19ebb50132d48b80e4291a9c665e56bed3079abefb64b9"
 
 #define N 24
 #define NT 18
@@ -9633,15 +9633,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -9658,6 +9653,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the

@@ -13,17 +13,17 @@
  *                          states[(n_steps+1)*35], stm[23*23], stm_all or NULL)
  *   and the same with packed parameters P = [J(9), Jinv(9), C, K, k_R, k_Omega, k_tau, M_max] (24 doubles):
  *   tracking_cubic_rhs_p(y, P, out), tracking_cubic_jac_p, tracking_cubic_stage_p, tracking_cubic_stage_jac_p,
- *   tracking_cubic_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   tracking_cubic_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   tracking_cubic_outputs_p(y, P, out[24]): eR (3), eOmega (3), etau (3), tau_d (3), tau_d_dot (3), M (3), M_raw (3), u (3),
  *   tracking_cubic_cf4_p(y0, t0, h, n_steps, P, states), tracking_cubic_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
- *   tracking_cubic_cf4_located_p(y0, h, n_steps, P, m_raw, M_max, states, events, max_events)
+ *   tracking_cubic_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events)
  *   const char* tracking_cubic_source_sha256(void)
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "710398a105e784e5c9919a70ad1471cb785a0ff5ef9353948c883ff06463461b"
+#define SASAKI_SOURCE_SHA256 "a8d0564ded5606f4e3fdfab24e6336cbb33b8831445bc05bbe5684e576978fd2"
 
 #define N 35
 #define NT 23
@@ -2534,487 +2534,14 @@ void tracking_cubic_jac_batch_p(long m, const double* y, const double* P, double
         eval_jac(y + i * N, P, out + i * 1225);
 }
 
-/* stage: 23 */
+/* stage: 23, the first 23 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
 {
-    const double R_0 = y[0];
-    const double R_1 = y[1];
-    const double R_2 = y[2];
-    const double R_3 = y[3];
-    const double R_4 = y[4];
-    const double R_5 = y[5];
-    const double R_6 = y[6];
-    const double R_7 = y[7];
-    const double R_8 = y[8];
-    const double Omega_0 = y[9];
-    const double Omega_1 = y[10];
-    const double Omega_2 = y[11];
-    const double tau_0 = y[12];
-    const double tau_1 = y[13];
-    const double tau_2 = y[14];
-    const double Rd_0 = y[17];
-    const double Rd_1 = y[18];
-    const double Rd_2 = y[19];
-    const double Rd_3 = y[20];
-    const double Rd_4 = y[21];
-    const double Rd_5 = y[22];
-    const double Rd_6 = y[23];
-    const double Rd_7 = y[24];
-    const double Rd_8 = y[25];
-    const double W0_0 = y[26];
-    const double W0_1 = y[27];
-    const double W0_2 = y[28];
-    const double W1_0 = y[29];
-    const double W1_1 = y[30];
-    const double W1_2 = y[31];
-    const double W2_0 = y[32];
-    const double W2_1 = y[33];
-    const double W2_2 = y[34];
-    const double C = P[18];
-    const double J_00 = P[0];
-    const double J_01 = P[1];
-    const double J_02 = P[2];
-    const double J_11 = P[4];
-    const double J_12 = P[5];
-    const double J_22 = P[8];
-    const double Jinv_00 = P[9];
-    const double Jinv_01 = P[10];
-    const double Jinv_02 = P[11];
-    const double Jinv_11 = P[13];
-    const double Jinv_12 = P[14];
-    const double Jinv_22 = P[17];
-    const double K = P[19];
-    const double M_max = P[23];
-    const double k_Omega = P[21];
-    const double k_R = P[20];
-    const double k_tau = P[22];
-    const double x0 = J_01*Omega_0;
-    const double x1 = J_12*Omega_2;
-    const double x2 = J_11*Omega_1;
-    const double x3 = x1 + x2;
-    const double x4 = x0 + x3;
-    const double x5 = J_02*Omega_0;
-    const double x6 = J_12*Omega_1;
-    const double x7 = J_22*Omega_2;
-    const double x8 = x6 + x7;
-    const double x9 = x5 + x8;
-    const double x10 = -Omega_1*x9 + Omega_2*x4;
-    const double x11 = tau_0 + x10;
-    const double x12 = J_01*Omega_1;
-    const double x13 = J_02*Omega_2;
-    const double x14 = J_00*Omega_0;
-    const double x15 = x13 + x14;
-    const double x16 = x12 + x15;
-    const double x17 = Omega_0*x9 - Omega_2*x16;
-    const double x18 = tau_1 + x17;
-    const double x19 = -Omega_0*x4 + Omega_1*x16;
-    const double x20 = tau_2 + x19;
-    const double x21 = J_02*W0_0;
-    const double x22 = J_12*W0_1;
-    const double x23 = J_22*W0_2;
-    const double x24 = x22 + x23;
-    const double x25 = x21 + x24;
-    const double x26 = W0_1*x25;
-    const double x27 = J_01*W0_0;
-    const double x28 = J_12*W0_2;
-    const double x29 = J_11*W0_1;
-    const double x30 = x28 + x29;
-    const double x31 = x27 + x30;
-    const double x32 = 2*W0_2*x31 - 2*x26;
-    const double x33 = (1.0/2.0)*x32;
-    const double x34 = W0_0*x25;
-    const double x35 = J_01*W0_1;
-    const double x36 = J_02*W0_2;
-    const double x37 = J_00*W0_0;
-    const double x38 = x36 + x37;
-    const double x39 = x35 + x38;
-    const double x40 = W0_2*x39;
-    const double x41 = 2*x34 - 2*x40;
-    const double x42 = (1.0/2.0)*x41;
-    const double x43 = W0_0*x31;
-    const double x44 = 2*W0_1*x39 - 2*x43;
-    const double x45 = (1.0/2.0)*x44;
-    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
-    const double x47 = W1_0 + x46;
-    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
-    const double x49 = W1_1 + x48;
-    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
-    const double x51 = W1_2 + x50;
-    const double x52 = J_01*W0_2;
-    const double x53 = 2*x52;
-    const double x54 = J_02*W0_1;
-    const double x55 = 2*x54;
-    const double x56 = x53 - x55;
-    const double x57 = (1.0/2.0)*Jinv_00;
-    const double x58 = 2*J_00;
-    const double x59 = 2*x22;
-    const double x60 = 2*x23;
-    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
-    const double x62 = (1.0/2.0)*Jinv_01;
-    const double x63 = 2*x29;
-    const double x64 = 2*x28;
-    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
-    const double x66 = (1.0/2.0)*Jinv_02;
-    const double x67 = x56*x57 + x61*x62 + x65*x66;
-    const double x68 = J_12*W0_0;
-    const double x69 = -2*x68;
-    const double x70 = -x53 - x69;
-    const double x71 = 2*x21;
-    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
-    const double x73 = 2*x37;
-    const double x74 = 2*x36;
-    const double x75 = 2*J_11;
-    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
-    const double x77 = x57*x72 + x62*x70 + x66*x76;
-    const double x78 = x55 + x69;
-    const double x79 = 2*x27;
-    const double x80 = 2*J_22;
-    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
-    const double x82 = 2*x35;
-    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
-    const double x84 = x57*x81 + x62*x83 + x66*x78;
-    const double x85 = W0_2*W1_1;
-    const double x86 = W0_1*W1_2;
-    const double x87 = (1.0/2.0)*x86;
-    const double x88 = J_02*W1_0;
-    const double x89 = J_12*W1_1;
-    const double x90 = J_22*W1_2;
-    const double x91 = x89 + x90;
-    const double x92 = x88 + x91;
-    const double x93 = W1_1*x25;
-    const double x94 = J_01*W1_0;
-    const double x95 = J_12*W1_2;
-    const double x96 = J_11*W1_1;
-    const double x97 = x95 + x96;
-    const double x98 = x94 + x97;
-    const double x99 = -W1_2*x31;
-    const double x100 = -W0_1*x92 + W0_2*x98 - x93 - x99;
-    const double x101 = W1_0*x25;
-    const double x102 = J_01*W1_1;
-    const double x103 = J_02*W1_2;
-    const double x104 = J_00*W1_0;
-    const double x105 = x103 + x104;
-    const double x106 = x102 + x105;
-    const double x107 = W1_2*x39;
-    const double x108 = W0_0*x92 - W0_2*x106 + x101 - x107;
-    const double x109 = W1_0*x31;
-    const double x110 = -W1_1*x39;
-    const double x111 = -W0_0*x98 + W0_1*x106 - x109 - x110;
-    const double x112 = x100*x57 + x108*x62 + x111*x66;
-    const double x113 = W2_0 + x112 + (1.0/2.0)*x85 - x87;
-    const double x114 = (1.0/2.0)*Jinv_11;
-    const double x115 = (1.0/2.0)*Jinv_12;
-    const double x116 = x114*x61 + x115*x65 + x56*x62;
-    const double x117 = x114*x70 + x115*x76 + x62*x72;
-    const double x118 = x114*x83 + x115*x78 + x62*x81;
-    const double x119 = W0_0*W1_2;
-    const double x120 = W0_2*W1_0;
-    const double x121 = (1.0/2.0)*x120;
-    const double x122 = x100*x62 + x108*x114 + x111*x115;
-    const double x123 = W2_1 + (1.0/2.0)*x119 - x121 + x122;
-    const double x124 = (1.0/2.0)*Jinv_22;
-    const double x125 = x115*x61 + x124*x65 + x56*x66;
-    const double x126 = x115*x70 + x124*x76 + x66*x72;
-    const double x127 = x115*x83 + x124*x78 + x66*x81;
-    const double x128 = W0_1*W1_0;
-    const double x129 = W0_0*W1_1;
-    const double x130 = (1.0/2.0)*x129;
-    const double x131 = x100*x66 + x108*x115 + x111*x124;
-    const double x132 = W2_2 + (1.0/2.0)*x128 - x130 + x131;
-    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
-    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
-    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
-    const double i_Omega_d_dot_0 = x47;
-    const double i_Omega_d_dot_1 = x49;
-    const double i_Omega_d_dot_2 = x51;
-    const double x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
-    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
-    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
-    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
-    const double x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
-    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
-    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
-    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
-    const double x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
-    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
-    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
-    const double i_Omega_d_dot_body_0 = x133;
-    const double x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
-    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
-    const double i_Omega_d_dot_body_1 = x134;
-    const double x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
-    const double i_Omega_d_dot_body_2 = x135;
-    const double x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
-    const double x139 = Omega_0 - i_Omega_d_body_0;
-    const double x140 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
-    const double x141 = Omega_1 - i_Omega_d_body_1;
-    const double x142 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
-    const double x143 = Omega_2 - i_Omega_d_body_2;
-    const double x144 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
-    const double x145 = (1.0/2.0)*k_R;
-    const double x146 = J_02*i_Omega_d_body_1;
-    const double x147 = J_01*i_Omega_d_body_2;
-    const double x148 = J_01*Omega_2;
-    const double x149 = J_02*Omega_1;
-    const double x150 = -x149;
-    const double x151 = x148 + x150;
-    const double x152 = -k_Omega - x146 + x147 - x151;
-    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
-    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
-    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
-    const double i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84;
-    const double i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123;
-    const double i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132;
-    const double x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
-    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
-    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
-    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
-    const double x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
-    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
-    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
-    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
-    const double x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
-    const double x156 = J_11*Omega_2;
-    const double x157 = -x156 + x5 + 2*x6 + x7;
-    const double x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157;
-    const double x159 = -J_22*Omega_1;
-    const double x160 = x0 + 2*x1 + x159 + x2;
-    const double x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160;
-    const double x162 = J_00*Omega_1;
-    const double x163 = x0 - x162;
-    const double x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135;
-    const double x165 = J_00*Omega_2;
-    const double x166 = x165 - x5;
-    const double x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134;
-    const double x168 = k_Omega - x148;
-    const double x169 = x149 + x168;
-    const double x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133;
-    const double x171 = J_12*Omega_0;
-    const double x172 = J_12*i_Omega_d_body_0;
-    const double x173 = -x147 - x168 - x171 + x172;
-    const double x174 = -J_22*Omega_0;
-    const double x175 = x12 + 2*x13 + x14 + x174;
-    const double x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175;
-    const double x177 = -x165 + 2*x5 + x8;
-    const double x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177;
-    const double x179 = -J_11*Omega_0;
-    const double x180 = -x12 - x179;
-    const double x181 = -x156 + x6;
-    const double x182 = -x171;
-    const double x183 = x148 + x182;
-    const double x184 = k_Omega + x183;
-    const double x185 = x149 + x182;
-    const double x186 = -k_Omega + x146 - x172 - x185;
-    const double x187 = 2*x0 - x162 + x3;
-    const double x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187;
-    const double x189 = 2*x12 + x15 + x179;
-    const double x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189;
-    const double x191 = x13 + x174;
-    const double x192 = -x1 - x159;
-    const double x193 = k_Omega + x150 + x171;
-    const double x194 = (1.0/(K));
-    const double x195 = -tau_0;
-    const double i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10;
-    const double x196 = -i_tau_d_0 - x195;
-    const double x197 = C*k_tau;
-    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
-    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
-    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
-    const double i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170;
-    const double x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197;
-    const double x199 = x194*x198;
-    const double x200 = (1.0/(K*K));
-    const double x201 = -tau_1;
-    const double i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17;
-    const double x202 = -i_tau_d_1 - x201;
-    const double i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181;
-    const double x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202;
-    const double x204 = -tau_2;
-    const double i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19;
-    const double x205 = -i_tau_d_2 - x204;
-    const double i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192;
-    const double x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205;
-    const double x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206);
-    const double x208 = sqrt(x207);
-    const double x209 = M_max >= x208;
-    const double x210 = M_max*((x209) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x208))
-));
-    const double x211 = x194*x203;
-    const double x212 = x194*x206;
-    const double x222 = (1.0/(C));
-    const double i_M_0 = x199*x210;
-    const double x223 = K*i_M_0 + x195;
-    const double x224 = x222*x223;
-    const double i_M_1 = x210*x211;
-    const double x225 = K*i_M_1 + x201;
-    const double x226 = x222*x225;
-    const double i_M_2 = x210*x212;
-    const double x227 = K*i_M_2 + x204;
-    const double x228 = x222*x227;
-    const double x229 = Jinv_02*tau_0;
-    const double x230 = Jinv_12*tau_1;
-    const double x231 = Jinv_22*tau_2;
-    const double x232 = x229 + x230 + x231;
-    const double x233 = Jinv_01*tau_0;
-    const double x234 = Jinv_11*tau_1;
-    const double x235 = Jinv_12*tau_2;
-    const double x236 = x233 + x234 + x235;
-    const double x237 = Jinv_00*tau_0;
-    const double x238 = Jinv_01*tau_1;
-    const double x239 = Jinv_02*tau_2;
-    const double x240 = x237 + x238 + x239;
-    const double x241 = J_02*x240;
-    const double x242 = J_12*x236;
-    const double x243 = J_22*x232;
-    const double x244 = x242 + x243;
-    const double x245 = x241 + x244;
-    const double x246 = J_01*x240;
-    const double x247 = J_11*x236;
-    const double x248 = J_12*x232;
-    const double x249 = x247 + x248;
-    const double x250 = x246 + x249;
-    const double x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9;
-    const double x252 = J_01*x236;
-    const double x253 = J_00*x240;
-    const double x254 = J_02*x232;
-    const double x255 = x253 + x254;
-    const double x256 = x252 + x255;
-    const double x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9;
-    const double x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4;
-    const double x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (1.0/2.0)*Omega_1*x232 - 1.0/2.0*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66;
-    const double x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 1.0/2.0*Omega_0*x232 + (1.0/2.0)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62;
-    const double x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (1.0/2.0)*Omega_0*x236 - 1.0/2.0*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66;
-    const double x262 = J_00*x259 + J_01*x260 + J_02*x261;
-    const double x263 = J_01*x259 + J_11*x260 + J_12*x261;
-    const double x264 = J_02*x259 + J_12*x260 + J_22*x261;
-    const double x265 = x259*x262 + x260*x263 + x261*x264;
-    const double x266 = J_00*i_M_0;
-    const double x267 = J_01*i_M_1;
-    const double x268 = J_02*i_M_2;
-    const double x269 = J_01*i_M_0;
-    const double x270 = J_11*i_M_1;
-    const double x271 = J_12*i_M_2;
-    const double x272 = J_02*i_M_0;
-    const double x273 = J_12*i_M_1;
-    const double x274 = J_22*i_M_2;
-    const double x275 = i_M_0*(x266 + x267 + x268) + i_M_1*(x269 + x270 + x271) + i_M_2*(x272 + x273 + x274);
-    const double x285 = (1.0/2.0)*W0_1;
-    const double x286 = (1.0/2.0)*W0_2;
-    const double x287 = -x128 + x129;
-    const double x288 = W0_2*W1_0 - x119;
-    const double x289 = J_02*W2_0;
-    const double x290 = J_12*W2_1;
-    const double x291 = J_22*W2_2;
-    const double x292 = x290 + x291;
-    const double x293 = x289 + x292;
-    const double x294 = J_01*W2_0;
-    const double x295 = J_11*W2_1;
-    const double x296 = J_12*W2_2;
-    const double x297 = x295 + x296;
-    const double x298 = x294 + x297;
-    const double x299 = -W0_1*x293 + W0_2*x298 - W2_1*x25 + W2_2*x31;
-    const double x300 = J_01*W2_1;
-    const double x301 = J_00*W2_0;
-    const double x302 = J_02*W2_2;
-    const double x303 = x301 + x302;
-    const double x304 = x300 + x303;
-    const double x305 = W0_0*x293 - W0_2*x304 + W2_0*x25 - W2_2*x39;
-    const double x306 = -W0_0*x298 + W0_1*x304 - W2_0*x31 + W2_1*x39;
-    const double x307 = -x50;
-    const double x308 = (1.0/2.0)*W1_1;
-    const double x309 = -x48;
-    const double x310 = (1.0/2.0)*W1_2;
-    const double x311 = -x85 + x86;
-    const double x312 = J_02*x311;
-    const double x313 = J_12*x288;
-    const double x314 = J_22*x287;
-    const double x315 = x313 + x314;
-    const double x316 = x312 + x315;
-    const double x317 = J_01*x311;
-    const double x318 = J_11*x288;
-    const double x319 = J_12*x287;
-    const double x320 = x318 + x319;
-    const double x321 = x317 + x320;
-    const double x322 = -W0_1*x316 + W0_2*x321 - x25*x288 + x287*x31;
-    const double x323 = J_01*x288;
-    const double x324 = J_00*x311;
-    const double x325 = J_02*x287;
-    const double x326 = x324 + x325;
-    const double x327 = x323 + x326;
-    const double x328 = W0_0*x316 - W0_2*x327 + x25*x311 - x287*x39;
-    const double x329 = -W0_0*x321 + W0_1*x327 + x288*x39 - x31*x311;
-    const double x330 = (1.0/2.0)*W0_1*W1_0 - x130 - x131;
-    const double x331 = (1.0/2.0)*W0_0*W1_2 - x121 - x122;
-    const double x332 = -x46;
-    const double x333 = J_02*x332;
-    const double x334 = J_12*x309;
-    const double x335 = J_22*x307;
-    const double x336 = x334 + x335;
-    const double x337 = x333 + x336;
-    const double x338 = J_01*x332;
-    const double x339 = J_11*x309;
-    const double x340 = J_12*x307;
-    const double x341 = x339 + x340;
-    const double x342 = x338 + x341;
-    const double x343 = -W1_1*x337 + W1_2*x342 + x307*x98 - x309*x92;
-    const double x344 = J_01*x309;
-    const double x345 = J_00*x332;
-    const double x346 = J_02*x307;
-    const double x347 = x345 + x346;
-    const double x348 = x344 + x347;
-    const double x349 = W1_0*x337 - W1_2*x348 - x106*x307 + x332*x92;
-    const double x350 = -W1_0*x342 + W1_1*x348 + x106*x309 - x332*x98;
-    const double x351 = (1.0/2.0)*W0_2*W1_1 - x112 - x87;
-    const double x352 = J_02*x351;
-    const double x353 = J_12*x331;
-    const double x354 = J_22*x330;
-    const double x355 = x353 + x354;
-    const double x356 = x352 + x355;
-    const double x357 = J_01*x351;
-    const double x358 = J_11*x331;
-    const double x359 = J_12*x330;
-    const double x360 = x358 + x359;
-    const double x361 = x357 + x360;
-    const double x362 = -W0_1*x356 + W0_2*x361 - x25*x331 + x31*x330;
-    const double x363 = J_01*x331;
-    const double x364 = J_00*x351;
-    const double x365 = J_02*x330;
-    const double x366 = x364 + x365;
-    const double x367 = x363 + x366;
-    const double x368 = W0_0*x356 - W0_2*x367 + x25*x351 - x330*x39;
-    const double x369 = -W0_0*x361 + W0_1*x367 - x31*x351 + x331*x39;
-    const double x370 = W2_1*x286 - W2_2*x285 + x285*x287 + x285*x330 - x286*x288 - x286*x331 + x299*x57 + x305*x62 + x306*x66 - x307*x308 + x309*x310 + x322*x57 + x328*x62 + x329*x66 + x343*x57 + x349*x62 + x350*x66 - x362*x57 - x368*x62 - x369*x66;
-    const double x371 = (1.0/2.0)*W0_0;
-    const double x372 = (1.0/2.0)*W1_0;
-    const double x373 = -W2_0*x286 + W2_2*x371 + x114*x305 + x114*x328 + x114*x349 - x114*x368 + x115*x306 + x115*x329 + x115*x350 - x115*x369 + x286*x311 + x286*x351 - x287*x371 + x299*x62 + x307*x372 - x310*x332 + x322*x62 - x330*x371 + x343*x62 - x362*x62;
-    const double x374 = W2_0*x285 - W2_1*x371 + x115*x305 + x115*x328 + x115*x349 - x115*x368 + x124*x306 + x124*x329 + x124*x350 - x124*x369 - x285*x311 - x285*x351 + x288*x371 + x299*x66 + x308*x332 - x309*x372 + x322*x66 + x331*x371 + x343*x66 - x362*x66;
-    out[0] = Omega_0;
-    out[1] = Omega_1;
-    out[2] = Omega_2;
-    out[3] = W0_0;
-    out[4] = W0_1;
-    out[5] = W0_2;
-    out[6] = i_Omega_dot_0;
-    out[7] = i_Omega_dot_1;
-    out[8] = i_Omega_dot_2;
-    out[9] = x224;
-    out[10] = x226;
-    out[11] = x228;
-    out[12] = x265;
-    out[13] = x275;
-    out[14] = x47;
-    out[15] = x49;
-    out[16] = x51;
-    out[17] = x113;
-    out[18] = x123;
-    out[19] = x132;
-    out[20] = x370;
-    out[21] = x373;
-    out[22] = x374;
+    double g[26];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 23);
 }
 
 void tracking_cubic_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
@@ -5247,6 +4774,501 @@ void tracking_cubic_outputs_batch_p(long m, const double* y, const double* P, do
         eval_outputs(y + i * N, P, out + i * 24);
 }
 
+/* stage_switch: 26 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double R_0 = y[0];
+    const double R_1 = y[1];
+    const double R_2 = y[2];
+    const double R_3 = y[3];
+    const double R_4 = y[4];
+    const double R_5 = y[5];
+    const double R_6 = y[6];
+    const double R_7 = y[7];
+    const double R_8 = y[8];
+    const double Omega_0 = y[9];
+    const double Omega_1 = y[10];
+    const double Omega_2 = y[11];
+    const double tau_0 = y[12];
+    const double tau_1 = y[13];
+    const double tau_2 = y[14];
+    const double Rd_0 = y[17];
+    const double Rd_1 = y[18];
+    const double Rd_2 = y[19];
+    const double Rd_3 = y[20];
+    const double Rd_4 = y[21];
+    const double Rd_5 = y[22];
+    const double Rd_6 = y[23];
+    const double Rd_7 = y[24];
+    const double Rd_8 = y[25];
+    const double W0_0 = y[26];
+    const double W0_1 = y[27];
+    const double W0_2 = y[28];
+    const double W1_0 = y[29];
+    const double W1_1 = y[30];
+    const double W1_2 = y[31];
+    const double W2_0 = y[32];
+    const double W2_1 = y[33];
+    const double W2_2 = y[34];
+    const double C = P[18];
+    const double J_00 = P[0];
+    const double J_01 = P[1];
+    const double J_02 = P[2];
+    const double J_11 = P[4];
+    const double J_12 = P[5];
+    const double J_22 = P[8];
+    const double Jinv_00 = P[9];
+    const double Jinv_01 = P[10];
+    const double Jinv_02 = P[11];
+    const double Jinv_11 = P[13];
+    const double Jinv_12 = P[14];
+    const double Jinv_22 = P[17];
+    const double K = P[19];
+    const double M_max = P[23];
+    const double k_Omega = P[21];
+    const double k_R = P[20];
+    const double k_tau = P[22];
+    const double x0 = J_01*Omega_0;
+    const double x1 = J_12*Omega_2;
+    const double x2 = J_11*Omega_1;
+    const double x3 = x1 + x2;
+    const double x4 = x0 + x3;
+    const double x5 = J_02*Omega_0;
+    const double x6 = J_12*Omega_1;
+    const double x7 = J_22*Omega_2;
+    const double x8 = x6 + x7;
+    const double x9 = x5 + x8;
+    const double x10 = -Omega_1*x9 + Omega_2*x4;
+    const double x11 = tau_0 + x10;
+    const double x12 = J_01*Omega_1;
+    const double x13 = J_02*Omega_2;
+    const double x14 = J_00*Omega_0;
+    const double x15 = x13 + x14;
+    const double x16 = x12 + x15;
+    const double x17 = Omega_0*x9 - Omega_2*x16;
+    const double x18 = tau_1 + x17;
+    const double x19 = -Omega_0*x4 + Omega_1*x16;
+    const double x20 = tau_2 + x19;
+    const double x21 = J_02*W0_0;
+    const double x22 = J_12*W0_1;
+    const double x23 = J_22*W0_2;
+    const double x24 = x22 + x23;
+    const double x25 = x21 + x24;
+    const double x26 = W0_1*x25;
+    const double x27 = J_01*W0_0;
+    const double x28 = J_12*W0_2;
+    const double x29 = J_11*W0_1;
+    const double x30 = x28 + x29;
+    const double x31 = x27 + x30;
+    const double x32 = 2*W0_2*x31 - 2*x26;
+    const double x33 = (1.0/2.0)*x32;
+    const double x34 = W0_0*x25;
+    const double x35 = J_01*W0_1;
+    const double x36 = J_02*W0_2;
+    const double x37 = J_00*W0_0;
+    const double x38 = x36 + x37;
+    const double x39 = x35 + x38;
+    const double x40 = W0_2*x39;
+    const double x41 = 2*x34 - 2*x40;
+    const double x42 = (1.0/2.0)*x41;
+    const double x43 = W0_0*x31;
+    const double x44 = 2*W0_1*x39 - 2*x43;
+    const double x45 = (1.0/2.0)*x44;
+    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
+    const double x47 = W1_0 + x46;
+    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
+    const double x49 = W1_1 + x48;
+    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
+    const double x51 = W1_2 + x50;
+    const double x52 = J_01*W0_2;
+    const double x53 = 2*x52;
+    const double x54 = J_02*W0_1;
+    const double x55 = 2*x54;
+    const double x56 = x53 - x55;
+    const double x57 = (1.0/2.0)*Jinv_00;
+    const double x58 = 2*J_00;
+    const double x59 = 2*x22;
+    const double x60 = 2*x23;
+    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
+    const double x62 = (1.0/2.0)*Jinv_01;
+    const double x63 = 2*x29;
+    const double x64 = 2*x28;
+    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
+    const double x66 = (1.0/2.0)*Jinv_02;
+    const double x67 = x56*x57 + x61*x62 + x65*x66;
+    const double x68 = J_12*W0_0;
+    const double x69 = -2*x68;
+    const double x70 = -x53 - x69;
+    const double x71 = 2*x21;
+    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
+    const double x73 = 2*x37;
+    const double x74 = 2*x36;
+    const double x75 = 2*J_11;
+    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
+    const double x77 = x57*x72 + x62*x70 + x66*x76;
+    const double x78 = x55 + x69;
+    const double x79 = 2*x27;
+    const double x80 = 2*J_22;
+    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
+    const double x82 = 2*x35;
+    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
+    const double x84 = x57*x81 + x62*x83 + x66*x78;
+    const double x85 = W0_2*W1_1;
+    const double x86 = W0_1*W1_2;
+    const double x87 = (1.0/2.0)*x86;
+    const double x88 = J_02*W1_0;
+    const double x89 = J_12*W1_1;
+    const double x90 = J_22*W1_2;
+    const double x91 = x89 + x90;
+    const double x92 = x88 + x91;
+    const double x93 = W1_1*x25;
+    const double x94 = J_01*W1_0;
+    const double x95 = J_12*W1_2;
+    const double x96 = J_11*W1_1;
+    const double x97 = x95 + x96;
+    const double x98 = x94 + x97;
+    const double x99 = -W1_2*x31;
+    const double x100 = -W0_1*x92 + W0_2*x98 - x93 - x99;
+    const double x101 = W1_0*x25;
+    const double x102 = J_01*W1_1;
+    const double x103 = J_02*W1_2;
+    const double x104 = J_00*W1_0;
+    const double x105 = x103 + x104;
+    const double x106 = x102 + x105;
+    const double x107 = W1_2*x39;
+    const double x108 = W0_0*x92 - W0_2*x106 + x101 - x107;
+    const double x109 = W1_0*x31;
+    const double x110 = -W1_1*x39;
+    const double x111 = -W0_0*x98 + W0_1*x106 - x109 - x110;
+    const double x112 = x100*x57 + x108*x62 + x111*x66;
+    const double x113 = W2_0 + x112 + (1.0/2.0)*x85 - x87;
+    const double x114 = (1.0/2.0)*Jinv_11;
+    const double x115 = (1.0/2.0)*Jinv_12;
+    const double x116 = x114*x61 + x115*x65 + x56*x62;
+    const double x117 = x114*x70 + x115*x76 + x62*x72;
+    const double x118 = x114*x83 + x115*x78 + x62*x81;
+    const double x119 = W0_0*W1_2;
+    const double x120 = W0_2*W1_0;
+    const double x121 = (1.0/2.0)*x120;
+    const double x122 = x100*x62 + x108*x114 + x111*x115;
+    const double x123 = W2_1 + (1.0/2.0)*x119 - x121 + x122;
+    const double x124 = (1.0/2.0)*Jinv_22;
+    const double x125 = x115*x61 + x124*x65 + x56*x66;
+    const double x126 = x115*x70 + x124*x76 + x66*x72;
+    const double x127 = x115*x83 + x124*x78 + x66*x81;
+    const double x128 = W0_1*W1_0;
+    const double x129 = W0_0*W1_1;
+    const double x130 = (1.0/2.0)*x129;
+    const double x131 = x100*x66 + x108*x115 + x111*x124;
+    const double x132 = W2_2 + (1.0/2.0)*x128 - x130 + x131;
+    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
+    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
+    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
+    const double i_Omega_d_dot_0 = x47;
+    const double i_Omega_d_dot_1 = x49;
+    const double i_Omega_d_dot_2 = x51;
+    const double x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
+    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
+    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
+    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
+    const double x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
+    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
+    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
+    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
+    const double x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
+    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
+    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
+    const double i_Omega_d_dot_body_0 = x133;
+    const double x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
+    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
+    const double i_Omega_d_dot_body_1 = x134;
+    const double x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
+    const double i_Omega_d_dot_body_2 = x135;
+    const double x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
+    const double x139 = Omega_0 - i_Omega_d_body_0;
+    const double x140 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
+    const double x141 = Omega_1 - i_Omega_d_body_1;
+    const double x142 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
+    const double x143 = Omega_2 - i_Omega_d_body_2;
+    const double x144 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
+    const double x145 = (1.0/2.0)*k_R;
+    const double x146 = J_02*i_Omega_d_body_1;
+    const double x147 = J_01*i_Omega_d_body_2;
+    const double x148 = J_01*Omega_2;
+    const double x149 = J_02*Omega_1;
+    const double x150 = -x149;
+    const double x151 = x148 + x150;
+    const double x152 = -k_Omega - x146 + x147 - x151;
+    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
+    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
+    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
+    const double i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84;
+    const double i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123;
+    const double i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132;
+    const double x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
+    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
+    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
+    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
+    const double x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
+    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
+    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
+    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
+    const double x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
+    const double x156 = J_11*Omega_2;
+    const double x157 = -x156 + x5 + 2*x6 + x7;
+    const double x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157;
+    const double x159 = -J_22*Omega_1;
+    const double x160 = x0 + 2*x1 + x159 + x2;
+    const double x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160;
+    const double x162 = J_00*Omega_1;
+    const double x163 = x0 - x162;
+    const double x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135;
+    const double x165 = J_00*Omega_2;
+    const double x166 = x165 - x5;
+    const double x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134;
+    const double x168 = k_Omega - x148;
+    const double x169 = x149 + x168;
+    const double x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133;
+    const double x171 = J_12*Omega_0;
+    const double x172 = J_12*i_Omega_d_body_0;
+    const double x173 = -x147 - x168 - x171 + x172;
+    const double x174 = -J_22*Omega_0;
+    const double x175 = x12 + 2*x13 + x14 + x174;
+    const double x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175;
+    const double x177 = -x165 + 2*x5 + x8;
+    const double x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177;
+    const double x179 = -J_11*Omega_0;
+    const double x180 = -x12 - x179;
+    const double x181 = -x156 + x6;
+    const double x182 = -x171;
+    const double x183 = x148 + x182;
+    const double x184 = k_Omega + x183;
+    const double x185 = x149 + x182;
+    const double x186 = -k_Omega + x146 - x172 - x185;
+    const double x187 = 2*x0 - x162 + x3;
+    const double x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187;
+    const double x189 = 2*x12 + x15 + x179;
+    const double x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189;
+    const double x191 = x13 + x174;
+    const double x192 = -x1 - x159;
+    const double x193 = k_Omega + x150 + x171;
+    const double x194 = (1.0/(K));
+    const double x195 = -tau_0;
+    const double i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10;
+    const double x196 = -i_tau_d_0 - x195;
+    const double x197 = C*k_tau;
+    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
+    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
+    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
+    const double i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170;
+    const double x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197;
+    const double x199 = x194*x198;
+    const double x200 = (1.0/(K*K));
+    const double x201 = -tau_1;
+    const double i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17;
+    const double x202 = -i_tau_d_1 - x201;
+    const double i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181;
+    const double x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202;
+    const double x204 = -tau_2;
+    const double i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19;
+    const double x205 = -i_tau_d_2 - x204;
+    const double i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192;
+    const double x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205;
+    const double x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206);
+    const double x208 = sqrt(x207);
+    const double x209 = M_max >= x208;
+    const double x210 = M_max*((x209) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x208))
+));
+    const double x211 = x194*x203;
+    const double x212 = x194*x206;
+    const double x222 = (1.0/(C));
+    const double i_M_0 = x199*x210;
+    const double x223 = K*i_M_0 + x195;
+    const double x224 = x222*x223;
+    const double i_M_1 = x210*x211;
+    const double x225 = K*i_M_1 + x201;
+    const double x226 = x222*x225;
+    const double i_M_2 = x210*x212;
+    const double x227 = K*i_M_2 + x204;
+    const double x228 = x222*x227;
+    const double x229 = Jinv_02*tau_0;
+    const double x230 = Jinv_12*tau_1;
+    const double x231 = Jinv_22*tau_2;
+    const double x232 = x229 + x230 + x231;
+    const double x233 = Jinv_01*tau_0;
+    const double x234 = Jinv_11*tau_1;
+    const double x235 = Jinv_12*tau_2;
+    const double x236 = x233 + x234 + x235;
+    const double x237 = Jinv_00*tau_0;
+    const double x238 = Jinv_01*tau_1;
+    const double x239 = Jinv_02*tau_2;
+    const double x240 = x237 + x238 + x239;
+    const double x241 = J_02*x240;
+    const double x242 = J_12*x236;
+    const double x243 = J_22*x232;
+    const double x244 = x242 + x243;
+    const double x245 = x241 + x244;
+    const double x246 = J_01*x240;
+    const double x247 = J_11*x236;
+    const double x248 = J_12*x232;
+    const double x249 = x247 + x248;
+    const double x250 = x246 + x249;
+    const double x251 = -Omega_1*x245 + Omega_2*x250 + x232*x4 - x236*x9;
+    const double x252 = J_01*x236;
+    const double x253 = J_00*x240;
+    const double x254 = J_02*x232;
+    const double x255 = x253 + x254;
+    const double x256 = x252 + x255;
+    const double x257 = Omega_0*x245 - Omega_2*x256 - x16*x232 + x240*x9;
+    const double x258 = -Omega_0*x250 + Omega_1*x256 + x16*x236 - x240*x4;
+    const double x259 = Jinv_00*x222*x223 + Jinv_01*x222*x225 + Jinv_02*x222*x227 + (1.0/2.0)*Omega_1*x232 - 1.0/2.0*Omega_2*x236 - x251*x57 - x257*x62 - x258*x66;
+    const double x260 = Jinv_01*x222*x223 + Jinv_11*x222*x225 + Jinv_12*x222*x227 - 1.0/2.0*Omega_0*x232 + (1.0/2.0)*Omega_2*x240 - x114*x257 - x115*x258 - x251*x62;
+    const double x261 = Jinv_02*x222*x223 + Jinv_12*x222*x225 + Jinv_22*x222*x227 + (1.0/2.0)*Omega_0*x236 - 1.0/2.0*Omega_1*x240 - x115*x257 - x124*x258 - x251*x66;
+    const double x262 = J_00*x259 + J_01*x260 + J_02*x261;
+    const double x263 = J_01*x259 + J_11*x260 + J_12*x261;
+    const double x264 = J_02*x259 + J_12*x260 + J_22*x261;
+    const double x265 = x259*x262 + x260*x263 + x261*x264;
+    const double x266 = J_00*i_M_0;
+    const double x267 = J_01*i_M_1;
+    const double x268 = J_02*i_M_2;
+    const double x269 = J_01*i_M_0;
+    const double x270 = J_11*i_M_1;
+    const double x271 = J_12*i_M_2;
+    const double x272 = J_02*i_M_0;
+    const double x273 = J_12*i_M_1;
+    const double x274 = J_22*i_M_2;
+    const double x275 = i_M_0*(x266 + x267 + x268) + i_M_1*(x269 + x270 + x271) + i_M_2*(x272 + x273 + x274);
+    const double x285 = (1.0/2.0)*W0_1;
+    const double x286 = (1.0/2.0)*W0_2;
+    const double x287 = -x128 + x129;
+    const double x288 = W0_2*W1_0 - x119;
+    const double x289 = J_02*W2_0;
+    const double x290 = J_12*W2_1;
+    const double x291 = J_22*W2_2;
+    const double x292 = x290 + x291;
+    const double x293 = x289 + x292;
+    const double x294 = J_01*W2_0;
+    const double x295 = J_11*W2_1;
+    const double x296 = J_12*W2_2;
+    const double x297 = x295 + x296;
+    const double x298 = x294 + x297;
+    const double x299 = -W0_1*x293 + W0_2*x298 - W2_1*x25 + W2_2*x31;
+    const double x300 = J_01*W2_1;
+    const double x301 = J_00*W2_0;
+    const double x302 = J_02*W2_2;
+    const double x303 = x301 + x302;
+    const double x304 = x300 + x303;
+    const double x305 = W0_0*x293 - W0_2*x304 + W2_0*x25 - W2_2*x39;
+    const double x306 = -W0_0*x298 + W0_1*x304 - W2_0*x31 + W2_1*x39;
+    const double x307 = -x50;
+    const double x308 = (1.0/2.0)*W1_1;
+    const double x309 = -x48;
+    const double x310 = (1.0/2.0)*W1_2;
+    const double x311 = -x85 + x86;
+    const double x312 = J_02*x311;
+    const double x313 = J_12*x288;
+    const double x314 = J_22*x287;
+    const double x315 = x313 + x314;
+    const double x316 = x312 + x315;
+    const double x317 = J_01*x311;
+    const double x318 = J_11*x288;
+    const double x319 = J_12*x287;
+    const double x320 = x318 + x319;
+    const double x321 = x317 + x320;
+    const double x322 = -W0_1*x316 + W0_2*x321 - x25*x288 + x287*x31;
+    const double x323 = J_01*x288;
+    const double x324 = J_00*x311;
+    const double x325 = J_02*x287;
+    const double x326 = x324 + x325;
+    const double x327 = x323 + x326;
+    const double x328 = W0_0*x316 - W0_2*x327 + x25*x311 - x287*x39;
+    const double x329 = -W0_0*x321 + W0_1*x327 + x288*x39 - x31*x311;
+    const double x330 = (1.0/2.0)*W0_1*W1_0 - x130 - x131;
+    const double x331 = (1.0/2.0)*W0_0*W1_2 - x121 - x122;
+    const double x332 = -x46;
+    const double x333 = J_02*x332;
+    const double x334 = J_12*x309;
+    const double x335 = J_22*x307;
+    const double x336 = x334 + x335;
+    const double x337 = x333 + x336;
+    const double x338 = J_01*x332;
+    const double x339 = J_11*x309;
+    const double x340 = J_12*x307;
+    const double x341 = x339 + x340;
+    const double x342 = x338 + x341;
+    const double x343 = -W1_1*x337 + W1_2*x342 + x307*x98 - x309*x92;
+    const double x344 = J_01*x309;
+    const double x345 = J_00*x332;
+    const double x346 = J_02*x307;
+    const double x347 = x345 + x346;
+    const double x348 = x344 + x347;
+    const double x349 = W1_0*x337 - W1_2*x348 - x106*x307 + x332*x92;
+    const double x350 = -W1_0*x342 + W1_1*x348 + x106*x309 - x332*x98;
+    const double x351 = (1.0/2.0)*W0_2*W1_1 - x112 - x87;
+    const double x352 = J_02*x351;
+    const double x353 = J_12*x331;
+    const double x354 = J_22*x330;
+    const double x355 = x353 + x354;
+    const double x356 = x352 + x355;
+    const double x357 = J_01*x351;
+    const double x358 = J_11*x331;
+    const double x359 = J_12*x330;
+    const double x360 = x358 + x359;
+    const double x361 = x357 + x360;
+    const double x362 = -W0_1*x356 + W0_2*x361 - x25*x331 + x31*x330;
+    const double x363 = J_01*x331;
+    const double x364 = J_00*x351;
+    const double x365 = J_02*x330;
+    const double x366 = x364 + x365;
+    const double x367 = x363 + x366;
+    const double x368 = W0_0*x356 - W0_2*x367 + x25*x351 - x330*x39;
+    const double x369 = -W0_0*x361 + W0_1*x367 - x31*x351 + x331*x39;
+    const double x370 = W2_1*x286 - W2_2*x285 + x285*x287 + x285*x330 - x286*x288 - x286*x331 + x299*x57 + x305*x62 + x306*x66 - x307*x308 + x309*x310 + x322*x57 + x328*x62 + x329*x66 + x343*x57 + x349*x62 + x350*x66 - x362*x57 - x368*x62 - x369*x66;
+    const double x371 = (1.0/2.0)*W0_0;
+    const double x372 = (1.0/2.0)*W1_0;
+    const double x373 = -W2_0*x286 + W2_2*x371 + x114*x305 + x114*x328 + x114*x349 - x114*x368 + x115*x306 + x115*x329 + x115*x350 - x115*x369 + x286*x311 + x286*x351 - x287*x371 + x299*x62 + x307*x372 - x310*x332 + x322*x62 - x330*x371 + x343*x62 - x362*x62;
+    const double x374 = W2_0*x285 - W2_1*x371 + x115*x305 + x115*x328 + x115*x349 - x115*x368 + x124*x306 + x124*x329 + x124*x350 - x124*x369 - x285*x311 - x285*x351 + x288*x371 + x299*x66 + x308*x332 - x309*x372 + x322*x66 + x331*x371 + x343*x66 - x362*x66;
+    out[0] = Omega_0;
+    out[1] = Omega_1;
+    out[2] = Omega_2;
+    out[3] = W0_0;
+    out[4] = W0_1;
+    out[5] = W0_2;
+    out[6] = i_Omega_dot_0;
+    out[7] = i_Omega_dot_1;
+    out[8] = i_Omega_dot_2;
+    out[9] = x224;
+    out[10] = x226;
+    out[11] = x228;
+    out[12] = x265;
+    out[13] = x275;
+    out[14] = x47;
+    out[15] = x49;
+    out[16] = x51;
+    out[17] = x113;
+    out[18] = x123;
+    out[19] = x132;
+    out[20] = x370;
+    out[21] = x373;
+    out[22] = x374;
+    out[23] = x199;
+    out[24] = x211;
+    out[25] = x212;
+}
+
+void tracking_cubic_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
+
+/* m states y[m*N] -> out[m*26] */
+void tracking_cubic_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_switch(y + i * N, P, out + i * 26);
+}
+
 static void pack_params(const double* J, const double* Jinv, double C, double K, double k_R, double k_Omega, double k_tau, double M_max, double* P)
 {
     memcpy(P + 0, J, 9 * sizeof(double));
@@ -5565,15 +5587,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -5590,6 +5607,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
@@ -5638,11 +5666,11 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-#define NOUT 24
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
- * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
- * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
- * size of eval_outputs) besides what cf4.h needs.
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking).  The including file provides, besides what
+ * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
+ * (the generated function stage_switch of sasaki.derive.codegen.core).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -5655,14 +5683,24 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
  * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
  * moved here so that a tracking run is one call: it made a sweep point's
  * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
  * ------------------------------------------------------------------------ */
 
-/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
-static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NOUT];
-    eval_outputs(y, P, out);
-    const double* m = out + m_raw;
+    double out[NG + 3];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
     return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
 }
 
@@ -5677,8 +5715,8 @@ static void lc_step(const double* y, double dt, const double* P, double* ynew, c
  * opposite signs: Brent's method (inverse quadratic interpolation, secant and
  * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
  * with xtol = 1e-14, rtol = 1e-15 */
-static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
-                       double fa, double fb, cf4_stage* st, double* SJ)
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
 {
     const double XTOL = 1e-14, RTOL = 1e-15;
     double ynew[N];
@@ -5730,7 +5768,7 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
         fa = fb;
         b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
         lc_step(y, b * h, P, ynew, st, SJ);
-        fb = lc_g(ynew, P, m_raw, M_max);
+        fb = lc_g(ynew, P, M_max, 0);
     }
     return b;
 }
@@ -5738,33 +5776,36 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
- * a switch beyond max_events (the states after it are then not computed).  A
- * non-finite g never counts as a crossing (the caller checks the states). */
-static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
-                       double M_max, double* states, double* events, int max_events)
+ * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed).  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events)
 {
-    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+    if (n_steps < 0)
         return -1;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
-    double g0 = lc_g(states, P, m_raw, M_max);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
-        lc_step(yk, h, P, y1, st, SJ);
-        double g1 = lc_g(y1, P, m_raw, M_max);
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
                 return -2;
-            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
             events[ne++] = (double)k + theta;
-            g1 = lc_g(y1, P, m_raw, M_max);
+            g1 = lc_g(y1, P, M_max, st[0].g);
         }
+        memcpy(st[0].y, y1, sizeof(double) * N);
         g0 = g1;
     }
     return ne;
@@ -6227,10 +6268,9 @@ int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
  * located (sasaki.tracking).  Returns the number of switches, -1 or -2. */
 int tracking_cubic_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
-                             int m_raw, double M_max, double* states, double* events,
-                             int max_events)
+                             double M_max, double* states, double* events, int max_events)
 {
-    return cf4_located(y0, h, n_steps, P, m_raw, M_max, states, events, max_events);
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

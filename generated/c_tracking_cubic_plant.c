@@ -13,17 +13,17 @@
  *                          states[(n_steps+1)*37], stm[25*25], stm_all or NULL)
  *   and the same with packed parameters P = [J(9), Jinv(9), C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02, Jp_11, Jp_12, Jp_22, Jpinv_00, Jpinv_01, Jpinv_02, Jpinv_11, Jpinv_12, Jpinv_22, C_p, K_p, d_x, d_y, d_z, a_x, a_y, a_z, w_d] (45 doubles):
  *   tracking_cubic_plant_rhs_p(y, P, out), tracking_cubic_plant_jac_p, tracking_cubic_plant_stage_p, tracking_cubic_plant_stage_jac_p,
- *   tracking_cubic_plant_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   tracking_cubic_plant_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   tracking_cubic_plant_outputs_p(y, P, out[24]): eR (3), eOmega (3), etau (3), tau_d (3), tau_d_dot (3), M (3), M_raw (3), u (3),
  *   tracking_cubic_plant_cf4_p(y0, t0, h, n_steps, P, states), tracking_cubic_plant_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
- *   tracking_cubic_plant_cf4_located_p(y0, h, n_steps, P, m_raw, M_max, states, events, max_events)
+ *   tracking_cubic_plant_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events)
  *   const char* tracking_cubic_plant_source_sha256(void)
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "8224d9d24c31786bc2627045862b8caaeeaf0b4d6f77658aa6a6d3e0673cec9c"
+#define SASAKI_SOURCE_SHA256 "5bab6e9cf5ebeff42faf85b0c818b7cace75999039224fe42340e12f12b57e20"
 
 #define N 37
 #define NT 25
@@ -2642,535 +2642,14 @@ void tracking_cubic_plant_jac_batch_p(long m, const double* y, const double* P, 
         eval_jac(y + i * N, P, out + i * 1369);
 }
 
-/* stage: 25 */
+/* stage: 25, the first 25 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
 {
-    const double R_0 = y[0];
-    const double R_1 = y[1];
-    const double R_2 = y[2];
-    const double R_3 = y[3];
-    const double R_4 = y[4];
-    const double R_5 = y[5];
-    const double R_6 = y[6];
-    const double R_7 = y[7];
-    const double R_8 = y[8];
-    const double Omega_0 = y[9];
-    const double Omega_1 = y[10];
-    const double Omega_2 = y[11];
-    const double tau_0 = y[12];
-    const double tau_1 = y[13];
-    const double tau_2 = y[14];
-    const double Rd_0 = y[17];
-    const double Rd_1 = y[18];
-    const double Rd_2 = y[19];
-    const double Rd_3 = y[20];
-    const double Rd_4 = y[21];
-    const double Rd_5 = y[22];
-    const double Rd_6 = y[23];
-    const double Rd_7 = y[24];
-    const double Rd_8 = y[25];
-    const double W0_0 = y[26];
-    const double W0_1 = y[27];
-    const double W0_2 = y[28];
-    const double W1_0 = y[29];
-    const double W1_1 = y[30];
-    const double W1_2 = y[31];
-    const double W2_0 = y[32];
-    const double W2_1 = y[33];
-    const double W2_2 = y[34];
-    const double osc_0 = y[35];
-    const double osc_1 = y[36];
-    const double C = P[18];
-    const double C_p = P[36];
-    const double J_00 = P[0];
-    const double J_01 = P[1];
-    const double J_02 = P[2];
-    const double J_11 = P[4];
-    const double J_12 = P[5];
-    const double J_22 = P[8];
-    const double Jinv_00 = P[9];
-    const double Jinv_01 = P[10];
-    const double Jinv_02 = P[11];
-    const double Jinv_11 = P[13];
-    const double Jinv_12 = P[14];
-    const double Jinv_22 = P[17];
-    const double Jp_00 = P[24];
-    const double Jp_01 = P[25];
-    const double Jp_02 = P[26];
-    const double Jp_11 = P[27];
-    const double Jp_12 = P[28];
-    const double Jp_22 = P[29];
-    const double Jpinv_00 = P[30];
-    const double Jpinv_01 = P[31];
-    const double Jpinv_02 = P[32];
-    const double Jpinv_11 = P[33];
-    const double Jpinv_12 = P[34];
-    const double Jpinv_22 = P[35];
-    const double K = P[19];
-    const double K_p = P[37];
-    const double M_max = P[23];
-    const double a_x = P[41];
-    const double a_y = P[42];
-    const double a_z = P[43];
-    const double d_x = P[38];
-    const double d_y = P[39];
-    const double d_z = P[40];
-    const double k_Omega = P[21];
-    const double k_R = P[20];
-    const double k_tau = P[22];
-    const double w_d = P[44];
-    const double x0 = J_01*Omega_0;
-    const double x1 = J_12*Omega_2;
-    const double x2 = J_11*Omega_1;
-    const double x3 = x1 + x2;
-    const double x4 = x0 + x3;
-    const double x5 = J_02*Omega_0;
-    const double x6 = J_12*Omega_1;
-    const double x7 = J_22*Omega_2;
-    const double x8 = x6 + x7;
-    const double x9 = x5 + x8;
-    const double x10 = -Omega_1*x9 + Omega_2*x4;
-    const double x11 = tau_0 + x10;
-    const double x12 = J_01*Omega_1;
-    const double x13 = J_02*Omega_2;
-    const double x14 = J_00*Omega_0;
-    const double x15 = x13 + x14;
-    const double x16 = x12 + x15;
-    const double x17 = Omega_0*x9 - Omega_2*x16;
-    const double x18 = tau_1 + x17;
-    const double x19 = -Omega_0*x4 + Omega_1*x16;
-    const double x20 = tau_2 + x19;
-    const double x21 = J_02*W0_0;
-    const double x22 = J_12*W0_1;
-    const double x23 = J_22*W0_2;
-    const double x24 = x22 + x23;
-    const double x25 = x21 + x24;
-    const double x26 = W0_1*x25;
-    const double x27 = J_01*W0_0;
-    const double x28 = J_12*W0_2;
-    const double x29 = J_11*W0_1;
-    const double x30 = x28 + x29;
-    const double x31 = x27 + x30;
-    const double x32 = 2*W0_2*x31 - 2*x26;
-    const double x33 = (1.0/2.0)*x32;
-    const double x34 = W0_0*x25;
-    const double x35 = J_01*W0_1;
-    const double x36 = J_02*W0_2;
-    const double x37 = J_00*W0_0;
-    const double x38 = x36 + x37;
-    const double x39 = x35 + x38;
-    const double x40 = W0_2*x39;
-    const double x41 = 2*x34 - 2*x40;
-    const double x42 = (1.0/2.0)*x41;
-    const double x43 = W0_0*x31;
-    const double x44 = 2*W0_1*x39 - 2*x43;
-    const double x45 = (1.0/2.0)*x44;
-    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
-    const double x47 = W1_0 + x46;
-    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
-    const double x49 = W1_1 + x48;
-    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
-    const double x51 = W1_2 + x50;
-    const double x52 = J_01*W0_2;
-    const double x53 = 2*x52;
-    const double x54 = J_02*W0_1;
-    const double x55 = 2*x54;
-    const double x56 = x53 - x55;
-    const double x57 = (1.0/2.0)*Jinv_00;
-    const double x58 = 2*J_00;
-    const double x59 = 2*x22;
-    const double x60 = 2*x23;
-    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
-    const double x62 = (1.0/2.0)*Jinv_01;
-    const double x63 = 2*x29;
-    const double x64 = 2*x28;
-    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
-    const double x66 = (1.0/2.0)*Jinv_02;
-    const double x67 = x56*x57 + x61*x62 + x65*x66;
-    const double x68 = J_12*W0_0;
-    const double x69 = -2*x68;
-    const double x70 = -x53 - x69;
-    const double x71 = 2*x21;
-    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
-    const double x73 = 2*x37;
-    const double x74 = 2*x36;
-    const double x75 = 2*J_11;
-    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
-    const double x77 = x57*x72 + x62*x70 + x66*x76;
-    const double x78 = x55 + x69;
-    const double x79 = 2*x27;
-    const double x80 = 2*J_22;
-    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
-    const double x82 = 2*x35;
-    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
-    const double x84 = x57*x81 + x62*x83 + x66*x78;
-    const double x85 = W0_2*W1_1;
-    const double x86 = W0_1*W1_2;
-    const double x87 = (1.0/2.0)*x86;
-    const double x88 = J_02*W1_0;
-    const double x89 = J_12*W1_1;
-    const double x90 = J_22*W1_2;
-    const double x91 = x89 + x90;
-    const double x92 = x88 + x91;
-    const double x93 = W1_1*x25;
-    const double x94 = J_01*W1_0;
-    const double x95 = J_12*W1_2;
-    const double x96 = J_11*W1_1;
-    const double x97 = x95 + x96;
-    const double x98 = x94 + x97;
-    const double x99 = -W1_2*x31;
-    const double x100 = -W0_1*x92 + W0_2*x98 - x93 - x99;
-    const double x101 = W1_0*x25;
-    const double x102 = J_01*W1_1;
-    const double x103 = J_02*W1_2;
-    const double x104 = J_00*W1_0;
-    const double x105 = x103 + x104;
-    const double x106 = x102 + x105;
-    const double x107 = W1_2*x39;
-    const double x108 = W0_0*x92 - W0_2*x106 + x101 - x107;
-    const double x109 = W1_0*x31;
-    const double x110 = -W1_1*x39;
-    const double x111 = -W0_0*x98 + W0_1*x106 - x109 - x110;
-    const double x112 = x100*x57 + x108*x62 + x111*x66;
-    const double x113 = W2_0 + x112 + (1.0/2.0)*x85 - x87;
-    const double x114 = (1.0/2.0)*Jinv_11;
-    const double x115 = (1.0/2.0)*Jinv_12;
-    const double x116 = x114*x61 + x115*x65 + x56*x62;
-    const double x117 = x114*x70 + x115*x76 + x62*x72;
-    const double x118 = x114*x83 + x115*x78 + x62*x81;
-    const double x119 = W0_0*W1_2;
-    const double x120 = W0_2*W1_0;
-    const double x121 = (1.0/2.0)*x120;
-    const double x122 = x100*x62 + x108*x114 + x111*x115;
-    const double x123 = W2_1 + (1.0/2.0)*x119 - x121 + x122;
-    const double x124 = (1.0/2.0)*Jinv_22;
-    const double x125 = x115*x61 + x124*x65 + x56*x66;
-    const double x126 = x115*x70 + x124*x76 + x66*x72;
-    const double x127 = x115*x83 + x124*x78 + x66*x81;
-    const double x128 = W0_1*W1_0;
-    const double x129 = W0_0*W1_1;
-    const double x130 = (1.0/2.0)*x129;
-    const double x131 = x100*x66 + x108*x115 + x111*x124;
-    const double x132 = W2_2 + (1.0/2.0)*x128 - x130 + x131;
-    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
-    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
-    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
-    const double i_Omega_d_dot_0 = x47;
-    const double i_Omega_d_dot_1 = x49;
-    const double i_Omega_d_dot_2 = x51;
-    const double x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
-    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
-    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
-    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
-    const double x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
-    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
-    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
-    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
-    const double x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
-    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
-    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
-    const double i_Omega_d_dot_body_0 = x133;
-    const double x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
-    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
-    const double i_Omega_d_dot_body_1 = x134;
-    const double x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
-    const double i_Omega_d_dot_body_2 = x135;
-    const double x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
-    const double x139 = Omega_0 - i_Omega_d_body_0;
-    const double x140 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
-    const double x141 = Omega_1 - i_Omega_d_body_1;
-    const double x142 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
-    const double x143 = Omega_2 - i_Omega_d_body_2;
-    const double x144 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
-    const double x145 = (1.0/2.0)*k_R;
-    const double x146 = J_02*i_Omega_d_body_1;
-    const double x147 = J_01*i_Omega_d_body_2;
-    const double x148 = J_01*Omega_2;
-    const double x149 = J_02*Omega_1;
-    const double x150 = -x149;
-    const double x151 = x148 + x150;
-    const double x152 = -k_Omega - x146 + x147 - x151;
-    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
-    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
-    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
-    const double i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84;
-    const double i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123;
-    const double i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132;
-    const double x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
-    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
-    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
-    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
-    const double x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
-    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
-    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
-    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
-    const double x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
-    const double x156 = J_11*Omega_2;
-    const double x157 = -x156 + x5 + 2*x6 + x7;
-    const double x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157;
-    const double x159 = -J_22*Omega_1;
-    const double x160 = x0 + 2*x1 + x159 + x2;
-    const double x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160;
-    const double x162 = J_00*Omega_1;
-    const double x163 = x0 - x162;
-    const double x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135;
-    const double x165 = J_00*Omega_2;
-    const double x166 = x165 - x5;
-    const double x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134;
-    const double x168 = k_Omega - x148;
-    const double x169 = x149 + x168;
-    const double x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133;
-    const double x171 = J_12*Omega_0;
-    const double x172 = J_12*i_Omega_d_body_0;
-    const double x173 = -x147 - x168 - x171 + x172;
-    const double x174 = -J_22*Omega_0;
-    const double x175 = x12 + 2*x13 + x14 + x174;
-    const double x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175;
-    const double x177 = -x165 + 2*x5 + x8;
-    const double x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177;
-    const double x179 = -J_11*Omega_0;
-    const double x180 = -x12 - x179;
-    const double x181 = -x156 + x6;
-    const double x182 = -x171;
-    const double x183 = x148 + x182;
-    const double x184 = k_Omega + x183;
-    const double x185 = x149 + x182;
-    const double x186 = -k_Omega + x146 - x172 - x185;
-    const double x187 = 2*x0 - x162 + x3;
-    const double x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187;
-    const double x189 = 2*x12 + x15 + x179;
-    const double x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189;
-    const double x191 = x13 + x174;
-    const double x192 = -x1 - x159;
-    const double x193 = k_Omega + x150 + x171;
-    const double x194 = (1.0/(K));
-    const double x195 = -tau_0;
-    const double i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10;
-    const double x196 = -i_tau_d_0 - x195;
-    const double x197 = C*k_tau;
-    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
-    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
-    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
-    const double i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170;
-    const double x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197;
-    const double x199 = x194*x198;
-    const double x200 = (1.0/(K*K));
-    const double x201 = -tau_1;
-    const double i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17;
-    const double x202 = -i_tau_d_1 - x201;
-    const double i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181;
-    const double x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202;
-    const double x204 = -tau_2;
-    const double i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19;
-    const double x205 = -i_tau_d_2 - x204;
-    const double i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192;
-    const double x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205;
-    const double x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206);
-    const double x208 = sqrt(x207);
-    const double x209 = M_max >= x208;
-    const double x210 = M_max*((x209) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x208))
-));
-    const double x211 = x194*x203;
-    const double x212 = x194*x206;
-    const double x213 = Jp_01*Omega_0;
-    const double x214 = Jp_12*Omega_2;
-    const double x215 = Jp_11*Omega_1;
-    const double x216 = x214 + x215;
-    const double x217 = x213 + x216;
-    const double x218 = Jp_02*Omega_0;
-    const double x219 = Jp_12*Omega_1;
-    const double x220 = Jp_22*Omega_2;
-    const double x221 = x219 + x220;
-    const double x222 = x218 + x221;
-    const double x223 = -Omega_1*x222 + Omega_2*x217 + a_x*osc_0 + d_x + tau_0;
-    const double x224 = Jp_01*Omega_1;
-    const double x225 = Jp_02*Omega_2;
-    const double x226 = Jp_00*Omega_0;
-    const double x227 = x225 + x226;
-    const double x228 = x224 + x227;
-    const double x229 = Omega_0*x222 - Omega_2*x228 + a_y*osc_0 + d_y + tau_1;
-    const double x230 = -Omega_0*x217 + Omega_1*x228 + a_z*osc_0 + d_z + tau_2;
-    const double x240 = (1.0/(C_p));
-    const double i_M_0 = x199*x210;
-    const double x241 = K_p*i_M_0 + x195;
-    const double x242 = x240*x241;
-    const double i_M_1 = x210*x211;
-    const double x243 = K_p*i_M_1 + x201;
-    const double x244 = x240*x243;
-    const double i_M_2 = x210*x212;
-    const double x245 = K_p*i_M_2 + x204;
-    const double x246 = x240*x245;
-    const double x247 = Jinv_02*tau_0;
-    const double x248 = Jinv_12*tau_1;
-    const double x249 = Jinv_22*tau_2;
-    const double x250 = x247 + x248 + x249;
-    const double x251 = Jinv_01*tau_0;
-    const double x252 = Jinv_11*tau_1;
-    const double x253 = Jinv_12*tau_2;
-    const double x254 = x251 + x252 + x253;
-    const double x255 = Jinv_00*tau_0;
-    const double x256 = Jinv_01*tau_1;
-    const double x257 = Jinv_02*tau_2;
-    const double x258 = x255 + x256 + x257;
-    const double x259 = J_02*x258;
-    const double x260 = J_12*x254;
-    const double x261 = J_22*x250;
-    const double x262 = x260 + x261;
-    const double x263 = x259 + x262;
-    const double x264 = J_01*x258;
-    const double x265 = J_11*x254;
-    const double x266 = J_12*x250;
-    const double x267 = x265 + x266;
-    const double x268 = x264 + x267;
-    const double x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9;
-    const double x270 = J_01*x254;
-    const double x271 = J_00*x258;
-    const double x272 = J_02*x250;
-    const double x273 = x271 + x272;
-    const double x274 = x270 + x273;
-    const double x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9;
-    const double x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4;
-    const double x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (1.0/2.0)*Omega_1*x250 - 1.0/2.0*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66;
-    const double x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 1.0/2.0*Omega_0*x250 + (1.0/2.0)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62;
-    const double x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (1.0/2.0)*Omega_0*x254 - 1.0/2.0*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66;
-    const double x280 = J_00*x277 + J_01*x278 + J_02*x279;
-    const double x281 = J_01*x277 + J_11*x278 + J_12*x279;
-    const double x282 = J_02*x277 + J_12*x278 + J_22*x279;
-    const double x283 = x277*x280 + x278*x281 + x279*x282;
-    const double x284 = J_00*i_M_0;
-    const double x285 = J_01*i_M_1;
-    const double x286 = J_02*i_M_2;
-    const double x287 = J_01*i_M_0;
-    const double x288 = J_11*i_M_1;
-    const double x289 = J_12*i_M_2;
-    const double x290 = J_02*i_M_0;
-    const double x291 = J_12*i_M_1;
-    const double x292 = J_22*i_M_2;
-    const double x293 = i_M_0*(x284 + x285 + x286) + i_M_1*(x287 + x288 + x289) + i_M_2*(x290 + x291 + x292);
-    const double x303 = (1.0/2.0)*W0_1;
-    const double x304 = (1.0/2.0)*W0_2;
-    const double x305 = -x128 + x129;
-    const double x306 = W0_2*W1_0 - x119;
-    const double x307 = J_02*W2_0;
-    const double x308 = J_12*W2_1;
-    const double x309 = J_22*W2_2;
-    const double x310 = x308 + x309;
-    const double x311 = x307 + x310;
-    const double x312 = J_01*W2_0;
-    const double x313 = J_11*W2_1;
-    const double x314 = J_12*W2_2;
-    const double x315 = x313 + x314;
-    const double x316 = x312 + x315;
-    const double x317 = -W0_1*x311 + W0_2*x316 - W2_1*x25 + W2_2*x31;
-    const double x318 = J_01*W2_1;
-    const double x319 = J_00*W2_0;
-    const double x320 = J_02*W2_2;
-    const double x321 = x319 + x320;
-    const double x322 = x318 + x321;
-    const double x323 = W0_0*x311 - W0_2*x322 + W2_0*x25 - W2_2*x39;
-    const double x324 = -W0_0*x316 + W0_1*x322 - W2_0*x31 + W2_1*x39;
-    const double x325 = -x50;
-    const double x326 = (1.0/2.0)*W1_1;
-    const double x327 = -x48;
-    const double x328 = (1.0/2.0)*W1_2;
-    const double x329 = -x85 + x86;
-    const double x330 = J_02*x329;
-    const double x331 = J_12*x306;
-    const double x332 = J_22*x305;
-    const double x333 = x331 + x332;
-    const double x334 = x330 + x333;
-    const double x335 = J_01*x329;
-    const double x336 = J_11*x306;
-    const double x337 = J_12*x305;
-    const double x338 = x336 + x337;
-    const double x339 = x335 + x338;
-    const double x340 = -W0_1*x334 + W0_2*x339 - x25*x306 + x305*x31;
-    const double x341 = J_01*x306;
-    const double x342 = J_00*x329;
-    const double x343 = J_02*x305;
-    const double x344 = x342 + x343;
-    const double x345 = x341 + x344;
-    const double x346 = W0_0*x334 - W0_2*x345 + x25*x329 - x305*x39;
-    const double x347 = -W0_0*x339 + W0_1*x345 + x306*x39 - x31*x329;
-    const double x348 = (1.0/2.0)*W0_1*W1_0 - x130 - x131;
-    const double x349 = (1.0/2.0)*W0_0*W1_2 - x121 - x122;
-    const double x350 = -x46;
-    const double x351 = J_02*x350;
-    const double x352 = J_12*x327;
-    const double x353 = J_22*x325;
-    const double x354 = x352 + x353;
-    const double x355 = x351 + x354;
-    const double x356 = J_01*x350;
-    const double x357 = J_11*x327;
-    const double x358 = J_12*x325;
-    const double x359 = x357 + x358;
-    const double x360 = x356 + x359;
-    const double x361 = -W1_1*x355 + W1_2*x360 + x325*x98 - x327*x92;
-    const double x362 = J_01*x327;
-    const double x363 = J_00*x350;
-    const double x364 = J_02*x325;
-    const double x365 = x363 + x364;
-    const double x366 = x362 + x365;
-    const double x367 = W1_0*x355 - W1_2*x366 - x106*x325 + x350*x92;
-    const double x368 = -W1_0*x360 + W1_1*x366 + x106*x327 - x350*x98;
-    const double x369 = (1.0/2.0)*W0_2*W1_1 - x112 - x87;
-    const double x370 = J_02*x369;
-    const double x371 = J_12*x349;
-    const double x372 = J_22*x348;
-    const double x373 = x371 + x372;
-    const double x374 = x370 + x373;
-    const double x375 = J_01*x369;
-    const double x376 = J_11*x349;
-    const double x377 = J_12*x348;
-    const double x378 = x376 + x377;
-    const double x379 = x375 + x378;
-    const double x380 = -W0_1*x374 + W0_2*x379 - x25*x349 + x31*x348;
-    const double x381 = J_01*x349;
-    const double x382 = J_00*x369;
-    const double x383 = J_02*x348;
-    const double x384 = x382 + x383;
-    const double x385 = x381 + x384;
-    const double x386 = W0_0*x374 - W0_2*x385 + x25*x369 - x348*x39;
-    const double x387 = -W0_0*x379 + W0_1*x385 - x31*x369 + x349*x39;
-    const double x388 = W2_1*x304 - W2_2*x303 + x303*x305 + x303*x348 - x304*x306 - x304*x349 + x317*x57 + x323*x62 + x324*x66 - x325*x326 + x327*x328 + x340*x57 + x346*x62 + x347*x66 + x361*x57 + x367*x62 + x368*x66 - x380*x57 - x386*x62 - x387*x66;
-    const double x389 = (1.0/2.0)*W0_0;
-    const double x390 = (1.0/2.0)*W1_0;
-    const double x391 = -W2_0*x304 + W2_2*x389 + x114*x323 + x114*x346 + x114*x367 - x114*x386 + x115*x324 + x115*x347 + x115*x368 - x115*x387 + x304*x329 + x304*x369 - x305*x389 + x317*x62 + x325*x390 - x328*x350 + x340*x62 - x348*x389 + x361*x62 - x380*x62;
-    const double x392 = W2_0*x303 - W2_1*x389 + x115*x323 + x115*x346 + x115*x367 - x115*x386 + x124*x324 + x124*x347 + x124*x368 - x124*x387 - x303*x329 - x303*x369 + x306*x389 + x317*x66 + x326*x350 - x327*x390 + x340*x66 + x349*x389 + x361*x66 - x380*x66;
-    const double x393 = osc_1*w_d;
-    const double x394 = -osc_0*w_d;
-    const double i_Omega_dot_p_0 = Jpinv_00*x223 + Jpinv_01*x229 + Jpinv_02*x230;
-    const double i_Omega_dot_p_1 = Jpinv_01*x223 + Jpinv_11*x229 + Jpinv_12*x230;
-    const double i_Omega_dot_p_2 = Jpinv_02*x223 + Jpinv_12*x229 + Jpinv_22*x230;
-    out[0] = Omega_0;
-    out[1] = Omega_1;
-    out[2] = Omega_2;
-    out[3] = W0_0;
-    out[4] = W0_1;
-    out[5] = W0_2;
-    out[6] = i_Omega_dot_p_0;
-    out[7] = i_Omega_dot_p_1;
-    out[8] = i_Omega_dot_p_2;
-    out[9] = x242;
-    out[10] = x244;
-    out[11] = x246;
-    out[12] = x283;
-    out[13] = x293;
-    out[14] = x47;
-    out[15] = x49;
-    out[16] = x51;
-    out[17] = x113;
-    out[18] = x123;
-    out[19] = x132;
-    out[20] = x388;
-    out[21] = x391;
-    out[22] = x392;
-    out[23] = x393;
-    out[24] = x394;
+    double g[28];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 25);
 }
 
 void tracking_cubic_plant_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
@@ -5465,6 +4944,549 @@ void tracking_cubic_plant_outputs_batch_p(long m, const double* y, const double*
         eval_outputs(y + i * N, P, out + i * 24);
 }
 
+/* stage_switch: 28 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double R_0 = y[0];
+    const double R_1 = y[1];
+    const double R_2 = y[2];
+    const double R_3 = y[3];
+    const double R_4 = y[4];
+    const double R_5 = y[5];
+    const double R_6 = y[6];
+    const double R_7 = y[7];
+    const double R_8 = y[8];
+    const double Omega_0 = y[9];
+    const double Omega_1 = y[10];
+    const double Omega_2 = y[11];
+    const double tau_0 = y[12];
+    const double tau_1 = y[13];
+    const double tau_2 = y[14];
+    const double Rd_0 = y[17];
+    const double Rd_1 = y[18];
+    const double Rd_2 = y[19];
+    const double Rd_3 = y[20];
+    const double Rd_4 = y[21];
+    const double Rd_5 = y[22];
+    const double Rd_6 = y[23];
+    const double Rd_7 = y[24];
+    const double Rd_8 = y[25];
+    const double W0_0 = y[26];
+    const double W0_1 = y[27];
+    const double W0_2 = y[28];
+    const double W1_0 = y[29];
+    const double W1_1 = y[30];
+    const double W1_2 = y[31];
+    const double W2_0 = y[32];
+    const double W2_1 = y[33];
+    const double W2_2 = y[34];
+    const double osc_0 = y[35];
+    const double osc_1 = y[36];
+    const double C = P[18];
+    const double C_p = P[36];
+    const double J_00 = P[0];
+    const double J_01 = P[1];
+    const double J_02 = P[2];
+    const double J_11 = P[4];
+    const double J_12 = P[5];
+    const double J_22 = P[8];
+    const double Jinv_00 = P[9];
+    const double Jinv_01 = P[10];
+    const double Jinv_02 = P[11];
+    const double Jinv_11 = P[13];
+    const double Jinv_12 = P[14];
+    const double Jinv_22 = P[17];
+    const double Jp_00 = P[24];
+    const double Jp_01 = P[25];
+    const double Jp_02 = P[26];
+    const double Jp_11 = P[27];
+    const double Jp_12 = P[28];
+    const double Jp_22 = P[29];
+    const double Jpinv_00 = P[30];
+    const double Jpinv_01 = P[31];
+    const double Jpinv_02 = P[32];
+    const double Jpinv_11 = P[33];
+    const double Jpinv_12 = P[34];
+    const double Jpinv_22 = P[35];
+    const double K = P[19];
+    const double K_p = P[37];
+    const double M_max = P[23];
+    const double a_x = P[41];
+    const double a_y = P[42];
+    const double a_z = P[43];
+    const double d_x = P[38];
+    const double d_y = P[39];
+    const double d_z = P[40];
+    const double k_Omega = P[21];
+    const double k_R = P[20];
+    const double k_tau = P[22];
+    const double w_d = P[44];
+    const double x0 = J_01*Omega_0;
+    const double x1 = J_12*Omega_2;
+    const double x2 = J_11*Omega_1;
+    const double x3 = x1 + x2;
+    const double x4 = x0 + x3;
+    const double x5 = J_02*Omega_0;
+    const double x6 = J_12*Omega_1;
+    const double x7 = J_22*Omega_2;
+    const double x8 = x6 + x7;
+    const double x9 = x5 + x8;
+    const double x10 = -Omega_1*x9 + Omega_2*x4;
+    const double x11 = tau_0 + x10;
+    const double x12 = J_01*Omega_1;
+    const double x13 = J_02*Omega_2;
+    const double x14 = J_00*Omega_0;
+    const double x15 = x13 + x14;
+    const double x16 = x12 + x15;
+    const double x17 = Omega_0*x9 - Omega_2*x16;
+    const double x18 = tau_1 + x17;
+    const double x19 = -Omega_0*x4 + Omega_1*x16;
+    const double x20 = tau_2 + x19;
+    const double x21 = J_02*W0_0;
+    const double x22 = J_12*W0_1;
+    const double x23 = J_22*W0_2;
+    const double x24 = x22 + x23;
+    const double x25 = x21 + x24;
+    const double x26 = W0_1*x25;
+    const double x27 = J_01*W0_0;
+    const double x28 = J_12*W0_2;
+    const double x29 = J_11*W0_1;
+    const double x30 = x28 + x29;
+    const double x31 = x27 + x30;
+    const double x32 = 2*W0_2*x31 - 2*x26;
+    const double x33 = (1.0/2.0)*x32;
+    const double x34 = W0_0*x25;
+    const double x35 = J_01*W0_1;
+    const double x36 = J_02*W0_2;
+    const double x37 = J_00*W0_0;
+    const double x38 = x36 + x37;
+    const double x39 = x35 + x38;
+    const double x40 = W0_2*x39;
+    const double x41 = 2*x34 - 2*x40;
+    const double x42 = (1.0/2.0)*x41;
+    const double x43 = W0_0*x31;
+    const double x44 = 2*W0_1*x39 - 2*x43;
+    const double x45 = (1.0/2.0)*x44;
+    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
+    const double x47 = W1_0 + x46;
+    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
+    const double x49 = W1_1 + x48;
+    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
+    const double x51 = W1_2 + x50;
+    const double x52 = J_01*W0_2;
+    const double x53 = 2*x52;
+    const double x54 = J_02*W0_1;
+    const double x55 = 2*x54;
+    const double x56 = x53 - x55;
+    const double x57 = (1.0/2.0)*Jinv_00;
+    const double x58 = 2*J_00;
+    const double x59 = 2*x22;
+    const double x60 = 2*x23;
+    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
+    const double x62 = (1.0/2.0)*Jinv_01;
+    const double x63 = 2*x29;
+    const double x64 = 2*x28;
+    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
+    const double x66 = (1.0/2.0)*Jinv_02;
+    const double x67 = x56*x57 + x61*x62 + x65*x66;
+    const double x68 = J_12*W0_0;
+    const double x69 = -2*x68;
+    const double x70 = -x53 - x69;
+    const double x71 = 2*x21;
+    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
+    const double x73 = 2*x37;
+    const double x74 = 2*x36;
+    const double x75 = 2*J_11;
+    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
+    const double x77 = x57*x72 + x62*x70 + x66*x76;
+    const double x78 = x55 + x69;
+    const double x79 = 2*x27;
+    const double x80 = 2*J_22;
+    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
+    const double x82 = 2*x35;
+    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
+    const double x84 = x57*x81 + x62*x83 + x66*x78;
+    const double x85 = W0_2*W1_1;
+    const double x86 = W0_1*W1_2;
+    const double x87 = (1.0/2.0)*x86;
+    const double x88 = J_02*W1_0;
+    const double x89 = J_12*W1_1;
+    const double x90 = J_22*W1_2;
+    const double x91 = x89 + x90;
+    const double x92 = x88 + x91;
+    const double x93 = W1_1*x25;
+    const double x94 = J_01*W1_0;
+    const double x95 = J_12*W1_2;
+    const double x96 = J_11*W1_1;
+    const double x97 = x95 + x96;
+    const double x98 = x94 + x97;
+    const double x99 = -W1_2*x31;
+    const double x100 = -W0_1*x92 + W0_2*x98 - x93 - x99;
+    const double x101 = W1_0*x25;
+    const double x102 = J_01*W1_1;
+    const double x103 = J_02*W1_2;
+    const double x104 = J_00*W1_0;
+    const double x105 = x103 + x104;
+    const double x106 = x102 + x105;
+    const double x107 = W1_2*x39;
+    const double x108 = W0_0*x92 - W0_2*x106 + x101 - x107;
+    const double x109 = W1_0*x31;
+    const double x110 = -W1_1*x39;
+    const double x111 = -W0_0*x98 + W0_1*x106 - x109 - x110;
+    const double x112 = x100*x57 + x108*x62 + x111*x66;
+    const double x113 = W2_0 + x112 + (1.0/2.0)*x85 - x87;
+    const double x114 = (1.0/2.0)*Jinv_11;
+    const double x115 = (1.0/2.0)*Jinv_12;
+    const double x116 = x114*x61 + x115*x65 + x56*x62;
+    const double x117 = x114*x70 + x115*x76 + x62*x72;
+    const double x118 = x114*x83 + x115*x78 + x62*x81;
+    const double x119 = W0_0*W1_2;
+    const double x120 = W0_2*W1_0;
+    const double x121 = (1.0/2.0)*x120;
+    const double x122 = x100*x62 + x108*x114 + x111*x115;
+    const double x123 = W2_1 + (1.0/2.0)*x119 - x121 + x122;
+    const double x124 = (1.0/2.0)*Jinv_22;
+    const double x125 = x115*x61 + x124*x65 + x56*x66;
+    const double x126 = x115*x70 + x124*x76 + x66*x72;
+    const double x127 = x115*x83 + x124*x78 + x66*x81;
+    const double x128 = W0_1*W1_0;
+    const double x129 = W0_0*W1_1;
+    const double x130 = (1.0/2.0)*x129;
+    const double x131 = x100*x66 + x108*x115 + x111*x124;
+    const double x132 = W2_2 + (1.0/2.0)*x128 - x130 + x131;
+    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
+    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
+    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
+    const double i_Omega_d_dot_0 = x47;
+    const double i_Omega_d_dot_1 = x49;
+    const double i_Omega_d_dot_2 = x51;
+    const double x133 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
+    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
+    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
+    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
+    const double x134 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
+    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
+    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
+    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
+    const double x135 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
+    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
+    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
+    const double i_Omega_d_dot_body_0 = x133;
+    const double x136 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
+    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
+    const double i_Omega_d_dot_body_1 = x134;
+    const double x137 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
+    const double i_Omega_d_dot_body_2 = x135;
+    const double x138 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
+    const double x139 = Omega_0 - i_Omega_d_body_0;
+    const double x140 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
+    const double x141 = Omega_1 - i_Omega_d_body_1;
+    const double x142 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
+    const double x143 = Omega_2 - i_Omega_d_body_2;
+    const double x144 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
+    const double x145 = (1.0/2.0)*k_R;
+    const double x146 = J_02*i_Omega_d_body_1;
+    const double x147 = J_01*i_Omega_d_body_2;
+    const double x148 = J_01*Omega_2;
+    const double x149 = J_02*Omega_1;
+    const double x150 = -x149;
+    const double x151 = x148 + x150;
+    const double x152 = -k_Omega - x146 + x147 - x151;
+    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
+    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
+    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
+    const double i_Omega_d_ddot_0 = x113 + x47*x67 + x49*x77 + x51*x84;
+    const double i_Omega_d_ddot_1 = x116*x47 + x117*x49 + x118*x51 + x123;
+    const double i_Omega_d_ddot_2 = x125*x47 + x126*x49 + x127*x51 + x132;
+    const double x153 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
+    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
+    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
+    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
+    const double x154 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
+    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
+    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
+    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
+    const double x155 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
+    const double x156 = J_11*Omega_2;
+    const double x157 = -x156 + x5 + 2*x6 + x7;
+    const double x158 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x157;
+    const double x159 = -J_22*Omega_1;
+    const double x160 = x0 + 2*x1 + x159 + x2;
+    const double x161 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x160;
+    const double x162 = J_00*Omega_1;
+    const double x163 = x0 - x162;
+    const double x164 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x135;
+    const double x165 = J_00*Omega_2;
+    const double x166 = x165 - x5;
+    const double x167 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x134;
+    const double x168 = k_Omega - x148;
+    const double x169 = x149 + x168;
+    const double x170 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x133;
+    const double x171 = J_12*Omega_0;
+    const double x172 = J_12*i_Omega_d_body_0;
+    const double x173 = -x147 - x168 - x171 + x172;
+    const double x174 = -J_22*Omega_0;
+    const double x175 = x12 + 2*x13 + x14 + x174;
+    const double x176 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x175;
+    const double x177 = -x165 + 2*x5 + x8;
+    const double x178 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x177;
+    const double x179 = -J_11*Omega_0;
+    const double x180 = -x12 - x179;
+    const double x181 = -x156 + x6;
+    const double x182 = -x171;
+    const double x183 = x148 + x182;
+    const double x184 = k_Omega + x183;
+    const double x185 = x149 + x182;
+    const double x186 = -k_Omega + x146 - x172 - x185;
+    const double x187 = 2*x0 - x162 + x3;
+    const double x188 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x187;
+    const double x189 = 2*x12 + x15 + x179;
+    const double x190 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x189;
+    const double x191 = x13 + x174;
+    const double x192 = -x1 - x159;
+    const double x193 = k_Omega + x150 + x171;
+    const double x194 = (1.0/(K));
+    const double x195 = -tau_0;
+    const double i_tau_d_0 = -J_00*x136 - J_01*x137 - J_02*x138 - k_Omega*x139 - k_R*x140 - x10;
+    const double x196 = -i_tau_d_0 - x195;
+    const double x197 = C*k_tau;
+    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
+    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
+    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
+    const double i_tau_d_dot_0 = J_00*x153 + J_01*x154 + J_02*x155 + i_Omega_dot_0*x152 + i_Omega_dot_1*x158 + i_Omega_dot_2*x161 - i_Q_dot_5*x145 + i_Q_dot_7*x145 + x163*x164 + x166*x167 + x169*x170;
+    const double x198 = C*i_tau_d_dot_0 + tau_0 - x196*x197;
+    const double x199 = x194*x198;
+    const double x200 = (1.0/(K*K));
+    const double x201 = -tau_1;
+    const double i_tau_d_1 = -J_01*x136 - J_11*x137 - J_12*x138 - k_Omega*x141 - k_R*x142 - x17;
+    const double x202 = -i_tau_d_1 - x201;
+    const double i_tau_d_dot_1 = J_01*x153 + J_11*x154 + J_12*x155 + i_Omega_dot_0*x178 + i_Omega_dot_1*x173 + i_Omega_dot_2*x176 + i_Q_dot_2*x145 - i_Q_dot_6*x145 + x164*x180 + x167*x184 + x170*x181;
+    const double x203 = C*i_tau_d_dot_1 + tau_1 - x197*x202;
+    const double x204 = -tau_2;
+    const double i_tau_d_2 = -J_02*x136 - J_12*x137 - J_22*x138 - k_Omega*x143 - k_R*x144 - x19;
+    const double x205 = -i_tau_d_2 - x204;
+    const double i_tau_d_dot_2 = J_02*x153 + J_12*x154 + J_22*x155 + i_Omega_dot_0*x188 + i_Omega_dot_1*x190 + i_Omega_dot_2*x186 - i_Q_dot_1*x145 + i_Q_dot_3*x145 + x164*x193 + x167*x191 + x170*x192;
+    const double x206 = C*i_tau_d_dot_2 + tau_2 - x197*x205;
+    const double x207 = (x198*x198)*x200 + x200*(x203*x203) + x200*(x206*x206);
+    const double x208 = sqrt(x207);
+    const double x209 = M_max >= x208;
+    const double x210 = M_max*((x209) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x208))
+));
+    const double x211 = x194*x203;
+    const double x212 = x194*x206;
+    const double x213 = Jp_01*Omega_0;
+    const double x214 = Jp_12*Omega_2;
+    const double x215 = Jp_11*Omega_1;
+    const double x216 = x214 + x215;
+    const double x217 = x213 + x216;
+    const double x218 = Jp_02*Omega_0;
+    const double x219 = Jp_12*Omega_1;
+    const double x220 = Jp_22*Omega_2;
+    const double x221 = x219 + x220;
+    const double x222 = x218 + x221;
+    const double x223 = -Omega_1*x222 + Omega_2*x217 + a_x*osc_0 + d_x + tau_0;
+    const double x224 = Jp_01*Omega_1;
+    const double x225 = Jp_02*Omega_2;
+    const double x226 = Jp_00*Omega_0;
+    const double x227 = x225 + x226;
+    const double x228 = x224 + x227;
+    const double x229 = Omega_0*x222 - Omega_2*x228 + a_y*osc_0 + d_y + tau_1;
+    const double x230 = -Omega_0*x217 + Omega_1*x228 + a_z*osc_0 + d_z + tau_2;
+    const double x240 = (1.0/(C_p));
+    const double i_M_0 = x199*x210;
+    const double x241 = K_p*i_M_0 + x195;
+    const double x242 = x240*x241;
+    const double i_M_1 = x210*x211;
+    const double x243 = K_p*i_M_1 + x201;
+    const double x244 = x240*x243;
+    const double i_M_2 = x210*x212;
+    const double x245 = K_p*i_M_2 + x204;
+    const double x246 = x240*x245;
+    const double x247 = Jinv_02*tau_0;
+    const double x248 = Jinv_12*tau_1;
+    const double x249 = Jinv_22*tau_2;
+    const double x250 = x247 + x248 + x249;
+    const double x251 = Jinv_01*tau_0;
+    const double x252 = Jinv_11*tau_1;
+    const double x253 = Jinv_12*tau_2;
+    const double x254 = x251 + x252 + x253;
+    const double x255 = Jinv_00*tau_0;
+    const double x256 = Jinv_01*tau_1;
+    const double x257 = Jinv_02*tau_2;
+    const double x258 = x255 + x256 + x257;
+    const double x259 = J_02*x258;
+    const double x260 = J_12*x254;
+    const double x261 = J_22*x250;
+    const double x262 = x260 + x261;
+    const double x263 = x259 + x262;
+    const double x264 = J_01*x258;
+    const double x265 = J_11*x254;
+    const double x266 = J_12*x250;
+    const double x267 = x265 + x266;
+    const double x268 = x264 + x267;
+    const double x269 = -Omega_1*x263 + Omega_2*x268 + x250*x4 - x254*x9;
+    const double x270 = J_01*x254;
+    const double x271 = J_00*x258;
+    const double x272 = J_02*x250;
+    const double x273 = x271 + x272;
+    const double x274 = x270 + x273;
+    const double x275 = Omega_0*x263 - Omega_2*x274 - x16*x250 + x258*x9;
+    const double x276 = -Omega_0*x268 + Omega_1*x274 + x16*x254 - x258*x4;
+    const double x277 = Jinv_00*x240*x241 + Jinv_01*x240*x243 + Jinv_02*x240*x245 + (1.0/2.0)*Omega_1*x250 - 1.0/2.0*Omega_2*x254 - x269*x57 - x275*x62 - x276*x66;
+    const double x278 = Jinv_01*x240*x241 + Jinv_11*x240*x243 + Jinv_12*x240*x245 - 1.0/2.0*Omega_0*x250 + (1.0/2.0)*Omega_2*x258 - x114*x275 - x115*x276 - x269*x62;
+    const double x279 = Jinv_02*x240*x241 + Jinv_12*x240*x243 + Jinv_22*x240*x245 + (1.0/2.0)*Omega_0*x254 - 1.0/2.0*Omega_1*x258 - x115*x275 - x124*x276 - x269*x66;
+    const double x280 = J_00*x277 + J_01*x278 + J_02*x279;
+    const double x281 = J_01*x277 + J_11*x278 + J_12*x279;
+    const double x282 = J_02*x277 + J_12*x278 + J_22*x279;
+    const double x283 = x277*x280 + x278*x281 + x279*x282;
+    const double x284 = J_00*i_M_0;
+    const double x285 = J_01*i_M_1;
+    const double x286 = J_02*i_M_2;
+    const double x287 = J_01*i_M_0;
+    const double x288 = J_11*i_M_1;
+    const double x289 = J_12*i_M_2;
+    const double x290 = J_02*i_M_0;
+    const double x291 = J_12*i_M_1;
+    const double x292 = J_22*i_M_2;
+    const double x293 = i_M_0*(x284 + x285 + x286) + i_M_1*(x287 + x288 + x289) + i_M_2*(x290 + x291 + x292);
+    const double x303 = (1.0/2.0)*W0_1;
+    const double x304 = (1.0/2.0)*W0_2;
+    const double x305 = -x128 + x129;
+    const double x306 = W0_2*W1_0 - x119;
+    const double x307 = J_02*W2_0;
+    const double x308 = J_12*W2_1;
+    const double x309 = J_22*W2_2;
+    const double x310 = x308 + x309;
+    const double x311 = x307 + x310;
+    const double x312 = J_01*W2_0;
+    const double x313 = J_11*W2_1;
+    const double x314 = J_12*W2_2;
+    const double x315 = x313 + x314;
+    const double x316 = x312 + x315;
+    const double x317 = -W0_1*x311 + W0_2*x316 - W2_1*x25 + W2_2*x31;
+    const double x318 = J_01*W2_1;
+    const double x319 = J_00*W2_0;
+    const double x320 = J_02*W2_2;
+    const double x321 = x319 + x320;
+    const double x322 = x318 + x321;
+    const double x323 = W0_0*x311 - W0_2*x322 + W2_0*x25 - W2_2*x39;
+    const double x324 = -W0_0*x316 + W0_1*x322 - W2_0*x31 + W2_1*x39;
+    const double x325 = -x50;
+    const double x326 = (1.0/2.0)*W1_1;
+    const double x327 = -x48;
+    const double x328 = (1.0/2.0)*W1_2;
+    const double x329 = -x85 + x86;
+    const double x330 = J_02*x329;
+    const double x331 = J_12*x306;
+    const double x332 = J_22*x305;
+    const double x333 = x331 + x332;
+    const double x334 = x330 + x333;
+    const double x335 = J_01*x329;
+    const double x336 = J_11*x306;
+    const double x337 = J_12*x305;
+    const double x338 = x336 + x337;
+    const double x339 = x335 + x338;
+    const double x340 = -W0_1*x334 + W0_2*x339 - x25*x306 + x305*x31;
+    const double x341 = J_01*x306;
+    const double x342 = J_00*x329;
+    const double x343 = J_02*x305;
+    const double x344 = x342 + x343;
+    const double x345 = x341 + x344;
+    const double x346 = W0_0*x334 - W0_2*x345 + x25*x329 - x305*x39;
+    const double x347 = -W0_0*x339 + W0_1*x345 + x306*x39 - x31*x329;
+    const double x348 = (1.0/2.0)*W0_1*W1_0 - x130 - x131;
+    const double x349 = (1.0/2.0)*W0_0*W1_2 - x121 - x122;
+    const double x350 = -x46;
+    const double x351 = J_02*x350;
+    const double x352 = J_12*x327;
+    const double x353 = J_22*x325;
+    const double x354 = x352 + x353;
+    const double x355 = x351 + x354;
+    const double x356 = J_01*x350;
+    const double x357 = J_11*x327;
+    const double x358 = J_12*x325;
+    const double x359 = x357 + x358;
+    const double x360 = x356 + x359;
+    const double x361 = -W1_1*x355 + W1_2*x360 + x325*x98 - x327*x92;
+    const double x362 = J_01*x327;
+    const double x363 = J_00*x350;
+    const double x364 = J_02*x325;
+    const double x365 = x363 + x364;
+    const double x366 = x362 + x365;
+    const double x367 = W1_0*x355 - W1_2*x366 - x106*x325 + x350*x92;
+    const double x368 = -W1_0*x360 + W1_1*x366 + x106*x327 - x350*x98;
+    const double x369 = (1.0/2.0)*W0_2*W1_1 - x112 - x87;
+    const double x370 = J_02*x369;
+    const double x371 = J_12*x349;
+    const double x372 = J_22*x348;
+    const double x373 = x371 + x372;
+    const double x374 = x370 + x373;
+    const double x375 = J_01*x369;
+    const double x376 = J_11*x349;
+    const double x377 = J_12*x348;
+    const double x378 = x376 + x377;
+    const double x379 = x375 + x378;
+    const double x380 = -W0_1*x374 + W0_2*x379 - x25*x349 + x31*x348;
+    const double x381 = J_01*x349;
+    const double x382 = J_00*x369;
+    const double x383 = J_02*x348;
+    const double x384 = x382 + x383;
+    const double x385 = x381 + x384;
+    const double x386 = W0_0*x374 - W0_2*x385 + x25*x369 - x348*x39;
+    const double x387 = -W0_0*x379 + W0_1*x385 - x31*x369 + x349*x39;
+    const double x388 = W2_1*x304 - W2_2*x303 + x303*x305 + x303*x348 - x304*x306 - x304*x349 + x317*x57 + x323*x62 + x324*x66 - x325*x326 + x327*x328 + x340*x57 + x346*x62 + x347*x66 + x361*x57 + x367*x62 + x368*x66 - x380*x57 - x386*x62 - x387*x66;
+    const double x389 = (1.0/2.0)*W0_0;
+    const double x390 = (1.0/2.0)*W1_0;
+    const double x391 = -W2_0*x304 + W2_2*x389 + x114*x323 + x114*x346 + x114*x367 - x114*x386 + x115*x324 + x115*x347 + x115*x368 - x115*x387 + x304*x329 + x304*x369 - x305*x389 + x317*x62 + x325*x390 - x328*x350 + x340*x62 - x348*x389 + x361*x62 - x380*x62;
+    const double x392 = W2_0*x303 - W2_1*x389 + x115*x323 + x115*x346 + x115*x367 - x115*x386 + x124*x324 + x124*x347 + x124*x368 - x124*x387 - x303*x329 - x303*x369 + x306*x389 + x317*x66 + x326*x350 - x327*x390 + x340*x66 + x349*x389 + x361*x66 - x380*x66;
+    const double x393 = osc_1*w_d;
+    const double x394 = -osc_0*w_d;
+    const double i_Omega_dot_p_0 = Jpinv_00*x223 + Jpinv_01*x229 + Jpinv_02*x230;
+    const double i_Omega_dot_p_1 = Jpinv_01*x223 + Jpinv_11*x229 + Jpinv_12*x230;
+    const double i_Omega_dot_p_2 = Jpinv_02*x223 + Jpinv_12*x229 + Jpinv_22*x230;
+    out[0] = Omega_0;
+    out[1] = Omega_1;
+    out[2] = Omega_2;
+    out[3] = W0_0;
+    out[4] = W0_1;
+    out[5] = W0_2;
+    out[6] = i_Omega_dot_p_0;
+    out[7] = i_Omega_dot_p_1;
+    out[8] = i_Omega_dot_p_2;
+    out[9] = x242;
+    out[10] = x244;
+    out[11] = x246;
+    out[12] = x283;
+    out[13] = x293;
+    out[14] = x47;
+    out[15] = x49;
+    out[16] = x51;
+    out[17] = x113;
+    out[18] = x123;
+    out[19] = x132;
+    out[20] = x388;
+    out[21] = x391;
+    out[22] = x392;
+    out[23] = x393;
+    out[24] = x394;
+    out[25] = x199;
+    out[26] = x211;
+    out[27] = x212;
+}
+
+void tracking_cubic_plant_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
+
+/* m states y[m*N] -> out[m*28] */
+void tracking_cubic_plant_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_switch(y + i * N, P, out + i * 28);
+}
+
 static void pack_params(const double* J, const double* Jinv, double C, double K, double k_R, double k_Omega, double k_tau, double M_max, double Jp_00, double Jp_01, double Jp_02, double Jp_11, double Jp_12, double Jp_22, double Jpinv_00, double Jpinv_01, double Jpinv_02, double Jpinv_11, double Jpinv_12, double Jpinv_22, double C_p, double K_p, double d_x, double d_y, double d_z, double a_x, double a_y, double a_z, double w_d, double* P)
 {
     memcpy(P + 0, J, 9 * sizeof(double));
@@ -5804,15 +5826,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -5829,6 +5846,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
@@ -5877,11 +5905,11 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-#define NOUT 24
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
- * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
- * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
- * size of eval_outputs) besides what cf4.h needs.
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking).  The including file provides, besides what
+ * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
+ * (the generated function stage_switch of sasaki.derive.codegen.core).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -5894,14 +5922,24 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
  * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
  * moved here so that a tracking run is one call: it made a sweep point's
  * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
  * ------------------------------------------------------------------------ */
 
-/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
-static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NOUT];
-    eval_outputs(y, P, out);
-    const double* m = out + m_raw;
+    double out[NG + 3];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
     return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
 }
 
@@ -5916,8 +5954,8 @@ static void lc_step(const double* y, double dt, const double* P, double* ynew, c
  * opposite signs: Brent's method (inverse quadratic interpolation, secant and
  * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
  * with xtol = 1e-14, rtol = 1e-15 */
-static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
-                       double fa, double fb, cf4_stage* st, double* SJ)
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
 {
     const double XTOL = 1e-14, RTOL = 1e-15;
     double ynew[N];
@@ -5969,7 +6007,7 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
         fa = fb;
         b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
         lc_step(y, b * h, P, ynew, st, SJ);
-        fb = lc_g(ynew, P, m_raw, M_max);
+        fb = lc_g(ynew, P, M_max, 0);
     }
     return b;
 }
@@ -5977,33 +6015,36 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
- * a switch beyond max_events (the states after it are then not computed).  A
- * non-finite g never counts as a crossing (the caller checks the states). */
-static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
-                       double M_max, double* states, double* events, int max_events)
+ * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed).  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events)
 {
-    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+    if (n_steps < 0)
         return -1;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
-    double g0 = lc_g(states, P, m_raw, M_max);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
-        lc_step(yk, h, P, y1, st, SJ);
-        double g1 = lc_g(y1, P, m_raw, M_max);
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
                 return -2;
-            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
             events[ne++] = (double)k + theta;
-            g1 = lc_g(y1, P, m_raw, M_max);
+            g1 = lc_g(y1, P, M_max, st[0].g);
         }
+        memcpy(st[0].y, y1, sizeof(double) * N);
         g0 = g1;
     }
     return ne;
@@ -6468,10 +6509,9 @@ int tracking_cubic_plant_cf4_sens_cols_p(const double* y0, double t0, double h, 
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
  * located (sasaki.tracking).  Returns the number of switches, -1 or -2. */
 int tracking_cubic_plant_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
-                             int m_raw, double M_max, double* states, double* events,
-                             int max_events)
+                             double M_max, double* states, double* events, int max_events)
 {
-    return cf4_located(y0, h, n_steps, P, m_raw, M_max, states, events, max_events);
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

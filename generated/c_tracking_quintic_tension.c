@@ -13,17 +13,17 @@
  *                          states[(n_steps+1)*41], stm[29*29], stm_all or NULL)
  *   and the same with packed parameters P = [J(9), Jinv(9), eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max] (26 doubles):
  *   tracking_quintic_tension_rhs_p(y, P, out), tracking_quintic_tension_jac_p, tracking_quintic_tension_stage_p, tracking_quintic_tension_stage_jac_p,
- *   tracking_quintic_tension_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   tracking_quintic_tension_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   tracking_quintic_tension_outputs_p(y, P, out[24]): eR (3), eOmega (3), etau (3), tau_d (3), tau_d_dot (3), M (3), M_raw (3), u (3),
  *   tracking_quintic_tension_cf4_p(y0, t0, h, n_steps, P, states), tracking_quintic_tension_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
- *   tracking_quintic_tension_cf4_located_p(y0, h, n_steps, P, m_raw, M_max, states, events, max_events)
+ *   tracking_quintic_tension_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events)
  *   const char* tracking_quintic_tension_source_sha256(void)
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "984cdff51bab597909bdc2d9a1f79e6463390bed07da640751bcafa1aa711f59"
+#define SASAKI_SOURCE_SHA256 "d763eae4171db2c322f4f34faff1e0d5ebe6a14ffcfecb0e7c90cf9ad5b58284"
 
 #define N 41
 #define NT 29
@@ -3247,678 +3247,14 @@ void tracking_quintic_tension_jac_batch_p(long m, const double* y, const double*
         eval_jac(y + i * N, P, out + i * 1681);
 }
 
-/* stage: 29 */
+/* stage: 29, the first 29 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
 {
-    const double R_0 = y[0];
-    const double R_1 = y[1];
-    const double R_2 = y[2];
-    const double R_3 = y[3];
-    const double R_4 = y[4];
-    const double R_5 = y[5];
-    const double R_6 = y[6];
-    const double R_7 = y[7];
-    const double R_8 = y[8];
-    const double Omega_0 = y[9];
-    const double Omega_1 = y[10];
-    const double Omega_2 = y[11];
-    const double tau_0 = y[12];
-    const double tau_1 = y[13];
-    const double tau_2 = y[14];
-    const double Rd_0 = y[17];
-    const double Rd_1 = y[18];
-    const double Rd_2 = y[19];
-    const double Rd_3 = y[20];
-    const double Rd_4 = y[21];
-    const double Rd_5 = y[22];
-    const double Rd_6 = y[23];
-    const double Rd_7 = y[24];
-    const double Rd_8 = y[25];
-    const double W0_0 = y[26];
-    const double W0_1 = y[27];
-    const double W0_2 = y[28];
-    const double W1_0 = y[29];
-    const double W1_1 = y[30];
-    const double W1_2 = y[31];
-    const double W2_0 = y[32];
-    const double W2_1 = y[33];
-    const double W2_2 = y[34];
-    const double W3_0 = y[35];
-    const double W3_1 = y[36];
-    const double W3_2 = y[37];
-    const double W4_0 = y[38];
-    const double W4_1 = y[39];
-    const double W4_2 = y[40];
-    const double C = P[20];
-    const double J_00 = P[0];
-    const double J_01 = P[1];
-    const double J_02 = P[2];
-    const double J_11 = P[4];
-    const double J_12 = P[5];
-    const double J_22 = P[8];
-    const double Jinv_00 = P[9];
-    const double Jinv_01 = P[10];
-    const double Jinv_02 = P[11];
-    const double Jinv_11 = P[13];
-    const double Jinv_12 = P[14];
-    const double Jinv_22 = P[17];
-    const double K = P[21];
-    const double M_max = P[25];
-    const double eps1 = P[18];
-    const double eps2 = P[19];
-    const double k_Omega = P[23];
-    const double k_R = P[22];
-    const double k_tau = P[24];
-    const double x0 = J_01*Omega_0;
-    const double x1 = J_12*Omega_2;
-    const double x2 = J_11*Omega_1;
-    const double x3 = x1 + x2;
-    const double x4 = x0 + x3;
-    const double x5 = J_02*Omega_0;
-    const double x6 = J_12*Omega_1;
-    const double x7 = J_22*Omega_2;
-    const double x8 = x6 + x7;
-    const double x9 = x5 + x8;
-    const double x10 = -Omega_1*x9 + Omega_2*x4;
-    const double x11 = tau_0 + x10;
-    const double x12 = J_01*Omega_1;
-    const double x13 = J_02*Omega_2;
-    const double x14 = J_00*Omega_0;
-    const double x15 = x13 + x14;
-    const double x16 = x12 + x15;
-    const double x17 = Omega_0*x9 - Omega_2*x16;
-    const double x18 = tau_1 + x17;
-    const double x19 = -Omega_0*x4 + Omega_1*x16;
-    const double x20 = tau_2 + x19;
-    const double x21 = J_02*W0_0;
-    const double x22 = J_12*W0_1;
-    const double x23 = J_22*W0_2;
-    const double x24 = x22 + x23;
-    const double x25 = x21 + x24;
-    const double x26 = W0_1*x25;
-    const double x27 = J_01*W0_0;
-    const double x28 = J_12*W0_2;
-    const double x29 = J_11*W0_1;
-    const double x30 = x28 + x29;
-    const double x31 = x27 + x30;
-    const double x32 = 2*W0_2*x31 - 2*x26;
-    const double x33 = (1.0/2.0)*x32;
-    const double x34 = W0_0*x25;
-    const double x35 = J_01*W0_1;
-    const double x36 = J_02*W0_2;
-    const double x37 = J_00*W0_0;
-    const double x38 = x36 + x37;
-    const double x39 = x35 + x38;
-    const double x40 = W0_2*x39;
-    const double x41 = 2*x34 - 2*x40;
-    const double x42 = (1.0/2.0)*x41;
-    const double x43 = W0_0*x31;
-    const double x44 = 2*W0_1*x39 - 2*x43;
-    const double x45 = (1.0/2.0)*x44;
-    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
-    const double x47 = W1_0 + x46;
-    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
-    const double x49 = W1_1 + x48;
-    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
-    const double x51 = W1_2 + x50;
-    const double x52 = J_01*W0_2;
-    const double x53 = 2*x52;
-    const double x54 = J_02*W0_1;
-    const double x55 = 2*x54;
-    const double x56 = x53 - x55;
-    const double x57 = (1.0/2.0)*Jinv_00;
-    const double x58 = 2*J_00;
-    const double x59 = 2*x22;
-    const double x60 = 2*x23;
-    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
-    const double x62 = (1.0/2.0)*Jinv_01;
-    const double x63 = 2*x29;
-    const double x64 = 2*x28;
-    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
-    const double x66 = (1.0/2.0)*Jinv_02;
-    const double x67 = x56*x57 + x61*x62 + x65*x66;
-    const double x68 = J_12*W0_0;
-    const double x69 = -2*x68;
-    const double x70 = -x53 - x69;
-    const double x71 = 2*x21;
-    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
-    const double x73 = 2*x37;
-    const double x74 = 2*x36;
-    const double x75 = 2*J_11;
-    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
-    const double x77 = x57*x72 + x62*x70 + x66*x76;
-    const double x78 = x55 + x69;
-    const double x79 = 2*x27;
-    const double x80 = 2*J_22;
-    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
-    const double x82 = 2*x35;
-    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
-    const double x84 = x57*x81 + x62*x83 + x66*x78;
-    const double x85 = W0_2*W1_1;
-    const double x86 = W0_1*W1_2;
-    const double x87 = (1.0/2.0)*x86;
-    const double x88 = J_02*W1_0;
-    const double x89 = J_12*W1_1;
-    const double x90 = J_22*W1_2;
-    const double x91 = x89 + x90;
-    const double x92 = x88 + x91;
-    const double x93 = W1_1*x25;
-    const double x94 = J_01*W1_0;
-    const double x95 = J_12*W1_2;
-    const double x96 = J_11*W1_1;
-    const double x97 = x95 + x96;
-    const double x98 = x94 + x97;
-    const double x99 = W1_2*x31;
-    const double x100 = -x99;
-    const double x101 = -W0_1*x92 + W0_2*x98 - x100 - x93;
-    const double x102 = W1_0*x25;
-    const double x103 = J_01*W1_1;
-    const double x104 = J_02*W1_2;
-    const double x105 = J_00*W1_0;
-    const double x106 = x104 + x105;
-    const double x107 = x103 + x106;
-    const double x108 = W1_2*x39;
-    const double x109 = W0_0*x92 - W0_2*x107 + x102 - x108;
-    const double x110 = W1_0*x31;
-    const double x111 = W1_1*x39;
-    const double x112 = -x111;
-    const double x113 = -W0_0*x98 + W0_1*x107 - x110 - x112;
-    const double x114 = x101*x57 + x109*x62 + x113*x66;
-    const double x115 = W2_0 + x114 + (1.0/2.0)*x85 - x87;
-    const double x116 = (1.0/2.0)*Jinv_11;
-    const double x117 = (1.0/2.0)*Jinv_12;
-    const double x118 = x116*x61 + x117*x65 + x56*x62;
-    const double x119 = x116*x70 + x117*x76 + x62*x72;
-    const double x120 = x116*x83 + x117*x78 + x62*x81;
-    const double x121 = W0_0*W1_2;
-    const double x122 = W0_2*W1_0;
-    const double x123 = (1.0/2.0)*x122;
-    const double x124 = x101*x62 + x109*x116 + x113*x117;
-    const double x125 = W2_1 + (1.0/2.0)*x121 - x123 + x124;
-    const double x126 = (1.0/2.0)*Jinv_22;
-    const double x127 = x117*x61 + x126*x65 + x56*x66;
-    const double x128 = x117*x70 + x126*x76 + x66*x72;
-    const double x129 = x117*x83 + x126*x78 + x66*x81;
-    const double x130 = W0_1*W1_0;
-    const double x131 = W0_0*W1_1;
-    const double x132 = (1.0/2.0)*x131;
-    const double x133 = x101*x66 + x109*x117 + x113*x126;
-    const double x134 = W2_2 + (1.0/2.0)*x130 - x132 + x133;
-    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
-    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
-    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
-    const double i_Omega_d_dot_0 = x47;
-    const double i_Omega_d_dot_1 = x49;
-    const double i_Omega_d_dot_2 = x51;
-    const double x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
-    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
-    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
-    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
-    const double x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
-    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
-    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
-    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
-    const double x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
-    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
-    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
-    const double i_Omega_d_dot_body_0 = x135;
-    const double x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
-    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
-    const double i_Omega_d_dot_body_1 = x136;
-    const double x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
-    const double i_Omega_d_dot_body_2 = x137;
-    const double x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
-    const double x141 = Omega_0 - i_Omega_d_body_0;
-    const double x142 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
-    const double x143 = Omega_1 - i_Omega_d_body_1;
-    const double x144 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
-    const double x145 = Omega_2 - i_Omega_d_body_2;
-    const double x146 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
-    const double x147 = (1.0/2.0)*k_R;
-    const double x148 = J_02*i_Omega_d_body_1;
-    const double x149 = J_01*i_Omega_d_body_2;
-    const double x150 = J_01*Omega_2;
-    const double x151 = J_02*Omega_1;
-    const double x152 = -x151;
-    const double x153 = x150 + x152;
-    const double x154 = -k_Omega - x148 + x149 - x153;
-    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
-    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
-    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
-    const double i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84;
-    const double i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125;
-    const double i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134;
-    const double x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
-    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
-    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
-    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
-    const double x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
-    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
-    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
-    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
-    const double x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
-    const double x158 = J_11*Omega_2;
-    const double x159 = -x158 + x5 + 2*x6 + x7;
-    const double x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159;
-    const double x161 = -J_22*Omega_1;
-    const double x162 = x0 + 2*x1 + x161 + x2;
-    const double x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162;
-    const double x164 = J_00*Omega_1;
-    const double x165 = x0 - x164;
-    const double x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137;
-    const double x167 = J_00*Omega_2;
-    const double x168 = x167 - x5;
-    const double x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136;
-    const double x170 = k_Omega - x150;
-    const double x171 = x151 + x170;
-    const double x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135;
-    const double x173 = J_12*Omega_0;
-    const double x174 = J_12*i_Omega_d_body_0;
-    const double x175 = -x149 - x170 - x173 + x174;
-    const double x176 = -J_22*Omega_0;
-    const double x177 = x12 + 2*x13 + x14 + x176;
-    const double x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177;
-    const double x179 = -x167 + 2*x5 + x8;
-    const double x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179;
-    const double x181 = -J_11*Omega_0;
-    const double x182 = -x12 - x181;
-    const double x183 = -x158 + x6;
-    const double x184 = -x173;
-    const double x185 = x150 + x184;
-    const double x186 = k_Omega + x185;
-    const double x187 = x151 + x184;
-    const double x188 = -k_Omega + x148 - x174 - x187;
-    const double x189 = 2*x0 - x164 + x3;
-    const double x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189;
-    const double x191 = 2*x12 + x15 + x181;
-    const double x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191;
-    const double x193 = x13 + x176;
-    const double x194 = -x1 - x161;
-    const double x195 = k_Omega + x152 + x173;
-    const double x196 = (1.0/(K));
-    const double x197 = -tau_0;
-    const double i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10;
-    const double x198 = -i_tau_d_0 - x197;
-    const double x199 = C*k_tau;
-    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
-    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
-    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
-    const double i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172;
-    const double x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199;
-    const double x201 = x196*x200;
-    const double x202 = (1.0/(K*K));
-    const double x203 = -tau_1;
-    const double i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17;
-    const double x204 = -i_tau_d_1 - x203;
-    const double i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183;
-    const double x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204;
-    const double x206 = -tau_2;
-    const double i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19;
-    const double x207 = -i_tau_d_2 - x206;
-    const double i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194;
-    const double x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207;
-    const double x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208);
-    const double x210 = sqrt(x209);
-    const double x211 = M_max >= x210;
-    const double x212 = M_max*((x211) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x210))
-));
-    const double x213 = x196*x205;
-    const double x214 = x196*x208;
-    const double x224 = (1.0/(C));
-    const double i_M_0 = x201*x212;
-    const double x225 = K*i_M_0 + x197;
-    const double x226 = x224*x225;
-    const double i_M_1 = x212*x213;
-    const double x227 = K*i_M_1 + x203;
-    const double x228 = x224*x227;
-    const double i_M_2 = x212*x214;
-    const double x229 = K*i_M_2 + x206;
-    const double x230 = x224*x229;
-    const double x231 = Jinv_02*tau_0;
-    const double x232 = Jinv_12*tau_1;
-    const double x233 = Jinv_22*tau_2;
-    const double x234 = x231 + x232 + x233;
-    const double x235 = Jinv_01*tau_0;
-    const double x236 = Jinv_11*tau_1;
-    const double x237 = Jinv_12*tau_2;
-    const double x238 = x235 + x236 + x237;
-    const double x239 = Jinv_00*tau_0;
-    const double x240 = Jinv_01*tau_1;
-    const double x241 = Jinv_02*tau_2;
-    const double x242 = x239 + x240 + x241;
-    const double x243 = J_02*x242;
-    const double x244 = J_12*x238;
-    const double x245 = J_22*x234;
-    const double x246 = x244 + x245;
-    const double x247 = x243 + x246;
-    const double x248 = J_01*x242;
-    const double x249 = J_11*x238;
-    const double x250 = J_12*x234;
-    const double x251 = x249 + x250;
-    const double x252 = x248 + x251;
-    const double x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9;
-    const double x254 = J_01*x238;
-    const double x255 = J_00*x242;
-    const double x256 = J_02*x234;
-    const double x257 = x255 + x256;
-    const double x258 = x254 + x257;
-    const double x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9;
-    const double x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4;
-    const double x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (1.0/2.0)*Omega_1*x234 - 1.0/2.0*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66;
-    const double x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 1.0/2.0*Omega_0*x234 + (1.0/2.0)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62;
-    const double x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (1.0/2.0)*Omega_0*x238 - 1.0/2.0*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66;
-    const double x264 = J_00*x261 + J_01*x262 + J_02*x263;
-    const double x265 = J_01*x261 + J_11*x262 + J_12*x263;
-    const double x266 = J_02*x261 + J_12*x262 + J_22*x263;
-    const double x267 = x261*x264 + x262*x265 + x263*x266;
-    const double x268 = J_00*i_M_0;
-    const double x269 = J_01*i_M_1;
-    const double x270 = J_02*i_M_2;
-    const double x271 = J_01*i_M_0;
-    const double x272 = J_11*i_M_1;
-    const double x273 = J_12*i_M_2;
-    const double x274 = J_02*i_M_0;
-    const double x275 = J_12*i_M_1;
-    const double x276 = J_22*i_M_2;
-    const double x277 = i_M_0*(x268 + x269 + x270) + i_M_1*(x271 + x272 + x273) + i_M_2*(x274 + x275 + x276);
-    const double x287 = (1.0/2.0)*W0_2;
-    const double x288 = (1.0/2.0)*W0_1;
-    const double x289 = W2_2*x288;
-    const double x290 = J_02*W2_0;
-    const double x291 = J_12*W2_1;
-    const double x292 = J_22*W2_2;
-    const double x293 = x291 + x292;
-    const double x294 = x290 + x293;
-    const double x295 = W2_1*x25;
-    const double x296 = J_01*W2_0;
-    const double x297 = J_12*W2_2;
-    const double x298 = J_11*W2_1;
-    const double x299 = x297 + x298;
-    const double x300 = x296 + x299;
-    const double x301 = W2_2*x31;
-    const double x302 = -W0_1*x294 + W0_2*x300 - x295 + x301;
-    const double x303 = W2_0*x25;
-    const double x304 = J_01*W2_1;
-    const double x305 = J_02*W2_2;
-    const double x306 = J_00*W2_0;
-    const double x307 = x305 + x306;
-    const double x308 = x304 + x307;
-    const double x309 = W2_2*x39;
-    const double x310 = W0_0*x294 - W0_2*x308 + x303 - x309;
-    const double x311 = W2_0*x31;
-    const double x312 = W2_1*x39;
-    const double x313 = -W0_0*x300 + W0_1*x308 - x311 + x312;
-    const double x314 = x302*x57 + x310*x62 + x313*x66;
-    const double x315 = W2_1*x287 + W3_0 - x289 + x314;
-    const double x316 = (1.0/2.0)*W0_0;
-    const double x317 = W2_0*x287;
-    const double x318 = x116*x310 + x117*x313 + x302*x62;
-    const double x319 = W2_2*x316 + W3_1 - x317 + x318;
-    const double x320 = W2_1*x316;
-    const double x321 = x117*x310 + x126*x313 + x302*x66;
-    const double x322 = W2_0*x288 + W3_2 - x320 + x321;
-    const double x323 = W0_2*W3_1;
-    const double x324 = W0_1*W3_2;
-    const double x325 = (1.0/2.0)*x324;
-    const double x326 = J_02*W3_0;
-    const double x327 = J_12*W3_1;
-    const double x328 = J_22*W3_2;
-    const double x329 = x327 + x328;
-    const double x330 = x326 + x329;
-    const double x331 = W3_1*x25;
-    const double x332 = J_01*W3_0;
-    const double x333 = J_12*W3_2;
-    const double x334 = J_11*W3_1;
-    const double x335 = x333 + x334;
-    const double x336 = x332 + x335;
-    const double x337 = -W3_2*x31;
-    const double x338 = -W0_1*x330 + W0_2*x336 - x331 - x337;
-    const double x339 = W3_0*x25;
-    const double x340 = J_01*W3_1;
-    const double x341 = J_02*W3_2;
-    const double x342 = J_00*W3_0;
-    const double x343 = x341 + x342;
-    const double x344 = x340 + x343;
-    const double x345 = W3_2*x39;
-    const double x346 = W0_0*x330 - W0_2*x344 + x339 - x345;
-    const double x347 = W3_0*x31;
-    const double x348 = -W3_1*x39;
-    const double x349 = -W0_0*x336 + W0_1*x344 - x347 - x348;
-    const double x350 = x338*x57 + x346*x62 + x349*x66;
-    const double x351 = W4_0 + (1.0/2.0)*x323 - x325 + x350;
-    const double x352 = W0_0*W3_2;
-    const double x353 = W0_2*W3_0;
-    const double x354 = (1.0/2.0)*x353;
-    const double x355 = x116*x346 + x117*x349 + x338*x62;
-    const double x356 = W4_1 + (1.0/2.0)*x352 - x354 + x355;
-    const double x357 = W0_1*W3_0;
-    const double x358 = W0_0*W3_1;
-    const double x359 = (1.0/2.0)*x358;
-    const double x360 = x117*x346 + x126*x349 + x338*x66;
-    const double x361 = W4_2 + (1.0/2.0)*x357 - x359 + x360;
-    const double x362 = (eps2*eps2);
-    const double x363 = (eps1*eps1);
-    const double x364 = -x357 + x358;
-    const double x365 = W1_0*W2_1;
-    const double x366 = W1_1*W2_0;
-    const double x367 = x365 - x366;
-    const double x368 = W0_2*W3_0 - x352;
-    const double x369 = W1_0*W2_2;
-    const double x370 = W1_2*W2_0 - x369;
-    const double x371 = J_02*W4_0;
-    const double x372 = J_12*W4_1;
-    const double x373 = J_22*W4_2;
-    const double x374 = x372 + x373;
-    const double x375 = x371 + x374;
-    const double x376 = J_01*W4_0;
-    const double x377 = J_11*W4_1;
-    const double x378 = J_12*W4_2;
-    const double x379 = x377 + x378;
-    const double x380 = x376 + x379;
-    const double x381 = -W0_1*x375 + W0_2*x380 - W4_1*x25 + W4_2*x31;
-    const double x382 = J_01*W4_1;
-    const double x383 = J_00*W4_0;
-    const double x384 = J_02*W4_2;
-    const double x385 = x383 + x384;
-    const double x386 = x382 + x385;
-    const double x387 = W0_0*x375 - W0_2*x386 + W4_0*x25 - W4_2*x39;
-    const double x388 = -W0_0*x380 + W0_1*x386 - W4_0*x31 + W4_1*x39;
-    const double x389 = -x50;
-    const double x390 = (1.0/2.0)*W3_1;
-    const double x391 = -x48;
-    const double x392 = (1.0/2.0)*W3_2;
-    const double x393 = -x323 + x324;
-    const double x394 = J_02*x393;
-    const double x395 = J_12*x368;
-    const double x396 = J_22*x364;
-    const double x397 = x395 + x396;
-    const double x398 = x394 + x397;
-    const double x399 = J_01*x393;
-    const double x400 = J_11*x368;
-    const double x401 = J_12*x364;
-    const double x402 = x400 + x401;
-    const double x403 = x399 + x402;
-    const double x404 = -W0_1*x398 + W0_2*x403 - x25*x368 + x31*x364;
-    const double x405 = W1_1*W2_2;
-    const double x406 = W1_2*W2_1;
-    const double x407 = x405 - x406;
-    const double x408 = J_02*x407;
-    const double x409 = J_12*x370;
-    const double x410 = J_22*x367;
-    const double x411 = x409 + x410;
-    const double x412 = x408 + x411;
-    const double x413 = J_01*x407;
-    const double x414 = J_11*x370;
-    const double x415 = J_12*x367;
-    const double x416 = x414 + x415;
-    const double x417 = x413 + x416;
-    const double x418 = -W0_1*x412 + W0_2*x417 - x25*x370 + x31*x367;
-    const double x419 = J_01*x368;
-    const double x420 = J_00*x393;
-    const double x421 = J_02*x364;
-    const double x422 = x420 + x421;
-    const double x423 = x419 + x422;
-    const double x424 = W0_0*x398 - W0_2*x423 + x25*x393 - x364*x39;
-    const double x425 = J_01*x370;
-    const double x426 = J_00*x407;
-    const double x427 = J_02*x367;
-    const double x428 = x426 + x427;
-    const double x429 = x425 + x428;
-    const double x430 = W0_0*x412 - W0_2*x429 + x25*x407 - x367*x39;
-    const double x431 = -W0_0*x403 + W0_1*x423 - x31*x393 + x368*x39;
-    const double x432 = -W0_0*x417 + W0_1*x429 - x31*x407 + x370*x39;
-    const double x433 = (1.0/2.0)*W0_1*W3_0 - x359 - x360;
-    const double x434 = (1.0/2.0)*W0_0*W3_2 - x354 - x355;
-    const double x435 = (1.0/2.0)*W0_1*W2_0 - x320 - x321;
-    const double x436 = (1.0/2.0)*W1_1;
-    const double x437 = (1.0/2.0)*W0_0*W2_2 - x317 - x318;
-    const double x438 = (1.0/2.0)*W1_2;
-    const double x439 = (1.0/2.0)*W0_1*W1_0 - x132 - x133;
-    const double x440 = (1.0/2.0)*W2_1;
-    const double x441 = (1.0/2.0)*W0_0*W1_2 - x123 - x124;
-    const double x442 = (1.0/2.0)*W2_2;
-    const double x443 = -x46;
-    const double x444 = J_02*x443;
-    const double x445 = J_12*x391;
-    const double x446 = J_22*x389;
-    const double x447 = x445 + x446;
-    const double x448 = x444 + x447;
-    const double x449 = J_01*x443;
-    const double x450 = J_11*x391;
-    const double x451 = J_12*x389;
-    const double x452 = x450 + x451;
-    const double x453 = x449 + x452;
-    const double x454 = -W3_1*x448 + W3_2*x453 - x330*x391 + x336*x389;
-    const double x455 = J_01*x391;
-    const double x456 = J_00*x443;
-    const double x457 = J_02*x389;
-    const double x458 = x456 + x457;
-    const double x459 = x455 + x458;
-    const double x460 = W3_0*x448 - W3_2*x459 + x330*x443 - x344*x389;
-    const double x461 = -W3_0*x453 + W3_1*x459 - x336*x443 + x344*x391;
-    const double x462 = (1.0/2.0)*W0_2*W3_1 - x325 - x350;
-    const double x463 = J_02*x462;
-    const double x464 = J_12*x434;
-    const double x465 = J_22*x433;
-    const double x466 = x464 + x465;
-    const double x467 = x463 + x466;
-    const double x468 = J_01*x462;
-    const double x469 = J_11*x434;
-    const double x470 = J_12*x433;
-    const double x471 = x469 + x470;
-    const double x472 = x468 + x471;
-    const double x473 = -W0_1*x467 + W0_2*x472 - x25*x434 + x31*x433;
-    const double x474 = (1.0/2.0)*W0_2*W2_1 - x289 - x314;
-    const double x475 = J_02*x474;
-    const double x476 = J_12*x437;
-    const double x477 = J_22*x435;
-    const double x478 = x476 + x477;
-    const double x479 = x475 + x478;
-    const double x480 = J_01*x474;
-    const double x481 = J_11*x437;
-    const double x482 = J_12*x435;
-    const double x483 = x481 + x482;
-    const double x484 = x480 + x483;
-    const double x485 = -W1_1*x479 + W1_2*x484 + x435*x98 - x437*x92;
-    const double x486 = (1.0/2.0)*W0_2*W1_1 - x114 - x87;
-    const double x487 = J_02*x486;
-    const double x488 = J_12*x441;
-    const double x489 = J_22*x439;
-    const double x490 = x488 + x489;
-    const double x491 = x487 + x490;
-    const double x492 = J_01*x486;
-    const double x493 = J_11*x441;
-    const double x494 = J_12*x439;
-    const double x495 = x493 + x494;
-    const double x496 = x492 + x495;
-    const double x497 = -W2_1*x491 + W2_2*x496 - x294*x441 + x300*x439;
-    const double x498 = J_01*x434;
-    const double x499 = J_00*x462;
-    const double x500 = J_02*x433;
-    const double x501 = x499 + x500;
-    const double x502 = x498 + x501;
-    const double x503 = W0_0*x467 - W0_2*x502 + x25*x462 - x39*x433;
-    const double x504 = J_01*x437;
-    const double x505 = J_00*x474;
-    const double x506 = J_02*x435;
-    const double x507 = x505 + x506;
-    const double x508 = x504 + x507;
-    const double x509 = W1_0*x479 - W1_2*x508 - x107*x435 + x474*x92;
-    const double x510 = J_01*x441;
-    const double x511 = J_00*x486;
-    const double x512 = J_02*x439;
-    const double x513 = x511 + x512;
-    const double x514 = x510 + x513;
-    const double x515 = W2_0*x491 - W2_2*x514 + x294*x486 - x308*x439;
-    const double x516 = -W0_0*x472 + W0_1*x502 - x31*x462 + x39*x434;
-    const double x517 = -W1_0*x484 + W1_1*x508 + x107*x437 - x474*x98;
-    const double x518 = -W2_0*x496 + W2_1*x514 - x300*x486 + x308*x441;
-    const double x519 = -x130 + x131;
-    const double x520 = W0_2*W1_0 - x121;
-    const double x521 = -x85 + x86;
-    const double x522 = J_02*x521;
-    const double x523 = J_12*x520;
-    const double x524 = J_22*x519;
-    const double x525 = x523 + x524;
-    const double x526 = x522 + x525;
-    const double x527 = J_01*x521;
-    const double x528 = J_11*x520;
-    const double x529 = J_12*x519;
-    const double x530 = x528 + x529;
-    const double x531 = x527 + x530;
-    const double x532 = -W0_1*x526 + W0_2*x531 - x25*x520 + x31*x519;
-    const double x533 = J_01*x520;
-    const double x534 = J_00*x521;
-    const double x535 = J_02*x519;
-    const double x536 = x534 + x535;
-    const double x537 = x533 + x536;
-    const double x538 = W0_0*x526 - W0_2*x537 + x25*x521 - x39*x519;
-    const double x539 = -W0_0*x531 + W0_1*x537 - x31*x521 + x39*x520;
-    const double x540 = -W1_1*x448 + W1_2*x453 + x389*x98 - x391*x92;
-    const double x541 = W1_0*x448 - W1_2*x459 - x107*x389 + x443*x92;
-    const double x542 = -W1_0*x453 + W1_1*x459 + x107*x391 - x443*x98;
-    const double x543 = -W0_1*x491 + W0_2*x496 - x25*x441 + x31*x439;
-    const double x544 = W0_0*x491 - W0_2*x514 + x25*x486 - x39*x439;
-    const double x545 = -W0_0*x496 + W0_1*x514 - x31*x486 + x39*x441;
-    const double x546 = -W1_0*x363 + W3_0*x362 + W4_1*x287 - W4_2*x288 - x287*x368 + x287*x370 - x287*x434 + x288*x364 - x288*x367 + x288*x433 - x362*(-x287*x441 - x287*x520 + x288*x439 + x288*x519 - x389*x436 + x391*x438 + x532*x57 + x538*x62 + x539*x66 + x540*x57 + x541*x62 + x542*x66 - x543*x57 - x544*x62 - x545*x66) + x381*x57 + x387*x62 + x388*x66 - x389*x390 + x391*x392 + x404*x57 - x418*x57 + x424*x62 - x430*x62 + x431*x66 - x432*x66 - x435*x436 + x437*x438 + x439*x440 - x441*x442 + x454*x57 + x460*x62 + x461*x66 - x473*x57 + x485*x57 - x497*x57 - x503*x62 + x509*x62 - x515*x62 - x516*x66 + x517*x66 - x518*x66;
-    const double x547 = (1.0/2.0)*W3_0;
-    const double x548 = (1.0/2.0)*W1_0;
-    const double x549 = (1.0/2.0)*W2_0;
-    const double x550 = -W1_1*x363 + W3_1*x362 - W4_0*x287 + W4_2*x316 + x116*x387 + x116*x424 - x116*x430 + x116*x460 - x116*x503 + x116*x509 - x116*x515 + x117*x388 + x117*x431 - x117*x432 + x117*x461 - x117*x516 + x117*x517 - x117*x518 + x287*x393 - x287*x407 + x287*x462 - x316*x364 + x316*x367 - x316*x433 - x362*(x116*x538 + x116*x541 - x116*x544 + x117*x539 + x117*x542 - x117*x545 + x287*x486 + x287*x521 - x316*x439 - x316*x519 + x389*x548 - x438*x443 + x532*x62 + x540*x62 - x543*x62) + x381*x62 + x389*x547 - x392*x443 + x404*x62 - x418*x62 + x435*x548 - x438*x474 - x439*x549 + x442*x486 + x454*x62 - x473*x62 + x485*x62 - x497*x62;
-    const double x551 = -W1_2*x363 + W3_2*x362 + W4_0*x288 - W4_1*x316 + x117*x387 + x117*x424 - x117*x430 + x117*x460 - x117*x503 + x117*x509 - x117*x515 + x126*x388 + x126*x431 - x126*x432 + x126*x461 - x126*x516 + x126*x517 - x126*x518 - x288*x393 + x288*x407 - x288*x462 + x316*x368 - x316*x370 + x316*x434 - x362*(x117*x538 + x117*x541 - x117*x544 + x126*x539 + x126*x542 - x126*x545 - x288*x486 - x288*x521 + x316*x441 + x316*x520 - x391*x548 + x436*x443 + x532*x66 + x540*x66 - x543*x66) + x381*x66 + x390*x443 - x391*x547 + x404*x66 - x418*x66 + x436*x474 - x437*x548 - x440*x486 + x441*x549 + x454*x66 - x473*x66 + x485*x66 - x497*x66;
-    out[0] = Omega_0;
-    out[1] = Omega_1;
-    out[2] = Omega_2;
-    out[3] = W0_0;
-    out[4] = W0_1;
-    out[5] = W0_2;
-    out[6] = i_Omega_dot_0;
-    out[7] = i_Omega_dot_1;
-    out[8] = i_Omega_dot_2;
-    out[9] = x226;
-    out[10] = x228;
-    out[11] = x230;
-    out[12] = x267;
-    out[13] = x277;
-    out[14] = x47;
-    out[15] = x49;
-    out[16] = x51;
-    out[17] = x115;
-    out[18] = x125;
-    out[19] = x134;
-    out[20] = x315;
-    out[21] = x319;
-    out[22] = x322;
-    out[23] = x351;
-    out[24] = x356;
-    out[25] = x361;
-    out[26] = x546;
-    out[27] = x550;
-    out[28] = x551;
+    double g[32];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 29);
 }
 
 void tracking_quintic_tension_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
@@ -6675,6 +6011,692 @@ void tracking_quintic_tension_outputs_batch_p(long m, const double* y, const dou
         eval_outputs(y + i * N, P, out + i * 24);
 }
 
+/* stage_switch: 32 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double R_0 = y[0];
+    const double R_1 = y[1];
+    const double R_2 = y[2];
+    const double R_3 = y[3];
+    const double R_4 = y[4];
+    const double R_5 = y[5];
+    const double R_6 = y[6];
+    const double R_7 = y[7];
+    const double R_8 = y[8];
+    const double Omega_0 = y[9];
+    const double Omega_1 = y[10];
+    const double Omega_2 = y[11];
+    const double tau_0 = y[12];
+    const double tau_1 = y[13];
+    const double tau_2 = y[14];
+    const double Rd_0 = y[17];
+    const double Rd_1 = y[18];
+    const double Rd_2 = y[19];
+    const double Rd_3 = y[20];
+    const double Rd_4 = y[21];
+    const double Rd_5 = y[22];
+    const double Rd_6 = y[23];
+    const double Rd_7 = y[24];
+    const double Rd_8 = y[25];
+    const double W0_0 = y[26];
+    const double W0_1 = y[27];
+    const double W0_2 = y[28];
+    const double W1_0 = y[29];
+    const double W1_1 = y[30];
+    const double W1_2 = y[31];
+    const double W2_0 = y[32];
+    const double W2_1 = y[33];
+    const double W2_2 = y[34];
+    const double W3_0 = y[35];
+    const double W3_1 = y[36];
+    const double W3_2 = y[37];
+    const double W4_0 = y[38];
+    const double W4_1 = y[39];
+    const double W4_2 = y[40];
+    const double C = P[20];
+    const double J_00 = P[0];
+    const double J_01 = P[1];
+    const double J_02 = P[2];
+    const double J_11 = P[4];
+    const double J_12 = P[5];
+    const double J_22 = P[8];
+    const double Jinv_00 = P[9];
+    const double Jinv_01 = P[10];
+    const double Jinv_02 = P[11];
+    const double Jinv_11 = P[13];
+    const double Jinv_12 = P[14];
+    const double Jinv_22 = P[17];
+    const double K = P[21];
+    const double M_max = P[25];
+    const double eps1 = P[18];
+    const double eps2 = P[19];
+    const double k_Omega = P[23];
+    const double k_R = P[22];
+    const double k_tau = P[24];
+    const double x0 = J_01*Omega_0;
+    const double x1 = J_12*Omega_2;
+    const double x2 = J_11*Omega_1;
+    const double x3 = x1 + x2;
+    const double x4 = x0 + x3;
+    const double x5 = J_02*Omega_0;
+    const double x6 = J_12*Omega_1;
+    const double x7 = J_22*Omega_2;
+    const double x8 = x6 + x7;
+    const double x9 = x5 + x8;
+    const double x10 = -Omega_1*x9 + Omega_2*x4;
+    const double x11 = tau_0 + x10;
+    const double x12 = J_01*Omega_1;
+    const double x13 = J_02*Omega_2;
+    const double x14 = J_00*Omega_0;
+    const double x15 = x13 + x14;
+    const double x16 = x12 + x15;
+    const double x17 = Omega_0*x9 - Omega_2*x16;
+    const double x18 = tau_1 + x17;
+    const double x19 = -Omega_0*x4 + Omega_1*x16;
+    const double x20 = tau_2 + x19;
+    const double x21 = J_02*W0_0;
+    const double x22 = J_12*W0_1;
+    const double x23 = J_22*W0_2;
+    const double x24 = x22 + x23;
+    const double x25 = x21 + x24;
+    const double x26 = W0_1*x25;
+    const double x27 = J_01*W0_0;
+    const double x28 = J_12*W0_2;
+    const double x29 = J_11*W0_1;
+    const double x30 = x28 + x29;
+    const double x31 = x27 + x30;
+    const double x32 = 2*W0_2*x31 - 2*x26;
+    const double x33 = (1.0/2.0)*x32;
+    const double x34 = W0_0*x25;
+    const double x35 = J_01*W0_1;
+    const double x36 = J_02*W0_2;
+    const double x37 = J_00*W0_0;
+    const double x38 = x36 + x37;
+    const double x39 = x35 + x38;
+    const double x40 = W0_2*x39;
+    const double x41 = 2*x34 - 2*x40;
+    const double x42 = (1.0/2.0)*x41;
+    const double x43 = W0_0*x31;
+    const double x44 = 2*W0_1*x39 - 2*x43;
+    const double x45 = (1.0/2.0)*x44;
+    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
+    const double x47 = W1_0 + x46;
+    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
+    const double x49 = W1_1 + x48;
+    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
+    const double x51 = W1_2 + x50;
+    const double x52 = J_01*W0_2;
+    const double x53 = 2*x52;
+    const double x54 = J_02*W0_1;
+    const double x55 = 2*x54;
+    const double x56 = x53 - x55;
+    const double x57 = (1.0/2.0)*Jinv_00;
+    const double x58 = 2*J_00;
+    const double x59 = 2*x22;
+    const double x60 = 2*x23;
+    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
+    const double x62 = (1.0/2.0)*Jinv_01;
+    const double x63 = 2*x29;
+    const double x64 = 2*x28;
+    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
+    const double x66 = (1.0/2.0)*Jinv_02;
+    const double x67 = x56*x57 + x61*x62 + x65*x66;
+    const double x68 = J_12*W0_0;
+    const double x69 = -2*x68;
+    const double x70 = -x53 - x69;
+    const double x71 = 2*x21;
+    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
+    const double x73 = 2*x37;
+    const double x74 = 2*x36;
+    const double x75 = 2*J_11;
+    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
+    const double x77 = x57*x72 + x62*x70 + x66*x76;
+    const double x78 = x55 + x69;
+    const double x79 = 2*x27;
+    const double x80 = 2*J_22;
+    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
+    const double x82 = 2*x35;
+    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
+    const double x84 = x57*x81 + x62*x83 + x66*x78;
+    const double x85 = W0_2*W1_1;
+    const double x86 = W0_1*W1_2;
+    const double x87 = (1.0/2.0)*x86;
+    const double x88 = J_02*W1_0;
+    const double x89 = J_12*W1_1;
+    const double x90 = J_22*W1_2;
+    const double x91 = x89 + x90;
+    const double x92 = x88 + x91;
+    const double x93 = W1_1*x25;
+    const double x94 = J_01*W1_0;
+    const double x95 = J_12*W1_2;
+    const double x96 = J_11*W1_1;
+    const double x97 = x95 + x96;
+    const double x98 = x94 + x97;
+    const double x99 = W1_2*x31;
+    const double x100 = -x99;
+    const double x101 = -W0_1*x92 + W0_2*x98 - x100 - x93;
+    const double x102 = W1_0*x25;
+    const double x103 = J_01*W1_1;
+    const double x104 = J_02*W1_2;
+    const double x105 = J_00*W1_0;
+    const double x106 = x104 + x105;
+    const double x107 = x103 + x106;
+    const double x108 = W1_2*x39;
+    const double x109 = W0_0*x92 - W0_2*x107 + x102 - x108;
+    const double x110 = W1_0*x31;
+    const double x111 = W1_1*x39;
+    const double x112 = -x111;
+    const double x113 = -W0_0*x98 + W0_1*x107 - x110 - x112;
+    const double x114 = x101*x57 + x109*x62 + x113*x66;
+    const double x115 = W2_0 + x114 + (1.0/2.0)*x85 - x87;
+    const double x116 = (1.0/2.0)*Jinv_11;
+    const double x117 = (1.0/2.0)*Jinv_12;
+    const double x118 = x116*x61 + x117*x65 + x56*x62;
+    const double x119 = x116*x70 + x117*x76 + x62*x72;
+    const double x120 = x116*x83 + x117*x78 + x62*x81;
+    const double x121 = W0_0*W1_2;
+    const double x122 = W0_2*W1_0;
+    const double x123 = (1.0/2.0)*x122;
+    const double x124 = x101*x62 + x109*x116 + x113*x117;
+    const double x125 = W2_1 + (1.0/2.0)*x121 - x123 + x124;
+    const double x126 = (1.0/2.0)*Jinv_22;
+    const double x127 = x117*x61 + x126*x65 + x56*x66;
+    const double x128 = x117*x70 + x126*x76 + x66*x72;
+    const double x129 = x117*x83 + x126*x78 + x66*x81;
+    const double x130 = W0_1*W1_0;
+    const double x131 = W0_0*W1_1;
+    const double x132 = (1.0/2.0)*x131;
+    const double x133 = x101*x66 + x109*x117 + x113*x126;
+    const double x134 = W2_2 + (1.0/2.0)*x130 - x132 + x133;
+    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
+    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
+    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
+    const double i_Omega_d_dot_0 = x47;
+    const double i_Omega_d_dot_1 = x49;
+    const double i_Omega_d_dot_2 = x51;
+    const double x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
+    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
+    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
+    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
+    const double x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
+    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
+    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
+    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
+    const double x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
+    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
+    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
+    const double i_Omega_d_dot_body_0 = x135;
+    const double x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
+    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
+    const double i_Omega_d_dot_body_1 = x136;
+    const double x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
+    const double i_Omega_d_dot_body_2 = x137;
+    const double x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
+    const double x141 = Omega_0 - i_Omega_d_body_0;
+    const double x142 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
+    const double x143 = Omega_1 - i_Omega_d_body_1;
+    const double x144 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
+    const double x145 = Omega_2 - i_Omega_d_body_2;
+    const double x146 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
+    const double x147 = (1.0/2.0)*k_R;
+    const double x148 = J_02*i_Omega_d_body_1;
+    const double x149 = J_01*i_Omega_d_body_2;
+    const double x150 = J_01*Omega_2;
+    const double x151 = J_02*Omega_1;
+    const double x152 = -x151;
+    const double x153 = x150 + x152;
+    const double x154 = -k_Omega - x148 + x149 - x153;
+    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
+    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
+    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
+    const double i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84;
+    const double i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125;
+    const double i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134;
+    const double x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
+    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
+    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
+    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
+    const double x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
+    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
+    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
+    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
+    const double x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
+    const double x158 = J_11*Omega_2;
+    const double x159 = -x158 + x5 + 2*x6 + x7;
+    const double x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159;
+    const double x161 = -J_22*Omega_1;
+    const double x162 = x0 + 2*x1 + x161 + x2;
+    const double x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162;
+    const double x164 = J_00*Omega_1;
+    const double x165 = x0 - x164;
+    const double x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137;
+    const double x167 = J_00*Omega_2;
+    const double x168 = x167 - x5;
+    const double x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136;
+    const double x170 = k_Omega - x150;
+    const double x171 = x151 + x170;
+    const double x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135;
+    const double x173 = J_12*Omega_0;
+    const double x174 = J_12*i_Omega_d_body_0;
+    const double x175 = -x149 - x170 - x173 + x174;
+    const double x176 = -J_22*Omega_0;
+    const double x177 = x12 + 2*x13 + x14 + x176;
+    const double x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177;
+    const double x179 = -x167 + 2*x5 + x8;
+    const double x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179;
+    const double x181 = -J_11*Omega_0;
+    const double x182 = -x12 - x181;
+    const double x183 = -x158 + x6;
+    const double x184 = -x173;
+    const double x185 = x150 + x184;
+    const double x186 = k_Omega + x185;
+    const double x187 = x151 + x184;
+    const double x188 = -k_Omega + x148 - x174 - x187;
+    const double x189 = 2*x0 - x164 + x3;
+    const double x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189;
+    const double x191 = 2*x12 + x15 + x181;
+    const double x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191;
+    const double x193 = x13 + x176;
+    const double x194 = -x1 - x161;
+    const double x195 = k_Omega + x152 + x173;
+    const double x196 = (1.0/(K));
+    const double x197 = -tau_0;
+    const double i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10;
+    const double x198 = -i_tau_d_0 - x197;
+    const double x199 = C*k_tau;
+    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
+    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
+    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
+    const double i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172;
+    const double x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199;
+    const double x201 = x196*x200;
+    const double x202 = (1.0/(K*K));
+    const double x203 = -tau_1;
+    const double i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17;
+    const double x204 = -i_tau_d_1 - x203;
+    const double i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183;
+    const double x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204;
+    const double x206 = -tau_2;
+    const double i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19;
+    const double x207 = -i_tau_d_2 - x206;
+    const double i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194;
+    const double x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207;
+    const double x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208);
+    const double x210 = sqrt(x209);
+    const double x211 = M_max >= x210;
+    const double x212 = M_max*((x211) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x210))
+));
+    const double x213 = x196*x205;
+    const double x214 = x196*x208;
+    const double x224 = (1.0/(C));
+    const double i_M_0 = x201*x212;
+    const double x225 = K*i_M_0 + x197;
+    const double x226 = x224*x225;
+    const double i_M_1 = x212*x213;
+    const double x227 = K*i_M_1 + x203;
+    const double x228 = x224*x227;
+    const double i_M_2 = x212*x214;
+    const double x229 = K*i_M_2 + x206;
+    const double x230 = x224*x229;
+    const double x231 = Jinv_02*tau_0;
+    const double x232 = Jinv_12*tau_1;
+    const double x233 = Jinv_22*tau_2;
+    const double x234 = x231 + x232 + x233;
+    const double x235 = Jinv_01*tau_0;
+    const double x236 = Jinv_11*tau_1;
+    const double x237 = Jinv_12*tau_2;
+    const double x238 = x235 + x236 + x237;
+    const double x239 = Jinv_00*tau_0;
+    const double x240 = Jinv_01*tau_1;
+    const double x241 = Jinv_02*tau_2;
+    const double x242 = x239 + x240 + x241;
+    const double x243 = J_02*x242;
+    const double x244 = J_12*x238;
+    const double x245 = J_22*x234;
+    const double x246 = x244 + x245;
+    const double x247 = x243 + x246;
+    const double x248 = J_01*x242;
+    const double x249 = J_11*x238;
+    const double x250 = J_12*x234;
+    const double x251 = x249 + x250;
+    const double x252 = x248 + x251;
+    const double x253 = -Omega_1*x247 + Omega_2*x252 + x234*x4 - x238*x9;
+    const double x254 = J_01*x238;
+    const double x255 = J_00*x242;
+    const double x256 = J_02*x234;
+    const double x257 = x255 + x256;
+    const double x258 = x254 + x257;
+    const double x259 = Omega_0*x247 - Omega_2*x258 - x16*x234 + x242*x9;
+    const double x260 = -Omega_0*x252 + Omega_1*x258 + x16*x238 - x242*x4;
+    const double x261 = Jinv_00*x224*x225 + Jinv_01*x224*x227 + Jinv_02*x224*x229 + (1.0/2.0)*Omega_1*x234 - 1.0/2.0*Omega_2*x238 - x253*x57 - x259*x62 - x260*x66;
+    const double x262 = Jinv_01*x224*x225 + Jinv_11*x224*x227 + Jinv_12*x224*x229 - 1.0/2.0*Omega_0*x234 + (1.0/2.0)*Omega_2*x242 - x116*x259 - x117*x260 - x253*x62;
+    const double x263 = Jinv_02*x224*x225 + Jinv_12*x224*x227 + Jinv_22*x224*x229 + (1.0/2.0)*Omega_0*x238 - 1.0/2.0*Omega_1*x242 - x117*x259 - x126*x260 - x253*x66;
+    const double x264 = J_00*x261 + J_01*x262 + J_02*x263;
+    const double x265 = J_01*x261 + J_11*x262 + J_12*x263;
+    const double x266 = J_02*x261 + J_12*x262 + J_22*x263;
+    const double x267 = x261*x264 + x262*x265 + x263*x266;
+    const double x268 = J_00*i_M_0;
+    const double x269 = J_01*i_M_1;
+    const double x270 = J_02*i_M_2;
+    const double x271 = J_01*i_M_0;
+    const double x272 = J_11*i_M_1;
+    const double x273 = J_12*i_M_2;
+    const double x274 = J_02*i_M_0;
+    const double x275 = J_12*i_M_1;
+    const double x276 = J_22*i_M_2;
+    const double x277 = i_M_0*(x268 + x269 + x270) + i_M_1*(x271 + x272 + x273) + i_M_2*(x274 + x275 + x276);
+    const double x287 = (1.0/2.0)*W0_2;
+    const double x288 = (1.0/2.0)*W0_1;
+    const double x289 = W2_2*x288;
+    const double x290 = J_02*W2_0;
+    const double x291 = J_12*W2_1;
+    const double x292 = J_22*W2_2;
+    const double x293 = x291 + x292;
+    const double x294 = x290 + x293;
+    const double x295 = W2_1*x25;
+    const double x296 = J_01*W2_0;
+    const double x297 = J_12*W2_2;
+    const double x298 = J_11*W2_1;
+    const double x299 = x297 + x298;
+    const double x300 = x296 + x299;
+    const double x301 = W2_2*x31;
+    const double x302 = -W0_1*x294 + W0_2*x300 - x295 + x301;
+    const double x303 = W2_0*x25;
+    const double x304 = J_01*W2_1;
+    const double x305 = J_02*W2_2;
+    const double x306 = J_00*W2_0;
+    const double x307 = x305 + x306;
+    const double x308 = x304 + x307;
+    const double x309 = W2_2*x39;
+    const double x310 = W0_0*x294 - W0_2*x308 + x303 - x309;
+    const double x311 = W2_0*x31;
+    const double x312 = W2_1*x39;
+    const double x313 = -W0_0*x300 + W0_1*x308 - x311 + x312;
+    const double x314 = x302*x57 + x310*x62 + x313*x66;
+    const double x315 = W2_1*x287 + W3_0 - x289 + x314;
+    const double x316 = (1.0/2.0)*W0_0;
+    const double x317 = W2_0*x287;
+    const double x318 = x116*x310 + x117*x313 + x302*x62;
+    const double x319 = W2_2*x316 + W3_1 - x317 + x318;
+    const double x320 = W2_1*x316;
+    const double x321 = x117*x310 + x126*x313 + x302*x66;
+    const double x322 = W2_0*x288 + W3_2 - x320 + x321;
+    const double x323 = W0_2*W3_1;
+    const double x324 = W0_1*W3_2;
+    const double x325 = (1.0/2.0)*x324;
+    const double x326 = J_02*W3_0;
+    const double x327 = J_12*W3_1;
+    const double x328 = J_22*W3_2;
+    const double x329 = x327 + x328;
+    const double x330 = x326 + x329;
+    const double x331 = W3_1*x25;
+    const double x332 = J_01*W3_0;
+    const double x333 = J_12*W3_2;
+    const double x334 = J_11*W3_1;
+    const double x335 = x333 + x334;
+    const double x336 = x332 + x335;
+    const double x337 = -W3_2*x31;
+    const double x338 = -W0_1*x330 + W0_2*x336 - x331 - x337;
+    const double x339 = W3_0*x25;
+    const double x340 = J_01*W3_1;
+    const double x341 = J_02*W3_2;
+    const double x342 = J_00*W3_0;
+    const double x343 = x341 + x342;
+    const double x344 = x340 + x343;
+    const double x345 = W3_2*x39;
+    const double x346 = W0_0*x330 - W0_2*x344 + x339 - x345;
+    const double x347 = W3_0*x31;
+    const double x348 = -W3_1*x39;
+    const double x349 = -W0_0*x336 + W0_1*x344 - x347 - x348;
+    const double x350 = x338*x57 + x346*x62 + x349*x66;
+    const double x351 = W4_0 + (1.0/2.0)*x323 - x325 + x350;
+    const double x352 = W0_0*W3_2;
+    const double x353 = W0_2*W3_0;
+    const double x354 = (1.0/2.0)*x353;
+    const double x355 = x116*x346 + x117*x349 + x338*x62;
+    const double x356 = W4_1 + (1.0/2.0)*x352 - x354 + x355;
+    const double x357 = W0_1*W3_0;
+    const double x358 = W0_0*W3_1;
+    const double x359 = (1.0/2.0)*x358;
+    const double x360 = x117*x346 + x126*x349 + x338*x66;
+    const double x361 = W4_2 + (1.0/2.0)*x357 - x359 + x360;
+    const double x362 = (eps2*eps2);
+    const double x363 = (eps1*eps1);
+    const double x364 = -x357 + x358;
+    const double x365 = W1_0*W2_1;
+    const double x366 = W1_1*W2_0;
+    const double x367 = x365 - x366;
+    const double x368 = W0_2*W3_0 - x352;
+    const double x369 = W1_0*W2_2;
+    const double x370 = W1_2*W2_0 - x369;
+    const double x371 = J_02*W4_0;
+    const double x372 = J_12*W4_1;
+    const double x373 = J_22*W4_2;
+    const double x374 = x372 + x373;
+    const double x375 = x371 + x374;
+    const double x376 = J_01*W4_0;
+    const double x377 = J_11*W4_1;
+    const double x378 = J_12*W4_2;
+    const double x379 = x377 + x378;
+    const double x380 = x376 + x379;
+    const double x381 = -W0_1*x375 + W0_2*x380 - W4_1*x25 + W4_2*x31;
+    const double x382 = J_01*W4_1;
+    const double x383 = J_00*W4_0;
+    const double x384 = J_02*W4_2;
+    const double x385 = x383 + x384;
+    const double x386 = x382 + x385;
+    const double x387 = W0_0*x375 - W0_2*x386 + W4_0*x25 - W4_2*x39;
+    const double x388 = -W0_0*x380 + W0_1*x386 - W4_0*x31 + W4_1*x39;
+    const double x389 = -x50;
+    const double x390 = (1.0/2.0)*W3_1;
+    const double x391 = -x48;
+    const double x392 = (1.0/2.0)*W3_2;
+    const double x393 = -x323 + x324;
+    const double x394 = J_02*x393;
+    const double x395 = J_12*x368;
+    const double x396 = J_22*x364;
+    const double x397 = x395 + x396;
+    const double x398 = x394 + x397;
+    const double x399 = J_01*x393;
+    const double x400 = J_11*x368;
+    const double x401 = J_12*x364;
+    const double x402 = x400 + x401;
+    const double x403 = x399 + x402;
+    const double x404 = -W0_1*x398 + W0_2*x403 - x25*x368 + x31*x364;
+    const double x405 = W1_1*W2_2;
+    const double x406 = W1_2*W2_1;
+    const double x407 = x405 - x406;
+    const double x408 = J_02*x407;
+    const double x409 = J_12*x370;
+    const double x410 = J_22*x367;
+    const double x411 = x409 + x410;
+    const double x412 = x408 + x411;
+    const double x413 = J_01*x407;
+    const double x414 = J_11*x370;
+    const double x415 = J_12*x367;
+    const double x416 = x414 + x415;
+    const double x417 = x413 + x416;
+    const double x418 = -W0_1*x412 + W0_2*x417 - x25*x370 + x31*x367;
+    const double x419 = J_01*x368;
+    const double x420 = J_00*x393;
+    const double x421 = J_02*x364;
+    const double x422 = x420 + x421;
+    const double x423 = x419 + x422;
+    const double x424 = W0_0*x398 - W0_2*x423 + x25*x393 - x364*x39;
+    const double x425 = J_01*x370;
+    const double x426 = J_00*x407;
+    const double x427 = J_02*x367;
+    const double x428 = x426 + x427;
+    const double x429 = x425 + x428;
+    const double x430 = W0_0*x412 - W0_2*x429 + x25*x407 - x367*x39;
+    const double x431 = -W0_0*x403 + W0_1*x423 - x31*x393 + x368*x39;
+    const double x432 = -W0_0*x417 + W0_1*x429 - x31*x407 + x370*x39;
+    const double x433 = (1.0/2.0)*W0_1*W3_0 - x359 - x360;
+    const double x434 = (1.0/2.0)*W0_0*W3_2 - x354 - x355;
+    const double x435 = (1.0/2.0)*W0_1*W2_0 - x320 - x321;
+    const double x436 = (1.0/2.0)*W1_1;
+    const double x437 = (1.0/2.0)*W0_0*W2_2 - x317 - x318;
+    const double x438 = (1.0/2.0)*W1_2;
+    const double x439 = (1.0/2.0)*W0_1*W1_0 - x132 - x133;
+    const double x440 = (1.0/2.0)*W2_1;
+    const double x441 = (1.0/2.0)*W0_0*W1_2 - x123 - x124;
+    const double x442 = (1.0/2.0)*W2_2;
+    const double x443 = -x46;
+    const double x444 = J_02*x443;
+    const double x445 = J_12*x391;
+    const double x446 = J_22*x389;
+    const double x447 = x445 + x446;
+    const double x448 = x444 + x447;
+    const double x449 = J_01*x443;
+    const double x450 = J_11*x391;
+    const double x451 = J_12*x389;
+    const double x452 = x450 + x451;
+    const double x453 = x449 + x452;
+    const double x454 = -W3_1*x448 + W3_2*x453 - x330*x391 + x336*x389;
+    const double x455 = J_01*x391;
+    const double x456 = J_00*x443;
+    const double x457 = J_02*x389;
+    const double x458 = x456 + x457;
+    const double x459 = x455 + x458;
+    const double x460 = W3_0*x448 - W3_2*x459 + x330*x443 - x344*x389;
+    const double x461 = -W3_0*x453 + W3_1*x459 - x336*x443 + x344*x391;
+    const double x462 = (1.0/2.0)*W0_2*W3_1 - x325 - x350;
+    const double x463 = J_02*x462;
+    const double x464 = J_12*x434;
+    const double x465 = J_22*x433;
+    const double x466 = x464 + x465;
+    const double x467 = x463 + x466;
+    const double x468 = J_01*x462;
+    const double x469 = J_11*x434;
+    const double x470 = J_12*x433;
+    const double x471 = x469 + x470;
+    const double x472 = x468 + x471;
+    const double x473 = -W0_1*x467 + W0_2*x472 - x25*x434 + x31*x433;
+    const double x474 = (1.0/2.0)*W0_2*W2_1 - x289 - x314;
+    const double x475 = J_02*x474;
+    const double x476 = J_12*x437;
+    const double x477 = J_22*x435;
+    const double x478 = x476 + x477;
+    const double x479 = x475 + x478;
+    const double x480 = J_01*x474;
+    const double x481 = J_11*x437;
+    const double x482 = J_12*x435;
+    const double x483 = x481 + x482;
+    const double x484 = x480 + x483;
+    const double x485 = -W1_1*x479 + W1_2*x484 + x435*x98 - x437*x92;
+    const double x486 = (1.0/2.0)*W0_2*W1_1 - x114 - x87;
+    const double x487 = J_02*x486;
+    const double x488 = J_12*x441;
+    const double x489 = J_22*x439;
+    const double x490 = x488 + x489;
+    const double x491 = x487 + x490;
+    const double x492 = J_01*x486;
+    const double x493 = J_11*x441;
+    const double x494 = J_12*x439;
+    const double x495 = x493 + x494;
+    const double x496 = x492 + x495;
+    const double x497 = -W2_1*x491 + W2_2*x496 - x294*x441 + x300*x439;
+    const double x498 = J_01*x434;
+    const double x499 = J_00*x462;
+    const double x500 = J_02*x433;
+    const double x501 = x499 + x500;
+    const double x502 = x498 + x501;
+    const double x503 = W0_0*x467 - W0_2*x502 + x25*x462 - x39*x433;
+    const double x504 = J_01*x437;
+    const double x505 = J_00*x474;
+    const double x506 = J_02*x435;
+    const double x507 = x505 + x506;
+    const double x508 = x504 + x507;
+    const double x509 = W1_0*x479 - W1_2*x508 - x107*x435 + x474*x92;
+    const double x510 = J_01*x441;
+    const double x511 = J_00*x486;
+    const double x512 = J_02*x439;
+    const double x513 = x511 + x512;
+    const double x514 = x510 + x513;
+    const double x515 = W2_0*x491 - W2_2*x514 + x294*x486 - x308*x439;
+    const double x516 = -W0_0*x472 + W0_1*x502 - x31*x462 + x39*x434;
+    const double x517 = -W1_0*x484 + W1_1*x508 + x107*x437 - x474*x98;
+    const double x518 = -W2_0*x496 + W2_1*x514 - x300*x486 + x308*x441;
+    const double x519 = -x130 + x131;
+    const double x520 = W0_2*W1_0 - x121;
+    const double x521 = -x85 + x86;
+    const double x522 = J_02*x521;
+    const double x523 = J_12*x520;
+    const double x524 = J_22*x519;
+    const double x525 = x523 + x524;
+    const double x526 = x522 + x525;
+    const double x527 = J_01*x521;
+    const double x528 = J_11*x520;
+    const double x529 = J_12*x519;
+    const double x530 = x528 + x529;
+    const double x531 = x527 + x530;
+    const double x532 = -W0_1*x526 + W0_2*x531 - x25*x520 + x31*x519;
+    const double x533 = J_01*x520;
+    const double x534 = J_00*x521;
+    const double x535 = J_02*x519;
+    const double x536 = x534 + x535;
+    const double x537 = x533 + x536;
+    const double x538 = W0_0*x526 - W0_2*x537 + x25*x521 - x39*x519;
+    const double x539 = -W0_0*x531 + W0_1*x537 - x31*x521 + x39*x520;
+    const double x540 = -W1_1*x448 + W1_2*x453 + x389*x98 - x391*x92;
+    const double x541 = W1_0*x448 - W1_2*x459 - x107*x389 + x443*x92;
+    const double x542 = -W1_0*x453 + W1_1*x459 + x107*x391 - x443*x98;
+    const double x543 = -W0_1*x491 + W0_2*x496 - x25*x441 + x31*x439;
+    const double x544 = W0_0*x491 - W0_2*x514 + x25*x486 - x39*x439;
+    const double x545 = -W0_0*x496 + W0_1*x514 - x31*x486 + x39*x441;
+    const double x546 = -W1_0*x363 + W3_0*x362 + W4_1*x287 - W4_2*x288 - x287*x368 + x287*x370 - x287*x434 + x288*x364 - x288*x367 + x288*x433 - x362*(-x287*x441 - x287*x520 + x288*x439 + x288*x519 - x389*x436 + x391*x438 + x532*x57 + x538*x62 + x539*x66 + x540*x57 + x541*x62 + x542*x66 - x543*x57 - x544*x62 - x545*x66) + x381*x57 + x387*x62 + x388*x66 - x389*x390 + x391*x392 + x404*x57 - x418*x57 + x424*x62 - x430*x62 + x431*x66 - x432*x66 - x435*x436 + x437*x438 + x439*x440 - x441*x442 + x454*x57 + x460*x62 + x461*x66 - x473*x57 + x485*x57 - x497*x57 - x503*x62 + x509*x62 - x515*x62 - x516*x66 + x517*x66 - x518*x66;
+    const double x547 = (1.0/2.0)*W3_0;
+    const double x548 = (1.0/2.0)*W1_0;
+    const double x549 = (1.0/2.0)*W2_0;
+    const double x550 = -W1_1*x363 + W3_1*x362 - W4_0*x287 + W4_2*x316 + x116*x387 + x116*x424 - x116*x430 + x116*x460 - x116*x503 + x116*x509 - x116*x515 + x117*x388 + x117*x431 - x117*x432 + x117*x461 - x117*x516 + x117*x517 - x117*x518 + x287*x393 - x287*x407 + x287*x462 - x316*x364 + x316*x367 - x316*x433 - x362*(x116*x538 + x116*x541 - x116*x544 + x117*x539 + x117*x542 - x117*x545 + x287*x486 + x287*x521 - x316*x439 - x316*x519 + x389*x548 - x438*x443 + x532*x62 + x540*x62 - x543*x62) + x381*x62 + x389*x547 - x392*x443 + x404*x62 - x418*x62 + x435*x548 - x438*x474 - x439*x549 + x442*x486 + x454*x62 - x473*x62 + x485*x62 - x497*x62;
+    const double x551 = -W1_2*x363 + W3_2*x362 + W4_0*x288 - W4_1*x316 + x117*x387 + x117*x424 - x117*x430 + x117*x460 - x117*x503 + x117*x509 - x117*x515 + x126*x388 + x126*x431 - x126*x432 + x126*x461 - x126*x516 + x126*x517 - x126*x518 - x288*x393 + x288*x407 - x288*x462 + x316*x368 - x316*x370 + x316*x434 - x362*(x117*x538 + x117*x541 - x117*x544 + x126*x539 + x126*x542 - x126*x545 - x288*x486 - x288*x521 + x316*x441 + x316*x520 - x391*x548 + x436*x443 + x532*x66 + x540*x66 - x543*x66) + x381*x66 + x390*x443 - x391*x547 + x404*x66 - x418*x66 + x436*x474 - x437*x548 - x440*x486 + x441*x549 + x454*x66 - x473*x66 + x485*x66 - x497*x66;
+    out[0] = Omega_0;
+    out[1] = Omega_1;
+    out[2] = Omega_2;
+    out[3] = W0_0;
+    out[4] = W0_1;
+    out[5] = W0_2;
+    out[6] = i_Omega_dot_0;
+    out[7] = i_Omega_dot_1;
+    out[8] = i_Omega_dot_2;
+    out[9] = x226;
+    out[10] = x228;
+    out[11] = x230;
+    out[12] = x267;
+    out[13] = x277;
+    out[14] = x47;
+    out[15] = x49;
+    out[16] = x51;
+    out[17] = x115;
+    out[18] = x125;
+    out[19] = x134;
+    out[20] = x315;
+    out[21] = x319;
+    out[22] = x322;
+    out[23] = x351;
+    out[24] = x356;
+    out[25] = x361;
+    out[26] = x546;
+    out[27] = x550;
+    out[28] = x551;
+    out[29] = x201;
+    out[30] = x213;
+    out[31] = x214;
+}
+
+void tracking_quintic_tension_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
+
+/* m states y[m*N] -> out[m*32] */
+void tracking_quintic_tension_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_switch(y + i * N, P, out + i * 32);
+}
+
 static void pack_params(const double* J, const double* Jinv, double eps1, double eps2, double C, double K, double k_R, double k_Omega, double k_tau, double M_max, double* P)
 {
     memcpy(P + 0, J, 9 * sizeof(double));
@@ -6995,15 +7017,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -7020,6 +7037,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
@@ -7068,11 +7096,11 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-#define NOUT 24
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
- * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
- * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
- * size of eval_outputs) besides what cf4.h needs.
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking).  The including file provides, besides what
+ * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
+ * (the generated function stage_switch of sasaki.derive.codegen.core).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -7085,14 +7113,24 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
  * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
  * moved here so that a tracking run is one call: it made a sweep point's
  * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
  * ------------------------------------------------------------------------ */
 
-/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
-static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NOUT];
-    eval_outputs(y, P, out);
-    const double* m = out + m_raw;
+    double out[NG + 3];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
     return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
 }
 
@@ -7107,8 +7145,8 @@ static void lc_step(const double* y, double dt, const double* P, double* ynew, c
  * opposite signs: Brent's method (inverse quadratic interpolation, secant and
  * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
  * with xtol = 1e-14, rtol = 1e-15 */
-static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
-                       double fa, double fb, cf4_stage* st, double* SJ)
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
 {
     const double XTOL = 1e-14, RTOL = 1e-15;
     double ynew[N];
@@ -7160,7 +7198,7 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
         fa = fb;
         b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
         lc_step(y, b * h, P, ynew, st, SJ);
-        fb = lc_g(ynew, P, m_raw, M_max);
+        fb = lc_g(ynew, P, M_max, 0);
     }
     return b;
 }
@@ -7168,33 +7206,36 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
- * a switch beyond max_events (the states after it are then not computed).  A
- * non-finite g never counts as a crossing (the caller checks the states). */
-static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
-                       double M_max, double* states, double* events, int max_events)
+ * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed).  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events)
 {
-    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+    if (n_steps < 0)
         return -1;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
-    double g0 = lc_g(states, P, m_raw, M_max);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
-        lc_step(yk, h, P, y1, st, SJ);
-        double g1 = lc_g(y1, P, m_raw, M_max);
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
                 return -2;
-            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
             events[ne++] = (double)k + theta;
-            g1 = lc_g(y1, P, m_raw, M_max);
+            g1 = lc_g(y1, P, M_max, st[0].g);
         }
+        memcpy(st[0].y, y1, sizeof(double) * N);
         g0 = g1;
     }
     return ne;
@@ -7663,10 +7704,9 @@ int tracking_quintic_tension_cf4_sens_cols_p(const double* y0, double t0, double
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
  * located (sasaki.tracking).  Returns the number of switches, -1 or -2. */
 int tracking_quintic_tension_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
-                             int m_raw, double M_max, double* states, double* events,
-                             int max_events)
+                             double M_max, double* states, double* events, int max_events)
 {
-    return cf4_located(y0, h, n_steps, P, m_raw, M_max, states, events, max_events);
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

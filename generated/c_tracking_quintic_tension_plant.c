@@ -13,17 +13,17 @@
  *                          states[(n_steps+1)*43], stm[31*31], stm_all or NULL)
  *   and the same with packed parameters P = [J(9), Jinv(9), eps1, eps2, C, K, k_R, k_Omega, k_tau, M_max, Jp_00, Jp_01, Jp_02, Jp_11, Jp_12, Jp_22, Jpinv_00, Jpinv_01, Jpinv_02, Jpinv_11, Jpinv_12, Jpinv_22, C_p, K_p, d_x, d_y, d_z, a_x, a_y, a_z, w_d] (47 doubles):
  *   tracking_quintic_tension_plant_rhs_p(y, P, out), tracking_quintic_tension_plant_jac_p, tracking_quintic_tension_plant_stage_p, tracking_quintic_tension_plant_stage_jac_p,
- *   tracking_quintic_tension_plant_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs,
+ *   tracking_quintic_tension_plant_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   tracking_quintic_tension_plant_outputs_p(y, P, out[24]): eR (3), eOmega (3), etau (3), tau_d (3), tau_d_dot (3), M (3), M_raw (3), u (3),
  *   tracking_quintic_tension_plant_cf4_p(y0, t0, h, n_steps, P, states), tracking_quintic_tension_plant_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
- *   tracking_quintic_tension_plant_cf4_located_p(y0, h, n_steps, P, m_raw, M_max, states, events, max_events)
+ *   tracking_quintic_tension_plant_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events)
  *   const char* tracking_quintic_tension_plant_source_sha256(void)
  */
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define SASAKI_SOURCE_SHA256 "e385017ae2014e2fb78d4f7aeeef2b5bdf46b744543ca7fb1e32712b3cf7da3e"
+#define SASAKI_SOURCE_SHA256 "17c15ea3e90bfc73899de91f4a5e898ce1c36ee30ad90c77ccb3a4ed8c094f9a"
 
 #define N 43
 #define NT 31
@@ -3355,726 +3355,14 @@ void tracking_quintic_tension_plant_jac_batch_p(long m, const double* y, const d
         eval_jac(y + i * N, P, out + i * 1849);
 }
 
-/* stage: 31 */
+/* stage: 31, the first 31 entries of stage_switch below (one copy of the
+ * code: two would crowd the instruction cache of a CF4 step) */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out);
 static void eval_stage(const double* restrict y, const double* restrict P, double* restrict out)
 {
-    const double R_0 = y[0];
-    const double R_1 = y[1];
-    const double R_2 = y[2];
-    const double R_3 = y[3];
-    const double R_4 = y[4];
-    const double R_5 = y[5];
-    const double R_6 = y[6];
-    const double R_7 = y[7];
-    const double R_8 = y[8];
-    const double Omega_0 = y[9];
-    const double Omega_1 = y[10];
-    const double Omega_2 = y[11];
-    const double tau_0 = y[12];
-    const double tau_1 = y[13];
-    const double tau_2 = y[14];
-    const double Rd_0 = y[17];
-    const double Rd_1 = y[18];
-    const double Rd_2 = y[19];
-    const double Rd_3 = y[20];
-    const double Rd_4 = y[21];
-    const double Rd_5 = y[22];
-    const double Rd_6 = y[23];
-    const double Rd_7 = y[24];
-    const double Rd_8 = y[25];
-    const double W0_0 = y[26];
-    const double W0_1 = y[27];
-    const double W0_2 = y[28];
-    const double W1_0 = y[29];
-    const double W1_1 = y[30];
-    const double W1_2 = y[31];
-    const double W2_0 = y[32];
-    const double W2_1 = y[33];
-    const double W2_2 = y[34];
-    const double W3_0 = y[35];
-    const double W3_1 = y[36];
-    const double W3_2 = y[37];
-    const double W4_0 = y[38];
-    const double W4_1 = y[39];
-    const double W4_2 = y[40];
-    const double osc_0 = y[41];
-    const double osc_1 = y[42];
-    const double C = P[20];
-    const double C_p = P[38];
-    const double J_00 = P[0];
-    const double J_01 = P[1];
-    const double J_02 = P[2];
-    const double J_11 = P[4];
-    const double J_12 = P[5];
-    const double J_22 = P[8];
-    const double Jinv_00 = P[9];
-    const double Jinv_01 = P[10];
-    const double Jinv_02 = P[11];
-    const double Jinv_11 = P[13];
-    const double Jinv_12 = P[14];
-    const double Jinv_22 = P[17];
-    const double Jp_00 = P[26];
-    const double Jp_01 = P[27];
-    const double Jp_02 = P[28];
-    const double Jp_11 = P[29];
-    const double Jp_12 = P[30];
-    const double Jp_22 = P[31];
-    const double Jpinv_00 = P[32];
-    const double Jpinv_01 = P[33];
-    const double Jpinv_02 = P[34];
-    const double Jpinv_11 = P[35];
-    const double Jpinv_12 = P[36];
-    const double Jpinv_22 = P[37];
-    const double K = P[21];
-    const double K_p = P[39];
-    const double M_max = P[25];
-    const double a_x = P[43];
-    const double a_y = P[44];
-    const double a_z = P[45];
-    const double d_x = P[40];
-    const double d_y = P[41];
-    const double d_z = P[42];
-    const double eps1 = P[18];
-    const double eps2 = P[19];
-    const double k_Omega = P[23];
-    const double k_R = P[22];
-    const double k_tau = P[24];
-    const double w_d = P[46];
-    const double x0 = J_01*Omega_0;
-    const double x1 = J_12*Omega_2;
-    const double x2 = J_11*Omega_1;
-    const double x3 = x1 + x2;
-    const double x4 = x0 + x3;
-    const double x5 = J_02*Omega_0;
-    const double x6 = J_12*Omega_1;
-    const double x7 = J_22*Omega_2;
-    const double x8 = x6 + x7;
-    const double x9 = x5 + x8;
-    const double x10 = -Omega_1*x9 + Omega_2*x4;
-    const double x11 = tau_0 + x10;
-    const double x12 = J_01*Omega_1;
-    const double x13 = J_02*Omega_2;
-    const double x14 = J_00*Omega_0;
-    const double x15 = x13 + x14;
-    const double x16 = x12 + x15;
-    const double x17 = Omega_0*x9 - Omega_2*x16;
-    const double x18 = tau_1 + x17;
-    const double x19 = -Omega_0*x4 + Omega_1*x16;
-    const double x20 = tau_2 + x19;
-    const double x21 = J_02*W0_0;
-    const double x22 = J_12*W0_1;
-    const double x23 = J_22*W0_2;
-    const double x24 = x22 + x23;
-    const double x25 = x21 + x24;
-    const double x26 = W0_1*x25;
-    const double x27 = J_01*W0_0;
-    const double x28 = J_12*W0_2;
-    const double x29 = J_11*W0_1;
-    const double x30 = x28 + x29;
-    const double x31 = x27 + x30;
-    const double x32 = 2*W0_2*x31 - 2*x26;
-    const double x33 = (1.0/2.0)*x32;
-    const double x34 = W0_0*x25;
-    const double x35 = J_01*W0_1;
-    const double x36 = J_02*W0_2;
-    const double x37 = J_00*W0_0;
-    const double x38 = x36 + x37;
-    const double x39 = x35 + x38;
-    const double x40 = W0_2*x39;
-    const double x41 = 2*x34 - 2*x40;
-    const double x42 = (1.0/2.0)*x41;
-    const double x43 = W0_0*x31;
-    const double x44 = 2*W0_1*x39 - 2*x43;
-    const double x45 = (1.0/2.0)*x44;
-    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
-    const double x47 = W1_0 + x46;
-    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
-    const double x49 = W1_1 + x48;
-    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
-    const double x51 = W1_2 + x50;
-    const double x52 = J_01*W0_2;
-    const double x53 = 2*x52;
-    const double x54 = J_02*W0_1;
-    const double x55 = 2*x54;
-    const double x56 = x53 - x55;
-    const double x57 = (1.0/2.0)*Jinv_00;
-    const double x58 = 2*J_00;
-    const double x59 = 2*x22;
-    const double x60 = 2*x23;
-    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
-    const double x62 = (1.0/2.0)*Jinv_01;
-    const double x63 = 2*x29;
-    const double x64 = 2*x28;
-    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
-    const double x66 = (1.0/2.0)*Jinv_02;
-    const double x67 = x56*x57 + x61*x62 + x65*x66;
-    const double x68 = J_12*W0_0;
-    const double x69 = -2*x68;
-    const double x70 = -x53 - x69;
-    const double x71 = 2*x21;
-    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
-    const double x73 = 2*x37;
-    const double x74 = 2*x36;
-    const double x75 = 2*J_11;
-    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
-    const double x77 = x57*x72 + x62*x70 + x66*x76;
-    const double x78 = x55 + x69;
-    const double x79 = 2*x27;
-    const double x80 = 2*J_22;
-    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
-    const double x82 = 2*x35;
-    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
-    const double x84 = x57*x81 + x62*x83 + x66*x78;
-    const double x85 = W0_2*W1_1;
-    const double x86 = W0_1*W1_2;
-    const double x87 = (1.0/2.0)*x86;
-    const double x88 = J_02*W1_0;
-    const double x89 = J_12*W1_1;
-    const double x90 = J_22*W1_2;
-    const double x91 = x89 + x90;
-    const double x92 = x88 + x91;
-    const double x93 = W1_1*x25;
-    const double x94 = J_01*W1_0;
-    const double x95 = J_12*W1_2;
-    const double x96 = J_11*W1_1;
-    const double x97 = x95 + x96;
-    const double x98 = x94 + x97;
-    const double x99 = W1_2*x31;
-    const double x100 = -x99;
-    const double x101 = -W0_1*x92 + W0_2*x98 - x100 - x93;
-    const double x102 = W1_0*x25;
-    const double x103 = J_01*W1_1;
-    const double x104 = J_02*W1_2;
-    const double x105 = J_00*W1_0;
-    const double x106 = x104 + x105;
-    const double x107 = x103 + x106;
-    const double x108 = W1_2*x39;
-    const double x109 = W0_0*x92 - W0_2*x107 + x102 - x108;
-    const double x110 = W1_0*x31;
-    const double x111 = W1_1*x39;
-    const double x112 = -x111;
-    const double x113 = -W0_0*x98 + W0_1*x107 - x110 - x112;
-    const double x114 = x101*x57 + x109*x62 + x113*x66;
-    const double x115 = W2_0 + x114 + (1.0/2.0)*x85 - x87;
-    const double x116 = (1.0/2.0)*Jinv_11;
-    const double x117 = (1.0/2.0)*Jinv_12;
-    const double x118 = x116*x61 + x117*x65 + x56*x62;
-    const double x119 = x116*x70 + x117*x76 + x62*x72;
-    const double x120 = x116*x83 + x117*x78 + x62*x81;
-    const double x121 = W0_0*W1_2;
-    const double x122 = W0_2*W1_0;
-    const double x123 = (1.0/2.0)*x122;
-    const double x124 = x101*x62 + x109*x116 + x113*x117;
-    const double x125 = W2_1 + (1.0/2.0)*x121 - x123 + x124;
-    const double x126 = (1.0/2.0)*Jinv_22;
-    const double x127 = x117*x61 + x126*x65 + x56*x66;
-    const double x128 = x117*x70 + x126*x76 + x66*x72;
-    const double x129 = x117*x83 + x126*x78 + x66*x81;
-    const double x130 = W0_1*W1_0;
-    const double x131 = W0_0*W1_1;
-    const double x132 = (1.0/2.0)*x131;
-    const double x133 = x101*x66 + x109*x117 + x113*x126;
-    const double x134 = W2_2 + (1.0/2.0)*x130 - x132 + x133;
-    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
-    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
-    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
-    const double i_Omega_d_dot_0 = x47;
-    const double i_Omega_d_dot_1 = x49;
-    const double i_Omega_d_dot_2 = x51;
-    const double x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
-    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
-    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
-    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
-    const double x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
-    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
-    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
-    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
-    const double x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
-    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
-    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
-    const double i_Omega_d_dot_body_0 = x135;
-    const double x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
-    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
-    const double i_Omega_d_dot_body_1 = x136;
-    const double x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
-    const double i_Omega_d_dot_body_2 = x137;
-    const double x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
-    const double x141 = Omega_0 - i_Omega_d_body_0;
-    const double x142 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
-    const double x143 = Omega_1 - i_Omega_d_body_1;
-    const double x144 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
-    const double x145 = Omega_2 - i_Omega_d_body_2;
-    const double x146 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
-    const double x147 = (1.0/2.0)*k_R;
-    const double x148 = J_02*i_Omega_d_body_1;
-    const double x149 = J_01*i_Omega_d_body_2;
-    const double x150 = J_01*Omega_2;
-    const double x151 = J_02*Omega_1;
-    const double x152 = -x151;
-    const double x153 = x150 + x152;
-    const double x154 = -k_Omega - x148 + x149 - x153;
-    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
-    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
-    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
-    const double i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84;
-    const double i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125;
-    const double i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134;
-    const double x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
-    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
-    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
-    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
-    const double x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
-    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
-    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
-    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
-    const double x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
-    const double x158 = J_11*Omega_2;
-    const double x159 = -x158 + x5 + 2*x6 + x7;
-    const double x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159;
-    const double x161 = -J_22*Omega_1;
-    const double x162 = x0 + 2*x1 + x161 + x2;
-    const double x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162;
-    const double x164 = J_00*Omega_1;
-    const double x165 = x0 - x164;
-    const double x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137;
-    const double x167 = J_00*Omega_2;
-    const double x168 = x167 - x5;
-    const double x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136;
-    const double x170 = k_Omega - x150;
-    const double x171 = x151 + x170;
-    const double x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135;
-    const double x173 = J_12*Omega_0;
-    const double x174 = J_12*i_Omega_d_body_0;
-    const double x175 = -x149 - x170 - x173 + x174;
-    const double x176 = -J_22*Omega_0;
-    const double x177 = x12 + 2*x13 + x14 + x176;
-    const double x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177;
-    const double x179 = -x167 + 2*x5 + x8;
-    const double x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179;
-    const double x181 = -J_11*Omega_0;
-    const double x182 = -x12 - x181;
-    const double x183 = -x158 + x6;
-    const double x184 = -x173;
-    const double x185 = x150 + x184;
-    const double x186 = k_Omega + x185;
-    const double x187 = x151 + x184;
-    const double x188 = -k_Omega + x148 - x174 - x187;
-    const double x189 = 2*x0 - x164 + x3;
-    const double x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189;
-    const double x191 = 2*x12 + x15 + x181;
-    const double x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191;
-    const double x193 = x13 + x176;
-    const double x194 = -x1 - x161;
-    const double x195 = k_Omega + x152 + x173;
-    const double x196 = (1.0/(K));
-    const double x197 = -tau_0;
-    const double i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10;
-    const double x198 = -i_tau_d_0 - x197;
-    const double x199 = C*k_tau;
-    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
-    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
-    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
-    const double i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172;
-    const double x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199;
-    const double x201 = x196*x200;
-    const double x202 = (1.0/(K*K));
-    const double x203 = -tau_1;
-    const double i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17;
-    const double x204 = -i_tau_d_1 - x203;
-    const double i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183;
-    const double x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204;
-    const double x206 = -tau_2;
-    const double i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19;
-    const double x207 = -i_tau_d_2 - x206;
-    const double i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194;
-    const double x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207;
-    const double x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208);
-    const double x210 = sqrt(x209);
-    const double x211 = M_max >= x210;
-    const double x212 = M_max*((x211) ? (
-   (1.0/(M_max))
-)
-: (
-   (1.0/(x210))
-));
-    const double x213 = x196*x205;
-    const double x214 = x196*x208;
-    const double x215 = Jp_01*Omega_0;
-    const double x216 = Jp_12*Omega_2;
-    const double x217 = Jp_11*Omega_1;
-    const double x218 = x216 + x217;
-    const double x219 = x215 + x218;
-    const double x220 = Jp_02*Omega_0;
-    const double x221 = Jp_12*Omega_1;
-    const double x222 = Jp_22*Omega_2;
-    const double x223 = x221 + x222;
-    const double x224 = x220 + x223;
-    const double x225 = -Omega_1*x224 + Omega_2*x219 + a_x*osc_0 + d_x + tau_0;
-    const double x226 = Jp_01*Omega_1;
-    const double x227 = Jp_02*Omega_2;
-    const double x228 = Jp_00*Omega_0;
-    const double x229 = x227 + x228;
-    const double x230 = x226 + x229;
-    const double x231 = Omega_0*x224 - Omega_2*x230 + a_y*osc_0 + d_y + tau_1;
-    const double x232 = -Omega_0*x219 + Omega_1*x230 + a_z*osc_0 + d_z + tau_2;
-    const double x242 = (1.0/(C_p));
-    const double i_M_0 = x201*x212;
-    const double x243 = K_p*i_M_0 + x197;
-    const double x244 = x242*x243;
-    const double i_M_1 = x212*x213;
-    const double x245 = K_p*i_M_1 + x203;
-    const double x246 = x242*x245;
-    const double i_M_2 = x212*x214;
-    const double x247 = K_p*i_M_2 + x206;
-    const double x248 = x242*x247;
-    const double x249 = Jinv_02*tau_0;
-    const double x250 = Jinv_12*tau_1;
-    const double x251 = Jinv_22*tau_2;
-    const double x252 = x249 + x250 + x251;
-    const double x253 = Jinv_01*tau_0;
-    const double x254 = Jinv_11*tau_1;
-    const double x255 = Jinv_12*tau_2;
-    const double x256 = x253 + x254 + x255;
-    const double x257 = Jinv_00*tau_0;
-    const double x258 = Jinv_01*tau_1;
-    const double x259 = Jinv_02*tau_2;
-    const double x260 = x257 + x258 + x259;
-    const double x261 = J_02*x260;
-    const double x262 = J_12*x256;
-    const double x263 = J_22*x252;
-    const double x264 = x262 + x263;
-    const double x265 = x261 + x264;
-    const double x266 = J_01*x260;
-    const double x267 = J_11*x256;
-    const double x268 = J_12*x252;
-    const double x269 = x267 + x268;
-    const double x270 = x266 + x269;
-    const double x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9;
-    const double x272 = J_01*x256;
-    const double x273 = J_00*x260;
-    const double x274 = J_02*x252;
-    const double x275 = x273 + x274;
-    const double x276 = x272 + x275;
-    const double x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9;
-    const double x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4;
-    const double x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (1.0/2.0)*Omega_1*x252 - 1.0/2.0*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66;
-    const double x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 1.0/2.0*Omega_0*x252 + (1.0/2.0)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62;
-    const double x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (1.0/2.0)*Omega_0*x256 - 1.0/2.0*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66;
-    const double x282 = J_00*x279 + J_01*x280 + J_02*x281;
-    const double x283 = J_01*x279 + J_11*x280 + J_12*x281;
-    const double x284 = J_02*x279 + J_12*x280 + J_22*x281;
-    const double x285 = x279*x282 + x280*x283 + x281*x284;
-    const double x286 = J_00*i_M_0;
-    const double x287 = J_01*i_M_1;
-    const double x288 = J_02*i_M_2;
-    const double x289 = J_01*i_M_0;
-    const double x290 = J_11*i_M_1;
-    const double x291 = J_12*i_M_2;
-    const double x292 = J_02*i_M_0;
-    const double x293 = J_12*i_M_1;
-    const double x294 = J_22*i_M_2;
-    const double x295 = i_M_0*(x286 + x287 + x288) + i_M_1*(x289 + x290 + x291) + i_M_2*(x292 + x293 + x294);
-    const double x305 = (1.0/2.0)*W0_2;
-    const double x306 = (1.0/2.0)*W0_1;
-    const double x307 = W2_2*x306;
-    const double x308 = J_02*W2_0;
-    const double x309 = J_12*W2_1;
-    const double x310 = J_22*W2_2;
-    const double x311 = x309 + x310;
-    const double x312 = x308 + x311;
-    const double x313 = W2_1*x25;
-    const double x314 = J_01*W2_0;
-    const double x315 = J_12*W2_2;
-    const double x316 = J_11*W2_1;
-    const double x317 = x315 + x316;
-    const double x318 = x314 + x317;
-    const double x319 = W2_2*x31;
-    const double x320 = -W0_1*x312 + W0_2*x318 - x313 + x319;
-    const double x321 = W2_0*x25;
-    const double x322 = J_01*W2_1;
-    const double x323 = J_02*W2_2;
-    const double x324 = J_00*W2_0;
-    const double x325 = x323 + x324;
-    const double x326 = x322 + x325;
-    const double x327 = W2_2*x39;
-    const double x328 = W0_0*x312 - W0_2*x326 + x321 - x327;
-    const double x329 = W2_0*x31;
-    const double x330 = W2_1*x39;
-    const double x331 = -W0_0*x318 + W0_1*x326 - x329 + x330;
-    const double x332 = x320*x57 + x328*x62 + x331*x66;
-    const double x333 = W2_1*x305 + W3_0 - x307 + x332;
-    const double x334 = (1.0/2.0)*W0_0;
-    const double x335 = W2_0*x305;
-    const double x336 = x116*x328 + x117*x331 + x320*x62;
-    const double x337 = W2_2*x334 + W3_1 - x335 + x336;
-    const double x338 = W2_1*x334;
-    const double x339 = x117*x328 + x126*x331 + x320*x66;
-    const double x340 = W2_0*x306 + W3_2 - x338 + x339;
-    const double x341 = W0_2*W3_1;
-    const double x342 = W0_1*W3_2;
-    const double x343 = (1.0/2.0)*x342;
-    const double x344 = J_02*W3_0;
-    const double x345 = J_12*W3_1;
-    const double x346 = J_22*W3_2;
-    const double x347 = x345 + x346;
-    const double x348 = x344 + x347;
-    const double x349 = W3_1*x25;
-    const double x350 = J_01*W3_0;
-    const double x351 = J_12*W3_2;
-    const double x352 = J_11*W3_1;
-    const double x353 = x351 + x352;
-    const double x354 = x350 + x353;
-    const double x355 = -W3_2*x31;
-    const double x356 = -W0_1*x348 + W0_2*x354 - x349 - x355;
-    const double x357 = W3_0*x25;
-    const double x358 = J_01*W3_1;
-    const double x359 = J_02*W3_2;
-    const double x360 = J_00*W3_0;
-    const double x361 = x359 + x360;
-    const double x362 = x358 + x361;
-    const double x363 = W3_2*x39;
-    const double x364 = W0_0*x348 - W0_2*x362 + x357 - x363;
-    const double x365 = W3_0*x31;
-    const double x366 = -W3_1*x39;
-    const double x367 = -W0_0*x354 + W0_1*x362 - x365 - x366;
-    const double x368 = x356*x57 + x364*x62 + x367*x66;
-    const double x369 = W4_0 + (1.0/2.0)*x341 - x343 + x368;
-    const double x370 = W0_0*W3_2;
-    const double x371 = W0_2*W3_0;
-    const double x372 = (1.0/2.0)*x371;
-    const double x373 = x116*x364 + x117*x367 + x356*x62;
-    const double x374 = W4_1 + (1.0/2.0)*x370 - x372 + x373;
-    const double x375 = W0_1*W3_0;
-    const double x376 = W0_0*W3_1;
-    const double x377 = (1.0/2.0)*x376;
-    const double x378 = x117*x364 + x126*x367 + x356*x66;
-    const double x379 = W4_2 + (1.0/2.0)*x375 - x377 + x378;
-    const double x380 = (eps2*eps2);
-    const double x381 = (eps1*eps1);
-    const double x382 = -x375 + x376;
-    const double x383 = W1_0*W2_1;
-    const double x384 = W1_1*W2_0;
-    const double x385 = x383 - x384;
-    const double x386 = W0_2*W3_0 - x370;
-    const double x387 = W1_0*W2_2;
-    const double x388 = W1_2*W2_0 - x387;
-    const double x389 = J_02*W4_0;
-    const double x390 = J_12*W4_1;
-    const double x391 = J_22*W4_2;
-    const double x392 = x390 + x391;
-    const double x393 = x389 + x392;
-    const double x394 = J_01*W4_0;
-    const double x395 = J_11*W4_1;
-    const double x396 = J_12*W4_2;
-    const double x397 = x395 + x396;
-    const double x398 = x394 + x397;
-    const double x399 = -W0_1*x393 + W0_2*x398 - W4_1*x25 + W4_2*x31;
-    const double x400 = J_01*W4_1;
-    const double x401 = J_00*W4_0;
-    const double x402 = J_02*W4_2;
-    const double x403 = x401 + x402;
-    const double x404 = x400 + x403;
-    const double x405 = W0_0*x393 - W0_2*x404 + W4_0*x25 - W4_2*x39;
-    const double x406 = -W0_0*x398 + W0_1*x404 - W4_0*x31 + W4_1*x39;
-    const double x407 = -x50;
-    const double x408 = (1.0/2.0)*W3_1;
-    const double x409 = -x48;
-    const double x410 = (1.0/2.0)*W3_2;
-    const double x411 = -x341 + x342;
-    const double x412 = J_02*x411;
-    const double x413 = J_12*x386;
-    const double x414 = J_22*x382;
-    const double x415 = x413 + x414;
-    const double x416 = x412 + x415;
-    const double x417 = J_01*x411;
-    const double x418 = J_11*x386;
-    const double x419 = J_12*x382;
-    const double x420 = x418 + x419;
-    const double x421 = x417 + x420;
-    const double x422 = -W0_1*x416 + W0_2*x421 - x25*x386 + x31*x382;
-    const double x423 = W1_1*W2_2;
-    const double x424 = W1_2*W2_1;
-    const double x425 = x423 - x424;
-    const double x426 = J_02*x425;
-    const double x427 = J_12*x388;
-    const double x428 = J_22*x385;
-    const double x429 = x427 + x428;
-    const double x430 = x426 + x429;
-    const double x431 = J_01*x425;
-    const double x432 = J_11*x388;
-    const double x433 = J_12*x385;
-    const double x434 = x432 + x433;
-    const double x435 = x431 + x434;
-    const double x436 = -W0_1*x430 + W0_2*x435 - x25*x388 + x31*x385;
-    const double x437 = J_01*x386;
-    const double x438 = J_00*x411;
-    const double x439 = J_02*x382;
-    const double x440 = x438 + x439;
-    const double x441 = x437 + x440;
-    const double x442 = W0_0*x416 - W0_2*x441 + x25*x411 - x382*x39;
-    const double x443 = J_01*x388;
-    const double x444 = J_00*x425;
-    const double x445 = J_02*x385;
-    const double x446 = x444 + x445;
-    const double x447 = x443 + x446;
-    const double x448 = W0_0*x430 - W0_2*x447 + x25*x425 - x385*x39;
-    const double x449 = -W0_0*x421 + W0_1*x441 - x31*x411 + x386*x39;
-    const double x450 = -W0_0*x435 + W0_1*x447 - x31*x425 + x388*x39;
-    const double x451 = (1.0/2.0)*W0_1*W3_0 - x377 - x378;
-    const double x452 = (1.0/2.0)*W0_0*W3_2 - x372 - x373;
-    const double x453 = (1.0/2.0)*W0_1*W2_0 - x338 - x339;
-    const double x454 = (1.0/2.0)*W1_1;
-    const double x455 = (1.0/2.0)*W0_0*W2_2 - x335 - x336;
-    const double x456 = (1.0/2.0)*W1_2;
-    const double x457 = (1.0/2.0)*W0_1*W1_0 - x132 - x133;
-    const double x458 = (1.0/2.0)*W2_1;
-    const double x459 = (1.0/2.0)*W0_0*W1_2 - x123 - x124;
-    const double x460 = (1.0/2.0)*W2_2;
-    const double x461 = -x46;
-    const double x462 = J_02*x461;
-    const double x463 = J_12*x409;
-    const double x464 = J_22*x407;
-    const double x465 = x463 + x464;
-    const double x466 = x462 + x465;
-    const double x467 = J_01*x461;
-    const double x468 = J_11*x409;
-    const double x469 = J_12*x407;
-    const double x470 = x468 + x469;
-    const double x471 = x467 + x470;
-    const double x472 = -W3_1*x466 + W3_2*x471 - x348*x409 + x354*x407;
-    const double x473 = J_01*x409;
-    const double x474 = J_00*x461;
-    const double x475 = J_02*x407;
-    const double x476 = x474 + x475;
-    const double x477 = x473 + x476;
-    const double x478 = W3_0*x466 - W3_2*x477 + x348*x461 - x362*x407;
-    const double x479 = -W3_0*x471 + W3_1*x477 - x354*x461 + x362*x409;
-    const double x480 = (1.0/2.0)*W0_2*W3_1 - x343 - x368;
-    const double x481 = J_02*x480;
-    const double x482 = J_12*x452;
-    const double x483 = J_22*x451;
-    const double x484 = x482 + x483;
-    const double x485 = x481 + x484;
-    const double x486 = J_01*x480;
-    const double x487 = J_11*x452;
-    const double x488 = J_12*x451;
-    const double x489 = x487 + x488;
-    const double x490 = x486 + x489;
-    const double x491 = -W0_1*x485 + W0_2*x490 - x25*x452 + x31*x451;
-    const double x492 = (1.0/2.0)*W0_2*W2_1 - x307 - x332;
-    const double x493 = J_02*x492;
-    const double x494 = J_12*x455;
-    const double x495 = J_22*x453;
-    const double x496 = x494 + x495;
-    const double x497 = x493 + x496;
-    const double x498 = J_01*x492;
-    const double x499 = J_11*x455;
-    const double x500 = J_12*x453;
-    const double x501 = x499 + x500;
-    const double x502 = x498 + x501;
-    const double x503 = -W1_1*x497 + W1_2*x502 + x453*x98 - x455*x92;
-    const double x504 = (1.0/2.0)*W0_2*W1_1 - x114 - x87;
-    const double x505 = J_02*x504;
-    const double x506 = J_12*x459;
-    const double x507 = J_22*x457;
-    const double x508 = x506 + x507;
-    const double x509 = x505 + x508;
-    const double x510 = J_01*x504;
-    const double x511 = J_11*x459;
-    const double x512 = J_12*x457;
-    const double x513 = x511 + x512;
-    const double x514 = x510 + x513;
-    const double x515 = -W2_1*x509 + W2_2*x514 - x312*x459 + x318*x457;
-    const double x516 = J_01*x452;
-    const double x517 = J_00*x480;
-    const double x518 = J_02*x451;
-    const double x519 = x517 + x518;
-    const double x520 = x516 + x519;
-    const double x521 = W0_0*x485 - W0_2*x520 + x25*x480 - x39*x451;
-    const double x522 = J_01*x455;
-    const double x523 = J_00*x492;
-    const double x524 = J_02*x453;
-    const double x525 = x523 + x524;
-    const double x526 = x522 + x525;
-    const double x527 = W1_0*x497 - W1_2*x526 - x107*x453 + x492*x92;
-    const double x528 = J_01*x459;
-    const double x529 = J_00*x504;
-    const double x530 = J_02*x457;
-    const double x531 = x529 + x530;
-    const double x532 = x528 + x531;
-    const double x533 = W2_0*x509 - W2_2*x532 + x312*x504 - x326*x457;
-    const double x534 = -W0_0*x490 + W0_1*x520 - x31*x480 + x39*x452;
-    const double x535 = -W1_0*x502 + W1_1*x526 + x107*x455 - x492*x98;
-    const double x536 = -W2_0*x514 + W2_1*x532 - x318*x504 + x326*x459;
-    const double x537 = -x130 + x131;
-    const double x538 = W0_2*W1_0 - x121;
-    const double x539 = -x85 + x86;
-    const double x540 = J_02*x539;
-    const double x541 = J_12*x538;
-    const double x542 = J_22*x537;
-    const double x543 = x541 + x542;
-    const double x544 = x540 + x543;
-    const double x545 = J_01*x539;
-    const double x546 = J_11*x538;
-    const double x547 = J_12*x537;
-    const double x548 = x546 + x547;
-    const double x549 = x545 + x548;
-    const double x550 = -W0_1*x544 + W0_2*x549 - x25*x538 + x31*x537;
-    const double x551 = J_01*x538;
-    const double x552 = J_00*x539;
-    const double x553 = J_02*x537;
-    const double x554 = x552 + x553;
-    const double x555 = x551 + x554;
-    const double x556 = W0_0*x544 - W0_2*x555 + x25*x539 - x39*x537;
-    const double x557 = -W0_0*x549 + W0_1*x555 - x31*x539 + x39*x538;
-    const double x558 = -W1_1*x466 + W1_2*x471 + x407*x98 - x409*x92;
-    const double x559 = W1_0*x466 - W1_2*x477 - x107*x407 + x461*x92;
-    const double x560 = -W1_0*x471 + W1_1*x477 + x107*x409 - x461*x98;
-    const double x561 = -W0_1*x509 + W0_2*x514 - x25*x459 + x31*x457;
-    const double x562 = W0_0*x509 - W0_2*x532 + x25*x504 - x39*x457;
-    const double x563 = -W0_0*x514 + W0_1*x532 - x31*x504 + x39*x459;
-    const double x564 = -W1_0*x381 + W3_0*x380 + W4_1*x305 - W4_2*x306 - x305*x386 + x305*x388 - x305*x452 + x306*x382 - x306*x385 + x306*x451 - x380*(-x305*x459 - x305*x538 + x306*x457 + x306*x537 - x407*x454 + x409*x456 + x550*x57 + x556*x62 + x557*x66 + x558*x57 + x559*x62 + x560*x66 - x561*x57 - x562*x62 - x563*x66) + x399*x57 + x405*x62 + x406*x66 - x407*x408 + x409*x410 + x422*x57 - x436*x57 + x442*x62 - x448*x62 + x449*x66 - x450*x66 - x453*x454 + x455*x456 + x457*x458 - x459*x460 + x472*x57 + x478*x62 + x479*x66 - x491*x57 + x503*x57 - x515*x57 - x521*x62 + x527*x62 - x533*x62 - x534*x66 + x535*x66 - x536*x66;
-    const double x565 = (1.0/2.0)*W3_0;
-    const double x566 = (1.0/2.0)*W1_0;
-    const double x567 = (1.0/2.0)*W2_0;
-    const double x568 = -W1_1*x381 + W3_1*x380 - W4_0*x305 + W4_2*x334 + x116*x405 + x116*x442 - x116*x448 + x116*x478 - x116*x521 + x116*x527 - x116*x533 + x117*x406 + x117*x449 - x117*x450 + x117*x479 - x117*x534 + x117*x535 - x117*x536 + x305*x411 - x305*x425 + x305*x480 - x334*x382 + x334*x385 - x334*x451 - x380*(x116*x556 + x116*x559 - x116*x562 + x117*x557 + x117*x560 - x117*x563 + x305*x504 + x305*x539 - x334*x457 - x334*x537 + x407*x566 - x456*x461 + x550*x62 + x558*x62 - x561*x62) + x399*x62 + x407*x565 - x410*x461 + x422*x62 - x436*x62 + x453*x566 - x456*x492 - x457*x567 + x460*x504 + x472*x62 - x491*x62 + x503*x62 - x515*x62;
-    const double x569 = -W1_2*x381 + W3_2*x380 + W4_0*x306 - W4_1*x334 + x117*x405 + x117*x442 - x117*x448 + x117*x478 - x117*x521 + x117*x527 - x117*x533 + x126*x406 + x126*x449 - x126*x450 + x126*x479 - x126*x534 + x126*x535 - x126*x536 - x306*x411 + x306*x425 - x306*x480 + x334*x386 - x334*x388 + x334*x452 - x380*(x117*x556 + x117*x559 - x117*x562 + x126*x557 + x126*x560 - x126*x563 - x306*x504 - x306*x539 + x334*x459 + x334*x538 - x409*x566 + x454*x461 + x550*x66 + x558*x66 - x561*x66) + x399*x66 + x408*x461 - x409*x565 + x422*x66 - x436*x66 + x454*x492 - x455*x566 - x458*x504 + x459*x567 + x472*x66 - x491*x66 + x503*x66 - x515*x66;
-    const double x570 = osc_1*w_d;
-    const double x571 = -osc_0*w_d;
-    const double i_Omega_dot_p_0 = Jpinv_00*x225 + Jpinv_01*x231 + Jpinv_02*x232;
-    const double i_Omega_dot_p_1 = Jpinv_01*x225 + Jpinv_11*x231 + Jpinv_12*x232;
-    const double i_Omega_dot_p_2 = Jpinv_02*x225 + Jpinv_12*x231 + Jpinv_22*x232;
-    out[0] = Omega_0;
-    out[1] = Omega_1;
-    out[2] = Omega_2;
-    out[3] = W0_0;
-    out[4] = W0_1;
-    out[5] = W0_2;
-    out[6] = i_Omega_dot_p_0;
-    out[7] = i_Omega_dot_p_1;
-    out[8] = i_Omega_dot_p_2;
-    out[9] = x244;
-    out[10] = x246;
-    out[11] = x248;
-    out[12] = x285;
-    out[13] = x295;
-    out[14] = x47;
-    out[15] = x49;
-    out[16] = x51;
-    out[17] = x115;
-    out[18] = x125;
-    out[19] = x134;
-    out[20] = x333;
-    out[21] = x337;
-    out[22] = x340;
-    out[23] = x369;
-    out[24] = x374;
-    out[25] = x379;
-    out[26] = x564;
-    out[27] = x568;
-    out[28] = x569;
-    out[29] = x570;
-    out[30] = x571;
+    double g[34];
+    eval_stage_switch(y, P, g);
+    memcpy(out, g, sizeof(double) * 31);
 }
 
 void tracking_quintic_tension_plant_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
@@ -6893,6 +6181,740 @@ void tracking_quintic_tension_plant_outputs_batch_p(long m, const double* y, con
         eval_outputs(y + i * N, P, out + i * 24);
 }
 
+/* stage_switch: 34 */
+static void eval_stage_switch(const double* restrict y, const double* restrict P, double* restrict out)
+{
+    const double R_0 = y[0];
+    const double R_1 = y[1];
+    const double R_2 = y[2];
+    const double R_3 = y[3];
+    const double R_4 = y[4];
+    const double R_5 = y[5];
+    const double R_6 = y[6];
+    const double R_7 = y[7];
+    const double R_8 = y[8];
+    const double Omega_0 = y[9];
+    const double Omega_1 = y[10];
+    const double Omega_2 = y[11];
+    const double tau_0 = y[12];
+    const double tau_1 = y[13];
+    const double tau_2 = y[14];
+    const double Rd_0 = y[17];
+    const double Rd_1 = y[18];
+    const double Rd_2 = y[19];
+    const double Rd_3 = y[20];
+    const double Rd_4 = y[21];
+    const double Rd_5 = y[22];
+    const double Rd_6 = y[23];
+    const double Rd_7 = y[24];
+    const double Rd_8 = y[25];
+    const double W0_0 = y[26];
+    const double W0_1 = y[27];
+    const double W0_2 = y[28];
+    const double W1_0 = y[29];
+    const double W1_1 = y[30];
+    const double W1_2 = y[31];
+    const double W2_0 = y[32];
+    const double W2_1 = y[33];
+    const double W2_2 = y[34];
+    const double W3_0 = y[35];
+    const double W3_1 = y[36];
+    const double W3_2 = y[37];
+    const double W4_0 = y[38];
+    const double W4_1 = y[39];
+    const double W4_2 = y[40];
+    const double osc_0 = y[41];
+    const double osc_1 = y[42];
+    const double C = P[20];
+    const double C_p = P[38];
+    const double J_00 = P[0];
+    const double J_01 = P[1];
+    const double J_02 = P[2];
+    const double J_11 = P[4];
+    const double J_12 = P[5];
+    const double J_22 = P[8];
+    const double Jinv_00 = P[9];
+    const double Jinv_01 = P[10];
+    const double Jinv_02 = P[11];
+    const double Jinv_11 = P[13];
+    const double Jinv_12 = P[14];
+    const double Jinv_22 = P[17];
+    const double Jp_00 = P[26];
+    const double Jp_01 = P[27];
+    const double Jp_02 = P[28];
+    const double Jp_11 = P[29];
+    const double Jp_12 = P[30];
+    const double Jp_22 = P[31];
+    const double Jpinv_00 = P[32];
+    const double Jpinv_01 = P[33];
+    const double Jpinv_02 = P[34];
+    const double Jpinv_11 = P[35];
+    const double Jpinv_12 = P[36];
+    const double Jpinv_22 = P[37];
+    const double K = P[21];
+    const double K_p = P[39];
+    const double M_max = P[25];
+    const double a_x = P[43];
+    const double a_y = P[44];
+    const double a_z = P[45];
+    const double d_x = P[40];
+    const double d_y = P[41];
+    const double d_z = P[42];
+    const double eps1 = P[18];
+    const double eps2 = P[19];
+    const double k_Omega = P[23];
+    const double k_R = P[22];
+    const double k_tau = P[24];
+    const double w_d = P[46];
+    const double x0 = J_01*Omega_0;
+    const double x1 = J_12*Omega_2;
+    const double x2 = J_11*Omega_1;
+    const double x3 = x1 + x2;
+    const double x4 = x0 + x3;
+    const double x5 = J_02*Omega_0;
+    const double x6 = J_12*Omega_1;
+    const double x7 = J_22*Omega_2;
+    const double x8 = x6 + x7;
+    const double x9 = x5 + x8;
+    const double x10 = -Omega_1*x9 + Omega_2*x4;
+    const double x11 = tau_0 + x10;
+    const double x12 = J_01*Omega_1;
+    const double x13 = J_02*Omega_2;
+    const double x14 = J_00*Omega_0;
+    const double x15 = x13 + x14;
+    const double x16 = x12 + x15;
+    const double x17 = Omega_0*x9 - Omega_2*x16;
+    const double x18 = tau_1 + x17;
+    const double x19 = -Omega_0*x4 + Omega_1*x16;
+    const double x20 = tau_2 + x19;
+    const double x21 = J_02*W0_0;
+    const double x22 = J_12*W0_1;
+    const double x23 = J_22*W0_2;
+    const double x24 = x22 + x23;
+    const double x25 = x21 + x24;
+    const double x26 = W0_1*x25;
+    const double x27 = J_01*W0_0;
+    const double x28 = J_12*W0_2;
+    const double x29 = J_11*W0_1;
+    const double x30 = x28 + x29;
+    const double x31 = x27 + x30;
+    const double x32 = 2*W0_2*x31 - 2*x26;
+    const double x33 = (1.0/2.0)*x32;
+    const double x34 = W0_0*x25;
+    const double x35 = J_01*W0_1;
+    const double x36 = J_02*W0_2;
+    const double x37 = J_00*W0_0;
+    const double x38 = x36 + x37;
+    const double x39 = x35 + x38;
+    const double x40 = W0_2*x39;
+    const double x41 = 2*x34 - 2*x40;
+    const double x42 = (1.0/2.0)*x41;
+    const double x43 = W0_0*x31;
+    const double x44 = 2*W0_1*x39 - 2*x43;
+    const double x45 = (1.0/2.0)*x44;
+    const double x46 = Jinv_00*x33 + Jinv_01*x42 + Jinv_02*x45;
+    const double x47 = W1_0 + x46;
+    const double x48 = Jinv_01*x33 + Jinv_11*x42 + Jinv_12*x45;
+    const double x49 = W1_1 + x48;
+    const double x50 = Jinv_02*x33 + Jinv_12*x42 + Jinv_22*x45;
+    const double x51 = W1_2 + x50;
+    const double x52 = J_01*W0_2;
+    const double x53 = 2*x52;
+    const double x54 = J_02*W0_1;
+    const double x55 = 2*x54;
+    const double x56 = x53 - x55;
+    const double x57 = (1.0/2.0)*Jinv_00;
+    const double x58 = 2*J_00;
+    const double x59 = 2*x22;
+    const double x60 = 2*x23;
+    const double x61 = -W0_2*x58 + 4*x21 + x59 + x60;
+    const double x62 = (1.0/2.0)*Jinv_01;
+    const double x63 = 2*x29;
+    const double x64 = 2*x28;
+    const double x65 = 2*J_00*W0_1 - 4*x27 - x63 - x64;
+    const double x66 = (1.0/2.0)*Jinv_02;
+    const double x67 = x56*x57 + x61*x62 + x65*x66;
+    const double x68 = J_12*W0_0;
+    const double x69 = -2*x68;
+    const double x70 = -x53 - x69;
+    const double x71 = 2*x21;
+    const double x72 = 2*J_11*W0_2 - 4*x22 - x60 - x71;
+    const double x73 = 2*x37;
+    const double x74 = 2*x36;
+    const double x75 = 2*J_11;
+    const double x76 = -W0_0*x75 + 4*x35 + x73 + x74;
+    const double x77 = x57*x72 + x62*x70 + x66*x76;
+    const double x78 = x55 + x69;
+    const double x79 = 2*x27;
+    const double x80 = 2*J_22;
+    const double x81 = -W0_1*x80 + 4*x28 + x63 + x79;
+    const double x82 = 2*x35;
+    const double x83 = 2*J_22*W0_0 - 4*x36 - x73 - x82;
+    const double x84 = x57*x81 + x62*x83 + x66*x78;
+    const double x85 = W0_2*W1_1;
+    const double x86 = W0_1*W1_2;
+    const double x87 = (1.0/2.0)*x86;
+    const double x88 = J_02*W1_0;
+    const double x89 = J_12*W1_1;
+    const double x90 = J_22*W1_2;
+    const double x91 = x89 + x90;
+    const double x92 = x88 + x91;
+    const double x93 = W1_1*x25;
+    const double x94 = J_01*W1_0;
+    const double x95 = J_12*W1_2;
+    const double x96 = J_11*W1_1;
+    const double x97 = x95 + x96;
+    const double x98 = x94 + x97;
+    const double x99 = W1_2*x31;
+    const double x100 = -x99;
+    const double x101 = -W0_1*x92 + W0_2*x98 - x100 - x93;
+    const double x102 = W1_0*x25;
+    const double x103 = J_01*W1_1;
+    const double x104 = J_02*W1_2;
+    const double x105 = J_00*W1_0;
+    const double x106 = x104 + x105;
+    const double x107 = x103 + x106;
+    const double x108 = W1_2*x39;
+    const double x109 = W0_0*x92 - W0_2*x107 + x102 - x108;
+    const double x110 = W1_0*x31;
+    const double x111 = W1_1*x39;
+    const double x112 = -x111;
+    const double x113 = -W0_0*x98 + W0_1*x107 - x110 - x112;
+    const double x114 = x101*x57 + x109*x62 + x113*x66;
+    const double x115 = W2_0 + x114 + (1.0/2.0)*x85 - x87;
+    const double x116 = (1.0/2.0)*Jinv_11;
+    const double x117 = (1.0/2.0)*Jinv_12;
+    const double x118 = x116*x61 + x117*x65 + x56*x62;
+    const double x119 = x116*x70 + x117*x76 + x62*x72;
+    const double x120 = x116*x83 + x117*x78 + x62*x81;
+    const double x121 = W0_0*W1_2;
+    const double x122 = W0_2*W1_0;
+    const double x123 = (1.0/2.0)*x122;
+    const double x124 = x101*x62 + x109*x116 + x113*x117;
+    const double x125 = W2_1 + (1.0/2.0)*x121 - x123 + x124;
+    const double x126 = (1.0/2.0)*Jinv_22;
+    const double x127 = x117*x61 + x126*x65 + x56*x66;
+    const double x128 = x117*x70 + x126*x76 + x66*x72;
+    const double x129 = x117*x83 + x126*x78 + x66*x81;
+    const double x130 = W0_1*W1_0;
+    const double x131 = W0_0*W1_1;
+    const double x132 = (1.0/2.0)*x131;
+    const double x133 = x101*x66 + x109*x117 + x113*x126;
+    const double x134 = W2_2 + (1.0/2.0)*x130 - x132 + x133;
+    const double i_Q_0 = R_0*Rd_0 + R_3*Rd_3 + R_6*Rd_6;
+    const double i_Q_1 = R_0*Rd_1 + R_3*Rd_4 + R_6*Rd_7;
+    const double i_Q_2 = R_0*Rd_2 + R_3*Rd_5 + R_6*Rd_8;
+    const double i_Omega_d_dot_0 = x47;
+    const double i_Omega_d_dot_1 = x49;
+    const double i_Omega_d_dot_2 = x51;
+    const double x135 = i_Omega_d_dot_0*i_Q_0 + i_Omega_d_dot_1*i_Q_1 + i_Omega_d_dot_2*i_Q_2;
+    const double i_Q_3 = R_1*Rd_0 + R_4*Rd_3 + R_7*Rd_6;
+    const double i_Q_4 = R_1*Rd_1 + R_4*Rd_4 + R_7*Rd_7;
+    const double i_Q_5 = R_1*Rd_2 + R_4*Rd_5 + R_7*Rd_8;
+    const double x136 = i_Omega_d_dot_0*i_Q_3 + i_Omega_d_dot_1*i_Q_4 + i_Omega_d_dot_2*i_Q_5;
+    const double i_Q_6 = R_2*Rd_0 + R_5*Rd_3 + R_8*Rd_6;
+    const double i_Q_7 = R_2*Rd_1 + R_5*Rd_4 + R_8*Rd_7;
+    const double i_Q_8 = R_2*Rd_2 + R_5*Rd_5 + R_8*Rd_8;
+    const double x137 = i_Omega_d_dot_0*i_Q_6 + i_Omega_d_dot_1*i_Q_7 + i_Omega_d_dot_2*i_Q_8;
+    const double i_Omega_d_body_1 = W0_0*i_Q_3 + W0_1*i_Q_4 + W0_2*i_Q_5;
+    const double i_Omega_d_body_2 = W0_0*i_Q_6 + W0_1*i_Q_7 + W0_2*i_Q_8;
+    const double i_Omega_d_dot_body_0 = x135;
+    const double x138 = Omega_1*i_Omega_d_body_2 - Omega_2*i_Omega_d_body_1 - i_Omega_d_dot_body_0;
+    const double i_Omega_d_body_0 = W0_0*i_Q_0 + W0_1*i_Q_1 + W0_2*i_Q_2;
+    const double i_Omega_d_dot_body_1 = x136;
+    const double x139 = -Omega_0*i_Omega_d_body_2 + Omega_2*i_Omega_d_body_0 - i_Omega_d_dot_body_1;
+    const double i_Omega_d_dot_body_2 = x137;
+    const double x140 = Omega_0*i_Omega_d_body_1 - Omega_1*i_Omega_d_body_0 - i_Omega_d_dot_body_2;
+    const double x141 = Omega_0 - i_Omega_d_body_0;
+    const double x142 = (1.0/2.0)*i_Q_5 - 1.0/2.0*i_Q_7;
+    const double x143 = Omega_1 - i_Omega_d_body_1;
+    const double x144 = -1.0/2.0*i_Q_2 + (1.0/2.0)*i_Q_6;
+    const double x145 = Omega_2 - i_Omega_d_body_2;
+    const double x146 = (1.0/2.0)*i_Q_1 - 1.0/2.0*i_Q_3;
+    const double x147 = (1.0/2.0)*k_R;
+    const double x148 = J_02*i_Omega_d_body_1;
+    const double x149 = J_01*i_Omega_d_body_2;
+    const double x150 = J_01*Omega_2;
+    const double x151 = J_02*Omega_1;
+    const double x152 = -x151;
+    const double x153 = x150 + x152;
+    const double x154 = -k_Omega - x148 + x149 - x153;
+    const double i_Q_dot_0 = -Omega_1*i_Q_6 + Omega_2*i_Q_3 - W0_1*i_Q_2 + W0_2*i_Q_1;
+    const double i_Q_dot_1 = -Omega_1*i_Q_7 + Omega_2*i_Q_4 + W0_0*i_Q_2 - W0_2*i_Q_0;
+    const double i_Q_dot_2 = -Omega_1*i_Q_8 + Omega_2*i_Q_5 - W0_0*i_Q_1 + W0_1*i_Q_0;
+    const double i_Omega_d_ddot_0 = x115 + x47*x67 + x49*x77 + x51*x84;
+    const double i_Omega_d_ddot_1 = x118*x47 + x119*x49 + x120*x51 + x125;
+    const double i_Omega_d_ddot_2 = x127*x47 + x128*x49 + x129*x51 + x134;
+    const double x155 = i_Omega_d_ddot_0*i_Q_0 + i_Omega_d_ddot_1*i_Q_1 + i_Omega_d_ddot_2*i_Q_2 + i_Omega_d_dot_0*i_Q_dot_0 + i_Omega_d_dot_1*i_Q_dot_1 + i_Omega_d_dot_2*i_Q_dot_2;
+    const double i_Q_dot_3 = Omega_0*i_Q_6 - Omega_2*i_Q_0 - W0_1*i_Q_5 + W0_2*i_Q_4;
+    const double i_Q_dot_4 = Omega_0*i_Q_7 - Omega_2*i_Q_1 + W0_0*i_Q_5 - W0_2*i_Q_3;
+    const double i_Q_dot_5 = Omega_0*i_Q_8 - Omega_2*i_Q_2 - W0_0*i_Q_4 + W0_1*i_Q_3;
+    const double x156 = i_Omega_d_ddot_0*i_Q_3 + i_Omega_d_ddot_1*i_Q_4 + i_Omega_d_ddot_2*i_Q_5 + i_Omega_d_dot_0*i_Q_dot_3 + i_Omega_d_dot_1*i_Q_dot_4 + i_Omega_d_dot_2*i_Q_dot_5;
+    const double i_Q_dot_6 = -Omega_0*i_Q_3 + Omega_1*i_Q_0 - W0_1*i_Q_8 + W0_2*i_Q_7;
+    const double i_Q_dot_7 = -Omega_0*i_Q_4 + Omega_1*i_Q_1 + W0_0*i_Q_8 - W0_2*i_Q_6;
+    const double i_Q_dot_8 = -Omega_0*i_Q_5 + Omega_1*i_Q_2 - W0_0*i_Q_7 + W0_1*i_Q_6;
+    const double x157 = i_Omega_d_ddot_0*i_Q_6 + i_Omega_d_ddot_1*i_Q_7 + i_Omega_d_ddot_2*i_Q_8 + i_Omega_d_dot_0*i_Q_dot_6 + i_Omega_d_dot_1*i_Q_dot_7 + i_Omega_d_dot_2*i_Q_dot_8;
+    const double x158 = J_11*Omega_2;
+    const double x159 = -x158 + x5 + 2*x6 + x7;
+    const double x160 = -J_00*i_Omega_d_body_2 + J_02*i_Omega_d_body_0 + x159;
+    const double x161 = -J_22*Omega_1;
+    const double x162 = x0 + 2*x1 + x161 + x2;
+    const double x163 = J_00*i_Omega_d_body_1 - J_01*i_Omega_d_body_0 - x162;
+    const double x164 = J_00*Omega_1;
+    const double x165 = x0 - x164;
+    const double x166 = W0_0*i_Q_dot_6 + W0_1*i_Q_dot_7 + W0_2*i_Q_dot_8 + x137;
+    const double x167 = J_00*Omega_2;
+    const double x168 = x167 - x5;
+    const double x169 = W0_0*i_Q_dot_3 + W0_1*i_Q_dot_4 + W0_2*i_Q_dot_5 + x136;
+    const double x170 = k_Omega - x150;
+    const double x171 = x151 + x170;
+    const double x172 = W0_0*i_Q_dot_0 + W0_1*i_Q_dot_1 + W0_2*i_Q_dot_2 + x135;
+    const double x173 = J_12*Omega_0;
+    const double x174 = J_12*i_Omega_d_body_0;
+    const double x175 = -x149 - x170 - x173 + x174;
+    const double x176 = -J_22*Omega_0;
+    const double x177 = x12 + 2*x13 + x14 + x176;
+    const double x178 = J_01*i_Omega_d_body_1 - J_11*i_Omega_d_body_0 + x177;
+    const double x179 = -x167 + 2*x5 + x8;
+    const double x180 = J_11*i_Omega_d_body_2 - J_12*i_Omega_d_body_1 - x179;
+    const double x181 = -J_11*Omega_0;
+    const double x182 = -x12 - x181;
+    const double x183 = -x158 + x6;
+    const double x184 = -x173;
+    const double x185 = x150 + x184;
+    const double x186 = k_Omega + x185;
+    const double x187 = x151 + x184;
+    const double x188 = -k_Omega + x148 - x174 - x187;
+    const double x189 = 2*x0 - x164 + x3;
+    const double x190 = J_12*i_Omega_d_body_2 - J_22*i_Omega_d_body_1 + x189;
+    const double x191 = 2*x12 + x15 + x181;
+    const double x192 = -J_02*i_Omega_d_body_2 + J_22*i_Omega_d_body_0 - x191;
+    const double x193 = x13 + x176;
+    const double x194 = -x1 - x161;
+    const double x195 = k_Omega + x152 + x173;
+    const double x196 = (1.0/(K));
+    const double x197 = -tau_0;
+    const double i_tau_d_0 = -J_00*x138 - J_01*x139 - J_02*x140 - k_Omega*x141 - k_R*x142 - x10;
+    const double x198 = -i_tau_d_0 - x197;
+    const double x199 = C*k_tau;
+    const double i_Omega_dot_0 = Jinv_00*x11 + Jinv_01*x18 + Jinv_02*x20;
+    const double i_Omega_dot_1 = Jinv_01*x11 + Jinv_11*x18 + Jinv_12*x20;
+    const double i_Omega_dot_2 = Jinv_02*x11 + Jinv_12*x18 + Jinv_22*x20;
+    const double i_tau_d_dot_0 = J_00*x155 + J_01*x156 + J_02*x157 + i_Omega_dot_0*x154 + i_Omega_dot_1*x160 + i_Omega_dot_2*x163 - i_Q_dot_5*x147 + i_Q_dot_7*x147 + x165*x166 + x168*x169 + x171*x172;
+    const double x200 = C*i_tau_d_dot_0 + tau_0 - x198*x199;
+    const double x201 = x196*x200;
+    const double x202 = (1.0/(K*K));
+    const double x203 = -tau_1;
+    const double i_tau_d_1 = -J_01*x138 - J_11*x139 - J_12*x140 - k_Omega*x143 - k_R*x144 - x17;
+    const double x204 = -i_tau_d_1 - x203;
+    const double i_tau_d_dot_1 = J_01*x155 + J_11*x156 + J_12*x157 + i_Omega_dot_0*x180 + i_Omega_dot_1*x175 + i_Omega_dot_2*x178 + i_Q_dot_2*x147 - i_Q_dot_6*x147 + x166*x182 + x169*x186 + x172*x183;
+    const double x205 = C*i_tau_d_dot_1 + tau_1 - x199*x204;
+    const double x206 = -tau_2;
+    const double i_tau_d_2 = -J_02*x138 - J_12*x139 - J_22*x140 - k_Omega*x145 - k_R*x146 - x19;
+    const double x207 = -i_tau_d_2 - x206;
+    const double i_tau_d_dot_2 = J_02*x155 + J_12*x156 + J_22*x157 + i_Omega_dot_0*x190 + i_Omega_dot_1*x192 + i_Omega_dot_2*x188 - i_Q_dot_1*x147 + i_Q_dot_3*x147 + x166*x195 + x169*x193 + x172*x194;
+    const double x208 = C*i_tau_d_dot_2 + tau_2 - x199*x207;
+    const double x209 = (x200*x200)*x202 + x202*(x205*x205) + x202*(x208*x208);
+    const double x210 = sqrt(x209);
+    const double x211 = M_max >= x210;
+    const double x212 = M_max*((x211) ? (
+   (1.0/(M_max))
+)
+: (
+   (1.0/(x210))
+));
+    const double x213 = x196*x205;
+    const double x214 = x196*x208;
+    const double x215 = Jp_01*Omega_0;
+    const double x216 = Jp_12*Omega_2;
+    const double x217 = Jp_11*Omega_1;
+    const double x218 = x216 + x217;
+    const double x219 = x215 + x218;
+    const double x220 = Jp_02*Omega_0;
+    const double x221 = Jp_12*Omega_1;
+    const double x222 = Jp_22*Omega_2;
+    const double x223 = x221 + x222;
+    const double x224 = x220 + x223;
+    const double x225 = -Omega_1*x224 + Omega_2*x219 + a_x*osc_0 + d_x + tau_0;
+    const double x226 = Jp_01*Omega_1;
+    const double x227 = Jp_02*Omega_2;
+    const double x228 = Jp_00*Omega_0;
+    const double x229 = x227 + x228;
+    const double x230 = x226 + x229;
+    const double x231 = Omega_0*x224 - Omega_2*x230 + a_y*osc_0 + d_y + tau_1;
+    const double x232 = -Omega_0*x219 + Omega_1*x230 + a_z*osc_0 + d_z + tau_2;
+    const double x242 = (1.0/(C_p));
+    const double i_M_0 = x201*x212;
+    const double x243 = K_p*i_M_0 + x197;
+    const double x244 = x242*x243;
+    const double i_M_1 = x212*x213;
+    const double x245 = K_p*i_M_1 + x203;
+    const double x246 = x242*x245;
+    const double i_M_2 = x212*x214;
+    const double x247 = K_p*i_M_2 + x206;
+    const double x248 = x242*x247;
+    const double x249 = Jinv_02*tau_0;
+    const double x250 = Jinv_12*tau_1;
+    const double x251 = Jinv_22*tau_2;
+    const double x252 = x249 + x250 + x251;
+    const double x253 = Jinv_01*tau_0;
+    const double x254 = Jinv_11*tau_1;
+    const double x255 = Jinv_12*tau_2;
+    const double x256 = x253 + x254 + x255;
+    const double x257 = Jinv_00*tau_0;
+    const double x258 = Jinv_01*tau_1;
+    const double x259 = Jinv_02*tau_2;
+    const double x260 = x257 + x258 + x259;
+    const double x261 = J_02*x260;
+    const double x262 = J_12*x256;
+    const double x263 = J_22*x252;
+    const double x264 = x262 + x263;
+    const double x265 = x261 + x264;
+    const double x266 = J_01*x260;
+    const double x267 = J_11*x256;
+    const double x268 = J_12*x252;
+    const double x269 = x267 + x268;
+    const double x270 = x266 + x269;
+    const double x271 = -Omega_1*x265 + Omega_2*x270 + x252*x4 - x256*x9;
+    const double x272 = J_01*x256;
+    const double x273 = J_00*x260;
+    const double x274 = J_02*x252;
+    const double x275 = x273 + x274;
+    const double x276 = x272 + x275;
+    const double x277 = Omega_0*x265 - Omega_2*x276 - x16*x252 + x260*x9;
+    const double x278 = -Omega_0*x270 + Omega_1*x276 + x16*x256 - x260*x4;
+    const double x279 = Jinv_00*x242*x243 + Jinv_01*x242*x245 + Jinv_02*x242*x247 + (1.0/2.0)*Omega_1*x252 - 1.0/2.0*Omega_2*x256 - x271*x57 - x277*x62 - x278*x66;
+    const double x280 = Jinv_01*x242*x243 + Jinv_11*x242*x245 + Jinv_12*x242*x247 - 1.0/2.0*Omega_0*x252 + (1.0/2.0)*Omega_2*x260 - x116*x277 - x117*x278 - x271*x62;
+    const double x281 = Jinv_02*x242*x243 + Jinv_12*x242*x245 + Jinv_22*x242*x247 + (1.0/2.0)*Omega_0*x256 - 1.0/2.0*Omega_1*x260 - x117*x277 - x126*x278 - x271*x66;
+    const double x282 = J_00*x279 + J_01*x280 + J_02*x281;
+    const double x283 = J_01*x279 + J_11*x280 + J_12*x281;
+    const double x284 = J_02*x279 + J_12*x280 + J_22*x281;
+    const double x285 = x279*x282 + x280*x283 + x281*x284;
+    const double x286 = J_00*i_M_0;
+    const double x287 = J_01*i_M_1;
+    const double x288 = J_02*i_M_2;
+    const double x289 = J_01*i_M_0;
+    const double x290 = J_11*i_M_1;
+    const double x291 = J_12*i_M_2;
+    const double x292 = J_02*i_M_0;
+    const double x293 = J_12*i_M_1;
+    const double x294 = J_22*i_M_2;
+    const double x295 = i_M_0*(x286 + x287 + x288) + i_M_1*(x289 + x290 + x291) + i_M_2*(x292 + x293 + x294);
+    const double x305 = (1.0/2.0)*W0_2;
+    const double x306 = (1.0/2.0)*W0_1;
+    const double x307 = W2_2*x306;
+    const double x308 = J_02*W2_0;
+    const double x309 = J_12*W2_1;
+    const double x310 = J_22*W2_2;
+    const double x311 = x309 + x310;
+    const double x312 = x308 + x311;
+    const double x313 = W2_1*x25;
+    const double x314 = J_01*W2_0;
+    const double x315 = J_12*W2_2;
+    const double x316 = J_11*W2_1;
+    const double x317 = x315 + x316;
+    const double x318 = x314 + x317;
+    const double x319 = W2_2*x31;
+    const double x320 = -W0_1*x312 + W0_2*x318 - x313 + x319;
+    const double x321 = W2_0*x25;
+    const double x322 = J_01*W2_1;
+    const double x323 = J_02*W2_2;
+    const double x324 = J_00*W2_0;
+    const double x325 = x323 + x324;
+    const double x326 = x322 + x325;
+    const double x327 = W2_2*x39;
+    const double x328 = W0_0*x312 - W0_2*x326 + x321 - x327;
+    const double x329 = W2_0*x31;
+    const double x330 = W2_1*x39;
+    const double x331 = -W0_0*x318 + W0_1*x326 - x329 + x330;
+    const double x332 = x320*x57 + x328*x62 + x331*x66;
+    const double x333 = W2_1*x305 + W3_0 - x307 + x332;
+    const double x334 = (1.0/2.0)*W0_0;
+    const double x335 = W2_0*x305;
+    const double x336 = x116*x328 + x117*x331 + x320*x62;
+    const double x337 = W2_2*x334 + W3_1 - x335 + x336;
+    const double x338 = W2_1*x334;
+    const double x339 = x117*x328 + x126*x331 + x320*x66;
+    const double x340 = W2_0*x306 + W3_2 - x338 + x339;
+    const double x341 = W0_2*W3_1;
+    const double x342 = W0_1*W3_2;
+    const double x343 = (1.0/2.0)*x342;
+    const double x344 = J_02*W3_0;
+    const double x345 = J_12*W3_1;
+    const double x346 = J_22*W3_2;
+    const double x347 = x345 + x346;
+    const double x348 = x344 + x347;
+    const double x349 = W3_1*x25;
+    const double x350 = J_01*W3_0;
+    const double x351 = J_12*W3_2;
+    const double x352 = J_11*W3_1;
+    const double x353 = x351 + x352;
+    const double x354 = x350 + x353;
+    const double x355 = -W3_2*x31;
+    const double x356 = -W0_1*x348 + W0_2*x354 - x349 - x355;
+    const double x357 = W3_0*x25;
+    const double x358 = J_01*W3_1;
+    const double x359 = J_02*W3_2;
+    const double x360 = J_00*W3_0;
+    const double x361 = x359 + x360;
+    const double x362 = x358 + x361;
+    const double x363 = W3_2*x39;
+    const double x364 = W0_0*x348 - W0_2*x362 + x357 - x363;
+    const double x365 = W3_0*x31;
+    const double x366 = -W3_1*x39;
+    const double x367 = -W0_0*x354 + W0_1*x362 - x365 - x366;
+    const double x368 = x356*x57 + x364*x62 + x367*x66;
+    const double x369 = W4_0 + (1.0/2.0)*x341 - x343 + x368;
+    const double x370 = W0_0*W3_2;
+    const double x371 = W0_2*W3_0;
+    const double x372 = (1.0/2.0)*x371;
+    const double x373 = x116*x364 + x117*x367 + x356*x62;
+    const double x374 = W4_1 + (1.0/2.0)*x370 - x372 + x373;
+    const double x375 = W0_1*W3_0;
+    const double x376 = W0_0*W3_1;
+    const double x377 = (1.0/2.0)*x376;
+    const double x378 = x117*x364 + x126*x367 + x356*x66;
+    const double x379 = W4_2 + (1.0/2.0)*x375 - x377 + x378;
+    const double x380 = (eps2*eps2);
+    const double x381 = (eps1*eps1);
+    const double x382 = -x375 + x376;
+    const double x383 = W1_0*W2_1;
+    const double x384 = W1_1*W2_0;
+    const double x385 = x383 - x384;
+    const double x386 = W0_2*W3_0 - x370;
+    const double x387 = W1_0*W2_2;
+    const double x388 = W1_2*W2_0 - x387;
+    const double x389 = J_02*W4_0;
+    const double x390 = J_12*W4_1;
+    const double x391 = J_22*W4_2;
+    const double x392 = x390 + x391;
+    const double x393 = x389 + x392;
+    const double x394 = J_01*W4_0;
+    const double x395 = J_11*W4_1;
+    const double x396 = J_12*W4_2;
+    const double x397 = x395 + x396;
+    const double x398 = x394 + x397;
+    const double x399 = -W0_1*x393 + W0_2*x398 - W4_1*x25 + W4_2*x31;
+    const double x400 = J_01*W4_1;
+    const double x401 = J_00*W4_0;
+    const double x402 = J_02*W4_2;
+    const double x403 = x401 + x402;
+    const double x404 = x400 + x403;
+    const double x405 = W0_0*x393 - W0_2*x404 + W4_0*x25 - W4_2*x39;
+    const double x406 = -W0_0*x398 + W0_1*x404 - W4_0*x31 + W4_1*x39;
+    const double x407 = -x50;
+    const double x408 = (1.0/2.0)*W3_1;
+    const double x409 = -x48;
+    const double x410 = (1.0/2.0)*W3_2;
+    const double x411 = -x341 + x342;
+    const double x412 = J_02*x411;
+    const double x413 = J_12*x386;
+    const double x414 = J_22*x382;
+    const double x415 = x413 + x414;
+    const double x416 = x412 + x415;
+    const double x417 = J_01*x411;
+    const double x418 = J_11*x386;
+    const double x419 = J_12*x382;
+    const double x420 = x418 + x419;
+    const double x421 = x417 + x420;
+    const double x422 = -W0_1*x416 + W0_2*x421 - x25*x386 + x31*x382;
+    const double x423 = W1_1*W2_2;
+    const double x424 = W1_2*W2_1;
+    const double x425 = x423 - x424;
+    const double x426 = J_02*x425;
+    const double x427 = J_12*x388;
+    const double x428 = J_22*x385;
+    const double x429 = x427 + x428;
+    const double x430 = x426 + x429;
+    const double x431 = J_01*x425;
+    const double x432 = J_11*x388;
+    const double x433 = J_12*x385;
+    const double x434 = x432 + x433;
+    const double x435 = x431 + x434;
+    const double x436 = -W0_1*x430 + W0_2*x435 - x25*x388 + x31*x385;
+    const double x437 = J_01*x386;
+    const double x438 = J_00*x411;
+    const double x439 = J_02*x382;
+    const double x440 = x438 + x439;
+    const double x441 = x437 + x440;
+    const double x442 = W0_0*x416 - W0_2*x441 + x25*x411 - x382*x39;
+    const double x443 = J_01*x388;
+    const double x444 = J_00*x425;
+    const double x445 = J_02*x385;
+    const double x446 = x444 + x445;
+    const double x447 = x443 + x446;
+    const double x448 = W0_0*x430 - W0_2*x447 + x25*x425 - x385*x39;
+    const double x449 = -W0_0*x421 + W0_1*x441 - x31*x411 + x386*x39;
+    const double x450 = -W0_0*x435 + W0_1*x447 - x31*x425 + x388*x39;
+    const double x451 = (1.0/2.0)*W0_1*W3_0 - x377 - x378;
+    const double x452 = (1.0/2.0)*W0_0*W3_2 - x372 - x373;
+    const double x453 = (1.0/2.0)*W0_1*W2_0 - x338 - x339;
+    const double x454 = (1.0/2.0)*W1_1;
+    const double x455 = (1.0/2.0)*W0_0*W2_2 - x335 - x336;
+    const double x456 = (1.0/2.0)*W1_2;
+    const double x457 = (1.0/2.0)*W0_1*W1_0 - x132 - x133;
+    const double x458 = (1.0/2.0)*W2_1;
+    const double x459 = (1.0/2.0)*W0_0*W1_2 - x123 - x124;
+    const double x460 = (1.0/2.0)*W2_2;
+    const double x461 = -x46;
+    const double x462 = J_02*x461;
+    const double x463 = J_12*x409;
+    const double x464 = J_22*x407;
+    const double x465 = x463 + x464;
+    const double x466 = x462 + x465;
+    const double x467 = J_01*x461;
+    const double x468 = J_11*x409;
+    const double x469 = J_12*x407;
+    const double x470 = x468 + x469;
+    const double x471 = x467 + x470;
+    const double x472 = -W3_1*x466 + W3_2*x471 - x348*x409 + x354*x407;
+    const double x473 = J_01*x409;
+    const double x474 = J_00*x461;
+    const double x475 = J_02*x407;
+    const double x476 = x474 + x475;
+    const double x477 = x473 + x476;
+    const double x478 = W3_0*x466 - W3_2*x477 + x348*x461 - x362*x407;
+    const double x479 = -W3_0*x471 + W3_1*x477 - x354*x461 + x362*x409;
+    const double x480 = (1.0/2.0)*W0_2*W3_1 - x343 - x368;
+    const double x481 = J_02*x480;
+    const double x482 = J_12*x452;
+    const double x483 = J_22*x451;
+    const double x484 = x482 + x483;
+    const double x485 = x481 + x484;
+    const double x486 = J_01*x480;
+    const double x487 = J_11*x452;
+    const double x488 = J_12*x451;
+    const double x489 = x487 + x488;
+    const double x490 = x486 + x489;
+    const double x491 = -W0_1*x485 + W0_2*x490 - x25*x452 + x31*x451;
+    const double x492 = (1.0/2.0)*W0_2*W2_1 - x307 - x332;
+    const double x493 = J_02*x492;
+    const double x494 = J_12*x455;
+    const double x495 = J_22*x453;
+    const double x496 = x494 + x495;
+    const double x497 = x493 + x496;
+    const double x498 = J_01*x492;
+    const double x499 = J_11*x455;
+    const double x500 = J_12*x453;
+    const double x501 = x499 + x500;
+    const double x502 = x498 + x501;
+    const double x503 = -W1_1*x497 + W1_2*x502 + x453*x98 - x455*x92;
+    const double x504 = (1.0/2.0)*W0_2*W1_1 - x114 - x87;
+    const double x505 = J_02*x504;
+    const double x506 = J_12*x459;
+    const double x507 = J_22*x457;
+    const double x508 = x506 + x507;
+    const double x509 = x505 + x508;
+    const double x510 = J_01*x504;
+    const double x511 = J_11*x459;
+    const double x512 = J_12*x457;
+    const double x513 = x511 + x512;
+    const double x514 = x510 + x513;
+    const double x515 = -W2_1*x509 + W2_2*x514 - x312*x459 + x318*x457;
+    const double x516 = J_01*x452;
+    const double x517 = J_00*x480;
+    const double x518 = J_02*x451;
+    const double x519 = x517 + x518;
+    const double x520 = x516 + x519;
+    const double x521 = W0_0*x485 - W0_2*x520 + x25*x480 - x39*x451;
+    const double x522 = J_01*x455;
+    const double x523 = J_00*x492;
+    const double x524 = J_02*x453;
+    const double x525 = x523 + x524;
+    const double x526 = x522 + x525;
+    const double x527 = W1_0*x497 - W1_2*x526 - x107*x453 + x492*x92;
+    const double x528 = J_01*x459;
+    const double x529 = J_00*x504;
+    const double x530 = J_02*x457;
+    const double x531 = x529 + x530;
+    const double x532 = x528 + x531;
+    const double x533 = W2_0*x509 - W2_2*x532 + x312*x504 - x326*x457;
+    const double x534 = -W0_0*x490 + W0_1*x520 - x31*x480 + x39*x452;
+    const double x535 = -W1_0*x502 + W1_1*x526 + x107*x455 - x492*x98;
+    const double x536 = -W2_0*x514 + W2_1*x532 - x318*x504 + x326*x459;
+    const double x537 = -x130 + x131;
+    const double x538 = W0_2*W1_0 - x121;
+    const double x539 = -x85 + x86;
+    const double x540 = J_02*x539;
+    const double x541 = J_12*x538;
+    const double x542 = J_22*x537;
+    const double x543 = x541 + x542;
+    const double x544 = x540 + x543;
+    const double x545 = J_01*x539;
+    const double x546 = J_11*x538;
+    const double x547 = J_12*x537;
+    const double x548 = x546 + x547;
+    const double x549 = x545 + x548;
+    const double x550 = -W0_1*x544 + W0_2*x549 - x25*x538 + x31*x537;
+    const double x551 = J_01*x538;
+    const double x552 = J_00*x539;
+    const double x553 = J_02*x537;
+    const double x554 = x552 + x553;
+    const double x555 = x551 + x554;
+    const double x556 = W0_0*x544 - W0_2*x555 + x25*x539 - x39*x537;
+    const double x557 = -W0_0*x549 + W0_1*x555 - x31*x539 + x39*x538;
+    const double x558 = -W1_1*x466 + W1_2*x471 + x407*x98 - x409*x92;
+    const double x559 = W1_0*x466 - W1_2*x477 - x107*x407 + x461*x92;
+    const double x560 = -W1_0*x471 + W1_1*x477 + x107*x409 - x461*x98;
+    const double x561 = -W0_1*x509 + W0_2*x514 - x25*x459 + x31*x457;
+    const double x562 = W0_0*x509 - W0_2*x532 + x25*x504 - x39*x457;
+    const double x563 = -W0_0*x514 + W0_1*x532 - x31*x504 + x39*x459;
+    const double x564 = -W1_0*x381 + W3_0*x380 + W4_1*x305 - W4_2*x306 - x305*x386 + x305*x388 - x305*x452 + x306*x382 - x306*x385 + x306*x451 - x380*(-x305*x459 - x305*x538 + x306*x457 + x306*x537 - x407*x454 + x409*x456 + x550*x57 + x556*x62 + x557*x66 + x558*x57 + x559*x62 + x560*x66 - x561*x57 - x562*x62 - x563*x66) + x399*x57 + x405*x62 + x406*x66 - x407*x408 + x409*x410 + x422*x57 - x436*x57 + x442*x62 - x448*x62 + x449*x66 - x450*x66 - x453*x454 + x455*x456 + x457*x458 - x459*x460 + x472*x57 + x478*x62 + x479*x66 - x491*x57 + x503*x57 - x515*x57 - x521*x62 + x527*x62 - x533*x62 - x534*x66 + x535*x66 - x536*x66;
+    const double x565 = (1.0/2.0)*W3_0;
+    const double x566 = (1.0/2.0)*W1_0;
+    const double x567 = (1.0/2.0)*W2_0;
+    const double x568 = -W1_1*x381 + W3_1*x380 - W4_0*x305 + W4_2*x334 + x116*x405 + x116*x442 - x116*x448 + x116*x478 - x116*x521 + x116*x527 - x116*x533 + x117*x406 + x117*x449 - x117*x450 + x117*x479 - x117*x534 + x117*x535 - x117*x536 + x305*x411 - x305*x425 + x305*x480 - x334*x382 + x334*x385 - x334*x451 - x380*(x116*x556 + x116*x559 - x116*x562 + x117*x557 + x117*x560 - x117*x563 + x305*x504 + x305*x539 - x334*x457 - x334*x537 + x407*x566 - x456*x461 + x550*x62 + x558*x62 - x561*x62) + x399*x62 + x407*x565 - x410*x461 + x422*x62 - x436*x62 + x453*x566 - x456*x492 - x457*x567 + x460*x504 + x472*x62 - x491*x62 + x503*x62 - x515*x62;
+    const double x569 = -W1_2*x381 + W3_2*x380 + W4_0*x306 - W4_1*x334 + x117*x405 + x117*x442 - x117*x448 + x117*x478 - x117*x521 + x117*x527 - x117*x533 + x126*x406 + x126*x449 - x126*x450 + x126*x479 - x126*x534 + x126*x535 - x126*x536 - x306*x411 + x306*x425 - x306*x480 + x334*x386 - x334*x388 + x334*x452 - x380*(x117*x556 + x117*x559 - x117*x562 + x126*x557 + x126*x560 - x126*x563 - x306*x504 - x306*x539 + x334*x459 + x334*x538 - x409*x566 + x454*x461 + x550*x66 + x558*x66 - x561*x66) + x399*x66 + x408*x461 - x409*x565 + x422*x66 - x436*x66 + x454*x492 - x455*x566 - x458*x504 + x459*x567 + x472*x66 - x491*x66 + x503*x66 - x515*x66;
+    const double x570 = osc_1*w_d;
+    const double x571 = -osc_0*w_d;
+    const double i_Omega_dot_p_0 = Jpinv_00*x225 + Jpinv_01*x231 + Jpinv_02*x232;
+    const double i_Omega_dot_p_1 = Jpinv_01*x225 + Jpinv_11*x231 + Jpinv_12*x232;
+    const double i_Omega_dot_p_2 = Jpinv_02*x225 + Jpinv_12*x231 + Jpinv_22*x232;
+    out[0] = Omega_0;
+    out[1] = Omega_1;
+    out[2] = Omega_2;
+    out[3] = W0_0;
+    out[4] = W0_1;
+    out[5] = W0_2;
+    out[6] = i_Omega_dot_p_0;
+    out[7] = i_Omega_dot_p_1;
+    out[8] = i_Omega_dot_p_2;
+    out[9] = x244;
+    out[10] = x246;
+    out[11] = x248;
+    out[12] = x285;
+    out[13] = x295;
+    out[14] = x47;
+    out[15] = x49;
+    out[16] = x51;
+    out[17] = x115;
+    out[18] = x125;
+    out[19] = x134;
+    out[20] = x333;
+    out[21] = x337;
+    out[22] = x340;
+    out[23] = x369;
+    out[24] = x374;
+    out[25] = x379;
+    out[26] = x564;
+    out[27] = x568;
+    out[28] = x569;
+    out[29] = x570;
+    out[30] = x571;
+    out[31] = x201;
+    out[32] = x213;
+    out[33] = x214;
+}
+
+void tracking_quintic_tension_plant_stage_switch_p(const double* y, const double* P, double* out) { eval_stage_switch(y, P, out); }
+
+/* m states y[m*N] -> out[m*34] */
+void tracking_quintic_tension_plant_stage_switch_batch_p(long m, const double* y, const double* P, double* out)
+{
+    for (long i = 0; i < m; ++i)
+        eval_stage_switch(y + i * N, P, out + i * 34);
+}
+
 static void pack_params(const double* J, const double* Jinv, double eps1, double eps2, double C, double K, double k_R, double k_Omega, double k_tau, double M_max, double Jp_00, double Jp_01, double Jp_02, double Jp_11, double Jp_12, double Jp_22, double Jpinv_00, double Jpinv_01, double Jpinv_02, double Jpinv_11, double Jpinv_12, double Jpinv_22, double C_p, double K_p, double d_x, double d_y, double d_z, double a_x, double a_y, double a_z, double w_d, double* P)
 {
     memcpy(P + 0, J, 9 * sizeof(double));
@@ -7234,15 +7256,10 @@ static int bad_cols(long n_steps, int nc, const int* cols)
     return 0;
 }
 
-/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
-static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
-                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+/* cf4_step with its first stage st[0] already evaluated at y (and Phi) */
+static void cf4_step_from(const double* y, const double* Phi, double h, const double* P, int nc,
+                          double* ynew, double* Phinew, cf4_stage* st, double* SJ)
 {
-    memcpy(st[0].y, y, sizeof(double) * N);
-    if (nc)
-        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
-    cf4_eval(&st[0], P, nc, SJ);
-
     cf4_rot_factor(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_vec_update(y, Phi, st, CF4_S2, h, nc, st[1].y, st[1].T);
     cf4_eval(&st[1], P, nc, SJ);
@@ -7259,6 +7276,17 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
     cf4_rot_factor(st[4].y, st[4].T, st, CF4_O2, h, nc, ynew, Phinew);
     cf4_vec_update(y, Phi, st, CF4_OV, h, nc, ynew, Phinew);
     cf4_reorthogonalise(ynew);
+}
+
+/* one step y -> ynew (and the NT x nc tangent Phi -> Phinew); st has 5 slots, SJ NG*NT */
+static void cf4_step(const double* y, const double* Phi, double h, const double* P, int nc,
+                     double* ynew, double* Phinew, cf4_stage* st, double* SJ)
+{
+    memcpy(st[0].y, y, sizeof(double) * N);
+    if (nc)
+        memcpy(st[0].T, Phi, sizeof(double) * NT * (size_t)nc);
+    cf4_eval(&st[0], P, nc, SJ);
+    cf4_step_from(y, Phi, h, P, nc, ynew, Phinew, st, SJ);
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
@@ -7307,11 +7335,11 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
 }
 
-#define NOUT 24
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
- * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
- * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
- * size of eval_outputs) besides what cf4.h needs.
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking).  The including file provides, besides what
+ * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
+ * (the generated function stage_switch of sasaki.derive.codegen.core).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -7324,14 +7352,24 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
  * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
  * moved here so that a tracking run is one call: it made a sweep point's
  * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
  * ------------------------------------------------------------------------ */
 
-/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
-static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NOUT];
-    eval_outputs(y, P, out);
-    const double* m = out + m_raw;
+    double out[NG + 3];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
     return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
 }
 
@@ -7346,8 +7384,8 @@ static void lc_step(const double* y, double dt, const double* P, double* ynew, c
  * opposite signs: Brent's method (inverse quadratic interpolation, secant and
  * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
  * with xtol = 1e-14, rtol = 1e-15 */
-static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
-                       double fa, double fb, cf4_stage* st, double* SJ)
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
 {
     const double XTOL = 1e-14, RTOL = 1e-15;
     double ynew[N];
@@ -7399,7 +7437,7 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
         fa = fb;
         b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
         lc_step(y, b * h, P, ynew, st, SJ);
-        fb = lc_g(ynew, P, m_raw, M_max);
+        fb = lc_g(ynew, P, M_max, 0);
     }
     return b;
 }
@@ -7407,33 +7445,36 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
- * a switch beyond max_events (the states after it are then not computed).  A
- * non-finite g never counts as a crossing (the caller checks the states). */
-static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
-                       double M_max, double* states, double* events, int max_events)
+ * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed).  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events)
 {
-    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+    if (n_steps < 0)
         return -1;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
-    double g0 = lc_g(states, P, m_raw, M_max);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
-        lc_step(yk, h, P, y1, st, SJ);
-        double g1 = lc_g(y1, P, m_raw, M_max);
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
                 return -2;
-            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
             events[ne++] = (double)k + theta;
-            g1 = lc_g(y1, P, m_raw, M_max);
+            g1 = lc_g(y1, P, M_max, st[0].g);
         }
+        memcpy(st[0].y, y1, sizeof(double) * N);
         g0 = g1;
     }
     return ne;
@@ -7904,10 +7945,9 @@ int tracking_quintic_tension_plant_cf4_sens_cols_p(const double* y0, double t0, 
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
  * located (sasaki.tracking).  Returns the number of switches, -1 or -2. */
 int tracking_quintic_tension_plant_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
-                             int m_raw, double M_max, double* states, double* events,
-                             int max_events)
+                             double M_max, double* states, double* events, int max_events)
 {
-    return cf4_located(y0, h, n_steps, P, m_raw, M_max, states, events, max_events);
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).

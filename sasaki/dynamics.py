@@ -333,8 +333,7 @@ class BoundSystem:
             raise ValueError(f"n_steps must be >= 0, got {n_steps}")
         states = np.empty((n_steps + 1, self.n))
         events = np.empty(max(int(max_switches), 1))
-        rc = fn(y0.ctypes.data, float(h), n_steps, self._Pp,
-                self.system.output_slices["M_raw"].start, float(M_max),
+        rc = fn(y0.ctypes.data, float(h), n_steps, self._Pp, float(M_max),
                 states.ctypes.data, events.ctypes.data, int(max_switches))
         if rc == -2:
             return states, [float(k) * h for k in events], False

@@ -94,3 +94,33 @@ def test_jacobian_matches_differences(rng):
                 fd[:, i] = (b.rhs(y + e) - b.rhs(y - e)) / (2 * d)
             err = np.abs(fd - Jac).max() / np.abs(Jac).max()
             assert err < 1e-7, (name, err)
+
+
+def test_stage_switch_is_the_stage_map_and_M_raw_bit_for_bit(rng):
+    """``stage_switch`` (what the located CF4 evaluates at each step's first stage,
+    ``kernels/located.h``) is the stage map followed by ``M_raw``, equal to the
+    C ``stage`` and ``outputs`` entry points to the last bit (the same reduced
+    expressions of the one CSE pass), on both sides of the saturation: so
+    the switch function g is unchanged by reading it off the stage."""
+    from sasaki.backends import build
+
+    if not build.have_compiler():
+        pytest.skip("no C compiler")
+    for name in TRACKING_SYSTEMS:
+        s = load_system(name, "c")
+        lib, M_raw = s.clib, s.output_slices["M_raw"]
+        n_out = max(sl.stop for sl in s.output_slices.values())
+        sides = set()
+        for M_max in (1e100, 0.5):
+            b = s.bind(**_params(name, rng, PAPER.J, M_max))
+            for _ in range(4):
+                y = _state(name, rng)
+                stage = b.stage(y)
+                out = np.empty(n_out)
+                lib.outputs_p(y.ctypes.data, b._Pp, out.ctypes.data)
+                both = np.empty(stage.size + 3)
+                lib.stage_switch_p(y.ctypes.data, b._Pp, both.ctypes.data)
+                np.testing.assert_array_equal(both[:-3], stage)
+                np.testing.assert_array_equal(both[-3:], out[M_raw])
+                sides.add(bool(np.linalg.norm(both[-3:]) > M_max))
+        assert sides == {True, False}, name

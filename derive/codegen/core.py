@@ -30,6 +30,13 @@ Functions (``n`` = state size, ``k`` = number of SO(3) fields,
                tracking systems): the derived output vectors of
                :data:`sasaki.layouts.OUTPUTS`, concatenated, length
                ``sum of sizes``.  Part of the same CSE pass.
+``stage_switch`` only for systems with the output :data:`SWITCH_OUTPUT`
+               (the closed loops), C only: the ``stage`` entries, then the
+               three of ``M_raw``, length ``3 k + m + 3``.  No new
+               expression: the reduced entries of ``stage`` and ``outputs``
+               side by side, so one evaluation at a CF4 step's first stage
+               also gives the switch function of ``kernels/located.h``, bit
+               for bit the ``M_raw`` that ``outputs`` computes.
 """
 from __future__ import annotations
 
@@ -43,11 +50,26 @@ from ..so3 import hat
 __all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "function_names"]
 
 FUNCTIONS = ("rhs", "jac", "stage", "stage_jac")
+#: the output whose crossing of ``|.|_2 = M_max`` the located CF4 finds
+SWITCH_OUTPUT = "M_raw"
+
+
+def _output_offset(system: FirstOrderSystem, name: str) -> int | None:
+    """Where output ``name`` starts in the concatenated ``outputs``, or None."""
+    off = 0
+    for k, v in system.extra.get("outputs") or ():
+        if k == name:
+            return off
+        off += len(v)
+    return None
 
 
 def function_names(system: FirstOrderSystem) -> tuple[str, ...]:
     """The functions generated for ``system``, in print order."""
-    return FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
+    names = FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
+    if _output_offset(system, SWITCH_OUTPUT) is not None:
+        names += ("stage_switch",)
+    return names
 
 
 def forward_jacobian(exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]) -> sp.Matrix:
@@ -376,7 +398,7 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
     lay = _layout(system)
     blocks, added = _blocks(system, lay)
     names = function_names(system)
-    flat = [e for fname in names for _, e in blocks[fname][1]]
+    flat = [e for fname in names if fname in blocks for _, e in blocks[fname][1]]
     replacements, reduced = _cse(list(system.intermediates) + added, flat)
     data = CodegenData(
         system=system,
@@ -392,8 +414,22 @@ def prepare(system: FirstOrderSystem) -> CodegenData:
     )
     pos = 0
     for fname in names:
+        if fname not in blocks:
+            continue
         shape, entries = blocks[fname]
         outs = tuple((a, reduced[pos + q]) for q, (a, _) in enumerate(entries))
         pos += len(entries)
         data.functions[fname] = _function_data(fname, shape, outs, data)
+    if "stage_switch" in names:
+        data.functions["stage_switch"] = _stage_switch(data)
     return data
+
+
+def _stage_switch(data: CodegenData) -> FunctionData:
+    """``stage`` and the :data:`SWITCH_OUTPUT` entries of ``outputs``, as already
+    reduced by the one CSE pass (no new expression, so no new rounding)."""
+    off = _output_offset(data.system, SWITCH_OUTPUT)
+    out = dict(data.functions["outputs"].outputs)
+    outs = data.functions["stage"].outputs + tuple(
+        (data.n_stage + i, out[off + i]) for i in range(3))
+    return _function_data("stage_switch", (data.n_stage + 3,), outs, data)

@@ -174,6 +174,12 @@ class NumpyTarget(_Target):
         ctx["dels"] = [sorted(d, key=pos.__getitem__) for d in dels]
         return ctx
 
+    def context(self, data: CodegenData) -> dict:
+        """Without ``stage_switch``: only the C kernel of the located CF4 uses it."""
+        ctx = super().context(data)
+        ctx["functions"].pop("stage_switch", None)
+        return ctx
+
     def files(self, name: str) -> list[tuple[str, str]]:
         return [(self.config.template, self.config.file_pattern.format(name=name))]
 

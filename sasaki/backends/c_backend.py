@@ -48,14 +48,15 @@ class CLibrary:
     """A loaded generated library: raw ctypes functions with argtypes set.
 
     Attributes ``rhs_p, jac_p, stage_p, stage_jac_p`` (and ``outputs_p`` for
-    systems with derived outputs) take ``(y, P, out)``;
+    systems with derived outputs, ``stage_switch_p``, the stage map then
+    ``M_raw``, for those with ``M_raw``) take ``(y, P, out)``;
     ``*_batch_p`` take ``(m, y, P, out)``; ``cf4_p`` takes
     ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
     ``(stm, stm_all)``; ``rk8_p`` (RKMK8) as ``cf4_p``; ``cf4_sens_cols_p`` and
     ``rk8_sens_cols_p`` take ``(y0, t0, h, n_steps, P, nc, cols, states, stm)``;
     ``rk8_segments_p`` takes ``(M, y0s, h, steps, P, nc, cols, states, stms)``;
-    ``cf4_located_p`` (systems with outputs) ``(y0, h, n_steps, P, m_raw, M_max,
-    states, events, max_events)``.
+    ``cf4_located_p`` (systems with the output ``M_raw``) ``(y0, h, n_steps, P,
+    M_max, states, events, max_events)``.
     Pointers are ints (``ndarray.ctypes.data``).
     """
 
@@ -85,6 +86,8 @@ class CLibrary:
         fns = ["rhs", "jac", "stage", "stage_jac"]
         if hasattr(self.lib, f"{name}_outputs_p"):  # tracking systems only
             fns.append("outputs")
+        if hasattr(self.lib, f"{name}_stage_switch_p"):  # ... with the output M_raw
+            fns.append("stage_switch")
         for fn in fns:
             setattr(self, fn + "_p", f(fn + "_p", [_P, _P, _P], None))
             setattr(self, fn + "_batch_p", f(fn + "_batch_p", [_L, _P, _P, _P], None))
@@ -101,7 +104,7 @@ class CLibrary:
         )
         # tracking systems: CF4 with the saturation switches located (kernels/located.h)
         self.cf4_located_p = self._opt(
-            "cf4_located_p", [_P, _D, _L, _P, ctypes.c_int, _D, _P, _P, ctypes.c_int], ctypes.c_int
+            "cf4_located_p", [_P, _D, _L, _P, _D, _P, _P, ctypes.c_int], ctypes.c_int
         )
         # multiple shooting (single-rotation systems; sasaki.bvp.shooting._CShooter)
         Int = ctypes.c_int

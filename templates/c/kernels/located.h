@@ -1,7 +1,8 @@
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
- * kernels/cf4.h into the generated c_<name>.c of every system with derived outputs
- * (the closed loops of sasaki.tracking).  The including file provides NOUT (the
- * size of eval_outputs) besides what cf4.h needs.
+ * kernels/cf4.h into the generated c_<name>.c of every system with the output M_raw
+ * (the closed loops of sasaki.tracking).  The including file provides, besides what
+ * cf4.h needs, eval_stage_switch(y, P, out[NG + 3]): the stage map, then M_raw
+ * (the generated function stage_switch of sasaki.derive.codegen.core).
  *
  * The closed loop's command is the radial projection of M_raw onto the ball
  * |M|_2 <= M_max, so its field is only Lipschitz where |M_raw|_2 crosses M_max,
@@ -14,14 +15,24 @@
  * sasaki.tracking._integrate_located (its reference, with scipy's brentq),
  * moved here so that a tracking run is one call: it made a sweep point's
  * Python overhead about a third of its integration.
+ *
+ * The end point of a step is the first stage of the next, so g is read off that
+ * stage's evaluation (eval_stage_switch), which the next step then uses as its
+ * first stage (cf4_step_from): no evaluation of the outputs per step.  Their
+ * code and the stage map's, about 8 and 16 KiB, crowded a 32 KiB instruction
+ * cache; without them a paper run is 11 % (quintic) and 22 % (cubic) faster.
+ * M_raw there is the same reduced expression of the one CSE pass as in
+ * eval_outputs, so g is bit for bit what the outputs give.
  * ------------------------------------------------------------------------ */
 
-/* g(y) = |M_raw|^2 - M_max^2, M_raw = outputs[m_raw .. m_raw + 2] */
-static double lc_g(const double* y, const double* P, int m_raw, double M_max)
+/* g(y) = |M_raw|^2 - M_max^2; the stage map at y into stage (NG entries) unless NULL */
+static double lc_g(const double* y, const double* P, double M_max, double* stage)
 {
-    double out[NOUT];
-    eval_outputs(y, P, out);
-    const double* m = out + m_raw;
+    double out[NG + 3];
+    eval_stage_switch(y, P, out);
+    if (stage)
+        memcpy(stage, out, sizeof(double) * NG);
+    const double* m = out + NG;
     return m[0] * m[0] + m[1] * m[1] + m[2] * m[2] - M_max * M_max;
 }
 
@@ -36,8 +47,8 @@ static void lc_step(const double* y, double dt, const double* P, double* ynew, c
  * opposite signs: Brent's method (inverse quadratic interpolation, secant and
  * bisection), stopped at |step| <= (XTOL + RTOL |theta|) / 2 as scipy's brentq
  * with xtol = 1e-14, rtol = 1e-15 */
-static double lc_brent(const double* y, double h, const double* P, int m_raw, double M_max,
-                       double fa, double fb, cf4_stage* st, double* SJ)
+static double lc_brent(const double* y, double h, const double* P, double M_max, double fa,
+                       double fb, cf4_stage* st, double* SJ)
 {
     const double XTOL = 1e-14, RTOL = 1e-15;
     double ynew[N];
@@ -89,7 +100,7 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
         fa = fb;
         b += fabs(d) > tol ? d : (m > 0.0 ? tol : -tol);
         lc_step(y, b * h, P, ynew, st, SJ);
-        fb = lc_g(ynew, P, m_raw, M_max);
+        fb = lc_g(ynew, P, M_max, 0);
     }
     return b;
 }
@@ -97,33 +108,36 @@ static double lc_brent(const double* y, double h, const double* P, int m_raw, do
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0 or m_raw is not in 0..NOUT-3, or -2 on reaching
- * a switch beyond max_events (the states after it are then not computed).  A
- * non-finite g never counts as a crossing (the caller checks the states). */
-static int cf4_located(const double* y0, double h, long n_steps, const double* P, int m_raw,
-                       double M_max, double* states, double* events, int max_events)
+ * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed).  A non-finite g never counts as
+ * a crossing (the caller checks the states).  st[0] always holds the first
+ * stage of the next step, evaluated with its g. */
+static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
+                       double* states, double* events, int max_events)
 {
-    if (n_steps < 0 || m_raw < 0 || m_raw > NOUT - 3)
+    if (n_steps < 0)
         return -1;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
-    double g0 = lc_g(states, P, m_raw, M_max);
+    memcpy(st[0].y, y0, sizeof(double) * N);
+    double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
-        lc_step(yk, h, P, y1, st, SJ);
-        double g1 = lc_g(y1, P, m_raw, M_max);
+        cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
+        double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
                 return -2;
-            const double theta = lc_brent(yk, h, P, m_raw, M_max, g0, g1, st, SJ);
+            const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
             events[ne++] = (double)k + theta;
-            g1 = lc_g(y1, P, m_raw, M_max);
+            g1 = lc_g(y1, P, M_max, st[0].g);
         }
+        memcpy(st[0].y, y1, sizeof(double) * N);
         g0 = g1;
     }
     return ne;
