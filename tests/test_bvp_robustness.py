@@ -28,7 +28,9 @@ EASY = dict(
     Omega0=np.array([0.1, 0.2, -0.1]), Omega1=np.array([0.0, 0.1, 0.2]), J=H.PAPER_J,
 )
 # a near-flip (170 degrees), fast spin (|Omega| = 2.5), long horizon (T = 10), inertia
-# eigenvalue ratio 30: the ladder runs for longer than 2 s on both backends (measured)
+# eigenvalue ratio 30: Newton fails, and the ladder solves it only at its direct rung,
+# 1.6 s into the solve with C on the fastest machine seen (2026-12-24; over 2 s before);
+# numpy's estimate of one residual is 1.1 s (measured)
 HARD = dict(
     T=10.0, R0=np.eye(3), R1=so3.exp(np.deg2rad(170.0) * np.array([1.0, 1.0, 0.0]) / math.sqrt(2)),
     Omega0=2.5 * np.array([0.8, -0.6, 0.0]), Omega1=2.5 * np.array([-0.6, 0.0, 0.8]),
@@ -50,10 +52,13 @@ def _one_line(e: Exception) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_time_limit_stops_a_hard_problem_with_its_details(backend):
-    e, dt = _timed_failure(BVPConvergenceError, problem="cubic", backend=backend, time_limit=2.0,
-                           **HARD)
-    assert dt <= 2.0 + SLACK, dt
-    assert "time limit of 2 s" in e.reason, e.reason
+    # C: a third of its fastest solve seen; numpy: time for a residual (it still fails
+    # after 60 s): the limit, not the machine, ends it, after a first iterate
+    limit = {"c": 0.5, "numpy": 2.0}[backend]
+    e, dt = _timed_failure(BVPConvergenceError, problem="cubic", backend=backend,
+                           time_limit=limit, **HARD)
+    assert dt <= limit + SLACK, dt
+    assert f"time limit of {limit:g} s" in e.reason, e.reason
     assert e.stages and e.stages[0].stage is Stage.NEWTON and not any(r.ok for r in e.stages)
     assert e.best_iterate.shape == (18,) and np.isfinite(e.best_iterate).all()
     assert e.residual_history and math.isfinite(e.best_residual)
