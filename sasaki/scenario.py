@@ -58,6 +58,7 @@ first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -169,11 +170,14 @@ class Scenario:
         the model-error variant of the closed loop (:data:`sasaki.layouts.PLANT_OF`)."""
         return any(getattr(self, a) is not None for a in _PLANT_FIELDS)
 
-    @property
+    @functools.cached_property
     def offset_rotation(self) -> np.ndarray:
-        """``exp(hat(angle * axis))``, the body-frame attitude offset, (3, 3)."""
+        """``exp(hat(angle * axis))``, the body-frame attitude offset, shape=[3, 3], read-only
+        (computed once: every tracking run of a sweep point reads it)."""
         n = self.offset_axis / np.linalg.norm(self.offset_axis)
-        return so3.exp(math.radians(self.offset_angle_deg) * n)
+        E = so3.exp(math.radians(self.offset_angle_deg) * n)
+        E.setflags(write=False)
+        return E
 
     @property
     def n_steps(self) -> int:

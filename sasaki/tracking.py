@@ -20,6 +20,7 @@ integrated ``L2`` state, at the integrator's order.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -165,9 +166,9 @@ class TrackingResult:
         Closed-loop states (layout ``tracking_<nominal>``).
     outputs : dict of str -> ndarray, shape=[m, 3]
         ``eR, eOmega, etau, tau_d, tau_d_dot, M, u`` (:data:`sasaki.layouts.OUTPUTS`).
-    norms : dict of str -> ndarray, shape=[m]
+    norms : mapping of str -> ndarray, shape=[m]
         J-norms of every output, and ``u_L2``/``M_L2``: the cumulative
-        weighted L2 norms.
+        weighted L2 norms (:class:`Norms`: each computed when first read).
     switches : list of float
         Times where the command enters or leaves saturation (located to
         ~1e-14 of a step, see :func:`_integrate_located`).
@@ -180,7 +181,7 @@ class TrackingResult:
     t: np.ndarray
     states: np.ndarray
     outputs: dict
-    norms: dict
+    norms: Mapping
     switches: list
     error_estimate: float = float("nan")
 
@@ -261,14 +262,35 @@ def simulate(
     t = np.linspace(0.0, scenario.T, scenario.samples)
     out = bound.outputs(states)
     outputs = {f: out[:, s] for f, s in system.output_slices.items()}
-    J = scenario.J
-    norms = {f: jnorm(v, J) for f, v in outputs.items()}
     L2 = states[:, slices(name)["L2"]]
     # the running integrals are nondecreasing in exact arithmetic; clip the
     # round-off below zero at t = 0 before the square root
-    norms["u_L2"] = np.sqrt(np.maximum(L2[:, 0], 0.0))
-    norms["M_L2"] = np.sqrt(np.maximum(L2[:, 1], 0.0))
+    norms = Norms(outputs, scenario.J, u_L2=np.sqrt(np.maximum(L2[:, 0], 0.0)),
+                  M_L2=np.sqrt(np.maximum(L2[:, 1], 0.0)))
     return TrackingResult(nominal, scenario, t, states, outputs, norms, events, err)
+
+
+class Norms(Mapping):
+    """The J-norms of a run's outputs (:func:`jnorm`), each computed when first read,
+    then the given ones (``u_L2``, ``M_L2``): a sweep's row reads three of the
+    eight outputs' norms, and the five others cost as much as the row's summary."""
+
+    def __init__(self, outputs: dict, J: np.ndarray, **given: np.ndarray):
+        self._outputs, self._J = outputs, J
+        self._keys = (*outputs, *given)
+        self._done = dict(given)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        v = self._done.get(key)
+        if v is None:
+            v = self._done[key] = jnorm(self._outputs[key], self._J)
+        return v
+
+    def __iter__(self):
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
 
 
 def _check_finite(states: np.ndarray, name: str, T: float) -> None:
@@ -298,9 +320,23 @@ def error_estimate(fine: np.ndarray, coarse: np.ndarray) -> float:
         component scaled by ``max(1, max_t |fine|)``.
     """
     common = fine[: 2 * (len(coarse) - 1) + 1 : 2]
-    scale = np.maximum(1.0, np.abs(fine).max(axis=0))
+    scale = np.maximum(1.0, _column_max(np.abs(fine)))
     diff = np.abs(common - coarse) / scale
     return float(diff.max() / 15.0) if np.all(np.isfinite(diff)) else float("inf")
+
+
+def _column_max(a: np.ndarray) -> np.ndarray:
+    """``a.max(axis=0)`` of a tall, narrow ``a`` (overwritten), by folding halves: numpy
+    reduces axis 0 row by row (50 us for 2001 x 41), the folds run long loops (15 us);
+    a NaN propagates as in ``max``."""
+    while len(a) > 1:
+        half = len(a) // 2
+        top = a[:half]
+        np.maximum(top, a[half : 2 * half], out=top)
+        if len(a) % 2:
+            np.maximum(top[0], a[-1], out=top[0])
+        a = top
+    return a[0]
 
 
 def _run_error(integrate, h: float, n: int, fine: np.ndarray) -> float:

@@ -107,6 +107,39 @@ def test_derived_axes_act_on_the_scenario():
     assert e.model_error and np.array_equal(e.J, J)
 
 
+def _same_scenario(a, b) -> bool:
+    import dataclasses
+
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            if x is None or y is None or not np.array_equal(x, y):
+                return False
+        elif x != y:
+            return False
+    return True
+
+
+@pytest.mark.parametrize("point", [
+    {"actuator.C": 0.7, "nominal.eps2": 0.4, "rotation_angle_deg": 123.0},  # one validation
+    {"maneuver.Omega0[1]": 0.3, "speed0": 1.2, "plant_K_error": 0.2},        # speed0 reads Omega0
+    {"actuator.C": 0.7, "plant_C_error": -0.3, "inertia_scale": 1.5},         # ... C
+    {"vehicle.J": [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 4.0]], "plant_J_error_01": 0.1},
+])
+def test_derived_axes_in_one_validation_give_the_two_step_scenario(point):
+    """apply_point sets field and derived axes in one Scenario.with_ where no field axis
+    changes what a derived one reads: the same scenario, field for field, as setting
+    the fields first and deriving from the result."""
+    from sasaki.sweep.spec import _DERIVED_READS, DERIVED, derived_changes
+
+    assert all(any(k.startswith(p) for p in _DERIVED_READS) for k in DERIVED)
+    fields = {k: v for k, v in point.items() if k not in DERIVED}
+    first = sweep.apply_point(S.PAPER, fields)
+    d = {k: float(v) for k, v in point.items() if k in DERIVED}
+    two_step = first.with_(**derived_changes(first, d))
+    assert _same_scenario(sweep.apply_point(S.PAPER, point), two_step)
+
+
 def test_vector_components_are_axes():
     s = sweep.apply_point(S.PAPER, {"maneuver.Omega0[1]": 0.25, "disturbance.constant[2]": 0.1})
     assert np.array_equal(s.Omega0, [0.8, 0.25, 0.4])
@@ -185,9 +218,11 @@ time_limit = 2.0
 
 
 def test_the_point_time_budget_is_honoured():
-    # a budget far below one solve: every solve stops at its limit, the point soon after
+    # a budget far below one solve (10 us; a solve takes 0.5 ms or more on the fastest
+    # machine seen, 2026-12-24, where 2 ms let the quintic's finish): every solve
+    # stops at its limit, the point soon after
     s = sweep.loads_spec(SMALL.format(batch=1, count=1).replace(
-        'batch = 1', 'batch = 1\ntime_limit = 0.002'))
+        'batch = 1', 'batch = 1\ntime_limit = 1e-5'))
     from sasaki.sweep import point
 
     point._MEMO.clear()  # solved before in this process, a solve would be reused, in no time

@@ -308,6 +308,18 @@ def test_too_many_switches_are_refused_by_both_loops(solutions, monkeypatch):
 # ---------------------------------------------------------------------------
 # the run's own integration-error estimate
 # ---------------------------------------------------------------------------
+@pytest.mark.parametrize("rows", [1, 2, 3, 7, 16, 1001, 2001])
+def test_column_max_is_numpys_max_over_rows(rows):
+    """The folding column maximum of the error estimate's scale: numpy's
+    ``max(axis=0)`` exactly, for odd and even heights, a NaN propagated."""
+    from sasaki.tracking import _column_max
+
+    a = np.random.default_rng(rows).normal(size=(rows, 41))
+    if rows > 2:
+        a[rows // 2, 5] = np.nan
+    assert np.array_equal(_column_max(np.abs(a)), np.abs(a).max(axis=0), equal_nan=True)
+
+
 def test_error_estimate_matches_the_actual_error(solutions):
     """Step doubling estimates the actual error of a run (against one at h / 8)
     to within a factor 2 (measured: 0.96 at h = 5 ms): fourth order, asymptotic."""

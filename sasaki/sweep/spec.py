@@ -374,12 +374,31 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
             vec[comp] = _number(v, name)
             v = vec
         changes[attr] = v
-    s = base.with_(**changes) if changes else base
     derived = {k: float(point[k]) for k in DERIVED if k in point}
-    return _apply_derived(s, derived) if derived else s
+    if derived and not _derived_reads(derived) & changes.keys():
+        # the derived axes read only base fields no axis changes: one validation
+        changes.update(derived_changes(base, derived))
+        derived = {}
+    s = base.with_(**changes) if changes else base
+    ch = derived_changes(s, derived) if derived else {}
+    return s.with_(**ch) if ch else s
 
 
-def _apply_derived(s: sc.Scenario, d: dict[str, float]) -> sc.Scenario:
+#: the scenario fields each derived axis (by prefix) reads
+_DERIVED_READS = {
+    "rotation_": ("R0", "RT"), "speed0": ("Omega0",), "speedT": ("OmegaT",),
+    "inertia_": ("J", "plant_J"), "plant_J_error_": ("J", "plant_J"),
+    "plant_C_error": ("C",), "plant_K_error": ("K",),
+}
+
+
+def _derived_reads(derived: dict[str, float]) -> set[str]:
+    return {a for k in derived for pre, attrs in _DERIVED_READS.items() if k.startswith(pre)
+            for a in attrs}
+
+
+def derived_changes(s: sc.Scenario, d: dict[str, float]) -> dict[str, Any]:
+    """The scenario fields that the derived axes ``d`` (:data:`DERIVED`) set on ``s``."""
     ch: dict[str, Any] = {}
     if any(k.startswith("rotation_") for k in d):
         ch["RT"] = _rotation_end(s, d)
@@ -407,7 +426,7 @@ def _apply_derived(s: sc.Scenario, d: dict[str, float]) -> sc.Scenario:
     for k, attr, nom in (("plant_C_error", "plant_C", s.C), ("plant_K_error", "plant_K", s.K)):
         if k in d:
             ch[attr] = nom * (1.0 + d[k])
-    return s.with_(**ch) if ch else s
+    return ch
 
 
 def _rotation_end(s: sc.Scenario, d: dict[str, float]) -> np.ndarray:
