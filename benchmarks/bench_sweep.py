@@ -95,9 +95,9 @@ def _export_issue_commit(tmp: Path) -> Path | None:
     try:
         archive = subprocess.run(["git", "-C", str(repo), "archive", ISSUE_COMMIT],
                                  capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
     except (OSError, subprocess.CalledProcessError):
         return None
-    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
     # the package layout of pyproject's package-dir, so that sasaki.generated is that
     # commit's (else this checkout's editable install would supply its own)
     for sub in ("derive", "generated", "templates"):
@@ -108,7 +108,9 @@ def _export_issue_commit(tmp: Path) -> Path | None:
 def _issue_baseline(root: Path, reps: int = 40) -> float:
     """Median seconds of the issue commit's ``experiment.run`` (no plots), timed in a
     subprocess that imports that commit's package (its C built into the same cache)."""
-    env = dict(os.environ, PYTHONPATH=str(root), OPENBLAS_NUM_THREADS="1")
+    from sasaki.sweep.run import BLAS_ENV  # as a sweep's workers run
+
+    env = dict(os.environ, PYTHONPATH=str(root), **BLAS_ENV)
     out = subprocess.run([sys.executable, "-c", _BASELINE.format(reps=reps, root=str(root))],
                          env=env, cwd=root, capture_output=True, text=True, check=True)
     return float(out.stdout.split()[-1])

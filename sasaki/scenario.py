@@ -179,6 +179,12 @@ class Scenario:
         E.setflags(write=False)
         return E
 
+    def __getstate__(self) -> dict:
+        # a copy or an unpickled scenario computes its own cache (its own read-only array)
+        state = self.__dict__.copy()
+        state.pop("offset_rotation", None)
+        return state
+
     @property
     def n_steps(self) -> int:
         return (self.samples - 1) * self.steps_per_sample

@@ -273,7 +273,9 @@ def simulate(
 class Norms(Mapping):
     """The J-norms of a run's outputs (:func:`jnorm`), each computed when first read,
     then the given ones (``u_L2``, ``M_L2``): a sweep's row reads three of the
-    eight outputs' norms, and the five others cost as much as the row's summary."""
+    eight outputs' norms, and the five others cost as much as the row's summary.
+    A norm is taken of the ``outputs`` and ``J`` held, when first read (the
+    result's own arrays, which nothing changes in place)."""
 
     def __init__(self, outputs: dict, J: np.ndarray, **given: np.ndarray):
         self._outputs, self._J = outputs, J
@@ -285,6 +287,9 @@ class Norms(Mapping):
         if v is None:
             v = self._done[key] = jnorm(self._outputs[key], self._J)
         return v
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._keys
 
     def __iter__(self):
         return iter(self._keys)

@@ -80,7 +80,7 @@ def test_c_source_inlines_the_kernel_headers_verbatim(files):
                                                             "shoot.h"]
     at = [c.find((kernels / h).read_text()) for h in ("cf4.h", "rkmk.h", "shoot.h")]
     assert min(at) > 0 and at == sorted(at), at
-    # the switch-located CF4 only where there are outputs (the closed loops), after cf4.h
+    # the switch-located CF4 only where there is the output M_raw (the closed loops), after cf4.h
     located = (kernels / "located.h").read_text()
     assert located not in c
     loop = (REPO / "generated" / "c_tracking_cubic.c").read_text()

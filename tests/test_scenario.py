@@ -142,3 +142,20 @@ def test_rotation_matrix_form_is_accepted():
 
     s = _from_tables(d)
     assert np.abs(s.RT - S.PAPER.RT).max() < 1e-15
+
+
+def test_offset_rotation_is_computed_once_read_only_and_not_pickled():
+    import copy
+    import pickle
+
+    from sasaki import so3
+
+    s = S.PAPER.with_(offset_angle_deg=7.0)
+    E = s.offset_rotation
+    assert s.offset_rotation is E and not E.flags.writeable
+    n = s.offset_axis / np.linalg.norm(s.offset_axis)
+    assert np.array_equal(E, so3.exp(np.radians(7.0) * n))
+    for c in (pickle.loads(pickle.dumps(s)), copy.deepcopy(s), copy.copy(s)):
+        assert "offset_rotation" not in c.__dict__  # each copy computes its own
+        assert c.offset_rotation is not E and np.array_equal(c.offset_rotation, E)
+        assert not c.offset_rotation.flags.writeable

@@ -112,6 +112,8 @@ def _same_scenario(a, b) -> bool:
 
     for f in dataclasses.fields(a):
         x, y = getattr(a, f.name), getattr(b, f.name)
+        if f.name == "extra":  # how rotations print (see apply_point)
+            continue
         if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
             if x is None or y is None or not np.array_equal(x, y):
                 return False
@@ -125,6 +127,9 @@ def _same_scenario(a, b) -> bool:
     {"maneuver.Omega0[1]": 0.3, "speed0": 1.2, "plant_K_error": 0.2},        # speed0 reads Omega0
     {"actuator.C": 0.7, "plant_C_error": -0.3, "inertia_scale": 1.5},         # ... C
     {"vehicle.J": [[2.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 4.0]], "plant_J_error_01": 0.1},
+    {"actuator.C": 0.7, "inertia_anisotropy": 2.0, "speedT": 0.7},           # one validation
+    {"maneuver.T": 3.0, "plant_J_error_01": 0.05, "plant_J_error_22": -0.1},  # one validation
+    {"maneuver.RT": [0.1, 0.2, 0.3], "speed0": 1.0, "plant_C_error": 0.2},  # one, a rotation
 ])
 def test_derived_axes_in_one_validation_give_the_two_step_scenario(point):
     """apply_point sets field and derived axes in one Scenario.with_ where no field axis
@@ -138,6 +143,15 @@ def test_derived_axes_in_one_validation_give_the_two_step_scenario(point):
     d = {k: float(v) for k, v in point.items() if k in DERIVED}
     two_step = first.with_(**derived_changes(first, d))
     assert _same_scenario(sweep.apply_point(S.PAPER, point), two_step)
+
+
+def test_a_field_axis_error_is_named_before_a_derived_one():
+    from sasaki.errors import ScenarioError
+
+    with pytest.raises(ScenarioError, match="actuator.C"):
+        sweep.apply_point(S.PAPER, {"actuator.C": -1.0, "inertia_anisotropy": 0.5})
+    with pytest.raises(ScenarioError, match="inertia_anisotropy"):
+        sweep.apply_point(S.PAPER, {"actuator.C": 1.0, "inertia_anisotropy": 0.5})
 
 
 def test_vector_components_are_axes():

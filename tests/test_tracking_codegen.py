@@ -98,29 +98,35 @@ def test_jacobian_matches_differences(rng):
 
 def test_stage_switch_is_the_stage_map_and_M_raw_bit_for_bit(rng):
     """``stage_switch`` (what the located CF4 evaluates at each step's first stage,
-    ``kernels/located.h``) is the stage map followed by ``M_raw``, equal to the
-    C ``stage`` and ``outputs`` entry points to the last bit (the same reduced
-    expressions of the one CSE pass), on both sides of the saturation: so
-    the switch function g is unchanged by reading it off the stage."""
+    ``kernels/located.h``) is the stage map followed by ``M_raw``: its ``M_raw``
+    and its vector rates equal the C ``outputs`` and ``rhs`` entry points to the
+    last bit (the same reduced expressions of the one CSE pass, printed in other
+    functions), on both sides of the saturation, so the switch function g is
+    unchanged by reading it off the stage; the whole stage map agrees with the
+    numpy printer's.  (C's ``stage`` is a copy of its first entries.)"""
     from sasaki.backends import build
 
     if not build.have_compiler():
         pytest.skip("no C compiler")
     for name in TRACKING_SYSTEMS:
-        s = load_system(name, "c")
+        s, ref = load_system(name, "c"), load_system(name, "numpy")
         lib, M_raw = s.clib, s.output_slices["M_raw"]
         n_out = max(sl.stop for sl in s.output_slices.values())
+        vec, n_stage = list(ref.module.VEC_INDICES), ref.module.N_STAGE
         sides = set()
         for M_max in (1e100, 0.5):
-            b = s.bind(**_params(name, rng, PAPER.J, M_max))
+            p = _params(name, rng, PAPER.J, M_max)
+            b, b_np = s.bind(**p), ref.bind(**p)
             for _ in range(4):
                 y = _state(name, rng)
-                stage = b.stage(y)
-                out = np.empty(n_out)
+                out, rhs = np.empty(n_out), np.empty(len(y))
                 lib.outputs_p(y.ctypes.data, b._Pp, out.ctypes.data)
-                both = np.empty(stage.size + 3)
+                lib.rhs_p(y.ctypes.data, b._Pp, rhs.ctypes.data)
+                both = np.empty(n_stage + 3)
                 lib.stage_switch_p(y.ctypes.data, b._Pp, both.ctypes.data)
-                np.testing.assert_array_equal(both[:-3], stage)
-                np.testing.assert_array_equal(both[-3:], out[M_raw])
-                sides.add(bool(np.linalg.norm(both[-3:]) > M_max))
+                np.testing.assert_array_equal(both[n_stage:], out[M_raw])
+                np.testing.assert_array_equal(both[n_stage - len(vec) : n_stage], rhs[vec])
+                g = b_np.stage(y)
+                assert np.abs(both[:n_stage] - g).max() <= 1e-12 * max(1.0, np.abs(g).max())
+                sides.add(bool(np.linalg.norm(both[n_stage:]) > M_max))
         assert sides == {True, False}, name

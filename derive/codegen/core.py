@@ -52,6 +52,8 @@ __all__ = ["CodegenData", "FunctionData", "prepare", "forward_jacobian", "functi
 FUNCTIONS = ("rhs", "jac", "stage", "stage_jac")
 #: the output whose crossing of ``|.|_2 = M_max`` the located CF4 finds
 SWITCH_OUTPUT = "M_raw"
+#: functions only the C target prints (for its kernels; the numpy target leaves them out)
+C_ONLY = ("stage_switch",)
 
 
 def _output_offset(system: FirstOrderSystem, name: str) -> int | None:
@@ -65,7 +67,8 @@ def _output_offset(system: FirstOrderSystem, name: str) -> int | None:
 
 
 def function_names(system: FirstOrderSystem) -> tuple[str, ...]:
-    """The functions generated for ``system``, in print order."""
+    """The functions generated for ``system``, in print order (the numpy target
+    prints all but :data:`C_ONLY`)."""
     names = FUNCTIONS + (("outputs",) if system.extra.get("outputs") else ())
     if _output_offset(system, SWITCH_OUTPUT) is not None:
         names += ("stage_switch",)
@@ -429,7 +432,10 @@ def _stage_switch(data: CodegenData) -> FunctionData:
     """``stage`` and the :data:`SWITCH_OUTPUT` entries of ``outputs``, as already
     reduced by the one CSE pass (no new expression, so no new rounding)."""
     off = _output_offset(data.system, SWITCH_OUTPUT)
+    size = len(dict(data.system.extra["outputs"])[SWITCH_OUTPUT])
+    if size != 3:  # kernels/located.h reads three entries
+        raise ValueError(f"{data.name}: output {SWITCH_OUTPUT} has {size} entries, not 3")
     out = dict(data.functions["outputs"].outputs)
     outs = data.functions["stage"].outputs + tuple(
-        (data.n_stage + i, out[off + i]) for i in range(3))
-    return _function_data("stage_switch", (data.n_stage + 3,), outs, data)
+        (data.n_stage + i, out[off + i]) for i in range(size))
+    return _function_data("stage_switch", (data.n_stage + size,), outs, data)

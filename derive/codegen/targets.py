@@ -13,7 +13,7 @@ import sympy as sp
 from sasaki.layouts import OUTPUTS
 from sasaki.tableaux import DOP853
 
-from .core import CodegenData
+from .core import C_ONLY, CodegenData
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
 
 __all__ = ["NumpyConfig", "CConfig", "NumpyTarget", "CTarget", "TARGETS"]
@@ -105,6 +105,10 @@ class _Target:
     def code(self, e: sp.Expr) -> str:
         return self.printer.doprint(e)
 
+    def function_names(self, data: CodegenData) -> tuple[str, ...]:
+        """The functions this target prints: all of them."""
+        return data.function_names
+
     def function_context(self, data: CodegenData, fname: str) -> dict:
         f = data.functions[fname]
         return {
@@ -137,7 +141,7 @@ class _Target:
             "rot_triv_offsets": list(data.rot_triv_offsets),
             "vec_indices": list(data.vec_indices),
             "vec_triv_indices": list(data.vec_triv_indices),
-            "functions": {fn: self.function_context(data, fn) for fn in data.function_names},
+            "functions": {fn: self.function_context(data, fn) for fn in self.function_names(data)},
             "outputs": [(f, size) for f, size in OUTPUTS.get(sysm.name, ())],
             "rk": _tableau_context(DOP853),
             "rot_free": _rotation_free(data),
@@ -174,11 +178,9 @@ class NumpyTarget(_Target):
         ctx["dels"] = [sorted(d, key=pos.__getitem__) for d in dels]
         return ctx
 
-    def context(self, data: CodegenData) -> dict:
-        """Without ``stage_switch``: only the C kernel of the located CF4 uses it."""
-        ctx = super().context(data)
-        ctx["functions"].pop("stage_switch", None)
-        return ctx
+    def function_names(self, data: CodegenData) -> tuple[str, ...]:
+        """All but :data:`~.core.C_ONLY` (what only the C kernels call)."""
+        return tuple(f for f in data.function_names if f not in C_ONLY)
 
     def files(self, name: str) -> list[tuple[str, str]]:
         return [(self.config.template, self.config.file_pattern.format(name=name))]

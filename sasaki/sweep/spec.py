@@ -360,8 +360,13 @@ def load_spec(path: str | Path) -> SweepSpec:
 def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
     """``base`` with the axes of ``point`` set: fields first, then :data:`DERIVED`.
 
+    Where the derived axes read no field that an axis sets (:data:`_DERIVED_READS`),
+    both are validated in one :meth:`~sasaki.scenario.Scenario.with_`: the same
+    scenario, except that a rotation axis keeps its given form for printing
+    (``Scenario.extra``; two steps print it as a matrix).
+
     Raises :class:`sasaki.errors.ScenarioError` (or ``ValueError``) for an
-    impossible value; the message names the axis.
+    impossible value; the message names the axis (a field's before a derived one's).
     """
     changes: dict[str, Any] = {}
     for name, v in point.items():
@@ -375,16 +380,23 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
             v = vec
         changes[attr] = v
     derived = {k: float(point[k]) for k in DERIVED if k in point}
-    if derived and not _derived_reads(derived) & changes.keys():
-        # the derived axes read only base fields no axis changes: one validation
-        changes.update(derived_changes(base, derived))
-        derived = {}
+    reads = _derived_reads(derived)
+    if derived and reads is not None and not reads & changes.keys():
+        # the derived axes read only base fields no axis changes: one validation.
+        # On any error the two steps below run, so the message names the axis that
+        # fails first, fields before derived ones.
+        try:
+            dch = derived_changes(base, derived)
+            if not dch.keys() & changes.keys():  # else the derived value wins, in two steps
+                return base.with_(**changes, **dch)
+        except Exception:
+            pass
     s = base.with_(**changes) if changes else base
     ch = derived_changes(s, derived) if derived else {}
     return s.with_(**ch) if ch else s
 
 
-#: the scenario fields each derived axis (by prefix) reads
+#: the scenario fields each derived axis (by prefix) reads in :func:`derived_changes`
 _DERIVED_READS = {
     "rotation_": ("R0", "RT"), "speed0": ("Omega0",), "speedT": ("OmegaT",),
     "inertia_": ("J", "plant_J"), "plant_J_error_": ("J", "plant_J"),
@@ -392,9 +404,16 @@ _DERIVED_READS = {
 }
 
 
-def _derived_reads(derived: dict[str, float]) -> set[str]:
-    return {a for k in derived for pre, attrs in _DERIVED_READS.items() if k.startswith(pre)
-            for a in attrs}
+def _derived_reads(derived: dict[str, float]) -> set[str] | None:
+    """The fields :func:`derived_changes` reads for the axes ``derived``; None if an
+    axis is not in :data:`_DERIVED_READS` (then :func:`apply_point` takes two steps)."""
+    out: set[str] = set()
+    for k in derived:
+        attrs = [a for pre, a in _DERIVED_READS.items() if k.startswith(pre)]
+        if not attrs:
+            return None
+        out.update(*attrs)
+    return out
 
 
 def derived_changes(s: sc.Scenario, d: dict[str, float]) -> dict[str, Any]:
