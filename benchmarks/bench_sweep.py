@@ -4,6 +4,7 @@ A point is the paper's two nominals (two BVP solves, two tracking runs at
 the paper's 1001 samples); the points vary the rotation angle, the actuator's
 C and the tension eps2 around the paper's values, so no two points share a
 boundary problem (none is reused, see ``sasaki.sweep.point._MEMO``).
+Tasks have the default size (``sweep.run.DEFAULT_BATCH`` points).
 The pool's and the cluster's figures are given with and without their start
 and shutdown (``sweep.run``'s ``running_seconds``: from the first task's
 submission to the last result, the workers up and their libraries loaded).
@@ -67,7 +68,6 @@ SPEC = """
 [sweep]
 base = "paper"
 nominals = ["quintic_tension", "cubic"]
-batch = 16
 [random]
 method = "sobol"
 count = {count}

@@ -47,9 +47,11 @@ __all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV"]
 
 log = logging.getLogger("sasaki")
 
-#: points per task when the spec gives none: with the paper's two nominals a
-#: point takes ~30-60 ms, so 16 points are ~0.5-1 s of work
-DEFAULT_BATCH = 16
+#: points per task when the spec gives none: with the paper's two nominals a point
+#: takes 7.5 ms on session 10's machine and 25 ms on session 9's, so 64 points are
+#: 0.5-1.6 s of work (16, at 0.12 s a task there, gave pool / one worker 1.85-1.87
+#: and Dask / pool 0.955-0.968; 64 gave 1.95-1.97 and 0.969-0.978, bench_sweep)
+DEFAULT_BATCH = 64
 #: the environment every worker process starts with
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 #: seconds between two progress lines when stderr is not a terminal

@@ -5,8 +5,8 @@ A spec names a base scenario and either grid axes or random sampling::
     [sweep]
     base = "paper"                 # a built-in scenario or a scenario file (relative to the spec)
     nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
-    time_limit = 20.0              # s, each boundary-value solve (solve_bvp time_limit=)
-    batch = 16                     # points per task (default: about 0.5 s of work)
+    time_limit = 20.0              # s, the point's budget, shared by its solves (time_limit=)
+    batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
 
     [set]                          # fixed for every point: any scenario field, "table.key"
     "output.samples" = 501
