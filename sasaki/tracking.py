@@ -31,7 +31,7 @@ from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
 __all__ = [
-    "TrackingResult", "simulate", "initial_state", "tracking_system", "plant_params",
+    "TrackingResult", "Norms", "simulate", "initial_state", "tracking_system", "plant_params",
     "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
     "ACCURACY_WARN", "ACCURACY_REFUSE",
 ]
