@@ -56,6 +56,7 @@ from .tracking import SUMMARY_KEYS, TrackingResult, simulate
 __all__ = [
     "run",
     "plan",
+    "track",
     "spline_samples",
     "write_spline",
     "paper_claims",
@@ -96,29 +97,42 @@ def versions() -> dict[str, str]:
     }
 
 
-def plan(scenario: Scenario, nominal: str, backend: str = "auto"):
+def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
+         time_limit: float | None = None, initial=None):
     """Solve the boundary-value problem of ``nominal`` for ``scenario``.
 
     ``backend`` (``"auto" | "c" | "numpy"``) selects the generated code of
-    the solve.  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
+    the solve; ``time_limit`` (s) is the solve's budget (default: the
+    solver's).  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
     family's system); for a scenario with ``[[maneuver.waypoints]]`` a
     :class:`sasaki.spline.SplineSolution`, the spline of ``nominal``
     (:data:`sasaki.scenario.SPLINES`) through them.
 
-    ``min_command`` is solved from the natural quintic in tension's curve: the
+    ``min_command`` is solved from the natural quintic in tension's curve
+    (``initial``, its solution for this scenario; default: solved here): the
     optimum the quintic approximates, in its homotopy class (the same end data
     can have a lower stationary curve that turns the other way; the README's
     "Minimum command" section).
     """
     from .bvp import solve_bvp
 
+    limit = {} if time_limit is None else {"time_limit": time_limit}
     if scenario.waypoints is not None:
         from .spline import solve_spline
 
-        return solve_spline(**scenario.spline_data(nominal), backend=backend)
-    initial = plan(scenario, "quintic_tension", backend) if nominal == "min_command" else None
+        return solve_spline(**scenario.spline_data(nominal), backend=backend, **limit)
+    if nominal == "min_command" and initial is None:
+        initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
     return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend,
-                     initial=initial)
+                     initial=initial, **limit)
+
+
+def track(scenario: Scenario, nominal: str, sol, backend: str = "auto") -> TrackingResult:
+    """The closed loop of ``scenario`` tracking ``sol``, the :func:`plan` of ``nominal``
+    (a spline's jets reset to the spline's at every knot)."""
+    if scenario.waypoints is None:
+        return simulate(scenario, nominal, sol.y0, backend)
+    return simulate(scenario, nominal, backend=backend, spline=sol)
 
 
 def spline_samples(sol, samples: int) -> tuple[list[str], np.ndarray]:
@@ -323,10 +337,7 @@ def run(
         log.info("  %d Newton iterations, residual %.2e", sol.iterations,
                  sol.residual_history[-1])
         log.info("simulating tracking of the %s nominal", nominal)
-        if scenario.waypoints is None:
-            results[nominal] = simulate(scenario, nominal, sol.y0, backend)
-        else:  # the nominal's jets reset to the spline's at every knot
-            results[nominal] = simulate(scenario, nominal, backend=backend, spline=sol)
+        results[nominal] = track(scenario, nominal, sol, backend)
     summary = _summary(scenario, results, solutions)
     summary["compute_seconds"] = time.perf_counter() - t0
     if out is not None:

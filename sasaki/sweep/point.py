@@ -99,9 +99,18 @@ _MEMO_SIZE = 64
 
 def _memo_key(problem: str, data: dict, backend: str, start: tuple | None) -> tuple:
     """The problem, backend, every datum's bytes and the key of the initial curve's solve."""
-    items = tuple((k, np.asarray(v, dtype=float).tobytes() if v is not None else None)
-                  for k, v in sorted(data.items()))
-    return problem, backend, items, start
+    return problem, backend, _datum(data), start
+
+
+def _datum(v: Any) -> Any:
+    """A hashable, exact form of a solve's datum: a number or array as its float64
+    bytes and shape, a string as itself, a dict (a spline's knot velocities) item by item."""
+    if v is None or isinstance(v, str):
+        return v
+    if isinstance(v, dict):
+        return tuple((k, _datum(x)) for k, x in sorted(v.items()))
+    a = np.asarray(v, dtype=float)
+    return a.tobytes(), a.shape
 
 
 def _remember(key: tuple, sol) -> None:
@@ -110,13 +119,19 @@ def _remember(key: tuple, sol) -> None:
         _MEMO.popitem(last=False)
 
 
+def _data(scenario: Scenario, n: str) -> dict:
+    """What ``n``'s solve depends on: its boundary data, or its spline's knots."""
+    return scenario.bvp_data(n) if scenario.waypoints is None else scenario.spline_data(n)
+
+
 def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
              backend: str) -> dict[str, Any]:
-    """The ``<n>.*`` columns: solve ``n``'s boundary problem in ``left`` seconds, then
-    simulate its tracking; ``solutions`` collects the solutions (min_command starts
-    from the quintic's curve when it has one, as :func:`sasaki.experiment.plan` does)."""
-    from ..bvp import solve_bvp
-    from ..tracking import simulate
+    """The ``<n>.*`` columns: plan ``n``'s nominal in ``left`` seconds
+    (:func:`sasaki.experiment.plan`: a boundary problem, or a spline through the
+    waypoints), then simulate its tracking (:func:`sasaki.experiment.track`);
+    ``solutions`` collects the solutions (min_command starts from the quintic's
+    curve, this point's if it has one)."""
+    from ..experiment import plan, track
 
     out: dict[str, Any] = {f"{n}.error": None, f"{n}.bvp_reused": 0}
     t = time.perf_counter()
@@ -124,16 +139,14 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
         if left <= 0:
             raise TimeoutError("the point's time budget was spent before this nominal")
         initial = solutions.get("quintic_tension") if n == "min_command" else None
-        data = scenario.bvp_data(n)
         # the quintic's solution is a function of its data, so they key the initial curve
-        start = None if initial is None else _memo_key(
-            NOMINALS["quintic_tension"][0], scenario.bvp_data("quintic_tension"), backend, None)
-        key = _memo_key(NOMINALS[n][0], data, backend, start)
+        start = None if n != "min_command" else _memo_key(
+            NOMINALS["quintic_tension"][0], _data(scenario, "quintic_tension"), backend, None)
+        key = _memo_key(NOMINALS[n][0], _data(scenario, n), backend, start)
         sol = _MEMO.get(key)
         out[f"{n}.bvp_reused"] = int(sol is not None)
         if sol is None:
-            sol = solve_bvp(NOMINALS[n][0], **data, backend=backend, time_limit=left,
-                            initial=initial)
+            sol = plan(scenario, n, backend, time_limit=left, initial=initial)
             _remember(key, sol)
     except Exception as e:
         out.update({f"{n}.bvp_status": type(e).__name__, f"{n}.error": one_line(e),
@@ -147,7 +160,7 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     try:
         with warnings.catch_warnings():  # the error estimate is recorded instead
             warnings.simplefilter("ignore")
-            res = simulate(scenario, n, sol.y0, backend)
+            res = track(scenario, n, sol, backend)
     except Exception as e:
         out.update({f"{n}.error": one_line(e), f"{n}.sim_seconds": time.perf_counter() - t})
         return out

@@ -29,13 +29,14 @@ from __future__ import annotations
 import concurrent.futures as cf
 import contextlib
 import dataclasses
+import itertools
 import logging
 import math
 import multiprocessing as mp
 import os
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -43,7 +44,7 @@ from .point import columns, run_point
 from .spec import SweepSpec
 from .store import Store, generated_digest
 
-__all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV"]
+__all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV", "IN_FLIGHT"]
 
 log = logging.getLogger("sasaki")
 
@@ -52,6 +53,9 @@ log = logging.getLogger("sasaki")
 #: 0.5-1.6 s of work (16, at 0.12 s a task there, gave pool / one worker 1.85-1.87
 #: and Dask / pool 0.955-0.968; 64 gave 1.95-1.97 and 0.969-0.978, bench_sweep)
 DEFAULT_BATCH = 64
+#: tasks submitted per worker and not yet stored: the queue that keeps each busy, while
+#: the points of the rest of the sweep are not made yet
+IN_FLIGHT = 4
 #: the environment every worker process starts with
 BLAS_ENV = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
 #: seconds between two progress lines when stderr is not a terminal
@@ -88,17 +92,14 @@ def manifest(spec: SweepSpec) -> dict:
 
 def axis_types(spec: SweepSpec) -> dict[str, str]:
     """Axis -> ``"float"`` if every value is a number, else ``"str"`` (JSON)."""
-    out = {}
-    for a in spec.axes:
-        nums = all(isinstance(p[a], (int, float)) and not isinstance(p[a], bool)
-                   for p in spec.points)
-        out[a] = "float" if nums else "str"
-    return out
+    return spec.axis_types()
 
 
-def batches(ids: list[int], size: int) -> list[list[int]]:
-    """``ids`` in consecutive chunks of ``size``."""
-    return [ids[k: k + size] for k in range(0, len(ids), size)]
+def batches(ids: Iterable[int], size: int) -> Iterator[list[int]]:
+    """``ids`` in consecutive chunks of ``size``, taken as they are needed."""
+    it = iter(ids)
+    while chunk := list(itertools.islice(it, size)):
+        yield chunk
 
 
 # ----------------------------------------------------------------- worker side
@@ -335,32 +336,35 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     """
     cols = columns(spec.axes, spec.nominals)
     store = Store(out, manifest(spec), cols, axis_types(spec), force=force)
-    todo = sorted(set(range(len(spec.points))) - store.done())
+    done = store.done()
+    # the ids still to run, in order, never listed (a sweep may have 10^8 points)
+    todo = (i for i in range(len(spec.points)) if i not in done)
+    left = len(spec.points) - len(done)
     t0 = time.perf_counter()
     stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0,
              "running_seconds": 0.0}
-    if todo:
+    if left:
         with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
             stats["workers"] = n
-            _drive(ex, n, spec, backend, todo, store, stats, progress)
+            _drive(ex, n, spec, backend, (todo, left), store, stats, progress)
     stats["seconds"] = time.perf_counter() - t0
     return stats
 
 
-def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[int],
-           store: Store, stats: dict, bar: bool | None) -> None:
-    """Submit the batches of ``todo``, store each as it finishes, show progress."""
+def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str,
+           todo: tuple[Iterator[int], int], store: Store, stats: dict, bar: bool | None) -> None:
+    """Submit the batches of ``todo`` (the ids and their number), at most
+    :data:`IN_FLIGHT` tasks a worker at a time, store each as it finishes, show progress."""
+    ids_left, left = todo
     # enough tasks to keep every worker busy to the end, none under DEFAULT_BATCH points
     # unless the sweep is small
-    size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(len(todo) / (2 * n))))
-    progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
+    size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(left / (2 * n))))
+    progress = _Progress(len(spec.points), len(spec.points) - left, bar)
     t0 = time.perf_counter()
     try:
         # a task carries its own points only, not the sweep's (pickled once per task)
         light = dataclasses.replace(spec, points=[])
-        futures = [ex.submit(run_batch, light, [(i, spec.points[i]) for i in ids], backend)
-                   for ids in batches(todo, size)]
-        for fut in cf.as_completed(futures):
+        for fut in _submitted(ex, n, light, spec, batches(ids_left, size), backend):
             rows = fut.result()
             store.write(rows)
             stats["computed"] += len(rows)
@@ -370,3 +374,16 @@ def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[in
     finally:
         progress.close()
         log.info("%s", progress.line())
+
+
+def _submitted(ex: cf.Executor, n: int, light: SweepSpec, spec: SweepSpec,
+               chunks: Iterator[list[int]], backend: str) -> Iterator[cf.Future]:
+    """The tasks of ``chunks`` as they finish, each batch's points made when it is
+    submitted, with at most ``IN_FLIGHT * n`` tasks submitted and not yet yielded."""
+    pending: set[cf.Future] = set()
+    for ids in chunks:
+        pending.add(ex.submit(run_batch, light, spec.points.items(ids), backend))
+        if len(pending) >= IN_FLIGHT * n:
+            finished, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            yield from finished
+    yield from cf.as_completed(pending)

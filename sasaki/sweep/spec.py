@@ -7,6 +7,7 @@ A spec names a base scenario and either grid axes or random sampling::
     nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
     time_limit = 20.0              # s, the point's budget, shared by its solves (time_limit=)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
+    max_points = 100000000         # refuse a larger sweep (default: MAX_POINTS)
 
     [set]                          # fixed for every point: any scenario field, "table.key"
     "output.samples" = 501
@@ -27,14 +28,23 @@ or, instead of ``[grid]``::
 
 An axis is a scenario field (``"table.key"`` as in the scenario TOML, a
 vector's component as ``"maneuver.Omega0[1]"``) or a derived quantity of
-:data:`DERIVED`.  Derived axes are applied after the fields, in the order
-of :data:`DERIVED`.  Every error is a :class:`SpecError` naming the field.
+:data:`DERIVED`.  A point sets its axes in a fixed order, whatever their
+order in the file: whole fields, then vector components (on the vector the
+point has by then), then the derived axes in the order of :data:`DERIVED`.
+A field the point does not read (:data:`UNREAD`) is refused, and so is a
+``[set]`` entry that an axis would overwrite.  A base scenario with
+``[[maneuver.waypoints]]`` sweeps its splines (:data:`sasaki.scenario.SPLINES`).
+
+The points are generated batch by batch, never as a list
+(:mod:`sasaki.sweep.sampling`); a spec of more than ``max_points`` (in
+``[sweep]``, default :data:`MAX_POINTS`) is refused before any work.  The
+axis order is kept in the normalised spec (``doc["axes"]``).  Every error is
+a :class:`SpecError` naming the field.
 """
 from __future__ import annotations
 
 import copy
 import hashlib
-import itertools
 import json
 import math
 import re
@@ -48,8 +58,13 @@ import numpy as np
 from .. import scenario as sc
 from .. import so3, validation
 from ..errors import ScenarioError
+from .sampling import MAX_LHS, GridPoints, Points, RandomPoints
 
-__all__ = ["SpecError", "SweepSpec", "DERIVED", "load_spec", "loads_spec", "apply_point"]
+__all__ = ["SpecError", "SweepSpec", "DERIVED", "UNREAD", "axis_unit", "MAX_POINTS", "load_spec",
+           "loads_spec", "apply_point"]
+
+#: the most points a spec may describe unless its ``[sweep] max_points`` says otherwise
+MAX_POINTS = 10**8
 
 
 class SpecError(ValueError):
@@ -59,10 +74,11 @@ class SpecError(ValueError):
 #: derived axis -> help.  Each acts on the scenario after the field axes.
 DERIVED: dict[str, str] = {
     "rotation_angle_deg": "angle of R0^T RT (deg), about the base's axis (or rotation_axis)",
-    "rotation_axis_azimuth_deg": "azimuth of the manoeuvre's rotation axis (deg, body x-y plane)",
+    "rotation_axis_azimuth_deg": "azimuth of the manoeuvre's rotation axis in the body x-y "
+                                 "plane (deg)",
     "rotation_axis_elevation_deg": "elevation of that axis above the x-y plane (deg)",
-    "speed0": "|Omega0| (rad/s), direction kept (x if the base's is zero)",
-    "speedT": "|OmegaT| (rad/s), direction kept (x if the base's is zero)",
+    "speed0": "|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
+    "speedT": "|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
     "inertia_scale": "factor on vehicle.J (and on plant.J if given)",
     "inertia_anisotropy": "ratio of the largest to the smallest principal moment of vehicle.J, "
                           ">= 1 (principal axes and geometric mean kept)",
@@ -71,9 +87,13 @@ DERIVED: dict[str, str] = {
     "plant_C_error": "plant C = C (1 + e)",
     "plant_K_error": "plant K = K (1 + e)",
 }
+#: scenario fields a sweep point does not read -> what to use instead
+UNREAD: dict[str, str] = {
+    "nominal.trajectories": "a point runs the spec's nominals; give them as [sweep] nominals",
+}
 _SPACINGS = ("lin", "log")
 _METHODS = ("uniform", "lhs", "sobol")
-_SWEEP_KEYS = {"base", "nominals", "time_limit", "batch"}
+_SWEEP_KEYS = {"base", "nominals", "time_limit", "batch", "max_points"}
 _COMPONENT = re.compile(r"^([a-z_]+)\.([A-Za-z_0-9]+)\[([0-2])\]$")
 
 
@@ -93,9 +113,11 @@ class SweepSpec:
     batch : int or None
         Points per task (None: chosen by the runner).
     axes : tuple of str
-        Axis names, in column order.
-    points : list of dict
-        ``{axis: value}`` per point; the point id is the index.
+        Axis names, in column order (the spec's).
+    points : Points
+        ``{axis: value}`` per point, the point id the index, generated on
+        demand (:mod:`sasaki.sweep.sampling`; ``len``, an index, a slice,
+        ``take(start, stop)``).
     """
 
     doc: dict
@@ -104,7 +126,7 @@ class SweepSpec:
     time_limit: float
     batch: int | None
     axes: tuple[str, ...]
-    points: list
+    points: Points
 
     @property
     def fingerprint(self) -> str:
@@ -115,6 +137,27 @@ class SweepSpec:
     def scenario(self, i: int) -> sc.Scenario:
         """The scenario of point ``i`` (:func:`apply_point`)."""
         return apply_point(self.base, self.points[i])
+
+    def axis_types(self) -> dict[str, str]:
+        """Axis -> ``"float"`` if every value is a number, else ``"str"`` (as JSON)."""
+        return self.points.axis_types()
+
+
+#: the units the scenario's help (:data:`sasaki.scenario.SCHEMA`) and :data:`DERIVED` give
+_UNITS = ("kg m^2", "rad/s", "N m", "1/s", "Hz", "deg", "rad", "s")
+
+
+def axis_unit(name: str) -> str:
+    """The unit of axis ``name`` as its help documents it (``"s"``, ``"rad/s"``,
+    ``"deg"``, ...), ``""`` for a ratio or an undocumented one."""
+    if name in DERIVED:
+        text = DERIVED[name]
+    else:
+        loc = _COMPONENT.match(name)
+        table, key = (loc.group(1), loc.group(2)) if loc else (name.split(".", 1) + [""])[:2]
+        text = sc.SCHEMA.get(table, {}).get(key, ("", "", ""))[2]
+    found = [u for u in re.findall(r"\(([^()]*)\)", text) if u in _UNITS]
+    return found[0] if found else ""
 
 
 def _fail(where: str, msg: str) -> SpecError:
@@ -136,6 +179,8 @@ def _field_location(name: str) -> tuple[str, str, int | None] | None:
 
 
 def _check_axis_name(name: str, where: str) -> None:
+    if name in UNREAD:
+        raise _fail(where, f"{name} is not read by a sweep point: {UNREAD[name]}")
     if name in DERIVED or _field_location(name) is not None:
         return
     fields = sorted(f"{t}.{k}" for t, keys in sc.SCHEMA.items() if t for k in keys)
@@ -145,8 +190,11 @@ def _check_axis_name(name: str, where: str) -> None:
 
 
 def _number(v: Any, where: str) -> float:
-    v = validation.plain_numbers(v, where, "a real number")
-    return validation.finite_scalar(v, where)
+    try:
+        v = validation.plain_numbers(v, where, "a real number")
+        return validation.finite_scalar(v, where)
+    except ValueError as e:
+        raise SpecError(str(e)) from None
 
 
 def _range(d: dict, where: str) -> tuple[float, float, str]:
@@ -164,7 +212,8 @@ def _range(d: dict, where: str) -> tuple[float, float, str]:
     return lo, hi, spacing
 
 
-def _grid_axis(name: str, d: Any, where: str) -> list:
+def _grid_axis(name: str, d: Any, where: str) -> list | tuple:
+    """A grid axis: its ``values`` (a list), or ``(lo, hi, count, spacing)`` of a range."""
     if not isinstance(d, dict):
         raise _fail(where, f"must be a table {{ values = [..] }} or {{ range = [lo, hi], "
                            f"count = n, spacing = \"lin\" | \"log\" }}, got {d!r}")
@@ -183,12 +232,23 @@ def _grid_axis(name: str, d: Any, where: str) -> list:
         n = validation.integer(d.get("count"), f"{where}.count", 1)
     except ValueError as e:
         raise SpecError(str(e)) from None
-    if spacing == "log":
-        return np.geomspace(lo, hi, n).tolist()
-    return np.linspace(lo, hi, n).tolist()
+    return lo, hi, n, spacing
 
 
-def _random_points(d: Any, where: str) -> tuple[list[str], list[dict], dict]:
+def _grid_points(g: Any, where: str) -> tuple[GridPoints, dict]:
+    if not (isinstance(g, dict) and g):
+        raise _fail(where, f"must be a nonempty table of axes, got {g!r}")
+    defs = {}
+    for name, a in g.items():
+        _check_axis_name(name, f"{where}.{name}")
+        defs[name] = _grid_axis(name, a, f"{where}.{name}")
+    norm = {a: d if isinstance(d, list) else {"range": [d[0], d[1]], "count": d[2],
+                                                "spacing": d[3]}
+            for a, d in defs.items()}
+    return GridPoints(defs), norm
+
+
+def _random_points(d: Any, where: str) -> tuple[RandomPoints, dict]:
     if not isinstance(d, dict):
         raise _fail(where, f"must be a table, got {d!r}")
     unknown = sorted(set(d) - {"method", "count", "seed", "axes"})
@@ -202,6 +262,9 @@ def _random_points(d: Any, where: str) -> tuple[list[str], list[dict], dict]:
         seed = validation.integer(d.get("seed", 0), f"{where}.seed", 0)
     except ValueError as e:
         raise SpecError(str(e)) from None
+    if method == "lhs" and n > MAX_LHS:
+        raise _fail(f"{where}.count", f"a Latin hypercube of {n} points is more than {MAX_LHS} "
+                                      "(its samples are made whole); use method = \"sobol\"")
     axes = d.get("axes")
     if not (isinstance(axes, dict) and axes):
         raise _fail(f"{where}.axes", f"must be a nonempty table of axes, got {axes!r}")
@@ -213,34 +276,9 @@ def _random_points(d: Any, where: str) -> tuple[list[str], list[dict], dict]:
             raise _fail(w, 'must be { range = [lo, hi], spacing = "lin" | "log" }, '
                            f"got {a!r}")
         ranges[name] = _range(a, w)
-    u = _unit_samples(method, n, len(ranges), seed)
-    cols = {}
-    for k, (name, (lo, hi, spacing)) in enumerate(ranges.items()):
-        if spacing == "log":
-            cols[name] = np.exp(np.log(lo) + u[:, k] * (np.log(hi) - np.log(lo)))
-        else:
-            cols[name] = lo + u[:, k] * (hi - lo)
-    names = list(ranges)
-    points = [{a: float(cols[a][i]) for a in names} for i in range(n)]
     norm = {"method": method, "count": n, "seed": seed,
             "axes": {a: {"range": list(r[:2]), "spacing": r[2]} for a, r in ranges.items()}}
-    return names, points, norm
-
-
-def _unit_samples(method: str, n: int, dim: int, seed: int) -> np.ndarray:
-    """``n`` points in the unit cube, shape=[n, dim]."""
-    from scipy.stats import qmc
-
-    if method == "uniform":
-        return np.random.default_rng(seed).random((n, dim))
-    if method == "lhs":
-        return qmc.LatinHypercube(d=dim, seed=seed).random(n)
-    # Sobol: scrambled; a count that is not a power of 2 only loses balance (scipy warns)
-    import warnings
-
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", UserWarning)
-        return qmc.Sobol(d=dim, scramble=True, seed=seed).random(n)
+    return RandomPoints(method, n, seed, ranges), norm
 
 
 def _sweep_table(doc: dict, source: str, folder: Path) -> tuple[sc.Scenario, dict]:
@@ -262,12 +300,15 @@ def _sweep_table(doc: dict, source: str, folder: Path) -> tuple[sc.Scenario, dic
     return scen, d
 
 
-def _normalised(doc: dict, base: sc.Scenario, settings: dict, sampling: tuple) -> dict:
+def _normalised(doc: dict, base: sc.Scenario, settings: dict, sampling: tuple,
+                axes: list[str]) -> dict:
     return {"base": base.to_dict(), "set": doc.get("set", {}), **settings,
-            sampling[0]: sampling[1]}
+            sampling[0]: sampling[1], "axes": axes}
 
 
-def _settings(d: dict, base: sc.Scenario, where: str) -> dict:
+def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
+    """The normalised ``nominals``, ``time_limit`` and ``batch``, and ``max_points``
+    (a guard, not part of the sweep's identity)."""
     default = tuple(sc.NOMINALS) if base.waypoints is None else tuple(sc.SPLINES)
     noms = d.get("nominals", list(default))
     if not (isinstance(noms, list) and noms and all(n in default for n in noms)
@@ -279,23 +320,53 @@ def _settings(d: dict, base: sc.Scenario, where: str) -> dict:
                                  f"{where}.time_limit"), f"{where}.time_limit")
         batch = (None if "batch" not in d
                  else validation.integer(d["batch"], f"{where}.batch", 1))
+        most = validation.integer(d.get("max_points", MAX_POINTS), f"{where}.max_points", 1)
     except ValueError as e:
         raise SpecError(str(e)) from None
-    return {"nominals": list(noms), "time_limit": tl, "batch": batch}
+    return {"nominals": list(noms), "time_limit": tl, "batch": batch}, most
 
 
 def _apply_set(base: sc.Scenario, fixed: Any, where: str) -> sc.Scenario:
     if not isinstance(fixed, dict):
         raise _fail(where, f"must be a table of scenario fields, got {fixed!r}")
     for name in fixed:
-        if name in DERIVED:
-            continue
-        if _field_location(name) is None:
+        if name in UNREAD or (name not in DERIVED and _field_location(name) is None):
             _check_axis_name(name, f"{where}.{name}")
     try:
         return apply_point(base, fixed)
     except (ScenarioError, ValueError) as e:
         raise _fail(where, str(e)) from None
+
+
+def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str) -> None:
+    """Refuse a ``[set]`` entry that an axis sets again (the same name, or a component
+    of a vector the axis sets whole): the point would never see it."""
+    whole = {_field_location(a)[0]: a for a in axes
+             if a not in DERIVED and _COMPONENT.match(a) is None}
+    for name in fixed:
+        loc = _field_location(name) if name not in DERIVED else None
+        other = name if name in axes else (
+            whole.get(loc[0]) if loc is not None and loc[2] is not None else None)
+        if other is not None:
+            raise _fail(f"{source}: set.{name}", f"is overwritten by the axis {other!r}; "
+                                                 "leave it out of [set], or out of the axes")
+
+
+def _sampling(doc: dict, source: str, most: int) -> tuple[Points, tuple]:
+    """The points of ``[grid]`` or ``[random]`` and their normalised table, refused
+    before any point is made if there are more than ``most``."""
+    if ("grid" in doc) == ("random" in doc):
+        raise _fail(source, "give exactly one of [grid] and [random]")
+    if "grid" in doc:
+        points, norm = _grid_points(doc["grid"], f"{source}: grid")
+        sampling, what = ("grid", norm), " x ".join(map(str, points.sizes))
+    else:
+        points, norm = _random_points(doc["random"], f"{source}: random")
+        sampling, what = ("random", norm), "random.count"
+    if len(points) > most:
+        raise _fail(source, f"{len(points)} points ({what}) are more than sweep.max_points = "
+                            f"{most}; lower the counts, or raise max_points in [sweep]")
+    return points, sampling
 
 
 def loads_spec(text: str, source: str = "<spec>", folder: Path | None = None) -> SweepSpec:
@@ -308,29 +379,20 @@ def loads_spec(text: str, source: str = "<spec>", folder: Path | None = None) ->
     if unknown:
         raise _fail(source, f"unknown table(s) {unknown}; expected sweep, set, and grid or random")
     base, d = _sweep_table(doc, source, folder or Path("."))
-    settings = _settings(d, base, f"{source}: sweep")
+    settings, most = _settings(d, base, f"{source}: sweep")
     base = _apply_set(base, doc.get("set", {}), f"{source}: set")
-    if ("grid" in doc) == ("random" in doc):
-        raise _fail(source, "give exactly one of [grid] and [random]")
-    if "grid" in doc:
-        g = doc["grid"]
-        if not (isinstance(g, dict) and g):
-            raise _fail(f"{source}: grid", f"must be a nonempty table of axes, got {g!r}")
-        values = {}
-        for name, a in g.items():
-            _check_axis_name(name, f"{source}: grid.{name}")
-            values[name] = _grid_axis(name, a, f"{source}: grid.{name}")
-        axes = list(values)
-        points = [dict(zip(axes, combo)) for combo in itertools.product(*values.values())]
-        sampling = ("grid", values)
-    else:
-        axes, points, norm = _random_points(doc["random"], f"{source}: random")
-        sampling = ("random", norm)
-    spec = SweepSpec(_normalised(doc, base, settings, sampling), base,
+    points, sampling = _sampling(doc, source, most)
+    _check_overwrites(doc.get("set", {}), points.axes, source)
+    spec = SweepSpec(_normalised(doc, base, settings, sampling, list(points.axes)), base,
                      tuple(settings["nominals"]), settings["time_limit"], settings["batch"],
-                     tuple(axes), points)
+                     points.axes, points)
     _check_values(spec, source)
     return spec
+
+
+#: a grid range of at most this many values has each checked (:func:`_check_values`);
+#: a longer one, its two ends
+_CHECK_ALL = 1000
 
 
 def _check_values(spec: SweepSpec, source: str) -> None:
@@ -338,7 +400,11 @@ def _check_values(spec: SweepSpec, source: str) -> None:
     the scenario refuses is a spec error naming the axis (an impossible combination,
     or a boundary problem without a solution, is a failed row instead)."""
     if "grid" in spec.doc:
-        tests = [(f"grid.{a}", a, v) for a, vals in spec.doc["grid"].items() for v in vals]
+        tests = []
+        for a, d in spec.doc["grid"].items():
+            vals = (d if isinstance(d, list) else spec.points.values(a) if d["count"] <= _CHECK_ALL
+                    else d["range"])
+            tests += [(f"grid.{a}", a, v) for v in vals]
     else:
         tests = [(f"random.axes.{a}", a, v) for a, d in spec.doc["random"]["axes"].items()
                  for v in d["range"]]
@@ -354,11 +420,19 @@ def load_spec(path: str | Path) -> SweepSpec:
     p = Path(path)
     if not p.is_file():
         raise SpecError(f"sweep spec {str(path)!r}: no such file")
-    return loads_spec(p.read_text(encoding="utf-8"), str(p), p.parent)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise SpecError(f"sweep spec {str(path)!r}: not UTF-8 text (byte {e.object[e.start]:#04x} "
+                        f"at offset {e.start}); save it as UTF-8") from None
+    except OSError as e:
+        raise SpecError(f"sweep spec {str(path)!r}: cannot read it ({e.strerror or e})") from None
+    return loads_spec(text, str(p), p.parent)
 
 
 def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
-    """``base`` with the axes of ``point`` set: fields first, then :data:`DERIVED`.
+    """``base`` with the axes of ``point`` set, whatever their order in ``point``: whole
+    fields, then vector components, then :data:`DERIVED` in its order.
 
     Where the derived axes read no field that an axis sets (:data:`_DERIVED_READS`),
     both are validated in one :meth:`~sasaki.scenario.Scenario.with_`: the same
@@ -369,9 +443,11 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
     impossible value; the message names the axis (a field's before a derived one's).
     """
     changes: dict[str, Any] = {}
-    for name, v in point.items():
-        if name in DERIVED:
-            continue
+    # whole fields first, then components: a component acts on its vector's new value
+    fields = sorted((k for k in point if k not in DERIVED),
+                    key=lambda k: _COMPONENT.match(k) is not None)
+    for name in fields:
+        v = point[name]
         attr, kind, comp = _field_location(name)
         if comp is not None:
             vec = changes.get(attr, getattr(base, attr))
@@ -423,6 +499,9 @@ def derived_changes(s: sc.Scenario, d: dict[str, float]) -> dict[str, Any]:
         ch["RT"] = _rotation_end(s, d)
     for end, attr in (("speed0", "Omega0"), ("speedT", "OmegaT")):
         if end in d:
+            if not d[end] >= 0.0:
+                raise ScenarioError(f"{end} is the magnitude |{attr}| (rad/s), >= 0; got "
+                                    f"{d[end]!r} (a direction is set by maneuver.{attr})")
             w = getattr(s, attr)
             n = np.linalg.norm(w) if w is not None else 0.0
             ch[attr] = (w / n if n > 0 else np.array([1.0, 0.0, 0.0])) * d[end]
