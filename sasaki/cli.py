@@ -479,14 +479,19 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           dask_local=args.dask_local, force=args.force, backend=backend,
                           progress=False if args.quiet else None)
-    except (_Refused, sweep.StoreError) as e:
+    except (_Refused, sweep.StoreError, sweep.SpecError) as e:
         return _refuse("sweep", e)
-    except (sweep.SpecError, OSError) as e:
+    except OSError as e:
         return _fail("sweep", e)
     if not args.quiet:
         print(f"{stats['computed']} of {stats['points']} points computed "
               f"({stats['failed']} failed) in {stats['seconds']:.1f} s on "
               f"{stats['workers']} workers; results in {args.out}")
+    if stats["computed"] and stats["failed"] == stats["computed"]:
+        print(f"sasaki sweep: every point failed ({stats['failed']} of {stats['computed']}); "
+              f"their errors are in the error column of sasaki.sweep.load({args.out!r})",
+              file=sys.stderr)
+        return FAILED
     return 0
 
 
@@ -499,7 +504,9 @@ def _add_sweep_plot_command(sub) -> None:
             "Draw the sweep in DIR into DIR/sweep_<metric>.{png,pdf}: for two grid axes a "
             "heat map of (a - b) / b of the metric between two nominals with its zero contour, "
             "for one axis the metric's curves, for random samples a scatter over two axes "
-            "coloured by the nominal with the smaller metric."
+            "coloured by the nominal with the smaller metric.  The default axes are the "
+            "spec's first two.  Where other axes vary, a cell (or a curve's point) is the "
+            "median over its points, and the figure says over how many; --where fixes them."
         ),
     )
     p.add_argument("dir", help="a sweep's result directory")
@@ -507,6 +514,9 @@ def _add_sweep_plot_command(sub) -> None:
                    help="per-nominal column: u_L2_J, M_L2_J, max_etau_J, final_eR_J, ...")
     p.add_argument("--nominals", nargs=2, metavar=("A", "B"), help="the two compared")
     p.add_argument("--axes", nargs="+", metavar="AXIS", help="one or two axes drawn")
+    p.add_argument("--where", action="append", metavar="AXIS=VALUE",
+                   help="draw only the points with this value of an axis not drawn "
+                        "(repeatable), e.g. --where maneuver.T=2")
     p.add_argument("--out", help="file stem (default DIR/sweep_<metric>)")
     p.set_defaults(func=_cmd_sweep_plot)
 
@@ -517,11 +527,14 @@ def _cmd_sweep_plot(args: argparse.Namespace) -> int:
               "pip install 'sasaki[sweep]'", file=sys.stderr)
         return USAGE_ERROR
     from .sweep import StoreError
-    from .sweep.plot import plot
+    from .sweep.plot import parse_where, plot
 
     try:
-        paths = plot(args.dir, args.metric, args.nominals, args.axes, args.out)
-    except (StoreError, ValueError, OSError) as e:
+        paths = plot(args.dir, args.metric, args.nominals, args.axes, args.out,
+                     where=parse_where(args.where))
+    except (StoreError, ValueError) as e:  # not a sweep, or an axis/value it does not have
+        return _refuse("sweep plot", e)
+    except OSError as e:
         return _fail("sweep plot", e)
     for p in paths:
         print(p)
