@@ -1,0 +1,137 @@
+"""``sasaki sweep plot``: which axes, what a cell of a grid drawn in fewer axes shows, units."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pyarrow")
+pytest.importorskip("pandas")
+pytest.importorskip("matplotlib")
+
+from sasaki import sweep  # noqa: E402
+from sasaki.cli import main  # noqa: E402
+
+#: a 2 x 2 x 2 grid whose first axis is not the alphabetically first
+SPEC = """
+[sweep]
+base = "paper"
+nominals = ["quintic_tension", "cubic"]
+[set]
+"output.samples" = 101
+[grid]
+"nominal.eps2" = { values = [0.3, 2.0] }
+"actuator.C" = { values = [0.75, 1.5] }
+"maneuver.T" = { values = [2.0, 6.0] }
+"""
+METRIC = "u_L2_J"
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    out = tmp_path_factory.mktemp("plot") / "store"
+    sweep.run(sweep.loads_spec(SPEC), out, workers=0, progress=False)
+    return out
+
+
+def _rel(df) -> np.ndarray:
+    q, c = df[f"quintic_tension.{METRIC}"].to_numpy(), df[f"cubic.{METRIC}"].to_numpy()
+    return (q - c) / c
+
+
+def _cells(fig) -> np.ndarray:
+    """The heat map's values, rows y (actuator.C), columns x (nominal.eps2)."""
+    return np.ma.filled(fig.axes[0].collections[0].get_array(), np.nan).reshape(2, 2)
+
+
+def _expected(df, T: float | None) -> np.ndarray:
+    """Per cell the median over T (or the value at ``T``), from the table itself."""
+    rel = _rel(df)
+    Z = np.empty((2, 2))
+    for j, C in enumerate((0.75, 1.5)):
+        for i, e in enumerate((0.3, 2.0)):
+            m = (df["actuator.C"] == C) & (df["nominal.eps2"] == e)
+            if T is not None:
+                m &= df["maneuver.T"] == T
+            Z[j, i] = np.median(rel[m.to_numpy()])
+    return Z
+
+
+def test_the_default_axes_are_the_specs_first_two_with_units(store):
+    from sasaki.sweep.plot import figure
+
+    fig = figure(store, METRIC)
+    ax = fig.axes[0]
+    assert ax.get_xlabel() == "nominal.eps2" and ax.get_ylabel() == "actuator.C (s)"
+    one = figure(store, METRIC, axes=("maneuver.T",))
+    assert one.axes[0].get_xlabel() == "maneuver.T (s)"
+
+
+def test_a_cell_is_the_median_over_the_axes_not_drawn_and_says_so(store):
+    from sasaki.sweep.plot import figure
+
+    df = sweep.load(store)
+    fig = figure(store, METRIC)
+    Z = _cells(fig)
+    np.testing.assert_allclose(Z, _expected(df, None), rtol=1e-12)
+    # neither T's values alone: both count
+    for T in (2.0, 6.0):
+        assert not np.allclose(Z, _expected(df, T), rtol=1e-6)
+    assert fig.axes[1].get_ylabel().startswith("median over 2 points (maneuver.T) of ")
+
+
+def test_where_fixes_an_axis_not_drawn(store):
+    from sasaki.sweep.plot import figure
+
+    df = sweep.load(store)
+    for T in (2.0, 6.0):
+        fig = figure(store, METRIC, where={"maneuver.T": T})
+        np.testing.assert_array_equal(_cells(fig), _expected(df, T))
+        assert not fig.axes[1].get_ylabel().startswith("median")
+        assert f"maneuver.T = {T:g}" in fig.axes[0].get_title()
+
+
+def test_curves_are_medians_over_the_other_axes(store):
+    from sasaki.sweep.plot import figure
+
+    df = sweep.load(store)
+    ax = figure(store, METRIC, axes=("maneuver.T",)).axes[0]
+    assert ax.get_title() == "median over 4 points (nominal.eps2, actuator.C)"
+    for line, n in zip(ax.get_lines(), ("quintic_tension", "cubic")):
+        want = [np.median(df[df["maneuver.T"] == T][f"{n}.{METRIC}"]) for T in (2.0, 6.0)]
+        np.testing.assert_allclose(line.get_ydata(), want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--where", "maneuver.T=3"], "no point has that value; maneuver.T takes 2, 6"),
+    (["--where", "maneuver.T"], "expected AXIS=NUMBER"),
+    (["--where", "nominal.eps2=0.3"], "nominal.eps2 is drawn"),
+    (["--axes", "nominal.eps1"], "no column 'nominal.eps1'"),
+])
+def test_cli_refuses_a_bad_where_or_axis_in_one_line(store, tmp_path, capsys, args, says):
+    assert main(["sweep", "plot", str(store), *args, "--out", str(tmp_path / "f")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and says in err[0]
+    assert not (tmp_path / "f.png").exists()
+
+
+def test_cli_where_writes_the_figure(store, tmp_path, capsys):
+    assert main(["sweep", "plot", str(store), "--where", "maneuver.T=2",
+                 "--out", str(tmp_path / "f")]) == 0
+    assert (tmp_path / "f.png").stat().st_size > 1000 and (tmp_path / "f.pdf").is_file()
+
+
+def test_a_cell_with_a_failed_point_shows_how_many_points_it_has(tmp_path):
+    from sasaki.sweep.plot import figure
+
+    # at C = 0.25 the T = 6 run is not resolved on 101 samples: a failed row
+    sweep.run(sweep.loads_spec(SPEC.replace("0.75, 1.5", "0.25, 1.5")), tmp_path / "s",
+              workers=0, progress=False)
+    df = sweep.load(tmp_path / "s")
+    failed = df[df["status"] != "ok"]
+    assert len(failed) and set(failed["actuator.C"]) == {0.25}
+    ax = figure(tmp_path / "s", METRIC).axes[0]
+    shown = {(t.get_position(), t.get_text()) for t in ax.texts}
+    for e in (0.3, 2.0):
+        ok = df[(df["nominal.eps2"] == e) & (df["actuator.C"] == 0.25) & (df["status"] == "ok")]
+        assert ((e, 0.25), str(len(ok))) in shown
+        assert ((e, 1.5), "2") in shown
