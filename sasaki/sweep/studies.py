@@ -89,8 +89,8 @@ def findings(df) -> dict:
         out["final_eR_J"][n] = {"median": float(np.median(v)),
                                 "p95": float(np.percentile(v, 95))}
     spec = df.attrs["manifest"]["spec"]
-    out["by_axis"] = _wins_by_axis(d, noms, list(spec["random"]["axes"] if "random" in spec
-                                                 else spec["grid"]))
+    axes = spec.get("axes") or (spec["random"]["axes"] if "random" in spec else spec["grid"])
+    out["by_axis"] = _wins_by_axis(d, noms, list(axes))
     return out
 
 
