@@ -89,6 +89,19 @@ def test_a_latin_hypercube_above_its_limit_is_refused():
     assert "random.count" in msg and "sobol" in msg
 
 
+def test_a_sobol_sweep_longer_than_scipys_sequence_is_refused():
+    from sasaki.sweep.sampling import MAX_SOBOL
+
+    msg = _one_line_error(f'[sweep]\nbase = "paper"\nmax_points = {2 * MAX_SOBOL}\n[random]\n'
+                          f'method = "sobol"\ncount = {MAX_SOBOL + 1}\n[random.axes]\n'
+                          '"actuator.C" = { range = [0.1, 2.0] }\n')
+    assert "random.count" in msg and str(MAX_SOBOL) in msg
+    last = sweep.loads_spec(f'[sweep]\nbase = "paper"\nmax_points = {MAX_SOBOL}\n[random]\n'
+                            f'method = "sobol"\ncount = {MAX_SOBOL}\n[random.axes]\n'
+                            '"actuator.C" = { range = [0.1, 2.0] }\n').points
+    assert len(last[-2:]) == 2
+
+
 @pytest.mark.parametrize("sampling", [
     '[grid]\n"actuator.C" = { range = [0.1, 2.0], count = 10000, spacing = "log" }\n'
     '"nominal.eps2" = { range = [0.1, 3.0], count = 1000 }',

@@ -23,11 +23,13 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Points", "GridPoints", "RandomPoints", "spaced", "MAX_LHS"]
+__all__ = ["Points", "GridPoints", "RandomPoints", "spaced", "MAX_LHS", "MAX_SOBOL"]
 
 #: the most points of a Latin hypercube (its unit samples are held whole: 8 bytes a
 #: point and axis)
 MAX_LHS = 10**6
+#: the points of scipy's Sobol sequence (its direction numbers have 30 bits)
+MAX_SOBOL = 2**30
 #: ids generated at a time when a sequence is iterated
 _CHUNK = 4096
 

@@ -58,7 +58,7 @@ import numpy as np
 from .. import scenario as sc
 from .. import so3, validation
 from ..errors import ScenarioError
-from .sampling import MAX_LHS, GridPoints, Points, RandomPoints
+from .sampling import MAX_LHS, MAX_SOBOL, GridPoints, Points, RandomPoints
 
 __all__ = ["SpecError", "SweepSpec", "DERIVED", "UNREAD", "axis_unit", "MAX_POINTS", "load_spec",
            "loads_spec", "apply_point"]
@@ -265,6 +265,8 @@ def _random_points(d: Any, where: str) -> tuple[RandomPoints, dict]:
     if method == "lhs" and n > MAX_LHS:
         raise _fail(f"{where}.count", f"a Latin hypercube of {n} points is more than {MAX_LHS} "
                                       "(its samples are made whole); use method = \"sobol\"")
+    if method == "sobol" and n > MAX_SOBOL:
+        raise _fail(f"{where}.count", f"scipy's Sobol sequence has {MAX_SOBOL} points, got {n}")
     axes = d.get("axes")
     if not (isinstance(axes, dict) and axes):
         raise _fail(f"{where}.axes", f"must be a nonempty table of axes, got {axes!r}")
