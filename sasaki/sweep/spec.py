@@ -361,7 +361,8 @@ def _sampling(doc: dict, source: str, most: int) -> tuple[Points, tuple]:
         raise _fail(source, "give exactly one of [grid] and [random]")
     if "grid" in doc:
         points, norm = _grid_points(doc["grid"], f"{source}: grid")
-        sampling, what = ("grid", norm), " x ".join(map(str, points.sizes))
+        sampling = ("grid", norm)
+        what = "grid: " + " x ".join(f"{n} of {a}" for a, n in zip(points.axes, points.sizes))
     else:
         points, norm = _random_points(doc["random"], f"{source}: random")
         sampling, what = ("random", norm), "random.count"
