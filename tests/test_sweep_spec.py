@@ -130,6 +130,39 @@ def test_a_huge_spec_loads_in_bounded_memory(sampling):
     assert peak < 20 << 20, f"{peak / 2**20:.1f} MiB traced while loading {n} points"
 
 
+def test_a_huge_sweep_runs_in_bounded_memory(tmp_path):
+    """A 10^7-point sweep stores its first parts with a few MB of Python allocations: the
+    ids still to run and the batches' points are made as the run needs them."""
+    spec = ('[sweep]\nbase = "paper"\nnominals = ["cubic"]\nbatch = 16\n[set]\n'
+            '"output.samples" = 51\n[grid]\n'
+            '"actuator.C" = { range = [0.5, 2.0], count = 10000, spacing = "log" }\n'
+            '"nominal.eps2" = { range = [0.1, 3.0], count = 1000 }\n')
+    r = _child("""
+        import os, signal, threading, time, tracemalloc
+        from pathlib import Path
+        from sasaki import sweep
+        s, out = sweep.loads_spec(sys.argv[1]), Path(sys.argv[2])
+        assert len(s.points) == 10**7
+
+        def stop():  # Ctrl-C once three parts are stored
+            while len(list(out.glob("parts/part-*.parquet"))) < 3:
+                time.sleep(0.01)
+            os.kill(os.getpid(), signal.SIGINT)
+        # a one-point sweep first: the imports and the systems are not the run's
+        sweep.run(sweep.loads_spec(sys.argv[3]), Path(sys.argv[4]), workers=0, progress=False)
+        threading.Thread(target=stop, daemon=True).start()
+        tracemalloc.start()
+        try:
+            sweep.run(s, out, workers=0, progress=False)
+        except KeyboardInterrupt:
+            print(tracemalloc.get_traced_memory()[1])
+        """, spec, str(tmp_path / "out"), spec.replace("count = 1000", "count = 1"),
+               str(tmp_path / "warm"))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip(), "the sweep ended before it was interrupted"
+    assert int(r.stdout) < 20 << 20, f"{int(r.stdout) / 2**20:.1f} MiB traced"
+
+
 def _materialised_grid(defs: dict) -> list[dict]:
     """The grid as the reference made it: every axis's values, then their product."""
     vals = {a: (d if isinstance(d, list) else
