@@ -7,7 +7,7 @@ A spec names a base scenario and either grid axes or random sampling::
     nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
     time_limit = 20.0              # s, the point's budget, shared by its solves (time_limit=)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
-    max_points = 100000000         # refuse a larger sweep (default: MAX_POINTS)
+    max_points = 1000000           # refuse a larger sweep (default: MAX_POINTS)
 
     [set]                          # fixed for every point: any scenario field, "table.key"
     "output.samples" = 501
