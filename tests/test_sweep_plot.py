@@ -106,6 +106,7 @@ def test_curves_are_medians_over_the_other_axes(store):
     (["--where", "maneuver.T"], "expected AXIS=NUMBER"),
     (["--where", "nominal.eps2=0.3"], "nominal.eps2 is drawn"),
     (["--axes", "nominal.eps1"], "no column 'nominal.eps1'"),
+    (["--axes", "nominal.eps2", "actuator.C", "maneuver.T"], "one or two distinct axes"),
 ])
 def test_cli_refuses_a_bad_where_or_axis_in_one_line(store, tmp_path, capsys, args, says):
     assert main(["sweep", "plot", str(store), *args, "--out", str(tmp_path / "f")]) == 2

@@ -90,6 +90,9 @@ def figure(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | 
     noms = tuple(nominals or doc["nominals"][:2])
     spec_axes = list(doc.get("axes") or (doc["grid"] if "grid" in doc else doc["random"]["axes"]))
     axes = tuple(axes or spec_axes[:2])
+    if not 1 <= len(set(axes)) == len(axes) <= 2:
+        raise ValueError(f"--axes {' '.join(axes)}: give one or two distinct axes of "
+                         f"{spec_axes}, and --where for the others")
     where = where or {}
     for a in (*axes, *where, *(f"{n}.{metric}" for n in noms)):
         if a not in df.columns:
