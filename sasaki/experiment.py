@@ -102,9 +102,10 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     """Solve the boundary-value problem of ``nominal`` for ``scenario``.
 
     ``backend`` (``"auto" | "c" | "numpy"``) selects the generated code of
-    the solve; ``time_limit`` (s) is the solve's budget (default: the
-    solver's).  Returns a :class:`sasaki.bvp.BVPSolution` (layout of its
-    family's system); for a scenario with ``[[maneuver.waypoints]]`` a
+    the solve; ``time_limit`` (s) is the budget of the solves (default: the
+    solver's), ``TimeoutError`` if none is left for the last.  Returns a
+    :class:`sasaki.bvp.BVPSolution` (layout of its family's system); for a
+    scenario with ``[[maneuver.waypoints]]`` a
     :class:`sasaki.spline.SplineSolution`, the spline of ``nominal``
     (:data:`sasaki.scenario.SPLINES`) through them.
 
@@ -116,13 +117,19 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     """
     from .bvp import solve_bvp
 
-    limit = {} if time_limit is None else {"time_limit": time_limit}
+    t0 = time.perf_counter()
+    if nominal == "min_command" and initial is None and scenario.waypoints is None:
+        initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
+    limit = {}
+    if time_limit is not None:  # what the quintic's solve left of it
+        limit["time_limit"] = time_limit - (time.perf_counter() - t0)
+        if limit["time_limit"] <= 0:
+            raise TimeoutError(f"the time budget of {time_limit:g} s was spent by the natural "
+                               "quintic in tension's solve, min_command's initial curve")
     if scenario.waypoints is not None:
         from .spline import solve_spline
 
         return solve_spline(**scenario.spline_data(nominal), backend=backend, **limit)
-    if nominal == "min_command" and initial is None:
-        initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
     return solve_bvp(NOMINALS[nominal][0], **scenario.bvp_data(nominal), backend=backend,
                      initial=initial, **limit)
 
