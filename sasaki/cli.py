@@ -433,7 +433,10 @@ def _add_sweep_command(sub) -> None:
     p.add_argument("spec", nargs="?", help="sweep spec (TOML)")
     p.add_argument("--builtin", choices=("paper-claim", "robustness"),
                    help="a built-in study instead of a spec (sasaki.sweep.studies)")
-    p.add_argument("--out", required=True, help="result directory (created or resumed)")
+    p.add_argument("--out", help="result directory (created or resumed; required)")
+    p.add_argument("--verify", metavar="DIR",
+                   help="check the store DIR without computing: a line per problem and a "
+                        "summary; exit 0 intact, 1 damaged, 2 not a store")
     p.add_argument("--workers", type=int, default=None,
                    help="local worker processes (default: the cores; 0: serially here); "
                         "with --dask-local the cluster's workers")
@@ -465,9 +468,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         handler.setFormatter(_Elapsed())
         logger.addHandler(handler)
         logger.setLevel(logging.INFO)
+    if args.verify is not None:
+        return _verify_store(args)
     if (args.spec is None) == (args.builtin is None):
         print("sasaki sweep: give a spec file or --builtin NAME (one of them)", file=sys.stderr)
         return USAGE_ERROR
+    if args.out is None:
+        print("sasaki sweep: give the result directory: --out DIR", file=sys.stderr)
+        return USAGE_ERROR
+    from .experiment import OutputPathError
+
     try:
         if args.builtin:
             from .sweep.studies import BUILTIN
@@ -479,7 +489,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           dask_local=args.dask_local, force=args.force, backend=backend,
                           progress=False if args.quiet else None)
-    except (_Refused, sweep.StoreError) as e:
+    except (_Refused, sweep.StoreError, OutputPathError) as e:
         return _refuse("sweep", e)
     except (sweep.SpecError, OSError) as e:
         return _fail("sweep", e)
@@ -488,6 +498,25 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
               f"({stats['failed']} failed) in {stats['seconds']:.1f} s on "
               f"{stats['workers']} workers; results in {args.out}")
     return 0
+
+
+def _verify_store(args: argparse.Namespace) -> int:
+    """``sweep --verify DIR``: 0 intact, 1 damaged, 2 not a store (or other arguments)."""
+    from .sweep.store import StoreError, verify
+
+    if args.spec is not None or args.builtin is not None or args.out is not None:
+        print("sasaki sweep: --verify DIR takes no spec, --builtin or --out", file=sys.stderr)
+        return USAGE_ERROR
+    try:
+        verdict = verify(args.verify)
+    except StoreError as e:
+        return _refuse("sweep", e)
+    except OSError as e:
+        return _fail("sweep", e)
+    for line in verdict.lines:
+        print(line)
+    print(verdict.summary)
+    return FAILED if verdict.damaged else 0
 
 
 def _add_sweep_plot_command(sub) -> None:

@@ -298,7 +298,9 @@ def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root):
     parts = out / "parts"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        if parts.is_dir() and len(list(parts.glob("part-*.parquet"))) >= 5:
+        # five parts indexed (a part counts from its index line, written after its rename)
+        index = parts / "index.jsonl"
+        if index.is_file() and index.read_bytes().count(b"\n") >= 5:
             break
         assert proc.poll() is None, proc.stderr.read().decode()
         time.sleep(0.005)

@@ -41,7 +41,7 @@ from typing import Any
 
 from .point import columns, run_point
 from .spec import SweepSpec
-from .store import Store, generated_digest
+from .store import FORMAT, Store, generated_digest
 
 __all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV"]
 
@@ -74,7 +74,7 @@ def manifest(spec: SweepSpec) -> dict:
     import sasaki
 
     return {
-        "format": 1,
+        "format": FORMAT,
         "fingerprint": spec.fingerprint,
         "spec": spec.doc,
         "sasaki": sasaki.__version__,
@@ -314,7 +314,8 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     ----------
     spec : SweepSpec
     out : path
-        The store (:mod:`sasaki.sweep.store`); created, resumed, or refused if
+        The store (:mod:`sasaki.sweep.store`); created, resumed (damaged parts
+        set aside and recomputed), or refused if another process writes it or
         it holds another sweep (unless ``force``).
     workers : int, optional
         Local processes (default: the cores); 0 runs serially here.
@@ -334,15 +335,16 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         executors' throughput), ``workers``.
     """
     cols = columns(spec.axes, spec.nominals)
-    store = Store(out, manifest(spec), cols, axis_types(spec), force=force)
-    todo = sorted(set(range(len(spec.points))) - store.done())
     t0 = time.perf_counter()
     stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0,
              "running_seconds": 0.0}
-    if todo:
-        with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
-            stats["workers"] = n
-            _drive(ex, n, spec, backend, todo, store, stats, progress)
+    # the store's lock is held to the end: a second writer is refused, not interleaved
+    with Store(out, manifest(spec), cols, axis_types(spec), force=force) as store:
+        todo = sorted(set(range(len(spec.points))) - store.done())
+        if todo:
+            with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
+                stats["workers"] = n
+                _drive(ex, n, spec, backend, todo, store, stats, progress)
     stats["seconds"] = time.perf_counter() - t0
     return stats
 
