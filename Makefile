@@ -23,7 +23,7 @@ LINT_PATHS := $(wildcard sasaki derive tests benchmarks)
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 export PIP_NO_INPUT := 1
 
-.PHONY: install derive check-generated test test-slow test-battery lint bench bench-derive demo figures clean distclean
+.PHONY: install derive check-generated test test-slow test-battery test-faults lint bench bench-derive demo figures clean distclean
 
 install: $(STAMP)
 
@@ -93,6 +93,11 @@ test-slow: $(STAMP)
 # a 24-solve subset runs in the default suite.
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
+
+# The sweep store's fault tests (tests/test_faults_store.py): the real CLI on a process
+# pool against concurrent writers, damaged and stray parts; each then rerun once.
+test-faults: $(STAMP)
+	$(PY) -m pytest -q -m faults $(PYTEST_ARGS) || test $$? -eq 5
 
 # Rewrite the code generator's golden files (tests/golden/, checked by
 # tests/test_golden.py) after an intended codegen change; review their diff.

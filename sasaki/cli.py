@@ -425,7 +425,9 @@ def _add_sweep_command(sub) -> None:
             "Run every point of a sweep spec (a base scenario with grid axes or random "
             "samples; see sasaki.sweep.spec) into --out: one Parquet part per finished batch "
             "and a manifest.  A rerun into the same directory computes only the missing "
-            "points; another spec there is refused unless --force.  Progress: a bar on a "
+            "points (damaged parts are set aside and recomputed); another spec there is "
+            "refused unless --force, and a second run into a directory being written is "
+            "refused.  Progress: a bar on a "
             "terminal, else a log line a minute.  Results: sasaki.sweep.load(DIR).  Needs "
             "the [sweep] extra."
         ),

@@ -290,7 +290,7 @@ def test_a_manifest_that_is_not_a_sweeps_is_one_line_and_force_replaces_only_sto
 
 def test_a_store_of_format_1_is_refused_with_the_force_hint(spec, store, baseline, tmp_path):
     # the reference layout: a manifest of format 1, parts and no index
-    (store / "parts" / "index.jsonl").unlink()
+    (store / "parts" / "index.jsonl").unlink(missing_ok=True)
     m = json.loads((store / "manifest.json").read_text())
     (store / "manifest.json").write_text(json.dumps({**m, "format": 1}))
     for call in (lambda: sweep.load(store),
@@ -301,12 +301,18 @@ def test_a_store_of_format_1_is_refused_with_the_force_hint(spec, store, baselin
     _assert_complete(store, baseline)
 
 
-def test_an_unwritable_out_is_bad_input_in_one_line(tmp_path, capsys):
+@pytest.mark.parametrize("where", ["under a file", "in /proc"])
+def test_an_unwritable_out_is_bad_input_in_one_line(tmp_path, capsys, where):
     (tmp_path / "file").write_text("")
-    code = main(["sweep", str(_write_spec(tmp_path)), "--out", str(tmp_path / "file" / "d"),
-                 "--workers", "0", "--quiet"])
+    if where == "in /proc" and not Path("/proc/self").is_dir():
+        pytest.skip("no /proc here")
+    out, said = {"under a file": (tmp_path / "file" / "d", "which is not a directory"),
+                 # a place no one can create a directory in, not even root
+                 "in /proc": (Path("/proc/sasaki-sweep-store/d"), "cannot create")}[where]
+    code = main(["sweep", str(_write_spec(tmp_path)), "--out", str(out), "--workers", "0",
+                 "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2 and len(err) == 1 and "not a directory" in err[0]
+    assert code == 2 and len(err) == 1 and said in err[0] and str(out) in err[0]
     assert err[0].startswith("sasaki sweep: ")
 
 
