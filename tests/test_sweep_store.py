@@ -140,7 +140,7 @@ def test_the_index_names_every_part_with_its_rows_ids_and_sha256(baseline):
     assert all(e["rows"] == 2 for e in entries)
     for e in entries:
         data = (baseline / "parts" / e["part"]).read_bytes()
-        assert e["sha256"] == hashlib.sha256(data).hexdigest()
+        assert e["sha256"] == hashlib.sha256(data).hexdigest() and e["bytes"] == len(data)
     assert json.loads((baseline / "manifest.json").read_text())["format"] == 2
 
 
@@ -188,7 +188,8 @@ def test_overlapping_indexed_parts_are_damage_and_each_point_is_kept_once(spec, 
     data = (parts / "part-00000000-00000003.parquet").read_bytes()
     with open(parts / "index.jsonl", "a") as f:
         f.write(json.dumps({"part": "part-00000000-00000003.parquet", "rows": 4,
-                            "ids": [[0, 3]], "sha256": hashlib.sha256(data).hexdigest()}) + "\n")
+                            "ids": [[0, 3]], "bytes": len(data),
+                            "sha256": hashlib.sha256(data).hexdigest()}) + "\n")
     with pytest.raises(StoreError, match=r"part-00000000-00000003.parquet: repeats points of "
                                          r"part-00000000-00000001.parquet, part-00000002"):
         sweep.load(store)
@@ -246,7 +247,9 @@ def test_verify_lists_each_problem_and_exits_0_1_or_2(store, tmp_path, capsys):
     out = capsys.readouterr().out.strip().splitlines()
     assert [x.split(":")[0] for x in out[:-1]] == ["damaged", "damaged", "ignored"]
     named = {x.split("/")[-1] for x in out[:2]}
-    assert {f"{v.name}: {SHA}" for v in (victims[0], victims[2])} == named
+    size = victims[0].stat().st_size
+    assert named == {f"{victims[0].name}: {size} bytes, not the {2 * size} indexed (cut short "
+                     "or replaced)", f"{victims[2].name}: {SHA}"}
     assert out[2] == f"ignored: {store / 'parts' / 'notes.txt'} (not a part of this store)"
     assert out[-1].startswith(f"{store}: damaged, 2 problem(s)")
     assert "1 part(s) hold 2 of 6 points, 1 file(s) ignored" in out[-1]

@@ -12,9 +12,9 @@
 ``DIR/parts/index.jsonl``
     The parts this store wrote, one JSON line each, appended and fsynced
     after the part's atomic write: ``part`` (its file name), ``rows``, its
-    point ids as inclusive runs ``ids`` (``[[0, 63]]``) and the ``sha256`` of
-    its bytes.  Only the parts named here are ever read: anything else in
-    ``parts/`` (a copy, a backup) is ignored.
+    point ids as inclusive runs ``ids`` (``[[0, 63]]``), its size ``bytes``
+    and the ``sha256`` of its bytes.  Only the parts named here are ever
+    read: anything else in ``parts/`` (a copy, a backup) is ignored.
 ``DIR/.lock``
     An advisory lock (``flock``) held by the one process writing the store,
     with its pid, host and start time in the file, so that a second writer
@@ -232,6 +232,7 @@ class _Entry:
     part: str
     rows: int
     ids: list[int]
+    size: int
     sha256: str
 
 
@@ -250,29 +251,35 @@ def _parse_entry(raw: bytes) -> _Entry | None:
     """The entry of an index line, or None if it is not one."""
     try:
         doc = json.loads(raw)
-        part, rows, runs, sha = doc["part"], doc["rows"], doc["ids"], doc["sha256"]
+        part, rows, runs, size, sha = (doc[k] for k in ("part", "rows", "ids", "bytes", "sha256"))
         ids = [i for a, b in runs for i in range(a, b + 1)]
     except (ValueError, KeyError, TypeError):
         return None
     if (not isinstance(part, str) or not _PART_NAME.fullmatch(part) or rows != len(ids)
-            or not isinstance(sha, str) or not re.fullmatch(r"[0-9a-f]{64}", sha)
+            or not isinstance(size, int) or not isinstance(sha, str)
+            or not re.fullmatch(r"[0-9a-f]{64}", sha)
             or not all(isinstance(i, int) and i >= 0 for i in ids)):
         return None
-    return _Entry(part, rows, ids, sha)
+    return _Entry(part, rows, ids, size, sha)
 
 
-def _entry_line(part: str, ids: list[int], sha: str) -> str:
-    doc = {"part": part, "rows": len(ids), "ids": _runs(ids), "sha256": sha}
+def _entry_line(part: str, ids: list[int], size: int, sha: str) -> str:
+    doc = {"part": part, "rows": len(ids), "ids": _runs(ids), "bytes": size, "sha256": sha}
     return json.dumps(doc, separators=(",", ":")) + "\n"
 
 
 @dataclasses.dataclass
 class _Problem:
-    """A damaged part (or index line): what the text says, which file to move aside."""
+    """A damaged part (or index line): which file, why, the file to move aside."""
 
-    text: str
+    path: Path
+    why: str
     entry: _Entry | None = None
     move: bool = True
+
+    @property
+    def text(self) -> str:
+        return f"{self.path}: {self.why}"
 
 
 @dataclasses.dataclass
@@ -308,6 +315,8 @@ def _check_part(parts: Path, e: _Entry, read: bool, points: int) -> tuple[str | 
         return "missing", None
     except OSError as err:
         return f"cannot be read ({err.strerror or err})", None
+    if len(data) != e.size:
+        return f"{len(data)} bytes, not the {e.size} indexed (cut short or replaced)", None
     if hashlib.sha256(data).hexdigest() != e.sha256:
         return "its sha256 differs from the index (the file changed after it was written)", None
     if e.ids[-1] >= points:
@@ -336,10 +345,10 @@ def _scan(out: Path, points: int, read: bool = False) -> _Scan:
     listed: set[str] = set()
     for k, e in enumerate(lines, 1):
         if e is None:
-            scan.problems.append(_Problem(f"{parts / _INDEX} line {k}: not a part entry"))
+            scan.problems.append(_Problem(parts / _INDEX, f"line {k} is not a part entry"))
             continue
         if e.part in listed:  # the file belongs to the earlier line
-            scan.problems.append(_Problem(f"{parts / e.part}: indexed twice", e, move=False))
+            scan.problems.append(_Problem(parts / e.part, "indexed twice", e, move=False))
             continue
         listed.add(e.part)
         why, table = _check_part(parts, e, read, points)
@@ -347,7 +356,7 @@ def _scan(out: Path, points: int, read: bool = False) -> _Scan:
         if why is None and repeats:
             why = f"repeats points of {', '.join(repeats)}"
         if why is not None:
-            scan.problems.append(_Problem(f"{parts / e.part}: {why}", e))
+            scan.problems.append(_Problem(parts / e.part, why, e))
             continue
         owner.update(dict.fromkeys(e.ids, e.part))
         scan.good.append(e)
@@ -376,7 +385,7 @@ def _recovery_line(parts: Path, scan: _Scan, done: set[int]) -> str:
     said = []
     if scan.problems:
         said.append(f"{len(scan.problems)} damaged part(s) moved to {parts / _DAMAGED} "
-                    f"({'; '.join(p.text for p in scan.problems)})")
+                    f"({'; '.join(f'{p.path.name}: {p.why}' for p in scan.problems)})")
     if scan.unindexed:
         said.append(f"{len(scan.unindexed)} part(s) not in the index (a writer stopped before "
                     f"indexing them) moved to {parts / _UNINDEXED} ({', '.join(scan.unindexed)})")
@@ -494,7 +503,7 @@ class Store:
             _move_aside(self.parts / name, self.parts / _UNINDEXED)
         if scan.problems or scan.torn or not (self.parts / _INDEX).exists():
             write_text(self.parts / _INDEX,
-                       "".join(_entry_line(e.part, e.ids, e.sha256) for e in scan.good))
+                       "".join(_entry_line(e.part, e.ids, e.size, e.sha256) for e in scan.good))
         # temporaries of a killed writer (never a part: the rename did not happen)
         for p in self.parts.glob(".part-*"):
             p.unlink(missing_ok=True)
@@ -527,14 +536,15 @@ class Store:
         path = self.parts / f"part-{ids[0]:08d}-{ids[-1]:08d}.parquet"
         if path.exists():  # only the store names parts, and an unindexed one was moved aside
             raise StoreError(f"{path} exists already")
-        digest: list[str] = []
+        written: list[bytes] = []
 
         def write_part(tmp: Path) -> None:
             pq.write_table(table, tmp)
-            digest.append(hashlib.sha256(tmp.read_bytes()).hexdigest())
+            written.append(tmp.read_bytes())
 
         write_via(path, write_part)
-        self._append(_entry_line(path.name, ids, digest[0]))
+        data = written[0]
+        self._append(_entry_line(path.name, ids, len(data), hashlib.sha256(data).hexdigest()))
         self._done.update(ids)
         return path
 
@@ -575,7 +585,7 @@ def load(out: str | Path):
     manifest = _our_manifest(out)
     scan = _scan(out, int(manifest["points"]), read=True)
     if scan.problems:
-        more = f" (and {len(scan.problems) - 1} more problems)" if len(scan.problems) > 1 else ""
+        more = f" (and {len(scan.problems) - 1} more problem(s))" if len(scan.problems) > 1 else ""
         raise StoreError(f"damaged sweep store: {scan.problems[0].text}{more}; rerun the sweep "
                          f"to recompute its points (sasaki sweep --verify {out} lists them)")
     if scan.tables:
