@@ -327,7 +327,9 @@ def _check_part(parts: Path, e: _Entry, read: bool, points: int) -> tuple[str | 
     import pyarrow.parquet as pq
 
     try:
-        table = pq.read_table(pa.BufferReader(data))
+        # one thread: a small part gains nothing from more, and pyarrow 26 sometimes aborts
+        # the interpreter at exit ("terminate called") after threaded reads of a buffer
+        table = pq.read_table(pa.BufferReader(data), use_threads=False)
         ids = sorted(table.column("point_id").to_pylist())
     except (pa.ArrowException, OSError, KeyError) as err:
         return f"not a readable part ({type(err).__name__}: {err})", None
