@@ -11,6 +11,10 @@ Markers (registered in pyproject.toml):
     CC=/nonexistent``.  They exercise the runtime, so they must not need the
     sympy derivation (``toys.source_for`` / ``all_systems``): read layouts
     from :mod:`sasaki.layouts` instead.
+``faults``
+    the sweep store under faults (concurrent writers, damaged parts) with the
+    real CLI on a process pool, run by ``make test-faults`` (deselected by
+    default through ``addopts``).
 
 Parallel runs: ``make test`` runs pytest with ``-n 2 --dist loadgroup``
 (pytest-xdist).  Tests that use the cached sympy derivations
