@@ -36,6 +36,16 @@ def spec_file(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
+def unbatched(tmp_path_factory) -> Path:
+    """The spec without its batch size: one worker runs parts of 12 points, two of 6, so
+    the parts of two writers overlap (as the first and last point named them)."""
+    path = tmp_path_factory.mktemp("spec") / "unbatched.toml"
+    path.write_text(TEXT.replace("batch = 3\n", ""))
+    assert "batch" not in path.read_text()
+    return path
+
+
+@pytest.fixture(scope="module")
 def baseline(tmp_path_factory, spec_file) -> Path:
     """An undisturbed run of the CLI on a pool of two workers."""
     out = tmp_path_factory.mktemp("store") / "baseline"
@@ -97,10 +107,10 @@ def _assert_refused_by(r_code: int, err: str, holder: subprocess.Popen) -> None:
     assert "in use by another sweep" in lines[0]
 
 
-def test_two_writers_started_at_once_one_refused_every_point_once(spec_file, tmp_path,
+def test_two_writers_started_at_once_one_refused_every_point_once(unbatched, tmp_path,
                                                                  baseline):
     out = tmp_path / "store"
-    procs = [_popen(spec_file, out, 1), _popen(spec_file, out, 2)]
+    procs = [_popen(unbatched, out, 1), _popen(unbatched, out, 2)]
     try:
         _wait_for(lambda: _lock_pid(out) in [p.pid for p in procs], procs[0], "lock holder")
         holder = next(p for p in procs if p.pid == _lock_pid(out))
@@ -118,16 +128,16 @@ def test_two_writers_started_at_once_one_refused_every_point_once(spec_file, tmp
     assert not (out / ".lock").exists()
 
 
-def test_a_second_writer_after_the_first_part_is_refused(spec_file, tmp_path, baseline):
+def test_a_second_writer_after_the_first_part_is_refused(unbatched, tmp_path, baseline):
     out = tmp_path / "store"
-    first = _popen(spec_file, out, 2)
+    first = _popen(unbatched, out, 2)
     procs = [first]
     try:
         index = out / "parts" / "index.jsonl"
         _wait_for(lambda: index.is_file() and index.read_bytes().count(b"\n") >= 1, first,
                   "first part")
         os.kill(first.pid, signal.SIGSTOP)
-        second = _popen(spec_file, out, 1)
+        second = _popen(unbatched, out, 1)
         procs.append(second)
         err = second.communicate(timeout=120)[1]
         _assert_refused_by(second.returncode, err, first)
@@ -137,7 +147,7 @@ def test_a_second_writer_after_the_first_part_is_refused(spec_file, tmp_path, ba
         _end(procs)
     _assert_every_point_once_as_undisturbed(out, baseline)
     # a later rerun has nothing left to do
-    r = subprocess.run(H.sweep_cmd(spec_file, "--out", out, "--workers", "1"),
+    r = subprocess.run(H.sweep_cmd(unbatched, "--out", out, "--workers", "1"),
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and f"0 of {POINTS} points computed" in r.stdout, r.stderr
 
