@@ -16,14 +16,17 @@
  *   tracking_quintic_tension_plant_<f>_batch_p(m, y[m*N], P, out) for f in rhs, jac, stage, stage_jac, outputs, stage_switch,
  *   tracking_quintic_tension_plant_outputs_p(y, P, out[24]): eR (3), eOmega (3), etau (3), tau_d (3), tau_d_dot (3), M (3), M_raw (3), u (3),
  *   tracking_quintic_tension_plant_cf4_p(y0, t0, h, n_steps, P, states), tracking_quintic_tension_plant_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
- *   tracking_quintic_tension_plant_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events)
+ *   tracking_quintic_tension_plant_cf4_located_p(y0, h, n_steps, P, M_max, states, events, max_events, lim)
  *   const char* tracking_quintic_tension_plant_source_sha256(void)
  */
+/* clock_gettime (the run limits of kernels/cf4.h) under -std=c99 */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "17c15ea3e90bfc73899de91f4a5e898ce1c36ee30ad90c77ccb3a4ed8c094f9a"
+#define SASAKI_SOURCE_SHA256 "bdf66110bafa3747a54f15073a02738ce7dd7b8a331dc19cef20ab53f57a894a"
 
 #define N 43
 #define NT 31
@@ -6966,7 +6969,8 @@ void tracking_quintic_tension_plant_jac(const double* y, const double* J, const 
 
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
- * The including file provides <math.h>, <string.h> and the system:
+ * The including file provides <math.h>, <string.h>, <time.h> (with
+ * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
@@ -7008,6 +7012,38 @@ void tracking_quintic_tension_plant_jac(const double* y, const double* J, const 
  * columns without branches: stage coefficients and structural zeros of the
  * stage Jacobian are tested once per row, not once per entry.
  * ------------------------------------------------------------------------ */
+
+/* ------------------------------------------------------------------------
+ * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
+ * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
+ * seconds, a budget of steps, and the steps taken so far under it (updated,
+ * so that one budget spans several runs); lim = NULL is no limit.  A run
+ * asks lim_spent before every step: before the first step of the budget and
+ * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
+ * against a step's microseconds); then it counts the step.  Once either is
+ * spent the run returns LIM_STATUS, its states after the last step taken
+ * left unwritten.  The check
+ * only reads and counts: a run it does not stop is unchanged bit for bit.
+ * ------------------------------------------------------------------------ */
+#define LIM_EVERY 64
+#define LIM_STATUS (-3)
+
+static int lim_spent(double* lim)
+{
+    if (!lim)
+        return 0;
+    const double k = lim[2];
+    if (k >= lim[1])
+        return 1;
+    if (fmod(k, (double)LIM_EVERY) == 0.0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
+            return 1;
+    }
+    lim[2] = k + 1.0;
+    return 0;
+}
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -7291,10 +7327,12 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, or -1 if
- * n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
+ * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                        const int* cols, double* states, double* stm, double* stm_all)
+                        const int* cols, double* states, double* stm, double* stm_all,
+                        double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -7308,6 +7346,8 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     if (stm_all)
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -7332,7 +7372,7 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     for (int c = 0; c < NT; ++c)
         all[c] = c;
     const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
-    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
+    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }
 
 /* Switch-located CF4 (templates/c/kernels/located.h): static C99, inlined after
@@ -7445,12 +7485,13 @@ static double lc_brent(const double* y, double h, const double* P, double M_max,
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
- * (the states after it are then not computed).  A non-finite g never counts as
+ * switches, -1 if n_steps < 0, -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed), or LIM_STATUS once the run
+ * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
  * a crossing (the caller checks the states).  st[0] always holds the first
  * stage of the next step, evaluated with its g. */
 static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
-                       double* states, double* events, int max_events)
+                       double* states, double* events, int max_events, double* lim)
 {
     if (n_steps < 0)
         return -1;
@@ -7461,6 +7502,8 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
     double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
         cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
@@ -7726,9 +7769,10 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
  * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * or -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
+ * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                       const int* cols, double* states, double* stm)
+                       const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -7740,6 +7784,8 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     for (int c = 0; c < nc; ++c)
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);
@@ -7939,15 +7985,17 @@ int tracking_quintic_tension_plant_cf4_sens_cols_p(const double* y0, double t0, 
     (void)t0;
     if (nc < 1)
         return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
 }
 
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
- * located (sasaki.tracking).  Returns the number of switches, -1 or -2. */
+ * located (sasaki.tracking), under the run limit lim[3] (NULL: none; see
+ * kernels/cf4.h).  Returns the number of switches, -1, -2 or LIM_STATUS (-3). */
 int tracking_quintic_tension_plant_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
-                             double M_max, double* states, double* events, int max_events)
+                             double M_max, double* states, double* events, int max_events,
+                             double* lim)
 {
-    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events);
+    return cf4_located(y0, h, n_steps, P, M_max, states, events, max_events, lim);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
@@ -7956,7 +8004,7 @@ int tracking_quintic_tension_plant_rk8_p(const double* y0, double t0, double h, 
                      double* states)
 {
     (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0, 0);
 }
 
 /* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
@@ -7969,22 +8017,25 @@ int tracking_quintic_tension_plant_rk8_sens_cols_p(const double* y0, double t0, 
     (void)t0;
     if (nc < 1)
         return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 
 /* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
  * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
  * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
  * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
- * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+ * (row-major NT x nc); lim[3] is the run limit of all the segments together
+ * (NULL: none; see kernels/cf4.h).  Returns 0, or the first nonzero status of
+ * rk_run_cols (LIM_STATUS = -3: the limit is spent). */
 int tracking_quintic_tension_plant_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
                               const double* P, int nc, const int* cols, double* states,
-                              double* stms)
+                              double* stms, double* lim)
 {
     size_t off = 0;
     for (long i = 0; i < M; ++i) {
         const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
-                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0,
+                                   lim);
         if (rc)
             return rc;
         off += (size_t)steps[i] + 1;

@@ -314,7 +314,7 @@ class BoundSystem:
         fn(y0.ctypes.data, float(t0), float(h), n_steps, self._Pp, states.ctypes.data)
         return states
 
-    def integrate_located(self, y0, h, n_steps, M_max, max_switches):
+    def integrate_located(self, y0, h, n_steps, M_max, max_switches, limit=None):
         """CF4 with every crossing of ``|M_raw|_2 = M_max`` located, in one C call
         (``kernels/located.h``; systems with the output ``M_raw``, the closed loops).
 
@@ -322,7 +322,9 @@ class BoundSystem:
         ``complete`` False when a switch beyond ``max_switches`` stopped the run
         (the states after it are not computed; the caller says why); or None
         without the C entry point (the numpy backend; the caller then runs the
-        reference loop of :func:`sasaki.tracking._integrate_located_py`).
+        reference loop of :func:`sasaki.tracking._integrate_located_py`).  A
+        :class:`sasaki.bvp.budget.RunLimit` ``limit`` is checked inside the run:
+        once spent, :class:`sasaki.errors.TimeLimitError` (``BudgetSpent``).
         """
         fn = None if self.system.clib is None else self.system.clib.cf4_located_p
         if fn is None or "M_raw" not in self.system.output_slices:
@@ -334,7 +336,10 @@ class BoundSystem:
         states = np.empty((n_steps + 1, self.n))
         events = np.empty(max(int(max_switches), 1))
         rc = fn(y0.ctypes.data, float(h), n_steps, self._Pp, float(M_max),
-                states.ctypes.data, events.ctypes.data, int(max_switches))
+                states.ctypes.data, events.ctypes.data, int(max_switches),
+                0 if limit is None else limit.ptr)
+        if limit is not None:
+            limit.check_status(rc, f"{self.system.name}: the tracking run")
         if rc == -2:
             return states, [float(k) * h for k in events], False
         if rc < 0:
@@ -376,7 +381,7 @@ class BoundSystem:
            cols.ctypes.data, states.ctypes.data, S.ctypes.data)
         return states, S
 
-    def integrate_segments(self, y0s, h, steps, cols=None):
+    def integrate_segments(self, y0s, h, steps, cols=None, limit=None):
         """RKMK8 on independent segments, in one C call (a spline's, :mod:`sasaki.spline`).
 
         Parameters
@@ -390,6 +395,11 @@ class BoundSystem:
         cols : array_like of int, optional
             Trivialised directions whose tangents to carry (as
             :meth:`integrate_sens_cols`).
+        limit : sasaki.bvp.budget.RunLimit, optional
+            A deadline and/or step budget for all the segments together, checked
+            inside the C run (before every step; the numpy fallback: before every
+            segment).  Once spent: :class:`sasaki.errors.TimeLimitError`
+            (``BudgetSpent``).
 
         Returns
         -------
@@ -409,9 +419,13 @@ class BoundSystem:
         nc = 0 if cols is None else len(cols)
         fn = None if self.system.clib is None else self.system.clib.rk8_segments_p
         if fn is None:
-            parts = [self.integrate_sens_cols(y0s[i], 0.0, h[i], steps[i], cols, "rk8")
-                     if nc else (self.integrate_fixed(y0s[i], 0.0, h[i], steps[i], "rk8"), None)
-                     for i in range(M)]
+            parts = []
+            for i in range(M):
+                if limit is not None:
+                    limit.charge(int(steps[i]))
+                parts.append(self.integrate_sens_cols(y0s[i], 0.0, h[i], steps[i], cols, "rk8")
+                             if nc else
+                             (self.integrate_fixed(y0s[i], 0.0, h[i], steps[i], "rk8"), None))
             S = np.array([p[1] for p in parts]) if nc else None
             return np.concatenate([p[0] for p in parts]), S
         c = np.ascontiguousarray(np.arange(0) if cols is None else cols, dtype=np.intc)
@@ -420,7 +434,10 @@ class BoundSystem:
         states = np.empty((int(steps.sum()) + M, self.n))
         S = np.empty((M, self.n_triv, nc)) if nc else None
         rc = fn(M, y0s.ctypes.data, h.ctypes.data, steps.ctypes.data, self._Pp, nc,
-                c.ctypes.data, states.ctypes.data, 0 if S is None else S.ctypes.data)
+                c.ctypes.data, states.ctypes.data, 0 if S is None else S.ctypes.data,
+                0 if limit is None else limit.ptr)
+        if limit is not None:
+            limit.check_status(rc, f"{self.system.name}: the segments' integration")
         if rc:
             raise RuntimeError(f"{self.system.name}: rk8_segments_p failed ({rc})")
         return states, S

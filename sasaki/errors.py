@@ -4,7 +4,10 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["AccuracyWarning", "CompilationError", "BVPConvergenceError", "ScenarioError"]
+__all__ = [
+    "AccuracyWarning", "CompilationError", "BVPConvergenceError", "MemoryLimitError",
+    "ScenarioError", "TimeLimitError",
+]
 
 
 class CompilationError(RuntimeError):
@@ -72,6 +75,28 @@ class BVPConvergenceError(RuntimeError):
 
 class ScenarioError(ValueError):
     """A scenario (boundary data, parameters, options) is invalid."""
+
+
+class MemoryLimitError(ValueError):
+    """An input would make a computation allocate more than the memory limit
+    (:func:`sasaki.bvp.budget.check_memory`); refused before the allocation.
+
+    Attributes
+    ----------
+    what : str
+        The quantity that would be allocated.
+    need, limit : float
+        Its estimated bytes and the limit in bytes.
+    """
+
+    def __init__(self, message: str, what: str = "", need: float = 0.0, limit: float = 0.0) -> None:
+        self.what, self.need, self.limit = what, need, limit
+        super().__init__(message)
+
+
+class TimeLimitError(RuntimeError):
+    """A computation's time limit (or its budget of integrator steps) was spent
+    before it ended (:class:`sasaki.bvp.budget.RunLimit`)."""
 
 
 class AccuracyWarning(RuntimeWarning):

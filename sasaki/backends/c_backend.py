@@ -54,9 +54,10 @@ class CLibrary:
     ``(y0, t0, h, n_steps, P, states)`` and ``cf4_sens_p`` additionally
     ``(stm, stm_all)``; ``rk8_p`` (RKMK8) as ``cf4_p``; ``cf4_sens_cols_p`` and
     ``rk8_sens_cols_p`` take ``(y0, t0, h, n_steps, P, nc, cols, states, stm)``;
-    ``rk8_segments_p`` takes ``(M, y0s, h, steps, P, nc, cols, states, stms)``;
+    ``rk8_segments_p`` takes ``(M, y0s, h, steps, P, nc, cols, states, stms, lim)``;
     ``cf4_located_p`` (systems with the output ``M_raw``) ``(y0, h, n_steps, P,
-    M_max, states, events, max_events)``.
+    M_max, states, events, max_events, lim)``; ``lim`` is a run limit
+    (:class:`sasaki.bvp.budget.RunLimit`, 0: none).
     Pointers are ints (``ndarray.ctypes.data``).
     """
 
@@ -100,11 +101,11 @@ class CLibrary:
         self.rk8_p = self._opt("rk8_p", [_P, _D, _D, _L, _P, _P], ctypes.c_int)
         self.rk8_sens_cols_p = self._opt("rk8_sens_cols_p", cols, ctypes.c_int)
         self.rk8_segments_p = self._opt(
-            "rk8_segments_p", [_L, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P], ctypes.c_int
+            "rk8_segments_p", [_L, _P, _P, _P, _P, ctypes.c_int, _P, _P, _P, _P], ctypes.c_int
         )
         # tracking systems: CF4 with the saturation switches located (kernels/located.h)
         self.cf4_located_p = self._opt(
-            "cf4_located_p", [_P, _D, _L, _P, _D, _P, _P, ctypes.c_int], ctypes.c_int
+            "cf4_located_p", [_P, _D, _L, _P, _D, _P, _P, ctypes.c_int, _P], ctypes.c_int
         )
         # multiple shooting (single-rotation systems; sasaki.bvp.shooting._CShooter)
         Int = ctypes.c_int

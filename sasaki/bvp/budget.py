@@ -14,19 +14,39 @@ and step counts to what the remaining budget can pay for.
 :func:`memory_bytes` estimates what one shooter at ``M`` segments and ``n``
 steps per segment allocates (segment states and the dense Jacobian with its
 LU factors), checked against ``MEMORY_LIMIT`` before anything is allocated.
+
+This module is the one home of both limits for every kind of work (boundary
+solves, splines, tracking runs, plain integrations):
+
+* memory: :func:`states_bytes` is the size of a run's stored states, and
+  :func:`check_memory` refuses an allocation over :func:`memory_limit`
+  (``MEMORY_LIMIT``, or ``$SASAKI_MEMORY_LIMIT`` bytes) with a
+  :class:`sasaki.errors.MemoryLimitError` naming the quantity, its bytes,
+  the limit and the fix, before anything is allocated;
+* time inside one C call: a :class:`RunLimit` (a ``CLOCK_MONOTONIC``
+  deadline, from a :class:`TimeBudget`, and/or a budget of integrator steps)
+  is handed to the generated kernels (``lim_spent`` of
+  ``templates/c/kernels/cf4.h``), which check it before every step (the clock
+  every 64 steps) and stop; :meth:`RunLimit.raise_spent` turns their status
+  into :class:`BudgetSpent`, a :class:`sasaki.errors.TimeLimitError`.
 """
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Protocol
 
+import numpy as np
+
 from sasaki import validation
+from sasaki.errors import MemoryLimitError, TimeLimitError
 
 __all__ = [
-    "DEFAULT_TIME_LIMIT", "MEMORY_LIMIT", "NO_DEADLINE", "STEP_SHARE", "BudgetSpent", "Deadline",
-    "TimeBudget", "TooLarge", "c_iterations", "c_level_caps", "memory_bytes",
-    "seconds_per_residual", "time_limit",
+    "DEFAULT_TIME_LIMIT", "LIMIT_STATUS", "MEMORY_LIMIT", "NO_DEADLINE", "STEP_SHARE",
+    "BudgetSpent", "Deadline", "RunLimit", "TimeBudget", "TooLarge", "c_iterations",
+    "c_level_caps", "check_memory", "memory_bytes", "memory_limit", "seconds_per_residual",
+    "states_bytes", "time_limit",
 ]
 
 # The default budget of one solve: tens of seconds at most, so that no failure hangs a
@@ -85,12 +105,134 @@ class _NoDeadline:
 NO_DEADLINE: Deadline = _NoDeadline()
 
 
-class BudgetSpent(Exception):
-    """The solve's time budget is spent (internal: ends the ladder)."""
+class BudgetSpent(TimeLimitError):
+    """The time budget is spent (in a solve: ends the ladder)."""
 
 
 class TooLarge(Exception):
     """One ladder step would allocate more than ``MEMORY_LIMIT`` (internal: fails the step)."""
+
+
+def memory_limit() -> float:
+    """The memory limit in bytes: ``$SASAKI_MEMORY_LIMIT`` if set (a number of bytes
+    ``> 0``), else ``MEMORY_LIMIT``."""
+    env = os.environ.get("SASAKI_MEMORY_LIMIT")
+    if env is None:
+        return float(MEMORY_LIMIT)
+    try:
+        value = float(env)
+    except ValueError:
+        value = math.nan
+    if not (value > 0.0 and math.isfinite(value)):
+        raise ValueError(f"SASAKI_MEMORY_LIMIT must be a number of bytes > 0, got {env!r}")
+    return value
+
+
+def states_bytes(rows: float, n: int, copies: int = 1) -> float:
+    """Bytes of ``copies`` arrays of ``rows`` states of size ``n`` (float64)."""
+    return 8.0 * float(rows) * float(n) * copies
+
+
+def check_memory(need: float, what: str, fix: str) -> None:
+    """Refuse an allocation of ``need`` bytes over :func:`memory_limit`.
+
+    Parameters
+    ----------
+    need : float
+        The estimated bytes (:func:`states_bytes`, :func:`memory_bytes`).
+    what : str
+        The quantity, with the inputs it grows with ("the tracking run's states
+        (2,000,000 steps)").
+    fix : str
+        How to need less ("fewer steps_per_sample").
+
+    Raises
+    ------
+    sasaki.errors.MemoryLimitError
+        A ``ValueError``: one line naming ``what``, the bytes, the limit, ``fix``
+        and how to raise the limit.
+    """
+    limit = memory_limit()
+    if need > limit:
+        raise MemoryLimitError(
+            f"{what} would need ~{need / 2**30:.3g} GiB ({need:.3g} bytes), over the memory "
+            f"limit of {limit / 2**30:.3g} GiB: {fix}, or raise the limit with "
+            "SASAKI_MEMORY_LIMIT=<bytes>", what, need, limit)
+
+
+# what a generated C run returns once its RunLimit is spent (LIM_STATUS of cf4.h)
+LIMIT_STATUS = -3
+
+
+def _monotonic() -> float:
+    """``CLOCK_MONOTONIC`` seconds, the clock the C kernels read."""
+    return time.clock_gettime(time.CLOCK_MONOTONIC)
+
+
+class RunLimit:
+    """What one or more C runs may spend: a deadline and a budget of steps.
+
+    Parameters
+    ----------
+    seconds : float
+        Seconds from now (``math.inf``: no deadline); ``deadline`` overrides it.
+    max_steps : float
+        Integrator steps, over every run handed this limit (``math.inf``: none).
+    deadline : float, optional
+        An absolute ``CLOCK_MONOTONIC`` time in seconds (one in the past stops a
+        run before its first step).
+
+    Attributes
+    ----------
+    array : ndarray, shape=[3]
+        ``[deadline, max_steps, steps taken]``, what the kernels read and update;
+        :attr:`ptr` is its address.
+    """
+
+    def __init__(self, seconds: float = math.inf, max_steps: float = math.inf,
+                 deadline: float | None = None) -> None:
+        self.seconds = seconds
+        end = _monotonic() + seconds if deadline is None else float(deadline)
+        self.array = np.array([end, float(max_steps), 0.0])
+        self.ptr = self.array.ctypes.data
+
+    @classmethod
+    def of(cls, budget: TimeBudget | None, max_steps: float = math.inf) -> RunLimit:
+        """The limit of ``budget``'s remaining time (``None``: no deadline)."""
+        if budget is None:
+            return cls(max_steps=max_steps)
+        lim = cls(max(budget.remaining(), 0.0), max_steps)
+        lim.seconds = budget.seconds
+        return lim
+
+    @property
+    def steps(self) -> int:
+        """Steps taken so far under this limit."""
+        return int(self.array[2])
+
+    def charge(self, steps: int) -> None:
+        """The check of a run without the C kernel (numpy): :meth:`raise_spent` when the
+        deadline has passed or ``steps`` more would exceed the step budget, else count
+        them."""
+        a = self.array
+        if _monotonic() >= a[0] or a[2] + steps > a[1]:
+            self.raise_spent("a run")
+        a[2] += steps
+
+    def check_status(self, rc: int, what: str) -> None:
+        """:meth:`raise_spent` when a C run under this limit returned ``LIMIT_STATUS``."""
+        if rc == LIMIT_STATUS:
+            self.raise_spent(what)
+
+    def raise_spent(self, what: str) -> None:
+        """Raise :class:`BudgetSpent` for ``what`` (a run stopped by this limit)."""
+        a = self.array
+        if a[2] >= a[1]:
+            why = f"its budget of {a[1]:.0f} integrator steps"
+        else:
+            why = ("its time limit" if math.isinf(self.seconds)
+                   else f"its time limit of {self.seconds:g} s")
+        raise BudgetSpent(f"{what} stopped after {a[2]:.0f} steps: {why} is spent")
 
 
 def time_limit(value: float | None) -> float:

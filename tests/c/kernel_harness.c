@@ -6,9 +6,11 @@
  * -DTOY_KERNELS=1 includes cf4.h; 2 also rkmk.h; 3 also shoot.h (each header
  * after the ones it builds on).  Every static kernel entry point is called from
  * an exported toy_* function, so that none is unused. */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #ifndef TOY_KERNELS
 #define TOY_KERNELS 3
@@ -58,7 +60,7 @@ int toy_cf4(const double* y0, double h, long n_steps, const double* P, double* s
 int toy_cf4_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                  const int* cols, double* states, double* stm)
 {
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
 }
 
 #if TOY_KERNELS >= 2
@@ -89,7 +91,7 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
 int toy_rk(const double* y0, double h, long n_steps, const double* P, int nc, const int* cols,
            double* states, double* stm)
 {
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 #endif
 

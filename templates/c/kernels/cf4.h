@@ -1,6 +1,7 @@
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
- * The including file provides <math.h>, <string.h> and the system:
+ * The including file provides <math.h>, <string.h>, <time.h> (with
+ * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
@@ -42,6 +43,38 @@
  * columns without branches: stage coefficients and structural zeros of the
  * stage Jacobian are tested once per row, not once per entry.
  * ------------------------------------------------------------------------ */
+
+/* ------------------------------------------------------------------------
+ * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
+ * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
+ * seconds, a budget of steps, and the steps taken so far under it (updated,
+ * so that one budget spans several runs); lim = NULL is no limit.  A run
+ * asks lim_spent before every step: before the first step of the budget and
+ * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
+ * against a step's microseconds); then it counts the step.  Once either is
+ * spent the run returns LIM_STATUS, its states after the last step taken
+ * left unwritten.  The check
+ * only reads and counts: a run it does not stop is unchanged bit for bit.
+ * ------------------------------------------------------------------------ */
+#define LIM_EVERY 64
+#define LIM_STATUS (-3)
+
+static int lim_spent(double* lim)
+{
+    if (!lim)
+        return 0;
+    const double k = lim[2];
+    if (k >= lim[1])
+        return 1;
+    if (fmod(k, (double)LIM_EVERY) == 0.0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
+            return 1;
+    }
+    lim[2] = k + 1.0;
+    return 0;
+}
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -325,10 +358,12 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, or -1 if
- * n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
+ * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                        const int* cols, double* states, double* stm, double* stm_all)
+                        const int* cols, double* states, double* stm, double* stm_all,
+                        double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -342,6 +377,8 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     if (stm_all)
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -366,5 +403,5 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     for (int c = 0; c < NT; ++c)
         all[c] = c;
     const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
-    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
+    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }

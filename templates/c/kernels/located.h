@@ -108,12 +108,13 @@ static double lc_brent(const double* y, double h, const double* P, double M_max,
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0, or -2 on reaching a switch beyond max_events
- * (the states after it are then not computed).  A non-finite g never counts as
+ * switches, -1 if n_steps < 0, -2 on reaching a switch beyond max_events
+ * (the states after it are then not computed), or LIM_STATUS once the run
+ * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
  * a crossing (the caller checks the states).  st[0] always holds the first
  * stage of the next step, evaluated with its g. */
 static int cf4_located(const double* y0, double h, long n_steps, const double* P, double M_max,
-                       double* states, double* events, int max_events)
+                       double* states, double* events, int max_events, double* lim)
 {
     if (n_steps < 0)
         return -1;
@@ -124,6 +125,8 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
     double g0 = lc_g(y0, P, M_max, st[0].g);
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
         cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);

@@ -244,9 +244,10 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
  * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * or -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
+ * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                       const int* cols, double* states, double* stm)
+                       const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -258,6 +259,8 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     for (int c = 0; c < nc; ++c)
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);

@@ -130,8 +130,8 @@ static int sh_integrate(const sh_prob* p, const double* y, double h, int nc, con
                         double* states, double* S)
 {
     if (p->method == 1)
-        return rk_run_cols(y, h, p->steps, p->P, nc, cols, states, S);
-    return cf4_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0);
+        return rk_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0);
+    return cf4_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0, 0);
 }
 
 typedef struct {

@@ -17,11 +17,14 @@
  *   cubic_cf4_p(y0, t0, h, n_steps, P, states), cubic_cf4_sens_p(y0, t0, h, n_steps, P, states, stm, stm_all)
  *   const char* cubic_source_sha256(void)
  */
+/* clock_gettime (the run limits of kernels/cf4.h) under -std=c99 */
+#define _POSIX_C_SOURCE 199309L
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "fe3497b51d58d85a6c9edb2924100cdf3fc7a7765bb5c335e54cb2c62224ec66"
+#define SASAKI_SOURCE_SHA256 "09a950db92c0d6468daed160c7c300d94efa2e38e6b8dc25f1df765c170156bb"
 
 #define N 18
 #define NT 12
@@ -495,7 +498,8 @@ void cubic_jac(const double* y, const double* J, const double* Jinv, double* out
 
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
- * The including file provides <math.h>, <string.h> and the system:
+ * The including file provides <math.h>, <string.h>, <time.h> (with
+ * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
@@ -537,6 +541,38 @@ void cubic_jac(const double* y, const double* J, const double* Jinv, double* out
  * columns without branches: stage coefficients and structural zeros of the
  * stage Jacobian are tested once per row, not once per entry.
  * ------------------------------------------------------------------------ */
+
+/* ------------------------------------------------------------------------
+ * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
+ * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
+ * seconds, a budget of steps, and the steps taken so far under it (updated,
+ * so that one budget spans several runs); lim = NULL is no limit.  A run
+ * asks lim_spent before every step: before the first step of the budget and
+ * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
+ * against a step's microseconds); then it counts the step.  Once either is
+ * spent the run returns LIM_STATUS, its states after the last step taken
+ * left unwritten.  The check
+ * only reads and counts: a run it does not stop is unchanged bit for bit.
+ * ------------------------------------------------------------------------ */
+#define LIM_EVERY 64
+#define LIM_STATUS (-3)
+
+static int lim_spent(double* lim)
+{
+    if (!lim)
+        return 0;
+    const double k = lim[2];
+    if (k >= lim[1])
+        return 1;
+    if (fmod(k, (double)LIM_EVERY) == 0.0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
+            return 1;
+    }
+    lim[2] = k + 1.0;
+    return 0;
+}
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -820,10 +856,12 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, or -1 if
- * n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
+ * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                        const int* cols, double* states, double* stm, double* stm_all)
+                        const int* cols, double* states, double* stm, double* stm_all,
+                        double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -837,6 +875,8 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     if (stm_all)
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -861,7 +901,7 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
     for (int c = 0; c < NT; ++c)
         all[c] = c;
     const int nc = (stm != 0 || stm_all != 0) ? NT : 0;
-    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all);
+    return cf4_run_cols(y0, h, n_steps, P, nc, all, states, stm, stm_all, 0);
 }
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
@@ -1110,9 +1150,10 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
  * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * or -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range. */
+ * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
+ * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
-                       const int* cols, double* states, double* stm)
+                       const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
         return -1;
@@ -1124,6 +1165,8 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
     for (int c = 0; c < nc; ++c)
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
+        if (lim_spent(lim))
+            return LIM_STATUS;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);
@@ -1400,8 +1443,8 @@ static int sh_integrate(const sh_prob* p, const double* y, double h, int nc, con
                         double* states, double* S)
 {
     if (p->method == 1)
-        return rk_run_cols(y, h, p->steps, p->P, nc, cols, states, S);
-    return cf4_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0);
+        return rk_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0);
+    return cf4_run_cols(y, h, p->steps, p->P, nc, cols, states, S, 0, 0);
 }
 
 typedef struct {
@@ -2044,7 +2087,7 @@ int cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
     (void)t0;
     if (nc < 1)
         return -1;
-    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
+    return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
@@ -2053,7 +2096,7 @@ int cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const doubl
                      double* states)
 {
     (void)t0;
-    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0);
+    return rk_run_cols(y0, h, n_steps, P, 0, 0, states, 0, 0);
 }
 
 /* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
@@ -2066,22 +2109,25 @@ int cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
     (void)t0;
     if (nc < 1)
         return -1;
-    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm);
+    return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 
 /* RKMK8 on M independent segments (one call for a whole spline, sasaki.spline):
  * segment i from y0s[i*N], steps[i] steps of h[i]; its states are the rows
  * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
  * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
- * (row-major NT x nc).  Returns 0, or the first nonzero status of rk_run_cols. */
+ * (row-major NT x nc); lim[3] is the run limit of all the segments together
+ * (NULL: none; see kernels/cf4.h).  Returns 0, or the first nonzero status of
+ * rk_run_cols (LIM_STATUS = -3: the limit is spent). */
 int cubic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
                               const double* P, int nc, const int* cols, double* states,
-                              double* stms)
+                              double* stms, double* lim)
 {
     size_t off = 0;
     for (long i = 0; i < M; ++i) {
         const int rc = rk_run_cols(y0s + (size_t)i * N, h[i], steps[i], P, nc, cols,
-                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0);
+                                   states + off * N, nc ? stms + (size_t)i * NT * nc : 0,
+                                   lim);
         if (rc)
             return rc;
         off += (size_t)steps[i] + 1;
