@@ -4,11 +4,14 @@ Commands: ``paper`` (the paper's experiment end to end), ``simulate`` (any
 scenario file), ``plan`` (solve and save one nominal trajectory),
 ``scenario show`` (print a built-in scenario as TOML), ``sweep`` (a
 parameter sweep into a Parquet store), ``check`` (the paper
-check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
-success, 1 a failed run (bad scenario, solver failure; the message says
-which), 2 usage errors (a bad output location, a backend that cannot run)
-or a missing optional dependency, 130 interrupted (Ctrl-C).  Progress goes to
-the ``sasaki`` logger, shown on stderr when it is a terminal.
+check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status, one
+map for every command (:func:`exit_code`): 0 success, 1 the computation ran
+and failed (no convergence, a time limit spent, an overflow, a compile
+error), 2 bad usage or input (arguments, a bad scenario or value, an output
+location that cannot be written, a backend that cannot run, a missing
+optional dependency, an input over the memory limit), 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM).  An error is one line on stderr.
+Progress goes to the ``sasaki`` logger, shown on stderr when it is a terminal.
 """
 from __future__ import annotations
 
@@ -26,27 +29,59 @@ from .backends import BACKEND_CHOICES
 
 __all__ = ["main", "build_parser"]
 
-# Exit codes: argparse's 2 for a usage error or a missing requirement, 1 for a
-# command that ran and failed.
-USAGE_ERROR = 2
+# Exit codes (the module docstring; exit_code maps an exception to one)
+OK = 0
+#: the computation ran and failed
 FAILED = 1
+#: bad usage or input (argparse's code for a usage error)
+USAGE_ERROR = 2
 #: the shell's code of a process ended by SIGINT (128 + 2)
 INTERRUPTED = 130
+#: ... by SIGTERM (128 + 15)
+TERMINATED = 143
 
 
 class _Refused(Exception):
     """A command refused before any work (exit :data:`USAGE_ERROR`); the message says why."""
 
 
-def _fail(command: str, err: Exception) -> int:
-    first = str(err).strip().splitlines()[0] if str(err).strip() else ""
-    print(f"sasaki {command}: {type(err).__name__}: {first}", file=sys.stderr)
+def exit_code(err: BaseException) -> int:
+    """The exit code of a command that raised ``err``.
+
+    :data:`INTERRUPTED` for Ctrl-C; :data:`USAGE_ERROR` for bad usage or input:
+    a refusal, a ``ValueError`` (the runtime's input errors subclass it:
+    ``ScenarioError``, ``MemoryLimitError``, an unwritable output location),
+    an ``ImportError`` (a missing optional dependency); :data:`FAILED` for
+    anything else (``BVPConvergenceError``, ``TimeLimitError``,
+    ``FloatingPointError``, ``CompilationError``, ``OSError``, ...).
+    """
+    if isinstance(err, (KeyboardInterrupt, _Interrupted)):
+        return INTERRUPTED
+    if isinstance(err, (_Refused, ValueError, ImportError)):
+        return USAGE_ERROR
     return FAILED
 
 
+def _fail(command: str, err: Exception) -> int:
+    """Print ``err`` as one line (its class and first line) and return its :func:`exit_code`."""
+    first = str(err).strip().splitlines()[0] if str(err).strip() else ""
+    print(f"sasaki {command}: {type(err).__name__}: {first}", file=sys.stderr)
+    return exit_code(err)
+
+
 def _refuse(command: str, err: Exception) -> int:
+    """Print a refusal before any work (its message says why): :data:`USAGE_ERROR`."""
     print(f"sasaki {command}: {err}", file=sys.stderr)
     return USAGE_ERROR
+
+
+#: what a command may raise and report as one line (anything else is a bug: a traceback)
+_REPORTED = (_Refused, ValueError, ImportError, ArithmeticError, RuntimeError, OSError)
+
+
+def _report(command: str, err: Exception) -> int:
+    """:func:`_refuse` for a refusal, else :func:`_fail`."""
+    return _refuse(command, err) if isinstance(err, _Refused) else _fail(command, err)
 
 
 def _backend(args: argparse.Namespace) -> str:
@@ -111,7 +146,7 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
 
 def _cmd_optimum(args: argparse.Namespace) -> int:
     """The minimum-command studies of :mod:`sasaki.optimum` for a scenario."""
-    from .errors import BVPConvergenceError, ScenarioError
+    from .errors import ScenarioError
     from .experiment import OutputPathError, prepare_out_dir
     from .optimum import run
     from .scenario import load
@@ -120,12 +155,10 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
         scenario = load(args.scenario)
         out = prepare_out_dir(args.out)
         res = run(scenario, out, backend=_backend(args), plots=not args.no_plots)
-    except ImportError as e:
+    except (ImportError, OutputPathError, ScenarioError) as e:
         return _refuse("optimum", e)
-    except (_Refused, OutputPathError, ScenarioError) as e:
-        return _refuse("optimum", e)
-    except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
-        return _fail("optimum", e)
+    except _REPORTED as e:
+        return _report("optimum", e)
     if not args.quiet:
         for k, v in res["nominal_costs"].items():
             print(f"1/2 int |M|_J^2  {k:22s} {v:.8g}")
@@ -139,7 +172,6 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
 
 
 def _cmd_paper(args: argparse.Namespace) -> int:
-    from .errors import BVPConvergenceError
     from .experiment import OutputPathError
     from .scenario import PAPER
 
@@ -148,28 +180,26 @@ def _cmd_paper(args: argparse.Namespace) -> int:
         scenario = PAPER.with_(nominals=(*PAPER.nominals, "min_command"))
     try:
         return _run_scenario(args, scenario)
-    except (_Refused, OutputPathError) as e:
+    except OutputPathError as e:
         return _refuse("paper", e)
-    except (BVPConvergenceError, FloatingPointError, RuntimeError) as e:
-        return _fail("paper", e)
+    except _REPORTED as e:
+        return _report("paper", e)
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .errors import BVPConvergenceError, ScenarioError
     from .experiment import OutputPathError
     from .scenario import load
 
     try:
         scenario = load(args.scenario)
         return _run_scenario(args, scenario)
-    except (_Refused, OutputPathError) as e:
+    except OutputPathError as e:
         return _refuse("simulate", e)
-    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
-        return _fail("simulate", e)
+    except _REPORTED as e:
+        return _report("simulate", e)
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    from .errors import BVPConvergenceError, ScenarioError
     from .experiment import OutputPathError, check_out_file, plan
     from .scenario import NOMINALS, load
 
@@ -184,10 +214,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             out = str(check_out_file(out + ".npz"))
         sol = plan(scenario, args.nominal, backend)
         out = sol.save(out)
-    except (_Refused, OutputPathError) as e:
+    except OutputPathError as e:
         return _refuse("plan", e)
-    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
-        return _fail("plan", e)
+    except _REPORTED as e:
+        return _report("plan", e)
     if not args.quiet:
         print(
             f"{NOMINALS[args.nominal][0]}: {sol.iterations} iterations, residual "
@@ -199,7 +229,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 def _plan_waypoints(args: argparse.Namespace) -> int:
     """``sasaki plan --waypoints FILE``: the spline of one nominal through the
     scenario's waypoints, saved with its samples and figure into ``--out``."""
-    from .errors import BVPConvergenceError, ScenarioError
+    from .errors import ScenarioError
     from .experiment import OutputPathError, plan, prepare_out_dir, write_spline
     from .scenario import load
 
@@ -214,10 +244,10 @@ def _plan_waypoints(args: argparse.Namespace) -> int:
         sol = plan(scenario, args.nominal, backend)
         stem = f"spline_{args.nominal}"
         written = write_spline(sol, out, stem, scenario.samples, plots=not args.no_plots)
-    except (_Refused, OutputPathError) as e:
+    except OutputPathError as e:
         return _refuse("plan", e)
-    except (ScenarioError, BVPConvergenceError, FloatingPointError, RuntimeError) as e:
-        return _fail("plan", e)
+    except _REPORTED as e:
+        return _report("plan", e)
     if not args.quiet:
         print(f"{sol.problem} spline through {len(sol.knots)} waypoints: {sol.iterations} "
               f"iterations, residual {sol.residual:.3g}, cost {sol.cost:.10g}; wrote "

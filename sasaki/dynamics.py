@@ -296,15 +296,22 @@ class BoundSystem:
             raise ValueError(f"{self.system.name}: y0 must have shape ({self.n},), got {y0.shape}")
         return y0
 
+    def _steps(self, n_steps, rows: int = 0) -> int:
+        """``n_steps`` as an int ``>= 0`` whose ``n_steps + 1 + rows`` states fit the
+        memory limit (:func:`sasaki.bvp.budget.check_memory`)."""
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        _check_states(n_steps + 1 + rows, self.n, self.system.name)
+        return n_steps
+
     def integrate_fixed(self, y0, t0, h, n_steps, method="cf4"):
         """Fixed steps of ``method``: ``"cf4"`` (order 4) or ``"rk8"`` (RKMK8).
 
         Returns the states, ``shape=[n_steps + 1, n]`` (row 0 is ``y0``).
         """
         y0 = self._y0(y0)
-        n_steps = int(n_steps)
-        if n_steps < 0:
-            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        n_steps = self._steps(n_steps)
         fn = self._kernel(method, False)
         if fn is None:
             if method == "rk8":
@@ -330,9 +337,7 @@ class BoundSystem:
         if fn is None or "M_raw" not in self.system.output_slices:
             return None
         y0 = self._y0(y0)
-        n_steps = int(n_steps)
-        if n_steps < 0:
-            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        n_steps = self._steps(n_steps)
         states = np.empty((n_steps + 1, self.n))
         events = np.empty(max(int(max_switches), 1))
         rc = fn(y0.ctypes.data, float(h), n_steps, self._Pp, float(M_max),
@@ -363,9 +368,7 @@ class BoundSystem:
         module docstring) along the unit directions ``cols``.
         """
         y0 = self._y0(y0)
-        n_steps = int(n_steps)
-        if n_steps < 0:
-            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        n_steps = self._steps(n_steps)
         cols = np.ascontiguousarray(cols, dtype=np.intc)
         if cols.ndim != 1 or cols.size == 0 or cols.min() < 0 or cols.max() >= self.n_triv:
             raise ValueError(f"cols must be indices in 0..{self.n_triv - 1}, got {cols.tolist()}")
@@ -416,6 +419,8 @@ class BoundSystem:
                              f"(M, {self.n}), (M,), (M,)")
         if M and steps.min() < 0:
             raise ValueError(f"steps must be >= 0, got {int(steps.min())}")
+        if M:
+            self._steps(int(steps.sum()), M - 1)
         nc = 0 if cols is None else len(cols)
         fn = None if self.system.clib is None else self.system.clib.rk8_segments_p
         if fn is None:
@@ -444,9 +449,7 @@ class BoundSystem:
 
     def integrate_fixed_sens(self, y0, t0, h, n_steps, all_stm=False):
         y0 = self._y0(y0)
-        n_steps = int(n_steps)
-        if n_steps < 0:
-            raise ValueError(f"n_steps must be >= 0, got {n_steps}")
+        n_steps = self._steps(n_steps)
         clib = self.system.clib
         nt = self.n_triv
         if clib is None:
@@ -463,6 +466,14 @@ class BoundSystem:
             states.ctypes.data, stm.ctypes.data, allp,
         )
         return states, (stms if all_stm else stm)
+
+
+def _check_states(rows: int, n: int, name: str) -> None:
+    """Refuse a run of ``rows`` stored states over the memory limit, before the allocation."""
+    from sasaki.bvp.budget import check_memory, states_bytes
+
+    check_memory(states_bytes(rows, n), f"{name}: an integration storing {rows:,} states",
+                 "fewer steps (a larger step or a shorter horizon)")
 
 
 def load_system(name: str, backend: str = "auto", directory=None) -> System:

@@ -51,7 +51,7 @@ import numpy as np
 
 from .fileio import write_text, write_via
 from .scenario import NOMINALS, SPLINES, Scenario
-from .tracking import SUMMARY_KEYS, TrackingResult, simulate
+from .tracking import SUMMARY_KEYS, TrackingResult, check_run, simulate
 
 __all__ = [
     "run",
@@ -312,6 +312,8 @@ def run(
     if out is not None:
         out = prepare_out_dir(out)
     backend = resolve_backend(backend)
+    for nominal in scenario.nominals:  # a run over the limits is refused before any solve
+        check_run(scenario, nominal)
     t0 = time.perf_counter()
     _load_systems(scenario, backend)
     results: dict[str, TrackingResult] = {}

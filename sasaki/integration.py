@@ -299,6 +299,13 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
     T = validation.positive(T, "T")
     n_steps = validation.integer(n_steps, "n_steps", 1)
     t0 = validation.finite_scalar(t0, "t0")
+    # imported here: sasaki.bvp imports this module
+    from sasaki.bvp.budget import check_memory, states_bytes
+
+    # the states and their times
+    check_memory(states_bytes(n_steps + 1, sysm.n + 1),
+                 f"integrate with n_steps={n_steps:,} ({n_steps + 1:,} states of {sysm.n})",
+                 "fewer n_steps (method='rk8' needs far fewer), or adaptive steps (rtol=)")
     h = T / n_steps
     states = bound.integrate_fixed(y0, t0, h, n_steps, method=method)
     t = t0 + h * np.arange(n_steps + 1)

@@ -31,6 +31,7 @@ from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
 __all__ = [
+    "check_run",
     "TrackingResult", "Norms", "simulate", "initial_state", "tracking_system", "plant_params",
     "SUMMARY_KEYS", "jnorm", "AccuracyWarning",
     "ACCURACY_WARN", "ACCURACY_REFUSE",
@@ -215,7 +216,7 @@ class TrackingResult:
 
 def simulate(
     scenario: Scenario, nominal: str, y0_nominal: np.ndarray | None = None,
-    backend: str = "auto", *, spline=None,
+    backend: str = "auto", *, spline=None, time_limit: float | None = None,
 ) -> TrackingResult:
     """Simulate the closed loop of ``scenario`` tracking ``nominal``.
 
@@ -232,7 +233,17 @@ def simulate(
         in the nominal's system): its jets are integrated alongside the plant
         from ``spline.starts[0]`` and reset to ``spline.starts[i]`` at every
         knot ``t_i``, where the top jet jumps (:func:`_integrate_knots`).
+    time_limit : float, optional
+        Seconds for the whole run, its error estimate included (``None``: no
+        limit), checked inside the C run before every step
+        (:class:`sasaki.bvp.budget.RunLimit`); once spent,
+        :class:`sasaki.errors.TimeLimitError`.
+
+    Raises :class:`sasaki.errors.MemoryLimitError` (a ``ValueError``) when the
+    run's states would exceed the memory limit, and a ``ScenarioError`` when a
+    disturbance is faster than the step, both before anything is integrated.
     """
+    from .bvp.budget import RunLimit
     from .dynamics import load_system
 
     if nominal not in NOMINALS:
@@ -242,18 +253,21 @@ def simulate(
         y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
     elif y0_nominal is None:
         raise ValueError("simulate needs y0_nominal (the nominal's initial state) or spline=")
+    check_run(scenario, nominal)
     system = load_system(name, backend)
+    h = scenario.T / scenario.n_steps
+    limit = RunLimit() if time_limit is None else RunLimit(
+        validation.positive(time_limit, "time_limit"))
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
-    h = scenario.T / scenario.n_steps
     M_raw = system.output_slices["M_raw"]
     if spline is None:
         def integrate(step, n):
-            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw)
+            return _integrate_located(bound, y0, step, n, scenario.M_max, M_raw, limit)
     else:
         def integrate(step, n):
             return _integrate_knots(bound, y0, step, n, scenario.M_max, M_raw,
-                                    spline.knots, spline.starts, name)
+                                    spline.knots, spline.starts, name, limit)
     fine, events = integrate(h, scenario.n_steps)
     states = fine[:: scenario.steps_per_sample]
     _check_finite(states, name, scenario.T)
@@ -296,6 +310,37 @@ class Norms(Mapping):
 
     def __len__(self) -> int:
         return len(self._keys)
+
+
+#: a sinusoidal disturbance needs at least this many steps per period: below it the
+#: fixed step samples it aliased (at 2, the Nyquist rate, it sees none of it)
+STEPS_PER_PERIOD = 4
+
+
+def check_run(scenario: Scenario, nominal: str) -> None:
+    """Refuse a tracking run of ``nominal`` before any work: when its states (the
+    run's and its step-doubled error estimate's) would exceed the memory limit
+    (:class:`~sasaki.errors.MemoryLimitError`), or its disturbance is faster than
+    the step (fewer than :data:`STEPS_PER_PERIOD` steps per period,
+    :class:`~sasaki.errors.ScenarioError`)."""
+    from .bvp.budget import check_memory, states_bytes
+    from .errors import ScenarioError
+
+    name = tracking_system(scenario, nominal)
+    n = sum(size for _, size in LAYOUTS[name])
+    ns, sps = scenario.n_steps, scenario.steps_per_sample
+    h = scenario.T / ns
+    check_memory(states_bytes(ns + 1 + ns // 2 + 1, n),
+                 f"the {name} run's states ({ns:,} steps: {scenario.samples - 1:,} samples x "
+                 f"steps_per_sample {sps:,})", "fewer output.steps_per_sample or output.samples")
+    f = scenario.disturbance_frequency
+    if f is not None and f * h * STEPS_PER_PERIOD > 1.0:
+        need = math.ceil(STEPS_PER_PERIOD * f * scenario.T / (scenario.samples - 1))
+        raise ScenarioError(
+            f"disturbance.frequency = {f:g} Hz is faster than the step h = {h:.3g} s (a period "
+            f"of {1.0 / f:.3g} s, under {STEPS_PER_PERIOD} steps): lower disturbance.frequency "
+            f"below {1.0 / (STEPS_PER_PERIOD * h):.3g} Hz or raise output.steps_per_sample "
+            f"to >= {need:,}")
 
 
 def _check_finite(states: np.ndarray, name: str, T: float) -> None:
@@ -384,7 +429,7 @@ def _reset_nominal(y: np.ndarray, start: np.ndarray, name: str) -> np.ndarray:
     return y
 
 
-def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name):
+def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name, limit=None):
     """:func:`_integrate_located` on ``[0, n_steps h]`` for a nominal with knots.
 
     The nominal's top jet jumps at each interior knot, so no one flow of
@@ -404,6 +449,8 @@ def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name):
         ``0 = t_0 < ... < t_N``; knots past ``n_steps h`` are ignored.
     starts : ndarray, shape=[N, n_nominal]
         Segment start states in the nominal system's layout.
+    limit : RunLimit, optional
+        The run's limit (:func:`_integrate_located`), over all its segments.
 
     Returns the states on the grid, shape=[n_steps + 1, n], and the switch times.
     """
@@ -414,7 +461,7 @@ def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name):
     y = np.asarray(y0, dtype=float)
 
     def partial(y, t, dt):
-        run, ev = _integrate_located(bound, y, dt, 1, M_max, M_raw)
+        run, ev = _integrate_located(bound, y, dt, 1, M_max, M_raw, limit)
         events.extend(t + e for e in ev)
         return run[-1]
 
@@ -431,7 +478,7 @@ def _integrate_knots(bound, y0, h, n_steps, M_max, M_raw, knots, starts, name):
             continue
         if ka * h - ta > _ON_GRID * h:
             y = partial(y, ta, ka * h - ta)
-        run, ev = _integrate_located(bound, y, h, kb - ka, M_max, M_raw)
+        run, ev = _integrate_located(bound, y, h, kb - ka, M_max, M_raw, limit)
         events.extend(ka * h + e for e in ev)
         states[ka: kb + 1] = run
         y = run[-1]
@@ -481,7 +528,7 @@ LOCATE_WINDOW = 64
 LOCATE_WINDOW_MAX = 1024
 
 
-def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
+def _integrate_located(bound, y0, h, n_steps, M_max, M_raw, limit=None):
     """CF4 on the uniform grid, with each saturation switch located exactly.
 
     The closed loop is only Lipschitz where ``|M_raw|_2`` crosses ``M_max``
@@ -494,17 +541,44 @@ def _integrate_located(bound, y0, h, n_steps, M_max, M_raw):
     backend the loop is one call (:meth:`~sasaki.dynamics.BoundSystem.integrate_located`,
     Brent's method in C); :func:`_integrate_located_py` is its reference.
 
+    A :class:`~sasaki.bvp.budget.RunLimit` ``limit`` is checked before every step
+    in C (without saturation and in the Python loop: between runs of
+    :data:`LOCATE_WINDOW_MAX` steps at most); once spent it raises
+    :class:`~sasaki.errors.TimeLimitError`.
+
     Returns the states, shape=[n_steps + 1, n], and the switch times.
     """
     if M_max is None:
-        return bound.integrate_fixed(y0, 0.0, h, n_steps), []
-    located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES)
+        return _integrate_limited(bound, y0, h, n_steps, limit), []
+    located = bound.integrate_located(y0, h, n_steps, M_max, MAX_SWITCHES, limit)
     if located is None:
-        return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw)
+        return _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw, limit)
     states, events, complete = located
     if not complete:
         raise _chattering()
     return states, events
+
+
+def _run_name(bound) -> str:
+    """What a spent limit names: the run, as the C kernel's status names it."""
+    return f"{bound.system.name}: the tracking run"
+
+
+def _integrate_limited(bound, y0, h, n_steps, limit):
+    """``bound.integrate_fixed(y0, 0, h, n_steps)``, with a ``limit`` asked between runs
+    of :data:`LOCATE_WINDOW_MAX` steps (the states are those of one run: each step
+    depends only on the state before it)."""
+    if limit is None or n_steps <= LOCATE_WINDOW_MAX:
+        if limit is not None:
+            limit.charge(n_steps, _run_name(bound))
+        return bound.integrate_fixed(y0, 0.0, h, n_steps)
+    states = np.empty((n_steps + 1, len(y0)))
+    states[0] = y0
+    for k in range(0, n_steps, LOCATE_WINDOW_MAX):
+        m = min(LOCATE_WINDOW_MAX, n_steps - k)
+        limit.charge(m, _run_name(bound))
+        states[k: k + m + 1] = bound.integrate_fixed(states[k], 0.0, h, m)
+    return states
 
 
 def _chattering() -> RuntimeError:
@@ -514,7 +588,7 @@ def _chattering() -> RuntimeError:
     )
 
 
-def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw):
+def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw, limit=None):
     """:func:`_integrate_located` in Python, scipy's brentq for the switches.  The run
     goes :data:`LOCATE_WINDOW` steps at a time, so the steps after a switch are
     integrated once from its corrected state, not twice."""
@@ -530,6 +604,8 @@ def _integrate_located_py(bound, y0, h, n_steps, M_max, M_raw):
     window = LOCATE_WINDOW
     while k < n_steps:
         m = min(window, n_steps - k)
+        if limit is not None:
+            limit.charge(m, _run_name(bound))
         run = bound.integrate_fixed(states[k], 0.0, h, m)
         flips = np.nonzero((outside(run[1:]) > 0) != side)[0]
         j = m if len(flips) == 0 else int(flips[0])

@@ -276,7 +276,7 @@ def test_non_utf8_scenario_is_one_line(tmp_path):
     f = tmp_path / "latin1.toml"
     f.write_bytes(S.to_toml(S.PAPER).encode() + "# café\n".encode("latin-1"))
     r = _cli("simulate", "--scenario", str(f), "--out", str(tmp_path / "o"))
-    assert r.returncode == 1
+    assert r.returncode == 2  # bad input
     line = one_line(r.stderr)
     assert "ScenarioError" in line and str(f) in line and "UTF-8" in line
 

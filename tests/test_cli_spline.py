@@ -81,11 +81,11 @@ def test_plan_waypoints_uses_the_named_backend(tmp_path):
 
 
 @pytest.mark.parametrize("argv, code, start", [
-    (["--waypoints", "paper"], 1,
+    (["--waypoints", "paper"], 2,
      "sasaki plan: ScenarioError: paper: no [[maneuver.waypoints]]"),
-    (["--waypoints", str(SHIPPED), "--nominal", "min_command"], 1,
+    (["--waypoints", str(SHIPPED), "--nominal", "min_command"], 2,
      "sasaki plan: ScenarioError: nominal 'min_command' has no spline"),
-    (["--waypoints", "no/such.toml"], 1,
+    (["--waypoints", "no/such.toml"], 2,
      "sasaki plan: ScenarioError: scenario 'no/such.toml': no such file"),
 ])
 def test_plan_waypoints_mistakes_are_one_line_before_any_work(tmp_path, capsys, no_compute,
@@ -105,7 +105,7 @@ def test_plan_waypoints_bad_out_is_refused(tmp_path, capsys, no_compute):
 def test_plan_waypoints_bad_waypoint_names_it(tmp_path, capsys, no_compute):
     bad = tmp_path / "bad.toml"
     bad.write_text(SHIPPED.read_text().replace("t = 6.0", "t = 3.5"))
-    assert main(["plan", "--waypoints", str(bad), "--out", str(tmp_path / "o")]) == 1
+    assert main(["plan", "--waypoints", str(bad), "--out", str(tmp_path / "o")]) == 2
     line = one_line(capsys.readouterr().err)
     assert "maneuver.waypoints[3].t = 3.5 must be greater than waypoints[2].t = 4.0" in line
 

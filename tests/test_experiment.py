@@ -93,7 +93,7 @@ def test_simulate_a_scenario_file(tmp_path):
 def test_bad_scenario_fails_cleanly(tmp_path, capsys):
     f = tmp_path / "bad.toml"
     f.write_text(S.to_toml(S.PAPER).replace("T = 2.0", "T = -2.0"))
-    assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 1
+    assert main(["simulate", "--scenario", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "maneuver.T must be a finite number > 0, got -2.0" in err
     assert not (tmp_path / "o" / "summary.json").exists()
@@ -117,7 +117,7 @@ def test_scenario_show_round_trips(capsys):
     assert main(["scenario", "show", "paper"]) == 0
     out = capsys.readouterr().out
     assert S.loads(out).to_dict() == S.PAPER.to_dict()
-    assert main(["scenario", "show", "nope"]) == 1
+    assert main(["scenario", "show", "nope"]) == 2  # bad input
 
 
 def test_plan_saves_a_solution(tmp_path):

@@ -328,7 +328,7 @@ def test_cli_refuses_another_spec_with_a_message(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('[sweep]\nbase = "paper"\n[grid]\n"actuator.C" = { values = [0.0] }\n')
     r = subprocess.run([*cmd[:4], str(bad), *cmd[5:]], capture_output=True, text=True)
-    assert r.returncode == 1 and "grid.actuator.C" in r.stderr
+    assert r.returncode == 2 and "grid.actuator.C" in r.stderr  # bad input
     assert len(r.stderr.strip().splitlines()) == 1
 
 

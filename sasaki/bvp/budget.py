@@ -210,13 +210,15 @@ class RunLimit:
         """Steps taken so far under this limit."""
         return int(self.array[2])
 
-    def charge(self, steps: int) -> None:
+    def charge(self, steps: int, what: str = "a run") -> None:
         """The check of a run without the C kernel (numpy): :meth:`raise_spent` when the
         deadline has passed or ``steps`` more would exceed the step budget, else count
         them."""
         a = self.array
-        if _monotonic() >= a[0] or a[2] + steps > a[1]:
-            self.raise_spent("a run")
+        if a[2] + steps > a[1]:
+            self.raise_spent(what, steps=True)
+        if _monotonic() >= a[0]:
+            self.raise_spent(what, steps=False)
         a[2] += steps
 
     def check_status(self, rc: int, what: str) -> None:
@@ -224,10 +226,11 @@ class RunLimit:
         if rc == LIMIT_STATUS:
             self.raise_spent(what)
 
-    def raise_spent(self, what: str) -> None:
-        """Raise :class:`BudgetSpent` for ``what`` (a run stopped by this limit)."""
+    def raise_spent(self, what: str, steps: bool | None = None) -> None:
+        """Raise :class:`BudgetSpent` for ``what``, a run stopped by this limit's step
+        budget (``steps``; default: when it is reached) or its deadline."""
         a = self.array
-        if a[2] >= a[1]:
+        if a[2] >= a[1] if steps is None else steps:
             why = f"its budget of {a[1]:.0f} integrator steps"
         else:
             why = ("its time limit" if math.isinf(self.seconds)

@@ -8,6 +8,7 @@ import numpy as np
 
 from sasaki import so3
 
+from .budget import TimeBudget, TooLarge, memory_limit, seconds_per_residual, states_bytes
 from .flat import euclidean_guess
 from .problems import STATE
 from .shooting import Iterate
@@ -112,9 +113,15 @@ def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarra
     return Iterate(u0, nodes), jets
 
 
-def free_motion(inst: Instance, M: int, n: int, method: str) -> tuple[Iterate, np.ndarray]:
+def free_motion(inst: Instance, M: int, n: int, method: str,
+                budget: TimeBudget | None = None) -> tuple[Iterate, np.ndarray]:
     """The free motion from ``R0, Omega0`` (every higher jet zero) on ``M`` segments of
     ``n`` steps: ``(iterate, state at T)``.
+
+    Raises :class:`~sasaki.bvp.budget.TooLarge` (the ladder step fails) when one
+    segment's ``n + 1`` states exceed the memory limit, and with a ``budget``
+    :class:`~sasaki.bvp.budget.BudgetSpent` when the ``M n`` steps would outlast it,
+    both before anything is integrated.
 
     It is a geodesic of the metric (Euler's equations of the free rigid body,
     ``W1 = D_t W0 = 0``), so it is stationary for every functional here (each
@@ -124,6 +131,13 @@ def free_motion(inst: Instance, M: int, n: int, method: str) -> tuple[Iterate, n
     system keeps the zero jets exactly zero, so the iterate is exact at the
     discrete level too.
     """
+    need = states_bytes(n + 1, inst.spec.n)
+    if need > memory_limit():
+        raise TooLarge(f"the free motion at {n:,} steps per segment needs ~{need / 2**30:.3g} "
+                       f"GiB, over the memory limit of {memory_limit() / 2**30:.3g} GiB")
+    if budget is not None:
+        backend = "numpy" if inst.bound.system.clib is None else "c"
+        budget.check(seconds_per_residual(M, n, inst.spec.n_triv, backend, jac=False))
     y = np.zeros(inst.spec.n)
     y[:9] = inst.R0.ravel()
     y[STATE["W0"]] = inst.Om0

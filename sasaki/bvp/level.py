@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .budget import MEMORY_LIMIT, TimeBudget, TooLarge, c_level_caps, memory_bytes
+from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .problems import ProblemSpec
@@ -132,11 +132,11 @@ class Context:
         """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
         instance and ``M``; ``keep=False``: not kept, for instances used once).  Raises
         :class:`~sasaki.bvp.budget.TooLarge` when it would allocate more than
-        ``MEMORY_LIMIT``, :class:`~sasaki.bvp.budget.BudgetSpent` when the budget is
+        the memory limit, :class:`~sasaki.bvp.budget.BudgetSpent` when the budget is
         spent."""
         self.budget.check()
         need = memory_bytes(M, n, self.spec.n, self.spec.n_triv)
-        if need > MEMORY_LIMIT:
+        if need > memory_limit():
             raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
         key = (id(inst), M)
         if key not in self._shooters:
@@ -247,7 +247,7 @@ def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
     when it fails in a way the Python path can do better on (``PYTHON_HELPS``: that
     path adds Levenberg-Marquardt steps and least squares, from the same start)."""
     o = ctx.opts
-    caps = c_level_caps(ctx.budget, sh_c.M, n_c, sh_c._c.n_cap(ctx.spec.n, MEMORY_LIMIT), iters,
+    caps = c_level_caps(ctx.budget, sh_c.M, n_c, sh_c._c.n_cap(ctx.spec.n, memory_limit()), iters,
                         ctx.spec.n_triv)
     if caps is None or caps[1] < 2 * n_c or (o.steps is not None and o.steps > caps[1]):
         return None  # beyond the C buffers or the budget: the Python path, checked per residual

@@ -68,13 +68,14 @@ class FreeMotionPath:
     """From the free motion's end state to the data (the module docstring)."""
 
     def begin(self, ctx, rung) -> Family | None:
-        return self.of(ctx.full, rung.M, rung.n, ctx.opts.method)
+        return self.of(ctx.full, rung.M, rung.n, ctx.opts.method, ctx.budget)
 
     @staticmethod
-    def of(inst: Instance, M: int, n: int, method: str) -> Family | None:
+    def of(inst: Instance, M: int, n: int, method: str, budget=None) -> Family | None:
         """The family from the free motion to ``inst`` (``None``: the coarse steps
-        cannot integrate the free motion)."""
-        it, y = free_motion(inst, M, n, method)
+        cannot integrate the free motion); :func:`~sasaki.bvp.instance.free_motion`
+        refuses it over the memory limit or ``budget``."""
+        it, y = free_motion(inst, M, n, method, budget)
         if not (np.isfinite(y).all() and all(np.isfinite(v).all() for v in it.nodes)):
             return None
         R_f, Om_f = y[:9].reshape(3, 3).copy(), y[STATE["W0"]].copy()

@@ -13,9 +13,9 @@ from sasaki.integration import Trajectory
 from .budget import (
     DEFAULT_TIME_LIMIT,
     MAX_TURN,
-    MEMORY_LIMIT,
     MIN_HORIZON,
     TimeBudget,
+    check_memory,
     memory_bytes,
 )
 from .budget import time_limit as budget_seconds
@@ -86,7 +86,8 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     BVPSolution
         Its ``stages`` record the ladder steps that ran.  Raises
         :class:`sasaki.errors.BVPConvergenceError` on failure or when the time
-        is spent, ``ValueError`` on bad input or beyond ``MEMORY_LIMIT``.
+        is spent, ``ValueError`` on bad input or beyond the memory limit
+        (:class:`sasaki.errors.MemoryLimitError`, :func:`sasaki.bvp.budget.memory_limit`).
     """
     spec = get_problem(problem)
     data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
@@ -169,18 +170,12 @@ def _flag(x, name: str) -> bool:
 
 
 def _check_memory(spec, T: float, M: int, n: int | None) -> None:
-    """``ValueError`` when the first rung (``M`` segments, ``n`` steps) needs more than
-    ``MEMORY_LIMIT``, before anything of that size is allocated."""
-    if n is None:
-        n = 1
-    need = memory_bytes(M, n, spec.n, spec.n_triv)
-    if need > MEMORY_LIMIT:
-        raise ValueError(
-            f"T={T:g} with segments={M} and steps={n} per segment would need "
-            f"~{need / 2**30:.3g} GiB for the shooting, over the limit of "
-            f"{MEMORY_LIMIT / 2**30:g} GiB (sasaki.bvp.budget.MEMORY_LIMIT): "
-            "a shorter T, fewer segments or steps, or smaller velocities/tensions"
-        )
+    """:class:`~sasaki.errors.MemoryLimitError` (a ``ValueError``) when the first rung
+    (``M`` segments, ``n`` steps) needs more than the memory limit, before anything of
+    that size is allocated (:func:`~sasaki.bvp.budget.check_memory`)."""
+    check_memory(memory_bytes(M, n or 1, spec.n, spec.n_triv),
+                 f"T={T:g} with segments={M} and steps={n or 1} per segment (the shooting)",
+                 "a shorter T, fewer segments or steps, or smaller velocities/tensions")
 
 
 def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVPSolution:

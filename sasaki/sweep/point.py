@@ -61,10 +61,11 @@ def run_point(spec, i: int, backend: str = "auto", point: dict | None = None) ->
     """The row of point ``i`` of ``spec`` (a :class:`~.spec.SweepSpec`); ``point`` is
     its axes (default ``spec.points[i]``: a task carries only its own points).
 
-    The point's budget is ``spec.time_limit`` seconds: each boundary solve
-    gets what is left of it (``solve_bvp(time_limit=)``), and a nominal whose
-    turn comes after the budget is spent is a failure
-    (``TimeoutError``).
+    The point's budget is ``spec.time_limit`` seconds, for all of its work:
+    each boundary solve and each tracking run gets what is left of it
+    (``solve_bvp(time_limit=)``, ``simulate(time_limit=)``, checked inside the
+    C run), and a nominal whose turn comes after the budget is spent is a
+    failure (``TimeoutError``).
     """
     from .spec import apply_point
 
@@ -119,7 +120,7 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     from ..tracking import simulate
 
     out: dict[str, Any] = {f"{n}.error": None, f"{n}.bvp_reused": 0}
-    t = time.perf_counter()
+    t = began = time.perf_counter()
     try:
         if left <= 0:
             raise TimeoutError("the point's time budget was spent before this nominal")
@@ -147,7 +148,8 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     try:
         with warnings.catch_warnings():  # the error estimate is recorded instead
             warnings.simplefilter("ignore")
-            res = simulate(scenario, n, sol.y0, backend)
+            res = simulate(scenario, n, sol.y0, backend,
+                           time_limit=max(left - (time.perf_counter() - began), 1e-9))
     except Exception as e:
         out.update({f"{n}.error": one_line(e), f"{n}.sim_seconds": time.perf_counter() - t})
         return out
