@@ -246,6 +246,9 @@ def simulate(
     from .bvp.budget import RunLimit
     from .dynamics import load_system
 
+    # from the call: loading the system is part of the run's time
+    limit = None if time_limit is None else RunLimit(
+        validation.positive(time_limit, "time_limit"))
     if nominal not in NOMINALS:
         raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
     name = tracking_system(scenario, nominal)
@@ -256,8 +259,6 @@ def simulate(
     check_run(scenario, nominal)
     system = load_system(name, backend)
     h = scenario.T / scenario.n_steps
-    limit = RunLimit() if time_limit is None else RunLimit(
-        validation.positive(time_limit, "time_limit"))
     bound = system.bind(**tracking_params(scenario, nominal))
     y0 = initial_state(scenario, nominal, y0_nominal)
     M_raw = system.output_slices["M_raw"]

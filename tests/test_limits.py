@@ -247,7 +247,7 @@ def _toml(tmp_path, old, new):
 
 
 @pytest.mark.parametrize("old, new, words", [
-    ("T = 2.0", "T = 1e4", "ValueError: T=10000"),
+    ("T = 2.0", "T = 1e4", "MemoryLimitError: T=10000 with segments=5000"),
     ("eps2 = 0.5", "eps2 = 1e6", "ValueError: eps2 T = 2e+06 rad is above the limit"),
     ("steps_per_sample = 2", "steps_per_sample = 1000000", "MemoryLimitError: the tracking_"),
 ])

@@ -234,7 +234,7 @@ class RunLimit:
             why = f"its budget of {a[1]:.0f} integrator steps"
         else:
             why = ("its time limit" if math.isinf(self.seconds)
-                   else f"its time limit of {self.seconds:g} s")
+                   else f"its time limit of {self.seconds:.3g} s")
         raise BudgetSpent(f"{what} stopped after {a[2]:.0f} steps: {why} is spent")
 
 
