@@ -192,14 +192,14 @@ def test_simulate_time_limit_stops_the_c_run(cubic_y0, monkeypatch):
         simulate(PAPER, "cubic", cubic_y0, "c", time_limit=1.0)
 
 
-def test_a_disturbance_faster_than_the_step_is_named():
+def test_a_disturbance_faster_than_the_step_is_named(cubic_y0):
     from sasaki.errors import ScenarioError
     from sasaki.tracking import simulate
 
     sc = _paper_with(disturbance_amplitude=np.array([0.1, 0.0, 0.0]),
                      disturbance_frequency=1e6)
     with pytest.raises(ScenarioError) as e:
-        simulate(sc, "cubic", np.zeros(18))
+        simulate(sc, "cubic", cubic_y0)
     msg = str(e.value)
     assert "disturbance.frequency = 1e+06 Hz is faster than the step h = 0.001 s" in msg
     assert "output.steps_per_sample to >= 8,000" in msg and "gains" not in msg
