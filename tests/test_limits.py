@@ -176,7 +176,7 @@ def test_a_tracking_run_stops_at_a_step_budget_inside_the_c_run(cubic_y0, M_max)
     lim = RunLimit(max_steps=100)
     with pytest.raises(TimeLimitError, match="budget of 100 integrator steps"):
         _integrate_located(bound, y0, h, sc.n_steps, sc.M_max, M_raw, lim)
-    assert lim.steps <= 100
+    assert lim.steps == (100 if M_max else 0)  # the Python loop asks before each window
 
 
 @needs_cc
