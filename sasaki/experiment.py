@@ -51,7 +51,7 @@ import numpy as np
 
 from .fileio import write_text, write_via
 from .scenario import NOMINALS, SPLINES, Scenario
-from .tracking import SUMMARY_KEYS, TrackingResult, simulate
+from .tracking import SUMMARY_KEYS, TrackingResult, check_run, simulate
 
 __all__ = [
     "run",
@@ -134,12 +134,14 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
                      initial=initial, **limit)
 
 
-def track(scenario: Scenario, nominal: str, sol, backend: str = "auto") -> TrackingResult:
+def track(scenario: Scenario, nominal: str, sol, backend: str = "auto", *,
+          time_limit: float | None = None) -> TrackingResult:
     """The closed loop of ``scenario`` tracking ``sol``, the :func:`plan` of ``nominal``
-    (a spline's jets reset to the spline's at every knot)."""
+    (a spline's jets reset to the spline's at every knot), within ``time_limit``
+    seconds (:func:`sasaki.tracking.simulate`)."""
     if scenario.waypoints is None:
-        return simulate(scenario, nominal, sol.y0, backend)
-    return simulate(scenario, nominal, backend=backend, spline=sol)
+        return simulate(scenario, nominal, sol.y0, backend, time_limit=time_limit)
+    return simulate(scenario, nominal, backend=backend, spline=sol, time_limit=time_limit)
 
 
 def spline_samples(sol, samples: int) -> tuple[list[str], np.ndarray]:
@@ -333,6 +335,8 @@ def run(
     if out is not None:
         out = prepare_out_dir(out)
     backend = resolve_backend(backend)
+    for nominal in scenario.nominals:  # a run over the limits is refused before any solve
+        check_run(scenario, nominal)
     t0 = time.perf_counter()
     _load_systems(scenario, backend)
     results: dict[str, TrackingResult] = {}
