@@ -128,3 +128,15 @@ clean:
 # Also the virtual environment and the experiment outputs.
 distclean: clean
 	rm -rf $(VENV) results
+
+# The documentation site (Sphinx, docs/) into docs/_build/html, warnings as
+# errors; the gallery (examples/) is executed.  Installs the docs extra once
+# (its own stamp, so `make test`'s install is unchanged).
+DOCS_STAMP := $(VENV)/.stamp-docs
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install -e '.[docs]'
+	touch $@
+
+.PHONY: docs
+docs: $(DOCS_STAMP)
+	MPLBACKEND=Agg $(PY) -m sphinx -b html -W --keep-going docs docs/_build/html
