@@ -7,7 +7,8 @@ parameter sweep into a Parquet store), ``check`` (the paper
 check verdicts) and ``derive`` (regenerate ``generated/``).  Exit status: 0
 success, 1 a failed run (bad scenario, solver failure; the message says
 which), 2 usage errors (a bad output location, a backend that cannot run)
-or a missing optional dependency, 130 interrupted (Ctrl-C).  Progress goes to
+or a missing optional dependency, 130 interrupted (Ctrl-C), 143 terminated
+(SIGTERM).  Progress goes to
 the ``sasaki`` logger, shown on stderr when it is a terminal.
 """
 from __future__ import annotations
@@ -32,6 +33,8 @@ USAGE_ERROR = 2
 FAILED = 1
 #: the shell's code of a process ended by SIGINT (128 + 2)
 INTERRUPTED = 130
+#: ... and by SIGTERM (128 + 15)
+TERMINATED = 143
 
 
 class _Refused(Exception):
@@ -435,13 +438,19 @@ def _add_sweep_command(sub) -> None:
                    help="a built-in study instead of a spec (sasaki.sweep.studies)")
     p.add_argument("--out", required=True, help="result directory (created or resumed)")
     p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: the cores; 0: serially here); "
-                        "with --dask-local the cluster's workers")
+                   help="local worker processes (default: the cores; 0: serially here; at "
+                        "most the cores unless --oversubscribe); with --dask-local the "
+                        "cluster's workers")
+    p.add_argument("--oversubscribe", action="store_true",
+                   help="start --workers processes even when they are more than the cores")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                        help="run on this Dask scheduler's workers")
     where.add_argument("--dask-local", action="store_true",
                        help="run on a local Dask cluster (distributed.LocalCluster)")
+    p.add_argument("--wait-workers", type=float, default=60.0, metavar="SECONDS",
+                   help="with Dask: how long to wait for a worker, at the start or after "
+                        "every worker left, before failing (default 60)")
     p.add_argument("--force", action="store_true",
                    help="replace the results of another sweep in --out")
     _backend_option(p)
@@ -458,16 +467,16 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
               "pip install 'sasaki[sweep]'", file=sys.stderr)
         return USAGE_ERROR
     from . import sweep
+    from .sweep.run import ClusterError, check_options
 
-    logger = logging.getLogger("sasaki")
-    if not args.quiet and not logger.handlers:  # the minute lines off a terminal too
-        handler = logging.StreamHandler(sys.stderr)
-        handler.setFormatter(_Elapsed())
-        logger.addHandler(handler)
-        logger.setLevel(logging.INFO)
+    _sweep_logging(args.quiet)
     if (args.spec is None) == (args.builtin is None):
         print("sasaki sweep: give a spec file or --builtin NAME (one of them)", file=sys.stderr)
         return USAGE_ERROR
+    try:
+        check_options(args.workers, args.scheduler, args.wait_workers, flags=True)
+    except ValueError as e:
+        return _refuse("sweep", e)
     try:
         if args.builtin:
             from .sweep.studies import BUILTIN
@@ -478,16 +487,30 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         backend = _backend(args)
         stats = sweep.run(spec, args.out, workers=args.workers, scheduler=args.scheduler,
                           dask_local=args.dask_local, force=args.force, backend=backend,
-                          progress=False if args.quiet else None)
+                          progress=False if args.quiet else None,
+                          oversubscribe=args.oversubscribe, wait_workers=args.wait_workers)
     except (_Refused, sweep.StoreError) as e:
         return _refuse("sweep", e)
-    except (sweep.SpecError, OSError) as e:
+    except (sweep.SpecError, ClusterError, OSError) as e:
         return _fail("sweep", e)
     if not args.quiet:
         print(f"{stats['computed']} of {stats['points']} points computed "
               f"({stats['failed']} failed) in {stats['seconds']:.1f} s on "
               f"{stats['workers']} workers; results in {args.out}")
     return 0
+
+
+def _sweep_logging(quiet: bool) -> None:
+    """The sweep's lines on stderr, on a terminal or not: its warnings, and its progress
+    unless ``quiet``; not the solver's INFO lines (``sasaki.bvp``), which a serial
+    run (``--workers 0``) would print from this process."""
+    logger = logging.getLogger("sasaki")
+    if not logger.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(_Elapsed())
+        logger.addHandler(handler)
+    logger.setLevel(logging.WARNING)
+    logging.getLogger("sasaki.sweep").setLevel(logging.WARNING if quiet else logging.INFO)
 
 
 def _add_sweep_plot_command(sub) -> None:
@@ -553,31 +576,40 @@ def _add_tool_commands(sub) -> None:
 
 
 class _Interrupted(BaseException):
-    """Ctrl-C during a command (raised by the SIGINT handler of :func:`main`).
+    """Ctrl-C or SIGTERM during a command (raised by the handlers of :func:`main`).
 
     Not a ``KeyboardInterrupt``: when one is raised inside an import (the
     commands import scipy and matplotlib lazily), CPython ends the process by
     SIGINT at exit even though :func:`main` caught it and returned 130.
+
+    Attributes
+    ----------
+    signum : int
+        The signal (``SIGINT`` or ``SIGTERM``).
     """
+
+    def __init__(self, signum: int = signal.SIGINT):
+        super().__init__(signum)
+        self.signum = signum
 
 
 def _raise_interrupted(signum, frame):
-    raise _Interrupted
+    raise _Interrupted(signum)
 
 
-def _catch_sigint():
-    """Route SIGINT to :class:`_Interrupted`; returns the handler to restore, or None.
+def _catch_signals() -> dict:
+    """Route SIGINT and SIGTERM to :class:`_Interrupted`; returns the handlers to restore.
 
-    Only Python's default handler is replaced, and only in the main thread
-    (where signal handlers can be set).
+    Only Python's default handlers are replaced (``default_int_handler``,
+    ``SIG_DFL``), and only in the main thread (where signal handlers can be set).
+    SIGTERM ends a command as Ctrl-C does: what a command writes is atomic, and
+    a sweep stops its workers.
     """
     if threading.current_thread() is not threading.main_thread():
-        return None
-    previous = signal.getsignal(signal.SIGINT)
-    if previous is not signal.default_int_handler:
-        return None
-    signal.signal(signal.SIGINT, _raise_interrupted)
-    return previous
+        return {}
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    return {sig: signal.signal(sig, _raise_interrupted) for sig, default in defaults.items()
+            if signal.getsignal(sig) == default}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -594,16 +626,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return USAGE_ERROR
     _configure_logging(getattr(args, "quiet", False))
-    previous = _catch_sigint()
+    previous = _catch_signals()
     try:
         return int(args.func(args))
-    except (KeyboardInterrupt, _Interrupted):
+    except (KeyboardInterrupt, _Interrupted) as e:
         # every result file is written atomically, so nothing partial is left
-        print(f"sasaki {args.command}: interrupted", file=sys.stderr)
-        return INTERRUPTED
+        term = getattr(e, "signum", signal.SIGINT) == signal.SIGTERM
+        print(f"sasaki {args.command}: {'terminated' if term else 'interrupted'}",
+              file=sys.stderr)
+        return TERMINATED if term else INTERRUPTED
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":

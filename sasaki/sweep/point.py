@@ -26,7 +26,7 @@ import numpy as np
 from ..scenario import NOMINALS, Scenario
 from ..tracking import SUMMARY_KEYS
 
-__all__ = ["columns", "run_point", "NOMINAL_COLUMNS"]
+__all__ = ["columns", "run_point", "failed_row", "NOMINAL_COLUMNS"]
 
 #: per-nominal column -> arrow type name ("float", "int", "str")
 NOMINAL_COLUMNS: dict[str, str] = {
@@ -75,10 +75,7 @@ def run_point(spec, i: int, backend: str = "auto", point: dict | None = None) ->
     try:
         scenario = apply_point(spec.base, point)
     except Exception as e:  # an impossible combination of axes is a row, not the end
-        row.update(status="failed", error=one_line(e), seconds=time.perf_counter() - t0)
-        for n in spec.nominals:
-            row[f"{n}.bvp_status"] = "skipped"
-        return row
+        return failed_row(spec, i, point, one_line(e), time.perf_counter() - t0)
     solutions: dict = {}
     for n in spec.nominals:
         left = spec.time_limit - (time.perf_counter() - t0)
@@ -86,6 +83,17 @@ def run_point(spec, i: int, backend: str = "auto", point: dict | None = None) ->
         if row[f"{n}.error"] is not None and row["error"] is None:
             row.update(status="failed", error=f"{n}: {row[f'{n}.error']}")
     row["seconds"] = time.perf_counter() - t0
+    return row
+
+
+def failed_row(spec, i: int, point: dict, error: str, seconds: float | None = None) -> dict:
+    """The row of point ``i`` (axes ``point``) that failed before any nominal ran:
+    ``status = "failed"``, ``error``, every nominal ``"skipped"``; ``seconds``
+    ``None`` when it was not measured (a point whose worker died)."""
+    row: dict[str, Any] = {"point_id": i, **{a: _axis_value(v) for a, v in point.items()},
+                           "status": "failed", "error": error, "seconds": seconds}
+    for n in spec.nominals:
+        row[f"{n}.bvp_status"] = "skipped"
     return row
 
 

@@ -20,9 +20,21 @@ Executors (:func:`executor`):
   allocation thresholds (:func:`_tune_malloc`); one that joins later does both
   on its first task.
 
+Local workers are at most the cores (:func:`cores`) unless ``oversubscribe``.
+A pool worker ignores SIGINT and ends with its parent (``prctl(PR_SET_PDEATHSIG)``
+on Linux, else a thread watching ``os.getppid()``), so a sweep killed by any
+signal leaves no process behind; a local cluster's workers do the same
+through Dask's own parent pipe and :func:`dask_setup`.  A Dask run says at once
+when it waits for workers and fails after ``wait_workers`` s without one
+(:class:`ClusterError`, as when its scheduler goes away); the parts stored
+stay, and a rerun resumes.
+
 Points go out in batches of at least about half a second of work (a task
 costs about a millisecond on Dask), and each finished batch becomes one
-Parquet part in the parent (:class:`~.store.Store`).
+Parquet part in the parent (:class:`~.store.Store`).  A batch whose worker
+dies (a memory limit, a crash, ``kill -9``) is run again point by point, on a
+new pool if the pool broke; a point whose worker dies while it runs alone is
+stored as a failed row, ``error = "worker died: ..."`` (:func:`_drive`).
 """
 from __future__ import annotations
 
@@ -33,19 +45,27 @@ import logging
 import math
 import multiprocessing as mp
 import os
+import re
+import signal
 import sys
+import threading
 import time
+import warnings
+from collections import deque
 from collections.abc import Iterator
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
-from .point import columns, run_point
+from .point import columns, failed_row, one_line, run_point
 from .spec import SweepSpec
 from .store import Store, generated_digest
 
-__all__ = ["run", "manifest", "batches", "DEFAULT_BATCH", "BLAS_ENV"]
+__all__ = ["run", "manifest", "batches", "check_options", "cores", "ClusterError",
+           "DEFAULT_BATCH", "BLAS_ENV", "WAIT_WORKERS"]
 
-log = logging.getLogger("sasaki")
+#: the sweep's own lines (progress, warnings); the solver's are on "sasaki.bvp"
+log = logging.getLogger("sasaki.sweep")
 
 #: points per task when the spec gives none: with the paper's two nominals a point
 #: takes 7.5 ms on session 10's machine and 25 ms on session 9's, so 64 points are
@@ -179,12 +199,126 @@ def _init_worker(spec: SweepSpec, backend: str) -> None:
     _worker_ready(spec, backend)
 
 
+#: prctl(2) option: the signal the kernel sends this process when its parent ends
+PR_SET_PDEATHSIG = 1
+#: seconds between two looks at the parent's pid where prctl is missing
+WATCH_EVERY = 1.0
+
+
+def _init_pool_worker(spec: SweepSpec, backend: str, parent: int) -> None:
+    """A pool worker's start: SIGINT ignored (a terminal's Ctrl-C reaches the whole
+    process group; the sweep's process stops the pool), bound to the life of
+    ``parent``, the C libraries loaded."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent(parent)
+    _init_worker(spec, backend)
+
+
+def _die_with_parent(parent: int) -> None:
+    """End this process when ``parent`` ends, however it ends (``kill -9`` too).
+
+    On Linux the kernel sends SIGKILL (``prctl(PR_SET_PDEATHSIG)``; it follows the
+    parent's thread that started this process, the thread that submits to the
+    pool); elsewhere a daemon thread compares ``os.getppid()`` with ``parent``
+    every :data:`WATCH_EVERY` s.  A parent that ended before this ran is seen at once.
+    """
+    if not _parent_death_signal():
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True,
+                         name="sasaki-watch-parent").start()
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _parent_death_signal() -> bool:
+    """Ask Linux for SIGKILL when the parent ends; ``False`` where that is not possible."""
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+
+    try:
+        prctl = ctypes.CDLL(None, use_errno=True).prctl
+    except (OSError, AttributeError):
+        return False
+    return prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0) == 0
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(WATCH_EVERY)
+    os._exit(1)
+
+
+def dask_setup(worker: Any) -> None:
+    """Dask's preload hook, run by every worker of a local cluster as it starts.
+
+    The worker ignores SIGINT: a terminal's Ctrl-C reaches the whole process
+    group, and the sweep's process stops the cluster (one line, not a
+    traceback per worker).  Its log lines are muted: what it would report (its
+    tasks cancelled as the cluster closes) the sweep's process says.
+    """
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    for g in _cluster_loggers():
+        g.setLevel(_MUTED)
+
+
 def run_batch(spec: SweepSpec, items: list[tuple[int, dict]], backend: str = "auto") -> list[dict]:
     """The rows of the points ``items`` (``(id, axes)`` pairs; the task each worker runs)."""
     if _in_dask_worker():
         _tune_malloc()  # a Dask worker that joined after the start (see _tune_malloc)
     b = _worker_ready(spec, backend)
     return [run_point(spec, i, b, p) for i, p in items]
+
+
+# ----------------------------------------------------------------- options
+#: seconds a Dask run waits for a worker (at the start, or after every worker left)
+WAIT_WORKERS = 60.0
+#: a Dask scheduler's address: an optional protocol, a host, a port
+_ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[\w.-]+):(\d{1,5})")
+
+
+class ClusterError(RuntimeError):
+    """The workers of a run became unavailable: no Dask worker joined in time, or the
+    scheduler could not be reached or went away.  The parts stored so far are kept;
+    the message says how to resume."""
+
+
+def cores() -> int:
+    """The cores this process may run on (its affinity mask, else ``os.cpu_count()``)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
+
+
+def check_options(workers: int | None = None, scheduler: str | None = None,
+                  wait_workers: float = WAIT_WORKERS, *, flags: bool = False) -> None:
+    """Raise ``ValueError`` (one line, naming the value) for a bad option of :func:`run`;
+    ``flags``: name them as the command line's ``--workers``, ``--scheduler``,
+    ``--wait-workers``."""
+    from ..validation import integer, positive
+
+    dash = "--" if flags else ""
+    if workers is not None:
+        integer(workers, f"{dash}workers", 0)
+    positive(wait_workers, "--wait-workers" if flags else "wait_workers")
+    if scheduler is not None:
+        m = _ADDRESS.fullmatch(scheduler) if isinstance(scheduler, str) else None
+        if m is None or not 0 < int(m.group(1)) < 65536:
+            raise ValueError(f"{dash}scheduler must be a Dask scheduler address "
+                             f"tcp://HOST:PORT, got {scheduler!r}")
+
+
+def _worker_count(workers: int | None, oversubscribe: bool) -> int:
+    """Local worker processes: ``workers``, at most the cores unless ``oversubscribe``."""
+    c = cores()
+    if workers is None:
+        return c
+    if workers > c and not oversubscribe:
+        log.warning("sweep: %d workers asked for on %d cores: starting %d "
+                    "(--oversubscribe, or oversubscribe=True, starts them all)", workers, c, c)
+        return c
+    return workers
 
 
 # ----------------------------------------------------------------- driver side
@@ -203,7 +337,27 @@ def _blas_env() -> Iterator[None]:
                 os.environ[k] = v
 
 
-class _Serial(cf.Executor):
+class _Runner:
+    """What :func:`_drive` asks of an executor besides ``submit``."""
+
+    #: whether a worker's death is reported for the task that caused it (Dask's
+    #: KilledWorker, after its retries); a pool's break fails every task in flight
+    names_culprit = False
+    #: `` at ADDRESS`` of a cluster, for messages
+    where = ""
+
+    def died(self, e: BaseException) -> bool:
+        """Whether ``e``, a task's exception, says its worker died."""
+        return False
+
+    def recover(self) -> None:
+        """Make the executor usable again after a worker died."""
+
+    def check(self) -> None:
+        """Raise :class:`ClusterError` if the workers are gone (called while waiting)."""
+
+
+class _Serial(cf.Executor, _Runner):
     """This process, one task at a time (``workers=0``)."""
 
     def submit(self, fn, /, *args, **kwargs):
@@ -215,62 +369,212 @@ class _Serial(cf.Executor):
         return fut
 
 
+class _Pool(_Runner):
+    """A spawn process pool of ``n`` workers, started again when one dies (a broken pool)."""
+
+    def __init__(self, spec: SweepSpec, backend: str, n: int):
+        self.n, self._args = n, (spec, backend)
+        self.renewed = 0
+        self.pool = self._start()
+
+    def _start(self) -> cf.ProcessPoolExecutor:
+        with _blas_env():
+            pool = cf.ProcessPoolExecutor(self.n, mp_context=mp.get_context("spawn"),
+                                          initializer=_init_pool_worker,
+                                          initargs=(*self._args, os.getpid()))
+            # start them all now, while the environment is set
+            list(pool.map(_noop, range(self.n)))
+        return pool
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        try:
+            return self.pool.submit(fn, *args, **kwargs)
+        except BrokenProcessPool as e:  # broke since the last wait: fails as those in flight
+            fut: cf.Future = cf.Future()
+            fut.set_exception(e)
+            return fut
+
+    def died(self, e: BaseException) -> bool:
+        return isinstance(e, BrokenProcessPool)
+
+    def recover(self) -> None:
+        try:
+            self.pool.submit(_noop, 0)
+        except BrokenProcessPool:  # the first of its failed tasks: a new pool
+            self.close(abort=True)
+            self.pool = self._start()
+            self.renewed += 1
+
+    def close(self, abort: bool) -> None:
+        """Shut the pool down; ``abort``: kill its workers first (their batches are lost)."""
+        if abort:
+            # the pool's own process table (Python 3.14 has terminate_workers())
+            for p in list((getattr(self.pool, "_processes", None) or {}).values()):
+                with contextlib.suppress(OSError, ValueError):
+                    p.kill()
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
 @contextlib.contextmanager
 def executor(spec: SweepSpec, backend: str, workers: int | None, scheduler: str | None,
-             dask_local: bool) -> Iterator[tuple[cf.Executor, int]]:
-    """The executor of a run and its number of workers (see the module doc)."""
+             dask_local: bool, *, oversubscribe: bool = False,
+             wait_workers: float = WAIT_WORKERS) -> Iterator[tuple[Any, int]]:
+    """The executor of a run (``submit`` and :class:`_Runner`) and its number of
+    workers (see the module doc)."""
     if scheduler or dask_local:
-        with _dask(scheduler, workers, spec, backend) as pair:
-            yield pair
+        with _dask(scheduler, _worker_count(workers, oversubscribe) if dask_local else 0,
+                   spec, backend, wait_workers) as runner:
+            yield runner, runner.n
         return
     if workers == 0:
         yield _Serial(), 1
         return
-    n = workers or os.cpu_count() or 1
-    with _blas_env():
-        pool = cf.ProcessPoolExecutor(n, mp_context=mp.get_context("spawn"),
-                                      initializer=_init_worker, initargs=(spec, backend))
-        # start them all now, while the environment is set
-        list(pool.map(_noop, range(n)))
+    pool = _Pool(spec, backend, _worker_count(workers, oversubscribe))
     try:
-        yield pool, n
-    finally:
-        pool.shutdown(cancel_futures=True)
+        yield pool, pool.n
+    except BaseException:
+        pool.close(abort=True)  # an interrupted or failed run: no batch is waited for
+        raise
+    pool.close(abort=False)
 
 
 def _noop(_: int) -> None:
     return None
 
 
+#: loggers muted while a Dask run is open: what they report (a worker lost, the
+#: scheduler gone, a port taken) the sweep says in one line of its own
+_CLUSTER_LOGGERS = ("distributed", "tornado", "bokeh")
+
+
+_MUTED = logging.CRITICAL + 1
+
+
+def _cluster_loggers() -> list[logging.Logger]:
+    """The loggers of :data:`_CLUSTER_LOGGERS` and every one below them that exists."""
+    names = {n for n in logging.root.manager.loggerDict if n.split(".")[0] in _CLUSTER_LOGGERS}
+    return [logging.getLogger(n) for n in sorted(names | set(_CLUSTER_LOGGERS))]
+
+
 @contextlib.contextmanager
-def _dask(scheduler: str | None, workers: int | None, spec: SweepSpec,
-          backend: str) -> Iterator[tuple[cf.Executor, int]]:
+def _mute_cluster_logs() -> Iterator[None]:
+    loggers = _cluster_loggers()
+    old = [g.level for g in loggers]
+    for g in loggers:
+        g.setLevel(_MUTED)
     try:
-        from distributed import Client, LocalCluster
+        yield
+    finally:
+        for g, level in zip(loggers, old):
+            g.setLevel(level)
+
+
+class _Dask(_Runner):
+    """A ``distributed.Client``'s executor, watched for its workers and its scheduler."""
+
+    names_culprit = True
+
+    def __init__(self, client: Any, address: str, wait: float):
+        from distributed.scheduler import KilledWorker
+
+        self.client, self.address, self.wait = client, address, wait
+        self.where = f" at {address}"
+        self.ex = client.get_executor()
+        self._killed = KilledWorker
+        self._since: float | None = None
+        self.n = 0
+
+    def submit(self, fn, /, *args, **kwargs) -> cf.Future:
+        return self.ex.submit(fn, *args, **kwargs)
+
+    def died(self, e: BaseException) -> bool:
+        return isinstance(e, self._killed)
+
+    def threads(self) -> int:
+        """Worker threads in the cluster now (0: no worker)."""
+        self._alive()
+        workers = self.client.scheduler_info()["workers"].values()
+        return sum(w.get("nthreads", 1) for w in workers)
+
+    def _alive(self) -> None:
+        if self.client.status != "running":
+            raise ClusterError(f"lost the Dask scheduler at {self.address}")
+
+    def _none(self) -> str:
+        return (f"no Dask worker at {self.address} for {self.wait:g} s; start some "
+                f"(dask worker {self.address}) or wait longer (--wait-workers SECONDS)")
+
+    def wait_for_workers(self) -> None:
+        """Return once a worker is there; say so at once if there is none yet."""
+        if self.threads():
+            return
+        log.warning("sweep: waiting for Dask workers at %s (%g s at most)", self.address,
+                    self.wait)
+        try:
+            self.client.wait_for_workers(1, timeout=self.wait)
+        except TimeoutError:
+            raise ClusterError(self._none()) from None
+
+    def check(self) -> None:
+        if self.threads():
+            self._since = None
+            return
+        now = time.monotonic()
+        if self._since is None:
+            self._since = now
+            log.warning("sweep: every Dask worker left; waiting for workers at %s (%g s at most)",
+                        self.address, self.wait)
+        elif now - self._since > self.wait:
+            raise ClusterError(self._none())
+
+
+@contextlib.contextmanager
+def _local_cluster(n: int) -> Iterator[Any]:
+    """A ``distributed.LocalCluster`` of ``n`` one-thread worker processes."""
+    import dask
+    from distributed import LocalCluster
+
+    # a port in use and the like: the cluster takes another, a warning would only alarm
+    with _blas_env(), dask.config.set(LOCAL_DASK_CONFIG), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, preload=[__name__])
+    try:
+        yield cluster
+    finally:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            cluster.close()
+
+
+@contextlib.contextmanager
+def _dask(scheduler: str | None, workers: int, spec: SweepSpec, backend: str,
+          wait: float) -> Iterator[_Dask]:
+    try:
+        from distributed import Client
     except ImportError:
         raise ImportError("Dask needs the extra: pip install 'sasaki[sweep]'") from None
-    cluster = None
-    if scheduler is None:
-        import dask
-
-        with _blas_env(), dask.config.set(LOCAL_DASK_CONFIG):
-            cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                   processes=True, dashboard_address=None)
-    client = Client(scheduler or cluster)
-    try:
-        n = max(1, sum(w.get("nthreads", 1)
-                       for w in client.scheduler_info()["workers"].values()))
+    with _mute_cluster_logs(), contextlib.ExitStack() as stack:
+        address = scheduler or stack.enter_context(_local_cluster(workers)).scheduler_address
+        try:
+            client = Client(address)
+        except (OSError, TimeoutError) as e:
+            raise ClusterError(f"cannot reach the Dask scheduler at {address} ({e})") from None
+        stack.callback(_close_client, client)
+        runner = _Dask(client, address, wait)
+        runner.wait_for_workers()
+        runner.n = max(1, runner.threads())
         # every worker loads (or builds) the C libraries now, as the pool's
         # initializer does, not inside its first task; a worker that joins
         # later loads them on its first task (run_batch)
         client.run(_init_worker, dataclasses.replace(spec, points=[]), backend)
-        yield client.get_executor(), n
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        yield runner
 
 
+def _close_client(client: Any) -> None:
+    # a client whose scheduler is gone raises or waits on close: its run is over anyway
+    with contextlib.suppress(Exception):
+        client.close(timeout=5)
 class _Progress:
     """tqdm on a terminal; otherwise one ``sasaki`` log line every :data:`LOG_EVERY` s."""
 
@@ -307,8 +611,13 @@ class _Progress:
 
 def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         scheduler: str | None = None, dask_local: bool = False, force: bool = False,
-        backend: str = "auto", progress: bool | None = None) -> dict:
+        backend: str = "auto", progress: bool | None = None, oversubscribe: bool = False,
+        wait_workers: float = WAIT_WORKERS) -> dict:
     """Run the points of ``spec`` that ``out`` does not hold yet, and store them.
+
+    A point whose worker dies (a memory limit, a crash, ``kill -9``) is run
+    again alone; if its worker dies then too, its row is a failure
+    (``error = "worker died: ..."``) and the sweep goes on (see :func:`_drive`).
 
     Parameters
     ----------
@@ -317,13 +626,19 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         The store (:mod:`sasaki.sweep.store`); created, resumed, or refused if
         it holds another sweep (unless ``force``).
     workers : int, optional
-        Local processes (default: the cores); 0 runs serially here.
+        Local processes (default: the cores, at most the cores unless
+        ``oversubscribe``); 0 runs serially here.
     scheduler : str, optional
         A Dask scheduler address (``tcp://HOST:PORT``).
     dask_local : bool
         Run on a ``distributed.LocalCluster`` of ``workers`` processes.
     progress : bool, optional
         Force the tqdm bar on or off (default: on when stderr is a terminal).
+    oversubscribe : bool
+        Start ``workers`` processes even when they are more than the cores.
+    wait_workers : float
+        Seconds a Dask run waits for a worker, at the start or after every
+        worker left, before it fails (:class:`ClusterError`).
 
     Returns
     -------
@@ -332,7 +647,15 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
         ``running_seconds`` (from the first task's submission to the last
         result, with the workers started and their libraries loaded: the
         executors' throughput), ``workers``.
+
+    Raises
+    ------
+    ValueError
+        A bad option (:func:`check_options`).
+    ClusterError
+        The Dask workers or scheduler became unavailable; what is stored stays.
     """
+    check_options(workers, scheduler, wait_workers)
     cols = columns(spec.axes, spec.nominals)
     store = Store(out, manifest(spec), cols, axis_types(spec), force=force)
     todo = sorted(set(range(len(spec.points))) - store.done())
@@ -340,33 +663,91 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     stats = {"points": len(spec.points), "computed": 0, "failed": 0, "workers": 0,
              "running_seconds": 0.0}
     if todo:
-        with executor(spec, backend, workers, scheduler, dask_local) as (ex, n):
-            stats["workers"] = n
-            _drive(ex, n, spec, backend, todo, store, stats, progress)
+        try:
+            with executor(spec, backend, workers, scheduler, dask_local,
+                          oversubscribe=oversubscribe, wait_workers=wait_workers) as (ex, n):
+                stats["workers"] = n
+                _drive(ex, n, spec, backend, todo, store, stats, progress)
+        except ClusterError as e:
+            kept = stats["points"] - len(todo) + stats["computed"]
+            raise ClusterError(f"{e}; the {kept} of {stats['points']} points done are kept in "
+                               f"{out}: rerun the same command to resume") from None
     stats["seconds"] = time.perf_counter() - t0
     return stats
 
 
-def _drive(ex: cf.Executor, n: int, spec: SweepSpec, backend: str, todo: list[int],
+#: seconds :func:`_drive` waits for a task before it checks on the workers
+TICK = 1.0
+
+
+@dataclasses.dataclass
+class _Task:
+    """Points run in one task; ``alone``: with no other task in flight, so that a
+    worker's death names its point."""
+
+    ids: list[int]
+    alone: bool = False
+
+
+def _drive(ex: Any, n: int, spec: SweepSpec, backend: str, todo: list[int],
            store: Store, stats: dict, bar: bool | None) -> None:
-    """Submit the batches of ``todo``, store each as it finishes, show progress."""
+    """Submit the batches of ``todo``, store each as it finishes, show progress.
+
+    At most ``2 n`` tasks are in flight (every worker busy, one more queued), so
+    a broken pool takes down at most that many.  A task whose worker died goes
+    back to the front of the queue as its single points: in parallel on a pool
+    (whose break fails every task in flight), alone on Dask (whose
+    ``KilledWorker`` names the task, but not which of its points).  A single
+    point whose worker dies goes back alone; alone, it is the culprit, and its
+    row says so (:func:`sasaki.sweep.point.failed_row`).
+    """
     # enough tasks to keep every worker busy to the end, none under DEFAULT_BATCH points
     # unless the sweep is small
     size = spec.batch or max(1, min(DEFAULT_BATCH, math.ceil(len(todo) / (2 * n))))
     progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
+    queue = deque(_Task(ids) for ids in batches(todo, size))
+    inflight: dict[cf.Future, _Task] = {}
+    # a task carries its own points only, not the sweep's (pickled once per task)
+    light = dataclasses.replace(spec, points=[])
     t0 = time.perf_counter()
     try:
-        # a task carries its own points only, not the sweep's (pickled once per task)
-        light = dataclasses.replace(spec, points=[])
-        futures = [ex.submit(run_batch, light, [(i, spec.points[i]) for i in ids], backend)
-                   for ids in batches(todo, size)]
-        for fut in cf.as_completed(futures):
-            rows = fut.result()
-            store.write(rows)
-            stats["computed"] += len(rows)
-            stats["failed"] += sum(r["status"] != "ok" for r in rows)
-            progress.update(rows)
+        while queue or inflight:
+            while queue and len(inflight) < 2 * n and not any(t.alone for t in inflight.values()):
+                if queue[0].alone and inflight:
+                    break
+                task = queue.popleft()
+                items = [(i, spec.points[i]) for i in task.ids]
+                inflight[ex.submit(run_batch, light, items, backend)] = task
+            done, _ = cf.wait(inflight, timeout=TICK, return_when=cf.FIRST_COMPLETED)
+            if not done:
+                ex.check()
+            for fut in done:
+                rows = _rows(ex, fut, inflight.pop(fut), queue, spec)
+                if rows:
+                    store.write(rows)
+                    stats["computed"] += len(rows)
+                    stats["failed"] += sum(r["status"] != "ok" for r in rows)
+                    progress.update(rows)
         stats["running_seconds"] = time.perf_counter() - t0
+        log.info("%s", progress.line())
     finally:
         progress.close()
-        log.info("%s", progress.line())
+
+
+def _rows(ex: Any, fut: cf.Future, task: _Task, queue: deque, spec: SweepSpec) -> list | None:
+    """The rows of a finished task, or ``None`` when its worker died and its points
+    went back to the queue (see :func:`_drive`)."""
+    try:
+        return fut.result()
+    except cf.CancelledError:  # Dask's client cancels every task when its scheduler goes
+        raise ClusterError(f"lost the Dask scheduler{ex.where}: it cancelled the tasks") from None
+    except Exception as e:
+        if not ex.died(e):
+            raise
+        ex.recover()
+        if task.alone:
+            return [failed_row(spec, task.ids[0], spec.points[task.ids[0]],
+                               f"worker died: {one_line(e)}")]
+        alone = len(task.ids) == 1 or ex.names_culprit
+        queue.extendleft(_Task([i], alone) for i in reversed(task.ids))
+        return None
