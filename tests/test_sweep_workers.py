@@ -7,9 +7,11 @@ lose their workers or scheduler) are in ``test_faults_workers.py``.
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import subprocess
 import sys
+import time
 
 import pytest
 from _cli_helpers import one_line
@@ -100,3 +102,32 @@ def test_a_quiet_local_dask_cluster_prints_nothing_even_with_its_port_taken(spec
     assert r.returncode == 0, r.stderr
     assert r.stderr == "" and r.stdout == ""
     assert len(sweep.load(tmp_path / "dask")) == 4
+
+
+@pytest.mark.parametrize("where", ["pool", "dask-local"])
+def test_ctrl_c_is_one_line_and_exit_130(tmp_path, where):
+    """SIGINT to the whole process group, as a terminal's Ctrl-C sends it: the workers
+    get it too, and print nothing."""
+    if where == "dask-local":
+        pytest.importorskip("distributed")
+    spec = tmp_path / "spec.toml"  # 120 points in 60 parts: still running after the first
+    spec.write_text(TINY.replace('values = [0.5, 2.0]', 'range = [0.1, 3.0], count = 60'))
+    out = tmp_path / "store"
+    cmd = [sys.executable, "-m", "sasaki.cli", "sweep", str(spec), "--out", str(out),
+           "--workers", "2", *(["--dask-local"] if where == "dask-local" else [])]
+    proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("parts/part-*.parquet")):
+            assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
+            time.sleep(0.01)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(timeout=30)
+    assert proc.returncode == 130
+    assert one_line(err) == "sasaki sweep: interrupted"
+    assert 0 < len(sweep.load(out)) < 120

@@ -346,6 +346,11 @@ class _Runner:
     #: `` at ADDRESS`` of a cluster, for messages
     where = ""
 
+    def window(self, n: int) -> float:
+        """Tasks in flight at most, with ``n`` workers: each busy and one more queued,
+        so that a broken pool takes down at most that many."""
+        return 2 * n
+
     def died(self, e: BaseException) -> bool:
         """Whether ``e``, a task's exception, says its worker died."""
         return False
@@ -359,6 +364,9 @@ class _Runner:
 
 class _Serial(cf.Executor, _Runner):
     """This process, one task at a time (``workers=0``)."""
+
+    def window(self, n: int) -> float:
+        return 1  # a task runs as it is submitted: store each before the next
 
     def submit(self, fn, /, *args, **kwargs):
         fut: cf.Future = cf.Future()
@@ -486,6 +494,11 @@ class _Dask(_Runner):
 
     def submit(self, fn, /, *args, **kwargs) -> cf.Future:
         return self.ex.submit(fn, *args, **kwargs)
+
+    def window(self, n: int) -> float:
+        # every task at once: workers that join later find work, and a death fails
+        # only its own task (KilledWorker)
+        return math.inf
 
     def died(self, e: BaseException) -> bool:
         return isinstance(e, self._killed)
@@ -693,9 +706,10 @@ def _drive(ex: Any, n: int, spec: SweepSpec, backend: str, todo: list[int],
            store: Store, stats: dict, bar: bool | None) -> None:
     """Submit the batches of ``todo``, store each as it finishes, show progress.
 
-    At most ``2 n`` tasks are in flight (every worker busy, one more queued), so
-    a broken pool takes down at most that many.  A task whose worker died goes
-    back to the front of the queue as its single points: in parallel on a pool
+    A pool has at most ``2 n`` tasks in flight (every worker busy, one more
+    queued), so a break takes down at most that many; Dask has them all, the
+    serial executor one.  A task whose worker died goes back to the front of
+    the queue as its single points: in parallel on a pool
     (whose break fails every task in flight), alone on Dask (whose
     ``KilledWorker`` names the task, but not which of its points).  A single
     point whose worker dies goes back alone; alone, it is the culprit, and its
@@ -707,17 +721,13 @@ def _drive(ex: Any, n: int, spec: SweepSpec, backend: str, todo: list[int],
     progress = _Progress(len(spec.points), len(spec.points) - len(todo), bar)
     queue = deque(_Task(ids) for ids in batches(todo, size))
     inflight: dict[cf.Future, _Task] = {}
+    window = ex.window(n)
     # a task carries its own points only, not the sweep's (pickled once per task)
     light = dataclasses.replace(spec, points=[])
     t0 = time.perf_counter()
     try:
         while queue or inflight:
-            while queue and len(inflight) < 2 * n and not any(t.alone for t in inflight.values()):
-                if queue[0].alone and inflight:
-                    break
-                task = queue.popleft()
-                items = [(i, spec.points[i]) for i in task.ids]
-                inflight[ex.submit(run_batch, light, items, backend)] = task
+            _submit(ex, spec, light, backend, queue, inflight, window)
             done, _ = cf.wait(inflight, timeout=TICK, return_when=cf.FIRST_COMPLETED)
             if not done:
                 ex.check()
@@ -732,6 +742,18 @@ def _drive(ex: Any, n: int, spec: SweepSpec, backend: str, todo: list[int],
         log.info("%s", progress.line())
     finally:
         progress.close()
+
+
+def _submit(ex: Any, spec: SweepSpec, light: SweepSpec, backend: str, queue: deque,
+            inflight: dict, window: float) -> None:
+    """Submit tasks from the front of ``queue`` while fewer than ``window`` are in
+    flight; a task to run alone only when none is, and none beside it."""
+    while queue and len(inflight) < window:
+        if inflight and (queue[0].alone or next(iter(inflight.values())).alone):
+            return
+        task = queue.popleft()
+        items = [(i, spec.points[i]) for i in task.ids]
+        inflight[ex.submit(run_batch, light, items, backend)] = task
 
 
 def _rows(ex: Any, fut: cf.Future, task: _Task, queue: deque, spec: SweepSpec) -> list | None:
