@@ -358,10 +358,9 @@ def test_a_cluster_without_workers_says_so_at_once_and_goes_on_when_one_joins(
         tmp_path, spec_file, undisturbed):
     out = tmp_path / "store"
     with _cluster(tmp_path) as c:
-        with _cli(_command(spec_file, out, "--scheduler", c.address, "--quiet",
-                           "--wait-workers", "120")) as cli:
-            line = cli.next_line(timeout=60)
-            assert f"sweep: waiting for Dask workers at {c.address} (120 s at most)" in line
+        with _cli(_command(spec_file, out, "--scheduler", c.address, "--quiet")) as cli:
+            line = cli.next_line(timeout=50)  # the default wait is 60 s
+            assert f"sweep: waiting for Dask workers at {c.address} (60 s at most)" in line
             assert cli.proc.poll() is None  # said before any timeout
             c.add_workers(2)
             code, err = cli.wait()
