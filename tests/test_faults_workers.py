@@ -236,6 +236,73 @@ def test_a_pool_worker_killed_mid_batch_is_replaced_and_its_points_rerun(
     assert sorted((out / "parts").iterdir()) == parts
 
 
+class _OomKiller(threading.Thread):
+    """What the kernel's OOM killer does to a pool worker: ``kill -9`` of any child of
+    ``pid`` whose resident memory passes ``limit`` bytes (the pids it killed in
+    ``killed``)."""
+
+    def __init__(self, pid: int, limit: int):
+        super().__init__(daemon=True)
+        self.parent, self.limit, self.killed = psutil.Process(pid), limit, []
+        self.stop = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop.wait(0.02):
+            with contextlib.suppress(psutil.Error):
+                for p in self.parent.children():
+                    with contextlib.suppress(psutil.Error):
+                        if p.memory_info().rss > self.limit:
+                            p.kill()
+                            self.killed.append(p.pid)
+
+
+def _poison_specs(tmp: Path) -> Path:
+    """The poison spec's file in ``tmp``; beside it ``clean.toml``, its other points."""
+    spec = tmp / "poison.toml"
+    spec.write_text(POISON.format(samples=POISON_SAMPLES))
+    (tmp / "clean.toml").write_text(POISON.format(samples=[s for s in POISON_SAMPLES
+                                                           if s < 10**6]))
+    return spec
+
+
+def _assert_poisoned(out: Path, tmp: Path, error: str) -> None:
+    """``out`` holds every point of the poison spec once: the poison point (id 1) a
+    failed row whose error starts with ``error``, the others what an undisturbed
+    serial run of them gives, in the same schema."""
+    df = sweep.load(out)
+    assert sorted(df["point_id"]) == [0, 1, 2, 3] and df["point_id"].is_unique
+    bad = df.set_index("point_id").loc[1]
+    assert bad["status"] == "failed" and bad["error"].startswith(error)
+    assert bad["cubic.bvp_status"] == "skipped" and "\n" not in bad["error"]
+    sweep.run(sweep.load_spec(tmp / "clean.toml"), tmp / "clean", workers=0, progress=False)
+    ref = sweep.load(tmp / "clean")
+    assert list(df.columns) == list(ref.columns)
+    ok = _results(df[df["status"] == "ok"]).drop(columns="point_id").reset_index(drop=True)
+    # the failed row's nulls make pandas read the integer columns as floats
+    pd.testing.assert_frame_equal(ok, _results(ref).drop(columns="point_id"), check_dtype=False)
+
+
+def test_a_poison_point_on_a_pool_is_a_failed_row_and_the_rest_is_stored(tmp_path):
+    spec = _poison_specs(tmp_path)
+    out = tmp_path / "store"
+    cmd = _command(spec, out, "--workers", "2", "--quiet")
+    with _cli(cmd) as cli:
+        oom = _OomKiller(cli.proc.pid, 400 << 20)
+        oom.start()
+        try:
+            code, err = cli.wait()
+        finally:
+            oom.stop.set()
+            oom.join(timeout=10)
+    assert code == 0 and err == [], err
+    # its batch, then the point beside the other, then the point alone
+    assert len(oom.killed) >= 3
+    parts = sorted((out / "parts").iterdir())
+    _rerun(cmd)  # the same command again: nothing left to do
+    assert sorted((out / "parts").iterdir()) == parts
+    _assert_poisoned(out, tmp_path, "worker died: BrokenProcessPool: ")
+
+
 # ---------------------------------------------------------------- Dask clusters
 def _free_port() -> int:
     with socket.socket() as s:
@@ -305,10 +372,7 @@ def _cluster(tmp: Path, port: int = 0):
 
 
 def test_a_poison_point_under_a_worker_memory_limit_is_a_failed_row(tmp_path):
-    spec = tmp_path / "poison.toml"
-    spec.write_text(POISON.format(samples=POISON_SAMPLES))
-    clean = tmp_path / "clean.toml"
-    clean.write_text(POISON.format(samples=[s for s in POISON_SAMPLES if s < 10**6]))
+    spec = _poison_specs(tmp_path)
     out = tmp_path / "store"
     with _cluster(tmp_path) as c:
         c.add_workers(2, "--memory-limit", MEMORY_LIMIT)
@@ -318,18 +382,7 @@ def test_a_poison_point_under_a_worker_memory_limit_is_a_failed_row(tmp_path):
         parts = sorted((out / "parts").iterdir())
         _rerun(cmd)  # the same command again: nothing left to do
     assert sorted((out / "parts").iterdir()) == parts
-    df = sweep.load(out)
-    assert sorted(df["point_id"]) == [0, 1, 2, 3] and df["point_id"].is_unique
-    bad = df.set_index("point_id").loc[1]
-    assert bad["status"] == "failed" and bad["error"].startswith("worker died: KilledWorker")
-    assert bad["cubic.bvp_status"] == "skipped" and "\n" not in bad["error"]
-    # the other points are what an undisturbed run of them gives; the schema is one
-    sweep.run(sweep.load_spec(clean), tmp_path / "clean", workers=0, progress=False)
-    ref = sweep.load(tmp_path / "clean")
-    assert list(df.columns) == list(ref.columns)
-    ok = _results(df[df["status"] == "ok"]).drop(columns="point_id").reset_index(drop=True)
-    # the failed row's nulls make pandas read the integer columns as floats
-    pd.testing.assert_frame_equal(ok, _results(ref).drop(columns="point_id"), check_dtype=False)
+    _assert_poisoned(out, tmp_path, "worker died: KilledWorker: ")
 
 
 def test_the_scheduler_killed_mid_run_is_one_line_and_the_same_command_resumes(
