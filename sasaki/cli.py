@@ -510,7 +510,8 @@ def _sweep_logging(quiet: bool) -> None:
         handler.setFormatter(_Elapsed())
         logger.addHandler(handler)
     logger.setLevel(logging.WARNING)
-    logging.getLogger("sasaki.sweep").setLevel(logging.WARNING if quiet else logging.INFO)
+    # quiet: the sweep's logger inherits WARNING (not a level of its own that outlives the call)
+    logging.getLogger("sasaki.sweep").setLevel(logging.NOTSET if quiet else logging.INFO)
 
 
 def _add_sweep_plot_command(sub) -> None:

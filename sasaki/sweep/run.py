@@ -355,6 +355,10 @@ class _Runner:
         """Whether ``e``, a task's exception, says its worker died."""
         return False
 
+    def describe(self, e: BaseException) -> str:
+        """``e``, a task's exception that says its worker died, in one line."""
+        return one_line(e)
+
     def recover(self) -> None:
         """Make the executor usable again after a worker died."""
 
@@ -405,6 +409,20 @@ class _Pool(_Runner):
     def died(self, e: BaseException) -> bool:
         return isinstance(e, BrokenProcessPool)
 
+    def _processes(self) -> list:
+        # the pool's own process table (Python 3.14 has terminate_workers())
+        return list((getattr(self.pool, "_processes", None) or {}).values())
+
+    def describe(self, e: BaseException) -> str:
+        # the signal that ended a worker (SIGKILL: the OOM killer, most often); the
+        # pool ends the others of a broken pool with SIGTERM
+        names = set()
+        for p in self._processes():
+            with contextlib.suppress(ValueError):
+                if p.exitcode is not None and p.exitcode < 0 and -p.exitcode != signal.SIGTERM:
+                    names.add(signal.Signals(-p.exitcode).name)
+        return one_line(e) + (f" (a worker ended by {', '.join(sorted(names))})" if names else "")
+
     def recover(self) -> None:
         try:
             self.pool.submit(_noop, 0)
@@ -416,8 +434,7 @@ class _Pool(_Runner):
     def close(self, abort: bool) -> None:
         """Shut the pool down; ``abort``: kill its workers first (their batches are lost)."""
         if abort:
-            # the pool's own process table (Python 3.14 has terminate_workers())
-            for p in list((getattr(self.pool, "_processes", None) or {}).values()):
+            for p in self._processes():
                 with contextlib.suppress(OSError, ValueError):
                     p.kill()
         self.pool.shutdown(wait=True, cancel_futures=True)
@@ -766,10 +783,10 @@ def _rows(ex: Any, fut: cf.Future, task: _Task, queue: deque, spec: SweepSpec) -
     except Exception as e:
         if not ex.died(e):
             raise
+        why = ex.describe(e)
         ex.recover()
         if task.alone:
-            return [failed_row(spec, task.ids[0], spec.points[task.ids[0]],
-                               f"worker died: {one_line(e)}")]
+            return [failed_row(spec, task.ids[0], spec.points[task.ids[0]], f"worker died: {why}")]
         alone = len(task.ids) == 1 or ex.names_culprit
         queue.extendleft(_Task([i], alone) for i in reversed(task.ids))
         return None
