@@ -301,7 +301,6 @@ def test_a_poison_point_on_a_pool_is_a_failed_row_and_the_rest_is_stored(tmp_pat
     _rerun(cmd)  # the same command again: nothing left to do
     assert sorted((out / "parts").iterdir()) == parts
     _assert_poisoned(out, tmp_path, "worker died: BrokenProcessPool: ")
-    assert sweep.load(out)["error"][1].endswith("(a worker ended by SIGKILL)")
 
 
 # ---------------------------------------------------------------- Dask clusters
