@@ -314,8 +314,9 @@ def executor(spec: SweepSpec, backend: str, workers: int | None, scheduler: str 
     """The executor of a run (``submit`` and :class:`_Runner`) and its number of
     workers (see the module doc)."""
     if scheduler or dask_local:
-        with _dask(scheduler, _worker_count(workers, oversubscribe) if dask_local else 0,
-                   spec, backend, wait_workers) as runner:
+        # a local cluster of 0 workers has the cores' (it is not a serial run)
+        local = _worker_count(workers or None, oversubscribe) if not scheduler else 0
+        with _dask(scheduler, local, spec, backend, wait_workers) as runner:
             yield runner, runner.n
         return
     if workers == 0:
@@ -518,7 +519,7 @@ def run(spec: SweepSpec, out: str | Path, *, workers: int | None = None,
     scheduler : str, optional
         A Dask scheduler address (``tcp://HOST:PORT``).
     dask_local : bool
-        Run on a ``distributed.LocalCluster`` of ``workers`` processes.
+        Run on a ``distributed.LocalCluster`` of ``workers`` processes (0: the cores).
     progress : bool, optional
         Force the tqdm bar on or off (default: on when stderr is a terminal).
     oversubscribe : bool
