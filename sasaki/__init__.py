@@ -1,26 +1,79 @@
-"""sasaki: derive, check and run the dynamics of the generalized Sasaki metric on SO(3)."""
-__version__ = "0.1.0"
+"""sasaki: derive, check and run the dynamics of the generalized Sasaki metric on SO(3).
+
+The public names (:data:`__all__`) are imported on first use (PEP 562), so
+``import sasaki`` imports neither numpy's dependants (scipy, matplotlib) nor
+the generated code: ``sasaki.solve_bvp`` imports the boundary-value solver
+the first time it is read.
+
+Solvers and simulation: :func:`load_system`, :func:`integrate`,
+:func:`solve_bvp`, :func:`solve_spline`, :func:`solve_min_command` (the
+direct route, CasADi + IPOPT: the extra ``sasaki[ocp]``), :func:`simulate`
+(the closed loop).  Data: :class:`Scenario`, :func:`load_scenario` (a TOML
+file or a built-in name), :class:`BVPSolution`, :class:`SplineSolution`,
+:class:`Quaternion`.  Errors: every class of :mod:`sasaki.errors` and the
+errors other modules raise to a caller; ``__version__`` is the installed
+distribution's version.
+"""
+from __future__ import annotations
+
+from importlib import import_module
+
+#: public name -> (module, attribute) it is read from on first use
+_EXPORTS: dict[str, tuple[str, str]] = {
+    "load_system": ("sasaki.dynamics", "load_system"),
+    "integrate": ("sasaki.integration", "integrate"),
+    "solve_bvp": ("sasaki.bvp", "solve_bvp"),
+    "solve_spline": ("sasaki.spline", "solve_spline"),
+    "solve_min_command": ("sasaki.ocp.direct", "solve_min_command"),
+    "simulate": ("sasaki.tracking", "simulate"),
+    "Scenario": ("sasaki.scenario", "Scenario"),
+    "load_scenario": ("sasaki.scenario", "load"),
+    "BVPSolution": ("sasaki.bvp.solution", "BVPSolution"),
+    "SplineSolution": ("sasaki.spline.solution", "SplineSolution"),
+    "Quaternion": ("sasaki.so3", "Quaternion"),
+    # sasaki.errors
+    "AccuracyWarning": ("sasaki.errors", "AccuracyWarning"),
+    "BVPConvergenceError": ("sasaki.errors", "BVPConvergenceError"),
+    "CompilationError": ("sasaki.errors", "CompilationError"),
+    "ScenarioError": ("sasaki.errors", "ScenarioError"),
+    # raised to a caller by other modules
+    "OCPConvergenceError": ("sasaki.ocp.direct", "OCPConvergenceError"),
+    "OutputPathError": ("sasaki.experiment", "OutputPathError"),
+    "SpecError": ("sasaki.sweep.spec", "SpecError"),
+    "StoreError": ("sasaki.sweep.store", "StoreError"),
+    "StaleLibraryError": ("sasaki.backends.c_backend", "StaleLibraryError"),
+    "BackendFallbackWarning": ("sasaki.backends", "BackendFallbackWarning"),
+    "SplineWarning": ("sasaki.spline.solve", "SplineWarning"),
+}
+
+__all__ = ["__version__", *_EXPORTS]
 
 
-def __getattr__(name):  # lazy exports (PEP 562): keep `import sasaki` light
-    if name == "load_system":
-        from .dynamics import load_system
+def _version() -> str:
+    """The installed distribution's version; from ``pyproject.toml`` when not installed."""
+    from importlib import metadata
 
-        return load_system
-    if name == "solve_bvp":
-        from .bvp import solve_bvp
+    try:
+        return metadata.version("sasaki")
+    except metadata.PackageNotFoundError:  # a source tree on sys.path, not installed
+        import tomllib
+        from pathlib import Path
 
-        return solve_bvp
-    if name == "solve_spline":
-        from .spline import solve_spline
+        pyproject = Path(__file__).resolve().parents[1] / "pyproject.toml"
+        return tomllib.loads(pyproject.read_text(encoding="utf-8"))["project"]["version"]
 
-        return solve_spline
-    if name == "Quaternion":
-        from .so3 import Quaternion
 
-        return Quaternion
-    if name == "integrate":
-        from .integration import integrate
+def __getattr__(name: str):
+    if name == "__version__":
+        value = _version()
+    elif name in _EXPORTS:
+        module, attr = _EXPORTS[name]
+        value = getattr(import_module(module), attr)
+    else:
+        raise AttributeError(f"module 'sasaki' has no attribute {name!r}")
+    globals()[name] = value  # read once: later reads are plain attribute lookups
+    return value
 
-        return integrate
-    raise AttributeError(f"module 'sasaki' has no attribute {name!r}")
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

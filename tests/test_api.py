@@ -1,0 +1,100 @@
+"""The public namespace: ``sasaki.<name>`` for every solver, data type and error."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+
+import sasaki
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: what the namespace must offer (beside the error classes, checked apart)
+PUBLIC = ("load_system", "integrate", "solve_bvp", "solve_spline", "solve_min_command",
+          "simulate", "Scenario", "load_scenario", "BVPSolution", "SplineSolution",
+          "Quaternion", "__version__")
+
+
+def _run(code: str) -> str:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, cwd=REPO).stdout
+
+
+def test_import_is_light():
+    out = _run("import sys, sasaki; print(sorted(m for m in sys.modules "
+               "if m.split('.')[0] in ('scipy', 'matplotlib', 'sasaki')))")
+    assert out.strip() == "['sasaki']"
+
+
+def test_reading_a_solver_imports_it():
+    out = _run("import sys, sasaki; sasaki.solve_bvp; print('sasaki.bvp' in sys.modules)")
+    assert out.strip() == "True"
+
+
+@pytest.mark.parametrize("name", PUBLIC)
+def test_public_names_are_exported(name):
+    assert name in sasaki.__all__
+    assert name in dir(sasaki)
+
+
+@pytest.mark.parametrize("name", sorted(set(sasaki.__all__)))
+def test_every_exported_name_resolves(name):
+    value = getattr(sasaki, name)
+    assert value is not None
+    if name != "__version__":
+        assert getattr(value, "__name__", name) in (name, "load")  # load_scenario is load
+
+
+def test_exports_are_the_modules_objects():
+    from sasaki import bvp, ocp, scenario, so3, spline, tracking
+
+    assert sasaki.solve_bvp is bvp.solve_bvp
+    assert sasaki.solve_spline is spline.solve_spline
+    assert sasaki.solve_min_command is ocp.solve_min_command
+    assert sasaki.simulate is tracking.simulate
+    assert sasaki.load_scenario is scenario.load
+    assert sasaki.Quaternion is so3.Quaternion
+    assert sasaki.load_scenario("paper") is scenario.PAPER
+
+
+def test_every_error_class_is_exported():
+    import inspect
+
+    from sasaki import errors
+
+    classes = {n for n, c in vars(errors).items()
+               if inspect.isclass(c) and issubclass(c, BaseException)
+               and c.__module__ == errors.__name__}
+    assert classes and classes <= set(sasaki.__all__)
+    for name in ("OCPConvergenceError", "SpecError", "StoreError", "OutputPathError",
+                 "StaleLibraryError"):
+        assert issubclass(getattr(sasaki, name), Exception)
+
+
+def test_unknown_name_raises_attribute_error_naming_it():
+    with pytest.raises(AttributeError, match="'no_such_solver'"):
+        sasaki.no_such_solver  # noqa: B018
+
+
+def test_version_is_the_distributions():
+    from importlib import metadata
+
+    assert sasaki.__version__ == metadata.version("sasaki")
+    pyproject = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    assert sasaki.__version__ == pyproject["project"]["version"]
+
+
+def test_version_from_pyproject_when_not_installed():
+    # as a source tree on sys.path that no installed distribution describes
+    code = ("import importlib.metadata as m\n"
+            "def missing(name):\n"
+            "    raise m.PackageNotFoundError(name)\n"
+            "m.version = missing\n"
+            "import sasaki\n"
+            "print(sasaki.__version__)\n")
+    out = _run(code)
+    pyproject = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
+    assert out.strip() == pyproject["project"]["version"]
