@@ -32,6 +32,10 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "SplineSolution": ("sasaki.spline.solution", "SplineSolution"),
     "Quaternion": ("sasaki.so3", "Quaternion"),
     # sasaki.errors
+    "SasakiError": ("sasaki.errors", "SasakiError"),
+    "InputError": ("sasaki.errors", "InputError"),
+    "ConvergenceError": ("sasaki.errors", "ConvergenceError"),
+    "AccuracyError": ("sasaki.errors", "AccuracyError"),
     "AccuracyWarning": ("sasaki.errors", "AccuracyWarning"),
     "BVPConvergenceError": ("sasaki.errors", "BVPConvergenceError"),
     "CompilationError": ("sasaki.errors", "CompilationError"),

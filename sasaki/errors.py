@@ -4,10 +4,34 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = ["AccuracyWarning", "CompilationError", "BVPConvergenceError", "ScenarioError"]
+__all__ = ["SasakiError", "InputError", "ConvergenceError", "AccuracyError", "AccuracyWarning",
+           "CompilationError", "BVPConvergenceError", "ScenarioError"]
 
 
-class CompilationError(RuntimeError):
+class SasakiError(Exception):
+    """Base of every error sasaki raises: ``except sasaki.SasakiError`` catches them all.
+
+    Each error also derives from the builtin a caller would catch without
+    sasaki in mind: bad input from ``ValueError`` (:class:`InputError`), a
+    solve that did not converge from ``RuntimeError``
+    (:class:`ConvergenceError`), an integration that missed its accuracy from
+    ``FloatingPointError`` (:class:`AccuracyError`).
+    """
+
+
+class InputError(SasakiError, ValueError):
+    """An argument, a file or an option is invalid; the message names the value and the fix."""
+
+
+class ConvergenceError(SasakiError, RuntimeError):
+    """An iterative solve (Newton, the rescue ladder, IPOPT) did not converge."""
+
+
+class AccuracyError(SasakiError, FloatingPointError):
+    """An integration's estimated error is above what a result may carry."""
+
+
+class CompilationError(SasakiError, RuntimeError):
     """A C compile failed (or no compiler could be run).
 
     Attributes
@@ -26,7 +50,7 @@ class CompilationError(RuntimeError):
         )
 
 
-class BVPConvergenceError(RuntimeError):
+class BVPConvergenceError(ConvergenceError):
     """A boundary-value solve did not converge (or its time budget was spent).
 
     ``str()`` is one summary line (what failed, the best residual, the stage
@@ -70,7 +94,7 @@ class BVPConvergenceError(RuntimeError):
         super().__init__(" ".join((message + (f" (hint: {hint})" if hint else "")).split()))
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario (boundary data, parameters, options) is invalid."""
 
 

@@ -98,3 +98,33 @@ def test_version_from_pyproject_when_not_installed():
     out = _run(code)
     pyproject = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
     assert out.strip() == pyproject["project"]["version"]
+
+
+def test_every_sasaki_error_derives_from_sasaki_error():
+    from sasaki import errors
+
+    for name in errors.__all__:
+        cls = getattr(errors, name)
+        if issubclass(cls, Exception) and not issubclass(cls, Warning):
+            assert issubclass(cls, sasaki.SasakiError), name
+    assert issubclass(sasaki.OCPConvergenceError, sasaki.SasakiError)
+
+
+def test_input_errors_stay_value_errors():
+    assert issubclass(sasaki.InputError, ValueError)
+    assert issubclass(sasaki.ScenarioError, sasaki.InputError)
+    assert issubclass(sasaki.ConvergenceError, RuntimeError)
+    assert issubclass(sasaki.BVPConvergenceError, sasaki.ConvergenceError)
+    assert issubclass(sasaki.AccuracyError, FloatingPointError)
+    assert issubclass(sasaki.CompilationError, RuntimeError)
+
+
+def test_one_except_catches_a_bad_scenario_and_a_failed_solve():
+    import numpy as np
+
+    with pytest.raises(sasaki.SasakiError, match="no_such_scenario"):
+        sasaki.load_scenario("no_such_scenario")
+    # a budget no solve fits in: the ladder stops before its first step, on any machine
+    with pytest.raises(sasaki.SasakiError, match="time limit"):
+        sasaki.solve_bvp("cubic", T=1.0, R0=np.eye(3), R1=[0.1, 0.2, 3.0], Omega0=np.zeros(3),
+                         Omega1=np.zeros(3), J=np.eye(3), time_limit=1e-9)
