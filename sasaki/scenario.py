@@ -58,6 +58,7 @@ first and last waypoints' ``Omega`` (omitted: a natural end), so ``T``,
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
 import tomllib
@@ -70,8 +71,8 @@ import numpy as np
 from . import so3, validation
 from .errors import ScenarioError
 
-__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "load", "loads", "builtin",
-           "to_toml", "BUILTIN"]
+__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "FIELDS", "load", "loads",
+           "builtin", "to_toml", "BUILTIN"]
 
 #: nominal trajectory name -> (BVP problem of :func:`sasaki.solve_bvp`,
 #: tracking system of :mod:`sasaki.layouts`)
@@ -87,9 +88,64 @@ NOMINALS: dict[str, tuple[str, str]] = {
 SPLINES: dict[str, str] = {"quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
 
 
+def _read_only(v: Any) -> Any:
+    """A read-only copy of an array (a scenario is a value: nothing may write into it)."""
+    if not isinstance(v, np.ndarray):
+        return v
+    a = np.array(v)
+    a.setflags(write=False)
+    return a
+
+
+def _same(a: Any, b: Any) -> bool:
+    """Value equality of two fields: arrays by shape and entries (NaN equal to NaN)."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)
+                and a.shape == b.shape and np.array_equal(a, b, equal_nan=True))
+    return a == b
+
+
+def _hashable(v: Any) -> Any:
+    """What :func:`hash` takes for a field: an array as its shape and bytes, with -0.0
+    and every NaN written alike (they compare equal in :func:`_same`)."""
+    if not isinstance(v, np.ndarray):
+        return v
+    a = np.asarray(v, dtype=float) + 0.0  # -0.0 + 0.0 is 0.0
+    a[np.isnan(a)] = np.nan
+    return (a.shape, a.tobytes())
+
+
+class _Value:
+    """Value semantics for a frozen dataclass holding arrays: its arrays are read-only
+    copies, and equality and hashing compare the fields of :attr:`_VALUE_FIELDS`."""
+
+    _VALUE_FIELDS: tuple[str, ...] = ()
+
+    def _freeze(self) -> None:
+        for f in dataclasses.fields(self):
+            object.__setattr__(self, f.name, _read_only(getattr(self, f.name)))
+
+    def __post_init__(self) -> None:
+        self._freeze()
+
+    def __setstate__(self, state: dict) -> None:
+        # an unpickled array is writable again: freeze the copy as well
+        self.__dict__.update(state)
+        self._freeze()
+
+    def __eq__(self, other: object) -> bool:
+        if type(other) is not type(self):
+            return NotImplemented
+        return all(_same(getattr(self, n), getattr(other, n)) for n in self._VALUE_FIELDS)
+
+    def __hash__(self) -> int:
+        return hash(tuple(_hashable(getattr(self, n)) for n in self._VALUE_FIELDS))
+
+
 @dataclass(frozen=True, eq=False)
-class Waypoints:
-    """The ``[[maneuver.waypoints]]`` of a scenario.
+class Waypoints(_Value):
+    """The ``[[maneuver.waypoints]]`` of a scenario (a value: read-only arrays,
+    compared and hashed by their entries, not by ``given``).
 
     Attributes
     ----------
@@ -120,10 +176,17 @@ class Waypoints:
         }
 
 
-@dataclass(frozen=True)
-class Scenario:
+Waypoints._VALUE_FIELDS = ("times", "rotations", "velocities")
+
+
+@dataclass(frozen=True, eq=False)
+class Scenario(_Value):
     """One tracking experiment.  Arrays: ``J`` (3, 3); rotations (3, 3);
-    vectors (3,).  See :data:`SCHEMA` for each field's meaning and units."""
+    vectors (3,).  See :data:`SCHEMA` for each field's meaning and units.
+
+    A value: its arrays are read-only copies, ``==`` compares every field but
+    ``extra`` (the rotations' forms as written) by value, and it is hashable.
+    """
 
     name: str
     description: str
@@ -229,11 +292,14 @@ class Scenario:
         return d
 
     def with_(self, **changes: Any) -> Scenario:
-        """A copy with some fields (attribute names) changed, validated again (a rotation
-        in any form of :func:`sasaki.validation.rotation_like`, or a TOML form)."""
-        unknown = set(changes) - set(_LOCATION)
-        if unknown:
-            raise ScenarioError(f"unknown scenario field(s) {sorted(unknown)}")
+        """A copy with some fields changed, validated again (a rotation in any form of
+        :func:`sasaki.validation.rotation_like`, or a TOML form).
+
+        A field is named by its attribute (``C``, ``plant_J``, ``nominals``) or as
+        in a TOML file and a sweep spec (``actuator.C``, ``plant.J``,
+        ``nominal.trajectories``: :data:`FIELDS`).
+        """
+        changes = _by_attribute(changes)
         doc = _to_tables(self, rotations_as_matrices=True)
         for attr, v in changes.items():
             table, key = _LOCATION[attr]
@@ -249,8 +315,11 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """Nested plain-Python form (the TOML tables), JSON-serialisable."""
-        return _to_tables(self)
+        return copy.deepcopy(_to_tables(self))  # a caller's edit reaches no scenario
 
+
+# every field but the rotations' forms as written (printing only)
+Scenario._VALUE_FIELDS = tuple(f.name for f in dataclasses.fields(Scenario) if f.name != "extra")
 
 _ROTATION_FORMS = ('rotation vector (rad), 3x3 rotation matrix, '
                    '{ quaternion = [..], order = "wxyz" | "xyzw" } or { rotvec_deg = [..] }')
@@ -317,6 +386,26 @@ _DEFAULTS = {"M_max": None, "samples": 1001, "steps_per_sample": 2, "description
 
 def _where(table: str, key: str) -> str:
     return f"{table}.{key}" if table else key
+
+
+#: a field's name in a TOML file and a sweep spec (``"actuator.C"``) -> its attribute
+FIELDS: dict[str, str] = {_where(t, k): attr for t, keys in SCHEMA.items()
+                          for k, (attr, _, _) in keys.items()}
+
+
+def _by_attribute(changes: dict[str, Any]) -> dict[str, Any]:
+    """``changes`` keyed by attribute names (:data:`FIELDS` maps the TOML names)."""
+    out: dict[str, Any] = {}
+    for name, v in changes.items():
+        attr = FIELDS.get(name, name)
+        if attr not in _LOCATION:
+            raise ScenarioError(
+                f"unknown scenario field {name!r}; expected an attribute "
+                f"({', '.join(sorted(_LOCATION))}) or a TOML name ({', '.join(FIELDS)})")
+        if attr in out:
+            raise ScenarioError(f"scenario field {attr!r} given twice (as {name!r} too)")
+        out[attr] = v
+    return out
 
 
 def _check(kind: str, v: Any, where: str) -> Any:
