@@ -17,6 +17,36 @@ distribution's version.
 from __future__ import annotations
 
 from importlib import import_module
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the names for type checkers (re-exports), and for the derive cache's
+    # import closure (derive/cache.py follows import statements, not import_module)
+    from .backends import BackendFallbackWarning as BackendFallbackWarning
+    from .backends.c_backend import StaleLibraryError as StaleLibraryError
+    from .bvp import solve_bvp as solve_bvp
+    from .bvp.solution import BVPSolution as BVPSolution
+    from .dynamics import load_system as load_system
+    from .errors import AccuracyError as AccuracyError
+    from .errors import AccuracyWarning as AccuracyWarning
+    from .errors import BVPConvergenceError as BVPConvergenceError
+    from .errors import CompilationError as CompilationError
+    from .errors import ConvergenceError as ConvergenceError
+    from .errors import InputError as InputError
+    from .errors import SasakiError as SasakiError
+    from .errors import ScenarioError as ScenarioError
+    from .experiment import OutputPathError as OutputPathError
+    from .integration import integrate as integrate
+    from .ocp.direct import OCPConvergenceError as OCPConvergenceError
+    from .ocp.direct import solve_min_command as solve_min_command
+    from .scenario import Scenario as Scenario
+    from .scenario import load as load_scenario  # noqa: F401 (a re-export)
+    from .so3 import Quaternion as Quaternion
+    from .spline import solve_spline as solve_spline
+    from .spline.solution import SplineSolution as SplineSolution
+    from .spline.solve import SplineWarning as SplineWarning
+    from .sweep.spec import SpecError as SpecError
+    from .sweep.store import StoreError as StoreError
+    from .tracking import simulate as simulate
 
 #: public name -> (module, attribute) it is read from on first use
 _EXPORTS: dict[str, tuple[str, str]] = {
