@@ -41,6 +41,8 @@ import time
 from collections.abc import Iterable
 from pathlib import Path
 
+from sasaki.fileio import write_bytes
+
 REPO = Path(__file__).resolve().parent.parent
 CACHE_DIR = Path(os.environ.get("SASAKI_DERIVE_CACHE", REPO / ".cache" / "derive"))
 FUNCTIONALS_FILE = REPO / "derive" / "functionals.py"
@@ -297,14 +299,12 @@ class Store:
         return True, value
 
     def put(self, key: str, value: object) -> None:
-        self.folder.mkdir(parents=True, exist_ok=True)
-        path = self._path(key)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        tmp.write_bytes(pickle.dumps((key, value), protocol=pickle.HIGHEST_PROTOCOL))
-        os.replace(tmp, path)
+        # atomic and durable; a failed write leaves the old entry and no temporary
+        write_bytes(self._path(key), pickle.dumps((key, value), protocol=pickle.HIGHEST_PROTOCOL))
 
     def clear(self) -> None:
-        """Delete every entry (``*.pkl``) and stray temporary; nothing else in the folder."""
+        """Delete every entry (``*.pkl``) and stray temporary (of a killed writer, as
+        :mod:`sasaki.fileio` and earlier versions name them); nothing else in the folder."""
         if not self.folder.is_dir():
             return
         for path in [*self.folder.glob("*.pkl"), *self.folder.glob(".*.pkl.*.tmp")]:

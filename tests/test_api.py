@@ -128,3 +128,43 @@ def test_one_except_catches_a_bad_scenario_and_a_failed_solve():
     with pytest.raises(sasaki.SasakiError, match="time limit"):
         sasaki.solve_bvp("cubic", T=1.0, R0=np.eye(3), R1=[0.1, 0.2, 3.0], Omega0=np.zeros(3),
                          Omega1=np.zeros(3), J=np.eye(3), time_limit=1e-9)
+
+
+# one home each: the derive cache writes through sasaki.fileio
+
+
+def test_derive_cache_write_is_atomic_and_leaves_no_temporary(tmp_path):
+    from sasaki.derive import cache
+
+    store = cache.Store(tmp_path)
+    store.put("a", {"x": 1})
+    assert store.get("a") == (True, {"x": 1})
+    blocked = tmp_path / "b.pkl"  # a directory where the entry goes: the rename fails
+    blocked.mkdir()
+    (blocked / "keep").write_text("")
+    with pytest.raises(OSError):
+        store.put("b", 2)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.pkl", "b.pkl"]
+    assert store.get("a") == (True, {"x": 1})
+
+
+def test_derive_cache_clear_removes_stray_temporaries(tmp_path):
+    from sasaki.derive import cache
+
+    store = cache.Store(tmp_path)
+    store.put("a", 1)
+    strays = [".a.0123456789ab.tmp.pkl", ".a.pkl.4242.tmp"]  # fileio's form, the earlier one
+    for name in [*strays, "notes.txt"]:
+        (tmp_path / name).write_bytes(b"")
+    store.clear()
+    assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
+
+
+def test_type_checkers_see_the_same_exports():
+    import ast
+
+    tree = ast.parse(Path(sasaki.__file__).read_text(encoding="utf-8"))
+    block = next(n for n in tree.body if isinstance(n, ast.If)
+                 and getattr(n.test, "id", "") == "TYPE_CHECKING")
+    seen = {a.asname: (f"sasaki.{n.module}", a.name) for n in block.body for a in n.names}
+    assert seen == sasaki._EXPORTS
