@@ -14,25 +14,28 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import validation
+from . import so3, validation
 
 __all__ = ["nabla", "command", "torque"]
 
 
 def nabla(J: np.ndarray, Jinv: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``nabla_a b = 1/2 (a x b - J^-1 (J a x b + J b x a))``, batched.
+    """``nabla_a b``, batched: :func:`sasaki.so3.nabla` (the connection's one home) in
+    the argument order of this module's earlier formula.
 
     Parameters
     ----------
-    J, Jinv : ndarray, shape=[3, 3]
+    J : ndarray, shape=[3, 3]
+    Jinv : ndarray, shape=[3, 3]
+        ``J^-1``; :func:`sasaki.so3.nabla` computes it from ``J`` (the same bits
+        as ``numpy.linalg.inv(J)``).
     a, b : ndarray, shape=[..., 3]
 
     Returns
     -------
     ndarray, shape=[..., 3]
     """
-    Ja, Jb = a @ J.T, b @ J.T
-    return 0.5 * (np.cross(a, b) - (np.cross(Ja, b) + np.cross(Jb, a)) @ Jinv.T)
+    return so3.nabla(J, a, b)
 
 
 def torque(J: ArrayLike, W1: ArrayLike) -> np.ndarray:
@@ -60,7 +63,6 @@ def command(J: ArrayLike, C: float, K: float, W0: ArrayLike, W1: ArrayLike,
     J = validation.inertia(J)
     C = validation.positive(C, "C")
     K = validation.positive(K, "K")
-    Jinv = np.linalg.inv(J)
     W0, W1, W2 = (np.asarray(w, float) for w in (W0, W1, W2))
-    v = C * (W2 - nabla(J, Jinv, W0, W1)) + W1
+    v = C * (W2 - so3.nabla(J, W0, W1)) + W1
     return v @ J.T / K

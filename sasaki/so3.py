@@ -48,6 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
     "hat",
+    "nabla",
     "nabla_matrix",
     "vee",
     "exp",
@@ -681,25 +682,50 @@ def _log_one(q: list) -> list:
     return [sign * t * x for x in n]
 
 
-def nabla_matrix(J: ArrayLike, a: ArrayLike) -> Array:
-    """The matrix ``N`` of ``b -> nabla_a b``, the Levi-Civita connection of the
-    left-invariant metric of ``J`` on left-invariant fields (``sasaki.layouts``).
+def nabla(J: ArrayLike, a: ArrayLike, b: ArrayLike) -> Array:
+    """``nabla_a b = 1/2 (a x b - J^-1 (J a x b + J b x a))``, the Levi-Civita
+    connection of the left-invariant metric of ``J`` on left-invariant fields.
 
-    ``nabla_a b = 1/2 (a x b - J^-1 (J a x b + J b x a))``.
+    The connection applied; :func:`nabla_matrix` is its matrix in ``b`` (the
+    two agree to rounding).
 
     Parameters
     ----------
     J : array_like, shape=[3, 3]
         Symmetric positive-definite inertia (not checked here).
-    a : array_like, shape=[3]
+    a, b : array_like, shape=[..., 3]
+        Leading axes broadcast.
 
     Returns
     -------
-    N : ndarray, shape=[3, 3]
-        ``N @ b == nabla_a b``.
+    ndarray, shape=[..., 3]
     """
     J = np.asarray(J, dtype=float)
-    a = np.asarray(a, dtype=float)
-    Ja = J @ a
+    a, b = _as_vec(a, "a"), _as_vec(b, "b")
+    Ja, Jb = a @ J.T, b @ J.T
+    return 0.5 * (np.cross(a, b) - (np.cross(Ja, b) + np.cross(Jb, a)) @ np.linalg.inv(J).T)
+
+
+def nabla_matrix(J: ArrayLike, a: ArrayLike) -> Array:
+    """The matrix ``N`` of ``b -> nabla_a b``, the Levi-Civita connection of the
+    left-invariant metric of ``J`` on left-invariant fields (``sasaki.layouts``).
+
+    ``nabla_a b = 1/2 (a x b - J^-1 (J a x b + J b x a))`` (:func:`nabla`).
+
+    Parameters
+    ----------
+    J : array_like, shape=[3, 3]
+        Symmetric positive-definite inertia (not checked here).
+    a : array_like, shape=[..., 3]
+
+    Returns
+    -------
+    N : ndarray, shape=[..., 3, 3]
+        ``N @ b == nabla_a b``.  Each ``N[i]`` is bit for bit the matrix of
+        ``a[i]`` alone.
+    """
+    J = np.asarray(J, dtype=float)
+    a = _as_vec(a, "a")
+    Ja = (J @ a[..., None])[..., 0]  # J @ a for every a, rounded as one product
     # a x b = hat(a) b, J a x b = hat(Ja) b, J b x a = -hat(a) J b
     return 0.5 * (hat(a) - np.linalg.solve(J, hat(Ja) - hat(a) @ J))

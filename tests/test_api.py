@@ -6,6 +6,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import sasaki
@@ -168,3 +169,50 @@ def test_type_checkers_see_the_same_exports():
                  and getattr(n.test, "id", "") == "TYPE_CHECKING")
     seen = {a.asname: (f"sasaki.{n.module}", a.name) for n in block.body for a in n.names}
     assert seen == sasaki._EXPORTS
+
+
+# one home each: the connection nabla in sasaki.so3
+
+
+def _old_nabla(J, Jinv, a, b):
+    """The formula sasaki.command held before so3 became the connection's home."""
+    Ja, Jb = a @ J.T, b @ J.T
+    return 0.5 * (np.cross(a, b) - (np.cross(Ja, b) + np.cross(Jb, a)) @ Jinv.T)
+
+
+def _random_inertia(rng):
+    A = rng.normal(size=(3, 3))
+    return A @ A.T + 0.1 * np.eye(3)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_nabla_is_the_earlier_formula_bit_for_bit(seed):
+    from sasaki import command, so3
+
+    rng = np.random.default_rng(seed)
+    J = _random_inertia(rng)
+    a, b = rng.normal(size=(2, 200, 3))
+    old = _old_nabla(J, np.linalg.inv(J), a, b)
+    assert np.array_equal(so3.nabla(J, a, b), old)
+    assert np.array_equal(command.nabla(J, np.linalg.inv(J), a, b), old)
+    # the feed-forward command, as it was computed
+    W2 = rng.normal(size=(200, 3))
+    C, K = 0.75, 0.15
+    old_M = (C * (W2 - old) + b) @ J.T / K
+    assert np.array_equal(command.command(J, C, K, a, b, W2), old_M)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_nabla_matrix_is_vectorised_over_leading_axes(seed):
+    from sasaki import so3
+
+    rng = np.random.default_rng(seed)
+    J = _random_inertia(rng)
+    a, b = rng.normal(size=(2, 4, 5, 3))
+    N = so3.nabla_matrix(J, a)
+    assert N.shape == (4, 5, 3, 3)
+    for i in np.ndindex(4, 5):  # each matrix bit for bit the one of its vector alone
+        assert np.array_equal(N[i], so3.nabla_matrix(J, a[i]))
+    Nb = (N @ b[..., None])[..., 0]
+    np.testing.assert_allclose(Nb, so3.nabla(J, a, b), rtol=0, atol=1e-13 * np.abs(Nb).max())
+    assert so3.nabla(J, a[0, 0], b).shape == (4, 5, 3)  # leading axes broadcast
