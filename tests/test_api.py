@@ -216,3 +216,30 @@ def test_nabla_matrix_is_vectorised_over_leading_axes(seed):
     Nb = (N @ b[..., None])[..., 0]
     np.testing.assert_allclose(Nb, so3.nabla(J, a, b), rtol=0, atol=1e-13 * np.abs(Nb).max())
     assert so3.nabla(J, a[0, 0], b).shape == (4, 5, 3)  # leading axes broadcast
+
+
+# one registry of code targets
+
+
+def test_render_renders_exactly_the_registered_targets(monkeypatch):
+    import _toy_systems as toys
+
+    from sasaki.derive import codegen
+    from sasaki.derive.codegen import targets
+
+    data = codegen.prepare(toys.toy_system("cubic_tension"))
+    base = codegen.render(data.system, data)
+    assert list(base) == ["numpy_cubic_tension.py", "c_cubic_tension.c", "c_cubic_tension.h"]
+
+    class Copy(targets.NumpyTarget):  # a second numpy module under another name
+        def files(self, name):
+            return [(self.config.template, f"copy_{name}.py")]
+
+    monkeypatch.setitem(targets.TARGETS, "copy", Copy)
+    out = codegen.render(data.system, data)
+    assert list(out) == [*base, "copy_cubic_tension.py"]
+    assert {k: out[k] for k in base} == base
+    assert out["copy_cubic_tension.py"] == base["numpy_cubic_tension.py"]
+    monkeypatch.delitem(targets.TARGETS, "c")
+    assert list(codegen.render(data.system, data)) == [
+        "numpy_cubic_tension.py", "copy_cubic_tension.py"]

@@ -75,15 +75,15 @@ def _header(system: FirstOrderSystem, template: str) -> str:
 
 
 def render(system: FirstOrderSystem, data: CodegenData | None = None) -> dict[str, str]:
-    """Render every target for ``system``: ``{file name: contents}``."""
+    """Render every target of :data:`.targets.TARGETS` for ``system``: ``{file name: contents}``."""
     if data is None:
         data = prepare(system)
     if not data.rot_offsets or not data.vec_indices:
         raise ValueError(f"{system.name}: needs at least one rotation and one vector field")
     env = environment()
     out: dict[str, str] = {}
-    for key in ("numpy", "c"):
-        target = TARGETS[key]()
+    for make_target in TARGETS.values():  # every registered target, in registration order
+        target = make_target()
         ctx = target.context(data)
         for template, fname in target.files(system.name):
             text = env.get_template(template).render(

@@ -201,4 +201,6 @@ class CTarget(_Target):
         return [(t, pat.format(name=name)) for t, pat in self.config.templates]
 
 
-TARGETS = {"numpy": NumpyTarget, "c": CTarget}
+#: name -> target class: what :func:`sasaki.derive.codegen.render` renders, in this order
+#: (a new target is registered here; its templates are ``templates/<name>/``)
+TARGETS: dict[str, type[_Target]] = {"numpy": NumpyTarget, "c": CTarget}
