@@ -704,7 +704,8 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 
 def load(path: str | Path) -> Scenario:
-    """Read a TOML scenario file, or a built-in name (:data:`BUILTIN`)."""
+    """Read a TOML scenario file, or a built-in name (:data:`BUILTIN`: ``paper``,
+    ``waypoints``)."""
     if str(path) in BUILTIN:
         return BUILTIN[str(path)]
     p = Path(path)
@@ -786,7 +787,27 @@ PAPER = _from_tables(
     "built-in paper",
 )
 
-BUILTIN: dict[str, Scenario] = {"paper": PAPER}
+
+
+def _shipped() -> dict[str, Scenario]:
+    """The scenario files shipped as package data of ``sasaki.scenarios`` (the
+    repository's ``scenarios/`` folder), by file name without ``.toml``."""
+    from importlib import resources
+
+    try:
+        folder = resources.files("sasaki.scenarios")
+    except ModuleNotFoundError:  # a source tree on sys.path, not installed: its folder
+        folder = Path(__file__).resolve().parents[1] / "scenarios"
+        if not folder.is_dir():
+            return {}
+    files = sorted((f for f in folder.iterdir() if f.name.endswith(".toml")),
+                   key=lambda f: f.name)
+    return {f.name[:-5]: loads(f.read_text(encoding="utf-8"), f"built-in {f.name[:-5]}")
+            for f in files}
+
+
+#: the built-in scenarios by name: :data:`PAPER` and the shipped files (``waypoints``)
+BUILTIN: dict[str, Scenario] = {"paper": PAPER, **_shipped()}
 
 
 def builtin(name: str) -> Scenario:

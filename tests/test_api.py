@@ -243,3 +243,31 @@ def test_render_renders_exactly_the_registered_targets(monkeypatch):
     monkeypatch.delitem(targets.TARGETS, "c")
     assert list(codegen.render(data.system, data)) == [
         "numpy_cubic_tension.py", "copy_cubic_tension.py"]
+
+
+# the package's data: py.typed and the shipped scenarios
+
+
+def test_package_is_typed():
+    from importlib import resources
+
+    assert resources.files("sasaki").joinpath("py.typed").is_file()
+
+
+def test_shipped_scenarios_are_built_in():
+    from sasaki import scenario
+
+    shipped = sorted(p.stem for p in (REPO / "scenarios").glob("*.toml"))
+    assert shipped and set(shipped) <= set(scenario.BUILTIN)
+    for name in shipped:
+        assert sasaki.load_scenario(name) == scenario.load(REPO / "scenarios" / f"{name}.toml")
+    assert sasaki.load_scenario("waypoints").waypoints is not None
+
+
+def test_cli_shows_a_shipped_scenario_from_any_folder(tmp_path):
+    from sasaki import scenario
+
+    proc = subprocess.run([sys.executable, "-m", "sasaki.cli", "scenario", "show", "waypoints"],
+                          capture_output=True, text=True, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert scenario.loads(proc.stdout) == scenario.BUILTIN["waypoints"]

@@ -62,14 +62,15 @@ def test_wheel_contains_only_the_sasaki_namespace(wheel):
     assert not stray, f"files outside sasaki/ in {wheel.name}: {stray}"
     for required in ("sasaki/layouts.py", "sasaki/so3.py", "sasaki/derive/__init__.py",
                      "sasaki/generated/__init__.py", "sasaki/templates/__init__.py",
-                     "sasaki/templates/c/kernels/shoot.h"):
+                     "sasaki/templates/c/kernels/shoot.h", "sasaki/py.typed",
+                     "sasaki/scenarios/__init__.py", "sasaki/scenarios/waypoints.toml"):
         assert required in names, f"{required} missing from {wheel.name}"
 
 
 def _source_modules(repo_root: Path) -> set[str]:
     """Every module of the source tree, as its path inside the wheel."""
     roots = {"sasaki": "sasaki", "derive": "sasaki/derive", "generated": "sasaki/generated",
-             "templates": "sasaki/templates"}
+             "templates": "sasaki/templates", "scenarios": "sasaki/scenarios"}
     out = set()
     for folder, prefix in roots.items():
         for p in (repo_root / folder).rglob("*.py"):
@@ -100,6 +101,11 @@ def test_wheel_imports_in_a_fresh_venv(wheel, tmp_path, clean_env):
         [str(py), "-c", IMPORTS + "; print(sasaki.derive.__file__)"], cwd=tmp_path, env=clean_env
     ).strip()
     assert Path(where).is_relative_to(venv), where
+    # the shipped scenarios are built-in names of the installed package
+    shown = _run([str(py), "-c", "from sasaki import scenario; "
+                  "print(sorted(scenario.BUILTIN)); print(scenario.load('waypoints').T)"],
+                 cwd=tmp_path, env=clean_env).split("\n")
+    assert shown[0] == "['paper', 'waypoints']" and float(shown[1]) > 0.0, shown
 
 
 def test_editable_install_points_into_the_repository(repo_root, tmp_path, clean_env):
