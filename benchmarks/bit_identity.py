@@ -197,7 +197,7 @@ def export(rev: str, dest: Path) -> Path:
     archive = subprocess.run(["git", "-C", str(REPO), "archive", rev], capture_output=True,
                              check=True).stdout
     subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    for sub in ("derive", "generated", "templates"):
+    for sub in ("derive", "generated", "templates", "scenarios"):
         if (dest / sub).is_dir() and not (dest / "sasaki" / sub).exists():
             (dest / "sasaki" / sub).symlink_to(Path("..") / sub)
     return dest
