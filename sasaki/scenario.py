@@ -88,15 +88,6 @@ NOMINALS: dict[str, tuple[str, str]] = {
 SPLINES: dict[str, str] = {"quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
 
 
-def _read_only(v: Any) -> Any:
-    """A read-only copy of an array (a scenario is a value: nothing may write into it)."""
-    if not isinstance(v, np.ndarray):
-        return v
-    a = np.array(v)
-    a.setflags(write=False)
-    return a
-
-
 def _same(a: Any, b: Any) -> bool:
     """Value equality of two fields: arrays by shape and entries (NaN equal to NaN)."""
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
@@ -106,8 +97,8 @@ def _same(a: Any, b: Any) -> bool:
 
 
 def _hashable(v: Any) -> Any:
-    """What :func:`hash` takes for a field: an array as its shape and bytes, with -0.0
-    and every NaN written alike (they compare equal in :func:`_same`)."""
+    """A field for :func:`hash`: an array as its shape and bytes, -0.0 and NaN written
+    alike (equal in :func:`_same`)."""
     if not isinstance(v, np.ndarray):
         return v
     a = np.asarray(v, dtype=float) + 0.0  # -0.0 + 0.0 is 0.0
@@ -116,21 +107,23 @@ def _hashable(v: Any) -> Any:
 
 
 class _Value:
-    """Value semantics for a frozen dataclass holding arrays: its arrays are read-only
-    copies, and equality and hashing compare the fields of :attr:`_VALUE_FIELDS`."""
+    """Value semantics for a frozen dataclass holding arrays: read-only copies of its
+    arrays, ``==`` and :func:`hash` by the fields :attr:`_VALUE_FIELDS`."""
 
     _VALUE_FIELDS: tuple[str, ...] = ()
 
     def _freeze(self) -> None:
         for f in dataclasses.fields(self):
-            object.__setattr__(self, f.name, _read_only(getattr(self, f.name)))
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):  # a copy: the caller's array stays the caller's
+                v = np.array(v)
+                v.setflags(write=False)
+                object.__setattr__(self, f.name, v)
 
-    def __post_init__(self) -> None:
-        self._freeze()
+    __post_init__ = _freeze
 
     def __setstate__(self, state: dict) -> None:
-        # an unpickled array is writable again: freeze the copy as well
-        self.__dict__.update(state)
+        self.__dict__.update(state)  # an unpickled array is writable again: freeze it
         self._freeze()
 
     def __eq__(self, other: object) -> bool:
@@ -790,20 +783,18 @@ PAPER = _from_tables(
 
 
 def _shipped() -> dict[str, Scenario]:
-    """The scenario files shipped as package data of ``sasaki.scenarios`` (the
-    repository's ``scenarios/`` folder), by file name without ``.toml``."""
+    """The package data of ``sasaki.scenarios`` (``scenarios/``) by file stem."""
     from importlib import resources
 
     try:
         folder = resources.files("sasaki.scenarios")
     except ModuleNotFoundError:  # a source tree on sys.path, not installed: its folder
         folder = Path(__file__).resolve().parents[1] / "scenarios"
-        if not folder.is_dir():
-            return {}
-    files = sorted((f for f in folder.iterdir() if f.name.endswith(".toml")),
-                   key=lambda f: f.name)
-    return {f.name[:-5]: loads(f.read_text(encoding="utf-8"), f"built-in {f.name[:-5]}")
-            for f in files}
+    if not folder.is_dir():
+        return {}
+    names = sorted(f.name[:-5] for f in folder.iterdir() if f.name.endswith(".toml"))
+    return {n: loads(folder.joinpath(f"{n}.toml").read_text(encoding="utf-8"), f"built-in {n}")
+            for n in names}
 
 
 #: the built-in scenarios by name: :data:`PAPER` and the shipped files (``waypoints``)
