@@ -271,3 +271,47 @@ def test_cli_shows_a_shipped_scenario_from_any_folder(tmp_path):
                           capture_output=True, text=True, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert scenario.loads(proc.stdout) == scenario.BUILTIN["waypoints"]
+
+
+# the bit-identity harness (benchmarks/bit_identity.py): its comparison
+
+
+def _harness():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bit_identity",
+                                                  REPO / "benchmarks" / "bit_identity.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_bit_identity_compare_reports_every_difference(tmp_path, capsys):
+    import json
+
+    bi = _harness()
+    case = {"ok": True, "states_sha256": "aa", "stages": [{"stage": "newton", "iterations": 5}]}
+    a = {"cases": {"p/one": case, "p/two": case}}
+    b = {"cases": {"p/one": {**case, "states_sha256": "ab"},
+                   "p/two": {**case, "stages": [{"stage": "newton", "iterations": 6}]},
+                   "p/three": case}}
+    pa, pb = tmp_path / "a.json", tmp_path / "b.json"
+    pa.write_text(json.dumps(a))
+    pb.write_text(json.dumps(b))
+    assert bi.main(["--compare", str(pa), str(pa)]) == 0
+    assert "0 difference(s)" in capsys.readouterr().out
+    assert bi.main(["--compare", str(pa), str(pb)]) == 1
+    out = capsys.readouterr().out
+    assert "p/one: states_sha256" in out and "p/two: stages" in out
+    assert "p/three: only in B" in out and "3 difference(s)" in out
+
+
+def test_bit_identity_stage_records_leave_out_the_wall_time():
+    from sasaki.bvp.stages import Stage, StageRecord
+
+    bi = _harness()
+    r = StageRecord(Stage.NEWTON, 1.25, float("nan"), True, 3, 2, iterations=7, c_status=(0,))
+    d = bi._stage_json(r)
+    assert "seconds" not in d and d["stage"] == "newton" and d["residual"] is None
+    assert d == bi._stage_json(StageRecord(Stage.NEWTON, 9.5, float("nan"), True, 3, 2,
+                                           iterations=7, c_status=(0,)))
