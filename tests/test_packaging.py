@@ -1,6 +1,7 @@
 """Packaging: the wheel installs only the ``sasaki`` namespace and imports
 without the repository on ``sys.path``; the editable install maps
-``sasaki.derive`` / ``sasaki.generated`` onto the repository's folders.
+``sasaki.derive`` / ``sasaki.generated`` / ``sasaki.scenarios`` onto the repository's
+folders (``make install`` again after pyproject's package-dir changes).
 
 The wheel tests build with pip (build isolation fetches setuptools from the
 package index) and create a virtual environment, so they are ``slow``.
@@ -114,10 +115,12 @@ def test_editable_install_points_into_the_repository(repo_root, tmp_path, clean_
         pytest.skip("no .venv in the repository (run `make install`)")
     out = _run(
         [str(py), "-c",
-         "import sasaki.derive, sasaki.generated; "
-         "print(sasaki.derive.__file__); print(sasaki.generated.__file__)"],
+         "import sasaki.derive, sasaki.generated, sasaki.scenarios; "
+         "print(sasaki.derive.__file__); print(sasaki.generated.__file__); "
+         "print(sasaki.scenarios.__file__)"],
         cwd=tmp_path, env=clean_env, timeout=120,
     ).split()
-    derive_file, generated_file = map(Path, out)
+    derive_file, generated_file, scenarios_file = map(Path, out)
     assert derive_file.resolve().parent == (repo_root / "derive").resolve(), derive_file
     assert generated_file.resolve().parent == (repo_root / "generated").resolve(), generated_file
+    assert scenarios_file.resolve().parent == (repo_root / "scenarios").resolve(), scenarios_file
