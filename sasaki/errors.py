@@ -4,13 +4,35 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-__all__ = [
-    "AccuracyWarning", "CompilationError", "BVPConvergenceError", "MemoryLimitError",
-    "ScenarioError", "TimeLimitError",
-]
+__all__ = ["SasakiError", "InputError", "ConvergenceError", "AccuracyError", "AccuracyWarning",
+           "CompilationError", "BVPConvergenceError", "MemoryLimitError", "ScenarioError",
+           "TimeLimitError"]
 
 
-class CompilationError(RuntimeError):
+class SasakiError(Exception):
+    """Base of every error sasaki raises: ``except sasaki.SasakiError`` catches them all.
+
+    Each error also derives from the builtin a caller would catch without
+    sasaki in mind: bad input from ``ValueError`` (:class:`InputError`), a
+    solve that did not converge from ``RuntimeError``
+    (:class:`ConvergenceError`), an integration that missed its accuracy from
+    ``FloatingPointError`` (:class:`AccuracyError`).
+    """
+
+
+class InputError(SasakiError, ValueError):
+    """An argument, a file or an option is invalid; the message names the value and the fix."""
+
+
+class ConvergenceError(SasakiError, RuntimeError):
+    """An iterative solve (Newton, the rescue ladder, IPOPT) did not converge."""
+
+
+class AccuracyError(SasakiError, FloatingPointError):
+    """An integration's estimated error is above what a result may carry."""
+
+
+class CompilationError(SasakiError, RuntimeError):
     """A C compile failed (or no compiler could be run).
 
     Attributes
@@ -29,7 +51,7 @@ class CompilationError(RuntimeError):
         )
 
 
-class BVPConvergenceError(RuntimeError):
+class BVPConvergenceError(ConvergenceError):
     """A boundary-value solve did not converge (or its time budget was spent).
 
     ``str()`` is one summary line (what failed, the best residual, the stage
@@ -73,11 +95,11 @@ class BVPConvergenceError(RuntimeError):
         super().__init__(" ".join((message + (f" (hint: {hint})" if hint else "")).split()))
 
 
-class ScenarioError(ValueError):
+class ScenarioError(InputError):
     """A scenario (boundary data, parameters, options) is invalid."""
 
 
-class MemoryLimitError(ValueError):
+class MemoryLimitError(InputError):
     """An input would make a computation allocate more than the memory limit
     (:func:`sasaki.bvp.budget.check_memory`); refused before the allocation.
 
@@ -94,7 +116,7 @@ class MemoryLimitError(ValueError):
         super().__init__(message)
 
 
-class TimeLimitError(RuntimeError):
+class TimeLimitError(SasakiError, RuntimeError):
     """A computation's time limit (or its budget of integrator steps) was spent
     before it ended (:class:`sasaki.bvp.budget.RunLimit`)."""
 

@@ -49,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import InputError
 from .fileio import write_text, write_via
 from .scenario import NOMINALS, SPLINES, Scenario
 from .tracking import SUMMARY_KEYS, TrackingResult, check_run, simulate
@@ -79,7 +80,7 @@ _MANIFEST_FORMAT = 1
 _COMPILE_NOTICE_S = 0.5
 
 
-class OutputPathError(ValueError):
+class OutputPathError(InputError):
     """An output location that cannot be written (the message says why)."""
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation
-from .errors import AccuracyWarning
+from .errors import AccuracyError, AccuracyWarning
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
@@ -348,7 +348,7 @@ def _check_finite(states: np.ndarray, name: str, T: float) -> None:
     if not np.all(np.isfinite(states)):
         bad = int(np.argmax(~np.all(np.isfinite(states), axis=1)))
         t_bad = bad * T / (len(states) - 1)
-        raise FloatingPointError(
+        raise AccuracyError(
             f"{name}: the closed loop left the finite range by t = {t_bad:.6g}; "
             "check the gains and the actuator (C, K, M_max)"
         )
@@ -505,7 +505,7 @@ def _check_accuracy(err: float, h: float) -> None:
 
     what = f"estimated relative integration error {err:.2g} at step h = {h:.3g} s"
     if not err <= ACCURACY_REFUSE:
-        raise FloatingPointError(
+        raise AccuracyError(
             f"{what}: the run is not resolved (above {ACCURACY_REFUSE:g}); "
             "raise output.samples or output.steps_per_sample"
         )

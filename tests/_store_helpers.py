@@ -53,3 +53,4 @@ def flip_data_byte(path: Path, column: str = "cubic.u_L2_J") -> int:
     data[offset] ^= 0x10
     path.write_bytes(bytes(data))
     return offset
+

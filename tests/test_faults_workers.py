@@ -30,6 +30,8 @@ pytest.importorskip("pyarrow")
 psutil = pytest.importorskip("psutil")
 pd = pytest.importorskip("pandas")
 
+from _cli_helpers import indexed_parts  # noqa: E402
+
 from sasaki import sweep  # noqa: E402
 
 pytestmark = pytest.mark.faults
@@ -136,11 +138,10 @@ def _cli(cmd: list[str]):
 
 
 def _wait_parts(out: Path, k: int, cli: _Cli, timeout: float = TIMEOUT) -> int:
-    """Wait until ``out`` holds ``k`` parts while the command runs; the number seen."""
-    parts = out / "parts"
+    """Wait until ``out`` has indexed ``k`` parts while the command runs; the number seen."""
     deadline = time.monotonic() + timeout
     while True:
-        n = len(list(parts.glob("part-*.parquet"))) if parts.is_dir() else 0
+        n = indexed_parts(out)
         if n >= k:
             return n
         assert cli.proc.poll() is None, f"the sweep ended ({cli.wait()}) before {k} parts"

@@ -16,6 +16,8 @@ from sasaki import scenario as S
 pytest.importorskip("pyarrow")
 pytest.importorskip("pandas")
 
+from _cli_helpers import indexed_parts  # noqa: E402
+
 from sasaki import sweep  # noqa: E402
 from sasaki.sweep import SpecError, StoreError  # noqa: E402
 
@@ -228,7 +230,7 @@ time_limit = 2.0
     bad = rows[1]
     assert bad["status"] == "failed" and bad["cubic.bvp_status"] == "ok"
     # one CF4 step over the whole horizon is refused: the error class and its one line
-    assert bad["error"].startswith("cubic: FloatingPointError: ") and "\n" not in bad["error"]
+    assert bad["error"].startswith("cubic: AccuracyError: ") and "\n" not in bad["error"]
 
 
 def test_the_point_time_budget_is_honoured():
@@ -295,12 +297,9 @@ def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root):
            "--workers", "1", "--quiet"]
     proc = subprocess.Popen(cmd, start_new_session=True, stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE)
-    parts = out / "parts"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        # five parts indexed (a part counts from its index line, written after its rename)
-        index = parts / "index.jsonl"
-        if index.is_file() and index.read_bytes().count(b"\n") >= 5:
+        if indexed_parts(out) >= 5:
             break
         assert proc.poll() is None, proc.stderr.read().decode()
         time.sleep(0.005)
@@ -313,7 +312,7 @@ def test_kill_9_then_rerun_gives_every_point_exactly_once(tmp_path, repo_root):
     df = sweep.load(out)
     assert sorted(df["point_id"]) == list(range(90))
     assert df["point_id"].is_unique
-    assert not list(parts.glob(".part-*"))
+    assert not list((out / "parts").glob(".part-*"))
 
 
 def test_cli_refuses_another_spec_with_a_message(tmp_path):

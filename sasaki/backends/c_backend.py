@@ -20,6 +20,7 @@ import ctypes
 import logging
 from pathlib import Path
 
+from ..errors import SasakiError
 from .build import build_shared, embedded_digest, library_checksum, source_digest
 
 __all__ = ["CLibrary", "StaleLibraryError", "load_c", "load_library"]
@@ -31,7 +32,7 @@ _D = ctypes.c_double
 log = logging.getLogger("sasaki")
 
 
-class StaleLibraryError(RuntimeError):
+class StaleLibraryError(SasakiError, RuntimeError):
     """A compiled library does not match its generated source (stale, foreign or
     lacking entry points), or a source does not match its embedded digest."""
 

@@ -57,6 +57,7 @@ from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Any
 
+from ..errors import SasakiError
 from .point import columns, failed_row, one_line
 from .spec import SweepSpec
 from .store import FORMAT, Store, generated_digest
@@ -140,7 +141,7 @@ WAIT_WORKERS = 60.0
 _ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[\w.-]+):(\d{1,5})")
 
 
-class ClusterError(RuntimeError):
+class ClusterError(SasakiError, RuntimeError):
     """The workers of a run became unavailable: no Dask worker joined in time, or the
     scheduler could not be reached or went away.  The parts stored so far are kept;
     the message says how to resume."""

@@ -57,7 +57,7 @@ import numpy as np
 
 from .. import scenario as sc
 from .. import so3, validation
-from ..errors import ScenarioError
+from ..errors import InputError, ScenarioError
 from .sampling import MAX_LHS, MAX_SOBOL, GridPoints, Points, RandomPoints
 
 __all__ = ["SpecError", "SweepSpec", "DERIVED", "UNREAD", "axis_unit", "MAX_POINTS", "load_spec",
@@ -67,7 +67,7 @@ __all__ = ["SpecError", "SweepSpec", "DERIVED", "UNREAD", "axis_unit", "MAX_POIN
 MAX_POINTS = 10**8
 
 
-class SpecError(ValueError):
+class SpecError(InputError):
     """A malformed sweep spec; the message names the field."""
 
 

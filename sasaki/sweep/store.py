@@ -66,6 +66,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from ..errors import SasakiError
 from ..fileio import write_text, write_via
 
 __all__ = ["StoreError", "Store", "load", "verify", "Verdict", "generated_digest", "MANIFEST",
@@ -88,7 +89,7 @@ _MANIFEST_KEYS = ("format", "fingerprint", "spec")
 _OWNED = f"only {MANIFEST}, {_PARTS}/ and {_LOCK} are removed"
 
 
-class StoreError(RuntimeError):
+class StoreError(SasakiError, RuntimeError):
     """A result directory that cannot take this sweep, or is damaged (the message says why)."""
 
 
