@@ -349,8 +349,10 @@ class Quaternion:
                 f"scipy's), got {self.order!r}"
             )
         try:
-            a = np.array(self.q, dtype=np.float64)
+            a = np.array(self.q, dtype=np.float64) if _real_data(self.q) else None
         except (TypeError, ValueError):
+            a = None
+        if a is None:  # strings, booleans and complex numbers would convert
             raise ValueError(f"Quaternion q must be real numbers, got {self.q!r}") from None
         if a.ndim not in (1, 2) or a.shape[-1] != 4:
             raise ValueError(f"Quaternion q must have shape (4,) or (N, 4), got shape {a.shape}")
@@ -360,6 +362,19 @@ class Quaternion:
     def wxyz(self) -> Array:
         """The components in scalar-first order, shape=[4] or [N, 4] (a new array)."""
         return self.q.copy() if self.order == "wxyz" else self.q[..., [3, 0, 1, 2]]
+
+
+def _real_data(q) -> bool:
+    """Whether ``q`` holds only real numbers: no string, boolean or complex entry
+    (``np.array(q, float)`` would parse, cast or drop them)."""
+    if isinstance(q, np.ndarray) and q.dtype.kind in "iuf":
+        return True
+    try:
+        flat = np.array(q, dtype=object).ravel()
+    except ValueError:  # ragged: the conversion's own error
+        return True
+    bad = (bool, np.bool_, str, bytes, complex, np.complexfloating)
+    return not any(isinstance(e, bad) for e in flat)
 
 
 def quaternion_matrix(q: ArrayLike) -> Array:

@@ -21,12 +21,19 @@ waypoints) in the forms of the ecosystem: a matrix, a rotation vector, a
 ``Rotation``; they return matrices, and a float64 ``(3, 3)`` ndarray costs
 what :func:`rotation` does.
 
-:func:`plain_numbers` is the extra strictness of data read from files, where
-a string or a boolean is a typo rather than a number.
+:func:`plain_numbers` is the extra strictness of data read from files (nested
+lists of ``int``/``float``).
+
+No function here takes a value that only ``float()`` would make a number: a
+string (``"2.0"``), a boolean (``True``, ``np.bool_``, a boolean array), a
+complex number or array (even with a zero imaginary part: numpy would drop it
+with only a ``ComplexWarning``), or an object array holding any of these, is
+refused by name (:func:`real_array`).
 """
 from __future__ import annotations
 
 import math
+import numbers
 import sys
 from collections.abc import Iterable
 from typing import Any
@@ -50,6 +57,7 @@ __all__ = [
     "rotations_like",
     "state",
     "plain_numbers",
+    "real_array",
 ]
 
 Array = NDArray[np.float64]
@@ -69,7 +77,88 @@ QUATERNION_NORM_TOL = 1e-6
 
 
 def _not_real(x: Any, name: str) -> ValueError:
-    return ValueError(f"{name} must be a real number, got {x!r}")
+    why = _nonreal(x)
+    return ValueError(f"{name} must be a real number, got {_show(x)}" + _because(why))
+
+
+def _because(why: str | None) -> str:
+    return "" if why is None else f" ({why} is not a real number here)"
+
+
+def _show(v: Any) -> str:
+    """``repr(v)`` on one line (an array's repr breaks lines), at most ~200 characters."""
+    if isinstance(v, np.ndarray):
+        body = np.array2string(v, separator=", ", threshold=24, max_line_width=10**6)
+        text = f"array({' '.join(body.split())}, dtype={v.dtype})"
+    else:
+        text = " ".join(repr(v).split())
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+#: what a dtype kind that is not a real number holds, for the messages
+_KIND = {"b": "a boolean", "c": "a complex number", "U": "a string", "S": "a string (bytes)",
+         "M": "a datetime", "m": "a timedelta", "V": "a structured value"}
+
+
+def _nonreal(v: Any) -> str | None:
+    """Why ``v`` (a scalar, a nested list or an array) is not real numeric data, or
+    ``None``: a boolean, a string, a complex number, somewhere inside it."""
+    if isinstance(v, np.ndarray):
+        kind = v.dtype.kind
+        if kind in "iuf":
+            return None
+        if kind == "O":
+            return next(filter(None, map(_nonreal, v.flat)), None)
+        return _KIND.get(kind, f"dtype {v.dtype}")
+    if isinstance(v, (list, tuple)):
+        return next(filter(None, map(_nonreal, v)), None)
+    if isinstance(v, (bool, np.bool_)):
+        return "a boolean"
+    if isinstance(v, (str, bytes)):
+        return "a string"
+    if isinstance(v, (complex, np.complexfloating)):
+        return "a complex number"
+    return None
+
+
+def _real_float(x: Any) -> float:
+    """``float(x)`` of a real number (``int``, ``float``, numpy's, a 0-d real array);
+    ``TypeError`` for anything else, strings and booleans included."""
+    t = type(x)
+    if t is float or t is int:
+        return float(x)
+    if isinstance(x, (bool, np.bool_)):
+        raise TypeError("a boolean")
+    if isinstance(x, (numbers.Real, np.integer, np.floating)):
+        return float(x)
+    if isinstance(x, np.ndarray) and x.ndim == 0 and x.dtype.kind in "iuf":
+        return float(x)
+    raise TypeError("not a real number")
+
+
+def real_array(v: ArrayLike, name: str, expected: str = "a real array") -> Array:
+    """``v`` as a new float64 array, refusing what only ``float()`` makes a number.
+
+    Parameters
+    ----------
+    v : array_like of real numbers
+        Booleans, strings, complex entries (even ``1 + 0j``) and object arrays
+        holding them are refused; NaN and inf pass (callers check finiteness).
+    name : str
+    expected : str
+        What ``v`` should be, for the message (``"a real 3-vector"``).
+
+    Returns
+    -------
+    ndarray
+    """
+    why = _nonreal(v)
+    if why is None:
+        try:
+            return np.array(v, dtype=float)
+        except (TypeError, ValueError):
+            pass
+    raise ValueError(f"{name} must be {expected}, got {_show(v)}" + _because(why))
 
 
 def finite_scalar(x: Any, name: str) -> float:
@@ -77,7 +166,8 @@ def finite_scalar(x: Any, name: str) -> float:
 
     Parameters
     ----------
-    x : real number (anything ``float()`` accepts)
+    x : real number (``int``, ``float``, a numpy real scalar; not a string, a
+        boolean or a complex number)
     name : str
 
     Returns
@@ -85,8 +175,8 @@ def finite_scalar(x: Any, name: str) -> float:
     float
     """
     try:
-        v = float(x)  # inline (not a helper call): these run per solve and per bind
-    except (TypeError, ValueError):
+        v = _real_float(x)
+    except TypeError:
         raise _not_real(x, name) from None
     if not math.isfinite(v):
         raise ValueError(f"{name} must be a finite real number, got {x!r}")
@@ -95,8 +185,8 @@ def finite_scalar(x: Any, name: str) -> float:
 
 def _bounded(x: Any, name: str, strict: bool) -> float:
     try:
-        v = float(x)
-    except (TypeError, ValueError):
+        v = _real_float(x)
+    except TypeError:
         raise _not_real(x, name) from None
     if not ((v > 0 if strict else v >= 0) and math.isfinite(v)):
         raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} 0, got {x!r}")
@@ -115,7 +205,7 @@ def nonnegative(x: Any, name: str) -> float:
 
 def integer(x: Any, name: str, minimum: int) -> int:
     """``x`` as an ``int >= minimum``; integral floats (``400.0``) are accepted, booleans not."""
-    ok = not isinstance(x, (bool, np.bool_))
+    ok = _nonreal(x) is None
     if ok:
         try:
             i = int(x)
@@ -139,10 +229,7 @@ def vector3(v: ArrayLike, name: str) -> Array:
     -------
     ndarray, shape=[3]
     """
-    try:
-        a = np.array(v, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real 3-vector, got {v!r}") from None
+    a = real_array(v, name, "a real 3-vector")
     if a.shape != (3,):
         raise ValueError(f"{name} must be a real 3-vector (shape (3,)), got shape {a.shape}")
     x, y, z = a.tolist()
@@ -161,10 +248,7 @@ def nonzero_vector3(v: ArrayLike, name: str) -> Array:
 
 def _matrix3(M: ArrayLike, name: str, what: str) -> tuple[Array, list]:
     """``M`` as a new float64 ``(3, 3)`` array and as nested lists, finite."""
-    try:
-        A = np.array(M, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a {what}, got {M!r}") from None
+    A = real_array(M, name, f"a {what}")
     if A.shape != (3, 3):
         raise ValueError(f"{name} must be a {what} (shape (3, 3)), got shape {A.shape}")
     q = A.tolist()
@@ -288,10 +372,10 @@ def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
         entry is not finite, or some matrix is not a rotation (the message
         gives ``||R^T R - I||_F`` and ``det`` of the worst one, and its index).
     """
-    try:
-        A = np.asarray(R, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real array of shape (..., 3, 3): {exc}") from None
+    if type(R) is np.ndarray and R.dtype == np.float64:  # the common case: no copy
+        A = R
+    else:
+        A = real_array(R, name, "a real array of shape (..., 3, 3)")
     if A.ndim < 2 or A.shape[-2:] != (3, 3):
         raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
     if A.shape == (3, 3) and _rotation_error_one(A, tol):
@@ -396,10 +480,7 @@ def rotation_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) ->
             raise ValueError(f"{name} must be a single rotation, got a stacked scipy Rotation "
                              f"of {len(value)} rotations")
         return rotation(value.as_matrix(), name, tol).copy()
-    try:
-        A = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {_FORMS}, got {value!r}") from None
+    A = real_array(value, name, _FORMS)
     if A.shape == (3, 3):
         return rotation(A, name, tol)
     if A.shape == (3,):
@@ -455,11 +536,11 @@ def rotations_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -
     elif isinstance(value, (list, tuple)) and any(map(_is_object_form, value)):
         return _stack_each(value, name, tol)
     try:
-        A = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        if isinstance(value, (list, tuple)):  # ragged: a mix of vectors and matrices
-            return _stack_each(value, name, tol)
-        raise ValueError(f"{name} must be {_STACKS}, got {value!r}") from None
+        A = real_array(value, name, _STACKS)
+    except ValueError:
+        if isinstance(value, (list, tuple)) and _nonreal(value) is None:
+            return _stack_each(value, name, tol)  # ragged: a mix of vectors and matrices
+        raise
     if A.size == 0:
         raise ValueError(f"{name} must hold at least one rotation, got none (shape {A.shape})")
     if A.ndim in (2, 3) and A.shape[1:] in ((3,), (3, 3)):
@@ -501,10 +582,7 @@ def state(
     ndarray, shape=[n]
         A new C-contiguous float64 array.
     """
-    try:
-        a = np.array(y, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real vector of shape ({n},), got {y!r}") from None
+    a = real_array(y, name, f"a real vector of shape ({n},)")
     if a.shape != (n,):
         raise ValueError(f"{name} must be a real vector of shape ({n},), got shape {a.shape}")
     if not np.isfinite(a).all():

@@ -86,7 +86,6 @@ def test_bad_inputs_name_the_value_and_the_expectation(fn, args, value, fragment
 GOOD = [
     (V.finite_scalar, ("x",), np.float32(0.5), 0.5),
     (V.finite_scalar, ("x",), -3, -3.0),
-    (V.positive, ("T",), "2.5", 2.5),  # float() semantics: what solve_bvp accepted
     (V.nonnegative, ("eps",), 0, 0.0),
     (V.integer, ("n", 1), 400.0, 400),
     (V.integer, ("n", 0), np.int64(0), 0),

@@ -1,12 +1,14 @@
 """The piecewise solution of :func:`sasaki.solve_spline`: a BVP solution with knots."""
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
 from sasaki.bvp.solution import BVPSolution, read_npz
+from sasaki.bvp.stages import Stage, StageRecord
 from sasaki.fileio import write_via
 
 __all__ = ["SplineSolution", "load_spline"]
@@ -27,14 +29,15 @@ class SplineSolution(BVPSolution):
     """
 
     def __init__(self, problem, params, knots, waypoints, velocities, ends, trajectory,
-                 history, info, starts, ends_states):
+                 history, info, starts, ends_states, stages=()):
         knots = np.asarray(knots, float)
         data = {"T": float(knots[-1] - knots[0]), "R0": waypoints[0], "R1": waypoints[-1],
                 "Omega0": trajectory.field("W0", knots[0]),
                 "Omega1": trajectory.field("W0", knots[-1])}
         if problem == "quintic_tension":
             data.update(W1_0=ends["W1_0"], W1_T=ends["W1_T"])
-        super().__init__(problem, params, data, trajectory, len(history), history, info)
+        super().__init__(problem, params, data, trajectory, len(history), history, info,
+                         stages=stages)
         self.knots = knots
         self.waypoints = np.asarray(waypoints, float)
         self.velocities = np.asarray(velocities, float)
@@ -50,7 +53,8 @@ class SplineSolution(BVPSolution):
     def jumps(self) -> np.ndarray:
         """``(N-1, m, 3)``: ``W_k(t_i+) - W_k(t_i-)`` at each interior knot."""
         d = self.starts[1:, 9:] - self.finals[:-1, 9:]
-        return d.reshape(d.shape[0], -1, 3)
+        # explicit jet count: a one-segment spline has (0, m, 3), not a reshape error
+        return d.reshape(d.shape[0], d.shape[1] // 3, 3)
 
     def save(self, path) -> Path:
         """Write an ``.npz`` atomically; :func:`load_spline` reads it back."""
@@ -62,7 +66,8 @@ class SplineSolution(BVPSolution):
         meta = {"format": _FORMAT, "kind": "sasaki.SplineSolution", "problem": self.problem,
                 "system": self.system_name,
                 "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
-                "info": self.info, "versions": {"sasaki": sasaki.__version__}}
+                "info": self.info, "versions": {"sasaki": sasaki.__version__},
+                "stages": [r.to_json() for r in self.stages]}
         arrays = {"t": self.trajectory.t, "states": self.trajectory.states,
                   "residual_history": np.asarray(self.residual_history, float),
                   "J": np.asarray(self.params["J"], float), "knots": self.knots,
@@ -85,6 +90,15 @@ def load_spline(path, system=None, backend: str = "auto") -> SplineSolution:
                                        _FORMAT, system, backend)
     traj = Trajectory(system.bind(**params), a["t"], a["states"], "rk8")
     ends = {k[4:]: a[k] for k in a if k.startswith("end_")}
+    stages = tuple(_stage(d) for d in meta.get("stages", ()))
     return SplineSolution(meta["problem"], params, a["knots"], a["waypoints"], a["velocities"],
                           ends, traj, a["residual_history"].tolist(), meta["info"], a["starts"],
-                          a["finals"])
+                          a["finals"], stages=stages)
+
+
+def _stage(d: dict) -> StageRecord:
+    """A spline's stage record from JSON: a spline route (:class:`SplineStage`)."""
+    from .rescue import SplineStage
+
+    rec = StageRecord.from_json(dict(d, stage=Stage.NEWTON.value))
+    return dataclasses.replace(rec, stage=SplineStage(d["stage"]))

@@ -13,20 +13,25 @@ segment, as :func:`sasaki.bvp.level.solve_level` does for one problem.
 from __future__ import annotations
 
 import math
+import time
 import warnings
 
 import numpy as np
 
 from sasaki import so3, validation
-from sasaki.bvp.budget import BudgetSpent, TimeBudget
+from sasaki.bvp.budget import MEMORY_LIMIT, BudgetSpent, TimeBudget, memory_bytes
 from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
+from sasaki.bvp.solve import _within
+from sasaki.bvp.stages import StageRecord
 from sasaki.command import nabla
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 
+from . import rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
 from .newton import Segments, SplineNewtonError, newton
+from .rescue import SplineStage
 from .solution import SplineSolution
 
 __all__ = ["solve_spline", "SplineWarning"]
@@ -99,29 +104,207 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     m = maps[0].E.shape[0] // 3
     history: list[float] = []
     opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
+    data = (prob, params, system, bound, maps, times, R, vel, ends, m, opts)
+    records: list[StageRecord] = []
     try:
-        try:
-            seg, z, err, states = _attempt(prob, params, bound, maps, times, R, vel, m, None,
-                                           opts)
-        except SplineNewtonError:
-            if prob.system == "cubic":
-                raise
+        found = _first_route(data, records)
+        if not isinstance(found, tuple):
+            found = _rescue(data, records, found)
+    except BudgetSpent as e:
+        found = e
+    if not isinstance(found, tuple):
+        last = records[-1].stage.value if records else "none"
+        raise BVPConvergenceError(
+            f"{prob.name} spline through {len(times)} waypoints: {found} (best |F| "
+            f"{min(history, default=math.inf):.3e}; routes {len(records)}, last {last})",
+            residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
+            "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
+            stages=records,
+        ) from None
+    (seg, z, err, states), extra = found
+    sol = _solution(prob, params, seg, z, history, err, vel, ends, system, states, records)
+    return _compare(sol, extra)
+
+
+def _route(records: list, stage: SplineStage, history: list, n_seg: int, fn, rescue=True):
+    """Run one route ``fn() -> (segments, z, error, states)`` and append its
+    :class:`StageRecord`: its result, or the exception that ended it (a rescue route's
+    ``ValueError``, such as a memory refusal, ends only that route; the first route's
+    is the caller's input error and propagates)."""
+    start, h0 = time.perf_counter(), len(history)
+    fails = (SplineNewtonError, BVPConvergenceError) + ((ValueError,) if rescue else ())
+    try:
+        out = fn()
+    except fails as e:
+        out = e
+    ok = isinstance(out, tuple)
+    res = history[-1] if len(history) > h0 else math.nan
+    records.append(StageRecord(stage, time.perf_counter() - start, float(res), ok, n_seg,
+                               int(np.max(out[0].steps)) if ok else 0, len(history) - h0))
+    return out
+
+
+def _first_route(data, records):
+    """The knot-rate guess; for the quintics then the cubic spline's jets as the seed (the
+    routes before any rescue: where they succeed, the result is theirs, unchanged):
+    ``((segments, z, error, states), {})`` or the last route's exception."""
+    prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
+    N, history, deadline = len(times) - 1, opts[4], opts[5]
+    out = _route(records, SplineStage.NEWTON, history, N,
+                 lambda: _attempt(prob, params, bound, maps, times, R, vel, m, None, opts),
+                 rescue=False)
+    if not isinstance(out, tuple) and prob.system != "cubic":
+        def cubic_seed():
             # a quintic from the cubic spline through the same data: it is far easier
             # (half the order) and brings the curve's W0, W1, W2
             cub = solve_spline("cubic", times, R, J=params["J"], velocities=vel,
-                               tol=max(tol, 1e-8), time_limit=max(deadline.remaining(), 1e-3),
-                               system=None, backend=system.backend)
+                               tol=max(opts[1], 1e-8),
+                               time_limit=max(deadline.remaining(), 1e-3), system=None,
+                               backend=system.backend)
             seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
-            seg, z, err, states = _attempt(prob, params, bound, maps, times, R, vel, m,
-                                           seed.reshape(-1, 3, 3), opts)
-    except (SplineNewtonError, BudgetSpent, BVPConvergenceError) as e:
-        raise BVPConvergenceError(
-            f"{prob.name} spline through {len(times)} waypoints: {e} (best |F| "
-            f"{min(history, default=math.inf):.3e})",
-            residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
-            "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
-        ) from None
-    return _solution(prob, params, seg, z, history, err, vel, ends, system, states)
+            return _attempt(prob, params, bound, maps, times, R, vel, m,
+                            seed.reshape(-1, 3, 3), opts)
+
+        out = _route(records, SplineStage.CUBIC_SEED, history, N, cubic_seed, rescue=False)
+    return (out, {}) if isinstance(out, tuple) else out
+
+
+def _rescue(data, records, error):
+    """The rescue routes (:mod:`sasaki.spline.rescue`), in order, each only when the
+    routes before it failed: time scaled (gaps far from one second), segmentwise
+    two-point solves, continuation in the inertia (anisotropic ``J``).  Each gives a
+    seed for :func:`_attempt` on the spline's own problem; its result is verified
+    (:func:`_verified`).  ``(result, {"route", "segmentwise_cost"})`` or the last
+    route's exception."""
+    prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
+    N, history, deadline = len(times) - 1, opts[4], opts[5]
+
+    def from_seed(make_seed, p=params, b=bound):
+        deadline.check()
+        return _verified(_attempt(prob, p, b, maps, times, R, vel, m, make_seed(), opts),
+                         opts[1])
+
+    extra = {"segmentwise_cost": None}
+    s = rescue.time_scale(times)
+    if s is not None:
+        out = _route(records, SplineStage.TIME_SCALED, history, N,
+                     lambda: _time_scaled(data, s))
+        if isinstance(out, tuple):
+            return out, dict(extra, route=SplineStage.TIME_SCALED.value)
+        error = out
+    W0, W1 = rescue.knot_jets(times, R, vel, ends, params["J"], prob.given_end, _knot_rates)
+    seeds = {}
+
+    def segmentwise():
+        seeds["segmentwise"], extra["segmentwise_cost"] = rescue.segmentwise(
+            prob, params, times, R, W0, W1, system.backend, deadline.remaining)
+        return seeds["segmentwise"]
+
+    out = _route(records, SplineStage.SEGMENTWISE, history, N, lambda: from_seed(segmentwise))
+    if isinstance(out, tuple):
+        return out, dict(extra, route=SplineStage.SEGMENTWISE.value)
+    ev = np.linalg.eigvalsh(params["J"])
+    if ev[-1] > ev[0] * (1.0 + 1e-12):
+        out = _route(records, SplineStage.CONTINUATION_INERTIA, history, N,
+                     lambda: _verified(_inertia(data, seeds.get("segmentwise")), opts[1]))
+        if isinstance(out, tuple):
+            return out, dict(extra, route=SplineStage.CONTINUATION_INERTIA.value)
+    return out if isinstance(out, Exception) else error
+
+
+def _time_scaled(data, s: float):
+    """The spline solved in ``tau = (t - t_0) / s`` (its own routes, its residual ``<= tol``
+    in those units: the jets' rows of a gap of ``1e-3`` s are ``1e9`` times the attitude
+    rows in seconds, beyond any absolute tolerance), mapped back to ``t``
+    (:mod:`sasaki.spline.rescue`), and verified there: the attitude mismatch at every
+    knot, which the scaling leaves alone, is ``<= tol``.  The result of
+    :func:`_attempt`; the history gains the scaled solve's."""
+    prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
+    p, t, v, e = rescue.time_scaled_data(params, times, vel, ends, s)
+    given = np.isfinite(v).all(axis=1)
+    W1 = ({"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
+          if prob.given_end == "W1" else {})
+    sol = solve_spline(prob.name, t, R, J=p["J"], velocities=v,
+                       **{k: p[k] for k in prob.scalars}, **W1, tol=opts[1], int_tol=opts[2],
+                       coarse_tol=opts[0], max_iter=opts[3],
+                       time_limit=max(opts[5].remaining(), 1e-3), system=system)
+    opts[4].extend(sol.residual_history)
+    seed = np.concatenate([sol.starts[:, 9:], sol.finals[-1:, 9:]]).reshape(len(t), -1, 3)
+    z, _ = _guess(maps, times, R, vel, params["J"], m, rescue.scale_jets(seed, 1.0 / s))
+    seg = Segments(bound, times, R, maps, m, np.asarray(sol.info["steps_per_segment"]))
+    F, _, states = seg.residual(z)
+    att = max(float(np.abs(F[r: r + 3]).max()) for r in seg.row0[:-1])
+    if not att <= opts[1]:
+        raise SplineNewtonError(f"time-scaled spline's attitude mismatch {att:.3e} > tol "
+                                f"{opts[1]:g} in the original time", opts[4])
+    return seg, z, sol.info["integration_error_estimate"], states
+
+
+def _inertia(data, seed):
+    """Continuation in ``J(s)`` (:func:`sasaki.spline.rescue.inertia_path`) from an
+    isotropic body (``s = 0``, from the knot rates, else from ``seed``) to ``J``: steps
+    of 1/4 with a secant predictor, halved on failure down to 1/256, grown by 1.5."""
+    prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
+    path = rescue.inertia_path(params["J"])
+
+    def at(s, seed):
+        if s == 1.0:
+            p, b = params, bound
+        else:
+            p = dict(params, J=path(s))
+            b = system.bind(J=p["J"], **{k: p[k] for k in prob.scalars})
+        return _attempt(prob, p, b, maps, times, R, vel, m, seed, opts)
+
+    try:  # an isotropic body: the knot rates are those of its geodesics
+        out = at(0.0, None)
+    except SplineNewtonError:
+        if seed is None:
+            raise
+        out = at(0.0, seed)
+    s, ds, prev = 0.0, 0.25, None
+    while s < 1.0:
+        opts[5].check()
+        t = min(1.0, s + ds)
+        seed = rescue.seed_of(out[3])
+        if prev is not None:  # secant predictor on the knot jets
+            seed = seed + (t - s) / (s - prev[0]) * (seed - prev[1])
+        try:
+            nxt = at(t, seed)
+        except SplineNewtonError as e:
+            ds *= 0.5
+            if ds < 1.0 / 256:
+                raise SplineNewtonError(f"inertia continuation stopped at s = {s:.4g}: {e}",
+                                        e.history) from None
+            continue
+        prev, out, s, ds = (s, rescue.seed_of(out[3])), nxt, t, 1.5 * ds
+    return out
+
+
+def _verified(out, tol: float):
+    """``out`` of :func:`_attempt` once its knot residual, evaluated afresh at its final
+    steps, is ``<= tol``; else :class:`SplineNewtonError`."""
+    seg, z = out[0], out[1]
+    F, _, _ = seg.residual(z)
+    fn = float(np.abs(F).max())
+    if not fn <= tol:
+        raise SplineNewtonError(f"rescued spline's knot residual {fn:.3e} > tol {tol:g}", [fn])
+    return out
+
+
+def _compare(sol: SplineSolution, extra: dict) -> SplineSolution:
+    """Record the winning rescue route and compare the spline's cost with the
+    segmentwise curve's (an admissible curve through the same waypoints: a minimum
+    costs no more); a costlier spline is stationary but not minimal: warned."""
+    if not extra:
+        return sol
+    seg_cost = extra.get("segmentwise_cost")
+    sol.info.update(route=extra["route"], segmentwise_cost=seg_cost)
+    if seg_cost is not None and sol.cost > seg_cost * (1.0 + 1e-9):
+        warnings.warn(
+            f"the {sol.problem} spline found by route {extra['route']} costs {sol.cost:.6g}, "
+            f"more than the segmentwise curve's {seg_cost:.6g} through the same waypoints: "
+            "it is stationary but not the minimum", SplineWarning, stacklevel=3)
+    return sol
 
 
 def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
@@ -130,8 +313,9 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     segment states at z)``."""
     z, jets = _guess(maps, times, R, vel, params["J"], m, seed)
     rate = frequency(get_problem(prob.name), params, jets)
-    steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times))).astype(int)
-    seg = Segments(bound, times, R, maps, m, steps)
+    steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times)))
+    _check_memory(steps, bound.n, rate)
+    seg = Segments(bound, times, R, maps, m, steps.astype(int))
     z, seg.steps, err, states = _converge(seg, z, *opts)
     return seg, z, err, states
 
@@ -148,8 +332,11 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
     n = np.maximum(n_c, np.ceil(n_c * (e / (0.5 * int_tol)) ** (1.0 / ORDER))).astype(int)
     for _ in range(6):
         n += n % 2
+        _check_memory(n, seg.bound.n)
         try:
-            z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu, chord=True)
+            # no factors when the first iterate already met coarse_tol: Newton, not chord
+            z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu,
+                                      chord=lu is not None)
         except SplineNewtonError:
             seg.steps = n
             z, F, states, lu = newton(seg, z, tol, max_iter, history)
@@ -162,6 +349,22 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
         n = np.where(e > int_tol, np.ceil(n * g), n).astype(int)
     raise SplineNewtonError(f"integration error {e.max():.2e} > int_tol after 6 rounds",
                             history)
+
+
+def _check_memory(steps: np.ndarray, n: int, rate: float | None = None) -> None:
+    """``ValueError`` when the segment states at ``steps`` (per segment; the Jacobian is
+    banded, its share negligible) would need more than ``MEMORY_LIMIT``, before they
+    are allocated: the one estimate, :func:`sasaki.bvp.budget.memory_bytes`, of one
+    segment holding every step."""
+    total = float(np.sum(np.asarray(steps, float) + 1.0))
+    need = memory_bytes(1, total - 1.0, n, 0)
+    if need > MEMORY_LIMIT:
+        why = "" if rate is None else f" (time-scale {1.0 / rate:.3g} s of the data and inertia)"
+        raise ValueError(
+            f"the spline would integrate {total:.3g} steps{why}, ~{need / 2**30:.3g} GiB of "
+            f"states, over the limit of {MEMORY_LIMIT / 2**30:g} GiB "
+            "(sasaki.bvp.budget.MEMORY_LIMIT): a less anisotropic J, shorter gaps between "
+            "waypoints or smaller velocities/tensions")
 
 
 def _per_segment(seg: Segments, a: np.ndarray) -> np.ndarray:
@@ -209,7 +412,8 @@ def _knot_rates(times, R) -> tuple[np.ndarray, np.ndarray]:
     return W0, dW0
 
 
-def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, states):
+def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, states,
+              records=()):
     ts = []
     for i in range(seg.N):
         t = seg.times[i] + (seg.times[i + 1] - seg.times[i]) / seg.steps[i] * np.arange(
@@ -220,7 +424,7 @@ def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, s
     info = {"segments": seg.N, "steps_per_segment": seg.steps.tolist(), "method": "rk8",
             "integration_error_estimate": err, "backend": system.backend}
     return SplineSolution(prob.name, params, seg.times, seg.R, vel, ends, traj, history, info,
-                          [s[0] for s in states], [s[-1] for s in states])
+                          [s[0] for s in states], [s[-1] for s in states], stages=records)
 
 
 def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, velocities,
@@ -229,7 +433,7 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
     if problem not in SPLINE_PROBLEMS:
         raise ValueError(f"problem must be one of {sorted(SPLINE_PROBLEMS)}, got {problem!r}")
     prob = SPLINE_PROBLEMS[problem]
-    times = np.asarray(times, dtype=float)
+    times = validation.real_array(times, "times", "a 1-d array of knot times")
     if times.ndim != 1 or times.size < 2:
         raise ValueError(f"times must be a 1-d array of at least 2 knot times, got shape "
                          f"{times.shape}")
@@ -251,13 +455,41 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
     for k in prob.scalars:
         params[k] = 0.0 if tension[k] is None else validation.nonnegative(tension[k], k)
     ends = {"W1_0": np.zeros(3), "W1_T": np.zeros(3)}
-    for k, v in (("W1_0", W1_0), ("W1_T", W1_T)):
+    for k, v, i in (("W1_0", W1_0, 0), ("W1_T", W1_T, -1)):
         if v is not None:
             if prob.given_end != "W1":
                 raise ValueError(f"{k} is a datum of the quintic_tension spline only")
             ends[k] = validation.vector3(v, k)
+            if not np.isfinite(vel[i]).all():
+                # a free end's jets obey its natural conditions (W2 = 0, W3 = eps2^2 W1):
+                # a given W1 there would be dropped, not met
+                raise ValueError(
+                    f"{k} = {ends[k].tolist()} is given at an end whose velocity is free: "
+                    f"quintic_tension fixes W1 only where the velocity is given (pass "
+                    f"{'Omega0' if i == 0 else 'OmegaT'}, or leave {k} out)")
+    _within_turn(prob, params, times, vel, ends)
     _warn_half_turns(R)
     return prob, params, times, R, vel, ends
+
+
+def _within_turn(prob, params, times, vel, ends) -> None:
+    """Refuse data beyond the two-point problem's limit :data:`sasaki.bvp.budget.MAX_TURN`
+    over the spline's horizon ``T``: the tension rates (``eps T``, ``eps2 T``,
+    ``sqrt(eps1) T``), the given velocities (``|Omega|_inf T``) and end accelerations
+    (``|W1|_inf T^2``), as :func:`sasaki.solve_bvp` does (a two-waypoint spline is its
+    problem); beyond it the integration overflows after many seconds of work."""
+    T = float(times[-1] - times[0])
+    for k in prob.scalars:
+        rate = math.sqrt(params[k]) if k == "eps1" else params[k]
+        _within(rate * T, f"{'sqrt(eps1)' if k == 'eps1' else k} T")
+    given = np.isfinite(vel).all(axis=1)
+    if given.any():
+        i = int(np.argmax(np.where(given, np.abs(np.nan_to_num(vel)).max(axis=1), -1.0)))
+        name = {0: "Omega0", len(vel) - 1: "OmegaT"}.get(i, f"velocities[{i}]")
+        _within(float(np.abs(vel[i]).max()) * T, f"|{name}| T")
+    if prob.given_end == "W1":
+        for k, v in ends.items():
+            _within(float(np.abs(v).max()) * T * T, f"|{k}| T^2")
 
 
 def _rotations(rotations, n: int) -> np.ndarray:
@@ -277,7 +509,7 @@ def _velocities(velocities, n: int, Omega0, OmegaT) -> np.ndarray:
                 raise ValueError(f"velocities: key {i!r} is not a knot index in 0..{n - 1}")
             vel[i] = validation.vector3(v, f"velocities[{i}]")
     elif velocities is not None:
-        V = np.asarray(velocities, dtype=float)
+        V = validation.real_array(velocities, "velocities", f"an ({n}, 3) array")
         if V.shape != (n, 3):
             raise ValueError(f"velocities must have shape ({n}, 3) (NaN rows: free), got "
                              f"{V.shape}")

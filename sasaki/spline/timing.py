@@ -71,7 +71,9 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
     y0 = np.zeros(n - 2)
     uniform = solve_spline(problem, _times(y0, T), rotations, **kw)
     log = {"solves": 1, "best": (uniform.cost, y0), "stopped": ""}
-    if n == 2:
+    if n == 2 or uniform.cost <= 0.0:
+        # no interior knot to move, or a curve of zero cost (a geodesic of the metric
+        # through every waypoint): the costs are sums of squares, so nothing is lower
         return uniform, _info(uniform, uniform, log, 0)
 
     def f(y):
@@ -115,5 +117,6 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
 
 def _info(uniform: SplineSolution, best: SplineSolution, log: dict, iterations: int) -> dict:
     return {"uniform_cost": uniform.cost, "cost": best.cost,
-            "reduction": 1.0 - best.cost / uniform.cost, "times": best.knots,
+            "reduction": 1.0 - best.cost / uniform.cost if uniform.cost > 0.0 else 0.0,
+            "times": best.knots,
             "solves": log["solves"] + 1, "iterations": iterations, "stopped": log["stopped"]}
