@@ -91,12 +91,20 @@ def test_a_one_segment_spline_has_no_jumps(problem, m):
     assert sol.jumps.shape == (0, m, 3)
 
 
-def test_simulate_a_two_waypoint_scenario(tmp_path, capsys):
+@pytest.mark.parametrize("ends", ["given", "free"])
+def test_simulate_a_two_waypoint_scenario(tmp_path, capsys, ends):
+    """The shipped waypoint scenario cut to its first and last waypoints (with their
+    velocities, or without: natural ends, where .jumps raised a traceback)."""
     text = (REPO_ROOT / "scenarios" / "waypoints.toml").read_text()
     a, b = text.index("[[maneuver.waypoints]]\nt = 2.0"), text.index(
         "[[maneuver.waypoints]]\nt = 8.0")
+    text = text[:a] + text[b:].replace("samples = 4001", "samples = 401")
+    if ends == "free":
+        for line in ("Omega = [0.8, -0.6, 0.4]\n", "Omega = [-0.7, 1.1, -0.6]\n"):
+            assert line in text
+            text = text.replace(line, "")
     path = tmp_path / "two.toml"
-    path.write_text(text[:a] + text[b:].replace("samples = 4001", "samples = 401"))
+    path.write_text(text)
     assert main(["simulate", "--scenario", str(path), "--out", str(tmp_path / "out")]) == 0
     assert (tmp_path / "out" / "summary.json").exists()
     assert "Traceback" not in capsys.readouterr().err
