@@ -8,7 +8,11 @@ derived from the boundary terms (:mod:`sasaki.spline.conditions`).  Newton
 on all knots at once, with a banded Jacobian (:mod:`sasaki.spline.newton`),
 from the knot rates of the piecewise-geodesic curve through the same attitudes, first
 on coarse steps and then on steps that bound the integration error per
-segment, as :func:`sasaki.bvp.level.solve_level` does for one problem.
+segment, as :func:`sasaki.bvp.level.solve_level` does for one problem; for
+the quintics then from the cubic spline's jets.  Only when those fail, the
+rescue routes of :mod:`sasaki.spline.rescue` (time scaled, segmentwise
+two-point solves, continuation in the inertia), each verified; ``sol.stages``
+records every route that ran.
 """
 from __future__ import annotations
 
@@ -66,7 +70,7 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         (matrices, rotation vectors, a :class:`sasaki.Quaternion` stack with its
         order, a stacked scipy ``Rotation``).
     J : array_like, shape=[3, 3]
-        Inertia (default the identity).
+        Inertia (required: a symmetric positive-definite matrix).
     eps, eps1, eps2 : float
         Tensions (default 0), as in :func:`sasaki.solve_bvp`.
     Omega0, OmegaT : array_like, shape=[3], or None
@@ -77,8 +81,9 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         Body velocities at interior knots (NaN rows: free); the ends come from
         ``Omega0``/``OmegaT``, or from here when those are ``None``.
     W1_0, W1_T : array_like, shape=[3]
-        End covariant accelerations of ``quintic_tension`` (default 0), at
-        ends whose velocity is given.
+        End covariant accelerations of ``quintic_tension`` (default 0), only at
+        ends whose velocity is given (at a free end its natural conditions fix
+        the jets: a ``ValueError``).
     tol, int_tol, coarse_tol, max_iter : as :func:`sasaki.solve_bvp`.
     time_limit : seconds; past it the solve raises ``BVPConvergenceError``.
 
@@ -86,7 +91,20 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     -------
     SplineSolution
         With ``sol(t)``, ``sol.R(t)``, ``sol.field(name, t)``, ``sol.cost``,
-        ``sol.knots`` and per-knot ``sol.jumps``.
+        ``sol.knots`` and per-knot ``sol.jumps``; ``sol.stages`` the routes that
+        ran (:class:`sasaki.spline.rescue.SplineStage`), and after a rescue
+        ``sol.info["route"]`` (the winner) and ``sol.info["segmentwise_cost"]``
+        (the cost of the segmentwise curve, an upper bound of the minimum, or
+        ``None`` when that route did not run).
+
+    Raises
+    ------
+    ValueError
+        Bad input, before any work: a string, boolean or complex value, data
+        beyond :data:`sasaki.bvp.budget.MAX_TURN` over the horizon (as
+        :func:`sasaki.solve_bvp`), or states beyond the memory limit.
+    sasaki.errors.BVPConvergenceError
+        No route converged, or the time limit was spent (``.stages``: the routes).
     """
     prob, params, times, R, vel, ends = _validate(problem, times, rotations, J, eps, eps1, eps2,
                                                   Omega0, OmegaT, velocities, W1_0, W1_T)
