@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_spline import _waypoints
 
 from sasaki import so3
 from sasaki.cli import main
@@ -23,14 +24,6 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 J_PAPER = np.asarray(PAPER.bvp_data()["J"], float)
 R3 = np.array([np.eye(3), so3.exp([0.6, 0.0, 0.0]),
                so3.exp([0.6, 0.0, 0.0]) @ so3.exp([0.0, 0.6, 0.0])])
-
-
-def _waypoints(rng, N, step=0.5, dt=(0.6, 1.4)):
-    t = np.concatenate([[0.0], np.cumsum(rng.uniform(*dt, N))])
-    R = [so3.exp(rng.normal(size=3) * 0.5)]
-    for _ in range(N):
-        R.append(R[-1] @ so3.exp(rng.normal(size=3) * step))
-    return t, np.array(R)
 
 
 def _meets_knots(sol, R, continuous: int, tol=1e-8):
