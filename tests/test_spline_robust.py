@@ -187,3 +187,39 @@ def test_a_spline_beyond_the_memory_limit_is_refused():
         with pytest.raises(ValueError, match=r"GiB .*over the limit of 2 GiB") as e:
             solve_spline("cubic", [0, 1, 2], R3, J=np.diag([1e-12, 1.0, 1.0]))
     assert "\n" not in str(e.value)
+
+
+def test_newton_checks_the_deadline_before_every_residual():
+    """The solve's budget is passed into Newton: with an injected budget spent after
+    three checks, exactly three residuals are evaluated, then BudgetSpent (no clock)."""
+    from sasaki.bvp.budget import BudgetSpent
+    from sasaki.dynamics import load_system
+    from sasaki.spline import solve as S
+    from sasaki.spline.conditions import SPLINE_PROBLEMS, knot_maps
+    from sasaki.spline.newton import Segments, newton
+
+    class Budget:
+        def __init__(self, left):
+            self.left = left
+
+        def check(self, cost=0.0):
+            if self.left == 0:
+                raise BudgetSpent("spent")
+            self.left -= 1
+
+    t, R = _waypoints(np.random.default_rng(3), 4)
+    vel = np.full((len(t), 3), np.nan)
+    maps = knot_maps(SPLINE_PROBLEMS["cubic"], {"J": J_PAPER}, vel,
+                     {"W1_0": np.zeros(3), "W1_T": np.zeros(3)})
+    z, _ = S._guess(maps, t, R, vel, J_PAPER, 3)
+    seg = Segments(load_system("cubic").bind(J=J_PAPER), t, R, maps, 3, np.full(4, 20))
+    calls = []
+    real = seg.residual
+    seg.residual = lambda *a, **k: calls.append(1) or real(*a, **k)
+    history = []
+    with pytest.raises(BudgetSpent):
+        newton(seg, z, 1e-14, 40, history, deadline=Budget(3))
+    assert len(calls) == 3 and len(history) >= 1
+    calls.clear()
+    newton(seg, z, 1e-9, 40, [], deadline=Budget(10**6))  # unspent: it converges
+    assert len(calls) > 3

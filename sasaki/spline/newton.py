@@ -197,10 +197,14 @@ class Segments:
 
 
 def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: list,
-           steps: np.ndarray | None = None, lu=None, chord: bool = False):
+           steps: np.ndarray | None = None, lu=None, chord: bool = False, deadline=None):
     """Damped Newton (or, ``chord``, fixed-Jacobian iterations on the factors ``lu``) to
     ``|F|_inf <= tol``: ``(z, F, states, lu of the last Jacobian)``.  Raises
-    :class:`SplineNewtonError` when it stalls."""
+    :class:`SplineNewtonError` when it stalls.  ``deadline`` (a
+    :class:`sasaki.bvp.budget.TimeBudget`, or ``None``) is checked before every
+    residual: its ``BudgetSpent`` ends the iteration (the iterates are unchanged)."""
+    check = (lambda: None) if deadline is None else deadline.check
+    check()
     F, B, st = seg.residual(z, jac=not chord, steps=steps)
     fn = float(np.abs(F).max())
     history.append(fn)
@@ -215,6 +219,7 @@ def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: lis
         f2, alpha = float(F @ F), 1.0
         while alpha >= 1.0 / 1024:
             zt = z + alpha * dz
+            check()
             Ft, Bt, stt = seg.residual(zt, jac=not chord, steps=steps)
             if np.isfinite(Ft).all() and float(Ft @ Ft) <= (1.0 - 1e-4 * alpha) * f2:
                 break

@@ -343,7 +343,7 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
     iterations on the coarse factors (Newton when they stall), and the
     verification ``|F_n - F_(n/2)| / (2^8 - 1) <= int_tol`` on every segment's rows."""
     n_c = seg.steps.copy()
-    z, F, _, lu = newton(seg, z, coarse_tol, max_iter, history)
+    z, F, _, lu = newton(seg, z, coarse_tol, max_iter, history, deadline=deadline)
     deadline.check()
     F2, _, _ = seg.residual(z, steps=2 * n_c)
     e = _per_segment(seg, np.abs(F2 - F)) * (RICH + 1.0) / RICH
@@ -354,10 +354,10 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
         try:
             # no factors when the first iterate already met coarse_tol: Newton, not chord
             z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu,
-                                      chord=lu is not None)
+                                      chord=lu is not None, deadline=deadline)
         except SplineNewtonError:
             seg.steps = n
-            z, F, states, lu = newton(seg, z, tol, max_iter, history)
+            z, F, states, lu = newton(seg, z, tol, max_iter, history, deadline=deadline)
         deadline.check()
         Fh, _, _ = seg.residual(z, steps=n // 2)
         e = _per_segment(seg, np.abs(Fh - F)) / RICH
