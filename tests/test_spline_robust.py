@@ -182,9 +182,12 @@ def test_a_tension_beyond_the_bvp_limit_is_refused():
 
 
 def test_a_spline_beyond_the_memory_limit_is_refused():
+    from sasaki.errors import MemoryLimitError
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(ValueError, match=r"GiB .*over the limit of 2 GiB") as e:
+        with pytest.raises(MemoryLimitError, match=r"spline's segment states .* GiB .*over "
+                           r"the memory limit of 2 GiB") as e:
             solve_spline("cubic", [0, 1, 2], R3, J=np.diag([1e-12, 1.0, 1.0]))
     assert "\n" not in str(e.value)
 

@@ -71,7 +71,9 @@ class Segments:
 
     ``bound``: the bound generated system; ``times`` (N+1,), ``R`` (N+1, 3, 3):
     the knots; ``maps``: :func:`sasaki.spline.conditions.knot_maps`; ``m``: the
-    number of jets ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment.
+    number of jets ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment;
+    ``limit``: the solve's :class:`sasaki.bvp.budget.RunLimit`, checked inside every
+    integration (``None``: none), so that no residual outlasts the time limit.
     """
 
     bound: object
@@ -80,6 +82,7 @@ class Segments:
     maps: list[KnotMaps]
     m: int
     steps: np.ndarray
+    limit: object = None
 
     def __post_init__(self):
         self.N = len(self.times) - 1
@@ -147,7 +150,8 @@ class Segments:
         steps = self.steps if steps is None else np.asarray(steps)
         y0s = self.starts(z)
         h = np.diff(self.times) / steps
-        states, S = self.bound.integrate_segments(y0s, h, steps, self.cols if jac else None)
+        states, S = self.bound.integrate_segments(y0s, h, steps, self.cols if jac else None,
+                                                  limit=self.limit)
         ends = np.cumsum(steps + 1) - 1
         out = np.split(states, ends[:-1] + 1)
         ye = states[ends]

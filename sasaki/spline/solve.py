@@ -23,7 +23,13 @@ import warnings
 import numpy as np
 
 from sasaki import so3, validation
-from sasaki.bvp.budget import MEMORY_LIMIT, BudgetSpent, TimeBudget, memory_bytes
+from sasaki.bvp.budget import (
+    BudgetSpent,
+    RunLimit,
+    TimeBudget,
+    check_memory,
+    states_bytes,
+)
 from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.solve import _within
@@ -155,11 +161,18 @@ def _route(records: list, stage: SplineStage, history: list, n_seg: int, fn, res
         out = fn()
     except fails as e:
         out = e
+    except BudgetSpent:  # recorded, then it ends the solve
+        _record(records, stage, start, history, h0, n_seg, None)
+        raise
+    _record(records, stage, start, history, h0, n_seg, out)
+    return out
+
+
+def _record(records, stage, start, history, h0, n_seg, out) -> None:
     ok = isinstance(out, tuple)
     res = history[-1] if len(history) > h0 else math.nan
     records.append(StageRecord(stage, time.perf_counter() - start, float(res), ok, n_seg,
                                int(np.max(out[0].steps)) if ok else 0, len(history) - h0))
-    return out
 
 
 def _first_route(data, records):
@@ -249,7 +262,8 @@ def _time_scaled(data, s: float):
     opts[4].extend(sol.residual_history)
     seed = np.concatenate([sol.starts[:, 9:], sol.finals[-1:, 9:]]).reshape(len(t), -1, 3)
     z, _ = _guess(maps, times, R, vel, params["J"], m, rescue.scale_jets(seed, 1.0 / s))
-    seg = Segments(bound, times, R, maps, m, np.asarray(sol.info["steps_per_segment"]))
+    seg = Segments(bound, times, R, maps, m, np.asarray(sol.info["steps_per_segment"]),
+                   RunLimit.of(opts[5]))
     F, _, states = seg.residual(z)
     att = max(float(np.abs(F[r: r + 3]).max()) for r in seg.row0[:-1])
     if not att <= opts[1]:
@@ -333,7 +347,7 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     rate = frequency(get_problem(prob.name), params, jets)
     steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times)))
     _check_memory(steps, bound.n, rate)
-    seg = Segments(bound, times, R, maps, m, steps.astype(int))
+    seg = Segments(bound, times, R, maps, m, steps.astype(int), RunLimit.of(opts[5]))
     z, seg.steps, err, states = _converge(seg, z, *opts)
     return seg, z, err, states
 
@@ -370,19 +384,16 @@ def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, dea
 
 
 def _check_memory(steps: np.ndarray, n: int, rate: float | None = None) -> None:
-    """``ValueError`` when the segment states at ``steps`` (per segment; the Jacobian is
-    banded, its share negligible) would need more than ``MEMORY_LIMIT``, before they
-    are allocated: the one estimate, :func:`sasaki.bvp.budget.memory_bytes`, of one
-    segment holding every step."""
+    """``MemoryLimitError`` (a ``ValueError``) when the segment states at ``steps`` (per
+    segment; twice: the residual's and the step's; the banded Jacobian's share is
+    negligible) would exceed the memory limit, before they are allocated: the one
+    estimate, :func:`sasaki.bvp.budget.check_memory`."""
     total = float(np.sum(np.asarray(steps, float) + 1.0))
-    need = memory_bytes(1, total - 1.0, n, 0)
-    if need > MEMORY_LIMIT:
-        why = "" if rate is None else f" (time-scale {1.0 / rate:.3g} s of the data and inertia)"
-        raise ValueError(
-            f"the spline would integrate {total:.3g} steps{why}, ~{need / 2**30:.3g} GiB of "
-            f"states, over the limit of {MEMORY_LIMIT / 2**30:g} GiB "
-            "(sasaki.bvp.budget.MEMORY_LIMIT): a less anisotropic J, shorter gaps between "
-            "waypoints or smaller velocities/tensions")
+    why = "" if rate is None else f", time-scale {1.0 / rate:.3g} s of the data and inertia"
+    check_memory(states_bytes(total, n, copies=2),
+                 f"the spline's segment states ({total:.3g} steps{why})",
+                 "a less anisotropic J, shorter gaps between waypoints or smaller "
+                 "velocities/tensions")
 
 
 def _per_segment(seg: Segments, a: np.ndarray) -> np.ndarray:
