@@ -71,7 +71,9 @@ class Segments:
 
     ``bound``: the bound generated system; ``times`` (N+1,), ``R`` (N+1, 3, 3):
     the knots; ``maps``: :func:`sasaki.spline.conditions.knot_maps`; ``m``: the
-    number of jets ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment.
+    number of jets ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment;
+    ``limit``: the solve's :class:`sasaki.bvp.budget.RunLimit`, checked inside every
+    integration (``None``: none), so that no residual outlasts the time limit.
     """
 
     bound: object
@@ -80,6 +82,7 @@ class Segments:
     maps: list[KnotMaps]
     m: int
     steps: np.ndarray
+    limit: object = None
 
     def __post_init__(self):
         self.N = len(self.times) - 1
@@ -147,7 +150,8 @@ class Segments:
         steps = self.steps if steps is None else np.asarray(steps)
         y0s = self.starts(z)
         h = np.diff(self.times) / steps
-        states, S = self.bound.integrate_segments(y0s, h, steps, self.cols if jac else None)
+        states, S = self.bound.integrate_segments(y0s, h, steps, self.cols if jac else None,
+                                                  limit=self.limit)
         ends = np.cumsum(steps + 1) - 1
         out = np.split(states, ends[:-1] + 1)
         ye = states[ends]
@@ -197,10 +201,14 @@ class Segments:
 
 
 def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: list,
-           steps: np.ndarray | None = None, lu=None, chord: bool = False):
+           steps: np.ndarray | None = None, lu=None, chord: bool = False, deadline=None):
     """Damped Newton (or, ``chord``, fixed-Jacobian iterations on the factors ``lu``) to
     ``|F|_inf <= tol``: ``(z, F, states, lu of the last Jacobian)``.  Raises
-    :class:`SplineNewtonError` when it stalls."""
+    :class:`SplineNewtonError` when it stalls.  ``deadline`` (a
+    :class:`sasaki.bvp.budget.TimeBudget`, or ``None``) is checked before every
+    residual: its ``BudgetSpent`` ends the iteration (the iterates are unchanged)."""
+    check = (lambda: None) if deadline is None else deadline.check
+    check()
     F, B, st = seg.residual(z, jac=not chord, steps=steps)
     fn = float(np.abs(F).max())
     history.append(fn)
@@ -215,6 +223,7 @@ def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: lis
         f2, alpha = float(F @ F), 1.0
         while alpha >= 1.0 / 1024:
             zt = z + alpha * dz
+            check()
             Ft, Bt, stt = seg.residual(zt, jac=not chord, steps=steps)
             if np.isfinite(Ft).all() and float(Ft @ Ft) <= (1.0 - 1e-4 * alpha) * f2:
                 break
