@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import so3  # numerical SO(3) (numpy only; it imports nothing of sasaki)
+from .errors import InputError
 
 __all__ = [
     "finite_scalar",
@@ -158,7 +159,7 @@ def real_array(v: ArrayLike, name: str, expected: str = "a real array") -> Array
             return np.array(v, dtype=float)
         except (TypeError, ValueError):
             pass
-    raise ValueError(f"{name} must be {expected}, got {_show(v)}" + _because(why))
+    raise InputError(f"{name} must be {expected}, got {_show(v)}" + _because(why))
 
 
 def finite_scalar(x: Any, name: str) -> float:
@@ -179,7 +180,7 @@ def finite_scalar(x: Any, name: str) -> float:
     except TypeError:
         raise _not_real(x, name) from None
     if not math.isfinite(v):
-        raise ValueError(f"{name} must be a finite real number, got {x!r}")
+        raise InputError(f"{name} must be a finite real number, got {x!r}")
     return v
 
 
@@ -189,7 +190,7 @@ def _bounded(x: Any, name: str, strict: bool) -> float:
     except TypeError:
         raise _not_real(x, name) from None
     if not ((v > 0 if strict else v >= 0) and math.isfinite(v)):
-        raise ValueError(f"{name} must be a finite number {'>' if strict else '>='} 0, got {x!r}")
+        raise InputError(f"{name} must be a finite number {'>' if strict else '>='} 0, got {x!r}")
     return v
 
 
@@ -213,7 +214,7 @@ def integer(x: Any, name: str, minimum: int) -> int:
         except (TypeError, ValueError, OverflowError):
             ok = False
     if not ok:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {x!r}")
+        raise InputError(f"{name} must be an integer >= {minimum}, got {x!r}")
     return i
 
 
@@ -231,10 +232,10 @@ def vector3(v: ArrayLike, name: str) -> Array:
     """
     a = real_array(v, name, "a real 3-vector")
     if a.shape != (3,):
-        raise ValueError(f"{name} must be a real 3-vector (shape (3,)), got shape {a.shape}")
+        raise InputError(f"{name} must be a real 3-vector (shape (3,)), got shape {a.shape}")
     x, y, z = a.tolist()
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-        raise ValueError(f"{name} must be a finite 3-vector, got {[x, y, z]}")
+        raise InputError(f"{name} must be a finite 3-vector, got {[x, y, z]}")
     return a
 
 
@@ -242,7 +243,7 @@ def nonzero_vector3(v: ArrayLike, name: str) -> Array:
     """:func:`vector3`, and not the zero vector (an axis, a direction)."""
     a = vector3(v, name)
     if not a.any():
-        raise ValueError(f"{name} must be a nonzero 3-vector, got {a.tolist()}")
+        raise InputError(f"{name} must be a nonzero 3-vector, got {a.tolist()}")
     return a
 
 
@@ -250,11 +251,11 @@ def _matrix3(M: ArrayLike, name: str, what: str) -> tuple[Array, list]:
     """``M`` as a new float64 ``(3, 3)`` array and as nested lists, finite."""
     A = real_array(M, name, f"a {what}")
     if A.shape != (3, 3):
-        raise ValueError(f"{name} must be a {what} (shape (3, 3)), got shape {A.shape}")
+        raise InputError(f"{name} must be a {what} (shape (3, 3)), got shape {A.shape}")
     q = A.tolist()
     flat = q[0] + q[1] + q[2]
     if not all(map(math.isfinite, flat)):
-        raise ValueError(f"{name} must have finite entries, got {q}")
+        raise InputError(f"{name} must have finite entries, got {q}")
     return A, q
 
 
@@ -292,13 +293,13 @@ def inertia(J: ArrayLike | None, name: str = "J") -> Array:
         A new array ``(J + J^T) / 2``.
     """
     if J is None:
-        raise ValueError(f"{name} (the 3x3 symmetric positive-definite inertia) is required")
+        raise InputError(f"{name} (the 3x3 symmetric positive-definite inertia) is required")
     A, q = _matrix3(J, name, "real 3x3 matrix")
     asym = max(abs(q[0][1] - q[1][0]), abs(q[0][2] - q[2][0]), abs(q[1][2] - q[2][1]))
     if asym:
         scale = max(1e-300, max(map(abs, q[0] + q[1] + q[2])))
         if asym > SYMMETRY_RTOL * scale:
-            raise ValueError(
+            raise InputError(
                 f"{name} must be symmetric, got max |J - J^T| = {asym:.3g} "
                 f"(tolerance {SYMMETRY_RTOL:g} max |J|): {q}"
             )
@@ -308,7 +309,7 @@ def inertia(J: ArrayLike | None, name: str = "J") -> Array:
         A = S if np.isfinite(S).all() else A + 0.5 * (A.T - A)
         q = A.tolist()
     if not _cholesky_ok(q):
-        raise ValueError(
+        raise InputError(
             f"{name} must be positive definite, got eigenvalues {np.linalg.eigvalsh(A).tolist()}"
         )
     return A
@@ -330,7 +331,7 @@ def inverse_inertia(Jinv: ArrayLike, J: Array, name: str = "Jinv") -> Array:
     A, _ = _matrix3(Jinv, name, "real 3x3 matrix")
     err = float(np.abs(J @ A - _I3).max())
     if not err <= INVERSE_TOL:
-        raise ValueError(
+        raise InputError(
             f"{name} must be the inverse of J (max |J Jinv - I| <= {INVERSE_TOL:g}), got "
             f"max |J Jinv - I| = {err:.3g}; omit {name} to have it computed"
         )
@@ -377,14 +378,14 @@ def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
     else:
         A = real_array(R, name, "a real array of shape (..., 3, 3)")
     if A.ndim < 2 or A.shape[-2:] != (3, 3):
-        raise ValueError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
+        raise InputError(f"{name} must have shape (..., 3, 3); got shape {A.shape}")
     if A.shape == (3, 3) and _rotation_error_one(A, tol):
         return A
     finite = np.isfinite(A)
     if not np.all(finite):
         bad = int(np.count_nonzero(~finite))
         entries = "entry" if bad == 1 else "entries"
-        raise ValueError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
+        raise InputError(f"{name} has {bad} non-finite {entries} (NaN or inf)")
     if A.size == 0:
         return A
     orth = np.linalg.norm(np.einsum("...ji,...jk->...ik", A, A) - _I3, axis=(-2, -1))
@@ -399,7 +400,7 @@ def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
     nbad = int(np.count_nonzero(err > tol))
     count = f" ({nbad} of {err.size} matrices fail)" if err.ndim else ""
     what = " (a reflection, not a rotation)" if d < 0 else ""
-    raise ValueError(
+    raise InputError(
         f"{where} is not a rotation matrix{count}: ||R^T R - I||_F = {o:.3e}, "
         f"det = {d:.12g}{what}; both must be within tol = {tol:g} of 0 and 1"
     )
@@ -437,7 +438,7 @@ def _quaternion_matrices(Q: Any, name: str, stacked: bool) -> Array:
         i = int(np.argmax(bad))
         where = f"{name}[{i}]" if stacked else name
         given = Q.q[i] if stacked else Q.q
-        raise ValueError(
+        raise InputError(
             f"{where} must be a unit quaternion (| |q| - 1 | <= {QUATERNION_NORM_TOL:g}), got "
             f"q = {given.tolist()} ({Q.order}), |q| = {float(norm[i])!r}"
         )
@@ -472,12 +473,12 @@ def rotation_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) ->
         return rotation(value, name, tol).copy()
     if isinstance(value, so3.Quaternion):
         if value.q.ndim != 1:
-            raise ValueError(f"{name} must be a single rotation, got a Quaternion holding "
+            raise InputError(f"{name} must be a single rotation, got a Quaternion holding "
                              f"{len(value.q)} quaternions (q of shape {value.q.shape})")
         return _quaternion_matrices(value, name, stacked=False)[0]
     if _scipy_rotation(value):
         if not value.single:
-            raise ValueError(f"{name} must be a single rotation, got a stacked scipy Rotation "
+            raise InputError(f"{name} must be a single rotation, got a stacked scipy Rotation "
                              f"of {len(value)} rotations")
         return rotation(value.as_matrix(), name, tol).copy()
     A = real_array(value, name, _FORMS)
@@ -488,7 +489,7 @@ def rotation_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) ->
     if A.shape == (4,):
         raise _bare_quaternion(name, A.shape)
     got = f"got {value!r}" if A.ndim == 0 else f"got shape {A.shape}"
-    raise ValueError(f"{name} must be {_FORMS} (one rotation), {got}")
+    raise InputError(f"{name} must be {_FORMS} (one rotation), {got}")
 
 
 def _is_object_form(v: Any) -> bool:
@@ -522,16 +523,16 @@ def rotations_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -
     """
     if isinstance(value, so3.Quaternion):
         if value.q.ndim != 2:
-            raise ValueError(f"{name} must be a stack of rotations, got a Quaternion holding one "
+            raise InputError(f"{name} must be a stack of rotations, got a Quaternion holding one "
                              f"q; pass Quaternion(q) with q of shape (N, 4), or a list")
         return _quaternion_matrices(value, name, stacked=True)
     if _scipy_rotation(value):
         if value.single:
-            raise ValueError(f"{name} must be a stack of rotations, got a single scipy Rotation; "
+            raise InputError(f"{name} must be a stack of rotations, got a single scipy Rotation; "
                              f"pass a stacked one (Rotation.concatenate) or a list")
         value = value.as_matrix()
         if value.ndim != 3:
-            raise ValueError(f"{name} must be a 1-D stack of rotations, got a scipy Rotation "
+            raise InputError(f"{name} must be a 1-D stack of rotations, got a scipy Rotation "
                              f"of shape {value.shape[:-2]}")
     elif isinstance(value, (list, tuple)) and any(map(_is_object_form, value)):
         return _stack_each(value, name, tol)
@@ -542,17 +543,17 @@ def rotations_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -
             return _stack_each(value, name, tol)  # ragged: a mix of vectors and matrices
         raise
     if A.size == 0:
-        raise ValueError(f"{name} must hold at least one rotation, got none (shape {A.shape})")
+        raise InputError(f"{name} must hold at least one rotation, got none (shape {A.shape})")
     if A.ndim in (2, 3) and A.shape[1:] in ((3,), (3, 3)):
         bad = ~np.isfinite(A.reshape(len(A), -1)).all(axis=1)
         if bad.any():
             i = int(np.argmax(bad))
-            raise ValueError(f"{name}[{i}] must be finite, got {A[i].tolist()}")
+            raise InputError(f"{name}[{i}] must be finite, got {A[i].tolist()}")
         return rotation(A, name, tol) if A.ndim == 3 else so3.exp(A)
     if A.ndim == 2 and A.shape[1] == 4:
         raise _bare_quaternion(name, A.shape)
     got = f"got {value!r}" if A.ndim == 0 else f"got shape {A.shape}"
-    raise ValueError(f"{name} must be {_STACKS}, {got}")
+    raise InputError(f"{name} must be {_STACKS}, {got}")
 
 
 def _stack_each(value: list | tuple, name: str, tol: float) -> Array:
@@ -584,10 +585,10 @@ def state(
     """
     a = real_array(y, name, f"a real vector of shape ({n},)")
     if a.shape != (n,):
-        raise ValueError(f"{name} must be a real vector of shape ({n},), got shape {a.shape}")
+        raise InputError(f"{name} must be a real vector of shape ({n},), got shape {a.shape}")
     if not np.isfinite(a).all():
         bad = np.flatnonzero(~np.isfinite(a)).tolist()
-        raise ValueError(f"{name} must be finite, got non-finite entries at indices {bad}")
+        raise InputError(f"{name} must be finite, got non-finite entries at indices {bad}")
     for field, off in rotations:
         rotation(a[off : off + 9].reshape(3, 3), name=f"{name}[{field}]", tol=tol)
     return a
@@ -608,5 +609,5 @@ def plain_numbers(v: Any, name: str, expected: str = "a real number") -> Any:
             plain_numbers(x, f"{name}[{i}]")
         return v
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be {expected}, got {v!r}")
+        raise InputError(f"{name} must be {expected}, got {v!r}")
     return v

@@ -17,13 +17,14 @@ import numpy as np
 from scipy.linalg import lapack
 
 from sasaki import so3
+from sasaki.errors import ConvergenceError
 
 from .conditions import KnotMaps
 
 __all__ = ["Segments", "SplineNewtonError"]
 
 
-class SplineNewtonError(RuntimeError):
+class SplineNewtonError(ConvergenceError):
     """Newton did not converge; ``history`` holds every ``|F|_inf``."""
 
     def __init__(self, message: str, history: list[float]):
