@@ -39,13 +39,14 @@ from numpy.typing import NDArray
 
 from sasaki import so3
 from sasaki.ocp import collocation as col
+from sasaki.ocp.plant import min_command_transcription
 
 from .flat import euclidean_guess
 from .instance import Instance, frequency
 from .problems import ProblemSpec
 
-__all__ = ["DirectResult", "HARD_TURNS", "MAX_INTERVALS", "available", "intervals",
-           "looks_hard", "minimise", "transcription"]
+__all__ = ["DirectResult", "HARD_TURNS", "MAX_INTERVALS", "available", "compares",
+           "intervals", "looks_hard", "minimise", "transcription"]
 
 Array = NDArray[np.float64]
 _log = logging.getLogger("sasaki.bvp")
@@ -81,6 +82,12 @@ _FEASIBLE = 1e-4
 #: slowest successes
 HARD_TURNS = 150.0
 _PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
+#: the minimum-command problems and their torque ends (:mod:`sasaki.ocp.direct`)
+_COMMAND_ENDS = {"min_command": "free", "min_command_clamped": "clamped",
+                 "min_command_mixed": "mixed"}
+#: the largest constraint violation (and distance of R(T) from R1, rad) of an optimum
+#: whose cost counts as that of a feasible curve (:attr:`DirectResult.feasible`)
+_VERIFIED = 1e-8
 
 
 @functools.cache
@@ -106,7 +113,11 @@ def _ca_nabla(ca: Any, N: Array, a: Any, b: Any) -> Any:
 def transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
                   degree: int = DEGREE) -> col.Transcription:
     """The collocation problem of ``spec``'s functional with ``inst``'s data on ``N``
-    intervals (module docstring)."""
+    intervals (module docstring; the minimum-command problems: the plant of
+    :func:`sasaki.ocp.plant.min_command_transcription` with ``K = 1``, which only
+    scales the cost)."""
+    if spec.name in _COMMAND_ENDS:
+        return _command_transcription(spec, params, inst, N, degree)
     p = spec.order // 2
     J = np.asarray(params["J"], float)
     Nb, w = _nabla_basis(J), spec.cost_weights(params)
@@ -159,6 +170,57 @@ def looks_hard(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> bool:
     return _turns(spec, params, inst, M) >= HARD_TURNS
 
 
+def compares(spec: ProblemSpec) -> bool:
+    """The solve compares every solution it finds with the direct route's: the
+    minimum-command problems.  Their Euler-Lagrange equations have many stationary
+    curves that are not minimal (on the paper's data at ``T = 20``, Newton from every
+    start and segment count converges to one 5x the optimum), so every horizon and
+    every inertia is at risk, and the direct rung (one NLP of a few hundred
+    intervals, a fraction of a second) always runs, right after Newton."""
+    return spec.name in _COMMAND_ENDS
+
+
+def _command_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
+                           degree: int) -> col.Transcription:
+    J = np.asarray(params["J"], float)
+    # the given torques J W1 (clamped: both ends, mixed: t = 0; the free ends: none)
+    tau0, tauT = (None if W is None else J @ W
+                  for W in (inst.jets0.get("W1"), inst.jetsT.get("W1")))
+    return min_command_transcription(inst.T, inst.R0, inst.R1, inst.Om0, inst.Om1, J,
+                                     params["C"], 1.0, tau0, tauT, N, col.Gauss.of_degree(degree))
+
+
+def _curve_start(spec: ProblemSpec, params: dict, curve: Callable[[Array], Array]) -> col.Guess:
+    """The minimum-command NLP's initial point read off ``curve(t) -> states``: ``R``,
+    ``v = (W0, J W1)`` and the feed-forward command ``u`` (``K = 1``) of its jets (the
+    jets it lacks are zero)."""
+    from sasaki.command import command
+
+    J = np.asarray(params["J"], float)
+
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        Y = np.asarray(curve(t), float)
+        W = np.zeros((len(t), 3, 3))
+        k = min(3, (Y.shape[1] - 9) // 3)
+        W[:, :k] = Y[:, 9 : 9 + 3 * k].reshape(len(t), k, 3)
+        v = np.concatenate((W[:, 0], W[:, 1] @ J.T), axis=1)
+        return Y[:, :9].reshape(-1, 3, 3), v, command(J, params["C"], 1.0, *W.transpose(1, 0, 2))
+
+    return guess
+
+
+def _flat_curve(spec: ProblemSpec, params: dict, inst: Instance) -> Callable[[Array], Array]:
+    """The flat guess as a curve ``t -> states (m, 9 + 3 (order + 1))``."""
+
+    def curve(t: Array) -> Array:
+        x, jets = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                                  *inst.guess_jets(), t)
+        R = inst.R0 @ so3.exp(x)
+        return np.concatenate((R.reshape(-1, 9), jets.reshape(len(t), -1)), axis=1)
+
+    return curve
+
+
 def _flat_start(spec: ProblemSpec, params: dict, inst: Instance) -> col.Guess:
     """The NLP's initial point: the flat guess (:func:`~sasaki.bvp.flat.euclidean_guess`)."""
     p = spec.order // 2
@@ -174,11 +236,21 @@ def _flat_start(spec: ProblemSpec, params: dict, inst: Instance) -> col.Guess:
 @dataclass(frozen=True)
 class DirectResult:
     """IPOPT's optimum: ``curve(t) -> states (m, n)`` (the jet system's layout), its
-    ``cost`` and IPOPT's ``stats`` (:func:`sasaki.ocp.collocation.run_ipopt`)."""
+    ``cost`` (the minimum-command problems: with ``K = 1``), IPOPT's ``stats``
+    (:func:`sasaki.ocp.collocation.run_ipopt`) and ``end_error``, the distance of its
+    ``R(T)`` from ``R1`` (rad)."""
 
     curve: Callable[[Array], Array]
     cost: float
     stats: dict
+    end_error: float = math.nan
+
+    @property
+    def feasible(self) -> bool:
+        """The optimum meets the constraints to ``_VERIFIED``: its cost is that of a
+        curve with the data (to the collocation's error), which the solve's answer
+        must not exceed."""
+        return self.stats["infeasibility"] <= _VERIFIED and self.end_error <= _VERIFIED
 
 
 def _states(spec: ProblemSpec, J: Array, P: col.Transcription, sol: col.Unpacked,
@@ -215,16 +287,58 @@ def _states(spec: ProblemSpec, J: Array, P: col.Transcription, sol: col.Unpacked
     return out
 
 
+def _command_states(params: dict, P: col.Transcription, sol: col.Unpacked, t: Array) -> Array:
+    """The states ``(m, 24)`` of the minimum-command optimum at ``t``: ``R``, ``W0 =
+    Omega``, ``W1 = J^-1 tau`` and ``W_{k+1} = D_t W_k``, with the time derivatives of
+    ``Omega`` and ``tau`` from the plant (``K = 1``) and those of ``M`` from its
+    polynomial."""
+    J, C = np.asarray(params["J"], float), float(params["C"])
+    Jinv, Nb = np.linalg.inv(J), _nabla_basis(J)
+    R, v, _ = col.evaluate(P, sol, t)
+    t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, P.T)
+    k = np.minimum((t / P.h).astype(int), P.N - 1)
+    s = t / P.h - k
+    Du = col.differentiation_matrix(P.col.c[1:])
+    M = np.empty((3, len(t), 3))  # M and its first two derivatives
+    for kk in np.unique(k):
+        m, U = k == kk, sol.U[kk]
+        Lu = col.lagrange(P.col.c[1:], s[m])
+        M[:, m] = (Lu @ U, Lu @ (Du @ U) / P.h, Lu @ (Du @ (Du @ U)) / P.h**2)
+
+    def nab(a, b):  # nabla_a b, batched
+        return np.einsum("mi,ijk,mk->mj", a, Nb, b)
+
+    W0, tau = v[:, 0:3], v[:, 3:6]
+    taus = [tau]  # tau and its first three derivatives, from C taudot + tau = M
+    for j in range(3):
+        taus.append((M[j] - taus[-1]) / C)
+    W1 = [x @ Jinv.T for x in taus]  # W1 and its time derivatives
+
+    def euler(a, a_dot):  # d/dt of J^-1 (J W0 x W0) along W0 = a, W0' = a_dot
+        return (np.cross(a_dot @ J.T, a) + np.cross(a @ J.T, a_dot)) @ Jinv.T
+
+    W0d = np.cross(W0 @ J.T, W0) @ Jinv.T + W1[0]
+    W0dd = euler(W0, W0d) + W1[1]
+    W2 = [W1[1] + nab(W0, W1[0]),
+          W1[2] + nab(W0d, W1[0]) + nab(W0, W1[1]),
+          W1[3] + nab(W0dd, W1[0]) + 2.0 * nab(W0d, W1[1]) + nab(W0, W1[2])]
+    W3 = [W2[1] + nab(W0, W2[0]), W2[2] + nab(W0d, W2[0]) + nab(W0, W2[1])]
+    W4 = W3[1] + nab(W0, W3[0])
+    return np.concatenate((R.reshape(-1, 9), W0, W1[0], W2[0], W3[0], W4), axis=1)
+
+
 def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
-             tol: float = TOL) -> DirectResult | None:
+             tol: float = TOL, start: Callable[[Array], Array] | None = None
+             ) -> DirectResult | None:
     """IPOPT's optimum of the problem's functional with ``inst``'s data, on
     :func:`intervals` ``(.., M)`` intervals, in at most ``seconds`` of IPOPT wall time
-    (IPOPT's ``tol``: ``tol``);
+    (IPOPT's ``tol``: ``tol``), from the flat guess (the minimum-command problems:
+    from ``start(t) -> states`` when given, ``solve_bvp(initial=...)``);
     ``None`` (the reason logged at INFO) when CasADi is missing, the problem has
-    no jet functional here, the NLP would need more than ``MAX_INTERVALS``
+    no functional here, the NLP would need more than ``MAX_INTERVALS``
     intervals or more time than ``seconds``, or IPOPT ends at no feasible point,
     leaves an interval's chart or misses ``R1``."""
-    if spec.name not in _PROBLEMS:
+    if spec.name not in _PROBLEMS and spec.name not in _COMMAND_ENDS:
         return None
     if not available():
         _log.info("direct rung skipped: CasADi is not installed (pip install sasaki[ocp])")
@@ -235,12 +349,15 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
                   MAX_INTERVALS, seconds)
         return None
     P = transcription(spec, params, inst, N)
+    if spec.name in _COMMAND_ENDS:
+        guess = _curve_start(spec, params, start or _flat_curve(spec, params, inst))
+    else:
+        guess = _flat_start(spec, params, inst)
     opts = {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
             "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
             "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
     try:
-        x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P,
-                                           _flat_start(spec, params, inst), opts)
+        x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P, guess, opts)
     except RuntimeError as e:  # CasADi's own failures (an evaluation error, say)
         _log.info("direct rung: CasADi failed: %s", e)
         return None
@@ -256,5 +373,8 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     # DEBUG: the ladder's INFO line for the stage follows (one INFO line per stage)
     _log.debug("direct rung: IPOPT %s after %d iterations (%.3g s) on %d intervals",
               stats["status"], stats["iterations"], stats["seconds"], N)
+    if spec.name in _COMMAND_ENDS:
+        return DirectResult(lambda t: _command_states(params, P, sol, t), cost, stats,
+                            sol.end_error)
     J = np.asarray(params["J"], float)
-    return DirectResult(lambda t: _states(spec, J, P, sol, t), cost, stats)
+    return DirectResult(lambda t: _states(spec, J, P, sol, t), cost, stats, sol.end_error)

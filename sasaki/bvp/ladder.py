@@ -10,6 +10,7 @@ the next step starts from.  :func:`ladder` lists the steps;
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import logging
 import math
@@ -19,7 +20,7 @@ from typing import Protocol
 
 import numpy as np
 
-from . import direct
+from . import direct, select
 from .arclength import Arclength
 from .budget import (
     NO_DEADLINE,
@@ -144,10 +145,13 @@ class Direct:
 
     ``early``: the step applies only to data that look hard
     (:func:`~sasaki.bvp.direct.looks_hard`), else only to the others (a later
-    place in the ladder).  IPOPT runs once per solve, with ``share`` of the
-    remaining time (the rest is the shooting's); later rungs hand the same
-    optimum to their segments.  Without CasADi the step does nothing (one INFO
-    line).
+    place in the ladder); for the minimum-command problems, which compare every
+    solution with the direct route's (:func:`~sasaki.bvp.direct.compares`), always
+    early, from the ``initial`` curve when given.  IPOPT runs once per solve, with
+    ``share`` of the remaining time (the rest is the shooting's); later rungs hand
+    the same optimum to their segments.  A feasible optimum's cost bounds the
+    answer's (:mod:`sasaki.bvp.select`).  Without CasADi the step does nothing (one
+    INFO line).
     """
 
     early: bool
@@ -157,13 +161,19 @@ class Direct:
     stage: Stage = Stage.DIRECT
 
     def applies(self, ctx: Context, rung: Rung) -> bool:
+        if direct.compares(ctx.spec):
+            return self.early
         return direct.looks_hard(ctx.spec, ctx.params, ctx.full, rung.M) == self.early
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         if not ctx.tried_direct:
             ctx.tried_direct = True
             ctx.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
-                                          self.share * ctx.budget.remaining())
+                                          self.share * ctx.budget.remaining(),
+                                          start=ctx.initial)
+            if direct.compares(ctx.spec) and ctx.optimum is not None and ctx.optimum.feasible:
+                # the NLP's cost is that of K = 1 (sasaki.bvp.direct.transcription)
+                select.see(ctx, ctx.optimum.cost / ctx.K**2, "the direct route's optimum")
         if ctx.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
         for M in (rung.M * f for f in _DIRECT_SEGMENTS):
@@ -227,12 +237,17 @@ def _always(ctx: Context, rung: Rung) -> bool:
 
 def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageRecord],
          deadline: Deadline = NO_DEADLINE) -> LevelResult | None:
-    """Run ``steps`` from ``rung`` until one returns a solution (else ``None``).
+    """Run ``steps`` from ``rung`` until the solution is settled (else ``None``).
 
-    Appends a :class:`StageRecord` per step run to ``records`` and logs it at INFO
-    on the ``sasaki.bvp`` logger.  ``deadline`` and ``ctx.budget`` are asked before
-    each step; the budget also inside the steps (:mod:`sasaki.bvp.budget`): once it
-    is spent the step stops, and ``ctx.spent`` says why.  A step that would
+    The jet problems stop at the first step that returns a solution; the
+    minimum-command problems once the direct rung has run too, with the
+    cheapest solution found that costs no more than a feasible curve seen
+    (:mod:`sasaki.bvp.select`; its record is marked ``chosen``).  Appends a
+    :class:`StageRecord` per step run to ``records`` and logs it at INFO on the
+    ``sasaki.bvp`` logger.  ``deadline`` and ``ctx.budget`` are asked before each
+    step; the budget also inside the steps (:mod:`sasaki.bvp.budget`): once it is
+    spent the step stops, ``ctx.spent`` says why, and the cheapest solution found
+    by then is returned if there is one within the ceiling.  A step that would
     allocate more than ``MEMORY_LIMIT`` fails, and the next one runs.
     """
     for step in steps:
@@ -240,10 +255,10 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             continue  # not for these data: no record
         if deadline.expired():
             ctx.spent = "the deadline expired"
-            return None
+            return _chosen(ctx, records)
         if ctx.budget.expired():
             ctx.spent = f"time limit of {ctx.budget.seconds:g} s spent"
-            return None
+            return _chosen(ctx, records)
         t0, h0, k0 = time.perf_counter(), len(ctx.history), ctx.iterations
         ctx.c_status.clear()
         out = None
@@ -261,12 +276,21 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             ctx.iterations - k0, tuple(ctx.c_status),
             out.winding if out else 0, out.s_reached if out else 0.0,
         )
+        if out is not None and out.solution is not None:
+            rec = dataclasses.replace(rec, cost=select.offer(ctx, out.solution, len(records)))
         records.append(rec)
         _log.info("%s", rec)
-        if ctx.spent:
-            return None
-        if out is not None and out.solution is not None:
-            return out.solution
+        if ctx.spent or select.settled(ctx):
+            return _chosen(ctx, records)
         if out is not None:
             rung = out.rung
-    return None
+    return _chosen(ctx, records)
+
+
+def _chosen(ctx: Context, records: list[StageRecord]) -> LevelResult | None:
+    """The winner's level (:func:`sasaki.bvp.select.winner`), its record marked."""
+    w = select.winner(ctx)
+    if w is None:
+        return None
+    records[w.record] = dataclasses.replace(records[w.record], chosen=True)
+    return w.result

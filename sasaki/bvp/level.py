@@ -13,13 +13,15 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sasaki.integration import Trajectory
+
 from .budget import MEMORY_LIMIT, TimeBudget, TooLarge, c_level_caps, memory_bytes
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .problems import ProblemSpec
 from .shooting import Best, Iterate, Shooter
 
-__all__ = ["Context", "LevelResult", "Options", "solve_level"]
+__all__ = ["Context", "LevelResult", "Options", "curve_states", "solve_level", "trajectory"]
 
 # the integrators: order, and the coarse level's steps per unit of T * (time-scale) and
 # per segment at least.  The coarse level only has to be accurate enough for its
@@ -100,6 +102,8 @@ class Context:
     #: ``t (m,) -> states (m, n')`` of a curve that starts the solve in place of the
     #: flat guess of the data (``solve_bvp(initial=...)``), or ``None``
     initial: object = None
+    #: the actuator's gain of the minimum-command problems (it only scales their cost)
+    K: float = 1.0
     full: Instance = field(init=False)
     history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
     best: Best = field(default_factory=Best, init=False)
@@ -111,6 +115,11 @@ class Context:
     #: same NLP on every rung, so later rungs only hand it to more segments
     optimum: object = field(default=None, init=False)
     tried_direct: bool = field(default=False, init=False)
+    #: the solutions found so far, as :class:`sasaki.bvp.select.Candidate`
+    found: list = field(default_factory=list, init=False)
+    #: the lowest cost of a feasible curve seen (``K = 1``) and what that curve was: the
+    #: answer must not cost more (:mod:`sasaki.bvp.select`)
+    ceiling: tuple = field(default=(math.inf, ""), init=False)
     _shooters: dict = field(default_factory=dict, init=False)  # (id(inst), M) -> (inst, Shooter)
 
     def __post_init__(self):
@@ -173,10 +182,39 @@ class Context:
                           MIN_STEPS[o.method])
 
 
+def trajectory(ctx: Context, res: LevelResult) -> Trajectory:
+    """The curve of a converged final level: every segment's states at its ``steps``."""
+    sh, n = res.shooter, res.steps
+    ts, states = [], []
+    for i in range(sh.M):
+        t = sh.t_nodes[i] + sh._h(i) * np.arange(n + 1)
+        t[-1] = sh.t_nodes[i + 1]
+        ts.append(t)
+        states.append(res.outs[i][0])
+    return Trajectory(ctx.bound, np.concatenate(ts), np.concatenate(states), ctx.opts.method)
+
+
+def curve_states(curve, t: np.ndarray, name: str = "initial") -> np.ndarray:
+    """``curve(t)`` as states ``(len(t), 9 + 3 k)``, ``k >= 1``; ``ValueError`` naming
+    ``name`` and the expected shape when it returns anything else."""
+    Y = np.asarray(curve(t))
+    m = len(t)
+    if (Y.ndim != 2 or Y.shape[0] != m or Y.shape[1] < 12 or (Y.shape[1] - 9) % 3
+            or not np.issubdtype(Y.dtype, np.number)):
+        raise ValueError(
+            f"{name}(t) for {m} times must return states of shape ({m}, 9 + 3 k), k >= 1 "
+            f"(R row-major, then W0 .. W_(k-1)), got shape {Y.shape} of {Y.dtype}"
+        )
+    Y = Y.astype(float)
+    if not np.isfinite(Y).all():
+        raise ValueError(f"{name}(t) returned non-finite states (nan or inf)")
+    return Y
+
+
 def initial_guess(spec: ProblemSpec, inst: Instance, curve, M: int) -> tuple[Iterate, np.ndarray]:
     """The iterate of ``inst`` read off ``curve(t) -> states (m, n')`` at the nodes: its
     rotation and its jets ``W0..`` (those the two layouts share; the rest zero)."""
-    Y = np.asarray(curve(np.array([inst.T * i / M for i in range(M + 1)])), float)
+    Y = curve_states(curve, np.array([inst.T * i / M for i in range(M + 1)]))
     k = min(spec.order + 1, (Y.shape[1] - 9) // 3)
     jets = np.zeros((M + 1, spec.order + 1, 3))
     jets[:, :k] = Y[:, 9 : 9 + 3 * k].reshape(M + 1, k, 3)

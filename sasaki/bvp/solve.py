@@ -8,8 +8,8 @@ import numpy as np
 from sasaki import validation
 from sasaki.backends import BACKEND_CHOICES
 from sasaki.errors import BVPConvergenceError
-from sasaki.integration import Trajectory
 
+from . import select
 from .budget import (
     DEFAULT_TIME_LIMIT,
     MAX_TURN,
@@ -20,7 +20,7 @@ from .budget import (
 )
 from .budget import time_limit as budget_seconds
 from .ladder import Rung, ladder, walk
-from .level import ORDER, STEPS_PER_UNIT, Context, LevelResult, Options
+from .level import ORDER, STEPS_PER_UNIT, Context, LevelResult, Options, curve_states, trajectory
 from .problems import STATE, get_problem
 from .solution import BVPSolution
 from .stages import StageRecord
@@ -74,9 +74,11 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
     backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
     initial : a :class:`BVPSolution` with the same ``T``, or a callable ``t (m,)
-        -> states (m, 9 + 3 k)`` (``R`` row-major, ``W0..W_{k-1}``): its curve
-        starts the solve in place of the flat guess (``min_command`` from a
-        nominal: the optimum in its basin, a lower bound of its feed-forward cost).
+        -> states (m, 9 + 3 k)``, ``k >= 1`` (``R`` row-major, ``W0..W_{k-1}``):
+        its curve starts the solve in place of the flat guess (the
+        ``min_command`` problems: Newton's and the direct route's start; a
+        nominal with the problem's end data bounds the answer's cost by its
+        feed-forward cost).  Another shape is a ``ValueError``.
     time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
         ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how
         it is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
@@ -84,7 +86,11 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     Returns
     -------
     BVPSolution
-        Its ``stages`` record the ladder steps that ran.  Raises
+        Its ``stages`` record the ladder steps that ran, the one whose solution
+        it is marked ``chosen``.  The ``min_command`` problems compare every
+        solution found with the direct route's optimum (:mod:`sasaki.bvp.select`)
+        and return the cheapest, never one that costs more than a feasible curve
+        seen.  Raises
         :class:`sasaki.errors.BVPConvergenceError` on failure or when the time
         is spent, ``ValueError`` on bad input or beyond ``MEMORY_LIMIT``.
     """
@@ -98,7 +104,9 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
     ctx = Context(spec, params, system, system.bind(**params), data, opts,
-                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]))
+                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]),
+                  1.0 if K is None else K)
+    select.see_nominal(ctx, initial)
     rung = Rung.at(ctx, M0)
     _check_memory(spec, data[0], M0, rung.n)
     records: list[StageRecord] = []
@@ -121,6 +129,7 @@ def _initial(initial, T: float):
         )
     if isinstance(initial, BVPSolution) and abs(initial.T - T) > 1e-12 * T:
         raise ValueError(f"initial has T = {initial.T:g}, but the problem's T is {T:g}")
+    curve_states(initial, np.array([0.0, 0.5 * T, T]))  # its shape, before any work
     return initial
 
 
@@ -186,14 +195,8 @@ def _check_memory(spec, T: float, M: int, n: int | None) -> None:
 def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVPSolution:
     """The :class:`BVPSolution` of a converged final level."""
     sh, n = res.shooter, res.steps
-    ts, states = [], []
-    for i in range(sh.M):
-        t = sh.t_nodes[i] + sh._h(i) * np.arange(n + 1)
-        t[-1] = sh.t_nodes[i + 1]
-        ts.append(t)
-        states.append(res.outs[i][0])
     method = ctx.opts.method
-    traj = Trajectory(ctx.bound, np.concatenate(ts), np.concatenate(states), method)
+    traj = trajectory(ctx, res)
     data = dict(zip(("T", "R0", "R1", "Omega0", "Omega1", "W1_0", "W1_T"), ctx.data))
     info = {
         "segments": sh.M,
@@ -222,6 +225,9 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
     elif ctx.too_large:
         what = f"stopped: {ctx.too_large}, over the memory limit"
         hint = "a shorter T, fewer segments=..., or smaller velocities/tensions"
+    elif select.above_ceiling(ctx):
+        what = f"no minimal solution: {select.above_ceiling(ctx)}"
+        hint = "another initial=..., more segments=..., or a larger time_limit=..."
     else:
         what = f"no convergence to |F| <= {ctx.opts.tol:g}"
         hint = ("more segments=..., a longer T, a smaller rotation/velocity; "

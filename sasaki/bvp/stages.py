@@ -54,6 +54,10 @@ class StageRecord:
         for those after which the Python path ran).
     winding : ``LIFT`` only: the extra turns ``k`` of the guess.
     s_reached : continuation only: the largest data parameter ``s`` solved.
+    cost : the minimum-command problems: the cost ``1/2 int |M|_J^2`` of the
+        solution the step found (nan: none, or another problem).
+    chosen : the solve returned this step's solution (the minimum-command
+        problems compare several: :mod:`sasaki.bvp.select`).
     """
 
     stage: Stage
@@ -66,13 +70,17 @@ class StageRecord:
     c_status: tuple[int, ...] = ()
     winding: int = 0
     s_reached: float = 0.0
+    cost: float = math.nan
+    chosen: bool = False
 
     def __str__(self) -> str:
         extra = f", k={self.winding}" if self.stage is Stage.LIFT else ""
         if self.stage.is_continuation:
             extra = f", s={self.s_reached:.4g}"
+        cost = f", cost {self.cost:.10g}" if math.isfinite(self.cost) else ""
         return (f"{self.stage.value}(M={self.segments}, n_coarse={self.coarse_steps}{extra}): "
-                f"{'ok' if self.ok else 'fail'}, |F| {self.residual:.2e}, {self.seconds:.3g} s")
+                f"{'ok' if self.ok else 'fail'}{cost}, |F| {self.residual:.2e}, "
+                f"{self.seconds:.3g} s")
 
     def to_json(self) -> dict:
         """A JSON-able dict (nan residual as ``None``); inverse :meth:`from_json`."""
@@ -80,6 +88,7 @@ class StageRecord:
         d["stage"] = self.stage.value
         d["c_status"] = list(self.c_status)
         d["residual"] = self.residual if math.isfinite(self.residual) else None
+        d["cost"] = self.cost if math.isfinite(self.cost) else None
         return d
 
     @classmethod
@@ -88,4 +97,5 @@ class StageRecord:
         d["stage"] = Stage(d["stage"])
         d["c_status"] = tuple(d.get("c_status", ()))
         d["residual"] = math.nan if d.get("residual") is None else float(d["residual"])
+        d["cost"] = math.nan if d.get("cost") is None else float(d["cost"])
         return cls(**d)

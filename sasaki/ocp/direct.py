@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from .. import so3, validation
 from ..errors import BVPConvergenceError
 from .collocation import Gauss, Transcription, Unpacked, casadi_module, evaluate, run_ipopt, unpack
+from .plant import min_command_transcription
 
 __all__ = ["solve_min_command", "OCPSolution", "OCPConvergenceError", "ENDS"]
 
@@ -82,25 +83,9 @@ class _Problem:
 
     def transcription(self) -> Transcription:
         """The collocation problem: ``v = (Omega, tau)``, ``u = M``, ``L = 1/2 M^T J M``."""
-        J, Jinv = self.J, np.linalg.inv(self.J)
-        C, K, M_max = self.C, self.K, self.M_max
-
-        def rhs(ca: Any, v: Any, M: Any) -> Any:
-            om, tau = v[0:3], v[3:6]
-            om_dot = ca.mtimes(ca.DM(Jinv), ca.cross(ca.mtimes(ca.DM(J), om), om) + tau)
-            return ca.vertcat(om_dot, (K * M - tau) / C)
-
-        def cost(ca: Any, v: Any, M: Any) -> Any:
-            return 0.5 * ca.dot(M, ca.mtimes(ca.DM(J), M))
-
-        def path(ca: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
-            return ca.dot(M, M) / M_max**2
-
-        free = np.full(3, np.nan)
-        v0 = np.concatenate((self.Omega0, free if self.tau0 is None else self.tau0))
-        v1 = np.concatenate((self.Omega1, free if self.tauT is None else self.tauT))
-        return Transcription(self.T, self.R0, self.R1, self.N, self.col, 6, 3, rhs, cost,
-                             v0, v1, None if M_max is None else path)
+        return min_command_transcription(self.T, self.R0, self.R1, self.Omega0, self.Omega1,
+                                         self.J, self.C, self.K, self.tau0, self.tauT, self.N,
+                                         self.col, self.M_max)
 
 
 # ---------------------------------------------------------------------------
