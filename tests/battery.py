@@ -13,7 +13,12 @@ eigenvalue ratio log-uniform in [1, 30], a uniform orientation and trace in
 Run as a script it solves a seed on a process pool, one solver per core (BLAS
 pinned to one thread), and prints the counts and the slowest ten solves::
 
-    python tests/battery.py --seed 2024 --count 200 --jobs 2 [--time-limit 20]
+    python tests/battery.py --seed 2024 --count 200 --jobs 2 [--time-limit 20] [--cpu]
+
+``--cpu`` counts the time limit in the solver process's CPU seconds
+(``time.process_time``) instead of wall seconds: on a machine whose cores other
+jobs share, the limit then means what it means on an idle core (IPOPT's own
+``max_wall_time`` inside the direct rung stays a wall-clock limit).
 """
 from __future__ import annotations
 
@@ -23,6 +28,7 @@ for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")  # one core per solver: before numpy is imported
 
 import argparse  # noqa: E402
+import contextlib  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import multiprocessing  # noqa: E402
@@ -61,6 +67,8 @@ TENSIONS = {
     "cubic_tension": {"eps": 0.5},
     "quintic_tension": {"eps1": PAPER.eps1, "eps2": PAPER.eps2},
     "natural_quintic_tension": {"eps1": PAPER.eps1, "eps2": PAPER.eps2},
+    # the paper's actuator (C = 0.75 s, K = 0.15)
+    "min_command": {"C": PAPER.C, "K": PAPER.K},
 }
 
 
@@ -112,6 +120,7 @@ class Result:
     last_stage: str
     residual: float
     message: str = ""
+    cpu_seconds: float = math.nan
 
 
 def check(sol, d: dict) -> None:
@@ -123,36 +132,63 @@ def check(sol, d: dict) -> None:
     assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
 
 
+class _ProcessTime:
+    """The ``time`` module with ``perf_counter`` reading the process's CPU time."""
+
+    perf_counter = staticmethod(time.process_time)
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
+@contextlib.contextmanager
+def cpu_clock(on: bool = True):
+    """Within: the solver's time budget (:mod:`sasaki.bvp.budget`) counts CPU seconds."""
+    from sasaki.bvp import budget
+
+    saved = budget.time
+    if on:
+        budget.time = _ProcessTime()
+    try:
+        yield
+    finally:
+        budget.time = saved
+
+
 def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
-              dist: Distribution = WIDE, **options) -> Result:
-    """Solve one battery problem; a failure is a :class:`Result`, an accepted but wrong
+              dist: Distribution = WIDE, cpu: bool = False, **options) -> Result:
+    """Solve one battery problem (``cpu``: the time limit in CPU seconds,
+    :func:`cpu_clock`); a failure is a :class:`Result`, an accepted but wrong
     solution an ``AssertionError``."""
     d, kw = problem(seed, index, name, dist)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
-        sol = solve_bvp(name, **d, **kw, time_limit=time_limit, **options)
+        with cpu_clock(cpu):
+            sol = solve_bvp(name, **d, **kw, time_limit=time_limit, **options)
     except BVPConvergenceError as e:
-        dt = time.perf_counter() - t0
+        dt, dc = time.perf_counter() - t0, time.process_time() - c0
         assert e.residual_history and e.hint and e.best_iterate is not None
         last = e.stages[-1].stage.value if e.stages else "none"
         return Result(seed, index, name, False, dt, len(e.stages), last, e.best_residual,
-                      str(e))
-    dt = time.perf_counter() - t0
+                      str(e), dc)
+    dt, dc = time.perf_counter() - t0, time.process_time() - c0
     check(sol, d)
     return Result(seed, index, name, True, dt, len(sol.stages), sol.stages[-1].stage.value,
-                  float(sol.residual_history[-1]))
+                  float(sol.residual_history[-1]), cpu_seconds=dc)
 
 
 def _task(args) -> Result:
-    seed, index, name, time_limit, dist = args
-    return solve_one(seed, index, name, time_limit, dist)
+    seed, index, name, time_limit, dist, cpu = args
+    return solve_one(seed, index, name, time_limit, dist, cpu)
 
 
 def run(seed: int, count: int, problems=PROBLEMS, jobs: int = 1, time_limit: float | None = 20.0,
-        dist: Distribution = WIDE, start: int = 0) -> list[Result]:
+        dist: Distribution = WIDE, start: int = 0, cpu: bool = False) -> list[Result]:
     """Solve ``count`` problems of ``seed`` (indices ``start ...``) for each of ``problems``
-    on ``jobs`` processes (``1``: in this process)."""
-    tasks = [(seed, i, p, time_limit, dist) for i in range(start, start + count) for p in problems]
+    on ``jobs`` processes (``1``: in this process; ``cpu``: the time limit in CPU
+    seconds)."""
+    tasks = [(seed, i, p, time_limit, dist, cpu) for i in range(start, start + count)
+             for p in problems]
     if jobs == 1:
         return [_task(t) for t in tasks]
     # spawned, not forked: each worker imports numpy afresh with the one-thread BLAS
@@ -168,7 +204,8 @@ def report(results: list[Result], slowest: int = 10) -> str:
     for p in dict.fromkeys(r.problem for r in results):
         rs = [r for r in results if r.problem == p]
         ok = sum(r.ok for r in rs)
-        lines.append(f"{p:24s} {ok}/{len(rs)} solved, slowest {max(r.seconds for r in rs):.2f} s")
+        lines.append(f"{p:24s} {ok}/{len(rs)} solved, slowest {max(r.seconds for r in rs):.2f} s "
+                     f"({max(r.cpu_seconds for r in rs):.2f} s CPU)")
     lines.append(f"slowest {slowest}:")
     for r in sorted(results, key=lambda r: -r.seconds)[:slowest]:
         lines.append(f"  {r.seconds:7.2f} s  seed {r.seed} #{r.index:<4d} {r.problem:24s} "
@@ -188,11 +225,12 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=20.0, help="seconds; 0 for none")
     ap.add_argument("--problems", default=",".join(PROBLEMS))
     ap.add_argument("--narrow", action="store_true", help="the pre-issue-11 distribution")
+    ap.add_argument("--cpu", action="store_true", help="the time limit in CPU seconds")
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.seed, a.count, tuple(a.problems.split(",")), a.jobs, a.time_limit or None,
-              NARROW if a.narrow else WIDE, a.start)
+              NARROW if a.narrow else WIDE, a.start, a.cpu)
     print(report(res))
     print(f"{len(res)} solves in {time.perf_counter() - t0:.1f} s on {a.jobs} processes, "
           f"load {os.getloadavg()[0]:.2f}")

@@ -48,6 +48,11 @@ _LIFT_MAX_STEPS = 4  # the lifted guess's coarse steps at most this times the ru
 # sensitivities grow too much for it (seed 90210 #33 cubic: no convergence on the 3
 # segments of T = 5.1 s from an optimum it polished in 12 ms on 6)
 _DIRECT_SEGMENTS = (1, 2, 4)
+# The minimum-command problems: (segments, coarse steps) multiples in turn.  Their
+# coarse level needs more steps: from the optimum of seed 2024 #22 (J ratio 20) Newton
+# fails on the rung's 2-3 steps per segment (|F| 6 to 36 on 4 to 16 segments) and
+# converges on 4x those (|F| 1e-9, the rounding floor of those data)
+_COMMAND_ATTEMPTS = ((1, 1), (1, 4), (2, 4), (4, 4))
 
 __all__ = ["NO_DEADLINE", "Deadline", "Outcome", "Rung", "Step", "ladder", "walk"]
 
@@ -176,9 +181,12 @@ class Direct:
                 select.see(ctx, ctx.optimum.cost / ctx.K**2, "the direct route's optimum")
         if ctx.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
-        for M in (rung.M * f for f in _DIRECT_SEGMENTS):
+        attempts = (_COMMAND_ATTEMPTS if direct.compares(ctx.spec)
+                    else tuple((f, 1) for f in _DIRECT_SEGMENTS))
+        for f, more in attempts:
+            M = rung.M * f
             it, jets = initial_guess(ctx.spec, ctx.full, ctx.optimum.curve, M)
-            n = ctx.coarse_steps(jets, M)
+            n = more * ctx.coarse_steps(jets, M)
             res = solve_level(ctx, ctx.full, it, M, n, final=True)
             if res.ok:
                 break
