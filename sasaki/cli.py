@@ -376,8 +376,7 @@ def _add_experiment_commands(sub) -> None:
             "and the cubic against the minimum-command optimum, the best open-loop command "
             "from the plant's offset start (unsaturated and saturated), and the tensions "
             "that bring the quintic closest to the optimum for several actuator time "
-            "constants C.  Writes optimum.json and tension_ratio.{png,pdf} into --out.  "
-            "Needs the [ocp] extra (CasADi)."
+            "constants C.  Writes optimum.json and tension_ratio.{png,pdf} into --out."
         ),
     )
     p.add_argument("--scenario", default="paper", help="TOML file or built-in name (paper)")

@@ -76,7 +76,6 @@ def open_loop_from_offset(scenario: Scenario, M_max: float | None = None,
     saturation (both routes), ``{"direct_saturated": cost, "M_max": M_max}``
     added with ``M_max`` (the direct route only: the variational one has no
     inequality).
-    The direct route needs the ``[ocp]`` extra.
     """
     R0, Om0 = _offset_start(scenario)
     C, K = scenario.C, scenario.K

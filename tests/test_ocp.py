@@ -219,7 +219,7 @@ def test_ipopt_failure_raises_with_status_and_infeasibility():
     assert "Maximum_Iterations_Exceeded" in str(err)
 
 
-def test_import_is_lazy_and_a_missing_casadi_names_the_extra():
+def test_import_is_lazy_and_a_missing_casadi_says_how_to_install_it():
     code = (
         "import sys; sys.modules['casadi'] = None\n"
         "import sasaki, sasaki.ocp\n"
@@ -231,4 +231,4 @@ def test_import_is_lazy_and_a_missing_casadi_names_the_extra():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
-    assert "pip install sasaki[ocp]" in out.stdout
+    assert "pip install 'casadi>=3.6'" in out.stdout

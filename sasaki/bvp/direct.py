@@ -92,7 +92,9 @@ _VERIFIED = 1e-8
 
 @functools.cache
 def available() -> bool:
-    """CasADi is importable (the optional extra ``sasaki[ocp]``)."""
+    """CasADi is importable: the switch of the direct rung.  CasADi is a dependency of
+    sasaki, so only a broken installation (or a test that switches the rung off to
+    exercise the rest of the ladder) sees ``False``."""
     try:
         col.casadi_module()
     except ImportError:
@@ -341,7 +343,7 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     if spec.name not in _PROBLEMS and spec.name not in _COMMAND_ENDS:
         return None
     if not available():
-        _log.info("direct rung skipped: CasADi is not installed (pip install sasaki[ocp])")
+        _log.info("direct rung skipped: CasADi is not importable (pip install 'casadi>=3.6')")
         return None
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:

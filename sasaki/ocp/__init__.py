@@ -2,9 +2,9 @@
 
 :func:`solve_min_command` is the *direct* route (CasADi + IPOPT, Gauss-Legendre
 collocation on SO(3)) to the minimum-command problem; see
-:mod:`sasaki.ocp.direct`.  CasADi is an optional dependency (the extra
-``sasaki[ocp]``): importing this package does not import it, the first solve
-does, and a missing CasADi raises an ``ImportError`` saying how to install it.
+:mod:`sasaki.ocp.direct`.  CasADi is a dependency of sasaki, imported
+on the first solve (not by importing this package); a broken installation without
+it raises an ``ImportError`` saying how to install it.
 """
 from __future__ import annotations
 

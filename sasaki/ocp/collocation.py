@@ -76,8 +76,9 @@ def casadi_module() -> Any:
     """``casadi``, or an ``ImportError`` saying how to install it."""
     try:
         import casadi
-    except ImportError as exc:  # the optional extra is missing
-        raise ImportError("sasaki.ocp needs CasADi: pip install sasaki[ocp]") from exc
+    except ImportError as exc:  # a dependency of sasaki, so a broken installation
+        raise ImportError("sasaki.ocp needs CasADi, a dependency of sasaki that is not "
+                          "importable: pip install 'casadi>=3.6'") from exc
     return casadi
 
 

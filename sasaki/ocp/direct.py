@@ -14,7 +14,7 @@ degree ``d`` in node-centred charts, the Gauss Runge-Kutta method of order
 ``2d``) with ``v = (Omega, tau)`` and the control ``u = M``; the cost is the
 Gauss quadrature of ``M^T J M``, exact for the polynomial ``M``.
 
-CasADi is imported on the first solve, so ``import sasaki.ocp`` works without it.
+CasADi is imported on the first solve, not by ``import sasaki.ocp``.
 """
 from __future__ import annotations
 
