@@ -15,6 +15,9 @@ pinned to one thread), and prints the counts and the slowest ten solves::
 
     python tests/battery.py --seed 2024 --count 200 --jobs 2 [--time-limit 20] [--cpu]
 
+``--tol`` sets the solver's ``tol`` and the residual bound of :func:`check` (the
+battery's standard is the default, 1e-10: a diagnostic, to tell problems the
+ladder cannot solve from those stopped at the rounding floor of their data).
 ``--cpu`` counts the time limit in the solver process's CPU seconds
 (``time.process_time``) instead of wall seconds: on a machine whose cores other
 jobs share, the limit then means what it means on an idle core (IPOPT's own
@@ -123,10 +126,10 @@ class Result:
     cpu_seconds: float = math.nan
 
 
-def check(sol, d: dict) -> None:
+def check(sol, d: dict, tol: float = 1e-10) -> None:
     """The returned curve meets the data of the continuous problem (not only the
-    discrete residual): raises ``AssertionError`` otherwise."""
-    assert sol.residual_history[-1] <= 1e-10, sol.residual_history[-1]
+    discrete residual ``<= tol``): raises ``AssertionError`` otherwise."""
+    assert sol.residual_history[-1] <= tol, sol.residual_history[-1]
     assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
     assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
     assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
@@ -156,7 +159,8 @@ def cpu_clock(on: bool = True):
 
 
 def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
-              dist: Distribution = WIDE, cpu: bool = False, **options) -> Result:
+              dist: Distribution = WIDE, cpu: bool = False, tol: float = 1e-10,
+              **options) -> Result:
     """Solve one battery problem (``cpu``: the time limit in CPU seconds,
     :func:`cpu_clock`); a failure is a :class:`Result`, an accepted but wrong
     solution an ``AssertionError``."""
@@ -164,7 +168,7 @@ def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         with cpu_clock(cpu):
-            sol = solve_bvp(name, **d, **kw, time_limit=time_limit, **options)
+            sol = solve_bvp(name, **d, **kw, time_limit=time_limit, tol=tol, **options)
     except BVPConvergenceError as e:
         dt, dc = time.perf_counter() - t0, time.process_time() - c0
         assert e.residual_history and e.hint and e.best_iterate is not None
@@ -172,22 +176,23 @@ def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
         return Result(seed, index, name, False, dt, len(e.stages), last, e.best_residual,
                       str(e), dc)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
-    check(sol, d)
+    check(sol, d, tol)
     return Result(seed, index, name, True, dt, len(sol.stages), sol.stages[-1].stage.value,
                   float(sol.residual_history[-1]), cpu_seconds=dc)
 
 
 def _task(args) -> Result:
-    seed, index, name, time_limit, dist, cpu = args
-    return solve_one(seed, index, name, time_limit, dist, cpu)
+    seed, index, name, time_limit, dist, cpu, tol = args
+    return solve_one(seed, index, name, time_limit, dist, cpu, tol)
 
 
 def run(seed: int, count: int, problems=PROBLEMS, jobs: int = 1, time_limit: float | None = 20.0,
-        dist: Distribution = WIDE, start: int = 0, cpu: bool = False) -> list[Result]:
+        dist: Distribution = WIDE, start: int = 0, cpu: bool = False,
+        tol: float = 1e-10) -> list[Result]:
     """Solve ``count`` problems of ``seed`` (indices ``start ...``) for each of ``problems``
     on ``jobs`` processes (``1``: in this process; ``cpu``: the time limit in CPU
-    seconds)."""
-    tasks = [(seed, i, p, time_limit, dist, cpu) for i in range(start, start + count)
+    seconds; ``tol``: the solver's and the check's)."""
+    tasks = [(seed, i, p, time_limit, dist, cpu, tol) for i in range(start, start + count)
              for p in problems]
     if jobs == 1:
         return [_task(t) for t in tasks]
@@ -226,11 +231,12 @@ def main(argv=None) -> int:
     ap.add_argument("--problems", default=",".join(PROBLEMS))
     ap.add_argument("--narrow", action="store_true", help="the pre-issue-11 distribution")
     ap.add_argument("--cpu", action="store_true", help="the time limit in CPU seconds")
+    ap.add_argument("--tol", type=float, default=1e-10, help="solve_bvp's tol (a diagnostic)")
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.seed, a.count, tuple(a.problems.split(",")), a.jobs, a.time_limit or None,
-              NARROW if a.narrow else WIDE, a.start, a.cpu)
+              NARROW if a.narrow else WIDE, a.start, a.cpu, a.tol)
     print(report(res))
     print(f"{len(res)} solves in {time.perf_counter() - t0:.1f} s on {a.jobs} processes, "
           f"load {os.getloadavg()[0]:.2f}")

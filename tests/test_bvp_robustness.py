@@ -195,3 +195,22 @@ def test_a_returned_solution_meets_tol(backend):
                     [3.5, 0.0, 0.515625], [2.0, 0.5, 0.0], J=np.diag([0.01, 0.01, 0.90625]),
                     backend=backend, time_limit=None)
     assert sol.residual_history[-1] <= 1e-10
+
+
+# ---------------------------------------------------------------------------
+# min_command on the robustness battery (tests/battery.py, the paper's actuator)
+# ---------------------------------------------------------------------------
+def test_min_command_battery_subset():
+    """Five battery problems (seed 12; inertia ratios 1.0 to 2.4) in ~1 s: each returns
+    the cheaper of Newton's and the direct route's solutions, checked against the
+    continuous data.  Seed 12 #2 (ratio 8.6) is left to the full battery: it stalls at
+    the rounding floor of the generated system (|F| ~1.4e-10)."""
+    import battery
+
+    for index in (0, 1, 3, 4, 5):
+        d, kw = battery.problem(12, index, "min_command")
+        sol = solve_bvp("min_command", **d, **kw, time_limit=None)
+        battery.check(sol, d)
+        (rec,) = [r for r in sol.stages if r.chosen]
+        assert rec.ok and rec.cost == min(r.cost for r in sol.stages if r.ok)
+        assert any(r.stage is Stage.DIRECT for r in sol.stages)
