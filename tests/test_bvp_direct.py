@@ -115,4 +115,4 @@ def test_without_casadi_the_rung_is_skipped_with_one_info_line(monkeypatch, capl
     with caplog.at_level(logging.INFO, logger="sasaki.bvp"):
         assert direct.minimise(sol.spec, sol.params, _instance(sol), 1, 10.0) is None
     lines = [r for r in caplog.records if "direct" in r.getMessage()]
-    assert len(lines) == 1 and "CasADi is not installed" in lines[0].getMessage()
+    assert len(lines) == 1 and "CasADi is not importable" in lines[0].getMessage()
