@@ -7,7 +7,7 @@ the first time it is read.
 
 Solvers and simulation: :func:`load_system`, :func:`integrate`,
 :func:`solve_bvp`, :func:`solve_spline`, :func:`solve_min_command` (the
-direct route, CasADi + IPOPT: the extra ``sasaki[ocp]``), :func:`simulate`
+direct route, CasADi + IPOPT), :func:`simulate`
 (the closed loop).  Data: :class:`Scenario`, :func:`load_scenario` (a TOML
 file or a built-in name), :class:`BVPSolution`, :class:`SplineSolution`,
 :class:`Quaternion`.  Errors: every class of :mod:`sasaki.errors` and the
