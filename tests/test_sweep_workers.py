@@ -14,7 +14,7 @@ import sys
 import time
 
 import pytest
-from _cli_helpers import one_line
+from _cli_helpers import indexed_parts, one_line
 
 pytest.importorskip("pyarrow")
 pytest.importorskip("pandas")
@@ -119,7 +119,7 @@ def test_ctrl_c_is_one_line_and_exit_130(tmp_path, where):
                             stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not list(out.glob("parts/part-*.parquet")):
+        while not indexed_parts(out):
             assert proc.poll() is None and time.monotonic() < deadline, proc.stderr.read()
             time.sleep(0.01)
         os.killpg(proc.pid, signal.SIGINT)

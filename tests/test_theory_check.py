@@ -313,11 +313,12 @@ def test_the_k_formula_agrees_with_the_so3_check(committed, so3):
     assert all(committed[("K_formula", m)]["verdict"] == "HOLDS" for m in MANIFOLDS)
 
 
-def test_the_readme_table_is_the_committed_one(repo_root, committed):
-    """README, "Theory check verdicts": a row per claim in catalog order, verdicts as generated."""
-    text = (repo_root / "README.md").read_text()
-    section = text.split("## Theory check verdicts", 1)[1].split("\n## ", 1)[0]
-    rows = [ln for ln in section.splitlines() if ln.startswith("| ") and "---" not in ln][1:]
+def test_the_documented_table_is_the_committed_one(repo_root, committed):
+    """docs/theory_check.md's verdict table: a row per claim in catalog order, verdicts as
+    generated."""
+    text = (repo_root / "docs" / "theory_check.md").read_text()
+    section = text.split("| claim (paper) |", 1)[1].split("\n## ", 1)[0]
+    rows = [ln for ln in section.splitlines() if ln.startswith("| ") and "---" not in ln]
     assert len(rows) == len(theory.LABELS)
     for label, line in zip(theory.LABELS, rows):
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
