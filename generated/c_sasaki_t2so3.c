@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "44869890e76abb18f6797f6220c7a143339c5603e4c5040a97f697ed519a3552"
+#define SASAKI_SOURCE_SHA256 "d54305eeb6f8bc280f3c44be0742d65a40a6d89b6bf53edb3d330e9416987279"
 
 #define N 24
 #define NT 18
@@ -9344,6 +9344,20 @@ void sasaki_t2so3_jac(const double* y, const double* J, const double* Jinv, doub
     eval_jac(y, P, out);
 }
 
+/* The numbers of the kernels below, rendered from their one home by make derive
+ * (sasaki.derive.codegen.kernel_constants).  The return statuses: sasaki.status.Status */
+#define STATUS_OK 0
+#define STATUS_NOT_CONVERGED 1
+#define STATUS_LINE_SEARCH_FAILED 2
+#define STATUS_NON_FINITE 3
+#define STATUS_SINGULAR 4
+#define STATUS_UNVERIFIED 5
+#define STATUS_STEPS_CAPPED 6
+#define STATUS_BAD_ARGUMENTS (-1)
+#define STATUS_NO_MEMORY (-2)
+#define STATUS_SWITCHES_FULL (-2)
+#define STATUS_LIMIT_SPENT (-3)
+
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
  * The including file provides <math.h>, <string.h>, <time.h> (with
@@ -9351,7 +9365,9 @@ void sasaki_t2so3_jac(const double* y, const double* J, const double* Jinv, doub
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
- *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
+ * and the block of templates/c/kernel_constants.c.jinja: the return statuses
+ * STATUS_<NAME> (sasaki.status.Status), rendered from their one home by make derive. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -9398,12 +9414,11 @@ void sasaki_t2so3_jac(const double* y, const double* J, const double* Jinv, doub
  * asks lim_spent before every step: before the first step of the budget and
  * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
  * against a step's microseconds); then it counts the step.  Once either is
- * spent the run returns LIM_STATUS, its states after the last step taken
+ * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
  * left unwritten.  The check
  * only reads and counts: a run it does not stop is unchanged bit for bit.
  * ------------------------------------------------------------------------ */
 #define LIM_EVERY 64
-#define LIM_STATUS (-3)
 
 static int lim_spent(double* lim)
 {
@@ -9704,15 +9719,15 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns STATUS_OK, STATUS_BAD_ARGUMENTS if
  * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
- * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
+ * STATUS_LIMIT_SPENT once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all,
                         double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -9724,7 +9739,7 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -9734,13 +9749,13 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     }
     if (stm)
         memcpy(stm, Phi, tb);
-    return 0;
+    return STATUS_OK;
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); stm (NT*NT, final) and stm_all
  * ((n_steps+1)*NT*NT) are optional (NULL); the full STM is computed if
  * either is given.  t0 is unused (the systems are autonomous) and kept for
- * non-autonomous systems.  Returns 0, or -1 if n_steps < 0. */
+ * non-autonomous systems.  Returns STATUS_OK, or STATUS_BAD_ARGUMENTS if n_steps < 0. */
 static int cf4_run(const double* y0, double t0, double h, long n_steps, const double* P,
                    double* states, double* stm, double* stm_all)
 {
@@ -9997,14 +10012,15 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
- * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
- * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
+ * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns STATUS_OK,
+ * STATUS_BAD_ARGUMENTS if n_steps < 0, nc is not in 0..NT or a column index is out of
+ * range, or STATUS_LIMIT_SPENT once the run limit lim (optional, cf4.h's lim_spent) is
+ * spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -10014,7 +10030,7 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);
@@ -10023,7 +10039,7 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         for (int k = 0; k < NT; ++k)
             for (int c = 0; c < nc; ++c)
                 stm[k * nc + c] = Phi[c * NT + k];
-    return 0;
+    return STATUS_OK;
 }
 
 /* The per-system and per-tableau functions declared in kernels/rkmk.h */
@@ -10217,17 +10233,17 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
         || 3 + p->nm != p->k0 || p->nus < 1 || p->nus > NT - 3 || p->nms < 0
         || p->nms > NT - 3 || steps < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     p->u_state = ip + 6;
     p->u_triv = p->u_state + p->nus;
     p->m_state = p->u_triv + p->nus;
     p->m_triv = p->m_state + p->nms;
     for (int j = 0; j < p->nus; ++j)
         if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
-            return -1;
+            return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nms; ++j)
         if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
-            return -1;
+            return STATUS_BAD_ARGUMENTS;
     p->t = dp;
     p->y0k = dp + p->M + 1;
     p->R1 = p->y0k + N;
@@ -10237,7 +10253,7 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->steps = steps;
     p->nz = p->k0 + (p->M - 1) * N;
     p->nu = p->k0 + (p->M - 1) * NT;
-    return 0;
+    return STATUS_OK;
 }
 
 /* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
@@ -10518,13 +10534,14 @@ static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
 }
 
 /* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
- * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
+ * states: M (steps+1) N.  Returns 0, 1 (F not finite: the flag of sh_residual) or
+ * STATUS_BAD_ARGUMENTS. */
 static int shoot_residual(const double* P, const int* ip, const double* dp, long steps,
                           const double* z, double* F, double* Jm, double* states)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
     return sh_residual(&p, z, F, Jm, states, &w);
@@ -10568,13 +10585,13 @@ static int sh_scratch_new(const sh_prob* p, sh_scratch* s)
     if (!s->mem || !s->piv) {
         free(s->mem);
         free(s->piv);
-        return -2;
+        return STATUS_NO_MEMORY;
     }
     s->LU = s->mem;
     s->dz = s->LU + nn;
     s->Ft = s->dz + p->nu;
     s->trial = s->Ft + p->nu;
-    return 0;
+    return STATUS_OK;
 }
 
 static void sh_scratch_free(sh_scratch* s)
@@ -10606,38 +10623,38 @@ static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
  * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
  * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
- * at the returned z.  Returns 0 converged, 1 not, 3 non-finite,
- * 4 singular Jm, -2 out of memory. */
+ * at the returned z.  Returns STATUS_OK (converged), STATUS_NOT_CONVERGED,
+ * STATUS_NON_FINITE, STATUS_SINGULAR (Jm) or STATUS_NO_MEMORY. */
 static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, double* states,
                     double tol, double step_tol, int max_iter, sh_log_t* L, int* iters, sh_work* w)
 {
     const int nu = p->nu, nz = p->nz;
     sh_scratch sc;
     if (sh_scratch_new(p, &sc))
-        return -2;
-    int status = 1, k;
+        return STATUS_NO_MEMORY;
+    int status = STATUS_NOT_CONVERGED, k;
     memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
     if (sh_lu(sc.LU, nu, sc.piv)) {
         *iters = 0;
         sh_scratch_free(&sc);
-        return 4;
+        return STATUS_SINGULAR;
     }
     sh_residual(p, z, F, 0, states, w);
     double fn = sh_inf(F, nu);
     sh_push(L, fn);
     for (k = 0; k <= max_iter; ++k) {
         if (!isfinite(fn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
             sh_final_step(p, z, &sc, F, states, L, w);
-            status = 0;
+            status = STATUS_OK;
             break;
         }
         if (k == max_iter)
@@ -10664,9 +10681,9 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
  * iterate; backtracking on |F|_2 (halving down to 1/1024).  Once |F|_inf <= tol
  * (final_step = 1) the Newton step must also be <= step_tol max(1, |z|_inf), with
  * a fresh Jacobian; it is then applied.  final_step = 0 returns as soon as
- * |F|_inf <= tol.  Jm: the last Jacobian computed.  Returns 0 converged; 1 not
- * (max_iter); 2 the line search failed (the caller may continue with
- * Levenberg-Marquardt); 3 non-finite; 4 singular; -2 out of memory. */
+ * |F|_inf <= tol.  Jm: the last Jacobian computed.  Returns STATUS_OK (converged),
+ * STATUS_NOT_CONVERGED (max_iter), STATUS_LINE_SEARCH_FAILED (the caller may continue
+ * with Levenberg-Marquardt), STATUS_NON_FINITE, STATUS_SINGULAR or STATUS_NO_MEMORY. */
 static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double* states,
                      double tol, double step_tol, int max_iter, int final_step, sh_log_t* L,
                      int* iters, sh_work* w)
@@ -10674,19 +10691,19 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
     const int nu = p->nu, nz = p->nz;
     sh_scratch sc;
     if (sh_scratch_new(p, &sc))
-        return -2;
-    int status = 1, k = 0, fresh = 1;
+        return STATUS_NO_MEMORY;
+    int status = STATUS_NOT_CONVERGED, k = 0, fresh = 1;
     sh_residual(p, z, F, Jm, states, w);
     double fn = sh_inf(F, nu);
     sh_push(L, fn);
     sh_best(L, fn, z);
     while (k < max_iter) {
         if (!isfinite(fn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol && !final_step) {
-            status = 0;
+            status = STATUS_OK;
             break;
         }
         if (!fresh && fn > tol) {
@@ -10695,18 +10712,18 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
         if (sh_lu(sc.LU, nu, sc.piv)) {
-            status = 4;
+            status = STATUS_SINGULAR;
             break;
         }
         const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
                 sh_final_step(p, z, &sc, F, states, L, w);
-                status = 0;
+                status = STATUS_OK;
                 break;
             }
             if (!fresh) {
@@ -10731,7 +10748,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         if (!accepted) {
             sh_residual(p, z, F, 0, states, w); /* F and states of z again */
-            status = 2;
+            status = STATUS_LINE_SEARCH_FAILED;
             break;
         }
         memcpy(z, sc.trial, sizeof(double) * nz);
@@ -10751,7 +10768,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
  * states (M (steps+1) N): its segment states; hist: every accepted |F|_inf, at most
  * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
  * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
- * sh_chord, or -1 for bad arguments. */
+ * sh_chord, or STATUS_BAD_ARGUMENTS. */
 static int shoot_newton(const double* P, const int* ip, const double* dp, long steps,
                         int mode, double tol, double step_tol, int max_iter,
                         int final_step, double* z, double* Jm, double* F,
@@ -10760,7 +10777,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
     sh_log_t L = {hist, hist_cap, 0, p.nz, z_best, fn_best};
@@ -10786,9 +10803,10 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
  *      the order law and 3 repeats (at most 6 rounds).
  * z: in/out; F and states (M (n+1) N, n <= n_cap) at the returned z; info =
  * [hist entries, iterations, n, exact-Newton rounds, failed step (1-4 as above)];
- * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
- * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
- * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
+ * err: the estimate of step 4 (NaN with n_fixed).  Returns STATUS_OK; a status of
+ * sh_newton / sh_chord (the failed step in info[4]); STATUS_UNVERIFIED (the
+ * verification did not pass in 6 rounds); STATUS_STEPS_CAPPED (n would exceed n_cap);
+ * STATUS_BAD_ARGUMENTS; STATUS_NO_MEMORY. */
 static int shoot_solve(const double* P, const int* ip, const double* dp, long n_c,
                        long n_fixed, long n_cap, int order, double coarse_tol, double tol,
                        double step_tol, double int_tol, int max_iter, double* z, double* F,
@@ -10797,7 +10815,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
 {
     sh_prob pc, pl;
     if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const int nu = pc.nu, nz = pc.nz, M = pc.M;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
@@ -10810,7 +10828,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
     if (!mem || !piv) {
         free(mem);
         free(piv);
-        return -2;
+        return STATUS_NO_MEMORY;
     }
     double *scr = mem, *J = scr + (size_t)M * (nscr + 1) * N, *LU = J + (size_t)nu * nu;
     double *F2 = LU + (size_t)nu * nu, *Fh = F2 + nu, *dz = Fh + nu;
@@ -10852,7 +10870,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
     for (int round = 0; round < 6; ++round) {
         n += n % 2;
         if (n > n_cap) {
-            status = 6;
+            status = STATUS_STEPS_CAPPED;
             goto done;
         }
         pl = pc;
@@ -10892,7 +10910,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         const double g = pow(e / (0.5 * int_tol), 1.0 / order);
         n = (long)ceil(n * (g > 1.25 ? g : 1.25));
     }
-    status = 5;
+    status = STATUS_UNVERIFIED;
     failed = 4;
 done:
     info[0] = L.n;
@@ -10932,20 +10950,20 @@ int sasaki_t2so3_cf4_sens(const double* y0, double t0, double h, long n_steps, c
 }
 
 /* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns STATUS_OK or
+ * STATUS_BAD_ARGUMENTS (see cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
 int sasaki_t2so3_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
                                const double* P, int nc, const int* cols, double* states,
                                double* stm)
 {
     (void)t0;
     if (nc < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
+ * Returns STATUS_OK, or STATUS_BAD_ARGUMENTS if n_steps < 0. */
 int sasaki_t2so3_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
                      double* states)
 {
@@ -10955,14 +10973,14 @@ int sasaki_t2so3_rk8_p(const double* y0, double t0, double h, long n_steps, cons
 
 /* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
  * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+ * Returns STATUS_OK or STATUS_BAD_ARGUMENTS (see rk_run_cols).  Used by sasaki.bvp.kernel. */
 int sasaki_t2so3_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
                                const double* P, int nc, const int* cols, double* states,
                                double* stm)
 {
     (void)t0;
     if (nc < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 
@@ -10971,8 +10989,8 @@ int sasaki_t2so3_rk8_sens_cols_p(const double* y0, double t0, double h, long n_s
  * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
  * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
  * (row-major NT x nc); lim[3] is the run limit of all the segments together
- * (NULL: none; see kernels/cf4.h).  Returns 0, or the first nonzero status of
- * rk_run_cols (LIM_STATUS = -3: the limit is spent). */
+ * (NULL: none; see kernels/cf4.h).  Returns STATUS_OK, or the first other status of
+ * rk_run_cols (STATUS_LIMIT_SPENT: the limit is spent). */
 int sasaki_t2so3_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
                               const double* P, int nc, const int* cols, double* states,
                               double* stms, double* lim)
@@ -10986,7 +11004,7 @@ int sasaki_t2so3_rk8_segments_p(long M, const double* y0s, const double* h, cons
             return rc;
         off += (size_t)steps[i] + 1;
     }
-    return 0;
+    return STATUS_OK;
 }
 
 /* shoot_residual of kernels/shoot.h */

@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "613ac3d427830008d3a88beca64d7942f3b88d8382786cf512d19b6b5831bac8"
+#define SASAKI_SOURCE_SHA256 "2fa109081741356acea9887700c81ebb2cb2bf508afe99f4c358bcdc0caa80b2"
 
 #define N 35
 #define NT 23
@@ -5298,6 +5298,20 @@ void tracking_cubic_jac(const double* y, const double* J, const double* Jinv, do
     eval_jac(y, P, out);
 }
 
+/* The numbers of the kernels below, rendered from their one home by make derive
+ * (sasaki.derive.codegen.kernel_constants).  The return statuses: sasaki.status.Status */
+#define STATUS_OK 0
+#define STATUS_NOT_CONVERGED 1
+#define STATUS_LINE_SEARCH_FAILED 2
+#define STATUS_NON_FINITE 3
+#define STATUS_SINGULAR 4
+#define STATUS_UNVERIFIED 5
+#define STATUS_STEPS_CAPPED 6
+#define STATUS_BAD_ARGUMENTS (-1)
+#define STATUS_NO_MEMORY (-2)
+#define STATUS_SWITCHES_FULL (-2)
+#define STATUS_LIMIT_SPENT (-3)
+
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
  * The including file provides <math.h>, <string.h>, <time.h> (with
@@ -5305,7 +5319,9 @@ void tracking_cubic_jac(const double* y, const double* J, const double* Jinv, do
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
- *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
+ * and the block of templates/c/kernel_constants.c.jinja: the return statuses
+ * STATUS_<NAME> (sasaki.status.Status), rendered from their one home by make derive. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -5352,12 +5368,11 @@ void tracking_cubic_jac(const double* y, const double* J, const double* Jinv, do
  * asks lim_spent before every step: before the first step of the budget and
  * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
  * against a step's microseconds); then it counts the step.  Once either is
- * spent the run returns LIM_STATUS, its states after the last step taken
+ * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
  * left unwritten.  The check
  * only reads and counts: a run it does not stop is unchanged bit for bit.
  * ------------------------------------------------------------------------ */
 #define LIM_EVERY 64
-#define LIM_STATUS (-3)
 
 static int lim_spent(double* lim)
 {
@@ -5658,15 +5673,15 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns STATUS_OK, STATUS_BAD_ARGUMENTS if
  * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
- * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
+ * STATUS_LIMIT_SPENT once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all,
                         double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -5678,7 +5693,7 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -5688,13 +5703,13 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     }
     if (stm)
         memcpy(stm, Phi, tb);
-    return 0;
+    return STATUS_OK;
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); stm (NT*NT, final) and stm_all
  * ((n_steps+1)*NT*NT) are optional (NULL); the full STM is computed if
  * either is given.  t0 is unused (the systems are autonomous) and kept for
- * non-autonomous systems.  Returns 0, or -1 if n_steps < 0. */
+ * non-autonomous systems.  Returns STATUS_OK, or STATUS_BAD_ARGUMENTS if n_steps < 0. */
 static int cf4_run(const double* y0, double t0, double h, long n_steps, const double* P,
                    double* states, double* stm, double* stm_all)
 {
@@ -5816,8 +5831,9 @@ static double lc_brent(const double* y, double h, const double* P, double M_max,
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0, -2 on reaching a switch beyond max_events
- * (the states after it are then not computed), or LIM_STATUS once the run
+ * switches, STATUS_BAD_ARGUMENTS if n_steps < 0, STATUS_SWITCHES_FULL on reaching a
+ * switch beyond max_events (the states after it are then not computed), or
+ * STATUS_LIMIT_SPENT once the run
  * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
  * a crossing (the caller checks the states).  st[0] always holds the first
  * stage of the next step, evaluated with its g. */
@@ -5825,7 +5841,7 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
                        double* states, double* events, int max_events, double* lim)
 {
     if (n_steps < 0)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
@@ -5834,14 +5850,14 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
         cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
         double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
-                return -2;
+                return STATUS_SWITCHES_FULL;
             const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);
@@ -6099,14 +6115,15 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
- * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
- * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
+ * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns STATUS_OK,
+ * STATUS_BAD_ARGUMENTS if n_steps < 0, nc is not in 0..NT or a column index is out of
+ * range, or STATUS_LIMIT_SPENT once the run limit lim (optional, cf4.h's lim_spent) is
+ * spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -6116,7 +6133,7 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);
@@ -6125,7 +6142,7 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         for (int k = 0; k < NT; ++k)
             for (int c = 0; c < nc; ++c)
                 stm[k * nc + c] = Phi[c * NT + k];
-    return 0;
+    return STATUS_OK;
 }
 
 /* The per-system and per-tableau functions declared in kernels/rkmk.h */
@@ -6299,21 +6316,22 @@ int tracking_cubic_cf4_sens(const double* y0, double t0, double h, long n_steps,
 }
 
 /* The columns cols[0..nc-1] (1 <= nc <= NT) of the STM of cf4_run:
- * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns 0 or -1 (see
- * cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
+ * states[(n_steps+1)*N], stm[NT*nc] row-major.  Returns STATUS_OK or
+ * STATUS_BAD_ARGUMENTS (see cf4_run_cols).  Used by sasaki.bvp.kernel for the shooting Jacobian. */
 int tracking_cubic_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps,
                                const double* P, int nc, const int* cols, double* states,
                                double* stm)
 {
     (void)t0;
     if (nc < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     return cf4_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0, 0);
 }
 
 /* cf4_located of kernels/located.h: a tracking run with its saturation switches
  * located (sasaki.tracking), under the run limit lim[3] (NULL: none; see
- * kernels/cf4.h).  Returns the number of switches, -1, -2 or LIM_STATUS (-3). */
+ * kernels/cf4.h).  Returns the number of switches, STATUS_BAD_ARGUMENTS,
+ * STATUS_SWITCHES_FULL or STATUS_LIMIT_SPENT (sasaki.status.Status). */
 int tracking_cubic_cf4_located_p(const double* y0, double h, long n_steps, const double* P,
                              double M_max, double* states, double* events, int max_events,
                              double* lim)
@@ -6322,7 +6340,7 @@ int tracking_cubic_cf4_located_p(const double* y0, double h, long n_steps, const
 }
 
 /* RKMK8 states[(n_steps+1)*N] (row 0 = y0); t0 unused (autonomous systems).
- * Returns 0, or -1 if n_steps < 0. */
+ * Returns STATUS_OK, or STATUS_BAD_ARGUMENTS if n_steps < 0. */
 int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P,
                      double* states)
 {
@@ -6332,14 +6350,14 @@ int tracking_cubic_rk8_p(const double* y0, double t0, double h, long n_steps, co
 
 /* RKMK8 states and the columns cols[0..nc-1] (1 <= nc <= NT) of the trivialised
  * state-transition matrix of the discrete flow, stm[NT*nc] row-major.
- * Returns 0 or -1 (see rk_run_cols).  Used by sasaki.bvp.kernel. */
+ * Returns STATUS_OK or STATUS_BAD_ARGUMENTS (see rk_run_cols).  Used by sasaki.bvp.kernel. */
 int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps,
                                const double* P, int nc, const int* cols, double* states,
                                double* stm)
 {
     (void)t0;
     if (nc < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     return rk_run_cols(y0, h, n_steps, P, nc, cols, states, stm, 0);
 }
 
@@ -6348,8 +6366,8 @@ int tracking_cubic_rk8_sens_cols_p(const double* y0, double t0, double h, long n
  * off_i .. off_i + steps[i] of states (N each), off_i = sum_{j<i} (steps[j] + 1);
  * with nc > 0 the columns cols of its trivialised STM are stms[i*NT*nc ..]
  * (row-major NT x nc); lim[3] is the run limit of all the segments together
- * (NULL: none; see kernels/cf4.h).  Returns 0, or the first nonzero status of
- * rk_run_cols (LIM_STATUS = -3: the limit is spent). */
+ * (NULL: none; see kernels/cf4.h).  Returns STATUS_OK, or the first other status of
+ * rk_run_cols (STATUS_LIMIT_SPENT: the limit is spent). */
 int tracking_cubic_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps,
                               const double* P, int nc, const int* cols, double* states,
                               double* stms, double* lim)
@@ -6363,5 +6381,5 @@ int tracking_cubic_rk8_segments_p(long M, const double* y0s, const double* h, co
             return rc;
         off += (size_t)steps[i] + 1;
     }
-    return 0;
+    return STATUS_OK;
 }

@@ -35,6 +35,7 @@ import numpy as np
 
 from sasaki import validation
 from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS, SYSTEM_NAMES
+from sasaki.status import Status
 
 from .backends import cf4 as _cf4
 from .backends import load_c_library, load_numpy_module, resolve_backend
@@ -345,7 +346,7 @@ class BoundSystem:
                 0 if limit is None else limit.ptr)
         if limit is not None:
             limit.check_status(rc, f"{self.system.name}: the tracking run")
-        if rc == -2:
+        if rc == Status.SWITCHES_FULL:
             return states, [float(k) * h for k in events], False
         if rc < 0:
             raise RuntimeError(f"{self.system.name}: cf4_located_p failed ({rc})")
@@ -443,7 +444,7 @@ class BoundSystem:
                 0 if limit is None else limit.ptr)
         if limit is not None:
             limit.check_status(rc, f"{self.system.name}: the segments' integration")
-        if rc:
+        if rc != Status.OK:
             raise RuntimeError(f"{self.system.name}: rk8_segments_p failed ({rc})")
         return states, S
 

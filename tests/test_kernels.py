@@ -247,6 +247,15 @@ def test_sasaki_energy_conserved(name, backend):
     assert d2 <= d1 / 12 or d2 <= 1e-12, (d1, d2)
 
 
+def _kernel_constants(folder: Path) -> Path:
+    """``folder``, holding the harness's ``kernel_constants.h``: the block a generated
+    source holds ahead of the kernels."""
+    from sasaki.derive.codegen import kernel_constants
+
+    (folder / "kernel_constants.h").write_text(kernel_constants.render())
+    return folder
+
+
 def _strict_compile(source: Path, out: Path, *extra: str) -> None:
     cmd = [*build.compiler(), *STRICT_CFLAGS, *extra, "-c", str(source), "-o", str(out)]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
@@ -258,7 +267,8 @@ def _strict_compile(source: Path, out: Path, *extra: str) -> None:
 def test_kernel_header_compiles_standalone(level, header, tmp_path):
     """Each kernel, after the ones it builds on, is warning-free C99 on its own."""
     assert (KERNEL_DIR / header).is_file()
-    _strict_compile(HARNESS, tmp_path / "harness.o", f"-DTOY_KERNELS={level}", f"-I{KERNEL_DIR}")
+    _strict_compile(HARNESS, tmp_path / "harness.o", f"-DTOY_KERNELS={level}", f"-I{KERNEL_DIR}",
+                    f"-I{_kernel_constants(tmp_path)}")
 
 
 @needs_cc
@@ -285,7 +295,10 @@ def test_kernel_headers_integrate_the_toy_exactly():
     the w-block of the state-transition matrix is p(-c h)^n I.
     """
     # the kernels inlined, so that the build cache's key (the source text) covers them
-    source = HARNESS.read_text()
+    from sasaki.derive.codegen import kernel_constants
+
+    source = HARNESS.read_text().replace('#include "kernel_constants.h"',
+                                         kernel_constants.render())
     for header in ("cf4.h", "rkmk.h", "shoot.h"):
         source = source.replace(f'#include "{header}"', (KERNEL_DIR / header).read_text())
     lib = ctypes.CDLL(str(build.build_shared(source, "kernel_harness")))

@@ -14,6 +14,7 @@ from sasaki.layouts import OUTPUTS
 from sasaki.tableaux import DOP853
 
 from .core import C_ONLY, CodegenData
+from .kernel_constants import kernel_context
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
 
 __all__ = ["NumpyConfig", "CConfig", "NumpyTarget", "CTarget", "TARGETS"]
@@ -192,9 +193,11 @@ class CTarget(_Target):
     config: CConfig = field(default_factory=CConfig)
 
     def context(self, data: CodegenData) -> dict:
-        """Adds ``shoot``: the shooting kernel needs one rotation, at offset 0."""
+        """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0) and the
+        kernels' statuses (:func:`.kernel_constants.kernel_context`)."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
+        ctx.update(kernel_context())
         return ctx
 
     def files(self, name: str) -> list[tuple[str, str]]:

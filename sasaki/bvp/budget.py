@@ -41,6 +41,7 @@ import numpy as np
 
 from sasaki import validation
 from sasaki.errors import MemoryLimitError, TimeLimitError
+from sasaki.status import Status
 
 __all__ = [
     "DEFAULT_TIME_LIMIT", "LIMIT_STATUS", "MEMORY_LIMIT", "NO_DEADLINE", "STEP_SHARE",
@@ -160,8 +161,8 @@ def check_memory(need: float, what: str, fix: str) -> None:
             "SASAKI_MEMORY_LIMIT=<bytes>", what, need, limit)
 
 
-# what a generated C run returns once its RunLimit is spent (LIM_STATUS of cf4.h)
-LIMIT_STATUS = -3
+# what a generated C run returns once its RunLimit is spent
+LIMIT_STATUS = Status.LIMIT_SPENT
 
 
 def _monotonic() -> float:

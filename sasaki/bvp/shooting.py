@@ -33,6 +33,7 @@ import numpy as np
 from scipy.linalg import lu_factor, lu_solve
 
 from sasaki import so3
+from sasaki.status import Status
 
 from .budget import c_iterations, seconds_per_residual
 from .kernel import SensKernel
@@ -253,8 +254,10 @@ class Shooter:
             status, it, k, outs, F = self._c.solve(
                 it, 0, tol, step_tol, k_c, final_step, None, history, best
             )
-            if status not in (2, 4):  # converged, or failed for good
-                return status == 0, it, k, outs, F
+            # converged, or failed for good (Levenberg-Marquardt steps and least squares
+            # can do better after a failed line search or at a singular Jacobian)
+            if status not in (Status.LINE_SEARCH_FAILED, Status.SINGULAR):
+                return status == Status.OK, it, k, outs, F
             ok, it, k2, outs, F = self._newton_py(
                 it, tol, step_tol, max_iter - k, history, best, final_step
             )
@@ -433,7 +436,7 @@ class Shooter:
             status, it, k, outs, F = self._c.solve(
                 it, 1, tol, step_tol, max_iter, True, Jm, history, best
             )
-            return status == 0, it, k, outs, F
+            return status == Status.OK, it, k, outs, F
         try:
             lu = lu_factor(Jm, check_finite=True)
         except (ValueError, np.linalg.LinAlgError):
@@ -470,11 +473,11 @@ class Shooter:
 
 def _c_failure(fn, rc, M, steps):
     """The typed error of a negative status of the C shooting kernel (``rc >= 0``: none):
-    -1 rejected arguments (``ValueError``), -2 out of memory (``MemoryError``)."""
-    if rc == -1:
+    ``Status.BAD_ARGUMENTS`` (``ValueError``), ``Status.NO_MEMORY`` (``MemoryError``)."""
+    if rc == Status.BAD_ARGUMENTS:
         raise ValueError(f"{fn} rejected the problem: segments={M}, steps={steps} "
                          "(steps >= 1; the final step count at most twice the coarse one)")
-    if rc == -2:
+    if rc == Status.NO_MEMORY:
         raise MemoryError(f"{fn}: out of memory at segments={M}, steps={steps}")
     if rc < 0:
         raise RuntimeError(f"{fn} returned the unknown status {rc}")
@@ -586,11 +589,12 @@ class _CShooter:
 
         ``self.sh`` must be the shooter at ``n_c`` steps.  Returns ``(status, it, iterations,
         n, err, exact_rounds, outs, F)``; ``status`` 0 is converged (``outs`` the segment
-        states at ``n`` steps), anything else a reason to take the Python path.
+        states at ``n`` steps), anything else a reason to take the Python path
+        (:class:`sasaki.status.Status`).
         """
         fn = self._solve
         if fn is None:
-            return -1, it, 0, 0, None, 0, None, None
+            return Status.BAD_ARGUMENTS, it, 0, 0, None, 0, None, None
         z = self._z(it)
         F = np.empty(self.nu)
         states = np.empty(self.sh.M * (n_cap + 1) * self.n)
@@ -612,7 +616,7 @@ class _CShooter:
             best.offer(float(fb[0]), self._iterate(zb))
         n = int(info[2])
         outs = None
-        if rc == 0:
+        if rc == Status.OK:
             st = states[: self.sh.M * (n + 1) * self.n].reshape(self.sh.M, n + 1, self.n)
             outs = [(st[i], None) for i in range(self.sh.M)]
         e = float(err[0])

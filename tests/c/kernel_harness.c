@@ -4,7 +4,9 @@
  * vector w with Rdot = R hat(w), wdot = -P[0] w.
  *
  * -DTOY_KERNELS=1 includes cf4.h; 2 also rkmk.h; 3 also shoot.h (each header
- * after the ones it builds on).  Every static kernel entry point is called from
+ * after the ones it builds on).  kernel_constants.h is the block of statuses and
+ * CF4 coefficients every generated source holds ahead of the kernels
+ * (sasaki.derive.codegen.kernel_constants.render, written by the tests).  Every static kernel entry point is called from
  * an exported toy_* function, so that none is unused. */
 #define _POSIX_C_SOURCE 199309L
 #include <math.h>
@@ -49,6 +51,7 @@ static void eval_stage_jac(const double* restrict y, const double* restrict P, d
     }
 }
 
+#include "kernel_constants.h"
 #include "cf4.h"
 
 int toy_cf4(const double* y0, double h, long n_steps, const double* P, double* states,

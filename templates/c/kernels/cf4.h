@@ -5,7 +5,9 @@
  *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
- *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]). */
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
+ * and the block of templates/c/kernel_constants.c.jinja: the return statuses
+ * STATUS_<NAME> (sasaki.status.Status), rendered from their one home by make derive. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -52,12 +54,11 @@
  * asks lim_spent before every step: before the first step of the budget and
  * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
  * against a step's microseconds); then it counts the step.  Once either is
- * spent the run returns LIM_STATUS, its states after the last step taken
+ * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
  * left unwritten.  The check
  * only reads and counts: a run it does not stop is unchanged bit for bit.
  * ------------------------------------------------------------------------ */
 #define LIM_EVERY 64
-#define LIM_STATUS (-3)
 
 static int lim_spent(double* lim)
 {
@@ -358,15 +359,15 @@ static void cf4_step(const double* y, const double* Phi, double h, const double*
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the tangent of the
  * directions cols[0..nc-1]: stm (NT x nc, final) and stm_all
- * ((n_steps+1) x NT x nc) are optional (NULL).  Returns 0, -1 if
+ * ((n_steps+1) x NT x nc) are optional (NULL).  Returns STATUS_OK, STATUS_BAD_ARGUMENTS if
  * n_steps < 0, nc is not in 0..NT or a column index is out of range, or
- * LIM_STATUS once the run limit lim (optional, see lim_spent) is spent. */
+ * STATUS_LIMIT_SPENT once the run limit lim (optional, see lim_spent) is spent. */
 static int cf4_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                         const int* cols, double* states, double* stm, double* stm_all,
                         double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     cf4_stage st[5];
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -378,7 +379,7 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
         memcpy(stm_all, Phi, tb);
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         cf4_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, st, SJ);
         if (nc) {
             memcpy(Phi, Phinew, tb);
@@ -388,13 +389,13 @@ static int cf4_run_cols(const double* y0, double h, long n_steps, const double* 
     }
     if (stm)
         memcpy(stm, Phi, tb);
-    return 0;
+    return STATUS_OK;
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); stm (NT*NT, final) and stm_all
  * ((n_steps+1)*NT*NT) are optional (NULL); the full STM is computed if
  * either is given.  t0 is unused (the systems are autonomous) and kept for
- * non-autonomous systems.  Returns 0, or -1 if n_steps < 0. */
+ * non-autonomous systems.  Returns STATUS_OK, or STATUS_BAD_ARGUMENTS if n_steps < 0. */
 static int cf4_run(const double* y0, double t0, double h, long n_steps, const double* P,
                    double* states, double* stm, double* stm_all)
 {

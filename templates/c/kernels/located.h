@@ -108,8 +108,9 @@ static double lc_brent(const double* y, double h, const double* P, double M_max,
 /* CF4 states[(n_steps+1)*N] (row 0 = y0) of step h with every crossing of
  * |M_raw|_2 = M_max located (M_max finite, > 0); events[0 ..] receive the switch
  * times in steps (k + theta for the step from k).  Returns the number of
- * switches, -1 if n_steps < 0, -2 on reaching a switch beyond max_events
- * (the states after it are then not computed), or LIM_STATUS once the run
+ * switches, STATUS_BAD_ARGUMENTS if n_steps < 0, STATUS_SWITCHES_FULL on reaching a
+ * switch beyond max_events (the states after it are then not computed), or
+ * STATUS_LIMIT_SPENT once the run
  * limit lim (optional, cf4.h's lim_spent) is spent.  A non-finite g never counts as
  * a crossing (the caller checks the states).  st[0] always holds the first
  * stage of the next step, evaluated with its g. */
@@ -117,7 +118,7 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
                        double* states, double* events, int max_events, double* lim)
 {
     if (n_steps < 0)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     cf4_stage st[5];
     double SJ[NG * NT], ye[N];
     memcpy(states, y0, sizeof(double) * N);
@@ -126,14 +127,14 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
     int ne = 0;
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         const double* yk = states + k * N;
         double* y1 = states + (k + 1) * N;
         cf4_step_from(yk, 0, h, P, 0, y1, 0, st, SJ);
         double g1 = lc_g(y1, P, M_max, st[0].g);
         if (isfinite(g0) && isfinite(g1) && (g1 > 0.0) != (g0 > 0.0)) {
             if (ne >= max_events)
-                return -2;
+                return STATUS_SWITCHES_FULL;
             const double theta = lc_brent(yk, h, P, M_max, g0, g1, st, SJ);
             lc_step(yk, theta * h, P, ye, st, SJ);
             lc_step(ye, (1.0 - theta) * h, P, y1, st, SJ);

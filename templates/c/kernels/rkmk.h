@@ -243,14 +243,15 @@ static void rk_step(const double* y, const double* Phi, double h, const double* 
 }
 
 /* states[(n_steps+1)*N] (row 0 = y0); with nc > 0 the final tangent of the
- * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns 0,
- * -1 if n_steps < 0, nc is not in 0..NT or a column index is out of range,
- * or LIM_STATUS once the run limit lim (optional, cf4.h's lim_spent) is spent. */
+ * directions cols[0..nc-1] in stm (NT x nc, row-major; optional).  Returns STATUS_OK,
+ * STATUS_BAD_ARGUMENTS if n_steps < 0, nc is not in 0..NT or a column index is out of
+ * range, or STATUS_LIMIT_SPENT once the run limit lim (optional, cf4.h's lim_spent) is
+ * spent. */
 static int rk_run_cols(const double* y0, double h, long n_steps, const double* P, int nc,
                        const int* cols, double* states, double* stm, double* lim)
 {
     if (bad_cols(n_steps, nc, cols))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const size_t tb = sizeof(double) * NT * (size_t)nc;
     rk_work wk;
     double SJ[NG * NT], Phi[NT * NT], Phinew[NT * NT];
@@ -260,7 +261,7 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         Phi[c * NT + cols[c]] = 1.0;
     for (long k = 0; k < n_steps; ++k) {
         if (lim_spent(lim))
-            return LIM_STATUS;
+            return STATUS_LIMIT_SPENT;
         rk_step(states + k * N, Phi, h, P, nc, states + (k + 1) * N, Phinew, &wk, SJ);
         if (nc)
             memcpy(Phi, Phinew, tb);
@@ -269,5 +270,5 @@ static int rk_run_cols(const double* y0, double h, long n_steps, const double* P
         for (int k = 0; k < NT; ++k)
             for (int c = 0; c < nc; ++c)
                 stm[k * nc + c] = Phi[c * NT + k];
-    return 0;
+    return STATUS_OK;
 }

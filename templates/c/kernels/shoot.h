@@ -50,17 +50,17 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
         || 3 + p->nm != p->k0 || p->nus < 1 || p->nus > NT - 3 || p->nms < 0
         || p->nms > NT - 3 || steps < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     p->u_state = ip + 6;
     p->u_triv = p->u_state + p->nus;
     p->m_state = p->u_triv + p->nus;
     p->m_triv = p->m_state + p->nms;
     for (int j = 0; j < p->nus; ++j)
         if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
-            return -1;
+            return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nms; ++j)
         if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
-            return -1;
+            return STATUS_BAD_ARGUMENTS;
     p->t = dp;
     p->y0k = dp + p->M + 1;
     p->R1 = p->y0k + N;
@@ -70,7 +70,7 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->steps = steps;
     p->nz = p->k0 + (p->M - 1) * N;
     p->nu = p->k0 + (p->M - 1) * NT;
-    return 0;
+    return STATUS_OK;
 }
 
 /* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
@@ -351,13 +351,14 @@ static void sh_lu_solve(const double* A, int n, const int* piv, double* b)
 }
 
 /* The residual F (nu) at z (nz) and, with Jm != 0, its Jacobian (nu x nu);
- * states: M (steps+1) N.  Returns 0, 1 (F not finite) or -1 (bad problem). */
+ * states: M (steps+1) N.  Returns 0, 1 (F not finite: the flag of sh_residual) or
+ * STATUS_BAD_ARGUMENTS. */
 static int shoot_residual(const double* P, const int* ip, const double* dp, long steps,
                           const double* z, double* F, double* Jm, double* states)
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p))
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
     return sh_residual(&p, z, F, Jm, states, &w);
@@ -401,13 +402,13 @@ static int sh_scratch_new(const sh_prob* p, sh_scratch* s)
     if (!s->mem || !s->piv) {
         free(s->mem);
         free(s->piv);
-        return -2;
+        return STATUS_NO_MEMORY;
     }
     s->LU = s->mem;
     s->dz = s->LU + nn;
     s->Ft = s->dz + p->nu;
     s->trial = s->Ft + p->nu;
-    return 0;
+    return STATUS_OK;
 }
 
 static void sh_scratch_free(sh_scratch* s)
@@ -439,38 +440,38 @@ static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
  * stops when a step does not halve |F|_inf (or, at rounding level |F| <= 1e3 tol,
  * more than quadruples it).  z: in/out (the last accepted iterate); F, states:
- * at the returned z.  Returns 0 converged, 1 not, 3 non-finite,
- * 4 singular Jm, -2 out of memory. */
+ * at the returned z.  Returns STATUS_OK (converged), STATUS_NOT_CONVERGED,
+ * STATUS_NON_FINITE, STATUS_SINGULAR (Jm) or STATUS_NO_MEMORY. */
 static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, double* states,
                     double tol, double step_tol, int max_iter, sh_log_t* L, int* iters, sh_work* w)
 {
     const int nu = p->nu, nz = p->nz;
     sh_scratch sc;
     if (sh_scratch_new(p, &sc))
-        return -2;
-    int status = 1, k;
+        return STATUS_NO_MEMORY;
+    int status = STATUS_NOT_CONVERGED, k;
     memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
     if (sh_lu(sc.LU, nu, sc.piv)) {
         *iters = 0;
         sh_scratch_free(&sc);
-        return 4;
+        return STATUS_SINGULAR;
     }
     sh_residual(p, z, F, 0, states, w);
     double fn = sh_inf(F, nu);
     sh_push(L, fn);
     for (k = 0; k <= max_iter; ++k) {
         if (!isfinite(fn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
             sh_final_step(p, z, &sc, F, states, L, w);
-            status = 0;
+            status = STATUS_OK;
             break;
         }
         if (k == max_iter)
@@ -497,9 +498,9 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
  * iterate; backtracking on |F|_2 (halving down to 1/1024).  Once |F|_inf <= tol
  * (final_step = 1) the Newton step must also be <= step_tol max(1, |z|_inf), with
  * a fresh Jacobian; it is then applied.  final_step = 0 returns as soon as
- * |F|_inf <= tol.  Jm: the last Jacobian computed.  Returns 0 converged; 1 not
- * (max_iter); 2 the line search failed (the caller may continue with
- * Levenberg-Marquardt); 3 non-finite; 4 singular; -2 out of memory. */
+ * |F|_inf <= tol.  Jm: the last Jacobian computed.  Returns STATUS_OK (converged),
+ * STATUS_NOT_CONVERGED (max_iter), STATUS_LINE_SEARCH_FAILED (the caller may continue
+ * with Levenberg-Marquardt), STATUS_NON_FINITE, STATUS_SINGULAR or STATUS_NO_MEMORY. */
 static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double* states,
                      double tol, double step_tol, int max_iter, int final_step, sh_log_t* L,
                      int* iters, sh_work* w)
@@ -507,19 +508,19 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
     const int nu = p->nu, nz = p->nz;
     sh_scratch sc;
     if (sh_scratch_new(p, &sc))
-        return -2;
-    int status = 1, k = 0, fresh = 1;
+        return STATUS_NO_MEMORY;
+    int status = STATUS_NOT_CONVERGED, k = 0, fresh = 1;
     sh_residual(p, z, F, Jm, states, w);
     double fn = sh_inf(F, nu);
     sh_push(L, fn);
     sh_best(L, fn, z);
     while (k < max_iter) {
         if (!isfinite(fn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol && !final_step) {
-            status = 0;
+            status = STATUS_OK;
             break;
         }
         if (!fresh && fn > tol) {
@@ -528,18 +529,18 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         memcpy(sc.LU, Jm, sizeof(double) * (size_t)nu * (size_t)nu);
         if (sh_lu(sc.LU, nu, sc.piv)) {
-            status = 4;
+            status = STATUS_SINGULAR;
             break;
         }
         const double dn = sh_step(&sc, F, nu);
         if (!isfinite(dn)) {
-            status = 3;
+            status = STATUS_NON_FINITE;
             break;
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
                 sh_final_step(p, z, &sc, F, states, L, w);
-                status = 0;
+                status = STATUS_OK;
                 break;
             }
             if (!fresh) {
@@ -564,7 +565,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         if (!accepted) {
             sh_residual(p, z, F, 0, states, w); /* F and states of z again */
-            status = 2;
+            status = STATUS_LINE_SEARCH_FAILED;
             break;
         }
         memcpy(z, sc.trial, sizeof(double) * nz);
@@ -584,7 +585,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
  * states (M (steps+1) N): its segment states; hist: every accepted |F|_inf, at most
  * hist_cap; info = [number of hist entries, iterations]; z_best and fn_best (in/out):
  * the iterate with the smallest |F|_inf seen.  Returns the status of sh_newton /
- * sh_chord, or -1 for bad arguments. */
+ * sh_chord, or STATUS_BAD_ARGUMENTS. */
 static int shoot_newton(const double* P, const int* ip, const double* dp, long steps,
                         int mode, double tol, double step_tol, int max_iter,
                         int final_step, double* z, double* Jm, double* F,
@@ -593,7 +594,7 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
 {
     sh_prob p;
     if (sh_parse(P, ip, dp, steps, &p) || (mode != 0 && mode != 1) || max_iter < 0)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
     sh_log_t L = {hist, hist_cap, 0, p.nz, z_best, fn_best};
@@ -619,9 +620,10 @@ static int shoot_newton(const double* P, const int* ip, const double* dp, long s
  *      the order law and 3 repeats (at most 6 rounds).
  * z: in/out; F and states (M (n+1) N, n <= n_cap) at the returned z; info =
  * [hist entries, iterations, n, exact-Newton rounds, failed step (1-4 as above)];
- * err: the estimate of step 4 (NaN with n_fixed).  Returns 0; a status of
- * sh_newton / sh_chord (the failed step in info[4]); 5 the verification did not
- * pass in 6 rounds; 6 n would exceed n_cap; -1 bad arguments; -2 out of memory. */
+ * err: the estimate of step 4 (NaN with n_fixed).  Returns STATUS_OK; a status of
+ * sh_newton / sh_chord (the failed step in info[4]); STATUS_UNVERIFIED (the
+ * verification did not pass in 6 rounds); STATUS_STEPS_CAPPED (n would exceed n_cap);
+ * STATUS_BAD_ARGUMENTS; STATUS_NO_MEMORY. */
 static int shoot_solve(const double* P, const int* ip, const double* dp, long n_c,
                        long n_fixed, long n_cap, int order, double coarse_tol, double tol,
                        double step_tol, double int_tol, int max_iter, double* z, double* F,
@@ -630,7 +632,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
 {
     sh_prob pc, pl;
     if (sh_parse(P, ip, dp, n_c, &pc) || order < 1 || n_cap < 2 * n_c || max_iter < 1)
-        return -1;
+        return STATUS_BAD_ARGUMENTS;
     const int nu = pc.nu, nz = pc.nz, M = pc.M;
     double S[NT * NT], Sf[NT * NT], ys[N];
     sh_work w = {S, Sf, ys};
@@ -643,7 +645,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
     if (!mem || !piv) {
         free(mem);
         free(piv);
-        return -2;
+        return STATUS_NO_MEMORY;
     }
     double *scr = mem, *J = scr + (size_t)M * (nscr + 1) * N, *LU = J + (size_t)nu * nu;
     double *F2 = LU + (size_t)nu * nu, *Fh = F2 + nu, *dz = Fh + nu;
@@ -685,7 +687,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
     for (int round = 0; round < 6; ++round) {
         n += n % 2;
         if (n > n_cap) {
-            status = 6;
+            status = STATUS_STEPS_CAPPED;
             goto done;
         }
         pl = pc;
@@ -725,7 +727,7 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         const double g = pow(e / (0.5 * int_tol), 1.0 / order);
         n = (long)ceil(n * (g > 1.25 ? g : 1.25));
     }
-    status = 5;
+    status = STATUS_UNVERIFIED;
     failed = 4;
 done:
     info[0] = L.n;
