@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "2ad4922f438b19621d0b4be4cc26bb47c357842637171979139ba55321445329"
+#define SASAKI_SOURCE_SHA256 "6c0bab20be651b7e3004bf1b4d5cf01f1c8bbe2a453635fe5c04acb55e31fb15"
 
 #define N 18
 #define NT 12
@@ -1685,6 +1685,22 @@ void cubic_tension_jac(const double* y, const double* J, const double* Jinv, dou
 #define STATUS_SWITCHES_FULL (-2)
 #define STATUS_LIMIT_SPENT (-3)
 
+/* CF4's coefficients (kernels/cf4.h): sasaki.tableaux.CF4 */
+/* stage 2, rotation and vector: rk.a[1] */
+static const double CF4_S2[4] = {0.5, 0.0, 0.0, 0.0};
+/* stage 3, rotation and vector: rk.a[2] */
+static const double CF4_S3[4] = {0.0, 0.5, 0.0, 0.0};
+/* stage 4's rotation, after stage 2's factor */
+static const double CF4_S4R[4] = {-0.5, 0.0, 1.0, 0.0};
+/* stage 4's vector part: rk.a[3] */
+static const double CF4_S4V[4] = {0.0, 0.0, 1.0, 0.0};
+/* the first output factor */
+static const double CF4_O1[4] = {0.25, 0.16666666666666666, 0.16666666666666666, -0.08333333333333333};
+/* the second output factor */
+static const double CF4_O2[4] = {-0.08333333333333333, 0.16666666666666666, 0.16666666666666666, 0.25};
+/* the vector part's weights: rk.b */
+static const double CF4_OV[4] = {0.16666666666666666, 0.3333333333333333, 0.3333333333333333, 0.16666666666666666};
+
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
  * The including file provides <math.h>, <string.h>, <time.h> (with
@@ -1694,7 +1710,8 @@ void cubic_tension_jac(const double* y, const double* J, const double* Jinv, dou
  *   the trivialised tangent), and the generated stage map
  *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
  * and the block of templates/c/kernel_constants.c.jinja: the return statuses
- * STATUS_<NAME> (sasaki.status.Status), rendered from their one home by make derive. */
+ * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
+ * (sasaki.tableaux.CF4), rendered from their one home by make derive. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -1974,14 +1991,6 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
         }
     }
 }
-
-static const double CF4_S2[4] = {0.5, 0.0, 0.0, 0.0};
-static const double CF4_S3[4] = {0.0, 0.5, 0.0, 0.0};
-static const double CF4_S4R[4] = {-0.5, 0.0, 1.0, 0.0}; /* applied after stage 2's factor */
-static const double CF4_S4V[4] = {0.0, 0.0, 1.0, 0.0};
-static const double CF4_O1[4] = {3.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, -1.0 / 12.0};
-static const double CF4_O2[4] = {-1.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, 3.0 / 12.0};
-static const double CF4_OV[4] = {1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0};
 
 /* R <- R (3 I - R^T R)/2 for every rotation field */
 static void cf4_reorthogonalise(double* y)

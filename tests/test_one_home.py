@@ -1,7 +1,8 @@
 """Ideas of the numerical kernels that have one home, and the copies that read it.
 
 * the C kernels' return statuses: :class:`sasaki.status.Status`, rendered into
-  every generated source by ``make derive``.
+  every generated source by ``make derive``;
+* CF4's coefficients: :data:`sasaki.tableaux.CF4`, rendered for ``kernels/cf4.h``.
 """
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ import pytest
 
 from sasaki.backends import build
 from sasaki.status import Status, c_defines
+from sasaki.tableaux import CF4
 
 REPO = Path(__file__).resolve().parents[1]
 KERNELS = sorted((REPO / "templates" / "c" / "kernels").glob("*.h"))
@@ -72,3 +74,48 @@ def test_python_reads_statuses_by_name(module):
                       r"|\b(?:rc|status)\s+(?:not\s+)?in\s+\(-?\d")
     assert not bare.findall(text)
     assert "Status." in text
+
+
+#: the kernel's coefficient arrays, as Celledoni, Marthinsen and Owren (2003) give them
+#: (products on the right: sasaki.tableaux.CF4's docstring), evaluated by the C compiler
+_CF4_PAPER = {
+    "CF4_S2": "0.5, 0.0, 0.0, 0.0",
+    "CF4_S3": "0.0, 0.5, 0.0, 0.0",
+    "CF4_S4R": "-0.5, 0.0, 1.0, 0.0",
+    "CF4_S4V": "0.0, 0.0, 1.0, 0.0",
+    "CF4_O1": "3.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, -1.0 / 12.0",
+    "CF4_O2": "-1.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, 3.0 / 12.0",
+    "CF4_OV": "1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0",
+}
+
+
+@needs_cc
+def test_rendered_cf4_coefficients_are_the_tableaus_doubles():
+    """The doubles the C compiler reads from the rendered literals are the tableau's, and
+    the quotients of the method's rationals, bit for bit."""
+    names = list(_CF4_PAPER)
+    body = "".join(
+        f"static const double PAPER_{n}[4] = {{{v}}};\n" for n, v in _CF4_PAPER.items())
+    copy = "".join(f"    memcpy(out + {4 * i}, {n}, sizeof {n});\n"
+                   f"    memcpy(paper + {4 * i}, PAPER_{n}, sizeof {n});\n"
+                   for i, n in enumerate(names))
+    source = ("#include <string.h>\n" + _rendered_block() + body
+              + "void cf4_values(double* out, double* paper)\n{\n" + copy + "}\n")
+    lib = _compile("one_home_cf4", source)
+    out = (ctypes.c_double * (4 * len(names)))()
+    paper = (ctypes.c_double * (4 * len(names)))()
+    lib.cf4_values(out, paper)
+    got = {n: list(out[4 * i : 4 * i + 4]) for i, n in enumerate(names)}
+    assert got == {n: list(paper[4 * i : 4 * i + 4]) for i, n in enumerate(names)}
+    a, (s2, s3, s4) = CF4.rk.a, [alpha for _, alpha in CF4.stages]
+    want = {"CF4_S2": s2, "CF4_S3": s3, "CF4_S4R": s4, "CF4_S4V": a[3],
+            "CF4_O1": CF4.output[0], "CF4_O2": CF4.output[1], "CF4_OV": CF4.rk.b}
+    assert got == {n: [float(x) for x in v] for n, v in want.items()}
+    assert got["CF4_S2"] == list(a[1]) and got["CF4_S3"] == list(a[2])
+
+
+def test_cf4_kernel_defines_no_coefficients_of_its_own():
+    text = (REPO / "templates" / "c" / "kernels" / "cf4.h").read_text()
+    assert not re.search(r"static const double CF4_", text)
+    assert "CF4_O1" in text  # it reads the rendered ones
+

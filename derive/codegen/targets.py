@@ -194,7 +194,7 @@ class CTarget(_Target):
 
     def context(self, data: CodegenData) -> dict:
         """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0) and the
-        kernels' statuses (:func:`.kernel_constants.kernel_context`)."""
+        kernels' statuses and CF4 coefficients (:func:`.kernel_constants.kernel_context`)."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
         ctx.update(kernel_context())

@@ -7,7 +7,8 @@
  *   the trivialised tangent), and the generated stage map
  *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
  * and the block of templates/c/kernel_constants.c.jinja: the return statuses
- * STATUS_<NAME> (sasaki.status.Status), rendered from their one home by make derive. */
+ * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
+ * (sasaki.tableaux.CF4), rendered from their one home by make derive. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -287,14 +288,6 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
         }
     }
 }
-
-static const double CF4_S2[4] = {0.5, 0.0, 0.0, 0.0};
-static const double CF4_S3[4] = {0.0, 0.5, 0.0, 0.0};
-static const double CF4_S4R[4] = {-0.5, 0.0, 1.0, 0.0}; /* applied after stage 2's factor */
-static const double CF4_S4V[4] = {0.0, 0.0, 1.0, 0.0};
-static const double CF4_O1[4] = {3.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, -1.0 / 12.0};
-static const double CF4_O2[4] = {-1.0 / 12.0, 2.0 / 12.0, 2.0 / 12.0, 3.0 / 12.0};
-static const double CF4_OV[4] = {1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0};
 
 /* R <- R (3 I - R^T R)/2 for every rotation field */
 static void cf4_reorthogonalise(double* y)
