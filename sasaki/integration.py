@@ -42,6 +42,7 @@ import numpy as np
 
 from . import so3, validation
 from .backends import rkmk as _rkmk
+from .newton_schulz import reorthonormalise
 from .tableaux import CF4, DOPRI5
 
 __all__ = [
@@ -124,10 +125,7 @@ def cf4_step(bound, Y, h):
     for beta in CF4.output:
         Yn = build(rots(Yn), v0, combine(G, beta, "r"))
     Yn[:, vec] = v0 + combine(G, CF4.rk.b, "v")
-    for o in rot:
-        R = Yn[:, o : o + 9].reshape(m, 3, 3)
-        RtR = np.swapaxes(R, -1, -2) @ R
-        Yn[:, o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * RtR)).reshape(m, 9)
+    reorthonormalise(Yn, rot)
     return Yn
 
 
@@ -364,13 +362,6 @@ class _Dopri5Step:
         return y_new, math.sqrt(float(np.mean((err / sc) ** 2)))
 
 
-def _reorthonormalise(y: np.ndarray, rot) -> None:
-    """One Newton--Schulz step on each rotation, against drift in exp products."""
-    for o in rot:
-        R = y[o : o + 9].reshape(3, 3)
-        y[o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * R.T @ R)).ravel()
-
-
 def integrate_adaptive(
     system, y0, T, rtol=1e-10, atol=None, t0=0.0, h0=None, max_steps=200000,
     backend="auto", **params,
@@ -412,7 +403,7 @@ def integrate_adaptive(
             y_new, en = step.attempt(y, K, h)
         dense.append((K.copy(), h))
         t = t + h if t_end - (t + h) > 1e-14 * max(1.0, abs(t_end)) else t_end
-        _reorthonormalise(y_new, rot)
+        reorthonormalise(y_new, rot)  # against drift in products of exponentials
         y = y_new
         ts.append(t)
         states.append(y.copy())

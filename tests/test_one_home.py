@@ -2,7 +2,9 @@
 
 * the C kernels' return statuses: :class:`sasaki.status.Status`, rendered into
   every generated source by ``make derive``;
-* CF4's coefficients: :data:`sasaki.tableaux.CF4`, rendered for ``kernels/cf4.h``.
+* CF4's coefficients: :data:`sasaki.tableaux.CF4`, rendered for ``kernels/cf4.h``;
+* the Newton--Schulz re-orthonormalisation of the numpy integrators:
+  :mod:`sasaki.newton_schulz`.
 """
 from __future__ import annotations
 
@@ -11,7 +13,9 @@ import os
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from sasaki.backends import build
 from sasaki.status import Status, c_defines
@@ -119,3 +123,31 @@ def test_cf4_kernel_defines_no_coefficients_of_its_own():
     assert not re.search(r"static const double CF4_", text)
     assert "CF4_O1" in text  # it reads the rendered ones
 
+
+def _sources(folder: str = "sasaki") -> dict[str, str]:
+    return {str(p.relative_to(REPO)): p.read_text() for p in sorted((REPO / folder).rglob("*.py"))}
+
+
+def test_newton_schulz_step_has_one_home():
+    step = re.compile(r"1\.5 \* (?:np\.eye\(3\)|_I3)")
+    assert [f for f, text in _sources().items() if step.search(text)] == [
+        "sasaki/newton_schulz.py"]
+
+
+def test_reorthonormalise_halves_the_digits_of_the_drift():
+    """One step squares the distance from SO(3) (up to a constant): 1e-6 -> ~1e-11."""
+    from sasaki.newton_schulz import reorthonormalise
+
+    rng = np.random.default_rng(3)
+    R = Rotation.random(6, random_state=4).as_matrix() + 1e-6 * rng.normal(size=(6, 3, 3))
+    Y = np.concatenate([rng.normal(size=(6, 2)), R.reshape(6, 9), rng.normal(size=(6, 3))], 1)
+    before = Y.copy()
+    assert np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max() >= 1e-6
+    reorthonormalise(Y, [2])
+    R1 = Y[:, 2:11].reshape(6, 3, 3)
+    drift = np.abs(np.swapaxes(R1, -1, -2) @ R1 - np.eye(3)).max()
+    assert drift <= 1e-10
+    assert np.array_equal(Y[:, :2], before[:, :2]) and np.array_equal(Y[:, 11:], before[:, 11:])
+    y = before[0].copy()  # one state, (n,)
+    reorthonormalise(y, [2])
+    assert np.abs(y - Y[0]).max() <= 1e-15

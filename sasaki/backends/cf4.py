@@ -4,7 +4,8 @@ Same method, same stage order and same trivialised sensitivities as the C
 kernel (``templates/c/kernels/cf4.h``; see there for the scheme), written
 with the generated numpy ``stage`` / ``stage_jacobian`` functions, the
 coefficients of :data:`sasaki.tableaux.CF4` and the single-vector
-exponential of :mod:`sasaki.so3`.  One Python loop over steps: slow (tens of
+exponential of :mod:`sasaki.so3` and the re-orthonormalisation of
+:mod:`sasaki.newton_schulz`.  One Python loop over steps: slow (tens of
 microseconds per step), but independent of the C code, so the tests also use
 it to cross-check the kernel.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from sasaki import so3
+from sasaki.newton_schulz import reorthonormalise
 from sasaki.tableaux import CF4
 
 __all__ = ["cf4_integrate"]
@@ -76,9 +78,7 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
             ynew, Pnew = y.copy(), Phi.copy()
             rot_factor(ysrc, Tsrc, G, dG, beta, ynew, Pnew)
         vec_update(y, Phi, G, dG, CF4.rk.b, ynew, Pnew)
-        for r in range(nrot):  # one Newton-Schulz step, as the C kernel
-            R = ynew[rot[r] : rot[r] + 9].reshape(3, 3)
-            ynew[rot[r] : rot[r] + 9] = (R @ (1.5 * np.eye(3) - 0.5 * (R.T @ R))).ravel()
+        reorthonormalise(ynew, rot)  # as the C kernel
         states[k + 1] = ynew
         if sens:
             Phi = Pnew

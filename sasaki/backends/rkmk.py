@@ -14,18 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from sasaki import so3
+from sasaki.newton_schulz import reorthonormalise
 from sasaki.so3 import right_jacobian_inv_derivative as jrinv_derivative
 from sasaki.tableaux import DOP853, Tableau
 
 __all__ = ["rkmk_step", "rkmk_integrate", "jrinv_derivative"]
-
-
-def _reorthogonalise(Y, rot):
-    """One Newton-Schulz step ``R (3 I - R^T R) / 2`` per rotation field, as the C kernel."""
-    m = Y.shape[0]
-    for o in rot:
-        R = Y[:, o : o + 9].reshape(m, 3, 3)
-        Y[:, o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * np.swapaxes(R, -1, -2) @ R)).reshape(m, 9)
 
 
 def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
@@ -73,7 +66,7 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
             )
         K.append(Ki)
     out, _ = combine(b, K)
-    _reorthogonalise(out, rot)
+    reorthonormalise(out, rot)
     return out
 
 
@@ -137,7 +130,7 @@ def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DO
                     )
                 dK.append(dKi)
         ynew, _, Pnew, _ = combine(y, b, K, dK)
-        _reorthogonalise(ynew[None], rot)
+        reorthonormalise(ynew[None], rot)
         states[k + 1] = ynew
         Phi = Pnew
     return (states, Phi) if sens else states
