@@ -18,7 +18,8 @@ fixed step (:func:`integrate_fixed`)
     between two nodes is *one step of the partial length* ``t - t_k`` from the
     node ``t_k`` below ``t`` -- the same method at the same accuracy, not an
     interpolant of samples.  Partial steps are evaluated vectorised over all
-    requested times (:func:`cf4_step`, :func:`sasaki.backends.rkmk.rkmk_step`).
+    requested times (:func:`sasaki.backends.cf4.cf4_step`,
+    :func:`sasaki.backends.rkmk.rkmk_step`).
 adaptive (:func:`integrate_adaptive`)
     Runge--Kutta--Munthe-Kaas on the Dormand--Prince 5(4) pair: for a step
     from ``(R_n, v_n)`` the algebra variable ``u`` with
@@ -41,9 +42,10 @@ import math
 import numpy as np
 
 from . import so3, validation
+from .backends import cf4 as _cf4
 from .backends import rkmk as _rkmk
 from .newton_schulz import reorthonormalise
-from .tableaux import CF4, DOPRI5
+from .tableaux import DOPRI5
 
 __all__ = [
     "Trajectory",
@@ -86,47 +88,12 @@ def _geometry(sysm):
 def cf4_step(bound, Y, h):
     """One CF4 step of size ``h`` (scalar or ``(m,)``) from each row of ``Y`` ``(m, n)``.
 
-    The scheme (:data:`sasaki.tableaux.CF4`: stage order, exponentials and
-    the final Newton--Schulz re-orthogonalisation) is that of the generated
-    C kernel and of :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with
-    them to rounding (tested).  Returns ``(m, n)``.
+    :func:`sasaki.backends.cf4.cf4_step` with ``bound``'s stage map and layout:
+    the scheme of the generated C kernel and of
+    :func:`sasaki.backends.cf4.cf4_integrate`.  Returns ``(m, n)``.
     """
-    Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
-    m = Y.shape[0]
-    h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
     rot, vec = _geometry(bound.system)
-    nr = len(rot)
-
-    def rots(Z):
-        return [Z[:, o : o + 9].reshape(m, 3, 3) for o in rot]
-
-    def combine(G, c, part):
-        acc = 0.0
-        for j in range(len(c)):
-            if c[j]:
-                acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
-        return h * acc
-
-    def build(Rbase, v, a):
-        Z = np.empty_like(Y)
-        for r, o in enumerate(rot):
-            Z[:, o : o + 9] = (Rbase[r] @ so3.exp(a[:, 3 * r : 3 * r + 3])).reshape(m, 9)
-        Z[:, vec] = v
-        return Z
-
-    v0 = Y[:, vec]
-    Ys = [Y]
-    G = [bound.stage(Y)]
-    for i, (base, alpha) in enumerate(CF4.stages, 1):
-        Ys.append(build(rots(Ys[base]), v0 + combine(G, CF4.rk.a[i], "v"),
-                        combine(G, alpha, "r")))
-        G.append(bound.stage(Ys[i]))
-    Yn = Y
-    for beta in CF4.output:
-        Yn = build(rots(Yn), v0, combine(G, beta, "r"))
-    Yn[:, vec] = v0 + combine(G, CF4.rk.b, "v")
-    reorthonormalise(Yn, rot)
-    return Yn
+    return _cf4.cf4_step(bound.stage, Y, h, rot, vec)
 
 
 # ---------------------------------------------------------------------------

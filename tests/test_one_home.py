@@ -151,3 +151,29 @@ def test_reorthonormalise_halves_the_digits_of_the_drift():
     y = before[0].copy()  # one state, (n,)
     reorthonormalise(y, [2])
     assert np.abs(y - Y[0]).max() <= 1e-15
+
+
+def test_cf4_step_has_one_home():
+    """The step's structure (stages, output factors) is written once, in backends/cf4.py;
+    integration's partial steps and the reference integrator both go through it."""
+    scheme = re.compile(r"for \w+ in CF4\.output")
+    assert [f for f, text in _sources().items() for _ in scheme.finditer(text)] == [
+        "sasaki/backends/cf4.py"]
+
+
+def test_partial_cf4_steps_are_the_reference_integrators_steps():
+    """A full-length partial step of a trajectory is the step the numpy integrator took,
+    to rounding (the vectorised and the single-state exponentials of so3)."""
+    from sasaki.backends.cf4 import cf4_integrate
+    from sasaki.dynamics import load_system
+    from sasaki.integration import cf4_step
+
+    sysm = load_system("cubic", backend="numpy")
+    J = np.diag([1.0, 2.0, 3.0])
+    b = sysm.bind(J=J)
+    rng = np.random.default_rng(5)
+    y0 = np.concatenate([Rotation.from_rotvec(rng.normal(size=3)).as_matrix().ravel(),
+                         rng.normal(size=9)])
+    states = cf4_integrate(sysm.module, y0, 0.05, 4, b._kw)
+    steps = cf4_step(b, states[:-1], 0.05)
+    assert np.abs(steps - states[1:]).max() <= 1e-14

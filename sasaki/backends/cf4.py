@@ -1,13 +1,20 @@
-"""Reference CF4 integrator in numpy (fallback of ``integrate_fixed`` without C).
+"""The CF4 step in numpy: the reference integrator and the vectorised partial step.
 
 Same method, same stage order and same trivialised sensitivities as the C
 kernel (``templates/c/kernels/cf4.h``; see there for the scheme), written
 with the generated numpy ``stage`` / ``stage_jacobian`` functions, the
-coefficients of :data:`sasaki.tableaux.CF4` and the single-vector
-exponential of :mod:`sasaki.so3` and the re-orthonormalisation of
-:mod:`sasaki.newton_schulz`.  One Python loop over steps: slow (tens of
-microseconds per step), but independent of the C code, so the tests also use
-it to cross-check the kernel.
+coefficients of :data:`sasaki.tableaux.CF4`, the exponentials of
+:mod:`sasaki.so3` and the re-orthonormalisation of :mod:`sasaki.newton_schulz`.
+The step's structure (which stage starts from which, the output factors, the
+vector parts) is written once, in :func:`_scheme`; two arithmetics plug into it:
+
+* :func:`cf4_integrate`: one state per step, with the tangent of the
+  state-transition matrix (the fallback of ``integrate_fixed`` without C).
+  One Python loop over steps: slow (tens of microseconds per step), but
+  independent of the C code, so the tests also use it to cross-check the
+  kernel.
+* :func:`cf4_step`: one step from each of many states, each of its own
+  length (the exact partial steps of :class:`sasaki.integration.Trajectory`).
 """
 from __future__ import annotations
 
@@ -17,7 +24,29 @@ from sasaki import so3
 from sasaki.newton_schulz import reorthonormalise
 from sasaki.tableaux import CF4
 
-__all__ = ["cf4_integrate"]
+__all__ = ["cf4_integrate", "cf4_step"]
+
+
+def _scheme(start, evaluate, rotate, shift):
+    """One step of :data:`sasaki.tableaux.CF4` from ``start``, in any arithmetic.
+
+    ``evaluate(point)`` is a stage's stage map; ``rotate(base, G, c)`` a new
+    point whose rotations are ``base``'s times ``exp(h sum_j c_j omega_j)``;
+    ``shift(point, start, G, c)`` sets the vector part of ``point`` to
+    ``start``'s plus ``h sum_j c_j k_j`` (``G``: the stage maps so far).
+    Returns the new point, before its re-orthonormalisation.
+    """
+    points, G = [start], [evaluate(start)]
+    for i, (base, alpha) in enumerate(CF4.stages, 1):
+        point = rotate(points[base], G, alpha)
+        shift(point, start, G, CF4.rk.a[i])
+        points.append(point)
+        G.append(evaluate(point))
+    new = start
+    for beta in CF4.output:
+        new = rotate(new, G, beta)
+    shift(new, start, G, CF4.rk.b)
+    return new
 
 
 def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
@@ -38,49 +67,78 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
     if sens:
         stms[0] = Phi
 
-    def evaluate(y, T):
+    # a point is (state, tangent), a stage map (g, dg)
+    def evaluate(point):
+        y, T = point
         g = mod.stage(y, **params)
         dg = mod.stage_jacobian(y, **params) @ T if sens else None
         return g, dg
 
-    def rot_factor(ybase, Tbase, G, dG, c, ydst, Tdst):
+    def rotate(base, G, c):
+        (ybase, Tbase), (ydst, Tdst) = base, (np.empty(n), np.empty((nt, nt)))
         for r in range(nrot):
-            a = h * sum(c[j] * G[j][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
+            a = h * sum(c[j] * G[j][0][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
             E = so3.exp1(a)
             R = ybase[rot[r] : rot[r] + 9].reshape(3, 3)
             ydst[rot[r] : rot[r] + 9] = (R @ E).ravel()
             if sens:
-                dc = h * sum(c[j] * dG[j][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
+                dc = h * sum(c[j] * G[j][1][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
                 th = Tbase[rtriv[r] : rtriv[r] + 3]
                 Tdst[rtriv[r] : rtriv[r] + 3] = E.T @ th + so3.right_jacobian1(a) @ dc
+        return ydst, Tdst
 
-    def vec_update(ybase, Tbase, G, dG, c, ydst, Tdst):
-        ydst[vec] = ybase[vec] + h * sum(c[j] * G[j][3 * nrot :] for j in range(len(c)) if c[j])
+    def shift(point, start, G, c):
+        (ydst, Tdst), (y, T) = point, start
+        ydst[vec] = y[vec] + h * sum(c[j] * G[j][0][3 * nrot :] for j in range(len(c)) if c[j])
         if sens:
-            Tdst[vtriv] = Tbase[vtriv] + h * sum(
-                c[j] * dG[j][3 * nrot :] for j in range(len(c)) if c[j]
+            Tdst[vtriv] = T[vtriv] + h * sum(
+                c[j] * G[j][1][3 * nrot :] for j in range(len(c)) if c[j]
             )
 
     for k in range(n_steps):
-        y = states[k]
-        G = [None] * CF4.rk.stages
-        dG = [None] * CF4.rk.stages
-        Y = [y.copy() for _ in range(CF4.rk.stages)]
-        T = [Phi.copy() for _ in range(CF4.rk.stages)]
-        G[0], dG[0] = evaluate(Y[0], T[0])
-        for i, (base, alpha) in enumerate(CF4.stages, 1):
-            rot_factor(Y[base], T[base], G, dG, alpha, Y[i], T[i])
-            vec_update(y, Phi, G, dG, CF4.rk.a[i], Y[i], T[i])
-            G[i], dG[i] = evaluate(Y[i], T[i])
-        ynew, Pnew = y, Phi
-        for beta in CF4.output:
-            ysrc, Tsrc = ynew, Pnew
-            ynew, Pnew = y.copy(), Phi.copy()
-            rot_factor(ysrc, Tsrc, G, dG, beta, ynew, Pnew)
-        vec_update(y, Phi, G, dG, CF4.rk.b, ynew, Pnew)
-        reorthonormalise(ynew, rot)  # as the C kernel
+        ynew, Pnew = _scheme((states[k], Phi), evaluate, rotate, shift)
+        reorthonormalise(ynew, rot)
         states[k + 1] = ynew
         if sens:
             Phi = Pnew
             stms[k + 1] = Phi
     return (states, stms) if sens else states
+
+
+def cf4_step(stage, Y, h, rot, vec):
+    """One CF4 step of size ``h`` (scalar or ``shape=[m]``) from each state ``Y``
+    (``shape=[m, n]``), vectorised; the arguments are those of
+    :func:`sasaki.backends.rkmk.rkmk_step`.
+
+    Returns
+    -------
+    ndarray, shape=[m, n]
+        The states after the step: the scheme of :func:`cf4_integrate` and of the
+        C kernel (they agree to rounding, tested).
+    """
+    Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
+    m = Y.shape[0]
+    h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
+    nr = len(rot)
+
+    def combine(G, c, part):
+        acc = 0.0
+        for j in range(len(c)):
+            if c[j]:
+                acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
+        return h * acc
+
+    def rotate(base, G, c):
+        a = combine(G, c, "r")
+        Z = np.empty_like(Y)
+        for r, o in enumerate(rot):
+            R = base[:, o : o + 9].reshape(m, 3, 3)
+            Z[:, o : o + 9] = (R @ so3.exp(a[:, 3 * r : 3 * r + 3])).reshape(m, 9)
+        return Z
+
+    def shift(Z, start, G, c):
+        Z[:, vec] = start[:, vec] + combine(G, c, "v")
+
+    Yn = _scheme(Y, stage, rotate, shift)
+    reorthonormalise(Yn, rot)
+    return Yn
