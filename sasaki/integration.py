@@ -36,7 +36,6 @@ row-major entries, then the vector fields); ``tr(t)`` is ``(n,)`` for scalar
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
@@ -45,7 +44,7 @@ from . import so3, validation
 from .backends import cf4 as _cf4
 from .backends import rkmk as _rkmk
 from .newton_schulz import reorthonormalise
-from .tableaux import DOPRI5
+from .tableaux import DOPRI5, gauss_legendre
 
 __all__ = [
     "Trajectory",
@@ -99,16 +98,6 @@ def cf4_step(bound, Y, h):
 # ---------------------------------------------------------------------------
 # Trajectories
 # ---------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-def gauss_legendre(order):
-    """Nodes in ``[0, 1]`` and weights (summing to 1) of the ``order``-point rule
-    (read-only arrays, computed once per order)."""
-    x, w = np.polynomial.legendre.leggauss(int(order))
-    x, w = 0.5 * (x + 1.0), 0.5 * w
-    x.flags.writeable = w.flags.writeable = False
-    return x, w
-
-
 class Trajectory:
     """A solution of a generated system on ``[t0, t1]``, exact to integration accuracy.
 

@@ -7,6 +7,11 @@ estimators and dense output).  Applied by Munthe-Kaas's method with the exact
 ``dexp^{-1}`` of SO(3) it keeps order 8 on the group (RKMK8, see
 ``templates/c/kernels/rkmk.h`` and :mod:`sasaki.backends.rkmk`).
 
+``gauss_legendre(order)``: the nodes and weights of the Gauss--Legendre rule on
+``[0, 1]``, the stages of the Gauss collocation methods
+(:mod:`sasaki.ocp.collocation`) and the quadrature of
+:meth:`sasaki.integration.Trajectory.quad`.
+
 ``DOPRI5``: the 7-stage Dormand--Prince 5(4) pair with its error weights and
 dense output (the same matrices as scipy's ``RK45``), the adaptive RKMK of
 :func:`sasaki.integration.integrate_adaptive`.
@@ -26,9 +31,12 @@ CF4's RK4 up to order 4, and CF4's order 4 on SO(3).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
-__all__ = ["Tableau", "EmbeddedTableau", "CommutatorFree", "DOP853", "DOPRI5", "CF4"]
+__all__ = ["Tableau", "EmbeddedTableau", "CommutatorFree", "DOP853", "DOPRI5", "CF4",
+           "gauss_legendre"]
 
 
 class Tableau:
@@ -233,3 +241,24 @@ CF4 = CommutatorFree(
         [1 / 6, 1 / 3, 1 / 3, 1 / 6],
     ),
 )
+
+
+@functools.lru_cache(maxsize=16)
+def gauss_legendre(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``order``-point Gauss--Legendre rule on ``[0, 1]``.
+
+    Parameters
+    ----------
+    order : int
+        The number of nodes, ``>= 1`` (exact for polynomials of degree ``2 order - 1``).
+
+    Returns
+    -------
+    x, w : ndarray, shape=[order]
+        Nodes in ``(0, 1)``, increasing, and weights summing to 1 (numpy's rule on
+        ``[-1, 1]`` mapped: ``(x + 1) / 2``, ``w / 2``); read-only, computed once per order.
+    """
+    x, w = np.polynomial.legendre.leggauss(int(order))
+    x, w = 0.5 * (x + 1.0), 0.5 * w
+    x.flags.writeable = w.flags.writeable = False
+    return x, w

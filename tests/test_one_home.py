@@ -177,3 +177,21 @@ def test_partial_cf4_steps_are_the_reference_integrators_steps():
     states = cf4_integrate(sysm.module, y0, 0.05, 4, b._kw)
     steps = cf4_step(b, states[:-1], 0.05)
     assert np.abs(steps - states[1:]).max() <= 1e-14
+
+
+def test_gauss_legendre_nodes_have_one_home():
+    assert [f for f, text in _sources().items() if "leggauss" in text] == ["sasaki/tableaux.py"]
+
+
+@pytest.mark.parametrize("d", [1, 2, 3, 5])
+def test_collocation_and_quadrature_share_the_gauss_rule(d):
+    """The collocation grid of sasaki.ocp is the rule of Trajectory.quad, bit for bit, and
+    the rule integrates polynomials of degree 2 d - 1 exactly."""
+    from sasaki.ocp.collocation import Gauss
+    from sasaki.tableaux import gauss_legendre
+
+    x, w = gauss_legendre(d)
+    g = Gauss.of_degree(d)
+    assert np.array_equal(g.c, np.concatenate(([0.0], x))) and np.array_equal(g.w, w)
+    for k in range(2 * d):
+        assert abs(w @ x**k - 1.0 / (k + 1)) <= 1e-15

@@ -59,6 +59,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
 from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
+from ..tableaux import gauss_legendre
 
 __all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
            "differentiation_matrix", "evaluate",
@@ -100,10 +101,10 @@ class Gauss:
 
     @classmethod
     def of_degree(cls, d: int) -> Gauss:
-        x, w = np.polynomial.legendre.leggauss(d)
-        c = np.concatenate(([0.0], 0.5 * (x + 1.0)))
+        x, w = gauss_legendre(d)
+        c = np.concatenate(([0.0], x))
         D = differentiation_matrix(c)[1:]
-        return cls(c=c, D=D, end=lagrange(c, np.array([1.0]))[0], w=0.5 * w)
+        return cls(c=c, D=D, end=lagrange(c, np.array([1.0]))[0], w=w)
 
     @property
     def degree(self) -> int:
