@@ -284,6 +284,19 @@ def test_generated_source_compiles_with_every_warning_an_error(tmp_path):
 
 
 @needs_cc
+@pytest.mark.parametrize("name", ["cubic", "tracking_cubic"])
+def test_generated_header_declares_what_its_source_defines(name, tmp_path):
+    """c_<name>.h then c_<name>.c in one translation unit: a declaration that differs
+    from its definition (a run-limit argument missing) is an error."""
+    folder = toys.generated_dir()
+    if not (folder / f"c_{name}.c").is_file():
+        pytest.skip("generated/ not present")
+    unit = tmp_path / "unit.c"
+    unit.write_text(f'#include "{folder / f"c_{name}.h"}"\n#include "{folder / f"c_{name}.c"}"\n')
+    _strict_compile(unit, tmp_path / "unit.o")
+
+
+@needs_cc
 def test_kernel_headers_integrate_the_toy_exactly():
     """The standalone kernels on the harness's toy Rdot = R hat(w), wdot = -c w.
 
