@@ -18,7 +18,8 @@ fixed step (:func:`integrate_fixed`)
     between two nodes is *one step of the partial length* ``t - t_k`` from the
     node ``t_k`` below ``t`` -- the same method at the same accuracy, not an
     interpolant of samples.  Partial steps are evaluated vectorised over all
-    requested times (:func:`cf4_step`, :func:`sasaki.backends.rkmk.rkmk_step`).
+    requested times (:func:`sasaki.backends.cf4.cf4_step`,
+    :func:`sasaki.backends.rkmk.rkmk_step`).
 adaptive (:func:`integrate_adaptive`)
     Runge--Kutta--Munthe-Kaas on the Dormand--Prince 5(4) pair: for a step
     from ``(R_n, v_n)`` the algebra variable ``u`` with
@@ -35,14 +36,15 @@ row-major entries, then the vector fields); ``tr(t)`` is ``(n,)`` for scalar
 """
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 
 from . import so3, validation
+from .backends import cf4 as _cf4
 from .backends import rkmk as _rkmk
-from .tableaux import CF4, DOPRI5
+from .newton_schulz import reorthonormalise
+from .tableaux import DOPRI5, gauss_legendre
 
 __all__ = [
     "Trajectory",
@@ -85,65 +87,17 @@ def _geometry(sysm):
 def cf4_step(bound, Y, h):
     """One CF4 step of size ``h`` (scalar or ``(m,)``) from each row of ``Y`` ``(m, n)``.
 
-    The scheme (:data:`sasaki.tableaux.CF4`: stage order, exponentials and
-    the final Newton--Schulz re-orthogonalisation) is that of the generated
-    C kernel and of :func:`sasaki.backends.cf4.cf4_integrate`; it agrees with
-    them to rounding (tested).  Returns ``(m, n)``.
+    :func:`sasaki.backends.cf4.cf4_step` with ``bound``'s stage map and layout:
+    the scheme of the generated C kernel and of
+    :func:`sasaki.backends.cf4.cf4_integrate`.  Returns ``(m, n)``.
     """
-    Y = np.ascontiguousarray(np.atleast_2d(Y), dtype=float)
-    m = Y.shape[0]
-    h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
     rot, vec = _geometry(bound.system)
-    nr = len(rot)
-
-    def rots(Z):
-        return [Z[:, o : o + 9].reshape(m, 3, 3) for o in rot]
-
-    def combine(G, c, part):
-        acc = 0.0
-        for j in range(len(c)):
-            if c[j]:
-                acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
-        return h * acc
-
-    def build(Rbase, v, a):
-        Z = np.empty_like(Y)
-        for r, o in enumerate(rot):
-            Z[:, o : o + 9] = (Rbase[r] @ so3.exp(a[:, 3 * r : 3 * r + 3])).reshape(m, 9)
-        Z[:, vec] = v
-        return Z
-
-    v0 = Y[:, vec]
-    Ys = [Y]
-    G = [bound.stage(Y)]
-    for i, (base, alpha) in enumerate(CF4.stages, 1):
-        Ys.append(build(rots(Ys[base]), v0 + combine(G, CF4.rk.a[i], "v"),
-                        combine(G, alpha, "r")))
-        G.append(bound.stage(Ys[i]))
-    Yn = Y
-    for beta in CF4.output:
-        Yn = build(rots(Yn), v0, combine(G, beta, "r"))
-    Yn[:, vec] = v0 + combine(G, CF4.rk.b, "v")
-    for o in rot:
-        R = Yn[:, o : o + 9].reshape(m, 3, 3)
-        RtR = np.swapaxes(R, -1, -2) @ R
-        Yn[:, o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * RtR)).reshape(m, 9)
-    return Yn
+    return _cf4.cf4_step(bound.stage, Y, h, rot, vec)
 
 
 # ---------------------------------------------------------------------------
 # Trajectories
 # ---------------------------------------------------------------------------
-@functools.lru_cache(maxsize=16)
-def gauss_legendre(order):
-    """Nodes in ``[0, 1]`` and weights (summing to 1) of the ``order``-point rule
-    (read-only arrays, computed once per order)."""
-    x, w = np.polynomial.legendre.leggauss(int(order))
-    x, w = 0.5 * (x + 1.0), 0.5 * w
-    x.flags.writeable = w.flags.writeable = False
-    return x, w
-
-
 class Trajectory:
     """A solution of a generated system on ``[t0, t1]``, exact to integration accuracy.
 
@@ -364,13 +318,6 @@ class _Dopri5Step:
         return y_new, math.sqrt(float(np.mean((err / sc) ** 2)))
 
 
-def _reorthonormalise(y: np.ndarray, rot) -> None:
-    """One Newton--Schulz step on each rotation, against drift in exp products."""
-    for o in rot:
-        R = y[o : o + 9].reshape(3, 3)
-        y[o : o + 9] = (R @ (1.5 * np.eye(3) - 0.5 * R.T @ R)).ravel()
-
-
 def integrate_adaptive(
     system, y0, T, rtol=1e-10, atol=None, t0=0.0, h0=None, max_steps=200000,
     backend="auto", **params,
@@ -412,7 +359,7 @@ def integrate_adaptive(
             y_new, en = step.attempt(y, K, h)
         dense.append((K.copy(), h))
         t = t + h if t_end - (t + h) > 1e-14 * max(1.0, abs(t_end)) else t_end
-        _reorthonormalise(y_new, rot)
+        reorthonormalise(y_new, rot)  # against drift in products of exponentials
         y = y_new
         ts.append(t)
         states.append(y.copy())

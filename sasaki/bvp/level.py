@@ -15,6 +15,7 @@ import numpy as np
 
 from sasaki.integration import Trajectory
 
+from ..status import Status
 from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
@@ -34,7 +35,7 @@ MIN_STEPS = {"rk8": 2, "cf4": 8}
 # statuses of the C level solve after which the Python path can do better: a failed
 # line search (it adds Levenberg-Marquardt), a singular Jacobian (least squares), a
 # step count beyond the C buffer
-PYTHON_HELPS = (2, 4, 6)
+PYTHON_HELPS = (Status.LINE_SEARCH_FAILED, Status.SINGULAR, Status.STEPS_CAPPED)
 
 
 class Options(NamedTuple):  # immutable, and built per solve: a tuple is cheapest
@@ -295,7 +296,7 @@ def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
     )
     ctx.iterations += k
     ctx.c_status.append(rc)
-    if rc == 0:
+    if rc == Status.OK:
         return LevelResult(True, it_c, sh_c.with_steps(n), outs, n, err)
     if rc not in PYTHON_HELPS:
         # not converged, non-finite or unverified: the Python path would repeat the
