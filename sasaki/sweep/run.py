@@ -81,7 +81,7 @@ __all__ = ["run", "manifest", "batches", "check_options", "cores", "ClusterError
 log = logging.getLogger("sasaki.sweep")
 
 #: points per task when the spec gives none: with the paper's two nominals a point
-#: takes 7.5 ms on session 10's machine and 25 ms on session 9's, so 64 points are
+#: takes 7.5 ms on an AMD EPYC (2 cores) and 25 ms on a slower machine, so 64 points are
 #: 0.5-1.6 s of work (16, at 0.12 s a task there, gave pool / one worker 1.85-1.87
 #: and Dask / pool 0.955-0.968; 64 gave 1.95-1.97 and 0.969-0.978, bench_sweep)
 DEFAULT_BATCH = 64
@@ -95,7 +95,7 @@ LOG_EVERY = 60.0
 #: the Dask configuration of a local cluster (``dask_local=True``): no statistical
 #: profiler (a thread that takes the GIL every 10 ms to sample the task's stack),
 #: and the event loops' periodic checks at 1-5 s, not 20-500 ms.  On 2 cores with
-#: both busy, the defaults cost ~6 % of the throughput (session 9: Dask / pool
+#: both busy, the defaults cost ~6 % of the throughput (Dask / pool
 #: 0.90 -> 0.96, medians of 5 rounds); there is no dashboard to show the profiles.
 LOCAL_DASK_CONFIG = {
     "distributed.worker.profile.enabled": False,

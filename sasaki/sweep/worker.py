@@ -66,7 +66,7 @@ def _tune_malloc() -> bool:
     which also fixes the mmap threshold at 128 KiB.  A point's arrays (a
     tracking run's states are ~0.7 MB) were then mapped and unmapped, or
     trimmed off the arena, on every call: 1,450 page faults a point against 2
-    in a pool worker, and 10-40 % more CPU time a point (session 9).  These
+    in a pool worker, and 10-40 % more CPU time a point (benchmarks/bench_sweep.py).  These
     values are glibc's own dynamic ceilings; a sweep worker's memory is small.
     """
     global _MALLOC_TUNED
