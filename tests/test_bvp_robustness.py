@@ -216,6 +216,31 @@ def test_min_command_battery_subset():
         assert any(r.stage is Stage.DIRECT for r in sol.stages)
 
 
+def test_min_command_converges_at_its_rounding_floor():
+    """Seed 2024 #155 (inertia ratio 7.9, T = 7.9): Newton from the direct rung's optimum
+    reaches |F| ~5e-11 <= tol, but its shooting Jacobian's condition (~3e9) turns the
+    residual's rounding noise into Newton steps of 3e-12 to 2e-11 relative, never below
+    the jet problems' step test of 1e-12 (it failed after 40 such steps at every step
+    count).  The minimum-command step test accepts it; the curve meets the continuous
+    data and costs what the direct route's optimum from it costs."""
+    pytest.importorskip("casadi")
+    import battery
+
+    from sasaki.ocp import solve_min_command
+
+    d, kw = battery.problem(2024, 155, "min_command")
+    sol = solve_bvp("min_command", **d, **kw, time_limit=None)
+    battery.check(sol, d)
+    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+                            kw["C"], kw["K"], guess=sol)
+    assert abs(sol.cost - ocp.cost) <= 1e-6 * ocp.cost
+    # the jet problems keep their step test: the default is step_tol = 1e-12 there
+    d2, kw2 = battery.problem(2024, 155, "cubic_tension")
+    a = solve_bvp("cubic_tension", **d2, **kw2)
+    b = solve_bvp("cubic_tension", **d2, **kw2, step_tol=1e-12)
+    assert np.array_equal(a.y0, b.y0) and a.residual_history == b.residual_history
+
+
 # The two development seeds of the battery for min_command, 200 problems each, the time
 # limit in CPU seconds (battery.cpu_clock: the measurement does not depend on the
 # machine's load).  Measured on the two shared cores (2026-12-24, load 4 to 9): 176/200

@@ -71,6 +71,9 @@ class ProblemSpec:
     #: time), and on the 18 of the first 40 battery problems of seed 2024 with the
     #: paper's J both 0.7 and 1 s solved all 18
     segment_length: float = 2.0
+    #: the default ``step_tol`` of :func:`sasaki.solve_bvp`: the last Newton step
+    #: ``<= step_tol * max(1, |z|_inf)`` (see :data:`STEP_TOL_MC`)
+    step_tol: float = 1e-12
 
     @property
     def n(self):
@@ -121,6 +124,17 @@ class ProblemSpec:
 
 #: The segment length of the minimum-command problems (see ProblemSpec.segment_length).
 SEGMENT_MC = 1.0
+#: The Newton step test of the minimum-command problems; their residual test is the
+#: jet problems' ``|F|_inf <= tol`` (1e-10).  Their shooting Jacobian is far worse
+#: conditioned (~3e9 on battery problems with inertia ratios 5 to 30: the W3, W4
+#: unknowns against the end rows) and their right-hand side carries ~1e-13 relative
+#: rounding error there, so at the converged iterate |F|_inf sits at a floor of
+#: 2e-11 to 8e-11 and every further Newton step is rounding noise of 3e-12 to 2e-11
+#: relative: battery seed 2024 #155 (ratio 7.9) ran 40 such steps at each of two
+#: step counts, none below the jet problems' 1e-12, and failed.  1e-10 accepts the
+#: floor's steps; the returned curve still meets |F|_inf <= tol and is checked
+#: against the continuous data (tests/battery.py ``check``).
+STEP_TOL_MC = 1e-10
 
 PROBLEMS = {
     "cubic": ProblemSpec("cubic", "cubic", 2, ("W1", "W2"), ("W0",), ("W0",), ()),
@@ -138,15 +152,16 @@ PROBLEMS = {
     "min_command": ProblemSpec(
         "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
         start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
-        segment_length=SEGMENT_MC,
+        segment_length=SEGMENT_MC, step_tol=STEP_TOL_MC,
     ),
     "min_command_clamped": ProblemSpec(
         "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
-        ("W0", "W1"), ("C",), segment_length=SEGMENT_MC,
+        ("W0", "W1"), ("C",), segment_length=SEGMENT_MC, step_tol=STEP_TOL_MC,
     ),
     "min_command_mixed": ProblemSpec(
         "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
         ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=SEGMENT_MC,
+        step_tol=STEP_TOL_MC,
     ),
 }
 

@@ -30,7 +30,7 @@ __all__ = ["solve_bvp"]
 
 def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, eps2=None,
               W1_0=None, W1_T=None, *, C=None, K=None, tau0=None, tauT=None,
-              segments=None, steps=None, tol=1e-10, step_tol=1e-12,
+              segments=None, steps=None, tol=1e-10, step_tol=None,
               max_iter=40, continuation=True, int_tol=None, coarse_tol=1e-3,
               steps_per_unit=None, method="rk8", system=None,
               backend="auto", time_limit=DEFAULT_TIME_LIMIT, initial=None) -> BVPSolution:
@@ -62,7 +62,9 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     steps : integrator steps per segment of the final solve (default: the
         estimated integration error of the residual is ``<= int_tol``).
     tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
-        ``<= step_tol * max(1, |z|_inf)``, both at the final step count.
+        ``<= step_tol * max(1, |z|_inf)``, both at the final step count (default
+        ``step_tol``: 1e-12, 1e-10 for the ``min_command`` problems, whose steps at
+        their rounding floor are larger: ``sasaki.bvp.problems.STEP_TOL_MC``).
     int_tol : integration-error target of the residual (default ``tol``).
     coarse_tol, steps_per_unit : the coarse level: Newton with exact Jacobians on
         ``~ steps_per_unit * T * (time-scale of the guess)`` steps, to ``|F| <= coarse_tol``
@@ -100,6 +102,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     K, data = _actuator(spec, params, C, K, data[0]), _torques(spec, params, data, tau0, tauT)
     system = _system(spec, system, backend)
     M0 = _segments(segments, data[0], spec.segment_length)
+    step_tol = spec.step_tol if step_tol is None else step_tol
     opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
