@@ -243,14 +243,17 @@ def test_min_command_converges_at_its_rounding_floor():
 
 # The two development seeds of the battery for min_command, 200 problems each, the time
 # limit in CPU seconds (battery.cpu_clock: the measurement does not depend on the
-# machine's load).  Measured on the two shared cores (2026-12-24, load 4 to 9): 176/200
-# (seed 2024) and 168/200 (seed 7), every solve by Newton or the direct rung within
-# 18 s of CPU.  The target is 199/200.  Of the 56 failures 49 stall at |F| 1e-11 to 1e-8,
-# the rounding floor of the generated min_command system at these inertias: its
-# right-hand side loses ~1e-13 relative (400-1000 ulp) at eigenvalue ratios 12-20,
-# against 1 ulp at the paper's (measured against an mpmath evaluation of the same
-# generated expressions).  These floors guard the measured level, 3 % below it.
-MIN_COMMAND_FLOOR = {2024: 170, 7: 162}  # of 200
+# machine's load).  Measured on the two shared cores (2026-12-24, load 2.5 to 4.1) with
+# the minimum-command step test (problems.STEP_TOL_MC): 180/200 (seed 2024) and 171/200
+# (seed 7), none over 20 s of CPU; 176 and 168 before it, and no problem solved then fails now.
+# The target is 199/200.  Of the 49 failures 44 end at a best |F| of 6e-12 to 1.2e-7
+# (40 of them <= 4e-9; the other 5 are ladder failures, |F| 1e-4 to 0.9).  Traced on
+# seed 2024 #21 and #188, the floor sits in the W3 and W4 continuity rows only (seed
+# 2024 #188: rows of R, W0, W1, W2, W3, W4 at 1e-15, 2e-14, 4e-13, 8e-12, 1e-10,
+# 7e-10; the end rows <= 2e-12), 1e-13 to 2e-12 relative to those jets' magnitudes
+# (|W4| 400 to 2700 there), so an absolute |F| <= 1e-10 is below their rounding floor.
+# These floors guard the measured level, 3 % below it.
+MIN_COMMAND_FLOOR = {2024: 174, 7: 165}  # of 200
 
 
 @pytest.mark.slow
