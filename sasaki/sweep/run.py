@@ -109,15 +109,22 @@ def manifest(spec: SweepSpec) -> dict:
     """The store manifest of ``spec`` (:mod:`sasaki.sweep.store`)."""
     import sasaki
 
+    from ..bvp.problems import get_problem
+    from ..scenario import NOMINALS
+
     return {
         "format": FORMAT,
         "fingerprint": spec.fingerprint,
         "spec": spec.doc,
         "sasaki": sasaki.__version__,
         "generated": generated_digest(),
-        # solve_bvp's defaults (the sweep does not change them) and the point budget;
-        # the CF4 step is the scenario's T / ((samples - 1) steps_per_sample)
-        "tolerances": {"bvp_tol": 1e-10, "bvp_step_tol": 1e-12, "time_limit": spec.time_limit},
+        # solve_bvp's defaults (the sweep does not change them: the step test is each
+        # nominal's problem's own) and the point budget; the CF4 step is the
+        # scenario's T / ((samples - 1) steps_per_sample)
+        "tolerances": {"bvp_tol": 1e-10,
+                       "bvp_step_tol": {n: get_problem(NOMINALS[n][0]).step_tol
+                                        for n in spec.nominals},
+                       "time_limit": spec.time_limit},
         "points": len(spec.points),
     }
 
