@@ -88,7 +88,7 @@ test: $(STAMP)
 test-slow: $(STAMP)
 	$(PY) -m pytest -q -m 'slow and not battery' $(PYTEST_PAR) $(PYTEST_ARGS) || test $$? -eq 5
 
-# The full BVP robustness battery (issue 11, tests/battery.py): 3 seeds x 800 solves,
+# The full BVP robustness battery (tests/battery.py): 3 seeds x 800 solves,
 # each under the 20 s time limit, ~3-4 min per seed on 2 cores (one solver per core);
 # a 24-solve subset runs in the default suite.
 test-battery: $(STAMP)

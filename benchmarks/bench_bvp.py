@@ -1,4 +1,4 @@
-"""Boundary-value benchmarks (issue 4): sasaki.solve_bvp against the user's baselines, one run.
+"""Boundary-value benchmarks: sasaki.solve_bvp against the user's baselines, one run.
 
 Case A: natural quintic in tension, paper J, eps1 = 0.01, eps2 = 0.5, T = 3.
 Baselines: CasADi cvodes single shooting with rootfinder 'newton' (the
@@ -271,7 +271,7 @@ def main(quiet=False):
                      t_s / t_o))
         rows.append((f"paper {name}: published-style script (paper_baseline.py)", t_p,
                      float("nan"), t_p / t_o2))
-    # issue 12's target: the minimum-command solve costs <= 3x the natural quintic's on
+    # the target: the minimum-command solve costs <= 3x the natural quintic's on
     # the paper's data (the ratio column here is min_command / natural quintic)
     from sasaki.scenario import PAPER as SCN
 

@@ -1,4 +1,4 @@
-"""The minimum-command solve (issue 12) against its two baselines, in the same run.
+"""The minimum-command solve against its two baselines, in the same run.
 
 1. ``solve_bvp("min_command")`` against ``solve_bvp("natural_quintic_tension")`` on the
    paper's data (target: at most 3x), interleaved (:func:`bench_bvp.paired`).

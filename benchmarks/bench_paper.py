@@ -11,7 +11,7 @@ checks that the comparison is like for like.
 
 Also measured: the full ``sasaki paper --out DIR`` in a fresh interpreter
 (imports, both solves, both simulations, every output file and both
-figures), with the build cache warm.  Targets (issue 5): >= 50x faster than
+figures), with the build cache warm.  Targets: >= 50x faster than
 the baseline; the full command < 5 s wall.
 
 Run alone: ``python benchmarks/bench_paper.py``.

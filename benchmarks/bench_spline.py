@@ -1,4 +1,4 @@
-"""Spline scaling (issue 13): the natural quintic in tension through N waypoints.
+"""Spline scaling: the natural quintic in tension through N waypoints.
 
 1. N = 10, 100, 1000 random waypoints (0.6-1.4 s apart, steps of 0.4 rad per
    axis, the paper's J and tensions, rest at both ends): seconds per segment,

@@ -1,4 +1,4 @@
-"""Sweep throughput (issue 14): one worker, the local pool, a local Dask cluster, the store's cost.
+"""Sweep throughput: one worker, the local pool, a local Dask cluster, the store's cost.
 
 A point is the paper's two nominals (two BVP solves, two tracking runs at
 the paper's 1001 samples); the points vary the rotation angle, the actuator's
@@ -41,7 +41,7 @@ import tempfile
 import time
 from pathlib import Path
 
-#: the commit issue 14 was filed against: its ``experiment.run`` took about
+#: the commit the throughput target was set against: its ``experiment.run`` took about
 #: 54 ms per scenario on the machine of the issue, and 50 points/s is 20 ms
 ISSUE_COMMIT = "8ba0f6c8931b165f99a7f6fee09855c7986a5c4d"
 #: a point's time over that run's, at most: 20 ms / 54 ms

@@ -1,4 +1,4 @@
-"""Baseline of issue 4: ``scipy.integrate.solve_bvp`` in a logarithmic chart, numpy RHS.
+"""The boundary-value baseline: ``scipy.integrate.solve_bvp`` in a logarithmic chart, numpy RHS.
 
 The approach of the paper's published scripts: the curve is written as
 ``R(t) = R0 exp(hat(xi(t)))``, so ``xi' = J_r(xi)^{-1} Omega`` (``J_r`` the

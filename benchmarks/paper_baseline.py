@@ -19,7 +19,7 @@ it:
   a plain Python loop at dt = 0.002.
 
 It serves two purposes: the speed baseline that ``sasaki paper`` is measured
-against (issue 5, "Performance"; issue 4, the paper-nominal benchmark), and a
+against (the experiment's performance target and the paper-nominal benchmark), and a
 second, independent route to the summary numbers.  It is deliberately neither
 optimised (no compiled kernels, no analytic BVP Jacobian) nor pessimised.
 
@@ -468,7 +468,7 @@ class SplineDesired:
 
 
 # --------------------------------------------------------------------------
-# Closed loop (issue 5, "Model and controller")
+# Closed loop (the model and controller of the experiment)
 # --------------------------------------------------------------------------
 def closed_loop(t, R, Om, tau, desired, p, J, Jinv):
     """Closed-loop vector field and controller signals at one time.
@@ -648,7 +648,7 @@ def jnorm(v, J):
 
 
 def summary(sim):
-    """The issue-5 summary numbers of one simulation.
+    """The experiment's summary numbers of one simulation.
 
     Parameters
     ----------

@@ -195,7 +195,7 @@ def _min_command_md() -> list[str]:
     return [
         "## `min_command`", "", fn.doc, "",
         "Paper: section \"Rigid Body Actuation\" (the plant $C\\dot\\tau + \\tau = KM$);"
-        " the functional is issue 12's, not the paper's.", "",
+        " the functional is this project's, not the paper's.", "",
         f"Lagrangian: $L = {LAGRANGIANS['min_command']}$", "",
         "Layout: " + ", ".join(f"`{f}` ({n})" for f, n in LAYOUTS["min_command"]) + ".", "",
         "Not tensorial in the metric, so no curvature normal form. The Euler-Poincare form below"

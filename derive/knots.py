@@ -1,4 +1,4 @@
-"""The knot conditions of the variational splines (issue 13), read off the boundary terms.
+"""The knot conditions of the variational splines, read off the boundary terms.
 
 A spline through attitudes ``R_i`` at times ``t_i`` minimises ``int L dt`` over
 curves that are ``C^(k-1)`` at the knots, for a Lagrangian of order ``k`` in

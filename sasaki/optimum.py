@@ -1,4 +1,4 @@
-"""How far the paper's nominals are from the minimum-command optimum (issue 12).
+"""How far the paper's nominals are from the minimum-command optimum.
 
 Every cost here is ``1/2 int |M|_J^2`` with the scenario's actuator
 ``C taudot + tau = K M``.  For a nominal it is the feed-forward cost
@@ -31,7 +31,7 @@ from .scenario import Scenario
 __all__ = ["nominal_costs", "open_loop_from_offset", "class_optima", "tension_study", "run",
            "STUDY_C"]
 
-#: the actuator time constants of the tension study (issue 12, point 4)
+#: the actuator time constants of the tension study
 STUDY_C = (0.25, 0.5, 0.75, 1.0, 1.5)
 
 

@@ -729,8 +729,8 @@ def load(path: str | Path) -> Scenario:
 #     (free accelerations) vs Riemannian   0 and T) and line 605 (cubic baseline)
 #     cubic, J-left-invariant metric
 #
-# The paper prints nothing else; the rest was fixed by issue 5 ("The paper's
-# scenario"), after the authors' published scripts
+# The paper prints nothing else; the rest was fixed for the project's
+# reproduction of the experiment, after the authors' published scripts
 # (JacobRGoodman/Optimal-Control-of-Rigid-Body-with-Actuator-Dynamics):
 #
 #   T = 2.0, 1001 samples                  the scripts' boundary-condition file
@@ -738,12 +738,12 @@ def load(path: str | Path) -> Scenario:
 #   initial offset: 25 deg about body y,   the scripts' README command
 #     Omega offset (0.3, -0.2, 0.1),       (--R0-rotvec-deg 0 25 0
 #     tau(0) = 0                           --Omega0-offset 0.3 -0.2 0.1 --tau0-mode zero)
-#   R0 = I; RT = exp(hat(r)) with          issue 5; r is 135 deg about an axis:
+#   R0 = I; RT = exp(hat(r)) with          chosen here; r is 135 deg about an axis:
 #     r = (1.7138793021181438,             r = (3 pi / 4) a / |a|, a = (2, -1, 1.6)
 #          -0.8569396510590719, 1.371103441694515)
-#   Omega0 = (0.8, -0.6, 0.4),             issue 5
+#   Omega0 = (0.8, -0.6, 0.4),             chosen here
 #     OmegaT = (-0.7, 1.1, -0.6)
-#   k_R = 2.3, k_Omega = 2.1, k_tau = 1.6, issue 5; with them the scripts'
+#   k_R = 2.3, k_Omega = 2.1, k_tau = 1.6, chosen here; with them the scripts'
 #     M_max = 8.0                          committed paper_metric_summary.txt is
 #                                          reproduced (final L2 of u 2.38449 there,
 #                                          2.38451 here)

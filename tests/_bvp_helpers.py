@@ -109,7 +109,7 @@ def functional_along(sol_eval, T, J, weights, eta=None, s=0.0, panels=24, order=
 
 def command_density(C, K):
     """``|M|_J^2`` with the paper's plant, ``M = (C taudot + tau) / K``, ``tau = J W1``,
-    ``taudot = J (W2 - nabla_W0 W1)`` (issue 12), written here from the plant."""
+    ``taudot = J (W2 - nabla_W0 W1)``, written here from the plant."""
 
     def density(J, Jinv, W0, W1, W2):
         tau, taudot = W1 @ J.T, (W2 - nabla(J, Jinv, W0, W1)) @ J.T

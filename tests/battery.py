@@ -1,4 +1,4 @@
-"""The boundary-value robustness battery (issue 11): its distribution, its problems, a runner.
+"""The boundary-value robustness battery: its distribution, its problems, a runner.
 
 Problem ``index`` of seed ``seed`` is drawn from ``numpy.random.default_rng([seed,
 index])``, so any one can be rebuilt alone (:func:`problem`).  The distribution
@@ -62,7 +62,7 @@ class Distribution:
 
 
 WIDE = Distribution()
-# the distribution of the battery before issue 11 widened it (T <= 8 there)
+# the battery's earlier, narrower distribution (T <= 8 there)
 NARROW = Distribution(max_angle_deg=170.0, max_omega=2.0, T=(1.0, 8.0), max_J_ratio=100.0)
 
 TENSIONS = {
@@ -229,7 +229,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--time-limit", type=float, default=20.0, help="seconds; 0 for none")
     ap.add_argument("--problems", default=",".join(PROBLEMS))
-    ap.add_argument("--narrow", action="store_true", help="the pre-issue-11 distribution")
+    ap.add_argument("--narrow", action="store_true", help="the earlier, narrower distribution")
     ap.add_argument("--cpu", action="store_true", help="the time limit in CPU seconds")
     ap.add_argument("--tol", type=float, default=1e-10, help="solve_bvp's tol (a diagnostic)")
     ap.add_argument("--json", help="write the results here")

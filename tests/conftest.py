@@ -29,7 +29,7 @@ import os
 # One BLAS thread per process, before numpy is imported here and in the xdist
 # workers (which inherit this environment): the two workers of `make test` share
 # two cores, and OpenBLAS's spinning pool made small LAPACK calls 10-100x slower
-# (README, "Minimum command (issue 12)": scipy's expm took ~8 ms a call beside one
+# (docs/benchmarks.md, "Minimum command": scipy's expm took ~8 ms a call beside one
 # busy process).  Results do not change: these are tiny matrices.
 for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_v, "1")

@@ -381,10 +381,9 @@ def test_battery_subset():
 
 
 # the battery's seeds: two it was developed on, and one it never saw before its
-# figures were recorded (issue 11).  With the direct rung (sasaki.bvp.direct, CasADi
-# installed) all 2,400 solve, the slowest in 10.1 s of the 20 s limit (README).
-# Issue 11's target is the floor: every solve on the two development seeds, and
-# 99.5 % (796 of 800) on the untuned one.
+# figures were recorded.  With the direct rung (sasaki.bvp.direct) all 2,400 solve,
+# the slowest in 10.1 s of the 20 s limit (docs/benchmarks.md).  The floor: every
+# solve on the two development seeds, and 99.5 % (796 of 800) on the untuned one.
 BATTERY_SEEDS = (2024, 7, 90210)
 BATTERY_FLOOR = {2024: 800, 7: 800, 90210: 796}  # of 800
 BATTERY_PROBLEM_FLOOR = {2024: 200, 7: 200, 90210: 196}  # of 200 per problem

@@ -104,3 +104,44 @@ def test_every_site_page_is_in_a_toctree():
             listed |= {(base / line.strip()).as_posix().removeprefix("./")
                        for line in block.splitlines() if line.strip() and ":" not in line}
     assert pages - {"index"} <= listed, pages - {"index"} - listed
+
+
+#: words that speak of how the project was made, not of what it does
+_HISTORY = re.compile(r"\b(session|issue)s? \d|\bin progress\b", re.IGNORECASE)
+
+
+def _history_hits(root: Path) -> list[str]:
+    """``path:line: text`` for every tracked line that speaks of work items, outside
+    CHANGELOG.md's release headings (``## [...]``)."""
+    files = subprocess.run(["git", "ls-files", "-z"], cwd=root, capture_output=True,
+                           check=True).stdout.decode().split("\0")
+    hits = []
+    for name in filter(None, files):
+        path = root / name
+        if not path.is_file() or path.suffix in {".png", ".pdf", ".parquet", ".npz", ".pkl"}:
+            continue
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            continue
+        for k, line in enumerate(text.splitlines(), 1):
+            if name == "CHANGELOG.md" and line.startswith("## ["):
+                continue
+            if _HISTORY.search(line):
+                hits.append(f"{name}:{k}: {line.strip()[:120]}")
+    return hits
+
+
+def test_nothing_speaks_of_issues_or_sessions(repo_root):
+    hits = _history_hits(repo_root)
+    assert not hits, "\n".join(hits)
+
+
+def test_the_history_check_catches_a_hit(tmp_path):
+    item, run = "issue", "session"  # built here, so that this file holds no hit itself
+    subprocess.run(["git", "init", "-q", str(tmp_path)], check=True)
+    (tmp_path / "a.py").write_text(f'"""Splines ({item} 13)."""\n')
+    (tmp_path / "CHANGELOG.md").write_text(f"## [0.1.0] - {run} 3\nfixed in {run} 4\n")
+    subprocess.run(["git", "add", "."], cwd=tmp_path, check=True)
+    assert _history_hits(tmp_path) == [f"CHANGELOG.md:2: fixed in {run} 4",
+                                       f'a.py:1: """Splines ({item} 13)."""']

@@ -1,4 +1,4 @@
-"""The minimum-command functional (issue 12): derivation, identities, boundary problems.
+"""The minimum-command functional: derivation, identities, boundary problems.
 
 Independent routes:
 * the Euler-Poincare form of the generated system is checked against the

@@ -1,4 +1,4 @@
-"""Model error and disturbance (issue 14): ``[plant]``, ``[disturbance]`` and the variant systems.
+"""Model error and disturbance: ``[plant]``, ``[disturbance]`` and the variant systems.
 
 * the defaults change nothing: no new tables printed, today's systems simulated;
 * the variant with the plant equal to the model is the closed loop of today;

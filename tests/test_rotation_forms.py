@@ -1,4 +1,4 @@
-"""Rotations in the ecosystem's forms (issue 13): sasaki.validation.rotation_like / rotations_like.
+"""Rotations in the ecosystem's forms: sasaki.validation.rotation_like / rotations_like.
 
 Independent references: rotations about a coordinate axis typed by hand, and
 scipy's ``Rotation`` (``from_quat`` in both component orders, ``from_rotvec``),

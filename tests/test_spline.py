@@ -1,4 +1,4 @@
-"""Variational splines (issue 13): anchors, stationarity, minimality, the band Jacobian,
+"""Variational splines: anchors, stationarity, minimality, the band Jacobian,
 bad input.
 
 Independent routes: the two-point BVP solver (a spline with two waypoints is

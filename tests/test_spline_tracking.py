@@ -1,4 +1,4 @@
-"""Tracking a spline (issue 13): waypoint scenarios and the actuated loop across knots.
+"""Tracking a spline: waypoint scenarios and the actuated loop across knots.
 
 * ``[[maneuver.waypoints]]``: every bad value is a ScenarioError naming the
   field and the waypoint's index; the TOML round trip is exact; the spline

@@ -1,4 +1,4 @@
-"""Sweeps (issue 14): the spec, the points, the store, resuming, kill -9, executors."""
+"""Sweeps: the spec, the points, the store, resuming, kill -9, executors."""
 from __future__ import annotations
 
 import os
@@ -566,7 +566,7 @@ def _dask_config(key: str):
 
 
 def test_dask_workers_keep_their_arrays_mapped(tmp_path):
-    """Issue 14's Dask/pool gap: with Dask's MALLOC_TRIM_THRESHOLD_ (which fixes the
+    """The Dask/pool gap: with Dask's MALLOC_TRIM_THRESHOLD_ (which fixes the
     mmap threshold at 128 KiB) a task thread faults in every page of every array
     it allocates; the sweep's worker init raises both thresholds (run._tune_malloc)."""
     pytest.importorskip("distributed")

@@ -131,7 +131,7 @@ def isa_flags() -> tuple[str, ...]:
     Why: with the VEX (three-operand) encoding of AVX the generated stage maps
     lose the register copies of SSE's two-operand form, 23 % of their
     instructions, and a tracking run costs 0.73-0.81x, an RKMK8 run 0.87-0.91x
-    (session 9, ``benchmarks/bench_isa.py``).  Only the encoding changes: every
+    (``benchmarks/bench_isa.py``).  Only the encoding changes: every
     operation is the same IEEE operation (no FMA: ``-ffp-contract=off``; no
     reassociation without ``-ffast-math``), so the results are bit for bit
     those of the baseline build (``tests/test_backends.py``).  The flags are

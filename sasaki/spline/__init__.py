@@ -1,4 +1,4 @@
-"""Variational splines through many attitudes (issue 13): :func:`solve_spline`.
+"""Variational splines through many attitudes: :func:`solve_spline`.
 
 ``conditions`` (the knot and end conditions, from ``generated/knot_conditions.json``),
 ``newton`` (the banded Newton on the knot unknowns), ``solve`` (validation, guess,

@@ -1,4 +1,4 @@
-"""``solve_spline``: the variational spline through attitudes at given times (issue 13).
+"""``solve_spline``: the variational spline through attitudes at given times.
 
 The spline minimises the problem's functional (the cubic, the cubic in
 tension, the quintic in tension: :mod:`sasaki.bvp.problems`) over curves

@@ -1,4 +1,4 @@
-"""Knot times that minimise a spline's cost for a given total duration (issue 13).
+"""Knot times that minimise a spline's cost for a given total duration.
 
 With only the duration ``T`` given, the interior knot times are free: the spline's
 optimal cost ``V(t_1, .., t_(N-1))`` is minimised over them.  Each evaluation of

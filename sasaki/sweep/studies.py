@@ -1,4 +1,4 @@
-"""The two built-in studies of issue 14 (``sasaki sweep --builtin NAME``) and their findings.
+"""The two built-in studies (``sasaki sweep --builtin NAME``) and their findings.
 
 ``paper-claim``
     Does the paper's claim hold beyond its one scenario?  Random manoeuvres
