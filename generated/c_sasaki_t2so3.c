@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "0b3c1aeb76f48fd952766725a496f3f87183c63d6147867075b524282a887a4b"
+#define SASAKI_SOURCE_SHA256 "fc6e7ae275d908850fa8dbdf7f7fb2d86191708808c8a10d68fa00bfc82de6ad"
 
 #define N 24
 #define NT 18
@@ -10206,7 +10206,8 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
  *
  * Problem (sasaki.bvp.shooting.Shooter, packed once per shooter):
  *   ip = [method (0 CF4, 1 RKMK8), M, k0, n_match, n_us, n_ms,
- *         u_state[n_us], u_triv[n_us], match_state[n_ms], match_triv[n_ms]]
+ *         u_state[n_us], u_triv[n_us], match_state[n_ms], match_triv[n_ms], rel]
+ *   (rel: the residual norm, sh_norm)
  *   dp = [t_nodes[M+1], y0_known[N], R1[9], targets[n_match],
  *         E[n_us x k0], P[n_match x n_ms]]   (row-major)
  * The boundary conditions are linear in the jets: the start state is
@@ -10225,6 +10226,7 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
 typedef struct {
     const double* P;
     int method, M, k0, nm, nus, nms, nz, nu;
+    int rel; /* the residual norm: 0 |F|_inf, 1 scaled by the jets' size (sh_norm) */
     long steps;
     const int *u_state, *u_triv, *m_state, *m_triv;
     const double *t, *y0k, *R1, *tgt, *E, *Pm;
@@ -10247,6 +10249,9 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->u_triv = p->u_state + p->nus;
     p->m_state = p->u_triv + p->nus;
     p->m_triv = p->m_state + p->nms;
+    p->rel = p->m_triv[p->nms];
+    if (p->rel < 0 || p->rel > 1)
+        return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nus; ++j)
         if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
             return STATUS_BAD_ARGUMENTS;
@@ -10457,6 +10462,39 @@ static double sh_inf(const double* v, int n)
     return m;
 }
 
+/* The residual norm of sasaki.bvp.shooting.Shooter.norm: |F|_inf, or (rel) each
+ * jet row of a node's continuity block divided by max(1, |that jet at the node|_inf):
+ * a relative test where the jets are large (the minimum command's W3, W4 reach
+ * 1e3, and their rows' rounding floor then sits above an absolute 1e-10) */
+static double sh_norm(const sh_prob* p, const double* z, const double* F)
+{
+    if (!p->rel)
+        return sh_inf(F, p->nu);
+    double m = 0.0;
+    for (int i = 0; i + 1 < p->M; ++i) {
+        const double* F_i = F + (size_t)i * NT;
+        const double* v = z + p->k0 + (size_t)i * N + 9;
+        for (int q = 0; q < 3; ++q) {
+            if (!isfinite(F_i[q]))
+                return INFINITY;
+            m = fabs(F_i[q]) > m ? fabs(F_i[q]) : m;
+        }
+        for (int f = 0; f < (NT - 3) / 3; ++f) {
+            double s = 1.0;
+            for (int q = 0; q < 3; ++q)
+                s = fabs(v[3 * f + q]) > s ? fabs(v[3 * f + q]) : s;
+            for (int q = 0; q < 3; ++q) {
+                const double r = fabs(F_i[3 + 3 * f + q]) / s;
+                if (!isfinite(r))
+                    return INFINITY;
+                m = r > m ? r : m;
+            }
+        }
+    }
+    const double e = sh_inf(F + (size_t)(p->M - 1) * NT, p->k0);
+    return e > m ? e : m;
+}
+
 static double sh_dot(const double* a, const double* b, int n)
 {
     double s = 0.0;
@@ -10626,7 +10664,7 @@ static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F
     sh_apply(p, z, sc->dz, 1.0, sc->trial);
     memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
     sh_residual(p, z, F, 0, states, w);
-    sh_push(L, sh_inf(F, p->nu));
+    sh_push(L, sh_norm(p, z, F));
 }
 
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
@@ -10649,7 +10687,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
         return STATUS_SINGULAR;
     }
     sh_residual(p, z, F, 0, states, w);
-    double fn = sh_inf(F, nu);
+    double fn = sh_norm(p, z, F);
     sh_push(L, fn);
     for (k = 0; k <= max_iter; ++k) {
         if (!isfinite(fn)) {
@@ -10670,7 +10708,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             break;
         sh_apply(p, z, sc.dz, 1.0, sc.trial);
         sh_residual(p, sc.trial, sc.Ft, 0, states, w);
-        const double ft = sh_inf(sc.Ft, nu);
+        const double ft = sh_norm(p, sc.trial, sc.Ft);
         sh_push(L, ft);
         if (!(ft <= 0.5 * fn || (fn <= 1e3 * tol && ft <= 4.0 * fn))) {
             sh_residual(p, z, F, 0, states, w); /* states of the returned z, not the trial */
@@ -10703,7 +10741,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         return STATUS_NO_MEMORY;
     int status = STATUS_NOT_CONVERGED, k = 0, fresh = 1;
     sh_residual(p, z, F, Jm, states, w);
-    double fn = sh_inf(F, nu);
+    double fn = sh_norm(p, z, F);
     sh_push(L, fn);
     sh_best(L, fn, z);
     while (k < max_iter) {
@@ -10762,7 +10800,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         memcpy(z, sc.trial, sizeof(double) * nz);
         memcpy(F, sc.Ft, sizeof(double) * nu);
-        fn = sh_inf(F, nu);
+        fn = sh_norm(p, z, F);
         fresh = 0;
         sh_push(L, fn);
         sh_best(L, fn, z);
@@ -10859,8 +10897,14 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         n = n_fixed;
     } else {
         double ec = 0.0;
-        for (int q = 0; q < nu; ++q)
-            ec = fmax(ec, fabs(F2[q] - F[q]));
+        if (pc.rel) {
+            for (int q = 0; q < nu; ++q)
+                dz[q] = F2[q] - F[q];
+            ec = sh_norm(&pc, z, dz);
+        } else {
+            for (int q = 0; q < nu; ++q)
+                ec = fmax(ec, fabs(F2[q] - F[q]));
+        }
         ec *= (rich + 1.0) / rich;
         const double r = pow(ec / (0.5 * int_tol), 1.0 / order);
         n = (long)ceil(n_c * r);
@@ -10910,8 +10954,14 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         ph.steps = n / 2;
         sh_residual(&ph, z, Fh, 0, scr, &w);
         double e = 0.0;
-        for (int q = 0; q < nu; ++q)
-            e = fmax(e, fabs(Fh[q] - F[q]));
+        if (ph.rel) {
+            for (int q = 0; q < nu; ++q)
+                Fh[q] -= F[q];
+            e = sh_norm(&ph, z, Fh);
+        } else {
+            for (int q = 0; q < nu; ++q)
+                e = fmax(e, fabs(Fh[q] - F[q]));
+        }
         e /= rich;
         *err = e;
         if (e <= int_tol)

@@ -180,7 +180,7 @@ def _raw(problem="cubic", M=3, n=4, method="rk8"):
 def _bad_descriptions(sh, c):
     """(label, ip, dp) with one defect each (ip layout: the template's header)."""
     ip, k0, nm, nus, nms = c.ip, sh.k0, int(c.ip[3]), int(c.ip[4]), int(c.ip[5])
-    assert ip.size == 6 + 2 * nus + 2 * nms
+    assert ip.size == 6 + 2 * nus + 2 * nms + 1
     N, NT = sh.spec.n, sh.nt
     out = []
 
@@ -202,6 +202,7 @@ def _bad_descriptions(sh, c):
     bad("u_triv >= NT", 6 + nus, NT)
     bad("m_state >= N", 6 + 2 * nus, N)
     bad("m_triv >= NT", 6 + 2 * nus + nms, NT)
+    bad("rel not 0 or 1", 6 + 2 * nus + 2 * nms, 2)
     return out
 
 
@@ -262,3 +263,44 @@ def test_failed_chord_returns_the_states_of_its_iterate(use_c):
     assert np.array_equal(F, F_ref)
     for (a, _), (b, _) in zip(outs, outs_ref):
         assert np.array_equal(a, b)
+
+
+def _norm_by_rows(sh, it, F):
+    """The minimum command's residual norm written out row by row: each jet row of a
+    node's continuity block over max(1, |that jet at the node|_inf), the rest as is."""
+    out, nt = 0.0, sh.nt
+    for i, node in enumerate(it.nodes):
+        block = F[i * nt : (i + 1) * nt]
+        out = max(out, *np.abs(block[:3]))
+        for f in range((nt - 3) // 3):
+            size = max(1.0, *np.abs(node[9 + 3 * f : 12 + 3 * f]))
+            out = max(out, *(np.abs(block[3 + 3 * f : 6 + 3 * f]) / size))
+    return max(out, *np.abs(F[len(it.nodes) * nt :]))
+
+
+@pytest.mark.parametrize("method", ["rk8", "cf4"])
+def test_minimum_command_residual_is_relative_to_the_jets(method):
+    """The minimum command's jets W3, W4 reach 1e3 on anisotropic bodies, and an
+    absolute 1e-10 on their continuity rows sits below their rounding floor: its test
+    scales those rows by the node's jets, in C as in Python."""
+    spec = get_problem("min_command")
+    assert spec.relative_residual and not get_problem("cubic").relative_residual
+    s = _system("min_command")
+    params = {"J": H.PAPER_J, "C": 0.75}
+    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
+                    None, None)
+    b = s.bind(**params)
+    shooters = [Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(),
+                        3, STEPS[method], SensKernel.of(b), method, use_c=c) for c in (True, False)]
+    it, _ = flat_guess(spec, params, inst, 3)
+    it = shooters[0].apply(it, 0.05 * np.random.default_rng(5).normal(size=shooters[0].n_unknowns))
+    for node in it.nodes:  # W3, W4 of the size they reach on the battery
+        node[18:] *= 400.0
+    F, _, _ = shooters[1].residual(it)
+    expected = _norm_by_rows(shooters[1], it, F)
+    assert expected < 0.5 * np.abs(F).max()  # the scaling matters at this iterate
+    for sh in shooters:
+        assert sh.norm(F, it) == pytest.approx(expected, rel=1e-15)
+    hist = []  # the C Newton's first record is its sh_norm at the iterate
+    shooters[0]._c.solve(it, 0, 1e-10, 1e-10, 0, False, None, hist, None)
+    assert hist[0] == pytest.approx(expected, rel=1e-12)

@@ -155,7 +155,7 @@ class _Branch:
             F, Jz, Fs, sh_k = self.parts(z_k, s_k)
             if not (np.isfinite(F).all() and np.isfinite(Jz).all()):
                 return None
-            fn = float(np.abs(F).max())
+            fn = sh_k.norm(F, z_k)
             self.ctx.history.append(fn)
             if fn <= self.tol:
                 return z_k, s_k, step, F, Jz, Fs, sh_k

@@ -320,7 +320,7 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) ->
     if o.steps is not None:
         n = int(o.steps)
     else:
-        e_c = float(np.abs(F2 - F).max()) * (o.rich + 1.0) / o.rich
+        e_c = sh2.norm(F2 - F, it) * (o.rich + 1.0) / o.rich
         n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * o.int_tol)) ** (1.0 / o.order))))
     # Newton step plus Richardson extrapolation: F_inf ~ F + (2^p/(2^p-1))(F_{2n_c} - F) is
     # the residual of the undiscretised problem up to o(h^p), so the chord iterations
@@ -341,7 +341,7 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) ->
         if o.steps is not None:
             return LevelResult(True, it, sh, outs, n)
         Fh, _, _ = ctx.shooter(inst, M, n // 2).residual(it, jac=False)
-        err = float(np.abs(Fh - F).max()) / o.rich
+        err = sh.norm(Fh - F, it) / o.rich
         if err <= o.int_tol:
             return LevelResult(True, it, sh, outs, n, err)
         n = int(math.ceil(n * max(1.25, (err / (0.5 * o.int_tol)) ** (1.0 / o.order))))

@@ -74,6 +74,9 @@ class ProblemSpec:
     #: the default ``step_tol`` of :func:`sasaki.solve_bvp`: the last Newton step
     #: ``<= step_tol * max(1, |z|_inf)`` (see :data:`STEP_TOL_MC`)
     step_tol: float = 1e-12
+    #: the residual test relative to the jets' size at the nodes
+    #: (:meth:`sasaki.bvp.shooting.Shooter.norm`; see :data:`STEP_TOL_MC`)
+    relative_residual: bool = False
 
     @property
     def n(self):
@@ -152,16 +155,17 @@ PROBLEMS = {
     "min_command": ProblemSpec(
         "min_command", "min_command", 4, ("W1", "W3", "W4"), ("W0",), ("W0", "M"), ("C",),
         start_fields=("W1", "W2", "W3", "W4"), end_fields=("W0", "W1", "W2"),
-        segment_length=SEGMENT_MC, step_tol=STEP_TOL_MC,
+        segment_length=SEGMENT_MC, step_tol=STEP_TOL_MC, relative_residual=True,
     ),
     "min_command_clamped": ProblemSpec(
         "min_command_clamped", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
         ("W0", "W1"), ("C",), segment_length=SEGMENT_MC, step_tol=STEP_TOL_MC,
+        relative_residual=True,
     ),
     "min_command_mixed": ProblemSpec(
         "min_command_mixed", "min_command", 4, ("W2", "W3", "W4"), ("W0", "W1"),
         ("W0", "M"), ("C",), end_fields=("W0", "W1", "W2"), segment_length=SEGMENT_MC,
-        step_tol=STEP_TOL_MC,
+        step_tol=STEP_TOL_MC, relative_residual=True,
     ),
 }
 

@@ -15,9 +15,10 @@ Jacobian (exact): the discrete flow's trivialised STM from
 with ``d log(A^T B exp(hat theta)) = J_r^{-1}(x) theta`` at the segment end and
 ``d log(exp(-hat delta) X) = -J_l^{-1}(x) delta`` at the node, ``x`` the
 current logarithm.  Newton steps are damped by a backtracking line search on
-``|F|_2``.  Convergence: ``|F|_inf <= tol`` and the Newton step from the
-accepted iterate ``|dz|_inf <= step_tol * max(1, |z|_inf)`` (the step is then
-applied).
+``|F|_2``.  Convergence: ``|F| <= tol`` (:meth:`Shooter.norm`: ``|F|_inf``, or
+for a problem with ``relative_residual`` each jet row of a node relative to that
+jet's size there) and the Newton step from the accepted iterate
+``|dz|_inf <= step_tol * max(1, |z|_inf)`` (the step is then applied).
 """
 from __future__ import annotations
 
@@ -230,6 +231,26 @@ class Shooter:
     def scale(self, it):
         return max(1.0, float(np.abs(it.vector()).max()))
 
+    def norm(self, F, it) -> float:
+        """``|F|`` of the convergence test at ``it``: ``|F|_inf``, or with the problem's
+        ``relative_residual`` (:class:`~sasaki.bvp.problems.ProblemSpec`) the rows
+        ``v_end - v_i`` of each jet ``v`` in node ``i``'s continuity block divided by
+        ``max(1, |v_i|_inf)``, the node's value of that jet (its rotation rows and the
+        end rows stay absolute).  The C kernel's ``sh_norm`` is the same map.
+
+        A relative test where the jets are large: scipy's ``solve_bvp`` scales its
+        residuals the same way (by ``1 + |f|``).  The zeros and the Newton steps are
+        those of ``F``; only the test and the records change.
+        """
+        a = np.abs(F)
+        if not self.spec.relative_residual or self.M == 1:
+            return float(a.max())
+        m, nt = self.M - 1, self.nt
+        blocks = a[: m * nt].reshape(m, nt)
+        size = np.abs(np.array([y[9:] for y in it.nodes])).reshape(m, -1, 3).max(axis=2)
+        jets = blocks[:, 3:].reshape(m, -1, 3) / np.maximum(1.0, size)[:, :, None]
+        return float(max(blocks[:, :3].max(), jets.max(), a[m * nt:].max()))
+
     # -- Newton ----------------------------------------------------------------
     def newton(self, it, tol=1e-10, step_tol=1e-12, max_iter=40, history=None, best=None,
                final_step=True):
@@ -268,7 +289,7 @@ class Shooter:
         F, Jm, outs = self.residual(it, jac=True)
         self.last_jac = Jm
         fresh = True  # Jm is the Jacobian at it
-        fn = float(np.abs(F).max()) if np.isfinite(F).all() else math.inf
+        fn = self.norm(F, it) if np.isfinite(F).all() else math.inf
         history.append(fn)
         if best is not None:
             best.offer(fn, it)
@@ -293,7 +314,7 @@ class Shooter:
                 if step <= step_tol:
                     it = self.apply(it, dz)
                     F, _, outs = self.residual(it, jac=False)
-                    history.append(float(np.abs(F).max()))
+                    history.append(self.norm(F, it))
                     return True, it, k, outs, F
                 if not fresh:
                     F, Jm, outs = self.residual(it, jac=True)
@@ -332,7 +353,7 @@ class Shooter:
                     return False, it, k, outs, F
                 trial, Ft, outs_t = got
             it, F, outs, fresh = trial, Ft, outs_t, False
-            fn = float(np.abs(F).max())
+            fn = self.norm(F, it)
             history.append(fn)
             if best is not None:
                 best.offer(fn, it)
@@ -356,7 +377,7 @@ class Shooter:
             return False, it, 0
         mu = 1e-3
         for k in range(max_iter):
-            fn = float(np.abs(F).max())
+            fn = self.norm(F, it)
             history.append(fn)
             if best is not None:
                 best.offer(fn, it)
@@ -382,7 +403,7 @@ class Shooter:
                 return False, it, k
             it, F, Jm, f2 = trial, Ft, Jt, ft2
             mu = max(mu / 5.0, 1e-12)
-        return float(np.abs(F).max()) <= tol, it, max_iter
+        return self.norm(F, it) <= tol, it, max_iter
 
     def _levenberg_marquardt(self, it, F, Jm, tries=12):
         """One accepted step of ``(Jm^T Jm + mu D) dz = -Jm^T F`` (``D`` the diagonal of
@@ -442,7 +463,7 @@ class Shooter:
         except (ValueError, np.linalg.LinAlgError):
             return False, it, 0, None, None
         F, _, outs = self.residual(it, jac=False)
-        fn = float(np.abs(F).max()) if np.isfinite(F).all() else math.inf
+        fn = self.norm(F, it) if np.isfinite(F).all() else math.inf
         history.append(fn)
         for k in range(max_iter + 1):
             if not math.isfinite(fn):
@@ -454,13 +475,13 @@ class Shooter:
             if fn <= tol and step <= step_tol:
                 it = self.apply(it, dz)
                 F, _, outs = self.residual(it, jac=False)
-                history.append(float(np.abs(F).max()))
+                history.append(self.norm(F, it))
                 return True, it, k, outs, F
             if k == max_iter:
                 break
             trial = self.apply(it, dz)
             Ft, _, outs_t = self.residual(trial, jac=False)
-            ft = float(np.abs(Ft).max()) if np.isfinite(Ft).all() else math.inf
+            ft = self.norm(Ft, trial) if np.isfinite(Ft).all() else math.inf
             history.append(ft)
             # contraction test; at rounding level (|F| ~ tol) a full step may not halve |F|
             if not (ft <= 0.5 * fn or (fn <= 1e3 * tol and ft <= 4.0 * fn)):
@@ -506,7 +527,7 @@ class _CShooter:
         m_state, m_triv = _matched_indices(spec)
         self.ip = np.ascontiguousarray(np.concatenate([
             [self._METHOD[sh.method], sh.M, sh.k0, sh.P.shape[0], sh.ucols.size, m_state.size],
-            sh.ucols_state, sh.ucols, m_state, m_triv,
+            sh.ucols_state, sh.ucols, m_state, m_triv, [int(spec.relative_residual)],
         ]), dtype=np.intc)
         self.dp = np.ascontiguousarray(np.concatenate(
             [sh.t_nodes, sh.y0_known, np.asarray(sh.R1, float).ravel(), sh.target_vector,
