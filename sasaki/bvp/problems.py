@@ -127,17 +127,21 @@ class ProblemSpec:
 
 #: The segment length of the minimum-command problems (see ProblemSpec.segment_length).
 SEGMENT_MC = 1.0
-#: The Newton step test of the minimum-command problems; their residual test is the
-#: jet problems' ``|F|_inf <= tol`` (1e-10).  Their shooting Jacobian is far worse
-#: conditioned (~3e9 on battery problems with inertia ratios 5 to 30: the W3, W4
-#: unknowns against the end rows) and their right-hand side carries ~1e-13 relative
-#: rounding error there, so at the converged iterate |F|_inf sits at a floor of
-#: 2e-11 to 8e-11 and every further Newton step is rounding noise of 3e-12 to 2e-11
-#: relative: battery seed 2024 #155 (ratio 7.9) ran 40 such steps at each of two
-#: step counts, none below the jet problems' 1e-12, and failed.  1e-10 accepts the
-#: floor's steps; the returned curve still meets |F|_inf <= tol and is checked
-#: against the continuous data (tests/battery.py ``check``).
-STEP_TOL_MC = 1e-10
+#: The Newton step test of the minimum-command problems.  Their residual test is
+#: relative to the jets' size at the nodes (``relative_residual``,
+#: :meth:`sasaki.bvp.shooting.Shooter.norm`): their W3, W4 reach 1e2 to 3e3 on
+#: anisotropic bodies, and the continuity rows of those jets then carry rounding of
+#: 1e-10 to 1e-9 (battery seed 2024 #188: W3 1.1e-10, W4 6.9e-10 at |W4| 400 to
+#: 2700), above an absolute 1e-10.  Their shooting Jacobian is far worse conditioned
+#: than the jet problems' (~3e9 on battery problems with inertia ratios 5 to 30), so
+#: at the floor every further Newton step is rounding noise, measured up to a few
+#: 1e-9 relative (seed 2024 #158 on 40 segments: 44 such steps at |F| 2e-12 to 6e-12,
+#: none below 1e-10).  1e-8 accepts those steps and loses nothing where Newton
+#: converges quadratically: the step that passes the test is applied, and the
+#: iterate's error after it is of the order of its square.  The returned curve still
+#: meets ``|F| <= tol`` and is checked against the continuous data
+#: (tests/battery.py ``check``).
+STEP_TOL_MC = 1e-8
 
 PROBLEMS = {
     "cubic": ProblemSpec("cubic", "cubic", 2, ("W1", "W2"), ("W0",), ("W0",), ()),

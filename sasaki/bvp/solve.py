@@ -63,7 +63,7 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         estimated integration error of the residual is ``<= int_tol``).
     tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
         ``<= step_tol * max(1, |z|_inf)``, both at the final step count (default
-        ``step_tol``: 1e-12, 1e-10 for the ``min_command`` problems, whose steps at
+        ``step_tol``: 1e-12, 1e-8 for the ``min_command`` problems, whose steps at
         their rounding floor are larger: ``sasaki.bvp.problems.STEP_TOL_MC``).
     int_tol : integration-error target of the residual (default ``tol``).
     coarse_tol, steps_per_unit : the coarse level: Newton with exact Jacobians on
