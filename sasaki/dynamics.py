@@ -194,6 +194,12 @@ class BoundSystem:
             self._shapes = {"rhs": (n,), "jac": (n, n)}
         self._np = m
 
+    @property
+    def c_params(self) -> ctypes.c_void_p | None:
+        """The packed parameters ``(J, Jinv, scalars)`` as the generated C functions take
+        them (a pointer valid while this object lives), ``None`` without a C library."""
+        return getattr(self, "_Pp", None)
+
     # -- evaluation ---------------------------------------------------------
     def _ptr(self, a):
         # ndarray.ctypes.data costs ~1 us; cache it per array object.  The

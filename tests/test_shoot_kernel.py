@@ -53,9 +53,8 @@ def _make(problem, M, n, method, use_c):
     inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
                     w10, w1T)
     b = _system(problem).bind(**params)
-    sh = Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
-                 SensKernel.of(b), method, use_c=use_c)
-    assert (sh._c is not None) == use_c
+    sh = Shooter.of(inst, M, n, bound=b, kernel=SensKernel.of(b), method=method, use_c=use_c)
+    assert (sh.c_kernel is not None) == use_c
     it, _ = flat_guess(spec, params, inst, M)
     return sh, it
 
@@ -108,12 +107,14 @@ def test_newton_and_chord_match_python(problem, method, M):
     for use_c in (True, False):
         sh, it = _make(problem, M, n, method, use_c)
         hn, hc = [], []
-        ok, it1, k, _, F1 = sh.newton(it, tol=1e-4, step_tol=np.inf, max_iter=40, history=hn,
-                                      final_step=False)
+        r1 = sh.newton(it, tol=1e-4, step_tol=np.inf, max_iter=40, history=hn,
+                       final_step=False)
+        ok, it1, k = r1.ok, r1.iterate, r1.iterations
         Jm = sh.last_jac
         # the chord of solve_level: a finer step count with the coarse Jacobian
         fine = sh.with_steps(2 * n)
-        ok2, it2, k2, outs2, F2 = fine.chord(it1, Jm, tol=1e-10, step_tol=1e-12, history=hc)
+        r2 = fine.chord(it1, Jm, tol=1e-10, step_tol=1e-12, history=hc)
+        ok2, it2, k2, outs2, F2 = r2.ok, r2.iterate, r2.iterations, r2.outs, r2.F
         runs.append(dict(ok=ok, k=k, hn=hn, z1=it1.vector(), J=Jm, ok2=ok2, k2=k2, hc=hc,
                          z2=it2.vector(), F2=F2, st=outs2[-1][0]))
     c, p = runs
@@ -144,7 +145,7 @@ def test_solve_bvp_c_level_matches_python_path(problem, method, monkeypatch):
 
     def spy(self, *a, **k):
         out = level(self, *a, **k)
-        calls.append(out[0])
+        calls.append(out.status)
         return out
 
     monkeypatch.setattr(shooting._CShooter, "solve_level", spy)
@@ -168,7 +169,7 @@ def test_solve_bvp_c_level_matches_python_path(problem, method, monkeypatch):
 
 def _raw(problem="cubic", M=3, n=4, method="rk8"):
     sh, it = _make(problem, M, n, method, True)
-    c = sh._c
+    c = sh.c_kernel
     z = np.array(it.vector(), dtype=float)
     nu, N = sh.n_unknowns, sh.spec.n
     buf = dict(z=z, F=np.empty(nu), J=np.empty((nu, nu)), st=np.empty((M, 4 * n + 1, N)),
@@ -257,7 +258,8 @@ def test_failed_chord_returns_the_states_of_its_iterate(use_c):
         pytest.skip("C backend only")
     sh, it = _make("cubic", 3, 4, "rk8", use_c)
     _, Jm, _ = sh.residual(it, jac=True)
-    ok, it2, _, outs, F = sh.chord(it, 3.0 * Jm, tol=1e-10)
+    r = sh.chord(it, 3.0 * Jm, tol=1e-10)
+    ok, it2, outs, F = r.ok, r.iterate, r.outs, r.F
     assert not ok
     F_ref, _, outs_ref = sh.residual(it2)
     assert np.array_equal(F, F_ref)
@@ -290,8 +292,8 @@ def test_minimum_command_residual_is_relative_to_the_jets(method):
     inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
                     None, None)
     b = s.bind(**params)
-    shooters = [Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(),
-                        3, STEPS[method], SensKernel.of(b), method, use_c=c) for c in (True, False)]
+    shooters = [Shooter.of(inst, 3, STEPS[method], bound=b, kernel=SensKernel.of(b),
+                           method=method, use_c=c) for c in (True, False)]
     it, _ = flat_guess(spec, params, inst, 3)
     it = shooters[0].apply(it, 0.05 * np.random.default_rng(5).normal(size=shooters[0].n_unknowns))
     for node in it.nodes:  # W3, W4 of the size they reach on the battery
@@ -302,5 +304,5 @@ def test_minimum_command_residual_is_relative_to_the_jets(method):
     for sh in shooters:
         assert sh.norm(F, it) == pytest.approx(expected, rel=1e-15)
     hist = []  # the C Newton's first record is its sh_norm at the iterate
-    shooters[0]._c.solve(it, 0, 1e-10, 1e-10, 0, False, None, hist, None)
+    shooters[0].c_kernel.solve(it, 0, 1e-10, 1e-10, 0, False, None, hist, None)
     assert hist[0] == pytest.approx(expected, rel=1e-12)

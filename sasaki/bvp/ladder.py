@@ -117,14 +117,15 @@ class LevenbergMarquardt:
         sh = ctx.shooter(ctx.full, M2, n2)
         # each iteration costs at least one residual with its Jacobian: at most
         # STEP_SHARE of the remaining time, at least a few iterations
-        one = seconds_per_residual(M2, n2, ctx.spec.n_triv, "numpy" if sh._c is None else "c")
+        one = seconds_per_residual(M2, n2, ctx.spec.n_triv, sh.backend)
         iters = int(min(_LM_ITERS, max(4, STEP_SHARE * ctx.budget.remaining() / one)))
-        ok, it, k = sh.levenberg_marquardt(it, ctx.opts.coarse_tol, max_iter=iters,
-                                           history=ctx.history, best=ctx.best)
-        ctx.iterations += k
-        if not ok:
+        r = sh.levenberg_marquardt(it, ctx.opts.coarse_tol, max_iter=iters,
+                                   history=ctx.state.history, best=ctx.state.best)
+        ctx.state.iterations += r.iterations
+        if not r.ok:
             return Outcome(None, rung, M2, n2)
-        return Outcome(_solved(solve_level(ctx, ctx.full, it, M2, n2, final=True)), rung, M2, n2)
+        res = solve_level(ctx, ctx.full, r.iterate, M2, n2, final=True)
+        return Outcome(_solved(res), rung, M2, n2)
 
 
 @dataclass(frozen=True)
@@ -171,21 +172,22 @@ class Direct:
         return direct.looks_hard(ctx.spec, ctx.params, ctx.full, rung.M) == self.early
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
-        if not ctx.tried_direct:
-            ctx.tried_direct = True
-            ctx.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
-                                          self.share * ctx.budget.remaining(),
-                                          start=ctx.initial)
-            if direct.compares(ctx.spec) and ctx.optimum is not None and ctx.optimum.feasible:
+        st = ctx.state
+        if not st.tried_direct:
+            st.tried_direct = True
+            st.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
+                                         self.share * ctx.budget.remaining(),
+                                         start=ctx.initial)
+            if direct.compares(ctx.spec) and st.optimum is not None and st.optimum.feasible:
                 # the NLP's cost is that of K = 1 (sasaki.bvp.direct.transcription)
-                select.see(ctx, ctx.optimum.cost / ctx.K**2, "the direct route's optimum")
-        if ctx.optimum is None:
+                select.see(ctx, st.optimum.cost / ctx.K**2, "the direct route's optimum")
+        if st.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
         attempts = (_COMMAND_ATTEMPTS if direct.compares(ctx.spec)
                     else tuple((f, 1) for f in _DIRECT_SEGMENTS))
         for f, more in attempts:
             M = rung.M * f
-            it, jets = initial_guess(ctx.spec, ctx.full, ctx.optimum.curve, M)
+            it, jets = initial_guess(ctx.spec, ctx.full, st.optimum.curve, M)
             n = more * ctx.coarse_steps(jets, M)
             res = solve_level(ctx, ctx.full, it, M, n, final=True)
             if res.ok:
@@ -254,7 +256,7 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
     :class:`StageRecord` per step run to ``records`` and logs it at INFO on the
     ``sasaki.bvp`` logger.  ``deadline`` and ``ctx.budget`` are asked before each
     step; the budget also inside the steps (:mod:`sasaki.bvp.budget`): once it is
-    spent the step stops, ``ctx.spent`` says why, and the cheapest solution found
+    spent the step stops, ``ctx.state.spent`` says why, and the cheapest solution found
     by then is returned if there is one within the ceiling.  A step that would
     allocate more than ``MEMORY_LIMIT`` fails, and the next one runs.
     """
@@ -262,33 +264,33 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
         if not getattr(step, "applies", _always)(ctx, rung):
             continue  # not for these data: no record
         if deadline.expired():
-            ctx.spent = "the deadline expired"
+            ctx.state.spent = "the deadline expired"
             return _chosen(ctx, records)
         if ctx.budget.expired():
-            ctx.spent = f"time limit of {ctx.budget.seconds:g} s spent"
+            ctx.state.spent = f"time limit of {ctx.budget.seconds:g} s spent"
             return _chosen(ctx, records)
-        t0, h0, k0 = time.perf_counter(), len(ctx.history), ctx.iterations
-        ctx.c_status.clear()
+        t0, h0, k0 = time.perf_counter(), len(ctx.state.history), ctx.state.iterations
+        ctx.state.c_status.clear()
         out = None
         try:
             out = step.run(ctx, rung)
         except BudgetSpent as e:
-            ctx.spent = str(e)
+            ctx.state.spent = str(e)
         except TooLarge as e:
-            ctx.too_large = str(e)
+            ctx.state.too_large = str(e)
         segments, coarse = (out.segments, out.coarse_steps) if out else (rung.M, rung.n)
         rec = StageRecord(
             step.stage, time.perf_counter() - t0,
-            float(ctx.history[-1]) if len(ctx.history) > h0 else math.nan,
+            float(ctx.state.history[-1]) if len(ctx.state.history) > h0 else math.nan,
             out is not None and out.solution is not None, segments, coarse,
-            ctx.iterations - k0, tuple(ctx.c_status),
+            ctx.state.iterations - k0, tuple(ctx.state.c_status),
             out.winding if out else 0, out.s_reached if out else 0.0,
         )
         if out is not None and out.solution is not None:
             rec = dataclasses.replace(rec, cost=select.offer(ctx, out.solution, len(records)))
         records.append(rec)
         _log.info("%s", rec)
-        if ctx.spent or select.settled(ctx):
+        if ctx.state.spent or select.settled(ctx):
             return _chosen(ctx, records)
         if out is not None:
             rung = out.rung

@@ -1,28 +1,34 @@
 """One level solve of :func:`sasaki.solve_bvp`: coarse Newton, step-count control, chord.
 
-A :class:`Context` holds what every step of the rescue ladder shares (the
-problem, the solver options, the shooters packed so far, the residual
-history and the best iterate); :func:`solve_level` solves one instance of the
-boundary data from one starting iterate and returns a :class:`LevelResult`.
+A :class:`Context` is what every step of the rescue ladder shares: the
+:class:`Problem` (immutable: the problem, its data, the solver options, the
+budget) and the :class:`SolveState` (the residual history, the best iterate,
+the shooters packed so far, keyed by value); :func:`solve_level` solves one
+instance of the boundary data from one starting iterate and returns a
+:class:`LevelResult`.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from sasaki.integration import Trajectory
+from sasaki.stepcontrol import Steps, first_steps, refine
 
 from ..status import Status
 from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
 from .problems import ProblemSpec
-from .shooting import Best, Iterate, Shooter
+from .shooting import Best, Iterate, NewtonResult, SegmentOut, Shooter
 
-__all__ = ["Context", "LevelResult", "Options", "curve_states", "solve_level", "trajectory"]
+__all__ = ["Context", "LevelResult", "Options", "Problem", "SolveState", "curve_states",
+           "shooter_key", "solve_level", "trajectory"]
 
 # the integrators: order, and the coarse level's steps per unit of T * (time-scale) and
 # per segment at least.  The coarse level only has to be accurate enough for its
@@ -64,7 +70,7 @@ class Options(NamedTuple):  # immutable, and built per solve: a tuple is cheapes
         return 2.0 ** self.order - 1.0
 
 
-@dataclass
+@dataclass(frozen=True)
 class LevelResult:
     """The outcome of :func:`solve_level`.
 
@@ -78,96 +84,59 @@ class LevelResult:
     ok: bool
     iterate: Iterate
     shooter: Shooter
-    outs: list | None
+    outs: list[SegmentOut] | None
     steps: int
     err: float | None = None
 
 
-@dataclass
-class Context:
-    """A problem as the ladder solves it, and what its steps accumulate.
+#: the validated boundary data ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` (``W1_*``:
+#: ``None`` unless the problem has them)
+BVPData = tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None,
+                np.ndarray | None]
 
-    ``full`` is the instance of the given data; ``data`` the validated
-    ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` from which continuation
-    instances are scaled; ``budget`` the solve's deadline (the ladder
-    and the shooters it makes ask it, :mod:`sasaki.bvp.budget`).
+#: the curve that starts a solve in place of the flat guess: ``t (m,) -> states (m, n')``
+Curve = Callable[[np.ndarray], Any]
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """A boundary-value problem as the ladder solves it: fixed for the whole solve.
+
+    ``spec`` the problem, ``params`` its parameters, ``system`` and ``bound`` its
+    system (loaded, and bound to ``params``), ``data`` the validated ``(T, R0, R1,
+    Omega0, Omega1, W1_0, W1_T)`` from which continuation instances are scaled,
+    ``opts`` the solver settings, ``budget`` the solve's deadline (the ladder and
+    the shooters it makes ask it, :mod:`sasaki.bvp.budget`), ``initial`` a curve
+    that starts the solve in place of the flat guess (``solve_bvp(initial=...)``)
+    or ``None``, ``K`` the actuator's gain of the minimum-command problems (it only
+    scales their cost); ``full`` the instance of the given data.
     """
 
     spec: ProblemSpec
-    params: dict
-    system: object
-    bound: object
-    data: tuple
+    params: dict[str, Any]
+    system: Any
+    bound: Any
+    data: BVPData
     opts: Options
     budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
-    #: ``t (m,) -> states (m, n')`` of a curve that starts the solve in place of the
-    #: flat guess of the data (``solve_bvp(initial=...)``), or ``None``
-    initial: object = None
-    #: the actuator's gain of the minimum-command problems (it only scales their cost)
+    initial: Curve | None = None
     K: float = 1.0
     full: Instance = field(init=False)
-    history: list = field(default_factory=list, init=False)  # |F|_inf of every residual
-    best: Best = field(default_factory=Best, init=False)
-    iterations: int = field(default=0, init=False)
-    c_status: list = field(default_factory=list, init=False)  # of C level solves, per step
-    spent: str = field(default="", init=False)  # why the budget ended the ladder
-    too_large: str = field(default="", init=False)  # the last step refused for its memory
-    #: the direct rung's optimum (:func:`sasaki.bvp.direct.minimise`), once tried: the
-    #: same NLP on every rung, so later rungs only hand it to more segments
-    optimum: object = field(default=None, init=False)
-    tried_direct: bool = field(default=False, init=False)
-    #: the solutions found so far, as :class:`sasaki.bvp.select.Candidate`
-    found: list = field(default_factory=list, init=False)
-    #: the lowest cost of a feasible curve seen (``K = 1``) and what that curve was: the
-    #: answer must not cost more (:mod:`sasaki.bvp.select`)
-    ceiling: tuple = field(default=(math.inf, ""), init=False)
-    _shooters: dict = field(default_factory=dict, init=False)  # (id(inst), M) -> (inst, Shooter)
 
-    def __post_init__(self):
-        self.full = Instance(self.spec, *self.data, bound=self.bound)
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "full", Instance(self.spec, *self.data, bound=self.bound))
 
     def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
         """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
         inertia ``(1 - s_J) tr(J)/3 I + s_J J``."""
         return Instance(self.spec, *self.data, s_rot, s_vel, bound=self._bound_at(s_J))
 
-    def _bound_at(self, sigma):
+    def _bound_at(self, sigma: float) -> Any:
         if sigma == 1.0:
             return self.bound
         J = self.params["J"]
         Js = (1.0 - sigma) * (np.trace(J) / 3.0) * np.eye(3) + sigma * J
         return self.system.bind(**{**self.params, "J": Js})
-
-    def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:
-        """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
-        instance and ``M``; ``keep=False``: not kept, for instances used once).  Raises
-        :class:`~sasaki.bvp.budget.TooLarge` when it would allocate more than
-        the memory limit, :class:`~sasaki.bvp.budget.BudgetSpent` when the budget is
-        spent."""
-        self.budget.check()
-        need = memory_bytes(M, n, self.spec.n, self.spec.n_triv)
-        if need > memory_limit():
-            raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
-        key = (id(inst), M)
-        if key not in self._shooters:
-            b = inst.bound
-            sh = Shooter(
-                self.spec, b, inst.T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
-                SensKernel.of(b), self.opts.method,
-            )
-            sh.budget = self.budget
-            if not keep:
-                return sh
-            self._shooters[key] = (inst, sh)  # inst kept alive: its id stays unique
-        else:
-            sh = self._shooters[key][1].with_steps(n)
-        return sh
-
-    def best_of(self, inst: Instance) -> Best | None:
-        """The best iterate to offer ``inst``'s iterates to: only those of the data's own
-        instance are candidates (a continuation instance's residual is not the
-        problem's)."""
-        return self.best if inst is self.full else None
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
         """The first iterate of ``inst`` on ``M`` segments and its jets ``(M + 1, order + 1,
@@ -183,15 +152,142 @@ class Context:
                           MIN_STEPS[o.method])
 
 
+@dataclass
+class SolveState:
+    """What the ladder's steps accumulate over one solve.
+
+    ``history`` ``|F|`` of every residual, ``best`` the best iterate of the data's
+    own instance, ``iterations`` the Newton iterations, ``c_status`` the statuses of
+    the C level solves of the current step, ``spent`` why the budget ended the
+    ladder, ``too_large`` the last step refused for its memory; ``optimum`` the
+    direct rung's optimum (:func:`sasaki.bvp.direct.minimise`) once ``tried_direct``
+    (the same NLP on every rung: later rungs only hand it to more segments);
+    ``found`` the solutions found so far (:class:`sasaki.bvp.select.Candidate`);
+    ``ceiling`` the lowest cost of a feasible curve seen (``K = 1``) and what that
+    curve was (the answer must not cost more, :mod:`sasaki.bvp.select`);
+    ``shooters`` the packed shooters, keyed by what defines them
+    (:func:`shooter_key`).
+    """
+
+    history: list[float] = field(default_factory=list)
+    best: Best = field(default_factory=Best)
+    iterations: int = 0
+    c_status: list[int] = field(default_factory=list)
+    spent: str = ""
+    too_large: str = ""
+    optimum: Any = None
+    tried_direct: bool = False
+    found: list[Any] = field(default_factory=list)
+    ceiling: tuple[float, str] = (math.inf, "")
+    shooters: dict[tuple, Shooter] = field(default_factory=dict)
+
+
+def shooter_key(inst: Instance, M: int) -> tuple:
+    """What a shooter of ``inst`` on ``M`` segments is a function of (besides the
+    problem and the step count): the horizon, the end rotations, the known initial
+    state, the targets and the bound parameters, by value (the bytes of their
+    float64 arrays)."""
+    def b(x: Any) -> bytes:
+        return np.ascontiguousarray(x, dtype=float).tobytes()
+
+    params = inst.bound.params
+    return (M, float(inst.T), b(inst.R0), b(inst.R1), b(inst.y0_known()),
+            tuple((f, b(v)) for f, v in sorted(inst.targets().items())),
+            tuple((k, b(params[k])) for k in sorted(params)))
+
+
+class Context:
+    """The problem (:class:`Problem`, immutable) and the solve's state
+    (:class:`SolveState`), as every step of the rescue ladder sees them.
+
+    The problem's fields and the state's ``history``, ``best``, ``found``,
+    ``ceiling`` and ``tried_direct`` read through (the continuation and the
+    selection use them); the ladder's own code writes ``ctx.state``.
+    """
+
+    def __init__(self, spec: ProblemSpec, params: dict[str, Any], system: Any, bound: Any,
+                 data: BVPData, opts: Options, budget: TimeBudget | None = None,
+                 initial: Curve | None = None, K: float = 1.0) -> None:
+        self.problem = Problem(spec, params, system, bound, data, opts,
+                               TimeBudget(math.inf) if budget is None else budget, initial, K)
+        self.state = SolveState()
+
+    # the problem, read only
+    spec = property(lambda self: self.problem.spec)
+    params = property(lambda self: self.problem.params)
+    system = property(lambda self: self.problem.system)
+    bound = property(lambda self: self.problem.bound)
+    data = property(lambda self: self.problem.data)
+    opts = property(lambda self: self.problem.opts)
+    budget = property(lambda self: self.problem.budget)
+    initial = property(lambda self: self.problem.initial)
+    K = property(lambda self: self.problem.K)
+    full = property(lambda self: self.problem.full)
+
+    # the state the continuation and the selection read and write
+    history = property(lambda self: self.state.history)
+    best = property(lambda self: self.state.best)
+    found = property(lambda self: self.state.found)
+
+    @property
+    def ceiling(self) -> tuple[float, str]:
+        return self.state.ceiling
+
+    @ceiling.setter
+    def ceiling(self, value: tuple[float, str]) -> None:
+        self.state.ceiling = value
+
+    @property
+    def tried_direct(self) -> bool:
+        return self.state.tried_direct
+
+    def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
+        """:meth:`Problem.instance`."""
+        return self.problem.instance(s_rot, s_vel, s_J)
+
+    def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
+        """:meth:`Problem.guess`."""
+        return self.problem.guess(inst, M)
+
+    def coarse_steps(self, jets: np.ndarray, M: int) -> int:
+        """:meth:`Problem.coarse_steps`."""
+        return self.problem.coarse_steps(jets, M)
+
+    def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:
+        """The shooter of ``inst`` on ``M`` segments at ``n`` steps (packed once per
+        :func:`shooter_key`; ``keep=False``: not kept, for instances used once).
+        Raises :class:`~sasaki.bvp.budget.TooLarge` when it would allocate more than
+        the memory limit, :class:`~sasaki.bvp.budget.BudgetSpent` when the budget is
+        spent."""
+        pb = self.problem
+        pb.budget.check()
+        need = memory_bytes(M, n, pb.spec.n, pb.spec.n_triv)
+        if need > memory_limit():
+            raise TooLarge(f"{M} segments x {n} steps need ~{need / 2**30:.3g} GiB")
+        key = shooter_key(inst, M)
+        kept = self.state.shooters.get(key)
+        if kept is not None:
+            return kept.with_steps(n)
+        sh = Shooter.of(inst, M, n, kernel=SensKernel.of(inst.bound), method=pb.opts.method)
+        sh.budget = pb.budget
+        if keep:
+            self.state.shooters[key] = sh
+        return sh
+
+    def best_of(self, inst: Instance) -> Best | None:
+        """The best iterate to offer ``inst``'s iterates to: only those of the data's own
+        instance are candidates (a continuation instance's residual is not the
+        problem's)."""
+        return self.state.best if inst is self.problem.full else None
+
+
 def trajectory(ctx: Context, res: LevelResult) -> Trajectory:
     """The curve of a converged final level: every segment's states at its ``steps``."""
     sh, n = res.shooter, res.steps
-    ts, states = [], []
-    for i in range(sh.M):
-        t = sh.t_nodes[i] + sh._h(i) * np.arange(n + 1)
-        t[-1] = sh.t_nodes[i + 1]
-        ts.append(t)
-        states.append(res.outs[i][0])
+    if res.outs is None:
+        raise ValueError("trajectory() needs a converged level (its outs are None)")
+    ts = [sh.segment_times(i, n) for i in range(sh.M)]
+    states = [res.outs[i][0] for i in range(sh.M)]
     return Trajectory(ctx.bound, np.concatenate(ts), np.concatenate(states), ctx.opts.method)
 
 
@@ -247,25 +343,24 @@ def solve_level(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, fin
        exact Jacobians at ``n``.  Convergence: ``|F| <= tol``, step ``<= step_tol``.
     4. Verification: ``e(n) ~ |F_{n/2} - F_n| / (2^p - 1) <= int_tol`` at
        the converged iterate, else ``n`` grows by the order-p law and 3
-       repeats.
+       repeats (steps 2-4: :func:`sasaki.stepcontrol.refine`).
 
     A final level runs in the generated C kernel when the system has it.
     """
-    o = ctx.opts
+    o, st = ctx.opts, ctx.state
     iters = o.max_iter if iters is None else iters
     sh_c = ctx.shooter(inst, M, n_c)
-    if final and sh_c._c is not None:
+    if final and sh_c.c_kernel is not None:
         res = _c_level(ctx, inst, sh_c, it, n_c, iters)
         if res is not None:
             return _met_tol(ctx, res)
-    ok, it, k, outs, F = sh_c.newton(
-        it, tol=o.coarse_tol, step_tol=math.inf, max_iter=iters, history=ctx.history,
-        best=ctx.best_of(inst), final_step=False,
-    )
-    ctx.iterations += k
-    if not ok or not final:
-        return LevelResult(ok, it, sh_c, outs, n_c)
-    return _met_tol(ctx, _fine(ctx, inst, it, M, n_c, F, sh_c.last_jac))
+    r = sh_c.newton(it, tol=o.coarse_tol, step_tol=math.inf, max_iter=iters,
+                    history=st.history, best=ctx.best_of(inst), final_step=False)
+    st.iterations += r.iterations
+    if not r.ok or not final:
+        return LevelResult(r.ok, r.iterate, sh_c, r.outs, n_c)
+    assert r.F is not None  # converged: its residual was evaluated
+    return _met_tol(ctx, _fine(ctx, inst, r.iterate, M, n_c, r.F, sh_c.last_jac))
 
 
 def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
@@ -276,36 +371,40 @@ def _met_tol(ctx: Context, res: LevelResult) -> LevelResult:
     just above ``tol`` (found by tests/test_fuzz.py: 1.2e-10 for tol = 1e-10), and
     such a level is not a solution: the ladder goes on.
     """
-    if res.ok and ctx.history and not ctx.history[-1] <= ctx.opts.tol:
-        res.ok = False
+    hist = ctx.state.history
+    if res.ok and hist and not hist[-1] <= ctx.opts.tol:
+        return dataclasses.replace(res, ok=False)
     return res
 
 
-def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int, iters: int):
+def _c_level(ctx: Context, inst: Instance, sh_c: Shooter, it: Iterate, n_c: int,
+             iters: int) -> LevelResult | None:
     """Steps 1-4 of :func:`solve_level` in one call of the generated C kernel; ``None``
     when it fails in a way the Python path can do better on (``PYTHON_HELPS``: that
     path adds Levenberg-Marquardt steps and least squares, from the same start)."""
-    o = ctx.opts
-    caps = c_level_caps(ctx.budget, sh_c.M, n_c, sh_c._c.n_cap(ctx.spec.n, memory_limit()), iters,
+    o, st, c = ctx.opts, ctx.state, sh_c.c_kernel
+    assert c is not None  # the caller's test
+    caps = c_level_caps(ctx.budget, sh_c.M, n_c, c.n_cap(ctx.spec.n, memory_limit()), iters,
                         ctx.spec.n_triv)
     if caps is None or caps[1] < 2 * n_c or (o.steps is not None and o.steps > caps[1]):
         return None  # beyond the C buffers or the budget: the Python path, checked per residual
-    rc, it_c, k, n, err, _exact, outs, _F = sh_c._c.solve_level(
+    r = c.solve_level(
         it, n_c, 0 if o.steps is None else int(o.steps), o.order, o.coarse_tol, o.tol,
-        o.step_tol, o.int_tol, caps[0], ctx.history, ctx.best_of(inst), n_cap=caps[1],
+        o.step_tol, o.int_tol, caps[0], st.history, ctx.best_of(inst), n_cap=caps[1],
     )
-    ctx.iterations += k
-    ctx.c_status.append(rc)
-    if rc == Status.OK:
-        return LevelResult(True, it_c, sh_c.with_steps(n), outs, n, err)
-    if rc not in PYTHON_HELPS:
+    st.iterations += r.iterations
+    st.c_status.append(r.status)
+    if r.status == Status.OK:
+        return LevelResult(True, r.iterate, sh_c.with_steps(r.steps), r.outs, r.steps, r.err)
+    if r.status not in PYTHON_HELPS:
         # not converged, non-finite or unverified: the Python path would repeat the
         # same iterations
-        return LevelResult(False, it_c, sh_c, None, n_c)
+        return LevelResult(False, r.iterate, sh_c, None, n_c)
     return None
 
 
-def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) -> LevelResult:
+def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F: np.ndarray,
+          Jc: np.ndarray | None) -> LevelResult:
     """Steps 2-4 of :func:`solve_level` from the coarse solution ``it`` (residual ``F``;
     ``Jc``: the coarse Newton's last Jacobian)."""
     o = ctx.opts
@@ -317,11 +416,12 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) ->
     F2, _, _ = sh2.residual(it, jac=False)
     if Jc is None:  # pragma: no cover - the coarse Newton always forms one
         _, Jc, _ = sh2.residual(it, jac=True)
+    assert Jc is not None
     if o.steps is not None:
         n = int(o.steps)
     else:
         e_c = sh2.norm(F2 - F, it) * (o.rich + 1.0) / o.rich
-        n = max(n_c, int(math.ceil(n_c * (e_c / (0.5 * o.int_tol)) ** (1.0 / o.order))))
+        n = int(first_steps(n_c, e_c, order=o.order, int_tol=o.int_tol))
     # Newton step plus Richardson extrapolation: F_inf ~ F + (2^p/(2^p-1))(F_{2n_c} - F) is
     # the residual of the undiscretised problem up to o(h^p), so the chord iterations
     # at n steps start about an order closer than from the coarse solution.
@@ -331,43 +431,57 @@ def _fine(ctx: Context, inst: Instance, it: Iterate, M: int, n_c: int, F, Jc) ->
             it = sh2.apply(it, dz)
     except np.linalg.LinAlgError:
         pass
-    for _ in range(6):
-        n += n % 2
-        sh = ctx.shooter(inst, M, n)
-        ok, it_n, outs, F, Jc = _converge_at(ctx, inst, sh, M, n_c, it, Jc)
-        if not ok:
-            return LevelResult(False, it_n, sh, outs, n)
-        it = it_n
-        if o.steps is not None:
-            return LevelResult(True, it, sh, outs, n)
-        Fh, _, _ = ctx.shooter(inst, M, n // 2).residual(it, jac=False)
-        err = sh.norm(Fh - F, it) / o.rich
-        if err <= o.int_tol:
-            return LevelResult(True, it, sh, outs, n, err)
-        n = int(math.ceil(n * max(1.25, (err / (0.5 * o.int_tol)) ** (1.0 / o.order))))
-    return LevelResult(False, it, sh, outs, n)
+    fine = _FineLevel(ctx, inst, M, n_c, it, Jc, sh2)
+    r = refine(fine, n, order=o.order, int_tol=o.int_tol, verify=o.steps is None)
+    err = None if r.err is None or not r.ok else float(r.err)
+    return LevelResult(r.ok, fine.it, fine.sh, fine.outs, int(r.steps), err)
 
 
-def _converge_at(ctx: Context, inst: Instance, sh: Shooter, M: int, n_c: int, it: Iterate, Jc):
+class _FineLevel:
+    """Steps 3 and 4 of :func:`solve_level` as :class:`sasaki.stepcontrol.Refinable`:
+    converge at ``n`` steps (:func:`_converge_at`), ``|F_(n/2) - F_n|`` there."""
+
+    def __init__(self, ctx: Context, inst: Instance, M: int, n_c: int, it: Iterate,
+                 Jc: np.ndarray, sh: Shooter) -> None:
+        self.ctx, self.inst, self.M, self.n_c = ctx, inst, M, n_c
+        self.it, self.Jc, self.sh = it, Jc, sh
+        self.outs: list[SegmentOut] | None = None
+        self.F: np.ndarray | None = None
+
+    def converge_at(self, n: Steps) -> bool:
+        self.sh = self.ctx.shooter(self.inst, self.M, int(n))
+        r, self.Jc = _converge_at(self.ctx, self.inst, self.sh, self.n_c, self.it, self.Jc)
+        self.it, self.outs, self.F = r.iterate, r.outs, r.F
+        return r.ok
+
+    def difference_at(self, n: Steps) -> float:
+        assert self.F is not None  # converged at n
+        Fh, _, _ = self.ctx.shooter(self.inst, self.M, int(n) // 2).residual(self.it, jac=False)
+        return self.sh.norm(Fh - self.F, self.it)
+
+
+def _converge_at(ctx: Context, inst: Instance, sh: Shooter, n_c: int, it: Iterate,
+                 Jc: np.ndarray) -> tuple[NewtonResult, np.ndarray]:
     """Step 3 of :func:`solve_level` at ``sh``'s step count: chord iterations with ``Jc``,
-    then exact Newton; ``(ok, iterate, outs, F, Jacobian for the next chord)``."""
-    o, hist, best = ctx.opts, ctx.history, ctx.best_of(inst)
-    ok, it_n, k, outs, F = sh.chord(it, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
-                                    best=best)
-    ctx.iterations += k
-    if not ok:
+    then exact Newton; the last run's result and the Jacobian for the next chord."""
+    o, st, best = ctx.opts, ctx.state, ctx.best_of(inst)
+    r = sh.chord(it, Jc, tol=o.tol, step_tol=o.step_tol, history=st.history, best=best)
+    st.iterations += r.iterations
+    if not r.ok:
         # the coarse Jacobian is too far off: a fresh exact one at an intermediate
         # step count (at most a quarter of the cost of one at n) usually restores
         # contraction
         m = (4 if sh.steps > 4 * n_c else 2) * n_c
-        _, Jc, _ = ctx.shooter(inst, M, m).residual(it_n, jac=True)
-        ok, it_n, k, outs, F = sh.chord(it_n, Jc, tol=o.tol, step_tol=o.step_tol, history=hist,
-                                        best=best)
-        ctx.iterations += k
-    if not ok:  # exact Newton at this step count
-        ok, it_n, k, outs, F = sh.newton(it_n, tol=o.tol, step_tol=o.step_tol,
-                                         max_iter=o.max_iter, history=hist, best=best)
-        ctx.iterations += k
-        if ok:
+        _, J_m, _ = ctx.shooter(inst, sh.M, m).residual(r.iterate, jac=True)
+        assert J_m is not None
+        Jc = J_m
+        r = sh.chord(r.iterate, Jc, tol=o.tol, step_tol=o.step_tol, history=st.history,
+                     best=best)
+        st.iterations += r.iterations
+    if not r.ok:  # exact Newton at this step count
+        r = sh.newton(r.iterate, tol=o.tol, step_tol=o.step_tol, max_iter=o.max_iter,
+                      history=st.history, best=best)
+        st.iterations += r.iterations
+        if r.ok and sh.last_jac is not None:
             Jc = sh.last_jac
-    return ok, it_n, outs, F, Jc
+    return r, Jc

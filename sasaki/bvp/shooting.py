@@ -23,24 +23,32 @@ jet's size there) and the Newton step from the accepted iterate
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 # module level: ``from scipy.linalg import ...`` inside a function costs ~1.5 ms per call
 # (scipy's lazy submodule loading), more than a whole solve
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg import lu_factor, lu_solve  # type: ignore[import-untyped]
 
 from sasaki import so3
 from sasaki.status import Status
 
-from .budget import c_iterations, seconds_per_residual
+from .budget import TimeBudget, c_iterations, seconds_per_residual
 from .kernel import SensKernel
-from .problems import STATE, TRIV
+from .problems import STATE, TRIV, ProblemSpec
 
-__all__ = ["Iterate", "Shooter"]
+if TYPE_CHECKING:
+    from .instance import Instance
+
+__all__ = ["Best", "CLevel", "Iterate", "LMSchedule", "NewtonResult", "Shooter"]
+
+#: one segment's output: its states ``(steps + 1, n)`` and its STM columns (or ``None``)
+SegmentOut = tuple[np.ndarray, Any]
 
 
 # ---------------------------------------------------------------------------
@@ -48,14 +56,93 @@ __all__ = ["Iterate", "Shooter"]
 # ---------------------------------------------------------------------------
 @dataclass
 class Iterate:
-    u0: np.ndarray  # unknown initial jets, (k0,)
-    nodes: list = field(default_factory=list)  # interior node states, each (n,)
+    """The shooting unknowns: ``u0 (k0,)`` the unknown initial jets, ``nodes`` the
+    ``M - 1`` interior node states, each ``(n,)`` (rotation row-major, then the jets)."""
 
-    def copy(self):
+    u0: np.ndarray
+    nodes: list[np.ndarray] = field(default_factory=list)
+
+    def copy(self) -> Iterate:
         return Iterate(self.u0.copy(), [y.copy() for y in self.nodes])
 
-    def vector(self):
+    def vector(self) -> np.ndarray:
+        """The unknowns as one vector ``(k0 + (M - 1) n,)``."""
         return np.concatenate([self.u0] + [y for y in self.nodes]) if self.nodes else self.u0
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    """What a Newton, chord or Levenberg-Marquardt run of :class:`Shooter` returns.
+
+    ``ok``: converged; ``iterate``: the last iterate; ``iterations``: the steps
+    taken; ``outs``: the segment outputs at ``iterate`` (``outs[i][0]`` the states of
+    segment ``i``, ``(steps + 1, n)``), ``None`` when none was evaluated; ``F``: the
+    residual there, ``(n_unknowns,)`` or ``None``; ``status``: the C kernel's
+    :class:`~sasaki.status.Status` when the run ended there, else ``None``.
+    """
+
+    ok: bool
+    iterate: Iterate
+    iterations: int
+    outs: list[SegmentOut] | None
+    F: np.ndarray | None
+    status: int | None = None
+
+
+@dataclass(frozen=True)
+class CLevel:
+    """What the C level solve (:meth:`_CShooter.solve_level`) returns.
+
+    ``status`` (:class:`~sasaki.status.Status`, ``OK`` when converged), the last
+    ``iterate``, the ``iterations`` taken, the final step count ``steps`` per
+    segment, the integration-error estimate ``err`` (``None`` when not
+    estimated), the rounds of exact Newton ``exact_rounds``, the segment states
+    ``outs`` at ``steps`` (``None`` unless converged) and the residual ``F``.
+    """
+
+    status: int
+    iterate: Iterate
+    iterations: int
+    steps: int
+    err: float | None
+    exact_rounds: int
+    outs: list[SegmentOut] | None
+    F: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class LMSchedule:
+    """How Levenberg-Marquardt's damping ``mu`` moves in :meth:`Shooter._lm_step`.
+
+    Each step solves ``(Jm^T Jm + mu D) dz = -Jm^T F`` (``D`` the diagonal of
+    ``Jm^T Jm``) from ``mu0`` (or the ``mu`` the caller carries), ``mu`` times
+    ``grow`` after each rejected trial, at most ``tries`` trials and none with
+    ``mu > mu_max``.  A trial is accepted when ``|F_t|_2^2 <= (1 - decrease)
+    |F|_2^2``, or for ``decrease = 0`` when ``|F_t|_2 < |F|_2``.  ``jacobian``:
+    the trial's residual is evaluated with its Jacobian (the next step's).
+    """
+
+    mu0: float
+    grow: float
+    mu_max: float
+    tries: float
+    decrease: float
+    jacobian: bool
+
+    def accepts(self, ft2: float, f2: float) -> bool:
+        """Whether a trial with ``|F_t|^2 = ft2`` is accepted from ``|F|^2 = f2``."""
+        if self.decrease == 0.0:
+            return ft2 < f2
+        return ft2 <= (1.0 - self.decrease) * f2
+
+
+#: :meth:`Shooter.levenberg_marquardt`: the whole solve, monotone in ``|F|_2``; ``mu``
+#: divided by 5 after an accepted step
+LM_SOLVE = LMSchedule(mu0=1e-3, grow=4.0, mu_max=1e12, tries=math.inf, decrease=0.0,
+                      jacobian=True)
+#: :meth:`Shooter.newton`: one descent step where the line search failed
+LM_DESCENT = LMSchedule(mu0=1e-6, grow=10.0, mu_max=math.inf, tries=12, decrease=1e-4,
+                        jacobian=False)
 
 
 @functools.cache
@@ -78,15 +165,41 @@ def _matched_indices(spec):
 
 
 class Shooter:
-    """Residual, Jacobian and Newton for one problem instance (``M`` segments, ``n`` steps each)."""
+    """Residual, Jacobian and Newton for one problem instance (``M`` segments, ``n`` steps each).
 
-    def __init__(self, spec, bound, T, R0, R1, y0_known, targets, segments, steps, kernel=None,
-                 method="rk8", use_c=True):
+    Parameters
+    ----------
+    spec : ProblemSpec
+        The problem (:mod:`sasaki.bvp.problems`).
+    bound : BoundSystem
+        Its system with the parameters bound.
+    T : float
+        The horizon, s.
+    R0, R1 : ndarray, shape=[3, 3]
+        The end rotations.
+    y0_known : ndarray, shape=[n]
+        The initial state with the unknown jets zeroed.
+    targets : dict
+        Field name -> ``(3,)`` value at ``t = T``.
+    segments, steps : int
+        ``M`` shooting segments of ``steps`` integration steps each.
+    kernel : SensKernel, optional
+        The sensitivity kernel (default: one of ``bound``).
+    method : {"rk8", "cf4"}
+        The integrator (RKMK8 or CF4).
+    use_c : bool
+        Use the generated C shooting kernel when the system has one.
+    """
+
+    def __init__(self, spec: ProblemSpec, bound: Any, T: float, R0: np.ndarray, R1: np.ndarray,
+                 y0_known: np.ndarray, targets: dict[str, np.ndarray], segments: int,
+                 steps: int, *, kernel: SensKernel | None = None, method: str = "rk8",
+                 use_c: bool = True) -> None:
         self.spec = spec
         self.method = method  # the integrator: "rk8" (RKMK8) or "cf4"
         self.bound = bound
         self.kernel = kernel if kernel is not None else SensKernel(bound)
-        self.last_jac = None  # the last Jacobian computed (for chord iterations)
+        self.last_jac: np.ndarray | None = None  # the last Jacobian (for chord iterations)
         self.T = float(T)
         self.R0 = R0
         self.R1 = R1
@@ -105,9 +218,38 @@ class Shooter:
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
         self._c = _CShooter.of(self) if use_c else None
-        self.budget = None  # a TimeBudget caps the iterations of each C Newton call
+        self.budget: TimeBudget | None = None  # caps the iterations of each C Newton call
 
-    def with_steps(self, steps):
+    @classmethod
+    def of(cls, inst: Instance, segments: int, steps: int, *, bound: Any = None,
+           kernel: SensKernel | None = None, method: str = "rk8",
+           use_c: bool = True) -> Shooter:
+        """The shooter of the instance ``inst`` (its data and targets; ``bound``
+        defaults to ``inst.bound``) on ``segments`` segments of ``steps`` steps."""
+        b = inst.bound if bound is None else bound
+        return cls(inst.spec, b, inst.T, inst.R0, inst.R1, inst.y0_known(), inst.targets(),
+                   segments, steps, kernel=kernel, method=method, use_c=use_c)
+
+    @property
+    def backend(self) -> str:
+        """Where the residuals are evaluated: ``"c"`` (the generated shooting kernel)
+        or ``"numpy"``."""
+        return "numpy" if self._c is None else "c"
+
+    @property
+    def c_kernel(self) -> _CShooter | None:
+        """The generated C shooting kernel of this shooter, ``None`` without one."""
+        return self._c
+
+    def segment_times(self, i: int, n: int | None = None) -> np.ndarray:
+        """The ``n + 1`` step times of segment ``i`` (``n`` defaults to ``steps``), s;
+        the last one exactly the node time."""
+        n = self.steps if n is None else int(n)
+        t = self.t_nodes[i] + (self.t_nodes[i + 1] - self.t_nodes[i]) / n * np.arange(n + 1)
+        t[-1] = self.t_nodes[i + 1]
+        return t
+
+    def with_steps(self, steps: int) -> Shooter:
         """The same problem at another step count (shares everything packed once)."""
         new = copy.copy(self)
         new.steps = int(steps)
@@ -117,15 +259,17 @@ class Shooter:
         return new
 
     # -- states ----------------------------------------------------------------
-    def start_states(self, it: Iterate):
+    def start_states(self, it: Iterate) -> list[np.ndarray]:
+        """Every segment's start state: the initial one (unknowns written), the nodes."""
         y0 = self.y0_known.copy()
         y0[self.ucols_state] += self.E @ it.u0
         return [y0] + list(it.nodes)
 
-    def _h(self, i):
+    def _h(self, i: int) -> float:
         return (self.t_nodes[i + 1] - self.t_nodes[i]) / self.steps
 
-    def integrate(self, it, sens):
+    def integrate(self, it: Iterate, sens: bool
+                  ) -> tuple[list[np.ndarray], list[SegmentOut]]:
         """Every segment's states (and with ``sens`` its STM columns) from ``it``.
 
         A far-off trial iterate can blow up: the overflow then gives NaN states (and
@@ -155,7 +299,8 @@ class Shooter:
         return starts, outs
 
     # -- residual --------------------------------------------------------------
-    def residual(self, it, jac=False):
+    def residual(self, it: Iterate, jac: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray | None, list[SegmentOut]]:
         """``(F, Jm or None, outs)`` at ``it``; ``outs[i] = (states of segment i, ...)``.
 
         With a ``budget``, raises :class:`~sasaki.bvp.budget.BudgetSpent` before the
@@ -168,7 +313,8 @@ class Shooter:
             return self._c.residual(it, jac)
         return self.residual_py(it, jac)
 
-    def residual_py(self, it, jac=False):
+    def residual_py(self, it: Iterate, jac: bool = False
+                    ) -> tuple[np.ndarray, np.ndarray | None, list[SegmentOut]]:
         """The reference implementation of :meth:`residual` (the C kernel's is compared to it)."""
         starts, outs = self.integrate(it, jac)
         nt, k0, M = self.nt, self.k0, self.M
@@ -188,7 +334,7 @@ class Shooter:
             else:
                 Fi = np.concatenate([x, yend[9:] - starts[i + 1][9:]])
             F[row : row + Fi.size] = Fi
-            if jac:
+            if Jm is not None:
                 # columns of the segment's own start
                 if i == 0:
                     cols = slice(0, k0)
@@ -210,7 +356,8 @@ class Shooter:
             row += Fi.size
         return F, Jm, outs
 
-    def apply(self, it, dz, alpha=1.0):
+    def apply(self, it: Iterate, dz: np.ndarray, alpha: float = 1.0) -> Iterate:
+        """``it`` moved by ``alpha dz`` (node rotations on the group)."""
         new = Iterate(it.u0 + alpha * dz[: self.k0], [])
         for i, y in enumerate(it.nodes):
             d = alpha * dz[self.k0 + i * self.nt : self.k0 + (i + 1) * self.nt]
@@ -228,10 +375,10 @@ class Shooter:
             parts.append(yb[9:] - ya[9:])
         return np.concatenate(parts)
 
-    def scale(self, it):
+    def scale(self, it: Iterate) -> float:
         return max(1.0, float(np.abs(it.vector()).max()))
 
-    def norm(self, F, it) -> float:
+    def norm(self, F: np.ndarray, it: Iterate) -> float:
         """``|F|`` of the convergence test at ``it``: ``|F|_inf``, or with the problem's
         ``relative_residual`` (:class:`~sasaki.bvp.problems.ProblemSpec`) the rows
         ``v_end - v_i`` of each jet ``v`` in node ``i``'s continuity block divided by
@@ -252,9 +399,10 @@ class Shooter:
         return float(max(blocks[:, :3].max(), jets.max(), a[m * nt:].max()))
 
     # -- Newton ----------------------------------------------------------------
-    def newton(self, it, tol=1e-10, step_tol=1e-12, max_iter=40, history=None, best=None,
-               final_step=True):
-        """Damped Newton from ``it``.  Returns ``(ok, iterate, iterations, outs, F)``.
+    def newton(self, it: Iterate, tol: float = 1e-10, step_tol: float = 1e-12,
+               max_iter: int = 40, history: list[float] | None = None,
+               best: Best | None = None, final_step: bool = True) -> NewtonResult:
+        """Damped Newton from ``it``.
 
         Every Jacobian is the exact derivative of the discrete residual at the
         iterate where it is taken.  Once ``|F|_inf <= tol``
@@ -266,28 +414,33 @@ class Shooter:
 
         With the generated C shooting kernel the loop runs there (the same
         algorithm); a failed line search then continues here, with
-        Levenberg-Marquardt steps.
+        Levenberg-Marquardt steps.  ``history`` gets ``|F|`` of every residual,
+        ``best`` is offered every iterate.
         """
         history = [] if history is None else history
         if self._c is not None:
             k_c = max_iter if self.budget is None else c_iterations(
                 self.budget, self.M, self.steps, self.nt, max_iter)
-            status, it, k, outs, F = self._c.solve(
-                it, 0, tol, step_tol, k_c, final_step, None, history, best
-            )
+            res = self._c.solve(it, 0, tol, step_tol, k_c, final_step, None, history, best)
             # converged, or failed for good (Levenberg-Marquardt steps and least squares
             # can do better after a failed line search or at a singular Jacobian)
-            if status not in (Status.LINE_SEARCH_FAILED, Status.SINGULAR):
-                return status == Status.OK, it, k, outs, F
-            ok, it, k2, outs, F = self._newton_py(
-                it, tol, step_tol, max_iter - k, history, best, final_step
-            )
-            return ok, it, k + k2, outs, F
+            if res.status not in (Status.LINE_SEARCH_FAILED, Status.SINGULAR):
+                return res
+            py = self._newton_py(res.iterate, tol, step_tol, max_iter - res.iterations,
+                                 history, best, final_step)
+            return dataclasses.replace(py, iterations=res.iterations + py.iterations)
         return self._newton_py(it, tol, step_tol, max_iter, history, best, final_step)
 
-    def _newton_py(self, it, tol, step_tol, max_iter, history, best, final_step):
+    def _jacobian(self, it: Iterate) -> tuple[np.ndarray, np.ndarray, list[SegmentOut]]:
+        """``residual(it, jac=True)``, its Jacobian kept as ``last_jac``."""
         F, Jm, outs = self.residual(it, jac=True)
+        assert Jm is not None  # jac=True: always formed
         self.last_jac = Jm
+        return F, Jm, outs
+
+    def _newton_py(self, it: Iterate, tol: float, step_tol: float, max_iter: int,
+                   history: list[float], best: Best | None, final_step: bool) -> NewtonResult:
+        F, Jm, outs = self._jacobian(it)
         fresh = True  # Jm is the Jacobian at it
         fn = self.norm(F, it) if np.isfinite(F).all() else math.inf
         history.append(fn)
@@ -296,121 +449,114 @@ class Shooter:
         k = 0
         while k < max_iter:
             if not math.isfinite(fn):
-                return False, it, k, outs, F
+                return NewtonResult(False, it, k, outs, F)
             if fn <= tol and not final_step:
-                return True, it, k, outs, F  # a coarse level: no step test
+                return NewtonResult(True, it, k, outs, F)  # a coarse level: no step test
             if not fresh and fn > tol:
-                F, Jm, outs = self.residual(it, jac=True)
-                self.last_jac = Jm
+                F, Jm, outs = self._jacobian(it)
                 fresh = True
             try:
                 dz = -np.linalg.solve(Jm, F)
             except np.linalg.LinAlgError:
                 dz = -np.linalg.lstsq(Jm, F, rcond=None)[0]
             if not np.isfinite(dz).all():
-                return False, it, k, outs, F
+                return NewtonResult(False, it, k, outs, F)
             step = float(np.abs(dz).max()) / self.scale(it)
             if fn <= tol:
                 if step <= step_tol:
                     it = self.apply(it, dz)
                     F, _, outs = self.residual(it, jac=False)
                     history.append(self.norm(F, it))
-                    return True, it, k, outs, F
+                    return NewtonResult(True, it, k, outs, F)
                 if not fresh:
-                    F, Jm, outs = self.residual(it, jac=True)
-                    self.last_jac = Jm
+                    F, Jm, outs = self._jacobian(it)
                     fresh = True
                     continue
             k += 1
-            # backtracking on |F|_2 (far-off trials may overflow: they are rejected)
-            with np.errstate(over="ignore", invalid="ignore"):
-                f2 = float(F @ F)
-            alpha = 1.0
-            while True:
-                with np.errstate(over="ignore", invalid="ignore"):
-                    trial = self.apply(it, dz, alpha)
-                    Ft, _, outs_t = self.residual(trial, jac=False)
-                ok = np.isfinite(Ft).all()
-                with np.errstate(over="ignore"):  # a far-off trial's |F|^2 may be inf: rejected
-                    ft2 = float(Ft @ Ft) if ok else np.inf
-                if ok and ft2 <= (1.0 - 1e-4 * alpha) * f2:
-                    break
-                if ok and fn <= 1e3 * tol and ft2 <= 4.0 * f2:
-                    break  # at rounding level: accept the full step
-                alpha *= 0.5
-                if alpha < 1.0 / 1024:
-                    trial = None
-                    break
-            if trial is None:
+            got = self._line_search(it, dz, F, fn, tol)
+            if got is None:
                 # the Newton direction does not descend (near-singular Jacobian or a
                 # narrow valley): Levenberg-Marquardt steps from the same exact Jacobian
                 if not fresh:
-                    F, Jm, outs = self.residual(it, jac=True)
-                    self.last_jac = Jm
+                    F, Jm, outs = self._jacobian(it)
                     fresh = True
-                got = self._levenberg_marquardt(it, F, Jm)
-                if got is None:
-                    return False, it, k, outs, F
-                trial, Ft, outs_t = got
-            it, F, outs, fresh = trial, Ft, outs_t, False
+                lm = self._lm_step(it, F, Jm, LM_DESCENT.mu0, LM_DESCENT)
+                if lm is None:
+                    return NewtonResult(False, it, k, outs, F)
+                got = lm.iterate, lm.F, lm.outs
+            it, F, outs = got
+            fresh = False
             fn = self.norm(F, it)
             history.append(fn)
             if best is not None:
                 best.offer(fn, it)
-        return False, it, k, outs, F
+        return NewtonResult(False, it, k, outs, F)
 
-    def levenberg_marquardt(self, it, tol, max_iter=150, history=None, best=None):
-        """Levenberg-Marquardt from ``it`` to ``|F|_inf <= tol``: ``(ok, iterate, iterations)``.
+    def _line_search(self, it: Iterate, dz: np.ndarray, F: np.ndarray, fn: float,
+                     tol: float) -> tuple[Iterate, np.ndarray, list[SegmentOut]] | None:
+        """Backtracking on ``|F|_2`` along the Newton step ``dz`` from ``it`` (``|F| =
+        fn``): the accepted ``(iterate, F, outs)``, ``None`` below ``alpha = 1/1024``.
+        Far-off trials may overflow: they are rejected."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            f2 = float(F @ F)
+        alpha = 1.0
+        while True:
+            with np.errstate(over="ignore", invalid="ignore"):
+                trial = self.apply(it, dz, alpha)
+                Ft, _, outs_t = self.residual(trial, jac=False)
+            ok = np.isfinite(Ft).all()
+            with np.errstate(over="ignore"):  # a far-off trial's |F|^2 may be inf: rejected
+                ft2 = float(Ft @ Ft) if ok else np.inf
+            if ok and ft2 <= (1.0 - 1e-4 * alpha) * f2:
+                return trial, Ft, outs_t
+            if ok and fn <= 1e3 * tol and ft2 <= 4.0 * f2:
+                return trial, Ft, outs_t  # at rounding level: accept the full step
+            alpha *= 0.5
+            if alpha < 1.0 / 1024:
+                return None
 
-        Steps ``(Jm^T Jm + mu D) dz = -Jm^T F`` with the exact Jacobian at every
-        accepted iterate (``D`` the diagonal of ``Jm^T Jm``); ``mu`` / 5 after an
-        accepted step, x 4 until ``|F|_2`` decreases.  Slower than Newton near a
-        solution but monotone in ``|F|_2`` from far away, where damped Newton can
-        wander (the flat guess for strongly anisotropic J and long horizons).
-        Stops at ``max_iter`` or when no ``mu`` up to ``1e12`` decreases ``|F|_2``.
+    def levenberg_marquardt(self, it: Iterate, tol: float, max_iter: int = 150,
+                            history: list[float] | None = None,
+                            best: Best | None = None) -> NewtonResult:
+        """Levenberg-Marquardt from ``it`` to ``|F| <= tol``.
+
+        Steps of :meth:`_lm_step` on the schedule ``LM_SOLVE``, with the exact
+        Jacobian at every accepted iterate; ``mu`` / 5 after an accepted step, x 4
+        until ``|F|_2`` decreases.  Slower than Newton near a solution but monotone
+        in ``|F|_2`` from far away, where damped Newton can wander (the flat guess
+        for strongly anisotropic J and long horizons).  Stops at ``max_iter`` or
+        when no ``mu`` up to ``1e12`` decreases ``|F|_2``.
         """
         history = [] if history is None else history
         with np.errstate(over="ignore", invalid="ignore"):
-            F, Jm, _ = self.residual(it, jac=True)
+            F, Jm, outs = self.residual(it, jac=True)
             f2 = float(F @ F)
-        if not math.isfinite(f2):
-            return False, it, 0
-        mu = 1e-3
+        if Jm is None or not math.isfinite(f2):
+            return NewtonResult(False, it, 0, outs, F)
+        mu = LM_SOLVE.mu0
         for k in range(max_iter):
             fn = self.norm(F, it)
             history.append(fn)
             if best is not None:
                 best.offer(fn, it)
             if fn <= tol:
-                return True, it, k
-            A = Jm.T @ Jm
-            g = Jm.T @ F
-            D = np.maximum(np.diag(A), 1e-12 * max(1.0, float(np.diag(A).max())))
-            while mu <= 1e12:
-                try:
-                    dz = -np.linalg.solve(A + mu * np.diag(D), g)
-                except np.linalg.LinAlgError:
-                    mu *= 4.0
-                    continue
-                with np.errstate(over="ignore", invalid="ignore"):
-                    trial = self.apply(it, dz)
-                    Ft, Jt, _ = self.residual(trial, jac=True)
-                    ft2 = float(Ft @ Ft) if np.isfinite(Ft).all() else math.inf
-                if ft2 < f2:
-                    break
-                mu *= 4.0
-            else:
-                return False, it, k
-            it, F, Jm, f2 = trial, Ft, Jt, ft2
-            mu = max(mu / 5.0, 1e-12)
-        return self.norm(F, it) <= tol, it, max_iter
+                return NewtonResult(True, it, k, outs, F)
+            step = self._lm_step(it, F, Jm, mu, LM_SOLVE)
+            if step is None:
+                return NewtonResult(False, it, k, outs, F)
+            it, F, outs = step.iterate, step.F, step.outs
+            assert step.J is not None  # LM_SOLVE evaluates the trials' Jacobians
+            Jm = step.J
+            mu = max(step.mu / 5.0, 1e-12)
+        return NewtonResult(self.norm(F, it) <= tol, it, max_iter, outs, F)
 
-    def _levenberg_marquardt(self, it, F, Jm, tries=12):
-        """One accepted step of ``(Jm^T Jm + mu D) dz = -Jm^T F`` (``D`` the diagonal of
-        ``Jm^T Jm``), ``mu`` from ``1e-6`` up by 10x until ``|F|_2`` decreases.
+    def _lm_step(self, it: Iterate, F: np.ndarray, Jm: np.ndarray, mu: float,
+                 schedule: LMSchedule) -> _LMStep | None:
+        """One accepted Levenberg-Marquardt step from ``it`` (residual ``F``, Jacobian
+        ``Jm``), damping from ``mu`` on ``schedule`` (:class:`LMSchedule`); ``None``
+        when no trial is accepted or ``F``, ``Jm`` are not finite.
 
-        A descent step only: convergence is still decided by :meth:`newton`'s own
-        test.  Returns ``(iterate, F, outs)`` or ``None``.
+        A descent step only: convergence is decided by the caller's test.
         """
         with np.errstate(over="ignore", invalid="ignore"):  # far-off iterates: rejected below
             f2 = float(F @ F)
@@ -419,24 +565,27 @@ class Shooter:
         if not (math.isfinite(f2) and np.isfinite(A).all() and np.isfinite(g).all()):
             return None
         D = np.maximum(np.diag(A), 1e-12 * max(1.0, float(np.diag(A).max())))
-        mu = 1e-6
-        for _ in range(tries):
+        tries = 0
+        while tries < schedule.tries and mu <= schedule.mu_max:
+            tries += 1
             try:
                 dz = -np.linalg.solve(A + mu * np.diag(D), g)
             except np.linalg.LinAlgError:
-                mu *= 10.0
+                mu *= schedule.grow
                 continue
             if np.isfinite(dz).all():
-                trial = self.apply(it, dz)
-                Ft, _, outs_t = self.residual(trial, jac=False)
-                with np.errstate(over="ignore"):
-                    f2t = float(Ft @ Ft) if np.isfinite(Ft).all() else math.inf
-                if f2t <= (1.0 - 1e-4) * f2:
-                    return trial, Ft, outs_t
-            mu *= 10.0
+                with np.errstate(over="ignore", invalid="ignore"):
+                    trial = self.apply(it, dz)
+                    Ft, Jt, outs_t = self.residual(trial, jac=schedule.jacobian)
+                    ft2 = float(Ft @ Ft) if np.isfinite(Ft).all() else math.inf
+                if schedule.accepts(ft2, f2):
+                    return _LMStep(trial, Ft, Jt, outs_t, mu)
+            mu *= schedule.grow
         return None
 
-    def chord(self, it, Jm, tol=1e-10, step_tol=1e-12, max_iter=8, history=None, best=None):
+    def chord(self, it: Iterate, Jm: np.ndarray, tol: float = 1e-10, step_tol: float = 1e-12,
+              max_iter: int = 8, history: list[float] | None = None,
+              best: Best | None = None) -> NewtonResult:
         """Simplified Newton with a fixed Jacobian ``Jm`` (LU factorised once).
 
         ``Jm`` is the exact Jacobian of the same residual on a coarser step
@@ -447,36 +596,38 @@ class Shooter:
         as :meth:`newton` (``|F|_inf <= tol`` and step ``<= step_tol * scale``,
         the step then applied).  Stops with ``ok = False`` as soon as a step
         fails to halve ``|F|_inf`` (the caller then falls back to Newton with
-        exact Jacobians).  Returns ``(ok, iterate, iterations, outs, F)``.
+        exact Jacobians).
         """
         history = [] if history is None else history
         if self._c is not None:
             if self.budget is not None:  # max_iter plain residuals and the LU
                 self.budget.check(max_iter * seconds_per_residual(self.M, self.steps, self.nt,
                                                                    "c", jac=False))
-            status, it, k, outs, F = self._c.solve(
-                it, 1, tol, step_tol, max_iter, True, Jm, history, best
-            )
-            return status == Status.OK, it, k, outs, F
+            res = self._c.solve(it, 1, tol, step_tol, max_iter, True, Jm, history, best)
+            return dataclasses.replace(res, ok=res.status == Status.OK)
         try:
             lu = lu_factor(Jm, check_finite=True)
         except (ValueError, np.linalg.LinAlgError):
-            return False, it, 0, None, None
+            return NewtonResult(False, it, 0, None, None)
+        return self._chord_py(it, lu, tol, step_tol, max_iter, history, best)
+
+    def _chord_py(self, it: Iterate, lu: Any, tol: float, step_tol: float, max_iter: int,
+                  history: list[float], best: Best | None) -> NewtonResult:
         F, _, outs = self.residual(it, jac=False)
         fn = self.norm(F, it) if np.isfinite(F).all() else math.inf
         history.append(fn)
         for k in range(max_iter + 1):
             if not math.isfinite(fn):
-                return False, it, k, outs, F
+                return NewtonResult(False, it, k, outs, F)
             dz = -lu_solve(lu, F, check_finite=False)
             if not np.isfinite(dz).all():
-                return False, it, k, outs, F
+                return NewtonResult(False, it, k, outs, F)
             step = float(np.abs(dz).max()) / self.scale(it)
             if fn <= tol and step <= step_tol:
                 it = self.apply(it, dz)
                 F, _, outs = self.residual(it, jac=False)
                 history.append(self.norm(F, it))
-                return True, it, k, outs, F
+                return NewtonResult(True, it, k, outs, F)
             if k == max_iter:
                 break
             trial = self.apply(it, dz)
@@ -485,14 +636,27 @@ class Shooter:
             history.append(ft)
             # contraction test; at rounding level (|F| ~ tol) a full step may not halve |F|
             if not (ft <= 0.5 * fn or (fn <= 1e3 * tol and ft <= 4.0 * fn)):
-                return False, it, k, outs, F
+                return NewtonResult(False, it, k, outs, F)
             it, F, outs, fn = trial, Ft, outs_t, ft
             if best is not None:
                 best.offer(fn, it)
-        return False, it, max_iter, outs, F
+        return NewtonResult(False, it, max_iter, outs, F)
 
 
-def _c_failure(fn, rc, M, steps):
+@dataclass(frozen=True)
+class _LMStep:
+    """An accepted step of :meth:`Shooter._lm_step`: the new iterate, its residual, its
+    Jacobian (``None`` when the schedule does not evaluate it), its segment outputs and
+    the ``mu`` that was accepted."""
+
+    iterate: Iterate
+    F: np.ndarray
+    J: np.ndarray | None
+    outs: list[SegmentOut]
+    mu: float
+
+
+def _c_failure(fn: str, rc: int, M: int, steps: int) -> None:
     """The typed error of a negative status of the C shooting kernel (``rc >= 0``: none):
     ``Status.BAD_ARGUMENTS`` (``ValueError``), ``Status.NO_MEMORY`` (``MemoryError``)."""
     if rc == Status.BAD_ARGUMENTS:
@@ -515,13 +679,13 @@ class _CShooter:
     _METHOD = {"cf4": 0, "rk8": 1}
 
     @classmethod
-    def of(cls, sh):
+    def of(cls, sh: Shooter) -> _CShooter | None:
         clib = sh.bound.system.clib
         if clib is None or getattr(clib, "shoot_newton_p", None) is None:
             return None
         return cls(sh, clib)
 
-    def __init__(self, sh, clib):
+    def __init__(self, sh: Shooter, clib: Any) -> None:
         self.sh = sh
         spec, n = sh.spec, sh.spec.n
         m_state, m_triv = _matched_indices(spec)
@@ -537,42 +701,46 @@ class _CShooter:
         self.nu = sh.n_unknowns
         self.n = n
         self.states = np.empty((sh.M, sh.steps + 1, n))
-        self.P = sh.bound._Pp
+        self.P = sh.bound.c_params
         self._res = clib.shoot_residual_p
         self._newton = clib.shoot_newton_p
         self._solve = getattr(clib, "shoot_solve_p", None)
 
-    def with_shooter(self, sh):
+    def with_shooter(self, sh: Shooter) -> _CShooter:
         new = copy.copy(self)
         new.sh = sh
         new.states = np.empty((sh.M, sh.steps + 1, self.n))
         return new
 
-    def _z(self, it):
+    def _z(self, it: Iterate) -> np.ndarray:
         return np.array(it.vector(), dtype=float)  # a copy: the kernel updates z in place
 
-    def _iterate(self, z):
+    def _iterate(self, z: np.ndarray) -> Iterate:
         k0, n = self.sh.k0, self.n
         return Iterate(z[:k0].copy(), [z[k0 + i * n : k0 + (i + 1) * n].copy()
                                       for i in range(self.sh.M - 1)])
 
-    def _outs(self):
+    def _outs(self) -> list[SegmentOut]:
         return [(self.states[i].copy(), None) for i in range(self.sh.M)]
 
-    def residual(self, it, jac=False):
+    def residual(self, it: Iterate, jac: bool = False
+                 ) -> tuple[np.ndarray, np.ndarray | None, list[SegmentOut]]:
+        """:meth:`Shooter.residual` in the C kernel."""
         z = self._z(it)
         F = np.empty(self.nu)
         Jm = np.empty((self.nu, self.nu)) if jac else None
         rc = self._res(self.P, self.ip.ctypes.data, self.dp.ctypes.data, self.sh.steps,
-                       z.ctypes.data, F.ctypes.data, Jm.ctypes.data if jac else None,
+                       z.ctypes.data, F.ctypes.data, None if Jm is None else Jm.ctypes.data,
                        self.states.ctypes.data)
         _c_failure("shoot_residual_p", rc, self.sh.M, self.sh.steps)
         if jac:
             self.sh.last_jac = Jm
         return F, Jm, self._outs()
 
-    def solve(self, it, mode, tol, step_tol, max_iter, final_step, Jm, history, best):
-        """One C Newton (mode 0) or chord (mode 1) run; ``(status, it, k, outs, F)``."""
+    def solve(self, it: Iterate, mode: int, tol: float, step_tol: float, max_iter: int,
+              final_step: bool, Jm: np.ndarray | None, history: list[float],
+              best: Best | None) -> NewtonResult:
+        """One C Newton (mode 0) or chord (mode 1) run, its ``status`` the kernel's."""
         z = self._z(it)
         F = np.empty(self.nu)
         J = np.ascontiguousarray(Jm, dtype=float) if mode == 1 else np.empty((self.nu, self.nu))
@@ -593,29 +761,30 @@ class _CShooter:
             best.offer(float(fb[0]), self._iterate(zb))
         if mode == 0:
             self.sh.last_jac = J
-        return rc, self._iterate(z), int(info[1]), self._outs(), F
+        return NewtonResult(rc == Status.OK, self._iterate(z), int(info[1]), self._outs(), F,
+                            status=rc)
 
     # the largest final step count of solve_level (its states buffer)
     N_CAP = 4096
 
-    def n_cap(self, N, limit):
+    def n_cap(self, N: int, limit: float) -> int:
         """The largest final step count whose states buffer (and the C scratch copy) fits
         ``limit`` bytes, at most ``N_CAP``."""
         return int(min(self.N_CAP, limit / (16.0 * self.sh.M * N) - 1))
 
-    def solve_level(self, it, n_c, n_fixed, order, coarse_tol, tol, step_tol, int_tol,
-                    max_iter, history, best, n_cap=N_CAP):
+    def solve_level(self, it: Iterate, n_c: int, n_fixed: int, order: int, coarse_tol: float,
+                    tol: float, step_tol: float, int_tol: float, max_iter: int,
+                    history: list[float], best: Best | None, n_cap: int = N_CAP) -> CLevel:
         """The whole final-level solve in one C call (``shoot_solve_p``; the steps of
         :func:`sasaki.bvp.level.solve_level`).
 
-        ``self.sh`` must be the shooter at ``n_c`` steps.  Returns ``(status, it, iterations,
-        n, err, exact_rounds, outs, F)``; ``status`` 0 is converged (``outs`` the segment
-        states at ``n`` steps), anything else a reason to take the Python path
-        (:class:`sasaki.status.Status`).
+        ``self.sh`` must be the shooter at ``n_c`` steps.  ``status`` 0 is converged
+        (``outs`` the segment states at the final step count), anything else a reason
+        to take the Python path (:class:`sasaki.status.Status`).
         """
         fn = self._solve
         if fn is None:
-            return Status.BAD_ARGUMENTS, it, 0, 0, None, 0, None, None
+            return CLevel(Status.BAD_ARGUMENTS, it, 0, 0, None, 0, None, None)
         z = self._z(it)
         F = np.empty(self.nu)
         states = np.empty(self.sh.M * (n_cap + 1) * self.n)
@@ -641,19 +810,19 @@ class _CShooter:
             st = states[: self.sh.M * (n + 1) * self.n].reshape(self.sh.M, n + 1, self.n)
             outs = [(st[i], None) for i in range(self.sh.M)]
         e = float(err[0])
-        return (rc, self._iterate(z), int(info[1]), n, e if math.isfinite(e) else None,
-                int(info[3]), outs, F)
+        return CLevel(rc, self._iterate(z), int(info[1]), n, e if math.isfinite(e) else None,
+                      int(info[3]), outs, F)
 
 
 class Best:
     """The iterate with the smallest residual seen (for BVPConvergenceError)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.fn = math.inf
-        self.it = None
-        self.y0 = None
+        self.it: Iterate | None = None
+        self.y0: np.ndarray | None = None
 
-    def offer(self, fn, it, shooter=None):
+    def offer(self, fn: float, it: Iterate, shooter: Shooter | None = None) -> None:
         if fn < self.fn:
             self.fn = fn
             self.it = it.copy()

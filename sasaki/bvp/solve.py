@@ -203,14 +203,15 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
         "integration_error_estimate": res.err,
         "backend": ctx.system.backend,
     }
-    return BVPSolution(ctx.spec.name, ctx.params, data, traj, ctx.iterations, list(ctx.history),
+    st = ctx.state
+    return BVPSolution(ctx.spec.name, ctx.params, data, traj, st.iterations, list(st.history),
                        info, stages=tuple(records))
 
 
 def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
     """The error of a ladder that found no solution: one summary line; the residual
     history, best iterate and stage records as attributes."""
-    spec, best = ctx.spec, ctx.best
+    spec, best = ctx.spec, ctx.state.best
     y0_best = None
     if best.it is not None:
         y0_best = ctx.full.y0_known()
@@ -218,10 +219,10 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
         E, _ = spec.linear_maps(ctx.params, ctx.full.Om0, ctx.full.Om1)
         y0_best[cols] += E @ best.it.u0
     last = records[-1].stage.value if records else "none"
-    if ctx.spent:
-        what, hint = f"stopped: {ctx.spent}", "a larger time_limit=..., or easier data"
-    elif ctx.too_large:
-        what = f"stopped: {ctx.too_large}, over the memory limit"
+    if ctx.state.spent:
+        what, hint = f"stopped: {ctx.state.spent}", "a larger time_limit=..., or easier data"
+    elif ctx.state.too_large:
+        what = f"stopped: {ctx.state.too_large}, over the memory limit"
         hint = "a shorter T, fewer segments=..., or smaller velocities/tensions"
     elif select.above_ceiling(ctx):
         what = f"no minimal solution: {select.above_ceiling(ctx)}"
@@ -233,12 +234,12 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
     return BVPConvergenceError(
         f"{spec.name}: {what} (best |F| {best.fn:.3e}; {len(records)} ladder stages, "
         f"last {last}, {ctx.budget.elapsed():.3g} s; details in .stages)",
-        residual_history=list(ctx.history),
+        residual_history=list(ctx.state.history),
         best_iterate=y0_best,
         hint=hint,
         stages=records,
         best_residual=best.fn,
-        reason=ctx.spent or ctx.too_large,
+        reason=ctx.state.spent or ctx.state.too_large,
     )
 
 
