@@ -18,7 +18,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from sasaki.integration import Trajectory
-from sasaki.stepcontrol import Steps, first_steps, refine
+from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
 from ..status import Status
 from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
@@ -67,7 +67,7 @@ class Options(NamedTuple):  # immutable, and built per solve: a tuple is cheapes
     @property
     def rich(self) -> float:
         """Richardson: ``e(n) ~ (F_{n/2} - F_n) / (2^p - 1)``."""
-        return 2.0 ** self.order - 1.0
+        return richardson(self.order)
 
 
 @dataclass(frozen=True)

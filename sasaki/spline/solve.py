@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from sasaki.bvp.stages import StageRecord
 from sasaki.command import nabla
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
+from sasaki.stepcontrol import ROUNDS, Steps, first_steps, refine, richardson
 
 from . import rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
@@ -49,7 +51,7 @@ __all__ = ["solve_spline", "SplineWarning"]
 #: RKMK8 coarse steps per second per unit of the guess's time-scale (as the BVP)
 STEPS_PER_UNIT = 0.25
 ORDER = 8
-RICH = 2.0**ORDER - 1.0
+RICH = richardson(ORDER)
 #: waypoints closer than this to a half turn apart are ambiguous (see SplineWarning)
 AMBIGUOUS_DEG = 175.0
 
@@ -352,35 +354,57 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     return seg, z, err, states
 
 
-def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, deadline):
+def _converge(seg: Segments, z: np.ndarray, coarse_tol: float, tol: float, int_tol: float,
+              max_iter: int, history: list[float], deadline: TimeBudget | RunLimit
+              ) -> tuple[np.ndarray, np.ndarray, float, list]:
     """Coarse Newton, then the step counts from the order law per segment, chord
     iterations on the coarse factors (Newton when they stall), and the
-    verification ``|F_n - F_(n/2)| / (2^8 - 1) <= int_tol`` on every segment's rows."""
+    verification ``|F_n - F_(n/2)| / (2^8 - 1) <= int_tol`` on every segment's rows
+    (:func:`sasaki.stepcontrol.refine`)."""
     n_c = seg.steps.copy()
     z, F, _, lu = newton(seg, z, coarse_tol, max_iter, history, deadline=deadline)
     deadline.check()
     F2, _, _ = seg.residual(z, steps=2 * n_c)
     e = _per_segment(seg, np.abs(F2 - F)) * (RICH + 1.0) / RICH
-    n = np.maximum(n_c, np.ceil(n_c * (e / (0.5 * int_tol)) ** (1.0 / ORDER))).astype(int)
-    for _ in range(6):
-        n += n % 2
+    n = first_steps(n_c, e, order=ORDER, int_tol=int_tol)
+    fine = _FineSpline(seg, z, lu, tol, max_iter, history, deadline)
+    r = refine(fine, n, order=ORDER, int_tol=int_tol)
+    if not r.ok:
+        raise SplineNewtonError(f"integration error {np.max(r.err):.2e} > int_tol after "
+                                f"{ROUNDS} rounds", history)
+    return fine.z, np.asarray(r.steps), float(np.max(r.err)), fine.states
+
+
+class _FineSpline:
+    """The spline's fine level as :class:`sasaki.stepcontrol.Refinable`: chord
+    iterations at ``n`` steps per segment on the coarse factors (Newton when they
+    stall), and ``|F_(n/2) - F_n|`` per segment."""
+
+    def __init__(self, seg: Segments, z: np.ndarray, lu: Any, tol: float, max_iter: int,
+                 history: list[float], deadline: TimeBudget | RunLimit) -> None:
+        self.seg, self.z, self.lu, self.tol = seg, z, lu, tol
+        self.max_iter, self.history, self.deadline = max_iter, history, deadline
+        self.F: np.ndarray | None = None
+        self.states: list = []
+
+    def converge_at(self, n: Steps) -> bool:
+        seg, n = self.seg, np.asarray(n)
         _check_memory(n, seg.bound.n)
         try:
             # no factors when the first iterate already met coarse_tol: Newton, not chord
-            z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu,
-                                      chord=lu is not None, deadline=deadline)
+            self.z, self.F, self.states, self.lu = newton(
+                seg, self.z, self.tol, 8, self.history, steps=n, lu=self.lu,
+                chord=self.lu is not None, deadline=self.deadline)
         except SplineNewtonError:
             seg.steps = n
-            z, F, states, lu = newton(seg, z, tol, max_iter, history, deadline=deadline)
-        deadline.check()
-        Fh, _, _ = seg.residual(z, steps=n // 2)
-        e = _per_segment(seg, np.abs(Fh - F)) / RICH
-        if (e <= int_tol).all():
-            return z, n, float(e.max()), states
-        g = np.maximum(1.25, (e / (0.5 * int_tol)) ** (1.0 / ORDER))
-        n = np.where(e > int_tol, np.ceil(n * g), n).astype(int)
-    raise SplineNewtonError(f"integration error {e.max():.2e} > int_tol after 6 rounds",
-                            history)
+            self.z, self.F, self.states, self.lu = newton(
+                seg, self.z, self.tol, self.max_iter, self.history, deadline=self.deadline)
+        self.deadline.check()
+        return True
+
+    def difference_at(self, n: Steps) -> np.ndarray:
+        Fh, _, _ = self.seg.residual(self.z, steps=np.asarray(n) // 2)
+        return _per_segment(self.seg, np.abs(Fh - self.F))
 
 
 def _check_memory(steps: np.ndarray, n: int, rate: float | None = None) -> None:
