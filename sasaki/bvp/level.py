@@ -24,8 +24,9 @@ from ..status import Status
 from .budget import TimeBudget, TooLarge, c_level_caps, memory_bytes, memory_limit
 from .instance import Instance, auto_steps, flat_guess
 from .kernel import SensKernel
+from .newton import Best, Iterate, NewtonResult, SegmentOut
 from .problems import ProblemSpec
-from .shooting import Best, Iterate, NewtonResult, SegmentOut, Shooter
+from .shooting import Shooter
 
 __all__ = ["Context", "LevelResult", "Options", "Problem", "SolveState", "curve_states",
            "shooter_key", "solve_level", "trajectory"]
