@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -19,9 +20,18 @@ from .budget import (
     memory_bytes,
 )
 from .budget import time_limit as budget_seconds
-from .ladder import Rung, ladder, walk
-from .level import ORDER, STEPS_PER_UNIT, Context, LevelResult, Options, curve_states, trajectory
-from .problems import STATE, get_problem
+from .ladder import Rung, Step, ladder, walk
+from .level import (
+    ORDER,
+    STEPS_PER_UNIT,
+    BVPData,
+    Context,
+    LevelResult,
+    Options,
+    curve_states,
+    trajectory,
+)
+from .problems import STATE, ProblemSpec, get_problem
 from .solution import BVPSolution
 from .stages import StageRecord
 
@@ -98,23 +108,38 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
         (:class:`sasaki.errors.MemoryLimitError`, :func:`sasaki.bvp.budget.memory_limit`).
     """
     spec = get_problem(problem)
-    data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
-    params = _params(spec, J, eps, eps1, eps2, data[0])
-    K, data = _actuator(spec, params, C, K, data[0]), _torques(spec, params, data, tau0, tauT)
-    system = _system(spec, system, backend)
-    M0 = _segments(segments, data[0], spec.segment_length)
-    step_tol = spec.step_tol if step_tol is None else step_tol
-    opts = _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps, steps_per_unit)
+    data, params, K = _boundary(spec, (T, R0, R1, Omega0, Omega1, W1_0, W1_T),
+                                (J, eps, eps1, eps2), C, K, tau0, tauT)
+    system, M0 = _system(spec, system, backend), _segments(segments, data[0], spec.segment_length)
+    opts = _options(method, tol, spec.step_tol if step_tol is None else step_tol, max_iter,
+                    coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
     ctx = Context(spec, params, system, system.bind(**params), data, opts,
-                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]),
-                  1.0 if K is None else K)
+                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]), K or 1.0)
+    return _walk(ctx, steps_list, M0, initial, K)
+
+
+def _boundary(spec: ProblemSpec, given: tuple, inertia: tuple, C: Any, K: Any, tau0: Any,
+              tauT: Any) -> tuple[BVPData, dict[str, Any], float | None]:
+    """The validated data ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` (with the torques of
+    the minimum-command problems), the parameters from ``(J, eps, eps1, eps2)`` and the
+    actuator's gain ``K`` (``None`` for the jet problems)."""
+    data = _data(spec, *given)
+    params = _params(spec, *inertia, data[0])
+    K = _actuator(spec, params, C, K, data[0])
+    return _torques(spec, params, data, tau0, tauT), params, K
+
+
+def _walk(ctx: Context, steps: tuple[Step, ...], M0: int, initial: Any,
+          K: float | None) -> BVPSolution:
+    """The ladder's ``steps`` from the flat guess (or ``initial``) on ``M0`` segments:
+    the solution, or :class:`~sasaki.errors.BVPConvergenceError`."""
     select.see_nominal(ctx, initial)
     rung = Rung.at(ctx, M0)
-    _check_memory(spec, data[0], M0, rung.n)
+    _check_memory(ctx.spec, ctx.data[0], M0, rung.n)
     records: list[StageRecord] = []
-    res = walk(ctx, steps_list, rung, records)
+    res = walk(ctx, steps, rung, records)
     if res is None:
         raise _failure(ctx, records)
     sol = _solution(ctx, res, records)

@@ -116,10 +116,7 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     """
     prob, params, times, R, vel, ends = _validate(problem, times, rotations, J, eps, eps1, eps2,
                                                   Omega0, OmegaT, velocities, W1_0, W1_T)
-    tol = validation.positive(tol, "tol")
-    int_tol = tol if int_tol is None else validation.positive(int_tol, "int_tol")
-    coarse_tol = max(validation.positive(coarse_tol, "coarse_tol"), tol)
-    max_iter = validation.integer(max_iter, "max_iter", 1)
+    tol, int_tol, coarse_tol, max_iter = _tolerances(tol, int_tol, coarse_tol, max_iter)
     deadline = TimeBudget(validation.positive(time_limit, "time_limit"))
     if system is None:
         from sasaki.dynamics import load_system
@@ -139,17 +136,33 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     except BudgetSpent as e:
         found = e
     if not isinstance(found, tuple):
-        last = records[-1].stage.value if records else "none"
-        raise BVPConvergenceError(
-            f"{prob.name} spline through {len(times)} waypoints: {found} (best |F| "
-            f"{min(history, default=math.inf):.3e}; routes {len(records)}, last {last})",
-            residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
-            "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
-            stages=records,
-        ) from None
+        raise _failure(prob.name, len(times), found, history, records) from None
     (seg, z, err, states), extra = found
     sol = _solution(prob, params, seg, z, history, err, vel, ends, system, states, records)
     return _compare(sol, extra)
+
+
+def _tolerances(tol: float, int_tol: float | None, coarse_tol: float,
+                max_iter: int) -> tuple[float, float, float, int]:
+    """``(tol, int_tol, coarse_tol, max_iter)`` checked (``int_tol`` defaults to ``tol``,
+    ``coarse_tol`` at least ``tol``)."""
+    tol = validation.positive(tol, "tol")
+    int_tol = tol if int_tol is None else validation.positive(int_tol, "int_tol")
+    coarse_tol = max(validation.positive(coarse_tol, "coarse_tol"), tol)
+    return tol, int_tol, coarse_tol, validation.integer(max_iter, "max_iter", 1)
+
+
+def _failure(name: str, n_knots: int, why: object, history: list[float],
+             records: list[StageRecord]) -> BVPConvergenceError:
+    """The error of a spline no route found (``why``: the last route's reason)."""
+    last = records[-1].stage.value if records else "none"
+    best = min(history, default=math.inf)
+    return BVPConvergenceError(
+        f"{name} spline through {n_knots} waypoints: {why} (best |F| {best:.3e}; "
+        f"routes {len(records)}, last {last})",
+        residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
+        "in time or angle, or smaller tensions", best_residual=best, stages=records,
+    )
 
 
 def _route(records: list, stage: SplineStage, history: list, n_seg: int, fn, rescue=True):
