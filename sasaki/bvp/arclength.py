@@ -88,8 +88,8 @@ def _start(ctx: Context, fam: Family, M: int, n: int) -> Iterate | None:
     free = FreeMotionPath.of(inst, M, n, ctx.opts.method)
     if free is None:
         return None
-    res, _ = follow(ctx, free, M, n, final=False)
-    return None if res is None else res.iterate
+    got, _ = follow(ctx, free, M, n, final=False)
+    return None if got is None else got.iterate
 
 
 class _Branch:

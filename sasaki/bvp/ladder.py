@@ -62,7 +62,8 @@ _log = logging.getLogger("sasaki.bvp")
 class Step(Protocol):
     """A ladder step: its name, and ``run`` from the current rung."""
 
-    stage: Stage
+    @property
+    def stage(self) -> Stage: ...
 
     def run(self, ctx: Context, rung: Rung) -> Outcome: ...
 
@@ -226,7 +227,7 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     if not continuation:
         return (FromGuess(Stage.NEWTON),)
     first = (Stage.CONTINUATION_FREE_MOTION, Stage.CONTINUATION_INERTIA)
-    per_rung = (
+    per_rung: tuple[Step, ...] = (
         FromGuess(Stage.NEWTON),
         Direct(early=True),
         *(Continuation(stage) for stage in first),

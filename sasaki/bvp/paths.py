@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -90,9 +90,16 @@ def _velocity_then_rotation(s: float) -> tuple[float, float, float]:
     return max(0.0, 2.0 * s - 1.0), min(1.0, 2.0 * s), 1.0
 
 
+class Path(Protocol):
+    """A continuation family's maker: ``begin(ctx, rung)``, ``None`` when it does not
+    apply to the data."""
+
+    def begin(self, ctx: Any, rung: Any) -> Family | None: ...
+
+
 # natural-parameter paths, in ladder order.  A fold of one path (the s = 1 solution on
 # another branch of its family) is often absent from the others.
-PATHS = {
+PATHS: dict[Stage, Path] = {
     Stage.CONTINUATION_FREE_MOTION: FreeMotionPath(),
     Stage.CONTINUATION_INERTIA: DataPath(lambda s: (1.0, 1.0, s)),
     Stage.CONTINUATION_DATA: DataPath(lambda s: (s, s, 1.0)),
@@ -101,7 +108,7 @@ PATHS = {
     Stage.CONTINUATION_VELOCITY_ROTATION: DataPath(_velocity_then_rotation),
 }
 # pseudo-arclength paths: the families whose folds the natural paths met most
-ARCLENGTH_PATHS = {
+ARCLENGTH_PATHS: dict[Stage, Path] = {
     Stage.ARCLENGTH_FREE_MOTION: PATHS[Stage.CONTINUATION_FREE_MOTION],
     Stage.ARCLENGTH_INERTIA: PATHS[Stage.CONTINUATION_INERTIA],
     Stage.ARCLENGTH_DATA_INERTIA: PATHS[Stage.CONTINUATION_DATA_INERTIA],

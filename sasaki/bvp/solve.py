@@ -120,7 +120,8 @@ def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, e
     return _walk(ctx, steps_list, M0, initial, K)
 
 
-def _boundary(spec: ProblemSpec, given: tuple, inertia: tuple, C: Any, K: Any, tau0: Any,
+def _boundary(spec: ProblemSpec, given: tuple, inertia: tuple[Any, Any, Any, Any], C: Any,
+              K: Any, tau0: Any,
               tauT: Any) -> tuple[BVPData, dict[str, Any], float | None]:
     """The validated data ``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` (with the torques of
     the minimum-command problems), the parameters from ``(J, eps, eps1, eps2)`` and the

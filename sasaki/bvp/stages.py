@@ -4,8 +4,9 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import asdict, dataclass
+from typing import Protocol
 
-__all__ = ["Stage", "StageRecord"]
+__all__ = ["Stage", "StageName", "StageRecord"]
 
 
 class Stage(enum.Enum):
@@ -36,13 +37,24 @@ class Stage(enum.Enum):
         return self.value.startswith("continuation:")
 
 
+class StageName(Protocol):
+    """What a record needs of its step: :class:`Stage`, or a spline's route
+    (:class:`sasaki.spline.rescue.SplineStage`)."""
+
+    @property
+    def value(self) -> str: ...
+
+    @property
+    def is_continuation(self) -> bool: ...
+
+
 @dataclass(frozen=True, slots=True)
 class StageRecord:
     """One ladder step that ran.
 
     Attributes
     ----------
-    stage : the step.
+    stage : the step (a :class:`Stage`, or a spline's route: :class:`StageName`).
     seconds : its wall time (``time.perf_counter``).
     residual : ``|F|_inf`` of the last residual it evaluated (nan: none).
     ok : it returned the solution.
@@ -60,7 +72,7 @@ class StageRecord:
         problems compare several: :mod:`sasaki.bvp.select`).
     """
 
-    stage: Stage
+    stage: StageName
     seconds: float
     residual: float
     ok: bool

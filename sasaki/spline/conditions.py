@@ -76,7 +76,7 @@ def end_rules(problem: SplineProblem, velocity_given: bool, params: dict) -> dic
         rules = cond["velocity_free"]
         return {j: (None, {lo: _coefficient(c, params) for lo, c in r.items()})
                 for j, r in rules.items()}
-    out = {"W0": ("W0", {})}
+    out: dict[str, tuple[str | None, dict[str, float]]] = {"W0": ("W0", {})}
     if problem.given_end == "W1":
         out["W1"] = ("W1", {})
     else:

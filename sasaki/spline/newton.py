@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
-from scipy.linalg import lapack
+from scipy.linalg import lapack  # type: ignore[import-untyped]
 
 from sasaki import so3
 from sasaki.errors import ConvergenceError
 
 from .conditions import KnotMaps
 
-__all__ = ["Segments", "SplineNewtonError"]
+if TYPE_CHECKING:
+    from sasaki.bvp.budget import TimeBudget
+
+__all__ = ["Segments", "SplineNewtonError", "SplineNewtonResult", "newton"]
 
 
 class SplineNewtonError(ConvergenceError):
@@ -77,13 +81,13 @@ class Segments:
     integration (``None``: none), so that no residual outlasts the time limit.
     """
 
-    bound: object
+    bound: Any
     times: np.ndarray
     R: np.ndarray
     maps: list[KnotMaps]
     m: int
     steps: np.ndarray
-    limit: object = None
+    limit: Any = None
 
     def __post_init__(self):
         self.N = len(self.times) - 1
@@ -116,8 +120,10 @@ class Segments:
 
         def plain(k: KnotMaps) -> bool:
             return (k.E is not None and k.E.shape == (n3, n3) and np.array_equal(k.E, np.eye(n3))
-                    and not k.c.any() and k.P is not None and k.P.shape == (c3, n3)
-                    and np.array_equal(k.P, sel) and np.array_equal(k.Q, sel) and not k.d.any())
+                    and k.c is not None and not k.c.any() and k.P is not None
+                    and k.P.shape == (c3, n3) and np.array_equal(k.P, sel)
+                    and k.Q is not None and np.array_equal(k.Q, sel)
+                    and k.d is not None and not k.d.any())
 
         flags = [plain(k) for k in self.maps]
         self.free_knots = np.array([i for i in range(self.N) if flags[i]], dtype=int)
@@ -145,7 +151,8 @@ class Segments:
             y[i, 9: 9 + n3] = k.c + k.E @ z[self.col0[i]: self.col0[i] + k.nu]
         return y
 
-    def residual(self, z: np.ndarray, jac: bool = False, steps: np.ndarray | None = None):
+    def residual(self, z: np.ndarray, jac: bool = False, steps: np.ndarray | None = None
+                 ) -> tuple[np.ndarray, Banded | None, list[np.ndarray]]:
         """``(F (nz,), Banded or None, [states (n_i + 1, n) per segment])``: every segment
         in one call of the generated kernel (:meth:`BoundSystem.integrate_segments`)."""
         steps = self.steps if steps is None else np.asarray(steps)
@@ -171,11 +178,12 @@ class Segments:
             w = ye[U, 9: 9 + c3]
             nxt = y0s[U + 1, 9: 9 + c3]
             F[r0 + 3 + np.arange(c3)] = w - nxt
-            if jac:
+            if B is not None and Jr is not None and S is not None:
                 A = np.concatenate([Jr[U] @ S[U, :3], S[U, 3: 3 + c3]], axis=1)
                 B.ab[self._idx] = A
         for i in self.rest:
-            self._rows(i, z, x[i], ye[i], F, B, None if S is None else (S[i], Jr[i]))
+            SJ = None if S is None or Jr is None else (S[i], Jr[i])
+            self._rows(i, z, x[i], ye[i], F, B, SJ)
         return F, B, out
 
     def _rows(self, i, z, x, ye, F, B, SJ) -> None:
@@ -201,10 +209,22 @@ class Segments:
             B.add(r0 + 3, self.col0[i + 1], -kn.Q @ kn.E)
 
 
-def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: list,
-           steps: np.ndarray | None = None, lu=None, chord: bool = False, deadline=None):
+class SplineNewtonResult(NamedTuple):
+    """What :func:`newton` returns: the unknowns ``z (nz,)``, the residual ``F (nz,)``
+    there, the segment states (``(n_i + 1, n)`` each) and ``lu``, the factors of the
+    last Jacobian (``(Banded, (lu, piv))``, ``None`` when none was formed)."""
+
+    z: np.ndarray
+    F: np.ndarray
+    states: list[np.ndarray]
+    lu: Any
+
+
+def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: list[float],
+           steps: np.ndarray | None = None, lu: Any = None, chord: bool = False,
+           deadline: TimeBudget | None = None) -> SplineNewtonResult:
     """Damped Newton (or, ``chord``, fixed-Jacobian iterations on the factors ``lu``) to
-    ``|F|_inf <= tol``: ``(z, F, states, lu of the last Jacobian)``.  Raises
+    ``|F|_inf <= tol`` (:class:`SplineNewtonResult`).  Raises
     :class:`SplineNewtonError` when it stalls.  ``deadline`` (a
     :class:`sasaki.bvp.budget.TimeBudget`, or ``None``) is checked before every
     residual: its ``BudgetSpent`` ends the iteration (the iterates are unchanged)."""
@@ -217,8 +237,9 @@ def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: lis
         if not math.isfinite(fn):
             raise SplineNewtonError(f"non-finite residual {fn}", history)
         if fn <= tol:
-            return z, F, st, lu
+            return SplineNewtonResult(z, F, st, lu)
         if not chord:
+            assert B is not None  # a Newton residual comes with its Jacobian
             lu = (B, B.factor())
         dz = -lu[0].solve(lu[1], F)
         f2, alpha = float(F @ F), 1.0
@@ -237,5 +258,5 @@ def newton(seg: Segments, z: np.ndarray, tol: float, max_iter: int, history: lis
         fn = float(np.abs(F).max())
         history.append(fn)
     if fn <= tol:
-        return z, F, st, lu
+        return SplineNewtonResult(z, F, st, lu)
     raise SplineNewtonError(f"no convergence in {max_iter} iterations (|F| = {fn:.3e})", history)

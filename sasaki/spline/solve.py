@@ -124,7 +124,9 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         system = load_system(prob.system, backend=backend)
     bound = system.bind(J=params["J"], **{k: params[k] for k in prob.scalars})
     maps = knot_maps(prob, params, vel, ends)
-    m = maps[0].E.shape[0] // 3
+    E0 = maps[0].E
+    assert E0 is not None  # the first knot starts a segment
+    m = E0.shape[0] // 3
     history: list[float] = []
     opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
     data = (prob, params, system, bound, maps, times, R, vel, ends, m, opts)
@@ -268,8 +270,9 @@ def _time_scaled(data, s: float):
     prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
     p, t, v, e = rescue.time_scaled_data(params, times, vel, ends, s)
     given = np.isfinite(v).all(axis=1)
-    W1 = ({"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
-          if prob.given_end == "W1" else {})
+    W1: dict[str, Any] = (
+        {"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
+        if prob.given_end == "W1" else {})
     sol = solve_spline(prob.name, t, R, J=p["J"], velocities=v,
                        **{k: p[k] for k in prob.scalars}, **W1, tol=opts[1], int_tol=opts[2],
                        coarse_tol=opts[0], max_iter=opts[3],
@@ -368,7 +371,7 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
 
 
 def _converge(seg: Segments, z: np.ndarray, coarse_tol: float, tol: float, int_tol: float,
-              max_iter: int, history: list[float], deadline: TimeBudget | RunLimit
+              max_iter: int, history: list[float], deadline: TimeBudget
               ) -> tuple[np.ndarray, np.ndarray, float, list]:
     """Coarse Newton, then the step counts from the order law per segment, chord
     iterations on the coarse factors (Newton when they stall), and the
@@ -382,6 +385,7 @@ def _converge(seg: Segments, z: np.ndarray, coarse_tol: float, tol: float, int_t
     n = first_steps(n_c, e, order=ORDER, int_tol=int_tol)
     fine = _FineSpline(seg, z, lu, tol, max_iter, history, deadline)
     r = refine(fine, n, order=ORDER, int_tol=int_tol)
+    assert r.err is not None  # verified rounds: always an estimate
     if not r.ok:
         raise SplineNewtonError(f"integration error {np.max(r.err):.2e} > int_tol after "
                                 f"{ROUNDS} rounds", history)
@@ -394,7 +398,7 @@ class _FineSpline:
     stall), and ``|F_(n/2) - F_n|`` per segment."""
 
     def __init__(self, seg: Segments, z: np.ndarray, lu: Any, tol: float, max_iter: int,
-                 history: list[float], deadline: TimeBudget | RunLimit) -> None:
+                 history: list[float], deadline: TimeBudget) -> None:
         self.seg, self.z, self.lu, self.tol = seg, z, lu, tol
         self.max_iter, self.history, self.deadline = max_iter, history, deadline
         self.F: np.ndarray | None = None

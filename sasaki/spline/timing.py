@@ -12,8 +12,10 @@ milliseconds each.)
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import minimize  # type: ignore[import-untyped]
 
 from sasaki import validation
 from sasaki.bvp.budget import TimeBudget
@@ -70,7 +72,7 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
     kw = dict(kwargs, tol=kwargs.get("tol", 1e-12))
     y0 = np.zeros(n - 2)
     uniform = solve_spline(problem, _times(y0, T), rotations, **kw)
-    log = {"solves": 1, "best": (uniform.cost, y0), "stopped": ""}
+    log: dict[str, Any] = {"solves": 1, "best": (uniform.cost, y0), "stopped": ""}
     if n == 2 or uniform.cost <= 0.0:
         # no interior knot to move, or a curve of zero cost (a geodesic of the metric
         # through every waypoint): the costs are sums of squares, so nothing is lower
