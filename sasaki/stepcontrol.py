@@ -63,8 +63,10 @@ def richardson(order: int) -> float:
 
 
 def _as_steps(n: np.ndarray) -> Steps:
-    a = np.asarray(n).astype(int)
-    return int(a) if a.ndim == 0 else a
+    """Whole step counts from the law's floats: one as a Python ``int`` (unbounded, so a
+    runaway count stays a large positive number for the memory check to refuse)."""
+    a = np.asarray(n)
+    return int(float(a)) if a.ndim == 0 else a.astype(int)
 
 
 def first_steps(n_c: Steps, e_c: Errors, *, order: int, int_tol: float) -> Steps:
