@@ -292,7 +292,7 @@ def trajectory(ctx: Context, res: LevelResult) -> Trajectory:
     return Trajectory(ctx.bound, np.concatenate(ts), np.concatenate(states), ctx.opts.method)
 
 
-def curve_states(curve, t: np.ndarray, name: str = "initial") -> np.ndarray:
+def curve_states(curve: Curve, t: np.ndarray, name: str = "initial") -> np.ndarray:
     """``curve(t)`` as states ``(len(t), 9 + 3 k)``, ``k >= 1``; ``ValueError`` naming
     ``name`` and the expected shape when it returns anything else."""
     Y = np.asarray(curve(t))
@@ -309,7 +309,8 @@ def curve_states(curve, t: np.ndarray, name: str = "initial") -> np.ndarray:
     return Y
 
 
-def initial_guess(spec: ProblemSpec, inst: Instance, curve, M: int) -> tuple[Iterate, np.ndarray]:
+def initial_guess(spec: ProblemSpec, inst: Instance, curve: Curve,
+                  M: int) -> tuple[Iterate, np.ndarray]:
     """The iterate of ``inst`` read off ``curve(t) -> states (m, n')`` at the nodes: its
     rotation and its jets ``W0..`` (those the two layouts share; the rest zero)."""
     Y = curve_states(curve, np.array([inst.T * i / M for i in range(M + 1)]))

@@ -71,7 +71,7 @@ __all__ = ["Best", "CLevel", "Iterate", "LMSchedule", "NewtonResult", "Shooter"]
 
 
 @functools.cache
-def _unknown_indices(spec):
+def _unknown_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """The indices of the jets the unknowns write at t = 0 (``spec.written``):
     trivialised and state layout (per problem, once)."""
     ucols = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.written])
@@ -81,7 +81,7 @@ def _unknown_indices(spec):
 
 
 @functools.cache
-def _matched_indices(spec):
+def _matched_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """The indices of the end jets the rows read (``spec.read``): state and trivialised
     layout (per problem, once)."""
     m_state = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.read])

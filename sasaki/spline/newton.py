@@ -45,7 +45,7 @@ class Banded:
     ku: int  # super-diagonals
     ab: np.ndarray = field(init=False)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.ab = np.zeros((2 * self.kl + self.ku + 1, self.n), order="F")
 
     def add(self, r0: int, c0: int, block: np.ndarray) -> None:
@@ -56,14 +56,15 @@ class Banded:
         j = np.arange(b)[None, :]
         self.ab[self.kl + self.ku + r0 - c0 + i - j, c0 + j] = block
 
-    def factor(self):
+    def factor(self) -> tuple[np.ndarray, np.ndarray]:
         """``(lu, piv)``; raises ``np.linalg.LinAlgError`` when singular."""
         lu, piv, info = lapack.dgbtrf(self.ab, self.kl, self.ku)
         if info != 0:
             raise np.linalg.LinAlgError(f"singular spline Jacobian (gbtrf info {info})")
         return lu, piv
 
-    def solve(self, lu_piv, b: np.ndarray) -> np.ndarray:
+    def solve(self, lu_piv: tuple[np.ndarray, np.ndarray], b: np.ndarray) -> np.ndarray:
+        """``A^-1 b`` from the factors of :meth:`factor`."""
         x, info = lapack.dgbtrs(lu_piv[0], self.kl, self.ku, b, lu_piv[1])
         if info != 0:  # pragma: no cover - only for malformed arguments
             raise np.linalg.LinAlgError(f"gbtrs info {info}")
@@ -89,11 +90,11 @@ class Segments:
     steps: np.ndarray
     limit: Any = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         self.N = len(self.times) - 1
         self.cols = np.arange(3, 3 + 3 * self.m, dtype=np.intc)  # the jets, trivialised
         self.col0 = np.concatenate([[0], np.cumsum([k.nu for k in self.maps[:-1]])]).astype(int)
-        rows = [3 + k.P.shape[0] for k in self.maps[1:]]
+        rows = [3 + _arriving(k).shape[0] for k in self.maps[1:]]
         self.row0 = np.concatenate([[0], np.cumsum(rows)]).astype(int)
         self.nz = int(self.col0[-1])
         if int(self.row0[-1]) != self.nz:
@@ -186,7 +187,8 @@ class Segments:
             self._rows(i, z, x[i], ye[i], F, B, SJ)
         return F, B, out
 
-    def _rows(self, i, z, x, ye, F, B, SJ) -> None:
+    def _rows(self, i: int, z: np.ndarray, x: np.ndarray, ye: np.ndarray, F: np.ndarray,
+              B: Banded | None, SJ: tuple[np.ndarray, np.ndarray] | None) -> None:
         """The rows of knot ``i + 1`` from the end state ``ye`` of segment ``i`` and its
         attitude mismatch ``x``; with ``SJ`` = (the STM columns (3 + 3m, 3m),
         ``J_r(x)^-1``) their two Jacobian blocks."""
@@ -199,14 +201,23 @@ class Segments:
             s1 = kn.c + kn.E @ z[self.col0[i + 1]: self.col0[i + 1] + kn.nu]
             lin = lin - kn.Q @ s1
         F[r0 + 3: self.row0[i + 1]] = lin
-        if B is None:
+        if B is None or SJ is None:
             return
         S, Jr = SJ
         with np.errstate(invalid="ignore", over="ignore"):  # a diverged trial: F says so
             SE = S @ k.E
         B.add(r0, self.col0[i], np.vstack([Jr @ SE[:3], kn.P @ SE[3:]]))
         if kn.E is not None:
-            B.add(r0 + 3, self.col0[i + 1], -kn.Q @ kn.E)
+            B.add(r0 + 3, self.col0[i + 1], -_arriving(kn, "Q") @ kn.E)
+
+
+def _arriving(k: KnotMaps, name: str = "P") -> np.ndarray:
+    """The map ``P`` (or ``Q``) of a knot that a segment arrives at (every knot but the
+    first has them)."""
+    a = getattr(k, name)
+    if a is None:
+        raise ValueError(f"knot maps without {name}: the first knot has no arriving segment")
+    return a
 
 
 class SplineNewtonResult(NamedTuple):
