@@ -117,7 +117,7 @@ def test_the_two_schedules_accept_as_documented():
     assert not LM_SOLVE.accepts(math.inf, 1.0) and not LM_DESCENT.accepts(math.inf, 1.0)
 
 
-def test_the_descent_step_lowers_the_residual_from_where_newton_stalls():
+def test_the_descent_step_decreases_the_residual_sufficiently():
     ctx = _context()
     it, _ = flat_guess(ctx.spec, ctx.params, ctx.full, 2)
     sh = ctx.shooter(ctx.full, 2, 8)
