@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -37,6 +38,7 @@ from sasaki.bvp.stages import StageRecord
 from sasaki.command import nabla
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
+from sasaki.stepcontrol import ROUNDS, Steps, first_steps, refine, richardson
 
 from . import rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
@@ -49,7 +51,7 @@ __all__ = ["solve_spline", "SplineWarning"]
 #: RKMK8 coarse steps per second per unit of the guess's time-scale (as the BVP)
 STEPS_PER_UNIT = 0.25
 ORDER = 8
-RICH = 2.0**ORDER - 1.0
+RICH = richardson(ORDER)
 #: waypoints closer than this to a half turn apart are ambiguous (see SplineWarning)
 AMBIGUOUS_DEG = 175.0
 
@@ -114,10 +116,7 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     """
     prob, params, times, R, vel, ends = _validate(problem, times, rotations, J, eps, eps1, eps2,
                                                   Omega0, OmegaT, velocities, W1_0, W1_T)
-    tol = validation.positive(tol, "tol")
-    int_tol = tol if int_tol is None else validation.positive(int_tol, "int_tol")
-    coarse_tol = max(validation.positive(coarse_tol, "coarse_tol"), tol)
-    max_iter = validation.integer(max_iter, "max_iter", 1)
+    tol, int_tol, coarse_tol, max_iter = _tolerances(tol, int_tol, coarse_tol, max_iter)
     deadline = TimeBudget(validation.positive(time_limit, "time_limit"))
     if system is None:
         from sasaki.dynamics import load_system
@@ -125,7 +124,9 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         system = load_system(prob.system, backend=backend)
     bound = system.bind(J=params["J"], **{k: params[k] for k in prob.scalars})
     maps = knot_maps(prob, params, vel, ends)
-    m = maps[0].E.shape[0] // 3
+    E0 = maps[0].E
+    assert E0 is not None  # the first knot starts a segment
+    m = E0.shape[0] // 3
     history: list[float] = []
     opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
     data = (prob, params, system, bound, maps, times, R, vel, ends, m, opts)
@@ -137,17 +138,33 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     except BudgetSpent as e:
         found = e
     if not isinstance(found, tuple):
-        last = records[-1].stage.value if records else "none"
-        raise BVPConvergenceError(
-            f"{prob.name} spline through {len(times)} waypoints: {found} (best |F| "
-            f"{min(history, default=math.inf):.3e}; routes {len(records)}, last {last})",
-            residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
-            "in time or angle, or smaller tensions", best_residual=min(history, default=math.inf),
-            stages=records,
-        ) from None
+        raise _failure(prob.name, len(times), found, history, records) from None
     (seg, z, err, states), extra = found
     sol = _solution(prob, params, seg, z, history, err, vel, ends, system, states, records)
     return _compare(sol, extra)
+
+
+def _tolerances(tol: float, int_tol: float | None, coarse_tol: float,
+                max_iter: int) -> tuple[float, float, float, int]:
+    """``(tol, int_tol, coarse_tol, max_iter)`` checked (``int_tol`` defaults to ``tol``,
+    ``coarse_tol`` at least ``tol``)."""
+    tol = validation.positive(tol, "tol")
+    int_tol = tol if int_tol is None else validation.positive(int_tol, "int_tol")
+    coarse_tol = max(validation.positive(coarse_tol, "coarse_tol"), tol)
+    return tol, int_tol, coarse_tol, validation.integer(max_iter, "max_iter", 1)
+
+
+def _failure(name: str, n_knots: int, why: object, history: list[float],
+             records: list[StageRecord]) -> BVPConvergenceError:
+    """The error of a spline no route found (``why``: the last route's reason)."""
+    last = records[-1].stage.value if records else "none"
+    best = min(history, default=math.inf)
+    return BVPConvergenceError(
+        f"{name} spline through {n_knots} waypoints: {why} (best |F| {best:.3e}; "
+        f"routes {len(records)}, last {last})",
+        residual_history=list(history), hint="a larger time_limit=..., closer waypoints "
+        "in time or angle, or smaller tensions", best_residual=best, stages=records,
+    )
 
 
 def _route(records: list, stage: SplineStage, history: list, n_seg: int, fn, rescue=True):
@@ -253,8 +270,9 @@ def _time_scaled(data, s: float):
     prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
     p, t, v, e = rescue.time_scaled_data(params, times, vel, ends, s)
     given = np.isfinite(v).all(axis=1)
-    W1 = ({"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
-          if prob.given_end == "W1" else {})
+    W1: dict[str, Any] = (
+        {"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
+        if prob.given_end == "W1" else {})
     sol = solve_spline(prob.name, t, R, J=p["J"], velocities=v,
                        **{k: p[k] for k in prob.scalars}, **W1, tol=opts[1], int_tol=opts[2],
                        coarse_tol=opts[0], max_iter=opts[3],
@@ -352,35 +370,58 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     return seg, z, err, states
 
 
-def _converge(seg: Segments, z, coarse_tol, tol, int_tol, max_iter, history, deadline):
+def _converge(seg: Segments, z: np.ndarray, coarse_tol: float, tol: float, int_tol: float,
+              max_iter: int, history: list[float], deadline: TimeBudget
+              ) -> tuple[np.ndarray, np.ndarray, float, list]:
     """Coarse Newton, then the step counts from the order law per segment, chord
     iterations on the coarse factors (Newton when they stall), and the
-    verification ``|F_n - F_(n/2)| / (2^8 - 1) <= int_tol`` on every segment's rows."""
+    verification ``|F_n - F_(n/2)| / (2^8 - 1) <= int_tol`` on every segment's rows
+    (:func:`sasaki.stepcontrol.refine`)."""
     n_c = seg.steps.copy()
     z, F, _, lu = newton(seg, z, coarse_tol, max_iter, history, deadline=deadline)
     deadline.check()
     F2, _, _ = seg.residual(z, steps=2 * n_c)
     e = _per_segment(seg, np.abs(F2 - F)) * (RICH + 1.0) / RICH
-    n = np.maximum(n_c, np.ceil(n_c * (e / (0.5 * int_tol)) ** (1.0 / ORDER))).astype(int)
-    for _ in range(6):
-        n += n % 2
+    n = first_steps(n_c, e, order=ORDER, int_tol=int_tol)
+    fine = _FineSpline(seg, z, lu, tol, max_iter, history, deadline)
+    r = refine(fine, n, order=ORDER, int_tol=int_tol)
+    assert r.err is not None  # verified rounds: always an estimate
+    if not r.ok:
+        raise SplineNewtonError(f"integration error {np.max(r.err):.2e} > int_tol after "
+                                f"{ROUNDS} rounds", history)
+    return fine.z, np.asarray(r.steps), float(np.max(r.err)), fine.states
+
+
+class _FineSpline:
+    """The spline's fine level as :class:`sasaki.stepcontrol.Refinable`: chord
+    iterations at ``n`` steps per segment on the coarse factors (Newton when they
+    stall), and ``|F_(n/2) - F_n|`` per segment."""
+
+    def __init__(self, seg: Segments, z: np.ndarray, lu: Any, tol: float, max_iter: int,
+                 history: list[float], deadline: TimeBudget) -> None:
+        self.seg, self.z, self.lu, self.tol = seg, z, lu, tol
+        self.max_iter, self.history, self.deadline = max_iter, history, deadline
+        self.F: np.ndarray | None = None
+        self.states: list = []
+
+    def converge_at(self, n: Steps) -> bool:
+        seg, n = self.seg, np.asarray(n)
         _check_memory(n, seg.bound.n)
         try:
             # no factors when the first iterate already met coarse_tol: Newton, not chord
-            z, F, states, lu = newton(seg, z, tol, 8, history, steps=n, lu=lu,
-                                      chord=lu is not None, deadline=deadline)
+            self.z, self.F, self.states, self.lu = newton(
+                seg, self.z, self.tol, 8, self.history, steps=n, lu=self.lu,
+                chord=self.lu is not None, deadline=self.deadline)
         except SplineNewtonError:
             seg.steps = n
-            z, F, states, lu = newton(seg, z, tol, max_iter, history, deadline=deadline)
-        deadline.check()
-        Fh, _, _ = seg.residual(z, steps=n // 2)
-        e = _per_segment(seg, np.abs(Fh - F)) / RICH
-        if (e <= int_tol).all():
-            return z, n, float(e.max()), states
-        g = np.maximum(1.25, (e / (0.5 * int_tol)) ** (1.0 / ORDER))
-        n = np.where(e > int_tol, np.ceil(n * g), n).astype(int)
-    raise SplineNewtonError(f"integration error {e.max():.2e} > int_tol after 6 rounds",
-                            history)
+            self.z, self.F, self.states, self.lu = newton(
+                seg, self.z, self.tol, self.max_iter, self.history, deadline=self.deadline)
+        self.deadline.check()
+        return True
+
+    def difference_at(self, n: Steps) -> np.ndarray:
+        Fh, _, _ = self.seg.residual(self.z, steps=np.asarray(n) // 2)
+        return _per_segment(self.seg, np.abs(Fh - self.F))
 
 
 def _check_memory(steps: np.ndarray, n: int, rate: float | None = None) -> None:
