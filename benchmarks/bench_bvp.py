@@ -36,8 +36,8 @@ from logchart_bvp import log_chart_bvp  # noqa: E402
 J = PAPER_SCENARIO.J
 EPS = {"eps1": PAPER_SCENARIO.eps1, "eps2": PAPER_SCENARIO.eps2}
 #: case A: the paper's vehicle and tensions, other boundary data
-CASE_A = dict(T=3.0, R0=np.eye(3), R1=so3.exp([0.9, 0.6, -0.7]), Omega0=np.array([1.0, -0.5, 0.3]),
-              Omega1=np.array([-0.4, 0.8, 0.2]), J=J, **EPS)
+CASE_A = dict(T=3.0, R0=np.eye(3), RT=so3.exp([0.9, 0.6, -0.7]), Omega0=np.array([1.0, -0.5, 0.3]),
+              OmegaT=np.array([-0.4, 0.8, 0.2]), J=J, **EPS)
 PAPER = PAPER_SCENARIO.bvp_data()
 
 
@@ -96,7 +96,7 @@ def flat_guess(sysm, d, params):
     from sasaki.bvp.problems import get_problem
 
     spec = get_problem("natural_quintic_tension")
-    inst = instance.Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    inst = instance.Instance(spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
     return instance.flat_guess(spec, params, inst, 1)[0].u0.copy()
 
 
@@ -127,7 +127,7 @@ def scipy_shooting(sysm, d, params, natural=True):
         for k, s in enumerate(unk):
             y0[s] = z[3 * k : 3 * k + 3]
         yT = solve_ivp(f, (0, d["T"]), y0, method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
-        r = [so3.log(d["R1"].T @ so3.project_to_so3(yT[:9].reshape(3, 3))), yT[9:12] - d["Omega1"]]
+        r = [so3.log(d["RT"].T @ so3.project_to_so3(yT[:9].reshape(3, 3))), yT[9:12] - d["OmegaT"]]
         if natural:
             r.append(yT[15:18])
         return np.concatenate(r)
@@ -169,9 +169,9 @@ def casadi_shooting(sysm, d, params):
     y0 = ca.vertcat(ca.DM(d["R0"].ravel()), ca.DM(d["Omega0"]), z[0:3], ca.DM.zeros(3), z[3:9])
     yT = F(x0=y0)["xf"]
     RT = ca.reshape(yT[0:9], 3, 3).T  # the state stores R row-major
-    Q = ca.mtimes(ca.DM(d["R1"].T), RT)
+    Q = ca.mtimes(ca.DM(d["RT"].T), RT)
     r = ca.vertcat(0.5 * (Q[2, 1] - Q[1, 2]), 0.5 * (Q[0, 2] - Q[2, 0]),
-                   0.5 * (Q[1, 0] - Q[0, 1]), yT[9:12] - ca.DM(d["Omega1"]), yT[15:18])
+                   0.5 * (Q[1, 0] - Q[0, 1]), yT[9:12] - ca.DM(d["OmegaT"]), yT[15:18])
     G = ca.Function("G", [z], [r])
     rf = ca.rootfinder("rf", "newton", G, {"abstol": 1e-10, "abstolStep": 1e-12,
                                            "max_iter": 50})
@@ -185,7 +185,7 @@ def casadi_shooting(sysm, d, params):
     def residual(zv):
         yt = np.array(yTf(zv)).ravel()
         Rt = so3.project_to_so3(yt[:9].reshape(3, 3))
-        res = np.concatenate([so3.log(d["R1"].T @ Rt), yt[9:12] - d["Omega1"], yt[15:18]])
+        res = np.concatenate([so3.log(d["RT"].T @ Rt), yt[9:12] - d["OmegaT"], yt[15:18]])
         return float(np.abs(res).max())
 
     return solve, residual

@@ -54,7 +54,7 @@ def main(quiet: bool = False) -> list[tuple[str, float, float, float]]:
     J = np.asarray(PAPER["J"], float)
     guess = sol  # the direct route starts from our optimum (the same local one)
 
-    args = (PAPER["T"], PAPER["R0"], PAPER["R1"], PAPER["Omega0"], PAPER["Omega1"], J,
+    args = (PAPER["T"], PAPER["R0"], PAPER["RT"], PAPER["Omega0"], PAPER["OmegaT"], J,
             ACT["C"], ACT["K"])
     t0 = time.perf_counter()
     ocp = solve_min_command(*args, guess=guess)

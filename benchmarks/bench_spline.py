@@ -54,8 +54,8 @@ def main(quiet: bool = False) -> list[tuple[str, float, str, str]]:
         sol = spline()
         times[N] = best_of(spline, repeat=3 if N < 1000 else 1)
         if N == 10:  # the two-point baseline: the first segment of this spline
-            d = dict(T=t[1], R0=R[0], R1=R[1], Omega0=np.zeros(3),
-                     Omega1=sol.field("W0", t[1]), J=J)
+            d = dict(T=t[1], R0=R[0], RT=R[1], Omega0=np.zeros(3),
+                     OmegaT=sol.field("W0", t[1]), J=J)
             one = best_of(lambda d=d: solve_bvp("natural_quintic_tension", **d, **EPS,
                                                 system=system), repeat=20)
         rows.append((f"spline N={N}: seconds per segment", times[N] / N, "s",

@@ -44,7 +44,7 @@ def log_chart_bvp(system_np, data: dict, params: dict, order: int, tol: float = 
     b = system_np.bind(**params)
     nj = order + 1
     R0, T = np.asarray(data["R0"], float), float(data["T"])
-    X = so3.log(R0.T @ np.asarray(data["R1"], float))
+    X = so3.log(R0.T @ np.asarray(data["RT"], float))
 
     def f(t, Y):
         xi = Y[:3].T
@@ -57,7 +57,7 @@ def log_chart_bvp(system_np, data: dict, params: dict, order: int, tol: float = 
         return np.vstack([dxi.T, dv.T])
 
     def bc(ya, yb):
-        r = [ya[:3], ya[3:6] - data["Omega0"], yb[:3] - X, yb[3:6] - data["Omega1"]]
+        r = [ya[:3], ya[3:6] - data["Omega0"], yb[:3] - X, yb[3:6] - data["OmegaT"]]
         if order == 4:
             r += [ya[9:12], yb[9:12]]
         return np.concatenate(r)

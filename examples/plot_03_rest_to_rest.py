@@ -20,8 +20,8 @@ from sasaki.scenario import PAPER
 
 J, C, K = np.asarray(PAPER.J, float), PAPER.C, PAPER.K
 axis = np.array([1.0, 1.0, 0.5]) / np.linalg.norm([1.0, 1.0, 0.5])
-data = dict(T=3.0, R0=np.eye(3), R1=np.deg2rad(90.0) * axis, Omega0=np.zeros(3),
-            Omega1=np.zeros(3), J=J)
+data = dict(T=3.0, R0=np.eye(3), RT=np.deg2rad(90.0) * axis, Omega0=np.zeros(3),
+            OmegaT=np.zeros(3), J=J)
 sols = {
     "cubic": solve_bvp("cubic", **data),
     "natural quintic in tension": solve_bvp("natural_quintic_tension", **data,

@@ -43,7 +43,9 @@ import numpy as np
 from . import so3, validation
 from .backends import cf4 as _cf4
 from .backends import rkmk as _rkmk
+from .errors import InputError
 from .newton_schulz import reorthonormalise
+from .quantities import Kinematics, jets_of
 from .tableaux import DOPRI5, gauss_legendre
 
 __all__ = [
@@ -98,8 +100,13 @@ def cf4_step(bound, Y, h):
 # ---------------------------------------------------------------------------
 # Trajectories
 # ---------------------------------------------------------------------------
-class Trajectory:
+class Trajectory(Kinematics):
     """A solution of a generated system on ``[t0, t1]``, exact to integration accuracy.
+
+    ``tr(t)`` the state, ``tr.R(t)`` the attitude, ``tr.field(name, t)`` one
+    field; for the variational systems (jets ``W0, W1, ...``) also the physical
+    quantities of :mod:`sasaki.quantities` (``rotation``, ``angular_velocity``,
+    ``angular_acceleration``, ``torque``, ``command``), body frame.
 
     Attributes: ``t`` (node times, increasing), ``states`` (node states
     ``(len(t), n)``), ``system`` (the ``System``), ``bound`` (its
@@ -193,7 +200,15 @@ class Trajectory:
         return y
 
     def R(self, t):
+        """The attitude ``R(t)``, ``(3, 3)`` for a scalar ``t``, ``(..., 3, 3)`` for an array
+        (body to world: ``Rdot = R hat(Omega)``)."""
         return self.field(self.system.rotations[0], t)
+
+    def _jets(self, t, k: int) -> list:
+        return jets_of(self(t), self._slices, k, self.system.name)
+
+    def _inertia(self) -> np.ndarray:
+        return np.asarray(self.bound.params["J"], float)
 
     def quad(self, fun, order=4):
         """``int_{t0}^{t1} fun(y(t)) dt`` by ``order``-point Gauss--Legendre on every step.
@@ -374,10 +389,32 @@ def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend
 
     Exactly one of ``n_steps`` (fixed steps of ``method``, ``"cf4"`` or
     ``"rk8"``, through the generated kernel) or ``rtol`` (adaptive RKMK
-    DOPRI5(4), numpy) may be given; with neither,
-    ``rtol = 1e-10``.  ``params`` are the system's parameters (``J``, and
-    ``eps`` / ``eps1``, ``eps2``).  Returns a :class:`Trajectory`.
+    DOPRI5(4), numpy) may be given; with neither, ``rtol = 1e-10``.
+
+    Parameters
+    ----------
+    system : str, System or BoundSystem
+    y0 : array_like, shape=[n]
+        The initial state in the system's layout.
+    T : float
+        The duration, s.
+    n_steps, rtol, atol, t0, backend, method
+        As above; ``t0`` the start time, s.
+    **params
+        The system's parameters (``J`` in kg m^2, and ``eps`` / ``eps1``, ``eps2``
+        ...: :data:`sasaki.layouts.PARAMS`).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    sasaki.errors.InputError
+        A parameter the system does not have (a misspelt option lands here too):
+        the message names it and lists the system's parameters.
     """
+    _check_param_names(system, params)
     if n_steps is not None and rtol is not None:
         raise ValueError("give n_steps (fixed step) or rtol (adaptive), not both")
     if n_steps is not None:
@@ -387,3 +424,22 @@ def integrate(system, y0, T, n_steps=None, rtol=None, atol=None, t0=0.0, backend
         system, y0, T, rtol=1e-10 if rtol is None else rtol, atol=atol, t0=t0,
         backend=backend, **params,
     )
+
+
+def _check_param_names(system, params: dict) -> None:
+    """Refuse a keyword that is not a parameter of ``system``, naming it."""
+    from .layouts import PARAMS
+
+    name = system if isinstance(system, str) else getattr(system, "name", None)
+    if name is None:  # a BoundSystem: its System's name
+        name = getattr(getattr(system, "system", None), "name", None)
+    if name not in PARAMS:
+        return  # an unknown system: load_system names it
+    known = [p for p, _ in PARAMS[name]]
+    for k in params:
+        if k not in known:
+            raise InputError(
+                f"integrate: {k!r} is not a parameter of system {name!r} (its parameters: "
+                f"{', '.join(known)}; the integrator's options: n_steps, rtol, atol, t0, "
+                "backend, method)"
+            )

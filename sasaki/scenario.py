@@ -248,16 +248,16 @@ class Scenario(_Value):
     def bvp_data(self, nominal: str | None = None) -> dict[str, Any]:
         """Keyword arguments of :func:`sasaki.solve_bvp` for this scenario's nominals.
 
-        ``T``, ``R0``, ``R1`` (= ``RT``), ``Omega0``, ``Omega1`` (= ``OmegaT``),
-        ``J``; for ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``, for
+        ``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``J``; for
+        ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``, for
         ``"min_command"`` the actuator's ``C`` and ``K``.
         Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).
         """
         if self.waypoints is not None:
             raise ScenarioError(f"scenario {self.name!r} has maneuver.waypoints: its "
                                 "nominals are splines (Scenario.spline_data)")
-        d = {"T": self.T, "R0": self.R0, "R1": self.RT, "Omega0": self.Omega0,
-             "Omega1": self.OmegaT, "J": self.J}
+        d = {"T": self.T, "R0": self.R0, "RT": self.RT, "Omega0": self.Omega0,
+             "OmegaT": self.OmegaT, "J": self.J}
         if nominal == "quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
         elif nominal == "min_command":

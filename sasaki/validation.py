@@ -59,6 +59,7 @@ __all__ = [
     "state",
     "plain_numbers",
     "real_array",
+    "renamed",
 ]
 
 Array = NDArray[np.float64]
@@ -216,6 +217,39 @@ def integer(x: Any, name: str, minimum: int) -> int:
     if not ok:
         raise InputError(f"{name} must be an integer >= {minimum}, got {x!r}")
     return i
+
+
+def renamed(new: str, value: Any, old: str, old_value: Any, where: str) -> Any:
+    """The value of keyword ``new`` given as ``new`` or as its deprecated name ``old``.
+
+    Parameters
+    ----------
+    new, old : str
+        The keyword's name and its deprecated alias.
+    value, old_value : object
+        What the caller passed for each (``None``: not given).
+    where : str
+        The function, for the messages.
+
+    Returns
+    -------
+    object
+        ``value``, or ``old_value`` with a ``DeprecationWarning`` naming ``new``.
+
+    Raises
+    ------
+    InputError
+        Both were given.
+    """
+    if old_value is None:
+        return value
+    if value is not None:
+        raise InputError(f"{where}: {old} is the deprecated name of {new}; give {new} only")
+    import warnings
+
+    warnings.warn(f"{where}({old}=...) is deprecated: use {new}=...", DeprecationWarning,
+                  stacklevel=3)
+    return old_value
 
 
 def vector3(v: ArrayLike, name: str) -> Array:

@@ -156,7 +156,7 @@ def random_problem(rng, J=None):
             A = rng.normal(size=(3, 3))
             J = A @ A.T + 0.3 * np.eye(3)
             J = J / np.trace(J) * rng.uniform(0.2, 3.0)
-    return dict(T=rng.uniform(1, 8), R0=R0, R1=R1, Omega0=om(), Omega1=om(), J=J)
+    return dict(T=rng.uniform(1, 8), R0=R0, RT=R1, Omega0=om(), OmegaT=om(), J=J)
 
 
 def _unit(rng):

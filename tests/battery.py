@@ -102,7 +102,7 @@ def problem(seed: int, index: int, name: str, dist: Distribution = WIDE) -> tupl
     T = rng.uniform(*dist.T)
     J = _inertia(rng, dist)
     W1 = rng.uniform(-1.0, 1.0, (2, 3))
-    d = dict(T=T, R0=R0, R1=R1, Omega0=Om0, Omega1=Om1, J=J)
+    d = dict(T=T, R0=R0, RT=R1, Omega0=Om0, OmegaT=Om1, J=J)
     kw = dict(TENSIONS[name])
     if name == "quintic_tension":
         kw.update(W1_0=W1[0], W1_T=W1[1])
@@ -130,8 +130,8 @@ def check(sol, d: dict, tol: float = 1e-10) -> None:
     """The returned curve meets the data of the continuous problem (not only the
     discrete residual ``<= tol``): raises ``AssertionError`` otherwise."""
     assert sol.residual_history[-1] <= tol, sol.residual_history[-1]
-    assert so3.distance(sol.R(d["T"]), d["R1"]) <= 1e-9
-    assert np.abs(sol(d["T"])[STATE["W0"]] - d["Omega1"]).max() <= 1e-9
+    assert so3.distance(sol.R(d["T"]), d["RT"]) <= 1e-9
+    assert np.abs(sol(d["T"])[STATE["W0"]] - d["OmegaT"]).max() <= 1e-9
     assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
 
 

@@ -127,8 +127,8 @@ def test_one_except_catches_a_bad_scenario_and_a_failed_solve():
         sasaki.load_scenario("no_such_scenario")
     # a budget no solve fits in: the ladder stops before its first step, on any machine
     with pytest.raises(sasaki.SasakiError, match="time limit"):
-        sasaki.solve_bvp("cubic", T=1.0, R0=np.eye(3), R1=[0.1, 0.2, 3.0], Omega0=np.zeros(3),
-                         Omega1=np.zeros(3), J=np.eye(3), time_limit=1e-9)
+        sasaki.solve_bvp("cubic", T=1.0, R0=np.eye(3), RT=[0.1, 0.2, 3.0], Omega0=np.zeros(3),
+                         OmegaT=np.zeros(3), J=np.eye(3), time_limit=1e-9)
 
 
 # one home each: the derive cache writes through sasaki.fileio

@@ -98,7 +98,7 @@ def test_closed_form_single_axis(problem, rng):
     if problem == "quintic_tension":
         kw = {"W1_0": w0 * n, "W1_T": wT * n}
     sol = solve(
-        problem, T=T, R0=R0, R1=R0 @ so3.exp(Theta * n), Omega0=a * n, Omega1=b * n,
+        problem, T=T, R0=R0, RT=R0 @ so3.exp(Theta * n), Omega0=a * n, OmegaT=b * n,
         J=np.eye(3), **p, **kw,
     )
     th = closed_form(problem, p, T, Theta, a, b, w0, wT)
@@ -167,7 +167,7 @@ def test_jacobian_matches_finite_differences(problem, rng):
     bound = sysm.bind(**prm)
     d = H.random_problem(rng, J=H.PAPER_J)
     T = 3.0
-    inst = Instance(spec, T, d["R0"], d["R1"], d["Omega0"], d["Omega1"], 0.2 * np.ones(3),
+    inst = Instance(spec, T, d["R0"], d["RT"], d["Omega0"], d["OmegaT"], 0.2 * np.ones(3),
                     -0.1 * np.ones(3))
     sh = Shooter(spec, bound, T, inst.R0, inst.R1, inst.y0_known(), inst.targets(), 3, 60)
     it, _ = flat_guess(spec, prm, inst, 3)
@@ -285,8 +285,8 @@ def test_step_count_resolves_integration_error(problem, paper_solutions):
 # Long horizon (multiple shooting) and API
 # ---------------------------------------------------------------------------
 def test_long_horizon_multiple_shooting():
-    sol = solve("natural_quintic_tension", T=8.0, R0=np.eye(3), R1=so3.exp([2.5, -1.0, 0.8]),
-                Omega0=[1.5, -1.0, 0.5], Omega1=[-1.2, 0.4, 1.0], J=H.PAPER_J, **H.PAPER_EPS)
+    sol = solve("natural_quintic_tension", T=8.0, R0=np.eye(3), RT=so3.exp([2.5, -1.0, 0.8]),
+                Omega0=[1.5, -1.0, 0.5], OmegaT=[-1.2, 0.4, 1.0], J=H.PAPER_J, **H.PAPER_EPS)
     assert sol.info["segments"] >= 4
     R = sol.R(8.0)
     assert so3.distance(R, so3.exp([2.5, -1.0, 0.8])) < 1e-10
@@ -341,7 +341,7 @@ def test_api_shapes(paper_solutions):
     [
         ({"T": -1.0}, "T must be"),
         ({"R0": np.diag([1.0, 1.0, -1.0])}, "R0"),
-        ({"R1": np.ones((3, 3))}, "R1"),
+        ({"RT": np.ones((3, 3))}, "RT"),
         ({"J": np.diag([1.0, -1.0, 1.0])}, "positive definite"),
         ({"J": np.array([[1.0, 0.2, 0], [0, 1, 0], [0, 0, 1]])}, "symmetric"),
         ({"Omega0": [1.0, 2.0]}, "Omega0"),

@@ -36,7 +36,7 @@ BATTERY = [(2024, 1, "quintic_tension"), (2024, 2, "cubic"), (7, 3, "natural_qui
 def _optimum(sol, tol=1e-10):
     """The direct optimum of ``sol``'s problem and data, on ``sol``'s segments."""
     d = sol.data
-    inst = Instance(sol.spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"],
+    inst = Instance(sol.spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"],
                     d.get("W1_0"), d.get("W1_T"))
     return direct.minimise(sol.spec, sol.params, inst, sol.info["segments"], 60.0, tol=tol)
 
@@ -99,14 +99,14 @@ def test_hard_data_take_the_rung_early():
     19.9) look hard, and the paper's do not."""
     d, _ = battery.problem(2024, 33, "cubic")
     sol = solve_bvp("cubic", **PAPER)
-    inst = Instance(sol.spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    inst = Instance(sol.spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
     assert direct.looks_hard(sol.spec, {"J": d["J"]}, inst, 6)
     assert not direct.looks_hard(sol.spec, sol.params, _instance(sol), 1)
 
 
 def _instance(sol):
     d = sol.data
-    return Instance(sol.spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    return Instance(sol.spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
 
 
 def test_without_casadi_the_rung_is_skipped_with_one_info_line(monkeypatch, caplog):

@@ -86,14 +86,14 @@ def _iterate_of(sol, spec, sh):
 @pytest.mark.parametrize("problem", ["cubic", "natural_quintic_tension"])
 def test_two_level_result_passes_exact_newton_test(problem):
     spec = get_problem(problem)
-    d = dict(T=4.0, R0=np.eye(3), R1=so3.exp([1.2, -0.7, 0.9]), Omega0=np.array([0.6, -0.4, 0.3]),
-             Omega1=np.array([-0.5, 0.7, -0.2]), J=H.PAPER_J)
+    d = dict(T=4.0, R0=np.eye(3), RT=so3.exp([1.2, -0.7, 0.9]), Omega0=np.array([0.6, -0.4, 0.3]),
+             OmegaT=np.array([-0.5, 0.7, -0.2]), J=H.PAPER_J)
     eps = H.PAPER_EPS if problem != "cubic" else {}
     sysm = H.system(spec.system)
     sol = solve_bvp(problem, **d, **eps, system=sysm)
     M, n = sol.info["segments"], sol.info["steps_per_segment"]
     assert M >= 2  # the interior nodes (all columns, theta ones in closed form) are exercised
-    inst = Instance(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], None, None)
+    inst = Instance(spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], None, None)
     bound = sysm.bind(J=H.PAPER_J, **eps)
     sh = Shooter(spec, bound, d["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n)
     it = _iterate_of(sol, spec, sh)

@@ -24,16 +24,16 @@ BACKENDS = ("c", "numpy")
 SLACK = 1.0
 
 EASY = dict(
-    T=2.0, R0=np.eye(3), R1=so3.exp(np.array([0.3, -0.2, 0.5])),
-    Omega0=np.array([0.1, 0.2, -0.1]), Omega1=np.array([0.0, 0.1, 0.2]), J=H.PAPER_J,
+    T=2.0, R0=np.eye(3), RT=so3.exp(np.array([0.3, -0.2, 0.5])),
+    Omega0=np.array([0.1, 0.2, -0.1]), OmegaT=np.array([0.0, 0.1, 0.2]), J=H.PAPER_J,
 )
 # a near-flip (170 degrees), fast spin (|Omega| = 2.5), long horizon (T = 10), inertia
 # eigenvalue ratio 30: Newton fails, and the ladder solves it only at its direct rung,
 # 1.6 s into the solve with C on the fastest machine seen (2026-12-24; over 2 s before);
 # numpy's estimate of one residual is 1.1 s (measured)
 HARD = dict(
-    T=10.0, R0=np.eye(3), R1=so3.exp(np.deg2rad(170.0) * np.array([1.0, 1.0, 0.0]) / math.sqrt(2)),
-    Omega0=2.5 * np.array([0.8, -0.6, 0.0]), Omega1=2.5 * np.array([-0.6, 0.0, 0.8]),
+    T=10.0, R0=np.eye(3), RT=so3.exp(np.deg2rad(170.0) * np.array([1.0, 1.0, 0.0]) / math.sqrt(2)),
+    Omega0=2.5 * np.array([0.8, -0.6, 0.0]), OmegaT=2.5 * np.array([-0.6, 0.0, 0.8]),
     J=np.diag([1.0, 4.0, 30.0]),
 )
 
@@ -173,10 +173,10 @@ def test_c_kernel_statuses_are_typed_errors():
 
 
 @pytest.mark.parametrize("change, fragment", [
-    (dict(Omega1=[0.0, 0.0, 7.5e145]), "|Omega1| T"),          # OverflowError before
+    (dict(OmegaT=[0.0, 0.0, 7.5e145]), "|OmegaT| T"),          # OverflowError before
     (dict(Omega0=[1e300, 0.0, 0.0]), "|Omega0| T"),            # math domain error before
     (dict(T=1e-300), "T must be >= 1e-06"),                    # LinAlgError before
-    (dict(T=2.2e153, Omega0=[0.0] * 3, Omega1=[0.0] * 3), "GiB"),  # OverflowError before
+    (dict(T=2.2e153, Omega0=[0.0] * 3, OmegaT=[0.0] * 3), "GiB"),  # OverflowError before
     (dict(eps=1e12), "eps T"),
 ])
 def test_absurd_data_is_refused_by_name(change, fragment):
@@ -231,7 +231,7 @@ def test_min_command_converges_at_its_rounding_floor():
     d, kw = battery.problem(2024, 155, "min_command")
     sol = solve_bvp("min_command", **d, **kw, time_limit=None)
     battery.check(sol, d)
-    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+    ocp = solve_min_command(d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], d["J"],
                             kw["C"], kw["K"], guess=sol)
     assert abs(sol.cost - ocp.cost) <= 1e-6 * ocp.cost
     # the jet problems keep their step test: the default is step_tol = 1e-12 there

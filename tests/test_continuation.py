@@ -32,7 +32,7 @@ def _context(name, seed=2024, index=12):
     """The solver's context of a battery problem, as :func:`solve_bvp` builds it."""
     d, kw = battery.problem(seed, index, name)
     spec = get_problem(name)
-    data = S._data(spec, d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"],
+    data = S._data(spec, d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"],
                    kw.get("W1_0"), kw.get("W1_T"))
     params = S._params(spec, d["J"], kw.get("eps"), kw.get("eps1"), kw.get("eps2"), data[0])
     system = load_system(spec.system)

@@ -208,7 +208,7 @@ def test_solve_bvp_with_any_data(problem, T, r, w, eps, J):
         sol = solve_bvp(problem, T, np.eye(3), so3.exp(np.array(r)), w[:3], w[3:], J=J,
                         time_limit=1.0, **tension)
     except ValueError as e:
-        assert _named(e, "T", "Omega0", "Omega1", "eps", "eps1", "GiB"), e
+        assert _named(e, "T", "Omega0", "OmegaT", "eps", "eps1", "GiB"), e
         return
     except BVPConvergenceError as e:
         assert "\n" not in str(e) and e.stages

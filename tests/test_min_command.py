@@ -134,8 +134,8 @@ def test_paper_solutions_meet_their_conditions(paper_mc):
     J = np.array(PAPER["J"], float)
     for sol in paper_mc.values():
         assert sol.residual_history[-1] <= 1e-10
-        assert so3.distance(sol.R(sol.T), PAPER["R1"]) < 1e-9
-        assert np.abs(sol(sol.T)[9:12] - PAPER["Omega1"]).max() < 1e-9
+        assert so3.distance(sol.R(sol.T), PAPER["RT"]) < 1e-9
+        assert np.abs(sol(sol.T)[9:12] - PAPER["OmegaT"]).max() < 1e-9
     free, clamped = paper_mc["min_command"], paper_mc["min_command_clamped"]
     Mmax = np.abs(_M(free, np.linspace(0, free.T, 201))).max()
     # the natural condition of a free torque: no command at the ends
@@ -223,11 +223,11 @@ def test_lower_bound_on_battery_problems(index):
 # ---------------------------------------------------------------------------
 MANOEUVRES = {
     "paper": dict(PAPER),
-    "rest_to_rest_90": dict(PAPER, R1=so3.exp(np.pi / 2 * np.array([1, 1, 0]) / np.sqrt(2)),
-                            Omega0=np.zeros(3), Omega1=np.zeros(3)),
+    "rest_to_rest_90": dict(PAPER, RT=so3.exp(np.pi / 2 * np.array([1, 1, 0]) / np.sqrt(2)),
+                            Omega0=np.zeros(3), OmegaT=np.zeros(3)),
     "anisotropic": dict(PAPER, J=np.array([[0.12, 0.01, 0.0], [0.01, 0.08, 0.005],
                                            [0.0, 0.005, 0.05]]), T=3.0),
-    "fast_end": dict(PAPER, Omega1=np.array([1.5, -1.0, 0.8]), T=2.5),
+    "fast_end": dict(PAPER, OmegaT=np.array([1.5, -1.0, 0.8]), T=2.5),
 }
 
 
@@ -242,7 +242,7 @@ def test_agrees_with_the_direct_route(case, ends):
     sol = solve(name, **d, **ACT)
     J = np.asarray(d["J"], float)
     # from ours: the same local optimum (the paper's data have two)
-    ocp = solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+    ocp = solve_min_command(d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], d["J"],
                             ACT["C"], ACT["K"], ends=ends, guess=sol)
     assert abs(sol.cost - ocp.cost) <= 1e-6 * ocp.cost
     nodes = ocp.t[ocp.node_index]
@@ -263,7 +263,7 @@ def test_the_paper_data_have_two_local_optima(paper_mc):
     from sasaki.ocp import solve_min_command
 
     d = PAPER
-    args = (d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"], ACT["C"], ACT["K"])
+    args = (d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], d["J"], ACT["C"], ACT["K"])
     short_ocp = solve_min_command(*args, ends="free")
     assert abs(paper_mc["min_command"].cost - short_ocp.cost) <= 1e-6 * short_ocp.cost
     long = solve("min_command", **PAPER, **ACT, segments=1)

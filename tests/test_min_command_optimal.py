@@ -29,7 +29,7 @@ def _data(T: float) -> dict:
 def _direct(d: dict) -> float:
     from sasaki.ocp import solve_min_command
 
-    return solve_min_command(d["T"], d["R0"], d["R1"], d["Omega0"], d["Omega1"], d["J"],
+    return solve_min_command(d["T"], d["R0"], d["RT"], d["Omega0"], d["OmegaT"], d["J"],
                              ACT["C"], ACT["K"], intervals=200).cost
 
 

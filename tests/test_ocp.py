@@ -22,8 +22,8 @@ from sasaki.errors import BVPConvergenceError  # noqa: E402
 from sasaki.ocp import OCPConvergenceError, collocation, solve_min_command  # noqa: E402
 from sasaki.scenario import PAPER  # noqa: E402
 
-PAPER_DATA = dict(T=PAPER.T, R0=PAPER.R0, R1=PAPER.RT, Omega0=PAPER.Omega0,
-                  Omega1=PAPER.OmegaT, J=PAPER.J, C=PAPER.C, K=PAPER.K)
+PAPER_DATA = dict(T=PAPER.T, R0=PAPER.R0, RT=PAPER.RT, Omega0=PAPER.Omega0,
+                  OmegaT=PAPER.OmegaT, J=PAPER.J, C=PAPER.C, K=PAPER.K)
 
 
 @pytest.fixture(scope="module")
@@ -193,7 +193,7 @@ def test_saturation_is_active_satisfied_and_costs_more(paper_free):
     (dict(C=-1.0), "C must be"),
     (dict(K=float("nan")), "K must be"),
     (dict(J=np.diag([1.0, -1.0, 1.0])), "J must be positive definite"),
-    (dict(R1=2 * np.eye(3)), "R1 is not a rotation"),
+    (dict(RT=2 * np.eye(3)), "RT is not a rotation"),
     (dict(Omega0=[1.0, 2.0]), "Omega0 must be"),
     (dict(M_max=0.0), "M_max must be"),
     (dict(intervals=0), "intervals must be an integer >= 1"),

@@ -152,7 +152,7 @@ def paper_reference():
 def test_solve_bvp_gives_the_same_solution_for_every_form(paper_reference, form):
     d, ref = paper_reference
     sol = sasaki.solve_bvp("natural_quintic_tension",
-                           **{**d, "R0": _forms(d["R0"])[form], "R1": _forms(d["R1"])[form]})
+                           **{**d, "R0": _forms(d["R0"])[form], "RT": _forms(d["RT"])[form]})
     # the data agree with the matrices to a few ulp; Newton's fixed point moves by as much
     assert sol.cost == pytest.approx(ref.cost, rel=1e-14, abs=0)
     t = np.linspace(0.0, d["T"], 21)
@@ -161,9 +161,9 @@ def test_solve_bvp_gives_the_same_solution_for_every_form(paper_reference, form)
 
 def test_solve_bvp_names_a_bad_rotation_before_any_work():
     d = S.PAPER.bvp_data("quintic_tension")
-    with pytest.raises(ValueError, match=r"R1 has shape \(4,\): quaternions whose component "
+    with pytest.raises(ValueError, match=r"RT has shape \(4,\): quaternions whose component "
                                          r"order is not stated.*order='wxyz'"):
-        sasaki.solve_bvp("natural_quintic_tension", **{**d, "R1": [1.0, 0.0, 0.0, 0.0]})
+        sasaki.solve_bvp("natural_quintic_tension", **{**d, "RT": [1.0, 0.0, 0.0, 0.0]})
     with pytest.raises(ValueError, match="R0 must be a single rotation, got a stacked scipy"):
         sasaki.solve_bvp("natural_quintic_tension", **{**d, "R0": Rotation.random(2, rng=1)})
     with pytest.raises(ValueError, match="R0 must be a unit quaternion"):
@@ -175,14 +175,14 @@ def test_solve_min_command_accepts_the_forms():
     from sasaki.ocp import solve_min_command
 
     p = S.PAPER
-    args = dict(T=p.T, Omega0=p.Omega0, Omega1=p.OmegaT, J=p.J, C=p.C, K=p.K, intervals=8)
-    ref = solve_min_command(R0=p.R0, R1=p.RT, **args)
+    args = dict(T=p.T, Omega0=p.Omega0, OmegaT=p.OmegaT, J=p.J, C=p.C, K=p.K, intervals=8)
+    ref = solve_min_command(R0=p.R0, RT=p.RT, **args)
     q = Rotation.from_matrix(p.RT).as_quat()
-    sol = solve_min_command(R0=[0.0, 0.0, 0.0], R1=Quaternion(q, "xyzw"), **args)
+    sol = solve_min_command(R0=[0.0, 0.0, 0.0], RT=Quaternion(q, "xyzw"), **args)
     # IPOPT from data equal to rounding, stopped at tol 1e-12 both times
     assert sol.cost == pytest.approx(ref.cost, rel=1e-10)
-    with pytest.raises(ValueError, match="R1 must be a single rotation"):
-        solve_min_command(R0=p.R0, R1=Quaternion([q, q], "xyzw"), **args)
+    with pytest.raises(ValueError, match="RT must be a single rotation"):
+        solve_min_command(R0=p.R0, RT=Quaternion([q, q], "xyzw"), **args)
 
 
 def test_scenario_quaternion_and_degree_forms_round_trip():

@@ -34,8 +34,8 @@ def test_paper_values_are_the_papers():
 
 def test_bvp_data_are_the_scenarios():
     d = S.PAPER.bvp_data()
-    assert set(d) == {"T", "R0", "R1", "Omega0", "Omega1", "J"}
-    assert d["R1"] is S.PAPER.RT and d["Omega1"] is S.PAPER.OmegaT and d["J"] is S.PAPER.J
+    assert set(d) == {"T", "R0", "RT", "Omega0", "OmegaT", "J"}
+    assert d["RT"] is S.PAPER.RT and d["OmegaT"] is S.PAPER.OmegaT and d["J"] is S.PAPER.J
     q = S.PAPER.bvp_data("quintic_tension")
     assert (q["eps1"], q["eps2"]) == (S.PAPER.eps1, S.PAPER.eps2)
     assert "eps1" not in S.PAPER.bvp_data("cubic")

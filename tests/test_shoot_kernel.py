@@ -24,8 +24,8 @@ from sasaki.bvp.solve import _params
 
 PROBLEMS = ("cubic", "natural_quintic_tension", "quintic_tension")
 DATA = dict(
-    T=4.0, R0=so3.exp([0.2, 0.1, -0.3]), R1=so3.exp([1.2, -0.7, 0.9]),
-    Omega0=np.array([0.6, -0.4, 0.3]), Omega1=np.array([-0.5, 0.7, -0.2]),
+    T=4.0, R0=so3.exp([0.2, 0.1, -0.3]), RT=so3.exp([1.2, -0.7, 0.9]),
+    Omega0=np.array([0.6, -0.4, 0.3]), OmegaT=np.array([-0.5, 0.7, -0.2]),
 )
 EPS = {
     "cubic": {},
@@ -50,7 +50,7 @@ def _make(problem, M, n, method, use_c):
     eps = EPS[problem]
     params = _params(spec, H.PAPER_J, None, eps.get("eps1"), eps.get("eps2"))
     w10, w1T = W1.get(problem, (None, None))
-    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
+    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["RT"], DATA["Omega0"], DATA["OmegaT"],
                     w10, w1T)
     b = _system(problem).bind(**params)
     sh = Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(), M, n,
@@ -287,7 +287,7 @@ def test_minimum_command_residual_is_relative_to_the_jets(method):
     assert spec.relative_residual and not get_problem("cubic").relative_residual
     s = _system("min_command")
     params = {"J": H.PAPER_J, "C": 0.75}
-    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["R1"], DATA["Omega0"], DATA["Omega1"],
+    inst = Instance(spec, DATA["T"], DATA["R0"], DATA["RT"], DATA["Omega0"], DATA["OmegaT"],
                     None, None)
     b = s.bind(**params)
     shooters = [Shooter(spec, b, DATA["T"], inst.R0, inst.R1, inst.y0_known(), inst.targets(),

@@ -52,8 +52,8 @@ def test_two_waypoints_are_the_two_point_problem(problem):
     extra = ({"W1_0": [0.3, -0.2, 0.1], "W1_T": [-0.1, 0.4, 0.2]}
              if problem == "quintic_tension" else {})
     b = solve_bvp(problem, **PAPER, **kw, **extra, tol=1e-12, int_tol=1e-12)
-    s = solve_spline(problem, [0.0, PAPER["T"]], [PAPER["R0"], PAPER["R1"]], J=J,
-                     Omega0=PAPER["Omega0"], OmegaT=PAPER["Omega1"], tol=1e-12, int_tol=1e-12,
+    s = solve_spline(problem, [0.0, PAPER["T"]], [PAPER["R0"], PAPER["RT"]], J=J,
+                     Omega0=PAPER["Omega0"], OmegaT=PAPER["OmegaT"], tol=1e-12, int_tol=1e-12,
                      **kw, **extra)
     t = np.linspace(0.0, PAPER["T"], 41)
     assert np.abs(s(t) - b(t)).max() <= 1e-10

@@ -109,8 +109,8 @@ def test_real_numbers_of_every_kind_still_pass():
 
 
 def _bvp(**change):
-    kw = dict(problem="cubic", T=2.0, R0=np.eye(3), R1=ROT, Omega0=np.zeros(3),
-              Omega1=np.zeros(3), J=np.eye(3))
+    kw = dict(problem="cubic", T=2.0, R0=np.eye(3), RT=ROT, Omega0=np.zeros(3),
+              OmegaT=np.zeros(3), J=np.eye(3))
     kw.update(change)
     return solve_bvp(**kw)
 
@@ -119,8 +119,8 @@ def _bvp(**change):
     (dict(T=True), "T"), (dict(T=np.True_), "T"), (dict(T="2.0"), "T"),
     (dict(T=2.0 + 0j), "T"), (dict(J=np.eye(3) + 0j), "J"),
     (dict(Omega0=np.array([0.1, 0.0, 0.0]) + 1e-3j), "Omega0"),
-    (dict(R1=ROT + 0j), "R1"), (dict(R1=["0.3", "0", "0"]), "R1"),
-    (dict(Omega1=np.array([0, "0", 0], dtype=object)), "Omega1"),
+    (dict(RT=ROT + 0j), "RT"), (dict(RT=["0.3", "0", "0"]), "RT"),
+    (dict(OmegaT=np.array([0, "0", 0], dtype=object)), "OmegaT"),
 ])
 def test_solve_bvp_refuses_them_before_any_work(change, name):
     with pytest.raises(ValueError) as e:

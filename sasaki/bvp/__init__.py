@@ -1,6 +1,6 @@
 """Boundary-value problems on SO(3): cubics, cubics in tension, quintics in tension.
 
-``solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=..., ...)`` (see
+``solve_bvp(problem, T, R0, RT, Omega0, OmegaT, *, J=..., ...)`` (see
 :func:`sasaki.bvp.solve.solve_bvp`) returns a :class:`BVPSolution`.
 Modules: :mod:`.problems` (unknowns, residuals, cost of each problem),
 :mod:`.shooting` (multiple shooting with exact RKMK8 sensitivities, damped

@@ -1,35 +1,44 @@
-"""The solution object of :func:`sasaki.solve_bvp`, with ``.npz`` save/load."""
+"""The solution object of :func:`sasaki.solve_bvp`, with ``.npz`` save/load
+(:mod:`sasaki.solution_io`)."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..fileio import write_via
+from ..quantities import Kinematics
+from ..solution_io import read_solution, write_solution
 from .problems import get_problem
 from .stages import StageRecord
 
 __all__ = ["BVPSolution", "load_solution"]
 
-_FORMAT = 1
+#: the boundary data's names in files written before ``RT``/``OmegaT`` were their names
+_RENAMED = {"R1": "RT", "Omega1": "OmegaT"}
 
 
-class BVPSolution:
+class BVPSolution(Kinematics):
     """A converged boundary-value solution.
 
     ``sol(t)``: the state at ``t`` (scalar -> ``(n,)``, array -> ``(..., n)``)
     in the layout of ``load_system(sol.system_name)``, exact to the
     integration accuracy of the fixed-step method used by the solve (RKMK8 by
     default, or CF4; partial steps, see :class:`sasaki.integration.Trajectory`).
+    ``sol.R(t)`` the attitude, ``sol.rotation(t)`` the same as a scipy
+    ``Rotation``; ``sol.angular_velocity(t)`` (rad/s),
+    ``sol.angular_acceleration(t)`` (rad/s^2), ``sol.torque(t)`` (N m) and
+    ``sol.command(t, C=, K=)``, body frame (:mod:`sasaki.quantities`).
     ``sol.y0`` is the initial state, ``sol.cost`` the cost functional of the
-    problem (:mod:`sasaki.bvp.problems`) by Gauss--Legendre on every step (8
-    points for RKMK8, 4 for CF4),
+    problem, ``1/2 int |.|_J^2`` (:attr:`cost`),
     ``sol.iterations`` the total Newton iterations (over all continuation
     stages), ``sol.residual_history`` the inf-norm residuals, ``sol.info``
     details (segments, steps, integration-error estimate), ``sol.stages``
     the steps of the rescue ladder that ran (:class:`sasaki.bvp.stages.StageRecord`;
-    empty for files saved before they were recorded).
+    empty for files saved before they were recorded), ``sol.data`` the boundary
+    data (``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``W1_0``, ``W1_T``, and
+    ``K`` for the ``min_command`` problems).
     """
 
     def __init__(self, problem, params, data, trajectory, iterations, residual_history, info,
@@ -38,48 +47,74 @@ class BVPSolution:
         self.spec = get_problem(problem)
         self.system_name = self.spec.system
         self.params = dict(params)  # J (3,3), scalars
-        self.data = dict(data)  # T, R0, R1, Omega0, Omega1, W1_0, W1_T
+        self.data = dict(data)  # T, R0, RT, Omega0, OmegaT, W1_0, W1_T
         self.trajectory = trajectory
         self.iterations = int(iterations)
         self.residual_history = [float(r) for r in residual_history]
         self.info = dict(info)
         self.stages: tuple[StageRecord, ...] = tuple(stages)
-        self._cost = None
+        self._cost: float | None = None
 
     def __repr__(self):
         return (
-            f"<BVPSolution {self.problem} T={self.T:g} cost={self.cost:.6g} "
+            f"<{type(self).__name__} {self.problem} T={self.T:g} cost={self.cost:.6g} "
             f"iterations={self.iterations} residual={self.residual:.2e}>"
         )
 
     @property
-    def T(self):
+    def T(self) -> float:
+        """The horizon, s."""
         return float(self.data["T"])
 
     @property
-    def t(self):
+    def t(self) -> np.ndarray:
+        """The trajectory's node times, s, ``(m,)``."""
         return self.trajectory.t
 
     @property
-    def residual(self):
+    def residual(self) -> float:
+        """The last inf-norm residual of the boundary conditions."""
         return self.residual_history[-1] if self.residual_history else float("nan")
 
     @property
-    def y0(self):
+    def y0(self) -> np.ndarray:
+        """The state at ``t = 0``, ``(n,)``."""
         return self.trajectory.y0
 
     @property
-    def y1(self):
+    def y1(self) -> np.ndarray:
+        """The state at ``t = T``, ``(n,)``."""
         return self.trajectory.y1
 
-    def __call__(self, t):
+    def __call__(self, t: ArrayLike) -> np.ndarray:
+        """The state at ``t`` (s): ``(n,)`` for a scalar, ``(..., n)`` for an array.
+
+        In the layout of ``load_system(sol.system_name)`` (:mod:`sasaki.layouts`):
+        ``R`` row-major (9), then the jets ``W0, W1, ...`` (3 each); exact partial
+        steps of the solve's integrator between nodes.
+        """
         return self.trajectory(t)
 
-    def field(self, name, t):
+    def field(self, name: str, t: ArrayLike) -> np.ndarray:
+        """One field of the state at ``t`` (s): ``"R"`` as ``(..., 3, 3)``, a jet
+        ``"W0"`` (rad/s), ``"W1"`` (rad/s^2), ... as ``(..., 3)``; body frame."""
         return self.trajectory.field(name, t)
 
-    def R(self, t):
+    def R(self, t: ArrayLike) -> np.ndarray:
+        """The attitude at ``t`` (s), ``(3, 3)`` or ``(..., 3, 3)`` (body to world:
+        ``Rdot = R hat(Omega)``); :meth:`rotation` gives it as a scipy ``Rotation``."""
         return self.trajectory.R(t)
+
+    def _jets(self, t: ArrayLike, k: int) -> list:
+        return self.trajectory._jets(t, k)
+
+    def _inertia(self) -> np.ndarray:
+        return np.asarray(self.params["J"], float)
+
+    def _actuator(self) -> tuple[float, float] | None:
+        if self.system_name != "min_command":
+            return None
+        return float(self.params["C"]), float(self.data["K"])
 
     def cost_integrand(self, Y):
         """The integrand (without the 1/2) at states ``Y (m, n)``."""
@@ -115,7 +150,15 @@ class BVPSolution:
         return float(self.trajectory.quad(density, order=points))
 
     @property
-    def cost(self):
+    def cost(self) -> float:
+        """The problem's cost functional, ``1/2 int_0^T |.|_J^2 dt`` (with the 1/2).
+
+        The integrand of the jet problems is the weighted sum of ``|W_k|_J^2``
+        (:meth:`cost_integrand`, ``ProblemSpec.cost_weights``); of the
+        ``min_command`` problems ``|M|_J^2`` of the feed-forward command
+        (:meth:`feedforward_cost`).  By Gauss--Legendre on every step (4 points
+        for RKMK8, 2 for CF4) at exact partial steps.
+        """
         if self._cost is None:
             if self.system_name == "min_command":
                 self._cost = self.feedforward_cost(self.params["C"], self.data["K"])
@@ -124,76 +167,18 @@ class BVPSolution:
         return self._cost
 
     # -- persistence -------------------------------------------------------------
-    def save(self, path):
-        """Write an ``.npz`` atomically (:mod:`sasaki.fileio`); returns its path."""
-        import sasaki
-
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
-        meta = {
-            "format": _FORMAT,
-            "kind": "sasaki.BVPSolution",
-            "problem": self.problem,
-            "system": self.system_name,
-            "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
-            "iterations": self.iterations,
-            "method": self.trajectory.method,
-            "info": _jsonable(self.info),
-            "stages": [r.to_json() for r in self.stages],
-            "versions": {"sasaki": sasaki.__version__, "numpy": np.__version__},
-            "backend": getattr(self.trajectory.system, "backend", None),
-        }
-        arrays = {
-            "t": self.trajectory.t,
-            "states": self.trajectory.states,
-            "residual_history": np.asarray(self.residual_history, float),
-            "J": np.asarray(self.params["J"], float),
-        }
-        for k, v in self.data.items():
-            if v is not None:
-                arrays["data_" + k] = np.asarray(v, float)
-        return write_via(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)), **arrays))
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` atomically (:func:`sasaki.solution_io.write_solution`);
+        :func:`load_solution` reads it back.  Returns its path."""
+        return write_solution(path, self, "sasaki.BVPSolution")
 
     @classmethod
-    def load(cls, path, system=None, backend="auto"):
+    def load(cls, path: str | Path, system: Any = None, backend: str = "auto") -> BVPSolution:
+        """:func:`load_solution`."""
         return load_solution(path, system=system, backend=backend)
 
 
-def _jsonable(x):
-    if isinstance(x, dict):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    return x
-
-
-def read_npz(path, kind: str, what: str, fmt: int = _FORMAT, system=None,
-             backend: str = "auto") -> tuple[dict, dict, object, dict]:
-    """``(meta, arrays, system, params)`` of a solution file of ``kind`` (``what`` names it
-    in errors), checked before anything is built: its metadata, kind and format.
-    ``system`` defaults to ``load_system(meta["system"], backend)``."""
-    with np.load(path, allow_pickle=False) as z:
-        if "meta" not in z:
-            raise ValueError(f"{path}: not a sasaki {what} (no metadata)")
-        meta = json.loads(str(z["meta"]))
-        if meta.get("kind") != kind:
-            raise ValueError(f"{path}: not a sasaki {what} (kind {meta.get('kind')!r})")
-        if meta.get("format", 0) > fmt:
-            raise ValueError(f"{path}: format {meta['format']} is newer than this sasaki")
-        arrays = {k: z[k] for k in z.files}
-    if system is None:
-        from sasaki.dynamics import load_system
-
-        system = load_system(meta["system"], backend=backend)
-    return meta, arrays, system, {"J": arrays["J"], **meta["scalars"]}
-
-
-def load_solution(path, system=None, backend="auto"):
+def load_solution(path: str | Path, system: Any = None, backend: str = "auto") -> BVPSolution:
     """Load a :class:`BVPSolution` written by :meth:`BVPSolution.save`.
 
     ``system``: a loaded ``System`` to use for evaluation (default
@@ -201,16 +186,15 @@ def load_solution(path, system=None, backend="auto"):
     """
     from sasaki.integration import Trajectory
 
-    meta, arrays, system, params = read_npz(path, "sasaki.BVPSolution", "BVP solution",
-                                            system=system, backend=backend)
+    meta, arrays, system, params = read_solution(path, "sasaki.BVPSolution", "BVP solution",
+                                                 system=system, backend=backend)
     bound = system.bind(**params)
     # files written before the RKMK8 solver hold CF4 steps
     traj = Trajectory(bound, arrays["t"], arrays["states"], meta.get("method", "cf4"))
-    data = {k[5:]: (v if v.ndim else float(v)) for k, v in arrays.items() if k.startswith("data_")}
-    info = dict(meta.get("info", {}))
-    info["versions_saved"] = meta.get("versions")
+    data = {_RENAMED.get(k[5:], k[5:]): (v if v.ndim else float(v))
+            for k, v in arrays.items() if k.startswith("data_")}
     stages = tuple(StageRecord.from_json(r) for r in meta.get("stages", ()))
     return BVPSolution(
-        meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"], info,
-        stages,
+        meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"],
+        meta["info"], stages,
     )

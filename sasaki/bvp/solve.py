@@ -2,12 +2,15 @@
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sasaki import validation
 from sasaki.backends import BACKEND_CHOICES
-from sasaki.errors import BVPConvergenceError
+from sasaki.errors import BVPConvergenceError, InputError
+from sasaki.validation import RotationLike
 
 from . import select
 from .budget import (
@@ -28,77 +31,126 @@ from .stages import StageRecord
 __all__ = ["solve_bvp"]
 
 
-def solve_bvp(problem, T, R0, R1, Omega0, Omega1, J=None, eps=None, eps1=None, eps2=None,
-              W1_0=None, W1_T=None, *, C=None, K=None, tau0=None, tauT=None,
-              segments=None, steps=None, tol=1e-10, step_tol=None,
-              max_iter=40, continuation=True, int_tol=None, coarse_tol=1e-3,
-              steps_per_unit=None, method="rk8", system=None,
-              backend="auto", time_limit=DEFAULT_TIME_LIMIT, initial=None) -> BVPSolution:
+def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None = None,
+              Omega0: ArrayLike | None = None, OmegaT: ArrayLike | None = None, *,
+              J: ArrayLike | None = None, eps: float | None = None, eps1: float | None = None,
+              eps2: float | None = None, W1_0: ArrayLike | None = None,
+              W1_T: ArrayLike | None = None, C: float | None = None, K: float | None = None,
+              tau0: ArrayLike | None = None, tauT: ArrayLike | None = None,
+              segments: int | None = None, steps: int | None = None, tol: float = 1e-10,
+              step_tol: float | None = None, max_iter: int = 40, continuation: bool = True,
+              int_tol: float | None = None, coarse_tol: float = 1e-3,
+              steps_per_unit: float | None = None, method: str = "rk8", system: Any = None,
+              backend: str = "auto", time_limit: float | None = DEFAULT_TIME_LIMIT,
+              initial: Any = None, R1: RotationLike | None = None,
+              Omega1: ArrayLike | None = None) -> BVPSolution:
     """Solve a boundary-value problem on SO(3) by multiple shooting with exact sensitivities.
 
     Parameters
     ----------
-    problem : ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"``,
+    problem : str
+        ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"``,
         ``"natural_quintic_tension"``, ``"min_command"``, ``"min_command_clamped"``
         or ``"min_command_mixed"`` (see :mod:`sasaki.bvp.problems`).
-    T : horizon ``> 0``.
-    R0, R1 : rotations at ``t = 0`` and ``t = T``: each a ``(3, 3)`` matrix, a rotation
-        vector ``(3,)``, a :class:`sasaki.Quaternion` (its order stated) or a single
-        scipy ``Rotation`` (:func:`sasaki.validation.rotation_like`).
-    Omega0, Omega1 : body angular velocities ``(3,)`` at both ends.
-    J : inertia (symmetric positive definite ``(3, 3)``).
-    eps : tension of ``cubic_tension`` (default 0); eps1, eps2 : tensions of
-        the quintics (default 0: the plain quintic).
-    W1_0, W1_T : covariant accelerations at both ends (``quintic_tension``
-        only; default 0).
-    C, K : the actuator ``C taudot + tau = K M`` (``min_command`` and
-        ``min_command_clamped`` only, both ``> 0``): ``C`` shapes the curve,
+    T : float
+        The horizon, s, ``>= MIN_HORIZON``.
+    R0, RT : rotation
+        The attitudes at ``t = 0`` and ``t = T``: each a ``(3, 3)`` matrix, a rotation
+        vector ``(3,)`` (rad), a :class:`sasaki.Quaternion` (its order stated) or a
+        single scipy ``Rotation`` (:func:`sasaki.validation.rotation_like`).  ``RT``
+        is required.
+    Omega0, OmegaT : array_like, shape=[3], optional
+        Body angular velocities at both ends, rad/s (default zero: at rest).
+    J : array_like, shape=[3, 3]
+        The inertia, kg m^2, symmetric positive definite: required (an
+        :class:`~sasaki.errors.InputError` names it when missing).
+    eps, eps1, eps2 : float, optional
+        The tension of ``cubic_tension`` (default 0); the tensions of the quintics
+        (default 0: the plain quintic).  Keyword only, as is everything below.
+    W1_0, W1_T : array_like, shape=[3], optional
+        Covariant accelerations at both ends, rad/s^2 (``quintic_tension`` only;
+        default zero).
+    C, K : float
+        The actuator ``C taudot + tau = K M`` (``min_command`` and
+        ``min_command_clamped`` only, both ``> 0``): ``C`` (s) shapes the curve,
         ``K`` only scales its cost ``1/2 int |M|_J^2``.
-    tau0, tauT : torques at both ends (``min_command_clamped``; default 0, the
-        plant at rest), ``tau0`` only for ``min_command_mixed`` (``tau(T)``
-        free); ``min_command`` leaves both free (then ``M = 0`` at both ends).
-    segments : number of shooting segments (default ``ceil(T / 2)``, ``ceil(T / 1)``
-        for the ``min_command`` problems: ``ProblemSpec.segment_length``).
-    steps : integrator steps per segment of the final solve (default: the
-        estimated integration error of the residual is ``<= int_tol``).
-    tol, step_tol : convergence: ``|F|_inf <= tol`` and Newton step
+    tau0, tauT : array_like, shape=[3], optional
+        Torques at both ends, N m (``min_command_clamped``; default 0, the plant at
+        rest), ``tau0`` only for ``min_command_mixed`` (``tau(T)`` free);
+        ``min_command`` leaves both free (then ``M = 0`` at both ends).
+    segments : int, optional
+        Number of shooting segments (default ``ceil(T / 2)``, ``ceil(T / 1)`` for
+        the ``min_command`` problems: ``ProblemSpec.segment_length``).
+    steps : int, optional
+        Integrator steps per segment of the final solve (default: the estimated
+        integration error of the residual is ``<= int_tol``).
+    tol, step_tol : float
+        Convergence: ``|F|_inf <= tol`` and Newton step
         ``<= step_tol * max(1, |z|_inf)``, both at the final step count (default
         ``step_tol``: 1e-12, 1e-10 for the ``min_command`` problems, whose steps at
         their rounding floor are larger: ``sasaki.bvp.problems.STEP_TOL_MC``).
-    int_tol : integration-error target of the residual (default ``tol``).
-    coarse_tol, steps_per_unit : the coarse level: Newton with exact Jacobians on
-        ``~ steps_per_unit * T * (time-scale of the guess)`` steps, to ``|F| <= coarse_tol``
-        (:func:`sasaki.bvp.level.solve_level`).
-    method : the integrator, ``"rk8"`` (RKMK on DOP853, order 8; default) or
-        ``"cf4"`` (order 4), also of the returned trajectory's partial steps.
-    continuation : on failure, walk the rescue ladder (its steps and their order:
+    max_iter : int
+        Newton iterations per level.
+    continuation : bool
+        On failure, walk the rescue ladder (its steps and their order:
         :func:`sasaki.bvp.ladder.ladder`).
-    system : a loaded ``System`` (default ``load_system(spec.system, backend)``).
-    backend : ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
-    initial : a :class:`BVPSolution` with the same ``T``, or a callable ``t (m,)
-        -> states (m, 9 + 3 k)``, ``k >= 1`` (``R`` row-major, ``W0..W_{k-1}``):
-        its curve starts the solve in place of the flat guess (the
-        ``min_command`` problems: Newton's and the direct route's start; a
-        nominal with the problem's end data bounds the answer's cost by its
-        feed-forward cost).  Another shape is a ``ValueError``.
-    time_limit : seconds, a finite number ``> 0``, or ``None`` for none (default
-        ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how
-        it is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
+    int_tol : float, optional
+        Integration-error target of the residual (default ``tol``).
+    coarse_tol, steps_per_unit : float
+        The coarse level: Newton with exact Jacobians on
+        ``~ steps_per_unit * T * (time-scale of the guess)`` steps, to
+        ``|F| <= coarse_tol`` (:func:`sasaki.bvp.level.solve_level`).
+    method : str
+        The integrator, ``"rk8"`` (RKMK on DOP853, order 8; default) or ``"cf4"``
+        (order 4), also of the returned trajectory's partial steps.
+    system : System, optional
+        A loaded system (default ``load_system(spec.system, backend)``).
+    backend : str
+        ``"auto"``, ``"c"`` or ``"numpy"`` (of the default ``system``).
+    time_limit : float or None
+        Seconds, a finite number ``> 0``, or ``None`` for none (default
+        ``DEFAULT_TIME_LIMIT``, 20 s; :mod:`sasaki.bvp.budget` says why and how it
+        is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
+    initial : BVPSolution or callable, optional
+        A :class:`BVPSolution` with the same ``T``, or a callable ``t (m,) -> states
+        (m, 9 + 3 k)``, ``k >= 1`` (``R`` row-major, ``W0..W_{k-1}``): its curve
+        starts the solve in place of the flat guess (the ``min_command`` problems:
+        Newton's and the direct route's start; a nominal with the problem's end
+        data bounds the answer's cost by its feed-forward cost).  Another shape is
+        a ``ValueError``.
+    R1, Omega1 : optional
+        Deprecated names of ``RT`` and ``OmegaT`` (a ``DeprecationWarning``).
 
     Returns
     -------
     BVPSolution
-        Its ``stages`` record the ladder steps that ran, the one whose solution
-        it is marked ``chosen``.  The ``min_command`` problems compare every
-        solution found with the direct route's optimum (:mod:`sasaki.bvp.select`)
-        and return the cheapest, never one that costs more than a feasible curve
-        seen.  Raises
-        :class:`sasaki.errors.BVPConvergenceError` on failure or when the time
-        is spent, ``ValueError`` on bad input or beyond the memory limit
-        (:class:`sasaki.errors.MemoryLimitError`, :func:`sasaki.bvp.budget.memory_limit`).
+        Its ``stages`` record the ladder steps that ran, the one whose solution it
+        is marked ``chosen``.  The ``min_command`` problems compare every solution
+        found with the direct route's optimum (:mod:`sasaki.bvp.select`) and return
+        the cheapest, never one that costs more than a feasible curve seen.
+
+    Raises
+    ------
+    sasaki.errors.InputError
+        Bad input (a ``ValueError``), before any work, or beyond the memory limit
+        (:class:`sasaki.errors.MemoryLimitError`,
+        :func:`sasaki.bvp.budget.memory_limit`).
+    sasaki.errors.BVPConvergenceError
+        No convergence, or the time is spent.
+
+    Examples
+    --------
+    >>> import numpy as np, sasaki                                # doctest: +SKIP
+    >>> sol = sasaki.solve_bvp("cubic", 2.0, np.eye(3), [0.3, -0.2, 0.9],
+    ...                        J=np.diag([1.0, 2.0, 3.0]))       # rest to rest
+    >>> sol.angular_velocity(np.linspace(0.0, 2.0, 5)).shape    # (5, 3), rad/s
     """
+    RT = validation.renamed("RT", RT, "R1", R1, "solve_bvp")
+    OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_bvp")
+    if RT is None:
+        raise InputError("solve_bvp: RT (the rotation at t = T) is required")
     spec = get_problem(problem)
-    data = _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T)
+    data = _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T)
     params = _params(spec, J, eps, eps1, eps2, data[0])
     K, data = _actuator(spec, params, C, K, data[0]), _torques(spec, params, data, tau0, tauT)
     system = _system(spec, system, backend)
@@ -195,7 +247,7 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
     sh, n = res.shooter, res.steps
     method = ctx.opts.method
     traj = trajectory(ctx, res)
-    data = dict(zip(("T", "R0", "R1", "Omega0", "Omega1", "W1_0", "W1_T"), ctx.data))
+    data = dict(zip(("T", "R0", "RT", "Omega0", "OmegaT", "W1_0", "W1_T"), ctx.data))
     info = {
         "segments": sh.M,
         "steps_per_segment": n,
@@ -245,16 +297,16 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
 # ---------------------------------------------------------------------------
 # Validation of the arguments
 # ---------------------------------------------------------------------------
-def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
-    """``(T, R0, R1, Omega0, Omega1, W1_0, W1_T)`` checked and as floats (``W1_*``:
-    ``None`` unless the problem is ``quintic_tension``)."""
+def _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T) -> tuple:
+    """``(T, R0, RT, Omega0, OmegaT, W1_0, W1_T)`` checked and as floats (a velocity
+    ``None`` is rest, zero; ``W1_*``: ``None`` unless the problem is ``quintic_tension``)."""
     T = validation.positive(T, "T")
     if T < MIN_HORIZON:
         raise ValueError(f"T must be >= {MIN_HORIZON:g} s (a horizon, in seconds), got {T!r}")
     R0 = validation.rotation_like(R0, "R0")
-    R1 = validation.rotation_like(R1, "R1")
-    Om0 = validation.vector3(Omega0, "Omega0")
-    Om1 = validation.vector3(Omega1, "Omega1")
+    RT = validation.rotation_like(RT, "RT")
+    Om0 = np.zeros(3) if Omega0 is None else validation.vector3(Omega0, "Omega0")
+    Om1 = np.zeros(3) if OmegaT is None else validation.vector3(OmegaT, "OmegaT")
     if spec.name == "quintic_tension":
         W1_0 = np.zeros(3) if W1_0 is None else validation.vector3(W1_0, "W1_0")
         W1_T = np.zeros(3) if W1_T is None else validation.vector3(W1_T, "W1_T")
@@ -262,12 +314,12 @@ def _data(spec, T, R0, R1, Omega0, Omega1, W1_0, W1_T) -> tuple:
         raise ValueError(
             f"W1_0 / W1_T are boundary data of 'quintic_tension' only, not of {spec.name!r}"
         )
-    for name, v in (("Omega0", Om0), ("Omega1", Om1)):
+    for name, v in (("Omega0", Om0), ("OmegaT", Om1)):
         _within(float(np.abs(v).max()) * T, f"|{name}| T")
     for name, v in (("W1_0", W1_0), ("W1_T", W1_T)):
         if v is not None:
             _within(float(np.abs(v).max()) * T * T, f"|{name}| T^2")
-    return T, R0, R1, Om0, Om1, W1_0, W1_T
+    return T, R0, RT, Om0, Om1, W1_0, W1_T
 
 
 def _within(turn: float, what: str) -> None:

@@ -5,7 +5,7 @@ The plant (body components; ``J`` SPD, ``C, K > 0``)::
     Rdot = R hat(Omega),   J Omegadot = (J Omega) x Omega + tau,   C taudot + tau = K M,
 
 the cost ``1/2 int_0^T M^T J M dt``, and the boundary data ``R(0) = R0``,
-``Omega(0) = Omega0``, ``R(T) = R1``, ``Omega(T) = Omega1`` with the torque
+``Omega(0) = Omega0``, ``R(T) = RT``, ``Omega(T) = OmegaT`` with the torque
 ends ``"free"`` (``tau(0)``, ``tau(T)`` free), ``"clamped"`` (both given) or
 ``"mixed"`` (``tau(0)`` given, ``tau(T)`` free); optionally ``|M(t)|_2 <= M_max``.
 
@@ -194,7 +194,12 @@ class OCPSolution:
 # ---------------------------------------------------------------------------
 # The solve
 # ---------------------------------------------------------------------------
-def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, intervals,
+def _rate(v: ArrayLike | None, name: str) -> Array:
+    """A body rate at an end, rad/s: zero (rest) when ``None``."""
+    return np.zeros(3) if v is None else validation.vector3(v, name)
+
+
+def _validate(T, R0, RT, Omega0, OmegaT, J, C, K, tau0, tauT, ends, M_max, intervals,
               degree, tol) -> tuple[_Problem, float]:
     if ends not in ENDS:
         raise ValueError(f"ends must be one of {ENDS}, got {ends!r}")
@@ -208,8 +213,8 @@ def _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max, inter
                                                             name))
     P = _Problem(
         T=validation.positive(T, "T"), R0=validation.rotation_like(R0, "R0"),
-        R1=validation.rotation_like(R1, "R1"),
-        Omega0=validation.vector3(Omega0, "Omega0"), Omega1=validation.vector3(Omega1, "Omega1"),
+        R1=validation.rotation_like(RT, "RT"),
+        Omega0=_rate(Omega0, "Omega0"), Omega1=_rate(OmegaT, "OmegaT"),
         J=validation.inertia(J, "J"), C=validation.positive(C, "C"), K=validation.positive(K, "K"),
         tau0=taus[0], tauT=taus[1],
         M_max=None if M_max is None else validation.positive(M_max, "M_max"),
@@ -258,11 +263,14 @@ def _guess_function(guess: Any, C: float, K: float) -> Callable:
 
 
 def solve_min_command(
-    T: float, R0: validation.RotationLike, R1: validation.RotationLike, Omega0: ArrayLike,
-    Omega1: ArrayLike, J: ArrayLike, C: float, K: float, *, tau0: ArrayLike | None = None,
-    tauT: ArrayLike | None = None, ends: str = "free", M_max: float | None = None,
-    intervals: int = DEFAULT_INTERVALS, degree: int = DEFAULT_DEGREE, tol: float = 1e-12,
-    guess: Any = None, max_iter: int = 500, ipopt_options: dict | None = None,
+    T: float, R0: validation.RotationLike, RT: validation.RotationLike | None = None,
+    Omega0: ArrayLike | None = None, OmegaT: ArrayLike | None = None,
+    J: ArrayLike | None = None, C: float | None = None, K: float | None = None, *,
+    tau0: ArrayLike | None = None, tauT: ArrayLike | None = None, ends: str = "free",
+    M_max: float | None = None, intervals: int = DEFAULT_INTERVALS,
+    degree: int = DEFAULT_DEGREE, tol: float = 1e-12, guess: Any = None, max_iter: int = 500,
+    ipopt_options: dict | None = None, R1: validation.RotationLike | None = None,
+    Omega1: ArrayLike | None = None,
 ) -> OCPSolution:
     """Minimise ``1/2 int_0^T M^T J M dt`` subject to the plant and the boundary data.
 
@@ -270,14 +278,14 @@ def solve_min_command(
     ----------
     T : float
         Horizon, > 0.
-    R0, R1 : array_like, shape=[3, 3], or another rotation form
-        ``R(0)`` and ``R(T)``: matrices, rotation vectors ``(3,)``,
+    R0, RT : array_like, shape=[3, 3], or another rotation form
+        ``R(0)`` and ``R(T)`` (``RT`` required): matrices, rotation vectors ``(3,)``,
         :class:`sasaki.Quaternion` or single scipy ``Rotation``
         (:func:`sasaki.validation.rotation_like`).
-    Omega0, Omega1 : array_like, shape=[3]
-        ``Omega(0)`` and ``Omega(T)`` (body frame).
+    Omega0, OmegaT : array_like, shape=[3], optional
+        ``Omega(0)`` and ``Omega(T)`` (body frame, rad/s; default zero: at rest).
     J : array_like, shape=[3, 3]
-        Inertia, symmetric positive definite.
+        Inertia, symmetric positive definite (required).
     C, K : float
         The actuator ``C taudot + tau = K M``, both > 0.
     tau0, tauT : array_like, shape=[3], optional
@@ -303,6 +311,8 @@ def solve_min_command(
     max_iter : int
     ipopt_options : dict, optional
         Extra IPOPT options (names without the ``ipopt.`` prefix).
+    R1, Omega1 : optional
+        Deprecated names of ``RT`` and ``OmegaT`` (a ``DeprecationWarning``).
 
     Returns
     -------
@@ -314,11 +324,13 @@ def solve_min_command(
         An input is invalid (the message names it).
     OCPConvergenceError
         IPOPT's status is not ``Solve_Succeeded`` (no "acceptable level"
-        answers), or the end attitude is not ``R1``.
+        answers), or the end attitude is not ``RT``.
     ImportError
         CasADi is not installed.
     """
-    P, tol = _validate(T, R0, R1, Omega0, Omega1, J, C, K, tau0, tauT, ends, M_max,
+    RT = validation.renamed("RT", RT, "R1", R1, "solve_min_command")
+    OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_min_command")
+    P, tol = _validate(T, R0, RT, Omega0, OmegaT, J, C, K, tau0, tauT, ends, M_max,
                        intervals, degree, tol)
     max_iter = validation.integer(max_iter, "max_iter", 1)
     guess_fn = _guess_function(guess, P.C, P.K)
@@ -355,7 +367,7 @@ def _package(P: Transcription, sol: Unpacked, cost: float, stats: dict) -> OCPSo
     if sol.worst_angle >= math.pi or sol.end_error > 1e-6:
         raise OCPConvergenceError(
             f"the NLP's solution fails a check: largest chart angle {sol.worst_angle:.3g} rad "
-            f"(must be < pi), distance of R(T) from R1 {sol.end_error:.3g} rad",
+            f"(must be < pi), distance of R(T) from RT {sol.end_error:.3g} rad",
             status=stats["status"], infeasibility=stats["infeasibility"],
             iterations=stats["iterations"], hint="use more intervals")
     data = {"transcription": P, "unpacked": sol}

@@ -2,25 +2,25 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from sasaki.bvp.solution import BVPSolution, read_npz
+from sasaki.bvp.solution import BVPSolution
 from sasaki.bvp.stages import Stage, StageRecord
-from sasaki.fileio import write_via
+from sasaki.solution_io import read_solution, write_solution
 
 __all__ = ["SplineSolution", "load_spline"]
-
-_FORMAT = 1
 
 
 class SplineSolution(BVPSolution):
     """A converged spline: the interface of :class:`sasaki.bvp.BVPSolution` plus its knots.
 
-    ``sol(t)``, ``sol.R(t)``, ``sol.field(name, t)``, ``sol.cost`` as for a
-    two-point solution (at a knot the state is the right-hand one: the top jet
+    ``sol(t)``, ``sol.R(t)``, ``sol.field(name, t)``, ``sol.cost``, and the
+    physical quantities ``sol.rotation(t)``, ``sol.angular_velocity(t)``,
+    ``sol.angular_acceleration(t)``, ``sol.torque(t)``, ``sol.command(t, C=, K=)``
+    as for a two-point solution (at a knot the state is the right-hand one: the top jet
     may jump there); ``sol.knots`` (N+1,), ``sol.waypoints`` (N+1, 3, 3),
     ``sol.velocities`` (N+1, 3; NaN rows where free), ``sol.starts`` and
     ``sol.finals`` (N, n): the states at the start and at the end of every
@@ -31,9 +31,9 @@ class SplineSolution(BVPSolution):
     def __init__(self, problem, params, knots, waypoints, velocities, ends, trajectory,
                  history, info, starts, ends_states, stages=()):
         knots = np.asarray(knots, float)
-        data = {"T": float(knots[-1] - knots[0]), "R0": waypoints[0], "R1": waypoints[-1],
+        data = {"T": float(knots[-1] - knots[0]), "R0": waypoints[0], "RT": waypoints[-1],
                 "Omega0": trajectory.field("W0", knots[0]),
-                "Omega1": trajectory.field("W0", knots[-1])}
+                "OmegaT": trajectory.field("W0", knots[-1])}
         if problem == "quintic_tension":
             data.update(W1_0=ends["W1_0"], W1_T=ends["W1_T"])
         super().__init__(problem, params, data, trajectory, len(history), history, info,
@@ -56,39 +56,28 @@ class SplineSolution(BVPSolution):
         # explicit jet count: a one-segment spline has (0, m, 3), not a reshape error
         return d.reshape(d.shape[0], d.shape[1] // 3, 3)
 
-    def save(self, path) -> Path:
-        """Write an ``.npz`` atomically; :func:`load_spline` reads it back."""
-        import sasaki
-
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
-        meta = {"format": _FORMAT, "kind": "sasaki.SplineSolution", "problem": self.problem,
-                "system": self.system_name,
-                "scalars": {k: float(v) for k, v in self.params.items() if k != "J"},
-                "info": self.info, "versions": {"sasaki": sasaki.__version__},
-                "stages": [r.to_json() for r in self.stages]}
-        arrays = {"t": self.trajectory.t, "states": self.trajectory.states,
-                  "residual_history": np.asarray(self.residual_history, float),
-                  "J": np.asarray(self.params["J"], float), "knots": self.knots,
-                  "waypoints": self.waypoints, "velocities": self.velocities,
-                  "starts": self.starts, "finals": self.finals,
-                  **{f"end_{k}": v for k, v in self.ends.items()}}
-        return write_via(path, lambda tmp: np.savez(tmp, meta=np.array(json.dumps(meta)),
-                                                    **arrays))
+    def save(self, path: str | Path) -> Path:
+        """Write an ``.npz`` atomically, with the metadata of every solution
+        (:func:`sasaki.solution_io.write_solution`); :func:`load_spline` reads it back."""
+        extra = {"knots": self.knots, "waypoints": self.waypoints,
+                 "velocities": self.velocities, "starts": self.starts, "finals": self.finals,
+                 **{f"end_{k}": v for k, v in self.ends.items()}}
+        return write_solution(path, self, "sasaki.SplineSolution", extra)
 
     @classmethod
-    def load(cls, path, system=None, backend="auto"):
+    def load(cls, path: str | Path, system: Any = None,
+             backend: str = "auto") -> SplineSolution:
+        """:func:`load_spline`."""
         return load_spline(path, system=system, backend=backend)
 
 
-def load_spline(path, system=None, backend: str = "auto") -> SplineSolution:
+def load_spline(path: str | Path, system: Any = None, backend: str = "auto") -> SplineSolution:
     """Load a :class:`SplineSolution` written by :meth:`SplineSolution.save`."""
     from sasaki.integration import Trajectory
 
-    meta, a, system, params = read_npz(path, "sasaki.SplineSolution", "spline solution",
-                                       _FORMAT, system, backend)
-    traj = Trajectory(system.bind(**params), a["t"], a["states"], "rk8")
+    meta, a, system, params = read_solution(path, "sasaki.SplineSolution", "spline solution",
+                                            system, backend)
+    traj = Trajectory(system.bind(**params), a["t"], a["states"], meta.get("method", "rk8"))
     ends = {k[4:]: a[k] for k in a if k.startswith("end_")}
     stages = tuple(_stage(d) for d in meta.get("stages", ()))
     return SplineSolution(meta["problem"], params, a["knots"], a["waypoints"], a["velocities"],

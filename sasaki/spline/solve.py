@@ -19,8 +19,10 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sasaki import so3, validation
 from sasaki.bvp.budget import (
@@ -58,10 +60,14 @@ class SplineWarning(UserWarning):
     """Consecutive waypoints almost a half turn apart: the spline takes the shorter way."""
 
 
-def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, eps2=None,
-                 Omega0=None, OmegaT=None, velocities=None, W1_0=None, W1_T=None, *,
-                 tol: float = 1e-10, int_tol: float | None = None, coarse_tol: float = 1e-3,
-                 max_iter: int = 40, time_limit: float = 60.0, system=None,
+def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
+                 J: ArrayLike | None = None, eps: float | None = None,
+                 eps1: float | None = None, eps2: float | None = None,
+                 Omega0: ArrayLike | None = None, OmegaT: ArrayLike | None = None,
+                 velocities: Any = None, W1_0: ArrayLike | None = None,
+                 W1_T: ArrayLike | None = None, tol: float = 1e-10,
+                 int_tol: float | None = None, coarse_tol: float = 1e-3, max_iter: int = 40,
+                 time_limit: float = 60.0, system: Any = None,
                  backend: str = "auto") -> SplineSolution:
     """The variational spline of ``problem`` through ``rotations`` at ``times``.
 
@@ -76,13 +82,17 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         (matrices, rotation vectors, a :class:`sasaki.Quaternion` stack with its
         order, a stacked scipy ``Rotation``).
     J : array_like, shape=[3, 3]
-        Inertia (required: a symmetric positive-definite matrix).
+        Inertia, kg m^2: required, a symmetric positive-definite matrix (as in
+        :func:`sasaki.solve_bvp`, and with its message when missing).  Keyword
+        only, as is everything below.
     eps, eps1, eps2 : float
         Tensions (default 0), as in :func:`sasaki.solve_bvp`.
     Omega0, OmegaT : array_like, shape=[3], or None
-        End body velocities; ``None`` leaves that end's velocity free (its
-        natural conditions: ``W1 = 0`` for the cubics, ``W2 = 0, W3 = eps2^2 W1``
-        for the quintics; ``generated/knot_conditions.json``).
+        End body velocities, rad/s; ``None`` (the default) leaves that end's
+        velocity free (its natural conditions: ``W1 = 0`` for the cubics,
+        ``W2 = 0, W3 = eps2^2 W1`` for the quintics;
+        ``generated/knot_conditions.json``).  Pass ``np.zeros(3)`` for an end
+        at rest.
     velocities : array_like, shape=[N + 1, 3], or dict {index: (3,)}, optional
         Body velocities at interior knots (NaN rows: free); the ends come from
         ``Omega0``/``OmegaT``, or from here when those are ``None``.
