@@ -433,7 +433,7 @@ def _check_param_names(system, params: dict) -> None:
     name = system if isinstance(system, str) else getattr(system, "name", None)
     if name is None:  # a BoundSystem: its System's name
         name = getattr(getattr(system, "system", None), "name", None)
-    if name not in PARAMS:
+    if not isinstance(name, str) or name not in PARAMS:
         return  # an unknown system: load_system names it
     known = [p for p, _ in PARAMS[name]]
     for k in params:

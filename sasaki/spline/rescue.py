@@ -30,6 +30,7 @@ tolerance and the same integration-error test as one found directly.
 from __future__ import annotations
 
 import enum
+import math
 
 import numpy as np
 
@@ -37,7 +38,7 @@ from sasaki.bvp.solve import solve_bvp
 from sasaki.command import nabla
 
 __all__ = ["SplineStage", "inertia_path", "knot_jets", "scale_jets", "scale_params", "seed_of",
-           "segmentwise", "time_scale", "time_scaled_data"]
+           "segmentwise", "time_left", "time_scale", "time_scaled_data"]
 
 
 class SplineStage(enum.Enum):
@@ -108,6 +109,12 @@ def knot_jets(times, R, vel, ends, J, given_end, knot_rates) -> tuple[np.ndarray
     return W0, W1
 
 
+def time_left(seconds: float) -> float | None:
+    """The ``time_limit`` of a nested solve with ``seconds`` left: at least 1 ms, ``None``
+    (no limit) when the outer solve has none."""
+    return None if math.isinf(seconds) else max(seconds, 1e-3)
+
+
 def segmentwise(prob, params, times, R, W0, W1, backend, remaining):
     """Two-point solves of every segment (module docstring): ``(seed jets (N + 1, m, 3),
     the curve's cost)``.  ``remaining()`` gives each solve's time limit; the first
@@ -122,7 +129,7 @@ def segmentwise(prob, params, times, R, W0, W1, backend, remaining):
         if problem == "quintic_tension":
             kw.update(W1_0=W1[i] * dt * dt, W1_T=W1[i + 1] * dt * dt)
         sol = solve_bvp(problem, 1.0, R[i], R[i + 1], W0[i] * dt, W0[i + 1] * dt,
-                        J=params["J"], time_limit=max(remaining(), 1e-3), backend=backend,
+                        J=params["J"], time_limit=time_left(remaining()), backend=backend,
                         **kw)
         ends = sol(np.array([0.0, 1.0]))[:, 9:]
         jets = scale_jets(ends.reshape(2, -1, 3), 1.0 / dt)

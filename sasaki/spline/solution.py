@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -90,4 +90,5 @@ def _stage(d: dict) -> StageRecord:
     from .rescue import SplineStage
 
     rec = StageRecord.from_json(dict(d, stage=Stage.NEWTON.value))
-    return dataclasses.replace(rec, stage=SplineStage(d["stage"]))
+    # a spline route in the record's stage field, as solve_spline records it
+    return dataclasses.replace(rec, stage=cast(Any, SplineStage(d["stage"])))

@@ -32,6 +32,7 @@ from sasaki.bvp.budget import (
     check_memory,
     states_bytes,
 )
+from sasaki.bvp.budget import time_limit as budget_seconds
 from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.solve import _within
@@ -43,7 +44,7 @@ from sasaki.integration import Trajectory
 from . import rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
 from .newton import Segments, SplineNewtonError, newton
-from .rescue import SplineStage
+from .rescue import SplineStage, time_left
 from .solution import SplineSolution
 
 __all__ = ["solve_spline", "SplineWarning"]
@@ -67,7 +68,7 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
                  velocities: Any = None, W1_0: ArrayLike | None = None,
                  W1_T: ArrayLike | None = None, tol: float = 1e-10,
                  int_tol: float | None = None, coarse_tol: float = 1e-3, max_iter: int = 40,
-                 time_limit: float = 60.0, system: Any = None,
+                 time_limit: float | None = 60.0, system: Any = None,
                  backend: str = "auto") -> SplineSolution:
     """The variational spline of ``problem`` through ``rotations`` at ``times``.
 
@@ -101,7 +102,9 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
         ends whose velocity is given (at a free end its natural conditions fix
         the jets: a ``ValueError``).
     tol, int_tol, coarse_tol, max_iter : as :func:`sasaki.solve_bvp`.
-    time_limit : seconds; past it the solve raises ``BVPConvergenceError``.
+    time_limit : float or None
+        Seconds (a finite number ``> 0``), or ``None`` for none, as in
+        :func:`sasaki.solve_bvp`; past it the solve raises ``BVPConvergenceError``.
 
     Returns
     -------
@@ -128,7 +131,7 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
     int_tol = tol if int_tol is None else validation.positive(int_tol, "int_tol")
     coarse_tol = max(validation.positive(coarse_tol, "coarse_tol"), tol)
     max_iter = validation.integer(max_iter, "max_iter", 1)
-    deadline = TimeBudget(validation.positive(time_limit, "time_limit"))
+    deadline = TimeBudget(budget_seconds(time_limit))
     if system is None:
         from sasaki.dynamics import load_system
 
@@ -200,7 +203,7 @@ def _first_route(data, records):
             # (half the order) and brings the curve's W0, W1, W2
             cub = solve_spline("cubic", times, R, J=params["J"], velocities=vel,
                                tol=max(opts[1], 1e-8),
-                               time_limit=max(deadline.remaining(), 1e-3), system=None,
+                               time_limit=time_left(deadline.remaining()), system=None,
                                backend=system.backend)
             seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
             return _attempt(prob, params, bound, maps, times, R, vel, m,
@@ -263,12 +266,13 @@ def _time_scaled(data, s: float):
     prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
     p, t, v, e = rescue.time_scaled_data(params, times, vel, ends, s)
     given = np.isfinite(v).all(axis=1)
-    W1 = ({"W1_0": e["W1_0"] if given[0] else None, "W1_T": e["W1_T"] if given[-1] else None}
-          if prob.given_end == "W1" else {})
+    W1: dict[str, Any] = ({"W1_0": e["W1_0"] if given[0] else None,
+                           "W1_T": e["W1_T"] if given[-1] else None}
+                          if prob.given_end == "W1" else {})
     sol = solve_spline(prob.name, t, R, J=p["J"], velocities=v,
                        **{k: p[k] for k in prob.scalars}, **W1, tol=opts[1], int_tol=opts[2],
                        coarse_tol=opts[0], max_iter=opts[3],
-                       time_limit=max(opts[5].remaining(), 1e-3), system=system)
+                       time_limit=time_left(opts[5].remaining()), system=system)
     opts[4].extend(sol.residual_history)
     seed = np.concatenate([sol.starts[:, 9:], sol.finals[-1:, 9:]]).reshape(len(t), -1, 3)
     z, _ = _guess(maps, times, R, vel, params["J"], m, rescue.scale_jets(seed, 1.0 / s))
@@ -467,7 +471,7 @@ def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, s
 
 
 def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, velocities,
-              W1_0, W1_T):
+              W1_0, W1_T) -> tuple[Any, dict, np.ndarray, np.ndarray, np.ndarray, dict]:
     """Every argument checked before any work (errors name the argument and the index)."""
     if problem not in SPLINE_PROBLEMS:
         raise ValueError(f"problem must be one of {sorted(SPLINE_PROBLEMS)}, got {problem!r}")
@@ -486,7 +490,7 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
                          f"times[{i - 1}] = {float(times[i - 1])!r}")
     R = _rotations(rotations, times.size)
     vel = _velocities(velocities, times.size, Omega0, OmegaT)
-    params = {"J": validation.inertia(J)}
+    params: dict[str, Any] = {"J": validation.inertia(J)}
     tension = {"eps": eps, "eps1": eps1, "eps2": eps2}
     for k, v in tension.items():
         if v is not None and k not in prob.scalars:
