@@ -169,6 +169,10 @@ class Kinematics:
 def jets_of(states: Array, slices: dict[str, slice], k: int, system: str) -> list[Any]:
     """The fields ``W0 .. W_{k-1}`` of ``states`` (``(..., n)``) by the layout's ``slices``;
     an :class:`InputError` naming the system when it has fewer jets."""
+    if "Rd" in slices:  # a closed loop: R is the plant's, the jets the nominal's
+        raise InputError(f"system {system!r} is a closed loop: its jets W0, W1, ... are the "
+                         "nominal's, not the plant's; read the plant's field('Omega') (rad/s) "
+                         "and field('tau') (N m)")
     names = [f"W{i}" for i in range(k)]
     missing = [n for n in names if n not in slices]
     if missing:

@@ -174,3 +174,15 @@ def test_a_file_with_the_earlier_data_names_reads_back(curves, tmp_path):
     back = sasaki.bvp.load_solution(tmp_path / "old.npz")
     assert np.array_equal(back.data["RT"], RT) and np.array_equal(back.data["OmegaT"], W0_T)
     assert "R1" not in back.data
+
+
+def test_a_closed_loop_trajectory_does_not_mix_the_plant_and_the_nominal():
+    from sasaki import layouts
+    from sasaki.quantities import jets_of
+
+    name = "tracking_cubic"
+    with pytest.raises(InputError, match="closed loop.*field\\('Omega'\\)"):
+        jets_of(np.zeros(layouts.state_size(name)), layouts.slices(name), 1, name)
+    name = "sasaki_tso3"  # no jets at all
+    with pytest.raises(InputError, match="has no field W0"):
+        jets_of(np.zeros(layouts.state_size(name)), layouts.slices(name), 1, name)
