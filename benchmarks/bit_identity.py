@@ -153,16 +153,28 @@ def _battery_module():
     return mod
 
 
+def _end_names(solve_bvp) -> dict:
+    """``{new: old}`` end-state keywords for a package whose ``solve_bvp`` predates
+    ``RT``/``OmegaT`` (the battery's data, from this tree, name them so), else ``{}``."""
+    import inspect
+
+    if "RT" in inspect.signature(solve_bvp).parameters:
+        return {}
+    return {"RT": "R1", "OmegaT": "Omega1"}
+
+
 def battery_cases(limit: int, time_limit: float | None) -> dict:
     """The battery's first ``limit`` problems of each type and seed."""
     from sasaki.bvp import solve_bvp
 
     battery = _battery_module()
+    names = _end_names(solve_bvp)
     out = {}
     for seed in SEEDS:
         for index in range(limit):
             for name in battery.PROBLEMS:
                 d, kw = battery.problem(seed, index, name)
+                d = {names.get(k, k): v for k, v in d.items()}
                 out[f"battery/{seed}/{index}/{name}"] = _attempt(
                     lambda d=d, kw=kw, name=name: solve_bvp(name, **d, **kw,
                                                             time_limit=time_limit))
