@@ -95,10 +95,16 @@ def test_both_solvers_require_J_with_one_message():
     assert "J (the 3x3 symmetric positive-definite inertia) is required" in str(bvp.value)
 
 
-def test_both_solvers_default_the_tensions_to_zero():
-    for fn in (sasaki.solve_bvp, sasaki.solve_spline):
-        params = inspect.signature(fn).parameters
-        assert params["eps"].default is None and params["eps1"].default is None
+def test_both_solvers_default_the_tension_to_zero():
+    bvp = [sasaki.solve_bvp("cubic_tension", 2.0, np.eye(3), RT, J=J, **kw)
+           for kw in ({}, {"eps": 0.0})]
+    assert np.array_equal(bvp[0].trajectory.states, bvp[1].trajectory.states)
+    assert bvp[0].params["eps"] == 0.0
+    R = [np.eye(3), so3.exp(np.array([0.2, 0.1, 0.0])), RT]
+    spline = [sasaki.solve_spline("cubic_tension", [0.0, 1.0, 2.0], R, J=J, **kw)
+              for kw in ({}, {"eps": 0.0})]
+    assert np.array_equal(spline[0].trajectory.states, spline[1].trajectory.states)
+    assert spline[0].params["eps"] == 0.0
 
 
 def test_scenario_data_use_the_public_names():

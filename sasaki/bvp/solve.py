@@ -140,10 +140,11 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
 
     Examples
     --------
-    >>> import numpy as np, sasaki                                # doctest: +SKIP
+    >>> import numpy as np, sasaki
     >>> sol = sasaki.solve_bvp("cubic", 2.0, np.eye(3), [0.3, -0.2, 0.9],
     ...                        J=np.diag([1.0, 2.0, 3.0]))       # rest to rest
-    >>> sol.angular_velocity(np.linspace(0.0, 2.0, 5)).shape    # (5, 3), rad/s
+    >>> sol.angular_velocity(np.linspace(0.0, 2.0, 5)).shape    # rad/s, body frame
+    (5, 3)
     """
     RT = validation.renamed("RT", RT, "R1", R1, "solve_bvp")
     OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_bvp")
