@@ -22,6 +22,7 @@ import warnings
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from sasaki import so3, validation
 from sasaki.bvp.budget import (
@@ -31,6 +32,7 @@ from sasaki.bvp.budget import (
     check_memory,
     states_bytes,
 )
+from sasaki.bvp.budget import time_limit as budget_seconds
 from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.solve import _within
@@ -43,7 +45,7 @@ from sasaki.stepcontrol import ROUNDS, Steps, first_steps, refine, richardson
 from . import rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
 from .newton import Segments, SplineNewtonError, newton
-from .rescue import SplineStage
+from .rescue import SplineStage, time_left
 from .solution import SplineSolution
 
 __all__ = ["solve_spline", "SplineWarning"]
@@ -60,10 +62,14 @@ class SplineWarning(UserWarning):
     """Consecutive waypoints almost a half turn apart: the spline takes the shorter way."""
 
 
-def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, eps2=None,
-                 Omega0=None, OmegaT=None, velocities=None, W1_0=None, W1_T=None, *,
-                 tol: float = 1e-10, int_tol: float | None = None, coarse_tol: float = 1e-3,
-                 max_iter: int = 40, time_limit: float = 60.0, system=None,
+def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
+                 J: ArrayLike | None = None, eps: float | None = None,
+                 eps1: float | None = None, eps2: float | None = None,
+                 Omega0: ArrayLike | None = None, OmegaT: ArrayLike | None = None,
+                 velocities: Any = None, W1_0: ArrayLike | None = None,
+                 W1_T: ArrayLike | None = None, tol: float = 1e-10,
+                 int_tol: float | None = None, coarse_tol: float = 1e-3, max_iter: int = 40,
+                 time_limit: float | None = 60.0, system: Any = None,
                  backend: str = "auto") -> SplineSolution:
     """The variational spline of ``problem`` through ``rotations`` at ``times``.
 
@@ -78,13 +84,17 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         (matrices, rotation vectors, a :class:`sasaki.Quaternion` stack with its
         order, a stacked scipy ``Rotation``).
     J : array_like, shape=[3, 3]
-        Inertia (required: a symmetric positive-definite matrix).
+        Inertia, kg m^2: required, a symmetric positive-definite matrix (as in
+        :func:`sasaki.solve_bvp`, and with its message when missing).  Keyword
+        only, as is everything below.
     eps, eps1, eps2 : float
         Tensions (default 0), as in :func:`sasaki.solve_bvp`.
     Omega0, OmegaT : array_like, shape=[3], or None
-        End body velocities; ``None`` leaves that end's velocity free (its
-        natural conditions: ``W1 = 0`` for the cubics, ``W2 = 0, W3 = eps2^2 W1``
-        for the quintics; ``generated/knot_conditions.json``).
+        End body velocities, rad/s; ``None`` (the default) leaves that end's
+        velocity free (its natural conditions: ``W1 = 0`` for the cubics,
+        ``W2 = 0, W3 = eps2^2 W1`` for the quintics;
+        ``generated/knot_conditions.json``).  Pass ``np.zeros(3)`` for an end
+        at rest.
     velocities : array_like, shape=[N + 1, 3], or dict {index: (3,)}, optional
         Body velocities at interior knots (NaN rows: free); the ends come from
         ``Omega0``/``OmegaT``, or from here when those are ``None``.
@@ -93,7 +103,9 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
         ends whose velocity is given (at a free end its natural conditions fix
         the jets: a ``ValueError``).
     tol, int_tol, coarse_tol, max_iter : as :func:`sasaki.solve_bvp`.
-    time_limit : seconds; past it the solve raises ``BVPConvergenceError``.
+    time_limit : float or None
+        Seconds (a finite number ``> 0``), or ``None`` for none, as in
+        :func:`sasaki.solve_bvp`; past it the solve raises ``BVPConvergenceError``.
 
     Returns
     -------
@@ -117,7 +129,7 @@ def solve_spline(problem: str, times, rotations, J=None, eps=None, eps1=None, ep
     prob, params, times, R, vel, ends = _validate(problem, times, rotations, J, eps, eps1, eps2,
                                                   Omega0, OmegaT, velocities, W1_0, W1_T)
     tol, int_tol, coarse_tol, max_iter = _tolerances(tol, int_tol, coarse_tol, max_iter)
-    deadline = TimeBudget(validation.positive(time_limit, "time_limit"))
+    deadline = TimeBudget(budget_seconds(time_limit))
     if system is None:
         from sasaki.dynamics import load_system
 
@@ -207,7 +219,7 @@ def _first_route(data, records):
             # (half the order) and brings the curve's W0, W1, W2
             cub = solve_spline("cubic", times, R, J=params["J"], velocities=vel,
                                tol=max(opts[1], 1e-8),
-                               time_limit=max(deadline.remaining(), 1e-3), system=None,
+                               time_limit=time_left(deadline.remaining()), system=None,
                                backend=system.backend)
             seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
             return _attempt(prob, params, bound, maps, times, R, vel, m,
@@ -276,7 +288,7 @@ def _time_scaled(data, s: float):
     sol = solve_spline(prob.name, t, R, J=p["J"], velocities=v,
                        **{k: p[k] for k in prob.scalars}, **W1, tol=opts[1], int_tol=opts[2],
                        coarse_tol=opts[0], max_iter=opts[3],
-                       time_limit=max(opts[5].remaining(), 1e-3), system=system)
+                       time_limit=time_left(opts[5].remaining()), system=system)
     opts[4].extend(sol.residual_history)
     seed = np.concatenate([sol.starts[:, 9:], sol.finals[-1:, 9:]]).reshape(len(t), -1, 3)
     z, _ = _guess(maps, times, R, vel, params["J"], m, rescue.scale_jets(seed, 1.0 / s))
@@ -498,7 +510,7 @@ def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, s
 
 
 def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, velocities,
-              W1_0, W1_T):
+              W1_0, W1_T) -> tuple[Any, dict, np.ndarray, np.ndarray, np.ndarray, dict]:
     """Every argument checked before any work (errors name the argument and the index)."""
     if problem not in SPLINE_PROBLEMS:
         raise ValueError(f"problem must be one of {sorted(SPLINE_PROBLEMS)}, got {problem!r}")
@@ -517,7 +529,7 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
                          f"times[{i - 1}] = {float(times[i - 1])!r}")
     R = _rotations(rotations, times.size)
     vel = _velocities(velocities, times.size, Omega0, OmegaT)
-    params = {"J": validation.inertia(J)}
+    params: dict[str, Any] = {"J": validation.inertia(J)}
     tension = {"eps": eps, "eps1": eps1, "eps2": eps2}
     for k, v in tension.items():
         if v is not None and k not in prob.scalars:
