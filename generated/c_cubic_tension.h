@@ -29,6 +29,7 @@ int cubic_tension_cf4_sens_p(const double* y0, double t0, double h, long n_steps
 int cubic_tension_cf4_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
 int cubic_tension_rk8_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states);
 int cubic_tension_rk8_sens_cols_p(const double* y0, double t0, double h, long n_steps, const double* P, int nc, const int* cols, double* states, double* stm);
+int cubic_tension_group_p(int op, const double* a, const double* b, double* out);
 int cubic_tension_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps, const double* P, int nc, const int* cols, double* states, double* stms, double* lim);
 int cubic_tension_shoot_residual_p(const double* P, const int* ip, const double* dp, long steps, const double* z, double* F, double* Jm, double* states);
 int cubic_tension_shoot_newton_p(const double* P, const int* ip, const double* dp, long steps, int mode, double tol, double step_tol, int max_iter, int final_step, double* z, double* Jm, double* F, double* states, double* hist, int hist_cap, int* info, double* z_best, double* fn_best);

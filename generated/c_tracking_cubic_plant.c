@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "e556f5d2dd2e51393e00976c9f96b9ce5f6f0bfbfc712640d0d89bc591ee2e08"
+#define SASAKI_SOURCE_SHA256 "97cd2c48547be8433b441702766409f410f7b3d51ffbab1c382cdbe3fcf08b9c"
 
 #define N 37
 #define NT 25
@@ -5567,85 +5567,36 @@ static const double CF4_O2[4] = {-0.08333333333333333, 0.16666666666666666, 0.16
 /* the vector part's weights: rk.b */
 static const double CF4_OV[4] = {0.16666666666666666, 0.3333333333333333, 0.3333333333333333, 0.16666666666666666};
 
-/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
- * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
- * The including file provides <math.h>, <string.h>, <time.h> (with
- * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
- *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
- *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
- *   the trivialised tangent), and the generated stage map
- *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
- * and the block of templates/c/kernel_constants.c.jinja: the return statuses
- * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
- * (sasaki.tableaux.CF4), rendered from their one home by make derive. */
-
-/* ------------------------------------------------------------------------
- * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
- * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
- * for left actions y' = A(y) y; with R^T' = -hat(omega) R^T it becomes, for
- * Rdot = R hat(omega) (omega_j = body velocity at stage j, products act on the
- * right, leftmost factor first):
- *   R2 = R exp(h/2 w1)                     v2 = v + h/2 k1
- *   R3 = R exp(h/2 w2)                     v3 = v + h/2 k2
- *   R4 = R2 exp(h (w3 - w1/2))             v4 = v + h k3
- *   R' = R exp(h (3w1+2w2+2w3-w4)/12) exp(h (-w1+2w2+2w3+3w4)/12)
- *   v' = v + h (k1 + 2k2 + 2k3 + k4)/6      (classical RK4 on vector parts)
- * with exact SO(3) exponentials, so R stays on SO(3) to round-off.  Products
- * of 2e5 exponentials would still let round-off random-walk away from SO(3)
- * (~1e-13 after 1e5 steps), so each step ends with one Newton-Schulz step
- * R <- R (3 I - R^T R) / 2: it moves R by O(|R^T R - I|) = O(1e-16), and its
- * derivative on tangent vectors R hat(theta) is the identity, so the
- * sensitivities below are unchanged.
+/* The group of the shooting unknowns (templates/c/kernels/group_so3.h): SO(3).
+ * Static C99, inlined verbatim into every generated c_<name>.c by
+ * templates/c/system.c.jinja ahead of the other kernels (after the block of
+ * templates/c/kernel_constants.c.jinja); the including file provides <math.h> and
+ * <string.h>.  Its Python twin is sasaki.group.SO3, which delegates to sasaki/so3.py.
  *
- * Sensitivities: the exact derivative of this discrete step map (forward
- * mode).  Rotation perturbations are left-trivialised, dR = R hat(theta); for
- * R' = R exp(hat(a)):  theta' = exp(hat(a))^T theta + Jr(a) da, with Jr the
- * right Jacobian of exp; vector tangents use the generated stage Jacobian.
- * The state-transition matrix maps (theta_0, dv_0) to (theta_n, dv_n) in the
- * trivialised coordinates (layout order, each R replaced by its 3 thetas),
- * NT x NT row-major.
+ * Two layers:
+ *  - the SO(3) primitives so3_* (the exponential's coefficients shared with the right
+ *    Jacobian, 3 x 3 products, J_r^{-1}'s coefficient and its derivative), which the
+ *    integrators (kernels/cf4.h, kernels/rkmk.h) call per rotation field of a
+ *    product state;
+ *  - the group seam grp_*, the only names kernels/shoot.h calls: one element g of
+ *    the group, stored as GRP_NMAT row-major entries at the start of the state, and
+ *    its algebra, GRP_DIM coordinates (the hat map of sasaki.layouts).  A second
+ *    group is a second header defining the same GRP_* sizes and grp_* functions
+ *    (docs/architecture.md, "A new group").
  *
- * One code path serves the plain step, the full STM and selected columns:
- * the tangent is NT x nc (row-major, stride nc), started at the unit vectors
- * cols[0..nc-1]; nc = 0 is the plain step (no stage Jacobian at all) and
- * nc = NT with cols = 0..NT-1 the full STM.  Newton needs only some columns
- * (9 of 18 for the first segment of a quintic; the theta columns of a
- * left-invariant flow are known in closed form, see sasaki.bvp.kernel), so
- * <name>_cf4_sens_cols_p propagates just those.  Inner loops run over the
- * columns without branches: stage coefficients and structural zeros of the
- * stage Jacobian are tested once per row, not once per entry.
- * ------------------------------------------------------------------------ */
+ *   grp_exp(a, E)           E = exp(a)
+ *   grp_log(Q, x)           x = log(Q), principal
+ *   grp_between(A, B, Q)    Q = A^{-1} B
+ *   grp_rmul_exp(g, a, out) out = g exp(a)  (the node update of sh_apply)
+ *   grp_adjoint(Q, Ad)      Ad = Ad_Q, GRP_DIM x GRP_DIM: exp(Ad_Q a) = Q exp(a) Q^{-1}
+ *   grp_jr_inv(x, Jm)       J_r(x)^{-1}: d log(A exp(t)) = J_r^{-1}(log A) t
+ *   grp_jl_inv(x, Jm)       J_l(x)^{-1}: d log(exp(t) A) = J_l^{-1}(log A) t
+ *   grp_reorthonormalise(g) one Newton-Schulz step back onto the group, in place
+ * Every matrix is row-major. */
 
-/* ------------------------------------------------------------------------
- * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
- * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
- * seconds, a budget of steps, and the steps taken so far under it (updated,
- * so that one budget spans several runs); lim = NULL is no limit.  A run
- * asks lim_spent before every step: before the first step of the budget and
- * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
- * against a step's microseconds); then it counts the step.  Once either is
- * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
- * left unwritten.  The check
- * only reads and counts: a run it does not stop is unchanged bit for bit.
- * ------------------------------------------------------------------------ */
-#define LIM_EVERY 64
-
-static int lim_spent(double* lim)
-{
-    if (!lim)
-        return 0;
-    const double k = lim[2];
-    if (k >= lim[1])
-        return 1;
-    if (fmod(k, (double)LIM_EVERY) == 0.0) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
-            return 1;
-    }
-    lim[2] = k + 1.0;
-    return 0;
-}
+/* the algebra's dimension and the entries of a group element's matrix */
+#define GRP_DIM 3
+#define GRP_NMAT 9
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -5737,6 +5688,239 @@ static void so3_jr(const double* a, double s2, double s3, double* Jr)
     Jr[6] = s2 * a[1] + s3 * a[2] * a[0];
     Jr[7] = -s2 * a[0] + s3 * a[2] * a[1];
     Jr[8] = c + s3 * a[2] * a[2];
+}
+
+/* d(s) = 1/s - cot(t/2)/(2t) = sum_{n>=1} |B_2n|/(2n)! s^(n-1):
+ * |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
+static const double SO3_JRINV_D[12] = {
+    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
+    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
+    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
+    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
+};
+
+/* d(s) and d'(s) of J_r(u)^{-1} = I + hat(u)/2 + d(s) hat(u)^2, s = |u|^2
+ * (kernels/rkmk.h states the map); the closed form only for s >= 1,
+ * where its cancellation costs at most 3 digits of d' */
+static void so3_jrinv_d(double s, double* d, double* dd)
+{
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
+        for (int k = 10; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        for (int k = 10; k >= 1; --k)
+            q = k * SO3_JRINV_D[k] + s * q;
+        *d = p;
+        *dd = q;
+    } else {
+        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
+        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
+        *d = 1.0 / s - cot_h / (2.0 * t);
+        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
+    }
+}
+
+/* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
+ * everywhere; near pi (cos < -0.7, where the skew part vanishes) the axis
+ * from the largest column of the symmetric part, signed by the skew part */
+static void so3_log(const double* Q, double* x)
+{
+    double c = 0.5 * (Q[0] + Q[4] + Q[8] - 1.0);
+    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
+    const double w[3] = {0.5 * (Q[7] - Q[5]), 0.5 * (Q[2] - Q[6]), 0.5 * (Q[3] - Q[1])};
+    const double s = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    const double th = atan2(s, c);
+    if (c > -0.7) {
+        const double f = s > 0.0 ? th / s : 1.0;
+        for (int q = 0; q < 3; ++q)
+            x[q] = f * w[q];
+        return;
+    }
+    /* (Q + Q^T)/2 - c I = (1 - c) a a^T */
+    double B[9];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            B[3 * i + k] = 0.5 * (Q[3 * i + k] + Q[3 * k + i]) - (i == k ? c : 0.0);
+    int k = 0;
+    if (B[4] > B[3 * k + k])
+        k = 1;
+    if (B[8] > B[3 * k + k])
+        k = 2;
+    const double nrm = sqrt(B[3 * k + k] * (1.0 - c));
+    double a[3] = {B[k] / nrm, B[3 + k] / nrm, B[6 + k] / nrm};
+    if (a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0)
+        for (int q = 0; q < 3; ++q)
+            a[q] = -a[q];
+    for (int q = 0; q < 3; ++q)
+        x[q] = th * a[q];
+}
+
+/* I + sign/2 hat(x) + d hat(x)^2: J_r^{-1}(x) (sign +1) or J_l^{-1}(x) (sign -1) */
+static void so3_jinv(const double* x, double sign, double* Jm)
+{
+    const double t2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+    double d, dd;
+    so3_jrinv_d(t2, &d, &dd);
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            Jm[3 * i + k] = (i == k ? 1.0 - d * t2 : 0.0) + d * x[i] * x[k];
+    const double h = 0.5 * sign;
+    Jm[1] -= h * x[2];
+    Jm[2] += h * x[1];
+    Jm[3] += h * x[2];
+    Jm[5] -= h * x[0];
+    Jm[6] -= h * x[1];
+    Jm[7] += h * x[0];
+}
+
+/* R <- R (3 I - R^T R)/2 (sasaki.newton_schulz), in place */
+static void so3_reorthonormalise(double* R)
+{
+    double M[9], Rn[9];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            M[3 * i + k] = -0.5 * (R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]);
+    M[0] += 1.5;
+    M[4] += 1.5;
+    M[8] += 1.5;
+    so3_mul(R, M, Rn);
+    memcpy(R, Rn, sizeof Rn);
+}
+
+/* ------------------------------------------------------------------------
+ * The group seam (the header comment): what kernels/shoot.h calls
+ * ------------------------------------------------------------------------ */
+
+static void grp_exp(const double* a, double* E)
+{
+    double s1, s2;
+    so3_coeffs(a, &s1, &s2, 0);
+    so3_exp(a, s1, s2, E);
+}
+
+static void grp_log(const double* Q, double* x)
+{
+    so3_log(Q, x);
+}
+
+/* Q = A^T B, Q[3a+b] = A[a] B[b] + A[3+a] B[3+b] + A[6+a] B[6+b] */
+static void grp_between(const double* A, const double* B, double* Q)
+{
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+            Q[3 * a + b] = A[a] * B[b] + A[3 + a] * B[3 + b] + A[6 + a] * B[6 + b];
+}
+
+/* out = g exp(a); out may not alias g */
+static void grp_rmul_exp(const double* g, const double* a, double* out)
+{
+    double E[9];
+    grp_exp(a, E);
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k)
+            out[3 * r + k] = g[3 * r] * E[k] + g[3 * r + 1] * E[3 + k] + g[3 * r + 2] * E[6 + k];
+}
+
+/* Ad_Q = Q on so(3) ~ R^3 (hat(Q a) = Q hat(a) Q^T) */
+static void grp_adjoint(const double* Q, double* Ad)
+{
+    memcpy(Ad, Q, sizeof(double) * 9);
+}
+
+static void grp_jr_inv(const double* x, double* Jm)
+{
+    so3_jinv(x, 1.0, Jm);
+}
+
+static void grp_jl_inv(const double* x, double* Jm)
+{
+    so3_jinv(x, -1.0, Jm);
+}
+
+static void grp_reorthonormalise(double* g)
+{
+    so3_reorthonormalise(g);
+}
+
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h>, <time.h> (with
+ * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
+ * and the block of templates/c/kernel_constants.c.jinja: the return statuses
+ * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
+ * (sasaki.tableaux.CF4), rendered from their one home by make derive; and, before
+ * this header, kernels/group_so3.h (the SO(3) primitives so3_* it steps with). */
+
+/* ------------------------------------------------------------------------
+ * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
+ * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
+ * for left actions y' = A(y) y; with R^T' = -hat(omega) R^T it becomes, for
+ * Rdot = R hat(omega) (omega_j = body velocity at stage j, products act on the
+ * right, leftmost factor first):
+ *   R2 = R exp(h/2 w1)                     v2 = v + h/2 k1
+ *   R3 = R exp(h/2 w2)                     v3 = v + h/2 k2
+ *   R4 = R2 exp(h (w3 - w1/2))             v4 = v + h k3
+ *   R' = R exp(h (3w1+2w2+2w3-w4)/12) exp(h (-w1+2w2+2w3+3w4)/12)
+ *   v' = v + h (k1 + 2k2 + 2k3 + k4)/6      (classical RK4 on vector parts)
+ * with exact SO(3) exponentials, so R stays on SO(3) to round-off.  Products
+ * of 2e5 exponentials would still let round-off random-walk away from SO(3)
+ * (~1e-13 after 1e5 steps), so each step ends with one Newton-Schulz step
+ * R <- R (3 I - R^T R) / 2: it moves R by O(|R^T R - I|) = O(1e-16), and its
+ * derivative on tangent vectors R hat(theta) is the identity, so the
+ * sensitivities below are unchanged.
+ *
+ * Sensitivities: the exact derivative of this discrete step map (forward
+ * mode).  Rotation perturbations are left-trivialised, dR = R hat(theta); for
+ * R' = R exp(hat(a)):  theta' = exp(hat(a))^T theta + Jr(a) da, with Jr the
+ * right Jacobian of exp; vector tangents use the generated stage Jacobian.
+ * The state-transition matrix maps (theta_0, dv_0) to (theta_n, dv_n) in the
+ * trivialised coordinates (layout order, each R replaced by its 3 thetas),
+ * NT x NT row-major.
+ *
+ * One code path serves the plain step, the full STM and selected columns:
+ * the tangent is NT x nc (row-major, stride nc), started at the unit vectors
+ * cols[0..nc-1]; nc = 0 is the plain step (no stage Jacobian at all) and
+ * nc = NT with cols = 0..NT-1 the full STM.  Newton needs only some columns
+ * (9 of 18 for the first segment of a quintic; the theta columns of a
+ * left-invariant flow are known in closed form, see sasaki.bvp.kernel), so
+ * <name>_cf4_sens_cols_p propagates just those.  Inner loops run over the
+ * columns without branches: stage coefficients and structural zeros of the
+ * stage Jacobian are tested once per row, not once per entry.
+ * ------------------------------------------------------------------------ */
+
+/* ------------------------------------------------------------------------
+ * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
+ * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
+ * seconds, a budget of steps, and the steps taken so far under it (updated,
+ * so that one budget spans several runs); lim = NULL is no limit.  A run
+ * asks lim_spent before every step: before the first step of the budget and
+ * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
+ * against a step's microseconds); then it counts the step.  Once either is
+ * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
+ * left unwritten.  The check
+ * only reads and counts: a run it does not stop is unchanged bit for bit.
+ * ------------------------------------------------------------------------ */
+#define LIM_EVERY 64
+
+static int lim_spent(double* lim)
+{
+    if (!lim)
+        return 0;
+    const double k = lim[2];
+    if (k >= lim[1])
+        return 1;
+    if (fmod(k, (double)LIM_EVERY) == 0.0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
+            return 1;
+    }
+    lim[2] = k + 1.0;
+    return 0;
 }
 
 typedef struct {
@@ -5861,18 +6045,8 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
 /* R <- R (3 I - R^T R)/2 for every rotation field */
 static void cf4_reorthogonalise(double* y)
 {
-    for (int r = 0; r < NROT; ++r) {
-        double* R = y + ROT_OFF[r];
-        double M[9], Rn[9];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                M[3 * i + k] = -0.5 * (R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]);
-        M[0] += 1.5;
-        M[4] += 1.5;
-        M[8] += 1.5;
-        so3_mul(R, M, Rn);
-        memcpy(R, Rn, sizeof Rn);
-    }
+    for (int r = 0; r < NROT; ++r)
+        so3_reorthonormalise(y + ROT_OFF[r]);
 }
 
 /* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
@@ -6119,8 +6293,10 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
 }
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
- * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
+ * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
+ * and the SO(3) primitives of kernels/group_so3.h: so3_coeffs, so3_exp, so3_jr,
+ * so3_mul, so3_jrinv_d and the table SO3_JRINV_D).  Besides what cf4.h needs, the
+ * including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -6157,16 +6333,9 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
 
-/* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
-static const double SO3_JRINV_D[12] = {
-    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
-    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
-    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
-    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
-};
-
-/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage
- * increments of any reasonable step, 6 terms already truncate below 1e-19 */
+/* d(s) of J_r(u)^{-1} alone (the plain step; the table SO3_JRINV_D of
+ * kernels/group_so3.h): for s < 1e-2, the stage increments of any reasonable
+ * step, 6 terms already truncate below 1e-19 */
 static double so3_jrinv_d0(double s)
 {
     const int top = s < 1e-2 ? 5 : 11;
@@ -6178,26 +6347,6 @@ static double so3_jrinv_d0(double s)
     }
     const double t = sqrt(s);
     return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
-}
-
-/* d(s) and d'(s) of J_r(u)^{-1} (header); the closed form only for s >= 1,
- * where its cancellation costs at most 3 digits of d' */
-static void so3_jrinv_d(double s, double* d, double* dd)
-{
-    if (s < 1.0) {
-        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
-        for (int k = 10; k >= 0; --k)
-            p = SO3_JRINV_D[k] + s * p;
-        for (int k = 10; k >= 1; --k)
-            q = k * SO3_JRINV_D[k] + s * q;
-        *d = p;
-        *dd = q;
-    } else {
-        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
-        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
-        *d = 1.0 / s - cot_h / (2.0 * t);
-        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
-    }
 }
 
 /* Tangents are stored direction-major: direction c of a tangent X is the
@@ -6536,6 +6685,49 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
         for (int q = 0; q < m; ++q)
             dinc[q] = h * (0.054293734116568765 * wk->dK[0][q] + 4.450312892752409 * wk->dK[5][q] + 1.8915178993145003 * wk->dK[6][q] - 5.801203960010585 * wk->dK[7][q] + 0.3111643669578199 * wk->dK[8][q] - 0.1521609496625161 * wk->dK[9][q] + 0.20136540080403034 * wk->dK[10][q] + 0.04471061572777259 * wk->dK[11][q]);
         break;
+    }
+}
+
+/* The group seam of kernels/group_so3.h, one operation per call (tests/test_group.py
+ * checks it against sasaki.group): op 0 the sizes, out = [GRP_DIM, GRP_NMAT];
+ * 1 exp(a); 2 log(a); 3 J_r^{-1}(a); 4 J_l^{-1}(a); 5 a^{-1} b; 6 a exp(b);
+ * 7 Ad_a; 8 a reorthonormalised.  Elements and matrices GRP_NMAT or
+ * GRP_DIM^2 entries row-major, algebra vectors GRP_DIM.  Returns STATUS_OK, or
+ * STATUS_BAD_ARGUMENTS for an unknown op. */
+int tracking_cubic_plant_group_p(int op, const double* a, const double* b, double* out)
+{
+    switch (op) {
+    case 0:
+        out[0] = GRP_DIM;
+        out[1] = GRP_NMAT;
+        return STATUS_OK;
+    case 1:
+        grp_exp(a, out);
+        return STATUS_OK;
+    case 2:
+        grp_log(a, out);
+        return STATUS_OK;
+    case 3:
+        grp_jr_inv(a, out);
+        return STATUS_OK;
+    case 4:
+        grp_jl_inv(a, out);
+        return STATUS_OK;
+    case 5:
+        grp_between(a, b, out);
+        return STATUS_OK;
+    case 6:
+        grp_rmul_exp(a, b, out);
+        return STATUS_OK;
+    case 7:
+        grp_adjoint(a, out);
+        return STATUS_OK;
+    case 8:
+        memcpy(out, a, sizeof(double) * GRP_NMAT);
+        grp_reorthonormalise(out);
+        return STATUS_OK;
+    default:
+        return STATUS_BAD_ARGUMENTS;
     }
 }
 

@@ -34,6 +34,7 @@ void tracking_quintic_tension_plant_outputs_batch_p(long m, const double* y, con
 void tracking_quintic_tension_plant_stage_switch_p(const double* y, const double* P, double* out);
 void tracking_quintic_tension_plant_stage_switch_batch_p(long m, const double* y, const double* P, double* out);
 int tracking_quintic_tension_plant_cf4_located_p(const double* y0, double h, long n_steps, const double* P, double M_max, double* states, double* events, int max_events, double* lim);
+int tracking_quintic_tension_plant_group_p(int op, const double* a, const double* b, double* out);
 int tracking_quintic_tension_plant_rk8_segments_p(long M, const double* y0s, const double* h, const long* steps, const double* P, int nc, const int* cols, double* states, double* stms, double* lim);
 
 #endif

@@ -187,16 +187,24 @@ class NumpyTarget(_Target):
         return [(self.config.template, self.config.file_pattern.format(name=name))]
 
 
+#: the C kernel of the group seam every generated system includes (``grp_*``, ``GRP_DIM``,
+#: ``GRP_NMAT``; the Python twin is :class:`sasaki.group.SO3`)
+GROUP_HEADER = "group_so3.h"
+
+
 @dataclass
 class CTarget(_Target):
     printer: object = field(default_factory=SasakiC99Printer)
     config: CConfig = field(default_factory=CConfig)
 
     def context(self, data: CodegenData) -> dict:
-        """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0) and the
-        kernels' statuses and CF4 coefficients (:func:`.kernel_constants.kernel_context`)."""
+        """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0),
+        ``group_header`` (the kernel of the group seam, ``kernels/group_so3.h``: every
+        system's rotations are SO(3)) and the kernels' statuses and CF4 coefficients
+        (:func:`.kernel_constants.kernel_context`)."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
+        ctx["group_header"] = GROUP_HEADER
         ctx.update(kernel_context())
         return ctx
 

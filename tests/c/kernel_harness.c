@@ -3,8 +3,8 @@
  * c_<name>.c defines around them, written by hand for one rotation R and one
  * vector w with Rdot = R hat(w), wdot = -P[0] w.
  *
- * -DTOY_KERNELS=1 includes cf4.h; 2 also rkmk.h; 3 also shoot.h (each header
- * after the ones it builds on).  kernel_constants.h is the block of statuses and
+ * -DTOY_KERNELS=1 includes group_so3.h and cf4.h; 2 also rkmk.h; 3 also shoot.h
+ * (each header after the ones it builds on).  kernel_constants.h is the block of statuses and
  * CF4 coefficients every generated source holds ahead of the kernels
  * (sasaki.derive.codegen.kernel_constants.render, written by the tests).  Every static kernel entry point is called from
  * an exported toy_* function, so that none is unused. */
@@ -52,7 +52,23 @@ static void eval_stage_jac(const double* restrict y, const double* restrict P, d
 }
 
 #include "kernel_constants.h"
+#include "group_so3.h"
 #include "cf4.h"
+
+/* the group seam of group_so3.h, every function called (the generated entry point
+ * <name>_group_p of templates/c/system.c.jinja is the same switch) */
+void toy_group(const double* a, const double* b, double* out)
+{
+    grp_exp(b, out);
+    grp_log(a, out + 9);
+    grp_jr_inv(b, out + 12);
+    grp_jl_inv(b, out + 21);
+    grp_between(a, out, out + 30);
+    grp_rmul_exp(a, b, out + 39);
+    grp_adjoint(a, out + 48);
+    memcpy(out + 57, a, sizeof(double) * GRP_NMAT);
+    grp_reorthonormalise(out + 57);
+}
 
 int toy_cf4(const double* y0, double h, long n_steps, const double* P, double* states,
             double* stm, double* stm_all)

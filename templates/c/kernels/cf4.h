@@ -8,7 +8,8 @@
  *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
  * and the block of templates/c/kernel_constants.c.jinja: the return statuses
  * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
- * (sasaki.tableaux.CF4), rendered from their one home by make derive. */
+ * (sasaki.tableaux.CF4), rendered from their one home by make derive; and, before
+ * this header, kernels/group_so3.h (the SO(3) primitives so3_* it steps with). */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -76,98 +77,6 @@ static int lim_spent(double* lim)
     }
     lim[2] = k + 1.0;
     return 0;
-}
-
-/* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
- * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
- * angles are mostly there): Horner with the constant ratios
- * 1/((2k+m-1)(2k+m)), no divisions */
-static const double SO3_RATIO[3][8] = {
-    {0.0, 1.0 / 6.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0, 1.0 / 110.0, 1.0 / 156.0, 1.0 / 210.0},
-    {0.0, 1.0 / 12.0, 1.0 / 30.0, 1.0 / 56.0, 1.0 / 90.0, 1.0 / 132.0, 1.0 / 182.0, 1.0 / 240.0},
-    {0.0, 1.0 / 20.0, 1.0 / 42.0, 1.0 / 72.0, 1.0 / 110.0, 1.0 / 156.0, 1.0 / 210.0, 1.0 / 272.0},
-};
-static const double SO3_FACT[3] = {1.0, 0.5, 1.0 / 6.0};
-
-static double so3_series(double t2, int m)
-{
-    const double* q = SO3_RATIO[m - 1];
-    if (t2 < 1e-3) { /* the loop below from k = 3, written out */
-        double r = 1.0 - t2 * q[3];
-        r = 1.0 - t2 * q[2] * r;
-        r = 1.0 - t2 * q[1] * r;
-        return r * SO3_FACT[m - 1];
-    }
-    double r = 1.0;
-    for (int k = 7; k >= 1; --k)
-        r = 1.0 - t2 * q[k] * r;
-    return r * SO3_FACT[m - 1];
-}
-
-/* s1 = sin t / t, s2 = (1 - cos t)/t^2, s3 = (t - sin t)/t^3, t = |a|;
- * s3 (for the right Jacobian only) may be NULL */
-static void so3_coeffs(const double* a, double* s1, double* s2, double* s3)
-{
-    const double t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
-    if (t2 < 0.25) {
-        *s1 = so3_series(t2, 1);
-        *s2 = so3_series(t2, 2);
-        if (s3)
-            *s3 = so3_series(t2, 3);
-    } else {
-        const double t = sqrt(t2), s = sin(t), sh = sin(0.5 * t) / (0.5 * t);
-        *s1 = s / t;
-        *s2 = 0.5 * sh * sh;
-        if (s3)
-            *s3 = (t - s) / (t2 * t);
-    }
-}
-
-/* C = A B, 3 x 3 row-major, C[3i+k] = A[3i] B[k] + A[3i+1] B[3+k] + A[3i+2] B[6+k]
- * (written out: at -O2 the loops cost as much as the products); C may not alias */
-static void so3_mul(const double* A, const double* B, double* C)
-{
-    C[0] = A[0] * B[0] + A[1] * B[3] + A[2] * B[6];
-    C[1] = A[0] * B[1] + A[1] * B[4] + A[2] * B[7];
-    C[2] = A[0] * B[2] + A[1] * B[5] + A[2] * B[8];
-    C[3] = A[3] * B[0] + A[4] * B[3] + A[5] * B[6];
-    C[4] = A[3] * B[1] + A[4] * B[4] + A[5] * B[7];
-    C[5] = A[3] * B[2] + A[4] * B[5] + A[5] * B[8];
-    C[6] = A[6] * B[0] + A[7] * B[3] + A[8] * B[6];
-    C[7] = A[6] * B[1] + A[7] * B[4] + A[8] * B[7];
-    C[8] = A[6] * B[2] + A[7] * B[5] + A[8] * B[8];
-}
-
-/* E = exp(hat(a)) = cos t I + s1 hat(a) + s2 a a^T (row-major) */
-static void so3_exp(const double* a, double s1, double s2, double* E)
-{
-    const double t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
-    const double c = 1.0 - s2 * t2;
-    E[0] = c + s2 * a[0] * a[0];
-    E[1] = -s1 * a[2] + s2 * a[0] * a[1];
-    E[2] = s1 * a[1] + s2 * a[0] * a[2];
-    E[3] = s1 * a[2] + s2 * a[1] * a[0];
-    E[4] = c + s2 * a[1] * a[1];
-    E[5] = -s1 * a[0] + s2 * a[1] * a[2];
-    E[6] = -s1 * a[1] + s2 * a[2] * a[0];
-    E[7] = s1 * a[0] + s2 * a[2] * a[1];
-    E[8] = c + s2 * a[2] * a[2];
-}
-
-/* Jr(a) = I - s2 hat(a) + s3 hat(a)^2 = (1 - s3 t2) I - s2 hat(a) + s3 a a^T */
-static void so3_jr(const double* a, double s2, double s3, double* Jr)
-{
-    const double t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2];
-    const double c = 1.0 - s3 * t2;
-    Jr[0] = c + s3 * a[0] * a[0];
-    Jr[1] = s2 * a[2] + s3 * a[0] * a[1];
-    Jr[2] = -s2 * a[1] + s3 * a[0] * a[2];
-    Jr[3] = -s2 * a[2] + s3 * a[1] * a[0];
-    Jr[4] = c + s3 * a[1] * a[1];
-    Jr[5] = s2 * a[0] + s3 * a[1] * a[2];
-    Jr[6] = s2 * a[1] + s3 * a[2] * a[0];
-    Jr[7] = -s2 * a[0] + s3 * a[2] * a[1];
-    Jr[8] = c + s3 * a[2] * a[2];
 }
 
 typedef struct {
@@ -292,18 +201,8 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
 /* R <- R (3 I - R^T R)/2 for every rotation field */
 static void cf4_reorthogonalise(double* y)
 {
-    for (int r = 0; r < NROT; ++r) {
-        double* R = y + ROT_OFF[r];
-        double M[9], Rn[9];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                M[3 * i + k] = -0.5 * (R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]);
-        M[0] += 1.5;
-        M[4] += 1.5;
-        M[8] += 1.5;
-        so3_mul(R, M, Rn);
-        memcpy(R, Rn, sizeof Rn);
-    }
+    for (int r = 0; r < NROT; ++r)
+        so3_reorthonormalise(y + ROT_OFF[r]);
 }
 
 /* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */

@@ -1,6 +1,8 @@
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
- * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
+ * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
+ * and the SO(3) primitives of kernels/group_so3.h: so3_coeffs, so3_exp, so3_jr,
+ * so3_mul, so3_jrinv_d and the table SO3_JRINV_D).  Besides what cf4.h needs, the
+ * including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -37,16 +39,9 @@
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
 
-/* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
-static const double SO3_JRINV_D[12] = {
-    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
-    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
-    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
-    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
-};
-
-/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage
- * increments of any reasonable step, 6 terms already truncate below 1e-19 */
+/* d(s) of J_r(u)^{-1} alone (the plain step; the table SO3_JRINV_D of
+ * kernels/group_so3.h): for s < 1e-2, the stage increments of any reasonable
+ * step, 6 terms already truncate below 1e-19 */
 static double so3_jrinv_d0(double s)
 {
     const int top = s < 1e-2 ? 5 : 11;
@@ -58,26 +53,6 @@ static double so3_jrinv_d0(double s)
     }
     const double t = sqrt(s);
     return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
-}
-
-/* d(s) and d'(s) of J_r(u)^{-1} (header); the closed form only for s >= 1,
- * where its cancellation costs at most 3 digits of d' */
-static void so3_jrinv_d(double s, double* d, double* dd)
-{
-    if (s < 1.0) {
-        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
-        for (int k = 10; k >= 0; --k)
-            p = SO3_JRINV_D[k] + s * p;
-        for (int k = 10; k >= 1; --k)
-            q = k * SO3_JRINV_D[k] + s * q;
-        *d = p;
-        *dd = q;
-    } else {
-        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
-        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
-        *d = 1.0 / s - cot_h / (2.0 * t);
-        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
-    }
 }
 
 /* Tangents are stored direction-major: direction c of a tangent X is the

@@ -1,9 +1,13 @@
 /* Shooting kernel (templates/c/kernels/shoot.h): static C99, inlined verbatim into
- * the generated c_<name>.c of every system with one rotation, at offset 0 (the
- * entries of y below 9 are R), after kernels/cf4.h and kernels/rkmk.h (it integrates
- * with cf4_run_cols and rk_run_cols).  Besides what those need, the including file
- * provides <stdlib.h>; templates/c/system.c.jinja exports shoot_residual,
- * shoot_newton and shoot_solve as <name>_shoot_residual_p, _newton_p, _solve_p. */
+ * the generated c_<name>.c of every system with one group element, at offset 0 (the
+ * entries of y below GRP_NMAT are g), after kernels/cf4.h and kernels/rkmk.h (it
+ * integrates with cf4_run_cols and rk_run_cols).  Everything it does with the group
+ * goes through the seam of kernels/group_so3.h: the sizes GRP_DIM (the algebra) and
+ * GRP_NMAT (a group element's matrix), and grp_exp, grp_log, grp_between,
+ * grp_rmul_exp, grp_adjoint, grp_jr_inv, grp_jl_inv.  Besides what those need, the
+ * including file provides <stdlib.h>; templates/c/system.c.jinja exports
+ * shoot_residual, shoot_newton and shoot_solve as <name>_shoot_residual_p,
+ * _newton_p, _solve_p. */
 
 /* ------------------------------------------------------------------------
  * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
@@ -28,7 +32,9 @@
  *   interior: [vee log(R_{i+1}^T Rend_i), vend_i - v_{i+1}]
  *   last:     [vee log(R1^T Rend), P yend[match_state] - targets]
  * and the Jacobian composes the discrete flow's trivialised STM with
- * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.
+ * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.  (The
+ * rotation R, 3 thetas and vee log of SO(3) stand for the group element, its
+ * GRP_DIM algebra coordinates and grp_log.)
  * ------------------------------------------------------------------------ */
 
 typedef struct {
@@ -50,8 +56,8 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->nus = ip[4];
     p->nms = ip[5];
     if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
-        || 3 + p->nm != p->k0 || p->nus < 1 || p->nus > NT - 3 || p->nms < 0
-        || p->nms > NT - 3 || steps < 1)
+        || GRP_DIM + p->nm != p->k0 || p->nus < 1 || p->nus > NT - GRP_DIM || p->nms < 0
+        || p->nms > NT - GRP_DIM || steps < 1)
         return STATUS_BAD_ARGUMENTS;
     p->u_state = ip + 6;
     p->u_triv = p->u_state + p->nus;
@@ -61,74 +67,23 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     if (p->rel < 0 || p->rel > 1)
         return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nus; ++j)
-        if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
+        if (p->u_state[j] < GRP_NMAT || p->u_state[j] >= N || p->u_triv[j] < GRP_DIM
+            || p->u_triv[j] >= NT)
             return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nms; ++j)
-        if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
+        if (p->m_state[j] < GRP_NMAT || p->m_state[j] >= N || p->m_triv[j] < GRP_DIM
+            || p->m_triv[j] >= NT)
             return STATUS_BAD_ARGUMENTS;
     p->t = dp;
     p->y0k = dp + p->M + 1;
     p->R1 = p->y0k + N;
-    p->tgt = p->R1 + 9;
+    p->tgt = p->R1 + GRP_NMAT;
     p->E = p->tgt + p->nm;
     p->Pm = p->E + (size_t)p->nus * (size_t)p->k0;
     p->steps = steps;
     p->nz = p->k0 + (p->M - 1) * N;
     p->nu = p->k0 + (p->M - 1) * NT;
     return STATUS_OK;
-}
-
-/* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
- * everywhere; near pi (cos < -0.7, where the skew part vanishes) the axis
- * from the largest column of the symmetric part, signed by the skew part */
-static void sh_log(const double* Q, double* x)
-{
-    double c = 0.5 * (Q[0] + Q[4] + Q[8] - 1.0);
-    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
-    const double w[3] = {0.5 * (Q[7] - Q[5]), 0.5 * (Q[2] - Q[6]), 0.5 * (Q[3] - Q[1])};
-    const double s = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-    const double th = atan2(s, c);
-    if (c > -0.7) {
-        const double f = s > 0.0 ? th / s : 1.0;
-        for (int q = 0; q < 3; ++q)
-            x[q] = f * w[q];
-        return;
-    }
-    /* (Q + Q^T)/2 - c I = (1 - c) a a^T */
-    double B[9];
-    for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k)
-            B[3 * i + k] = 0.5 * (Q[3 * i + k] + Q[3 * k + i]) - (i == k ? c : 0.0);
-    int k = 0;
-    if (B[4] > B[3 * k + k])
-        k = 1;
-    if (B[8] > B[3 * k + k])
-        k = 2;
-    const double nrm = sqrt(B[3 * k + k] * (1.0 - c));
-    double a[3] = {B[k] / nrm, B[3 + k] / nrm, B[6 + k] / nrm};
-    if (a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0)
-        for (int q = 0; q < 3; ++q)
-            a[q] = -a[q];
-    for (int q = 0; q < 3; ++q)
-        x[q] = th * a[q];
-}
-
-/* I + sign/2 hat(x) + d hat(x)^2: J_r^{-1}(x) (sign +1) or J_l^{-1}(x) (sign -1) */
-static void sh_jinv(const double* x, double sign, double* Jm)
-{
-    const double t2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-    double d, dd;
-    so3_jrinv_d(t2, &d, &dd);
-    for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k)
-            Jm[3 * i + k] = (i == k ? 1.0 - d * t2 : 0.0) + d * x[i] * x[k];
-    const double h = 0.5 * sign;
-    Jm[1] -= h * x[2];
-    Jm[2] += h * x[1];
-    Jm[3] += h * x[2];
-    Jm[5] -= h * x[0];
-    Jm[6] -= h * x[1];
-    Jm[7] += h * x[0];
 }
 
 static int sh_integrate(const sh_prob* p, const double* y, double h, int nc, const int* cols,
@@ -173,7 +128,7 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         const double h = (p->t[i + 1] - p->t[i]) / (double)p->steps;
         double* st = states + (size_t)i * ns * N;
         /* the theta columns of a left-invariant flow are known (sasaki.bvp.kernel) */
-        const int rot_cols = (i > 0 && RK_ROT_FREE) ? 3 : 0;
+        const int rot_cols = (i > 0 && RK_ROT_FREE) ? GRP_DIM : 0;
         int nc = 0;
         const int* cols = 0;
         if (Jm) {
@@ -184,24 +139,22 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         const double* ye = st + p->steps * N;
         const int last = i == M - 1;
         const double* Rref = last ? p->R1 : z + k0 + i * N;
-        double Q[9], x[3];
-        for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b)
-                Q[3 * a + b] = Rref[a] * ye[b] + Rref[3 + a] * ye[3 + b] + Rref[6 + a] * ye[6 + b];
-        sh_log(Q, x);
-        for (int q = 0; q < 3; ++q)
+        double Q[GRP_NMAT], x[GRP_DIM];
+        grp_between(Rref, ye, Q);
+        grp_log(Q, x);
+        for (int q = 0; q < GRP_DIM; ++q)
             F[row + q] = x[q];
-        const int nr = last ? 3 + p->nm : NT;
+        const int nr = last ? GRP_DIM + p->nm : NT;
         if (last)
             for (int m = 0; m < p->nm; ++m) {
                 double v = -p->tgt[m];
                 for (int c = 0; c < p->nms; ++c)
                     v += p->Pm[m * p->nms + c] * ye[p->m_state[c]];
-                F[row + 3 + m] = v;
+                F[row + GRP_DIM + m] = v;
             }
         else
-            for (int q = 0; q < N - 9; ++q)
-                F[row + 3 + q] = ye[9 + q] - Rref[9 + q];
+            for (int q = 0; q < N - GRP_NMAT; ++q)
+                F[row + GRP_DIM + q] = ye[GRP_NMAT + q] - Rref[GRP_NMAT + q];
         if (Jm) {
             const int ncs = i == 0 ? k0 : NT, col0 = i == 0 ? 0 : k0 + (i - 1) * NT;
             /* Sf: the segment's STM columns (NT x ncs); of u0 through E */
@@ -217,18 +170,25 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
                 for (int k = 0; k < NT; ++k)
                     for (int c = 0; c < ncs; ++c)
                         w->Sf[k * ncs + c] = c < rot_cols ? 0.0 : w->S[k * nc + c - rot_cols];
-            if (rot_cols) /* theta block: Rend^T R_start */
-                for (int a = 0; a < 3; ++a)
-                    for (int b = 0; b < 3; ++b)
-                        w->Sf[a * ncs + b] = ye[a] * y[b] + ye[3 + a] * y[3 + b] + ye[6 + a] * y[6 + b];
-            double Ji[9];
-            sh_jinv(x, 1.0, Ji);
-            for (int a = 0; a < 3; ++a)
-                for (int c = 0; c < ncs; ++c)
-                    Jm[(size_t)(row + a) * nu + col0 + c] = Ji[3 * a] * w->Sf[c]
-                                                          + Ji[3 * a + 1] * w->Sf[ncs + c]
-                                                          + Ji[3 * a + 2] * w->Sf[2 * ncs + c];
-            for (int m = 0; m < nr - 3; ++m)
+            if (rot_cols) { /* theta block: Ad of Rend^{-1} R_start */
+                double Qs[GRP_NMAT], Ad[GRP_DIM * GRP_DIM];
+                grp_between(ye, y, Qs);
+                grp_adjoint(Qs, Ad);
+                for (int a = 0; a < GRP_DIM; ++a)
+                    for (int b = 0; b < GRP_DIM; ++b)
+                        w->Sf[a * ncs + b] = Ad[GRP_DIM * a + b];
+            }
+            double Ji[GRP_DIM * GRP_DIM];
+            grp_jr_inv(x, Ji);
+            for (int a = 0; a < GRP_DIM; ++a)
+                for (int c = 0; c < ncs; ++c) {
+                    /* left to right, as the written-out sum of three it stands for */
+                    double v = Ji[GRP_DIM * a] * w->Sf[c];
+                    for (int q = 1; q < GRP_DIM; ++q)
+                        v += Ji[GRP_DIM * a + q] * w->Sf[q * ncs + c];
+                    Jm[(size_t)(row + a) * nu + col0 + c] = v;
+                }
+            for (int m = 0; m < nr - GRP_DIM; ++m)
                 for (int c = 0; c < ncs; ++c) {
                     double v;
                     if (last) {
@@ -236,19 +196,19 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
                         for (int q = 0; q < p->nms; ++q)
                             v += p->Pm[m * p->nms + q] * w->Sf[p->m_triv[q] * ncs + c];
                     } else {
-                        v = w->Sf[(3 + m) * ncs + c];
+                        v = w->Sf[(GRP_DIM + m) * ncs + c];
                     }
-                    Jm[(size_t)(row + 3 + m) * nu + col0 + c] = v;
+                    Jm[(size_t)(row + GRP_DIM + m) * nu + col0 + c] = v;
                 }
             if (!last) {
                 const int c = k0 + i * NT;
-                double Jl[9];
-                sh_jinv(x, -1.0, Jl);
-                for (int a = 0; a < 3; ++a)
-                    for (int b = 0; b < 3; ++b)
-                        Jm[(size_t)(row + a) * nu + c + b] = -Jl[3 * a + b];
-                for (int q = 0; q < NT - 3; ++q)
-                    Jm[(size_t)(row + 3 + q) * nu + c + 3 + q] = -1.0;
+                double Jl[GRP_DIM * GRP_DIM];
+                grp_jl_inv(x, Jl);
+                for (int a = 0; a < GRP_DIM; ++a)
+                    for (int b = 0; b < GRP_DIM; ++b)
+                        Jm[(size_t)(row + a) * nu + c + b] = -Jl[GRP_DIM * a + b];
+                for (int q = 0; q < NT - GRP_DIM; ++q)
+                    Jm[(size_t)(row + GRP_DIM + q) * nu + c + GRP_DIM + q] = -1.0;
             }
         }
         row += nr;
@@ -281,18 +241,19 @@ static double sh_norm(const sh_prob* p, const double* z, const double* F)
     double m = 0.0;
     for (int i = 0; i + 1 < p->M; ++i) {
         const double* F_i = F + (size_t)i * NT;
-        const double* v = z + p->k0 + (size_t)i * N + 9;
-        for (int q = 0; q < 3; ++q) {
+        const double* v = z + p->k0 + (size_t)i * N + GRP_NMAT;
+        for (int q = 0; q < GRP_DIM; ++q) {
             if (!isfinite(F_i[q]))
                 return INFINITY;
             m = fabs(F_i[q]) > m ? fabs(F_i[q]) : m;
         }
-        for (int f = 0; f < (NT - 3) / 3; ++f) {
+        for (int f = 0; f < (NT - GRP_DIM) / GRP_DIM; ++f) {
+            const double* vf = v + GRP_DIM * f;
             double s = 1.0;
-            for (int q = 0; q < 3; ++q)
-                s = fabs(v[3 * f + q]) > s ? fabs(v[3 * f + q]) : s;
-            for (int q = 0; q < 3; ++q) {
-                const double r = fabs(F_i[3 + 3 * f + q]) / s;
+            for (int q = 0; q < GRP_DIM; ++q)
+                s = fabs(vf[q]) > s ? fabs(vf[q]) : s;
+            for (int q = 0; q < GRP_DIM; ++q) {
+                const double r = fabs(F_i[GRP_DIM + GRP_DIM * f + q]) / s;
                 if (!isfinite(r))
                     return INFINITY;
                 m = r > m ? r : m;
@@ -320,14 +281,12 @@ static void sh_apply(const sh_prob* p, const double* z, const double* dz, double
         const double* zi = z + p->k0 + i * N;
         const double* d = dz + p->k0 + i * NT;
         double* o = out + p->k0 + i * N;
-        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, E[9];
-        so3_coeffs(a, &s1, &s2, 0);
-        so3_exp(a, s1, s2, E);
-        for (int r = 0; r < 3; ++r)
-            for (int k = 0; k < 3; ++k)
-                o[3 * r + k] = zi[3 * r] * E[k] + zi[3 * r + 1] * E[3 + k] + zi[3 * r + 2] * E[6 + k];
-        for (int q = 0; q < N - 9; ++q)
-            o[9 + q] = zi[9 + q] + alpha * d[3 + q];
+        double a[GRP_DIM];
+        for (int q = 0; q < GRP_DIM; ++q)
+            a[q] = alpha * d[q];
+        grp_rmul_exp(zi, a, o);
+        for (int q = 0; q < N - GRP_NMAT; ++q)
+            o[GRP_NMAT + q] = zi[GRP_NMAT + q] + alpha * d[GRP_DIM + q];
     }
 }
 

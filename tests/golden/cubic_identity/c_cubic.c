@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "f48d0d6452f816ddaac580988cdb99cc4231a104d695beca0133db1849701a2d"
+#define SASAKI_SOURCE_SHA256 "b87370b5624624348408d977c553244e7e7d514727cd294f4d063b1d52dad0b7"
 
 #define N 18
 #define NT 12
@@ -526,85 +526,36 @@ static const double CF4_O2[4] = {-0.08333333333333333, 0.16666666666666666, 0.16
 /* the vector part's weights: rk.b */
 static const double CF4_OV[4] = {0.16666666666666666, 0.3333333333333333, 0.3333333333333333, 0.16666666666666666};
 
-/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
- * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
- * The including file provides <math.h>, <string.h>, <time.h> (with
- * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
- *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
- *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
- *   the trivialised tangent), and the generated stage map
- *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
- * and the block of templates/c/kernel_constants.c.jinja: the return statuses
- * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
- * (sasaki.tableaux.CF4), rendered from their one home by make derive. */
-
-/* ------------------------------------------------------------------------
- * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
- * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
- * for left actions y' = A(y) y; with R^T' = -hat(omega) R^T it becomes, for
- * Rdot = R hat(omega) (omega_j = body velocity at stage j, products act on the
- * right, leftmost factor first):
- *   R2 = R exp(h/2 w1)                     v2 = v + h/2 k1
- *   R3 = R exp(h/2 w2)                     v3 = v + h/2 k2
- *   R4 = R2 exp(h (w3 - w1/2))             v4 = v + h k3
- *   R' = R exp(h (3w1+2w2+2w3-w4)/12) exp(h (-w1+2w2+2w3+3w4)/12)
- *   v' = v + h (k1 + 2k2 + 2k3 + k4)/6      (classical RK4 on vector parts)
- * with exact SO(3) exponentials, so R stays on SO(3) to round-off.  Products
- * of 2e5 exponentials would still let round-off random-walk away from SO(3)
- * (~1e-13 after 1e5 steps), so each step ends with one Newton-Schulz step
- * R <- R (3 I - R^T R) / 2: it moves R by O(|R^T R - I|) = O(1e-16), and its
- * derivative on tangent vectors R hat(theta) is the identity, so the
- * sensitivities below are unchanged.
+/* The group of the shooting unknowns (templates/c/kernels/group_so3.h): SO(3).
+ * Static C99, inlined verbatim into every generated c_<name>.c by
+ * templates/c/system.c.jinja ahead of the other kernels (after the block of
+ * templates/c/kernel_constants.c.jinja); the including file provides <math.h> and
+ * <string.h>.  Its Python twin is sasaki.group.SO3, which delegates to sasaki/so3.py.
  *
- * Sensitivities: the exact derivative of this discrete step map (forward
- * mode).  Rotation perturbations are left-trivialised, dR = R hat(theta); for
- * R' = R exp(hat(a)):  theta' = exp(hat(a))^T theta + Jr(a) da, with Jr the
- * right Jacobian of exp; vector tangents use the generated stage Jacobian.
- * The state-transition matrix maps (theta_0, dv_0) to (theta_n, dv_n) in the
- * trivialised coordinates (layout order, each R replaced by its 3 thetas),
- * NT x NT row-major.
+ * Two layers:
+ *  - the SO(3) primitives so3_* (the exponential's coefficients shared with the right
+ *    Jacobian, 3 x 3 products, J_r^{-1}'s coefficient and its derivative), which the
+ *    integrators (kernels/cf4.h, kernels/rkmk.h) call per rotation field of a
+ *    product state;
+ *  - the group seam grp_*, the only names kernels/shoot.h calls: one element g of
+ *    the group, stored as GRP_NMAT row-major entries at the start of the state, and
+ *    its algebra, GRP_DIM coordinates (the hat map of sasaki.layouts).  A second
+ *    group is a second header defining the same GRP_* sizes and grp_* functions
+ *    (docs/architecture.md, "A new group").
  *
- * One code path serves the plain step, the full STM and selected columns:
- * the tangent is NT x nc (row-major, stride nc), started at the unit vectors
- * cols[0..nc-1]; nc = 0 is the plain step (no stage Jacobian at all) and
- * nc = NT with cols = 0..NT-1 the full STM.  Newton needs only some columns
- * (9 of 18 for the first segment of a quintic; the theta columns of a
- * left-invariant flow are known in closed form, see sasaki.bvp.kernel), so
- * <name>_cf4_sens_cols_p propagates just those.  Inner loops run over the
- * columns without branches: stage coefficients and structural zeros of the
- * stage Jacobian are tested once per row, not once per entry.
- * ------------------------------------------------------------------------ */
+ *   grp_exp(a, E)           E = exp(a)
+ *   grp_log(Q, x)           x = log(Q), principal
+ *   grp_between(A, B, Q)    Q = A^{-1} B
+ *   grp_rmul_exp(g, a, out) out = g exp(a)  (the node update of sh_apply)
+ *   grp_adjoint(Q, Ad)      Ad = Ad_Q, GRP_DIM x GRP_DIM: exp(Ad_Q a) = Q exp(a) Q^{-1}
+ *   grp_jr_inv(x, Jm)       J_r(x)^{-1}: d log(A exp(t)) = J_r^{-1}(log A) t
+ *   grp_jl_inv(x, Jm)       J_l(x)^{-1}: d log(exp(t) A) = J_l^{-1}(log A) t
+ *   grp_reorthonormalise(g) one Newton-Schulz step back onto the group, in place
+ * Every matrix is row-major. */
 
-/* ------------------------------------------------------------------------
- * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
- * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
- * seconds, a budget of steps, and the steps taken so far under it (updated,
- * so that one budget spans several runs); lim = NULL is no limit.  A run
- * asks lim_spent before every step: before the first step of the budget and
- * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
- * against a step's microseconds); then it counts the step.  Once either is
- * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
- * left unwritten.  The check
- * only reads and counts: a run it does not stop is unchanged bit for bit.
- * ------------------------------------------------------------------------ */
-#define LIM_EVERY 64
-
-static int lim_spent(double* lim)
-{
-    if (!lim)
-        return 0;
-    const double k = lim[2];
-    if (k >= lim[1])
-        return 1;
-    if (fmod(k, (double)LIM_EVERY) == 0.0) {
-        struct timespec ts;
-        clock_gettime(CLOCK_MONOTONIC, &ts);
-        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
-            return 1;
-    }
-    lim[2] = k + 1.0;
-    return 0;
-}
+/* the algebra's dimension and the entries of a group element's matrix */
+#define GRP_DIM 3
+#define GRP_NMAT 9
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -696,6 +647,239 @@ static void so3_jr(const double* a, double s2, double s3, double* Jr)
     Jr[6] = s2 * a[1] + s3 * a[2] * a[0];
     Jr[7] = -s2 * a[0] + s3 * a[2] * a[1];
     Jr[8] = c + s3 * a[2] * a[2];
+}
+
+/* d(s) = 1/s - cot(t/2)/(2t) = sum_{n>=1} |B_2n|/(2n)! s^(n-1):
+ * |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
+static const double SO3_JRINV_D[12] = {
+    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
+    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
+    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
+    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
+};
+
+/* d(s) and d'(s) of J_r(u)^{-1} = I + hat(u)/2 + d(s) hat(u)^2, s = |u|^2
+ * (kernels/rkmk.h states the map); the closed form only for s >= 1,
+ * where its cancellation costs at most 3 digits of d' */
+static void so3_jrinv_d(double s, double* d, double* dd)
+{
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
+        for (int k = 10; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        for (int k = 10; k >= 1; --k)
+            q = k * SO3_JRINV_D[k] + s * q;
+        *d = p;
+        *dd = q;
+    } else {
+        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
+        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
+        *d = 1.0 / s - cot_h / (2.0 * t);
+        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
+    }
+}
+
+/* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
+ * everywhere; near pi (cos < -0.7, where the skew part vanishes) the axis
+ * from the largest column of the symmetric part, signed by the skew part */
+static void so3_log(const double* Q, double* x)
+{
+    double c = 0.5 * (Q[0] + Q[4] + Q[8] - 1.0);
+    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
+    const double w[3] = {0.5 * (Q[7] - Q[5]), 0.5 * (Q[2] - Q[6]), 0.5 * (Q[3] - Q[1])};
+    const double s = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+    const double th = atan2(s, c);
+    if (c > -0.7) {
+        const double f = s > 0.0 ? th / s : 1.0;
+        for (int q = 0; q < 3; ++q)
+            x[q] = f * w[q];
+        return;
+    }
+    /* (Q + Q^T)/2 - c I = (1 - c) a a^T */
+    double B[9];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            B[3 * i + k] = 0.5 * (Q[3 * i + k] + Q[3 * k + i]) - (i == k ? c : 0.0);
+    int k = 0;
+    if (B[4] > B[3 * k + k])
+        k = 1;
+    if (B[8] > B[3 * k + k])
+        k = 2;
+    const double nrm = sqrt(B[3 * k + k] * (1.0 - c));
+    double a[3] = {B[k] / nrm, B[3 + k] / nrm, B[6 + k] / nrm};
+    if (a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0)
+        for (int q = 0; q < 3; ++q)
+            a[q] = -a[q];
+    for (int q = 0; q < 3; ++q)
+        x[q] = th * a[q];
+}
+
+/* I + sign/2 hat(x) + d hat(x)^2: J_r^{-1}(x) (sign +1) or J_l^{-1}(x) (sign -1) */
+static void so3_jinv(const double* x, double sign, double* Jm)
+{
+    const double t2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
+    double d, dd;
+    so3_jrinv_d(t2, &d, &dd);
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            Jm[3 * i + k] = (i == k ? 1.0 - d * t2 : 0.0) + d * x[i] * x[k];
+    const double h = 0.5 * sign;
+    Jm[1] -= h * x[2];
+    Jm[2] += h * x[1];
+    Jm[3] += h * x[2];
+    Jm[5] -= h * x[0];
+    Jm[6] -= h * x[1];
+    Jm[7] += h * x[0];
+}
+
+/* R <- R (3 I - R^T R)/2 (sasaki.newton_schulz), in place */
+static void so3_reorthonormalise(double* R)
+{
+    double M[9], Rn[9];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            M[3 * i + k] = -0.5 * (R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]);
+    M[0] += 1.5;
+    M[4] += 1.5;
+    M[8] += 1.5;
+    so3_mul(R, M, Rn);
+    memcpy(R, Rn, sizeof Rn);
+}
+
+/* ------------------------------------------------------------------------
+ * The group seam (the header comment): what kernels/shoot.h calls
+ * ------------------------------------------------------------------------ */
+
+static void grp_exp(const double* a, double* E)
+{
+    double s1, s2;
+    so3_coeffs(a, &s1, &s2, 0);
+    so3_exp(a, s1, s2, E);
+}
+
+static void grp_log(const double* Q, double* x)
+{
+    so3_log(Q, x);
+}
+
+/* Q = A^T B, Q[3a+b] = A[a] B[b] + A[3+a] B[3+b] + A[6+a] B[6+b] */
+static void grp_between(const double* A, const double* B, double* Q)
+{
+    for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b)
+            Q[3 * a + b] = A[a] * B[b] + A[3 + a] * B[3 + b] + A[6 + a] * B[6 + b];
+}
+
+/* out = g exp(a); out may not alias g */
+static void grp_rmul_exp(const double* g, const double* a, double* out)
+{
+    double E[9];
+    grp_exp(a, E);
+    for (int r = 0; r < 3; ++r)
+        for (int k = 0; k < 3; ++k)
+            out[3 * r + k] = g[3 * r] * E[k] + g[3 * r + 1] * E[3 + k] + g[3 * r + 2] * E[6 + k];
+}
+
+/* Ad_Q = Q on so(3) ~ R^3 (hat(Q a) = Q hat(a) Q^T) */
+static void grp_adjoint(const double* Q, double* Ad)
+{
+    memcpy(Ad, Q, sizeof(double) * 9);
+}
+
+static void grp_jr_inv(const double* x, double* Jm)
+{
+    so3_jinv(x, 1.0, Jm);
+}
+
+static void grp_jl_inv(const double* x, double* Jm)
+{
+    so3_jinv(x, -1.0, Jm);
+}
+
+static void grp_reorthonormalise(double* g)
+{
+    so3_reorthonormalise(g);
+}
+
+/* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
+ * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
+ * The including file provides <math.h>, <string.h>, <time.h> (with
+ * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
+ *   the trivialised tangent), and the generated stage map
+ *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
+ * and the block of templates/c/kernel_constants.c.jinja: the return statuses
+ * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
+ * (sasaki.tableaux.CF4), rendered from their one home by make derive; and, before
+ * this header, kernels/group_so3.h (the SO(3) primitives so3_* it steps with). */
+
+/* ------------------------------------------------------------------------
+ * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
+ * Marthinsen and Owren (2003), which generalises Crouch-Grossman.  It is stated
+ * for left actions y' = A(y) y; with R^T' = -hat(omega) R^T it becomes, for
+ * Rdot = R hat(omega) (omega_j = body velocity at stage j, products act on the
+ * right, leftmost factor first):
+ *   R2 = R exp(h/2 w1)                     v2 = v + h/2 k1
+ *   R3 = R exp(h/2 w2)                     v3 = v + h/2 k2
+ *   R4 = R2 exp(h (w3 - w1/2))             v4 = v + h k3
+ *   R' = R exp(h (3w1+2w2+2w3-w4)/12) exp(h (-w1+2w2+2w3+3w4)/12)
+ *   v' = v + h (k1 + 2k2 + 2k3 + k4)/6      (classical RK4 on vector parts)
+ * with exact SO(3) exponentials, so R stays on SO(3) to round-off.  Products
+ * of 2e5 exponentials would still let round-off random-walk away from SO(3)
+ * (~1e-13 after 1e5 steps), so each step ends with one Newton-Schulz step
+ * R <- R (3 I - R^T R) / 2: it moves R by O(|R^T R - I|) = O(1e-16), and its
+ * derivative on tangent vectors R hat(theta) is the identity, so the
+ * sensitivities below are unchanged.
+ *
+ * Sensitivities: the exact derivative of this discrete step map (forward
+ * mode).  Rotation perturbations are left-trivialised, dR = R hat(theta); for
+ * R' = R exp(hat(a)):  theta' = exp(hat(a))^T theta + Jr(a) da, with Jr the
+ * right Jacobian of exp; vector tangents use the generated stage Jacobian.
+ * The state-transition matrix maps (theta_0, dv_0) to (theta_n, dv_n) in the
+ * trivialised coordinates (layout order, each R replaced by its 3 thetas),
+ * NT x NT row-major.
+ *
+ * One code path serves the plain step, the full STM and selected columns:
+ * the tangent is NT x nc (row-major, stride nc), started at the unit vectors
+ * cols[0..nc-1]; nc = 0 is the plain step (no stage Jacobian at all) and
+ * nc = NT with cols = 0..NT-1 the full STM.  Newton needs only some columns
+ * (9 of 18 for the first segment of a quintic; the theta columns of a
+ * left-invariant flow are known in closed form, see sasaki.bvp.kernel), so
+ * <name>_cf4_sens_cols_p propagates just those.  Inner loops run over the
+ * columns without branches: stage coefficients and structural zeros of the
+ * stage Jacobian are tested once per row, not once per entry.
+ * ------------------------------------------------------------------------ */
+
+/* ------------------------------------------------------------------------
+ * Run limits (sasaki.bvp.budget.RunLimit): a long run may be handed
+ * lim[3] = {deadline, max_steps, steps}: a CLOCK_MONOTONIC deadline in
+ * seconds, a budget of steps, and the steps taken so far under it (updated,
+ * so that one budget spans several runs); lim = NULL is no limit.  A run
+ * asks lim_spent before every step: before the first step of the budget and
+ * every LIM_EVERY steps after it, it reads the clock (a few tens of ns
+ * against a step's microseconds); then it counts the step.  Once either is
+ * spent the run returns STATUS_LIMIT_SPENT, its states after the last step taken
+ * left unwritten.  The check
+ * only reads and counts: a run it does not stop is unchanged bit for bit.
+ * ------------------------------------------------------------------------ */
+#define LIM_EVERY 64
+
+static int lim_spent(double* lim)
+{
+    if (!lim)
+        return 0;
+    const double k = lim[2];
+    if (k >= lim[1])
+        return 1;
+    if (fmod(k, (double)LIM_EVERY) == 0.0) {
+        struct timespec ts;
+        clock_gettime(CLOCK_MONOTONIC, &ts);
+        if ((double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec >= lim[0])
+            return 1;
+    }
+    lim[2] = k + 1.0;
+    return 0;
 }
 
 typedef struct {
@@ -820,18 +1004,8 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
 /* R <- R (3 I - R^T R)/2 for every rotation field */
 static void cf4_reorthogonalise(double* y)
 {
-    for (int r = 0; r < NROT; ++r) {
-        double* R = y + ROT_OFF[r];
-        double M[9], Rn[9];
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                M[3 * i + k] = -0.5 * (R[i] * R[k] + R[3 + i] * R[3 + k] + R[6 + i] * R[6 + k]);
-        M[0] += 1.5;
-        M[4] += 1.5;
-        M[8] += 1.5;
-        so3_mul(R, M, Rn);
-        memcpy(R, Rn, sizeof Rn);
-    }
+    for (int r = 0; r < NROT; ++r)
+        so3_reorthonormalise(y + ROT_OFF[r]);
 }
 
 /* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
@@ -929,8 +1103,10 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
 }
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
- * generated c_<name>.c after kernels/cf4.h (it reuses so3_coeffs, so3_exp, so3_jr and
- * cf4_reorthogonalise, bad_cols).  Besides what cf4.h needs, the including file defines
+ * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
+ * and the SO(3) primitives of kernels/group_so3.h: so3_coeffs, so3_exp, so3_jr,
+ * so3_mul, so3_jrinv_d and the table SO3_JRINV_D).  Besides what cf4.h needs, the
+ * including file defines
  *   RK_S         the number of stages of the tableau,
  *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
@@ -967,16 +1143,9 @@ static int cf4_run(const double* y0, double t0, double h, long n_steps, const do
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
 
-/* |B_2n|/(2n)!, n = 1..12: for s < 1 the truncation is below 1e-19 relative */
-static const double SO3_JRINV_D[12] = {
-    0.08333333333333333, 0.001388888888888889, 3.306878306878307e-05,
-    8.267195767195768e-07, 2.08767569878681e-08, 5.284190138687493e-10,
-    1.3382536530684679e-11, 3.3896802963225827e-13, 8.586062056277845e-15,
-    2.174868698558062e-16, 5.5090028283602295e-18, 1.3954464685812522e-19,
-};
-
-/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage
- * increments of any reasonable step, 6 terms already truncate below 1e-19 */
+/* d(s) of J_r(u)^{-1} alone (the plain step; the table SO3_JRINV_D of
+ * kernels/group_so3.h): for s < 1e-2, the stage increments of any reasonable
+ * step, 6 terms already truncate below 1e-19 */
 static double so3_jrinv_d0(double s)
 {
     const int top = s < 1e-2 ? 5 : 11;
@@ -988,26 +1157,6 @@ static double so3_jrinv_d0(double s)
     }
     const double t = sqrt(s);
     return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
-}
-
-/* d(s) and d'(s) of J_r(u)^{-1} (header); the closed form only for s >= 1,
- * where its cancellation costs at most 3 digits of d' */
-static void so3_jrinv_d(double s, double* d, double* dd)
-{
-    if (s < 1.0) {
-        double p = SO3_JRINV_D[11], q = 11.0 * SO3_JRINV_D[11];
-        for (int k = 10; k >= 0; --k)
-            p = SO3_JRINV_D[k] + s * p;
-        for (int k = 10; k >= 1; --k)
-            q = k * SO3_JRINV_D[k] + s * q;
-        *d = p;
-        *dd = q;
-    } else {
-        const double t = sqrt(s), sn = sin(t), cm = 1.0 - cos(t);
-        const double cot_h = sn / cm, csc2_h = 2.0 / cm; /* cot(t/2), csc(t/2)^2 */
-        *d = 1.0 / s - cot_h / (2.0 * t);
-        *dd = (-2.0 / (s * t) + cot_h / (2.0 * s) + csc2_h / (4.0 * t)) / (2.0 * t);
-    }
 }
 
 /* Tangents are stored direction-major: direction c of a tangent X is the
@@ -1337,11 +1486,15 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
 }
 
 /* Shooting kernel (templates/c/kernels/shoot.h): static C99, inlined verbatim into
- * the generated c_<name>.c of every system with one rotation, at offset 0 (the
- * entries of y below 9 are R), after kernels/cf4.h and kernels/rkmk.h (it integrates
- * with cf4_run_cols and rk_run_cols).  Besides what those need, the including file
- * provides <stdlib.h>; templates/c/system.c.jinja exports shoot_residual,
- * shoot_newton and shoot_solve as <name>_shoot_residual_p, _newton_p, _solve_p. */
+ * the generated c_<name>.c of every system with one group element, at offset 0 (the
+ * entries of y below GRP_NMAT are g), after kernels/cf4.h and kernels/rkmk.h (it
+ * integrates with cf4_run_cols and rk_run_cols).  Everything it does with the group
+ * goes through the seam of kernels/group_so3.h: the sizes GRP_DIM (the algebra) and
+ * GRP_NMAT (a group element's matrix), and grp_exp, grp_log, grp_between,
+ * grp_rmul_exp, grp_adjoint, grp_jr_inv, grp_jl_inv.  Besides what those need, the
+ * including file provides <stdlib.h>; templates/c/system.c.jinja exports
+ * shoot_residual, shoot_newton and shoot_solve as <name>_shoot_residual_p,
+ * _newton_p, _solve_p. */
 
 /* ------------------------------------------------------------------------
  * Multiple shooting on SO(3): the residual, its exact Jacobian, damped Newton
@@ -1352,7 +1505,8 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
  *
  * Problem (sasaki.bvp.shooting.Shooter, packed once per shooter):
  *   ip = [method (0 CF4, 1 RKMK8), M, k0, n_match, n_us, n_ms,
- *         u_state[n_us], u_triv[n_us], match_state[n_ms], match_triv[n_ms]]
+ *         u_state[n_us], u_triv[n_us], match_state[n_ms], match_triv[n_ms], rel]
+ *   (rel: the residual norm, sh_norm)
  *   dp = [t_nodes[M+1], y0_known[N], R1[9], targets[n_match],
  *         E[n_us x k0], P[n_match x n_ms]]   (row-major)
  * The boundary conditions are linear in the jets: the start state is
@@ -1365,12 +1519,15 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
  *   interior: [vee log(R_{i+1}^T Rend_i), vend_i - v_{i+1}]
  *   last:     [vee log(R1^T Rend), P yend[match_state] - targets]
  * and the Jacobian composes the discrete flow's trivialised STM with
- * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.
+ * J_r^{-1}(x) at the segment end and -J_l^{-1}(x) at the next node.  (The
+ * rotation R, 3 thetas and vee log of SO(3) stand for the group element, its
+ * GRP_DIM algebra coordinates and grp_log.)
  * ------------------------------------------------------------------------ */
 
 typedef struct {
     const double* P;
     int method, M, k0, nm, nus, nms, nz, nu;
+    int rel; /* the residual norm: 0 |F|_inf, 1 scaled by the jets' size (sh_norm) */
     long steps;
     const int *u_state, *u_triv, *m_state, *m_triv;
     const double *t, *y0k, *R1, *tgt, *E, *Pm;
@@ -1386,82 +1543,34 @@ static int sh_parse(const double* P, const int* ip, const double* dp, long steps
     p->nus = ip[4];
     p->nms = ip[5];
     if (p->method < 0 || p->method > 1 || p->M < 1 || p->k0 < 1 || p->k0 > NT || p->nm < 0
-        || 3 + p->nm != p->k0 || p->nus < 1 || p->nus > NT - 3 || p->nms < 0
-        || p->nms > NT - 3 || steps < 1)
+        || GRP_DIM + p->nm != p->k0 || p->nus < 1 || p->nus > NT - GRP_DIM || p->nms < 0
+        || p->nms > NT - GRP_DIM || steps < 1)
         return STATUS_BAD_ARGUMENTS;
     p->u_state = ip + 6;
     p->u_triv = p->u_state + p->nus;
     p->m_state = p->u_triv + p->nus;
     p->m_triv = p->m_state + p->nms;
+    p->rel = p->m_triv[p->nms];
+    if (p->rel < 0 || p->rel > 1)
+        return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nus; ++j)
-        if (p->u_state[j] < 9 || p->u_state[j] >= N || p->u_triv[j] < 3 || p->u_triv[j] >= NT)
+        if (p->u_state[j] < GRP_NMAT || p->u_state[j] >= N || p->u_triv[j] < GRP_DIM
+            || p->u_triv[j] >= NT)
             return STATUS_BAD_ARGUMENTS;
     for (int j = 0; j < p->nms; ++j)
-        if (p->m_state[j] < 9 || p->m_state[j] >= N || p->m_triv[j] < 3 || p->m_triv[j] >= NT)
+        if (p->m_state[j] < GRP_NMAT || p->m_state[j] >= N || p->m_triv[j] < GRP_DIM
+            || p->m_triv[j] >= NT)
             return STATUS_BAD_ARGUMENTS;
     p->t = dp;
     p->y0k = dp + p->M + 1;
     p->R1 = p->y0k + N;
-    p->tgt = p->R1 + 9;
+    p->tgt = p->R1 + GRP_NMAT;
     p->E = p->tgt + p->nm;
     p->Pm = p->E + (size_t)p->nus * (size_t)p->k0;
     p->steps = steps;
     p->nz = p->k0 + (p->M - 1) * N;
     p->nu = p->k0 + (p->M - 1) * NT;
     return STATUS_OK;
-}
-
-/* vee log(Q) of a rotation: atan2 of the skew part's norm against the trace
- * everywhere; near pi (cos < -0.7, where the skew part vanishes) the axis
- * from the largest column of the symmetric part, signed by the skew part */
-static void sh_log(const double* Q, double* x)
-{
-    double c = 0.5 * (Q[0] + Q[4] + Q[8] - 1.0);
-    c = c > 1.0 ? 1.0 : (c < -1.0 ? -1.0 : c);
-    const double w[3] = {0.5 * (Q[7] - Q[5]), 0.5 * (Q[2] - Q[6]), 0.5 * (Q[3] - Q[1])};
-    const double s = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
-    const double th = atan2(s, c);
-    if (c > -0.7) {
-        const double f = s > 0.0 ? th / s : 1.0;
-        for (int q = 0; q < 3; ++q)
-            x[q] = f * w[q];
-        return;
-    }
-    /* (Q + Q^T)/2 - c I = (1 - c) a a^T */
-    double B[9];
-    for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k)
-            B[3 * i + k] = 0.5 * (Q[3 * i + k] + Q[3 * k + i]) - (i == k ? c : 0.0);
-    int k = 0;
-    if (B[4] > B[3 * k + k])
-        k = 1;
-    if (B[8] > B[3 * k + k])
-        k = 2;
-    const double nrm = sqrt(B[3 * k + k] * (1.0 - c));
-    double a[3] = {B[k] / nrm, B[3 + k] / nrm, B[6 + k] / nrm};
-    if (a[0] * w[0] + a[1] * w[1] + a[2] * w[2] < 0.0)
-        for (int q = 0; q < 3; ++q)
-            a[q] = -a[q];
-    for (int q = 0; q < 3; ++q)
-        x[q] = th * a[q];
-}
-
-/* I + sign/2 hat(x) + d hat(x)^2: J_r^{-1}(x) (sign +1) or J_l^{-1}(x) (sign -1) */
-static void sh_jinv(const double* x, double sign, double* Jm)
-{
-    const double t2 = x[0] * x[0] + x[1] * x[1] + x[2] * x[2];
-    double d, dd;
-    so3_jrinv_d(t2, &d, &dd);
-    for (int i = 0; i < 3; ++i)
-        for (int k = 0; k < 3; ++k)
-            Jm[3 * i + k] = (i == k ? 1.0 - d * t2 : 0.0) + d * x[i] * x[k];
-    const double h = 0.5 * sign;
-    Jm[1] -= h * x[2];
-    Jm[2] += h * x[1];
-    Jm[3] += h * x[2];
-    Jm[5] -= h * x[0];
-    Jm[6] -= h * x[1];
-    Jm[7] += h * x[0];
 }
 
 static int sh_integrate(const sh_prob* p, const double* y, double h, int nc, const int* cols,
@@ -1506,7 +1615,7 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         const double h = (p->t[i + 1] - p->t[i]) / (double)p->steps;
         double* st = states + (size_t)i * ns * N;
         /* the theta columns of a left-invariant flow are known (sasaki.bvp.kernel) */
-        const int rot_cols = (i > 0 && RK_ROT_FREE) ? 3 : 0;
+        const int rot_cols = (i > 0 && RK_ROT_FREE) ? GRP_DIM : 0;
         int nc = 0;
         const int* cols = 0;
         if (Jm) {
@@ -1517,24 +1626,22 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
         const double* ye = st + p->steps * N;
         const int last = i == M - 1;
         const double* Rref = last ? p->R1 : z + k0 + i * N;
-        double Q[9], x[3];
-        for (int a = 0; a < 3; ++a)
-            for (int b = 0; b < 3; ++b)
-                Q[3 * a + b] = Rref[a] * ye[b] + Rref[3 + a] * ye[3 + b] + Rref[6 + a] * ye[6 + b];
-        sh_log(Q, x);
-        for (int q = 0; q < 3; ++q)
+        double Q[GRP_NMAT], x[GRP_DIM];
+        grp_between(Rref, ye, Q);
+        grp_log(Q, x);
+        for (int q = 0; q < GRP_DIM; ++q)
             F[row + q] = x[q];
-        const int nr = last ? 3 + p->nm : NT;
+        const int nr = last ? GRP_DIM + p->nm : NT;
         if (last)
             for (int m = 0; m < p->nm; ++m) {
                 double v = -p->tgt[m];
                 for (int c = 0; c < p->nms; ++c)
                     v += p->Pm[m * p->nms + c] * ye[p->m_state[c]];
-                F[row + 3 + m] = v;
+                F[row + GRP_DIM + m] = v;
             }
         else
-            for (int q = 0; q < N - 9; ++q)
-                F[row + 3 + q] = ye[9 + q] - Rref[9 + q];
+            for (int q = 0; q < N - GRP_NMAT; ++q)
+                F[row + GRP_DIM + q] = ye[GRP_NMAT + q] - Rref[GRP_NMAT + q];
         if (Jm) {
             const int ncs = i == 0 ? k0 : NT, col0 = i == 0 ? 0 : k0 + (i - 1) * NT;
             /* Sf: the segment's STM columns (NT x ncs); of u0 through E */
@@ -1550,18 +1657,25 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
                 for (int k = 0; k < NT; ++k)
                     for (int c = 0; c < ncs; ++c)
                         w->Sf[k * ncs + c] = c < rot_cols ? 0.0 : w->S[k * nc + c - rot_cols];
-            if (rot_cols) /* theta block: Rend^T R_start */
-                for (int a = 0; a < 3; ++a)
-                    for (int b = 0; b < 3; ++b)
-                        w->Sf[a * ncs + b] = ye[a] * y[b] + ye[3 + a] * y[3 + b] + ye[6 + a] * y[6 + b];
-            double Ji[9];
-            sh_jinv(x, 1.0, Ji);
-            for (int a = 0; a < 3; ++a)
-                for (int c = 0; c < ncs; ++c)
-                    Jm[(size_t)(row + a) * nu + col0 + c] = Ji[3 * a] * w->Sf[c]
-                                                          + Ji[3 * a + 1] * w->Sf[ncs + c]
-                                                          + Ji[3 * a + 2] * w->Sf[2 * ncs + c];
-            for (int m = 0; m < nr - 3; ++m)
+            if (rot_cols) { /* theta block: Ad of Rend^{-1} R_start */
+                double Qs[GRP_NMAT], Ad[GRP_DIM * GRP_DIM];
+                grp_between(ye, y, Qs);
+                grp_adjoint(Qs, Ad);
+                for (int a = 0; a < GRP_DIM; ++a)
+                    for (int b = 0; b < GRP_DIM; ++b)
+                        w->Sf[a * ncs + b] = Ad[GRP_DIM * a + b];
+            }
+            double Ji[GRP_DIM * GRP_DIM];
+            grp_jr_inv(x, Ji);
+            for (int a = 0; a < GRP_DIM; ++a)
+                for (int c = 0; c < ncs; ++c) {
+                    /* left to right, as the written-out sum of three it stands for */
+                    double v = Ji[GRP_DIM * a] * w->Sf[c];
+                    for (int q = 1; q < GRP_DIM; ++q)
+                        v += Ji[GRP_DIM * a + q] * w->Sf[q * ncs + c];
+                    Jm[(size_t)(row + a) * nu + col0 + c] = v;
+                }
+            for (int m = 0; m < nr - GRP_DIM; ++m)
                 for (int c = 0; c < ncs; ++c) {
                     double v;
                     if (last) {
@@ -1569,19 +1683,19 @@ static int sh_residual(const sh_prob* p, const double* z, double* F, double* Jm,
                         for (int q = 0; q < p->nms; ++q)
                             v += p->Pm[m * p->nms + q] * w->Sf[p->m_triv[q] * ncs + c];
                     } else {
-                        v = w->Sf[(3 + m) * ncs + c];
+                        v = w->Sf[(GRP_DIM + m) * ncs + c];
                     }
-                    Jm[(size_t)(row + 3 + m) * nu + col0 + c] = v;
+                    Jm[(size_t)(row + GRP_DIM + m) * nu + col0 + c] = v;
                 }
             if (!last) {
                 const int c = k0 + i * NT;
-                double Jl[9];
-                sh_jinv(x, -1.0, Jl);
-                for (int a = 0; a < 3; ++a)
-                    for (int b = 0; b < 3; ++b)
-                        Jm[(size_t)(row + a) * nu + c + b] = -Jl[3 * a + b];
-                for (int q = 0; q < NT - 3; ++q)
-                    Jm[(size_t)(row + 3 + q) * nu + c + 3 + q] = -1.0;
+                double Jl[GRP_DIM * GRP_DIM];
+                grp_jl_inv(x, Jl);
+                for (int a = 0; a < GRP_DIM; ++a)
+                    for (int b = 0; b < GRP_DIM; ++b)
+                        Jm[(size_t)(row + a) * nu + c + b] = -Jl[GRP_DIM * a + b];
+                for (int q = 0; q < NT - GRP_DIM; ++q)
+                    Jm[(size_t)(row + GRP_DIM + q) * nu + c + GRP_DIM + q] = -1.0;
             }
         }
         row += nr;
@@ -1603,6 +1717,40 @@ static double sh_inf(const double* v, int n)
     return m;
 }
 
+/* The residual norm of sasaki.bvp.shooting.Shooter.norm: |F|_inf, or (rel) each
+ * jet row of a node's continuity block divided by max(1, |that jet at the node|_inf):
+ * a relative test where the jets are large (the minimum command's W3, W4 reach
+ * 1e3, and their rows' rounding floor then sits above an absolute 1e-10) */
+static double sh_norm(const sh_prob* p, const double* z, const double* F)
+{
+    if (!p->rel)
+        return sh_inf(F, p->nu);
+    double m = 0.0;
+    for (int i = 0; i + 1 < p->M; ++i) {
+        const double* F_i = F + (size_t)i * NT;
+        const double* v = z + p->k0 + (size_t)i * N + GRP_NMAT;
+        for (int q = 0; q < GRP_DIM; ++q) {
+            if (!isfinite(F_i[q]))
+                return INFINITY;
+            m = fabs(F_i[q]) > m ? fabs(F_i[q]) : m;
+        }
+        for (int f = 0; f < (NT - GRP_DIM) / GRP_DIM; ++f) {
+            const double* vf = v + GRP_DIM * f;
+            double s = 1.0;
+            for (int q = 0; q < GRP_DIM; ++q)
+                s = fabs(vf[q]) > s ? fabs(vf[q]) : s;
+            for (int q = 0; q < GRP_DIM; ++q) {
+                const double r = fabs(F_i[GRP_DIM + GRP_DIM * f + q]) / s;
+                if (!isfinite(r))
+                    return INFINITY;
+                m = r > m ? r : m;
+            }
+        }
+    }
+    const double e = sh_inf(F + (size_t)(p->M - 1) * NT, p->k0);
+    return e > m ? e : m;
+}
+
 static double sh_dot(const double* a, const double* b, int n)
 {
     double s = 0.0;
@@ -1620,14 +1768,12 @@ static void sh_apply(const sh_prob* p, const double* z, const double* dz, double
         const double* zi = z + p->k0 + i * N;
         const double* d = dz + p->k0 + i * NT;
         double* o = out + p->k0 + i * N;
-        double a[3] = {alpha * d[0], alpha * d[1], alpha * d[2]}, s1, s2, E[9];
-        so3_coeffs(a, &s1, &s2, 0);
-        so3_exp(a, s1, s2, E);
-        for (int r = 0; r < 3; ++r)
-            for (int k = 0; k < 3; ++k)
-                o[3 * r + k] = zi[3 * r] * E[k] + zi[3 * r + 1] * E[3 + k] + zi[3 * r + 2] * E[6 + k];
-        for (int q = 0; q < N - 9; ++q)
-            o[9 + q] = zi[9 + q] + alpha * d[3 + q];
+        double a[GRP_DIM];
+        for (int q = 0; q < GRP_DIM; ++q)
+            a[q] = alpha * d[q];
+        grp_rmul_exp(zi, a, o);
+        for (int q = 0; q < N - GRP_NMAT; ++q)
+            o[GRP_NMAT + q] = zi[GRP_NMAT + q] + alpha * d[GRP_DIM + q];
     }
 }
 
@@ -1772,7 +1918,7 @@ static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F
     sh_apply(p, z, sc->dz, 1.0, sc->trial);
     memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
     sh_residual(p, z, F, 0, states, w);
-    sh_push(L, sh_inf(F, p->nu));
+    sh_push(L, sh_norm(p, z, F));
 }
 
 /* Chord iterations with the fixed Jacobian Jm, as sasaki.bvp.shooting.Shooter.chord:
@@ -1795,7 +1941,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
         return STATUS_SINGULAR;
     }
     sh_residual(p, z, F, 0, states, w);
-    double fn = sh_inf(F, nu);
+    double fn = sh_norm(p, z, F);
     sh_push(L, fn);
     for (k = 0; k <= max_iter; ++k) {
         if (!isfinite(fn)) {
@@ -1816,7 +1962,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             break;
         sh_apply(p, z, sc.dz, 1.0, sc.trial);
         sh_residual(p, sc.trial, sc.Ft, 0, states, w);
-        const double ft = sh_inf(sc.Ft, nu);
+        const double ft = sh_norm(p, sc.trial, sc.Ft);
         sh_push(L, ft);
         if (!(ft <= 0.5 * fn || (fn <= 1e3 * tol && ft <= 4.0 * fn))) {
             sh_residual(p, z, F, 0, states, w); /* states of the returned z, not the trial */
@@ -1849,7 +1995,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         return STATUS_NO_MEMORY;
     int status = STATUS_NOT_CONVERGED, k = 0, fresh = 1;
     sh_residual(p, z, F, Jm, states, w);
-    double fn = sh_inf(F, nu);
+    double fn = sh_norm(p, z, F);
     sh_push(L, fn);
     sh_best(L, fn, z);
     while (k < max_iter) {
@@ -1908,7 +2054,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         memcpy(z, sc.trial, sizeof(double) * nz);
         memcpy(F, sc.Ft, sizeof(double) * nu);
-        fn = sh_inf(F, nu);
+        fn = sh_norm(p, z, F);
         fresh = 0;
         sh_push(L, fn);
         sh_best(L, fn, z);
@@ -2005,8 +2151,14 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         n = n_fixed;
     } else {
         double ec = 0.0;
-        for (int q = 0; q < nu; ++q)
-            ec = fmax(ec, fabs(F2[q] - F[q]));
+        if (pc.rel) {
+            for (int q = 0; q < nu; ++q)
+                dz[q] = F2[q] - F[q];
+            ec = sh_norm(&pc, z, dz);
+        } else {
+            for (int q = 0; q < nu; ++q)
+                ec = fmax(ec, fabs(F2[q] - F[q]));
+        }
         ec *= (rich + 1.0) / rich;
         const double r = pow(ec / (0.5 * int_tol), 1.0 / order);
         n = (long)ceil(n_c * r);
@@ -2056,8 +2208,14 @@ static int shoot_solve(const double* P, const int* ip, const double* dp, long n_
         ph.steps = n / 2;
         sh_residual(&ph, z, Fh, 0, scr, &w);
         double e = 0.0;
-        for (int q = 0; q < nu; ++q)
-            e = fmax(e, fabs(Fh[q] - F[q]));
+        if (ph.rel) {
+            for (int q = 0; q < nu; ++q)
+                Fh[q] -= F[q];
+            e = sh_norm(&ph, z, Fh);
+        } else {
+            for (int q = 0; q < nu; ++q)
+                e = fmax(e, fabs(Fh[q] - F[q]));
+        }
         e /= rich;
         *err = e;
         if (e <= int_tol)
@@ -2076,6 +2234,49 @@ done:
     free(mem);
     free(piv);
     return status;
+}
+
+/* The group seam of kernels/group_so3.h, one operation per call (tests/test_group.py
+ * checks it against sasaki.group): op 0 the sizes, out = [GRP_DIM, GRP_NMAT];
+ * 1 exp(a); 2 log(a); 3 J_r^{-1}(a); 4 J_l^{-1}(a); 5 a^{-1} b; 6 a exp(b);
+ * 7 Ad_a; 8 a reorthonormalised.  Elements and matrices GRP_NMAT or
+ * GRP_DIM^2 entries row-major, algebra vectors GRP_DIM.  Returns STATUS_OK, or
+ * STATUS_BAD_ARGUMENTS for an unknown op. */
+int cubic_group_p(int op, const double* a, const double* b, double* out)
+{
+    switch (op) {
+    case 0:
+        out[0] = GRP_DIM;
+        out[1] = GRP_NMAT;
+        return STATUS_OK;
+    case 1:
+        grp_exp(a, out);
+        return STATUS_OK;
+    case 2:
+        grp_log(a, out);
+        return STATUS_OK;
+    case 3:
+        grp_jr_inv(a, out);
+        return STATUS_OK;
+    case 4:
+        grp_jl_inv(a, out);
+        return STATUS_OK;
+    case 5:
+        grp_between(a, b, out);
+        return STATUS_OK;
+    case 6:
+        grp_rmul_exp(a, b, out);
+        return STATUS_OK;
+    case 7:
+        grp_adjoint(a, out);
+        return STATUS_OK;
+    case 8:
+        memcpy(out, a, sizeof(double) * GRP_NMAT);
+        grp_reorthonormalise(out);
+        return STATUS_OK;
+    default:
+        return STATUS_BAD_ARGUMENTS;
+    }
 }
 
 int cubic_cf4_p(const double* y0, double t0, double h, long n_steps, const double* P, double* states)
