@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from sasaki import so3
+from sasaki.group import DEFAULT_GROUP as GROUP
 
 __all__ = ["euclidean_guess", "expm_small"]
 
@@ -138,7 +138,7 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     for f, v in jets0.items():
         known[int(f[1:]) + 1] = [float(a) for a in v]
     endc = {0: [float(v) for v in X],
-            1: (so3.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()}
+            1: (GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()}
     for f, v in jetsT.items():
         endc[int(f[1:]) + 1] = [float(a) for a in v]
     unk = [i for i in range(d) if i not in known]
@@ -160,7 +160,7 @@ def _mixed_start(d, E, C, X, Om0, Om1, jets0, jetsT):
     e = [[1.0 if i == k else 0.0 for i in range(d)] for k in range(d)]
     rows = [e[0], e[1], E[0], E[1]]
     rhs = [[0.0] * 3, [float(v) for v in Om0], [float(v) for v in X],
-           (so3.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
+           (GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
     for base, jets in ((e, jets0), (E, jetsT)):
         for f, v in jets.items():
             if f == "M":
@@ -191,5 +191,5 @@ def _guess_jets(spec, d, c, T, E, Z0, times):
     x = Zt[:, 0]
     jets = Zt[:, 1 : spec.order + 2].copy()
     for i in range(m):  # W0 = J_r(x) x'
-        jets[i, 0] = so3.right_jacobian1(x[i]) @ jets[i, 0]
+        jets[i, 0] = GROUP.right_jacobian1(x[i]) @ jets[i, 0]
     return x, jets

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from sasaki import so3
+from sasaki.group import DEFAULT_GROUP as GROUP
 
 from .budget import TimeBudget, TooLarge, memory_limit, seconds_per_residual, states_bytes
 from .flat import euclidean_guess
@@ -29,10 +29,10 @@ class Instance:
         self.spec = spec
         self.T = T
         self.bound = bound
-        X = so3.log(R0.T @ R1)
+        X = GROUP.log(GROUP.between(R0, R1))
         sv = s if s_vel is None else s_vel
         self.R0 = R0
-        self.R1 = R1 if s == 1.0 else R0 @ so3.exp(s * X)
+        self.R1 = R1 if s == 1.0 else GROUP.compose(R0, GROUP.exp(s * X))
         self.X = s * X
         self.Om0, self.Om1 = sv * Om0, sv * Om1
         self.jets0, self.jetsT = {}, {}
@@ -77,7 +77,7 @@ class Instance:
         (:func:`free_motion`) solves every problem; at ``s = 1`` this is the data."""
         new = copy.copy(self)
         if s != 1.0:
-            new.R1 = R_free @ so3.exp(s * so3.log(R_free.T @ self.R1))
+            new.R1 = GROUP.geodesic(R_free, self.R1, s)
             new.Om1 = (1.0 - s) * Om_free + s * self.Om1
             new.jets0 = {f: s * v for f, v in self.jets0.items()}
             new.jetsT = {f: s * v for f, v in self.jetsT.items()}
@@ -86,7 +86,7 @@ class Instance:
     def y0_known(self):
         """The initial state ``(n,)`` with the unknown jets zeroed."""
         y = np.zeros(self.spec.n)
-        y[:9] = self.R0.ravel()
+        y[: GROUP.n_mat] = self.R0.ravel()
         y[STATE["W0"]] = self.Om0
         for f, v in self.jets0.items():
             y[STATE[f]] = v
@@ -106,9 +106,9 @@ def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarra
     u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
     nodes = []
     for i in range(1, M):
-        y = np.empty(spec.n)
-        y[:9] = (inst.R0 @ so3.exp1(x[i])).ravel()  # one vector: the fast path
-        y[9:] = jets[i].ravel()
+        y, nm = np.empty(spec.n), GROUP.n_mat
+        y[:nm] = GROUP.compose(inst.R0, GROUP.exp1(x[i])).ravel()  # one vector: the fast path
+        y[nm:] = jets[i].ravel()
         nodes.append(y)
     return Iterate(u0, nodes), jets
 
@@ -139,7 +139,7 @@ def free_motion(inst: Instance, M: int, n: int, method: str,
         backend = "numpy" if inst.bound.system.clib is None else "c"
         budget.check(seconds_per_residual(M, n, inst.spec.n_triv, backend, jac=False))
     y = np.zeros(inst.spec.n)
-    y[:9] = inst.R0.ravel()
+    y[: GROUP.n_mat] = inst.R0.ravel()
     y[STATE["W0"]] = inst.Om0
     nodes, h = [], inst.T / M / n
     for i in range(M):

@@ -13,6 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.integration import Trajectory
 
 from ..status import Status
@@ -135,7 +136,7 @@ class Context:
         if sigma == 1.0:
             return self.bound
         J = self.params["J"]
-        Js = (1.0 - sigma) * (np.trace(J) / 3.0) * np.eye(3) + sigma * J
+        Js = GROUP.blend_inertia(J, sigma)
         return self.system.bind(**{**self.params, "J": Js})
 
     def shooter(self, inst: Instance, M: int, n: int, keep: bool = True) -> Shooter:

@@ -28,6 +28,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from sasaki.group import DEFAULT_GROUP as GROUP
+
 from .instance import Instance, free_motion
 from .problems import STATE
 from .shooting import Iterate
@@ -78,7 +80,7 @@ class FreeMotionPath:
         it, y = free_motion(inst, M, n, method, budget)
         if not (np.isfinite(y).all() and all(np.isfinite(v).all() for v in it.nodes)):
             return None
-        R_f, Om_f = y[:9].reshape(3, 3).copy(), y[STATE["W0"]].copy()
+        R_f, Om_f = GROUP.element(y).copy(), y[STATE["W0"]].copy()
         return Family(lambda s: inst if s == 1.0 else inst.toward(R_f, Om_f, s), it)
 
 

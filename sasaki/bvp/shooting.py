@@ -33,7 +33,7 @@ import numpy as np
 # (scipy's lazy submodule loading), more than a whole solve
 from scipy.linalg import lu_factor, lu_solve
 
-from sasaki import so3
+from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.status import Status
 
 from .budget import c_iterations, seconds_per_residual
@@ -178,15 +178,16 @@ class Shooter:
         for i in range(M):
             states, stm = outs[i]
             yend = states[-1]
-            Rend = yend[:9].reshape(3, 3)
+            Rend = GROUP.element(yend)
             last = i == M - 1
-            Rref = self.R1 if last else starts[i + 1][:9].reshape(3, 3)
-            x = so3.log(Rref.T @ Rend)
+            Rref = self.R1 if last else GROUP.element(starts[i + 1])
+            x = GROUP.log(GROUP.between(Rref, Rend))
             if last:
                 rv = self.P @ yend[self.match_state] - self.target_vector
                 Fi = np.concatenate([x, rv])
             else:
-                Fi = np.concatenate([x, yend[9:] - starts[i + 1][9:]])
+                nm = GROUP.n_mat
+                Fi = np.concatenate([x, yend[nm:] - starts[i + 1][nm:]])
             F[row : row + Fi.size] = Fi
             if jac:
                 # columns of the segment's own start
@@ -197,16 +198,16 @@ class Shooter:
                     c = k0 + (i - 1) * nt
                     cols = slice(c, c + nt)
                     S = stm
-                Jr_inv = so3.right_jacobian_inv1(x)
+                Jr_inv, g = GROUP.right_jacobian_inv1(x), GROUP.dim
                 if last:
-                    block = np.vstack([Jr_inv @ S[0:3], self.P @ S[self.match_triv]])
+                    block = np.vstack([Jr_inv @ S[0:g], self.P @ S[self.match_triv]])
                 else:
-                    block = np.vstack([Jr_inv @ S[0:3], S[3:]])
+                    block = np.vstack([Jr_inv @ S[0:g], S[g:]])
                 Jm[row : row + Fi.size, cols] = block
                 if not last:
                     c = k0 + i * nt
-                    Jm[row : row + 3, c : c + 3] = -so3.left_jacobian_inv1(x)
-                    Jm[row + 3 : row + nt, c + 3 : c + nt] = -np.eye(nt - 3)
+                    Jm[row : row + g, c : c + g] = -GROUP.left_jacobian_inv1(x)
+                    Jm[row + g : row + nt, c + g : c + nt] = -np.eye(nt - g)
             row += Fi.size
         return F, Jm, outs
 
@@ -214,18 +215,18 @@ class Shooter:
         new = Iterate(it.u0 + alpha * dz[: self.k0], [])
         for i, y in enumerate(it.nodes):
             d = alpha * dz[self.k0 + i * self.nt : self.k0 + (i + 1) * self.nt]
-            z = y.copy()
-            z[:9] = (y[:9].reshape(3, 3) @ so3.exp(d[:3])).ravel()
-            z[9:] = y[9:] + d[3:]
+            z, g, nm = y.copy(), GROUP.dim, GROUP.n_mat
+            z[:nm] = GROUP.compose(GROUP.element(y), GROUP.exp(d[:g])).ravel()
+            z[nm:] = y[nm:] + d[g:]
             new.nodes.append(z)
         return new
 
     def difference(self, a: Iterate, b: Iterate) -> np.ndarray:
         """``dz`` with ``apply(a, dz) == b`` (node rotations by ``log(R_a^T R_b)``)."""
-        parts = [b.u0 - a.u0]
+        parts, nm = [b.u0 - a.u0], GROUP.n_mat
         for ya, yb in zip(a.nodes, b.nodes):
-            parts.append(so3.log(ya[:9].reshape(3, 3).T @ yb[:9].reshape(3, 3)))
-            parts.append(yb[9:] - ya[9:])
+            parts.append(GROUP.log(GROUP.between(GROUP.element(ya), GROUP.element(yb))))
+            parts.append(yb[nm:] - ya[nm:])
         return np.concatenate(parts)
 
     def scale(self, it):
