@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.integration import Trajectory
 from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
@@ -136,7 +137,7 @@ class Problem:
         if sigma == 1.0:
             return self.bound
         J = self.params["J"]
-        Js = (1.0 - sigma) * (np.trace(J) / 3.0) * np.eye(3) + sigma * J
+        Js = GROUP.blend_inertia(J, sigma)
         return self.system.bind(**{**self.params, "J": Js})
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
