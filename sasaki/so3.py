@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -69,6 +70,10 @@ __all__ = [
     "quaternion_matrix",
     "matrix_quaternion",
     "quaternion_multiply",
+    "SINC_SERIES",
+    "COSC_SERIES",
+    "D_SERIES",
+    "horner",
 ]
 
 Array = NDArray[np.float64]
@@ -77,11 +82,20 @@ _I3 = np.eye(3)
 
 # Taylor coefficients in t^2.
 #   sin(t)/t           = sum_k (-1)^k t^(2k) / (2k+1)!
+#   (1 - cos t)/t^2    = sum_k (-1)^k t^(2k) / (2k+2)!
 #   (t - sin t)/t^3    = sum_k (-1)^k t^(2k) / (2k+3)!
 #   1/t^2 - cot(t/2)/(2t) = sum_k D_SERIES[k] t^(2k)   (Bernoulli numbers;
 #   coefficients from sympy.series, checked against mpmath in the tests)
-_SINC_SERIES = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(4))
+#: ``sin(t)/t = sum_k SINC_SERIES[k] t^(2k)``, 10 terms: for ``t < 1`` the first
+#: omitted one is below 1e-18 (the CasADi charts of :mod:`sasaki.ocp.collocation`
+#: use all of them; :func:`exp` only the first 4, below ``t = 1e-3``)
+SINC_SERIES = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(10))
+#: ``(1 - cos t)/t^2 = sum_k COSC_SERIES[k] t^(2k)``, 10 terms (below 1e-19 for ``t < 1``)
+COSC_SERIES = tuple((-1) ** k / math.factorial(2 * k + 2) for k in range(10))
+_SINC_SERIES = SINC_SERIES[:4]  # enough below _SINC_SMALL
 _C_SERIES = tuple((-1) ** k / math.factorial(2 * k + 3) for k in range(10))
+#: ``1/t^2 - cot(t/2)/(2t) = sum_k D_SERIES[k] t^(2k)``, the coefficient of the inverse
+#: Jacobians (:func:`right_jacobian_inv`), 18 terms: for ``t < 2`` below 1e-17 relative
 D_SERIES = (
     1 / 12,
     1 / 720,
@@ -125,10 +139,32 @@ def _as_mat(R: ArrayLike, name: str) -> Array:
     return R
 
 
-def _horner(coeffs: tuple[float, ...], t2: Array) -> Array:
-    out = np.full_like(t2, coeffs[-1])
-    for c in coeffs[-2::-1]:
-        out = out * t2 + c
+def horner(coeffs: tuple[float, ...], s: Any) -> Any:
+    """The polynomial ``sum_k coeffs[k] s^k`` by Horner's rule.
+
+    One evaluation for floats, numpy arrays and CasADi expressions alike (the
+    series of this module, e.g. :data:`SINC_SERIES` in ``s = t^2``), so every
+    path rounds the same way.
+
+    Parameters
+    ----------
+    coeffs : tuple of float
+        At least two coefficients, the constant first.
+    s : float, ndarray or casadi.SX/MX
+        Anything with ``*`` and ``+`` by floats.
+
+    Returns
+    -------
+    The type of ``s``.
+
+    Examples
+    --------
+    >>> horner(SINC_SERIES, 0.25) == math.sin(0.5) / 0.5
+    True
+    """
+    out = coeffs[-1] * s + coeffs[-2]
+    for c in coeffs[-3::-1]:
+        out = out * s + c
     return out
 
 
@@ -136,7 +172,7 @@ def _sinc(t: Array) -> Array:
     """``sin(t)/t`` (1 at 0)."""
     small = t < _SINC_SMALL
     ts = np.where(small, 1.0, t)
-    return np.where(small, _horner(_SINC_SERIES, t * t), np.sin(ts) / ts)
+    return np.where(small, horner(_SINC_SERIES, t * t), np.sin(ts) / ts)
 
 
 def _coef_b(t: Array) -> Array:
@@ -149,7 +185,7 @@ def _coef_c(t: Array) -> Array:
     """``(t - sin t)/t^3``."""
     small = t < _C_SMALL
     ts = np.where(small, 1.0, t)
-    return np.where(small, _horner(_C_SERIES, t * t), (ts - np.sin(ts)) / ts**3)
+    return np.where(small, horner(_C_SERIES, t * t), (ts - np.sin(ts)) / ts**3)
 
 
 def _coef_d(t: Array) -> Array:
@@ -158,7 +194,7 @@ def _coef_d(t: Array) -> Array:
     ts = np.where(small, 1.0, t)
     h = 0.5 * ts
     direct = (1.0 - h * np.cos(h) / np.sin(h)) / (ts * ts)
-    return np.where(small, _horner(D_SERIES, t * t), direct)
+    return np.where(small, horner(D_SERIES, t * t), direct)
 
 
 def _outer(x: Array) -> Array:
@@ -532,15 +568,8 @@ def left_jacobian_inv(x: ArrayLike) -> Array:
 # ---------------------------------------------------------------------------
 # One 3-vector in Python floats (see "Single-vector fast paths" above)
 # ---------------------------------------------------------------------------
-def _horner1(coeffs: tuple[float, ...], t2: float) -> float:
-    out = coeffs[-1]
-    for c in coeffs[-2::-1]:
-        out = out * t2 + c
-    return out
-
-
 def _sinc1(t: float) -> float:
-    return _horner1(_SINC_SERIES, t * t) if t < _SINC_SMALL else math.sin(t) / t
+    return horner(_SINC_SERIES, t * t) if t < _SINC_SMALL else math.sin(t) / t
 
 
 def _norm1(x) -> tuple[float, float, float, float]:
@@ -591,14 +620,14 @@ def right_jacobian1(x: ArrayLike) -> Array:
     """
     a, b, c, t = _norm1(x)
     s = _sinc1(0.5 * t)
-    cc = _horner1(_C_SERIES, t * t) if t < _C_SMALL else (t - math.sin(t)) / t**3
+    cc = horner(_C_SERIES, t * t) if t < _C_SMALL else (t - math.sin(t)) / t**3
     return _sym_plus_skew(_sinc1(t), -0.5 * s * s, cc, a, b, c)
 
 
 def _jac_inv1(x: ArrayLike, half: float) -> Array:
     a, b, c, t = _norm1(x)
     if t < _D_SMALL:
-        d = _horner1(D_SERIES, t * t)
+        d = horner(D_SERIES, t * t)
     else:
         h = 0.5 * t
         d = (1.0 - h * math.cos(h) / math.sin(h)) / (t * t)
@@ -659,8 +688,8 @@ def right_jacobian_inv_derivative(u: ArrayLike, w: ArrayLike) -> Array:
     w = np.asarray(w, dtype=float)
     s = float(u @ u)
     if s < 1.0:
-        d = _horner1(D_SERIES, s)
-        dd = _horner1(DD_SERIES, s)
+        d = horner(D_SERIES, s)
+        dd = horner(DD_SERIES, s)
     else:
         t = math.sqrt(s)
         cot_h = math.sin(t) / (1.0 - math.cos(t))

@@ -48,7 +48,6 @@ this module works without it.
 """
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -58,7 +57,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
-from ..so3 import D_SERIES  # the inverse-Jacobian series: one home, in so3
+from ..so3 import COSC_SERIES, D_SERIES, SINC_SERIES, horner  # the series: one home, in so3
 from ..tableaux import gauss_legendre
 
 __all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
@@ -66,12 +65,6 @@ __all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
            "lagrange", "run_ipopt", "sx_jr_inv_apply", "sx_quat_exp", "sx_quat_mul", "unpack"]
 
 Array = NDArray[np.float64]
-
-# Taylor coefficients in s = t^2 of sin(t)/t and (1 - cos t)/t^2, used for
-# s < 1: the first omitted terms are below 1e-18 there.
-_SINC_S = tuple((-1) ** k / math.factorial(2 * k + 1) for k in range(10))
-_COSC_S = tuple((-1) ** k / math.factorial(2 * k + 2) for k in range(10))
-
 
 def casadi_module() -> Any:
     """``casadi``, or an ``ImportError`` saying how to install it."""
@@ -145,21 +138,14 @@ def differentiation_matrix(nodes: Array) -> Array:
 # ---------------------------------------------------------------------------
 # SO(3) in CasADi (functions of s = |theta|^2, which is smooth at 0)
 # ---------------------------------------------------------------------------
-def _series(coeffs: tuple[float, ...], s: Any) -> Any:
-    out = coeffs[-1]
-    for c in coeffs[-2::-1]:
-        out = out * s + c
-    return out
-
-
 def sx_quat_exp(ca: Any, th: Any) -> Any:
     """The unit quaternion ``(cos(t/2), sin(t/2) th / t)`` of ``exp(hat(th))``, ``t = |th|``,
     scalar first, as a 4-vector SX."""
     s = 0.25 * ca.dot(th, th)  # (t/2)^2
     big = ca.fmax(s, 1.0)
     u = ca.sqrt(big)
-    a = ca.if_else(s < 1.0, _series(_SINC_S, s), ca.sin(u) / u)
-    b = ca.if_else(s < 1.0, _series(_COSC_S, s), (1.0 - ca.cos(u)) / big)
+    a = ca.if_else(s < 1.0, horner(SINC_SERIES, s), ca.sin(u) / u)
+    b = ca.if_else(s < 1.0, horner(COSC_SERIES, s), (1.0 - ca.cos(u)) / big)
     return ca.vertcat(1.0 - s * b, 0.5 * a * th)
 
 
@@ -174,7 +160,7 @@ def sx_jr_inv_apply(ca: Any, th: Any, om: Any) -> Any:
     s = ca.dot(th, th)
     big = ca.fmax(s, 4.0)  # so3 switches at |theta| = 2
     h = 0.5 * ca.sqrt(big)
-    d = ca.if_else(s < 4.0, _series(D_SERIES, s), (1.0 - h * ca.cos(h) / ca.sin(h)) / big)
+    d = ca.if_else(s < 4.0, horner(D_SERIES, s), (1.0 - h * ca.cos(h) / ca.sin(h)) / big)
     tx = ca.cross(th, om)
     return om + 0.5 * tx + d * ca.cross(th, tx)
 
