@@ -8,6 +8,7 @@ torque is ``tau = J W1`` (``nabla_Omega Omega = -J^-1 (J Omega x Omega)``) and
 (the feed-forward) is the expression above, and ``u = W2`` is the paper's
 proxy input.  This is the one home of that formula in the runtime; the
 derivation's (``sasaki.derive.functionals.command_velocity``) is the same.
+The connection ``nabla`` is :func:`sasaki.so3.nabla`'s, its one runtime home.
 """
 from __future__ import annotations
 
@@ -16,26 +17,7 @@ from numpy.typing import ArrayLike
 
 from . import so3, validation
 
-__all__ = ["nabla", "command", "torque"]
-
-
-def nabla(J: np.ndarray, Jinv: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``nabla_a b``, batched: :func:`sasaki.so3.nabla` (the connection's one home) in
-    the argument order of this module's earlier formula.
-
-    Parameters
-    ----------
-    J : ndarray, shape=[3, 3]
-    Jinv : ndarray, shape=[3, 3]
-        ``J^-1``; :func:`sasaki.so3.nabla` computes it from ``J`` (the same bits
-        as ``numpy.linalg.inv(J)``).
-    a, b : ndarray, shape=[..., 3]
-
-    Returns
-    -------
-    ndarray, shape=[..., 3]
-    """
-    return so3.nabla(J, a, b)
+__all__ = ["command", "torque"]
 
 
 def torque(J: ArrayLike, W1: ArrayLike) -> np.ndarray:

@@ -194,7 +194,7 @@ def test_nabla_is_the_earlier_formula_bit_for_bit(seed):
     a, b = rng.normal(size=(2, 200, 3))
     old = _old_nabla(J, np.linalg.inv(J), a, b)
     assert np.array_equal(so3.nabla(J, a, b), old)
-    assert np.array_equal(command.nabla(J, np.linalg.inv(J), a, b), old)
+    assert not hasattr(command, "nabla")  # the connection has one runtime home, so3
     # the feed-forward command, as it was computed
     W2 = rng.normal(size=(200, 3))
     C, K = 0.75, 0.15

@@ -108,14 +108,12 @@ def test_plant_identities_along_a_trajectory(rng):
 
 
 def test_command_matches_connection_matrix(rng):
-    """sasaki.command.nabla and so3.nabla_matrix are the same connection."""
-    from sasaki.command import nabla
-
+    """so3.nabla (the connection the command uses) and so3.nabla_matrix agree."""
     for _ in range(5):
         A = rng.normal(size=(3, 3))
         J = A @ A.T + np.eye(3)
         a, b = rng.normal(size=3), rng.normal(size=3)
-        assert np.allclose(so3.nabla_matrix(J, a) @ b, nabla(J, np.linalg.inv(J), a, b),
+        assert np.allclose(so3.nabla_matrix(J, a) @ b, so3.nabla(J, a, b),
                            rtol=1e-13, atol=1e-13)
         assert np.allclose(so3.nabla_matrix(J, a) @ a, -np.linalg.solve(J, np.cross(J @ a, a)),
                            rtol=1e-12, atol=1e-13)

@@ -34,7 +34,7 @@ import enum
 import numpy as np
 
 from sasaki.bvp.solve import solve_bvp
-from sasaki.command import nabla
+from sasaki.so3 import nabla
 
 __all__ = ["SplineStage", "inertia_path", "knot_jets", "scale_jets", "scale_params", "seed_of",
            "segmentwise", "time_scale", "time_scaled_data"]
@@ -100,7 +100,7 @@ def knot_jets(times, R, vel, ends, J, given_end, knot_rates) -> tuple[np.ndarray
     W0, dW0 = knot_rates(times, R)
     given = np.isfinite(vel).all(axis=1)
     W0[given] = vel[given]
-    W1 = dW0 + nabla(J, np.linalg.inv(J), W0, W0)
+    W1 = dW0 + nabla(J, W0, W0)
     if given_end == "W1":
         for i, k in ((0, "W1_0"), (-1, "W1_T")):
             if given[i]:

@@ -34,7 +34,6 @@ from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.solve import _within
 from sasaki.bvp.stages import StageRecord
-from sasaki.command import nabla
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 
@@ -415,7 +414,7 @@ def _guess(maps, times, R, vel, J, m, seed=None):
         given = np.isfinite(vel).all(axis=1)
         W0[given] = vel[given]
         jets[:, 0] = W0
-        jets[:, 1] = dW0 + nabla(J, np.linalg.inv(J), W0, W0)
+        jets[:, 1] = dW0 + so3.nabla(J, W0, W0)
     z = []
     for i, k in enumerate(maps[:-1]):
         s = jets[i].ravel()
