@@ -43,11 +43,22 @@ quaternion has neither.  9 entry equations ``R_N = R1`` are rank-deficient.)
 :func:`unpack` recomposes the node matrices from ``R0`` and the charts and
 reports the distance of ``R_N`` from ``R1``.
 
+A user's problem
+----------------
+The transcription is a public tool: write any such problem as a
+:class:`Transcription` (its docstring has a worked example, a slew with bounded
+rates) and :func:`solve` it; :func:`evaluate` reads the optimum at any time.
+The SO(3) pieces, :func:`sx_quat_exp`, :func:`sx_quat_mul` and
+:func:`sx_jr_inv_apply`, use :mod:`sasaki.so3`'s series coefficients, and
+:func:`sasaki.ocp.casadi_dynamics` gives every generated system's right-hand
+side as CasADi expressions.
+
 CasADi is imported by :func:`casadi_module` on the first solve, so importing
 this module works without it.
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -60,9 +71,10 @@ from .. import so3
 from ..so3 import COSC_SERIES, D_SERIES, SINC_SERIES, horner  # the series: one home, in so3
 from ..tableaux import gauss_legendre
 
-__all__ = ["Gauss", "Transcription", "Unpacked", "build_nlp", "casadi_module",
-           "differentiation_matrix", "evaluate",
-           "lagrange", "run_ipopt", "sx_jr_inv_apply", "sx_quat_exp", "sx_quat_mul", "unpack"]
+__all__ = ["Gauss", "Solved", "Transcription", "Unpacked", "build_nlp", "casadi_module",
+           "differentiation_matrix", "evaluate", "geodesic_guess",
+           "lagrange", "run_ipopt", "solve", "sx_jr_inv_apply", "sx_quat_exp", "sx_quat_mul",
+           "unpack"]
 
 Array = NDArray[np.float64]
 
@@ -178,8 +190,54 @@ Guess = Callable[[Array], tuple[Array, Array, Array]]
 class Transcription:
     """A control problem on SO(3) (module docstring) and its collocation grid.
 
-    ``v0``, ``v1`` (nv,): the given components of ``v(0)``, ``v(T)`` (``nan``: free).
-    ``path``: ``(casadi, u) -> SX`` (p,), imposed ``<= 1`` at the Gauss points.
+    The public tool for a user's own problem on SO(3): give the dynamics of ``v``,
+    the integrand and any path constraints as functions of CasADi symbols, then
+    :func:`solve` it (or :func:`run_ipopt` and :func:`unpack` for the raw NLP).
+
+    Parameters
+    ----------
+    T : float
+        The horizon (s).
+    R0, R1 : ndarray, shape=[3, 3]
+        The end attitudes (rotations).
+    N : int
+        Collocation intervals, of length ``h = T / N``.
+    col : Gauss
+        The collocation points (``Gauss.of_degree(d)``: order ``2 d``).
+    nv, nu : int
+        Sizes of ``v`` (its first 3 entries are the body velocity ``Omega``, rad/s)
+        and of the control ``u``.
+    rhs : callable
+        ``(casadi, v (nv,) SX, u (nu,) SX) -> SX (nv,)``: ``vdot``.
+    lagrangian : callable
+        ``(casadi, v, u) -> SX`` scalar: the cost's integrand ``L``.
+    v0, v1 : ndarray, shape=[nv]
+        The given components of ``v(0)``, ``v(T)`` (``nan``: free).
+    path : callable, optional
+        ``(casadi, v, u) -> SX`` (p,), each entry imposed ``<= 1`` at the Gauss
+        points (write a bound ``g <= b`` as ``g / b``).
+
+    Examples
+    --------
+    A rest-to-rest slew of 1.2 rad about the body x axis in 10 s with the least
+    torque energy and the rates bounded, ``|Omega_i| <= 0.15`` rad/s:
+
+    >>> import numpy as np
+    >>> from sasaki import so3
+    >>> from sasaki.ocp import collocation as col
+    >>> J = np.diag([1.0, 2.0, 3.0]); Jinv = np.linalg.inv(J)
+    >>> def rhs(ca, v, u):            # J Omegadot = J Omega x Omega + u
+    ...     return ca.mtimes(ca.DM(Jinv), ca.cross(ca.mtimes(ca.DM(J), v), v) + u)
+    >>> def energy(ca, v, u):
+    ...     return 0.5 * ca.dot(u, u)
+    >>> def rate_bound(ca, v, u):     # -0.15 <= Omega_i <= 0.15, each as <= 1
+    ...     return ca.vertcat(v, -v) / 0.15
+    >>> P = col.Transcription(T=10.0, R0=np.eye(3), R1=so3.exp([1.2, 0.0, 0.0]), N=20,
+    ...                       col=col.Gauss.of_degree(3), nv=3, nu=3, rhs=rhs,
+    ...                       lagrangian=energy, v0=np.zeros(3), v1=np.zeros(3),
+    ...                       path=rate_bound)
+    >>> res = col.solve(P)                            # doctest: +SKIP
+    >>> R, Omega, u = col.evaluate(P, res.grid, np.linspace(0.0, 10.0, 101))  # doctest: +SKIP
     """
 
     T: float
@@ -193,7 +251,7 @@ class Transcription:
     lagrangian: Expr
     v0: Array
     v1: Array
-    path: Callable[[Any, Any], Any] | None = None
+    path: Callable[[Any, Any, Any], Any] | None = None
 
     @property
     def h(self) -> float:
@@ -209,7 +267,9 @@ class Transcription:
 
 
 def _n_path(ca: Any, P: Transcription) -> int:
-    return 0 if P.path is None else int(P.path(ca, ca.SX.sym("u", P.nu)).numel())
+    if P.path is None:
+        return 0
+    return int(P.path(ca, ca.SX.sym("v", P.nv), ca.SX.sym("u", P.nu)).numel())
 
 
 def _interval_function(ca: Any, P: Transcription) -> Any:
@@ -235,7 +295,7 @@ def _interval_function(ca: Any, P: Transcription) -> Any:
         g.append(sum(col.D[i, j] * allX[j] for j in range(d + 1)) - h * xdot)
         cost = cost + h * col.w[i] * P.lagrangian(ca, v, Us[i])
         if P.path is not None:
-            path.append(P.path(ca, Us[i]))
+            path.append(P.path(ca, v, Us[i]))
     x_end = sum(col.end[j] * allX[j] for j in range(d + 1))
     q_end = sx_quat_mul(ca, qk, sx_quat_exp(ca, x_end[0:3]))
     g += path + [vk1 - x_end[3:], qk1 - q_end]
@@ -453,3 +513,75 @@ def evaluate(P: Transcription, sol: Unpacked, t: ArrayLike) -> tuple[Array, Arra
         v[m], u[m] = x[:, 3:], lagrange(c[1:], s[m]) @ sol.U[kk]
         R[m] = sol.R_nodes[kk] @ so3.exp(x[:, 0:3])
     return R, v, u
+
+
+# ---------------------------------------------------------------------------
+# A user's problem, solved
+# ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Solved:
+    """The optimum of a :class:`Transcription` (:func:`solve`).
+
+    ``grid``: the solution on the collocation grid (:func:`evaluate` reads it at
+    any time); ``cost``: the Gauss quadrature of ``int_0^T L dt`` there;
+    ``stats``: :func:`run_ipopt`'s (``status`` ``"Solve_Succeeded"``).
+    """
+
+    grid: Unpacked
+    cost: float
+    stats: dict
+
+
+def geodesic_guess(P: Transcription) -> Guess:
+    """The first guess :func:`solve` starts from without one: the attitude on the
+    geodesic ``R0 exp(t/T log(R0^T R1))``, ``v`` its constant body rate (then zeros),
+    ``u = 0``."""
+    xi = so3.log(P.R0.T @ P.R1)
+
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        v = np.zeros((len(t), P.nv))
+        v[:, 0:3] = xi / P.T
+        return P.R0 @ so3.exp(np.outer(t / P.T, xi)), v, np.zeros((len(t), P.nu))
+    return guess
+
+
+def solve(P: Transcription, guess: Guess | None = None, *,
+          ipopt_options: dict | None = None) -> Solved:
+    """Solve the collocation problem ``P`` with IPOPT.
+
+    Parameters
+    ----------
+    P : Transcription
+        The problem and its grid (see its example).
+    guess : callable, optional
+        ``t (n,) -> (R (n, 3, 3), v (n, nv), u (n, nu))``; default
+        :func:`geodesic_guess`.
+    ipopt_options : dict, optional
+        IPOPT options without the ``ipopt.`` prefix, over the defaults ``tol =
+        1e-10``, ``constr_viol_tol = 1e-10``, ``print_level = 0``.
+
+    Returns
+    -------
+    Solved
+
+    Raises
+    ------
+    sasaki.errors.ConvergenceError
+        If IPOPT does not report ``Solve_Succeeded``, or a chart angle of the
+        solution reaches ``pi`` (more intervals fix it).
+    """
+    from ..errors import ConvergenceError
+
+    opts = {"tol": 1e-10, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
+            **(ipopt_options or {})}
+    x, cost, idx, stats = run_ipopt(casadi_module(), P, guess or geodesic_guess(P), opts)
+    if stats["status"] != "Solve_Succeeded":
+        raise ConvergenceError(f"IPOPT did not solve the transcription: status {stats['status']} "
+                               f"after {stats['iterations']} iterations, constraint violation "
+                               f"{stats['infeasibility']:.3g}; try another guess or more "
+                               f"intervals")
+    grid = unpack(P, x, idx)
+    if grid.worst_angle >= math.pi:
+        raise ConvergenceError(f"a chart angle of the solution is {grid.worst_angle:.3g} rad "
+                               f"(must be < pi); use more intervals than N = {P.N}")
+    return Solved(grid, cost, stats)

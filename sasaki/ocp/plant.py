@@ -60,7 +60,7 @@ def min_command_transcription(T: float, R0: Array, R1: Array, Omega0: Array, Ome
     def cost(ca: Any, v: Any, M: Any) -> Any:
         return 0.5 * ca.dot(M, ca.mtimes(ca.DM(J), M))
 
-    def path(ca: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
+    def path(ca: Any, v: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
         return ca.dot(M, M) / M_max**2
 
     free = np.full(3, np.nan)
