@@ -68,6 +68,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
+from ..defaults import OCP_TOL
 from ..so3 import COSC_SERIES, D_SERIES, SINC_SERIES, horner  # the series: one home, in so3
 from ..tableaux import gauss_legendre
 
@@ -557,8 +558,8 @@ def solve(P: Transcription, guess: Guess | None = None, *,
         ``t (n,) -> (R (n, 3, 3), v (n, nv), u (n, nu))``; default
         :func:`geodesic_guess`.
     ipopt_options : dict, optional
-        IPOPT options without the ``ipopt.`` prefix, over the defaults ``tol =
-        1e-10``, ``constr_viol_tol = 1e-10``, ``print_level = 0``.
+        IPOPT options without the ``ipopt.`` prefix, over the defaults ``tol`` and
+        ``constr_viol_tol`` :data:`sasaki.defaults.OCP_TOL`, ``print_level = 0``.
 
     Returns
     -------
@@ -572,7 +573,7 @@ def solve(P: Transcription, guess: Guess | None = None, *,
     """
     from ..errors import ConvergenceError
 
-    opts = {"tol": 1e-10, "constr_viol_tol": 1e-10, "print_level": 0, "sb": "yes",
+    opts = {"tol": OCP_TOL, "constr_viol_tol": OCP_TOL, "print_level": 0, "sb": "yes",
             **(ipopt_options or {})}
     x, cost, idx, stats = run_ipopt(casadi_module(), P, guess or geodesic_guess(P), opts)
     if stats["status"] != "Solve_Succeeded":

@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3, validation
+from ..defaults import GUESS_ROTATION_TOL, OCP_TOL
 from ..errors import BVPConvergenceError
 from .collocation import Gauss, Transcription, Unpacked, casadi_module, evaluate, run_ipopt, unpack
 from .plant import min_command_transcription
@@ -252,7 +253,7 @@ def _guess_function(guess: Any, C: float, K: float) -> Callable:
         if shapes != ((len(t), 3, 3),) + ((len(t), 3),) * 3:
             raise ValueError(f"guess(t) for {len(t)} times must return arrays of shapes "
                              f"(n, 3, 3), (n, 3), (n, 3), (n, 3); got {shapes}")
-        return validation.rotation(R, "guess R", tol=1e-6), Om, tau, M
+        return validation.rotation(R, "guess R", tol=GUESS_ROTATION_TOL), Om, tau, M
 
     return checked
 
@@ -261,7 +262,7 @@ def solve_min_command(
     T: float, R0: validation.RotationLike, R1: validation.RotationLike, Omega0: ArrayLike,
     Omega1: ArrayLike, J: ArrayLike, C: float, K: float, *, tau0: ArrayLike | None = None,
     tauT: ArrayLike | None = None, ends: str = "free", M_max: float | None = None,
-    intervals: int = DEFAULT_INTERVALS, degree: int = DEFAULT_DEGREE, tol: float = 1e-12,
+    intervals: int = DEFAULT_INTERVALS, degree: int = DEFAULT_DEGREE, tol: float = OCP_TOL,
     guess: Any = None, max_iter: int = 500, ipopt_options: dict | None = None,
 ) -> OCPSolution:
     """Minimise ``1/2 int_0^T M^T J M dt`` subject to the plant and the boundary data.
@@ -290,7 +291,7 @@ def solve_min_command(
         Collocation intervals and Gauss-Legendre points per interval (>= 1;
         node values and cost converge with order ``2 degree``).
     tol : float
-        IPOPT's ``tol`` (and ``constr_viol_tol``), > 0.
+        IPOPT's ``tol`` (and ``constr_viol_tol``), > 0 (default :data:`sasaki.defaults.OCP_TOL`).
     guess : OCPSolution, BVPSolution or callable, optional
         Initial point: a solution (e.g. a coarser solve; its dense output is
         used), a boundary-value solution of any problem (its curve, torque

@@ -5,7 +5,8 @@ A spec names a base scenario and either grid axes or random sampling::
     [sweep]
     base = "paper"                 # a built-in scenario or a scenario file (relative to the spec)
     nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
-    time_limit = 20.0              # s, the point's budget, shared by its solves (time_limit=)
+    time_limit = 20.0              # s, the point's budget, shared by its solves (default:
+                                   # sasaki.defaults.TIME_LIMIT)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
     max_points = 1000000           # refuse a larger sweep (default: MAX_POINTS)
 
@@ -57,6 +58,7 @@ import numpy as np
 
 from .. import scenario as sc
 from .. import so3, validation
+from ..defaults import TIME_LIMIT
 from ..errors import InputError, ScenarioError
 from .sampling import MAX_LHS, MAX_SOBOL, GridPoints, Points, RandomPoints
 
@@ -318,7 +320,7 @@ def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
         raise _fail(f"{where}.nominals", f"must be distinct names from {list(default)}, "
                                          f"got {noms!r}")
     try:
-        tl = validation.positive(validation.plain_numbers(d.get("time_limit", 20.0),
+        tl = validation.positive(validation.plain_numbers(d.get("time_limit", TIME_LIMIT),
                                  f"{where}.time_limit"), f"{where}.time_limit")
         batch = (None if "batch" not in d
                  else validation.integer(d["batch"], f"{where}.batch", 1))
