@@ -73,22 +73,40 @@ class SpecError(InputError):
     """A malformed sweep spec; the message names the field."""
 
 
-#: derived axis -> help.  Each acts on the scenario after the field axes.
-DERIVED: dict[str, str] = {
-    "rotation_angle_deg": "angle of R0^T RT (deg), about the base's axis (or rotation_axis)",
-    "rotation_axis_azimuth_deg": "azimuth of the manoeuvre's rotation axis in the body x-y "
-                                 "plane (deg)",
-    "rotation_axis_elevation_deg": "elevation of that axis above the x-y plane (deg)",
-    "speed0": "|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
-    "speedT": "|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
-    "inertia_scale": "factor on vehicle.J (and on plant.J if given)",
-    "inertia_anisotropy": "ratio of the largest to the smallest principal moment of vehicle.J, "
-                          ">= 1 (principal axes and geometric mean kept)",
-    **{f"plant_J_error_{ij}": f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative error)"
+@dataclass(frozen=True)
+class _Derived:
+    """A derived axis: its help (with its unit in parentheses, :func:`axis_unit`) and
+    the scenario fields :func:`derived_changes` reads for it."""
+
+    help: str
+    reads: tuple[str, ...]
+
+
+_ROT, _J = ("R0", "RT"), ("J", "plant_J")
+#: the derived axes, in the order they act (after the field axes): the one table
+_AXES: dict[str, _Derived] = {
+    "rotation_angle_deg": _Derived("angle of R0^T RT (deg), about the base's axis (or "
+                                   "rotation_axis)", _ROT),
+    "rotation_axis_azimuth_deg": _Derived("azimuth of the manoeuvre's rotation axis in the "
+                                          "body x-y plane (deg)", _ROT),
+    "rotation_axis_elevation_deg": _Derived("elevation of that axis above the x-y plane (deg)",
+                                            _ROT),
+    "speed0": _Derived("|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
+                       ("Omega0",)),
+    "speedT": _Derived("|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
+                       ("OmegaT",)),
+    "inertia_scale": _Derived("factor on vehicle.J (and on plant.J if given)", _J),
+    "inertia_anisotropy": _Derived("ratio of the largest to the smallest principal moment of "
+                                   "vehicle.J, >= 1 (principal axes and geometric mean kept)",
+                                   _J),
+    **{f"plant_J_error_{ij}": _Derived(f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative "
+                                       f"error)", _J)
        for ij in ("00", "11", "22", "01", "02", "12")},
-    "plant_C_error": "plant C = C (1 + e)",
-    "plant_K_error": "plant K = K (1 + e)",
+    "plant_C_error": _Derived("plant C = C (1 + e)", ("C",)),
+    "plant_K_error": _Derived("plant K = K (1 + e)", ("K",)),
 }
+#: derived axis -> help (:data:`_AXES`).  Each acts on the scenario after the field axes.
+DERIVED: dict[str, str] = {k: a.help for k, a in _AXES.items()}
 #: scenario fields a sweep point does not read -> what to use instead
 UNREAD: dict[str, str] = {
     "nominal.trajectories": "a point runs the spec's nominals; give them as [sweep] nominals",
@@ -477,23 +495,18 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
     return s.with_(**ch) if ch else s
 
 
-#: the scenario fields each derived axis (by prefix) reads in :func:`derived_changes`
-_DERIVED_READS = {
-    "rotation_": ("R0", "RT"), "speed0": ("Omega0",), "speedT": ("OmegaT",),
-    "inertia_": ("J", "plant_J"), "plant_J_error_": ("J", "plant_J"),
-    "plant_C_error": ("C",), "plant_K_error": ("K",),
-}
+#: derived axis -> the scenario fields :func:`derived_changes` reads for it (:data:`_AXES`)
+_DERIVED_READS: dict[str, tuple[str, ...]] = {k: a.reads for k, a in _AXES.items()}
 
 
 def _derived_reads(derived: dict[str, float]) -> set[str] | None:
     """The fields :func:`derived_changes` reads for the axes ``derived``; None if an
-    axis is not in :data:`_DERIVED_READS` (then :func:`apply_point` takes two steps)."""
+    axis is not in :data:`_AXES` (then :func:`apply_point` takes two steps)."""
     out: set[str] = set()
     for k in derived:
-        attrs = [a for pre, a in _DERIVED_READS.items() if k.startswith(pre)]
-        if not attrs:
+        if k not in _DERIVED_READS:
             return None
-        out.update(*attrs)
+        out.update(_DERIVED_READS[k])
     return out
 
 
