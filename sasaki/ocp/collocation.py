@@ -297,7 +297,7 @@ def _interval_function(ca: Any, P: Transcription) -> Any:
         cost = cost + h * col.w[i] * P.lagrangian(ca, v, Us[i])
         if P.path is not None:
             path.append(P.path(ca, v, Us[i]))
-    x_end = sum(col.end[j] * allX[j] for j in range(d + 1))
+    x_end: Any = sum(col.end[j] * allX[j] for j in range(d + 1))
     q_end = sx_quat_mul(ca, qk, sx_quat_exp(ca, x_end[0:3]))
     g += path + [vk1 - x_end[3:], qk1 - q_end]
     return ca.Function("interval", [qk, vk, vk1, qk1, Xv, Uv], [ca.vertcat(*g), cost])
@@ -337,12 +337,13 @@ def _scatter(ca: Any, nz: Any, rows: NDArray[np.int_], cols: NDArray[np.int_],
     return ca.MX(sp, ca.mtimes(S, nz))
 
 
-def _block_nz(ca: Any, f: Any, N: int, *args: Any) -> tuple[Any, Array, Array]:
+def _block_nz(ca: Any, f: Any, N: int, *args: Any) -> tuple[Any, NDArray[np.int_],
+                                                             NDArray[np.int_]]:
     """``f`` mapped over the ``N`` intervals: the nonzeros of its ``N`` blocks (each of
     ``f``'s output pattern) in order, with the pattern's rows and columns."""
     out = f.map(N)(*args)
     r, c = f.sparsity_out(0).get_triplet()
-    return out.nz[:], np.asarray(r), np.asarray(c)
+    return out.nz[:], np.asarray(r, dtype=np.int_), np.asarray(c, dtype=np.int_)
 
 
 def _derivatives(ca: Any, F: Any, x: Any, Z: Any, idx: NDArray[np.int_], end: Any,
@@ -491,10 +492,10 @@ def unpack(P: Transcription, x: Array, idx: dict) -> Unpacked:
     # node attitudes recomposed from R0 (on SO(3) to rounding; they equal the NLP's
     # R_k to its constraint violation)
     theta_end = np.einsum("j,kjc->kc", P.col.end, X[:, :, 0:3])
-    R_nodes = [P.R0]
+    nodes = [P.R0]
     for k in range(N):
-        R_nodes.append(R_nodes[-1] @ so3.exp(theta_end[k]))
-    R_nodes = np.array(R_nodes)
+        nodes.append(nodes[-1] @ so3.exp(theta_end[k]))
+    R_nodes = np.array(nodes)
     worst = float(np.max(np.linalg.norm(Xc[:, :, 0:3], axis=-1)))
     return Unpacked(v, X, U, R_nodes, worst, float(so3.distance(R_nodes[-1], P.R1)))
 

@@ -60,11 +60,13 @@ def min_command_transcription(T: float, R0: Array, R1: Array, Omega0: Array, Ome
     def cost(ca: Any, v: Any, M: Any) -> Any:
         return 0.5 * ca.dot(M, ca.mtimes(ca.DM(J), M))
 
+    m2 = None if M_max is None else M_max**2
+
     def path(ca: Any, v: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
-        return ca.dot(M, M) / M_max**2
+        return ca.dot(M, M) / m2
 
     free = np.full(3, np.nan)
     v0 = np.concatenate((Omega0, free if tau0 is None else tau0))
     v1 = np.concatenate((Omega1, free if tauT is None else tauT))
     return Transcription(T, R0, R1, N, col, 6, 3, rhs, cost, v0, v1,
-                         None if M_max is None else path)
+                         None if m2 is None else path)
