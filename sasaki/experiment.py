@@ -121,7 +121,7 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     t0 = time.perf_counter()
     if nominal == "min_command" and initial is None and scenario.waypoints is None:
         initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
-    limit = {}
+    limit: dict = {}  # time_limit= only when given: each solver keeps its own default
     if time_limit is not None:  # what the quintic's solve left of it
         limit["time_limit"] = time_limit - (time.perf_counter() - t0)
         if limit["time_limit"] <= 0:
