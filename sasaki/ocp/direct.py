@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from .. import so3, validation
+from ..defaults import GUESS_ROTATION_TOL, OCP_TOL
 from ..errors import BVPConvergenceError
 from .collocation import Gauss, Transcription, Unpacked, casadi_module, evaluate, run_ipopt, unpack
 from .plant import min_command_transcription
@@ -257,7 +258,7 @@ def _guess_function(guess: Any, C: float, K: float) -> Callable:
         if shapes != ((len(t), 3, 3),) + ((len(t), 3),) * 3:
             raise ValueError(f"guess(t) for {len(t)} times must return arrays of shapes "
                              f"(n, 3, 3), (n, 3), (n, 3), (n, 3); got {shapes}")
-        return validation.rotation(R, "guess R", tol=1e-6), Om, tau, M
+        return validation.rotation(R, "guess R", tol=GUESS_ROTATION_TOL), Om, tau, M
 
     return checked
 
@@ -268,7 +269,7 @@ def solve_min_command(
     J: ArrayLike | None = None, C: float | None = None, K: float | None = None, *,
     tau0: ArrayLike | None = None, tauT: ArrayLike | None = None, ends: str = "free",
     M_max: float | None = None, intervals: int = DEFAULT_INTERVALS,
-    degree: int = DEFAULT_DEGREE, tol: float = 1e-12, guess: Any = None, max_iter: int = 500,
+    degree: int = DEFAULT_DEGREE, tol: float = OCP_TOL, guess: Any = None, max_iter: int = 500,
     ipopt_options: dict | None = None, R1: validation.RotationLike | None = None,
     Omega1: ArrayLike | None = None,
 ) -> OCPSolution:
@@ -298,7 +299,7 @@ def solve_min_command(
         Collocation intervals and Gauss-Legendre points per interval (>= 1;
         node values and cost converge with order ``2 degree``).
     tol : float
-        IPOPT's ``tol`` (and ``constr_viol_tol``), > 0.
+        IPOPT's ``tol`` (and ``constr_viol_tol``), > 0 (default :data:`sasaki.defaults.OCP_TOL`).
     guess : OCPSolution, BVPSolution or callable, optional
         Initial point: a solution (e.g. a coarser solve; its dense output is
         used), a boundary-value solution of any problem (its curve, torque
@@ -339,11 +340,11 @@ def solve_min_command(
             **(ipopt_options or {})}
     Ptr = P.transcription()
 
-    def guess(t: Array) -> tuple[Array, Array, Array]:
+    def guess_v(t: Array) -> tuple[Array, Array, Array]:
         R, Om, tau, M = guess_fn(t, P)
         return R, np.concatenate((Om, tau), axis=1), M
 
-    x, f, sl, stats = run_ipopt(casadi_module(), Ptr, guess, opts)
+    x, f, sl, stats = run_ipopt(casadi_module(), Ptr, guess_v, opts)
     stats.update(ends=ends, M_max=P.M_max)
     _check_status(stats)
     return _package(Ptr, unpack(Ptr, x, sl), f, stats)
@@ -372,9 +373,8 @@ def _package(P: Transcription, sol: Unpacked, cost: float, stats: dict) -> OCPSo
             iterations=stats["iterations"], hint="use more intervals")
     data = {"transcription": P, "unpacked": sol}
     t = np.concatenate((P.stage_times().ravel(), [P.T]))
-    shell = OCPSolution(t=t, R=None, Omega=None, tau=None, M=None, node_index=None,
-                        cost=cost, stats=stats, _data=data)
-    R, Omega, tau_t, M = shell.evaluate(t)
+    R, v, M = evaluate(P, sol, t)
+    Omega, tau_t = v[:, 0:3], v[:, 3:6]
     # the last node: its node values (evaluate gives the polynomials of the last interval)
     R[-1], Omega[-1], tau_t[-1] = sol.R_nodes[-1], sol.v[-1, 0:3], sol.v[-1, 3:6]
     return OCPSolution(t=t, R=R, Omega=Omega, tau=tau_t, M=M,

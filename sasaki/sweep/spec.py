@@ -5,7 +5,8 @@ A spec names a base scenario and either grid axes or random sampling::
     [sweep]
     base = "paper"                 # a built-in scenario or a scenario file (relative to the spec)
     nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
-    time_limit = 20.0              # s, the point's budget, shared by its solves (time_limit=)
+    time_limit = 20.0              # s, the point's budget, shared by its solves (default:
+                                   # sasaki.defaults.TIME_LIMIT)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
     max_points = 1000000           # refuse a larger sweep (default: MAX_POINTS)
 
@@ -51,12 +52,13 @@ import re
 import tomllib
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from .. import scenario as sc
 from .. import so3, validation
+from ..defaults import TIME_LIMIT
 from ..errors import InputError, ScenarioError
 from .sampling import MAX_LHS, MAX_SOBOL, GridPoints, Points, RandomPoints
 
@@ -71,22 +73,40 @@ class SpecError(InputError):
     """A malformed sweep spec; the message names the field."""
 
 
-#: derived axis -> help.  Each acts on the scenario after the field axes.
-DERIVED: dict[str, str] = {
-    "rotation_angle_deg": "angle of R0^T RT (deg), about the base's axis (or rotation_axis)",
-    "rotation_axis_azimuth_deg": "azimuth of the manoeuvre's rotation axis in the body x-y "
-                                 "plane (deg)",
-    "rotation_axis_elevation_deg": "elevation of that axis above the x-y plane (deg)",
-    "speed0": "|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
-    "speedT": "|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
-    "inertia_scale": "factor on vehicle.J (and on plant.J if given)",
-    "inertia_anisotropy": "ratio of the largest to the smallest principal moment of vehicle.J, "
-                          ">= 1 (principal axes and geometric mean kept)",
-    **{f"plant_J_error_{ij}": f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative error)"
+@dataclass(frozen=True)
+class _Derived:
+    """A derived axis: its help (with its unit in parentheses, :func:`axis_unit`) and
+    the scenario fields :func:`derived_changes` reads for it."""
+
+    help: str
+    reads: tuple[str, ...]
+
+
+_ROT, _J = ("R0", "RT"), ("J", "plant_J")
+#: the derived axes, in the order they act (after the field axes): the one table
+_AXES: dict[str, _Derived] = {
+    "rotation_angle_deg": _Derived("angle of R0^T RT (deg), about the base's axis (or "
+                                   "rotation_axis)", _ROT),
+    "rotation_axis_azimuth_deg": _Derived("azimuth of the manoeuvre's rotation axis in the "
+                                          "body x-y plane (deg)", _ROT),
+    "rotation_axis_elevation_deg": _Derived("elevation of that axis above the x-y plane (deg)",
+                                            _ROT),
+    "speed0": _Derived("|Omega0| (rad/s), >= 0, direction kept (x if the base's is zero)",
+                       ("Omega0",)),
+    "speedT": _Derived("|OmegaT| (rad/s), >= 0, direction kept (x if the base's is zero)",
+                       ("OmegaT",)),
+    "inertia_scale": _Derived("factor on vehicle.J (and on plant.J if given)", _J),
+    "inertia_anisotropy": _Derived("ratio of the largest to the smallest principal moment of "
+                                   "vehicle.J, >= 1 (principal axes and geometric mean kept)",
+                                   _J),
+    **{f"plant_J_error_{ij}": _Derived(f"plant J_{ij} = J_{ij} + e sqrt(J_ii J_jj) (relative "
+                                       f"error)", _J)
        for ij in ("00", "11", "22", "01", "02", "12")},
-    "plant_C_error": "plant C = C (1 + e)",
-    "plant_K_error": "plant K = K (1 + e)",
+    "plant_C_error": _Derived("plant C = C (1 + e)", ("C",)),
+    "plant_K_error": _Derived("plant K = K (1 + e)", ("K",)),
 }
+#: derived axis -> help (:data:`_AXES`).  Each acts on the scenario after the field axes.
+DERIVED: dict[str, str] = {k: a.help for k, a in _AXES.items()}
 #: scenario fields a sweep point does not read -> what to use instead
 UNREAD: dict[str, str] = {
     "nominal.trajectories": "a point runs the spec's nominals; give them as [sweep] nominals",
@@ -167,8 +187,11 @@ def _fail(where: str, msg: str) -> SpecError:
 def _field_location(name: str) -> tuple[str, str, int | None] | None:
     """``(attribute, kind, component)`` of a scenario-field axis, None if not one."""
     m = _COMPONENT.match(name)
-    table, key, comp = (m.group(1), m.group(2), int(m.group(3))) if m else (
-        *(name.split(".", 1) if "." in name else ("", name)), None)
+    comp: int | None = None
+    if m:
+        table, key, comp = m.group(1), m.group(2), int(m.group(3))
+    else:
+        table, key = name.split(".", 1) if "." in name else ("", name)
     entry = sc.SCHEMA.get(table, {}).get(key)
     if entry is None or (table == "" and "." not in name):
         return None
@@ -176,6 +199,14 @@ def _field_location(name: str) -> tuple[str, str, int | None] | None:
     if comp is not None and kind not in ("vec", "nonzero_vec"):
         return None
     return attr, kind, comp
+
+
+def _location(name: str) -> tuple[str, str, int | None]:
+    """:func:`_field_location` of an axis already checked to be a field's."""
+    loc = _field_location(name)
+    if loc is None:
+        raise SpecError(f"{name!r} is not a scenario field")
+    return loc
 
 
 def _check_axis_name(name: str, where: str) -> None:
@@ -318,7 +349,7 @@ def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
         raise _fail(f"{where}.nominals", f"must be distinct names from {list(default)}, "
                                          f"got {noms!r}")
     try:
-        tl = validation.positive(validation.plain_numbers(d.get("time_limit", 20.0),
+        tl = validation.positive(validation.plain_numbers(d.get("time_limit", TIME_LIMIT),
                                  f"{where}.time_limit"), f"{where}.time_limit")
         batch = (None if "batch" not in d
                  else validation.integer(d["batch"], f"{where}.batch", 1))
@@ -343,7 +374,7 @@ def _apply_set(base: sc.Scenario, fixed: Any, where: str) -> sc.Scenario:
 def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str) -> None:
     """Refuse a ``[set]`` entry that an axis sets again (the same name, or a component
     of a vector the axis sets whole): the point would never see it."""
-    whole = {_field_location(a)[0]: a for a in axes
+    whole = {_location(a)[0]: a for a in axes
              if a not in DERIVED and _COMPONENT.match(a) is None}
     for name in fixed:
         loc = _field_location(name) if name not in DERIVED else None
@@ -359,6 +390,7 @@ def _sampling(doc: dict, source: str, most: int) -> tuple[Points, tuple]:
     before any point is made if there are more than ``most``."""
     if ("grid" in doc) == ("random" in doc):
         raise _fail(source, "give exactly one of [grid] and [random]")
+    points: Points
     if "grid" in doc:
         points, norm = _grid_points(doc["grid"], f"{source}: grid")
         sampling = ("grid", norm)
@@ -405,7 +437,8 @@ def _check_values(spec: SweepSpec, source: str) -> None:
     if "grid" in spec.doc:
         tests = []
         for a, d in spec.doc["grid"].items():
-            vals = (d if isinstance(d, list) else spec.points.values(a) if d["count"] <= _CHECK_ALL
+            grid = cast(GridPoints, spec.points)
+            vals = (d if isinstance(d, list) else grid.values(a) if d["count"] <= _CHECK_ALL
                     else d["range"])
             tests += [(f"grid.{a}", a, v) for v in vals]
     else:
@@ -451,7 +484,7 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
                     key=lambda k: _COMPONENT.match(k) is not None)
     for name in fields:
         v = point[name]
-        attr, kind, comp = _field_location(name)
+        attr, kind, comp = _location(name)
         if comp is not None:
             vec = changes.get(attr, getattr(base, attr))
             vec = np.zeros(3) if vec is None else np.array(vec, dtype=float)
@@ -475,23 +508,18 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
     return s.with_(**ch) if ch else s
 
 
-#: the scenario fields each derived axis (by prefix) reads in :func:`derived_changes`
-_DERIVED_READS = {
-    "rotation_": ("R0", "RT"), "speed0": ("Omega0",), "speedT": ("OmegaT",),
-    "inertia_": ("J", "plant_J"), "plant_J_error_": ("J", "plant_J"),
-    "plant_C_error": ("C",), "plant_K_error": ("K",),
-}
+#: derived axis -> the scenario fields :func:`derived_changes` reads for it (:data:`_AXES`)
+_DERIVED_READS: dict[str, tuple[str, ...]] = {k: a.reads for k, a in _AXES.items()}
 
 
 def _derived_reads(derived: dict[str, float]) -> set[str] | None:
     """The fields :func:`derived_changes` reads for the axes ``derived``; None if an
-    axis is not in :data:`_DERIVED_READS` (then :func:`apply_point` takes two steps)."""
+    axis is not in :data:`_AXES` (then :func:`apply_point` takes two steps)."""
     out: set[str] = set()
     for k in derived:
-        attrs = [a for pre, a in _DERIVED_READS.items() if k.startswith(pre)]
-        if not attrs:
+        if k not in _DERIVED_READS:
             return None
-        out.update(*attrs)
+        out.update(_DERIVED_READS[k])
     return out
 
 
