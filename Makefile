@@ -107,6 +107,7 @@ update-golden: $(STAMP)
 
 lint: $(STAMP)
 	$(PY) -m ruff check $(LINT_PATHS)
+	$(PY) -m mypy sasaki
 
 bench: $(STAMP)
 	$(PY) benchmarks/run.py

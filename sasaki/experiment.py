@@ -46,6 +46,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -121,7 +122,7 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     t0 = time.perf_counter()
     if nominal == "min_command" and initial is None and scenario.waypoints is None:
         initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
-    limit = {}
+    limit: dict[str, Any] = {}
     if time_limit is not None:  # what the quintic's solve left of it
         limit["time_limit"] = time_limit - (time.perf_counter() - t0)
         if limit["time_limit"] <= 0:

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -86,7 +87,7 @@ def open_loop_from_offset(scenario: Scenario, M_max: float | None = None,
 
     J = np.asarray(scenario.J, float)
     guess = sol  # the direct route starts from the variational optimum
-    args = (scenario.T, R0, scenario.RT, Om0, scenario.OmegaT, J, C, K)
+    args: tuple[Any, ...] = (scenario.T, R0, scenario.RT, Om0, scenario.OmegaT, J, C, K)
     Y = sol(np.linspace(0.0, scenario.T, 401))
     Mn = np.linalg.norm(command(J, C, K, *(Y[:, 9 + 3 * k: 12 + 3 * k] for k in range(3))),
                         axis=1)
@@ -190,7 +191,7 @@ def run(scenario: Scenario, out: Path, backend: str = "auto", plots: bool = True
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    result = {
+    result: dict[str, Any] = {
         "scenario": scenario.name,
         "nominal_costs": nominal_costs(scenario, backend),
         "open_loop_from_offset": _open_loop_saturated(scenario, backend),

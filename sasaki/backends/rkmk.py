@@ -111,7 +111,8 @@ def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DO
 
     for k in range(n_steps):
         y = states[k]
-        K, dK = [], []
+        K: list[np.ndarray] = []
+        dK: list[np.ndarray] = []
         for i in range(tableau.stages):
             Yi, us, Ti, dinc = combine(y, a[i, :i], K, dK)
             g = mod.stage(Yi, **params)

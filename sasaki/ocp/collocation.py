@@ -250,7 +250,7 @@ def _interval_function(ca: Any, P: Transcription) -> Any:
         cost = cost + h * col.w[i] * P.lagrangian(ca, v, Us[i])
         if P.path is not None:
             path.append(P.path(ca, Us[i]))
-    x_end = sum(col.end[j] * allX[j] for j in range(d + 1))
+    x_end: Any = sum(col.end[j] * allX[j] for j in range(d + 1))
     q_end = sx_quat_mul(ca, qk, sx_quat_exp(ca, x_end[0:3]))
     g += path + [vk1 - x_end[3:], qk1 - q_end]
     return ca.Function("interval", [qk, vk, vk1, qk1, Xv, Uv], [ca.vertcat(*g), cost])
@@ -277,7 +277,7 @@ def _initial_point(P: Transcription, guess: Guess) -> dict[str, Array]:
             "U": Ug[:, 1:].reshape(N, -1)}
 
 
-def _scatter(ca: Any, nz: Any, rows: NDArray[np.int_], cols: NDArray[np.int_],
+def _scatter(ca: Any, nz: Any, rows: NDArray[Any], cols: NDArray[Any],
              shape: tuple[int, int]) -> Any:
     """The sparse MX matrix with entries ``nz[i]`` at ``(rows[i], cols[i])``, duplicates
     summed: one sparse 0/1 product orders (and sums) them as the CCS pattern needs."""
@@ -444,10 +444,10 @@ def unpack(P: Transcription, x: Array, idx: dict) -> Unpacked:
     # node attitudes recomposed from R0 (on SO(3) to rounding; they equal the NLP's
     # R_k to its constraint violation)
     theta_end = np.einsum("j,kjc->kc", P.col.end, X[:, :, 0:3])
-    R_nodes = [P.R0]
+    R_list = [P.R0]
     for k in range(N):
-        R_nodes.append(R_nodes[-1] @ so3.exp(theta_end[k]))
-    R_nodes = np.array(R_nodes)
+        R_list.append(R_list[-1] @ so3.exp(theta_end[k]))
+    R_nodes = np.array(R_list)
     worst = float(np.max(np.linalg.norm(Xc[:, :, 0:3], axis=-1)))
     return Unpacked(v, X, U, R_nodes, worst, float(so3.distance(R_nodes[-1], P.R1)))
 

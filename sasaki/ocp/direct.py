@@ -327,11 +327,11 @@ def solve_min_command(
             **(ipopt_options or {})}
     Ptr = P.transcription()
 
-    def guess(t: Array) -> tuple[Array, Array, Array]:
+    def initial(t: Array) -> tuple[Array, Array, Array]:
         R, Om, tau, M = guess_fn(t, P)
         return R, np.concatenate((Om, tau), axis=1), M
 
-    x, f, sl, stats = run_ipopt(casadi_module(), Ptr, guess, opts)
+    x, f, sl, stats = run_ipopt(casadi_module(), Ptr, initial, opts)
     stats.update(ends=ends, M_max=P.M_max)
     _check_status(stats)
     return _package(Ptr, unpack(Ptr, x, sl), f, stats)
@@ -360,9 +360,8 @@ def _package(P: Transcription, sol: Unpacked, cost: float, stats: dict) -> OCPSo
             iterations=stats["iterations"], hint="use more intervals")
     data = {"transcription": P, "unpacked": sol}
     t = np.concatenate((P.stage_times().ravel(), [P.T]))
-    shell = OCPSolution(t=t, R=None, Omega=None, tau=None, M=None, node_index=None,
-                        cost=cost, stats=stats, _data=data)
-    R, Omega, tau_t, M = shell.evaluate(t)
+    R, v, M = evaluate(P, sol, t)  # what OCPSolution.evaluate gives at t
+    Omega, tau_t = v[:, 0:3], v[:, 3:6]
     # the last node: its node values (evaluate gives the polynomials of the last interval)
     R[-1], Omega[-1], tau_t[-1] = sol.R_nodes[-1], sol.v[-1, 0:3], sol.v[-1, 3:6]
     return OCPSolution(t=t, R=R, Omega=Omega, tau=tau_t, M=M,

@@ -61,6 +61,7 @@ def min_command_transcription(T: float, R0: Array, R1: Array, Omega0: Array, Ome
         return 0.5 * ca.dot(M, ca.mtimes(ca.DM(J), M))
 
     def path(ca: Any, M: Any) -> Any:  # |M|^2 / M_max^2 <= 1 at the Gauss points
+        assert M_max is not None  # the path constraint exists only with a bound
         return ca.dot(M, M) / M_max**2
 
     free = np.full(3, np.nan)

@@ -464,7 +464,9 @@ def _dask(scheduler: str | None, workers: int, spec: SweepSpec, backend: str,
         # every worker loads (or builds) the C libraries now, as the pool's
         # initializer does, not inside its first task; a worker that joins
         # later loads them on its first task (run_batch)
-        client.run(_init_worker, dataclasses.replace(spec, points=[]), backend)
+        # (the spec without its points: an empty list stands in for them)
+        client.run(_init_worker, dataclasses.replace(spec, points=[]),  # type: ignore[arg-type]
+                   backend)
         yield runner
 
 
@@ -618,7 +620,7 @@ def _drive(ex: Any, n: int, spec: SweepSpec, backend: str,
     inflight: dict[cf.Future, _Task] = {}
     window = min(ex.window(n), IN_FLIGHT * n)
     # a task carries its own points only, not the sweep's (pickled once per task)
-    light = dataclasses.replace(spec, points=[])
+    light = dataclasses.replace(spec, points=[])  # type: ignore[arg-type]
     t0 = time.perf_counter()
     try:
         while True:

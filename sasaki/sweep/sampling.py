@@ -61,6 +61,8 @@ class Points(Sequence):
     """The points of a sweep: ``{axis: value}`` per point id (see the module doc)."""
 
     axes: tuple[str, ...]
+    #: the number of points (an attribute here, not ``Sequence.count``'s method)
+    count: int  # type: ignore[assignment]
 
     def __len__(self) -> int:
         return self.count
@@ -125,9 +127,9 @@ class GridPoints(Points):
         Axis -> ``list`` of values, or ``(lo, hi, count, spacing)`` (:func:`spaced`).
     """
 
-    def __init__(self, axes: dict[str, list | tuple]):
+    def __init__(self, axes: dict[str, list | tuple[float, float, int, str]]):
         self.axes = tuple(axes)
-        self._defs = list(axes.values())
+        self._defs: list[list | tuple[float, float, int, str]] = list(axes.values())
         self.sizes = [len(d) if isinstance(d, list) else d[2] for d in self._defs]
         self.count = math.prod(self.sizes)
 
@@ -148,7 +150,7 @@ class GridPoints(Points):
             j = (ids // stride) % n
             stride *= n
             cols.append([d[k] for k in j.tolist()] if isinstance(d, list)
-                        else spaced(*d, j).tolist())
+                        else spaced(d[0], d[1], d[2], d[3], j).tolist())
         cols.reverse()
         return [dict(zip(self.axes, row)) for row in zip(*cols)]
 
@@ -178,7 +180,8 @@ class RandomPoints(Points):
         dim, n = len(self.axes), stop - start
         if self.method == "uniform":
             rng = np.random.default_rng(self.seed)
-            rng.bit_generator.advance(start * dim)  # one 64-bit draw per double
+            # one 64-bit draw per double (PCG64's advance; numpy's stubs lack it)
+            rng.bit_generator.advance(start * dim)  # type: ignore[attr-defined]
             return rng.random((n, dim))
         if self.method == "lhs":
             if self._cache is None:
@@ -191,6 +194,7 @@ class RandomPoints(Points):
             engine = qmc.Sobol(d=dim, scramble=True, seed=self.seed)
             if start:  # scipy's fast_forward(0) fails
                 engine.fast_forward(start)
+        assert engine is not None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
             u = engine.random(n)

@@ -167,8 +167,11 @@ def _fail(where: str, msg: str) -> SpecError:
 def _field_location(name: str) -> tuple[str, str, int | None] | None:
     """``(attribute, kind, component)`` of a scenario-field axis, None if not one."""
     m = _COMPONENT.match(name)
-    table, key, comp = (m.group(1), m.group(2), int(m.group(3))) if m else (
-        *(name.split(".", 1) if "." in name else ("", name)), None)
+    comp: int | None = None
+    if m:
+        table, key, comp = m.group(1), m.group(2), int(m.group(3))
+    else:
+        table, key = name.split(".", 1) if "." in name else ("", name)
     entry = sc.SCHEMA.get(table, {}).get(key)
     if entry is None or (table == "" and "." not in name):
         return None
@@ -343,8 +346,9 @@ def _apply_set(base: sc.Scenario, fixed: Any, where: str) -> sc.Scenario:
 def _check_overwrites(fixed: dict, axes: tuple[str, ...], source: str) -> None:
     """Refuse a ``[set]`` entry that an axis sets again (the same name, or a component
     of a vector the axis sets whole): the point would never see it."""
-    whole = {_field_location(a)[0]: a for a in axes
-             if a not in DERIVED and _COMPONENT.match(a) is None}
+    whole = {loc[0]: a for a in axes
+             if a not in DERIVED and _COMPONENT.match(a) is None
+             and (loc := _field_location(a)) is not None}
     for name in fixed:
         loc = _field_location(name) if name not in DERIVED else None
         other = name if name in axes else (
@@ -359,6 +363,7 @@ def _sampling(doc: dict, source: str, most: int) -> tuple[Points, tuple]:
     before any point is made if there are more than ``most``."""
     if ("grid" in doc) == ("random" in doc):
         raise _fail(source, "give exactly one of [grid] and [random]")
+    points: Points
     if "grid" in doc:
         points, norm = _grid_points(doc["grid"], f"{source}: grid")
         sampling = ("grid", norm)
@@ -404,8 +409,10 @@ def _check_values(spec: SweepSpec, source: str) -> None:
     or a boundary problem without a solution, is a failed row instead)."""
     if "grid" in spec.doc:
         tests = []
+        grid = spec.points
+        assert isinstance(grid, GridPoints)
         for a, d in spec.doc["grid"].items():
-            vals = (d if isinstance(d, list) else spec.points.values(a) if d["count"] <= _CHECK_ALL
+            vals = (d if isinstance(d, list) else grid.values(a) if d["count"] <= _CHECK_ALL
                     else d["range"])
             tests += [(f"grid.{a}", a, v) for v in vals]
     else:
@@ -451,7 +458,9 @@ def apply_point(base: sc.Scenario, point: dict) -> sc.Scenario:
                     key=lambda k: _COMPONENT.match(k) is not None)
     for name in fields:
         v = point[name]
-        attr, kind, comp = _field_location(name)
+        loc = _field_location(name)
+        assert loc is not None  # the spec's axes were checked when it was read
+        attr, kind, comp = loc
         if comp is not None:
             vec = changes.get(attr, getattr(base, attr))
             vec = np.zeros(3) if vec is None else np.array(vec, dtype=float)
