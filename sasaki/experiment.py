@@ -43,7 +43,6 @@ import logging
 import os
 import platform
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -74,11 +73,6 @@ log = logging.getLogger("sasaki")
 #: the manifest of a run directory (see the module doc)
 MANIFEST = "run.json"
 _MANIFEST_FORMAT = 1
-
-
-#: a C library that takes longer than this (s) to load is being compiled; a
-#: cached one loads in milliseconds
-_COMPILE_NOTICE_S = 0.5
 
 
 class OutputPathError(InputError):
@@ -359,16 +353,16 @@ def run(
 
 
 def _load_systems(scenario: Scenario, backend: str) -> None:
-    """Load every system ``scenario`` needs, saying so once for each one being compiled.
+    """Load every system ``scenario`` needs before any solve.
 
-    A first run compiles the generated C for tens of seconds; the notice
-    (``sasaki`` logger, INFO) appears when a load outlasts
-    :data:`_COMPILE_NOTICE_S`.  The loaded libraries stay cached in the
-    process, so the solves and simulations after this start at once.
+    A first run compiles the generated C for tens of seconds; each compile is
+    announced by :func:`sasaki.backends.build.build_shared` (``sasaki``
+    logger, INFO: the library and its place in the cache).  The loaded
+    libraries stay cached in the process, so the solves and simulations after
+    this start at once.
     """
     if backend != "c":
         return
-    from .backends import build
     from .bvp.problems import get_problem
     from .dynamics import load_system
     from .tracking import tracking_system
@@ -380,16 +374,7 @@ def _load_systems(scenario: Scenario, backend: str) -> None:
             problem = SPLINES[nominal]  # the same system as the two-point problem's
         names += [get_problem(problem).system, tracking]
     for name in dict.fromkeys(names):
-        notice = threading.Timer(
-            _COMPILE_NOTICE_S, log.info,
-            args=("compiling the generated C for %s (once; cached in %s)", name, build.cache_dir()),
-        )
-        notice.daemon = True
-        notice.start()
-        try:
-            load_system(name, "c")
-        finally:
-            notice.cancel()
+        load_system(name, "c")
 
 
 def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:

@@ -37,17 +37,20 @@ def _cli(*argv: str, env: dict | None = None, cwd: Path | None = None):
 # ---------------------------------------------------------------------------
 # --backend is the backend of every step, or refused up front
 # ---------------------------------------------------------------------------
-def test_backend_c_without_a_compiler_is_refused_before_any_work(tmp_path):
+def test_backend_c_without_a_compiler_is_refused_before_any_work(tmp_path, monkeypatch,
+                                                                 capsys, no_compute):
     out = tmp_path / "o"
-    t0 = time.perf_counter()
     r = _cli("paper", "--backend", "c", "--out", str(out), env={"CC": "/nonexistent"})
     assert r.returncode == 2, r.stderr
     line = one_line(r.stderr)
     assert "--backend c" in line and "compiler" in line
     assert "numpy backend" not in r.stderr  # no fallback message for an explicit choice
+    assert not out.exists() and r.stdout == ""
+    # in process, with every solve a test failure: the refusal comes before the work
+    monkeypatch.setenv("CC", "/nonexistent")
+    assert main(["paper", "--backend", "c", "--out", str(out)]) == 2
+    assert "compiler" in one_line(capsys.readouterr().err)
     assert not out.exists()
-    # the refusal costs an interpreter start, not a solve (the paper's run takes seconds)
-    assert time.perf_counter() - t0 < 30
 
 
 def test_sasaki_backend_c_without_a_compiler_is_refused(tmp_path):
@@ -294,34 +297,22 @@ def test_compile_errors_are_one_line(tmp_path, monkeypatch, capsys):
     assert "CompilationError" in one_line(capsys.readouterr().err)
 
 
-def test_a_compile_is_announced_once_per_system(monkeypatch, caplog):
-    """A load that outlasts the notice delay (as a first compile does) is announced
-    once per system at INFO on the ``sasaki`` logger; quick loads are not."""
+@pytest.mark.skipif(not build.have_compiler(), reason="no C compiler")
+def test_a_compile_is_announced_once_with_its_cache_path(tmp_path, monkeypatch, caplog):
+    """A first compile says at INFO (``sasaki`` logger) what it compiles and where the
+    library is cached; a second load of the same source finds it and says nothing."""
     import logging
 
-    import sasaki.dynamics
-    from sasaki.backends import resolve_backend
-
-    if resolve_backend("auto") != "c":
-        pytest.skip("the C backend is not in use")
-    real = sasaki.dynamics.load_system
-    compiled: set[str] = set()
-
-    def first_load_compiles(name, backend="auto", directory=None):
-        if name not in compiled:
-            compiled.add(name)
-            time.sleep(experiment._COMPILE_NOTICE_S + 0.5)
-        return real(name, backend, directory)
-
-    monkeypatch.setattr(sasaki.dynamics, "load_system", first_load_compiles)
+    monkeypatch.setenv("SASAKI_CACHE_DIR", str(tmp_path / "cache"))
     caplog.set_level(logging.INFO, logger="sasaki")
-    scenario = QUICK.with_(nominals=["cubic"])
-    experiment.run(scenario, None, backend="c")
-    notices = [r.getMessage() for r in caplog.records if "compiling" in r.getMessage()]
-    assert len(notices) == 2, notices  # the cubic's boundary system and its tracking system
-    assert all(m.startswith("compiling the generated C for ") and "cached in" in m
-               for m in notices)
-    assert any("tracking_cubic" in m for m in notices)
+    source = "int sasaki_answer(void) { return 42; }\n"
+    lib = build.build_shared(source, "c_announced")
+    notices = [r for r in caplog.records if r.getMessage().startswith("compiling ")]
+    assert len(notices) == 1, [r.getMessage() for r in caplog.records]
+    assert notices[0].levelno == logging.INFO
+    message = notices[0].getMessage()
+    assert "c_announced" in message and str(lib) in message
+    assert str(tmp_path / "cache") in message
     caplog.clear()
-    experiment.run(scenario, None, backend="c")
-    assert not [r for r in caplog.records if "compiling" in r.getMessage()]
+    assert build.build_shared(source, "c_announced") == lib
+    assert not [r for r in caplog.records if r.getMessage().startswith("compiling ")]

@@ -251,6 +251,8 @@ def build_shared(
                 return lib
             if defect is not _REJECTED and (lib.exists() or _record(lib).exists()):
                 log.warning("cached C library %s %s; rebuilding it", lib, defect)
+            # a first compile takes seconds to a minute: say what and where, once
+            log.info("compiling %s with %s (once; cached as %s)", stem, cmd[0], lib)
             _compile(source, stem, cmd + list(flags), lib)
         finally:
             fcntl.flock(lock.fileno(), fcntl.LOCK_UN)
