@@ -24,6 +24,7 @@ import sys
 import threading
 import warnings
 from pathlib import Path
+from typing import Any, NoReturn
 
 from .backends import BACKEND_CHOICES
 
@@ -39,6 +40,18 @@ USAGE_ERROR = 2
 INTERRUPTED = 130
 #: ... by SIGTERM (128 + 15)
 TERMINATED = 143
+
+
+#: the exit codes as ``sasaki --help`` lists them (the module docstring says more)
+EXIT_CODES: dict[int, str] = {
+    OK: "success",
+    FAILED: "the computation ran and failed (no convergence, a time limit spent, an "
+            "overflow, a compile error)",
+    USAGE_ERROR: "bad usage or input (arguments, a scenario or value, an output location, "
+                 "a backend that cannot run, a missing optional dependency)",
+    INTERRUPTED: "interrupted (Ctrl-C, SIGINT)",
+    TERMINATED: "terminated (SIGTERM)",
+}
 
 
 class _Refused(Exception):
@@ -264,10 +277,10 @@ def _cmd_build(args: argparse.Namespace) -> int:
     from .errors import CompilationError
     from .layouts import SYSTEM_NAMES
 
-    if not build.have_compiler():
-        print("sasaki build: no working C compiler; the numpy backend will be used",
-              file=sys.stderr)
-        return FAILED
+    if not build.have_compiler():  # nothing to build with: a backend that cannot run
+        return _refuse("build", _Refused(
+            f"no working C compiler ({' '.join(build.compiler())!r} does not run); install "
+            "one or set CC (the other commands run with --backend numpy without one)"))
     for name in SYSTEM_NAMES:
         t0 = time.perf_counter()
         try:
@@ -301,7 +314,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
             "(or `sasaki derive`) to produce it",
             file=sys.stderr,
         )
-        return 1
+        return FAILED
     sys.stdout.write(report.read_text(encoding="utf-8"))
     return 0
 
@@ -320,12 +333,34 @@ def _cmd_derive(args: argparse.Namespace) -> int:
     return subprocess.call(cmd)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr (exit :data:`USAGE_ERROR`)."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(USAGE_ERROR, f"{self.prog}: {message} (see `{self.prog} --help`)\n")
+
+
+def _epilog() -> str:
+    """The exit codes, one line each, for ``sasaki --help``."""
+    import textwrap
+
+    return "exit status (every command):\n" + "\n".join(
+        textwrap.fill(meaning, 78, initial_indent=f"  {code:<5d}", subsequent_indent=" " * 7)
+        for code, meaning in EXIT_CODES.items())
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    """The parser of ``sasaki`` and its commands (``sweep plot`` one of them, see :func:`main`)."""
+    from . import __version__
+
+    parser = _Parser(
         prog="sasaki",
         description="Derive, check and run the dynamics of the generalized Sasaki metric on SO(3).",
+        epilog=_epilog(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    sub = parser.add_subparsers(dest="command", metavar="command")
+    parser.add_argument("--version", action="version", version=f"sasaki {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="command", parser_class=_Parser)
     _add_derivation_commands(sub)
     _add_experiment_commands(sub)
     _add_sweep_command(sub)
@@ -576,10 +611,14 @@ def _sweep_logging(quiet: bool) -> None:
     logging.getLogger("sasaki.sweep").setLevel(logging.NOTSET if quiet else logging.INFO)
 
 
-def _add_sweep_plot_command(sub) -> None:
-    """``sweep plot DIR`` (parsed as ``sweep-plot``, see :func:`main`)."""
+#: the command ``sasaki sweep plot`` (one argv word for the parser, see :func:`main`)
+_SWEEP_PLOT = "sweep plot"
+
+
+def _add_sweep_plot_command(sub: Any) -> None:
+    """``sweep plot DIR``: its own parser, since ``sweep SPEC`` takes a positional."""
     p = sub.add_parser(
-        "sweep-plot",
+        _SWEEP_PLOT,
         help="draw a sweep: `sasaki sweep plot DIR`",
         description=(
             "Draw the sweep in DIR into DIR/sweep_<metric>.{png,pdf}: for two grid axes a "
@@ -629,7 +668,9 @@ def _add_tool_commands(sub) -> None:
         help="compile the generated C systems into the cache",
         description=(
             "Compile every generated C system once into the build cache "
-            "(~/.cache/sasaki, or $SASAKI_CACHE_DIR), so that later runs start at once."
+            "(~/.cache/sasaki, or $SASAKI_CACHE_DIR), so that later runs start at once.  "
+            "Without a working C compiler ($CC, default cc) it exits 2 (a backend that "
+            "cannot run) and compiles nothing; a compile that fails exits 1."
         ),
     )
     p.add_argument("--quiet", action="store_true")
@@ -687,14 +728,19 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:2] == ["sweep", "plot"]:  # `sweep SPEC` takes a positional: plot is its own parser
-        argv = ["sweep-plot", *argv[2:]]
+        argv = [_SWEEP_PLOT, *argv[2:]]
+    elif argv[:1] == ["sweep-plot"]:  # the command's earlier name
+        print("sasaki: the command is `sasaki sweep plot` (no hyphen)", file=sys.stderr)
+        return USAGE_ERROR
     args, extra = parser.parse_known_args(argv)
     if args.command == "derive":
         args.derive_args = extra
     elif extra:
-        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+        print(f"sasaki {args.command}: unrecognized arguments: {' '.join(extra)} (see "
+              f"`sasaki {args.command} --help`)", file=sys.stderr)
+        return USAGE_ERROR
     if args.command is None:
-        parser.print_help(sys.stderr)
+        print("sasaki: give a command (see `sasaki --help`)", file=sys.stderr)
         return USAGE_ERROR
     _configure_logging(getattr(args, "quiet", False))
     previous = _catch_signals()

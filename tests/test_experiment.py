@@ -130,15 +130,22 @@ def test_plan_saves_a_solution(tmp_path):
 
 
 def test_help_of_every_command():
-    for cmd in ("paper", "simulate", "plan", "check", "derive"):
-        r = subprocess.run([sys.executable, "-m", "sasaki.cli", cmd, "--help"],
+    """Every command's ``--help``: its usage line, then a description, exit 0."""
+    commands = ["paper", "simulate", "optimum", "plan", "check", "derive", "sweep",
+                "sweep plot", "build", "scenario show"]
+    for cmd in commands:
+        r = subprocess.run([sys.executable, "-m", "sasaki.cli", *cmd.split(), "--help"],
                            capture_output=True, text=True)
-        if cmd == "derive":  # --help is passed on to python -m sasaki.derive
-            continue
-        assert r.returncode == 0 and "usage: sasaki" in r.stdout, cmd
+        assert r.returncode == 0 and r.stderr == "", (cmd, r.stderr)
+        assert r.stdout.startswith(f"usage: sasaki {cmd} "), (cmd, r.stdout[:200])
+        description = r.stdout.split("\n\n")[1]
+        assert not description.startswith(("options:", "positional")), (cmd, r.stdout)
+    r = subprocess.run([sys.executable, "-m", "sasaki.cli", "derive", "--help"],
+                       capture_output=True, text=True)
+    assert "python -m sasaki.derive" in r.stdout  # where its arguments go
     r = subprocess.run([sys.executable, "-m", "sasaki.cli", "scenario", "show", "--help"],
                        capture_output=True, text=True)
-    assert r.returncode == 0 and "TOML" in r.stdout
+    assert "TOML" in r.stdout
 
 
 def test_progress_only_on_a_terminal(tmp_path):
@@ -152,12 +159,25 @@ def test_progress_only_on_a_terminal(tmp_path):
     assert "u_L2_J" in r.stdout
 
 
-def test_build_prepares_every_library():
-    from sasaki.backends import build
+def test_build_prepares_every_library(capsys, caplog):
+    """``sasaki build`` reports each system ready, and leaves each one's library in the
+    build cache: building its source again finds it there and compiles nothing."""
+    import logging
+
+    from sasaki.backends import build, generated_dir
+    from sasaki.layouts import SYSTEM_NAMES
 
     if not build.have_compiler():
         pytest.skip("no C compiler")
-    assert main(["build", "--quiet"]) == 0
+    assert main(["build"]) == 0
+    ready = [line.split(":")[0] for line in capsys.readouterr().out.splitlines()
+             if line.endswith(" s)") and ": ready (" in line]
+    assert ready == list(SYSTEM_NAMES)
+    caplog.set_level(logging.INFO, logger="sasaki")
+    for name in SYSTEM_NAMES:
+        lib = build.build_shared((generated_dir() / f"c_{name}.c").read_text(), f"c_{name}")
+        assert lib.is_file() and lib.parent == build.cache_dir(), name
+    assert not [r.getMessage() for r in caplog.records if "compiling" in r.getMessage()]
 
 
 @pytest.mark.slow
