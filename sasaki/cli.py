@@ -151,8 +151,12 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
         print(f"{'':16s}" + "".join(f"{n:>18s}" for n in noms))
         for k in SUMMARY_KEYS:
             print(f"{k:16s}" + "".join(f"{summary[n][k]:18.6g}" for n in noms))
+        if summary["paper_claims"]:
+            from .experiment import claims_heading
+
+            print(f"{claims_heading(summary['paper_claims_tested_on'])}:")
         for c in summary["paper_claims"]:
-            print(f"{'holds' if c['holds'] else 'FAILS'}: {c['claim']} ({c['numbers']})")
+            print(f"  {'holds' if c['holds'] else 'FAILS'}: {c['claim']} ({c['numbers']})")
         print(f"wrote {out}/summary.json ({summary['compute_seconds']:.2f} s compute)")
     return 0
 

@@ -233,6 +233,26 @@ def check_out_file(path: str | os.PathLike) -> Path:
     return path
 
 
+#: ``summary["paper_claims_tested_on"]``: the paper's scenario, or another
+CLAIMS_ON_PAPER = "the paper's scenario"
+CLAIMS_ON_OTHER = "this scenario (not the paper's)"
+
+
+def is_paper(scenario: Scenario) -> bool:
+    """Whether ``scenario`` is the paper's (:data:`sasaki.scenario.PAPER`), whatever its
+    nominals: the scenario the paper's claims are about."""
+    from .scenario import PAPER
+
+    return scenario.with_(nominals=PAPER.nominals) == PAPER
+
+
+def claims_heading(tested_on: str) -> str:
+    """The heading of the paper's claims checked on a scenario (``summary.md``, the CLI)."""
+    if tested_on == CLAIMS_ON_PAPER:
+        return "The paper's claims"
+    return "The paper's claims, tested on this scenario (not the paper's)"
+
+
 def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
     """The paper's statements about its figure, checked on ``summary``.
 
@@ -276,7 +296,7 @@ def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
     return out
 
 
-def _markdown(scenario: Scenario, summary: dict, claims) -> str:
+def _markdown(scenario: Scenario, summary: dict, claims: list) -> str:
     noms = [n for n in scenario.nominals]
     lines = [
         f"# Tracking experiment `{scenario.name}`",
@@ -292,7 +312,8 @@ def _markdown(scenario: Scenario, summary: dict, claims) -> str:
     for k in SUMMARY_KEYS:
         lines.append(f"| `{k}` | " + " | ".join(f"{summary[n][k]:.6g}" for n in noms) + " |")
     if claims:
-        lines += ["", "## The paper's claims", "", "| claim | holds | numbers |", "|---|---|---|"]
+        heading = claims_heading(summary["paper_claims_tested_on"])
+        lines += ["", f"## {heading}", "", "| claim | holds | numbers |", "|---|---|---|"]
         for text, ok, nums in claims:
             lines.append(f"| {text} | {'yes' if ok else 'NO'} | {nums} |")
     return "\n".join(lines) + "\n"
@@ -400,6 +421,7 @@ def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
     summary["versions"] = versions()
     claims = paper_claims(summary) if {"quintic_tension", "cubic"} <= set(scenario.nominals) else []
     summary["paper_claims"] = [{"claim": c, "holds": ok, "numbers": s} for c, ok, s in claims]
+    summary["paper_claims_tested_on"] = CLAIMS_ON_PAPER if is_paper(scenario) else CLAIMS_ON_OTHER
     return summary
 
 

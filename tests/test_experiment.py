@@ -50,6 +50,8 @@ def test_paper_writes_every_output(paper_dir):
     assert s["scenario"] == S.PAPER.to_dict()
     assert {"sasaki", "numpy", "scipy", "python"} <= set(s["versions"])
     assert all(c["holds"] for c in s["paper_claims"])
+    assert s["paper_claims_tested_on"] == "the paper's scenario"
+    assert "\n## The paper's claims\n" in (paper_dir / "summary.md").read_text()
     assert (paper_dir / "tracking_errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (paper_dir / "weighted_L2.pdf").read_bytes()[:5] == b"%PDF-"
 
@@ -88,6 +90,35 @@ def test_simulate_a_scenario_file(tmp_path):
     assert "cubic" in s and "quintic_tension" not in s
     assert s["paper_claims"] == []
     assert not (out / "tracking_errors.png").exists()
+
+
+def test_the_papers_claims_on_another_scenario_say_so(tmp_path, capsys):
+    """On a user's scenario the paper's claims are checked but labelled as tested on
+    this scenario, in the printed table, summary.md and summary.json alike."""
+    mine = S.PAPER.with_(name="mine", samples=401, k_R=4.0)
+    f = tmp_path / "mine.toml"
+    f.write_text(S.to_toml(mine))
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(f), "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    heading = "The paper's claims, tested on this scenario (not the paper's)"
+    at = printed.index(heading + ":")
+    verdicts = [line for line in printed if line.strip().startswith(("holds:", "FAILS:"))]
+    assert len(verdicts) == 4 and all(printed.index(v) > at for v in verdicts)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["paper_claims_tested_on"] == "this scenario (not the paper's)"
+    assert len(s["paper_claims"]) == 4
+    md = (out / "summary.md").read_text()
+    assert f"\n## {heading}\n" in md and "\n## The paper's claims\n" not in md
+
+
+def test_the_paper_with_the_optimum_is_still_the_papers_scenario():
+    from sasaki.experiment import is_paper
+
+    assert is_paper(S.PAPER)
+    assert is_paper(S.PAPER.with_(nominals=["quintic_tension", "cubic", "min_command"]))
+    assert not is_paper(S.PAPER.with_(k_R=4.0))
+    assert not is_paper(S.PAPER.with_(samples=101))
 
 
 def test_bad_scenario_fails_cleanly(tmp_path, capsys):
