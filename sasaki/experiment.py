@@ -16,7 +16,8 @@ For each nominal of the scenario: solve its boundary-value problem
 ``summary.md``
     The same as a table, with the paper's qualitative claims checked.
 ``tracking.npz``, ``tracking_<nominal>.csv``
-    Per-sample results (times, J-norms, error and input vectors).
+    Per-sample results (times, J-norms, error and input vectors; the CSV also
+    the plant's attitude, body velocity and torque, see :func:`_csv`).
 ``nominal_<nominal>.npz``
     The boundary-value solutions (:meth:`BVPSolution.save`).
 ``tracking_errors.{png,pdf}``, ``weighted_L2.{png,pdf}``
@@ -319,13 +320,31 @@ def _markdown(scenario: Scenario, summary: dict, claims: list) -> str:
     return "\n".join(lines) + "\n"
 
 
+#: the columns of ``tracking_<nominal>.csv`` after ``t``, the J-norms and the error
+#: and input vectors: the plant's state (attitude row-major, body velocity, torque)
+PLANT_COLUMNS = (*(f"R{i}{j}" for i in range(3) for j in range(3)),
+                 *(f"{f}_{ax}" for f in ("Omega", "tau") for ax in "xyz"))
+
+
 def _csv(res: TrackingResult) -> str:
+    """``tracking_<nominal>.csv``: one row per output sample.
+
+    Columns: ``t`` (s); the J-norms ``eR_J, eOmega_J, etau_J, u_J, M_J`` and the
+    cumulative ``u_L2_J, M_L2_J``; the vectors ``eR, eOmega, etau, tau_d, M, u``
+    as ``<name>_x, _y, _z`` (body frame); then the plant's state
+    (:data:`PLANT_COLUMNS`): its attitude ``R00 .. R22`` (row-major), its body
+    velocity ``Omega_x .. Omega_z`` (rad/s) and its actuator torque ``tau_x ..
+    tau_z`` (N m).
+    """
     cols = {"t": res.t}
     for k in ("eR", "eOmega", "etau", "u", "M", "u_L2", "M_L2"):
         cols[f"{k}_J"] = res.norms[k]
     for k in ("eR", "eOmega", "etau", "tau_d", "M", "u"):
         for i, ax in enumerate("xyz"):
             cols[f"{k}_{ax}"] = res.outputs[k][:, i]
+    plant = np.column_stack([res.field("R").reshape(-1, 9), res.field("Omega"),
+                             res.field("tau")])
+    cols.update(zip(PLANT_COLUMNS, plant.T))
     buf = io.StringIO()
     buf.write(",".join(cols) + "\n")
     np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",", fmt="%.17g")

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import validation
-from .errors import AccuracyError, AccuracyWarning
+from .errors import AccuracyError, AccuracyWarning, ConvergenceError, InputError
 from .layouts import LAYOUTS, slices
 from .scenario import NOMINALS, Scenario
 
@@ -126,7 +126,7 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
     nom = slices(_nominal_system(nominal))
     y0_nominal = np.asarray(y0_nominal, dtype=float)
     if y0_nominal.shape != (sum(s for _, s in LAYOUTS[_nominal_system(nominal)]),):
-        raise ValueError(
+        raise InputError(
             f"y0_nominal must be a state of {_nominal_system(nominal)!r}, "
             f"got shape {y0_nominal.shape}"
         )
@@ -239,9 +239,22 @@ def simulate(
         (:class:`sasaki.bvp.budget.RunLimit`); once spent,
         :class:`sasaki.errors.TimeLimitError`.
 
-    Raises :class:`sasaki.errors.MemoryLimitError` (a ``ValueError``) when the
-    run's states would exceed the memory limit, and a ``ScenarioError`` when a
-    disturbance is faster than the step, both before anything is integrated.
+    Raises
+    ------
+    InputError
+        A bad argument (an unknown nominal, no ``y0_nominal`` nor ``spline``,
+        a spline of another problem or horizon); :class:`~sasaki.errors.MemoryLimitError`
+        when the run's states would exceed the memory limit, and
+        :class:`~sasaki.errors.ScenarioError` when a disturbance is faster than
+        the step, all before anything is integrated (each a ``ValueError``).
+    AccuracyError
+        The run left the finite numbers, or its estimated error is above
+        :data:`ACCURACY_REFUSE` (a ``FloatingPointError``).
+    ConvergenceError
+        The command switched in and out of saturation more than
+        :data:`MAX_SWITCHES` times (a ``RuntimeError``).
+    TimeLimitError
+        ``time_limit`` was spent.
     """
     from .bvp.budget import RunLimit
     from .dynamics import load_system
@@ -250,12 +263,12 @@ def simulate(
     limit = None if time_limit is None else RunLimit(
         validation.positive(time_limit, "time_limit"))
     if nominal not in NOMINALS:
-        raise ValueError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
+        raise InputError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
     name = tracking_system(scenario, nominal)
     if spline is not None:
         y0_nominal = _spline_start(scenario, nominal, y0_nominal, spline)
     elif y0_nominal is None:
-        raise ValueError("simulate needs y0_nominal (the nominal's initial state) or spline=")
+        raise InputError("simulate needs y0_nominal (the nominal's initial state) or spline=")
     check_run(scenario, nominal)
     system = load_system(name, backend)
     h = scenario.T / scenario.n_steps
@@ -402,14 +415,14 @@ def _run_error(integrate, h: float, n: int, fine: np.ndarray) -> float:
 def _spline_start(scenario: Scenario, nominal: str, y0_nominal, spline) -> np.ndarray:
     """``spline.starts[0]``, once the spline is checked to be ``nominal``'s on ``[0, T]``."""
     if y0_nominal is not None:
-        raise ValueError("give y0_nominal or spline=, not both (the spline's start is y0)")
+        raise InputError("give y0_nominal or spline=, not both (the spline's start is y0)")
     want = _nominal_system(nominal)
     if spline.system_name != want:
-        raise ValueError(f"spline= is a {spline.problem} spline (system {spline.system_name!r}); "
+        raise InputError(f"spline= is a {spline.problem} spline (system {spline.system_name!r}); "
                          f"the {nominal} nominal needs system {want!r}")
     t0, t1 = float(spline.knots[0]), float(spline.knots[-1])
     if t0 != 0.0 or abs(t1 - scenario.T) > 1e-12 * scenario.T:
-        raise ValueError(f"spline= spans [{t0:g}, {t1:.15g}]; the scenario runs on "
+        raise InputError(f"spline= spans [{t0:g}, {t1:.15g}]; the scenario runs on "
                          f"[0, {scenario.T:.15g}]")
     return np.asarray(spline.starts[0], dtype=float)
 
@@ -582,8 +595,9 @@ def _integrate_limited(bound, y0, h, n_steps, limit):
     return states
 
 
-def _chattering() -> RuntimeError:
-    return RuntimeError(
+def _chattering() -> ConvergenceError:
+    """The switch location never settles: the command chatters on ``|M|_2 = M_max``."""
+    return ConvergenceError(
         f"more than {MAX_SWITCHES} saturation switches (|M|_2 = M_max chattering); "
         "refine the step (output.steps_per_sample) or change the gains"
     )
