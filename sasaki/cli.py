@@ -178,9 +178,11 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
         return _report("optimum", e)
     if not args.quiet:
         for k, v in res["nominal_costs"].items():
-            print(f"1/2 int |M|_J^2  {k:22s} {v:.8g}")
+            print(f"1/2 int |M|_J^2  {k:34s} {v:.8g}")
         for k, v in res["open_loop_from_offset"].items():
-            print(f"from the offset  {k:22s} {v:.8g}")
+            # the costs from the offset start, and the bounds on |M|_2 (N m) beside them
+            name = "max |M|_2" if k in ("max_M", "M_max") else "1/2 int |M|_J^2"
+            print(f"{name:16s} {'from the offset, ' + k:34s} {v:.8g}")
         for r in res["tension_study"]:
             print(f"C = {r['C']:<5g} best eps1 = {r['eps1']:.4g}, eps2 = {r['eps2']:.4g}: "
                   f"{r['ratio']:.4f} x optimum (paper tensions {r['ratio_paper']:.4f} x)")

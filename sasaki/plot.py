@@ -16,11 +16,36 @@ from pathlib import Path
 from .fileio import write_via
 from .tracking import TrackingResult
 
-__all__ = ["figures", "tension_figure", "spline_figure", "LABELS"]
+__all__ = ["figures", "tension_figure", "spline_figure", "LABELS", "JNORM_UNITS", "metric_label"]
 
 #: legend label of each nominal
 LABELS = {"quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic",
           "min_command": "minimum command"}
+#: a J-norm |v|_J = (v^T J v)^(1/2) carries the unit of v times that of J^(1/2)
+_SQRT_J = r"(kg m$^2$)$^{1/2}$"
+#: the unit of each J-norm (matplotlib mathtext), with J in kg m^2 and a unitless
+#: actuator gain K (so M is in N m, as tau); ``u_L2``/``M_L2`` are (int_0^t |.|_J^2 ds)^(1/2)
+JNORM_UNITS = {
+    "eR": _SQRT_J,
+    "eOmega": "rad/s " + _SQRT_J,
+    "etau": "N m " + _SQRT_J,
+    "u": r"rad/s$^3$ " + _SQRT_J,
+    "M": "N m " + _SQRT_J,
+    "u_L2": r"rad/s$^{5/2}$ " + _SQRT_J,
+    "M_L2": r"N m s$^{1/2}$ " + _SQRT_J,
+}
+
+
+def metric_label(metric: str) -> str:
+    """An axis label for a per-nominal metric (``"u_L2_J"``, ``"max_etau_J"``, ...):
+    its name and the unit of its J-norm (:data:`JNORM_UNITS`), else the name alone."""
+    key = metric.removesuffix("_J")
+    for prefix in ("max_", "final_"):
+        key = key.removeprefix(prefix)
+    unit = JNORM_UNITS.get(key) if metric.endswith("_J") else None
+    return f"{metric} ({unit})" if unit else metric
+
+
 _STYLE = {"quintic_tension": {"color": "C0"}, "cubic": {"color": "C3", "linestyle": "--"},
           "min_command": {"color": "C2", "linestyle": ":"}}
 
@@ -48,15 +73,15 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
     written: list[Path] = []
     panels = (
         ("eR", r"$\|e_R\|_J$"),
-        ("eOmega", r"$\|e_\Omega\|_J$ (rad/s)"),
-        ("etau", r"$\|e_\tau\|_J$ (N m)"),
+        ("eOmega", r"$\|e_\Omega\|_J$"),
+        ("etau", r"$\|e_\tau\|_J$"),
     )
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.4), constrained_layout=True)
     for ax, (key, label) in zip(axes, panels):
         for n, r in results.items():
             ax.plot(r.t, r.norms[key], label=LABELS.get(n, n), **_STYLE.get(n, {}))
         ax.set_xlabel("t (s)")
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"{label} ({JNORM_UNITS[key]})")
         ax.grid(alpha=0.3)
     axes[0].legend()
     fig.suptitle("Tracking errors (J-norm)")
@@ -76,7 +101,7 @@ def figures(results: dict[str, TrackingResult], out: str | Path) -> list[Path]:
             ax.plot(r.t, r.norms[key], label=f"{LABELS.get(n, n)}: {final:.4f}",
                     **_STYLE.get(n, {}))
         ax.set_xlabel("t (s)")
-        ax.set_ylabel(label)
+        ax.set_ylabel(f"{label} ({JNORM_UNITS[key]})")
         ax.grid(alpha=0.3)
         ax.legend(title="final value")
     axes[0].set_title("proxy input u")
@@ -105,7 +130,7 @@ def tension_figure(rows: list[dict], out: Path) -> list[Path]:
     ax.set_xscale("log")
     ax.axhline(1.0, color="0.3", linewidth=0.8)
     ax.set_xlabel("eps2 (at the best eps1)")
-    ax.set_ylabel("feed-forward cost / minimum-command optimum")
+    ax.set_ylabel(r"feed-forward $\frac{1}{2}\int\|M\|_J^2$ / the minimum-command optimum's")
     ax.legend(fontsize=7)
     ax.grid(True, alpha=0.3)
     fig.tight_layout()

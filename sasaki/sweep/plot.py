@@ -15,7 +15,8 @@ points with the given values of some axes, and where the axes not drawn
 (in the colour bar's label or the legend; a heat map's cell also shows its
 count when the counts differ).  A scatter draws every point.  Failed points
 are left out and counted (a blank cell, a gap in a curve, no dot).  Each axis
-is labelled with its unit (:func:`sasaki.sweep.spec.axis_unit`).
+is labelled with its unit (:func:`sasaki.sweep.spec.axis_unit`), and a curve's
+metric with the unit of its J-norm (:func:`sasaki.plot.metric_label`).
 """
 from __future__ import annotations
 
@@ -23,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plot import LABELS, _save
+from ..plot import LABELS, _save, metric_label
 from .spec import axis_unit
 from .store import load
 
@@ -161,7 +162,7 @@ def _curves(ax, df, x: str, metric: str, noms, rest: list[str]) -> None:
         y, _ = _median(df[f"{n}.{metric}"].to_numpy(dtype=float), ix, len(xs))
         ax.plot(xs, y, marker="o", ms=3, label=LABELS.get(n, n))
     ax.set_xlabel(_label(x))
-    ax.set_ylabel(metric)
+    ax.set_ylabel(metric_label(metric))
     if per > 1:
         ax.set_title(_over(rest, per), fontsize=9)
     ax.grid(alpha=0.3)
