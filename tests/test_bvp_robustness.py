@@ -5,7 +5,6 @@ from __future__ import annotations
 import logging
 import math
 import re
-import time
 import tracemalloc
 
 import _bvp_helpers as H
@@ -18,10 +17,6 @@ from sasaki.bvp.budget import DEFAULT_TIME_LIMIT
 from sasaki.errors import BVPConvergenceError
 
 BACKENDS = ("c", "numpy")
-# slack over a time limit for the end of the residual or C call running when it
-# expires (measured on an idle core: <= 0.25 s past a 2 s limit); doubled and more for a
-# machine whose two cores run three jobs (0.55 s measured there)
-SLACK = 1.0
 
 EASY = dict(
     T=2.0, R0=np.eye(3), R1=so3.exp(np.array([0.3, -0.2, 0.5])),
@@ -38,11 +33,26 @@ HARD = dict(
 )
 
 
-def _timed_failure(exc, **kw):
-    t0 = time.perf_counter()
+def _failure(exc, **kw):
     with pytest.raises(exc) as ei:
         solve_bvp(**kw)
-    return ei.value, time.perf_counter() - t0
+    return ei.value
+
+
+@pytest.fixture
+def jump_clock(monkeypatch):
+    """Install a :class:`_clock.JumpClock` as the budget's clock: ``jump_clock(n)`` makes
+    the solve's time stand still until its ``n``-th reading, then pass 10 s at once."""
+    from _clock import JumpClock
+
+    import sasaki.bvp.budget as budget
+
+    def install(jump_at: int) -> JumpClock:
+        clock = JumpClock(jump_at, 10.0)
+        monkeypatch.setattr(budget, "time", clock)
+        return clock
+
+    return install
 
 
 def _one_line(e: Exception) -> None:
@@ -51,13 +61,15 @@ def _one_line(e: Exception) -> None:
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_time_limit_stops_a_hard_problem_with_its_details(backend):
-    # C: a third of its fastest solve seen; numpy: time for a residual (it still fails
-    # after 60 s): the limit, not the machine, ends it, after a first iterate
+def test_time_limit_stops_a_hard_problem_with_its_details(backend, jump_clock):
+    # the budget's clock passes the limit at its 5th reading, after a first iterate (C:
+    # a third of its fastest solve seen; numpy: time for a residual, 1.1 s estimated):
+    # the solve stops at the next reading, whatever the machine's speed
     limit = {"c": 0.5, "numpy": 2.0}[backend]
-    e, dt = _timed_failure(BVPConvergenceError, problem="cubic", backend=backend,
-                           time_limit=limit, **HARD)
-    assert dt <= limit + SLACK, dt
+    clock = jump_clock(5)
+    e = _failure(BVPConvergenceError, problem="cubic", backend=backend, time_limit=limit,
+                 **HARD)
+    assert clock.reads_at_jump == 5 and clock.reads_after_jump <= 1, clock.reads
     assert f"time limit of {limit:g} s" in e.reason, e.reason
     assert e.stages and e.stages[0].stage is Stage.NEWTON and not any(r.ok for r in e.stages)
     assert e.best_iterate.shape == (18,) and np.isfinite(e.best_iterate).all()
@@ -70,8 +82,7 @@ def test_time_limit_stops_a_hard_problem_with_its_details(backend):
 
 
 def test_the_message_of_a_plain_failure_is_one_line():
-    e, _ = _timed_failure(BVPConvergenceError, problem="cubic", max_iter=1, continuation=False,
-                          **EASY)
+    e = _failure(BVPConvergenceError, problem="cubic", max_iter=1, continuation=False, **EASY)
     _one_line(e)
     (rec,) = e.stages
     assert rec.stage is Stage.NEWTON and not rec.ok
@@ -106,31 +117,37 @@ def test_one_info_line_per_stage_and_no_warning(caplog):
         ("cubic", {"T": 1e3}),
     ],
 )
-def test_extreme_magnitudes_end_within_the_budget(backend, problem, extra):
-    e, dt = _timed_failure(BVPConvergenceError, problem=problem, backend=backend,
-                           time_limit=2.0, **{**EASY, **extra})
-    assert dt <= 2.0 + SLACK, dt
+def test_extreme_magnitudes_end_within_the_budget(backend, problem, extra, jump_clock):
+    # the budget's clock passes the 2 s limit at its 20th reading: the solve has ended
+    # by then (a residual estimated past the limit is refused) or ends at the next one
+    clock = jump_clock(20)
+    e = _failure(BVPConvergenceError, problem=problem, backend=backend, time_limit=2.0,
+                 **{**EASY, **extra})
+    assert clock.reads_after_jump <= 1, clock.reads
+    assert "time limit of 2 s" in e.reason, e.reason
     assert e.reason and e.stages
     _one_line(e)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
-def test_huge_horizon_is_refused_before_allocating(backend):
+def test_huge_horizon_is_refused_before_allocating(backend, jump_clock):
+    clock = jump_clock(1)
     tracemalloc.start()
     try:
-        e, dt = _timed_failure(ValueError, problem="cubic", backend=backend, **{**EASY, "T": 1e6})
+        e = _failure(ValueError, problem="cubic", backend=backend, **{**EASY, "T": 1e6})
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
     assert "T=1e+06" in str(e) and "segments=500000" in str(e) and "limit of 2 GiB" in str(e)
-    assert dt < 1.0 and peak < 50e6, (dt, peak)
+    # refused before the solve's time budget started, and before any large allocation
+    assert clock.reads == 0 and peak < 50e6, (clock.reads, peak)
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_huge_step_count_is_refused_before_allocating(backend):
     tracemalloc.start()
     try:
-        e, _ = _timed_failure(ValueError, problem="cubic", backend=backend, steps=10**9, **EASY)
+        e = _failure(ValueError, problem="cubic", backend=backend, steps=10**9, **EASY)
         peak = tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()

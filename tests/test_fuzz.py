@@ -194,16 +194,20 @@ def test_thousands_of_examples(repo_root, clean_env):
 @settings(max_examples=int(os.environ.get("SASAKI_FUZZ_BVP", 15)))
 def test_solve_bvp_with_any_data(problem, T, r, w, eps, J):
     """A solution with |F| <= tol, or a named ValueError, or a BVPConvergenceError
-    within the time limit (1 s here, plus the rounding of one residual)."""
-    import time
+    within the time limit (1 s here): the budget's clock (:class:`_clock.JumpClock`)
+    stands still, then passes the limit at its 30th reading; the solve has ended by
+    then or ends at the next reading, whatever the machine's speed."""
+    from _clock import JumpClock
 
+    import sasaki.bvp.budget as budget
     from sasaki import so3, solve_bvp
     from sasaki.errors import BVPConvergenceError
 
     J = PAPER.J if J is None else np.diag(J)
     tension = {"cubic": {}, "cubic_tension": {"eps": eps}}.get(
         problem, {"eps1": eps, "eps2": 0.5})
-    t0 = time.perf_counter()
+    clock, real = JumpClock(30, 10.0), budget.time
+    budget.time = clock  # by hand: hypothesis runs many examples in one test call
     try:
         sol = solve_bvp(problem, T, np.eye(3), so3.exp(np.array(r)), w[:3], w[3:], J=J,
                         time_limit=1.0, **tension)
@@ -212,6 +216,8 @@ def test_solve_bvp_with_any_data(problem, T, r, w, eps, J):
         return
     except BVPConvergenceError as e:
         assert "\n" not in str(e) and e.stages
-        assert time.perf_counter() - t0 < 3.0
+        assert clock.reads_after_jump <= 1, clock.reads
         return
+    finally:
+        budget.time = real
     assert sol.residual_history[-1] <= 1e-10

@@ -236,19 +236,18 @@ time_limit = 2.0
 def test_the_point_time_budget_is_honoured():
     # a budget far below one solve (10 us; a solve takes 0.5 ms or more on the fastest
     # machine seen, 2026-12-24, where 2 ms let the quintic's finish): every solve
-    # stops at its limit, the point soon after
+    # stops at its limit, and the point with them: nothing is simulated
     s = sweep.loads_spec(SMALL.format(batch=1, count=1).replace(
         'batch = 1', 'batch = 1\ntime_limit = 1e-5'))
     from sasaki.sweep import point
 
     point._MEMO.clear()  # solved before in this process, a solve would be reused, in no time
-    t = time.perf_counter()
     row = sweep.run_point(s, 0)
-    took = time.perf_counter() - t
     assert row["status"] == "failed"
-    assert row["quintic_tension.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
-    assert row["cubic.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
-    assert took < 0.5
+    for n in ("quintic_tension", "cubic"):
+        assert row[f"{n}.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
+        assert "time" in row[f"{n}.error"], row[f"{n}.error"]  # its budget or its limit
+        assert row.get(f"{n}.bvp_iterations") is None and row.get(f"{n}.sim_seconds") is None
 
 
 # ---------------------------------------------------------------- the store
