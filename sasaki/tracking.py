@@ -242,17 +242,12 @@ def simulate(
     Raises
     ------
     InputError
-        A bad argument (an unknown nominal, no ``y0_nominal`` nor ``spline``,
-        a spline of another problem or horizon); :class:`~sasaki.errors.MemoryLimitError`
-        when the run's states would exceed the memory limit, and
-        :class:`~sasaki.errors.ScenarioError` when a disturbance is faster than
-        the step, all before anything is integrated (each a ``ValueError``).
+        Before any step: a bad argument, ``MemoryLimitError`` (states over the
+        memory limit), ``ScenarioError`` (a disturbance faster than the step).
     AccuracyError
-        The run left the finite numbers, or its estimated error is above
-        :data:`ACCURACY_REFUSE` (a ``FloatingPointError``).
+        The run left the finite numbers, or its error estimate is above :data:`ACCURACY_REFUSE`.
     ConvergenceError
-        The command switched in and out of saturation more than
-        :data:`MAX_SWITCHES` times (a ``RuntimeError``).
+        More than :data:`MAX_SWITCHES` saturation switches (a ``RuntimeError``).
     TimeLimitError
         ``time_limit`` was spent.
     """

@@ -1,4 +1,7 @@
-"""The import graph of ``sasaki`` (runtime) and ``sasaki.derive`` (derivation) has no cycles.
+"""The shape of the code: no import cycle, small functions and modules, and a runtime
+that never imports the derivation.
+
+The import graph of ``sasaki`` (runtime) and ``sasaki.derive`` (derivation) has no cycles.
 
 Every ``import`` statement counts, including those inside functions: a
 function-local import is how a cycle is usually hidden (``experiment`` and
@@ -18,11 +21,12 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parent.parent
 #: source folder -> installed package name (pyproject's package-dir)
 PACKAGES = {"sasaki": "sasaki", "derive": "sasaki.derive"}
 
-#: cycles (as sorted module tuples) that exist today and are being removed elsewhere
 def _modules() -> dict[str, Path]:
     mods = {}
     for folder, package in PACKAGES.items():
@@ -124,3 +128,120 @@ def test_cycle_finder_finds_a_planted_cycle():
 def test_no_import_cycles():
     found = cycles(import_graph())
     assert not found, f"import cycles: {found}"
+
+
+# ---------------------------------------------------------------------------
+# sizes: functions under 80 lines, modules under 800, in the runtime
+# ---------------------------------------------------------------------------
+MAX_FUNCTION_LINES = 80
+MAX_MODULE_LINES = 800
+#: functions over the limit in modules other work is reshaping now (the boundary
+#: solver's and the spline solver's entry points); nothing else may be over it
+LONG_FUNCTIONS_ELSEWHERE = {
+    "sasaki/bvp/solve.py": {"solve_bvp"},
+    "sasaki/spline/solve.py": {"solve_spline"},
+}
+
+
+def _runtime_files() -> list[Path]:
+    return [p for p in sorted((REPO / "sasaki").rglob("*.py")) if "__pycache__" not in p.parts]
+
+
+def long_functions(path: Path, limit: int = MAX_FUNCTION_LINES) -> dict[str, int]:
+    """``qualified name -> lines`` of the functions in ``path`` longer than ``limit``
+    (from ``def`` to the last line of the body, docstring included)."""
+    out: dict[str, int] = {}
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                name = f"{prefix}{child.name}"
+                if not isinstance(child, ast.ClassDef):
+                    lines = child.end_lineno - child.lineno + 1
+                    if lines > limit:
+                        out[name] = lines
+                visit(child, name + ".")
+            else:
+                visit(child, prefix)
+
+    visit(ast.parse(path.read_text(), str(path)), "")
+    return out
+
+
+def test_long_function_finder_counts_a_planted_function(tmp_path):
+    body = "".join(f"        x{i} = {i}\n" for i in range(80))
+    f = tmp_path / "m.py"
+    f.write_text("class A:\n    def short(self):\n        return 1\n\n"
+                 "    def long(self):\n" + body + "        return 0\n")
+    assert long_functions(f) == {"A.long": 82}
+    assert long_functions(f, limit=82) == {}
+
+
+def test_no_function_is_over_80_lines():
+    found = {}
+    for path in _runtime_files():
+        rel = path.relative_to(REPO).as_posix()
+        over = {n: k for n, k in long_functions(path).items()
+                if n not in LONG_FUNCTIONS_ELSEWHERE.get(rel, set())}
+        if over:
+            found[rel] = over
+    assert not found, f"functions over {MAX_FUNCTION_LINES} lines: {found}"
+
+
+def test_no_module_is_over_800_lines():
+    found = {p.relative_to(REPO).as_posix(): n for p in _runtime_files()
+             if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not found, f"modules over {MAX_MODULE_LINES} lines: {found}"
+
+
+# ---------------------------------------------------------------------------
+# the runtime never imports the derivation
+# ---------------------------------------------------------------------------
+_IMPORT_ALL = r"""
+import importlib, json, sys
+loaded, missing = [], {}
+for name in json.loads(sys.argv[1]):
+    try:
+        importlib.import_module(name)
+        loaded.append(name)
+    except ImportError as e:  # an optional dependency not installed: named, not hidden
+        if (e.name or "").split(".")[0] == "sasaki":
+            raise
+        missing[name] = e.name
+print(json.dumps({"loaded": loaded, "missing": missing,
+                  "modules": sorted(m for m in sys.modules if m.split(".")[0] in
+                                    ("sasaki", "sympy", "jinja2"))}))
+"""
+
+
+def _imported(names: list[str], env: dict) -> dict:
+    """What importing ``names`` in a fresh interpreter loads (see :data:`_IMPORT_ALL`)."""
+    import json
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _IMPORT_ALL, json.dumps(names)],
+                       capture_output=True, text=True, cwd=REPO, timeout=300,
+                       env={**env, "PYTHONPATH": str(REPO)})
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)
+
+
+def test_the_import_check_sees_a_planted_import(clean_env):
+    import importlib.util
+
+    if importlib.util.find_spec("sympy") is None:
+        pytest.skip("sympy is not installed")
+    assert "sympy" in _imported(["sasaki.layouts", "sympy"], clean_env)["modules"]
+
+
+def test_the_runtime_never_imports_the_derivation(clean_env):
+    """Import every module of ``sasaki/`` in a fresh interpreter: neither
+    ``sasaki.derive`` nor sympy or jinja2 (the derivation's dependencies) is loaded."""
+    runtime = sorted(m for m in _modules() if not m.startswith("sasaki.derive"))
+    assert "sasaki.cli" in runtime and "sasaki.sweep.run" in runtime
+    seen = _imported(runtime, clean_env)
+    assert set(seen["loaded"]) | set(seen["missing"]) == set(runtime)
+    assert len(seen["loaded"]) > 0.9 * len(runtime), seen["missing"]
+    bad = [m for m in seen["modules"] if m.startswith(("sasaki.derive", "sympy", "jinja2"))]
+    assert not bad, f"the runtime imported {bad[:10]}"
