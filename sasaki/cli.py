@@ -336,7 +336,10 @@ def _cmd_derive(args: argparse.Namespace) -> int:
         )
         return USAGE_ERROR
     cmd = [sys.executable, "-m", "sasaki.derive", *args.derive_args]
-    return subprocess.call(cmd)
+    rc = subprocess.call(cmd)
+    if rc < 0:  # the derivation ended by a signal: the map's code for it
+        return {signal.SIGINT: INTERRUPTED, signal.SIGTERM: TERMINATED}.get(-rc, FAILED)
+    return rc if rc in (OK, FAILED, USAGE_ERROR) else FAILED
 
 
 class _Parser(argparse.ArgumentParser):

@@ -146,3 +146,15 @@ def test_sweep_plot_is_one_command():
     assert listed.count("sweep") == 2  # `sweep` and `sweep plot`
     r = _cli("sweep", "plot", "--help")
     assert r.returncode == 0 and r.stdout.startswith("usage: sasaki sweep plot ")
+
+
+@pytest.mark.parametrize("how, code", [("kill -TERM $$", 143), ("kill -INT $$", 130),
+                                       ("exit 2", 2), ("exit 7", 1)])
+def test_derive_passes_on_the_derivations_end_on_the_map(tmp_path, monkeypatch, how, code):
+    """``sasaki derive`` runs ``python -m sasaki.derive`` (here a stand-in interpreter that
+    ends as told): a signal or an exit status off the map becomes the map's code."""
+    fake = tmp_path / "python"
+    fake.write_text(f"#!/bin/sh\n{how}\n")
+    fake.chmod(0o755)
+    monkeypatch.setattr(sys, "executable", str(fake))
+    assert cli.main(["derive"]) == code
