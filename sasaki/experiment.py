@@ -16,7 +16,8 @@ For each nominal of the scenario: solve its boundary-value problem
 ``summary.md``
     The same as a table, with the paper's qualitative claims checked.
 ``tracking.npz``, ``tracking_<nominal>.csv``
-    Per-sample results (times, J-norms, error and input vectors).
+    Per-sample results (times, J-norms, error and input vectors; the CSV also
+    the plant's attitude, body velocity and torque, see :func:`_csv`).
 ``nominal_<nominal>.npz``
     The boundary-value solutions (:meth:`BVPSolution.save`).
 ``tracking_errors.{png,pdf}``, ``weighted_L2.{png,pdf}``
@@ -43,7 +44,6 @@ import logging
 import os
 import platform
 import tempfile
-import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -74,11 +74,6 @@ log = logging.getLogger("sasaki")
 #: the manifest of a run directory (see the module doc)
 MANIFEST = "run.json"
 _MANIFEST_FORMAT = 1
-
-
-#: a C library that takes longer than this (s) to load is being compiled; a
-#: cached one loads in milliseconds
-_COMPILE_NOTICE_S = 0.5
 
 
 class OutputPathError(InputError):
@@ -239,6 +234,26 @@ def check_out_file(path: str | os.PathLike) -> Path:
     return path
 
 
+#: ``summary["paper_claims_tested_on"]``: the paper's scenario, or another
+CLAIMS_ON_PAPER = "the paper's scenario"
+CLAIMS_ON_OTHER = "this scenario (not the paper's)"
+
+
+def is_paper(scenario: Scenario) -> bool:
+    """Whether ``scenario`` is the paper's (:data:`sasaki.scenario.PAPER`), whatever its
+    nominals: the scenario the paper's claims are about."""
+    from .scenario import PAPER
+
+    return scenario.with_(nominals=PAPER.nominals) == PAPER
+
+
+def claims_heading(tested_on: str) -> str:
+    """The heading of the paper's claims checked on a scenario (``summary.md``, the CLI)."""
+    if tested_on == CLAIMS_ON_PAPER:
+        return "The paper's claims"
+    return "The paper's claims, tested on this scenario (not the paper's)"
+
+
 def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
     """The paper's statements about its figure, checked on ``summary``.
 
@@ -282,7 +297,7 @@ def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
     return out
 
 
-def _markdown(scenario: Scenario, summary: dict, claims) -> str:
+def _markdown(scenario: Scenario, summary: dict, claims: list) -> str:
     noms = [n for n in scenario.nominals]
     lines = [
         f"# Tracking experiment `{scenario.name}`",
@@ -298,19 +313,38 @@ def _markdown(scenario: Scenario, summary: dict, claims) -> str:
     for k in SUMMARY_KEYS:
         lines.append(f"| `{k}` | " + " | ".join(f"{summary[n][k]:.6g}" for n in noms) + " |")
     if claims:
-        lines += ["", "## The paper's claims", "", "| claim | holds | numbers |", "|---|---|---|"]
+        heading = claims_heading(summary["paper_claims_tested_on"])
+        lines += ["", f"## {heading}", "", "| claim | holds | numbers |", "|---|---|---|"]
         for text, ok, nums in claims:
             lines.append(f"| {text} | {'yes' if ok else 'NO'} | {nums} |")
     return "\n".join(lines) + "\n"
 
 
+#: the columns of ``tracking_<nominal>.csv`` after ``t``, the J-norms and the error
+#: and input vectors: the plant's state (attitude row-major, body velocity, torque)
+PLANT_COLUMNS = (*(f"R{i}{j}" for i in range(3) for j in range(3)),
+                 *(f"{f}_{ax}" for f in ("Omega", "tau") for ax in "xyz"))
+
+
 def _csv(res: TrackingResult) -> str:
+    """``tracking_<nominal>.csv``: one row per output sample.
+
+    Columns: ``t`` (s); the J-norms ``eR_J, eOmega_J, etau_J, u_J, M_J`` and the
+    cumulative ``u_L2_J, M_L2_J``; the vectors ``eR, eOmega, etau, tau_d, M, u``
+    as ``<name>_x, _y, _z`` (body frame); then the plant's state
+    (:data:`PLANT_COLUMNS`): its attitude ``R00 .. R22`` (row-major), its body
+    velocity ``Omega_x .. Omega_z`` (rad/s) and its actuator torque ``tau_x ..
+    tau_z`` (N m).
+    """
     cols = {"t": res.t}
     for k in ("eR", "eOmega", "etau", "u", "M", "u_L2", "M_L2"):
         cols[f"{k}_J"] = res.norms[k]
     for k in ("eR", "eOmega", "etau", "tau_d", "M", "u"):
         for i, ax in enumerate("xyz"):
             cols[f"{k}_{ax}"] = res.outputs[k][:, i]
+    plant = np.column_stack([res.field("R").reshape(-1, 9), res.field("Omega"),
+                             res.field("tau")])
+    cols.update(zip(PLANT_COLUMNS, plant.T))
     buf = io.StringIO()
     buf.write(",".join(cols) + "\n")
     np.savetxt(buf, np.column_stack(list(cols.values())), delimiter=",", fmt="%.17g")
@@ -359,16 +393,16 @@ def run(
 
 
 def _load_systems(scenario: Scenario, backend: str) -> None:
-    """Load every system ``scenario`` needs, saying so once for each one being compiled.
+    """Load every system ``scenario`` needs before any solve.
 
-    A first run compiles the generated C for tens of seconds; the notice
-    (``sasaki`` logger, INFO) appears when a load outlasts
-    :data:`_COMPILE_NOTICE_S`.  The loaded libraries stay cached in the
-    process, so the solves and simulations after this start at once.
+    A first run compiles the generated C for tens of seconds; each compile is
+    announced by :func:`sasaki.backends.build.build_shared` (``sasaki``
+    logger, INFO: the library and its place in the cache).  The loaded
+    libraries stay cached in the process, so the solves and simulations after
+    this start at once.
     """
     if backend != "c":
         return
-    from .backends import build
     from .bvp.problems import get_problem
     from .dynamics import load_system
     from .tracking import tracking_system
@@ -380,16 +414,7 @@ def _load_systems(scenario: Scenario, backend: str) -> None:
             problem = SPLINES[nominal]  # the same system as the two-point problem's
         names += [get_problem(problem).system, tracking]
     for name in dict.fromkeys(names):
-        notice = threading.Timer(
-            _COMPILE_NOTICE_S, log.info,
-            args=("compiling the generated C for %s (once; cached in %s)", name, build.cache_dir()),
-        )
-        notice.daemon = True
-        notice.start()
-        try:
-            load_system(name, "c")
-        finally:
-            notice.cancel()
+        load_system(name, "c")
 
 
 def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
@@ -415,6 +440,7 @@ def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
     summary["versions"] = versions()
     claims = paper_claims(summary) if {"quintic_tension", "cubic"} <= set(scenario.nominals) else []
     summary["paper_claims"] = [{"claim": c, "holds": ok, "numbers": s} for c, ok, s in claims]
+    summary["paper_claims_tested_on"] = CLAIMS_ON_PAPER if is_paper(scenario) else CLAIMS_ON_OTHER
     return summary
 
 

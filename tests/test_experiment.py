@@ -50,6 +50,8 @@ def test_paper_writes_every_output(paper_dir):
     assert s["scenario"] == S.PAPER.to_dict()
     assert {"sasaki", "numpy", "scipy", "python"} <= set(s["versions"])
     assert all(c["holds"] for c in s["paper_claims"])
+    assert s["paper_claims_tested_on"] == "the paper's scenario"
+    assert "\n## The paper's claims\n" in (paper_dir / "summary.md").read_text()
     assert (paper_dir / "tracking_errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (paper_dir / "weighted_L2.pdf").read_bytes()[:5] == b"%PDF-"
 
@@ -88,6 +90,35 @@ def test_simulate_a_scenario_file(tmp_path):
     assert "cubic" in s and "quintic_tension" not in s
     assert s["paper_claims"] == []
     assert not (out / "tracking_errors.png").exists()
+
+
+def test_the_papers_claims_on_another_scenario_say_so(tmp_path, capsys):
+    """On a user's scenario the paper's claims are checked but labelled as tested on
+    this scenario, in the printed table, summary.md and summary.json alike."""
+    mine = S.PAPER.with_(name="mine", samples=401, k_R=4.0)
+    f = tmp_path / "mine.toml"
+    f.write_text(S.to_toml(mine))
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(f), "--out", str(out), "--no-plots"]) == 0
+    printed = capsys.readouterr().out.splitlines()
+    heading = "The paper's claims, tested on this scenario (not the paper's)"
+    at = printed.index(heading + ":")
+    verdicts = [line for line in printed if line.strip().startswith(("holds:", "FAILS:"))]
+    assert len(verdicts) == 4 and all(printed.index(v) > at for v in verdicts)
+    s = json.loads((out / "summary.json").read_text())
+    assert s["paper_claims_tested_on"] == "this scenario (not the paper's)"
+    assert len(s["paper_claims"]) == 4
+    md = (out / "summary.md").read_text()
+    assert f"\n## {heading}\n" in md and "\n## The paper's claims\n" not in md
+
+
+def test_the_paper_with_the_optimum_is_still_the_papers_scenario():
+    from sasaki.experiment import is_paper
+
+    assert is_paper(S.PAPER)
+    assert is_paper(S.PAPER.with_(nominals=["quintic_tension", "cubic", "min_command"]))
+    assert not is_paper(S.PAPER.with_(k_R=4.0))
+    assert not is_paper(S.PAPER.with_(samples=101))
 
 
 def test_bad_scenario_fails_cleanly(tmp_path, capsys):
@@ -130,15 +161,22 @@ def test_plan_saves_a_solution(tmp_path):
 
 
 def test_help_of_every_command():
-    for cmd in ("paper", "simulate", "plan", "check", "derive"):
-        r = subprocess.run([sys.executable, "-m", "sasaki.cli", cmd, "--help"],
+    """Every command's ``--help``: its usage line, then a description, exit 0."""
+    commands = ["paper", "simulate", "optimum", "plan", "check", "derive", "sweep",
+                "sweep plot", "build", "scenario show"]
+    for cmd in commands:
+        r = subprocess.run([sys.executable, "-m", "sasaki.cli", *cmd.split(), "--help"],
                            capture_output=True, text=True)
-        if cmd == "derive":  # --help is passed on to python -m sasaki.derive
-            continue
-        assert r.returncode == 0 and "usage: sasaki" in r.stdout, cmd
+        assert r.returncode == 0 and r.stderr == "", (cmd, r.stderr)
+        assert r.stdout.startswith(f"usage: sasaki {cmd} "), (cmd, r.stdout[:200])
+        description = r.stdout.split("\n\n")[1]
+        assert not description.startswith(("options:", "positional")), (cmd, r.stdout)
+    r = subprocess.run([sys.executable, "-m", "sasaki.cli", "derive", "--help"],
+                       capture_output=True, text=True)
+    assert "python -m sasaki.derive" in r.stdout  # where its arguments go
     r = subprocess.run([sys.executable, "-m", "sasaki.cli", "scenario", "show", "--help"],
                        capture_output=True, text=True)
-    assert r.returncode == 0 and "TOML" in r.stdout
+    assert "TOML" in r.stdout
 
 
 def test_progress_only_on_a_terminal(tmp_path):
@@ -152,12 +190,25 @@ def test_progress_only_on_a_terminal(tmp_path):
     assert "u_L2_J" in r.stdout
 
 
-def test_build_prepares_every_library():
-    from sasaki.backends import build
+def test_build_prepares_every_library(capsys, caplog):
+    """``sasaki build`` reports each system ready, and leaves each one's library in the
+    build cache: building its source again finds it there and compiles nothing."""
+    import logging
+
+    from sasaki.backends import build, generated_dir
+    from sasaki.layouts import SYSTEM_NAMES
 
     if not build.have_compiler():
         pytest.skip("no C compiler")
-    assert main(["build", "--quiet"]) == 0
+    assert main(["build"]) == 0
+    ready = [line.split(":")[0] for line in capsys.readouterr().out.splitlines()
+             if line.endswith(" s)") and ": ready (" in line]
+    assert ready == list(SYSTEM_NAMES)
+    caplog.set_level(logging.INFO, logger="sasaki")
+    for name in SYSTEM_NAMES:
+        lib = build.build_shared((generated_dir() / f"c_{name}.c").read_text(), f"c_{name}")
+        assert lib.is_file() and lib.parent == build.cache_dir(), name
+    assert not [r.getMessage() for r in caplog.records if "compiling" in r.getMessage()]
 
 
 @pytest.mark.slow

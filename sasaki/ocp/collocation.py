@@ -324,7 +324,7 @@ def _initial_point(P: Transcription, guess: Guess) -> dict[str, Array]:
             "U": Ug[:, 1:].reshape(N, -1)}
 
 
-def _scatter(ca: Any, nz: Any, rows: NDArray[np.int_], cols: NDArray[np.int_],
+def _scatter(ca: Any, nz: Any, rows: NDArray[Any], cols: NDArray[Any],
              shape: tuple[int, int]) -> Any:
     """The sparse MX matrix with entries ``nz[i]`` at ``(rows[i], cols[i])``, duplicates
     summed: one sparse 0/1 product orders (and sums) them as the CCS pattern needs."""
