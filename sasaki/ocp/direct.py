@@ -334,10 +334,13 @@ def solve_min_command(
     P, tol = _validate(T, R0, RT, Omega0, OmegaT, J, C, K, tau0, tauT, ends, M_max,
                        intervals, degree, tol)
     max_iter = validation.integer(max_iter, "max_iter", 1)
-    guess_fn = _guess_function(guess, P.C, P.K)
-    opts = {"tol": tol, "constr_viol_tol": tol, "acceptable_iter": 0, "print_level": 0,
-            "bound_relax_factor": 0.0, "max_iter": max_iter, "sb": "yes",
-            **(ipopt_options or {})}
+    return _solve(P, _guess_function(guess, P.C, P.K), ends, {
+        "tol": tol, "constr_viol_tol": tol, "acceptable_iter": 0, "print_level": 0,
+        "bound_relax_factor": 0.0, "max_iter": max_iter, "sb": "yes", **(ipopt_options or {})})
+
+
+def _solve(P: Any, guess_fn: Callable, ends: str, opts: dict) -> OCPSolution:
+    """IPOPT on the transcription of the validated problem ``P`` from ``guess_fn``."""
     Ptr = P.transcription()
 
     def guess_v(t: Array) -> tuple[Array, Array, Array]:
