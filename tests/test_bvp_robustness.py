@@ -14,6 +14,7 @@ import pytest
 from sasaki import so3
 from sasaki.bvp import Stage, solve_bvp
 from sasaki.bvp.budget import DEFAULT_TIME_LIMIT
+from sasaki.bvp.problems import STATE
 from sasaki.errors import BVPConvergenceError
 
 BACKENDS = ("c", "numpy")
@@ -218,13 +219,13 @@ def test_a_returned_solution_meets_tol(backend):
 # min_command on the robustness battery (tests/battery.py, the paper's actuator)
 # ---------------------------------------------------------------------------
 def test_min_command_battery_subset():
-    """Five battery problems (seed 12; inertia ratios 1.0 to 2.4) in ~1 s: each returns
+    """Six battery problems (seed 12; inertia ratios 1.0 to 8.6) in ~2 s: each returns
     the cheaper of Newton's and the direct route's solutions, checked against the
-    continuous data.  Seed 12 #2 (ratio 8.6) is left to the full battery: it stalls at
-    the rounding floor of the generated system (|F| ~1.4e-10)."""
+    continuous data.  Seed 12 #2 (ratio 8.6) stalled at |F| ~1.4e-10 under an absolute
+    residual test; relative to its jets it meets tol."""
     import battery
 
-    for index in (0, 1, 3, 4, 5):
+    for index in (0, 1, 2, 3, 4, 5):
         d, kw = battery.problem(12, index, "min_command")
         sol = solve_bvp("min_command", **d, **kw, time_limit=None)
         battery.check(sol, d)
@@ -258,19 +259,60 @@ def test_min_command_converges_at_its_rounding_floor():
     assert np.array_equal(a.y0, b.y0) and a.residual_history == b.residual_history
 
 
+def test_min_command_residual_is_relative_where_the_jets_are_large():
+    """Seed 2024 #188 (inertia ratio 25, T = 7.5): at the solution |W4| reaches 1e3, and
+    its continuity rows carry rounding above an absolute 1e-10 (the ladder ran out of
+    time, 20 s of CPU, at |F| 2.6e-10 with that test).  Relative to the jets' size the
+    residual meets tol, and the curve meets the continuous data."""
+    import battery
+
+    d, kw = battery.problem(2024, 188, "min_command")
+    with battery.cpu_clock():
+        sol = solve_bvp("min_command", **d, **kw)
+    battery.check(sol, d)
+    big = max(np.abs(sol(t)[STATE["W4"]]).max() for t in np.linspace(0, d["T"], 9))
+    assert big > 100.0  # the premise: the jets are large
+
+
+def test_min_command_shoots_on_segments_short_against_the_nutation():
+    """Seed 7 #182 (inertia ratio 25, T = 4.1 s, the free body's nutation ~46 1/s): from
+    the direct route's optimum Newton fails on 5 to 20 segments and converges on 40; the
+    direct stage goes there at once, so the solve ends in its first two stages."""
+    import battery
+
+    d, kw = battery.problem(7, 182, "min_command")
+    with battery.cpu_clock():
+        sol = solve_bvp("min_command", **d, **kw)
+    battery.check(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
+    assert sol.info["segments"] >= 40
+
+
+@pytest.mark.slow
+def test_min_command_refines_the_optimum_when_no_attempt_converges():
+    """Seed 7 #36 (inertia ratio 19, T = 9.8 s): from the optimum on 100 collocation
+    intervals Newton stalls at |F| ~5e-3 on every segment count; from the same optimum
+    refined on 4x the intervals it converges (on 160 segments)."""
+    import battery
+
+    d, kw = battery.problem(7, 36, "min_command")
+    with battery.cpu_clock():
+        sol = solve_bvp("min_command", **d, **kw)
+    battery.check(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
+
+
 # The two development seeds of the battery for min_command, 200 problems each, the time
 # limit in CPU seconds (battery.cpu_clock: the measurement does not depend on the
-# machine's load).  Measured on the two shared cores (2026-12-24, load 2.5 to 4.1) with
-# the minimum-command step test (problems.STEP_TOL_MC): 180/200 (seed 2024) and 171/200
-# (seed 7), none over 20 s of CPU; 176 and 168 before it, and no problem solved then fails now.
-# The target is 199/200.  Of the 49 failures 44 end at a best |F| of 6e-12 to 1.2e-7
-# (40 of them <= 4e-9; the other 5 are ladder failures, |F| 1e-4 to 0.9).  Traced on
-# seed 2024 #21 and #188, the floor sits in the W3 and W4 continuity rows only (seed
-# 2024 #188: rows of R, W0, W1, W2, W3, W4 at 1e-15, 2e-14, 4e-13, 8e-12, 1e-10,
-# 7e-10; the end rows <= 2e-12), 1e-13 to 2e-12 relative to those jets' magnitudes
-# (|W4| 400 to 2700 there), so an absolute |F| <= 1e-10 is below their rounding floor.
-# These floors guard the measured level, 3 % below it.
-MIN_COMMAND_FLOOR = {2024: 174, 7: 165}  # of 200
+# machine's load), and the standard of the other problems: >= 99.5 %, 199 of 200.
+# Measured on the two shared cores (2026-12-24, load 1.4 and 1.7): 200/200 (seed 2024,
+# slowest 14 s of CPU, the 200 in 32 s on 2 processes) and 199/200 (seed 7, 46 s; #58
+# ends at the time limit with |F| 7e-4).  What brought it there from 180 and 171: the
+# residual relative to the jets' size (problems.ProblemSpec.relative_residual), the
+# step test at the rounding floor (problems.STEP_TOL_MC), a final step that never
+# leaves tol (shooting.Shooter._final_step), and from the direct route's optimum the
+# segments short against the nutation and a refined optimum (ladder.Direct).
+MIN_COMMAND_FLOOR = {2024: 199, 7: 199}  # of 200
 
 
 @pytest.mark.slow

@@ -306,3 +306,26 @@ def test_minimum_command_residual_is_relative_to_the_jets(method):
     hist = []  # the C Newton's first record is its sh_norm at the iterate
     shooters[0].c_kernel.solve(it, 0, 1e-10, 1e-10, 0, False, None, hist, None)
     assert hist[0] == pytest.approx(expected, rel=1e-12)
+
+
+@pytest.mark.parametrize("use_c", [True, False])
+def test_the_final_step_never_leaves_the_tolerance(use_c):
+    """A converged run applies its last step only when the stepped iterate still meets
+    ``tol``: at a rounding floor the noise of that step can raise |F| above it.  Here
+    the chord's Jacobian is -2 times the true one, so its step points away from the
+    solution, and tol is set between the two residuals: the stepped iterate misses it,
+    and the iterate that met it is returned."""
+    sh, it = _make("cubic", 3, STEPS["rk8"], "rk8", use_c)
+    F0, J0, _ = sh.residual(it, jac=True)
+    bad = -2.0 * J0  # the step -bad^-1 F reverses Newton's and doubles the residual
+    f0 = sh.norm(F0, it)
+    trial = sh.apply(it, -np.linalg.solve(bad, F0))
+    f1 = sh.norm(sh.residual(trial)[0], trial)
+    assert f1 > 1.2 * f0  # the premise: the step makes |F| worse
+    tol = 0.5 * (f0 + f1)
+    hist = []
+    res = sh.chord(it, bad, tol=tol, step_tol=np.inf, history=hist)
+    assert res.ok
+    assert np.array_equal(res.iterate.vector(), it.vector())  # the iterate stayed
+    assert np.abs(res.F - F0).max() <= 1e-14 * np.abs(F0).max()  # F is its own
+    assert hist[-1] == pytest.approx(f0, rel=1e-14) and hist[-2] == pytest.approx(f1, rel=1e-9)

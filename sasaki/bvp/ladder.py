@@ -30,6 +30,7 @@ from .budget import (
     TooLarge,
     seconds_per_residual,
 )
+from .instance import frequency
 from .level import Context, LevelResult, initial_guess, solve_level
 from .natural import follow
 from .paths import ARCLENGTH_PATHS, PATHS
@@ -53,6 +54,22 @@ _DIRECT_SEGMENTS = (1, 2, 4)
 # fails on the rung's 2-3 steps per segment (|F| 6 to 36 on 4 to 16 segments) and
 # converges on 4x those (|F| 1e-9, the rounding floor of those data)
 _COMMAND_ATTEMPTS = ((1, 1), (1, 4), (2, 4), (4, 4))
+# ... and on segments short against the free body's nutation: the minimum command's
+# Euler-Lagrange flow turns at the rate of instance.frequency (up to 70 1/s on the
+# battery's inertia ratios near 30), and from the optimum its shooting Newton converged
+# only on segments of at most ~8 rad of it (battery seed 7 #182, T = 4.1 s at 46 1/s:
+# not on 5, 10 or 20 segments, in 2 s on 40; #178, T = 9.7 s at 57 1/s: not on 10 to
+# 40, in 0.6 s on 80).  Those segments come right after the first attempt, each
+# attempt's Newton capped (a failing one ran 40 to 60 iterations, 2 to 8 s: more than
+# every converging one, which took at most 23 with its chord steps).
+_COMMAND_TURNS = 8.0
+_COMMAND_MAX_SEGMENTS = 160
+_COMMAND_ITERS = 20
+# ... and when no attempt converges from the optimum, IPOPT once more from it on 4x the
+# intervals (the optimum's higher jets W3, W4 at the nodes, the covariant derivatives
+# of its control polynomial, start Newton; seed 7 #36: on 100 intervals Newton
+# stalled at |F| 5e-3 on every attempt, on 390 it converged on 80 segments)
+_REFINE = 4
 
 __all__ = ["NO_DEADLINE", "Deadline", "Outcome", "Rung", "Step", "ladder", "walk"]
 
@@ -184,16 +201,53 @@ class Direct:
                 select.see(ctx, st.optimum.cost / ctx.K**2, "the direct route's optimum")
         if st.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
-        attempts = (_COMMAND_ATTEMPTS if direct.compares(ctx.spec)
+        command = direct.compares(ctx.spec)
+        res, M, n = self._from(ctx, rung, st.optimum.curve, command)
+        if not res.ok and command and not st.refined_direct:
+            # every attempt failed from the optimum: once per solve, IPOPT again from it
+            # on _REFINE times the intervals, and the attempts from that optimum
+            st.refined_direct = True
+            finer = direct.minimise(ctx.spec, ctx.params, ctx.full, _REFINE * rung.M,
+                                    self.share * ctx.budget.remaining(),
+                                    start=st.optimum.curve)
+            if finer is not None:
+                if finer.feasible:
+                    select.see(ctx, finer.cost / ctx.K**2, "the refined direct optimum")
+                st.optimum = finer
+                res, M, n = self._from(ctx, rung, finer.curve, command)
+        return Outcome(_solved(res), rung, M, n)
+
+    @staticmethod
+    def _from(ctx: Context, rung: Rung, curve, command: bool) -> tuple[LevelResult, int, int]:
+        """The final level from the optimum ``curve`` on each attempt's segments and
+        coarse steps, until one solves: ``(result, segments, steps)`` of the last."""
+        attempts = (_command_attempts(ctx, rung, curve) if command
                     else tuple((f, 1) for f in _DIRECT_SEGMENTS))
         for f, more in attempts:
             M = rung.M * f
-            it, jets = initial_guess(ctx.spec, ctx.full, st.optimum.curve, M)
+            it, jets = initial_guess(ctx.spec, ctx.full, curve, M)
             n = more * ctx.coarse_steps(jets, M)
-            res = solve_level(ctx, ctx.full, it, M, n, final=True)
+            res = solve_level(ctx, ctx.full, it, M, n, final=True,
+                              iters=_COMMAND_ITERS if command else None)
             if res.ok:
                 break
-        return Outcome(_solved(res), rung, M, n)
+        return res, M, n
+
+
+def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
+    """The minimum command's ``(segments, coarse steps)`` multiples from the optimum
+    ``curve``: the rung's first, then segments of at most ``_COMMAND_TURNS`` rad of the
+    optimum's :func:`~sasaki.bvp.instance.frequency` (the power of 2 times the rung's
+    that reaches them, and twice that, up to ``_COMMAND_MAX_SEGMENTS``), then the rest of
+    ``_COMMAND_ATTEMPTS``."""
+    _, jets = initial_guess(ctx.spec, ctx.full, curve, rung.M)
+    needed = ctx.data[0] * frequency(ctx.spec, ctx.params, jets) / _COMMAND_TURNS
+    f = 1
+    while rung.M * f < needed and rung.M * 2 * f <= _COMMAND_MAX_SEGMENTS:
+        f *= 2
+    short = tuple((g, 4) for g in (f, 2 * f) if g > 4 and rung.M * g <= _COMMAND_MAX_SEGMENTS)
+    first, *rest = _COMMAND_ATTEMPTS
+    return (first, *short, *rest)
 
 
 @dataclass(frozen=True)

@@ -163,7 +163,8 @@ class SolveState:
     the C level solves of the current step, ``spent`` why the budget ended the
     ladder, ``too_large`` the last step refused for its memory; ``optimum`` the
     direct rung's optimum (:func:`sasaki.bvp.direct.minimise`) once ``tried_direct``
-    (the same NLP on every rung: later rungs only hand it to more segments);
+    (the same NLP on every rung: later rungs only hand it to more segments;
+    ``refined_direct`` once the minimum command's is refined, ladder.Direct);
     ``found`` the solutions found so far (:class:`sasaki.bvp.select.Candidate`);
     ``ceiling`` the lowest cost of a feasible curve seen (``K = 1``) and what that
     curve was (the answer must not cost more, :mod:`sasaki.bvp.select`);
@@ -179,6 +180,7 @@ class SolveState:
     too_large: str = ""
     optimum: Any = None
     tried_direct: bool = False
+    refined_direct: bool = False
     found: list[Any] = field(default_factory=list)
     ceiling: tuple[float, str] = (math.inf, "")
     shooters: dict[tuple, Shooter] = field(default_factory=dict)

@@ -364,6 +364,23 @@ class Shooter:
         self.last_jac = Jm
         return F, Jm, outs
 
+    def _final_step(self, it: Iterate, dz: np.ndarray, tol: float,
+                    history: list[float]) -> tuple[Iterate, np.ndarray, list[SegmentOut]]:
+        """The last step of a converged run (``|F(it)| <= tol``, the step small): the
+        stepped iterate with its ``F`` and segment states, unless its ``|F|`` is above
+        ``tol`` (at a rounding floor the noise of that step can raise it: battery seed 7
+        #36 of ``min_command``, 7.4e-11 to 3.7e-10), when ``it`` stays.  Both norms go
+        to ``history``; its last entry is the returned iterate's."""
+        new = self.apply(it, dz)
+        F, _, outs = self.residual(new, jac=False)
+        fn = self.norm(F, new)
+        history.append(fn)
+        if fn <= tol:
+            return new, F, outs
+        F, _, outs = self.residual(it, jac=False)
+        history.append(self.norm(F, it))
+        return it, F, outs
+
     def _newton_py(self, it: Iterate, tol: float, step_tol: float, max_iter: int,
                    history: list[float], best: Best | None, final_step: bool) -> NewtonResult:
         F, Jm, outs = self._jacobian(it)
@@ -390,9 +407,7 @@ class Shooter:
             step = float(np.abs(dz).max()) / self.scale(it)
             if fn <= tol:
                 if step <= step_tol:
-                    it = self.apply(it, dz)
-                    F, _, outs = self.residual(it, jac=False)
-                    history.append(self.norm(F, it))
+                    it, F, outs = self._final_step(it, dz, tol, history)
                     return NewtonResult(True, it, k, outs, F)
                 if not fresh:
                     F, Jm, outs = self._jacobian(it)
@@ -550,9 +565,7 @@ class Shooter:
                 return NewtonResult(False, it, k, outs, F)
             step = float(np.abs(dz).max()) / self.scale(it)
             if fn <= tol and step <= step_tol:
-                it = self.apply(it, dz)
-                F, _, outs = self.residual(it, jac=False)
-                history.append(self.norm(F, it))
+                it, F, outs = self._final_step(it, dz, tol, history)
                 return NewtonResult(True, it, k, outs, F)
             if k == max_iter:
                 break
