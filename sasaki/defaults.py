@@ -39,9 +39,9 @@ __all__ = [
 BVP_TOL = 1e-10
 #: Newton's tolerance on the step of the jet problems (``step_tol=``)
 STEP_TOL = 1e-12
-#: the step tolerance of the ``min_command`` problems, whose steps at convergence
-#: are larger (their unknowns include the torques)
-STEP_TOL_MIN_COMMAND = 1e-10
+#: the step tolerance of the ``min_command`` problems, whose Newton steps at their
+#: rounding floor are larger (``sasaki.bvp.problems.STEP_TOL_MC`` says why)
+STEP_TOL_MIN_COMMAND = 1e-8
 #: the residual tolerance of the intermediate levels of a continuation (``coarse_tol=``)
 COARSE_TOL = 1e-3
 #: the tolerance of the solves inside ``sasaki.spline.optimal_times``

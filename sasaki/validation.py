@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import so3  # numerical SO(3) (numpy only; it imports nothing of sasaki)
+from .defaults import ROTATION_TOL, STATE_ROTATION_TOL
 from .errors import InputError
 
 __all__ = [
@@ -385,7 +386,7 @@ def _rotation_error_one(A: Array, tol: float) -> bool:
     return o <= tol and abs(d - 1.0) <= tol
 
 
-def rotation(R: ArrayLike, name: str = "R", tol: float = 1e-9) -> Array:
+def rotation(R: ArrayLike, name: str = "R", tol: float = ROTATION_TOL) -> Array:
     """Check that ``R`` is a (stack of) rotation matrices and return it as float64.
 
     Parameters
@@ -479,7 +480,7 @@ def _quaternion_matrices(Q: Any, name: str, stacked: bool) -> Array:
     return so3.quaternion_matrix(q / norm[:, None])
 
 
-def rotation_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -> Array:
+def rotation_like(value: RotationLike, name: str = "R", *, tol: float = ROTATION_TOL) -> Array:
     """One rotation in any of the accepted forms, as a new ``(3, 3)`` float64 matrix.
 
     Parameters
@@ -530,7 +531,7 @@ def _is_object_form(v: Any) -> bool:
     return isinstance(v, so3.Quaternion) or _scipy_rotation(v)
 
 
-def rotations_like(value: RotationLike, name: str = "R", *, tol: float = 1e-9) -> Array:
+def rotations_like(value: RotationLike, name: str = "R", *, tol: float = ROTATION_TOL) -> Array:
     """A stack of rotations (waypoints) in any of the accepted forms, as ``(N, 3, 3)``.
 
     Parameters
@@ -596,7 +597,7 @@ def _stack_each(value: list | tuple, name: str, tol: float) -> Array:
 
 def state(
     y: ArrayLike, n: int, rotations: Iterable[tuple[str, int]], name: str = "y0",
-    tol: float = 1e-8,
+    tol: float = STATE_ROTATION_TOL,
 ) -> Array:
     """A finite state vector whose rotation fields are rotations.
 

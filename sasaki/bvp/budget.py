@@ -40,6 +40,7 @@ from typing import Protocol
 import numpy as np
 
 from sasaki import validation
+from sasaki.defaults import TIME_LIMIT
 from sasaki.errors import MemoryLimitError, TimeLimitError
 from sasaki.status import Status
 
@@ -56,7 +57,7 @@ __all__ = [
 # battery took 15-55 s on a loaded machine (three jobs on two cores): they need
 # ``time_limit=None`` until the ladder reaches them sooner.  Sweeps pass their own
 # per-point budget.
-DEFAULT_TIME_LIMIT = 20.0
+DEFAULT_TIME_LIMIT = TIME_LIMIT
 # What one shooter may allocate (states, dense Jacobian and its LU factors): a tenth
 # of a small machine's memory; a problem needing more is refused before the allocation
 # (a dense Jacobian grows with the square of the segments).

@@ -42,6 +42,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sasaki import so3
+from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
 
 __all__ = ["ProblemSpec", "PROBLEMS", "get_problem"]
 
@@ -73,7 +74,7 @@ class ProblemSpec:
     segment_length: float = 2.0
     #: the default ``step_tol`` of :func:`sasaki.solve_bvp`: the last Newton step
     #: ``<= step_tol * max(1, |z|_inf)`` (see :data:`STEP_TOL_MC`)
-    step_tol: float = 1e-12
+    step_tol: float = STEP_TOL
     #: the residual test relative to the jets' size at the nodes
     #: (:meth:`sasaki.bvp.shooting.Shooter.norm`; see :data:`STEP_TOL_MC`)
     relative_residual: bool = False
@@ -141,7 +142,7 @@ SEGMENT_MC = 1.0
 #: iterate's error after it is of the order of its square.  The returned curve still
 #: meets ``|F| <= tol`` and is checked against the continuous data
 #: (tests/battery.py ``check``).
-STEP_TOL_MC = 1e-8
+STEP_TOL_MC = STEP_TOL_MIN_COMMAND
 
 PROBLEMS = {
     "cubic": ProblemSpec("cubic", "cubic", 2, ("W1", "W2"), ("W0",), ("W0",), ()),

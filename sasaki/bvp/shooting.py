@@ -34,6 +34,7 @@ import numpy as np
 # (scipy's lazy submodule loading), more than a whole solve
 from scipy.linalg import lu_factor, lu_solve  # type: ignore[import-untyped]
 
+from sasaki.defaults import BVP_TOL, STEP_TOL
 from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.status import Status
 
@@ -325,7 +326,7 @@ class Shooter:
         return float(max(blocks[:, :3].max(), jets.max(), a[m * nt:].max()))
 
     # -- Newton ----------------------------------------------------------------
-    def newton(self, it: Iterate, tol: float = 1e-10, step_tol: float = 1e-12,
+    def newton(self, it: Iterate, tol: float = BVP_TOL, step_tol: float = STEP_TOL,
                max_iter: int = 40, history: list[float] | None = None,
                best: Best | None = None, final_step: bool = True) -> NewtonResult:
         """Damped Newton from ``it``.
@@ -524,7 +525,7 @@ class Shooter:
             mu *= schedule.grow
         return None
 
-    def chord(self, it: Iterate, Jm: np.ndarray, tol: float = 1e-10, step_tol: float = 1e-12,
+    def chord(self, it: Iterate, Jm: np.ndarray, tol: float = BVP_TOL, step_tol: float = STEP_TOL,
               max_iter: int = 8, history: list[float] | None = None,
               best: Best | None = None) -> NewtonResult:
         """Simplified Newton with a fixed Jacobian ``Jm`` (LU factorised once).

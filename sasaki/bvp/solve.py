@@ -9,6 +9,7 @@ from numpy.typing import ArrayLike
 
 from sasaki import validation
 from sasaki.backends import BACKEND_CHOICES
+from sasaki.defaults import BVP_TOL, COARSE_TOL
 from sasaki.errors import BVPConvergenceError, InputError
 from sasaki.validation import RotationLike
 
@@ -46,9 +47,9 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
               eps2: float | None = None, W1_0: ArrayLike | None = None,
               W1_T: ArrayLike | None = None, C: float | None = None, K: float | None = None,
               tau0: ArrayLike | None = None, tauT: ArrayLike | None = None,
-              segments: int | None = None, steps: int | None = None, tol: float = 1e-10,
+              segments: int | None = None, steps: int | None = None, tol: float = BVP_TOL,
               step_tol: float | None = None, max_iter: int = 40, continuation: bool = True,
-              int_tol: float | None = None, coarse_tol: float = 1e-3,
+              int_tol: float | None = None, coarse_tol: float = COARSE_TOL,
               steps_per_unit: float | None = None, method: str = "rk8", system: Any = None,
               backend: str = "auto", time_limit: float | None = DEFAULT_TIME_LIMIT,
               initial: Any = None, R1: RotationLike | None = None,

@@ -37,6 +37,7 @@ from sasaki.bvp.instance import frequency
 from sasaki.bvp.problems import get_problem
 from sasaki.bvp.solve import _within
 from sasaki.bvp.stages import StageRecord
+from sasaki.defaults import BVP_TOL, COARSE_TOL, SPLINE_TIME_LIMIT
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 from sasaki.stepcontrol import ROUNDS, Steps, first_steps, refine, richardson
@@ -66,9 +67,9 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
                  eps1: float | None = None, eps2: float | None = None,
                  Omega0: ArrayLike | None = None, OmegaT: ArrayLike | None = None,
                  velocities: Any = None, W1_0: ArrayLike | None = None,
-                 W1_T: ArrayLike | None = None, tol: float = 1e-10,
-                 int_tol: float | None = None, coarse_tol: float = 1e-3, max_iter: int = 40,
-                 time_limit: float | None = 60.0, system: Any = None,
+                 W1_T: ArrayLike | None = None, tol: float = BVP_TOL,
+                 int_tol: float | None = None, coarse_tol: float = COARSE_TOL, max_iter: int = 40,
+                 time_limit: float | None = SPLINE_TIME_LIMIT, system: Any = None,
                  backend: str = "auto") -> SplineSolution:
     """The variational spline of ``problem`` through ``rotations`` at ``times``.
 

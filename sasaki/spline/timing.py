@@ -19,6 +19,7 @@ from scipy.optimize import minimize  # type: ignore[import-untyped]
 
 from sasaki import validation
 from sasaki.bvp.budget import TimeBudget
+from sasaki.defaults import OPTIMAL_TIMES_TIME_LIMIT, OPTIMAL_TIMES_TOL
 from sasaki.errors import BVPConvergenceError
 
 from .solution import SplineSolution
@@ -40,7 +41,8 @@ def _times(y: np.ndarray, T: float) -> np.ndarray:
 
 
 def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
-                  max_iter: int = 60, max_solves: int = 300, time_limit: float = 120.0,
+                  max_iter: int = 60, max_solves: int = 300,
+                  time_limit: float = OPTIMAL_TIMES_TIME_LIMIT,
                   **kwargs) -> tuple[SplineSolution, dict]:
     """The spline through ``rotations`` over ``[0, T]`` with cost-minimising knot times.
 
@@ -69,7 +71,7 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
     n = len(validation.rotations_like(rotations, "rotations"))
     if n < 2:
         raise ValueError(f"rotations: at least 2 waypoints are needed, got {n}")
-    kw = dict(kwargs, tol=kwargs.get("tol", 1e-12))
+    kw = dict(kwargs, tol=kwargs.get("tol", OPTIMAL_TIMES_TOL))
     y0 = np.zeros(n - 2)
     uniform = solve_spline(problem, _times(y0, T), rotations, **kw)
     log: dict[str, Any] = {"solves": 1, "best": (uniform.cost, y0), "stopped": ""}

@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "b87370b5624624348408d977c553244e7e7d514727cd294f4d063b1d52dad0b7"
+#define SASAKI_SOURCE_SHA256 "5f932f613f944073fc452c1441680e0dd46a2ca60ab8e127ead6cbc01df65e64"
 
 #define N 18
 #define NT 12
@@ -1911,12 +1911,21 @@ static double sh_step(sh_scratch* sc, const double* F, int nu)
     return sh_inf(sc->dz, nu);
 }
 
-/* The last step of a converged run: z <- z + dz, with F and states at the new z */
+/* The last step of a converged run (|F(z)| <= tol and the step small): z <- z + dz,
+ * with F and states at the new z; unless the new z's |F| is above tol (at a rounding
+ * floor the noise of that step can raise it): z then stays, its F and states
+ * recomputed, as sasaki.bvp.shooting.Shooter._final_step */
 static void sh_final_step(const sh_prob* p, double* z, sh_scratch* sc, double* F,
-                          double* states, sh_log_t* L, sh_work* w)
+                          double* states, double tol, sh_log_t* L, sh_work* w)
 {
     sh_apply(p, z, sc->dz, 1.0, sc->trial);
-    memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
+    sh_residual(p, sc->trial, F, 0, states, w);
+    const double ft = sh_norm(p, sc->trial, F);
+    sh_push(L, ft);
+    if (ft <= tol) {
+        memcpy(z, sc->trial, sizeof(double) * (size_t)p->nz);
+        return;
+    }
     sh_residual(p, z, F, 0, states, w);
     sh_push(L, sh_norm(p, z, F));
 }
@@ -1954,7 +1963,7 @@ static int sh_chord(const sh_prob* p, double* z, const double* Jm, double* F, do
             break;
         }
         if (fn <= tol && dn / sh_scale(z, nz) <= step_tol) {
-            sh_final_step(p, z, &sc, F, states, L, w);
+            sh_final_step(p, z, &sc, F, states, tol, L, w);
             status = STATUS_OK;
             break;
         }
@@ -2023,7 +2032,7 @@ static int sh_newton(const sh_prob* p, double* z, double* Jm, double* F, double*
         }
         if (fn <= tol) {
             if (dn / sh_scale(z, nz) <= step_tol) {
-                sh_final_step(p, z, &sc, F, states, L, w);
+                sh_final_step(p, z, &sc, F, states, tol, L, w);
                 status = STATUS_OK;
                 break;
             }
