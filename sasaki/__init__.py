@@ -33,6 +33,7 @@ if TYPE_CHECKING:  # the names for type checkers (re-exports), and for the deriv
     from .errors import ConvergenceError as ConvergenceError
     from .errors import InputError as InputError
     from .errors import MemoryLimitError as MemoryLimitError
+    from .errors import SasakiDeprecationWarning as SasakiDeprecationWarning
     from .errors import SasakiError as SasakiError
     from .errors import ScenarioError as ScenarioError
     from .errors import TimeLimitError as TimeLimitError
@@ -75,6 +76,7 @@ _EXPORTS: dict[str, tuple[str, str]] = {
     "ScenarioError": ("sasaki.errors", "ScenarioError"),
     "MemoryLimitError": ("sasaki.errors", "MemoryLimitError"),
     "TimeLimitError": ("sasaki.errors", "TimeLimitError"),
+    "SasakiDeprecationWarning": ("sasaki.errors", "SasakiDeprecationWarning"),
     "ClusterError": ("sasaki.sweep.run", "ClusterError"),
     # raised to a caller by other modules
     "OCPConvergenceError": ("sasaki.ocp.direct", "OCPConvergenceError"),

@@ -35,6 +35,7 @@ from .cli_common import (
     USAGE_ERROR,
     _backend,
     _backend_option,
+    _deprecations,
     _Elapsed,
     _fail,
     _Interrupted,
@@ -70,9 +71,9 @@ def _run_scenario(args: argparse.Namespace, scenario) -> int:
         from .tracking import SUMMARY_KEYS
 
         noms = list(scenario.nominals)
-        print(f"{'':16s}" + "".join(f"{n:>18s}" for n in noms))
+        print(f"{'':16s}" + "".join(f"{n:>25s}" for n in noms))
         for k in SUMMARY_KEYS:
-            print(f"{k:16s}" + "".join(f"{summary[n][k]:18.6g}" for n in noms))
+            print(f"{k:16s}" + "".join(f"{summary[n][k]:25.6g}" for n in noms))
         if summary["paper_claims"]:
             from .experiment import claims_heading
 
@@ -100,11 +101,11 @@ def _cmd_optimum(args: argparse.Namespace) -> int:
         return _report("optimum", e)
     if not args.quiet:
         for k, v in res["nominal_costs"].items():
-            print(f"1/2 int |M|_J^2  {k:34s} {v:.8g}")
+            print(f"1/2 int |M|_J^2  {k:38s} {v:.8g}")
         for k, v in res["open_loop_from_offset"].items():
             # the costs from the offset start, and the bounds on |M|_2 (N m) beside them
             name = "max |M|_2" if k in ("max_M", "M_max") else "1/2 int |M|_J^2"
-            print(f"{name:16s} {'from the offset, ' + k:34s} {v:.8g}")
+            print(f"{name:16s} {'from the offset, ' + k:38s} {v:.8g}")
         for r in res["tension_study"]:
             print(f"C = {r['C']:<5g} best eps1 = {r['eps1']:.4g}, eps2 = {r['eps2']:.4g}: "
                   f"{r['ratio']:.4f} x optimum (paper tensions {r['ratio_paper']:.4f} x)")
@@ -142,8 +143,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .experiment import OutputPathError, check_out_file, plan
-    from .scenario import NOMINALS, load
+    from .scenario import NOMINALS, load, nominal_name
 
+    args.nominal = nominal_name(args.nominal, "--nominal")
     if args.waypoints is not None:
         return _plan_waypoints(args)
     out = args.out if args.out is not None else f"nominal_{args.nominal}.npz"
@@ -330,6 +332,8 @@ def _run_options(p: argparse.ArgumentParser) -> None:
 
 def _add_experiment_commands(sub) -> None:
     """``paper``, ``simulate`` and ``plan``: solve and simulate."""
+    from .scenario_schema import NOMINALS, RENAMED_NOMINALS
+
     p = sub.add_parser(
         "paper",
         help="run the paper's experiment end to end",
@@ -394,10 +398,12 @@ def _add_experiment_commands(sub) -> None:
     which.add_argument("--scenario", help="TOML file or built-in name (default paper)")
     which.add_argument("--waypoints", metavar="FILE.toml",
                        help="a scenario with [[maneuver.waypoints]]: plan its spline")
-    p.add_argument("--nominal", choices=("quintic_tension", "cubic", "min_command"),
-                   default="quintic_tension",
-                   help="which nominal (quintic_tension = natural quintic in tension; "
-                        "min_command = the minimum-command optimum, two-point only)")
+    # the old name quintic_tension is accepted for one release (a deprecation line)
+    p.add_argument("--nominal", choices=(*NOMINALS, *RENAMED_NOMINALS),
+                   metavar="{" + ",".join(NOMINALS) + "}", default="natural_quintic_tension",
+                   help="which nominal (natural_quintic_tension = the natural quintic in "
+                        "tension, the paper's; min_command = the minimum-command optimum, "
+                        "two-point only)")
     p.add_argument("--out", help="output .npz (default nominal_<nominal>.npz); with "
                                  "--waypoints an output directory (default results/spline)")
     p.add_argument("--no-plots", action="store_true", help="with --waypoints: skip the figure")
@@ -472,7 +478,8 @@ def main(argv: list[str] | None = None) -> int:
     _configure_logging(getattr(args, "quiet", False))
     previous = _catch_signals()
     try:
-        return int(args.func(args))
+        with _deprecations(args.command):
+            return int(args.func(args))
     except (KeyboardInterrupt, _Interrupted) as e:
         # every result file is written atomically, so nothing partial is left
         term = getattr(e, "signum", signal.SIGINT) == signal.SIGTERM

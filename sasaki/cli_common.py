@@ -4,17 +4,23 @@ The exit codes (:data:`EXIT_CODES`; :func:`exit_code` maps an exception to
 one) are those of :mod:`sasaki.cli`'s docstring and ``sasaki --help``.  A
 command reports an error as one line on stderr (:func:`_fail`,
 :func:`_refuse`), settles its backend before any work (:func:`_backend`) and
-is ended by Ctrl-C or SIGTERM through :class:`_Interrupted`.
+is ended by Ctrl-C or SIGTERM through :class:`_Interrupted`.  A deprecated
+name it was given (:class:`sasaki.errors.SasakiDeprecationWarning`) is one
+line on stderr naming the new one (:func:`_deprecations`), and the command goes on.
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import signal
 import sys
 import warnings
+from collections.abc import Iterator
+from typing import Any
 
 from .backends import BACKEND_CHOICES
+from .errors import SasakiDeprecationWarning
 
 # Exit codes (the module docstring; exit_code maps an exception to one)
 OK = 0
@@ -134,3 +140,24 @@ class _Interrupted(BaseException):
     def __init__(self, signum: int = signal.SIGINT):
         super().__init__(signum)
         self.signum = signum
+
+
+@contextlib.contextmanager
+def _deprecations(command: str) -> Iterator[None]:
+    """Print each :class:`~sasaki.errors.SasakiDeprecationWarning` raised inside as one
+    line on stderr (``sasaki <command>: deprecated: ...``), once per message; every
+    other warning is shown as before."""
+    shown: set[str] = set()
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", SasakiDeprecationWarning)
+        previous = warnings.showwarning
+
+        def show(message: Any, category: type[Warning], *args: Any, **kwargs: Any) -> None:
+            if not issubclass(category, SasakiDeprecationWarning):
+                previous(message, category, *args, **kwargs)
+            elif str(message) not in shown:
+                shown.add(str(message))
+                print(f"sasaki {command}: deprecated: {message}", file=sys.stderr)
+
+        warnings.showwarning = show
+        yield

@@ -6,7 +6,7 @@ from typing import Any
 
 __all__ = ["SasakiError", "InputError", "ConvergenceError", "AccuracyError", "AccuracyWarning",
            "CompilationError", "BVPConvergenceError", "MemoryLimitError", "ScenarioError",
-           "TimeLimitError"]
+           "TimeLimitError", "SasakiDeprecationWarning"]
 
 
 class SasakiError(Exception):
@@ -124,3 +124,8 @@ class TimeLimitError(SasakiError, RuntimeError):
 class AccuracyWarning(RuntimeWarning):
     """A tracking run's estimated integration error is above
     :data:`sasaki.tracking.ACCURACY_WARN`."""
+
+
+class SasakiDeprecationWarning(DeprecationWarning):
+    """A name sasaki still accepts for one release was used; the message names
+    the new one (the CLI prints it as one line on stderr)."""

@@ -10,7 +10,7 @@ For each nominal of the scenario: solve its boundary-value problem
 (:func:`sasaki.tracking.simulate`), then write into ``out``:
 
 ``summary.json``
-    ``{"quintic_tension": {...}, "cubic": {...}, "scenario": ..., "versions": ...,
+    ``{"natural_quintic_tension": {...}, "cubic": {...}, "scenario": ..., "versions": ...,
     "nominal_solutions": ...}``: per nominal the keys of
     :data:`sasaki.tracking.SUMMARY_KEYS`.
 ``summary.md``
@@ -52,7 +52,7 @@ import numpy as np
 
 from .errors import InputError
 from .fileio import write_text, write_via
-from .scenario import NOMINALS, SPLINES, Scenario
+from .scenario import NOMINALS, SPLINES, Scenario, nominal_name
 from .tracking import SUMMARY_KEYS, TrackingResult, check_run, simulate
 
 __all__ = [
@@ -110,13 +110,16 @@ def plan(scenario: Scenario, nominal: str, backend: str = "auto", *,
     (``initial``, its solution for this scenario; default: solved here): the
     optimum the quintic approximates, in its homotopy class (the same end data
     can have a lower stationary curve that turns the other way; the README's
-    "Minimum command" section).
+    "Minimum command" section).  ``nominal`` is a name of
+    :data:`sasaki.scenario.NOMINALS` (the old ``"quintic_tension"`` with a
+    deprecation warning).
     """
     from .bvp import solve_bvp
 
+    nominal = nominal_name(nominal, "plan")
     t0 = time.perf_counter()
     if nominal == "min_command" and initial is None and scenario.waypoints is None:
-        initial = plan(scenario, "quintic_tension", backend, time_limit=time_limit)
+        initial = plan(scenario, "natural_quintic_tension", backend, time_limit=time_limit)
     limit: dict[str, Any] = {}  # time_limit= only when given: each solver keeps its own default
     if time_limit is not None:  # what the quintic's solve left of it
         limit["time_limit"] = time_limit - (time.perf_counter() - t0)
@@ -259,7 +262,7 @@ def paper_claims(summary: dict) -> list[tuple[str, bool, str]]:
 
     Returns ``(claim, holds, numbers)`` triples; needs both nominals.
     """
-    q, c = summary["quintic_tension"], summary["cubic"]
+    q, c = summary["natural_quintic_tension"], summary["cubic"]
     out = []
 
     def rel(a, b):
@@ -438,7 +441,8 @@ def _summary(scenario: Scenario, results: dict, solutions: dict) -> dict:
     summary["saturation_switches"] = {n: list(map(float, r.switches)) for n, r in results.items()}
     summary["scenario"] = scenario.to_dict()
     summary["versions"] = versions()
-    claims = paper_claims(summary) if {"quintic_tension", "cubic"} <= set(scenario.nominals) else []
+    both = {"natural_quintic_tension", "cubic"} <= set(scenario.nominals)
+    claims = paper_claims(summary) if both else []
     summary["paper_claims"] = [{"claim": c, "holds": ok, "numbers": s} for c, ok, s in claims]
     summary["paper_claims_tested_on"] = CLAIMS_ON_PAPER if is_paper(scenario) else CLAIMS_ON_OTHER
     return summary

@@ -44,17 +44,22 @@ def _solve(scenario: Scenario, problem: str, backend: str = "auto", **kw):
 def nominal_costs(scenario: Scenario, backend: str = "auto") -> dict[str, float]:
     """``1/2 int |M|_J^2`` of the nominals and of the optimum, by where it starts.
 
-    Returns ``{"quintic_tension", "cubic", "min_command[quintic]",
-    "min_command[cubic]", "min_command[flat]", "min_command[flat, 1 segment]",
-    "min_command"}``; the last is the lowest of the optima found (on the paper's
-    data the flat guess on one segment finds the other homotopy class).
+    Returns ``{"natural_quintic_tension", "cubic",
+    "min_command[natural_quintic_tension]", "min_command[cubic]",
+    "min_command[flat]", "min_command[flat, 1 segment]", "min_command"}``: the
+    nominals (named as in :data:`sasaki.scenario.NOMINALS`), the optimum
+    started from each of them and from the flat guess, and the lowest of the
+    optima found (on the paper's data the flat guess on one segment finds the
+    other homotopy class).
     """
     C, K = scenario.C, scenario.K
     q = _solve(scenario, "natural_quintic_tension", backend, eps1=scenario.eps1,
                eps2=scenario.eps2)
     c = _solve(scenario, "cubic", backend)
-    out = {"quintic_tension": q.feedforward_cost(C, K), "cubic": c.feedforward_cost(C, K)}
-    for name, start, kw in (("quintic", q, {}), ("cubic", c, {}), ("flat", None, {}),
+    out = {"natural_quintic_tension": q.feedforward_cost(C, K),
+           "cubic": c.feedforward_cost(C, K)}
+    for name, start, kw in (("natural_quintic_tension", q, {}), ("cubic", c, {}),
+                            ("flat", None, {}),
                             ("flat, 1 segment", None, {"segments": 1})):
         sol = _solve(scenario, "min_command", backend, C=C, K=K, initial=start, **kw)
         out[f"min_command[{name}]"] = sol.cost

@@ -19,7 +19,7 @@ from .tracking import TrackingResult
 __all__ = ["figures", "tension_figure", "spline_figure", "LABELS", "JNORM_UNITS", "metric_label"]
 
 #: legend label of each nominal
-LABELS = {"quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic",
+LABELS = {"natural_quintic_tension": "natural quintic in tension", "cubic": "Riemannian cubic",
           "min_command": "minimum command"}
 #: a J-norm |v|_J = (v^T J v)^(1/2) carries the unit of v times that of J^(1/2)
 _SQRT_J = r"(kg m$^2$)$^{1/2}$"
@@ -46,7 +46,8 @@ def metric_label(metric: str) -> str:
     return f"{metric} ({unit})" if unit else metric
 
 
-_STYLE = {"quintic_tension": {"color": "C0"}, "cubic": {"color": "C3", "linestyle": "--"},
+_STYLE = {"natural_quintic_tension": {"color": "C0"},
+          "cubic": {"color": "C3", "linestyle": "--"},
           "min_command": {"color": "C2", "linestyle": ":"}}
 
 

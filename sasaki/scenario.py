@@ -78,6 +78,7 @@ from .scenario_schema import (
     _WAYPOINT_KEYS,
     FIELDS,
     NOMINALS,
+    RENAMED_NOMINALS,
     SCHEMA,
     SPLINES,
     _by_attribute,
@@ -85,10 +86,11 @@ from .scenario_schema import (
     _check_disturbance,
     _toml_value,
     _where,
+    nominal_name,
 )
 
-__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "FIELDS", "SCHEMA", "load",
-           "loads", "builtin", "to_toml", "BUILTIN"]
+__all__ = ["Scenario", "Waypoints", "PAPER", "NOMINALS", "SPLINES", "RENAMED_NOMINALS", "FIELDS",
+           "SCHEMA", "load", "loads", "builtin", "to_toml", "BUILTIN", "nominal_name"]
 
 def _same(a: Any, b: Any) -> bool:
     """Value equality of two fields: arrays by shape and entries (NaN equal to NaN)."""
@@ -253,16 +255,19 @@ class Scenario(_Value):
         """Keyword arguments of :func:`sasaki.solve_bvp` for this scenario's nominals.
 
         ``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``J``; for
-        ``nominal="quintic_tension"`` also ``eps1`` and ``eps2``, for
+        ``nominal="natural_quintic_tension"`` also ``eps1`` and ``eps2``, for
         ``"min_command"`` the actuator's ``C`` and ``K``.
-        Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).
+        Arrays: rotations (3, 3), velocities (3,), ``J`` (3, 3).  The old
+        name ``"quintic_tension"`` is accepted with a deprecation warning
+        (:func:`nominal_name`).
         """
+        nominal = nominal_name(nominal, "bvp_data")
         if self.waypoints is not None:
             raise ScenarioError(f"scenario {self.name!r} has maneuver.waypoints: its "
                                 "nominals are splines (Scenario.spline_data)")
         d = {"T": self.T, "R0": self.R0, "RT": self.RT, "Omega0": self.Omega0,
              "OmegaT": self.OmegaT, "J": self.J}
-        if nominal == "quintic_tension":
+        if nominal == "natural_quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
         elif nominal == "min_command":
             d.update(C=self.C, K=self.K)
@@ -274,8 +279,10 @@ class Scenario(_Value):
         ``problem`` (:data:`SPLINES`), ``times`` (N + 1,), ``rotations``
         (N + 1, 3, 3), ``J`` (3, 3), ``Omega0``/``OmegaT`` ((3,) or None: a
         natural end), ``velocities`` ({index: (3,)}), and for
-        ``"quintic_tension"`` ``eps1``, ``eps2``.
+        ``"natural_quintic_tension"`` ``eps1``, ``eps2`` (its old name
+        ``"quintic_tension"`` with a deprecation warning).
         """
+        nominal = nominal_name(nominal, "spline_data")
         if self.waypoints is None:
             raise ScenarioError(f"scenario {self.name!r} has no maneuver.waypoints")
         if nominal not in SPLINES:
@@ -284,7 +291,7 @@ class Scenario(_Value):
         w = self.waypoints
         d = {"problem": SPLINES[nominal], "times": w.times, "rotations": w.rotations,
              "J": self.J, **w.spline_velocities()}
-        if nominal == "quintic_tension":
+        if nominal == "natural_quintic_tension":
             d.update(eps1=self.eps1, eps2=self.eps2)
         return d
 
@@ -550,7 +557,8 @@ PAPER = _from_tables(
             "Omega0": [0.8, -0.6, 0.4],
             "OmegaT": [-0.7, 1.1, -0.6],
         },
-        "nominal": {"trajectories": ["quintic_tension", "cubic"], "eps1": 0.01, "eps2": 0.5},
+        "nominal": {"trajectories": ["natural_quintic_tension", "cubic"], "eps1": 0.01,
+                    "eps2": 0.5},
         "initial_offset": {
             "axis": [0.0, 1.0, 0.0],
             "angle_deg": 25.0,

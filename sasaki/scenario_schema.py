@@ -6,22 +6,32 @@ line; :func:`_check` validates and converts one value of a kind (numbers
 through :mod:`sasaki.validation`, rotations in the forms of
 ``_ROTATION_FORMS``), raising :class:`sasaki.errors.ScenarioError` with
 the key named.  :mod:`sasaki.scenario` builds a scenario from them; its
-public names (``NOMINALS``, ``SPLINES``, ``FIELDS``, ``SCHEMA``) are
-re-exported there.
+public names (``NOMINALS``, ``SPLINES``, ``RENAMED_NOMINALS``, ``FIELDS``,
+``SCHEMA``, :func:`nominal_name`) are re-exported there.
+
+A nominal is named by its problem of :mod:`sasaki.bvp.problems`: the paper's
+quintic is ``natural_quintic_tension`` (W1 free at the ends, W2 = 0 there).
+``quintic_tension`` is the *clamped* problem (W1 given) of ``solve_bvp``,
+and the name of the generated *system* both problems integrate
+(``quintic_tension``, ``tracking_quintic_tension``): as a nominal it is the
+old name of ``natural_quintic_tension`` (:data:`RENAMED_NOMINALS`),
+accepted for one release with a :class:`sasaki.errors.SasakiDeprecationWarning`.
 """
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 
 from . import so3, validation
-from .errors import ScenarioError
+from .errors import SasakiDeprecationWarning, ScenarioError
 
-#: nominal trajectory name -> (BVP problem of :func:`sasaki.solve_bvp`,
-#: tracking system of :mod:`sasaki.layouts`)
+#: nominal trajectory name (its BVP problem's) -> (BVP problem of
+#: :func:`sasaki.solve_bvp`, tracking system of :mod:`sasaki.layouts`)
 NOMINALS: dict[str, tuple[str, str]] = {
-    "quintic_tension": ("natural_quintic_tension", "tracking_quintic_tension"),
+    # the tracking system is named after the generated system, shared with the clamped problem
+    "natural_quintic_tension": ("natural_quintic_tension", "tracking_quintic_tension"),
     "cubic": ("cubic", "tracking_cubic"),
     # the minimum-command trajectory for the scenario's actuator, torques free at the ends
     "min_command": ("min_command", "tracking_min_command"),
@@ -29,7 +39,41 @@ NOMINALS: dict[str, tuple[str, str]] = {
 
 #: nominal -> spline problem of :func:`sasaki.solve_spline` (a scenario with
 #: ``[[maneuver.waypoints]]``); the same functional as its two-point problem
-SPLINES: dict[str, str] = {"quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
+SPLINES: dict[str, str] = {"natural_quintic_tension": "natural_quintic_tension", "cubic": "cubic"}
+
+#: a nominal's old name -> its name now (accepted for one release: :func:`nominal_name`)
+RENAMED_NOMINALS: dict[str, str] = {"quintic_tension": "natural_quintic_tension"}
+
+
+def nominal_name(name: Any, where: str = "nominal") -> Any:
+    """``name``, or the new name of an old nominal name with a deprecation warning.
+
+    Parameters
+    ----------
+    name : object
+        A nominal's name as given (anything else is returned as it is, for
+        the caller's own check).
+    where : str
+        What gave it (``"--nominal"``, ``"sweep.nominals"``), for the message.
+
+    Returns
+    -------
+    object
+        ``RENAMED_NOMINALS[name]`` for an old name, else ``name``.
+
+    Warns
+    -----
+    SasakiDeprecationWarning
+        ``name`` is an old name; the message names the new one.
+    """
+    new = RENAMED_NOMINALS.get(name) if isinstance(name, str) else None
+    if new is None:
+        return name
+    warnings.warn(
+        f"{where}: the nominal {name!r} is now called {new!r} (the natural quintic in "
+        f"tension; solve_bvp's {name!r} is the clamped one); write {new!r}, the old name "
+        "goes in the next release", SasakiDeprecationWarning, stacklevel=3)
+    return new
 
 
 _ROTATION_FORMS = ('rotation vector (rad), 3x3 rotation matrix, '
@@ -165,6 +209,7 @@ def _convert(kind: str, v: Any, where: str) -> Any:
     if kind == "nominals":
         if not (isinstance(v, (list, tuple)) and v and all(isinstance(x, str) for x in v)):
             raise ScenarioError(f"{where} must be a nonempty list of names, got {v!r}")
+        v = [nominal_name(x, where) for x in v]
         bad = [x for x in v if x not in NOMINALS]
         if bad or len(set(v)) != len(v):
             raise ScenarioError(

@@ -28,7 +28,7 @@ import numpy as np
 from . import validation
 from .errors import AccuracyError, AccuracyWarning, ConvergenceError, InputError
 from .layouts import LAYOUTS, slices
-from .scenario import NOMINALS, Scenario
+from .scenario import NOMINALS, Scenario, nominal_name
 
 __all__ = [
     "check_run",
@@ -66,6 +66,7 @@ def jnorm(v: np.ndarray, J: np.ndarray) -> np.ndarray:
 
 def tracking_params(scenario: Scenario, nominal: str) -> dict:
     """The generated system's parameters for ``scenario`` and ``nominal``."""
+    nominal = nominal_name(nominal, "tracking_params")
     p = {
         "J": scenario.J,
         "C": scenario.C,
@@ -77,7 +78,7 @@ def tracking_params(scenario: Scenario, nominal: str) -> dict:
         # then always takes the unsaturated piece)
         "M_max": np.finfo(float).max if scenario.M_max is None else scenario.M_max,
     }
-    if nominal == "quintic_tension":
+    if nominal == "natural_quintic_tension":
         p.update(eps1=scenario.eps1, eps2=scenario.eps2)
     if scenario.model_error:
         p.update(plant_params(scenario))
@@ -111,7 +112,7 @@ def tracking_system(scenario: Scenario, nominal: str) -> str:
     ``[plant]`` or ``[disturbance]`` (the default keeps today's system, bit for bit)."""
     from .layouts import PLANT_OF
 
-    name = NOMINALS[nominal][1]
+    name = NOMINALS[nominal_name(nominal, "tracking_system")][1]
     return PLANT_OF[name] if scenario.model_error else name
 
 
@@ -122,6 +123,7 @@ def initial_state(scenario: Scenario, nominal: str, y0_nominal: np.ndarray) -> n
     offset_Omega``, ``tau(0) = tau0``, ``L2(0) = 0``; ``y0_nominal`` has
     shape=[n] in the layout of the nominal system (e.g. ``sol.y0``).
     """
+    nominal = nominal_name(nominal, "initial_state")
     system = tracking_system(scenario, nominal)
     nom = slices(_nominal_system(nominal))
     y0_nominal = np.asarray(y0_nominal, dtype=float)
@@ -160,7 +162,8 @@ class TrackingResult:
     Attributes
     ----------
     nominal : str
-        ``"quintic_tension"`` or ``"cubic"``.
+        A name of :data:`sasaki.scenario.NOMINALS` (``"natural_quintic_tension"``,
+        ``"cubic"``, ``"min_command"``).
     t : ndarray, shape=[m]
         Uniform output times on ``[0, T]``.
     states : ndarray, shape=[m, n]
@@ -223,7 +226,10 @@ def simulate(
     Parameters
     ----------
     scenario : Scenario
-    nominal : {"quintic_tension", "cubic", "min_command"}
+    nominal : {"natural_quintic_tension", "cubic", "min_command"}
+        The nominal tracked (:data:`sasaki.scenario.NOMINALS`); the old name
+        ``"quintic_tension"`` of the natural quintic is accepted with a
+        :class:`sasaki.errors.SasakiDeprecationWarning`.
     y0_nominal : ndarray, shape=[n_nominal]
         The nominal's initial state (``BVPSolution.y0``); not with ``spline``.
     backend : {"auto", "c", "numpy"}
@@ -257,6 +263,7 @@ def simulate(
     # from the call: loading the system is part of the run's time
     limit = None if time_limit is None else RunLimit(
         validation.positive(time_limit, "time_limit"))
+    nominal = nominal_name(nominal, "simulate")
     if nominal not in NOMINALS:
         raise InputError(f"unknown nominal {nominal!r}; expected one of {sorted(NOMINALS)}")
     name = tracking_system(scenario, nominal)

@@ -76,7 +76,8 @@ def test_one_backend_for_every_solve_and_simulation(monkeypatch, backend):
         return real(name, backend, directory)
 
     monkeypatch.setattr(sasaki.dynamics, "load_system", spy)
-    experiment.run(QUICK.with_(nominals=["quintic_tension", "cubic"]), None, backend=backend)
+    experiment.run(QUICK.with_(nominals=["natural_quintic_tension", "cubic"]), None,
+                   backend=backend)
     expected = "numpy" if backend == "numpy" else resolve_backend("auto")
     assert len(loads) >= 4
     assert {b for _, b in loads} == {expected}, loads

@@ -26,7 +26,7 @@ def _read_csv(path: Path) -> tuple[list[str], np.ndarray]:
     return rows[0], np.array(rows[1:], dtype=float)
 
 
-@pytest.mark.parametrize("nominal", ["cubic", "quintic_tension"])
+@pytest.mark.parametrize("nominal", ["cubic", "natural_quintic_tension"])
 def test_plan_waypoints_writes_solution_samples_and_figure(tmp_path, capsys, nominal):
     from sasaki.spline import load_spline
 
@@ -128,7 +128,7 @@ def test_simulate_tracks_the_shipped_waypoint_scenario(tmp_path, capsys):
     assert f"wrote {out}/summary.json" in capsys.readouterr().out
     summary = json.loads((out / "summary.json").read_text())
     manifest = json.loads((out / "run.json").read_text())
-    for n in ("quintic_tension", "cubic"):
+    for n in ("natural_quintic_tension", "cubic"):
         ns = summary["nominal_solutions"][n]
         assert ns["knots"] == [0.0, 2.0, 4.0, 6.0, 8.0] and ns["residual"] < 1e-10
         assert f"nominal_{n}.npz" in manifest["files"]

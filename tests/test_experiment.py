@@ -27,9 +27,9 @@ def test_paper_writes_every_output(paper_dir):
         "summary.json",
         "summary.md",
         "tracking.npz",
-        "tracking_quintic_tension.csv",
+        "tracking_natural_quintic_tension.csv",
         "tracking_cubic.csv",
-        "nominal_quintic_tension.npz",
+        "nominal_natural_quintic_tension.npz",
         "nominal_cubic.npz",
         "tracking_errors.png",
         "tracking_errors.pdf",
@@ -44,7 +44,7 @@ def test_paper_writes_every_output(paper_dir):
     modes = {n: stat.S_IMODE((paper_dir / n).stat().st_mode) for n in names}
     assert set(modes.values()) == {stat.S_IMODE(plain.stat().st_mode)}, modes
     s = json.loads((paper_dir / "summary.json").read_text())
-    for nominal in ("quintic_tension", "cubic"):
+    for nominal in ("natural_quintic_tension", "cubic"):
         assert set(SUMMARY_KEYS) <= set(s[nominal])
         assert all(np.isfinite(s[nominal][k]) for k in SUMMARY_KEYS)
     assert s["scenario"] == S.PAPER.to_dict()
@@ -59,7 +59,7 @@ def test_paper_writes_every_output(paper_dir):
 def test_csv_and_npz_agree_with_summary(paper_dir):
     s = json.loads((paper_dir / "summary.json").read_text())
     z = np.load(paper_dir / "tracking.npz")
-    for nominal in ("quintic_tension", "cubic"):
+    for nominal in ("natural_quintic_tension", "cubic"):
         t = z[f"{nominal}/t"]
         assert len(t) >= 1001 and t[0] == 0.0 and t[-1] == S.PAPER.T
         assert np.allclose(np.diff(t), t[1] - t[0], rtol=1e-12)
@@ -73,13 +73,14 @@ def test_csv_and_npz_agree_with_summary(paper_dir):
 def test_nominal_file_reloads(paper_dir):
     from sasaki.bvp import load_solution
 
-    sol = load_solution(paper_dir / "nominal_quintic_tension.npz")
+    sol = load_solution(paper_dir / "nominal_natural_quintic_tension.npz")
     s = json.loads((paper_dir / "summary.json").read_text())
-    assert np.allclose(sol.y0, s["nominal_solutions"]["quintic_tension"]["y0"], rtol=0, atol=0)
+    y0 = s["nominal_solutions"]["natural_quintic_tension"]["y0"]
+    assert np.allclose(sol.y0, y0, rtol=0, atol=0)
 
 
 def test_simulate_a_scenario_file(tmp_path):
-    text = S.to_toml(S.PAPER).replace('trajectories = ["quintic_tension", "cubic"]',
+    text = S.to_toml(S.PAPER).replace('trajectories = ["natural_quintic_tension", "cubic"]',
                                       'trajectories = ["cubic"]')
     text = text.replace("samples = 1001", "samples = 201")
     f = tmp_path / "mine.toml"
@@ -87,7 +88,7 @@ def test_simulate_a_scenario_file(tmp_path):
     out = tmp_path / "out"
     assert main(["simulate", "--scenario", str(f), "--out", str(out), "--no-plots", "--quiet"]) == 0
     s = json.loads((out / "summary.json").read_text())
-    assert "cubic" in s and "quintic_tension" not in s
+    assert "cubic" in s and "natural_quintic_tension" not in s
     assert s["paper_claims"] == []
     assert not (out / "tracking_errors.png").exists()
 
@@ -116,7 +117,7 @@ def test_the_paper_with_the_optimum_is_still_the_papers_scenario():
     from sasaki.experiment import is_paper
 
     assert is_paper(S.PAPER)
-    assert is_paper(S.PAPER.with_(nominals=["quintic_tension", "cubic", "min_command"]))
+    assert is_paper(S.PAPER.with_(nominals=["natural_quintic_tension", "cubic", "min_command"]))
     assert not is_paper(S.PAPER.with_(k_R=4.0))
     assert not is_paper(S.PAPER.with_(samples=101))
 
@@ -226,7 +227,7 @@ def test_summary_matches_the_independent_baseline(paper_dir):
     spec.loader.exec_module(mod)
     ref = mod.run()
     ours = json.loads((paper_dir / "summary.json").read_text())
-    for nominal in ("quintic_tension", "cubic"):
+    for nominal in ("natural_quintic_tension", "cubic"):
         for k in SUMMARY_KEYS:
             rel = abs(ours[nominal][k] - ref[nominal][k]) / abs(ref[nominal][k])
             assert rel < 1e-4, (nominal, k, rel)

@@ -42,7 +42,7 @@ TIMING = ("seconds", "bvp_seconds", "sim_seconds", "bvp_reused")
 SPEC = """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 batch = 2
 [set]
 "output.samples" = 101

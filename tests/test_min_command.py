@@ -289,7 +289,7 @@ def test_every_optimum_is_below_its_nominal():
     from sasaki import optimum
 
     c = optimum.nominal_costs(PAPER_SCENARIO)
-    assert c["min_command[quintic]"] < c["quintic_tension"] < c["cubic"]
+    assert c["min_command[natural_quintic_tension]"] < c["natural_quintic_tension"] < c["cubic"]
     assert c["min_command[cubic]"] < c["cubic"]
     assert c["min_command"] == min(v for k, v in c.items() if k.startswith("min_command["))
 
@@ -311,7 +311,7 @@ def test_tension_study_finds_no_better_than_the_optimum():
     (row,) = optimum.tension_study(PAPER_SCENARIO, Cs=(0.75,), eps1_grid=(0.0, 0.01),
                                    eps2_grid=(0.1, 0.5, 2.0))
     # the optimum of the quintic's class, as nominal_costs finds it from the quintic
-    ref = optimum.nominal_costs(PAPER_SCENARIO)["min_command[quintic]"]
+    ref = optimum.nominal_costs(PAPER_SCENARIO)["min_command[natural_quintic_tension]"]
     assert abs(row["optimum"] - ref) <= 1e-8 * ref
     assert 1.0 < row["ratio"] <= row["ratio_paper"]
 
@@ -324,7 +324,7 @@ def test_paper_with_optimum_tracks_the_optimum(tmp_path):
     out = tmp_path / "paper"
     assert main(["paper", "--with-optimum", "--out", str(out), "--quiet", "--no-plots"]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert {"quintic_tension", "cubic", "min_command"} <= set(summary)
+    assert {"natural_quintic_tension", "cubic", "min_command"} <= set(summary)
     assert (out / "tracking_min_command.csv").exists()
     # the nominal is the optimum in the natural quintic's class (the direct route's 0.6178)
     from sasaki.bvp import load_solution
@@ -381,6 +381,7 @@ def test_optimum_command_writes_its_study(tmp_path, capsys, monkeypatch):
     res = json.loads((out / "optimum.json").read_text())
     assert (out / "tension_ratio.png").exists()
     c = res["nominal_costs"]
-    assert c["min_command"] <= c["min_command[quintic]"] < c["quintic_tension"] < c["cubic"]
+    assert (c["min_command"] <= c["min_command[natural_quintic_tension]"]
+            < c["natural_quintic_tension"] < c["cubic"])
     assert all(r["ratio"] >= 1.0 for r in res["tension_study"])
     assert "wrote" in capsys.readouterr().out

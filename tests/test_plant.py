@@ -58,7 +58,7 @@ def test_bad_plant_and_disturbance_name_the_field(table, key, value, message):
     assert message in str(e.value)
 
 
-@pytest.mark.parametrize("nominal", ["cubic", "quintic_tension"])
+@pytest.mark.parametrize("nominal", ["cubic", "natural_quintic_tension"])
 def test_the_variant_with_the_plant_of_the_model_is_todays_loop(nominal):
     from sasaki.experiment import plan
 

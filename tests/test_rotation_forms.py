@@ -142,7 +142,7 @@ def _forms(R: np.ndarray) -> dict:
 
 @pytest.fixture(scope="module")
 def paper_reference():
-    d = S.PAPER.bvp_data("quintic_tension")
+    d = S.PAPER.bvp_data("natural_quintic_tension")
     R0 = rot_x(0.4) @ rot_z(-1.1)  # not the identity: its forms differ in rounding
     d["R0"] = R0
     return d, sasaki.solve_bvp("natural_quintic_tension", **d)
@@ -160,7 +160,7 @@ def test_solve_bvp_gives_the_same_solution_for_every_form(paper_reference, form)
 
 
 def test_solve_bvp_names_a_bad_rotation_before_any_work():
-    d = S.PAPER.bvp_data("quintic_tension")
+    d = S.PAPER.bvp_data("natural_quintic_tension")
     with pytest.raises(ValueError, match=r"RT has shape \(4,\): quaternions whose component "
                                          r"order is not stated.*order='wxyz'"):
         sasaki.solve_bvp("natural_quintic_tension", **{**d, "RT": [1.0, 0.0, 0.0, 0.0]})

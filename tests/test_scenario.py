@@ -25,7 +25,7 @@ def test_paper_values_are_the_papers():
     assert np.array_equal(p.OmegaT, [-0.7, 1.1, -0.6])
     assert np.array_equal(p.offset_Omega, [0.3, -0.2, 0.1])
     assert np.array_equal(p.tau0, [0.0, 0.0, 0.0])
-    assert p.nominals == ("quintic_tension", "cubic")
+    assert p.nominals == ("natural_quintic_tension", "cubic")
     assert np.array_equal(p.R0, np.eye(3))
     assert p.samples >= 1001
     # 25 degrees about the body y axis
@@ -36,7 +36,7 @@ def test_bvp_data_are_the_scenarios():
     d = S.PAPER.bvp_data()
     assert set(d) == {"T", "R0", "RT", "Omega0", "OmegaT", "J"}
     assert d["RT"] is S.PAPER.RT and d["OmegaT"] is S.PAPER.OmegaT and d["J"] is S.PAPER.J
-    q = S.PAPER.bvp_data("quintic_tension")
+    q = S.PAPER.bvp_data("natural_quintic_tension")
     assert (q["eps1"], q["eps2"]) == (S.PAPER.eps1, S.PAPER.eps2)
     assert "eps1" not in S.PAPER.bvp_data("cubic")
 

@@ -27,7 +27,7 @@ from sasaki.tracking import initial_state, jnorm, simulate, tracking_params
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = REPO_ROOT / "scenarios" / "waypoints.toml"
-NOMINALS = ("quintic_tension", "cubic")
+NOMINALS = ("natural_quintic_tension", "cubic")
 #: knot times off the 2.5 ms step grid (165.48, 360.84, 538.36 steps): every
 #: segment starts and ends with a partial step
 TIMES = (0.0, 0.4137, 0.9021, 1.3459, 1.9)
@@ -147,7 +147,7 @@ def test_waypoint_scenario_fields_and_refusals():
     assert sc.T == 1.9 and np.array_equal(sc.Omega0, [0.8, -0.6, 0.4])
     d = sc.spline_data("cubic")
     assert set(d["velocities"]) == {V_KNOT} and d["problem"] == "cubic"
-    assert "eps1" not in d and S.SPLINES["quintic_tension"] == "natural_quintic_tension"
+    assert "eps1" not in d and S.SPLINES["natural_quintic_tension"] == "natural_quintic_tension"
     # a natural end: no Omega on the last waypoint
     t = _tables()
     del t["maneuver"]["waypoints"][-1]["Omega"]
@@ -232,7 +232,7 @@ def test_zero_offset_tracks_the_spline_across_knots(splines, plain_cubic, nomina
     """Where W0, W1, W2 (all the controller reads) are continuous, the errors
     stay at integration-error level (measured <= 1.3e-9) across the knots: the
     quintic through all of SCENARIO's, the cubic where no velocity is given."""
-    sc, sol = (SCENARIO, splines[nominal]) if nominal == "quintic_tension" else plain_cubic
+    sc, sol = (SCENARIO, splines[nominal]) if nominal == "natural_quintic_tension" else plain_cubic
     r = simulate(_zero_offset(sc, nominal, sol), nominal, spline=sol)
     for k in ("eR", "eOmega", "etau"):
         assert r.norms[k].max() < 1e-8, (k, r.norms[k].max())
@@ -292,7 +292,7 @@ def test_run_writes_the_splines_and_their_knots(tmp_path, splines):
 
 def test_simulate_refuses_a_mismatched_spline(splines):
     with pytest.raises(ValueError, match="needs system 'cubic'"):
-        simulate(SCENARIO, "cubic", spline=splines["quintic_tension"])
+        simulate(SCENARIO, "cubic", spline=splines["natural_quintic_tension"])
     with pytest.raises(ValueError, match="not both"):
         simulate(SCENARIO, "cubic", splines["cubic"].y0, spline=splines["cubic"])
     longer = S._from_tables({**_tables(), "maneuver": {"waypoints": [

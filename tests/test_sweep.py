@@ -28,7 +28,7 @@ TIMING = ("seconds", "bvp_seconds", "sim_seconds", "bvp_reused")
 SMALL = """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 batch = {batch}
 [set]
 "output.samples" = 101
@@ -204,7 +204,7 @@ def test_a_solve_is_reused_only_for_the_same_boundary_problem():
     s = _spec(batch=1, count=2)  # C changes the tracking only, eps2 the quintic's problem
     rows = [sweep.run_point(s, i) for i in range(4)]
     assert [r["cubic.bvp_reused"] for r in rows] == [0, 1, 1, 1]
-    assert [r["quintic_tension.bvp_reused"] for r in rows] == [0, 0, 1, 1]
+    assert [r["natural_quintic_tension.bvp_reused"] for r in rows] == [0, 0, 1, 1]
     # a reused solution gives the row a new solve gives
     point._MEMO.clear()
     fresh = sweep.run_point(s, 3)
@@ -244,7 +244,7 @@ def test_the_point_time_budget_is_honoured():
     point._MEMO.clear()  # solved before in this process, a solve would be reused, in no time
     row = sweep.run_point(s, 0)
     assert row["status"] == "failed"
-    for n in ("quintic_tension", "cubic"):
+    for n in ("natural_quintic_tension", "cubic"):
         assert row[f"{n}.bvp_status"] in ("BVPConvergenceError", "TimeoutError")
         assert "time" in row[f"{n}.error"], row[f"{n}.error"]  # its budget or its limit
         assert row.get(f"{n}.bvp_iterations") is None and row.get(f"{n}.sim_seconds") is None
@@ -431,7 +431,8 @@ rotation_angle_deg = { range = [30.0, 150.0] }
     from sasaki.cli import main
 
     assert main(["sweep", "plot", str(tmp_path / "grid"), "--metric", "max_etau_J",
-                 "--nominals", "cubic", "quintic_tension", "--out", str(tmp_path / "cli")]) == 0
+                 "--nominals", "cubic", "natural_quintic_tension",
+                 "--out", str(tmp_path / "cli")]) == 0
     assert (tmp_path / "cli.pdf").is_file()
 
 
@@ -444,7 +445,7 @@ def test_builtin_studies_parse_and_their_torque_scale_is_the_papers():
     specs = {k: sweep.loads_spec(v, k) for k, v in BUILTIN.items()}
     assert {k: len(s.points) for k, s in specs.items()} == {"paper-claim": 2048,
                                                             "robustness": 2048}
-    sol = plan(S.PAPER, "quintic_tension")
+    sol = plan(S.PAPER, "natural_quintic_tension")
     Y = sol(np.linspace(0.0, S.PAPER.T, 4001))
     W1 = Y[:, slices("quintic_tension")["W1"]]
     peak = np.linalg.norm(torque(S.PAPER.J, W1), axis=-1).max()
@@ -459,8 +460,8 @@ def test_findings_count_the_winners(tmp_path):
     sweep.run(_spec(batch=12), tmp_path / "s", workers=0, progress=False)
     df = sweep.load(tmp_path / "s")
     f = findings(df)
-    q, c = df["quintic_tension.M_L2_J"], df["cubic.M_L2_J"]
-    assert f["wins"]["M_L2_J"]["quintic_tension"] == (q < c).mean()
+    q, c = df["natural_quintic_tension.M_L2_J"], df["cubic.M_L2_J"]
+    assert f["wins"]["M_L2_J"]["natural_quintic_tension"] == (q < c).mean()
     assert f["points"] == f["ok"] == 12
     assert set(f["by_axis"]) == {"actuator.C", "nominal.eps2"}
 

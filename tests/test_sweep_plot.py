@@ -15,7 +15,7 @@ from sasaki.cli import main  # noqa: E402
 SPEC = """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 [set]
 "output.samples" = 101
 [grid]
@@ -34,7 +34,7 @@ def store(tmp_path_factory):
 
 
 def _rel(df) -> np.ndarray:
-    q, c = df[f"quintic_tension.{METRIC}"].to_numpy(), df[f"cubic.{METRIC}"].to_numpy()
+    q, c = df[f"natural_quintic_tension.{METRIC}"].to_numpy(), df[f"cubic.{METRIC}"].to_numpy()
     return (q - c) / c
 
 
@@ -96,7 +96,7 @@ def test_curves_are_medians_over_the_other_axes(store):
     df = sweep.load(store)
     ax = figure(store, METRIC, axes=("maneuver.T",)).axes[0]
     assert ax.get_title() == "median over 4 points (nominal.eps2, actuator.C)"
-    for line, n in zip(ax.get_lines(), ("quintic_tension", "cubic")):
+    for line, n in zip(ax.get_lines(), ("natural_quintic_tension", "cubic")):
         want = [np.median(df[df["maneuver.T"] == T][f"{n}.{METRIC}"]) for T in (2.0, 6.0)]
         np.testing.assert_allclose(line.get_ydata(), want, rtol=1e-12)
 

@@ -298,7 +298,7 @@ def test_a_negative_speed_magnitude_is_refused(axis, where):
 
 
 @pytest.mark.parametrize("text", [
-    _grid('"nominal.trajectories" = { values = [["cubic"], ["quintic_tension"]] }'),
+    _grid('"nominal.trajectories" = { values = [["cubic"], ["natural_quintic_tension"]] }'),
     '[sweep]\nbase = "paper"\n[set]\n"nominal.trajectories" = ["cubic"]\n'
     '[grid]\n"actuator.C" = { values = [1.0] }\n',
     '[sweep]\nbase = "paper"\n[random]\ncount = 4\n[random.axes]\n'

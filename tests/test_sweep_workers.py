@@ -25,7 +25,7 @@ from sasaki import sweep  # noqa: E402
 TINY = """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 batch = 2
 [set]
 "output.samples" = 101

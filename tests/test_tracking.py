@@ -18,11 +18,12 @@ import numpy as np
 import pytest
 
 from sasaki import so3
-from sasaki.layouts import LAYOUTS, NOMINAL_OF, PLANT_OF, TRACKING_SYSTEMS, slices
+from sasaki.layouts import LAYOUTS, PLANT_OF, TRACKING_SYSTEMS, slices
+from sasaki.scenario import NOMINALS as S_NOMINALS
 from sasaki.scenario import PAPER
 from sasaki.tracking import SUMMARY_KEYS, jnorm, plant_params, simulate, tracking_params
 
-NOMINALS = ("quintic_tension", "cubic")
+NOMINALS = ("natural_quintic_tension", "cubic")
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +79,8 @@ def test_tau_d_dot_is_the_lie_derivative_at_random_states(name, rng):
     """
     from sasaki.dynamics import load_system
 
-    nominal = NOMINAL_OF[name]  # the scenario nominal of the same name
+    # the scenario nominal tracked by this system (or by the model of this plant variant)
+    nominal = next(n for n, (_, t) in S_NOMINALS.items() if name in (t, PLANT_OF[t]))
     s = load_system(name)
     params = tracking_params(PAPER, nominal)
     if name in PLANT_OF.values():
@@ -222,7 +224,7 @@ def test_the_papers_claims_hold(paper_runs):
     from sasaki.experiment import paper_claims
 
     summary = {n: r.summary() for n, r in paper_runs.items()}
-    q, c = summary["quintic_tension"], summary["cubic"]
+    q, c = summary["natural_quintic_tension"], summary["cubic"]
     assert q["u_L2_J"] < c["u_L2_J"] and q["M_L2_J"] < c["M_L2_J"]
     assert all(ok for _, ok, _ in paper_claims(summary))
     # the initial errors are the offset's: e_R(0) = sin(a) e_y for R_d^T R = exp(a e_y)
@@ -277,10 +279,15 @@ def test_c_switch_location_matches_the_python_reference(solutions, nominal):
     paper's runs switch 2-3 times; states agree to round-off, switch times to
     the root finders' tolerances (1e-14 of a step)."""
     from sasaki.dynamics import load_system
-    from sasaki.tracking import _integrate_located, _integrate_located_py, initial_state
+    from sasaki.tracking import (
+        _integrate_located,
+        _integrate_located_py,
+        initial_state,
+        tracking_system,
+    )
 
     sc = PAPER.with_(M_max=3.0)
-    system = load_system(f"tracking_{nominal}")
+    system = load_system(tracking_system(sc, nominal))
     b = system.bind(**tracking_params(sc, nominal))
     y0 = initial_state(sc, nominal, solutions[nominal].y0)
     h, M_raw = sc.T / sc.n_steps, system.output_slices["M_raw"]
@@ -298,8 +305,8 @@ def test_too_many_switches_are_refused_by_both_loops(solutions, monkeypatch):
     monkeypatch.setattr(tr, "MAX_SWITCHES", 1)
     sc = PAPER.with_(M_max=3.0)
     system = load_system("tracking_quintic_tension")
-    b = system.bind(**tracking_params(sc, "quintic_tension"))
-    y0 = tr.initial_state(sc, "quintic_tension", solutions["quintic_tension"].y0)
+    b = system.bind(**tracking_params(sc, "natural_quintic_tension"))
+    y0 = tr.initial_state(sc, "natural_quintic_tension", solutions["natural_quintic_tension"].y0)
     for loop in (tr._integrate_located, tr._integrate_located_py):
         with pytest.raises(RuntimeError, match="more than 1 saturation switches"):
             loop(b, y0, sc.T / sc.n_steps, sc.n_steps, sc.M_max, system.output_slices["M_raw"])
@@ -326,13 +333,13 @@ def test_error_estimate_matches_the_actual_error(solutions):
     import dataclasses
     import warnings
 
-    y0 = solutions["quintic_tension"].y0
+    y0 = solutions["natural_quintic_tension"].y0
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         run = simulate(dataclasses.replace(PAPER, samples=401, steps_per_sample=1),
-                       "quintic_tension", y0)
+                       "natural_quintic_tension", y0)
         ref = simulate(dataclasses.replace(PAPER, samples=401, steps_per_sample=8),
-                       "quintic_tension", y0)
+                       "natural_quintic_tension", y0)
     scale = np.maximum(1.0, np.abs(run.states).max(axis=0))
     actual = float((np.abs(run.states - ref.states) / scale).max())
     assert 0.5 < actual / run.error_estimate < 2.0, (actual, run.error_estimate)
@@ -352,7 +359,7 @@ def test_a_coarse_run_warns(solutions):
 
     sc = dataclasses.replace(PAPER, samples=101, steps_per_sample=2)  # h = 10 ms
     with pytest.warns(AccuracyWarning, match="estimated relative integration error"):
-        simulate(sc, "quintic_tension", solutions["quintic_tension"].y0)
+        simulate(sc, "natural_quintic_tension", solutions["natural_quintic_tension"].y0)
 
 
 @pytest.mark.parametrize("steps_per_sample", [1, 2])
@@ -362,4 +369,4 @@ def test_an_unresolved_run_is_refused(solutions, steps_per_sample):
 
     sc = dataclasses.replace(PAPER, samples=2, steps_per_sample=steps_per_sample)
     with pytest.raises(FloatingPointError, match="not resolved"):
-        simulate(sc, "quintic_tension", solutions["quintic_tension"].y0)
+        simulate(sc, "natural_quintic_tension", solutions["natural_quintic_tension"].y0)

@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from ..plot import LABELS, _save, metric_label
+from ..scenario_schema import nominal_name
 from .spec import axis_unit
 from .store import load
 
@@ -70,7 +71,9 @@ def figure(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | 
     metric : str
         A per-nominal column (e.g. ``"u_L2_J"``, ``"M_L2_J"``, ``"max_etau_J"``).
     nominals : (a, b), optional
-        The two compared (default: the spec's first two).
+        The two compared (default: the spec's first two); the old name
+        ``quintic_tension`` is read as ``natural_quintic_tension`` with a
+        :class:`sasaki.errors.SasakiDeprecationWarning`.
     axes : tuple of str, optional
         The axes drawn (default: the spec's first two, or its one).
     where : dict, optional
@@ -88,7 +91,7 @@ def figure(out: str | Path, metric: str = "u_L2_J", nominals: tuple[str, str] | 
 
     df = load(out)
     doc = df.attrs["manifest"]["spec"]
-    noms = tuple(nominals or doc["nominals"][:2])
+    noms = tuple(nominal_name(n, "nominals") for n in nominals or doc["nominals"][:2])
     spec_axes = list(doc.get("axes") or (doc["grid"] if "grid" in doc else doc["random"]["axes"]))
     axes = tuple(axes or spec_axes[:2])
     if not 1 <= len(set(axes)) == len(axes) <= 2:

@@ -147,10 +147,11 @@ def _nominal(scenario: Scenario, n: str, solutions: dict, left: float,
     try:
         if left <= 0:
             raise TimeoutError("the point's time budget was spent before this nominal")
-        initial = solutions.get("quintic_tension") if n == "min_command" else None
+        q = "natural_quintic_tension"
+        initial = solutions.get(q) if n == "min_command" else None
         # the quintic's solution is a function of its data, so they key the initial curve
         start = None if n != "min_command" else _memo_key(
-            NOMINALS["quintic_tension"][0], _data(scenario, "quintic_tension"), backend, None)
+            NOMINALS[q][0], _data(scenario, q), backend, None)
         key = _memo_key(NOMINALS[n][0], _data(scenario, n), backend, start)
         sol = _MEMO.get(key)
         out[f"{n}.bvp_reused"] = int(sol is not None)

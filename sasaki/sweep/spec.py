@@ -4,7 +4,7 @@ A spec names a base scenario and either grid axes or random sampling::
 
     [sweep]
     base = "paper"                 # a built-in scenario or a scenario file (relative to the spec)
-    nominals = ["quintic_tension", "cubic"]   # default: every nominal the base can have
+    nominals = ["natural_quintic_tension", "cubic"]   # default: every nominal the base can have
     time_limit = 20.0              # s, the point's budget, shared by its solves (default:
                                    # sasaki.defaults.TIME_LIMIT)
     batch = 64                     # points per task (default: sweep.run.DEFAULT_BATCH)
@@ -35,6 +35,10 @@ point has by then), then the derived axes in the order of :data:`DERIVED`.
 A field the point does not read (:data:`UNREAD`) is refused, and so is a
 ``[set]`` entry that an axis would overwrite.  A base scenario with
 ``[[maneuver.waypoints]]`` sweeps its splines (:data:`sasaki.scenario.SPLINES`).
+The nominals are named as in :data:`sasaki.scenario.NOMINALS`; the old name
+``quintic_tension`` is read as ``natural_quintic_tension`` with a
+:class:`sasaki.errors.SasakiDeprecationWarning` (the result columns are
+``natural_quintic_tension.<what>``).
 
 The points are generated batch by batch, never as a list
 (:mod:`sasaki.sweep.sampling`); a spec of more than ``max_points`` (in
@@ -344,6 +348,8 @@ def _settings(d: dict, base: sc.Scenario, where: str) -> tuple[dict, int]:
     (a guard, not part of the sweep's identity)."""
     default = tuple(sc.NOMINALS) if base.waypoints is None else tuple(sc.SPLINES)
     noms = d.get("nominals", list(default))
+    if isinstance(noms, list):
+        noms = [sc.nominal_name(n, f"{where}.nominals") for n in noms]
     if not (isinstance(noms, list) and noms and all(n in default for n in noms)
             and len(set(noms)) == len(noms)):
         raise _fail(f"{where}.nominals", f"must be distinct names from {list(default)}, "

@@ -43,6 +43,14 @@ reported in one ``sasaki`` log line.  :func:`load` checks the same and
 raises :class:`StoreError` naming the file, and :func:`verify` (``sasaki
 sweep --verify DIR``) lists every problem without computing anything.
 
+A store written when the natural quintic's nominal was named
+``quintic_tension`` (:data:`sasaki.scenario.RENAMED_NOMINALS`) is read by
+:func:`load` under today's names (its ``quintic_tension.<what>`` columns as
+``natural_quintic_tension.<what>``, with a
+:class:`sasaki.errors.SasakiDeprecationWarning`), so ``sasaki sweep plot``
+draws it; resuming it is refused as another spec, the message naming the
+rename and ``--force``.
+
 A store whose manifest differs (another spec, version or generated code) is
 refused unless ``force``.  So is a directory whose ``manifest.json`` is not a
 sweep's (not JSON, not a JSON object, or an object of some other program),
@@ -62,12 +70,14 @@ import os
 import re
 import socket
 import time
+import warnings
 from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from ..errors import SasakiError
+from ..errors import SasakiDeprecationWarning, SasakiError
 from ..fileio import write_text, write_via
+from ..scenario_schema import RENAMED_NOMINALS
 
 __all__ = ["StoreError", "Store", "load", "verify", "Verdict", "generated_digest", "MANIFEST",
            "FORMAT"]
@@ -222,7 +232,42 @@ def _difference(old: dict, new: dict) -> str:
     names = {"fingerprint": "a different spec", "sasaki": "another sasaki version",
              "generated": "other generated code", "tolerances": "other tolerances",
              "format": "another store format"}
-    return ", ".join(names[k] for k in keys) or "a different manifest"
+    what = ", ".join(names[k] for k in keys) or "a different manifest"
+    old_names = _old_nominals(old)
+    if old_names:
+        what += (f": it names the nominal(s) {old_names} by their old name(s), now "
+                 f"{[RENAMED_NOMINALS[n] for n in old_names]}")
+    return what
+
+
+def _old_nominals(manifest: dict) -> list[str]:
+    """The nominals a store's spec names by an old name (:data:`RENAMED_NOMINALS`)."""
+    spec = manifest.get("spec")
+    noms = spec.get("nominals") if isinstance(spec, dict) else None
+    return [n for n in noms if n in RENAMED_NOMINALS] if isinstance(noms, list) else []
+
+
+def _current_names(df: Any, manifest: dict, out: Path) -> tuple[Any, dict]:
+    """``df`` and ``manifest`` with an old store's nominal names read as today's: the
+    columns ``<old>.<what>`` renamed ``<new>.<what>``, the spec's nominals and its base
+    scenario's trajectories renamed (a copy; the fingerprint is the file's)."""
+    old = _old_nominals(manifest)
+    if not old:
+        return df, manifest
+    new = {n: RENAMED_NOMINALS[n] for n in old}
+    warnings.warn(
+        f"{out} names the nominal(s) {old} by their old name(s): read as "
+        f"{list(new.values())}; rerun the sweep into a new --out (or with --force) to "
+        "store the new names", SasakiDeprecationWarning, stacklevel=3)
+    df = df.rename(columns={c: new[c.split(".", 1)[0]] + "." + c.split(".", 1)[1]
+                            for c in df.columns if c.split(".", 1)[0] in new and "." in c})
+    manifest = json.loads(json.dumps(manifest))
+    spec = manifest["spec"]
+    spec["nominals"] = [new.get(n, n) for n in spec["nominals"]]
+    trajectories = spec.get("base", {}).get("nominal", {}).get("trajectories")
+    if isinstance(trajectories, list):
+        spec["base"]["nominal"]["trajectories"] = [new.get(n, n) for n in trajectories]
+    return df, manifest
 
 
 # ----------------------------------------------------------------- the part index
@@ -574,7 +619,14 @@ def load(out: str | Path):
 
     One row per finished point, sorted by ``point_id``; ``df.attrs["manifest"]``
     is the manifest.  Only the parts in the store's index are read, each
-    checked against its sha256.
+    checked against its sha256.  A store that names a nominal by its old name
+    is read under the new one (columns and ``df.attrs["manifest"]["spec"]``;
+    see the module doc).
+
+    Warns
+    -----
+    SasakiDeprecationWarning
+        The store names a nominal by its old name (``quintic_tension``).
 
     Raises
     ------
@@ -598,6 +650,7 @@ def load(out: str | Path):
         df = df.sort_values("point_id", kind="stable").reset_index(drop=True)
     else:
         df = pd.DataFrame()
+    df, manifest = _current_names(df, manifest, out)
     df.attrs["manifest"] = manifest
     return df
 

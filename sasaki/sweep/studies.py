@@ -31,7 +31,7 @@ BUILTIN: dict[str, str] = {
     "paper-claim": """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 [random]
 method = "sobol"
 count = 2048
@@ -49,7 +49,7 @@ speedT = { range = [0.0, 1.5] }
     "robustness": f"""
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic", "min_command"]
+nominals = ["natural_quintic_tension", "cubic", "min_command"]
 [random]
 method = "sobol"
 count = 2048
