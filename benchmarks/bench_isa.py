@@ -79,7 +79,7 @@ def run(rounds: int = 15) -> list[tuple[str, float, str, str]]:
     rows = []
     h, n = PAPER.T / PAPER.n_steps, PAPER.n_steps
     with tempfile.TemporaryDirectory() as tmp:
-        for nominal in ("quintic_tension", "cubic"):
+        for nominal in ("natural_quintic_tension", "cubic"):
             problem = NOMINALS[nominal][0]
             sol = solve_bvp(problem, **PAPER.bvp_data(nominal))
             name = tracking_system(PAPER, nominal)

@@ -58,7 +58,7 @@ def run() -> list[tuple[str, float, str, str]]:
     ref, w_ref, c_ref = _timed(base.run)
     dev = max(
         abs(ours[n][k] - ref[n][k]) / abs(ref[n][k])
-        for n in ("quintic_tension", "cubic")
+        for n in ("natural_quintic_tension", "cubic")
         for k in SUMMARY_KEYS
     )
     with tempfile.TemporaryDirectory() as tmp:

@@ -67,7 +67,7 @@ print(statistics.median(ts))
 SPEC = """
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 [random]
 method = "sobol"
 count = {count}

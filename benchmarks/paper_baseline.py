@@ -686,20 +686,21 @@ def run(dt=0.002, tol=1e-3):
     Returns
     -------
     dict
-        ``{"quintic_tension": summary, "cubic": summary, "timings": {...}}``;
-        timings (seconds): ``bvp_quintic_tension``, ``bvp_cubic``,
-        ``sim_quintic_tension``, ``sim_cubic``, ``total`` (all wall clock) and
+        ``{"natural_quintic_tension": summary, "cubic": summary, "timings": {...}}``
+        (the nominals named as in :data:`sasaki.scenario.NOMINALS`); timings
+        (seconds): ``bvp_natural_quintic_tension``, ``bvp_cubic``,
+        ``sim_natural_quintic_tension``, ``sim_cubic``, ``total`` (all wall clock) and
         ``cpu_total`` (process CPU time, which is what to compare on a loaded
         machine).
     """
     t0, c0 = time.perf_counter(), time.process_time()
     res, timings = {}, {}
-    for kind, key in (("natural_quintic_tension", "quintic_tension"), ("cubic", "cubic")):
+    for kind in ("natural_quintic_tension", "cubic"):
         nom = solve_nominal(kind, tol=tol)
-        timings[f"bvp_{key}"] = nom.wall_time
+        timings[f"bvp_{kind}"] = nom.wall_time
         sim = simulate_tracking(nom, dt=dt)
-        timings[f"sim_{key}"] = sim["wall_time"]
-        res[key] = summary(sim)
+        timings[f"sim_{kind}"] = sim["wall_time"]
+        res[kind] = summary(sim)
     timings["total"] = time.perf_counter() - t0
     timings["cpu_total"] = time.process_time() - c0
     res["timings"] = timings
@@ -708,10 +709,11 @@ def run(dt=0.002, tol=1e-3):
 
 def main():
     res = run()
-    keys = list(res["quintic_tension"])
-    print(f"{'quantity':<16} {'quintic_tension':>16} {'cubic':>16}")
+    q = "natural_quintic_tension"
+    keys = list(res[q])
+    print(f"{'quantity':<16} {q:>24} {'cubic':>16}")
     for k in keys:
-        print(f"{k:<16} {res['quintic_tension'][k]:>16.6g} {res['cubic'][k]:>16.6g}")
+        print(f"{k:<16} {res[q][k]:>24.6g} {res['cubic'][k]:>16.6g}")
     print("\nwall times (s):")
     for k, v in res["timings"].items():
         print(f"  {k:<22} {v:8.3f}")

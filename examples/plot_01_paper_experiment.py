@@ -29,5 +29,5 @@ axes[0].legend()
 fig.tight_layout()
 
 for nominal, res in results.items():
-    print(f"{nominal:16s} final L2 of u {res.norms['u_L2'][-1]:.5f}, "
+    print(f"{nominal:24s} final L2 of u {res.norms['u_L2'][-1]:.5f}, "
           f"of M {res.norms['M_L2'][-1]:.5f}")

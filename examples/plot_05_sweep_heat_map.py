@@ -17,7 +17,7 @@ from sasaki.sweep.plot import figure
 spec = sweep.loads_spec("""
 [sweep]
 base = "paper"
-nominals = ["quintic_tension", "cubic"]
+nominals = ["natural_quintic_tension", "cubic"]
 [grid]
 "maneuver.T" = { range = [1.0, 6.0], count = 20 }
 "actuator.C" = { range = [0.1, 2.0], count = 10, spacing = "log" }
@@ -25,8 +25,8 @@ nominals = ["quintic_tension", "cubic"]
 with tempfile.TemporaryDirectory(prefix="sweep-") as out:
     sweep.run(spec, out, workers=0, progress=False)       # workers=2: a spawn pool of 2
     table = sweep.load(out)
-    fig = figure(out, metric="M_L2_J", nominals=("quintic_tension", "cubic"))
+    fig = figure(out, metric="M_L2_J", nominals=("natural_quintic_tension", "cubic"))
 
 print(len(table), "points,", int((table["status"] == "ok").sum()), "ok")
-share = (table["quintic_tension.M_L2_J"] < table["cubic.M_L2_J"]).mean()
+share = (table["natural_quintic_tension.M_L2_J"] < table["cubic.M_L2_J"]).mean()
 print(f"the quintic has the smaller M_L2 at {share:.0%} of the points")
