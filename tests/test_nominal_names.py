@@ -135,6 +135,24 @@ def test_plan_takes_the_old_nominal_name_with_one_line(tmp_path, capsys):
     assert load_solution(tmp_path / "default.npz").problem == NEW
 
 
+def test_a_sweep_spec_with_the_old_name_runs_with_one_line(tmp_path, capsys):
+    pytest.importorskip("pyarrow")
+    pytest.importorskip("pandas")
+    import sasaki.sweep as sweep
+
+    spec = tmp_path / "old.toml"
+    spec.write_text(_GRID.format(first=OLD))
+    out = tmp_path / "store"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "0", "--quiet"]) == 0
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == len(_deprecation_lines(err)) == 1, err
+    assert "sweep.nominals" in err and f"'{NEW}'" in err
+    df = sweep.load(out)
+    assert len(df) == 4 and (df["status"] == "ok").all()
+    assert f"{NEW}.M_L2_J" in df.columns and not [c for c in df if c.startswith(f"{OLD}.")]
+    assert df.attrs["manifest"]["spec"]["nominals"] == [NEW, "cubic"]
+
+
 def test_a_run_writes_the_new_name_everywhere(tmp_path, capsys):
     """summary.json's keys, the per-nominal files and summary.md's table label."""
     f = tmp_path / "old.toml"
