@@ -624,6 +624,19 @@ class MatrixGroup:
         out: Array = scipy.linalg.expm(self.hat(x))
         return out
 
+    def _logm(self, g: ArrayLike) -> Array:
+        """``scipy.linalg.logm`` of each matrix, its real part (the imaginary part checked)."""
+        g = self._matrices(g)
+        flat = g.reshape((-1,) + self.matrix_shape)
+        L = np.array([scipy.linalg.logm(a) for a in flat]).reshape(g.shape)
+        if np.iscomplexobj(L):
+            imag = float(np.abs(L.imag).max())
+            if imag > _LOGM_TOL * (1.0 + float(np.abs(L).max())):
+                raise InputError(f"g has no real principal logarithm (imaginary part "
+                                 f"{imag:.1e}); pass an element nearer the identity")
+            L = L.real
+        return np.asarray(L, dtype=np.float64)
+
     def log(self, g: ArrayLike) -> Array:
         """``vee(scipy.linalg.logm(g))``, the principal logarithm.
 
@@ -634,19 +647,10 @@ class MatrixGroup:
             ``pi``), or its logarithm is not in the algebra (``g`` is not in
             the group).
         """
-        g = self._matrices(g)
-        flat = g.reshape((-1,) + self.matrix_shape)
-        L = np.array([scipy.linalg.logm(a) for a in flat]).reshape(g.shape)
-        scale = 1.0 + np.abs(L).max(initial=0.0)
-        if np.iscomplexobj(L):
-            imag = float(np.abs(L.imag).max())
-            if imag > _LOGM_TOL * scale:
-                raise InputError(f"g has no real principal logarithm (imaginary part "
-                                 f"{imag:.1e}); pass an element nearer the identity")
-            L = L.real
+        L = self._logm(g)
         x = self.vee(L)
         off = float(np.abs(self.hat(x) - L).max(initial=0.0))
-        if off > _LOGM_TOL * scale:
+        if off > _LOGM_TOL * (1.0 + float(np.abs(L).max(initial=0.0))):
             raise InputError(f"g is not in {self.name}: its logarithm is off the algebra by "
                              f"{off:.1e}")
         return x
@@ -690,9 +694,10 @@ class MatrixGroup:
         return self.left_jacobian_inv(x)
 
     def reorthonormalise(self, g: ArrayLike) -> Array:
-        """``exp(log(g))``: the algebra's projection of ``g``'s logarithm taken back
-        to the group (the identity on tangent vectors ``g hat(theta)``)."""
-        return self.exp(self.log(g))
+        """``expm(vee(logm(g)))``: ``g``'s logarithm projected on the algebra and
+        taken back to the group (the identity on tangent vectors ``g hat(theta)``;
+        as ill-conditioned as ``logm`` near a rotation by ``pi``)."""
+        return self.exp(self.vee(self._logm(g)))
 
     def geodesic(self, g: ArrayLike, h: ArrayLike, s: float) -> Array:
         """``g exp(s log(g^{-1} h))``."""
