@@ -10,6 +10,12 @@ the first implementation; it delegates to :mod:`sasaki.so3` and
 :mod:`sasaki.newton_schulz`, formula for formula, so that every number of a
 solve is what those modules compute.
 
+:class:`SE3` and :class:`SE2` are the rigid motions of space and of the plane,
+their closed forms those of :mod:`sasaki.se3` and :mod:`sasaki.se2` (twists in
+the body frame, rotation first); :class:`MatrixGroup` is any matrix Lie group
+given by a basis of its algebra, by ``scipy.linalg.expm`` and ``logm``.  No
+system or solver takes them yet: they are the Python half of a new group.
+
 The C kernels have the same seam, ``templates/c/kernels/group_so3.h``
 (``GRP_DIM``, ``GRP_NMAT``, ``grp_exp``, ``grp_log``, ``grp_between``,
 ``grp_rmul_exp``, ``grp_adjoint``, ``grp_jr_inv``, ``grp_jl_inv``,

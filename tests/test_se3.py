@@ -56,13 +56,17 @@ def _phi1_each(A: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("name", sorted(MODULES))
 def test_exp_is_expm_of_the_twist(name):
     mod = MODULES[name]
-    x = _twists(mod, ANGLES + (4.0, 6.0))
+    x = _twists(mod, ANGLES)  # up to pi, translations ~3 m
     want = _expm_each(mod.hat(x))
-    assert np.abs(mod.exp(x) - want).max() <= 1e-14 * 10  # expm's own rounding at |x| ~ 10
-    small = _twists(mod, ANGLES[:6], scale=0.5)
-    assert np.abs(mod.exp(small) - _expm_each(mod.hat(small))).max() <= 1e-14
-    # vectorised over two leading axes
-    assert mod.exp(x.reshape(3, 5, -1)).shape == (3, 5) + want.shape[1:]
+    assert np.abs(mod.exp(x) - want).max() <= 1e-14
+    big = _twists(mod, (4.0, 6.0, 9.0))  # past pi: both sides round at ~|x| ulp
+    assert np.abs(mod.exp(big) - _expm_each(mod.hat(big))).max() <= 1e-13
+    # vectorised over two leading axes, each entry that of the flat batch
+    stacked = mod.exp(np.concatenate((x, x[:2])).reshape(3, 5, -1))
+    assert stacked.shape == (3, 5) + want.shape[1:]
+    flat = stacked.reshape((15,) + want.shape[1:])
+    assert np.abs(flat[: len(x)] - mod.exp(x)).max() <= 1e-15
+    assert np.abs(mod.exp(x[3]) - want[3]).max() <= 1e-14  # one twist, no leading axis
 
 
 @pytest.mark.parametrize("name", sorted(MODULES))
