@@ -15,7 +15,7 @@ import scipy.linalg
 
 from sasaki import se2, se3, so3
 from sasaki.errors import InputError
-from sasaki.group import SE2, SE3, MatrixGroup
+from sasaki.group import SE2, SE3, SO3, MatrixGroup
 
 SEED = 20261224
 #: angles at and around every switch between a series and its closed form
@@ -175,6 +175,33 @@ def test_matrix_group_on_the_basis_agrees_with_the_closed_forms(G, basis):
     assert np.abs(M.ad(x) - G.ad(x)).max() <= 1e-12
     for f in ("right_jacobian", "left_jacobian", "right_jacobian_inv", "left_jacobian_inv"):
         assert np.abs(getattr(M, f)(x) - getattr(G, f)(x)).max() <= 1e-9, f
+
+
+def test_matrix_group_on_so3_agrees_with_the_seams_so3():
+    G, M = SO3(), MatrixGroup(so3.hat(np.eye(3)), name="SO(3)")
+    x = np.array([t * n / np.linalg.norm(n) for t, n in
+                  zip(ANGLES, np.random.default_rng(13).normal(size=(len(ANGLES), 3)))])
+    g = G.exp(x)
+    assert np.abs(M.exp(x) - g).max() <= 1e-13
+    assert np.abs(M.log(g) - G.log(g)).max() <= 1e-9
+    assert np.abs(M.adjoint(g) - G.adjoint(g)).max() <= 1e-13
+    for f in ("right_jacobian", "left_jacobian", "right_jacobian_inv", "left_jacobian_inv"):
+        assert np.abs(getattr(M, f)(x) - getattr(G, f)(x)).max() <= 1e-12, f
+
+
+def test_matrix_group_jacobians_on_sl2_against_central_differences():
+    """A group with no closed form here, SL(2, R): ``J_r`` against the differences
+    of ``log(exp(x)^{-1} exp(x + h d))``, and ``det exp(x) = 1``."""
+    M = MatrixGroup([[[1.0, 0.0], [0.0, -1.0]], [[0.0, 1.0], [0.0, 0.0]],
+                     [[0.0, 0.0], [1.0, 0.0]]], name="SL(2)")
+    rng = np.random.default_rng(14)
+    h = 1e-5
+    for x, d in zip(0.8 * rng.normal(size=(10, 3)), rng.normal(size=(10, 3))):
+        E = M.exp(x)
+        assert abs(np.linalg.det(E) - 1.0) <= 1e-13
+        fd = (M.log(M.between(E, M.exp(x + h * d)))
+              - M.log(M.between(E, M.exp(x - h * d)))) / (2 * h)
+        assert np.abs(fd - M.right_jacobian(x) @ d).max() <= 1e-8, x
 
 
 def test_matrix_group_refuses_what_is_not_a_lie_algebra():
