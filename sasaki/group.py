@@ -292,6 +292,10 @@ class _Rigid:
     matrix_shape: tuple[int, int]
     n_mat: int
 
+    def _call(self, op: str, *args: ArrayLike) -> Array:
+        """The closed form ``op`` of the group's module on ``args``, as float64."""
+        return np.asarray(getattr(self._ops, op)(*args), dtype=np.float64)
+
     def identity(self) -> Array:
         """``I``, ``shape=matrix_shape``."""
         return np.eye(self._k + 1)
@@ -302,13 +306,11 @@ class _Rigid:
 
     def compose(self, g: ArrayLike, h: ArrayLike) -> Array:
         """``g @ h``, ``shape=[..., *matrix_shape]``."""
-        out: Array = self._ops.compose(g, h)
-        return out
+        return self._call("compose", g, h)
 
     def inverse(self, g: ArrayLike) -> Array:
         """``[[R^T, -R^T p], [0, 1]]``."""
-        out: Array = self._ops.inverse(g)
-        return out
+        return self._call("inverse", g)
 
     def between(self, g: ArrayLike, h: ArrayLike) -> Array:
         """``g^{-1} @ h``."""
@@ -316,53 +318,43 @@ class _Rigid:
 
     def hat(self, x: ArrayLike) -> Array:
         """The twist's matrix, ``shape=[..., dim] -> [..., *matrix_shape]``."""
-        out: Array = self._ops.hat(x)
-        return out
+        return self._call("hat", x)
 
     def vee(self, X: ArrayLike) -> Array:
         """Inverse of :meth:`hat`."""
-        out: Array = self._ops.vee(X)
-        return out
+        return self._call("vee", X)
 
     def ad(self, x: ArrayLike) -> Array:
         """``ad_x``, ``shape=[..., dim, dim]``: ``ad_x y = vee([hat x, hat y])``."""
-        out: Array = self._ops.ad(x)
-        return out
+        return self._call("ad", x)
 
     def exp(self, x: ArrayLike) -> Array:
         """The closed-form exponential of body twists (rotation first)."""
-        out: Array = self._ops.exp(x)
-        return out
+        return self._call("exp", x)
 
     def log(self, g: ArrayLike) -> Array:
         """The principal logarithm, rotation angle in ``[0, pi]``."""
-        out: Array = self._ops.log(g)
-        return out
+        return self._call("log", g)
 
     def adjoint(self, g: ArrayLike) -> Array:
         """``Ad_g``, ``shape=[..., dim, dim]``."""
-        out: Array = self._ops.adjoint(g)
-        return out
+        return self._call("adjoint", g)
 
     def right_jacobian(self, x: ArrayLike) -> Array:
         """``J_r(x)``, ``shape=[..., dim, dim]``."""
-        out: Array = self._ops.right_jacobian(x)
-        return out
+        return self._call("right_jacobian", x)
 
     def right_jacobian_inv(self, x: ArrayLike) -> Array:
         """``J_r(x)^{-1}`` (rotation angle ``< 2 pi``)."""
-        out: Array = self._ops.right_jacobian_inv(x)
-        return out
+        return self._call("right_jacobian_inv", x)
 
     def left_jacobian(self, x: ArrayLike) -> Array:
         """``J_l(x) = J_r(-x)``."""
-        out: Array = self._ops.left_jacobian(x)
-        return out
+        return self._call("left_jacobian", x)
 
     def left_jacobian_inv(self, x: ArrayLike) -> Array:
         """``J_l(x)^{-1}`` (rotation angle ``< 2 pi``)."""
-        out: Array = self._ops.left_jacobian_inv(x)
-        return out
+        return self._call("left_jacobian_inv", x)
 
     def exp1(self, x: ArrayLike) -> Array:
         """:meth:`exp` of one twist (the vectorised formula)."""
