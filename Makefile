@@ -44,7 +44,8 @@ derive: $(STAMP)
 check-generated: $(STAMP)
 	$(PY) -m sasaki.derive --check
 
-# Full suite, the generated-code check, then the numpy_only tests again with
+# Full suite, the generated-code check, the examples of the runtime's docstrings
+# (pytest --doctest-modules sasaki), then the numpy_only tests again with
 # the pure-numpy backend and no C compiler (pytest exit 5 = nothing collected).
 #
 # The generated-code check (the same as `make check-generated`: a full
@@ -80,6 +81,7 @@ test: $(STAMP)
 	echo "== check-generated (ran alongside pytest)"; wait $$cg; cat .check-generated.log; \
 	cgrc=$$(cat .check-generated.rc); rm -f .check-generated.log .check-generated.rc; \
 	test $$rc -eq 0 && test "$$cgrc" = 0
+	$(PY) -m pytest -q -p no:xdist --doctest-modules sasaki $(PYTEST_ARGS)
 	SASAKI_BACKEND=numpy CC=/nonexistent $(PY) -m pytest -q -m 'numpy_only and not slow' $(PYTEST_ARGS) \
 	  || test $$? -eq 5
 
@@ -136,7 +138,8 @@ distclean: clean
 	rm -rf $(VENV) results
 
 # The documentation site (Sphinx, docs/) into docs/_build/html, warnings as
-# errors; the gallery (examples/) is executed.  Installs the docs extra once
+# errors; the gallery (examples/) is executed.  When the pages are written, every
+# internal link and every public name's API entry is checked (docs/_ext/sasaki_checks.py).  Installs the docs extra once
 # (its own stamp, so `make test`'s install is unchanged).
 DOCS_STAMP := $(VENV)/.stamp-docs
 $(DOCS_STAMP): $(STAMP)

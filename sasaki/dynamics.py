@@ -1,10 +1,19 @@
 """The generated dynamics at run time: :func:`load_system` and the objects it returns.
 
 >>> import numpy as np, sasaki
->>> s = sasaki.load_system("cubic_tension")            # doctest: +SKIP
->>> s.layout, s.params                                 # doctest: +SKIP
->>> f = s.rhs(y, J=J, eps=0.1)                          # doctest: +SKIP
->>> fast = s.bind(J=J, eps=0.1); fast.rhs_into(y, out)  # no checks  # doctest: +SKIP
+>>> s = sasaki.load_system("cubic_tension")
+>>> s.layout
+[('R', 9), ('W0', 3), ('W1', 3), ('W2', 3)]
+>>> [name for name, shape in s.params]
+['J', 'Jinv', 'eps']
+>>> J = np.diag([1.0, 2.0, 3.0])                        # kg m^2
+>>> y = np.concatenate((np.eye(3).ravel(), [0.1, 0.2, 0.3], np.zeros(6)))
+>>> f = s.rhs(y, J=J, eps=0.1)
+>>> f.shape
+(18,)
+>>> fast, out = s.bind(J=J, eps=0.1), np.empty(18)
+>>> bool(np.allclose(fast.rhs_into(y, out), f))        # into out, no checks
+True
 
 Two layers:
 
@@ -486,14 +495,42 @@ def _check_states(rows: int, n: int, name: str) -> None:
 def load_system(name: str, backend: str = "auto", directory=None) -> System:
     """Load the generated system ``name`` (one of ``sasaki.layouts.SYSTEM_NAMES``).
 
-    ``backend``: ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs,
-    else numpy with one warning), ``"c"`` (raises
-    :class:`sasaki.errors.CompilationError` if it cannot build) or
-    ``"numpy"``.  ``directory``: where the generated files are (default: the
-    ``sasaki.generated`` package); used by the tests to load code rendered
-    into a temporary folder.  Only the numpy backend lacks nothing but speed:
-    its ``integrate_fixed`` runs the reference CF4 of
-    :mod:`sasaki.backends.cf4` in Python.
+    Only the numpy backend lacks nothing but speed: its ``integrate_fixed``
+    runs the reference CF4 of :mod:`sasaki.backends.cf4` in Python.
+
+    Parameters
+    ----------
+    name : str
+        A system of :data:`sasaki.layouts.SYSTEM_NAMES` (``"cubic"``,
+        ``"quintic_tension"``, ``"sasaki_tso3"``, ...).
+    backend : {"auto", "c", "numpy"}, optional
+        ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs, else numpy
+        with one :class:`sasaki.BackendFallbackWarning`), ``"c"`` (raises
+        :class:`sasaki.errors.CompilationError` if it cannot build) or
+        ``"numpy"``.
+    directory : str or pathlib.Path, optional
+        Where the generated files are (default: the ``sasaki.generated``
+        package); used by the tests to load code rendered into a temporary
+        folder.
+
+    Returns
+    -------
+    System
+        The system (one object per loaded code, so its cache of bound
+        parameter sets outlives a call): ``rhs``, ``jacobian``,
+        ``integrate_fixed``, ``bind`` in the layout ``System.layout``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``name`` or ``backend``.
+
+    Examples
+    --------
+    >>> import sasaki
+    >>> s = sasaki.load_system("cubic", backend="numpy")
+    >>> s.name, s.backend, s.n
+    ('cubic', 'numpy', 18)
     """
     if name not in SYSTEM_NAMES:
         raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")

@@ -1,10 +1,13 @@
 """Lie-group integration of the generated systems, and trajectory objects.
 
->>> import numpy as np, sasaki                                    # doctest: +SKIP
+>>> import numpy as np, sasaki
+>>> J = np.diag([1.0, 2.0, 3.0])                                 # kg m^2
+>>> y0 = np.concatenate((np.eye(3).ravel(), [0.1, 0.2, 0.3], [0.0, 0.01, 0.0], np.zeros(3)))
 >>> tr = sasaki.integrate("cubic", y0, 2.0, n_steps=400, J=J)     # fixed-step CF4 (C kernel)
 >>> tr = sasaki.integrate("cubic", y0, 2.0, n_steps=20, method="rk8", J=J)  # RKMK8 (C)
 >>> tr = sasaki.integrate("cubic", y0, 2.0, rtol=1e-10, J=J)      # adaptive RKMK DOPRI5(4)
->>> tr(0.37), tr(np.linspace(0, 2, 1001)), tr.field("W1", 0.5)   # doctest: +SKIP
+>>> tr(0.37).shape, tr(np.linspace(0, 2, 1001)).shape, tr.field("W1", 0.5).shape
+((18,), (1001, 18), (3,))
 
 The integrators, all on the group (``R`` stays a rotation, no chart):
 

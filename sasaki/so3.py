@@ -374,6 +374,8 @@ class Quaternion:
     --------
     >>> from sasaki import validation
     >>> R = validation.rotation_like(Quaternion([0, 0, 0, 1], order="wxyz"), "R")  # pi about z
+    >>> bool(np.allclose(R, np.diag([-1.0, -1.0, 1.0])))
+    True
     """
 
     q: Array

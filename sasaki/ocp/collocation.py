@@ -237,8 +237,14 @@ class Transcription:
     ...                       col=col.Gauss.of_degree(3), nv=3, nu=3, rhs=rhs,
     ...                       lagrangian=energy, v0=np.zeros(3), v1=np.zeros(3),
     ...                       path=rate_bound)
-    >>> res = col.solve(P)                            # doctest: +SKIP
-    >>> R, Omega, u = col.evaluate(P, res.grid, np.linspace(0.0, 10.0, 101))  # doctest: +SKIP
+    >>> res = col.solve(P)
+    >>> res.stats["status"]
+    'Solve_Succeeded'
+    >>> R, Omega, u = col.evaluate(P, res.grid, np.linspace(0.0, 10.0, 101))
+    >>> R.shape, Omega.shape, u.shape                 # rad/s and N m, body frame
+    ((101, 3, 3), (101, 3), (101, 3))
+    >>> bool(np.abs(Omega).max() <= 0.15 + 1e-6)
+    True
     """
 
     T: float

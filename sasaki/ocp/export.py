@@ -84,9 +84,10 @@ def casadi_dynamics(name: str, **params: Any) -> Any:
     Examples
     --------
     >>> import numpy as np
-    >>> f = casadi_dynamics("cubic", J=np.diag([1.0, 2.0, 3.0]))   # doctest: +SKIP
+    >>> f = casadi_dynamics("cubic", J=np.diag([1.0, 2.0, 3.0]))
     >>> y = np.concatenate((np.eye(3).ravel(), [0.1, 0.2, 0.3], np.zeros(6)))
-    >>> np.asarray(f(y)).ravel()[9:12]                             # doctest: +SKIP
+    >>> np.asarray(f(y)).ravel().shape                # dy/dt in load_system("cubic").layout
+    (18,)
     """
     if name not in SYSTEM_NAMES:
         raise InputError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
