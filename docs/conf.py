@@ -22,6 +22,8 @@ extensions = [
     "myst_parser",
     "sphinx_gallery.gen_gallery",
     "sasaki_docs",
+    "sasaki_reference",
+    "sasaki_checks",
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}

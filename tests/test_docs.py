@@ -145,3 +145,161 @@ def test_the_history_check_catches_a_hit(tmp_path):
     subprocess.run(["git", "add", "."], cwd=tmp_path, check=True)
     assert _history_hits(tmp_path) == [f"CHANGELOG.md:2: fixed in {run} 4",
                                        f'a.py:1: """Splines ({item} 13)."""']
+
+
+# --- the references generated from the code (docs/_ext), the API's docstrings ---
+
+sys.path.insert(0, str(ROOT / "docs" / "_ext"))
+import sasaki_checks  # noqa: E402  (docs/_ext is not a package)
+import sasaki_reference  # noqa: E402
+
+
+def _list_tables(lines: list[str]) -> dict[str, list[str]]:
+    """list-table title -> the first cell of each body row, from rST lines."""
+    tables: dict[str, list[str]] = {}
+    title = None
+    for line in lines:
+        if line.startswith(".. list-table:: "):
+            title = line.removeprefix(".. list-table:: ")
+            tables[title] = []
+        elif title is not None and line.startswith("   * - "):
+            tables[title].append(line.removeprefix("   * - "))
+    return {t: rows[1:] for t, rows in tables.items()}  # the header row apart
+
+
+def test_scenario_reference_lists_every_key_of_the_schema():
+    from sasaki import scenario_schema as schema
+
+    tables = _list_tables(sasaki_reference.scenario_lines())
+    for table, keys in schema.SCHEMA.items():
+        title = f"[{table}]" if table else "top level (before any table)"
+        assert tables[title] == [f"``{k}``" for k in keys], title
+    waypoints = next(rows for t, rows in tables.items() if t.startswith("[[maneuver.waypoints]]"))
+    assert waypoints == [f"``{k}``" for k in schema._WAYPOINT_KEYS]
+    text = "\n".join(sasaki_reference.scenario_lines())
+    for _, kind, help_ in (v for keys in schema.SCHEMA.values() for v in keys.values()):
+        assert sasaki_reference.KINDS[kind] in text
+        assert sasaki_reference._cell(help_) in text
+    # a unit and a default as the code states them
+    assert "     - kg m^2\n     - required\n     - inertia" in text
+    assert "     - ``1001``\n     - uniform output samples" in text
+
+
+def test_sweep_reference_lists_every_key_and_axis():
+    from sasaki import scenario as sc
+    from sasaki.sweep import spec
+
+    lines = sasaki_reference.sweep_lines()
+    tables, text = _list_tables(lines), "\n".join(lines)
+    assert set(tables["[sweep]"]) == {f"``{k}``" for k in spec._SWEEP_KEYS}
+    derived = next(rows for t, rows in tables.items() if t.startswith("derived axes"))
+    assert derived == [f"``{k}``" for k in spec._AXES]  # in the order they act
+    fields = next(rows for t, rows in tables.items() if t.startswith("field axes"))
+    assert fields == [f"``{k}``" for k in sc.FIELDS if "." in k and k not in spec.UNREAD]
+    for word in (*spec._METHODS, *spec._SPACINGS, *spec.UNREAD):
+        assert word in text, word
+    assert f"``{spec.MAX_POINTS:.0e}``" in text
+
+
+def test_a_kind_the_reference_does_not_describe_stops_the_build(monkeypatch):
+    from sasaki import scenario_schema as schema
+
+    monkeypatch.setitem(schema.SCHEMA, "extra", {"x": ("x", "new_kind", "a new kind")})
+    with pytest.raises(KeyError, match="new_kind"):
+        sasaki_reference.scenario_lines()
+
+
+def test_reference_pages_are_rendered_by_the_generators():
+    conf = (ROOT / "docs" / "conf.py").read_text(encoding="utf-8")
+    assert '"sasaki_reference"' in conf and '"sasaki_checks"' in conf
+    pages = {"scenario_toml": "scenario-schema", "sweep_spec": "sweep-spec"}
+    for page, directive in pages.items():
+        text = (ROOT / "docs" / "reference" / f"{page}.rst").read_text(encoding="utf-8")
+        assert f".. {directive}::" in text
+
+
+def _public():
+    import sasaki
+
+    return [n for n in sasaki.__all__ if n != "__version__"]
+
+
+#: public functions whose docstrings live in modules this documentation does not own yet
+_SECTIONS_TO_WRITE = {"simulate": "Returns", "load_scenario": "Parameters and Returns"}
+
+
+def _sections_param(name: str):
+    if name not in _SECTIONS_TO_WRITE:
+        return name
+    why = f"its docstring has no {_SECTIONS_TO_WRITE[name]} section yet"
+    return pytest.param(name, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                                      reason=why))
+
+
+@pytest.mark.parametrize("name", [_sections_param(n) for n in _public()])
+def test_public_docstring_has_numpydoc_sections(name):
+    import inspect
+    import warnings
+
+    from numpydoc.docscrape import ClassDoc, FunctionDoc
+
+    import sasaki
+
+    obj = getattr(sasaki, name)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpydoc warns of a section it cannot parse
+        doc = FunctionDoc(obj) if inspect.isfunction(obj) else ClassDoc(obj)
+    assert doc["Summary"], f"sasaki.{name} has no summary line"
+    if inspect.isfunction(obj):
+        assert doc["Parameters"], f"sasaki.{name}: no Parameters section"
+        assert doc["Returns"], f"sasaki.{name}: no Returns section"
+    elif not issubclass(obj, BaseException):
+        assert doc["Parameters"] or doc["Attributes"], f"sasaki.{name}: no Parameters/Attributes"
+
+
+def _documented_names() -> list[str]:
+    """The dotted names docs/api/*.rst documents: an ``automodule`` with
+    ``:members:`` documents its ``__all__`` (or its own public names), an
+    ``autoclass``/``autofunction``/``autoexception`` its one name."""
+    import importlib
+
+    names = []
+    for page in sorted((ROOT / "docs" / "api").glob("*.rst")):
+        text = page.read_text(encoding="utf-8")
+        for kind, target in re.findall(r"^\.\. auto(\w+):: (\S+)", text, re.M):
+            if kind != "module":
+                names.append(target)
+                continue
+            mod = importlib.import_module(target)
+            members = getattr(mod, "__all__", None) or [
+                n for n, v in vars(mod).items()
+                if not n.startswith("_") and getattr(v, "__module__", None) == target]
+            names += [f"{target}.{n}" for n in members]
+    return names
+
+
+def test_api_reference_documents_every_public_name():
+    assert sasaki_checks.undocumented(_documented_names()) == []
+
+
+def test_api_coverage_check_catches_a_missing_name():
+    names = [n for n in _documented_names() if not n.endswith(".solve_spline")]
+    assert sasaki_checks.undocumented(names) == ["solve_spline"]
+
+
+def test_link_check_of_the_built_site_catches_a_broken_link(tmp_path):
+    (tmp_path / "api").mkdir()
+    (tmp_path / "_static").mkdir()
+    (tmp_path / "index.html").write_text(
+        '<a href="api/page.html#there">ok</a> <a href="api/page.html#gone">bad id</a> '
+        '<a href="missing.html">bad file</a> <img src="_static/logo.png"> '
+        '<a href="https://example.org/x.html">external</a> <a href="#top" id="top">self</a>'
+        '<a href="api/">a folder</a>', encoding="utf-8")
+    (tmp_path / "api" / "page.html").write_text(
+        '<h1 id="there">x</h1><a href="../index.html#top">back</a>', encoding="utf-8")
+    (tmp_path / "api" / "index.html").write_text("<p>x</p>", encoding="utf-8")
+    (tmp_path / "_static" / "logo.png").write_bytes(b"png")
+    (tmp_path / "_static" / "template.html").write_text('<a href="{{ x }}">t</a>')
+    assert sasaki_checks.broken_links(tmp_path) == [
+        "index.html: api/page.html#gone (no id 'gone')", "index.html: missing.html"]
+
