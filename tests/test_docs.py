@@ -303,3 +303,34 @@ def test_link_check_of_the_built_site_catches_a_broken_link(tmp_path):
     assert sasaki_checks.broken_links(tmp_path) == [
         "index.html: api/page.html#gone (no id 'gone')", "index.html: missing.html"]
 
+
+# --- the walkthrough from a clean environment (docs/walkthrough.py) ---
+
+sys.path.insert(0, str(ROOT / "docs"))
+import walkthrough  # noqa: E402
+
+
+def test_walkthrough_runs_the_readme_example_on_the_users_own_rotations():
+    example = walkthrough.readme_example(README.read_text(encoding="utf-8"))
+    own = walkthrough.with_own_rotations(example)
+    assert walkthrough.OWN_ROTATIONS["rots"] in own and "from_euler" not in own
+    assert own.count("times = ") == 1 and own.count("rots = ") == 1
+    assert own.splitlines()[-8:] == example.splitlines()[-8:]  # the rest as in the README
+    with pytest.raises(walkthrough.StepError, match="costlier"):
+        walkthrough.check_output("RotationSpline 1.0, Riemannian cubic 1.5\n"
+                                 "knots met to 1e-16", None)
+    with pytest.raises(walkthrough.StepError, match="claims"):
+        walkthrough.check_output("RotationSpline 2.0, Riemannian cubic 1.5\n"
+                                 "knots met to 1e-16", (2.0, 1.4))
+
+
+@pytest.mark.slow
+def test_walkthrough_from_a_clean_environment(tmp_path, clean_env):
+    run = subprocess.run([sys.executable, str(ROOT / "docs" / "walkthrough.py"),
+                          "--keep", str(tmp_path / "w")], capture_output=True, text=True,
+                         env=clean_env, timeout=600)
+    assert run.returncode == 0, run.stdout + run.stderr
+    steps = run.stdout.splitlines()
+    assert steps[-1] == "walkthrough passed", run.stdout
+    assert "the example on the user's own rotations" in steps[-2]
+    assert (tmp_path / "w" / "venv" / "lib").is_dir()
