@@ -8,7 +8,8 @@
    index, through pip);
 4. run the README's Python example, as pasted, from a folder outside the
    clone (so only the installed package can be imported), and check that it
-   prints what the README says it prints;
+   prints what the README says it prints (with an empty C build cache,
+   ``$SASAKI_CACHE_DIR``, so it compiles as a new user's first run does);
 5. run the same example on the user's own rotations (five random ones, and
    their own times) and check that the spline meets them and is never
    costlier than scipy's ``RotationSpline``.
@@ -137,12 +138,14 @@ def _claimed(readme: str) -> tuple[float, float]:
     return float(found[1]), float(found[2])
 
 
-def _env(venv: Path) -> dict[str, str]:
-    """The user's environment with the fresh venv first on PATH, and nothing that
-    points into a checkout or another environment."""
-    env = {k: v for k, v in os.environ.items()
-           if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "PYTHONSTARTUP")}
+def _env(venv: Path, cache: Path) -> dict[str, str]:
+    """The user's environment with the fresh venv first on PATH, an empty C build
+    cache (so the example compiles as a new user's first run does), and nothing
+    that points into a checkout or another environment."""
+    env = {k: v for k, v in os.environ.items() if k not in (
+        "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV", "PYTHONSTARTUP", "SASAKI_BACKEND")}
     env.update(PIP_DISABLE_PIP_VERSION_CHECK="1", PIP_NO_INPUT="1", VIRTUAL_ENV=str(venv),
+               SASAKI_CACHE_DIR=str(cache),
                PATH=f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}", MPLBACKEND="Agg")
     return env
 
@@ -161,7 +164,7 @@ def walk(source: str, scratch: Path, say=print) -> None:
     """
     clone, venv, work = scratch / "sasaki", scratch / "venv", scratch / "work"
     work.mkdir()
-    env = _env(venv)
+    env = _env(venv, scratch / "cache")
     py = str(venv / "bin" / "python")
     t0 = time.monotonic()
 
