@@ -505,7 +505,7 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
         ``"quintic_tension"``, ``"sasaki_tso3"``, ...).
     backend : {"auto", "c", "numpy"}, optional
         ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs, else numpy
-        with one :class:`sasaki.BackendFallbackWarning`), ``"c"`` (raises
+        with one :class:`sasaki.backends.BackendFallbackWarning`), ``"c"`` (raises
         :class:`sasaki.errors.CompilationError` if it cannot build) or
         ``"numpy"``.
     directory : str or pathlib.Path, optional

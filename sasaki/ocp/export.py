@@ -84,10 +84,13 @@ def casadi_dynamics(name: str, **params: Any) -> Any:
     Examples
     --------
     >>> import numpy as np
-    >>> f = casadi_dynamics("cubic", J=np.diag([1.0, 2.0, 3.0]))
+    >>> from sasaki.dynamics import load_system
+    >>> J = np.diag([1.0, 2.0, 3.0])                  # kg m^2
+    >>> f = casadi_dynamics("cubic", J=J)
     >>> y = np.concatenate((np.eye(3).ravel(), [0.1, 0.2, 0.3], np.zeros(6)))
-    >>> np.asarray(f(y)).ravel().shape                # dy/dt in load_system("cubic").layout
-    (18,)
+    >>> ydot = np.asarray(f(y)).ravel()               # in load_system("cubic").layout
+    >>> ydot.shape, bool(np.allclose(ydot, load_system("cubic").rhs(y, J=J)))
+    ((18,), True)
     """
     if name not in SYSTEM_NAMES:
         raise InputError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
