@@ -31,7 +31,7 @@ install: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --upgrade pip
-	$(PY) -m pip install -e '.[dev,derive,ocp,sweep]'
+	$(PY) -m pip install -e '.[dev,derive,ocp,sweep,docs]'
 	touch $@
 
 # Re-derives only the units whose inputs changed (cache: .cache/derive,

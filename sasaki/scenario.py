@@ -487,7 +487,31 @@ def loads(text: str, source: str = "<string>") -> Scenario:
 
 def load(path: str | Path) -> Scenario:
     """Read a TOML scenario file, or a built-in name (:data:`BUILTIN`: ``paper``,
-    ``waypoints``)."""
+    ``waypoints``).
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        A UTF-8 TOML file (its tables: the scenario TOML reference of the
+        documentation), or the name of a built-in scenario.
+
+    Returns
+    -------
+    Scenario
+        Validated and read-only; a built-in name returns that scenario itself.
+
+    Raises
+    ------
+    sasaki.errors.ScenarioError
+        No such file, a file that is not UTF-8 or not valid TOML, or a value the
+        schema refuses (the message names the key and the fix).
+
+    Examples
+    --------
+    >>> import sasaki
+    >>> sasaki.load_scenario("paper").T
+    2.0
+    """
     if str(path) in BUILTIN:
         return BUILTIN[str(path)]
     p = Path(path)

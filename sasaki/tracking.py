@@ -256,6 +256,14 @@ def simulate(
         More than :data:`MAX_SWITCHES` saturation switches (a ``RuntimeError``).
     TimeLimitError
         ``time_limit`` was spent.
+
+    Returns
+    -------
+    TrackingResult
+        The closed loop on the scenario's output grid: states, the outputs
+        (tracking errors, torques, command and proxy input, body frame), their
+        J-norms and cumulative L2 norms, the saturation switches and the run's
+        integration-error estimate.
     """
     from .bvp.budget import RunLimit
     from .dynamics import load_system

@@ -225,7 +225,7 @@ def _public():
 
 
 #: public functions whose docstrings live in modules this documentation does not own yet
-_SECTIONS_TO_WRITE = {"simulate": "Returns", "load_scenario": "Parameters and Returns"}
+_SECTIONS_TO_WRITE: dict[str, str] = {}
 
 
 def _sections_param(name: str):
