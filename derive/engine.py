@@ -1,10 +1,12 @@
-"""A generic reduced variational engine on SO(3).
+"""A generic reduced variational engine on a Lie group (SO(3) and beyond).
 
 Given a Lagrangian ``L`` polynomial in the covariant jets of
 :mod:`sasaki.derive.jets`, the engine
 
 1. varies the curve by ``delta R = R hat(xi)``, which gives
-   ``delta Omega = xi' + Omega x xi`` and, through the recursion
+   ``delta Omega = xi' + Omega x xi`` (on any group, ``delta g = g hat(xi)``
+   gives ``delta W_0 = xi' + [W_0, xi]``, the bracket of the space's
+   :class:`~sasaki.derive.jets.JetGeometry`) and, through the recursion
    ``W_{k+1} = W_k' + nabla_{W_0} W_k``,
    ``delta W_{k+1} = (delta W_k)' + nabla_{delta W_0} W_k + nabla_{W_0} delta W_k``;
 2. varies each free field f (trivialised) either covariantly,
@@ -17,7 +19,7 @@ Given a Lagrangian ``L`` polynomial in the covariant jets of
        delta L = EL_xi . xi + EL_w . w + D( sum_j b_j . xi^(j) + ... ),
        EL = c_0 - D(b_0),   b_j = c_{j+1} - D(b_{j+1}).
 
-The Euler-Lagrange equations ``EL = 0`` (one 3-vector per independent
+The Euler-Lagrange equations ``EL = 0`` (one d-vector per independent
 variation) and the boundary coefficients ``b_j`` are returned exactly.
 """
 
@@ -29,9 +31,11 @@ from fractions import Fraction
 
 import sympy as sp
 
-from .exact import algebra_of, compile_exact, random_point
-from .jets import JetBase, JetSpace
-from .so3 import cross
+from sasaki.errors import InputError
+
+from .exact import ExactSO3, algebra_of, compile_exact, random_point
+from .jets import JetBase, JetGeometry, JetSpace
+from .so3 import Inertia
 
 __all__ = ["Variational", "Solved", "solve_top_jets"]
 
@@ -72,6 +76,7 @@ class Variational:
             **{f"w{f}": b for f, b in self.w.items()},
         }
         self._delta: dict[tuple[str, int], sp.Matrix] = {}
+        self._bound: dict[str, tuple[list[list], list[list]]] = {}
 
     # -- step 1 and 2: variations of the jets -------------------------------------
     def delta(self, base: str, k: int) -> sp.Matrix:
@@ -85,7 +90,7 @@ class Variational:
         b = sp_.bases[base]
         if k == 0:
             if base == "W":
-                out = self.xi[1] + cross(W[0], self.xi[0])
+                out = self.xi[1] + sp_.inertia.bracket(W[0], self.xi[0])
             elif self.covariant_fields:
                 out = self.w[base][0] - nab(self.xi[0], b[0])
             else:
@@ -103,7 +108,7 @@ class Variational:
             if name in self.variations:
                 continue
             for k, vec in enumerate(base.jets):
-                for i in range(3):
+                for i in range(self.space.dim):
                     jet_of[vec[i]] = (name, k, i)
         return jet_of
 
@@ -140,9 +145,11 @@ class Variational:
         if self.space.expand:
             ring, _ = self.space._ring_rules()
             gen = dict(zip(ring.symbols, ring.gens))
-            cs = [[dL.diff(gen[base[m][i]]) for i in range(3)] for m in range(base.order + 1)]
+            cs = [[dL.diff(gen[base[m][i]]) for i in range(base.dim)]
+                  for m in range(base.order + 1)]
         else:
-            cs = [[sp.diff(dL, base[m][i]) for i in range(3)] for m in range(base.order + 1)]
+            cs = [[sp.diff(dL, base[m][i]) for i in range(base.dim)]
+                  for m in range(base.order + 1)]
         while cs and all(c == 0 for c in cs[-1]):
             cs.pop()
         if len(cs) == base.order + 1:
@@ -153,18 +160,18 @@ class Variational:
         return [self.space.D_poly(x) if self.space.expand else self.space.D(x) for x in v]
 
     def _boundary(self, var: str) -> tuple[list[list], list[list]]:
-        key = ("_b", var)
-        if key not in self._delta:
+        if var not in self._bound:
             cs = self._coefficients(var)
             M = len(cs) - 1
-            b: list[list] = [[0, 0, 0]] * max(M, 0)
-            nxt = [0, 0, 0]
+            zero = [0] * self.space.dim
+            b: list[list] = [zero] * max(M, 0)
+            nxt = zero
             for j in range(M - 1, -1, -1):
-                d = self._D(nxt) if j < M - 1 else [0, 0, 0]
+                d = self._D(nxt) if j < M - 1 else zero
                 nxt = [c - x for c, x in zip(cs[j + 1], d)]
                 b[j] = nxt
-            self._delta[key] = (cs, b)  # type: ignore[assignment]
-        return self._delta[key]  # type: ignore[return-value]
+            self._bound[var] = (cs, b)
+        return self._bound[var]
 
     def _as_matrix(self, v: list) -> sp.Matrix:
         return sp.Matrix([x.as_expr() if hasattr(x, "as_expr") else sp.sympify(x) for x in v])
@@ -180,7 +187,7 @@ class Variational:
     def euler_lagrange(self, var: str) -> sp.Matrix:
         """The Euler-Lagrange expression of variation ``var`` (``= 0`` on critical curves)."""
         cs, b = self._boundary(var)
-        d = self._D(b[0]) if b else [0, 0, 0]
+        d = self._D(b[0]) if b else [0] * self.space.dim
         return self._as_matrix([c - x for c, x in zip(cs[0], d)])
 
     def all_euler_lagrange(self) -> dict[str, sp.Matrix]:
@@ -196,7 +203,7 @@ class Solved:
     scale: dict[str, sp.Expr]  # unknown -> c with d EL / d top = c * J on J Jinv = I
 
 
-def _scale_on_constraint(block: sp.Matrix, seed: int, inertia, points: int = 6,
+def _scale_on_constraint(block: sp.Matrix, seed: int, inertia: JetGeometry, points: int = 6,
                          A: sp.Matrix | None = None) -> Fraction | None:
     """c if ``block == c A`` wherever ``Jinv = J^-1`` (exact random evaluation), else None.
 
@@ -211,24 +218,43 @@ def _scale_on_constraint(block: sp.Matrix, seed: int, inertia, points: int = 6,
     syms = sorted(block.free_symbols | A.free_symbols, key=sp.default_sort_key)
     f = compile_exact(syms, list(block) + list(A))
     rng = random.Random(seed)
+    n = len(block)
     c = None
     for _ in range(points):
-        alg, vals = random_point(rng, syms, alg=algebra_of(inertia, rng))
+        alg, vals = random_point(rng, syms, alg=_exact_algebra(inertia, rng))
         out = f(*[vals[s] for s in syms])
-        B, Av = out[:9], out[9:]
+        B, Av = out[:n], out[n:]
         cc = Fraction(B[0]) / Fraction(Av[0])  # exact: entries may come back as ints
         if c is None:
             c = cc
-        if cc != c or any(B[k] != c * Av[k] for k in range(9)):
+        if cc != c or any(B[k] != c * Av[k] for k in range(n)):
             return None
     return c if c != 0 else None
+
+
+def _exact_algebra(inertia: JetGeometry, rng: random.Random) -> ExactSO3 | None:
+    """The exact so(3) algebra giving the ``J_ij``/``Jinv_ij`` symbols consistent values.
+
+    A concrete metric off so(3) holds no metric symbols, so it needs none
+    (None: ``random_point`` then draws an unused one).  A symbolic metric is
+    supported only as SO(3)'s :class:`~sasaki.derive.so3.Inertia`, whose
+    symbol names :func:`~sasaki.derive.exact.random_point` knows.
+    """
+    if inertia.dim == 3 and (inertia.is_numeric or isinstance(inertia, Inertia)):
+        return algebra_of(inertia, rng)
+    if inertia.is_numeric:
+        return None
+    raise InputError(
+        f"solving top jets with a symbolic {inertia.dim}x{inertia.dim} metric "
+        f"{type(inertia).__name__} is not supported; give a concrete (rational) metric"
+    )
 
 
 def solve_top_jets(
     eqs: dict[str, sp.Matrix],
     pairing: dict[str, str],
     tops: dict[str, sp.Matrix],
-    inertia,
+    inertia: JetGeometry,
     seed: int = 0,
     canonical=lambda e: e,
     metric: tuple[sp.Matrix, sp.Matrix] | None = None,
@@ -263,9 +289,9 @@ def solve_top_jets(
                 continue
             rest = expr.xreplace({s: 0 for s in tops[t]})
             sol = canonical(-(Ainv * rest) / sp.Rational(c.numerator, c.denominator))
-            solution.update({tops[t][i]: sol[i] for i in range(3)})
+            solution.update({tops[t][i]: sol[i] for i in range(len(sol))})
             # keep every stored solution free of tops solved later
-            now = {tops[t][i]: sol[i] for i in range(3)}
+            now = {tops[t][i]: sol[i] for i in range(len(sol))}
             solution = {k: canonical(v.xreplace(now)) for k, v in solution.items()}
             order.append((e, t))
             scale[t] = sp.Rational(c.numerator, c.denominator)

@@ -14,35 +14,90 @@ in them.  The total derivative acts by the paper's recursion
     D(W_k) = W_{k+1} - nabla_{W_0} W_k,      D(f_k) = f_{k+1} - nabla_{W_0} f_k,
 
 and variation jets ``xi^(m)`` (plain time derivatives) obey ``D(xi^(m)) = xi^(m+1)``.
+
+The geometry is a seam, :class:`JetGeometry`: the dimension d of the algebra,
+the metric matrix and its inverse, the connection and the bracket.  SO(3)'s
+:class:`~sasaki.derive.so3.Inertia` is one implementation (d = 3, the bracket
+is the cross product); :class:`sasaki.derive.lie.adapter.LieJetGeometry`
+makes any :class:`~sasaki.derive.lie.LeftInvariant` metric another, so the
+same engine derives the equations on SE(3), SE(2), ...
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import sympy as sp
 
-from .so3 import Inertia
+__all__ = ["JetBase", "JetGeometry", "JetSpace"]
 
-__all__ = ["JetBase", "JetSpace"]
+
+class JetGeometry(Protocol):
+    """What the jet space and the variational engine ask of the geometry.
+
+    Vectors are ``sympy.Matrix`` columns of length ``dim``: body-frame
+    (left-trivialised) components in the algebra's basis.
+
+    Attributes
+    ----------
+    dim : int
+        The dimension d of the Lie algebra (3 on SO(3), 6 on SE(3)).
+    J, Jinv : sympy.Matrix, shape (d, d)
+        The metric matrix, ``<a, b> = a^T J b``, and its inverse.
+    is_numeric : bool
+        True for a concrete (rational) metric: jet expressions are then
+        polynomials with rational coefficients.
+    """
+
+    @property
+    def dim(self) -> int: ...
+
+    @property
+    def J(self) -> sp.Matrix: ...
+
+    @property
+    def Jinv(self) -> sp.Matrix: ...
+
+    @property
+    def is_numeric(self) -> bool: ...
+
+    def inner(self, a: sp.Matrix, b: sp.Matrix) -> sp.Expr:
+        """``<a, b> = a^T J b``."""
+        ...
+
+    def nabla(self, xi: sp.Matrix, eta: sp.Matrix) -> sp.Matrix:
+        """The Levi-Civita connection on the algebra, ``nabla_xi eta`` (d-vector)."""
+        ...
+
+    def bracket(self, xi: sp.Matrix, eta: sp.Matrix) -> sp.Matrix:
+        """The Lie bracket ``[xi, eta]`` (d-vector); the cross product on so(3)."""
+        ...
+
+    def curvature(self, xi: sp.Matrix, eta: sp.Matrix, sigma: sp.Matrix) -> sp.Matrix:
+        """``R(xi, eta) sigma`` for left-invariant fields (d-vector)."""
+        ...
 
 
 @dataclass
 class JetBase:
-    """A 3-vector quantity with jets ``name_k`` for k = 0..order.
+    """A d-vector quantity with jets ``name_k`` for k = 0..order.
 
     ``covariant=True``: jets are covariant derivatives (D acts with the
-    connection); ``covariant=False``: plain derivatives (variations).
+    connection); ``covariant=False``: plain derivatives (variations).  The
+    jet ``name_k`` has the components ``name{k}_0 .. name{k}_{d-1}``.
     """
 
     name: str
     order: int
     covariant: bool
     jets: list[sp.Matrix] = field(default_factory=list)
+    dim: int = 3
 
     def __post_init__(self) -> None:
         self.jets = [
-            sp.Matrix(sp.symbols(f"{self.name}{k}_0:3", real=True)) for k in range(self.order + 1)
+            sp.Matrix(sp.symbols(f"{self.name}{k}_0:{self.dim}", real=True))
+            for k in range(self.order + 1)
         ]
 
     def __getitem__(self, k: int) -> sp.Matrix:
@@ -54,14 +109,17 @@ class JetSpace:
 
     Parameters
     ----------
-    inertia : Inertia
-        The metric; its connection drives the total derivative.
+    inertia : JetGeometry
+        The metric; its connection drives the total derivative.  SO(3)'s
+        :class:`~sasaki.derive.so3.Inertia`, or any left-invariant metric
+        through :class:`sasaki.derive.lie.adapter.LieJetGeometry`.
     order : int
         Highest jet order kept for every covariant base.
     """
 
-    def __init__(self, inertia: Inertia, order: int) -> None:
+    def __init__(self, inertia: JetGeometry, order: int) -> None:
         self.inertia = inertia
+        self.dim = inertia.dim
         # With a concrete inertia every jet expression is a polynomial with
         # rational coefficients: expanding keeps it short.  With symbolic J,
         # Jinv expansion would blow up (J Jinv = I never cancels), so not then.
@@ -72,7 +130,7 @@ class JetSpace:
         self.W = self.add("W", covariant=True)
 
     def add(self, name: str, covariant: bool = True, order: int | None = None) -> JetBase:
-        base = JetBase(name, self.order if order is None else order, covariant)
+        base = JetBase(name, self.order if order is None else order, covariant, dim=self.dim)
         self.bases[name] = base
         return base
 
@@ -93,7 +151,7 @@ class JetSpace:
         for base in self.bases.values():
             for k in range(base.order):
                 d = self._derivative_of(base, k)
-                for i in range(3):
+                for i in range(self.dim):
                     rules[base[k][i]] = d[i]
         return rules
 
@@ -185,6 +243,6 @@ class JetSpace:
     def _rules(self) -> dict[sp.Symbol, sp.Expr]:
         if getattr(self, "_cache_n", None) != len(self.bases):
             self._cache = self.derivative_rules()
-            self._tops = {b[b.order][i] for b in self.bases.values() for i in range(3)}
+            self._tops = {b[b.order][i] for b in self.bases.values() for i in range(self.dim)}
             self._cache_n = len(self.bases)
         return self._cache

@@ -72,6 +72,15 @@ class Inertia:
     Jinv: sp.Matrix
 
     @property
+    def dim(self) -> int:
+        """The dimension of so(3), 3 (the :class:`~sasaki.derive.jets.JetGeometry` seam)."""
+        return 3
+
+    def bracket(self, xi: sp.Matrix, eta: sp.Matrix) -> sp.Matrix:
+        """The bracket of so(3) in the hat basis, ``[xi, eta] = xi x eta``."""
+        return cross(xi, eta)
+
+    @property
     def is_identity(self) -> bool:
         return self.J == sp.eye(3) and self.Jinv == sp.eye(3)
 
