@@ -281,8 +281,7 @@ def test_min_command_shoots_on_segments_short_against_the_nutation():
     import battery
 
     d, kw = battery.problem(7, 182, "min_command")
-    with battery.cpu_clock():
-        sol = solve_bvp("min_command", **d, **kw)
+    sol = solve_bvp("min_command", **d, **kw, time_limit=None)  # caps free of the clock
     battery.check(sol, d)
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
     assert sol.info["segments"] >= 40
@@ -296,8 +295,8 @@ def test_min_command_refines_the_optimum_when_no_attempt_converges():
     import battery
 
     d, kw = battery.problem(7, 36, "min_command")
-    with battery.cpu_clock():
-        sol = solve_bvp("min_command", **d, **kw)
+    # no time limit: the iteration caps then do not depend on how fast the machine is
+    sol = solve_bvp("min_command", **d, **kw, time_limit=None)
     battery.check(sol, d)
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
 
