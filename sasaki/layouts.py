@@ -48,6 +48,18 @@ tracking (closed loop of the paper's section "Rigid Body Actuation")
     actuator command ``M``, the command before saturation ``M_raw`` (its
     norm crossing ``M_max`` is the switching event) and the proxy input
     ``u = J^-1 taudot + nabla_Omega (J^-1 tau)``.
+group systems (``se3_<family>``, ``se2_<family>``, :data:`GROUP_OF`)
+    The same jets on another matrix Lie group G with a left-invariant
+    metric ``<a, b>_I = a^T I b`` (``I`` symmetric positive definite,
+    d x d): ``g`` is the group element's matrix (row-major, ``n_mat``
+    entries, :data:`GROUP_SIZES`), ``g' = g hat(W0)``, and ``W0..Wk`` are
+    d-vectors in the basis of ``sasaki.derive.lie.instances`` (body frame;
+    SE(3): twists ``(omega, v)``, rotation first; SE(2): ``(omega, v_x,
+    v_y)``), ``W_{k+1} = dW_k/dt + nabla_{W0} W_k`` with the connection of
+    ``I``.  The families are those of SO(3), plus ``geodesic`` (critical
+    points of ``1/2 int |W0|_I^2``: ``W0' = -nabla_{W0} W0``, the
+    Euler-Poincare equation).  Parameters ``I`` and ``Iinv`` (both passed,
+    as ``J`` and ``Jinv`` are), then the tensions.
 tracking with model error (``tracking_<nominal>_plant``, :data:`PLANT_OF`)
     The same closed loop, but the plant has its own inertia ``Jp`` (passed
     as its 6 entries ``Jp_ij``, ``i <= j``, and its inverse's ``Jpinv_ij``),
@@ -79,6 +91,10 @@ __all__ = [
     "SYSTEM_NAMES",
     "VARIATIONAL_SYSTEMS",
     "TRACKING_SYSTEMS",
+    "GROUP_OF",
+    "GROUP_SIZES",
+    "GROUP_SYSTEMS",
+    "GROUP_FAMILIES",
     "layout",
     "slices",
     "state_size",
@@ -215,9 +231,45 @@ _TRACKING_OUTPUTS = (
 )
 OUTPUTS: Mapping[str, tuple[tuple[str, int], ...]] = {t: _TRACKING_OUTPUTS for t in NOMINAL_OF}
 
-SYSTEM_NAMES: tuple[str, ...] = tuple(LAYOUTS)
-#: Systems derived from a functional of the paper (``sasaki.derive.functionals``).
-VARIATIONAL_SYSTEMS: tuple[str, ...] = tuple(VELOCITY_FIELD)
+#: The sizes of each configuration group: name -> (dim of the algebra d, entries
+#: n_mat of an element's matrix).
+GROUP_SIZES: Mapping[str, tuple[int, int]] = {"SO3": (3, 9), "SE3": (6, 16), "SE2": (3, 9)}
+#: The families of the group systems: family -> highest stored jet k (W0..Wk)
+#: and its tension parameters.
+GROUP_FAMILIES: Mapping[str, tuple[int, tuple[str, ...]]] = {
+    "geodesic": (0, ()),
+    "cubic": (2, ()),
+    "cubic_tension": (2, ("eps",)),
+    "quintic": (4, ()),
+    "quintic_tension": (4, ("eps1", "eps2")),
+}
+_GROUP_PREFIX = {"SE3": "se3", "SE2": "se2"}
+#: The variational systems on the groups other than SO(3), in order:
+#: ``se3_geodesic``, ``se3_cubic``, ..., ``se2_quintic_tension``.
+GROUP_SYSTEMS: tuple[str, ...] = tuple(
+    f"{pre}_{fam}" for pre in _GROUP_PREFIX.values() for fam in GROUP_FAMILIES
+)
+for _g, _pre in _GROUP_PREFIX.items():
+    _d, _nmat = GROUP_SIZES[_g]
+    for _fam, (_k, _eps) in GROUP_FAMILIES.items():
+        _name = f"{_pre}_{_fam}"
+        LAYOUTS = {**LAYOUTS, _name: (("g", _nmat),) + tuple((f"W{j}", _d) for j in range(_k + 1))}
+        PARAMS = {**PARAMS, _name: (("I", (_d, _d)), ("Iinv", (_d, _d)))
+                  + tuple((e, ()) for e in _eps)}
+        VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
+        ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
+#: The configuration group of every system: name -> a key of :data:`GROUP_SIZES`
+#: (``sasaki.group.group_of`` turns it into a :class:`sasaki.group.Group`).
+GROUP_OF: Mapping[str, str] = {
+    name: next((g for g, pre in _GROUP_PREFIX.items() if name.startswith(pre + "_")), "SO3")
+    for name in LAYOUTS
+}
+
+#: Every system with generated code (the group systems join when theirs is generated).
+SYSTEM_NAMES: tuple[str, ...] = tuple(n for n in LAYOUTS if n not in GROUP_SYSTEMS)
+#: Systems derived from a functional of the paper (``sasaki.derive.functionals``)
+#: on SO(3); the other groups' are :data:`GROUP_SYSTEMS`.
+VARIATIONAL_SYSTEMS: tuple[str, ...] = tuple(n for n in VELOCITY_FIELD if GROUP_OF[n] == "SO3")
 #: Closed-loop tracking systems (``sasaki.derive.tracking``).
 TRACKING_SYSTEMS: tuple[str, ...] = tuple(NOMINAL_OF)
 
