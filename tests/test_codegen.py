@@ -73,13 +73,15 @@ def test_no_timestamps_and_digest_embedded(files):
 @pytest.mark.numpy_only
 def test_c_source_inlines_the_kernel_headers_verbatim(files):
     """The kernels' source of truth is C: each header stands in the rendered file
-    unchanged, after the ones it builds on (the group, cf4, then rkmk, then shoot)."""
+    unchanged, after the ones it builds on (SO(3)'s primitives, the group, cf4, then rkmk,
+    then shoot)."""
     c = files["c_cubic_tension.c"]
     kernels = REPO / "templates" / "c" / "kernels"
-    assert sorted(p.name for p in kernels.glob("*.h")) == ["cf4.h", "group_so3.h", "located.h",
-                                                            "rkmk.h", "shoot.h"]
+    assert sorted(p.name for p in kernels.glob("*.h")) == [
+        "cf4.h", "group_se2.h", "group_se3.h", "group_so3.h", "lie_series.h", "located.h",
+        "rkmk.h", "shoot.h", "so3.h"]
     at = [c.find((kernels / h).read_text())
-          for h in ("group_so3.h", "cf4.h", "rkmk.h", "shoot.h")]
+          for h in ("so3.h", "group_so3.h", "cf4.h", "rkmk.h", "shoot.h")]
     assert min(at) > 0 and at == sorted(at), at
     # the switch-located CF4 only where there is the output M_raw (the closed loops), after cf4.h
     located = (kernels / "located.h").read_text()

@@ -312,7 +312,7 @@ def test_kernel_headers_integrate_the_toy_exactly():
 
     source = HARNESS.read_text().replace('#include "kernel_constants.h"',
                                          kernel_constants.render())
-    for header in ("group_so3.h", "cf4.h", "rkmk.h", "shoot.h"):
+    for header in ("so3.h", "group_so3.h", "cf4.h", "rkmk.h", "shoot.h"):
         source = source.replace(f'#include "{header}"', (KERNEL_DIR / header).read_text())
     lib = ctypes.CDLL(str(build.build_shared(source, "kernel_harness")))
     dbl = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")

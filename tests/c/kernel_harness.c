@@ -3,7 +3,7 @@
  * c_<name>.c defines around them, written by hand for one rotation R and one
  * vector w with Rdot = R hat(w), wdot = -P[0] w.
  *
- * -DTOY_KERNELS=1 includes group_so3.h and cf4.h; 2 also rkmk.h; 3 also shoot.h
+ * -DTOY_KERNELS=1 includes so3.h, group_so3.h and cf4.h; 2 also rkmk.h; 3 also shoot.h
  * (each header after the ones it builds on).  kernel_constants.h is the block of statuses and
  * CF4 coefficients every generated source holds ahead of the kernels
  * (sasaki.derive.codegen.kernel_constants.render, written by the tests).  Every static kernel entry point is called from
@@ -52,6 +52,7 @@ static void eval_stage_jac(const double* restrict y, const double* restrict P, d
 }
 
 #include "kernel_constants.h"
+#include "so3.h"
 #include "group_so3.h"
 #include "cf4.h"
 

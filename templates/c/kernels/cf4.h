@@ -2,14 +2,19 @@
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
  * The including file provides <math.h>, <string.h>, <time.h> (with
  * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
- *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; group fields, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
  *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
  * and the block of templates/c/kernel_constants.c.jinja: the return statuses
  * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
  * (sasaki.tableaux.CF4), rendered from their one home by make derive; and, before
- * this header, kernels/group_so3.h (the SO(3) primitives so3_* it steps with). */
+ * this header, the group header kernels/group_<g>.h (GRP_DIM, GRP_NMAT and the step
+ * primitives grp_factor_exp, grp_mul, grp_factor_tangent, grp_reorthonormalise it
+ * steps each of the NROT group fields with: GRP_NMAT entries at ROT_OFF[r] of y,
+ * GRP_DIM trivialised coordinates at ROT_TOFF[r], GRP_DIM stage-map entries at
+ * GRP_DIM r).  The formulas below are SO(3)'s; on another group the same with its
+ * exp, Ad and J_r. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -121,7 +126,7 @@ static int cf4_terms(const cf4_stage* st, const double* c, int off, const double
     return nj;
 }
 
-/* rotations of ydst = rotations of ybase times exp(h sum_j c_j omega_j) */
+/* group fields of ydst = those of ybase times exp(h sum_j c_j omega_j) */
 static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_stage* st,
                            const double* c, double h, int nc, double* ydst, double* Tdst)
 {
@@ -129,41 +134,33 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
     double w[4];
     const int nj = cf4_terms(st, c, 0, g, w);
     for (int r = 0; r < NROT; ++r) {
-        double a[3], s1, s2, s3, E[9], Rn[9], Jr[9];
-        for (int q = 0; q < 3; ++q) {
-            double acc = w[0] * g[0][3 * r + q];
+        double a[GRP_DIM], Rn[GRP_NMAT];
+        grp_factor f;
+        for (int q = 0; q < GRP_DIM; ++q) {
+            double acc = w[0] * g[0][GRP_DIM * r + q];
             for (int m = 1; m < nj; ++m)
-                acc += w[m] * g[m][3 * r + q];
+                acc += w[m] * g[m][GRP_DIM * r + q];
             a[q] = acc * h;
         }
-        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
-        so3_exp(a, s1, s2, E);
-        so3_mul(ybase + ROT_OFF[r], E, Rn);
+        grp_factor_exp(a, nc != 0, &f);
+        grp_mul(ybase + ROT_OFF[r], f.E, Rn);
         memcpy(ydst + ROT_OFF[r], Rn, sizeof Rn);
         if (nc == 0)
             continue;
-        so3_jr(a, s2, s3, Jr);
-        /* dc = h sum_j c_j d(omega_j), 3 x nc */
-        double dc[3 * NT];
-        for (int q = 0; q < 3 * nc; ++q)
+        /* dc = h sum_j c_j d(omega_j), GRP_DIM x nc */
+        double dc[GRP_DIM * NT];
+        for (int q = 0; q < GRP_DIM * nc; ++q)
             dc[q] = 0.0;
         for (int j = 0; j < 4; ++j) {
             if (c[j] == 0.0)
                 continue;
             const double wj = h * c[j];
-            const double* src = st[j].dg + 3 * r * nc;
-            for (int q = 0; q < 3 * nc; ++q)
+            const double* src = st[j].dg + GRP_DIM * r * nc;
+            for (int q = 0; q < GRP_DIM * nc; ++q)
                 dc[q] += wj * src[q];
         }
-        /* theta' = E^T theta + Jr dc */
-        const double* th = Tbase + ROT_TOFF[r] * nc;
-        double* out = Tdst + ROT_TOFF[r] * nc;
-        for (int q = 0; q < 3; ++q)
-            for (int col = 0; col < nc; ++col)
-                out[q * nc + col] = E[q] * th[col] + E[3 + q] * th[nc + col]
-                                  + E[6 + q] * th[2 * nc + col]
-                                  + Jr[3 * q] * dc[col] + Jr[3 * q + 1] * dc[nc + col]
-                                  + Jr[3 * q + 2] * dc[2 * nc + col];
+        /* theta' = Ad_{exp(a)}^{-1} theta + Jr dc */
+        grp_factor_tangent(&f, Tbase + ROT_TOFF[r] * nc, dc, nc, Tdst + ROT_TOFF[r] * nc);
     }
 }
 
@@ -173,7 +170,7 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
 {
     const double* g[4];
     double w[4];
-    const int nj = cf4_terms(st, c, 3 * NROT, g, w);
+    const int nj = cf4_terms(st, c, GRP_DIM * NROT, g, w);
     for (int q = 0; q < NV; ++q) {
         double acc = w[0] * g[0][q];
         for (int m = 1; m < nj; ++m)
@@ -191,18 +188,18 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
             if (c[j] == 0.0)
                 continue;
             const double wj = h * c[j];
-            const double* src = st[j].dg + (3 * NROT + q) * nc;
+            const double* src = st[j].dg + (GRP_DIM * NROT + q) * nc;
             for (int col = 0; col < nc; ++col)
                 out[col] += wj * src[col];
         }
     }
 }
 
-/* R <- R (3 I - R^T R)/2 for every rotation field */
+/* every group field one Newton-Schulz step back onto the group (SO(3): R <- R (3 I - R^T R)/2) */
 static void cf4_reorthogonalise(double* y)
 {
     for (int r = 0; r < NROT; ++r)
-        so3_reorthonormalise(y + ROT_OFF[r]);
+        grp_reorthonormalise(y + ROT_OFF[r]);
 }
 
 /* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
