@@ -72,14 +72,20 @@ class Kinematics:
         -------
         scipy.spatial.transform.Rotation
             A single rotation for a scalar ``t``, a stack of ``m`` for an array;
-            ``rotation(t).as_matrix()`` is ``R(t)`` to rounding (body to world).
+            ``rotation(t).as_matrix()`` is ``R(t)`` to rounding (body to world; a
+            planar ``R(t)``, ``(2, 2)``, is the rotation about ``z``).
         """
         from scipy.spatial.transform import Rotation
 
         if np.ndim(t) > 1:
             raise InputError(f"t must be a scalar or a 1-d array of times, got shape "
                              f"{np.shape(t)} (scipy's Rotation stacks are 1-d)")
-        return Rotation.from_matrix(self.R(t))
+        R = self.R(t)
+        if R.shape[-1] == 2:  # SE(2)'s planar rotation: about z
+            R3 = np.zeros(R.shape[:-2] + (3, 3))
+            R3[..., :2, :2], R3[..., 2, 2] = R, 1.0
+            R = R3
+        return Rotation.from_matrix(R)
 
     def angular_velocity(self, t: ArrayLike) -> Array:
         """The body angular velocity ``Omega(t) = W0(t)``, rad/s.

@@ -3,7 +3,9 @@
 A file holds one JSON metadata record (``meta``) and arrays.  The metadata is
 the same for every kind of solution: ``format``, ``kind``
 (``"sasaki.BVPSolution"``, ``"sasaki.SplineSolution"``), ``problem``,
-``system``, ``scalars`` (the parameters beside ``J``), ``iterations``,
+``system``, ``group`` (``"SO3"``, ``"SE3"``, ``"SE2"``; files without it are
+SO(3)'s), ``metric`` (the name of the metric array: ``"J"``, or ``"I"`` on the
+other groups), ``scalars`` (the parameters beside the metric), ``iterations``,
 ``method`` (the integrator of the trajectory's partial steps), ``info``,
 ``stages`` (the ladder steps or spline routes that ran), ``versions``
 (sasaki, numpy) and ``backend``.  The arrays: ``t``, ``states``,
@@ -63,6 +65,8 @@ def write_solution(path: str | Path, sol: Any, kind: str,
     """
     import sasaki
 
+    group = getattr(sol, "group", "SO3")
+    metric = "J" if group == "SO3" else "I"
     path = Path(path)
     if path.suffix != ".npz":
         path = path.with_name(path.name + ".npz")
@@ -71,7 +75,9 @@ def write_solution(path: str | Path, sol: Any, kind: str,
         "kind": kind,
         "problem": sol.problem,
         "system": sol.system_name,
-        "scalars": {k: float(v) for k, v in sol.params.items() if k != "J"},
+        "group": group,
+        "metric": metric,
+        "scalars": {k: float(v) for k, v in sol.params.items() if k != metric},
         "iterations": sol.iterations,
         "method": sol.trajectory.method,
         "info": _jsonable(sol.info),
@@ -83,7 +89,7 @@ def write_solution(path: str | Path, sol: Any, kind: str,
         "t": sol.trajectory.t,
         "states": sol.trajectory.states,
         "residual_history": np.asarray(sol.residual_history, float),
-        "J": np.asarray(sol.params["J"], float),
+        metric: np.asarray(sol.params[metric], float),
     }
     for k, v in sol.data.items():
         if v is not None:
@@ -114,7 +120,7 @@ def read_solution(path: str | Path, kind: str, what: str, system: Any = None,
     arrays : dict of str to ndarray
     system : System
     params : dict
-        ``J`` and the scalars.
+        The metric (``J``, or ``I`` on SE(3) and SE(2)) and the scalars.
 
     Raises
     ------
@@ -135,4 +141,5 @@ def read_solution(path: str | Path, kind: str, what: str, system: Any = None,
 
         system = load_system(meta["system"], backend=backend)
     meta["info"] = dict(meta.get("info", {}), versions_saved=meta.get("versions"))
-    return meta, arrays, system, {"J": arrays["J"], **meta["scalars"]}
+    metric = meta.get("metric", "J")
+    return meta, arrays, system, {metric: arrays[metric], **meta["scalars"]}

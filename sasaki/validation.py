@@ -21,6 +21,11 @@ waypoints) in the forms of the ecosystem: a matrix, a rotation vector, a
 ``Rotation``; they return matrices, and a float64 ``(3, 3)`` ndarray costs
 what :func:`rotation` does.
 
+:func:`pose_like` takes a pose of SE(3) or SE(2): a homogeneous matrix, or a
+pair ``(rotation, translation)`` whose rotation is any form :func:`rotation_like`
+accepts (SE(2): an angle, rad, or a 2x2 rotation); :func:`spd` a metric on a
+group's twists and :func:`vector` a twist.
+
 :func:`plain_numbers` is the extra strictness of data read from files (nested
 lists of ``int``/``float``).
 
@@ -57,6 +62,9 @@ __all__ = [
     "rotation",
     "rotation_like",
     "rotations_like",
+    "vector",
+    "spd",
+    "pose_like",
     "state",
     "plain_numbers",
     "real_array",
@@ -525,6 +533,141 @@ def rotation_like(value: RotationLike, name: str = "R", *, tol: float = ROTATION
         raise _bare_quaternion(name, A.shape)
     got = f"got {value!r}" if A.ndim == 0 else f"got shape {A.shape}"
     raise InputError(f"{name} must be {_FORMS} (one rotation), {got}")
+
+
+def vector(v: ArrayLike, size: int, name: str) -> Array:
+    """``v`` as a new finite float64 array, ``shape=[size]`` (a twist of a group;
+    :func:`vector3` for ``size = 3``)."""
+    if size == 3:
+        return vector3(v, name)
+    a = real_array(v, name, f"a real {size}-vector")
+    if a.shape != (size,):
+        raise InputError(f"{name} must be a real {size}-vector (shape ({size},)), got shape "
+                         f"{a.shape}")
+    if not np.isfinite(a).all():
+        raise InputError(f"{name} must be a finite {size}-vector, got {a.tolist()}")
+    return a
+
+
+def spd(M: ArrayLike | None, size: int, name: str = "metric") -> Array:
+    """A symmetric positive-definite ``size x size`` matrix (a left-invariant metric),
+    symmetrised: :func:`inertia`'s checks in any size.
+
+    Parameters
+    ----------
+    M : array_like, shape=[size, size]
+        Finite; ``max |M - M^T| <= 1e-12 max |M|`` (:data:`SYMMETRY_RTOL`), and
+        positive definite (its Cholesky factorisation succeeds).
+    size : int
+    name : str
+
+    Returns
+    -------
+    ndarray, shape=[size, size]
+        A new array ``(M + M^T) / 2``.
+    """
+    what = f"{size}x{size} symmetric positive-definite matrix"
+    if M is None:
+        raise InputError(f"{name} (the {what}) is required")
+    A = real_array(M, name, f"a real {size}x{size} matrix")
+    if A.shape != (size, size):
+        raise InputError(f"{name} must be a {what} (shape ({size}, {size})), got shape "
+                         f"{A.shape}")
+    if not np.isfinite(A).all():
+        raise InputError(f"{name} must have finite entries, got {A.tolist()}")
+    asym = float(np.abs(A - A.T).max())
+    if asym > SYMMETRY_RTOL * max(1e-300, float(np.abs(A).max())):
+        raise InputError(f"{name} must be symmetric, got max |M - M^T| = {asym:.3g} "
+                         f"(tolerance {SYMMETRY_RTOL:g} max |M|)")
+    A = A + 0.5 * (A.T - A)
+    try:
+        np.linalg.cholesky(A)
+    except np.linalg.LinAlgError:
+        raise InputError(f"{name} must be positive definite, got eigenvalues "
+                         f"{np.linalg.eigvalsh(A).tolist()}") from None
+    return A
+
+
+#: the rotation block and translation of each group's homogeneous matrices
+_POSE_SIZES = {"SE3": 3, "SE2": 2}
+
+
+def _planar_rotation(value: Any, name: str, tol: float) -> Array:
+    """SE(2)'s rotation: an angle (rad) or a 2x2 rotation matrix, as ``(2, 2)``."""
+    A = real_array(value, name, "an angle (rad) or a 2x2 rotation matrix")
+    if A.shape == ():
+        a = finite_scalar(float(A), name)
+        return np.array([[math.cos(a), -math.sin(a)], [math.sin(a), math.cos(a)]])
+    if A.shape != (2, 2):
+        raise InputError(f"{name} must be an angle (rad) or a 2x2 rotation matrix, got shape "
+                         f"{A.shape}")
+    block = np.eye(3)
+    block[:2, :2] = A
+    rotation(block, name, tol)  # orthonormal with det 1, or one line naming it
+    return A
+
+
+def _pose_pair(value: Any, group: str, name: str, tol: float) -> Array:
+    """The homogeneous matrix of a pair ``(rotation, translation)``."""
+    k = _POSE_SIZES[group]
+    rot, trans = value
+    R = (rotation_like(rot, f"{name}[0] (the rotation)", tol=tol) if k == 3
+         else _planar_rotation(rot, f"{name}[0] (the rotation)", tol))
+    p = vector(trans, k, f"{name}[1] (the translation, m)")
+    g = np.eye(k + 1)
+    g[:k, :k], g[:k, k] = R, p
+    return g
+
+
+def pose_like(value: Any, group: str = "SE3", name: str = "g", *,
+              tol: float = ROTATION_TOL) -> Array:
+    """One pose of SE(3) or SE(2), as a new homogeneous float64 matrix.
+
+    Parameters
+    ----------
+    value : one of
+        * array_like, shape=[4, 4] (SE(2): [3, 3]): ``[[R, p], [0, 1]]``, its last
+          row ``[0, .., 0, 1]`` and ``R`` a rotation, both within ``tol``
+          (:func:`rotation`);
+        * a pair ``(rotation, translation)`` (a tuple or list of two): on SE(3) the
+          rotation in any form of :func:`rotation_like` (a matrix, a rotation
+          vector, a :class:`sasaki.Quaternion`, a scipy ``Rotation``), on SE(2) an
+          angle (rad) or a 2x2 rotation; the translation ``(3,)`` (``(2,)``), m.
+    group : {"SE3", "SE2"}
+    name : str
+        How the value is called in error messages (``"R0"``).
+    tol : float
+        The rotation block's tolerance (default :data:`sasaki.defaults.ROTATION_TOL`),
+        also of the last row.
+
+    Returns
+    -------
+    ndarray, shape=[4, 4] or [3, 3]
+        The last row exactly ``[0, .., 0, 1]``.
+    """
+    k = _POSE_SIZES[group]
+    if isinstance(value, (tuple, list)) and len(value) == 2:
+        return _pose_pair(value, group, name, tol)
+    shape = f"({k + 1}, {k + 1})"
+    A = real_array(value, name, f"a {shape} homogeneous matrix or a pair (rotation, "
+                   "translation)")
+    if A.shape != (k + 1, k + 1):
+        raise InputError(f"{name} must be a {shape} homogeneous matrix [[R, p], [0, 1]] or a "
+                         f"pair (rotation, translation) on {group}, got shape {A.shape}")
+    if not np.isfinite(A).all():
+        raise InputError(f"{name} must have finite entries, got {A.tolist()}")
+    last = np.zeros(k + 1)
+    last[k] = 1.0
+    if not np.abs(A[k] - last).max() <= tol:
+        raise InputError(f"{name} is not a homogeneous matrix: its last row is "
+                         f"{A[k].tolist()}, not {last.tolist()} (within {tol:g}); pass "
+                         "[[R, p], [0, 1]] or a pair (rotation, translation)")
+    if k == 3:
+        rotation(A[:3, :3], f"{name}[:3, :3] (the rotation block)", tol)
+    else:
+        _planar_rotation(A[:2, :2], f"{name}[:2, :2] (the rotation block)", tol)
+    A[k] = last
+    return A
 
 
 def _is_object_form(v: Any) -> bool:

@@ -342,6 +342,9 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     leaves an interval's chart or misses ``R1``."""
     if spec.name not in _PROBLEMS and spec.name not in _COMMAND_ENDS:
         return None
+    if spec.group != "SO3":
+        _log.info("direct rung skipped: its collocation is on SO(3) only, not %s", spec.group)
+        return None
     if not available():
         _log.info("direct rung skipped: CasADi is not importable (pip install 'casadi>=3.6')")
         return None

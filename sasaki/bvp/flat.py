@@ -10,13 +10,15 @@ import math
 
 import numpy as np
 
-from sasaki.group import DEFAULT_GROUP as GROUP
+from sasaki.group import DEFAULT_GROUP
 
 __all__ = ["euclidean_guess", "expm_small"]
 
 
 def _companion(spec, params):
     """The per-axis flat ODE ``x^(d) = sum_i c_i x^(i)`` of the problem: ``(d, c)``."""
+    if spec.order == 0:
+        return 2, [0.0, 0.0]  # the geodesic: x'' = 0
     if spec.order == 2:
         return 4, [0.0, 0.0, params.get("eps", 0.0) ** 2, 0.0]  # x^(4) = eps^2 x^(2)
     if spec.system == "min_command":
@@ -82,7 +84,11 @@ def expm_small(A: np.ndarray) -> np.ndarray:
 
 
 def _matmul(A, B):
-    """Small nested-list product of ``A (d x d)`` and ``B (d x 3)`` (the guess's products)."""
+    """Small nested-list product of ``A (d x d)`` and ``B (d x 3)`` (the guess's products;
+    ``B (d x k)`` for the twists of another group)."""
+    if len(B[0]) != 3:
+        return [[sum(a * b[q] for a, b in zip(row, B)) for q in range(len(B[0]))]
+                for row in A]
     out = []
     for row in A:
         x = y = z = 0.0
@@ -121,10 +127,12 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
 
     ``x`` solves the linear Euclidean ODE of the problem (per axis) with
     ``x(0) = 0``, ``x(T) = X``, ``x'(0) = Omega0``, ``x'(T) = J_r(X)^{-1} Omega1``
-    and the extra jet conditions (``W_k ~ x^(k+1)``).  Exact for ``J = I`` and
-    motion about one fixed axis.  ``times`` are the shooting nodes (equally
+    and the extra jet conditions (``W_k ~ x^(k+1)``; the geodesic, ``spec.order = 0``:
+    only ``x(0) = 0``, ``x(T) = X``).  Exact for ``J = I`` and motion about one fixed
+    axis.  On SE(3) and SE(2) the same in the group's log chart (``x`` a twist,
+    ``J_r`` the group's; ``spec.G``).  ``times`` are the shooting nodes (equally
     spaced from 0), or any increasing times.  Returns
-    ``(x (m, 3), jets (m, order+1, 3))``.
+    ``(x (m, d), jets (m, order+1, d))``.
 
     In float arithmetic on nested lists: these are 4x4 / 6x6 problems, where
     each numpy call costs more than the whole product.
@@ -134,17 +142,19 @@ def euclidean_guess(spec, params, T, X, Om0, Om1, jets0, jetsT, times):
     if "M" in jets0 or "M" in jetsT:
         Z0 = _mixed_start(d, E, params["C"], X, Om0, Om1, jets0, jetsT)
         return _guess_jets(spec, d, c, T, E, Z0, times)
-    known = {0: [0.0, 0.0, 0.0], 1: [float(v) for v in Om0]}
+    known = {0: [0.0] * spec.dim, 1: [float(v) for v in Om0]}
     for f, v in jets0.items():
         known[int(f[1:]) + 1] = [float(a) for a in v]
     endc = {0: [float(v) for v in X],
-            1: (GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()}
+            1: (spec.G.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()}
     for f, v in jetsT.items():
         endc[int(f[1:]) + 1] = [float(a) for a in v]
+    if spec.order == 0:  # the geodesic: its velocities are the unknowns
+        del known[1], endc[1]
     unk = [i for i in range(d) if i not in known]
     rows = sorted(endc)
     # E[rows] (Z0_known + Z0_unknown) = endc, for the unknown rows of Z0
-    rhs = [[endc[r][q] - sum(E[r][i] * known[i][q] for i in known) for q in range(3)]
+    rhs = [[endc[r][q] - sum(E[r][i] * known[i][q] for i in known) for q in range(spec.dim)]
            for r in rows]
     sol = _solve_small([[E[r][i] for i in unk] for r in rows], rhs)
     Z0 = [known[i] if i in known else sol[unk.index(i)] for i in range(d)]
@@ -159,8 +169,9 @@ def _mixed_start(d, E, C, X, Om0, Om1, jets0, jetsT):
     lam = 1.0 / C
     e = [[1.0 if i == k else 0.0 for i in range(d)] for k in range(d)]
     rows = [e[0], e[1], E[0], E[1]]
+    # the minimum command: SO(3) only
     rhs = [[0.0] * 3, [float(v) for v in Om0], [float(v) for v in X],
-           (GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
+           (DEFAULT_GROUP.right_jacobian_inv1(X) @ np.asarray(Om1, float)).tolist()]
     for base, jets in ((e, jets0), (E, jetsT)):
         for f, v in jets.items():
             if f == "M":
@@ -190,6 +201,7 @@ def _guess_jets(spec, d, c, T, E, Z0, times):
     Zt = np.array(Zt)  # (m, d, 3)
     x = Zt[:, 0]
     jets = Zt[:, 1 : spec.order + 2].copy()
+    G = spec.G
     for i in range(m):  # W0 = J_r(x) x'
-        jets[i, 0] = GROUP.right_jacobian1(x[i]) @ jets[i, 0]
+        jets[i, 0] = G.right_jacobian1(x[i]) @ jets[i, 0]
     return x, jets

@@ -6,21 +6,40 @@ import math
 
 import numpy as np
 
-from sasaki.group import DEFAULT_GROUP as GROUP
-
 from .budget import TimeBudget, TooLarge, memory_limit, seconds_per_residual, states_bytes
 from .flat import euclidean_guess
-from .problems import STATE
 from .shooting import Iterate
 
 __all__ = ["Instance", "auto_steps", "flat_guess", "free_motion", "frequency"]
+
+#: the rotation coordinates leading a twist of the groups whose algebra is more than
+#: rotations (:meth:`Instance.lifted`)
+_ROTATION_COORDS = {"SE3": 3, "SE2": 1}
+
+
+def _same_translation(G, X: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """The twist with rotation part ``w`` whose ``exp`` has the translation of
+    ``exp(X)`` (and so the same pose when ``w`` is another preimage of ``X``'s
+    rotation): the translation part of ``exp((w, v))`` is ``V(w) v``, linear in ``v``,
+    so ``V(w)`` is read off the ``exp`` of the basis twists and ``v`` solved by least
+    squares (``V(w)`` is singular when ``|w|`` is a multiple of ``2 pi``)."""
+    r, d = w.size, G.dim
+    p = G.exp(X)[:-1, -1]
+    basis = np.zeros((d - r, d))
+    basis[:, :r] = w
+    basis[:, r:] = np.eye(d - r)
+    V = G.exp(basis)[:, :-1, -1].T
+    v = np.linalg.lstsq(V, p, rcond=None)[0]
+    return np.concatenate([w, v])
 
 
 class Instance:
     """Boundary data, possibly scaled by a continuation parameter s in (0, 1].
 
     ``bound`` is the bound system the instance is shot with (continuation in
-    the inertia gives each instance its own); ``None`` for data-only uses.
+    the inertia gives each instance its own); ``None`` for data-only uses.  On a
+    group other than SO(3) (``spec.group``) ``R0``, ``R1`` are its elements (poses)
+    and the velocities its body twists.
     """
 
     def __init__(self, spec, T, R0, R1, Om0, Om1, W1_0, W1_T, s=1.0, s_vel=None, bound=None):
@@ -29,10 +48,11 @@ class Instance:
         self.spec = spec
         self.T = T
         self.bound = bound
-        X = GROUP.log(GROUP.between(R0, R1))
+        G = spec.G
+        X = G.log(G.between(R0, R1))
         sv = s if s_vel is None else s_vel
         self.R0 = R0
-        self.R1 = R1 if s == 1.0 else GROUP.compose(R0, GROUP.exp(s * X))
+        self.R1 = R1 if s == 1.0 else G.compose(R0, G.exp(s * X))
         self.X = s * X
         self.Om0, self.Om1 = sv * Om0, sv * Om1
         self.jets0, self.jetsT = {}, {}
@@ -41,7 +61,7 @@ class Instance:
         elif spec.name == "min_command_mixed":
             self.jets0["W1"], self.jetsT["M"] = sv * W1_0, np.zeros(3)
         elif spec.name == "natural_quintic_tension":
-            self.jets0["W2"], self.jetsT["W2"] = np.zeros(3), np.zeros(3)
+            self.jets0["W2"], self.jetsT["W2"] = np.zeros(spec.dim), np.zeros(spec.dim)
         elif spec.name == "min_command":
             # the natural condition M = 0 at T (sasaki.bvp.problems); at t = 0 it is
             # built into the start map
@@ -59,16 +79,24 @@ class Instance:
         """The same data with the flat guess ending at another preimage of ``R0^T R1``:
         ``X + 2 pi k n`` about the axis ``n`` of ``X`` (of ``Omega0 + Omega1`` when ``X``
         is ~0), i.e. the flat curve turns ``k`` more times; ``(instance, sign)``, the
-        sign of ``(Omega0 + Omega1) . n`` (the winding the velocities prefer)."""
+        sign of ``(Omega0 + Omega1) . n`` (the winding the velocities prefer).
+
+        On SE(3) and SE(2) the rotation part of the twist ``X`` (its first ``r``
+        coordinates, ``r`` = 3 or 1) is lifted so, and its translation part is solved
+        again so that ``exp`` keeps the same end pose (:func:`_same_translation`)."""
         new = copy.copy(self)
-        ax = self.X
+        r = _ROTATION_COORDS.get(self.spec.group, self.spec.dim)
+        ax, om = self.X[:r], (self.Om0 + self.Om1)[:r]
         if float(np.linalg.norm(ax)) < 1e-6:
-            ax = self.Om0 + self.Om1
+            ax = om
             if float(np.linalg.norm(ax)) < 1e-12:
-                ax = np.array([0.0, 0.0, 1.0])
+                ax = np.eye(r)[-1]
         n = ax / np.linalg.norm(ax)
-        new.X = self.X + 2.0 * math.pi * k * n
-        return new, 1.0 if float((self.Om0 + self.Om1) @ n) >= 0.0 else -1.0
+        if r == self.spec.dim:
+            new.X = self.X + 2.0 * math.pi * k * n
+        else:
+            new.X = _same_translation(self.spec.G, self.X, self.X[:r] + 2.0 * math.pi * k * n)
+        return new, 1.0 if float(om @ n) >= 0.0 else -1.0
 
     def toward(self, R_free: np.ndarray, Om_free: np.ndarray, s: float) -> Instance:
         """The data with its end moved toward the free motion's end: ``R(T) = R_f
@@ -77,7 +105,7 @@ class Instance:
         (:func:`free_motion`) solves every problem; at ``s = 1`` this is the data."""
         new = copy.copy(self)
         if s != 1.0:
-            new.R1 = GROUP.geodesic(R_free, self.R1, s)
+            new.R1 = self.spec.G.geodesic(R_free, self.R1, s)
             new.Om1 = (1.0 - s) * Om_free + s * self.Om1
             new.jets0 = {f: s * v for f, v in self.jets0.items()}
             new.jetsT = {f: s * v for f, v in self.jetsT.items()}
@@ -85,29 +113,32 @@ class Instance:
 
     def y0_known(self):
         """The initial state ``(n,)`` with the unknown jets zeroed."""
-        y = np.zeros(self.spec.n)
-        y[: GROUP.n_mat] = self.R0.ravel()
-        y[STATE["W0"]] = self.Om0
+        y, state = np.zeros(self.spec.n), self.spec.state
+        y[: self.spec.n_mat] = self.R0.ravel()
+        y[state["W0"]] = self.Om0
         for f, v in self.jets0.items():
-            y[STATE[f]] = v
+            y[state[f]] = v
         return y
 
     def targets(self):
-        """The matched jets at ``t = T``: field -> ``(3,)``."""
+        """The matched jets at ``t = T``: field -> ``(d,)`` (``"W0"`` always, also for
+        the geodesic, whose start map and rows read it only through
+        :meth:`~sasaki.bvp.problems.ProblemSpec.linear_maps`)."""
         return {"W0": self.Om1, **self.jetsT}
 
 
 def flat_guess(spec, params, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
-    """The flat (Euclidean) guess on ``M`` segments: ``(iterate, jets (M + 1, order + 1, 3))``."""
+    """The flat (Euclidean) guess on ``M`` segments: ``(iterate, jets (M + 1, order + 1,
+    d))``."""
     times = [inst.T * i / M for i in range(M + 1)]
     x, jets = euclidean_guess(
         spec, params, inst.T, inst.X, inst.Om0, inst.Om1, *inst.guess_jets(), times
     )
     u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
-    nodes = []
+    nodes, G = [], spec.G
     for i in range(1, M):
-        y, nm = np.empty(spec.n), GROUP.n_mat
-        y[:nm] = GROUP.compose(inst.R0, GROUP.exp1(x[i])).ravel()  # one vector: the fast path
+        y, nm = np.empty(spec.n), G.n_mat
+        y[:nm] = G.compose(inst.R0, G.exp1(x[i])).ravel()  # one vector: the fast path
         y[nm:] = jets[i].ravel()
         nodes.append(y)
     return Iterate(u0, nodes), jets
@@ -139,15 +170,15 @@ def free_motion(inst: Instance, M: int, n: int, method: str,
         backend = "numpy" if inst.bound.system.clib is None else "c"
         budget.check(seconds_per_residual(M, n, inst.spec.n_triv, backend, jac=False))
     y = np.zeros(inst.spec.n)
-    y[: GROUP.n_mat] = inst.R0.ravel()
-    y[STATE["W0"]] = inst.Om0
+    y[: inst.spec.n_mat] = inst.R0.ravel()
+    y[inst.spec.state["W0"]] = inst.Om0
     nodes, h = [], inst.T / M / n
     for i in range(M):
         with np.errstate(all="ignore"):
             y = inst.bound.integrate_fixed(y, inst.T * i / M, h, n, method)[-1].copy()
         if i < M - 1:
             nodes.append(y)
-    u0 = np.zeros(3 * len(inst.spec.unknown))
+    u0 = np.zeros(inst.spec.dim * len(inst.spec.unknown))
     return Iterate(u0, nodes), y
 
 
@@ -158,16 +189,21 @@ def frequency(spec, params, jets) -> float:
     ``|W_k|^(1 / (k + 1))`` of the guess, and ``(l_max / l_min - 1) |W0|`` for
     an inertia with eigenvalues ``l``: the rate of Euler's equations of the free
     body, ``|J^-1 (J W0 x W0)| <= (l_max / l_min - 1) |W0|^2`` (the nutation of a
-    strongly anisotropic body spinning fast is much faster than its spin).
+    strongly anisotropic body spinning fast is much faster than its spin).  On the
+    other groups the same of their metric ``I`` and twists (an overestimate where
+    ``I`` mixes units: more coarse steps, never fewer).
     """
     lam = 1e-3
     mags = [0.0] * jets.shape[1]
-    for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
-        for k, (x, y, z) in enumerate(r):
-            mags[k] = max(mags[k], x * x + y * y + z * z)
+    if jets.shape[2] == 3:
+        for r in jets.tolist():  # (m, order + 1, 3): floats, no per-jet numpy calls
+            for k, (x, y, z) in enumerate(r):
+                mags[k] = max(mags[k], x * x + y * y + z * z)
+    else:  # the twists of SE(3): the same squared norms
+        mags = [float(m2) for m2 in (jets * jets).sum(axis=2).max(axis=0)]
     for k, m2 in enumerate(mags):
         lam = max(lam, m2 ** (0.5 / (k + 1)))
-    J = params.get("J")
+    J = params.get(spec.metric)
     if J is not None:
         ev = np.linalg.eigvalsh(J)
         lam = max(lam, (float(ev[-1] / ev[0]) - 1.0) * math.sqrt(mags[0]))

@@ -12,7 +12,9 @@ work:
   perturbation ``R0 exp(hat(theta))`` reaches the end as
   ``Rend exp(hat(Rend^T R0 theta))`` with the vector parts unchanged.  The
   three ``theta`` columns are therefore ``[Rend^T R0; 0]`` exactly, for the
-  discrete CF4 map as well (every CF4 factor multiplies on the right);
+  discrete CF4 map as well (every CF4 factor multiplies on the right).  On any
+  group the same argument gives ``g0 exp(theta) Q = gend exp(Ad_{Q^-1} theta)``:
+  the ``dim`` columns ``[Ad(gend^-1 g0); 0]`` (SO(3): ``Ad_R = R``);
 * the remaining columns are propagated by the kernel's
   ``<name>_rk8_sens_cols_p`` or ``<name>_cf4_sens_cols_p`` (tangent of only
   the requested directions; :meth:`BoundSystem.integrate_sens_cols`).
@@ -24,7 +26,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from sasaki.layouts import GROUP_OF
+
+from .problems import GROUPS
+
 __all__ = ["SensKernel"]
+
+
+def _group_of(system):
+    """The configuration group of a loaded system (its ``group``, else from its name
+    by :data:`sasaki.layouts.GROUP_OF`; SO(3) for a system of no group)."""
+    G = getattr(system, "group", None)
+    if G is not None and not isinstance(G, str):
+        return G
+    return GROUPS[G if isinstance(G, str) else GROUP_OF.get(system.name, "SO3")]
 
 
 class SensKernel:
@@ -33,6 +48,8 @@ class SensKernel:
     def __init__(self, bound):
         self.bound = bound
         sysm = bound.system
+        self.G = _group_of(sysm)
+        self.dim = self.G.dim
         self.n = sysm.n
         self.nt = sysm.n_triv
         self.single_rotation = len(sysm.rotations) == 1 and sysm._rot_offsets == (0,)
@@ -55,14 +72,14 @@ class SensKernel:
         if known is not None:
             return known
         rng = np.random.default_rng(0)
-        from sasaki import so3
+        G, nm = self.G, self.G.n_mat
 
         known = True
         for _ in range(2):
             y = np.empty(self.n)
-            y[:9] = so3.exp(rng.normal(size=3)).ravel()
-            y[9:] = rng.normal(size=self.n - 9)
-            if np.any(self.bound.stage_jacobian(y)[:, :3] != 0.0):
+            y[:nm] = G.exp(rng.normal(size=G.dim)).ravel()
+            y[nm:] = rng.normal(size=self.n - nm)
+            if np.any(self.bound.stage_jacobian(y)[:, : G.dim] != 0.0):
                 known = False
         system._sasaki_left_invariant = known
         return known
@@ -72,7 +89,7 @@ class SensKernel:
         cols = np.asarray(cols, dtype=np.intc)
         y0 = np.ascontiguousarray(y0, dtype=float)
         if self.left_invariant:
-            rot = cols < 3
+            rot = cols < self.dim
             vec = np.ascontiguousarray(cols[~rot])
         else:
             rot, vec = np.zeros(cols.size, bool), cols
@@ -85,6 +102,8 @@ class SensKernel:
         S = np.zeros((self.nt, cols.size))
         S[:, ~rot] = Sv if vec.size else 0.0
         # theta columns of a left-invariant flow: [Rend^T R0; 0] (module docstring)
-        Q = states[-1, :9].reshape(3, 3).T @ y0[:9].reshape(3, 3)
-        S[:3, rot] = Q[:, cols[rot]]
+        # (on any group Ad of g_end^-1 g_0; SO(3): the same product, Ad_R = R)
+        G = self.G
+        Q = G.adjoint(G.between(G.element(states[-1]), G.element(y0)))
+        S[: self.dim, rot] = Q[:, cols[rot]]
         return states, S

@@ -191,6 +191,10 @@ class Direct:
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         st = ctx.state
+        if ctx.spec.group != "SO3":
+            st.tried_direct = True
+            _log.info("direct rung skipped: %s", _DIRECT_SO3_ONLY)
+            return Outcome(None, rung, rung.M, rung.n, note=f"skipped: {_DIRECT_SO3_ONLY}")
         if not st.tried_direct:
             st.tried_direct = True
             st.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
@@ -232,6 +236,11 @@ class Direct:
             if res.ok:
                 break
         return res, M, n
+
+
+#: why the direct rung does not run on another group: its transcription
+#: (sasaki.ocp.collocation) is Gauss-Legendre collocation with quaternion nodes
+_DIRECT_SO3_ONLY = "the collocation of the direct rung is on SO(3) only"
 
 
 def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
@@ -340,6 +349,7 @@ def walk(ctx: Context, steps: tuple[Step, ...], rung: Rung, records: list[StageR
             out is not None and out.solution is not None, segments, coarse,
             ctx.state.iterations - k0, tuple(ctx.state.c_status),
             out.winding if out else 0, out.s_reached if out else 0.0,
+            note=out.note if out else "",
         )
         if out is not None and out.solution is not None:
             rec = dataclasses.replace(rec, cost=select.offer(ctx, out.solution, len(records)))

@@ -17,7 +17,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.integration import Trajectory
 from sasaki.stepcontrol import Steps, first_steps, refine, richardson
 
@@ -130,15 +129,16 @@ class Problem:
 
     def instance(self, s_rot: float, s_vel: float, s_J: float) -> Instance:
         """The data scaled by ``s_rot`` (rotation) and ``s_vel`` (velocities), with the
-        inertia ``(1 - s_J) tr(J)/3 I + s_J J``."""
+        inertia ``(1 - s_J) tr(J)/3 I + s_J J`` (the group's ``blend_inertia`` of its
+        metric)."""
         return Instance(self.spec, *self.data, s_rot, s_vel, bound=self._bound_at(s_J))
 
     def _bound_at(self, sigma: float) -> Any:
         if sigma == 1.0:
             return self.bound
-        J = self.params["J"]
-        Js = GROUP.blend_inertia(J, sigma)
-        return self.system.bind(**{**self.params, "J": Js})
+        key = self.spec.metric
+        Js = self.spec.G.blend_inertia(self.params[key], sigma)
+        return self.system.bind(**{**self.params, key: Js})
 
     def guess(self, inst: Instance, M: int) -> tuple[Iterate, np.ndarray]:
         """The first iterate of ``inst`` on ``M`` segments and its jets ``(M + 1, order + 1,
@@ -295,16 +295,19 @@ def trajectory(ctx: Context, res: LevelResult) -> Trajectory:
     return Trajectory(ctx.bound, np.concatenate(ts), np.concatenate(states), ctx.opts.method)
 
 
-def curve_states(curve: Curve, t: np.ndarray, name: str = "initial") -> np.ndarray:
-    """``curve(t)`` as states ``(len(t), 9 + 3 k)``, ``k >= 1``; ``ValueError`` naming
-    ``name`` and the expected shape when it returns anything else."""
+def curve_states(curve: Curve, t: np.ndarray, name: str = "initial",
+                 sizes: tuple[int, int] = (3, 9)) -> np.ndarray:
+    """``curve(t)`` as states ``(len(t), n_mat + d k)``, ``k >= 1`` (``sizes = (d,
+    n_mat)`` of the group, default SO(3)'s ``9 + 3 k``); ``ValueError`` naming ``name``
+    and the expected shape when it returns anything else."""
     Y = np.asarray(curve(t))
-    m = len(t)
-    if (Y.ndim != 2 or Y.shape[0] != m or Y.shape[1] < 12 or (Y.shape[1] - 9) % 3
+    m, (d, nm) = len(t), sizes
+    if (Y.ndim != 2 or Y.shape[0] != m or Y.shape[1] < nm + d or (Y.shape[1] - nm) % d
             or not np.issubdtype(Y.dtype, np.number)):
         raise ValueError(
-            f"{name}(t) for {m} times must return states of shape ({m}, 9 + 3 k), k >= 1 "
-            f"(R row-major, then W0 .. W_(k-1)), got shape {Y.shape} of {Y.dtype}"
+            f"{name}(t) for {m} times must return states of shape ({m}, {nm} + {d} k), "
+            f"k >= 1 (the element row-major, then W0 .. W_(k-1)), got shape {Y.shape} "
+            f"of {Y.dtype}"
         )
     Y = Y.astype(float)
     if not np.isfinite(Y).all():
@@ -316,16 +319,18 @@ def initial_guess(spec: ProblemSpec, inst: Instance, curve: Curve,
                   M: int) -> tuple[Iterate, np.ndarray]:
     """The iterate of ``inst`` read off ``curve(t) -> states (m, n')`` at the nodes: its
     rotation and its jets ``W0..`` (those the two layouts share; the rest zero)."""
-    Y = curve_states(curve, np.array([inst.T * i / M for i in range(M + 1)]))
-    k = min(spec.order + 1, (Y.shape[1] - 9) // 3)
-    jets = np.zeros((M + 1, spec.order + 1, 3))
-    jets[:, :k] = Y[:, 9 : 9 + 3 * k].reshape(M + 1, k, 3)
+    d, nm = spec.dim, spec.n_mat
+    Y = curve_states(curve, np.array([inst.T * i / M for i in range(M + 1)]),
+                     sizes=(d, nm))
+    k = min(spec.order + 1, (Y.shape[1] - nm) // d)
+    jets = np.zeros((M + 1, spec.order + 1, d))
+    jets[:, :k] = Y[:, nm : nm + d * k].reshape(M + 1, k, d)
     u0 = np.concatenate([jets[0, int(f[1:])] for f in spec.unknown])
     nodes = []
     for i in range(1, M):
         y = np.empty(spec.n)
-        y[:9] = Y[i, :9]
-        y[9:] = jets[i].ravel()
+        y[:nm] = Y[i, :nm]
+        y[nm:] = jets[i].ravel()
         nodes.append(y)
     return Iterate(u0, nodes), jets
 

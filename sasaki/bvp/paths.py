@@ -28,10 +28,7 @@ from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 
-from sasaki.group import DEFAULT_GROUP as GROUP
-
 from .instance import Instance, free_motion
-from .problems import STATE
 from .shooting import Iterate
 from .stages import Stage
 
@@ -80,7 +77,7 @@ class FreeMotionPath:
         it, y = free_motion(inst, M, n, method, budget)
         if not (np.isfinite(y).all() and all(np.isfinite(v).all() for v in it.nodes)):
             return None
-        R_f, Om_f = GROUP.element(y).copy(), y[STATE["W0"]].copy()
+        R_f, Om_f = inst.spec.G.element(y).copy(), y[inst.spec.state["W0"]].copy()
         return Family(lambda s: inst if s == 1.0 else inst.toward(R_f, Om_f, s), it)
 
 

@@ -37,18 +37,41 @@ the rows are ``W0 - Omega1`` and ``W2 - A(Omega1) W1``.
 """
 from __future__ import annotations
 
+import dataclasses
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from sasaki import so3
 from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
+from sasaki.group import DEFAULT_GROUP, SE2, SE3, Group
+from sasaki.layouts import GROUP_SIZES
 
-__all__ = ["ProblemSpec", "PROBLEMS", "get_problem"]
+__all__ = ["ProblemSpec", "PROBLEMS", "GROUP_PROBLEMS", "GROUPS", "get_problem", "group_key"]
 
-# field -> triv slice, the same for every jet system (R first, then W0..)
-TRIV = {"R": slice(0, 3), **{f"W{k}": slice(3 + 3 * k, 6 + 3 * k) for k in range(5)}}
-STATE = {"R": slice(0, 9), **{f"W{k}": slice(9 + 3 * k, 12 + 3 * k) for k in range(5)}}
+
+def _triv(dim: int) -> dict[str, slice]:
+    """Field -> slice of the trivialised layout (the element as ``dim``, then ``W0..``)."""
+    return {"R": slice(0, dim), **{f"W{k}": slice(dim * (k + 1), dim * (k + 2))
+                                   for k in range(5)}}
+
+
+def _state(dim: int, n_mat: int) -> dict[str, slice]:
+    """Field -> slice of the state layout (the element's ``n_mat`` entries, then ``W0..``)."""
+    return {"R": slice(0, n_mat), **{f"W{k}": slice(n_mat + dim * k, n_mat + dim * (k + 1))
+                                     for k in range(5)}}
+
+
+# field -> triv slice of the SO(3) jet systems (R first, then W0..); a problem on another
+# group has its own (ProblemSpec.triv, ProblemSpec.state), "R" naming its element
+TRIV = _triv(3)
+STATE = _state(3, 9)
+
+#: the groups a problem is posed on: key of sasaki.layouts.GROUP_SIZES -> the Group
+GROUPS: dict[str, Group] = {"SO3": DEFAULT_GROUP, "SE3": SE3(), "SE2": SE2()}
+#: the prefix of each group's system names (sasaki.layouts.GROUP_SYSTEMS)
+_PREFIX = {"SE3": "se3", "SE2": "se2"}
 
 
 @dataclass(frozen=True)
@@ -78,17 +101,50 @@ class ProblemSpec:
     #: the residual test relative to the jets' size at the nodes
     #: (:meth:`sasaki.bvp.shooting.Shooter.norm`; see :data:`STEP_TOL_MC`)
     relative_residual: bool = False
+    #: the configuration group, a key of :data:`sasaki.layouts.GROUP_SIZES`
+    group: str = "SO3"
+
+    @property
+    def G(self) -> Group:
+        """The configuration group (:mod:`sasaki.group`)."""
+        return GROUPS[self.group]
+
+    @property
+    def dim(self) -> int:
+        """The dimension ``d`` of the algebra: every jet is a ``d``-vector."""
+        return GROUP_SIZES[self.group][0]
+
+    @property
+    def n_mat(self) -> int:
+        """The entries of the group element's matrix at the start of a state."""
+        return GROUP_SIZES[self.group][1]
+
+    @property
+    def metric(self) -> str:
+        """The name of the metric parameter of the problem's system: ``"J"`` (SO(3),
+        the inertia) or ``"I"`` (the group systems)."""
+        return "J" if self.group == "SO3" else "I"
+
+    @functools.cached_property
+    def triv(self) -> dict[str, slice]:
+        """Field -> slice of the trivialised layout (``"R"``: the element)."""
+        return TRIV if self.group == "SO3" else _triv(self.dim)
+
+    @functools.cached_property
+    def state(self) -> dict[str, slice]:
+        """Field -> slice of the state layout (``"R"``: the element)."""
+        return STATE if self.group == "SO3" else _state(self.dim, self.n_mat)
 
     @property
     def n(self):
-        return 9 + 3 * (self.order + 1)
+        return self.n_mat + self.dim * (self.order + 1)
 
     @property
     def n_triv(self):
-        return 3 + 3 * (self.order + 1)
+        return self.dim * (self.order + 2)
 
     def unknown_cols(self):
-        return np.concatenate([np.arange(18)[TRIV[f]] for f in self.unknown])
+        return np.concatenate([np.arange(self.n_triv)[self.triv[f]] for f in self.unknown])
 
     @property
     def written(self) -> tuple[str, ...]:
@@ -102,7 +158,8 @@ class ProblemSpec:
         """``(E, P)``: the start state's written jets are ``E u0`` (shape=[3 w, 3 k]) and
         the end rows ``P yend[read] - targets`` (shape=[3 m, 3 r]); identities for a
         problem whose conditions are plain jets."""
-        E, P = np.eye(3 * len(self.written)), np.eye(3 * len(self.read))
+        d = self.dim
+        E, P = np.eye(d * len(self.written)), np.eye(d * len(self.read))
         if "M" not in self.matched:
             return E, P
         lam = 1.0 / params["C"]
@@ -119,6 +176,8 @@ class ProblemSpec:
 
     def cost_weights(self, params):
         """Weights ``(w0, w1, w2)`` of ``|W0|_J^2, |W1|_J^2, |W2|_J^2`` (before the 1/2)."""
+        if self.name == "geodesic":
+            return (1.0, 0.0, 0.0)
         if self.name == "cubic":
             return (0.0, 1.0, 0.0)
         if self.name == "cubic_tension":
@@ -175,7 +234,41 @@ PROBLEMS = {
 }
 
 
-def get_problem(name) -> ProblemSpec:
+#: the problems on the groups other than SO(3): the four jet families and the plain
+#: geodesic (unknown ``W0`` at ``t = 0``, only the element matched at ``T``); their
+#: systems are ``<prefix>_<system>`` (``se3_cubic``, ...)
+GROUP_PROBLEMS = ("geodesic", "cubic", "cubic_tension", "quintic_tension",
+                  "natural_quintic_tension")
+_GEODESIC = ProblemSpec("geodesic", "geodesic", 0, ("W0",), (), (), ())
+
+
+def group_key(group) -> str:
+    """The key of :data:`sasaki.layouts.GROUP_SIZES` of ``group``: a key itself
+    (``"SO3"``, ``"SE3"``, ``"SE2"``) or one of the groups of :mod:`sasaki.group`
+    (``SO3()``, ``SE3()``, ``SE2()``); ``None`` is SO(3).  Anything else is a
+    ``ValueError`` naming it."""
+    if group is None:
+        return "SO3"
+    if isinstance(group, str) and group in GROUPS:
+        return group
+    for key, G in GROUPS.items():
+        if not isinstance(group, str) and type(group) is type(G) and group == G:
+            return key
+    raise ValueError(f"group must be one of {', '.join(GROUPS)} or sasaki.group.SO3(), SE3(), "
+                     f"SE2(), got {group!r}")
+
+
+def get_problem(name, group="SO3") -> ProblemSpec:
+    """The problem ``name`` on ``group`` (:func:`group_key`; default SO(3))."""
+    key = group_key(group)
+    if key != "SO3":
+        if name not in GROUP_PROBLEMS:
+            raise ValueError(f"unknown problem {name!r} on {key}; expected one of "
+                             f"{', '.join(GROUP_PROBLEMS)}")
+        return _on_group(name, key)
+    if name == "geodesic":
+        raise ValueError("the geodesic problem is posed on SE3 and SE2 (group='SE3' or "
+                         "'SE2'); on SO(3) it is the free rigid body")
     try:
         return PROBLEMS[name]
     except KeyError:
@@ -183,3 +276,11 @@ def get_problem(name) -> ProblemSpec:
             f"unknown problem {name!r}; expected one of {', '.join(PROBLEMS)} "
             "(the plain quintic is quintic_tension with eps1 = eps2 = 0)"
         ) from None
+
+
+@functools.cache
+def _on_group(name: str, key: str) -> ProblemSpec:
+    """The SO(3) problem ``name`` (or the geodesic) on the group ``key``: its system the
+    group's system of the same family."""
+    spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
+    return dataclasses.replace(spec, group=key, system=f"{_PREFIX[key]}_{spec.system}")

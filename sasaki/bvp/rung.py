@@ -36,3 +36,4 @@ class Outcome(NamedTuple):  # as Rung
     coarse_steps: int
     winding: int = 0
     s_reached: float = 0.0
+    note: str = ""  # why the step did nothing (StageRecord.note)

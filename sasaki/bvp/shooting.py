@@ -1,4 +1,5 @@
-"""Multiple shooting on SO(3) with exact CF4 sensitivities, damped Newton, continuation.
+"""Multiple shooting on SO(3) (or the problem's group, ``ProblemSpec.G``) with exact CF4
+sensitivities, damped Newton, continuation.
 
 Unknowns (``Iterate``): the unknown initial jets ``u0`` of the problem
 (:mod:`sasaki.bvp.problems`) and, for ``M`` segments, the full states at the
@@ -35,7 +36,6 @@ import numpy as np
 from scipy.linalg import lu_factor, lu_solve  # type: ignore[import-untyped]
 
 from sasaki.defaults import BVP_TOL, STEP_TOL
-from sasaki.group import DEFAULT_GROUP as GROUP
 from sasaki.status import Status
 
 from .budget import TimeBudget, c_iterations, seconds_per_residual
@@ -51,7 +51,7 @@ from .newton import (
     NewtonResult,
     SegmentOut,
 )
-from .problems import STATE, TRIV, ProblemSpec
+from .problems import ProblemSpec
 
 
 class ShootingData(Protocol):
@@ -75,8 +75,8 @@ __all__ = ["Best", "CLevel", "Iterate", "LMSchedule", "NewtonResult", "Shooter"]
 def _unknown_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """The indices of the jets the unknowns write at t = 0 (``spec.written``):
     trivialised and state layout (per problem, once)."""
-    ucols = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.written])
-    ustate = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.written])
+    ucols = np.concatenate([np.arange(spec.n_triv)[spec.triv[f]] for f in spec.written])
+    ustate = np.concatenate([np.arange(spec.n)[spec.state[f]] for f in spec.written])
     ucols.flags.writeable = ustate.flags.writeable = False
     return ucols, ustate
 
@@ -85,8 +85,9 @@ def _unknown_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
 def _matched_indices(spec: ProblemSpec) -> tuple[np.ndarray, np.ndarray]:
     """The indices of the end jets the rows read (``spec.read``): state and trivialised
     layout (per problem, once)."""
-    m_state = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.read])
-    m_triv = np.concatenate([np.arange(spec.n_triv)[TRIV[f]] for f in spec.read])
+    none = np.zeros(0, dtype=int)  # the geodesic matches only the element
+    m_state = np.concatenate([none] + [np.arange(spec.n)[spec.state[f]] for f in spec.read])
+    m_triv = np.concatenate([none] + [np.arange(spec.n_triv)[spec.triv[f]] for f in spec.read])
     return m_state, m_triv
 
 
@@ -102,11 +103,11 @@ class Shooter:
     T : float
         The horizon, s.
     R0, R1 : ndarray, shape=[3, 3]
-        The end rotations.
+        The end rotations (on another group, ``spec.G``: its end elements).
     y0_known : ndarray, shape=[n]
         The initial state with the unknown jets zeroed.
     targets : dict
-        Field name -> ``(3,)`` value at ``t = T``.
+        Field name -> ``(d,)`` value at ``t = T``.
     segments, steps : int
         ``M`` shooting segments of ``steps`` integration steps each.
     kernel : SensKernel, optional
@@ -122,6 +123,7 @@ class Shooter:
                  steps: int, *, kernel: SensKernel | None = None, method: str = "rk8",
                  use_c: bool = True) -> None:
         self.spec = spec
+        self.G = spec.G  # the configuration group (sasaki.group)
         self.method = method  # the integrator: "rk8" (RKMK8) or "cf4"
         self.bound = bound
         self.kernel = kernel if kernel is not None else SensKernel(bound)
@@ -134,12 +136,13 @@ class Shooter:
         self.M = int(segments)
         self.steps = int(steps)
         self.ucols, self.ucols_state = _unknown_indices(spec)
-        self.k0 = 3 * len(spec.unknown)
+        self.k0 = spec.dim * len(spec.unknown)
         self.nt = spec.n_triv
         self.match_state, self.match_triv = _matched_indices(spec)
         # the boundary conditions as linear maps of the jets (ProblemSpec.linear_maps)
-        self.E, self.P = spec.linear_maps(bound.params, y0_known[STATE["W0"]], targets["W0"])
-        self.target_vector = np.concatenate([targets[f] for f in spec.matched])
+        self.E, self.P = spec.linear_maps(bound.params, y0_known[spec.state["W0"]],
+                                          targets["W0"])
+        self.target_vector = np.concatenate([np.zeros(0)] + [targets[f] for f in spec.matched])
         self.t_nodes = np.array([self.T * i / self.M for i in range(self.M + 1)])
         self.n_unknowns = self.k0 + (self.M - 1) * self.nt
         self.all_cols = np.arange(self.nt)
@@ -243,7 +246,7 @@ class Shooter:
                     ) -> tuple[np.ndarray, np.ndarray | None, list[SegmentOut]]:
         """The reference implementation of :meth:`residual` (the C kernel's is compared to it)."""
         starts, outs = self.integrate(it, jac)
-        nt, k0, M = self.nt, self.k0, self.M
+        nt, k0, M, GROUP = self.nt, self.k0, self.M, self.G
         F = np.empty(self.n_unknowns)
         Jm = np.zeros((self.n_unknowns, self.n_unknowns)) if jac else None
         row = 0
@@ -285,7 +288,7 @@ class Shooter:
 
     def apply(self, it: Iterate, dz: np.ndarray, alpha: float = 1.0) -> Iterate:
         """``it`` moved by ``alpha dz`` (node rotations on the group)."""
-        new = Iterate(it.u0 + alpha * dz[: self.k0], [])
+        new, GROUP = Iterate(it.u0 + alpha * dz[: self.k0], []), self.G
         for i, y in enumerate(it.nodes):
             d = alpha * dz[self.k0 + i * self.nt : self.k0 + (i + 1) * self.nt]
             z, g, nm = y.copy(), GROUP.dim, GROUP.n_mat
@@ -296,7 +299,8 @@ class Shooter:
 
     def difference(self, a: Iterate, b: Iterate) -> np.ndarray:
         """``dz`` with ``apply(a, dz) == b`` (node rotations by ``log(R_a^T R_b)``)."""
-        parts, nm = [b.u0 - a.u0], GROUP.n_mat
+        parts, GROUP = [b.u0 - a.u0], self.G
+        nm = GROUP.n_mat
         for ya, yb in zip(a.nodes, b.nodes):
             parts.append(GROUP.log(GROUP.between(GROUP.element(ya), GROUP.element(yb))))
             parts.append(yb[nm:] - ya[nm:])
@@ -319,11 +323,11 @@ class Shooter:
         a = np.abs(F)
         if not self.spec.relative_residual or self.M == 1:
             return float(a.max())
-        m, nt = self.M - 1, self.nt
+        m, nt, d, nm = self.M - 1, self.nt, self.spec.dim, self.spec.n_mat
         blocks = a[: m * nt].reshape(m, nt)
-        size = np.abs(np.array([y[9:] for y in it.nodes])).reshape(m, -1, 3).max(axis=2)
-        jets = blocks[:, 3:].reshape(m, -1, 3) / np.maximum(1.0, size)[:, :, None]
-        return float(max(blocks[:, :3].max(), jets.max(), a[m * nt:].max()))
+        size = np.abs(np.array([y[nm:] for y in it.nodes])).reshape(m, -1, d).max(axis=2)
+        jets = blocks[:, d:].reshape(m, -1, d) / np.maximum(1.0, size)[:, :, None]
+        return float(max(blocks[:, :d].max(), jets.max(), a[m * nt:].max()))
 
     # -- Newton ----------------------------------------------------------------
     def newton(self, it: Iterate, tol: float = BVP_TOL, step_tol: float = STEP_TOL,

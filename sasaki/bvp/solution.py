@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import InputError
 from ..quantities import Kinematics
 from ..solution_io import read_solution, write_solution
 from .problems import get_problem
@@ -17,6 +18,8 @@ __all__ = ["BVPSolution", "load_solution"]
 
 #: the boundary data's names in files written before ``RT``/``OmegaT`` were their names
 _RENAMED = {"R1": "RT", "Omega1": "OmegaT"}
+#: the rotation coordinates leading a twist (sasaki.derive.lie.instances)
+_ROTATION_PART = {"SE3": 3, "SE2": 1}
 
 
 class BVPSolution(Kinematics):
@@ -39,14 +42,22 @@ class BVPSolution(Kinematics):
     empty for files saved before they were recorded), ``sol.data`` the boundary
     data (``T``, ``R0``, ``RT``, ``Omega0``, ``OmegaT``, ``W1_0``, ``W1_T``, and
     ``K`` for the ``min_command`` problems).
+
+    On SE(3) and SE(2) (``sol.group``, ``"SE3"`` or ``"SE2"``): ``sol.pose(t)`` the
+    homogeneous matrices ``g(t)``, ``sol.R(t)`` their rotation block,
+    ``sol.rotation(t)`` it as a scipy ``Rotation`` (SE(2): about ``z``),
+    ``sol.translation(t)`` the position (m, world frame), ``sol.twist(t)`` the
+    body twist ``W0`` and ``sol.angular_velocity(t)`` its rotation part; the
+    metric is ``sol.params["I"]``.
     """
 
     def __init__(self, problem, params, data, trajectory, iterations, residual_history, info,
-                 stages=()):
+                 stages=(), group="SO3"):
         self.problem = problem
-        self.spec = get_problem(problem)
+        self.spec = get_problem(problem, group)
+        self.group = self.spec.group
         self.system_name = self.spec.system
-        self.params = dict(params)  # J (3,3), scalars
+        self.params = dict(params)  # J (3,3) or I (d, d), scalars
         self.data = dict(data)  # T, R0, RT, Omega0, OmegaT, W1_0, W1_T
         self.trajectory = trajectory
         self.iterations = int(iterations)
@@ -102,13 +113,51 @@ class BVPSolution(Kinematics):
 
     def R(self, t: ArrayLike) -> np.ndarray:
         """The attitude at ``t`` (s), ``(3, 3)`` or ``(..., 3, 3)`` (body to world:
-        ``Rdot = R hat(Omega)``); :meth:`rotation` gives it as a scipy ``Rotation``."""
-        return self.trajectory.R(t)
+        ``Rdot = R hat(Omega)``); :meth:`rotation` gives it as a scipy ``Rotation``.
+        On SE(3) (SE(2)) the rotation block of :meth:`pose`, ``(..., 3, 3)``
+        (``(..., 2, 2)``)."""
+        if self.group == "SO3":
+            return self.trajectory.R(t)
+        k = self.spec.G.matrix_shape[0] - 1
+        return self.pose(t)[..., :k, :k]
+
+    def pose(self, t: ArrayLike) -> np.ndarray:
+        """The group element at ``t`` (s): on SE(3) the homogeneous ``(4, 4)`` or
+        ``(..., 4, 4)`` pose ``[[R, p], [0, 1]]`` (SE(2): ``(3, 3)``), body to world;
+        on SO(3) the attitude."""
+        Y = np.asarray(self(t))
+        return Y[..., : self.spec.n_mat].reshape(Y.shape[:-1] + self.spec.G.matrix_shape)
+
+    def translation(self, t: ArrayLike) -> np.ndarray:
+        """The position ``p(t)`` of the body's reference point, m, world frame:
+        ``(..., 3)`` on SE(3), ``(..., 2)`` on SE(2) (the last column of :meth:`pose`)."""
+        if self.group == "SO3":
+            raise InputError("translation(t) is a pose's: this curve is on SO(3), a pure "
+                             "rotation; solve with group='SE3' for poses")
+        k = self.spec.G.matrix_shape[0] - 1
+        return self.pose(t)[..., :k, k]
+
+    def twist(self, t: ArrayLike) -> np.ndarray:
+        """The body twist ``W0(t)``, ``(..., d)`` (SE(3): ``(omega, v)``, rad/s and m/s;
+        SE(2): ``(omega, v_x, v_y)``; SO(3): the angular velocity)."""
+        return self._jets(t, 1)[0]
+
+    def angular_velocity(self, t: ArrayLike) -> np.ndarray:
+        """The body angular velocity, rad/s: ``W0`` on SO(3), the rotation part of the
+        twist on SE(3) (``(..., 3)``) and SE(2) (``(..., 1)``)."""
+        W0 = self.twist(t)
+        return W0 if self.group == "SO3" else W0[..., : _ROTATION_PART[self.group]]
 
     def _jets(self, t: ArrayLike, k: int) -> list:
-        return self.trajectory._jets(t, k)
+        if self.group == "SO3":
+            return self.trajectory._jets(t, k)
+        Y = np.asarray(self(t))
+        return [Y[..., self.spec.state[f"W{i}"]] for i in range(k)]
 
     def _inertia(self) -> np.ndarray:
+        if self.group != "SO3":
+            raise InputError(f"this quantity is a rigid body's on SO(3) (its inertia J); on "
+                             f"{self.group} read pose(t), twist(t) and field('W1', t)")
         return np.asarray(self.params["J"], float)
 
     def _actuator(self) -> tuple[float, float] | None:
@@ -118,12 +167,12 @@ class BVPSolution(Kinematics):
 
     def cost_integrand(self, Y):
         """The integrand (without the 1/2) at states ``Y (m, n)``."""
-        J = np.asarray(self.params["J"], float)
+        J = np.asarray(self.params[self.spec.metric], float)
         w = self.spec.cost_weights(self.params)
         out = np.zeros(Y.shape[0])
         for k, wk in enumerate(w):
             if wk:
-                W = Y[:, 9 + 3 * k : 12 + 3 * k]
+                W = Y[:, self.spec.state[f"W{k}"]]
                 out += wk * np.einsum("mi,ij,mj->m", W, J, W)
         return out
 
@@ -196,5 +245,5 @@ def load_solution(path: str | Path, system: Any = None, backend: str = "auto") -
     stages = tuple(StageRecord.from_json(r) for r in meta.get("stages", ()))
     return BVPSolution(
         meta["problem"], params, data, traj, meta["iterations"], arrays["residual_history"],
-        meta["info"], stages,
+        meta["info"], stages, group=meta.get("group", "SO3"),
     )

@@ -11,6 +11,7 @@ from sasaki import validation
 from sasaki.backends import BACKEND_CHOICES
 from sasaki.defaults import BVP_TOL, COARSE_TOL
 from sasaki.errors import BVPConvergenceError, InputError
+from sasaki.layouts import GROUP_OF
 from sasaki.validation import RotationLike
 
 from . import select
@@ -34,7 +35,7 @@ from .level import (
     curve_states,
     trajectory,
 )
-from .problems import STATE, ProblemSpec, get_problem
+from .problems import ProblemSpec, get_problem, group_key
 from .solution import BVPSolution
 from .stages import StageRecord
 
@@ -53,27 +54,37 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
               steps_per_unit: float | None = None, method: str = "rk8", system: Any = None,
               backend: str = "auto", time_limit: float | None = DEFAULT_TIME_LIMIT,
               initial: Any = None, R1: RotationLike | None = None,
-              Omega1: ArrayLike | None = None) -> BVPSolution:
-    """Solve a boundary-value problem on SO(3) by multiple shooting with exact sensitivities.
+              Omega1: ArrayLike | None = None, group: Any = None,
+              metric: ArrayLike | None = None) -> BVPSolution:
+    """Solve a boundary-value problem on SO(3), SE(3) or SE(2) by multiple shooting with
+    exact sensitivities.
 
     Parameters
     ----------
     problem : str
         ``"cubic"``, ``"cubic_tension"``, ``"quintic_tension"``,
         ``"natural_quintic_tension"``, ``"min_command"``, ``"min_command_clamped"``
-        or ``"min_command_mixed"`` (see :mod:`sasaki.bvp.problems`).
+        or ``"min_command_mixed"`` (see :mod:`sasaki.bvp.problems`); on SE(3) and
+        SE(2) the four jet families and ``"geodesic"`` (unknown ``W0`` at ``t = 0``,
+        only the pose matched at ``T``).
     T : float
         The horizon, s, ``>= MIN_HORIZON``.
-    R0, RT : rotation
+    R0, RT : rotation, or pose on SE(3) / SE(2)
         The attitudes at ``t = 0`` and ``t = T``: each a ``(3, 3)`` matrix, a rotation
         vector ``(3,)`` (rad), a :class:`sasaki.Quaternion` (its order stated) or a
         single scipy ``Rotation`` (:func:`sasaki.validation.rotation_like`).  ``RT``
-        is required.
+        is required.  On SE(3) (SE(2)) the poses ``g0``, ``gT``: a ``(4, 4)``
+        (``(3, 3)``) homogeneous matrix or a pair ``(rotation, translation)``
+        (:func:`sasaki.validation.pose_like`).
     Omega0, OmegaT : array_like, shape=[3], optional
-        Body angular velocities at both ends, rad/s (default zero: at rest).
+        Body angular velocities at both ends, rad/s (default zero: at rest); on
+        SE(3) body twists ``(omega, v)`` (rad/s, m/s; shape [6]), on SE(2)
+        ``(omega, v_x, v_y)``.  Not data of the ``geodesic`` (its ``W0`` is the
+        unknown).
     J : array_like, shape=[3, 3]
-        The inertia, kg m^2, symmetric positive definite: required (an
-        :class:`~sasaki.errors.InputError` names it when missing).
+        The inertia, kg m^2, symmetric positive definite: SO(3) only; one of ``J``
+        and ``metric`` is required (an :class:`~sasaki.errors.InputError` names it
+        when missing, or when both are given).
     eps, eps1, eps2 : float, optional
         The tension of ``cubic_tension`` (default 0); the tensions of the quintics
         (default 0: the plain quintic).  Keyword only, as is everything below.
@@ -130,6 +141,16 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
         a ``ValueError``.
     R1, Omega1 : optional
         Deprecated names of ``RT`` and ``OmegaT`` (a ``DeprecationWarning``).
+    group : str or sasaki.group.Group, optional
+        ``"SO3"`` (default), ``"SE3"`` or ``"SE2"``, or ``sasaki.group.SE3()`` ...;
+        default the group of ``system`` when one is given
+        (:data:`sasaki.layouts.GROUP_OF`), else SO(3).
+    metric : array_like, shape=[d, d]
+        The left-invariant metric, symmetric positive definite: on SE(3) ``d = 6``
+        on twists ``(omega, v)`` (blocks kg m^2, kg m, kg; e.g. ``diag(J, m I3)``),
+        on SE(2) ``d = 3``; on SO(3) the same as ``J``.  The direct rung of the
+        ladder (collocation) is SO(3)'s: on the other groups it is skipped, its
+        stage record saying why.
 
     Returns
     -------
@@ -159,10 +180,10 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     RT = validation.renamed("RT", RT, "R1", R1, "solve_bvp")
     OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_bvp")
     if RT is None:
-        raise InputError("solve_bvp: RT (the rotation at t = T) is required")
-    spec = get_problem(problem)
+        raise InputError("solve_bvp: RT (the rotation or pose at t = T) is required")
+    spec = get_problem(problem, _group(group, system))
     data, params, K = _boundary(spec, (T, R0, RT, Omega0, OmegaT, W1_0, W1_T),
-                                (J, eps, eps1, eps2), C, K, tau0, tauT)
+                                (_metric(spec, J, metric), eps, eps1, eps2), C, K, tau0, tauT)
     system, M0 = _system(spec, system, backend), _segments(segments, data[0], spec.segment_length)
     opts = _options(method, tol, spec.step_tol if step_tol is None else step_tol, max_iter,
                     coarse_tol, int_tol, steps, steps_per_unit)
@@ -284,7 +305,7 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
     }
     st = ctx.state
     return BVPSolution(ctx.spec.name, ctx.params, data, traj, st.iterations, list(st.history),
-                       info, stages=tuple(records))
+                       info, stages=tuple(records), group=ctx.spec.group)
 
 
 def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
@@ -294,7 +315,7 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
     y0_best = None
     if best.it is not None:
         y0_best = ctx.full.y0_known()
-        cols = np.concatenate([np.arange(spec.n)[STATE[f]] for f in spec.written])
+        cols = np.concatenate([np.arange(spec.n)[spec.state[f]] for f in spec.written])
         E, _ = spec.linear_maps(ctx.params, ctx.full.Om0, ctx.full.Om1)
         y0_best[cols] += E @ best.it.u0
     last = records[-1].stage.value if records else "none"
@@ -331,13 +352,26 @@ def _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T) -> tuple:
     T = validation.positive(T, "T")
     if T < MIN_HORIZON:
         raise ValueError(f"T must be >= {MIN_HORIZON:g} s (a horizon, in seconds), got {T!r}")
-    R0 = validation.rotation_like(R0, "R0")
-    RT = validation.rotation_like(RT, "RT")
-    Om0 = np.zeros(3) if Omega0 is None else validation.vector3(Omega0, "Omega0")
-    Om1 = np.zeros(3) if OmegaT is None else validation.vector3(OmegaT, "OmegaT")
+    if spec.group == "SO3":
+        R0 = validation.rotation_like(R0, "R0")
+        RT = validation.rotation_like(RT, "RT")
+        vec = validation.vector3
+    else:
+        R0 = validation.pose_like(R0, spec.group, "R0")
+        RT = validation.pose_like(RT, spec.group, "RT")
+
+        def vec(v, name):
+            return validation.vector(v, spec.dim, name)
+    if spec.name == "geodesic":
+        if Omega0 is not None or OmegaT is not None:
+            raise ValueError("Omega0 / OmegaT are not data of the geodesic (its twist at "
+                             "t = 0 is the unknown, only the poses are given): pass None")
+    d = spec.dim
+    Om0 = np.zeros(d) if Omega0 is None else vec(Omega0, "Omega0")
+    Om1 = np.zeros(d) if OmegaT is None else vec(OmegaT, "OmegaT")
     if spec.name == "quintic_tension":
-        W1_0 = np.zeros(3) if W1_0 is None else validation.vector3(W1_0, "W1_0")
-        W1_T = np.zeros(3) if W1_T is None else validation.vector3(W1_T, "W1_T")
+        W1_0 = np.zeros(d) if W1_0 is None else vec(W1_0, "W1_0")
+        W1_T = np.zeros(d) if W1_T is None else vec(W1_T, "W1_T")
     elif W1_0 is not None or W1_T is not None:
         raise ValueError(
             f"W1_0 / W1_T are boundary data of 'quintic_tension' only, not of {spec.name!r}"
@@ -371,6 +405,34 @@ def _system(spec, system, backend):
     return system
 
 
+def _group(group, system) -> str:
+    """The group key of the solve: ``group`` (:func:`~sasaki.bvp.problems.group_key`), else
+    that of ``system``'s name, else SO(3); both given must agree."""
+    of_system = None if system is None else GROUP_OF.get(getattr(system, "name", None))
+    if group is None:
+        return of_system or "SO3"
+    key = group_key(group)
+    if of_system is not None and of_system != key:
+        raise ValueError(f"group={group!r} but system {system.name!r} is on {of_system}: "
+                         "pass one of them, or a system of that group")
+    return key
+
+
+def _metric(spec: ProblemSpec, J, metric):
+    """The one metric of the solve: ``J`` (SO(3) only) or ``metric``, exactly one given."""
+    if J is not None and metric is not None:
+        raise ValueError("pass one of J= and metric= (the same SO(3) inertia), not both")
+    if spec.group == "SO3":
+        return metric if J is None else J
+    if J is not None:
+        raise ValueError(f"J= is the SO(3) inertia; on {spec.group} pass the "
+                         f"{spec.dim}x{spec.dim} metric as metric=")
+    if metric is None:
+        raise InputError(f"metric (the {spec.dim}x{spec.dim} symmetric positive-definite "
+                         f"metric on {spec.group}'s twists) is required")
+    return metric
+
+
 def _segments(segments, T, length: float = 2.0) -> int:
     if segments is None:
         return max(1, int(math.ceil(T / length)))
@@ -396,7 +458,10 @@ def _options(method, tol, step_tol, max_iter, coarse_tol, int_tol, steps,
 
 def _params(spec, J, eps, eps1, eps2, T=None):
     given = {"eps": eps, "eps1": eps1, "eps2": eps2}
-    out = {"J": validation.inertia(J)}
+    if spec.group == "SO3":
+        out = {"J": validation.inertia(J)}
+    else:
+        out = {"I": validation.spd(J, spec.dim, "metric")}
     for k, v in given.items():
         if k in spec.scalars:
             out[k] = 0.0 if v is None else validation.nonnegative(v, k)
@@ -406,6 +471,6 @@ def _params(spec, J, eps, eps1, eps2, T=None):
         elif v is not None:
             raise ValueError(
                 f"{k} is not a parameter of problem {spec.name!r} "
-                f"(its parameters: {', '.join(('J',) + spec.scalars)})"
+                f"(its parameters: {', '.join((spec.metric,) + spec.scalars)})"
             )
     return out

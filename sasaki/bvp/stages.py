@@ -70,6 +70,8 @@ class StageRecord:
         solution the step found (nan: none, or another problem).
     chosen : the solve returned this step's solution (the minimum-command
         problems compare several: :mod:`sasaki.bvp.select`).
+    note : why a step did nothing when it could not apply (``""``: nothing to
+        say), e.g. the direct rung on a group other than SO(3).
     """
 
     stage: StageName
@@ -84,15 +86,17 @@ class StageRecord:
     s_reached: float = 0.0
     cost: float = math.nan
     chosen: bool = False
+    note: str = ""
 
     def __str__(self) -> str:
         extra = f", k={self.winding}" if self.stage is Stage.LIFT else ""
         if self.stage.is_continuation:
             extra = f", s={self.s_reached:.4g}"
         cost = f", cost {self.cost:.10g}" if math.isfinite(self.cost) else ""
+        note = f" ({self.note})" if self.note else ""
         return (f"{self.stage.value}(M={self.segments}, n_coarse={self.coarse_steps}{extra}): "
                 f"{'ok' if self.ok else 'fail'}{cost}, |F| {self.residual:.2e}, "
-                f"{self.seconds:.3g} s")
+                f"{self.seconds:.3g} s{note}")
 
     def to_json(self) -> dict:
         """A JSON-able dict (nan residual as ``None``); inverse :meth:`from_json`."""
