@@ -16,6 +16,15 @@ problem                    system             unknown at t = 0  matched at t = T
 ``min_command_mixed``      ``min_command``    W2, W3, W4        R, W0, M (= 0)
 =========================  =================  ================  ================
 
+On SE(3) and SE(2) (``ProblemSpec.group``, :func:`get_problem` with ``group=``)
+the four jet families are the same problems on the group's systems
+(``se3_cubic``, ``se3_cubic_tension``, ``se3_quintic_tension``, ...): ``R`` is the
+group element (``n_mat`` entries, ``ProblemSpec.state``), every jet a
+``d``-vector (``ProblemSpec.dim``), the metric the parameter ``I``.  They add the
+plain geodesic, ``geodesic`` on ``<prefix>_geodesic``: unknown ``W0`` at
+``t = 0``, only the element matched at ``T`` (cost ``1/2 int |W0|_I^2``).  The
+minimum-command problems are SO(3)'s only.
+
 Known at t = 0: ``R0, W0 = Omega0`` and ``W1 = W1_0`` (quintic) or ``W2 = 0``
 (natural quintic).  The cost functionals (body components, ``|v|_J^2 = v^T J v``):
 

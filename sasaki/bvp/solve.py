@@ -364,7 +364,7 @@ def _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T) -> tuple:
             return validation.vector(v, spec.dim, name)
     if spec.name == "geodesic":
         if Omega0 is not None or OmegaT is not None:
-            raise ValueError("Omega0 / OmegaT are not data of the geodesic (its twist at "
+            raise InputError("Omega0 / OmegaT are not data of the geodesic (its twist at "
                              "t = 0 is the unknown, only the poses are given): pass None")
     d = spec.dim
     Om0 = np.zeros(d) if Omega0 is None else vec(Omega0, "Omega0")
@@ -413,7 +413,7 @@ def _group(group, system) -> str:
         return of_system or "SO3"
     key = group_key(group)
     if of_system is not None and of_system != key:
-        raise ValueError(f"group={group!r} but system {system.name!r} is on {of_system}: "
+        raise InputError(f"group={group!r} but system {system.name!r} is on {of_system}: "
                          "pass one of them, or a system of that group")
     return key
 
@@ -421,11 +421,11 @@ def _group(group, system) -> str:
 def _metric(spec: ProblemSpec, J, metric):
     """The one metric of the solve: ``J`` (SO(3) only) or ``metric``, exactly one given."""
     if J is not None and metric is not None:
-        raise ValueError("pass one of J= and metric= (the same SO(3) inertia), not both")
+        raise InputError("pass one of J= and metric= (the same SO(3) inertia), not both")
     if spec.group == "SO3":
         return metric if J is None else J
     if J is not None:
-        raise ValueError(f"J= is the SO(3) inertia; on {spec.group} pass the "
+        raise InputError(f"J= is the SO(3) inertia; on {spec.group} pass the "
                          f"{spec.dim}x{spec.dim} metric as metric=")
     if metric is None:
         raise InputError(f"metric (the {spec.dim}x{spec.dim} symmetric positive-definite "
