@@ -43,7 +43,10 @@ import ctypes
 import numpy as np
 
 from sasaki import validation
-from sasaki.layouts import LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS, SYSTEM_NAMES
+from sasaki.defaults import STATE_ROTATION_TOL
+from sasaki.errors import InputError
+from sasaki.group import group_of
+from sasaki.layouts import GROUP_OF, LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS, SYSTEM_NAMES
 from sasaki.status import Status
 
 from .backends import cf4 as _cf4
@@ -56,8 +59,10 @@ __all__ = ["load_system", "System", "BoundSystem", "check_params"]
 def check_params(name: str, params: dict) -> dict:
     """Validate and normalise the parameters of system ``name``.
 
-    Returns a dict with float arrays ``J``, ``Jinv`` (C-contiguous (3, 3)) and
-    Python floats for the scalars.  Raises ``ValueError``/``TypeError``.
+    Returns a dict with float arrays for the metric and its inverse (C-contiguous:
+    ``J``, ``Jinv`` (3, 3) on SO(3); ``I``, ``Iinv`` (d, d) on another group,
+    :data:`sasaki.layouts.PARAMS`) and Python floats for the scalars.  Raises
+    ``ValueError``/``TypeError``.
     """
     spec = dict(PARAMS[name])
     unknown = set(params) - set(spec)
@@ -65,12 +70,7 @@ def check_params(name: str, params: dict) -> dict:
         raise TypeError(
             f"{name}: unknown parameter(s) {sorted(unknown)}; expected {list(spec)}"
         )
-    if "J" not in params:
-        raise TypeError(f"{name}: missing parameter 'J' (3x3 SPD inertia)")
-    J = validation.inertia(params["J"])
-    Jinv = params.get("Jinv")
-    Jinv = np.linalg.inv(J) if Jinv is None else validation.inverse_inertia(Jinv, J)
-    out: dict = {"J": np.ascontiguousarray(J), "Jinv": np.ascontiguousarray(Jinv)}
+    out = _metric_params(name, spec, params)
     for p, shape in spec.items():
         if shape != ():
             continue
@@ -81,6 +81,35 @@ def check_params(name: str, params: dict) -> dict:
     return out
 
 
+def _metric_params(name: str, spec: dict, params: dict) -> dict:
+    """The metric and its inverse of ``params``: the inverse computed when omitted."""
+    mname, iname = [p for p, shape in spec.items() if shape != ()]
+    if mname == "J":  # SO(3): the inertia
+        if "J" not in params:
+            raise TypeError(f"{name}: missing parameter 'J' (3x3 SPD inertia)")
+        J = validation.inertia(params["J"])
+        Jinv = params.get("Jinv")
+        Jinv = np.linalg.inv(J) if Jinv is None else validation.inverse_inertia(Jinv, J)
+        return {"J": np.ascontiguousarray(J), "Jinv": np.ascontiguousarray(Jinv)}
+    d = spec[mname][0]
+    if mname not in params:
+        raise TypeError(f"{name}: missing parameter {mname!r} (the {d}x{d} symmetric "
+                        "positive-definite metric)")
+    M = validation.spd(params[mname], d, mname)
+    Minv = params.get(iname)
+    if Minv is None:
+        Minv = np.linalg.inv(M)
+    else:
+        Minv = validation.real_array(Minv, iname, f"a real {d}x{d} matrix")
+        err = float(np.abs(M @ Minv - np.eye(d)).max()) if Minv.shape == (d, d) else np.inf
+        if not err <= validation.INVERSE_TOL:
+            raise InputError(
+                f"{iname} must be the inverse of {mname}, shape ({d}, {d}) with max "
+                f"|{mname} {iname} - I| <= {validation.INVERSE_TOL:g}; omit {iname} to have "
+                "it computed")
+    return {mname: np.ascontiguousarray(M), iname: np.ascontiguousarray(Minv, dtype=float)}
+
+
 class System:
     """A generated system; see the module docstring."""
 
@@ -89,11 +118,17 @@ class System:
         self.backend = backend
         self.layout = [(f, s) for f, s in LAYOUTS[name]]
         self.params = [(p, tuple(sh)) for p, sh in PARAMS[name]]
+        #: the configuration group (:func:`sasaki.group.group_of`): its element is the
+        #: state's first field, ``group.n_mat`` entries
+        self.group = group_of(name)
         self.n = int(module.N)
         self.n_triv = int(module.N_TRIV)
         self.rotations = tuple(module.ROTATIONS)
         self._rot_offsets = tuple(module.ROT_OFFSETS)
-        self.triv_layout = [(f, 3 if f in self.rotations else s) for f, s in self.layout]
+        d = self.group.dim
+        self.triv_layout = [(f, d if f in self.rotations else s) for f, s in self.layout]
+        #: the names of the metric and its inverse (``J``, ``Jinv`` on SO(3); ``I``, ``Iinv``)
+        self.metric_names = tuple(p for p, sh in self.params if sh != ())
         if tuple(module.LAYOUT) != tuple(LAYOUTS[name]):
             raise RuntimeError(f"{name}: generated layout {module.LAYOUT} != sasaki.layouts")
         self.module = module
@@ -154,8 +189,18 @@ class System:
 
     def check_state(self, y0, name: str = "y0"):
         """``y0`` validated (:func:`sasaki.validation.state`): shape ``(n,)``, finite,
-        rotation fields rotations to 1e-8; a new C-contiguous float64 array."""
-        return validation.state(y0, self.n, zip(self.rotations, self._rot_offsets), name)
+        rotation fields rotations to 1e-8 (on SE(3) and SE(2) the group field a
+        homogeneous matrix, :func:`sasaki.validation.pose_like`); a new C-contiguous
+        float64 array."""
+        key = GROUP_OF[self.name]
+        if key == "SO3":
+            return validation.state(y0, self.n, zip(self.rotations, self._rot_offsets), name)
+        y = validation.state(y0, self.n, (), name)
+        G = self.group
+        for field, off in zip(self.rotations, self._rot_offsets):
+            validation.pose_like(y[off : off + G.n_mat].reshape(G.matrix_shape), key,
+                                 name=f"{name}[{field}]", tol=STATE_ROTATION_TOL)
+        return y
 
     def integrate_fixed(self, y0, t0, h, n_steps, method="cf4", **params):
         b = self.bind(**params)
@@ -193,7 +238,7 @@ class BoundSystem:
         self._rhs_p = None
         if clib is not None:
             P = np.concatenate(
-                [params["J"].ravel(), params["Jinv"].ravel()]
+                [params[p].ravel() for p in system.metric_names]
                 + [np.array([params[s]]) for s in system._scalars]
             )
             self._P = np.ascontiguousarray(P)

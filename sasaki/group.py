@@ -45,8 +45,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from sasaki import newton_schulz, se2, se3, so3
 from sasaki.errors import InputError
+from sasaki.layouts import GROUP_OF
 
-__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3"]
+__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3", "group_of"]
 
 Array = NDArray[np.float64]
 
@@ -708,3 +709,33 @@ class MatrixGroup:
             raise InputError(f"J must have shape ({self.dim}, {self.dim}) for this group; "
                              f"got shape {J.shape}")
         return (1.0 - s) * (np.trace(J) / self.dim) * np.eye(self.dim) + s * J
+
+
+#: the groups of :data:`sasaki.layouts.GROUP_SIZES`, by key
+_GROUPS: dict[str, Group] = {"SO3": SO3(), "SE3": SE3(), "SE2": SE2()}
+
+
+def group_of(system: str) -> Group:
+    """The configuration group of a generated system (:data:`sasaki.layouts.GROUP_OF`).
+
+    Parameters
+    ----------
+    system : str
+        A system name of :data:`sasaki.layouts.LAYOUTS` (``"cubic"``, ``"se3_cubic"``).
+
+    Returns
+    -------
+    Group
+        :class:`SO3` for every SO(3) system, :class:`SE3` or :class:`SE2` for the
+        ``se3_*`` and ``se2_*`` systems.
+
+    Raises
+    ------
+    InputError
+        For a name that is no system.
+    """
+    try:
+        return _GROUPS[GROUP_OF[system]]
+    except KeyError:
+        raise InputError(f"unknown system {system!r}: its group is not known; "
+                         f"use one of {', '.join(sorted(GROUP_OF))}") from None

@@ -43,11 +43,11 @@ import math
 
 import numpy as np
 
-from . import so3, validation
+from . import validation
 from .backends import cf4 as _cf4
+from .backends import group_steps
 from .backends import rkmk as _rkmk
 from .errors import InputError
-from .newton_schulz import reorthonormalise
 from .quantities import Kinematics, jets_of
 from .tableaux import DOPRI5, gauss_legendre
 
@@ -80,6 +80,7 @@ def resolve_system(system, backend="auto", **params):
 
 
 def _geometry(sysm):
+    """``(rot, vec)``: the offsets of the group fields and the vector indices."""
     m = sysm.module
     rot = tuple(m.ROT_OFFSETS)
     vec = np.asarray(m.VEC_INDICES, dtype=np.intp)
@@ -97,7 +98,7 @@ def cf4_step(bound, Y, h):
     :func:`sasaki.backends.cf4.cf4_integrate`.  Returns ``(m, n)``.
     """
     rot, vec = _geometry(bound.system)
-    return _cf4.cf4_step(bound.stage, Y, h, rot, vec)
+    return _cf4.cf4_step(bound.stage, Y, h, rot, vec, group=bound.system.group)
 
 
 # ---------------------------------------------------------------------------
@@ -194,18 +195,30 @@ class Trajectory(Kinematics):
         return out.reshape(tarr.shape + (self.n,))
 
     def field(self, name, t):
-        """One field at ``t``; ``"R"`` is returned as ``(..., 3, 3)`` matrices."""
+        """One field at ``t``; the group field (``"R"``, ``"g"``) is returned as matrices
+        ``(..., 3, 3)`` (SE(3): ``(..., 4, 4)``)."""
         if name not in self._slices:
             raise ValueError(f"unknown field {name!r}; the layout is {[f for f, _ in self.layout]}")
         y = self(t)[..., self._slices[name]]
         if name in self.system.rotations:
-            return y.reshape(y.shape[:-1] + (3, 3))
+            return y.reshape(y.shape[:-1] + self.system.group.matrix_shape)
         return y
+
+    def pose(self, t):
+        """The group element at ``t``: ``R(t)`` on SO(3), the homogeneous matrix
+        ``[[R, p], [0, 1]]`` on SE(3) (``(4, 4)``) and SE(2) (``(3, 3)``); ``(..., k, k)``
+        for an array of times."""
+        return self.field(self.system.rotations[0], t)
 
     def R(self, t):
         """The attitude ``R(t)``, ``(3, 3)`` for a scalar ``t``, ``(..., 3, 3)`` for an array
-        (body to world: ``Rdot = R hat(Omega)``)."""
-        return self.field(self.system.rotations[0], t)
+        (body to world: ``Rdot = R hat(Omega)``); on SE(3) and SE(2) the rotation block
+        of :meth:`pose` (SE(2): ``(..., 2, 2)``)."""
+        g = self.pose(t)
+        if group_steps.is_so3(self.system.group):
+            return g
+        k = g.shape[-1] - 1
+        return g[..., :k, :k]
 
     def _jets(self, t, k: int) -> list:
         return jets_of(self(t), self._slices, k, self.system.name)
@@ -242,7 +255,8 @@ class Trajectory(Kinematics):
                 ones = np.ones(len(ks), dtype=np.int64)
                 return self.bound.integrate_segments(self.states[ks], dts, ones)[0][1::2]
             rot, vec = _geometry(self.system)
-            return _rkmk.rkmk_step(self.bound.stage, self.states[ks], dts, rot, vec)
+            return _rkmk.rkmk_step(self.bound.stage, self.states[ks], dts, rot, vec,
+                                   group=self.system.group)
         return self._dopri_dense(ks, dts)
 
     # -- dopri dense output ---------------------------------------------------
@@ -253,7 +267,7 @@ class Trajectory(Kinematics):
             K, h = self._dense[k]
             th = dt / h
             b = DOPRI5.dense @ np.array([th, th**2, th**3, th**4])
-            out[i] = _advance(self.states[k], h * (b @ K), rot, vec)
+            out[i] = _advance(self.states[k], h * (b @ K), rot, vec, self.system.group)
         return out
 
 
@@ -288,14 +302,15 @@ def integrate_fixed(system, y0, T, n_steps, t0=0.0, backend="auto", method="cf4"
 # ---------------------------------------------------------------------------
 # Adaptive RKMK Dormand--Prince 5(4)
 # ---------------------------------------------------------------------------
-def _advance(base: np.ndarray, inc: np.ndarray, rot, vec) -> np.ndarray:
+def _advance(base: np.ndarray, inc: np.ndarray, rot, vec, group) -> np.ndarray:
     """The state ``base`` moved by the trivialised increment ``inc``: each
-    rotation ``R exp(hat(u_r))``, the vector part ``v + dv``."""
+    group field ``g exp(hat(u_r))``, the vector part ``v + dv``."""
     z = base.copy()
+    d, nm = group.dim, group.n_mat
     for r, o in enumerate(rot):
-        Rn = base[o : o + 9].reshape(3, 3)
-        z[o : o + 9] = (Rn @ so3.exp(inc[3 * r : 3 * r + 3])).ravel()
-    z[vec] = base[vec] + inc[3 * len(rot) :]
+        Rn = base[o : o + nm].reshape(group.matrix_shape)
+        z[o : o + nm] = (Rn @ group.exp(inc[d * r : d * r + d])).ravel()
+    z[vec] = base[vec] + inc[d * len(rot) :]
     return z
 
 
@@ -306,19 +321,21 @@ class _Dopri5Step:
     maps the rotation parts through ``dexp^{-1}`` (``u' = J_r(u)^{-1} w``).
     """
 
-    def __init__(self, stage, rot, vec, rtol: float, atol: float):
-        self.stage, self.rot, self.vec = stage, rot, vec
+    def __init__(self, stage, rot, vec, rtol: float, atol: float, group):
+        self.stage, self.rot, self.vec, self.group = stage, rot, vec, group
         self.nr = len(rot)
-        self.nt = 3 * self.nr + vec.size
+        self.d = group.dim
+        self.nt = self.d * self.nr + vec.size
         self.rtol, self.atol = rtol, atol
 
     def derivative(self, z, inc):
         g = self.stage(z)
         if self.nr:
             g = g.copy()
+            d = self.d
             for r in range(self.nr):
-                u = inc[3 * r : 3 * r + 3]
-                g[3 * r : 3 * r + 3] = so3.right_jacobian_inv(u) @ g[3 * r : 3 * r + 3]
+                u = inc[d * r : d * r + d]
+                g[d * r : d * r + d] = self.group.right_jacobian_inv(u) @ g[d * r : d * r + d]
         return g
 
     def attempt(self, y, K, h):
@@ -326,13 +343,14 @@ class _Dopri5Step:
         the RMS error norm (``<= 1`` accepts)."""
         for s in range(1, 7):
             inc = h * (DOPRI5.a[s, :s] @ K[:s])
-            K[s] = self.derivative(_advance(y, inc, self.rot, self.vec), inc)
-        y_new = _advance(y, h * (DOPRI5.b @ K), self.rot, self.vec)
+            K[s] = self.derivative(_advance(y, inc, self.rot, self.vec, self.group), inc)
+        y_new = _advance(y, h * (DOPRI5.b @ K), self.rot, self.vec, self.group)
         err = h * (DOPRI5.error @ K)
         sc = np.empty(self.nt)
-        sc[: 3 * self.nr] = self.atol + self.rtol
+        sc[: self.d * self.nr] = self.atol + self.rtol
         v = self.vec
-        sc[3 * self.nr :] = self.atol + self.rtol * np.maximum(np.abs(y[v]), np.abs(y_new[v]))
+        sc[self.d * self.nr :] = self.atol + self.rtol * np.maximum(np.abs(y[v]),
+                                                                    np.abs(y_new[v]))
         return y_new, math.sqrt(float(np.mean((err / sc) ** 2)))
 
 
@@ -354,7 +372,7 @@ def integrate_adaptive(
     t0 = validation.finite_scalar(t0, "t0")
     max_steps = validation.integer(max_steps, "max_steps", 1)
     rot, vec = _geometry(sysm)
-    step = _Dopri5Step(bound.stage, rot, vec, rtol, atol)
+    step = _Dopri5Step(bound.stage, rot, vec, rtol, atol, sysm.group)
     t, t_end = float(t0), float(t0) + T
     ts, states, dense = [t], [y.copy()], []
     K = np.empty((7, step.nt))
@@ -377,7 +395,8 @@ def integrate_adaptive(
             y_new, en = step.attempt(y, K, h)
         dense.append((K.copy(), h))
         t = t + h if t_end - (t + h) > 1e-14 * max(1.0, abs(t_end)) else t_end
-        reorthonormalise(y_new, rot)  # against drift in products of exponentials
+        # against drift in products of exponentials
+        group_steps.reorthonormalise(sysm.group, y_new, rot)
         y = y_new
         ts.append(t)
         states.append(y.copy())

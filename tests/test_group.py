@@ -221,9 +221,11 @@ def test_c_seam_log_near_pi_matches(c_group):
 @pytest.mark.parametrize("path", ["sasaki/bvp/shooting.py", "sasaki/bvp/instance.py",
                                   "sasaki/bvp/paths.py", "sasaki/bvp/flat.py"])
 def test_solver_modules_reach_the_group_only_through_the_seam(path):
+    """No ``so3.`` call; the group is ``DEFAULT_GROUP`` or a problem's ``.G`` (its
+    ``ProblemSpec``'s group)."""
     text = (REPO / path).read_text()
     assert not re.search(r"\bso3\.", text), path
-    assert "DEFAULT_GROUP" in text
+    assert re.search(r"DEFAULT_GROUP|\.G\b", text), path
 
 
 def test_shooting_kernel_calls_the_group_by_the_seams_names():
@@ -234,3 +236,21 @@ def test_shooting_kernel_calls_the_group_by_the_seams_names():
         assert f"{name}(" in shoot, name
     header = (REPO / "templates" / "c" / "kernels" / "group_so3.h").read_text()
     assert "#define GRP_DIM 3" in header and "#define GRP_NMAT 9" in header
+
+
+# ---------------------------------------------------------------------------
+# The group of a system
+# ---------------------------------------------------------------------------
+def test_group_of_every_system():
+    from sasaki.errors import InputError
+    from sasaki.group import SE2, SE3, group_of
+    from sasaki.layouts import GROUP_OF, LAYOUTS
+
+    assert isinstance(group_of("cubic"), SO3) and isinstance(group_of("tracking_cubic"), SO3)
+    assert isinstance(group_of("se3_cubic"), SE3) and isinstance(group_of("se2_quintic"), SE2)
+    for name in LAYOUTS:
+        G = group_of(name)
+        assert isinstance(G, Group) and type(G).__name__ == GROUP_OF[name]
+        assert LAYOUTS[name][0][1] == G.n_mat, name  # the group field leads the state
+    with pytest.raises(InputError, match="'se4_cubic'"):
+        group_of("se4_cubic")

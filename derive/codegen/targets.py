@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from sasaki.layouts import OUTPUTS
+from sasaki.layouts import GROUP_OF, GROUP_SIZES, OUTPUTS
 from sasaki.tableaux import DOP853
 
 from .core import C_ONLY, CodegenData
@@ -187,9 +187,11 @@ class NumpyTarget(_Target):
         return [(self.config.template, self.config.file_pattern.format(name=name))]
 
 
-#: the C kernel of the group seam every generated system includes (``grp_*``, ``GRP_DIM``,
-#: ``GRP_NMAT``; the Python twin is :class:`sasaki.group.SO3`)
+#: the C kernel of the group seam every generated SO(3) system includes (``grp_*``,
+#: ``GRP_DIM``, ``GRP_NMAT``; the Python twin is :class:`sasaki.group.SO3`)
 GROUP_HEADER = "group_so3.h"
+#: the group header of each group of :data:`sasaki.layouts.GROUP_SIZES`
+GROUP_HEADERS = {"SO3": GROUP_HEADER, "SE3": "group_se3.h", "SE2": "group_se2.h"}
 
 
 @dataclass
@@ -199,12 +201,15 @@ class CTarget(_Target):
 
     def context(self, data: CodegenData) -> dict:
         """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0),
-        ``group_header`` (the kernel of the group seam, ``kernels/group_so3.h``: every
-        system's rotations are SO(3)) and the kernels' statuses and CF4 coefficients
+        ``group_header`` (the kernel of the group seam of the system's group,
+        :data:`GROUP_HEADERS`), ``group_dim`` and ``group_nmat`` (its sizes,
+        :data:`sasaki.layouts.GROUP_SIZES`) and the kernels' statuses and CF4 coefficients
         (:func:`.kernel_constants.kernel_context`)."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
-        ctx["group_header"] = GROUP_HEADER
+        group = GROUP_OF.get(data.system.name, "SO3")
+        ctx["group_header"] = GROUP_HEADERS[group]
+        ctx["group_dim"], ctx["group_nmat"] = GROUP_SIZES[group]
         ctx.update(kernel_context())
         return ctx
 

@@ -3,8 +3,10 @@
 Same method, same stage order and same trivialised sensitivities as the C
 kernel (``templates/c/kernels/cf4.h``; see there for the scheme), written
 with the generated numpy ``stage`` / ``stage_jacobian`` functions, the
-coefficients of :data:`sasaki.tableaux.CF4`, the exponentials of
-:mod:`sasaki.so3` and the re-orthonormalisation of :mod:`sasaki.newton_schulz`.
+coefficients of :data:`sasaki.tableaux.CF4` and the group's step primitives
+(:mod:`sasaki.backends.group_steps`: on SO(3) the exponentials of
+:mod:`sasaki.so3` and the re-orthonormalisation of :mod:`sasaki.newton_schulz`;
+every group field of the state, ``n_mat`` entries, stepped the same way).
 The step's structure (which stage starts from which, the output factors, the
 vector parts) is written once, in :func:`_scheme`; two arithmetics plug into it:
 
@@ -20,8 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sasaki import so3
-from sasaki.newton_schulz import reorthonormalise
+from sasaki.backends import group_steps
+from sasaki.group import DEFAULT_GROUP, Group, group_of
 from sasaki.tableaux import CF4
 
 __all__ = ["cf4_integrate", "cf4_step"]
@@ -50,11 +52,14 @@ def _scheme(start, evaluate, rotate, shift):
 
 
 def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
-    """Integrate with the generated numpy module ``mod``.
+    """Integrate with the generated numpy module ``mod`` (on its system's group,
+    :func:`sasaki.group.group_of`).
 
     Returns ``states`` of shape ``(n_steps+1, n)``, and if ``sens`` also the
     trivialised STMs ``(n_steps+1, n_triv, n_triv)``.
     """
+    G = group_of(mod.NAME)
+    d, nm, shape = G.dim, G.n_mat, G.matrix_shape
     n, nt = mod.N, mod.N_TRIV
     rot, rtriv = mod.ROT_OFFSETS, mod.ROT_TRIV_OFFSETS
     vec = np.array(mod.VEC_INDICES)
@@ -74,30 +79,30 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
         dg = mod.stage_jacobian(y, **params) @ T if sens else None
         return g, dg
 
-    def rotate(base, G, c):
+    def rotate(base, S, c):
         (ybase, Tbase), (ydst, Tdst) = base, (np.empty(n), np.empty((nt, nt)))
         for r in range(nrot):
-            a = h * sum(c[j] * G[j][0][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
-            E = so3.exp1(a)
-            R = ybase[rot[r] : rot[r] + 9].reshape(3, 3)
-            ydst[rot[r] : rot[r] + 9] = (R @ E).ravel()
+            a = h * sum(c[j] * S[j][0][d * r : d * r + d] for j in range(len(c)) if c[j])
+            E, Ad_inv, Jr = group_steps.factor(G, a)
+            R = ybase[rot[r] : rot[r] + nm].reshape(shape)
+            ydst[rot[r] : rot[r] + nm] = (R @ E).ravel()
             if sens:
-                dc = h * sum(c[j] * G[j][1][3 * r : 3 * r + 3] for j in range(len(c)) if c[j])
-                th = Tbase[rtriv[r] : rtriv[r] + 3]
-                Tdst[rtriv[r] : rtriv[r] + 3] = E.T @ th + so3.right_jacobian1(a) @ dc
+                dc = h * sum(c[j] * S[j][1][d * r : d * r + d] for j in range(len(c)) if c[j])
+                th = Tbase[rtriv[r] : rtriv[r] + d]
+                Tdst[rtriv[r] : rtriv[r] + d] = Ad_inv @ th + Jr @ dc
         return ydst, Tdst
 
-    def shift(point, start, G, c):
+    def shift(point, start, S, c):
         (ydst, Tdst), (y, T) = point, start
-        ydst[vec] = y[vec] + h * sum(c[j] * G[j][0][3 * nrot :] for j in range(len(c)) if c[j])
+        ydst[vec] = y[vec] + h * sum(c[j] * S[j][0][d * nrot :] for j in range(len(c)) if c[j])
         if sens:
             Tdst[vtriv] = T[vtriv] + h * sum(
-                c[j] * G[j][1][3 * nrot :] for j in range(len(c)) if c[j]
+                c[j] * S[j][1][d * nrot :] for j in range(len(c)) if c[j]
             )
 
     for k in range(n_steps):
         ynew, Pnew = _scheme((states[k], Phi), evaluate, rotate, shift)
-        reorthonormalise(ynew, rot)
+        group_steps.reorthonormalise(G, ynew, rot)
         states[k + 1] = ynew
         if sens:
             Phi = Pnew
@@ -105,10 +110,10 @@ def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
     return (states, stms) if sens else states
 
 
-def cf4_step(stage, Y, h, rot, vec):
+def cf4_step(stage, Y, h, rot, vec, group: Group | None = None):
     """One CF4 step of size ``h`` (scalar or ``shape=[m]``) from each state ``Y``
     (``shape=[m, n]``), vectorised; the arguments are those of
-    :func:`sasaki.backends.rkmk.rkmk_step`.
+    :func:`sasaki.backends.rkmk.rkmk_step` (``group`` the system's, default SO(3)).
 
     Returns
     -------
@@ -120,25 +125,27 @@ def cf4_step(stage, Y, h, rot, vec):
     m = Y.shape[0]
     h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
     nr = len(rot)
+    G = group if group is not None else DEFAULT_GROUP
+    d, nm, shape = G.dim, G.n_mat, G.matrix_shape
 
-    def combine(G, c, part):
+    def combine(S, c, part):
         acc = 0.0
         for j in range(len(c)):
             if c[j]:
-                acc = acc + c[j] * (G[j][:, : 3 * nr] if part == "r" else G[j][:, 3 * nr :])
+                acc = acc + c[j] * (S[j][:, : d * nr] if part == "r" else S[j][:, d * nr :])
         return h * acc
 
-    def rotate(base, G, c):
-        a = combine(G, c, "r")
+    def rotate(base, S, c):
+        a = combine(S, c, "r")
         Z = np.empty_like(Y)
         for r, o in enumerate(rot):
-            R = base[:, o : o + 9].reshape(m, 3, 3)
-            Z[:, o : o + 9] = (R @ so3.exp(a[:, 3 * r : 3 * r + 3])).reshape(m, 9)
+            R = base[:, o : o + nm].reshape((m,) + shape)
+            Z[:, o : o + nm] = (R @ G.exp(a[:, d * r : d * r + d])).reshape(m, nm)
         return Z
 
-    def shift(Z, start, G, c):
-        Z[:, vec] = start[:, vec] + combine(G, c, "v")
+    def shift(Z, start, S, c):
+        Z[:, vec] = start[:, vec] + combine(S, c, "v")
 
     Yn = _scheme(Y, stage, rotate, shift)
-    reorthonormalise(Yn, rot)
+    group_steps.reorthonormalise(G, Yn, rot)
     return Yn

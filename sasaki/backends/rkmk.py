@@ -2,9 +2,11 @@
 
 The same scheme, stage order and trivialised sensitivities as
 ``templates/c/kernels/rkmk.h`` (see there for the formulas): Munthe-Kaas
-on an explicit tableau of :mod:`sasaki.tableaux`, with the exact
-``dexp^{-1}`` of SO(3), ``u' = J_r(u)^{-1} Omega``.  Written once more, from
-the generated numpy ``stage`` / ``stage_jacobian`` and :mod:`sasaki.so3`, so
+on an explicit tableau of :mod:`sasaki.tableaux`, with ``u' = J_r(u)^{-1}
+Omega`` for each group field: the exact ``dexp^{-1}`` of SO(3), the Bernoulli
+series of :mod:`sasaki.backends.group_steps` on SE(3) and SE(2).  Written once
+more, from the generated numpy ``stage`` / ``stage_jacobian``, :mod:`sasaki.so3`
+and the group's step primitives, so
 the tests can cross-check the kernel; :func:`rkmk_step` is vectorised over
 states and step lengths (the exact partial steps of
 :class:`sasaki.integration.Trajectory`).
@@ -14,14 +16,15 @@ from __future__ import annotations
 import numpy as np
 
 from sasaki import so3
-from sasaki.newton_schulz import reorthonormalise
+from sasaki.backends import group_steps
+from sasaki.group import DEFAULT_GROUP, Group, group_of
 from sasaki.so3 import right_jacobian_inv_derivative as jrinv_derivative
 from sasaki.tableaux import DOP853, Tableau
 
 __all__ = ["rkmk_step", "rkmk_integrate", "jrinv_derivative"]
 
 
-def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
+def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853, group: Group | None = None):
     """One RKMK step of length ``h`` from each state.
 
     Parameters
@@ -30,7 +33,9 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
         vector right-hand sides).
     Y : states, ``shape=[m, n]``.
     h : step lengths, scalar or ``shape=[m]``.
-    rot, vec : rotation offsets and vector indices of the layout.
+    rot, vec : group-field offsets and vector indices of the layout.
+    tableau : the explicit tableau (default DOP853).
+    group : the system's group (default SO(3)).
 
     Returns
     -------
@@ -41,19 +46,26 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
     h = np.broadcast_to(np.asarray(h, dtype=float), (m,))[:, None]
     nr = len(rot)
     a, b = tableau.a, tableau.b
-    Rs = [Y[:, o : o + 9].reshape(m, 3, 3) for o in rot]
+    G = group if group is not None else DEFAULT_GROUP
+    d, nm, shape = G.dim, G.n_mat, G.matrix_shape
+    Rs = [Y[:, o : o + nm].reshape((m,) + shape) for o in rot]
     v = Y[:, vec]
 
-    ng = 3 * nr + len(vec)
+    ng = d * nr + len(vec)
 
     def combine(coef, K):
         inc = h * sum((c * k for c, k in zip(coef, K) if c != 0.0), np.zeros((m, ng)))
         out = np.empty_like(Y)
-        us = [inc[:, 3 * r : 3 * r + 3] for r in range(nr)]
+        us = [inc[:, d * r : d * r + d] for r in range(nr)]
         for r, o in enumerate(rot):
-            out[:, o : o + 9] = (Rs[r] @ so3.exp(us[r])).reshape(m, 9)
-        out[:, vec] = v + inc[:, 3 * nr :]
+            out[:, o : o + nm] = (Rs[r] @ G.exp(us[r])).reshape(m, nm)
+        out[:, vec] = v + inc[:, d * nr :]
         return out, us
+
+    def slope(u, w):
+        if group_steps.is_so3(G):
+            return np.einsum("mij,mj->mi", so3.right_jacobian_inv(u), w)
+        return group_steps.dexpinv(G, u, w)
 
     K: list = []
     for i in range(tableau.stages):
@@ -61,22 +73,23 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853):
         g = np.asarray(stage(Yi), dtype=float).reshape(m, -1)
         Ki = g.copy()
         for r in range(nr):
-            Ki[:, 3 * r : 3 * r + 3] = np.einsum(
-                "mij,mj->mi", so3.right_jacobian_inv(us[r]), g[:, 3 * r : 3 * r + 3]
-            )
+            Ki[:, d * r : d * r + d] = slope(us[r], g[:, d * r : d * r + d])
         K.append(Ki)
     out, _ = combine(b, K)
-    reorthonormalise(out, rot)
+    group_steps.reorthonormalise(G, out, rot)
     return out
 
 
 def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DOP853):
-    """Integrate with the generated numpy module ``mod``; one Python loop over steps.
+    """Integrate with the generated numpy module ``mod`` (on its system's group,
+    :func:`sasaki.group.group_of`); one Python loop over steps.
 
     Returns ``states`` ``shape=[n_steps + 1, n]``, and with ``cols`` (indices
     into the trivialised layout) also the final tangent of those directions,
     ``shape=[n_triv, len(cols)]`` (the exact derivative of the discrete map).
     """
+    G = group_of(mod.NAME)
+    d, nm, shape = G.dim, G.n_mat, G.matrix_shape
     rot, rtriv = mod.ROT_OFFSETS, mod.ROT_TRIV_OFFSETS
     vec = np.array(mod.VEC_INDICES)
     vtriv = np.array(mod.VEC_TRIV_INDICES)
@@ -90,24 +103,34 @@ def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DO
     def combine(y, coef, K, dK):
         inc = h * sum((c * k for c, k in zip(coef, K) if c != 0.0), np.zeros(mod.N_STAGE))
         ynew = y.copy()
-        us, Es, Jrs = [], [], []
+        us, Es, Ads, Jrs = [], [], [], []
         for r, o in enumerate(rot):
-            u = inc[3 * r : 3 * r + 3]
-            E = so3.exp(u)
-            ynew[o : o + 9] = (y[o : o + 9].reshape(3, 3) @ E).ravel()
+            u = inc[d * r : d * r + d]
+            if group_steps.is_so3(G):
+                E, Jr = so3.exp(u), so3.right_jacobian(u)
+                Ad = E.T
+            else:
+                E, Ad, Jr = group_steps.factor(G, u)
+            ynew[o : o + nm] = (y[o : o + nm].reshape(shape) @ E).ravel()
             us.append(u)
             Es.append(E)
-            Jrs.append(so3.right_jacobian(u))
-        ynew[vec] = y[vec] + inc[3 * nr :]
+            Ads.append(Ad)
+            Jrs.append(Jr)
+        ynew[vec] = y[vec] + inc[d * nr :]
         if not sens:
             return ynew, us, None, None
         dinc = h * sum((c * k for c, k in zip(coef, dK) if c != 0.0), np.zeros_like(Phi))
         T = np.empty_like(Phi)
         for r in range(nr):
-            du = dinc[3 * r : 3 * r + 3]
-            T[rtriv[r] : rtriv[r] + 3] = Es[r].T @ Phi[rtriv[r] : rtriv[r] + 3] + Jrs[r] @ du
-        T[vtriv] = Phi[vtriv] + dinc[3 * nr :]
+            du = dinc[d * r : d * r + d]
+            T[rtriv[r] : rtriv[r] + d] = Ads[r] @ Phi[rtriv[r] : rtriv[r] + d] + Jrs[r] @ du
+        T[vtriv] = Phi[vtriv] + dinc[d * nr :]
         return ynew, us, T, dinc
+
+    def slope(u, w):
+        if group_steps.is_so3(G):
+            return so3.right_jacobian_inv(u) @ w
+        return group_steps.dexpinv(G, u, w)
 
     for k in range(n_steps):
         y = states[k]
@@ -118,20 +141,18 @@ def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DO
             g = mod.stage(Yi, **params)
             Ki = g.copy()
             for r in range(nr):
-                Ki[3 * r : 3 * r + 3] = so3.right_jacobian_inv(us[r]) @ g[3 * r : 3 * r + 3]
+                Ki[d * r : d * r + d] = slope(us[r], g[d * r : d * r + d])
             K.append(Ki)
             if sens:
                 dg = mod.stage_jacobian(Yi, **params) @ Ti
                 dKi = dg.copy()
                 for r in range(nr):
-                    u, w = us[r], g[3 * r : 3 * r + 3]
-                    dKi[3 * r : 3 * r + 3] = (
-                        so3.right_jacobian_inv(u) @ dg[3 * r : 3 * r + 3]
-                        + jrinv_derivative(u, w) @ dinc[3 * r : 3 * r + 3]
-                    )
+                    Ji, D = group_steps.dexpinv_jacobians(G, us[r], g[d * r : d * r + d])
+                    dKi[d * r : d * r + d] = (Ji @ dg[d * r : d * r + d]
+                                              + D @ dinc[d * r : d * r + d])
                 dK.append(dKi)
         ynew, _, Pnew, _ = combine(y, b, K, dK)
-        reorthonormalise(ynew[None], rot)
+        group_steps.reorthonormalise(G, ynew[None], rot)
         states[k + 1] = ynew
         Phi = Pnew
     return (states, Phi) if sens else states

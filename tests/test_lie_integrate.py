@@ -1,0 +1,287 @@
+"""The integrators on SE(3) and SE(2): the C kernels ``cf4.h`` and ``rkmk.h`` stepping
+a group field through ``group_se3.h`` / ``group_se2.h`` (and ``lie_series.h``), and
+their numpy references :mod:`sasaki.backends.cf4` and :mod:`sasaki.backends.rkmk`.
+
+The system is the geodesic flow of a coupled left-invariant metric ``I`` (a random
+SPD matrix with off-diagonal rotation-translation blocks), ``g' = g hat(W)``,
+``I W' = ad_W^T I W``: written by hand in C (``tests/c/lie_harness.c``) and,
+independently, in numpy here (the stand-in for a generated module).  Checked:
+
+* C against numpy on the same states (states and tangents);
+* CF4 of order 4 and RKMK8 of order 8, the orders fitted from errors against a
+  fine RKMK8 solution (the RKMK8 fit also proves that the truncated dexp^{-1}
+  series keeps the order);
+* the sensitivities against central finite differences of the C runs;
+* the spatial momentum ``Ad_{g^-1}^T I W`` conserved to integration accuracy, and
+  the end pose against :func:`sasaki.lie_flow.integrate_geodesic`'s reference flow.
+"""
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sasaki.backends import build
+from sasaki.backends import cf4 as np_cf4
+from sasaki.backends import rkmk as np_rkmk
+from sasaki.group import SE2, SE3
+from sasaki.lie_flow import integrate_geodesic
+from sasaki.tableaux import DOP853
+
+REPO = Path(__file__).resolve().parents[1]
+KERNEL_DIR = REPO / "templates" / "c" / "kernels"
+HARNESS = REPO / "tests" / "c" / "lie_harness.c"
+HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
+needs_cc = pytest.mark.skipif(not HAVE_CC, reason="no C compiler (or SASAKI_BACKEND=numpy)")
+
+GROUPS = {"SE3": (SE3(), "se3_geodesic", ("so3.h", "group_se3.h")),
+          "SE2": (SE2(), "se2_geodesic", ("group_se2.h",))}
+#: the start twist's scale of the order fits: errors well above rounding, and RKMK8
+#: still in its asymptotic range, at the steps fitted
+SPEED = {"SE3": 1.0, "SE2": 3.0}
+
+
+def _metric(G, seed=3):
+    """A coupled SPD metric: eigenvalue ratio ~10, rotation and translation mixed."""
+    rng = np.random.default_rng(seed)
+    A = rng.normal(size=(G.dim, G.dim))
+    M = A @ A.T + 0.5 * np.eye(G.dim)
+    return M, np.linalg.inv(M)
+
+
+class GeodesicModule:
+    """The numpy stand-in of a generated ``numpy_<g>_geodesic`` module: the layout
+    constants and the stage map ``[W, Iinv ad_W^T I W]`` with its Jacobian."""
+
+    def __init__(self, G, name):
+        self.G, self.NAME = G, name
+        d, nm = G.dim, G.n_mat
+        self.N, self.N_TRIV, self.N_STAGE = nm + d, 2 * d, 2 * d
+        self.ROT_OFFSETS, self.ROT_TRIV_OFFSETS = (0,), (0,)
+        self.VEC_INDICES = tuple(range(nm, nm + d))
+        self.VEC_TRIV_INDICES = tuple(range(d, 2 * d))
+
+    def stage(self, y, I, Iinv):  # noqa: E741
+        W = np.asarray(y)[..., self.G.n_mat:]
+        f = np.einsum("...ji,jk,...k->...i", self.G.ad(W), I, W)
+        return np.concatenate([W, np.einsum("ij,...j->...i", Iinv, f)], axis=-1)
+
+    def stage_jacobian(self, y, I, Iinv):  # noqa: E741
+        d = self.G.dim
+        W = np.asarray(y)[self.G.n_mat:]
+        m = I @ W
+        # d/dW ad_W^T m(W): (ad_delta^T m)_i = m . [delta, e_i] = -(ad_{e_i}^T m) . delta
+        M = np.array([-(self.G.ad(e).T @ m) for e in np.eye(d)]) + self.G.ad(W).T @ I
+        out = np.zeros((2 * d, 2 * d))
+        out[:d, d:] = np.eye(d)
+        out[d:, d:] = Iinv @ M
+        return out
+
+
+class LieHarness:
+    """The C kernels on the harness's geodesic system of one group."""
+
+    def __init__(self, group):
+        from sasaki.derive.codegen import kernel_constants
+
+        G, name, headers = GROUPS[group]
+        t = DOP853
+        rows = ",\n".join("{" + ", ".join(repr(float(x)) for x in r) + "}" for r in t.a)
+        tab = (f"#define RK_S {t.stages}\nstatic const double RK_A[RK_S][RK_S] = {{\n{rows}}};\n"
+               "static const double RK_B[RK_S] = {"
+               + ", ".join(repr(float(x)) for x in t.b) + "};\n")
+        source = f"#define GROUP_{group} 1\n" + HARNESS.read_text()
+        source = source.replace("/* TABLEAU: #define RK_S and static const double RK_A[RK_S]"
+                                "[RK_S], RK_B[RK_S] */", tab)
+        source = source.replace('#include "kernel_constants.h"', kernel_constants.render())
+        for h in ("so3.h", "group_se3.h", "group_se2.h", "lie_series.h", "cf4.h", "rkmk.h"):
+            keep = h in headers or h in ("lie_series.h", "cf4.h", "rkmk.h")
+            source = source.replace(f'#include "{h}"', (KERNEL_DIR / h).read_text() if keep else "")
+        self.lib = ctypes.CDLL(str(build.build_shared(source, f"lie_harness_{group.lower()}")))
+        dbl = np.ctypeslib.ndpointer(np.float64, flags="C_CONTIGUOUS")
+        ints = np.ctypeslib.ndpointer(np.int32, flags="C_CONTIGUOUS")
+        self.lib.lie_cf4.argtypes = [dbl, ctypes.c_double, ctypes.c_long, dbl, dbl,
+                                     ctypes.c_void_p]
+        self.lib.lie_rk.argtypes = [dbl, ctypes.c_double, ctypes.c_long, dbl, ctypes.c_int,
+                                    ints, dbl, ctypes.c_void_p]
+        self.lib.lie_stage.argtypes = [dbl, dbl, dbl]
+        self.lib.lie_stage_jac.argtypes = [dbl, dbl, dbl]
+        self.G, self.mod, self.speed = G, GeodesicModule(G, name), SPEED[group]
+
+    def P(self, I, Iinv):  # noqa: E741
+        return np.ascontiguousarray(np.concatenate([I.ravel(), Iinv.ravel()]))
+
+    def run(self, method, y0, h, n, P, sens=False):
+        """``states`` (and with ``sens`` the full trivialised STM) of a C run."""
+        states = np.empty((n + 1, self.mod.N))
+        nt = self.mod.N_TRIV
+        stm = np.empty((nt, nt)) if sens else None
+        ptr = stm.ctypes.data if sens else None
+        if method == "cf4":
+            rc = self.lib.lie_cf4(np.ascontiguousarray(y0), h, n, P, states, ptr)
+        else:
+            cols = np.arange(nt if sens else 0, dtype=np.int32)
+            rc = self.lib.lie_rk(np.ascontiguousarray(y0), h, n, P, cols.size,
+                                 np.ascontiguousarray(cols), states, ptr)
+        assert rc == 0
+        return (states, stm) if sens else states
+
+
+@pytest.fixture(scope="module", params=list(GROUPS))
+def lie(request):
+    if not HAVE_CC:
+        pytest.skip("no C compiler (or SASAKI_BACKEND=numpy)")
+    return LieHarness(request.param)
+
+
+def _start(G, seed=5, speed=1.0):
+    rng = np.random.default_rng(seed)
+    g0 = G.exp(rng.normal(size=G.dim))
+    W0 = speed * rng.normal(size=G.dim)
+    return np.concatenate([g0.ravel(), W0])
+
+
+def _distance(G, ya, yb):
+    """``|log(g_a^{-1} g_b)|`` plus ``|W_a - W_b|``, the error of one state."""
+    nm = G.n_mat
+    ga, gb = ya[:nm].reshape(G.matrix_shape), yb[:nm].reshape(G.matrix_shape)
+    return (np.abs(G.log(G.between(ga, gb))).max() + np.abs(ya[nm:] - yb[nm:]).max())
+
+
+def test_the_harness_stage_map_is_the_numpy_one(lie):
+    I, Iinv = _metric(lie.G)  # noqa: E741
+    P = lie.P(I, Iinv)
+    for seed in range(5):
+        y = _start(lie.G, seed)
+        out = np.empty(lie.mod.N_STAGE)
+        lie.lib.lie_stage(y, P, out)
+        assert np.abs(out - lie.mod.stage(y, I, Iinv)).max() <= 1e-13
+        SJ = np.empty((lie.mod.N_STAGE, lie.mod.N_TRIV))
+        lie.lib.lie_stage_jac(y, P, SJ)
+        assert np.abs(SJ - lie.mod.stage_jacobian(y, I, Iinv)).max() <= 1e-13
+
+
+def test_c_kernels_match_the_numpy_references(lie):
+    """The same scheme in C and numpy: states to rounding, tangents to rounding."""
+    I, Iinv = _metric(lie.G)  # noqa: E741
+    P, y0, params = lie.P(I, Iinv), _start(lie.G), {"I": I, "Iinv": Iinv}
+    h, n = 0.05, 20
+    states, stm = lie.run("cf4", y0, h, n, P, sens=True)
+    ref, refstm = np_cf4.cf4_integrate(lie.mod, y0, h, n, params, sens=True)
+    assert np.abs(states - ref).max() <= 1e-12
+    assert np.abs(stm - refstm[-1]).max() <= 1e-11
+    states, stm = lie.run("rk8", y0, 4 * h, n // 4, P, sens=True)
+    cols = np.arange(lie.mod.N_TRIV)
+    ref, S = np_rkmk.rkmk_integrate(lie.mod, y0, 4 * h, n // 4, params, cols=cols)
+    assert np.abs(states - ref).max() <= 1e-12
+    assert np.abs(stm - S).max() <= 1e-11
+    # the vectorised partial steps of sasaki.integration agree with one step of each
+    Y = np.stack([y0, states[1]])
+    stage = lambda Z: lie.mod.stage(Z, I, Iinv)  # noqa: E731
+    rot, vec = lie.mod.ROT_OFFSETS, np.array(lie.mod.VEC_INDICES)
+    one = np_rkmk.rkmk_step(stage, Y, 4 * h, rot, vec, group=lie.G)
+    assert np.abs(one[0] - states[1]).max() <= 1e-12
+    one = np_cf4.cf4_step(stage, Y[:1], h, rot, vec, group=lie.G)
+    assert np.abs(one[0] - lie.run("cf4", y0, h, 1, P)[1]).max() <= 1e-13
+
+
+def _fitted_order(errs, ns):
+    slope = np.polyfit(np.log(ns), np.log(errs), 1)[0]
+    return -slope
+
+
+def test_cf4_is_order_4_and_rkmk8_order_8(lie):
+    """Errors at T = 2 against RKMK8 with 256 steps (error ~1e-15), fitted orders."""
+    I, Iinv = _metric(lie.G)  # noqa: E741
+    P, y0, T = lie.P(I, Iinv), _start(lie.G, speed=lie.speed), 2.0
+    ref = lie.run("rk8", y0, T / 256, 256, P)[-1]
+    ns4 = np.array([16, 32, 64, 128])
+    e4 = [_distance(lie.G, lie.run("cf4", y0, T / n, n, P)[-1], ref) for n in ns4]
+    ns8 = np.array([6, 8, 12, 16])
+    e8 = [_distance(lie.G, lie.run("rk8", y0, T / n, n, P)[-1], ref) for n in ns8]
+    p4, p8 = _fitted_order(e4, ns4), _fitted_order(e8, ns8)
+    assert 3.7 <= p4 <= 4.4, (p4, e4)
+    assert 7.3 <= p8 <= 9.0, (p8, e8)
+    assert max(e8) <= 1e-4 and min(e8) >= 1e-12, e8  # above rounding: the fit measures
+
+
+@pytest.mark.parametrize("method", ["cf4", "rk8"])
+def test_sensitivities_against_finite_differences(lie, method):
+    """Column k of the STM: d/ds of the final state, trivialised, for the start
+    ``(g0 exp(s e_k), W0)`` (k < dim) or ``(g0, W0 + s e_{k - dim})``."""
+    G = lie.G
+    I, Iinv = _metric(G)  # noqa: E741
+    P, y0 = lie.P(I, Iinv), _start(G)
+    h, n = (0.05, 20) if method == "cf4" else (0.25, 4)
+    states, stm = lie.run(method, y0, h, n, P, sens=True)
+    d, nm = G.dim, G.n_mat
+    g0 = y0[:nm].reshape(G.matrix_shape)
+    gT = states[-1, :nm].reshape(G.matrix_shape)
+    s = 1e-6
+    for k in range(2 * d):
+        ends = []
+        for sign in (1.0, -1.0):
+            y = y0.copy()
+            if k < d:
+                y[:nm] = (g0 @ G.exp(sign * s * np.eye(d)[k])).ravel()
+            else:
+                y[nm + k - d] += sign * s
+            ends.append(lie.run(method, y, h, n, P)[-1])
+        theta = [G.log(G.between(gT, e[:nm].reshape(G.matrix_shape))) for e in ends]
+        fd = np.concatenate([(theta[0] - theta[1]) / (2 * s),
+                             (ends[0][nm:] - ends[1][nm:]) / (2 * s)])
+        assert np.abs(fd - stm[:, k]).max() <= 1e-7 * max(1.0, np.abs(stm[:, k]).max()), k
+
+
+def test_spatial_momentum_is_conserved_and_the_flow_matches_lie_flow(lie):
+    """``Ad_{g^-1}^T I W`` along RKMK8: constant to integration accuracy (its drift
+    falls by >= 2^7 when h halves, until rounding); the end pose that of
+    :func:`sasaki.lie_flow.integrate_geodesic` (RKMK4, fine steps) to its accuracy."""
+    G = lie.G
+    I, Iinv = _metric(G)  # noqa: E741
+    P, y0, T = lie.P(I, Iinv), _start(G), 3.0
+    nm = G.n_mat
+
+    def drift(n):
+        states = lie.run("rk8", y0, T / n, n, P)
+        g = states[:, :nm].reshape((-1,) + G.matrix_shape)
+        mu = np.einsum("kji,jl,kl->ki", G.adjoint(G.inverse(g)), I, states[:, nm:])
+        return np.abs(mu - mu[0]).max(), states
+
+    d1, _ = drift(12)
+    d2, states = drift(24)
+    assert d2 <= 1e-7 and (d2 <= d1 / 128 or d2 <= 1e-12), (d1, d2)
+    fine = lie.run("rk8", y0, T / 48, 48, P)[-1]
+    flow = integrate_geodesic(G, I, y0[:nm].reshape(G.matrix_shape), y0[nm:], T, 2000)
+    # RKMK4 at h = 1.5e-3: ~1e-11 (1e-10 at half the steps)
+    assert np.abs(flow.g[-1].ravel() - fine[:nm]).max() <= 1e-10
+    assert np.abs(flow.xi[-1] - fine[nm:]).max() <= 1e-10
+
+
+def test_metric_parameters_of_a_group_system_are_validated():
+    """``I`` symmetric positive definite ``d x d`` (a one-line error naming it),
+    ``Iinv`` computed, or checked when given."""
+    from sasaki.dynamics import check_params
+    from sasaki.errors import InputError
+
+    G = SE3()
+    I, Iinv = _metric(G)  # noqa: E741
+    out = check_params("se3_cubic", {"I": I})
+    assert np.abs(out["I"] @ out["Iinv"] - np.eye(6)).max() <= 1e-12
+    assert np.array_equal(check_params("se3_cubic", {"I": I, "Iinv": Iinv})["Iinv"], Iinv)
+    bad = I.copy()
+    bad[0, 1] += 1.0
+    for value, match in ((bad, "I must be symmetric"), (np.eye(3), r"shape \(6, 6\)"),
+                         (-np.eye(6), "I must be positive definite")):
+        with pytest.raises(InputError, match=match) as e:
+            check_params("se3_cubic", {"I": value})
+        assert "\n" not in str(e.value)
+    with pytest.raises(InputError, match="Iinv must be the inverse of I"):
+        check_params("se3_cubic", {"I": I, "Iinv": 2 * Iinv})
+    with pytest.raises(TypeError, match="missing parameter 'I'"):
+        check_params("se2_cubic", {})
+    eps = check_params("se2_cubic_tension", {"I": _metric(SE2())[0], "eps": 0.5})["eps"]
+    assert eps == 0.5
