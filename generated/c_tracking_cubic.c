@@ -5,7 +5,7 @@
  * left-trivialised size 23 (each R: 9 entries -> 3 coordinates theta,
  * dR = R hat(theta)).  Compile as C99 with: -std=c99 -O2 -fPIC -shared -ffp-contract=off -fno-strict-aliasing (never -ffast-math).
  *
- * Exported (all arrays double, row-major, J/Jinv 3x3 = 9 entries):
+ * Exported (all arrays double, row-major, J/Jinv the metric J/Jinv, 3x3 = 9 entries):
  *   void tracking_cubic_rhs(y[35], J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, out[35])
  *   void tracking_cubic_jac(y[35], J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, out[35*35])
  *   int  tracking_cubic_cf4(y0, t0, h, n_steps, J, Jinv, C, K, k_R, k_Omega, k_tau, M_max, states[(n_steps+1)*35])
@@ -26,7 +26,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "96d39c7f05b042ebaa0b9e3c2288f8323eb4e85236e7d4b898f9a6464a04efe7"
+#define SASAKI_SOURCE_SHA256 "cb78ae41a2afd01914fd999ee96c8c765b059608e7e97be338c062fb96a4b99c"
 
 #define N 35
 #define NT 23
@@ -5328,36 +5328,14 @@ static const double CF4_O2[4] = {-0.08333333333333333, 0.16666666666666666, 0.16
 /* the vector part's weights: rk.b */
 static const double CF4_OV[4] = {0.16666666666666666, 0.3333333333333333, 0.3333333333333333, 0.16666666666666666};
 
-/* The group of the shooting unknowns (templates/c/kernels/group_so3.h): SO(3).
- * Static C99, inlined verbatim into every generated c_<name>.c by
- * templates/c/system.c.jinja ahead of the other kernels (after the block of
- * templates/c/kernel_constants.c.jinja); the including file provides <math.h> and
- * <string.h>.  Its Python twin is sasaki.group.SO3, which delegates to sasaki/so3.py.
- *
- * Two layers:
- *  - the SO(3) primitives so3_* (the exponential's coefficients shared with the right
- *    Jacobian, 3 x 3 products, J_r^{-1}'s coefficient and its derivative), which the
- *    integrators (kernels/cf4.h, kernels/rkmk.h) call per rotation field of a
- *    product state;
- *  - the group seam grp_*, the only names kernels/shoot.h calls: one element g of
- *    the group, stored as GRP_NMAT row-major entries at the start of the state, and
- *    its algebra, GRP_DIM coordinates (the hat map of sasaki.layouts).  A second
- *    group is a second header defining the same GRP_* sizes and grp_* functions
- *    (docs/architecture.md, "A new group").
- *
- *   grp_exp(a, E)           E = exp(a)
- *   grp_log(Q, x)           x = log(Q), principal
- *   grp_between(A, B, Q)    Q = A^{-1} B
- *   grp_rmul_exp(g, a, out) out = g exp(a)  (the node update of sh_apply)
- *   grp_adjoint(Q, Ad)      Ad = Ad_Q, GRP_DIM x GRP_DIM: exp(Ad_Q a) = Q exp(a) Q^{-1}
- *   grp_jr_inv(x, Jm)       J_r(x)^{-1}: d log(A exp(t)) = J_r^{-1}(log A) t
- *   grp_jl_inv(x, Jm)       J_l(x)^{-1}: d log(exp(t) A) = J_l^{-1}(log A) t
- *   grp_reorthonormalise(g) one Newton-Schulz step back onto the group, in place
- * Every matrix is row-major. */
-
-/* the algebra's dimension and the entries of a group element's matrix */
-#define GRP_DIM 3
-#define GRP_NMAT 9
+/* The SO(3) primitives (templates/c/kernels/so3.h): static C99, inlined verbatim into
+ * every generated c_<name>.c of a group built on rotations (SO(3) and SE(3)) by
+ * templates/c/system.c.jinja, ahead of its group header (kernels/group_so3.h,
+ * kernels/group_se3.h); the including file provides <math.h> and <string.h>.  Their
+ * Python twin is sasaki/so3.py: the exponential's coefficients shared with the right
+ * Jacobian, 3 x 3 products, the logarithm with its near-pi branch, J_r^{-1}'s
+ * coefficient and its derivative, one Newton-Schulz step.  Every matrix is
+ * row-major. */
 
 /* sum_k (-1)^k t2^k / (2k+m)!, k = 0..7, for t2 < 0.25 (truncation < 1e-19),
  * k = 0..3 below t2 = 1e-3 (truncation < t2^4 / 9! < 3e-18; a CF4 step's
@@ -5548,6 +5526,49 @@ static void so3_reorthonormalise(double* R)
     memcpy(R, Rn, sizeof Rn);
 }
 
+/* The group of a system (templates/c/kernels/group_so3.h): SO(3).
+ * Static C99, inlined verbatim into every generated c_<name>.c of an SO(3) system by
+ * templates/c/system.c.jinja ahead of the other kernels (after the block of
+ * templates/c/kernel_constants.c.jinja and the SO(3) primitives of kernels/so3.h);
+ * the including file provides <math.h> and <string.h>.  Its Python twin is
+ * sasaki.group.SO3, which delegates to sasaki/so3.py.
+ *
+ * The group seam: one element g of the group, stored as GRP_NMAT row-major entries
+ * (at the start of the state for kernels/shoot.h; at ROT_OFF[r] for each group field
+ * of the integrators), and its algebra, GRP_DIM coordinates (the hat map of
+ * sasaki.layouts).  Another group is another header defining the same GRP_* sizes,
+ * grp_* functions and the types grp_factor and grp_dexpinv_w (kernels/group_se3.h,
+ * kernels/group_se2.h; docs/architecture.md, "A new group").
+ *
+ * What kernels/shoot.h calls:
+ *   grp_exp(a, E)           E = exp(a)
+ *   grp_log(Q, x)           x = log(Q), principal
+ *   grp_between(A, B, Q)    Q = A^{-1} B
+ *   grp_rmul_exp(g, a, out) out = g exp(a)  (the node update of sh_apply)
+ *   grp_adjoint(Q, Ad)      Ad = Ad_Q, GRP_DIM x GRP_DIM: exp(Ad_Q a) = Q exp(a) Q^{-1}
+ *   grp_jr_inv(x, Jm)       J_r(x)^{-1}: d log(A exp(t)) = J_r^{-1}(log A) t
+ *   grp_jl_inv(x, Jm)       J_l(x)^{-1}: d log(exp(t) A) = J_l^{-1}(log A) t
+ *   grp_reorthonormalise(g) one Newton-Schulz step back onto the group, in place
+ * What the integrators (kernels/cf4.h, kernels/rkmk.h) step each group field with:
+ *   grp_mul(A, B, C)                    C = A B (C may not alias A or B)
+ *   grp_factor_exp(a, tangent, f)       f->E = exp(a); with tangent != 0 also what
+ *                                       grp_factor_tangent needs (J_r(a))
+ *   grp_factor_tangent(f, th, da, nc, out)
+ *                                       the trivialised tangent through g -> g exp(a):
+ *                                       out = Ad_{exp(a)}^{-1} th + J_r(a) da, for nc
+ *                                       columns (th, da, out: GRP_DIM rows of stride nc)
+ *   grp_dexpinv(u, w, tangent, K, ws)   K = dexp_{-u}^{-1}(w) = J_r(u)^{-1} w (RKMK's
+ *                                       u' of g exp(u(t)), gdot = g hat(w))
+ *   grp_dexpinv_jac(u, w, ws)           after grp_dexpinv with tangent: the Jacobians
+ *                                       of K in w and in u
+ *   grp_dexpinv_tangent(ws, du, dw)     dw <- dK = (dK/dw) dw + (dK/du) du, in place
+ * On SO(3) every one of them is the closed form (the formulas of kernels/rkmk.h).
+ * Every matrix is row-major. */
+
+/* the algebra's dimension and the entries of a group element's matrix */
+#define GRP_DIM 3
+#define GRP_NMAT 9
+
 /* ------------------------------------------------------------------------
  * The group seam (the header comment): what kernels/shoot.h calls
  * ------------------------------------------------------------------------ */
@@ -5603,18 +5624,146 @@ static void grp_reorthonormalise(double* g)
     so3_reorthonormalise(g);
 }
 
+
+/* ------------------------------------------------------------------------
+ * The step primitives of the integrators (the header comment): on SO(3) the
+ * closed forms, E^T for Ad_{exp(a)}^{-1} and the J_r(u)^{-1} of kernels/rkmk.h
+ * ------------------------------------------------------------------------ */
+
+typedef struct {
+    double E[9];  /* exp(a) */
+    double Jr[9]; /* J_r(a), with tangent */
+} grp_factor;
+
+static void grp_mul(const double* A, const double* B, double* C)
+{
+    so3_mul(A, B, C);
+}
+
+static void grp_factor_exp(const double* a, int tangent, grp_factor* f)
+{
+    double s1, s2, s3;
+    so3_coeffs(a, &s1, &s2, tangent ? &s3 : 0);
+    so3_exp(a, s1, s2, f->E);
+    if (tangent)
+        so3_jr(a, s2, s3, f->Jr);
+}
+
+/* out = E^T th + Jr da (Ad_E = E on so(3)) */
+static void grp_factor_tangent(const grp_factor* f, const double* th, const double* da, int nc,
+                               double* out)
+{
+    const double* E = f->E;
+    const double* Jr = f->Jr;
+    for (int q = 0; q < 3; ++q)
+        for (int col = 0; col < nc; ++col)
+            out[q * nc + col] = E[q] * th[col] + E[3 + q] * th[nc + col]
+                              + E[6 + q] * th[2 * nc + col]
+                              + Jr[3 * q] * da[col] + Jr[3 * q + 1] * da[nc + col]
+                              + Jr[3 * q + 2] * da[2 * nc + col];
+}
+
+/* d(s) of J_r(u)^{-1} alone (the plain step): for s < 1e-2, the stage increments of any reasonable
+ * step, 6 terms already truncate below 1e-19 */
+static double so3_jrinv_d0(double s)
+{
+    const int top = s < 1e-2 ? 5 : 11;
+    if (s < 1.0) {
+        double p = SO3_JRINV_D[top];
+        for (int k = top - 1; k >= 0; --k)
+            p = SO3_JRINV_D[k] + s * p;
+        return p;
+    }
+    const double t = sqrt(s);
+    return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
+}
+
+typedef struct {
+    double d, dd; /* d(s) and d'(s) of J_r(u)^{-1}, s = |u|^2 */
+    double Ji[9]; /* J_r(u)^{-1} */
+    double D[9];  /* d/du [J_r(u)^{-1} w] */
+} grp_dexpinv_w;
+
+/* K = w + (u x w)/2 + d (u x (u x w)) */
+static void grp_dexpinv(const double* u, const double* w, int tangent, double* K,
+                        grp_dexpinv_w* ws)
+{
+    const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    double d, dd = 0.0;
+    if (tangent)
+        so3_jrinv_d(uu, &d, &dd);
+    else
+        d = so3_jrinv_d0(uu);
+    const double w1[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
+                          u[0] * w[1] - u[1] * w[0]};
+    const double w2[3] = {u[1] * w1[2] - u[2] * w1[1], u[2] * w1[0] - u[0] * w1[2],
+                          u[0] * w1[1] - u[1] * w1[0]};
+    for (int q = 0; q < 3; ++q)
+        K[q] = w[q] + 0.5 * w1[q] + d * w2[q];
+    ws->d = d;
+    ws->dd = dd;
+}
+
+/* Ji and D of kernels/rkmk.h's header */
+static void grp_dexpinv_jac(const double* u, const double* w, grp_dexpinv_w* ws)
+{
+    const double d = ws->d, dd = ws->dd;
+    const double uw = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
+    const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
+    double w2[3];
+    double* Ji = ws->Ji;
+    double* D = ws->D;
+    for (int q = 0; q < 3; ++q)
+        w2[q] = u[q] * uw - w[q] * uu; /* u x (u x w) */
+    /* Ji = J_r(u)^{-1} = I + hat(u)/2 + d (u u^T - |u|^2 I) */
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            Ji[3 * i + k] = (i == k ? 1.0 - d * uu : 0.0) + d * u[i] * u[k];
+    Ji[1] -= 0.5 * u[2];
+    Ji[2] += 0.5 * u[1];
+    Ji[3] += 0.5 * u[2];
+    Ji[5] -= 0.5 * u[0];
+    Ji[6] -= 0.5 * u[1];
+    Ji[7] += 0.5 * u[0];
+    for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < 3; ++k)
+            D[3 * i + k] = (i == k ? d * uw : 0.0) + d * (u[i] * w[k] - 2.0 * w[i] * u[k])
+                         + 2.0 * dd * w2[i] * u[k];
+    D[1] += 0.5 * w[2];
+    D[2] -= 0.5 * w[1];
+    D[3] -= 0.5 * w[2];
+    D[5] += 0.5 * w[0];
+    D[6] += 0.5 * w[1];
+    D[7] -= 0.5 * w[0];
+}
+
+static void grp_dexpinv_tangent(const grp_dexpinv_w* ws, const double* du, double* dw)
+{
+    const double* Ji = ws->Ji;
+    const double* D = ws->D;
+    const double o0 = dw[0], o1 = dw[1], o2 = dw[2];
+    for (int q = 0; q < 3; ++q)
+        dw[q] = Ji[3 * q] * o0 + Ji[3 * q + 1] * o1 + Ji[3 * q + 2] * o2
+              + D[3 * q] * du[0] + D[3 * q + 1] * du[1] + D[3 * q + 2] * du[2];
+}
+
 /* CF4 kernel (templates/c/kernels/cf4.h): static C99, inlined verbatim into every
  * generated c_<name>.c by templates/c/system.c.jinja, which exports its entry points.
  * The including file provides <math.h>, <string.h>, <time.h> (with
  * _POSIX_C_SOURCE >= 199309L, for clock_gettime) and the system:
- *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; rotations, vectors),
+ *   N, NT, NG, NROT, NV (state, trivialised, stage-map sizes; group fields, vectors),
  *   ROT_OFF[NROT], ROT_TOFF[NROT], VEC_IDX[NV], VEC_TIDX[NV] (offsets in y and in
  *   the trivialised tangent), and the generated stage map
  *   eval_stage(y[N], P, g[NG]) and its Jacobian eval_stage_jac(y[N], P, SJ[NG*NT]);
  * and the block of templates/c/kernel_constants.c.jinja: the return statuses
  * STATUS_<NAME> (sasaki.status.Status) and CF4's coefficients CF4_S2 .. CF4_OV
  * (sasaki.tableaux.CF4), rendered from their one home by make derive; and, before
- * this header, kernels/group_so3.h (the SO(3) primitives so3_* it steps with). */
+ * this header, the group header kernels/group_<g>.h (GRP_DIM, GRP_NMAT and the step
+ * primitives grp_factor_exp, grp_mul, grp_factor_tangent, grp_reorthonormalise it
+ * steps each of the NROT group fields with: GRP_NMAT entries at ROT_OFF[r] of y,
+ * GRP_DIM trivialised coordinates at ROT_TOFF[r], GRP_DIM stage-map entries at
+ * GRP_DIM r).  The formulas below are SO(3)'s; on another group the same with its
+ * exp, Ad and J_r. */
 
 /* ------------------------------------------------------------------------
  * CF4: the fourth-order commutator-free Lie-group method of Celledoni,
@@ -5726,7 +5875,7 @@ static int cf4_terms(const cf4_stage* st, const double* c, int off, const double
     return nj;
 }
 
-/* rotations of ydst = rotations of ybase times exp(h sum_j c_j omega_j) */
+/* group fields of ydst = those of ybase times exp(h sum_j c_j omega_j) */
 static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_stage* st,
                            const double* c, double h, int nc, double* ydst, double* Tdst)
 {
@@ -5734,41 +5883,33 @@ static void cf4_rot_factor(const double* ybase, const double* Tbase, const cf4_s
     double w[4];
     const int nj = cf4_terms(st, c, 0, g, w);
     for (int r = 0; r < NROT; ++r) {
-        double a[3], s1, s2, s3, E[9], Rn[9], Jr[9];
-        for (int q = 0; q < 3; ++q) {
-            double acc = w[0] * g[0][3 * r + q];
+        double a[GRP_DIM], Rn[GRP_NMAT];
+        grp_factor f;
+        for (int q = 0; q < GRP_DIM; ++q) {
+            double acc = w[0] * g[0][GRP_DIM * r + q];
             for (int m = 1; m < nj; ++m)
-                acc += w[m] * g[m][3 * r + q];
+                acc += w[m] * g[m][GRP_DIM * r + q];
             a[q] = acc * h;
         }
-        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
-        so3_exp(a, s1, s2, E);
-        so3_mul(ybase + ROT_OFF[r], E, Rn);
+        grp_factor_exp(a, nc != 0, &f);
+        grp_mul(ybase + ROT_OFF[r], f.E, Rn);
         memcpy(ydst + ROT_OFF[r], Rn, sizeof Rn);
         if (nc == 0)
             continue;
-        so3_jr(a, s2, s3, Jr);
-        /* dc = h sum_j c_j d(omega_j), 3 x nc */
-        double dc[3 * NT];
-        for (int q = 0; q < 3 * nc; ++q)
+        /* dc = h sum_j c_j d(omega_j), GRP_DIM x nc */
+        double dc[GRP_DIM * NT];
+        for (int q = 0; q < GRP_DIM * nc; ++q)
             dc[q] = 0.0;
         for (int j = 0; j < 4; ++j) {
             if (c[j] == 0.0)
                 continue;
             const double wj = h * c[j];
-            const double* src = st[j].dg + 3 * r * nc;
-            for (int q = 0; q < 3 * nc; ++q)
+            const double* src = st[j].dg + GRP_DIM * r * nc;
+            for (int q = 0; q < GRP_DIM * nc; ++q)
                 dc[q] += wj * src[q];
         }
-        /* theta' = E^T theta + Jr dc */
-        const double* th = Tbase + ROT_TOFF[r] * nc;
-        double* out = Tdst + ROT_TOFF[r] * nc;
-        for (int q = 0; q < 3; ++q)
-            for (int col = 0; col < nc; ++col)
-                out[q * nc + col] = E[q] * th[col] + E[3 + q] * th[nc + col]
-                                  + E[6 + q] * th[2 * nc + col]
-                                  + Jr[3 * q] * dc[col] + Jr[3 * q + 1] * dc[nc + col]
-                                  + Jr[3 * q + 2] * dc[2 * nc + col];
+        /* theta' = Ad_{exp(a)}^{-1} theta + Jr dc */
+        grp_factor_tangent(&f, Tbase + ROT_TOFF[r] * nc, dc, nc, Tdst + ROT_TOFF[r] * nc);
     }
 }
 
@@ -5778,7 +5919,7 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
 {
     const double* g[4];
     double w[4];
-    const int nj = cf4_terms(st, c, 3 * NROT, g, w);
+    const int nj = cf4_terms(st, c, GRP_DIM * NROT, g, w);
     for (int q = 0; q < NV; ++q) {
         double acc = w[0] * g[0][q];
         for (int m = 1; m < nj; ++m)
@@ -5796,18 +5937,18 @@ static void cf4_vec_update(const double* ybase, const double* Tbase, const cf4_s
             if (c[j] == 0.0)
                 continue;
             const double wj = h * c[j];
-            const double* src = st[j].dg + (3 * NROT + q) * nc;
+            const double* src = st[j].dg + (GRP_DIM * NROT + q) * nc;
             for (int col = 0; col < nc; ++col)
                 out[col] += wj * src[col];
         }
     }
 }
 
-/* R <- R (3 I - R^T R)/2 for every rotation field */
+/* every group field one Newton-Schulz step back onto the group (SO(3): R <- R (3 I - R^T R)/2) */
 static void cf4_reorthogonalise(double* y)
 {
     for (int r = 0; r < NROT; ++r)
-        so3_reorthonormalise(y + ROT_OFF[r]);
+        grp_reorthonormalise(y + ROT_OFF[r]);
 }
 
 /* 1 if n_steps < 0, nc is not in 0..NT or a column index cols[c] is out of range */
@@ -6055,29 +6196,33 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
 
 /* RKMK kernel (templates/c/kernels/rkmk.h): static C99, inlined verbatim into every
  * generated c_<name>.c after kernels/cf4.h (it reuses cf4_reorthogonalise, bad_cols,
- * and the SO(3) primitives of kernels/group_so3.h: so3_coeffs, so3_exp, so3_jr,
- * so3_mul, so3_jrinv_d and the table SO3_JRINV_D).  Besides what cf4.h needs, the
- * including file defines
+ * and the step primitives of the group header, kernels/group_<g>.h: grp_factor_exp,
+ * grp_mul, grp_factor_tangent, grp_dexpinv, grp_dexpinv_jac, grp_dexpinv_tangent).
+ * Besides what cf4.h needs, the including file defines
  *   RK_S         the number of stages of the tableau,
- *   RK_ROT_FREE  1 if the stage map reads no rotation (a left-invariant system): the
+ *   RK_ROT_FREE  1 if the stage map reads no group entry (a left-invariant system): the
  *                stages then need only the algebra increments u_i, not
- *                R_i = R exp(hat(u_i)) or their tangents; else 0,
+ *                g_i = g exp(hat(u_i)) or their tangents; else 0,
  * before this header, and rk_sj_matvec, rk_increment, rk_dincrement (declared
  * below) after it. */
 
 /* ------------------------------------------------------------------------
  * RKMK: Runge-Kutta-Munthe-Kaas on an explicit tableau of RK_S stages (the
  * generated code supplies DOP853 of sasaki/tableaux.py, order 8: RKMK8).  For
- * one step from (R, v) every rotation is written R exp(hat(u(t))) with
+ * one step from (R, v) every group field is written R exp(hat(u(t))) with
  * u(0) = 0, so that (Rdot = R hat(omega))
- *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega,
- * exactly (the closed form of SO(3), no truncated commutator series), and
+ *   u' = dexp_{-u}^{-1}(omega) = J_r(u)^{-1} omega
+ * (grp_dexpinv of the group header: on SO(3) exactly, the closed form below, no
+ * truncated commutator series; on SE(3) and SE(2) the Bernoulli series through
+ * ad_u^8, kernels/lie_series.h, which keeps the order 8 of the tableau), and
  * (u, v) is a Euclidean ODE to which the tableau applies unchanged:
  *   u_i = h sum_j a_ij K_j,   R_i = R exp(hat(u_i)),   v_i = v + h sum_j a_ij k_j,
  *   K_i = J_r(u_i)^{-1} omega(R_i, v_i),   k_i = f_v(R_i, v_i),
  *   R' = R exp(h sum_j b_j K_j),   v' = v + h sum_j b_j k_j.
  * The order is the tableau's (Munthe-Kaas 1998), and R stays on SO(3) to
  * round-off (each step ends with the Newton-Schulz step of the CF4 kernel).
+ * The formulas below are SO(3)'s, R a rotation and theta, u, omega 3-vectors; on
+ * another group the same with its Ad, J_r and dexp^{-1} (the group header).
  * At 1e-10 on the paper's nominal trajectories it needs about 30x fewer
  * steps than CF4 (12x fewer stage evaluations).
  *
@@ -6094,34 +6239,18 @@ static int cf4_located(const double* y0, double h, long n_steps, const double* P
  * and d(omega_i), dk_i from the generated stage Jacobian.
  * ------------------------------------------------------------------------ */
 
-/* d(s) of J_r(u)^{-1} alone (the plain step; the table SO3_JRINV_D of
- * kernels/group_so3.h): for s < 1e-2, the stage increments of any reasonable
- * step, 6 terms already truncate below 1e-19 */
-static double so3_jrinv_d0(double s)
-{
-    const int top = s < 1e-2 ? 5 : 11;
-    if (s < 1.0) {
-        double p = SO3_JRINV_D[top];
-        for (int k = top - 1; k >= 0; --k)
-            p = SO3_JRINV_D[k] + s * p;
-        return p;
-    }
-    const double t = sqrt(s);
-    return 1.0 / s - sin(t) / (1.0 - cos(t)) / (2.0 * t);
-}
-
 /* Tangents are stored direction-major: direction c of a tangent X is the
  * contiguous row X[c * NT .. c * NT + NT) (X[c * NG ..] for stage maps). */
 typedef struct {
-    double y[N];             /* stage state */
-    double g[NG];            /* stage map: omegas, then vector rhs */
-    double u[3 * NROT];      /* algebra increments u_i of the rotations */
-    double T[NT * NT];       /* tangent of the stage state, nc x NT */
-    double du[NT * 3 * NROT]; /* tangent of u_i, nc x 3 NROT */
+    double y[N];                    /* stage state */
+    double g[NG];                   /* stage map: the group fields' velocities, then vector rhs */
+    double u[GRP_DIM * NROT];       /* algebra increments u_i of the group fields */
+    double T[NT * NT];              /* tangent of the stage state, nc x NT */
+    double du[NT * GRP_DIM * NROT]; /* tangent of u_i, nc x GRP_DIM NROT */
 } rk_stage;
 
 /* the stage slopes, contiguous (the combinations read them all, stage after stage):
- * K[i] = J_r(u_i)^{-1} omega_i per rotation, then k_i; dK[i] its tangent, nc x NG */
+ * K[i] = J_r(u_i)^{-1} omega_i per group field, then k_i; dK[i] its tangent, nc x NG */
 typedef struct {
     double K[RK_S][NG];
     double dK[RK_S][NT * NG];
@@ -6140,28 +6269,25 @@ static void rk_dincrement(const rk_work* wk, int i, double h, int m, double* res
 
 /* ydst (and Tdst, u_out, du_out) from y, Phi and h sum_{j < i} a_ij K_j (stage i; i = RK_S:
  * the step's weights b); with
- * full = 0 the rotation entries of ydst and their tangents are not formed */
+ * full = 0 the group entries of ydst and their tangents are not formed */
 static void rk_combine(const double* y, const double* Phi, const rk_work* wk, int stage, double h,
                        int nc, int full, double* ydst, double* Tdst, double* u_out,
                        double* du_out)
 {
-    double inc[NG], E[NROT][9], Jr[NROT][9];
+    double inc[NG];
+    grp_factor f[NROT];
     rk_increment(wk, stage, h, inc);
     for (int r = 0; r < NROT; ++r) {
-        const double* a = inc + 3 * r;
-        for (int q = 0; q < 3; ++q)
-            u_out[3 * r + q] = a[q];
+        const double* a = inc + GRP_DIM * r;
+        for (int q = 0; q < GRP_DIM; ++q)
+            u_out[GRP_DIM * r + q] = a[q];
         if (!full)
             continue;
-        double s1, s2, s3;
-        so3_coeffs(a, &s1, &s2, nc ? &s3 : 0);
-        so3_exp(a, s1, s2, E[r]);
-        if (nc)
-            so3_jr(a, s2, s3, Jr[r]);
-        so3_mul(y + ROT_OFF[r], E[r], ydst + ROT_OFF[r]);
+        grp_factor_exp(a, nc != 0, &f[r]);
+        grp_mul(y + ROT_OFF[r], f[r].E, ydst + ROT_OFF[r]);
     }
     for (int q = 0; q < NV; ++q)
-        ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[3 * NROT + q];
+        ydst[VEC_IDX[q]] = y[VEC_IDX[q]] + inc[GRP_DIM * NROT + q];
     if (nc == 0)
         return;
     double dinc[NT * NG];
@@ -6171,46 +6297,25 @@ static void rk_combine(const double* y, const double* Phi, const rk_work* wk, in
         const double* base = Phi + c * NT;
         double* out = Tdst + c * NT;
         for (int r = 0; r < NROT; ++r) {
-            const double* du = dc + 3 * r;
-            for (int q = 0; q < 3; ++q)
-                du_out[c * 3 * NROT + 3 * r + q] = du[q];
-            if (!full)
-                continue;
-            const double* th = base + ROT_TOFF[r];
-            for (int q = 0; q < 3; ++q)
-                out[ROT_TOFF[r] + q] = E[r][q] * th[0] + E[r][3 + q] * th[1] + E[r][6 + q] * th[2]
-                                     + Jr[r][3 * q] * du[0] + Jr[r][3 * q + 1] * du[1]
-                                     + Jr[r][3 * q + 2] * du[2];
+            const double* du = dc + GRP_DIM * r;
+            for (int q = 0; q < GRP_DIM; ++q)
+                du_out[c * GRP_DIM * NROT + GRP_DIM * r + q] = du[q];
+            if (full)
+                grp_factor_tangent(&f[r], base + ROT_TOFF[r], du, 1, out + ROT_TOFF[r]);
         }
         for (int q = 0; q < NV; ++q)
-            out[VEC_TIDX[q]] = base[VEC_TIDX[q]] + dc[3 * NROT + q];
+            out[VEC_TIDX[q]] = base[VEC_TIDX[q]] + dc[GRP_DIM * NROT + q];
     }
 }
 
 /* the stage map at s->y, K = K_i, and (nc > 0) their tangents dK */
 static void rk_eval(rk_stage* s, double* K, double* dK, const double* P, int nc, double* SJ)
 {
+    grp_dexpinv_w ws[NROT];
     eval_stage(s->y, P, s->g);
-    double dcoef[NROT], ddcoef[NROT];
-    for (int r = 0; r < NROT; ++r) {
-        const double* u = s->u + 3 * r;
-        const double* w = s->g + 3 * r;
-        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-        double d, dd = 0.0;
-        if (nc)
-            so3_jrinv_d(uu, &d, &dd);
-        else
-            d = so3_jrinv_d0(uu);
-        const double w1[3] = {u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2],
-                              u[0] * w[1] - u[1] * w[0]};
-        const double w2[3] = {u[1] * w1[2] - u[2] * w1[1], u[2] * w1[0] - u[0] * w1[2],
-                              u[0] * w1[1] - u[1] * w1[0]};
-        for (int q = 0; q < 3; ++q)
-            K[3 * r + q] = w[q] + 0.5 * w1[q] + d * w2[q];
-        dcoef[r] = d;
-        ddcoef[r] = dd;
-    }
-    for (int q = 3 * NROT; q < NG; ++q)
+    for (int r = 0; r < NROT; ++r)
+        grp_dexpinv(s->u + GRP_DIM * r, s->g + GRP_DIM * r, nc, K + GRP_DIM * r, &ws[r]);
+    for (int q = GRP_DIM * NROT; q < NG; ++q)
         K[q] = s->g[q];
     if (nc == 0)
         return;
@@ -6218,43 +6323,10 @@ static void rk_eval(rk_stage* s, double* K, double* dK, const double* P, int nc,
     for (int c = 0; c < nc; ++c)
         rk_sj_matvec(SJ, s->T + c * NT, dK + c * NG);
     for (int r = 0; r < NROT; ++r) {
-        const double* u = s->u + 3 * r;
-        const double* w = s->g + 3 * r;
-        const double d = dcoef[r], dd = ddcoef[r];
-        const double uw = u[0] * w[0] + u[1] * w[1] + u[2] * w[2];
-        const double uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
-        double w2[3], Ji[9], D[9];
-        for (int q = 0; q < 3; ++q)
-            w2[q] = u[q] * uw - w[q] * uu; /* u x (u x w) */
-        /* Ji = J_r(u)^{-1} = I + hat(u)/2 + d (u u^T - |u|^2 I) */
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                Ji[3 * i + k] = (i == k ? 1.0 - d * uu : 0.0) + d * u[i] * u[k];
-        Ji[1] -= 0.5 * u[2];
-        Ji[2] += 0.5 * u[1];
-        Ji[3] += 0.5 * u[2];
-        Ji[5] -= 0.5 * u[0];
-        Ji[6] -= 0.5 * u[1];
-        Ji[7] += 0.5 * u[0];
-        /* D (header) */
-        for (int i = 0; i < 3; ++i)
-            for (int k = 0; k < 3; ++k)
-                D[3 * i + k] = (i == k ? d * uw : 0.0) + d * (u[i] * w[k] - 2.0 * w[i] * u[k])
-                             + 2.0 * dd * w2[i] * u[k];
-        D[1] += 0.5 * w[2];
-        D[2] -= 0.5 * w[1];
-        D[3] -= 0.5 * w[2];
-        D[5] += 0.5 * w[0];
-        D[6] += 0.5 * w[1];
-        D[7] -= 0.5 * w[0];
-        for (int c = 0; c < nc; ++c) {
-            double* dw = dK + c * NG + 3 * r; /* holds d(omega_i) */
-            const double* du = s->du + c * 3 * NROT + 3 * r;
-            const double o0 = dw[0], o1 = dw[1], o2 = dw[2];
-            for (int q = 0; q < 3; ++q)
-                dw[q] = Ji[3 * q] * o0 + Ji[3 * q + 1] * o1 + Ji[3 * q + 2] * o2
-                      + D[3 * q] * du[0] + D[3 * q + 1] * du[1] + D[3 * q + 2] * du[2];
-        }
+        grp_dexpinv_jac(s->u + GRP_DIM * r, s->g + GRP_DIM * r, &ws[r]);
+        for (int c = 0; c < nc; ++c) /* dK holds d(omega_i) */
+            grp_dexpinv_tangent(&ws[r], s->du + c * GRP_DIM * NROT + GRP_DIM * r,
+                                dK + c * NG + GRP_DIM * r);
     }
 }
 
@@ -6262,7 +6334,7 @@ static void rk_eval(rk_stage* s, double* K, double* dK, const double* P, int nc,
 static void rk_step(const double* y, const double* Phi, double h, const double* P, int nc,
                     double* ynew, double* Phinew, rk_work* wk, double* SJ)
 {
-    double u[3 * NROT], du[NT * 3 * NROT];
+    double u[GRP_DIM * NROT], du[NT * GRP_DIM * NROT];
     for (int i = 0; i < RK_S; ++i) {
         rk_stage* s = wk->st + i;
         rk_combine(y, Phi, wk, i, h, nc, !RK_ROT_FREE, s->y, s->T, s->u, s->du);

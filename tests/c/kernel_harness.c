@@ -71,6 +71,16 @@ void toy_group(const double* a, const double* b, double* out)
     grp_reorthonormalise(out + 57);
 }
 
+/* RKMK's slope of group_so3.h, K = J_r(u)^{-1} w, and its tangent dw <- Ji dw + D du
+ * (kernels/rkmk.h calls them; here for TOY_KERNELS = 1, where rkmk.h is not included) */
+void toy_dexpinv(const double* u, const double* w, const double* du, double* K, double* dw)
+{
+    grp_dexpinv_w ws;
+    grp_dexpinv(u, w, 1, K, &ws);
+    grp_dexpinv_jac(u, w, &ws);
+    grp_dexpinv_tangent(&ws, du, dw);
+}
+
 int toy_cf4(const double* y0, double h, long n_steps, const double* P, double* states,
             double* stm, double* stm_all)
 {
