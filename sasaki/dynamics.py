@@ -46,7 +46,15 @@ from sasaki import validation
 from sasaki.defaults import STATE_ROTATION_TOL
 from sasaki.errors import InputError
 from sasaki.group import group_of
-from sasaki.layouts import GROUP_OF, LAYOUTS, OUTPUTS, PARAMS, SIGNED_PARAMS, SYSTEM_NAMES
+from sasaki.layouts import (
+    GROUP_OF,
+    GROUP_SYSTEMS,
+    LAYOUTS,
+    OUTPUTS,
+    PARAMS,
+    SIGNED_PARAMS,
+    SYSTEM_NAMES,
+)
 from sasaki.status import Status
 
 from .backends import cf4 as _cf4
@@ -547,7 +555,10 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
     ----------
     name : str
         A system of :data:`sasaki.layouts.SYSTEM_NAMES` (``"cubic"``,
-        ``"quintic_tension"``, ``"sasaki_tso3"``, ...).
+        ``"quintic_tension"``, ``"sasaki_tso3"``, ...) or of
+        :data:`sasaki.layouts.GROUP_SYSTEMS` (``"se3_cubic"``, ``"se2_geodesic"``,
+        ...: parameters ``I`` and optionally ``Iinv``, the state's first field the
+        group element, :attr:`System.group`).
     backend : {"auto", "c", "numpy"}, optional
         ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs, else numpy
         with one :class:`sasaki.backends.BackendFallbackWarning`), ``"c"`` (raises
@@ -577,8 +588,9 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
     >>> s.name, s.backend, s.n
     ('cubic', 'numpy', 18)
     """
-    if name not in SYSTEM_NAMES:
-        raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
+    if name not in SYSTEM_NAMES and name not in GROUP_SYSTEMS:
+        raise ValueError(f"unknown system {name!r}; expected one of "
+                         f"{', '.join(SYSTEM_NAMES + GROUP_SYSTEMS)}")
     which = resolve_backend(backend)
     module = load_numpy_module(name, directory)
     clib = load_c_library(name, directory) if which == "c" else None

@@ -285,3 +285,132 @@ def test_metric_parameters_of_a_group_system_are_validated():
         check_params("se2_cubic", {})
     eps = check_params("se2_cubic_tension", {"I": _metric(SE2())[0], "eps": 0.5})["eps"]
     assert eps == 0.5
+
+
+# ---------------------------------------------------------------------------
+# The generated group systems (helper liesys's se3_* / se2_*), through load_system
+# ---------------------------------------------------------------------------
+def _generated(name, backend="auto"):
+    import _toy_systems as toys
+
+    from sasaki.dynamics import load_system
+
+    if not toys.generated_available(name):
+        pytest.skip(f"generated/numpy_{name}.py not present (make derive)")
+    return load_system(name, backend=backend)
+
+
+def _group_state(system, rng, scale=0.5):
+    G, y = system.group, []
+    for field, size in system.layout:
+        if field in system.rotations:
+            y.append(G.exp(rng.normal(size=G.dim)).ravel())
+        else:
+            y.append(scale * rng.normal(size=size))
+    return np.concatenate(y)
+
+
+def _group_params(system, seed=3):
+    p = {"I": _metric(system.group, seed)[0]}
+    p.update({k: 0.5 for k, sh in system.params if sh == ()})
+    return p
+
+
+@pytest.mark.parametrize("name", ["se3_geodesic", "se3_cubic", "se3_cubic_tension",
+                                  "se3_quintic", "se3_quintic_tension", "se2_geodesic",
+                                  "se2_cubic", "se2_cubic_tension", "se2_quintic",
+                                  "se2_quintic_tension"])
+def test_generated_group_system_c_matches_numpy(name):
+    """Every backend on the same random states: the stage map and its Jacobian, CF4
+    and RKMK8 runs and their sensitivities."""
+    c = _generated(name)
+    if c.clib is None:
+        pytest.skip("no C backend")
+    n = _generated(name, "numpy")
+    rng = np.random.default_rng(11)
+    p = _group_params(c)
+    bc, bn = c.bind(**p), n.bind(**p)
+    for _ in range(5):
+        y = _group_state(c, rng)
+        for f in ("rhs", "stage", "stage_jacobian"):
+            a, b = getattr(bc, f)(y), getattr(bn, f)(y)
+            assert np.abs(a - b).max() <= 1e-12 * max(1.0, np.abs(b).max()), f
+    y0 = _group_state(c, rng)
+    for method, h, steps in (("cf4", 0.02, 10), ("rk8", 0.1, 3)):
+        cols = np.arange(c.n_triv)
+        sc, Sc = bc.integrate_sens_cols(y0, 0.0, h, steps, cols, method=method)
+        sn, Sn = bn.integrate_sens_cols(y0, 0.0, h, steps, cols, method=method)
+        assert np.abs(sc - sn).max() <= 1e-11 * max(1.0, np.abs(sn).max()), method
+        assert np.abs(Sc - Sn).max() <= 1e-9 * max(1.0, np.abs(Sn).max()), method
+
+
+@pytest.mark.parametrize("name", ["se3_cubic", "se2_quintic_tension"])
+def test_generated_cf4_order_4_and_rkmk8_order_8(name):
+    s = _generated(name)
+    b = s.bind(**_group_params(s))
+    G, nm = s.group, s.group.n_mat
+    y0 = _group_state(s, np.random.default_rng(12), 0.8)
+    T = 1.0
+    ref = b.integrate_fixed(y0, 0.0, T / 256, 256, method="rk8")[-1]
+
+    def err(method, n):
+        y = b.integrate_fixed(y0, 0.0, T / n, n, method=method)[-1]
+        return _distance(G, y, ref) if nm else 0.0
+
+    ns4, ns8 = np.array([16, 32, 64]), np.array([4, 6, 8])
+    e4, e8 = [err("cf4", k) for k in ns4], [err("rk8", k) for k in ns8]
+    assert 3.6 <= _fitted_order(e4, ns4) <= 4.5, e4
+    assert 7.0 <= _fitted_order(e8, ns8) <= 9.5, e8
+    assert min(e8) >= 1e-12, e8
+
+
+@pytest.mark.parametrize("name", ["se3_cubic_tension", "se2_cubic"])
+def test_generated_sensitivities_against_finite_differences(name):
+    s = _generated(name)
+    b = s.bind(**_group_params(s))
+    G, nm, d = s.group, s.group.n_mat, s.group.dim
+    y0 = _group_state(s, np.random.default_rng(13))
+    for method, h, n in (("cf4", 0.05, 8), ("rk8", 0.2, 2)):
+        states, S = b.integrate_sens_cols(y0, 0.0, h, n, np.arange(s.n_triv), method=method)
+        gT = states[-1, :nm].reshape(G.matrix_shape)
+        g0 = y0[:nm].reshape(G.matrix_shape)
+        eps = 1e-6
+        for k in range(s.n_triv):
+            ends = []
+            for sign in (1.0, -1.0):
+                y = y0.copy()
+                if k < d:
+                    y[:nm] = (g0 @ G.exp(sign * eps * np.eye(d)[k])).ravel()
+                else:
+                    y[nm + k - d] += sign * eps
+                ends.append(b.integrate_fixed(y, 0.0, h, n, method=method)[-1])
+            theta = [G.log(G.between(gT, e[:nm].reshape(G.matrix_shape))) for e in ends]
+            fd = np.concatenate([(theta[0] - theta[1]) / (2 * eps),
+                                 (ends[0][nm:] - ends[1][nm:]) / (2 * eps)])
+            assert np.abs(fd - S[:, k]).max() <= 1e-6 * max(1.0, np.abs(S[:, k]).max()), (
+                method, k)
+
+
+@pytest.mark.parametrize("name", ["se3_geodesic", "se2_geodesic"])
+def test_generated_geodesic_conserves_spatial_momentum(name):
+    """A coupled metric: ``Ad_{g^-1}^T I W0`` constant along RKMK8 and along the adaptive
+    RKMK DOPRI5 (to its tolerance), the poses those of :mod:`sasaki.lie_flow`."""
+    import sasaki
+
+    s = _generated(name)
+    G, nm = s.group, s.group.n_mat
+    p = _group_params(s)
+    y0 = _group_state(s, np.random.default_rng(14), 1.0)
+    T = 2.0
+    tr = sasaki.integrate(s, y0, T, n_steps=40, method="rk8", **p)
+    adapt = sasaki.integrate(s, y0, T, rtol=1e-10, **p)
+    for traj, tol in ((tr, 1e-10), (adapt, 1e-7)):
+        g = traj.states[:, :nm].reshape((-1,) + G.matrix_shape)
+        W = traj.states[:, nm:nm + G.dim]
+        mu = np.einsum("kji,jl,kl->ki", G.adjoint(G.inverse(g)), p["I"], W)
+        assert np.abs(mu - mu[0]).max() <= tol * max(1.0, np.abs(mu[0]).max())
+    flow = integrate_geodesic(G, p["I"], y0[:nm].reshape(G.matrix_shape), y0[nm:nm + G.dim],
+                              T, 2000)
+    assert np.abs(tr.pose(T) - flow.g[-1]).max() <= 1e-9
+    assert tr.pose(np.array([0.0, T])).shape == (2,) + G.matrix_shape
+    assert np.abs(adapt.pose(T) - flow.g[-1]).max() <= 1e-6
