@@ -217,11 +217,19 @@ def test_sensitivities_against_finite_differences(lie, method):
     P, y0 = lie.P(I, Iinv), _start(G)
     h, n = (0.05, 20) if method == "cf4" else (0.25, 4)
     states, stm = lie.run(method, y0, h, n, P, sens=True)
+    fd = _fd_stm(G, lambda y: lie.run(method, y, h, n, P)[-1], y0, states[-1], stm.shape[1])
+    for k in range(stm.shape[1]):
+        assert np.abs(fd[:, k] - stm[:, k]).max() <= 1e-7 * max(1.0, np.abs(stm[:, k]).max()), k
+
+
+def _fd_stm(G, end, y0, yT, nt, s=1e-6):
+    """Central differences of the trivialised final state ``end(y)`` (its group field
+    against ``yT``'s, ``log(g_T^{-1} g)``; the rest as it is) along the trivialised
+    directions of the start: ``g0 exp(s e_k)`` for ``k < dim``, then the vector entries."""
     d, nm = G.dim, G.n_mat
-    g0 = y0[:nm].reshape(G.matrix_shape)
-    gT = states[-1, :nm].reshape(G.matrix_shape)
-    s = 1e-6
-    for k in range(2 * d):
+    g0, gT = y0[:nm].reshape(G.matrix_shape), yT[:nm].reshape(G.matrix_shape)
+    out = np.empty((nt, nt))
+    for k in range(nt):
         ends = []
         for sign in (1.0, -1.0):
             y = y0.copy()
@@ -229,11 +237,11 @@ def test_sensitivities_against_finite_differences(lie, method):
                 y[:nm] = (g0 @ G.exp(sign * s * np.eye(d)[k])).ravel()
             else:
                 y[nm + k - d] += sign * s
-            ends.append(lie.run(method, y, h, n, P)[-1])
+            ends.append(end(y))
         theta = [G.log(G.between(gT, e[:nm].reshape(G.matrix_shape))) for e in ends]
-        fd = np.concatenate([(theta[0] - theta[1]) / (2 * s),
-                             (ends[0][nm:] - ends[1][nm:]) / (2 * s)])
-        assert np.abs(fd - stm[:, k]).max() <= 1e-7 * max(1.0, np.abs(stm[:, k]).max()), k
+        out[:, k] = np.concatenate([(theta[0] - theta[1]) / (2 * s),
+                                    (ends[0][nm:] - ends[1][nm:]) / (2 * s)])
+    return out
 
 
 def test_spatial_momentum_is_conserved_and_the_flow_matches_lie_flow(lie):
@@ -368,26 +376,16 @@ def test_generated_cf4_order_4_and_rkmk8_order_8(name):
 def test_generated_sensitivities_against_finite_differences(name):
     s = _generated(name)
     b = s.bind(**_group_params(s))
-    G, nm, d = s.group, s.group.n_mat, s.group.dim
+    G = s.group
     y0 = _group_state(s, np.random.default_rng(13))
     for method, h, n in (("cf4", 0.05, 8), ("rk8", 0.2, 2)):
         states, S = b.integrate_sens_cols(y0, 0.0, h, n, np.arange(s.n_triv), method=method)
-        gT = states[-1, :nm].reshape(G.matrix_shape)
-        g0 = y0[:nm].reshape(G.matrix_shape)
-        eps = 1e-6
+        def end(y, h=h, n=n, m=method):
+            return b.integrate_fixed(y, 0.0, h, n, method=m)[-1]
+
+        fd = _fd_stm(G, end, y0, states[-1], s.n_triv)
         for k in range(s.n_triv):
-            ends = []
-            for sign in (1.0, -1.0):
-                y = y0.copy()
-                if k < d:
-                    y[:nm] = (g0 @ G.exp(sign * eps * np.eye(d)[k])).ravel()
-                else:
-                    y[nm + k - d] += sign * eps
-                ends.append(b.integrate_fixed(y, 0.0, h, n, method=method)[-1])
-            theta = [G.log(G.between(gT, e[:nm].reshape(G.matrix_shape))) for e in ends]
-            fd = np.concatenate([(theta[0] - theta[1]) / (2 * eps),
-                                 (ends[0][nm:] - ends[1][nm:]) / (2 * eps)])
-            assert np.abs(fd - S[:, k]).max() <= 1e-6 * max(1.0, np.abs(S[:, k]).max()), (
+            assert np.abs(fd[:, k] - S[:, k]).max() <= 1e-6 * max(1.0, np.abs(S[:, k]).max()), (
                 method, k)
 
 
