@@ -10,6 +10,17 @@ of :mod:`sasaki.derive.cache`):
 ``render <system>``
     the numpy and C files of one system, printed from the normal forms of its
     functional (for a tracking system: of its nominal's);
+``group_forms <group>_<functional>``
+    the SO(3) normal forms of ``functional`` verified on ``group`` (SE3,
+    SE2) against the engine's derivation there
+    (:func:`sasaki.derive.lie.systems.verified_forms`), for each group
+    system whose family is a case of it;
+``group_equations``
+    ``equations_se3.md`` and ``equations_se2.md`` from every ``group_forms``
+    (:mod:`sasaki.derive.lie.equations`);
+``render <group system>``
+    the generated files of one system of :data:`~sasaki.layouts.GROUP_SYSTEMS`,
+    printed from its verified normal form (targets: :data:`GROUP_TARGETS`);
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``theory_check <label>``
@@ -44,7 +55,7 @@ from dataclasses import dataclass, field
 from math import inf
 from pathlib import Path
 
-from sasaki.layouts import SYSTEM_NAMES
+from sasaki.layouts import GROUP_SYSTEMS, SYSTEM_NAMES
 
 from . import cache
 
@@ -58,6 +69,10 @@ HEAVY = "sasaki_t2so3"
 #: Paper-check labels that read the derivation of :data:`HEAVY`.  A hint for
 #: placing them on its lane; a label missing here only runs slower.
 HEAVY_LABELS = frozenset({"geodesic_T2M", "corollary_2jet", "geodesic_T2SO3"})
+
+#: The targets rendered for the group systems: numpy only until the C kernels
+#: of the group seam (``templates/c/kernels/group_se3.h``, ``group_se2.h``) exist.
+GROUP_TARGETS: tuple[str, ...] | None = ("numpy",)
 
 Log = Callable[..., None]
 
@@ -85,6 +100,53 @@ def _render(system: str, nfs: dict) -> dict[str, str]:
 
     seed_normal_forms(nfs)
     return codegen.render(first_order_system(system))
+
+
+def _group_forms(group: str, functional: str, nfs: dict | None = None) -> dict:
+    from .lie.systems import verified_forms
+
+    return verified_forms(group, functional, (nfs or {}).get(functional))
+
+
+def _render_group(system: str, forms: dict) -> dict[str, str]:
+    from . import codegen
+    from .lie.systems import group_system
+
+    (terms,) = [v[system] for v in forms.values() if system in v]
+    return codegen.render(group_system(system, terms), targets=GROUP_TARGETS)
+
+
+def _group_equations(forms: dict) -> dict[str, str]:
+    from .lie import equations
+
+    return equations.files({s: t for v in forms.values() for s, t in v.items()})
+
+
+def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
+    """The ``group_forms`` and ``render`` units of :data:`GROUP_SYSTEMS`."""
+    from .functionals import FUNCTIONALS
+    from .lie.systems import FAMILY_FUNCTIONAL, split
+
+    code = ["sasaki.derive.lie.systems"]
+    units, form_key = [], {}
+    for s in GROUP_SYSTEMS:
+        group, family = split(s)
+        f = FAMILY_FUNCTIONAL[family][0]
+        name = f"group_forms {group}_{f}"
+        if name not in form_key:
+            after = [nf_key[f]] if f in FUNCTIONALS else []
+            deps = (f"normal_forms {f}",) if f in FUNCTIONALS else ()
+            form_key[name] = cache.unit_key(name, code, f, after, data=DRIVER_FILES)
+            units.append(Unit(name, form_key[name], _group_forms, (group, f), deps, cost=inf))
+        key = cache.unit_key(f"render {s}", code + ["sasaki.derive.codegen"], f,
+                             [form_key[name]], [*templates, *DRIVER_FILES])
+        target = GENERATED / f"numpy_{s}.py"
+        cost = target.stat().st_size if target.exists() else 0.0
+        units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost))
+    key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations"], None,
+                         sorted(form_key.values()), DRIVER_FILES)
+    units.append(Unit("group_equations", key, _group_equations, (), tuple(form_key)))
+    return units
 
 
 def _paper(label: str) -> dict:
@@ -154,6 +216,8 @@ def plan() -> list[Unit]:
         units.append(Unit(f"normal_forms {f}", key, _nf, (f,), lane=int(f == HEAVY), cost=inf))
     nf_key = {u.args[0]: u.key for u in units}
     for s in SYSTEM_NAMES:
+        if s in GROUP_SYSTEMS:  # their units: _group_units
+            continue
         f = functional_of(s)[0].name
         key = cache.unit_key(
             f"render {s}", render_code, f, [nf_key[f]], [*templates, *DRIVER_FILES]
@@ -161,6 +225,7 @@ def plan() -> list[Unit]:
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render, (s,), (f"normal_forms {f}",), cost=cost))
+    units += _group_units(nf_key, templates)
     paper_key = cache.unit_key("paper_check", ["sasaki.derive.paper_check"], data=DRIVER_FILES)
     for lab in _labels():
         key = cache.sha_bytes(f"{paper_key} {lab}".encode())
@@ -289,7 +354,8 @@ def _assemble(values: dict[str, object]) -> dict[str, str]:
     out["theory_check.md"] = theory.to_markdown(rows)
     out.update(values["equations"])  # type: ignore[arg-type]
     out.update(values["knot_conditions"])  # type: ignore[arg-type]
-    for s in SYSTEM_NAMES:
+    out.update(values["group_equations"])  # type: ignore[arg-type]
+    for s in dict.fromkeys((*SYSTEM_NAMES, *GROUP_SYSTEMS)):
         out.update(values[f"render {s}"])  # type: ignore[arg-type]
     return out
 

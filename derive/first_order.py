@@ -53,8 +53,9 @@ class FirstOrderSystem:
     rhs : tuple of sympy.Expr
         ``f(y)``, one expression per entry of ``y``.
     rotations : tuple of (str, tuple of sympy.Expr)
-        For each SO(3) field, its body angular velocity (3 expressions in the
-        state); the rhs rows of that field equal ``R hat(omega)``.
+        For each group field, its body velocity (d expressions in the state:
+        3 on SO(3)); the rhs rows of that field equal ``R hat(omega)`` (the
+        algebra's ``hat`` of :attr:`group`).
     label : str
         The paper's equation this system implements.
     intermediates : tuple of (sympy.Symbol, sympy.Expr)
@@ -77,6 +78,10 @@ class FirstOrderSystem:
     label: str
     doc: str
     extra: dict = field(default_factory=dict, compare=False)
+    #: the configuration group of the ``rotations`` fields, a key of
+    #: :data:`sasaki.layouts.GROUP_SIZES`: each holds the group element's
+    #: ``n_mat`` matrix entries and its velocity has the algebra's ``d`` entries
+    group: str = "SO3"
 
     @property
     def n(self) -> int:

@@ -52,7 +52,14 @@ import sympy as sp
 from .jets import JetSpace
 from .so3 import Inertia
 
-__all__ = ["Functional", "FUNCTIONALS", "make_space", "eps_symbols", "param_symbol"]
+__all__ = [
+    "Functional",
+    "FUNCTIONALS",
+    "GROUP_FUNCTIONALS",
+    "make_space",
+    "eps_symbols",
+    "param_symbol",
+]
 
 eps_symbols = {n: sp.Symbol(n, positive=True) for n in ("eps", "eps1", "eps2")}
 #: every scalar parameter of a functional: the tensions and the actuator time constant C
@@ -157,6 +164,10 @@ def _min_command_block(inertia: Inertia) -> tuple[sp.Matrix, sp.Matrix]:
     return J * J * J, Jinv * Jinv * Jinv
 
 
+def _L_geodesic(s: JetSpace) -> sp.Expr:
+    return _norm2(s, s.W[0]) / 2
+
+
 def _jets_state(n: int) -> Callable[[JetSpace], dict[str, sp.Matrix]]:
     return lambda s: {f"W{k}": s.W[k] for k in range(n)}
 
@@ -249,4 +260,23 @@ FUNCTIONALS: dict[str, Functional] = {
             normal_form=False,
         ),
     )
+}
+
+#: Functionals derived only on the groups other than SO(3)
+#: (:mod:`sasaki.derive.lie.systems`): the plain geodesic, critical points of
+#: ``1/2 int |q'|^2``, i.e. ``D_t W_0 = 0`` (the Euler-Poincare equation
+#: ``I W_0' = ad_{W_0}^T I W_0``).  Kept out of :data:`FUNCTIONALS`, whose
+#: every entry is an SO(3) system.
+GROUP_FUNCTIONALS: dict[str, Functional] = {
+    "geodesic": Functional(
+        name="geodesic",
+        label="geodesic",
+        order=1,
+        fields=(),
+        tops={"W": 1},
+        lagrangian=_L_geodesic,
+        state=_jets_state(1),
+        variation_order=2,
+        doc="Geodesics of a left-invariant metric: critical points of 1/2 int |q'|^2.",
+    ),
 }

@@ -100,7 +100,7 @@ FUNCTIONALS_SRC = cache.FUNCTIONALS_FILE.read_text()
 
 
 ALL_FUNCTIONALS = {"sasaki_tso3", "sasaki_t2so3", "cubic_tension", "quintic_tension",
-                   "min_command"}
+                   "min_command", "geodesic"}
 
 
 def _fingerprints_after(old: str, new: str) -> set[str]:
@@ -113,9 +113,9 @@ def _fingerprints_after(old: str, new: str) -> set[str]:
 
 
 def test_fingerprint_covers_every_functional():
-    from sasaki.derive.functionals import FUNCTIONALS
+    from sasaki.derive.functionals import FUNCTIONALS, GROUP_FUNCTIONALS
 
-    assert set(cache.functional_fingerprints()) == set(FUNCTIONALS)
+    assert set(cache.functional_fingerprints()) == set(FUNCTIONALS) | set(GROUP_FUNCTIONALS)
 
 
 def test_editing_one_entry_changes_only_its_fingerprint():
@@ -181,6 +181,12 @@ def test_import_closure_contains_every_module_that_loads():
 
 SYSTEMS_OF_CUBIC = {"render cubic", "render cubic_tension", "render tracking_cubic",
                     "render tracking_cubic_plant"}
+# on the other groups: the verified forms of cubic_tension, the systems built from them
+# and the equations of those groups
+GROUP_UNITS_OF_CUBIC = {*(f"group_forms {g}_cubic_tension" for g in ("SE3", "SE2")),
+                        *(f"render {g}_{f}" for g in ("se3", "se2")
+                          for f in ("cubic", "cubic_tension")),
+                        "group_equations"}
 
 
 def _changed_units(monkeypatch, perturb_file=None, functional=None, tool=None) -> set[str]:
@@ -218,13 +224,13 @@ def test_editing_a_functional_changes_its_units_and_the_ones_reading_all(monkeyp
     paper = {n for n in changed if n.startswith("paper_check ")}
     # knot_conditions derives the spline functionals, cubic_tension among them
     assert changed - paper == {"normal_forms cubic_tension", "equations", "knot_conditions",
-                               *SYSTEMS_OF_CUBIC}
+                               *SYSTEMS_OF_CUBIC, *GROUP_UNITS_OF_CUBIC}
     assert len(paper) == len(driver._labels())
 
 
 def test_editing_a_template_changes_every_render_only(monkeypatch):
     changed = _changed_units(monkeypatch, "templates/c/system.c.jinja")
-    assert changed == {f"render {s}" for s in driver.SYSTEM_NAMES}
+    assert changed == {f"render {s}" for s in (*driver.SYSTEM_NAMES, *driver.GROUP_SYSTEMS)}
 
 
 def test_editing_the_paper_check_changes_its_units_only(monkeypatch):

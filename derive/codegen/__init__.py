@@ -74,15 +74,22 @@ def _header(system: FirstOrderSystem, template: str) -> str:
     )
 
 
-def render(system: FirstOrderSystem, data: CodegenData | None = None) -> dict[str, str]:
-    """Render every target of :data:`.targets.TARGETS` for ``system``: ``{file name: contents}``."""
+def render(
+    system: FirstOrderSystem,
+    data: CodegenData | None = None,
+    targets: tuple[str, ...] | None = None,
+) -> dict[str, str]:
+    """Render ``targets`` (names of :data:`.targets.TARGETS`, default all) for
+    ``system``: ``{file name: contents}``."""
     if data is None:
         data = prepare(system)
     if not data.rot_offsets or not data.vec_indices:
         raise ValueError(f"{system.name}: needs at least one rotation and one vector field")
     env = environment()
     out: dict[str, str] = {}
-    for make_target in TARGETS.values():  # every registered target, in registration order
+    for tname, make_target in TARGETS.items():  # in registration order
+        if targets is not None and tname not in targets:
+            continue
         target = make_target()
         ctx = target.context(data)
         for template, fname in target.files(system.name):

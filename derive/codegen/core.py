@@ -8,24 +8,27 @@ ONE ``sympy.cse(..., order='canonical')`` call, whose replacements (``x0, x1,
 generated function then evaluates only the replacements its outputs need
 (:meth:`CodegenData.function`).
 
-Functions (``n`` = state size, ``k`` = number of SO(3) fields,
-``n_triv = n - 6 k``, ``m = n - 9 k`` vector entries):
+Functions (``n`` = state size, ``k`` = number of group fields, each of
+``n_mat`` matrix entries with a ``d``-dimensional algebra
+(:data:`sasaki.layouts.GROUP_SIZES`; SO(3): 9 and 3), ``n_triv = n - (n_mat
+- d) k``, ``m = n - n_mat k`` vector entries):
 
 ``rhs``        ``f(y)``, length ``n``, layout of :mod:`sasaki.layouts`.
 ``jac``        ``df/dy``, ``n x n`` row-major, exact (forward accumulation on
                the expression DAG, never ``simplify``).
 ``stage``      ``g(y) = (omega_1, ..., omega_k, f_vec(y))``, length
-               ``3 k + m``: the body angular velocities of the rotation fields
+               ``d k + m``: the body velocities of the group fields
                (``Rdot = R hat(omega)``), then the rhs of the vector entries in
                storage order.  This is what the CF4 kernel evaluates per stage.
-``stage_jac``  ``dg/dy_triv``, ``(3k + m) x n_triv`` row-major: the derivative
+``stage_jac``  ``dg/dy_triv``, ``(d k + m) x n_triv`` row-major: the derivative
                of ``g`` in *left-trivialised* coordinates.  A perturbation of a
-               rotation field is ``R -> R exp(hat(theta))`` (3 coordinates
-               ``theta`` in place of the 9 entries of ``R``), so the column of
-               ``theta_c`` is ``sum_ij dg/dR_ij (R hat(e_c))_ij``; vector
+               group field is ``R -> R exp(hat(theta))`` (d coordinates
+               ``theta`` in place of the n_mat entries of ``R``), so the column
+               of ``theta_c`` is ``sum_ij dg/dR_ij (R E_c)_ij`` with ``E_c``
+               the algebra's basis matrix (``hat(e_c)`` on SO(3)); vector
                entries keep their own columns.  Trivialised coordinates are
-               ordered as the layout with each ``R`` (9) replaced by its
-               ``theta`` (3).
+               ordered as the layout with each ``R`` (n_mat) replaced by its
+               ``theta`` (d).
 ``outputs``    only for systems that declare ``extra["outputs"]`` (the
                tracking systems): the derived output vectors of
                :data:`sasaki.layouts.OUTPUTS`, concatenated, length
@@ -43,6 +46,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import sympy as sp
+
+from sasaki.layouts import GROUP_SIZES
 
 from ..first_order import FirstOrderSystem
 from ..so3 import hat
@@ -243,14 +248,18 @@ class _Layout:
     vec_indices: tuple[int, ...]
     vec_triv_indices: tuple[int, ...]
     n_triv: int
+    #: the algebra's dimension d and the element's matrix entries n_mat (GROUP_SIZES)
+    dim: int = 3
+    n_mat: int = 9
 
     @property
     def n_stage(self) -> int:
-        return 3 * len(self.rot_offsets) + len(self.vec_indices)
+        return self.dim * len(self.rot_offsets) + len(self.vec_indices)
 
 
 def _layout(system: FirstOrderSystem) -> _Layout:
-    """Offsets of the rotation fields (the 9-entry fields) and the vector entries."""
+    """Offsets of the group fields (``n_mat`` entries each) and the vector entries."""
+    dim, n_mat = GROUP_SIZES[system.group]
     rot_names = [r for r, _ in system.rotations]
     rot_offsets, rot_triv, vec_idx, vec_triv = [], [], [], []
     i = it = 0
@@ -258,34 +267,35 @@ def _layout(system: FirstOrderSystem) -> _Layout:
         if f in rot_names:
             rot_offsets.append(i)
             rot_triv.append(it)
-            it += 3
+            it += dim
         else:
             vec_idx.extend(range(i, i + size))
             vec_triv.extend(range(it, it + size))
             it += size
         i += size
-    return _Layout(tuple(rot_offsets), tuple(rot_triv), tuple(vec_idx), tuple(vec_triv), it)
+    return _Layout(tuple(rot_offsets), tuple(rot_triv), tuple(vec_idx), tuple(vec_triv), it,
+                   dim, n_mat)
 
 
 def _trivialised_stage_jacobian(
-    state: tuple[sp.Symbol, ...], Dstage: sp.Matrix, lay: _Layout
+    state: tuple[sp.Symbol, ...], Dstage: sp.Matrix, lay: _Layout, basis
 ) -> sp.Matrix:
-    """``dg/dy_triv``: columns ``theta_c`` of each rotation, then the vector entries.
+    """``dg/dy_triv``: columns ``theta_c`` of each group field, then the vector entries.
 
-    ``Dstage`` is the ``(3k + m) x n`` Jacobian of the stage map in the full
-    state; a rotation's column ``theta_c`` is ``sum_ij dg/dR_ij (R hat(e_c))_ij``.
+    ``Dstage`` is the ``(d k + m) x n`` Jacobian of the stage map in the full
+    state; a group field's column ``theta_c`` is ``sum_ij dg/dR_ij (R E_c)_ij``
+    with ``E_c`` the algebra's basis matrix (``hat(e_c)`` on SO(3)).
     """
     n_stage = lay.n_stage
+    side = basis[0].shape[0]
     stage_jac = sp.zeros(n_stage, lay.n_triv)
     for off, toff in zip(lay.rot_offsets, lay.rot_triv_offsets):
-        Rm = sp.Matrix(3, 3, state[off : off + 9])
-        for c in range(3):
-            e = sp.zeros(3, 1)
-            e[c] = 1
-            dR = Rm * hat(e)  # d/dt R exp(t hat(e_c)) at t = 0
+        Rm = sp.Matrix(side, side, state[off : off + lay.n_mat])
+        for c in range(lay.dim):
+            dR = Rm * basis[c]  # d/dt R exp(t E_c) at t = 0
             for row in range(n_stage):
                 acc = sp.S.Zero
-                for a in range(9):
+                for a in range(lay.n_mat):
                     d = Dstage[row, off + a]
                     if d != 0:
                         acc += d * dR[a]
@@ -294,6 +304,15 @@ def _trivialised_stage_jacobian(
         for row in range(n_stage):
             stage_jac[row, jt] = Dstage[row, j]
     return stage_jac
+
+
+def group_basis(group: str) -> tuple[sp.Matrix, ...]:
+    """The basis matrices ``E_c`` of the algebra of ``group`` (SO(3): ``hat(e_c)``)."""
+    if group == "SO3":
+        return tuple(hat(sp.Matrix([int(i == c) for i in range(3)])) for c in range(3))
+    from ..lie.instances import ALGEBRAS
+
+    return tuple(sp.Matrix(E) for E in ALGEBRAS[group]().basis)
 
 
 _Blocks = dict[str, tuple[tuple[int, ...], list[tuple[int, sp.Expr]]]]
@@ -323,7 +342,7 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
         D = forward_jacobian(rhs + omegas, state)
     jac = D[:n, :]
     Dstage = sp.Matrix.vstack(D[n:, :], D[vec_idx, :]) if vec_idx else D[n:, :]
-    stage_jac = _trivialised_stage_jacobian(state, Dstage, lay)
+    stage_jac = _trivialised_stage_jacobian(state, Dstage, lay, group_basis(system.group))
 
     blocks: _Blocks = {
         "rhs": ((n,), list(enumerate(rhs))),

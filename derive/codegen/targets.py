@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from sasaki.layouts import OUTPUTS
+from sasaki.layouts import GROUP_SIZES, OUTPUTS
 from sasaki.tableaux import DOP853
 
 from .core import C_ONLY, CodegenData
@@ -41,6 +41,13 @@ class CConfig:
         ("c/system.c.jinja", "c_{name}.c"),
         ("c/system.h.jinja", "c_{name}.h"),
     )
+
+
+#: the C kernel of the group seam each system includes, by its group (``grp_*``,
+#: ``GRP_DIM``, ``GRP_NMAT``; the Python twins are :class:`sasaki.group.SO3`, ...)
+GROUP_HEADERS = {"SO3": "group_so3.h", "SE3": "group_se3.h", "SE2": "group_se2.h"}
+#: the header of the SO(3) systems
+GROUP_HEADER = GROUP_HEADERS["SO3"]
 
 
 def _state_reads(data: CodegenData, used) -> list[tuple[str, int]]:
@@ -94,7 +101,8 @@ def _rotation_free(data: CodegenData) -> bool:
     The RKMK kernel then skips the stage rotations and their tangents: only
     the algebra increments enter the stage map (``templates/c/kernels/rkmk.h``).
     """
-    rot = {o + k for o in data.rot_offsets for k in range(9)}
+    n_mat = GROUP_SIZES[data.system.group][1]
+    rot = {o + k for o in data.rot_offsets for k in range(n_mat)}
     return not any(i in rot for i in data.functions["stage"].state_used)
 
 
@@ -147,6 +155,10 @@ class _Target:
             "rk": _tableau_context(DOP853),
             "rot_free": _rotation_free(data),
             "stage_jac_rows": _rows(data.functions["stage_jac"].outputs, data.n_stage, data.n_triv),
+            "group": sysm.group,
+            "group_dim": GROUP_SIZES[sysm.group][0],
+            "group_nmat": GROUP_SIZES[sysm.group][1],
+            "group_header": GROUP_HEADERS[sysm.group],
         }
 
 
@@ -187,9 +199,6 @@ class NumpyTarget(_Target):
         return [(self.config.template, self.config.file_pattern.format(name=name))]
 
 
-#: the C kernel of the group seam every generated system includes (``grp_*``, ``GRP_DIM``,
-#: ``GRP_NMAT``; the Python twin is :class:`sasaki.group.SO3`)
-GROUP_HEADER = "group_so3.h"
 
 
 @dataclass
@@ -198,13 +207,12 @@ class CTarget(_Target):
     config: CConfig = field(default_factory=CConfig)
 
     def context(self, data: CodegenData) -> dict:
-        """Adds ``shoot`` (the shooting kernel needs one rotation, at offset 0),
-        ``group_header`` (the kernel of the group seam, ``kernels/group_so3.h``: every
-        system's rotations are SO(3)) and the kernels' statuses and CF4 coefficients
-        (:func:`.kernel_constants.kernel_context`)."""
+        """Adds ``shoot`` (the shooting kernel needs one group field, at offset 0)
+        and the kernels' statuses and CF4 coefficients
+        (:func:`.kernel_constants.kernel_context`); ``group_header`` (the kernel of
+        the group seam, :data:`GROUP_HEADERS`) is in every target's context."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
-        ctx["group_header"] = GROUP_HEADER
         ctx.update(kernel_context())
         return ctx
 

@@ -23,12 +23,14 @@ se(2)
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import sympy as sp
 
 from sasaki.derive.lie.algebra import LieAlgebra, from_matrices
 from sasaki.derive.so3 import hat
 
-__all__ = ["so3", "se3", "se2", "SO3_LABELS", "SE3_LABELS", "SE2_LABELS"]
+__all__ = ["so3", "se3", "se2", "ALGEBRAS", "SO3_LABELS", "SE3_LABELS", "SE2_LABELS"]
 
 SO3_LABELS = ("Omega_0", "Omega_1", "Omega_2")
 SE3_LABELS = ("omega_0", "omega_1", "omega_2", "v_0", "v_1", "v_2")
@@ -64,3 +66,7 @@ def se2() -> LieAlgebra:
     E1 = sp.Matrix([[0, 0, 1], [0, 0, 0], [0, 0, 0]])
     E2 = sp.Matrix([[0, 0, 0], [0, 0, 1], [0, 0, 0]])
     return from_matrices([E0, E1, E2], name="se2", labels=SE2_LABELS)
+
+
+#: The algebra of each configuration group of :data:`sasaki.layouts.GROUP_SIZES`.
+ALGEBRAS: dict[str, Callable[[], LieAlgebra]] = {"SO3": so3, "SE3": se3, "SE2": se2}

@@ -1,0 +1,413 @@
+"""The variational systems on SE(3) and SE(2): derived, verified, built.
+
+For each group system of :data:`sasaki.layouts.GROUP_SYSTEMS`
+(``<group>_<family>``) this module
+
+* derives the family's functional on the group with the jet engine
+  (:mod:`sasaki.derive.engine` through
+  :class:`~sasaki.derive.lie.adapter.LieJetGeometry`): ``cubic`` is
+  ``cubic_tension`` at ``eps = 0``, ``quintic`` is ``quintic_tension`` at
+  ``eps1 = eps2 = 0``, ``geodesic`` is
+  :data:`sasaki.derive.functionals.GROUP_FUNCTIONALS` ``["geodesic"]``;
+* verifies, exactly, that the covariant normal form of the family on SO(3)
+  (:func:`sasaki.derive.pipeline.normal_forms`; ``D_t W_0 = 0`` for the
+  geodesic) is the engine's solved top jet ``D_t W_k`` on the group, at
+  random rational points, for every metric of :data:`VERIFY_METRICS`
+  (:func:`verify`; a mismatch raises);
+* builds the first-order system with symbolic ``I``, ``Iinv``
+  (:func:`group_system`): ``g' = g hat(W_0)``, ``W_j' = W_{j+1} -
+  nabla_{W_0} W_j`` below the top and ``W_k' = NF - nabla_{W_0} W_k``.  It
+  is *structured*: every bracket, every product ``I b`` and every
+  ``nabla`` is a vector of intermediate symbols (``extra["intermediates"]``),
+  so the curvature is never expanded in the ``d (d + 1)`` metric symbols.
+  :func:`check_system` evaluates it exactly against the engine.
+"""
+
+from __future__ import annotations
+
+import functools
+import random
+from fractions import Fraction
+
+import sympy as sp
+
+from sasaki.layouts import GROUP_FAMILIES, GROUP_SIZES, LAYOUTS, PARAMS
+
+from ..engine import Variational, solve_top_jets
+from ..first_order import FirstOrderSystem, Param
+from ..functionals import FUNCTIONALS, GROUP_FUNCTIONALS, Functional, eps_symbols
+from .adapter import LieJetGeometry
+from .algebra import LieAlgebra
+from .connection import LeftInvariant
+from .instances import ALGEBRAS
+from .metric import Metric, kirchhoff, spd, symbolic_metric
+
+__all__ = [
+    "FAMILY_FUNCTIONAL",
+    "VERIFY_METRICS",
+    "group_functional",
+    "family_normal_form",
+    "engine_top",
+    "verify",
+    "group_system",
+    "check_system",
+    "rational_metric",
+    "verified_forms",
+    "split",
+]
+
+R = sp.Rational
+
+_PREFIX = {"SE3": "se3", "SE2": "se2"}
+
+#: family -> (the functional it is a case of, the parameters it sets to zero)
+FAMILY_FUNCTIONAL: dict[str, tuple[str, tuple[str, ...]]] = {
+    "geodesic": ("geodesic", ()),
+    "cubic": ("cubic_tension", ("eps",)),
+    "cubic_tension": ("cubic_tension", ()),
+    "quintic": ("quintic_tension", ("eps1", "eps2")),
+    "quintic_tension": ("quintic_tension", ()),
+}
+
+#: One normal-form term: ``(coefficient, kind, atom names, eps monomial)`` with
+#: ``kind`` in {"atom", "R", "dR"} (as :class:`sasaki.derive.normal_form.Term`).
+Term = tuple[Fraction, str, tuple[str, ...], tuple[tuple[str, int], ...]]
+
+
+def split(system: str) -> tuple[str, str]:
+    """``"se3_cubic"`` -> ``("SE3", "cubic")``."""
+    pre, fam = system.split("_", 1)
+    group = {v: k for k, v in _PREFIX.items()}[pre]
+    return group, fam
+
+
+def group_functional(family: str) -> Functional:
+    """The functional of ``family`` (its tensions unset: see :data:`FAMILY_FUNCTIONAL`)."""
+    name = FAMILY_FUNCTIONAL[family][0]
+    return GROUP_FUNCTIONALS[name] if name in GROUP_FUNCTIONALS else FUNCTIONALS[name]
+
+
+def family_normal_form(family: str, nfs: dict | None = None) -> list[Term]:
+    """The SO(3) normal form of ``D_t W_k`` (top field) for ``family``, as plain terms.
+
+    ``nfs`` are the normal forms of the family's functional
+    (:func:`sasaki.derive.pipeline.normal_forms`), computed if not given.
+    The geodesic's is ``D_t W_0 = 0``.  A special case drops the terms whose
+    tension it sets to zero.
+    """
+    fname, zero = FAMILY_FUNCTIONAL[family]
+    if fname == "geodesic":
+        return []
+    if nfs is None:
+        from ..pipeline import normal_forms
+
+        nfs = normal_forms(fname)
+    k = GROUP_FAMILIES[family][0]
+    out: list[Term] = []
+    for c, t in nfs[f"W{k}"].terms:
+        eps = tuple((s.name, p) for s, p in t.eps)
+        if any(n in zero for n, _ in eps):
+            continue
+        out.append((c, t.kind, tuple(a.name for a in t.atoms), eps))
+    return out
+
+
+class _Ops:
+    """``nabla``, the bracket, ``R`` and ``nabla R`` from a connection and a bracket."""
+
+    def __init__(self, nabla, bracket):
+        self.nabla, self.bracket = nabla, bracket
+
+    def curvature(self, x, y, z):
+        n = self.nabla
+        return n(x, n(y, z)) - n(y, n(x, z)) - n(self.bracket(x, y), z)
+
+    def nabla_curvature(self, d, a, b, c):
+        n, Rc = self.nabla, self.curvature
+        return (n(d, Rc(a, b, c)) - Rc(n(d, a), b, c) - Rc(a, n(d, b), c)
+                - Rc(a, b, n(d, c)))
+
+    def term(self, kind: str, v: list):
+        if kind == "atom":
+            return v[0]
+        if kind == "R":
+            return self.curvature(*v)
+        return self.nabla_curvature(*v)
+
+    def normal_form(self, terms: list[Term], W: dict, eps: dict, dim: int) -> sp.Matrix:
+        out = sp.zeros(dim, 1)
+        for c, kind, atoms, mono in terms:
+            f = sp.Rational(c.numerator, c.denominator)
+            for n, p in mono:
+                f *= eps[n] ** p
+            out += f * self.term(kind, [W[a] for a in atoms])
+        return out
+
+
+def rational_metric(group: str, which: str) -> Metric:
+    """A fixed rational metric on ``group``: ``"spd"`` (a random full SPD, seeded),
+    ``"kirchhoff"`` (SE(3): a coupled body in a fluid with full anisotropic added
+    mass) or ``"spd2"`` (a second random full SPD, for the tests)."""
+    d = GROUP_SIZES[group][0]
+    rng = random.Random(f"{group}-{which}")
+    if which == "kirchhoff":
+        J = _full_spd(rng, 3)
+        J_a = _full_spd(rng, 3) / 7
+        M_a = _full_spd(rng, 3) / 5
+        return kirchhoff(J, R(5, 2), J_a, M_a)
+    return spd(_full_spd(rng, d), name=f"{group} {which}")
+
+
+def _full_spd(rng: random.Random, d: int) -> sp.Matrix:
+    """A rational SPD matrix with no zero entry, ``A A^T + I``."""
+    while True:
+        A = sp.Matrix(d, d, lambda i, j: R(rng.randint(-6, 6), rng.randint(1, 4)))
+        M = A * A.T + sp.eye(d)
+        if all(x != 0 for x in M):
+            return M
+
+
+#: The rational metrics each group's normal forms are verified on.
+VERIFY_METRICS: dict[str, tuple[str, ...]] = {"SE3": ("spd", "kirchhoff"), "SE2": ("spd", "spd3")}
+
+
+def engine_top(group: str, family: str, metric: Metric):
+    """The engine's derivation on ``group``: ``(jets W_0..W_k, top D_t W_k)``.
+
+    ``D_t W_k = W_{k+1}`` is the solved top jet (``space.W[k + 1]``), in the
+    jets ``W_0..W_k`` and the tensions.
+    """
+    jets, top = _engine(group, FAMILY_FUNCTIONAL[family][0], metric)
+    zero = {eps_symbols[n]: 0 for n in FAMILY_FUNCTIONAL[family][1]}
+    return list(jets), top.xreplace(zero)
+
+
+@functools.cache
+def _engine(group: str, functional: str, metric: Metric):
+    """The solved top jet of ``functional`` on ``group`` (shared by its special cases)."""
+    fn = GROUP_FUNCTIONALS.get(functional) or FUNCTIONALS[functional]
+    geometry = LieJetGeometry(LeftInvariant(ALGEBRAS[group](), metric))
+    space = fn.space(geometry)
+    var = Variational(space, fn.lagrangian(space), [], True, fn.variation_order)
+    el = var.euler_lagrange("xi")
+    k = fn.tops["W"]
+    top = space.bases["W"][k]
+    solved = solve_top_jets({"xi": el}, {"xi": "W"}, {"W": top}, geometry,
+                            canonical=space.canonical)
+    jets = tuple(sp.ImmutableMatrix(space.W[j]) for j in range(k))
+    return jets, sp.ImmutableMatrix([solved.solution[s] for s in top])
+
+
+def _rational_point(rng: random.Random, syms) -> dict:
+    out = {}
+    for s in syms:
+        if s.name.startswith("eps"):
+            out[s] = R(rng.randint(1, 9), rng.randint(1, 5))
+        else:
+            out[s] = R(rng.randint(-20, 20), rng.randint(1, 9))
+    return out
+
+
+def _exact_ops(left: LeftInvariant) -> _Ops:
+    return _Ops(left.nabla, left.algebra.bracket)
+
+
+def verify(group: str, family: str, terms: list[Term], metrics=None, points: int = 4,
+           seed: int = 0) -> int:
+    """Raise unless ``terms`` equal the engine's ``D_t W_k`` on ``group``, exactly.
+
+    Evaluated at ``points`` random rational points (jets and tensions) for
+    each metric (names for :func:`rational_metric`, default
+    :data:`VERIFY_METRICS`, or :class:`Metric` objects).  Returns the number
+    of points checked.
+    """
+    checked = 0
+    d = GROUP_SIZES[group][0]
+    for which in metrics or VERIFY_METRICS[group]:
+        metric = which if isinstance(which, Metric) else rational_metric(group, which)
+        W, top = engine_top(group, family, metric)
+        ops = _exact_ops(LeftInvariant(ALGEBRAS[group](), metric))
+        syms = sorted(top.free_symbols | {s for w in W for s in w}
+                      | set(eps_symbols.values()), key=sp.default_sort_key)
+        rng = random.Random(f"{seed} {group} {family} {metric.name}")
+        for _ in range(points):
+            pt = _rational_point(rng, syms)
+            Wv = {f"W{j}": sp.Matrix(w).xreplace(pt) for j, w in enumerate(W)}
+            epsv = {n: pt[s] for n, s in eps_symbols.items()}
+            mine = ops.normal_form(terms, Wv, epsv, d)
+            engine = top.xreplace(pt)
+            if list(mine) != list(engine):
+                raise ValueError(
+                    f"{_PREFIX[group]}_{family}: the SO(3) normal form differs from the "
+                    f"engine's derivation on {group} for metric {metric.name!r}: "
+                    f"{list(mine)} != {list(engine)}")
+            checked += 1
+    return checked
+
+
+class _Chain:
+    """Ordered intermediates: brackets, ``I b`` and ``nabla`` as named vectors, memoised."""
+
+    def __init__(self, algebra: LieAlgebra, metric: Metric):
+        self.algebra, self.metric = algebra, metric
+        self.defs: list[tuple[sp.Symbol, sp.Expr]] = []
+        self.memo: dict = {}
+
+    def vec(self, name: str, expr: sp.Matrix) -> sp.Matrix:
+        syms = sp.symbols(f"{name}_0:{len(expr)}", real=True)
+        self.defs.extend(zip(syms, expr))
+        return sp.Matrix(syms)
+
+    def _once(self, key, name: str, make) -> sp.Matrix:
+        if key not in self.memo:
+            self.memo[key] = self.vec(f"{name}{len(self.memo)}", make())
+        return self.memo[key]
+
+    def times_I(self, x: sp.Matrix) -> sp.Matrix:
+        return self._once(("I", tuple(x)), "_Ib", lambda: self.metric.I * x)
+
+    def bracket(self, x: sp.Matrix, y: sp.Matrix) -> sp.Matrix:
+        return self._once(("br", tuple(x), tuple(y)), "_br", lambda: self.algebra.bracket(x, y))
+
+    def nabla(self, x: sp.Matrix, y: sp.Matrix) -> sp.Matrix:
+        def make():
+            ad = self.algebra.ad
+            # ad_x^T I y + ad_y^T I x, then I^-1 of it: each a short vector of its own
+            inner = self._once(("ad*", tuple(x), tuple(y)), "_adI", lambda: (
+                ad(x).T * self.times_I(y) + ad(y).T * self.times_I(x)))
+            return (self.bracket(x, y) - self.metric.Iinv * inner) / 2
+
+        return self._once(("nab", tuple(x), tuple(y)), "_nab", make)
+
+
+def _params(system: str, metric: Metric) -> tuple[Param, ...]:
+    out = []
+    for name, shape in PARAMS[system]:
+        if name == "I":
+            syms = tuple(metric.I)
+        elif name == "Iinv":
+            syms = tuple(metric.Iinv)
+        else:
+            syms = (eps_symbols[name],)
+        out.append(Param(name, tuple(shape), syms))
+    return tuple(out)
+
+
+def group_fields(system: str) -> dict[str, sp.Matrix]:
+    """State symbols: ``g`` as its ``n x n`` matrix ``g_0..``, each ``W_j`` a column."""
+    out = {}
+    for f, size in LAYOUTS[system]:
+        syms = sp.symbols(f"{f}_0:{size}", real=True)
+        if f == "g":
+            n = int(round(size ** 0.5))
+            out[f] = sp.Matrix(n, n, syms)
+        else:
+            out[f] = sp.Matrix(syms)
+    return out
+
+
+def group_system(system: str, terms: list[Term] | None = None,
+                 metric: Metric | None = None) -> FirstOrderSystem:
+    """The first-order system ``system`` (a name of :data:`sasaki.layouts.GROUP_SYSTEMS`).
+
+    ``terms`` is the normal form of its top ``D_t W_k`` (default: the family's,
+    :func:`family_normal_form`, as verified by :func:`verify`).  With symbolic
+    ``I``, ``Iinv`` (:func:`~sasaki.derive.lie.metric.symbolic_metric`) unless
+    ``metric`` is given.
+    """
+    group, family = split(system)
+    d = GROUP_SIZES[group][0]
+    k = GROUP_FAMILIES[family][0]
+    algebra = ALGEBRAS[group]()
+    metric = metric or symbolic_metric(d, "I")
+    chain = _Chain(algebra, metric)
+    ops = _Ops(chain.nabla, chain.bracket)
+    fields = group_fields(system)
+    W = {f"W{j}": fields[f"W{j}"] for j in range(k + 1)}
+    if terms is None:
+        terms = family_normal_form(family)
+    top = ops.normal_form(terms, W, {
+        n: s for n, s in eps_symbols.items()}, d)
+    rhs: list[sp.Expr] = list(fields["g"] * algebra.hat(W["W0"]))
+    for j in range(k + 1):
+        nxt = W[f"W{j + 1}"] if j < k else (chain.vec("_top", top) if top != sp.zeros(d, 1)
+                                            else top)
+        rhs.extend(list(nxt - chain.nabla(W["W0"], W[f"W{j}"])))
+    fn = group_functional(family)
+    state = tuple(s for f, _ in LAYOUTS[system] for s in fields[f])
+    return FirstOrderSystem(
+        name=system,
+        layout=tuple(LAYOUTS[system]),
+        state=state,
+        params=_params(system, metric),
+        rhs=tuple(rhs),
+        rotations=(("g", tuple(W["W0"])),),
+        label=fn.label if family == FAMILY_FUNCTIONAL[family][0] else f"{fn.label}, {family}",
+        doc=f"{fn.doc} On {group} with a left-invariant metric I.",
+        extra={"intermediates": tuple(chain.defs), "source": "sasaki.derive.lie.systems",
+               "named_jacobian": True},
+        group=group,
+    )
+
+
+def _evaluate(system: FirstOrderSystem, vals: dict) -> list:
+    """The rhs at exact ``vals`` (state and parameters), the intermediates in order."""
+    env = dict(vals)
+    for s, e in system.intermediates:
+        env[s] = sp.sympify(e).xreplace(env)
+    return [sp.sympify(e).xreplace(env) for e in system.rhs]
+
+
+def check_system(system: str, metric: Metric, terms: list[Term] | None = None,
+                 points: int = 3, seed: int = 1) -> int:
+    """Raise unless the built system (``metric`` substituted for ``I``, ``Iinv``)
+    equals the engine's derivation on that metric at random exact points.
+
+    The engine side: ``W_j' = W_{j+1} - nabla_{W_0} W_j`` with the solved top
+    jet for ``W_{k+1}``, and ``g' = g hat(W_0)``.  Returns the points checked.
+    """
+    group, family = split(system)
+    d = GROUP_SIZES[group][0]
+    k = GROUP_FAMILIES[family][0]
+    built = group_system(system, terms)
+    sym = symbolic_metric(d, "I")
+    msub = {s: v for S, V in ((sym.I, metric.I), (sym.Iinv, metric.Iinv))
+            for s, v in zip(S, V)}
+    left = LeftInvariant(ALGEBRAS[group](), metric)
+    jets, top = engine_top(group, family, metric)
+    fields = group_fields(system)
+    rng = random.Random(f"{seed} {system} {metric.name}")
+    for _ in range(points):
+        pt = _rational_point(rng, list(built.state) + list(eps_symbols.values()))
+        Wv = [fields[f"W{j}"].xreplace(pt) for j in range(k + 1)]
+        jet_pt = {s: v for j in range(k + 1) for s, v in zip(jets[j], Wv[j])}
+        jet_pt.update({s: pt[s] for s in eps_symbols.values()})
+        expect = list(fields["g"].xreplace(pt) * left.algebra.hat(Wv[0]))
+        for j in range(k + 1):
+            nxt = Wv[j + 1] if j < k else top.xreplace(jet_pt)
+            expect.extend(list(nxt - left.nabla(Wv[0], Wv[j])))
+        got = _evaluate(built, {**pt, **msub})
+        if got != expect:
+            raise ValueError(f"{system}: the built system differs from the engine's "
+                             f"derivation for metric {metric.name!r}")
+    return points
+
+
+def verified_forms(group: str, functional: str, nfs: dict | None = None) -> dict[str, list[Term]]:
+    """The verified top normal form of every system on ``group`` whose family is a
+    case of ``functional``: system name -> terms.
+
+    Each is :func:`verify`-ed on :data:`VERIFY_METRICS` and its built system is
+    :func:`check_system`-ed on the first of them (one point); anything that
+    fails raises.  ``nfs``: the SO(3) normal forms of ``functional``.
+    """
+    out = {}
+    for family, (fname, _) in FAMILY_FUNCTIONAL.items():
+        if fname != functional:
+            continue
+        system = f"{_PREFIX[group]}_{family}"
+        terms = family_normal_form(family, nfs)
+        verify(group, family, terms)
+        check_system(system, rational_metric(group, VERIFY_METRICS[group][0]), terms, points=1)
+        out[system] = terms
+    return out
