@@ -20,7 +20,8 @@ of :mod:`sasaki.derive.cache`):
     (:mod:`sasaki.derive.lie.equations`);
 ``render <group system>``
     the generated files of one system of :data:`~sasaki.layouts.GROUP_SYSTEMS`,
-    printed from its verified normal form (targets: :data:`GROUP_TARGETS`);
+    printed from its verified normal form (numpy and C; the C includes the
+    group's kernel ``templates/c/kernels/group_se3.h`` or ``group_se2.h``);
 ``paper_check <label>``
     one verdict of :func:`sasaki.derive.paper_check.run`;
 ``theory_check <label>``
@@ -70,10 +71,6 @@ HEAVY = "sasaki_t2so3"
 #: placing them on its lane; a label missing here only runs slower.
 HEAVY_LABELS = frozenset({"geodesic_T2M", "corollary_2jet", "geodesic_T2SO3"})
 
-#: The targets rendered for the group systems: numpy only until the C kernels
-#: of the group seam (``templates/c/kernels/group_se3.h``, ``group_se2.h``) exist.
-GROUP_TARGETS: tuple[str, ...] | None = ("numpy",)
-
 Log = Callable[..., None]
 
 
@@ -113,7 +110,7 @@ def _render_group(system: str, forms: dict) -> dict[str, str]:
     from .lie.systems import group_system
 
     (terms,) = [v[system] for v in forms.values() if system in v]
-    return codegen.render(group_system(system, terms), targets=GROUP_TARGETS)
+    return codegen.render(group_system(system, terms))
 
 
 def _group_equations(forms: dict) -> dict[str, str]:
@@ -140,8 +137,8 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
             units.append(Unit(name, form_key[name], _group_forms, (group, f), deps, cost=inf))
         key = cache.unit_key(f"render {s}", code + ["sasaki.derive.codegen"], f,
                              [form_key[name]], [*templates, *DRIVER_FILES])
-        target = GENERATED / f"numpy_{s}.py"
-        cost = target.stat().st_size if target.exists() else 0.0
+        c_file = GENERATED / f"c_{s}.c"
+        cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost))
     key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations"], None,
                          sorted(form_key.values()), DRIVER_FILES)

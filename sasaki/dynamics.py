@@ -48,7 +48,6 @@ from sasaki.errors import InputError
 from sasaki.group import group_of
 from sasaki.layouts import (
     GROUP_OF,
-    GROUP_SYSTEMS,
     LAYOUTS,
     OUTPUTS,
     PARAMS,
@@ -588,9 +587,8 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
     >>> s.name, s.backend, s.n
     ('cubic', 'numpy', 18)
     """
-    if name not in SYSTEM_NAMES and name not in GROUP_SYSTEMS:
-        raise ValueError(f"unknown system {name!r}; expected one of "
-                         f"{', '.join(SYSTEM_NAMES + GROUP_SYSTEMS)}")
+    if name not in SYSTEM_NAMES:  # the group systems among them
+        raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
     which = resolve_backend(backend)
     module = load_numpy_module(name, directory)
     clib = load_c_library(name, directory) if which == "c" else None

@@ -265,8 +265,8 @@ GROUP_OF: Mapping[str, str] = {
     for name in LAYOUTS
 }
 
-#: Every system with generated code (the group systems join when theirs is generated).
-SYSTEM_NAMES: tuple[str, ...] = tuple(n for n in LAYOUTS if n not in GROUP_SYSTEMS)
+#: Every system with generated code: the SO(3) systems, then :data:`GROUP_SYSTEMS`.
+SYSTEM_NAMES: tuple[str, ...] = tuple(LAYOUTS)
 #: Systems derived from a functional of the paper (``sasaki.derive.functionals``)
 #: on SO(3); the other groups' are :data:`GROUP_SYSTEMS`.
 VARIATIONAL_SYSTEMS: tuple[str, ...] = tuple(n for n in VELOCITY_FIELD if GROUP_OF[n] == "SO3")

@@ -35,7 +35,7 @@ import pytest
 
 from sasaki.backends import build
 from sasaki.dynamics import load_system
-from sasaki.layouts import LAYOUTS, PARAMS, ROTATIONS, SYSTEM_NAMES, VARIATIONAL_SYSTEMS
+from sasaki.layouts import GROUP_OF, LAYOUTS, PARAMS, ROTATIONS, SYSTEM_NAMES, VARIATIONAL_SYSTEMS
 from sasaki.scenario import PAPER
 
 HAVE_CC = build.have_compiler() and os.environ.get("SASAKI_BACKEND", "auto") != "numpy"
@@ -63,6 +63,11 @@ def _runtime_source(name):
     if name in toys.TOY_NAMES:
         return toys.toy_directory(name), tuple(LAYOUTS[name])
     pytest.skip(toys.SKIP_REASON.format(name=name))
+
+
+#: the systems on SO(3) (those on the other groups: tests/test_lie_integrate.py and
+#: tests/test_lie_systems.py)
+SO3_SYSTEMS = tuple(n for n in SYSTEM_NAMES if GROUP_OF[n] == "SO3")
 
 
 def _hat(a):
@@ -282,7 +287,7 @@ def test_dag_reference_matches_lambdify(name):
 
 
 @pytest.mark.numpy_only
-@pytest.mark.parametrize("name", SYSTEM_NAMES)
+@pytest.mark.parametrize("name", SO3_SYSTEMS)
 def test_runtime_backends_evaluate_every_system(name):
     """Every generated system loads and evaluates on the default backend (numpy in the
     ``numpy_only`` pass, with no compiler): batch = single = ``out=``, finite, and the
@@ -531,7 +536,7 @@ def test_cache_concurrent_builds_compile_once(tmp_path):
 def test_numpy_runtime_needs_no_sympy_and_no_compiler(tmp_path):
     """Every generated system loads and integrates on the numpy backend in a process
     where ``import sympy`` fails and the compiler does not exist."""
-    names = [n for n in SYSTEM_NAMES if toys.generated_available(n)]
+    names = [n for n in SO3_SYSTEMS if toys.generated_available(n)]
     if not names:
         pytest.skip("no generated systems (run `make derive`)")
     code = f"""

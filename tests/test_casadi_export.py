@@ -8,6 +8,7 @@ import pytest
 
 from sasaki import load_system, so3
 from sasaki.errors import InputError
+from sasaki.group import group_of
 from sasaki.layouts import LAYOUTS, PARAMS, SYSTEM_NAMES
 from sasaki.ocp import casadi_dynamics
 from sasaki.ocp import collocation as col
@@ -15,19 +16,20 @@ from sasaki.ocp import collocation as col
 ca = pytest.importorskip("casadi")
 
 
-def _spd(rng: np.random.Generator) -> np.ndarray:
-    A = rng.normal(size=(3, 3))
-    return A @ A.T + np.eye(3)
+def _spd(rng: np.random.Generator, d: int = 3) -> np.ndarray:
+    A = rng.normal(size=(d, d))
+    return A @ A.T + np.eye(d)
 
 
 def _params(name: str, rng: np.random.Generator, M_max: float) -> dict:
-    """Valid parameters of ``name``: an SPD ``J``, the plant's ``Jp`` with its inverse, the
-    other scalars in [0.2, 2] (``M_max`` as given)."""
-    out: dict = {"J": _spd(rng)}
+    """Valid parameters of ``name``: an SPD ``J`` (the metric ``I`` on another group), the
+    plant's ``Jp`` with its inverse, the other scalars in [0.2, 2] (``M_max`` as given)."""
+    metric, shape = PARAMS[name][0]
+    out: dict = {metric: _spd(rng, shape[0])}
     Jp = _spd(rng)
     Jpinv = np.linalg.inv(Jp)
     for k, shape in PARAMS[name]:
-        if shape or k in out:
+        if shape or k in out:  # the metric's inverse is optional
             continue
         if k.startswith("Jpinv_"):
             out[k] = float(Jpinv[int(k[-2]), int(k[-1])])
@@ -39,12 +41,15 @@ def _params(name: str, rng: np.random.Generator, M_max: float) -> dict:
 
 
 def _states(name: str, rng: np.random.Generator, n: int) -> np.ndarray:
-    """``n`` states of ``name``: rotations from random vectors, the rest of every size
-    from 1e-2 to 10 (so the closed loops' commands saturate at some and not at others)."""
+    """``n`` states of ``name``: rotations (group elements) from random vectors, the rest
+    of every size from 1e-2 to 10 (so the closed loops' commands saturate at some and not
+    at others)."""
     rows = []
+    group = group_of(name)
     for _ in range(n):
         scale = 10.0 ** rng.uniform(-2.0, 1.0)
-        parts = [so3.exp(rng.normal(size=3) * 2.0).ravel() if field == "R" or size == 9
+        parts = [group.exp(rng.normal(size=group.dim) * 2.0).ravel() if field == "g"
+                 else so3.exp(rng.normal(size=3) * 2.0).ravel() if field == "R" or size == 9
                  else scale * rng.normal(size=size) for field, size in LAYOUTS[name]]
         rows.append(np.concatenate(parts))
     return np.array(rows)

@@ -230,7 +230,7 @@ def test_editing_a_functional_changes_its_units_and_the_ones_reading_all(monkeyp
 
 def test_editing_a_template_changes_every_render_only(monkeypatch):
     changed = _changed_units(monkeypatch, "templates/c/system.c.jinja")
-    assert changed == {f"render {s}" for s in (*driver.SYSTEM_NAMES, *driver.GROUP_SYSTEMS)}
+    assert changed == {f"render {s}" for s in driver.SYSTEM_NAMES}
 
 
 def test_editing_the_paper_check_changes_its_units_only(monkeypatch):

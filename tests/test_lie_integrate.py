@@ -400,7 +400,9 @@ def test_generated_geodesic_conserves_spatial_momentum(name):
     p = _group_params(s)
     y0 = _group_state(s, np.random.default_rng(14), 1.0)
     T = 2.0
-    tr = sasaki.integrate(s, y0, T, n_steps=40, method="rk8", **p)
+    # |W0| ~ 3 and a coupled metric: at h = T/40 RKMK8's truncation error moves mu by
+    # ~1e-8 on SE(2); at h = T/80 (the error divided by ~2^8) by ~1e-11
+    tr = sasaki.integrate(s, y0, T, n_steps=80, method="rk8", **p)
     adapt = sasaki.integrate(s, y0, T, rtol=1e-10, **p)
     for traj, tol in ((tr, 1e-10), (adapt, 1e-7)):
         g = traj.states[:, :nm].reshape((-1,) + G.matrix_shape)

@@ -134,12 +134,13 @@ def test_generated_numpy_stage_jacobian_by_finite_differences() -> None:
 
 
 def test_generated_group_files_are_the_current_render() -> None:
-    """``generated/numpy_se2_*.py`` are what the derivation renders today."""
+    """``generated/{numpy,c}_se2_*`` are what the derivation renders today."""
     from sasaki.derive import codegen, driver
 
     for system in [s for s in GROUP_SYSTEMS if s.startswith("se2_")]:
         built = systems.group_system(system)
-        out = codegen.render(built, targets=driver.GROUP_TARGETS)
+        out = codegen.render(built)
+        assert set(out) == {f"numpy_{system}.py", f"c_{system}.c", f"c_{system}.h"}
         for fname, text in out.items():
             assert (driver.GENERATED / fname).read_text() == text, fname
 
