@@ -14,10 +14,12 @@ of :mod:`sasaki.derive.cache`):
     the SO(3) normal forms of ``functional`` verified on ``group`` (SE3,
     SE2) against the engine's derivation there
     (:func:`sasaki.derive.lie.systems.verified_forms`), for each group
-    system whose family is a case of it;
+    system whose family is a case of it, and the spline knot conditions of a
+    spline functional on the group (:mod:`sasaki.derive.lie.knots`);
 ``group_equations``
-    ``equations_se3.md`` and ``equations_se2.md`` from every ``group_forms``
-    (:mod:`sasaki.derive.lie.equations`);
+    ``equations_se3.md``, ``equations_se2.md`` (:mod:`sasaki.derive.lie.equations`)
+    and ``knot_conditions_groups.json`` (:mod:`sasaki.derive.lie.knots`) from
+    every ``group_forms``;
 ``render <group system>``
     the generated files of one system of :data:`~sasaki.layouts.GROUP_SYSTEMS`,
     printed from its verified normal form (numpy and C; the C includes the
@@ -100,23 +102,34 @@ def _render(system: str, nfs: dict) -> dict[str, str]:
 
 
 def _group_forms(group: str, functional: str, nfs: dict | None = None) -> dict:
+    """``{"forms": system -> verified terms, "knots": the spline knot conditions or None}``:
+    one process, so the knots read the derivations the verification cached."""
+    from .knots import SPLINE_FUNCTIONALS
+    from .lie import knots
     from .lie.systems import verified_forms
 
-    return verified_forms(group, functional, (nfs or {}).get(functional))
+    forms = verified_forms(group, functional, (nfs or {}).get(functional))
+    spline = functional in SPLINE_FUNCTIONALS
+    return {"forms": forms, "knots": knots.knot_conditions(group, functional) if spline else None}
 
 
 def _render_group(system: str, forms: dict) -> dict[str, str]:
     from . import codegen
     from .lie.systems import group_system
 
-    (terms,) = [v[system] for v in forms.values() if system in v]
+    (terms,) = [v["forms"][system] for v in forms.values() if system in v["forms"]]
     return codegen.render(group_system(system, terms))
 
 
-def _group_equations(forms: dict) -> dict[str, str]:
-    from .lie import equations
+def _group_equations(units: dict) -> dict[str, str]:
+    from .lie import equations, knots
 
-    return equations.files({s: t for v in forms.values() for s, t in v.items()})
+    out = equations.files({s: t for v in units.values() for s, t in v["forms"].items()})
+    # units: "<group>_<functional>" (the unit's name after "group_forms ") -> its value
+    found = {tuple(u.split("_", 1)): v["knots"] for u, v in units.items()
+             if v["knots"] is not None}
+    out.update(knots.knot_conditions_json(found))
+    return out
 
 
 def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
@@ -124,7 +137,7 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
     from .functionals import FUNCTIONALS
     from .lie.systems import FAMILY_FUNCTIONAL, split
 
-    code = ["sasaki.derive.lie.systems"]
+    code = ["sasaki.derive.lie.systems", "sasaki.derive.lie.knots"]
     units, form_key = [], {}
     for s in GROUP_SYSTEMS:
         group, family = split(s)
@@ -140,7 +153,8 @@ def _group_units(nf_key: dict[str, str], templates: list[Path]) -> list[Unit]:
         c_file = GENERATED / f"c_{s}.c"
         cost = c_file.stat().st_size if c_file.exists() else 0.0
         units.append(Unit(f"render {s}", key, _render_group, (s,), (name,), cost=cost))
-    key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations"], None,
+    key = cache.unit_key("group_equations", ["sasaki.derive.lie.equations",
+                                             "sasaki.derive.lie.knots"], None,
                          sorted(form_key.values()), DRIVER_FILES)
     units.append(Unit("group_equations", key, _group_equations, (), tuple(form_key)))
     return units

@@ -115,20 +115,23 @@ def numeric(system: FirstOrderSystem, exprs) -> Callable[[Sequence[float], dict]
             if isinstance(s, sp.Symbol) and s not in inputs:
                 inputs.append(s)
                 slots.append((p.name, a))
+    # each intermediate reads only its own symbols: a lambdify of every earlier
+    # symbol would cost O(len) per step, quadratic over a long chain
+    index = {s: i for i, s in enumerate(inputs)}
     steps = []
-    known = list(inputs)
     for s, e in system.intermediates:
-        steps.append(sp.lambdify(known, e, modules="math", cse=True))
-        known.append(s)
-    final = sp.lambdify(known, list(exprs), modules="math", cse=True)
+        args = sorted(sp.sympify(e).free_symbols & index.keys(), key=index.__getitem__)
+        steps.append(([index[a] for a in args], sp.lambdify(args, e, modules="math", cse=True)))
+        index[s] = len(index)
+    final = sp.lambdify(list(index), list(exprs), modules="math", cse=True)
 
     def f(y, params):
         import numpy as np
 
         vals = [float(v) for v in y]
         vals += [float(np.ravel(params[name])[a]) for name, a in slots]
-        for step in steps:
-            vals.append(float(step(*vals)))
+        for at, step in steps:
+            vals.append(float(step(*[vals[i] for i in at])))
         return [float(v) for v in final(*vals)]
 
     return f

@@ -86,7 +86,9 @@ def _random_float_spd(rng: np.random.Generator, d: int) -> np.ndarray:
     return A @ A.T + d * np.eye(d)
 
 
-@pytest.mark.parametrize("system", GROUP_SYSTEMS)
+# se3_quintic's terms are a subset of se3_quintic_tension's (and its lambdify the
+# slowest of the file): the two share every template and builder line
+@pytest.mark.parametrize("system", [s for s in GROUP_SYSTEMS if s != "se3_quintic"])
 def test_generated_numpy_rhs_is_the_built_system(system: str) -> None:
     """``generated/numpy_<system>.py`` rhs equals ``first_order.numeric`` of the
     built system (lambdify, intermediates one at a time) at random states for a
@@ -134,10 +136,11 @@ def test_generated_numpy_stage_jacobian_by_finite_differences() -> None:
 
 
 def test_generated_group_files_are_the_current_render() -> None:
-    """``generated/{numpy,c}_se2_*`` are what the derivation renders today."""
+    """``generated/{numpy,c}_<system>`` of two SE(2) systems are what the derivation
+    renders today (``python -m sasaki.derive --check`` compares every file)."""
     from sasaki.derive import codegen, driver
 
-    for system in [s for s in GROUP_SYSTEMS if s.startswith("se2_")]:
+    for system in ("se2_geodesic", "se2_cubic_tension"):
         built = systems.group_system(system)
         out = codegen.render(built)
         assert set(out) == {f"numpy_{system}.py", f"c_{system}.c", f"c_{system}.h"}
@@ -155,3 +158,23 @@ def test_family_normal_forms_are_the_so3_ones() -> None:
     assert systems.family_normal_form("quintic") == [t for t in qt if not t[3]]
     assert systems.family_normal_form("geodesic") == []
     assert FAMILIES == ("geodesic", "cubic", "cubic_tension", "quintic", "quintic_tension")
+
+
+def test_spline_knot_conditions_on_the_groups_are_those_of_so3() -> None:
+    """``generated/knot_conditions_groups.json``: read off the boundary terms of each
+    spline functional on SE(3) and SE(2) (two metrics each), the knot and natural-end
+    conditions are those of SO(3) (``knot_conditions.json``): the boundary terms are
+    covariant, ``b_j = c_j I W_m + ...``, on every group."""
+    import json
+
+    from sasaki.derive import driver
+
+    so3 = json.loads((driver.GENERATED / "knot_conditions.json").read_text())["functionals"]
+    data = json.loads((driver.GENERATED / "knot_conditions_groups.json").read_text())
+    assert set(data["groups"]) == {"SE3", "SE2"}
+    for group, found in data["groups"].items():
+        assert len(data["metrics"][group]) == 2
+        assert found == so3, group
+    # the quintic's free end: W3 = eps2^2 W1 (velocity free), W2 = 0
+    assert data["groups"]["SE3"]["quintic_tension"]["natural_end"]["velocity_free"] == {
+        "W2": {}, "W3": {"W1": "eps2**2"}}

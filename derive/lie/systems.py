@@ -53,6 +53,7 @@ __all__ = [
     "check_system",
     "rational_metric",
     "verified_forms",
+    "engine",
     "split",
 ]
 
@@ -177,7 +178,7 @@ def engine_top(group: str, family: str, metric: Metric):
     ``D_t W_k = W_{k+1}`` is the solved top jet (``space.W[k + 1]``), in the
     jets ``W_0..W_k`` and the tensions.
     """
-    jets, top = _engine(group, FAMILY_FUNCTIONAL[family][0], metric)
+    jets, top = _engine(group, FAMILY_FUNCTIONAL[family][0], metric)[:2]
     zero = {eps_symbols[n]: 0 for n in FAMILY_FUNCTIONAL[family][1]}
     return list(jets), top.xreplace(zero)
 
@@ -195,7 +196,13 @@ def _engine(group: str, functional: str, metric: Metric):
     solved = solve_top_jets({"xi": el}, {"xi": "W"}, {"W": top}, geometry,
                             canonical=space.canonical)
     jets = tuple(sp.ImmutableMatrix(space.W[j]) for j in range(k))
-    return jets, sp.ImmutableMatrix([solved.solution[s] for s in top])
+    return jets, sp.ImmutableMatrix([solved.solution[s] for s in top]), var, space
+
+
+def engine(group: str, functional: str, metric: Metric):
+    """The engine's derivation of ``functional`` on ``group`` for ``metric`` (cached):
+    ``(jets W_0..W_(k-1), solved top jet W_k, the Variational, its JetSpace)``."""
+    return _engine(group, functional, metric)
 
 
 def _rational_point(rng: random.Random, syms) -> dict:
