@@ -179,9 +179,10 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     """
     RT = validation.renamed("RT", RT, "R1", R1, "solve_bvp")
     OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_bvp")
-    if RT is None:
-        raise InputError("solve_bvp: RT (the rotation or pose at t = T) is required")
     spec = get_problem(problem, _group(group, system))
+    if RT is None:
+        what = "rotation" if spec.group == "SO3" else "pose"
+        raise InputError(f"solve_bvp: RT (the {what} at t = T) is required")
     data, params, K = _boundary(spec, (T, R0, RT, Omega0, OmegaT, W1_0, W1_T),
                                 (_metric(spec, J, metric), eps, eps1, eps2), C, K, tau0, tauT)
     system, M0 = _system(spec, system, backend), _segments(segments, data[0], spec.segment_length)
