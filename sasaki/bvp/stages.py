@@ -105,6 +105,8 @@ class StageRecord:
         d["c_status"] = list(self.c_status)
         d["residual"] = self.residual if math.isfinite(self.residual) else None
         d["cost"] = self.cost if math.isfinite(self.cost) else None
+        if not self.note:  # only a step that says why it did nothing has one
+            del d["note"]
         return d
 
     @classmethod
