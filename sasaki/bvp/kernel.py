@@ -34,12 +34,10 @@ __all__ = ["SensKernel"]
 
 
 def _group_of(system):
-    """The configuration group of a loaded system (its ``group``, else from its name
-    by :data:`sasaki.layouts.GROUP_OF`; SO(3) for a system of no group)."""
+    """The configuration group of a loaded system (``System.group``; a stand-in without
+    one: by its name, :data:`sasaki.layouts.GROUP_OF`, SO(3) for an unknown name)."""
     G = getattr(system, "group", None)
-    if G is not None and not isinstance(G, str):
-        return G
-    return GROUPS[G if isinstance(G, str) else GROUP_OF.get(system.name, "SO3")]
+    return G if G is not None else GROUPS[GROUP_OF.get(system.name, "SO3")]
 
 
 class SensKernel:
