@@ -134,7 +134,8 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
         is kept).  Each ladder step is logged at INFO on ``sasaki.bvp``.
     initial : BVPSolution or callable, optional
         A :class:`BVPSolution` with the same ``T``, or a callable ``t (m,) -> states
-        (m, 9 + 3 k)``, ``k >= 1`` (``R`` row-major, ``W0..W_{k-1}``): its curve
+        (m, 9 + 3 k)``, ``k >= 1`` (``R`` row-major, ``W0..W_{k-1}``; on SE(3)
+        ``(m, 16 + 6 k)``, the pose first): its curve
         starts the solve in place of the flat guess (the ``min_command`` problems:
         Newton's and the direct route's start; a nominal with the problem's end
         data bounds the answer's cost by its feed-forward cost).  Another shape is
@@ -191,7 +192,8 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
     ctx = Context(spec, params, system, system.bind(**params), data, opts,
-                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0]), K or 1.0)
+                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0], spec),
+                  K or 1.0)
     return _walk(ctx, steps_list, M0, initial, K)
 
 
@@ -223,7 +225,7 @@ def _walk(ctx: Context, steps: tuple[Step, ...], M0: int, initial: Any,
     return sol
 
 
-def _initial(initial, T: float):
+def _initial(initial, T: float, spec: ProblemSpec):
     """The curve ``t -> states`` of ``initial`` (``None``: the flat guess)."""
     if initial is None:
         return None
@@ -234,7 +236,8 @@ def _initial(initial, T: float):
         )
     if isinstance(initial, BVPSolution) and abs(initial.T - T) > 1e-12 * T:
         raise ValueError(f"initial has T = {initial.T:g}, but the problem's T is {T:g}")
-    curve_states(initial, np.array([0.0, 0.5 * T, T]))  # its shape, before any work
+    # its shape, before any work
+    curve_states(initial, np.array([0.0, 0.5 * T, T]), sizes=(spec.dim, spec.n_mat))
     return initial
 
 
