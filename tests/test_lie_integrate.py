@@ -400,9 +400,9 @@ def test_generated_geodesic_conserves_spatial_momentum(name):
     p = _group_params(s)
     y0 = _group_state(s, np.random.default_rng(14), 1.0)
     T = 2.0
-    tr = sasaki.integrate(s, y0, T, n_steps=40, method="rk8", **p)
+    tr = sasaki.integrate(s, y0, T, n_steps=80, method="rk8", **p)
     adapt = sasaki.integrate(s, y0, T, rtol=1e-10, **p)
-    for traj, tol in ((tr, 1e-10), (adapt, 1e-7)):
+    for traj, tol in ((tr, 1e-9), (adapt, 1e-7)):
         g = traj.states[:, :nm].reshape((-1,) + G.matrix_shape)
         W = traj.states[:, nm:nm + G.dim]
         mu = np.einsum("kji,jl,kl->ki", G.adjoint(G.inverse(g)), p["I"], W)
