@@ -12,7 +12,7 @@ from scipy.spatial.transform import Rotation
 import sasaki
 from sasaki import lie_flow, so3
 from sasaki.bvp.problems import GROUP_PROBLEMS
-from sasaki.errors import InputError
+from sasaki.errors import BVPConvergenceError, InputError
 from sasaki.group import SE2, SE3
 
 T = 2.0
@@ -99,6 +99,29 @@ def test_each_family_solves_and_its_start_state_reaches_the_data(problem, group)
     assert sol.rotation(t).as_matrix().shape == (5, 3, 3)
     r = 3 if group == "SE3" else 1
     assert np.array_equal(sol.angular_velocity(t), sol.twist(t)[:, :r])
+
+
+def test_the_rescue_ladder_serves_se3():
+    """Data on which Newton from the flat guess diverges (170 degrees, fast twists): the
+    continuation from the free motion (an Euler-Poincare geodesic of the coupled metric)
+    solves them, and the start state reaches the end pose."""
+    gT = _pose("SE3", ([-2.8184, -0.927, 0.0293], [-0.4392, -0.0296, 0.9615]))
+    x0 = np.array([-4.0667, -2.8335, -0.2622, -0.6333, 0.3205, 0.326])
+    xT = np.array([3.1768, -1.668, -0.5664, 3.0642, 0.9701, 0.9946])
+    sol = _solve("cubic", "SE3", pose0=np.eye(4), poseT=gT, twist0=x0, twistT=xT,
+                 time_limit=None)
+    assert sol.residual <= 1e-10
+    stages = [(r.stage.value, r.ok) for r in sol.stages]
+    assert stages[0] == ("newton", False) and stages[-1][1] and len(stages) >= 2
+    tr = sasaki.integrate("se3_cubic", sol.y0, T, n_steps=400, method="rk8", backend=BACKEND,
+                          I=KIRCHHOFF)
+    assert np.abs(SE3().element(tr.y1) - gT).max() <= 1e-9
+    assert np.abs(tr.y1[sol.spec.state["W0"]] - xT).max() <= 1e-9
+
+
+def test_a_group_solve_keeps_the_time_limit():
+    with pytest.raises(BVPConvergenceError, match="time limit"):
+        _solve("quintic_tension", "SE3", time_limit=1e-4)
 
 
 def _cubic_fit_residual(t, p):
