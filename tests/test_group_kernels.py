@@ -253,3 +253,36 @@ def test_dexpinv_is_the_right_jacobian_inverse_and_its_jacobians(grp):
     # at u = 0 the slope is the velocity itself
     w = rng.normal(size=d)
     assert np.array_equal(op("dexpinv", np.zeros(d), w, size=d), w)
+
+
+@pytest.mark.parametrize("system, group", [("se3_geodesic", "SE3"), ("se2_cubic", "SE2")])
+def test_generated_systems_export_their_groups_seam(system, group):
+    """``<name>_group_p`` of a generated SE(3) / SE(2) system (kernels/group_se3.h or
+    group_se2.h pasted by the template): its sizes and operations are the group's."""
+    import _toy_systems as toys
+
+    from sasaki.dynamics import load_system
+
+    if not (toys.generated_dir() / f"c_{system}.c").is_file():
+        pytest.skip(f"generated/c_{system}.c not present (make derive)")
+    s = load_system(system, backend="c")
+    fn = getattr(s.clib.lib, f"{s.clib.name}_group_p")
+    fn.argtypes = [ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p, ctypes.c_void_p]
+    fn.restype = ctypes.c_int
+    G = GROUPS[group][0]
+    assert s.group == G
+
+    def op(name, a, b=None, size=64):
+        a = np.ascontiguousarray(np.ravel(a), dtype=np.float64)
+        b = np.ascontiguousarray(np.zeros(48) if b is None else np.ravel(b), dtype=np.float64)
+        out = np.full(128, np.nan)
+        assert fn(_OPS[name], a.ctypes.data, b.ctypes.data, out.ctypes.data) == 0
+        return out[:size]
+
+    assert op("sizes", np.zeros(1), size=2).tolist() == [G.dim, G.n_mat]
+    for x, g in zip(_twists(group, 10, 3.0, 41, 2.0), _elements(group, 10, 42)):
+        assert np.abs(op("exp", x, size=G.n_mat) - G.exp(x).ravel()).max() <= 1e-13
+        assert np.abs(op("log", g, size=G.dim) - G.log(g)).max() <= 1e-12
+        Ji = op("jr_inv", x, size=G.dim**2).reshape(G.dim, G.dim)
+        assert np.abs(Ji - G.right_jacobian_inv(x)).max() <= 1e-12
+        assert np.abs(op("adjoint", g, size=G.dim**2) - G.adjoint(g).ravel()).max() <= 1e-14
