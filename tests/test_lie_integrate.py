@@ -352,12 +352,16 @@ def test_generated_group_system_c_matches_numpy(name):
         assert np.abs(Sc - Sn).max() <= 1e-9 * max(1.0, np.abs(Sn).max()), method
 
 
-@pytest.mark.parametrize("name", ["se3_cubic", "se2_quintic_tension"])
-def test_generated_cf4_order_4_and_rkmk8_order_8(name):
+@pytest.mark.parametrize("name, scale, ns8", [("se3_cubic", 0.3, (6, 8, 12)),
+                                             ("se2_quintic_tension", 0.5, (4, 6, 8))])
+def test_generated_cf4_order_4_and_rkmk8_order_8(name, scale, ns8):
+    """Errors at T = 1 against RKMK8 with 256 steps; ``scale`` the jets' size, so that
+    RKMK8's errors at ``ns8`` steps lie between its asymptotic range and rounding
+    (measured: se3_cubic 3.94 and 7.97, se2_quintic_tension 4.00 and 7.83)."""
     s = _generated(name)
     b = s.bind(**_group_params(s))
     G, nm = s.group, s.group.n_mat
-    y0 = _group_state(s, np.random.default_rng(12), 0.8)
+    y0 = _group_state(s, np.random.default_rng(12), scale)
     T = 1.0
     ref = b.integrate_fixed(y0, 0.0, T / 256, 256, method="rk8")[-1]
 
@@ -365,10 +369,10 @@ def test_generated_cf4_order_4_and_rkmk8_order_8(name):
         y = b.integrate_fixed(y0, 0.0, T / n, n, method=method)[-1]
         return _distance(G, y, ref) if nm else 0.0
 
-    ns4, ns8 = np.array([16, 32, 64]), np.array([4, 6, 8])
+    ns4, ns8 = np.array([16, 32, 64]), np.array(ns8)
     e4, e8 = [err("cf4", k) for k in ns4], [err("rk8", k) for k in ns8]
-    assert 3.6 <= _fitted_order(e4, ns4) <= 4.5, e4
-    assert 7.0 <= _fitted_order(e8, ns8) <= 9.5, e8
+    assert 3.7 <= _fitted_order(e4, ns4) <= 4.3, e4
+    assert 7.4 <= _fitted_order(e8, ns8) <= 8.6, e8
     assert min(e8) >= 1e-12, e8
 
 
