@@ -21,7 +21,10 @@ Two layers:
     on every call (:mod:`sasaki.validation`): ``J`` (3, 3), finite, symmetric
     and positive definite; ``Jinv`` optional (computed from ``J`` if omitted)
     and ``J @ Jinv ≈ I``; scalars finite and ``>= 0``.  Bad values raise a
-    ``ValueError`` that names them.
+    ``ValueError`` that names them.  A group system (``se3_*``, ``se2_*``,
+    :data:`sasaki.layouts.GROUP_SYSTEMS`) takes the metric ``I`` (d, d) instead,
+    checked the same way, ``Iinv`` optional; its state starts with the group
+    element's matrix (:attr:`System.group`, :func:`sasaki.group.group_of`).
 ``BoundSystem``  (``System.bind(**params)``) validates once and then does no
     checking at all: the fast path for inner loops.  ``rhs_into(y, out)`` on
     preallocated C-contiguous float64 arrays is one ctypes call for C.
