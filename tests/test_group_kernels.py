@@ -286,3 +286,15 @@ def test_generated_systems_export_their_groups_seam(system, group):
         Ji = op("jr_inv", x, size=G.dim**2).reshape(G.dim, G.dim)
         assert np.abs(Ji - G.right_jacobian_inv(x)).max() <= 1e-12
         assert np.abs(op("adjoint", g, size=G.dim**2) - G.adjoint(g).ravel()).max() <= 1e-14
+
+
+@pytest.mark.parametrize("system", ["se3_quintic_tension", "se2_quintic_tension"])
+def test_generated_group_source_compiles_with_every_warning_an_error(system, tmp_path):
+    import _toy_systems as toys
+
+    source = toys.generated_dir() / f"c_{system}.c"
+    if not source.is_file():
+        pytest.skip(f"generated/c_{system}.c not present (make derive)")
+    cmd = [*build.compiler(), *STRICT_CFLAGS, "-c", str(source), "-o", str(tmp_path / "s.o")]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and r.stderr == "", f"{' '.join(cmd)}\n{r.stderr}"
