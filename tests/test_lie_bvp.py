@@ -38,9 +38,10 @@ ACC0 = {"SE3": np.array([0.1, -0.1, 0.0, 0.05, 0.0, -0.1]), "SE2": np.array([0.1
 ACCT = {"SE3": np.array([0.0, 0.1, -0.1, 0.0, 0.1, 0.05]), "SE2": np.array([0.0, -0.1, 0.1])}
 METRIC = {"SE3": KIRCHHOFF, "SE2": SE2_METRIC}
 GROUPS = {"SE3": SE3(), "SE2": SE2()}
-#: the group solves take the Python reference of the shooting (sasaki.bvp.shooting) on
-#: the generated numpy systems
-BACKEND = "numpy"
+#: the group solves' backend: the generated C (its shooting kernel, shoot.h) where a
+#: compiler is; the family test runs the Python reference (sasaki.bvp.shooting) on the
+#: generated numpy systems too
+BACKEND = "auto"
 TENSIONS = {"cubic_tension": {"eps": 0.8}, "quintic_tension": {"eps1": 0.7, "eps2": 1.1},
             "natural_quintic_tension": {"eps1": 0.7, "eps2": 1.1}}
 
@@ -63,11 +64,13 @@ def _solve(problem, group, metric=None, pose0=None, poseT=None, twist0=None, twi
                             **{"backend": BACKEND, **TENSIONS.get(problem, {}), **args, **kw})
 
 
+@pytest.mark.parametrize("backend", ["auto", "numpy"])
 @pytest.mark.parametrize("group", ["SE3", "SE2"])
 @pytest.mark.parametrize("problem", GROUP_PROBLEMS)
-def test_each_family_solves_and_its_start_state_reaches_the_data(problem, group):
-    sol = _solve(problem, group)
+def test_each_family_solves_and_its_start_state_reaches_the_data(problem, group, backend):
+    sol = _solve(problem, group, backend=backend)
     assert sol.residual <= 1e-10
+    assert sol.info["backend"] == sasaki.load_system(sol.system_name, backend=backend).backend
     assert sol.group == group and sol.system_name.startswith(group.lower() + "_")
     g0, gT = _pose(group, POSE0[group]), _pose(group, POSET[group])
     # an independent integration of the returned start state: another step count
@@ -238,7 +241,7 @@ def test_geodesic_conserves_spatial_momentum_and_is_the_reference_flow(group):
     g, xi = sol.pose(t), sol.twist(t)
     mu = np.einsum("mji,jk,mk->mi", G.adjoint(G.inverse(g)), I, xi)  # Ad_{g^-1}^T I xi
     assert np.abs(mu - mu[0]).max() <= 1e-9 * max(1.0, float(np.abs(mu).max()))
-    ref = lie_flow.integrate_geodesic(G, I, sol.pose(0.0), sol.twist(0.0), T, 2000)
+    ref = lie_flow.integrate_geodesic(G, I, sol.pose(0.0), sol.twist(0.0), T, 1000)
     assert np.abs(ref.g[-1] - _pose(group, POSET[group])).max() <= 1e-8
     assert np.abs(ref.xi[-1] - sol.twist(T)).max() <= 1e-8
 
