@@ -296,6 +296,9 @@ def test_the_group_comes_from_the_system_too():
     sol = sasaki.solve_bvp("geodesic", T, POSE0["SE3"], POSET["SE3"], metric=KIRCHHOFF,
                            system=system)
     assert sol.group == "SE3" and sol.residual <= 1e-10
+    by_object = sasaki.solve_bvp("geodesic", T, POSE0["SE3"], POSET["SE3"], metric=KIRCHHOFF,
+                                 group=SE3(), backend=BACKEND)
+    assert by_object.group == "SE3" and np.array_equal(by_object.y0, sol.y0)
     with pytest.raises(InputError, match="se3_geodesic.*is on SE3"):
         sasaki.solve_bvp("geodesic", T, POSE0["SE2"], POSET["SE2"], metric=SE2_METRIC,
                          system=system, group="SE2")
