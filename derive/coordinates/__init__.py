@@ -72,11 +72,22 @@ the jet maps into ``dW_n/dt`` at a trivialised state (``n = 2`` for cubics,
 ``4`` for quintics and ``min_command``), which ``tests/test_coordinates.py`` compares with the
 engine's first-order systems.
 
+SE(3)
+    The same route on SE(3) (:mod:`.se3_chart`, :mod:`.se3_route`): the chart
+    ``(psi, theta, phi, p)``, the body twist ``xi = A(q) q'`` with
+    ``A = blockdiag(E(x), R(x)^T)``, the metric ``g = A^T I A`` of any SPD
+    6x6 ``I``, its Christoffel symbols by the Koszul formula, the geodesic,
+    cubic, cubic in tension, quintic and quintic in tension as
+    ``L = sum_m w_m |D_t^m q'|^2``, their Euler-Lagrange equations in six
+    coordinates, and the jet maps ``W_m = A(q) D_t^m q'``
+    (:func:`~.se3_route.se3_rhs`: ``dW_k/dt`` at a state of ``se3_<name>``).
+
 Modules: :mod:`.taylor` (Taylor-jet arithmetic, working precisions),
 :mod:`.euler_chart` (the chart, metric and Christoffel symbols),
 :mod:`.command` (the minimum-command Lagrangian),
 :mod:`.jet_maps` (coordinate jets <-> ``W_k``), :mod:`.lagrangian` (the
-Lagrangians, the Euler-Lagrange operator and the solved top jet).
+Lagrangians, the Euler-Lagrange operator and the solved top jet),
+:mod:`.se3_chart` and :mod:`.se3_route` (SE(3)).
 """
 from .command import body_velocity_jets, command_jets, min_command_lagrangian
 from .euler_chart import Chart, chart, euler_zyx, euler_zyx_angles

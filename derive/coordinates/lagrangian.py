@@ -172,32 +172,33 @@ def euler_lagrange(
     """``EL_i = sum_m (-d/dt)^m dL/dx_i^(m)`` at coordinate jets ``x^(0..2*order)``.
 
     ``lagrangian(X)`` evaluates L on jets ``X[m][i]`` (``m = 0..order``) given
-    as :class:`TaylorJet` s; ``xjets`` has shape ``(S, 2*order + 1, 3)`` (any
-    dtype of :data:`PRECISIONS`).  The partial ``dL/dX_m^i`` is the forward
-    derivative along parameter ``3m + i``, and ``(d/dt)^m`` of it at t = 0 is
-    ``m!`` times its Taylor coefficient of order m along the curve, on which
-    ``[t^k] x^(m)(t) = x^(m+k)/k!``.  Returns shape ``(S, 3)``.
+    as :class:`TaylorJet` s; ``xjets`` has shape ``(S, 2*order + 1, n)`` (``n``
+    coordinates: 3 on SO(3), 6 on SE(3); any dtype of :data:`PRECISIONS`).
+    The partial ``dL/dX_m^i`` is the forward derivative along parameter
+    ``n m + i``, and ``(d/dt)^m`` of it at t = 0 is ``m!`` times its Taylor
+    coefficient of order m along the curve, on which
+    ``[t^k] x^(m)(t) = x^(m+k)/k!``.  Returns shape ``(S, n)``.
     """
     xjets = np.asarray(xjets)
-    S, M, _ = xjets.shape
+    S, M, dim = xjets.shape
     if M < 2 * order + 1:
         raise ValueError(f"need jets up to x^({2 * order}), got {M - 1}")
     n = order + 1  # Taylor length: the partials are needed to order `order`
-    P = 3 * n
+    P = dim * n
     X = []
     for m in range(n):
         row = []
-        for i in range(3):
+        for i in range(dim):
             coeffs = np.zeros((n, S), dtype=xjets.dtype)
             for k in range(n):
                 coeffs[k] = xjets[:, m + k, i] / _factorial(k)
-            row.append(_series(coeffs, P, 3 * m + i))
+            row.append(_series(coeffs, P, dim * m + i))
         X.append(row)
     grad = lagrangian(X).grad  # (P, n, S)
-    el = np.zeros((S, 3), dtype=xjets.dtype)
+    el = np.zeros((S, dim), dtype=xjets.dtype)
     for m in range(n):
-        for i in range(3):
-            el[:, i] += (-1) ** m * _factorial(m) * grad[3 * m + i, m]
+        for i in range(dim):
+            el[:, i] += (-1) ** m * _factorial(m) * grad[dim * m + i, m]
     return el
 
 

@@ -239,6 +239,31 @@ def _solve3(M: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Solve ``M x = b`` for a batch of n x n systems (any dtype of :data:`PRECISIONS`).
+
+    ``M`` has shape ``(S, n, n)``, ``b`` shape ``(S, n)``.  Gaussian
+    elimination with partial pivoting, written out because
+    :func:`numpy.linalg.solve` takes neither ``longdouble`` nor mpmath.
+    """
+    A = np.array(M, copy=True)
+    x = np.array(b, copy=True)
+    S, n, _ = A.shape
+    rows = np.arange(S)
+    for c in range(n):
+        mags = np.stack([_elementwise("fabs", A[:, r, c]) for r in range(c, n)], axis=1)
+        piv = c + np.argmax(mags.astype(float), axis=1)
+        A[rows, c], A[rows, piv] = A[rows, piv].copy(), A[rows, c].copy()
+        x[rows, c], x[rows, piv] = x[rows, piv].copy(), x[rows, c].copy()
+        for r in range(c + 1, n):
+            f = A[:, r, c] / A[:, c, c]
+            A[:, r, c:] -= f[:, None] * A[:, c, c:]
+            x[:, r] -= f * x[:, c]
+    for c in range(n - 1, -1, -1):
+        x[:, c] = (x[:, c] - np.sum(A[:, c, c + 1 :] * x[:, c + 1 :], axis=1)) / A[:, c, c]
+    return x
+
+
 def _as_batch(a: np.ndarray, tail: tuple[int, ...]) -> tuple[np.ndarray, tuple[int, ...]]:
     lead = a.shape[: a.ndim - len(tail)]
     if a.shape[a.ndim - len(tail) :] != tail:
