@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["TaylorJet", "MODULE", "PRECISIONS"]
+__all__ = ["TaylorJet", "MODULE", "PRECISIONS", "ode_jets"]
 
 
 
@@ -113,7 +113,7 @@ class TaylorJet:
     def reciprocal(self) -> TaylorJet:
         v = self.c[0]
         r = np.zeros_like(v)
-        r[0] = 1.0 / v[0]
+        r[0] = 1 / v[0]  # an int numerator keeps Fractions exact
         for k in range(1, v.shape[0]):
             r[k] = -np.sum(v[1 : k + 1] * r[k - 1 :: -1][: k], axis=0) * r[0]
         grad = -_conv(_conv(r[None], r[None]), self.c[1:])
@@ -133,7 +133,7 @@ class TaylorJet:
         n = int(n)
         if n < 0:
             return self.reciprocal() ** (-n)
-        out, base = self._lift(1.0), self
+        out, base = self._lift(1), self
         while n:
             if n & 1:
                 out = out * base
@@ -237,6 +237,46 @@ def _solve3(M: np.ndarray, b: np.ndarray) -> np.ndarray:
         Mj[:, :, j] = b
         out[:, j] = det(Mj) / d
     return out
+
+
+def ode_jets(f, y0, order: int) -> np.ndarray:
+    """The derivatives ``y(0), y'(0), .., y^(order)(0)`` of the solution of ``y' = f(y)``.
+
+    Parameters
+    ----------
+    f : callable
+        ``f(y) -> list``: the right-hand side on a list of components, in
+        plain arithmetic (a polynomial vector field compiled by
+        :func:`sasaki.derive.exact.compile_exact`, or any lambdified
+        expression); it is evaluated on :class:`TaylorJet` s.
+    y0 : sequence
+        The initial state, of any number type (``fractions.Fraction`` keeps
+        everything exact).
+    order : int
+        The highest derivative wanted.
+
+    Returns
+    -------
+    numpy.ndarray, shape ``(order + 1, n)``
+        ``out[k] = y^(k)(0)``, in the number type of ``y0`` (object arrays
+        for Fractions).
+
+    Notes
+    -----
+    Order by order: the Taylor coefficient ``k`` of ``f(y(t))`` needs only
+    ``y_0 .. y_k``, and ``y_{k+1} = f(y)_k / (k + 1)``; ``order``
+    evaluations of ``f`` on truncated series, no approximation.
+    """
+    y0 = np.asarray(y0)
+    n = y0.shape[0]
+    coeffs = np.zeros((n, order + 1, 1), dtype=y0.dtype)
+    coeffs[:, 0, 0] = y0
+    for k in range(order):
+        out = f([_series(coeffs[i]) for i in range(n)])
+        for i, c in enumerate(out):
+            ck = c.value[k, 0] if isinstance(c, TaylorJet) else (c if k == 0 else 0)
+            coeffs[i, k + 1, 0] = ck / (k + 1)
+    return np.stack([coeffs[:, k, 0] * _factorial(k) for k in range(order + 1)])
 
 
 def _solve(M: np.ndarray, b: np.ndarray) -> np.ndarray:
