@@ -37,13 +37,13 @@ from sasaki.derive.theory.series import Ring  # noqa: E402
 # one worker keeps the per-process cache of the points' geometry (claims.local)
 pytestmark = pytest.mark.xdist_group("theory")
 
-CURVED_NABLA_R = ("graph", "M3")  # nabla R != 0: the nabla R terms are visible
+CURVED_NABLA_R = ("graph", "M3", "SE2")  # nabla R != 0: the nabla R terms are visible
 #: The verdicts the analysis predicts (README, "Theory check"): claim -> manifolds where it FAILS.
 FAILS = {
-    "K_formula_weighted": {"S2", "H2", "graph", "M3"},
-    "geodesic_T2M": {"S2", "H2", "graph", "M3"},
-    "corollary_proof": {"graph", "M3"},
-    "weighted_isometry": {"S2", "H2", "graph", "M3"},
+    "K_formula_weighted": {"S2", "H2", "graph", "M3", "SE2"},
+    "geodesic_T2M": {"S2", "H2", "graph", "M3", "SE2"},
+    "corollary_proof": {"graph", "M3", "SE2"},
+    "weighted_isometry": {"S2", "H2", "graph", "M3", "SE2"},
 }
 
 
@@ -93,10 +93,11 @@ def test_rows_recomputed_on_the_surfaces(label, committed):
         assert report.row(catalog.BY_LABEL[label], m) == committed[(label, m)], (label, m)
 
 
+@pytest.mark.parametrize("manifold", ["M3", "SE2"])
 @pytest.mark.parametrize("label", theory.LABELS)
-def test_three_manifold_verdicts_recomputed_at_one_point(label, committed):
-    res = residuals(label, "M3")
-    assert printed_fails(res) == set(committed[(label, "M3")]["differs"])
+def test_three_manifold_verdicts_recomputed_at_one_point(label, manifold, committed):
+    res = residuals(label, manifold)
+    assert printed_fails(res) == set(committed[(label, manifold)]["differs"])
     assert all(v == 0 for k, v in res.items() if not k.startswith("printed:"))
 
 
@@ -146,6 +147,44 @@ def test_nabla_R_is_nonzero_where_the_claims_need_it(name):
     assert any(L.dcurv(*vs))
 
 
+def _se2_algebra_curvature(L: Local, a, b, c) -> list[Fraction]:
+    """``R(a, b)c`` of SE(2)'s left-invariant metric from its Lie algebra
+    (:mod:`sasaki.derive.lie`): the coordinate vectors pushed to body twists by
+    ``A(theta)`` and back."""
+    from sasaki.derive.lie import LeftInvariant, se2, spd
+    from sasaki.derive.theory.manifolds import SE2_METRIC, exact
+
+    theta = exact(L.x0[2])
+    cs, sn = sp.expand_trig(sp.cos(theta)), sp.expand_trig(sp.sin(theta))
+    A = sp.Matrix([[0, 0, 1], [cs, sn, 0], [-sn, cs, 0]])
+    left = LeftInvariant(se2(), spd(SE2_METRIC))
+    body = [A * sp.Matrix([sp.Rational(x.numerator, x.denominator) for x in v]) for v in (a, b, c)]
+    out = A.inv() * left.curvature(*body)
+    return [Fraction(int(x.p), int(x.q)) for x in out]
+
+
+def test_se2_curvature_is_the_left_invariant_metrics():
+    """The coordinate curvature of SE2 (Christoffel symbols of ``A^T I A``) equals the Lie
+    algebra's ``R(X, Y)Z`` of ``nabla_xi eta = 1/2([xi, eta] - I^-1(ad_xi^T I eta + ad_eta^T I
+    xi))``, at every sampled point; it is not flat, and ``nabla R != 0``."""
+    rng = random.Random("se2 curvature")
+    for i in range(3):
+        L = C.local("SE2", i)
+        a, b, c = (C.rv(rng, 3) for _ in range(3))
+        assert L.curv(a, b, c) == _se2_algebra_curvature(L, a, b, c)
+        assert any(L.curv(a, b, c))
+
+
+def test_se2_points_have_rational_metrics():
+    L = C.local("SE2", 1)
+    theta = L.x0[2]
+    assert not isinstance(theta, Fraction) and "atan" in str(theta)
+    assert all(isinstance(x, Fraction) for row in L.g0 for x in row)
+    # the metric is left-invariant: independent of the position
+    M = MANIFOLDS["SE2"]
+    assert not (M.metric.free_symbols & set(M.coords[:2]))
+
+
 def _flat() -> Local:
     x = sp.symbols("x1 x2", real=True)
     flat = Manifold("R2", "plane", x, sp.eye(2), lambda rng: [Fraction(1), Fraction(2)], True)
@@ -190,6 +229,9 @@ def _corrupt(monkeypatch, key: str, name: str, index: int, table=tr.PRINTED, fac
         ("corollary_proof", "COROLLARY_2JET", "second", 1, "S2"),
         ("corollary_proof", "COROLLARY_2JET", "third", 0, "H2"),
         ("jet_energy_T2", "JET_ENERGY_T2", "energy", 3, "graph"),
+        ("sasaki_geodesic_TM", "SASAKI_TM", "q", 1, "SE2"),
+        ("cubic_tension", "CUBIC_TENSION", "q", 1, "SE2"),
+        ("cubic_tension", "CUBIC_TENSION", "q", 2, "SE2"),
     ],
 )
 def test_a_corrupted_printed_equation_fails(monkeypatch, label, key, eq, index, manifold):
@@ -322,5 +364,5 @@ def test_the_documented_table_is_the_committed_one(repo_root, committed):
     assert len(rows) == len(theory.LABELS)
     for label, line in zip(theory.LABELS, rows):
         cells = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
-        got = [c.split(" ")[0] for c in cells[1:5]]
+        got = [c.split(" ")[0] for c in cells[1 : 1 + len(MANIFOLDS)]]
         assert got == [committed[(label, m)]["verdict"] for m in MANIFOLDS], label

@@ -11,7 +11,8 @@ Everything is exact (rationals) and evaluated at random points, never
 expanded as a function on the manifold or on its bundles:
 
 * :mod:`.series` -- truncated polynomials over ``QQ`` in the displacements;
-* :mod:`.manifolds` -- the test metrics ``S2``, ``H2``, a graph surface, a 3-manifold;
+* :mod:`.manifolds` -- the test metrics ``S2``, ``H2``, a graph surface, a 3-manifold,
+  and SE(2) with a left-invariant metric coupling rotation and translation;
 * :mod:`.geometry` -- Christoffel symbols, curvature, ``nabla R``, covariant derivatives;
 * :mod:`.bundle` -- ``TM`` and ``T^(2)M`` in coordinates: adapted families,
   ``K``, ``K1``, ``K2``, ``J`` from their definitions, the Sasaki metrics and

@@ -15,7 +15,17 @@ chart.  The paper's results are stated for an arbitrary Riemannian manifold
     ``g = I + grad f grad f^T``: non-constant Gaussian curvature, no isometry;
 ``M3``
     a 3-manifold with the polynomial metric ``g = I + L(x) L(x)^T``
-    (``L`` affine with fixed rational coefficients): generic, ``nabla R != 0``.
+    (``L`` affine with fixed rational coefficients): generic, ``nabla R != 0``;
+``SE2``
+    the group SE(2) in coordinates ``(x, y, theta)``, ``g = [[R(theta), p],
+    [0, 1]]``, with the left-invariant metric of a full SPD 3x3 ``I`` that
+    couples rotation and translation (:data:`SE2_METRIC`): the body twist
+    ``(omega, v_x, v_y) = A(theta) (x', y', theta')`` (``omega = theta'``,
+    ``v = R(theta)^T p'``, the basis of :mod:`sasaki.derive.lie.instances`)
+    and ``g = A^T I A``.  Not a product and not locally symmetric
+    (``nabla R != 0``).  Its points have ``theta = 2 atan(u)`` with ``u``
+    rational, so that ``cos theta`` and ``sin theta`` and every Taylor
+    coefficient of ``g`` are rational.
 
 Only the Taylor polynomial of order 3 of ``g`` at each point is used
 (:func:`taylor`): it determines everything evaluated at the point.
@@ -34,7 +44,7 @@ import sympy as sp
 
 from .series import Poly, Ring
 
-__all__ = ["Manifold", "MANIFOLDS", "taylor", "random_rational"]
+__all__ = ["Manifold", "MANIFOLDS", "SE2_METRIC", "taylor", "random_rational", "exact"]
 
 #: Order of the metric's Taylor polynomial: Christoffel symbols of the Sasaki
 #: metrics need the second derivatives of those of ``g`` at the point.
@@ -48,6 +58,20 @@ def random_rational(rng: random.Random, lo: int = -4, hi: int = 4, den: int = 3)
     that the points are not chosen from the identity being tested.
     """
     return Fraction(rng.randint(lo, hi), rng.randint(1, den))
+
+
+def exact(v) -> sp.Expr:
+    """A point's coordinate as an exact sympy number (a Fraction, or such as ``2 atan(u)``)."""
+    if isinstance(v, Fraction):
+        return sp.Rational(v.numerator, v.denominator)
+    return sp.sympify(v)
+
+
+def _rational_value(e: sp.Expr) -> sp.Rational:
+    """``e`` at a point as a rational: trigonometric values of ``2 atan(u)`` are expanded."""
+    if not e.is_Rational:
+        e = sp.expand_trig(e)
+    return sp.Rational(e)
 
 
 @dataclass(frozen=True)
@@ -65,7 +89,8 @@ class Manifold:
     metric : sympy.Matrix
         ``g(x)``, shape ``(n, n)``, symmetric positive definite on the sampled points.
     sample : callable
-        ``rng -> x0``: an exact rational point of the chart, length ``n``.
+        ``rng -> x0``: an exact point of the chart, length ``n`` (Fractions, or
+        sympy numbers where the metric's Taylor coefficients stay rational).
     constant_curvature : bool
         Whether ``nabla R = 0`` (terms in ``nabla R`` are then invisible).
     avoid : sympy.Expr
@@ -90,7 +115,7 @@ class Manifold:
         """A random exact point of the chart, off the zero set of :attr:`avoid`."""
         for _ in range(100):
             x0 = self.sample(rng)
-            at = {c: sp.Rational(v.numerator, v.denominator) for c, v in zip(self.coords, x0)}
+            at = {c: exact(v) for c, v in zip(self.coords, x0)}
             if self.avoid.subs(at) != 0:
                 return x0
         raise RuntimeError(f"no point of {self.name} off {self.avoid} = 0 in 100 samples")
@@ -158,8 +183,41 @@ def _three() -> Manifold:
     )
 
 
+#: The left-invariant metric of ``SE2`` on twists ``(omega, v_x, v_y)``: SPD (leading
+#: minors 2, 23/4, 97/12), every entry nonzero, so rotation and translation couple.
+SE2_METRIC = sp.Matrix(
+    [
+        [2, sp.Rational(1, 2), sp.Rational(-1, 3)],
+        [sp.Rational(1, 2), 3, sp.Rational(1, 4)],
+        [sp.Rational(-1, 3), sp.Rational(1, 4), sp.Rational(3, 2)],
+    ]
+)
+
+
+def _se2() -> Manifold:
+    x = sp.symbols("x y theta", real=True)
+    c, s = sp.cos(x[2]), sp.sin(x[2])
+    # rows: omega = theta', v = R(theta)^T p'
+    A = sp.Matrix([[0, 0, 1], [c, s, 0], [-s, c, 0]])
+    return Manifold(
+        "SE2",
+        "the group SE(2) in (x, y, theta), left-invariant g = A^T I A with a full SPD I "
+        "coupling rotation and translation (not a product, nabla R != 0)",
+        x,
+        (A.T * SE2_METRIC * A).applyfunc(sp.expand),
+        lambda rng: [
+            random_rational(rng, -3, 3),
+            random_rational(rng, -3, 3),
+            2 * sp.atan(sp.Rational(rng.randint(-4, 4), rng.randint(1, 3))),
+        ],
+        False,
+    )
+
+
 #: The test manifolds, in the report's order.
-MANIFOLDS: dict[str, Manifold] = {m.name: m for m in (_sphere(), _hyperbolic(), _graph(), _three())}
+MANIFOLDS: dict[str, Manifold] = {
+    m.name: m for m in (_sphere(), _hyperbolic(), _graph(), _three(), _se2())
+}
 
 
 def _multi_indices(n: int, order: int):
@@ -173,8 +231,8 @@ def taylor(manifold: Manifold, x0: list[Fraction], R: Ring) -> list[list[Poly]]:
     Parameters
     ----------
     manifold : Manifold
-    x0 : list of Fraction
-        The point, length ``n``, in the chart's domain.
+    x0 : list
+        The point, length ``n``, in the chart's domain (see :attr:`Manifold.sample`).
     R : Ring
         Its generators ``h`` are the displacement ``x - x0``.
 
@@ -184,7 +242,7 @@ def taylor(manifold: Manifold, x0: list[Fraction], R: Ring) -> list[list[Poly]]:
         ``g(x0 + h)`` to order 3 in ``h``, shape ``(n, n)``.
     """
     n = manifold.n
-    at = {c: sp.Rational(v.numerator, v.denominator) for c, v in zip(manifold.coords, x0)}
+    at = {c: exact(v) for c, v in zip(manifold.coords, x0)}
     h = R.gens["h"]
     out = [[R.zero] * n for _ in range(n)]
     for i in range(n):
@@ -192,7 +250,7 @@ def taylor(manifold: Manifold, x0: list[Fraction], R: Ring) -> list[list[Poly]]:
             expr, p = manifold.metric[i, j], R.zero
             for alpha in _multi_indices(n, TAYLOR_ORDER):
                 d = sp.diff(expr, *[manifold.coords[a] for a in alpha]) if alpha else expr
-                c = sp.Rational(d.subs(at))
+                c = _rational_value(d.subs(at))
                 if c == 0:
                     continue
                 counts = [alpha.count(a) for a in range(n)]
