@@ -42,9 +42,15 @@ from sasaki.derive.lie.adapter import LieJetGeometry
 pytestmark = pytest.mark.xdist_group("derive")
 
 #: Relative agreement required of the two routes.  Both are exact up to
-#: rounding (the coordinate route in x87 extended precision); measured worst
-#: over the states below: ~1e-15 (cubics and quintics, both metrics).
+#: rounding; the coordinate route runs in x87 extended precision (1e-19), but
+#: the Euler-angle jets of a state grow fast and cancel in ``dW_n/dt``: with
+#: every ``W_k`` entry N(0, 1) the quintic's ``q^(6)`` reaches ~1e8 against a
+#: ``dW_4/dt`` of ~10, and the route's rounding 9e-13 (worst of 24 states, the
+#: full SPD metric).  So the quintics' states have ``W_k`` entries N(0, 1/4)
+#: (:data:`W_SCALE`); measured worst over 24 states: geodesic 8e-16, cubics
+#: 2e-15, quintic in tension 1e-15 (Kirchhoff) and 3e-14 (full SPD).
 TOL = 1e-12
+W_SCALE = {"quintic_tension": 0.5}
 N_STATES = 8
 PARAMS = {"cubic": {}, "cubic_tension": {"eps": 0.7}, "quintic_tension": {"eps1": 0.3, "eps2": 0.9}}
 Q = sp.Rational
@@ -105,10 +111,11 @@ def _engine_rhs(metric, name: str):
     return f, [s.name for s in eps]
 
 
-def random_states(rng: np.random.Generator, n_jets: int, S: int = N_STATES):
+def random_states(rng: np.random.Generator, n_jets: int, S: int = N_STATES, scale: float = 1.0):
+    """``S`` random states ``(g, W_0 .. W_{n_jets-1})``, entries of ``W`` N(0, scale^2)."""
     q = rng.normal(size=(S, 6))
     q[:, 1] = rng.uniform(-1.2, 1.2, size=S)  # inside the chart, |theta| < pi/2
-    return se3_matrix(q), rng.normal(size=(S, n_jets, 6))
+    return se3_matrix(q), scale * rng.normal(size=(S, n_jets, 6))
 
 
 def worst_relative(a: np.ndarray, b: np.ndarray) -> float:
@@ -230,7 +237,7 @@ def test_coordinates_match_the_engine(name, metric, rng):
     I = _float(m.I)  # noqa: E741
     f, eps = _engine_rhs(m, name)
     n = 2 * SE3_FUNCTIONALS[name].order - 1
-    g, W = random_states(rng, n)
+    g, W = random_states(rng, n, scale=W_SCALE.get(name, 1.0))
     params = PARAMS[name]
     coord = se3_rhs(name, I, params)(g, W)
     values = [params.get(e, 0.0) for e in eps]
