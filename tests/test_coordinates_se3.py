@@ -7,10 +7,10 @@ Christoffel symbols and the Euler-Lagrange operator, with nothing of the Lie
 algebra's connection.  These tests check the route's pieces (the chart is the
 body twist, the Christoffel symbols are the metric's, the jet maps invert
 each other, the top jet solves the EL equation) and then compare its
-``dW_k/dt`` with the body-frame equations of the engine
-(:class:`~sasaki.derive.lie.adapter.LieJetGeometry`) at random states, for
-the Kirchhoff metric with an anisotropic added mass and for a random full
-SPD 6x6 metric, to :data:`TOL` relative.  The geodesic is compared with the
+``g'`` and ``dW_k/dt`` with the generated systems ``se3_<family>``
+(``load_system(..., backend="numpy")``) at random states, for the Kirchhoff
+metric with an anisotropic added mass and for a random full SPD 6x6 metric,
+to :data:`TOL` relative.  The geodesic is also compared with the
 Euler-Poincare (Kirchhoff) equations written out by hand.  A wrong metric
 must be seen.
 """
@@ -34,10 +34,8 @@ from sasaki.derive.coordinates.se3_route import (
     se3_rhs,
     se3_top_derivative,
 )
-from sasaki.derive.engine import Variational, solve_top_jets
-from sasaki.derive.functionals import FUNCTIONALS, eps_symbols
-from sasaki.derive.lie import LeftInvariant, kirchhoff, se3, spd
-from sasaki.derive.lie.adapter import LieJetGeometry
+from sasaki.derive.lie import kirchhoff, spd
+from sasaki.dynamics import load_system
 
 pytestmark = pytest.mark.xdist_group("derive")
 
@@ -50,9 +48,15 @@ pytestmark = pytest.mark.xdist_group("derive")
 #: (:data:`W_SCALE`); measured worst over 24 states: geodesic 8e-16, cubics
 #: 2e-15, quintic in tension 1e-15 (Kirchhoff) and 3e-14 (full SPD).
 TOL = 1e-12
-W_SCALE = {"quintic_tension": 0.5}
+W_SCALE = {"quintic": 0.5, "quintic_tension": 0.5}
 N_STATES = 8
-PARAMS = {"cubic": {}, "cubic_tension": {"eps": 0.7}, "quintic_tension": {"eps1": 0.3, "eps2": 0.9}}
+PARAMS = {
+    "geodesic": {},
+    "cubic": {},
+    "cubic_tension": {"eps": 0.7},
+    "quintic": {},
+    "quintic_tension": {"eps1": 0.3, "eps2": 0.9},
+}
 Q = sp.Rational
 
 
@@ -90,25 +94,18 @@ def _float(M) -> np.ndarray:
     return np.array(sp.Matrix(M).tolist(), dtype=float)
 
 
-def _engine_rhs(metric, name: str):
-    """``(dW_0/dt .. dW_n/dt)`` of the engine's derivation, lambdified, ``f(W, *eps)``."""
-    geometry = LieJetGeometry(LeftInvariant(se3(), metric))
-    key = {"cubic": "cubic_tension"}.get(name, name)
-    fn = FUNCTIONALS[key]
-    space = fn.space(geometry)
-    var = Variational(space, fn.lagrangian(space), [], True, fn.variation_order)
-    el = var.euler_lagrange("xi")
-    top = fn.tops["W"]
-    solved = solve_top_jets(
-        {"xi": el}, {"xi": "W"}, {"W": space.bases["W"][top]}, geometry, canonical=space.canonical
-    )
-    rhs = [space.D(space.W[k]).xreplace(solved.solution) for k in range(top)]
-    if name != key:
-        rhs = [r.xreplace(fn.special[name]) for r in rhs]
-    eps = sorted({s for r in rhs for s in r.free_symbols} & set(eps_symbols.values()), key=str)
-    syms = [s for k in range(top) for s in space.W[k]] + eps
-    f = sp.lambdify(syms, [list(r) for r in rhs], cse=True)
-    return f, [s.name for s in eps]
+def _generated_rhs(metric, name: str):
+    """The generated ``se3_<name>``'s rhs at states ``(g, W)``: ``(g', (dW_0/dt .. dW_n/dt))``."""
+    system = load_system(f"se3_{name}", backend="numpy")
+    I, Iinv = _float(metric.I), _float(metric.Iinv)  # noqa: E741
+    bound = system.bind(I=I, Iinv=Iinv, **PARAMS[name])
+
+    def rhs(g: np.ndarray, W: np.ndarray):
+        y = np.concatenate([g.reshape(len(g), 16), W.reshape(len(W), -1)], axis=1)
+        out = np.array([bound.rhs(row) for row in y])
+        return out[:, :16].reshape(-1, 4, 4), out[:, 16:].reshape(W.shape)
+
+    return rhs
 
 
 def random_states(rng: np.random.Generator, n_jets: int, S: int = N_STATES, scale: float = 1.0):
@@ -231,19 +228,17 @@ def test_geodesic_is_euler_poincare(metric, rng):
 
 
 @pytest.mark.parametrize("metric", sorted(METRICS))
-@pytest.mark.parametrize("name", ["cubic", "cubic_tension", "quintic_tension"])
-def test_coordinates_match_the_engine(name, metric, rng):
+@pytest.mark.parametrize("name", sorted(SE3_FUNCTIONALS))
+def test_coordinates_match_the_generated_system(name, metric, rng):
     m = METRICS[metric]()
     I = _float(m.I)  # noqa: E741
-    f, eps = _engine_rhs(m, name)
     n = 2 * SE3_FUNCTIONALS[name].order - 1
     g, W = random_states(rng, n, scale=W_SCALE.get(name, 1.0))
-    params = PARAMS[name]
-    coord = se3_rhs(name, I, params)(g, W)
-    values = [params.get(e, 0.0) for e in eps]
-    engine = np.array([f(*w.ravel(), *values) for w in W], dtype=float)
-    err = worst_relative(coord, engine)
-    assert err < TOL, f"se3 {name} ({metric}): coordinates and engine differ by {err:.3e}"
+    coord = se3_rhs(name, I, PARAMS[name])(g, W)
+    g_dot, generated = _generated_rhs(m, name)(g, W)
+    err = worst_relative(coord, generated)
+    assert err < TOL, f"se3_{name} ({metric}): coordinates and generated differ by {err:.3e}"
+    assert np.allclose(g_dot, g @ se3_rt.hat(W[:, 0]), rtol=0, atol=1e-15 * np.abs(g_dot).max())
 
 
 def test_a_wrong_metric_is_seen(rng):
@@ -252,11 +247,10 @@ def test_a_wrong_metric_is_seen(rng):
     I = _float(m.I)  # noqa: E741
     wrong = I.copy()
     wrong[3:, 3:] = np.diag(np.diag(I[3:, 3:]))
-    f, _ = _engine_rhs(m, "cubic")
     g, W = random_states(rng, 3)
-    engine = np.array([f(*w.ravel()) for w in W], dtype=float)
-    assert worst_relative(se3_rhs("cubic", I)(g, W), engine) < TOL
-    assert worst_relative(se3_rhs("cubic", wrong)(g, W), engine) > 1e-3
+    _, generated = _generated_rhs(m, "cubic")(g, W)
+    assert worst_relative(se3_rhs("cubic", I)(g, W), generated) < TOL
+    assert worst_relative(se3_rhs("cubic", wrong)(g, W), generated) > 1e-3
 
 
 def test_route_is_independent_of_the_lie_connection():

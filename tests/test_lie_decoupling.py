@@ -24,11 +24,14 @@ is exactly 0 and fails when it is not.
 * with an anisotropic added mass (Kirchhoff) the position's law fails; with
   an isotropic one (a product again) it holds.
 
-The equations are the engine's body-frame derivation
-(:class:`~sasaki.derive.lie.adapter.LieJetGeometry`).
+The equations are the generated systems': the first-order systems
+``se3_<family>`` of :func:`sasaki.derive.lie.systems.group_system`, with
+symbolic ``I`` and ``Iinv`` (what ``generated/numpy_se3_*.py`` is rendered
+from), the metric substituted exactly.
 """
 from __future__ import annotations
 
+import functools
 import random
 from fractions import Fraction
 
@@ -38,11 +41,9 @@ import sympy as sp
 from sympy.calculus.euler import euler_equations
 
 from sasaki.derive.coordinates.taylor import ode_jets
-from sasaki.derive.engine import Variational, solve_top_jets
 from sasaki.derive.exact import compile_exact
-from sasaki.derive.functionals import FUNCTIONALS, eps_symbols
-from sasaki.derive.lie import LeftInvariant, kirchhoff, rigid_body, se3
-from sasaki.derive.lie.adapter import LieJetGeometry
+from sasaki.derive.functionals import eps_symbols
+from sasaki.derive.lie import kirchhoff, rigid_body
 
 pytestmark = pytest.mark.xdist_group("derive")
 
@@ -119,38 +120,60 @@ def law_residual(law: dict[int, sp.Expr], jets) -> list[Fraction]:
 
 # --- the body-frame system and its exact jets -----------------------------------------------
 
-_FIELDS: dict = {}
+@functools.cache
+def _built(system: str):
+    """The first-order system ``system`` with symbolic ``I``, as ``generated/`` renders it."""
+    from sasaki.derive.lie.systems import group_system
+
+    return group_system(system)
+
+
+def _sequence(steps: list[tuple[sp.Symbol, sp.Expr]], args: list[sp.Symbol]):
+    """``f(*args) -> dict`` evaluating ``sym = expr`` in order, each compiled exactly.
+
+    The structured system's intermediates are kept as they are (inlining them
+    would expand the metric's products); each step reads the arguments and the
+    steps before it."""
+    compiled = []
+    for sym, expr in steps:
+        free = sorted(expr.free_symbols, key=sp.default_sort_key)
+        compiled.append((sym, free, compile_exact(free, [expr])))
+
+    def run(*values):
+        env = dict(zip(args, values))
+        for sym, free, f in compiled:
+            env[sym] = f(*[env[a] for a in free])[0]
+        return env
+
+    return run
+
+
+@functools.cache
+def _field(name: str, I: tuple, Iinv: tuple):  # noqa: E741
+    built = _built(f"se3_{name}")
+    values = {}
+    for par in built.params:
+        M = {"I": I, "Iinv": Iinv}.get(par.name)
+        if M is not None:
+            values.update(zip(par.symbols, M))
+    eps = [eps_symbols[k] for k in EPS[name]]
+    outs = sp.symbols(f"_rhs0:{len(built.rhs)}")
+    steps = [(sym, sp.sympify(e).xreplace(values)) for sym, e in built.intermediates]
+    steps += [(o, sp.sympify(r).xreplace(values)) for o, r in zip(outs, built.rhs)]
+    run = _sequence(steps, list(built.state) + eps)
+
+    def f(*y):
+        env = run(*y)
+        return [env[o] for o in outs]
+
+    return list(built.state), f, len(built.layout) - 1
 
 
 def se3_field(metric, name: str):
-    """``(state symbols, rhs)`` of the SE(3) system ``name`` with ``metric``: layout
-    ``(g: 16, W0 .. Wn: 6 each)``, ``g' = g hat(W0)``, ``W_k' = D(W_k)`` with the
-    engine's top jet."""
-    key = (name, tuple(metric.I))
-    if key in _FIELDS:
-        return _FIELDS[key]
-    algebra = se3()
-    geometry = LieJetGeometry(LeftInvariant(algebra, metric))
-    base = {"cubic": "cubic_tension"}.get(name, name)
-    fn = FUNCTIONALS[base]
-    space = fn.space(geometry)
-    var = Variational(space, fn.lagrangian(space), [], True, fn.variation_order)
-    top = fn.tops["W"]
-    solved = solve_top_jets(
-        {"xi": var.euler_lagrange("xi")}, {"xi": "W"}, {"W": space.bases["W"][top]}, geometry,
-        canonical=space.canonical,
-    )
-    g = sp.Matrix(4, 4, sp.symbols("g_0:16", real=True))
-    W = [space.W[k] for k in range(top)]
-    rhs = list(g * algebra.hat(W[0])) + [
-        e for k in range(top) for e in space.D(W[k]).xreplace(solved.solution)
-    ]
-    if base != name:
-        rhs = [r.xreplace(fn.special[name]) for r in rhs]
-    eps = [eps_symbols[k] for k in EPS[name]]
-    state = list(g) + [s for w in W for s in w]
-    _FIELDS[key] = (state, compile_exact(state + eps, rhs), len(W))
-    return _FIELDS[key]
+    """``(state symbols, exact rhs, number of jets)`` of the generated system ``se3_<name>``
+    with ``metric`` substituted for its symbolic ``I`` and ``Iinv``: layout
+    ``(g: 16, W0 .. Wn: 6 each)``."""
+    return _field(name, tuple(metric.I), tuple(metric.Iinv))
 
 
 def world_jets(metric, name: str, rng: random.Random, order: int):
