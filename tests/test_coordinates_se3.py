@@ -45,8 +45,9 @@ pytestmark = pytest.mark.xdist_group("derive")
 #: every ``W_k`` entry N(0, 1) the quintic's ``q^(6)`` reaches ~1e8 against a
 #: ``dW_4/dt`` of ~10, and the route's rounding 9e-13 (worst of 24 states, the
 #: full SPD metric).  So the quintics' states have ``W_k`` entries N(0, 1/4)
-#: (:data:`W_SCALE`); measured worst over 24 states: geodesic 8e-16, cubics
-#: 2e-15, quintic in tension 1e-15 (Kirchhoff) and 3e-14 (full SPD).
+#: (:data:`W_SCALE`).  Measured worst over 24 states against the generated
+#: systems: geodesic and cubics 1.6e-15, quintics 4.3e-15 (Kirchhoff) and
+#: 1.7e-14 (full SPD).
 TOL = 1e-12
 W_SCALE = {"quintic": 0.5, "quintic_tension": 0.5}
 N_STATES = 8
@@ -227,8 +228,13 @@ def test_geodesic_is_euler_poincare(metric, rng):
     assert worst_relative(coord, by_hand) < TOL
 
 
+#: ``quintic`` is ``quintic_tension`` at eps1 = eps2 = 0 and costs as much: under ``slow``.
+FAMILIES = [pytest.param(n, marks=pytest.mark.slow) if n == "quintic" else n
+            for n in sorted(SE3_FUNCTIONALS)]  # fmt: skip
+
+
 @pytest.mark.parametrize("metric", sorted(METRICS))
-@pytest.mark.parametrize("name", sorted(SE3_FUNCTIONALS))
+@pytest.mark.parametrize("name", FAMILIES)
 def test_coordinates_match_the_generated_system(name, metric, rng):
     m = METRICS[metric]()
     I = _float(m.I)  # noqa: E741
