@@ -211,7 +211,7 @@ def test_wrong_knot_conditions_are_caught(monkeypatch, name, corrupt):
     bad = copy.deepcopy(conditions.knot_conditions())
     f, key, value = corrupt
     bad[f][key] = value
-    monkeypatch.setattr(conditions, "knot_conditions", lambda: bad)
+    monkeypatch.setattr(conditions, "knot_conditions", lambda group="SO3": bad)
     assert _stationarity(name, minimal=False) >= 1e-3
 
 

@@ -9,11 +9,16 @@ fixed linear combinations of lower ones.  This module turns them into the
 two linear maps the Newton iteration of :mod:`sasaki.spline.newton` uses,
 per knot ``i``:
 
-* the start jets ``s_i = c_i + E_i u_i`` (shape=[3 m]) of segment ``i`` from
-  its unknowns ``u_i`` (``m = 2k - 1`` jets ``W0 .. W_(2k-2)``);
-* the rows at knot ``i + 1``: the attitude mismatch ``log(R_(i+1)^T R_end)``,
-  then ``P_(i+1) w_end - Q_(i+1) s_(i+1) - d_(i+1)`` on the end jets
+* the start jets ``s_i = c_i + E_i u_i`` (shape=[d m]) of segment ``i`` from
+  its unknowns ``u_i`` (``m = 2k - 1`` jets ``W0 .. W_(2k-2)``, ``d`` components
+  each: 3 on SO(3), the twists' 6 on SE(3) and 3 on SE(2));
+* the rows at knot ``i + 1``: the mismatch ``log(g_(i+1)^-1 g_end)`` of the group
+  element, then ``P_(i+1) w_end - Q_(i+1) s_(i+1) - d_(i+1)`` on the end jets
   ``w_end`` of segment ``i``.
+
+On SE(3) and SE(2) the conditions are read from the group's own file, derived
+from the generic engine's boundary terms (:data:`CONDITION_FILES`); there is
+no fallback to SO(3)'s.
 """
 from __future__ import annotations
 
@@ -24,7 +29,14 @@ from importlib import resources
 
 import numpy as np
 
-__all__ = ["SplineProblem", "SPLINE_PROBLEMS", "KnotMaps", "knot_conditions", "end_rules"]
+from sasaki.errors import InputError
+
+__all__ = ["CONDITION_FILES", "SplineProblem", "SPLINE_PROBLEMS", "KnotMaps", "knot_conditions",
+           "end_rules"]
+
+#: the generated file of each group's knot conditions (in ``sasaki.generated``)
+CONDITION_FILES = {"SO3": "knot_conditions.json", "SE3": "knot_conditions_se3.json",
+                   "SE2": "knot_conditions_se2.json"}
 
 
 @dataclass(frozen=True)
@@ -53,10 +65,16 @@ SPLINE_PROBLEMS = {
 
 
 @functools.cache
-def knot_conditions() -> dict:
-    """``generated/knot_conditions.json``: ``{functional: conditions}``."""
-    text = resources.files("sasaki.generated").joinpath("knot_conditions.json").read_text()
-    return json.loads(text)["functionals"]
+def knot_conditions(group: str = "SO3") -> dict:
+    """The knot conditions of ``group`` (a key of :data:`CONDITION_FILES`):
+    ``{functional: conditions}``.  An :class:`~sasaki.errors.InputError` when the
+    group's file has not been generated."""
+    source = resources.files("sasaki.generated").joinpath(CONDITION_FILES[group])
+    if not source.is_file():
+        raise InputError(f"splines on {group} need generated/{CONDITION_FILES[group]}, the "
+                         "knot conditions derived from the engine's boundary terms on "
+                         f"{group}: run python -m sasaki.derive")
+    return json.loads(source.read_text())["functionals"]
 
 
 def _coefficient(expr: str, params: dict) -> float:
@@ -64,14 +82,15 @@ def _coefficient(expr: str, params: dict) -> float:
     return float(eval(expr, {"__builtins__": {}}, dict(params)))  # noqa: S307 - generated, tiny
 
 
-def end_rules(problem: SplineProblem, velocity_given: bool, params: dict) -> dict:
+def end_rules(problem: SplineProblem, velocity_given: bool, params: dict,
+              group: str = "SO3") -> dict:
     """The jets fixed at an end: ``{jet: (value key or None, {lower jet: coefficient})}``.
 
     ``value key`` names the datum the jet equals (``"W0"`` the end velocity,
     ``"W1"`` the end acceleration of ``quintic_tension``), ``None`` a natural
     condition ``jet = sum coefficient * lower``.
     """
-    cond = knot_conditions()[problem.functional]["natural_end"]
+    cond = knot_conditions(group)[problem.functional]["natural_end"]
     if not velocity_given:
         rules = cond["velocity_free"]
         return {j: (None, {lo: _coefficient(c, params) for lo, c in r.items()})
@@ -87,12 +106,12 @@ def end_rules(problem: SplineProblem, velocity_given: bool, params: dict) -> dic
 
 @dataclass
 class KnotMaps:
-    """The linear maps of one knot (module docstring); ``m`` jets of 3 components.
+    """The linear maps of one knot (module docstring); ``m`` jets of ``d`` components.
 
-    ``E`` (3m, nu) and ``c`` (3m,): start jets of the segment leaving the knot
+    ``E`` (dm, nu) and ``c`` (dm,): start jets of the segment leaving the knot
     (none at the last knot); ``P`` (r, 3m), ``Q`` (r, 3m) and ``d`` (r,): the
-    rows after the attitude mismatch of the segment arriving at the knot (none
-    at the first knot).
+    rows after the element's mismatch of the segment arriving at the knot (none
+    at the first knot); ``r``, ``dm`` rows and columns.
     """
 
     E: np.ndarray | None
@@ -106,54 +125,55 @@ class KnotMaps:
         return 0 if self.E is None else self.E.shape[1]
 
 
-def _sel(m: int, jets) -> np.ndarray:
-    """Rows selecting ``jets`` (names ``W<k>``) from the stacked jets (3m,)."""
-    S = np.zeros((3 * len(jets), 3 * m))
+def _sel(m: int, jets, d: int = 3) -> np.ndarray:
+    """Rows selecting ``jets`` (names ``W<k>``) from the stacked jets (dm,)."""
+    S = np.zeros((d * len(jets), d * m))
     for r, j in enumerate(jets):
         k = int(j[1:])
-        S[3 * r:3 * r + 3, 3 * k:3 * k + 3] = np.eye(3)
+        S[d * r:d * r + d, d * k:d * k + d] = np.eye(d)
     return S
 
 
-def _parametrise(m: int, rules: dict, data: dict) -> tuple[np.ndarray, np.ndarray]:
+def _parametrise(m: int, rules: dict, data: dict, d: int = 3) -> tuple[np.ndarray, np.ndarray]:
     """``(E, c)`` with ``s = c + E u`` meeting ``rules`` (:func:`end_rules`); ``u`` holds
     the free jets in increasing order.  A rule's lower jets are free or fixed earlier."""
     free = [k for k in range(m) if f"W{k}" not in rules]
-    E = np.zeros((3 * m, 3 * len(free)))
-    c = np.zeros(3 * m)
+    E = np.zeros((d * m, d * len(free)))
+    c = np.zeros(d * m)
     for col, k in enumerate(free):
-        E[3 * k:3 * k + 3, 3 * col:3 * col + 3] = np.eye(3)
+        E[d * k:d * k + d, d * col:d * col + d] = np.eye(d)
     for j in sorted(rules, key=lambda n: int(n[1:])):
         k = int(j[1:])
         key, combo = rules[j]
-        rows = slice(3 * k, 3 * k + 3)
+        rows = slice(d * k, d * k + d)
         if key is not None:
             c[rows] = data[key]
         for lo, coef in combo.items():
-            lr = slice(3 * int(lo[1:]), 3 * int(lo[1:]) + 3)
+            lr = slice(d * int(lo[1:]), d * int(lo[1:]) + d)
             E[rows] += coef * E[lr]
             c[rows] += coef * c[lr]
     return E, c
 
 
-def _end_rows(m: int, rules: dict, data: dict) -> tuple[np.ndarray, np.ndarray]:
-    """``(P, d)``: the end rows ``P w - d = 0`` of ``rules`` on the end jets ``w`` (3m,)."""
-    P = np.zeros((3 * len(rules), 3 * m))
-    d = np.zeros(3 * len(rules))
+def _end_rows(m: int, rules: dict, data: dict, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """``(P, d)``: the end rows ``P w - d = 0`` of ``rules`` on the end jets ``w`` (nm,),
+    ``n`` components a jet."""
+    P = np.zeros((n * len(rules), n * m))
+    d = np.zeros(n * len(rules))
     for r, j in enumerate(sorted(rules, key=lambda n: int(n[1:]))):
         key, combo = rules[j]
         k = int(j[1:])
-        P[3 * r:3 * r + 3, 3 * k:3 * k + 3] = np.eye(3)
+        P[n * r:n * r + n, n * k:n * k + n] = np.eye(n)
         for lo, coef in combo.items():
             lk = int(lo[1:])
-            P[3 * r:3 * r + 3, 3 * lk:3 * lk + 3] -= coef * np.eye(3)
+            P[n * r:n * r + n, n * lk:n * lk + n] -= coef * np.eye(n)
         if key is not None:
-            d[3 * r:3 * r + 3] = data[key]
+            d[n * r:n * r + n] = data[key]
     return P, d
 
 
 def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
-              ends: dict) -> list[KnotMaps]:
+              ends: dict, group: str = "SO3") -> list[KnotMaps]:
     """The maps of every knot ``0 .. N``.
 
     Parameters
@@ -161,14 +181,17 @@ def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
     problem : SplineProblem
     params : dict
         The tension scalars (for the natural conditions' coefficients).
-    velocities : ndarray, shape=[N + 1, 3]
-        The given body velocities, NaN rows where a knot's velocity is free.
+    velocities : ndarray, shape=[N + 1, d]
+        The given body velocities (twists), NaN rows where a knot's velocity is free.
     ends : dict
-        ``{"W1_0": (3,), "W1_T": (3,)}``: the end accelerations of ``quintic_tension``.
+        ``{"W1_0": (d,), "W1_T": (d,)}``: the end accelerations of ``quintic_tension``.
+    group : {"SO3", "SE3", "SE2"}
+        Whose conditions (:func:`knot_conditions`); ``d`` is the width of
+        ``velocities``.
     """
-    kc = knot_conditions()[problem.functional]
+    kc = knot_conditions(group)[problem.functional]
     m = len(kc["state_jets"])
-    N = velocities.shape[0] - 1
+    N, dim = velocities.shape[0] - 1, velocities.shape[1]
     out = []
     attitude = None  # the maps of an attitude-only knot: the same at every one (read-only)
     for i in range(N + 1):
@@ -177,18 +200,18 @@ def knot_maps(problem: SplineProblem, params: dict, velocities: np.ndarray,
             out.append(attitude)
             continue
         if i in (0, N):
-            rules = end_rules(problem, given, params)
+            rules = end_rules(problem, given, params, group)
             data = {"W0": velocities[i], "W1": ends["W1_0" if i == 0 else "W1_T"]}
-            E, c = _parametrise(m, rules, data) if i == 0 else (None, None)
-            P, d = _end_rows(m, rules, data) if i == N else (None, None)
+            E, c = _parametrise(m, rules, data, dim) if i == 0 else (None, None)
+            P, d = _end_rows(m, rules, data, dim) if i == N else (None, None)
             out.append(KnotMaps(E, c, P, None if P is None else np.zeros_like(P), d))
             continue
         knot = kc["velocity_knot" if given else "attitude_knot"]
         rules = {"W0": ("W0", {})} if given else {}
-        E, c = _parametrise(m, rules, {"W0": velocities[i]})
+        E, c = _parametrise(m, rules, {"W0": velocities[i]}, dim)
         cont = [j for j in knot["continuous"] if j not in rules]
-        S = _sel(m, cont)
-        Pg, dg = _end_rows(m, rules, {"W0": velocities[i]})
+        S = _sel(m, cont, dim)
+        Pg, dg = _end_rows(m, rules, {"W0": velocities[i]}, dim)
         P = np.vstack([Pg, S])
         Q = np.vstack([np.zeros_like(Pg), S])
         d = np.concatenate([dg, np.zeros(S.shape[0])])

@@ -19,6 +19,7 @@ from scipy.linalg import lapack  # type: ignore[import-untyped]
 
 from sasaki import so3
 from sasaki.errors import ConvergenceError
+from sasaki.group import SO3
 
 from .conditions import KnotMaps
 
@@ -75,11 +76,14 @@ class Banded:
 class Segments:
     """The shooting segments of one spline problem (see the module docstring).
 
-    ``bound``: the bound generated system; ``times`` (N+1,), ``R`` (N+1, 3, 3):
-    the knots; ``maps``: :func:`sasaki.spline.conditions.knot_maps`; ``m``: the
-    number of jets ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment;
-    ``limit``: the solve's :class:`sasaki.bvp.budget.RunLimit`, checked inside every
-    integration (``None``: none), so that no residual outlasts the time limit.
+    ``bound``: the bound generated system; ``times`` (N+1,), ``R`` (N+1, k, k):
+    the knots' group elements (SO(3): attitudes, SE(3): 4x4 poses); ``maps``:
+    :func:`sasaki.spline.conditions.knot_maps`; ``m``: the number of jets
+    ``W0 .. W_(m-1)``; ``steps`` (N,): RKMK8 steps per segment; ``limit``: the solve's
+    :class:`sasaki.bvp.budget.RunLimit`, checked inside every integration (``None``:
+    none), so that no residual outlasts the time limit; ``group``: the
+    :class:`sasaki.group.Group` of the system (``None``: SO(3)), whose ``log`` and
+    ``between`` give the element's mismatch at a knot and whose ``dim`` the jets' width.
     """
 
     bound: Any
@@ -89,12 +93,17 @@ class Segments:
     m: int
     steps: np.ndarray
     limit: Any = None
+    group: Any = None
 
     def __post_init__(self) -> None:
         self.N = len(self.times) - 1
-        self.cols = np.arange(3, 3 + 3 * self.m, dtype=np.intc)  # the jets, trivialised
+        G = SO3() if self.group is None else self.group
+        self.G, self.d, self.nm = G, G.dim, G.n_mat
+        self.so3 = isinstance(G, SO3)
+        d = self.d
+        self.cols = np.arange(d, d + d * self.m, dtype=np.intc)  # the jets, trivialised
         self.col0 = np.concatenate([[0], np.cumsum([k.nu for k in self.maps[:-1]])]).astype(int)
-        rows = [3 + _arriving(k).shape[0] for k in self.maps[1:]]
+        rows = [d + _arriving(k).shape[0] for k in self.maps[1:]]
         self.row0 = np.concatenate([[0], np.cumsum(rows)]).astype(int)
         self.nz = int(self.col0[-1])
         if int(self.row0[-1]) != self.nz:
@@ -116,7 +125,7 @@ class Segments:
         spline) share their maps: ``E = I``, ``c = 0`` and rows that match the first
         ``m - 1`` jets; their rows and Jacobian blocks are formed for all at once, and
         the constant ``-Q E`` blocks once, into :attr:`template`."""
-        n3, c3 = 3 * self.m, 3 * (self.m - 1)
+        n3, c3 = self.d * self.m, self.d * (self.m - 1)
         sel = np.eye(n3)[:c3]
 
         def plain(k: KnotMaps) -> bool:
@@ -137,20 +146,28 @@ class Segments:
         self._idx = (self.kl + self.ku + r0 - c0 + a - b, np.broadcast_to(c0 + b, shape))
         self.template = Banded(self.nz, self.kl, self.ku)
         for i in self.U:
-            self.template.add(self.row0[i] + 3, self.col0[i + 1], -sel)
+            self.template.add(self.row0[i] + self.d, self.col0[i + 1], -sel)
 
     def starts(self, z: np.ndarray) -> np.ndarray:
         """The start states (N, n) of every segment."""
         y = np.zeros((self.N, self.bound.n))
-        y[:, :9] = self.R[:-1].reshape(-1, 9)
-        n3 = 3 * self.m
+        nm, n3 = self.nm, self.d * self.m
+        y[:, :nm] = self.R[:-1].reshape(-1, nm)
         F = self.free_knots
         if F.size:
-            y[F, 9: 9 + n3] = z[self.col0[F][:, None] + np.arange(n3)]
+            y[F, nm: nm + n3] = z[self.col0[F][:, None] + np.arange(n3)]
         for i in sorted(set(range(self.N)) - set(F.tolist())):
             k = self.maps[i]
-            y[i, 9: 9 + n3] = k.c + k.E @ z[self.col0[i]: self.col0[i] + k.nu]
+            y[i, nm: nm + n3] = k.c + k.E @ z[self.col0[i]: self.col0[i] + k.nu]
         return y
+
+    def mismatch(self, ye: np.ndarray) -> np.ndarray:
+        """``log(g_(i+1)^-1 g_end)`` (N, d) of the segments' end states ``ye`` (N, n)."""
+        if self.so3:  # SO(3)'s products exactly as ever: its splines stay bit for bit
+            Q = np.einsum("iba,ibc->iac", self.R[1:], ye[:, :9].reshape(-1, 3, 3))
+            return so3.log(Q).reshape(-1, 3)
+        g = ye[:, :self.nm].reshape((-1,) + self.G.matrix_shape)
+        return self.G.log(self.G.between(self.R[1:], g)).reshape(-1, self.d)
 
     def residual(self, z: np.ndarray, jac: bool = False, steps: np.ndarray | None = None
                  ) -> tuple[np.ndarray, Banded | None, list[np.ndarray]]:
@@ -164,23 +181,23 @@ class Segments:
         ends = np.cumsum(steps + 1) - 1
         out = np.split(states, ends[:-1] + 1)
         ye = states[ends]
-        Q = np.einsum("iba,ibc->iac", self.R[1:], ye[:, :9].reshape(-1, 3, 3))
-        x = so3.log(Q).reshape(-1, 3)
+        x = self.mismatch(ye)
         F = np.empty(self.nz)
         B = None
-        Jr = so3.right_jacobian_inv(x).reshape(-1, 3, 3) if jac else None
+        d, nm = self.d, self.nm
+        Jr = self.G.right_jacobian_inv(x).reshape(-1, d, d) if jac else None
         if jac:
             B = Banded(self.nz, self.kl, self.ku)
             B.ab[:] = self.template.ab
-        U, c3 = self.U, 3 * (self.m - 1)
+        U, c3 = self.U, d * (self.m - 1)
         if U.size:
             r0 = self.row0[U][:, None]
-            F[r0 + np.arange(3)] = x[U]
-            w = ye[U, 9: 9 + c3]
-            nxt = y0s[U + 1, 9: 9 + c3]
-            F[r0 + 3 + np.arange(c3)] = w - nxt
+            F[r0 + np.arange(d)] = x[U]
+            w = ye[U, nm: nm + c3]
+            nxt = y0s[U + 1, nm: nm + c3]
+            F[r0 + d + np.arange(c3)] = w - nxt
             if B is not None and Jr is not None and S is not None:
-                A = np.concatenate([Jr[U] @ S[U, :3], S[U, 3: 3 + c3]], axis=1)
+                A = np.concatenate([Jr[U] @ S[U, :d], S[U, d: d + c3]], axis=1)
                 B.ab[self._idx] = A
         for i in self.rest:
             SJ = None if S is None or Jr is None else (S[i], Jr[i])
@@ -190,25 +207,25 @@ class Segments:
     def _rows(self, i: int, z: np.ndarray, x: np.ndarray, ye: np.ndarray, F: np.ndarray,
               B: Banded | None, SJ: tuple[np.ndarray, np.ndarray] | None) -> None:
         """The rows of knot ``i + 1`` from the end state ``ye`` of segment ``i`` and its
-        attitude mismatch ``x``; with ``SJ`` = (the STM columns (3 + 3m, 3m),
+        element's mismatch ``x``; with ``SJ`` = (the STM columns (d + dm, dm),
         ``J_r(x)^-1``) their two Jacobian blocks."""
         k, kn = self.maps[i], self.maps[i + 1]
-        r0 = self.row0[i]
-        w = ye[9: 9 + 3 * self.m]
-        F[r0: r0 + 3] = x
+        r0, d = self.row0[i], self.d
+        w = ye[self.nm: self.nm + d * self.m]
+        F[r0: r0 + d] = x
         lin = kn.P @ w - kn.d
         if kn.E is not None:  # an interior knot: u_(i+1) enters through Q
             s1 = kn.c + kn.E @ z[self.col0[i + 1]: self.col0[i + 1] + kn.nu]
             lin = lin - kn.Q @ s1
-        F[r0 + 3: self.row0[i + 1]] = lin
+        F[r0 + d: self.row0[i + 1]] = lin
         if B is None or SJ is None:
             return
         S, Jr = SJ
         with np.errstate(invalid="ignore", over="ignore"):  # a diverged trial: F says so
             SE = S @ k.E
-        B.add(r0, self.col0[i], np.vstack([Jr @ SE[:3], kn.P @ SE[3:]]))
+        B.add(r0, self.col0[i], np.vstack([Jr @ SE[:d], kn.P @ SE[d:]]))
         if kn.E is not None:
-            B.add(r0 + 3, self.col0[i + 1], -_arriving(kn, "Q") @ kn.E)
+            B.add(r0 + d, self.col0[i + 1], -_arriving(kn, "Q") @ kn.E)
 
 
 def _arriving(k: KnotMaps, name: str = "P") -> np.ndarray:

@@ -26,10 +26,16 @@ class SplineSolution(BVPSolution):
     ``sol.finals`` (N, n): the states at the start and at the end of every
     segment, and ``sol.jumps`` (N-1, m, 3): every jet's jump
     ``W_k(t_i+) - W_k(t_i-)`` at each interior knot (``[W_k]`` in row ``k``).
+
+    On SE(3) and SE(2) (``sol.group``): ``sol.waypoints`` the poses (N+1, k, k), the
+    jets twists of ``d`` components (``sol.velocities`` (N+1, d), ``sol.jumps``
+    (N-1, m, d)), and ``sol.pose(t)``, ``sol.rotation(t)``, ``sol.translation(t)``,
+    ``sol.twist(t)`` as for a two-point solution on that group; the file records the
+    group.
     """
 
     def __init__(self, problem, params, knots, waypoints, velocities, ends, trajectory,
-                 history, info, starts, ends_states, stages=()):
+                 history, info, starts, ends_states, stages=(), group="SO3"):
         knots = np.asarray(knots, float)
         data = {"T": float(knots[-1] - knots[0]), "R0": waypoints[0], "RT": waypoints[-1],
                 "Omega0": trajectory.field("W0", knots[0]),
@@ -37,7 +43,7 @@ class SplineSolution(BVPSolution):
         if problem == "quintic_tension":
             data.update(W1_0=ends["W1_0"], W1_T=ends["W1_T"])
         super().__init__(problem, params, data, trajectory, len(history), history, info,
-                         stages=stages)
+                         stages=stages, group=group)
         self.knots = knots
         self.waypoints = np.asarray(waypoints, float)
         self.velocities = np.asarray(velocities, float)
@@ -51,10 +57,11 @@ class SplineSolution(BVPSolution):
 
     @property
     def jumps(self) -> np.ndarray:
-        """``(N-1, m, 3)``: ``W_k(t_i+) - W_k(t_i-)`` at each interior knot."""
-        d = self.starts[1:, 9:] - self.finals[:-1, 9:]
-        # explicit jet count: a one-segment spline has (0, m, 3), not a reshape error
-        return d.reshape(d.shape[0], d.shape[1] // 3, 3)
+        """``(N-1, m, d)``: ``W_k(t_i+) - W_k(t_i-)`` at each interior knot."""
+        nm, k = self.spec.n_mat, self.spec.dim
+        d = self.starts[1:, nm:] - self.finals[:-1, nm:]
+        # explicit jet count: a one-segment spline has (0, m, d), not a reshape error
+        return d.reshape(d.shape[0], d.shape[1] // k, k)
 
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` atomically, with the metadata of every solution
@@ -82,7 +89,7 @@ def load_spline(path: str | Path, system: Any = None, backend: str = "auto") -> 
     stages = tuple(_stage(d) for d in meta.get("stages", ()))
     return SplineSolution(meta["problem"], params, a["knots"], a["waypoints"], a["velocities"],
                           ends, traj, a["residual_history"].tolist(), meta["info"], a["starts"],
-                          a["finals"], stages=stages)
+                          a["finals"], stages=stages, group=meta.get("group", "SO3"))
 
 
 def _stage(d: dict) -> StageRecord:

@@ -34,15 +34,15 @@ from sasaki.bvp.budget import (
 )
 from sasaki.bvp.budget import time_limit as budget_seconds
 from sasaki.bvp.instance import frequency
-from sasaki.bvp.problems import get_problem
-from sasaki.bvp.solve import _within
+from sasaki.bvp.problems import get_problem, group_key
+from sasaki.bvp.solve import _metric, _within
 from sasaki.bvp.stages import StageRecord
 from sasaki.defaults import BVP_TOL, COARSE_TOL, SPLINE_TIME_LIMIT
 from sasaki.errors import BVPConvergenceError
 from sasaki.integration import Trajectory
 from sasaki.stepcontrol import ROUNDS, Steps, first_steps, refine, richardson
 
-from . import rescue
+from . import lie, rescue
 from .conditions import SPLINE_PROBLEMS, knot_maps
 from .newton import Segments, SplineNewtonError, newton
 from .rescue import SplineStage, time_left
@@ -70,8 +70,14 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
                  W1_T: ArrayLike | None = None, tol: float = BVP_TOL,
                  int_tol: float | None = None, coarse_tol: float = COARSE_TOL, max_iter: int = 40,
                  time_limit: float | None = SPLINE_TIME_LIMIT, system: Any = None,
-                 backend: str = "auto") -> SplineSolution:
+                 backend: str = "auto", group: Any = None,
+                 metric: ArrayLike | None = None) -> SplineSolution:
     """The variational spline of ``problem`` through ``rotations`` at ``times``.
+
+    On SO(3) (the default) through attitudes; with ``group="SE3"`` or ``"SE2"`` (or
+    4x4 waypoints, which mean SE(3)) through poses, in the metric ``metric``, with
+    the knot conditions derived on that group
+    (:data:`sasaki.spline.conditions.CONDITION_FILES`).
 
     Parameters
     ----------
@@ -79,10 +85,12 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
         ``"natural_quintic_tension"`` (:data:`sasaki.spline.conditions.SPLINE_PROBLEMS`).
     times : array_like, shape=[N + 1]
         Strictly increasing knot times, ``N >= 1``.
-    rotations : rotations, N + 1 of them
-        The waypoints, in any form of :func:`sasaki.validation.rotations_like`
+    rotations : rotations or poses, N + 1 of them
+        The waypoints, on SO(3) in any form of :func:`sasaki.validation.rotations_like`
         (matrices, rotation vectors, a :class:`sasaki.Quaternion` stack with its
-        order, a stacked scipy ``Rotation``).
+        order, a stacked scipy ``Rotation``); on SE(3) and SE(2) a sequence of poses in
+        any form of :func:`sasaki.validation.pose_like` (homogeneous matrices,
+        ``(rotation, translation)`` pairs).
     J : array_like, shape=[3, 3]
         Inertia, kg m^2: required, a symmetric positive-definite matrix (as in
         :func:`sasaki.solve_bvp`, and with its message when missing).  Keyword
@@ -106,6 +114,15 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
     time_limit : float or None
         Seconds (a finite number ``> 0``), or ``None`` for none, as in
         :func:`sasaki.solve_bvp`; past it the solve raises ``BVPConvergenceError``.
+    group : str or sasaki.group.Group, optional
+        ``"SO3"``, ``"SE3"`` or ``"SE2"`` (as :func:`sasaki.solve_bvp`); default the
+        group of ``system``, else SE(3) for 4x4 waypoints and SO(3) otherwise.  On
+        SE(3) and SE(2) the velocities, ``Omega0``, ``OmegaT``, ``W1_0`` and ``W1_T``
+        are body twists (``d`` = 6, 3 entries), and only the Newton routes run (no
+        rescue routes).
+    metric : array_like, shape=[d, d]
+        The left-invariant metric on SE(3) (``d = 6``) or SE(2) (``d = 3``), symmetric
+        positive definite, in the twists' basis: required there (``J`` is SO(3)'s).
 
     Returns
     -------
@@ -126,26 +143,29 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
     sasaki.errors.BVPConvergenceError
         No route converged, or the time limit was spent (``.stages``: the routes).
     """
+    key = lie.spline_group(group, rotations, system)
     prob, params, times, R, vel, ends = _validate(problem, times, rotations, J, eps, eps1, eps2,
-                                                  Omega0, OmegaT, velocities, W1_0, W1_T)
+                                                  Omega0, OmegaT, velocities, W1_0, W1_T,
+                                                  key, metric)
     tol, int_tol, coarse_tol, max_iter = _tolerances(tol, int_tol, coarse_tol, max_iter)
     deadline = TimeBudget(budget_seconds(time_limit))
+    maps = knot_maps(prob, params, vel, ends, key)
     if system is None:
         from sasaki.dynamics import load_system
 
-        system = load_system(prob.system, backend=backend)
-    bound = system.bind(J=params["J"], **{k: params[k] for k in prob.scalars})
-    maps = knot_maps(prob, params, vel, ends)
+        system = load_system(get_problem(prob.system, key).system, backend=backend)
+    mk = "J" if key == "SO3" else "I"
+    bound = system.bind(**{mk: params[mk]}, **{k: params[k] for k in prob.scalars})
     E0 = maps[0].E
     assert E0 is not None  # the first knot starts a segment
-    m = E0.shape[0] // 3
+    m = E0.shape[0] // vel.shape[1]
     history: list[float] = []
     opts = (coarse_tol, tol, int_tol, max_iter, history, deadline)
     data = (prob, params, system, bound, maps, times, R, vel, ends, m, opts)
     records: list[StageRecord] = []
     try:
         found = _first_route(data, records)
-        if not isinstance(found, tuple):
+        if not isinstance(found, tuple) and key == "SO3":  # the rescues are SO(3)'s
             found = _rescue(data, records, found)
     except BudgetSpent as e:
         found = e
@@ -217,13 +237,16 @@ def _first_route(data, records):
         def cubic_seed():
             # a quintic from the cubic spline through the same data: it is far easier
             # (half the order) and brings the curve's W0, W1, W2
-            cub = solve_spline("cubic", times, R, J=params["J"], velocities=vel,
+            G = system.group
+            a, b = G.n_mat, G.n_mat + 3 * G.dim
+            metric = {"J": params["J"]} if "J" in params else {"metric": params["I"]}
+            cub = solve_spline("cubic", times, R, **metric, velocities=vel,
                                tol=max(opts[1], 1e-8),
                                time_limit=time_left(deadline.remaining()), system=None,
-                               backend=system.backend)
-            seed = np.concatenate([cub.starts[:, 9:18], cub.finals[-1:, 9:18]])
+                               backend=system.backend, group=G)
+            seed = np.concatenate([cub.starts[:, a:b], cub.finals[-1:, a:b]])
             return _attempt(prob, params, bound, maps, times, R, vel, m,
-                            seed.reshape(-1, 3, 3), opts)
+                            seed.reshape(-1, 3, G.dim), opts)
 
         out = _route(records, SplineStage.CUBIC_SEED, history, N, cubic_seed, rescue=False)
     return (out, {}) if isinstance(out, tuple) else out
@@ -373,11 +396,16 @@ def _attempt(prob, params, bound, maps, times, R, vel, m, seed, opts):
     """One solve from the guess of :func:`_guess` (``seed``: jets ``(N + 1, 3, 3)`` of
     ``W0, W1, W2`` in place of the knot rates'): ``(segments, z, error estimate, the
     segment states at z)``."""
-    z, jets = _guess(maps, times, R, vel, params["J"], m, seed)
-    rate = frequency(get_problem(prob.name), params, jets)
+    G = bound.system.group
+    so3_ = group_key(G) == "SO3"
+    z, jets = _guess(maps, times, R, vel, params["J" if so3_ else "I"], m, seed,
+                     None if so3_ else G)
+    spec = get_problem(prob.name) if so3_ else get_problem(prob.system, G)
+    rate = frequency(spec, params, jets)
     steps = np.maximum(2, np.ceil(STEPS_PER_UNIT * rate * np.diff(times)))
     _check_memory(steps, bound.n, rate)
-    seg = Segments(bound, times, R, maps, m, steps.astype(int), RunLimit.of(opts[5]))
+    seg = Segments(bound, times, R, maps, m, steps.astype(int), RunLimit.of(opts[5]),
+                   None if so3_ else G)
     z, seg.steps, err, states = _converge(seg, z, *opts)
     return seg, z, err, states
 
@@ -454,21 +482,22 @@ def _per_segment(seg: Segments, a: np.ndarray) -> np.ndarray:
     return np.array([a[seg.row0[i]: seg.row0[i + 1]].max() for i in range(seg.N)])
 
 
-def _guess(maps, times, R, vel, J, m, seed=None):
+def _guess(maps, times, R, vel, J, m, seed=None, G=None):
     """The first iterate: each knot's jets from :func:`_knot_rates` (``W0`` the body rate,
     ``W1 = dW0/dt + nabla_W0 W0``, higher jets 0), the given
-    velocities in place, or the jets ``seed`` (N + 1, k, 3); and the guess's jets
-    ``(N + 1, m, 3)``."""
-    jets = np.zeros((len(times), m, 3))
+    velocities in place, or the jets ``seed`` (N + 1, k, d); and the guess's jets
+    ``(N + 1, m, d)``.  ``G``: the group (``None``: SO(3), ``J`` its inertia; else ``J``
+    is the metric ``I`` and the rates are :func:`sasaki.spline.lie.knot_rates`)."""
+    jets = np.zeros((len(times), m, vel.shape[1]))
     if seed is not None:
         k = min(m, seed.shape[1])
         jets[:, :k] = seed[:, :k]
     else:
-        W0, dW0 = _knot_rates(times, R)
+        W0, dW0 = _knot_rates(times, R, G)
         given = np.isfinite(vel).all(axis=1)
         W0[given] = vel[given]
         jets[:, 0] = W0
-        jets[:, 1] = dW0 + so3.nabla(J, W0, W0)
+        jets[:, 1] = dW0 + (so3.nabla(J, W0, W0) if G is None else lie.self_nabla(G, J, W0))
     z = []
     for i, k in enumerate(maps[:-1]):
         s = jets[i].ravel()
@@ -478,20 +507,17 @@ def _guess(maps, times, R, vel, J, m, seed=None):
     return np.concatenate(z), jets
 
 
-def _knot_rates(times, R) -> tuple[np.ndarray, np.ndarray]:
-    """Body rates and their derivatives at the knots, ``(N + 1, 3)`` each, of the curve
-    that turns at a constant body rate ``log(R_i^T R_(i+1)) / dt_i`` on each segment
-    (a geodesic for J = I): the duration-weighted mean of the two rates at a knot
-    (the one segment's at an end), and their difference over the mean duration."""
+def _knot_rates(times, R, G=None) -> tuple[np.ndarray, np.ndarray]:
+    """Body rates and their derivatives at the knots, ``(N + 1, d)`` each, of the curve
+    that turns at a constant body rate ``log(R_i^-1 R_(i+1)) / dt_i`` on each segment
+    (a geodesic for J = I) (:func:`sasaki.spline.lie.knot_rates`); ``G`` the group
+    (``None``: SO(3))."""
     dt = np.diff(times)
-    w = so3.log(np.einsum("iba,ibc->iac", R[:-1], R[1:])).reshape(-1, 3) / dt[:, None]
-    W0 = np.concatenate([w[:1], w[-1:]])
-    dW0 = np.zeros((len(times), 3))
-    if len(dt) > 1:
-        a, b = dt[:-1, None], dt[1:, None]
-        W0 = np.concatenate([w[:1], (b * w[:-1] + a * w[1:]) / (a + b), w[-1:]])
-        dW0[1:-1] = (w[1:] - w[:-1]) / (0.5 * (a + b))
-    return W0, dW0
+    if G is None:
+        w = so3.log(np.einsum("iba,ibc->iac", R[:-1], R[1:])).reshape(-1, 3) / dt[:, None]
+    else:
+        w = G.log(G.between(R[:-1], R[1:])).reshape(-1, G.dim) / dt[:, None]
+    return lie.knot_rates(times, w)
 
 
 def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, states,
@@ -506,12 +532,15 @@ def _solution(prob, params, seg: Segments, z, history, err, vel, ends, system, s
     info = {"segments": seg.N, "steps_per_segment": seg.steps.tolist(), "method": "rk8",
             "integration_error_estimate": err, "backend": system.backend}
     return SplineSolution(prob.name, params, seg.times, seg.R, vel, ends, traj, history, info,
-                          [s[0] for s in states], [s[-1] for s in states], stages=records)
+                          [s[0] for s in states], [s[-1] for s in states], stages=records,
+                          group=group_key(seg.G))
 
 
 def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, velocities,
-              W1_0, W1_T) -> tuple[Any, dict, np.ndarray, np.ndarray, np.ndarray, dict]:
-    """Every argument checked before any work (errors name the argument and the index)."""
+              W1_0, W1_T, key="SO3", metric=None
+              ) -> tuple[Any, dict, np.ndarray, np.ndarray, np.ndarray, dict]:
+    """Every argument checked before any work (errors name the argument and the index);
+    ``key`` the group (:func:`sasaki.spline.lie.spline_group`)."""
     if problem not in SPLINE_PROBLEMS:
         raise ValueError(f"problem must be one of {sorted(SPLINE_PROBLEMS)}, got {problem!r}")
     prob = SPLINE_PROBLEMS[problem]
@@ -527,21 +556,26 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
         i = int(bad[0]) + 1
         raise ValueError(f"times must be strictly increasing: times[{i}] = {float(times[i])!r} <= "
                          f"times[{i - 1}] = {float(times[i - 1])!r}")
-    R = _rotations(rotations, times.size)
-    vel = _velocities(velocities, times.size, Omega0, OmegaT)
-    params: dict[str, Any] = {"J": validation.inertia(J)}
+    spec = get_problem(prob.system, key)
+    d = spec.dim
+    R = (_rotations(rotations, times.size) if key == "SO3"
+         else lie.waypoints(rotations, key, times.size))
+    vel = _velocities(velocities, times.size, Omega0, OmegaT, d)
+    params: dict[str, Any] = (
+        {"J": validation.inertia(_metric(spec, J, metric))} if key == "SO3"
+        else {"I": validation.spd(_metric(spec, J, metric), d, "metric")})
     tension = {"eps": eps, "eps1": eps1, "eps2": eps2}
     for k, v in tension.items():
         if v is not None and k not in prob.scalars:
             raise ValueError(f"{k} is not a parameter of the {problem} spline")
     for k in prob.scalars:
         params[k] = 0.0 if tension[k] is None else validation.nonnegative(tension[k], k)
-    ends = {"W1_0": np.zeros(3), "W1_T": np.zeros(3)}
+    ends = {"W1_0": np.zeros(d), "W1_T": np.zeros(d)}
     for k, v, i in (("W1_0", W1_0, 0), ("W1_T", W1_T, -1)):
         if v is not None:
             if prob.given_end != "W1":
                 raise ValueError(f"{k} is a datum of the quintic_tension spline only")
-            ends[k] = validation.vector3(v, k)
+            ends[k] = _vector(v, k, d)
             if not np.isfinite(vel[i]).all():
                 # a free end's jets obey its natural conditions (W2 = 0, W3 = eps2^2 W1):
                 # a given W1 there would be dropped, not met
@@ -550,8 +584,13 @@ def _validate(problem, times, rotations, J, eps, eps1, eps2, Omega0, OmegaT, vel
                     f"quintic_tension fixes W1 only where the velocity is given (pass "
                     f"{'Omega0' if i == 0 else 'OmegaT'}, or leave {k} out)")
     _within_turn(prob, params, times, vel, ends)
-    _warn_half_turns(R)
+    _warn_half_turns(_angles(R) if key == "SO3" else lie.turn_angles(key, R))
     return prob, params, times, R, vel, ends
+
+
+def _vector(v, name: str, d: int) -> np.ndarray:
+    """A ``d``-vector datum: :func:`sasaki.validation.vector3` on SO(3) (its messages)."""
+    return validation.vector3(v, name) if d == 3 else validation.vector(v, d, name)
 
 
 def _within_turn(prob, params, times, vel, ends) -> None:
@@ -582,36 +621,42 @@ def _rotations(rotations, n: int) -> np.ndarray:
     return R
 
 
-def _velocities(velocities, n: int, Omega0, OmegaT) -> np.ndarray:
-    """``(n, 3)`` with NaN rows at knots whose velocity is free."""
-    vel = np.full((n, 3), np.nan)
+def _velocities(velocities, n: int, Omega0, OmegaT, d: int = 3) -> np.ndarray:
+    """``(n, d)`` with NaN rows at knots whose velocity is free."""
+    vel = np.full((n, d), np.nan)
     if isinstance(velocities, dict):
         for i, v in velocities.items():
             if not (isinstance(i, (int, np.integer)) and 0 <= i < n):
                 raise ValueError(f"velocities: key {i!r} is not a knot index in 0..{n - 1}")
-            vel[i] = validation.vector3(v, f"velocities[{i}]")
+            vel[i] = _vector(v, f"velocities[{i}]", d)
     elif velocities is not None:
-        V = validation.real_array(velocities, "velocities", f"an ({n}, 3) array")
-        if V.shape != (n, 3):
-            raise ValueError(f"velocities must have shape ({n}, 3) (NaN rows: free), got "
+        V = validation.real_array(velocities, "velocities", f"an ({n}, {d}) array")
+        if V.shape != (n, d):
+            raise ValueError(f"velocities must have shape ({n}, {d}) (NaN rows: free), got "
                              f"{V.shape}")
         for i in range(n):
             if np.isnan(V[i]).all():
                 continue
-            vel[i] = validation.vector3(V[i], f"velocities[{i}]")
+            vel[i] = _vector(V[i], f"velocities[{i}]", d)
     for i, v, name in ((0, Omega0, "Omega0"), (n - 1, OmegaT, "OmegaT")):
         if v is None:
             continue
-        v = validation.vector3(v, name)
+        v = _vector(v, name, d)
         if np.isfinite(vel[i]).all() and not np.array_equal(vel[i], v):
             raise ValueError(f"{name} = {v.tolist()} differs from velocities[{i}]")
         vel[i] = v
     return vel
 
 
-def _warn_half_turns(R: np.ndarray) -> None:
-    for i in range(len(R) - 1):
-        ang = math.degrees(float(np.linalg.norm(so3.log(R[i].T @ R[i + 1]))))
+def _angles(R: np.ndarray) -> list[float]:
+    """The angles (deg) between consecutive attitudes ``R``."""
+    return [math.degrees(float(np.linalg.norm(so3.log(R[i].T @ R[i + 1]))))
+            for i in range(len(R) - 1)]
+
+
+def _warn_half_turns(angles: list[float]) -> None:
+    """Warn of consecutive waypoints whose rotations are nearly a half turn apart."""
+    for i, ang in enumerate(angles):
         if ang > AMBIGUOUS_DEG:
             warnings.warn(
                 f"waypoints {i} and {i + 1} are {ang:.1f} deg apart: a half turn is "
