@@ -10,10 +10,27 @@ eigenvalue ratio log-uniform in [1, 30], a uniform orientation and trace in
 ``eps1, eps2`` (quintics); ``W1`` data of ``quintic_tension`` uniform in
 [-1, 1]^3.
 
+The SE(3) battery (:func:`problem_se3`, distribution :data:`SE3_WIDE`) draws a
+rigid body in an ideal fluid and its boundary data, shared by the four problems of
+an index: an ellipsoid of semi-axes ``L (1, s1, s2)`` (``L`` log-uniform in
+[0.2, 2] m, ``s1, s2`` in [0.2, 1]) and mass log-uniform in [0.5, 50] kg, its
+inertia about the centre of mass, an added inertia and an anisotropic added mass
+(up to 1 and 2 times the body's per principal axis) with their own principal axes
+rotated uniformly, and half the draws measured at a reference point ``c`` up to
+``L`` from the centre of mass (``I = T^T diag(...) T``, the metric of
+``sasaki.derive.lie.metric.rigid_body``'s ``offset``), so the metric couples
+rotation and translation; a draw whose eigenvalue ratio exceeds 100 is drawn
+again. The end poses differ by a rotation of 0 to 178 degrees about a uniform
+axis and a translation of 0 to 10 body lengths (``2 L``) in a uniform direction,
+``|omega|`` is uniform in [0, 3] rad/s and ``|v|`` in [0, 3 L] m/s at each end,
+``T`` uniform in [0.5, 12] s; ``W1`` data of ``quintic_tension`` uniform in
+[-1, 1]^3 (rotation) and [-L, L]^3 (translation).
+
 Run as a script it solves a seed on a process pool, one solver per core (BLAS
 pinned to one thread), and prints the counts and the slowest ten solves::
 
     python tests/battery.py --seed 2024 --count 200 --jobs 2 [--time-limit 20] [--cpu]
+    python tests/battery.py --group SE3 --seed 2026 --count 200 --jobs 2
 
 ``--tol`` sets the solver's ``tol`` and the residual bound of :func:`check` (the
 battery's standard is the default, 1e-10: a diagnostic, to tell problems the
@@ -42,10 +59,11 @@ from dataclasses import asdict, dataclass  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from sasaki import so3  # noqa: E402
+from sasaki import se3, so3  # noqa: E402
 from sasaki.bvp import solve_bvp  # noqa: E402
 from sasaki.bvp.problems import STATE  # noqa: E402
 from sasaki.errors import BVPConvergenceError  # noqa: E402
+from sasaki.layouts import slices  # noqa: E402
 from sasaki.scenario import PAPER  # noqa: E402
 
 PROBLEMS = ("cubic", "cubic_tension", "quintic_tension", "natural_quintic_tension")
@@ -109,6 +127,103 @@ def problem(seed: int, index: int, name: str, dist: Distribution = WIDE) -> tupl
     return d, kw
 
 
+@dataclass(frozen=True)
+class SE3Distribution:
+    """Ranges of the SE(3) battery's data (see the module docstring)."""
+
+    max_angle_deg: float = 178.0
+    max_body_lengths: float = 10.0
+    max_omega: float = 3.0
+    max_speed_lengths: float = 3.0
+    T: tuple[float, float] = (0.5, 12.0)
+    max_ratio: float = 100.0
+    L: tuple[float, float] = (0.2, 2.0)
+    mass: tuple[float, float] = (0.5, 50.0)
+
+
+SE3_WIDE = SE3Distribution()
+
+
+def _log_uniform(rng: np.random.Generator, lo: float, hi: float) -> float:
+    return math.exp(rng.uniform(math.log(lo), math.log(hi)))
+
+
+def _rotated(rng: np.random.Generator, diag: np.ndarray) -> np.ndarray:
+    Q = so3.exp(rng.uniform(0.0, np.pi) * _unit(rng))
+    A = Q @ np.diag(diag) @ Q.T
+    return 0.5 * (A + A.T)
+
+
+def _se3_metric_draw(rng: np.random.Generator, dist: SE3Distribution) -> tuple[np.ndarray, float]:
+    """One draw of the body in the fluid: ``(I, L)`` (the module docstring)."""
+    L = _log_uniform(rng, *dist.L)
+    m = _log_uniform(rng, *dist.mass)
+    a, b, c = L * np.array([1.0, *rng.uniform(0.2, 1.0, 2)])
+    moments = m / 5.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+    I = np.zeros((6, 6))  # noqa: E741
+    I[:3, :3] = _rotated(rng, moments * (1.0 + rng.uniform(0.0, 1.0, 3)))
+    I[3:, 3:] = _rotated(rng, m * (1.0 + rng.uniform(0.0, 2.0, 3)))
+    if rng.uniform() < 0.5:  # measured at a reference point off the centre of mass
+        T = np.eye(6)
+        T[3:, :3] = so3.hat(rng.uniform(0.0, L) * _unit(rng))
+        I = T.T @ I @ T  # noqa: E741
+    return 0.5 * (I + I.T), L
+
+
+def se3_metric(rng: np.random.Generator, dist: SE3Distribution = SE3_WIDE
+               ) -> tuple[np.ndarray, float]:
+    """A coupled metric ``I`` (6x6 SPD, kg m^2 / kg m / kg blocks) and the body's
+    half length ``L`` (m), its eigenvalue ratio at most ``dist.max_ratio``."""
+    while True:
+        I, L = _se3_metric_draw(rng, dist)  # noqa: E741
+        w = np.linalg.eigvalsh(I)
+        if w[-1] <= dist.max_ratio * w[0]:
+            return I, L
+
+
+def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    g = np.eye(4)
+    g[:3, :3], g[:3, 3] = R, p
+    return g
+
+
+def problem_se3(seed: int, index: int, name: str, dist: SE3Distribution = SE3_WIDE
+                ) -> tuple[dict, dict]:
+    """``(data, options)`` of SE(3) problem ``index`` of ``seed``: the keyword arguments
+    of :func:`sasaki.solve_bvp` for ``name`` on SE(3) (data shared by the four
+    problems of an index)."""
+    rng = np.random.default_rng([seed, index, 3])
+    I, L = se3_metric(rng, dist)  # noqa: E741
+    R0 = so3.exp(rng.uniform(0.0, np.pi) * _unit(rng))
+    R1 = R0 @ so3.exp(np.deg2rad(rng.uniform(0.0, dist.max_angle_deg)) * _unit(rng))
+    p0 = L * rng.normal(size=3)
+    p1 = p0 + rng.uniform(0.0, dist.max_body_lengths * 2.0 * L) * _unit(rng)
+    twists = [np.concatenate([rng.uniform(0.0, dist.max_omega) * _unit(rng),
+                              rng.uniform(0.0, dist.max_speed_lengths * L) * _unit(rng)])
+              for _ in range(2)]
+    T = rng.uniform(*dist.T)
+    W1 = np.concatenate([rng.uniform(-1.0, 1.0, (2, 3)), L * rng.uniform(-1.0, 1.0, (2, 3))],
+                        axis=1)
+    d = dict(T=T, g0=_pose(R0, p0), gT=_pose(R1, p1), Omega0=twists[0], OmegaT=twists[1],
+             metric=I, group="SE3")
+    kw = dict(TENSIONS[name])
+    if name == "quintic_tension":
+        kw.update(W1_0=W1[0], W1_T=W1[1])
+    return d, kw
+
+
+def check_se3(sol, d: dict, tol: float = 1e-10) -> None:
+    """The returned SE(3) curve meets the data of the continuous problem: raises
+    ``AssertionError`` otherwise (the end pose to 1e-9 in the twist of
+    ``g(T)^{-1} gT``, the end twists to 1e-9, the start twist exactly)."""
+    W0 = slices("se3_cubic")["W0"]
+    assert sol.residual_history[-1] <= tol, sol.residual_history[-1]
+    gap = se3.log(se3.inverse(np.asarray(sol.pose(d["T"]))) @ d["gT"])
+    assert np.abs(gap).max() <= 1e-9, gap
+    assert np.abs(sol(d["T"])[W0] - d["OmegaT"]).max() <= 1e-9
+    assert np.abs(sol.y0[W0] - d["Omega0"]).max() == 0.0
+
+
 @dataclass
 class Result:
     """One solve of the battery: ``ok``, its seconds, its ladder stages and, on failure,
@@ -135,6 +250,10 @@ def check(sol, d: dict, tol: float = 1e-10) -> None:
     assert np.abs(sol.y0[STATE["W0"]] - d["Omega0"]).max() == 0.0
 
 
+#: the battery of each group: its problem generator, its check, its distribution
+GROUPS = {"SO3": (problem, check, WIDE), "SE3": (problem_se3, check_se3, SE3_WIDE)}
+
+
 class _ProcessTime:
     """The ``time`` module with ``perf_counter`` reading the process's CPU time."""
 
@@ -159,12 +278,14 @@ def cpu_clock(on: bool = True):
 
 
 def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
-              dist: Distribution = WIDE, cpu: bool = False, tol: float = 1e-10,
-              **options) -> Result:
-    """Solve one battery problem (``cpu``: the time limit in CPU seconds,
-    :func:`cpu_clock`); a failure is a :class:`Result`, an accepted but wrong
+              dist: Distribution | SE3Distribution | None = None, cpu: bool = False,
+              tol: float = 1e-10, group: str = "SO3", **options) -> Result:
+    """Solve one battery problem of ``group`` (``"SO3"`` or ``"SE3"``; ``dist``: its
+    distribution, by default the group's, :data:`GROUPS`; ``cpu``: the time limit in CPU
+    seconds, :func:`cpu_clock`); a failure is a :class:`Result`, an accepted but wrong
     solution an ``AssertionError``."""
-    d, kw = problem(seed, index, name, dist)
+    make, verify, default = GROUPS[group]
+    d, kw = make(seed, index, name, default if dist is None else dist)
     t0, c0 = time.perf_counter(), time.process_time()
     try:
         with cpu_clock(cpu):
@@ -176,24 +297,25 @@ def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
         return Result(seed, index, name, False, dt, len(e.stages), last, e.best_residual,
                       str(e), dc)
     dt, dc = time.perf_counter() - t0, time.process_time() - c0
-    check(sol, d, tol)
+    verify(sol, d, tol)
     return Result(seed, index, name, True, dt, len(sol.stages), sol.stages[-1].stage.value,
                   float(sol.residual_history[-1]), cpu_seconds=dc)
 
 
 def _task(args) -> Result:
-    seed, index, name, time_limit, dist, cpu, tol = args
-    return solve_one(seed, index, name, time_limit, dist, cpu, tol)
+    seed, index, name, time_limit, dist, cpu, tol, group = args
+    return solve_one(seed, index, name, time_limit, dist, cpu, tol, group)
 
 
 def run(seed: int, count: int, problems=PROBLEMS, jobs: int = 1, time_limit: float | None = 20.0,
-        dist: Distribution = WIDE, start: int = 0, cpu: bool = False,
-        tol: float = 1e-10) -> list[Result]:
+        dist: Distribution | SE3Distribution | None = None, start: int = 0, cpu: bool = False,
+        tol: float = 1e-10, group: str = "SO3") -> list[Result]:
     """Solve ``count`` problems of ``seed`` (indices ``start ...``) for each of ``problems``
     on ``jobs`` processes (``1``: in this process; ``cpu``: the time limit in CPU
-    seconds; ``tol``: the solver's and the check's)."""
-    tasks = [(seed, i, p, time_limit, dist, cpu, tol) for i in range(start, start + count)
-             for p in problems]
+    seconds; ``tol``: the solver's and the check's; ``group``: ``"SO3"`` or ``"SE3"``,
+    ``dist`` by default its distribution)."""
+    tasks = [(seed, i, p, time_limit, dist, cpu, tol, group)
+             for i in range(start, start + count) for p in problems]
     if jobs == 1:
         return [_task(t) for t in tasks]
     # spawned, not forked: each worker imports numpy afresh with the one-thread BLAS
@@ -230,13 +352,15 @@ def main(argv=None) -> int:
     ap.add_argument("--time-limit", type=float, default=20.0, help="seconds; 0 for none")
     ap.add_argument("--problems", default=",".join(PROBLEMS))
     ap.add_argument("--narrow", action="store_true", help="the earlier, narrower distribution")
+    ap.add_argument("--group", choices=sorted(GROUPS), default="SO3",
+                    help="the configuration group (SE3: coupled metrics, SE3_WIDE)")
     ap.add_argument("--cpu", action="store_true", help="the time limit in CPU seconds")
     ap.add_argument("--tol", type=float, default=1e-10, help="solve_bvp's tol (a diagnostic)")
     ap.add_argument("--json", help="write the results here")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.seed, a.count, tuple(a.problems.split(",")), a.jobs, a.time_limit or None,
-              NARROW if a.narrow else WIDE, a.start, a.cpu, a.tol)
+              NARROW if a.narrow else None, a.start, a.cpu, a.tol, a.group)
     print(report(res))
     print(f"{len(res)} solves in {time.perf_counter() - t0:.1f} s on {a.jobs} processes, "
           f"load {os.getloadavg()[0]:.2f}")
