@@ -190,8 +190,9 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 def problem_se3(seed: int, index: int, name: str, dist: SE3Distribution = SE3_WIDE
                 ) -> tuple[dict, dict]:
     """``(data, options)`` of SE(3) problem ``index`` of ``seed``: the keyword arguments
-    of :func:`sasaki.solve_bvp` for ``name`` on SE(3) (data shared by the four
-    problems of an index)."""
+    of :func:`sasaki.solve_bvp` for ``name`` on SE(3), the poses as ``R0``, ``RT``
+    (4x4) and the metric as ``metric`` (data shared by the four problems of an
+    index)."""
     rng = np.random.default_rng([seed, index, 3])
     I, L = se3_metric(rng, dist)  # noqa: E741
     R0 = so3.exp(rng.uniform(0.0, np.pi) * _unit(rng))
@@ -204,7 +205,7 @@ def problem_se3(seed: int, index: int, name: str, dist: SE3Distribution = SE3_WI
     T = rng.uniform(*dist.T)
     W1 = np.concatenate([rng.uniform(-1.0, 1.0, (2, 3)), L * rng.uniform(-1.0, 1.0, (2, 3))],
                         axis=1)
-    d = dict(T=T, g0=_pose(R0, p0), gT=_pose(R1, p1), Omega0=twists[0], OmegaT=twists[1],
+    d = dict(T=T, R0=_pose(R0, p0), RT=_pose(R1, p1), Omega0=twists[0], OmegaT=twists[1],
              metric=I, group="SE3")
     kw = dict(TENSIONS[name])
     if name == "quintic_tension":
@@ -215,10 +216,10 @@ def problem_se3(seed: int, index: int, name: str, dist: SE3Distribution = SE3_WI
 def check_se3(sol, d: dict, tol: float = 1e-10) -> None:
     """The returned SE(3) curve meets the data of the continuous problem: raises
     ``AssertionError`` otherwise (the end pose to 1e-9 in the twist of
-    ``g(T)^{-1} gT``, the end twists to 1e-9, the start twist exactly)."""
+    ``g(T)^{-1} RT``, the end twists to 1e-9, the start twist exactly)."""
     W0 = slices("se3_cubic")["W0"]
     assert sol.residual_history[-1] <= tol, sol.residual_history[-1]
-    gap = se3.log(se3.inverse(np.asarray(sol.pose(d["T"]))) @ d["gT"])
+    gap = se3.log(se3.inverse(np.asarray(sol.pose(d["T"]))) @ d["RT"])
     assert np.abs(gap).max() <= 1e-9, gap
     assert np.abs(sol(d["T"])[W0] - d["OmegaT"]).max() <= 1e-9
     assert np.abs(sol.y0[W0] - d["Omega0"]).max() == 0.0

@@ -59,7 +59,7 @@ def test_se3_boundary_data_span_the_distribution():
     ds = _draws()
     angles = []
     for d in ds:
-        g0, gT = d["g0"], d["gT"]
+        g0, gT = d["R0"], d["RT"]
         for g in (g0, gT):
             assert np.abs(g[:3, :3].T @ g[:3, :3] - np.eye(3)).max() < 1e-12
             assert np.array_equal(g[3], [0.0, 0.0, 0.0, 1.0])
@@ -79,7 +79,7 @@ def test_se3_translations_are_up_to_ten_body_lengths():
         rng = np.random.default_rng([2026, i, 3])
         _, L = battery.se3_metric(rng, dist)
         d, _ = battery.problem_se3(2026, i, "cubic")
-        moves.append(np.linalg.norm(d["gT"][:3, 3] - d["g0"][:3, 3]) / (2 * L))
+        moves.append(np.linalg.norm(d["RT"][:3, 3] - d["R0"][:3, 3]) / (2 * L))
     assert max(moves) <= 10.0 and max(moves) > 9.0
 
 
@@ -87,17 +87,17 @@ def test_se3_problems_are_reproducible_and_share_their_data():
     a, ka = battery.problem_se3(11, 7, "quintic_tension")
     b, kb = battery.problem_se3(11, 7, "quintic_tension")
     c, kc = battery.problem_se3(11, 7, "cubic")
-    for k in ("T", "g0", "gT", "Omega0", "OmegaT", "metric"):
+    for k in ("T", "R0", "RT", "Omega0", "OmegaT", "metric"):
         assert np.array_equal(a[k], b[k]) and np.array_equal(a[k], c[k])
     assert set(ka) == {"eps1", "eps2", "W1_0", "W1_T"} and kc == {}
-    assert not np.array_equal(battery.problem_se3(11, 8, "cubic")[0]["g0"], a["g0"])
+    assert not np.array_equal(battery.problem_se3(11, 8, "cubic")[0]["R0"], a["R0"])
 
 
 def test_se3_check_refuses_a_wrong_end_pose():
     """``check_se3`` sees an end pose off by 1e-8 (a stand-in solution that reports
     the data's end state except for that)."""
     d, _ = battery.problem_se3(2026, 0, "cubic")
-    off = d["gT"] @ se3.exp(np.r_[0, 0, 0, 1e-8, 0, 0])
+    off = d["RT"] @ se3.exp(np.r_[0, 0, 0, 1e-8, 0, 0])
 
     class Stub:
         residual_history = [1e-12]
@@ -111,7 +111,7 @@ def test_se3_check_refuses_a_wrong_end_pose():
 
     with pytest.raises(AssertionError):
         battery.check_se3(Stub(), d)
-    off = d["gT"]
+    off = d["RT"]
     battery.check_se3(Stub(), d)
 
 
