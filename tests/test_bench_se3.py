@@ -215,3 +215,47 @@ def test_geomstats_log_converges_on_a_geodesic_and_its_check_sees_a_wrong_twist(
     assert np.abs(twist - xi).max() < 1e-8
     assert gm.endpoint_error(g0, twist + 1e-4, g1, KIRCHHOFF) > 1e-5
     assert gm.endpoint_error(g0, np.full(6, np.nan), g1, KIRCHHOFF) == np.inf
+
+
+# --- benchmarks/bench_se3.py: its data and its report without an SE(3) solver --------
+
+def _bench():
+    import bench_se3
+
+    return bench_se3
+
+
+def test_bench_metric_is_a_coupled_diagonal_kirchhoff_body():
+    """Diagonal (geomstats takes it), anisotropic in translation (coupled geodesics),
+    a body's inertia (Belta-Kumar's second moment exists)."""
+    B = _bench()
+    I, L = B.kirchhoff()  # noqa: E741
+    assert np.array_equal(I, np.diag(np.diag(I))) and L > 0
+    assert np.ptp(np.diag(I)[3:]) > 0.1 * np.diag(I)[3:].min()
+    belta_kumar.second_moment(I[:3, :3])
+
+
+def test_bench_pairs_span_rotations_and_translations():
+    B = _bench()
+    _, L = B.kirchhoff()
+    pairs = B.pose_pairs(100, L)
+    ang = [np.degrees(np.linalg.norm(so3.log(a[:3, :3].T @ b[:3, :3]))) for a, b in pairs]
+    move = [np.linalg.norm(b[:3, 3] - a[:3, 3]) / (2 * L) for a, b in pairs]
+    assert 120 < max(ang) <= 150 and min(ang) < 20
+    assert 3 < max(move) <= 4
+    tw = B.end_twists(100, L)
+    assert np.linalg.norm(tw[..., :3], axis=-1).max() <= 1 + 1e-12
+    assert np.linalg.norm(tw[..., 3:], axis=-1).max() <= L + 1e-12
+
+
+def test_bench_report_says_what_was_not_run():
+    B = _bench()
+    r = dict(date="2026-12-24 11:00 UTC", machine="a CPU, 2 cores", load_start="1.00/1.00/1.00",
+             load_end="1.00/1.00/1.00", commit="abc1234", pairs=2, metric=[1.0] * 6, L=0.5,
+             why="no generated SE(3) systems",
+             geodesic=dict(n=2, ours_ok=0, geomstats_ok=1, both=0, agree_median=np.nan,
+                           agree_max=np.nan, same=0, ours_s=np.nan, geomstats_s=0.25,
+                           ratio=np.nan))
+    text = B.report(r)
+    assert "not run (no generated SE(3) systems)" in text and "| 1/2 |" in text
+    assert "a CPU, 2 cores" in text and "2026-12-24" in text and "abc1234" in text

@@ -27,10 +27,9 @@ geomstats 2.8 imports ``numpy.trapz``, which numpy 2.4 removed; :func:`load`
 aliases it to ``numpy.trapezoid`` (the same function under its new name) before
 the import, and nothing else.
 
-:func:`geomstats_log` judges a log honestly: it converged only if scipy says so,
-the twist is finite, and the twist re-exponentiated (by an accurate
-Euler-Poincare integration, :func:`sasaki.lie_flow.integrate_geodesic`) lands on
-the target pose.
+:func:`geomstats_log` judges a log honestly: it converged only if the twist is
+finite and, re-exponentiated by an accurate Euler-Poincare integration
+(:func:`sasaki.lie_flow.integrate_geodesic`), lands on the target pose.
 """
 from __future__ import annotations
 
@@ -125,8 +124,10 @@ def geomstats_log(g0: np.ndarray, g1: np.ndarray, I: np.ndarray,  # noqa: E741
     twist : ndarray, shape=[6]
         ``vee(g0^{-1} log)`` (NaN where geomstats returned NaN).
     converged : bool
-        scipy's ``solve_bvp`` succeeded, the twist is finite and its geodesic
-        ends within ``tol`` of ``g1``.
+        The twist is finite and its geodesic ends within ``tol`` of ``g1``; scipy's
+        own flag is not consulted (it reports "maximum number of mesh nodes
+        exceeded" on some logs that are right, and succeeds on none that are
+        wrong by this judge).
     seconds : float
         Wall time of geomstats' solve alone (not of the check).
     """
@@ -136,13 +137,11 @@ def geomstats_log(g0: np.ndarray, g1: np.ndarray, I: np.ndarray,  # noqa: E741
     solver = space.metric.log_solver
     t0 = time.perf_counter()
     try:
-        # the body of LogODESolver._log_single, keeping scipy's result for its flag
-        res = solver._solve(g1, g0)
-        ok = bool(res.success)
-        X = np.asarray(solver._simplify_log_result(res))
+        # the body of LogODESolver._log_single: the algebra element X = g0^{-1} log
+        X = np.asarray(solver._simplify_log_result(solver._solve(g1, g0)))
     except (ValueError, np.linalg.LinAlgError, FloatingPointError):
-        ok, X = False, np.full((4, 4), np.nan)
+        X = np.full((4, 4), np.nan)
     seconds = time.perf_counter() - t0
     twist = se3.vee(X) if np.all(np.isfinite(X)) else np.full(6, np.nan)
-    converged = ok and endpoint_error(g0, twist, g1, I) <= tol
+    converged = endpoint_error(g0, twist, g1, I) <= tol
     return twist, converged, seconds

@@ -1,0 +1,341 @@
+"""SE(3) against its anchors, measured side by side in one run.
+
+1. **Geodesics**: 100 random pose pairs (T = 1 s) with a coupled metric, a body in
+   an ideal fluid (Kirchhoff, 𝕀 = diag(J + J_a, m 1 + M_a) with an anisotropic
+   added mass M_a; diagonal, in the body's principal axes, because geomstats 2.8
+   ignores the off-diagonal entries of any other metric,
+   ``baselines/geomstats_se3.py``). Ours, ``solve_bvp("geodesic", ...,
+   group="SE3", metric=I)``, against geomstats' left-invariant ``log`` on
+   ``SpecialEuclidean(3)``: the success rate of each (a solve succeeds when its
+   twist, re-exponentiated by an accurate Euler-Poincare integration, ends within
+   1e-6 of the target pose; the same judge for both), their agreement where
+   both succeed, the time per solve and the ratio of the medians.
+2. **Cubics**: our exact cubic (``solve_bvp("cubic", ...)``) against Belta &
+   Kumar's projection method (``baselines/belta_kumar.py``) on the same pose
+   pairs, T = 2 s, with end twists drawn per pair: the covariant acceleration cost
+   ``1/2 int |W1|_I^2`` of each, computed from the sampled curves alone
+   (``baselines/cost.py``), and the gap ``cost(BK) / cost(ours) - 1`` (median,
+   smallest, and how many pairs ours costs less).
+3. **Splines**: the variational SE(3) cubic spline (``solve_spline`` on SE(3), if
+   it takes ``group=``) against the naive spline (``RotationSpline`` +
+   ``CubicSpline``) through the same waypoints, by the same cost; not run where
+   ``solve_spline`` has no SE(3).
+4. **Speed against ourselves**: an SE(3) cubic against the SO(3) cubic of the
+   same rotations, inertia and angular end velocities (best of 3 each, median
+   ratio over 10 pairs).
+
+Run: ``python benchmarks/bench_se3.py [--pairs 100] [--out FILE.md]``; it prints a
+markdown report (machine, load, date, commit) and writes it atomically to
+``--out``. ``make bench`` calls :func:`run`.
+"""
+from __future__ import annotations
+
+import argparse
+import inspect
+import os
+import platform
+import subprocess
+import sys
+import time
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from baselines import cost as costs  # noqa: E402
+from baselines.belta_kumar import belta_kumar_cubic  # noqa: E402
+from baselines.naive_spline import naive_spline  # noqa: E402
+
+from sasaki import se3, so3  # noqa: E402
+from sasaki.bvp import solve_bvp  # noqa: E402
+from sasaki.errors import BVPConvergenceError  # noqa: E402
+from sasaki.fileio import write_text  # noqa: E402
+from sasaki.layouts import slices  # noqa: E402
+
+W0 = slices("se3_cubic")["W0"]
+#: samples of a curve for its cost (uniform; the cost's stencil is of order 8)
+SAMPLES = 801
+#: the geodesics' and the cubics' horizons (s)
+T_GEODESIC, T_CUBIC = 1.0, 2.0
+
+
+def kirchhoff() -> tuple[np.ndarray, float]:
+    """The benchmark's metric: an ellipsoid of semi-axes (0.6, 0.3, 0.2) m and
+    200 kg in water, with the added inertia and mass of a prolate body (larger
+    across than along): ``(I, L)``, L the largest semi-axis (m)."""
+    m, (a, b, c) = 200.0, (0.6, 0.3, 0.2)
+    J = m / 5.0 * np.array([b * b + c * c, a * a + c * c, a * a + b * b])
+    J_a = np.array([0.05, 0.3, 0.3]) * J  # J + J_a still a body's (Belta-Kumar)
+    M_a = m * np.array([0.1, 0.8, 1.4])
+    return np.diag(np.concatenate([J + J_a, m + M_a])), a
+
+
+def pose_pairs(n: int, L: float, seed: int = 27) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` pose pairs: a uniform start, a relative rotation of 0 to 150 degrees
+    about a uniform axis and a translation of 0 to 4 body lengths (``2 L``)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        u = rng.normal(size=(3, 3))
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        g0 = se3.exp(np.concatenate([rng.uniform(0, np.pi) * u[0], L * rng.normal(size=3)]))
+        rel = np.eye(4)
+        rel[:3, :3] = so3.exp(np.deg2rad(rng.uniform(0.0, 150.0)) * u[1])
+        rel[:3, 3] = rng.uniform(0.0, 8.0 * L) * u[2]
+        out.append((g0, g0 @ rel))
+    return out
+
+
+def end_twists(n: int, L: float, seed: int = 28) -> np.ndarray:
+    """``(n, 2, 6)`` end twists of the cubics: ``|omega| <= 1`` rad/s, ``|v| <= L`` m/s."""
+    rng = np.random.default_rng(seed)
+    tw = rng.normal(size=(n, 2, 6))
+    tw[..., :3] *= rng.uniform(0, 1, (n, 2, 1)) / np.linalg.norm(tw[..., :3], axis=-1,
+                                                                  keepdims=True)
+    tw[..., 3:] *= L * rng.uniform(0, 1, (n, 2, 1)) / np.linalg.norm(tw[..., 3:], axis=-1,
+                                                                      keepdims=True)
+    return tw
+
+
+def have_se3() -> tuple[bool, str]:
+    """Whether ``solve_bvp`` solves on SE(3) here, and if not, why."""
+    if "group" not in inspect.signature(solve_bvp).parameters:
+        return False, "solve_bvp takes no group="
+    if not (HERE.parent / "generated" / "numpy_se3_cubic.py").exists():
+        return False, "no generated SE(3) systems"
+    return True, ""
+
+
+def _ours(problem: str, T: float, g0, g1, I, **kw):  # noqa: E741
+    """``(solution or None, seconds)`` of one SE(3) solve."""
+    t0 = time.perf_counter()
+    try:
+        sol = solve_bvp(problem, T, g0, g1, group="SE3", metric=I, **kw)
+    except BVPConvergenceError:
+        sol = None
+    return sol, time.perf_counter() - t0
+
+
+def _median(x) -> float:
+    x = [v for v in x if np.isfinite(v)]
+    return float(np.median(x)) if x else float("nan")
+
+
+def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
+    """Part 1: ours against geomstats' log on ``pairs`` (module docstring)."""
+    from baselines.geomstats_se3 import ENDPOINT_TOL, endpoint_error, geomstats_log
+
+    if ours:  # the first solve compiles or loads the system: not timed
+        _ours("geodesic", T_GEODESIC, *pairs[0], I)
+    rec = []
+    for g0, g1 in pairs:
+        tw_g, ok_g, s_g = geomstats_log(g0, g1, I, tol=ENDPOINT_TOL)
+        tw_o, ok_o, s_o = np.full(6, np.nan), False, float("nan")
+        if ours:
+            sol, s_o = _ours("geodesic", T_GEODESIC, g0, g1, I)
+            if sol is not None:
+                tw_o = sol.y0[W0] * T_GEODESIC  # the twist over unit time
+                ok_o = endpoint_error(g0, tw_o, g1, I) <= ENDPOINT_TOL
+        rec.append((ok_o, ok_g, float(np.abs(tw_o - tw_g).max()), s_o, s_g))
+    ok_o, ok_g, gap, s_o, s_g = (np.array(c) for c in zip(*rec))
+    both = ok_o & ok_g
+    return dict(n=len(pairs), ours_ok=int(ok_o.sum()), geomstats_ok=int(ok_g.sum()),
+                both=int(both.sum()), agree_median=_median(gap[both]),
+                agree_max=float(gap[both].max()) if both.any() else float("nan"),
+                same=int((gap[both] <= 1e-6).sum()),
+                ours_s=_median(s_o), geomstats_s=_median(s_g),
+                ratio=_median(s_g) / _median(s_o) if ours else float("nan"))
+
+
+def cubics(pairs, twists, I) -> dict:  # noqa: E741
+    """Part 2: the exact cubic against Belta-Kumar's, by the sampled-curve cost."""
+    t = np.linspace(0.0, T_CUBIC, SAMPLES)
+    rec = []
+    for (g0, g1), tw in zip(pairs, twists):
+        c_b = costs.acceleration_cost(t, belta_kumar_cubic(T_CUBIC, g0, g1, tw[0], tw[1], I, t),
+                                      I)
+        sol, _ = _ours("cubic", T_CUBIC, g0, g1, I, Omega0=tw[0], OmegaT=tw[1])
+        c_o = costs.acceleration_cost(t, np.asarray(sol.pose(t)), I) if sol else np.nan
+        rec.append((c_o, c_b))
+    c_o, c_b = (np.array(c) for c in zip(*rec))
+    gap = c_b / c_o - 1.0
+    solved = np.isfinite(c_o)
+    return dict(n=len(pairs), solved=int(solved.sum()), lower=int((gap[solved] > 0).sum()),
+                gap_median=_median(gap), gap_min=float(np.min(gap[solved])),
+                gap_max=float(np.max(gap[solved])), cost_median=_median(c_o))
+
+
+def splines(I, L: float) -> dict:  # noqa: E741
+    """Part 3: the variational SE(3) spline against the naive one (if it exists)."""
+    from sasaki.spline import solve_spline
+
+    if "group" not in inspect.signature(solve_spline).parameters:
+        return dict(run=False, why="solve_spline takes no group=")
+    rng = np.random.default_rng(29)
+    rec = []
+    for _ in range(10):
+        knots = np.concatenate([[0.0], np.cumsum(rng.uniform(0.8, 1.6, 5))])
+        poses = [se3.exp(np.concatenate([rng.normal(size=3), L * rng.normal(size=3)]))]
+        for _ in range(5):
+            poses.append(poses[-1] @ se3.exp(np.concatenate([0.5 * rng.normal(size=3),
+                                                             L * rng.normal(size=3)])))
+        poses = np.array(poses)
+        t = np.linspace(0.0, knots[-1], 4 * SAMPLES)
+        sol = solve_spline("cubic", knots, poses, group="SE3", metric=I)
+        rec.append((costs.acceleration_cost(t, np.asarray(sol.pose(t)), I),
+                    costs.acceleration_cost(t, naive_spline(knots, poses, t), I)))
+    c_o, c_n = (np.array(c) for c in zip(*rec))
+    gap = c_n / c_o - 1.0
+    return dict(run=True, n=len(rec), lower=int((gap >= 0).sum()), gap_median=_median(gap),
+                gap_min=float(gap.min()))
+
+
+def speed(pairs, twists, I, n: int = 10) -> dict:  # noqa: E741
+    """Part 4: the SE(3) cubic against the SO(3) cubic of the rotational data."""
+    from bench_bvp import best_of
+
+    ratios, t3, t6 = [], [], []
+    J = I[:3, :3]
+    for (g0, g1), tw in list(zip(pairs, twists))[:n]:
+        a = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
+            "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J), repeat=3)
+        b = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
+            "cubic", T_CUBIC, g0, g1, tw[0], tw[1], group="SE3", metric=I), repeat=3)
+        t3.append(a)
+        t6.append(b)
+        ratios.append(b / a)
+    return dict(n=n, so3_s=_median(t3), se3_s=_median(t6), ratio=_median(ratios),
+                ratio_max=float(np.max(ratios)))
+
+
+def machine() -> str:
+    """The CPU model (``lscpu``), the core count and the load now."""
+    try:
+        out = subprocess.run(["lscpu"], capture_output=True, text=True, check=True).stdout
+        model = next(ln.split(":", 1)[1].strip() for ln in out.splitlines()
+                     if ln.startswith("Model name"))
+    except (OSError, subprocess.CalledProcessError, StopIteration):
+        model = platform.processor() or platform.machine()
+    return f"{model}, {os.cpu_count()} cores"
+
+
+def _load() -> str:
+    return "/".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE,
+                              capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def measure(n_pairs: int = 100) -> dict:
+    """Every part on ``n_pairs`` pairs; parts that need what is missing are not run."""
+    I, L = kirchhoff()  # noqa: E741
+    pairs, twists = pose_pairs(n_pairs, L), end_twists(n_pairs, L)
+    ours, why = have_se3()
+    res = dict(date=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
+               machine=machine(), load_start=_load(), commit=_commit(), pairs=n_pairs,
+               metric=np.diag(I).round(3).tolist(), L=L, why=why)
+    res["geodesic"] = geodesics(pairs, I, ours)
+    if ours:
+        res["cubic"] = cubics(pairs, twists, I)
+        res["spline"] = splines(I, L)
+        res["speed"] = speed(pairs, twists, I)
+    res["load_end"] = _load()
+    return res
+
+
+def _f(x: float, fmt: str = ".2e") -> str:
+    return "n/a" if not np.isfinite(x) else format(x, fmt)
+
+
+def _geodesic_table(r: dict, ours: bool) -> list[str]:
+    g, n = r["geodesic"], r["geodesic"]["n"]
+    yours = f"{g['ours_ok']}/{n}" if ours else f"not run ({r['why']})"
+    return [
+        f"| geodesics, T = {T_GEODESIC:g} s, {n} pairs | ours | geomstats 2.8 |", "|---|---|---|",
+        f"| solved (re-exponentiated end pose within 1e-6) | {yours} | {g['geomstats_ok']}/{n} |",
+        f"| median time per solve | {_f(1e3 * g['ours_s'], '.2f')} ms | "
+        f"{_f(1e3 * g['geomstats_s'], '.1f')} ms |",
+        f"| time ratio, geomstats / ours (medians) | {_f(g['ratio'], '.0f')}x | |",
+        f"| twist agreement where both solved: median, max (same geodesic within 1e-6) | "
+        f"{_f(g['agree_median'])}, {_f(g['agree_max'])} ({g['same']}/{g['both']}) | |",
+    ]
+
+
+def _other_tables(r: dict) -> list[str]:
+    c, s, sp = r["cubic"], r["speed"], r["spline"]
+    lines = [
+        "", f"| cubics, T = {T_CUBIC:g} s, {c['n']} pairs, end twists drawn | value |",
+        "|---|---|",
+        f"| ours solved | {c['solved']}/{c['n']} |",
+        f"| ours cheaper than Belta-Kumar | {c['lower']}/{c['solved']} |",
+        f"| gap cost(BK)/cost(ours) - 1: median, smallest, largest | {_f(c['gap_median'], '.3g')}, "
+        f"{_f(c['gap_min'], '.3g')}, {_f(c['gap_max'], '.3g')} |",
+        f"| median cost of ours (J/s, 1/2 int W1^T I W1) | {_f(c['cost_median'], '.4g')} |",
+        "", "| splines against the naive spline | value |", "|---|---|",
+    ]
+    if sp["run"]:
+        lines += [f"| ours costs no more | {sp['lower']}/{sp['n']} |",
+                  f"| gap cost(naive)/cost(ours) - 1: median, smallest | "
+                  f"{_f(sp['gap_median'], '.3g')}, {_f(sp['gap_min'], '.3g')} |"]
+    else:
+        lines += [f"| not run | {sp['why']} |"]
+    lines += ["", f"| SE(3) cubic against the SO(3) cubic, {s['n']} pairs, best of 3 | value |",
+              "|---|---|",
+              f"| median time SO(3), SE(3) | {_f(1e3 * s['so3_s'], '.2f')} ms, "
+              f"{_f(1e3 * s['se3_s'], '.2f')} ms |",
+              f"| time ratio SE(3)/SO(3): median, max | {_f(s['ratio'], '.2f')}, "
+              f"{_f(s['ratio_max'], '.2f')} |"]
+    return lines
+
+
+def report(r: dict) -> str:
+    """The markdown report of :func:`measure`'s results."""
+    head = [f"Measured {r['date']} on {r['machine']}, load {r['load_start']} at the start "
+            f"and {r['load_end']} at the end (1/5/15 min), commit {r['commit']}. Metric "
+            f"diag(J + J_a, m 1 + M_a) = diag({', '.join(f'{v:g}' for v in r['metric'])}) "
+            f"(kg m^2, kg), body half length {r['L']:g} m.", ""]
+    ours = "cubic" in r
+    return "\n".join(head + _geodesic_table(r, ours) + (_other_tables(r) if ours else [])) + "\n"
+
+
+def run() -> list[tuple[str, float, str, str]]:
+    """``make bench``'s rows (``benchmarks/run.py``)."""
+    r = measure()
+    g = r["geodesic"]
+    rows = [("se3 geodesic: geomstats solved", g["geomstats_ok"], "of 100", ""),
+            ("se3 geodesic: geomstats median", 1e3 * g["geomstats_s"], "ms", "")]
+    if "cubic" in r:
+        rows += [("se3 geodesic: ours solved", g["ours_ok"], "of 100", ""),
+                 ("se3 geodesic: ours median", 1e3 * g["ours_s"], "ms", ""),
+                 ("se3 geodesic: geomstats/ours", g["ratio"], "x", "target >= 100"),
+                 ("se3 geodesic: agreement max", g["agree_max"], "", "target 1e-8"),
+                 ("se3 cubic: BK gap median", r["cubic"]["gap_median"], "", ""),
+                 ("se3 cubic: BK gap smallest", r["cubic"]["gap_min"], "", "target > 0"),
+                 ("se3/so3 cubic time", r["speed"]["ratio"], "x", "target <= 3")]
+    else:
+        rows.append(("se3: ours not run", float("nan"), "", r["why"]))
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pairs", type=int, default=100)
+    ap.add_argument("--out", help="write the markdown report here (atomically)")
+    a = ap.parse_args(argv)
+    text = report(measure(a.pairs))
+    print(text, end="")
+    if a.out:
+        write_text(a.out, text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
