@@ -102,8 +102,10 @@ def endpoint_error(g0: np.ndarray, xi: np.ndarray, g1: np.ndarray, I: np.ndarray
     """``|log(g(1)^{-1} g1)|`` for the geodesic of ``I`` from ``g0`` with twist ``xi``."""
     if not np.all(np.isfinite(xi)):
         return float("inf")
-    end = integrate_geodesic(SE3(), I, g0, xi, 1.0, steps).g[-1]
-    return float(np.linalg.norm(se3.log(se3.inverse(end) @ g1)))
+    with np.errstate(all="ignore"):  # a diverged log's twist overflows the flow
+        end = integrate_geodesic(SE3(), I, g0, xi, 1.0, steps).g[-1]
+        err = float(np.linalg.norm(se3.log(se3.inverse(end) @ g1)))
+    return err if np.isfinite(err) else float("inf")
 
 
 def geomstats_log(g0: np.ndarray, g1: np.ndarray, I: np.ndarray,  # noqa: E741
