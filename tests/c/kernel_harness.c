@@ -3,7 +3,7 @@
  * c_<name>.c defines around them, written by hand for one rotation R and one
  * vector w with Rdot = R hat(w), wdot = -P[0] w.
  *
- * -DTOY_KERNELS=1 includes group_so3.h and cf4.h; 2 also rkmk.h; 3 also shoot.h
+ * -DTOY_KERNELS=1 includes so3.h, group_so3.h and cf4.h; 2 also rkmk.h; 3 also shoot.h
  * (each header after the ones it builds on).  kernel_constants.h is the block of statuses and
  * CF4 coefficients every generated source holds ahead of the kernels
  * (sasaki.derive.codegen.kernel_constants.render, written by the tests).  Every static kernel entry point is called from
@@ -52,6 +52,7 @@ static void eval_stage_jac(const double* restrict y, const double* restrict P, d
 }
 
 #include "kernel_constants.h"
+#include "so3.h"
 #include "group_so3.h"
 #include "cf4.h"
 
@@ -68,6 +69,16 @@ void toy_group(const double* a, const double* b, double* out)
     grp_adjoint(a, out + 48);
     memcpy(out + 57, a, sizeof(double) * GRP_NMAT);
     grp_reorthonormalise(out + 57);
+}
+
+/* RKMK's slope of group_so3.h, K = J_r(u)^{-1} w, and its tangent dw <- Ji dw + D du
+ * (kernels/rkmk.h calls them; here for TOY_KERNELS = 1, where rkmk.h is not included) */
+void toy_dexpinv(const double* u, const double* w, const double* du, double* K, double* dw)
+{
+    grp_dexpinv_w ws;
+    grp_dexpinv(u, w, 1, K, &ws);
+    grp_dexpinv_jac(u, w, &ws);
+    grp_dexpinv_tangent(&ws, du, dw);
 }
 
 int toy_cf4(const double* y0, double h, long n_steps, const double* P, double* states,
