@@ -66,6 +66,10 @@ CASES = {
     "se3 cubic kirchhoff": ("SE3", "cubic", {}, KIRCHHOFF, _se3_waypoints(11, 5)),
     "se3 cubic_tension kirchhoff": ("SE3", "cubic_tension", {"eps": 0.6}, KIRCHHOFF,
                                     _se3_waypoints(12, 4)),
+    # clamped: the ends at rest, the end accelerations W1 given (zero)
+    "se3 quintic_tension kirchhoff at rest": (
+        "SE3", "quintic_tension", {"eps1": 0.4, "eps2": 0.5, "Omega0": np.zeros(6),
+                                   "OmegaT": np.zeros(6)}, KIRCHHOFF, _se3_waypoints(31, 3)),
     "se2 cubic_tension spd": ("SE2", "cubic_tension", {"eps": 0.7}, SE2_METRIC,
                               _se2_waypoints(2, 5)),
     "se2 quintic_tension spd": ("SE2", "quintic_tension", {"eps1": 0.5, "eps2": 0.8},
@@ -92,7 +96,7 @@ def test_spline_meets_its_waypoints_and_the_derived_knot_conditions(solved, name
     """Residual <= 1e-10, every waypoint to 1e-9, the jets the group's derived
     conditions make continuous at an attitude-only knot continuous to 1e-8, the
     top jet jumping."""
-    group, problem, _, _, (t, g) = CASES[name]
+    group, problem, kw, _, (t, g) = CASES[name]
     s = solved(name)
     assert s.group == group
     assert s.residual <= 1e-10
@@ -104,24 +108,31 @@ def test_spline_meets_its_waypoints_and_the_derived_knot_conditions(solved, name
     assert jumps.shape[2] == (6 if group == "SE3" else 3)
     assert jumps[:, cont].max() <= 1e-8
     assert jumps[:, top].max(axis=(1, 2)).min() >= 1e-3
+    if "Omega0" in kw:  # the given ends: W0 and, for quintic_tension, W1
+        for te in (t[0], t[-1]):
+            assert np.abs(s.field("W0", te)).max() <= 1e-12
+            assert np.abs(s.field("W1", te)).max() <= 1e-10
 
 
 @needs_conditions
-@pytest.mark.parametrize("name", ["se3 cubic kirchhoff", "se2 quintic_tension spd"])
+@pytest.mark.parametrize("name", ["se3 cubic kirchhoff", "se2 quintic_tension spd",
+                                  "se3 quintic_tension kirchhoff at rest"])
 def test_each_segment_reintegrated_from_its_start_is_the_same_curve(solved, name):
     """Every segment integrated alone from its start state, at 3/2 the solve's steps,
-    by the system's own integrator: the same poses and jets at its end (1e-9), and
-    the next waypoint."""
+    by the system's own integrator: the same poses and jets at its end and halfway
+    (1e-9, relative to the jets' size: the quintic's W4 is in the hundreds), and the
+    next waypoint."""
     group, problem, kw, metric, (t, g) = CASES[name]
     s = solved(name)
     system = load_system(s.system_name, backend=BACKEND[group.lower()])
-    bound = system.bind(I=metric, **kw)
+    bound = system.bind(I=metric, **{k: v for k, v in kw.items() if k.startswith("eps")})
     for i, n in enumerate(s.info["steps_per_segment"]):
         n2 = (3 * n) // 2
         Y = bound.integrate_fixed(s.starts[i], t[i], (t[i + 1] - t[i]) / n2, n2, "rk8")
-        assert np.abs(Y[-1] - s.finals[i]).max() <= 1e-9
+        assert (np.abs(Y[-1] - s.finals[i]) / (1.0 + np.abs(s.finals[i]))).max() <= 1e-9
         k = n2 // 2
-        assert np.abs(Y[k] - s(t[i] + k * (t[i + 1] - t[i]) / n2)).max() <= 1e-9
+        mid = s(t[i] + k * (t[i + 1] - t[i]) / n2)
+        assert (np.abs(Y[k] - mid) / (1.0 + np.abs(mid))).max() <= 1e-9
         assert np.abs(Y[-1][: g[i + 1].size].reshape(g[i + 1].shape) - g[i + 1]).max() <= 1e-9
 
 
@@ -165,6 +176,8 @@ def test_spline_file_records_the_group(solved, tmp_path):
     assert back.group == "SE2"
     ts = np.linspace(s.knots[0], s.knots[-1], 9)
     assert np.array_equal(back.pose(ts), s.pose(ts))
+    # SE(2)'s rotation: about z, the pose's rotation block
+    assert np.abs(back.rotation(ts).as_matrix()[:, :2, :2] - s.pose(ts)[:, :2, :2]).max() <= 1e-15
     assert np.array_equal(back.translation(ts), s.translation(ts))
     assert back.jumps.shape == s.jumps.shape
 
