@@ -225,3 +225,23 @@ def test_a_group_without_derived_conditions_is_refused_by_name(monkeypatch):
             solve_spline("cubic", t, g, metric=SE2_METRIC, group="SE2")
     finally:
         conditions.knot_conditions.cache_clear()
+
+
+@needs_conditions
+def test_strongly_anisotropic_metric_is_reached_by_continuation_in_the_metric():
+    """An SE(2) metric of eigenvalue ratio 6.9 defeats Newton from the knot twists; the
+    continuation in the metric from an isotropic one (its eigenvalues' geometric path)
+    converges, is recorded as the route, and meets the waypoints."""
+    rng = np.random.default_rng(2)
+    t = np.array([0.0, 1.0, 2.2, 3.0])
+    g = np.array([SE2().exp(rng.normal(size=3) * 0.7) for _ in t])
+    A = rng.normal(size=(3, 3))
+    metric = A @ A.T + 0.5 * np.eye(3)
+    ev = np.linalg.eigvalsh(metric)
+    assert ev[-1] / ev[0] > 6.5
+    s = solve_spline("cubic", t, g, metric=metric, group="SE2", backend=BACKEND["se2"])
+    routes = [r.stage.value for r in s.stages]
+    assert routes[0] == "spline:newton" and not s.stages[0].ok
+    assert s.info["route"] == "continuation:spline,inertia" == routes[-1] and s.stages[-1].ok
+    assert s.residual <= 1e-10
+    assert max(np.abs(s.pose(ti) - gi).max() for ti, gi in zip(t, g)) <= 1e-9

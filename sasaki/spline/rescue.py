@@ -157,7 +157,8 @@ def inertia_path(J: np.ndarray):
     return at
 
 
-def seed_of(states) -> np.ndarray:
-    """The seed jets ``(N + 1, m, 3)`` of a converged attempt's segment states."""
-    jets = [s[0, 9:] for s in states] + [states[-1][-1, 9:]]
-    return np.stack(jets).reshape(len(jets), -1, 3)
+def seed_of(states, n_mat: int = 9, d: int = 3) -> np.ndarray:
+    """The seed jets ``(N + 1, m, d)`` of a converged attempt's segment states (the
+    group element's ``n_mat`` entries first: SO(3)'s 9 by default)."""
+    jets = [s[0, n_mat:] for s in states] + [states[-1][-1, n_mat:]]
+    return np.stack(jets).reshape(len(jets), -1, d)

@@ -118,8 +118,9 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
         ``"SO3"``, ``"SE3"`` or ``"SE2"`` (as :func:`sasaki.solve_bvp`); default the
         group of ``system``, else SE(3) for 4x4 waypoints and SO(3) otherwise.  On
         SE(3) and SE(2) the velocities, ``Omega0``, ``OmegaT``, ``W1_0`` and ``W1_T``
-        are body twists (``d`` = 6, 3 entries), and only the Newton routes run (no
-        rescue routes).
+        are body twists (``d`` = 6, 3 entries), and of the rescue routes only the
+        continuation in the metric runs (from an isotropic one, for an anisotropic
+        ``metric``).
     metric : array_like, shape=[d, d]
         The left-invariant metric on SE(3) (``d = 6``) or SE(2) (``d = 3``), symmetric
         positive definite, in the twists' basis: required there (``J`` is SO(3)'s).
@@ -165,8 +166,9 @@ def solve_spline(problem: str, times: ArrayLike, rotations: Any, *,
     records: list[StageRecord] = []
     try:
         found = _first_route(data, records)
-        if not isinstance(found, tuple) and key == "SO3":  # the rescues are SO(3)'s
-            found = _rescue(data, records, found)
+        if not isinstance(found, tuple):
+            found = (_rescue(data, records, found) if key == "SO3"
+                     else _rescue_metric(data, records, found))
     except BudgetSpent as e:
         found = e
     if not isinstance(found, tuple):
@@ -295,6 +297,22 @@ def _rescue(data, records, error):
     return out if isinstance(out, Exception) else error
 
 
+def _rescue_metric(data, records, error):
+    """The rescue of a spline on another group: the continuation in the metric (its
+    eigenvalue ratio grown from an isotropic one, :func:`_inertia`) when it is
+    anisotropic, verified; ``(result, {"route", "segmentwise_cost": None})`` or the
+    route's exception (``error`` when it does not run)."""
+    prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
+    ev = np.linalg.eigvalsh(params["I"])
+    if not ev[-1] > ev[0] * (1.0 + 1e-12):
+        return error
+    out = _route(records, SplineStage.CONTINUATION_INERTIA, opts[4], len(times) - 1,
+                 lambda: _verified(_inertia(data, None), opts[1]))
+    if isinstance(out, tuple):
+        return out, {"segmentwise_cost": None, "route": SplineStage.CONTINUATION_INERTIA.value}
+    return out
+
+
 def _time_scaled(data, s: float):
     """The spline solved in ``tau = (t - t_0) / s`` (its own routes, its residual ``<= tol``
     in those units: the jets' rows of a gap of ``1e-3`` s are ``1e9`` times the attitude
@@ -328,16 +346,19 @@ def _time_scaled(data, s: float):
 def _inertia(data, seed):
     """Continuation in ``J(s)`` (:func:`sasaki.spline.rescue.inertia_path`) from an
     isotropic body (``s = 0``, from the knot rates, else from ``seed``) to ``J``: steps
-    of 1/4 with a secant predictor, halved on failure down to 1/256, grown by 1.5."""
+    of 1/4 with a secant predictor, halved on failure down to 1/256, grown by 1.5.  On
+    another group the same path of its metric ``I``."""
     prob, params, system, bound, maps, times, R, vel, ends, m, opts = data
-    path = rescue.inertia_path(params["J"])
+    mk = "J" if "J" in params else "I"
+    path = rescue.inertia_path(params[mk])
+    G = system.group
 
     def at(s, seed):
         if s == 1.0:
             p, b = params, bound
         else:
-            p = dict(params, J=path(s))
-            b = system.bind(J=p["J"], **{k: p[k] for k in prob.scalars})
+            p = dict(params, **{mk: path(s)})
+            b = system.bind(**{mk: p[mk]}, **{k: p[k] for k in prob.scalars})
         return _attempt(prob, p, b, maps, times, R, vel, m, seed, opts)
 
     try:  # an isotropic body: the knot rates are those of its geodesics
@@ -350,7 +371,7 @@ def _inertia(data, seed):
     while s < 1.0:
         opts[5].check()
         t = min(1.0, s + ds)
-        seed = rescue.seed_of(out[3])
+        seed = rescue.seed_of(out[3], G.n_mat, G.dim)
         if prev is not None:  # secant predictor on the knot jets
             seed = seed + (t - s) / (s - prev[0]) * (seed - prev[1])
         try:
@@ -361,7 +382,7 @@ def _inertia(data, seed):
                 raise SplineNewtonError(f"inertia continuation stopped at s = {s:.4g}: {e}",
                                         e.history) from None
             continue
-        prev, out, s, ds = (s, rescue.seed_of(out[3])), nxt, t, 1.5 * ds
+        prev, out, s, ds = (s, rescue.seed_of(out[3], G.n_mat, G.dim)), nxt, t, 1.5 * ds
     return out
 
 
