@@ -245,3 +245,18 @@ def test_strongly_anisotropic_metric_is_reached_by_continuation_in_the_metric():
     assert s.info["route"] == "continuation:spline,inertia" == routes[-1] and s.stages[-1].ok
     assert s.residual <= 1e-10
     assert max(np.abs(s.pose(ti) - gi).max() for ti, gi in zip(t, g)) <= 1e-9
+
+
+@needs_conditions
+def test_optimal_times_through_se2_poses():
+    """``optimal_times`` takes poses: the knot times it returns span [0, T], and the
+    spline there costs no more than at uniform times (the optimiser's start)."""
+    from sasaki.spline import optimal_times
+
+    _, g = _se2_waypoints(2, 4)
+    best, info = optimal_times("cubic", g, 3.0, group="SE2", metric=SE2_METRIC,
+                               backend=BACKEND["se2"], max_solves=40)
+    assert best.group == "SE2"
+    assert best.knots[0] == 0.0 and abs(best.knots[-1] - 3.0) <= 1e-12
+    assert info["cost"] <= info["uniform_cost"]
+    assert info["solves"] > 2

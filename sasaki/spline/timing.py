@@ -22,6 +22,7 @@ from sasaki.bvp.budget import TimeBudget
 from sasaki.defaults import OPTIMAL_TIMES_TIME_LIMIT, OPTIMAL_TIMES_TOL
 from sasaki.errors import BVPConvergenceError
 
+from . import lie
 from .solution import SplineSolution
 from .solve import solve_spline
 
@@ -49,7 +50,8 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
     Parameters
     ----------
     problem, rotations, **kwargs
-        As :func:`sasaki.solve_spline` (``times`` excepted).
+        As :func:`sasaki.solve_spline` (``times`` excepted): on SE(3) and SE(2) the
+        poses, with ``group=`` and ``metric=`` in ``kwargs``.
     T : float
         Total duration, ``> 0``.
     gtol, max_iter
@@ -68,7 +70,10 @@ def optimal_times(problem: str, rotations, T: float, *, gtol: float = 1e-7,
     """
     T = validation.positive(T, "T")
     budget = TimeBudget(validation.positive(time_limit, "time_limit"))
-    n = len(validation.rotations_like(rotations, "rotations"))
+    key = lie.spline_group(kwargs.get("group"), rotations, kwargs.get("system"))
+    # the waypoints are checked by the first solve; here only counted (poses off SO(3))
+    n = (len(validation.rotations_like(rotations, "rotations")) if key == "SO3"
+         else len(lie.waypoints(rotations, key, len(rotations))))
     if n < 2:
         raise ValueError(f"rotations: at least 2 waypoints are needed, got {n}")
     kw = dict(kwargs, tol=kwargs.get("tol", OPTIMAL_TIMES_TOL))
