@@ -1,7 +1,7 @@
 """Variational splines through SE(3) and SE(2) waypoints (``solve_spline(group=...)``).
 
-The knot conditions are the group's derived ones (``generated/knot_conditions_se3.json``,
-``..._se2.json``); these tests read which jets they make continuous from there, and
+The knot conditions are the group's derived ones (``generated/knot_conditions_groups.json``);
+these tests read which jets they make continuous from there, and
 check the curves against independent references: the waypoints, a re-integration of
 every segment at other step counts, the Euclidean natural cubic spline and the SO(3)
 cubic spline of a decoupled metric, and the naive scipy spline's cost.
@@ -27,10 +27,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from baselines import cost, naive_spline  # noqa: E402
 
 GENERATED = Path(__file__).resolve().parents[1] / "generated"
-# the splines on a group need its derived knot conditions (sasaki.derive writes them)
-DERIVED = all((GENERATED / CONDITION_FILES[g]).exists() for g in ("SE3", "SE2"))
-needs_conditions = pytest.mark.skipif(
-    not DERIVED, reason="generated/knot_conditions_se3.json / _se2.json not derived yet")
 # the C of the group systems may not be rendered on this tree: numpy then
 BACKEND = {g: "auto" if (GENERATED / f"c_{g}_cubic.c").exists() else "numpy"
            for g in ("se3", "se2")}
@@ -90,7 +86,6 @@ def solved():
     return get
 
 
-@needs_conditions
 @pytest.mark.parametrize("name", list(CASES))
 def test_spline_meets_its_waypoints_and_the_derived_knot_conditions(solved, name):
     """Residual <= 1e-10, every waypoint to 1e-9, the jets the group's derived
@@ -114,7 +109,6 @@ def test_spline_meets_its_waypoints_and_the_derived_knot_conditions(solved, name
             assert np.abs(s.field("W1", te)).max() <= 1e-10
 
 
-@needs_conditions
 @pytest.mark.parametrize("name", ["se3 cubic kirchhoff", "se2 quintic_tension spd",
                                   "se3 quintic_tension kirchhoff at rest"])
 def test_each_segment_reintegrated_from_its_start_is_the_same_curve(solved, name):
@@ -142,7 +136,6 @@ def decoupled():
     return t, g, solve_spline("cubic", t, g, metric=DECOUPLED, backend=BACKEND["se3"])
 
 
-@needs_conditions
 def test_decoupled_metric_gives_the_euclidean_and_the_so3_cubic_splines(decoupled):
     """With ``diag(J, m I3)`` SE(3) is the Riemannian product SO(3) x R^3: the position
     is the natural cubic spline through the waypoints' positions (scipy, free ends:
@@ -156,7 +149,6 @@ def test_decoupled_metric_gives_the_euclidean_and_the_so3_cubic_splines(decouple
     assert np.abs(s.R(ts) - rot.R(ts)).max() <= 1e-9
 
 
-@needs_conditions
 def test_variational_cubic_costs_no_more_than_the_naive_spline(decoupled):
     """Under the kinetic-energy metric the SE(3) cubic spline costs no more than
     scipy's RotationSpline + CubicSpline through the same waypoints, both costs from
@@ -169,7 +161,6 @@ def test_variational_cubic_costs_no_more_than_the_naive_spline(decoupled):
     assert ours <= naive
 
 
-@needs_conditions
 def test_spline_file_records_the_group(solved, tmp_path):
     s = solved("se2 cubic_tension spd")
     back = load_spline(s.save(tmp_path / "se2.npz"), backend=BACKEND["se2"])
@@ -201,7 +192,6 @@ def test_bad_metric_and_twists_are_refused_before_any_work():
         solve_spline("cubic", t, g, metric=KIRCHHOFF, OmegaT=np.zeros(3))
 
 
-@needs_conditions
 @pytest.mark.parametrize("group", ["SE3", "SE2"])
 def test_group_knot_conditions_are_so3s(group):
     """The boundary terms are covariant: the conditions derived on SE(3) and SE(2) make
@@ -227,7 +217,6 @@ def test_a_group_without_derived_conditions_is_refused_by_name(monkeypatch):
         conditions.knot_conditions.cache_clear()
 
 
-@needs_conditions
 def test_strongly_anisotropic_metric_is_reached_by_continuation_in_the_metric():
     """An SE(2) metric of eigenvalue ratio 6.9 defeats Newton from the knot twists; the
     continuation in the metric from an isotropic one (its eigenvalues' geometric path)
@@ -247,7 +236,6 @@ def test_strongly_anisotropic_metric_is_reached_by_continuation_in_the_metric():
     assert max(np.abs(s.pose(ti) - gi).max() for ti, gi in zip(t, g)) <= 1e-9
 
 
-@needs_conditions
 def test_optimal_times_through_se2_poses():
     """``optimal_times`` takes poses: the knot times it returns span [0, T], and the
     spline there costs no more than at uniform times (the optimiser's start)."""

@@ -16,9 +16,10 @@ per knot ``i``:
   element, then ``P_(i+1) w_end - Q_(i+1) s_(i+1) - d_(i+1)`` on the end jets
   ``w_end`` of segment ``i``.
 
-On SE(3) and SE(2) the conditions are read from the group's own file, derived
-from the generic engine's boundary terms (:data:`CONDITION_FILES`); there is
-no fallback to SO(3)'s.
+On SE(3) and SE(2) the conditions are read from the groups' own file,
+``generated/knot_conditions_groups.json``, derived from the generic engine's
+boundary terms on each group (:data:`CONDITION_FILES`); there is no fallback to
+SO(3)'s.
 """
 from __future__ import annotations
 
@@ -34,9 +35,10 @@ from sasaki.errors import InputError
 __all__ = ["CONDITION_FILES", "SplineProblem", "SPLINE_PROBLEMS", "KnotMaps", "knot_conditions",
            "end_rules"]
 
-#: the generated file of each group's knot conditions (in ``sasaki.generated``)
-CONDITION_FILES = {"SO3": "knot_conditions.json", "SE3": "knot_conditions_se3.json",
-                   "SE2": "knot_conditions_se2.json"}
+#: the generated file of each group's knot conditions (in ``sasaki.generated``): SO(3)'s
+#: ``{"functionals": ...}``, the other groups' ``{"groups": {group: ...}}``
+CONDITION_FILES = {"SO3": "knot_conditions.json", "SE3": "knot_conditions_groups.json",
+                   "SE2": "knot_conditions_groups.json"}
 
 
 @dataclass(frozen=True)
@@ -70,11 +72,13 @@ def knot_conditions(group: str = "SO3") -> dict:
     ``{functional: conditions}``.  An :class:`~sasaki.errors.InputError` when the
     group's file has not been generated."""
     source = resources.files("sasaki.generated").joinpath(CONDITION_FILES[group])
-    if not source.is_file():
-        raise InputError(f"splines on {group} need generated/{CONDITION_FILES[group]}, the "
-                         "knot conditions derived from the engine's boundary terms on "
-                         f"{group}: run python -m sasaki.derive")
-    return json.loads(source.read_text())["functionals"]
+    data = json.loads(source.read_text()) if source.is_file() else {}
+    found = data.get("functionals") if group == "SO3" else data.get("groups", {}).get(group)
+    if found is None:
+        raise InputError(f"splines on {group} need its knot conditions in "
+                         f"generated/{CONDITION_FILES[group]}, derived from the engine's "
+                         f"boundary terms on {group}: run python -m sasaki.derive")
+    return found
 
 
 def _coefficient(expr: str, params: dict) -> float:
