@@ -248,3 +248,22 @@ def test_optimal_times_through_se2_poses():
     assert best.knots[0] == 0.0 and abs(best.knots[-1] - 3.0) <= 1e-12
     assert info["cost"] <= info["uniform_cost"]
     assert info["solves"] > 2
+
+
+def test_wrong_group_knot_conditions_are_caught_by_the_decoupled_references(monkeypatch):
+    """The decoupled references have teeth: with SE(3)'s attitude-knot condition other
+    than the derived one (W2 continuous in place of W1) the solver still converges,
+    to a curve that is neither the Euclidean nor the SO(3) cubic spline."""
+    import copy
+
+    bad = copy.deepcopy(knot_conditions("SE3"))
+    bad["cubic_tension"]["attitude_knot"] = {"continuous": ["W0", "W2"], "jumps": ["W1"]}
+    real = conditions.knot_conditions
+    monkeypatch.setattr(conditions, "knot_conditions",
+                        lambda group="SO3": bad if group == "SE3" else real(group))
+    t, g = _se3_waypoints(21, 5)
+    s = solve_spline("cubic", t, g, metric=DECOUPLED, backend=BACKEND["se3"])
+    assert s.residual <= 1e-10
+    ts = np.linspace(t[0], t[-1], 57)
+    pos = CubicSpline(t, g[:, :3, 3], bc_type="natural")(ts)
+    assert np.abs(s.translation(ts) - pos).max() >= 1e-3
