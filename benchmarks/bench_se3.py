@@ -60,6 +60,8 @@ W0 = slices("se3_cubic")["W0"]
 SAMPLES = 801
 #: the geodesics' and the cubics' horizons (s)
 T_GEODESIC, T_CUBIC = 1.0, 2.0
+#: solve_bvp's backend for every solve of ours (``--backend``)
+BACKEND = {"backend": "auto"}
 
 
 def kirchhoff() -> tuple[np.ndarray, float]:
@@ -104,8 +106,11 @@ def have_se3() -> tuple[bool, str]:
     """Whether ``solve_bvp`` solves on SE(3) here, and if not, why."""
     if "group" not in inspect.signature(solve_bvp).parameters:
         return False, "solve_bvp takes no group="
-    if not (HERE.parent / "generated" / "numpy_se3_cubic.py").exists():
+    gen = HERE.parent / "generated"
+    if not (gen / "numpy_se3_cubic.py").exists():
         return False, "no generated SE(3) systems"
+    if BACKEND["backend"] != "numpy" and not (gen / "c_se3_cubic.c").exists():
+        return False, "no generated SE(3) C (run with --backend numpy)"
     return True, ""
 
 
@@ -113,7 +118,7 @@ def _ours(problem: str, T: float, g0, g1, I, **kw):  # noqa: E741
     """``(solution or None, seconds)`` of one SE(3) solve."""
     t0 = time.perf_counter()
     try:
-        sol = solve_bvp(problem, T, g0, g1, group="SE3", metric=I, **kw)
+        sol = solve_bvp(problem, T, g0, g1, group="SE3", metric=I, **BACKEND, **kw)
     except BVPConvergenceError:
         sol = None
     return sol, time.perf_counter() - t0
@@ -122,6 +127,10 @@ def _ours(problem: str, T: float, g0, g1, I, **kw):  # noqa: E741
 def _median(x) -> float:
     x = [v for v in x if np.isfinite(v)]
     return float(np.median(x)) if x else float("nan")
+
+
+def _extreme(f, x) -> float:
+    return float(f(x)) if len(x) else float("nan")
 
 
 def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
@@ -144,7 +153,7 @@ def geodesics(pairs, I, ours: bool) -> dict:  # noqa: E741
     both = ok_o & ok_g
     return dict(n=len(pairs), ours_ok=int(ok_o.sum()), geomstats_ok=int(ok_g.sum()),
                 both=int(both.sum()), agree_median=_median(gap[both]),
-                agree_max=float(gap[both].max()) if both.any() else float("nan"),
+                agree_max=_extreme(np.max, gap[both]),
                 same=int((gap[both] <= 1e-6).sum()),
                 ours_s=_median(s_o), geomstats_s=_median(s_g),
                 ratio=_median(s_g) / _median(s_o) if ours else float("nan"))
@@ -164,8 +173,8 @@ def cubics(pairs, twists, I) -> dict:  # noqa: E741
     gap = c_b / c_o - 1.0
     solved = np.isfinite(c_o)
     return dict(n=len(pairs), solved=int(solved.sum()), lower=int((gap[solved] > 0).sum()),
-                gap_median=_median(gap), gap_min=float(np.min(gap[solved])),
-                gap_max=float(np.max(gap[solved])), cost_median=_median(c_o))
+                gap_median=_median(gap), gap_min=_extreme(np.min, gap[solved]),
+                gap_max=_extreme(np.max, gap[solved]), cost_median=_median(c_o))
 
 
 def splines(I, L: float) -> dict:  # noqa: E741
@@ -184,7 +193,7 @@ def splines(I, L: float) -> dict:  # noqa: E741
                                                              L * rng.normal(size=3)])))
         poses = np.array(poses)
         t = np.linspace(0.0, knots[-1], 4 * SAMPLES)
-        sol = solve_spline("cubic", knots, poses, group="SE3", metric=I)
+        sol = solve_spline("cubic", knots, poses, group="SE3", metric=I, **BACKEND)
         rec.append((costs.acceleration_cost(t, np.asarray(sol.pose(t)), I),
                     costs.acceleration_cost(t, naive_spline(knots, poses, t), I)))
     c_o, c_n = (np.array(c) for c in zip(*rec))
@@ -201,9 +210,10 @@ def speed(pairs, twists, I, n: int = 10) -> dict:  # noqa: E741
     J = I[:3, :3]
     for (g0, g1), tw in list(zip(pairs, twists))[:n]:
         a = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
-            "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J), repeat=3)
+            "cubic", T_CUBIC, g0[:3, :3], g1[:3, :3], tw[0, :3], tw[1, :3], J=J, **BACKEND),
+            repeat=3)
         b = best_of(lambda g0=g0, g1=g1, tw=tw: solve_bvp(
-            "cubic", T_CUBIC, g0, g1, tw[0], tw[1], group="SE3", metric=I), repeat=3)
+            "cubic", T_CUBIC, g0, g1, tw[0], tw[1], group="SE3", metric=I, **BACKEND), repeat=3)
         t3.append(a)
         t6.append(b)
         ratios.append(b / a)
@@ -234,19 +244,20 @@ def _commit() -> str:
         return "unknown"
 
 
-def measure(n_pairs: int = 100) -> dict:
-    """Every part on ``n_pairs`` pairs; parts that need what is missing are not run."""
+def measure(n_pairs: int = 100, n_speed: int = 10) -> dict:
+    """Every part on ``n_pairs`` pairs (the speed part on ``n_speed`` of them); parts
+    that need what is missing are not run."""
     I, L = kirchhoff()  # noqa: E741
     pairs, twists = pose_pairs(n_pairs, L), end_twists(n_pairs, L)
     ours, why = have_se3()
     res = dict(date=datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
                machine=machine(), load_start=_load(), commit=_commit(), pairs=n_pairs,
-               metric=np.diag(I).round(3).tolist(), L=L, why=why)
+               metric=np.diag(I).round(3).tolist(), L=L, why=why, backend=BACKEND["backend"])
     res["geodesic"] = geodesics(pairs, I, ours)
     if ours:
         res["cubic"] = cubics(pairs, twists, I)
         res["spline"] = splines(I, L)
-        res["speed"] = speed(pairs, twists, I)
+        res["speed"] = speed(pairs, twists, I, min(n_speed, n_pairs))
     res["load_end"] = _load()
     return res
 
@@ -301,7 +312,8 @@ def report(r: dict) -> str:
     head = [f"Measured {r['date']} on {r['machine']}, load {r['load_start']} at the start "
             f"and {r['load_end']} at the end (1/5/15 min), commit {r['commit']}. Metric "
             f"diag(J + J_a, m 1 + M_a) = diag({', '.join(f'{v:g}' for v in r['metric'])}) "
-            f"(kg m^2, kg), body half length {r['L']:g} m.", ""]
+            f"(kg m^2, kg), body half length {r['L']:g} m; our solves on backend "
+            f"{r.get('backend', 'auto')}.", ""]
     ours = "cubic" in r
     return "\n".join(head + _geodesic_table(r, ours) + (_other_tables(r) if ours else [])) + "\n"
 
@@ -328,9 +340,12 @@ def run() -> list[tuple[str, float, str, str]]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=100)
+    ap.add_argument("--speed-pairs", type=int, default=10)
+    ap.add_argument("--backend", default="auto", help="solve_bvp's backend for ours")
     ap.add_argument("--out", help="write the markdown report here (atomically)")
     a = ap.parse_args(argv)
-    text = report(measure(a.pairs))
+    BACKEND["backend"] = a.backend
+    text = report(measure(a.pairs, a.speed_pairs))
     print(text, end="")
     if a.out:
         write_text(a.out, text)

@@ -1,7 +1,8 @@
 """The SE(3) robustness battery (tests/battery.py, ``problem_se3``): its distribution,
 a subset in the default suite, and the full battery (``make test-battery``).
 
-The solves need the SE(3) systems (``generated/numpy_se3_*.py``) and
+The solves need the SE(3) systems (``generated/numpy_se3_*.py`` and
+``generated/c_se3_*.c``: the numpy reference alone takes seconds a solve) and
 ``solve_bvp(..., group="SE3")``; where either is missing their tests skip with
 that reason, and the distribution's own tests still run.
 """
@@ -23,9 +24,13 @@ SEEDS = (2026, 11)
 FLOOR = 0.995
 COUNT = 200
 
-_HAVE_SE3 = ((Path(__file__).resolve().parents[1] / "generated" / "numpy_se3_cubic.py").exists()
+_GENERATED = Path(__file__).resolve().parents[1] / "generated"
+_HAVE_SE3 = (all((_GENERATED / f"{k}_se3_cubic.{e}").exists() for k, e in (("numpy", "py"),
+                                                                           ("c", "c")))
              and "group" in inspect.signature(solve_bvp).parameters)
-needs_se3 = pytest.mark.skipif(not _HAVE_SE3, reason="no SE(3) systems or group= in solve_bvp")
+needs_se3 = pytest.mark.skipif(not _HAVE_SE3,
+                               reason="no generated SE(3) systems (numpy and C) or group= in "
+                                      "solve_bvp")
 
 
 def _draws(seed=2026, n=300):
