@@ -93,8 +93,9 @@ test-slow: $(STAMP)
 # The full BVP robustness battery (tests/battery.py): 3 seeds x 800 solves on SO(3),
 # each under the 20 s time limit, ~3-4 min per seed on 2 cores (one solver per core),
 # and 2 seeds x 800 on SE(3) with coupled metrics (tests/test_battery_se3.py, floor
-# 99.5 %; skipped where the SE(3) systems are not generated); a 24-solve SO(3) subset
-# and a 12-solve SE(3) subset run in the default suite.
+# 99.5 %, every failure a clean error; skipped where the SE(3) systems are not
+# generated); a 24-solve SO(3) subset runs in the default suite, a 4-solve SE(3)
+# one in make test-slow.
 test-battery: $(STAMP)
 	$(PY) -m pytest -q -m battery $(PYTEST_ARGS) || test $$? -eq 5
 

@@ -240,6 +240,7 @@ class Result:
     residual: float
     message: str = ""
     cpu_seconds: float = math.nan
+    clean: bool = True
 
 
 def check(sol, d: dict, tol: float = 1e-10) -> None:
@@ -304,18 +305,26 @@ def solve_one(seed: int, index: int, name: str, time_limit: float | None = 20.0,
 
 
 def _task(args) -> Result:
-    seed, index, name, time_limit, dist, cpu, tol, group = args
-    return solve_one(seed, index, name, time_limit, dist, cpu, tol, group)
+    seed, index, name, time_limit, dist, cpu, tol, group, strict = args
+    if strict:
+        return solve_one(seed, index, name, time_limit, dist, cpu, tol, group)
+    try:
+        return solve_one(seed, index, name, time_limit, dist, cpu, tol, group)
+    except AssertionError as e:  # counted, not raised: an unclean failure or a wrong curve
+        return Result(seed, index, name, False, math.nan, 0, "none", math.nan,
+                      f"not clean: {e!r}", clean=False)
 
 
 def run(seed: int, count: int, problems=PROBLEMS, jobs: int = 1, time_limit: float | None = 20.0,
         dist: Distribution | SE3Distribution | None = None, start: int = 0, cpu: bool = False,
-        tol: float = 1e-10, group: str = "SO3") -> list[Result]:
+        tol: float = 1e-10, group: str = "SO3", strict: bool = True) -> list[Result]:
     """Solve ``count`` problems of ``seed`` (indices ``start ...``) for each of ``problems``
     on ``jobs`` processes (``1``: in this process; ``cpu``: the time limit in CPU
     seconds; ``tol``: the solver's and the check's; ``group``: ``"SO3"`` or ``"SE3"``,
-    ``dist`` by default its distribution)."""
-    tasks = [(seed, i, p, time_limit, dist, cpu, tol, group)
+    ``dist`` by default its distribution; ``strict``: an ``AssertionError`` of a solve,
+    a wrong curve or an unclean failure, is raised, else recorded as a
+    ``Result(clean=False)``)."""
+    tasks = [(seed, i, p, time_limit, dist, cpu, tol, group, strict)
              for i in range(start, start + count) for p in problems]
     if jobs == 1:
         return [_task(t) for t in tasks]
@@ -332,8 +341,10 @@ def report(results: list[Result], slowest: int = 10) -> str:
     for p in dict.fromkeys(r.problem for r in results):
         rs = [r for r in results if r.problem == p]
         ok = sum(r.ok for r in rs)
+        unclean = sum(not r.clean for r in rs)
         lines.append(f"{p:24s} {ok}/{len(rs)} solved, slowest {max(r.seconds for r in rs):.2f} s "
-                     f"({max(r.cpu_seconds for r in rs):.2f} s CPU)")
+                     f"({max(r.cpu_seconds for r in rs):.2f} s CPU)"
+                     + (f", {unclean} not clean" if unclean else ""))
     lines.append(f"slowest {slowest}:")
     for r in sorted(results, key=lambda r: -r.seconds)[:slowest]:
         lines.append(f"  {r.seconds:7.2f} s  seed {r.seed} #{r.index:<4d} {r.problem:24s} "
@@ -358,10 +369,12 @@ def main(argv=None) -> int:
     ap.add_argument("--cpu", action="store_true", help="the time limit in CPU seconds")
     ap.add_argument("--tol", type=float, default=1e-10, help="solve_bvp's tol (a diagnostic)")
     ap.add_argument("--json", help="write the results here")
+    ap.add_argument("--lenient", action="store_true",
+                    help="record an unclean failure or a wrong curve instead of stopping")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     res = run(a.seed, a.count, tuple(a.problems.split(",")), a.jobs, a.time_limit or None,
-              NARROW if a.narrow else None, a.start, a.cpu, a.tol, a.group)
+              NARROW if a.narrow else None, a.start, a.cpu, a.tol, a.group, not a.lenient)
     print(report(res))
     print(f"{len(res)} solves in {time.perf_counter() - t0:.1f} s on {a.jobs} processes, "
           f"load {os.getloadavg()[0]:.2f}")

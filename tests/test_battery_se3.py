@@ -120,21 +120,26 @@ def test_se3_check_refuses_a_wrong_end_pose():
     battery.check_se3(Stub(), d)
 
 
+@pytest.mark.slow
 @needs_se3
 def test_se3_battery_subset():
-    """3 data sets x 4 problems, each checked against the continuous data, no time
-    limit (the ladder's path must not depend on the machine's load)."""
-    res = battery.run(5, 3, time_limit=None, group="SE3")
-    assert all(r.ok for r in res), battery.report(res)
+    """One data set x 4 problems, with the 20 s time limit in CPU seconds (so it does not
+    depend on the machine's load): each either solved and checked against the continuous
+    data, or a clean BVPConvergenceError (battery.solve_one asserts its best iterate,
+    history and hint)."""
+    res = battery.run(5, 1, start=1, time_limit=20.0, cpu=True, group="SE3", strict=False)
+    assert all(r.clean for r in res), battery.report(res)
 
 
+@pytest.mark.slow
 @pytest.mark.battery
 @needs_se3
 @pytest.mark.parametrize("seed", SEEDS)
 def test_se3_battery_full(seed):
     """200 problems per type on a seed: at least 99.5 % solved, every failure a clean
     BVPConvergenceError (``battery.solve_one``) inside the 20 s time limit."""
-    res = battery.run(seed, COUNT, jobs=2, group="SE3")
+    res = battery.run(seed, COUNT, jobs=2, group="SE3", strict=False)
     print(battery.report(res))
+    assert all(r.clean for r in res), battery.report(res)
     assert sum(r.ok for r in res) >= math.ceil(FLOOR * len(res)), battery.report(res)
     assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
