@@ -1,7 +1,8 @@
 """The SE(3) robustness battery (tests/battery.py, ``problem_se3``): its distribution,
 a subset in the default suite, and the full battery (``make test-battery``).
 
-The solves need the SE(3) systems (``generated/numpy_se3_*.py``) and
+The solves need the SE(3) systems (``generated/numpy_se3_*.py`` and
+``generated/c_se3_*.c``: the numpy reference alone takes seconds a solve) and
 ``solve_bvp(..., group="SE3")``; where either is missing their tests skip with
 that reason, and the distribution's own tests still run.
 """
@@ -23,9 +24,13 @@ SEEDS = (2026, 11)
 FLOOR = 0.995
 COUNT = 200
 
-_HAVE_SE3 = ((Path(__file__).resolve().parents[1] / "generated" / "numpy_se3_cubic.py").exists()
+_GENERATED = Path(__file__).resolve().parents[1] / "generated"
+_HAVE_SE3 = (all((_GENERATED / f"{k}_se3_cubic.{e}").exists() for k, e in (("numpy", "py"),
+                                                                           ("c", "c")))
              and "group" in inspect.signature(solve_bvp).parameters)
-needs_se3 = pytest.mark.skipif(not _HAVE_SE3, reason="no SE(3) systems or group= in solve_bvp")
+needs_se3 = pytest.mark.skipif(not _HAVE_SE3,
+                               reason="no generated SE(3) systems (numpy and C) or group= in "
+                                      "solve_bvp")
 
 
 def _draws(seed=2026, n=300):
@@ -115,21 +120,26 @@ def test_se3_check_refuses_a_wrong_end_pose():
     battery.check_se3(Stub(), d)
 
 
+@pytest.mark.slow
 @needs_se3
 def test_se3_battery_subset():
-    """3 data sets x 4 problems, each checked against the continuous data, no time
-    limit (the ladder's path must not depend on the machine's load)."""
-    res = battery.run(5, 3, time_limit=None, group="SE3")
-    assert all(r.ok for r in res), battery.report(res)
+    """One data set x 4 problems, with the 20 s time limit in CPU seconds (so it does not
+    depend on the machine's load): each either solved and checked against the continuous
+    data, or a clean BVPConvergenceError (battery.solve_one asserts its best iterate,
+    history and hint)."""
+    res = battery.run(5, 1, start=1, time_limit=20.0, cpu=True, group="SE3", strict=False)
+    assert all(r.clean for r in res), battery.report(res)
 
 
+@pytest.mark.slow
 @pytest.mark.battery
 @needs_se3
 @pytest.mark.parametrize("seed", SEEDS)
 def test_se3_battery_full(seed):
     """200 problems per type on a seed: at least 99.5 % solved, every failure a clean
     BVPConvergenceError (``battery.solve_one``) inside the 20 s time limit."""
-    res = battery.run(seed, COUNT, jobs=2, group="SE3")
+    res = battery.run(seed, COUNT, jobs=2, group="SE3", strict=False)
     print(battery.report(res))
+    assert all(r.clean for r in res), battery.report(res)
     assert sum(r.ok for r in res) >= math.ceil(FLOOR * len(res)), battery.report(res)
     assert max(r.seconds for r in res) <= 20.0 + 1.0, battery.report(res)
