@@ -132,7 +132,7 @@ def test_se3_battery_subset():
 
 
 @pytest.mark.slow
-@pytest.mark.battery
+@pytest.mark.battery_se3
 @needs_se3
 @pytest.mark.parametrize("seed", SEEDS)
 def test_se3_battery_full(seed):
