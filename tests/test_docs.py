@@ -334,3 +334,15 @@ def test_walkthrough_from_a_clean_environment(tmp_path, clean_env):
     assert steps[-1] == "walkthrough passed", run.stdout
     assert "the example on the user's own rotations" in steps[-2]
     assert (tmp_path / "w" / "venv" / "lib").is_dir()
+
+
+def test_groups_page_example_runs(tmp_path):
+    """The groups page's Python example solves on SE(3) and asserts what it states."""
+    text = (ROOT / "docs" / "groups.md").read_text(encoding="utf-8")
+    blocks = [body for lang, body in FENCE.findall(text) if lang == "python"]
+    assert len(blocks) == 1, "the groups page has one Python example"
+    script = tmp_path / "groups_example.py"
+    script.write_text(blocks[0], encoding="utf-8")
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=300)
+    assert run.returncode == 0, run.stderr
