@@ -116,6 +116,10 @@ class Group(Protocol):
         """``Ad_g``, ``shape=[..., dim, dim]``: ``g exp(x) g^{-1} = exp(Ad_g x)``."""
         ...
 
+    def ad(self, x: ArrayLike) -> Array:
+        """``ad_x``, ``shape=[..., dim, dim]``: ``ad_x y = [x, y]``."""
+        ...
+
     def right_jacobian(self, x: ArrayLike) -> Array:
         """``J_r(x)``, ``shape=[..., dim, dim]``."""
         ...
@@ -214,6 +218,10 @@ class SO3:
     def adjoint(self, g: ArrayLike) -> Array:
         """``Ad_R = R`` (``hat(R x) = R hat(x) R^T``), a copy ``shape=[..., 3, 3]``."""
         return np.array(g, dtype=np.float64)
+
+    def ad(self, x: ArrayLike) -> Array:
+        """``ad_x = hat(x)`` (``[x, y] = x cross y``), ``shape=[..., 3, 3]``."""
+        return so3.hat(x)
 
     def right_jacobian(self, x: ArrayLike) -> Array:
         """:func:`sasaki.so3.right_jacobian`."""

@@ -73,7 +73,7 @@ def dexpinv(group: Group, u: Array, w: Array) -> Array:
     if is_so3(group):
         return np.einsum("...ij,...j->...i", so3.right_jacobian_inv(u), w)
     z = _powers(group, u, w)
-    acc = 0.0
+    acc = np.zeros_like(z[0])
     for k in range(len(BERNOULLI) - 1, 0, -1):
         acc = acc + BERNOULLI[k] * z[k]
     return z[0] + acc
@@ -91,9 +91,8 @@ def dexpinv_jacobians(group: Group, u: Array, w: Array) -> tuple[Array, Array]:
         Ji = A @ Ji + BERNOULLI[k] * eye
     z = _powers(group, u, w)
     # dK/du = -sum_j ad_u^j ad(y_j), y_j = sum_{k > j} beta_k z_{k-1-j} (lie_series.h)
-    D = None
+    D = np.zeros((group.dim, group.dim))
     for j in range(top - 1, -1, -1):
         y = sum(BERNOULLI[k] * z[k - 1 - j] for k in range(j + 1, top + 1))
-        B = -group.ad(y)
-        D = B if D is None else A @ D + B
+        D = A @ D - group.ad(y)
     return Ji, D

@@ -412,7 +412,7 @@ def _system(spec, system, backend):
 def _group(group, system) -> str:
     """The group key of the solve: ``group`` (:func:`~sasaki.bvp.problems.group_key`), else
     that of ``system``'s name, else SO(3); both given must agree."""
-    of_system = None if system is None else GROUP_OF.get(getattr(system, "name", None))
+    of_system = None if system is None else GROUP_OF.get(str(getattr(system, "name", "")))
     if group is None:
         return of_system or "SO3"
     key = group_key(group)
