@@ -239,6 +239,7 @@ def test_verify_lists_each_problem_and_exits_0_1_or_2(store, tmp_path, capsys):
     out = capsys.readouterr().out.strip().splitlines()
     assert out == [f"{store}: intact; 3 part(s) hold 6 of 6 points, 0 file(s) ignored"]
     victims = part_files(store)
+    indexed = victims[0].stat().st_size  # the size the index records
     truncate(victims[0])
     flip_data_byte(victims[2])
     (store / "parts" / "notes.txt").write_text("mine")
@@ -248,7 +249,7 @@ def test_verify_lists_each_problem_and_exits_0_1_or_2(store, tmp_path, capsys):
     assert [x.split(":")[0] for x in out[:-1]] == ["damaged", "damaged", "ignored"]
     named = {x.split("/")[-1] for x in out[:2]}
     size = victims[0].stat().st_size
-    assert named == {f"{victims[0].name}: {size} bytes, not the {2 * size} indexed (cut short "
+    assert named == {f"{victims[0].name}: {size} bytes, not the {indexed} indexed (cut short "
                      "or replaced)", f"{victims[2].name}: {SHA}"}
     assert out[2] == f"ignored: {store / 'parts' / 'notes.txt'} (not a part of this store)"
     assert out[-1].startswith(f"{store}: damaged, 2 problem(s)")
