@@ -288,7 +288,9 @@ def test_generated_systems_export_their_groups_seam(system, group):
         assert np.abs(op("adjoint", g, size=G.dim**2) - G.adjoint(g).ravel()).max() <= 1e-14
 
 
-@pytest.mark.parametrize("system", ["se3_quintic_tension", "se2_quintic_tension"])
+# the SE(3) quintic's source (1.5 MB) takes a minute to compile with -Werror: slow
+@pytest.mark.parametrize("system", [pytest.param("se3_quintic_tension", marks=pytest.mark.slow),
+                                    "se2_quintic_tension"])
 def test_generated_group_source_compiles_with_every_warning_an_error(system, tmp_path):
     import _toy_systems as toys
 

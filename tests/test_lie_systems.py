@@ -25,7 +25,9 @@ from sasaki.layouts import GROUP_FAMILIES, GROUP_SIZES, GROUP_SYSTEMS, LAYOUTS, 
 FAMILIES = tuple(GROUP_FAMILIES)
 
 
-@pytest.mark.parametrize("system", GROUP_SYSTEMS)
+# se3_quintic (25 s) is se3_quintic_tension's system at eps1 = eps2 = 0: slow
+@pytest.mark.parametrize("system", [pytest.param(s, marks=pytest.mark.slow) if s == "se3_quintic"
+                                    else s for s in GROUP_SYSTEMS])
 def test_built_system_is_the_engines_derivation_on_an_unseen_metric(system: str) -> None:
     """The structured system (intermediates, symbolic I) with a rational metric
     substituted equals, exactly, the engine's derivation for that metric
