@@ -104,10 +104,11 @@ def test_each_family_solves_and_its_start_state_reaches_the_data(problem, group,
     assert np.array_equal(sol.angular_velocity(t), sol.twist(t)[:, :r])
 
 
-def test_the_rescue_ladder_serves_se3():
-    """Data on which Newton from the flat guess diverges (170 degrees, fast twists): the
-    continuation from the free motion (an Euler-Poincare geodesic of the coupled metric)
-    solves them, and the start state reaches the end pose."""
+def test_newton_from_the_product_guess_solves_where_the_flat_guess_diverged():
+    """Data on which Newton from the flat guess diverges (170 degrees, fast twists; the
+    continuation from the free motion solved them): Newton from the product guess
+    (:mod:`sasaki.bvp.product`) solves them at the first step, and the start state
+    reaches the end pose."""
     gT = _pose("SE3", ([-2.8184, -0.927, 0.0293], [-0.4392, -0.0296, 0.9615]))
     x0 = np.array([-4.0667, -2.8335, -0.2622, -0.6333, 0.3205, 0.326])
     xT = np.array([3.1768, -1.668, -0.5664, 3.0642, 0.9701, 0.9946])
@@ -115,7 +116,7 @@ def test_the_rescue_ladder_serves_se3():
                  time_limit=None)
     assert sol.residual <= 1e-10
     stages = [(r.stage.value, r.ok) for r in sol.stages]
-    assert stages[0] == ("newton", False) and stages[-1][1] and len(stages) >= 2
+    assert stages == [("newton", True)]
     tr = sasaki.integrate("se3_cubic", sol.y0, T, n_steps=400, method="rk8", backend=BACKEND,
                           I=KIRCHHOFF)
     assert np.abs(SE3().element(tr.y1) - gT).max() <= 1e-9
@@ -368,3 +369,58 @@ def test_the_flat_guess_of_the_geodesic_is_the_one_parameter_subgroup(group):
     assert jets.shape == (5, 1, d)
     assert np.abs(x[-1] - X).max() <= 1e-15 * max(1.0, float(np.abs(X).max())) * 4
     assert np.abs(jets[:, 0] - X / T).max() <= 1e-14
+
+
+def _se3_data(problem):
+    """The validated data tuple ``(T, g0, gT, xi0, xiT, W1_0, W1_T)`` of this module's
+    SE(3) problem."""
+    geo = problem == "geodesic"
+    w1 = problem == "quintic_tension"
+    return (T, _pose("SE3", POSE0["SE3"]), _pose("SE3", POSET["SE3"]),
+            np.zeros(6) if geo else TWIST0["SE3"], np.zeros(6) if geo else TWISTT["SE3"],
+            ACC0["SE3"] if w1 else None, ACCT["SE3"] if w1 else None)
+
+
+@pytest.mark.parametrize("problem", GROUP_PROBLEMS)
+def test_the_product_guess_is_an_exact_solution_on_a_product_metric(problem):
+    """On ``diag(J, m I3)`` the product curve (the SO(3) solve of the rotation and the
+    Euclidean closed form of the position) meets the data and is a trajectory of the
+    SE(3) system: integrated from its own start state by another integrator it stays
+    on itself to 1e-9."""
+    from sasaki.bvp.problems import get_problem
+    from sasaki.bvp.product import product_curve
+
+    spec = get_problem(problem, "SE3")
+    params = {"I": PRODUCT, **TENSIONS.get(problem, {})}
+    data = _se3_data(problem)
+    curve = product_curve(spec, params, data, np.inf, sasaki.solve_bvp)
+    t = np.linspace(0.0, T, 5)
+    Y = curve(t)
+    G = SE3()
+    assert np.abs(G.element(Y[0]) - data[1]).max() <= 1e-12
+    assert np.abs(G.element(Y[-1]) - data[2]).max() <= 1e-9
+    W = Y[:, 16:].reshape(len(t), -1, 6)
+    if problem != "geodesic":
+        assert np.abs(W[0, 0] - data[3]).max() <= 1e-9
+        assert np.abs(W[-1, 0] - data[4]).max() <= 1e-9
+    if problem == "quintic_tension":
+        assert np.abs(W[0, 1] - data[5]).max() <= 1e-9
+        assert np.abs(W[-1, 1] - data[6]).max() <= 1e-9
+    name = spec.system
+    p = {"I": PRODUCT, "Iinv": np.linalg.inv(PRODUCT), **TENSIONS.get(problem, {})}
+    for i in range(1, len(t)):
+        tr = sasaki.integrate(name, Y[0], t[i], n_steps=400, method="rk8", backend=BACKEND,
+                              **p)
+        assert np.abs(tr.y1 - Y[i]).max() <= 1e-8, (problem, i)
+
+
+@pytest.mark.parametrize("problem", ["geodesic", "cubic", "cubic_tension",
+                                     "natural_quintic_tension"])
+def test_newton_from_the_product_guess_converges_at_once_on_a_product_metric(problem):
+    """From the product guess the first ladder step converges, in at most 2 Newton
+    iterations over its coarse and final levels (from the flat screw-motion guess these
+    data took 4 or 5)."""
+    sol = _solve(problem, "SE3", metric=PRODUCT)
+    assert sol.residual <= 1e-10
+    assert [r.stage.value for r in sol.stages] == ["newton"]
+    assert sol.iterations <= 2

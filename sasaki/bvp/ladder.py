@@ -34,6 +34,7 @@ from .instance import frequency
 from .level import Context, LevelResult, initial_guess, solve_level
 from .natural import follow
 from .paths import ARCLENGTH_PATHS, PATHS
+from .product import ProductPath
 from .rung import Outcome, Rung
 from .stages import Stage, StageRecord
 
@@ -158,6 +159,22 @@ class Continuation:
         if fam is None:
             return Outcome(None, rung, rung.M, rung.n)
         res, s = follow(ctx, fam, rung.M, rung.n, final=True)
+        return Outcome(res, rung, rung.M, rung.n, s_reached=s)
+
+
+@dataclass(frozen=True)
+class FromProduct:
+    """SE(3): natural continuation in the metric from its product part to the metric,
+    from the product solution (:class:`~sasaki.bvp.product.ProductPath`), then the
+    final level at ``s = 1``; only where the solve has a product guess."""
+
+    stage: Stage = Stage.CONTINUATION_PRODUCT
+
+    def applies(self, ctx: Context, rung: Rung) -> bool:
+        return ctx.problem.product is not None
+
+    def run(self, ctx: Context, rung: Rung) -> Outcome:
+        res, s = follow(ctx, ProductPath().begin(ctx, rung), rung.M, rung.n, final=True)
         return Outcome(res, rung, rung.M, rung.n, s_reached=s)
 
 
@@ -292,6 +309,7 @@ def ladder(continuation: bool = True) -> tuple[Step, ...]:
     first = (Stage.CONTINUATION_FREE_MOTION, Stage.CONTINUATION_INERTIA)
     per_rung: tuple[Step, ...] = (
         FromGuess(Stage.NEWTON),
+        FromProduct(),
         Direct(early=True),
         *(Continuation(stage) for stage in first),
         FromGuess(Stage.MORE_STEPS, more_steps=4),

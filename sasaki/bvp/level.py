@@ -110,7 +110,8 @@ class Problem:
     the shooters it makes ask it, :mod:`sasaki.bvp.budget`), ``initial`` a curve
     that starts the solve in place of the flat guess (``solve_bvp(initial=...)``)
     or ``None``, ``K`` the actuator's gain of the minimum-command problems (it only
-    scales their cost); ``full`` the instance of the given data.
+    scales their cost), ``product`` the product first guess on SE(3)
+    (:mod:`sasaki.bvp.product`) or ``None``; ``full`` the instance of the given data.
     """
 
     spec: ProblemSpec
@@ -122,6 +123,7 @@ class Problem:
     budget: TimeBudget = field(default_factory=lambda: TimeBudget(math.inf))
     initial: Curve | None = None
     K: float = 1.0
+    product: Curve | None = None
     full: Instance = field(init=False)
 
     def __post_init__(self) -> None:
@@ -211,9 +213,11 @@ class Context:
 
     def __init__(self, spec: ProblemSpec, params: dict[str, Any], system: Any, bound: Any,
                  data: BVPData, opts: Options, budget: TimeBudget | None = None,
-                 initial: Curve | None = None, K: float = 1.0) -> None:
+                 initial: Curve | None = None, K: float = 1.0,
+                 product: Curve | None = None) -> None:
         self.problem = Problem(spec, params, system, bound, data, opts,
-                               TimeBudget(math.inf) if budget is None else budget, initial, K)
+                               TimeBudget(math.inf) if budget is None else budget, initial, K,
+                               product)
         self.state = SolveState()
 
     # the problem, read only

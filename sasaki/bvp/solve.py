@@ -36,6 +36,8 @@ from .level import (
     trajectory,
 )
 from .problems import ProblemSpec, get_problem, group_key
+from .product import product_curve
+from .shooting import Shooter
 from .solution import BVPSolution
 from .stages import StageRecord
 
@@ -191,9 +193,12 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
                     coarse_tol, int_tol, steps, steps_per_unit)
     steps_list = ladder(_flag(continuation, "continuation"))
     _check_memory(spec, data[0], M0, opts.steps)
-    ctx = Context(spec, params, system, system.bind(**params), data, opts,
-                  TimeBudget(budget_seconds(time_limit)), _initial(initial, data[0], spec),
-                  K or 1.0)
+    budget = TimeBudget(budget_seconds(time_limit))
+    first, product = _initial(initial, data[0], spec), None
+    if _flag(continuation, "continuation"):
+        product = product_curve(spec, params, data, budget.remaining(), solve_bvp)
+    ctx = Context(spec, params, system, system.bind(**params), data, opts, budget,
+                  product if first is None else first, K or 1.0, product)
     return _walk(ctx, steps_list, M0, initial, K)
 
 
@@ -219,7 +224,7 @@ def _walk(ctx: Context, steps: tuple[Step, ...], M0: int, initial: Any,
     records: list[StageRecord] = []
     res = walk(ctx, steps, rung, records)
     if res is None:
-        raise _failure(ctx, records)
+        raise _failure(ctx, records, rung)
     sol = _solution(ctx, res, records)
     sol.data.update({} if K is None else {"K": K})
     return sol
@@ -312,10 +317,12 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
                        info, stages=tuple(records), group=ctx.spec.group)
 
 
-def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
+def _failure(ctx: Context, records: list[StageRecord], rung: Rung) -> BVPConvergenceError:
     """The error of a ladder that found no solution: one summary line; the residual
     history, best iterate and stage records as attributes."""
     spec, best = ctx.spec, ctx.state.best
+    if best.it is None:
+        _offer_first_guess(ctx, rung)
     y0_best = None
     if best.it is not None:
         y0_best = ctx.full.y0_known()
@@ -345,6 +352,21 @@ def _failure(ctx: Context, records: list[StageRecord]) -> BVPConvergenceError:
         best_residual=best.fn,
         reason=ctx.state.spent or ctx.state.too_large,
     )
+
+
+def _offer_first_guess(ctx: Context, rung: Rung) -> None:
+    """Offer the first guess on the first ``rung`` to the best iterate: a ladder whose
+    every iterate was non-finite (or that was stopped before its first residual) then
+    still fails with a finite best, the guess's own residual (one coarse residual
+    without its Jacobian, outside the spent budget: a few milliseconds)."""
+    try:
+        sh = Shooter.of(ctx.full, rung.M, rung.n, method=ctx.opts.method)
+        with np.errstate(all="ignore"):
+            fn = float(sh.norm(sh.residual(rung.guess)[0], rung.guess))
+    except (ArithmeticError, np.linalg.LinAlgError):
+        return
+    if math.isfinite(fn):
+        ctx.state.best.offer(fn, rung.guess, sh)
 
 
 # ---------------------------------------------------------------------------

@@ -24,6 +24,8 @@ class Stage(enum.Enum):
     CONTINUATION_FREE_MOTION = "continuation:free-motion"
     # the data as given, the inertia from isotropic to J
     CONTINUATION_INERTIA = "continuation:inertia"
+    # SE(3): the metric from its product part, from the product solution
+    CONTINUATION_PRODUCT = "continuation:product-metric"
     # pseudo-arclength continuation: follows a path through its folds
     ARCLENGTH_FREE_MOTION = "continuation:arclength,free-motion"
     ARCLENGTH_INERTIA = "continuation:arclength,inertia"

@@ -1,0 +1,195 @@
+"""The product first guess of an SE(3) problem: its rotation and its position solved apart.
+
+For a block-diagonal metric ``diag(I_rr, m I3)`` the metric on SE(3) = SO(3) x R^3
+is a product: along ``g = [[R, p], [0, 1]]`` the body twist is ``(omega, v)`` with
+``p' = R v``, so ``|v|^2 = |p'|^2``, and the covariant derivative's translation part
+is ``R^T`` times the world derivative (``nabla_xi eta = (.., omega x v_eta)`` for this
+metric: the coupling terms of ``ad^T`` cancel).  Every family's functional then
+splits into SO(3)'s with ``J = I_rr`` and ``m`` times the Euclidean one of ``p``,
+whatever ``m``: the rotation is the SO(3) solve and the position the closed form of
+the linear equation of the same family (geodesic ``p'' = 0``, cubic ``p'''' = 0``,
+cubic in tension ``p'''' = eps^2 p''``, quintic in tension ``p^(6) = eps2^2 p^(4) -
+eps1^2 p''``), its end derivatives the data's ``p' = R v``, ``p'' = R W1_v``.
+
+:func:`product_curve` is that curve for the data of any SE(3) metric (its coupling
+blocks dropped, its translation block taken as isotropic): exact when the metric is
+such a product, and otherwise the first iterate of Newton on the true metric, far
+closer than the flat screw motion when the translation is large.  Its jets are the
+product curve's own, ``W_k = (omega_k, R^T p^(k+1))`` with ``omega_k`` the SO(3)
+solution's: the jets of the product metric, in which the curve is exact (the jets of
+the true metric along the same curve would not make it a solution either).
+"""
+from __future__ import annotations
+
+import logging
+import math
+from typing import Any
+
+import numpy as np
+import scipy.linalg
+
+from ..errors import BVPConvergenceError
+from .instance import Instance
+from .level import initial_guess
+from .paths import Family
+
+__all__ = ["ProductPath", "euclidean_jets", "product_curve", "product_metric"]
+
+_log = logging.getLogger("sasaki.bvp")
+
+#: the share of the solve's remaining time the rotation's solve may take
+_SHARE = 0.3
+
+
+def _law(name: str, params: dict[str, Any]) -> tuple[int, dict[int, float]]:
+    """The Euclidean equation of the family ``name``: ``(N, c)`` with ``p^(2N) = sum_j
+    c[j] p^(j)``."""
+    if name == "geodesic":
+        return 1, {}
+    if name == "cubic":
+        return 2, {}
+    if name == "cubic_tension":
+        return 2, {2: params["eps"] ** 2}
+    if name in ("quintic_tension", "natural_quintic_tension"):
+        return 3, {4: params["eps2"] ** 2, 2: -params["eps1"] ** 2}
+    raise ValueError(f"no product guess for the problem {name!r}")
+
+
+def euclidean_jets(name: str, params: dict[str, Any], T: float, known0: dict[int, np.ndarray],
+                   knownT: dict[int, np.ndarray], t: np.ndarray) -> np.ndarray:
+    """The derivatives ``(p, p', .., p^(2N - 1))`` at ``t`` of the Euclidean solution of
+    the family ``name``: ``(len(t), 2N, 3)``.
+
+    ``known0``, ``knownT``: derivative order -> ``(3,)`` world vector at each end (``N``
+    of them each).  The state ``z = (p, .., p^(2N - 1))`` of each axis is ``expm(A t)
+    z(0)`` with ``A`` the companion matrix; the unknown initial derivatives solve the
+    rows of the end data.
+    """
+    N, c = _law(name, params)
+    A = np.zeros((2 * N, 2 * N))
+    A[np.arange(2 * N - 1), np.arange(1, 2 * N)] = 1.0
+    for j, cj in c.items():
+        A[-1, j] = cj
+    E = scipy.linalg.expm(A * T)
+    k0, kT = sorted(known0), sorted(knownT)
+    unk = [j for j in range(2 * N) if j not in known0]
+    z0 = np.zeros((2 * N, 3))
+    z0[k0] = np.array([known0[j] for j in k0])
+    rhs = np.array([knownT[j] for j in kT]) - E[kT][:, k0] @ z0[k0]
+    z0[unk] = np.linalg.solve(E[kT][:, unk], rhs)
+    return np.array([scipy.linalg.expm(A * s) @ z0 for s in t])
+
+
+def _ends(spec, data: tuple, R0: np.ndarray, RT: np.ndarray) -> tuple[dict, dict]:
+    """The world derivatives of the position given at both ends (order -> ``(3,)``)."""
+    T, g0, gT, Om0, OmT, W1_0, W1_T = data
+    k0: dict[int, np.ndarray] = {0: g0[:3, 3]}
+    kT: dict[int, np.ndarray] = {0: gT[:3, 3]}
+    if spec.name != "geodesic":
+        k0[1], kT[1] = R0 @ Om0[3:], RT @ OmT[3:]
+    if spec.name == "quintic_tension":
+        k0[2], kT[2] = R0 @ W1_0[3:], RT @ W1_T[3:]
+    elif spec.name == "natural_quintic_tension":
+        k0[3] = kT[3] = np.zeros(3)
+    return k0, kT
+
+
+def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_bvp):
+    """The rotation's solve on ``J = I_rr`` by ``solve_bvp``: a curve ``t -> (R (m, 3,
+    3), omega jets (m, order + 1, 3))``; raises its ``BVPConvergenceError``."""
+    T, g0, gT, Om0, OmT, W1_0, W1_T = data
+    Irr = params["I"][:3, :3]
+    limit = seconds if math.isfinite(seconds) else None
+    if spec.name == "geodesic":
+        # no geodesic problem on SO(3): the SE(3) one without translation (its own
+        # product guess is its flat guess, no recursion)
+        pose0, poseT = np.eye(4), np.eye(4)
+        pose0[:3, :3], poseT[:3, :3] = g0[:3, :3], gT[:3, :3]
+        metric = scipy.linalg.block_diag(Irr, np.eye(3))
+        sol = solve_bvp("geodesic", T, pose0, poseT, group="SE3", metric=metric,
+                        time_limit=limit)
+        nm, d = 16, 6
+    else:
+        kw = {p: params[p] for p in spec.scalars}
+        if spec.name == "quintic_tension":
+            kw.update(W1_0=W1_0[:3], W1_T=W1_T[:3])
+        sol = solve_bvp(spec.name, T, g0[:3, :3], gT[:3, :3], Om0[:3], OmT[:3], J=Irr,
+                        time_limit=limit, **kw)
+        nm, d = 9, 3
+
+    def curve(t):
+        Y = np.asarray(sol(t), float)
+        R = Y[:, :nm].reshape(-1, int(math.isqrt(nm)), int(math.isqrt(nm)))[:, :3, :3]
+        jets = Y[:, nm:].reshape(len(t), -1, d)[:, : spec.order + 1, :3]
+        return R, jets
+
+    return curve
+
+
+def product_curve(spec, params: dict[str, Any], data: tuple, seconds: float, solve_bvp):
+    """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
+    ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
+    so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
+    states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
+    group, no translation to solve for) or the rotation's solve fails within
+    ``seconds``."""
+    T, g0, gT = data[0], data[1], data[2]
+    if spec.group != "SE3":
+        return None
+    if spec.name == "geodesic" and not np.any(g0[:3, 3]) and not np.any(gT[:3, 3]):
+        return None  # the flat guess is the product guess already
+    try:
+        rotation = _rotation(spec, params, data, _SHARE * seconds, solve_bvp)
+    except BVPConvergenceError as e:
+        _log.info("product guess skipped: its rotation did not solve (%s)", e)
+        return None
+    k0, kT = _ends(spec, data, g0[:3, :3], gT[:3, :3])
+    order = spec.order
+
+    def curve(t):
+        t = np.asarray(t, float)
+        R, om = rotation(t)
+        z = euclidean_jets(spec.name, params, T, k0, kT, t)
+        Y = np.zeros((len(t), 16 + 6 * (order + 1)))
+        g = np.zeros((len(t), 4, 4))
+        g[:, :3, :3], g[:, :3, 3], g[:, 3, 3] = R, z[:, 0], 1.0
+        Y[:, :16] = g.reshape(len(t), 16)
+        W = Y[:, 16:].reshape(len(t), order + 1, 6)
+        W[:, :, :3] = om
+        # the translation jets R^T p^(k+1) (the covariant derivative of the product)
+        W[:, :, 3:] = np.einsum("mji,mkj->mki", R, z[:, 1 : order + 2])
+        return Y
+
+    return curve
+
+
+def product_metric(metric: np.ndarray) -> np.ndarray:
+    """``diag(I_rr, tr(I_tt)/3 I3)``: the metric of SE(3) with its coupling blocks
+    dropped and its translation block made isotropic of the same trace, the product
+    metric whose solutions :func:`product_curve` gives exactly."""
+    P = np.zeros((6, 6))
+    P[:3, :3] = metric[:3, :3]
+    P[3:, 3:] = np.trace(metric[3:, 3:]) / 3.0 * np.eye(3)
+    return P
+
+
+class ProductPath:
+    """The data as given with the metric ``(1 - s) P + s I``, ``P`` the
+    :func:`product_metric` of ``I``, from the product solution at ``s = 0``."""
+
+    def begin(self, ctx, rung) -> Family | None:
+        """The family, or ``None`` without a product guess."""
+        curve = ctx.problem.product
+        if curve is None:
+            return None
+        key = ctx.spec.metric
+        full, P = np.asarray(ctx.params[key], float), product_metric(ctx.params[key])
+
+        def instance(s: float) -> Instance:
+            if s == 1.0:
+                return ctx.full
+            s = min(1.0, max(0.0, s))
+            bound = ctx.system.bind(**{**ctx.params, key: (1.0 - s) * P + s * full})
+            return Instance(ctx.spec, *ctx.data, bound=bound)
+
+        return Family(instance, initial_guess(ctx.spec, ctx.full, curve, rung.M)[0])
