@@ -128,6 +128,19 @@ def test_a_group_solve_keeps_the_time_limit():
         _solve("quintic_tension", "SE3", time_limit=1e-4)
 
 
+@pytest.mark.parametrize("group", ["SE3", "SE2"])
+def test_a_failure_stopped_before_any_residual_still_has_a_finite_best(group):
+    """A time limit spent before the ladder's first residual: the error's best is the
+    first guess's own residual (finite, in the history) and its start state, never
+    ``inf`` with no iterate."""
+    with pytest.raises(BVPConvergenceError, match="time limit") as info:
+        _solve("cubic", group, time_limit=1e-4)
+    e = info.value
+    assert np.isfinite(e.best_residual) and e.best_residual in e.residual_history
+    assert e.best_iterate is not None and np.isfinite(e.best_iterate).all()
+    assert f"best |F| {e.best_residual:.3e}" in str(e)
+
+
 def _cubic_fit_residual(t, p):
     """The largest residual of the least-squares cubic through ``p(t)`` (each column)."""
     fit = np.polynomial.Polynomial.fit
@@ -387,13 +400,14 @@ def test_the_product_guess_is_an_exact_solution_on_a_product_metric(problem):
     Euclidean closed form of the position) meets the data and is a trajectory of the
     SE(3) system: integrated from its own start state by another integrator it stays
     on itself to 1e-9."""
+    from sasaki.bvp.budget import TimeBudget
     from sasaki.bvp.problems import get_problem
     from sasaki.bvp.product import product_curve
 
     spec = get_problem(problem, "SE3")
     params = {"I": PRODUCT, **TENSIONS.get(problem, {})}
     data = _se3_data(problem)
-    curve = product_curve(spec, params, data, np.inf, sasaki.solve_bvp)
+    curve = product_curve(spec, params, data, TimeBudget(np.inf), sasaki.solve_bvp)
     t = np.linspace(0.0, T, 5)
     Y = curve(t)
     G = SE3()

@@ -126,20 +126,20 @@ def _rotation(spec, params: dict[str, Any], data: tuple, seconds: float, solve_b
     return curve
 
 
-def product_curve(spec, params: dict[str, Any], data: tuple, seconds: float, solve_bvp):
+def product_curve(spec, params: dict[str, Any], data: tuple, budget, solve_bvp):
     """The product first guess of the SE(3) problem ``spec`` with ``data`` (the validated
     ``(T, g0, gT, xi0, xiT, W1_0, W1_T)``; ``solve_bvp`` solves the rotation, passed in
     so that this module does not import :mod:`sasaki.bvp.solve`): a curve ``t (m,) ->
     states (m, 16 + 6 (order + 1))``, or ``None`` when it does not apply (another
-    group, no translation to solve for) or the rotation's solve fails within
-    ``seconds``."""
+    group, no translation to solve for) or the rotation's solve fails within its share
+    of the ``budget`` (:class:`~sasaki.bvp.budget.TimeBudget`, read only on SE(3))."""
     T, g0, gT = data[0], data[1], data[2]
     if spec.group != "SE3":
         return None
     if spec.name == "geodesic" and not np.any(g0[:3, 3]) and not np.any(gT[:3, 3]):
         return None  # the flat guess is the product guess already
     try:
-        rotation = _rotation(spec, params, data, _SHARE * seconds, solve_bvp)
+        rotation = _rotation(spec, params, data, _SHARE * budget.remaining(), solve_bvp)
     except BVPConvergenceError as e:
         _log.info("product guess skipped: its rotation did not solve (%s)", e)
         return None

@@ -196,7 +196,7 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     budget = TimeBudget(budget_seconds(time_limit))
     first, product = _initial(initial, data[0], spec), None
     if _flag(continuation, "continuation"):
-        product = product_curve(spec, params, data, budget.remaining(), solve_bvp)
+        product = product_curve(spec, params, data, budget, solve_bvp)
     ctx = Context(spec, params, system, system.bind(**params), data, opts, budget,
                   product if first is None else first, K or 1.0, product)
     return _walk(ctx, steps_list, M0, initial, K)
@@ -358,7 +358,8 @@ def _offer_first_guess(ctx: Context, rung: Rung) -> None:
     """Offer the first guess on the first ``rung`` to the best iterate: a ladder whose
     every iterate was non-finite (or that was stopped before its first residual) then
     still fails with a finite best, the guess's own residual (one coarse residual
-    without its Jacobian, outside the spent budget: a few milliseconds)."""
+    without its Jacobian, outside the spent budget: a few milliseconds), appended to
+    the history."""
     try:
         sh = Shooter.of(ctx.full, rung.M, rung.n, method=ctx.opts.method)
         with np.errstate(all="ignore"):
@@ -366,6 +367,7 @@ def _offer_first_guess(ctx: Context, rung: Rung) -> None:
     except (ArithmeticError, np.linalg.LinAlgError):
         return
     if math.isfinite(fn):
+        ctx.state.history.append(fn)
         ctx.state.best.offer(fn, rung.guess, sh)
 
 
