@@ -438,3 +438,28 @@ def test_newton_from_the_product_guess_converges_at_once_on_a_product_metric(pro
     assert sol.residual <= 1e-10
     assert [r.stage.value for r in sol.stages] == ["newton"]
     assert sol.iterations <= 2
+
+
+#: pose pairs of benchmarks/bench_se3.py (Kirchhoff metric, T = 1 s) on which Newton
+#: from the flat screw-motion guess failed and the ladder needed the direct rung and the
+#: continuation from the free motion
+BENCH_PAIRS = (9, 13, 24)
+
+
+@pytest.mark.parametrize("index", BENCH_PAIRS)
+def test_bench_geodesics_solve_at_the_first_newton_from_the_product_guess(index):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+    import bench_se3
+
+    I, L = bench_se3.kirchhoff()  # noqa: E741
+    g0, g1 = bench_se3.pose_pairs(index + 1, L)[index]
+    sol = sasaki.solve_bvp("geodesic", 1.0, g0, g1, group="SE3", metric=I, backend=BACKEND)
+    assert sol.residual <= 1e-10
+    assert [(r.stage.value, r.ok) for r in sol.stages] == [("newton", True)]
+    # an independent re-integration of the start twist: RKMK4 of the Euler-Poincare flow
+    xi = sol.twist(np.array([0.0]))[0]
+    end = lie_flow.integrate_geodesic(SE3(), I, g0, xi, 1.0, 4000).g[-1]
+    assert np.abs(end - g1).max() <= 1e-6
