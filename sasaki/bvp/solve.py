@@ -22,6 +22,8 @@ from .budget import (
     TimeBudget,
     check_memory,
     memory_bytes,
+    memory_limit,
+    seconds_per_residual,
 )
 from .budget import time_limit as budget_seconds
 from .ladder import Rung, Step, ladder, walk
@@ -354,12 +356,21 @@ def _failure(ctx: Context, records: list[StageRecord], rung: Rung) -> BVPConverg
     )
 
 
+#: the estimated cost (s) of the first guess's residual above which a failure does
+#: not evaluate it (:func:`_offer_first_guess`)
+_OFFER_SECONDS = 0.05
+
+
 def _offer_first_guess(ctx: Context, rung: Rung) -> None:
     """Offer the first guess on the first ``rung`` to the best iterate: a ladder whose
     every iterate was non-finite (or that was stopped before its first residual) then
     still fails with a finite best, the guess's own residual (one coarse residual
-    without its Jacobian, outside the spent budget: a few milliseconds), appended to
-    the history."""
+    without its Jacobian, outside the spent budget, only when estimated under
+    ``_OFFER_SECONDS`` and within the memory limit), appended to the history."""
+    backend = "numpy" if ctx.bound.system.clib is None else "c"
+    if (seconds_per_residual(rung.M, rung.n, ctx.spec.n_triv, backend, jac=False) > _OFFER_SECONDS
+            or memory_bytes(rung.M, rung.n, ctx.spec.n, ctx.spec.n_triv) > memory_limit()):
+        return  # a long or large residual: the best stays as the ladder left it
     try:
         sh = Shooter.of(ctx.full, rung.M, rung.n, method=ctx.opts.method)
         with np.errstate(all="ignore"):
