@@ -174,7 +174,9 @@ class FromProduct:
         return ctx.problem.product is not None
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
-        res, s = follow(ctx, ProductPath().begin(ctx, rung), rung.M, rung.n, final=True)
+        family = ProductPath().begin(ctx, rung)
+        assert family is not None  # applies() asked for the product guess
+        res, s = follow(ctx, family, rung.M, rung.n, final=True)
         return Outcome(res, rung, rung.M, rung.n, s_reached=s)
 
 

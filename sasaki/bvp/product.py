@@ -190,6 +190,7 @@ class ProductPath:
                 return ctx.full
             s = min(1.0, max(0.0, s))
             bound = ctx.system.bind(**{**ctx.params, key: (1.0 - s) * P + s * full})
-            return Instance(ctx.spec, *ctx.data, bound=bound)
+            T, g0, g1, xi0, xi1, w0, w1 = ctx.data
+            return Instance(ctx.spec, T, g0, g1, xi0, xi1, w0, w1, bound=bound)
 
         return Family(instance, initial_guess(ctx.spec, ctx.full, curve, rung.M)[0])
