@@ -60,6 +60,9 @@ def _make(problem, M, n, method, use_c):
 
 
 CASES = [(p, m, M) for p in PROBLEMS for m in ("rk8", "cf4") for M in (1, 3)]
+# on 8 segments the band of the C kernel's LU (sh_band of kernels/shoot.h) is narrower
+# than the matrix, so its indexing is exercised (on 1 or 3 it spans every column)
+BANDED = [(p, "rk8", 8) for p in PROBLEMS]
 
 
 @pytest.mark.parametrize("problem, method, M", CASES)
@@ -100,7 +103,25 @@ def _assert_same_history(hc, hp, scale):
     np.testing.assert_allclose(hc, hp, rtol=1e-8, atol=1e-12 * scale)
 
 
-@pytest.mark.parametrize("problem, method, M", CASES)
+def _band(sh):
+    """(kl, ku) of the shooting Jacobian as templates/c/kernels/shoot.h's sh_band_of
+    states them, from the block sizes: NT per node, k0 unknown initial jets."""
+    nt, k0 = sh.nt, sh.n_unknowns - (sh.M - 1) * sh.nt
+    return max(nt - 1, 2 * nt - k0 - 1), k0 + nt - 1
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_the_jacobian_lies_in_the_band_the_c_lu_factors(problem):
+    sh, it = _make(problem, 8, STEPS["rk8"], "rk8", True)
+    it = sh.apply(it, 0.05 * np.random.default_rng(8).normal(size=sh.n_unknowns))
+    _, Jm, _ = sh.residual(it, jac=True)
+    kl, ku = _band(sh)
+    rows, cols = np.nonzero(Jm)
+    assert kl + ku + 1 < Jm.shape[0]  # narrower than the matrix
+    assert (rows - cols).max() <= kl and (cols - rows).max() <= ku
+
+
+@pytest.mark.parametrize("problem, method, M", CASES + BANDED)
 def test_newton_and_chord_match_python(problem, method, M):
     n = STEPS[method]
     runs = []

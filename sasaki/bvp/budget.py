@@ -277,10 +277,11 @@ class TimeBudget:
 def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
     """Bytes one shooter allocates at ``M`` segments of ``n`` steps, state size ``N`` and
     ``NT`` trivialised coordinates: ``M (n + 1) N`` states (twice: the C level keeps a
-    scratch copy) and the dense ``nu x nu`` Jacobian, its LU and one copy
-    (``nu ~ M NT``)."""
+    scratch copy), the dense ``nu x nu`` Jacobian and one copy (``nu ~ M NT``), and the
+    band LU factors of the C kernel (``nu x 5 NT``, ``sh_band`` of
+    ``templates/c/kernels/shoot.h``)."""
     nu = M * NT
-    return 8.0 * (2.0 * M * (n + 1.0) * N + 3.0 * float(nu) * float(nu))
+    return 8.0 * (2.0 * M * (n + 1.0) * N + 2.0 * float(nu) * float(nu) + 5.0 * nu * NT)
 
 
 def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True) -> float:
@@ -289,11 +290,12 @@ def seconds_per_residual(M: int, n: int, NT: int, backend: str, jac: bool = True
     if not jac:
         return M * n * _PLAIN_SECONDS[backend]
     nu = float(M * NT)
-    # LAPACK's dense LU: nu^3 / 3; the C kernel's skips the zeros of the block-bidiagonal
-    # shooting Jacobian: ~nu^2 per pivot row scan plus ~NT nonzero rows per column, and
-    # as much again to fill and copy the dense matrix (measured: 0.375 s for a Newton
-    # iteration of the cubic at M = 200, nu = 2400)
-    lu = nu**3 / 3.0 if backend == "numpy" else nu * nu * (4.0 * NT + 2.0)
+    # LAPACK's dense LU: nu^3 / 3; the C kernel's is banded (the shooting Jacobian's rows
+    # span ~3 NT columns: nu kl (kl + ku) ~ 4.5 NT^2 nu) plus ~nu^2 to zero and fill the
+    # dense Jacobian it hands back (measured, one core with the other busy: 18 ms for a
+    # Newton iteration of the cubic at M = 200, nu = 2394; 40-50 ms for the quintic in
+    # tension at M = 160, nu = 2871; 0.375 s for the cubic's with the dense LU before)
+    lu = nu**3 / 3.0 if backend == "numpy" else nu * (4.5 * NT * NT + nu)
     scale = (NT / 18.0) ** 2 if backend == "c" else 1.0
     return M * n * _SENS_SECONDS[backend] * scale + _FLOP * lu
 
