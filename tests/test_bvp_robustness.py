@@ -288,10 +288,12 @@ def test_min_command_shoots_on_segments_short_against_the_nutation():
 
 
 @pytest.mark.slow
-def test_min_command_refines_the_optimum_when_no_attempt_converges():
-    """Seed 7 #36 (inertia ratio 19, T = 9.8 s): from the optimum on 100 collocation
-    intervals Newton stalls at |F| ~5e-3 on every segment count; from the same optimum
-    refined on 4x the intervals it converges (on 160 segments)."""
+def test_min_command_converges_from_the_refined_optimum():
+    """Seed 7 #36 (inertia ratio 19, T = 9.8 s): from the optimum on the rung's
+    collocation intervals Newton stalls at |F| ~5e-3 on every segment count (and,
+    capped by the time limit, failed in CI); shooting needs 8-16x the rung's segments,
+    so the optimum is refined on 4x the intervals first, and from it Newton converges
+    (on 160 segments)."""
     import battery
 
     d, kw = battery.problem(7, 36, "min_command")
@@ -299,6 +301,42 @@ def test_min_command_refines_the_optimum_when_no_attempt_converges():
     sol = solve_bvp("min_command", **d, **kw, time_limit=None)
     battery.check(sol, d)
     assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
+
+
+@pytest.mark.slow
+def test_min_command_refines_the_optimum_first_when_its_intervals_are_coarse():
+    """Seed 7 #58 (T = 11.7 s, inertia ratio 11): shooting needs 96 segments, 8x the
+    optimum's 12 intervals.  From that optimum Newton crawled on 96 segments (33 s),
+    and the solution found later cost 6.5e-4 more than the coarse optimum, whose
+    collocation error put it below the continuous problem's minimum: it was refused.
+    The optimum refined on 4x the intervals first gives the solution in one attempt,
+    and its cost (within 1e-7 of the shooting solution's) replaces the coarse one as
+    the ceiling."""
+    import battery
+
+    d, kw = battery.problem(7, 58, "min_command")
+    sol = solve_bvp("min_command", **d, **kw, time_limit=None)
+    battery.check(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT]
+    assert sol.info["segments"] >= 96
+
+
+def test_a_refined_estimate_supersedes_the_coarse_one_as_the_ceiling():
+    from types import SimpleNamespace
+
+    from sasaki.bvp import select
+    from sasaki.bvp.level import SolveState
+
+    ctx = SimpleNamespace(state=SolveState(), ceiling=(math.inf, ""))
+    select.see(ctx, 1.0, "coarse")
+    select.see(ctx, 1.3, "nominal")
+    assert ctx.ceiling == (1.0, "coarse")
+    select.see(ctx, 1.2, "refined", supersedes="coarse")
+    assert ctx.ceiling == (1.2, "refined")  # the coarse estimate is gone
+    select.see(ctx, 1.5, "refined again", supersedes="refined")
+    assert ctx.ceiling == (1.3, "nominal")  # the lowest feasible curve left
+    select.see(ctx, math.nan, "no cost")
+    assert ctx.ceiling == (1.3, "nominal")
 
 
 # The two development seeds of the battery for min_command, 200 problems each, the time

@@ -71,6 +71,9 @@ _COMMAND_ITERS = 20
 # of its control polynomial, start Newton; seed 7 #36: on 100 intervals Newton
 # stalled at |F| 5e-3 on every attempt, on 390 it converged on 80 segments)
 _REFINE = 4
+# ... and first, before any attempt, when the segments it needs are this many times the
+# rung's or more: the optimum on the rung's intervals then resolves the flow too coarsely
+_REFINE_FIRST = 4
 
 __all__ = ["NO_DEADLINE", "Deadline", "Outcome", "Rung", "Step", "ladder", "walk"]
 
@@ -221,24 +224,38 @@ class Direct:
                                          start=ctx.initial)
             if direct.compares(ctx.spec) and st.optimum is not None and st.optimum.feasible:
                 # the NLP's cost is that of K = 1 (sasaki.bvp.direct.transcription)
-                select.see(ctx, st.optimum.cost / ctx.K**2, "the direct route's optimum")
+                select.see(ctx, st.optimum.cost / ctx.K**2, _DIRECT_OPTIMUM)
         if st.optimum is None:
             return Outcome(None, rung, rung.M, rung.n)
         command = direct.compares(ctx.spec)
+        if command and _short_factor(ctx, rung, st.optimum.curve) >= _REFINE_FIRST:
+            # shooting needs segments far shorter than the optimum's intervals: from
+            # the coarse optimum every attempt there crawls (seed 7 #58: 33 s on 96
+            # segments, then 4 s from the refined one), so refine it first
+            self._refine(ctx, rung)
         res, M, n = self._from(ctx, rung, st.optimum.curve, command)
-        if not res.ok and command and not st.refined_direct:
-            # every attempt failed from the optimum: once per solve, IPOPT again from it
-            # on _REFINE times the intervals, and the attempts from that optimum
-            st.refined_direct = True
-            finer = direct.minimise(ctx.spec, ctx.params, ctx.full, _REFINE * rung.M,
-                                    self.share * ctx.budget.remaining(),
-                                    start=st.optimum.curve)
-            if finer is not None:
-                if finer.feasible:
-                    select.see(ctx, finer.cost / ctx.K**2, "the refined direct optimum")
-                st.optimum = finer
-                res, M, n = self._from(ctx, rung, finer.curve, command)
+        if not res.ok and command and self._refine(ctx, rung):
+            # every attempt failed from the optimum: once per solve, the attempts from
+            # the optimum on _REFINE times the intervals
+            res, M, n = self._from(ctx, rung, st.optimum.curve, command)
         return Outcome(_solved(res), rung, M, n)
+
+    def _refine(self, ctx: Context, rung: Rung) -> bool:
+        """Once per solve, IPOPT again from the optimum on ``_REFINE`` times the
+        intervals, which then replaces it; whether a refined optimum was found."""
+        st = ctx.state
+        if st.refined_direct or st.optimum is None:
+            return False
+        st.refined_direct = True
+        finer = direct.minimise(ctx.spec, ctx.params, ctx.full, _REFINE * rung.M,
+                                self.share * ctx.budget.remaining(), start=st.optimum.curve)
+        if finer is None:
+            return False
+        if finer.feasible:
+            select.see(ctx, finer.cost / ctx.K**2, "the refined direct optimum",
+                       supersedes=_DIRECT_OPTIMUM)
+        st.optimum = finer
+        return True
 
     @staticmethod
     def _from(ctx: Context, rung: Rung, curve, command: bool) -> tuple[LevelResult, int, int]:
@@ -257,22 +274,30 @@ class Direct:
         return res, M, n
 
 
+#: the name of the direct route's optimum as a cost ceiling (sasaki.bvp.select)
+_DIRECT_OPTIMUM = "the direct route's optimum"
 #: why the direct rung does not run on another group: its transcription
 #: (sasaki.ocp.collocation) is Gauss-Legendre collocation with quaternion nodes
 _DIRECT_SO3_ONLY = "the collocation of the direct rung is on SO(3) only"
 
 
-def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
-    """The minimum command's ``(segments, coarse steps)`` multiples from the optimum
-    ``curve``: the rung's first, then segments of at most ``_COMMAND_TURNS`` rad of the
-    optimum's :func:`~sasaki.bvp.instance.frequency` (the power of 2 times the rung's
-    that reaches them, and twice that, up to ``_COMMAND_MAX_SEGMENTS``), then the rest of
-    ``_COMMAND_ATTEMPTS``."""
+def _short_factor(ctx: Context, rung: Rung, curve) -> int:
+    """The power of 2 times the rung's segments that makes them at most ``_COMMAND_TURNS``
+    rad of the optimum ``curve``'s :func:`~sasaki.bvp.instance.frequency` (at most
+    ``_COMMAND_MAX_SEGMENTS`` segments)."""
     _, jets = initial_guess(ctx.spec, ctx.full, curve, rung.M)
     needed = ctx.data[0] * frequency(ctx.spec, ctx.params, jets) / _COMMAND_TURNS
     f = 1
     while rung.M * f < needed and rung.M * 2 * f <= _COMMAND_MAX_SEGMENTS:
         f *= 2
+    return f
+
+
+def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
+    """The minimum command's ``(segments, coarse steps)`` multiples from the optimum
+    ``curve``: the rung's first, then the segments of :func:`_short_factor` and twice
+    those (up to ``_COMMAND_MAX_SEGMENTS``), then the rest of ``_COMMAND_ATTEMPTS``."""
+    f = _short_factor(ctx, rung, curve)
     short = tuple((g, 4) for g in (f, 2 * f) if g > 4 and rung.M * g <= _COMMAND_MAX_SEGMENTS)
     first, *rest = _COMMAND_ATTEMPTS
     return (first, *short, *rest)

@@ -168,8 +168,9 @@ class SolveState:
     (the same NLP on every rung: later rungs only hand it to more segments;
     ``refined_direct`` once the minimum command's is refined, ladder.Direct);
     ``found`` the solutions found so far (:class:`sasaki.bvp.select.Candidate`);
-    ``ceiling`` the lowest cost of a feasible curve seen (``K = 1``) and what that
-    curve was (the answer must not cost more, :mod:`sasaki.bvp.select`);
+    ``seen`` the cost of each feasible curve seen (``K = 1``), by what it was, and
+    ``ceiling`` the lowest of them with its name (the answer must not cost more,
+    :mod:`sasaki.bvp.select`);
     ``shooters`` the packed shooters, keyed by what defines them
     (:func:`shooter_key`).
     """
@@ -184,6 +185,7 @@ class SolveState:
     tried_direct: bool = False
     refined_direct: bool = False
     found: list[Any] = field(default_factory=list)
+    seen: dict[str, float] = field(default_factory=dict)
     ceiling: tuple[float, str] = (math.inf, "")
     shooters: dict[tuple, Shooter] = field(default_factory=dict)
 

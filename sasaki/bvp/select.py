@@ -59,10 +59,20 @@ def cost(ctx: Context, res: LevelResult) -> float:
     return 0.5 * float(trajectory(ctx, res).quad(density, order=points))
 
 
-def see(ctx: Context, value: float, what: str) -> None:
-    """A feasible curve of cost ``value`` was seen: the answer may not cost more."""
-    if math.isfinite(value) and value < ctx.ceiling[0]:
-        ctx.ceiling = (float(value), what)
+def see(ctx: Context, value: float, what: str, supersedes: str = "") -> None:
+    """A feasible curve of cost ``value`` was seen: the answer may not cost more.
+
+    ``supersedes`` names an earlier estimate of the same curve's cost that this one
+    replaces: the direct optimum on finer intervals (ladder.Direct) is the same
+    optimum with less collocation error, and the coarse one's cost can sit below every
+    solution of the continuous problem (seed 7 #58 of the battery: 6.5e-4 relative
+    below the shooting solution on 12 intervals, 1e-7 on 48), so it must not stay
+    the ceiling."""
+    seen = ctx.state.seen
+    seen.pop(supersedes, None)
+    if math.isfinite(value):
+        seen[what] = float(value)
+    ctx.ceiling = min(((v, k) for k, v in seen.items()), default=(math.inf, ""))
 
 
 def see_nominal(ctx: Context, initial) -> None:
