@@ -95,6 +95,8 @@ __all__ = [
     "GROUP_SIZES",
     "GROUP_SYSTEMS",
     "GROUP_FAMILIES",
+    "group_layout",
+    "group_params",
     "layout",
     "slices",
     "state_size",
@@ -249,13 +251,28 @@ _GROUP_PREFIX = {"SE3": "se3", "SE2": "se2"}
 GROUP_SYSTEMS: tuple[str, ...] = tuple(
     f"{pre}_{fam}" for pre in _GROUP_PREFIX.values() for fam in GROUP_FAMILIES
 )
+
+
+def group_layout(family: str, dim: int, n_mat: int) -> tuple[tuple[str, int], ...]:
+    """The state layout of ``family`` (:data:`GROUP_FAMILIES`) on a group of algebra
+    dimension ``dim`` whose elements have ``n_mat`` matrix entries: ``g``, ``W0..Wk``."""
+    k = GROUP_FAMILIES[family][0]
+    return (("g", n_mat),) + tuple((f"W{j}", dim) for j in range(k + 1))
+
+
+def group_params(family: str, dim: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """The parameters of ``family`` on a group of algebra dimension ``dim``: ``I``,
+    ``Iinv`` (``(dim, dim)``), then the family's tensions."""
+    return ((("I", (dim, dim)), ("Iinv", (dim, dim)))
+            + tuple((e, ()) for e in GROUP_FAMILIES[family][1]))
+
+
 for _g, _pre in _GROUP_PREFIX.items():
     _d, _nmat = GROUP_SIZES[_g]
-    for _fam, (_k, _eps) in GROUP_FAMILIES.items():
+    for _fam in GROUP_FAMILIES:
         _name = f"{_pre}_{_fam}"
-        LAYOUTS = {**LAYOUTS, _name: (("g", _nmat),) + tuple((f"W{j}", _d) for j in range(_k + 1))}
-        PARAMS = {**PARAMS, _name: (("I", (_d, _d)), ("Iinv", (_d, _d)))
-                  + tuple((e, ()) for e in _eps)}
+        LAYOUTS = {**LAYOUTS, _name: group_layout(_fam, _d, _nmat)}
+        PARAMS = {**PARAMS, _name: group_params(_fam, _d)}
         VELOCITY_FIELD = {**VELOCITY_FIELD, _name: "W0"}
         ROTATIONS = {**ROTATIONS, _name: (("g", "W0"),)}
 #: The configuration group of every system: name -> a key of :data:`GROUP_SIZES`

@@ -257,9 +257,18 @@ class _Layout:
         return self.dim * len(self.rot_offsets) + len(self.vec_indices)
 
 
+def group_sizes(system: FirstOrderSystem) -> tuple[int, int]:
+    """``(dim, n_mat)`` of the system's group: :data:`sasaki.layouts.GROUP_SIZES`, or for
+    a group outside it (a user's) its algebra's, ``extra["algebra"]``."""
+    if system.group in GROUP_SIZES:
+        return GROUP_SIZES[system.group]
+    basis = system.extra["algebra"].basis
+    return len(basis), len(basis[0])
+
+
 def _layout(system: FirstOrderSystem) -> _Layout:
     """Offsets of the group fields (``n_mat`` entries each) and the vector entries."""
-    dim, n_mat = GROUP_SIZES[system.group]
+    dim, n_mat = group_sizes(system)
     rot_names = [r for r, _ in system.rotations]
     rot_offsets, rot_triv, vec_idx, vec_triv = [], [], [], []
     i = it = 0
@@ -306,8 +315,11 @@ def _trivialised_stage_jacobian(
     return stage_jac
 
 
-def group_basis(group: str) -> tuple[sp.Matrix, ...]:
-    """The basis matrices ``E_c`` of the algebra of ``group`` (SO(3): ``hat(e_c)``)."""
+def group_basis(group: str, system: FirstOrderSystem | None = None) -> tuple[sp.Matrix, ...]:
+    """The basis matrices ``E_c`` of the algebra of ``group`` (SO(3): ``hat(e_c)``; a
+    group outside :data:`sasaki.layouts.GROUP_SIZES`: ``system.extra["algebra"]``'s)."""
+    if group not in GROUP_SIZES and system is not None:
+        return tuple(sp.Matrix(E) for E in system.extra["algebra"].basis)
     if group == "SO3":
         return tuple(hat(sp.Matrix([int(i == c) for i in range(3)])) for c in range(3))
     from ..lie.instances import ALGEBRAS
@@ -342,7 +354,8 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
         D = forward_jacobian(rhs + omegas, state)
     jac = D[:n, :]
     Dstage = sp.Matrix.vstack(D[n:, :], D[vec_idx, :]) if vec_idx else D[n:, :]
-    stage_jac = _trivialised_stage_jacobian(state, Dstage, lay, group_basis(system.group))
+    stage_jac = _trivialised_stage_jacobian(state, Dstage, lay,
+                                            group_basis(system.group, system))
 
     blocks: _Blocks = {
         "rhs": ((n,), list(enumerate(rhs))),

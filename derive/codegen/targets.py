@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
-from sasaki.layouts import GROUP_SIZES, OUTPUTS
+from sasaki.layouts import OUTPUTS
 from sasaki.tableaux import DOP853
 
-from .core import C_ONLY, CodegenData
+from .core import C_ONLY, CodegenData, group_sizes
 from .kernel_constants import kernel_context
 from .printers import SasakiC99Printer, SasakiNumPyPrinter
 
@@ -101,7 +101,7 @@ def _rotation_free(data: CodegenData) -> bool:
     The RKMK kernel then skips the stage rotations and their tangents: only
     the algebra increments enter the stage map (``templates/c/kernels/rkmk.h``).
     """
-    n_mat = GROUP_SIZES[data.system.group][1]
+    n_mat = group_sizes(data.system)[1]
     rot = {o + k for o in data.rot_offsets for k in range(n_mat)}
     return not any(i in rot for i in data.functions["stage"].state_used)
 
@@ -156,9 +156,10 @@ class _Target:
             "rot_free": _rotation_free(data),
             "stage_jac_rows": _rows(data.functions["stage_jac"].outputs, data.n_stage, data.n_triv),
             "group": sysm.group,
-            "group_dim": GROUP_SIZES[sysm.group][0],
-            "group_nmat": GROUP_SIZES[sysm.group][1],
-            "group_header": GROUP_HEADERS[sysm.group],
+            "group_dim": group_sizes(sysm)[0],
+            "group_nmat": group_sizes(sysm)[1],
+            # a user's group has no C header: its code is numpy only
+            "group_header": GROUP_HEADERS.get(sysm.group),
         }
 
 
@@ -212,6 +213,9 @@ class CTarget(_Target):
         (:func:`.kernel_constants.kernel_context`); ``group_header`` (the kernel of
         the group seam, :data:`GROUP_HEADERS`) is in every target's context."""
         ctx = super().context(data)
+        if ctx["group_header"] is None:
+            raise ValueError(f"{data.system.name}: the group {data.system.group!r} has no C "
+                             "kernel header (GROUP_HEADERS); render its numpy target only")
         ctx["shoot"] = list(data.rot_offsets) == [0]
         ctx.update(kernel_context())
         return ctx

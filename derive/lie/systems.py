@@ -31,7 +31,7 @@ from fractions import Fraction
 
 import sympy as sp
 
-from sasaki.layouts import GROUP_FAMILIES, GROUP_SIZES, LAYOUTS, PARAMS
+from sasaki.layouts import GROUP_FAMILIES, GROUP_SIZES, LAYOUTS, group_layout, group_params
 
 from ..engine import Variational, solve_top_jets
 from ..first_order import FirstOrderSystem, Param
@@ -50,6 +50,8 @@ __all__ = [
     "engine_top",
     "verify",
     "group_system",
+    "algebra_system",
+    "check_built",
     "check_system",
     "rational_metric",
     "verified_forms",
@@ -73,6 +75,21 @@ FAMILY_FUNCTIONAL: dict[str, tuple[str, tuple[str, ...]]] = {
 #: One normal-form term: ``(coefficient, kind, atom names, eps monomial)`` with
 #: ``kind`` in {"atom", "R", "dR"} (as :class:`sasaki.derive.normal_form.Term`).
 Term = tuple[Fraction, str, tuple[str, ...], tuple[tuple[str, int], ...]]
+
+
+#: A group as these functions take it: a key of :data:`ALGEBRAS` (``"SE3"``) or an
+#: algebra of its own (:class:`LieAlgebra`, a user's group by its matrix basis)
+GroupLike = str | LieAlgebra
+
+
+def _algebra(group: GroupLike) -> LieAlgebra:
+    """The algebra of ``group``: a named instance, or ``group`` itself."""
+    return group if isinstance(group, LieAlgebra) else ALGEBRAS[group]()
+
+
+def _prefix(group: GroupLike) -> str:
+    """The prefix of ``group``'s system names (``"se3"``; an algebra's own name)."""
+    return group.name if isinstance(group, LieAlgebra) else _PREFIX[group]
 
 
 def split(system: str) -> tuple[str, str]:
@@ -145,18 +162,21 @@ class _Ops:
         return out
 
 
-def rational_metric(group: str, which: str) -> Metric:
+def rational_metric(group: GroupLike, which: str) -> Metric:
     """A fixed rational metric on ``group``: ``"spd"`` (a random full SPD, seeded),
     ``"kirchhoff"`` (SE(3): a coupled body in a fluid with full anisotropic added
     mass) or ``"spd2"`` (a second random full SPD, for the tests)."""
-    d = GROUP_SIZES[group][0]
-    rng = random.Random(f"{group}-{which}")
+    if isinstance(group, LieAlgebra):
+        d, seed = group.dim, group.name
+    else:
+        d, seed = GROUP_SIZES[group][0], group
+    rng = random.Random(f"{seed}-{which}")
     if which == "kirchhoff":
         J = _full_spd(rng, 3)
         J_a = _full_spd(rng, 3) / 7
         M_a = _full_spd(rng, 3) / 5
         return kirchhoff(J, R(5, 2), J_a, M_a)
-    return spd(_full_spd(rng, d), name=f"{group} {which}")
+    return spd(_full_spd(rng, d), name=f"{seed} {which}")
 
 
 def _full_spd(rng: random.Random, d: int) -> sp.Matrix:
@@ -172,7 +192,7 @@ def _full_spd(rng: random.Random, d: int) -> sp.Matrix:
 VERIFY_METRICS: dict[str, tuple[str, ...]] = {"SE3": ("spd", "kirchhoff"), "SE2": ("spd", "spd3")}
 
 
-def engine_top(group: str, family: str, metric: Metric):
+def engine_top(group: GroupLike, family: str, metric: Metric):
     """The engine's derivation on ``group``: ``(jets W_0..W_k, top D_t W_k)``.
 
     ``D_t W_k = W_{k+1}`` is the solved top jet (``space.W[k + 1]``), in the
@@ -184,10 +204,10 @@ def engine_top(group: str, family: str, metric: Metric):
 
 
 @functools.cache
-def _engine(group: str, functional: str, metric: Metric):
+def _engine(group: GroupLike, functional: str, metric: Metric):
     """The solved top jet of ``functional`` on ``group`` (shared by its special cases)."""
     fn = GROUP_FUNCTIONALS.get(functional) or FUNCTIONALS[functional]
-    geometry = LieJetGeometry(LeftInvariant(ALGEBRAS[group](), metric))
+    geometry = LieJetGeometry(LeftInvariant(_algebra(group), metric))
     space = fn.space(geometry)
     var = Variational(space, fn.lagrangian(space), [], True, fn.variation_order)
     el = var.euler_lagrange("xi")
@@ -199,7 +219,7 @@ def _engine(group: str, functional: str, metric: Metric):
     return jets, sp.ImmutableMatrix([solved.solution[s] for s in top]), var, space
 
 
-def engine(group: str, functional: str, metric: Metric):
+def engine(group: GroupLike, functional: str, metric: Metric):
     """The engine's derivation of ``functional`` on ``group`` for ``metric`` (cached):
     ``(jets W_0..W_(k-1), solved top jet W_k, the Variational, its JetSpace)``."""
     return _engine(group, functional, metric)
@@ -219,7 +239,7 @@ def _exact_ops(left: LeftInvariant) -> _Ops:
     return _Ops(left.nabla, left.algebra.bracket)
 
 
-def verify(group: str, family: str, terms: list[Term], metrics=None, points: int = 4,
+def verify(group: GroupLike, family: str, terms: list[Term], metrics=None, points: int = 4,
            seed: int = 0) -> int:
     """Raise unless ``terms`` equal the engine's ``D_t W_k`` on ``group``, exactly.
 
@@ -229,11 +249,12 @@ def verify(group: str, family: str, terms: list[Term], metrics=None, points: int
     of points checked.
     """
     checked = 0
-    d = GROUP_SIZES[group][0]
+    algebra = _algebra(group)
+    d = algebra.dim
     for which in metrics or VERIFY_METRICS[group]:
         metric = which if isinstance(which, Metric) else rational_metric(group, which)
         W, top = engine_top(group, family, metric)
-        ops = _exact_ops(LeftInvariant(ALGEBRAS[group](), metric))
+        ops = _exact_ops(LeftInvariant(algebra, metric))
         syms = sorted(top.free_symbols | {s for w in W for s in w}
                       | set(eps_symbols.values()), key=sp.default_sort_key)
         rng = random.Random(f"{seed} {group} {family} {metric.name}")
@@ -245,8 +266,8 @@ def verify(group: str, family: str, terms: list[Term], metrics=None, points: int
             engine = top.xreplace(pt)
             if list(mine) != list(engine):
                 raise ValueError(
-                    f"{_PREFIX[group]}_{family}: the SO(3) normal form differs from the "
-                    f"engine's derivation on {group} for metric {metric.name!r}: "
+                    f"{_prefix(group)}_{family}: the SO(3) normal form differs from the "
+                    f"engine's derivation on {algebra.name} for metric {metric.name!r}: "
                     f"{list(mine)} != {list(engine)}")
             checked += 1
     return checked
@@ -287,9 +308,9 @@ class _Chain:
         return self._once(("nab", tuple(x), tuple(y)), "_nab", make)
 
 
-def _params(system: str, metric: Metric) -> tuple[Param, ...]:
+def _params(family: str, metric: Metric) -> tuple[Param, ...]:
     out = []
-    for name, shape in PARAMS[system]:
+    for name, shape in group_params(family, metric.I.shape[0]):
         if name == "I":
             syms = tuple(metric.I)
         elif name == "Iinv":
@@ -300,10 +321,11 @@ def _params(system: str, metric: Metric) -> tuple[Param, ...]:
     return tuple(out)
 
 
-def group_fields(system: str) -> dict[str, sp.Matrix]:
-    """State symbols: ``g`` as its ``n x n`` matrix ``g_0..``, each ``W_j`` a column."""
+def group_fields(system: str, layout=None) -> dict[str, sp.Matrix]:
+    """State symbols: ``g`` as its ``n x n`` matrix ``g_0..``, each ``W_j`` a column
+    (``layout`` default that of ``system`` in :data:`sasaki.layouts.LAYOUTS`)."""
     out = {}
-    for f, size in LAYOUTS[system]:
+    for f, size in layout or LAYOUTS[system]:
         syms = sp.symbols(f"{f}_0:{size}", real=True)
         if f == "g":
             n = int(round(size ** 0.5))
@@ -320,16 +342,49 @@ def group_system(system: str, terms: list[Term] | None = None,
     ``terms`` is the normal form of its top ``D_t W_k`` (default: the family's,
     :func:`family_normal_form`, as verified by :func:`verify`).  With symbolic
     ``I``, ``Iinv`` (:func:`~sasaki.derive.lie.metric.symbolic_metric`) unless
-    ``metric`` is given.
+    ``metric`` is given.  :func:`algebra_system` on the group's algebra.
     """
     group, family = split(system)
-    d = GROUP_SIZES[group][0]
+    return algebra_system(system, ALGEBRAS[group](), family, terms, metric, group=group)
+
+
+def algebra_system(name: str, algebra: LieAlgebra, family: str,
+                   terms: list[Term] | None = None, metric: Metric | None = None, *,
+                   group: str | None = None,
+                   source: str = "sasaki.derive.lie.systems") -> FirstOrderSystem:
+    """The first-order system of ``family`` on the matrix Lie algebra ``algebra``.
+
+    Parameters
+    ----------
+    name : str
+        The system's name (``"se3_cubic"``, a user's ``"heis3_cubic"``).
+    algebra : LieAlgebra
+        With a matrix basis (its ``n x n`` matrices: the state's ``g`` has
+        ``n * n`` entries, :func:`sasaki.layouts.group_layout`).
+    family : str
+        A key of :data:`sasaki.layouts.GROUP_FAMILIES`.
+    terms, metric
+        As :func:`group_system`.
+    group : str, optional
+        ``FirstOrderSystem.group`` (default ``algebra.name``).
+    source : str, optional
+        The module named in the generated files' header.
+
+    Returns
+    -------
+    FirstOrderSystem
+        ``extra["algebra"]`` is ``algebra`` (the code generators' basis
+        matrices ``E_c`` and sizes for a group outside
+        :data:`sasaki.layouts.GROUP_SIZES`).
+    """
+    d = algebra.dim
     k = GROUP_FAMILIES[family][0]
-    algebra = ALGEBRAS[group]()
+    n_mat = len(algebra.hat(sp.zeros(d, 1)))
+    layout = group_layout(family, d, n_mat)
     metric = metric or symbolic_metric(d, "I")
     chain = _Chain(algebra, metric)
     ops = _Ops(chain.nabla, chain.bracket)
-    fields = group_fields(system)
+    fields = group_fields(name, layout)
     W = {f"W{j}": fields[f"W{j}"] for j in range(k + 1)}
     if terms is None:
         terms = family_normal_form(family)
@@ -341,18 +396,19 @@ def group_system(system: str, terms: list[Term] | None = None,
                                             else top)
         rhs.extend(list(nxt - chain.nabla(W["W0"], W[f"W{j}"])))
     fn = group_functional(family)
-    state = tuple(s for f, _ in LAYOUTS[system] for s in fields[f])
+    state = tuple(s for f, _ in layout for s in fields[f])
+    group = group or algebra.name
     return FirstOrderSystem(
-        name=system,
-        layout=tuple(LAYOUTS[system]),
+        name=name,
+        layout=layout,
         state=state,
-        params=_params(system, metric),
+        params=_params(family, metric),
         rhs=tuple(rhs),
         rotations=(("g", tuple(W["W0"])),),
         label=fn.label if family == FAMILY_FUNCTIONAL[family][0] else f"{fn.label}, {family}",
         doc=f"{fn.doc} On {group} with a left-invariant metric I.",
-        extra={"intermediates": tuple(chain.defs), "source": "sasaki.derive.lie.systems",
-               "named_jacobian": True},
+        extra={"intermediates": tuple(chain.defs), "source": source,
+               "named_jacobian": True, "algebra": algebra},
         group=group,
     )
 
@@ -374,16 +430,23 @@ def check_system(system: str, metric: Metric, terms: list[Term] | None = None,
     jet for ``W_{k+1}``, and ``g' = g hat(W_0)``.  Returns the points checked.
     """
     group, family = split(system)
-    d = GROUP_SIZES[group][0]
+    return check_built(group_system(system, terms), group, family, metric, points, seed)
+
+
+def check_built(built: FirstOrderSystem, group: GroupLike, family: str, metric: Metric,
+                points: int = 3, seed: int = 1) -> int:
+    """:func:`check_system` of a system already built on ``group`` (a key or an
+    algebra), with symbolic ``I``, ``Iinv``; returns the points checked."""
+    algebra = _algebra(group)
+    d = algebra.dim
     k = GROUP_FAMILIES[family][0]
-    built = group_system(system, terms)
     sym = symbolic_metric(d, "I")
     msub = {s: v for S, V in ((sym.I, metric.I), (sym.Iinv, metric.Iinv))
             for s, v in zip(S, V)}
-    left = LeftInvariant(ALGEBRAS[group](), metric)
+    left = LeftInvariant(algebra, metric)
     jets, top = engine_top(group, family, metric)
-    fields = group_fields(system)
-    rng = random.Random(f"{seed} {system} {metric.name}")
+    fields = group_fields(built.name, built.layout)
+    rng = random.Random(f"{seed} {built.name} {metric.name}")
     for _ in range(points):
         pt = _rational_point(rng, list(built.state) + list(eps_symbols.values()))
         Wv = [fields[f"W{j}"].xreplace(pt) for j in range(k + 1)]
@@ -395,7 +458,7 @@ def check_system(system: str, metric: Metric, terms: list[Term] | None = None,
             expect.extend(list(nxt - left.nabla(Wv[0], Wv[j])))
         got = _evaluate(built, {**pt, **msub})
         if got != expect:
-            raise ValueError(f"{system}: the built system differs from the engine's "
+            raise ValueError(f"{built.name}: the built system differs from the engine's "
                              f"derivation for metric {metric.name!r}")
     return points
 
