@@ -42,13 +42,15 @@ returns the trivialised state-transition matrix ``(n_triv, n_triv)`` (or
 from __future__ import annotations
 
 import ctypes
+import os
+from pathlib import Path
 
 import numpy as np
 
 from sasaki import validation
 from sasaki.defaults import STATE_ROTATION_TOL
 from sasaki.errors import InputError
-from sasaki.group import group_of
+from sasaki.group import module_group
 from sasaki.layouts import (
     GROUP_OF,
     LAYOUTS,
@@ -59,22 +61,23 @@ from sasaki.layouts import (
 )
 from sasaki.status import Status
 
+from .backends import BACKEND_CHOICES, load_c_library, load_numpy_module, resolve_backend
 from .backends import cf4 as _cf4
-from .backends import load_c_library, load_numpy_module, resolve_backend
 from .backends import rkmk as _rkmk
 
 __all__ = ["load_system", "System", "BoundSystem", "check_params"]
 
 
-def check_params(name: str, params: dict) -> dict:
+def check_params(name: str, params: dict, signature=None) -> dict:
     """Validate and normalise the parameters of system ``name``.
 
     Returns a dict with float arrays for the metric and its inverse (C-contiguous:
     ``J``, ``Jinv`` (3, 3) on SO(3); ``I``, ``Iinv`` (d, d) on another group,
-    :data:`sasaki.layouts.PARAMS`) and Python floats for the scalars.  Raises
+    :data:`sasaki.layouts.PARAMS`, or ``signature``, the ``(name, shape)`` pairs of a
+    user's group system) and Python floats for the scalars.  Raises
     ``ValueError``/``TypeError``.
     """
-    spec = dict(PARAMS[name])
+    spec = dict(PARAMS[name] if signature is None else signature)
     unknown = set(params) - set(spec)
     if unknown:
         raise TypeError(
@@ -126,11 +129,16 @@ class System:
     def __init__(self, name: str, backend: str, module, clib=None):
         self.name = name
         self.backend = backend
-        self.layout = [(f, s) for f, s in LAYOUTS[name]]
-        self.params = [(p, tuple(sh)) for p, sh in PARAMS[name]]
-        #: the configuration group (:func:`sasaki.group.group_of`): its element is the
+        #: a user's group system (:mod:`sasaki.derive.lie.user`): layout, parameters and
+        #: basis from its own module, not from :mod:`sasaki.layouts`
+        self.user = hasattr(module, "BASIS")
+        self.layout = [(f, s) for f, s in (module.LAYOUT if self.user else LAYOUTS[name])]
+        self.params = [(p, tuple(sh)) for p, sh in (module.PARAMS if self.user else PARAMS[name])]
+        #: the configuration group (:func:`sasaki.group.module_group`): its element is the
         #: state's first field, ``group.n_mat`` entries
-        self.group = group_of(name)
+        self.group = module_group(module)
+        #: the group's key (:data:`sasaki.layouts.GROUP_OF`), or a user group's name
+        self.group_name = str(module.GROUP) if self.user else GROUP_OF[name]
         self.n = int(module.N)
         self.n_triv = int(module.N_TRIV)
         self.rotations = tuple(module.ROTATIONS)
@@ -139,7 +147,7 @@ class System:
         self.triv_layout = [(f, d if f in self.rotations else s) for f, s in self.layout]
         #: the names of the metric and its inverse (``J``, ``Jinv`` on SO(3); ``I``, ``Iinv``)
         self.metric_names = tuple(p for p, sh in self.params if sh != ())
-        if tuple(module.LAYOUT) != tuple(LAYOUTS[name]):
+        if not self.user and tuple(module.LAYOUT) != tuple(LAYOUTS[name]):
             raise RuntimeError(f"{name}: generated layout {module.LAYOUT} != sasaki.layouts")
         self.module = module
         self.clib = clib
@@ -156,7 +164,7 @@ class System:
         return f"<sasaki system {self.name!r} backend={self.backend!r} n={self.n}>"
 
     def check_params(self, **params) -> dict:
-        return check_params(self.name, params)
+        return check_params(self.name, params, self.params if self.user else None)
 
     def bind(self, **params) -> BoundSystem:
         """Validate ``params`` once; the result calls without any checking.
@@ -202,14 +210,17 @@ class System:
         rotation fields rotations to 1e-8 (on SE(3) and SE(2) the group field a
         homogeneous matrix, :func:`sasaki.validation.pose_like`); a new C-contiguous
         float64 array."""
-        key = GROUP_OF[self.name]
+        key = self.group_name
         if key == "SO3":
             return validation.state(y0, self.n, zip(self.rotations, self._rot_offsets), name)
         y = validation.state(y0, self.n, (), name)
         G = self.group
         for field, off in zip(self.rotations, self._rot_offsets):
-            validation.pose_like(y[off : off + G.n_mat].reshape(G.matrix_shape), key,
-                                 name=f"{name}[{field}]", tol=STATE_ROTATION_TOL)
+            g = y[off : off + G.n_mat].reshape(G.matrix_shape)
+            if self.user:
+                validation.group_element(g, G, name=f"{name}[{field}]")
+            else:
+                validation.pose_like(g, key, name=f"{name}[{field}]", tol=STATE_ROTATION_TOL)
         return y
 
     def integrate_fixed(self, y0, t0, h, n_steps, method="cf4", **params):
@@ -547,8 +558,9 @@ def _check_states(rows: int, n: int, name: str) -> None:
                  "fewer steps (a larger step or a shorter horizon)")
 
 
-def load_system(name: str, backend: str = "auto", directory=None) -> System:
-    """Load the generated system ``name`` (one of ``sasaki.layouts.SYSTEM_NAMES``).
+def load_system(name: str | os.PathLike, backend: str = "auto", directory=None) -> System:
+    """Load the generated system ``name`` (one of ``sasaki.layouts.SYSTEM_NAMES``), or a
+    user's group system by its file.
 
     Only the numpy backend lacks nothing but speed: its ``integrate_fixed``
     runs the reference CF4 of :mod:`sasaki.backends.cf4` in Python.
@@ -560,7 +572,13 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
         ``"quintic_tension"``, ``"sasaki_tso3"``, ...) or of
         :data:`sasaki.layouts.GROUP_SYSTEMS` (``"se3_cubic"``, ``"se2_geodesic"``,
         ...: parameters ``I`` and optionally ``Iinv``, the state's first field the
-        group element, :attr:`System.group`).
+        group element, :attr:`System.group`); or the path of a user's group
+        system, ``DIR/numpy_<group>_<family>.py`` written by
+        :func:`sasaki.derive.lie.user.derive_user_group` (or its name with
+        ``directory=DIR``): its layout, parameters and basis are the file's, its
+        group the :class:`sasaki.group.MatrixGroup` of the basis, and it runs on
+        the numpy backend only (``backend="c"`` is an
+        :class:`~sasaki.errors.InputError`).
     backend : {"auto", "c", "numpy"}, optional
         ``"auto"`` (``$SASAKI_BACKEND``, else C if a compiler runs, else numpy
         with one :class:`sasaki.backends.BackendFallbackWarning`), ``"c"`` (raises
@@ -590,6 +608,9 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
     >>> s.name, s.backend, s.n
     ('cubic', 'numpy', 18)
     """
+    user = _user_source(name, directory)
+    if user is not None:
+        return _load_user(*user, backend)
     if name not in SYSTEM_NAMES:  # the group systems among them
         raise ValueError(f"unknown system {name!r}; expected one of {', '.join(SYSTEM_NAMES)}")
     which = resolve_backend(backend)
@@ -605,3 +626,47 @@ def load_system(name: str, backend: str = "auto", directory=None) -> System:
 
 
 _SYSTEMS: dict = {}
+
+
+def _user_source(name, directory) -> tuple[str, Path] | None:
+    """``(system name, folder)`` of a user's group system file named by ``name`` (a path
+    ending ``.py``, or a name outside the built-in systems whose file is in
+    ``directory``); ``None`` for a built-in system."""
+    if not isinstance(name, (str, os.PathLike)):
+        raise ValueError(f"system must be a name or a file path, got {name!r}")
+    text = os.fspath(name)
+    if text.endswith(".py"):
+        path = Path(text) if directory is None else Path(directory) / text
+        if not path.name.startswith("numpy_"):
+            raise InputError(f"{text!r} is not a system file: its name must be "
+                             "numpy_<group>_<family>.py (python -m sasaki.derive.lie.user)")
+        return path.name[len("numpy_"):-3], path.parent
+    if text in SYSTEM_NAMES or directory is None:
+        return None
+    return (text, Path(directory)) if (Path(directory) / f"numpy_{text}.py").is_file() else None
+
+
+def _load_user(name: str, folder: Path, backend: str) -> System:
+    """The :class:`System` of a user's group file ``folder/numpy_<name>.py`` (numpy)."""
+    if backend not in BACKEND_CHOICES:
+        raise ValueError(f"backend must be one of {BACKEND_CHOICES}, got {backend!r}")
+    if backend == "c":
+        raise InputError(f"{name}: a user's group has no C code (its kernels need a group "
+                         "header); pass backend='numpy' or 'auto'")
+    path = folder / f"numpy_{name}.py"
+    if not path.is_file():
+        raise InputError(f"no system file {path}; write it with python -m "
+                         "sasaki.derive.lie.user --basis ... --name ... --out DIR")
+    module = load_numpy_module(name, folder)
+    if getattr(module, "BASIS", None) is None or getattr(module, "NAME", None) != name:
+        raise InputError(f"{path} is not a user's group system (no BASIS, or NAME is not "
+                         f"{name!r}); write it with python -m sasaki.derive.lie.user")
+    G = module_group(module)
+    if tuple(module.LAYOUT[0]) != ("g", G.n_mat) or any(s != G.dim for _, s in module.LAYOUT[1:]):
+        raise InputError(f"{path}: its layout {module.LAYOUT} does not fit its basis "
+                         f"({G.dim} matrices {G.matrix_shape}); derive it again")
+    key = (name, "numpy", id(module), None)
+    system = _SYSTEMS.get(key)
+    if system is None or system.module is not module:
+        system = _SYSTEMS[key] = System(name, "numpy", module)
+    return system

@@ -47,7 +47,8 @@ from sasaki import newton_schulz, se2, se3, so3
 from sasaki.errors import InputError
 from sasaki.layouts import GROUP_OF
 
-__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3", "group_of"]
+__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3", "group_of",
+           "module_group"]
 
 Array = NDArray[np.float64]
 
@@ -747,3 +748,16 @@ def group_of(system: str) -> Group:
     except KeyError:
         raise InputError(f"unknown system {system!r}: its group is not known; "
                          f"use one of {', '.join(sorted(GROUP_OF))}") from None
+
+
+def module_group(module: ModuleType) -> Group:
+    """The group of a generated numpy module: :func:`group_of` its ``NAME``, or for a
+    user's group (:mod:`sasaki.derive.lie.user`, a module with ``BASIS``) the
+    :class:`MatrixGroup` of that basis, named ``GROUP``, built once per module."""
+    basis = getattr(module, "BASIS", None)
+    if basis is None:
+        return group_of(module.NAME)
+    G = module.__dict__.get("_sasaki_group")
+    if G is None:
+        G = module._sasaki_group = MatrixGroup(basis, name=str(module.GROUP))
+    return G

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from sasaki.backends import group_steps
-from sasaki.group import DEFAULT_GROUP, Group, group_of
+from sasaki.group import DEFAULT_GROUP, Group, module_group
 from sasaki.tableaux import CF4
 
 __all__ = ["cf4_integrate", "cf4_step"]
@@ -53,12 +53,12 @@ def _scheme(start, evaluate, rotate, shift):
 
 def cf4_integrate(mod, y0, h, n_steps, params, sens=False):
     """Integrate with the generated numpy module ``mod`` (on its system's group,
-    :func:`sasaki.group.group_of`).
+    :func:`sasaki.group.module_group`).
 
     Returns ``states`` of shape ``(n_steps+1, n)``, and if ``sens`` also the
     trivialised STMs ``(n_steps+1, n_triv, n_triv)``.
     """
-    G = group_of(mod.NAME)
+    G = module_group(mod)
     d, nm, shape = G.dim, G.n_mat, G.matrix_shape
     n, nt = mod.N, mod.N_TRIV
     rot, rtriv = mod.ROT_OFFSETS, mod.ROT_TRIV_OFFSETS

@@ -17,7 +17,7 @@ import numpy as np
 
 from sasaki import so3
 from sasaki.backends import group_steps
-from sasaki.group import DEFAULT_GROUP, Group, group_of
+from sasaki.group import DEFAULT_GROUP, Group, module_group
 from sasaki.so3 import right_jacobian_inv_derivative as jrinv_derivative
 from sasaki.tableaux import DOP853, Tableau
 
@@ -82,13 +82,13 @@ def rkmk_step(stage, Y, h, rot, vec, tableau: Tableau = DOP853, group: Group | N
 
 def rkmk_integrate(mod, y0, h, n_steps, params, cols=None, tableau: Tableau = DOP853):
     """Integrate with the generated numpy module ``mod`` (on its system's group,
-    :func:`sasaki.group.group_of`); one Python loop over steps.
+    :func:`sasaki.group.module_group`); one Python loop over steps.
 
     Returns ``states`` ``shape=[n_steps + 1, n]``, and with ``cols`` (indices
     into the trivialised layout) also the final tangent of those directions,
     ``shape=[n_triv, len(cols)]`` (the exact derivative of the discrete map).
     """
-    G = group_of(mod.NAME)
+    G = module_group(mod)
     d, nm, shape = G.dim, G.n_mat, G.matrix_shape
     rot, rtriv = mod.ROT_OFFSETS, mod.ROT_TRIV_OFFSETS
     vec = np.array(mod.VEC_INDICES)

@@ -49,6 +49,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -57,7 +58,8 @@ from sasaki.defaults import STEP_TOL, STEP_TOL_MIN_COMMAND
 from sasaki.group import DEFAULT_GROUP, SE2, SE3, Group
 from sasaki.layouts import GROUP_SIZES
 
-__all__ = ["ProblemSpec", "PROBLEMS", "GROUP_PROBLEMS", "GROUPS", "get_problem", "group_key"]
+__all__ = ["ProblemSpec", "PROBLEMS", "GROUP_PROBLEMS", "GROUPS", "get_problem", "group_key",
+           "user_problem"]
 
 
 def _triv(dim: int) -> dict[str, slice]:
@@ -110,23 +112,26 @@ class ProblemSpec:
     #: the residual test relative to the jets' size at the nodes
     #: (:meth:`sasaki.bvp.shooting.Shooter.norm`; see :data:`STEP_TOL_MC`)
     relative_residual: bool = False
-    #: the configuration group, a key of :data:`sasaki.layouts.GROUP_SIZES`
+    #: the configuration group, a key of :data:`sasaki.layouts.GROUP_SIZES` (or a user
+    #: group's name, :attr:`user`)
     group: str = "SO3"
+    #: a user's group (:class:`sasaki.group.MatrixGroup`, :func:`user_problem`), or None
+    user: Any = None
 
     @property
     def G(self) -> Group:
         """The configuration group (:mod:`sasaki.group`)."""
-        return GROUPS[self.group]
+        return GROUPS[self.group] if self.user is None else self.user
 
     @property
     def dim(self) -> int:
         """The dimension ``d`` of the algebra: every jet is a ``d``-vector."""
-        return GROUP_SIZES[self.group][0]
+        return GROUP_SIZES[self.group][0] if self.user is None else int(self.user.dim)
 
     @property
     def n_mat(self) -> int:
         """The entries of the group element's matrix at the start of a state."""
-        return GROUP_SIZES[self.group][1]
+        return GROUP_SIZES[self.group][1] if self.user is None else int(self.user.n_mat)
 
     @property
     def metric(self) -> str:
@@ -293,3 +298,15 @@ def _on_group(name: str, key: str) -> ProblemSpec:
     group's system of the same family."""
     spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
     return dataclasses.replace(spec, group=key, system=f"{_PREFIX[key]}_{spec.system}")
+
+
+def user_problem(name: str, group: Group, prefix: str) -> ProblemSpec:
+    """The problem ``name`` (one of :data:`GROUP_PROBLEMS`) on a user's group
+    (:mod:`sasaki.derive.lie.user`): ``group`` its :class:`sasaki.group.MatrixGroup`,
+    ``prefix`` its name, the system ``<prefix>_<family>``."""
+    if name not in GROUP_PROBLEMS:
+        raise ValueError(f"unknown problem {name!r} on {prefix}; expected one of "
+                         f"{', '.join(GROUP_PROBLEMS)}")
+    spec = _GEODESIC if name == "geodesic" else PROBLEMS[name]
+    return dataclasses.replace(spec, group=prefix, system=f"{prefix}_{spec.system}",
+                               user=group)

@@ -52,9 +52,10 @@ class BVPSolution(Kinematics):
     """
 
     def __init__(self, problem, params, data, trajectory, iterations, residual_history, info,
-                 stages=(), group="SO3"):
+                 stages=(), group="SO3", spec=None):
         self.problem = problem
-        self.spec = get_problem(problem, group)
+        # a user's group has no key to look its problem up by: its spec is passed
+        self.spec = get_problem(problem, group) if spec is None else spec
         self.group = self.spec.group
         self.system_name = self.spec.system
         self.params = dict(params)  # J (3,3) or I (d, d), scalars
@@ -118,6 +119,7 @@ class BVPSolution(Kinematics):
         (``(..., 2, 2)``)."""
         if self.group == "SO3":
             return self.trajectory.R(t)
+        self._rigid("R(t)")
         k = self.spec.G.matrix_shape[0] - 1
         return self.pose(t)[..., :k, :k]
 
@@ -134,6 +136,7 @@ class BVPSolution(Kinematics):
         if self.group == "SO3":
             raise InputError("translation(t) is a pose's: this curve is on SO(3), a pure "
                              "rotation; solve with group='SE3' for poses")
+        self._rigid("translation(t)")
         k = self.spec.G.matrix_shape[0] - 1
         return self.pose(t)[..., :k, k]
 
@@ -146,7 +149,15 @@ class BVPSolution(Kinematics):
         """The body angular velocity, rad/s: ``W0`` on SO(3), the rotation part of the
         twist on SE(3) (``(..., 3)``) and SE(2) (``(..., 1)``)."""
         W0 = self.twist(t)
+        if self.group != "SO3":
+            self._rigid("angular_velocity(t)")
         return W0 if self.group == "SO3" else W0[..., : _ROTATION_PART[self.group]]
+
+    def _rigid(self, what: str) -> None:
+        """Refuse ``what``, a rigid motion's quantity, on a user's group."""
+        if self.spec.user is not None:
+            raise InputError(f"{what} is a rigid motion's; on the user's group {self.group} "
+                             "read pose(t) (its matrices) and twist(t) (coordinates in its basis)")
 
     def _jets(self, t: ArrayLike, k: int) -> list:
         if self.group == "SO3":
@@ -219,6 +230,10 @@ class BVPSolution(Kinematics):
     def save(self, path: str | Path) -> Path:
         """Write an ``.npz`` atomically (:func:`sasaki.solution_io.write_solution`);
         :func:`load_solution` reads it back.  Returns its path."""
+        if self.spec.user is not None:
+            raise InputError(f"a solution on the user's group {self.group} cannot be saved "
+                             "(its file would not name the group's code); save "
+                             "sol.t and sol(sol.t) with numpy")
         return write_solution(path, self, "sasaki.BVPSolution")
 
     @classmethod

@@ -37,7 +37,7 @@ from .level import (
     curve_states,
     trajectory,
 )
-from .problems import ProblemSpec, get_problem, group_key
+from .problems import ProblemSpec, get_problem, group_key, user_problem
 from .product import product_curve
 from .shooting import Shooter
 from .solution import BVPSolution
@@ -149,7 +149,13 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     group : str or sasaki.group.Group, optional
         ``"SO3"`` (default), ``"SE3"`` or ``"SE2"``, or ``sasaki.group.SE3()`` ...;
         default the group of ``system`` when one is given
-        (:data:`sasaki.layouts.GROUP_OF`), else SO(3).
+        (:data:`sasaki.layouts.GROUP_OF`), else SO(3).  A user's group
+        (:mod:`sasaki.derive.lie.user`) is its loaded system,
+        ``load_system("DIR/numpy_<name>_<family>.py")``, passed as ``system=`` (or
+        as ``group=``); ``group=`` may then also be its
+        :class:`sasaki.group.MatrixGroup` (the same basis).  Its poses are
+        ``(n, n)`` matrices of the group, its twists coordinates in its basis; it
+        runs on the numpy backend.
     metric : array_like, shape=[d, d]
         The left-invariant metric, symmetric positive definite: on SE(3) ``d = 6``
         on twists ``(omega, v)`` (blocks kg m^2, kg m, kg; e.g. ``diag(J, m I3)``),
@@ -184,7 +190,7 @@ def solve_bvp(problem: str, T: float, R0: RotationLike, RT: RotationLike | None 
     """
     RT = validation.renamed("RT", RT, "R1", R1, "solve_bvp")
     OmegaT = validation.renamed("OmegaT", OmegaT, "Omega1", Omega1, "solve_bvp")
-    spec = get_problem(problem, _group(group, system))
+    spec, system = _problem(problem, group, system)
     if RT is None:
         what = "rotation" if spec.group == "SO3" else "pose"
         raise InputError(f"solve_bvp: RT (the {what} at t = T) is required")
@@ -316,7 +322,7 @@ def _solution(ctx: Context, res: LevelResult, records: list[StageRecord]) -> BVP
     }
     st = ctx.state
     return BVPSolution(ctx.spec.name, ctx.params, data, traj, st.iterations, list(st.history),
-                       info, stages=tuple(records), group=ctx.spec.group)
+                       info, stages=tuple(records), group=ctx.spec.group, spec=ctx.spec)
 
 
 def _failure(ctx: Context, records: list[StageRecord], rung: Rung) -> BVPConvergenceError:
@@ -395,6 +401,12 @@ def _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T) -> tuple:
         R0 = validation.rotation_like(R0, "R0")
         RT = validation.rotation_like(RT, "RT")
         vec = validation.vector3
+    elif spec.user is not None:
+        R0 = validation.group_element(R0, spec.G, "R0")
+        RT = validation.group_element(RT, spec.G, "RT")
+
+        def vec(v, name):
+            return validation.vector(v, spec.dim, name)
     else:
         R0 = validation.pose_like(R0, spec.group, "R0")
         RT = validation.pose_like(RT, spec.group, "RT")
@@ -442,6 +454,31 @@ def _system(spec, system, backend):
     if system.name != spec.system:
         raise ValueError(f"problem {spec.name!r} needs system {spec.system!r}, got {system.name!r}")
     return system
+
+
+def _problem(problem: str, group: Any, system: Any) -> tuple[ProblemSpec, Any]:
+    """The problem on the solve's group, and the system given (a user's group: its
+    loaded system, from ``system=`` or ``group=``)."""
+    from sasaki.dynamics import System
+    from sasaki.group import MatrixGroup
+
+    if isinstance(group, System):
+        if system is not None and system is not group:
+            raise InputError("group= is a loaded system and system= another: pass it once")
+        system, group = group, None
+    if isinstance(system, System) and system.user:
+        G = system.group
+        same = isinstance(group, MatrixGroup) and group.matrix_shape == G.matrix_shape \
+            and group.dim == G.dim and bool(np.array_equal(group.basis, G.basis))
+        if group is not None and not same:
+            raise InputError(f"group={group!r} is not the group of system {system.name!r} "
+                             f"({G.name}, its basis): pass that system alone")
+        return user_problem(problem, G, system.group_name), system
+    if isinstance(group, MatrixGroup):
+        raise InputError(f"group={group.name!r} (a MatrixGroup) needs its derived code: pass "
+                         "system=sasaki.load_system('DIR/numpy_<name>_<family>.py'), written "
+                         "by python -m sasaki.derive.lie.user")
+    return get_problem(problem, _group(group, system)), system
 
 
 def _group(group, system) -> str:
