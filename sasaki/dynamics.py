@@ -218,7 +218,7 @@ class System:
         for field, off in zip(self.rotations, self._rot_offsets):
             g = y[off : off + G.n_mat].reshape(G.matrix_shape)
             if self.user:
-                validation.group_element(g, G, name=f"{name}[{field}]")
+                G.element_of(g, name=f"{name}[{field}]")
             else:
                 validation.pose_like(g, key, name=f"{name}[{field}]", tol=STATE_ROTATION_TOL)
         return y

@@ -663,6 +663,25 @@ class MatrixGroup:
                              f"{off:.1e}")
         return x
 
+    def element_of(self, value: ArrayLike, name: str = "g") -> Array:
+        """``value`` as a new float64 element, checked: shape :attr:`matrix_shape`, finite,
+        and in the group, its principal logarithm real and in the algebra (:meth:`log`);
+        else an :class:`~sasaki.errors.InputError` naming ``name``."""
+        try:
+            A = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            A = np.zeros(0)
+        n = self.matrix_shape[0]
+        if A.shape != self.matrix_shape or not np.isfinite(A).all():
+            raise InputError(f"{name} must be a finite ({n}, {n}) matrix of {self.name}, got "
+                             f"{value!r}")
+        try:
+            self.log(A)
+        except (InputError, ValueError, np.linalg.LinAlgError) as exc:
+            raise InputError(f"{name} is not an element of {self.name} with a principal "
+                             f"logarithm ({exc}); pass exp(hat(x)) of a twist x") from None
+        return A
+
     def adjoint(self, g: ArrayLike) -> Array:
         """``Ad_g``, column ``j`` the coordinates of ``g E_j g^{-1}``, ``shape=[..., dim, dim]``."""
         g = self._matrices(g)

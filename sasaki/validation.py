@@ -65,7 +65,6 @@ __all__ = [
     "vector",
     "spd",
     "pose_like",
-    "group_element",
     "state",
     "plain_numbers",
     "real_array",
@@ -618,38 +617,6 @@ def _pose_pair(value: Any, group: str, name: str, tol: float) -> Array:
     g = np.eye(k + 1)
     g[:k, :k], g[:k, k] = R, p
     return g
-
-
-def group_element(value: Any, group: Any, name: str = "g") -> Array:
-    """One element of a matrix group given by a basis (:class:`sasaki.group.MatrixGroup`),
-    as a new float64 matrix.
-
-    Parameters
-    ----------
-    value : array_like, shape=group.matrix_shape
-        Finite, and in the group: its principal logarithm (``group.log``) real and in
-        the algebra (to :meth:`~sasaki.group.MatrixGroup.log`'s tolerance).
-    group : sasaki.group.MatrixGroup
-    name : str
-        How the value is called in error messages (``"R0"``).
-
-    Returns
-    -------
-    ndarray, shape=group.matrix_shape
-    """
-    n = group.matrix_shape[0]
-    A = real_array(value, name, f"a ({n}, {n}) matrix of {group.name}")
-    if A.shape != group.matrix_shape:
-        raise InputError(f"{name} must be a ({n}, {n}) matrix of {group.name}, got shape "
-                         f"{A.shape}")
-    if not np.isfinite(A).all():
-        raise InputError(f"{name} must have finite entries, got {A.tolist()}")
-    try:
-        group.log(A)
-    except (InputError, ValueError, np.linalg.LinAlgError) as exc:
-        raise InputError(f"{name} is not an element of {group.name} with a principal "
-                         f"logarithm ({exc}); pass exp(hat(x)) of a twist x") from None
-    return np.array(A, dtype=np.float64)
 
 
 def pose_like(value: Any, group: str = "SE3", name: str = "g", *,

@@ -402,8 +402,8 @@ def _data(spec, T, R0, RT, Omega0, OmegaT, W1_0, W1_T) -> tuple:
         RT = validation.rotation_like(RT, "RT")
         vec = validation.vector3
     elif spec.user is not None:
-        R0 = validation.group_element(R0, spec.G, "R0")
-        RT = validation.group_element(RT, spec.G, "RT")
+        R0 = spec.G.element_of(R0, "R0")
+        RT = spec.G.element_of(RT, "RT")
 
         def vec(v, name):
             return validation.vector(v, spec.dim, name)
