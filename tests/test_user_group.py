@@ -14,8 +14,10 @@ emitted as numpy, loaded by ``load_system(path)`` and solved by ``solve_bvp``.
 from __future__ import annotations
 
 import random
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -30,6 +32,7 @@ from sasaki.derive.lie.user import derive_user_group, user_algebra, user_system
 from sasaki.errors import InputError
 from sasaki.group import SE2, MatrixGroup
 
+REPO = Path(__file__).resolve().parents[1]
 #: se(2) as a user writes it: (omega, v_x, v_y), the order of sasaki.derive.lie.instances
 SE2_BASIS = [[[0, -1, 0], [1, 0, 0], [0, 0, 0]],
              [[0, 0, 1], [0, 0, 0], [0, 0, 0]],
@@ -184,3 +187,17 @@ def test_a_user_group_is_refused_where_it_cannot_serve(derived):
     not_in_group[2, 0] = 0.5  # lower triangular: not unitriangular upper
     with pytest.raises(InputError, match="RT is not an element of heis3"):
         sasaki.solve_bvp("cubic", 2.0, np.eye(3), not_in_group, system=S, metric=I_H3)
+
+
+def test_groups_page_user_example_runs(tmp_path):
+    """The groups page's "Your own group" example derives H3, solves and asserts."""
+    text = (REPO / "docs" / "groups.md").read_text(encoding="utf-8")
+    section = text.split("## Your own group", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"^```py\n(.*?)^```", section, re.M | re.S)
+    assert len(blocks) == 1, "the section has one example"
+    script = tmp_path / "user_group_example.py"
+    script.write_text(blocks[0], encoding="utf-8")
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                         cwd=tmp_path, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "H3 cubic cost" in run.stdout
