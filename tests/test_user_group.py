@@ -6,9 +6,9 @@ emitted as numpy, loaded by ``load_system(path)`` and solved by ``solve_bvp``.
   solutions as ``group="SE2"`` to 1e-9;
 * the Heisenberg group H3 (3x3 upper unitriangular), which has no built-in, with a
   full SPD metric: a solved geodesic conserves its spatial momentum
-  ``Ad_{g^-1}^T I xi`` to 1e-9, and a solved cubic, re-integrated by scipy's
-  ``solve_ivp`` on ``g' = g hat(W0)`` and the generated jet equations, meets its data
-  to 1e-9;
+  ``Ad_{g^-1}^T I xi`` to 1e-9, and a solved cubic (and each other jet family),
+  re-integrated by scipy's ``solve_ivp`` on ``g' = g hat(W0)`` and the generated jet
+  equations, meets its data to 1e-9;
 * a basis whose span is not closed is refused, by the function and the command line.
 """
 from __future__ import annotations
@@ -48,10 +48,12 @@ I_H3 = np.array([[2.0, 0.4, -0.3], [0.4, 1.0, 0.2], [-0.3, 0.2, 1.5]])
 
 @pytest.fixture(scope="module")
 def derived(tmp_path_factory):
-    """The geodesic and cubic systems of the user's SE(2) and of H3, in one folder."""
+    """The geodesic and cubic systems of the user's SE(2), and every family of H3, in one
+    folder."""
     out = tmp_path_factory.mktemp("user_groups")
     derive_user_group(SE2_BASIS, "myse2", out, families=("geodesic", "cubic"))
-    derive_user_group(H3_BASIS, "heis3", out, families=("geodesic", "cubic"))
+    derive_user_group(H3_BASIS, "heis3", out, families=("geodesic", "cubic", "cubic_tension",
+                                                         "quintic_tension"))
     return out
 
 
@@ -127,19 +129,31 @@ def test_h3_geodesic_conserves_its_spatial_momentum(derived):
     assert np.abs(sol.pose(1.0) - gT).max() <= 1e-9
 
 
-def test_h3_cubic_meets_its_data_when_reintegrated_by_solve_ivp(derived):
-    S = sasaki.load_system(derived / "numpy_heis3_cubic.py")
+#: problem -> (its system's family, tensions, the jets matched at T besides W0 and their values)
+H3_PROBLEMS = {
+    "cubic": ("cubic", {}, {}),
+    "cubic_tension": ("cubic_tension", {"eps": 0.7}, {}),
+    "quintic_tension": ("quintic_tension", {"eps1": 0.5, "eps2": 0.8}, {"W1": [0.1, 0.0, -0.2]}),
+    "natural_quintic_tension": ("quintic_tension", {"eps1": 0.5, "eps2": 0.8}, {"W2": [0, 0, 0]}),
+}
+
+
+@pytest.mark.parametrize("problem", sorted(H3_PROBLEMS))
+def test_h3_jet_families_meet_their_data_when_reintegrated_by_solve_ivp(derived, problem):
+    family, tensions, matched = H3_PROBLEMS[problem]
+    S = sasaki.load_system(derived / f"numpy_heis3_{family}.py")
     G = S.group
     g0, gT = G.exp([0.3, 0.1, -0.2]), G.exp([1.0, -0.7, 0.5])
     Om0, OmT = np.array([0.2, 0.0, -0.1]), np.array([0.0, 0.3, 0.1])
-    sol = sasaki.solve_bvp("cubic", 2.0, g0, gT, Om0, OmT, system=S, metric=I_H3,
-                           time_limit=None)
+    W1 = {"W1_T": matched["W1"]} if "W1" in matched else {}
+    sol = sasaki.solve_bvp(problem, 2.0, g0, gT, Om0, OmT, system=S, metric=I_H3,
+                           time_limit=None, **tensions, **W1)
     assert sol.residual <= 1e-10
     E = np.array(H3_BASIS, float)
-    Iinv = np.linalg.inv(I_H3)
+    args = (I_H3, np.linalg.inv(I_H3), *tensions.values())
 
     def f(_, y):
-        out = S.module.rhs(y, I_H3, Iinv)
+        out = S.module.rhs(y, *args)
         out[:9] = (y[:9].reshape(3, 3) @ np.tensordot(y[9:12], E, axes=1)).ravel()
         return out
 
@@ -150,6 +164,9 @@ def test_h3_cubic_meets_its_data_when_reintegrated_by_solve_ivp(derived):
     assert np.abs(sol.y0[9:12] - Om0).max() <= 1e-12
     assert np.abs(end[:9] - gT.ravel()).max() <= 1e-9
     assert np.abs(end[9:12] - OmT).max() <= 1e-9
+    for jet, value in matched.items():
+        k = int(jet[1])
+        assert np.abs(end[9 + 3 * k : 12 + 3 * k] - value).max() <= 1e-9
 
 
 def test_a_basis_whose_span_is_not_closed_is_refused():
