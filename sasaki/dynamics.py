@@ -50,7 +50,7 @@ import numpy as np
 from sasaki import validation
 from sasaki.defaults import STATE_ROTATION_TOL
 from sasaki.errors import InputError
-from sasaki.group import module_group
+from sasaki.group import MatrixGroup, module_group
 from sasaki.layouts import (
     GROUP_OF,
     LAYOUTS,
@@ -217,7 +217,7 @@ class System:
         G = self.group
         for field, off in zip(self.rotations, self._rot_offsets):
             g = y[off : off + G.n_mat].reshape(G.matrix_shape)
-            if self.user:
+            if isinstance(G, MatrixGroup):  # a user's group (System.user)
                 G.element_of(g, name=f"{name}[{field}]")
             else:
                 validation.pose_like(g, key, name=f"{name}[{field}]", tol=STATE_ROTATION_TOL)

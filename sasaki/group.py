@@ -778,5 +778,6 @@ def module_group(module: ModuleType) -> Group:
         return group_of(module.NAME)
     G = module.__dict__.get("_sasaki_group")
     if G is None:
-        G = module._sasaki_group = MatrixGroup(basis, name=str(module.GROUP))
+        G = MatrixGroup(basis, name=str(module.GROUP))
+        module.__dict__["_sasaki_group"] = G  # once per module
     return G

@@ -468,8 +468,8 @@ def _problem(problem: str, group: Any, system: Any) -> tuple[ProblemSpec, Any]:
         system, group = group, None
     if isinstance(system, System) and system.user:
         G = system.group
-        same = isinstance(group, MatrixGroup) and group.matrix_shape == G.matrix_shape \
-            and group.dim == G.dim and bool(np.array_equal(group.basis, G.basis))
+        same = isinstance(group, MatrixGroup) and isinstance(G, MatrixGroup) \
+            and group.matrix_shape == G.matrix_shape and bool(np.array_equal(group.basis, G.basis))
         if group is not None and not same:
             raise InputError(f"group={group!r} is not the group of system {system.name!r} "
                              f"({G.name}, its basis): pass that system alone")
