@@ -13,6 +13,7 @@ emitted as numpy, loaded by ``load_system(path)`` and solved by ``solve_bvp``.
 """
 from __future__ import annotations
 
+import json
 import random
 import re
 import subprocess
@@ -218,3 +219,38 @@ def test_groups_page_user_example_runs(tmp_path):
                          cwd=tmp_path, timeout=300)
     assert run.returncode == 0, run.stderr
     assert "H3 cubic cost" in run.stdout
+
+
+def test_rational_and_float_entries_give_exact_structure_constants():
+    halves = user_algebra((np.array(H3_BASIS, float) * 0.5).tolist(), "halfheis")
+    assert halves.structure[0, 1, 2] == sp.Rational(1, 2)  # [X/2, Y/2] = Z/4 = (Z/2) / 2
+    thirds = user_algebra([[["0", "1/3", "0"], ["0", "0", "0"], ["0", "0", "0"]],
+                           [["0", "0", "0"], ["0", "0", "1/3"], ["0", "0", "0"]],
+                           [["0", "0", "1/3"], ["0", "0", "0"], ["0", "0", "0"]]], "thirds")
+    assert thirds.structure[0, 1, 2] == sp.Rational(1, 3)
+    with pytest.raises(InputError, match="not a rational number"):
+        user_algebra([[["x", "0"], ["0", "0"]]], "bad")
+
+
+def test_the_command_line_writes_loadable_systems(tmp_path):
+    (tmp_path / "h3.json").write_text(json.dumps(H3_BASIS))
+    run = subprocess.run([sys.executable, "-m", "sasaki.derive.lie.user", "--basis",
+                          str(tmp_path / "h3.json"), "--name", "heis3", "--out",
+                          str(tmp_path / "out"), "--families", "geodesic"],
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert [p.name for p in (tmp_path / "out").iterdir()] == ["numpy_heis3_geodesic.py"]
+    S = sasaki.load_system(tmp_path / "out" / "numpy_heis3_geodesic.py")
+    assert S.name == "heis3_geodesic" and S.group.dim == 3
+
+
+def test_rigid_motion_readings_and_files_are_refused_on_a_user_group(derived, tmp_path):
+    S = sasaki.load_system(derived / "numpy_heis3_geodesic.py")
+    sol = sasaki.solve_bvp("geodesic", 1.0, np.eye(3), S.group.exp([0.5, 0.2, 0.1]),
+                           system=S, metric=I_H3, time_limit=None)
+    for read in (sol.R, sol.translation, sol.angular_velocity):
+        with pytest.raises(InputError, match="rigid motion's"):
+            read(0.5)
+    with pytest.raises(InputError, match="cannot be saved"):
+        sol.save(tmp_path / "sol.npz")
+    assert not (tmp_path / "sol.npz").exists()
