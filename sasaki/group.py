@@ -553,6 +553,9 @@ class MatrixGroup:
                              f"matrices is off its span by {off:.1e}: add the missing matrices")
         self._structure = np.transpose(C, (2, 0, 1))  # [k, i, j]
 
+    def __repr__(self) -> str:
+        return f"<MatrixGroup {self._name!r}: dim {self.dim}, {self.matrix_shape} matrices>"
+
     @property
     def name(self) -> str:
         """The group's name."""

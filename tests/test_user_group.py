@@ -254,3 +254,16 @@ def test_rigid_motion_readings_and_files_are_refused_on_a_user_group(derived, tm
     with pytest.raises(InputError, match="cannot be saved"):
         sol.save(tmp_path / "sol.npz")
     assert not (tmp_path / "sol.npz").exists()
+
+
+def test_group_may_be_the_systems_matrix_group_but_no_other(derived):
+    S = sasaki.load_system(derived / "numpy_heis3_geodesic.py")
+    gT = S.group.exp([0.5, 0.2, 0.1])
+    kw = dict(system=S, metric=I_H3, time_limit=None)
+    same = sasaki.solve_bvp("geodesic", 1.0, np.eye(3), gT, group=MatrixGroup(H3_BASIS), **kw)
+    assert same.residual <= 1e-10
+    with pytest.raises(InputError, match="is not the group of system 'heis3_geodesic'"):
+        sasaki.solve_bvp("geodesic", 1.0, np.eye(3), gT,
+                         group=MatrixGroup(np.array(H3_BASIS) * 2.0), **kw)
+    with pytest.raises(InputError, match="is not the group of system"):
+        sasaki.solve_bvp("geodesic", 1.0, np.eye(3), gT, group="SE2", **kw)
