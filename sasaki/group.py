@@ -47,7 +47,8 @@ from sasaki import newton_schulz, se2, se3, so3
 from sasaki.errors import InputError
 from sasaki.layouts import GROUP_OF
 
-__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3", "group_of"]
+__all__ = ["DEFAULT_GROUP", "Group", "MatrixGroup", "SE2", "SE3", "SO3", "group_of",
+           "module_group"]
 
 Array = NDArray[np.float64]
 
@@ -552,6 +553,9 @@ class MatrixGroup:
                              f"matrices is off its span by {off:.1e}: add the missing matrices")
         self._structure = np.transpose(C, (2, 0, 1))  # [k, i, j]
 
+    def __repr__(self) -> str:
+        return f"<MatrixGroup {self._name!r}: dim {self.dim}, {self.matrix_shape} matrices>"
+
     @property
     def name(self) -> str:
         """The group's name."""
@@ -662,6 +666,25 @@ class MatrixGroup:
                              f"{off:.1e}")
         return x
 
+    def element_of(self, value: ArrayLike, name: str = "g") -> Array:
+        """``value`` as a new float64 element, checked: shape :attr:`matrix_shape`, finite,
+        and in the group, its principal logarithm real and in the algebra (:meth:`log`);
+        else an :class:`~sasaki.errors.InputError` naming ``name``."""
+        try:
+            A = np.array(value, dtype=np.float64)
+        except (TypeError, ValueError):
+            A = np.zeros(0)
+        n = self.matrix_shape[0]
+        if A.shape != self.matrix_shape or not np.isfinite(A).all():
+            raise InputError(f"{name} must be a finite ({n}, {n}) matrix of {self.name}, got "
+                             f"{value!r}")
+        try:
+            self.log(A)
+        except (InputError, ValueError, np.linalg.LinAlgError) as exc:
+            raise InputError(f"{name} is not an element of {self.name} with a principal "
+                             f"logarithm ({exc}); pass exp(hat(x)) of a twist x") from None
+        return A
+
     def adjoint(self, g: ArrayLike) -> Array:
         """``Ad_g``, column ``j`` the coordinates of ``g E_j g^{-1}``, ``shape=[..., dim, dim]``."""
         g = self._matrices(g)
@@ -747,3 +770,17 @@ def group_of(system: str) -> Group:
     except KeyError:
         raise InputError(f"unknown system {system!r}: its group is not known; "
                          f"use one of {', '.join(sorted(GROUP_OF))}") from None
+
+
+def module_group(module: ModuleType) -> Group:
+    """The group of a generated numpy module: :func:`group_of` its ``NAME``, or for a
+    user's group (:mod:`sasaki.derive.lie.user`, a module with ``BASIS``) the
+    :class:`MatrixGroup` of that basis, named ``GROUP``, built once per module."""
+    basis = getattr(module, "BASIS", None)
+    if basis is None:
+        return group_of(module.NAME)
+    G = module.__dict__.get("_sasaki_group")
+    if G is None:
+        G = MatrixGroup(basis, name=str(module.GROUP))
+        module.__dict__["_sasaki_group"] = G  # once per module
+    return G
