@@ -39,13 +39,15 @@ from numpy.typing import NDArray
 
 from sasaki import so3
 from sasaki.ocp import collocation as col
+from sasaki.ocp import rigid
 from sasaki.ocp.plant import min_command_transcription
 
 from .flat import euclidean_guess
 from .instance import Instance, frequency
+from .level import curve_states
 from .problems import ProblemSpec
 
-__all__ = ["DirectResult", "HARD_TURNS", "MAX_INTERVALS", "available", "compares",
+__all__ = ["DirectResult", "GROUPS", "HARD_TURNS", "MAX_INTERVALS", "available", "compares",
            "intervals", "looks_hard", "minimise", "transcription"]
 
 Array = NDArray[np.float64]
@@ -88,6 +90,8 @@ _COMMAND_ENDS = {"min_command": "free", "min_command_clamped": "clamped",
 #: the largest constraint violation (and distance of R(T) from R1, rad) of an optimum
 #: whose cost counts as that of a feasible curve (:attr:`DirectResult.feasible`)
 _VERIFIED = 1e-8
+#: the groups the rung transcribes (SE(3): :mod:`sasaki.ocp.rigid`, :func:`_minimise_rigid`)
+GROUPS = ("SO3", "SE3")
 
 
 @functools.cache
@@ -109,7 +113,7 @@ def _nabla_basis(J: Array) -> Array:
 
 
 def _ca_nabla(ca: Any, N: Array, a: Any, b: Any) -> Any:
-    return sum(a[i] * ca.mtimes(ca.DM(N[i]), b) for i in range(3))
+    return sum(a[i] * ca.mtimes(ca.DM(N[i]), b) for i in range(len(N)))
 
 
 def transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
@@ -329,6 +333,29 @@ def _command_states(params: dict, P: col.Transcription, sol: col.Unpacked, t: Ar
     return np.concatenate((R.reshape(-1, 9), W0, W1[0], W2[0], W3[0], W4), axis=1)
 
 
+def _ipopt_options(tol: float, seconds: float) -> dict:
+    """The rung's IPOPT options: ``tol``, at most ``seconds`` of wall time."""
+    return {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
+            "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
+            "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
+
+
+def _usable(stats: dict, sol: Any, miss: str) -> bool:
+    """IPOPT ended at a feasible point inside every chart that meets the end pose (any
+    status: out of time or iterations short of tol too; the shooting Newton judges the
+    guess); else ``False`` with the reason at INFO (``miss``: the end error's words)."""
+    if not (stats["infeasibility"] <= _FEASIBLE and sol.worst_angle < math.pi
+            and sol.end_error <= _FEASIBLE):
+        _log.info("direct rung: IPOPT %s after %d iterations (%.3g s), chart angle %.3g, "
+                  + miss, stats["status"], stats["iterations"], stats["seconds"],
+                  sol.worst_angle, sol.end_error)
+        return False
+    # DEBUG: the ladder's INFO line for the stage follows (one INFO line per stage)
+    _log.debug("direct rung: IPOPT %s after %d iterations (%.3g s) on %d intervals",
+               stats["status"], stats["iterations"], stats["seconds"], stats["intervals"])
+    return True
+
+
 def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
              tol: float = TOL, start: Callable[[Array], Array] | None = None
              ) -> DirectResult | None:
@@ -342,12 +369,17 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
     leaves an interval's chart or misses ``R1``."""
     if spec.name not in _PROBLEMS and spec.name not in _COMMAND_ENDS:
         return None
-    if spec.group != "SO3":
-        _log.info("direct rung skipped: its collocation is on SO(3) only, not %s", spec.group)
+    if spec.group not in GROUPS:
+        _log.info("direct rung skipped: its collocation is on %s only, not %s",
+                  " and ".join(GROUPS), spec.group)
         return None
     if not available():
         _log.info("direct rung skipped: CasADi is not importable (pip install 'casadi>=3.6')")
         return None
+    if spec.group != "SO3":
+        if spec.name in _COMMAND_ENDS:
+            return None
+        return _minimise_rigid(spec, params, inst, M, seconds, tol, start)
     N = intervals(spec, params, inst, M)
     if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
         _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
@@ -358,28 +390,144 @@ def minimise(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: f
         guess = _curve_start(spec, params, start or _flat_curve(spec, params, inst))
     else:
         guess = _flat_start(spec, params, inst)
-    opts = {"tol": tol, "acceptable_tol": 1e-6, "print_level": 0, "sb": "yes",
-            "max_iter": _MAX_ITER, "mumps_pivot_order": 0, "mumps_scaling": 0,
-            "mumps_permuting_scaling": 0, "max_wall_time": min(max(seconds, 1e-3), 1e6)}
+    opts = _ipopt_options(tol, seconds)
     try:
         x, cost, sl, stats = col.run_ipopt(col.casadi_module(), P, guess, opts)
     except RuntimeError as e:  # CasADi's own failures (an evaluation error, say)
         _log.info("direct rung: CasADi failed: %s", e)
         return None
     sol = col.unpack(P, x, sl)
-    # any status with a feasible point (out of time or iterations short of tol too):
-    # the shooting Newton judges the guess
-    if not (stats["infeasibility"] <= _FEASIBLE and sol.worst_angle < math.pi
-            and sol.end_error <= _FEASIBLE):
-        _log.info("direct rung: IPOPT %s after %d iterations (%.3g s), chart angle %.3g, "
-                  "R(T) off by %.3g rad", stats["status"], stats["iterations"],
-                  stats["seconds"], sol.worst_angle, sol.end_error)
+    if not _usable(stats, sol, "R(T) off by %.3g rad"):
         return None
-    # DEBUG: the ladder's INFO line for the stage follows (one INFO line per stage)
-    _log.debug("direct rung: IPOPT %s after %d iterations (%.3g s) on %d intervals",
-              stats["status"], stats["iterations"], stats["seconds"], N)
     if spec.name in _COMMAND_ENDS:
         return DirectResult(lambda t: _command_states(params, P, sol, t), cost, stats,
                             sol.end_error)
     J = np.asarray(params["J"], float)
     return DirectResult(lambda t: _states(spec, J, P, sol, t), cost, stats, sol.end_error)
+
+
+# ---------------------------------------------------------------------------
+# SE(3): the same functionals in the metric I (sasaki.ocp.rigid's transcription)
+# ---------------------------------------------------------------------------
+def group_nabla_basis(G: Any, I: Array) -> Array:  # noqa: E741
+    """``N[i][:, j] = nabla_{e_i} e_j`` of the left-invariant metric ``I`` on ``G``'s
+    algebra, shape (d, d, d): ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I
+    a))`` (``generated/equations_se3.md``), bilinear, so ``nabla_a b = sum_i a_i N[i]
+    b``."""
+    E, Iinv = np.eye(G.dim), np.linalg.inv(I)
+    ads = [np.asarray(G.ad(e), float) for e in E]
+    N = np.empty((G.dim, G.dim, G.dim))
+    for i in range(G.dim):
+        for j in range(G.dim):
+            N[i][:, j] = 0.5 * (ads[i] @ E[j] - Iinv @ (ads[i].T @ I @ E[j] + ads[j].T @ I @ E[i]))
+    return N
+
+
+def rigid_transcription(spec: ProblemSpec, params: dict, inst: Instance, N: int,
+                        degree: int = DEGREE) -> rigid.RigidTranscription:
+    """The collocation problem of ``spec``'s functional on SE(3) (module docstring, the
+    metric ``I`` in place of ``J``) with ``inst``'s data (poses and twists) on ``N``
+    intervals."""
+    p, d = spec.order // 2, spec.dim
+    I = np.asarray(params["I"], float)  # noqa: E741
+    Nb, w = group_nabla_basis(spec.G, I), spec.cost_weights(params)
+
+    def jets(v: Any, u: Any) -> list:
+        return [v[d * k : d * k + d] for k in range(p)] + [u]
+
+    def rhs(ca: Any, v: Any, u: Any) -> Any:
+        W = jets(v, u)
+        return ca.vertcat(*(W[k + 1] - _ca_nabla(ca, Nb, W[0], W[k]) for k in range(p)))
+
+    def lagrangian(ca: Any, v: Any, u: Any) -> Any:
+        W, Id = jets(v, u), ca.DM(I)
+        return 0.5 * sum(wk * ca.dot(W[k], ca.mtimes(Id, W[k])) for k, wk in enumerate(w) if wk)
+
+    free = np.full(d, np.nan)
+    v0, v1 = [inst.Om0], [inst.Om1]
+    if p == 2:
+        v0.append(inst.jets0.get("W1", free))
+        v1.append(inst.jetsT.get("W1", free))
+    return rigid.RigidTranscription(inst.T, inst.R0, inst.R1, N, col.Gauss.of_degree(degree),
+                                    d * p, d, rhs, lagrangian, np.concatenate(v0),
+                                    np.concatenate(v1))
+
+
+def _rigid_start(spec: ProblemSpec, params: dict, inst: Instance,
+                 curve: Callable[[Array], Array] | None) -> rigid.RigidGuess:
+    """The SE(3) NLP's initial point: ``curve(t) -> states`` (its pose and jets; those it
+    lacks zero), else the flat guess in the group's log chart."""
+    p, d, nm, G = spec.order // 2, spec.dim, spec.n_mat, spec.G
+
+    def guess(t: Array) -> tuple[Array, Array, Array]:
+        if curve is None:
+            x, W = euclidean_guess(spec, params, inst.T, inst.X, inst.Om0, inst.Om1,
+                                   *inst.guess_jets(), t)
+            g = np.array([G.compose(inst.R0, G.exp(xi)) for xi in x])
+        else:
+            Y = curve_states(curve, t, sizes=(d, nm))
+            k = min(p + 1, (Y.shape[1] - nm) // d)
+            W = np.zeros((len(t), p + 1, d))
+            W[:, :k] = Y[:, nm : nm + d * k].reshape(len(t), k, d)
+            g = Y[:, :nm].reshape(len(t), 4, 4)
+        return g, W[:, :p].reshape(len(t), d * p), W[:, p]
+
+    return guess
+
+
+def rigid_states(spec: ProblemSpec, Nb: Array, P: rigid.RigidTranscription,
+                 sol: rigid.RigidUnpacked, t: Array) -> Array:
+    """The states ``(m, 16 + 6 (order + 1))`` of the SE(3) optimum at ``t``: the pose
+    row-major, the jets of the polynomials and ``W_{p+1} .. W_order`` the covariant
+    derivatives of the control polynomial (:func:`_states`, ``nabla`` of ``Nb``,
+    :func:`group_nabla_basis`)."""
+    p, d, c, h = spec.order // 2, spec.dim, P.col.c, P.h
+    t = np.clip(np.atleast_1d(np.asarray(t, float)), 0.0, P.T)
+    k = np.minimum((t / h).astype(int), P.N - 1)
+    s = t / h - k
+    Dx, Du = col.differentiation_matrix(c), col.differentiation_matrix(c[1:])
+    g, _, _ = rigid.evaluate(P, sol, t)
+    out = np.empty((len(t), spec.n_mat + d * (spec.order + 1)))
+    out[:, : spec.n_mat] = g.reshape(len(t), -1)
+    for kk in np.unique(k):
+        m = k == kk
+        Lx, Lu = col.lagrange(c, s[m]), col.lagrange(c[1:], s[m])
+        X, U = sol.X[kk][:, 6:], sol.U[kk]
+        W0, W0dot = Lx @ X[:, :d], Lx @ (Dx @ X[:, :d]) / h
+        u = [Lu @ U, Lu @ (Du @ U) / h, Lu @ (Du @ (Du @ U)) / h**2]
+        jets = [Lx @ X[:, d * j : d * j + d] for j in range(p)] + [u[0]]
+        nab = np.einsum("mi,ijk->mjk", W0, Nb)
+        if spec.order > p:
+            jets.append(u[1] + np.einsum("mjk,mk->mj", nab, u[0]))
+        if spec.order > p + 1:
+            nab_dot = np.einsum("mi,ijk->mjk", W0dot, Nb)
+            jets.append(u[2] + np.einsum("mjk,mk->mj", nab_dot, u[0])
+                        + 2.0 * np.einsum("mjk,mk->mj", nab, u[1])
+                        + np.einsum("mjk,mkl,ml->mj", nab, nab, u[0]))
+        out[m, spec.n_mat :] = np.concatenate(jets[: spec.order + 1], axis=1)
+    return out
+
+
+def _minimise_rigid(spec: ProblemSpec, params: dict, inst: Instance, M: int, seconds: float,
+                    tol: float, start: Callable[[Array], Array] | None) -> DirectResult | None:
+    """:func:`minimise` on SE(3): the same intervals, options and acceptance, from
+    ``start`` (the product first guess or the user's curve) when given, else the flat
+    guess; the end error the larger of ``R(T)``'s angle (rad) and ``p(T)``'s (m)."""
+    N = intervals(spec, params, inst, M)
+    if N > MAX_INTERVALS or seconds < _SECONDS_PER_INTERVAL * N:
+        _log.info("direct rung skipped: %d intervals (at most %d) in %.3g s", N,
+                  MAX_INTERVALS, seconds)
+        return None
+    P = rigid_transcription(spec, params, inst, N)
+    opts = _ipopt_options(tol, seconds)
+    try:
+        x, cost, sl, stats = rigid.run_ipopt(col.casadi_module(), P,
+                                             _rigid_start(spec, params, inst, start), opts)
+    except RuntimeError as e:
+        _log.info("direct rung: CasADi failed: %s", e)
+        return None
+    sol = rigid.unpack(P, x, sl)
+    if not _usable(stats, sol, "g(T) off by %.3g (rad, m)"):
+        return None
+    Nb = group_nabla_basis(spec.G, np.asarray(params["I"], float))
+    return DirectResult(lambda t: rigid_states(spec, Nb, P, sol, t), cost, stats, sol.end_error)

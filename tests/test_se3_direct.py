@@ -1,0 +1,110 @@
+"""The direct rung on SE(3) (:mod:`sasaki.ocp.rigid`, :func:`sasaki.bvp.direct.minimise`).
+
+On a block-diagonal metric ``diag(J, m 1)`` every family's functional on SE(3) splits
+into SO(3)'s with ``J`` and ``m`` times the Euclidean one of the position
+(:mod:`sasaki.bvp.product`): the cubic's exact solution is the SO(3) shooting
+solution (RKMK8, ``|F| <= 1e-12``) for the rotation and the cubic Hermite polynomial
+for the position, both independent of the collocation.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sasaki import so3
+from sasaki.bvp import direct, solve_bvp
+from sasaki.bvp.instance import Instance
+from sasaki.bvp.problems import get_problem
+from sasaki.ocp import collocation as col
+from sasaki.ocp import rigid
+
+pytest.importorskip("casadi")
+
+J = np.diag([1.0, 1.6, 2.3])
+MASS = 1.7
+T = 2.0
+R0, R1 = so3.exp([0.1, 0.2, -0.3]), so3.exp([0.9, -0.4, 0.5])
+P0, P1 = np.array([0.1, 0.0, 0.2]), np.array([1.0, -0.5, 0.7])
+OM0, OM1 = np.array([0.3, -0.2, 0.5]), np.array([-0.1, 0.4, 0.2])
+V0, V1 = np.array([0.2, 0.1, 0.0]), np.array([0.0, 0.3, -0.2])
+
+
+def _pose(R, p):
+    g = np.eye(4)
+    g[:3, :3], g[:3, 3] = R, p
+    return g
+
+
+def _hermite(t):
+    """The Euclidean cubic ``p'''' = 0`` with ``p`` and ``p' = R v`` given at both ends:
+    ``(p, p', p'')`` at ``t``, each (n, 3)."""
+    a0, a1 = R0 @ V0, R1 @ V1
+    # p(t) = P0 + a0 t + c2 t^2 + c3 t^3 from the two end conditions at T
+    c2 = (3.0 * (P1 - P0) - T * (2.0 * a0 + a1)) / T**2
+    c3 = (2.0 * (P0 - P1) + T * (a0 + a1)) / T**3
+    t = np.asarray(t, float)[:, None]
+    return (P0 + a0 * t + c2 * t**2 + c3 * t**3, a0 + 2.0 * c2 * t + 3.0 * c3 * t**2,
+            2.0 * c2 + 6.0 * c3 * t)
+
+
+@pytest.fixture(scope="module")
+def decoupled():
+    """The exact solution of the block-diagonal SE(3) cubic: the SO(3) solve and the
+    Hermite cubic, and its cost ``1/2 int |W1|_I^2`` (SO(3)'s plus ``m/2 int |p''|^2``,
+    the latter exact by 3-point Gauss on a quadratic integrand)."""
+    rot = solve_bvp("cubic", T, R0, R1, OM0, OM1, J=J, tol=1e-12)
+    x, w = np.polynomial.legendre.leggauss(3)
+    acc = _hermite(0.5 * T * (x + 1.0))[2]
+    cost = rot.cost + 0.5 * MASS * 0.5 * T * float(w @ np.sum(acc**2, axis=1))
+    return rot, cost
+
+
+def _optimum(N, degree):
+    spec = get_problem("cubic", "SE3")
+    I = np.zeros((6, 6))  # noqa: E741
+    I[:3, :3], I[3:, 3:] = J, MASS * np.eye(3)
+    params = {"I": I, "Iinv": np.linalg.inv(I)}
+    inst = Instance(spec, T, _pose(R0, P0), _pose(R1, P1), np.r_[OM0, V0], np.r_[OM1, V1],
+                    None, None)
+    P = direct.rigid_transcription(spec, params, inst, N, degree=degree)
+    x, cost, idx, stats = rigid.run_ipopt(col.casadi_module(), P,
+                                          direct._rigid_start(spec, params, inst, None),
+                                          {"tol": 1e-12, "print_level": 0, "sb": "yes"})
+    assert stats["status"] == "Solve_Succeeded", stats
+    return rigid.unpack(P, x, idx), cost
+
+
+def _node_error(sol, rot, N):
+    """The largest error at the nodes: rotation (rad), position, and twist."""
+    t = np.linspace(0.0, T, N + 1)
+    p, dp, _ = _hermite(t)
+    g = sol.g_nodes
+    eR = max(float(so3.distance(g[i, :3, :3], rot.R(t[i]))) for i in range(N + 1))
+    W0 = np.array([rot(s)[9:12] for s in t])
+    # the body velocity of the position: R^T p'
+    v = np.einsum("nji,nj->ni", g[:, :3, :3], dp)
+    return max(eR, float(np.max(np.abs(g[:, :3, 3] - p))),
+               float(np.max(np.abs(sol.v[:, :3] - W0))), float(np.max(np.abs(sol.v[:, 3:6] - v))))
+
+
+@pytest.mark.parametrize("degree", [2, 3])
+def test_block_diagonal_optimum_is_the_decoupled_solution_with_order_2d(decoupled, degree):
+    """Gauss collocation of degree ``d`` converges with order ``2 d`` at the nodes (the
+    Gauss Runge-Kutta method, symplectic: its discrete optimality system is Gauss on
+    the Euler-Lagrange equations); a wrong connection, chart or cost converges to
+    another curve, a wrong collocation with a lower order."""
+    rot, cost = decoupled
+    errs, costs = [], []
+    for N in (4, 8):
+        sol, c = _optimum(N, degree)
+        errs.append(_node_error(sol, rot, N))
+        costs.append(abs(c - cost))
+    order, cost_order = math.log2(errs[0] / errs[1]), math.log2(costs[0] / costs[1])
+    # measured orders 3.9 (d = 2) and 5.9 (d = 3), both for the nodes and the cost
+    assert order >= 2 * degree - 0.5 and cost_order >= 2 * degree - 0.5, (errs, costs)
+    # measured 1.9e-5 (d = 2) and 9.2e-8 (d = 3) on 8 intervals, the cost 1.7e-5 and
+    # 6.1e-8 relative
+    assert errs[1] <= {2: 4e-5, 3: 2e-7}[degree], errs
+    assert costs[1] <= {2: 4e-5, 3: 2e-7}[degree] * cost, (costs, cost)
