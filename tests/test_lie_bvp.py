@@ -346,7 +346,8 @@ def test_the_direct_rung_is_skipped_on_another_group_with_its_reason():
     assert walk(ctx, (Direct(early=True), Direct(early=False)), Rung.at(ctx, 1),
                 records) is None
     assert [r.stage.value for r in records] == ["direct"]
-    assert records[0].note == "skipped: the collocation of the direct rung is on SO(3) only"
+    assert records[0].note == ("skipped: the collocation of the direct rung is on SO(3) and "
+                               "SE(3) only")
     assert not records[0].ok and "(skipped: the collocation" in str(records[0])
 
 

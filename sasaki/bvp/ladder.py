@@ -194,7 +194,9 @@ class Direct:
     ``share`` of the remaining time (the rest is the shooting's); later rungs hand
     the same optimum to their segments.  A feasible optimum's cost bounds the
     answer's (:mod:`sasaki.bvp.select`).  Without CasADi the step does nothing (one
-    INFO line).
+    INFO line).  On SE(3) the collocation is :mod:`sasaki.ocp.rigid`'s, from the
+    ``initial`` curve (the product first guess unless the user gave one), and the
+    record's note gives the optimum's cost; on SE(2) the step is skipped with a note.
     """
 
     early: bool
@@ -210,10 +212,10 @@ class Direct:
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         st = ctx.state
-        if ctx.spec.group != "SO3":
+        if ctx.spec.group not in direct.GROUPS:
             st.tried_direct = True
-            _log.info("direct rung skipped: %s", _DIRECT_SO3_ONLY)
-            return Outcome(None, rung, rung.M, rung.n, note=f"skipped: {_DIRECT_SO3_ONLY}")
+            _log.info("direct rung skipped: %s", _DIRECT_GROUPS_ONLY)
+            return Outcome(None, rung, rung.M, rung.n, note=f"skipped: {_DIRECT_GROUPS_ONLY}")
         if not st.tried_direct:
             st.tried_direct = True
             st.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
@@ -238,7 +240,7 @@ class Direct:
                     select.see(ctx, finer.cost / ctx.K**2, "the refined direct optimum")
                 st.optimum = finer
                 res, M, n = self._from(ctx, rung, finer.curve, command)
-        return Outcome(_solved(res), rung, M, n)
+        return Outcome(_solved(res), rung, M, n, note=_optimum_note(ctx))
 
     @staticmethod
     def _from(ctx: Context, rung: Rung, curve, command: bool) -> tuple[LevelResult, int, int]:
@@ -257,9 +259,19 @@ class Direct:
         return res, M, n
 
 
-#: why the direct rung does not run on another group: its transcription
-#: (sasaki.ocp.collocation) is Gauss-Legendre collocation with quaternion nodes
-_DIRECT_SO3_ONLY = "the collocation of the direct rung is on SO(3) only"
+def _optimum_note(ctx: Context) -> str:
+    """The record's note on a group other than SO(3): the optimum's cost (the jet
+    problems' records carry no cost, :func:`sasaki.bvp.select.offer`) and grid; SO(3)'s
+    records stay as they were."""
+    opt = ctx.state.optimum
+    if ctx.spec.group == "SO3" or opt is None:
+        return ""
+    return f"optimum cost {opt.cost:.10g} on {opt.stats['intervals']} intervals"
+
+
+#: why the direct rung does not run on another group: its transcriptions
+#: (sasaki.ocp.collocation, sasaki.ocp.rigid) have quaternion nodes, SE(2) has none yet
+_DIRECT_GROUPS_ONLY = "the collocation of the direct rung is on SO(3) and SE(3) only"
 
 
 def _command_attempts(ctx: Context, rung: Rung, curve) -> tuple[tuple[int, int], ...]:
