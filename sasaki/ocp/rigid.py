@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .. import so3
 from . import collocation as col
+from .collocation import Expr, Gauss
 
 __all__ = ["RigidGuess", "RigidTranscription", "RigidUnpacked", "build_nlp", "evaluate",
            "run_ipopt", "sx_quat_rotate", "unpack"]
@@ -84,11 +85,11 @@ class RigidTranscription:
     g0: Array
     g1: Array
     N: int
-    col: col.Gauss
+    col: Gauss
     nv: int
     nu: int
-    rhs: col.Expr
-    lagrangian: col.Expr
+    rhs: Expr
+    lagrangian: Expr
     v0: Array
     v1: Array
 
