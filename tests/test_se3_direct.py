@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import math
 
+import battery
 import numpy as np
 import pytest
 
 from sasaki import so3
-from sasaki.bvp import direct, solve_bvp
+from sasaki.bvp import Stage, direct, solve_bvp
 from sasaki.bvp.instance import Instance
 from sasaki.bvp.problems import get_problem
 from sasaki.ocp import collocation as col
@@ -108,3 +109,32 @@ def test_block_diagonal_optimum_is_the_decoupled_solution_with_order_2d(decouple
     # 6.1e-8 relative
     assert errs[1] <= {2: 4e-5, 3: 2e-7}[degree], errs
     assert costs[1] <= {2: 4e-5, 3: 2e-7}[degree] * cost, (costs, cost)
+
+
+# SE(3) battery problems (seed 2026) the ladder failed on within 20 s CPU before the
+# direct rung ran on SE(3), and solves with it (at the direct rung, in 9.7, 3.9 and
+# 6.3 s CPU): tests/battery.py --group SE3 --seed 2026 --count 10 --cpu
+RESCUED = [(0, "cubic"), (1, "natural_quintic_tension"), (4, "quintic_tension")]
+
+
+@pytest.mark.parametrize(("index", "problem"), RESCUED)
+def test_the_direct_rung_solves_se3_battery_failures(monkeypatch, index, problem):
+    """Newton from the product first guess, then the direct rung (the ladder's steps
+    without the continuations, so that no time limit decides): the rung's optimum
+    starts the Newton that solves to 1e-10, the solution re-integrates to the data
+    (``battery.check_se3``), and the rung's record gives the optimum's cost, the
+    solution's to the collocation's accuracy."""
+    import sasaki.bvp.solve as solve_module
+    from sasaki.bvp.ladder import Direct, FromGuess
+
+    steps = (FromGuess(Stage.NEWTON), Direct(early=True), Direct(early=False))
+    monkeypatch.setattr(solve_module, "ladder", lambda continuation=True: steps)
+    d, kw = battery.problem_se3(2026, index, problem)
+    sol = solve_bvp(problem, **d, **kw, time_limit=None)
+    battery.check_se3(sol, d)
+    assert [r.stage for r in sol.stages] == [Stage.NEWTON, Stage.DIRECT], sol.stages
+    assert not sol.stages[0].ok and sol.stages[1].ok
+    note = sol.stages[1].note
+    assert note.startswith("optimum cost "), note
+    optimum = float(note.split()[2])
+    assert abs(optimum - sol.cost) <= 1e-6 * sol.cost, (optimum, sol.cost)
