@@ -112,9 +112,9 @@ def test_block_diagonal_optimum_is_the_decoupled_solution_with_order_2d(decouple
 
 
 # SE(3) battery problems (seed 2026) the ladder failed on within 20 s CPU before the
-# direct rung ran on SE(3), and solves with it (at the direct rung, in 9.7, 3.9 and
-# 6.3 s CPU): tests/battery.py --group SE3 --seed 2026 --count 10 --cpu
-RESCUED = [(0, "cubic"), (1, "natural_quintic_tension"), (4, "quintic_tension")]
+# direct rung ran on SE(3), and solves with it (at the direct rung, its third step, in
+# 8.4, 9.2 and 6.8 s CPU): tests/battery.py --group SE3 --seed 2026 --count 10 --cpu
+RESCUED = [(0, "cubic"), (3, "quintic_tension"), (4, "quintic_tension")]
 
 
 @pytest.mark.parametrize(("index", "problem"), RESCUED)

@@ -62,6 +62,11 @@ DEGREE = 5
 #: intervals) and 0.25 (168) gave optima Newton polished, IPOPT in 18 s and 8 s;
 #: 0.125 (84) gave one outside Newton's basin (|F| 76)
 _PER_RADIAN = 0.25
+#: the same on SE(3), whose frequency (the metric's eigenvalue ratio, up to 80 in the
+#: battery) overestimates the optimum's rates more: seed 2026 #0 cubic_tension (T
+#: lambda = 1550 rad) took 41 s CPU on 388 intervals and 8 s on 196, Newton converging
+#: from both optima; at 0.125 the battery's rescues take 5 to 27 s CPU
+_PER_RADIAN_RIGID = 0.125
 #: intervals per shooting segment at least (h <= 0.25 s on the default 2 s segments):
 #: on the paper's data and four easy battery problems the optimum is then within
 #: 3e-6 of the shooting solution (R, W0 .. W_p) and 3e-11 in cost, against 7e-5 and
@@ -158,7 +163,8 @@ def intervals(spec: ProblemSpec, params: dict, inst: Instance, M: int) -> int:
     shooting solution it starts (tests/test_bvp_direct.py), and that Newton's
     basin is wide.  On easy data the floor of 8 intervals per segment rules.
     """
-    per = max(_MIN_PER_SEGMENT, math.ceil(_PER_RADIAN * _turns(spec, params, inst, M) / M))
+    rate = _PER_RADIAN if spec.group == "SO3" else _PER_RADIAN_RIGID
+    per = max(_MIN_PER_SEGMENT, math.ceil(rate * _turns(spec, params, inst, M) / M))
     return per * M
 
 

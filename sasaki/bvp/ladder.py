@@ -190,7 +190,10 @@ class Direct:
     (:func:`~sasaki.bvp.direct.looks_hard`), else only to the others (a later
     place in the ladder); for the minimum-command problems, which compare every
     solution with the direct route's (:func:`~sasaki.bvp.direct.compares`), always
-    early, from the ``initial`` curve when given.  IPOPT runs once per solve, with
+    early, from the ``initial`` curve when given.  On groups other than SO(3) always
+    early too: there the continuations that follow it failed where the rung solved
+    (SE(3) battery, seed 2026: the rung solved 16 of 40 problems, 0.8 to 9.7 s CPU,
+    4 of them failures within 20 s without it).  IPOPT runs once per solve, with
     ``share`` of the remaining time (the rest is the shooting's); later rungs hand
     the same optimum to their segments.  A feasible optimum's cost bounds the
     answer's (:mod:`sasaki.bvp.select`).  Without CasADi the step does nothing (one
@@ -206,7 +209,7 @@ class Direct:
     stage: Stage = Stage.DIRECT
 
     def applies(self, ctx: Context, rung: Rung) -> bool:
-        if direct.compares(ctx.spec):
+        if direct.compares(ctx.spec) or ctx.spec.group != "SO3":
             return self.early
         return direct.looks_hard(ctx.spec, ctx.params, ctx.full, rung.M) == self.early
 
