@@ -24,6 +24,13 @@ jets at the shooting nodes start the multiple-shooting Newton
 (:class:`sasaki.bvp.ladder.Direct`), so the answer is the shooting solution
 with all its checks.  The higher jets ``W_{p+1} ..`` at the nodes are the
 covariant derivatives of the control polynomial.
+
+On SE(3) the same functionals in the metric ``I`` (twists ``(omega, v)``, the
+connection ``nabla_a b = 1/2 ([a, b] - I^-1 (ad_a^T I b + ad_b^T I a))`` from the
+group's ``ad``, :func:`group_nabla_basis`) are transcribed by
+:mod:`sasaki.ocp.rigid` (quaternion and position at the nodes) and started from
+the solve's ``initial`` curve, the product first guess (:mod:`sasaki.bvp.product`);
+:func:`rigid_transcription`, :func:`rigid_states`.  On SE(2) the rung does nothing.
 """
 from __future__ import annotations
 
