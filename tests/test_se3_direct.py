@@ -138,3 +138,21 @@ def test_the_direct_rung_solves_se3_battery_failures(monkeypatch, index, problem
     assert note.startswith("optimum cost "), note
     optimum = float(note.split()[2])
     assert abs(optimum - sol.cost) <= 1e-6 * sol.cost, (optimum, sol.cost)
+
+
+def test_the_connection_basis_is_the_closed_form_connection():
+    """``group_nabla_basis`` against two other implementations: SO(3)'s closed form
+    (``so3.nabla_matrix``) with ``I = J``, and on SE(3) ``nabla_W W = -I^-1 ad_W^T I W``
+    (Euler-Poincare's, ``sasaki.spline.lie.self_nabla``)."""
+    from sasaki.group import SE3, SO3
+    from sasaki.spline.lie import self_nabla
+
+    Nso = direct.group_nabla_basis(SO3(), J)
+    assert np.allclose(Nso, [so3.nabla_matrix(J, e) for e in np.eye(3)], rtol=0, atol=1e-14)
+    rng = np.random.default_rng(5)
+    A = rng.normal(size=(6, 6))
+    I = A @ A.T + np.eye(6)  # noqa: E741
+    W = rng.normal(size=(4, 6))
+    N = direct.group_nabla_basis(SE3(), I)
+    mine = np.einsum("mi,ijk,mk->mj", W, N, W)
+    assert np.allclose(mine, self_nabla(SE3(), I, W), rtol=1e-12, atol=1e-12)

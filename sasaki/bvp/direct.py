@@ -55,7 +55,8 @@ from .level import curve_states
 from .problems import ProblemSpec
 
 __all__ = ["DirectResult", "GROUPS", "HARD_TURNS", "MAX_INTERVALS", "available", "compares",
-           "intervals", "looks_hard", "minimise", "transcription"]
+           "group_nabla_basis", "intervals", "looks_hard", "minimise", "rigid_states",
+           "rigid_transcription", "transcription"]
 
 Array = NDArray[np.float64]
 _log = logging.getLogger("sasaki.bvp")
