@@ -193,11 +193,16 @@ class Direct:
     (:func:`~sasaki.bvp.direct.looks_hard`), else only to the others (a later
     place in the ladder); for the minimum-command problems, which compare every
     solution with the direct route's (:func:`~sasaki.bvp.direct.compares`), always
-    early, from the ``initial`` curve when given.  IPOPT runs once per solve, with
+    early, from the ``initial`` curve when given.  On groups other than SO(3) always
+    early too: there the continuations that follow it failed where the rung solved
+    (SE(3) battery, seed 2026: the rung solved 16 of 40 problems, 0.8 to 9.7 s CPU,
+    4 of them failures within 20 s without it).  IPOPT runs once per solve, with
     ``share`` of the remaining time (the rest is the shooting's); later rungs hand
     the same optimum to their segments.  A feasible optimum's cost bounds the
     answer's (:mod:`sasaki.bvp.select`).  Without CasADi the step does nothing (one
-    INFO line).
+    INFO line).  On SE(3) the collocation is :mod:`sasaki.ocp.rigid`'s, from the
+    ``initial`` curve (the product first guess unless the user gave one), and the
+    record's note gives the optimum's cost; on SE(2) the step is skipped with a note.
     """
 
     early: bool
@@ -207,16 +212,16 @@ class Direct:
     stage: Stage = Stage.DIRECT
 
     def applies(self, ctx: Context, rung: Rung) -> bool:
-        if direct.compares(ctx.spec):
+        if direct.compares(ctx.spec) or ctx.spec.group != "SO3":
             return self.early
         return direct.looks_hard(ctx.spec, ctx.params, ctx.full, rung.M) == self.early
 
     def run(self, ctx: Context, rung: Rung) -> Outcome:
         st = ctx.state
-        if ctx.spec.group != "SO3":
+        if ctx.spec.group not in direct.GROUPS:
             st.tried_direct = True
-            _log.info("direct rung skipped: %s", _DIRECT_SO3_ONLY)
-            return Outcome(None, rung, rung.M, rung.n, note=f"skipped: {_DIRECT_SO3_ONLY}")
+            _log.info("direct rung skipped: %s", _DIRECT_GROUPS_ONLY)
+            return Outcome(None, rung, rung.M, rung.n, note=f"skipped: {_DIRECT_GROUPS_ONLY}")
         if not st.tried_direct:
             st.tried_direct = True
             st.optimum = direct.minimise(ctx.spec, ctx.params, ctx.full, rung.M,
@@ -238,7 +243,7 @@ class Direct:
             # every attempt failed from the optimum: once per solve, the attempts from
             # the optimum on _REFINE times the intervals
             res, M, n = self._from(ctx, rung, st.optimum.curve, command)
-        return Outcome(_solved(res), rung, M, n)
+        return Outcome(_solved(res), rung, M, n, note=_optimum_note(ctx))
 
     def _refine(self, ctx: Context, rung: Rung) -> bool:
         """Once per solve, IPOPT again from the optimum on ``_REFINE`` times the
@@ -274,11 +279,21 @@ class Direct:
         return res, M, n
 
 
+def _optimum_note(ctx: Context) -> str:
+    """The record's note on a group other than SO(3): the optimum's cost (the jet
+    problems' records carry no cost, :func:`sasaki.bvp.select.offer`) and grid; SO(3)'s
+    records stay as they were."""
+    opt = ctx.state.optimum
+    if ctx.spec.group == "SO3" or opt is None:
+        return ""
+    return f"optimum cost {opt.cost:.10g} on {opt.stats['intervals']} intervals"
+
+
 #: the name of the direct route's optimum as a cost ceiling (sasaki.bvp.select)
 _DIRECT_OPTIMUM = "the direct route's optimum"
-#: why the direct rung does not run on another group: its transcription
-#: (sasaki.ocp.collocation) is Gauss-Legendre collocation with quaternion nodes
-_DIRECT_SO3_ONLY = "the collocation of the direct rung is on SO(3) only"
+#: why the direct rung does not run on another group: its transcriptions
+#: (sasaki.ocp.collocation, sasaki.ocp.rigid) have quaternion nodes, SE(2) has none yet
+_DIRECT_GROUPS_ONLY = "the collocation of the direct rung is on SO(3) and SE(3) only"
 
 
 def _short_factor(ctx: Context, rung: Rung, curve) -> int:
