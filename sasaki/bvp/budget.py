@@ -263,15 +263,17 @@ class TimeBudget:
     def expired(self) -> bool:
         return time.perf_counter() >= self.end
 
-    def check(self, cost: float = 0.0) -> None:
+    def check(self, cost: float = 0.0) -> float:
         """Raise :class:`BudgetSpent` once the deadline has passed, or when work of
-        ``cost`` seconds started now would end after it."""
+        ``cost`` seconds started now would end after it; else the seconds left (one
+        reading of the clock: a caller that sizes its work by them reads no other)."""
         left = self.end - time.perf_counter()
         if left <= 0.0:
             raise BudgetSpent(f"time limit of {self.seconds:g} s spent")
         if cost > left:
             raise BudgetSpent(f"a residual estimated at {cost:.3g} s would outlast the "
                               f"time limit of {self.seconds:g} s")
+        return left
 
 
 def memory_bytes(M: int, n: int, N: int, NT: int) -> float:
@@ -311,8 +313,9 @@ def c_iterations(budget: TimeBudget, M: int, n: int, NT: int, max_iter: int) -> 
     ``n`` steps that fit the remaining budget (each a Jacobian and a full line
     search); raises :class:`BudgetSpent` when not even one does."""
     one = _newton_seconds(M, n, NT)
-    budget.check(one)
-    left = budget.remaining()
+    # the seconds left from the same reading as the check: a second reading could fall
+    # past the deadline and still be granted an iteration
+    left = budget.check(one)
     if math.isinf(left):
         return max_iter
     return max(1, min(max_iter, int(left / one)))
