@@ -68,13 +68,16 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f}"
 
 
-def run(iters: int = ITERS) -> list[tuple[str, float, str, str]]:
-    """``(name, value, unit, note)`` rows: ns per rhs of each, and the ratio."""
+def run(iters: int = ITERS, directory=None) -> list[tuple[str, float, str, str]]:
+    """``(name, value, unit, note)`` rows: ns per rhs of each, and the ratio.
+
+    ``directory``: where ``c_se3_cubic.c`` is (default: the generated package).
+    """
     from sasaki.backends import generated_dir
     from sasaki.backends.build import build_shared
 
     harness = _HARNESS % {
-        "generated": (Path(generated_dir()) / f"c_{NAME}.c").read_text(),
+        "generated": (Path(directory or generated_dir()) / f"c_{NAME}.c").read_text(),
         "handwritten": (HERE / "handwritten" / f"{NAME}.c").read_text(),
     }
     lib = ctypes.CDLL(str(build_shared(harness, "bench_handwritten")))

@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "a39233f38afcd93690ab1a1839f1c56508cc3a4e1b83cd488ddd61ddc07a29e5"
+#define SASAKI_SOURCE_SHA256 "4d45c94b9e1355f694405693cbb3f3068787abc0003db4348cecdf7a42060c57"
 
 #define N 12
 #define NT 6
@@ -69,25 +69,21 @@ static void eval_rhs(const double* restrict y, const double* restrict P, double*
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
-    const double x0 = 2*_Ib0_2;
-    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
-    const double x1 = 2*_Ib0_1;
-    const double _adI0_0 = -W0_1*x0 + 2*W0_2*_Ib0_1;
-    const double x2 = (1.0/2.0)*_adI0_0;
-    const double _adI0_1 = W0_0*x0;
-    const double x3 = (1.0/2.0)*_adI0_1;
-    const double _adI0_2 = -W0_0*x1;
-    const double x4 = (1.0/2.0)*_adI0_2;
-    const double _br2_0 = 0;
-    const double _nab0_0 = -Iinv_00*x2 - Iinv_01*x3 - Iinv_02*x4 + (1.0/2.0)*_br2_0;
-    const double x13 = -_nab0_0;
-    const double _br2_1 = 0;
-    const double _nab0_1 = -Iinv_01*x2 - Iinv_11*x3 - Iinv_12*x4 + (1.0/2.0)*_br2_1;
-    const double x14 = -_nab0_1;
-    const double _br2_2 = 0;
-    const double _nab0_2 = -Iinv_02*x2 - Iinv_12*x3 - Iinv_22*x4 + (1.0/2.0)*_br2_2;
-    const double x15 = -_nab0_2;
+    const double x0 = I_01*W0_0;
+    const double x1 = I_12*W0_2;
+    const double x2 = I_02*W0_0;
+    const double x3 = I_12*W0_1;
+    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
+    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
+    const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
+    const double _adI0_1 = W0_0*_Ib0_2;
+    const double _adI0_2 = -W0_0*_Ib0_1;
+    const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
+    const double x5 = -_nab2_0;
+    const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
+    const double x6 = -_nab2_1;
+    const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
+    const double x7 = -_nab2_2;
     out[0] = W0_0*g_1;
     out[1] = -W0_0*g_0;
     out[2] = W0_1*g_0 + W0_2*g_1;
@@ -97,9 +93,9 @@ static void eval_rhs(const double* restrict y, const double* restrict P, double*
     out[6] = W0_0*g_7;
     out[7] = -W0_0*g_6;
     out[8] = W0_1*g_6 + W0_2*g_7;
-    out[9] = x13;
-    out[10] = x14;
-    out[11] = x15;
+    out[9] = x5;
+    out[10] = x6;
+    out[11] = x7;
 }
 
 void se2_geodesic_rhs_p(const double* y, const double* P, double* out) { eval_rhs(y, P, out); }
@@ -134,56 +130,45 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
-    const double x0 = 2*_Ib0_2;
-    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
-    const double x1 = 2*_Ib0_1;
-    const double x5 = 2*W0_1;
-    const double x6 = 2*W0_0;
-    const double x7 = (1.0/2.0)*Iinv_00;
-    const double x8 = (1.0/2.0)*Iinv_01;
-    const double x9 = (1.0/2.0)*Iinv_02;
-    const double x10 = (1.0/2.0)*Iinv_11;
-    const double x11 = (1.0/2.0)*Iinv_12;
-    const double x12 = (1.0/2.0)*Iinv_22;
-    const double x16 = -W0_0;
-    const double _d__Ib0_1__W0_0 = I_01;
-    const double _d__Ib0_2__W0_0 = I_02;
-    const double _d__adI0_0__W0_0 = 2*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x5;
-    const double _d__adI0_1__W0_0 = _d__Ib0_2__W0_0*x6 + x0;
-    const double _d__adI0_2__W0_0 = -_d__Ib0_1__W0_0*x6 - x1;
-    const double _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x7 - _d__adI0_1__W0_0*x8 - _d__adI0_2__W0_0*x9;
-    const double x17 = -_d__nab0_0__W0_0;
-    const double _d__Ib0_1__W0_1 = I_11;
-    const double _d__Ib0_2__W0_1 = I_12;
-    const double _d__adI0_0__W0_1 = 2*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x5 - x0;
-    const double _d__adI0_1__W0_1 = _d__Ib0_2__W0_1*x6;
-    const double _d__adI0_2__W0_1 = -_d__Ib0_1__W0_1*x6;
-    const double _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x7 - _d__adI0_1__W0_1*x8 - _d__adI0_2__W0_1*x9;
-    const double x18 = -_d__nab0_0__W0_1;
-    const double _d__Ib0_1__W0_2 = I_12;
-    const double _d__Ib0_2__W0_2 = I_22;
-    const double _d__adI0_0__W0_2 = 2*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x5 + x1;
-    const double _d__adI0_1__W0_2 = _d__Ib0_2__W0_2*x6;
-    const double _d__adI0_2__W0_2 = -_d__Ib0_1__W0_2*x6;
-    const double _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x7 - _d__adI0_1__W0_2*x8 - _d__adI0_2__W0_2*x9;
-    const double x19 = -_d__nab0_0__W0_2;
-    const double _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x8 - _d__adI0_1__W0_0*x10 - _d__adI0_2__W0_0*x11;
-    const double x20 = -_d__nab0_1__W0_0;
-    const double _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x8 - _d__adI0_1__W0_1*x10 - _d__adI0_2__W0_1*x11;
-    const double x21 = -_d__nab0_1__W0_1;
-    const double _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x8 - _d__adI0_1__W0_2*x10 - _d__adI0_2__W0_2*x11;
-    const double x22 = -_d__nab0_1__W0_2;
-    const double _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x9 - _d__adI0_1__W0_0*x11 - _d__adI0_2__W0_0*x12;
-    const double x23 = -_d__nab0_2__W0_0;
-    const double _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x9 - _d__adI0_1__W0_1*x11 - _d__adI0_2__W0_1*x12;
-    const double x24 = -_d__nab0_2__W0_1;
-    const double _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x9 - _d__adI0_1__W0_2*x11 - _d__adI0_2__W0_2*x12;
-    const double x25 = -_d__nab0_2__W0_2;
+    const double x0 = I_01*W0_0;
+    const double x1 = I_12*W0_2;
+    const double x2 = I_02*W0_0;
+    const double x3 = I_12*W0_1;
+    const double x4 = I_12*W0_0;
+    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
+    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
+    const double x8 = -W0_0;
+    const double _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1;
+    const double _d__adI0_1__W0_0 = _Ib0_2 + x2;
+    const double _d__adI0_2__W0_0 = -_Ib0_1 - x0;
+    const double _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0;
+    const double x9 = -_d__nab2_0__W0_0;
+    const double _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3;
+    const double _d__adI0_1__W0_1 = x4;
+    const double _d__adI0_2__W0_1 = -I_11*W0_0;
+    const double _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1;
+    const double x10 = -_d__nab2_0__W0_1;
+    const double _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1;
+    const double _d__adI0_1__W0_2 = I_22*W0_0;
+    const double _d__adI0_2__W0_2 = -x4;
+    const double _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2;
+    const double x11 = -_d__nab2_0__W0_2;
+    const double _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0;
+    const double x12 = -_d__nab2_1__W0_0;
+    const double _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1;
+    const double x13 = -_d__nab2_1__W0_1;
+    const double _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2;
+    const double x14 = -_d__nab2_1__W0_2;
+    const double _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0;
+    const double x15 = -_d__nab2_2__W0_0;
+    const double _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1;
+    const double x16 = -_d__nab2_2__W0_1;
+    const double _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2;
+    const double x17 = -_d__nab2_2__W0_2;
     memset(out, 0, sizeof(double) * 144);
     out[1] = W0_0;
     out[9] = g_1;
-    out[12] = x16;
+    out[12] = x8;
     out[21] = -g_0;
     out[24] = W0_1;
     out[25] = W0_2;
@@ -191,7 +176,7 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     out[35] = g_1;
     out[40] = W0_0;
     out[45] = g_4;
-    out[51] = x16;
+    out[51] = x8;
     out[57] = -g_3;
     out[63] = W0_1;
     out[64] = W0_2;
@@ -199,21 +184,21 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     out[71] = g_4;
     out[79] = W0_0;
     out[81] = g_7;
-    out[90] = x16;
+    out[90] = x8;
     out[93] = -g_6;
     out[102] = W0_1;
     out[103] = W0_2;
     out[106] = g_6;
     out[107] = g_7;
-    out[117] = x17;
-    out[118] = x18;
-    out[119] = x19;
-    out[129] = x20;
-    out[130] = x21;
-    out[131] = x22;
-    out[141] = x23;
-    out[142] = x24;
-    out[143] = x25;
+    out[117] = x9;
+    out[118] = x10;
+    out[119] = x11;
+    out[129] = x12;
+    out[130] = x13;
+    out[131] = x14;
+    out[141] = x15;
+    out[142] = x16;
+    out[143] = x17;
 }
 
 void se2_geodesic_jac_p(const double* y, const double* P, double* out) { eval_jac(y, P, out); }
@@ -242,31 +227,27 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
-    const double x0 = 2*_Ib0_2;
-    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
-    const double x1 = 2*_Ib0_1;
-    const double _adI0_0 = -W0_1*x0 + 2*W0_2*_Ib0_1;
-    const double x2 = (1.0/2.0)*_adI0_0;
-    const double _adI0_1 = W0_0*x0;
-    const double x3 = (1.0/2.0)*_adI0_1;
-    const double _adI0_2 = -W0_0*x1;
-    const double x4 = (1.0/2.0)*_adI0_2;
-    const double _br2_0 = 0;
-    const double _nab0_0 = -Iinv_00*x2 - Iinv_01*x3 - Iinv_02*x4 + (1.0/2.0)*_br2_0;
-    const double x13 = -_nab0_0;
-    const double _br2_1 = 0;
-    const double _nab0_1 = -Iinv_01*x2 - Iinv_11*x3 - Iinv_12*x4 + (1.0/2.0)*_br2_1;
-    const double x14 = -_nab0_1;
-    const double _br2_2 = 0;
-    const double _nab0_2 = -Iinv_02*x2 - Iinv_12*x3 - Iinv_22*x4 + (1.0/2.0)*_br2_2;
-    const double x15 = -_nab0_2;
+    const double x0 = I_01*W0_0;
+    const double x1 = I_12*W0_2;
+    const double x2 = I_02*W0_0;
+    const double x3 = I_12*W0_1;
+    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
+    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
+    const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
+    const double _adI0_1 = W0_0*_Ib0_2;
+    const double _adI0_2 = -W0_0*_Ib0_1;
+    const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
+    const double x5 = -_nab2_0;
+    const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
+    const double x6 = -_nab2_1;
+    const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
+    const double x7 = -_nab2_2;
     out[0] = W0_0;
     out[1] = W0_1;
     out[2] = W0_2;
-    out[3] = x13;
-    out[4] = x14;
-    out[5] = x15;
+    out[3] = x5;
+    out[4] = x6;
+    out[5] = x7;
 }
 
 void se2_geodesic_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }
@@ -278,81 +259,21 @@ void se2_geodesic_stage_batch_p(long m, const double* y, const double* P, double
         eval_stage(y + i * N, P, out + i * 6);
 }
 
-/* stage_jac: 6 x 6, row-major, 12 structural nonzeros */
+/* stage_jac: 6 x 6, row-major, 12 structural nonzeros: the stage map
+ * reads no entry of g (left invariance), so this is a block of jac
+ * and constants, copied from eval_jac (one copy of the derivative chain) */
+static const int STAGE_JAC_SRC[9] = { 117, 118, 119, 129, 130, 131, 141, 142, 143 };
+static const int STAGE_JAC_DST[9] = { 21, 22, 23, 27, 28, 29, 33, 34, 35 };
 static void eval_stage_jac(const double* restrict y, const double* restrict P, double* restrict out)
 {
-    const double W0_0 = y[9];
-    const double W0_1 = y[10];
-    const double W0_2 = y[11];
-    const double I_01 = P[1];
-    const double I_02 = P[2];
-    const double I_11 = P[4];
-    const double I_12 = P[5];
-    const double I_22 = P[8];
-    const double Iinv_00 = P[9];
-    const double Iinv_01 = P[10];
-    const double Iinv_02 = P[11];
-    const double Iinv_11 = P[13];
-    const double Iinv_12 = P[14];
-    const double Iinv_22 = P[17];
-    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
-    const double x0 = 2*_Ib0_2;
-    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
-    const double x1 = 2*_Ib0_1;
-    const double x5 = 2*W0_1;
-    const double x6 = 2*W0_0;
-    const double x7 = (1.0/2.0)*Iinv_00;
-    const double x8 = (1.0/2.0)*Iinv_01;
-    const double x9 = (1.0/2.0)*Iinv_02;
-    const double x10 = (1.0/2.0)*Iinv_11;
-    const double x11 = (1.0/2.0)*Iinv_12;
-    const double x12 = (1.0/2.0)*Iinv_22;
-    const double _d__Ib0_1__W0_0 = I_01;
-    const double _d__Ib0_2__W0_0 = I_02;
-    const double _d__adI0_0__W0_0 = 2*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x5;
-    const double _d__adI0_1__W0_0 = _d__Ib0_2__W0_0*x6 + x0;
-    const double _d__adI0_2__W0_0 = -_d__Ib0_1__W0_0*x6 - x1;
-    const double _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x7 - _d__adI0_1__W0_0*x8 - _d__adI0_2__W0_0*x9;
-    const double x17 = -_d__nab0_0__W0_0;
-    const double _d__Ib0_1__W0_1 = I_11;
-    const double _d__Ib0_2__W0_1 = I_12;
-    const double _d__adI0_0__W0_1 = 2*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x5 - x0;
-    const double _d__adI0_1__W0_1 = _d__Ib0_2__W0_1*x6;
-    const double _d__adI0_2__W0_1 = -_d__Ib0_1__W0_1*x6;
-    const double _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x7 - _d__adI0_1__W0_1*x8 - _d__adI0_2__W0_1*x9;
-    const double x18 = -_d__nab0_0__W0_1;
-    const double _d__Ib0_1__W0_2 = I_12;
-    const double _d__Ib0_2__W0_2 = I_22;
-    const double _d__adI0_0__W0_2 = 2*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x5 + x1;
-    const double _d__adI0_1__W0_2 = _d__Ib0_2__W0_2*x6;
-    const double _d__adI0_2__W0_2 = -_d__Ib0_1__W0_2*x6;
-    const double _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x7 - _d__adI0_1__W0_2*x8 - _d__adI0_2__W0_2*x9;
-    const double x19 = -_d__nab0_0__W0_2;
-    const double _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x8 - _d__adI0_1__W0_0*x10 - _d__adI0_2__W0_0*x11;
-    const double x20 = -_d__nab0_1__W0_0;
-    const double _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x8 - _d__adI0_1__W0_1*x10 - _d__adI0_2__W0_1*x11;
-    const double x21 = -_d__nab0_1__W0_1;
-    const double _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x8 - _d__adI0_1__W0_2*x10 - _d__adI0_2__W0_2*x11;
-    const double x22 = -_d__nab0_1__W0_2;
-    const double _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x9 - _d__adI0_1__W0_0*x11 - _d__adI0_2__W0_0*x12;
-    const double x23 = -_d__nab0_2__W0_0;
-    const double _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x9 - _d__adI0_1__W0_1*x11 - _d__adI0_2__W0_1*x12;
-    const double x24 = -_d__nab0_2__W0_1;
-    const double _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x9 - _d__adI0_1__W0_2*x11 - _d__adI0_2__W0_2*x12;
-    const double x25 = -_d__nab0_2__W0_2;
+    double full[N * N];
+    eval_jac(y, P, full);
     memset(out, 0, sizeof(double) * 36);
+    for (int i = 0; i < 9; ++i)
+        out[STAGE_JAC_DST[i]] = full[STAGE_JAC_SRC[i]];
     out[3] = 1;
     out[10] = 1;
     out[17] = 1;
-    out[21] = x17;
-    out[22] = x18;
-    out[23] = x19;
-    out[27] = x20;
-    out[28] = x21;
-    out[29] = x22;
-    out[33] = x23;
-    out[34] = x24;
-    out[35] = x25;
 }
 
 void se2_geodesic_stage_jac_p(const double* y, const double* P, double* out) { eval_stage_jac(y, P, out); }

@@ -96,38 +96,29 @@ def _rhs_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    x0 = 2.0*_Ib0_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    del x0, x1
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    del x2, x3
+    _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    x1 = 2.0*_Ib0_1
-    _adI0_0 = -W0_1*x0 + 2.0*W0_2*_Ib0_1
+    _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
-    x2 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = W0_0*x0
-    del x0
-    x3 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = -W0_0*x1
-    del x1
-    x4 = (0.5)*_adI0_2
-    del _adI0_2
-    _br2_0 = 0.0
-    _nab0_0 = -Iinv_00*x2 - Iinv_01*x3 - Iinv_02*x4 + (0.5)*_br2_0
-    del _br2_0
-    x13 = -_nab0_0
-    del _nab0_0
-    _br2_1 = 0.0
-    _nab0_1 = -Iinv_01*x2 - Iinv_11*x3 - Iinv_12*x4 + (0.5)*_br2_1
-    del _br2_1
-    x14 = -_nab0_1
-    del _nab0_1
-    _br2_2 = 0.0
-    _nab0_2 = -Iinv_02*x2 - Iinv_12*x3 - Iinv_22*x4 + (0.5)*_br2_2
-    del x2, x3, x4, _br2_2
-    x15 = -_nab0_2
-    del _nab0_2
+    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
+    x5 = -_nab2_0
+    del _nab2_0
+    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
+    x6 = -_nab2_1
+    del _nab2_1
+    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
+    del _adI0_0, _adI0_1, _adI0_2
+    x7 = -_nab2_2
+    del _nab2_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -138,9 +129,9 @@ def _rhs_core(y, I, Iinv):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
-        x13,
-        x14,
-        x15,
+        x5,
+        x6,
+        x7,
     )
 
 
@@ -174,80 +165,62 @@ def _jac_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    x0 = 2.0*_Ib0_2
-    del _Ib0_2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    x1 = 2.0*_Ib0_1
-    del _Ib0_1
-    x5 = 2.0*W0_1
-    x6 = 2.0*W0_0
-    x7 = (0.5)*Iinv_00
-    x8 = (0.5)*Iinv_01
-    x9 = (0.5)*Iinv_02
-    x10 = (0.5)*Iinv_11
-    x11 = (0.5)*Iinv_12
-    x12 = (0.5)*Iinv_22
-    x16 = -W0_0
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    _d__adI0_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x5
-    _d__adI0_1__W0_0 = _d__Ib0_2__W0_0*x6 + x0
-    del _d__Ib0_2__W0_0
-    _d__adI0_2__W0_0 = -_d__Ib0_1__W0_0*x6 - x1
-    del _d__Ib0_1__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x7 - _d__adI0_1__W0_0*x8 - _d__adI0_2__W0_0*x9
-    x17 = -_d__nab0_0__W0_0
-    del _d__nab0_0__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    _d__adI0_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x5 - x0
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_12*W0_0
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    x8 = -W0_0
+    _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1
+    _d__adI0_1__W0_0 = _Ib0_2 + x2
+    del x2
+    _d__adI0_2__W0_0 = -_Ib0_1 - x0
     del x0
-    _d__adI0_1__W0_1 = _d__Ib0_2__W0_1*x6
-    del _d__Ib0_2__W0_1
-    _d__adI0_2__W0_1 = -_d__Ib0_1__W0_1*x6
-    del _d__Ib0_1__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x7 - _d__adI0_1__W0_1*x8 - _d__adI0_2__W0_1*x9
-    x18 = -_d__nab0_0__W0_1
-    del _d__nab0_0__W0_1
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    _d__adI0_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x5 + x1
-    del x1, x5
-    _d__adI0_1__W0_2 = _d__Ib0_2__W0_2*x6
-    del _d__Ib0_2__W0_2
-    _d__adI0_2__W0_2 = -_d__Ib0_1__W0_2*x6
-    del x6, _d__Ib0_1__W0_2
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x7 - _d__adI0_1__W0_2*x8 - _d__adI0_2__W0_2*x9
-    del x7
-    x19 = -_d__nab0_0__W0_2
-    del _d__nab0_0__W0_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x8 - _d__adI0_1__W0_0*x10 - _d__adI0_2__W0_0*x11
-    x20 = -_d__nab0_1__W0_0
-    del _d__nab0_1__W0_0
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x8 - _d__adI0_1__W0_1*x10 - _d__adI0_2__W0_1*x11
-    x21 = -_d__nab0_1__W0_1
-    del _d__nab0_1__W0_1
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x8 - _d__adI0_1__W0_2*x10 - _d__adI0_2__W0_2*x11
-    del x8, x10
-    x22 = -_d__nab0_1__W0_2
-    del _d__nab0_1__W0_2
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x9 - _d__adI0_1__W0_0*x11 - _d__adI0_2__W0_0*x12
+    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x9 = -_d__nab2_0__W0_0
+    del _d__nab2_0__W0_0
+    _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3
+    del x3, _Ib0_2
+    _d__adI0_1__W0_1 = x4
+    _d__adI0_2__W0_1 = -I_11*W0_0
+    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x10 = -_d__nab2_0__W0_1
+    del _d__nab2_0__W0_1
+    _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1
+    del x1, _Ib0_1
+    _d__adI0_1__W0_2 = I_22*W0_0
+    _d__adI0_2__W0_2 = -x4
+    del x4
+    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x11 = -_d__nab2_0__W0_2
+    del _d__nab2_0__W0_2
+    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
+    x12 = -_d__nab2_1__W0_0
+    del _d__nab2_1__W0_0
+    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x13 = -_d__nab2_1__W0_1
+    del _d__nab2_1__W0_1
+    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
+    x14 = -_d__nab2_1__W0_2
+    del _d__nab2_1__W0_2
+    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x23 = -_d__nab0_2__W0_0
-    del _d__nab0_2__W0_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x9 - _d__adI0_1__W0_1*x11 - _d__adI0_2__W0_1*x12
+    x15 = -_d__nab2_2__W0_0
+    del _d__nab2_2__W0_0
+    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x24 = -_d__nab0_2__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x9 - _d__adI0_1__W0_2*x11 - _d__adI0_2__W0_2*x12
-    del x9, x11, x12, _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x25 = -_d__nab0_2__W0_2
-    del _d__nab0_2__W0_2
+    x16 = -_d__nab2_2__W0_1
+    del _d__nab2_2__W0_1
+    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x17 = -_d__nab2_2__W0_2
+    del _d__nab2_2__W0_2
     return (
         W0_0,
         g_1,
-        x16,
+        x8,
         -g_0,
         W0_1,
         W0_2,
@@ -255,7 +228,7 @@ def _jac_core(y, I, Iinv):
         g_1,
         W0_0,
         g_4,
-        x16,
+        x8,
         -g_3,
         W0_1,
         W0_2,
@@ -263,21 +236,21 @@ def _jac_core(y, I, Iinv):
         g_4,
         W0_0,
         g_7,
-        x16,
+        x8,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
+        x9,
+        x10,
+        x11,
+        x12,
+        x13,
+        x14,
+        x15,
+        x16,
         x17,
-        x18,
-        x19,
-        x20,
-        x21,
-        x22,
-        x23,
-        x24,
-        x25,
     )
 
 
@@ -304,45 +277,36 @@ def _stage_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    x0 = 2.0*_Ib0_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    del x0, x1
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    del x2, x3
+    _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    x1 = 2.0*_Ib0_1
-    _adI0_0 = -W0_1*x0 + 2.0*W0_2*_Ib0_1
+    _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
-    x2 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = W0_0*x0
-    del x0
-    x3 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = -W0_0*x1
-    del x1
-    x4 = (0.5)*_adI0_2
-    del _adI0_2
-    _br2_0 = 0.0
-    _nab0_0 = -Iinv_00*x2 - Iinv_01*x3 - Iinv_02*x4 + (0.5)*_br2_0
-    del _br2_0
-    x13 = -_nab0_0
-    del _nab0_0
-    _br2_1 = 0.0
-    _nab0_1 = -Iinv_01*x2 - Iinv_11*x3 - Iinv_12*x4 + (0.5)*_br2_1
-    del _br2_1
-    x14 = -_nab0_1
-    del _nab0_1
-    _br2_2 = 0.0
-    _nab0_2 = -Iinv_02*x2 - Iinv_12*x3 - Iinv_22*x4 + (0.5)*_br2_2
-    del x2, x3, x4, _br2_2
-    x15 = -_nab0_2
-    del _nab0_2
+    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
+    x5 = -_nab2_0
+    del _nab2_0
+    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
+    x6 = -_nab2_1
+    del _nab2_1
+    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
+    del _adI0_0, _adI0_1, _adI0_2
+    x7 = -_nab2_2
+    del _nab2_2
     return (
         W0_0,
         W0_1,
         W0_2,
-        x13,
-        x14,
-        x15,
+        x5,
+        x6,
+        x7,
     )
 
 
@@ -370,88 +334,70 @@ def _stage_jac_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    x0 = 2.0*_Ib0_2
-    del _Ib0_2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    x1 = 2.0*_Ib0_1
-    del _Ib0_1
-    x5 = 2.0*W0_1
-    x6 = 2.0*W0_0
-    x7 = (0.5)*Iinv_00
-    x8 = (0.5)*Iinv_01
-    x9 = (0.5)*Iinv_02
-    x10 = (0.5)*Iinv_11
-    x11 = (0.5)*Iinv_12
-    x12 = (0.5)*Iinv_22
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    _d__adI0_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x5
-    _d__adI0_1__W0_0 = _d__Ib0_2__W0_0*x6 + x0
-    del _d__Ib0_2__W0_0
-    _d__adI0_2__W0_0 = -_d__Ib0_1__W0_0*x6 - x1
-    del _d__Ib0_1__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x7 - _d__adI0_1__W0_0*x8 - _d__adI0_2__W0_0*x9
-    x17 = -_d__nab0_0__W0_0
-    del _d__nab0_0__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    _d__adI0_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x5 - x0
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_12*W0_0
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1
+    _d__adI0_1__W0_0 = _Ib0_2 + x2
+    del x2
+    _d__adI0_2__W0_0 = -_Ib0_1 - x0
     del x0
-    _d__adI0_1__W0_1 = _d__Ib0_2__W0_1*x6
-    del _d__Ib0_2__W0_1
-    _d__adI0_2__W0_1 = -_d__Ib0_1__W0_1*x6
-    del _d__Ib0_1__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x7 - _d__adI0_1__W0_1*x8 - _d__adI0_2__W0_1*x9
-    x18 = -_d__nab0_0__W0_1
-    del _d__nab0_0__W0_1
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    _d__adI0_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x5 + x1
-    del x1, x5
-    _d__adI0_1__W0_2 = _d__Ib0_2__W0_2*x6
-    del _d__Ib0_2__W0_2
-    _d__adI0_2__W0_2 = -_d__Ib0_1__W0_2*x6
-    del x6, _d__Ib0_1__W0_2
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x7 - _d__adI0_1__W0_2*x8 - _d__adI0_2__W0_2*x9
-    del x7
-    x19 = -_d__nab0_0__W0_2
-    del _d__nab0_0__W0_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x8 - _d__adI0_1__W0_0*x10 - _d__adI0_2__W0_0*x11
-    x20 = -_d__nab0_1__W0_0
-    del _d__nab0_1__W0_0
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x8 - _d__adI0_1__W0_1*x10 - _d__adI0_2__W0_1*x11
-    x21 = -_d__nab0_1__W0_1
-    del _d__nab0_1__W0_1
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x8 - _d__adI0_1__W0_2*x10 - _d__adI0_2__W0_2*x11
-    del x8, x10
-    x22 = -_d__nab0_1__W0_2
-    del _d__nab0_1__W0_2
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x9 - _d__adI0_1__W0_0*x11 - _d__adI0_2__W0_0*x12
+    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x9 = -_d__nab2_0__W0_0
+    del _d__nab2_0__W0_0
+    _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3
+    del x3, _Ib0_2
+    _d__adI0_1__W0_1 = x4
+    _d__adI0_2__W0_1 = -I_11*W0_0
+    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x10 = -_d__nab2_0__W0_1
+    del _d__nab2_0__W0_1
+    _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1
+    del x1, _Ib0_1
+    _d__adI0_1__W0_2 = I_22*W0_0
+    _d__adI0_2__W0_2 = -x4
+    del x4
+    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x11 = -_d__nab2_0__W0_2
+    del _d__nab2_0__W0_2
+    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
+    x12 = -_d__nab2_1__W0_0
+    del _d__nab2_1__W0_0
+    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x13 = -_d__nab2_1__W0_1
+    del _d__nab2_1__W0_1
+    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
+    x14 = -_d__nab2_1__W0_2
+    del _d__nab2_1__W0_2
+    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x23 = -_d__nab0_2__W0_0
-    del _d__nab0_2__W0_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x9 - _d__adI0_1__W0_1*x11 - _d__adI0_2__W0_1*x12
+    x15 = -_d__nab2_2__W0_0
+    del _d__nab2_2__W0_0
+    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x24 = -_d__nab0_2__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x9 - _d__adI0_1__W0_2*x11 - _d__adI0_2__W0_2*x12
-    del x9, x11, x12, _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x25 = -_d__nab0_2__W0_2
-    del _d__nab0_2__W0_2
+    x16 = -_d__nab2_2__W0_1
+    del _d__nab2_2__W0_1
+    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x17 = -_d__nab2_2__W0_2
+    del _d__nab2_2__W0_2
     return (
         1.0,
         1.0,
         1.0,
+        x9,
+        x10,
+        x11,
+        x12,
+        x13,
+        x14,
+        x15,
+        x16,
         x17,
-        x18,
-        x19,
-        x20,
-        x21,
-        x22,
-        x23,
-        x24,
-        x25,
     )
 
 

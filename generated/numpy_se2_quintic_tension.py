@@ -110,442 +110,396 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
-    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_01*W3_0
+    x5 = I_12*W3_2
+    x6 = I_02*W3_0
+    x7 = I_12*W3_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    del x0, x1
+    x8 = W3_0*_Ib0_1
+    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1
-    x8 = (0.5)*_adI5_0
-    del _adI5_0
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*_nab0_0
-    del _Ib5_2
-    x9 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*_nab0_0
-    del _Ib5_1
-    x10 = (0.5)*_adI5_2
-    del _adI5_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    del x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    del x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _adI12_0 = -W3_1*_Ib12_2 + W3_2*_Ib12_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
-    x16 = (0.5)*_adI12_0
-    del _adI12_0
-    _adI12_1 = W3_0*_Ib12_2 + _Ib1_2*_nab9_0
-    del _Ib1_2
-    x17 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W3_0*_Ib12_1 - _Ib1_1*_nab9_0
-    del _Ib1_1
-    x18 = (0.5)*_adI12_2
-    del _adI12_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1
-    x19 = (0.5)*_adI17_0
-    del _adI17_0
-    _adI17_1 = W0_0*_Ib17_2 + _Ib0_2*_br16_0
-    del _Ib17_2
-    x20 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 - _Ib0_1*_br16_0
-    del _Ib17_1
-    x21 = (0.5)*_adI17_2
-    del _adI17_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI25_0 = -W1_1*_Ib25_2 + W1_2*_Ib25_1 + _Ib26_1*_nab21_2 - _Ib26_2*_nab21_1
-    x30 = (0.5)*_adI25_0
-    del _adI25_0
-    _adI25_1 = W1_0*_Ib25_2 + _Ib26_2*_nab21_0
-    del _Ib25_2
-    x31 = (0.5)*_adI25_1
-    del _adI25_1
-    _adI25_2 = -W1_0*_Ib25_1 - _Ib26_1*_nab21_0
-    del _Ib25_1
-    x32 = (0.5)*_adI25_2
-    del _adI25_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _adI33_0 = -W2_1*_Ib33_2 + W2_2*_Ib33_1 + _Ib21_1*_nab30_2 - _Ib21_2*_nab30_1
-    x41 = (0.5)*_adI33_0
-    del _adI33_0
-    _adI33_1 = W2_0*_Ib33_2 + _Ib21_2*_nab30_0
-    del _Ib21_2
-    x42 = (0.5)*_adI33_1
-    del _adI33_1
-    _adI33_2 = -W2_0*_Ib33_1 - _Ib21_1*_nab30_0
-    del _Ib21_1
-    x43 = (0.5)*_adI33_2
-    del _adI33_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 + _Ib0_1*_br37_2 - _Ib0_2*_br37_1
-    x44 = (0.5)*_adI38_0
-    del _adI38_0
-    _adI38_1 = W0_0*_Ib38_2 + _Ib0_2*_br37_0
-    del _Ib38_2
-    x45 = (0.5)*_adI38_1
-    del _adI38_1
-    _adI38_2 = -W0_0*_Ib38_1 - _Ib0_1*_br37_0
-    del _Ib38_1
-    x46 = (0.5)*_adI38_2
-    del _adI38_2
-    _adI42_0 = -W0_1*_Ib33_2 + W0_2*_Ib33_1 + _Ib0_1*_nab30_2 - _Ib0_2*_nab30_1
-    x47 = (0.5)*_adI42_0
-    del _adI42_0
-    _adI42_1 = W0_0*_Ib33_2 + _Ib0_2*_nab30_0
-    del _Ib33_2
-    x48 = (0.5)*_adI42_1
-    del _adI42_1
-    _adI42_2 = -W0_0*_Ib33_1 - _Ib0_1*_nab30_0
-    del _Ib33_1
-    x49 = (0.5)*_adI42_2
-    del _adI42_2
-    _adI45_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 + _Ib26_1*_nab9_2 - _Ib26_2*_nab9_1
-    x50 = (0.5)*_adI45_0
-    del _adI45_0
-    _adI45_1 = W1_0*_Ib12_2 + _Ib26_2*_nab9_0
-    del _Ib12_2, _Ib26_2
-    x51 = (0.5)*_adI45_1
-    del _adI45_1
-    _adI45_2 = -W1_0*_Ib12_1 - _Ib26_1*_nab9_0
-    del _Ib12_1, _Ib26_1
-    x52 = (0.5)*_adI45_2
-    del _adI45_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    _adI49_0 = -W0_1*_Ib49_2 + W0_2*_Ib49_1 + _Ib0_1*_br48_2 - _Ib0_2*_br48_1
-    x53 = (0.5)*_adI49_0
-    del _adI49_0
-    _adI49_1 = W0_0*_Ib49_2 + _Ib0_2*_br48_0
-    del _Ib49_2
-    x54 = (0.5)*_adI49_1
-    del _adI49_1
-    _adI49_2 = -W0_0*_Ib49_1 - _Ib0_1*_br48_0
-    del _Ib49_1
-    x55 = (0.5)*_adI49_2
-    del _adI49_2
-    _adI53_0 = x33
-    del x33
-    x56 = (0.5)*_adI53_0
-    del _adI53_0
-    _adI53_1 = x34
+    x10 = -_br3_0
+    _br3_1 = -W0_2*W3_0 + x9
+    del x9
+    x11 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x12 = -_br3_2
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    del x2, x3
+    _Ib1_1 = I_11*W3_1 + x4 + x5
+    del x4, x5
+    _Ib1_2 = I_22*W3_2 + x6 + x7
+    del x6, x7
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - x8
+    del x8
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
+    x13 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
+    x14 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    del _adI0_0, _adI0_1, _adI0_2
+    x15 = (0.5)*_2nab4_2
+    x16 = I_01*x13
+    x17 = I_12*x15
+    x18 = I_02*x13
+    x19 = I_12*x14
+    x20 = W0_0*_Ib0_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = x20
+    del x20
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x21 = I_01*_nab10_0
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x22 = I_12*_nab10_2
+    x23 = I_02*_nab10_0
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x24 = I_12*_nab10_1
+    x25 = I_01*_br3_0
+    x26 = I_12*_br3_2
+    x27 = I_02*_br3_0
+    x28 = I_12*_br3_1
+    x29 = I_01*W2_0
+    x30 = I_12*W2_2
+    x31 = I_02*W2_0
+    x32 = I_12*W2_1
+    x33 = W2_0*_Ib0_2
+    x34 = W0_0*W2_1
+    _br21_0 = 0.0
+    x35 = -_br21_0
+    del _br21_0
+    _br21_1 = W0_0*W2_2 - W0_2*W2_0
+    x36 = -_br21_1
+    del _br21_1
+    _br21_2 = W0_1*W2_0 - x34
     del x34
-    x57 = (0.5)*_adI53_1
-    del _adI53_1
-    _adI53_2 = x35
-    del x35
-    x58 = (0.5)*_adI53_2
-    del _adI53_2
-    _adI55_0 = x22
-    del x22
-    x59 = (0.5)*_adI55_0
-    del _adI55_0
-    _adI55_1 = x23
-    del x23
-    x60 = (0.5)*_adI55_1
-    del _adI55_1
-    _adI55_2 = x24
-    del x24
-    x61 = (0.5)*_adI55_2
-    del _adI55_2
-    _adI58_0 = x0
-    del x0
-    x62 = (0.5)*_adI58_0
-    del _adI58_0
-    _adI58_1 = x1
-    del x1
-    x63 = (0.5)*_adI58_1
-    del _adI58_1
-    _adI58_2 = x2
-    del x2
-    x64 = (0.5)*_adI58_2
-    del _adI58_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI60_0 = -W0_1*_Ib60_2 + W0_2*_Ib60_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    x67 = (0.5)*_adI60_0
-    del _adI60_0
-    _adI60_1 = W0_0*_Ib60_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib60_2
-    x68 = (0.5)*_adI60_1
-    del _adI60_1
-    _adI60_2 = -W0_0*_Ib60_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib60_1
-    x69 = (0.5)*_adI60_2
-    del _adI60_2
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x144 = W1_0 + x100
-    del x100
-    x145 = W1_1 - _nab9_1
-    x146 = W1_2 + x99
-    del x99
-    _nab53_0 = -Iinv_00*x56 - Iinv_01*x57 - Iinv_02*x58 + (0.5)*_br48_0
-    x147 = W2_0 - _nab53_0
-    del _nab53_0
-    _nab53_1 = -Iinv_01*x56 - Iinv_11*x57 - Iinv_12*x58 + (0.5)*_br48_1
-    x148 = W2_1 - _nab53_1
-    del _nab53_1
-    _nab53_2 = -Iinv_02*x56 - Iinv_12*x57 - Iinv_22*x58 + (0.5)*_br48_2
-    del x56, x57, x58
-    x149 = W2_2 - _nab53_2
-    del _nab53_2
-    _br56_0 = 0.0
-    _nab55_0 = -Iinv_00*x59 - Iinv_01*x60 - Iinv_02*x61 + (0.5)*_br56_0
-    del _br56_0
-    x150 = W3_0 - _nab55_0
-    del _nab55_0
-    _br56_1 = -x25
-    del x25
-    _nab55_1 = -Iinv_01*x59 - Iinv_11*x60 - Iinv_12*x61 + (0.5)*_br56_1
-    del _br56_1
-    x151 = W3_1 - _nab55_1
-    del _nab55_1
-    _br56_2 = x26
-    del x26
-    _nab55_2 = -Iinv_02*x59 - Iinv_12*x60 - Iinv_22*x61 + (0.5)*_br56_2
-    del x59, x60, x61, _br56_2
-    x152 = W3_2 - _nab55_2
-    del _nab55_2
-    _nab58_0 = -Iinv_00*x62 - Iinv_01*x63 - Iinv_02*x64 + (0.5)*_br16_0
-    x153 = W4_0 - _nab58_0
-    del _nab58_0
-    _nab58_1 = -Iinv_01*x62 - Iinv_11*x63 - Iinv_12*x64 + (0.5)*_br16_1
-    x154 = W4_1 - _nab58_1
-    del _nab58_1
-    _nab58_2 = -Iinv_02*x62 - Iinv_12*x63 - Iinv_22*x64 + (0.5)*_br16_2
-    del x62, x63, x64
-    x155 = W4_2 - _nab58_2
-    del _nab58_2
-    _br7_0 = 0.0
-    _nab5_0 = -Iinv_00*x8 - Iinv_01*x9 - Iinv_02*x10 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = 0.0
-    _nab12_0 = -Iinv_00*x16 - Iinv_01*x17 - Iinv_02*x18 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = 0.0
-    _nab17_0 = -Iinv_00*x19 - Iinv_01*x20 - Iinv_02*x21 + (0.5)*_br19_0
-    del _br19_0
-    _br28_0 = 0.0
-    _nab25_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 + (0.5)*_br28_0
-    del _br28_0
+    x37 = -_br21_2
+    del _br21_2
+    _Ib19_1 = I_11*W2_1 + x29 + x30
+    del x29, x30
+    _Ib19_2 = I_22*W2_2 + x31 + x32
+    del x31, x32
+    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI19_1 = W0_0*_Ib19_2 + x33
+    del x33
+    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
+    x38 = (0.5)*_2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
+    x39 = (0.5)*_2nab22_1
+    del _2nab22_1
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    del _adI19_0, _adI19_1, _adI19_2
+    x40 = (0.5)*_2nab22_2
+    x41 = I_01*x38
+    x42 = I_12*x40
+    x43 = I_02*x38
+    x44 = I_12*x39
+    x45 = I_01*W1_0
+    x46 = I_12*W1_2
+    x47 = I_02*W1_0
+    x48 = I_12*W1_1
+    x49 = W1_0*_Ib0_1
+    x50 = W0_0*W1_2
+    _br29_0 = 0.0
+    x51 = -_br29_0
+    _br29_1 = -W0_2*W1_0 + x50
+    del x50
+    x52 = -_br29_1
+    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
+    x53 = -_br29_2
+    _Ib24_1 = I_11*W1_1 + x45 + x46
+    del x45, x46
+    _Ib24_2 = I_22*W1_2 + x47 + x48
+    del x47, x48
+    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
+    _adI28_2 = -W0_0*_Ib24_1 - x49
+    del x49
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
+    x54 = (0.5)*_2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
+    x55 = (0.5)*_2nab30_1
+    del _2nab30_1
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    del _adI28_0, _adI28_1, _adI28_2
+    x56 = (0.5)*_2nab30_2
+    x57 = I_01*x54
+    x58 = I_12*x56
+    x59 = I_02*x54
+    x60 = I_12*x55
     _br35_0 = 0.0
-    _nab33_0 = -Iinv_00*x41 - Iinv_01*x42 - Iinv_02*x43 + (0.5)*_br35_0
-    del _br35_0
-    _br40_0 = 0.0
-    _nab38_0 = -Iinv_00*x44 - Iinv_01*x45 - Iinv_02*x46 + (0.5)*_br40_0
-    del _br40_0
-    _br43_0 = 0.0
-    _nab42_0 = -Iinv_00*x47 - Iinv_01*x48 - Iinv_02*x49 + (0.5)*_br43_0
-    del _br43_0
-    _br46_0 = 0.0
-    _nab45_0 = -Iinv_00*x50 - Iinv_01*x51 - Iinv_02*x52 + (0.5)*_br46_0
-    del _br46_0
-    _br51_0 = 0.0
-    _nab49_0 = -Iinv_00*x53 - Iinv_01*x54 - Iinv_02*x55 + (0.5)*_br51_0
-    del _br51_0
-    _top_0 = -W1_0*x65 + W3_0*x66 - _nab12_0 - _nab17_0 - _nab25_0 + _nab33_0 + _nab38_0 + _nab5_0 - x66*(_nab42_0 - _nab45_0 - _nab49_0)
-    del _nab5_0, _nab12_0, _nab17_0, _nab25_0, _nab33_0, _nab38_0, _nab42_0, _nab45_0, _nab49_0
-    _br62_0 = 0.0
-    _nab60_0 = -Iinv_00*x67 - Iinv_01*x68 - Iinv_02*x69 + (0.5)*_br62_0
-    del _br62_0
-    x156 = -_nab60_0 + _top_0
-    del _top_0, _nab60_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    del _nab0_2
-    _nab5_1 = -Iinv_01*x8 - Iinv_11*x9 - Iinv_12*x10 + (0.5)*_br7_1
+    x61 = I_01*_br35_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    x62 = I_12*_br35_2
+    x63 = I_02*_br35_0
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    x64 = I_12*_br35_1
+    x65 = I_01*_br29_0
+    x66 = I_12*_br29_2
+    x67 = I_02*_br29_0
+    x68 = I_12*_br29_1
+    x69 = (eps1*eps1)
+    x70 = (eps2*eps2)
+    x71 = I_01*W4_0
+    x72 = I_12*W4_2
+    x73 = I_02*W4_0
+    x74 = I_12*W4_1
+    _Ib11_2 = I_22*_nab10_2 + x23 + x24
+    del x23, x24
+    _Ib11_1 = I_11*_nab10_1 + x21 + x22
+    del x21, x22
+    x127 = -_nab10_2
+    x128 = -_nab10_0
+    x129 = -_nab10_1
+    _Ib31_2 = I_22*x56 + x59 + x60
+    del x59, x60
+    _Ib31_1 = I_11*x55 + x57 + x58
+    del x57, x58
+    x211 = W1_0 + x128
+    del x128
+    x212 = W1_1 + x129
+    del x129
+    x213 = W1_2 + x127
+    del x127
+    _nab50_0 = x51 + x54
+    del x51
+    x214 = W2_0 - _nab50_0
+    del _nab50_0
+    _nab50_1 = x52 + x55
+    del x52
+    x215 = W2_1 - _nab50_1
+    del _nab50_1
+    _nab50_2 = x53 + x56
+    del x53
+    x216 = W2_2 - _nab50_2
+    del _nab50_2
+    _nab51_0 = x35 + x38
+    del x35
+    x217 = W3_0 - _nab51_0
+    del _nab51_0
+    _nab51_1 = x36 + x39
+    del x36
+    x218 = W3_1 - _nab51_1
+    del _nab51_1
+    _nab51_2 = x37 + x40
+    del x37
+    x219 = W3_2 - _nab51_2
+    del _nab51_2
+    _nab52_0 = x10 + x13
+    del x10
+    x220 = W4_0 - _nab52_0
+    del _nab52_0
+    _nab52_1 = x11 + x14
+    del x11
+    x221 = W4_1 - _nab52_1
+    del _nab52_1
+    _nab52_2 = x12 + x15
+    del x12
+    x222 = W4_2 - _nab52_2
+    del _nab52_2
+    _Ib5_1 = I_11*x14 + x16 + x17
+    del x16, x17
+    _Ib5_2 = I_22*x15 + x18 + x19
+    del x18, x19
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x14
+    del _2nab4_2
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x13
+    del _Ib5_2
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x13
+    del _Ib5_1
+    _br7_0 = 0.0
+    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
+    del _br7_0
+    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
+    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
+    del _Ib1_2
+    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
+    del _Ib1_1
+    _br13_0 = 0.0
+    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
+    del _br13_0
+    _Ib15_1 = -I_11*_br3_1 - x25 - x26
+    del x25, x26
+    _Ib15_2 = -I_22*_br3_2 - x27 - x28
+    del x27, x28
+    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
+    del _Ib15_2
+    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
+    del _Ib15_1
+    _br17_0 = 0.0
+    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
+    del _br17_0
+    _Ib23_1 = I_11*x39 + x41 + x42
+    del x41, x42
+    _Ib23_2 = I_22*x40 + x43 + x44
+    del x43, x44
+    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x39
+    del _2nab22_2
+    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x38
+    del _Ib23_2
+    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x38
+    del _Ib23_1
+    _br26_0 = 0.0
+    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
+    del _br26_0
+    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x55
+    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x54
+    del _Ib19_2
+    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x54
+    del _Ib19_1
+    _br33_0 = 0.0
+    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
+    del _br33_0
+    _Ib36_1 = I_11*_br35_1 + x61 + x62
+    del x61, x62
+    _Ib36_2 = I_22*_br35_2 + x63 + x64
+    del x63, x64
+    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
+    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
+    del _Ib36_2
+    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
+    del _Ib36_1
+    _br38_0 = 0.0
+    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
+    del _br38_0
+    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x55
+    del _2nab30_2
+    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x54
+    del _Ib31_2
+    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x54
+    del _Ib31_1
+    _br41_0 = 0.0
+    _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
+    del _br41_0
+    _adI43_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib24_1*_nab10_2 - _Ib24_2*_nab10_1
+    _adI43_1 = W1_0*_Ib11_2 + _Ib24_2*_nab10_0
+    del _Ib24_2, _Ib11_2
+    _adI43_2 = -W1_0*_Ib11_1 - _Ib24_1*_nab10_0
+    del _Ib24_1, _Ib11_1
+    _br44_0 = 0.0
+    _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
+    del _br44_0
+    _Ib46_1 = -I_11*_br29_1 - x65 - x66
+    del x65, x66
+    _Ib46_2 = -I_22*_br29_2 - x67 - x68
+    del x67, x68
+    _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
+    _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
+    del _Ib46_2
+    _adI46_2 = -W0_0*_Ib46_1 + _Ib0_1*_br29_0
+    del _Ib46_1
+    _br48_0 = 0.0
+    _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
+    del _br48_0
+    _top_0 = -W1_0*x69 + W3_0*x70 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x70*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
+    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
+    _Ib53_1 = I_11*W4_1 + x71 + x72
+    del x71, x72
+    _Ib53_2 = I_22*W4_2 + x73 + x74
+    del x73, x74
+    _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib53_2
+    _adI53_2 = -W0_0*_Ib53_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib53_1
+    _br55_0 = 0.0
+    _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
+    del _br55_0
+    x223 = -0.5*_2nab56_0 + _top_0
+    del _top_0, _2nab56_0
+    _br7_1 = -W0_0*x15 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x15
+    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
     del _br7_1
-    _br14_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
-    _nab12_1 = -Iinv_01*x16 - Iinv_11*x17 - Iinv_12*x18 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    del _br16_2
-    _nab17_1 = -Iinv_01*x19 - Iinv_11*x20 - Iinv_12*x21 + (0.5)*_br19_1
-    del _br19_1
-    _br28_1 = -W1_0*_nab21_2 + W1_2*_nab21_0
-    del _nab21_2
-    _nab25_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 + (0.5)*_br28_1
-    del _br28_1
-    _br35_1 = -W2_0*_nab30_2 + W2_2*_nab30_0
-    _nab33_1 = -Iinv_01*x41 - Iinv_11*x42 - Iinv_12*x43 + (0.5)*_br35_1
-    del _br35_1
-    _br40_1 = W0_0*_br37_2 - W0_2*_br37_0
-    del _br37_2
-    _nab38_1 = -Iinv_01*x44 - Iinv_11*x45 - Iinv_12*x46 + (0.5)*_br40_1
-    del _br40_1
-    _br43_1 = -W0_0*_nab30_2 + W0_2*_nab30_0
-    del _nab30_2
-    _nab42_1 = -Iinv_01*x47 - Iinv_11*x48 - Iinv_12*x49 + (0.5)*_br43_1
-    del _br43_1
-    _br46_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
-    del _nab9_2
-    _nab45_1 = -Iinv_01*x50 - Iinv_11*x51 - Iinv_12*x52 + (0.5)*_br46_1
-    del _br46_1
-    _br51_1 = W0_0*_br48_2 - W0_2*_br48_0
-    del _br48_2
-    _nab49_1 = -Iinv_01*x53 - Iinv_11*x54 - Iinv_12*x55 + (0.5)*_br51_1
-    del _br51_1
-    _top_1 = -W1_1*x65 + W3_1*x66 - _nab12_1 - _nab17_1 - _nab25_1 + _nab33_1 + _nab38_1 + _nab5_1 - x66*(_nab42_1 - _nab45_1 - _nab49_1)
-    del _nab5_1, _nab12_1, _nab17_1, _nab25_1, _nab33_1, _nab38_1, _nab42_1, _nab45_1, _nab49_1
-    _br62_1 = -W0_0*W4_2 + W0_2*W4_0
-    _nab60_1 = -Iinv_01*x67 - Iinv_11*x68 - Iinv_12*x69 + (0.5)*_br62_1
-    del _br62_1
-    x157 = -_nab60_1 + _top_1
-    del _top_1, _nab60_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    del _nab0_1, _nab0_0
-    _nab5_2 = -Iinv_02*x8 - Iinv_12*x9 - Iinv_22*x10 + (0.5)*_br7_2
-    del x8, x9, x10, _br7_2
-    _br14_2 = W3_0*_nab9_1 - W3_1*_nab9_0
-    _nab12_2 = -Iinv_02*x16 - Iinv_12*x17 - Iinv_22*x18 + (0.5)*_br14_2
-    del x16, x17, x18, _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    del _br16_1, _br16_0
-    _nab17_2 = -Iinv_02*x19 - Iinv_12*x20 - Iinv_22*x21 + (0.5)*_br19_2
-    del x19, x20, x21, _br19_2
-    _br28_2 = W1_0*_nab21_1 - W1_1*_nab21_0
-    del _nab21_1, _nab21_0
-    _nab25_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 + (0.5)*_br28_2
-    del x30, x31, x32, _br28_2
-    _br35_2 = W2_0*_nab30_1 - W2_1*_nab30_0
-    _nab33_2 = -Iinv_02*x41 - Iinv_12*x42 - Iinv_22*x43 + (0.5)*_br35_2
-    del x41, x42, x43, _br35_2
-    _br40_2 = -W0_0*_br37_1 + W0_1*_br37_0
-    del _br37_1, _br37_0
-    _nab38_2 = -Iinv_02*x44 - Iinv_12*x45 - Iinv_22*x46 + (0.5)*_br40_2
-    del x44, x45, x46, _br40_2
-    _br43_2 = W0_0*_nab30_1 - W0_1*_nab30_0
-    del _nab30_1, _nab30_0
-    _nab42_2 = -Iinv_02*x47 - Iinv_12*x48 - Iinv_22*x49 + (0.5)*_br43_2
-    del x47, x48, x49, _br43_2
-    _br46_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    del _nab9_1, _nab9_0
-    _nab45_2 = -Iinv_02*x50 - Iinv_12*x51 - Iinv_22*x52 + (0.5)*_br46_2
-    del x50, x51, x52, _br46_2
-    _br51_2 = -W0_0*_br48_1 + W0_1*_br48_0
-    del _br48_1, _br48_0
-    _nab49_2 = -Iinv_02*x53 - Iinv_12*x54 - Iinv_22*x55 + (0.5)*_br51_2
-    del x53, x54, x55, _br51_2
-    _top_2 = -W1_2*x65 + W3_2*x66 - _nab12_2 - _nab17_2 - _nab25_2 + _nab33_2 + _nab38_2 + _nab5_2 - x66*(_nab42_2 - _nab45_2 - _nab49_2)
-    del x65, x66, _nab5_2, _nab12_2, _nab17_2, _nab25_2, _nab33_2, _nab38_2, _nab42_2, _nab45_2, _nab49_2
-    _br62_2 = W0_0*W4_1 - W0_1*W4_0
-    _nab60_2 = -Iinv_02*x67 - Iinv_12*x68 - Iinv_22*x69 + (0.5)*_br62_2
-    del x67, x68, x69, _br62_2
-    x158 = -_nab60_2 + _top_2
-    del _top_2, _nab60_2
+    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
+    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
+    del _br13_1
+    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    del _br3_2
+    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
+    del _br17_1
+    _br26_1 = -W1_0*x40 + (0.5)*W1_2*_2nab22_0
+    del _2nab22_0, x40
+    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
+    del _br26_1
+    _br33_1 = -W2_0*x56 + (0.5)*W2_2*_2nab30_0
+    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
+    del _br33_1
+    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
+    del _br35_2
+    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
+    del _br38_1
+    _br41_1 = -W0_0*x56 + (0.5)*W0_2*_2nab30_0
+    del _2nab30_0, x56
+    _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
+    del _br41_1
+    _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
+    del _nab10_2
+    _2nab45_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br44_1
+    del _br44_1
+    _br48_1 = -W0_0*_br29_2 + W0_2*_br29_0
+    del _br29_2
+    _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
+    del _br48_1
+    _top_1 = -W1_1*x69 + W3_1*x70 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x70*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
+    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
+    _br55_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
+    del _br55_1
+    x224 = -0.5*_2nab56_1 + _top_1
+    del _top_1, _2nab56_1
+    _br7_2 = W0_0*x14 - W0_1*x13
+    del x13, x14
+    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
+    del _adI5_0, _adI5_1, _adI5_2, _br7_2
+    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
+    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
+    del _adI11_0, _adI11_1, _adI11_2, _br13_2
+    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    del _br3_0, _br3_1
+    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
+    del _adI15_0, _adI15_1, _adI15_2, _br17_2
+    _br26_2 = W1_0*x39 - W1_1*x38
+    del x38, x39
+    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
+    del _adI23_0, _adI23_1, _adI23_2, _br26_2
+    _br33_2 = W2_0*x55 - W2_1*x54
+    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
+    del _adI31_0, _adI31_1, _adI31_2, _br33_2
+    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
+    del _br35_0, _br35_1
+    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
+    del _adI36_0, _adI36_1, _adI36_2, _br38_2
+    _br41_2 = W0_0*x55 - W0_1*x54
+    del x54, x55
+    _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
+    del _adI40_0, _adI40_1, _adI40_2, _br41_2
+    _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
+    del _nab10_0, _nab10_1
+    _2nab45_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br44_2
+    del _adI43_0, _adI43_1, _adI43_2, _br44_2
+    _br48_2 = W0_0*_br29_1 - W0_1*_br29_0
+    del _br29_0, _br29_1
+    _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
+    del _adI46_0, _adI46_1, _adI46_2, _br48_2
+    _top_2 = -W1_2*x69 + W3_2*x70 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x70*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
+    del x69, x70, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
+    _br55_2 = W0_0*W4_1 - W0_1*W4_0
+    _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
+    del _adI53_0, _adI53_1, _adI53_2, _br55_2
+    x225 = -0.5*_2nab56_2 + _top_2
+    del _top_2, _2nab56_2
     return (
         W0_0*g_1,
         -W0_0*g_0,
@@ -556,21 +510,21 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
-        x144,
-        x145,
-        x146,
-        x147,
-        x148,
-        x149,
-        x150,
-        x151,
-        x152,
-        x153,
-        x154,
-        x155,
-        x156,
-        x157,
-        x158,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
     )
 
 
@@ -618,1839 +572,1768 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
-    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    del x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    del x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    del x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_01*W3_0
+    x5 = I_12*W3_2
+    x6 = I_02*W3_0
+    x7 = I_12*W3_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    x8 = W3_0*_Ib0_1
+    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    del x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    del x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    del x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    del x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    del x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    del x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    del x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    del x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    x70 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    x71 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    x72 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
-    _d__Ib1_1__W3_0 = I_01
-    _d__Ib1_2__W3_0 = I_02
-    x73 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
-    _d__Ib1_1__W3_1 = I_11
-    _d__Ib1_2__W3_1 = I_12
-    x74 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
-    _d__Ib1_1__W3_2 = I_12
-    _d__Ib1_2__W3_2 = I_22
-    x75 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
-    x76 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
-    x77 = W3_0*_d__Ib0_2__W0_1
-    x78 = W3_0*_d__Ib0_2__W0_2
-    x79 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
-    x80 = W0_0*_d__Ib1_2__W3_1
-    x81 = W0_0*_d__Ib1_2__W3_2
-    x82 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
-    x83 = -W3_0*_d__Ib0_1__W0_1
-    x84 = -W3_0*_d__Ib0_1__W0_2
-    x85 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
-    x86 = -W0_0*_d__Ib1_1__W3_1
-    x87 = -W0_0*_d__Ib1_1__W3_2
-    x88 = -W3_0
-    x89 = -W0_2
-    x90 = -W0_0
-    x91 = (0.5)*Iinv_00
-    x92 = (0.5)*Iinv_01
-    x93 = (0.5)*Iinv_02
-    x94 = (0.5)*Iinv_11
-    x95 = (0.5)*Iinv_12
-    x96 = (0.5)*Iinv_22
-    x97 = 2.0*W0_1
-    x98 = 2.0*W0_0
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x101 = -W0_1
-    x102 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    x103 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib21_2
-    x104 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib21_1
-    _d__Ib21_1__W2_0 = I_01
-    _d__Ib21_2__W2_0 = I_02
-    x105 = -W0_1*_d__Ib21_2__W2_0 + W0_2*_d__Ib21_1__W2_0
-    _d__Ib21_1__W2_1 = I_11
-    _d__Ib21_2__W2_1 = I_12
-    x106 = -W0_1*_d__Ib21_2__W2_1 + W0_2*_d__Ib21_1__W2_1 - _Ib0_2
-    _d__Ib21_1__W2_2 = I_12
-    _d__Ib21_2__W2_2 = I_22
-    x107 = -W0_1*_d__Ib21_2__W2_2 + W0_2*_d__Ib21_1__W2_2 + _Ib0_1
-    x108 = W2_0*_d__Ib0_2__W0_0 + _Ib21_2
-    x109 = W2_0*_d__Ib0_2__W0_1
-    x110 = W2_0*_d__Ib0_2__W0_2
-    x111 = W0_0*_d__Ib21_2__W2_0 + _Ib0_2
-    x112 = W0_0*_d__Ib21_2__W2_1
-    x113 = W0_0*_d__Ib21_2__W2_2
-    x114 = -W2_0*_d__Ib0_1__W0_0 - _Ib21_1
-    x115 = -W2_0*_d__Ib0_1__W0_1
-    x116 = -W2_0*_d__Ib0_1__W0_2
-    x117 = -W0_0*_d__Ib21_1__W2_0 - _Ib0_1
-    x118 = -W0_0*_d__Ib21_1__W2_1
-    x119 = -W0_0*_d__Ib21_1__W2_2
-    x120 = -W2_0
-    x121 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    x122 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib26_2
-    x123 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib26_1
-    _d__Ib26_1__W1_0 = I_01
-    _d__Ib26_2__W1_0 = I_02
-    x124 = -W0_1*_d__Ib26_2__W1_0 + W0_2*_d__Ib26_1__W1_0
-    _d__Ib26_1__W1_1 = I_11
-    _d__Ib26_2__W1_1 = I_12
-    x125 = -W0_1*_d__Ib26_2__W1_1 + W0_2*_d__Ib26_1__W1_1 - _Ib0_2
-    _d__Ib26_1__W1_2 = I_12
-    _d__Ib26_2__W1_2 = I_22
-    x126 = -W0_1*_d__Ib26_2__W1_2 + W0_2*_d__Ib26_1__W1_2 + _Ib0_1
-    x127 = W1_0*_d__Ib0_2__W0_0 + _Ib26_2
-    x128 = W1_0*_d__Ib0_2__W0_1
-    x129 = W1_0*_d__Ib0_2__W0_2
-    x130 = W0_0*_d__Ib26_2__W1_0 + _Ib0_2
-    x131 = W0_0*_d__Ib26_2__W1_1
-    x132 = W0_0*_d__Ib26_2__W1_2
-    x133 = -W1_0*_d__Ib0_1__W0_0 - _Ib26_1
-    x134 = -W1_0*_d__Ib0_1__W0_1
-    x135 = -W1_0*_d__Ib0_1__W0_2
-    x136 = -W0_0*_d__Ib26_1__W1_0 - _Ib0_1
-    x137 = -W0_0*_d__Ib26_1__W1_1
-    x138 = -W0_0*_d__Ib26_1__W1_2
-    x139 = -W1_0
-    x140 = -W1_1
-    x141 = -W2_2
-    x142 = -x65
-    del x65
-    x143 = -x66
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x97
-    _d__adI9_1__W0_0 = _d__Ib0_2__W0_0*x98 + x11
-    _d__adI9_2__W0_0 = -_d__Ib0_1__W0_0*x98 - x12
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x91 - _d__adI9_1__W0_0*x92 - _d__adI9_2__W0_0*x93
-    x159 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x97 - x11
+    x10 = -_br3_0
+    _br3_1 = -W0_2*W3_0 + x9
+    x11 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x12 = -_br3_2
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    _Ib1_1 = I_11*W3_1 + x4 + x5
+    _Ib1_2 = I_22*W3_2 + x6 + x7
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - x8
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
+    x13 = (0.5)*_2nab4_0
+    del _2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
     del x11
-    _d__adI9_1__W0_1 = _d__Ib0_2__W0_1*x98
-    _d__adI9_2__W0_1 = -_d__Ib0_1__W0_1*x98
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x91 - _d__adI9_1__W0_1*x92 - _d__adI9_2__W0_1*x93
-    x160 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x97 + x12
-    del x12, x97
-    _d__adI9_1__W0_2 = _d__Ib0_2__W0_2*x98
-    _d__adI9_2__W0_2 = -_d__Ib0_1__W0_2*x98
-    del x98
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x91 - _d__adI9_1__W0_2*x92 - _d__adI9_2__W0_2*x93
-    x161 = -_d__nab9_0__W0_2
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x92 - _d__adI9_1__W0_0*x94 - _d__adI9_2__W0_0*x95
-    x162 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x92 - _d__adI9_1__W0_1*x94 - _d__adI9_2__W0_1*x95
-    x163 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x92 - _d__adI9_1__W0_2*x94 - _d__adI9_2__W0_2*x95
-    x164 = -_d__nab9_1__W0_2
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x93 - _d__adI9_1__W0_0*x95 - _d__adI9_2__W0_0*x96
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x165 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x93 - _d__adI9_1__W0_1*x95 - _d__adI9_2__W0_1*x96
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x166 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x93 - _d__adI9_1__W0_2*x95 - _d__adI9_2__W0_2*x96
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x167 = -_d__nab9_2__W0_2
-    _d__adI53_0__W0_0 = x121
-    _d__adI53_1__W0_0 = x127
-    _d__adI53_2__W0_0 = x133
-    _d__nab53_0__W0_0 = -_d__adI53_0__W0_0*x91 - _d__adI53_1__W0_0*x92 - _d__adI53_2__W0_0*x93
-    x168 = -_d__nab53_0__W0_0
-    del _d__nab53_0__W0_0
-    _d__adI53_0__W0_1 = x122
-    _d__adI53_1__W0_1 = x128
-    _d__adI53_2__W0_1 = x134
-    _d__nab53_0__W0_1 = -_d__adI53_0__W0_1*x91 - _d__adI53_1__W0_1*x92 - _d__adI53_2__W0_1*x93
-    x169 = -_d__nab53_0__W0_1
-    del _d__nab53_0__W0_1
-    _d__adI53_0__W0_2 = x123
-    _d__adI53_1__W0_2 = x129
-    _d__adI53_2__W0_2 = x135
-    _d__nab53_0__W0_2 = -_d__adI53_0__W0_2*x91 - _d__adI53_1__W0_2*x92 - _d__adI53_2__W0_2*x93
-    x170 = -_d__nab53_0__W0_2
-    del _d__nab53_0__W0_2
-    _d__adI53_0__W1_0 = x124
-    _d__adI53_1__W1_0 = x130
-    _d__adI53_2__W1_0 = x136
-    _d__nab53_0__W1_0 = -_d__adI53_0__W1_0*x91 - _d__adI53_1__W1_0*x92 - _d__adI53_2__W1_0*x93
-    x171 = -_d__nab53_0__W1_0
-    del _d__nab53_0__W1_0
-    _d__adI53_0__W1_1 = x125
-    _d__adI53_1__W1_1 = x131
-    _d__adI53_2__W1_1 = x137
-    _d__nab53_0__W1_1 = -_d__adI53_0__W1_1*x91 - _d__adI53_1__W1_1*x92 - _d__adI53_2__W1_1*x93
-    x172 = -_d__nab53_0__W1_1
-    del _d__nab53_0__W1_1
-    _d__adI53_0__W1_2 = x126
-    _d__adI53_1__W1_2 = x132
-    _d__adI53_2__W1_2 = x138
-    _d__nab53_0__W1_2 = -_d__adI53_0__W1_2*x91 - _d__adI53_1__W1_2*x92 - _d__adI53_2__W1_2*x93
-    x173 = -_d__nab53_0__W1_2
-    del _d__nab53_0__W1_2
-    _d__br48_1__W0_0 = -W1_2
-    _d__nab53_1__W0_0 = -_d__adI53_0__W0_0*x92 - _d__adI53_1__W0_0*x94 - _d__adI53_2__W0_0*x95 + (0.5)*_d__br48_1__W0_0
-    x174 = -_d__nab53_1__W0_0
-    del _d__nab53_1__W0_0
-    _d__nab53_1__W0_1 = -_d__adI53_0__W0_1*x92 - _d__adI53_1__W0_1*x94 - _d__adI53_2__W0_1*x95
-    x175 = -_d__nab53_1__W0_1
-    del _d__nab53_1__W0_1
-    _d__br48_1__W0_2 = W1_0
-    _d__nab53_1__W0_2 = -_d__adI53_0__W0_2*x92 - _d__adI53_1__W0_2*x94 - _d__adI53_2__W0_2*x95 + (0.5)*_d__br48_1__W0_2
-    x176 = -_d__nab53_1__W0_2
-    del _d__nab53_1__W0_2
-    _d__br48_1__W1_0 = W0_2
-    _d__nab53_1__W1_0 = -_d__adI53_0__W1_0*x92 - _d__adI53_1__W1_0*x94 - _d__adI53_2__W1_0*x95 + (0.5)*_d__br48_1__W1_0
-    x177 = -_d__nab53_1__W1_0
-    del _d__nab53_1__W1_0
-    _d__nab53_1__W1_1 = -_d__adI53_0__W1_1*x92 - _d__adI53_1__W1_1*x94 - _d__adI53_2__W1_1*x95
-    x178 = -_d__nab53_1__W1_1
-    del _d__nab53_1__W1_1
-    _d__br48_1__W1_2 = x90
-    _d__nab53_1__W1_2 = -_d__adI53_0__W1_2*x92 - _d__adI53_1__W1_2*x94 - _d__adI53_2__W1_2*x95 + (0.5)*_d__br48_1__W1_2
-    x179 = -_d__nab53_1__W1_2
-    del _d__nab53_1__W1_2
-    _d__br48_2__W0_0 = W1_1
-    _d__nab53_2__W0_0 = -_d__adI53_0__W0_0*x93 - _d__adI53_1__W0_0*x95 - _d__adI53_2__W0_0*x96 + (0.5)*_d__br48_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x180 = -_d__nab53_2__W0_0
-    del _d__nab53_2__W0_0
-    _d__br48_2__W0_1 = x139
-    _d__nab53_2__W0_1 = -_d__adI53_0__W0_1*x93 - _d__adI53_1__W0_1*x95 - _d__adI53_2__W0_1*x96 + (0.5)*_d__br48_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1
-    x181 = -_d__nab53_2__W0_1
-    del _d__nab53_2__W0_1
-    _d__nab53_2__W0_2 = -_d__adI53_0__W0_2*x93 - _d__adI53_1__W0_2*x95 - _d__adI53_2__W0_2*x96
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x182 = -_d__nab53_2__W0_2
-    del _d__nab53_2__W0_2
-    _d__br48_2__W1_0 = x101
-    _d__nab53_2__W1_0 = -_d__adI53_0__W1_0*x93 - _d__adI53_1__W1_0*x95 - _d__adI53_2__W1_0*x96 + (0.5)*_d__br48_2__W1_0
-    del _d__adI53_0__W1_0, _d__adI53_1__W1_0, _d__adI53_2__W1_0
-    x183 = -_d__nab53_2__W1_0
-    del _d__nab53_2__W1_0
-    _d__br48_2__W1_1 = W0_0
-    _d__nab53_2__W1_1 = -_d__adI53_0__W1_1*x93 - _d__adI53_1__W1_1*x95 - _d__adI53_2__W1_1*x96 + (0.5)*_d__br48_2__W1_1
-    del _d__adI53_0__W1_1, _d__adI53_1__W1_1, _d__adI53_2__W1_1
-    x184 = -_d__nab53_2__W1_1
-    del _d__nab53_2__W1_1
-    _d__nab53_2__W1_2 = -_d__adI53_0__W1_2*x93 - _d__adI53_1__W1_2*x95 - _d__adI53_2__W1_2*x96
-    del _d__adI53_0__W1_2, _d__adI53_1__W1_2, _d__adI53_2__W1_2
-    x185 = -_d__nab53_2__W1_2
-    del _d__nab53_2__W1_2
-    _d__adI55_0__W0_0 = x102
-    _d__adI55_1__W0_0 = x108
-    _d__adI55_2__W0_0 = x114
-    _d__nab55_0__W0_0 = -_d__adI55_0__W0_0*x91 - _d__adI55_1__W0_0*x92 - _d__adI55_2__W0_0*x93
-    x186 = -_d__nab55_0__W0_0
-    del _d__nab55_0__W0_0
-    _d__adI55_0__W0_1 = x103
-    _d__adI55_1__W0_1 = x109
-    _d__adI55_2__W0_1 = x115
-    _d__nab55_0__W0_1 = -_d__adI55_0__W0_1*x91 - _d__adI55_1__W0_1*x92 - _d__adI55_2__W0_1*x93
-    x187 = -_d__nab55_0__W0_1
-    del _d__nab55_0__W0_1
-    _d__adI55_0__W0_2 = x104
-    _d__adI55_1__W0_2 = x110
-    _d__adI55_2__W0_2 = x116
-    _d__nab55_0__W0_2 = -_d__adI55_0__W0_2*x91 - _d__adI55_1__W0_2*x92 - _d__adI55_2__W0_2*x93
-    x188 = -_d__nab55_0__W0_2
-    del _d__nab55_0__W0_2
-    _d__adI55_0__W2_0 = x105
-    _d__adI55_1__W2_0 = x111
-    _d__adI55_2__W2_0 = x117
-    _d__nab55_0__W2_0 = -_d__adI55_0__W2_0*x91 - _d__adI55_1__W2_0*x92 - _d__adI55_2__W2_0*x93
-    x189 = -_d__nab55_0__W2_0
-    del _d__nab55_0__W2_0
-    _d__adI55_0__W2_1 = x106
-    _d__adI55_1__W2_1 = x112
-    _d__adI55_2__W2_1 = x118
-    _d__nab55_0__W2_1 = -_d__adI55_0__W2_1*x91 - _d__adI55_1__W2_1*x92 - _d__adI55_2__W2_1*x93
-    x190 = -_d__nab55_0__W2_1
-    del _d__nab55_0__W2_1
-    _d__adI55_0__W2_2 = x107
-    _d__adI55_1__W2_2 = x113
-    _d__adI55_2__W2_2 = x119
-    _d__nab55_0__W2_2 = -_d__adI55_0__W2_2*x91 - _d__adI55_1__W2_2*x92 - _d__adI55_2__W2_2*x93
-    x191 = -_d__nab55_0__W2_2
-    del _d__nab55_0__W2_2
-    _d__br56_1__W0_0 = x141
-    _d__nab55_1__W0_0 = -_d__adI55_0__W0_0*x92 - _d__adI55_1__W0_0*x94 - _d__adI55_2__W0_0*x95 + (0.5)*_d__br56_1__W0_0
-    del _d__br56_1__W0_0
-    x192 = -_d__nab55_1__W0_0
-    del _d__nab55_1__W0_0
-    _d__nab55_1__W0_1 = -_d__adI55_0__W0_1*x92 - _d__adI55_1__W0_1*x94 - _d__adI55_2__W0_1*x95
-    x193 = -_d__nab55_1__W0_1
-    del _d__nab55_1__W0_1
-    _d__br56_1__W0_2 = W2_0
-    _d__nab55_1__W0_2 = -_d__adI55_0__W0_2*x92 - _d__adI55_1__W0_2*x94 - _d__adI55_2__W0_2*x95 + (0.5)*_d__br56_1__W0_2
-    del _d__br56_1__W0_2
-    x194 = -_d__nab55_1__W0_2
-    del _d__nab55_1__W0_2
-    _d__br56_1__W2_0 = W0_2
-    _d__nab55_1__W2_0 = -_d__adI55_0__W2_0*x92 - _d__adI55_1__W2_0*x94 - _d__adI55_2__W2_0*x95 + (0.5)*_d__br56_1__W2_0
-    del _d__br56_1__W2_0
-    x195 = -_d__nab55_1__W2_0
-    del _d__nab55_1__W2_0
-    _d__nab55_1__W2_1 = -_d__adI55_0__W2_1*x92 - _d__adI55_1__W2_1*x94 - _d__adI55_2__W2_1*x95
-    x196 = -_d__nab55_1__W2_1
-    del _d__nab55_1__W2_1
-    _d__br56_1__W2_2 = x90
-    _d__nab55_1__W2_2 = -_d__adI55_0__W2_2*x92 - _d__adI55_1__W2_2*x94 - _d__adI55_2__W2_2*x95 + (0.5)*_d__br56_1__W2_2
-    del _d__br56_1__W2_2
-    x197 = -_d__nab55_1__W2_2
-    del _d__nab55_1__W2_2
-    _d__br56_2__W0_0 = W2_1
-    _d__nab55_2__W0_0 = -_d__adI55_0__W0_0*x93 - _d__adI55_1__W0_0*x95 - _d__adI55_2__W0_0*x96 + (0.5)*_d__br56_2__W0_0
-    del _d__adI55_0__W0_0, _d__adI55_1__W0_0, _d__adI55_2__W0_0, _d__br56_2__W0_0
-    x198 = -_d__nab55_2__W0_0
-    del _d__nab55_2__W0_0
-    _d__br56_2__W0_1 = x120
-    _d__nab55_2__W0_1 = -_d__adI55_0__W0_1*x93 - _d__adI55_1__W0_1*x95 - _d__adI55_2__W0_1*x96 + (0.5)*_d__br56_2__W0_1
-    del _d__adI55_0__W0_1, _d__adI55_1__W0_1, _d__adI55_2__W0_1, _d__br56_2__W0_1
-    x199 = -_d__nab55_2__W0_1
-    del _d__nab55_2__W0_1
-    _d__nab55_2__W0_2 = -_d__adI55_0__W0_2*x93 - _d__adI55_1__W0_2*x95 - _d__adI55_2__W0_2*x96
-    del _d__adI55_0__W0_2, _d__adI55_1__W0_2, _d__adI55_2__W0_2
-    x200 = -_d__nab55_2__W0_2
-    del _d__nab55_2__W0_2
-    _d__br56_2__W2_0 = x101
-    _d__nab55_2__W2_0 = -_d__adI55_0__W2_0*x93 - _d__adI55_1__W2_0*x95 - _d__adI55_2__W2_0*x96 + (0.5)*_d__br56_2__W2_0
-    del _d__adI55_0__W2_0, _d__adI55_1__W2_0, _d__adI55_2__W2_0, _d__br56_2__W2_0
-    x201 = -_d__nab55_2__W2_0
-    del _d__nab55_2__W2_0
-    _d__br56_2__W2_1 = W0_0
-    _d__nab55_2__W2_1 = -_d__adI55_0__W2_1*x93 - _d__adI55_1__W2_1*x95 - _d__adI55_2__W2_1*x96 + (0.5)*_d__br56_2__W2_1
-    del _d__adI55_0__W2_1, _d__adI55_1__W2_1, _d__adI55_2__W2_1, _d__br56_2__W2_1
-    x202 = -_d__nab55_2__W2_1
-    del _d__nab55_2__W2_1
-    _d__nab55_2__W2_2 = -_d__adI55_0__W2_2*x93 - _d__adI55_1__W2_2*x95 - _d__adI55_2__W2_2*x96
-    del _d__adI55_0__W2_2, _d__adI55_1__W2_2, _d__adI55_2__W2_2
-    x203 = -_d__nab55_2__W2_2
-    del _d__nab55_2__W2_2
-    _d__adI58_0__W0_0 = x70
-    _d__adI58_1__W0_0 = x76
-    _d__adI58_2__W0_0 = x82
-    _d__nab58_0__W0_0 = -_d__adI58_0__W0_0*x91 - _d__adI58_1__W0_0*x92 - _d__adI58_2__W0_0*x93
-    x204 = -_d__nab58_0__W0_0
-    del _d__nab58_0__W0_0
-    _d__adI58_0__W0_1 = x71
-    _d__adI58_1__W0_1 = x77
-    _d__adI58_2__W0_1 = x83
-    _d__nab58_0__W0_1 = -_d__adI58_0__W0_1*x91 - _d__adI58_1__W0_1*x92 - _d__adI58_2__W0_1*x93
-    x205 = -_d__nab58_0__W0_1
-    del _d__nab58_0__W0_1
-    _d__adI58_0__W0_2 = x72
-    _d__adI58_1__W0_2 = x78
-    _d__adI58_2__W0_2 = x84
-    _d__nab58_0__W0_2 = -_d__adI58_0__W0_2*x91 - _d__adI58_1__W0_2*x92 - _d__adI58_2__W0_2*x93
-    x206 = -_d__nab58_0__W0_2
-    del _d__nab58_0__W0_2
-    _d__adI58_0__W3_0 = x73
-    _d__adI58_1__W3_0 = x79
-    _d__adI58_2__W3_0 = x85
-    _d__nab58_0__W3_0 = -_d__adI58_0__W3_0*x91 - _d__adI58_1__W3_0*x92 - _d__adI58_2__W3_0*x93
-    x207 = -_d__nab58_0__W3_0
-    del _d__nab58_0__W3_0
-    _d__adI58_0__W3_1 = x74
-    _d__adI58_1__W3_1 = x80
-    _d__adI58_2__W3_1 = x86
-    _d__nab58_0__W3_1 = -_d__adI58_0__W3_1*x91 - _d__adI58_1__W3_1*x92 - _d__adI58_2__W3_1*x93
-    x208 = -_d__nab58_0__W3_1
-    del _d__nab58_0__W3_1
-    _d__adI58_0__W3_2 = x75
-    _d__adI58_1__W3_2 = x81
-    _d__adI58_2__W3_2 = x87
-    _d__nab58_0__W3_2 = -_d__adI58_0__W3_2*x91 - _d__adI58_1__W3_2*x92 - _d__adI58_2__W3_2*x93
-    x209 = -_d__nab58_0__W3_2
-    del _d__nab58_0__W3_2
-    _d__br16_1__W0_0 = -W3_2
-    _d__nab58_1__W0_0 = -_d__adI58_0__W0_0*x92 - _d__adI58_1__W0_0*x94 - _d__adI58_2__W0_0*x95 + (0.5)*_d__br16_1__W0_0
-    x210 = -_d__nab58_1__W0_0
-    del _d__nab58_1__W0_0
-    _d__nab58_1__W0_1 = -_d__adI58_0__W0_1*x92 - _d__adI58_1__W0_1*x94 - _d__adI58_2__W0_1*x95
-    x211 = -_d__nab58_1__W0_1
-    del _d__nab58_1__W0_1
-    _d__br16_1__W0_2 = W3_0
-    _d__nab58_1__W0_2 = -_d__adI58_0__W0_2*x92 - _d__adI58_1__W0_2*x94 - _d__adI58_2__W0_2*x95 + (0.5)*_d__br16_1__W0_2
-    x212 = -_d__nab58_1__W0_2
-    del _d__nab58_1__W0_2
-    _d__br16_1__W3_0 = W0_2
-    _d__nab58_1__W3_0 = -_d__adI58_0__W3_0*x92 - _d__adI58_1__W3_0*x94 - _d__adI58_2__W3_0*x95 + (0.5)*_d__br16_1__W3_0
-    x213 = -_d__nab58_1__W3_0
-    del _d__nab58_1__W3_0
-    _d__nab58_1__W3_1 = -_d__adI58_0__W3_1*x92 - _d__adI58_1__W3_1*x94 - _d__adI58_2__W3_1*x95
-    x214 = -_d__nab58_1__W3_1
-    del _d__nab58_1__W3_1
-    _d__br16_1__W3_2 = x90
-    _d__nab58_1__W3_2 = -_d__adI58_0__W3_2*x92 - _d__adI58_1__W3_2*x94 - _d__adI58_2__W3_2*x95 + (0.5)*_d__br16_1__W3_2
-    x215 = -_d__nab58_1__W3_2
-    del _d__nab58_1__W3_2
-    _d__br16_2__W0_0 = W3_1
-    _d__nab58_2__W0_0 = -_d__adI58_0__W0_0*x93 - _d__adI58_1__W0_0*x95 - _d__adI58_2__W0_0*x96 + (0.5)*_d__br16_2__W0_0
-    del _d__adI58_0__W0_0, _d__adI58_1__W0_0, _d__adI58_2__W0_0
-    x216 = -_d__nab58_2__W0_0
-    del _d__nab58_2__W0_0
-    _d__br16_2__W0_1 = x88
-    _d__nab58_2__W0_1 = -_d__adI58_0__W0_1*x93 - _d__adI58_1__W0_1*x95 - _d__adI58_2__W0_1*x96 + (0.5)*_d__br16_2__W0_1
-    del _d__adI58_0__W0_1, _d__adI58_1__W0_1, _d__adI58_2__W0_1
-    x217 = -_d__nab58_2__W0_1
-    del _d__nab58_2__W0_1
-    _d__nab58_2__W0_2 = -_d__adI58_0__W0_2*x93 - _d__adI58_1__W0_2*x95 - _d__adI58_2__W0_2*x96
-    del _d__adI58_0__W0_2, _d__adI58_1__W0_2, _d__adI58_2__W0_2
-    x218 = -_d__nab58_2__W0_2
-    del _d__nab58_2__W0_2
-    _d__br16_2__W3_0 = x101
-    _d__nab58_2__W3_0 = -_d__adI58_0__W3_0*x93 - _d__adI58_1__W3_0*x95 - _d__adI58_2__W3_0*x96 + (0.5)*_d__br16_2__W3_0
-    del _d__adI58_0__W3_0, _d__adI58_1__W3_0, _d__adI58_2__W3_0
-    x219 = -_d__nab58_2__W3_0
-    del _d__nab58_2__W3_0
-    _d__br16_2__W3_1 = W0_0
-    _d__nab58_2__W3_1 = -_d__adI58_0__W3_1*x93 - _d__adI58_1__W3_1*x95 - _d__adI58_2__W3_1*x96 + (0.5)*_d__br16_2__W3_1
-    del _d__adI58_0__W3_1, _d__adI58_1__W3_1, _d__adI58_2__W3_1
-    x220 = -_d__nab58_2__W3_1
-    del _d__nab58_2__W3_1
-    _d__nab58_2__W3_2 = -_d__adI58_0__W3_2*x93 - _d__adI58_1__W3_2*x95 - _d__adI58_2__W3_2*x96
-    del _d__adI58_0__W3_2, _d__adI58_1__W3_2, _d__adI58_2__W3_2
-    x221 = -_d__nab58_2__W3_2
-    del _d__nab58_2__W3_2
-    _d__adI0_0__W0_0 = x70
-    del x70
-    _d__adI0_1__W0_0 = x76
-    del x76
-    _d__adI0_2__W0_0 = x82
-    del x82
-    _d__br3_1__W0_0 = W3_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x92 - _d__adI0_1__W0_0*x94 - _d__adI0_2__W0_0*x95 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = -W3_1
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x93 - _d__adI0_1__W0_0*x95 - _d__adI0_2__W0_0*x96 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x91 - _d__adI0_1__W0_0*x92 - _d__adI0_2__W0_0*x93
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 + _Ib5_2 + _d__Ib0_2__W0_0*_nab0_0
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 - _Ib5_1 - _d__Ib0_1__W0_0*_nab0_0
-    del _d__Ib5_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x91 - _d__adI5_1__W0_0*x92 - _d__adI5_2__W0_0*x93
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
-    _d__adI12_0__W0_0 = -W3_1*_d__Ib12_2__W0_0 + W3_2*_d__Ib12_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
-    _d__adI12_1__W0_0 = W3_0*_d__Ib12_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
-    _d__adI12_2__W0_0 = -W3_0*_d__Ib12_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x91 - _d__adI12_1__W0_0*x92 - _d__adI12_2__W0_0*x93
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 + _Ib17_2 + _br16_0*_d__Ib0_2__W0_0
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 - _Ib17_1 - _br16_0*_d__Ib0_1__W0_0
-    del _d__Ib17_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x91 - _d__adI17_1__W0_0*x92 - _d__adI17_2__W0_0*x93
-    _d__adI21_0__W0_0 = x102
-    del x102
-    _d__adI21_1__W0_0 = x108
-    del x108
-    _d__adI21_2__W0_0 = x114
-    del x114
-    _d__br23_1__W0_0 = W2_2
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x92 - _d__adI21_1__W0_0*x94 - _d__adI21_2__W0_0*x95 + (0.5)*_d__br23_1__W0_0
-    del _d__br23_1__W0_0
-    _d__br23_2__W0_0 = -W2_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x93 - _d__adI21_1__W0_0*x95 - _d__adI21_2__W0_0*x96 + (0.5)*_d__br23_2__W0_0
-    del _d__br23_2__W0_0
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x91 - _d__adI21_1__W0_0*x92 - _d__adI21_2__W0_0*x93
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0
-    _d__Ib25_1__W0_0 = I_01*_d__nab21_0__W0_0 + I_11*_d__nab21_1__W0_0 + I_12*_d__nab21_2__W0_0
-    _d__Ib25_2__W0_0 = I_02*_d__nab21_0__W0_0 + I_12*_d__nab21_1__W0_0 + I_22*_d__nab21_2__W0_0
-    _d__adI25_0__W0_0 = -W1_1*_d__Ib25_2__W0_0 + W1_2*_d__Ib25_1__W0_0 + _Ib26_1*_d__nab21_2__W0_0 - _Ib26_2*_d__nab21_1__W0_0
-    _d__adI25_1__W0_0 = W1_0*_d__Ib25_2__W0_0 + _Ib26_2*_d__nab21_0__W0_0
-    del _d__Ib25_2__W0_0
-    _d__adI25_2__W0_0 = -W1_0*_d__Ib25_1__W0_0 - _Ib26_1*_d__nab21_0__W0_0
-    del _d__Ib25_1__W0_0
-    _d__nab25_0__W0_0 = -_d__adI25_0__W0_0*x91 - _d__adI25_1__W0_0*x92 - _d__adI25_2__W0_0*x93
-    _d__adI30_0__W0_0 = x121
-    del x121
-    _d__adI30_1__W0_0 = x127
-    del x127
-    _d__adI30_2__W0_0 = x133
-    del x133
-    _d__br31_1__W0_0 = W1_2
-    _d__nab30_1__W0_0 = -_d__adI30_0__W0_0*x92 - _d__adI30_1__W0_0*x94 - _d__adI30_2__W0_0*x95 + (0.5)*_d__br31_1__W0_0
-    del _d__br31_1__W0_0
-    _d__br31_2__W0_0 = x140
-    _d__nab30_2__W0_0 = -_d__adI30_0__W0_0*x93 - _d__adI30_1__W0_0*x95 - _d__adI30_2__W0_0*x96 + (0.5)*_d__br31_2__W0_0
-    del _d__br31_2__W0_0
-    _d__nab30_0__W0_0 = -_d__adI30_0__W0_0*x91 - _d__adI30_1__W0_0*x92 - _d__adI30_2__W0_0*x93
-    del _d__adI30_0__W0_0, _d__adI30_1__W0_0, _d__adI30_2__W0_0
-    _d__Ib33_1__W0_0 = I_01*_d__nab30_0__W0_0 + I_11*_d__nab30_1__W0_0 + I_12*_d__nab30_2__W0_0
-    _d__Ib33_2__W0_0 = I_02*_d__nab30_0__W0_0 + I_12*_d__nab30_1__W0_0 + I_22*_d__nab30_2__W0_0
-    _d__adI33_0__W0_0 = -W2_1*_d__Ib33_2__W0_0 + W2_2*_d__Ib33_1__W0_0 + _Ib21_1*_d__nab30_2__W0_0 - _Ib21_2*_d__nab30_1__W0_0
-    _d__adI33_1__W0_0 = W2_0*_d__Ib33_2__W0_0 + _Ib21_2*_d__nab30_0__W0_0
-    _d__adI33_2__W0_0 = -W2_0*_d__Ib33_1__W0_0 - _Ib21_1*_d__nab30_0__W0_0
-    _d__nab33_0__W0_0 = -_d__adI33_0__W0_0*x91 - _d__adI33_1__W0_0*x92 - _d__adI33_2__W0_0*x93
-    _d__adI38_0__W0_0 = -_br37_1*_d__Ib0_2__W0_0 + _br37_2*_d__Ib0_1__W0_0
-    _d__adI38_1__W0_0 = _Ib38_2 + _br37_0*_d__Ib0_2__W0_0
-    _d__adI38_2__W0_0 = -_Ib38_1 - _br37_0*_d__Ib0_1__W0_0
-    _d__nab38_0__W0_0 = -_d__adI38_0__W0_0*x91 - _d__adI38_1__W0_0*x92 - _d__adI38_2__W0_0*x93
-    _d__adI42_0__W0_0 = -W0_1*_d__Ib33_2__W0_0 + W0_2*_d__Ib33_1__W0_0 + _Ib0_1*_d__nab30_2__W0_0 - _Ib0_2*_d__nab30_1__W0_0 + _d__Ib0_1__W0_0*_nab30_2 - _d__Ib0_2__W0_0*_nab30_1
-    _d__adI42_1__W0_0 = W0_0*_d__Ib33_2__W0_0 + _Ib0_2*_d__nab30_0__W0_0 + _Ib33_2 + _d__Ib0_2__W0_0*_nab30_0
-    del _d__Ib33_2__W0_0
-    _d__adI42_2__W0_0 = -W0_0*_d__Ib33_1__W0_0 - _Ib0_1*_d__nab30_0__W0_0 - _Ib33_1 - _d__Ib0_1__W0_0*_nab30_0
-    del _d__Ib33_1__W0_0
-    _d__nab42_0__W0_0 = -_d__adI42_0__W0_0*x91 - _d__adI42_1__W0_0*x92 - _d__adI42_2__W0_0*x93
-    _d__adI45_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 + _Ib26_1*_d__nab9_2__W0_0 - _Ib26_2*_d__nab9_1__W0_0
-    _d__adI45_1__W0_0 = W1_0*_d__Ib12_2__W0_0 + _Ib26_2*_d__nab9_0__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI45_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 - _Ib26_1*_d__nab9_0__W0_0
-    del _d__Ib12_1__W0_0
-    _d__nab45_0__W0_0 = -_d__adI45_0__W0_0*x91 - _d__adI45_1__W0_0*x92 - _d__adI45_2__W0_0*x93
-    _d__Ib49_1__W0_0 = I_11*_d__br48_1__W0_0 + I_12*_d__br48_2__W0_0
-    _d__Ib49_2__W0_0 = I_12*_d__br48_1__W0_0 + I_22*_d__br48_2__W0_0
-    _d__adI49_0__W0_0 = -W0_1*_d__Ib49_2__W0_0 + W0_2*_d__Ib49_1__W0_0 + _Ib0_1*_d__br48_2__W0_0 - _Ib0_2*_d__br48_1__W0_0 - _br48_1*_d__Ib0_2__W0_0 + _br48_2*_d__Ib0_1__W0_0
-    _d__adI49_1__W0_0 = W0_0*_d__Ib49_2__W0_0 + _Ib49_2 + _br48_0*_d__Ib0_2__W0_0
-    del _d__Ib49_2__W0_0
-    _d__adI49_2__W0_0 = -W0_0*_d__Ib49_1__W0_0 - _Ib49_1 - _br48_0*_d__Ib0_1__W0_0
-    del _d__Ib49_1__W0_0
-    _d__nab49_0__W0_0 = -_d__adI49_0__W0_0*x91 - _d__adI49_1__W0_0*x92 - _d__adI49_2__W0_0*x93
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 - _d__nab25_0__W0_0 + _d__nab33_0__W0_0 + _d__nab38_0__W0_0 - _d__nab42_0__W0_0*x66 + _d__nab45_0__W0_0*x66 + _d__nab49_0__W0_0*x66 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0, _d__nab25_0__W0_0, _d__nab33_0__W0_0, _d__nab38_0__W0_0, _d__nab42_0__W0_0, _d__nab45_0__W0_0, _d__nab49_0__W0_0
-    _d__adI60_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI60_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib60_2
-    del _d__Ib0_2__W0_0
-    _d__adI60_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib60_1
-    del _d__Ib0_1__W0_0
-    _d__nab60_0__W0_0 = -_d__adI60_0__W0_0*x91 - _d__adI60_1__W0_0*x92 - _d__adI60_2__W0_0*x93
-    x222 = -_d__nab60_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab60_0__W0_0
-    _d__adI0_0__W0_1 = x71
-    del x71
-    _d__adI0_1__W0_1 = x77
+    x14 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    del x12, _adI0_0, _adI0_1, _adI0_2
+    x15 = (0.5)*_2nab4_2
+    x16 = I_01*x13
+    x17 = I_12*x15
+    x18 = I_02*x13
+    x19 = I_12*x14
+    x20 = W0_0*_Ib0_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = x20
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x21 = I_01*_nab10_0
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x22 = I_12*_nab10_2
+    x23 = I_02*_nab10_0
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x24 = I_12*_nab10_1
+    x25 = I_01*_br3_0
+    x26 = I_12*_br3_2
+    x27 = I_02*_br3_0
+    x28 = I_12*_br3_1
+    x29 = I_01*W2_0
+    x30 = I_12*W2_2
+    x31 = I_02*W2_0
+    x32 = I_12*W2_1
+    x33 = W2_0*_Ib0_2
+    x34 = W0_0*W2_1
+    _br21_0 = 0.0
+    x35 = -_br21_0
+    del _br21_0
+    _br21_1 = W0_0*W2_2 - W0_2*W2_0
+    x36 = -_br21_1
+    del _br21_1
+    _br21_2 = W0_1*W2_0 - x34
+    x37 = -_br21_2
+    del _br21_2
+    _Ib19_1 = I_11*W2_1 + x29 + x30
+    _Ib19_2 = I_22*W2_2 + x31 + x32
+    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI19_1 = W0_0*_Ib19_2 + x33
+    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
+    del x35
+    x38 = (0.5)*_2nab22_0
+    del _2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
+    del x36
+    x39 = (0.5)*_2nab22_1
+    del _2nab22_1
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    del x37, _adI19_0, _adI19_1, _adI19_2
+    x40 = (0.5)*_2nab22_2
+    x41 = I_01*x38
+    x42 = I_12*x40
+    x43 = I_02*x38
+    x44 = I_12*x39
+    x45 = I_01*W1_0
+    x46 = I_12*W1_2
+    x47 = I_02*W1_0
+    x48 = I_12*W1_1
+    x49 = W1_0*_Ib0_1
+    x50 = W0_0*W1_2
+    _br29_0 = 0.0
+    x51 = -_br29_0
+    _br29_1 = -W0_2*W1_0 + x50
+    x52 = -_br29_1
+    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
+    x53 = -_br29_2
+    _Ib24_1 = I_11*W1_1 + x45 + x46
+    _Ib24_2 = I_22*W1_2 + x47 + x48
+    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
+    _adI28_2 = -W0_0*_Ib24_1 - x49
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
+    x54 = (0.5)*_2nab30_0
+    del _2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
+    del x52
+    x55 = (0.5)*_2nab30_1
+    del _2nab30_1
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    del x53, _adI28_0, _adI28_1, _adI28_2
+    x56 = (0.5)*_2nab30_2
+    x57 = I_01*x54
+    x58 = I_12*x56
+    x59 = I_02*x54
+    x60 = I_12*x55
+    _br35_0 = 0.0
+    x61 = I_01*_br35_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    x62 = I_12*_br35_2
+    x63 = I_02*_br35_0
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    x64 = I_12*_br35_1
+    x65 = I_01*_br29_0
+    x66 = I_12*_br29_2
+    x67 = I_02*_br29_0
+    x68 = I_12*_br29_1
+    x69 = (eps1*eps1)
+    x70 = (eps2*eps2)
+    x71 = I_01*W4_0
+    x72 = I_12*W4_2
+    x73 = I_02*W4_0
+    x74 = I_12*W4_1
+    x75 = I_01*W3_2
+    x76 = I_11*W3_2
+    x77 = I_02*W0_1
+    x78 = I_01*W0_2 - x77
     del x77
-    _d__adI0_2__W0_1 = x83
-    del x83
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x92 - _d__adI0_1__W0_1*x94 - _d__adI0_2__W0_1*x95
-    _d__br3_2__W0_1 = W3_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x93 - _d__adI0_1__W0_1*x95 - _d__adI0_2__W0_1*x96 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x91 - _d__adI0_1__W0_1*x92 - _d__adI0_2__W0_1*x93
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1
-    del _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 + _d__Ib0_2__W0_1*_nab0_0
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 - _d__Ib0_1__W0_1*_nab0_0
-    del _d__Ib5_1__W0_1
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x91 - _d__adI5_1__W0_1*x92 - _d__adI5_2__W0_1*x93
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
-    _d__adI12_0__W0_1 = -W3_1*_d__Ib12_2__W0_1 + W3_2*_d__Ib12_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
-    _d__adI12_1__W0_1 = W3_0*_d__Ib12_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
-    _d__adI12_2__W0_1 = -W3_0*_d__Ib12_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x91 - _d__adI12_1__W0_1*x92 - _d__adI12_2__W0_1*x93
-    _d__Ib17_1__W0_1 = I_12*_d__br16_2__W0_1
-    _d__Ib17_2__W0_1 = I_22*_d__br16_2__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 + _Ib0_1*_d__br16_2__W0_1 - _Ib17_2 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1
-    del _Ib17_2
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 + _br16_0*_d__Ib0_2__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 - _br16_0*_d__Ib0_1__W0_1
-    del _d__Ib17_1__W0_1
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x91 - _d__adI17_1__W0_1*x92 - _d__adI17_2__W0_1*x93
-    _d__adI21_0__W0_1 = x103
-    del x103
-    _d__adI21_1__W0_1 = x109
-    del x109
-    _d__adI21_2__W0_1 = x115
-    del x115
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x92 - _d__adI21_1__W0_1*x94 - _d__adI21_2__W0_1*x95
-    _d__br23_2__W0_1 = W2_0
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x93 - _d__adI21_1__W0_1*x95 - _d__adI21_2__W0_1*x96 + (0.5)*_d__br23_2__W0_1
-    del _d__br23_2__W0_1
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x91 - _d__adI21_1__W0_1*x92 - _d__adI21_2__W0_1*x93
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1
-    _d__Ib25_1__W0_1 = I_01*_d__nab21_0__W0_1 + I_11*_d__nab21_1__W0_1 + I_12*_d__nab21_2__W0_1
-    _d__Ib25_2__W0_1 = I_02*_d__nab21_0__W0_1 + I_12*_d__nab21_1__W0_1 + I_22*_d__nab21_2__W0_1
-    _d__adI25_0__W0_1 = -W1_1*_d__Ib25_2__W0_1 + W1_2*_d__Ib25_1__W0_1 + _Ib26_1*_d__nab21_2__W0_1 - _Ib26_2*_d__nab21_1__W0_1
-    _d__adI25_1__W0_1 = W1_0*_d__Ib25_2__W0_1 + _Ib26_2*_d__nab21_0__W0_1
-    del _d__Ib25_2__W0_1
-    _d__adI25_2__W0_1 = -W1_0*_d__Ib25_1__W0_1 - _Ib26_1*_d__nab21_0__W0_1
-    del _d__Ib25_1__W0_1
-    _d__nab25_0__W0_1 = -_d__adI25_0__W0_1*x91 - _d__adI25_1__W0_1*x92 - _d__adI25_2__W0_1*x93
-    _d__adI30_0__W0_1 = x122
-    del x122
-    _d__adI30_1__W0_1 = x128
-    del x128
-    _d__adI30_2__W0_1 = x134
-    del x134
-    _d__nab30_1__W0_1 = -_d__adI30_0__W0_1*x92 - _d__adI30_1__W0_1*x94 - _d__adI30_2__W0_1*x95
-    _d__br31_2__W0_1 = W1_0
-    _d__nab30_2__W0_1 = -_d__adI30_0__W0_1*x93 - _d__adI30_1__W0_1*x95 - _d__adI30_2__W0_1*x96 + (0.5)*_d__br31_2__W0_1
-    del _d__br31_2__W0_1
-    _d__nab30_0__W0_1 = -_d__adI30_0__W0_1*x91 - _d__adI30_1__W0_1*x92 - _d__adI30_2__W0_1*x93
-    del _d__adI30_0__W0_1, _d__adI30_1__W0_1, _d__adI30_2__W0_1
-    _d__Ib33_1__W0_1 = I_01*_d__nab30_0__W0_1 + I_11*_d__nab30_1__W0_1 + I_12*_d__nab30_2__W0_1
-    _d__Ib33_2__W0_1 = I_02*_d__nab30_0__W0_1 + I_12*_d__nab30_1__W0_1 + I_22*_d__nab30_2__W0_1
-    _d__adI33_0__W0_1 = -W2_1*_d__Ib33_2__W0_1 + W2_2*_d__Ib33_1__W0_1 + _Ib21_1*_d__nab30_2__W0_1 - _Ib21_2*_d__nab30_1__W0_1
-    _d__adI33_1__W0_1 = W2_0*_d__Ib33_2__W0_1 + _Ib21_2*_d__nab30_0__W0_1
-    _d__adI33_2__W0_1 = -W2_0*_d__Ib33_1__W0_1 - _Ib21_1*_d__nab30_0__W0_1
-    _d__nab33_0__W0_1 = -_d__adI33_0__W0_1*x91 - _d__adI33_1__W0_1*x92 - _d__adI33_2__W0_1*x93
-    _d__adI38_0__W0_1 = -_Ib38_2 - _br37_1*_d__Ib0_2__W0_1 + _br37_2*_d__Ib0_1__W0_1
-    del _Ib38_2
-    _d__adI38_1__W0_1 = _br37_0*_d__Ib0_2__W0_1
-    _d__adI38_2__W0_1 = -_br37_0*_d__Ib0_1__W0_1
-    _d__nab38_0__W0_1 = -_d__adI38_0__W0_1*x91 - _d__adI38_1__W0_1*x92 - _d__adI38_2__W0_1*x93
-    _d__adI42_0__W0_1 = -W0_1*_d__Ib33_2__W0_1 + W0_2*_d__Ib33_1__W0_1 + _Ib0_1*_d__nab30_2__W0_1 - _Ib0_2*_d__nab30_1__W0_1 - _Ib33_2 + _d__Ib0_1__W0_1*_nab30_2 - _d__Ib0_2__W0_1*_nab30_1
-    _d__adI42_1__W0_1 = W0_0*_d__Ib33_2__W0_1 + _Ib0_2*_d__nab30_0__W0_1 + _d__Ib0_2__W0_1*_nab30_0
-    del _d__Ib33_2__W0_1
-    _d__adI42_2__W0_1 = -W0_0*_d__Ib33_1__W0_1 - _Ib0_1*_d__nab30_0__W0_1 - _d__Ib0_1__W0_1*_nab30_0
-    del _d__Ib33_1__W0_1
-    _d__nab42_0__W0_1 = -_d__adI42_0__W0_1*x91 - _d__adI42_1__W0_1*x92 - _d__adI42_2__W0_1*x93
-    _d__adI45_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 + _Ib26_1*_d__nab9_2__W0_1 - _Ib26_2*_d__nab9_1__W0_1
-    _d__adI45_1__W0_1 = W1_0*_d__Ib12_2__W0_1 + _Ib26_2*_d__nab9_0__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI45_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 - _Ib26_1*_d__nab9_0__W0_1
-    del _d__Ib12_1__W0_1
-    _d__nab45_0__W0_1 = -_d__adI45_0__W0_1*x91 - _d__adI45_1__W0_1*x92 - _d__adI45_2__W0_1*x93
-    _d__Ib49_1__W0_1 = I_12*_d__br48_2__W0_1
-    _d__Ib49_2__W0_1 = I_22*_d__br48_2__W0_1
-    _d__adI49_0__W0_1 = -W0_1*_d__Ib49_2__W0_1 + W0_2*_d__Ib49_1__W0_1 + _Ib0_1*_d__br48_2__W0_1 - _Ib49_2 - _br48_1*_d__Ib0_2__W0_1 + _br48_2*_d__Ib0_1__W0_1
-    del _Ib49_2
-    _d__adI49_1__W0_1 = W0_0*_d__Ib49_2__W0_1 + _br48_0*_d__Ib0_2__W0_1
-    del _d__Ib49_2__W0_1
-    _d__adI49_2__W0_1 = -W0_0*_d__Ib49_1__W0_1 - _br48_0*_d__Ib0_1__W0_1
-    del _d__Ib49_1__W0_1
-    _d__nab49_0__W0_1 = -_d__adI49_0__W0_1*x91 - _d__adI49_1__W0_1*x92 - _d__adI49_2__W0_1*x93
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 - _d__nab25_0__W0_1 + _d__nab33_0__W0_1 + _d__nab38_0__W0_1 - _d__nab42_0__W0_1*x66 + _d__nab45_0__W0_1*x66 + _d__nab49_0__W0_1*x66 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1, _d__nab25_0__W0_1, _d__nab33_0__W0_1, _d__nab38_0__W0_1, _d__nab42_0__W0_1, _d__nab45_0__W0_1, _d__nab49_0__W0_1
-    _d__adI60_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib60_2
-    del _Ib60_2
-    _d__adI60_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI60_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__nab60_0__W0_1 = -_d__adI60_0__W0_1*x91 - _d__adI60_1__W0_1*x92 - _d__adI60_2__W0_1*x93
-    x223 = -_d__nab60_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab60_0__W0_1
-    _d__adI0_0__W0_2 = x72
-    del x72
-    _d__adI0_1__W0_2 = x78
-    del x78
-    _d__adI0_2__W0_2 = x84
-    del x84
-    _d__br3_1__W0_2 = x88
-    del x88
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x92 - _d__adI0_1__W0_2*x94 - _d__adI0_2__W0_2*x95 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x93 - _d__adI0_1__W0_2*x95 - _d__adI0_2__W0_2*x96
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x91 - _d__adI0_1__W0_2*x92 - _d__adI0_2__W0_2*x93
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 + _d__Ib0_2__W0_2*_nab0_0
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 - _d__Ib0_1__W0_2*_nab0_0
-    del _d__Ib5_1__W0_2
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x91 - _d__adI5_1__W0_2*x92 - _d__adI5_2__W0_2*x93
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
-    _d__adI12_0__W0_2 = -W3_1*_d__Ib12_2__W0_2 + W3_2*_d__Ib12_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
-    _d__adI12_1__W0_2 = W3_0*_d__Ib12_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
-    del _Ib1_2
-    _d__adI12_2__W0_2 = -W3_0*_d__Ib12_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
-    del _Ib1_1
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x91 - _d__adI12_1__W0_2*x92 - _d__adI12_2__W0_2*x93
-    _d__Ib17_1__W0_2 = I_11*_d__br16_1__W0_2
-    _d__Ib17_2__W0_2 = I_12*_d__br16_1__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - _Ib0_2*_d__br16_1__W0_2 + _Ib17_1 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2
-    del _Ib17_1
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 + _br16_0*_d__Ib0_2__W0_2
-    del _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 - _br16_0*_d__Ib0_1__W0_2
-    del _d__Ib17_1__W0_2
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x91 - _d__adI17_1__W0_2*x92 - _d__adI17_2__W0_2*x93
-    _d__adI21_0__W0_2 = x104
-    del x104
-    _d__adI21_1__W0_2 = x110
-    del x110
-    _d__adI21_2__W0_2 = x116
-    del x116
-    _d__br23_1__W0_2 = x120
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x92 - _d__adI21_1__W0_2*x94 - _d__adI21_2__W0_2*x95 + (0.5)*_d__br23_1__W0_2
-    del _d__br23_1__W0_2
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x93 - _d__adI21_1__W0_2*x95 - _d__adI21_2__W0_2*x96
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x91 - _d__adI21_1__W0_2*x92 - _d__adI21_2__W0_2*x93
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2
-    _d__Ib25_1__W0_2 = I_01*_d__nab21_0__W0_2 + I_11*_d__nab21_1__W0_2 + I_12*_d__nab21_2__W0_2
-    _d__Ib25_2__W0_2 = I_02*_d__nab21_0__W0_2 + I_12*_d__nab21_1__W0_2 + I_22*_d__nab21_2__W0_2
-    _d__adI25_0__W0_2 = -W1_1*_d__Ib25_2__W0_2 + W1_2*_d__Ib25_1__W0_2 + _Ib26_1*_d__nab21_2__W0_2 - _Ib26_2*_d__nab21_1__W0_2
-    _d__adI25_1__W0_2 = W1_0*_d__Ib25_2__W0_2 + _Ib26_2*_d__nab21_0__W0_2
-    del _d__Ib25_2__W0_2
-    _d__adI25_2__W0_2 = -W1_0*_d__Ib25_1__W0_2 - _Ib26_1*_d__nab21_0__W0_2
-    del _d__Ib25_1__W0_2
-    _d__nab25_0__W0_2 = -_d__adI25_0__W0_2*x91 - _d__adI25_1__W0_2*x92 - _d__adI25_2__W0_2*x93
-    _d__adI30_0__W0_2 = x123
-    del x123
-    _d__adI30_1__W0_2 = x129
-    del x129
-    _d__adI30_2__W0_2 = x135
-    del x135
-    _d__br31_1__W0_2 = x139
-    _d__nab30_1__W0_2 = -_d__adI30_0__W0_2*x92 - _d__adI30_1__W0_2*x94 - _d__adI30_2__W0_2*x95 + (0.5)*_d__br31_1__W0_2
-    del _d__br31_1__W0_2
-    _d__nab30_2__W0_2 = -_d__adI30_0__W0_2*x93 - _d__adI30_1__W0_2*x95 - _d__adI30_2__W0_2*x96
-    _d__nab30_0__W0_2 = -_d__adI30_0__W0_2*x91 - _d__adI30_1__W0_2*x92 - _d__adI30_2__W0_2*x93
-    del _d__adI30_0__W0_2, _d__adI30_1__W0_2, _d__adI30_2__W0_2
-    _d__Ib33_1__W0_2 = I_01*_d__nab30_0__W0_2 + I_11*_d__nab30_1__W0_2 + I_12*_d__nab30_2__W0_2
-    _d__Ib33_2__W0_2 = I_02*_d__nab30_0__W0_2 + I_12*_d__nab30_1__W0_2 + I_22*_d__nab30_2__W0_2
-    _d__adI33_0__W0_2 = -W2_1*_d__Ib33_2__W0_2 + W2_2*_d__Ib33_1__W0_2 + _Ib21_1*_d__nab30_2__W0_2 - _Ib21_2*_d__nab30_1__W0_2
-    _d__adI33_1__W0_2 = W2_0*_d__Ib33_2__W0_2 + _Ib21_2*_d__nab30_0__W0_2
-    _d__adI33_2__W0_2 = -W2_0*_d__Ib33_1__W0_2 - _Ib21_1*_d__nab30_0__W0_2
-    _d__nab33_0__W0_2 = -_d__adI33_0__W0_2*x91 - _d__adI33_1__W0_2*x92 - _d__adI33_2__W0_2*x93
-    _d__adI38_0__W0_2 = _Ib38_1 - _br37_1*_d__Ib0_2__W0_2 + _br37_2*_d__Ib0_1__W0_2
-    del _Ib38_1
-    _d__adI38_1__W0_2 = _br37_0*_d__Ib0_2__W0_2
-    _d__adI38_2__W0_2 = -_br37_0*_d__Ib0_1__W0_2
-    _d__nab38_0__W0_2 = -_d__adI38_0__W0_2*x91 - _d__adI38_1__W0_2*x92 - _d__adI38_2__W0_2*x93
-    _d__adI42_0__W0_2 = -W0_1*_d__Ib33_2__W0_2 + W0_2*_d__Ib33_1__W0_2 + _Ib0_1*_d__nab30_2__W0_2 - _Ib0_2*_d__nab30_1__W0_2 + _Ib33_1 + _d__Ib0_1__W0_2*_nab30_2 - _d__Ib0_2__W0_2*_nab30_1
-    _d__adI42_1__W0_2 = W0_0*_d__Ib33_2__W0_2 + _Ib0_2*_d__nab30_0__W0_2 + _d__Ib0_2__W0_2*_nab30_0
-    del _d__Ib33_2__W0_2
-    _d__adI42_2__W0_2 = -W0_0*_d__Ib33_1__W0_2 - _Ib0_1*_d__nab30_0__W0_2 - _d__Ib0_1__W0_2*_nab30_0
-    del _d__Ib33_1__W0_2
-    _d__nab42_0__W0_2 = -_d__adI42_0__W0_2*x91 - _d__adI42_1__W0_2*x92 - _d__adI42_2__W0_2*x93
-    _d__adI45_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 + _Ib26_1*_d__nab9_2__W0_2 - _Ib26_2*_d__nab9_1__W0_2
-    _d__adI45_1__W0_2 = W1_0*_d__Ib12_2__W0_2 + _Ib26_2*_d__nab9_0__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI45_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 - _Ib26_1*_d__nab9_0__W0_2
-    del _d__Ib12_1__W0_2
-    _d__nab45_0__W0_2 = -_d__adI45_0__W0_2*x91 - _d__adI45_1__W0_2*x92 - _d__adI45_2__W0_2*x93
-    _d__Ib49_1__W0_2 = I_11*_d__br48_1__W0_2
-    _d__Ib49_2__W0_2 = I_12*_d__br48_1__W0_2
-    _d__adI49_0__W0_2 = -W0_1*_d__Ib49_2__W0_2 + W0_2*_d__Ib49_1__W0_2 - _Ib0_2*_d__br48_1__W0_2 + _Ib49_1 - _br48_1*_d__Ib0_2__W0_2 + _br48_2*_d__Ib0_1__W0_2
-    del _Ib49_1
-    _d__adI49_1__W0_2 = W0_0*_d__Ib49_2__W0_2 + _br48_0*_d__Ib0_2__W0_2
-    del _d__Ib49_2__W0_2
-    _d__adI49_2__W0_2 = -W0_0*_d__Ib49_1__W0_2 - _br48_0*_d__Ib0_1__W0_2
-    del _d__Ib49_1__W0_2
-    _d__nab49_0__W0_2 = -_d__adI49_0__W0_2*x91 - _d__adI49_1__W0_2*x92 - _d__adI49_2__W0_2*x93
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 - _d__nab25_0__W0_2 + _d__nab33_0__W0_2 + _d__nab38_0__W0_2 - _d__nab42_0__W0_2*x66 + _d__nab45_0__W0_2*x66 + _d__nab49_0__W0_2*x66 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2, _d__nab25_0__W0_2, _d__nab33_0__W0_2, _d__nab38_0__W0_2, _d__nab42_0__W0_2, _d__nab45_0__W0_2, _d__nab49_0__W0_2
-    _d__adI60_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib60_1
-    del _Ib60_1
-    _d__adI60_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI60_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__nab60_0__W0_2 = -_d__adI60_0__W0_2*x91 - _d__adI60_1__W0_2*x92 - _d__adI60_2__W0_2*x93
-    x224 = -_d__nab60_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab60_0__W0_2
-    _d__Ib60_1__W4_0 = I_01
-    _d__Ib60_2__W4_0 = I_02
-    _d__adI60_0__W4_0 = -W0_1*_d__Ib60_2__W4_0 + W0_2*_d__Ib60_1__W4_0
-    _d__adI60_1__W4_0 = W0_0*_d__Ib60_2__W4_0 + _Ib0_2
-    del _d__Ib60_2__W4_0
-    _d__adI60_2__W4_0 = -W0_0*_d__Ib60_1__W4_0 - _Ib0_1
-    del _d__Ib60_1__W4_0
-    _d__nab60_0__W4_0 = -_d__adI60_0__W4_0*x91 - _d__adI60_1__W4_0*x92 - _d__adI60_2__W4_0*x93
-    x225 = -_d__nab60_0__W4_0
-    del _d__nab60_0__W4_0
-    _d__Ib60_1__W4_1 = I_11
-    _d__Ib60_2__W4_1 = I_12
-    _d__adI60_0__W4_1 = -W0_1*_d__Ib60_2__W4_1 + W0_2*_d__Ib60_1__W4_1 - _Ib0_2
-    _d__adI60_1__W4_1 = W0_0*_d__Ib60_2__W4_1
-    del _d__Ib60_2__W4_1
-    _d__adI60_2__W4_1 = -W0_0*_d__Ib60_1__W4_1
-    del _d__Ib60_1__W4_1
-    _d__nab60_0__W4_1 = -_d__adI60_0__W4_1*x91 - _d__adI60_1__W4_1*x92 - _d__adI60_2__W4_1*x93
-    x226 = -_d__nab60_0__W4_1
-    del _d__nab60_0__W4_1
-    _d__Ib60_1__W4_2 = I_12
-    _d__Ib60_2__W4_2 = I_22
-    _d__adI60_0__W4_2 = -W0_1*_d__Ib60_2__W4_2 + W0_2*_d__Ib60_1__W4_2 + _Ib0_1
-    _d__adI60_1__W4_2 = W0_0*_d__Ib60_2__W4_2
-    del _d__Ib60_2__W4_2
-    _d__adI60_2__W4_2 = -W0_0*_d__Ib60_1__W4_2
-    del _d__Ib60_1__W4_2
-    _d__nab60_0__W4_2 = -_d__adI60_0__W4_2*x91 - _d__adI60_1__W4_2*x92 - _d__adI60_2__W4_2*x93
-    x227 = -_d__nab60_0__W4_2
-    del _d__nab60_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_0
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x92 - _d__adI5_1__W0_0*x94 - _d__adI5_2__W0_0*x95 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x92 - _d__adI12_1__W0_0*x94 - _d__adI12_2__W0_0*x95 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    del _br16_2, _d__br16_2__W0_0
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x92 - _d__adI17_1__W0_0*x94 - _d__adI17_2__W0_0*x95 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__br28_1__W0_0 = -W1_0*_d__nab21_2__W0_0 + W1_2*_d__nab21_0__W0_0
-    del _d__nab21_2__W0_0
-    _d__nab25_1__W0_0 = -_d__adI25_0__W0_0*x92 - _d__adI25_1__W0_0*x94 - _d__adI25_2__W0_0*x95 + (0.5)*_d__br28_1__W0_0
-    del _d__br28_1__W0_0
-    _d__br35_1__W0_0 = -W2_0*_d__nab30_2__W0_0 + W2_2*_d__nab30_0__W0_0
-    _d__nab33_1__W0_0 = -_d__adI33_0__W0_0*x92 - _d__adI33_1__W0_0*x94 - _d__adI33_2__W0_0*x95 + (0.5)*_d__br35_1__W0_0
-    del _d__br35_1__W0_0
-    _d__br40_1__W0_0 = _br37_2
-    del _br37_2
-    _d__nab38_1__W0_0 = -_d__adI38_0__W0_0*x92 - _d__adI38_1__W0_0*x94 - _d__adI38_2__W0_0*x95 + (0.5)*_d__br40_1__W0_0
-    del _d__br40_1__W0_0
-    _d__br43_1__W0_0 = -W0_0*_d__nab30_2__W0_0 + W0_2*_d__nab30_0__W0_0 - _nab30_2
-    del _d__nab30_2__W0_0
-    _d__nab42_1__W0_0 = -_d__adI42_0__W0_0*x92 - _d__adI42_1__W0_0*x94 - _d__adI42_2__W0_0*x95 + (0.5)*_d__br43_1__W0_0
-    del _d__br43_1__W0_0
-    _d__br46_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0
-    _d__nab45_1__W0_0 = -_d__adI45_0__W0_0*x92 - _d__adI45_1__W0_0*x94 - _d__adI45_2__W0_0*x95 + (0.5)*_d__br46_1__W0_0
-    del _d__br46_1__W0_0
-    _d__br51_1__W0_0 = W0_0*_d__br48_2__W0_0 + _br48_2
-    del _br48_2, _d__br48_2__W0_0
-    _d__nab49_1__W0_0 = -_d__adI49_0__W0_0*x92 - _d__adI49_1__W0_0*x94 - _d__adI49_2__W0_0*x95 + (0.5)*_d__br51_1__W0_0
-    del _d__br51_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 - _d__nab25_1__W0_0 + _d__nab33_1__W0_0 + _d__nab38_1__W0_0 - _d__nab42_1__W0_0*x66 + _d__nab45_1__W0_0*x66 + _d__nab49_1__W0_0*x66 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0, _d__nab25_1__W0_0, _d__nab33_1__W0_0, _d__nab38_1__W0_0, _d__nab42_1__W0_0, _d__nab45_1__W0_0, _d__nab49_1__W0_0
-    _d__br62_1__W0_0 = -W4_2
-    _d__nab60_1__W0_0 = -_d__adI60_0__W0_0*x92 - _d__adI60_1__W0_0*x94 - _d__adI60_2__W0_0*x95 + (0.5)*_d__br62_1__W0_0
-    del _d__br62_1__W0_0
-    x228 = -_d__nab60_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab60_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x92 - _d__adI5_1__W0_1*x94 - _d__adI5_2__W0_1*x95 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x92 - _d__adI12_1__W0_1*x94 - _d__adI12_2__W0_1*x95 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1
-    del _d__br16_2__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x92 - _d__adI17_1__W0_1*x94 - _d__adI17_2__W0_1*x95 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__br28_1__W0_1 = -W1_0*_d__nab21_2__W0_1 + W1_2*_d__nab21_0__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab25_1__W0_1 = -_d__adI25_0__W0_1*x92 - _d__adI25_1__W0_1*x94 - _d__adI25_2__W0_1*x95 + (0.5)*_d__br28_1__W0_1
-    del _d__br28_1__W0_1
-    _d__br35_1__W0_1 = -W2_0*_d__nab30_2__W0_1 + W2_2*_d__nab30_0__W0_1
-    _d__nab33_1__W0_1 = -_d__adI33_0__W0_1*x92 - _d__adI33_1__W0_1*x94 - _d__adI33_2__W0_1*x95 + (0.5)*_d__br35_1__W0_1
-    del _d__br35_1__W0_1
-    _d__nab38_1__W0_1 = -_d__adI38_0__W0_1*x92 - _d__adI38_1__W0_1*x94 - _d__adI38_2__W0_1*x95
-    _d__br43_1__W0_1 = -W0_0*_d__nab30_2__W0_1 + W0_2*_d__nab30_0__W0_1
-    del _d__nab30_2__W0_1
-    _d__nab42_1__W0_1 = -_d__adI42_0__W0_1*x92 - _d__adI42_1__W0_1*x94 - _d__adI42_2__W0_1*x95 + (0.5)*_d__br43_1__W0_1
-    del _d__br43_1__W0_1
-    _d__br46_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1
-    _d__nab45_1__W0_1 = -_d__adI45_0__W0_1*x92 - _d__adI45_1__W0_1*x94 - _d__adI45_2__W0_1*x95 + (0.5)*_d__br46_1__W0_1
-    del _d__br46_1__W0_1
-    _d__br51_1__W0_1 = W0_0*_d__br48_2__W0_1
-    del _d__br48_2__W0_1
-    _d__nab49_1__W0_1 = -_d__adI49_0__W0_1*x92 - _d__adI49_1__W0_1*x94 - _d__adI49_2__W0_1*x95 + (0.5)*_d__br51_1__W0_1
-    del _d__br51_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 - _d__nab25_1__W0_1 + _d__nab33_1__W0_1 + _d__nab38_1__W0_1 - _d__nab42_1__W0_1*x66 + _d__nab45_1__W0_1*x66 + _d__nab49_1__W0_1*x66 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1, _d__nab25_1__W0_1, _d__nab33_1__W0_1, _d__nab38_1__W0_1, _d__nab42_1__W0_1, _d__nab45_1__W0_1, _d__nab49_1__W0_1
-    _d__nab60_1__W0_1 = -_d__adI60_0__W0_1*x92 - _d__adI60_1__W0_1*x94 - _d__adI60_2__W0_1*x95
-    x229 = -_d__nab60_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab60_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    del _d__nab0_2__W0_2
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x92 - _d__adI5_1__W0_2*x94 - _d__adI5_2__W0_2*x95 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x92 - _d__adI12_1__W0_2*x94 - _d__adI12_2__W0_2*x95 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -_br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x92 - _d__adI17_1__W0_2*x94 - _d__adI17_2__W0_2*x95 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__br28_1__W0_2 = -W1_0*_d__nab21_2__W0_2 + W1_2*_d__nab21_0__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab25_1__W0_2 = -_d__adI25_0__W0_2*x92 - _d__adI25_1__W0_2*x94 - _d__adI25_2__W0_2*x95 + (0.5)*_d__br28_1__W0_2
-    del _d__br28_1__W0_2
-    _d__br35_1__W0_2 = -W2_0*_d__nab30_2__W0_2 + W2_2*_d__nab30_0__W0_2
-    _d__nab33_1__W0_2 = -_d__adI33_0__W0_2*x92 - _d__adI33_1__W0_2*x94 - _d__adI33_2__W0_2*x95 + (0.5)*_d__br35_1__W0_2
-    del _d__br35_1__W0_2
-    _d__br40_1__W0_2 = -_br37_0
-    _d__nab38_1__W0_2 = -_d__adI38_0__W0_2*x92 - _d__adI38_1__W0_2*x94 - _d__adI38_2__W0_2*x95 + (0.5)*_d__br40_1__W0_2
-    del _d__br40_1__W0_2
-    _d__br43_1__W0_2 = -W0_0*_d__nab30_2__W0_2 + W0_2*_d__nab30_0__W0_2 + _nab30_0
-    del _d__nab30_2__W0_2
-    _d__nab42_1__W0_2 = -_d__adI42_0__W0_2*x92 - _d__adI42_1__W0_2*x94 - _d__adI42_2__W0_2*x95 + (0.5)*_d__br43_1__W0_2
-    del _d__br43_1__W0_2
-    _d__br46_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2
-    _d__nab45_1__W0_2 = -_d__adI45_0__W0_2*x92 - _d__adI45_1__W0_2*x94 - _d__adI45_2__W0_2*x95 + (0.5)*_d__br46_1__W0_2
-    del _d__br46_1__W0_2
-    _d__br51_1__W0_2 = -_br48_0
-    _d__nab49_1__W0_2 = -_d__adI49_0__W0_2*x92 - _d__adI49_1__W0_2*x94 - _d__adI49_2__W0_2*x95 + (0.5)*_d__br51_1__W0_2
-    del _d__br51_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 - _d__nab25_1__W0_2 + _d__nab33_1__W0_2 + _d__nab38_1__W0_2 - _d__nab42_1__W0_2*x66 + _d__nab45_1__W0_2*x66 + _d__nab49_1__W0_2*x66 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2, _d__nab25_1__W0_2, _d__nab33_1__W0_2, _d__nab38_1__W0_2, _d__nab42_1__W0_2, _d__nab45_1__W0_2, _d__nab49_1__W0_2
-    _d__br62_1__W0_2 = W4_0
-    _d__nab60_1__W0_2 = -_d__adI60_0__W0_2*x92 - _d__adI60_1__W0_2*x94 - _d__adI60_2__W0_2*x95 + (0.5)*_d__br62_1__W0_2
-    del _d__br62_1__W0_2
-    x230 = -_d__nab60_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab60_1__W0_2
-    _d__br62_1__W4_0 = W0_2
-    _d__nab60_1__W4_0 = -_d__adI60_0__W4_0*x92 - _d__adI60_1__W4_0*x94 - _d__adI60_2__W4_0*x95 + (0.5)*_d__br62_1__W4_0
-    del _d__br62_1__W4_0
-    x231 = -_d__nab60_1__W4_0
-    del _d__nab60_1__W4_0
-    _d__nab60_1__W4_1 = -_d__adI60_0__W4_1*x92 - _d__adI60_1__W4_1*x94 - _d__adI60_2__W4_1*x95
-    x232 = -_d__nab60_1__W4_1
-    del _d__nab60_1__W4_1
-    _d__br62_1__W4_2 = x90
-    _d__nab60_1__W4_2 = -_d__adI60_0__W4_2*x92 - _d__adI60_1__W4_2*x94 - _d__adI60_2__W4_2*x95 + (0.5)*_d__br62_1__W4_2
-    del _d__br62_1__W4_2
-    x233 = -_d__nab60_1__W4_2
-    del _d__nab60_1__W4_2
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_0, _d__nab0_0__W0_0
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x93 - _d__adI5_1__W0_0*x95 - _d__adI5_2__W0_0*x96 + (0.5)*_d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x93 - _d__adI12_1__W0_0*x95 - _d__adI12_2__W0_0*x96 + (0.5)*_d__br14_2__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    del _br16_1, _d__br16_1__W0_0
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x93 - _d__adI17_1__W0_0*x95 - _d__adI17_2__W0_0*x96 + (0.5)*_d__br19_2__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__br19_2__W0_0
-    _d__br28_2__W0_0 = W1_0*_d__nab21_1__W0_0 - W1_1*_d__nab21_0__W0_0
-    del _d__nab21_1__W0_0, _d__nab21_0__W0_0
-    _d__nab25_2__W0_0 = -_d__adI25_0__W0_0*x93 - _d__adI25_1__W0_0*x95 - _d__adI25_2__W0_0*x96 + (0.5)*_d__br28_2__W0_0
-    del _d__adI25_0__W0_0, _d__adI25_1__W0_0, _d__adI25_2__W0_0, _d__br28_2__W0_0
-    _d__br35_2__W0_0 = W2_0*_d__nab30_1__W0_0 - W2_1*_d__nab30_0__W0_0
-    _d__nab33_2__W0_0 = -_d__adI33_0__W0_0*x93 - _d__adI33_1__W0_0*x95 - _d__adI33_2__W0_0*x96 + (0.5)*_d__br35_2__W0_0
-    del _d__adI33_0__W0_0, _d__adI33_1__W0_0, _d__adI33_2__W0_0, _d__br35_2__W0_0
-    _d__br40_2__W0_0 = -_br37_1
-    del _br37_1
-    _d__nab38_2__W0_0 = -_d__adI38_0__W0_0*x93 - _d__adI38_1__W0_0*x95 - _d__adI38_2__W0_0*x96 + (0.5)*_d__br40_2__W0_0
-    del _d__adI38_0__W0_0, _d__adI38_1__W0_0, _d__adI38_2__W0_0, _d__br40_2__W0_0
-    _d__br43_2__W0_0 = W0_0*_d__nab30_1__W0_0 - W0_1*_d__nab30_0__W0_0 + _nab30_1
-    del _d__nab30_1__W0_0, _d__nab30_0__W0_0
-    _d__nab42_2__W0_0 = -_d__adI42_0__W0_0*x93 - _d__adI42_1__W0_0*x95 - _d__adI42_2__W0_0*x96 + (0.5)*_d__br43_2__W0_0
-    del _d__adI42_0__W0_0, _d__adI42_1__W0_0, _d__adI42_2__W0_0, _d__br43_2__W0_0
-    _d__br46_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
-    _d__nab45_2__W0_0 = -_d__adI45_0__W0_0*x93 - _d__adI45_1__W0_0*x95 - _d__adI45_2__W0_0*x96 + (0.5)*_d__br46_2__W0_0
-    del _d__adI45_0__W0_0, _d__adI45_1__W0_0, _d__adI45_2__W0_0, _d__br46_2__W0_0
-    _d__br51_2__W0_0 = -W0_0*_d__br48_1__W0_0 - _br48_1
-    del _br48_1, _d__br48_1__W0_0
-    _d__nab49_2__W0_0 = -_d__adI49_0__W0_0*x93 - _d__adI49_1__W0_0*x95 - _d__adI49_2__W0_0*x96 + (0.5)*_d__br51_2__W0_0
-    del _d__adI49_0__W0_0, _d__adI49_1__W0_0, _d__adI49_2__W0_0, _d__br51_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 - _d__nab25_2__W0_0 + _d__nab33_2__W0_0 + _d__nab38_2__W0_0 - _d__nab42_2__W0_0*x66 + _d__nab45_2__W0_0*x66 + _d__nab49_2__W0_0*x66 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0, _d__nab25_2__W0_0, _d__nab33_2__W0_0, _d__nab38_2__W0_0, _d__nab42_2__W0_0, _d__nab45_2__W0_0, _d__nab49_2__W0_0
-    _d__br62_2__W0_0 = W4_1
-    _d__nab60_2__W0_0 = -_d__adI60_0__W0_0*x93 - _d__adI60_1__W0_0*x95 - _d__adI60_2__W0_0*x96 + (0.5)*_d__br62_2__W0_0
-    del _d__adI60_0__W0_0, _d__adI60_1__W0_0, _d__adI60_2__W0_0, _d__br62_2__W0_0
-    x234 = -_d__nab60_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab60_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_1, _d__nab0_0__W0_1
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x93 - _d__adI5_1__W0_1*x95 - _d__adI5_2__W0_1*x96 + (0.5)*_d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x93 - _d__adI12_1__W0_1*x95 - _d__adI12_2__W0_1*x96 + (0.5)*_d__br14_2__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__br14_2__W0_1
-    _d__br19_2__W0_1 = _br16_0
-    del _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x93 - _d__adI17_1__W0_1*x95 - _d__adI17_2__W0_1*x96 + (0.5)*_d__br19_2__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__br19_2__W0_1
-    _d__br28_2__W0_1 = W1_0*_d__nab21_1__W0_1 - W1_1*_d__nab21_0__W0_1
-    del _d__nab21_1__W0_1, _d__nab21_0__W0_1
-    _d__nab25_2__W0_1 = -_d__adI25_0__W0_1*x93 - _d__adI25_1__W0_1*x95 - _d__adI25_2__W0_1*x96 + (0.5)*_d__br28_2__W0_1
-    del _d__adI25_0__W0_1, _d__adI25_1__W0_1, _d__adI25_2__W0_1, _d__br28_2__W0_1
-    _d__br35_2__W0_1 = W2_0*_d__nab30_1__W0_1 - W2_1*_d__nab30_0__W0_1
-    _d__nab33_2__W0_1 = -_d__adI33_0__W0_1*x93 - _d__adI33_1__W0_1*x95 - _d__adI33_2__W0_1*x96 + (0.5)*_d__br35_2__W0_1
-    del _d__adI33_0__W0_1, _d__adI33_1__W0_1, _d__adI33_2__W0_1, _d__br35_2__W0_1
-    _d__br40_2__W0_1 = _br37_0
-    del _br37_0
-    _d__nab38_2__W0_1 = -_d__adI38_0__W0_1*x93 - _d__adI38_1__W0_1*x95 - _d__adI38_2__W0_1*x96 + (0.5)*_d__br40_2__W0_1
-    del _d__adI38_0__W0_1, _d__adI38_1__W0_1, _d__adI38_2__W0_1, _d__br40_2__W0_1
-    _d__br43_2__W0_1 = W0_0*_d__nab30_1__W0_1 - W0_1*_d__nab30_0__W0_1 - _nab30_0
-    del _d__nab30_1__W0_1, _d__nab30_0__W0_1
-    _d__nab42_2__W0_1 = -_d__adI42_0__W0_1*x93 - _d__adI42_1__W0_1*x95 - _d__adI42_2__W0_1*x96 + (0.5)*_d__br43_2__W0_1
-    del _d__adI42_0__W0_1, _d__adI42_1__W0_1, _d__adI42_2__W0_1, _d__br43_2__W0_1
-    _d__br46_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
-    _d__nab45_2__W0_1 = -_d__adI45_0__W0_1*x93 - _d__adI45_1__W0_1*x95 - _d__adI45_2__W0_1*x96 + (0.5)*_d__br46_2__W0_1
-    del _d__adI45_0__W0_1, _d__adI45_1__W0_1, _d__adI45_2__W0_1, _d__br46_2__W0_1
-    _d__br51_2__W0_1 = _br48_0
-    del _br48_0
-    _d__nab49_2__W0_1 = -_d__adI49_0__W0_1*x93 - _d__adI49_1__W0_1*x95 - _d__adI49_2__W0_1*x96 + (0.5)*_d__br51_2__W0_1
-    del _d__adI49_0__W0_1, _d__adI49_1__W0_1, _d__adI49_2__W0_1, _d__br51_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 - _d__nab25_2__W0_1 + _d__nab33_2__W0_1 + _d__nab38_2__W0_1 - _d__nab42_2__W0_1*x66 + _d__nab45_2__W0_1*x66 + _d__nab49_2__W0_1*x66 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1, _d__nab25_2__W0_1, _d__nab33_2__W0_1, _d__nab38_2__W0_1, _d__nab42_2__W0_1, _d__nab45_2__W0_1, _d__nab49_2__W0_1
-    _d__br62_2__W0_1 = -W4_0
-    _d__nab60_2__W0_1 = -_d__adI60_0__W0_1*x93 - _d__adI60_1__W0_1*x95 - _d__adI60_2__W0_1*x96 + (0.5)*_d__br62_2__W0_1
-    del _d__adI60_0__W0_1, _d__adI60_1__W0_1, _d__adI60_2__W0_1, _d__br62_2__W0_1
-    x235 = -_d__nab60_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab60_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x93 - _d__adI5_1__W0_2*x95 - _d__adI5_2__W0_2*x96 + (0.5)*_d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x93 - _d__adI12_1__W0_2*x95 - _d__adI12_2__W0_2*x96 + (0.5)*_d__br14_2__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2
-    del _d__br16_1__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x93 - _d__adI17_1__W0_2*x95 - _d__adI17_2__W0_2*x96 + (0.5)*_d__br19_2__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__br19_2__W0_2
-    _d__br28_2__W0_2 = W1_0*_d__nab21_1__W0_2 - W1_1*_d__nab21_0__W0_2
-    del _d__nab21_1__W0_2, _d__nab21_0__W0_2
-    _d__nab25_2__W0_2 = -_d__adI25_0__W0_2*x93 - _d__adI25_1__W0_2*x95 - _d__adI25_2__W0_2*x96 + (0.5)*_d__br28_2__W0_2
-    del _d__adI25_0__W0_2, _d__adI25_1__W0_2, _d__adI25_2__W0_2, _d__br28_2__W0_2
-    _d__br35_2__W0_2 = W2_0*_d__nab30_1__W0_2 - W2_1*_d__nab30_0__W0_2
-    _d__nab33_2__W0_2 = -_d__adI33_0__W0_2*x93 - _d__adI33_1__W0_2*x95 - _d__adI33_2__W0_2*x96 + (0.5)*_d__br35_2__W0_2
-    del _d__adI33_0__W0_2, _d__adI33_1__W0_2, _d__adI33_2__W0_2, _d__br35_2__W0_2
-    _d__nab38_2__W0_2 = -_d__adI38_0__W0_2*x93 - _d__adI38_1__W0_2*x95 - _d__adI38_2__W0_2*x96
-    del _d__adI38_0__W0_2, _d__adI38_1__W0_2, _d__adI38_2__W0_2
-    _d__br43_2__W0_2 = W0_0*_d__nab30_1__W0_2 - W0_1*_d__nab30_0__W0_2
-    del _d__nab30_1__W0_2, _d__nab30_0__W0_2
-    _d__nab42_2__W0_2 = -_d__adI42_0__W0_2*x93 - _d__adI42_1__W0_2*x95 - _d__adI42_2__W0_2*x96 + (0.5)*_d__br43_2__W0_2
-    del _d__adI42_0__W0_2, _d__adI42_1__W0_2, _d__adI42_2__W0_2, _d__br43_2__W0_2
-    _d__br46_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
-    _d__nab45_2__W0_2 = -_d__adI45_0__W0_2*x93 - _d__adI45_1__W0_2*x95 - _d__adI45_2__W0_2*x96 + (0.5)*_d__br46_2__W0_2
-    del _d__adI45_0__W0_2, _d__adI45_1__W0_2, _d__adI45_2__W0_2, _d__br46_2__W0_2
-    _d__br51_2__W0_2 = -W0_0*_d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__nab49_2__W0_2 = -_d__adI49_0__W0_2*x93 - _d__adI49_1__W0_2*x95 - _d__adI49_2__W0_2*x96 + (0.5)*_d__br51_2__W0_2
-    del _d__adI49_0__W0_2, _d__adI49_1__W0_2, _d__adI49_2__W0_2, _d__br51_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 - _d__nab25_2__W0_2 + _d__nab33_2__W0_2 + _d__nab38_2__W0_2 - _d__nab42_2__W0_2*x66 + _d__nab45_2__W0_2*x66 + _d__nab49_2__W0_2*x66 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2, _d__nab25_2__W0_2, _d__nab33_2__W0_2, _d__nab38_2__W0_2, _d__nab42_2__W0_2, _d__nab45_2__W0_2, _d__nab49_2__W0_2
-    _d__nab60_2__W0_2 = -_d__adI60_0__W0_2*x93 - _d__adI60_1__W0_2*x95 - _d__adI60_2__W0_2*x96
-    del _d__adI60_0__W0_2, _d__adI60_1__W0_2, _d__adI60_2__W0_2
-    x236 = -_d__nab60_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab60_2__W0_2
-    _d__br62_2__W4_0 = x101
-    del x101
-    _d__nab60_2__W4_0 = -_d__adI60_0__W4_0*x93 - _d__adI60_1__W4_0*x95 - _d__adI60_2__W4_0*x96 + (0.5)*_d__br62_2__W4_0
-    del _d__adI60_0__W4_0, _d__adI60_1__W4_0, _d__adI60_2__W4_0, _d__br62_2__W4_0
-    x237 = -_d__nab60_2__W4_0
-    del _d__nab60_2__W4_0
-    _d__br62_2__W4_1 = W0_0
-    _d__nab60_2__W4_1 = -_d__adI60_0__W4_1*x93 - _d__adI60_1__W4_1*x95 - _d__adI60_2__W4_1*x96 + (0.5)*_d__br62_2__W4_1
-    del _d__adI60_0__W4_1, _d__adI60_1__W4_1, _d__adI60_2__W4_1, _d__br62_2__W4_1
-    x238 = -_d__nab60_2__W4_1
-    del _d__nab60_2__W4_1
-    _d__nab60_2__W4_2 = -_d__adI60_0__W4_2*x93 - _d__adI60_1__W4_2*x95 - _d__adI60_2__W4_2*x96
-    del _d__adI60_0__W4_2, _d__adI60_1__W4_2, _d__adI60_2__W4_2
-    x239 = -_d__nab60_2__W4_2
-    del _d__nab60_2__W4_2
-    _d__adI0_0__W3_0 = x73
-    del x73
-    _d__adI0_0__W3_1 = x74
-    del x74
-    _d__adI0_0__W3_2 = x75
+    x79 = I_11*W0_2 - _Ib0_2 - x3
+    x80 = I_22*W0_1
+    x81 = _Ib0_1 + x1 - x80
+    del x1
+    x82 = I_12*W3_0
+    x83 = I_22*W3_0
+    x84 = _Ib0_2 + x2
+    del x2
+    x85 = I_12*W0_0
+    x86 = I_22*W0_0
+    x87 = -x82
+    x88 = -_Ib0_1 - x0
+    del x0
+    x89 = -I_11*W0_0
+    x90 = -x85
+    x91 = -W3_0
+    x92 = -W0_2
+    x93 = -W0_0
+    _d__br3_1__W0_2 = x91
+    x94 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x92
+    x95 = -_d__br3_1__W3_0
+    _d__br3_2__W0_0 = -W3_1
+    x96 = -_d__br3_2__W0_0
+    x97 = -W0_1
+    _d__br3_2__W3_1 = x93
+    x98 = -_d__br3_2__W3_1
+    _d__adI0_0__W0_0 = -I_02*W3_1 + x75
     del x75
-    _d__adI0_1__W3_0 = x79
-    del x79
-    _d__adI0_1__W3_1 = x80
-    del x80
-    _d__adI0_1__W3_2 = x81
-    del x81
-    _d__adI0_2__W3_0 = x85
-    del x85
-    _d__adI0_2__W3_1 = x86
-    del x86
-    _d__adI0_2__W3_2 = x87
-    del x87
-    _d__br3_1__W3_0 = x89
-    _d__br3_1__W3_2 = W0_0
-    _d__br3_2__W3_0 = W0_1
-    _d__br3_2__W3_1 = x90
-    _d__nab0_0__W3_0 = -_d__adI0_0__W3_0*x91 - _d__adI0_1__W3_0*x92 - _d__adI0_2__W3_0*x93
-    _d__nab0_0__W3_1 = -_d__adI0_0__W3_1*x91 - _d__adI0_1__W3_1*x92 - _d__adI0_2__W3_1*x93
-    _d__nab0_0__W3_2 = -_d__adI0_0__W3_2*x91 - _d__adI0_1__W3_2*x92 - _d__adI0_2__W3_2*x93
-    _d__nab0_1__W3_0 = -_d__adI0_0__W3_0*x92 - _d__adI0_1__W3_0*x94 - _d__adI0_2__W3_0*x95 + (0.5)*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__nab0_1__W3_1 = -_d__adI0_0__W3_1*x92 - _d__adI0_1__W3_1*x94 - _d__adI0_2__W3_1*x95
-    _d__nab0_1__W3_2 = -_d__adI0_0__W3_2*x92 - _d__adI0_1__W3_2*x94 - _d__adI0_2__W3_2*x95 + (0.5)*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__nab0_2__W3_0 = -_d__adI0_0__W3_0*x93 - _d__adI0_1__W3_0*x95 - _d__adI0_2__W3_0*x96 + (0.5)*_d__br3_2__W3_0
-    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0, _d__br3_2__W3_0
-    _d__nab0_2__W3_1 = -_d__adI0_0__W3_1*x93 - _d__adI0_1__W3_1*x95 - _d__adI0_2__W3_1*x96 + (0.5)*_d__br3_2__W3_1
-    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1, _d__br3_2__W3_1
-    _d__nab0_2__W3_2 = -_d__adI0_0__W3_2*x93 - _d__adI0_1__W3_2*x95 - _d__adI0_2__W3_2*x96
+    _d__adI0_1__W0_0 = _Ib1_2 + x6
+    del x6
+    _d__adI0_2__W0_0 = -_Ib1_1 - x4
+    del x4
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x99 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 + W3_2
+    x100 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x96
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
+    x101 = (0.5)*_d__2nab4_2__W0_0
+    del _d__2nab4_2__W0_0
+    _d__adI0_0__W0_1 = -_Ib1_2 - x7 + x76
+    del x7
+    _d__adI0_1__W0_1 = x82
+    del x82
+    _d__adI0_2__W0_1 = -I_11*W3_0
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x102 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x103 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x91
+    del x91, _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x104 = (0.5)*_d__2nab4_2__W0_1
+    _d__adI0_0__W0_2 = -I_22*W3_1 + _Ib1_1 + x5
+    _d__adI0_1__W0_2 = x83
+    _d__adI0_2__W0_2 = x87
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x105 = (0.5)*_d__2nab4_0__W0_2
+    del _d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x94
+    x106 = (0.5)*_d__2nab4_1__W0_2
+    del _d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x107 = (0.5)*_d__2nab4_2__W0_2
+    del _d__2nab4_2__W0_2
+    _d__adI0_0__W3_0 = x78
+    _d__adI0_1__W3_0 = x84
+    _d__adI0_2__W3_0 = x88
+    _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
+    x108 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x95
+    x109 = (0.5)*_d__2nab4_1__W3_0
+    del _d__2nab4_1__W3_0
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x97
+    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
+    x110 = (0.5)*_d__2nab4_2__W3_0
+    _d__adI0_0__W3_1 = x79
+    _d__adI0_1__W3_1 = x85
+    _d__adI0_2__W3_1 = x89
+    _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
+    x111 = (0.5)*_d__2nab4_0__W3_1
+    _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
+    x112 = (0.5)*_d__2nab4_1__W3_1
+    del _d__2nab4_1__W3_1
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x98
+    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
+    x113 = (0.5)*_d__2nab4_2__W3_1
+    _d__adI0_0__W3_2 = x81
+    _d__adI0_1__W3_2 = x86
+    _d__adI0_2__W3_2 = x90
+    _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
+    x114 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x93
+    x115 = (0.5)*_d__2nab4_1__W3_2
+    _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    _d__Ib5_1__W3_0 = I_01*_d__nab0_0__W3_0 + I_11*_d__nab0_1__W3_0 + I_12*_d__nab0_2__W3_0
-    _d__Ib5_1__W3_1 = I_01*_d__nab0_0__W3_1 + I_11*_d__nab0_1__W3_1 + I_12*_d__nab0_2__W3_1
-    _d__Ib5_1__W3_2 = I_01*_d__nab0_0__W3_2 + I_11*_d__nab0_1__W3_2 + I_12*_d__nab0_2__W3_2
-    _d__Ib5_2__W3_0 = I_02*_d__nab0_0__W3_0 + I_12*_d__nab0_1__W3_0 + I_22*_d__nab0_2__W3_0
-    _d__Ib5_2__W3_1 = I_02*_d__nab0_0__W3_1 + I_12*_d__nab0_1__W3_1 + I_22*_d__nab0_2__W3_1
-    _d__Ib5_2__W3_2 = I_02*_d__nab0_0__W3_2 + I_12*_d__nab0_1__W3_2 + I_22*_d__nab0_2__W3_2
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + _Ib0_1*_d__nab0_2__W3_0 - _Ib0_2*_d__nab0_1__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + _Ib0_1*_d__nab0_2__W3_1 - _Ib0_2*_d__nab0_1__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + _Ib0_1*_d__nab0_2__W3_2 - _Ib0_2*_d__nab0_1__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*_d__nab0_0__W3_0
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*_d__nab0_0__W3_1
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*_d__nab0_0__W3_2
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*_d__nab0_0__W3_0
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*_d__nab0_0__W3_1
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*_d__nab0_0__W3_2
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*_d__nab0_2__W3_0 + W0_2*_d__nab0_0__W3_0
-    del _d__nab0_2__W3_0
-    _d__br7_1__W3_1 = -W0_0*_d__nab0_2__W3_1 + W0_2*_d__nab0_0__W3_1
-    del _d__nab0_2__W3_1
-    _d__br7_1__W3_2 = -W0_0*_d__nab0_2__W3_2 + W0_2*_d__nab0_0__W3_2
-    del _d__nab0_2__W3_2
-    _d__br7_2__W3_0 = W0_0*_d__nab0_1__W3_0 - W0_1*_d__nab0_0__W3_0
-    del _d__nab0_0__W3_0, _d__nab0_1__W3_0
-    _d__br7_2__W3_1 = W0_0*_d__nab0_1__W3_1 - W0_1*_d__nab0_0__W3_1
-    del _d__nab0_0__W3_1, _d__nab0_1__W3_1
-    _d__br7_2__W3_2 = W0_0*_d__nab0_1__W3_2 - W0_1*_d__nab0_0__W3_2
-    del _d__nab0_0__W3_2, _d__nab0_1__W3_2
-    _d__nab5_0__W3_0 = -_d__adI5_0__W3_0*x91 - _d__adI5_1__W3_0*x92 - _d__adI5_2__W3_0*x93
-    _d__nab5_0__W3_1 = -_d__adI5_0__W3_1*x91 - _d__adI5_1__W3_1*x92 - _d__adI5_2__W3_1*x93
-    _d__nab5_0__W3_2 = -_d__adI5_0__W3_2*x91 - _d__adI5_1__W3_2*x92 - _d__adI5_2__W3_2*x93
-    _d__nab5_1__W3_0 = -_d__adI5_0__W3_0*x92 - _d__adI5_1__W3_0*x94 - _d__adI5_2__W3_0*x95 + (0.5)*_d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__nab5_1__W3_1 = -_d__adI5_0__W3_1*x92 - _d__adI5_1__W3_1*x94 - _d__adI5_2__W3_1*x95 + (0.5)*_d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__nab5_1__W3_2 = -_d__adI5_0__W3_2*x92 - _d__adI5_1__W3_2*x94 - _d__adI5_2__W3_2*x95 + (0.5)*_d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__nab5_2__W3_0 = -_d__adI5_0__W3_0*x93 - _d__adI5_1__W3_0*x95 - _d__adI5_2__W3_0*x96 + (0.5)*_d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__nab5_2__W3_1 = -_d__adI5_0__W3_1*x93 - _d__adI5_1__W3_1*x95 - _d__adI5_2__W3_1*x96 + (0.5)*_d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__nab5_2__W3_2 = -_d__adI5_0__W3_2*x93 - _d__adI5_1__W3_2*x95 - _d__adI5_2__W3_2*x96 + (0.5)*_d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI12_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
-    _d__adI12_0__W3_1 = -_Ib12_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
-    _d__adI12_0__W3_2 = _Ib12_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
-    _d__adI12_1__W3_0 = _Ib12_2 + _d__Ib1_2__W3_0*_nab9_0
-    del _d__Ib1_2__W3_0
-    _d__adI12_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
-    del _d__Ib1_2__W3_1
-    _d__adI12_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
-    del _d__Ib1_2__W3_2
-    _d__adI12_2__W3_0 = -_Ib12_1 - _d__Ib1_1__W3_0*_nab9_0
-    del _d__Ib1_1__W3_0
-    _d__adI12_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
-    del _d__Ib1_1__W3_1
-    _d__adI12_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
-    del _d__Ib1_1__W3_2
-    _d__br14_1__W3_0 = x99
-    _d__br14_1__W3_2 = _nab9_0
-    _d__br14_2__W3_0 = _nab9_1
-    _d__br14_2__W3_1 = x100
-    _d__nab12_0__W3_0 = -_d__adI12_0__W3_0*x91 - _d__adI12_1__W3_0*x92 - _d__adI12_2__W3_0*x93
-    _d__nab12_0__W3_1 = -_d__adI12_0__W3_1*x91 - _d__adI12_1__W3_1*x92 - _d__adI12_2__W3_1*x93
-    _d__nab12_0__W3_2 = -_d__adI12_0__W3_2*x91 - _d__adI12_1__W3_2*x92 - _d__adI12_2__W3_2*x93
-    _d__nab12_1__W3_0 = -_d__adI12_0__W3_0*x92 - _d__adI12_1__W3_0*x94 - _d__adI12_2__W3_0*x95 + (0.5)*_d__br14_1__W3_0
-    del _d__br14_1__W3_0
-    _d__nab12_1__W3_1 = -_d__adI12_0__W3_1*x92 - _d__adI12_1__W3_1*x94 - _d__adI12_2__W3_1*x95
-    _d__nab12_1__W3_2 = -_d__adI12_0__W3_2*x92 - _d__adI12_1__W3_2*x94 - _d__adI12_2__W3_2*x95 + (0.5)*_d__br14_1__W3_2
-    del _d__br14_1__W3_2
-    _d__nab12_2__W3_0 = -_d__adI12_0__W3_0*x93 - _d__adI12_1__W3_0*x95 - _d__adI12_2__W3_0*x96 + (0.5)*_d__br14_2__W3_0
-    del _d__adI12_0__W3_0, _d__adI12_1__W3_0, _d__adI12_2__W3_0, _d__br14_2__W3_0
-    _d__nab12_2__W3_1 = -_d__adI12_0__W3_1*x93 - _d__adI12_1__W3_1*x95 - _d__adI12_2__W3_1*x96 + (0.5)*_d__br14_2__W3_1
-    del _d__adI12_0__W3_1, _d__adI12_1__W3_1, _d__adI12_2__W3_1, _d__br14_2__W3_1
-    _d__nab12_2__W3_2 = -_d__adI12_0__W3_2*x93 - _d__adI12_1__W3_2*x95 - _d__adI12_2__W3_2*x96
-    del _d__adI12_0__W3_2, _d__adI12_1__W3_2, _d__adI12_2__W3_2
-    _d__Ib17_1__W3_0 = I_11*_d__br16_1__W3_0 + I_12*_d__br16_2__W3_0
-    _d__Ib17_1__W3_1 = I_12*_d__br16_2__W3_1
-    _d__Ib17_1__W3_2 = I_11*_d__br16_1__W3_2
-    _d__Ib17_2__W3_0 = I_12*_d__br16_1__W3_0 + I_22*_d__br16_2__W3_0
-    _d__Ib17_2__W3_1 = I_22*_d__br16_2__W3_1
-    _d__Ib17_2__W3_2 = I_12*_d__br16_1__W3_2
-    _d__adI17_0__W3_0 = -W0_1*_d__Ib17_2__W3_0 + W0_2*_d__Ib17_1__W3_0 + _Ib0_1*_d__br16_2__W3_0 - _Ib0_2*_d__br16_1__W3_0
-    _d__adI17_0__W3_1 = -W0_1*_d__Ib17_2__W3_1 + W0_2*_d__Ib17_1__W3_1 + _Ib0_1*_d__br16_2__W3_1
-    _d__adI17_0__W3_2 = -W0_1*_d__Ib17_2__W3_2 + W0_2*_d__Ib17_1__W3_2 - _Ib0_2*_d__br16_1__W3_2
-    _d__adI17_1__W3_0 = W0_0*_d__Ib17_2__W3_0
-    del _d__Ib17_2__W3_0
-    _d__adI17_1__W3_1 = W0_0*_d__Ib17_2__W3_1
-    del _d__Ib17_2__W3_1
-    _d__adI17_1__W3_2 = W0_0*_d__Ib17_2__W3_2
-    del _d__Ib17_2__W3_2
-    _d__adI17_2__W3_0 = -W0_0*_d__Ib17_1__W3_0
-    del _d__Ib17_1__W3_0
-    _d__adI17_2__W3_1 = -W0_0*_d__Ib17_1__W3_1
-    del _d__Ib17_1__W3_1
-    _d__adI17_2__W3_2 = -W0_0*_d__Ib17_1__W3_2
-    del _d__Ib17_1__W3_2
-    _d__br19_1__W3_0 = W0_0*_d__br16_2__W3_0
-    del _d__br16_2__W3_0
-    _d__br19_1__W3_1 = W0_0*_d__br16_2__W3_1
-    del _d__br16_2__W3_1
-    _d__br19_2__W3_0 = -W0_0*_d__br16_1__W3_0
-    del _d__br16_1__W3_0
-    _d__br19_2__W3_2 = -W0_0*_d__br16_1__W3_2
-    del _d__br16_1__W3_2
-    _d__nab17_0__W3_0 = -_d__adI17_0__W3_0*x91 - _d__adI17_1__W3_0*x92 - _d__adI17_2__W3_0*x93
-    _d__nab17_0__W3_1 = -_d__adI17_0__W3_1*x91 - _d__adI17_1__W3_1*x92 - _d__adI17_2__W3_1*x93
-    _d__nab17_0__W3_2 = -_d__adI17_0__W3_2*x91 - _d__adI17_1__W3_2*x92 - _d__adI17_2__W3_2*x93
-    _d__nab17_1__W3_0 = -_d__adI17_0__W3_0*x92 - _d__adI17_1__W3_0*x94 - _d__adI17_2__W3_0*x95 + (0.5)*_d__br19_1__W3_0
-    del _d__br19_1__W3_0
-    _d__nab17_1__W3_1 = -_d__adI17_0__W3_1*x92 - _d__adI17_1__W3_1*x94 - _d__adI17_2__W3_1*x95 + (0.5)*_d__br19_1__W3_1
-    del _d__br19_1__W3_1
-    _d__nab17_1__W3_2 = -_d__adI17_0__W3_2*x92 - _d__adI17_1__W3_2*x94 - _d__adI17_2__W3_2*x95
-    _d__nab17_2__W3_0 = -_d__adI17_0__W3_0*x93 - _d__adI17_1__W3_0*x95 - _d__adI17_2__W3_0*x96 + (0.5)*_d__br19_2__W3_0
-    del _d__adI17_0__W3_0, _d__adI17_1__W3_0, _d__adI17_2__W3_0, _d__br19_2__W3_0
-    _d__nab17_2__W3_1 = -_d__adI17_0__W3_1*x93 - _d__adI17_1__W3_1*x95 - _d__adI17_2__W3_1*x96
-    del _d__adI17_0__W3_1, _d__adI17_1__W3_1, _d__adI17_2__W3_1
-    _d__nab17_2__W3_2 = -_d__adI17_0__W3_2*x93 - _d__adI17_1__W3_2*x95 - _d__adI17_2__W3_2*x96 + (0.5)*_d__br19_2__W3_2
-    del _d__adI17_0__W3_2, _d__adI17_1__W3_2, _d__adI17_2__W3_2, _d__br19_2__W3_2
-    _d__adI21_0__W2_0 = x105
-    del x105
-    _d__adI21_0__W2_1 = x106
-    del x106
-    _d__adI21_0__W2_2 = x107
-    del x107
-    _d__adI21_1__W2_0 = x111
-    del x111
-    _d__adI21_1__W2_1 = x112
-    del x112
-    _d__adI21_1__W2_2 = x113
-    del x113
-    _d__adI21_2__W2_0 = x117
-    del x117
-    _d__adI21_2__W2_1 = x118
-    del x118
-    _d__adI21_2__W2_2 = x119
-    del x119
-    _d__br23_1__W2_0 = x89
-    _d__br23_1__W2_2 = W0_0
-    _d__br23_2__W2_0 = W0_1
-    _d__br23_2__W2_1 = x90
-    _d__nab21_0__W2_0 = -_d__adI21_0__W2_0*x91 - _d__adI21_1__W2_0*x92 - _d__adI21_2__W2_0*x93
-    _d__nab21_0__W2_1 = -_d__adI21_0__W2_1*x91 - _d__adI21_1__W2_1*x92 - _d__adI21_2__W2_1*x93
-    _d__nab21_0__W2_2 = -_d__adI21_0__W2_2*x91 - _d__adI21_1__W2_2*x92 - _d__adI21_2__W2_2*x93
-    _d__nab21_1__W2_0 = -_d__adI21_0__W2_0*x92 - _d__adI21_1__W2_0*x94 - _d__adI21_2__W2_0*x95 + (0.5)*_d__br23_1__W2_0
-    del _d__br23_1__W2_0
-    _d__nab21_1__W2_1 = -_d__adI21_0__W2_1*x92 - _d__adI21_1__W2_1*x94 - _d__adI21_2__W2_1*x95
-    _d__nab21_1__W2_2 = -_d__adI21_0__W2_2*x92 - _d__adI21_1__W2_2*x94 - _d__adI21_2__W2_2*x95 + (0.5)*_d__br23_1__W2_2
-    del _d__br23_1__W2_2
-    _d__nab21_2__W2_0 = -_d__adI21_0__W2_0*x93 - _d__adI21_1__W2_0*x95 - _d__adI21_2__W2_0*x96 + (0.5)*_d__br23_2__W2_0
-    del _d__adI21_0__W2_0, _d__adI21_1__W2_0, _d__adI21_2__W2_0, _d__br23_2__W2_0
-    _d__nab21_2__W2_1 = -_d__adI21_0__W2_1*x93 - _d__adI21_1__W2_1*x95 - _d__adI21_2__W2_1*x96 + (0.5)*_d__br23_2__W2_1
-    del _d__adI21_0__W2_1, _d__adI21_1__W2_1, _d__adI21_2__W2_1, _d__br23_2__W2_1
-    _d__nab21_2__W2_2 = -_d__adI21_0__W2_2*x93 - _d__adI21_1__W2_2*x95 - _d__adI21_2__W2_2*x96
-    del _d__adI21_0__W2_2, _d__adI21_1__W2_2, _d__adI21_2__W2_2
-    _d__Ib25_1__W2_0 = I_01*_d__nab21_0__W2_0 + I_11*_d__nab21_1__W2_0 + I_12*_d__nab21_2__W2_0
-    _d__Ib25_1__W2_1 = I_01*_d__nab21_0__W2_1 + I_11*_d__nab21_1__W2_1 + I_12*_d__nab21_2__W2_1
-    _d__Ib25_1__W2_2 = I_01*_d__nab21_0__W2_2 + I_11*_d__nab21_1__W2_2 + I_12*_d__nab21_2__W2_2
-    _d__Ib25_2__W2_0 = I_02*_d__nab21_0__W2_0 + I_12*_d__nab21_1__W2_0 + I_22*_d__nab21_2__W2_0
-    _d__Ib25_2__W2_1 = I_02*_d__nab21_0__W2_1 + I_12*_d__nab21_1__W2_1 + I_22*_d__nab21_2__W2_1
-    _d__Ib25_2__W2_2 = I_02*_d__nab21_0__W2_2 + I_12*_d__nab21_1__W2_2 + I_22*_d__nab21_2__W2_2
-    _d__adI25_0__W1_0 = _d__Ib26_1__W1_0*_nab21_2 - _d__Ib26_2__W1_0*_nab21_1
-    _d__adI25_0__W1_1 = -_Ib25_2 + _d__Ib26_1__W1_1*_nab21_2 - _d__Ib26_2__W1_1*_nab21_1
-    _d__adI25_0__W1_2 = _Ib25_1 + _d__Ib26_1__W1_2*_nab21_2 - _d__Ib26_2__W1_2*_nab21_1
-    _d__adI25_0__W2_0 = -W1_1*_d__Ib25_2__W2_0 + W1_2*_d__Ib25_1__W2_0 + _Ib26_1*_d__nab21_2__W2_0 - _Ib26_2*_d__nab21_1__W2_0
-    _d__adI25_0__W2_1 = -W1_1*_d__Ib25_2__W2_1 + W1_2*_d__Ib25_1__W2_1 + _Ib26_1*_d__nab21_2__W2_1 - _Ib26_2*_d__nab21_1__W2_1
-    _d__adI25_0__W2_2 = -W1_1*_d__Ib25_2__W2_2 + W1_2*_d__Ib25_1__W2_2 + _Ib26_1*_d__nab21_2__W2_2 - _Ib26_2*_d__nab21_1__W2_2
-    _d__adI25_1__W1_0 = _Ib25_2 + _d__Ib26_2__W1_0*_nab21_0
-    del _Ib25_2
-    _d__adI25_1__W1_1 = _d__Ib26_2__W1_1*_nab21_0
-    _d__adI25_1__W1_2 = _d__Ib26_2__W1_2*_nab21_0
-    _d__adI25_1__W2_0 = W1_0*_d__Ib25_2__W2_0 + _Ib26_2*_d__nab21_0__W2_0
-    del _d__Ib25_2__W2_0
-    _d__adI25_1__W2_1 = W1_0*_d__Ib25_2__W2_1 + _Ib26_2*_d__nab21_0__W2_1
-    del _d__Ib25_2__W2_1
-    _d__adI25_1__W2_2 = W1_0*_d__Ib25_2__W2_2 + _Ib26_2*_d__nab21_0__W2_2
-    del _Ib26_2, _d__Ib25_2__W2_2
-    _d__adI25_2__W1_0 = -_Ib25_1 - _d__Ib26_1__W1_0*_nab21_0
-    del _Ib25_1
-    _d__adI25_2__W1_1 = -_d__Ib26_1__W1_1*_nab21_0
-    _d__adI25_2__W1_2 = -_d__Ib26_1__W1_2*_nab21_0
-    _d__adI25_2__W2_0 = -W1_0*_d__Ib25_1__W2_0 - _Ib26_1*_d__nab21_0__W2_0
-    del _d__Ib25_1__W2_0
-    _d__adI25_2__W2_1 = -W1_0*_d__Ib25_1__W2_1 - _Ib26_1*_d__nab21_0__W2_1
-    del _d__Ib25_1__W2_1
-    _d__adI25_2__W2_2 = -W1_0*_d__Ib25_1__W2_2 - _Ib26_1*_d__nab21_0__W2_2
-    del _Ib26_1, _d__Ib25_1__W2_2
-    _d__br28_1__W1_0 = -_nab21_2
-    del _nab21_2
-    _d__br28_1__W1_2 = _nab21_0
-    _d__br28_1__W2_0 = -W1_0*_d__nab21_2__W2_0 + W1_2*_d__nab21_0__W2_0
-    del _d__nab21_2__W2_0
-    _d__br28_1__W2_1 = -W1_0*_d__nab21_2__W2_1 + W1_2*_d__nab21_0__W2_1
-    del _d__nab21_2__W2_1
-    _d__br28_1__W2_2 = -W1_0*_d__nab21_2__W2_2 + W1_2*_d__nab21_0__W2_2
-    del _d__nab21_2__W2_2
-    _d__br28_2__W1_0 = _nab21_1
-    del _nab21_1
-    _d__br28_2__W1_1 = -_nab21_0
-    del _nab21_0
-    _d__br28_2__W2_0 = W1_0*_d__nab21_1__W2_0 - W1_1*_d__nab21_0__W2_0
-    del _d__nab21_0__W2_0, _d__nab21_1__W2_0
-    _d__br28_2__W2_1 = W1_0*_d__nab21_1__W2_1 - W1_1*_d__nab21_0__W2_1
-    del _d__nab21_0__W2_1, _d__nab21_1__W2_1
-    _d__br28_2__W2_2 = W1_0*_d__nab21_1__W2_2 - W1_1*_d__nab21_0__W2_2
-    del _d__nab21_0__W2_2, _d__nab21_1__W2_2
-    _d__nab25_0__W1_0 = -_d__adI25_0__W1_0*x91 - _d__adI25_1__W1_0*x92 - _d__adI25_2__W1_0*x93
-    _d__nab25_0__W1_1 = -_d__adI25_0__W1_1*x91 - _d__adI25_1__W1_1*x92 - _d__adI25_2__W1_1*x93
-    _d__nab25_0__W1_2 = -_d__adI25_0__W1_2*x91 - _d__adI25_1__W1_2*x92 - _d__adI25_2__W1_2*x93
-    _d__nab25_0__W2_0 = -_d__adI25_0__W2_0*x91 - _d__adI25_1__W2_0*x92 - _d__adI25_2__W2_0*x93
-    _d__nab25_0__W2_1 = -_d__adI25_0__W2_1*x91 - _d__adI25_1__W2_1*x92 - _d__adI25_2__W2_1*x93
-    _d__nab25_0__W2_2 = -_d__adI25_0__W2_2*x91 - _d__adI25_1__W2_2*x92 - _d__adI25_2__W2_2*x93
-    _d__nab25_1__W1_0 = -_d__adI25_0__W1_0*x92 - _d__adI25_1__W1_0*x94 - _d__adI25_2__W1_0*x95 + (0.5)*_d__br28_1__W1_0
-    del _d__br28_1__W1_0
-    _d__nab25_1__W1_1 = -_d__adI25_0__W1_1*x92 - _d__adI25_1__W1_1*x94 - _d__adI25_2__W1_1*x95
-    _d__nab25_1__W1_2 = -_d__adI25_0__W1_2*x92 - _d__adI25_1__W1_2*x94 - _d__adI25_2__W1_2*x95 + (0.5)*_d__br28_1__W1_2
-    del _d__br28_1__W1_2
-    _d__nab25_1__W2_0 = -_d__adI25_0__W2_0*x92 - _d__adI25_1__W2_0*x94 - _d__adI25_2__W2_0*x95 + (0.5)*_d__br28_1__W2_0
-    del _d__br28_1__W2_0
-    _d__nab25_1__W2_1 = -_d__adI25_0__W2_1*x92 - _d__adI25_1__W2_1*x94 - _d__adI25_2__W2_1*x95 + (0.5)*_d__br28_1__W2_1
-    del _d__br28_1__W2_1
-    _d__nab25_1__W2_2 = -_d__adI25_0__W2_2*x92 - _d__adI25_1__W2_2*x94 - _d__adI25_2__W2_2*x95 + (0.5)*_d__br28_1__W2_2
-    del _d__br28_1__W2_2
-    _d__nab25_2__W1_0 = -_d__adI25_0__W1_0*x93 - _d__adI25_1__W1_0*x95 - _d__adI25_2__W1_0*x96 + (0.5)*_d__br28_2__W1_0
-    del _d__adI25_0__W1_0, _d__adI25_1__W1_0, _d__adI25_2__W1_0, _d__br28_2__W1_0
-    _d__nab25_2__W1_1 = -_d__adI25_0__W1_1*x93 - _d__adI25_1__W1_1*x95 - _d__adI25_2__W1_1*x96 + (0.5)*_d__br28_2__W1_1
-    del _d__adI25_0__W1_1, _d__adI25_1__W1_1, _d__adI25_2__W1_1, _d__br28_2__W1_1
-    _d__nab25_2__W1_2 = -_d__adI25_0__W1_2*x93 - _d__adI25_1__W1_2*x95 - _d__adI25_2__W1_2*x96
-    del _d__adI25_0__W1_2, _d__adI25_1__W1_2, _d__adI25_2__W1_2
-    _d__nab25_2__W2_0 = -_d__adI25_0__W2_0*x93 - _d__adI25_1__W2_0*x95 - _d__adI25_2__W2_0*x96 + (0.5)*_d__br28_2__W2_0
-    del _d__adI25_0__W2_0, _d__adI25_1__W2_0, _d__adI25_2__W2_0, _d__br28_2__W2_0
-    _d__nab25_2__W2_1 = -_d__adI25_0__W2_1*x93 - _d__adI25_1__W2_1*x95 - _d__adI25_2__W2_1*x96 + (0.5)*_d__br28_2__W2_1
-    del _d__adI25_0__W2_1, _d__adI25_1__W2_1, _d__adI25_2__W2_1, _d__br28_2__W2_1
-    _d__nab25_2__W2_2 = -_d__adI25_0__W2_2*x93 - _d__adI25_1__W2_2*x95 - _d__adI25_2__W2_2*x96 + (0.5)*_d__br28_2__W2_2
-    del _d__adI25_0__W2_2, _d__adI25_1__W2_2, _d__adI25_2__W2_2, _d__br28_2__W2_2
-    _d__adI30_0__W1_0 = x124
-    del x124
-    _d__adI30_0__W1_1 = x125
-    del x125
-    _d__adI30_0__W1_2 = x126
-    del x126
-    _d__adI30_1__W1_0 = x130
-    del x130
-    _d__adI30_1__W1_1 = x131
-    del x131
-    _d__adI30_1__W1_2 = x132
-    del x132
-    _d__adI30_2__W1_0 = x136
-    del x136
-    _d__adI30_2__W1_1 = x137
-    del x137
-    _d__adI30_2__W1_2 = x138
-    del x138
-    _d__br31_1__W1_0 = x89
-    del x89
-    _d__br31_1__W1_2 = W0_0
-    _d__br31_2__W1_0 = W0_1
-    _d__br31_2__W1_1 = x90
-    _d__nab30_0__W1_0 = -_d__adI30_0__W1_0*x91 - _d__adI30_1__W1_0*x92 - _d__adI30_2__W1_0*x93
-    _d__nab30_0__W1_1 = -_d__adI30_0__W1_1*x91 - _d__adI30_1__W1_1*x92 - _d__adI30_2__W1_1*x93
-    _d__nab30_0__W1_2 = -_d__adI30_0__W1_2*x91 - _d__adI30_1__W1_2*x92 - _d__adI30_2__W1_2*x93
-    _d__nab30_1__W1_0 = -_d__adI30_0__W1_0*x92 - _d__adI30_1__W1_0*x94 - _d__adI30_2__W1_0*x95 + (0.5)*_d__br31_1__W1_0
-    del _d__br31_1__W1_0
-    _d__nab30_1__W1_1 = -_d__adI30_0__W1_1*x92 - _d__adI30_1__W1_1*x94 - _d__adI30_2__W1_1*x95
-    _d__nab30_1__W1_2 = -_d__adI30_0__W1_2*x92 - _d__adI30_1__W1_2*x94 - _d__adI30_2__W1_2*x95 + (0.5)*_d__br31_1__W1_2
-    del _d__br31_1__W1_2
-    _d__nab30_2__W1_0 = -_d__adI30_0__W1_0*x93 - _d__adI30_1__W1_0*x95 - _d__adI30_2__W1_0*x96 + (0.5)*_d__br31_2__W1_0
-    del _d__adI30_0__W1_0, _d__adI30_1__W1_0, _d__adI30_2__W1_0, _d__br31_2__W1_0
-    _d__nab30_2__W1_1 = -_d__adI30_0__W1_1*x93 - _d__adI30_1__W1_1*x95 - _d__adI30_2__W1_1*x96 + (0.5)*_d__br31_2__W1_1
-    del _d__adI30_0__W1_1, _d__adI30_1__W1_1, _d__adI30_2__W1_1, _d__br31_2__W1_1
-    _d__nab30_2__W1_2 = -_d__adI30_0__W1_2*x93 - _d__adI30_1__W1_2*x95 - _d__adI30_2__W1_2*x96
-    del _d__adI30_0__W1_2, _d__adI30_1__W1_2, _d__adI30_2__W1_2
-    _d__Ib33_1__W1_0 = I_01*_d__nab30_0__W1_0 + I_11*_d__nab30_1__W1_0 + I_12*_d__nab30_2__W1_0
-    _d__Ib33_1__W1_1 = I_01*_d__nab30_0__W1_1 + I_11*_d__nab30_1__W1_1 + I_12*_d__nab30_2__W1_1
-    _d__Ib33_1__W1_2 = I_01*_d__nab30_0__W1_2 + I_11*_d__nab30_1__W1_2 + I_12*_d__nab30_2__W1_2
-    _d__Ib33_2__W1_0 = I_02*_d__nab30_0__W1_0 + I_12*_d__nab30_1__W1_0 + I_22*_d__nab30_2__W1_0
-    _d__Ib33_2__W1_1 = I_02*_d__nab30_0__W1_1 + I_12*_d__nab30_1__W1_1 + I_22*_d__nab30_2__W1_1
-    _d__Ib33_2__W1_2 = I_02*_d__nab30_0__W1_2 + I_12*_d__nab30_1__W1_2 + I_22*_d__nab30_2__W1_2
-    _d__adI33_0__W1_0 = -W2_1*_d__Ib33_2__W1_0 + W2_2*_d__Ib33_1__W1_0 + _Ib21_1*_d__nab30_2__W1_0 - _Ib21_2*_d__nab30_1__W1_0
-    _d__adI33_0__W1_1 = -W2_1*_d__Ib33_2__W1_1 + W2_2*_d__Ib33_1__W1_1 + _Ib21_1*_d__nab30_2__W1_1 - _Ib21_2*_d__nab30_1__W1_1
-    _d__adI33_0__W1_2 = -W2_1*_d__Ib33_2__W1_2 + W2_2*_d__Ib33_1__W1_2 + _Ib21_1*_d__nab30_2__W1_2 - _Ib21_2*_d__nab30_1__W1_2
-    _d__adI33_0__W2_0 = _d__Ib21_1__W2_0*_nab30_2 - _d__Ib21_2__W2_0*_nab30_1
-    _d__adI33_0__W2_1 = -_Ib33_2 + _d__Ib21_1__W2_1*_nab30_2 - _d__Ib21_2__W2_1*_nab30_1
-    _d__adI33_0__W2_2 = _Ib33_1 + _d__Ib21_1__W2_2*_nab30_2 - _d__Ib21_2__W2_2*_nab30_1
-    _d__adI33_1__W1_0 = W2_0*_d__Ib33_2__W1_0 + _Ib21_2*_d__nab30_0__W1_0
-    _d__adI33_1__W1_1 = W2_0*_d__Ib33_2__W1_1 + _Ib21_2*_d__nab30_0__W1_1
-    _d__adI33_1__W1_2 = W2_0*_d__Ib33_2__W1_2 + _Ib21_2*_d__nab30_0__W1_2
-    del _Ib21_2
-    _d__adI33_1__W2_0 = _Ib33_2 + _d__Ib21_2__W2_0*_nab30_0
-    del _Ib33_2, _d__Ib21_2__W2_0
-    _d__adI33_1__W2_1 = _d__Ib21_2__W2_1*_nab30_0
-    del _d__Ib21_2__W2_1
-    _d__adI33_1__W2_2 = _d__Ib21_2__W2_2*_nab30_0
-    del _d__Ib21_2__W2_2
-    _d__adI33_2__W1_0 = -W2_0*_d__Ib33_1__W1_0 - _Ib21_1*_d__nab30_0__W1_0
-    _d__adI33_2__W1_1 = -W2_0*_d__Ib33_1__W1_1 - _Ib21_1*_d__nab30_0__W1_1
-    _d__adI33_2__W1_2 = -W2_0*_d__Ib33_1__W1_2 - _Ib21_1*_d__nab30_0__W1_2
-    del _Ib21_1
-    _d__adI33_2__W2_0 = -_Ib33_1 - _d__Ib21_1__W2_0*_nab30_0
-    del _Ib33_1, _d__Ib21_1__W2_0
-    _d__adI33_2__W2_1 = -_d__Ib21_1__W2_1*_nab30_0
-    del _d__Ib21_1__W2_1
-    _d__adI33_2__W2_2 = -_d__Ib21_1__W2_2*_nab30_0
-    del _d__Ib21_1__W2_2
-    _d__br35_1__W1_0 = -W2_0*_d__nab30_2__W1_0 + W2_2*_d__nab30_0__W1_0
-    _d__br35_1__W1_1 = -W2_0*_d__nab30_2__W1_1 + W2_2*_d__nab30_0__W1_1
-    _d__br35_1__W1_2 = -W2_0*_d__nab30_2__W1_2 + W2_2*_d__nab30_0__W1_2
-    _d__br35_1__W2_0 = -_nab30_2
-    del _nab30_2
-    _d__br35_1__W2_2 = _nab30_0
-    _d__br35_2__W1_0 = W2_0*_d__nab30_1__W1_0 - W2_1*_d__nab30_0__W1_0
-    _d__br35_2__W1_1 = W2_0*_d__nab30_1__W1_1 - W2_1*_d__nab30_0__W1_1
-    _d__br35_2__W1_2 = W2_0*_d__nab30_1__W1_2 - W2_1*_d__nab30_0__W1_2
-    _d__br35_2__W2_0 = _nab30_1
-    del _nab30_1
-    _d__br35_2__W2_1 = -_nab30_0
-    del _nab30_0
-    _d__nab33_0__W1_0 = -_d__adI33_0__W1_0*x91 - _d__adI33_1__W1_0*x92 - _d__adI33_2__W1_0*x93
-    _d__nab33_0__W1_1 = -_d__adI33_0__W1_1*x91 - _d__adI33_1__W1_1*x92 - _d__adI33_2__W1_1*x93
-    _d__nab33_0__W1_2 = -_d__adI33_0__W1_2*x91 - _d__adI33_1__W1_2*x92 - _d__adI33_2__W1_2*x93
-    _d__nab33_0__W2_0 = -_d__adI33_0__W2_0*x91 - _d__adI33_1__W2_0*x92 - _d__adI33_2__W2_0*x93
-    _d__nab33_0__W2_1 = -_d__adI33_0__W2_1*x91 - _d__adI33_1__W2_1*x92 - _d__adI33_2__W2_1*x93
-    _d__nab33_0__W2_2 = -_d__adI33_0__W2_2*x91 - _d__adI33_1__W2_2*x92 - _d__adI33_2__W2_2*x93
-    _d__nab33_1__W1_0 = -_d__adI33_0__W1_0*x92 - _d__adI33_1__W1_0*x94 - _d__adI33_2__W1_0*x95 + (0.5)*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__nab33_1__W1_1 = -_d__adI33_0__W1_1*x92 - _d__adI33_1__W1_1*x94 - _d__adI33_2__W1_1*x95 + (0.5)*_d__br35_1__W1_1
-    del _d__br35_1__W1_1
-    _d__nab33_1__W1_2 = -_d__adI33_0__W1_2*x92 - _d__adI33_1__W1_2*x94 - _d__adI33_2__W1_2*x95 + (0.5)*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__nab33_1__W2_0 = -_d__adI33_0__W2_0*x92 - _d__adI33_1__W2_0*x94 - _d__adI33_2__W2_0*x95 + (0.5)*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__nab33_1__W2_1 = -_d__adI33_0__W2_1*x92 - _d__adI33_1__W2_1*x94 - _d__adI33_2__W2_1*x95
-    _d__nab33_1__W2_2 = -_d__adI33_0__W2_2*x92 - _d__adI33_1__W2_2*x94 - _d__adI33_2__W2_2*x95 + (0.5)*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__nab33_2__W1_0 = -_d__adI33_0__W1_0*x93 - _d__adI33_1__W1_0*x95 - _d__adI33_2__W1_0*x96 + (0.5)*_d__br35_2__W1_0
-    del _d__adI33_0__W1_0, _d__adI33_1__W1_0, _d__adI33_2__W1_0, _d__br35_2__W1_0
-    _d__nab33_2__W1_1 = -_d__adI33_0__W1_1*x93 - _d__adI33_1__W1_1*x95 - _d__adI33_2__W1_1*x96 + (0.5)*_d__br35_2__W1_1
-    del _d__adI33_0__W1_1, _d__adI33_1__W1_1, _d__adI33_2__W1_1, _d__br35_2__W1_1
-    _d__nab33_2__W1_2 = -_d__adI33_0__W1_2*x93 - _d__adI33_1__W1_2*x95 - _d__adI33_2__W1_2*x96 + (0.5)*_d__br35_2__W1_2
-    del _d__adI33_0__W1_2, _d__adI33_1__W1_2, _d__adI33_2__W1_2, _d__br35_2__W1_2
-    _d__nab33_2__W2_0 = -_d__adI33_0__W2_0*x93 - _d__adI33_1__W2_0*x95 - _d__adI33_2__W2_0*x96 + (0.5)*_d__br35_2__W2_0
-    del _d__adI33_0__W2_0, _d__adI33_1__W2_0, _d__adI33_2__W2_0, _d__br35_2__W2_0
-    _d__nab33_2__W2_1 = -_d__adI33_0__W2_1*x93 - _d__adI33_1__W2_1*x95 - _d__adI33_2__W2_1*x96 + (0.5)*_d__br35_2__W2_1
-    del _d__adI33_0__W2_1, _d__adI33_1__W2_1, _d__adI33_2__W2_1, _d__br35_2__W2_1
-    _d__nab33_2__W2_2 = -_d__adI33_0__W2_2*x93 - _d__adI33_1__W2_2*x95 - _d__adI33_2__W2_2*x96
-    del _d__adI33_0__W2_2, _d__adI33_1__W2_2, _d__adI33_2__W2_2
-    _d__br37_1__W1_0 = x141
+    x116 = (0.5)*_d__2nab4_2__W3_2
+    x117 = I_12*x13
+    x118 = I_01*_nab10_2 - I_02*_nab10_1
+    _Ib11_2 = I_22*_nab10_2 + x23 + x24
+    x119 = I_11*_nab10_2 - _Ib11_2 - x24
+    del x24
+    _Ib11_1 = I_11*_nab10_1 + x21 + x22
+    x120 = -I_22*_nab10_1 + _Ib11_1 + x22
+    del x22
+    x121 = _Ib11_2 + x23
+    del x23, _Ib11_2
+    x122 = I_12*_nab10_0
+    x123 = I_22*_nab10_0
+    x124 = -_Ib11_1 - x21
+    del x21, _Ib11_1
+    x125 = -I_11*_nab10_0
+    x126 = -x122
+    x127 = -_nab10_2
+    del _nab10_2
+    x128 = -_nab10_0
+    del _nab10_0
+    x129 = -_nab10_1
+    del _nab10_1
+    x131 = W0_1*_Ib0_1
+    x132 = I_12*_br3_0
+    x133 = -W0_0*W0_1
+    x134 = (W0_0*W0_0)
+    x135 = I_02*W2_1
+    x136 = I_22*W2_1
+    x137 = I_12*W2_0
+    x138 = I_11*W2_0
+    x139 = -W2_0
+    x140 = -W2_2
+    _d__br21_1__W0_2 = x139
+    x141 = -_d__br21_1__W0_2
+    del _d__br21_1__W0_2
+    _d__br21_1__W2_0 = x92
+    x142 = -_d__br21_1__W2_0
+    del _d__br21_1__W2_0
+    _d__br21_2__W0_0 = -W2_1
+    x143 = -_d__br21_2__W0_0
+    del _d__br21_2__W0_0
+    _d__br21_2__W2_1 = x93
+    x144 = -_d__br21_2__W2_1
+    del _d__br21_2__W2_1
+    _d__adI19_0__W0_0 = I_01*W2_2 - x135
+    del x135
+    _d__adI19_1__W0_0 = _Ib19_2 + x31
+    del x31
+    _d__adI19_2__W0_0 = -_Ib19_1 - x29
+    del x29
+    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
+    x145 = (0.5)*_d__2nab22_0__W0_0
+    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x140
+    x146 = (0.5)*_d__2nab22_1__W0_0
+    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x143
+    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
+    x147 = (0.5)*_d__2nab22_2__W0_0
+    _d__adI19_0__W0_1 = I_11*W2_2 - _Ib19_2 - x32
+    _d__adI19_1__W0_1 = x137
+    _d__adI19_2__W0_1 = -x138
+    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
+    x148 = (0.5)*_d__2nab22_0__W0_1
+    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
+    x149 = (0.5)*_d__2nab22_1__W0_1
+    del _d__2nab22_1__W0_1
+    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x139
+    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
+    x150 = (0.5)*_d__2nab22_2__W0_1
+    _d__adI19_0__W0_2 = _Ib19_1 - x136 + x30
+    del x30
+    _d__adI19_1__W0_2 = I_22*W2_0
+    _d__adI19_2__W0_2 = -x137
+    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
+    x151 = (0.5)*_d__2nab22_0__W0_2
+    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x141
+    x152 = (0.5)*_d__2nab22_1__W0_2
+    del _d__2nab22_1__W0_2
+    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
+    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
+    x153 = (0.5)*_d__2nab22_2__W0_2
+    _d__adI19_0__W2_0 = x78
+    _d__adI19_1__W2_0 = x84
+    _d__adI19_2__W2_0 = x88
+    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
+    x154 = (0.5)*_d__2nab22_0__W2_0
+    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x142
+    x155 = (0.5)*_d__2nab22_1__W2_0
+    del _d__2nab22_1__W2_0
+    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x97
+    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
+    x156 = (0.5)*_d__2nab22_2__W2_0
+    _d__adI19_0__W2_1 = x79
+    _d__adI19_1__W2_1 = x85
+    _d__adI19_2__W2_1 = x89
+    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
+    x157 = (0.5)*_d__2nab22_0__W2_1
+    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
+    x158 = (0.5)*_d__2nab22_1__W2_1
+    del _d__2nab22_1__W2_1
+    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x144
+    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
+    x159 = (0.5)*_d__2nab22_2__W2_1
+    _d__adI19_0__W2_2 = x81
+    _d__adI19_1__W2_2 = x86
+    _d__adI19_2__W2_2 = x90
+    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
+    x160 = (0.5)*_d__2nab22_0__W2_2
+    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x93
+    x161 = (0.5)*_d__2nab22_1__W2_2
+    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
+    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
+    x162 = (0.5)*_d__2nab22_2__W2_2
+    x163 = I_12*x38
+    x164 = I_01*W1_2
+    x165 = I_11*W1_2
+    x166 = I_12*W1_0
+    x167 = I_22*W1_0
+    x168 = -x166
+    x169 = -W1_0
+    x170 = -W1_1
+    _d__br29_1__W0_2 = x169
+    x171 = -_d__br29_1__W0_2
+    _d__br29_1__W1_0 = x92
+    x172 = -_d__br29_1__W1_0
+    _d__br29_2__W0_0 = x170
+    x173 = -_d__br29_2__W0_0
+    _d__br29_2__W1_1 = x93
+    x174 = -_d__br29_2__W1_1
+    _d__adI28_0__W0_0 = -I_02*W1_1 + x164
+    del x164
+    _d__adI28_1__W0_0 = _Ib24_2 + x47
+    del x47
+    _d__adI28_2__W0_0 = -_Ib24_1 - x45
+    del x45
+    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
+    x175 = (0.5)*_d__2nab30_0__W0_0
+    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 + W1_2
+    x176 = (0.5)*_d__2nab30_1__W0_0
+    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x173
+    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
+    x177 = (0.5)*_d__2nab30_2__W0_0
+    _d__adI28_0__W0_1 = -_Ib24_2 + x165 - x48
+    del x48
+    _d__adI28_1__W0_1 = x166
+    _d__adI28_2__W0_1 = -I_11*W1_0
+    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
+    x178 = (0.5)*_d__2nab30_0__W0_1
+    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
+    x179 = (0.5)*_d__2nab30_1__W0_1
+    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x169
+    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
+    x180 = (0.5)*_d__2nab30_2__W0_1
+    _d__adI28_0__W0_2 = -I_22*W1_1 + _Ib24_1 + x46
+    _d__adI28_1__W0_2 = x167
+    _d__adI28_2__W0_2 = x168
+    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
+    x181 = (0.5)*_d__2nab30_0__W0_2
+    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x171
+    x182 = (0.5)*_d__2nab30_1__W0_2
+    del _d__2nab30_1__W0_2
+    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
+    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
+    x183 = (0.5)*_d__2nab30_2__W0_2
+    _d__adI28_0__W1_0 = x78
+    _d__adI28_1__W1_0 = x84
+    _d__adI28_2__W1_0 = x88
+    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
+    x184 = (0.5)*_d__2nab30_0__W1_0
+    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x172
+    x185 = (0.5)*_d__2nab30_1__W1_0
+    del _d__2nab30_1__W1_0
+    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x97
+    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
+    x186 = (0.5)*_d__2nab30_2__W1_0
+    _d__adI28_0__W1_1 = x79
+    _d__adI28_1__W1_1 = x85
+    _d__adI28_2__W1_1 = x89
+    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
+    x187 = (0.5)*_d__2nab30_0__W1_1
+    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
+    x188 = (0.5)*_d__2nab30_1__W1_1
+    del _d__2nab30_1__W1_1
+    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x174
+    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
+    x189 = (0.5)*_d__2nab30_2__W1_1
+    _d__adI28_0__W1_2 = x81
+    _d__adI28_1__W1_2 = x86
+    _d__adI28_2__W1_2 = x90
+    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
+    x190 = (0.5)*_d__2nab30_0__W1_2
+    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x93
+    x191 = (0.5)*_d__2nab30_1__W1_2
+    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
+    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
+    x192 = (0.5)*_d__2nab30_2__W1_2
+    x193 = I_01*x56 - I_02*x55
+    _Ib31_2 = I_22*x56 + x59 + x60
+    x194 = -0.5*I_11*_2nab30_2 + _Ib31_2 + x60
+    del _2nab30_2, x60
+    _Ib31_1 = I_11*x55 + x57 + x58
+    x195 = -I_22*x55 + _Ib31_1 + x58
+    del x58
+    x196 = _Ib31_2 + x59
+    del x59, _Ib31_2
+    x197 = I_12*x54
+    x198 = I_22*x54
+    x199 = _Ib31_1 + x57
+    del x57, _Ib31_1
+    x200 = I_11*x54
+    x201 = W1_2*_Ib0_2
+    x202 = I_12*_br35_0
+    x203 = -_br35_0
+    x204 = W0_0*W1_0
+    x205 = I_12*_br29_0
+    x206 = (0.5)*x70
+    x207 = -x69
+    del x69
+    x208 = -x70
+    del x70
+    x209 = I_12*W4_0
+    x210 = -W4_0
+    _Ib5_1 = I_11*x14 + x16 + x17
+    _Ib5_2 = I_22*x15 + x18 + x19
+    _Ib15_1 = -I_11*_br3_1 - x25 - x26
+    _Ib15_2 = -I_22*_br3_2 - x27 - x28
+    _Ib23_1 = I_11*x39 + x41 + x42
+    _Ib23_2 = I_22*x40 + x43 + x44
+    _Ib36_1 = I_11*_br35_1 + x61 + x62
+    _Ib36_2 = I_22*_br35_2 + x63 + x64
+    _Ib46_1 = -I_11*_br29_1 - x65 - x66
+    _Ib46_2 = -I_22*_br29_2 - x67 - x68
+    _Ib53_1 = I_11*W4_1 + x71 + x72
+    _Ib53_2 = I_22*W4_2 + x73 + x74
+    _d__adI9_0__W0_0 = x78
+    _d__adI9_1__W0_0 = x84
+    _d__adI9_2__W0_0 = x88
+    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
+    x226 = -_d__nab10_0__W0_0
+    _d__adI9_0__W0_1 = x79
+    _d__adI9_1__W0_1 = x85
+    _d__adI9_2__W0_1 = x89
+    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
+    x227 = -_d__nab10_0__W0_1
+    _d__adI9_0__W0_2 = x81
+    _d__adI9_1__W0_2 = x86
+    _d__adI9_2__W0_2 = x90
+    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
+    x228 = -_d__nab10_0__W0_2
+    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
+    x229 = -_d__nab10_1__W0_0
+    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
+    x230 = -_d__nab10_1__W0_1
+    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
+    x231 = -_d__nab10_1__W0_2
+    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
+    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
+    x232 = -_d__nab10_2__W0_0
+    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
+    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
+    x233 = -_d__nab10_2__W0_1
+    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
+    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
+    x234 = -_d__nab10_2__W0_2
+    _d__nab50_0__W0_0 = x175
+    x235 = -_d__nab50_0__W0_0
+    del _d__nab50_0__W0_0
+    _d__nab50_0__W0_1 = x178
+    x236 = -_d__nab50_0__W0_1
+    del _d__nab50_0__W0_1
+    _d__nab50_0__W0_2 = x181
+    x237 = -_d__nab50_0__W0_2
+    del _d__nab50_0__W0_2
+    _d__nab50_0__W1_0 = x184
+    x238 = -_d__nab50_0__W1_0
+    del _d__nab50_0__W1_0
+    _d__nab50_0__W1_1 = x187
+    x239 = -_d__nab50_0__W1_1
+    del _d__nab50_0__W1_1
+    _d__nab50_0__W1_2 = x190
+    x240 = -_d__nab50_0__W1_2
+    del _d__nab50_0__W1_2
+    _d__nab50_1__W0_0 = -W1_2 + (0.5)*_d__2nab30_1__W0_0
+    del _d__2nab30_1__W0_0
+    x241 = -_d__nab50_1__W0_0
+    del _d__nab50_1__W0_0
+    _d__nab50_1__W0_1 = x179
+    x242 = -_d__nab50_1__W0_1
+    del _d__nab50_1__W0_1
+    _d__nab50_1__W0_2 = x171 + x182
+    del x171
+    x243 = -_d__nab50_1__W0_2
+    del _d__nab50_1__W0_2
+    _d__nab50_1__W1_0 = x172 + x185
+    del x172
+    x244 = -_d__nab50_1__W1_0
+    del _d__nab50_1__W1_0
+    _d__nab50_1__W1_1 = x188
+    x245 = -_d__nab50_1__W1_1
+    del _d__nab50_1__W1_1
+    _d__nab50_1__W1_2 = -W0_0 + (0.5)*_d__2nab30_1__W1_2
+    del _d__2nab30_1__W1_2
+    x246 = -_d__nab50_1__W1_2
+    del _d__nab50_1__W1_2
+    _d__nab50_2__W0_0 = x173 + x177
+    del x173
+    x247 = -_d__nab50_2__W0_0
+    del _d__nab50_2__W0_0
+    _d__nab50_2__W0_1 = -W1_0 + (0.5)*_d__2nab30_2__W0_1
+    x248 = -_d__nab50_2__W0_1
+    del _d__nab50_2__W0_1
+    _d__nab50_2__W0_2 = x183
+    x249 = -_d__nab50_2__W0_2
+    del _d__nab50_2__W0_2
+    _d__nab50_2__W1_0 = -W0_1 + (0.5)*_d__2nab30_2__W1_0
+    x250 = -_d__nab50_2__W1_0
+    del _d__nab50_2__W1_0
+    _d__nab50_2__W1_1 = x174 + x189
+    del x174
+    x251 = -_d__nab50_2__W1_1
+    del _d__nab50_2__W1_1
+    _d__nab50_2__W1_2 = x192
+    x252 = -_d__nab50_2__W1_2
+    del _d__nab50_2__W1_2
+    _d__nab51_0__W0_0 = x145
+    x253 = -_d__nab51_0__W0_0
+    del _d__nab51_0__W0_0
+    _d__nab51_0__W0_1 = x148
+    x254 = -_d__nab51_0__W0_1
+    del _d__nab51_0__W0_1
+    _d__nab51_0__W0_2 = x151
+    x255 = -_d__nab51_0__W0_2
+    del _d__nab51_0__W0_2
+    _d__nab51_0__W2_0 = x154
+    x256 = -_d__nab51_0__W2_0
+    del _d__nab51_0__W2_0
+    _d__nab51_0__W2_1 = x157
+    x257 = -_d__nab51_0__W2_1
+    del _d__nab51_0__W2_1
+    _d__nab51_0__W2_2 = x160
+    x258 = -_d__nab51_0__W2_2
+    del _d__nab51_0__W2_2
+    _d__nab51_1__W0_0 = -W2_2 + (0.5)*_d__2nab22_1__W0_0
+    del _d__2nab22_1__W0_0
+    x259 = -_d__nab51_1__W0_0
+    del _d__nab51_1__W0_0
+    _d__nab51_1__W0_1 = x149
+    x260 = -_d__nab51_1__W0_1
+    del _d__nab51_1__W0_1
+    _d__nab51_1__W0_2 = x141 + x152
     del x141
-    _d__br37_1__W1_2 = W2_0
-    _d__br37_1__W2_0 = W1_2
-    _d__br37_1__W2_2 = x139
-    del x139
-    _d__br37_2__W1_0 = W2_1
-    _d__br37_2__W1_1 = x120
-    del x120
-    _d__br37_2__W2_0 = x140
+    x261 = -_d__nab51_1__W0_2
+    del _d__nab51_1__W0_2
+    _d__nab51_1__W2_0 = x142 + x155
+    del x142
+    x262 = -_d__nab51_1__W2_0
+    del _d__nab51_1__W2_0
+    _d__nab51_1__W2_1 = x158
+    x263 = -_d__nab51_1__W2_1
+    del _d__nab51_1__W2_1
+    _d__nab51_1__W2_2 = -W0_0 + (0.5)*_d__2nab22_1__W2_2
+    del _d__2nab22_1__W2_2
+    x264 = -_d__nab51_1__W2_2
+    del _d__nab51_1__W2_2
+    _d__nab51_2__W0_0 = x143 + x147
+    del x143
+    x265 = -_d__nab51_2__W0_0
+    del _d__nab51_2__W0_0
+    _d__nab51_2__W0_1 = -W2_0 + (0.5)*_d__2nab22_2__W0_1
+    x266 = -_d__nab51_2__W0_1
+    del _d__nab51_2__W0_1
+    _d__nab51_2__W0_2 = x153
+    x267 = -_d__nab51_2__W0_2
+    del _d__nab51_2__W0_2
+    _d__nab51_2__W2_0 = -W0_1 + (0.5)*_d__2nab22_2__W2_0
+    x268 = -_d__nab51_2__W2_0
+    del _d__nab51_2__W2_0
+    _d__nab51_2__W2_1 = x144 + x159
+    del x144
+    x269 = -_d__nab51_2__W2_1
+    del _d__nab51_2__W2_1
+    _d__nab51_2__W2_2 = x162
+    x270 = -_d__nab51_2__W2_2
+    del _d__nab51_2__W2_2
+    _d__nab52_0__W0_0 = x99
+    x271 = -_d__nab52_0__W0_0
+    del _d__nab52_0__W0_0
+    _d__nab52_0__W0_1 = x102
+    x272 = -_d__nab52_0__W0_1
+    del _d__nab52_0__W0_1
+    _d__nab52_0__W0_2 = x105
+    x273 = -_d__nab52_0__W0_2
+    del _d__nab52_0__W0_2
+    _d__nab52_0__W3_0 = x108
+    x274 = -_d__nab52_0__W3_0
+    del _d__nab52_0__W3_0
+    _d__nab52_0__W3_1 = x111
+    x275 = -_d__nab52_0__W3_1
+    del _d__nab52_0__W3_1
+    _d__nab52_0__W3_2 = x114
+    x276 = -_d__nab52_0__W3_2
+    del _d__nab52_0__W3_2
+    _d__nab52_1__W0_0 = -W3_2 + (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    x277 = -_d__nab52_1__W0_0
+    del _d__nab52_1__W0_0
+    _d__nab52_1__W0_1 = x103
+    x278 = -_d__nab52_1__W0_1
+    del _d__nab52_1__W0_1
+    _d__nab52_1__W0_2 = x106 + x94
+    del x94
+    x279 = -_d__nab52_1__W0_2
+    del _d__nab52_1__W0_2
+    _d__nab52_1__W3_0 = x109 + x95
+    del x95
+    x280 = -_d__nab52_1__W3_0
+    del _d__nab52_1__W3_0
+    _d__nab52_1__W3_1 = x112
+    x281 = -_d__nab52_1__W3_1
+    del _d__nab52_1__W3_1
+    _d__nab52_1__W3_2 = -W0_0 + (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
+    x282 = -_d__nab52_1__W3_2
+    del _d__nab52_1__W3_2
+    _d__nab52_2__W0_0 = x101 + x96
+    del x96
+    x283 = -_d__nab52_2__W0_0
+    del _d__nab52_2__W0_0
+    _d__nab52_2__W0_1 = -W3_0 + (0.5)*_d__2nab4_2__W0_1
+    x284 = -_d__nab52_2__W0_1
+    del _d__nab52_2__W0_1
+    _d__nab52_2__W0_2 = x107
+    x285 = -_d__nab52_2__W0_2
+    del _d__nab52_2__W0_2
+    _d__nab52_2__W3_0 = -W0_1 + (0.5)*_d__2nab4_2__W3_0
+    x286 = -_d__nab52_2__W3_0
+    del _d__nab52_2__W3_0
+    _d__nab52_2__W3_1 = x113 + x98
+    del x98
+    x287 = -_d__nab52_2__W3_1
+    del _d__nab52_2__W3_1
+    _d__nab52_2__W3_2 = x116
+    x288 = -_d__nab52_2__W3_2
+    del _d__nab52_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x99 + I_11*x100 + I_12*x101
+    _d__Ib5_2__W0_0 = I_02*x99 + I_12*x100 + I_22*x101
+    _d__adI5_0__W0_0 = I_01*x15 - I_02*x14 - W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*x101 - _Ib0_2*x100
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x99 + _Ib5_2 + x18
+    del x18, _d__Ib5_2__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x99 - _Ib5_1 - x16
+    del x16, _d__Ib5_1__W0_0
+    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
+    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
+    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
+    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
+    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
+    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
+    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
+    _d__Ib15_1__W0_0 = -I_12*_d__br3_2__W0_0 - x76
+    del x76
+    _d__Ib15_2__W0_0 = -I_22*_d__br3_2__W0_0 - x5
+    del x5
+    _d__adI15_0__W0_0 = -I_01*_br3_2 + I_02*_br3_1 - W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 + W3_2*_Ib0_2 - _Ib0_1*_d__br3_2__W0_0
+    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - x27
+    del x27, _d__Ib15_2__W0_0
+    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + x25
+    del x25, _d__Ib15_1__W0_0
+    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
+    _d__Ib23_1__W0_0 = I_01*x145 + I_11*x146 + I_12*x147
+    _d__Ib23_2__W0_0 = I_02*x145 + I_12*x146 + I_22*x147
+    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x146
+    del _d__2nab22_2__W0_0
+    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x145
+    del _d__Ib23_2__W0_0
+    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x145
+    del _d__Ib23_1__W0_0
+    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
+    _d__Ib31_1__W0_0 = I_01*x175 + I_11*x176 + I_12*x177
+    _d__Ib31_2__W0_0 = I_02*x175 + I_12*x176 + I_22*x177
+    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x176
+    del _d__2nab30_2__W0_0
+    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x175
+    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x175
+    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
+    _d__adI36_0__W0_0 = I_01*_br35_2 - I_02*_br35_1
+    _d__adI36_1__W0_0 = _Ib36_2 + x63
+    del x63
+    _d__adI36_2__W0_0 = -_Ib36_1 - x61
+    del x61
+    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
+    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + _Ib0_1*x177 - _Ib0_2*x176 + x193
+    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x175 + x196
+    del _d__Ib31_2__W0_0
+    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x175 - x199
+    del _d__Ib31_1__W0_0
+    _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
+    _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
+    _d__adI43_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib24_2*_d__nab10_0__W0_0
+    del _d__Ib11_2__W0_0
+    _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
+    del _d__Ib11_1__W0_0
+    _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
+    _d__Ib46_1__W0_0 = -I_12*_d__br29_2__W0_0 - x165
+    _d__Ib46_2__W0_0 = -I_22*_d__br29_2__W0_0 - x46
+    _d__adI46_0__W0_0 = -I_01*_br29_2 + I_02*_br29_1 - W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + x201
+    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - x67
+    del x67, _d__Ib46_2__W0_0
+    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + x65
+    del x65, _d__Ib46_1__W0_0
+    _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
+    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x206 + _d__2nab45_0__W0_0*x206 + _d__2nab49_0__W0_0*x206 + (0.5)*_d__2nab8_0__W0_0
+    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
+    _d__adI53_0__W0_0 = I_01*W4_2 - I_02*W4_1
+    _d__adI53_1__W0_0 = _Ib53_2 + x73
+    del x73
+    _d__adI53_2__W0_0 = -_Ib53_1 - x71
+    del x71
+    _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
+    x289 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
+    del _d__top_0__W0_0, _d__2nab56_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x102 + I_11*x103 + I_12*x104
+    _d__Ib5_2__W0_1 = I_02*x102 + I_12*x103 + I_22*x104
+    _d__adI5_0__W0_1 = (0.5)*I_11*_2nab4_2 - W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x103 - _Ib5_2 - x19
+    del _2nab4_2, x19, x103, _d__2nab4_2__W0_1, _Ib5_2
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x102 + x117
+    del _d__Ib5_2__W0_1
+    _d__adI5_2__W0_1 = -I_11*x13 - W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x102
+    del _d__Ib5_1__W0_1
+    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
+    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
+    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
+    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
+    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
+    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
+    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
+    _d__Ib15_1__W0_1 = x87
+    del x87
+    _d__Ib15_2__W0_1 = -x83
+    del x83
+    _d__adI15_0__W0_1 = -I_11*_br3_2 - W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib15_2 + x28 - x8
+    del x8, x28, _Ib15_2
+    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - x132
+    del _d__Ib15_2__W0_1
+    _d__adI15_2__W0_1 = I_11*_br3_0 - W0_0*_d__Ib15_1__W0_1
+    del _d__Ib15_1__W0_1
+    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
+    _d__Ib23_1__W0_1 = I_01*x148 + I_11*x149 + I_12*x150
+    _d__Ib23_2__W0_1 = I_02*x148 + I_12*x149 + I_22*x150
+    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x149
+    del _d__2nab22_2__W0_1
+    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x148
+    del _d__Ib23_2__W0_1
+    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x148
+    del _d__Ib23_1__W0_1
+    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
+    _d__Ib31_1__W0_1 = I_01*x178 + I_11*x179 + I_12*x180
+    _d__Ib31_2__W0_1 = I_02*x178 + I_12*x179 + I_22*x180
+    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x179
+    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x178
+    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x178
+    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
+    _d__adI36_0__W0_1 = I_11*_br35_2 - _Ib36_2 - x64
+    del x64, _Ib36_2
+    _d__adI36_1__W0_1 = x202
+    _d__adI36_2__W0_1 = -I_11*_br35_0
+    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
+    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x179 - x194
+    del _d__2nab30_2__W0_1
+    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x178 + x197
+    del _d__Ib31_2__W0_1
+    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x178 - x200
+    del _d__Ib31_1__W0_1
+    _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
+    _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
+    _d__adI43_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib24_2*_d__nab10_0__W0_1
+    del _d__Ib11_2__W0_1
+    _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
+    del _d__Ib11_1__W0_1
+    _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
+    _d__Ib46_1__W0_1 = x168
+    del x168
+    _d__Ib46_2__W0_1 = -x167
+    _d__adI46_0__W0_1 = -I_11*_br29_2 - W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib46_2 - x49 + x68
+    del x68, _Ib46_2
+    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - x205
+    del _d__Ib46_2__W0_1
+    _d__adI46_2__W0_1 = I_11*_br29_0 - W0_0*_d__Ib46_1__W0_1
+    del _d__Ib46_1__W0_1
+    _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
+    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x206 + _d__2nab45_0__W0_1*x206 + _d__2nab49_0__W0_1*x206 + (0.5)*_d__2nab8_0__W0_1
+    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
+    _d__adI53_0__W0_1 = I_11*W4_2 - _Ib53_2 - x74
+    del x74, _Ib53_2
+    _d__adI53_1__W0_1 = x209
+    _d__adI53_2__W0_1 = -I_11*W4_0
+    _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
+    x290 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
+    del _d__top_0__W0_1, _d__2nab56_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x105 + I_11*x106 + I_12*x107
+    _d__Ib5_2__W0_2 = I_02*x105 + I_12*x106 + I_22*x107
+    _d__adI5_0__W0_2 = -I_22*x14 - W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x107 - _Ib0_2*x106 + _Ib5_1 + x17
+    del x17, _Ib5_1
+    _d__adI5_1__W0_2 = I_22*x13 + W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x105
+    del _d__Ib5_2__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x105 - x117
+    del x117, _d__Ib5_1__W0_2
+    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
+    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
+    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
+    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
+    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
+    del _Ib1_2
+    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
+    del _Ib1_1
+    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
+    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI15_0__W0_2 = I_22*_br3_1 - W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 - x26
+    del x26, _Ib15_1
+    _d__adI15_1__W0_2 = -I_22*_br3_0 + W0_0*_d__Ib15_2__W0_2
+    del _br3_0, _d__Ib15_2__W0_2
+    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + x132
+    del x132, _d__Ib15_1__W0_2
+    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
+    _d__Ib23_1__W0_2 = I_01*x151 + I_11*x152 + I_12*x153
+    _d__Ib23_2__W0_2 = I_02*x151 + I_12*x152 + I_22*x153
+    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x152
+    del _d__2nab22_2__W0_2
+    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x151
+    del _d__Ib23_2__W0_2
+    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x151
+    del _d__Ib23_1__W0_2
+    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
+    _d__Ib31_1__W0_2 = I_01*x181 + I_11*x182 + I_12*x183
+    _d__Ib31_2__W0_2 = I_02*x181 + I_12*x182 + I_22*x183
+    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x182
+    del _d__2nab30_2__W0_2
+    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x181
+    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x181
+    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
+    _d__adI36_0__W0_2 = -I_22*_br35_1 + _Ib36_1 + x62
+    del x62, _Ib36_1
+    _d__adI36_1__W0_2 = I_22*_br35_0
+    del _br35_0
+    _d__adI36_2__W0_2 = -x202
+    del x202
+    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
+    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x183 - _Ib0_2*x182 + x195
+    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x181 + x198
+    del _d__Ib31_2__W0_2
+    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x181 - x197
+    del _d__Ib31_1__W0_2
+    _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
+    _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
+    _d__adI43_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib24_2*_d__nab10_0__W0_2
+    del _d__Ib11_2__W0_2
+    _d__adI43_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib24_1*_d__nab10_0__W0_2
+    del _d__Ib11_1__W0_2
+    _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
+    _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
+    _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
+    _d__adI46_0__W0_2 = I_22*_br29_1 - W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 - x66
+    del x66, _Ib46_1
+    _d__adI46_1__W0_2 = -I_22*_br29_0 + W0_0*_d__Ib46_2__W0_2
+    del _br29_0, _d__Ib46_2__W0_2
+    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + x205
+    del x205, _d__Ib46_1__W0_2
+    _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
+    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x206 + _d__2nab45_0__W0_2*x206 + _d__2nab49_0__W0_2*x206 + (0.5)*_d__2nab8_0__W0_2
+    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
+    _d__adI53_0__W0_2 = -I_22*W4_1 + _Ib53_1 + x72
+    del x72, _Ib53_1
+    _d__adI53_1__W0_2 = I_22*W4_0
+    _d__adI53_2__W0_2 = -x209
+    del x209
+    _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
+    x291 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
+    del _d__top_0__W0_2, _d__2nab56_0__W0_2
+    _d__adI53_0__W4_0 = x78
+    del x78
+    _d__adI53_1__W4_0 = x84
+    del x84
+    _d__adI53_2__W4_0 = x88
+    del x88
+    _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
+    x292 = -0.5*_d__2nab56_0__W4_0
+    del _d__2nab56_0__W4_0
+    _d__adI53_0__W4_1 = x79
+    del x79
+    _d__adI53_1__W4_1 = x85
+    del x85
+    _d__adI53_2__W4_1 = x89
+    _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
+    x293 = -0.5*_d__2nab56_0__W4_1
+    del _d__2nab56_0__W4_1
+    _d__adI53_0__W4_2 = x81
+    del x81
+    _d__adI53_1__W4_2 = x86
+    del x86
+    _d__adI53_2__W4_2 = x90
+    _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
+    x294 = -0.5*_d__2nab56_0__W4_2
+    del _d__2nab56_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x15
+    del x15, _d__2nab4_0__W0_0, x101
+    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0
+    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
+    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
+    del _d__br13_1__W0_0
+    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
+    del _d__br17_1__W0_0
+    _d__br26_1__W0_0 = -W1_0*x147 + (0.5)*W1_2*_d__2nab22_0__W0_0
+    del _d__2nab22_0__W0_0, x147
+    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
+    del _d__br26_1__W0_0
+    _d__br33_1__W0_0 = -W2_0*x177 + (0.5)*W2_2*_d__2nab30_0__W0_0
+    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
+    del _d__br33_1__W0_0
+    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _br35_2
+    del _br35_2
+    _d__br41_1__W0_0 = -W0_0*x177 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x56
+    del _d__2nab30_0__W0_0, x177
+    _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
+    del _d__br41_1__W0_0
+    _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
+    del _d__nab10_2__W0_0
+    _d__2nab45_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br44_1__W0_0
+    del _d__br44_1__W0_0
+    _d__br48_1__W0_0 = -W0_0*_d__br29_2__W0_0 - _br29_2
+    del _br29_2, _d__br29_2__W0_0
+    _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
+    del _d__br48_1__W0_0
+    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x206 + _d__2nab45_1__W0_0*x206 + _d__2nab49_1__W0_0*x206 + (0.5)*_d__2nab8_1__W0_0
+    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
+    _d__br55_1__W0_0 = -W4_2
+    _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
+    del _d__br55_1__W0_0
+    x295 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
+    del _d__top_1__W0_0, _d__2nab56_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x104
+    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1
+    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
+    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
+    del _d__br13_1__W0_1
+    _d__br17_1__W0_1 = -W0_0*W3_0
+    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
+    del _d__br17_1__W0_1
+    _d__br26_1__W0_1 = -W1_0*x150 + (0.5)*W1_2*_d__2nab22_0__W0_1
+    del _d__2nab22_0__W0_1, x150
+    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
+    del _d__br26_1__W0_1
+    _d__br33_1__W0_1 = -W2_0*x180 + (0.5)*W2_2*_d__2nab30_0__W0_1
+    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
+    del _d__br33_1__W0_1
+    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
+    _d__br41_1__W0_1 = -W0_0*x180 + (0.5)*W0_2*_d__2nab30_0__W0_1
+    del _d__2nab30_0__W0_1, x180
+    _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
+    del _d__br41_1__W0_1
+    _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
+    del _d__nab10_2__W0_1
+    _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
+    del _d__br44_1__W0_1
+    _d__br48_1__W0_1 = -x204
+    _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
+    del _d__br48_1__W0_1
+    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x206 + _d__2nab45_1__W0_1*x206 + _d__2nab49_1__W0_1*x206 + (0.5)*_d__2nab8_1__W0_1
+    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
+    _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
+    x296 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
+    del _d__top_1__W0_1, _d__2nab56_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x107 + W0_2*x105 + x13
+    del x107
+    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2
+    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
+    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
+    del _d__br13_1__W0_2
+    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - x10
+    _d__br26_1__W0_2 = -W1_0*x153 + (0.5)*W1_2*_d__2nab22_0__W0_2
+    del _d__2nab22_0__W0_2, x153
+    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
+    del _d__br26_1__W0_2
+    _d__br33_1__W0_2 = -W2_0*x183 + (0.5)*W2_2*_d__2nab30_0__W0_2
+    del _d__2nab30_0__W0_2
+    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
+    del _d__br33_1__W0_2
+    _d__br38_1__W0_2 = x203
+    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
+    del _d__br38_1__W0_2
+    _d__br41_1__W0_2 = -W0_0*x183 + W0_2*x181 + x54
+    del x183
+    _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
+    del _d__br41_1__W0_2
+    _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
+    del _d__nab10_2__W0_2
+    _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
+    del _d__br44_1__W0_2
+    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 - x51
+    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x206 + _d__2nab45_1__W0_2*x206 + _d__2nab49_1__W0_2*x206 + (0.5)*_d__2nab8_1__W0_2
+    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
+    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 - x210
+    x297 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
+    del _d__top_1__W0_2, _d__2nab56_1__W0_2
+    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 - x92
+    del x92
+    x298 = -0.5*_d__2nab56_1__W4_0
+    del _d__2nab56_1__W4_0
+    _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
+    x299 = -0.5*_d__2nab56_1__W4_1
+    del _d__2nab56_1__W4_1
+    _d__br55_1__W4_2 = x93
+    _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
+    del _d__br55_1__W4_2
+    x300 = -0.5*_d__2nab56_1__W4_2
+    del _d__2nab56_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x100 - W0_1*x99 + x14
+    del x14, x99, x100
+    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
+    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
+    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
+    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
+    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
+    _d__br17_2__W0_0 = _br3_1 + x9
+    del x9, _br3_1
+    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
+    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
+    _d__br26_2__W0_0 = W1_0*x146 - W1_1*x145
+    del x145, x146
+    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
+    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
+    _d__br33_2__W0_0 = W2_0*x176 - W2_1*x175
+    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
+    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
+    _d__br38_2__W0_0 = -_br35_1
+    del _br35_1
+    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
+    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
+    _d__br41_2__W0_0 = W0_0*x176 - W0_1*x175 + x55
+    del x175, x176
+    _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
+    del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
+    _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
+    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
+    _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
+    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
+    _d__br48_2__W0_0 = _br29_1 + x50
+    del _br29_1
+    _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
+    del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
+    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x206 + _d__2nab45_2__W0_0*x206 + _d__2nab49_2__W0_0*x206 + (0.5)*_d__2nab8_2__W0_0
+    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
+    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + W4_1
+    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
+    x301 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
+    del _d__top_2__W0_0, _d__2nab56_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x102 - x13
+    del x13, x102, _d__2nab4_1__W0_1
+    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
+    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
+    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
+    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
+    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
+    _d__br17_2__W0_1 = x10
+    del x10
+    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
+    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
+    _d__br26_2__W0_1 = W1_0*x149 - W1_1*x148
+    del x148, x149
+    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
+    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
+    _d__br33_2__W0_1 = W2_0*x179 - W2_1*x178
+    del x179
+    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
+    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
+    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 - x203
+    del x203, _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1
+    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x178 - x54
+    del x178, _d__2nab30_1__W0_1
+    _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
+    del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
+    _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
+    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
+    _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
+    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
+    _d__br48_2__W0_1 = x51
+    del x51
+    _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
+    del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
+    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x206 + _d__2nab45_2__W0_1*x206 + _d__2nab49_2__W0_1*x206 + (0.5)*_d__2nab8_2__W0_1
+    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
+    _d__br55_2__W0_1 = x210
+    del x210
+    _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
+    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
+    x302 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
+    del _d__top_2__W0_1, _d__2nab56_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x106 - W0_1*x105
+    del x105, x106
+    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
+    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
+    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
+    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
+    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
+    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
+    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
+    _d__br26_2__W0_2 = W1_0*x152 - W1_1*x151
+    del x151, x152
+    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
+    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
+    _d__br33_2__W0_2 = W2_0*x182 - W2_1*x181
+    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
+    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
+    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
+    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
+    _d__br41_2__W0_2 = W0_0*x182 - W0_1*x181
+    del x181, x182
+    _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
+    del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
+    _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
+    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
+    _d__2nab45_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2 + _d__br44_2__W0_2
+    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2, _d__br44_2__W0_2
+    _d__br48_2__W0_2 = W0_0*_d__br29_1__W0_2
+    del _d__br29_1__W0_2
+    _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
+    del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
+    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x206 + _d__2nab45_2__W0_2*x206 + _d__2nab49_2__W0_2*x206 + (0.5)*_d__2nab8_2__W0_2
+    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
+    _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
+    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
+    x303 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
+    del _d__top_2__W0_2, _d__2nab56_2__W0_2
+    _d__br55_2__W4_0 = x97
+    del x97
+    _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
+    del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
+    x304 = -0.5*_d__2nab56_2__W4_0
+    del _d__2nab56_2__W4_0
+    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 - x93
+    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1
+    x305 = -0.5*_d__2nab56_2__W4_1
+    del _d__2nab56_2__W4_1
+    _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
+    del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
+    x306 = -0.5*_d__2nab56_2__W4_2
+    del _d__2nab56_2__W4_2
+    _d__Ib5_1__W3_0 = I_01*x108 + I_11*x109 + I_12*x110
+    _d__Ib5_1__W3_1 = I_01*x111 + I_11*x112 + I_12*x113
+    _d__Ib5_1__W3_2 = I_01*x114 + I_11*x115 + I_12*x116
+    _d__Ib5_2__W3_0 = I_02*x108 + I_12*x109 + I_22*x110
+    _d__Ib5_2__W3_1 = I_02*x111 + I_12*x112 + I_22*x113
+    _d__Ib5_2__W3_2 = I_02*x114 + I_12*x115 + I_22*x116
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x109
+    del _d__2nab4_2__W3_0
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x112
+    del _d__2nab4_2__W3_1
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x115
+    del _d__2nab4_2__W3_2
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x108
+    del _d__Ib5_2__W3_0
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x111
+    del _d__Ib5_2__W3_1
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x114
+    del _d__Ib5_2__W3_2
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x108
+    del _d__Ib5_1__W3_0
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x111
+    del _d__Ib5_1__W3_1
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x114
+    del _d__Ib5_1__W3_2
+    _d__br7_1__W3_0 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x110
+    _d__br7_1__W3_1 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x113
+    _d__br7_1__W3_2 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x116
+    _d__br7_2__W3_0 = W0_0*x109 - W0_1*x108
+    del x108, x109
+    _d__br7_2__W3_1 = W0_0*x112 - W0_1*x111
+    del x111, x112
+    _d__br7_2__W3_2 = W0_0*x115 - W0_1*x114
+    del x114, x115
+    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
+    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
+    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
+    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0
+    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1
+    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2
+    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
+    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
+    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
+    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
+    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
+    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
+    _d__adI11_0__W3_0 = x118
+    _d__adI11_0__W3_1 = x119
+    _d__adI11_0__W3_2 = x120
+    _d__adI11_1__W3_0 = x121
+    _d__adI11_1__W3_1 = x122
+    _d__adI11_1__W3_2 = x123
+    _d__adI11_2__W3_0 = x124
+    _d__adI11_2__W3_1 = x125
+    _d__adI11_2__W3_2 = x126
+    _d__br13_1__W3_0 = x127
+    _d__br13_2__W3_1 = x128
+    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
+    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
+    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
+    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
+    del _d__br13_1__W3_0
+    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
+    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 - x128
+    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 - x129
+    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0
+    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
+    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
+    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
+    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
+    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - x3
+    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib15_1__W3_2 = x89
+    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - x80
+    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__Ib15_2__W3_2 = x90
+    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 + _Ib0_2*_d__br3_1__W3_0 - x131
+    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + x20
+    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
+    del _d__Ib15_2__W3_0
+    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
+    del _d__Ib15_2__W3_1
+    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
+    del _d__Ib15_2__W3_2
+    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
+    del _d__Ib15_1__W3_0
+    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
+    del _d__Ib15_1__W3_1
+    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
+    del _d__Ib15_1__W3_2
+    _d__br17_1__W3_0 = x133
+    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__br17_2__W3_2 = x134
+    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
+    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
+    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
+    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
+    del _d__br17_1__W3_0
+    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
+    del _d__br17_1__W3_1
+    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
+    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
+    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
+    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
+    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
+    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
+    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
+    _d__Ib23_1__W2_0 = I_01*x154 + I_11*x155 + I_12*x156
+    _d__Ib23_1__W2_1 = I_01*x157 + I_11*x158 + I_12*x159
+    _d__Ib23_1__W2_2 = I_01*x160 + I_11*x161 + I_12*x162
+    _d__Ib23_2__W2_0 = I_02*x154 + I_12*x155 + I_22*x156
+    _d__Ib23_2__W2_1 = I_02*x157 + I_12*x158 + I_22*x159
+    _d__Ib23_2__W2_2 = I_02*x160 + I_12*x161 + I_22*x162
+    _d__adI23_0__W1_0 = I_01*x40 - I_02*x39
+    _d__adI23_0__W1_1 = (0.5)*I_11*_2nab22_2 - _Ib23_2 - x44
+    del _2nab22_2, x44
+    _d__adI23_0__W1_2 = -I_22*x39 + _Ib23_1 + x42
+    del x42
+    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x155
+    del _d__2nab22_2__W2_0
+    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x158
+    del _d__2nab22_2__W2_1
+    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x161
+    del _d__2nab22_2__W2_2
+    _d__adI23_1__W1_0 = _Ib23_2 + x43
+    del x43, _Ib23_2
+    _d__adI23_1__W1_1 = x163
+    _d__adI23_1__W1_2 = I_22*x38
+    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x154
+    del _d__Ib23_2__W2_0
+    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x157
+    del _d__Ib23_2__W2_1
+    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x160
+    del _Ib24_2, _d__Ib23_2__W2_2
+    _d__adI23_2__W1_0 = -_Ib23_1 - x41
+    del x41, _Ib23_1
+    _d__adI23_2__W1_1 = -I_11*x38
+    _d__adI23_2__W1_2 = -x163
+    del x163
+    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x154
+    del _d__Ib23_1__W2_0
+    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x157
+    del _d__Ib23_1__W2_1
+    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x160
+    del _Ib24_1, _d__Ib23_1__W2_2
+    _d__br26_1__W1_0 = -x40
+    del x40
+    _d__br26_1__W1_2 = x38
+    _d__br26_1__W2_0 = -W1_0*x156 + (0.5)*W1_2*_d__2nab22_0__W2_0
+    del _d__2nab22_0__W2_0, x156
+    _d__br26_1__W2_1 = -W1_0*x159 + (0.5)*W1_2*_d__2nab22_0__W2_1
+    del _d__2nab22_0__W2_1, x159
+    _d__br26_1__W2_2 = -W1_0*x162 + (0.5)*W1_2*_d__2nab22_0__W2_2
+    del _d__2nab22_0__W2_2, x162
+    _d__br26_2__W1_0 = x39
+    del x39
+    _d__br26_2__W1_1 = -x38
+    del x38
+    _d__br26_2__W2_0 = W1_0*x155 - W1_1*x154
+    del x154, x155
+    _d__br26_2__W2_1 = W1_0*x158 - W1_1*x157
+    del x157, x158
+    _d__br26_2__W2_2 = W1_0*x161 - W1_1*x160
+    del x160, x161
+    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
+    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
+    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
+    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
+    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
+    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
+    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
+    del _d__br26_1__W1_0
+    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
+    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
+    del _d__br26_1__W1_2
+    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
+    del _d__br26_1__W2_0
+    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
+    del _d__br26_1__W2_1
+    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
+    del _d__br26_1__W2_2
+    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
+    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
+    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
+    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
+    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
+    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
+    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
+    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
+    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
+    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
+    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
+    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
+    _d__Ib31_1__W1_0 = I_01*x184 + I_11*x185 + I_12*x186
+    _d__Ib31_1__W1_1 = I_01*x187 + I_11*x188 + I_12*x189
+    _d__Ib31_1__W1_2 = I_01*x190 + I_11*x191 + I_12*x192
+    _d__Ib31_2__W1_0 = I_02*x184 + I_12*x185 + I_22*x186
+    _d__Ib31_2__W1_1 = I_02*x187 + I_12*x188 + I_22*x189
+    _d__Ib31_2__W1_2 = I_02*x190 + I_12*x191 + I_22*x192
+    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x185
+    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x188
+    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x191
+    _d__adI31_0__W2_0 = x193
+    del x193
+    _d__adI31_0__W2_1 = -x194
+    del x194
+    _d__adI31_0__W2_2 = x195
+    del x195
+    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x184
+    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x187
+    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x190
+    del _Ib19_2
+    _d__adI31_1__W2_0 = x196
+    del x196
+    _d__adI31_1__W2_1 = x197
+    _d__adI31_1__W2_2 = x198
+    del x198
+    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x184
+    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x187
+    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x190
+    del _Ib19_1
+    _d__adI31_2__W2_0 = -x199
+    del x199
+    _d__adI31_2__W2_1 = -x200
+    del x200
+    _d__adI31_2__W2_2 = -x197
+    del x197
+    _d__br33_1__W1_0 = -W2_0*x186 + (0.5)*W2_2*_d__2nab30_0__W1_0
+    _d__br33_1__W1_1 = -W2_0*x189 + (0.5)*W2_2*_d__2nab30_0__W1_1
+    _d__br33_1__W1_2 = -W2_0*x192 + (0.5)*W2_2*_d__2nab30_0__W1_2
+    _d__br33_1__W2_0 = -x56
+    del x56
+    _d__br33_1__W2_2 = x54
+    _d__br33_2__W1_0 = W2_0*x185 - W2_1*x184
+    _d__br33_2__W1_1 = W2_0*x188 - W2_1*x187
+    _d__br33_2__W1_2 = W2_0*x191 - W2_1*x190
+    _d__br33_2__W2_0 = x55
+    del x55
+    _d__br33_2__W2_1 = -x54
+    del x54
+    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
+    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
+    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
+    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
+    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
+    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
+    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
+    del _d__br33_1__W1_0
+    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
+    del _d__br33_1__W1_1
+    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
+    del _d__br33_1__W1_2
+    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
+    del _d__br33_1__W2_0
+    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
+    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
+    del _d__br33_1__W2_2
+    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
+    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
+    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
+    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
+    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
+    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
+    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
+    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
+    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
+    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
+    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
+    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
+    _d__br35_1__W1_0 = x140
     del x140
-    _d__br37_2__W2_1 = W1_0
-    _d__Ib38_1__W1_0 = I_11*_d__br37_1__W1_0 + I_12*_d__br37_2__W1_0
-    _d__Ib38_1__W1_1 = I_12*_d__br37_2__W1_1
-    _d__Ib38_1__W1_2 = I_11*_d__br37_1__W1_2
-    _d__Ib38_1__W2_0 = I_11*_d__br37_1__W2_0 + I_12*_d__br37_2__W2_0
-    _d__Ib38_1__W2_1 = I_12*_d__br37_2__W2_1
-    _d__Ib38_1__W2_2 = I_11*_d__br37_1__W2_2
-    _d__Ib38_2__W1_0 = I_12*_d__br37_1__W1_0 + I_22*_d__br37_2__W1_0
-    _d__Ib38_2__W1_1 = I_22*_d__br37_2__W1_1
-    _d__Ib38_2__W1_2 = I_12*_d__br37_1__W1_2
-    _d__Ib38_2__W2_0 = I_12*_d__br37_1__W2_0 + I_22*_d__br37_2__W2_0
-    _d__Ib38_2__W2_1 = I_22*_d__br37_2__W2_1
-    _d__Ib38_2__W2_2 = I_12*_d__br37_1__W2_2
-    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 + _Ib0_1*_d__br37_2__W1_0 - _Ib0_2*_d__br37_1__W1_0
-    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 + _Ib0_1*_d__br37_2__W1_1
-    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 - _Ib0_2*_d__br37_1__W1_2
-    _d__adI38_0__W2_0 = -W0_1*_d__Ib38_2__W2_0 + W0_2*_d__Ib38_1__W2_0 + _Ib0_1*_d__br37_2__W2_0 - _Ib0_2*_d__br37_1__W2_0
-    _d__adI38_0__W2_1 = -W0_1*_d__Ib38_2__W2_1 + W0_2*_d__Ib38_1__W2_1 + _Ib0_1*_d__br37_2__W2_1
-    _d__adI38_0__W2_2 = -W0_1*_d__Ib38_2__W2_2 + W0_2*_d__Ib38_1__W2_2 - _Ib0_2*_d__br37_1__W2_2
-    _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
-    del _d__Ib38_2__W1_0
-    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
-    del _d__Ib38_2__W1_1
-    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
-    del _d__Ib38_2__W1_2
-    _d__adI38_1__W2_0 = W0_0*_d__Ib38_2__W2_0
-    del _d__Ib38_2__W2_0
-    _d__adI38_1__W2_1 = W0_0*_d__Ib38_2__W2_1
-    del _d__Ib38_2__W2_1
-    _d__adI38_1__W2_2 = W0_0*_d__Ib38_2__W2_2
-    del _d__Ib38_2__W2_2
-    _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
-    del _d__Ib38_1__W1_0
-    _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
-    del _d__Ib38_1__W1_1
-    _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
-    del _d__Ib38_1__W1_2
-    _d__adI38_2__W2_0 = -W0_0*_d__Ib38_1__W2_0
-    del _d__Ib38_1__W2_0
-    _d__adI38_2__W2_1 = -W0_0*_d__Ib38_1__W2_1
-    del _d__Ib38_1__W2_1
-    _d__adI38_2__W2_2 = -W0_0*_d__Ib38_1__W2_2
-    del _d__Ib38_1__W2_2
-    _d__br40_1__W1_0 = W0_0*_d__br37_2__W1_0
-    del _d__br37_2__W1_0
-    _d__br40_1__W1_1 = W0_0*_d__br37_2__W1_1
-    del _d__br37_2__W1_1
-    _d__br40_1__W2_0 = W0_0*_d__br37_2__W2_0
-    del _d__br37_2__W2_0
-    _d__br40_1__W2_1 = W0_0*_d__br37_2__W2_1
-    del _d__br37_2__W2_1
-    _d__br40_2__W1_0 = -W0_0*_d__br37_1__W1_0
-    del _d__br37_1__W1_0
-    _d__br40_2__W1_2 = -W0_0*_d__br37_1__W1_2
-    del _d__br37_1__W1_2
-    _d__br40_2__W2_0 = -W0_0*_d__br37_1__W2_0
-    del _d__br37_1__W2_0
-    _d__br40_2__W2_2 = -W0_0*_d__br37_1__W2_2
-    del _d__br37_1__W2_2
-    _d__nab38_0__W1_0 = -_d__adI38_0__W1_0*x91 - _d__adI38_1__W1_0*x92 - _d__adI38_2__W1_0*x93
-    _d__nab38_0__W1_1 = -_d__adI38_0__W1_1*x91 - _d__adI38_1__W1_1*x92 - _d__adI38_2__W1_1*x93
-    _d__nab38_0__W1_2 = -_d__adI38_0__W1_2*x91 - _d__adI38_1__W1_2*x92 - _d__adI38_2__W1_2*x93
-    _d__nab38_0__W2_0 = -_d__adI38_0__W2_0*x91 - _d__adI38_1__W2_0*x92 - _d__adI38_2__W2_0*x93
-    _d__nab38_0__W2_1 = -_d__adI38_0__W2_1*x91 - _d__adI38_1__W2_1*x92 - _d__adI38_2__W2_1*x93
-    _d__nab38_0__W2_2 = -_d__adI38_0__W2_2*x91 - _d__adI38_1__W2_2*x92 - _d__adI38_2__W2_2*x93
-    _d__nab38_1__W1_0 = -_d__adI38_0__W1_0*x92 - _d__adI38_1__W1_0*x94 - _d__adI38_2__W1_0*x95 + (0.5)*_d__br40_1__W1_0
-    del _d__br40_1__W1_0
-    _d__nab38_1__W1_1 = -_d__adI38_0__W1_1*x92 - _d__adI38_1__W1_1*x94 - _d__adI38_2__W1_1*x95 + (0.5)*_d__br40_1__W1_1
-    del _d__br40_1__W1_1
-    _d__nab38_1__W1_2 = -_d__adI38_0__W1_2*x92 - _d__adI38_1__W1_2*x94 - _d__adI38_2__W1_2*x95
-    _d__nab38_1__W2_0 = -_d__adI38_0__W2_0*x92 - _d__adI38_1__W2_0*x94 - _d__adI38_2__W2_0*x95 + (0.5)*_d__br40_1__W2_0
-    del _d__br40_1__W2_0
-    _d__nab38_1__W2_1 = -_d__adI38_0__W2_1*x92 - _d__adI38_1__W2_1*x94 - _d__adI38_2__W2_1*x95 + (0.5)*_d__br40_1__W2_1
-    del _d__br40_1__W2_1
-    _d__nab38_1__W2_2 = -_d__adI38_0__W2_2*x92 - _d__adI38_1__W2_2*x94 - _d__adI38_2__W2_2*x95
-    _d__nab38_2__W1_0 = -_d__adI38_0__W1_0*x93 - _d__adI38_1__W1_0*x95 - _d__adI38_2__W1_0*x96 + (0.5)*_d__br40_2__W1_0
-    del _d__adI38_0__W1_0, _d__adI38_1__W1_0, _d__adI38_2__W1_0, _d__br40_2__W1_0
-    _d__nab38_2__W1_1 = -_d__adI38_0__W1_1*x93 - _d__adI38_1__W1_1*x95 - _d__adI38_2__W1_1*x96
-    del _d__adI38_0__W1_1, _d__adI38_1__W1_1, _d__adI38_2__W1_1
-    _d__nab38_2__W1_2 = -_d__adI38_0__W1_2*x93 - _d__adI38_1__W1_2*x95 - _d__adI38_2__W1_2*x96 + (0.5)*_d__br40_2__W1_2
-    del _d__adI38_0__W1_2, _d__adI38_1__W1_2, _d__adI38_2__W1_2, _d__br40_2__W1_2
-    _d__nab38_2__W2_0 = -_d__adI38_0__W2_0*x93 - _d__adI38_1__W2_0*x95 - _d__adI38_2__W2_0*x96 + (0.5)*_d__br40_2__W2_0
-    del _d__adI38_0__W2_0, _d__adI38_1__W2_0, _d__adI38_2__W2_0, _d__br40_2__W2_0
-    _d__nab38_2__W2_1 = -_d__adI38_0__W2_1*x93 - _d__adI38_1__W2_1*x95 - _d__adI38_2__W2_1*x96
-    del _d__adI38_0__W2_1, _d__adI38_1__W2_1, _d__adI38_2__W2_1
-    _d__nab38_2__W2_2 = -_d__adI38_0__W2_2*x93 - _d__adI38_1__W2_2*x95 - _d__adI38_2__W2_2*x96 + (0.5)*_d__br40_2__W2_2
-    del _d__adI38_0__W2_2, _d__adI38_1__W2_2, _d__adI38_2__W2_2, _d__br40_2__W2_2
-    _d__adI42_0__W1_0 = -W0_1*_d__Ib33_2__W1_0 + W0_2*_d__Ib33_1__W1_0 + _Ib0_1*_d__nab30_2__W1_0 - _Ib0_2*_d__nab30_1__W1_0
-    _d__adI42_0__W1_1 = -W0_1*_d__Ib33_2__W1_1 + W0_2*_d__Ib33_1__W1_1 + _Ib0_1*_d__nab30_2__W1_1 - _Ib0_2*_d__nab30_1__W1_1
-    _d__adI42_0__W1_2 = -W0_1*_d__Ib33_2__W1_2 + W0_2*_d__Ib33_1__W1_2 + _Ib0_1*_d__nab30_2__W1_2 - _Ib0_2*_d__nab30_1__W1_2
-    _d__adI42_1__W1_0 = W0_0*_d__Ib33_2__W1_0 + _Ib0_2*_d__nab30_0__W1_0
-    del _d__Ib33_2__W1_0
-    _d__adI42_1__W1_1 = W0_0*_d__Ib33_2__W1_1 + _Ib0_2*_d__nab30_0__W1_1
-    del _d__Ib33_2__W1_1
-    _d__adI42_1__W1_2 = W0_0*_d__Ib33_2__W1_2 + _Ib0_2*_d__nab30_0__W1_2
-    del _d__Ib33_2__W1_2
-    _d__adI42_2__W1_0 = -W0_0*_d__Ib33_1__W1_0 - _Ib0_1*_d__nab30_0__W1_0
-    del _d__Ib33_1__W1_0
-    _d__adI42_2__W1_1 = -W0_0*_d__Ib33_1__W1_1 - _Ib0_1*_d__nab30_0__W1_1
-    del _d__Ib33_1__W1_1
-    _d__adI42_2__W1_2 = -W0_0*_d__Ib33_1__W1_2 - _Ib0_1*_d__nab30_0__W1_2
-    del _d__Ib33_1__W1_2
-    _d__br43_1__W1_0 = -W0_0*_d__nab30_2__W1_0 + W0_2*_d__nab30_0__W1_0
-    del _d__nab30_2__W1_0
-    _d__br43_1__W1_1 = -W0_0*_d__nab30_2__W1_1 + W0_2*_d__nab30_0__W1_1
-    del _d__nab30_2__W1_1
-    _d__br43_1__W1_2 = -W0_0*_d__nab30_2__W1_2 + W0_2*_d__nab30_0__W1_2
-    del _d__nab30_2__W1_2
-    _d__br43_2__W1_0 = W0_0*_d__nab30_1__W1_0 - W0_1*_d__nab30_0__W1_0
-    del _d__nab30_0__W1_0, _d__nab30_1__W1_0
-    _d__br43_2__W1_1 = W0_0*_d__nab30_1__W1_1 - W0_1*_d__nab30_0__W1_1
-    del _d__nab30_0__W1_1, _d__nab30_1__W1_1
-    _d__br43_2__W1_2 = W0_0*_d__nab30_1__W1_2 - W0_1*_d__nab30_0__W1_2
-    del _d__nab30_0__W1_2, _d__nab30_1__W1_2
-    _d__nab42_0__W1_0 = -_d__adI42_0__W1_0*x91 - _d__adI42_1__W1_0*x92 - _d__adI42_2__W1_0*x93
-    _d__nab42_0__W1_1 = -_d__adI42_0__W1_1*x91 - _d__adI42_1__W1_1*x92 - _d__adI42_2__W1_1*x93
-    _d__nab42_0__W1_2 = -_d__adI42_0__W1_2*x91 - _d__adI42_1__W1_2*x92 - _d__adI42_2__W1_2*x93
-    _d__nab42_1__W1_0 = -_d__adI42_0__W1_0*x92 - _d__adI42_1__W1_0*x94 - _d__adI42_2__W1_0*x95 + (0.5)*_d__br43_1__W1_0
-    del _d__br43_1__W1_0
-    _d__nab42_1__W1_1 = -_d__adI42_0__W1_1*x92 - _d__adI42_1__W1_1*x94 - _d__adI42_2__W1_1*x95 + (0.5)*_d__br43_1__W1_1
-    del _d__br43_1__W1_1
-    _d__nab42_1__W1_2 = -_d__adI42_0__W1_2*x92 - _d__adI42_1__W1_2*x94 - _d__adI42_2__W1_2*x95 + (0.5)*_d__br43_1__W1_2
-    del _d__br43_1__W1_2
-    _d__nab42_2__W1_0 = -_d__adI42_0__W1_0*x93 - _d__adI42_1__W1_0*x95 - _d__adI42_2__W1_0*x96 + (0.5)*_d__br43_2__W1_0
-    del _d__adI42_0__W1_0, _d__adI42_1__W1_0, _d__adI42_2__W1_0, _d__br43_2__W1_0
-    _d__nab42_2__W1_1 = -_d__adI42_0__W1_1*x93 - _d__adI42_1__W1_1*x95 - _d__adI42_2__W1_1*x96 + (0.5)*_d__br43_2__W1_1
-    del _d__adI42_0__W1_1, _d__adI42_1__W1_1, _d__adI42_2__W1_1, _d__br43_2__W1_1
-    _d__nab42_2__W1_2 = -_d__adI42_0__W1_2*x93 - _d__adI42_1__W1_2*x95 - _d__adI42_2__W1_2*x96 + (0.5)*_d__br43_2__W1_2
-    del _d__adI42_0__W1_2, _d__adI42_1__W1_2, _d__adI42_2__W1_2, _d__br43_2__W1_2
-    _d__adI45_0__W1_0 = _d__Ib26_1__W1_0*_nab9_2 - _d__Ib26_2__W1_0*_nab9_1
-    _d__adI45_0__W1_1 = -_Ib12_2 + _d__Ib26_1__W1_1*_nab9_2 - _d__Ib26_2__W1_1*_nab9_1
-    _d__adI45_0__W1_2 = _Ib12_1 + _d__Ib26_1__W1_2*_nab9_2 - _d__Ib26_2__W1_2*_nab9_1
-    del _nab9_2
-    _d__adI45_1__W1_0 = _Ib12_2 + _d__Ib26_2__W1_0*_nab9_0
-    del _Ib12_2, _d__Ib26_2__W1_0
-    _d__adI45_1__W1_1 = _d__Ib26_2__W1_1*_nab9_0
-    del _d__Ib26_2__W1_1
-    _d__adI45_1__W1_2 = _d__Ib26_2__W1_2*_nab9_0
-    del _d__Ib26_2__W1_2
-    _d__adI45_2__W1_0 = -_Ib12_1 - _d__Ib26_1__W1_0*_nab9_0
-    del _Ib12_1, _d__Ib26_1__W1_0
-    _d__adI45_2__W1_1 = -_d__Ib26_1__W1_1*_nab9_0
-    del _d__Ib26_1__W1_1
-    _d__adI45_2__W1_2 = -_d__Ib26_1__W1_2*_nab9_0
-    del _d__Ib26_1__W1_2
-    _d__br46_1__W1_0 = x99
-    del x99
-    _d__br46_1__W1_2 = _nab9_0
-    del _nab9_0
-    _d__br46_2__W1_0 = _nab9_1
-    del _nab9_1
-    _d__br46_2__W1_1 = x100
-    del x100
-    _d__nab45_0__W1_0 = -_d__adI45_0__W1_0*x91 - _d__adI45_1__W1_0*x92 - _d__adI45_2__W1_0*x93
-    _d__nab45_0__W1_1 = -_d__adI45_0__W1_1*x91 - _d__adI45_1__W1_1*x92 - _d__adI45_2__W1_1*x93
-    _d__nab45_0__W1_2 = -_d__adI45_0__W1_2*x91 - _d__adI45_1__W1_2*x92 - _d__adI45_2__W1_2*x93
-    _d__nab45_1__W1_0 = -_d__adI45_0__W1_0*x92 - _d__adI45_1__W1_0*x94 - _d__adI45_2__W1_0*x95 + (0.5)*_d__br46_1__W1_0
-    del _d__br46_1__W1_0
-    _d__nab45_1__W1_1 = -_d__adI45_0__W1_1*x92 - _d__adI45_1__W1_1*x94 - _d__adI45_2__W1_1*x95
-    _d__nab45_1__W1_2 = -_d__adI45_0__W1_2*x92 - _d__adI45_1__W1_2*x94 - _d__adI45_2__W1_2*x95 + (0.5)*_d__br46_1__W1_2
-    del _d__br46_1__W1_2
-    _d__nab45_2__W1_0 = -_d__adI45_0__W1_0*x93 - _d__adI45_1__W1_0*x95 - _d__adI45_2__W1_0*x96 + (0.5)*_d__br46_2__W1_0
-    del _d__adI45_0__W1_0, _d__adI45_1__W1_0, _d__adI45_2__W1_0, _d__br46_2__W1_0
-    _d__nab45_2__W1_1 = -_d__adI45_0__W1_1*x93 - _d__adI45_1__W1_1*x95 - _d__adI45_2__W1_1*x96 + (0.5)*_d__br46_2__W1_1
-    del _d__adI45_0__W1_1, _d__adI45_1__W1_1, _d__adI45_2__W1_1, _d__br46_2__W1_1
-    _d__nab45_2__W1_2 = -_d__adI45_0__W1_2*x93 - _d__adI45_1__W1_2*x95 - _d__adI45_2__W1_2*x96
-    del _d__adI45_0__W1_2, _d__adI45_1__W1_2, _d__adI45_2__W1_2
-    _d__Ib49_1__W1_0 = I_11*_d__br48_1__W1_0 + I_12*_d__br48_2__W1_0
-    _d__Ib49_1__W1_1 = I_12*_d__br48_2__W1_1
-    _d__Ib49_1__W1_2 = I_11*_d__br48_1__W1_2
-    _d__Ib49_2__W1_0 = I_12*_d__br48_1__W1_0 + I_22*_d__br48_2__W1_0
-    _d__Ib49_2__W1_1 = I_22*_d__br48_2__W1_1
-    _d__Ib49_2__W1_2 = I_12*_d__br48_1__W1_2
-    _d__adI49_0__W1_0 = -W0_1*_d__Ib49_2__W1_0 + W0_2*_d__Ib49_1__W1_0 + _Ib0_1*_d__br48_2__W1_0 - _Ib0_2*_d__br48_1__W1_0
-    _d__adI49_0__W1_1 = -W0_1*_d__Ib49_2__W1_1 + W0_2*_d__Ib49_1__W1_1 + _Ib0_1*_d__br48_2__W1_1
+    _d__br35_1__W2_2 = x169
+    del x169
+    _d__br35_2__W1_1 = x139
+    del x139
+    _d__br35_2__W2_0 = x170
+    del x170
+    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + x32
+    del x32
+    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
+    _d__Ib36_1__W1_2 = x138
+    del x138
+    _d__Ib36_1__W2_0 = I_12*_d__br35_2__W2_0 + x165
+    del x165
+    _d__Ib36_1__W2_1 = x166
+    del x166
+    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
+    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + x136
+    del x136
+    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
+    _d__Ib36_2__W1_2 = x137
+    del x137
+    _d__Ib36_2__W2_0 = I_22*_d__br35_2__W2_0 + x46
+    del x46
+    _d__Ib36_2__W2_1 = x167
+    del x167
+    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
+    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + W2_1*_Ib0_1 - _Ib0_2*_d__br35_1__W1_0
+    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
+    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - x33
+    del x33
+    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - x201
+    del x201
+    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + x49
+    del x49
+    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
+    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
+    del _d__Ib36_2__W1_0
+    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
+    del _d__Ib36_2__W1_1
+    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
+    del _d__Ib36_2__W1_2
+    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
+    del _d__Ib36_2__W2_0
+    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
+    del _d__Ib36_2__W2_1
+    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
+    del _d__Ib36_2__W2_2
+    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
+    del _d__Ib36_1__W1_0
+    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
+    del _d__Ib36_1__W1_1
+    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
+    del _d__Ib36_1__W1_2
+    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
+    del _d__Ib36_1__W2_0
+    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
+    del _d__Ib36_1__W2_1
+    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
+    del _d__Ib36_1__W2_2
+    _d__br38_1__W1_0 = x34
+    del x34
+    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
+    del _d__br35_2__W1_1
+    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
+    del _d__br35_2__W2_0
+    _d__br38_1__W2_1 = x204
+    del x204
+    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
+    del _d__br35_1__W1_0
+    _d__br38_2__W1_2 = -W0_0*W2_0
+    _d__br38_2__W2_0 = -x50
+    del x50
+    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
+    del _d__br35_1__W2_2
+    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
+    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
+    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
+    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
+    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
+    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
+    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
+    del _d__br38_1__W1_0
+    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
+    del _d__br38_1__W1_1
+    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
+    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
+    del _d__br38_1__W2_0
+    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
+    del _d__br38_1__W2_1
+    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
+    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
+    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
+    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
+    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
+    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
+    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
+    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
+    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
+    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
+    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
+    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
+    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
+    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x185
+    del _d__2nab30_2__W1_0
+    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x188
+    del _d__2nab30_2__W1_1
+    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x191
+    del _d__2nab30_2__W1_2
+    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x184
+    del _d__Ib31_2__W1_0
+    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x187
+    del _d__Ib31_2__W1_1
+    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x190
+    del _d__Ib31_2__W1_2
+    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x184
+    del _d__Ib31_1__W1_0
+    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x187
+    del _d__Ib31_1__W1_1
+    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x190
+    del _d__Ib31_1__W1_2
+    _d__br41_1__W1_0 = -W0_0*x186 + (0.5)*W0_2*_d__2nab30_0__W1_0
+    del _d__2nab30_0__W1_0, x186
+    _d__br41_1__W1_1 = -W0_0*x189 + (0.5)*W0_2*_d__2nab30_0__W1_1
+    del _d__2nab30_0__W1_1, x189
+    _d__br41_1__W1_2 = -W0_0*x192 + (0.5)*W0_2*_d__2nab30_0__W1_2
+    del _d__2nab30_0__W1_2, x192
+    _d__br41_2__W1_0 = W0_0*x185 - W0_1*x184
+    del x184, x185
+    _d__br41_2__W1_1 = W0_0*x188 - W0_1*x187
+    del x187, x188
+    _d__br41_2__W1_2 = W0_0*x191 - W0_1*x190
+    del x190, x191
+    _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
+    _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
+    _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
+    _d__2nab42_1__W1_0 = -Iinv_01*_d__adI40_0__W1_0 - Iinv_11*_d__adI40_1__W1_0 - Iinv_12*_d__adI40_2__W1_0 + _d__br41_1__W1_0
+    del _d__br41_1__W1_0
+    _d__2nab42_1__W1_1 = -Iinv_01*_d__adI40_0__W1_1 - Iinv_11*_d__adI40_1__W1_1 - Iinv_12*_d__adI40_2__W1_1 + _d__br41_1__W1_1
+    del _d__br41_1__W1_1
+    _d__2nab42_1__W1_2 = -Iinv_01*_d__adI40_0__W1_2 - Iinv_11*_d__adI40_1__W1_2 - Iinv_12*_d__adI40_2__W1_2 + _d__br41_1__W1_2
+    del _d__br41_1__W1_2
+    _d__2nab42_2__W1_0 = -Iinv_02*_d__adI40_0__W1_0 - Iinv_12*_d__adI40_1__W1_0 - Iinv_22*_d__adI40_2__W1_0 + _d__br41_2__W1_0
+    del _d__adI40_0__W1_0, _d__adI40_1__W1_0, _d__adI40_2__W1_0, _d__br41_2__W1_0
+    _d__2nab42_2__W1_1 = -Iinv_02*_d__adI40_0__W1_1 - Iinv_12*_d__adI40_1__W1_1 - Iinv_22*_d__adI40_2__W1_1 + _d__br41_2__W1_1
+    del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
+    _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
+    del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
+    _d__adI43_0__W1_0 = x118
+    del x118
+    _d__adI43_0__W1_1 = x119
+    del x119
+    _d__adI43_0__W1_2 = x120
+    del x120
+    _d__adI43_1__W1_0 = x121
+    del x121
+    _d__adI43_1__W1_1 = x122
+    del x122
+    _d__adI43_1__W1_2 = x123
+    del x123
+    _d__adI43_2__W1_0 = x124
+    del x124
+    _d__adI43_2__W1_1 = x125
+    del x125
+    _d__adI43_2__W1_2 = x126
+    del x126
+    _d__br44_1__W1_0 = x127
+    del x127
+    _d__br44_2__W1_1 = x128
+    _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
+    _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
+    _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
+    _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
+    del _d__br44_1__W1_0
+    _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
+    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 - x128
+    del x128
+    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 - x129
+    del x129, _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0
+    _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
+    del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
+    _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
+    del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
+    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - x3
+    del x3
+    _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
+    _d__Ib46_1__W1_2 = x89
+    del x89
+    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - x80
+    del x80
+    _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
+    _d__Ib46_2__W1_2 = x90
+    del x90
+    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 + _Ib0_2*_d__br29_1__W1_0 - x131
+    del _Ib0_2, x131
+    _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
     del _Ib0_1
-    _d__adI49_0__W1_2 = -W0_1*_d__Ib49_2__W1_2 + W0_2*_d__Ib49_1__W1_2 - _Ib0_2*_d__br48_1__W1_2
-    del _Ib0_2
-    _d__adI49_1__W1_0 = W0_0*_d__Ib49_2__W1_0
-    del _d__Ib49_2__W1_0
-    _d__adI49_1__W1_1 = W0_0*_d__Ib49_2__W1_1
-    del _d__Ib49_2__W1_1
-    _d__adI49_1__W1_2 = W0_0*_d__Ib49_2__W1_2
-    del _d__Ib49_2__W1_2
-    _d__adI49_2__W1_0 = -W0_0*_d__Ib49_1__W1_0
-    del _d__Ib49_1__W1_0
-    _d__adI49_2__W1_1 = -W0_0*_d__Ib49_1__W1_1
-    del _d__Ib49_1__W1_1
-    _d__adI49_2__W1_2 = -W0_0*_d__Ib49_1__W1_2
-    del _d__Ib49_1__W1_2
-    _d__br51_1__W1_0 = W0_0*_d__br48_2__W1_0
-    del _d__br48_2__W1_0
-    _d__br51_1__W1_1 = W0_0*_d__br48_2__W1_1
-    del _d__br48_2__W1_1
-    _d__br51_2__W1_0 = -W0_0*_d__br48_1__W1_0
+    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + x20
+    del x20
+    _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
+    del _d__Ib46_2__W1_0
+    _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
+    del _d__Ib46_2__W1_1
+    _d__adI46_1__W1_2 = W0_0*_d__Ib46_2__W1_2
+    del _d__Ib46_2__W1_2
+    _d__adI46_2__W1_0 = -W0_0*_d__Ib46_1__W1_0
+    del _d__Ib46_1__W1_0
+    _d__adI46_2__W1_1 = -W0_0*_d__Ib46_1__W1_1
+    del _d__Ib46_1__W1_1
+    _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
+    del _d__Ib46_1__W1_2
+    _d__br48_1__W1_0 = x133
+    del x133
+    _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
+    del _d__br29_2__W1_1
+    _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
+    del _d__br29_1__W1_0
+    _d__br48_2__W1_2 = x134
+    del x134
+    _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
+    _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
+    _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
+    _d__2nab49_1__W1_0 = -Iinv_01*_d__adI46_0__W1_0 - Iinv_11*_d__adI46_1__W1_0 - Iinv_12*_d__adI46_2__W1_0 + _d__br48_1__W1_0
     del _d__br48_1__W1_0
-    _d__br51_2__W1_2 = -W0_0*_d__br48_1__W1_2
-    del _d__br48_1__W1_2
-    _d__nab49_0__W1_0 = -_d__adI49_0__W1_0*x91 - _d__adI49_1__W1_0*x92 - _d__adI49_2__W1_0*x93
-    _d__nab49_0__W1_1 = -_d__adI49_0__W1_1*x91 - _d__adI49_1__W1_1*x92 - _d__adI49_2__W1_1*x93
-    _d__nab49_0__W1_2 = -_d__adI49_0__W1_2*x91 - _d__adI49_1__W1_2*x92 - _d__adI49_2__W1_2*x93
-    del x91
-    _d__nab49_1__W1_0 = -_d__adI49_0__W1_0*x92 - _d__adI49_1__W1_0*x94 - _d__adI49_2__W1_0*x95 + (0.5)*_d__br51_1__W1_0
-    del _d__br51_1__W1_0
-    _d__nab49_1__W1_1 = -_d__adI49_0__W1_1*x92 - _d__adI49_1__W1_1*x94 - _d__adI49_2__W1_1*x95 + (0.5)*_d__br51_1__W1_1
-    del _d__br51_1__W1_1
-    _d__nab49_1__W1_2 = -_d__adI49_0__W1_2*x92 - _d__adI49_1__W1_2*x94 - _d__adI49_2__W1_2*x95
-    del x92, x94
-    _d__nab49_2__W1_0 = -_d__adI49_0__W1_0*x93 - _d__adI49_1__W1_0*x95 - _d__adI49_2__W1_0*x96 + (0.5)*_d__br51_2__W1_0
-    del _d__adI49_0__W1_0, _d__adI49_1__W1_0, _d__adI49_2__W1_0, _d__br51_2__W1_0
-    _d__nab49_2__W1_1 = -_d__adI49_0__W1_1*x93 - _d__adI49_1__W1_1*x95 - _d__adI49_2__W1_1*x96
-    del _d__adI49_0__W1_1, _d__adI49_1__W1_1, _d__adI49_2__W1_1
-    _d__nab49_2__W1_2 = -_d__adI49_0__W1_2*x93 - _d__adI49_1__W1_2*x95 - _d__adI49_2__W1_2*x96 + (0.5)*_d__br51_2__W1_2
-    del x93, x95, x96, _d__adI49_0__W1_2, _d__adI49_1__W1_2, _d__adI49_2__W1_2, _d__br51_2__W1_2
-    _d__top_0__W1_0 = -_d__nab25_0__W1_0 + _d__nab33_0__W1_0 + _d__nab38_0__W1_0 - _d__nab42_0__W1_0*x66 + _d__nab45_0__W1_0*x66 + _d__nab49_0__W1_0*x66 + x142
-    del _d__nab25_0__W1_0, _d__nab33_0__W1_0, _d__nab38_0__W1_0, _d__nab42_0__W1_0, _d__nab45_0__W1_0, _d__nab49_0__W1_0
-    _d__top_0__W1_1 = -_d__nab25_0__W1_1 + _d__nab33_0__W1_1 + _d__nab38_0__W1_1 - _d__nab42_0__W1_1*x66 + _d__nab45_0__W1_1*x66 + _d__nab49_0__W1_1*x66
-    del _d__nab25_0__W1_1, _d__nab33_0__W1_1, _d__nab38_0__W1_1, _d__nab42_0__W1_1, _d__nab45_0__W1_1, _d__nab49_0__W1_1
-    _d__top_0__W1_2 = -_d__nab25_0__W1_2 + _d__nab33_0__W1_2 + _d__nab38_0__W1_2 - _d__nab42_0__W1_2*x66 + _d__nab45_0__W1_2*x66 + _d__nab49_0__W1_2*x66
-    del _d__nab25_0__W1_2, _d__nab33_0__W1_2, _d__nab38_0__W1_2, _d__nab42_0__W1_2, _d__nab45_0__W1_2, _d__nab49_0__W1_2
-    _d__top_0__W2_0 = -_d__nab25_0__W2_0 + _d__nab33_0__W2_0 + _d__nab38_0__W2_0
-    del _d__nab25_0__W2_0, _d__nab33_0__W2_0, _d__nab38_0__W2_0
-    _d__top_0__W2_1 = -_d__nab25_0__W2_1 + _d__nab33_0__W2_1 + _d__nab38_0__W2_1
-    del _d__nab25_0__W2_1, _d__nab33_0__W2_1, _d__nab38_0__W2_1
-    _d__top_0__W2_2 = -_d__nab25_0__W2_2 + _d__nab33_0__W2_2 + _d__nab38_0__W2_2
-    del _d__nab25_0__W2_2, _d__nab33_0__W2_2, _d__nab38_0__W2_2
-    _d__top_0__W3_0 = -_d__nab12_0__W3_0 - _d__nab17_0__W3_0 + _d__nab5_0__W3_0 - x143
-    del _d__nab5_0__W3_0, _d__nab12_0__W3_0, _d__nab17_0__W3_0
-    _d__top_0__W3_1 = -_d__nab12_0__W3_1 - _d__nab17_0__W3_1 + _d__nab5_0__W3_1
-    del _d__nab5_0__W3_1, _d__nab12_0__W3_1, _d__nab17_0__W3_1
-    _d__top_0__W3_2 = -_d__nab12_0__W3_2 - _d__nab17_0__W3_2 + _d__nab5_0__W3_2
-    del _d__nab5_0__W3_2, _d__nab12_0__W3_2, _d__nab17_0__W3_2
-    _d__top_1__W1_0 = -_d__nab25_1__W1_0 + _d__nab33_1__W1_0 + _d__nab38_1__W1_0 - _d__nab42_1__W1_0*x66 + _d__nab45_1__W1_0*x66 + _d__nab49_1__W1_0*x66
-    del _d__nab25_1__W1_0, _d__nab33_1__W1_0, _d__nab38_1__W1_0, _d__nab42_1__W1_0, _d__nab45_1__W1_0, _d__nab49_1__W1_0
-    _d__top_1__W1_1 = -_d__nab25_1__W1_1 + _d__nab33_1__W1_1 + _d__nab38_1__W1_1 - _d__nab42_1__W1_1*x66 + _d__nab45_1__W1_1*x66 + _d__nab49_1__W1_1*x66 + x142
-    del _d__nab25_1__W1_1, _d__nab33_1__W1_1, _d__nab38_1__W1_1, _d__nab42_1__W1_1, _d__nab45_1__W1_1, _d__nab49_1__W1_1
-    _d__top_1__W1_2 = -_d__nab25_1__W1_2 + _d__nab33_1__W1_2 + _d__nab38_1__W1_2 - _d__nab42_1__W1_2*x66 + _d__nab45_1__W1_2*x66 + _d__nab49_1__W1_2*x66
-    del _d__nab25_1__W1_2, _d__nab33_1__W1_2, _d__nab38_1__W1_2, _d__nab42_1__W1_2, _d__nab45_1__W1_2, _d__nab49_1__W1_2
-    _d__top_1__W2_0 = -_d__nab25_1__W2_0 + _d__nab33_1__W2_0 + _d__nab38_1__W2_0
-    del _d__nab25_1__W2_0, _d__nab33_1__W2_0, _d__nab38_1__W2_0
-    _d__top_1__W2_1 = -_d__nab25_1__W2_1 + _d__nab33_1__W2_1 + _d__nab38_1__W2_1
-    del _d__nab25_1__W2_1, _d__nab33_1__W2_1, _d__nab38_1__W2_1
-    _d__top_1__W2_2 = -_d__nab25_1__W2_2 + _d__nab33_1__W2_2 + _d__nab38_1__W2_2
-    del _d__nab25_1__W2_2, _d__nab33_1__W2_2, _d__nab38_1__W2_2
-    _d__top_1__W3_0 = -_d__nab12_1__W3_0 - _d__nab17_1__W3_0 + _d__nab5_1__W3_0
-    del _d__nab5_1__W3_0, _d__nab12_1__W3_0, _d__nab17_1__W3_0
-    _d__top_1__W3_1 = -_d__nab12_1__W3_1 - _d__nab17_1__W3_1 + _d__nab5_1__W3_1 - x143
-    del _d__nab5_1__W3_1, _d__nab12_1__W3_1, _d__nab17_1__W3_1
-    _d__top_1__W3_2 = -_d__nab12_1__W3_2 - _d__nab17_1__W3_2 + _d__nab5_1__W3_2
-    del _d__nab5_1__W3_2, _d__nab12_1__W3_2, _d__nab17_1__W3_2
-    _d__top_2__W1_0 = -_d__nab25_2__W1_0 + _d__nab33_2__W1_0 + _d__nab38_2__W1_0 - _d__nab42_2__W1_0*x66 + _d__nab45_2__W1_0*x66 + _d__nab49_2__W1_0*x66
-    del _d__nab25_2__W1_0, _d__nab33_2__W1_0, _d__nab38_2__W1_0, _d__nab42_2__W1_0, _d__nab45_2__W1_0, _d__nab49_2__W1_0
-    _d__top_2__W1_1 = -_d__nab25_2__W1_1 + _d__nab33_2__W1_1 + _d__nab38_2__W1_1 - _d__nab42_2__W1_1*x66 + _d__nab45_2__W1_1*x66 + _d__nab49_2__W1_1*x66
-    del _d__nab25_2__W1_1, _d__nab33_2__W1_1, _d__nab38_2__W1_1, _d__nab42_2__W1_1, _d__nab45_2__W1_1, _d__nab49_2__W1_1
-    _d__top_2__W1_2 = -_d__nab25_2__W1_2 + _d__nab33_2__W1_2 + _d__nab38_2__W1_2 - _d__nab42_2__W1_2*x66 + _d__nab45_2__W1_2*x66 + _d__nab49_2__W1_2*x66 + x142
-    del x66, x142, _d__nab25_2__W1_2, _d__nab33_2__W1_2, _d__nab38_2__W1_2, _d__nab42_2__W1_2, _d__nab45_2__W1_2, _d__nab49_2__W1_2
-    _d__top_2__W2_0 = -_d__nab25_2__W2_0 + _d__nab33_2__W2_0 + _d__nab38_2__W2_0
-    del _d__nab25_2__W2_0, _d__nab33_2__W2_0, _d__nab38_2__W2_0
-    _d__top_2__W2_1 = -_d__nab25_2__W2_1 + _d__nab33_2__W2_1 + _d__nab38_2__W2_1
-    del _d__nab25_2__W2_1, _d__nab33_2__W2_1, _d__nab38_2__W2_1
-    _d__top_2__W2_2 = -_d__nab25_2__W2_2 + _d__nab33_2__W2_2 + _d__nab38_2__W2_2
-    del _d__nab25_2__W2_2, _d__nab33_2__W2_2, _d__nab38_2__W2_2
-    _d__top_2__W3_0 = -_d__nab12_2__W3_0 - _d__nab17_2__W3_0 + _d__nab5_2__W3_0
-    del _d__nab5_2__W3_0, _d__nab12_2__W3_0, _d__nab17_2__W3_0
-    _d__top_2__W3_1 = -_d__nab12_2__W3_1 - _d__nab17_2__W3_1 + _d__nab5_2__W3_1
-    del _d__nab5_2__W3_1, _d__nab12_2__W3_1, _d__nab17_2__W3_1
-    _d__top_2__W3_2 = -_d__nab12_2__W3_2 - _d__nab17_2__W3_2 + _d__nab5_2__W3_2 - x143
-    del x143, _d__nab5_2__W3_2, _d__nab12_2__W3_2, _d__nab17_2__W3_2
+    _d__2nab49_1__W1_1 = -Iinv_01*_d__adI46_0__W1_1 - Iinv_11*_d__adI46_1__W1_1 - Iinv_12*_d__adI46_2__W1_1 + _d__br48_1__W1_1
+    del _d__br48_1__W1_1
+    _d__2nab49_1__W1_2 = -Iinv_01*_d__adI46_0__W1_2 - Iinv_11*_d__adI46_1__W1_2 - Iinv_12*_d__adI46_2__W1_2
+    _d__2nab49_2__W1_0 = -Iinv_02*_d__adI46_0__W1_0 - Iinv_12*_d__adI46_1__W1_0 - Iinv_22*_d__adI46_2__W1_0 + _d__br48_2__W1_0
+    del _d__adI46_0__W1_0, _d__adI46_1__W1_0, _d__adI46_2__W1_0, _d__br48_2__W1_0
+    _d__2nab49_2__W1_1 = -Iinv_02*_d__adI46_0__W1_1 - Iinv_12*_d__adI46_1__W1_1 - Iinv_22*_d__adI46_2__W1_1
+    del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
+    _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
+    del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
+    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x206 + _d__2nab45_0__W1_0*x206 + _d__2nab49_0__W1_0*x206 + x207
+    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
+    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x206 + _d__2nab45_0__W1_1*x206 + _d__2nab49_0__W1_1*x206
+    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
+    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x206 + _d__2nab45_0__W1_2*x206 + _d__2nab49_0__W1_2*x206
+    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
+    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
+    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
+    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
+    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
+    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
+    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
+    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x208
+    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
+    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
+    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
+    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
+    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
+    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x206 + _d__2nab45_1__W1_0*x206 + _d__2nab49_1__W1_0*x206
+    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
+    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x206 + _d__2nab45_1__W1_1*x206 + _d__2nab49_1__W1_1*x206 + x207
+    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
+    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x206 + _d__2nab45_1__W1_2*x206 + _d__2nab49_1__W1_2*x206
+    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
+    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
+    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
+    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
+    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
+    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
+    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
+    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
+    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
+    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x208
+    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
+    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
+    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
+    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x206 + _d__2nab45_2__W1_0*x206 + _d__2nab49_2__W1_0*x206
+    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
+    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x206 + _d__2nab45_2__W1_1*x206 + _d__2nab49_2__W1_1*x206
+    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
+    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x206 + _d__2nab45_2__W1_2*x206 + _d__2nab49_2__W1_2*x206 + x207
+    del x206, x207, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
+    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
+    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
+    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
+    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
+    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
+    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
+    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
+    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
+    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
+    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
+    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x208
+    del x208, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
     return (
         W0_0,
         g_1,
-        x90,
+        x93,
         -g_0,
         W0_1,
         W0_2,
@@ -2458,7 +2341,7 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_1,
         W0_0,
         g_4,
-        x90,
+        x93,
         -g_3,
         W0_1,
         W0_2,
@@ -2466,90 +2349,90 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_4,
         W0_0,
         g_7,
-        x90,
+        x93,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
-        x159,
-        x160,
-        x161,
+        x226,
+        x227,
+        x228,
         1.0,
-        x162,
-        x163,
-        x164,
+        x229,
+        x230,
+        x231,
         1.0,
-        x165,
-        x166,
-        x167,
+        x232,
+        x233,
+        x234,
         1.0,
-        x168,
-        x169,
-        x170,
-        x171,
-        x172,
-        x173,
+        x235,
+        x236,
+        x237,
+        x238,
+        x239,
+        x240,
         1.0,
-        x174,
-        x175,
-        x176,
-        x177,
-        x178,
-        x179,
+        x241,
+        x242,
+        x243,
+        x244,
+        x245,
+        x246,
         1.0,
-        x180,
-        x181,
-        x182,
-        x183,
-        x184,
-        x185,
+        x247,
+        x248,
+        x249,
+        x250,
+        x251,
+        x252,
         1.0,
-        x186,
-        x187,
-        x188,
-        x189,
-        x190,
-        x191,
+        x253,
+        x254,
+        x255,
+        x256,
+        x257,
+        x258,
         1.0,
-        x192,
-        x193,
-        x194,
-        x195,
-        x196,
-        x197,
+        x259,
+        x260,
+        x261,
+        x262,
+        x263,
+        x264,
         1.0,
-        x198,
-        x199,
-        x200,
-        x201,
-        x202,
-        x203,
+        x265,
+        x266,
+        x267,
+        x268,
+        x269,
+        x270,
         1.0,
-        x204,
-        x205,
-        x206,
-        x207,
-        x208,
-        x209,
+        x271,
+        x272,
+        x273,
+        x274,
+        x275,
+        x276,
         1.0,
-        x210,
-        x211,
-        x212,
-        x213,
-        x214,
-        x215,
+        x277,
+        x278,
+        x279,
+        x280,
+        x281,
+        x282,
         1.0,
-        x216,
-        x217,
-        x218,
-        x219,
-        x220,
-        x221,
+        x283,
+        x284,
+        x285,
+        x286,
+        x287,
+        x288,
         1.0,
-        x222,
-        x223,
-        x224,
+        x289,
+        x290,
+        x291,
         _d__top_0__W1_0,
         _d__top_0__W1_1,
         _d__top_0__W1_2,
@@ -2559,12 +2442,12 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_0__W3_0,
         _d__top_0__W3_1,
         _d__top_0__W3_2,
-        x225,
-        x226,
-        x227,
-        x228,
-        x229,
-        x230,
+        x292,
+        x293,
+        x294,
+        x295,
+        x296,
+        x297,
         _d__top_1__W1_0,
         _d__top_1__W1_1,
         _d__top_1__W1_2,
@@ -2574,12 +2457,12 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_1__W3_0,
         _d__top_1__W3_1,
         _d__top_1__W3_2,
-        x231,
-        x232,
-        x233,
-        x234,
-        x235,
-        x236,
+        x298,
+        x299,
+        x300,
+        x301,
+        x302,
+        x303,
         _d__top_2__W1_0,
         _d__top_2__W1_1,
         _d__top_2__W1_2,
@@ -2589,9 +2472,9 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_2__W3_0,
         _d__top_2__W3_1,
         _d__top_2__W3_2,
-        x237,
-        x238,
-        x239,
+        x304,
+        x305,
+        x306,
     )
 
 
@@ -2632,461 +2515,415 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
-    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_01*W3_0
+    x5 = I_12*W3_2
+    x6 = I_02*W3_0
+    x7 = I_12*W3_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    del x0, x1
+    x8 = W3_0*_Ib0_1
+    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + _Ib0_1*_nab0_2 - _Ib0_2*_nab0_1
-    x8 = (0.5)*_adI5_0
-    del _adI5_0
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*_nab0_0
-    del _Ib5_2
-    x9 = (0.5)*_adI5_1
-    del _adI5_1
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*_nab0_0
-    del _Ib5_1
-    x10 = (0.5)*_adI5_2
-    del _adI5_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    del x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    del x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _adI12_0 = -W3_1*_Ib12_2 + W3_2*_Ib12_1 + _Ib1_1*_nab9_2 - _Ib1_2*_nab9_1
-    x16 = (0.5)*_adI12_0
-    del _adI12_0
-    _adI12_1 = W3_0*_Ib12_2 + _Ib1_2*_nab9_0
-    del _Ib1_2
-    x17 = (0.5)*_adI12_1
-    del _adI12_1
-    _adI12_2 = -W3_0*_Ib12_1 - _Ib1_1*_nab9_0
-    del _Ib1_1
-    x18 = (0.5)*_adI12_2
-    del _adI12_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _adI17_0 = -W0_1*_Ib17_2 + W0_2*_Ib17_1 + _Ib0_1*_br16_2 - _Ib0_2*_br16_1
-    x19 = (0.5)*_adI17_0
-    del _adI17_0
-    _adI17_1 = W0_0*_Ib17_2 + _Ib0_2*_br16_0
-    del _Ib17_2
-    x20 = (0.5)*_adI17_1
-    del _adI17_1
-    _adI17_2 = -W0_0*_Ib17_1 - _Ib0_1*_br16_0
-    del _Ib17_1
-    x21 = (0.5)*_adI17_2
-    del _adI17_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    _adI25_0 = -W1_1*_Ib25_2 + W1_2*_Ib25_1 + _Ib26_1*_nab21_2 - _Ib26_2*_nab21_1
-    x30 = (0.5)*_adI25_0
-    del _adI25_0
-    _adI25_1 = W1_0*_Ib25_2 + _Ib26_2*_nab21_0
-    del _Ib25_2
-    x31 = (0.5)*_adI25_1
-    del _adI25_1
-    _adI25_2 = -W1_0*_Ib25_1 - _Ib26_1*_nab21_0
-    del _Ib25_1
-    x32 = (0.5)*_adI25_2
-    del _adI25_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _adI33_0 = -W2_1*_Ib33_2 + W2_2*_Ib33_1 + _Ib21_1*_nab30_2 - _Ib21_2*_nab30_1
-    x41 = (0.5)*_adI33_0
-    del _adI33_0
-    _adI33_1 = W2_0*_Ib33_2 + _Ib21_2*_nab30_0
-    del _Ib21_2
-    x42 = (0.5)*_adI33_1
-    del _adI33_1
-    _adI33_2 = -W2_0*_Ib33_1 - _Ib21_1*_nab30_0
-    del _Ib21_1
-    x43 = (0.5)*_adI33_2
-    del _adI33_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _adI38_0 = -W0_1*_Ib38_2 + W0_2*_Ib38_1 + _Ib0_1*_br37_2 - _Ib0_2*_br37_1
-    x44 = (0.5)*_adI38_0
-    del _adI38_0
-    _adI38_1 = W0_0*_Ib38_2 + _Ib0_2*_br37_0
-    del _Ib38_2
-    x45 = (0.5)*_adI38_1
-    del _adI38_1
-    _adI38_2 = -W0_0*_Ib38_1 - _Ib0_1*_br37_0
-    del _Ib38_1
-    x46 = (0.5)*_adI38_2
-    del _adI38_2
-    _adI42_0 = -W0_1*_Ib33_2 + W0_2*_Ib33_1 + _Ib0_1*_nab30_2 - _Ib0_2*_nab30_1
-    x47 = (0.5)*_adI42_0
-    del _adI42_0
-    _adI42_1 = W0_0*_Ib33_2 + _Ib0_2*_nab30_0
-    del _Ib33_2
-    x48 = (0.5)*_adI42_1
-    del _adI42_1
-    _adI42_2 = -W0_0*_Ib33_1 - _Ib0_1*_nab30_0
-    del _Ib33_1
-    x49 = (0.5)*_adI42_2
-    del _adI42_2
-    _adI45_0 = -W1_1*_Ib12_2 + W1_2*_Ib12_1 + _Ib26_1*_nab9_2 - _Ib26_2*_nab9_1
-    x50 = (0.5)*_adI45_0
-    del _adI45_0
-    _adI45_1 = W1_0*_Ib12_2 + _Ib26_2*_nab9_0
-    del _Ib12_2, _Ib26_2
-    x51 = (0.5)*_adI45_1
-    del _adI45_1
-    _adI45_2 = -W1_0*_Ib12_1 - _Ib26_1*_nab9_0
-    del _Ib12_1, _Ib26_1
-    x52 = (0.5)*_adI45_2
-    del _adI45_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    _adI49_0 = -W0_1*_Ib49_2 + W0_2*_Ib49_1 + _Ib0_1*_br48_2 - _Ib0_2*_br48_1
-    x53 = (0.5)*_adI49_0
-    del _adI49_0
-    _adI49_1 = W0_0*_Ib49_2 + _Ib0_2*_br48_0
-    del _Ib49_2
-    x54 = (0.5)*_adI49_1
-    del _adI49_1
-    _adI49_2 = -W0_0*_Ib49_1 - _Ib0_1*_br48_0
-    del _Ib49_1
-    x55 = (0.5)*_adI49_2
-    del _adI49_2
-    _adI53_0 = x33
-    del x33
-    x56 = (0.5)*_adI53_0
-    del _adI53_0
-    _adI53_1 = x34
+    x10 = -_br3_0
+    _br3_1 = -W0_2*W3_0 + x9
+    del x9
+    x11 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x12 = -_br3_2
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    del x2, x3
+    _Ib1_1 = I_11*W3_1 + x4 + x5
+    del x4, x5
+    _Ib1_2 = I_22*W3_2 + x6 + x7
+    del x6, x7
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - x8
+    del x8
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
+    x13 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
+    x14 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    del _adI0_0, _adI0_1, _adI0_2
+    x15 = (0.5)*_2nab4_2
+    x16 = I_01*x13
+    x17 = I_12*x15
+    x18 = I_02*x13
+    x19 = I_12*x14
+    x20 = W0_0*_Ib0_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = x20
+    del x20
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x21 = I_01*_nab10_0
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x22 = I_12*_nab10_2
+    x23 = I_02*_nab10_0
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x24 = I_12*_nab10_1
+    x25 = I_01*_br3_0
+    x26 = I_12*_br3_2
+    x27 = I_02*_br3_0
+    x28 = I_12*_br3_1
+    x29 = I_01*W2_0
+    x30 = I_12*W2_2
+    x31 = I_02*W2_0
+    x32 = I_12*W2_1
+    x33 = W2_0*_Ib0_2
+    x34 = W0_0*W2_1
+    _br21_0 = 0.0
+    x35 = -_br21_0
+    del _br21_0
+    _br21_1 = W0_0*W2_2 - W0_2*W2_0
+    x36 = -_br21_1
+    del _br21_1
+    _br21_2 = W0_1*W2_0 - x34
     del x34
-    x57 = (0.5)*_adI53_1
-    del _adI53_1
-    _adI53_2 = x35
-    del x35
-    x58 = (0.5)*_adI53_2
-    del _adI53_2
-    _adI55_0 = x22
-    del x22
-    x59 = (0.5)*_adI55_0
-    del _adI55_0
-    _adI55_1 = x23
-    del x23
-    x60 = (0.5)*_adI55_1
-    del _adI55_1
-    _adI55_2 = x24
-    del x24
-    x61 = (0.5)*_adI55_2
-    del _adI55_2
-    _adI58_0 = x0
-    del x0
-    x62 = (0.5)*_adI58_0
-    del _adI58_0
-    _adI58_1 = x1
-    del x1
-    x63 = (0.5)*_adI58_1
-    del _adI58_1
-    _adI58_2 = x2
-    del x2
-    x64 = (0.5)*_adI58_2
-    del _adI58_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _adI60_0 = -W0_1*_Ib60_2 + W0_2*_Ib60_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
-    x67 = (0.5)*_adI60_0
-    del _adI60_0
-    _adI60_1 = W0_0*_Ib60_2 + W4_0*_Ib0_2
-    del _Ib0_2, _Ib60_2
-    x68 = (0.5)*_adI60_1
-    del _adI60_1
-    _adI60_2 = -W0_0*_Ib60_1 - W4_0*_Ib0_1
-    del _Ib0_1, _Ib60_1
-    x69 = (0.5)*_adI60_2
-    del _adI60_2
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x144 = W1_0 + x100
-    del x100
-    x145 = W1_1 - _nab9_1
-    x146 = W1_2 + x99
-    del x99
-    _nab53_0 = -Iinv_00*x56 - Iinv_01*x57 - Iinv_02*x58 + (0.5)*_br48_0
-    x147 = W2_0 - _nab53_0
-    del _nab53_0
-    _nab53_1 = -Iinv_01*x56 - Iinv_11*x57 - Iinv_12*x58 + (0.5)*_br48_1
-    x148 = W2_1 - _nab53_1
-    del _nab53_1
-    _nab53_2 = -Iinv_02*x56 - Iinv_12*x57 - Iinv_22*x58 + (0.5)*_br48_2
-    del x56, x57, x58
-    x149 = W2_2 - _nab53_2
-    del _nab53_2
-    _br56_0 = 0.0
-    _nab55_0 = -Iinv_00*x59 - Iinv_01*x60 - Iinv_02*x61 + (0.5)*_br56_0
-    del _br56_0
-    x150 = W3_0 - _nab55_0
-    del _nab55_0
-    _br56_1 = -x25
-    del x25
-    _nab55_1 = -Iinv_01*x59 - Iinv_11*x60 - Iinv_12*x61 + (0.5)*_br56_1
-    del _br56_1
-    x151 = W3_1 - _nab55_1
-    del _nab55_1
-    _br56_2 = x26
-    del x26
-    _nab55_2 = -Iinv_02*x59 - Iinv_12*x60 - Iinv_22*x61 + (0.5)*_br56_2
-    del x59, x60, x61, _br56_2
-    x152 = W3_2 - _nab55_2
-    del _nab55_2
-    _nab58_0 = -Iinv_00*x62 - Iinv_01*x63 - Iinv_02*x64 + (0.5)*_br16_0
-    x153 = W4_0 - _nab58_0
-    del _nab58_0
-    _nab58_1 = -Iinv_01*x62 - Iinv_11*x63 - Iinv_12*x64 + (0.5)*_br16_1
-    x154 = W4_1 - _nab58_1
-    del _nab58_1
-    _nab58_2 = -Iinv_02*x62 - Iinv_12*x63 - Iinv_22*x64 + (0.5)*_br16_2
-    del x62, x63, x64
-    x155 = W4_2 - _nab58_2
-    del _nab58_2
-    _br7_0 = 0.0
-    _nab5_0 = -Iinv_00*x8 - Iinv_01*x9 - Iinv_02*x10 + (0.5)*_br7_0
-    del _br7_0
-    _br14_0 = 0.0
-    _nab12_0 = -Iinv_00*x16 - Iinv_01*x17 - Iinv_02*x18 + (0.5)*_br14_0
-    del _br14_0
-    _br19_0 = 0.0
-    _nab17_0 = -Iinv_00*x19 - Iinv_01*x20 - Iinv_02*x21 + (0.5)*_br19_0
-    del _br19_0
-    _br28_0 = 0.0
-    _nab25_0 = -Iinv_00*x30 - Iinv_01*x31 - Iinv_02*x32 + (0.5)*_br28_0
-    del _br28_0
+    x37 = -_br21_2
+    del _br21_2
+    _Ib19_1 = I_11*W2_1 + x29 + x30
+    del x29, x30
+    _Ib19_2 = I_22*W2_2 + x31 + x32
+    del x31, x32
+    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI19_1 = W0_0*_Ib19_2 + x33
+    del x33
+    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
+    x38 = (0.5)*_2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
+    x39 = (0.5)*_2nab22_1
+    del _2nab22_1
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    del _adI19_0, _adI19_1, _adI19_2
+    x40 = (0.5)*_2nab22_2
+    x41 = I_01*x38
+    x42 = I_12*x40
+    x43 = I_02*x38
+    x44 = I_12*x39
+    x45 = I_01*W1_0
+    x46 = I_12*W1_2
+    x47 = I_02*W1_0
+    x48 = I_12*W1_1
+    x49 = W1_0*_Ib0_1
+    x50 = W0_0*W1_2
+    _br29_0 = 0.0
+    x51 = -_br29_0
+    _br29_1 = -W0_2*W1_0 + x50
+    del x50
+    x52 = -_br29_1
+    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
+    x53 = -_br29_2
+    _Ib24_1 = I_11*W1_1 + x45 + x46
+    del x45, x46
+    _Ib24_2 = I_22*W1_2 + x47 + x48
+    del x47, x48
+    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
+    _adI28_2 = -W0_0*_Ib24_1 - x49
+    del x49
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
+    x54 = (0.5)*_2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
+    x55 = (0.5)*_2nab30_1
+    del _2nab30_1
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    del _adI28_0, _adI28_1, _adI28_2
+    x56 = (0.5)*_2nab30_2
+    x57 = I_01*x54
+    x58 = I_12*x56
+    x59 = I_02*x54
+    x60 = I_12*x55
     _br35_0 = 0.0
-    _nab33_0 = -Iinv_00*x41 - Iinv_01*x42 - Iinv_02*x43 + (0.5)*_br35_0
-    del _br35_0
-    _br40_0 = 0.0
-    _nab38_0 = -Iinv_00*x44 - Iinv_01*x45 - Iinv_02*x46 + (0.5)*_br40_0
-    del _br40_0
-    _br43_0 = 0.0
-    _nab42_0 = -Iinv_00*x47 - Iinv_01*x48 - Iinv_02*x49 + (0.5)*_br43_0
-    del _br43_0
-    _br46_0 = 0.0
-    _nab45_0 = -Iinv_00*x50 - Iinv_01*x51 - Iinv_02*x52 + (0.5)*_br46_0
-    del _br46_0
-    _br51_0 = 0.0
-    _nab49_0 = -Iinv_00*x53 - Iinv_01*x54 - Iinv_02*x55 + (0.5)*_br51_0
-    del _br51_0
-    _top_0 = -W1_0*x65 + W3_0*x66 - _nab12_0 - _nab17_0 - _nab25_0 + _nab33_0 + _nab38_0 + _nab5_0 - x66*(_nab42_0 - _nab45_0 - _nab49_0)
-    del _nab5_0, _nab12_0, _nab17_0, _nab25_0, _nab33_0, _nab38_0, _nab42_0, _nab45_0, _nab49_0
-    _br62_0 = 0.0
-    _nab60_0 = -Iinv_00*x67 - Iinv_01*x68 - Iinv_02*x69 + (0.5)*_br62_0
-    del _br62_0
-    x156 = -_nab60_0 + _top_0
-    del _top_0, _nab60_0
-    _br7_1 = -W0_0*_nab0_2 + W0_2*_nab0_0
-    del _nab0_2
-    _nab5_1 = -Iinv_01*x8 - Iinv_11*x9 - Iinv_12*x10 + (0.5)*_br7_1
+    x61 = I_01*_br35_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    x62 = I_12*_br35_2
+    x63 = I_02*_br35_0
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    x64 = I_12*_br35_1
+    x65 = I_01*_br29_0
+    x66 = I_12*_br29_2
+    x67 = I_02*_br29_0
+    x68 = I_12*_br29_1
+    x69 = (eps1*eps1)
+    x70 = (eps2*eps2)
+    x71 = I_01*W4_0
+    x72 = I_12*W4_2
+    x73 = I_02*W4_0
+    x74 = I_12*W4_1
+    _Ib11_2 = I_22*_nab10_2 + x23 + x24
+    del x23, x24
+    _Ib11_1 = I_11*_nab10_1 + x21 + x22
+    del x21, x22
+    x127 = -_nab10_2
+    x128 = -_nab10_0
+    x129 = -_nab10_1
+    _Ib31_2 = I_22*x56 + x59 + x60
+    del x59, x60
+    _Ib31_1 = I_11*x55 + x57 + x58
+    del x57, x58
+    x211 = W1_0 + x128
+    del x128
+    x212 = W1_1 + x129
+    del x129
+    x213 = W1_2 + x127
+    del x127
+    _nab50_0 = x51 + x54
+    del x51
+    x214 = W2_0 - _nab50_0
+    del _nab50_0
+    _nab50_1 = x52 + x55
+    del x52
+    x215 = W2_1 - _nab50_1
+    del _nab50_1
+    _nab50_2 = x53 + x56
+    del x53
+    x216 = W2_2 - _nab50_2
+    del _nab50_2
+    _nab51_0 = x35 + x38
+    del x35
+    x217 = W3_0 - _nab51_0
+    del _nab51_0
+    _nab51_1 = x36 + x39
+    del x36
+    x218 = W3_1 - _nab51_1
+    del _nab51_1
+    _nab51_2 = x37 + x40
+    del x37
+    x219 = W3_2 - _nab51_2
+    del _nab51_2
+    _nab52_0 = x10 + x13
+    del x10
+    x220 = W4_0 - _nab52_0
+    del _nab52_0
+    _nab52_1 = x11 + x14
+    del x11
+    x221 = W4_1 - _nab52_1
+    del _nab52_1
+    _nab52_2 = x12 + x15
+    del x12
+    x222 = W4_2 - _nab52_2
+    del _nab52_2
+    _Ib5_1 = I_11*x14 + x16 + x17
+    del x16, x17
+    _Ib5_2 = I_22*x15 + x18 + x19
+    del x18, x19
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x14
+    del _2nab4_2
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x13
+    del _Ib5_2
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x13
+    del _Ib5_1
+    _br7_0 = 0.0
+    _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
+    del _br7_0
+    _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
+    _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
+    del _Ib1_2
+    _adI11_2 = -W3_0*_Ib11_1 - _Ib1_1*_nab10_0
+    del _Ib1_1
+    _br13_0 = 0.0
+    _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
+    del _br13_0
+    _Ib15_1 = -I_11*_br3_1 - x25 - x26
+    del x25, x26
+    _Ib15_2 = -I_22*_br3_2 - x27 - x28
+    del x27, x28
+    _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
+    _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
+    del _Ib15_2
+    _adI15_2 = -W0_0*_Ib15_1 + _Ib0_1*_br3_0
+    del _Ib15_1
+    _br17_0 = 0.0
+    _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
+    del _br17_0
+    _Ib23_1 = I_11*x39 + x41 + x42
+    del x41, x42
+    _Ib23_2 = I_22*x40 + x43 + x44
+    del x43, x44
+    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x39
+    del _2nab22_2
+    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x38
+    del _Ib23_2
+    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x38
+    del _Ib23_1
+    _br26_0 = 0.0
+    _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
+    del _br26_0
+    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x55
+    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x54
+    del _Ib19_2
+    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x54
+    del _Ib19_1
+    _br33_0 = 0.0
+    _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
+    del _br33_0
+    _Ib36_1 = I_11*_br35_1 + x61 + x62
+    del x61, x62
+    _Ib36_2 = I_22*_br35_2 + x63 + x64
+    del x63, x64
+    _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
+    _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
+    del _Ib36_2
+    _adI36_2 = -W0_0*_Ib36_1 - _Ib0_1*_br35_0
+    del _Ib36_1
+    _br38_0 = 0.0
+    _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
+    del _br38_0
+    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x55
+    del _2nab30_2
+    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x54
+    del _Ib31_2
+    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x54
+    del _Ib31_1
+    _br41_0 = 0.0
+    _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
+    del _br41_0
+    _adI43_0 = -W1_1*_Ib11_2 + W1_2*_Ib11_1 + _Ib24_1*_nab10_2 - _Ib24_2*_nab10_1
+    _adI43_1 = W1_0*_Ib11_2 + _Ib24_2*_nab10_0
+    del _Ib24_2, _Ib11_2
+    _adI43_2 = -W1_0*_Ib11_1 - _Ib24_1*_nab10_0
+    del _Ib24_1, _Ib11_1
+    _br44_0 = 0.0
+    _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
+    del _br44_0
+    _Ib46_1 = -I_11*_br29_1 - x65 - x66
+    del x65, x66
+    _Ib46_2 = -I_22*_br29_2 - x67 - x68
+    del x67, x68
+    _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
+    _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
+    del _Ib46_2
+    _adI46_2 = -W0_0*_Ib46_1 + _Ib0_1*_br29_0
+    del _Ib46_1
+    _br48_0 = 0.0
+    _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
+    del _br48_0
+    _top_0 = -W1_0*x69 + W3_0*x70 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x70*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
+    del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
+    _Ib53_1 = I_11*W4_1 + x71 + x72
+    del x71, x72
+    _Ib53_2 = I_22*W4_2 + x73 + x74
+    del x73, x74
+    _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
+    _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
+    del _Ib0_2, _Ib53_2
+    _adI53_2 = -W0_0*_Ib53_1 - W4_0*_Ib0_1
+    del _Ib0_1, _Ib53_1
+    _br55_0 = 0.0
+    _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
+    del _br55_0
+    x223 = -0.5*_2nab56_0 + _top_0
+    del _top_0, _2nab56_0
+    _br7_1 = -W0_0*x15 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x15
+    _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
     del _br7_1
-    _br14_1 = -W3_0*_nab9_2 + W3_2*_nab9_0
-    _nab12_1 = -Iinv_01*x16 - Iinv_11*x17 - Iinv_12*x18 + (0.5)*_br14_1
-    del _br14_1
-    _br19_1 = W0_0*_br16_2 - W0_2*_br16_0
-    del _br16_2
-    _nab17_1 = -Iinv_01*x19 - Iinv_11*x20 - Iinv_12*x21 + (0.5)*_br19_1
-    del _br19_1
-    _br28_1 = -W1_0*_nab21_2 + W1_2*_nab21_0
-    del _nab21_2
-    _nab25_1 = -Iinv_01*x30 - Iinv_11*x31 - Iinv_12*x32 + (0.5)*_br28_1
-    del _br28_1
-    _br35_1 = -W2_0*_nab30_2 + W2_2*_nab30_0
-    _nab33_1 = -Iinv_01*x41 - Iinv_11*x42 - Iinv_12*x43 + (0.5)*_br35_1
-    del _br35_1
-    _br40_1 = W0_0*_br37_2 - W0_2*_br37_0
-    del _br37_2
-    _nab38_1 = -Iinv_01*x44 - Iinv_11*x45 - Iinv_12*x46 + (0.5)*_br40_1
-    del _br40_1
-    _br43_1 = -W0_0*_nab30_2 + W0_2*_nab30_0
-    del _nab30_2
-    _nab42_1 = -Iinv_01*x47 - Iinv_11*x48 - Iinv_12*x49 + (0.5)*_br43_1
-    del _br43_1
-    _br46_1 = -W1_0*_nab9_2 + W1_2*_nab9_0
-    del _nab9_2
-    _nab45_1 = -Iinv_01*x50 - Iinv_11*x51 - Iinv_12*x52 + (0.5)*_br46_1
-    del _br46_1
-    _br51_1 = W0_0*_br48_2 - W0_2*_br48_0
-    del _br48_2
-    _nab49_1 = -Iinv_01*x53 - Iinv_11*x54 - Iinv_12*x55 + (0.5)*_br51_1
-    del _br51_1
-    _top_1 = -W1_1*x65 + W3_1*x66 - _nab12_1 - _nab17_1 - _nab25_1 + _nab33_1 + _nab38_1 + _nab5_1 - x66*(_nab42_1 - _nab45_1 - _nab49_1)
-    del _nab5_1, _nab12_1, _nab17_1, _nab25_1, _nab33_1, _nab38_1, _nab42_1, _nab45_1, _nab49_1
-    _br62_1 = -W0_0*W4_2 + W0_2*W4_0
-    _nab60_1 = -Iinv_01*x67 - Iinv_11*x68 - Iinv_12*x69 + (0.5)*_br62_1
-    del _br62_1
-    x157 = -_nab60_1 + _top_1
-    del _top_1, _nab60_1
-    _br7_2 = W0_0*_nab0_1 - W0_1*_nab0_0
-    del _nab0_1, _nab0_0
-    _nab5_2 = -Iinv_02*x8 - Iinv_12*x9 - Iinv_22*x10 + (0.5)*_br7_2
-    del x8, x9, x10, _br7_2
-    _br14_2 = W3_0*_nab9_1 - W3_1*_nab9_0
-    _nab12_2 = -Iinv_02*x16 - Iinv_12*x17 - Iinv_22*x18 + (0.5)*_br14_2
-    del x16, x17, x18, _br14_2
-    _br19_2 = -W0_0*_br16_1 + W0_1*_br16_0
-    del _br16_1, _br16_0
-    _nab17_2 = -Iinv_02*x19 - Iinv_12*x20 - Iinv_22*x21 + (0.5)*_br19_2
-    del x19, x20, x21, _br19_2
-    _br28_2 = W1_0*_nab21_1 - W1_1*_nab21_0
-    del _nab21_1, _nab21_0
-    _nab25_2 = -Iinv_02*x30 - Iinv_12*x31 - Iinv_22*x32 + (0.5)*_br28_2
-    del x30, x31, x32, _br28_2
-    _br35_2 = W2_0*_nab30_1 - W2_1*_nab30_0
-    _nab33_2 = -Iinv_02*x41 - Iinv_12*x42 - Iinv_22*x43 + (0.5)*_br35_2
-    del x41, x42, x43, _br35_2
-    _br40_2 = -W0_0*_br37_1 + W0_1*_br37_0
-    del _br37_1, _br37_0
-    _nab38_2 = -Iinv_02*x44 - Iinv_12*x45 - Iinv_22*x46 + (0.5)*_br40_2
-    del x44, x45, x46, _br40_2
-    _br43_2 = W0_0*_nab30_1 - W0_1*_nab30_0
-    del _nab30_1, _nab30_0
-    _nab42_2 = -Iinv_02*x47 - Iinv_12*x48 - Iinv_22*x49 + (0.5)*_br43_2
-    del x47, x48, x49, _br43_2
-    _br46_2 = W1_0*_nab9_1 - W1_1*_nab9_0
-    del _nab9_1, _nab9_0
-    _nab45_2 = -Iinv_02*x50 - Iinv_12*x51 - Iinv_22*x52 + (0.5)*_br46_2
-    del x50, x51, x52, _br46_2
-    _br51_2 = -W0_0*_br48_1 + W0_1*_br48_0
-    del _br48_1, _br48_0
-    _nab49_2 = -Iinv_02*x53 - Iinv_12*x54 - Iinv_22*x55 + (0.5)*_br51_2
-    del x53, x54, x55, _br51_2
-    _top_2 = -W1_2*x65 + W3_2*x66 - _nab12_2 - _nab17_2 - _nab25_2 + _nab33_2 + _nab38_2 + _nab5_2 - x66*(_nab42_2 - _nab45_2 - _nab49_2)
-    del x65, x66, _nab5_2, _nab12_2, _nab17_2, _nab25_2, _nab33_2, _nab38_2, _nab42_2, _nab45_2, _nab49_2
-    _br62_2 = W0_0*W4_1 - W0_1*W4_0
-    _nab60_2 = -Iinv_02*x67 - Iinv_12*x68 - Iinv_22*x69 + (0.5)*_br62_2
-    del x67, x68, x69, _br62_2
-    x158 = -_nab60_2 + _top_2
-    del _top_2, _nab60_2
+    _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
+    _2nab14_1 = -Iinv_01*_adI11_0 - Iinv_11*_adI11_1 - Iinv_12*_adI11_2 + _br13_1
+    del _br13_1
+    _br17_1 = -W0_0*_br3_2 + W0_2*_br3_0
+    del _br3_2
+    _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
+    del _br17_1
+    _br26_1 = -W1_0*x40 + (0.5)*W1_2*_2nab22_0
+    del _2nab22_0, x40
+    _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
+    del _br26_1
+    _br33_1 = -W2_0*x56 + (0.5)*W2_2*_2nab30_0
+    _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
+    del _br33_1
+    _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
+    del _br35_2
+    _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
+    del _br38_1
+    _br41_1 = -W0_0*x56 + (0.5)*W0_2*_2nab30_0
+    del _2nab30_0, x56
+    _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
+    del _br41_1
+    _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
+    del _nab10_2
+    _2nab45_1 = -Iinv_01*_adI43_0 - Iinv_11*_adI43_1 - Iinv_12*_adI43_2 + _br44_1
+    del _br44_1
+    _br48_1 = -W0_0*_br29_2 + W0_2*_br29_0
+    del _br29_2
+    _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
+    del _br48_1
+    _top_1 = -W1_1*x69 + W3_1*x70 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x70*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
+    del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
+    _br55_1 = -W0_0*W4_2 + W0_2*W4_0
+    _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
+    del _br55_1
+    x224 = -0.5*_2nab56_1 + _top_1
+    del _top_1, _2nab56_1
+    _br7_2 = W0_0*x14 - W0_1*x13
+    del x13, x14
+    _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
+    del _adI5_0, _adI5_1, _adI5_2, _br7_2
+    _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
+    _2nab14_2 = -Iinv_02*_adI11_0 - Iinv_12*_adI11_1 - Iinv_22*_adI11_2 + _br13_2
+    del _adI11_0, _adI11_1, _adI11_2, _br13_2
+    _br17_2 = W0_0*_br3_1 - W0_1*_br3_0
+    del _br3_0, _br3_1
+    _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
+    del _adI15_0, _adI15_1, _adI15_2, _br17_2
+    _br26_2 = W1_0*x39 - W1_1*x38
+    del x38, x39
+    _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
+    del _adI23_0, _adI23_1, _adI23_2, _br26_2
+    _br33_2 = W2_0*x55 - W2_1*x54
+    _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
+    del _adI31_0, _adI31_1, _adI31_2, _br33_2
+    _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
+    del _br35_0, _br35_1
+    _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
+    del _adI36_0, _adI36_1, _adI36_2, _br38_2
+    _br41_2 = W0_0*x55 - W0_1*x54
+    del x54, x55
+    _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
+    del _adI40_0, _adI40_1, _adI40_2, _br41_2
+    _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
+    del _nab10_0, _nab10_1
+    _2nab45_2 = -Iinv_02*_adI43_0 - Iinv_12*_adI43_1 - Iinv_22*_adI43_2 + _br44_2
+    del _adI43_0, _adI43_1, _adI43_2, _br44_2
+    _br48_2 = W0_0*_br29_1 - W0_1*_br29_0
+    del _br29_0, _br29_1
+    _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
+    del _adI46_0, _adI46_1, _adI46_2, _br48_2
+    _top_2 = -W1_2*x69 + W3_2*x70 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x70*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
+    del x69, x70, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
+    _br55_2 = W0_0*W4_1 - W0_1*W4_0
+    _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
+    del _adI53_0, _adI53_1, _adI53_2, _br55_2
+    x225 = -0.5*_2nab56_2 + _top_2
+    del _top_2, _2nab56_2
     return (
         W0_0,
         W0_1,
         W0_2,
-        x144,
-        x145,
-        x146,
-        x147,
-        x148,
-        x149,
-        x150,
-        x151,
-        x152,
-        x153,
-        x154,
-        x155,
-        x156,
-        x157,
-        x158,
+        x211,
+        x212,
+        x213,
+        x214,
+        x215,
+        x216,
+        x217,
+        x218,
+        x219,
+        x220,
+        x221,
+        x222,
+        x223,
+        x224,
+        x225,
     )
 
 
@@ -3128,1918 +2965,1846 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
-    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
-    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
-    x0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
-    x1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    x2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
-    x3 = W0_0*W3_2 - W0_2*W3_0
-    x4 = W0_0*W3_1 - W0_1*W3_0
-    _adI0_0 = x0
-    del x0
-    x5 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = x1
-    del x1
-    x6 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = x2
-    del x2
-    x7 = (0.5)*_adI0_2
-    del _adI0_2
-    _br3_1 = x3
-    _nab0_1 = -Iinv_01*x5 - Iinv_11*x6 - Iinv_12*x7 + (0.5)*_br3_1
-    del _br3_1
-    _br3_2 = -x4
-    _nab0_2 = -Iinv_02*x5 - Iinv_12*x6 - Iinv_22*x7 + (0.5)*_br3_2
-    del _br3_2
+    x0 = I_01*W0_0
+    x1 = I_12*W0_2
+    x2 = I_02*W0_0
+    x3 = I_12*W0_1
+    x4 = I_01*W3_0
+    x5 = I_12*W3_2
+    x6 = I_02*W3_0
+    x7 = I_12*W3_1
+    _Ib0_1 = I_11*W0_1 + x0 + x1
+    x8 = W3_0*_Ib0_1
+    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    _nab0_0 = -Iinv_00*x5 - Iinv_01*x6 - Iinv_02*x7 + (0.5)*_br3_0
-    del x5, x6, x7, _br3_0
-    _Ib5_1 = I_01*_nab0_0 + I_11*_nab0_1 + I_12*_nab0_2
-    _Ib5_2 = I_02*_nab0_0 + I_12*_nab0_1 + I_22*_nab0_2
-    x11 = 2.0*_Ib0_2
-    x12 = 2.0*_Ib0_1
-    _adI9_0 = -W0_1*x11 + 2.0*W0_2*_Ib0_1
-    x13 = (0.5)*_adI9_0
-    del _adI9_0
-    _adI9_1 = W0_0*x11
-    x14 = (0.5)*_adI9_1
-    del _adI9_1
-    _adI9_2 = -W0_0*x12
-    x15 = (0.5)*_adI9_2
-    del _adI9_2
-    _br10_1 = 0.0
-    _nab9_1 = -Iinv_01*x13 - Iinv_11*x14 - Iinv_12*x15 + (0.5)*_br10_1
-    del _br10_1
-    _br10_2 = 0.0
-    _nab9_2 = -Iinv_02*x13 - Iinv_12*x14 - Iinv_22*x15 + (0.5)*_br10_2
-    del _br10_2
-    _br10_0 = 0.0
-    _nab9_0 = -Iinv_00*x13 - Iinv_01*x14 - Iinv_02*x15 + (0.5)*_br10_0
-    del x13, x14, x15, _br10_0
-    _Ib12_1 = I_01*_nab9_0 + I_11*_nab9_1 + I_12*_nab9_2
-    _Ib12_2 = I_02*_nab9_0 + I_12*_nab9_1 + I_22*_nab9_2
-    _br16_1 = -x3
-    del x3
-    _br16_2 = x4
-    del x4
-    _br16_0 = 0.0
-    _Ib17_1 = I_01*_br16_0 + I_11*_br16_1 + I_12*_br16_2
-    _Ib17_2 = I_02*_br16_0 + I_12*_br16_1 + I_22*_br16_2
-    _Ib21_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
-    _Ib21_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
-    x22 = -W0_1*_Ib21_2 + W0_2*_Ib21_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    x23 = W0_0*_Ib21_2 + W2_0*_Ib0_2
-    x24 = -W0_0*_Ib21_1 - W2_0*_Ib0_1
-    x25 = W0_0*W2_2 - W0_2*W2_0
-    x26 = W0_0*W2_1 - W0_1*W2_0
-    _adI21_0 = x22
-    del x22
-    x27 = (0.5)*_adI21_0
-    del _adI21_0
-    _adI21_1 = x23
-    del x23
-    x28 = (0.5)*_adI21_1
-    del _adI21_1
-    _adI21_2 = x24
-    del x24
-    x29 = (0.5)*_adI21_2
-    del _adI21_2
-    _br23_1 = x25
-    del x25
-    _nab21_1 = -Iinv_01*x27 - Iinv_11*x28 - Iinv_12*x29 + (0.5)*_br23_1
-    del _br23_1
-    _br23_2 = -x26
-    del x26
-    _nab21_2 = -Iinv_02*x27 - Iinv_12*x28 - Iinv_22*x29 + (0.5)*_br23_2
-    del _br23_2
-    _br23_0 = 0.0
-    _nab21_0 = -Iinv_00*x27 - Iinv_01*x28 - Iinv_02*x29 + (0.5)*_br23_0
-    del x27, x28, x29, _br23_0
-    _Ib25_1 = I_01*_nab21_0 + I_11*_nab21_1 + I_12*_nab21_2
-    _Ib25_2 = I_02*_nab21_0 + I_12*_nab21_1 + I_22*_nab21_2
-    _Ib26_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
-    _Ib26_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
-    x33 = -W0_1*_Ib26_2 + W0_2*_Ib26_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
-    x34 = W0_0*_Ib26_2 + W1_0*_Ib0_2
-    x35 = -W0_0*_Ib26_1 - W1_0*_Ib0_1
-    x36 = W0_0*W1_2 - W0_2*W1_0
-    x37 = W0_0*W1_1 - W0_1*W1_0
-    _adI30_0 = x33
-    del x33
-    x38 = (0.5)*_adI30_0
-    del _adI30_0
-    _adI30_1 = x34
-    del x34
-    x39 = (0.5)*_adI30_1
-    del _adI30_1
-    _adI30_2 = x35
-    del x35
-    x40 = (0.5)*_adI30_2
-    del _adI30_2
-    _br31_1 = x36
-    _nab30_1 = -Iinv_01*x38 - Iinv_11*x39 - Iinv_12*x40 + (0.5)*_br31_1
-    del _br31_1
-    _br31_2 = -x37
-    _nab30_2 = -Iinv_02*x38 - Iinv_12*x39 - Iinv_22*x40 + (0.5)*_br31_2
-    del _br31_2
-    _br31_0 = 0.0
-    _nab30_0 = -Iinv_00*x38 - Iinv_01*x39 - Iinv_02*x40 + (0.5)*_br31_0
-    del x38, x39, x40, _br31_0
-    _Ib33_1 = I_01*_nab30_0 + I_11*_nab30_1 + I_12*_nab30_2
-    _Ib33_2 = I_02*_nab30_0 + I_12*_nab30_1 + I_22*_nab30_2
-    _br37_1 = -W1_0*W2_2 + W1_2*W2_0
-    _br37_2 = W1_0*W2_1 - W1_1*W2_0
-    _br37_0 = 0.0
-    _Ib38_1 = I_01*_br37_0 + I_11*_br37_1 + I_12*_br37_2
-    _Ib38_2 = I_02*_br37_0 + I_12*_br37_1 + I_22*_br37_2
-    _br48_1 = -x36
-    del x36
-    _br48_2 = x37
-    del x37
-    _br48_0 = 0.0
-    _Ib49_1 = I_01*_br48_0 + I_11*_br48_1 + I_12*_br48_2
-    _Ib49_2 = I_02*_br48_0 + I_12*_br48_1 + I_22*_br48_2
-    x65 = (eps1*eps1)
-    x66 = (eps2*eps2)
-    _Ib60_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
-    _Ib60_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    x70 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    x71 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    x72 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
-    _d__Ib1_1__W3_0 = I_01
-    _d__Ib1_2__W3_0 = I_02
-    x73 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
-    _d__Ib1_1__W3_1 = I_11
-    _d__Ib1_2__W3_1 = I_12
-    x74 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
-    _d__Ib1_1__W3_2 = I_12
-    _d__Ib1_2__W3_2 = I_22
-    x75 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
-    x76 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
-    x77 = W3_0*_d__Ib0_2__W0_1
-    x78 = W3_0*_d__Ib0_2__W0_2
-    x79 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
-    x80 = W0_0*_d__Ib1_2__W3_1
-    x81 = W0_0*_d__Ib1_2__W3_2
-    x82 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
-    x83 = -W3_0*_d__Ib0_1__W0_1
-    x84 = -W3_0*_d__Ib0_1__W0_2
-    x85 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
-    x86 = -W0_0*_d__Ib1_1__W3_1
-    x87 = -W0_0*_d__Ib1_1__W3_2
-    x88 = -W3_0
-    x89 = -W0_2
-    x90 = -W0_0
-    x91 = (0.5)*Iinv_00
-    x92 = (0.5)*Iinv_01
-    x93 = (0.5)*Iinv_02
-    x94 = (0.5)*Iinv_11
-    x95 = (0.5)*Iinv_12
-    x96 = (0.5)*Iinv_22
-    x97 = 2.0*W0_1
-    x98 = 2.0*W0_0
-    x99 = -_nab9_2
-    x100 = -_nab9_0
-    x101 = -W0_1
-    x102 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
-    x103 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib21_2
-    x104 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib21_1
-    _d__Ib21_1__W2_0 = I_01
-    _d__Ib21_2__W2_0 = I_02
-    x105 = -W0_1*_d__Ib21_2__W2_0 + W0_2*_d__Ib21_1__W2_0
-    _d__Ib21_1__W2_1 = I_11
-    _d__Ib21_2__W2_1 = I_12
-    x106 = -W0_1*_d__Ib21_2__W2_1 + W0_2*_d__Ib21_1__W2_1 - _Ib0_2
-    _d__Ib21_1__W2_2 = I_12
-    _d__Ib21_2__W2_2 = I_22
-    x107 = -W0_1*_d__Ib21_2__W2_2 + W0_2*_d__Ib21_1__W2_2 + _Ib0_1
-    x108 = W2_0*_d__Ib0_2__W0_0 + _Ib21_2
-    x109 = W2_0*_d__Ib0_2__W0_1
-    x110 = W2_0*_d__Ib0_2__W0_2
-    x111 = W0_0*_d__Ib21_2__W2_0 + _Ib0_2
-    x112 = W0_0*_d__Ib21_2__W2_1
-    x113 = W0_0*_d__Ib21_2__W2_2
-    x114 = -W2_0*_d__Ib0_1__W0_0 - _Ib21_1
-    x115 = -W2_0*_d__Ib0_1__W0_1
-    x116 = -W2_0*_d__Ib0_1__W0_2
-    x117 = -W0_0*_d__Ib21_1__W2_0 - _Ib0_1
-    x118 = -W0_0*_d__Ib21_1__W2_1
-    x119 = -W0_0*_d__Ib21_1__W2_2
-    x120 = -W2_0
-    x121 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
-    x122 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib26_2
-    x123 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib26_1
-    _d__Ib26_1__W1_0 = I_01
-    _d__Ib26_2__W1_0 = I_02
-    x124 = -W0_1*_d__Ib26_2__W1_0 + W0_2*_d__Ib26_1__W1_0
-    _d__Ib26_1__W1_1 = I_11
-    _d__Ib26_2__W1_1 = I_12
-    x125 = -W0_1*_d__Ib26_2__W1_1 + W0_2*_d__Ib26_1__W1_1 - _Ib0_2
-    _d__Ib26_1__W1_2 = I_12
-    _d__Ib26_2__W1_2 = I_22
-    x126 = -W0_1*_d__Ib26_2__W1_2 + W0_2*_d__Ib26_1__W1_2 + _Ib0_1
-    x127 = W1_0*_d__Ib0_2__W0_0 + _Ib26_2
-    x128 = W1_0*_d__Ib0_2__W0_1
-    x129 = W1_0*_d__Ib0_2__W0_2
-    x130 = W0_0*_d__Ib26_2__W1_0 + _Ib0_2
-    x131 = W0_0*_d__Ib26_2__W1_1
-    x132 = W0_0*_d__Ib26_2__W1_2
-    x133 = -W1_0*_d__Ib0_1__W0_0 - _Ib26_1
-    x134 = -W1_0*_d__Ib0_1__W0_1
-    x135 = -W1_0*_d__Ib0_1__W0_2
-    x136 = -W0_0*_d__Ib26_1__W1_0 - _Ib0_1
-    x137 = -W0_0*_d__Ib26_1__W1_1
-    x138 = -W0_0*_d__Ib26_1__W1_2
-    x139 = -W1_0
-    x140 = -W1_1
-    x141 = -W2_2
-    x142 = -x65
-    del x65
-    x143 = -x66
-    _d__adI9_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 - _d__Ib0_2__W0_0*x97
-    _d__adI9_1__W0_0 = _d__Ib0_2__W0_0*x98 + x11
-    _d__adI9_2__W0_0 = -_d__Ib0_1__W0_0*x98 - x12
-    _d__nab9_0__W0_0 = -_d__adI9_0__W0_0*x91 - _d__adI9_1__W0_0*x92 - _d__adI9_2__W0_0*x93
-    x159 = -_d__nab9_0__W0_0
-    _d__adI9_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 - _d__Ib0_2__W0_1*x97 - x11
+    x10 = -_br3_0
+    _br3_1 = -W0_2*W3_0 + x9
+    x11 = -_br3_1
+    _br3_2 = -W0_0*W3_1 + W0_1*W3_0
+    x12 = -_br3_2
+    _Ib0_2 = I_22*W0_2 + x2 + x3
+    _Ib1_1 = I_11*W3_1 + x4 + x5
+    _Ib1_2 = I_22*W3_2 + x6 + x7
+    _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
+    _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
+    _adI0_2 = -W0_0*_Ib1_1 - x8
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
+    x13 = (0.5)*_2nab4_0
+    del _2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
     del x11
-    _d__adI9_1__W0_1 = _d__Ib0_2__W0_1*x98
-    _d__adI9_2__W0_1 = -_d__Ib0_1__W0_1*x98
-    _d__nab9_0__W0_1 = -_d__adI9_0__W0_1*x91 - _d__adI9_1__W0_1*x92 - _d__adI9_2__W0_1*x93
-    x160 = -_d__nab9_0__W0_1
-    _d__adI9_0__W0_2 = 2.0*W0_2*_d__Ib0_1__W0_2 - _d__Ib0_2__W0_2*x97 + x12
-    del x12, x97
-    _d__adI9_1__W0_2 = _d__Ib0_2__W0_2*x98
-    _d__adI9_2__W0_2 = -_d__Ib0_1__W0_2*x98
-    del x98
-    _d__nab9_0__W0_2 = -_d__adI9_0__W0_2*x91 - _d__adI9_1__W0_2*x92 - _d__adI9_2__W0_2*x93
-    x161 = -_d__nab9_0__W0_2
-    _d__nab9_1__W0_0 = -_d__adI9_0__W0_0*x92 - _d__adI9_1__W0_0*x94 - _d__adI9_2__W0_0*x95
-    x162 = -_d__nab9_1__W0_0
-    _d__nab9_1__W0_1 = -_d__adI9_0__W0_1*x92 - _d__adI9_1__W0_1*x94 - _d__adI9_2__W0_1*x95
-    x163 = -_d__nab9_1__W0_1
-    _d__nab9_1__W0_2 = -_d__adI9_0__W0_2*x92 - _d__adI9_1__W0_2*x94 - _d__adI9_2__W0_2*x95
-    x164 = -_d__nab9_1__W0_2
-    _d__nab9_2__W0_0 = -_d__adI9_0__W0_0*x93 - _d__adI9_1__W0_0*x95 - _d__adI9_2__W0_0*x96
-    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x165 = -_d__nab9_2__W0_0
-    _d__nab9_2__W0_1 = -_d__adI9_0__W0_1*x93 - _d__adI9_1__W0_1*x95 - _d__adI9_2__W0_1*x96
-    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x166 = -_d__nab9_2__W0_1
-    _d__nab9_2__W0_2 = -_d__adI9_0__W0_2*x93 - _d__adI9_1__W0_2*x95 - _d__adI9_2__W0_2*x96
-    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x167 = -_d__nab9_2__W0_2
-    _d__adI53_0__W0_0 = x121
-    _d__adI53_1__W0_0 = x127
-    _d__adI53_2__W0_0 = x133
-    _d__nab53_0__W0_0 = -_d__adI53_0__W0_0*x91 - _d__adI53_1__W0_0*x92 - _d__adI53_2__W0_0*x93
-    x168 = -_d__nab53_0__W0_0
-    del _d__nab53_0__W0_0
-    _d__adI53_0__W0_1 = x122
-    _d__adI53_1__W0_1 = x128
-    _d__adI53_2__W0_1 = x134
-    _d__nab53_0__W0_1 = -_d__adI53_0__W0_1*x91 - _d__adI53_1__W0_1*x92 - _d__adI53_2__W0_1*x93
-    x169 = -_d__nab53_0__W0_1
-    del _d__nab53_0__W0_1
-    _d__adI53_0__W0_2 = x123
-    _d__adI53_1__W0_2 = x129
-    _d__adI53_2__W0_2 = x135
-    _d__nab53_0__W0_2 = -_d__adI53_0__W0_2*x91 - _d__adI53_1__W0_2*x92 - _d__adI53_2__W0_2*x93
-    x170 = -_d__nab53_0__W0_2
-    del _d__nab53_0__W0_2
-    _d__adI53_0__W1_0 = x124
-    _d__adI53_1__W1_0 = x130
-    _d__adI53_2__W1_0 = x136
-    _d__nab53_0__W1_0 = -_d__adI53_0__W1_0*x91 - _d__adI53_1__W1_0*x92 - _d__adI53_2__W1_0*x93
-    x171 = -_d__nab53_0__W1_0
-    del _d__nab53_0__W1_0
-    _d__adI53_0__W1_1 = x125
-    _d__adI53_1__W1_1 = x131
-    _d__adI53_2__W1_1 = x137
-    _d__nab53_0__W1_1 = -_d__adI53_0__W1_1*x91 - _d__adI53_1__W1_1*x92 - _d__adI53_2__W1_1*x93
-    x172 = -_d__nab53_0__W1_1
-    del _d__nab53_0__W1_1
-    _d__adI53_0__W1_2 = x126
-    _d__adI53_1__W1_2 = x132
-    _d__adI53_2__W1_2 = x138
-    _d__nab53_0__W1_2 = -_d__adI53_0__W1_2*x91 - _d__adI53_1__W1_2*x92 - _d__adI53_2__W1_2*x93
-    x173 = -_d__nab53_0__W1_2
-    del _d__nab53_0__W1_2
-    _d__br48_1__W0_0 = -W1_2
-    _d__nab53_1__W0_0 = -_d__adI53_0__W0_0*x92 - _d__adI53_1__W0_0*x94 - _d__adI53_2__W0_0*x95 + (0.5)*_d__br48_1__W0_0
-    x174 = -_d__nab53_1__W0_0
-    del _d__nab53_1__W0_0
-    _d__nab53_1__W0_1 = -_d__adI53_0__W0_1*x92 - _d__adI53_1__W0_1*x94 - _d__adI53_2__W0_1*x95
-    x175 = -_d__nab53_1__W0_1
-    del _d__nab53_1__W0_1
-    _d__br48_1__W0_2 = W1_0
-    _d__nab53_1__W0_2 = -_d__adI53_0__W0_2*x92 - _d__adI53_1__W0_2*x94 - _d__adI53_2__W0_2*x95 + (0.5)*_d__br48_1__W0_2
-    x176 = -_d__nab53_1__W0_2
-    del _d__nab53_1__W0_2
-    _d__br48_1__W1_0 = W0_2
-    _d__nab53_1__W1_0 = -_d__adI53_0__W1_0*x92 - _d__adI53_1__W1_0*x94 - _d__adI53_2__W1_0*x95 + (0.5)*_d__br48_1__W1_0
-    x177 = -_d__nab53_1__W1_0
-    del _d__nab53_1__W1_0
-    _d__nab53_1__W1_1 = -_d__adI53_0__W1_1*x92 - _d__adI53_1__W1_1*x94 - _d__adI53_2__W1_1*x95
-    x178 = -_d__nab53_1__W1_1
-    del _d__nab53_1__W1_1
-    _d__br48_1__W1_2 = x90
-    _d__nab53_1__W1_2 = -_d__adI53_0__W1_2*x92 - _d__adI53_1__W1_2*x94 - _d__adI53_2__W1_2*x95 + (0.5)*_d__br48_1__W1_2
-    x179 = -_d__nab53_1__W1_2
-    del _d__nab53_1__W1_2
-    _d__br48_2__W0_0 = W1_1
-    _d__nab53_2__W0_0 = -_d__adI53_0__W0_0*x93 - _d__adI53_1__W0_0*x95 - _d__adI53_2__W0_0*x96 + (0.5)*_d__br48_2__W0_0
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x180 = -_d__nab53_2__W0_0
-    del _d__nab53_2__W0_0
-    _d__br48_2__W0_1 = x139
-    _d__nab53_2__W0_1 = -_d__adI53_0__W0_1*x93 - _d__adI53_1__W0_1*x95 - _d__adI53_2__W0_1*x96 + (0.5)*_d__br48_2__W0_1
-    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1
-    x181 = -_d__nab53_2__W0_1
-    del _d__nab53_2__W0_1
-    _d__nab53_2__W0_2 = -_d__adI53_0__W0_2*x93 - _d__adI53_1__W0_2*x95 - _d__adI53_2__W0_2*x96
-    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x182 = -_d__nab53_2__W0_2
-    del _d__nab53_2__W0_2
-    _d__br48_2__W1_0 = x101
-    _d__nab53_2__W1_0 = -_d__adI53_0__W1_0*x93 - _d__adI53_1__W1_0*x95 - _d__adI53_2__W1_0*x96 + (0.5)*_d__br48_2__W1_0
-    del _d__adI53_0__W1_0, _d__adI53_1__W1_0, _d__adI53_2__W1_0
-    x183 = -_d__nab53_2__W1_0
-    del _d__nab53_2__W1_0
-    _d__br48_2__W1_1 = W0_0
-    _d__nab53_2__W1_1 = -_d__adI53_0__W1_1*x93 - _d__adI53_1__W1_1*x95 - _d__adI53_2__W1_1*x96 + (0.5)*_d__br48_2__W1_1
-    del _d__adI53_0__W1_1, _d__adI53_1__W1_1, _d__adI53_2__W1_1
-    x184 = -_d__nab53_2__W1_1
-    del _d__nab53_2__W1_1
-    _d__nab53_2__W1_2 = -_d__adI53_0__W1_2*x93 - _d__adI53_1__W1_2*x95 - _d__adI53_2__W1_2*x96
-    del _d__adI53_0__W1_2, _d__adI53_1__W1_2, _d__adI53_2__W1_2
-    x185 = -_d__nab53_2__W1_2
-    del _d__nab53_2__W1_2
-    _d__adI55_0__W0_0 = x102
-    _d__adI55_1__W0_0 = x108
-    _d__adI55_2__W0_0 = x114
-    _d__nab55_0__W0_0 = -_d__adI55_0__W0_0*x91 - _d__adI55_1__W0_0*x92 - _d__adI55_2__W0_0*x93
-    x186 = -_d__nab55_0__W0_0
-    del _d__nab55_0__W0_0
-    _d__adI55_0__W0_1 = x103
-    _d__adI55_1__W0_1 = x109
-    _d__adI55_2__W0_1 = x115
-    _d__nab55_0__W0_1 = -_d__adI55_0__W0_1*x91 - _d__adI55_1__W0_1*x92 - _d__adI55_2__W0_1*x93
-    x187 = -_d__nab55_0__W0_1
-    del _d__nab55_0__W0_1
-    _d__adI55_0__W0_2 = x104
-    _d__adI55_1__W0_2 = x110
-    _d__adI55_2__W0_2 = x116
-    _d__nab55_0__W0_2 = -_d__adI55_0__W0_2*x91 - _d__adI55_1__W0_2*x92 - _d__adI55_2__W0_2*x93
-    x188 = -_d__nab55_0__W0_2
-    del _d__nab55_0__W0_2
-    _d__adI55_0__W2_0 = x105
-    _d__adI55_1__W2_0 = x111
-    _d__adI55_2__W2_0 = x117
-    _d__nab55_0__W2_0 = -_d__adI55_0__W2_0*x91 - _d__adI55_1__W2_0*x92 - _d__adI55_2__W2_0*x93
-    x189 = -_d__nab55_0__W2_0
-    del _d__nab55_0__W2_0
-    _d__adI55_0__W2_1 = x106
-    _d__adI55_1__W2_1 = x112
-    _d__adI55_2__W2_1 = x118
-    _d__nab55_0__W2_1 = -_d__adI55_0__W2_1*x91 - _d__adI55_1__W2_1*x92 - _d__adI55_2__W2_1*x93
-    x190 = -_d__nab55_0__W2_1
-    del _d__nab55_0__W2_1
-    _d__adI55_0__W2_2 = x107
-    _d__adI55_1__W2_2 = x113
-    _d__adI55_2__W2_2 = x119
-    _d__nab55_0__W2_2 = -_d__adI55_0__W2_2*x91 - _d__adI55_1__W2_2*x92 - _d__adI55_2__W2_2*x93
-    x191 = -_d__nab55_0__W2_2
-    del _d__nab55_0__W2_2
-    _d__br56_1__W0_0 = x141
-    _d__nab55_1__W0_0 = -_d__adI55_0__W0_0*x92 - _d__adI55_1__W0_0*x94 - _d__adI55_2__W0_0*x95 + (0.5)*_d__br56_1__W0_0
-    del _d__br56_1__W0_0
-    x192 = -_d__nab55_1__W0_0
-    del _d__nab55_1__W0_0
-    _d__nab55_1__W0_1 = -_d__adI55_0__W0_1*x92 - _d__adI55_1__W0_1*x94 - _d__adI55_2__W0_1*x95
-    x193 = -_d__nab55_1__W0_1
-    del _d__nab55_1__W0_1
-    _d__br56_1__W0_2 = W2_0
-    _d__nab55_1__W0_2 = -_d__adI55_0__W0_2*x92 - _d__adI55_1__W0_2*x94 - _d__adI55_2__W0_2*x95 + (0.5)*_d__br56_1__W0_2
-    del _d__br56_1__W0_2
-    x194 = -_d__nab55_1__W0_2
-    del _d__nab55_1__W0_2
-    _d__br56_1__W2_0 = W0_2
-    _d__nab55_1__W2_0 = -_d__adI55_0__W2_0*x92 - _d__adI55_1__W2_0*x94 - _d__adI55_2__W2_0*x95 + (0.5)*_d__br56_1__W2_0
-    del _d__br56_1__W2_0
-    x195 = -_d__nab55_1__W2_0
-    del _d__nab55_1__W2_0
-    _d__nab55_1__W2_1 = -_d__adI55_0__W2_1*x92 - _d__adI55_1__W2_1*x94 - _d__adI55_2__W2_1*x95
-    x196 = -_d__nab55_1__W2_1
-    del _d__nab55_1__W2_1
-    _d__br56_1__W2_2 = x90
-    _d__nab55_1__W2_2 = -_d__adI55_0__W2_2*x92 - _d__adI55_1__W2_2*x94 - _d__adI55_2__W2_2*x95 + (0.5)*_d__br56_1__W2_2
-    del _d__br56_1__W2_2
-    x197 = -_d__nab55_1__W2_2
-    del _d__nab55_1__W2_2
-    _d__br56_2__W0_0 = W2_1
-    _d__nab55_2__W0_0 = -_d__adI55_0__W0_0*x93 - _d__adI55_1__W0_0*x95 - _d__adI55_2__W0_0*x96 + (0.5)*_d__br56_2__W0_0
-    del _d__adI55_0__W0_0, _d__adI55_1__W0_0, _d__adI55_2__W0_0, _d__br56_2__W0_0
-    x198 = -_d__nab55_2__W0_0
-    del _d__nab55_2__W0_0
-    _d__br56_2__W0_1 = x120
-    _d__nab55_2__W0_1 = -_d__adI55_0__W0_1*x93 - _d__adI55_1__W0_1*x95 - _d__adI55_2__W0_1*x96 + (0.5)*_d__br56_2__W0_1
-    del _d__adI55_0__W0_1, _d__adI55_1__W0_1, _d__adI55_2__W0_1, _d__br56_2__W0_1
-    x199 = -_d__nab55_2__W0_1
-    del _d__nab55_2__W0_1
-    _d__nab55_2__W0_2 = -_d__adI55_0__W0_2*x93 - _d__adI55_1__W0_2*x95 - _d__adI55_2__W0_2*x96
-    del _d__adI55_0__W0_2, _d__adI55_1__W0_2, _d__adI55_2__W0_2
-    x200 = -_d__nab55_2__W0_2
-    del _d__nab55_2__W0_2
-    _d__br56_2__W2_0 = x101
-    _d__nab55_2__W2_0 = -_d__adI55_0__W2_0*x93 - _d__adI55_1__W2_0*x95 - _d__adI55_2__W2_0*x96 + (0.5)*_d__br56_2__W2_0
-    del _d__adI55_0__W2_0, _d__adI55_1__W2_0, _d__adI55_2__W2_0, _d__br56_2__W2_0
-    x201 = -_d__nab55_2__W2_0
-    del _d__nab55_2__W2_0
-    _d__br56_2__W2_1 = W0_0
-    _d__nab55_2__W2_1 = -_d__adI55_0__W2_1*x93 - _d__adI55_1__W2_1*x95 - _d__adI55_2__W2_1*x96 + (0.5)*_d__br56_2__W2_1
-    del _d__adI55_0__W2_1, _d__adI55_1__W2_1, _d__adI55_2__W2_1, _d__br56_2__W2_1
-    x202 = -_d__nab55_2__W2_1
-    del _d__nab55_2__W2_1
-    _d__nab55_2__W2_2 = -_d__adI55_0__W2_2*x93 - _d__adI55_1__W2_2*x95 - _d__adI55_2__W2_2*x96
-    del _d__adI55_0__W2_2, _d__adI55_1__W2_2, _d__adI55_2__W2_2
-    x203 = -_d__nab55_2__W2_2
-    del _d__nab55_2__W2_2
-    _d__adI58_0__W0_0 = x70
-    _d__adI58_1__W0_0 = x76
-    _d__adI58_2__W0_0 = x82
-    _d__nab58_0__W0_0 = -_d__adI58_0__W0_0*x91 - _d__adI58_1__W0_0*x92 - _d__adI58_2__W0_0*x93
-    x204 = -_d__nab58_0__W0_0
-    del _d__nab58_0__W0_0
-    _d__adI58_0__W0_1 = x71
-    _d__adI58_1__W0_1 = x77
-    _d__adI58_2__W0_1 = x83
-    _d__nab58_0__W0_1 = -_d__adI58_0__W0_1*x91 - _d__adI58_1__W0_1*x92 - _d__adI58_2__W0_1*x93
-    x205 = -_d__nab58_0__W0_1
-    del _d__nab58_0__W0_1
-    _d__adI58_0__W0_2 = x72
-    _d__adI58_1__W0_2 = x78
-    _d__adI58_2__W0_2 = x84
-    _d__nab58_0__W0_2 = -_d__adI58_0__W0_2*x91 - _d__adI58_1__W0_2*x92 - _d__adI58_2__W0_2*x93
-    x206 = -_d__nab58_0__W0_2
-    del _d__nab58_0__W0_2
-    _d__adI58_0__W3_0 = x73
-    _d__adI58_1__W3_0 = x79
-    _d__adI58_2__W3_0 = x85
-    _d__nab58_0__W3_0 = -_d__adI58_0__W3_0*x91 - _d__adI58_1__W3_0*x92 - _d__adI58_2__W3_0*x93
-    x207 = -_d__nab58_0__W3_0
-    del _d__nab58_0__W3_0
-    _d__adI58_0__W3_1 = x74
-    _d__adI58_1__W3_1 = x80
-    _d__adI58_2__W3_1 = x86
-    _d__nab58_0__W3_1 = -_d__adI58_0__W3_1*x91 - _d__adI58_1__W3_1*x92 - _d__adI58_2__W3_1*x93
-    x208 = -_d__nab58_0__W3_1
-    del _d__nab58_0__W3_1
-    _d__adI58_0__W3_2 = x75
-    _d__adI58_1__W3_2 = x81
-    _d__adI58_2__W3_2 = x87
-    _d__nab58_0__W3_2 = -_d__adI58_0__W3_2*x91 - _d__adI58_1__W3_2*x92 - _d__adI58_2__W3_2*x93
-    x209 = -_d__nab58_0__W3_2
-    del _d__nab58_0__W3_2
-    _d__br16_1__W0_0 = -W3_2
-    _d__nab58_1__W0_0 = -_d__adI58_0__W0_0*x92 - _d__adI58_1__W0_0*x94 - _d__adI58_2__W0_0*x95 + (0.5)*_d__br16_1__W0_0
-    x210 = -_d__nab58_1__W0_0
-    del _d__nab58_1__W0_0
-    _d__nab58_1__W0_1 = -_d__adI58_0__W0_1*x92 - _d__adI58_1__W0_1*x94 - _d__adI58_2__W0_1*x95
-    x211 = -_d__nab58_1__W0_1
-    del _d__nab58_1__W0_1
-    _d__br16_1__W0_2 = W3_0
-    _d__nab58_1__W0_2 = -_d__adI58_0__W0_2*x92 - _d__adI58_1__W0_2*x94 - _d__adI58_2__W0_2*x95 + (0.5)*_d__br16_1__W0_2
-    x212 = -_d__nab58_1__W0_2
-    del _d__nab58_1__W0_2
-    _d__br16_1__W3_0 = W0_2
-    _d__nab58_1__W3_0 = -_d__adI58_0__W3_0*x92 - _d__adI58_1__W3_0*x94 - _d__adI58_2__W3_0*x95 + (0.5)*_d__br16_1__W3_0
-    x213 = -_d__nab58_1__W3_0
-    del _d__nab58_1__W3_0
-    _d__nab58_1__W3_1 = -_d__adI58_0__W3_1*x92 - _d__adI58_1__W3_1*x94 - _d__adI58_2__W3_1*x95
-    x214 = -_d__nab58_1__W3_1
-    del _d__nab58_1__W3_1
-    _d__br16_1__W3_2 = x90
-    _d__nab58_1__W3_2 = -_d__adI58_0__W3_2*x92 - _d__adI58_1__W3_2*x94 - _d__adI58_2__W3_2*x95 + (0.5)*_d__br16_1__W3_2
-    x215 = -_d__nab58_1__W3_2
-    del _d__nab58_1__W3_2
-    _d__br16_2__W0_0 = W3_1
-    _d__nab58_2__W0_0 = -_d__adI58_0__W0_0*x93 - _d__adI58_1__W0_0*x95 - _d__adI58_2__W0_0*x96 + (0.5)*_d__br16_2__W0_0
-    del _d__adI58_0__W0_0, _d__adI58_1__W0_0, _d__adI58_2__W0_0
-    x216 = -_d__nab58_2__W0_0
-    del _d__nab58_2__W0_0
-    _d__br16_2__W0_1 = x88
-    _d__nab58_2__W0_1 = -_d__adI58_0__W0_1*x93 - _d__adI58_1__W0_1*x95 - _d__adI58_2__W0_1*x96 + (0.5)*_d__br16_2__W0_1
-    del _d__adI58_0__W0_1, _d__adI58_1__W0_1, _d__adI58_2__W0_1
-    x217 = -_d__nab58_2__W0_1
-    del _d__nab58_2__W0_1
-    _d__nab58_2__W0_2 = -_d__adI58_0__W0_2*x93 - _d__adI58_1__W0_2*x95 - _d__adI58_2__W0_2*x96
-    del _d__adI58_0__W0_2, _d__adI58_1__W0_2, _d__adI58_2__W0_2
-    x218 = -_d__nab58_2__W0_2
-    del _d__nab58_2__W0_2
-    _d__br16_2__W3_0 = x101
-    _d__nab58_2__W3_0 = -_d__adI58_0__W3_0*x93 - _d__adI58_1__W3_0*x95 - _d__adI58_2__W3_0*x96 + (0.5)*_d__br16_2__W3_0
-    del _d__adI58_0__W3_0, _d__adI58_1__W3_0, _d__adI58_2__W3_0
-    x219 = -_d__nab58_2__W3_0
-    del _d__nab58_2__W3_0
-    _d__br16_2__W3_1 = W0_0
-    _d__nab58_2__W3_1 = -_d__adI58_0__W3_1*x93 - _d__adI58_1__W3_1*x95 - _d__adI58_2__W3_1*x96 + (0.5)*_d__br16_2__W3_1
-    del _d__adI58_0__W3_1, _d__adI58_1__W3_1, _d__adI58_2__W3_1
-    x220 = -_d__nab58_2__W3_1
-    del _d__nab58_2__W3_1
-    _d__nab58_2__W3_2 = -_d__adI58_0__W3_2*x93 - _d__adI58_1__W3_2*x95 - _d__adI58_2__W3_2*x96
-    del _d__adI58_0__W3_2, _d__adI58_1__W3_2, _d__adI58_2__W3_2
-    x221 = -_d__nab58_2__W3_2
-    del _d__nab58_2__W3_2
-    _d__adI0_0__W0_0 = x70
-    del x70
-    _d__adI0_1__W0_0 = x76
-    del x76
-    _d__adI0_2__W0_0 = x82
-    del x82
-    _d__br3_1__W0_0 = W3_2
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x92 - _d__adI0_1__W0_0*x94 - _d__adI0_2__W0_0*x95 + (0.5)*_d__br3_1__W0_0
-    del _d__br3_1__W0_0
-    _d__br3_2__W0_0 = -W3_1
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x93 - _d__adI0_1__W0_0*x95 - _d__adI0_2__W0_0*x96 + (0.5)*_d__br3_2__W0_0
-    del _d__br3_2__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x91 - _d__adI0_1__W0_0*x92 - _d__adI0_2__W0_0*x93
-    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    _d__Ib5_1__W0_0 = I_01*_d__nab0_0__W0_0 + I_11*_d__nab0_1__W0_0 + I_12*_d__nab0_2__W0_0
-    _d__Ib5_2__W0_0 = I_02*_d__nab0_0__W0_0 + I_12*_d__nab0_1__W0_0 + I_22*_d__nab0_2__W0_0
-    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*_d__nab0_2__W0_0 - _Ib0_2*_d__nab0_1__W0_0 + _d__Ib0_1__W0_0*_nab0_2 - _d__Ib0_2__W0_0*_nab0_1
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*_d__nab0_0__W0_0 + _Ib5_2 + _d__Ib0_2__W0_0*_nab0_0
-    del _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*_d__nab0_0__W0_0 - _Ib5_1 - _d__Ib0_1__W0_0*_nab0_0
-    del _d__Ib5_1__W0_0
-    _d__nab5_0__W0_0 = -_d__adI5_0__W0_0*x91 - _d__adI5_1__W0_0*x92 - _d__adI5_2__W0_0*x93
-    _d__Ib12_1__W0_0 = I_01*_d__nab9_0__W0_0 + I_11*_d__nab9_1__W0_0 + I_12*_d__nab9_2__W0_0
-    _d__Ib12_2__W0_0 = I_02*_d__nab9_0__W0_0 + I_12*_d__nab9_1__W0_0 + I_22*_d__nab9_2__W0_0
-    _d__adI12_0__W0_0 = -W3_1*_d__Ib12_2__W0_0 + W3_2*_d__Ib12_1__W0_0 + _Ib1_1*_d__nab9_2__W0_0 - _Ib1_2*_d__nab9_1__W0_0
-    _d__adI12_1__W0_0 = W3_0*_d__Ib12_2__W0_0 + _Ib1_2*_d__nab9_0__W0_0
-    _d__adI12_2__W0_0 = -W3_0*_d__Ib12_1__W0_0 - _Ib1_1*_d__nab9_0__W0_0
-    _d__nab12_0__W0_0 = -_d__adI12_0__W0_0*x91 - _d__adI12_1__W0_0*x92 - _d__adI12_2__W0_0*x93
-    _d__Ib17_1__W0_0 = I_11*_d__br16_1__W0_0 + I_12*_d__br16_2__W0_0
-    _d__Ib17_2__W0_0 = I_12*_d__br16_1__W0_0 + I_22*_d__br16_2__W0_0
-    _d__adI17_0__W0_0 = -W0_1*_d__Ib17_2__W0_0 + W0_2*_d__Ib17_1__W0_0 + _Ib0_1*_d__br16_2__W0_0 - _Ib0_2*_d__br16_1__W0_0 - _br16_1*_d__Ib0_2__W0_0 + _br16_2*_d__Ib0_1__W0_0
-    _d__adI17_1__W0_0 = W0_0*_d__Ib17_2__W0_0 + _Ib17_2 + _br16_0*_d__Ib0_2__W0_0
-    del _d__Ib17_2__W0_0
-    _d__adI17_2__W0_0 = -W0_0*_d__Ib17_1__W0_0 - _Ib17_1 - _br16_0*_d__Ib0_1__W0_0
-    del _d__Ib17_1__W0_0
-    _d__nab17_0__W0_0 = -_d__adI17_0__W0_0*x91 - _d__adI17_1__W0_0*x92 - _d__adI17_2__W0_0*x93
-    _d__adI21_0__W0_0 = x102
-    del x102
-    _d__adI21_1__W0_0 = x108
-    del x108
-    _d__adI21_2__W0_0 = x114
-    del x114
-    _d__br23_1__W0_0 = W2_2
-    _d__nab21_1__W0_0 = -_d__adI21_0__W0_0*x92 - _d__adI21_1__W0_0*x94 - _d__adI21_2__W0_0*x95 + (0.5)*_d__br23_1__W0_0
-    del _d__br23_1__W0_0
-    _d__br23_2__W0_0 = -W2_1
-    _d__nab21_2__W0_0 = -_d__adI21_0__W0_0*x93 - _d__adI21_1__W0_0*x95 - _d__adI21_2__W0_0*x96 + (0.5)*_d__br23_2__W0_0
-    del _d__br23_2__W0_0
-    _d__nab21_0__W0_0 = -_d__adI21_0__W0_0*x91 - _d__adI21_1__W0_0*x92 - _d__adI21_2__W0_0*x93
-    del _d__adI21_0__W0_0, _d__adI21_1__W0_0, _d__adI21_2__W0_0
-    _d__Ib25_1__W0_0 = I_01*_d__nab21_0__W0_0 + I_11*_d__nab21_1__W0_0 + I_12*_d__nab21_2__W0_0
-    _d__Ib25_2__W0_0 = I_02*_d__nab21_0__W0_0 + I_12*_d__nab21_1__W0_0 + I_22*_d__nab21_2__W0_0
-    _d__adI25_0__W0_0 = -W1_1*_d__Ib25_2__W0_0 + W1_2*_d__Ib25_1__W0_0 + _Ib26_1*_d__nab21_2__W0_0 - _Ib26_2*_d__nab21_1__W0_0
-    _d__adI25_1__W0_0 = W1_0*_d__Ib25_2__W0_0 + _Ib26_2*_d__nab21_0__W0_0
-    del _d__Ib25_2__W0_0
-    _d__adI25_2__W0_0 = -W1_0*_d__Ib25_1__W0_0 - _Ib26_1*_d__nab21_0__W0_0
-    del _d__Ib25_1__W0_0
-    _d__nab25_0__W0_0 = -_d__adI25_0__W0_0*x91 - _d__adI25_1__W0_0*x92 - _d__adI25_2__W0_0*x93
-    _d__adI30_0__W0_0 = x121
-    del x121
-    _d__adI30_1__W0_0 = x127
-    del x127
-    _d__adI30_2__W0_0 = x133
-    del x133
-    _d__br31_1__W0_0 = W1_2
-    _d__nab30_1__W0_0 = -_d__adI30_0__W0_0*x92 - _d__adI30_1__W0_0*x94 - _d__adI30_2__W0_0*x95 + (0.5)*_d__br31_1__W0_0
-    del _d__br31_1__W0_0
-    _d__br31_2__W0_0 = x140
-    _d__nab30_2__W0_0 = -_d__adI30_0__W0_0*x93 - _d__adI30_1__W0_0*x95 - _d__adI30_2__W0_0*x96 + (0.5)*_d__br31_2__W0_0
-    del _d__br31_2__W0_0
-    _d__nab30_0__W0_0 = -_d__adI30_0__W0_0*x91 - _d__adI30_1__W0_0*x92 - _d__adI30_2__W0_0*x93
-    del _d__adI30_0__W0_0, _d__adI30_1__W0_0, _d__adI30_2__W0_0
-    _d__Ib33_1__W0_0 = I_01*_d__nab30_0__W0_0 + I_11*_d__nab30_1__W0_0 + I_12*_d__nab30_2__W0_0
-    _d__Ib33_2__W0_0 = I_02*_d__nab30_0__W0_0 + I_12*_d__nab30_1__W0_0 + I_22*_d__nab30_2__W0_0
-    _d__adI33_0__W0_0 = -W2_1*_d__Ib33_2__W0_0 + W2_2*_d__Ib33_1__W0_0 + _Ib21_1*_d__nab30_2__W0_0 - _Ib21_2*_d__nab30_1__W0_0
-    _d__adI33_1__W0_0 = W2_0*_d__Ib33_2__W0_0 + _Ib21_2*_d__nab30_0__W0_0
-    _d__adI33_2__W0_0 = -W2_0*_d__Ib33_1__W0_0 - _Ib21_1*_d__nab30_0__W0_0
-    _d__nab33_0__W0_0 = -_d__adI33_0__W0_0*x91 - _d__adI33_1__W0_0*x92 - _d__adI33_2__W0_0*x93
-    _d__adI38_0__W0_0 = -_br37_1*_d__Ib0_2__W0_0 + _br37_2*_d__Ib0_1__W0_0
-    _d__adI38_1__W0_0 = _Ib38_2 + _br37_0*_d__Ib0_2__W0_0
-    _d__adI38_2__W0_0 = -_Ib38_1 - _br37_0*_d__Ib0_1__W0_0
-    _d__nab38_0__W0_0 = -_d__adI38_0__W0_0*x91 - _d__adI38_1__W0_0*x92 - _d__adI38_2__W0_0*x93
-    _d__adI42_0__W0_0 = -W0_1*_d__Ib33_2__W0_0 + W0_2*_d__Ib33_1__W0_0 + _Ib0_1*_d__nab30_2__W0_0 - _Ib0_2*_d__nab30_1__W0_0 + _d__Ib0_1__W0_0*_nab30_2 - _d__Ib0_2__W0_0*_nab30_1
-    _d__adI42_1__W0_0 = W0_0*_d__Ib33_2__W0_0 + _Ib0_2*_d__nab30_0__W0_0 + _Ib33_2 + _d__Ib0_2__W0_0*_nab30_0
-    del _d__Ib33_2__W0_0
-    _d__adI42_2__W0_0 = -W0_0*_d__Ib33_1__W0_0 - _Ib0_1*_d__nab30_0__W0_0 - _Ib33_1 - _d__Ib0_1__W0_0*_nab30_0
-    del _d__Ib33_1__W0_0
-    _d__nab42_0__W0_0 = -_d__adI42_0__W0_0*x91 - _d__adI42_1__W0_0*x92 - _d__adI42_2__W0_0*x93
-    _d__adI45_0__W0_0 = -W1_1*_d__Ib12_2__W0_0 + W1_2*_d__Ib12_1__W0_0 + _Ib26_1*_d__nab9_2__W0_0 - _Ib26_2*_d__nab9_1__W0_0
-    _d__adI45_1__W0_0 = W1_0*_d__Ib12_2__W0_0 + _Ib26_2*_d__nab9_0__W0_0
-    del _d__Ib12_2__W0_0
-    _d__adI45_2__W0_0 = -W1_0*_d__Ib12_1__W0_0 - _Ib26_1*_d__nab9_0__W0_0
-    del _d__Ib12_1__W0_0
-    _d__nab45_0__W0_0 = -_d__adI45_0__W0_0*x91 - _d__adI45_1__W0_0*x92 - _d__adI45_2__W0_0*x93
-    _d__Ib49_1__W0_0 = I_11*_d__br48_1__W0_0 + I_12*_d__br48_2__W0_0
-    _d__Ib49_2__W0_0 = I_12*_d__br48_1__W0_0 + I_22*_d__br48_2__W0_0
-    _d__adI49_0__W0_0 = -W0_1*_d__Ib49_2__W0_0 + W0_2*_d__Ib49_1__W0_0 + _Ib0_1*_d__br48_2__W0_0 - _Ib0_2*_d__br48_1__W0_0 - _br48_1*_d__Ib0_2__W0_0 + _br48_2*_d__Ib0_1__W0_0
-    _d__adI49_1__W0_0 = W0_0*_d__Ib49_2__W0_0 + _Ib49_2 + _br48_0*_d__Ib0_2__W0_0
-    del _d__Ib49_2__W0_0
-    _d__adI49_2__W0_0 = -W0_0*_d__Ib49_1__W0_0 - _Ib49_1 - _br48_0*_d__Ib0_1__W0_0
-    del _d__Ib49_1__W0_0
-    _d__nab49_0__W0_0 = -_d__adI49_0__W0_0*x91 - _d__adI49_1__W0_0*x92 - _d__adI49_2__W0_0*x93
-    _d__top_0__W0_0 = -_d__nab12_0__W0_0 - _d__nab17_0__W0_0 - _d__nab25_0__W0_0 + _d__nab33_0__W0_0 + _d__nab38_0__W0_0 - _d__nab42_0__W0_0*x66 + _d__nab45_0__W0_0*x66 + _d__nab49_0__W0_0*x66 + _d__nab5_0__W0_0
-    del _d__nab5_0__W0_0, _d__nab12_0__W0_0, _d__nab17_0__W0_0, _d__nab25_0__W0_0, _d__nab33_0__W0_0, _d__nab38_0__W0_0, _d__nab42_0__W0_0, _d__nab45_0__W0_0, _d__nab49_0__W0_0
-    _d__adI60_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
-    _d__adI60_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib60_2
-    del _d__Ib0_2__W0_0
-    _d__adI60_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib60_1
-    del _d__Ib0_1__W0_0
-    _d__nab60_0__W0_0 = -_d__adI60_0__W0_0*x91 - _d__adI60_1__W0_0*x92 - _d__adI60_2__W0_0*x93
-    x222 = -_d__nab60_0__W0_0 + _d__top_0__W0_0
-    del _d__top_0__W0_0, _d__nab60_0__W0_0
-    _d__adI0_0__W0_1 = x71
-    del x71
-    _d__adI0_1__W0_1 = x77
+    x14 = (0.5)*_2nab4_1
+    del _2nab4_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    del x12, _adI0_0, _adI0_1, _adI0_2
+    x15 = (0.5)*_2nab4_2
+    x16 = I_01*x13
+    x17 = I_12*x15
+    x18 = I_02*x13
+    x19 = I_12*x14
+    x20 = W0_0*_Ib0_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = x20
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x21 = I_01*_nab10_0
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x22 = I_12*_nab10_2
+    x23 = I_02*_nab10_0
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x24 = I_12*_nab10_1
+    x25 = I_01*_br3_0
+    x26 = I_12*_br3_2
+    x27 = I_02*_br3_0
+    x28 = I_12*_br3_1
+    x29 = I_01*W2_0
+    x30 = I_12*W2_2
+    x31 = I_02*W2_0
+    x32 = I_12*W2_1
+    x33 = W2_0*_Ib0_2
+    x34 = W0_0*W2_1
+    _br21_0 = 0.0
+    x35 = -_br21_0
+    del _br21_0
+    _br21_1 = W0_0*W2_2 - W0_2*W2_0
+    x36 = -_br21_1
+    del _br21_1
+    _br21_2 = W0_1*W2_0 - x34
+    x37 = -_br21_2
+    del _br21_2
+    _Ib19_1 = I_11*W2_1 + x29 + x30
+    _Ib19_2 = I_22*W2_2 + x31 + x32
+    _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
+    _adI19_1 = W0_0*_Ib19_2 + x33
+    _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
+    del x35
+    x38 = (0.5)*_2nab22_0
+    del _2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
+    del x36
+    x39 = (0.5)*_2nab22_1
+    del _2nab22_1
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    del x37, _adI19_0, _adI19_1, _adI19_2
+    x40 = (0.5)*_2nab22_2
+    x41 = I_01*x38
+    x42 = I_12*x40
+    x43 = I_02*x38
+    x44 = I_12*x39
+    x45 = I_01*W1_0
+    x46 = I_12*W1_2
+    x47 = I_02*W1_0
+    x48 = I_12*W1_1
+    x49 = W1_0*_Ib0_1
+    x50 = W0_0*W1_2
+    _br29_0 = 0.0
+    x51 = -_br29_0
+    _br29_1 = -W0_2*W1_0 + x50
+    x52 = -_br29_1
+    _br29_2 = -W0_0*W1_1 + W0_1*W1_0
+    x53 = -_br29_2
+    _Ib24_1 = I_11*W1_1 + x45 + x46
+    _Ib24_2 = I_22*W1_2 + x47 + x48
+    _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
+    _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
+    _adI28_2 = -W0_0*_Ib24_1 - x49
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
+    x54 = (0.5)*_2nab30_0
+    del _2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
+    del x52
+    x55 = (0.5)*_2nab30_1
+    del _2nab30_1
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    del x53, _adI28_0, _adI28_1, _adI28_2
+    x56 = (0.5)*_2nab30_2
+    x57 = I_01*x54
+    x58 = I_12*x56
+    x59 = I_02*x54
+    x60 = I_12*x55
+    _br35_0 = 0.0
+    x61 = I_01*_br35_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    x62 = I_12*_br35_2
+    x63 = I_02*_br35_0
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    x64 = I_12*_br35_1
+    x65 = I_01*_br29_0
+    x66 = I_12*_br29_2
+    x67 = I_02*_br29_0
+    x68 = I_12*_br29_1
+    x69 = (eps1*eps1)
+    x70 = (eps2*eps2)
+    x71 = I_01*W4_0
+    x72 = I_12*W4_2
+    x73 = I_02*W4_0
+    x74 = I_12*W4_1
+    x75 = I_01*W3_2
+    x76 = I_11*W3_2
+    x77 = I_02*W0_1
+    x78 = I_01*W0_2 - x77
     del x77
-    _d__adI0_2__W0_1 = x83
-    del x83
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x92 - _d__adI0_1__W0_1*x94 - _d__adI0_2__W0_1*x95
-    _d__br3_2__W0_1 = W3_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x93 - _d__adI0_1__W0_1*x95 - _d__adI0_2__W0_1*x96 + (0.5)*_d__br3_2__W0_1
-    del _d__br3_2__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x91 - _d__adI0_1__W0_1*x92 - _d__adI0_2__W0_1*x93
-    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    _d__Ib5_1__W0_1 = I_01*_d__nab0_0__W0_1 + I_11*_d__nab0_1__W0_1 + I_12*_d__nab0_2__W0_1
-    _d__Ib5_2__W0_1 = I_02*_d__nab0_0__W0_1 + I_12*_d__nab0_1__W0_1 + I_22*_d__nab0_2__W0_1
-    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + _Ib0_1*_d__nab0_2__W0_1 - _Ib0_2*_d__nab0_1__W0_1 - _Ib5_2 + _d__Ib0_1__W0_1*_nab0_2 - _d__Ib0_2__W0_1*_nab0_1
-    del _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*_d__nab0_0__W0_1 + _d__Ib0_2__W0_1*_nab0_0
-    del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*_d__nab0_0__W0_1 - _d__Ib0_1__W0_1*_nab0_0
-    del _d__Ib5_1__W0_1
-    _d__nab5_0__W0_1 = -_d__adI5_0__W0_1*x91 - _d__adI5_1__W0_1*x92 - _d__adI5_2__W0_1*x93
-    _d__Ib12_1__W0_1 = I_01*_d__nab9_0__W0_1 + I_11*_d__nab9_1__W0_1 + I_12*_d__nab9_2__W0_1
-    _d__Ib12_2__W0_1 = I_02*_d__nab9_0__W0_1 + I_12*_d__nab9_1__W0_1 + I_22*_d__nab9_2__W0_1
-    _d__adI12_0__W0_1 = -W3_1*_d__Ib12_2__W0_1 + W3_2*_d__Ib12_1__W0_1 + _Ib1_1*_d__nab9_2__W0_1 - _Ib1_2*_d__nab9_1__W0_1
-    _d__adI12_1__W0_1 = W3_0*_d__Ib12_2__W0_1 + _Ib1_2*_d__nab9_0__W0_1
-    _d__adI12_2__W0_1 = -W3_0*_d__Ib12_1__W0_1 - _Ib1_1*_d__nab9_0__W0_1
-    _d__nab12_0__W0_1 = -_d__adI12_0__W0_1*x91 - _d__adI12_1__W0_1*x92 - _d__adI12_2__W0_1*x93
-    _d__Ib17_1__W0_1 = I_12*_d__br16_2__W0_1
-    _d__Ib17_2__W0_1 = I_22*_d__br16_2__W0_1
-    _d__adI17_0__W0_1 = -W0_1*_d__Ib17_2__W0_1 + W0_2*_d__Ib17_1__W0_1 + _Ib0_1*_d__br16_2__W0_1 - _Ib17_2 - _br16_1*_d__Ib0_2__W0_1 + _br16_2*_d__Ib0_1__W0_1
-    del _Ib17_2
-    _d__adI17_1__W0_1 = W0_0*_d__Ib17_2__W0_1 + _br16_0*_d__Ib0_2__W0_1
-    del _d__Ib17_2__W0_1
-    _d__adI17_2__W0_1 = -W0_0*_d__Ib17_1__W0_1 - _br16_0*_d__Ib0_1__W0_1
-    del _d__Ib17_1__W0_1
-    _d__nab17_0__W0_1 = -_d__adI17_0__W0_1*x91 - _d__adI17_1__W0_1*x92 - _d__adI17_2__W0_1*x93
-    _d__adI21_0__W0_1 = x103
-    del x103
-    _d__adI21_1__W0_1 = x109
-    del x109
-    _d__adI21_2__W0_1 = x115
-    del x115
-    _d__nab21_1__W0_1 = -_d__adI21_0__W0_1*x92 - _d__adI21_1__W0_1*x94 - _d__adI21_2__W0_1*x95
-    _d__br23_2__W0_1 = W2_0
-    _d__nab21_2__W0_1 = -_d__adI21_0__W0_1*x93 - _d__adI21_1__W0_1*x95 - _d__adI21_2__W0_1*x96 + (0.5)*_d__br23_2__W0_1
-    del _d__br23_2__W0_1
-    _d__nab21_0__W0_1 = -_d__adI21_0__W0_1*x91 - _d__adI21_1__W0_1*x92 - _d__adI21_2__W0_1*x93
-    del _d__adI21_0__W0_1, _d__adI21_1__W0_1, _d__adI21_2__W0_1
-    _d__Ib25_1__W0_1 = I_01*_d__nab21_0__W0_1 + I_11*_d__nab21_1__W0_1 + I_12*_d__nab21_2__W0_1
-    _d__Ib25_2__W0_1 = I_02*_d__nab21_0__W0_1 + I_12*_d__nab21_1__W0_1 + I_22*_d__nab21_2__W0_1
-    _d__adI25_0__W0_1 = -W1_1*_d__Ib25_2__W0_1 + W1_2*_d__Ib25_1__W0_1 + _Ib26_1*_d__nab21_2__W0_1 - _Ib26_2*_d__nab21_1__W0_1
-    _d__adI25_1__W0_1 = W1_0*_d__Ib25_2__W0_1 + _Ib26_2*_d__nab21_0__W0_1
-    del _d__Ib25_2__W0_1
-    _d__adI25_2__W0_1 = -W1_0*_d__Ib25_1__W0_1 - _Ib26_1*_d__nab21_0__W0_1
-    del _d__Ib25_1__W0_1
-    _d__nab25_0__W0_1 = -_d__adI25_0__W0_1*x91 - _d__adI25_1__W0_1*x92 - _d__adI25_2__W0_1*x93
-    _d__adI30_0__W0_1 = x122
-    del x122
-    _d__adI30_1__W0_1 = x128
-    del x128
-    _d__adI30_2__W0_1 = x134
-    del x134
-    _d__nab30_1__W0_1 = -_d__adI30_0__W0_1*x92 - _d__adI30_1__W0_1*x94 - _d__adI30_2__W0_1*x95
-    _d__br31_2__W0_1 = W1_0
-    _d__nab30_2__W0_1 = -_d__adI30_0__W0_1*x93 - _d__adI30_1__W0_1*x95 - _d__adI30_2__W0_1*x96 + (0.5)*_d__br31_2__W0_1
-    del _d__br31_2__W0_1
-    _d__nab30_0__W0_1 = -_d__adI30_0__W0_1*x91 - _d__adI30_1__W0_1*x92 - _d__adI30_2__W0_1*x93
-    del _d__adI30_0__W0_1, _d__adI30_1__W0_1, _d__adI30_2__W0_1
-    _d__Ib33_1__W0_1 = I_01*_d__nab30_0__W0_1 + I_11*_d__nab30_1__W0_1 + I_12*_d__nab30_2__W0_1
-    _d__Ib33_2__W0_1 = I_02*_d__nab30_0__W0_1 + I_12*_d__nab30_1__W0_1 + I_22*_d__nab30_2__W0_1
-    _d__adI33_0__W0_1 = -W2_1*_d__Ib33_2__W0_1 + W2_2*_d__Ib33_1__W0_1 + _Ib21_1*_d__nab30_2__W0_1 - _Ib21_2*_d__nab30_1__W0_1
-    _d__adI33_1__W0_1 = W2_0*_d__Ib33_2__W0_1 + _Ib21_2*_d__nab30_0__W0_1
-    _d__adI33_2__W0_1 = -W2_0*_d__Ib33_1__W0_1 - _Ib21_1*_d__nab30_0__W0_1
-    _d__nab33_0__W0_1 = -_d__adI33_0__W0_1*x91 - _d__adI33_1__W0_1*x92 - _d__adI33_2__W0_1*x93
-    _d__adI38_0__W0_1 = -_Ib38_2 - _br37_1*_d__Ib0_2__W0_1 + _br37_2*_d__Ib0_1__W0_1
-    del _Ib38_2
-    _d__adI38_1__W0_1 = _br37_0*_d__Ib0_2__W0_1
-    _d__adI38_2__W0_1 = -_br37_0*_d__Ib0_1__W0_1
-    _d__nab38_0__W0_1 = -_d__adI38_0__W0_1*x91 - _d__adI38_1__W0_1*x92 - _d__adI38_2__W0_1*x93
-    _d__adI42_0__W0_1 = -W0_1*_d__Ib33_2__W0_1 + W0_2*_d__Ib33_1__W0_1 + _Ib0_1*_d__nab30_2__W0_1 - _Ib0_2*_d__nab30_1__W0_1 - _Ib33_2 + _d__Ib0_1__W0_1*_nab30_2 - _d__Ib0_2__W0_1*_nab30_1
-    _d__adI42_1__W0_1 = W0_0*_d__Ib33_2__W0_1 + _Ib0_2*_d__nab30_0__W0_1 + _d__Ib0_2__W0_1*_nab30_0
-    del _d__Ib33_2__W0_1
-    _d__adI42_2__W0_1 = -W0_0*_d__Ib33_1__W0_1 - _Ib0_1*_d__nab30_0__W0_1 - _d__Ib0_1__W0_1*_nab30_0
-    del _d__Ib33_1__W0_1
-    _d__nab42_0__W0_1 = -_d__adI42_0__W0_1*x91 - _d__adI42_1__W0_1*x92 - _d__adI42_2__W0_1*x93
-    _d__adI45_0__W0_1 = -W1_1*_d__Ib12_2__W0_1 + W1_2*_d__Ib12_1__W0_1 + _Ib26_1*_d__nab9_2__W0_1 - _Ib26_2*_d__nab9_1__W0_1
-    _d__adI45_1__W0_1 = W1_0*_d__Ib12_2__W0_1 + _Ib26_2*_d__nab9_0__W0_1
-    del _d__Ib12_2__W0_1
-    _d__adI45_2__W0_1 = -W1_0*_d__Ib12_1__W0_1 - _Ib26_1*_d__nab9_0__W0_1
-    del _d__Ib12_1__W0_1
-    _d__nab45_0__W0_1 = -_d__adI45_0__W0_1*x91 - _d__adI45_1__W0_1*x92 - _d__adI45_2__W0_1*x93
-    _d__Ib49_1__W0_1 = I_12*_d__br48_2__W0_1
-    _d__Ib49_2__W0_1 = I_22*_d__br48_2__W0_1
-    _d__adI49_0__W0_1 = -W0_1*_d__Ib49_2__W0_1 + W0_2*_d__Ib49_1__W0_1 + _Ib0_1*_d__br48_2__W0_1 - _Ib49_2 - _br48_1*_d__Ib0_2__W0_1 + _br48_2*_d__Ib0_1__W0_1
-    del _Ib49_2
-    _d__adI49_1__W0_1 = W0_0*_d__Ib49_2__W0_1 + _br48_0*_d__Ib0_2__W0_1
-    del _d__Ib49_2__W0_1
-    _d__adI49_2__W0_1 = -W0_0*_d__Ib49_1__W0_1 - _br48_0*_d__Ib0_1__W0_1
-    del _d__Ib49_1__W0_1
-    _d__nab49_0__W0_1 = -_d__adI49_0__W0_1*x91 - _d__adI49_1__W0_1*x92 - _d__adI49_2__W0_1*x93
-    _d__top_0__W0_1 = -_d__nab12_0__W0_1 - _d__nab17_0__W0_1 - _d__nab25_0__W0_1 + _d__nab33_0__W0_1 + _d__nab38_0__W0_1 - _d__nab42_0__W0_1*x66 + _d__nab45_0__W0_1*x66 + _d__nab49_0__W0_1*x66 + _d__nab5_0__W0_1
-    del _d__nab5_0__W0_1, _d__nab12_0__W0_1, _d__nab17_0__W0_1, _d__nab25_0__W0_1, _d__nab33_0__W0_1, _d__nab38_0__W0_1, _d__nab42_0__W0_1, _d__nab45_0__W0_1, _d__nab49_0__W0_1
-    _d__adI60_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib60_2
-    del _Ib60_2
-    _d__adI60_1__W0_1 = W4_0*_d__Ib0_2__W0_1
-    del _d__Ib0_2__W0_1
-    _d__adI60_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
-    del _d__Ib0_1__W0_1
-    _d__nab60_0__W0_1 = -_d__adI60_0__W0_1*x91 - _d__adI60_1__W0_1*x92 - _d__adI60_2__W0_1*x93
-    x223 = -_d__nab60_0__W0_1 + _d__top_0__W0_1
-    del _d__top_0__W0_1, _d__nab60_0__W0_1
-    _d__adI0_0__W0_2 = x72
-    del x72
-    _d__adI0_1__W0_2 = x78
-    del x78
-    _d__adI0_2__W0_2 = x84
-    del x84
-    _d__br3_1__W0_2 = x88
-    del x88
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x92 - _d__adI0_1__W0_2*x94 - _d__adI0_2__W0_2*x95 + (0.5)*_d__br3_1__W0_2
-    del _d__br3_1__W0_2
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x93 - _d__adI0_1__W0_2*x95 - _d__adI0_2__W0_2*x96
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x91 - _d__adI0_1__W0_2*x92 - _d__adI0_2__W0_2*x93
-    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    _d__Ib5_1__W0_2 = I_01*_d__nab0_0__W0_2 + I_11*_d__nab0_1__W0_2 + I_12*_d__nab0_2__W0_2
-    _d__Ib5_2__W0_2 = I_02*_d__nab0_0__W0_2 + I_12*_d__nab0_1__W0_2 + I_22*_d__nab0_2__W0_2
-    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*_d__nab0_2__W0_2 - _Ib0_2*_d__nab0_1__W0_2 + _Ib5_1 + _d__Ib0_1__W0_2*_nab0_2 - _d__Ib0_2__W0_2*_nab0_1
-    del _Ib5_1
-    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*_d__nab0_0__W0_2 + _d__Ib0_2__W0_2*_nab0_0
-    del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*_d__nab0_0__W0_2 - _d__Ib0_1__W0_2*_nab0_0
-    del _d__Ib5_1__W0_2
-    _d__nab5_0__W0_2 = -_d__adI5_0__W0_2*x91 - _d__adI5_1__W0_2*x92 - _d__adI5_2__W0_2*x93
-    _d__Ib12_1__W0_2 = I_01*_d__nab9_0__W0_2 + I_11*_d__nab9_1__W0_2 + I_12*_d__nab9_2__W0_2
-    _d__Ib12_2__W0_2 = I_02*_d__nab9_0__W0_2 + I_12*_d__nab9_1__W0_2 + I_22*_d__nab9_2__W0_2
-    _d__adI12_0__W0_2 = -W3_1*_d__Ib12_2__W0_2 + W3_2*_d__Ib12_1__W0_2 + _Ib1_1*_d__nab9_2__W0_2 - _Ib1_2*_d__nab9_1__W0_2
-    _d__adI12_1__W0_2 = W3_0*_d__Ib12_2__W0_2 + _Ib1_2*_d__nab9_0__W0_2
-    del _Ib1_2
-    _d__adI12_2__W0_2 = -W3_0*_d__Ib12_1__W0_2 - _Ib1_1*_d__nab9_0__W0_2
-    del _Ib1_1
-    _d__nab12_0__W0_2 = -_d__adI12_0__W0_2*x91 - _d__adI12_1__W0_2*x92 - _d__adI12_2__W0_2*x93
-    _d__Ib17_1__W0_2 = I_11*_d__br16_1__W0_2
-    _d__Ib17_2__W0_2 = I_12*_d__br16_1__W0_2
-    _d__adI17_0__W0_2 = -W0_1*_d__Ib17_2__W0_2 + W0_2*_d__Ib17_1__W0_2 - _Ib0_2*_d__br16_1__W0_2 + _Ib17_1 - _br16_1*_d__Ib0_2__W0_2 + _br16_2*_d__Ib0_1__W0_2
-    del _Ib17_1
-    _d__adI17_1__W0_2 = W0_0*_d__Ib17_2__W0_2 + _br16_0*_d__Ib0_2__W0_2
-    del _d__Ib17_2__W0_2
-    _d__adI17_2__W0_2 = -W0_0*_d__Ib17_1__W0_2 - _br16_0*_d__Ib0_1__W0_2
-    del _d__Ib17_1__W0_2
-    _d__nab17_0__W0_2 = -_d__adI17_0__W0_2*x91 - _d__adI17_1__W0_2*x92 - _d__adI17_2__W0_2*x93
-    _d__adI21_0__W0_2 = x104
-    del x104
-    _d__adI21_1__W0_2 = x110
-    del x110
-    _d__adI21_2__W0_2 = x116
-    del x116
-    _d__br23_1__W0_2 = x120
-    _d__nab21_1__W0_2 = -_d__adI21_0__W0_2*x92 - _d__adI21_1__W0_2*x94 - _d__adI21_2__W0_2*x95 + (0.5)*_d__br23_1__W0_2
-    del _d__br23_1__W0_2
-    _d__nab21_2__W0_2 = -_d__adI21_0__W0_2*x93 - _d__adI21_1__W0_2*x95 - _d__adI21_2__W0_2*x96
-    _d__nab21_0__W0_2 = -_d__adI21_0__W0_2*x91 - _d__adI21_1__W0_2*x92 - _d__adI21_2__W0_2*x93
-    del _d__adI21_0__W0_2, _d__adI21_1__W0_2, _d__adI21_2__W0_2
-    _d__Ib25_1__W0_2 = I_01*_d__nab21_0__W0_2 + I_11*_d__nab21_1__W0_2 + I_12*_d__nab21_2__W0_2
-    _d__Ib25_2__W0_2 = I_02*_d__nab21_0__W0_2 + I_12*_d__nab21_1__W0_2 + I_22*_d__nab21_2__W0_2
-    _d__adI25_0__W0_2 = -W1_1*_d__Ib25_2__W0_2 + W1_2*_d__Ib25_1__W0_2 + _Ib26_1*_d__nab21_2__W0_2 - _Ib26_2*_d__nab21_1__W0_2
-    _d__adI25_1__W0_2 = W1_0*_d__Ib25_2__W0_2 + _Ib26_2*_d__nab21_0__W0_2
-    del _d__Ib25_2__W0_2
-    _d__adI25_2__W0_2 = -W1_0*_d__Ib25_1__W0_2 - _Ib26_1*_d__nab21_0__W0_2
-    del _d__Ib25_1__W0_2
-    _d__nab25_0__W0_2 = -_d__adI25_0__W0_2*x91 - _d__adI25_1__W0_2*x92 - _d__adI25_2__W0_2*x93
-    _d__adI30_0__W0_2 = x123
-    del x123
-    _d__adI30_1__W0_2 = x129
-    del x129
-    _d__adI30_2__W0_2 = x135
-    del x135
-    _d__br31_1__W0_2 = x139
-    _d__nab30_1__W0_2 = -_d__adI30_0__W0_2*x92 - _d__adI30_1__W0_2*x94 - _d__adI30_2__W0_2*x95 + (0.5)*_d__br31_1__W0_2
-    del _d__br31_1__W0_2
-    _d__nab30_2__W0_2 = -_d__adI30_0__W0_2*x93 - _d__adI30_1__W0_2*x95 - _d__adI30_2__W0_2*x96
-    _d__nab30_0__W0_2 = -_d__adI30_0__W0_2*x91 - _d__adI30_1__W0_2*x92 - _d__adI30_2__W0_2*x93
-    del _d__adI30_0__W0_2, _d__adI30_1__W0_2, _d__adI30_2__W0_2
-    _d__Ib33_1__W0_2 = I_01*_d__nab30_0__W0_2 + I_11*_d__nab30_1__W0_2 + I_12*_d__nab30_2__W0_2
-    _d__Ib33_2__W0_2 = I_02*_d__nab30_0__W0_2 + I_12*_d__nab30_1__W0_2 + I_22*_d__nab30_2__W0_2
-    _d__adI33_0__W0_2 = -W2_1*_d__Ib33_2__W0_2 + W2_2*_d__Ib33_1__W0_2 + _Ib21_1*_d__nab30_2__W0_2 - _Ib21_2*_d__nab30_1__W0_2
-    _d__adI33_1__W0_2 = W2_0*_d__Ib33_2__W0_2 + _Ib21_2*_d__nab30_0__W0_2
-    _d__adI33_2__W0_2 = -W2_0*_d__Ib33_1__W0_2 - _Ib21_1*_d__nab30_0__W0_2
-    _d__nab33_0__W0_2 = -_d__adI33_0__W0_2*x91 - _d__adI33_1__W0_2*x92 - _d__adI33_2__W0_2*x93
-    _d__adI38_0__W0_2 = _Ib38_1 - _br37_1*_d__Ib0_2__W0_2 + _br37_2*_d__Ib0_1__W0_2
-    del _Ib38_1
-    _d__adI38_1__W0_2 = _br37_0*_d__Ib0_2__W0_2
-    _d__adI38_2__W0_2 = -_br37_0*_d__Ib0_1__W0_2
-    _d__nab38_0__W0_2 = -_d__adI38_0__W0_2*x91 - _d__adI38_1__W0_2*x92 - _d__adI38_2__W0_2*x93
-    _d__adI42_0__W0_2 = -W0_1*_d__Ib33_2__W0_2 + W0_2*_d__Ib33_1__W0_2 + _Ib0_1*_d__nab30_2__W0_2 - _Ib0_2*_d__nab30_1__W0_2 + _Ib33_1 + _d__Ib0_1__W0_2*_nab30_2 - _d__Ib0_2__W0_2*_nab30_1
-    _d__adI42_1__W0_2 = W0_0*_d__Ib33_2__W0_2 + _Ib0_2*_d__nab30_0__W0_2 + _d__Ib0_2__W0_2*_nab30_0
-    del _d__Ib33_2__W0_2
-    _d__adI42_2__W0_2 = -W0_0*_d__Ib33_1__W0_2 - _Ib0_1*_d__nab30_0__W0_2 - _d__Ib0_1__W0_2*_nab30_0
-    del _d__Ib33_1__W0_2
-    _d__nab42_0__W0_2 = -_d__adI42_0__W0_2*x91 - _d__adI42_1__W0_2*x92 - _d__adI42_2__W0_2*x93
-    _d__adI45_0__W0_2 = -W1_1*_d__Ib12_2__W0_2 + W1_2*_d__Ib12_1__W0_2 + _Ib26_1*_d__nab9_2__W0_2 - _Ib26_2*_d__nab9_1__W0_2
-    _d__adI45_1__W0_2 = W1_0*_d__Ib12_2__W0_2 + _Ib26_2*_d__nab9_0__W0_2
-    del _d__Ib12_2__W0_2
-    _d__adI45_2__W0_2 = -W1_0*_d__Ib12_1__W0_2 - _Ib26_1*_d__nab9_0__W0_2
-    del _d__Ib12_1__W0_2
-    _d__nab45_0__W0_2 = -_d__adI45_0__W0_2*x91 - _d__adI45_1__W0_2*x92 - _d__adI45_2__W0_2*x93
-    _d__Ib49_1__W0_2 = I_11*_d__br48_1__W0_2
-    _d__Ib49_2__W0_2 = I_12*_d__br48_1__W0_2
-    _d__adI49_0__W0_2 = -W0_1*_d__Ib49_2__W0_2 + W0_2*_d__Ib49_1__W0_2 - _Ib0_2*_d__br48_1__W0_2 + _Ib49_1 - _br48_1*_d__Ib0_2__W0_2 + _br48_2*_d__Ib0_1__W0_2
-    del _Ib49_1
-    _d__adI49_1__W0_2 = W0_0*_d__Ib49_2__W0_2 + _br48_0*_d__Ib0_2__W0_2
-    del _d__Ib49_2__W0_2
-    _d__adI49_2__W0_2 = -W0_0*_d__Ib49_1__W0_2 - _br48_0*_d__Ib0_1__W0_2
-    del _d__Ib49_1__W0_2
-    _d__nab49_0__W0_2 = -_d__adI49_0__W0_2*x91 - _d__adI49_1__W0_2*x92 - _d__adI49_2__W0_2*x93
-    _d__top_0__W0_2 = -_d__nab12_0__W0_2 - _d__nab17_0__W0_2 - _d__nab25_0__W0_2 + _d__nab33_0__W0_2 + _d__nab38_0__W0_2 - _d__nab42_0__W0_2*x66 + _d__nab45_0__W0_2*x66 + _d__nab49_0__W0_2*x66 + _d__nab5_0__W0_2
-    del _d__nab5_0__W0_2, _d__nab12_0__W0_2, _d__nab17_0__W0_2, _d__nab25_0__W0_2, _d__nab33_0__W0_2, _d__nab38_0__W0_2, _d__nab42_0__W0_2, _d__nab45_0__W0_2, _d__nab49_0__W0_2
-    _d__adI60_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib60_1
-    del _Ib60_1
-    _d__adI60_1__W0_2 = W4_0*_d__Ib0_2__W0_2
-    del _d__Ib0_2__W0_2
-    _d__adI60_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
-    del _d__Ib0_1__W0_2
-    _d__nab60_0__W0_2 = -_d__adI60_0__W0_2*x91 - _d__adI60_1__W0_2*x92 - _d__adI60_2__W0_2*x93
-    x224 = -_d__nab60_0__W0_2 + _d__top_0__W0_2
-    del _d__top_0__W0_2, _d__nab60_0__W0_2
-    _d__Ib60_1__W4_0 = I_01
-    _d__Ib60_2__W4_0 = I_02
-    _d__adI60_0__W4_0 = -W0_1*_d__Ib60_2__W4_0 + W0_2*_d__Ib60_1__W4_0
-    _d__adI60_1__W4_0 = W0_0*_d__Ib60_2__W4_0 + _Ib0_2
-    del _d__Ib60_2__W4_0
-    _d__adI60_2__W4_0 = -W0_0*_d__Ib60_1__W4_0 - _Ib0_1
-    del _d__Ib60_1__W4_0
-    _d__nab60_0__W4_0 = -_d__adI60_0__W4_0*x91 - _d__adI60_1__W4_0*x92 - _d__adI60_2__W4_0*x93
-    x225 = -_d__nab60_0__W4_0
-    del _d__nab60_0__W4_0
-    _d__Ib60_1__W4_1 = I_11
-    _d__Ib60_2__W4_1 = I_12
-    _d__adI60_0__W4_1 = -W0_1*_d__Ib60_2__W4_1 + W0_2*_d__Ib60_1__W4_1 - _Ib0_2
-    _d__adI60_1__W4_1 = W0_0*_d__Ib60_2__W4_1
-    del _d__Ib60_2__W4_1
-    _d__adI60_2__W4_1 = -W0_0*_d__Ib60_1__W4_1
-    del _d__Ib60_1__W4_1
-    _d__nab60_0__W4_1 = -_d__adI60_0__W4_1*x91 - _d__adI60_1__W4_1*x92 - _d__adI60_2__W4_1*x93
-    x226 = -_d__nab60_0__W4_1
-    del _d__nab60_0__W4_1
-    _d__Ib60_1__W4_2 = I_12
-    _d__Ib60_2__W4_2 = I_22
-    _d__adI60_0__W4_2 = -W0_1*_d__Ib60_2__W4_2 + W0_2*_d__Ib60_1__W4_2 + _Ib0_1
-    _d__adI60_1__W4_2 = W0_0*_d__Ib60_2__W4_2
-    del _d__Ib60_2__W4_2
-    _d__adI60_2__W4_2 = -W0_0*_d__Ib60_1__W4_2
-    del _d__Ib60_1__W4_2
-    _d__nab60_0__W4_2 = -_d__adI60_0__W4_2*x91 - _d__adI60_1__W4_2*x92 - _d__adI60_2__W4_2*x93
-    x227 = -_d__nab60_0__W4_2
-    del _d__nab60_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*_d__nab0_2__W0_0 + W0_2*_d__nab0_0__W0_0 - _nab0_2
-    del _nab0_2, _d__nab0_2__W0_0
-    _d__nab5_1__W0_0 = -_d__adI5_0__W0_0*x92 - _d__adI5_1__W0_0*x94 - _d__adI5_2__W0_0*x95 + (0.5)*_d__br7_1__W0_0
-    del _d__br7_1__W0_0
-    _d__br14_1__W0_0 = -W3_0*_d__nab9_2__W0_0 + W3_2*_d__nab9_0__W0_0
-    _d__nab12_1__W0_0 = -_d__adI12_0__W0_0*x92 - _d__adI12_1__W0_0*x94 - _d__adI12_2__W0_0*x95 + (0.5)*_d__br14_1__W0_0
-    del _d__br14_1__W0_0
-    _d__br19_1__W0_0 = W0_0*_d__br16_2__W0_0 + _br16_2
-    del _br16_2, _d__br16_2__W0_0
-    _d__nab17_1__W0_0 = -_d__adI17_0__W0_0*x92 - _d__adI17_1__W0_0*x94 - _d__adI17_2__W0_0*x95 + (0.5)*_d__br19_1__W0_0
-    del _d__br19_1__W0_0
-    _d__br28_1__W0_0 = -W1_0*_d__nab21_2__W0_0 + W1_2*_d__nab21_0__W0_0
-    del _d__nab21_2__W0_0
-    _d__nab25_1__W0_0 = -_d__adI25_0__W0_0*x92 - _d__adI25_1__W0_0*x94 - _d__adI25_2__W0_0*x95 + (0.5)*_d__br28_1__W0_0
-    del _d__br28_1__W0_0
-    _d__br35_1__W0_0 = -W2_0*_d__nab30_2__W0_0 + W2_2*_d__nab30_0__W0_0
-    _d__nab33_1__W0_0 = -_d__adI33_0__W0_0*x92 - _d__adI33_1__W0_0*x94 - _d__adI33_2__W0_0*x95 + (0.5)*_d__br35_1__W0_0
-    del _d__br35_1__W0_0
-    _d__br40_1__W0_0 = _br37_2
-    del _br37_2
-    _d__nab38_1__W0_0 = -_d__adI38_0__W0_0*x92 - _d__adI38_1__W0_0*x94 - _d__adI38_2__W0_0*x95 + (0.5)*_d__br40_1__W0_0
-    del _d__br40_1__W0_0
-    _d__br43_1__W0_0 = -W0_0*_d__nab30_2__W0_0 + W0_2*_d__nab30_0__W0_0 - _nab30_2
-    del _d__nab30_2__W0_0
-    _d__nab42_1__W0_0 = -_d__adI42_0__W0_0*x92 - _d__adI42_1__W0_0*x94 - _d__adI42_2__W0_0*x95 + (0.5)*_d__br43_1__W0_0
-    del _d__br43_1__W0_0
-    _d__br46_1__W0_0 = -W1_0*_d__nab9_2__W0_0 + W1_2*_d__nab9_0__W0_0
-    del _d__nab9_2__W0_0
-    _d__nab45_1__W0_0 = -_d__adI45_0__W0_0*x92 - _d__adI45_1__W0_0*x94 - _d__adI45_2__W0_0*x95 + (0.5)*_d__br46_1__W0_0
-    del _d__br46_1__W0_0
-    _d__br51_1__W0_0 = W0_0*_d__br48_2__W0_0 + _br48_2
-    del _br48_2, _d__br48_2__W0_0
-    _d__nab49_1__W0_0 = -_d__adI49_0__W0_0*x92 - _d__adI49_1__W0_0*x94 - _d__adI49_2__W0_0*x95 + (0.5)*_d__br51_1__W0_0
-    del _d__br51_1__W0_0
-    _d__top_1__W0_0 = -_d__nab12_1__W0_0 - _d__nab17_1__W0_0 - _d__nab25_1__W0_0 + _d__nab33_1__W0_0 + _d__nab38_1__W0_0 - _d__nab42_1__W0_0*x66 + _d__nab45_1__W0_0*x66 + _d__nab49_1__W0_0*x66 + _d__nab5_1__W0_0
-    del _d__nab5_1__W0_0, _d__nab12_1__W0_0, _d__nab17_1__W0_0, _d__nab25_1__W0_0, _d__nab33_1__W0_0, _d__nab38_1__W0_0, _d__nab42_1__W0_0, _d__nab45_1__W0_0, _d__nab49_1__W0_0
-    _d__br62_1__W0_0 = -W4_2
-    _d__nab60_1__W0_0 = -_d__adI60_0__W0_0*x92 - _d__adI60_1__W0_0*x94 - _d__adI60_2__W0_0*x95 + (0.5)*_d__br62_1__W0_0
-    del _d__br62_1__W0_0
-    x228 = -_d__nab60_1__W0_0 + _d__top_1__W0_0
-    del _d__top_1__W0_0, _d__nab60_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*_d__nab0_2__W0_1 + W0_2*_d__nab0_0__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab5_1__W0_1 = -_d__adI5_0__W0_1*x92 - _d__adI5_1__W0_1*x94 - _d__adI5_2__W0_1*x95 + (0.5)*_d__br7_1__W0_1
-    del _d__br7_1__W0_1
-    _d__br14_1__W0_1 = -W3_0*_d__nab9_2__W0_1 + W3_2*_d__nab9_0__W0_1
-    _d__nab12_1__W0_1 = -_d__adI12_0__W0_1*x92 - _d__adI12_1__W0_1*x94 - _d__adI12_2__W0_1*x95 + (0.5)*_d__br14_1__W0_1
-    del _d__br14_1__W0_1
-    _d__br19_1__W0_1 = W0_0*_d__br16_2__W0_1
-    del _d__br16_2__W0_1
-    _d__nab17_1__W0_1 = -_d__adI17_0__W0_1*x92 - _d__adI17_1__W0_1*x94 - _d__adI17_2__W0_1*x95 + (0.5)*_d__br19_1__W0_1
-    del _d__br19_1__W0_1
-    _d__br28_1__W0_1 = -W1_0*_d__nab21_2__W0_1 + W1_2*_d__nab21_0__W0_1
-    del _d__nab21_2__W0_1
-    _d__nab25_1__W0_1 = -_d__adI25_0__W0_1*x92 - _d__adI25_1__W0_1*x94 - _d__adI25_2__W0_1*x95 + (0.5)*_d__br28_1__W0_1
-    del _d__br28_1__W0_1
-    _d__br35_1__W0_1 = -W2_0*_d__nab30_2__W0_1 + W2_2*_d__nab30_0__W0_1
-    _d__nab33_1__W0_1 = -_d__adI33_0__W0_1*x92 - _d__adI33_1__W0_1*x94 - _d__adI33_2__W0_1*x95 + (0.5)*_d__br35_1__W0_1
-    del _d__br35_1__W0_1
-    _d__nab38_1__W0_1 = -_d__adI38_0__W0_1*x92 - _d__adI38_1__W0_1*x94 - _d__adI38_2__W0_1*x95
-    _d__br43_1__W0_1 = -W0_0*_d__nab30_2__W0_1 + W0_2*_d__nab30_0__W0_1
-    del _d__nab30_2__W0_1
-    _d__nab42_1__W0_1 = -_d__adI42_0__W0_1*x92 - _d__adI42_1__W0_1*x94 - _d__adI42_2__W0_1*x95 + (0.5)*_d__br43_1__W0_1
-    del _d__br43_1__W0_1
-    _d__br46_1__W0_1 = -W1_0*_d__nab9_2__W0_1 + W1_2*_d__nab9_0__W0_1
-    del _d__nab9_2__W0_1
-    _d__nab45_1__W0_1 = -_d__adI45_0__W0_1*x92 - _d__adI45_1__W0_1*x94 - _d__adI45_2__W0_1*x95 + (0.5)*_d__br46_1__W0_1
-    del _d__br46_1__W0_1
-    _d__br51_1__W0_1 = W0_0*_d__br48_2__W0_1
-    del _d__br48_2__W0_1
-    _d__nab49_1__W0_1 = -_d__adI49_0__W0_1*x92 - _d__adI49_1__W0_1*x94 - _d__adI49_2__W0_1*x95 + (0.5)*_d__br51_1__W0_1
-    del _d__br51_1__W0_1
-    _d__top_1__W0_1 = -_d__nab12_1__W0_1 - _d__nab17_1__W0_1 - _d__nab25_1__W0_1 + _d__nab33_1__W0_1 + _d__nab38_1__W0_1 - _d__nab42_1__W0_1*x66 + _d__nab45_1__W0_1*x66 + _d__nab49_1__W0_1*x66 + _d__nab5_1__W0_1
-    del _d__nab5_1__W0_1, _d__nab12_1__W0_1, _d__nab17_1__W0_1, _d__nab25_1__W0_1, _d__nab33_1__W0_1, _d__nab38_1__W0_1, _d__nab42_1__W0_1, _d__nab45_1__W0_1, _d__nab49_1__W0_1
-    _d__nab60_1__W0_1 = -_d__adI60_0__W0_1*x92 - _d__adI60_1__W0_1*x94 - _d__adI60_2__W0_1*x95
-    x229 = -_d__nab60_1__W0_1 + _d__top_1__W0_1
-    del _d__top_1__W0_1, _d__nab60_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*_d__nab0_2__W0_2 + W0_2*_d__nab0_0__W0_2 + _nab0_0
-    del _d__nab0_2__W0_2
-    _d__nab5_1__W0_2 = -_d__adI5_0__W0_2*x92 - _d__adI5_1__W0_2*x94 - _d__adI5_2__W0_2*x95 + (0.5)*_d__br7_1__W0_2
-    del _d__br7_1__W0_2
-    _d__br14_1__W0_2 = -W3_0*_d__nab9_2__W0_2 + W3_2*_d__nab9_0__W0_2
-    _d__nab12_1__W0_2 = -_d__adI12_0__W0_2*x92 - _d__adI12_1__W0_2*x94 - _d__adI12_2__W0_2*x95 + (0.5)*_d__br14_1__W0_2
-    del _d__br14_1__W0_2
-    _d__br19_1__W0_2 = -_br16_0
-    _d__nab17_1__W0_2 = -_d__adI17_0__W0_2*x92 - _d__adI17_1__W0_2*x94 - _d__adI17_2__W0_2*x95 + (0.5)*_d__br19_1__W0_2
-    del _d__br19_1__W0_2
-    _d__br28_1__W0_2 = -W1_0*_d__nab21_2__W0_2 + W1_2*_d__nab21_0__W0_2
-    del _d__nab21_2__W0_2
-    _d__nab25_1__W0_2 = -_d__adI25_0__W0_2*x92 - _d__adI25_1__W0_2*x94 - _d__adI25_2__W0_2*x95 + (0.5)*_d__br28_1__W0_2
-    del _d__br28_1__W0_2
-    _d__br35_1__W0_2 = -W2_0*_d__nab30_2__W0_2 + W2_2*_d__nab30_0__W0_2
-    _d__nab33_1__W0_2 = -_d__adI33_0__W0_2*x92 - _d__adI33_1__W0_2*x94 - _d__adI33_2__W0_2*x95 + (0.5)*_d__br35_1__W0_2
-    del _d__br35_1__W0_2
-    _d__br40_1__W0_2 = -_br37_0
-    _d__nab38_1__W0_2 = -_d__adI38_0__W0_2*x92 - _d__adI38_1__W0_2*x94 - _d__adI38_2__W0_2*x95 + (0.5)*_d__br40_1__W0_2
-    del _d__br40_1__W0_2
-    _d__br43_1__W0_2 = -W0_0*_d__nab30_2__W0_2 + W0_2*_d__nab30_0__W0_2 + _nab30_0
-    del _d__nab30_2__W0_2
-    _d__nab42_1__W0_2 = -_d__adI42_0__W0_2*x92 - _d__adI42_1__W0_2*x94 - _d__adI42_2__W0_2*x95 + (0.5)*_d__br43_1__W0_2
-    del _d__br43_1__W0_2
-    _d__br46_1__W0_2 = -W1_0*_d__nab9_2__W0_2 + W1_2*_d__nab9_0__W0_2
-    del _d__nab9_2__W0_2
-    _d__nab45_1__W0_2 = -_d__adI45_0__W0_2*x92 - _d__adI45_1__W0_2*x94 - _d__adI45_2__W0_2*x95 + (0.5)*_d__br46_1__W0_2
-    del _d__br46_1__W0_2
-    _d__br51_1__W0_2 = -_br48_0
-    _d__nab49_1__W0_2 = -_d__adI49_0__W0_2*x92 - _d__adI49_1__W0_2*x94 - _d__adI49_2__W0_2*x95 + (0.5)*_d__br51_1__W0_2
-    del _d__br51_1__W0_2
-    _d__top_1__W0_2 = -_d__nab12_1__W0_2 - _d__nab17_1__W0_2 - _d__nab25_1__W0_2 + _d__nab33_1__W0_2 + _d__nab38_1__W0_2 - _d__nab42_1__W0_2*x66 + _d__nab45_1__W0_2*x66 + _d__nab49_1__W0_2*x66 + _d__nab5_1__W0_2
-    del _d__nab5_1__W0_2, _d__nab12_1__W0_2, _d__nab17_1__W0_2, _d__nab25_1__W0_2, _d__nab33_1__W0_2, _d__nab38_1__W0_2, _d__nab42_1__W0_2, _d__nab45_1__W0_2, _d__nab49_1__W0_2
-    _d__br62_1__W0_2 = W4_0
-    _d__nab60_1__W0_2 = -_d__adI60_0__W0_2*x92 - _d__adI60_1__W0_2*x94 - _d__adI60_2__W0_2*x95 + (0.5)*_d__br62_1__W0_2
-    del _d__br62_1__W0_2
-    x230 = -_d__nab60_1__W0_2 + _d__top_1__W0_2
-    del _d__top_1__W0_2, _d__nab60_1__W0_2
-    _d__br62_1__W4_0 = W0_2
-    _d__nab60_1__W4_0 = -_d__adI60_0__W4_0*x92 - _d__adI60_1__W4_0*x94 - _d__adI60_2__W4_0*x95 + (0.5)*_d__br62_1__W4_0
-    del _d__br62_1__W4_0
-    x231 = -_d__nab60_1__W4_0
-    del _d__nab60_1__W4_0
-    _d__nab60_1__W4_1 = -_d__adI60_0__W4_1*x92 - _d__adI60_1__W4_1*x94 - _d__adI60_2__W4_1*x95
-    x232 = -_d__nab60_1__W4_1
-    del _d__nab60_1__W4_1
-    _d__br62_1__W4_2 = x90
-    _d__nab60_1__W4_2 = -_d__adI60_0__W4_2*x92 - _d__adI60_1__W4_2*x94 - _d__adI60_2__W4_2*x95 + (0.5)*_d__br62_1__W4_2
-    del _d__br62_1__W4_2
-    x233 = -_d__nab60_1__W4_2
-    del _d__nab60_1__W4_2
-    _d__br7_2__W0_0 = W0_0*_d__nab0_1__W0_0 - W0_1*_d__nab0_0__W0_0 + _nab0_1
-    del _nab0_1, _d__nab0_1__W0_0, _d__nab0_0__W0_0
-    _d__nab5_2__W0_0 = -_d__adI5_0__W0_0*x93 - _d__adI5_1__W0_0*x95 - _d__adI5_2__W0_0*x96 + (0.5)*_d__br7_2__W0_0
-    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
-    _d__br14_2__W0_0 = W3_0*_d__nab9_1__W0_0 - W3_1*_d__nab9_0__W0_0
-    _d__nab12_2__W0_0 = -_d__adI12_0__W0_0*x93 - _d__adI12_1__W0_0*x95 - _d__adI12_2__W0_0*x96 + (0.5)*_d__br14_2__W0_0
-    del _d__adI12_0__W0_0, _d__adI12_1__W0_0, _d__adI12_2__W0_0, _d__br14_2__W0_0
-    _d__br19_2__W0_0 = -W0_0*_d__br16_1__W0_0 - _br16_1
-    del _br16_1, _d__br16_1__W0_0
-    _d__nab17_2__W0_0 = -_d__adI17_0__W0_0*x93 - _d__adI17_1__W0_0*x95 - _d__adI17_2__W0_0*x96 + (0.5)*_d__br19_2__W0_0
-    del _d__adI17_0__W0_0, _d__adI17_1__W0_0, _d__adI17_2__W0_0, _d__br19_2__W0_0
-    _d__br28_2__W0_0 = W1_0*_d__nab21_1__W0_0 - W1_1*_d__nab21_0__W0_0
-    del _d__nab21_1__W0_0, _d__nab21_0__W0_0
-    _d__nab25_2__W0_0 = -_d__adI25_0__W0_0*x93 - _d__adI25_1__W0_0*x95 - _d__adI25_2__W0_0*x96 + (0.5)*_d__br28_2__W0_0
-    del _d__adI25_0__W0_0, _d__adI25_1__W0_0, _d__adI25_2__W0_0, _d__br28_2__W0_0
-    _d__br35_2__W0_0 = W2_0*_d__nab30_1__W0_0 - W2_1*_d__nab30_0__W0_0
-    _d__nab33_2__W0_0 = -_d__adI33_0__W0_0*x93 - _d__adI33_1__W0_0*x95 - _d__adI33_2__W0_0*x96 + (0.5)*_d__br35_2__W0_0
-    del _d__adI33_0__W0_0, _d__adI33_1__W0_0, _d__adI33_2__W0_0, _d__br35_2__W0_0
-    _d__br40_2__W0_0 = -_br37_1
-    del _br37_1
-    _d__nab38_2__W0_0 = -_d__adI38_0__W0_0*x93 - _d__adI38_1__W0_0*x95 - _d__adI38_2__W0_0*x96 + (0.5)*_d__br40_2__W0_0
-    del _d__adI38_0__W0_0, _d__adI38_1__W0_0, _d__adI38_2__W0_0, _d__br40_2__W0_0
-    _d__br43_2__W0_0 = W0_0*_d__nab30_1__W0_0 - W0_1*_d__nab30_0__W0_0 + _nab30_1
-    del _d__nab30_1__W0_0, _d__nab30_0__W0_0
-    _d__nab42_2__W0_0 = -_d__adI42_0__W0_0*x93 - _d__adI42_1__W0_0*x95 - _d__adI42_2__W0_0*x96 + (0.5)*_d__br43_2__W0_0
-    del _d__adI42_0__W0_0, _d__adI42_1__W0_0, _d__adI42_2__W0_0, _d__br43_2__W0_0
-    _d__br46_2__W0_0 = W1_0*_d__nab9_1__W0_0 - W1_1*_d__nab9_0__W0_0
-    del _d__nab9_0__W0_0, _d__nab9_1__W0_0
-    _d__nab45_2__W0_0 = -_d__adI45_0__W0_0*x93 - _d__adI45_1__W0_0*x95 - _d__adI45_2__W0_0*x96 + (0.5)*_d__br46_2__W0_0
-    del _d__adI45_0__W0_0, _d__adI45_1__W0_0, _d__adI45_2__W0_0, _d__br46_2__W0_0
-    _d__br51_2__W0_0 = -W0_0*_d__br48_1__W0_0 - _br48_1
-    del _br48_1, _d__br48_1__W0_0
-    _d__nab49_2__W0_0 = -_d__adI49_0__W0_0*x93 - _d__adI49_1__W0_0*x95 - _d__adI49_2__W0_0*x96 + (0.5)*_d__br51_2__W0_0
-    del _d__adI49_0__W0_0, _d__adI49_1__W0_0, _d__adI49_2__W0_0, _d__br51_2__W0_0
-    _d__top_2__W0_0 = -_d__nab12_2__W0_0 - _d__nab17_2__W0_0 - _d__nab25_2__W0_0 + _d__nab33_2__W0_0 + _d__nab38_2__W0_0 - _d__nab42_2__W0_0*x66 + _d__nab45_2__W0_0*x66 + _d__nab49_2__W0_0*x66 + _d__nab5_2__W0_0
-    del _d__nab5_2__W0_0, _d__nab12_2__W0_0, _d__nab17_2__W0_0, _d__nab25_2__W0_0, _d__nab33_2__W0_0, _d__nab38_2__W0_0, _d__nab42_2__W0_0, _d__nab45_2__W0_0, _d__nab49_2__W0_0
-    _d__br62_2__W0_0 = W4_1
-    _d__nab60_2__W0_0 = -_d__adI60_0__W0_0*x93 - _d__adI60_1__W0_0*x95 - _d__adI60_2__W0_0*x96 + (0.5)*_d__br62_2__W0_0
-    del _d__adI60_0__W0_0, _d__adI60_1__W0_0, _d__adI60_2__W0_0, _d__br62_2__W0_0
-    x234 = -_d__nab60_2__W0_0 + _d__top_2__W0_0
-    del _d__top_2__W0_0, _d__nab60_2__W0_0
-    _d__br7_2__W0_1 = W0_0*_d__nab0_1__W0_1 - W0_1*_d__nab0_0__W0_1 - _nab0_0
-    del _nab0_0, _d__nab0_1__W0_1, _d__nab0_0__W0_1
-    _d__nab5_2__W0_1 = -_d__adI5_0__W0_1*x93 - _d__adI5_1__W0_1*x95 - _d__adI5_2__W0_1*x96 + (0.5)*_d__br7_2__W0_1
-    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
-    _d__br14_2__W0_1 = W3_0*_d__nab9_1__W0_1 - W3_1*_d__nab9_0__W0_1
-    _d__nab12_2__W0_1 = -_d__adI12_0__W0_1*x93 - _d__adI12_1__W0_1*x95 - _d__adI12_2__W0_1*x96 + (0.5)*_d__br14_2__W0_1
-    del _d__adI12_0__W0_1, _d__adI12_1__W0_1, _d__adI12_2__W0_1, _d__br14_2__W0_1
-    _d__br19_2__W0_1 = _br16_0
-    del _br16_0
-    _d__nab17_2__W0_1 = -_d__adI17_0__W0_1*x93 - _d__adI17_1__W0_1*x95 - _d__adI17_2__W0_1*x96 + (0.5)*_d__br19_2__W0_1
-    del _d__adI17_0__W0_1, _d__adI17_1__W0_1, _d__adI17_2__W0_1, _d__br19_2__W0_1
-    _d__br28_2__W0_1 = W1_0*_d__nab21_1__W0_1 - W1_1*_d__nab21_0__W0_1
-    del _d__nab21_1__W0_1, _d__nab21_0__W0_1
-    _d__nab25_2__W0_1 = -_d__adI25_0__W0_1*x93 - _d__adI25_1__W0_1*x95 - _d__adI25_2__W0_1*x96 + (0.5)*_d__br28_2__W0_1
-    del _d__adI25_0__W0_1, _d__adI25_1__W0_1, _d__adI25_2__W0_1, _d__br28_2__W0_1
-    _d__br35_2__W0_1 = W2_0*_d__nab30_1__W0_1 - W2_1*_d__nab30_0__W0_1
-    _d__nab33_2__W0_1 = -_d__adI33_0__W0_1*x93 - _d__adI33_1__W0_1*x95 - _d__adI33_2__W0_1*x96 + (0.5)*_d__br35_2__W0_1
-    del _d__adI33_0__W0_1, _d__adI33_1__W0_1, _d__adI33_2__W0_1, _d__br35_2__W0_1
-    _d__br40_2__W0_1 = _br37_0
-    del _br37_0
-    _d__nab38_2__W0_1 = -_d__adI38_0__W0_1*x93 - _d__adI38_1__W0_1*x95 - _d__adI38_2__W0_1*x96 + (0.5)*_d__br40_2__W0_1
-    del _d__adI38_0__W0_1, _d__adI38_1__W0_1, _d__adI38_2__W0_1, _d__br40_2__W0_1
-    _d__br43_2__W0_1 = W0_0*_d__nab30_1__W0_1 - W0_1*_d__nab30_0__W0_1 - _nab30_0
-    del _d__nab30_1__W0_1, _d__nab30_0__W0_1
-    _d__nab42_2__W0_1 = -_d__adI42_0__W0_1*x93 - _d__adI42_1__W0_1*x95 - _d__adI42_2__W0_1*x96 + (0.5)*_d__br43_2__W0_1
-    del _d__adI42_0__W0_1, _d__adI42_1__W0_1, _d__adI42_2__W0_1, _d__br43_2__W0_1
-    _d__br46_2__W0_1 = W1_0*_d__nab9_1__W0_1 - W1_1*_d__nab9_0__W0_1
-    del _d__nab9_0__W0_1, _d__nab9_1__W0_1
-    _d__nab45_2__W0_1 = -_d__adI45_0__W0_1*x93 - _d__adI45_1__W0_1*x95 - _d__adI45_2__W0_1*x96 + (0.5)*_d__br46_2__W0_1
-    del _d__adI45_0__W0_1, _d__adI45_1__W0_1, _d__adI45_2__W0_1, _d__br46_2__W0_1
-    _d__br51_2__W0_1 = _br48_0
-    del _br48_0
-    _d__nab49_2__W0_1 = -_d__adI49_0__W0_1*x93 - _d__adI49_1__W0_1*x95 - _d__adI49_2__W0_1*x96 + (0.5)*_d__br51_2__W0_1
-    del _d__adI49_0__W0_1, _d__adI49_1__W0_1, _d__adI49_2__W0_1, _d__br51_2__W0_1
-    _d__top_2__W0_1 = -_d__nab12_2__W0_1 - _d__nab17_2__W0_1 - _d__nab25_2__W0_1 + _d__nab33_2__W0_1 + _d__nab38_2__W0_1 - _d__nab42_2__W0_1*x66 + _d__nab45_2__W0_1*x66 + _d__nab49_2__W0_1*x66 + _d__nab5_2__W0_1
-    del _d__nab5_2__W0_1, _d__nab12_2__W0_1, _d__nab17_2__W0_1, _d__nab25_2__W0_1, _d__nab33_2__W0_1, _d__nab38_2__W0_1, _d__nab42_2__W0_1, _d__nab45_2__W0_1, _d__nab49_2__W0_1
-    _d__br62_2__W0_1 = -W4_0
-    _d__nab60_2__W0_1 = -_d__adI60_0__W0_1*x93 - _d__adI60_1__W0_1*x95 - _d__adI60_2__W0_1*x96 + (0.5)*_d__br62_2__W0_1
-    del _d__adI60_0__W0_1, _d__adI60_1__W0_1, _d__adI60_2__W0_1, _d__br62_2__W0_1
-    x235 = -_d__nab60_2__W0_1 + _d__top_2__W0_1
-    del _d__top_2__W0_1, _d__nab60_2__W0_1
-    _d__br7_2__W0_2 = W0_0*_d__nab0_1__W0_2 - W0_1*_d__nab0_0__W0_2
-    del _d__nab0_1__W0_2, _d__nab0_0__W0_2
-    _d__nab5_2__W0_2 = -_d__adI5_0__W0_2*x93 - _d__adI5_1__W0_2*x95 - _d__adI5_2__W0_2*x96 + (0.5)*_d__br7_2__W0_2
-    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
-    _d__br14_2__W0_2 = W3_0*_d__nab9_1__W0_2 - W3_1*_d__nab9_0__W0_2
-    _d__nab12_2__W0_2 = -_d__adI12_0__W0_2*x93 - _d__adI12_1__W0_2*x95 - _d__adI12_2__W0_2*x96 + (0.5)*_d__br14_2__W0_2
-    del _d__adI12_0__W0_2, _d__adI12_1__W0_2, _d__adI12_2__W0_2, _d__br14_2__W0_2
-    _d__br19_2__W0_2 = -W0_0*_d__br16_1__W0_2
-    del _d__br16_1__W0_2
-    _d__nab17_2__W0_2 = -_d__adI17_0__W0_2*x93 - _d__adI17_1__W0_2*x95 - _d__adI17_2__W0_2*x96 + (0.5)*_d__br19_2__W0_2
-    del _d__adI17_0__W0_2, _d__adI17_1__W0_2, _d__adI17_2__W0_2, _d__br19_2__W0_2
-    _d__br28_2__W0_2 = W1_0*_d__nab21_1__W0_2 - W1_1*_d__nab21_0__W0_2
-    del _d__nab21_1__W0_2, _d__nab21_0__W0_2
-    _d__nab25_2__W0_2 = -_d__adI25_0__W0_2*x93 - _d__adI25_1__W0_2*x95 - _d__adI25_2__W0_2*x96 + (0.5)*_d__br28_2__W0_2
-    del _d__adI25_0__W0_2, _d__adI25_1__W0_2, _d__adI25_2__W0_2, _d__br28_2__W0_2
-    _d__br35_2__W0_2 = W2_0*_d__nab30_1__W0_2 - W2_1*_d__nab30_0__W0_2
-    _d__nab33_2__W0_2 = -_d__adI33_0__W0_2*x93 - _d__adI33_1__W0_2*x95 - _d__adI33_2__W0_2*x96 + (0.5)*_d__br35_2__W0_2
-    del _d__adI33_0__W0_2, _d__adI33_1__W0_2, _d__adI33_2__W0_2, _d__br35_2__W0_2
-    _d__nab38_2__W0_2 = -_d__adI38_0__W0_2*x93 - _d__adI38_1__W0_2*x95 - _d__adI38_2__W0_2*x96
-    del _d__adI38_0__W0_2, _d__adI38_1__W0_2, _d__adI38_2__W0_2
-    _d__br43_2__W0_2 = W0_0*_d__nab30_1__W0_2 - W0_1*_d__nab30_0__W0_2
-    del _d__nab30_1__W0_2, _d__nab30_0__W0_2
-    _d__nab42_2__W0_2 = -_d__adI42_0__W0_2*x93 - _d__adI42_1__W0_2*x95 - _d__adI42_2__W0_2*x96 + (0.5)*_d__br43_2__W0_2
-    del _d__adI42_0__W0_2, _d__adI42_1__W0_2, _d__adI42_2__W0_2, _d__br43_2__W0_2
-    _d__br46_2__W0_2 = W1_0*_d__nab9_1__W0_2 - W1_1*_d__nab9_0__W0_2
-    del _d__nab9_0__W0_2, _d__nab9_1__W0_2
-    _d__nab45_2__W0_2 = -_d__adI45_0__W0_2*x93 - _d__adI45_1__W0_2*x95 - _d__adI45_2__W0_2*x96 + (0.5)*_d__br46_2__W0_2
-    del _d__adI45_0__W0_2, _d__adI45_1__W0_2, _d__adI45_2__W0_2, _d__br46_2__W0_2
-    _d__br51_2__W0_2 = -W0_0*_d__br48_1__W0_2
-    del _d__br48_1__W0_2
-    _d__nab49_2__W0_2 = -_d__adI49_0__W0_2*x93 - _d__adI49_1__W0_2*x95 - _d__adI49_2__W0_2*x96 + (0.5)*_d__br51_2__W0_2
-    del _d__adI49_0__W0_2, _d__adI49_1__W0_2, _d__adI49_2__W0_2, _d__br51_2__W0_2
-    _d__top_2__W0_2 = -_d__nab12_2__W0_2 - _d__nab17_2__W0_2 - _d__nab25_2__W0_2 + _d__nab33_2__W0_2 + _d__nab38_2__W0_2 - _d__nab42_2__W0_2*x66 + _d__nab45_2__W0_2*x66 + _d__nab49_2__W0_2*x66 + _d__nab5_2__W0_2
-    del _d__nab5_2__W0_2, _d__nab12_2__W0_2, _d__nab17_2__W0_2, _d__nab25_2__W0_2, _d__nab33_2__W0_2, _d__nab38_2__W0_2, _d__nab42_2__W0_2, _d__nab45_2__W0_2, _d__nab49_2__W0_2
-    _d__nab60_2__W0_2 = -_d__adI60_0__W0_2*x93 - _d__adI60_1__W0_2*x95 - _d__adI60_2__W0_2*x96
-    del _d__adI60_0__W0_2, _d__adI60_1__W0_2, _d__adI60_2__W0_2
-    x236 = -_d__nab60_2__W0_2 + _d__top_2__W0_2
-    del _d__top_2__W0_2, _d__nab60_2__W0_2
-    _d__br62_2__W4_0 = x101
-    del x101
-    _d__nab60_2__W4_0 = -_d__adI60_0__W4_0*x93 - _d__adI60_1__W4_0*x95 - _d__adI60_2__W4_0*x96 + (0.5)*_d__br62_2__W4_0
-    del _d__adI60_0__W4_0, _d__adI60_1__W4_0, _d__adI60_2__W4_0, _d__br62_2__W4_0
-    x237 = -_d__nab60_2__W4_0
-    del _d__nab60_2__W4_0
-    _d__br62_2__W4_1 = W0_0
-    _d__nab60_2__W4_1 = -_d__adI60_0__W4_1*x93 - _d__adI60_1__W4_1*x95 - _d__adI60_2__W4_1*x96 + (0.5)*_d__br62_2__W4_1
-    del _d__adI60_0__W4_1, _d__adI60_1__W4_1, _d__adI60_2__W4_1, _d__br62_2__W4_1
-    x238 = -_d__nab60_2__W4_1
-    del _d__nab60_2__W4_1
-    _d__nab60_2__W4_2 = -_d__adI60_0__W4_2*x93 - _d__adI60_1__W4_2*x95 - _d__adI60_2__W4_2*x96
-    del _d__adI60_0__W4_2, _d__adI60_1__W4_2, _d__adI60_2__W4_2
-    x239 = -_d__nab60_2__W4_2
-    del _d__nab60_2__W4_2
-    _d__adI0_0__W3_0 = x73
-    del x73
-    _d__adI0_0__W3_1 = x74
-    del x74
-    _d__adI0_0__W3_2 = x75
+    x79 = I_11*W0_2 - _Ib0_2 - x3
+    x80 = I_22*W0_1
+    x81 = _Ib0_1 + x1 - x80
+    del x1
+    x82 = I_12*W3_0
+    x83 = I_22*W3_0
+    x84 = _Ib0_2 + x2
+    del x2
+    x85 = I_12*W0_0
+    x86 = I_22*W0_0
+    x87 = -x82
+    x88 = -_Ib0_1 - x0
+    del x0
+    x89 = -I_11*W0_0
+    x90 = -x85
+    x91 = -W3_0
+    x92 = -W0_2
+    x93 = -W0_0
+    _d__br3_1__W0_2 = x91
+    x94 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x92
+    x95 = -_d__br3_1__W3_0
+    _d__br3_2__W0_0 = -W3_1
+    x96 = -_d__br3_2__W0_0
+    x97 = -W0_1
+    _d__br3_2__W3_1 = x93
+    x98 = -_d__br3_2__W3_1
+    _d__adI0_0__W0_0 = -I_02*W3_1 + x75
     del x75
-    _d__adI0_1__W3_0 = x79
-    del x79
-    _d__adI0_1__W3_1 = x80
-    del x80
-    _d__adI0_1__W3_2 = x81
-    del x81
-    _d__adI0_2__W3_0 = x85
-    del x85
-    _d__adI0_2__W3_1 = x86
-    del x86
-    _d__adI0_2__W3_2 = x87
-    del x87
-    _d__br3_1__W3_0 = x89
-    _d__br3_1__W3_2 = W0_0
-    _d__br3_2__W3_0 = W0_1
-    _d__br3_2__W3_1 = x90
-    _d__nab0_0__W3_0 = -_d__adI0_0__W3_0*x91 - _d__adI0_1__W3_0*x92 - _d__adI0_2__W3_0*x93
-    _d__nab0_0__W3_1 = -_d__adI0_0__W3_1*x91 - _d__adI0_1__W3_1*x92 - _d__adI0_2__W3_1*x93
-    _d__nab0_0__W3_2 = -_d__adI0_0__W3_2*x91 - _d__adI0_1__W3_2*x92 - _d__adI0_2__W3_2*x93
-    _d__nab0_1__W3_0 = -_d__adI0_0__W3_0*x92 - _d__adI0_1__W3_0*x94 - _d__adI0_2__W3_0*x95 + (0.5)*_d__br3_1__W3_0
-    del _d__br3_1__W3_0
-    _d__nab0_1__W3_1 = -_d__adI0_0__W3_1*x92 - _d__adI0_1__W3_1*x94 - _d__adI0_2__W3_1*x95
-    _d__nab0_1__W3_2 = -_d__adI0_0__W3_2*x92 - _d__adI0_1__W3_2*x94 - _d__adI0_2__W3_2*x95 + (0.5)*_d__br3_1__W3_2
-    del _d__br3_1__W3_2
-    _d__nab0_2__W3_0 = -_d__adI0_0__W3_0*x93 - _d__adI0_1__W3_0*x95 - _d__adI0_2__W3_0*x96 + (0.5)*_d__br3_2__W3_0
-    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0, _d__br3_2__W3_0
-    _d__nab0_2__W3_1 = -_d__adI0_0__W3_1*x93 - _d__adI0_1__W3_1*x95 - _d__adI0_2__W3_1*x96 + (0.5)*_d__br3_2__W3_1
-    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1, _d__br3_2__W3_1
-    _d__nab0_2__W3_2 = -_d__adI0_0__W3_2*x93 - _d__adI0_1__W3_2*x95 - _d__adI0_2__W3_2*x96
+    _d__adI0_1__W0_0 = _Ib1_2 + x6
+    del x6
+    _d__adI0_2__W0_0 = -_Ib1_1 - x4
+    del x4
+    _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
+    x99 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 + W3_2
+    x100 = (0.5)*_d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x96
+    del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
+    x101 = (0.5)*_d__2nab4_2__W0_0
+    del _d__2nab4_2__W0_0
+    _d__adI0_0__W0_1 = -_Ib1_2 - x7 + x76
+    del x7
+    _d__adI0_1__W0_1 = x82
+    del x82
+    _d__adI0_2__W0_1 = -I_11*W3_0
+    _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
+    x102 = (0.5)*_d__2nab4_0__W0_1
+    _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
+    x103 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x91
+    del x91, _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x104 = (0.5)*_d__2nab4_2__W0_1
+    _d__adI0_0__W0_2 = -I_22*W3_1 + _Ib1_1 + x5
+    _d__adI0_1__W0_2 = x83
+    _d__adI0_2__W0_2 = x87
+    _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
+    x105 = (0.5)*_d__2nab4_0__W0_2
+    del _d__2nab4_0__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x94
+    x106 = (0.5)*_d__2nab4_1__W0_2
+    del _d__2nab4_1__W0_2
+    _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
+    del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
+    x107 = (0.5)*_d__2nab4_2__W0_2
+    del _d__2nab4_2__W0_2
+    _d__adI0_0__W3_0 = x78
+    _d__adI0_1__W3_0 = x84
+    _d__adI0_2__W3_0 = x88
+    _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
+    x108 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x95
+    x109 = (0.5)*_d__2nab4_1__W3_0
+    del _d__2nab4_1__W3_0
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x97
+    del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
+    x110 = (0.5)*_d__2nab4_2__W3_0
+    _d__adI0_0__W3_1 = x79
+    _d__adI0_1__W3_1 = x85
+    _d__adI0_2__W3_1 = x89
+    _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
+    x111 = (0.5)*_d__2nab4_0__W3_1
+    _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
+    x112 = (0.5)*_d__2nab4_1__W3_1
+    del _d__2nab4_1__W3_1
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x98
+    del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
+    x113 = (0.5)*_d__2nab4_2__W3_1
+    _d__adI0_0__W3_2 = x81
+    _d__adI0_1__W3_2 = x86
+    _d__adI0_2__W3_2 = x90
+    _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
+    x114 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x93
+    x115 = (0.5)*_d__2nab4_1__W3_2
+    _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    _d__Ib5_1__W3_0 = I_01*_d__nab0_0__W3_0 + I_11*_d__nab0_1__W3_0 + I_12*_d__nab0_2__W3_0
-    _d__Ib5_1__W3_1 = I_01*_d__nab0_0__W3_1 + I_11*_d__nab0_1__W3_1 + I_12*_d__nab0_2__W3_1
-    _d__Ib5_1__W3_2 = I_01*_d__nab0_0__W3_2 + I_11*_d__nab0_1__W3_2 + I_12*_d__nab0_2__W3_2
-    _d__Ib5_2__W3_0 = I_02*_d__nab0_0__W3_0 + I_12*_d__nab0_1__W3_0 + I_22*_d__nab0_2__W3_0
-    _d__Ib5_2__W3_1 = I_02*_d__nab0_0__W3_1 + I_12*_d__nab0_1__W3_1 + I_22*_d__nab0_2__W3_1
-    _d__Ib5_2__W3_2 = I_02*_d__nab0_0__W3_2 + I_12*_d__nab0_1__W3_2 + I_22*_d__nab0_2__W3_2
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + _Ib0_1*_d__nab0_2__W3_0 - _Ib0_2*_d__nab0_1__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + _Ib0_1*_d__nab0_2__W3_1 - _Ib0_2*_d__nab0_1__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + _Ib0_1*_d__nab0_2__W3_2 - _Ib0_2*_d__nab0_1__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*_d__nab0_0__W3_0
-    del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*_d__nab0_0__W3_1
-    del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*_d__nab0_0__W3_2
-    del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*_d__nab0_0__W3_0
-    del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*_d__nab0_0__W3_1
-    del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*_d__nab0_0__W3_2
-    del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*_d__nab0_2__W3_0 + W0_2*_d__nab0_0__W3_0
-    del _d__nab0_2__W3_0
-    _d__br7_1__W3_1 = -W0_0*_d__nab0_2__W3_1 + W0_2*_d__nab0_0__W3_1
-    del _d__nab0_2__W3_1
-    _d__br7_1__W3_2 = -W0_0*_d__nab0_2__W3_2 + W0_2*_d__nab0_0__W3_2
-    del _d__nab0_2__W3_2
-    _d__br7_2__W3_0 = W0_0*_d__nab0_1__W3_0 - W0_1*_d__nab0_0__W3_0
-    del _d__nab0_0__W3_0, _d__nab0_1__W3_0
-    _d__br7_2__W3_1 = W0_0*_d__nab0_1__W3_1 - W0_1*_d__nab0_0__W3_1
-    del _d__nab0_0__W3_1, _d__nab0_1__W3_1
-    _d__br7_2__W3_2 = W0_0*_d__nab0_1__W3_2 - W0_1*_d__nab0_0__W3_2
-    del _d__nab0_0__W3_2, _d__nab0_1__W3_2
-    _d__nab5_0__W3_0 = -_d__adI5_0__W3_0*x91 - _d__adI5_1__W3_0*x92 - _d__adI5_2__W3_0*x93
-    _d__nab5_0__W3_1 = -_d__adI5_0__W3_1*x91 - _d__adI5_1__W3_1*x92 - _d__adI5_2__W3_1*x93
-    _d__nab5_0__W3_2 = -_d__adI5_0__W3_2*x91 - _d__adI5_1__W3_2*x92 - _d__adI5_2__W3_2*x93
-    _d__nab5_1__W3_0 = -_d__adI5_0__W3_0*x92 - _d__adI5_1__W3_0*x94 - _d__adI5_2__W3_0*x95 + (0.5)*_d__br7_1__W3_0
-    del _d__br7_1__W3_0
-    _d__nab5_1__W3_1 = -_d__adI5_0__W3_1*x92 - _d__adI5_1__W3_1*x94 - _d__adI5_2__W3_1*x95 + (0.5)*_d__br7_1__W3_1
-    del _d__br7_1__W3_1
-    _d__nab5_1__W3_2 = -_d__adI5_0__W3_2*x92 - _d__adI5_1__W3_2*x94 - _d__adI5_2__W3_2*x95 + (0.5)*_d__br7_1__W3_2
-    del _d__br7_1__W3_2
-    _d__nab5_2__W3_0 = -_d__adI5_0__W3_0*x93 - _d__adI5_1__W3_0*x95 - _d__adI5_2__W3_0*x96 + (0.5)*_d__br7_2__W3_0
-    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
-    _d__nab5_2__W3_1 = -_d__adI5_0__W3_1*x93 - _d__adI5_1__W3_1*x95 - _d__adI5_2__W3_1*x96 + (0.5)*_d__br7_2__W3_1
-    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
-    _d__nab5_2__W3_2 = -_d__adI5_0__W3_2*x93 - _d__adI5_1__W3_2*x95 - _d__adI5_2__W3_2*x96 + (0.5)*_d__br7_2__W3_2
-    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI12_0__W3_0 = _d__Ib1_1__W3_0*_nab9_2 - _d__Ib1_2__W3_0*_nab9_1
-    _d__adI12_0__W3_1 = -_Ib12_2 + _d__Ib1_1__W3_1*_nab9_2 - _d__Ib1_2__W3_1*_nab9_1
-    _d__adI12_0__W3_2 = _Ib12_1 + _d__Ib1_1__W3_2*_nab9_2 - _d__Ib1_2__W3_2*_nab9_1
-    _d__adI12_1__W3_0 = _Ib12_2 + _d__Ib1_2__W3_0*_nab9_0
-    del _d__Ib1_2__W3_0
-    _d__adI12_1__W3_1 = _d__Ib1_2__W3_1*_nab9_0
-    del _d__Ib1_2__W3_1
-    _d__adI12_1__W3_2 = _d__Ib1_2__W3_2*_nab9_0
-    del _d__Ib1_2__W3_2
-    _d__adI12_2__W3_0 = -_Ib12_1 - _d__Ib1_1__W3_0*_nab9_0
-    del _d__Ib1_1__W3_0
-    _d__adI12_2__W3_1 = -_d__Ib1_1__W3_1*_nab9_0
-    del _d__Ib1_1__W3_1
-    _d__adI12_2__W3_2 = -_d__Ib1_1__W3_2*_nab9_0
-    del _d__Ib1_1__W3_2
-    _d__br14_1__W3_0 = x99
-    _d__br14_1__W3_2 = _nab9_0
-    _d__br14_2__W3_0 = _nab9_1
-    _d__br14_2__W3_1 = x100
-    _d__nab12_0__W3_0 = -_d__adI12_0__W3_0*x91 - _d__adI12_1__W3_0*x92 - _d__adI12_2__W3_0*x93
-    _d__nab12_0__W3_1 = -_d__adI12_0__W3_1*x91 - _d__adI12_1__W3_1*x92 - _d__adI12_2__W3_1*x93
-    _d__nab12_0__W3_2 = -_d__adI12_0__W3_2*x91 - _d__adI12_1__W3_2*x92 - _d__adI12_2__W3_2*x93
-    _d__nab12_1__W3_0 = -_d__adI12_0__W3_0*x92 - _d__adI12_1__W3_0*x94 - _d__adI12_2__W3_0*x95 + (0.5)*_d__br14_1__W3_0
-    del _d__br14_1__W3_0
-    _d__nab12_1__W3_1 = -_d__adI12_0__W3_1*x92 - _d__adI12_1__W3_1*x94 - _d__adI12_2__W3_1*x95
-    _d__nab12_1__W3_2 = -_d__adI12_0__W3_2*x92 - _d__adI12_1__W3_2*x94 - _d__adI12_2__W3_2*x95 + (0.5)*_d__br14_1__W3_2
-    del _d__br14_1__W3_2
-    _d__nab12_2__W3_0 = -_d__adI12_0__W3_0*x93 - _d__adI12_1__W3_0*x95 - _d__adI12_2__W3_0*x96 + (0.5)*_d__br14_2__W3_0
-    del _d__adI12_0__W3_0, _d__adI12_1__W3_0, _d__adI12_2__W3_0, _d__br14_2__W3_0
-    _d__nab12_2__W3_1 = -_d__adI12_0__W3_1*x93 - _d__adI12_1__W3_1*x95 - _d__adI12_2__W3_1*x96 + (0.5)*_d__br14_2__W3_1
-    del _d__adI12_0__W3_1, _d__adI12_1__W3_1, _d__adI12_2__W3_1, _d__br14_2__W3_1
-    _d__nab12_2__W3_2 = -_d__adI12_0__W3_2*x93 - _d__adI12_1__W3_2*x95 - _d__adI12_2__W3_2*x96
-    del _d__adI12_0__W3_2, _d__adI12_1__W3_2, _d__adI12_2__W3_2
-    _d__Ib17_1__W3_0 = I_11*_d__br16_1__W3_0 + I_12*_d__br16_2__W3_0
-    _d__Ib17_1__W3_1 = I_12*_d__br16_2__W3_1
-    _d__Ib17_1__W3_2 = I_11*_d__br16_1__W3_2
-    _d__Ib17_2__W3_0 = I_12*_d__br16_1__W3_0 + I_22*_d__br16_2__W3_0
-    _d__Ib17_2__W3_1 = I_22*_d__br16_2__W3_1
-    _d__Ib17_2__W3_2 = I_12*_d__br16_1__W3_2
-    _d__adI17_0__W3_0 = -W0_1*_d__Ib17_2__W3_0 + W0_2*_d__Ib17_1__W3_0 + _Ib0_1*_d__br16_2__W3_0 - _Ib0_2*_d__br16_1__W3_0
-    _d__adI17_0__W3_1 = -W0_1*_d__Ib17_2__W3_1 + W0_2*_d__Ib17_1__W3_1 + _Ib0_1*_d__br16_2__W3_1
-    _d__adI17_0__W3_2 = -W0_1*_d__Ib17_2__W3_2 + W0_2*_d__Ib17_1__W3_2 - _Ib0_2*_d__br16_1__W3_2
-    _d__adI17_1__W3_0 = W0_0*_d__Ib17_2__W3_0
-    del _d__Ib17_2__W3_0
-    _d__adI17_1__W3_1 = W0_0*_d__Ib17_2__W3_1
-    del _d__Ib17_2__W3_1
-    _d__adI17_1__W3_2 = W0_0*_d__Ib17_2__W3_2
-    del _d__Ib17_2__W3_2
-    _d__adI17_2__W3_0 = -W0_0*_d__Ib17_1__W3_0
-    del _d__Ib17_1__W3_0
-    _d__adI17_2__W3_1 = -W0_0*_d__Ib17_1__W3_1
-    del _d__Ib17_1__W3_1
-    _d__adI17_2__W3_2 = -W0_0*_d__Ib17_1__W3_2
-    del _d__Ib17_1__W3_2
-    _d__br19_1__W3_0 = W0_0*_d__br16_2__W3_0
-    del _d__br16_2__W3_0
-    _d__br19_1__W3_1 = W0_0*_d__br16_2__W3_1
-    del _d__br16_2__W3_1
-    _d__br19_2__W3_0 = -W0_0*_d__br16_1__W3_0
-    del _d__br16_1__W3_0
-    _d__br19_2__W3_2 = -W0_0*_d__br16_1__W3_2
-    del _d__br16_1__W3_2
-    _d__nab17_0__W3_0 = -_d__adI17_0__W3_0*x91 - _d__adI17_1__W3_0*x92 - _d__adI17_2__W3_0*x93
-    _d__nab17_0__W3_1 = -_d__adI17_0__W3_1*x91 - _d__adI17_1__W3_1*x92 - _d__adI17_2__W3_1*x93
-    _d__nab17_0__W3_2 = -_d__adI17_0__W3_2*x91 - _d__adI17_1__W3_2*x92 - _d__adI17_2__W3_2*x93
-    _d__nab17_1__W3_0 = -_d__adI17_0__W3_0*x92 - _d__adI17_1__W3_0*x94 - _d__adI17_2__W3_0*x95 + (0.5)*_d__br19_1__W3_0
-    del _d__br19_1__W3_0
-    _d__nab17_1__W3_1 = -_d__adI17_0__W3_1*x92 - _d__adI17_1__W3_1*x94 - _d__adI17_2__W3_1*x95 + (0.5)*_d__br19_1__W3_1
-    del _d__br19_1__W3_1
-    _d__nab17_1__W3_2 = -_d__adI17_0__W3_2*x92 - _d__adI17_1__W3_2*x94 - _d__adI17_2__W3_2*x95
-    _d__nab17_2__W3_0 = -_d__adI17_0__W3_0*x93 - _d__adI17_1__W3_0*x95 - _d__adI17_2__W3_0*x96 + (0.5)*_d__br19_2__W3_0
-    del _d__adI17_0__W3_0, _d__adI17_1__W3_0, _d__adI17_2__W3_0, _d__br19_2__W3_0
-    _d__nab17_2__W3_1 = -_d__adI17_0__W3_1*x93 - _d__adI17_1__W3_1*x95 - _d__adI17_2__W3_1*x96
-    del _d__adI17_0__W3_1, _d__adI17_1__W3_1, _d__adI17_2__W3_1
-    _d__nab17_2__W3_2 = -_d__adI17_0__W3_2*x93 - _d__adI17_1__W3_2*x95 - _d__adI17_2__W3_2*x96 + (0.5)*_d__br19_2__W3_2
-    del _d__adI17_0__W3_2, _d__adI17_1__W3_2, _d__adI17_2__W3_2, _d__br19_2__W3_2
-    _d__adI21_0__W2_0 = x105
-    del x105
-    _d__adI21_0__W2_1 = x106
-    del x106
-    _d__adI21_0__W2_2 = x107
-    del x107
-    _d__adI21_1__W2_0 = x111
-    del x111
-    _d__adI21_1__W2_1 = x112
-    del x112
-    _d__adI21_1__W2_2 = x113
-    del x113
-    _d__adI21_2__W2_0 = x117
-    del x117
-    _d__adI21_2__W2_1 = x118
-    del x118
-    _d__adI21_2__W2_2 = x119
-    del x119
-    _d__br23_1__W2_0 = x89
-    _d__br23_1__W2_2 = W0_0
-    _d__br23_2__W2_0 = W0_1
-    _d__br23_2__W2_1 = x90
-    _d__nab21_0__W2_0 = -_d__adI21_0__W2_0*x91 - _d__adI21_1__W2_0*x92 - _d__adI21_2__W2_0*x93
-    _d__nab21_0__W2_1 = -_d__adI21_0__W2_1*x91 - _d__adI21_1__W2_1*x92 - _d__adI21_2__W2_1*x93
-    _d__nab21_0__W2_2 = -_d__adI21_0__W2_2*x91 - _d__adI21_1__W2_2*x92 - _d__adI21_2__W2_2*x93
-    _d__nab21_1__W2_0 = -_d__adI21_0__W2_0*x92 - _d__adI21_1__W2_0*x94 - _d__adI21_2__W2_0*x95 + (0.5)*_d__br23_1__W2_0
-    del _d__br23_1__W2_0
-    _d__nab21_1__W2_1 = -_d__adI21_0__W2_1*x92 - _d__adI21_1__W2_1*x94 - _d__adI21_2__W2_1*x95
-    _d__nab21_1__W2_2 = -_d__adI21_0__W2_2*x92 - _d__adI21_1__W2_2*x94 - _d__adI21_2__W2_2*x95 + (0.5)*_d__br23_1__W2_2
-    del _d__br23_1__W2_2
-    _d__nab21_2__W2_0 = -_d__adI21_0__W2_0*x93 - _d__adI21_1__W2_0*x95 - _d__adI21_2__W2_0*x96 + (0.5)*_d__br23_2__W2_0
-    del _d__adI21_0__W2_0, _d__adI21_1__W2_0, _d__adI21_2__W2_0, _d__br23_2__W2_0
-    _d__nab21_2__W2_1 = -_d__adI21_0__W2_1*x93 - _d__adI21_1__W2_1*x95 - _d__adI21_2__W2_1*x96 + (0.5)*_d__br23_2__W2_1
-    del _d__adI21_0__W2_1, _d__adI21_1__W2_1, _d__adI21_2__W2_1, _d__br23_2__W2_1
-    _d__nab21_2__W2_2 = -_d__adI21_0__W2_2*x93 - _d__adI21_1__W2_2*x95 - _d__adI21_2__W2_2*x96
-    del _d__adI21_0__W2_2, _d__adI21_1__W2_2, _d__adI21_2__W2_2
-    _d__Ib25_1__W2_0 = I_01*_d__nab21_0__W2_0 + I_11*_d__nab21_1__W2_0 + I_12*_d__nab21_2__W2_0
-    _d__Ib25_1__W2_1 = I_01*_d__nab21_0__W2_1 + I_11*_d__nab21_1__W2_1 + I_12*_d__nab21_2__W2_1
-    _d__Ib25_1__W2_2 = I_01*_d__nab21_0__W2_2 + I_11*_d__nab21_1__W2_2 + I_12*_d__nab21_2__W2_2
-    _d__Ib25_2__W2_0 = I_02*_d__nab21_0__W2_0 + I_12*_d__nab21_1__W2_0 + I_22*_d__nab21_2__W2_0
-    _d__Ib25_2__W2_1 = I_02*_d__nab21_0__W2_1 + I_12*_d__nab21_1__W2_1 + I_22*_d__nab21_2__W2_1
-    _d__Ib25_2__W2_2 = I_02*_d__nab21_0__W2_2 + I_12*_d__nab21_1__W2_2 + I_22*_d__nab21_2__W2_2
-    _d__adI25_0__W1_0 = _d__Ib26_1__W1_0*_nab21_2 - _d__Ib26_2__W1_0*_nab21_1
-    _d__adI25_0__W1_1 = -_Ib25_2 + _d__Ib26_1__W1_1*_nab21_2 - _d__Ib26_2__W1_1*_nab21_1
-    _d__adI25_0__W1_2 = _Ib25_1 + _d__Ib26_1__W1_2*_nab21_2 - _d__Ib26_2__W1_2*_nab21_1
-    _d__adI25_0__W2_0 = -W1_1*_d__Ib25_2__W2_0 + W1_2*_d__Ib25_1__W2_0 + _Ib26_1*_d__nab21_2__W2_0 - _Ib26_2*_d__nab21_1__W2_0
-    _d__adI25_0__W2_1 = -W1_1*_d__Ib25_2__W2_1 + W1_2*_d__Ib25_1__W2_1 + _Ib26_1*_d__nab21_2__W2_1 - _Ib26_2*_d__nab21_1__W2_1
-    _d__adI25_0__W2_2 = -W1_1*_d__Ib25_2__W2_2 + W1_2*_d__Ib25_1__W2_2 + _Ib26_1*_d__nab21_2__W2_2 - _Ib26_2*_d__nab21_1__W2_2
-    _d__adI25_1__W1_0 = _Ib25_2 + _d__Ib26_2__W1_0*_nab21_0
-    del _Ib25_2
-    _d__adI25_1__W1_1 = _d__Ib26_2__W1_1*_nab21_0
-    _d__adI25_1__W1_2 = _d__Ib26_2__W1_2*_nab21_0
-    _d__adI25_1__W2_0 = W1_0*_d__Ib25_2__W2_0 + _Ib26_2*_d__nab21_0__W2_0
-    del _d__Ib25_2__W2_0
-    _d__adI25_1__W2_1 = W1_0*_d__Ib25_2__W2_1 + _Ib26_2*_d__nab21_0__W2_1
-    del _d__Ib25_2__W2_1
-    _d__adI25_1__W2_2 = W1_0*_d__Ib25_2__W2_2 + _Ib26_2*_d__nab21_0__W2_2
-    del _Ib26_2, _d__Ib25_2__W2_2
-    _d__adI25_2__W1_0 = -_Ib25_1 - _d__Ib26_1__W1_0*_nab21_0
-    del _Ib25_1
-    _d__adI25_2__W1_1 = -_d__Ib26_1__W1_1*_nab21_0
-    _d__adI25_2__W1_2 = -_d__Ib26_1__W1_2*_nab21_0
-    _d__adI25_2__W2_0 = -W1_0*_d__Ib25_1__W2_0 - _Ib26_1*_d__nab21_0__W2_0
-    del _d__Ib25_1__W2_0
-    _d__adI25_2__W2_1 = -W1_0*_d__Ib25_1__W2_1 - _Ib26_1*_d__nab21_0__W2_1
-    del _d__Ib25_1__W2_1
-    _d__adI25_2__W2_2 = -W1_0*_d__Ib25_1__W2_2 - _Ib26_1*_d__nab21_0__W2_2
-    del _Ib26_1, _d__Ib25_1__W2_2
-    _d__br28_1__W1_0 = -_nab21_2
-    del _nab21_2
-    _d__br28_1__W1_2 = _nab21_0
-    _d__br28_1__W2_0 = -W1_0*_d__nab21_2__W2_0 + W1_2*_d__nab21_0__W2_0
-    del _d__nab21_2__W2_0
-    _d__br28_1__W2_1 = -W1_0*_d__nab21_2__W2_1 + W1_2*_d__nab21_0__W2_1
-    del _d__nab21_2__W2_1
-    _d__br28_1__W2_2 = -W1_0*_d__nab21_2__W2_2 + W1_2*_d__nab21_0__W2_2
-    del _d__nab21_2__W2_2
-    _d__br28_2__W1_0 = _nab21_1
-    del _nab21_1
-    _d__br28_2__W1_1 = -_nab21_0
-    del _nab21_0
-    _d__br28_2__W2_0 = W1_0*_d__nab21_1__W2_0 - W1_1*_d__nab21_0__W2_0
-    del _d__nab21_0__W2_0, _d__nab21_1__W2_0
-    _d__br28_2__W2_1 = W1_0*_d__nab21_1__W2_1 - W1_1*_d__nab21_0__W2_1
-    del _d__nab21_0__W2_1, _d__nab21_1__W2_1
-    _d__br28_2__W2_2 = W1_0*_d__nab21_1__W2_2 - W1_1*_d__nab21_0__W2_2
-    del _d__nab21_0__W2_2, _d__nab21_1__W2_2
-    _d__nab25_0__W1_0 = -_d__adI25_0__W1_0*x91 - _d__adI25_1__W1_0*x92 - _d__adI25_2__W1_0*x93
-    _d__nab25_0__W1_1 = -_d__adI25_0__W1_1*x91 - _d__adI25_1__W1_1*x92 - _d__adI25_2__W1_1*x93
-    _d__nab25_0__W1_2 = -_d__adI25_0__W1_2*x91 - _d__adI25_1__W1_2*x92 - _d__adI25_2__W1_2*x93
-    _d__nab25_0__W2_0 = -_d__adI25_0__W2_0*x91 - _d__adI25_1__W2_0*x92 - _d__adI25_2__W2_0*x93
-    _d__nab25_0__W2_1 = -_d__adI25_0__W2_1*x91 - _d__adI25_1__W2_1*x92 - _d__adI25_2__W2_1*x93
-    _d__nab25_0__W2_2 = -_d__adI25_0__W2_2*x91 - _d__adI25_1__W2_2*x92 - _d__adI25_2__W2_2*x93
-    _d__nab25_1__W1_0 = -_d__adI25_0__W1_0*x92 - _d__adI25_1__W1_0*x94 - _d__adI25_2__W1_0*x95 + (0.5)*_d__br28_1__W1_0
-    del _d__br28_1__W1_0
-    _d__nab25_1__W1_1 = -_d__adI25_0__W1_1*x92 - _d__adI25_1__W1_1*x94 - _d__adI25_2__W1_1*x95
-    _d__nab25_1__W1_2 = -_d__adI25_0__W1_2*x92 - _d__adI25_1__W1_2*x94 - _d__adI25_2__W1_2*x95 + (0.5)*_d__br28_1__W1_2
-    del _d__br28_1__W1_2
-    _d__nab25_1__W2_0 = -_d__adI25_0__W2_0*x92 - _d__adI25_1__W2_0*x94 - _d__adI25_2__W2_0*x95 + (0.5)*_d__br28_1__W2_0
-    del _d__br28_1__W2_0
-    _d__nab25_1__W2_1 = -_d__adI25_0__W2_1*x92 - _d__adI25_1__W2_1*x94 - _d__adI25_2__W2_1*x95 + (0.5)*_d__br28_1__W2_1
-    del _d__br28_1__W2_1
-    _d__nab25_1__W2_2 = -_d__adI25_0__W2_2*x92 - _d__adI25_1__W2_2*x94 - _d__adI25_2__W2_2*x95 + (0.5)*_d__br28_1__W2_2
-    del _d__br28_1__W2_2
-    _d__nab25_2__W1_0 = -_d__adI25_0__W1_0*x93 - _d__adI25_1__W1_0*x95 - _d__adI25_2__W1_0*x96 + (0.5)*_d__br28_2__W1_0
-    del _d__adI25_0__W1_0, _d__adI25_1__W1_0, _d__adI25_2__W1_0, _d__br28_2__W1_0
-    _d__nab25_2__W1_1 = -_d__adI25_0__W1_1*x93 - _d__adI25_1__W1_1*x95 - _d__adI25_2__W1_1*x96 + (0.5)*_d__br28_2__W1_1
-    del _d__adI25_0__W1_1, _d__adI25_1__W1_1, _d__adI25_2__W1_1, _d__br28_2__W1_1
-    _d__nab25_2__W1_2 = -_d__adI25_0__W1_2*x93 - _d__adI25_1__W1_2*x95 - _d__adI25_2__W1_2*x96
-    del _d__adI25_0__W1_2, _d__adI25_1__W1_2, _d__adI25_2__W1_2
-    _d__nab25_2__W2_0 = -_d__adI25_0__W2_0*x93 - _d__adI25_1__W2_0*x95 - _d__adI25_2__W2_0*x96 + (0.5)*_d__br28_2__W2_0
-    del _d__adI25_0__W2_0, _d__adI25_1__W2_0, _d__adI25_2__W2_0, _d__br28_2__W2_0
-    _d__nab25_2__W2_1 = -_d__adI25_0__W2_1*x93 - _d__adI25_1__W2_1*x95 - _d__adI25_2__W2_1*x96 + (0.5)*_d__br28_2__W2_1
-    del _d__adI25_0__W2_1, _d__adI25_1__W2_1, _d__adI25_2__W2_1, _d__br28_2__W2_1
-    _d__nab25_2__W2_2 = -_d__adI25_0__W2_2*x93 - _d__adI25_1__W2_2*x95 - _d__adI25_2__W2_2*x96 + (0.5)*_d__br28_2__W2_2
-    del _d__adI25_0__W2_2, _d__adI25_1__W2_2, _d__adI25_2__W2_2, _d__br28_2__W2_2
-    _d__adI30_0__W1_0 = x124
-    del x124
-    _d__adI30_0__W1_1 = x125
-    del x125
-    _d__adI30_0__W1_2 = x126
-    del x126
-    _d__adI30_1__W1_0 = x130
-    del x130
-    _d__adI30_1__W1_1 = x131
-    del x131
-    _d__adI30_1__W1_2 = x132
-    del x132
-    _d__adI30_2__W1_0 = x136
-    del x136
-    _d__adI30_2__W1_1 = x137
-    del x137
-    _d__adI30_2__W1_2 = x138
-    del x138
-    _d__br31_1__W1_0 = x89
-    del x89
-    _d__br31_1__W1_2 = W0_0
-    _d__br31_2__W1_0 = W0_1
-    _d__br31_2__W1_1 = x90
-    del x90
-    _d__nab30_0__W1_0 = -_d__adI30_0__W1_0*x91 - _d__adI30_1__W1_0*x92 - _d__adI30_2__W1_0*x93
-    _d__nab30_0__W1_1 = -_d__adI30_0__W1_1*x91 - _d__adI30_1__W1_1*x92 - _d__adI30_2__W1_1*x93
-    _d__nab30_0__W1_2 = -_d__adI30_0__W1_2*x91 - _d__adI30_1__W1_2*x92 - _d__adI30_2__W1_2*x93
-    _d__nab30_1__W1_0 = -_d__adI30_0__W1_0*x92 - _d__adI30_1__W1_0*x94 - _d__adI30_2__W1_0*x95 + (0.5)*_d__br31_1__W1_0
-    del _d__br31_1__W1_0
-    _d__nab30_1__W1_1 = -_d__adI30_0__W1_1*x92 - _d__adI30_1__W1_1*x94 - _d__adI30_2__W1_1*x95
-    _d__nab30_1__W1_2 = -_d__adI30_0__W1_2*x92 - _d__adI30_1__W1_2*x94 - _d__adI30_2__W1_2*x95 + (0.5)*_d__br31_1__W1_2
-    del _d__br31_1__W1_2
-    _d__nab30_2__W1_0 = -_d__adI30_0__W1_0*x93 - _d__adI30_1__W1_0*x95 - _d__adI30_2__W1_0*x96 + (0.5)*_d__br31_2__W1_0
-    del _d__adI30_0__W1_0, _d__adI30_1__W1_0, _d__adI30_2__W1_0, _d__br31_2__W1_0
-    _d__nab30_2__W1_1 = -_d__adI30_0__W1_1*x93 - _d__adI30_1__W1_1*x95 - _d__adI30_2__W1_1*x96 + (0.5)*_d__br31_2__W1_1
-    del _d__adI30_0__W1_1, _d__adI30_1__W1_1, _d__adI30_2__W1_1, _d__br31_2__W1_1
-    _d__nab30_2__W1_2 = -_d__adI30_0__W1_2*x93 - _d__adI30_1__W1_2*x95 - _d__adI30_2__W1_2*x96
-    del _d__adI30_0__W1_2, _d__adI30_1__W1_2, _d__adI30_2__W1_2
-    _d__Ib33_1__W1_0 = I_01*_d__nab30_0__W1_0 + I_11*_d__nab30_1__W1_0 + I_12*_d__nab30_2__W1_0
-    _d__Ib33_1__W1_1 = I_01*_d__nab30_0__W1_1 + I_11*_d__nab30_1__W1_1 + I_12*_d__nab30_2__W1_1
-    _d__Ib33_1__W1_2 = I_01*_d__nab30_0__W1_2 + I_11*_d__nab30_1__W1_2 + I_12*_d__nab30_2__W1_2
-    _d__Ib33_2__W1_0 = I_02*_d__nab30_0__W1_0 + I_12*_d__nab30_1__W1_0 + I_22*_d__nab30_2__W1_0
-    _d__Ib33_2__W1_1 = I_02*_d__nab30_0__W1_1 + I_12*_d__nab30_1__W1_1 + I_22*_d__nab30_2__W1_1
-    _d__Ib33_2__W1_2 = I_02*_d__nab30_0__W1_2 + I_12*_d__nab30_1__W1_2 + I_22*_d__nab30_2__W1_2
-    _d__adI33_0__W1_0 = -W2_1*_d__Ib33_2__W1_0 + W2_2*_d__Ib33_1__W1_0 + _Ib21_1*_d__nab30_2__W1_0 - _Ib21_2*_d__nab30_1__W1_0
-    _d__adI33_0__W1_1 = -W2_1*_d__Ib33_2__W1_1 + W2_2*_d__Ib33_1__W1_1 + _Ib21_1*_d__nab30_2__W1_1 - _Ib21_2*_d__nab30_1__W1_1
-    _d__adI33_0__W1_2 = -W2_1*_d__Ib33_2__W1_2 + W2_2*_d__Ib33_1__W1_2 + _Ib21_1*_d__nab30_2__W1_2 - _Ib21_2*_d__nab30_1__W1_2
-    _d__adI33_0__W2_0 = _d__Ib21_1__W2_0*_nab30_2 - _d__Ib21_2__W2_0*_nab30_1
-    _d__adI33_0__W2_1 = -_Ib33_2 + _d__Ib21_1__W2_1*_nab30_2 - _d__Ib21_2__W2_1*_nab30_1
-    _d__adI33_0__W2_2 = _Ib33_1 + _d__Ib21_1__W2_2*_nab30_2 - _d__Ib21_2__W2_2*_nab30_1
-    _d__adI33_1__W1_0 = W2_0*_d__Ib33_2__W1_0 + _Ib21_2*_d__nab30_0__W1_0
-    _d__adI33_1__W1_1 = W2_0*_d__Ib33_2__W1_1 + _Ib21_2*_d__nab30_0__W1_1
-    _d__adI33_1__W1_2 = W2_0*_d__Ib33_2__W1_2 + _Ib21_2*_d__nab30_0__W1_2
-    del _Ib21_2
-    _d__adI33_1__W2_0 = _Ib33_2 + _d__Ib21_2__W2_0*_nab30_0
-    del _Ib33_2, _d__Ib21_2__W2_0
-    _d__adI33_1__W2_1 = _d__Ib21_2__W2_1*_nab30_0
-    del _d__Ib21_2__W2_1
-    _d__adI33_1__W2_2 = _d__Ib21_2__W2_2*_nab30_0
-    del _d__Ib21_2__W2_2
-    _d__adI33_2__W1_0 = -W2_0*_d__Ib33_1__W1_0 - _Ib21_1*_d__nab30_0__W1_0
-    _d__adI33_2__W1_1 = -W2_0*_d__Ib33_1__W1_1 - _Ib21_1*_d__nab30_0__W1_1
-    _d__adI33_2__W1_2 = -W2_0*_d__Ib33_1__W1_2 - _Ib21_1*_d__nab30_0__W1_2
-    del _Ib21_1
-    _d__adI33_2__W2_0 = -_Ib33_1 - _d__Ib21_1__W2_0*_nab30_0
-    del _Ib33_1, _d__Ib21_1__W2_0
-    _d__adI33_2__W2_1 = -_d__Ib21_1__W2_1*_nab30_0
-    del _d__Ib21_1__W2_1
-    _d__adI33_2__W2_2 = -_d__Ib21_1__W2_2*_nab30_0
-    del _d__Ib21_1__W2_2
-    _d__br35_1__W1_0 = -W2_0*_d__nab30_2__W1_0 + W2_2*_d__nab30_0__W1_0
-    _d__br35_1__W1_1 = -W2_0*_d__nab30_2__W1_1 + W2_2*_d__nab30_0__W1_1
-    _d__br35_1__W1_2 = -W2_0*_d__nab30_2__W1_2 + W2_2*_d__nab30_0__W1_2
-    _d__br35_1__W2_0 = -_nab30_2
-    del _nab30_2
-    _d__br35_1__W2_2 = _nab30_0
-    _d__br35_2__W1_0 = W2_0*_d__nab30_1__W1_0 - W2_1*_d__nab30_0__W1_0
-    _d__br35_2__W1_1 = W2_0*_d__nab30_1__W1_1 - W2_1*_d__nab30_0__W1_1
-    _d__br35_2__W1_2 = W2_0*_d__nab30_1__W1_2 - W2_1*_d__nab30_0__W1_2
-    _d__br35_2__W2_0 = _nab30_1
-    del _nab30_1
-    _d__br35_2__W2_1 = -_nab30_0
-    del _nab30_0
-    _d__nab33_0__W1_0 = -_d__adI33_0__W1_0*x91 - _d__adI33_1__W1_0*x92 - _d__adI33_2__W1_0*x93
-    _d__nab33_0__W1_1 = -_d__adI33_0__W1_1*x91 - _d__adI33_1__W1_1*x92 - _d__adI33_2__W1_1*x93
-    _d__nab33_0__W1_2 = -_d__adI33_0__W1_2*x91 - _d__adI33_1__W1_2*x92 - _d__adI33_2__W1_2*x93
-    _d__nab33_0__W2_0 = -_d__adI33_0__W2_0*x91 - _d__adI33_1__W2_0*x92 - _d__adI33_2__W2_0*x93
-    _d__nab33_0__W2_1 = -_d__adI33_0__W2_1*x91 - _d__adI33_1__W2_1*x92 - _d__adI33_2__W2_1*x93
-    _d__nab33_0__W2_2 = -_d__adI33_0__W2_2*x91 - _d__adI33_1__W2_2*x92 - _d__adI33_2__W2_2*x93
-    _d__nab33_1__W1_0 = -_d__adI33_0__W1_0*x92 - _d__adI33_1__W1_0*x94 - _d__adI33_2__W1_0*x95 + (0.5)*_d__br35_1__W1_0
-    del _d__br35_1__W1_0
-    _d__nab33_1__W1_1 = -_d__adI33_0__W1_1*x92 - _d__adI33_1__W1_1*x94 - _d__adI33_2__W1_1*x95 + (0.5)*_d__br35_1__W1_1
-    del _d__br35_1__W1_1
-    _d__nab33_1__W1_2 = -_d__adI33_0__W1_2*x92 - _d__adI33_1__W1_2*x94 - _d__adI33_2__W1_2*x95 + (0.5)*_d__br35_1__W1_2
-    del _d__br35_1__W1_2
-    _d__nab33_1__W2_0 = -_d__adI33_0__W2_0*x92 - _d__adI33_1__W2_0*x94 - _d__adI33_2__W2_0*x95 + (0.5)*_d__br35_1__W2_0
-    del _d__br35_1__W2_0
-    _d__nab33_1__W2_1 = -_d__adI33_0__W2_1*x92 - _d__adI33_1__W2_1*x94 - _d__adI33_2__W2_1*x95
-    _d__nab33_1__W2_2 = -_d__adI33_0__W2_2*x92 - _d__adI33_1__W2_2*x94 - _d__adI33_2__W2_2*x95 + (0.5)*_d__br35_1__W2_2
-    del _d__br35_1__W2_2
-    _d__nab33_2__W1_0 = -_d__adI33_0__W1_0*x93 - _d__adI33_1__W1_0*x95 - _d__adI33_2__W1_0*x96 + (0.5)*_d__br35_2__W1_0
-    del _d__adI33_0__W1_0, _d__adI33_1__W1_0, _d__adI33_2__W1_0, _d__br35_2__W1_0
-    _d__nab33_2__W1_1 = -_d__adI33_0__W1_1*x93 - _d__adI33_1__W1_1*x95 - _d__adI33_2__W1_1*x96 + (0.5)*_d__br35_2__W1_1
-    del _d__adI33_0__W1_1, _d__adI33_1__W1_1, _d__adI33_2__W1_1, _d__br35_2__W1_1
-    _d__nab33_2__W1_2 = -_d__adI33_0__W1_2*x93 - _d__adI33_1__W1_2*x95 - _d__adI33_2__W1_2*x96 + (0.5)*_d__br35_2__W1_2
-    del _d__adI33_0__W1_2, _d__adI33_1__W1_2, _d__adI33_2__W1_2, _d__br35_2__W1_2
-    _d__nab33_2__W2_0 = -_d__adI33_0__W2_0*x93 - _d__adI33_1__W2_0*x95 - _d__adI33_2__W2_0*x96 + (0.5)*_d__br35_2__W2_0
-    del _d__adI33_0__W2_0, _d__adI33_1__W2_0, _d__adI33_2__W2_0, _d__br35_2__W2_0
-    _d__nab33_2__W2_1 = -_d__adI33_0__W2_1*x93 - _d__adI33_1__W2_1*x95 - _d__adI33_2__W2_1*x96 + (0.5)*_d__br35_2__W2_1
-    del _d__adI33_0__W2_1, _d__adI33_1__W2_1, _d__adI33_2__W2_1, _d__br35_2__W2_1
-    _d__nab33_2__W2_2 = -_d__adI33_0__W2_2*x93 - _d__adI33_1__W2_2*x95 - _d__adI33_2__W2_2*x96
-    del _d__adI33_0__W2_2, _d__adI33_1__W2_2, _d__adI33_2__W2_2
-    _d__br37_1__W1_0 = x141
+    x116 = (0.5)*_d__2nab4_2__W3_2
+    x117 = I_12*x13
+    x118 = I_01*_nab10_2 - I_02*_nab10_1
+    _Ib11_2 = I_22*_nab10_2 + x23 + x24
+    x119 = I_11*_nab10_2 - _Ib11_2 - x24
+    del x24
+    _Ib11_1 = I_11*_nab10_1 + x21 + x22
+    x120 = -I_22*_nab10_1 + _Ib11_1 + x22
+    del x22
+    x121 = _Ib11_2 + x23
+    del x23, _Ib11_2
+    x122 = I_12*_nab10_0
+    x123 = I_22*_nab10_0
+    x124 = -_Ib11_1 - x21
+    del x21, _Ib11_1
+    x125 = -I_11*_nab10_0
+    x126 = -x122
+    x127 = -_nab10_2
+    del _nab10_2
+    x128 = -_nab10_0
+    del _nab10_0
+    x129 = -_nab10_1
+    del _nab10_1
+    x131 = W0_1*_Ib0_1
+    x132 = I_12*_br3_0
+    x133 = -W0_0*W0_1
+    x134 = (W0_0*W0_0)
+    x135 = I_02*W2_1
+    x136 = I_22*W2_1
+    x137 = I_12*W2_0
+    x138 = I_11*W2_0
+    x139 = -W2_0
+    x140 = -W2_2
+    _d__br21_1__W0_2 = x139
+    x141 = -_d__br21_1__W0_2
+    del _d__br21_1__W0_2
+    _d__br21_1__W2_0 = x92
+    x142 = -_d__br21_1__W2_0
+    del _d__br21_1__W2_0
+    _d__br21_2__W0_0 = -W2_1
+    x143 = -_d__br21_2__W0_0
+    del _d__br21_2__W0_0
+    _d__br21_2__W2_1 = x93
+    x144 = -_d__br21_2__W2_1
+    del _d__br21_2__W2_1
+    _d__adI19_0__W0_0 = I_01*W2_2 - x135
+    del x135
+    _d__adI19_1__W0_0 = _Ib19_2 + x31
+    del x31
+    _d__adI19_2__W0_0 = -_Ib19_1 - x29
+    del x29
+    _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
+    x145 = (0.5)*_d__2nab22_0__W0_0
+    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x140
+    x146 = (0.5)*_d__2nab22_1__W0_0
+    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x143
+    del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
+    x147 = (0.5)*_d__2nab22_2__W0_0
+    _d__adI19_0__W0_1 = I_11*W2_2 - _Ib19_2 - x32
+    _d__adI19_1__W0_1 = x137
+    _d__adI19_2__W0_1 = -x138
+    _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
+    x148 = (0.5)*_d__2nab22_0__W0_1
+    _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
+    x149 = (0.5)*_d__2nab22_1__W0_1
+    del _d__2nab22_1__W0_1
+    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x139
+    del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
+    x150 = (0.5)*_d__2nab22_2__W0_1
+    _d__adI19_0__W0_2 = _Ib19_1 - x136 + x30
+    del x30
+    _d__adI19_1__W0_2 = I_22*W2_0
+    _d__adI19_2__W0_2 = -x137
+    _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
+    x151 = (0.5)*_d__2nab22_0__W0_2
+    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x141
+    x152 = (0.5)*_d__2nab22_1__W0_2
+    del _d__2nab22_1__W0_2
+    _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
+    del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
+    x153 = (0.5)*_d__2nab22_2__W0_2
+    _d__adI19_0__W2_0 = x78
+    _d__adI19_1__W2_0 = x84
+    _d__adI19_2__W2_0 = x88
+    _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
+    x154 = (0.5)*_d__2nab22_0__W2_0
+    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x142
+    x155 = (0.5)*_d__2nab22_1__W2_0
+    del _d__2nab22_1__W2_0
+    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x97
+    del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
+    x156 = (0.5)*_d__2nab22_2__W2_0
+    _d__adI19_0__W2_1 = x79
+    _d__adI19_1__W2_1 = x85
+    _d__adI19_2__W2_1 = x89
+    _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
+    x157 = (0.5)*_d__2nab22_0__W2_1
+    _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
+    x158 = (0.5)*_d__2nab22_1__W2_1
+    del _d__2nab22_1__W2_1
+    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x144
+    del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
+    x159 = (0.5)*_d__2nab22_2__W2_1
+    _d__adI19_0__W2_2 = x81
+    _d__adI19_1__W2_2 = x86
+    _d__adI19_2__W2_2 = x90
+    _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
+    x160 = (0.5)*_d__2nab22_0__W2_2
+    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x93
+    x161 = (0.5)*_d__2nab22_1__W2_2
+    _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
+    del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
+    x162 = (0.5)*_d__2nab22_2__W2_2
+    x163 = I_12*x38
+    x164 = I_01*W1_2
+    x165 = I_11*W1_2
+    x166 = I_12*W1_0
+    x167 = I_22*W1_0
+    x168 = -x166
+    x169 = -W1_0
+    x170 = -W1_1
+    _d__br29_1__W0_2 = x169
+    x171 = -_d__br29_1__W0_2
+    _d__br29_1__W1_0 = x92
+    x172 = -_d__br29_1__W1_0
+    _d__br29_2__W0_0 = x170
+    x173 = -_d__br29_2__W0_0
+    _d__br29_2__W1_1 = x93
+    x174 = -_d__br29_2__W1_1
+    _d__adI28_0__W0_0 = -I_02*W1_1 + x164
+    del x164
+    _d__adI28_1__W0_0 = _Ib24_2 + x47
+    del x47
+    _d__adI28_2__W0_0 = -_Ib24_1 - x45
+    del x45
+    _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
+    x175 = (0.5)*_d__2nab30_0__W0_0
+    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 + W1_2
+    x176 = (0.5)*_d__2nab30_1__W0_0
+    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x173
+    del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
+    x177 = (0.5)*_d__2nab30_2__W0_0
+    _d__adI28_0__W0_1 = -_Ib24_2 + x165 - x48
+    del x48
+    _d__adI28_1__W0_1 = x166
+    _d__adI28_2__W0_1 = -I_11*W1_0
+    _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
+    x178 = (0.5)*_d__2nab30_0__W0_1
+    _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
+    x179 = (0.5)*_d__2nab30_1__W0_1
+    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x169
+    del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
+    x180 = (0.5)*_d__2nab30_2__W0_1
+    _d__adI28_0__W0_2 = -I_22*W1_1 + _Ib24_1 + x46
+    _d__adI28_1__W0_2 = x167
+    _d__adI28_2__W0_2 = x168
+    _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
+    x181 = (0.5)*_d__2nab30_0__W0_2
+    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x171
+    x182 = (0.5)*_d__2nab30_1__W0_2
+    del _d__2nab30_1__W0_2
+    _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
+    del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
+    x183 = (0.5)*_d__2nab30_2__W0_2
+    _d__adI28_0__W1_0 = x78
+    _d__adI28_1__W1_0 = x84
+    _d__adI28_2__W1_0 = x88
+    _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
+    x184 = (0.5)*_d__2nab30_0__W1_0
+    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x172
+    x185 = (0.5)*_d__2nab30_1__W1_0
+    del _d__2nab30_1__W1_0
+    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x97
+    del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
+    x186 = (0.5)*_d__2nab30_2__W1_0
+    _d__adI28_0__W1_1 = x79
+    _d__adI28_1__W1_1 = x85
+    _d__adI28_2__W1_1 = x89
+    _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
+    x187 = (0.5)*_d__2nab30_0__W1_1
+    _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
+    x188 = (0.5)*_d__2nab30_1__W1_1
+    del _d__2nab30_1__W1_1
+    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x174
+    del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
+    x189 = (0.5)*_d__2nab30_2__W1_1
+    _d__adI28_0__W1_2 = x81
+    _d__adI28_1__W1_2 = x86
+    _d__adI28_2__W1_2 = x90
+    _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
+    x190 = (0.5)*_d__2nab30_0__W1_2
+    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x93
+    x191 = (0.5)*_d__2nab30_1__W1_2
+    _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
+    del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
+    x192 = (0.5)*_d__2nab30_2__W1_2
+    x193 = I_01*x56 - I_02*x55
+    _Ib31_2 = I_22*x56 + x59 + x60
+    x194 = -0.5*I_11*_2nab30_2 + _Ib31_2 + x60
+    del _2nab30_2, x60
+    _Ib31_1 = I_11*x55 + x57 + x58
+    x195 = -I_22*x55 + _Ib31_1 + x58
+    del x58
+    x196 = _Ib31_2 + x59
+    del x59, _Ib31_2
+    x197 = I_12*x54
+    x198 = I_22*x54
+    x199 = _Ib31_1 + x57
+    del x57, _Ib31_1
+    x200 = I_11*x54
+    x201 = W1_2*_Ib0_2
+    x202 = I_12*_br35_0
+    x203 = -_br35_0
+    x204 = W0_0*W1_0
+    x205 = I_12*_br29_0
+    x206 = (0.5)*x70
+    x207 = -x69
+    del x69
+    x208 = -x70
+    del x70
+    x209 = I_12*W4_0
+    x210 = -W4_0
+    _Ib5_1 = I_11*x14 + x16 + x17
+    _Ib5_2 = I_22*x15 + x18 + x19
+    _Ib15_1 = -I_11*_br3_1 - x25 - x26
+    _Ib15_2 = -I_22*_br3_2 - x27 - x28
+    _Ib23_1 = I_11*x39 + x41 + x42
+    _Ib23_2 = I_22*x40 + x43 + x44
+    _Ib36_1 = I_11*_br35_1 + x61 + x62
+    _Ib36_2 = I_22*_br35_2 + x63 + x64
+    _Ib46_1 = -I_11*_br29_1 - x65 - x66
+    _Ib46_2 = -I_22*_br29_2 - x67 - x68
+    _Ib53_1 = I_11*W4_1 + x71 + x72
+    _Ib53_2 = I_22*W4_2 + x73 + x74
+    _d__adI9_0__W0_0 = x78
+    _d__adI9_1__W0_0 = x84
+    _d__adI9_2__W0_0 = x88
+    _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
+    x226 = -_d__nab10_0__W0_0
+    _d__adI9_0__W0_1 = x79
+    _d__adI9_1__W0_1 = x85
+    _d__adI9_2__W0_1 = x89
+    _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
+    x227 = -_d__nab10_0__W0_1
+    _d__adI9_0__W0_2 = x81
+    _d__adI9_1__W0_2 = x86
+    _d__adI9_2__W0_2 = x90
+    _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
+    x228 = -_d__nab10_0__W0_2
+    _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
+    x229 = -_d__nab10_1__W0_0
+    _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
+    x230 = -_d__nab10_1__W0_1
+    _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
+    x231 = -_d__nab10_1__W0_2
+    _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
+    del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
+    x232 = -_d__nab10_2__W0_0
+    _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
+    del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
+    x233 = -_d__nab10_2__W0_1
+    _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
+    del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
+    x234 = -_d__nab10_2__W0_2
+    _d__nab50_0__W0_0 = x175
+    x235 = -_d__nab50_0__W0_0
+    del _d__nab50_0__W0_0
+    _d__nab50_0__W0_1 = x178
+    x236 = -_d__nab50_0__W0_1
+    del _d__nab50_0__W0_1
+    _d__nab50_0__W0_2 = x181
+    x237 = -_d__nab50_0__W0_2
+    del _d__nab50_0__W0_2
+    _d__nab50_0__W1_0 = x184
+    x238 = -_d__nab50_0__W1_0
+    del _d__nab50_0__W1_0
+    _d__nab50_0__W1_1 = x187
+    x239 = -_d__nab50_0__W1_1
+    del _d__nab50_0__W1_1
+    _d__nab50_0__W1_2 = x190
+    x240 = -_d__nab50_0__W1_2
+    del _d__nab50_0__W1_2
+    _d__nab50_1__W0_0 = -W1_2 + (0.5)*_d__2nab30_1__W0_0
+    del _d__2nab30_1__W0_0
+    x241 = -_d__nab50_1__W0_0
+    del _d__nab50_1__W0_0
+    _d__nab50_1__W0_1 = x179
+    x242 = -_d__nab50_1__W0_1
+    del _d__nab50_1__W0_1
+    _d__nab50_1__W0_2 = x171 + x182
+    del x171
+    x243 = -_d__nab50_1__W0_2
+    del _d__nab50_1__W0_2
+    _d__nab50_1__W1_0 = x172 + x185
+    del x172
+    x244 = -_d__nab50_1__W1_0
+    del _d__nab50_1__W1_0
+    _d__nab50_1__W1_1 = x188
+    x245 = -_d__nab50_1__W1_1
+    del _d__nab50_1__W1_1
+    _d__nab50_1__W1_2 = -W0_0 + (0.5)*_d__2nab30_1__W1_2
+    del _d__2nab30_1__W1_2
+    x246 = -_d__nab50_1__W1_2
+    del _d__nab50_1__W1_2
+    _d__nab50_2__W0_0 = x173 + x177
+    del x173
+    x247 = -_d__nab50_2__W0_0
+    del _d__nab50_2__W0_0
+    _d__nab50_2__W0_1 = -W1_0 + (0.5)*_d__2nab30_2__W0_1
+    x248 = -_d__nab50_2__W0_1
+    del _d__nab50_2__W0_1
+    _d__nab50_2__W0_2 = x183
+    x249 = -_d__nab50_2__W0_2
+    del _d__nab50_2__W0_2
+    _d__nab50_2__W1_0 = -W0_1 + (0.5)*_d__2nab30_2__W1_0
+    x250 = -_d__nab50_2__W1_0
+    del _d__nab50_2__W1_0
+    _d__nab50_2__W1_1 = x174 + x189
+    del x174
+    x251 = -_d__nab50_2__W1_1
+    del _d__nab50_2__W1_1
+    _d__nab50_2__W1_2 = x192
+    x252 = -_d__nab50_2__W1_2
+    del _d__nab50_2__W1_2
+    _d__nab51_0__W0_0 = x145
+    x253 = -_d__nab51_0__W0_0
+    del _d__nab51_0__W0_0
+    _d__nab51_0__W0_1 = x148
+    x254 = -_d__nab51_0__W0_1
+    del _d__nab51_0__W0_1
+    _d__nab51_0__W0_2 = x151
+    x255 = -_d__nab51_0__W0_2
+    del _d__nab51_0__W0_2
+    _d__nab51_0__W2_0 = x154
+    x256 = -_d__nab51_0__W2_0
+    del _d__nab51_0__W2_0
+    _d__nab51_0__W2_1 = x157
+    x257 = -_d__nab51_0__W2_1
+    del _d__nab51_0__W2_1
+    _d__nab51_0__W2_2 = x160
+    x258 = -_d__nab51_0__W2_2
+    del _d__nab51_0__W2_2
+    _d__nab51_1__W0_0 = -W2_2 + (0.5)*_d__2nab22_1__W0_0
+    del _d__2nab22_1__W0_0
+    x259 = -_d__nab51_1__W0_0
+    del _d__nab51_1__W0_0
+    _d__nab51_1__W0_1 = x149
+    x260 = -_d__nab51_1__W0_1
+    del _d__nab51_1__W0_1
+    _d__nab51_1__W0_2 = x141 + x152
     del x141
-    _d__br37_1__W1_2 = W2_0
-    _d__br37_1__W2_0 = W1_2
-    _d__br37_1__W2_2 = x139
-    del x139
-    _d__br37_2__W1_0 = W2_1
-    _d__br37_2__W1_1 = x120
-    del x120
-    _d__br37_2__W2_0 = x140
+    x261 = -_d__nab51_1__W0_2
+    del _d__nab51_1__W0_2
+    _d__nab51_1__W2_0 = x142 + x155
+    del x142
+    x262 = -_d__nab51_1__W2_0
+    del _d__nab51_1__W2_0
+    _d__nab51_1__W2_1 = x158
+    x263 = -_d__nab51_1__W2_1
+    del _d__nab51_1__W2_1
+    _d__nab51_1__W2_2 = -W0_0 + (0.5)*_d__2nab22_1__W2_2
+    del _d__2nab22_1__W2_2
+    x264 = -_d__nab51_1__W2_2
+    del _d__nab51_1__W2_2
+    _d__nab51_2__W0_0 = x143 + x147
+    del x143
+    x265 = -_d__nab51_2__W0_0
+    del _d__nab51_2__W0_0
+    _d__nab51_2__W0_1 = -W2_0 + (0.5)*_d__2nab22_2__W0_1
+    x266 = -_d__nab51_2__W0_1
+    del _d__nab51_2__W0_1
+    _d__nab51_2__W0_2 = x153
+    x267 = -_d__nab51_2__W0_2
+    del _d__nab51_2__W0_2
+    _d__nab51_2__W2_0 = -W0_1 + (0.5)*_d__2nab22_2__W2_0
+    x268 = -_d__nab51_2__W2_0
+    del _d__nab51_2__W2_0
+    _d__nab51_2__W2_1 = x144 + x159
+    del x144
+    x269 = -_d__nab51_2__W2_1
+    del _d__nab51_2__W2_1
+    _d__nab51_2__W2_2 = x162
+    x270 = -_d__nab51_2__W2_2
+    del _d__nab51_2__W2_2
+    _d__nab52_0__W0_0 = x99
+    x271 = -_d__nab52_0__W0_0
+    del _d__nab52_0__W0_0
+    _d__nab52_0__W0_1 = x102
+    x272 = -_d__nab52_0__W0_1
+    del _d__nab52_0__W0_1
+    _d__nab52_0__W0_2 = x105
+    x273 = -_d__nab52_0__W0_2
+    del _d__nab52_0__W0_2
+    _d__nab52_0__W3_0 = x108
+    x274 = -_d__nab52_0__W3_0
+    del _d__nab52_0__W3_0
+    _d__nab52_0__W3_1 = x111
+    x275 = -_d__nab52_0__W3_1
+    del _d__nab52_0__W3_1
+    _d__nab52_0__W3_2 = x114
+    x276 = -_d__nab52_0__W3_2
+    del _d__nab52_0__W3_2
+    _d__nab52_1__W0_0 = -W3_2 + (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    x277 = -_d__nab52_1__W0_0
+    del _d__nab52_1__W0_0
+    _d__nab52_1__W0_1 = x103
+    x278 = -_d__nab52_1__W0_1
+    del _d__nab52_1__W0_1
+    _d__nab52_1__W0_2 = x106 + x94
+    del x94
+    x279 = -_d__nab52_1__W0_2
+    del _d__nab52_1__W0_2
+    _d__nab52_1__W3_0 = x109 + x95
+    del x95
+    x280 = -_d__nab52_1__W3_0
+    del _d__nab52_1__W3_0
+    _d__nab52_1__W3_1 = x112
+    x281 = -_d__nab52_1__W3_1
+    del _d__nab52_1__W3_1
+    _d__nab52_1__W3_2 = -W0_0 + (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
+    x282 = -_d__nab52_1__W3_2
+    del _d__nab52_1__W3_2
+    _d__nab52_2__W0_0 = x101 + x96
+    del x96
+    x283 = -_d__nab52_2__W0_0
+    del _d__nab52_2__W0_0
+    _d__nab52_2__W0_1 = -W3_0 + (0.5)*_d__2nab4_2__W0_1
+    x284 = -_d__nab52_2__W0_1
+    del _d__nab52_2__W0_1
+    _d__nab52_2__W0_2 = x107
+    x285 = -_d__nab52_2__W0_2
+    del _d__nab52_2__W0_2
+    _d__nab52_2__W3_0 = -W0_1 + (0.5)*_d__2nab4_2__W3_0
+    x286 = -_d__nab52_2__W3_0
+    del _d__nab52_2__W3_0
+    _d__nab52_2__W3_1 = x113 + x98
+    del x98
+    x287 = -_d__nab52_2__W3_1
+    del _d__nab52_2__W3_1
+    _d__nab52_2__W3_2 = x116
+    x288 = -_d__nab52_2__W3_2
+    del _d__nab52_2__W3_2
+    _d__Ib5_1__W0_0 = I_01*x99 + I_11*x100 + I_12*x101
+    _d__Ib5_2__W0_0 = I_02*x99 + I_12*x100 + I_22*x101
+    _d__adI5_0__W0_0 = I_01*x15 - I_02*x14 - W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*x101 - _Ib0_2*x100
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x99 + _Ib5_2 + x18
+    del x18, _d__Ib5_2__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x99 - _Ib5_1 - x16
+    del x16, _d__Ib5_1__W0_0
+    _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
+    _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
+    _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
+    _d__adI11_0__W0_0 = -W3_1*_d__Ib11_2__W0_0 + W3_2*_d__Ib11_1__W0_0 + _Ib1_1*_d__nab10_2__W0_0 - _Ib1_2*_d__nab10_1__W0_0
+    _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
+    _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
+    _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
+    _d__Ib15_1__W0_0 = -I_12*_d__br3_2__W0_0 - x76
+    del x76
+    _d__Ib15_2__W0_0 = -I_22*_d__br3_2__W0_0 - x5
+    del x5
+    _d__adI15_0__W0_0 = -I_01*_br3_2 + I_02*_br3_1 - W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 + W3_2*_Ib0_2 - _Ib0_1*_d__br3_2__W0_0
+    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - x27
+    del x27, _d__Ib15_2__W0_0
+    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + x25
+    del x25, _d__Ib15_1__W0_0
+    _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
+    _d__Ib23_1__W0_0 = I_01*x145 + I_11*x146 + I_12*x147
+    _d__Ib23_2__W0_0 = I_02*x145 + I_12*x146 + I_22*x147
+    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x146
+    del _d__2nab22_2__W0_0
+    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x145
+    del _d__Ib23_2__W0_0
+    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x145
+    del _d__Ib23_1__W0_0
+    _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
+    _d__Ib31_1__W0_0 = I_01*x175 + I_11*x176 + I_12*x177
+    _d__Ib31_2__W0_0 = I_02*x175 + I_12*x176 + I_22*x177
+    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x176
+    del _d__2nab30_2__W0_0
+    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x175
+    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x175
+    _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
+    _d__adI36_0__W0_0 = I_01*_br35_2 - I_02*_br35_1
+    _d__adI36_1__W0_0 = _Ib36_2 + x63
+    del x63
+    _d__adI36_2__W0_0 = -_Ib36_1 - x61
+    del x61
+    _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
+    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + _Ib0_1*x177 - _Ib0_2*x176 + x193
+    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x175 + x196
+    del _d__Ib31_2__W0_0
+    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x175 - x199
+    del _d__Ib31_1__W0_0
+    _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
+    _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
+    _d__adI43_1__W0_0 = W1_0*_d__Ib11_2__W0_0 + _Ib24_2*_d__nab10_0__W0_0
+    del _d__Ib11_2__W0_0
+    _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
+    del _d__Ib11_1__W0_0
+    _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
+    _d__Ib46_1__W0_0 = -I_12*_d__br29_2__W0_0 - x165
+    _d__Ib46_2__W0_0 = -I_22*_d__br29_2__W0_0 - x46
+    _d__adI46_0__W0_0 = -I_01*_br29_2 + I_02*_br29_1 - W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + x201
+    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - x67
+    del x67, _d__Ib46_2__W0_0
+    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + x65
+    del x65, _d__Ib46_1__W0_0
+    _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
+    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x206 + _d__2nab45_0__W0_0*x206 + _d__2nab49_0__W0_0*x206 + (0.5)*_d__2nab8_0__W0_0
+    del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
+    _d__adI53_0__W0_0 = I_01*W4_2 - I_02*W4_1
+    _d__adI53_1__W0_0 = _Ib53_2 + x73
+    del x73
+    _d__adI53_2__W0_0 = -_Ib53_1 - x71
+    del x71
+    _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
+    x289 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
+    del _d__top_0__W0_0, _d__2nab56_0__W0_0
+    _d__Ib5_1__W0_1 = I_01*x102 + I_11*x103 + I_12*x104
+    _d__Ib5_2__W0_1 = I_02*x102 + I_12*x103 + I_22*x104
+    _d__adI5_0__W0_1 = (0.5)*I_11*_2nab4_2 - W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x103 - _Ib5_2 - x19
+    del _2nab4_2, x19, x103, _d__2nab4_2__W0_1, _Ib5_2
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x102 + x117
+    del _d__Ib5_2__W0_1
+    _d__adI5_2__W0_1 = -I_11*x13 - W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x102
+    del _d__Ib5_1__W0_1
+    _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
+    _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
+    _d__Ib11_2__W0_1 = I_02*_d__nab10_0__W0_1 + I_12*_d__nab10_1__W0_1 + I_22*_d__nab10_2__W0_1
+    _d__adI11_0__W0_1 = -W3_1*_d__Ib11_2__W0_1 + W3_2*_d__Ib11_1__W0_1 + _Ib1_1*_d__nab10_2__W0_1 - _Ib1_2*_d__nab10_1__W0_1
+    _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
+    _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
+    _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
+    _d__Ib15_1__W0_1 = x87
+    del x87
+    _d__Ib15_2__W0_1 = -x83
+    del x83
+    _d__adI15_0__W0_1 = -I_11*_br3_2 - W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib15_2 + x28 - x8
+    del x8, x28, _Ib15_2
+    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - x132
+    del _d__Ib15_2__W0_1
+    _d__adI15_2__W0_1 = I_11*_br3_0 - W0_0*_d__Ib15_1__W0_1
+    del _d__Ib15_1__W0_1
+    _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
+    _d__Ib23_1__W0_1 = I_01*x148 + I_11*x149 + I_12*x150
+    _d__Ib23_2__W0_1 = I_02*x148 + I_12*x149 + I_22*x150
+    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x149
+    del _d__2nab22_2__W0_1
+    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x148
+    del _d__Ib23_2__W0_1
+    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x148
+    del _d__Ib23_1__W0_1
+    _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
+    _d__Ib31_1__W0_1 = I_01*x178 + I_11*x179 + I_12*x180
+    _d__Ib31_2__W0_1 = I_02*x178 + I_12*x179 + I_22*x180
+    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x179
+    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x178
+    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x178
+    _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
+    _d__adI36_0__W0_1 = I_11*_br35_2 - _Ib36_2 - x64
+    del x64, _Ib36_2
+    _d__adI36_1__W0_1 = x202
+    _d__adI36_2__W0_1 = -I_11*_br35_0
+    _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
+    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x179 - x194
+    del _d__2nab30_2__W0_1
+    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x178 + x197
+    del _d__Ib31_2__W0_1
+    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x178 - x200
+    del _d__Ib31_1__W0_1
+    _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
+    _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
+    _d__adI43_1__W0_1 = W1_0*_d__Ib11_2__W0_1 + _Ib24_2*_d__nab10_0__W0_1
+    del _d__Ib11_2__W0_1
+    _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
+    del _d__Ib11_1__W0_1
+    _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
+    _d__Ib46_1__W0_1 = x168
+    del x168
+    _d__Ib46_2__W0_1 = -x167
+    _d__adI46_0__W0_1 = -I_11*_br29_2 - W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib46_2 - x49 + x68
+    del x68, _Ib46_2
+    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - x205
+    del _d__Ib46_2__W0_1
+    _d__adI46_2__W0_1 = I_11*_br29_0 - W0_0*_d__Ib46_1__W0_1
+    del _d__Ib46_1__W0_1
+    _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
+    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x206 + _d__2nab45_0__W0_1*x206 + _d__2nab49_0__W0_1*x206 + (0.5)*_d__2nab8_0__W0_1
+    del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
+    _d__adI53_0__W0_1 = I_11*W4_2 - _Ib53_2 - x74
+    del x74, _Ib53_2
+    _d__adI53_1__W0_1 = x209
+    _d__adI53_2__W0_1 = -I_11*W4_0
+    _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
+    x290 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
+    del _d__top_0__W0_1, _d__2nab56_0__W0_1
+    _d__Ib5_1__W0_2 = I_01*x105 + I_11*x106 + I_12*x107
+    _d__Ib5_2__W0_2 = I_02*x105 + I_12*x106 + I_22*x107
+    _d__adI5_0__W0_2 = -I_22*x14 - W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x107 - _Ib0_2*x106 + _Ib5_1 + x17
+    del x17, _Ib5_1
+    _d__adI5_1__W0_2 = I_22*x13 + W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x105
+    del _d__Ib5_2__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x105 - x117
+    del x117, _d__Ib5_1__W0_2
+    _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
+    _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
+    _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
+    _d__adI11_0__W0_2 = -W3_1*_d__Ib11_2__W0_2 + W3_2*_d__Ib11_1__W0_2 + _Ib1_1*_d__nab10_2__W0_2 - _Ib1_2*_d__nab10_1__W0_2
+    _d__adI11_1__W0_2 = W3_0*_d__Ib11_2__W0_2 + _Ib1_2*_d__nab10_0__W0_2
+    del _Ib1_2
+    _d__adI11_2__W0_2 = -W3_0*_d__Ib11_1__W0_2 - _Ib1_1*_d__nab10_0__W0_2
+    del _Ib1_1
+    _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
+    _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
+    _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
+    _d__adI15_0__W0_2 = I_22*_br3_1 - W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 - x26
+    del x26, _Ib15_1
+    _d__adI15_1__W0_2 = -I_22*_br3_0 + W0_0*_d__Ib15_2__W0_2
+    del _br3_0, _d__Ib15_2__W0_2
+    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + x132
+    del x132, _d__Ib15_1__W0_2
+    _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
+    _d__Ib23_1__W0_2 = I_01*x151 + I_11*x152 + I_12*x153
+    _d__Ib23_2__W0_2 = I_02*x151 + I_12*x152 + I_22*x153
+    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x152
+    del _d__2nab22_2__W0_2
+    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x151
+    del _d__Ib23_2__W0_2
+    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x151
+    del _d__Ib23_1__W0_2
+    _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
+    _d__Ib31_1__W0_2 = I_01*x181 + I_11*x182 + I_12*x183
+    _d__Ib31_2__W0_2 = I_02*x181 + I_12*x182 + I_22*x183
+    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x182
+    del _d__2nab30_2__W0_2
+    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x181
+    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x181
+    _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
+    _d__adI36_0__W0_2 = -I_22*_br35_1 + _Ib36_1 + x62
+    del x62, _Ib36_1
+    _d__adI36_1__W0_2 = I_22*_br35_0
+    del _br35_0
+    _d__adI36_2__W0_2 = -x202
+    del x202
+    _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
+    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x183 - _Ib0_2*x182 + x195
+    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x181 + x198
+    del _d__Ib31_2__W0_2
+    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x181 - x197
+    del _d__Ib31_1__W0_2
+    _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
+    _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
+    _d__adI43_1__W0_2 = W1_0*_d__Ib11_2__W0_2 + _Ib24_2*_d__nab10_0__W0_2
+    del _d__Ib11_2__W0_2
+    _d__adI43_2__W0_2 = -W1_0*_d__Ib11_1__W0_2 - _Ib24_1*_d__nab10_0__W0_2
+    del _d__Ib11_1__W0_2
+    _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
+    _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
+    _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
+    _d__adI46_0__W0_2 = I_22*_br29_1 - W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 - x66
+    del x66, _Ib46_1
+    _d__adI46_1__W0_2 = -I_22*_br29_0 + W0_0*_d__Ib46_2__W0_2
+    del _br29_0, _d__Ib46_2__W0_2
+    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + x205
+    del x205, _d__Ib46_1__W0_2
+    _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
+    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x206 + _d__2nab45_0__W0_2*x206 + _d__2nab49_0__W0_2*x206 + (0.5)*_d__2nab8_0__W0_2
+    del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
+    _d__adI53_0__W0_2 = -I_22*W4_1 + _Ib53_1 + x72
+    del x72, _Ib53_1
+    _d__adI53_1__W0_2 = I_22*W4_0
+    _d__adI53_2__W0_2 = -x209
+    del x209
+    _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
+    x291 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
+    del _d__top_0__W0_2, _d__2nab56_0__W0_2
+    _d__adI53_0__W4_0 = x78
+    del x78
+    _d__adI53_1__W4_0 = x84
+    del x84
+    _d__adI53_2__W4_0 = x88
+    del x88
+    _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
+    x292 = -0.5*_d__2nab56_0__W4_0
+    del _d__2nab56_0__W4_0
+    _d__adI53_0__W4_1 = x79
+    del x79
+    _d__adI53_1__W4_1 = x85
+    del x85
+    _d__adI53_2__W4_1 = x89
+    _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
+    x293 = -0.5*_d__2nab56_0__W4_1
+    del _d__2nab56_0__W4_1
+    _d__adI53_0__W4_2 = x81
+    del x81
+    _d__adI53_1__W4_2 = x86
+    del x86
+    _d__adI53_2__W4_2 = x90
+    _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
+    x294 = -0.5*_d__2nab56_0__W4_2
+    del _d__2nab56_0__W4_2
+    _d__br7_1__W0_0 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x15
+    del x15, _d__2nab4_0__W0_0, x101
+    _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
+    del _d__br7_1__W0_0
+    _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
+    _d__2nab14_1__W0_0 = -Iinv_01*_d__adI11_0__W0_0 - Iinv_11*_d__adI11_1__W0_0 - Iinv_12*_d__adI11_2__W0_0 + _d__br13_1__W0_0
+    del _d__br13_1__W0_0
+    _d__br17_1__W0_0 = -W0_0*_d__br3_2__W0_0 - _br3_2
+    del _br3_2, _d__br3_2__W0_0
+    _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
+    del _d__br17_1__W0_0
+    _d__br26_1__W0_0 = -W1_0*x147 + (0.5)*W1_2*_d__2nab22_0__W0_0
+    del _d__2nab22_0__W0_0, x147
+    _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
+    del _d__br26_1__W0_0
+    _d__br33_1__W0_0 = -W2_0*x177 + (0.5)*W2_2*_d__2nab30_0__W0_0
+    _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
+    del _d__br33_1__W0_0
+    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _br35_2
+    del _br35_2
+    _d__br41_1__W0_0 = -W0_0*x177 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x56
+    del _d__2nab30_0__W0_0, x177
+    _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
+    del _d__br41_1__W0_0
+    _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
+    del _d__nab10_2__W0_0
+    _d__2nab45_1__W0_0 = -Iinv_01*_d__adI43_0__W0_0 - Iinv_11*_d__adI43_1__W0_0 - Iinv_12*_d__adI43_2__W0_0 + _d__br44_1__W0_0
+    del _d__br44_1__W0_0
+    _d__br48_1__W0_0 = -W0_0*_d__br29_2__W0_0 - _br29_2
+    del _br29_2, _d__br29_2__W0_0
+    _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
+    del _d__br48_1__W0_0
+    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x206 + _d__2nab45_1__W0_0*x206 + _d__2nab49_1__W0_0*x206 + (0.5)*_d__2nab8_1__W0_0
+    del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
+    _d__br55_1__W0_0 = -W4_2
+    _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
+    del _d__br55_1__W0_0
+    x295 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
+    del _d__top_1__W0_0, _d__2nab56_1__W0_0
+    _d__br7_1__W0_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x104
+    _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
+    del _d__br7_1__W0_1
+    _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
+    _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
+    del _d__br13_1__W0_1
+    _d__br17_1__W0_1 = -W0_0*W3_0
+    _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
+    del _d__br17_1__W0_1
+    _d__br26_1__W0_1 = -W1_0*x150 + (0.5)*W1_2*_d__2nab22_0__W0_1
+    del _d__2nab22_0__W0_1, x150
+    _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
+    del _d__br26_1__W0_1
+    _d__br33_1__W0_1 = -W2_0*x180 + (0.5)*W2_2*_d__2nab30_0__W0_1
+    _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
+    del _d__br33_1__W0_1
+    _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
+    _d__br41_1__W0_1 = -W0_0*x180 + (0.5)*W0_2*_d__2nab30_0__W0_1
+    del _d__2nab30_0__W0_1, x180
+    _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
+    del _d__br41_1__W0_1
+    _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
+    del _d__nab10_2__W0_1
+    _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
+    del _d__br44_1__W0_1
+    _d__br48_1__W0_1 = -x204
+    _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
+    del _d__br48_1__W0_1
+    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x206 + _d__2nab45_1__W0_1*x206 + _d__2nab49_1__W0_1*x206 + (0.5)*_d__2nab8_1__W0_1
+    del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
+    _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
+    x296 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
+    del _d__top_1__W0_1, _d__2nab56_1__W0_1
+    _d__br7_1__W0_2 = -W0_0*x107 + W0_2*x105 + x13
+    del x107
+    _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
+    del _d__br7_1__W0_2
+    _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
+    _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
+    del _d__br13_1__W0_2
+    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - x10
+    _d__br26_1__W0_2 = -W1_0*x153 + (0.5)*W1_2*_d__2nab22_0__W0_2
+    del _d__2nab22_0__W0_2, x153
+    _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
+    del _d__br26_1__W0_2
+    _d__br33_1__W0_2 = -W2_0*x183 + (0.5)*W2_2*_d__2nab30_0__W0_2
+    del _d__2nab30_0__W0_2
+    _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
+    del _d__br33_1__W0_2
+    _d__br38_1__W0_2 = x203
+    _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
+    del _d__br38_1__W0_2
+    _d__br41_1__W0_2 = -W0_0*x183 + W0_2*x181 + x54
+    del x183
+    _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
+    del _d__br41_1__W0_2
+    _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
+    del _d__nab10_2__W0_2
+    _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
+    del _d__br44_1__W0_2
+    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 - x51
+    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x206 + _d__2nab45_1__W0_2*x206 + _d__2nab49_1__W0_2*x206 + (0.5)*_d__2nab8_1__W0_2
+    del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
+    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 - x210
+    x297 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
+    del _d__top_1__W0_2, _d__2nab56_1__W0_2
+    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 - x92
+    del x92
+    x298 = -0.5*_d__2nab56_1__W4_0
+    del _d__2nab56_1__W4_0
+    _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
+    x299 = -0.5*_d__2nab56_1__W4_1
+    del _d__2nab56_1__W4_1
+    _d__br55_1__W4_2 = x93
+    _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
+    del _d__br55_1__W4_2
+    x300 = -0.5*_d__2nab56_1__W4_2
+    del _d__2nab56_1__W4_2
+    _d__br7_2__W0_0 = W0_0*x100 - W0_1*x99 + x14
+    del x14, x99, x100
+    _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
+    del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
+    _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
+    _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
+    del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
+    _d__br17_2__W0_0 = _br3_1 + x9
+    del x9, _br3_1
+    _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
+    del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
+    _d__br26_2__W0_0 = W1_0*x146 - W1_1*x145
+    del x145, x146
+    _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
+    del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
+    _d__br33_2__W0_0 = W2_0*x176 - W2_1*x175
+    _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
+    del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
+    _d__br38_2__W0_0 = -_br35_1
+    del _br35_1
+    _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
+    del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
+    _d__br41_2__W0_0 = W0_0*x176 - W0_1*x175 + x55
+    del x175, x176
+    _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
+    del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
+    _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
+    del _d__nab10_0__W0_0, _d__nab10_1__W0_0
+    _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
+    del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
+    _d__br48_2__W0_0 = _br29_1 + x50
+    del _br29_1
+    _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
+    del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
+    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x206 + _d__2nab45_2__W0_0*x206 + _d__2nab49_2__W0_0*x206 + (0.5)*_d__2nab8_2__W0_0
+    del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
+    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + W4_1
+    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
+    x301 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
+    del _d__top_2__W0_0, _d__2nab56_2__W0_0
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x102 - x13
+    del x13, x102, _d__2nab4_1__W0_1
+    _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
+    del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
+    _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
+    _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
+    del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
+    _d__br17_2__W0_1 = x10
+    del x10
+    _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
+    del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
+    _d__br26_2__W0_1 = W1_0*x149 - W1_1*x148
+    del x148, x149
+    _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
+    del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
+    _d__br33_2__W0_1 = W2_0*x179 - W2_1*x178
+    del x179
+    _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
+    del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
+    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 - x203
+    del x203, _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1
+    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x178 - x54
+    del x178, _d__2nab30_1__W0_1
+    _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
+    del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
+    _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
+    del _d__nab10_0__W0_1, _d__nab10_1__W0_1
+    _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
+    del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
+    _d__br48_2__W0_1 = x51
+    del x51
+    _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
+    del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
+    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x206 + _d__2nab45_2__W0_1*x206 + _d__2nab49_2__W0_1*x206 + (0.5)*_d__2nab8_2__W0_1
+    del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
+    _d__br55_2__W0_1 = x210
+    del x210
+    _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
+    del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
+    x302 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
+    del _d__top_2__W0_1, _d__2nab56_2__W0_1
+    _d__br7_2__W0_2 = W0_0*x106 - W0_1*x105
+    del x105, x106
+    _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
+    del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
+    _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
+    _d__2nab14_2__W0_2 = -Iinv_02*_d__adI11_0__W0_2 - Iinv_12*_d__adI11_1__W0_2 - Iinv_22*_d__adI11_2__W0_2 + _d__br13_2__W0_2
+    del _d__adI11_0__W0_2, _d__adI11_1__W0_2, _d__adI11_2__W0_2, _d__br13_2__W0_2
+    _d__br17_2__W0_2 = W0_0*_d__br3_1__W0_2
+    del _d__br3_1__W0_2
+    _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
+    del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
+    _d__br26_2__W0_2 = W1_0*x152 - W1_1*x151
+    del x151, x152
+    _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
+    del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
+    _d__br33_2__W0_2 = W2_0*x182 - W2_1*x181
+    _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
+    del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
+    _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
+    del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
+    _d__br41_2__W0_2 = W0_0*x182 - W0_1*x181
+    del x181, x182
+    _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
+    del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
+    _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
+    del _d__nab10_0__W0_2, _d__nab10_1__W0_2
+    _d__2nab45_2__W0_2 = -Iinv_02*_d__adI43_0__W0_2 - Iinv_12*_d__adI43_1__W0_2 - Iinv_22*_d__adI43_2__W0_2 + _d__br44_2__W0_2
+    del _d__adI43_0__W0_2, _d__adI43_1__W0_2, _d__adI43_2__W0_2, _d__br44_2__W0_2
+    _d__br48_2__W0_2 = W0_0*_d__br29_1__W0_2
+    del _d__br29_1__W0_2
+    _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
+    del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
+    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x206 + _d__2nab45_2__W0_2*x206 + _d__2nab49_2__W0_2*x206 + (0.5)*_d__2nab8_2__W0_2
+    del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
+    _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
+    del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
+    x303 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
+    del _d__top_2__W0_2, _d__2nab56_2__W0_2
+    _d__br55_2__W4_0 = x97
+    del x97
+    _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
+    del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
+    x304 = -0.5*_d__2nab56_2__W4_0
+    del _d__2nab56_2__W4_0
+    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 - x93
+    del x93, _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1
+    x305 = -0.5*_d__2nab56_2__W4_1
+    del _d__2nab56_2__W4_1
+    _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
+    del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
+    x306 = -0.5*_d__2nab56_2__W4_2
+    del _d__2nab56_2__W4_2
+    _d__Ib5_1__W3_0 = I_01*x108 + I_11*x109 + I_12*x110
+    _d__Ib5_1__W3_1 = I_01*x111 + I_11*x112 + I_12*x113
+    _d__Ib5_1__W3_2 = I_01*x114 + I_11*x115 + I_12*x116
+    _d__Ib5_2__W3_0 = I_02*x108 + I_12*x109 + I_22*x110
+    _d__Ib5_2__W3_1 = I_02*x111 + I_12*x112 + I_22*x113
+    _d__Ib5_2__W3_2 = I_02*x114 + I_12*x115 + I_22*x116
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x109
+    del _d__2nab4_2__W3_0
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x112
+    del _d__2nab4_2__W3_1
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x115
+    del _d__2nab4_2__W3_2
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x108
+    del _d__Ib5_2__W3_0
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x111
+    del _d__Ib5_2__W3_1
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x114
+    del _d__Ib5_2__W3_2
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x108
+    del _d__Ib5_1__W3_0
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x111
+    del _d__Ib5_1__W3_1
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x114
+    del _d__Ib5_1__W3_2
+    _d__br7_1__W3_0 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x110
+    _d__br7_1__W3_1 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x113
+    _d__br7_1__W3_2 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x116
+    _d__br7_2__W3_0 = W0_0*x109 - W0_1*x108
+    del x108, x109
+    _d__br7_2__W3_1 = W0_0*x112 - W0_1*x111
+    del x111, x112
+    _d__br7_2__W3_2 = W0_0*x115 - W0_1*x114
+    del x114, x115
+    _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
+    _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
+    _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
+    _d__2nab8_1__W3_0 = -Iinv_01*_d__adI5_0__W3_0 - Iinv_11*_d__adI5_1__W3_0 - Iinv_12*_d__adI5_2__W3_0 + _d__br7_1__W3_0
+    del _d__br7_1__W3_0
+    _d__2nab8_1__W3_1 = -Iinv_01*_d__adI5_0__W3_1 - Iinv_11*_d__adI5_1__W3_1 - Iinv_12*_d__adI5_2__W3_1 + _d__br7_1__W3_1
+    del _d__br7_1__W3_1
+    _d__2nab8_1__W3_2 = -Iinv_01*_d__adI5_0__W3_2 - Iinv_11*_d__adI5_1__W3_2 - Iinv_12*_d__adI5_2__W3_2 + _d__br7_1__W3_2
+    del _d__br7_1__W3_2
+    _d__2nab8_2__W3_0 = -Iinv_02*_d__adI5_0__W3_0 - Iinv_12*_d__adI5_1__W3_0 - Iinv_22*_d__adI5_2__W3_0 + _d__br7_2__W3_0
+    del _d__adI5_0__W3_0, _d__adI5_1__W3_0, _d__adI5_2__W3_0, _d__br7_2__W3_0
+    _d__2nab8_2__W3_1 = -Iinv_02*_d__adI5_0__W3_1 - Iinv_12*_d__adI5_1__W3_1 - Iinv_22*_d__adI5_2__W3_1 + _d__br7_2__W3_1
+    del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
+    _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
+    del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
+    _d__adI11_0__W3_0 = x118
+    _d__adI11_0__W3_1 = x119
+    _d__adI11_0__W3_2 = x120
+    _d__adI11_1__W3_0 = x121
+    _d__adI11_1__W3_1 = x122
+    _d__adI11_1__W3_2 = x123
+    _d__adI11_2__W3_0 = x124
+    _d__adI11_2__W3_1 = x125
+    _d__adI11_2__W3_2 = x126
+    _d__br13_1__W3_0 = x127
+    _d__br13_2__W3_1 = x128
+    _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
+    _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
+    _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
+    _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
+    del _d__br13_1__W3_0
+    _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
+    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 - x128
+    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 - x129
+    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0
+    _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
+    del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
+    _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
+    del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
+    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - x3
+    _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
+    _d__Ib15_1__W3_2 = x89
+    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - x80
+    _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
+    _d__Ib15_2__W3_2 = x90
+    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 + _Ib0_2*_d__br3_1__W3_0 - x131
+    _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
+    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + x20
+    _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
+    del _d__Ib15_2__W3_0
+    _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
+    del _d__Ib15_2__W3_1
+    _d__adI15_1__W3_2 = W0_0*_d__Ib15_2__W3_2
+    del _d__Ib15_2__W3_2
+    _d__adI15_2__W3_0 = -W0_0*_d__Ib15_1__W3_0
+    del _d__Ib15_1__W3_0
+    _d__adI15_2__W3_1 = -W0_0*_d__Ib15_1__W3_1
+    del _d__Ib15_1__W3_1
+    _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
+    del _d__Ib15_1__W3_2
+    _d__br17_1__W3_0 = x133
+    _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
+    del _d__br3_2__W3_1
+    _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
+    del _d__br3_1__W3_0
+    _d__br17_2__W3_2 = x134
+    _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
+    _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
+    _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
+    _d__2nab18_1__W3_0 = -Iinv_01*_d__adI15_0__W3_0 - Iinv_11*_d__adI15_1__W3_0 - Iinv_12*_d__adI15_2__W3_0 + _d__br17_1__W3_0
+    del _d__br17_1__W3_0
+    _d__2nab18_1__W3_1 = -Iinv_01*_d__adI15_0__W3_1 - Iinv_11*_d__adI15_1__W3_1 - Iinv_12*_d__adI15_2__W3_1 + _d__br17_1__W3_1
+    del _d__br17_1__W3_1
+    _d__2nab18_1__W3_2 = -Iinv_01*_d__adI15_0__W3_2 - Iinv_11*_d__adI15_1__W3_2 - Iinv_12*_d__adI15_2__W3_2
+    _d__2nab18_2__W3_0 = -Iinv_02*_d__adI15_0__W3_0 - Iinv_12*_d__adI15_1__W3_0 - Iinv_22*_d__adI15_2__W3_0 + _d__br17_2__W3_0
+    del _d__adI15_0__W3_0, _d__adI15_1__W3_0, _d__adI15_2__W3_0, _d__br17_2__W3_0
+    _d__2nab18_2__W3_1 = -Iinv_02*_d__adI15_0__W3_1 - Iinv_12*_d__adI15_1__W3_1 - Iinv_22*_d__adI15_2__W3_1
+    del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
+    _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
+    del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
+    _d__Ib23_1__W2_0 = I_01*x154 + I_11*x155 + I_12*x156
+    _d__Ib23_1__W2_1 = I_01*x157 + I_11*x158 + I_12*x159
+    _d__Ib23_1__W2_2 = I_01*x160 + I_11*x161 + I_12*x162
+    _d__Ib23_2__W2_0 = I_02*x154 + I_12*x155 + I_22*x156
+    _d__Ib23_2__W2_1 = I_02*x157 + I_12*x158 + I_22*x159
+    _d__Ib23_2__W2_2 = I_02*x160 + I_12*x161 + I_22*x162
+    _d__adI23_0__W1_0 = I_01*x40 - I_02*x39
+    _d__adI23_0__W1_1 = (0.5)*I_11*_2nab22_2 - _Ib23_2 - x44
+    del _2nab22_2, x44
+    _d__adI23_0__W1_2 = -I_22*x39 + _Ib23_1 + x42
+    del x42
+    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x155
+    del _d__2nab22_2__W2_0
+    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x158
+    del _d__2nab22_2__W2_1
+    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x161
+    del _d__2nab22_2__W2_2
+    _d__adI23_1__W1_0 = _Ib23_2 + x43
+    del x43, _Ib23_2
+    _d__adI23_1__W1_1 = x163
+    _d__adI23_1__W1_2 = I_22*x38
+    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x154
+    del _d__Ib23_2__W2_0
+    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x157
+    del _d__Ib23_2__W2_1
+    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x160
+    del _Ib24_2, _d__Ib23_2__W2_2
+    _d__adI23_2__W1_0 = -_Ib23_1 - x41
+    del x41, _Ib23_1
+    _d__adI23_2__W1_1 = -I_11*x38
+    _d__adI23_2__W1_2 = -x163
+    del x163
+    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x154
+    del _d__Ib23_1__W2_0
+    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x157
+    del _d__Ib23_1__W2_1
+    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x160
+    del _Ib24_1, _d__Ib23_1__W2_2
+    _d__br26_1__W1_0 = -x40
+    del x40
+    _d__br26_1__W1_2 = x38
+    _d__br26_1__W2_0 = -W1_0*x156 + (0.5)*W1_2*_d__2nab22_0__W2_0
+    del _d__2nab22_0__W2_0, x156
+    _d__br26_1__W2_1 = -W1_0*x159 + (0.5)*W1_2*_d__2nab22_0__W2_1
+    del _d__2nab22_0__W2_1, x159
+    _d__br26_1__W2_2 = -W1_0*x162 + (0.5)*W1_2*_d__2nab22_0__W2_2
+    del _d__2nab22_0__W2_2, x162
+    _d__br26_2__W1_0 = x39
+    del x39
+    _d__br26_2__W1_1 = -x38
+    del x38
+    _d__br26_2__W2_0 = W1_0*x155 - W1_1*x154
+    del x154, x155
+    _d__br26_2__W2_1 = W1_0*x158 - W1_1*x157
+    del x157, x158
+    _d__br26_2__W2_2 = W1_0*x161 - W1_1*x160
+    del x160, x161
+    _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
+    _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
+    _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
+    _d__2nab27_0__W2_0 = -Iinv_00*_d__adI23_0__W2_0 - Iinv_01*_d__adI23_1__W2_0 - Iinv_02*_d__adI23_2__W2_0
+    _d__2nab27_0__W2_1 = -Iinv_00*_d__adI23_0__W2_1 - Iinv_01*_d__adI23_1__W2_1 - Iinv_02*_d__adI23_2__W2_1
+    _d__2nab27_0__W2_2 = -Iinv_00*_d__adI23_0__W2_2 - Iinv_01*_d__adI23_1__W2_2 - Iinv_02*_d__adI23_2__W2_2
+    _d__2nab27_1__W1_0 = -Iinv_01*_d__adI23_0__W1_0 - Iinv_11*_d__adI23_1__W1_0 - Iinv_12*_d__adI23_2__W1_0 + _d__br26_1__W1_0
+    del _d__br26_1__W1_0
+    _d__2nab27_1__W1_1 = -Iinv_01*_d__adI23_0__W1_1 - Iinv_11*_d__adI23_1__W1_1 - Iinv_12*_d__adI23_2__W1_1
+    _d__2nab27_1__W1_2 = -Iinv_01*_d__adI23_0__W1_2 - Iinv_11*_d__adI23_1__W1_2 - Iinv_12*_d__adI23_2__W1_2 + _d__br26_1__W1_2
+    del _d__br26_1__W1_2
+    _d__2nab27_1__W2_0 = -Iinv_01*_d__adI23_0__W2_0 - Iinv_11*_d__adI23_1__W2_0 - Iinv_12*_d__adI23_2__W2_0 + _d__br26_1__W2_0
+    del _d__br26_1__W2_0
+    _d__2nab27_1__W2_1 = -Iinv_01*_d__adI23_0__W2_1 - Iinv_11*_d__adI23_1__W2_1 - Iinv_12*_d__adI23_2__W2_1 + _d__br26_1__W2_1
+    del _d__br26_1__W2_1
+    _d__2nab27_1__W2_2 = -Iinv_01*_d__adI23_0__W2_2 - Iinv_11*_d__adI23_1__W2_2 - Iinv_12*_d__adI23_2__W2_2 + _d__br26_1__W2_2
+    del _d__br26_1__W2_2
+    _d__2nab27_2__W1_0 = -Iinv_02*_d__adI23_0__W1_0 - Iinv_12*_d__adI23_1__W1_0 - Iinv_22*_d__adI23_2__W1_0 + _d__br26_2__W1_0
+    del _d__adI23_0__W1_0, _d__adI23_1__W1_0, _d__adI23_2__W1_0, _d__br26_2__W1_0
+    _d__2nab27_2__W1_1 = -Iinv_02*_d__adI23_0__W1_1 - Iinv_12*_d__adI23_1__W1_1 - Iinv_22*_d__adI23_2__W1_1 + _d__br26_2__W1_1
+    del _d__adI23_0__W1_1, _d__adI23_1__W1_1, _d__adI23_2__W1_1, _d__br26_2__W1_1
+    _d__2nab27_2__W1_2 = -Iinv_02*_d__adI23_0__W1_2 - Iinv_12*_d__adI23_1__W1_2 - Iinv_22*_d__adI23_2__W1_2
+    del _d__adI23_0__W1_2, _d__adI23_1__W1_2, _d__adI23_2__W1_2
+    _d__2nab27_2__W2_0 = -Iinv_02*_d__adI23_0__W2_0 - Iinv_12*_d__adI23_1__W2_0 - Iinv_22*_d__adI23_2__W2_0 + _d__br26_2__W2_0
+    del _d__adI23_0__W2_0, _d__adI23_1__W2_0, _d__adI23_2__W2_0, _d__br26_2__W2_0
+    _d__2nab27_2__W2_1 = -Iinv_02*_d__adI23_0__W2_1 - Iinv_12*_d__adI23_1__W2_1 - Iinv_22*_d__adI23_2__W2_1 + _d__br26_2__W2_1
+    del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
+    _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
+    del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
+    _d__Ib31_1__W1_0 = I_01*x184 + I_11*x185 + I_12*x186
+    _d__Ib31_1__W1_1 = I_01*x187 + I_11*x188 + I_12*x189
+    _d__Ib31_1__W1_2 = I_01*x190 + I_11*x191 + I_12*x192
+    _d__Ib31_2__W1_0 = I_02*x184 + I_12*x185 + I_22*x186
+    _d__Ib31_2__W1_1 = I_02*x187 + I_12*x188 + I_22*x189
+    _d__Ib31_2__W1_2 = I_02*x190 + I_12*x191 + I_22*x192
+    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x185
+    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x188
+    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x191
+    _d__adI31_0__W2_0 = x193
+    del x193
+    _d__adI31_0__W2_1 = -x194
+    del x194
+    _d__adI31_0__W2_2 = x195
+    del x195
+    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x184
+    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x187
+    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x190
+    del _Ib19_2
+    _d__adI31_1__W2_0 = x196
+    del x196
+    _d__adI31_1__W2_1 = x197
+    _d__adI31_1__W2_2 = x198
+    del x198
+    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x184
+    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x187
+    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x190
+    del _Ib19_1
+    _d__adI31_2__W2_0 = -x199
+    del x199
+    _d__adI31_2__W2_1 = -x200
+    del x200
+    _d__adI31_2__W2_2 = -x197
+    del x197
+    _d__br33_1__W1_0 = -W2_0*x186 + (0.5)*W2_2*_d__2nab30_0__W1_0
+    _d__br33_1__W1_1 = -W2_0*x189 + (0.5)*W2_2*_d__2nab30_0__W1_1
+    _d__br33_1__W1_2 = -W2_0*x192 + (0.5)*W2_2*_d__2nab30_0__W1_2
+    _d__br33_1__W2_0 = -x56
+    del x56
+    _d__br33_1__W2_2 = x54
+    _d__br33_2__W1_0 = W2_0*x185 - W2_1*x184
+    _d__br33_2__W1_1 = W2_0*x188 - W2_1*x187
+    _d__br33_2__W1_2 = W2_0*x191 - W2_1*x190
+    _d__br33_2__W2_0 = x55
+    del x55
+    _d__br33_2__W2_1 = -x54
+    del x54
+    _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
+    _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
+    _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
+    _d__2nab34_0__W2_0 = -Iinv_00*_d__adI31_0__W2_0 - Iinv_01*_d__adI31_1__W2_0 - Iinv_02*_d__adI31_2__W2_0
+    _d__2nab34_0__W2_1 = -Iinv_00*_d__adI31_0__W2_1 - Iinv_01*_d__adI31_1__W2_1 - Iinv_02*_d__adI31_2__W2_1
+    _d__2nab34_0__W2_2 = -Iinv_00*_d__adI31_0__W2_2 - Iinv_01*_d__adI31_1__W2_2 - Iinv_02*_d__adI31_2__W2_2
+    _d__2nab34_1__W1_0 = -Iinv_01*_d__adI31_0__W1_0 - Iinv_11*_d__adI31_1__W1_0 - Iinv_12*_d__adI31_2__W1_0 + _d__br33_1__W1_0
+    del _d__br33_1__W1_0
+    _d__2nab34_1__W1_1 = -Iinv_01*_d__adI31_0__W1_1 - Iinv_11*_d__adI31_1__W1_1 - Iinv_12*_d__adI31_2__W1_1 + _d__br33_1__W1_1
+    del _d__br33_1__W1_1
+    _d__2nab34_1__W1_2 = -Iinv_01*_d__adI31_0__W1_2 - Iinv_11*_d__adI31_1__W1_2 - Iinv_12*_d__adI31_2__W1_2 + _d__br33_1__W1_2
+    del _d__br33_1__W1_2
+    _d__2nab34_1__W2_0 = -Iinv_01*_d__adI31_0__W2_0 - Iinv_11*_d__adI31_1__W2_0 - Iinv_12*_d__adI31_2__W2_0 + _d__br33_1__W2_0
+    del _d__br33_1__W2_0
+    _d__2nab34_1__W2_1 = -Iinv_01*_d__adI31_0__W2_1 - Iinv_11*_d__adI31_1__W2_1 - Iinv_12*_d__adI31_2__W2_1
+    _d__2nab34_1__W2_2 = -Iinv_01*_d__adI31_0__W2_2 - Iinv_11*_d__adI31_1__W2_2 - Iinv_12*_d__adI31_2__W2_2 + _d__br33_1__W2_2
+    del _d__br33_1__W2_2
+    _d__2nab34_2__W1_0 = -Iinv_02*_d__adI31_0__W1_0 - Iinv_12*_d__adI31_1__W1_0 - Iinv_22*_d__adI31_2__W1_0 + _d__br33_2__W1_0
+    del _d__adI31_0__W1_0, _d__adI31_1__W1_0, _d__adI31_2__W1_0, _d__br33_2__W1_0
+    _d__2nab34_2__W1_1 = -Iinv_02*_d__adI31_0__W1_1 - Iinv_12*_d__adI31_1__W1_1 - Iinv_22*_d__adI31_2__W1_1 + _d__br33_2__W1_1
+    del _d__adI31_0__W1_1, _d__adI31_1__W1_1, _d__adI31_2__W1_1, _d__br33_2__W1_1
+    _d__2nab34_2__W1_2 = -Iinv_02*_d__adI31_0__W1_2 - Iinv_12*_d__adI31_1__W1_2 - Iinv_22*_d__adI31_2__W1_2 + _d__br33_2__W1_2
+    del _d__adI31_0__W1_2, _d__adI31_1__W1_2, _d__adI31_2__W1_2, _d__br33_2__W1_2
+    _d__2nab34_2__W2_0 = -Iinv_02*_d__adI31_0__W2_0 - Iinv_12*_d__adI31_1__W2_0 - Iinv_22*_d__adI31_2__W2_0 + _d__br33_2__W2_0
+    del _d__adI31_0__W2_0, _d__adI31_1__W2_0, _d__adI31_2__W2_0, _d__br33_2__W2_0
+    _d__2nab34_2__W2_1 = -Iinv_02*_d__adI31_0__W2_1 - Iinv_12*_d__adI31_1__W2_1 - Iinv_22*_d__adI31_2__W2_1 + _d__br33_2__W2_1
+    del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
+    _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
+    del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
+    _d__br35_1__W1_0 = x140
     del x140
-    _d__br37_2__W2_1 = W1_0
-    _d__Ib38_1__W1_0 = I_11*_d__br37_1__W1_0 + I_12*_d__br37_2__W1_0
-    _d__Ib38_1__W1_1 = I_12*_d__br37_2__W1_1
-    _d__Ib38_1__W1_2 = I_11*_d__br37_1__W1_2
-    _d__Ib38_1__W2_0 = I_11*_d__br37_1__W2_0 + I_12*_d__br37_2__W2_0
-    _d__Ib38_1__W2_1 = I_12*_d__br37_2__W2_1
-    _d__Ib38_1__W2_2 = I_11*_d__br37_1__W2_2
-    _d__Ib38_2__W1_0 = I_12*_d__br37_1__W1_0 + I_22*_d__br37_2__W1_0
-    _d__Ib38_2__W1_1 = I_22*_d__br37_2__W1_1
-    _d__Ib38_2__W1_2 = I_12*_d__br37_1__W1_2
-    _d__Ib38_2__W2_0 = I_12*_d__br37_1__W2_0 + I_22*_d__br37_2__W2_0
-    _d__Ib38_2__W2_1 = I_22*_d__br37_2__W2_1
-    _d__Ib38_2__W2_2 = I_12*_d__br37_1__W2_2
-    _d__adI38_0__W1_0 = -W0_1*_d__Ib38_2__W1_0 + W0_2*_d__Ib38_1__W1_0 + _Ib0_1*_d__br37_2__W1_0 - _Ib0_2*_d__br37_1__W1_0
-    _d__adI38_0__W1_1 = -W0_1*_d__Ib38_2__W1_1 + W0_2*_d__Ib38_1__W1_1 + _Ib0_1*_d__br37_2__W1_1
-    _d__adI38_0__W1_2 = -W0_1*_d__Ib38_2__W1_2 + W0_2*_d__Ib38_1__W1_2 - _Ib0_2*_d__br37_1__W1_2
-    _d__adI38_0__W2_0 = -W0_1*_d__Ib38_2__W2_0 + W0_2*_d__Ib38_1__W2_0 + _Ib0_1*_d__br37_2__W2_0 - _Ib0_2*_d__br37_1__W2_0
-    _d__adI38_0__W2_1 = -W0_1*_d__Ib38_2__W2_1 + W0_2*_d__Ib38_1__W2_1 + _Ib0_1*_d__br37_2__W2_1
-    _d__adI38_0__W2_2 = -W0_1*_d__Ib38_2__W2_2 + W0_2*_d__Ib38_1__W2_2 - _Ib0_2*_d__br37_1__W2_2
-    _d__adI38_1__W1_0 = W0_0*_d__Ib38_2__W1_0
-    del _d__Ib38_2__W1_0
-    _d__adI38_1__W1_1 = W0_0*_d__Ib38_2__W1_1
-    del _d__Ib38_2__W1_1
-    _d__adI38_1__W1_2 = W0_0*_d__Ib38_2__W1_2
-    del _d__Ib38_2__W1_2
-    _d__adI38_1__W2_0 = W0_0*_d__Ib38_2__W2_0
-    del _d__Ib38_2__W2_0
-    _d__adI38_1__W2_1 = W0_0*_d__Ib38_2__W2_1
-    del _d__Ib38_2__W2_1
-    _d__adI38_1__W2_2 = W0_0*_d__Ib38_2__W2_2
-    del _d__Ib38_2__W2_2
-    _d__adI38_2__W1_0 = -W0_0*_d__Ib38_1__W1_0
-    del _d__Ib38_1__W1_0
-    _d__adI38_2__W1_1 = -W0_0*_d__Ib38_1__W1_1
-    del _d__Ib38_1__W1_1
-    _d__adI38_2__W1_2 = -W0_0*_d__Ib38_1__W1_2
-    del _d__Ib38_1__W1_2
-    _d__adI38_2__W2_0 = -W0_0*_d__Ib38_1__W2_0
-    del _d__Ib38_1__W2_0
-    _d__adI38_2__W2_1 = -W0_0*_d__Ib38_1__W2_1
-    del _d__Ib38_1__W2_1
-    _d__adI38_2__W2_2 = -W0_0*_d__Ib38_1__W2_2
-    del _d__Ib38_1__W2_2
-    _d__br40_1__W1_0 = W0_0*_d__br37_2__W1_0
-    del _d__br37_2__W1_0
-    _d__br40_1__W1_1 = W0_0*_d__br37_2__W1_1
-    del _d__br37_2__W1_1
-    _d__br40_1__W2_0 = W0_0*_d__br37_2__W2_0
-    del _d__br37_2__W2_0
-    _d__br40_1__W2_1 = W0_0*_d__br37_2__W2_1
-    del _d__br37_2__W2_1
-    _d__br40_2__W1_0 = -W0_0*_d__br37_1__W1_0
-    del _d__br37_1__W1_0
-    _d__br40_2__W1_2 = -W0_0*_d__br37_1__W1_2
-    del _d__br37_1__W1_2
-    _d__br40_2__W2_0 = -W0_0*_d__br37_1__W2_0
-    del _d__br37_1__W2_0
-    _d__br40_2__W2_2 = -W0_0*_d__br37_1__W2_2
-    del _d__br37_1__W2_2
-    _d__nab38_0__W1_0 = -_d__adI38_0__W1_0*x91 - _d__adI38_1__W1_0*x92 - _d__adI38_2__W1_0*x93
-    _d__nab38_0__W1_1 = -_d__adI38_0__W1_1*x91 - _d__adI38_1__W1_1*x92 - _d__adI38_2__W1_1*x93
-    _d__nab38_0__W1_2 = -_d__adI38_0__W1_2*x91 - _d__adI38_1__W1_2*x92 - _d__adI38_2__W1_2*x93
-    _d__nab38_0__W2_0 = -_d__adI38_0__W2_0*x91 - _d__adI38_1__W2_0*x92 - _d__adI38_2__W2_0*x93
-    _d__nab38_0__W2_1 = -_d__adI38_0__W2_1*x91 - _d__adI38_1__W2_1*x92 - _d__adI38_2__W2_1*x93
-    _d__nab38_0__W2_2 = -_d__adI38_0__W2_2*x91 - _d__adI38_1__W2_2*x92 - _d__adI38_2__W2_2*x93
-    _d__nab38_1__W1_0 = -_d__adI38_0__W1_0*x92 - _d__adI38_1__W1_0*x94 - _d__adI38_2__W1_0*x95 + (0.5)*_d__br40_1__W1_0
-    del _d__br40_1__W1_0
-    _d__nab38_1__W1_1 = -_d__adI38_0__W1_1*x92 - _d__adI38_1__W1_1*x94 - _d__adI38_2__W1_1*x95 + (0.5)*_d__br40_1__W1_1
-    del _d__br40_1__W1_1
-    _d__nab38_1__W1_2 = -_d__adI38_0__W1_2*x92 - _d__adI38_1__W1_2*x94 - _d__adI38_2__W1_2*x95
-    _d__nab38_1__W2_0 = -_d__adI38_0__W2_0*x92 - _d__adI38_1__W2_0*x94 - _d__adI38_2__W2_0*x95 + (0.5)*_d__br40_1__W2_0
-    del _d__br40_1__W2_0
-    _d__nab38_1__W2_1 = -_d__adI38_0__W2_1*x92 - _d__adI38_1__W2_1*x94 - _d__adI38_2__W2_1*x95 + (0.5)*_d__br40_1__W2_1
-    del _d__br40_1__W2_1
-    _d__nab38_1__W2_2 = -_d__adI38_0__W2_2*x92 - _d__adI38_1__W2_2*x94 - _d__adI38_2__W2_2*x95
-    _d__nab38_2__W1_0 = -_d__adI38_0__W1_0*x93 - _d__adI38_1__W1_0*x95 - _d__adI38_2__W1_0*x96 + (0.5)*_d__br40_2__W1_0
-    del _d__adI38_0__W1_0, _d__adI38_1__W1_0, _d__adI38_2__W1_0, _d__br40_2__W1_0
-    _d__nab38_2__W1_1 = -_d__adI38_0__W1_1*x93 - _d__adI38_1__W1_1*x95 - _d__adI38_2__W1_1*x96
-    del _d__adI38_0__W1_1, _d__adI38_1__W1_1, _d__adI38_2__W1_1
-    _d__nab38_2__W1_2 = -_d__adI38_0__W1_2*x93 - _d__adI38_1__W1_2*x95 - _d__adI38_2__W1_2*x96 + (0.5)*_d__br40_2__W1_2
-    del _d__adI38_0__W1_2, _d__adI38_1__W1_2, _d__adI38_2__W1_2, _d__br40_2__W1_2
-    _d__nab38_2__W2_0 = -_d__adI38_0__W2_0*x93 - _d__adI38_1__W2_0*x95 - _d__adI38_2__W2_0*x96 + (0.5)*_d__br40_2__W2_0
-    del _d__adI38_0__W2_0, _d__adI38_1__W2_0, _d__adI38_2__W2_0, _d__br40_2__W2_0
-    _d__nab38_2__W2_1 = -_d__adI38_0__W2_1*x93 - _d__adI38_1__W2_1*x95 - _d__adI38_2__W2_1*x96
-    del _d__adI38_0__W2_1, _d__adI38_1__W2_1, _d__adI38_2__W2_1
-    _d__nab38_2__W2_2 = -_d__adI38_0__W2_2*x93 - _d__adI38_1__W2_2*x95 - _d__adI38_2__W2_2*x96 + (0.5)*_d__br40_2__W2_2
-    del _d__adI38_0__W2_2, _d__adI38_1__W2_2, _d__adI38_2__W2_2, _d__br40_2__W2_2
-    _d__adI42_0__W1_0 = -W0_1*_d__Ib33_2__W1_0 + W0_2*_d__Ib33_1__W1_0 + _Ib0_1*_d__nab30_2__W1_0 - _Ib0_2*_d__nab30_1__W1_0
-    _d__adI42_0__W1_1 = -W0_1*_d__Ib33_2__W1_1 + W0_2*_d__Ib33_1__W1_1 + _Ib0_1*_d__nab30_2__W1_1 - _Ib0_2*_d__nab30_1__W1_1
-    _d__adI42_0__W1_2 = -W0_1*_d__Ib33_2__W1_2 + W0_2*_d__Ib33_1__W1_2 + _Ib0_1*_d__nab30_2__W1_2 - _Ib0_2*_d__nab30_1__W1_2
-    _d__adI42_1__W1_0 = W0_0*_d__Ib33_2__W1_0 + _Ib0_2*_d__nab30_0__W1_0
-    del _d__Ib33_2__W1_0
-    _d__adI42_1__W1_1 = W0_0*_d__Ib33_2__W1_1 + _Ib0_2*_d__nab30_0__W1_1
-    del _d__Ib33_2__W1_1
-    _d__adI42_1__W1_2 = W0_0*_d__Ib33_2__W1_2 + _Ib0_2*_d__nab30_0__W1_2
-    del _d__Ib33_2__W1_2
-    _d__adI42_2__W1_0 = -W0_0*_d__Ib33_1__W1_0 - _Ib0_1*_d__nab30_0__W1_0
-    del _d__Ib33_1__W1_0
-    _d__adI42_2__W1_1 = -W0_0*_d__Ib33_1__W1_1 - _Ib0_1*_d__nab30_0__W1_1
-    del _d__Ib33_1__W1_1
-    _d__adI42_2__W1_2 = -W0_0*_d__Ib33_1__W1_2 - _Ib0_1*_d__nab30_0__W1_2
-    del _d__Ib33_1__W1_2
-    _d__br43_1__W1_0 = -W0_0*_d__nab30_2__W1_0 + W0_2*_d__nab30_0__W1_0
-    del _d__nab30_2__W1_0
-    _d__br43_1__W1_1 = -W0_0*_d__nab30_2__W1_1 + W0_2*_d__nab30_0__W1_1
-    del _d__nab30_2__W1_1
-    _d__br43_1__W1_2 = -W0_0*_d__nab30_2__W1_2 + W0_2*_d__nab30_0__W1_2
-    del _d__nab30_2__W1_2
-    _d__br43_2__W1_0 = W0_0*_d__nab30_1__W1_0 - W0_1*_d__nab30_0__W1_0
-    del _d__nab30_0__W1_0, _d__nab30_1__W1_0
-    _d__br43_2__W1_1 = W0_0*_d__nab30_1__W1_1 - W0_1*_d__nab30_0__W1_1
-    del _d__nab30_0__W1_1, _d__nab30_1__W1_1
-    _d__br43_2__W1_2 = W0_0*_d__nab30_1__W1_2 - W0_1*_d__nab30_0__W1_2
-    del _d__nab30_0__W1_2, _d__nab30_1__W1_2
-    _d__nab42_0__W1_0 = -_d__adI42_0__W1_0*x91 - _d__adI42_1__W1_0*x92 - _d__adI42_2__W1_0*x93
-    _d__nab42_0__W1_1 = -_d__adI42_0__W1_1*x91 - _d__adI42_1__W1_1*x92 - _d__adI42_2__W1_1*x93
-    _d__nab42_0__W1_2 = -_d__adI42_0__W1_2*x91 - _d__adI42_1__W1_2*x92 - _d__adI42_2__W1_2*x93
-    _d__nab42_1__W1_0 = -_d__adI42_0__W1_0*x92 - _d__adI42_1__W1_0*x94 - _d__adI42_2__W1_0*x95 + (0.5)*_d__br43_1__W1_0
-    del _d__br43_1__W1_0
-    _d__nab42_1__W1_1 = -_d__adI42_0__W1_1*x92 - _d__adI42_1__W1_1*x94 - _d__adI42_2__W1_1*x95 + (0.5)*_d__br43_1__W1_1
-    del _d__br43_1__W1_1
-    _d__nab42_1__W1_2 = -_d__adI42_0__W1_2*x92 - _d__adI42_1__W1_2*x94 - _d__adI42_2__W1_2*x95 + (0.5)*_d__br43_1__W1_2
-    del _d__br43_1__W1_2
-    _d__nab42_2__W1_0 = -_d__adI42_0__W1_0*x93 - _d__adI42_1__W1_0*x95 - _d__adI42_2__W1_0*x96 + (0.5)*_d__br43_2__W1_0
-    del _d__adI42_0__W1_0, _d__adI42_1__W1_0, _d__adI42_2__W1_0, _d__br43_2__W1_0
-    _d__nab42_2__W1_1 = -_d__adI42_0__W1_1*x93 - _d__adI42_1__W1_1*x95 - _d__adI42_2__W1_1*x96 + (0.5)*_d__br43_2__W1_1
-    del _d__adI42_0__W1_1, _d__adI42_1__W1_1, _d__adI42_2__W1_1, _d__br43_2__W1_1
-    _d__nab42_2__W1_2 = -_d__adI42_0__W1_2*x93 - _d__adI42_1__W1_2*x95 - _d__adI42_2__W1_2*x96 + (0.5)*_d__br43_2__W1_2
-    del _d__adI42_0__W1_2, _d__adI42_1__W1_2, _d__adI42_2__W1_2, _d__br43_2__W1_2
-    _d__adI45_0__W1_0 = _d__Ib26_1__W1_0*_nab9_2 - _d__Ib26_2__W1_0*_nab9_1
-    _d__adI45_0__W1_1 = -_Ib12_2 + _d__Ib26_1__W1_1*_nab9_2 - _d__Ib26_2__W1_1*_nab9_1
-    _d__adI45_0__W1_2 = _Ib12_1 + _d__Ib26_1__W1_2*_nab9_2 - _d__Ib26_2__W1_2*_nab9_1
-    del _nab9_2
-    _d__adI45_1__W1_0 = _Ib12_2 + _d__Ib26_2__W1_0*_nab9_0
-    del _Ib12_2, _d__Ib26_2__W1_0
-    _d__adI45_1__W1_1 = _d__Ib26_2__W1_1*_nab9_0
-    del _d__Ib26_2__W1_1
-    _d__adI45_1__W1_2 = _d__Ib26_2__W1_2*_nab9_0
-    del _d__Ib26_2__W1_2
-    _d__adI45_2__W1_0 = -_Ib12_1 - _d__Ib26_1__W1_0*_nab9_0
-    del _Ib12_1, _d__Ib26_1__W1_0
-    _d__adI45_2__W1_1 = -_d__Ib26_1__W1_1*_nab9_0
-    del _d__Ib26_1__W1_1
-    _d__adI45_2__W1_2 = -_d__Ib26_1__W1_2*_nab9_0
-    del _d__Ib26_1__W1_2
-    _d__br46_1__W1_0 = x99
-    del x99
-    _d__br46_1__W1_2 = _nab9_0
-    del _nab9_0
-    _d__br46_2__W1_0 = _nab9_1
-    del _nab9_1
-    _d__br46_2__W1_1 = x100
-    del x100
-    _d__nab45_0__W1_0 = -_d__adI45_0__W1_0*x91 - _d__adI45_1__W1_0*x92 - _d__adI45_2__W1_0*x93
-    _d__nab45_0__W1_1 = -_d__adI45_0__W1_1*x91 - _d__adI45_1__W1_1*x92 - _d__adI45_2__W1_1*x93
-    _d__nab45_0__W1_2 = -_d__adI45_0__W1_2*x91 - _d__adI45_1__W1_2*x92 - _d__adI45_2__W1_2*x93
-    _d__nab45_1__W1_0 = -_d__adI45_0__W1_0*x92 - _d__adI45_1__W1_0*x94 - _d__adI45_2__W1_0*x95 + (0.5)*_d__br46_1__W1_0
-    del _d__br46_1__W1_0
-    _d__nab45_1__W1_1 = -_d__adI45_0__W1_1*x92 - _d__adI45_1__W1_1*x94 - _d__adI45_2__W1_1*x95
-    _d__nab45_1__W1_2 = -_d__adI45_0__W1_2*x92 - _d__adI45_1__W1_2*x94 - _d__adI45_2__W1_2*x95 + (0.5)*_d__br46_1__W1_2
-    del _d__br46_1__W1_2
-    _d__nab45_2__W1_0 = -_d__adI45_0__W1_0*x93 - _d__adI45_1__W1_0*x95 - _d__adI45_2__W1_0*x96 + (0.5)*_d__br46_2__W1_0
-    del _d__adI45_0__W1_0, _d__adI45_1__W1_0, _d__adI45_2__W1_0, _d__br46_2__W1_0
-    _d__nab45_2__W1_1 = -_d__adI45_0__W1_1*x93 - _d__adI45_1__W1_1*x95 - _d__adI45_2__W1_1*x96 + (0.5)*_d__br46_2__W1_1
-    del _d__adI45_0__W1_1, _d__adI45_1__W1_1, _d__adI45_2__W1_1, _d__br46_2__W1_1
-    _d__nab45_2__W1_2 = -_d__adI45_0__W1_2*x93 - _d__adI45_1__W1_2*x95 - _d__adI45_2__W1_2*x96
-    del _d__adI45_0__W1_2, _d__adI45_1__W1_2, _d__adI45_2__W1_2
-    _d__Ib49_1__W1_0 = I_11*_d__br48_1__W1_0 + I_12*_d__br48_2__W1_0
-    _d__Ib49_1__W1_1 = I_12*_d__br48_2__W1_1
-    _d__Ib49_1__W1_2 = I_11*_d__br48_1__W1_2
-    _d__Ib49_2__W1_0 = I_12*_d__br48_1__W1_0 + I_22*_d__br48_2__W1_0
-    _d__Ib49_2__W1_1 = I_22*_d__br48_2__W1_1
-    _d__Ib49_2__W1_2 = I_12*_d__br48_1__W1_2
-    _d__adI49_0__W1_0 = -W0_1*_d__Ib49_2__W1_0 + W0_2*_d__Ib49_1__W1_0 + _Ib0_1*_d__br48_2__W1_0 - _Ib0_2*_d__br48_1__W1_0
-    _d__adI49_0__W1_1 = -W0_1*_d__Ib49_2__W1_1 + W0_2*_d__Ib49_1__W1_1 + _Ib0_1*_d__br48_2__W1_1
+    _d__br35_1__W2_2 = x169
+    del x169
+    _d__br35_2__W1_1 = x139
+    del x139
+    _d__br35_2__W2_0 = x170
+    del x170
+    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + x32
+    del x32
+    _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
+    _d__Ib36_1__W1_2 = x138
+    del x138
+    _d__Ib36_1__W2_0 = I_12*_d__br35_2__W2_0 + x165
+    del x165
+    _d__Ib36_1__W2_1 = x166
+    del x166
+    _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
+    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + x136
+    del x136
+    _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
+    _d__Ib36_2__W1_2 = x137
+    del x137
+    _d__Ib36_2__W2_0 = I_22*_d__br35_2__W2_0 + x46
+    del x46
+    _d__Ib36_2__W2_1 = x167
+    del x167
+    _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
+    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + W2_1*_Ib0_1 - _Ib0_2*_d__br35_1__W1_0
+    _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
+    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - x33
+    del x33
+    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - x201
+    del x201
+    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + x49
+    del x49
+    _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
+    _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
+    del _d__Ib36_2__W1_0
+    _d__adI36_1__W1_1 = W0_0*_d__Ib36_2__W1_1
+    del _d__Ib36_2__W1_1
+    _d__adI36_1__W1_2 = W0_0*_d__Ib36_2__W1_2
+    del _d__Ib36_2__W1_2
+    _d__adI36_1__W2_0 = W0_0*_d__Ib36_2__W2_0
+    del _d__Ib36_2__W2_0
+    _d__adI36_1__W2_1 = W0_0*_d__Ib36_2__W2_1
+    del _d__Ib36_2__W2_1
+    _d__adI36_1__W2_2 = W0_0*_d__Ib36_2__W2_2
+    del _d__Ib36_2__W2_2
+    _d__adI36_2__W1_0 = -W0_0*_d__Ib36_1__W1_0
+    del _d__Ib36_1__W1_0
+    _d__adI36_2__W1_1 = -W0_0*_d__Ib36_1__W1_1
+    del _d__Ib36_1__W1_1
+    _d__adI36_2__W1_2 = -W0_0*_d__Ib36_1__W1_2
+    del _d__Ib36_1__W1_2
+    _d__adI36_2__W2_0 = -W0_0*_d__Ib36_1__W2_0
+    del _d__Ib36_1__W2_0
+    _d__adI36_2__W2_1 = -W0_0*_d__Ib36_1__W2_1
+    del _d__Ib36_1__W2_1
+    _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
+    del _d__Ib36_1__W2_2
+    _d__br38_1__W1_0 = x34
+    del x34
+    _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
+    del _d__br35_2__W1_1
+    _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
+    del _d__br35_2__W2_0
+    _d__br38_1__W2_1 = x204
+    del x204
+    _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
+    del _d__br35_1__W1_0
+    _d__br38_2__W1_2 = -W0_0*W2_0
+    _d__br38_2__W2_0 = -x50
+    del x50
+    _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
+    del _d__br35_1__W2_2
+    _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
+    _d__2nab39_0__W1_1 = -Iinv_00*_d__adI36_0__W1_1 - Iinv_01*_d__adI36_1__W1_1 - Iinv_02*_d__adI36_2__W1_1
+    _d__2nab39_0__W1_2 = -Iinv_00*_d__adI36_0__W1_2 - Iinv_01*_d__adI36_1__W1_2 - Iinv_02*_d__adI36_2__W1_2
+    _d__2nab39_0__W2_0 = -Iinv_00*_d__adI36_0__W2_0 - Iinv_01*_d__adI36_1__W2_0 - Iinv_02*_d__adI36_2__W2_0
+    _d__2nab39_0__W2_1 = -Iinv_00*_d__adI36_0__W2_1 - Iinv_01*_d__adI36_1__W2_1 - Iinv_02*_d__adI36_2__W2_1
+    _d__2nab39_0__W2_2 = -Iinv_00*_d__adI36_0__W2_2 - Iinv_01*_d__adI36_1__W2_2 - Iinv_02*_d__adI36_2__W2_2
+    _d__2nab39_1__W1_0 = -Iinv_01*_d__adI36_0__W1_0 - Iinv_11*_d__adI36_1__W1_0 - Iinv_12*_d__adI36_2__W1_0 + _d__br38_1__W1_0
+    del _d__br38_1__W1_0
+    _d__2nab39_1__W1_1 = -Iinv_01*_d__adI36_0__W1_1 - Iinv_11*_d__adI36_1__W1_1 - Iinv_12*_d__adI36_2__W1_1 + _d__br38_1__W1_1
+    del _d__br38_1__W1_1
+    _d__2nab39_1__W1_2 = -Iinv_01*_d__adI36_0__W1_2 - Iinv_11*_d__adI36_1__W1_2 - Iinv_12*_d__adI36_2__W1_2
+    _d__2nab39_1__W2_0 = -Iinv_01*_d__adI36_0__W2_0 - Iinv_11*_d__adI36_1__W2_0 - Iinv_12*_d__adI36_2__W2_0 + _d__br38_1__W2_0
+    del _d__br38_1__W2_0
+    _d__2nab39_1__W2_1 = -Iinv_01*_d__adI36_0__W2_1 - Iinv_11*_d__adI36_1__W2_1 - Iinv_12*_d__adI36_2__W2_1 + _d__br38_1__W2_1
+    del _d__br38_1__W2_1
+    _d__2nab39_1__W2_2 = -Iinv_01*_d__adI36_0__W2_2 - Iinv_11*_d__adI36_1__W2_2 - Iinv_12*_d__adI36_2__W2_2
+    _d__2nab39_2__W1_0 = -Iinv_02*_d__adI36_0__W1_0 - Iinv_12*_d__adI36_1__W1_0 - Iinv_22*_d__adI36_2__W1_0 + _d__br38_2__W1_0
+    del _d__adI36_0__W1_0, _d__adI36_1__W1_0, _d__adI36_2__W1_0, _d__br38_2__W1_0
+    _d__2nab39_2__W1_1 = -Iinv_02*_d__adI36_0__W1_1 - Iinv_12*_d__adI36_1__W1_1 - Iinv_22*_d__adI36_2__W1_1
+    del _d__adI36_0__W1_1, _d__adI36_1__W1_1, _d__adI36_2__W1_1
+    _d__2nab39_2__W1_2 = -Iinv_02*_d__adI36_0__W1_2 - Iinv_12*_d__adI36_1__W1_2 - Iinv_22*_d__adI36_2__W1_2 + _d__br38_2__W1_2
+    del _d__adI36_0__W1_2, _d__adI36_1__W1_2, _d__adI36_2__W1_2, _d__br38_2__W1_2
+    _d__2nab39_2__W2_0 = -Iinv_02*_d__adI36_0__W2_0 - Iinv_12*_d__adI36_1__W2_0 - Iinv_22*_d__adI36_2__W2_0 + _d__br38_2__W2_0
+    del _d__adI36_0__W2_0, _d__adI36_1__W2_0, _d__adI36_2__W2_0, _d__br38_2__W2_0
+    _d__2nab39_2__W2_1 = -Iinv_02*_d__adI36_0__W2_1 - Iinv_12*_d__adI36_1__W2_1 - Iinv_22*_d__adI36_2__W2_1
+    del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
+    _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
+    del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
+    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x185
+    del _d__2nab30_2__W1_0
+    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x188
+    del _d__2nab30_2__W1_1
+    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x191
+    del _d__2nab30_2__W1_2
+    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x184
+    del _d__Ib31_2__W1_0
+    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x187
+    del _d__Ib31_2__W1_1
+    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x190
+    del _d__Ib31_2__W1_2
+    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x184
+    del _d__Ib31_1__W1_0
+    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x187
+    del _d__Ib31_1__W1_1
+    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x190
+    del _d__Ib31_1__W1_2
+    _d__br41_1__W1_0 = -W0_0*x186 + (0.5)*W0_2*_d__2nab30_0__W1_0
+    del _d__2nab30_0__W1_0, x186
+    _d__br41_1__W1_1 = -W0_0*x189 + (0.5)*W0_2*_d__2nab30_0__W1_1
+    del _d__2nab30_0__W1_1, x189
+    _d__br41_1__W1_2 = -W0_0*x192 + (0.5)*W0_2*_d__2nab30_0__W1_2
+    del _d__2nab30_0__W1_2, x192
+    _d__br41_2__W1_0 = W0_0*x185 - W0_1*x184
+    del x184, x185
+    _d__br41_2__W1_1 = W0_0*x188 - W0_1*x187
+    del x187, x188
+    _d__br41_2__W1_2 = W0_0*x191 - W0_1*x190
+    del x190, x191
+    _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
+    _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
+    _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
+    _d__2nab42_1__W1_0 = -Iinv_01*_d__adI40_0__W1_0 - Iinv_11*_d__adI40_1__W1_0 - Iinv_12*_d__adI40_2__W1_0 + _d__br41_1__W1_0
+    del _d__br41_1__W1_0
+    _d__2nab42_1__W1_1 = -Iinv_01*_d__adI40_0__W1_1 - Iinv_11*_d__adI40_1__W1_1 - Iinv_12*_d__adI40_2__W1_1 + _d__br41_1__W1_1
+    del _d__br41_1__W1_1
+    _d__2nab42_1__W1_2 = -Iinv_01*_d__adI40_0__W1_2 - Iinv_11*_d__adI40_1__W1_2 - Iinv_12*_d__adI40_2__W1_2 + _d__br41_1__W1_2
+    del _d__br41_1__W1_2
+    _d__2nab42_2__W1_0 = -Iinv_02*_d__adI40_0__W1_0 - Iinv_12*_d__adI40_1__W1_0 - Iinv_22*_d__adI40_2__W1_0 + _d__br41_2__W1_0
+    del _d__adI40_0__W1_0, _d__adI40_1__W1_0, _d__adI40_2__W1_0, _d__br41_2__W1_0
+    _d__2nab42_2__W1_1 = -Iinv_02*_d__adI40_0__W1_1 - Iinv_12*_d__adI40_1__W1_1 - Iinv_22*_d__adI40_2__W1_1 + _d__br41_2__W1_1
+    del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
+    _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
+    del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
+    _d__adI43_0__W1_0 = x118
+    del x118
+    _d__adI43_0__W1_1 = x119
+    del x119
+    _d__adI43_0__W1_2 = x120
+    del x120
+    _d__adI43_1__W1_0 = x121
+    del x121
+    _d__adI43_1__W1_1 = x122
+    del x122
+    _d__adI43_1__W1_2 = x123
+    del x123
+    _d__adI43_2__W1_0 = x124
+    del x124
+    _d__adI43_2__W1_1 = x125
+    del x125
+    _d__adI43_2__W1_2 = x126
+    del x126
+    _d__br44_1__W1_0 = x127
+    del x127
+    _d__br44_2__W1_1 = x128
+    _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
+    _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
+    _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
+    _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
+    del _d__br44_1__W1_0
+    _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
+    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 - x128
+    del x128
+    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 - x129
+    del x129, _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0
+    _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
+    del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
+    _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
+    del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
+    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - x3
+    del x3
+    _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
+    _d__Ib46_1__W1_2 = x89
+    del x89
+    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - x80
+    del x80
+    _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
+    _d__Ib46_2__W1_2 = x90
+    del x90
+    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 + _Ib0_2*_d__br29_1__W1_0 - x131
+    del _Ib0_2, x131
+    _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
     del _Ib0_1
-    _d__adI49_0__W1_2 = -W0_1*_d__Ib49_2__W1_2 + W0_2*_d__Ib49_1__W1_2 - _Ib0_2*_d__br48_1__W1_2
-    del _Ib0_2
-    _d__adI49_1__W1_0 = W0_0*_d__Ib49_2__W1_0
-    del _d__Ib49_2__W1_0
-    _d__adI49_1__W1_1 = W0_0*_d__Ib49_2__W1_1
-    del _d__Ib49_2__W1_1
-    _d__adI49_1__W1_2 = W0_0*_d__Ib49_2__W1_2
-    del _d__Ib49_2__W1_2
-    _d__adI49_2__W1_0 = -W0_0*_d__Ib49_1__W1_0
-    del _d__Ib49_1__W1_0
-    _d__adI49_2__W1_1 = -W0_0*_d__Ib49_1__W1_1
-    del _d__Ib49_1__W1_1
-    _d__adI49_2__W1_2 = -W0_0*_d__Ib49_1__W1_2
-    del _d__Ib49_1__W1_2
-    _d__br51_1__W1_0 = W0_0*_d__br48_2__W1_0
-    del _d__br48_2__W1_0
-    _d__br51_1__W1_1 = W0_0*_d__br48_2__W1_1
-    del _d__br48_2__W1_1
-    _d__br51_2__W1_0 = -W0_0*_d__br48_1__W1_0
+    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + x20
+    del x20
+    _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
+    del _d__Ib46_2__W1_0
+    _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
+    del _d__Ib46_2__W1_1
+    _d__adI46_1__W1_2 = W0_0*_d__Ib46_2__W1_2
+    del _d__Ib46_2__W1_2
+    _d__adI46_2__W1_0 = -W0_0*_d__Ib46_1__W1_0
+    del _d__Ib46_1__W1_0
+    _d__adI46_2__W1_1 = -W0_0*_d__Ib46_1__W1_1
+    del _d__Ib46_1__W1_1
+    _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
+    del _d__Ib46_1__W1_2
+    _d__br48_1__W1_0 = x133
+    del x133
+    _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
+    del _d__br29_2__W1_1
+    _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
+    del _d__br29_1__W1_0
+    _d__br48_2__W1_2 = x134
+    del x134
+    _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
+    _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
+    _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
+    _d__2nab49_1__W1_0 = -Iinv_01*_d__adI46_0__W1_0 - Iinv_11*_d__adI46_1__W1_0 - Iinv_12*_d__adI46_2__W1_0 + _d__br48_1__W1_0
     del _d__br48_1__W1_0
-    _d__br51_2__W1_2 = -W0_0*_d__br48_1__W1_2
-    del _d__br48_1__W1_2
-    _d__nab49_0__W1_0 = -_d__adI49_0__W1_0*x91 - _d__adI49_1__W1_0*x92 - _d__adI49_2__W1_0*x93
-    _d__nab49_0__W1_1 = -_d__adI49_0__W1_1*x91 - _d__adI49_1__W1_1*x92 - _d__adI49_2__W1_1*x93
-    _d__nab49_0__W1_2 = -_d__adI49_0__W1_2*x91 - _d__adI49_1__W1_2*x92 - _d__adI49_2__W1_2*x93
-    del x91
-    _d__nab49_1__W1_0 = -_d__adI49_0__W1_0*x92 - _d__adI49_1__W1_0*x94 - _d__adI49_2__W1_0*x95 + (0.5)*_d__br51_1__W1_0
-    del _d__br51_1__W1_0
-    _d__nab49_1__W1_1 = -_d__adI49_0__W1_1*x92 - _d__adI49_1__W1_1*x94 - _d__adI49_2__W1_1*x95 + (0.5)*_d__br51_1__W1_1
-    del _d__br51_1__W1_1
-    _d__nab49_1__W1_2 = -_d__adI49_0__W1_2*x92 - _d__adI49_1__W1_2*x94 - _d__adI49_2__W1_2*x95
-    del x92, x94
-    _d__nab49_2__W1_0 = -_d__adI49_0__W1_0*x93 - _d__adI49_1__W1_0*x95 - _d__adI49_2__W1_0*x96 + (0.5)*_d__br51_2__W1_0
-    del _d__adI49_0__W1_0, _d__adI49_1__W1_0, _d__adI49_2__W1_0, _d__br51_2__W1_0
-    _d__nab49_2__W1_1 = -_d__adI49_0__W1_1*x93 - _d__adI49_1__W1_1*x95 - _d__adI49_2__W1_1*x96
-    del _d__adI49_0__W1_1, _d__adI49_1__W1_1, _d__adI49_2__W1_1
-    _d__nab49_2__W1_2 = -_d__adI49_0__W1_2*x93 - _d__adI49_1__W1_2*x95 - _d__adI49_2__W1_2*x96 + (0.5)*_d__br51_2__W1_2
-    del x93, x95, x96, _d__adI49_0__W1_2, _d__adI49_1__W1_2, _d__adI49_2__W1_2, _d__br51_2__W1_2
-    _d__top_0__W1_0 = -_d__nab25_0__W1_0 + _d__nab33_0__W1_0 + _d__nab38_0__W1_0 - _d__nab42_0__W1_0*x66 + _d__nab45_0__W1_0*x66 + _d__nab49_0__W1_0*x66 + x142
-    del _d__nab25_0__W1_0, _d__nab33_0__W1_0, _d__nab38_0__W1_0, _d__nab42_0__W1_0, _d__nab45_0__W1_0, _d__nab49_0__W1_0
-    _d__top_0__W1_1 = -_d__nab25_0__W1_1 + _d__nab33_0__W1_1 + _d__nab38_0__W1_1 - _d__nab42_0__W1_1*x66 + _d__nab45_0__W1_1*x66 + _d__nab49_0__W1_1*x66
-    del _d__nab25_0__W1_1, _d__nab33_0__W1_1, _d__nab38_0__W1_1, _d__nab42_0__W1_1, _d__nab45_0__W1_1, _d__nab49_0__W1_1
-    _d__top_0__W1_2 = -_d__nab25_0__W1_2 + _d__nab33_0__W1_2 + _d__nab38_0__W1_2 - _d__nab42_0__W1_2*x66 + _d__nab45_0__W1_2*x66 + _d__nab49_0__W1_2*x66
-    del _d__nab25_0__W1_2, _d__nab33_0__W1_2, _d__nab38_0__W1_2, _d__nab42_0__W1_2, _d__nab45_0__W1_2, _d__nab49_0__W1_2
-    _d__top_0__W2_0 = -_d__nab25_0__W2_0 + _d__nab33_0__W2_0 + _d__nab38_0__W2_0
-    del _d__nab25_0__W2_0, _d__nab33_0__W2_0, _d__nab38_0__W2_0
-    _d__top_0__W2_1 = -_d__nab25_0__W2_1 + _d__nab33_0__W2_1 + _d__nab38_0__W2_1
-    del _d__nab25_0__W2_1, _d__nab33_0__W2_1, _d__nab38_0__W2_1
-    _d__top_0__W2_2 = -_d__nab25_0__W2_2 + _d__nab33_0__W2_2 + _d__nab38_0__W2_2
-    del _d__nab25_0__W2_2, _d__nab33_0__W2_2, _d__nab38_0__W2_2
-    _d__top_0__W3_0 = -_d__nab12_0__W3_0 - _d__nab17_0__W3_0 + _d__nab5_0__W3_0 - x143
-    del _d__nab5_0__W3_0, _d__nab12_0__W3_0, _d__nab17_0__W3_0
-    _d__top_0__W3_1 = -_d__nab12_0__W3_1 - _d__nab17_0__W3_1 + _d__nab5_0__W3_1
-    del _d__nab5_0__W3_1, _d__nab12_0__W3_1, _d__nab17_0__W3_1
-    _d__top_0__W3_2 = -_d__nab12_0__W3_2 - _d__nab17_0__W3_2 + _d__nab5_0__W3_2
-    del _d__nab5_0__W3_2, _d__nab12_0__W3_2, _d__nab17_0__W3_2
-    _d__top_1__W1_0 = -_d__nab25_1__W1_0 + _d__nab33_1__W1_0 + _d__nab38_1__W1_0 - _d__nab42_1__W1_0*x66 + _d__nab45_1__W1_0*x66 + _d__nab49_1__W1_0*x66
-    del _d__nab25_1__W1_0, _d__nab33_1__W1_0, _d__nab38_1__W1_0, _d__nab42_1__W1_0, _d__nab45_1__W1_0, _d__nab49_1__W1_0
-    _d__top_1__W1_1 = -_d__nab25_1__W1_1 + _d__nab33_1__W1_1 + _d__nab38_1__W1_1 - _d__nab42_1__W1_1*x66 + _d__nab45_1__W1_1*x66 + _d__nab49_1__W1_1*x66 + x142
-    del _d__nab25_1__W1_1, _d__nab33_1__W1_1, _d__nab38_1__W1_1, _d__nab42_1__W1_1, _d__nab45_1__W1_1, _d__nab49_1__W1_1
-    _d__top_1__W1_2 = -_d__nab25_1__W1_2 + _d__nab33_1__W1_2 + _d__nab38_1__W1_2 - _d__nab42_1__W1_2*x66 + _d__nab45_1__W1_2*x66 + _d__nab49_1__W1_2*x66
-    del _d__nab25_1__W1_2, _d__nab33_1__W1_2, _d__nab38_1__W1_2, _d__nab42_1__W1_2, _d__nab45_1__W1_2, _d__nab49_1__W1_2
-    _d__top_1__W2_0 = -_d__nab25_1__W2_0 + _d__nab33_1__W2_0 + _d__nab38_1__W2_0
-    del _d__nab25_1__W2_0, _d__nab33_1__W2_0, _d__nab38_1__W2_0
-    _d__top_1__W2_1 = -_d__nab25_1__W2_1 + _d__nab33_1__W2_1 + _d__nab38_1__W2_1
-    del _d__nab25_1__W2_1, _d__nab33_1__W2_1, _d__nab38_1__W2_1
-    _d__top_1__W2_2 = -_d__nab25_1__W2_2 + _d__nab33_1__W2_2 + _d__nab38_1__W2_2
-    del _d__nab25_1__W2_2, _d__nab33_1__W2_2, _d__nab38_1__W2_2
-    _d__top_1__W3_0 = -_d__nab12_1__W3_0 - _d__nab17_1__W3_0 + _d__nab5_1__W3_0
-    del _d__nab5_1__W3_0, _d__nab12_1__W3_0, _d__nab17_1__W3_0
-    _d__top_1__W3_1 = -_d__nab12_1__W3_1 - _d__nab17_1__W3_1 + _d__nab5_1__W3_1 - x143
-    del _d__nab5_1__W3_1, _d__nab12_1__W3_1, _d__nab17_1__W3_1
-    _d__top_1__W3_2 = -_d__nab12_1__W3_2 - _d__nab17_1__W3_2 + _d__nab5_1__W3_2
-    del _d__nab5_1__W3_2, _d__nab12_1__W3_2, _d__nab17_1__W3_2
-    _d__top_2__W1_0 = -_d__nab25_2__W1_0 + _d__nab33_2__W1_0 + _d__nab38_2__W1_0 - _d__nab42_2__W1_0*x66 + _d__nab45_2__W1_0*x66 + _d__nab49_2__W1_0*x66
-    del _d__nab25_2__W1_0, _d__nab33_2__W1_0, _d__nab38_2__W1_0, _d__nab42_2__W1_0, _d__nab45_2__W1_0, _d__nab49_2__W1_0
-    _d__top_2__W1_1 = -_d__nab25_2__W1_1 + _d__nab33_2__W1_1 + _d__nab38_2__W1_1 - _d__nab42_2__W1_1*x66 + _d__nab45_2__W1_1*x66 + _d__nab49_2__W1_1*x66
-    del _d__nab25_2__W1_1, _d__nab33_2__W1_1, _d__nab38_2__W1_1, _d__nab42_2__W1_1, _d__nab45_2__W1_1, _d__nab49_2__W1_1
-    _d__top_2__W1_2 = -_d__nab25_2__W1_2 + _d__nab33_2__W1_2 + _d__nab38_2__W1_2 - _d__nab42_2__W1_2*x66 + _d__nab45_2__W1_2*x66 + _d__nab49_2__W1_2*x66 + x142
-    del x66, x142, _d__nab25_2__W1_2, _d__nab33_2__W1_2, _d__nab38_2__W1_2, _d__nab42_2__W1_2, _d__nab45_2__W1_2, _d__nab49_2__W1_2
-    _d__top_2__W2_0 = -_d__nab25_2__W2_0 + _d__nab33_2__W2_0 + _d__nab38_2__W2_0
-    del _d__nab25_2__W2_0, _d__nab33_2__W2_0, _d__nab38_2__W2_0
-    _d__top_2__W2_1 = -_d__nab25_2__W2_1 + _d__nab33_2__W2_1 + _d__nab38_2__W2_1
-    del _d__nab25_2__W2_1, _d__nab33_2__W2_1, _d__nab38_2__W2_1
-    _d__top_2__W2_2 = -_d__nab25_2__W2_2 + _d__nab33_2__W2_2 + _d__nab38_2__W2_2
-    del _d__nab25_2__W2_2, _d__nab33_2__W2_2, _d__nab38_2__W2_2
-    _d__top_2__W3_0 = -_d__nab12_2__W3_0 - _d__nab17_2__W3_0 + _d__nab5_2__W3_0
-    del _d__nab5_2__W3_0, _d__nab12_2__W3_0, _d__nab17_2__W3_0
-    _d__top_2__W3_1 = -_d__nab12_2__W3_1 - _d__nab17_2__W3_1 + _d__nab5_2__W3_1
-    del _d__nab5_2__W3_1, _d__nab12_2__W3_1, _d__nab17_2__W3_1
-    _d__top_2__W3_2 = -_d__nab12_2__W3_2 - _d__nab17_2__W3_2 + _d__nab5_2__W3_2 - x143
-    del x143, _d__nab5_2__W3_2, _d__nab12_2__W3_2, _d__nab17_2__W3_2
+    _d__2nab49_1__W1_1 = -Iinv_01*_d__adI46_0__W1_1 - Iinv_11*_d__adI46_1__W1_1 - Iinv_12*_d__adI46_2__W1_1 + _d__br48_1__W1_1
+    del _d__br48_1__W1_1
+    _d__2nab49_1__W1_2 = -Iinv_01*_d__adI46_0__W1_2 - Iinv_11*_d__adI46_1__W1_2 - Iinv_12*_d__adI46_2__W1_2
+    _d__2nab49_2__W1_0 = -Iinv_02*_d__adI46_0__W1_0 - Iinv_12*_d__adI46_1__W1_0 - Iinv_22*_d__adI46_2__W1_0 + _d__br48_2__W1_0
+    del _d__adI46_0__W1_0, _d__adI46_1__W1_0, _d__adI46_2__W1_0, _d__br48_2__W1_0
+    _d__2nab49_2__W1_1 = -Iinv_02*_d__adI46_0__W1_1 - Iinv_12*_d__adI46_1__W1_1 - Iinv_22*_d__adI46_2__W1_1
+    del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
+    _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
+    del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
+    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x206 + _d__2nab45_0__W1_0*x206 + _d__2nab49_0__W1_0*x206 + x207
+    del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
+    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x206 + _d__2nab45_0__W1_1*x206 + _d__2nab49_0__W1_1*x206
+    del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
+    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x206 + _d__2nab45_0__W1_2*x206 + _d__2nab49_0__W1_2*x206
+    del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
+    _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
+    del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
+    _d__top_0__W2_1 = -0.5*_d__2nab27_0__W2_1 + (0.5)*_d__2nab34_0__W2_1 + (0.5)*_d__2nab39_0__W2_1
+    del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
+    _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
+    del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
+    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x208
+    del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
+    _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
+    del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
+    _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
+    del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
+    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x206 + _d__2nab45_1__W1_0*x206 + _d__2nab49_1__W1_0*x206
+    del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
+    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x206 + _d__2nab45_1__W1_1*x206 + _d__2nab49_1__W1_1*x206 + x207
+    del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
+    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x206 + _d__2nab45_1__W1_2*x206 + _d__2nab49_1__W1_2*x206
+    del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
+    _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
+    del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
+    _d__top_1__W2_1 = -0.5*_d__2nab27_1__W2_1 + (0.5)*_d__2nab34_1__W2_1 + (0.5)*_d__2nab39_1__W2_1
+    del _d__2nab27_1__W2_1, _d__2nab34_1__W2_1, _d__2nab39_1__W2_1
+    _d__top_1__W2_2 = -0.5*_d__2nab27_1__W2_2 + (0.5)*_d__2nab34_1__W2_2 + (0.5)*_d__2nab39_1__W2_2
+    del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
+    _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
+    del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
+    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x208
+    del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
+    _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
+    del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
+    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x206 + _d__2nab45_2__W1_0*x206 + _d__2nab49_2__W1_0*x206
+    del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
+    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x206 + _d__2nab45_2__W1_1*x206 + _d__2nab49_2__W1_1*x206
+    del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
+    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x206 + _d__2nab45_2__W1_2*x206 + _d__2nab49_2__W1_2*x206 + x207
+    del x206, x207, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
+    _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
+    del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
+    _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
+    del _d__2nab27_2__W2_1, _d__2nab34_2__W2_1, _d__2nab39_2__W2_1
+    _d__top_2__W2_2 = -0.5*_d__2nab27_2__W2_2 + (0.5)*_d__2nab34_2__W2_2 + (0.5)*_d__2nab39_2__W2_2
+    del _d__2nab27_2__W2_2, _d__2nab34_2__W2_2, _d__2nab39_2__W2_2
+    _d__top_2__W3_0 = -0.5*_d__2nab14_2__W3_0 - 0.5*_d__2nab18_2__W3_0 + (0.5)*_d__2nab8_2__W3_0
+    del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
+    _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
+    del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
+    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x208
+    del x208, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
     return (
         1.0,
         1.0,
         1.0,
-        x159,
-        x160,
-        x161,
+        x226,
+        x227,
+        x228,
         1.0,
-        x162,
-        x163,
-        x164,
+        x229,
+        x230,
+        x231,
         1.0,
-        x165,
-        x166,
-        x167,
+        x232,
+        x233,
+        x234,
         1.0,
-        x168,
-        x169,
-        x170,
-        x171,
-        x172,
-        x173,
+        x235,
+        x236,
+        x237,
+        x238,
+        x239,
+        x240,
         1.0,
-        x174,
-        x175,
-        x176,
-        x177,
-        x178,
-        x179,
+        x241,
+        x242,
+        x243,
+        x244,
+        x245,
+        x246,
         1.0,
-        x180,
-        x181,
-        x182,
-        x183,
-        x184,
-        x185,
+        x247,
+        x248,
+        x249,
+        x250,
+        x251,
+        x252,
         1.0,
-        x186,
-        x187,
-        x188,
-        x189,
-        x190,
-        x191,
+        x253,
+        x254,
+        x255,
+        x256,
+        x257,
+        x258,
         1.0,
-        x192,
-        x193,
-        x194,
-        x195,
-        x196,
-        x197,
+        x259,
+        x260,
+        x261,
+        x262,
+        x263,
+        x264,
         1.0,
-        x198,
-        x199,
-        x200,
-        x201,
-        x202,
-        x203,
+        x265,
+        x266,
+        x267,
+        x268,
+        x269,
+        x270,
         1.0,
-        x204,
-        x205,
-        x206,
-        x207,
-        x208,
-        x209,
+        x271,
+        x272,
+        x273,
+        x274,
+        x275,
+        x276,
         1.0,
-        x210,
-        x211,
-        x212,
-        x213,
-        x214,
-        x215,
+        x277,
+        x278,
+        x279,
+        x280,
+        x281,
+        x282,
         1.0,
-        x216,
-        x217,
-        x218,
-        x219,
-        x220,
-        x221,
+        x283,
+        x284,
+        x285,
+        x286,
+        x287,
+        x288,
         1.0,
-        x222,
-        x223,
-        x224,
+        x289,
+        x290,
+        x291,
         _d__top_0__W1_0,
         _d__top_0__W1_1,
         _d__top_0__W1_2,
@@ -5049,12 +4814,12 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_0__W3_0,
         _d__top_0__W3_1,
         _d__top_0__W3_2,
-        x225,
-        x226,
-        x227,
-        x228,
-        x229,
-        x230,
+        x292,
+        x293,
+        x294,
+        x295,
+        x296,
+        x297,
         _d__top_1__W1_0,
         _d__top_1__W1_1,
         _d__top_1__W1_2,
@@ -5064,12 +4829,12 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_1__W3_0,
         _d__top_1__W3_1,
         _d__top_1__W3_2,
-        x231,
-        x232,
-        x233,
-        x234,
-        x235,
-        x236,
+        x298,
+        x299,
+        x300,
+        x301,
+        x302,
+        x303,
         _d__top_2__W1_0,
         _d__top_2__W1_1,
         _d__top_2__W1_2,
@@ -5079,9 +4844,9 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_2__W3_0,
         _d__top_2__W3_1,
         _d__top_2__W3_2,
-        x237,
-        x238,
-        x239,
+        x304,
+        x305,
+        x306,
     )
 
 

@@ -136,74 +136,65 @@ def _rhs_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
-    x0 = 2.0*_Ib0_2
+    x0 = I_01*W0_1
+    x1 = I_02*W0_2
+    x2 = I_01*W0_0
+    x3 = I_12*W0_2
+    x4 = I_02*W0_0
+    x5 = I_12*W0_1
+    x6 = I_13*W0_1
+    x7 = I_23*W0_2
+    x8 = I_34*W0_4
+    x9 = I_35*W0_5
+    x10 = I_04*W0_0
+    x11 = I_24*W0_2
+    x12 = I_34*W0_3
+    x13 = I_45*W0_5
+    x14 = I_05*W0_0
+    x15 = I_15*W0_1
+    x16 = I_35*W0_3
+    x17 = I_45*W0_4
+    _Ib0_5 = I_25*W0_2 + I_55*W0_5 + x14 + x15 + x16 + x17
+    del x14, x15, x16, x17
+    _Ib0_4 = I_14*W0_1 + I_44*W0_4 + x10 + x11 + x12 + x13
+    del x10, x11, x12, x13
+    _Ib0_3 = I_03*W0_0 + I_33*W0_3 + x6 + x7 + x8 + x9
+    del x6, x7, x8, x9
+    _Ib0_1 = I_11*W0_1 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5 + x2 + x3
+    del x2, x3
+    _Ib0_2 = I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5 + x4 + x5
+    del x4, x5
+    _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _Ib0_0 = I_00*W0_0 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5 + x0 + x1
+    del x0, x1
+    _adI0_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
     del _Ib0_2
-    _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
-    x1 = 2.0*_Ib0_5
+    _adI0_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    del _Ib0_1, _Ib0_0
+    _adI0_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
     del _Ib0_5
-    _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
-    x2 = 2.0*_Ib0_0
-    _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
-    x3 = 2.0*_Ib0_3
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
-    x4 = 2.0*_Ib0_1
-    _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
-    x5 = 2.0*_Ib0_4
-    _adI0_0 = -W0_1*x0 + 2.0*W0_2*_Ib0_1 - W0_4*x1 + 2.0*W0_5*_Ib0_4
-    del _Ib0_1
-    x6 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = W0_0*x0 - W0_2*x2 + W0_3*x1 - W0_5*x3
-    del x0, x2
-    x7 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = -W0_0*x4 + 2.0*W0_1*_Ib0_0 - W0_3*x5 + 2.0*W0_4*_Ib0_3
-    del _Ib0_0, x4
-    x8 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = -W0_1*x1 + 2.0*W0_2*_Ib0_4
-    del _Ib0_4
-    x9 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = W0_0*x1 - W0_2*x3
-    del x1, x3
-    x10 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = -W0_0*x5 + 2.0*W0_1*_Ib0_3
-    del _Ib0_3, x5
-    x11 = (0.5)*_adI0_5
-    del _adI0_5
-    _br2_0 = 0.0
-    _nab0_0 = -Iinv_00*x6 - Iinv_01*x7 - Iinv_02*x8 - Iinv_03*x9 - Iinv_04*x10 - Iinv_05*x11 + (0.5)*_br2_0
-    del _br2_0
-    x39 = -_nab0_0
-    del _nab0_0
-    _br2_1 = 0.0
-    _nab0_1 = -Iinv_01*x6 - Iinv_11*x7 - Iinv_12*x8 - Iinv_13*x9 - Iinv_14*x10 - Iinv_15*x11 + (0.5)*_br2_1
-    del _br2_1
-    x40 = -_nab0_1
-    del _nab0_1
-    _br2_2 = 0.0
-    _nab0_2 = -Iinv_02*x6 - Iinv_12*x7 - Iinv_22*x8 - Iinv_23*x9 - Iinv_24*x10 - Iinv_25*x11 + (0.5)*_br2_2
-    del _br2_2
-    x41 = -_nab0_2
-    del _nab0_2
-    _br2_3 = 0.0
-    _nab0_3 = -Iinv_03*x6 - Iinv_13*x7 - Iinv_23*x8 - Iinv_33*x9 - Iinv_34*x10 - Iinv_35*x11 + (0.5)*_br2_3
-    del _br2_3
-    x42 = -_nab0_3
-    del _nab0_3
-    _br2_4 = 0.0
-    _nab0_4 = -Iinv_04*x6 - Iinv_14*x7 - Iinv_24*x8 - Iinv_34*x9 - Iinv_44*x10 - Iinv_45*x11 + (0.5)*_br2_4
-    del _br2_4
-    x43 = -_nab0_4
-    del _nab0_4
-    _br2_5 = 0.0
-    _nab0_5 = -Iinv_05*x6 - Iinv_15*x7 - Iinv_25*x8 - Iinv_35*x9 - Iinv_45*x10 - Iinv_55*x11 + (0.5)*_br2_5
-    del x6, x7, x8, x9, x10, x11, _br2_5
-    x44 = -_nab0_5
-    del _nab0_5
+    _adI0_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    del _Ib0_4, _Ib0_3
+    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5
+    x39 = -_nab2_0
+    del _nab2_0
+    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5
+    x40 = -_nab2_1
+    del _nab2_1
+    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5
+    x41 = -_nab2_2
+    del _nab2_2
+    _nab2_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5
+    x42 = -_nab2_3
+    del _nab2_3
+    _nab2_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5
+    x43 = -_nab2_4
+    del _nab2_4
+    _nab2_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5
+    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x44 = -_nab2_5
+    del _nab2_5
     return (
         -W0_1*g_2 + W0_2*g_1,
         W0_0*g_2 - W0_2*g_0,
@@ -300,274 +291,232 @@ def _jac_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
-    x0 = 2.0*_Ib0_2
-    del _Ib0_2
-    _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
-    x1 = 2.0*_Ib0_5
+    x0 = I_01*W0_1
+    x1 = I_02*W0_2
+    x2 = I_01*W0_0
+    x3 = I_12*W0_2
+    x4 = I_02*W0_0
+    x5 = I_12*W0_1
+    x6 = I_13*W0_1
+    x7 = I_23*W0_2
+    x8 = I_34*W0_4
+    x9 = I_35*W0_5
+    x10 = I_04*W0_0
+    x11 = I_24*W0_2
+    x12 = I_34*W0_3
+    x13 = I_45*W0_5
+    x14 = I_05*W0_0
+    x15 = I_15*W0_1
+    x16 = I_35*W0_3
+    x17 = I_45*W0_4
+    x18 = I_01*W0_2
+    x19 = I_02*W0_1
+    x20 = I_13*W0_2
+    x21 = I_34*W0_5
+    x22 = I_23*W0_1
+    x23 = I_35*W0_4
+    _Ib0_5 = I_25*W0_2 + I_55*W0_5 + x14 + x15 + x16 + x17
+    x24 = -I_14*W0_2 + _Ib0_5
+    _Ib0_4 = I_14*W0_1 + I_44*W0_4 + x10 + x11 + x12 + x13
+    x25 = -I_25*W0_1 + _Ib0_4
+    x26 = -I_12*W0_0
+    x27 = -I_03*W0_2 + _Ib0_5
     del _Ib0_5
-    _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
-    x2 = 2.0*_Ib0_0
-    del _Ib0_0
-    _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
-    x3 = 2.0*_Ib0_3
-    del _Ib0_3
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
-    x4 = 2.0*_Ib0_1
-    del _Ib0_1
-    _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
-    x5 = 2.0*_Ib0_4
+    x28 = I_04*W0_2
+    x29 = -I_24*W0_0
+    x30 = -I_45*W0_3
+    _Ib0_3 = I_03*W0_0 + I_33*W0_3 + x6 + x7 + x8 + x9
+    x31 = -I_25*W0_0 + _Ib0_3
+    x32 = -I_03*W0_1 + _Ib0_4
     del _Ib0_4
-    x12 = 2.0*W0_1
-    x13 = 2.0*W0_4
-    x14 = 2.0*W0_2
-    x15 = 2.0*W0_5
-    x16 = 2.0*W0_0
-    x17 = 2.0*W0_3
-    x18 = (0.5)*Iinv_00
-    x19 = (0.5)*Iinv_01
-    x20 = (0.5)*Iinv_02
-    x21 = (0.5)*Iinv_03
-    x22 = (0.5)*Iinv_04
-    x23 = (0.5)*Iinv_05
-    x24 = (0.5)*Iinv_11
-    x25 = (0.5)*Iinv_12
-    x26 = (0.5)*Iinv_13
-    x27 = (0.5)*Iinv_14
-    x28 = (0.5)*Iinv_15
-    x29 = (0.5)*Iinv_22
-    x30 = (0.5)*Iinv_23
-    x31 = (0.5)*Iinv_24
-    x32 = (0.5)*Iinv_25
-    x33 = (0.5)*Iinv_33
-    x34 = (0.5)*Iinv_34
-    x35 = (0.5)*Iinv_35
-    x36 = (0.5)*Iinv_44
-    x37 = (0.5)*Iinv_45
-    x38 = (0.5)*Iinv_55
+    x33 = -I_14*W0_0 + _Ib0_3
+    del _Ib0_3
+    x34 = I_05*W0_1
+    x35 = -I_15*W0_0
+    x36 = I_34*W0_2
+    x37 = I_35*W0_1
+    x38 = -I_45*W0_0
+    _Ib0_1 = I_11*W0_1 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5 + x2 + x3
+    _Ib0_2 = I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5 + x4 + x5
+    _Ib0_0 = I_00*W0_0 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5 + x0 + x1
     x45 = -W0_1
     x46 = -W0_2
     x47 = -W0_0
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    _d__Ib0_4__W0_0 = I_04
-    _d__Ib0_5__W0_0 = I_05
-    _d__adI0_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 + 2.0*W0_5*_d__Ib0_4__W0_0 - _d__Ib0_2__W0_0*x12 - _d__Ib0_5__W0_0*x13
-    _d__Ib0_0__W0_0 = I_00
-    _d__Ib0_3__W0_0 = I_03
-    _d__adI0_1__W0_0 = -_d__Ib0_0__W0_0*x14 + _d__Ib0_2__W0_0*x16 - _d__Ib0_3__W0_0*x15 + _d__Ib0_5__W0_0*x17 + x0
-    del _d__Ib0_2__W0_0
-    _d__adI0_2__W0_0 = 2.0*W0_1*_d__Ib0_0__W0_0 + 2.0*W0_4*_d__Ib0_3__W0_0 - _d__Ib0_1__W0_0*x16 - _d__Ib0_4__W0_0*x17 - x4
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI0_3__W0_0 = 2.0*W0_2*_d__Ib0_4__W0_0 - _d__Ib0_5__W0_0*x12
-    _d__adI0_4__W0_0 = -_d__Ib0_3__W0_0*x14 + _d__Ib0_5__W0_0*x16 + x1
-    del _d__Ib0_5__W0_0
-    _d__adI0_5__W0_0 = 2.0*W0_1*_d__Ib0_3__W0_0 - _d__Ib0_4__W0_0*x16 - x5
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x18 - _d__adI0_1__W0_0*x19 - _d__adI0_2__W0_0*x20 - _d__adI0_3__W0_0*x21 - _d__adI0_4__W0_0*x22 - _d__adI0_5__W0_0*x23
-    x48 = -_d__nab0_0__W0_0
-    del _d__nab0_0__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    _d__Ib0_4__W0_1 = I_14
-    _d__Ib0_5__W0_1 = I_15
-    _d__adI0_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 + 2.0*W0_5*_d__Ib0_4__W0_1 - _d__Ib0_2__W0_1*x12 - _d__Ib0_5__W0_1*x13 - x0
-    del x0
-    _d__Ib0_0__W0_1 = I_01
-    _d__Ib0_3__W0_1 = I_13
-    _d__adI0_1__W0_1 = -_d__Ib0_0__W0_1*x14 + _d__Ib0_2__W0_1*x16 - _d__Ib0_3__W0_1*x15 + _d__Ib0_5__W0_1*x17
-    del _d__Ib0_2__W0_1
-    _d__adI0_2__W0_1 = _d__Ib0_0__W0_1*x12 - _d__Ib0_1__W0_1*x16 + _d__Ib0_3__W0_1*x13 - _d__Ib0_4__W0_1*x17 + x2
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI0_3__W0_1 = 2.0*W0_2*_d__Ib0_4__W0_1 - _d__Ib0_5__W0_1*x12 - x1
-    _d__adI0_4__W0_1 = -_d__Ib0_3__W0_1*x14 + _d__Ib0_5__W0_1*x16
-    del _d__Ib0_5__W0_1
-    _d__adI0_5__W0_1 = _d__Ib0_3__W0_1*x12 - _d__Ib0_4__W0_1*x16 + x3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x18 - _d__adI0_1__W0_1*x19 - _d__adI0_2__W0_1*x20 - _d__adI0_3__W0_1*x21 - _d__adI0_4__W0_1*x22 - _d__adI0_5__W0_1*x23
-    x49 = -_d__nab0_0__W0_1
-    del _d__nab0_0__W0_1
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    _d__Ib0_4__W0_2 = I_24
-    _d__Ib0_5__W0_2 = I_25
-    _d__adI0_0__W0_2 = _d__Ib0_1__W0_2*x14 - _d__Ib0_2__W0_2*x12 + _d__Ib0_4__W0_2*x15 - _d__Ib0_5__W0_2*x13 + x4
+    _d__adI0_0__W0_0 = I_04*W0_5 - I_05*W0_4 + x18 - x19
+    _d__adI0_1__W0_0 = -I_00*W0_2 - I_03*W0_5 + I_05*W0_3 + _Ib0_2 + x4
     del x4
-    _d__Ib0_0__W0_2 = I_02
-    _d__Ib0_3__W0_2 = I_23
-    _d__adI0_1__W0_2 = 2.0*W0_0*_d__Ib0_2__W0_2 + 2.0*W0_3*_d__Ib0_5__W0_2 - _d__Ib0_0__W0_2*x14 - _d__Ib0_3__W0_2*x15 - x2
-    del x2, _d__Ib0_2__W0_2
-    _d__adI0_2__W0_2 = 2.0*W0_1*_d__Ib0_0__W0_2 + 2.0*W0_4*_d__Ib0_3__W0_2 - _d__Ib0_1__W0_2*x16 - _d__Ib0_4__W0_2*x17
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI0_3__W0_2 = _d__Ib0_4__W0_2*x14 - _d__Ib0_5__W0_2*x12 + x5
-    _d__adI0_4__W0_2 = 2.0*W0_0*_d__Ib0_5__W0_2 - _d__Ib0_3__W0_2*x14 - x3
-    del _d__Ib0_5__W0_2
-    _d__adI0_5__W0_2 = 2.0*W0_1*_d__Ib0_3__W0_2 - _d__Ib0_4__W0_2*x16
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x18 - _d__adI0_1__W0_2*x19 - _d__adI0_2__W0_2*x20 - _d__adI0_3__W0_2*x21 - _d__adI0_4__W0_2*x22 - _d__adI0_5__W0_2*x23
-    x50 = -_d__nab0_0__W0_2
-    del _d__nab0_0__W0_2
-    _d__Ib0_1__W0_3 = I_13
-    _d__Ib0_2__W0_3 = I_23
-    _d__Ib0_4__W0_3 = I_34
-    _d__Ib0_5__W0_3 = I_35
-    _d__adI0_0__W0_3 = 2.0*W0_2*_d__Ib0_1__W0_3 + 2.0*W0_5*_d__Ib0_4__W0_3 - _d__Ib0_2__W0_3*x12 - _d__Ib0_5__W0_3*x13
-    _d__Ib0_0__W0_3 = I_03
-    _d__Ib0_3__W0_3 = I_33
-    _d__adI0_1__W0_3 = -_d__Ib0_0__W0_3*x14 + _d__Ib0_2__W0_3*x16 - _d__Ib0_3__W0_3*x15 + _d__Ib0_5__W0_3*x17 + x1
-    del _d__Ib0_2__W0_3
-    _d__adI0_2__W0_3 = 2.0*W0_1*_d__Ib0_0__W0_3 + 2.0*W0_4*_d__Ib0_3__W0_3 - _d__Ib0_1__W0_3*x16 - _d__Ib0_4__W0_3*x17 - x5
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI0_3__W0_3 = 2.0*W0_2*_d__Ib0_4__W0_3 - _d__Ib0_5__W0_3*x12
-    _d__adI0_4__W0_3 = -_d__Ib0_3__W0_3*x14 + _d__Ib0_5__W0_3*x16
-    del _d__Ib0_5__W0_3
-    _d__adI0_5__W0_3 = 2.0*W0_1*_d__Ib0_3__W0_3 - _d__Ib0_4__W0_3*x16
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab0_0__W0_3 = -_d__adI0_0__W0_3*x18 - _d__adI0_1__W0_3*x19 - _d__adI0_2__W0_3*x20 - _d__adI0_3__W0_3*x21 - _d__adI0_4__W0_3*x22 - _d__adI0_5__W0_3*x23
-    x51 = -_d__nab0_0__W0_3
-    del _d__nab0_0__W0_3
-    _d__Ib0_1__W0_4 = I_14
-    _d__Ib0_2__W0_4 = I_24
-    _d__Ib0_4__W0_4 = I_44
-    _d__Ib0_5__W0_4 = I_45
-    _d__adI0_0__W0_4 = 2.0*W0_2*_d__Ib0_1__W0_4 + 2.0*W0_5*_d__Ib0_4__W0_4 - _d__Ib0_2__W0_4*x12 - _d__Ib0_5__W0_4*x13 - x1
-    del x1
-    _d__Ib0_0__W0_4 = I_04
-    _d__Ib0_3__W0_4 = I_34
-    _d__adI0_1__W0_4 = -_d__Ib0_0__W0_4*x14 + _d__Ib0_2__W0_4*x16 - _d__Ib0_3__W0_4*x15 + _d__Ib0_5__W0_4*x17
-    del _d__Ib0_2__W0_4
-    _d__adI0_2__W0_4 = _d__Ib0_0__W0_4*x12 - _d__Ib0_1__W0_4*x16 + _d__Ib0_3__W0_4*x13 - _d__Ib0_4__W0_4*x17 + x3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI0_3__W0_4 = 2.0*W0_2*_d__Ib0_4__W0_4 - _d__Ib0_5__W0_4*x12
-    _d__adI0_4__W0_4 = -_d__Ib0_3__W0_4*x14 + _d__Ib0_5__W0_4*x16
-    del _d__Ib0_5__W0_4
-    _d__adI0_5__W0_4 = 2.0*W0_1*_d__Ib0_3__W0_4 - _d__Ib0_4__W0_4*x16
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab0_0__W0_4 = -_d__adI0_0__W0_4*x18 - _d__adI0_1__W0_4*x19 - _d__adI0_2__W0_4*x20 - _d__adI0_3__W0_4*x21 - _d__adI0_4__W0_4*x22 - _d__adI0_5__W0_4*x23
-    x52 = -_d__nab0_0__W0_4
-    del _d__nab0_0__W0_4
-    _d__Ib0_1__W0_5 = I_15
-    _d__Ib0_2__W0_5 = I_25
-    _d__Ib0_4__W0_5 = I_45
-    _d__Ib0_5__W0_5 = I_55
-    _d__adI0_0__W0_5 = _d__Ib0_1__W0_5*x14 - _d__Ib0_2__W0_5*x12 + _d__Ib0_4__W0_5*x15 - _d__Ib0_5__W0_5*x13 + x5
-    del x5, x13
-    _d__Ib0_0__W0_5 = I_05
-    _d__Ib0_3__W0_5 = I_35
-    _d__adI0_1__W0_5 = 2.0*W0_0*_d__Ib0_2__W0_5 + 2.0*W0_3*_d__Ib0_5__W0_5 - _d__Ib0_0__W0_5*x14 - _d__Ib0_3__W0_5*x15 - x3
-    del x3, x15, _d__Ib0_2__W0_5
-    _d__adI0_2__W0_5 = 2.0*W0_1*_d__Ib0_0__W0_5 + 2.0*W0_4*_d__Ib0_3__W0_5 - _d__Ib0_1__W0_5*x16 - _d__Ib0_4__W0_5*x17
-    del x17, _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI0_3__W0_5 = 2.0*W0_2*_d__Ib0_4__W0_5 - _d__Ib0_5__W0_5*x12
-    del x12
-    _d__adI0_4__W0_5 = -_d__Ib0_3__W0_5*x14 + _d__Ib0_5__W0_5*x16
-    del x14, _d__Ib0_5__W0_5
-    _d__adI0_5__W0_5 = 2.0*W0_1*_d__Ib0_3__W0_5 - _d__Ib0_4__W0_5*x16
-    del x16, _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab0_0__W0_5 = -_d__adI0_0__W0_5*x18 - _d__adI0_1__W0_5*x19 - _d__adI0_2__W0_5*x20 - _d__adI0_3__W0_5*x21 - _d__adI0_4__W0_5*x22 - _d__adI0_5__W0_5*x23
+    _d__adI0_2__W0_0 = I_00*W0_1 + I_03*W0_4 - I_04*W0_3 - _Ib0_1 - x2
+    del x2
+    _d__adI0_3__W0_0 = x28 - x34
+    _d__adI0_4__W0_0 = x14 + x27
+    del x14
+    _d__adI0_5__W0_0 = -x10 - x32
+    del x10
+    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
+    x48 = -_d__nab2_0__W0_0
+    del _d__nab2_0__W0_0
+    _d__adI0_0__W0_1 = I_11*W0_2 + I_14*W0_5 - I_15*W0_4 - _Ib0_2 - x5
+    del x5, _Ib0_2
+    _d__adI0_1__W0_1 = -I_13*W0_5 + I_15*W0_3 - x18 - x26
     del x18
-    x53 = -_d__nab0_0__W0_5
-    del _d__nab0_0__W0_5
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x19 - _d__adI0_1__W0_0*x24 - _d__adI0_2__W0_0*x25 - _d__adI0_3__W0_0*x26 - _d__adI0_4__W0_0*x27 - _d__adI0_5__W0_0*x28
-    x54 = -_d__nab0_1__W0_0
-    del _d__nab0_1__W0_0
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x19 - _d__adI0_1__W0_1*x24 - _d__adI0_2__W0_1*x25 - _d__adI0_3__W0_1*x26 - _d__adI0_4__W0_1*x27 - _d__adI0_5__W0_1*x28
-    x55 = -_d__nab0_1__W0_1
-    del _d__nab0_1__W0_1
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x19 - _d__adI0_1__W0_2*x24 - _d__adI0_2__W0_2*x25 - _d__adI0_3__W0_2*x26 - _d__adI0_4__W0_2*x27 - _d__adI0_5__W0_2*x28
-    x56 = -_d__nab0_1__W0_2
-    del _d__nab0_1__W0_2
-    _d__nab0_1__W0_3 = -_d__adI0_0__W0_3*x19 - _d__adI0_1__W0_3*x24 - _d__adI0_2__W0_3*x25 - _d__adI0_3__W0_3*x26 - _d__adI0_4__W0_3*x27 - _d__adI0_5__W0_3*x28
-    x57 = -_d__nab0_1__W0_3
-    del _d__nab0_1__W0_3
-    _d__nab0_1__W0_4 = -_d__adI0_0__W0_4*x19 - _d__adI0_1__W0_4*x24 - _d__adI0_2__W0_4*x25 - _d__adI0_3__W0_4*x26 - _d__adI0_4__W0_4*x27 - _d__adI0_5__W0_4*x28
-    x58 = -_d__nab0_1__W0_4
-    del _d__nab0_1__W0_4
-    _d__nab0_1__W0_5 = -_d__adI0_0__W0_5*x19 - _d__adI0_1__W0_5*x24 - _d__adI0_2__W0_5*x25 - _d__adI0_3__W0_5*x26 - _d__adI0_4__W0_5*x27 - _d__adI0_5__W0_5*x28
-    del x19, x24
-    x59 = -_d__nab0_1__W0_5
-    del _d__nab0_1__W0_5
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x20 - _d__adI0_1__W0_0*x25 - _d__adI0_2__W0_0*x29 - _d__adI0_3__W0_0*x30 - _d__adI0_4__W0_0*x31 - _d__adI0_5__W0_0*x32
-    x60 = -_d__nab0_2__W0_0
-    del _d__nab0_2__W0_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x20 - _d__adI0_1__W0_1*x25 - _d__adI0_2__W0_1*x29 - _d__adI0_3__W0_1*x30 - _d__adI0_4__W0_1*x31 - _d__adI0_5__W0_1*x32
-    x61 = -_d__nab0_2__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x20 - _d__adI0_1__W0_2*x25 - _d__adI0_2__W0_2*x29 - _d__adI0_3__W0_2*x30 - _d__adI0_4__W0_2*x31 - _d__adI0_5__W0_2*x32
-    x62 = -_d__nab0_2__W0_2
-    del _d__nab0_2__W0_2
-    _d__nab0_2__W0_3 = -_d__adI0_0__W0_3*x20 - _d__adI0_1__W0_3*x25 - _d__adI0_2__W0_3*x29 - _d__adI0_3__W0_3*x30 - _d__adI0_4__W0_3*x31 - _d__adI0_5__W0_3*x32
-    x63 = -_d__nab0_2__W0_3
-    del _d__nab0_2__W0_3
-    _d__nab0_2__W0_4 = -_d__adI0_0__W0_4*x20 - _d__adI0_1__W0_4*x25 - _d__adI0_2__W0_4*x29 - _d__adI0_3__W0_4*x30 - _d__adI0_4__W0_4*x31 - _d__adI0_5__W0_4*x32
-    x64 = -_d__nab0_2__W0_4
-    del _d__nab0_2__W0_4
-    _d__nab0_2__W0_5 = -_d__adI0_0__W0_5*x20 - _d__adI0_1__W0_5*x25 - _d__adI0_2__W0_5*x29 - _d__adI0_3__W0_5*x30 - _d__adI0_4__W0_5*x31 - _d__adI0_5__W0_5*x32
-    del x20, x25, x29
-    x65 = -_d__nab0_2__W0_5
-    del _d__nab0_2__W0_5
-    _d__nab0_3__W0_0 = -_d__adI0_0__W0_0*x21 - _d__adI0_1__W0_0*x26 - _d__adI0_2__W0_0*x30 - _d__adI0_3__W0_0*x33 - _d__adI0_4__W0_0*x34 - _d__adI0_5__W0_0*x35
-    x66 = -_d__nab0_3__W0_0
-    del _d__nab0_3__W0_0
-    _d__nab0_3__W0_1 = -_d__adI0_0__W0_1*x21 - _d__adI0_1__W0_1*x26 - _d__adI0_2__W0_1*x30 - _d__adI0_3__W0_1*x33 - _d__adI0_4__W0_1*x34 - _d__adI0_5__W0_1*x35
-    x67 = -_d__nab0_3__W0_1
-    del _d__nab0_3__W0_1
-    _d__nab0_3__W0_2 = -_d__adI0_0__W0_2*x21 - _d__adI0_1__W0_2*x26 - _d__adI0_2__W0_2*x30 - _d__adI0_3__W0_2*x33 - _d__adI0_4__W0_2*x34 - _d__adI0_5__W0_2*x35
-    x68 = -_d__nab0_3__W0_2
-    del _d__nab0_3__W0_2
-    _d__nab0_3__W0_3 = -_d__adI0_0__W0_3*x21 - _d__adI0_1__W0_3*x26 - _d__adI0_2__W0_3*x30 - _d__adI0_3__W0_3*x33 - _d__adI0_4__W0_3*x34 - _d__adI0_5__W0_3*x35
-    x69 = -_d__nab0_3__W0_3
-    del _d__nab0_3__W0_3
-    _d__nab0_3__W0_4 = -_d__adI0_0__W0_4*x21 - _d__adI0_1__W0_4*x26 - _d__adI0_2__W0_4*x30 - _d__adI0_3__W0_4*x33 - _d__adI0_4__W0_4*x34 - _d__adI0_5__W0_4*x35
-    x70 = -_d__nab0_3__W0_4
-    del _d__nab0_3__W0_4
-    _d__nab0_3__W0_5 = -_d__adI0_0__W0_5*x21 - _d__adI0_1__W0_5*x26 - _d__adI0_2__W0_5*x30 - _d__adI0_3__W0_5*x33 - _d__adI0_4__W0_5*x34 - _d__adI0_5__W0_5*x35
-    del x21, x26, x30, x33
-    x71 = -_d__nab0_3__W0_5
-    del _d__nab0_3__W0_5
-    _d__nab0_4__W0_0 = -_d__adI0_0__W0_0*x22 - _d__adI0_1__W0_0*x27 - _d__adI0_2__W0_0*x31 - _d__adI0_3__W0_0*x34 - _d__adI0_4__W0_0*x36 - _d__adI0_5__W0_0*x37
-    x72 = -_d__nab0_4__W0_0
-    del _d__nab0_4__W0_0
-    _d__nab0_4__W0_1 = -_d__adI0_0__W0_1*x22 - _d__adI0_1__W0_1*x27 - _d__adI0_2__W0_1*x31 - _d__adI0_3__W0_1*x34 - _d__adI0_4__W0_1*x36 - _d__adI0_5__W0_1*x37
-    x73 = -_d__nab0_4__W0_1
-    del _d__nab0_4__W0_1
-    _d__nab0_4__W0_2 = -_d__adI0_0__W0_2*x22 - _d__adI0_1__W0_2*x27 - _d__adI0_2__W0_2*x31 - _d__adI0_3__W0_2*x34 - _d__adI0_4__W0_2*x36 - _d__adI0_5__W0_2*x37
-    x74 = -_d__nab0_4__W0_2
-    del _d__nab0_4__W0_2
-    _d__nab0_4__W0_3 = -_d__adI0_0__W0_3*x22 - _d__adI0_1__W0_3*x27 - _d__adI0_2__W0_3*x31 - _d__adI0_3__W0_3*x34 - _d__adI0_4__W0_3*x36 - _d__adI0_5__W0_3*x37
-    x75 = -_d__nab0_4__W0_3
-    del _d__nab0_4__W0_3
-    _d__nab0_4__W0_4 = -_d__adI0_0__W0_4*x22 - _d__adI0_1__W0_4*x27 - _d__adI0_2__W0_4*x31 - _d__adI0_3__W0_4*x34 - _d__adI0_4__W0_4*x36 - _d__adI0_5__W0_4*x37
-    x76 = -_d__nab0_4__W0_4
-    del _d__nab0_4__W0_4
-    _d__nab0_4__W0_5 = -_d__adI0_0__W0_5*x22 - _d__adI0_1__W0_5*x27 - _d__adI0_2__W0_5*x31 - _d__adI0_3__W0_5*x34 - _d__adI0_4__W0_5*x36 - _d__adI0_5__W0_5*x37
-    del x22, x27, x31, x34, x36
-    x77 = -_d__nab0_4__W0_5
-    del _d__nab0_4__W0_5
-    _d__nab0_5__W0_0 = -_d__adI0_0__W0_0*x23 - _d__adI0_1__W0_0*x28 - _d__adI0_2__W0_0*x32 - _d__adI0_3__W0_0*x35 - _d__adI0_4__W0_0*x37 - _d__adI0_5__W0_0*x38
+    _d__adI0_2__W0_1 = -I_11*W0_0 + I_13*W0_4 - I_14*W0_3 + _Ib0_0 + x0
+    del x0
+    _d__adI0_3__W0_1 = -x15 - x24
+    del x15
+    _d__adI0_4__W0_1 = -x20 - x35
+    _d__adI0_5__W0_1 = x33 + x6
+    del x6
+    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1
+    x49 = -_d__nab2_0__W0_1
+    del _d__nab2_0__W0_1
+    _d__adI0_0__W0_2 = -I_22*W0_1 + I_24*W0_5 - I_25*W0_4 + _Ib0_1 + x3
+    del x3, _Ib0_1
+    _d__adI0_1__W0_2 = I_22*W0_0 - I_23*W0_5 + I_25*W0_3 - _Ib0_0 - x1
+    del x1, _Ib0_0
+    _d__adI0_2__W0_2 = I_23*W0_4 - I_24*W0_3 + x19 + x26
+    del x19, x26
+    _d__adI0_3__W0_2 = x11 + x25
+    del x11
+    _d__adI0_4__W0_2 = -x31 - x7
+    del x7
+    _d__adI0_5__W0_2 = x22 + x29
+    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2
+    x50 = -_d__nab2_0__W0_2
+    del _d__nab2_0__W0_2
+    _d__adI0_0__W0_3 = x20 + x21 - x22 - x23
+    del x20, x22
+    _d__adI0_1__W0_3 = I_23*W0_0 - I_33*W0_5 + x16 + x27
+    del x16, x27
+    _d__adI0_2__W0_3 = -I_13*W0_0 + I_33*W0_4 - x12 - x32
+    del x12, x32
+    _d__adI0_3__W0_3 = x36 - x37
+    _d__adI0_4__W0_3 = -I_33*W0_2 + I_35*W0_0
+    _d__adI0_5__W0_3 = I_33*W0_1 - I_34*W0_0
+    _d__nab2_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
+    x51 = -_d__nab2_0__W0_3
+    del _d__nab2_0__W0_3
+    _d__adI0_0__W0_4 = -I_24*W0_1 + I_44*W0_5 - x17 - x24
+    del x17, x24
+    _d__adI0_1__W0_4 = -x21 - x28 - x29 - x30
+    del x21, x28, x29
+    _d__adI0_2__W0_4 = I_04*W0_1 - I_44*W0_3 + x33 + x8
+    del x8, x33
+    _d__adI0_3__W0_4 = I_44*W0_2 - I_45*W0_1
+    _d__adI0_4__W0_4 = -x36 - x38
+    del x36
+    _d__adI0_5__W0_4 = I_34*W0_1 - I_44*W0_0
+    _d__nab2_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
+    x52 = -_d__nab2_0__W0_4
+    del _d__nab2_0__W0_4
+    _d__adI0_0__W0_5 = I_15*W0_2 - I_55*W0_4 + x13 + x25
+    del x13, x25
+    _d__adI0_1__W0_5 = -I_05*W0_2 + I_55*W0_3 - x31 - x9
+    del x9, x31
+    _d__adI0_2__W0_5 = x23 + x30 + x34 + x35
+    del x23, x30, x34, x35
+    _d__adI0_3__W0_5 = I_45*W0_2 - I_55*W0_1
+    _d__adI0_4__W0_5 = -I_35*W0_2 + I_55*W0_0
+    _d__adI0_5__W0_5 = x37 + x38
+    del x37, x38
+    _d__nab2_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
+    x53 = -_d__nab2_0__W0_5
+    del _d__nab2_0__W0_5
+    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0
+    x54 = -_d__nab2_1__W0_0
+    del _d__nab2_1__W0_0
+    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
+    x55 = -_d__nab2_1__W0_1
+    del _d__nab2_1__W0_1
+    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2
+    x56 = -_d__nab2_1__W0_2
+    del _d__nab2_1__W0_2
+    _d__nab2_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
+    x57 = -_d__nab2_1__W0_3
+    del _d__nab2_1__W0_3
+    _d__nab2_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
+    x58 = -_d__nab2_1__W0_4
+    del _d__nab2_1__W0_4
+    _d__nab2_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
+    x59 = -_d__nab2_1__W0_5
+    del _d__nab2_1__W0_5
+    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0
+    x60 = -_d__nab2_2__W0_0
+    del _d__nab2_2__W0_0
+    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1
+    x61 = -_d__nab2_2__W0_1
+    del _d__nab2_2__W0_1
+    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
+    x62 = -_d__nab2_2__W0_2
+    del _d__nab2_2__W0_2
+    _d__nab2_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
+    x63 = -_d__nab2_2__W0_3
+    del _d__nab2_2__W0_3
+    _d__nab2_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
+    x64 = -_d__nab2_2__W0_4
+    del _d__nab2_2__W0_4
+    _d__nab2_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
+    x65 = -_d__nab2_2__W0_5
+    del _d__nab2_2__W0_5
+    _d__nab2_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
+    x66 = -_d__nab2_3__W0_0
+    del _d__nab2_3__W0_0
+    _d__nab2_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1
+    x67 = -_d__nab2_3__W0_1
+    del _d__nab2_3__W0_1
+    _d__nab2_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2
+    x68 = -_d__nab2_3__W0_2
+    del _d__nab2_3__W0_2
+    _d__nab2_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
+    x69 = -_d__nab2_3__W0_3
+    del _d__nab2_3__W0_3
+    _d__nab2_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4
+    x70 = -_d__nab2_3__W0_4
+    del _d__nab2_3__W0_4
+    _d__nab2_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5
+    x71 = -_d__nab2_3__W0_5
+    del _d__nab2_3__W0_5
+    _d__nab2_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0
+    x72 = -_d__nab2_4__W0_0
+    del _d__nab2_4__W0_0
+    _d__nab2_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
+    x73 = -_d__nab2_4__W0_1
+    del _d__nab2_4__W0_1
+    _d__nab2_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2
+    x74 = -_d__nab2_4__W0_2
+    del _d__nab2_4__W0_2
+    _d__nab2_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3
+    x75 = -_d__nab2_4__W0_3
+    del _d__nab2_4__W0_3
+    _d__nab2_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
+    x76 = -_d__nab2_4__W0_4
+    del _d__nab2_4__W0_4
+    _d__nab2_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5
+    x77 = -_d__nab2_4__W0_5
+    del _d__nab2_4__W0_5
+    _d__nab2_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x78 = -_d__nab0_5__W0_0
-    del _d__nab0_5__W0_0
-    _d__nab0_5__W0_1 = -_d__adI0_0__W0_1*x23 - _d__adI0_1__W0_1*x28 - _d__adI0_2__W0_1*x32 - _d__adI0_3__W0_1*x35 - _d__adI0_4__W0_1*x37 - _d__adI0_5__W0_1*x38
+    x78 = -_d__nab2_5__W0_0
+    del _d__nab2_5__W0_0
+    _d__nab2_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x79 = -_d__nab0_5__W0_1
-    del _d__nab0_5__W0_1
-    _d__nab0_5__W0_2 = -_d__adI0_0__W0_2*x23 - _d__adI0_1__W0_2*x28 - _d__adI0_2__W0_2*x32 - _d__adI0_3__W0_2*x35 - _d__adI0_4__W0_2*x37 - _d__adI0_5__W0_2*x38
+    x79 = -_d__nab2_5__W0_1
+    del _d__nab2_5__W0_1
+    _d__nab2_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x80 = -_d__nab0_5__W0_2
-    del _d__nab0_5__W0_2
-    _d__nab0_5__W0_3 = -_d__adI0_0__W0_3*x23 - _d__adI0_1__W0_3*x28 - _d__adI0_2__W0_3*x32 - _d__adI0_3__W0_3*x35 - _d__adI0_4__W0_3*x37 - _d__adI0_5__W0_3*x38
+    x80 = -_d__nab2_5__W0_2
+    del _d__nab2_5__W0_2
+    _d__nab2_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3
     del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x81 = -_d__nab0_5__W0_3
-    del _d__nab0_5__W0_3
-    _d__nab0_5__W0_4 = -_d__adI0_0__W0_4*x23 - _d__adI0_1__W0_4*x28 - _d__adI0_2__W0_4*x32 - _d__adI0_3__W0_4*x35 - _d__adI0_4__W0_4*x37 - _d__adI0_5__W0_4*x38
+    x81 = -_d__nab2_5__W0_3
+    del _d__nab2_5__W0_3
+    _d__nab2_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4
     del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x82 = -_d__nab0_5__W0_4
-    del _d__nab0_5__W0_4
-    _d__nab0_5__W0_5 = -_d__adI0_0__W0_5*x23 - _d__adI0_1__W0_5*x28 - _d__adI0_2__W0_5*x32 - _d__adI0_3__W0_5*x35 - _d__adI0_4__W0_5*x37 - _d__adI0_5__W0_5*x38
-    del x23, x28, x32, x35, x37, x38, _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x83 = -_d__nab0_5__W0_5
-    del _d__nab0_5__W0_5
+    x82 = -_d__nab2_5__W0_4
+    del _d__nab2_5__W0_4
+    _d__nab2_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
+    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
+    x83 = -_d__nab2_5__W0_5
+    del _d__nab2_5__W0_5
     return (
         W0_2,
         x45,
@@ -737,74 +686,65 @@ def _stage_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
-    x0 = 2.0*_Ib0_2
+    x0 = I_01*W0_1
+    x1 = I_02*W0_2
+    x2 = I_01*W0_0
+    x3 = I_12*W0_2
+    x4 = I_02*W0_0
+    x5 = I_12*W0_1
+    x6 = I_13*W0_1
+    x7 = I_23*W0_2
+    x8 = I_34*W0_4
+    x9 = I_35*W0_5
+    x10 = I_04*W0_0
+    x11 = I_24*W0_2
+    x12 = I_34*W0_3
+    x13 = I_45*W0_5
+    x14 = I_05*W0_0
+    x15 = I_15*W0_1
+    x16 = I_35*W0_3
+    x17 = I_45*W0_4
+    _Ib0_5 = I_25*W0_2 + I_55*W0_5 + x14 + x15 + x16 + x17
+    del x14, x15, x16, x17
+    _Ib0_4 = I_14*W0_1 + I_44*W0_4 + x10 + x11 + x12 + x13
+    del x10, x11, x12, x13
+    _Ib0_3 = I_03*W0_0 + I_33*W0_3 + x6 + x7 + x8 + x9
+    del x6, x7, x8, x9
+    _Ib0_1 = I_11*W0_1 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5 + x2 + x3
+    del x2, x3
+    _Ib0_2 = I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5 + x4 + x5
+    del x4, x5
+    _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1 - W0_4*_Ib0_5 + W0_5*_Ib0_4
+    _Ib0_0 = I_00*W0_0 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5 + x0 + x1
+    del x0, x1
+    _adI0_1 = W0_0*_Ib0_2 - W0_2*_Ib0_0 + W0_3*_Ib0_5 - W0_5*_Ib0_3
     del _Ib0_2
-    _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
-    x1 = 2.0*_Ib0_5
+    _adI0_2 = -W0_0*_Ib0_1 + W0_1*_Ib0_0 - W0_3*_Ib0_4 + W0_4*_Ib0_3
+    del _Ib0_1, _Ib0_0
+    _adI0_3 = -W0_1*_Ib0_5 + W0_2*_Ib0_4
+    _adI0_4 = W0_0*_Ib0_5 - W0_2*_Ib0_3
     del _Ib0_5
-    _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
-    x2 = 2.0*_Ib0_0
-    _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
-    x3 = 2.0*_Ib0_3
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
-    x4 = 2.0*_Ib0_1
-    _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
-    x5 = 2.0*_Ib0_4
-    _adI0_0 = -W0_1*x0 + 2.0*W0_2*_Ib0_1 - W0_4*x1 + 2.0*W0_5*_Ib0_4
-    del _Ib0_1
-    x6 = (0.5)*_adI0_0
-    del _adI0_0
-    _adI0_1 = W0_0*x0 - W0_2*x2 + W0_3*x1 - W0_5*x3
-    del x0, x2
-    x7 = (0.5)*_adI0_1
-    del _adI0_1
-    _adI0_2 = -W0_0*x4 + 2.0*W0_1*_Ib0_0 - W0_3*x5 + 2.0*W0_4*_Ib0_3
-    del _Ib0_0, x4
-    x8 = (0.5)*_adI0_2
-    del _adI0_2
-    _adI0_3 = -W0_1*x1 + 2.0*W0_2*_Ib0_4
-    del _Ib0_4
-    x9 = (0.5)*_adI0_3
-    del _adI0_3
-    _adI0_4 = W0_0*x1 - W0_2*x3
-    del x1, x3
-    x10 = (0.5)*_adI0_4
-    del _adI0_4
-    _adI0_5 = -W0_0*x5 + 2.0*W0_1*_Ib0_3
-    del _Ib0_3, x5
-    x11 = (0.5)*_adI0_5
-    del _adI0_5
-    _br2_0 = 0.0
-    _nab0_0 = -Iinv_00*x6 - Iinv_01*x7 - Iinv_02*x8 - Iinv_03*x9 - Iinv_04*x10 - Iinv_05*x11 + (0.5)*_br2_0
-    del _br2_0
-    x39 = -_nab0_0
-    del _nab0_0
-    _br2_1 = 0.0
-    _nab0_1 = -Iinv_01*x6 - Iinv_11*x7 - Iinv_12*x8 - Iinv_13*x9 - Iinv_14*x10 - Iinv_15*x11 + (0.5)*_br2_1
-    del _br2_1
-    x40 = -_nab0_1
-    del _nab0_1
-    _br2_2 = 0.0
-    _nab0_2 = -Iinv_02*x6 - Iinv_12*x7 - Iinv_22*x8 - Iinv_23*x9 - Iinv_24*x10 - Iinv_25*x11 + (0.5)*_br2_2
-    del _br2_2
-    x41 = -_nab0_2
-    del _nab0_2
-    _br2_3 = 0.0
-    _nab0_3 = -Iinv_03*x6 - Iinv_13*x7 - Iinv_23*x8 - Iinv_33*x9 - Iinv_34*x10 - Iinv_35*x11 + (0.5)*_br2_3
-    del _br2_3
-    x42 = -_nab0_3
-    del _nab0_3
-    _br2_4 = 0.0
-    _nab0_4 = -Iinv_04*x6 - Iinv_14*x7 - Iinv_24*x8 - Iinv_34*x9 - Iinv_44*x10 - Iinv_45*x11 + (0.5)*_br2_4
-    del _br2_4
-    x43 = -_nab0_4
-    del _nab0_4
-    _br2_5 = 0.0
-    _nab0_5 = -Iinv_05*x6 - Iinv_15*x7 - Iinv_25*x8 - Iinv_35*x9 - Iinv_45*x10 - Iinv_55*x11 + (0.5)*_br2_5
-    del x6, x7, x8, x9, x10, x11, _br2_5
-    x44 = -_nab0_5
-    del _nab0_5
+    _adI0_5 = -W0_0*_Ib0_4 + W0_1*_Ib0_3
+    del _Ib0_4, _Ib0_3
+    _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - Iinv_03*_adI0_3 - Iinv_04*_adI0_4 - Iinv_05*_adI0_5
+    x39 = -_nab2_0
+    del _nab2_0
+    _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - Iinv_13*_adI0_3 - Iinv_14*_adI0_4 - Iinv_15*_adI0_5
+    x40 = -_nab2_1
+    del _nab2_1
+    _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - Iinv_23*_adI0_3 - Iinv_24*_adI0_4 - Iinv_25*_adI0_5
+    x41 = -_nab2_2
+    del _nab2_2
+    _nab2_3 = -Iinv_03*_adI0_0 - Iinv_13*_adI0_1 - Iinv_23*_adI0_2 - Iinv_33*_adI0_3 - Iinv_34*_adI0_4 - Iinv_35*_adI0_5
+    x42 = -_nab2_3
+    del _nab2_3
+    _nab2_4 = -Iinv_04*_adI0_0 - Iinv_14*_adI0_1 - Iinv_24*_adI0_2 - Iinv_34*_adI0_3 - Iinv_44*_adI0_4 - Iinv_45*_adI0_5
+    x43 = -_nab2_4
+    del _nab2_4
+    _nab2_5 = -Iinv_05*_adI0_0 - Iinv_15*_adI0_1 - Iinv_25*_adI0_2 - Iinv_35*_adI0_3 - Iinv_45*_adI0_4 - Iinv_55*_adI0_5
+    del _adI0_0, _adI0_1, _adI0_2, _adI0_3, _adI0_4, _adI0_5
+    x44 = -_nab2_5
+    del _nab2_5
     return (
         W0_0,
         W0_1,
@@ -879,271 +819,229 @@ def _stage_jac_core(y, I, Iinv):
     Iinv_44 = Iinv[4][4]
     Iinv_45 = Iinv[4][5]
     Iinv_55 = Iinv[5][5]
-    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5
-    x0 = 2.0*_Ib0_2
-    del _Ib0_2
-    _Ib0_5 = I_05*W0_0 + I_15*W0_1 + I_25*W0_2 + I_35*W0_3 + I_45*W0_4 + I_55*W0_5
-    x1 = 2.0*_Ib0_5
+    x0 = I_01*W0_1
+    x1 = I_02*W0_2
+    x2 = I_01*W0_0
+    x3 = I_12*W0_2
+    x4 = I_02*W0_0
+    x5 = I_12*W0_1
+    x6 = I_13*W0_1
+    x7 = I_23*W0_2
+    x8 = I_34*W0_4
+    x9 = I_35*W0_5
+    x10 = I_04*W0_0
+    x11 = I_24*W0_2
+    x12 = I_34*W0_3
+    x13 = I_45*W0_5
+    x14 = I_05*W0_0
+    x15 = I_15*W0_1
+    x16 = I_35*W0_3
+    x17 = I_45*W0_4
+    x18 = I_01*W0_2
+    x19 = I_02*W0_1
+    x20 = I_13*W0_2
+    x21 = I_34*W0_5
+    x22 = I_23*W0_1
+    x23 = I_35*W0_4
+    _Ib0_5 = I_25*W0_2 + I_55*W0_5 + x14 + x15 + x16 + x17
+    x24 = -I_14*W0_2 + _Ib0_5
+    _Ib0_4 = I_14*W0_1 + I_44*W0_4 + x10 + x11 + x12 + x13
+    x25 = -I_25*W0_1 + _Ib0_4
+    x26 = -I_12*W0_0
+    x27 = -I_03*W0_2 + _Ib0_5
     del _Ib0_5
-    _Ib0_0 = I_00*W0_0 + I_01*W0_1 + I_02*W0_2 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5
-    x2 = 2.0*_Ib0_0
-    del _Ib0_0
-    _Ib0_3 = I_03*W0_0 + I_13*W0_1 + I_23*W0_2 + I_33*W0_3 + I_34*W0_4 + I_35*W0_5
-    x3 = 2.0*_Ib0_3
-    del _Ib0_3
-    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5
-    x4 = 2.0*_Ib0_1
-    del _Ib0_1
-    _Ib0_4 = I_04*W0_0 + I_14*W0_1 + I_24*W0_2 + I_34*W0_3 + I_44*W0_4 + I_45*W0_5
-    x5 = 2.0*_Ib0_4
+    x28 = I_04*W0_2
+    x29 = -I_24*W0_0
+    x30 = -I_45*W0_3
+    _Ib0_3 = I_03*W0_0 + I_33*W0_3 + x6 + x7 + x8 + x9
+    x31 = -I_25*W0_0 + _Ib0_3
+    x32 = -I_03*W0_1 + _Ib0_4
     del _Ib0_4
-    x12 = 2.0*W0_1
-    x13 = 2.0*W0_4
-    x14 = 2.0*W0_2
-    x15 = 2.0*W0_5
-    x16 = 2.0*W0_0
-    x17 = 2.0*W0_3
-    x18 = (0.5)*Iinv_00
-    x19 = (0.5)*Iinv_01
-    x20 = (0.5)*Iinv_02
-    x21 = (0.5)*Iinv_03
-    x22 = (0.5)*Iinv_04
-    x23 = (0.5)*Iinv_05
-    x24 = (0.5)*Iinv_11
-    x25 = (0.5)*Iinv_12
-    x26 = (0.5)*Iinv_13
-    x27 = (0.5)*Iinv_14
-    x28 = (0.5)*Iinv_15
-    x29 = (0.5)*Iinv_22
-    x30 = (0.5)*Iinv_23
-    x31 = (0.5)*Iinv_24
-    x32 = (0.5)*Iinv_25
-    x33 = (0.5)*Iinv_33
-    x34 = (0.5)*Iinv_34
-    x35 = (0.5)*Iinv_35
-    x36 = (0.5)*Iinv_44
-    x37 = (0.5)*Iinv_45
-    x38 = (0.5)*Iinv_55
-    _d__Ib0_1__W0_0 = I_01
-    _d__Ib0_2__W0_0 = I_02
-    _d__Ib0_4__W0_0 = I_04
-    _d__Ib0_5__W0_0 = I_05
-    _d__adI0_0__W0_0 = 2.0*W0_2*_d__Ib0_1__W0_0 + 2.0*W0_5*_d__Ib0_4__W0_0 - _d__Ib0_2__W0_0*x12 - _d__Ib0_5__W0_0*x13
-    _d__Ib0_0__W0_0 = I_00
-    _d__Ib0_3__W0_0 = I_03
-    _d__adI0_1__W0_0 = -_d__Ib0_0__W0_0*x14 + _d__Ib0_2__W0_0*x16 - _d__Ib0_3__W0_0*x15 + _d__Ib0_5__W0_0*x17 + x0
-    del _d__Ib0_2__W0_0
-    _d__adI0_2__W0_0 = 2.0*W0_1*_d__Ib0_0__W0_0 + 2.0*W0_4*_d__Ib0_3__W0_0 - _d__Ib0_1__W0_0*x16 - _d__Ib0_4__W0_0*x17 - x4
-    del _d__Ib0_1__W0_0, _d__Ib0_0__W0_0
-    _d__adI0_3__W0_0 = 2.0*W0_2*_d__Ib0_4__W0_0 - _d__Ib0_5__W0_0*x12
-    _d__adI0_4__W0_0 = -_d__Ib0_3__W0_0*x14 + _d__Ib0_5__W0_0*x16 + x1
-    del _d__Ib0_5__W0_0
-    _d__adI0_5__W0_0 = 2.0*W0_1*_d__Ib0_3__W0_0 - _d__Ib0_4__W0_0*x16 - x5
-    del _d__Ib0_4__W0_0, _d__Ib0_3__W0_0
-    _d__nab0_0__W0_0 = -_d__adI0_0__W0_0*x18 - _d__adI0_1__W0_0*x19 - _d__adI0_2__W0_0*x20 - _d__adI0_3__W0_0*x21 - _d__adI0_4__W0_0*x22 - _d__adI0_5__W0_0*x23
-    x48 = -_d__nab0_0__W0_0
-    del _d__nab0_0__W0_0
-    _d__Ib0_1__W0_1 = I_11
-    _d__Ib0_2__W0_1 = I_12
-    _d__Ib0_4__W0_1 = I_14
-    _d__Ib0_5__W0_1 = I_15
-    _d__adI0_0__W0_1 = 2.0*W0_2*_d__Ib0_1__W0_1 + 2.0*W0_5*_d__Ib0_4__W0_1 - _d__Ib0_2__W0_1*x12 - _d__Ib0_5__W0_1*x13 - x0
-    del x0
-    _d__Ib0_0__W0_1 = I_01
-    _d__Ib0_3__W0_1 = I_13
-    _d__adI0_1__W0_1 = -_d__Ib0_0__W0_1*x14 + _d__Ib0_2__W0_1*x16 - _d__Ib0_3__W0_1*x15 + _d__Ib0_5__W0_1*x17
-    del _d__Ib0_2__W0_1
-    _d__adI0_2__W0_1 = _d__Ib0_0__W0_1*x12 - _d__Ib0_1__W0_1*x16 + _d__Ib0_3__W0_1*x13 - _d__Ib0_4__W0_1*x17 + x2
-    del _d__Ib0_1__W0_1, _d__Ib0_0__W0_1
-    _d__adI0_3__W0_1 = 2.0*W0_2*_d__Ib0_4__W0_1 - _d__Ib0_5__W0_1*x12 - x1
-    _d__adI0_4__W0_1 = -_d__Ib0_3__W0_1*x14 + _d__Ib0_5__W0_1*x16
-    del _d__Ib0_5__W0_1
-    _d__adI0_5__W0_1 = _d__Ib0_3__W0_1*x12 - _d__Ib0_4__W0_1*x16 + x3
-    del _d__Ib0_4__W0_1, _d__Ib0_3__W0_1
-    _d__nab0_0__W0_1 = -_d__adI0_0__W0_1*x18 - _d__adI0_1__W0_1*x19 - _d__adI0_2__W0_1*x20 - _d__adI0_3__W0_1*x21 - _d__adI0_4__W0_1*x22 - _d__adI0_5__W0_1*x23
-    x49 = -_d__nab0_0__W0_1
-    del _d__nab0_0__W0_1
-    _d__Ib0_1__W0_2 = I_12
-    _d__Ib0_2__W0_2 = I_22
-    _d__Ib0_4__W0_2 = I_24
-    _d__Ib0_5__W0_2 = I_25
-    _d__adI0_0__W0_2 = _d__Ib0_1__W0_2*x14 - _d__Ib0_2__W0_2*x12 + _d__Ib0_4__W0_2*x15 - _d__Ib0_5__W0_2*x13 + x4
+    x33 = -I_14*W0_0 + _Ib0_3
+    del _Ib0_3
+    x34 = I_05*W0_1
+    x35 = -I_15*W0_0
+    x36 = I_34*W0_2
+    x37 = I_35*W0_1
+    x38 = -I_45*W0_0
+    _Ib0_1 = I_11*W0_1 + I_13*W0_3 + I_14*W0_4 + I_15*W0_5 + x2 + x3
+    _Ib0_2 = I_22*W0_2 + I_23*W0_3 + I_24*W0_4 + I_25*W0_5 + x4 + x5
+    _Ib0_0 = I_00*W0_0 + I_03*W0_3 + I_04*W0_4 + I_05*W0_5 + x0 + x1
+    _d__adI0_0__W0_0 = I_04*W0_5 - I_05*W0_4 + x18 - x19
+    _d__adI0_1__W0_0 = -I_00*W0_2 - I_03*W0_5 + I_05*W0_3 + _Ib0_2 + x4
     del x4
-    _d__Ib0_0__W0_2 = I_02
-    _d__Ib0_3__W0_2 = I_23
-    _d__adI0_1__W0_2 = 2.0*W0_0*_d__Ib0_2__W0_2 + 2.0*W0_3*_d__Ib0_5__W0_2 - _d__Ib0_0__W0_2*x14 - _d__Ib0_3__W0_2*x15 - x2
-    del x2, _d__Ib0_2__W0_2
-    _d__adI0_2__W0_2 = 2.0*W0_1*_d__Ib0_0__W0_2 + 2.0*W0_4*_d__Ib0_3__W0_2 - _d__Ib0_1__W0_2*x16 - _d__Ib0_4__W0_2*x17
-    del _d__Ib0_1__W0_2, _d__Ib0_0__W0_2
-    _d__adI0_3__W0_2 = _d__Ib0_4__W0_2*x14 - _d__Ib0_5__W0_2*x12 + x5
-    _d__adI0_4__W0_2 = 2.0*W0_0*_d__Ib0_5__W0_2 - _d__Ib0_3__W0_2*x14 - x3
-    del _d__Ib0_5__W0_2
-    _d__adI0_5__W0_2 = 2.0*W0_1*_d__Ib0_3__W0_2 - _d__Ib0_4__W0_2*x16
-    del _d__Ib0_4__W0_2, _d__Ib0_3__W0_2
-    _d__nab0_0__W0_2 = -_d__adI0_0__W0_2*x18 - _d__adI0_1__W0_2*x19 - _d__adI0_2__W0_2*x20 - _d__adI0_3__W0_2*x21 - _d__adI0_4__W0_2*x22 - _d__adI0_5__W0_2*x23
-    x50 = -_d__nab0_0__W0_2
-    del _d__nab0_0__W0_2
-    _d__Ib0_1__W0_3 = I_13
-    _d__Ib0_2__W0_3 = I_23
-    _d__Ib0_4__W0_3 = I_34
-    _d__Ib0_5__W0_3 = I_35
-    _d__adI0_0__W0_3 = 2.0*W0_2*_d__Ib0_1__W0_3 + 2.0*W0_5*_d__Ib0_4__W0_3 - _d__Ib0_2__W0_3*x12 - _d__Ib0_5__W0_3*x13
-    _d__Ib0_0__W0_3 = I_03
-    _d__Ib0_3__W0_3 = I_33
-    _d__adI0_1__W0_3 = -_d__Ib0_0__W0_3*x14 + _d__Ib0_2__W0_3*x16 - _d__Ib0_3__W0_3*x15 + _d__Ib0_5__W0_3*x17 + x1
-    del _d__Ib0_2__W0_3
-    _d__adI0_2__W0_3 = 2.0*W0_1*_d__Ib0_0__W0_3 + 2.0*W0_4*_d__Ib0_3__W0_3 - _d__Ib0_1__W0_3*x16 - _d__Ib0_4__W0_3*x17 - x5
-    del _d__Ib0_1__W0_3, _d__Ib0_0__W0_3
-    _d__adI0_3__W0_3 = 2.0*W0_2*_d__Ib0_4__W0_3 - _d__Ib0_5__W0_3*x12
-    _d__adI0_4__W0_3 = -_d__Ib0_3__W0_3*x14 + _d__Ib0_5__W0_3*x16
-    del _d__Ib0_5__W0_3
-    _d__adI0_5__W0_3 = 2.0*W0_1*_d__Ib0_3__W0_3 - _d__Ib0_4__W0_3*x16
-    del _d__Ib0_4__W0_3, _d__Ib0_3__W0_3
-    _d__nab0_0__W0_3 = -_d__adI0_0__W0_3*x18 - _d__adI0_1__W0_3*x19 - _d__adI0_2__W0_3*x20 - _d__adI0_3__W0_3*x21 - _d__adI0_4__W0_3*x22 - _d__adI0_5__W0_3*x23
-    x51 = -_d__nab0_0__W0_3
-    del _d__nab0_0__W0_3
-    _d__Ib0_1__W0_4 = I_14
-    _d__Ib0_2__W0_4 = I_24
-    _d__Ib0_4__W0_4 = I_44
-    _d__Ib0_5__W0_4 = I_45
-    _d__adI0_0__W0_4 = 2.0*W0_2*_d__Ib0_1__W0_4 + 2.0*W0_5*_d__Ib0_4__W0_4 - _d__Ib0_2__W0_4*x12 - _d__Ib0_5__W0_4*x13 - x1
-    del x1
-    _d__Ib0_0__W0_4 = I_04
-    _d__Ib0_3__W0_4 = I_34
-    _d__adI0_1__W0_4 = -_d__Ib0_0__W0_4*x14 + _d__Ib0_2__W0_4*x16 - _d__Ib0_3__W0_4*x15 + _d__Ib0_5__W0_4*x17
-    del _d__Ib0_2__W0_4
-    _d__adI0_2__W0_4 = _d__Ib0_0__W0_4*x12 - _d__Ib0_1__W0_4*x16 + _d__Ib0_3__W0_4*x13 - _d__Ib0_4__W0_4*x17 + x3
-    del _d__Ib0_1__W0_4, _d__Ib0_0__W0_4
-    _d__adI0_3__W0_4 = 2.0*W0_2*_d__Ib0_4__W0_4 - _d__Ib0_5__W0_4*x12
-    _d__adI0_4__W0_4 = -_d__Ib0_3__W0_4*x14 + _d__Ib0_5__W0_4*x16
-    del _d__Ib0_5__W0_4
-    _d__adI0_5__W0_4 = 2.0*W0_1*_d__Ib0_3__W0_4 - _d__Ib0_4__W0_4*x16
-    del _d__Ib0_4__W0_4, _d__Ib0_3__W0_4
-    _d__nab0_0__W0_4 = -_d__adI0_0__W0_4*x18 - _d__adI0_1__W0_4*x19 - _d__adI0_2__W0_4*x20 - _d__adI0_3__W0_4*x21 - _d__adI0_4__W0_4*x22 - _d__adI0_5__W0_4*x23
-    x52 = -_d__nab0_0__W0_4
-    del _d__nab0_0__W0_4
-    _d__Ib0_1__W0_5 = I_15
-    _d__Ib0_2__W0_5 = I_25
-    _d__Ib0_4__W0_5 = I_45
-    _d__Ib0_5__W0_5 = I_55
-    _d__adI0_0__W0_5 = _d__Ib0_1__W0_5*x14 - _d__Ib0_2__W0_5*x12 + _d__Ib0_4__W0_5*x15 - _d__Ib0_5__W0_5*x13 + x5
-    del x5, x13
-    _d__Ib0_0__W0_5 = I_05
-    _d__Ib0_3__W0_5 = I_35
-    _d__adI0_1__W0_5 = 2.0*W0_0*_d__Ib0_2__W0_5 + 2.0*W0_3*_d__Ib0_5__W0_5 - _d__Ib0_0__W0_5*x14 - _d__Ib0_3__W0_5*x15 - x3
-    del x3, x15, _d__Ib0_2__W0_5
-    _d__adI0_2__W0_5 = 2.0*W0_1*_d__Ib0_0__W0_5 + 2.0*W0_4*_d__Ib0_3__W0_5 - _d__Ib0_1__W0_5*x16 - _d__Ib0_4__W0_5*x17
-    del x17, _d__Ib0_1__W0_5, _d__Ib0_0__W0_5
-    _d__adI0_3__W0_5 = 2.0*W0_2*_d__Ib0_4__W0_5 - _d__Ib0_5__W0_5*x12
-    del x12
-    _d__adI0_4__W0_5 = -_d__Ib0_3__W0_5*x14 + _d__Ib0_5__W0_5*x16
-    del x14, _d__Ib0_5__W0_5
-    _d__adI0_5__W0_5 = 2.0*W0_1*_d__Ib0_3__W0_5 - _d__Ib0_4__W0_5*x16
-    del x16, _d__Ib0_4__W0_5, _d__Ib0_3__W0_5
-    _d__nab0_0__W0_5 = -_d__adI0_0__W0_5*x18 - _d__adI0_1__W0_5*x19 - _d__adI0_2__W0_5*x20 - _d__adI0_3__W0_5*x21 - _d__adI0_4__W0_5*x22 - _d__adI0_5__W0_5*x23
+    _d__adI0_2__W0_0 = I_00*W0_1 + I_03*W0_4 - I_04*W0_3 - _Ib0_1 - x2
+    del x2
+    _d__adI0_3__W0_0 = x28 - x34
+    _d__adI0_4__W0_0 = x14 + x27
+    del x14
+    _d__adI0_5__W0_0 = -x10 - x32
+    del x10
+    _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0 - Iinv_03*_d__adI0_3__W0_0 - Iinv_04*_d__adI0_4__W0_0 - Iinv_05*_d__adI0_5__W0_0
+    x48 = -_d__nab2_0__W0_0
+    del _d__nab2_0__W0_0
+    _d__adI0_0__W0_1 = I_11*W0_2 + I_14*W0_5 - I_15*W0_4 - _Ib0_2 - x5
+    del x5, _Ib0_2
+    _d__adI0_1__W0_1 = -I_13*W0_5 + I_15*W0_3 - x18 - x26
     del x18
-    x53 = -_d__nab0_0__W0_5
-    del _d__nab0_0__W0_5
-    _d__nab0_1__W0_0 = -_d__adI0_0__W0_0*x19 - _d__adI0_1__W0_0*x24 - _d__adI0_2__W0_0*x25 - _d__adI0_3__W0_0*x26 - _d__adI0_4__W0_0*x27 - _d__adI0_5__W0_0*x28
-    x54 = -_d__nab0_1__W0_0
-    del _d__nab0_1__W0_0
-    _d__nab0_1__W0_1 = -_d__adI0_0__W0_1*x19 - _d__adI0_1__W0_1*x24 - _d__adI0_2__W0_1*x25 - _d__adI0_3__W0_1*x26 - _d__adI0_4__W0_1*x27 - _d__adI0_5__W0_1*x28
-    x55 = -_d__nab0_1__W0_1
-    del _d__nab0_1__W0_1
-    _d__nab0_1__W0_2 = -_d__adI0_0__W0_2*x19 - _d__adI0_1__W0_2*x24 - _d__adI0_2__W0_2*x25 - _d__adI0_3__W0_2*x26 - _d__adI0_4__W0_2*x27 - _d__adI0_5__W0_2*x28
-    x56 = -_d__nab0_1__W0_2
-    del _d__nab0_1__W0_2
-    _d__nab0_1__W0_3 = -_d__adI0_0__W0_3*x19 - _d__adI0_1__W0_3*x24 - _d__adI0_2__W0_3*x25 - _d__adI0_3__W0_3*x26 - _d__adI0_4__W0_3*x27 - _d__adI0_5__W0_3*x28
-    x57 = -_d__nab0_1__W0_3
-    del _d__nab0_1__W0_3
-    _d__nab0_1__W0_4 = -_d__adI0_0__W0_4*x19 - _d__adI0_1__W0_4*x24 - _d__adI0_2__W0_4*x25 - _d__adI0_3__W0_4*x26 - _d__adI0_4__W0_4*x27 - _d__adI0_5__W0_4*x28
-    x58 = -_d__nab0_1__W0_4
-    del _d__nab0_1__W0_4
-    _d__nab0_1__W0_5 = -_d__adI0_0__W0_5*x19 - _d__adI0_1__W0_5*x24 - _d__adI0_2__W0_5*x25 - _d__adI0_3__W0_5*x26 - _d__adI0_4__W0_5*x27 - _d__adI0_5__W0_5*x28
-    del x19, x24
-    x59 = -_d__nab0_1__W0_5
-    del _d__nab0_1__W0_5
-    _d__nab0_2__W0_0 = -_d__adI0_0__W0_0*x20 - _d__adI0_1__W0_0*x25 - _d__adI0_2__W0_0*x29 - _d__adI0_3__W0_0*x30 - _d__adI0_4__W0_0*x31 - _d__adI0_5__W0_0*x32
-    x60 = -_d__nab0_2__W0_0
-    del _d__nab0_2__W0_0
-    _d__nab0_2__W0_1 = -_d__adI0_0__W0_1*x20 - _d__adI0_1__W0_1*x25 - _d__adI0_2__W0_1*x29 - _d__adI0_3__W0_1*x30 - _d__adI0_4__W0_1*x31 - _d__adI0_5__W0_1*x32
-    x61 = -_d__nab0_2__W0_1
-    del _d__nab0_2__W0_1
-    _d__nab0_2__W0_2 = -_d__adI0_0__W0_2*x20 - _d__adI0_1__W0_2*x25 - _d__adI0_2__W0_2*x29 - _d__adI0_3__W0_2*x30 - _d__adI0_4__W0_2*x31 - _d__adI0_5__W0_2*x32
-    x62 = -_d__nab0_2__W0_2
-    del _d__nab0_2__W0_2
-    _d__nab0_2__W0_3 = -_d__adI0_0__W0_3*x20 - _d__adI0_1__W0_3*x25 - _d__adI0_2__W0_3*x29 - _d__adI0_3__W0_3*x30 - _d__adI0_4__W0_3*x31 - _d__adI0_5__W0_3*x32
-    x63 = -_d__nab0_2__W0_3
-    del _d__nab0_2__W0_3
-    _d__nab0_2__W0_4 = -_d__adI0_0__W0_4*x20 - _d__adI0_1__W0_4*x25 - _d__adI0_2__W0_4*x29 - _d__adI0_3__W0_4*x30 - _d__adI0_4__W0_4*x31 - _d__adI0_5__W0_4*x32
-    x64 = -_d__nab0_2__W0_4
-    del _d__nab0_2__W0_4
-    _d__nab0_2__W0_5 = -_d__adI0_0__W0_5*x20 - _d__adI0_1__W0_5*x25 - _d__adI0_2__W0_5*x29 - _d__adI0_3__W0_5*x30 - _d__adI0_4__W0_5*x31 - _d__adI0_5__W0_5*x32
-    del x20, x25, x29
-    x65 = -_d__nab0_2__W0_5
-    del _d__nab0_2__W0_5
-    _d__nab0_3__W0_0 = -_d__adI0_0__W0_0*x21 - _d__adI0_1__W0_0*x26 - _d__adI0_2__W0_0*x30 - _d__adI0_3__W0_0*x33 - _d__adI0_4__W0_0*x34 - _d__adI0_5__W0_0*x35
-    x66 = -_d__nab0_3__W0_0
-    del _d__nab0_3__W0_0
-    _d__nab0_3__W0_1 = -_d__adI0_0__W0_1*x21 - _d__adI0_1__W0_1*x26 - _d__adI0_2__W0_1*x30 - _d__adI0_3__W0_1*x33 - _d__adI0_4__W0_1*x34 - _d__adI0_5__W0_1*x35
-    x67 = -_d__nab0_3__W0_1
-    del _d__nab0_3__W0_1
-    _d__nab0_3__W0_2 = -_d__adI0_0__W0_2*x21 - _d__adI0_1__W0_2*x26 - _d__adI0_2__W0_2*x30 - _d__adI0_3__W0_2*x33 - _d__adI0_4__W0_2*x34 - _d__adI0_5__W0_2*x35
-    x68 = -_d__nab0_3__W0_2
-    del _d__nab0_3__W0_2
-    _d__nab0_3__W0_3 = -_d__adI0_0__W0_3*x21 - _d__adI0_1__W0_3*x26 - _d__adI0_2__W0_3*x30 - _d__adI0_3__W0_3*x33 - _d__adI0_4__W0_3*x34 - _d__adI0_5__W0_3*x35
-    x69 = -_d__nab0_3__W0_3
-    del _d__nab0_3__W0_3
-    _d__nab0_3__W0_4 = -_d__adI0_0__W0_4*x21 - _d__adI0_1__W0_4*x26 - _d__adI0_2__W0_4*x30 - _d__adI0_3__W0_4*x33 - _d__adI0_4__W0_4*x34 - _d__adI0_5__W0_4*x35
-    x70 = -_d__nab0_3__W0_4
-    del _d__nab0_3__W0_4
-    _d__nab0_3__W0_5 = -_d__adI0_0__W0_5*x21 - _d__adI0_1__W0_5*x26 - _d__adI0_2__W0_5*x30 - _d__adI0_3__W0_5*x33 - _d__adI0_4__W0_5*x34 - _d__adI0_5__W0_5*x35
-    del x21, x26, x30, x33
-    x71 = -_d__nab0_3__W0_5
-    del _d__nab0_3__W0_5
-    _d__nab0_4__W0_0 = -_d__adI0_0__W0_0*x22 - _d__adI0_1__W0_0*x27 - _d__adI0_2__W0_0*x31 - _d__adI0_3__W0_0*x34 - _d__adI0_4__W0_0*x36 - _d__adI0_5__W0_0*x37
-    x72 = -_d__nab0_4__W0_0
-    del _d__nab0_4__W0_0
-    _d__nab0_4__W0_1 = -_d__adI0_0__W0_1*x22 - _d__adI0_1__W0_1*x27 - _d__adI0_2__W0_1*x31 - _d__adI0_3__W0_1*x34 - _d__adI0_4__W0_1*x36 - _d__adI0_5__W0_1*x37
-    x73 = -_d__nab0_4__W0_1
-    del _d__nab0_4__W0_1
-    _d__nab0_4__W0_2 = -_d__adI0_0__W0_2*x22 - _d__adI0_1__W0_2*x27 - _d__adI0_2__W0_2*x31 - _d__adI0_3__W0_2*x34 - _d__adI0_4__W0_2*x36 - _d__adI0_5__W0_2*x37
-    x74 = -_d__nab0_4__W0_2
-    del _d__nab0_4__W0_2
-    _d__nab0_4__W0_3 = -_d__adI0_0__W0_3*x22 - _d__adI0_1__W0_3*x27 - _d__adI0_2__W0_3*x31 - _d__adI0_3__W0_3*x34 - _d__adI0_4__W0_3*x36 - _d__adI0_5__W0_3*x37
-    x75 = -_d__nab0_4__W0_3
-    del _d__nab0_4__W0_3
-    _d__nab0_4__W0_4 = -_d__adI0_0__W0_4*x22 - _d__adI0_1__W0_4*x27 - _d__adI0_2__W0_4*x31 - _d__adI0_3__W0_4*x34 - _d__adI0_4__W0_4*x36 - _d__adI0_5__W0_4*x37
-    x76 = -_d__nab0_4__W0_4
-    del _d__nab0_4__W0_4
-    _d__nab0_4__W0_5 = -_d__adI0_0__W0_5*x22 - _d__adI0_1__W0_5*x27 - _d__adI0_2__W0_5*x31 - _d__adI0_3__W0_5*x34 - _d__adI0_4__W0_5*x36 - _d__adI0_5__W0_5*x37
-    del x22, x27, x31, x34, x36
-    x77 = -_d__nab0_4__W0_5
-    del _d__nab0_4__W0_5
-    _d__nab0_5__W0_0 = -_d__adI0_0__W0_0*x23 - _d__adI0_1__W0_0*x28 - _d__adI0_2__W0_0*x32 - _d__adI0_3__W0_0*x35 - _d__adI0_4__W0_0*x37 - _d__adI0_5__W0_0*x38
+    _d__adI0_2__W0_1 = -I_11*W0_0 + I_13*W0_4 - I_14*W0_3 + _Ib0_0 + x0
+    del x0
+    _d__adI0_3__W0_1 = -x15 - x24
+    del x15
+    _d__adI0_4__W0_1 = -x20 - x35
+    _d__adI0_5__W0_1 = x33 + x6
+    del x6
+    _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1 - Iinv_03*_d__adI0_3__W0_1 - Iinv_04*_d__adI0_4__W0_1 - Iinv_05*_d__adI0_5__W0_1
+    x49 = -_d__nab2_0__W0_1
+    del _d__nab2_0__W0_1
+    _d__adI0_0__W0_2 = -I_22*W0_1 + I_24*W0_5 - I_25*W0_4 + _Ib0_1 + x3
+    del x3, _Ib0_1
+    _d__adI0_1__W0_2 = I_22*W0_0 - I_23*W0_5 + I_25*W0_3 - _Ib0_0 - x1
+    del x1, _Ib0_0
+    _d__adI0_2__W0_2 = I_23*W0_4 - I_24*W0_3 + x19 + x26
+    del x19, x26
+    _d__adI0_3__W0_2 = x11 + x25
+    del x11
+    _d__adI0_4__W0_2 = -x31 - x7
+    del x7
+    _d__adI0_5__W0_2 = x22 + x29
+    _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2 - Iinv_03*_d__adI0_3__W0_2 - Iinv_04*_d__adI0_4__W0_2 - Iinv_05*_d__adI0_5__W0_2
+    x50 = -_d__nab2_0__W0_2
+    del _d__nab2_0__W0_2
+    _d__adI0_0__W0_3 = x20 + x21 - x22 - x23
+    del x20, x22
+    _d__adI0_1__W0_3 = I_23*W0_0 - I_33*W0_5 + x16 + x27
+    del x16, x27
+    _d__adI0_2__W0_3 = -I_13*W0_0 + I_33*W0_4 - x12 - x32
+    del x12, x32
+    _d__adI0_3__W0_3 = x36 - x37
+    _d__adI0_4__W0_3 = -I_33*W0_2 + I_35*W0_0
+    _d__adI0_5__W0_3 = I_33*W0_1 - I_34*W0_0
+    _d__nab2_0__W0_3 = -Iinv_00*_d__adI0_0__W0_3 - Iinv_01*_d__adI0_1__W0_3 - Iinv_02*_d__adI0_2__W0_3 - Iinv_03*_d__adI0_3__W0_3 - Iinv_04*_d__adI0_4__W0_3 - Iinv_05*_d__adI0_5__W0_3
+    x51 = -_d__nab2_0__W0_3
+    del _d__nab2_0__W0_3
+    _d__adI0_0__W0_4 = -I_24*W0_1 + I_44*W0_5 - x17 - x24
+    del x17, x24
+    _d__adI0_1__W0_4 = -x21 - x28 - x29 - x30
+    del x21, x28, x29
+    _d__adI0_2__W0_4 = I_04*W0_1 - I_44*W0_3 + x33 + x8
+    del x8, x33
+    _d__adI0_3__W0_4 = I_44*W0_2 - I_45*W0_1
+    _d__adI0_4__W0_4 = -x36 - x38
+    del x36
+    _d__adI0_5__W0_4 = I_34*W0_1 - I_44*W0_0
+    _d__nab2_0__W0_4 = -Iinv_00*_d__adI0_0__W0_4 - Iinv_01*_d__adI0_1__W0_4 - Iinv_02*_d__adI0_2__W0_4 - Iinv_03*_d__adI0_3__W0_4 - Iinv_04*_d__adI0_4__W0_4 - Iinv_05*_d__adI0_5__W0_4
+    x52 = -_d__nab2_0__W0_4
+    del _d__nab2_0__W0_4
+    _d__adI0_0__W0_5 = I_15*W0_2 - I_55*W0_4 + x13 + x25
+    del x13, x25
+    _d__adI0_1__W0_5 = -I_05*W0_2 + I_55*W0_3 - x31 - x9
+    del x9, x31
+    _d__adI0_2__W0_5 = x23 + x30 + x34 + x35
+    del x23, x30, x34, x35
+    _d__adI0_3__W0_5 = I_45*W0_2 - I_55*W0_1
+    _d__adI0_4__W0_5 = -I_35*W0_2 + I_55*W0_0
+    _d__adI0_5__W0_5 = x37 + x38
+    del x37, x38
+    _d__nab2_0__W0_5 = -Iinv_00*_d__adI0_0__W0_5 - Iinv_01*_d__adI0_1__W0_5 - Iinv_02*_d__adI0_2__W0_5 - Iinv_03*_d__adI0_3__W0_5 - Iinv_04*_d__adI0_4__W0_5 - Iinv_05*_d__adI0_5__W0_5
+    x53 = -_d__nab2_0__W0_5
+    del _d__nab2_0__W0_5
+    _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - Iinv_13*_d__adI0_3__W0_0 - Iinv_14*_d__adI0_4__W0_0 - Iinv_15*_d__adI0_5__W0_0
+    x54 = -_d__nab2_1__W0_0
+    del _d__nab2_1__W0_0
+    _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1 - Iinv_13*_d__adI0_3__W0_1 - Iinv_14*_d__adI0_4__W0_1 - Iinv_15*_d__adI0_5__W0_1
+    x55 = -_d__nab2_1__W0_1
+    del _d__nab2_1__W0_1
+    _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - Iinv_13*_d__adI0_3__W0_2 - Iinv_14*_d__adI0_4__W0_2 - Iinv_15*_d__adI0_5__W0_2
+    x56 = -_d__nab2_1__W0_2
+    del _d__nab2_1__W0_2
+    _d__nab2_1__W0_3 = -Iinv_01*_d__adI0_0__W0_3 - Iinv_11*_d__adI0_1__W0_3 - Iinv_12*_d__adI0_2__W0_3 - Iinv_13*_d__adI0_3__W0_3 - Iinv_14*_d__adI0_4__W0_3 - Iinv_15*_d__adI0_5__W0_3
+    x57 = -_d__nab2_1__W0_3
+    del _d__nab2_1__W0_3
+    _d__nab2_1__W0_4 = -Iinv_01*_d__adI0_0__W0_4 - Iinv_11*_d__adI0_1__W0_4 - Iinv_12*_d__adI0_2__W0_4 - Iinv_13*_d__adI0_3__W0_4 - Iinv_14*_d__adI0_4__W0_4 - Iinv_15*_d__adI0_5__W0_4
+    x58 = -_d__nab2_1__W0_4
+    del _d__nab2_1__W0_4
+    _d__nab2_1__W0_5 = -Iinv_01*_d__adI0_0__W0_5 - Iinv_11*_d__adI0_1__W0_5 - Iinv_12*_d__adI0_2__W0_5 - Iinv_13*_d__adI0_3__W0_5 - Iinv_14*_d__adI0_4__W0_5 - Iinv_15*_d__adI0_5__W0_5
+    x59 = -_d__nab2_1__W0_5
+    del _d__nab2_1__W0_5
+    _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - Iinv_23*_d__adI0_3__W0_0 - Iinv_24*_d__adI0_4__W0_0 - Iinv_25*_d__adI0_5__W0_0
+    x60 = -_d__nab2_2__W0_0
+    del _d__nab2_2__W0_0
+    _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - Iinv_23*_d__adI0_3__W0_1 - Iinv_24*_d__adI0_4__W0_1 - Iinv_25*_d__adI0_5__W0_1
+    x61 = -_d__nab2_2__W0_1
+    del _d__nab2_2__W0_1
+    _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2 - Iinv_23*_d__adI0_3__W0_2 - Iinv_24*_d__adI0_4__W0_2 - Iinv_25*_d__adI0_5__W0_2
+    x62 = -_d__nab2_2__W0_2
+    del _d__nab2_2__W0_2
+    _d__nab2_2__W0_3 = -Iinv_02*_d__adI0_0__W0_3 - Iinv_12*_d__adI0_1__W0_3 - Iinv_22*_d__adI0_2__W0_3 - Iinv_23*_d__adI0_3__W0_3 - Iinv_24*_d__adI0_4__W0_3 - Iinv_25*_d__adI0_5__W0_3
+    x63 = -_d__nab2_2__W0_3
+    del _d__nab2_2__W0_3
+    _d__nab2_2__W0_4 = -Iinv_02*_d__adI0_0__W0_4 - Iinv_12*_d__adI0_1__W0_4 - Iinv_22*_d__adI0_2__W0_4 - Iinv_23*_d__adI0_3__W0_4 - Iinv_24*_d__adI0_4__W0_4 - Iinv_25*_d__adI0_5__W0_4
+    x64 = -_d__nab2_2__W0_4
+    del _d__nab2_2__W0_4
+    _d__nab2_2__W0_5 = -Iinv_02*_d__adI0_0__W0_5 - Iinv_12*_d__adI0_1__W0_5 - Iinv_22*_d__adI0_2__W0_5 - Iinv_23*_d__adI0_3__W0_5 - Iinv_24*_d__adI0_4__W0_5 - Iinv_25*_d__adI0_5__W0_5
+    x65 = -_d__nab2_2__W0_5
+    del _d__nab2_2__W0_5
+    _d__nab2_3__W0_0 = -Iinv_03*_d__adI0_0__W0_0 - Iinv_13*_d__adI0_1__W0_0 - Iinv_23*_d__adI0_2__W0_0 - Iinv_33*_d__adI0_3__W0_0 - Iinv_34*_d__adI0_4__W0_0 - Iinv_35*_d__adI0_5__W0_0
+    x66 = -_d__nab2_3__W0_0
+    del _d__nab2_3__W0_0
+    _d__nab2_3__W0_1 = -Iinv_03*_d__adI0_0__W0_1 - Iinv_13*_d__adI0_1__W0_1 - Iinv_23*_d__adI0_2__W0_1 - Iinv_33*_d__adI0_3__W0_1 - Iinv_34*_d__adI0_4__W0_1 - Iinv_35*_d__adI0_5__W0_1
+    x67 = -_d__nab2_3__W0_1
+    del _d__nab2_3__W0_1
+    _d__nab2_3__W0_2 = -Iinv_03*_d__adI0_0__W0_2 - Iinv_13*_d__adI0_1__W0_2 - Iinv_23*_d__adI0_2__W0_2 - Iinv_33*_d__adI0_3__W0_2 - Iinv_34*_d__adI0_4__W0_2 - Iinv_35*_d__adI0_5__W0_2
+    x68 = -_d__nab2_3__W0_2
+    del _d__nab2_3__W0_2
+    _d__nab2_3__W0_3 = -Iinv_03*_d__adI0_0__W0_3 - Iinv_13*_d__adI0_1__W0_3 - Iinv_23*_d__adI0_2__W0_3 - Iinv_33*_d__adI0_3__W0_3 - Iinv_34*_d__adI0_4__W0_3 - Iinv_35*_d__adI0_5__W0_3
+    x69 = -_d__nab2_3__W0_3
+    del _d__nab2_3__W0_3
+    _d__nab2_3__W0_4 = -Iinv_03*_d__adI0_0__W0_4 - Iinv_13*_d__adI0_1__W0_4 - Iinv_23*_d__adI0_2__W0_4 - Iinv_33*_d__adI0_3__W0_4 - Iinv_34*_d__adI0_4__W0_4 - Iinv_35*_d__adI0_5__W0_4
+    x70 = -_d__nab2_3__W0_4
+    del _d__nab2_3__W0_4
+    _d__nab2_3__W0_5 = -Iinv_03*_d__adI0_0__W0_5 - Iinv_13*_d__adI0_1__W0_5 - Iinv_23*_d__adI0_2__W0_5 - Iinv_33*_d__adI0_3__W0_5 - Iinv_34*_d__adI0_4__W0_5 - Iinv_35*_d__adI0_5__W0_5
+    x71 = -_d__nab2_3__W0_5
+    del _d__nab2_3__W0_5
+    _d__nab2_4__W0_0 = -Iinv_04*_d__adI0_0__W0_0 - Iinv_14*_d__adI0_1__W0_0 - Iinv_24*_d__adI0_2__W0_0 - Iinv_34*_d__adI0_3__W0_0 - Iinv_44*_d__adI0_4__W0_0 - Iinv_45*_d__adI0_5__W0_0
+    x72 = -_d__nab2_4__W0_0
+    del _d__nab2_4__W0_0
+    _d__nab2_4__W0_1 = -Iinv_04*_d__adI0_0__W0_1 - Iinv_14*_d__adI0_1__W0_1 - Iinv_24*_d__adI0_2__W0_1 - Iinv_34*_d__adI0_3__W0_1 - Iinv_44*_d__adI0_4__W0_1 - Iinv_45*_d__adI0_5__W0_1
+    x73 = -_d__nab2_4__W0_1
+    del _d__nab2_4__W0_1
+    _d__nab2_4__W0_2 = -Iinv_04*_d__adI0_0__W0_2 - Iinv_14*_d__adI0_1__W0_2 - Iinv_24*_d__adI0_2__W0_2 - Iinv_34*_d__adI0_3__W0_2 - Iinv_44*_d__adI0_4__W0_2 - Iinv_45*_d__adI0_5__W0_2
+    x74 = -_d__nab2_4__W0_2
+    del _d__nab2_4__W0_2
+    _d__nab2_4__W0_3 = -Iinv_04*_d__adI0_0__W0_3 - Iinv_14*_d__adI0_1__W0_3 - Iinv_24*_d__adI0_2__W0_3 - Iinv_34*_d__adI0_3__W0_3 - Iinv_44*_d__adI0_4__W0_3 - Iinv_45*_d__adI0_5__W0_3
+    x75 = -_d__nab2_4__W0_3
+    del _d__nab2_4__W0_3
+    _d__nab2_4__W0_4 = -Iinv_04*_d__adI0_0__W0_4 - Iinv_14*_d__adI0_1__W0_4 - Iinv_24*_d__adI0_2__W0_4 - Iinv_34*_d__adI0_3__W0_4 - Iinv_44*_d__adI0_4__W0_4 - Iinv_45*_d__adI0_5__W0_4
+    x76 = -_d__nab2_4__W0_4
+    del _d__nab2_4__W0_4
+    _d__nab2_4__W0_5 = -Iinv_04*_d__adI0_0__W0_5 - Iinv_14*_d__adI0_1__W0_5 - Iinv_24*_d__adI0_2__W0_5 - Iinv_34*_d__adI0_3__W0_5 - Iinv_44*_d__adI0_4__W0_5 - Iinv_45*_d__adI0_5__W0_5
+    x77 = -_d__nab2_4__W0_5
+    del _d__nab2_4__W0_5
+    _d__nab2_5__W0_0 = -Iinv_05*_d__adI0_0__W0_0 - Iinv_15*_d__adI0_1__W0_0 - Iinv_25*_d__adI0_2__W0_0 - Iinv_35*_d__adI0_3__W0_0 - Iinv_45*_d__adI0_4__W0_0 - Iinv_55*_d__adI0_5__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0, _d__adI0_3__W0_0, _d__adI0_4__W0_0, _d__adI0_5__W0_0
-    x78 = -_d__nab0_5__W0_0
-    del _d__nab0_5__W0_0
-    _d__nab0_5__W0_1 = -_d__adI0_0__W0_1*x23 - _d__adI0_1__W0_1*x28 - _d__adI0_2__W0_1*x32 - _d__adI0_3__W0_1*x35 - _d__adI0_4__W0_1*x37 - _d__adI0_5__W0_1*x38
+    x78 = -_d__nab2_5__W0_0
+    del _d__nab2_5__W0_0
+    _d__nab2_5__W0_1 = -Iinv_05*_d__adI0_0__W0_1 - Iinv_15*_d__adI0_1__W0_1 - Iinv_25*_d__adI0_2__W0_1 - Iinv_35*_d__adI0_3__W0_1 - Iinv_45*_d__adI0_4__W0_1 - Iinv_55*_d__adI0_5__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1, _d__adI0_3__W0_1, _d__adI0_4__W0_1, _d__adI0_5__W0_1
-    x79 = -_d__nab0_5__W0_1
-    del _d__nab0_5__W0_1
-    _d__nab0_5__W0_2 = -_d__adI0_0__W0_2*x23 - _d__adI0_1__W0_2*x28 - _d__adI0_2__W0_2*x32 - _d__adI0_3__W0_2*x35 - _d__adI0_4__W0_2*x37 - _d__adI0_5__W0_2*x38
+    x79 = -_d__nab2_5__W0_1
+    del _d__nab2_5__W0_1
+    _d__nab2_5__W0_2 = -Iinv_05*_d__adI0_0__W0_2 - Iinv_15*_d__adI0_1__W0_2 - Iinv_25*_d__adI0_2__W0_2 - Iinv_35*_d__adI0_3__W0_2 - Iinv_45*_d__adI0_4__W0_2 - Iinv_55*_d__adI0_5__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2, _d__adI0_3__W0_2, _d__adI0_4__W0_2, _d__adI0_5__W0_2
-    x80 = -_d__nab0_5__W0_2
-    del _d__nab0_5__W0_2
-    _d__nab0_5__W0_3 = -_d__adI0_0__W0_3*x23 - _d__adI0_1__W0_3*x28 - _d__adI0_2__W0_3*x32 - _d__adI0_3__W0_3*x35 - _d__adI0_4__W0_3*x37 - _d__adI0_5__W0_3*x38
+    x80 = -_d__nab2_5__W0_2
+    del _d__nab2_5__W0_2
+    _d__nab2_5__W0_3 = -Iinv_05*_d__adI0_0__W0_3 - Iinv_15*_d__adI0_1__W0_3 - Iinv_25*_d__adI0_2__W0_3 - Iinv_35*_d__adI0_3__W0_3 - Iinv_45*_d__adI0_4__W0_3 - Iinv_55*_d__adI0_5__W0_3
     del _d__adI0_0__W0_3, _d__adI0_1__W0_3, _d__adI0_2__W0_3, _d__adI0_3__W0_3, _d__adI0_4__W0_3, _d__adI0_5__W0_3
-    x81 = -_d__nab0_5__W0_3
-    del _d__nab0_5__W0_3
-    _d__nab0_5__W0_4 = -_d__adI0_0__W0_4*x23 - _d__adI0_1__W0_4*x28 - _d__adI0_2__W0_4*x32 - _d__adI0_3__W0_4*x35 - _d__adI0_4__W0_4*x37 - _d__adI0_5__W0_4*x38
+    x81 = -_d__nab2_5__W0_3
+    del _d__nab2_5__W0_3
+    _d__nab2_5__W0_4 = -Iinv_05*_d__adI0_0__W0_4 - Iinv_15*_d__adI0_1__W0_4 - Iinv_25*_d__adI0_2__W0_4 - Iinv_35*_d__adI0_3__W0_4 - Iinv_45*_d__adI0_4__W0_4 - Iinv_55*_d__adI0_5__W0_4
     del _d__adI0_0__W0_4, _d__adI0_1__W0_4, _d__adI0_2__W0_4, _d__adI0_3__W0_4, _d__adI0_4__W0_4, _d__adI0_5__W0_4
-    x82 = -_d__nab0_5__W0_4
-    del _d__nab0_5__W0_4
-    _d__nab0_5__W0_5 = -_d__adI0_0__W0_5*x23 - _d__adI0_1__W0_5*x28 - _d__adI0_2__W0_5*x32 - _d__adI0_3__W0_5*x35 - _d__adI0_4__W0_5*x37 - _d__adI0_5__W0_5*x38
-    del x23, x28, x32, x35, x37, x38, _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
-    x83 = -_d__nab0_5__W0_5
-    del _d__nab0_5__W0_5
+    x82 = -_d__nab2_5__W0_4
+    del _d__nab2_5__W0_4
+    _d__nab2_5__W0_5 = -Iinv_05*_d__adI0_0__W0_5 - Iinv_15*_d__adI0_1__W0_5 - Iinv_25*_d__adI0_2__W0_5 - Iinv_35*_d__adI0_3__W0_5 - Iinv_45*_d__adI0_4__W0_5 - Iinv_55*_d__adI0_5__W0_5
+    del _d__adI0_0__W0_5, _d__adI0_1__W0_5, _d__adI0_2__W0_5, _d__adI0_3__W0_5, _d__adI0_4__W0_5, _d__adI0_5__W0_5
+    x83 = -_d__nab2_5__W0_5
+    del _d__nab2_5__W0_5
     return (
         1.0,
         1.0,

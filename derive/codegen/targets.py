@@ -201,6 +201,36 @@ class NumpyTarget(_Target):
 
 
 
+def _stage_jac_from_jac(data: CodegenData, code) -> dict | None:
+    """On a group other than SO(3): ``stage_jac`` as a gather from ``jac``, or None.
+
+    The stage map of a left-invariant group system reads no entry of ``g``, so
+    its trivialised Jacobian is a block of ``jac`` (the rows of the vector
+    entries, their columns) and the rows of ``W0``'s constant ones: printed
+    on its own it repeats the whole derivative chain of ``jac``, half of the
+    C file.  Returns ``{"src": jac indices, "dst": stage_jac indices,
+    "const": [(stage_jac index, C code)]}`` when every nonzero entry of
+    ``stage_jac`` is a number or, after the one CSE pass, the same reduced
+    expression as an entry of ``jac`` (so the copy is bit for bit what the
+    printed entry computes); else None, and the template prints it in full.
+    """
+    if data.system.group == "SO3":
+        return None
+    where = {}
+    for a, e in data.functions["jac"].outputs:
+        where.setdefault(e, a)
+    src, dst, const = [], [], []
+    for a, e in data.functions["stage_jac"].outputs:
+        if e.is_Number:
+            const.append((a, code(e)))
+        elif e in where:
+            src.append(where[e])
+            dst.append(a)
+        else:
+            return None
+    return {"src": src, "dst": dst, "const": const}
+
+
 @dataclass
 class CTarget(_Target):
     printer: object = field(default_factory=SasakiC99Printer)
@@ -213,6 +243,7 @@ class CTarget(_Target):
         the group seam, :data:`GROUP_HEADERS`) is in every target's context."""
         ctx = super().context(data)
         ctx["shoot"] = list(data.rot_offsets) == [0]
+        ctx["stage_jac_from_jac"] = _stage_jac_from_jac(data, self.code)
         ctx.update(kernel_context())
         return ctx
 

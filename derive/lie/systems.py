@@ -18,8 +18,11 @@ For each group system of :data:`sasaki.layouts.GROUP_SYSTEMS`
   (:func:`group_system`): ``g' = g hat(W_0)``, ``W_j' = W_{j+1} -
   nabla_{W_0} W_j`` below the top and ``W_k' = NF - nabla_{W_0} W_k``.  It
   is *structured*: every bracket, every product ``I b`` and every
-  ``nabla`` is a vector of intermediate symbols (``extra["intermediates"]``),
-  so the curvature is never expanded in the ``d (d + 1)`` metric symbols.
+  ``nabla`` (as ``2 nabla``, halved where it is read) is a vector of
+  intermediate symbols (``extra["intermediates"]``), so the curvature is
+  never expanded in the ``d (d + 1)`` metric symbols, and it takes the
+  shortcuts a hand-written code would (:meth:`_Chain.nabla`; the baseline
+  ``benchmarks/handwritten/se3_cubic.c``).
   :func:`check_system` evaluates it exactly against the engine.
 """
 
@@ -274,17 +277,42 @@ class _Chain:
         return self._once(("I", tuple(x)), "_Ib", lambda: self.metric.I * x)
 
     def bracket(self, x: sp.Matrix, y: sp.Matrix) -> sp.Matrix:
+        # [y, x] = -[x, y]: the one already named, negated
+        swapped = self.memo.get(("br", tuple(y), tuple(x)))
+        if swapped is not None:
+            return -swapped
         return self._once(("br", tuple(x), tuple(y)), "_br", lambda: self.algebra.bracket(x, y))
 
     def nabla(self, x: sp.Matrix, y: sp.Matrix) -> sp.Matrix:
+        """``nabla_x y`` as named vectors, in as few operations as the structure allows.
+
+        ``nabla_x x = -I^-1 ad_x^T I x`` (the bracket vanishes, and no factor
+        2 then 1/2); ``nabla_x y = nabla_y x + [x, y]`` (torsion free) when
+        ``nabla_y x`` is already named, which saves its ``I^-1`` product.
+        """
+        ad = self.algebra.ad
+        if tuple(x) == tuple(y):
+            inner = self._once(("ad*", tuple(x), tuple(x)), "_adI",
+                               lambda: ad(x).T * self.times_I(x))
+            return self._once(("nab", tuple(x), tuple(x)), "_nab",
+                              lambda: -(self.metric.Iinv * inner))
+        swapped = self.memo.get(("nab", tuple(y), tuple(x)))
+        if swapped is not None:
+            return self._once(("nab", tuple(x), tuple(y)), "_nab",
+                              lambda: swapped + self.bracket(x, y))
+
         def make():
-            ad = self.algebra.ad
             # ad_x^T I y + ad_y^T I x, then I^-1 of it: each a short vector of its own
             inner = self._once(("ad*", tuple(x), tuple(y)), "_adI", lambda: (
                 ad(x).T * self.times_I(y) + ad(y).T * self.times_I(x)))
-            return (self.bracket(x, y) - self.metric.Iinv * inner) / 2
+            # twice nabla named, halved where it is read: 6 products, not 12
+            twice = self.bracket(x, y) - self.metric.Iinv * inner
+            return self.vec(f"_2nab{len(self.memo)}", twice) / 2
 
-        return self._once(("nab", tuple(x), tuple(y)), "_nab", make)
+        key = ("nab", tuple(x), tuple(y))
+        if key not in self.memo:
+            self.memo[key] = make()
+        return self.memo[key]
 
 
 def _params(system: str, metric: Metric) -> tuple[Param, ...]:
