@@ -24,7 +24,7 @@
 #include <string.h>
 #include <time.h>
 
-#define SASAKI_SOURCE_SHA256 "4d45c94b9e1355f694405693cbb3f3068787abc0003db4348cecdf7a42060c57"
+#define SASAKI_SOURCE_SHA256 "4ade654a927344d3cbfe7b79efa7937fc314330990f24137fe0152db71c12325"
 
 #define N 12
 #define NT 6
@@ -69,21 +69,17 @@ static void eval_rhs(const double* restrict y, const double* restrict P, double*
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double x0 = I_01*W0_0;
-    const double x1 = I_12*W0_2;
-    const double x2 = I_02*W0_0;
-    const double x3 = I_12*W0_1;
-    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
-    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
+    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
+    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
     const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
     const double _adI0_1 = W0_0*_Ib0_2;
     const double _adI0_2 = -W0_0*_Ib0_1;
     const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
-    const double x5 = -_nab2_0;
+    const double x0 = -_nab2_0;
     const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
-    const double x6 = -_nab2_1;
+    const double x1 = -_nab2_1;
     const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
-    const double x7 = -_nab2_2;
+    const double x2 = -_nab2_2;
     out[0] = W0_0*g_1;
     out[1] = -W0_0*g_0;
     out[2] = W0_1*g_0 + W0_2*g_1;
@@ -93,9 +89,9 @@ static void eval_rhs(const double* restrict y, const double* restrict P, double*
     out[6] = W0_0*g_7;
     out[7] = -W0_0*g_6;
     out[8] = W0_1*g_6 + W0_2*g_7;
-    out[9] = x5;
-    out[10] = x6;
-    out[11] = x7;
+    out[9] = x0;
+    out[10] = x1;
+    out[11] = x2;
 }
 
 void se2_geodesic_rhs_p(const double* y, const double* P, double* out) { eval_rhs(y, P, out); }
@@ -130,45 +126,46 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double x0 = I_01*W0_0;
-    const double x1 = I_12*W0_2;
-    const double x2 = I_02*W0_0;
-    const double x3 = I_12*W0_1;
-    const double x4 = I_12*W0_0;
-    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
-    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
-    const double x8 = -W0_0;
-    const double _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1;
-    const double _d__adI0_1__W0_0 = _Ib0_2 + x2;
-    const double _d__adI0_2__W0_0 = -_Ib0_1 - x0;
+    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
+    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
+    const double x3 = -W0_0;
+    const double _d__Ib0_1__W0_0 = I_01;
+    const double _d__Ib0_2__W0_0 = I_02;
+    const double _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0;
+    const double _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2;
+    const double _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1;
     const double _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0;
-    const double x9 = -_d__nab2_0__W0_0;
-    const double _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3;
-    const double _d__adI0_1__W0_1 = x4;
-    const double _d__adI0_2__W0_1 = -I_11*W0_0;
+    const double x4 = -_d__nab2_0__W0_0;
+    const double _d__Ib0_1__W0_1 = I_11;
+    const double _d__Ib0_2__W0_1 = I_12;
+    const double _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2;
+    const double _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1;
+    const double _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1;
     const double _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1;
-    const double x10 = -_d__nab2_0__W0_1;
-    const double _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1;
-    const double _d__adI0_1__W0_2 = I_22*W0_0;
-    const double _d__adI0_2__W0_2 = -x4;
+    const double x5 = -_d__nab2_0__W0_1;
+    const double _d__Ib0_1__W0_2 = I_12;
+    const double _d__Ib0_2__W0_2 = I_22;
+    const double _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1;
+    const double _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2;
+    const double _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2;
     const double _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2;
-    const double x11 = -_d__nab2_0__W0_2;
+    const double x6 = -_d__nab2_0__W0_2;
     const double _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0;
-    const double x12 = -_d__nab2_1__W0_0;
+    const double x7 = -_d__nab2_1__W0_0;
     const double _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1;
-    const double x13 = -_d__nab2_1__W0_1;
+    const double x8 = -_d__nab2_1__W0_1;
     const double _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2;
-    const double x14 = -_d__nab2_1__W0_2;
+    const double x9 = -_d__nab2_1__W0_2;
     const double _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0;
-    const double x15 = -_d__nab2_2__W0_0;
+    const double x10 = -_d__nab2_2__W0_0;
     const double _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1;
-    const double x16 = -_d__nab2_2__W0_1;
+    const double x11 = -_d__nab2_2__W0_1;
     const double _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2;
-    const double x17 = -_d__nab2_2__W0_2;
+    const double x12 = -_d__nab2_2__W0_2;
     memset(out, 0, sizeof(double) * 144);
     out[1] = W0_0;
     out[9] = g_1;
-    out[12] = x8;
+    out[12] = x3;
     out[21] = -g_0;
     out[24] = W0_1;
     out[25] = W0_2;
@@ -176,7 +173,7 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     out[35] = g_1;
     out[40] = W0_0;
     out[45] = g_4;
-    out[51] = x8;
+    out[51] = x3;
     out[57] = -g_3;
     out[63] = W0_1;
     out[64] = W0_2;
@@ -184,21 +181,21 @@ static void eval_jac(const double* restrict y, const double* restrict P, double*
     out[71] = g_4;
     out[79] = W0_0;
     out[81] = g_7;
-    out[90] = x8;
+    out[90] = x3;
     out[93] = -g_6;
     out[102] = W0_1;
     out[103] = W0_2;
     out[106] = g_6;
     out[107] = g_7;
-    out[117] = x9;
-    out[118] = x10;
-    out[119] = x11;
-    out[129] = x12;
-    out[130] = x13;
-    out[131] = x14;
-    out[141] = x15;
-    out[142] = x16;
-    out[143] = x17;
+    out[117] = x4;
+    out[118] = x5;
+    out[119] = x6;
+    out[129] = x7;
+    out[130] = x8;
+    out[131] = x9;
+    out[141] = x10;
+    out[142] = x11;
+    out[143] = x12;
 }
 
 void se2_geodesic_jac_p(const double* y, const double* P, double* out) { eval_jac(y, P, out); }
@@ -227,27 +224,23 @@ static void eval_stage(const double* restrict y, const double* restrict P, doubl
     const double Iinv_11 = P[13];
     const double Iinv_12 = P[14];
     const double Iinv_22 = P[17];
-    const double x0 = I_01*W0_0;
-    const double x1 = I_12*W0_2;
-    const double x2 = I_02*W0_0;
-    const double x3 = I_12*W0_1;
-    const double _Ib0_1 = I_11*W0_1 + x0 + x1;
-    const double _Ib0_2 = I_22*W0_2 + x2 + x3;
+    const double _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2;
+    const double _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2;
     const double _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1;
     const double _adI0_1 = W0_0*_Ib0_2;
     const double _adI0_2 = -W0_0*_Ib0_1;
     const double _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2;
-    const double x5 = -_nab2_0;
+    const double x0 = -_nab2_0;
     const double _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2;
-    const double x6 = -_nab2_1;
+    const double x1 = -_nab2_1;
     const double _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2;
-    const double x7 = -_nab2_2;
+    const double x2 = -_nab2_2;
     out[0] = W0_0;
     out[1] = W0_1;
     out[2] = W0_2;
-    out[3] = x5;
-    out[4] = x6;
-    out[5] = x7;
+    out[3] = x0;
+    out[4] = x1;
+    out[5] = x2;
 }
 
 void se2_geodesic_stage_p(const double* y, const double* P, double* out) { eval_stage(y, P, out); }

@@ -96,28 +96,22 @@ def _rhs_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    del x0, x1
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    del x2, x3
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
     _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
     _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
     _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
-    x5 = -_nab2_0
+    x0 = -_nab2_0
     del _nab2_0
     _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
-    x6 = -_nab2_1
+    x1 = -_nab2_1
     del _nab2_1
     _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
     del _adI0_0, _adI0_1, _adI0_2
-    x7 = -_nab2_2
+    x2 = -_nab2_2
     del _nab2_2
     return (
         W0_0*g_1,
@@ -129,9 +123,9 @@ def _rhs_core(y, I, Iinv):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
-        x5,
-        x6,
-        x7,
+        x0,
+        x1,
+        x2,
     )
 
 
@@ -165,62 +159,66 @@ def _jac_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_12*W0_0
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    x8 = -W0_0
-    _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1
-    _d__adI0_1__W0_0 = _Ib0_2 + x2
-    del x2
-    _d__adI0_2__W0_0 = -_Ib0_1 - x0
-    del x0
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    x3 = -W0_0
+    _d__Ib0_1__W0_0 = I_01
+    _d__Ib0_2__W0_0 = I_02
+    _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    del _d__Ib0_2__W0_0
+    _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    del _d__Ib0_1__W0_0
     _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x9 = -_d__nab2_0__W0_0
+    x4 = -_d__nab2_0__W0_0
     del _d__nab2_0__W0_0
-    _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3
-    del x3, _Ib0_2
-    _d__adI0_1__W0_1 = x4
-    _d__adI0_2__W0_1 = -I_11*W0_0
+    _d__Ib0_1__W0_1 = I_11
+    _d__Ib0_2__W0_1 = I_12
+    _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    del _Ib0_2
+    _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
     _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x10 = -_d__nab2_0__W0_1
+    x5 = -_d__nab2_0__W0_1
     del _d__nab2_0__W0_1
-    _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1
-    del x1, _Ib0_1
-    _d__adI0_1__W0_2 = I_22*W0_0
-    _d__adI0_2__W0_2 = -x4
-    del x4
+    _d__Ib0_1__W0_2 = I_12
+    _d__Ib0_2__W0_2 = I_22
+    _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    del _Ib0_1
+    _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
     _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x11 = -_d__nab2_0__W0_2
+    x6 = -_d__nab2_0__W0_2
     del _d__nab2_0__W0_2
     _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
-    x12 = -_d__nab2_1__W0_0
+    x7 = -_d__nab2_1__W0_0
     del _d__nab2_1__W0_0
     _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x13 = -_d__nab2_1__W0_1
+    x8 = -_d__nab2_1__W0_1
     del _d__nab2_1__W0_1
     _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
-    x14 = -_d__nab2_1__W0_2
+    x9 = -_d__nab2_1__W0_2
     del _d__nab2_1__W0_2
     _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x15 = -_d__nab2_2__W0_0
+    x10 = -_d__nab2_2__W0_0
     del _d__nab2_2__W0_0
     _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x16 = -_d__nab2_2__W0_1
+    x11 = -_d__nab2_2__W0_1
     del _d__nab2_2__W0_1
     _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x17 = -_d__nab2_2__W0_2
+    x12 = -_d__nab2_2__W0_2
     del _d__nab2_2__W0_2
     return (
         W0_0,
         g_1,
-        x8,
+        x3,
         -g_0,
         W0_1,
         W0_2,
@@ -228,7 +226,7 @@ def _jac_core(y, I, Iinv):
         g_1,
         W0_0,
         g_4,
-        x8,
+        x3,
         -g_3,
         W0_1,
         W0_2,
@@ -236,21 +234,21 @@ def _jac_core(y, I, Iinv):
         g_4,
         W0_0,
         g_7,
-        x8,
+        x3,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
+        x4,
+        x5,
+        x6,
+        x7,
+        x8,
         x9,
         x10,
         x11,
         x12,
-        x13,
-        x14,
-        x15,
-        x16,
-        x17,
     )
 
 
@@ -277,36 +275,30 @@ def _stage_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    del x0, x1
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    del x2, x3
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
     _adI0_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
     _adI0_1 = W0_0*_Ib0_2
     del _Ib0_2
     _adI0_2 = -W0_0*_Ib0_1
     del _Ib0_1
     _nab2_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2
-    x5 = -_nab2_0
+    x0 = -_nab2_0
     del _nab2_0
     _nab2_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2
-    x6 = -_nab2_1
+    x1 = -_nab2_1
     del _nab2_1
     _nab2_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2
     del _adI0_0, _adI0_1, _adI0_2
-    x7 = -_nab2_2
+    x2 = -_nab2_2
     del _nab2_2
     return (
         W0_0,
         W0_1,
         W0_2,
-        x5,
-        x6,
-        x7,
+        x0,
+        x1,
+        x2,
     )
 
 
@@ -334,70 +326,74 @@ def _stage_jac_core(y, I, Iinv):
     Iinv_11 = Iinv[1][1]
     Iinv_12 = Iinv[1][2]
     Iinv_22 = Iinv[2][2]
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_12*W0_0
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    _d__adI0_0__W0_0 = I_01*W0_2 - I_02*W0_1
-    _d__adI0_1__W0_0 = _Ib0_2 + x2
-    del x2
-    _d__adI0_2__W0_0 = -_Ib0_1 - x0
-    del x0
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    _d__Ib0_1__W0_0 = I_01
+    _d__Ib0_2__W0_0 = I_02
+    _d__adI0_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    del _d__Ib0_2__W0_0
+    _d__adI0_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
+    del _d__Ib0_1__W0_0
     _d__nab2_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x9 = -_d__nab2_0__W0_0
+    x4 = -_d__nab2_0__W0_0
     del _d__nab2_0__W0_0
-    _d__adI0_0__W0_1 = I_11*W0_2 - _Ib0_2 - x3
-    del x3, _Ib0_2
-    _d__adI0_1__W0_1 = x4
-    _d__adI0_2__W0_1 = -I_11*W0_0
+    _d__Ib0_1__W0_1 = I_11
+    _d__Ib0_2__W0_1 = I_12
+    _d__adI0_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    del _Ib0_2
+    _d__adI0_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
     _d__nab2_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x10 = -_d__nab2_0__W0_1
+    x5 = -_d__nab2_0__W0_1
     del _d__nab2_0__W0_1
-    _d__adI0_0__W0_2 = -I_22*W0_1 + _Ib0_1 + x1
-    del x1, _Ib0_1
-    _d__adI0_1__W0_2 = I_22*W0_0
-    _d__adI0_2__W0_2 = -x4
-    del x4
+    _d__Ib0_1__W0_2 = I_12
+    _d__Ib0_2__W0_2 = I_22
+    _d__adI0_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    del _Ib0_1
+    _d__adI0_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
     _d__nab2_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x11 = -_d__nab2_0__W0_2
+    x6 = -_d__nab2_0__W0_2
     del _d__nab2_0__W0_2
     _d__nab2_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0
-    x12 = -_d__nab2_1__W0_0
+    x7 = -_d__nab2_1__W0_0
     del _d__nab2_1__W0_0
     _d__nab2_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x13 = -_d__nab2_1__W0_1
+    x8 = -_d__nab2_1__W0_1
     del _d__nab2_1__W0_1
     _d__nab2_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2
-    x14 = -_d__nab2_1__W0_2
+    x9 = -_d__nab2_1__W0_2
     del _d__nab2_1__W0_2
     _d__nab2_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x15 = -_d__nab2_2__W0_0
+    x10 = -_d__nab2_2__W0_0
     del _d__nab2_2__W0_0
     _d__nab2_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1
     del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x16 = -_d__nab2_2__W0_1
+    x11 = -_d__nab2_2__W0_1
     del _d__nab2_2__W0_1
     _d__nab2_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x17 = -_d__nab2_2__W0_2
+    x12 = -_d__nab2_2__W0_2
     del _d__nab2_2__W0_2
     return (
         1.0,
         1.0,
         1.0,
+        x4,
+        x5,
+        x6,
+        x7,
+        x8,
         x9,
         x10,
         x11,
         x12,
-        x13,
-        x14,
-        x15,
-        x16,
-        x17,
     )
 
 

@@ -110,216 +110,133 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_01*W3_0
-    x5 = I_12*W3_2
-    x6 = I_02*W3_0
-    x7 = I_12*W3_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    del x0, x1
-    x8 = W3_0*_Ib0_1
-    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    x10 = -_br3_0
-    _br3_1 = -W0_2*W3_0 + x9
-    del x9
-    x11 = -_br3_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
     _br3_2 = -W0_0*W3_1 + W0_1*W3_0
-    x12 = -_br3_2
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    del x2, x3
-    _Ib1_1 = I_11*W3_1 + x4 + x5
-    del x4, x5
-    _Ib1_2 = I_22*W3_2 + x6 + x7
-    del x6, x7
+    x2 = -_br3_2
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
+    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
     _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
     _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    _adI0_2 = -W0_0*_Ib1_1 - x8
-    del x8
-    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
-    x13 = (0.5)*_2nab4_0
-    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
-    x14 = (0.5)*_2nab4_1
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    x4 = (0.5)*_2nab4_1
     del _2nab4_1
-    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
-    x15 = (0.5)*_2nab4_2
-    x16 = I_01*x13
-    x17 = I_12*x15
-    x18 = I_02*x13
-    x19 = I_12*x14
-    x20 = W0_0*_Ib0_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = x20
-    del x20
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x21 = I_01*_nab10_0
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x22 = I_12*_nab10_2
-    x23 = I_02*_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x24 = I_12*_nab10_1
-    x25 = I_01*_br3_0
-    x26 = I_12*_br3_2
-    x27 = I_02*_br3_0
-    x28 = I_12*_br3_1
-    x29 = I_01*W2_0
-    x30 = I_12*W2_2
-    x31 = I_02*W2_0
-    x32 = I_12*W2_1
-    x33 = W2_0*_Ib0_2
-    x34 = W0_0*W2_1
+    x5 = (0.5)*_2nab4_2
     _br21_0 = 0.0
-    x35 = -_br21_0
+    x6 = -_br21_0
     del _br21_0
     _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x36 = -_br21_1
+    x7 = -_br21_1
     del _br21_1
-    _br21_2 = W0_1*W2_0 - x34
-    del x34
-    x37 = -_br21_2
+    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br21_2
     del _br21_2
-    _Ib19_1 = I_11*W2_1 + x29 + x30
-    del x29, x30
-    _Ib19_2 = I_22*W2_2 + x31 + x32
-    del x31, x32
+    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
     _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + x33
-    del x33
+    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
     _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
-    x38 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
-    x39 = (0.5)*_2nab22_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    x9 = (0.5)*_2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x10 = (0.5)*_2nab22_1
     del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
     del _adI19_0, _adI19_1, _adI19_2
-    x40 = (0.5)*_2nab22_2
-    x41 = I_01*x38
-    x42 = I_12*x40
-    x43 = I_02*x38
-    x44 = I_12*x39
-    x45 = I_01*W1_0
-    x46 = I_12*W1_2
-    x47 = I_02*W1_0
-    x48 = I_12*W1_1
-    x49 = W1_0*_Ib0_1
-    x50 = W0_0*W1_2
+    x11 = (0.5)*_2nab22_2
     _br29_0 = 0.0
-    x51 = -_br29_0
-    _br29_1 = -W0_2*W1_0 + x50
-    del x50
-    x52 = -_br29_1
+    x12 = -_br29_0
+    _br29_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br29_1
     _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x53 = -_br29_2
-    _Ib24_1 = I_11*W1_1 + x45 + x46
-    del x45, x46
-    _Ib24_2 = I_22*W1_2 + x47 + x48
-    del x47, x48
+    x14 = -_br29_2
+    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
     _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
     _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - x49
-    del x49
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
-    x54 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
-    x55 = (0.5)*_2nab30_1
+    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x15 = (0.5)*_2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x16 = (0.5)*_2nab30_1
     del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
     del _adI28_0, _adI28_1, _adI28_2
-    x56 = (0.5)*_2nab30_2
-    x57 = I_01*x54
-    x58 = I_12*x56
-    x59 = I_02*x54
-    x60 = I_12*x55
-    _br35_0 = 0.0
-    x61 = I_01*_br35_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    x62 = I_12*_br35_2
-    x63 = I_02*_br35_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    x64 = I_12*_br35_1
-    x65 = I_01*_br29_0
-    x66 = I_12*_br29_2
-    x67 = I_02*_br29_0
-    x68 = I_12*_br29_1
-    x69 = (eps1*eps1)
-    x70 = (eps2*eps2)
-    x71 = I_01*W4_0
-    x72 = I_12*W4_2
-    x73 = I_02*W4_0
-    x74 = I_12*W4_1
-    _Ib11_2 = I_22*_nab10_2 + x23 + x24
-    del x23, x24
-    _Ib11_1 = I_11*_nab10_1 + x21 + x22
-    del x21, x22
-    x127 = -_nab10_2
-    x128 = -_nab10_0
-    x129 = -_nab10_1
-    _Ib31_2 = I_22*x56 + x59 + x60
-    del x59, x60
-    _Ib31_1 = I_11*x55 + x57 + x58
-    del x57, x58
-    x211 = W1_0 + x128
-    del x128
-    x212 = W1_1 + x129
-    del x129
-    x213 = W1_2 + x127
-    del x127
-    _nab50_0 = x51 + x54
-    del x51
-    x214 = W2_0 - _nab50_0
-    del _nab50_0
-    _nab50_1 = x52 + x55
-    del x52
-    x215 = W2_1 - _nab50_1
-    del _nab50_1
-    _nab50_2 = x53 + x56
-    del x53
-    x216 = W2_2 - _nab50_2
-    del _nab50_2
-    _nab51_0 = x35 + x38
-    del x35
-    x217 = W3_0 - _nab51_0
-    del _nab51_0
-    _nab51_1 = x36 + x39
-    del x36
-    x218 = W3_1 - _nab51_1
-    del _nab51_1
-    _nab51_2 = x37 + x40
-    del x37
-    x219 = W3_2 - _nab51_2
-    del _nab51_2
-    _nab52_0 = x10 + x13
-    del x10
-    x220 = W4_0 - _nab52_0
-    del _nab52_0
-    _nab52_1 = x11 + x14
-    del x11
-    x221 = W4_1 - _nab52_1
-    del _nab52_1
-    _nab52_2 = x12 + x15
+    x17 = (0.5)*_2nab30_2
+    x18 = (eps1*eps1)
+    x19 = (eps2*eps2)
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = W0_0*_Ib0_2
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x48 = -_nab10_2
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x49 = -_nab10_0
+    x108 = W1_0 + x49
+    del x49
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x109 = W1_1 - _nab10_1
+    x110 = W1_2 + x48
+    del x48
+    _nab50_0 = x12 + x15
     del x12
-    x222 = W4_2 - _nab52_2
+    x111 = W2_0 - _nab50_0
+    del _nab50_0
+    _nab50_1 = x13 + x16
+    del x13
+    x112 = W2_1 - _nab50_1
+    del _nab50_1
+    _nab50_2 = x14 + x17
+    del x14
+    x113 = W2_2 - _nab50_2
+    del _nab50_2
+    _nab51_0 = x6 + x9
+    del x6
+    x114 = W3_0 - _nab51_0
+    del _nab51_0
+    _nab51_1 = x10 + x7
+    del x7
+    x115 = W3_1 - _nab51_1
+    del _nab51_1
+    _nab51_2 = x11 + x8
+    del x8
+    x116 = W3_2 - _nab51_2
+    del _nab51_2
+    _nab52_0 = x0 + x3
+    del x0
+    x117 = W4_0 - _nab52_0
+    del _nab52_0
+    _nab52_1 = x1 + x4
+    del x1
+    x118 = W4_1 - _nab52_1
+    del _nab52_1
+    _nab52_2 = x2 + x5
+    del x2
+    x119 = W4_2 - _nab52_2
     del _nab52_2
-    _Ib5_1 = I_11*x14 + x16 + x17
-    del x16, x17
-    _Ib5_2 = I_22*x15 + x18 + x19
-    del x18, x19
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x14
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x13
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x13
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
     _br7_0 = 0.0
     _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
     del _br7_0
+    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
+    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
     _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
     _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
     del _Ib1_2
@@ -328,10 +245,8 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br13_0 = 0.0
     _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
     del _br13_0
-    _Ib15_1 = -I_11*_br3_1 - x25 - x26
-    del x25, x26
-    _Ib15_2 = -I_22*_br3_2 - x27 - x28
-    del x27, x28
+    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
     _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
     _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
     del _Ib15_2
@@ -340,31 +255,32 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br17_0 = 0.0
     _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
     del _br17_0
-    _Ib23_1 = I_11*x39 + x41 + x42
-    del x41, x42
-    _Ib23_2 = I_22*x40 + x43 + x44
-    del x43, x44
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x39
+    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
     del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x38
+    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
     del _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x38
+    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
     del _Ib23_1
     _br26_0 = 0.0
     _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
     del _br26_0
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x55
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x54
+    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
+    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
     del _Ib19_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x54
+    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
     del _Ib19_1
     _br33_0 = 0.0
     _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
     del _br33_0
-    _Ib36_1 = I_11*_br35_1 + x61 + x62
-    del x61, x62
-    _Ib36_2 = I_22*_br35_2 + x63 + x64
-    del x63, x64
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    _br35_0 = 0.0
+    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
+    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
     _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
     _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
     del _Ib36_2
@@ -373,11 +289,11 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br38_0 = 0.0
     _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
     del _br38_0
-    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x55
+    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x16
     del _2nab30_2
-    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x54
+    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x15
     del _Ib31_2
-    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x54
+    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x15
     del _Ib31_1
     _br41_0 = 0.0
     _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
@@ -390,10 +306,8 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br44_0 = 0.0
     _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
     del _br44_0
-    _Ib46_1 = -I_11*_br29_1 - x65 - x66
-    del x65, x66
-    _Ib46_2 = -I_22*_br29_2 - x67 - x68
-    del x67, x68
+    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
+    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
     _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
     _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
     del _Ib46_2
@@ -402,12 +316,10 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br48_0 = 0.0
     _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
     del _br48_0
-    _top_0 = -W1_0*x69 + W3_0*x70 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x70*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
+    _top_0 = -W1_0*x18 + W3_0*x19 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x19*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
     del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
-    _Ib53_1 = I_11*W4_1 + x71 + x72
-    del x71, x72
-    _Ib53_2 = I_22*W4_2 + x73 + x74
-    del x73, x74
+    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
     _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
     _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
     del _Ib0_2, _Ib53_2
@@ -416,10 +328,10 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     _br55_0 = 0.0
     _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
     del _br55_0
-    x223 = -0.5*_2nab56_0 + _top_0
+    x120 = -0.5*_2nab56_0 + _top_0
     del _top_0, _2nab56_0
-    _br7_1 = -W0_0*x15 + (0.5)*W0_2*_2nab4_0
-    del _2nab4_0, x15
+    _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x5
     _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
     del _br7_1
     _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
@@ -429,19 +341,19 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     del _br3_2
     _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
     del _br17_1
-    _br26_1 = -W1_0*x40 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x40
+    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
+    del _2nab22_0, x11
     _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
     del _br26_1
-    _br33_1 = -W2_0*x56 + (0.5)*W2_2*_2nab30_0
+    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
     _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
     del _br33_1
     _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
     del _br35_2
     _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
     del _br38_1
-    _br41_1 = -W0_0*x56 + (0.5)*W0_2*_2nab30_0
-    del _2nab30_0, x56
+    _br41_1 = -W0_0*x17 + (0.5)*W0_2*_2nab30_0
+    del _2nab30_0, x17
     _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
     del _br41_1
     _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
@@ -452,15 +364,15 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     del _br29_2
     _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
     del _br48_1
-    _top_1 = -W1_1*x69 + W3_1*x70 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x70*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
+    _top_1 = -W1_1*x18 + W3_1*x19 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x19*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
     del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
     _br55_1 = -W0_0*W4_2 + W0_2*W4_0
     _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
     del _br55_1
-    x224 = -0.5*_2nab56_1 + _top_1
+    x121 = -0.5*_2nab56_1 + _top_1
     del _top_1, _2nab56_1
-    _br7_2 = W0_0*x14 - W0_1*x13
-    del x13, x14
+    _br7_2 = W0_0*x4 - W0_1*x3
+    del x3, x4
     _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
     del _adI5_0, _adI5_1, _adI5_2, _br7_2
     _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
@@ -470,19 +382,19 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     del _br3_0, _br3_1
     _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
     del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x39 - W1_1*x38
-    del x38, x39
+    _br26_2 = W1_0*x10 - W1_1*x9
+    del x9, x10
     _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
     del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x55 - W2_1*x54
+    _br33_2 = W2_0*x16 - W2_1*x15
     _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
     del _adI31_0, _adI31_1, _adI31_2, _br33_2
     _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_0, _br35_1
+    del _br35_1, _br35_0
     _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
     del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _br41_2 = W0_0*x55 - W0_1*x54
-    del x54, x55
+    _br41_2 = W0_0*x16 - W0_1*x15
+    del x15, x16
     _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
     del _adI40_0, _adI40_1, _adI40_2, _br41_2
     _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
@@ -493,12 +405,12 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
     del _br29_0, _br29_1
     _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
     del _adI46_0, _adI46_1, _adI46_2, _br48_2
-    _top_2 = -W1_2*x69 + W3_2*x70 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x70*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
-    del x69, x70, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
+    _top_2 = -W1_2*x18 + W3_2*x19 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x19*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
+    del x18, x19, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
     _br55_2 = W0_0*W4_1 - W0_1*W4_0
     _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
     del _adI53_0, _adI53_1, _adI53_2, _br55_2
-    x225 = -0.5*_2nab56_2 + _top_2
+    x122 = -0.5*_2nab56_2 + _top_2
     del _top_2, _2nab56_2
     return (
         W0_0*g_1,
@@ -510,21 +422,21 @@ def _rhs_core(y, I, Iinv, eps1, eps2):
         W0_0*g_7,
         -W0_0*g_6,
         W0_1*g_6 + W0_2*g_7,
-        x211,
-        x212,
-        x213,
-        x214,
-        x215,
-        x216,
-        x217,
-        x218,
-        x219,
-        x220,
-        x221,
-        x222,
-        x223,
-        x224,
-        x225,
+        x108,
+        x109,
+        x110,
+        x111,
+        x112,
+        x113,
+        x114,
+        x115,
+        x116,
+        x117,
+        x118,
+        x119,
+        x120,
+        x121,
+        x122,
     )
 
 
@@ -572,695 +484,618 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_01*W3_0
-    x5 = I_12*W3_2
-    x6 = I_02*W3_0
-    x7 = I_12*W3_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    x8 = W3_0*_Ib0_1
-    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    x10 = -_br3_0
-    _br3_1 = -W0_2*W3_0 + x9
-    x11 = -_br3_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
     _br3_2 = -W0_0*W3_1 + W0_1*W3_0
-    x12 = -_br3_2
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    _Ib1_1 = I_11*W3_1 + x4 + x5
-    _Ib1_2 = I_22*W3_2 + x6 + x7
+    x2 = -_br3_2
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
+    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
     _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
     _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    _adI0_2 = -W0_0*_Ib1_1 - x8
-    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
-    x13 = (0.5)*_2nab4_0
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
     del _2nab4_0
-    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
-    del x11
-    x14 = (0.5)*_2nab4_1
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    del x1
+    x4 = (0.5)*_2nab4_1
     del _2nab4_1
-    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
-    del x12, _adI0_0, _adI0_1, _adI0_2
-    x15 = (0.5)*_2nab4_2
-    x16 = I_01*x13
-    x17 = I_12*x15
-    x18 = I_02*x13
-    x19 = I_12*x14
-    x20 = W0_0*_Ib0_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = x20
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x21 = I_01*_nab10_0
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x22 = I_12*_nab10_2
-    x23 = I_02*_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x24 = I_12*_nab10_1
-    x25 = I_01*_br3_0
-    x26 = I_12*_br3_2
-    x27 = I_02*_br3_0
-    x28 = I_12*_br3_1
-    x29 = I_01*W2_0
-    x30 = I_12*W2_2
-    x31 = I_02*W2_0
-    x32 = I_12*W2_1
-    x33 = W2_0*_Ib0_2
-    x34 = W0_0*W2_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del x2, _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
     _br21_0 = 0.0
-    x35 = -_br21_0
+    x6 = -_br21_0
     del _br21_0
     _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x36 = -_br21_1
+    x7 = -_br21_1
     del _br21_1
-    _br21_2 = W0_1*W2_0 - x34
-    x37 = -_br21_2
+    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br21_2
     del _br21_2
-    _Ib19_1 = I_11*W2_1 + x29 + x30
-    _Ib19_2 = I_22*W2_2 + x31 + x32
+    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
     _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + x33
+    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
     _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
-    del x35
-    x38 = (0.5)*_2nab22_0
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    del x6
+    x9 = (0.5)*_2nab22_0
     del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
-    del x36
-    x39 = (0.5)*_2nab22_1
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    del x7
+    x10 = (0.5)*_2nab22_1
     del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
-    del x37, _adI19_0, _adI19_1, _adI19_2
-    x40 = (0.5)*_2nab22_2
-    x41 = I_01*x38
-    x42 = I_12*x40
-    x43 = I_02*x38
-    x44 = I_12*x39
-    x45 = I_01*W1_0
-    x46 = I_12*W1_2
-    x47 = I_02*W1_0
-    x48 = I_12*W1_1
-    x49 = W1_0*_Ib0_1
-    x50 = W0_0*W1_2
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
+    del x8, _adI19_0, _adI19_1, _adI19_2
+    x11 = (0.5)*_2nab22_2
     _br29_0 = 0.0
-    x51 = -_br29_0
-    _br29_1 = -W0_2*W1_0 + x50
-    x52 = -_br29_1
+    x12 = -_br29_0
+    _br29_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br29_1
     _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x53 = -_br29_2
-    _Ib24_1 = I_11*W1_1 + x45 + x46
-    _Ib24_2 = I_22*W1_2 + x47 + x48
+    x14 = -_br29_2
+    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
     _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
     _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - x49
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
-    x54 = (0.5)*_2nab30_0
+    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x15 = (0.5)*_2nab30_0
     del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
-    del x52
-    x55 = (0.5)*_2nab30_1
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    del x13
+    x16 = (0.5)*_2nab30_1
     del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
-    del x53, _adI28_0, _adI28_1, _adI28_2
-    x56 = (0.5)*_2nab30_2
-    x57 = I_01*x54
-    x58 = I_12*x56
-    x59 = I_02*x54
-    x60 = I_12*x55
-    _br35_0 = 0.0
-    x61 = I_01*_br35_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    x62 = I_12*_br35_2
-    x63 = I_02*_br35_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    x64 = I_12*_br35_1
-    x65 = I_01*_br29_0
-    x66 = I_12*_br29_2
-    x67 = I_02*_br29_0
-    x68 = I_12*_br29_1
-    x69 = (eps1*eps1)
-    x70 = (eps2*eps2)
-    x71 = I_01*W4_0
-    x72 = I_12*W4_2
-    x73 = I_02*W4_0
-    x74 = I_12*W4_1
-    x75 = I_01*W3_2
-    x76 = I_11*W3_2
-    x77 = I_02*W0_1
-    x78 = I_01*W0_2 - x77
-    del x77
-    x79 = I_11*W0_2 - _Ib0_2 - x3
-    x80 = I_22*W0_1
-    x81 = _Ib0_1 + x1 - x80
-    del x1
-    x82 = I_12*W3_0
-    x83 = I_22*W3_0
-    x84 = _Ib0_2 + x2
-    del x2
-    x85 = I_12*W0_0
-    x86 = I_22*W0_0
-    x87 = -x82
-    x88 = -_Ib0_1 - x0
-    del x0
-    x89 = -I_11*W0_0
-    x90 = -x85
-    x91 = -W3_0
-    x92 = -W0_2
-    x93 = -W0_0
-    _d__br3_1__W0_2 = x91
-    x94 = -_d__br3_1__W0_2
-    _d__br3_1__W3_0 = x92
-    x95 = -_d__br3_1__W3_0
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
+    del x14, _adI28_0, _adI28_1, _adI28_2
+    x17 = (0.5)*_2nab30_2
+    x18 = (eps1*eps1)
+    x19 = (eps2*eps2)
+    x20 = -W0_2
+    x21 = -W0_0
+    _d__br3_1__W0_0 = W3_2
+    x22 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = -W3_0
+    x23 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x20
+    x24 = -_d__br3_1__W3_0
+    _d__br3_1__W3_2 = W0_0
+    x25 = -_d__br3_1__W3_2
     _d__br3_2__W0_0 = -W3_1
-    x96 = -_d__br3_2__W0_0
-    x97 = -W0_1
-    _d__br3_2__W3_1 = x93
-    x98 = -_d__br3_2__W3_1
-    _d__adI0_0__W0_0 = -I_02*W3_1 + x75
-    del x75
-    _d__adI0_1__W0_0 = _Ib1_2 + x6
-    del x6
-    _d__adI0_2__W0_0 = -_Ib1_1 - x4
-    del x4
+    x26 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W3_0
+    x27 = -_d__br3_2__W0_1
+    _d__br3_2__W3_0 = W0_1
+    x28 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x21
+    x29 = -_d__br3_2__W3_1
+    _d__Ib0_1__W0_0 = I_01
+    _d__Ib0_2__W0_0 = I_02
+    _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x99 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 + W3_2
-    x100 = (0.5)*_d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x96
+    x30 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x22
+    x31 = (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x26
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x101 = (0.5)*_d__2nab4_2__W0_0
-    del _d__2nab4_2__W0_0
-    _d__adI0_0__W0_1 = -_Ib1_2 - x7 + x76
-    del x7
-    _d__adI0_1__W0_1 = x82
-    del x82
-    _d__adI0_2__W0_1 = -I_11*W3_0
+    x32 = (0.5)*_d__2nab4_2__W0_0
+    _d__Ib0_1__W0_1 = I_11
+    _d__Ib0_2__W0_1 = I_12
+    _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
     _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x102 = (0.5)*_d__2nab4_0__W0_1
+    x33 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x103 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x91
-    del x91, _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x104 = (0.5)*_d__2nab4_2__W0_1
-    _d__adI0_0__W0_2 = -I_22*W3_1 + _Ib1_1 + x5
-    _d__adI0_1__W0_2 = x83
-    _d__adI0_2__W0_2 = x87
+    x34 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x27
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x35 = (0.5)*_d__2nab4_2__W0_1
+    _d__Ib0_1__W0_2 = I_12
+    _d__Ib0_2__W0_2 = I_22
+    _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
     _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x105 = (0.5)*_d__2nab4_0__W0_2
+    x36 = (0.5)*_d__2nab4_0__W0_2
     del _d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x94
-    x106 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x23
+    x37 = (0.5)*_d__2nab4_1__W0_2
     del _d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x107 = (0.5)*_d__2nab4_2__W0_2
+    x38 = (0.5)*_d__2nab4_2__W0_2
     del _d__2nab4_2__W0_2
-    _d__adI0_0__W3_0 = x78
-    _d__adI0_1__W3_0 = x84
-    _d__adI0_2__W3_0 = x88
+    _d__Ib1_1__W3_0 = I_01
+    _d__Ib1_2__W3_0 = I_02
+    _d__adI0_0__W3_0 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
+    _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
     _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
-    x108 = (0.5)*_d__2nab4_0__W3_0
-    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x95
-    x109 = (0.5)*_d__2nab4_1__W3_0
+    x39 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x24
+    x40 = (0.5)*_d__2nab4_1__W3_0
     del _d__2nab4_1__W3_0
-    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x97
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x28
     del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
-    x110 = (0.5)*_d__2nab4_2__W3_0
-    _d__adI0_0__W3_1 = x79
-    _d__adI0_1__W3_1 = x85
-    _d__adI0_2__W3_1 = x89
+    x41 = (0.5)*_d__2nab4_2__W3_0
+    _d__Ib1_1__W3_1 = I_11
+    _d__Ib1_2__W3_1 = I_12
+    _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
+    _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
     _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
-    x111 = (0.5)*_d__2nab4_0__W3_1
+    x42 = (0.5)*_d__2nab4_0__W3_1
     _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
-    x112 = (0.5)*_d__2nab4_1__W3_1
+    x43 = (0.5)*_d__2nab4_1__W3_1
     del _d__2nab4_1__W3_1
-    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x98
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x29
     del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
-    x113 = (0.5)*_d__2nab4_2__W3_1
-    _d__adI0_0__W3_2 = x81
-    _d__adI0_1__W3_2 = x86
-    _d__adI0_2__W3_2 = x90
+    x44 = (0.5)*_d__2nab4_2__W3_1
+    _d__Ib1_1__W3_2 = I_12
+    _d__Ib1_2__W3_2 = I_22
+    _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
+    _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
+    _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
     _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
-    x114 = (0.5)*_d__2nab4_0__W3_2
-    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x93
-    x115 = (0.5)*_d__2nab4_1__W3_2
+    x45 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x25
+    x46 = (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    x116 = (0.5)*_d__2nab4_2__W3_2
-    x117 = I_12*x13
-    x118 = I_01*_nab10_2 - I_02*_nab10_1
-    _Ib11_2 = I_22*_nab10_2 + x23 + x24
-    x119 = I_11*_nab10_2 - _Ib11_2 - x24
-    del x24
-    _Ib11_1 = I_11*_nab10_1 + x21 + x22
-    x120 = -I_22*_nab10_1 + _Ib11_1 + x22
-    del x22
-    x121 = _Ib11_2 + x23
-    del x23, _Ib11_2
-    x122 = I_12*_nab10_0
-    x123 = I_22*_nab10_0
-    x124 = -_Ib11_1 - x21
-    del x21, _Ib11_1
-    x125 = -I_11*_nab10_0
-    x126 = -x122
-    x127 = -_nab10_2
-    del _nab10_2
-    x128 = -_nab10_0
-    del _nab10_0
-    x129 = -_nab10_1
-    del _nab10_1
-    x131 = W0_1*_Ib0_1
-    x132 = I_12*_br3_0
-    x133 = -W0_0*W0_1
-    x134 = (W0_0*W0_0)
-    x135 = I_02*W2_1
-    x136 = I_22*W2_1
-    x137 = I_12*W2_0
-    x138 = I_11*W2_0
-    x139 = -W2_0
-    x140 = -W2_2
-    _d__br21_1__W0_2 = x139
-    x141 = -_d__br21_1__W0_2
+    x47 = (0.5)*_d__2nab4_2__W3_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = W0_0*_Ib0_2
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x48 = -_nab10_2
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x49 = -_nab10_0
+    x50 = -W2_0
+    _d__br21_1__W0_0 = W2_2
+    x51 = -_d__br21_1__W0_0
+    del _d__br21_1__W0_0
+    _d__br21_1__W0_2 = x50
+    x52 = -_d__br21_1__W0_2
     del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x92
-    x142 = -_d__br21_1__W2_0
+    _d__br21_1__W2_0 = x20
+    x53 = -_d__br21_1__W2_0
     del _d__br21_1__W2_0
+    _d__br21_1__W2_2 = W0_0
+    x54 = -_d__br21_1__W2_2
+    del _d__br21_1__W2_2
     _d__br21_2__W0_0 = -W2_1
-    x143 = -_d__br21_2__W0_0
+    x55 = -_d__br21_2__W0_0
     del _d__br21_2__W0_0
-    _d__br21_2__W2_1 = x93
-    x144 = -_d__br21_2__W2_1
+    _d__br21_2__W0_1 = W2_0
+    x56 = -_d__br21_2__W0_1
+    del _d__br21_2__W0_1
+    _d__br21_2__W2_0 = W0_1
+    x57 = -_d__br21_2__W2_0
+    del _d__br21_2__W2_0
+    _d__br21_2__W2_1 = x21
+    x58 = -_d__br21_2__W2_1
     del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = I_01*W2_2 - x135
-    del x135
-    _d__adI19_1__W0_0 = _Ib19_2 + x31
-    del x31
-    _d__adI19_2__W0_0 = -_Ib19_1 - x29
-    del x29
+    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
+    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
     _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x145 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x140
-    x146 = (0.5)*_d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x143
+    x59 = (0.5)*_d__2nab22_0__W0_0
+    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x51
+    x60 = (0.5)*_d__2nab22_1__W0_0
+    del _d__2nab22_1__W0_0
+    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x55
     del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x147 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = I_11*W2_2 - _Ib19_2 - x32
-    _d__adI19_1__W0_1 = x137
-    _d__adI19_2__W0_1 = -x138
+    x61 = (0.5)*_d__2nab22_2__W0_0
+    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
+    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
     _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x148 = (0.5)*_d__2nab22_0__W0_1
+    x62 = (0.5)*_d__2nab22_0__W0_1
     _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x149 = (0.5)*_d__2nab22_1__W0_1
+    x63 = (0.5)*_d__2nab22_1__W0_1
     del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x139
+    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x56
     del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x150 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = _Ib19_1 - x136 + x30
-    del x30
-    _d__adI19_1__W0_2 = I_22*W2_0
-    _d__adI19_2__W0_2 = -x137
+    x64 = (0.5)*_d__2nab22_2__W0_1
+    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
+    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
     _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x151 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x141
-    x152 = (0.5)*_d__2nab22_1__W0_2
+    x65 = (0.5)*_d__2nab22_0__W0_2
+    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x52
+    x66 = (0.5)*_d__2nab22_1__W0_2
     del _d__2nab22_1__W0_2
     _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
     del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x153 = (0.5)*_d__2nab22_2__W0_2
-    _d__adI19_0__W2_0 = x78
-    _d__adI19_1__W2_0 = x84
-    _d__adI19_2__W2_0 = x88
+    x67 = (0.5)*_d__2nab22_2__W0_2
+    _d__Ib19_1__W2_0 = I_01
+    _d__Ib19_2__W2_0 = I_02
+    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
+    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
+    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
     _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x154 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x142
-    x155 = (0.5)*_d__2nab22_1__W2_0
+    x68 = (0.5)*_d__2nab22_0__W2_0
+    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x53
+    x69 = (0.5)*_d__2nab22_1__W2_0
     del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x97
+    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x57
     del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x156 = (0.5)*_d__2nab22_2__W2_0
-    _d__adI19_0__W2_1 = x79
-    _d__adI19_1__W2_1 = x85
-    _d__adI19_2__W2_1 = x89
+    x70 = (0.5)*_d__2nab22_2__W2_0
+    _d__Ib19_1__W2_1 = I_11
+    _d__Ib19_2__W2_1 = I_12
+    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
+    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
+    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
     _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x157 = (0.5)*_d__2nab22_0__W2_1
+    x71 = (0.5)*_d__2nab22_0__W2_1
     _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x158 = (0.5)*_d__2nab22_1__W2_1
+    x72 = (0.5)*_d__2nab22_1__W2_1
     del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x144
+    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x58
     del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x159 = (0.5)*_d__2nab22_2__W2_1
-    _d__adI19_0__W2_2 = x81
-    _d__adI19_1__W2_2 = x86
-    _d__adI19_2__W2_2 = x90
+    x73 = (0.5)*_d__2nab22_2__W2_1
+    _d__Ib19_1__W2_2 = I_12
+    _d__Ib19_2__W2_2 = I_22
+    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
+    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
+    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
     _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x160 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x93
-    x161 = (0.5)*_d__2nab22_1__W2_2
+    x74 = (0.5)*_d__2nab22_0__W2_2
+    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x54
+    x75 = (0.5)*_d__2nab22_1__W2_2
+    del _d__2nab22_1__W2_2
     _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
     del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x162 = (0.5)*_d__2nab22_2__W2_2
-    x163 = I_12*x38
-    x164 = I_01*W1_2
-    x165 = I_11*W1_2
-    x166 = I_12*W1_0
-    x167 = I_22*W1_0
-    x168 = -x166
-    x169 = -W1_0
-    x170 = -W1_1
-    _d__br29_1__W0_2 = x169
-    x171 = -_d__br29_1__W0_2
-    _d__br29_1__W1_0 = x92
-    x172 = -_d__br29_1__W1_0
-    _d__br29_2__W0_0 = x170
-    x173 = -_d__br29_2__W0_0
-    _d__br29_2__W1_1 = x93
-    x174 = -_d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -I_02*W1_1 + x164
-    del x164
-    _d__adI28_1__W0_0 = _Ib24_2 + x47
-    del x47
-    _d__adI28_2__W0_0 = -_Ib24_1 - x45
-    del x45
+    x76 = (0.5)*_d__2nab22_2__W2_2
+    x77 = -W1_0
+    x78 = -W1_1
+    _d__br29_1__W0_0 = W1_2
+    x79 = -_d__br29_1__W0_0
+    _d__br29_1__W0_2 = x77
+    x80 = -_d__br29_1__W0_2
+    _d__br29_1__W1_0 = x20
+    del x20
+    x81 = -_d__br29_1__W1_0
+    _d__br29_1__W1_2 = W0_0
+    x82 = -_d__br29_1__W1_2
+    _d__br29_2__W0_0 = x78
+    x83 = -_d__br29_2__W0_0
+    _d__br29_2__W0_1 = W1_0
+    x84 = -_d__br29_2__W0_1
+    _d__br29_2__W1_0 = W0_1
+    x85 = -_d__br29_2__W1_0
+    _d__br29_2__W1_1 = x21
+    x86 = -_d__br29_2__W1_1
+    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
+    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
     _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x175 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 + W1_2
-    x176 = (0.5)*_d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x173
+    x87 = (0.5)*_d__2nab30_0__W0_0
+    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x79
+    x88 = (0.5)*_d__2nab30_1__W0_0
+    del _d__2nab30_1__W0_0
+    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x83
     del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x177 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -_Ib24_2 + x165 - x48
-    del x48
-    _d__adI28_1__W0_1 = x166
-    _d__adI28_2__W0_1 = -I_11*W1_0
+    x89 = (0.5)*_d__2nab30_2__W0_0
+    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
+    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
     _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x178 = (0.5)*_d__2nab30_0__W0_1
+    x90 = (0.5)*_d__2nab30_0__W0_1
     _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x179 = (0.5)*_d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x169
+    x91 = (0.5)*_d__2nab30_1__W0_1
+    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x84
     del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x180 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -I_22*W1_1 + _Ib24_1 + x46
-    _d__adI28_1__W0_2 = x167
-    _d__adI28_2__W0_2 = x168
+    x92 = (0.5)*_d__2nab30_2__W0_1
+    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
+    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
     _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x181 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x171
-    x182 = (0.5)*_d__2nab30_1__W0_2
+    x93 = (0.5)*_d__2nab30_0__W0_2
+    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x80
+    x94 = (0.5)*_d__2nab30_1__W0_2
     del _d__2nab30_1__W0_2
     _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
     del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x183 = (0.5)*_d__2nab30_2__W0_2
-    _d__adI28_0__W1_0 = x78
-    _d__adI28_1__W1_0 = x84
-    _d__adI28_2__W1_0 = x88
+    x95 = (0.5)*_d__2nab30_2__W0_2
+    _d__Ib24_1__W1_0 = I_01
+    _d__Ib24_2__W1_0 = I_02
+    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
+    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
+    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
     _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x184 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x172
-    x185 = (0.5)*_d__2nab30_1__W1_0
+    x96 = (0.5)*_d__2nab30_0__W1_0
+    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x81
+    x97 = (0.5)*_d__2nab30_1__W1_0
     del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x97
+    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x85
     del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x186 = (0.5)*_d__2nab30_2__W1_0
-    _d__adI28_0__W1_1 = x79
-    _d__adI28_1__W1_1 = x85
-    _d__adI28_2__W1_1 = x89
+    x98 = (0.5)*_d__2nab30_2__W1_0
+    _d__Ib24_1__W1_1 = I_11
+    _d__Ib24_2__W1_1 = I_12
+    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
+    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
+    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
     _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x187 = (0.5)*_d__2nab30_0__W1_1
+    x99 = (0.5)*_d__2nab30_0__W1_1
     _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x188 = (0.5)*_d__2nab30_1__W1_1
+    x100 = (0.5)*_d__2nab30_1__W1_1
     del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x174
+    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x86
     del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x189 = (0.5)*_d__2nab30_2__W1_1
-    _d__adI28_0__W1_2 = x81
-    _d__adI28_1__W1_2 = x86
-    _d__adI28_2__W1_2 = x90
+    x101 = (0.5)*_d__2nab30_2__W1_1
+    _d__Ib24_1__W1_2 = I_12
+    _d__Ib24_2__W1_2 = I_22
+    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
+    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
+    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
     _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x190 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x93
-    x191 = (0.5)*_d__2nab30_1__W1_2
+    x102 = (0.5)*_d__2nab30_0__W1_2
+    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x82
+    x103 = (0.5)*_d__2nab30_1__W1_2
+    del _d__2nab30_1__W1_2
     _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
     del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x192 = (0.5)*_d__2nab30_2__W1_2
-    x193 = I_01*x56 - I_02*x55
-    _Ib31_2 = I_22*x56 + x59 + x60
-    x194 = -0.5*I_11*_2nab30_2 + _Ib31_2 + x60
-    del _2nab30_2, x60
-    _Ib31_1 = I_11*x55 + x57 + x58
-    x195 = -I_22*x55 + _Ib31_1 + x58
-    del x58
-    x196 = _Ib31_2 + x59
-    del x59, _Ib31_2
-    x197 = I_12*x54
-    x198 = I_22*x54
-    x199 = _Ib31_1 + x57
-    del x57, _Ib31_1
-    x200 = I_11*x54
-    x201 = W1_2*_Ib0_2
-    x202 = I_12*_br35_0
-    x203 = -_br35_0
-    x204 = W0_0*W1_0
-    x205 = I_12*_br29_0
-    x206 = (0.5)*x70
-    x207 = -x69
-    del x69
-    x208 = -x70
-    del x70
-    x209 = I_12*W4_0
-    x210 = -W4_0
-    _Ib5_1 = I_11*x14 + x16 + x17
-    _Ib5_2 = I_22*x15 + x18 + x19
-    _Ib15_1 = -I_11*_br3_1 - x25 - x26
-    _Ib15_2 = -I_22*_br3_2 - x27 - x28
-    _Ib23_1 = I_11*x39 + x41 + x42
-    _Ib23_2 = I_22*x40 + x43 + x44
-    _Ib36_1 = I_11*_br35_1 + x61 + x62
-    _Ib36_2 = I_22*_br35_2 + x63 + x64
-    _Ib46_1 = -I_11*_br29_1 - x65 - x66
-    _Ib46_2 = -I_22*_br29_2 - x67 - x68
-    _Ib53_1 = I_11*W4_1 + x71 + x72
-    _Ib53_2 = I_22*W4_2 + x73 + x74
-    _d__adI9_0__W0_0 = x78
-    _d__adI9_1__W0_0 = x84
-    _d__adI9_2__W0_0 = x88
+    x104 = (0.5)*_d__2nab30_2__W1_2
+    x105 = (0.5)*x19
+    x106 = -x18
+    del x18
+    x107 = -x19
+    del x19
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
+    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
+    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    _br35_0 = 0.0
+    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
+    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
+    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
+    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
+    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
     _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x226 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = x79
-    _d__adI9_1__W0_1 = x85
-    _d__adI9_2__W0_1 = x89
+    x123 = -_d__nab10_0__W0_0
+    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
     _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x227 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = x81
-    _d__adI9_1__W0_2 = x86
-    _d__adI9_2__W0_2 = x90
+    x124 = -_d__nab10_0__W0_1
+    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
     _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x228 = -_d__nab10_0__W0_2
+    x125 = -_d__nab10_0__W0_2
     _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x229 = -_d__nab10_1__W0_0
+    x126 = -_d__nab10_1__W0_0
     _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x230 = -_d__nab10_1__W0_1
+    x127 = -_d__nab10_1__W0_1
     _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x231 = -_d__nab10_1__W0_2
+    x128 = -_d__nab10_1__W0_2
     _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
     del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x232 = -_d__nab10_2__W0_0
+    x129 = -_d__nab10_2__W0_0
     _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
     del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x233 = -_d__nab10_2__W0_1
+    x130 = -_d__nab10_2__W0_1
     _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
     del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x234 = -_d__nab10_2__W0_2
-    _d__nab50_0__W0_0 = x175
-    x235 = -_d__nab50_0__W0_0
+    x131 = -_d__nab10_2__W0_2
+    _d__nab50_0__W0_0 = x87
+    x132 = -_d__nab50_0__W0_0
     del _d__nab50_0__W0_0
-    _d__nab50_0__W0_1 = x178
-    x236 = -_d__nab50_0__W0_1
+    _d__nab50_0__W0_1 = x90
+    x133 = -_d__nab50_0__W0_1
     del _d__nab50_0__W0_1
-    _d__nab50_0__W0_2 = x181
-    x237 = -_d__nab50_0__W0_2
+    _d__nab50_0__W0_2 = x93
+    x134 = -_d__nab50_0__W0_2
     del _d__nab50_0__W0_2
-    _d__nab50_0__W1_0 = x184
-    x238 = -_d__nab50_0__W1_0
+    _d__nab50_0__W1_0 = x96
+    x135 = -_d__nab50_0__W1_0
     del _d__nab50_0__W1_0
-    _d__nab50_0__W1_1 = x187
-    x239 = -_d__nab50_0__W1_1
+    _d__nab50_0__W1_1 = x99
+    x136 = -_d__nab50_0__W1_1
     del _d__nab50_0__W1_1
-    _d__nab50_0__W1_2 = x190
-    x240 = -_d__nab50_0__W1_2
+    _d__nab50_0__W1_2 = x102
+    x137 = -_d__nab50_0__W1_2
     del _d__nab50_0__W1_2
-    _d__nab50_1__W0_0 = -W1_2 + (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    x241 = -_d__nab50_1__W0_0
+    _d__nab50_1__W0_0 = x79 + x88
+    del x79
+    x138 = -_d__nab50_1__W0_0
     del _d__nab50_1__W0_0
-    _d__nab50_1__W0_1 = x179
-    x242 = -_d__nab50_1__W0_1
+    _d__nab50_1__W0_1 = x91
+    x139 = -_d__nab50_1__W0_1
     del _d__nab50_1__W0_1
-    _d__nab50_1__W0_2 = x171 + x182
-    del x171
-    x243 = -_d__nab50_1__W0_2
+    _d__nab50_1__W0_2 = x80 + x94
+    del x80
+    x140 = -_d__nab50_1__W0_2
     del _d__nab50_1__W0_2
-    _d__nab50_1__W1_0 = x172 + x185
-    del x172
-    x244 = -_d__nab50_1__W1_0
+    _d__nab50_1__W1_0 = x81 + x97
+    del x81
+    x141 = -_d__nab50_1__W1_0
     del _d__nab50_1__W1_0
-    _d__nab50_1__W1_1 = x188
-    x245 = -_d__nab50_1__W1_1
+    _d__nab50_1__W1_1 = x100
+    x142 = -_d__nab50_1__W1_1
     del _d__nab50_1__W1_1
-    _d__nab50_1__W1_2 = -W0_0 + (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    x246 = -_d__nab50_1__W1_2
+    _d__nab50_1__W1_2 = x103 + x82
+    del x82
+    x143 = -_d__nab50_1__W1_2
     del _d__nab50_1__W1_2
-    _d__nab50_2__W0_0 = x173 + x177
-    del x173
-    x247 = -_d__nab50_2__W0_0
+    _d__nab50_2__W0_0 = x83 + x89
+    del x83
+    x144 = -_d__nab50_2__W0_0
     del _d__nab50_2__W0_0
-    _d__nab50_2__W0_1 = -W1_0 + (0.5)*_d__2nab30_2__W0_1
-    x248 = -_d__nab50_2__W0_1
+    _d__nab50_2__W0_1 = x84 + x92
+    del x84
+    x145 = -_d__nab50_2__W0_1
     del _d__nab50_2__W0_1
-    _d__nab50_2__W0_2 = x183
-    x249 = -_d__nab50_2__W0_2
+    _d__nab50_2__W0_2 = x95
+    x146 = -_d__nab50_2__W0_2
     del _d__nab50_2__W0_2
-    _d__nab50_2__W1_0 = -W0_1 + (0.5)*_d__2nab30_2__W1_0
-    x250 = -_d__nab50_2__W1_0
+    _d__nab50_2__W1_0 = x85 + x98
+    del x85
+    x147 = -_d__nab50_2__W1_0
     del _d__nab50_2__W1_0
-    _d__nab50_2__W1_1 = x174 + x189
-    del x174
-    x251 = -_d__nab50_2__W1_1
+    _d__nab50_2__W1_1 = x101 + x86
+    del x86
+    x148 = -_d__nab50_2__W1_1
     del _d__nab50_2__W1_1
-    _d__nab50_2__W1_2 = x192
-    x252 = -_d__nab50_2__W1_2
+    _d__nab50_2__W1_2 = x104
+    x149 = -_d__nab50_2__W1_2
     del _d__nab50_2__W1_2
-    _d__nab51_0__W0_0 = x145
-    x253 = -_d__nab51_0__W0_0
+    _d__nab51_0__W0_0 = x59
+    x150 = -_d__nab51_0__W0_0
     del _d__nab51_0__W0_0
-    _d__nab51_0__W0_1 = x148
-    x254 = -_d__nab51_0__W0_1
+    _d__nab51_0__W0_1 = x62
+    x151 = -_d__nab51_0__W0_1
     del _d__nab51_0__W0_1
-    _d__nab51_0__W0_2 = x151
-    x255 = -_d__nab51_0__W0_2
+    _d__nab51_0__W0_2 = x65
+    x152 = -_d__nab51_0__W0_2
     del _d__nab51_0__W0_2
-    _d__nab51_0__W2_0 = x154
-    x256 = -_d__nab51_0__W2_0
+    _d__nab51_0__W2_0 = x68
+    x153 = -_d__nab51_0__W2_0
     del _d__nab51_0__W2_0
-    _d__nab51_0__W2_1 = x157
-    x257 = -_d__nab51_0__W2_1
+    _d__nab51_0__W2_1 = x71
+    x154 = -_d__nab51_0__W2_1
     del _d__nab51_0__W2_1
-    _d__nab51_0__W2_2 = x160
-    x258 = -_d__nab51_0__W2_2
+    _d__nab51_0__W2_2 = x74
+    x155 = -_d__nab51_0__W2_2
     del _d__nab51_0__W2_2
-    _d__nab51_1__W0_0 = -W2_2 + (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    x259 = -_d__nab51_1__W0_0
+    _d__nab51_1__W0_0 = x51 + x60
+    del x51
+    x156 = -_d__nab51_1__W0_0
     del _d__nab51_1__W0_0
-    _d__nab51_1__W0_1 = x149
-    x260 = -_d__nab51_1__W0_1
+    _d__nab51_1__W0_1 = x63
+    x157 = -_d__nab51_1__W0_1
     del _d__nab51_1__W0_1
-    _d__nab51_1__W0_2 = x141 + x152
-    del x141
-    x261 = -_d__nab51_1__W0_2
+    _d__nab51_1__W0_2 = x52 + x66
+    del x52
+    x158 = -_d__nab51_1__W0_2
     del _d__nab51_1__W0_2
-    _d__nab51_1__W2_0 = x142 + x155
-    del x142
-    x262 = -_d__nab51_1__W2_0
+    _d__nab51_1__W2_0 = x53 + x69
+    del x53
+    x159 = -_d__nab51_1__W2_0
     del _d__nab51_1__W2_0
-    _d__nab51_1__W2_1 = x158
-    x263 = -_d__nab51_1__W2_1
+    _d__nab51_1__W2_1 = x72
+    x160 = -_d__nab51_1__W2_1
     del _d__nab51_1__W2_1
-    _d__nab51_1__W2_2 = -W0_0 + (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    x264 = -_d__nab51_1__W2_2
+    _d__nab51_1__W2_2 = x54 + x75
+    del x54
+    x161 = -_d__nab51_1__W2_2
     del _d__nab51_1__W2_2
-    _d__nab51_2__W0_0 = x143 + x147
-    del x143
-    x265 = -_d__nab51_2__W0_0
+    _d__nab51_2__W0_0 = x55 + x61
+    del x55
+    x162 = -_d__nab51_2__W0_0
     del _d__nab51_2__W0_0
-    _d__nab51_2__W0_1 = -W2_0 + (0.5)*_d__2nab22_2__W0_1
-    x266 = -_d__nab51_2__W0_1
+    _d__nab51_2__W0_1 = x56 + x64
+    del x56
+    x163 = -_d__nab51_2__W0_1
     del _d__nab51_2__W0_1
-    _d__nab51_2__W0_2 = x153
-    x267 = -_d__nab51_2__W0_2
+    _d__nab51_2__W0_2 = x67
+    x164 = -_d__nab51_2__W0_2
     del _d__nab51_2__W0_2
-    _d__nab51_2__W2_0 = -W0_1 + (0.5)*_d__2nab22_2__W2_0
-    x268 = -_d__nab51_2__W2_0
+    _d__nab51_2__W2_0 = x57 + x70
+    del x57
+    x165 = -_d__nab51_2__W2_0
     del _d__nab51_2__W2_0
-    _d__nab51_2__W2_1 = x144 + x159
-    del x144
-    x269 = -_d__nab51_2__W2_1
+    _d__nab51_2__W2_1 = x58 + x73
+    del x58
+    x166 = -_d__nab51_2__W2_1
     del _d__nab51_2__W2_1
-    _d__nab51_2__W2_2 = x162
-    x270 = -_d__nab51_2__W2_2
+    _d__nab51_2__W2_2 = x76
+    x167 = -_d__nab51_2__W2_2
     del _d__nab51_2__W2_2
-    _d__nab52_0__W0_0 = x99
-    x271 = -_d__nab52_0__W0_0
+    _d__nab52_0__W0_0 = x30
+    x168 = -_d__nab52_0__W0_0
     del _d__nab52_0__W0_0
-    _d__nab52_0__W0_1 = x102
-    x272 = -_d__nab52_0__W0_1
+    _d__nab52_0__W0_1 = x33
+    x169 = -_d__nab52_0__W0_1
     del _d__nab52_0__W0_1
-    _d__nab52_0__W0_2 = x105
-    x273 = -_d__nab52_0__W0_2
+    _d__nab52_0__W0_2 = x36
+    x170 = -_d__nab52_0__W0_2
     del _d__nab52_0__W0_2
-    _d__nab52_0__W3_0 = x108
-    x274 = -_d__nab52_0__W3_0
+    _d__nab52_0__W3_0 = x39
+    x171 = -_d__nab52_0__W3_0
     del _d__nab52_0__W3_0
-    _d__nab52_0__W3_1 = x111
-    x275 = -_d__nab52_0__W3_1
+    _d__nab52_0__W3_1 = x42
+    x172 = -_d__nab52_0__W3_1
     del _d__nab52_0__W3_1
-    _d__nab52_0__W3_2 = x114
-    x276 = -_d__nab52_0__W3_2
+    _d__nab52_0__W3_2 = x45
+    x173 = -_d__nab52_0__W3_2
     del _d__nab52_0__W3_2
-    _d__nab52_1__W0_0 = -W3_2 + (0.5)*_d__2nab4_1__W0_0
-    del _d__2nab4_1__W0_0
-    x277 = -_d__nab52_1__W0_0
+    _d__nab52_1__W0_0 = x22 + x31
+    del x22
+    x174 = -_d__nab52_1__W0_0
     del _d__nab52_1__W0_0
-    _d__nab52_1__W0_1 = x103
-    x278 = -_d__nab52_1__W0_1
+    _d__nab52_1__W0_1 = x34
+    x175 = -_d__nab52_1__W0_1
     del _d__nab52_1__W0_1
-    _d__nab52_1__W0_2 = x106 + x94
-    del x94
-    x279 = -_d__nab52_1__W0_2
+    _d__nab52_1__W0_2 = x23 + x37
+    del x23
+    x176 = -_d__nab52_1__W0_2
     del _d__nab52_1__W0_2
-    _d__nab52_1__W3_0 = x109 + x95
-    del x95
-    x280 = -_d__nab52_1__W3_0
+    _d__nab52_1__W3_0 = x24 + x40
+    del x24
+    x177 = -_d__nab52_1__W3_0
     del _d__nab52_1__W3_0
-    _d__nab52_1__W3_1 = x112
-    x281 = -_d__nab52_1__W3_1
+    _d__nab52_1__W3_1 = x43
+    x178 = -_d__nab52_1__W3_1
     del _d__nab52_1__W3_1
-    _d__nab52_1__W3_2 = -W0_0 + (0.5)*_d__2nab4_1__W3_2
-    del _d__2nab4_1__W3_2
-    x282 = -_d__nab52_1__W3_2
+    _d__nab52_1__W3_2 = x25 + x46
+    del x25
+    x179 = -_d__nab52_1__W3_2
     del _d__nab52_1__W3_2
-    _d__nab52_2__W0_0 = x101 + x96
-    del x96
-    x283 = -_d__nab52_2__W0_0
+    _d__nab52_2__W0_0 = x26 + x32
+    del x26
+    x180 = -_d__nab52_2__W0_0
     del _d__nab52_2__W0_0
-    _d__nab52_2__W0_1 = -W3_0 + (0.5)*_d__2nab4_2__W0_1
-    x284 = -_d__nab52_2__W0_1
+    _d__nab52_2__W0_1 = x27 + x35
+    del x27
+    x181 = -_d__nab52_2__W0_1
     del _d__nab52_2__W0_1
-    _d__nab52_2__W0_2 = x107
-    x285 = -_d__nab52_2__W0_2
+    _d__nab52_2__W0_2 = x38
+    x182 = -_d__nab52_2__W0_2
     del _d__nab52_2__W0_2
-    _d__nab52_2__W3_0 = -W0_1 + (0.5)*_d__2nab4_2__W3_0
-    x286 = -_d__nab52_2__W3_0
+    _d__nab52_2__W3_0 = x28 + x41
+    del x28
+    x183 = -_d__nab52_2__W3_0
     del _d__nab52_2__W3_0
-    _d__nab52_2__W3_1 = x113 + x98
-    del x98
-    x287 = -_d__nab52_2__W3_1
+    _d__nab52_2__W3_1 = x29 + x44
+    del x29
+    x184 = -_d__nab52_2__W3_1
     del _d__nab52_2__W3_1
-    _d__nab52_2__W3_2 = x116
-    x288 = -_d__nab52_2__W3_2
+    _d__nab52_2__W3_2 = x47
+    x185 = -_d__nab52_2__W3_2
     del _d__nab52_2__W3_2
-    _d__Ib5_1__W0_0 = I_01*x99 + I_11*x100 + I_12*x101
-    _d__Ib5_2__W0_0 = I_02*x99 + I_12*x100 + I_22*x101
-    _d__adI5_0__W0_0 = I_01*x15 - I_02*x14 - W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*x101 - _Ib0_2*x100
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x99 + _Ib5_2 + x18
-    del x18, _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x99 - _Ib5_1 - x16
-    del x16, _d__Ib5_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x30 + I_11*x31 + I_12*x32
+    _d__Ib5_2__W0_0 = I_02*x30 + I_12*x31 + I_22*x32
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x31 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x30 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x30 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
     _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
     _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
     _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
@@ -1268,42 +1103,38 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
     _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
     _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_12*_d__br3_2__W0_0 - x76
-    del x76
-    _d__Ib15_2__W0_0 = -I_22*_d__br3_2__W0_0 - x5
-    del x5
-    _d__adI15_0__W0_0 = -I_01*_br3_2 + I_02*_br3_1 - W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 + W3_2*_Ib0_2 - _Ib0_1*_d__br3_2__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - x27
-    del x27, _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + x25
-    del x25, _d__Ib15_1__W0_0
+    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib15_2__W0_0
+    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib15_1__W0_0
     _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x145 + I_11*x146 + I_12*x147
-    _d__Ib23_2__W0_0 = I_02*x145 + I_12*x146 + I_22*x147
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x146
+    _d__Ib23_1__W0_0 = I_01*x59 + I_11*x60 + I_12*x61
+    _d__Ib23_2__W0_0 = I_02*x59 + I_12*x60 + I_22*x61
+    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x60
     del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x145
+    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x59
     del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x145
+    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x59
     del _d__Ib23_1__W0_0
     _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x175 + I_11*x176 + I_12*x177
-    _d__Ib31_2__W0_0 = I_02*x175 + I_12*x176 + I_22*x177
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x176
-    del _d__2nab30_2__W0_0
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x175
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x175
+    _d__Ib31_1__W0_0 = I_01*x87 + I_11*x88 + I_12*x89
+    _d__Ib31_2__W0_0 = I_02*x87 + I_12*x88 + I_22*x89
+    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x88
+    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x87
+    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x87
     _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = I_01*_br35_2 - I_02*_br35_1
-    _d__adI36_1__W0_0 = _Ib36_2 + x63
-    del x63
-    _d__adI36_2__W0_0 = -_Ib36_1 - x61
-    del x61
+    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
+    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
+    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
     _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + _Ib0_1*x177 - _Ib0_2*x176 + x193
-    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x175 + x196
+    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + (0.5)*_2nab30_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab30_2__W0_0 - _Ib0_2*x88 - _d__Ib0_2__W0_0*x16
+    del _d__2nab30_2__W0_0
+    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x87 + _Ib31_2 + _d__Ib0_2__W0_0*x15
     del _d__Ib31_2__W0_0
-    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x175 - x199
+    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x87 - _Ib31_1 - _d__Ib0_1__W0_0*x15
     del _d__Ib31_1__W0_0
     _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
     _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
@@ -1312,31 +1143,31 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
     del _d__Ib11_1__W0_0
     _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    _d__Ib46_1__W0_0 = -I_12*_d__br29_2__W0_0 - x165
-    _d__Ib46_2__W0_0 = -I_22*_d__br29_2__W0_0 - x46
-    _d__adI46_0__W0_0 = -I_01*_br29_2 + I_02*_br29_1 - W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + x201
-    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - x67
-    del x67, _d__Ib46_2__W0_0
-    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + x65
-    del x65, _d__Ib46_1__W0_0
+    _d__Ib46_1__W0_0 = -I_11*_d__br29_1__W0_0 - I_12*_d__br29_2__W0_0
+    _d__Ib46_2__W0_0 = -I_12*_d__br29_1__W0_0 - I_22*_d__br29_2__W0_0
+    _d__adI46_0__W0_0 = -W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + _Ib0_2*_d__br29_1__W0_0 + _br29_1*_d__Ib0_2__W0_0 - _br29_2*_d__Ib0_1__W0_0
+    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - _br29_0*_d__Ib0_2__W0_0
+    del _d__Ib46_2__W0_0
+    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + _br29_0*_d__Ib0_1__W0_0
+    del _d__Ib46_1__W0_0
     _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x206 + _d__2nab45_0__W0_0*x206 + _d__2nab49_0__W0_0*x206 + (0.5)*_d__2nab8_0__W0_0
+    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x105 + _d__2nab45_0__W0_0*x105 + _d__2nab49_0__W0_0*x105 + (0.5)*_d__2nab8_0__W0_0
     del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
-    _d__adI53_0__W0_0 = I_01*W4_2 - I_02*W4_1
-    _d__adI53_1__W0_0 = _Ib53_2 + x73
-    del x73
-    _d__adI53_2__W0_0 = -_Ib53_1 - x71
-    del x71
+    _d__adI53_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adI53_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib53_2
+    del _d__Ib0_2__W0_0
+    _d__adI53_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib53_1
+    del _d__Ib0_1__W0_0
     _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
-    x289 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
+    x186 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
     del _d__top_0__W0_0, _d__2nab56_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x102 + I_11*x103 + I_12*x104
-    _d__Ib5_2__W0_1 = I_02*x102 + I_12*x103 + I_22*x104
-    _d__adI5_0__W0_1 = (0.5)*I_11*_2nab4_2 - W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x103 - _Ib5_2 - x19
-    del _2nab4_2, x19, x103, _d__2nab4_2__W0_1, _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x102 + x117
+    _d__Ib5_1__W0_1 = I_01*x33 + I_11*x34 + I_12*x35
+    _d__Ib5_2__W0_1 = I_02*x33 + I_12*x34 + I_22*x35
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x34 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x34, _d__2nab4_2__W0_1, _Ib5_2
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x33 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -I_11*x13 - W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x102
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x33 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
     _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
     _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
@@ -1345,42 +1176,40 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
     _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
     _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = x87
-    del x87
-    _d__Ib15_2__W0_1 = -x83
-    del x83
-    _d__adI15_0__W0_1 = -I_11*_br3_2 - W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib15_2 + x28 - x8
-    del x8, x28, _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - x132
+    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib15_2
+    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
     del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = I_11*_br3_0 - W0_0*_d__Ib15_1__W0_1
+    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
     del _d__Ib15_1__W0_1
     _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x148 + I_11*x149 + I_12*x150
-    _d__Ib23_2__W0_1 = I_02*x148 + I_12*x149 + I_22*x150
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x149
+    _d__Ib23_1__W0_1 = I_01*x62 + I_11*x63 + I_12*x64
+    _d__Ib23_2__W0_1 = I_02*x62 + I_12*x63 + I_22*x64
+    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x63
     del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x148
+    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x62
     del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x148
+    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x62
     del _d__Ib23_1__W0_1
     _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x178 + I_11*x179 + I_12*x180
-    _d__Ib31_2__W0_1 = I_02*x178 + I_12*x179 + I_22*x180
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x179
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x178
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x178
+    _d__Ib31_1__W0_1 = I_01*x90 + I_11*x91 + I_12*x92
+    _d__Ib31_2__W0_1 = I_02*x90 + I_12*x91 + I_22*x92
+    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x91
+    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x90
+    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x90
     _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = I_11*_br35_2 - _Ib36_2 - x64
-    del x64, _Ib36_2
-    _d__adI36_1__W0_1 = x202
-    _d__adI36_2__W0_1 = -I_11*_br35_0
+    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
+    del _Ib36_2
+    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
+    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
     _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x179 - x194
+    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_2nab30_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x91 - _Ib31_2 - _d__Ib0_2__W0_1*x16
     del _d__2nab30_2__W0_1
-    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x178 + x197
+    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x90 + _d__Ib0_2__W0_1*x15
     del _d__Ib31_2__W0_1
-    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x178 - x200
+    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x90 - _d__Ib0_1__W0_1*x15
     del _d__Ib31_1__W0_1
     _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
     _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
@@ -1389,33 +1218,34 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
     del _d__Ib11_1__W0_1
     _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    _d__Ib46_1__W0_1 = x168
-    del x168
-    _d__Ib46_2__W0_1 = -x167
-    _d__adI46_0__W0_1 = -I_11*_br29_2 - W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib46_2 - x49 + x68
-    del x68, _Ib46_2
-    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - x205
+    _d__Ib46_1__W0_1 = -I_12*_d__br29_2__W0_1
+    _d__Ib46_2__W0_1 = -I_22*_d__br29_2__W0_1
+    _d__adI46_0__W0_1 = -W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib0_1*_d__br29_2__W0_1 - _Ib46_2 + _br29_1*_d__Ib0_2__W0_1 - _br29_2*_d__Ib0_1__W0_1
+    del _Ib46_2
+    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - _br29_0*_d__Ib0_2__W0_1
     del _d__Ib46_2__W0_1
-    _d__adI46_2__W0_1 = I_11*_br29_0 - W0_0*_d__Ib46_1__W0_1
+    _d__adI46_2__W0_1 = -W0_0*_d__Ib46_1__W0_1 + _br29_0*_d__Ib0_1__W0_1
     del _d__Ib46_1__W0_1
     _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x206 + _d__2nab45_0__W0_1*x206 + _d__2nab49_0__W0_1*x206 + (0.5)*_d__2nab8_0__W0_1
+    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x105 + _d__2nab45_0__W0_1*x105 + _d__2nab49_0__W0_1*x105 + (0.5)*_d__2nab8_0__W0_1
     del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
-    _d__adI53_0__W0_1 = I_11*W4_2 - _Ib53_2 - x74
-    del x74, _Ib53_2
-    _d__adI53_1__W0_1 = x209
-    _d__adI53_2__W0_1 = -I_11*W4_0
+    _d__adI53_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib53_2
+    del _Ib53_2
+    _d__adI53_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adI53_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
     _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
-    x290 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
+    x187 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
     del _d__top_0__W0_1, _d__2nab56_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x105 + I_11*x106 + I_12*x107
-    _d__Ib5_2__W0_2 = I_02*x105 + I_12*x106 + I_22*x107
-    _d__adI5_0__W0_2 = -I_22*x14 - W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x107 - _Ib0_2*x106 + _Ib5_1 + x17
-    del x17, _Ib5_1
-    _d__adI5_1__W0_2 = I_22*x13 + W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x105
+    _d__Ib5_1__W0_2 = I_01*x36 + I_11*x37 + I_12*x38
+    _d__Ib5_2__W0_2 = I_02*x36 + I_12*x37 + I_22*x38
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x38 - _Ib0_2*x37 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x36 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x105 - x117
-    del x117, _d__Ib5_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x36 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
     _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
     _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
     _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
@@ -1427,40 +1257,38 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
     _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
     _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = I_22*_br3_1 - W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 - x26
-    del x26, _Ib15_1
-    _d__adI15_1__W0_2 = -I_22*_br3_0 + W0_0*_d__Ib15_2__W0_2
-    del _br3_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + x132
-    del x132, _d__Ib15_1__W0_2
+    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib15_1
+    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib15_2__W0_2
+    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib15_1__W0_2
     _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x151 + I_11*x152 + I_12*x153
-    _d__Ib23_2__W0_2 = I_02*x151 + I_12*x152 + I_22*x153
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x152
+    _d__Ib23_1__W0_2 = I_01*x65 + I_11*x66 + I_12*x67
+    _d__Ib23_2__W0_2 = I_02*x65 + I_12*x66 + I_22*x67
+    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x66
     del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x151
+    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x65
     del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x151
+    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x65
     del _d__Ib23_1__W0_2
     _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x181 + I_11*x182 + I_12*x183
-    _d__Ib31_2__W0_2 = I_02*x181 + I_12*x182 + I_22*x183
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x182
+    _d__Ib31_1__W0_2 = I_01*x93 + I_11*x94 + I_12*x95
+    _d__Ib31_2__W0_2 = I_02*x93 + I_12*x94 + I_22*x95
+    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x94
     del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x181
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x181
+    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x93
+    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x93
     _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = -I_22*_br35_1 + _Ib36_1 + x62
-    del x62, _Ib36_1
-    _d__adI36_1__W0_2 = I_22*_br35_0
-    del _br35_0
-    _d__adI36_2__W0_2 = -x202
-    del x202
+    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
+    del _Ib36_1
+    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
+    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
     _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x183 - _Ib0_2*x182 + x195
-    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x181 + x198
+    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x95 - _Ib0_2*x94 + _Ib31_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x93 + _d__Ib0_2__W0_2*x15
     del _d__Ib31_2__W0_2
-    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x181 - x197
+    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x93 - _d__Ib0_1__W0_2*x15
     del _d__Ib31_1__W0_2
     _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
     _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
@@ -1471,50 +1299,56 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
     _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
     _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
-    _d__adI46_0__W0_2 = I_22*_br29_1 - W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 - x66
-    del x66, _Ib46_1
-    _d__adI46_1__W0_2 = -I_22*_br29_0 + W0_0*_d__Ib46_2__W0_2
-    del _br29_0, _d__Ib46_2__W0_2
-    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + x205
-    del x205, _d__Ib46_1__W0_2
+    _d__adI46_0__W0_2 = -W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 + _br29_1*_d__Ib0_2__W0_2 - _br29_2*_d__Ib0_1__W0_2
+    del _Ib46_1
+    _d__adI46_1__W0_2 = W0_0*_d__Ib46_2__W0_2 - _br29_0*_d__Ib0_2__W0_2
+    del _d__Ib46_2__W0_2
+    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + _br29_0*_d__Ib0_1__W0_2
+    del _d__Ib46_1__W0_2
     _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x206 + _d__2nab45_0__W0_2*x206 + _d__2nab49_0__W0_2*x206 + (0.5)*_d__2nab8_0__W0_2
+    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x105 + _d__2nab45_0__W0_2*x105 + _d__2nab49_0__W0_2*x105 + (0.5)*_d__2nab8_0__W0_2
     del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
-    _d__adI53_0__W0_2 = -I_22*W4_1 + _Ib53_1 + x72
-    del x72, _Ib53_1
-    _d__adI53_1__W0_2 = I_22*W4_0
-    _d__adI53_2__W0_2 = -x209
-    del x209
+    _d__adI53_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib53_1
+    del _Ib53_1
+    _d__adI53_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adI53_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
     _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
-    x291 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
+    x188 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
     del _d__top_0__W0_2, _d__2nab56_0__W0_2
-    _d__adI53_0__W4_0 = x78
-    del x78
-    _d__adI53_1__W4_0 = x84
-    del x84
-    _d__adI53_2__W4_0 = x88
-    del x88
+    _d__Ib53_1__W4_0 = I_01
+    _d__Ib53_2__W4_0 = I_02
+    _d__adI53_0__W4_0 = -W0_1*_d__Ib53_2__W4_0 + W0_2*_d__Ib53_1__W4_0
+    _d__adI53_1__W4_0 = W0_0*_d__Ib53_2__W4_0 + _Ib0_2
+    del _d__Ib53_2__W4_0
+    _d__adI53_2__W4_0 = -W0_0*_d__Ib53_1__W4_0 - _Ib0_1
+    del _d__Ib53_1__W4_0
     _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
-    x292 = -0.5*_d__2nab56_0__W4_0
+    x189 = -0.5*_d__2nab56_0__W4_0
     del _d__2nab56_0__W4_0
-    _d__adI53_0__W4_1 = x79
-    del x79
-    _d__adI53_1__W4_1 = x85
-    del x85
-    _d__adI53_2__W4_1 = x89
+    _d__Ib53_1__W4_1 = I_11
+    _d__Ib53_2__W4_1 = I_12
+    _d__adI53_0__W4_1 = -W0_1*_d__Ib53_2__W4_1 + W0_2*_d__Ib53_1__W4_1 - _Ib0_2
+    _d__adI53_1__W4_1 = W0_0*_d__Ib53_2__W4_1
+    del _d__Ib53_2__W4_1
+    _d__adI53_2__W4_1 = -W0_0*_d__Ib53_1__W4_1
+    del _d__Ib53_1__W4_1
     _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
-    x293 = -0.5*_d__2nab56_0__W4_1
+    x190 = -0.5*_d__2nab56_0__W4_1
     del _d__2nab56_0__W4_1
-    _d__adI53_0__W4_2 = x81
-    del x81
-    _d__adI53_1__W4_2 = x86
-    del x86
-    _d__adI53_2__W4_2 = x90
+    _d__Ib53_1__W4_2 = I_12
+    _d__Ib53_2__W4_2 = I_22
+    _d__adI53_0__W4_2 = -W0_1*_d__Ib53_2__W4_2 + W0_2*_d__Ib53_1__W4_2 + _Ib0_1
+    _d__adI53_1__W4_2 = W0_0*_d__Ib53_2__W4_2
+    del _d__Ib53_2__W4_2
+    _d__adI53_2__W4_2 = -W0_0*_d__Ib53_1__W4_2
+    del _d__Ib53_1__W4_2
     _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
-    x294 = -0.5*_d__2nab56_0__W4_2
+    x191 = -0.5*_d__2nab56_0__W4_2
     del _d__2nab56_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x15
-    del x15, _d__2nab4_0__W0_0, x101
+    _d__br7_1__W0_0 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x32
     _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
     del _d__br7_1__W0_0
     _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
@@ -1524,17 +1358,19 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _br3_2, _d__br3_2__W0_0
     _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
     del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x147 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x147
+    _d__br26_1__W0_0 = -W1_0*x61 + (0.5)*W1_2*_d__2nab22_0__W0_0
+    del _d__2nab22_0__W0_0, x61
     _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
     del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x177 + (0.5)*W2_2*_d__2nab30_0__W0_0
+    _d__br33_1__W0_0 = -W2_0*x89 + (0.5)*W2_2*_d__2nab30_0__W0_0
     _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
     del _d__br33_1__W0_0
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _br35_2
+    _d__br38_1__W0_0 = _br35_2
     del _br35_2
-    _d__br41_1__W0_0 = -W0_0*x177 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x56
-    del _d__2nab30_0__W0_0, x177
+    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
+    del _d__br38_1__W0_0
+    _d__br41_1__W0_0 = -W0_0*x89 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x17
+    del _d__2nab30_0__W0_0, x89
     _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
     del _d__br41_1__W0_0
     _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
@@ -1545,175 +1381,188 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _br29_2, _d__br29_2__W0_0
     _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
     del _d__br48_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x206 + _d__2nab45_1__W0_0*x206 + _d__2nab49_1__W0_0*x206 + (0.5)*_d__2nab8_1__W0_0
+    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x105 + _d__2nab45_1__W0_0*x105 + _d__2nab49_1__W0_0*x105 + (0.5)*_d__2nab8_1__W0_0
     del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
     _d__br55_1__W0_0 = -W4_2
     _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
     del _d__br55_1__W0_0
-    x295 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
+    x192 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
     del _d__top_1__W0_0, _d__2nab56_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x104
+    _d__br7_1__W0_1 = -W0_0*x35 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x35
     _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
     del _d__br7_1__W0_1
     _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
     _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
     del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*W3_0
+    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
     _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
     del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x150 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x150
+    _d__br26_1__W0_1 = -W1_0*x64 + (0.5)*W1_2*_d__2nab22_0__W0_1
+    del _d__2nab22_0__W0_1, x64
     _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
     del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x180 + (0.5)*W2_2*_d__2nab30_0__W0_1
+    _d__br33_1__W0_1 = -W2_0*x92 + (0.5)*W2_2*_d__2nab30_0__W0_1
     _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
     del _d__br33_1__W0_1
     _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__br41_1__W0_1 = -W0_0*x180 + (0.5)*W0_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x180
+    _d__br41_1__W0_1 = -W0_0*x92 + (0.5)*W0_2*_d__2nab30_0__W0_1
+    del _d__2nab30_0__W0_1, x92
     _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
     del _d__br41_1__W0_1
     _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
     del _d__nab10_2__W0_1
     _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
     del _d__br44_1__W0_1
-    _d__br48_1__W0_1 = -x204
+    _d__br48_1__W0_1 = -W0_0*_d__br29_2__W0_1
+    del _d__br29_2__W0_1
     _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
     del _d__br48_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x206 + _d__2nab45_1__W0_1*x206 + _d__2nab49_1__W0_1*x206 + (0.5)*_d__2nab8_1__W0_1
+    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x105 + _d__2nab45_1__W0_1*x105 + _d__2nab49_1__W0_1*x105 + (0.5)*_d__2nab8_1__W0_1
     del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
     _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
-    x296 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
+    x193 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
     del _d__top_1__W0_1, _d__2nab56_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x107 + W0_2*x105 + x13
-    del x107
+    _d__br7_1__W0_2 = -W0_0*x38 + W0_2*x36 + x3
+    del x38
     _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
     del _d__br7_1__W0_2
     _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
     _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
     del _d__br13_1__W0_2
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - x10
-    _d__br26_1__W0_2 = -W1_0*x153 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x153
+    _d__br17_1__W0_2 = _br3_0
+    del _br3_0
+    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
+    del _d__br17_1__W0_2
+    _d__br26_1__W0_2 = -W1_0*x67 + (0.5)*W1_2*_d__2nab22_0__W0_2
+    del _d__2nab22_0__W0_2, x67
     _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
     del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x183 + (0.5)*W2_2*_d__2nab30_0__W0_2
+    _d__br33_1__W0_2 = -W2_0*x95 + (0.5)*W2_2*_d__2nab30_0__W0_2
     del _d__2nab30_0__W0_2
     _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
     del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = x203
+    _d__br38_1__W0_2 = -_br35_0
     _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
     del _d__br38_1__W0_2
-    _d__br41_1__W0_2 = -W0_0*x183 + W0_2*x181 + x54
-    del x183
+    _d__br41_1__W0_2 = -W0_0*x95 + W0_2*x93 + x15
+    del x95
     _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
     del _d__br41_1__W0_2
     _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
     del _d__nab10_2__W0_2
     _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
     del _d__br44_1__W0_2
-    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 - x51
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x206 + _d__2nab45_1__W0_2*x206 + _d__2nab49_1__W0_2*x206 + (0.5)*_d__2nab8_1__W0_2
+    _d__br48_1__W0_2 = _br29_0
+    del _br29_0
+    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 + _d__br48_1__W0_2
+    del _d__br48_1__W0_2
+    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x105 + _d__2nab45_1__W0_2*x105 + _d__2nab49_1__W0_2*x105 + (0.5)*_d__2nab8_1__W0_2
     del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
-    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 - x210
-    x297 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
+    _d__br55_1__W0_2 = W4_0
+    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 + _d__br55_1__W0_2
+    del _d__br55_1__W0_2
+    x194 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
     del _d__top_1__W0_2, _d__2nab56_1__W0_2
-    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 - x92
-    del x92
-    x298 = -0.5*_d__2nab56_1__W4_0
+    _d__br55_1__W4_0 = W0_2
+    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 + _d__br55_1__W4_0
+    del _d__br55_1__W4_0
+    x195 = -0.5*_d__2nab56_1__W4_0
     del _d__2nab56_1__W4_0
     _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
-    x299 = -0.5*_d__2nab56_1__W4_1
+    x196 = -0.5*_d__2nab56_1__W4_1
     del _d__2nab56_1__W4_1
-    _d__br55_1__W4_2 = x93
+    _d__br55_1__W4_2 = x21
     _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
     del _d__br55_1__W4_2
-    x300 = -0.5*_d__2nab56_1__W4_2
+    x197 = -0.5*_d__2nab56_1__W4_2
     del _d__2nab56_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x100 - W0_1*x99 + x14
-    del x14, x99, x100
+    _d__br7_2__W0_0 = W0_0*x31 - W0_1*x30 + x4
+    del x4, x30, x31
     _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
     del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
     _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
     _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
     del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = _br3_1 + x9
-    del x9, _br3_1
+    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
     _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
     del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x146 - W1_1*x145
-    del x145, x146
+    _d__br26_2__W0_0 = W1_0*x60 - W1_1*x59
+    del x59, x60
     _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
     del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x176 - W2_1*x175
+    _d__br33_2__W0_0 = W2_0*x88 - W2_1*x87
     _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
     del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
     _d__br38_2__W0_0 = -_br35_1
     del _br35_1
     _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
     del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__br41_2__W0_0 = W0_0*x176 - W0_1*x175 + x55
-    del x175, x176
+    _d__br41_2__W0_0 = W0_0*x88 - W0_1*x87 + x16
+    del x87, x88
     _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
     del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
     _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
     del _d__nab10_0__W0_0, _d__nab10_1__W0_0
     _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
     del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
-    _d__br48_2__W0_0 = _br29_1 + x50
-    del _br29_1
+    _d__br48_2__W0_0 = W0_0*_d__br29_1__W0_0 + _br29_1
+    del _br29_1, _d__br29_1__W0_0
     _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
     del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x206 + _d__2nab45_2__W0_0*x206 + _d__2nab49_2__W0_0*x206 + (0.5)*_d__2nab8_2__W0_0
+    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x105 + _d__2nab45_2__W0_0*x105 + _d__2nab49_2__W0_0*x105 + (0.5)*_d__2nab8_2__W0_0
     del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
-    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + W4_1
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x301 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
+    _d__br55_2__W0_0 = W4_1
+    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + _d__br55_2__W0_0
+    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0, _d__br55_2__W0_0
+    x198 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
     del _d__top_2__W0_0, _d__2nab56_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x102 - x13
-    del x13, x102, _d__2nab4_1__W0_1
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x33 - x3
+    del x3, x33, _d__2nab4_1__W0_1
     _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
     del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
     _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
     _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
     del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x10
-    del x10
+    _d__br17_2__W0_1 = x0
+    del x0
     _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
     del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x149 - W1_1*x148
-    del x148, x149
+    _d__br26_2__W0_1 = W1_0*x63 - W1_1*x62
+    del x62, x63
     _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
     del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x179 - W2_1*x178
-    del x179
+    _d__br33_2__W0_1 = W2_0*x91 - W2_1*x90
+    del x91
     _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
     del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 - x203
-    del x203, _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1
-    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x178 - x54
-    del x178, _d__2nab30_1__W0_1
+    _d__br38_2__W0_1 = _br35_0
+    del _br35_0
+    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
+    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
+    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x90 - x15
+    del x90, _d__2nab30_1__W0_1
     _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
     del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
     _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
     del _d__nab10_0__W0_1, _d__nab10_1__W0_1
     _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
     del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
-    _d__br48_2__W0_1 = x51
-    del x51
+    _d__br48_2__W0_1 = x12
+    del x12
     _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
     del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x206 + _d__2nab45_2__W0_1*x206 + _d__2nab49_2__W0_1*x206 + (0.5)*_d__2nab8_2__W0_1
+    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x105 + _d__2nab45_2__W0_1*x105 + _d__2nab49_2__W0_1*x105 + (0.5)*_d__2nab8_2__W0_1
     del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
-    _d__br55_2__W0_1 = x210
-    del x210
+    _d__br55_2__W0_1 = -W4_0
     _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
     del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
-    x302 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
+    x199 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
     del _d__top_2__W0_1, _d__2nab56_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x106 - W0_1*x105
-    del x105, x106
+    _d__br7_2__W0_2 = W0_0*x37 - W0_1*x36
+    del x36, x37
     _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
     del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
     _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
@@ -1723,17 +1572,17 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__br3_1__W0_2
     _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
     del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x152 - W1_1*x151
-    del x151, x152
+    _d__br26_2__W0_2 = W1_0*x66 - W1_1*x65
+    del x65, x66
     _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
     del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x182 - W2_1*x181
+    _d__br33_2__W0_2 = W2_0*x94 - W2_1*x93
     _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
     del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
     _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
     del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__br41_2__W0_2 = W0_0*x182 - W0_1*x181
-    del x181, x182
+    _d__br41_2__W0_2 = W0_0*x94 - W0_1*x93
+    del x93, x94
     _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
     del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
     _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
@@ -1744,62 +1593,62 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__br29_1__W0_2
     _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
     del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x206 + _d__2nab45_2__W0_2*x206 + _d__2nab49_2__W0_2*x206 + (0.5)*_d__2nab8_2__W0_2
+    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x105 + _d__2nab45_2__W0_2*x105 + _d__2nab49_2__W0_2*x105 + (0.5)*_d__2nab8_2__W0_2
     del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
     _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
     del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x303 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
+    x200 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
     del _d__top_2__W0_2, _d__2nab56_2__W0_2
-    _d__br55_2__W4_0 = x97
-    del x97
+    _d__br55_2__W4_0 = -W0_1
     _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
     del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
-    x304 = -0.5*_d__2nab56_2__W4_0
+    x201 = -0.5*_d__2nab56_2__W4_0
     del _d__2nab56_2__W4_0
-    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 - x93
-    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1
-    x305 = -0.5*_d__2nab56_2__W4_1
+    _d__br55_2__W4_1 = W0_0
+    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 + _d__br55_2__W4_1
+    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1, _d__br55_2__W4_1
+    x202 = -0.5*_d__2nab56_2__W4_1
     del _d__2nab56_2__W4_1
     _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
     del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
-    x306 = -0.5*_d__2nab56_2__W4_2
+    x203 = -0.5*_d__2nab56_2__W4_2
     del _d__2nab56_2__W4_2
-    _d__Ib5_1__W3_0 = I_01*x108 + I_11*x109 + I_12*x110
-    _d__Ib5_1__W3_1 = I_01*x111 + I_11*x112 + I_12*x113
-    _d__Ib5_1__W3_2 = I_01*x114 + I_11*x115 + I_12*x116
-    _d__Ib5_2__W3_0 = I_02*x108 + I_12*x109 + I_22*x110
-    _d__Ib5_2__W3_1 = I_02*x111 + I_12*x112 + I_22*x113
-    _d__Ib5_2__W3_2 = I_02*x114 + I_12*x115 + I_22*x116
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x109
+    _d__Ib5_1__W3_0 = I_01*x39 + I_11*x40 + I_12*x41
+    _d__Ib5_1__W3_1 = I_01*x42 + I_11*x43 + I_12*x44
+    _d__Ib5_1__W3_2 = I_01*x45 + I_11*x46 + I_12*x47
+    _d__Ib5_2__W3_0 = I_02*x39 + I_12*x40 + I_22*x41
+    _d__Ib5_2__W3_1 = I_02*x42 + I_12*x43 + I_22*x44
+    _d__Ib5_2__W3_2 = I_02*x45 + I_12*x46 + I_22*x47
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x40
     del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x112
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x43
     del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x115
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x46
     del _d__2nab4_2__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x108
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x39
     del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x111
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x42
     del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x114
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x45
     del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x108
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x39
     del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x111
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x42
     del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x114
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x45
     del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_0__W3_0
-    del _d__2nab4_0__W3_0, x110
-    _d__br7_1__W3_1 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W3_1
-    del _d__2nab4_0__W3_1, x113
-    _d__br7_1__W3_2 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_0__W3_2
-    del _d__2nab4_0__W3_2, x116
-    _d__br7_2__W3_0 = W0_0*x109 - W0_1*x108
-    del x108, x109
-    _d__br7_2__W3_1 = W0_0*x112 - W0_1*x111
-    del x111, x112
-    _d__br7_2__W3_2 = W0_0*x115 - W0_1*x114
-    del x114, x115
+    _d__br7_1__W3_0 = -W0_0*x41 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x41
+    _d__br7_1__W3_1 = -W0_0*x44 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x44
+    _d__br7_1__W3_2 = -W0_0*x47 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x47
+    _d__br7_2__W3_0 = W0_0*x40 - W0_1*x39
+    del x39, x40
+    _d__br7_2__W3_1 = W0_0*x43 - W0_1*x42
+    del x42, x43
+    _d__br7_2__W3_2 = W0_0*x46 - W0_1*x45
+    del x45, x46
     _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
     _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
     _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
@@ -1815,39 +1664,48 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
     _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
     del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = x118
-    _d__adI11_0__W3_1 = x119
-    _d__adI11_0__W3_2 = x120
-    _d__adI11_1__W3_0 = x121
-    _d__adI11_1__W3_1 = x122
-    _d__adI11_1__W3_2 = x123
-    _d__adI11_2__W3_0 = x124
-    _d__adI11_2__W3_1 = x125
-    _d__adI11_2__W3_2 = x126
-    _d__br13_1__W3_0 = x127
-    _d__br13_2__W3_1 = x128
+    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
+    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
+    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
+    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
+    del _d__Ib1_2__W3_0
+    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
+    del _d__Ib1_2__W3_1
+    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
+    del _d__Ib1_2__W3_2
+    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
+    del _d__Ib1_1__W3_0
+    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
+    del _d__Ib1_1__W3_1
+    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
+    del _d__Ib1_1__W3_2
+    _d__br13_1__W3_0 = x48
+    _d__br13_1__W3_2 = _nab10_0
+    _d__br13_2__W3_0 = _nab10_1
+    _d__br13_2__W3_1 = x49
     _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
     _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
     _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
     _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
     del _d__br13_1__W3_0
     _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 - x128
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 - x129
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0
+    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
+    del _d__br13_1__W3_2
+    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
+    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
     _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
     del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
     _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
     del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - x3
+    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
     _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = x89
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - x80
+    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
     _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = x90
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 + _Ib0_2*_d__br3_1__W3_0 - x131
+    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
     _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + x20
+    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
     _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
     del _d__Ib15_2__W3_0
     _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
@@ -1860,12 +1718,14 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib15_1__W3_1
     _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
     del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = x133
+    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
     _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
     del _d__br3_2__W3_1
     _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
     del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = x134
+    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
     _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
     _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
     _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
@@ -1880,63 +1740,61 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
     _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
     del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x154 + I_11*x155 + I_12*x156
-    _d__Ib23_1__W2_1 = I_01*x157 + I_11*x158 + I_12*x159
-    _d__Ib23_1__W2_2 = I_01*x160 + I_11*x161 + I_12*x162
-    _d__Ib23_2__W2_0 = I_02*x154 + I_12*x155 + I_22*x156
-    _d__Ib23_2__W2_1 = I_02*x157 + I_12*x158 + I_22*x159
-    _d__Ib23_2__W2_2 = I_02*x160 + I_12*x161 + I_22*x162
-    _d__adI23_0__W1_0 = I_01*x40 - I_02*x39
-    _d__adI23_0__W1_1 = (0.5)*I_11*_2nab22_2 - _Ib23_2 - x44
-    del _2nab22_2, x44
-    _d__adI23_0__W1_2 = -I_22*x39 + _Ib23_1 + x42
-    del x42
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x155
+    _d__Ib23_1__W2_0 = I_01*x68 + I_11*x69 + I_12*x70
+    _d__Ib23_1__W2_1 = I_01*x71 + I_11*x72 + I_12*x73
+    _d__Ib23_1__W2_2 = I_01*x74 + I_11*x75 + I_12*x76
+    _d__Ib23_2__W2_0 = I_02*x68 + I_12*x69 + I_22*x70
+    _d__Ib23_2__W2_1 = I_02*x71 + I_12*x72 + I_22*x73
+    _d__Ib23_2__W2_2 = I_02*x74 + I_12*x75 + I_22*x76
+    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
+    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
+    del _2nab22_2
+    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
+    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x69
     del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x158
+    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x72
     del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x161
+    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x75
     del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + x43
-    del x43, _Ib23_2
-    _d__adI23_1__W1_1 = x163
-    _d__adI23_1__W1_2 = I_22*x38
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x154
+    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
+    del _Ib23_2
+    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
+    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
+    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x68
     del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x157
+    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x71
     del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x160
+    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x74
     del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - x41
-    del x41, _Ib23_1
-    _d__adI23_2__W1_1 = -I_11*x38
-    _d__adI23_2__W1_2 = -x163
-    del x163
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x154
+    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
+    del _Ib23_1
+    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
+    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
+    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x68
     del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x157
+    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x71
     del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x160
+    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x74
     del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x40
-    del x40
-    _d__br26_1__W1_2 = x38
-    _d__br26_1__W2_0 = -W1_0*x156 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x156
-    _d__br26_1__W2_1 = -W1_0*x159 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x159
-    _d__br26_1__W2_2 = -W1_0*x162 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x162
-    _d__br26_2__W1_0 = x39
-    del x39
-    _d__br26_2__W1_1 = -x38
-    del x38
-    _d__br26_2__W2_0 = W1_0*x155 - W1_1*x154
-    del x154, x155
-    _d__br26_2__W2_1 = W1_0*x158 - W1_1*x157
-    del x157, x158
-    _d__br26_2__W2_2 = W1_0*x161 - W1_1*x160
-    del x160, x161
+    _d__br26_1__W1_0 = -x11
+    del x11
+    _d__br26_1__W1_2 = x9
+    _d__br26_1__W2_0 = -W1_0*x70 + (0.5)*W1_2*_d__2nab22_0__W2_0
+    del _d__2nab22_0__W2_0, x70
+    _d__br26_1__W2_1 = -W1_0*x73 + (0.5)*W1_2*_d__2nab22_0__W2_1
+    del _d__2nab22_0__W2_1, x73
+    _d__br26_1__W2_2 = -W1_0*x76 + (0.5)*W1_2*_d__2nab22_0__W2_2
+    del _d__2nab22_0__W2_2, x76
+    _d__br26_2__W1_0 = x10
+    del x10
+    _d__br26_2__W1_1 = -x9
+    del x9
+    _d__br26_2__W2_0 = W1_0*x69 - W1_1*x68
+    del x68, x69
+    _d__br26_2__W2_1 = W1_0*x72 - W1_1*x71
+    del x71, x72
+    _d__br26_2__W2_2 = W1_0*x75 - W1_1*x74
+    del x74, x75
     _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
     _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
     _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
@@ -1966,53 +1824,52 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
     _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
     del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x184 + I_11*x185 + I_12*x186
-    _d__Ib31_1__W1_1 = I_01*x187 + I_11*x188 + I_12*x189
-    _d__Ib31_1__W1_2 = I_01*x190 + I_11*x191 + I_12*x192
-    _d__Ib31_2__W1_0 = I_02*x184 + I_12*x185 + I_22*x186
-    _d__Ib31_2__W1_1 = I_02*x187 + I_12*x188 + I_22*x189
-    _d__Ib31_2__W1_2 = I_02*x190 + I_12*x191 + I_22*x192
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x185
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x188
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x191
-    _d__adI31_0__W2_0 = x193
-    del x193
-    _d__adI31_0__W2_1 = -x194
-    del x194
-    _d__adI31_0__W2_2 = x195
-    del x195
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x184
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x187
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x190
+    _d__Ib31_1__W1_0 = I_01*x96 + I_11*x97 + I_12*x98
+    _d__Ib31_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101
+    _d__Ib31_1__W1_2 = I_01*x102 + I_11*x103 + I_12*x104
+    _d__Ib31_2__W1_0 = I_02*x96 + I_12*x97 + I_22*x98
+    _d__Ib31_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101
+    _d__Ib31_2__W1_2 = I_02*x102 + I_12*x103 + I_22*x104
+    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x97
+    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x100
+    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x103
+    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
+    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
+    del _2nab30_2
+    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
+    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x96
+    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x99
+    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x102
     del _Ib19_2
-    _d__adI31_1__W2_0 = x196
-    del x196
-    _d__adI31_1__W2_1 = x197
-    _d__adI31_1__W2_2 = x198
-    del x198
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x184
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x187
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x190
+    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
+    del _d__Ib19_2__W2_0, _Ib31_2
+    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
+    del _d__Ib19_2__W2_1
+    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
+    del _d__Ib19_2__W2_2
+    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x96
+    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x99
+    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x102
     del _Ib19_1
-    _d__adI31_2__W2_0 = -x199
-    del x199
-    _d__adI31_2__W2_1 = -x200
-    del x200
-    _d__adI31_2__W2_2 = -x197
-    del x197
-    _d__br33_1__W1_0 = -W2_0*x186 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    _d__br33_1__W1_1 = -W2_0*x189 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    _d__br33_1__W1_2 = -W2_0*x192 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    _d__br33_1__W2_0 = -x56
-    del x56
-    _d__br33_1__W2_2 = x54
-    _d__br33_2__W1_0 = W2_0*x185 - W2_1*x184
-    _d__br33_2__W1_1 = W2_0*x188 - W2_1*x187
-    _d__br33_2__W1_2 = W2_0*x191 - W2_1*x190
-    _d__br33_2__W2_0 = x55
-    del x55
-    _d__br33_2__W2_1 = -x54
-    del x54
+    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
+    del _d__Ib19_1__W2_0, _Ib31_1
+    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
+    del _d__Ib19_1__W2_1
+    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
+    del _d__Ib19_1__W2_2
+    _d__br33_1__W1_0 = -W2_0*x98 + (0.5)*W2_2*_d__2nab30_0__W1_0
+    _d__br33_1__W1_1 = -W2_0*x101 + (0.5)*W2_2*_d__2nab30_0__W1_1
+    _d__br33_1__W1_2 = -W2_0*x104 + (0.5)*W2_2*_d__2nab30_0__W1_2
+    _d__br33_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_2 = x15
+    _d__br33_2__W1_0 = W2_0*x97 - W2_1*x96
+    _d__br33_2__W1_1 = W2_0*x100 - W2_1*x99
+    _d__br33_2__W1_2 = W2_0*x103 - W2_1*x102
+    _d__br33_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_1 = -x15
+    del x15
     _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
     _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
     _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
@@ -2042,42 +1899,34 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
     _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
     del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = x140
-    del x140
-    _d__br35_1__W2_2 = x169
-    del x169
-    _d__br35_2__W1_1 = x139
-    del x139
-    _d__br35_2__W2_0 = x170
-    del x170
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + x32
-    del x32
+    _d__br35_1__W1_0 = -W2_2
+    _d__br35_1__W1_2 = W2_0
+    _d__br35_1__W2_0 = W1_2
+    _d__br35_1__W2_2 = x77
+    del x77
+    _d__br35_2__W1_0 = W2_1
+    _d__br35_2__W1_1 = x50
+    del x50
+    _d__br35_2__W2_0 = x78
+    del x78
+    _d__br35_2__W2_1 = W1_0
+    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
     _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = x138
-    del x138
-    _d__Ib36_1__W2_0 = I_12*_d__br35_2__W2_0 + x165
-    del x165
-    _d__Ib36_1__W2_1 = x166
-    del x166
+    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
+    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
+    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
     _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + x136
-    del x136
+    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
     _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = x137
-    del x137
-    _d__Ib36_2__W2_0 = I_22*_d__br35_2__W2_0 + x46
-    del x46
-    _d__Ib36_2__W2_1 = x167
-    del x167
+    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
+    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
+    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
     _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + W2_1*_Ib0_1 - _Ib0_2*_d__br35_1__W1_0
+    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
     _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - x33
-    del x33
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - x201
-    del x201
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + x49
-    del x49
+    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
+    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
+    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
     _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
     _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
     del _d__Ib36_2__W1_0
@@ -2103,19 +1952,20 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib36_1__W2_1
     _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
     del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = x34
-    del x34
+    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
+    del _d__br35_2__W1_0
     _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
     del _d__br35_2__W1_1
     _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
     del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = x204
-    del x204
+    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
+    del _d__br35_2__W2_1
     _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
     del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*W2_0
-    _d__br38_2__W2_0 = -x50
-    del x50
+    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
+    del _d__br35_1__W1_2
+    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
+    del _d__br35_1__W2_0
     _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
     del _d__br35_1__W2_2
     _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
@@ -2146,36 +1996,36 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
     _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
     del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x185
+    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x97
     del _d__2nab30_2__W1_0
-    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x188
+    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x100
     del _d__2nab30_2__W1_1
-    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x191
+    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x103
     del _d__2nab30_2__W1_2
-    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x184
+    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x96
     del _d__Ib31_2__W1_0
-    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x187
+    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x99
     del _d__Ib31_2__W1_1
-    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x190
+    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x102
     del _d__Ib31_2__W1_2
-    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x184
+    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x96
     del _d__Ib31_1__W1_0
-    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x187
+    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x99
     del _d__Ib31_1__W1_1
-    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x190
+    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x102
     del _d__Ib31_1__W1_2
-    _d__br41_1__W1_0 = -W0_0*x186 + (0.5)*W0_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x186
-    _d__br41_1__W1_1 = -W0_0*x189 + (0.5)*W0_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x189
-    _d__br41_1__W1_2 = -W0_0*x192 + (0.5)*W0_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x192
-    _d__br41_2__W1_0 = W0_0*x185 - W0_1*x184
-    del x184, x185
-    _d__br41_2__W1_1 = W0_0*x188 - W0_1*x187
-    del x187, x188
-    _d__br41_2__W1_2 = W0_0*x191 - W0_1*x190
-    del x190, x191
+    _d__br41_1__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab30_0__W1_0
+    del _d__2nab30_0__W1_0, x98
+    _d__br41_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab30_0__W1_1
+    del _d__2nab30_0__W1_1, x101
+    _d__br41_1__W1_2 = -W0_0*x104 + (0.5)*W0_2*_d__2nab30_0__W1_2
+    del _d__2nab30_0__W1_2, x104
+    _d__br41_2__W1_0 = W0_0*x97 - W0_1*x96
+    del x96, x97
+    _d__br41_2__W1_1 = W0_0*x100 - W0_1*x99
+    del x99, x100
+    _d__br41_2__W1_2 = W0_0*x103 - W0_1*x102
+    del x102, x103
     _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
     _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
     _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
@@ -2191,57 +2041,55 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
     _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
     del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
-    _d__adI43_0__W1_0 = x118
-    del x118
-    _d__adI43_0__W1_1 = x119
-    del x119
-    _d__adI43_0__W1_2 = x120
-    del x120
-    _d__adI43_1__W1_0 = x121
-    del x121
-    _d__adI43_1__W1_1 = x122
-    del x122
-    _d__adI43_1__W1_2 = x123
-    del x123
-    _d__adI43_2__W1_0 = x124
-    del x124
-    _d__adI43_2__W1_1 = x125
-    del x125
-    _d__adI43_2__W1_2 = x126
-    del x126
-    _d__br44_1__W1_0 = x127
-    del x127
-    _d__br44_2__W1_1 = x128
+    _d__adI43_0__W1_0 = _d__Ib24_1__W1_0*_nab10_2 - _d__Ib24_2__W1_0*_nab10_1
+    _d__adI43_0__W1_1 = -_Ib11_2 + _d__Ib24_1__W1_1*_nab10_2 - _d__Ib24_2__W1_1*_nab10_1
+    _d__adI43_0__W1_2 = _Ib11_1 + _d__Ib24_1__W1_2*_nab10_2 - _d__Ib24_2__W1_2*_nab10_1
+    del _nab10_2
+    _d__adI43_1__W1_0 = _Ib11_2 + _d__Ib24_2__W1_0*_nab10_0
+    del _d__Ib24_2__W1_0, _Ib11_2
+    _d__adI43_1__W1_1 = _d__Ib24_2__W1_1*_nab10_0
+    del _d__Ib24_2__W1_1
+    _d__adI43_1__W1_2 = _d__Ib24_2__W1_2*_nab10_0
+    del _d__Ib24_2__W1_2
+    _d__adI43_2__W1_0 = -_Ib11_1 - _d__Ib24_1__W1_0*_nab10_0
+    del _d__Ib24_1__W1_0, _Ib11_1
+    _d__adI43_2__W1_1 = -_d__Ib24_1__W1_1*_nab10_0
+    del _d__Ib24_1__W1_1
+    _d__adI43_2__W1_2 = -_d__Ib24_1__W1_2*_nab10_0
+    del _d__Ib24_1__W1_2
+    _d__br44_1__W1_0 = x48
+    del x48
+    _d__br44_1__W1_2 = _nab10_0
+    del _nab10_0
+    _d__br44_2__W1_0 = _nab10_1
+    del _nab10_1
+    _d__br44_2__W1_1 = x49
+    del x49
     _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
     _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
     _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
     _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
     del _d__br44_1__W1_0
     _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
-    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 - x128
-    del x128
-    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 - x129
-    del x129, _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0
+    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 + _d__br44_1__W1_2
+    del _d__br44_1__W1_2
+    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 + _d__br44_2__W1_0
+    del _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0, _d__br44_2__W1_0
     _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
     del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
     _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
     del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
-    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - x3
-    del x3
+    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - I_12*_d__br29_2__W1_0
     _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
-    _d__Ib46_1__W1_2 = x89
-    del x89
-    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - x80
-    del x80
+    _d__Ib46_1__W1_2 = -I_11*_d__br29_1__W1_2
+    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - I_22*_d__br29_2__W1_0
     _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
-    _d__Ib46_2__W1_2 = x90
-    del x90
-    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 + _Ib0_2*_d__br29_1__W1_0 - x131
-    del _Ib0_2, x131
+    _d__Ib46_2__W1_2 = -I_12*_d__br29_1__W1_2
+    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 - _Ib0_1*_d__br29_2__W1_0 + _Ib0_2*_d__br29_1__W1_0
     _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
     del _Ib0_1
-    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + x20
-    del x20
+    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + _Ib0_2*_d__br29_1__W1_2
+    del _Ib0_2
     _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
     del _d__Ib46_2__W1_0
     _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
@@ -2254,14 +2102,14 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib46_1__W1_1
     _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
     del _d__Ib46_1__W1_2
-    _d__br48_1__W1_0 = x133
-    del x133
+    _d__br48_1__W1_0 = -W0_0*_d__br29_2__W1_0
+    del _d__br29_2__W1_0
     _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
     del _d__br29_2__W1_1
     _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
     del _d__br29_1__W1_0
-    _d__br48_2__W1_2 = x134
-    del x134
+    _d__br48_2__W1_2 = W0_0*_d__br29_1__W1_2
+    del _d__br29_1__W1_2
     _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
     _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
     _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
@@ -2276,11 +2124,11 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
     _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
     del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x206 + _d__2nab45_0__W1_0*x206 + _d__2nab49_0__W1_0*x206 + x207
+    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x105 + _d__2nab45_0__W1_0*x105 + _d__2nab49_0__W1_0*x105 + x106
     del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x206 + _d__2nab45_0__W1_1*x206 + _d__2nab49_0__W1_1*x206
+    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x105 + _d__2nab45_0__W1_1*x105 + _d__2nab49_0__W1_1*x105
     del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x206 + _d__2nab45_0__W1_2*x206 + _d__2nab49_0__W1_2*x206
+    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x105 + _d__2nab45_0__W1_2*x105 + _d__2nab49_0__W1_2*x105
     del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
     _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
     del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
@@ -2288,17 +2136,17 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
     _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
     del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x208
+    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x107
     del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
     _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
     del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
     _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
     del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x206 + _d__2nab45_1__W1_0*x206 + _d__2nab49_1__W1_0*x206
+    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x105 + _d__2nab45_1__W1_0*x105 + _d__2nab49_1__W1_0*x105
     del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x206 + _d__2nab45_1__W1_1*x206 + _d__2nab49_1__W1_1*x206 + x207
+    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x105 + _d__2nab45_1__W1_1*x105 + _d__2nab49_1__W1_1*x105 + x106
     del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x206 + _d__2nab45_1__W1_2*x206 + _d__2nab49_1__W1_2*x206
+    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x105 + _d__2nab45_1__W1_2*x105 + _d__2nab49_1__W1_2*x105
     del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
     _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
     del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
@@ -2308,16 +2156,16 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
     _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
     del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x208
+    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x107
     del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
     _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
     del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x206 + _d__2nab45_2__W1_0*x206 + _d__2nab49_2__W1_0*x206
+    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x105 + _d__2nab45_2__W1_0*x105 + _d__2nab49_2__W1_0*x105
     del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x206 + _d__2nab45_2__W1_1*x206 + _d__2nab49_2__W1_1*x206
+    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x105 + _d__2nab45_2__W1_1*x105 + _d__2nab49_2__W1_1*x105
     del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x206 + _d__2nab45_2__W1_2*x206 + _d__2nab49_2__W1_2*x206 + x207
-    del x206, x207, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
+    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x105 + _d__2nab45_2__W1_2*x105 + _d__2nab49_2__W1_2*x105 + x106
+    del x105, x106, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
     _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
     del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
     _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
@@ -2328,12 +2176,12 @@ def _jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
     _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
     del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x208
-    del x208, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x107
+    del x107, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
     return (
         W0_0,
         g_1,
-        x93,
+        x21,
         -g_0,
         W0_1,
         W0_2,
@@ -2341,7 +2189,7 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_1,
         W0_0,
         g_4,
-        x93,
+        x21,
         -g_3,
         W0_1,
         W0_2,
@@ -2349,90 +2197,90 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         g_4,
         W0_0,
         g_7,
-        x93,
+        x21,
         -g_6,
         W0_1,
         W0_2,
         g_6,
         g_7,
-        x226,
-        x227,
-        x228,
+        x123,
+        x124,
+        x125,
         1.0,
-        x229,
-        x230,
-        x231,
+        x126,
+        x127,
+        x128,
         1.0,
-        x232,
-        x233,
-        x234,
+        x129,
+        x130,
+        x131,
         1.0,
-        x235,
-        x236,
-        x237,
-        x238,
-        x239,
-        x240,
+        x132,
+        x133,
+        x134,
+        x135,
+        x136,
+        x137,
         1.0,
-        x241,
-        x242,
-        x243,
-        x244,
-        x245,
-        x246,
+        x138,
+        x139,
+        x140,
+        x141,
+        x142,
+        x143,
         1.0,
-        x247,
-        x248,
-        x249,
-        x250,
-        x251,
-        x252,
+        x144,
+        x145,
+        x146,
+        x147,
+        x148,
+        x149,
         1.0,
-        x253,
-        x254,
-        x255,
-        x256,
-        x257,
-        x258,
+        x150,
+        x151,
+        x152,
+        x153,
+        x154,
+        x155,
         1.0,
-        x259,
-        x260,
-        x261,
-        x262,
-        x263,
-        x264,
+        x156,
+        x157,
+        x158,
+        x159,
+        x160,
+        x161,
         1.0,
-        x265,
-        x266,
-        x267,
-        x268,
-        x269,
-        x270,
+        x162,
+        x163,
+        x164,
+        x165,
+        x166,
+        x167,
         1.0,
-        x271,
-        x272,
-        x273,
-        x274,
-        x275,
-        x276,
+        x168,
+        x169,
+        x170,
+        x171,
+        x172,
+        x173,
         1.0,
-        x277,
-        x278,
-        x279,
-        x280,
-        x281,
-        x282,
+        x174,
+        x175,
+        x176,
+        x177,
+        x178,
+        x179,
         1.0,
-        x283,
-        x284,
-        x285,
-        x286,
-        x287,
-        x288,
+        x180,
+        x181,
+        x182,
+        x183,
+        x184,
+        x185,
         1.0,
-        x289,
-        x290,
-        x291,
+        x186,
+        x187,
+        x188,
         _d__top_0__W1_0,
         _d__top_0__W1_1,
         _d__top_0__W1_2,
@@ -2442,12 +2290,12 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_0__W3_0,
         _d__top_0__W3_1,
         _d__top_0__W3_2,
-        x292,
-        x293,
-        x294,
-        x295,
-        x296,
-        x297,
+        x189,
+        x190,
+        x191,
+        x192,
+        x193,
+        x194,
         _d__top_1__W1_0,
         _d__top_1__W1_1,
         _d__top_1__W1_2,
@@ -2457,12 +2305,12 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_1__W3_0,
         _d__top_1__W3_1,
         _d__top_1__W3_2,
-        x298,
-        x299,
-        x300,
-        x301,
-        x302,
-        x303,
+        x195,
+        x196,
+        x197,
+        x198,
+        x199,
+        x200,
         _d__top_2__W1_0,
         _d__top_2__W1_1,
         _d__top_2__W1_2,
@@ -2472,9 +2320,9 @@ def _jac_core(y, I, Iinv, eps1, eps2):
         _d__top_2__W3_0,
         _d__top_2__W3_1,
         _d__top_2__W3_2,
-        x304,
-        x305,
-        x306,
+        x201,
+        x202,
+        x203,
     )
 
 
@@ -2515,216 +2363,133 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_01*W3_0
-    x5 = I_12*W3_2
-    x6 = I_02*W3_0
-    x7 = I_12*W3_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    del x0, x1
-    x8 = W3_0*_Ib0_1
-    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    x10 = -_br3_0
-    _br3_1 = -W0_2*W3_0 + x9
-    del x9
-    x11 = -_br3_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
     _br3_2 = -W0_0*W3_1 + W0_1*W3_0
-    x12 = -_br3_2
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    del x2, x3
-    _Ib1_1 = I_11*W3_1 + x4 + x5
-    del x4, x5
-    _Ib1_2 = I_22*W3_2 + x6 + x7
-    del x6, x7
+    x2 = -_br3_2
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
+    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
     _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
     _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    _adI0_2 = -W0_0*_Ib1_1 - x8
-    del x8
-    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
-    x13 = (0.5)*_2nab4_0
-    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
-    x14 = (0.5)*_2nab4_1
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    x4 = (0.5)*_2nab4_1
     del _2nab4_1
-    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
     del _adI0_0, _adI0_1, _adI0_2
-    x15 = (0.5)*_2nab4_2
-    x16 = I_01*x13
-    x17 = I_12*x15
-    x18 = I_02*x13
-    x19 = I_12*x14
-    x20 = W0_0*_Ib0_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = x20
-    del x20
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x21 = I_01*_nab10_0
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x22 = I_12*_nab10_2
-    x23 = I_02*_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x24 = I_12*_nab10_1
-    x25 = I_01*_br3_0
-    x26 = I_12*_br3_2
-    x27 = I_02*_br3_0
-    x28 = I_12*_br3_1
-    x29 = I_01*W2_0
-    x30 = I_12*W2_2
-    x31 = I_02*W2_0
-    x32 = I_12*W2_1
-    x33 = W2_0*_Ib0_2
-    x34 = W0_0*W2_1
+    x5 = (0.5)*_2nab4_2
     _br21_0 = 0.0
-    x35 = -_br21_0
+    x6 = -_br21_0
     del _br21_0
     _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x36 = -_br21_1
+    x7 = -_br21_1
     del _br21_1
-    _br21_2 = W0_1*W2_0 - x34
-    del x34
-    x37 = -_br21_2
+    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br21_2
     del _br21_2
-    _Ib19_1 = I_11*W2_1 + x29 + x30
-    del x29, x30
-    _Ib19_2 = I_22*W2_2 + x31 + x32
-    del x31, x32
+    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
     _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + x33
-    del x33
+    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
     _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
-    x38 = (0.5)*_2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
-    x39 = (0.5)*_2nab22_1
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    x9 = (0.5)*_2nab22_0
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    x10 = (0.5)*_2nab22_1
     del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
     del _adI19_0, _adI19_1, _adI19_2
-    x40 = (0.5)*_2nab22_2
-    x41 = I_01*x38
-    x42 = I_12*x40
-    x43 = I_02*x38
-    x44 = I_12*x39
-    x45 = I_01*W1_0
-    x46 = I_12*W1_2
-    x47 = I_02*W1_0
-    x48 = I_12*W1_1
-    x49 = W1_0*_Ib0_1
-    x50 = W0_0*W1_2
+    x11 = (0.5)*_2nab22_2
     _br29_0 = 0.0
-    x51 = -_br29_0
-    _br29_1 = -W0_2*W1_0 + x50
-    del x50
-    x52 = -_br29_1
+    x12 = -_br29_0
+    _br29_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br29_1
     _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x53 = -_br29_2
-    _Ib24_1 = I_11*W1_1 + x45 + x46
-    del x45, x46
-    _Ib24_2 = I_22*W1_2 + x47 + x48
-    del x47, x48
+    x14 = -_br29_2
+    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
     _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
     _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - x49
-    del x49
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
-    x54 = (0.5)*_2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
-    x55 = (0.5)*_2nab30_1
+    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x15 = (0.5)*_2nab30_0
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    x16 = (0.5)*_2nab30_1
     del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
     del _adI28_0, _adI28_1, _adI28_2
-    x56 = (0.5)*_2nab30_2
-    x57 = I_01*x54
-    x58 = I_12*x56
-    x59 = I_02*x54
-    x60 = I_12*x55
-    _br35_0 = 0.0
-    x61 = I_01*_br35_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    x62 = I_12*_br35_2
-    x63 = I_02*_br35_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    x64 = I_12*_br35_1
-    x65 = I_01*_br29_0
-    x66 = I_12*_br29_2
-    x67 = I_02*_br29_0
-    x68 = I_12*_br29_1
-    x69 = (eps1*eps1)
-    x70 = (eps2*eps2)
-    x71 = I_01*W4_0
-    x72 = I_12*W4_2
-    x73 = I_02*W4_0
-    x74 = I_12*W4_1
-    _Ib11_2 = I_22*_nab10_2 + x23 + x24
-    del x23, x24
-    _Ib11_1 = I_11*_nab10_1 + x21 + x22
-    del x21, x22
-    x127 = -_nab10_2
-    x128 = -_nab10_0
-    x129 = -_nab10_1
-    _Ib31_2 = I_22*x56 + x59 + x60
-    del x59, x60
-    _Ib31_1 = I_11*x55 + x57 + x58
-    del x57, x58
-    x211 = W1_0 + x128
-    del x128
-    x212 = W1_1 + x129
-    del x129
-    x213 = W1_2 + x127
-    del x127
-    _nab50_0 = x51 + x54
-    del x51
-    x214 = W2_0 - _nab50_0
-    del _nab50_0
-    _nab50_1 = x52 + x55
-    del x52
-    x215 = W2_1 - _nab50_1
-    del _nab50_1
-    _nab50_2 = x53 + x56
-    del x53
-    x216 = W2_2 - _nab50_2
-    del _nab50_2
-    _nab51_0 = x35 + x38
-    del x35
-    x217 = W3_0 - _nab51_0
-    del _nab51_0
-    _nab51_1 = x36 + x39
-    del x36
-    x218 = W3_1 - _nab51_1
-    del _nab51_1
-    _nab51_2 = x37 + x40
-    del x37
-    x219 = W3_2 - _nab51_2
-    del _nab51_2
-    _nab52_0 = x10 + x13
-    del x10
-    x220 = W4_0 - _nab52_0
-    del _nab52_0
-    _nab52_1 = x11 + x14
-    del x11
-    x221 = W4_1 - _nab52_1
-    del _nab52_1
-    _nab52_2 = x12 + x15
+    x17 = (0.5)*_2nab30_2
+    x18 = (eps1*eps1)
+    x19 = (eps2*eps2)
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = W0_0*_Ib0_2
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x48 = -_nab10_2
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x49 = -_nab10_0
+    x108 = W1_0 + x49
+    del x49
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    x109 = W1_1 - _nab10_1
+    x110 = W1_2 + x48
+    del x48
+    _nab50_0 = x12 + x15
     del x12
-    x222 = W4_2 - _nab52_2
+    x111 = W2_0 - _nab50_0
+    del _nab50_0
+    _nab50_1 = x13 + x16
+    del x13
+    x112 = W2_1 - _nab50_1
+    del _nab50_1
+    _nab50_2 = x14 + x17
+    del x14
+    x113 = W2_2 - _nab50_2
+    del _nab50_2
+    _nab51_0 = x6 + x9
+    del x6
+    x114 = W3_0 - _nab51_0
+    del _nab51_0
+    _nab51_1 = x10 + x7
+    del x7
+    x115 = W3_1 - _nab51_1
+    del _nab51_1
+    _nab51_2 = x11 + x8
+    del x8
+    x116 = W3_2 - _nab51_2
+    del _nab51_2
+    _nab52_0 = x0 + x3
+    del x0
+    x117 = W4_0 - _nab52_0
+    del _nab52_0
+    _nab52_1 = x1 + x4
+    del x1
+    x118 = W4_1 - _nab52_1
+    del _nab52_1
+    _nab52_2 = x2 + x5
+    del x2
+    x119 = W4_2 - _nab52_2
     del _nab52_2
-    _Ib5_1 = I_11*x14 + x16 + x17
-    del x16, x17
-    _Ib5_2 = I_22*x15 + x18 + x19
-    del x18, x19
-    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x14
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _adI5_0 = -W0_1*_Ib5_2 + W0_2*_Ib5_1 + (0.5)*_2nab4_2*_Ib0_1 - _Ib0_2*x4
     del _2nab4_2
-    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x13
+    _adI5_1 = W0_0*_Ib5_2 + _Ib0_2*x3
     del _Ib5_2
-    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x13
+    _adI5_2 = -W0_0*_Ib5_1 - _Ib0_1*x3
     del _Ib5_1
     _br7_0 = 0.0
     _2nab8_0 = -Iinv_00*_adI5_0 - Iinv_01*_adI5_1 - Iinv_02*_adI5_2 + _br7_0
     del _br7_0
+    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
+    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
     _adI11_0 = -W3_1*_Ib11_2 + W3_2*_Ib11_1 + _Ib1_1*_nab10_2 - _Ib1_2*_nab10_1
     _adI11_1 = W3_0*_Ib11_2 + _Ib1_2*_nab10_0
     del _Ib1_2
@@ -2733,10 +2498,8 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br13_0 = 0.0
     _2nab14_0 = -Iinv_00*_adI11_0 - Iinv_01*_adI11_1 - Iinv_02*_adI11_2 + _br13_0
     del _br13_0
-    _Ib15_1 = -I_11*_br3_1 - x25 - x26
-    del x25, x26
-    _Ib15_2 = -I_22*_br3_2 - x27 - x28
-    del x27, x28
+    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
     _adI15_0 = -W0_1*_Ib15_2 + W0_2*_Ib15_1 - _Ib0_1*_br3_2 + _Ib0_2*_br3_1
     _adI15_1 = W0_0*_Ib15_2 - _Ib0_2*_br3_0
     del _Ib15_2
@@ -2745,31 +2508,32 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br17_0 = 0.0
     _2nab18_0 = -Iinv_00*_adI15_0 - Iinv_01*_adI15_1 - Iinv_02*_adI15_2 + _br17_0
     del _br17_0
-    _Ib23_1 = I_11*x39 + x41 + x42
-    del x41, x42
-    _Ib23_2 = I_22*x40 + x43 + x44
-    del x43, x44
-    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x39
+    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _adI23_0 = -W1_1*_Ib23_2 + W1_2*_Ib23_1 + (0.5)*_2nab22_2*_Ib24_1 - _Ib24_2*x10
     del _2nab22_2
-    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x38
+    _adI23_1 = W1_0*_Ib23_2 + _Ib24_2*x9
     del _Ib23_2
-    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x38
+    _adI23_2 = -W1_0*_Ib23_1 - _Ib24_1*x9
     del _Ib23_1
     _br26_0 = 0.0
     _2nab27_0 = -Iinv_00*_adI23_0 - Iinv_01*_adI23_1 - Iinv_02*_adI23_2 + _br26_0
     del _br26_0
-    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x55
-    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x54
+    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _adI31_0 = -W2_1*_Ib31_2 + W2_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib19_1 - _Ib19_2*x16
+    _adI31_1 = W2_0*_Ib31_2 + _Ib19_2*x15
     del _Ib19_2
-    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x54
+    _adI31_2 = -W2_0*_Ib31_1 - _Ib19_1*x15
     del _Ib19_1
     _br33_0 = 0.0
     _2nab34_0 = -Iinv_00*_adI31_0 - Iinv_01*_adI31_1 - Iinv_02*_adI31_2 + _br33_0
     del _br33_0
-    _Ib36_1 = I_11*_br35_1 + x61 + x62
-    del x61, x62
-    _Ib36_2 = I_22*_br35_2 + x63 + x64
-    del x63, x64
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    _br35_0 = 0.0
+    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
+    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
     _adI36_0 = -W0_1*_Ib36_2 + W0_2*_Ib36_1 + _Ib0_1*_br35_2 - _Ib0_2*_br35_1
     _adI36_1 = W0_0*_Ib36_2 + _Ib0_2*_br35_0
     del _Ib36_2
@@ -2778,11 +2542,11 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br38_0 = 0.0
     _2nab39_0 = -Iinv_00*_adI36_0 - Iinv_01*_adI36_1 - Iinv_02*_adI36_2 + _br38_0
     del _br38_0
-    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x55
+    _adI40_0 = -W0_1*_Ib31_2 + W0_2*_Ib31_1 + (0.5)*_2nab30_2*_Ib0_1 - _Ib0_2*x16
     del _2nab30_2
-    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x54
+    _adI40_1 = W0_0*_Ib31_2 + _Ib0_2*x15
     del _Ib31_2
-    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x54
+    _adI40_2 = -W0_0*_Ib31_1 - _Ib0_1*x15
     del _Ib31_1
     _br41_0 = 0.0
     _2nab42_0 = -Iinv_00*_adI40_0 - Iinv_01*_adI40_1 - Iinv_02*_adI40_2 + _br41_0
@@ -2795,10 +2559,8 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br44_0 = 0.0
     _2nab45_0 = -Iinv_00*_adI43_0 - Iinv_01*_adI43_1 - Iinv_02*_adI43_2 + _br44_0
     del _br44_0
-    _Ib46_1 = -I_11*_br29_1 - x65 - x66
-    del x65, x66
-    _Ib46_2 = -I_22*_br29_2 - x67 - x68
-    del x67, x68
+    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
+    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
     _adI46_0 = -W0_1*_Ib46_2 + W0_2*_Ib46_1 - _Ib0_1*_br29_2 + _Ib0_2*_br29_1
     _adI46_1 = W0_0*_Ib46_2 - _Ib0_2*_br29_0
     del _Ib46_2
@@ -2807,12 +2569,10 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br48_0 = 0.0
     _2nab49_0 = -Iinv_00*_adI46_0 - Iinv_01*_adI46_1 - Iinv_02*_adI46_2 + _br48_0
     del _br48_0
-    _top_0 = -W1_0*x69 + W3_0*x70 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x70*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
+    _top_0 = -W1_0*x18 + W3_0*x19 - 0.5*_2nab14_0 - 0.5*_2nab18_0 - 0.5*_2nab27_0 + (0.5)*_2nab34_0 + (0.5)*_2nab39_0 + (0.5)*_2nab8_0 - x19*((0.5)*_2nab42_0 - 0.5*_2nab45_0 - 0.5*_2nab49_0)
     del _2nab8_0, _2nab14_0, _2nab18_0, _2nab27_0, _2nab34_0, _2nab39_0, _2nab42_0, _2nab45_0, _2nab49_0
-    _Ib53_1 = I_11*W4_1 + x71 + x72
-    del x71, x72
-    _Ib53_2 = I_22*W4_2 + x73 + x74
-    del x73, x74
+    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
     _adI53_0 = -W0_1*_Ib53_2 + W0_2*_Ib53_1 - W4_1*_Ib0_2 + W4_2*_Ib0_1
     _adI53_1 = W0_0*_Ib53_2 + W4_0*_Ib0_2
     del _Ib0_2, _Ib53_2
@@ -2821,10 +2581,10 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     _br55_0 = 0.0
     _2nab56_0 = -Iinv_00*_adI53_0 - Iinv_01*_adI53_1 - Iinv_02*_adI53_2 + _br55_0
     del _br55_0
-    x223 = -0.5*_2nab56_0 + _top_0
+    x120 = -0.5*_2nab56_0 + _top_0
     del _top_0, _2nab56_0
-    _br7_1 = -W0_0*x15 + (0.5)*W0_2*_2nab4_0
-    del _2nab4_0, x15
+    _br7_1 = -W0_0*x5 + (0.5)*W0_2*_2nab4_0
+    del _2nab4_0, x5
     _2nab8_1 = -Iinv_01*_adI5_0 - Iinv_11*_adI5_1 - Iinv_12*_adI5_2 + _br7_1
     del _br7_1
     _br13_1 = -W3_0*_nab10_2 + W3_2*_nab10_0
@@ -2834,19 +2594,19 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     del _br3_2
     _2nab18_1 = -Iinv_01*_adI15_0 - Iinv_11*_adI15_1 - Iinv_12*_adI15_2 + _br17_1
     del _br17_1
-    _br26_1 = -W1_0*x40 + (0.5)*W1_2*_2nab22_0
-    del _2nab22_0, x40
+    _br26_1 = -W1_0*x11 + (0.5)*W1_2*_2nab22_0
+    del _2nab22_0, x11
     _2nab27_1 = -Iinv_01*_adI23_0 - Iinv_11*_adI23_1 - Iinv_12*_adI23_2 + _br26_1
     del _br26_1
-    _br33_1 = -W2_0*x56 + (0.5)*W2_2*_2nab30_0
+    _br33_1 = -W2_0*x17 + (0.5)*W2_2*_2nab30_0
     _2nab34_1 = -Iinv_01*_adI31_0 - Iinv_11*_adI31_1 - Iinv_12*_adI31_2 + _br33_1
     del _br33_1
     _br38_1 = W0_0*_br35_2 - W0_2*_br35_0
     del _br35_2
     _2nab39_1 = -Iinv_01*_adI36_0 - Iinv_11*_adI36_1 - Iinv_12*_adI36_2 + _br38_1
     del _br38_1
-    _br41_1 = -W0_0*x56 + (0.5)*W0_2*_2nab30_0
-    del _2nab30_0, x56
+    _br41_1 = -W0_0*x17 + (0.5)*W0_2*_2nab30_0
+    del _2nab30_0, x17
     _2nab42_1 = -Iinv_01*_adI40_0 - Iinv_11*_adI40_1 - Iinv_12*_adI40_2 + _br41_1
     del _br41_1
     _br44_1 = -W1_0*_nab10_2 + W1_2*_nab10_0
@@ -2857,15 +2617,15 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     del _br29_2
     _2nab49_1 = -Iinv_01*_adI46_0 - Iinv_11*_adI46_1 - Iinv_12*_adI46_2 + _br48_1
     del _br48_1
-    _top_1 = -W1_1*x69 + W3_1*x70 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x70*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
+    _top_1 = -W1_1*x18 + W3_1*x19 - 0.5*_2nab14_1 - 0.5*_2nab18_1 - 0.5*_2nab27_1 + (0.5)*_2nab34_1 + (0.5)*_2nab39_1 + (0.5)*_2nab8_1 - x19*((0.5)*_2nab42_1 - 0.5*_2nab45_1 - 0.5*_2nab49_1)
     del _2nab8_1, _2nab14_1, _2nab18_1, _2nab27_1, _2nab34_1, _2nab39_1, _2nab42_1, _2nab45_1, _2nab49_1
     _br55_1 = -W0_0*W4_2 + W0_2*W4_0
     _2nab56_1 = -Iinv_01*_adI53_0 - Iinv_11*_adI53_1 - Iinv_12*_adI53_2 + _br55_1
     del _br55_1
-    x224 = -0.5*_2nab56_1 + _top_1
+    x121 = -0.5*_2nab56_1 + _top_1
     del _top_1, _2nab56_1
-    _br7_2 = W0_0*x14 - W0_1*x13
-    del x13, x14
+    _br7_2 = W0_0*x4 - W0_1*x3
+    del x3, x4
     _2nab8_2 = -Iinv_02*_adI5_0 - Iinv_12*_adI5_1 - Iinv_22*_adI5_2 + _br7_2
     del _adI5_0, _adI5_1, _adI5_2, _br7_2
     _br13_2 = W3_0*_nab10_1 - W3_1*_nab10_0
@@ -2875,19 +2635,19 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     del _br3_0, _br3_1
     _2nab18_2 = -Iinv_02*_adI15_0 - Iinv_12*_adI15_1 - Iinv_22*_adI15_2 + _br17_2
     del _adI15_0, _adI15_1, _adI15_2, _br17_2
-    _br26_2 = W1_0*x39 - W1_1*x38
-    del x38, x39
+    _br26_2 = W1_0*x10 - W1_1*x9
+    del x9, x10
     _2nab27_2 = -Iinv_02*_adI23_0 - Iinv_12*_adI23_1 - Iinv_22*_adI23_2 + _br26_2
     del _adI23_0, _adI23_1, _adI23_2, _br26_2
-    _br33_2 = W2_0*x55 - W2_1*x54
+    _br33_2 = W2_0*x16 - W2_1*x15
     _2nab34_2 = -Iinv_02*_adI31_0 - Iinv_12*_adI31_1 - Iinv_22*_adI31_2 + _br33_2
     del _adI31_0, _adI31_1, _adI31_2, _br33_2
     _br38_2 = -W0_0*_br35_1 + W0_1*_br35_0
-    del _br35_0, _br35_1
+    del _br35_1, _br35_0
     _2nab39_2 = -Iinv_02*_adI36_0 - Iinv_12*_adI36_1 - Iinv_22*_adI36_2 + _br38_2
     del _adI36_0, _adI36_1, _adI36_2, _br38_2
-    _br41_2 = W0_0*x55 - W0_1*x54
-    del x54, x55
+    _br41_2 = W0_0*x16 - W0_1*x15
+    del x15, x16
     _2nab42_2 = -Iinv_02*_adI40_0 - Iinv_12*_adI40_1 - Iinv_22*_adI40_2 + _br41_2
     del _adI40_0, _adI40_1, _adI40_2, _br41_2
     _br44_2 = W1_0*_nab10_1 - W1_1*_nab10_0
@@ -2898,32 +2658,32 @@ def _stage_core(y, I, Iinv, eps1, eps2):
     del _br29_0, _br29_1
     _2nab49_2 = -Iinv_02*_adI46_0 - Iinv_12*_adI46_1 - Iinv_22*_adI46_2 + _br48_2
     del _adI46_0, _adI46_1, _adI46_2, _br48_2
-    _top_2 = -W1_2*x69 + W3_2*x70 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x70*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
-    del x69, x70, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
+    _top_2 = -W1_2*x18 + W3_2*x19 - 0.5*_2nab14_2 - 0.5*_2nab18_2 - 0.5*_2nab27_2 + (0.5)*_2nab34_2 + (0.5)*_2nab39_2 + (0.5)*_2nab8_2 - x19*((0.5)*_2nab42_2 - 0.5*_2nab45_2 - 0.5*_2nab49_2)
+    del x18, x19, _2nab8_2, _2nab14_2, _2nab18_2, _2nab27_2, _2nab34_2, _2nab39_2, _2nab42_2, _2nab45_2, _2nab49_2
     _br55_2 = W0_0*W4_1 - W0_1*W4_0
     _2nab56_2 = -Iinv_02*_adI53_0 - Iinv_12*_adI53_1 - Iinv_22*_adI53_2 + _br55_2
     del _adI53_0, _adI53_1, _adI53_2, _br55_2
-    x225 = -0.5*_2nab56_2 + _top_2
+    x122 = -0.5*_2nab56_2 + _top_2
     del _top_2, _2nab56_2
     return (
         W0_0,
         W0_1,
         W0_2,
-        x211,
-        x212,
-        x213,
-        x214,
-        x215,
-        x216,
-        x217,
-        x218,
-        x219,
-        x220,
-        x221,
-        x222,
-        x223,
-        x224,
-        x225,
+        x108,
+        x109,
+        x110,
+        x111,
+        x112,
+        x113,
+        x114,
+        x115,
+        x116,
+        x117,
+        x118,
+        x119,
+        x120,
+        x121,
+        x122,
     )
 
 
@@ -2965,695 +2725,618 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     Iinv_22 = Iinv[2][2]
     eps1 = eps1
     eps2 = eps2
-    x0 = I_01*W0_0
-    x1 = I_12*W0_2
-    x2 = I_02*W0_0
-    x3 = I_12*W0_1
-    x4 = I_01*W3_0
-    x5 = I_12*W3_2
-    x6 = I_02*W3_0
-    x7 = I_12*W3_1
-    _Ib0_1 = I_11*W0_1 + x0 + x1
-    x8 = W3_0*_Ib0_1
-    x9 = W0_0*W3_2
     _br3_0 = 0.0
-    x10 = -_br3_0
-    _br3_1 = -W0_2*W3_0 + x9
-    x11 = -_br3_1
+    x0 = -_br3_0
+    _br3_1 = W0_0*W3_2 - W0_2*W3_0
+    x1 = -_br3_1
     _br3_2 = -W0_0*W3_1 + W0_1*W3_0
-    x12 = -_br3_2
-    _Ib0_2 = I_22*W0_2 + x2 + x3
-    _Ib1_1 = I_11*W3_1 + x4 + x5
-    _Ib1_2 = I_22*W3_2 + x6 + x7
+    x2 = -_br3_2
+    _Ib0_1 = I_01*W0_0 + I_11*W0_1 + I_12*W0_2
+    _Ib0_2 = I_02*W0_0 + I_12*W0_1 + I_22*W0_2
+    _Ib1_1 = I_01*W3_0 + I_11*W3_1 + I_12*W3_2
+    _Ib1_2 = I_02*W3_0 + I_12*W3_1 + I_22*W3_2
     _adI0_0 = -W0_1*_Ib1_2 + W0_2*_Ib1_1 - W3_1*_Ib0_2 + W3_2*_Ib0_1
     _adI0_1 = W0_0*_Ib1_2 + W3_0*_Ib0_2
-    _adI0_2 = -W0_0*_Ib1_1 - x8
-    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x10
-    x13 = (0.5)*_2nab4_0
+    _adI0_2 = -W0_0*_Ib1_1 - W3_0*_Ib0_1
+    _2nab4_0 = -Iinv_00*_adI0_0 - Iinv_01*_adI0_1 - Iinv_02*_adI0_2 - x0
+    x3 = (0.5)*_2nab4_0
     del _2nab4_0
-    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x11
-    del x11
-    x14 = (0.5)*_2nab4_1
+    _2nab4_1 = -Iinv_01*_adI0_0 - Iinv_11*_adI0_1 - Iinv_12*_adI0_2 - x1
+    del x1
+    x4 = (0.5)*_2nab4_1
     del _2nab4_1
-    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x12
-    del x12, _adI0_0, _adI0_1, _adI0_2
-    x15 = (0.5)*_2nab4_2
-    x16 = I_01*x13
-    x17 = I_12*x15
-    x18 = I_02*x13
-    x19 = I_12*x14
-    x20 = W0_0*_Ib0_2
-    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
-    _adI9_1 = x20
-    _adI9_2 = -W0_0*_Ib0_1
-    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
-    x21 = I_01*_nab10_0
-    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
-    x22 = I_12*_nab10_2
-    x23 = I_02*_nab10_0
-    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
-    del _adI9_0, _adI9_1, _adI9_2
-    x24 = I_12*_nab10_1
-    x25 = I_01*_br3_0
-    x26 = I_12*_br3_2
-    x27 = I_02*_br3_0
-    x28 = I_12*_br3_1
-    x29 = I_01*W2_0
-    x30 = I_12*W2_2
-    x31 = I_02*W2_0
-    x32 = I_12*W2_1
-    x33 = W2_0*_Ib0_2
-    x34 = W0_0*W2_1
+    _2nab4_2 = -Iinv_02*_adI0_0 - Iinv_12*_adI0_1 - Iinv_22*_adI0_2 - x2
+    del x2, _adI0_0, _adI0_1, _adI0_2
+    x5 = (0.5)*_2nab4_2
     _br21_0 = 0.0
-    x35 = -_br21_0
+    x6 = -_br21_0
     del _br21_0
     _br21_1 = W0_0*W2_2 - W0_2*W2_0
-    x36 = -_br21_1
+    x7 = -_br21_1
     del _br21_1
-    _br21_2 = W0_1*W2_0 - x34
-    x37 = -_br21_2
+    _br21_2 = -W0_0*W2_1 + W0_1*W2_0
+    x8 = -_br21_2
     del _br21_2
-    _Ib19_1 = I_11*W2_1 + x29 + x30
-    _Ib19_2 = I_22*W2_2 + x31 + x32
+    _Ib19_1 = I_01*W2_0 + I_11*W2_1 + I_12*W2_2
+    _Ib19_2 = I_02*W2_0 + I_12*W2_1 + I_22*W2_2
     _adI19_0 = -W0_1*_Ib19_2 + W0_2*_Ib19_1 - W2_1*_Ib0_2 + W2_2*_Ib0_1
-    _adI19_1 = W0_0*_Ib19_2 + x33
+    _adI19_1 = W0_0*_Ib19_2 + W2_0*_Ib0_2
     _adI19_2 = -W0_0*_Ib19_1 - W2_0*_Ib0_1
-    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x35
-    del x35
-    x38 = (0.5)*_2nab22_0
+    _2nab22_0 = -Iinv_00*_adI19_0 - Iinv_01*_adI19_1 - Iinv_02*_adI19_2 - x6
+    del x6
+    x9 = (0.5)*_2nab22_0
     del _2nab22_0
-    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x36
-    del x36
-    x39 = (0.5)*_2nab22_1
+    _2nab22_1 = -Iinv_01*_adI19_0 - Iinv_11*_adI19_1 - Iinv_12*_adI19_2 - x7
+    del x7
+    x10 = (0.5)*_2nab22_1
     del _2nab22_1
-    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x37
-    del x37, _adI19_0, _adI19_1, _adI19_2
-    x40 = (0.5)*_2nab22_2
-    x41 = I_01*x38
-    x42 = I_12*x40
-    x43 = I_02*x38
-    x44 = I_12*x39
-    x45 = I_01*W1_0
-    x46 = I_12*W1_2
-    x47 = I_02*W1_0
-    x48 = I_12*W1_1
-    x49 = W1_0*_Ib0_1
-    x50 = W0_0*W1_2
+    _2nab22_2 = -Iinv_02*_adI19_0 - Iinv_12*_adI19_1 - Iinv_22*_adI19_2 - x8
+    del x8, _adI19_0, _adI19_1, _adI19_2
+    x11 = (0.5)*_2nab22_2
     _br29_0 = 0.0
-    x51 = -_br29_0
-    _br29_1 = -W0_2*W1_0 + x50
-    x52 = -_br29_1
+    x12 = -_br29_0
+    _br29_1 = W0_0*W1_2 - W0_2*W1_0
+    x13 = -_br29_1
     _br29_2 = -W0_0*W1_1 + W0_1*W1_0
-    x53 = -_br29_2
-    _Ib24_1 = I_11*W1_1 + x45 + x46
-    _Ib24_2 = I_22*W1_2 + x47 + x48
+    x14 = -_br29_2
+    _Ib24_1 = I_01*W1_0 + I_11*W1_1 + I_12*W1_2
+    _Ib24_2 = I_02*W1_0 + I_12*W1_1 + I_22*W1_2
     _adI28_0 = -W0_1*_Ib24_2 + W0_2*_Ib24_1 - W1_1*_Ib0_2 + W1_2*_Ib0_1
     _adI28_1 = W0_0*_Ib24_2 + W1_0*_Ib0_2
-    _adI28_2 = -W0_0*_Ib24_1 - x49
-    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x51
-    x54 = (0.5)*_2nab30_0
+    _adI28_2 = -W0_0*_Ib24_1 - W1_0*_Ib0_1
+    _2nab30_0 = -Iinv_00*_adI28_0 - Iinv_01*_adI28_1 - Iinv_02*_adI28_2 - x12
+    x15 = (0.5)*_2nab30_0
     del _2nab30_0
-    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x52
-    del x52
-    x55 = (0.5)*_2nab30_1
+    _2nab30_1 = -Iinv_01*_adI28_0 - Iinv_11*_adI28_1 - Iinv_12*_adI28_2 - x13
+    del x13
+    x16 = (0.5)*_2nab30_1
     del _2nab30_1
-    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x53
-    del x53, _adI28_0, _adI28_1, _adI28_2
-    x56 = (0.5)*_2nab30_2
-    x57 = I_01*x54
-    x58 = I_12*x56
-    x59 = I_02*x54
-    x60 = I_12*x55
-    _br35_0 = 0.0
-    x61 = I_01*_br35_0
-    _br35_2 = W1_0*W2_1 - W1_1*W2_0
-    x62 = I_12*_br35_2
-    x63 = I_02*_br35_0
-    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
-    x64 = I_12*_br35_1
-    x65 = I_01*_br29_0
-    x66 = I_12*_br29_2
-    x67 = I_02*_br29_0
-    x68 = I_12*_br29_1
-    x69 = (eps1*eps1)
-    x70 = (eps2*eps2)
-    x71 = I_01*W4_0
-    x72 = I_12*W4_2
-    x73 = I_02*W4_0
-    x74 = I_12*W4_1
-    x75 = I_01*W3_2
-    x76 = I_11*W3_2
-    x77 = I_02*W0_1
-    x78 = I_01*W0_2 - x77
-    del x77
-    x79 = I_11*W0_2 - _Ib0_2 - x3
-    x80 = I_22*W0_1
-    x81 = _Ib0_1 + x1 - x80
-    del x1
-    x82 = I_12*W3_0
-    x83 = I_22*W3_0
-    x84 = _Ib0_2 + x2
-    del x2
-    x85 = I_12*W0_0
-    x86 = I_22*W0_0
-    x87 = -x82
-    x88 = -_Ib0_1 - x0
-    del x0
-    x89 = -I_11*W0_0
-    x90 = -x85
-    x91 = -W3_0
-    x92 = -W0_2
-    x93 = -W0_0
-    _d__br3_1__W0_2 = x91
-    x94 = -_d__br3_1__W0_2
-    _d__br3_1__W3_0 = x92
-    x95 = -_d__br3_1__W3_0
+    _2nab30_2 = -Iinv_02*_adI28_0 - Iinv_12*_adI28_1 - Iinv_22*_adI28_2 - x14
+    del x14, _adI28_0, _adI28_1, _adI28_2
+    x17 = (0.5)*_2nab30_2
+    x18 = (eps1*eps1)
+    x19 = (eps2*eps2)
+    x20 = -W0_2
+    x21 = -W0_0
+    _d__br3_1__W0_0 = W3_2
+    x22 = -_d__br3_1__W0_0
+    _d__br3_1__W0_2 = -W3_0
+    x23 = -_d__br3_1__W0_2
+    _d__br3_1__W3_0 = x20
+    x24 = -_d__br3_1__W3_0
+    _d__br3_1__W3_2 = W0_0
+    x25 = -_d__br3_1__W3_2
     _d__br3_2__W0_0 = -W3_1
-    x96 = -_d__br3_2__W0_0
-    x97 = -W0_1
-    _d__br3_2__W3_1 = x93
-    x98 = -_d__br3_2__W3_1
-    _d__adI0_0__W0_0 = -I_02*W3_1 + x75
-    del x75
-    _d__adI0_1__W0_0 = _Ib1_2 + x6
-    del x6
-    _d__adI0_2__W0_0 = -_Ib1_1 - x4
-    del x4
+    x26 = -_d__br3_2__W0_0
+    _d__br3_2__W0_1 = W3_0
+    x27 = -_d__br3_2__W0_1
+    _d__br3_2__W3_0 = W0_1
+    x28 = -_d__br3_2__W3_0
+    _d__br3_2__W3_1 = x21
+    x29 = -_d__br3_2__W3_1
+    _d__Ib0_1__W0_0 = I_01
+    _d__Ib0_2__W0_0 = I_02
+    _d__adI0_0__W0_0 = -W3_1*_d__Ib0_2__W0_0 + W3_2*_d__Ib0_1__W0_0
+    _d__adI0_1__W0_0 = W3_0*_d__Ib0_2__W0_0 + _Ib1_2
+    _d__adI0_2__W0_0 = -W3_0*_d__Ib0_1__W0_0 - _Ib1_1
     _d__2nab4_0__W0_0 = -Iinv_00*_d__adI0_0__W0_0 - Iinv_01*_d__adI0_1__W0_0 - Iinv_02*_d__adI0_2__W0_0
-    x99 = (0.5)*_d__2nab4_0__W0_0
-    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 + W3_2
-    x100 = (0.5)*_d__2nab4_1__W0_0
-    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x96
+    x30 = (0.5)*_d__2nab4_0__W0_0
+    _d__2nab4_1__W0_0 = -Iinv_01*_d__adI0_0__W0_0 - Iinv_11*_d__adI0_1__W0_0 - Iinv_12*_d__adI0_2__W0_0 - x22
+    x31 = (0.5)*_d__2nab4_1__W0_0
+    del _d__2nab4_1__W0_0
+    _d__2nab4_2__W0_0 = -Iinv_02*_d__adI0_0__W0_0 - Iinv_12*_d__adI0_1__W0_0 - Iinv_22*_d__adI0_2__W0_0 - x26
     del _d__adI0_0__W0_0, _d__adI0_1__W0_0, _d__adI0_2__W0_0
-    x101 = (0.5)*_d__2nab4_2__W0_0
-    del _d__2nab4_2__W0_0
-    _d__adI0_0__W0_1 = -_Ib1_2 - x7 + x76
-    del x7
-    _d__adI0_1__W0_1 = x82
-    del x82
-    _d__adI0_2__W0_1 = -I_11*W3_0
+    x32 = (0.5)*_d__2nab4_2__W0_0
+    _d__Ib0_1__W0_1 = I_11
+    _d__Ib0_2__W0_1 = I_12
+    _d__adI0_0__W0_1 = -W3_1*_d__Ib0_2__W0_1 + W3_2*_d__Ib0_1__W0_1 - _Ib1_2
+    _d__adI0_1__W0_1 = W3_0*_d__Ib0_2__W0_1
+    _d__adI0_2__W0_1 = -W3_0*_d__Ib0_1__W0_1
     _d__2nab4_0__W0_1 = -Iinv_00*_d__adI0_0__W0_1 - Iinv_01*_d__adI0_1__W0_1 - Iinv_02*_d__adI0_2__W0_1
-    x102 = (0.5)*_d__2nab4_0__W0_1
+    x33 = (0.5)*_d__2nab4_0__W0_1
     _d__2nab4_1__W0_1 = -Iinv_01*_d__adI0_0__W0_1 - Iinv_11*_d__adI0_1__W0_1 - Iinv_12*_d__adI0_2__W0_1
-    x103 = (0.5)*_d__2nab4_1__W0_1
-    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x91
-    del x91, _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
-    x104 = (0.5)*_d__2nab4_2__W0_1
-    _d__adI0_0__W0_2 = -I_22*W3_1 + _Ib1_1 + x5
-    _d__adI0_1__W0_2 = x83
-    _d__adI0_2__W0_2 = x87
+    x34 = (0.5)*_d__2nab4_1__W0_1
+    _d__2nab4_2__W0_1 = -Iinv_02*_d__adI0_0__W0_1 - Iinv_12*_d__adI0_1__W0_1 - Iinv_22*_d__adI0_2__W0_1 - x27
+    del _d__adI0_0__W0_1, _d__adI0_1__W0_1, _d__adI0_2__W0_1
+    x35 = (0.5)*_d__2nab4_2__W0_1
+    _d__Ib0_1__W0_2 = I_12
+    _d__Ib0_2__W0_2 = I_22
+    _d__adI0_0__W0_2 = -W3_1*_d__Ib0_2__W0_2 + W3_2*_d__Ib0_1__W0_2 + _Ib1_1
+    _d__adI0_1__W0_2 = W3_0*_d__Ib0_2__W0_2
+    _d__adI0_2__W0_2 = -W3_0*_d__Ib0_1__W0_2
     _d__2nab4_0__W0_2 = -Iinv_00*_d__adI0_0__W0_2 - Iinv_01*_d__adI0_1__W0_2 - Iinv_02*_d__adI0_2__W0_2
-    x105 = (0.5)*_d__2nab4_0__W0_2
+    x36 = (0.5)*_d__2nab4_0__W0_2
     del _d__2nab4_0__W0_2
-    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x94
-    x106 = (0.5)*_d__2nab4_1__W0_2
+    _d__2nab4_1__W0_2 = -Iinv_01*_d__adI0_0__W0_2 - Iinv_11*_d__adI0_1__W0_2 - Iinv_12*_d__adI0_2__W0_2 - x23
+    x37 = (0.5)*_d__2nab4_1__W0_2
     del _d__2nab4_1__W0_2
     _d__2nab4_2__W0_2 = -Iinv_02*_d__adI0_0__W0_2 - Iinv_12*_d__adI0_1__W0_2 - Iinv_22*_d__adI0_2__W0_2
     del _d__adI0_0__W0_2, _d__adI0_1__W0_2, _d__adI0_2__W0_2
-    x107 = (0.5)*_d__2nab4_2__W0_2
+    x38 = (0.5)*_d__2nab4_2__W0_2
     del _d__2nab4_2__W0_2
-    _d__adI0_0__W3_0 = x78
-    _d__adI0_1__W3_0 = x84
-    _d__adI0_2__W3_0 = x88
+    _d__Ib1_1__W3_0 = I_01
+    _d__Ib1_2__W3_0 = I_02
+    _d__adI0_0__W3_0 = -W0_1*_d__Ib1_2__W3_0 + W0_2*_d__Ib1_1__W3_0
+    _d__adI0_1__W3_0 = W0_0*_d__Ib1_2__W3_0 + _Ib0_2
+    _d__adI0_2__W3_0 = -W0_0*_d__Ib1_1__W3_0 - _Ib0_1
     _d__2nab4_0__W3_0 = -Iinv_00*_d__adI0_0__W3_0 - Iinv_01*_d__adI0_1__W3_0 - Iinv_02*_d__adI0_2__W3_0
-    x108 = (0.5)*_d__2nab4_0__W3_0
-    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x95
-    x109 = (0.5)*_d__2nab4_1__W3_0
+    x39 = (0.5)*_d__2nab4_0__W3_0
+    _d__2nab4_1__W3_0 = -Iinv_01*_d__adI0_0__W3_0 - Iinv_11*_d__adI0_1__W3_0 - Iinv_12*_d__adI0_2__W3_0 - x24
+    x40 = (0.5)*_d__2nab4_1__W3_0
     del _d__2nab4_1__W3_0
-    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x97
+    _d__2nab4_2__W3_0 = -Iinv_02*_d__adI0_0__W3_0 - Iinv_12*_d__adI0_1__W3_0 - Iinv_22*_d__adI0_2__W3_0 - x28
     del _d__adI0_0__W3_0, _d__adI0_1__W3_0, _d__adI0_2__W3_0
-    x110 = (0.5)*_d__2nab4_2__W3_0
-    _d__adI0_0__W3_1 = x79
-    _d__adI0_1__W3_1 = x85
-    _d__adI0_2__W3_1 = x89
+    x41 = (0.5)*_d__2nab4_2__W3_0
+    _d__Ib1_1__W3_1 = I_11
+    _d__Ib1_2__W3_1 = I_12
+    _d__adI0_0__W3_1 = -W0_1*_d__Ib1_2__W3_1 + W0_2*_d__Ib1_1__W3_1 - _Ib0_2
+    _d__adI0_1__W3_1 = W0_0*_d__Ib1_2__W3_1
+    _d__adI0_2__W3_1 = -W0_0*_d__Ib1_1__W3_1
     _d__2nab4_0__W3_1 = -Iinv_00*_d__adI0_0__W3_1 - Iinv_01*_d__adI0_1__W3_1 - Iinv_02*_d__adI0_2__W3_1
-    x111 = (0.5)*_d__2nab4_0__W3_1
+    x42 = (0.5)*_d__2nab4_0__W3_1
     _d__2nab4_1__W3_1 = -Iinv_01*_d__adI0_0__W3_1 - Iinv_11*_d__adI0_1__W3_1 - Iinv_12*_d__adI0_2__W3_1
-    x112 = (0.5)*_d__2nab4_1__W3_1
+    x43 = (0.5)*_d__2nab4_1__W3_1
     del _d__2nab4_1__W3_1
-    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x98
+    _d__2nab4_2__W3_1 = -Iinv_02*_d__adI0_0__W3_1 - Iinv_12*_d__adI0_1__W3_1 - Iinv_22*_d__adI0_2__W3_1 - x29
     del _d__adI0_0__W3_1, _d__adI0_1__W3_1, _d__adI0_2__W3_1
-    x113 = (0.5)*_d__2nab4_2__W3_1
-    _d__adI0_0__W3_2 = x81
-    _d__adI0_1__W3_2 = x86
-    _d__adI0_2__W3_2 = x90
+    x44 = (0.5)*_d__2nab4_2__W3_1
+    _d__Ib1_1__W3_2 = I_12
+    _d__Ib1_2__W3_2 = I_22
+    _d__adI0_0__W3_2 = -W0_1*_d__Ib1_2__W3_2 + W0_2*_d__Ib1_1__W3_2 + _Ib0_1
+    _d__adI0_1__W3_2 = W0_0*_d__Ib1_2__W3_2
+    _d__adI0_2__W3_2 = -W0_0*_d__Ib1_1__W3_2
     _d__2nab4_0__W3_2 = -Iinv_00*_d__adI0_0__W3_2 - Iinv_01*_d__adI0_1__W3_2 - Iinv_02*_d__adI0_2__W3_2
-    x114 = (0.5)*_d__2nab4_0__W3_2
-    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x93
-    x115 = (0.5)*_d__2nab4_1__W3_2
+    x45 = (0.5)*_d__2nab4_0__W3_2
+    _d__2nab4_1__W3_2 = -Iinv_01*_d__adI0_0__W3_2 - Iinv_11*_d__adI0_1__W3_2 - Iinv_12*_d__adI0_2__W3_2 - x25
+    x46 = (0.5)*_d__2nab4_1__W3_2
+    del _d__2nab4_1__W3_2
     _d__2nab4_2__W3_2 = -Iinv_02*_d__adI0_0__W3_2 - Iinv_12*_d__adI0_1__W3_2 - Iinv_22*_d__adI0_2__W3_2
     del _d__adI0_0__W3_2, _d__adI0_1__W3_2, _d__adI0_2__W3_2
-    x116 = (0.5)*_d__2nab4_2__W3_2
-    x117 = I_12*x13
-    x118 = I_01*_nab10_2 - I_02*_nab10_1
-    _Ib11_2 = I_22*_nab10_2 + x23 + x24
-    x119 = I_11*_nab10_2 - _Ib11_2 - x24
-    del x24
-    _Ib11_1 = I_11*_nab10_1 + x21 + x22
-    x120 = -I_22*_nab10_1 + _Ib11_1 + x22
-    del x22
-    x121 = _Ib11_2 + x23
-    del x23, _Ib11_2
-    x122 = I_12*_nab10_0
-    x123 = I_22*_nab10_0
-    x124 = -_Ib11_1 - x21
-    del x21, _Ib11_1
-    x125 = -I_11*_nab10_0
-    x126 = -x122
-    x127 = -_nab10_2
-    del _nab10_2
-    x128 = -_nab10_0
-    del _nab10_0
-    x129 = -_nab10_1
-    del _nab10_1
-    x131 = W0_1*_Ib0_1
-    x132 = I_12*_br3_0
-    x133 = -W0_0*W0_1
-    x134 = (W0_0*W0_0)
-    x135 = I_02*W2_1
-    x136 = I_22*W2_1
-    x137 = I_12*W2_0
-    x138 = I_11*W2_0
-    x139 = -W2_0
-    x140 = -W2_2
-    _d__br21_1__W0_2 = x139
-    x141 = -_d__br21_1__W0_2
+    x47 = (0.5)*_d__2nab4_2__W3_2
+    _adI9_0 = -W0_1*_Ib0_2 + W0_2*_Ib0_1
+    _adI9_1 = W0_0*_Ib0_2
+    _adI9_2 = -W0_0*_Ib0_1
+    _nab10_2 = -Iinv_02*_adI9_0 - Iinv_12*_adI9_1 - Iinv_22*_adI9_2
+    x48 = -_nab10_2
+    _nab10_0 = -Iinv_00*_adI9_0 - Iinv_01*_adI9_1 - Iinv_02*_adI9_2
+    x49 = -_nab10_0
+    x50 = -W2_0
+    _d__br21_1__W0_0 = W2_2
+    x51 = -_d__br21_1__W0_0
+    del _d__br21_1__W0_0
+    _d__br21_1__W0_2 = x50
+    x52 = -_d__br21_1__W0_2
     del _d__br21_1__W0_2
-    _d__br21_1__W2_0 = x92
-    x142 = -_d__br21_1__W2_0
+    _d__br21_1__W2_0 = x20
+    x53 = -_d__br21_1__W2_0
     del _d__br21_1__W2_0
+    _d__br21_1__W2_2 = W0_0
+    x54 = -_d__br21_1__W2_2
+    del _d__br21_1__W2_2
     _d__br21_2__W0_0 = -W2_1
-    x143 = -_d__br21_2__W0_0
+    x55 = -_d__br21_2__W0_0
     del _d__br21_2__W0_0
-    _d__br21_2__W2_1 = x93
-    x144 = -_d__br21_2__W2_1
+    _d__br21_2__W0_1 = W2_0
+    x56 = -_d__br21_2__W0_1
+    del _d__br21_2__W0_1
+    _d__br21_2__W2_0 = W0_1
+    x57 = -_d__br21_2__W2_0
+    del _d__br21_2__W2_0
+    _d__br21_2__W2_1 = x21
+    x58 = -_d__br21_2__W2_1
     del _d__br21_2__W2_1
-    _d__adI19_0__W0_0 = I_01*W2_2 - x135
-    del x135
-    _d__adI19_1__W0_0 = _Ib19_2 + x31
-    del x31
-    _d__adI19_2__W0_0 = -_Ib19_1 - x29
-    del x29
+    _d__adI19_0__W0_0 = -W2_1*_d__Ib0_2__W0_0 + W2_2*_d__Ib0_1__W0_0
+    _d__adI19_1__W0_0 = W2_0*_d__Ib0_2__W0_0 + _Ib19_2
+    _d__adI19_2__W0_0 = -W2_0*_d__Ib0_1__W0_0 - _Ib19_1
     _d__2nab22_0__W0_0 = -Iinv_00*_d__adI19_0__W0_0 - Iinv_01*_d__adI19_1__W0_0 - Iinv_02*_d__adI19_2__W0_0
-    x145 = (0.5)*_d__2nab22_0__W0_0
-    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x140
-    x146 = (0.5)*_d__2nab22_1__W0_0
-    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x143
+    x59 = (0.5)*_d__2nab22_0__W0_0
+    _d__2nab22_1__W0_0 = -Iinv_01*_d__adI19_0__W0_0 - Iinv_11*_d__adI19_1__W0_0 - Iinv_12*_d__adI19_2__W0_0 - x51
+    x60 = (0.5)*_d__2nab22_1__W0_0
+    del _d__2nab22_1__W0_0
+    _d__2nab22_2__W0_0 = -Iinv_02*_d__adI19_0__W0_0 - Iinv_12*_d__adI19_1__W0_0 - Iinv_22*_d__adI19_2__W0_0 - x55
     del _d__adI19_0__W0_0, _d__adI19_1__W0_0, _d__adI19_2__W0_0
-    x147 = (0.5)*_d__2nab22_2__W0_0
-    _d__adI19_0__W0_1 = I_11*W2_2 - _Ib19_2 - x32
-    _d__adI19_1__W0_1 = x137
-    _d__adI19_2__W0_1 = -x138
+    x61 = (0.5)*_d__2nab22_2__W0_0
+    _d__adI19_0__W0_1 = -W2_1*_d__Ib0_2__W0_1 + W2_2*_d__Ib0_1__W0_1 - _Ib19_2
+    _d__adI19_1__W0_1 = W2_0*_d__Ib0_2__W0_1
+    _d__adI19_2__W0_1 = -W2_0*_d__Ib0_1__W0_1
     _d__2nab22_0__W0_1 = -Iinv_00*_d__adI19_0__W0_1 - Iinv_01*_d__adI19_1__W0_1 - Iinv_02*_d__adI19_2__W0_1
-    x148 = (0.5)*_d__2nab22_0__W0_1
+    x62 = (0.5)*_d__2nab22_0__W0_1
     _d__2nab22_1__W0_1 = -Iinv_01*_d__adI19_0__W0_1 - Iinv_11*_d__adI19_1__W0_1 - Iinv_12*_d__adI19_2__W0_1
-    x149 = (0.5)*_d__2nab22_1__W0_1
+    x63 = (0.5)*_d__2nab22_1__W0_1
     del _d__2nab22_1__W0_1
-    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x139
+    _d__2nab22_2__W0_1 = -Iinv_02*_d__adI19_0__W0_1 - Iinv_12*_d__adI19_1__W0_1 - Iinv_22*_d__adI19_2__W0_1 - x56
     del _d__adI19_0__W0_1, _d__adI19_1__W0_1, _d__adI19_2__W0_1
-    x150 = (0.5)*_d__2nab22_2__W0_1
-    _d__adI19_0__W0_2 = _Ib19_1 - x136 + x30
-    del x30
-    _d__adI19_1__W0_2 = I_22*W2_0
-    _d__adI19_2__W0_2 = -x137
+    x64 = (0.5)*_d__2nab22_2__W0_1
+    _d__adI19_0__W0_2 = -W2_1*_d__Ib0_2__W0_2 + W2_2*_d__Ib0_1__W0_2 + _Ib19_1
+    _d__adI19_1__W0_2 = W2_0*_d__Ib0_2__W0_2
+    _d__adI19_2__W0_2 = -W2_0*_d__Ib0_1__W0_2
     _d__2nab22_0__W0_2 = -Iinv_00*_d__adI19_0__W0_2 - Iinv_01*_d__adI19_1__W0_2 - Iinv_02*_d__adI19_2__W0_2
-    x151 = (0.5)*_d__2nab22_0__W0_2
-    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x141
-    x152 = (0.5)*_d__2nab22_1__W0_2
+    x65 = (0.5)*_d__2nab22_0__W0_2
+    _d__2nab22_1__W0_2 = -Iinv_01*_d__adI19_0__W0_2 - Iinv_11*_d__adI19_1__W0_2 - Iinv_12*_d__adI19_2__W0_2 - x52
+    x66 = (0.5)*_d__2nab22_1__W0_2
     del _d__2nab22_1__W0_2
     _d__2nab22_2__W0_2 = -Iinv_02*_d__adI19_0__W0_2 - Iinv_12*_d__adI19_1__W0_2 - Iinv_22*_d__adI19_2__W0_2
     del _d__adI19_0__W0_2, _d__adI19_1__W0_2, _d__adI19_2__W0_2
-    x153 = (0.5)*_d__2nab22_2__W0_2
-    _d__adI19_0__W2_0 = x78
-    _d__adI19_1__W2_0 = x84
-    _d__adI19_2__W2_0 = x88
+    x67 = (0.5)*_d__2nab22_2__W0_2
+    _d__Ib19_1__W2_0 = I_01
+    _d__Ib19_2__W2_0 = I_02
+    _d__adI19_0__W2_0 = -W0_1*_d__Ib19_2__W2_0 + W0_2*_d__Ib19_1__W2_0
+    _d__adI19_1__W2_0 = W0_0*_d__Ib19_2__W2_0 + _Ib0_2
+    _d__adI19_2__W2_0 = -W0_0*_d__Ib19_1__W2_0 - _Ib0_1
     _d__2nab22_0__W2_0 = -Iinv_00*_d__adI19_0__W2_0 - Iinv_01*_d__adI19_1__W2_0 - Iinv_02*_d__adI19_2__W2_0
-    x154 = (0.5)*_d__2nab22_0__W2_0
-    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x142
-    x155 = (0.5)*_d__2nab22_1__W2_0
+    x68 = (0.5)*_d__2nab22_0__W2_0
+    _d__2nab22_1__W2_0 = -Iinv_01*_d__adI19_0__W2_0 - Iinv_11*_d__adI19_1__W2_0 - Iinv_12*_d__adI19_2__W2_0 - x53
+    x69 = (0.5)*_d__2nab22_1__W2_0
     del _d__2nab22_1__W2_0
-    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x97
+    _d__2nab22_2__W2_0 = -Iinv_02*_d__adI19_0__W2_0 - Iinv_12*_d__adI19_1__W2_0 - Iinv_22*_d__adI19_2__W2_0 - x57
     del _d__adI19_0__W2_0, _d__adI19_1__W2_0, _d__adI19_2__W2_0
-    x156 = (0.5)*_d__2nab22_2__W2_0
-    _d__adI19_0__W2_1 = x79
-    _d__adI19_1__W2_1 = x85
-    _d__adI19_2__W2_1 = x89
+    x70 = (0.5)*_d__2nab22_2__W2_0
+    _d__Ib19_1__W2_1 = I_11
+    _d__Ib19_2__W2_1 = I_12
+    _d__adI19_0__W2_1 = -W0_1*_d__Ib19_2__W2_1 + W0_2*_d__Ib19_1__W2_1 - _Ib0_2
+    _d__adI19_1__W2_1 = W0_0*_d__Ib19_2__W2_1
+    _d__adI19_2__W2_1 = -W0_0*_d__Ib19_1__W2_1
     _d__2nab22_0__W2_1 = -Iinv_00*_d__adI19_0__W2_1 - Iinv_01*_d__adI19_1__W2_1 - Iinv_02*_d__adI19_2__W2_1
-    x157 = (0.5)*_d__2nab22_0__W2_1
+    x71 = (0.5)*_d__2nab22_0__W2_1
     _d__2nab22_1__W2_1 = -Iinv_01*_d__adI19_0__W2_1 - Iinv_11*_d__adI19_1__W2_1 - Iinv_12*_d__adI19_2__W2_1
-    x158 = (0.5)*_d__2nab22_1__W2_1
+    x72 = (0.5)*_d__2nab22_1__W2_1
     del _d__2nab22_1__W2_1
-    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x144
+    _d__2nab22_2__W2_1 = -Iinv_02*_d__adI19_0__W2_1 - Iinv_12*_d__adI19_1__W2_1 - Iinv_22*_d__adI19_2__W2_1 - x58
     del _d__adI19_0__W2_1, _d__adI19_1__W2_1, _d__adI19_2__W2_1
-    x159 = (0.5)*_d__2nab22_2__W2_1
-    _d__adI19_0__W2_2 = x81
-    _d__adI19_1__W2_2 = x86
-    _d__adI19_2__W2_2 = x90
+    x73 = (0.5)*_d__2nab22_2__W2_1
+    _d__Ib19_1__W2_2 = I_12
+    _d__Ib19_2__W2_2 = I_22
+    _d__adI19_0__W2_2 = -W0_1*_d__Ib19_2__W2_2 + W0_2*_d__Ib19_1__W2_2 + _Ib0_1
+    _d__adI19_1__W2_2 = W0_0*_d__Ib19_2__W2_2
+    _d__adI19_2__W2_2 = -W0_0*_d__Ib19_1__W2_2
     _d__2nab22_0__W2_2 = -Iinv_00*_d__adI19_0__W2_2 - Iinv_01*_d__adI19_1__W2_2 - Iinv_02*_d__adI19_2__W2_2
-    x160 = (0.5)*_d__2nab22_0__W2_2
-    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x93
-    x161 = (0.5)*_d__2nab22_1__W2_2
+    x74 = (0.5)*_d__2nab22_0__W2_2
+    _d__2nab22_1__W2_2 = -Iinv_01*_d__adI19_0__W2_2 - Iinv_11*_d__adI19_1__W2_2 - Iinv_12*_d__adI19_2__W2_2 - x54
+    x75 = (0.5)*_d__2nab22_1__W2_2
+    del _d__2nab22_1__W2_2
     _d__2nab22_2__W2_2 = -Iinv_02*_d__adI19_0__W2_2 - Iinv_12*_d__adI19_1__W2_2 - Iinv_22*_d__adI19_2__W2_2
     del _d__adI19_0__W2_2, _d__adI19_1__W2_2, _d__adI19_2__W2_2
-    x162 = (0.5)*_d__2nab22_2__W2_2
-    x163 = I_12*x38
-    x164 = I_01*W1_2
-    x165 = I_11*W1_2
-    x166 = I_12*W1_0
-    x167 = I_22*W1_0
-    x168 = -x166
-    x169 = -W1_0
-    x170 = -W1_1
-    _d__br29_1__W0_2 = x169
-    x171 = -_d__br29_1__W0_2
-    _d__br29_1__W1_0 = x92
-    x172 = -_d__br29_1__W1_0
-    _d__br29_2__W0_0 = x170
-    x173 = -_d__br29_2__W0_0
-    _d__br29_2__W1_1 = x93
-    x174 = -_d__br29_2__W1_1
-    _d__adI28_0__W0_0 = -I_02*W1_1 + x164
-    del x164
-    _d__adI28_1__W0_0 = _Ib24_2 + x47
-    del x47
-    _d__adI28_2__W0_0 = -_Ib24_1 - x45
-    del x45
+    x76 = (0.5)*_d__2nab22_2__W2_2
+    x77 = -W1_0
+    x78 = -W1_1
+    _d__br29_1__W0_0 = W1_2
+    x79 = -_d__br29_1__W0_0
+    _d__br29_1__W0_2 = x77
+    x80 = -_d__br29_1__W0_2
+    _d__br29_1__W1_0 = x20
+    del x20
+    x81 = -_d__br29_1__W1_0
+    _d__br29_1__W1_2 = W0_0
+    x82 = -_d__br29_1__W1_2
+    _d__br29_2__W0_0 = x78
+    x83 = -_d__br29_2__W0_0
+    _d__br29_2__W0_1 = W1_0
+    x84 = -_d__br29_2__W0_1
+    _d__br29_2__W1_0 = W0_1
+    x85 = -_d__br29_2__W1_0
+    _d__br29_2__W1_1 = x21
+    x86 = -_d__br29_2__W1_1
+    _d__adI28_0__W0_0 = -W1_1*_d__Ib0_2__W0_0 + W1_2*_d__Ib0_1__W0_0
+    _d__adI28_1__W0_0 = W1_0*_d__Ib0_2__W0_0 + _Ib24_2
+    _d__adI28_2__W0_0 = -W1_0*_d__Ib0_1__W0_0 - _Ib24_1
     _d__2nab30_0__W0_0 = -Iinv_00*_d__adI28_0__W0_0 - Iinv_01*_d__adI28_1__W0_0 - Iinv_02*_d__adI28_2__W0_0
-    x175 = (0.5)*_d__2nab30_0__W0_0
-    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 + W1_2
-    x176 = (0.5)*_d__2nab30_1__W0_0
-    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x173
+    x87 = (0.5)*_d__2nab30_0__W0_0
+    _d__2nab30_1__W0_0 = -Iinv_01*_d__adI28_0__W0_0 - Iinv_11*_d__adI28_1__W0_0 - Iinv_12*_d__adI28_2__W0_0 - x79
+    x88 = (0.5)*_d__2nab30_1__W0_0
+    del _d__2nab30_1__W0_0
+    _d__2nab30_2__W0_0 = -Iinv_02*_d__adI28_0__W0_0 - Iinv_12*_d__adI28_1__W0_0 - Iinv_22*_d__adI28_2__W0_0 - x83
     del _d__adI28_0__W0_0, _d__adI28_1__W0_0, _d__adI28_2__W0_0
-    x177 = (0.5)*_d__2nab30_2__W0_0
-    _d__adI28_0__W0_1 = -_Ib24_2 + x165 - x48
-    del x48
-    _d__adI28_1__W0_1 = x166
-    _d__adI28_2__W0_1 = -I_11*W1_0
+    x89 = (0.5)*_d__2nab30_2__W0_0
+    _d__adI28_0__W0_1 = -W1_1*_d__Ib0_2__W0_1 + W1_2*_d__Ib0_1__W0_1 - _Ib24_2
+    _d__adI28_1__W0_1 = W1_0*_d__Ib0_2__W0_1
+    _d__adI28_2__W0_1 = -W1_0*_d__Ib0_1__W0_1
     _d__2nab30_0__W0_1 = -Iinv_00*_d__adI28_0__W0_1 - Iinv_01*_d__adI28_1__W0_1 - Iinv_02*_d__adI28_2__W0_1
-    x178 = (0.5)*_d__2nab30_0__W0_1
+    x90 = (0.5)*_d__2nab30_0__W0_1
     _d__2nab30_1__W0_1 = -Iinv_01*_d__adI28_0__W0_1 - Iinv_11*_d__adI28_1__W0_1 - Iinv_12*_d__adI28_2__W0_1
-    x179 = (0.5)*_d__2nab30_1__W0_1
-    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x169
+    x91 = (0.5)*_d__2nab30_1__W0_1
+    _d__2nab30_2__W0_1 = -Iinv_02*_d__adI28_0__W0_1 - Iinv_12*_d__adI28_1__W0_1 - Iinv_22*_d__adI28_2__W0_1 - x84
     del _d__adI28_0__W0_1, _d__adI28_1__W0_1, _d__adI28_2__W0_1
-    x180 = (0.5)*_d__2nab30_2__W0_1
-    _d__adI28_0__W0_2 = -I_22*W1_1 + _Ib24_1 + x46
-    _d__adI28_1__W0_2 = x167
-    _d__adI28_2__W0_2 = x168
+    x92 = (0.5)*_d__2nab30_2__W0_1
+    _d__adI28_0__W0_2 = -W1_1*_d__Ib0_2__W0_2 + W1_2*_d__Ib0_1__W0_2 + _Ib24_1
+    _d__adI28_1__W0_2 = W1_0*_d__Ib0_2__W0_2
+    _d__adI28_2__W0_2 = -W1_0*_d__Ib0_1__W0_2
     _d__2nab30_0__W0_2 = -Iinv_00*_d__adI28_0__W0_2 - Iinv_01*_d__adI28_1__W0_2 - Iinv_02*_d__adI28_2__W0_2
-    x181 = (0.5)*_d__2nab30_0__W0_2
-    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x171
-    x182 = (0.5)*_d__2nab30_1__W0_2
+    x93 = (0.5)*_d__2nab30_0__W0_2
+    _d__2nab30_1__W0_2 = -Iinv_01*_d__adI28_0__W0_2 - Iinv_11*_d__adI28_1__W0_2 - Iinv_12*_d__adI28_2__W0_2 - x80
+    x94 = (0.5)*_d__2nab30_1__W0_2
     del _d__2nab30_1__W0_2
     _d__2nab30_2__W0_2 = -Iinv_02*_d__adI28_0__W0_2 - Iinv_12*_d__adI28_1__W0_2 - Iinv_22*_d__adI28_2__W0_2
     del _d__adI28_0__W0_2, _d__adI28_1__W0_2, _d__adI28_2__W0_2
-    x183 = (0.5)*_d__2nab30_2__W0_2
-    _d__adI28_0__W1_0 = x78
-    _d__adI28_1__W1_0 = x84
-    _d__adI28_2__W1_0 = x88
+    x95 = (0.5)*_d__2nab30_2__W0_2
+    _d__Ib24_1__W1_0 = I_01
+    _d__Ib24_2__W1_0 = I_02
+    _d__adI28_0__W1_0 = -W0_1*_d__Ib24_2__W1_0 + W0_2*_d__Ib24_1__W1_0
+    _d__adI28_1__W1_0 = W0_0*_d__Ib24_2__W1_0 + _Ib0_2
+    _d__adI28_2__W1_0 = -W0_0*_d__Ib24_1__W1_0 - _Ib0_1
     _d__2nab30_0__W1_0 = -Iinv_00*_d__adI28_0__W1_0 - Iinv_01*_d__adI28_1__W1_0 - Iinv_02*_d__adI28_2__W1_0
-    x184 = (0.5)*_d__2nab30_0__W1_0
-    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x172
-    x185 = (0.5)*_d__2nab30_1__W1_0
+    x96 = (0.5)*_d__2nab30_0__W1_0
+    _d__2nab30_1__W1_0 = -Iinv_01*_d__adI28_0__W1_0 - Iinv_11*_d__adI28_1__W1_0 - Iinv_12*_d__adI28_2__W1_0 - x81
+    x97 = (0.5)*_d__2nab30_1__W1_0
     del _d__2nab30_1__W1_0
-    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x97
+    _d__2nab30_2__W1_0 = -Iinv_02*_d__adI28_0__W1_0 - Iinv_12*_d__adI28_1__W1_0 - Iinv_22*_d__adI28_2__W1_0 - x85
     del _d__adI28_0__W1_0, _d__adI28_1__W1_0, _d__adI28_2__W1_0
-    x186 = (0.5)*_d__2nab30_2__W1_0
-    _d__adI28_0__W1_1 = x79
-    _d__adI28_1__W1_1 = x85
-    _d__adI28_2__W1_1 = x89
+    x98 = (0.5)*_d__2nab30_2__W1_0
+    _d__Ib24_1__W1_1 = I_11
+    _d__Ib24_2__W1_1 = I_12
+    _d__adI28_0__W1_1 = -W0_1*_d__Ib24_2__W1_1 + W0_2*_d__Ib24_1__W1_1 - _Ib0_2
+    _d__adI28_1__W1_1 = W0_0*_d__Ib24_2__W1_1
+    _d__adI28_2__W1_1 = -W0_0*_d__Ib24_1__W1_1
     _d__2nab30_0__W1_1 = -Iinv_00*_d__adI28_0__W1_1 - Iinv_01*_d__adI28_1__W1_1 - Iinv_02*_d__adI28_2__W1_1
-    x187 = (0.5)*_d__2nab30_0__W1_1
+    x99 = (0.5)*_d__2nab30_0__W1_1
     _d__2nab30_1__W1_1 = -Iinv_01*_d__adI28_0__W1_1 - Iinv_11*_d__adI28_1__W1_1 - Iinv_12*_d__adI28_2__W1_1
-    x188 = (0.5)*_d__2nab30_1__W1_1
+    x100 = (0.5)*_d__2nab30_1__W1_1
     del _d__2nab30_1__W1_1
-    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x174
+    _d__2nab30_2__W1_1 = -Iinv_02*_d__adI28_0__W1_1 - Iinv_12*_d__adI28_1__W1_1 - Iinv_22*_d__adI28_2__W1_1 - x86
     del _d__adI28_0__W1_1, _d__adI28_1__W1_1, _d__adI28_2__W1_1
-    x189 = (0.5)*_d__2nab30_2__W1_1
-    _d__adI28_0__W1_2 = x81
-    _d__adI28_1__W1_2 = x86
-    _d__adI28_2__W1_2 = x90
+    x101 = (0.5)*_d__2nab30_2__W1_1
+    _d__Ib24_1__W1_2 = I_12
+    _d__Ib24_2__W1_2 = I_22
+    _d__adI28_0__W1_2 = -W0_1*_d__Ib24_2__W1_2 + W0_2*_d__Ib24_1__W1_2 + _Ib0_1
+    _d__adI28_1__W1_2 = W0_0*_d__Ib24_2__W1_2
+    _d__adI28_2__W1_2 = -W0_0*_d__Ib24_1__W1_2
     _d__2nab30_0__W1_2 = -Iinv_00*_d__adI28_0__W1_2 - Iinv_01*_d__adI28_1__W1_2 - Iinv_02*_d__adI28_2__W1_2
-    x190 = (0.5)*_d__2nab30_0__W1_2
-    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x93
-    x191 = (0.5)*_d__2nab30_1__W1_2
+    x102 = (0.5)*_d__2nab30_0__W1_2
+    _d__2nab30_1__W1_2 = -Iinv_01*_d__adI28_0__W1_2 - Iinv_11*_d__adI28_1__W1_2 - Iinv_12*_d__adI28_2__W1_2 - x82
+    x103 = (0.5)*_d__2nab30_1__W1_2
+    del _d__2nab30_1__W1_2
     _d__2nab30_2__W1_2 = -Iinv_02*_d__adI28_0__W1_2 - Iinv_12*_d__adI28_1__W1_2 - Iinv_22*_d__adI28_2__W1_2
     del _d__adI28_0__W1_2, _d__adI28_1__W1_2, _d__adI28_2__W1_2
-    x192 = (0.5)*_d__2nab30_2__W1_2
-    x193 = I_01*x56 - I_02*x55
-    _Ib31_2 = I_22*x56 + x59 + x60
-    x194 = -0.5*I_11*_2nab30_2 + _Ib31_2 + x60
-    del _2nab30_2, x60
-    _Ib31_1 = I_11*x55 + x57 + x58
-    x195 = -I_22*x55 + _Ib31_1 + x58
-    del x58
-    x196 = _Ib31_2 + x59
-    del x59, _Ib31_2
-    x197 = I_12*x54
-    x198 = I_22*x54
-    x199 = _Ib31_1 + x57
-    del x57, _Ib31_1
-    x200 = I_11*x54
-    x201 = W1_2*_Ib0_2
-    x202 = I_12*_br35_0
-    x203 = -_br35_0
-    x204 = W0_0*W1_0
-    x205 = I_12*_br29_0
-    x206 = (0.5)*x70
-    x207 = -x69
-    del x69
-    x208 = -x70
-    del x70
-    x209 = I_12*W4_0
-    x210 = -W4_0
-    _Ib5_1 = I_11*x14 + x16 + x17
-    _Ib5_2 = I_22*x15 + x18 + x19
-    _Ib15_1 = -I_11*_br3_1 - x25 - x26
-    _Ib15_2 = -I_22*_br3_2 - x27 - x28
-    _Ib23_1 = I_11*x39 + x41 + x42
-    _Ib23_2 = I_22*x40 + x43 + x44
-    _Ib36_1 = I_11*_br35_1 + x61 + x62
-    _Ib36_2 = I_22*_br35_2 + x63 + x64
-    _Ib46_1 = -I_11*_br29_1 - x65 - x66
-    _Ib46_2 = -I_22*_br29_2 - x67 - x68
-    _Ib53_1 = I_11*W4_1 + x71 + x72
-    _Ib53_2 = I_22*W4_2 + x73 + x74
-    _d__adI9_0__W0_0 = x78
-    _d__adI9_1__W0_0 = x84
-    _d__adI9_2__W0_0 = x88
+    x104 = (0.5)*_d__2nab30_2__W1_2
+    x105 = (0.5)*x19
+    x106 = -x18
+    del x18
+    x107 = -x19
+    del x19
+    _nab10_1 = -Iinv_01*_adI9_0 - Iinv_11*_adI9_1 - Iinv_12*_adI9_2
+    del _adI9_0, _adI9_1, _adI9_2
+    _Ib5_1 = I_01*x3 + I_11*x4 + I_12*x5
+    _Ib5_2 = I_02*x3 + I_12*x4 + I_22*x5
+    _Ib11_1 = I_01*_nab10_0 + I_11*_nab10_1 + I_12*_nab10_2
+    _Ib11_2 = I_02*_nab10_0 + I_12*_nab10_1 + I_22*_nab10_2
+    _Ib15_1 = -I_01*_br3_0 - I_11*_br3_1 - I_12*_br3_2
+    _Ib15_2 = -I_02*_br3_0 - I_12*_br3_1 - I_22*_br3_2
+    _Ib23_1 = I_01*x9 + I_11*x10 + I_12*x11
+    _Ib23_2 = I_02*x9 + I_12*x10 + I_22*x11
+    _Ib31_1 = I_01*x15 + I_11*x16 + I_12*x17
+    _Ib31_2 = I_02*x15 + I_12*x16 + I_22*x17
+    _br35_1 = -W1_0*W2_2 + W1_2*W2_0
+    _br35_2 = W1_0*W2_1 - W1_1*W2_0
+    _br35_0 = 0.0
+    _Ib36_1 = I_01*_br35_0 + I_11*_br35_1 + I_12*_br35_2
+    _Ib36_2 = I_02*_br35_0 + I_12*_br35_1 + I_22*_br35_2
+    _Ib46_1 = -I_01*_br29_0 - I_11*_br29_1 - I_12*_br29_2
+    _Ib46_2 = -I_02*_br29_0 - I_12*_br29_1 - I_22*_br29_2
+    _Ib53_1 = I_01*W4_0 + I_11*W4_1 + I_12*W4_2
+    _Ib53_2 = I_02*W4_0 + I_12*W4_1 + I_22*W4_2
+    _d__adI9_0__W0_0 = -W0_1*_d__Ib0_2__W0_0 + W0_2*_d__Ib0_1__W0_0
+    _d__adI9_1__W0_0 = W0_0*_d__Ib0_2__W0_0 + _Ib0_2
+    _d__adI9_2__W0_0 = -W0_0*_d__Ib0_1__W0_0 - _Ib0_1
     _d__nab10_0__W0_0 = -Iinv_00*_d__adI9_0__W0_0 - Iinv_01*_d__adI9_1__W0_0 - Iinv_02*_d__adI9_2__W0_0
-    x226 = -_d__nab10_0__W0_0
-    _d__adI9_0__W0_1 = x79
-    _d__adI9_1__W0_1 = x85
-    _d__adI9_2__W0_1 = x89
+    x123 = -_d__nab10_0__W0_0
+    _d__adI9_0__W0_1 = -W0_1*_d__Ib0_2__W0_1 + W0_2*_d__Ib0_1__W0_1 - _Ib0_2
+    _d__adI9_1__W0_1 = W0_0*_d__Ib0_2__W0_1
+    _d__adI9_2__W0_1 = -W0_0*_d__Ib0_1__W0_1
     _d__nab10_0__W0_1 = -Iinv_00*_d__adI9_0__W0_1 - Iinv_01*_d__adI9_1__W0_1 - Iinv_02*_d__adI9_2__W0_1
-    x227 = -_d__nab10_0__W0_1
-    _d__adI9_0__W0_2 = x81
-    _d__adI9_1__W0_2 = x86
-    _d__adI9_2__W0_2 = x90
+    x124 = -_d__nab10_0__W0_1
+    _d__adI9_0__W0_2 = -W0_1*_d__Ib0_2__W0_2 + W0_2*_d__Ib0_1__W0_2 + _Ib0_1
+    _d__adI9_1__W0_2 = W0_0*_d__Ib0_2__W0_2
+    _d__adI9_2__W0_2 = -W0_0*_d__Ib0_1__W0_2
     _d__nab10_0__W0_2 = -Iinv_00*_d__adI9_0__W0_2 - Iinv_01*_d__adI9_1__W0_2 - Iinv_02*_d__adI9_2__W0_2
-    x228 = -_d__nab10_0__W0_2
+    x125 = -_d__nab10_0__W0_2
     _d__nab10_1__W0_0 = -Iinv_01*_d__adI9_0__W0_0 - Iinv_11*_d__adI9_1__W0_0 - Iinv_12*_d__adI9_2__W0_0
-    x229 = -_d__nab10_1__W0_0
+    x126 = -_d__nab10_1__W0_0
     _d__nab10_1__W0_1 = -Iinv_01*_d__adI9_0__W0_1 - Iinv_11*_d__adI9_1__W0_1 - Iinv_12*_d__adI9_2__W0_1
-    x230 = -_d__nab10_1__W0_1
+    x127 = -_d__nab10_1__W0_1
     _d__nab10_1__W0_2 = -Iinv_01*_d__adI9_0__W0_2 - Iinv_11*_d__adI9_1__W0_2 - Iinv_12*_d__adI9_2__W0_2
-    x231 = -_d__nab10_1__W0_2
+    x128 = -_d__nab10_1__W0_2
     _d__nab10_2__W0_0 = -Iinv_02*_d__adI9_0__W0_0 - Iinv_12*_d__adI9_1__W0_0 - Iinv_22*_d__adI9_2__W0_0
     del _d__adI9_0__W0_0, _d__adI9_1__W0_0, _d__adI9_2__W0_0
-    x232 = -_d__nab10_2__W0_0
+    x129 = -_d__nab10_2__W0_0
     _d__nab10_2__W0_1 = -Iinv_02*_d__adI9_0__W0_1 - Iinv_12*_d__adI9_1__W0_1 - Iinv_22*_d__adI9_2__W0_1
     del _d__adI9_0__W0_1, _d__adI9_1__W0_1, _d__adI9_2__W0_1
-    x233 = -_d__nab10_2__W0_1
+    x130 = -_d__nab10_2__W0_1
     _d__nab10_2__W0_2 = -Iinv_02*_d__adI9_0__W0_2 - Iinv_12*_d__adI9_1__W0_2 - Iinv_22*_d__adI9_2__W0_2
     del _d__adI9_0__W0_2, _d__adI9_1__W0_2, _d__adI9_2__W0_2
-    x234 = -_d__nab10_2__W0_2
-    _d__nab50_0__W0_0 = x175
-    x235 = -_d__nab50_0__W0_0
+    x131 = -_d__nab10_2__W0_2
+    _d__nab50_0__W0_0 = x87
+    x132 = -_d__nab50_0__W0_0
     del _d__nab50_0__W0_0
-    _d__nab50_0__W0_1 = x178
-    x236 = -_d__nab50_0__W0_1
+    _d__nab50_0__W0_1 = x90
+    x133 = -_d__nab50_0__W0_1
     del _d__nab50_0__W0_1
-    _d__nab50_0__W0_2 = x181
-    x237 = -_d__nab50_0__W0_2
+    _d__nab50_0__W0_2 = x93
+    x134 = -_d__nab50_0__W0_2
     del _d__nab50_0__W0_2
-    _d__nab50_0__W1_0 = x184
-    x238 = -_d__nab50_0__W1_0
+    _d__nab50_0__W1_0 = x96
+    x135 = -_d__nab50_0__W1_0
     del _d__nab50_0__W1_0
-    _d__nab50_0__W1_1 = x187
-    x239 = -_d__nab50_0__W1_1
+    _d__nab50_0__W1_1 = x99
+    x136 = -_d__nab50_0__W1_1
     del _d__nab50_0__W1_1
-    _d__nab50_0__W1_2 = x190
-    x240 = -_d__nab50_0__W1_2
+    _d__nab50_0__W1_2 = x102
+    x137 = -_d__nab50_0__W1_2
     del _d__nab50_0__W1_2
-    _d__nab50_1__W0_0 = -W1_2 + (0.5)*_d__2nab30_1__W0_0
-    del _d__2nab30_1__W0_0
-    x241 = -_d__nab50_1__W0_0
+    _d__nab50_1__W0_0 = x79 + x88
+    del x79
+    x138 = -_d__nab50_1__W0_0
     del _d__nab50_1__W0_0
-    _d__nab50_1__W0_1 = x179
-    x242 = -_d__nab50_1__W0_1
+    _d__nab50_1__W0_1 = x91
+    x139 = -_d__nab50_1__W0_1
     del _d__nab50_1__W0_1
-    _d__nab50_1__W0_2 = x171 + x182
-    del x171
-    x243 = -_d__nab50_1__W0_2
+    _d__nab50_1__W0_2 = x80 + x94
+    del x80
+    x140 = -_d__nab50_1__W0_2
     del _d__nab50_1__W0_2
-    _d__nab50_1__W1_0 = x172 + x185
-    del x172
-    x244 = -_d__nab50_1__W1_0
+    _d__nab50_1__W1_0 = x81 + x97
+    del x81
+    x141 = -_d__nab50_1__W1_0
     del _d__nab50_1__W1_0
-    _d__nab50_1__W1_1 = x188
-    x245 = -_d__nab50_1__W1_1
+    _d__nab50_1__W1_1 = x100
+    x142 = -_d__nab50_1__W1_1
     del _d__nab50_1__W1_1
-    _d__nab50_1__W1_2 = -W0_0 + (0.5)*_d__2nab30_1__W1_2
-    del _d__2nab30_1__W1_2
-    x246 = -_d__nab50_1__W1_2
+    _d__nab50_1__W1_2 = x103 + x82
+    del x82
+    x143 = -_d__nab50_1__W1_2
     del _d__nab50_1__W1_2
-    _d__nab50_2__W0_0 = x173 + x177
-    del x173
-    x247 = -_d__nab50_2__W0_0
+    _d__nab50_2__W0_0 = x83 + x89
+    del x83
+    x144 = -_d__nab50_2__W0_0
     del _d__nab50_2__W0_0
-    _d__nab50_2__W0_1 = -W1_0 + (0.5)*_d__2nab30_2__W0_1
-    x248 = -_d__nab50_2__W0_1
+    _d__nab50_2__W0_1 = x84 + x92
+    del x84
+    x145 = -_d__nab50_2__W0_1
     del _d__nab50_2__W0_1
-    _d__nab50_2__W0_2 = x183
-    x249 = -_d__nab50_2__W0_2
+    _d__nab50_2__W0_2 = x95
+    x146 = -_d__nab50_2__W0_2
     del _d__nab50_2__W0_2
-    _d__nab50_2__W1_0 = -W0_1 + (0.5)*_d__2nab30_2__W1_0
-    x250 = -_d__nab50_2__W1_0
+    _d__nab50_2__W1_0 = x85 + x98
+    del x85
+    x147 = -_d__nab50_2__W1_0
     del _d__nab50_2__W1_0
-    _d__nab50_2__W1_1 = x174 + x189
-    del x174
-    x251 = -_d__nab50_2__W1_1
+    _d__nab50_2__W1_1 = x101 + x86
+    del x86
+    x148 = -_d__nab50_2__W1_1
     del _d__nab50_2__W1_1
-    _d__nab50_2__W1_2 = x192
-    x252 = -_d__nab50_2__W1_2
+    _d__nab50_2__W1_2 = x104
+    x149 = -_d__nab50_2__W1_2
     del _d__nab50_2__W1_2
-    _d__nab51_0__W0_0 = x145
-    x253 = -_d__nab51_0__W0_0
+    _d__nab51_0__W0_0 = x59
+    x150 = -_d__nab51_0__W0_0
     del _d__nab51_0__W0_0
-    _d__nab51_0__W0_1 = x148
-    x254 = -_d__nab51_0__W0_1
+    _d__nab51_0__W0_1 = x62
+    x151 = -_d__nab51_0__W0_1
     del _d__nab51_0__W0_1
-    _d__nab51_0__W0_2 = x151
-    x255 = -_d__nab51_0__W0_2
+    _d__nab51_0__W0_2 = x65
+    x152 = -_d__nab51_0__W0_2
     del _d__nab51_0__W0_2
-    _d__nab51_0__W2_0 = x154
-    x256 = -_d__nab51_0__W2_0
+    _d__nab51_0__W2_0 = x68
+    x153 = -_d__nab51_0__W2_0
     del _d__nab51_0__W2_0
-    _d__nab51_0__W2_1 = x157
-    x257 = -_d__nab51_0__W2_1
+    _d__nab51_0__W2_1 = x71
+    x154 = -_d__nab51_0__W2_1
     del _d__nab51_0__W2_1
-    _d__nab51_0__W2_2 = x160
-    x258 = -_d__nab51_0__W2_2
+    _d__nab51_0__W2_2 = x74
+    x155 = -_d__nab51_0__W2_2
     del _d__nab51_0__W2_2
-    _d__nab51_1__W0_0 = -W2_2 + (0.5)*_d__2nab22_1__W0_0
-    del _d__2nab22_1__W0_0
-    x259 = -_d__nab51_1__W0_0
+    _d__nab51_1__W0_0 = x51 + x60
+    del x51
+    x156 = -_d__nab51_1__W0_0
     del _d__nab51_1__W0_0
-    _d__nab51_1__W0_1 = x149
-    x260 = -_d__nab51_1__W0_1
+    _d__nab51_1__W0_1 = x63
+    x157 = -_d__nab51_1__W0_1
     del _d__nab51_1__W0_1
-    _d__nab51_1__W0_2 = x141 + x152
-    del x141
-    x261 = -_d__nab51_1__W0_2
+    _d__nab51_1__W0_2 = x52 + x66
+    del x52
+    x158 = -_d__nab51_1__W0_2
     del _d__nab51_1__W0_2
-    _d__nab51_1__W2_0 = x142 + x155
-    del x142
-    x262 = -_d__nab51_1__W2_0
+    _d__nab51_1__W2_0 = x53 + x69
+    del x53
+    x159 = -_d__nab51_1__W2_0
     del _d__nab51_1__W2_0
-    _d__nab51_1__W2_1 = x158
-    x263 = -_d__nab51_1__W2_1
+    _d__nab51_1__W2_1 = x72
+    x160 = -_d__nab51_1__W2_1
     del _d__nab51_1__W2_1
-    _d__nab51_1__W2_2 = -W0_0 + (0.5)*_d__2nab22_1__W2_2
-    del _d__2nab22_1__W2_2
-    x264 = -_d__nab51_1__W2_2
+    _d__nab51_1__W2_2 = x54 + x75
+    del x54
+    x161 = -_d__nab51_1__W2_2
     del _d__nab51_1__W2_2
-    _d__nab51_2__W0_0 = x143 + x147
-    del x143
-    x265 = -_d__nab51_2__W0_0
+    _d__nab51_2__W0_0 = x55 + x61
+    del x55
+    x162 = -_d__nab51_2__W0_0
     del _d__nab51_2__W0_0
-    _d__nab51_2__W0_1 = -W2_0 + (0.5)*_d__2nab22_2__W0_1
-    x266 = -_d__nab51_2__W0_1
+    _d__nab51_2__W0_1 = x56 + x64
+    del x56
+    x163 = -_d__nab51_2__W0_1
     del _d__nab51_2__W0_1
-    _d__nab51_2__W0_2 = x153
-    x267 = -_d__nab51_2__W0_2
+    _d__nab51_2__W0_2 = x67
+    x164 = -_d__nab51_2__W0_2
     del _d__nab51_2__W0_2
-    _d__nab51_2__W2_0 = -W0_1 + (0.5)*_d__2nab22_2__W2_0
-    x268 = -_d__nab51_2__W2_0
+    _d__nab51_2__W2_0 = x57 + x70
+    del x57
+    x165 = -_d__nab51_2__W2_0
     del _d__nab51_2__W2_0
-    _d__nab51_2__W2_1 = x144 + x159
-    del x144
-    x269 = -_d__nab51_2__W2_1
+    _d__nab51_2__W2_1 = x58 + x73
+    del x58
+    x166 = -_d__nab51_2__W2_1
     del _d__nab51_2__W2_1
-    _d__nab51_2__W2_2 = x162
-    x270 = -_d__nab51_2__W2_2
+    _d__nab51_2__W2_2 = x76
+    x167 = -_d__nab51_2__W2_2
     del _d__nab51_2__W2_2
-    _d__nab52_0__W0_0 = x99
-    x271 = -_d__nab52_0__W0_0
+    _d__nab52_0__W0_0 = x30
+    x168 = -_d__nab52_0__W0_0
     del _d__nab52_0__W0_0
-    _d__nab52_0__W0_1 = x102
-    x272 = -_d__nab52_0__W0_1
+    _d__nab52_0__W0_1 = x33
+    x169 = -_d__nab52_0__W0_1
     del _d__nab52_0__W0_1
-    _d__nab52_0__W0_2 = x105
-    x273 = -_d__nab52_0__W0_2
+    _d__nab52_0__W0_2 = x36
+    x170 = -_d__nab52_0__W0_2
     del _d__nab52_0__W0_2
-    _d__nab52_0__W3_0 = x108
-    x274 = -_d__nab52_0__W3_0
+    _d__nab52_0__W3_0 = x39
+    x171 = -_d__nab52_0__W3_0
     del _d__nab52_0__W3_0
-    _d__nab52_0__W3_1 = x111
-    x275 = -_d__nab52_0__W3_1
+    _d__nab52_0__W3_1 = x42
+    x172 = -_d__nab52_0__W3_1
     del _d__nab52_0__W3_1
-    _d__nab52_0__W3_2 = x114
-    x276 = -_d__nab52_0__W3_2
+    _d__nab52_0__W3_2 = x45
+    x173 = -_d__nab52_0__W3_2
     del _d__nab52_0__W3_2
-    _d__nab52_1__W0_0 = -W3_2 + (0.5)*_d__2nab4_1__W0_0
-    del _d__2nab4_1__W0_0
-    x277 = -_d__nab52_1__W0_0
+    _d__nab52_1__W0_0 = x22 + x31
+    del x22
+    x174 = -_d__nab52_1__W0_0
     del _d__nab52_1__W0_0
-    _d__nab52_1__W0_1 = x103
-    x278 = -_d__nab52_1__W0_1
+    _d__nab52_1__W0_1 = x34
+    x175 = -_d__nab52_1__W0_1
     del _d__nab52_1__W0_1
-    _d__nab52_1__W0_2 = x106 + x94
-    del x94
-    x279 = -_d__nab52_1__W0_2
+    _d__nab52_1__W0_2 = x23 + x37
+    del x23
+    x176 = -_d__nab52_1__W0_2
     del _d__nab52_1__W0_2
-    _d__nab52_1__W3_0 = x109 + x95
-    del x95
-    x280 = -_d__nab52_1__W3_0
+    _d__nab52_1__W3_0 = x24 + x40
+    del x24
+    x177 = -_d__nab52_1__W3_0
     del _d__nab52_1__W3_0
-    _d__nab52_1__W3_1 = x112
-    x281 = -_d__nab52_1__W3_1
+    _d__nab52_1__W3_1 = x43
+    x178 = -_d__nab52_1__W3_1
     del _d__nab52_1__W3_1
-    _d__nab52_1__W3_2 = -W0_0 + (0.5)*_d__2nab4_1__W3_2
-    del _d__2nab4_1__W3_2
-    x282 = -_d__nab52_1__W3_2
+    _d__nab52_1__W3_2 = x25 + x46
+    del x25
+    x179 = -_d__nab52_1__W3_2
     del _d__nab52_1__W3_2
-    _d__nab52_2__W0_0 = x101 + x96
-    del x96
-    x283 = -_d__nab52_2__W0_0
+    _d__nab52_2__W0_0 = x26 + x32
+    del x26
+    x180 = -_d__nab52_2__W0_0
     del _d__nab52_2__W0_0
-    _d__nab52_2__W0_1 = -W3_0 + (0.5)*_d__2nab4_2__W0_1
-    x284 = -_d__nab52_2__W0_1
+    _d__nab52_2__W0_1 = x27 + x35
+    del x27
+    x181 = -_d__nab52_2__W0_1
     del _d__nab52_2__W0_1
-    _d__nab52_2__W0_2 = x107
-    x285 = -_d__nab52_2__W0_2
+    _d__nab52_2__W0_2 = x38
+    x182 = -_d__nab52_2__W0_2
     del _d__nab52_2__W0_2
-    _d__nab52_2__W3_0 = -W0_1 + (0.5)*_d__2nab4_2__W3_0
-    x286 = -_d__nab52_2__W3_0
+    _d__nab52_2__W3_0 = x28 + x41
+    del x28
+    x183 = -_d__nab52_2__W3_0
     del _d__nab52_2__W3_0
-    _d__nab52_2__W3_1 = x113 + x98
-    del x98
-    x287 = -_d__nab52_2__W3_1
+    _d__nab52_2__W3_1 = x29 + x44
+    del x29
+    x184 = -_d__nab52_2__W3_1
     del _d__nab52_2__W3_1
-    _d__nab52_2__W3_2 = x116
-    x288 = -_d__nab52_2__W3_2
+    _d__nab52_2__W3_2 = x47
+    x185 = -_d__nab52_2__W3_2
     del _d__nab52_2__W3_2
-    _d__Ib5_1__W0_0 = I_01*x99 + I_11*x100 + I_12*x101
-    _d__Ib5_2__W0_0 = I_02*x99 + I_12*x100 + I_22*x101
-    _d__adI5_0__W0_0 = I_01*x15 - I_02*x14 - W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + _Ib0_1*x101 - _Ib0_2*x100
-    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x99 + _Ib5_2 + x18
-    del x18, _d__Ib5_2__W0_0
-    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x99 - _Ib5_1 - x16
-    del x16, _d__Ib5_1__W0_0
+    _d__Ib5_1__W0_0 = I_01*x30 + I_11*x31 + I_12*x32
+    _d__Ib5_2__W0_0 = I_02*x30 + I_12*x31 + I_22*x32
+    _d__adI5_0__W0_0 = -W0_1*_d__Ib5_2__W0_0 + W0_2*_d__Ib5_1__W0_0 + (0.5)*_2nab4_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab4_2__W0_0 - _Ib0_2*x31 - _d__Ib0_2__W0_0*x4
+    del _d__2nab4_2__W0_0
+    _d__adI5_1__W0_0 = W0_0*_d__Ib5_2__W0_0 + _Ib0_2*x30 + _Ib5_2 + _d__Ib0_2__W0_0*x3
+    del _d__Ib5_2__W0_0
+    _d__adI5_2__W0_0 = -W0_0*_d__Ib5_1__W0_0 - _Ib0_1*x30 - _Ib5_1 - _d__Ib0_1__W0_0*x3
+    del _d__Ib5_1__W0_0
     _d__2nab8_0__W0_0 = -Iinv_00*_d__adI5_0__W0_0 - Iinv_01*_d__adI5_1__W0_0 - Iinv_02*_d__adI5_2__W0_0
     _d__Ib11_1__W0_0 = I_01*_d__nab10_0__W0_0 + I_11*_d__nab10_1__W0_0 + I_12*_d__nab10_2__W0_0
     _d__Ib11_2__W0_0 = I_02*_d__nab10_0__W0_0 + I_12*_d__nab10_1__W0_0 + I_22*_d__nab10_2__W0_0
@@ -3661,42 +3344,38 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__adI11_1__W0_0 = W3_0*_d__Ib11_2__W0_0 + _Ib1_2*_d__nab10_0__W0_0
     _d__adI11_2__W0_0 = -W3_0*_d__Ib11_1__W0_0 - _Ib1_1*_d__nab10_0__W0_0
     _d__2nab14_0__W0_0 = -Iinv_00*_d__adI11_0__W0_0 - Iinv_01*_d__adI11_1__W0_0 - Iinv_02*_d__adI11_2__W0_0
-    _d__Ib15_1__W0_0 = -I_12*_d__br3_2__W0_0 - x76
-    del x76
-    _d__Ib15_2__W0_0 = -I_22*_d__br3_2__W0_0 - x5
-    del x5
-    _d__adI15_0__W0_0 = -I_01*_br3_2 + I_02*_br3_1 - W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 + W3_2*_Ib0_2 - _Ib0_1*_d__br3_2__W0_0
-    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - x27
-    del x27, _d__Ib15_2__W0_0
-    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + x25
-    del x25, _d__Ib15_1__W0_0
+    _d__Ib15_1__W0_0 = -I_11*_d__br3_1__W0_0 - I_12*_d__br3_2__W0_0
+    _d__Ib15_2__W0_0 = -I_12*_d__br3_1__W0_0 - I_22*_d__br3_2__W0_0
+    _d__adI15_0__W0_0 = -W0_1*_d__Ib15_2__W0_0 + W0_2*_d__Ib15_1__W0_0 - _Ib0_1*_d__br3_2__W0_0 + _Ib0_2*_d__br3_1__W0_0 + _br3_1*_d__Ib0_2__W0_0 - _br3_2*_d__Ib0_1__W0_0
+    _d__adI15_1__W0_0 = W0_0*_d__Ib15_2__W0_0 + _Ib15_2 - _br3_0*_d__Ib0_2__W0_0
+    del _d__Ib15_2__W0_0
+    _d__adI15_2__W0_0 = -W0_0*_d__Ib15_1__W0_0 - _Ib15_1 + _br3_0*_d__Ib0_1__W0_0
+    del _d__Ib15_1__W0_0
     _d__2nab18_0__W0_0 = -Iinv_00*_d__adI15_0__W0_0 - Iinv_01*_d__adI15_1__W0_0 - Iinv_02*_d__adI15_2__W0_0
-    _d__Ib23_1__W0_0 = I_01*x145 + I_11*x146 + I_12*x147
-    _d__Ib23_2__W0_0 = I_02*x145 + I_12*x146 + I_22*x147
-    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x146
+    _d__Ib23_1__W0_0 = I_01*x59 + I_11*x60 + I_12*x61
+    _d__Ib23_2__W0_0 = I_02*x59 + I_12*x60 + I_22*x61
+    _d__adI23_0__W0_0 = -W1_1*_d__Ib23_2__W0_0 + W1_2*_d__Ib23_1__W0_0 + (0.5)*_Ib24_1*_d__2nab22_2__W0_0 - _Ib24_2*x60
     del _d__2nab22_2__W0_0
-    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x145
+    _d__adI23_1__W0_0 = W1_0*_d__Ib23_2__W0_0 + _Ib24_2*x59
     del _d__Ib23_2__W0_0
-    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x145
+    _d__adI23_2__W0_0 = -W1_0*_d__Ib23_1__W0_0 - _Ib24_1*x59
     del _d__Ib23_1__W0_0
     _d__2nab27_0__W0_0 = -Iinv_00*_d__adI23_0__W0_0 - Iinv_01*_d__adI23_1__W0_0 - Iinv_02*_d__adI23_2__W0_0
-    _d__Ib31_1__W0_0 = I_01*x175 + I_11*x176 + I_12*x177
-    _d__Ib31_2__W0_0 = I_02*x175 + I_12*x176 + I_22*x177
-    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x176
-    del _d__2nab30_2__W0_0
-    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x175
-    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x175
+    _d__Ib31_1__W0_0 = I_01*x87 + I_11*x88 + I_12*x89
+    _d__Ib31_2__W0_0 = I_02*x87 + I_12*x88 + I_22*x89
+    _d__adI31_0__W0_0 = -W2_1*_d__Ib31_2__W0_0 + W2_2*_d__Ib31_1__W0_0 + (0.5)*_Ib19_1*_d__2nab30_2__W0_0 - _Ib19_2*x88
+    _d__adI31_1__W0_0 = W2_0*_d__Ib31_2__W0_0 + _Ib19_2*x87
+    _d__adI31_2__W0_0 = -W2_0*_d__Ib31_1__W0_0 - _Ib19_1*x87
     _d__2nab34_0__W0_0 = -Iinv_00*_d__adI31_0__W0_0 - Iinv_01*_d__adI31_1__W0_0 - Iinv_02*_d__adI31_2__W0_0
-    _d__adI36_0__W0_0 = I_01*_br35_2 - I_02*_br35_1
-    _d__adI36_1__W0_0 = _Ib36_2 + x63
-    del x63
-    _d__adI36_2__W0_0 = -_Ib36_1 - x61
-    del x61
+    _d__adI36_0__W0_0 = -_br35_1*_d__Ib0_2__W0_0 + _br35_2*_d__Ib0_1__W0_0
+    _d__adI36_1__W0_0 = _Ib36_2 + _br35_0*_d__Ib0_2__W0_0
+    _d__adI36_2__W0_0 = -_Ib36_1 - _br35_0*_d__Ib0_1__W0_0
     _d__2nab39_0__W0_0 = -Iinv_00*_d__adI36_0__W0_0 - Iinv_01*_d__adI36_1__W0_0 - Iinv_02*_d__adI36_2__W0_0
-    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + _Ib0_1*x177 - _Ib0_2*x176 + x193
-    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x175 + x196
+    _d__adI40_0__W0_0 = -W0_1*_d__Ib31_2__W0_0 + W0_2*_d__Ib31_1__W0_0 + (0.5)*_2nab30_2*_d__Ib0_1__W0_0 + (0.5)*_Ib0_1*_d__2nab30_2__W0_0 - _Ib0_2*x88 - _d__Ib0_2__W0_0*x16
+    del _d__2nab30_2__W0_0
+    _d__adI40_1__W0_0 = W0_0*_d__Ib31_2__W0_0 + _Ib0_2*x87 + _Ib31_2 + _d__Ib0_2__W0_0*x15
     del _d__Ib31_2__W0_0
-    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x175 - x199
+    _d__adI40_2__W0_0 = -W0_0*_d__Ib31_1__W0_0 - _Ib0_1*x87 - _Ib31_1 - _d__Ib0_1__W0_0*x15
     del _d__Ib31_1__W0_0
     _d__2nab42_0__W0_0 = -Iinv_00*_d__adI40_0__W0_0 - Iinv_01*_d__adI40_1__W0_0 - Iinv_02*_d__adI40_2__W0_0
     _d__adI43_0__W0_0 = -W1_1*_d__Ib11_2__W0_0 + W1_2*_d__Ib11_1__W0_0 + _Ib24_1*_d__nab10_2__W0_0 - _Ib24_2*_d__nab10_1__W0_0
@@ -3705,31 +3384,31 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__adI43_2__W0_0 = -W1_0*_d__Ib11_1__W0_0 - _Ib24_1*_d__nab10_0__W0_0
     del _d__Ib11_1__W0_0
     _d__2nab45_0__W0_0 = -Iinv_00*_d__adI43_0__W0_0 - Iinv_01*_d__adI43_1__W0_0 - Iinv_02*_d__adI43_2__W0_0
-    _d__Ib46_1__W0_0 = -I_12*_d__br29_2__W0_0 - x165
-    _d__Ib46_2__W0_0 = -I_22*_d__br29_2__W0_0 - x46
-    _d__adI46_0__W0_0 = -I_01*_br29_2 + I_02*_br29_1 - W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + x201
-    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - x67
-    del x67, _d__Ib46_2__W0_0
-    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + x65
-    del x65, _d__Ib46_1__W0_0
+    _d__Ib46_1__W0_0 = -I_11*_d__br29_1__W0_0 - I_12*_d__br29_2__W0_0
+    _d__Ib46_2__W0_0 = -I_12*_d__br29_1__W0_0 - I_22*_d__br29_2__W0_0
+    _d__adI46_0__W0_0 = -W0_1*_d__Ib46_2__W0_0 + W0_2*_d__Ib46_1__W0_0 - _Ib0_1*_d__br29_2__W0_0 + _Ib0_2*_d__br29_1__W0_0 + _br29_1*_d__Ib0_2__W0_0 - _br29_2*_d__Ib0_1__W0_0
+    _d__adI46_1__W0_0 = W0_0*_d__Ib46_2__W0_0 + _Ib46_2 - _br29_0*_d__Ib0_2__W0_0
+    del _d__Ib46_2__W0_0
+    _d__adI46_2__W0_0 = -W0_0*_d__Ib46_1__W0_0 - _Ib46_1 + _br29_0*_d__Ib0_1__W0_0
+    del _d__Ib46_1__W0_0
     _d__2nab49_0__W0_0 = -Iinv_00*_d__adI46_0__W0_0 - Iinv_01*_d__adI46_1__W0_0 - Iinv_02*_d__adI46_2__W0_0
-    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x206 + _d__2nab45_0__W0_0*x206 + _d__2nab49_0__W0_0*x206 + (0.5)*_d__2nab8_0__W0_0
+    _d__top_0__W0_0 = -0.5*_d__2nab14_0__W0_0 - 0.5*_d__2nab18_0__W0_0 - 0.5*_d__2nab27_0__W0_0 + (0.5)*_d__2nab34_0__W0_0 + (0.5)*_d__2nab39_0__W0_0 - _d__2nab42_0__W0_0*x105 + _d__2nab45_0__W0_0*x105 + _d__2nab49_0__W0_0*x105 + (0.5)*_d__2nab8_0__W0_0
     del _d__2nab8_0__W0_0, _d__2nab14_0__W0_0, _d__2nab18_0__W0_0, _d__2nab27_0__W0_0, _d__2nab34_0__W0_0, _d__2nab39_0__W0_0, _d__2nab42_0__W0_0, _d__2nab45_0__W0_0, _d__2nab49_0__W0_0
-    _d__adI53_0__W0_0 = I_01*W4_2 - I_02*W4_1
-    _d__adI53_1__W0_0 = _Ib53_2 + x73
-    del x73
-    _d__adI53_2__W0_0 = -_Ib53_1 - x71
-    del x71
+    _d__adI53_0__W0_0 = -W4_1*_d__Ib0_2__W0_0 + W4_2*_d__Ib0_1__W0_0
+    _d__adI53_1__W0_0 = W4_0*_d__Ib0_2__W0_0 + _Ib53_2
+    del _d__Ib0_2__W0_0
+    _d__adI53_2__W0_0 = -W4_0*_d__Ib0_1__W0_0 - _Ib53_1
+    del _d__Ib0_1__W0_0
     _d__2nab56_0__W0_0 = -Iinv_00*_d__adI53_0__W0_0 - Iinv_01*_d__adI53_1__W0_0 - Iinv_02*_d__adI53_2__W0_0
-    x289 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
+    x186 = -0.5*_d__2nab56_0__W0_0 + _d__top_0__W0_0
     del _d__top_0__W0_0, _d__2nab56_0__W0_0
-    _d__Ib5_1__W0_1 = I_01*x102 + I_11*x103 + I_12*x104
-    _d__Ib5_2__W0_1 = I_02*x102 + I_12*x103 + I_22*x104
-    _d__adI5_0__W0_1 = (0.5)*I_11*_2nab4_2 - W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x103 - _Ib5_2 - x19
-    del _2nab4_2, x19, x103, _d__2nab4_2__W0_1, _Ib5_2
-    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x102 + x117
+    _d__Ib5_1__W0_1 = I_01*x33 + I_11*x34 + I_12*x35
+    _d__Ib5_2__W0_1 = I_02*x33 + I_12*x34 + I_22*x35
+    _d__adI5_0__W0_1 = -W0_1*_d__Ib5_2__W0_1 + W0_2*_d__Ib5_1__W0_1 + (0.5)*_2nab4_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab4_2__W0_1 - _Ib0_2*x34 - _Ib5_2 - _d__Ib0_2__W0_1*x4
+    del _2nab4_2, x34, _d__2nab4_2__W0_1, _Ib5_2
+    _d__adI5_1__W0_1 = W0_0*_d__Ib5_2__W0_1 + _Ib0_2*x33 + _d__Ib0_2__W0_1*x3
     del _d__Ib5_2__W0_1
-    _d__adI5_2__W0_1 = -I_11*x13 - W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x102
+    _d__adI5_2__W0_1 = -W0_0*_d__Ib5_1__W0_1 - _Ib0_1*x33 - _d__Ib0_1__W0_1*x3
     del _d__Ib5_1__W0_1
     _d__2nab8_0__W0_1 = -Iinv_00*_d__adI5_0__W0_1 - Iinv_01*_d__adI5_1__W0_1 - Iinv_02*_d__adI5_2__W0_1
     _d__Ib11_1__W0_1 = I_01*_d__nab10_0__W0_1 + I_11*_d__nab10_1__W0_1 + I_12*_d__nab10_2__W0_1
@@ -3738,42 +3417,40 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__adI11_1__W0_1 = W3_0*_d__Ib11_2__W0_1 + _Ib1_2*_d__nab10_0__W0_1
     _d__adI11_2__W0_1 = -W3_0*_d__Ib11_1__W0_1 - _Ib1_1*_d__nab10_0__W0_1
     _d__2nab14_0__W0_1 = -Iinv_00*_d__adI11_0__W0_1 - Iinv_01*_d__adI11_1__W0_1 - Iinv_02*_d__adI11_2__W0_1
-    _d__Ib15_1__W0_1 = x87
-    del x87
-    _d__Ib15_2__W0_1 = -x83
-    del x83
-    _d__adI15_0__W0_1 = -I_11*_br3_2 - W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib15_2 + x28 - x8
-    del x8, x28, _Ib15_2
-    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - x132
+    _d__Ib15_1__W0_1 = -I_12*_d__br3_2__W0_1
+    _d__Ib15_2__W0_1 = -I_22*_d__br3_2__W0_1
+    _d__adI15_0__W0_1 = -W0_1*_d__Ib15_2__W0_1 + W0_2*_d__Ib15_1__W0_1 - _Ib0_1*_d__br3_2__W0_1 - _Ib15_2 + _br3_1*_d__Ib0_2__W0_1 - _br3_2*_d__Ib0_1__W0_1
+    del _Ib15_2
+    _d__adI15_1__W0_1 = W0_0*_d__Ib15_2__W0_1 - _br3_0*_d__Ib0_2__W0_1
     del _d__Ib15_2__W0_1
-    _d__adI15_2__W0_1 = I_11*_br3_0 - W0_0*_d__Ib15_1__W0_1
+    _d__adI15_2__W0_1 = -W0_0*_d__Ib15_1__W0_1 + _br3_0*_d__Ib0_1__W0_1
     del _d__Ib15_1__W0_1
     _d__2nab18_0__W0_1 = -Iinv_00*_d__adI15_0__W0_1 - Iinv_01*_d__adI15_1__W0_1 - Iinv_02*_d__adI15_2__W0_1
-    _d__Ib23_1__W0_1 = I_01*x148 + I_11*x149 + I_12*x150
-    _d__Ib23_2__W0_1 = I_02*x148 + I_12*x149 + I_22*x150
-    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x149
+    _d__Ib23_1__W0_1 = I_01*x62 + I_11*x63 + I_12*x64
+    _d__Ib23_2__W0_1 = I_02*x62 + I_12*x63 + I_22*x64
+    _d__adI23_0__W0_1 = -W1_1*_d__Ib23_2__W0_1 + W1_2*_d__Ib23_1__W0_1 + (0.5)*_Ib24_1*_d__2nab22_2__W0_1 - _Ib24_2*x63
     del _d__2nab22_2__W0_1
-    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x148
+    _d__adI23_1__W0_1 = W1_0*_d__Ib23_2__W0_1 + _Ib24_2*x62
     del _d__Ib23_2__W0_1
-    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x148
+    _d__adI23_2__W0_1 = -W1_0*_d__Ib23_1__W0_1 - _Ib24_1*x62
     del _d__Ib23_1__W0_1
     _d__2nab27_0__W0_1 = -Iinv_00*_d__adI23_0__W0_1 - Iinv_01*_d__adI23_1__W0_1 - Iinv_02*_d__adI23_2__W0_1
-    _d__Ib31_1__W0_1 = I_01*x178 + I_11*x179 + I_12*x180
-    _d__Ib31_2__W0_1 = I_02*x178 + I_12*x179 + I_22*x180
-    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x179
-    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x178
-    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x178
+    _d__Ib31_1__W0_1 = I_01*x90 + I_11*x91 + I_12*x92
+    _d__Ib31_2__W0_1 = I_02*x90 + I_12*x91 + I_22*x92
+    _d__adI31_0__W0_1 = -W2_1*_d__Ib31_2__W0_1 + W2_2*_d__Ib31_1__W0_1 + (0.5)*_Ib19_1*_d__2nab30_2__W0_1 - _Ib19_2*x91
+    _d__adI31_1__W0_1 = W2_0*_d__Ib31_2__W0_1 + _Ib19_2*x90
+    _d__adI31_2__W0_1 = -W2_0*_d__Ib31_1__W0_1 - _Ib19_1*x90
     _d__2nab34_0__W0_1 = -Iinv_00*_d__adI31_0__W0_1 - Iinv_01*_d__adI31_1__W0_1 - Iinv_02*_d__adI31_2__W0_1
-    _d__adI36_0__W0_1 = I_11*_br35_2 - _Ib36_2 - x64
-    del x64, _Ib36_2
-    _d__adI36_1__W0_1 = x202
-    _d__adI36_2__W0_1 = -I_11*_br35_0
+    _d__adI36_0__W0_1 = -_Ib36_2 - _br35_1*_d__Ib0_2__W0_1 + _br35_2*_d__Ib0_1__W0_1
+    del _Ib36_2
+    _d__adI36_1__W0_1 = _br35_0*_d__Ib0_2__W0_1
+    _d__adI36_2__W0_1 = -_br35_0*_d__Ib0_1__W0_1
     _d__2nab39_0__W0_1 = -Iinv_00*_d__adI36_0__W0_1 - Iinv_01*_d__adI36_1__W0_1 - Iinv_02*_d__adI36_2__W0_1
-    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x179 - x194
+    _d__adI40_0__W0_1 = -W0_1*_d__Ib31_2__W0_1 + W0_2*_d__Ib31_1__W0_1 + (0.5)*_2nab30_2*_d__Ib0_1__W0_1 + (0.5)*_Ib0_1*_d__2nab30_2__W0_1 - _Ib0_2*x91 - _Ib31_2 - _d__Ib0_2__W0_1*x16
     del _d__2nab30_2__W0_1
-    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x178 + x197
+    _d__adI40_1__W0_1 = W0_0*_d__Ib31_2__W0_1 + _Ib0_2*x90 + _d__Ib0_2__W0_1*x15
     del _d__Ib31_2__W0_1
-    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x178 - x200
+    _d__adI40_2__W0_1 = -W0_0*_d__Ib31_1__W0_1 - _Ib0_1*x90 - _d__Ib0_1__W0_1*x15
     del _d__Ib31_1__W0_1
     _d__2nab42_0__W0_1 = -Iinv_00*_d__adI40_0__W0_1 - Iinv_01*_d__adI40_1__W0_1 - Iinv_02*_d__adI40_2__W0_1
     _d__adI43_0__W0_1 = -W1_1*_d__Ib11_2__W0_1 + W1_2*_d__Ib11_1__W0_1 + _Ib24_1*_d__nab10_2__W0_1 - _Ib24_2*_d__nab10_1__W0_1
@@ -3782,33 +3459,34 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__adI43_2__W0_1 = -W1_0*_d__Ib11_1__W0_1 - _Ib24_1*_d__nab10_0__W0_1
     del _d__Ib11_1__W0_1
     _d__2nab45_0__W0_1 = -Iinv_00*_d__adI43_0__W0_1 - Iinv_01*_d__adI43_1__W0_1 - Iinv_02*_d__adI43_2__W0_1
-    _d__Ib46_1__W0_1 = x168
-    del x168
-    _d__Ib46_2__W0_1 = -x167
-    _d__adI46_0__W0_1 = -I_11*_br29_2 - W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib46_2 - x49 + x68
-    del x68, _Ib46_2
-    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - x205
+    _d__Ib46_1__W0_1 = -I_12*_d__br29_2__W0_1
+    _d__Ib46_2__W0_1 = -I_22*_d__br29_2__W0_1
+    _d__adI46_0__W0_1 = -W0_1*_d__Ib46_2__W0_1 + W0_2*_d__Ib46_1__W0_1 - _Ib0_1*_d__br29_2__W0_1 - _Ib46_2 + _br29_1*_d__Ib0_2__W0_1 - _br29_2*_d__Ib0_1__W0_1
+    del _Ib46_2
+    _d__adI46_1__W0_1 = W0_0*_d__Ib46_2__W0_1 - _br29_0*_d__Ib0_2__W0_1
     del _d__Ib46_2__W0_1
-    _d__adI46_2__W0_1 = I_11*_br29_0 - W0_0*_d__Ib46_1__W0_1
+    _d__adI46_2__W0_1 = -W0_0*_d__Ib46_1__W0_1 + _br29_0*_d__Ib0_1__W0_1
     del _d__Ib46_1__W0_1
     _d__2nab49_0__W0_1 = -Iinv_00*_d__adI46_0__W0_1 - Iinv_01*_d__adI46_1__W0_1 - Iinv_02*_d__adI46_2__W0_1
-    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x206 + _d__2nab45_0__W0_1*x206 + _d__2nab49_0__W0_1*x206 + (0.5)*_d__2nab8_0__W0_1
+    _d__top_0__W0_1 = -0.5*_d__2nab14_0__W0_1 - 0.5*_d__2nab18_0__W0_1 - 0.5*_d__2nab27_0__W0_1 + (0.5)*_d__2nab34_0__W0_1 + (0.5)*_d__2nab39_0__W0_1 - _d__2nab42_0__W0_1*x105 + _d__2nab45_0__W0_1*x105 + _d__2nab49_0__W0_1*x105 + (0.5)*_d__2nab8_0__W0_1
     del _d__2nab8_0__W0_1, _d__2nab14_0__W0_1, _d__2nab18_0__W0_1, _d__2nab27_0__W0_1, _d__2nab34_0__W0_1, _d__2nab39_0__W0_1, _d__2nab42_0__W0_1, _d__2nab45_0__W0_1, _d__2nab49_0__W0_1
-    _d__adI53_0__W0_1 = I_11*W4_2 - _Ib53_2 - x74
-    del x74, _Ib53_2
-    _d__adI53_1__W0_1 = x209
-    _d__adI53_2__W0_1 = -I_11*W4_0
+    _d__adI53_0__W0_1 = -W4_1*_d__Ib0_2__W0_1 + W4_2*_d__Ib0_1__W0_1 - _Ib53_2
+    del _Ib53_2
+    _d__adI53_1__W0_1 = W4_0*_d__Ib0_2__W0_1
+    del _d__Ib0_2__W0_1
+    _d__adI53_2__W0_1 = -W4_0*_d__Ib0_1__W0_1
+    del _d__Ib0_1__W0_1
     _d__2nab56_0__W0_1 = -Iinv_00*_d__adI53_0__W0_1 - Iinv_01*_d__adI53_1__W0_1 - Iinv_02*_d__adI53_2__W0_1
-    x290 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
+    x187 = -0.5*_d__2nab56_0__W0_1 + _d__top_0__W0_1
     del _d__top_0__W0_1, _d__2nab56_0__W0_1
-    _d__Ib5_1__W0_2 = I_01*x105 + I_11*x106 + I_12*x107
-    _d__Ib5_2__W0_2 = I_02*x105 + I_12*x106 + I_22*x107
-    _d__adI5_0__W0_2 = -I_22*x14 - W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x107 - _Ib0_2*x106 + _Ib5_1 + x17
-    del x17, _Ib5_1
-    _d__adI5_1__W0_2 = I_22*x13 + W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x105
+    _d__Ib5_1__W0_2 = I_01*x36 + I_11*x37 + I_12*x38
+    _d__Ib5_2__W0_2 = I_02*x36 + I_12*x37 + I_22*x38
+    _d__adI5_0__W0_2 = -W0_1*_d__Ib5_2__W0_2 + W0_2*_d__Ib5_1__W0_2 + _Ib0_1*x38 - _Ib0_2*x37 + _Ib5_1 + _d__Ib0_1__W0_2*x5 - _d__Ib0_2__W0_2*x4
+    del _Ib5_1
+    _d__adI5_1__W0_2 = W0_0*_d__Ib5_2__W0_2 + _Ib0_2*x36 + _d__Ib0_2__W0_2*x3
     del _d__Ib5_2__W0_2
-    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x105 - x117
-    del x117, _d__Ib5_1__W0_2
+    _d__adI5_2__W0_2 = -W0_0*_d__Ib5_1__W0_2 - _Ib0_1*x36 - _d__Ib0_1__W0_2*x3
+    del _d__Ib5_1__W0_2
     _d__2nab8_0__W0_2 = -Iinv_00*_d__adI5_0__W0_2 - Iinv_01*_d__adI5_1__W0_2 - Iinv_02*_d__adI5_2__W0_2
     _d__Ib11_1__W0_2 = I_01*_d__nab10_0__W0_2 + I_11*_d__nab10_1__W0_2 + I_12*_d__nab10_2__W0_2
     _d__Ib11_2__W0_2 = I_02*_d__nab10_0__W0_2 + I_12*_d__nab10_1__W0_2 + I_22*_d__nab10_2__W0_2
@@ -3820,40 +3498,38 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__2nab14_0__W0_2 = -Iinv_00*_d__adI11_0__W0_2 - Iinv_01*_d__adI11_1__W0_2 - Iinv_02*_d__adI11_2__W0_2
     _d__Ib15_1__W0_2 = -I_11*_d__br3_1__W0_2
     _d__Ib15_2__W0_2 = -I_12*_d__br3_1__W0_2
-    _d__adI15_0__W0_2 = I_22*_br3_1 - W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 - x26
-    del x26, _Ib15_1
-    _d__adI15_1__W0_2 = -I_22*_br3_0 + W0_0*_d__Ib15_2__W0_2
-    del _br3_0, _d__Ib15_2__W0_2
-    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + x132
-    del x132, _d__Ib15_1__W0_2
+    _d__adI15_0__W0_2 = -W0_1*_d__Ib15_2__W0_2 + W0_2*_d__Ib15_1__W0_2 + _Ib0_2*_d__br3_1__W0_2 + _Ib15_1 + _br3_1*_d__Ib0_2__W0_2 - _br3_2*_d__Ib0_1__W0_2
+    del _Ib15_1
+    _d__adI15_1__W0_2 = W0_0*_d__Ib15_2__W0_2 - _br3_0*_d__Ib0_2__W0_2
+    del _d__Ib15_2__W0_2
+    _d__adI15_2__W0_2 = -W0_0*_d__Ib15_1__W0_2 + _br3_0*_d__Ib0_1__W0_2
+    del _d__Ib15_1__W0_2
     _d__2nab18_0__W0_2 = -Iinv_00*_d__adI15_0__W0_2 - Iinv_01*_d__adI15_1__W0_2 - Iinv_02*_d__adI15_2__W0_2
-    _d__Ib23_1__W0_2 = I_01*x151 + I_11*x152 + I_12*x153
-    _d__Ib23_2__W0_2 = I_02*x151 + I_12*x152 + I_22*x153
-    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x152
+    _d__Ib23_1__W0_2 = I_01*x65 + I_11*x66 + I_12*x67
+    _d__Ib23_2__W0_2 = I_02*x65 + I_12*x66 + I_22*x67
+    _d__adI23_0__W0_2 = -W1_1*_d__Ib23_2__W0_2 + W1_2*_d__Ib23_1__W0_2 + (0.5)*_Ib24_1*_d__2nab22_2__W0_2 - _Ib24_2*x66
     del _d__2nab22_2__W0_2
-    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x151
+    _d__adI23_1__W0_2 = W1_0*_d__Ib23_2__W0_2 + _Ib24_2*x65
     del _d__Ib23_2__W0_2
-    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x151
+    _d__adI23_2__W0_2 = -W1_0*_d__Ib23_1__W0_2 - _Ib24_1*x65
     del _d__Ib23_1__W0_2
     _d__2nab27_0__W0_2 = -Iinv_00*_d__adI23_0__W0_2 - Iinv_01*_d__adI23_1__W0_2 - Iinv_02*_d__adI23_2__W0_2
-    _d__Ib31_1__W0_2 = I_01*x181 + I_11*x182 + I_12*x183
-    _d__Ib31_2__W0_2 = I_02*x181 + I_12*x182 + I_22*x183
-    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x182
+    _d__Ib31_1__W0_2 = I_01*x93 + I_11*x94 + I_12*x95
+    _d__Ib31_2__W0_2 = I_02*x93 + I_12*x94 + I_22*x95
+    _d__adI31_0__W0_2 = -W2_1*_d__Ib31_2__W0_2 + W2_2*_d__Ib31_1__W0_2 + (0.5)*_Ib19_1*_d__2nab30_2__W0_2 - _Ib19_2*x94
     del _d__2nab30_2__W0_2
-    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x181
-    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x181
+    _d__adI31_1__W0_2 = W2_0*_d__Ib31_2__W0_2 + _Ib19_2*x93
+    _d__adI31_2__W0_2 = -W2_0*_d__Ib31_1__W0_2 - _Ib19_1*x93
     _d__2nab34_0__W0_2 = -Iinv_00*_d__adI31_0__W0_2 - Iinv_01*_d__adI31_1__W0_2 - Iinv_02*_d__adI31_2__W0_2
-    _d__adI36_0__W0_2 = -I_22*_br35_1 + _Ib36_1 + x62
-    del x62, _Ib36_1
-    _d__adI36_1__W0_2 = I_22*_br35_0
-    del _br35_0
-    _d__adI36_2__W0_2 = -x202
-    del x202
+    _d__adI36_0__W0_2 = _Ib36_1 - _br35_1*_d__Ib0_2__W0_2 + _br35_2*_d__Ib0_1__W0_2
+    del _Ib36_1
+    _d__adI36_1__W0_2 = _br35_0*_d__Ib0_2__W0_2
+    _d__adI36_2__W0_2 = -_br35_0*_d__Ib0_1__W0_2
     _d__2nab39_0__W0_2 = -Iinv_00*_d__adI36_0__W0_2 - Iinv_01*_d__adI36_1__W0_2 - Iinv_02*_d__adI36_2__W0_2
-    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x183 - _Ib0_2*x182 + x195
-    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x181 + x198
+    _d__adI40_0__W0_2 = -W0_1*_d__Ib31_2__W0_2 + W0_2*_d__Ib31_1__W0_2 + _Ib0_1*x95 - _Ib0_2*x94 + _Ib31_1 + _d__Ib0_1__W0_2*x17 - _d__Ib0_2__W0_2*x16
+    _d__adI40_1__W0_2 = W0_0*_d__Ib31_2__W0_2 + _Ib0_2*x93 + _d__Ib0_2__W0_2*x15
     del _d__Ib31_2__W0_2
-    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x181 - x197
+    _d__adI40_2__W0_2 = -W0_0*_d__Ib31_1__W0_2 - _Ib0_1*x93 - _d__Ib0_1__W0_2*x15
     del _d__Ib31_1__W0_2
     _d__2nab42_0__W0_2 = -Iinv_00*_d__adI40_0__W0_2 - Iinv_01*_d__adI40_1__W0_2 - Iinv_02*_d__adI40_2__W0_2
     _d__adI43_0__W0_2 = -W1_1*_d__Ib11_2__W0_2 + W1_2*_d__Ib11_1__W0_2 + _Ib24_1*_d__nab10_2__W0_2 - _Ib24_2*_d__nab10_1__W0_2
@@ -3864,50 +3540,56 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     _d__2nab45_0__W0_2 = -Iinv_00*_d__adI43_0__W0_2 - Iinv_01*_d__adI43_1__W0_2 - Iinv_02*_d__adI43_2__W0_2
     _d__Ib46_1__W0_2 = -I_11*_d__br29_1__W0_2
     _d__Ib46_2__W0_2 = -I_12*_d__br29_1__W0_2
-    _d__adI46_0__W0_2 = I_22*_br29_1 - W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 - x66
-    del x66, _Ib46_1
-    _d__adI46_1__W0_2 = -I_22*_br29_0 + W0_0*_d__Ib46_2__W0_2
-    del _br29_0, _d__Ib46_2__W0_2
-    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + x205
-    del x205, _d__Ib46_1__W0_2
+    _d__adI46_0__W0_2 = -W0_1*_d__Ib46_2__W0_2 + W0_2*_d__Ib46_1__W0_2 + _Ib0_2*_d__br29_1__W0_2 + _Ib46_1 + _br29_1*_d__Ib0_2__W0_2 - _br29_2*_d__Ib0_1__W0_2
+    del _Ib46_1
+    _d__adI46_1__W0_2 = W0_0*_d__Ib46_2__W0_2 - _br29_0*_d__Ib0_2__W0_2
+    del _d__Ib46_2__W0_2
+    _d__adI46_2__W0_2 = -W0_0*_d__Ib46_1__W0_2 + _br29_0*_d__Ib0_1__W0_2
+    del _d__Ib46_1__W0_2
     _d__2nab49_0__W0_2 = -Iinv_00*_d__adI46_0__W0_2 - Iinv_01*_d__adI46_1__W0_2 - Iinv_02*_d__adI46_2__W0_2
-    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x206 + _d__2nab45_0__W0_2*x206 + _d__2nab49_0__W0_2*x206 + (0.5)*_d__2nab8_0__W0_2
+    _d__top_0__W0_2 = -0.5*_d__2nab14_0__W0_2 - 0.5*_d__2nab18_0__W0_2 - 0.5*_d__2nab27_0__W0_2 + (0.5)*_d__2nab34_0__W0_2 + (0.5)*_d__2nab39_0__W0_2 - _d__2nab42_0__W0_2*x105 + _d__2nab45_0__W0_2*x105 + _d__2nab49_0__W0_2*x105 + (0.5)*_d__2nab8_0__W0_2
     del _d__2nab8_0__W0_2, _d__2nab14_0__W0_2, _d__2nab18_0__W0_2, _d__2nab27_0__W0_2, _d__2nab34_0__W0_2, _d__2nab39_0__W0_2, _d__2nab42_0__W0_2, _d__2nab45_0__W0_2, _d__2nab49_0__W0_2
-    _d__adI53_0__W0_2 = -I_22*W4_1 + _Ib53_1 + x72
-    del x72, _Ib53_1
-    _d__adI53_1__W0_2 = I_22*W4_0
-    _d__adI53_2__W0_2 = -x209
-    del x209
+    _d__adI53_0__W0_2 = -W4_1*_d__Ib0_2__W0_2 + W4_2*_d__Ib0_1__W0_2 + _Ib53_1
+    del _Ib53_1
+    _d__adI53_1__W0_2 = W4_0*_d__Ib0_2__W0_2
+    del _d__Ib0_2__W0_2
+    _d__adI53_2__W0_2 = -W4_0*_d__Ib0_1__W0_2
+    del _d__Ib0_1__W0_2
     _d__2nab56_0__W0_2 = -Iinv_00*_d__adI53_0__W0_2 - Iinv_01*_d__adI53_1__W0_2 - Iinv_02*_d__adI53_2__W0_2
-    x291 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
+    x188 = -0.5*_d__2nab56_0__W0_2 + _d__top_0__W0_2
     del _d__top_0__W0_2, _d__2nab56_0__W0_2
-    _d__adI53_0__W4_0 = x78
-    del x78
-    _d__adI53_1__W4_0 = x84
-    del x84
-    _d__adI53_2__W4_0 = x88
-    del x88
+    _d__Ib53_1__W4_0 = I_01
+    _d__Ib53_2__W4_0 = I_02
+    _d__adI53_0__W4_0 = -W0_1*_d__Ib53_2__W4_0 + W0_2*_d__Ib53_1__W4_0
+    _d__adI53_1__W4_0 = W0_0*_d__Ib53_2__W4_0 + _Ib0_2
+    del _d__Ib53_2__W4_0
+    _d__adI53_2__W4_0 = -W0_0*_d__Ib53_1__W4_0 - _Ib0_1
+    del _d__Ib53_1__W4_0
     _d__2nab56_0__W4_0 = -Iinv_00*_d__adI53_0__W4_0 - Iinv_01*_d__adI53_1__W4_0 - Iinv_02*_d__adI53_2__W4_0
-    x292 = -0.5*_d__2nab56_0__W4_0
+    x189 = -0.5*_d__2nab56_0__W4_0
     del _d__2nab56_0__W4_0
-    _d__adI53_0__W4_1 = x79
-    del x79
-    _d__adI53_1__W4_1 = x85
-    del x85
-    _d__adI53_2__W4_1 = x89
+    _d__Ib53_1__W4_1 = I_11
+    _d__Ib53_2__W4_1 = I_12
+    _d__adI53_0__W4_1 = -W0_1*_d__Ib53_2__W4_1 + W0_2*_d__Ib53_1__W4_1 - _Ib0_2
+    _d__adI53_1__W4_1 = W0_0*_d__Ib53_2__W4_1
+    del _d__Ib53_2__W4_1
+    _d__adI53_2__W4_1 = -W0_0*_d__Ib53_1__W4_1
+    del _d__Ib53_1__W4_1
     _d__2nab56_0__W4_1 = -Iinv_00*_d__adI53_0__W4_1 - Iinv_01*_d__adI53_1__W4_1 - Iinv_02*_d__adI53_2__W4_1
-    x293 = -0.5*_d__2nab56_0__W4_1
+    x190 = -0.5*_d__2nab56_0__W4_1
     del _d__2nab56_0__W4_1
-    _d__adI53_0__W4_2 = x81
-    del x81
-    _d__adI53_1__W4_2 = x86
-    del x86
-    _d__adI53_2__W4_2 = x90
+    _d__Ib53_1__W4_2 = I_12
+    _d__Ib53_2__W4_2 = I_22
+    _d__adI53_0__W4_2 = -W0_1*_d__Ib53_2__W4_2 + W0_2*_d__Ib53_1__W4_2 + _Ib0_1
+    _d__adI53_1__W4_2 = W0_0*_d__Ib53_2__W4_2
+    del _d__Ib53_2__W4_2
+    _d__adI53_2__W4_2 = -W0_0*_d__Ib53_1__W4_2
+    del _d__Ib53_1__W4_2
     _d__2nab56_0__W4_2 = -Iinv_00*_d__adI53_0__W4_2 - Iinv_01*_d__adI53_1__W4_2 - Iinv_02*_d__adI53_2__W4_2
-    x294 = -0.5*_d__2nab56_0__W4_2
+    x191 = -0.5*_d__2nab56_0__W4_2
     del _d__2nab56_0__W4_2
-    _d__br7_1__W0_0 = -W0_0*x101 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x15
-    del x15, _d__2nab4_0__W0_0, x101
+    _d__br7_1__W0_0 = -W0_0*x32 + (0.5)*W0_2*_d__2nab4_0__W0_0 - x5
+    del x5, _d__2nab4_0__W0_0, x32
     _d__2nab8_1__W0_0 = -Iinv_01*_d__adI5_0__W0_0 - Iinv_11*_d__adI5_1__W0_0 - Iinv_12*_d__adI5_2__W0_0 + _d__br7_1__W0_0
     del _d__br7_1__W0_0
     _d__br13_1__W0_0 = -W3_0*_d__nab10_2__W0_0 + W3_2*_d__nab10_0__W0_0
@@ -3917,17 +3599,19 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _br3_2, _d__br3_2__W0_0
     _d__2nab18_1__W0_0 = -Iinv_01*_d__adI15_0__W0_0 - Iinv_11*_d__adI15_1__W0_0 - Iinv_12*_d__adI15_2__W0_0 + _d__br17_1__W0_0
     del _d__br17_1__W0_0
-    _d__br26_1__W0_0 = -W1_0*x147 + (0.5)*W1_2*_d__2nab22_0__W0_0
-    del _d__2nab22_0__W0_0, x147
+    _d__br26_1__W0_0 = -W1_0*x61 + (0.5)*W1_2*_d__2nab22_0__W0_0
+    del _d__2nab22_0__W0_0, x61
     _d__2nab27_1__W0_0 = -Iinv_01*_d__adI23_0__W0_0 - Iinv_11*_d__adI23_1__W0_0 - Iinv_12*_d__adI23_2__W0_0 + _d__br26_1__W0_0
     del _d__br26_1__W0_0
-    _d__br33_1__W0_0 = -W2_0*x177 + (0.5)*W2_2*_d__2nab30_0__W0_0
+    _d__br33_1__W0_0 = -W2_0*x89 + (0.5)*W2_2*_d__2nab30_0__W0_0
     _d__2nab34_1__W0_0 = -Iinv_01*_d__adI31_0__W0_0 - Iinv_11*_d__adI31_1__W0_0 - Iinv_12*_d__adI31_2__W0_0 + _d__br33_1__W0_0
     del _d__br33_1__W0_0
-    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _br35_2
+    _d__br38_1__W0_0 = _br35_2
     del _br35_2
-    _d__br41_1__W0_0 = -W0_0*x177 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x56
-    del _d__2nab30_0__W0_0, x177
+    _d__2nab39_1__W0_0 = -Iinv_01*_d__adI36_0__W0_0 - Iinv_11*_d__adI36_1__W0_0 - Iinv_12*_d__adI36_2__W0_0 + _d__br38_1__W0_0
+    del _d__br38_1__W0_0
+    _d__br41_1__W0_0 = -W0_0*x89 + (0.5)*W0_2*_d__2nab30_0__W0_0 - x17
+    del _d__2nab30_0__W0_0, x89
     _d__2nab42_1__W0_0 = -Iinv_01*_d__adI40_0__W0_0 - Iinv_11*_d__adI40_1__W0_0 - Iinv_12*_d__adI40_2__W0_0 + _d__br41_1__W0_0
     del _d__br41_1__W0_0
     _d__br44_1__W0_0 = -W1_0*_d__nab10_2__W0_0 + W1_2*_d__nab10_0__W0_0
@@ -3938,175 +3622,189 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _br29_2, _d__br29_2__W0_0
     _d__2nab49_1__W0_0 = -Iinv_01*_d__adI46_0__W0_0 - Iinv_11*_d__adI46_1__W0_0 - Iinv_12*_d__adI46_2__W0_0 + _d__br48_1__W0_0
     del _d__br48_1__W0_0
-    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x206 + _d__2nab45_1__W0_0*x206 + _d__2nab49_1__W0_0*x206 + (0.5)*_d__2nab8_1__W0_0
+    _d__top_1__W0_0 = -0.5*_d__2nab14_1__W0_0 - 0.5*_d__2nab18_1__W0_0 - 0.5*_d__2nab27_1__W0_0 + (0.5)*_d__2nab34_1__W0_0 + (0.5)*_d__2nab39_1__W0_0 - _d__2nab42_1__W0_0*x105 + _d__2nab45_1__W0_0*x105 + _d__2nab49_1__W0_0*x105 + (0.5)*_d__2nab8_1__W0_0
     del _d__2nab8_1__W0_0, _d__2nab14_1__W0_0, _d__2nab18_1__W0_0, _d__2nab27_1__W0_0, _d__2nab34_1__W0_0, _d__2nab39_1__W0_0, _d__2nab42_1__W0_0, _d__2nab45_1__W0_0, _d__2nab49_1__W0_0
     _d__br55_1__W0_0 = -W4_2
     _d__2nab56_1__W0_0 = -Iinv_01*_d__adI53_0__W0_0 - Iinv_11*_d__adI53_1__W0_0 - Iinv_12*_d__adI53_2__W0_0 + _d__br55_1__W0_0
     del _d__br55_1__W0_0
-    x295 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
+    x192 = -0.5*_d__2nab56_1__W0_0 + _d__top_1__W0_0
     del _d__top_1__W0_0, _d__2nab56_1__W0_0
-    _d__br7_1__W0_1 = -W0_0*x104 + (0.5)*W0_2*_d__2nab4_0__W0_1
-    del _d__2nab4_0__W0_1, x104
+    _d__br7_1__W0_1 = -W0_0*x35 + (0.5)*W0_2*_d__2nab4_0__W0_1
+    del _d__2nab4_0__W0_1, x35
     _d__2nab8_1__W0_1 = -Iinv_01*_d__adI5_0__W0_1 - Iinv_11*_d__adI5_1__W0_1 - Iinv_12*_d__adI5_2__W0_1 + _d__br7_1__W0_1
     del _d__br7_1__W0_1
     _d__br13_1__W0_1 = -W3_0*_d__nab10_2__W0_1 + W3_2*_d__nab10_0__W0_1
     _d__2nab14_1__W0_1 = -Iinv_01*_d__adI11_0__W0_1 - Iinv_11*_d__adI11_1__W0_1 - Iinv_12*_d__adI11_2__W0_1 + _d__br13_1__W0_1
     del _d__br13_1__W0_1
-    _d__br17_1__W0_1 = -W0_0*W3_0
+    _d__br17_1__W0_1 = -W0_0*_d__br3_2__W0_1
+    del _d__br3_2__W0_1
     _d__2nab18_1__W0_1 = -Iinv_01*_d__adI15_0__W0_1 - Iinv_11*_d__adI15_1__W0_1 - Iinv_12*_d__adI15_2__W0_1 + _d__br17_1__W0_1
     del _d__br17_1__W0_1
-    _d__br26_1__W0_1 = -W1_0*x150 + (0.5)*W1_2*_d__2nab22_0__W0_1
-    del _d__2nab22_0__W0_1, x150
+    _d__br26_1__W0_1 = -W1_0*x64 + (0.5)*W1_2*_d__2nab22_0__W0_1
+    del _d__2nab22_0__W0_1, x64
     _d__2nab27_1__W0_1 = -Iinv_01*_d__adI23_0__W0_1 - Iinv_11*_d__adI23_1__W0_1 - Iinv_12*_d__adI23_2__W0_1 + _d__br26_1__W0_1
     del _d__br26_1__W0_1
-    _d__br33_1__W0_1 = -W2_0*x180 + (0.5)*W2_2*_d__2nab30_0__W0_1
+    _d__br33_1__W0_1 = -W2_0*x92 + (0.5)*W2_2*_d__2nab30_0__W0_1
     _d__2nab34_1__W0_1 = -Iinv_01*_d__adI31_0__W0_1 - Iinv_11*_d__adI31_1__W0_1 - Iinv_12*_d__adI31_2__W0_1 + _d__br33_1__W0_1
     del _d__br33_1__W0_1
     _d__2nab39_1__W0_1 = -Iinv_01*_d__adI36_0__W0_1 - Iinv_11*_d__adI36_1__W0_1 - Iinv_12*_d__adI36_2__W0_1
-    _d__br41_1__W0_1 = -W0_0*x180 + (0.5)*W0_2*_d__2nab30_0__W0_1
-    del _d__2nab30_0__W0_1, x180
+    _d__br41_1__W0_1 = -W0_0*x92 + (0.5)*W0_2*_d__2nab30_0__W0_1
+    del _d__2nab30_0__W0_1, x92
     _d__2nab42_1__W0_1 = -Iinv_01*_d__adI40_0__W0_1 - Iinv_11*_d__adI40_1__W0_1 - Iinv_12*_d__adI40_2__W0_1 + _d__br41_1__W0_1
     del _d__br41_1__W0_1
     _d__br44_1__W0_1 = -W1_0*_d__nab10_2__W0_1 + W1_2*_d__nab10_0__W0_1
     del _d__nab10_2__W0_1
     _d__2nab45_1__W0_1 = -Iinv_01*_d__adI43_0__W0_1 - Iinv_11*_d__adI43_1__W0_1 - Iinv_12*_d__adI43_2__W0_1 + _d__br44_1__W0_1
     del _d__br44_1__W0_1
-    _d__br48_1__W0_1 = -x204
+    _d__br48_1__W0_1 = -W0_0*_d__br29_2__W0_1
+    del _d__br29_2__W0_1
     _d__2nab49_1__W0_1 = -Iinv_01*_d__adI46_0__W0_1 - Iinv_11*_d__adI46_1__W0_1 - Iinv_12*_d__adI46_2__W0_1 + _d__br48_1__W0_1
     del _d__br48_1__W0_1
-    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x206 + _d__2nab45_1__W0_1*x206 + _d__2nab49_1__W0_1*x206 + (0.5)*_d__2nab8_1__W0_1
+    _d__top_1__W0_1 = -0.5*_d__2nab14_1__W0_1 - 0.5*_d__2nab18_1__W0_1 - 0.5*_d__2nab27_1__W0_1 + (0.5)*_d__2nab34_1__W0_1 + (0.5)*_d__2nab39_1__W0_1 - _d__2nab42_1__W0_1*x105 + _d__2nab45_1__W0_1*x105 + _d__2nab49_1__W0_1*x105 + (0.5)*_d__2nab8_1__W0_1
     del _d__2nab8_1__W0_1, _d__2nab14_1__W0_1, _d__2nab18_1__W0_1, _d__2nab27_1__W0_1, _d__2nab34_1__W0_1, _d__2nab39_1__W0_1, _d__2nab42_1__W0_1, _d__2nab45_1__W0_1, _d__2nab49_1__W0_1
     _d__2nab56_1__W0_1 = -Iinv_01*_d__adI53_0__W0_1 - Iinv_11*_d__adI53_1__W0_1 - Iinv_12*_d__adI53_2__W0_1
-    x296 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
+    x193 = -0.5*_d__2nab56_1__W0_1 + _d__top_1__W0_1
     del _d__top_1__W0_1, _d__2nab56_1__W0_1
-    _d__br7_1__W0_2 = -W0_0*x107 + W0_2*x105 + x13
-    del x107
+    _d__br7_1__W0_2 = -W0_0*x38 + W0_2*x36 + x3
+    del x38
     _d__2nab8_1__W0_2 = -Iinv_01*_d__adI5_0__W0_2 - Iinv_11*_d__adI5_1__W0_2 - Iinv_12*_d__adI5_2__W0_2 + _d__br7_1__W0_2
     del _d__br7_1__W0_2
     _d__br13_1__W0_2 = -W3_0*_d__nab10_2__W0_2 + W3_2*_d__nab10_0__W0_2
     _d__2nab14_1__W0_2 = -Iinv_01*_d__adI11_0__W0_2 - Iinv_11*_d__adI11_1__W0_2 - Iinv_12*_d__adI11_2__W0_2 + _d__br13_1__W0_2
     del _d__br13_1__W0_2
-    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 - x10
-    _d__br26_1__W0_2 = -W1_0*x153 + (0.5)*W1_2*_d__2nab22_0__W0_2
-    del _d__2nab22_0__W0_2, x153
+    _d__br17_1__W0_2 = _br3_0
+    del _br3_0
+    _d__2nab18_1__W0_2 = -Iinv_01*_d__adI15_0__W0_2 - Iinv_11*_d__adI15_1__W0_2 - Iinv_12*_d__adI15_2__W0_2 + _d__br17_1__W0_2
+    del _d__br17_1__W0_2
+    _d__br26_1__W0_2 = -W1_0*x67 + (0.5)*W1_2*_d__2nab22_0__W0_2
+    del _d__2nab22_0__W0_2, x67
     _d__2nab27_1__W0_2 = -Iinv_01*_d__adI23_0__W0_2 - Iinv_11*_d__adI23_1__W0_2 - Iinv_12*_d__adI23_2__W0_2 + _d__br26_1__W0_2
     del _d__br26_1__W0_2
-    _d__br33_1__W0_2 = -W2_0*x183 + (0.5)*W2_2*_d__2nab30_0__W0_2
+    _d__br33_1__W0_2 = -W2_0*x95 + (0.5)*W2_2*_d__2nab30_0__W0_2
     del _d__2nab30_0__W0_2
     _d__2nab34_1__W0_2 = -Iinv_01*_d__adI31_0__W0_2 - Iinv_11*_d__adI31_1__W0_2 - Iinv_12*_d__adI31_2__W0_2 + _d__br33_1__W0_2
     del _d__br33_1__W0_2
-    _d__br38_1__W0_2 = x203
+    _d__br38_1__W0_2 = -_br35_0
     _d__2nab39_1__W0_2 = -Iinv_01*_d__adI36_0__W0_2 - Iinv_11*_d__adI36_1__W0_2 - Iinv_12*_d__adI36_2__W0_2 + _d__br38_1__W0_2
     del _d__br38_1__W0_2
-    _d__br41_1__W0_2 = -W0_0*x183 + W0_2*x181 + x54
-    del x183
+    _d__br41_1__W0_2 = -W0_0*x95 + W0_2*x93 + x15
+    del x95
     _d__2nab42_1__W0_2 = -Iinv_01*_d__adI40_0__W0_2 - Iinv_11*_d__adI40_1__W0_2 - Iinv_12*_d__adI40_2__W0_2 + _d__br41_1__W0_2
     del _d__br41_1__W0_2
     _d__br44_1__W0_2 = -W1_0*_d__nab10_2__W0_2 + W1_2*_d__nab10_0__W0_2
     del _d__nab10_2__W0_2
     _d__2nab45_1__W0_2 = -Iinv_01*_d__adI43_0__W0_2 - Iinv_11*_d__adI43_1__W0_2 - Iinv_12*_d__adI43_2__W0_2 + _d__br44_1__W0_2
     del _d__br44_1__W0_2
-    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 - x51
-    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x206 + _d__2nab45_1__W0_2*x206 + _d__2nab49_1__W0_2*x206 + (0.5)*_d__2nab8_1__W0_2
+    _d__br48_1__W0_2 = _br29_0
+    del _br29_0
+    _d__2nab49_1__W0_2 = -Iinv_01*_d__adI46_0__W0_2 - Iinv_11*_d__adI46_1__W0_2 - Iinv_12*_d__adI46_2__W0_2 + _d__br48_1__W0_2
+    del _d__br48_1__W0_2
+    _d__top_1__W0_2 = -0.5*_d__2nab14_1__W0_2 - 0.5*_d__2nab18_1__W0_2 - 0.5*_d__2nab27_1__W0_2 + (0.5)*_d__2nab34_1__W0_2 + (0.5)*_d__2nab39_1__W0_2 - _d__2nab42_1__W0_2*x105 + _d__2nab45_1__W0_2*x105 + _d__2nab49_1__W0_2*x105 + (0.5)*_d__2nab8_1__W0_2
     del _d__2nab8_1__W0_2, _d__2nab14_1__W0_2, _d__2nab18_1__W0_2, _d__2nab27_1__W0_2, _d__2nab34_1__W0_2, _d__2nab39_1__W0_2, _d__2nab42_1__W0_2, _d__2nab45_1__W0_2, _d__2nab49_1__W0_2
-    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 - x210
-    x297 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
+    _d__br55_1__W0_2 = W4_0
+    _d__2nab56_1__W0_2 = -Iinv_01*_d__adI53_0__W0_2 - Iinv_11*_d__adI53_1__W0_2 - Iinv_12*_d__adI53_2__W0_2 + _d__br55_1__W0_2
+    del _d__br55_1__W0_2
+    x194 = -0.5*_d__2nab56_1__W0_2 + _d__top_1__W0_2
     del _d__top_1__W0_2, _d__2nab56_1__W0_2
-    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 - x92
-    del x92
-    x298 = -0.5*_d__2nab56_1__W4_0
+    _d__br55_1__W4_0 = W0_2
+    _d__2nab56_1__W4_0 = -Iinv_01*_d__adI53_0__W4_0 - Iinv_11*_d__adI53_1__W4_0 - Iinv_12*_d__adI53_2__W4_0 + _d__br55_1__W4_0
+    del _d__br55_1__W4_0
+    x195 = -0.5*_d__2nab56_1__W4_0
     del _d__2nab56_1__W4_0
     _d__2nab56_1__W4_1 = -Iinv_01*_d__adI53_0__W4_1 - Iinv_11*_d__adI53_1__W4_1 - Iinv_12*_d__adI53_2__W4_1
-    x299 = -0.5*_d__2nab56_1__W4_1
+    x196 = -0.5*_d__2nab56_1__W4_1
     del _d__2nab56_1__W4_1
-    _d__br55_1__W4_2 = x93
+    _d__br55_1__W4_2 = x21
+    del x21
     _d__2nab56_1__W4_2 = -Iinv_01*_d__adI53_0__W4_2 - Iinv_11*_d__adI53_1__W4_2 - Iinv_12*_d__adI53_2__W4_2 + _d__br55_1__W4_2
     del _d__br55_1__W4_2
-    x300 = -0.5*_d__2nab56_1__W4_2
+    x197 = -0.5*_d__2nab56_1__W4_2
     del _d__2nab56_1__W4_2
-    _d__br7_2__W0_0 = W0_0*x100 - W0_1*x99 + x14
-    del x14, x99, x100
+    _d__br7_2__W0_0 = W0_0*x31 - W0_1*x30 + x4
+    del x4, x30, x31
     _d__2nab8_2__W0_0 = -Iinv_02*_d__adI5_0__W0_0 - Iinv_12*_d__adI5_1__W0_0 - Iinv_22*_d__adI5_2__W0_0 + _d__br7_2__W0_0
     del _d__adI5_0__W0_0, _d__adI5_1__W0_0, _d__adI5_2__W0_0, _d__br7_2__W0_0
     _d__br13_2__W0_0 = W3_0*_d__nab10_1__W0_0 - W3_1*_d__nab10_0__W0_0
     _d__2nab14_2__W0_0 = -Iinv_02*_d__adI11_0__W0_0 - Iinv_12*_d__adI11_1__W0_0 - Iinv_22*_d__adI11_2__W0_0 + _d__br13_2__W0_0
     del _d__adI11_0__W0_0, _d__adI11_1__W0_0, _d__adI11_2__W0_0, _d__br13_2__W0_0
-    _d__br17_2__W0_0 = _br3_1 + x9
-    del x9, _br3_1
+    _d__br17_2__W0_0 = W0_0*_d__br3_1__W0_0 + _br3_1
+    del _br3_1, _d__br3_1__W0_0
     _d__2nab18_2__W0_0 = -Iinv_02*_d__adI15_0__W0_0 - Iinv_12*_d__adI15_1__W0_0 - Iinv_22*_d__adI15_2__W0_0 + _d__br17_2__W0_0
     del _d__adI15_0__W0_0, _d__adI15_1__W0_0, _d__adI15_2__W0_0, _d__br17_2__W0_0
-    _d__br26_2__W0_0 = W1_0*x146 - W1_1*x145
-    del x145, x146
+    _d__br26_2__W0_0 = W1_0*x60 - W1_1*x59
+    del x59, x60
     _d__2nab27_2__W0_0 = -Iinv_02*_d__adI23_0__W0_0 - Iinv_12*_d__adI23_1__W0_0 - Iinv_22*_d__adI23_2__W0_0 + _d__br26_2__W0_0
     del _d__adI23_0__W0_0, _d__adI23_1__W0_0, _d__adI23_2__W0_0, _d__br26_2__W0_0
-    _d__br33_2__W0_0 = W2_0*x176 - W2_1*x175
+    _d__br33_2__W0_0 = W2_0*x88 - W2_1*x87
     _d__2nab34_2__W0_0 = -Iinv_02*_d__adI31_0__W0_0 - Iinv_12*_d__adI31_1__W0_0 - Iinv_22*_d__adI31_2__W0_0 + _d__br33_2__W0_0
     del _d__adI31_0__W0_0, _d__adI31_1__W0_0, _d__adI31_2__W0_0, _d__br33_2__W0_0
     _d__br38_2__W0_0 = -_br35_1
     del _br35_1
     _d__2nab39_2__W0_0 = -Iinv_02*_d__adI36_0__W0_0 - Iinv_12*_d__adI36_1__W0_0 - Iinv_22*_d__adI36_2__W0_0 + _d__br38_2__W0_0
     del _d__adI36_0__W0_0, _d__adI36_1__W0_0, _d__adI36_2__W0_0, _d__br38_2__W0_0
-    _d__br41_2__W0_0 = W0_0*x176 - W0_1*x175 + x55
-    del x175, x176
+    _d__br41_2__W0_0 = W0_0*x88 - W0_1*x87 + x16
+    del x87, x88
     _d__2nab42_2__W0_0 = -Iinv_02*_d__adI40_0__W0_0 - Iinv_12*_d__adI40_1__W0_0 - Iinv_22*_d__adI40_2__W0_0 + _d__br41_2__W0_0
     del _d__adI40_0__W0_0, _d__adI40_1__W0_0, _d__adI40_2__W0_0, _d__br41_2__W0_0
     _d__br44_2__W0_0 = W1_0*_d__nab10_1__W0_0 - W1_1*_d__nab10_0__W0_0
     del _d__nab10_0__W0_0, _d__nab10_1__W0_0
     _d__2nab45_2__W0_0 = -Iinv_02*_d__adI43_0__W0_0 - Iinv_12*_d__adI43_1__W0_0 - Iinv_22*_d__adI43_2__W0_0 + _d__br44_2__W0_0
     del _d__adI43_0__W0_0, _d__adI43_1__W0_0, _d__adI43_2__W0_0, _d__br44_2__W0_0
-    _d__br48_2__W0_0 = _br29_1 + x50
-    del _br29_1
+    _d__br48_2__W0_0 = W0_0*_d__br29_1__W0_0 + _br29_1
+    del _br29_1, _d__br29_1__W0_0
     _d__2nab49_2__W0_0 = -Iinv_02*_d__adI46_0__W0_0 - Iinv_12*_d__adI46_1__W0_0 - Iinv_22*_d__adI46_2__W0_0 + _d__br48_2__W0_0
     del _d__adI46_0__W0_0, _d__adI46_1__W0_0, _d__adI46_2__W0_0, _d__br48_2__W0_0
-    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x206 + _d__2nab45_2__W0_0*x206 + _d__2nab49_2__W0_0*x206 + (0.5)*_d__2nab8_2__W0_0
+    _d__top_2__W0_0 = -0.5*_d__2nab14_2__W0_0 - 0.5*_d__2nab18_2__W0_0 - 0.5*_d__2nab27_2__W0_0 + (0.5)*_d__2nab34_2__W0_0 + (0.5)*_d__2nab39_2__W0_0 - _d__2nab42_2__W0_0*x105 + _d__2nab45_2__W0_0*x105 + _d__2nab49_2__W0_0*x105 + (0.5)*_d__2nab8_2__W0_0
     del _d__2nab8_2__W0_0, _d__2nab14_2__W0_0, _d__2nab18_2__W0_0, _d__2nab27_2__W0_0, _d__2nab34_2__W0_0, _d__2nab39_2__W0_0, _d__2nab42_2__W0_0, _d__2nab45_2__W0_0, _d__2nab49_2__W0_0
-    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + W4_1
-    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0
-    x301 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
+    _d__br55_2__W0_0 = W4_1
+    _d__2nab56_2__W0_0 = -Iinv_02*_d__adI53_0__W0_0 - Iinv_12*_d__adI53_1__W0_0 - Iinv_22*_d__adI53_2__W0_0 + _d__br55_2__W0_0
+    del _d__adI53_0__W0_0, _d__adI53_1__W0_0, _d__adI53_2__W0_0, _d__br55_2__W0_0
+    x198 = -0.5*_d__2nab56_2__W0_0 + _d__top_2__W0_0
     del _d__top_2__W0_0, _d__2nab56_2__W0_0
-    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x102 - x13
-    del x13, x102, _d__2nab4_1__W0_1
+    _d__br7_2__W0_1 = (0.5)*W0_0*_d__2nab4_1__W0_1 - W0_1*x33 - x3
+    del x3, x33, _d__2nab4_1__W0_1
     _d__2nab8_2__W0_1 = -Iinv_02*_d__adI5_0__W0_1 - Iinv_12*_d__adI5_1__W0_1 - Iinv_22*_d__adI5_2__W0_1 + _d__br7_2__W0_1
     del _d__adI5_0__W0_1, _d__adI5_1__W0_1, _d__adI5_2__W0_1, _d__br7_2__W0_1
     _d__br13_2__W0_1 = W3_0*_d__nab10_1__W0_1 - W3_1*_d__nab10_0__W0_1
     _d__2nab14_2__W0_1 = -Iinv_02*_d__adI11_0__W0_1 - Iinv_12*_d__adI11_1__W0_1 - Iinv_22*_d__adI11_2__W0_1 + _d__br13_2__W0_1
     del _d__adI11_0__W0_1, _d__adI11_1__W0_1, _d__adI11_2__W0_1, _d__br13_2__W0_1
-    _d__br17_2__W0_1 = x10
-    del x10
+    _d__br17_2__W0_1 = x0
+    del x0
     _d__2nab18_2__W0_1 = -Iinv_02*_d__adI15_0__W0_1 - Iinv_12*_d__adI15_1__W0_1 - Iinv_22*_d__adI15_2__W0_1 + _d__br17_2__W0_1
     del _d__adI15_0__W0_1, _d__adI15_1__W0_1, _d__adI15_2__W0_1, _d__br17_2__W0_1
-    _d__br26_2__W0_1 = W1_0*x149 - W1_1*x148
-    del x148, x149
+    _d__br26_2__W0_1 = W1_0*x63 - W1_1*x62
+    del x62, x63
     _d__2nab27_2__W0_1 = -Iinv_02*_d__adI23_0__W0_1 - Iinv_12*_d__adI23_1__W0_1 - Iinv_22*_d__adI23_2__W0_1 + _d__br26_2__W0_1
     del _d__adI23_0__W0_1, _d__adI23_1__W0_1, _d__adI23_2__W0_1, _d__br26_2__W0_1
-    _d__br33_2__W0_1 = W2_0*x179 - W2_1*x178
-    del x179
+    _d__br33_2__W0_1 = W2_0*x91 - W2_1*x90
+    del x91
     _d__2nab34_2__W0_1 = -Iinv_02*_d__adI31_0__W0_1 - Iinv_12*_d__adI31_1__W0_1 - Iinv_22*_d__adI31_2__W0_1 + _d__br33_2__W0_1
     del _d__adI31_0__W0_1, _d__adI31_1__W0_1, _d__adI31_2__W0_1, _d__br33_2__W0_1
-    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 - x203
-    del x203, _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1
-    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x178 - x54
-    del x178, _d__2nab30_1__W0_1
+    _d__br38_2__W0_1 = _br35_0
+    del _br35_0
+    _d__2nab39_2__W0_1 = -Iinv_02*_d__adI36_0__W0_1 - Iinv_12*_d__adI36_1__W0_1 - Iinv_22*_d__adI36_2__W0_1 + _d__br38_2__W0_1
+    del _d__adI36_0__W0_1, _d__adI36_1__W0_1, _d__adI36_2__W0_1, _d__br38_2__W0_1
+    _d__br41_2__W0_1 = (0.5)*W0_0*_d__2nab30_1__W0_1 - W0_1*x90 - x15
+    del x90, _d__2nab30_1__W0_1
     _d__2nab42_2__W0_1 = -Iinv_02*_d__adI40_0__W0_1 - Iinv_12*_d__adI40_1__W0_1 - Iinv_22*_d__adI40_2__W0_1 + _d__br41_2__W0_1
     del _d__adI40_0__W0_1, _d__adI40_1__W0_1, _d__adI40_2__W0_1, _d__br41_2__W0_1
     _d__br44_2__W0_1 = W1_0*_d__nab10_1__W0_1 - W1_1*_d__nab10_0__W0_1
     del _d__nab10_0__W0_1, _d__nab10_1__W0_1
     _d__2nab45_2__W0_1 = -Iinv_02*_d__adI43_0__W0_1 - Iinv_12*_d__adI43_1__W0_1 - Iinv_22*_d__adI43_2__W0_1 + _d__br44_2__W0_1
     del _d__adI43_0__W0_1, _d__adI43_1__W0_1, _d__adI43_2__W0_1, _d__br44_2__W0_1
-    _d__br48_2__W0_1 = x51
-    del x51
+    _d__br48_2__W0_1 = x12
+    del x12
     _d__2nab49_2__W0_1 = -Iinv_02*_d__adI46_0__W0_1 - Iinv_12*_d__adI46_1__W0_1 - Iinv_22*_d__adI46_2__W0_1 + _d__br48_2__W0_1
     del _d__adI46_0__W0_1, _d__adI46_1__W0_1, _d__adI46_2__W0_1, _d__br48_2__W0_1
-    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x206 + _d__2nab45_2__W0_1*x206 + _d__2nab49_2__W0_1*x206 + (0.5)*_d__2nab8_2__W0_1
+    _d__top_2__W0_1 = -0.5*_d__2nab14_2__W0_1 - 0.5*_d__2nab18_2__W0_1 - 0.5*_d__2nab27_2__W0_1 + (0.5)*_d__2nab34_2__W0_1 + (0.5)*_d__2nab39_2__W0_1 - _d__2nab42_2__W0_1*x105 + _d__2nab45_2__W0_1*x105 + _d__2nab49_2__W0_1*x105 + (0.5)*_d__2nab8_2__W0_1
     del _d__2nab8_2__W0_1, _d__2nab14_2__W0_1, _d__2nab18_2__W0_1, _d__2nab27_2__W0_1, _d__2nab34_2__W0_1, _d__2nab39_2__W0_1, _d__2nab42_2__W0_1, _d__2nab45_2__W0_1, _d__2nab49_2__W0_1
-    _d__br55_2__W0_1 = x210
-    del x210
+    _d__br55_2__W0_1 = -W4_0
     _d__2nab56_2__W0_1 = -Iinv_02*_d__adI53_0__W0_1 - Iinv_12*_d__adI53_1__W0_1 - Iinv_22*_d__adI53_2__W0_1 + _d__br55_2__W0_1
     del _d__adI53_0__W0_1, _d__adI53_1__W0_1, _d__adI53_2__W0_1, _d__br55_2__W0_1
-    x302 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
+    x199 = -0.5*_d__2nab56_2__W0_1 + _d__top_2__W0_1
     del _d__top_2__W0_1, _d__2nab56_2__W0_1
-    _d__br7_2__W0_2 = W0_0*x106 - W0_1*x105
-    del x105, x106
+    _d__br7_2__W0_2 = W0_0*x37 - W0_1*x36
+    del x36, x37
     _d__2nab8_2__W0_2 = -Iinv_02*_d__adI5_0__W0_2 - Iinv_12*_d__adI5_1__W0_2 - Iinv_22*_d__adI5_2__W0_2 + _d__br7_2__W0_2
     del _d__adI5_0__W0_2, _d__adI5_1__W0_2, _d__adI5_2__W0_2, _d__br7_2__W0_2
     _d__br13_2__W0_2 = W3_0*_d__nab10_1__W0_2 - W3_1*_d__nab10_0__W0_2
@@ -4116,17 +3814,17 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__br3_1__W0_2
     _d__2nab18_2__W0_2 = -Iinv_02*_d__adI15_0__W0_2 - Iinv_12*_d__adI15_1__W0_2 - Iinv_22*_d__adI15_2__W0_2 + _d__br17_2__W0_2
     del _d__adI15_0__W0_2, _d__adI15_1__W0_2, _d__adI15_2__W0_2, _d__br17_2__W0_2
-    _d__br26_2__W0_2 = W1_0*x152 - W1_1*x151
-    del x151, x152
+    _d__br26_2__W0_2 = W1_0*x66 - W1_1*x65
+    del x65, x66
     _d__2nab27_2__W0_2 = -Iinv_02*_d__adI23_0__W0_2 - Iinv_12*_d__adI23_1__W0_2 - Iinv_22*_d__adI23_2__W0_2 + _d__br26_2__W0_2
     del _d__adI23_0__W0_2, _d__adI23_1__W0_2, _d__adI23_2__W0_2, _d__br26_2__W0_2
-    _d__br33_2__W0_2 = W2_0*x182 - W2_1*x181
+    _d__br33_2__W0_2 = W2_0*x94 - W2_1*x93
     _d__2nab34_2__W0_2 = -Iinv_02*_d__adI31_0__W0_2 - Iinv_12*_d__adI31_1__W0_2 - Iinv_22*_d__adI31_2__W0_2 + _d__br33_2__W0_2
     del _d__adI31_0__W0_2, _d__adI31_1__W0_2, _d__adI31_2__W0_2, _d__br33_2__W0_2
     _d__2nab39_2__W0_2 = -Iinv_02*_d__adI36_0__W0_2 - Iinv_12*_d__adI36_1__W0_2 - Iinv_22*_d__adI36_2__W0_2
     del _d__adI36_0__W0_2, _d__adI36_1__W0_2, _d__adI36_2__W0_2
-    _d__br41_2__W0_2 = W0_0*x182 - W0_1*x181
-    del x181, x182
+    _d__br41_2__W0_2 = W0_0*x94 - W0_1*x93
+    del x93, x94
     _d__2nab42_2__W0_2 = -Iinv_02*_d__adI40_0__W0_2 - Iinv_12*_d__adI40_1__W0_2 - Iinv_22*_d__adI40_2__W0_2 + _d__br41_2__W0_2
     del _d__adI40_0__W0_2, _d__adI40_1__W0_2, _d__adI40_2__W0_2, _d__br41_2__W0_2
     _d__br44_2__W0_2 = W1_0*_d__nab10_1__W0_2 - W1_1*_d__nab10_0__W0_2
@@ -4137,62 +3835,62 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__br29_1__W0_2
     _d__2nab49_2__W0_2 = -Iinv_02*_d__adI46_0__W0_2 - Iinv_12*_d__adI46_1__W0_2 - Iinv_22*_d__adI46_2__W0_2 + _d__br48_2__W0_2
     del _d__adI46_0__W0_2, _d__adI46_1__W0_2, _d__adI46_2__W0_2, _d__br48_2__W0_2
-    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x206 + _d__2nab45_2__W0_2*x206 + _d__2nab49_2__W0_2*x206 + (0.5)*_d__2nab8_2__W0_2
+    _d__top_2__W0_2 = -0.5*_d__2nab14_2__W0_2 - 0.5*_d__2nab18_2__W0_2 - 0.5*_d__2nab27_2__W0_2 + (0.5)*_d__2nab34_2__W0_2 + (0.5)*_d__2nab39_2__W0_2 - _d__2nab42_2__W0_2*x105 + _d__2nab45_2__W0_2*x105 + _d__2nab49_2__W0_2*x105 + (0.5)*_d__2nab8_2__W0_2
     del _d__2nab8_2__W0_2, _d__2nab14_2__W0_2, _d__2nab18_2__W0_2, _d__2nab27_2__W0_2, _d__2nab34_2__W0_2, _d__2nab39_2__W0_2, _d__2nab42_2__W0_2, _d__2nab45_2__W0_2, _d__2nab49_2__W0_2
     _d__2nab56_2__W0_2 = -Iinv_02*_d__adI53_0__W0_2 - Iinv_12*_d__adI53_1__W0_2 - Iinv_22*_d__adI53_2__W0_2
     del _d__adI53_0__W0_2, _d__adI53_1__W0_2, _d__adI53_2__W0_2
-    x303 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
+    x200 = -0.5*_d__2nab56_2__W0_2 + _d__top_2__W0_2
     del _d__top_2__W0_2, _d__2nab56_2__W0_2
-    _d__br55_2__W4_0 = x97
-    del x97
+    _d__br55_2__W4_0 = -W0_1
     _d__2nab56_2__W4_0 = -Iinv_02*_d__adI53_0__W4_0 - Iinv_12*_d__adI53_1__W4_0 - Iinv_22*_d__adI53_2__W4_0 + _d__br55_2__W4_0
     del _d__adI53_0__W4_0, _d__adI53_1__W4_0, _d__adI53_2__W4_0, _d__br55_2__W4_0
-    x304 = -0.5*_d__2nab56_2__W4_0
+    x201 = -0.5*_d__2nab56_2__W4_0
     del _d__2nab56_2__W4_0
-    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 - x93
-    del x93, _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1
-    x305 = -0.5*_d__2nab56_2__W4_1
+    _d__br55_2__W4_1 = W0_0
+    _d__2nab56_2__W4_1 = -Iinv_02*_d__adI53_0__W4_1 - Iinv_12*_d__adI53_1__W4_1 - Iinv_22*_d__adI53_2__W4_1 + _d__br55_2__W4_1
+    del _d__adI53_0__W4_1, _d__adI53_1__W4_1, _d__adI53_2__W4_1, _d__br55_2__W4_1
+    x202 = -0.5*_d__2nab56_2__W4_1
     del _d__2nab56_2__W4_1
     _d__2nab56_2__W4_2 = -Iinv_02*_d__adI53_0__W4_2 - Iinv_12*_d__adI53_1__W4_2 - Iinv_22*_d__adI53_2__W4_2
     del _d__adI53_0__W4_2, _d__adI53_1__W4_2, _d__adI53_2__W4_2
-    x306 = -0.5*_d__2nab56_2__W4_2
+    x203 = -0.5*_d__2nab56_2__W4_2
     del _d__2nab56_2__W4_2
-    _d__Ib5_1__W3_0 = I_01*x108 + I_11*x109 + I_12*x110
-    _d__Ib5_1__W3_1 = I_01*x111 + I_11*x112 + I_12*x113
-    _d__Ib5_1__W3_2 = I_01*x114 + I_11*x115 + I_12*x116
-    _d__Ib5_2__W3_0 = I_02*x108 + I_12*x109 + I_22*x110
-    _d__Ib5_2__W3_1 = I_02*x111 + I_12*x112 + I_22*x113
-    _d__Ib5_2__W3_2 = I_02*x114 + I_12*x115 + I_22*x116
-    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x109
+    _d__Ib5_1__W3_0 = I_01*x39 + I_11*x40 + I_12*x41
+    _d__Ib5_1__W3_1 = I_01*x42 + I_11*x43 + I_12*x44
+    _d__Ib5_1__W3_2 = I_01*x45 + I_11*x46 + I_12*x47
+    _d__Ib5_2__W3_0 = I_02*x39 + I_12*x40 + I_22*x41
+    _d__Ib5_2__W3_1 = I_02*x42 + I_12*x43 + I_22*x44
+    _d__Ib5_2__W3_2 = I_02*x45 + I_12*x46 + I_22*x47
+    _d__adI5_0__W3_0 = -W0_1*_d__Ib5_2__W3_0 + W0_2*_d__Ib5_1__W3_0 + (0.5)*_Ib0_1*_d__2nab4_2__W3_0 - _Ib0_2*x40
     del _d__2nab4_2__W3_0
-    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x112
+    _d__adI5_0__W3_1 = -W0_1*_d__Ib5_2__W3_1 + W0_2*_d__Ib5_1__W3_1 + (0.5)*_Ib0_1*_d__2nab4_2__W3_1 - _Ib0_2*x43
     del _d__2nab4_2__W3_1
-    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x115
+    _d__adI5_0__W3_2 = -W0_1*_d__Ib5_2__W3_2 + W0_2*_d__Ib5_1__W3_2 + (0.5)*_Ib0_1*_d__2nab4_2__W3_2 - _Ib0_2*x46
     del _d__2nab4_2__W3_2
-    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x108
+    _d__adI5_1__W3_0 = W0_0*_d__Ib5_2__W3_0 + _Ib0_2*x39
     del _d__Ib5_2__W3_0
-    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x111
+    _d__adI5_1__W3_1 = W0_0*_d__Ib5_2__W3_1 + _Ib0_2*x42
     del _d__Ib5_2__W3_1
-    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x114
+    _d__adI5_1__W3_2 = W0_0*_d__Ib5_2__W3_2 + _Ib0_2*x45
     del _d__Ib5_2__W3_2
-    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x108
+    _d__adI5_2__W3_0 = -W0_0*_d__Ib5_1__W3_0 - _Ib0_1*x39
     del _d__Ib5_1__W3_0
-    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x111
+    _d__adI5_2__W3_1 = -W0_0*_d__Ib5_1__W3_1 - _Ib0_1*x42
     del _d__Ib5_1__W3_1
-    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x114
+    _d__adI5_2__W3_2 = -W0_0*_d__Ib5_1__W3_2 - _Ib0_1*x45
     del _d__Ib5_1__W3_2
-    _d__br7_1__W3_0 = -W0_0*x110 + (0.5)*W0_2*_d__2nab4_0__W3_0
-    del _d__2nab4_0__W3_0, x110
-    _d__br7_1__W3_1 = -W0_0*x113 + (0.5)*W0_2*_d__2nab4_0__W3_1
-    del _d__2nab4_0__W3_1, x113
-    _d__br7_1__W3_2 = -W0_0*x116 + (0.5)*W0_2*_d__2nab4_0__W3_2
-    del _d__2nab4_0__W3_2, x116
-    _d__br7_2__W3_0 = W0_0*x109 - W0_1*x108
-    del x108, x109
-    _d__br7_2__W3_1 = W0_0*x112 - W0_1*x111
-    del x111, x112
-    _d__br7_2__W3_2 = W0_0*x115 - W0_1*x114
-    del x114, x115
+    _d__br7_1__W3_0 = -W0_0*x41 + (0.5)*W0_2*_d__2nab4_0__W3_0
+    del _d__2nab4_0__W3_0, x41
+    _d__br7_1__W3_1 = -W0_0*x44 + (0.5)*W0_2*_d__2nab4_0__W3_1
+    del _d__2nab4_0__W3_1, x44
+    _d__br7_1__W3_2 = -W0_0*x47 + (0.5)*W0_2*_d__2nab4_0__W3_2
+    del _d__2nab4_0__W3_2, x47
+    _d__br7_2__W3_0 = W0_0*x40 - W0_1*x39
+    del x39, x40
+    _d__br7_2__W3_1 = W0_0*x43 - W0_1*x42
+    del x42, x43
+    _d__br7_2__W3_2 = W0_0*x46 - W0_1*x45
+    del x45, x46
     _d__2nab8_0__W3_0 = -Iinv_00*_d__adI5_0__W3_0 - Iinv_01*_d__adI5_1__W3_0 - Iinv_02*_d__adI5_2__W3_0
     _d__2nab8_0__W3_1 = -Iinv_00*_d__adI5_0__W3_1 - Iinv_01*_d__adI5_1__W3_1 - Iinv_02*_d__adI5_2__W3_1
     _d__2nab8_0__W3_2 = -Iinv_00*_d__adI5_0__W3_2 - Iinv_01*_d__adI5_1__W3_2 - Iinv_02*_d__adI5_2__W3_2
@@ -4208,39 +3906,48 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI5_0__W3_1, _d__adI5_1__W3_1, _d__adI5_2__W3_1, _d__br7_2__W3_1
     _d__2nab8_2__W3_2 = -Iinv_02*_d__adI5_0__W3_2 - Iinv_12*_d__adI5_1__W3_2 - Iinv_22*_d__adI5_2__W3_2 + _d__br7_2__W3_2
     del _d__adI5_0__W3_2, _d__adI5_1__W3_2, _d__adI5_2__W3_2, _d__br7_2__W3_2
-    _d__adI11_0__W3_0 = x118
-    _d__adI11_0__W3_1 = x119
-    _d__adI11_0__W3_2 = x120
-    _d__adI11_1__W3_0 = x121
-    _d__adI11_1__W3_1 = x122
-    _d__adI11_1__W3_2 = x123
-    _d__adI11_2__W3_0 = x124
-    _d__adI11_2__W3_1 = x125
-    _d__adI11_2__W3_2 = x126
-    _d__br13_1__W3_0 = x127
-    _d__br13_2__W3_1 = x128
+    _d__adI11_0__W3_0 = _d__Ib1_1__W3_0*_nab10_2 - _d__Ib1_2__W3_0*_nab10_1
+    _d__adI11_0__W3_1 = -_Ib11_2 + _d__Ib1_1__W3_1*_nab10_2 - _d__Ib1_2__W3_1*_nab10_1
+    _d__adI11_0__W3_2 = _Ib11_1 + _d__Ib1_1__W3_2*_nab10_2 - _d__Ib1_2__W3_2*_nab10_1
+    _d__adI11_1__W3_0 = _Ib11_2 + _d__Ib1_2__W3_0*_nab10_0
+    del _d__Ib1_2__W3_0
+    _d__adI11_1__W3_1 = _d__Ib1_2__W3_1*_nab10_0
+    del _d__Ib1_2__W3_1
+    _d__adI11_1__W3_2 = _d__Ib1_2__W3_2*_nab10_0
+    del _d__Ib1_2__W3_2
+    _d__adI11_2__W3_0 = -_Ib11_1 - _d__Ib1_1__W3_0*_nab10_0
+    del _d__Ib1_1__W3_0
+    _d__adI11_2__W3_1 = -_d__Ib1_1__W3_1*_nab10_0
+    del _d__Ib1_1__W3_1
+    _d__adI11_2__W3_2 = -_d__Ib1_1__W3_2*_nab10_0
+    del _d__Ib1_1__W3_2
+    _d__br13_1__W3_0 = x48
+    _d__br13_1__W3_2 = _nab10_0
+    _d__br13_2__W3_0 = _nab10_1
+    _d__br13_2__W3_1 = x49
     _d__2nab14_0__W3_0 = -Iinv_00*_d__adI11_0__W3_0 - Iinv_01*_d__adI11_1__W3_0 - Iinv_02*_d__adI11_2__W3_0
     _d__2nab14_0__W3_1 = -Iinv_00*_d__adI11_0__W3_1 - Iinv_01*_d__adI11_1__W3_1 - Iinv_02*_d__adI11_2__W3_1
     _d__2nab14_0__W3_2 = -Iinv_00*_d__adI11_0__W3_2 - Iinv_01*_d__adI11_1__W3_2 - Iinv_02*_d__adI11_2__W3_2
     _d__2nab14_1__W3_0 = -Iinv_01*_d__adI11_0__W3_0 - Iinv_11*_d__adI11_1__W3_0 - Iinv_12*_d__adI11_2__W3_0 + _d__br13_1__W3_0
     del _d__br13_1__W3_0
     _d__2nab14_1__W3_1 = -Iinv_01*_d__adI11_0__W3_1 - Iinv_11*_d__adI11_1__W3_1 - Iinv_12*_d__adI11_2__W3_1
-    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 - x128
-    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 - x129
-    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0
+    _d__2nab14_1__W3_2 = -Iinv_01*_d__adI11_0__W3_2 - Iinv_11*_d__adI11_1__W3_2 - Iinv_12*_d__adI11_2__W3_2 + _d__br13_1__W3_2
+    del _d__br13_1__W3_2
+    _d__2nab14_2__W3_0 = -Iinv_02*_d__adI11_0__W3_0 - Iinv_12*_d__adI11_1__W3_0 - Iinv_22*_d__adI11_2__W3_0 + _d__br13_2__W3_0
+    del _d__adI11_0__W3_0, _d__adI11_1__W3_0, _d__adI11_2__W3_0, _d__br13_2__W3_0
     _d__2nab14_2__W3_1 = -Iinv_02*_d__adI11_0__W3_1 - Iinv_12*_d__adI11_1__W3_1 - Iinv_22*_d__adI11_2__W3_1 + _d__br13_2__W3_1
     del _d__adI11_0__W3_1, _d__adI11_1__W3_1, _d__adI11_2__W3_1, _d__br13_2__W3_1
     _d__2nab14_2__W3_2 = -Iinv_02*_d__adI11_0__W3_2 - Iinv_12*_d__adI11_1__W3_2 - Iinv_22*_d__adI11_2__W3_2
     del _d__adI11_0__W3_2, _d__adI11_1__W3_2, _d__adI11_2__W3_2
-    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - x3
+    _d__Ib15_1__W3_0 = -I_11*_d__br3_1__W3_0 - I_12*_d__br3_2__W3_0
     _d__Ib15_1__W3_1 = -I_12*_d__br3_2__W3_1
-    _d__Ib15_1__W3_2 = x89
-    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - x80
+    _d__Ib15_1__W3_2 = -I_11*_d__br3_1__W3_2
+    _d__Ib15_2__W3_0 = -I_12*_d__br3_1__W3_0 - I_22*_d__br3_2__W3_0
     _d__Ib15_2__W3_1 = -I_22*_d__br3_2__W3_1
-    _d__Ib15_2__W3_2 = x90
-    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 + _Ib0_2*_d__br3_1__W3_0 - x131
+    _d__Ib15_2__W3_2 = -I_12*_d__br3_1__W3_2
+    _d__adI15_0__W3_0 = -W0_1*_d__Ib15_2__W3_0 + W0_2*_d__Ib15_1__W3_0 - _Ib0_1*_d__br3_2__W3_0 + _Ib0_2*_d__br3_1__W3_0
     _d__adI15_0__W3_1 = -W0_1*_d__Ib15_2__W3_1 + W0_2*_d__Ib15_1__W3_1 - _Ib0_1*_d__br3_2__W3_1
-    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + x20
+    _d__adI15_0__W3_2 = -W0_1*_d__Ib15_2__W3_2 + W0_2*_d__Ib15_1__W3_2 + _Ib0_2*_d__br3_1__W3_2
     _d__adI15_1__W3_0 = W0_0*_d__Ib15_2__W3_0
     del _d__Ib15_2__W3_0
     _d__adI15_1__W3_1 = W0_0*_d__Ib15_2__W3_1
@@ -4253,12 +3960,14 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib15_1__W3_1
     _d__adI15_2__W3_2 = -W0_0*_d__Ib15_1__W3_2
     del _d__Ib15_1__W3_2
-    _d__br17_1__W3_0 = x133
+    _d__br17_1__W3_0 = -W0_0*_d__br3_2__W3_0
+    del _d__br3_2__W3_0
     _d__br17_1__W3_1 = -W0_0*_d__br3_2__W3_1
     del _d__br3_2__W3_1
     _d__br17_2__W3_0 = W0_0*_d__br3_1__W3_0
     del _d__br3_1__W3_0
-    _d__br17_2__W3_2 = x134
+    _d__br17_2__W3_2 = W0_0*_d__br3_1__W3_2
+    del _d__br3_1__W3_2
     _d__2nab18_0__W3_0 = -Iinv_00*_d__adI15_0__W3_0 - Iinv_01*_d__adI15_1__W3_0 - Iinv_02*_d__adI15_2__W3_0
     _d__2nab18_0__W3_1 = -Iinv_00*_d__adI15_0__W3_1 - Iinv_01*_d__adI15_1__W3_1 - Iinv_02*_d__adI15_2__W3_1
     _d__2nab18_0__W3_2 = -Iinv_00*_d__adI15_0__W3_2 - Iinv_01*_d__adI15_1__W3_2 - Iinv_02*_d__adI15_2__W3_2
@@ -4273,63 +3982,61 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI15_0__W3_1, _d__adI15_1__W3_1, _d__adI15_2__W3_1
     _d__2nab18_2__W3_2 = -Iinv_02*_d__adI15_0__W3_2 - Iinv_12*_d__adI15_1__W3_2 - Iinv_22*_d__adI15_2__W3_2 + _d__br17_2__W3_2
     del _d__adI15_0__W3_2, _d__adI15_1__W3_2, _d__adI15_2__W3_2, _d__br17_2__W3_2
-    _d__Ib23_1__W2_0 = I_01*x154 + I_11*x155 + I_12*x156
-    _d__Ib23_1__W2_1 = I_01*x157 + I_11*x158 + I_12*x159
-    _d__Ib23_1__W2_2 = I_01*x160 + I_11*x161 + I_12*x162
-    _d__Ib23_2__W2_0 = I_02*x154 + I_12*x155 + I_22*x156
-    _d__Ib23_2__W2_1 = I_02*x157 + I_12*x158 + I_22*x159
-    _d__Ib23_2__W2_2 = I_02*x160 + I_12*x161 + I_22*x162
-    _d__adI23_0__W1_0 = I_01*x40 - I_02*x39
-    _d__adI23_0__W1_1 = (0.5)*I_11*_2nab22_2 - _Ib23_2 - x44
-    del _2nab22_2, x44
-    _d__adI23_0__W1_2 = -I_22*x39 + _Ib23_1 + x42
-    del x42
-    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x155
+    _d__Ib23_1__W2_0 = I_01*x68 + I_11*x69 + I_12*x70
+    _d__Ib23_1__W2_1 = I_01*x71 + I_11*x72 + I_12*x73
+    _d__Ib23_1__W2_2 = I_01*x74 + I_11*x75 + I_12*x76
+    _d__Ib23_2__W2_0 = I_02*x68 + I_12*x69 + I_22*x70
+    _d__Ib23_2__W2_1 = I_02*x71 + I_12*x72 + I_22*x73
+    _d__Ib23_2__W2_2 = I_02*x74 + I_12*x75 + I_22*x76
+    _d__adI23_0__W1_0 = (0.5)*_2nab22_2*_d__Ib24_1__W1_0 - _d__Ib24_2__W1_0*x10
+    _d__adI23_0__W1_1 = (0.5)*_2nab22_2*_d__Ib24_1__W1_1 - _Ib23_2 - _d__Ib24_2__W1_1*x10
+    del _2nab22_2
+    _d__adI23_0__W1_2 = _Ib23_1 + _d__Ib24_1__W1_2*x11 - _d__Ib24_2__W1_2*x10
+    _d__adI23_0__W2_0 = -W1_1*_d__Ib23_2__W2_0 + W1_2*_d__Ib23_1__W2_0 + (0.5)*_Ib24_1*_d__2nab22_2__W2_0 - _Ib24_2*x69
     del _d__2nab22_2__W2_0
-    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x158
+    _d__adI23_0__W2_1 = -W1_1*_d__Ib23_2__W2_1 + W1_2*_d__Ib23_1__W2_1 + (0.5)*_Ib24_1*_d__2nab22_2__W2_1 - _Ib24_2*x72
     del _d__2nab22_2__W2_1
-    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x161
+    _d__adI23_0__W2_2 = -W1_1*_d__Ib23_2__W2_2 + W1_2*_d__Ib23_1__W2_2 + (0.5)*_Ib24_1*_d__2nab22_2__W2_2 - _Ib24_2*x75
     del _d__2nab22_2__W2_2
-    _d__adI23_1__W1_0 = _Ib23_2 + x43
-    del x43, _Ib23_2
-    _d__adI23_1__W1_1 = x163
-    _d__adI23_1__W1_2 = I_22*x38
-    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x154
+    _d__adI23_1__W1_0 = _Ib23_2 + _d__Ib24_2__W1_0*x9
+    del _Ib23_2
+    _d__adI23_1__W1_1 = _d__Ib24_2__W1_1*x9
+    _d__adI23_1__W1_2 = _d__Ib24_2__W1_2*x9
+    _d__adI23_1__W2_0 = W1_0*_d__Ib23_2__W2_0 + _Ib24_2*x68
     del _d__Ib23_2__W2_0
-    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x157
+    _d__adI23_1__W2_1 = W1_0*_d__Ib23_2__W2_1 + _Ib24_2*x71
     del _d__Ib23_2__W2_1
-    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x160
+    _d__adI23_1__W2_2 = W1_0*_d__Ib23_2__W2_2 + _Ib24_2*x74
     del _Ib24_2, _d__Ib23_2__W2_2
-    _d__adI23_2__W1_0 = -_Ib23_1 - x41
-    del x41, _Ib23_1
-    _d__adI23_2__W1_1 = -I_11*x38
-    _d__adI23_2__W1_2 = -x163
-    del x163
-    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x154
+    _d__adI23_2__W1_0 = -_Ib23_1 - _d__Ib24_1__W1_0*x9
+    del _Ib23_1
+    _d__adI23_2__W1_1 = -_d__Ib24_1__W1_1*x9
+    _d__adI23_2__W1_2 = -_d__Ib24_1__W1_2*x9
+    _d__adI23_2__W2_0 = -W1_0*_d__Ib23_1__W2_0 - _Ib24_1*x68
     del _d__Ib23_1__W2_0
-    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x157
+    _d__adI23_2__W2_1 = -W1_0*_d__Ib23_1__W2_1 - _Ib24_1*x71
     del _d__Ib23_1__W2_1
-    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x160
+    _d__adI23_2__W2_2 = -W1_0*_d__Ib23_1__W2_2 - _Ib24_1*x74
     del _Ib24_1, _d__Ib23_1__W2_2
-    _d__br26_1__W1_0 = -x40
-    del x40
-    _d__br26_1__W1_2 = x38
-    _d__br26_1__W2_0 = -W1_0*x156 + (0.5)*W1_2*_d__2nab22_0__W2_0
-    del _d__2nab22_0__W2_0, x156
-    _d__br26_1__W2_1 = -W1_0*x159 + (0.5)*W1_2*_d__2nab22_0__W2_1
-    del _d__2nab22_0__W2_1, x159
-    _d__br26_1__W2_2 = -W1_0*x162 + (0.5)*W1_2*_d__2nab22_0__W2_2
-    del _d__2nab22_0__W2_2, x162
-    _d__br26_2__W1_0 = x39
-    del x39
-    _d__br26_2__W1_1 = -x38
-    del x38
-    _d__br26_2__W2_0 = W1_0*x155 - W1_1*x154
-    del x154, x155
-    _d__br26_2__W2_1 = W1_0*x158 - W1_1*x157
-    del x157, x158
-    _d__br26_2__W2_2 = W1_0*x161 - W1_1*x160
-    del x160, x161
+    _d__br26_1__W1_0 = -x11
+    del x11
+    _d__br26_1__W1_2 = x9
+    _d__br26_1__W2_0 = -W1_0*x70 + (0.5)*W1_2*_d__2nab22_0__W2_0
+    del _d__2nab22_0__W2_0, x70
+    _d__br26_1__W2_1 = -W1_0*x73 + (0.5)*W1_2*_d__2nab22_0__W2_1
+    del _d__2nab22_0__W2_1, x73
+    _d__br26_1__W2_2 = -W1_0*x76 + (0.5)*W1_2*_d__2nab22_0__W2_2
+    del _d__2nab22_0__W2_2, x76
+    _d__br26_2__W1_0 = x10
+    del x10
+    _d__br26_2__W1_1 = -x9
+    del x9
+    _d__br26_2__W2_0 = W1_0*x69 - W1_1*x68
+    del x68, x69
+    _d__br26_2__W2_1 = W1_0*x72 - W1_1*x71
+    del x71, x72
+    _d__br26_2__W2_2 = W1_0*x75 - W1_1*x74
+    del x74, x75
     _d__2nab27_0__W1_0 = -Iinv_00*_d__adI23_0__W1_0 - Iinv_01*_d__adI23_1__W1_0 - Iinv_02*_d__adI23_2__W1_0
     _d__2nab27_0__W1_1 = -Iinv_00*_d__adI23_0__W1_1 - Iinv_01*_d__adI23_1__W1_1 - Iinv_02*_d__adI23_2__W1_1
     _d__2nab27_0__W1_2 = -Iinv_00*_d__adI23_0__W1_2 - Iinv_01*_d__adI23_1__W1_2 - Iinv_02*_d__adI23_2__W1_2
@@ -4359,53 +4066,52 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI23_0__W2_1, _d__adI23_1__W2_1, _d__adI23_2__W2_1, _d__br26_2__W2_1
     _d__2nab27_2__W2_2 = -Iinv_02*_d__adI23_0__W2_2 - Iinv_12*_d__adI23_1__W2_2 - Iinv_22*_d__adI23_2__W2_2 + _d__br26_2__W2_2
     del _d__adI23_0__W2_2, _d__adI23_1__W2_2, _d__adI23_2__W2_2, _d__br26_2__W2_2
-    _d__Ib31_1__W1_0 = I_01*x184 + I_11*x185 + I_12*x186
-    _d__Ib31_1__W1_1 = I_01*x187 + I_11*x188 + I_12*x189
-    _d__Ib31_1__W1_2 = I_01*x190 + I_11*x191 + I_12*x192
-    _d__Ib31_2__W1_0 = I_02*x184 + I_12*x185 + I_22*x186
-    _d__Ib31_2__W1_1 = I_02*x187 + I_12*x188 + I_22*x189
-    _d__Ib31_2__W1_2 = I_02*x190 + I_12*x191 + I_22*x192
-    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x185
-    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x188
-    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x191
-    _d__adI31_0__W2_0 = x193
-    del x193
-    _d__adI31_0__W2_1 = -x194
-    del x194
-    _d__adI31_0__W2_2 = x195
-    del x195
-    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x184
-    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x187
-    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x190
+    _d__Ib31_1__W1_0 = I_01*x96 + I_11*x97 + I_12*x98
+    _d__Ib31_1__W1_1 = I_01*x99 + I_11*x100 + I_12*x101
+    _d__Ib31_1__W1_2 = I_01*x102 + I_11*x103 + I_12*x104
+    _d__Ib31_2__W1_0 = I_02*x96 + I_12*x97 + I_22*x98
+    _d__Ib31_2__W1_1 = I_02*x99 + I_12*x100 + I_22*x101
+    _d__Ib31_2__W1_2 = I_02*x102 + I_12*x103 + I_22*x104
+    _d__adI31_0__W1_0 = -W2_1*_d__Ib31_2__W1_0 + W2_2*_d__Ib31_1__W1_0 + (0.5)*_Ib19_1*_d__2nab30_2__W1_0 - _Ib19_2*x97
+    _d__adI31_0__W1_1 = -W2_1*_d__Ib31_2__W1_1 + W2_2*_d__Ib31_1__W1_1 + (0.5)*_Ib19_1*_d__2nab30_2__W1_1 - _Ib19_2*x100
+    _d__adI31_0__W1_2 = -W2_1*_d__Ib31_2__W1_2 + W2_2*_d__Ib31_1__W1_2 + (0.5)*_Ib19_1*_d__2nab30_2__W1_2 - _Ib19_2*x103
+    _d__adI31_0__W2_0 = (0.5)*_2nab30_2*_d__Ib19_1__W2_0 - _d__Ib19_2__W2_0*x16
+    _d__adI31_0__W2_1 = (0.5)*_2nab30_2*_d__Ib19_1__W2_1 - _Ib31_2 - _d__Ib19_2__W2_1*x16
+    del _2nab30_2
+    _d__adI31_0__W2_2 = _Ib31_1 + _d__Ib19_1__W2_2*x17 - _d__Ib19_2__W2_2*x16
+    _d__adI31_1__W1_0 = W2_0*_d__Ib31_2__W1_0 + _Ib19_2*x96
+    _d__adI31_1__W1_1 = W2_0*_d__Ib31_2__W1_1 + _Ib19_2*x99
+    _d__adI31_1__W1_2 = W2_0*_d__Ib31_2__W1_2 + _Ib19_2*x102
     del _Ib19_2
-    _d__adI31_1__W2_0 = x196
-    del x196
-    _d__adI31_1__W2_1 = x197
-    _d__adI31_1__W2_2 = x198
-    del x198
-    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x184
-    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x187
-    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x190
+    _d__adI31_1__W2_0 = _Ib31_2 + _d__Ib19_2__W2_0*x15
+    del _d__Ib19_2__W2_0, _Ib31_2
+    _d__adI31_1__W2_1 = _d__Ib19_2__W2_1*x15
+    del _d__Ib19_2__W2_1
+    _d__adI31_1__W2_2 = _d__Ib19_2__W2_2*x15
+    del _d__Ib19_2__W2_2
+    _d__adI31_2__W1_0 = -W2_0*_d__Ib31_1__W1_0 - _Ib19_1*x96
+    _d__adI31_2__W1_1 = -W2_0*_d__Ib31_1__W1_1 - _Ib19_1*x99
+    _d__adI31_2__W1_2 = -W2_0*_d__Ib31_1__W1_2 - _Ib19_1*x102
     del _Ib19_1
-    _d__adI31_2__W2_0 = -x199
-    del x199
-    _d__adI31_2__W2_1 = -x200
-    del x200
-    _d__adI31_2__W2_2 = -x197
-    del x197
-    _d__br33_1__W1_0 = -W2_0*x186 + (0.5)*W2_2*_d__2nab30_0__W1_0
-    _d__br33_1__W1_1 = -W2_0*x189 + (0.5)*W2_2*_d__2nab30_0__W1_1
-    _d__br33_1__W1_2 = -W2_0*x192 + (0.5)*W2_2*_d__2nab30_0__W1_2
-    _d__br33_1__W2_0 = -x56
-    del x56
-    _d__br33_1__W2_2 = x54
-    _d__br33_2__W1_0 = W2_0*x185 - W2_1*x184
-    _d__br33_2__W1_1 = W2_0*x188 - W2_1*x187
-    _d__br33_2__W1_2 = W2_0*x191 - W2_1*x190
-    _d__br33_2__W2_0 = x55
-    del x55
-    _d__br33_2__W2_1 = -x54
-    del x54
+    _d__adI31_2__W2_0 = -_Ib31_1 - _d__Ib19_1__W2_0*x15
+    del _d__Ib19_1__W2_0, _Ib31_1
+    _d__adI31_2__W2_1 = -_d__Ib19_1__W2_1*x15
+    del _d__Ib19_1__W2_1
+    _d__adI31_2__W2_2 = -_d__Ib19_1__W2_2*x15
+    del _d__Ib19_1__W2_2
+    _d__br33_1__W1_0 = -W2_0*x98 + (0.5)*W2_2*_d__2nab30_0__W1_0
+    _d__br33_1__W1_1 = -W2_0*x101 + (0.5)*W2_2*_d__2nab30_0__W1_1
+    _d__br33_1__W1_2 = -W2_0*x104 + (0.5)*W2_2*_d__2nab30_0__W1_2
+    _d__br33_1__W2_0 = -x17
+    del x17
+    _d__br33_1__W2_2 = x15
+    _d__br33_2__W1_0 = W2_0*x97 - W2_1*x96
+    _d__br33_2__W1_1 = W2_0*x100 - W2_1*x99
+    _d__br33_2__W1_2 = W2_0*x103 - W2_1*x102
+    _d__br33_2__W2_0 = x16
+    del x16
+    _d__br33_2__W2_1 = -x15
+    del x15
     _d__2nab34_0__W1_0 = -Iinv_00*_d__adI31_0__W1_0 - Iinv_01*_d__adI31_1__W1_0 - Iinv_02*_d__adI31_2__W1_0
     _d__2nab34_0__W1_1 = -Iinv_00*_d__adI31_0__W1_1 - Iinv_01*_d__adI31_1__W1_1 - Iinv_02*_d__adI31_2__W1_1
     _d__2nab34_0__W1_2 = -Iinv_00*_d__adI31_0__W1_2 - Iinv_01*_d__adI31_1__W1_2 - Iinv_02*_d__adI31_2__W1_2
@@ -4435,42 +4141,34 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI31_0__W2_1, _d__adI31_1__W2_1, _d__adI31_2__W2_1, _d__br33_2__W2_1
     _d__2nab34_2__W2_2 = -Iinv_02*_d__adI31_0__W2_2 - Iinv_12*_d__adI31_1__W2_2 - Iinv_22*_d__adI31_2__W2_2
     del _d__adI31_0__W2_2, _d__adI31_1__W2_2, _d__adI31_2__W2_2
-    _d__br35_1__W1_0 = x140
-    del x140
-    _d__br35_1__W2_2 = x169
-    del x169
-    _d__br35_2__W1_1 = x139
-    del x139
-    _d__br35_2__W2_0 = x170
-    del x170
-    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + x32
-    del x32
+    _d__br35_1__W1_0 = -W2_2
+    _d__br35_1__W1_2 = W2_0
+    _d__br35_1__W2_0 = W1_2
+    _d__br35_1__W2_2 = x77
+    del x77
+    _d__br35_2__W1_0 = W2_1
+    _d__br35_2__W1_1 = x50
+    del x50
+    _d__br35_2__W2_0 = x78
+    del x78
+    _d__br35_2__W2_1 = W1_0
+    _d__Ib36_1__W1_0 = I_11*_d__br35_1__W1_0 + I_12*_d__br35_2__W1_0
     _d__Ib36_1__W1_1 = I_12*_d__br35_2__W1_1
-    _d__Ib36_1__W1_2 = x138
-    del x138
-    _d__Ib36_1__W2_0 = I_12*_d__br35_2__W2_0 + x165
-    del x165
-    _d__Ib36_1__W2_1 = x166
-    del x166
+    _d__Ib36_1__W1_2 = I_11*_d__br35_1__W1_2
+    _d__Ib36_1__W2_0 = I_11*_d__br35_1__W2_0 + I_12*_d__br35_2__W2_0
+    _d__Ib36_1__W2_1 = I_12*_d__br35_2__W2_1
     _d__Ib36_1__W2_2 = I_11*_d__br35_1__W2_2
-    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + x136
-    del x136
+    _d__Ib36_2__W1_0 = I_12*_d__br35_1__W1_0 + I_22*_d__br35_2__W1_0
     _d__Ib36_2__W1_1 = I_22*_d__br35_2__W1_1
-    _d__Ib36_2__W1_2 = x137
-    del x137
-    _d__Ib36_2__W2_0 = I_22*_d__br35_2__W2_0 + x46
-    del x46
-    _d__Ib36_2__W2_1 = x167
-    del x167
+    _d__Ib36_2__W1_2 = I_12*_d__br35_1__W1_2
+    _d__Ib36_2__W2_0 = I_12*_d__br35_1__W2_0 + I_22*_d__br35_2__W2_0
+    _d__Ib36_2__W2_1 = I_22*_d__br35_2__W2_1
     _d__Ib36_2__W2_2 = I_12*_d__br35_1__W2_2
-    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + W2_1*_Ib0_1 - _Ib0_2*_d__br35_1__W1_0
+    _d__adI36_0__W1_0 = -W0_1*_d__Ib36_2__W1_0 + W0_2*_d__Ib36_1__W1_0 + _Ib0_1*_d__br35_2__W1_0 - _Ib0_2*_d__br35_1__W1_0
     _d__adI36_0__W1_1 = -W0_1*_d__Ib36_2__W1_1 + W0_2*_d__Ib36_1__W1_1 + _Ib0_1*_d__br35_2__W1_1
-    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - x33
-    del x33
-    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - x201
-    del x201
-    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + x49
-    del x49
+    _d__adI36_0__W1_2 = -W0_1*_d__Ib36_2__W1_2 + W0_2*_d__Ib36_1__W1_2 - _Ib0_2*_d__br35_1__W1_2
+    _d__adI36_0__W2_0 = -W0_1*_d__Ib36_2__W2_0 + W0_2*_d__Ib36_1__W2_0 + _Ib0_1*_d__br35_2__W2_0 - _Ib0_2*_d__br35_1__W2_0
+    _d__adI36_0__W2_1 = -W0_1*_d__Ib36_2__W2_1 + W0_2*_d__Ib36_1__W2_1 + _Ib0_1*_d__br35_2__W2_1
     _d__adI36_0__W2_2 = -W0_1*_d__Ib36_2__W2_2 + W0_2*_d__Ib36_1__W2_2 - _Ib0_2*_d__br35_1__W2_2
     _d__adI36_1__W1_0 = W0_0*_d__Ib36_2__W1_0
     del _d__Ib36_2__W1_0
@@ -4496,19 +4194,20 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib36_1__W2_1
     _d__adI36_2__W2_2 = -W0_0*_d__Ib36_1__W2_2
     del _d__Ib36_1__W2_2
-    _d__br38_1__W1_0 = x34
-    del x34
+    _d__br38_1__W1_0 = W0_0*_d__br35_2__W1_0
+    del _d__br35_2__W1_0
     _d__br38_1__W1_1 = W0_0*_d__br35_2__W1_1
     del _d__br35_2__W1_1
     _d__br38_1__W2_0 = W0_0*_d__br35_2__W2_0
     del _d__br35_2__W2_0
-    _d__br38_1__W2_1 = x204
-    del x204
+    _d__br38_1__W2_1 = W0_0*_d__br35_2__W2_1
+    del _d__br35_2__W2_1
     _d__br38_2__W1_0 = -W0_0*_d__br35_1__W1_0
     del _d__br35_1__W1_0
-    _d__br38_2__W1_2 = -W0_0*W2_0
-    _d__br38_2__W2_0 = -x50
-    del x50
+    _d__br38_2__W1_2 = -W0_0*_d__br35_1__W1_2
+    del _d__br35_1__W1_2
+    _d__br38_2__W2_0 = -W0_0*_d__br35_1__W2_0
+    del _d__br35_1__W2_0
     _d__br38_2__W2_2 = -W0_0*_d__br35_1__W2_2
     del _d__br35_1__W2_2
     _d__2nab39_0__W1_0 = -Iinv_00*_d__adI36_0__W1_0 - Iinv_01*_d__adI36_1__W1_0 - Iinv_02*_d__adI36_2__W1_0
@@ -4539,36 +4238,36 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI36_0__W2_1, _d__adI36_1__W2_1, _d__adI36_2__W2_1
     _d__2nab39_2__W2_2 = -Iinv_02*_d__adI36_0__W2_2 - Iinv_12*_d__adI36_1__W2_2 - Iinv_22*_d__adI36_2__W2_2 + _d__br38_2__W2_2
     del _d__adI36_0__W2_2, _d__adI36_1__W2_2, _d__adI36_2__W2_2, _d__br38_2__W2_2
-    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x185
+    _d__adI40_0__W1_0 = -W0_1*_d__Ib31_2__W1_0 + W0_2*_d__Ib31_1__W1_0 + (0.5)*_Ib0_1*_d__2nab30_2__W1_0 - _Ib0_2*x97
     del _d__2nab30_2__W1_0
-    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x188
+    _d__adI40_0__W1_1 = -W0_1*_d__Ib31_2__W1_1 + W0_2*_d__Ib31_1__W1_1 + (0.5)*_Ib0_1*_d__2nab30_2__W1_1 - _Ib0_2*x100
     del _d__2nab30_2__W1_1
-    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x191
+    _d__adI40_0__W1_2 = -W0_1*_d__Ib31_2__W1_2 + W0_2*_d__Ib31_1__W1_2 + (0.5)*_Ib0_1*_d__2nab30_2__W1_2 - _Ib0_2*x103
     del _d__2nab30_2__W1_2
-    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x184
+    _d__adI40_1__W1_0 = W0_0*_d__Ib31_2__W1_0 + _Ib0_2*x96
     del _d__Ib31_2__W1_0
-    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x187
+    _d__adI40_1__W1_1 = W0_0*_d__Ib31_2__W1_1 + _Ib0_2*x99
     del _d__Ib31_2__W1_1
-    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x190
+    _d__adI40_1__W1_2 = W0_0*_d__Ib31_2__W1_2 + _Ib0_2*x102
     del _d__Ib31_2__W1_2
-    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x184
+    _d__adI40_2__W1_0 = -W0_0*_d__Ib31_1__W1_0 - _Ib0_1*x96
     del _d__Ib31_1__W1_0
-    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x187
+    _d__adI40_2__W1_1 = -W0_0*_d__Ib31_1__W1_1 - _Ib0_1*x99
     del _d__Ib31_1__W1_1
-    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x190
+    _d__adI40_2__W1_2 = -W0_0*_d__Ib31_1__W1_2 - _Ib0_1*x102
     del _d__Ib31_1__W1_2
-    _d__br41_1__W1_0 = -W0_0*x186 + (0.5)*W0_2*_d__2nab30_0__W1_0
-    del _d__2nab30_0__W1_0, x186
-    _d__br41_1__W1_1 = -W0_0*x189 + (0.5)*W0_2*_d__2nab30_0__W1_1
-    del _d__2nab30_0__W1_1, x189
-    _d__br41_1__W1_2 = -W0_0*x192 + (0.5)*W0_2*_d__2nab30_0__W1_2
-    del _d__2nab30_0__W1_2, x192
-    _d__br41_2__W1_0 = W0_0*x185 - W0_1*x184
-    del x184, x185
-    _d__br41_2__W1_1 = W0_0*x188 - W0_1*x187
-    del x187, x188
-    _d__br41_2__W1_2 = W0_0*x191 - W0_1*x190
-    del x190, x191
+    _d__br41_1__W1_0 = -W0_0*x98 + (0.5)*W0_2*_d__2nab30_0__W1_0
+    del _d__2nab30_0__W1_0, x98
+    _d__br41_1__W1_1 = -W0_0*x101 + (0.5)*W0_2*_d__2nab30_0__W1_1
+    del _d__2nab30_0__W1_1, x101
+    _d__br41_1__W1_2 = -W0_0*x104 + (0.5)*W0_2*_d__2nab30_0__W1_2
+    del _d__2nab30_0__W1_2, x104
+    _d__br41_2__W1_0 = W0_0*x97 - W0_1*x96
+    del x96, x97
+    _d__br41_2__W1_1 = W0_0*x100 - W0_1*x99
+    del x99, x100
+    _d__br41_2__W1_2 = W0_0*x103 - W0_1*x102
+    del x102, x103
     _d__2nab42_0__W1_0 = -Iinv_00*_d__adI40_0__W1_0 - Iinv_01*_d__adI40_1__W1_0 - Iinv_02*_d__adI40_2__W1_0
     _d__2nab42_0__W1_1 = -Iinv_00*_d__adI40_0__W1_1 - Iinv_01*_d__adI40_1__W1_1 - Iinv_02*_d__adI40_2__W1_1
     _d__2nab42_0__W1_2 = -Iinv_00*_d__adI40_0__W1_2 - Iinv_01*_d__adI40_1__W1_2 - Iinv_02*_d__adI40_2__W1_2
@@ -4584,57 +4283,55 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI40_0__W1_1, _d__adI40_1__W1_1, _d__adI40_2__W1_1, _d__br41_2__W1_1
     _d__2nab42_2__W1_2 = -Iinv_02*_d__adI40_0__W1_2 - Iinv_12*_d__adI40_1__W1_2 - Iinv_22*_d__adI40_2__W1_2 + _d__br41_2__W1_2
     del _d__adI40_0__W1_2, _d__adI40_1__W1_2, _d__adI40_2__W1_2, _d__br41_2__W1_2
-    _d__adI43_0__W1_0 = x118
-    del x118
-    _d__adI43_0__W1_1 = x119
-    del x119
-    _d__adI43_0__W1_2 = x120
-    del x120
-    _d__adI43_1__W1_0 = x121
-    del x121
-    _d__adI43_1__W1_1 = x122
-    del x122
-    _d__adI43_1__W1_2 = x123
-    del x123
-    _d__adI43_2__W1_0 = x124
-    del x124
-    _d__adI43_2__W1_1 = x125
-    del x125
-    _d__adI43_2__W1_2 = x126
-    del x126
-    _d__br44_1__W1_0 = x127
-    del x127
-    _d__br44_2__W1_1 = x128
+    _d__adI43_0__W1_0 = _d__Ib24_1__W1_0*_nab10_2 - _d__Ib24_2__W1_0*_nab10_1
+    _d__adI43_0__W1_1 = -_Ib11_2 + _d__Ib24_1__W1_1*_nab10_2 - _d__Ib24_2__W1_1*_nab10_1
+    _d__adI43_0__W1_2 = _Ib11_1 + _d__Ib24_1__W1_2*_nab10_2 - _d__Ib24_2__W1_2*_nab10_1
+    del _nab10_2
+    _d__adI43_1__W1_0 = _Ib11_2 + _d__Ib24_2__W1_0*_nab10_0
+    del _d__Ib24_2__W1_0, _Ib11_2
+    _d__adI43_1__W1_1 = _d__Ib24_2__W1_1*_nab10_0
+    del _d__Ib24_2__W1_1
+    _d__adI43_1__W1_2 = _d__Ib24_2__W1_2*_nab10_0
+    del _d__Ib24_2__W1_2
+    _d__adI43_2__W1_0 = -_Ib11_1 - _d__Ib24_1__W1_0*_nab10_0
+    del _d__Ib24_1__W1_0, _Ib11_1
+    _d__adI43_2__W1_1 = -_d__Ib24_1__W1_1*_nab10_0
+    del _d__Ib24_1__W1_1
+    _d__adI43_2__W1_2 = -_d__Ib24_1__W1_2*_nab10_0
+    del _d__Ib24_1__W1_2
+    _d__br44_1__W1_0 = x48
+    del x48
+    _d__br44_1__W1_2 = _nab10_0
+    del _nab10_0
+    _d__br44_2__W1_0 = _nab10_1
+    del _nab10_1
+    _d__br44_2__W1_1 = x49
+    del x49
     _d__2nab45_0__W1_0 = -Iinv_00*_d__adI43_0__W1_0 - Iinv_01*_d__adI43_1__W1_0 - Iinv_02*_d__adI43_2__W1_0
     _d__2nab45_0__W1_1 = -Iinv_00*_d__adI43_0__W1_1 - Iinv_01*_d__adI43_1__W1_1 - Iinv_02*_d__adI43_2__W1_1
     _d__2nab45_0__W1_2 = -Iinv_00*_d__adI43_0__W1_2 - Iinv_01*_d__adI43_1__W1_2 - Iinv_02*_d__adI43_2__W1_2
     _d__2nab45_1__W1_0 = -Iinv_01*_d__adI43_0__W1_0 - Iinv_11*_d__adI43_1__W1_0 - Iinv_12*_d__adI43_2__W1_0 + _d__br44_1__W1_0
     del _d__br44_1__W1_0
     _d__2nab45_1__W1_1 = -Iinv_01*_d__adI43_0__W1_1 - Iinv_11*_d__adI43_1__W1_1 - Iinv_12*_d__adI43_2__W1_1
-    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 - x128
-    del x128
-    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 - x129
-    del x129, _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0
+    _d__2nab45_1__W1_2 = -Iinv_01*_d__adI43_0__W1_2 - Iinv_11*_d__adI43_1__W1_2 - Iinv_12*_d__adI43_2__W1_2 + _d__br44_1__W1_2
+    del _d__br44_1__W1_2
+    _d__2nab45_2__W1_0 = -Iinv_02*_d__adI43_0__W1_0 - Iinv_12*_d__adI43_1__W1_0 - Iinv_22*_d__adI43_2__W1_0 + _d__br44_2__W1_0
+    del _d__adI43_0__W1_0, _d__adI43_1__W1_0, _d__adI43_2__W1_0, _d__br44_2__W1_0
     _d__2nab45_2__W1_1 = -Iinv_02*_d__adI43_0__W1_1 - Iinv_12*_d__adI43_1__W1_1 - Iinv_22*_d__adI43_2__W1_1 + _d__br44_2__W1_1
     del _d__adI43_0__W1_1, _d__adI43_1__W1_1, _d__adI43_2__W1_1, _d__br44_2__W1_1
     _d__2nab45_2__W1_2 = -Iinv_02*_d__adI43_0__W1_2 - Iinv_12*_d__adI43_1__W1_2 - Iinv_22*_d__adI43_2__W1_2
     del _d__adI43_0__W1_2, _d__adI43_1__W1_2, _d__adI43_2__W1_2
-    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - x3
-    del x3
+    _d__Ib46_1__W1_0 = -I_11*_d__br29_1__W1_0 - I_12*_d__br29_2__W1_0
     _d__Ib46_1__W1_1 = -I_12*_d__br29_2__W1_1
-    _d__Ib46_1__W1_2 = x89
-    del x89
-    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - x80
-    del x80
+    _d__Ib46_1__W1_2 = -I_11*_d__br29_1__W1_2
+    _d__Ib46_2__W1_0 = -I_12*_d__br29_1__W1_0 - I_22*_d__br29_2__W1_0
     _d__Ib46_2__W1_1 = -I_22*_d__br29_2__W1_1
-    _d__Ib46_2__W1_2 = x90
-    del x90
-    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 + _Ib0_2*_d__br29_1__W1_0 - x131
-    del _Ib0_2, x131
+    _d__Ib46_2__W1_2 = -I_12*_d__br29_1__W1_2
+    _d__adI46_0__W1_0 = -W0_1*_d__Ib46_2__W1_0 + W0_2*_d__Ib46_1__W1_0 - _Ib0_1*_d__br29_2__W1_0 + _Ib0_2*_d__br29_1__W1_0
     _d__adI46_0__W1_1 = -W0_1*_d__Ib46_2__W1_1 + W0_2*_d__Ib46_1__W1_1 - _Ib0_1*_d__br29_2__W1_1
     del _Ib0_1
-    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + x20
-    del x20
+    _d__adI46_0__W1_2 = -W0_1*_d__Ib46_2__W1_2 + W0_2*_d__Ib46_1__W1_2 + _Ib0_2*_d__br29_1__W1_2
+    del _Ib0_2
     _d__adI46_1__W1_0 = W0_0*_d__Ib46_2__W1_0
     del _d__Ib46_2__W1_0
     _d__adI46_1__W1_1 = W0_0*_d__Ib46_2__W1_1
@@ -4647,14 +4344,14 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__Ib46_1__W1_1
     _d__adI46_2__W1_2 = -W0_0*_d__Ib46_1__W1_2
     del _d__Ib46_1__W1_2
-    _d__br48_1__W1_0 = x133
-    del x133
+    _d__br48_1__W1_0 = -W0_0*_d__br29_2__W1_0
+    del _d__br29_2__W1_0
     _d__br48_1__W1_1 = -W0_0*_d__br29_2__W1_1
     del _d__br29_2__W1_1
     _d__br48_2__W1_0 = W0_0*_d__br29_1__W1_0
     del _d__br29_1__W1_0
-    _d__br48_2__W1_2 = x134
-    del x134
+    _d__br48_2__W1_2 = W0_0*_d__br29_1__W1_2
+    del _d__br29_1__W1_2
     _d__2nab49_0__W1_0 = -Iinv_00*_d__adI46_0__W1_0 - Iinv_01*_d__adI46_1__W1_0 - Iinv_02*_d__adI46_2__W1_0
     _d__2nab49_0__W1_1 = -Iinv_00*_d__adI46_0__W1_1 - Iinv_01*_d__adI46_1__W1_1 - Iinv_02*_d__adI46_2__W1_1
     _d__2nab49_0__W1_2 = -Iinv_00*_d__adI46_0__W1_2 - Iinv_01*_d__adI46_1__W1_2 - Iinv_02*_d__adI46_2__W1_2
@@ -4669,11 +4366,11 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__adI46_0__W1_1, _d__adI46_1__W1_1, _d__adI46_2__W1_1
     _d__2nab49_2__W1_2 = -Iinv_02*_d__adI46_0__W1_2 - Iinv_12*_d__adI46_1__W1_2 - Iinv_22*_d__adI46_2__W1_2 + _d__br48_2__W1_2
     del _d__adI46_0__W1_2, _d__adI46_1__W1_2, _d__adI46_2__W1_2, _d__br48_2__W1_2
-    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x206 + _d__2nab45_0__W1_0*x206 + _d__2nab49_0__W1_0*x206 + x207
+    _d__top_0__W1_0 = -0.5*_d__2nab27_0__W1_0 + (0.5)*_d__2nab34_0__W1_0 + (0.5)*_d__2nab39_0__W1_0 - _d__2nab42_0__W1_0*x105 + _d__2nab45_0__W1_0*x105 + _d__2nab49_0__W1_0*x105 + x106
     del _d__2nab27_0__W1_0, _d__2nab34_0__W1_0, _d__2nab39_0__W1_0, _d__2nab42_0__W1_0, _d__2nab45_0__W1_0, _d__2nab49_0__W1_0
-    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x206 + _d__2nab45_0__W1_1*x206 + _d__2nab49_0__W1_1*x206
+    _d__top_0__W1_1 = -0.5*_d__2nab27_0__W1_1 + (0.5)*_d__2nab34_0__W1_1 + (0.5)*_d__2nab39_0__W1_1 - _d__2nab42_0__W1_1*x105 + _d__2nab45_0__W1_1*x105 + _d__2nab49_0__W1_1*x105
     del _d__2nab27_0__W1_1, _d__2nab34_0__W1_1, _d__2nab39_0__W1_1, _d__2nab42_0__W1_1, _d__2nab45_0__W1_1, _d__2nab49_0__W1_1
-    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x206 + _d__2nab45_0__W1_2*x206 + _d__2nab49_0__W1_2*x206
+    _d__top_0__W1_2 = -0.5*_d__2nab27_0__W1_2 + (0.5)*_d__2nab34_0__W1_2 + (0.5)*_d__2nab39_0__W1_2 - _d__2nab42_0__W1_2*x105 + _d__2nab45_0__W1_2*x105 + _d__2nab49_0__W1_2*x105
     del _d__2nab27_0__W1_2, _d__2nab34_0__W1_2, _d__2nab39_0__W1_2, _d__2nab42_0__W1_2, _d__2nab45_0__W1_2, _d__2nab49_0__W1_2
     _d__top_0__W2_0 = -0.5*_d__2nab27_0__W2_0 + (0.5)*_d__2nab34_0__W2_0 + (0.5)*_d__2nab39_0__W2_0
     del _d__2nab27_0__W2_0, _d__2nab34_0__W2_0, _d__2nab39_0__W2_0
@@ -4681,17 +4378,17 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab27_0__W2_1, _d__2nab34_0__W2_1, _d__2nab39_0__W2_1
     _d__top_0__W2_2 = -0.5*_d__2nab27_0__W2_2 + (0.5)*_d__2nab34_0__W2_2 + (0.5)*_d__2nab39_0__W2_2
     del _d__2nab27_0__W2_2, _d__2nab34_0__W2_2, _d__2nab39_0__W2_2
-    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x208
+    _d__top_0__W3_0 = -0.5*_d__2nab14_0__W3_0 - 0.5*_d__2nab18_0__W3_0 + (0.5)*_d__2nab8_0__W3_0 - x107
     del _d__2nab8_0__W3_0, _d__2nab14_0__W3_0, _d__2nab18_0__W3_0
     _d__top_0__W3_1 = -0.5*_d__2nab14_0__W3_1 - 0.5*_d__2nab18_0__W3_1 + (0.5)*_d__2nab8_0__W3_1
     del _d__2nab8_0__W3_1, _d__2nab14_0__W3_1, _d__2nab18_0__W3_1
     _d__top_0__W3_2 = -0.5*_d__2nab14_0__W3_2 - 0.5*_d__2nab18_0__W3_2 + (0.5)*_d__2nab8_0__W3_2
     del _d__2nab8_0__W3_2, _d__2nab14_0__W3_2, _d__2nab18_0__W3_2
-    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x206 + _d__2nab45_1__W1_0*x206 + _d__2nab49_1__W1_0*x206
+    _d__top_1__W1_0 = -0.5*_d__2nab27_1__W1_0 + (0.5)*_d__2nab34_1__W1_0 + (0.5)*_d__2nab39_1__W1_0 - _d__2nab42_1__W1_0*x105 + _d__2nab45_1__W1_0*x105 + _d__2nab49_1__W1_0*x105
     del _d__2nab27_1__W1_0, _d__2nab34_1__W1_0, _d__2nab39_1__W1_0, _d__2nab42_1__W1_0, _d__2nab45_1__W1_0, _d__2nab49_1__W1_0
-    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x206 + _d__2nab45_1__W1_1*x206 + _d__2nab49_1__W1_1*x206 + x207
+    _d__top_1__W1_1 = -0.5*_d__2nab27_1__W1_1 + (0.5)*_d__2nab34_1__W1_1 + (0.5)*_d__2nab39_1__W1_1 - _d__2nab42_1__W1_1*x105 + _d__2nab45_1__W1_1*x105 + _d__2nab49_1__W1_1*x105 + x106
     del _d__2nab27_1__W1_1, _d__2nab34_1__W1_1, _d__2nab39_1__W1_1, _d__2nab42_1__W1_1, _d__2nab45_1__W1_1, _d__2nab49_1__W1_1
-    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x206 + _d__2nab45_1__W1_2*x206 + _d__2nab49_1__W1_2*x206
+    _d__top_1__W1_2 = -0.5*_d__2nab27_1__W1_2 + (0.5)*_d__2nab34_1__W1_2 + (0.5)*_d__2nab39_1__W1_2 - _d__2nab42_1__W1_2*x105 + _d__2nab45_1__W1_2*x105 + _d__2nab49_1__W1_2*x105
     del _d__2nab27_1__W1_2, _d__2nab34_1__W1_2, _d__2nab39_1__W1_2, _d__2nab42_1__W1_2, _d__2nab45_1__W1_2, _d__2nab49_1__W1_2
     _d__top_1__W2_0 = -0.5*_d__2nab27_1__W2_0 + (0.5)*_d__2nab34_1__W2_0 + (0.5)*_d__2nab39_1__W2_0
     del _d__2nab27_1__W2_0, _d__2nab34_1__W2_0, _d__2nab39_1__W2_0
@@ -4701,16 +4398,16 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab27_1__W2_2, _d__2nab34_1__W2_2, _d__2nab39_1__W2_2
     _d__top_1__W3_0 = -0.5*_d__2nab14_1__W3_0 - 0.5*_d__2nab18_1__W3_0 + (0.5)*_d__2nab8_1__W3_0
     del _d__2nab8_1__W3_0, _d__2nab14_1__W3_0, _d__2nab18_1__W3_0
-    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x208
+    _d__top_1__W3_1 = -0.5*_d__2nab14_1__W3_1 - 0.5*_d__2nab18_1__W3_1 + (0.5)*_d__2nab8_1__W3_1 - x107
     del _d__2nab8_1__W3_1, _d__2nab14_1__W3_1, _d__2nab18_1__W3_1
     _d__top_1__W3_2 = -0.5*_d__2nab14_1__W3_2 - 0.5*_d__2nab18_1__W3_2 + (0.5)*_d__2nab8_1__W3_2
     del _d__2nab8_1__W3_2, _d__2nab14_1__W3_2, _d__2nab18_1__W3_2
-    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x206 + _d__2nab45_2__W1_0*x206 + _d__2nab49_2__W1_0*x206
+    _d__top_2__W1_0 = -0.5*_d__2nab27_2__W1_0 + (0.5)*_d__2nab34_2__W1_0 + (0.5)*_d__2nab39_2__W1_0 - _d__2nab42_2__W1_0*x105 + _d__2nab45_2__W1_0*x105 + _d__2nab49_2__W1_0*x105
     del _d__2nab27_2__W1_0, _d__2nab34_2__W1_0, _d__2nab39_2__W1_0, _d__2nab42_2__W1_0, _d__2nab45_2__W1_0, _d__2nab49_2__W1_0
-    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x206 + _d__2nab45_2__W1_1*x206 + _d__2nab49_2__W1_1*x206
+    _d__top_2__W1_1 = -0.5*_d__2nab27_2__W1_1 + (0.5)*_d__2nab34_2__W1_1 + (0.5)*_d__2nab39_2__W1_1 - _d__2nab42_2__W1_1*x105 + _d__2nab45_2__W1_1*x105 + _d__2nab49_2__W1_1*x105
     del _d__2nab27_2__W1_1, _d__2nab34_2__W1_1, _d__2nab39_2__W1_1, _d__2nab42_2__W1_1, _d__2nab45_2__W1_1, _d__2nab49_2__W1_1
-    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x206 + _d__2nab45_2__W1_2*x206 + _d__2nab49_2__W1_2*x206 + x207
-    del x206, x207, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
+    _d__top_2__W1_2 = -0.5*_d__2nab27_2__W1_2 + (0.5)*_d__2nab34_2__W1_2 + (0.5)*_d__2nab39_2__W1_2 - _d__2nab42_2__W1_2*x105 + _d__2nab45_2__W1_2*x105 + _d__2nab49_2__W1_2*x105 + x106
+    del x105, x106, _d__2nab27_2__W1_2, _d__2nab34_2__W1_2, _d__2nab39_2__W1_2, _d__2nab42_2__W1_2, _d__2nab45_2__W1_2, _d__2nab49_2__W1_2
     _d__top_2__W2_0 = -0.5*_d__2nab27_2__W2_0 + (0.5)*_d__2nab34_2__W2_0 + (0.5)*_d__2nab39_2__W2_0
     del _d__2nab27_2__W2_0, _d__2nab34_2__W2_0, _d__2nab39_2__W2_0
     _d__top_2__W2_1 = -0.5*_d__2nab27_2__W2_1 + (0.5)*_d__2nab34_2__W2_1 + (0.5)*_d__2nab39_2__W2_1
@@ -4721,90 +4418,90 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
     del _d__2nab8_2__W3_0, _d__2nab14_2__W3_0, _d__2nab18_2__W3_0
     _d__top_2__W3_1 = -0.5*_d__2nab14_2__W3_1 - 0.5*_d__2nab18_2__W3_1 + (0.5)*_d__2nab8_2__W3_1
     del _d__2nab8_2__W3_1, _d__2nab14_2__W3_1, _d__2nab18_2__W3_1
-    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x208
-    del x208, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
+    _d__top_2__W3_2 = -0.5*_d__2nab14_2__W3_2 - 0.5*_d__2nab18_2__W3_2 + (0.5)*_d__2nab8_2__W3_2 - x107
+    del x107, _d__2nab8_2__W3_2, _d__2nab14_2__W3_2, _d__2nab18_2__W3_2
     return (
         1.0,
         1.0,
         1.0,
-        x226,
-        x227,
-        x228,
+        x123,
+        x124,
+        x125,
         1.0,
-        x229,
-        x230,
-        x231,
+        x126,
+        x127,
+        x128,
         1.0,
-        x232,
-        x233,
-        x234,
+        x129,
+        x130,
+        x131,
         1.0,
-        x235,
-        x236,
-        x237,
-        x238,
-        x239,
-        x240,
+        x132,
+        x133,
+        x134,
+        x135,
+        x136,
+        x137,
         1.0,
-        x241,
-        x242,
-        x243,
-        x244,
-        x245,
-        x246,
+        x138,
+        x139,
+        x140,
+        x141,
+        x142,
+        x143,
         1.0,
-        x247,
-        x248,
-        x249,
-        x250,
-        x251,
-        x252,
+        x144,
+        x145,
+        x146,
+        x147,
+        x148,
+        x149,
         1.0,
-        x253,
-        x254,
-        x255,
-        x256,
-        x257,
-        x258,
+        x150,
+        x151,
+        x152,
+        x153,
+        x154,
+        x155,
         1.0,
-        x259,
-        x260,
-        x261,
-        x262,
-        x263,
-        x264,
+        x156,
+        x157,
+        x158,
+        x159,
+        x160,
+        x161,
         1.0,
-        x265,
-        x266,
-        x267,
-        x268,
-        x269,
-        x270,
+        x162,
+        x163,
+        x164,
+        x165,
+        x166,
+        x167,
         1.0,
-        x271,
-        x272,
-        x273,
-        x274,
-        x275,
-        x276,
+        x168,
+        x169,
+        x170,
+        x171,
+        x172,
+        x173,
         1.0,
-        x277,
-        x278,
-        x279,
-        x280,
-        x281,
-        x282,
+        x174,
+        x175,
+        x176,
+        x177,
+        x178,
+        x179,
         1.0,
-        x283,
-        x284,
-        x285,
-        x286,
-        x287,
-        x288,
+        x180,
+        x181,
+        x182,
+        x183,
+        x184,
+        x185,
         1.0,
-        x289,
-        x290,
-        x291,
+        x186,
+        x187,
+        x188,
         _d__top_0__W1_0,
         _d__top_0__W1_1,
         _d__top_0__W1_2,
@@ -4814,12 +4511,12 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_0__W3_0,
         _d__top_0__W3_1,
         _d__top_0__W3_2,
-        x292,
-        x293,
-        x294,
-        x295,
-        x296,
-        x297,
+        x189,
+        x190,
+        x191,
+        x192,
+        x193,
+        x194,
         _d__top_1__W1_0,
         _d__top_1__W1_1,
         _d__top_1__W1_2,
@@ -4829,12 +4526,12 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_1__W3_0,
         _d__top_1__W3_1,
         _d__top_1__W3_2,
-        x298,
-        x299,
-        x300,
-        x301,
-        x302,
-        x303,
+        x195,
+        x196,
+        x197,
+        x198,
+        x199,
+        x200,
         _d__top_2__W1_0,
         _d__top_2__W1_1,
         _d__top_2__W1_2,
@@ -4844,9 +4541,9 @@ def _stage_jac_core(y, I, Iinv, eps1, eps2):
         _d__top_2__W3_0,
         _d__top_2__W3_1,
         _d__top_2__W3_2,
-        x304,
-        x305,
-        x306,
+        x201,
+        x202,
+        x203,
     )
 
 

@@ -165,10 +165,7 @@ def jacobian_through(
 
 
 def jacobian_named(
-    intermediates: list[tuple[sp.Symbol, sp.Expr]],
-    exprs: list[sp.Expr],
-    wrt: tuple[sp.Symbol, ...],
-    inline_atoms: bool = False,
+    intermediates: list[tuple[sp.Symbol, sp.Expr]], exprs: list[sp.Expr], wrt: tuple[sp.Symbol, ...]
 ) -> tuple[list[tuple[sp.Symbol, sp.Expr]], sp.Matrix]:
     """Exact ``d exprs / d wrt`` with each derivative of an intermediate named.
 
@@ -177,10 +174,7 @@ def jacobian_named(
     such as the minimum-command system's Leibniz jets, inlining the chain rule
     (:func:`jacobian_through`) nests every earlier derivative into every later
     one and the expressions grow combinatorially.  Returns ``(definitions,
-    Jacobian)``; the definitions follow the intermediates they read.  With
-    ``inline_atoms`` a derivative that is a single symbol or number (``d (I
-    b) / d b_j = I_ij``) is used as it is, not named: the same values, fewer
-    lines.
+    Jacobian)``; the definitions follow the intermediates they read.
     """
     deriv: dict[sp.Symbol, list] = {}
     defs: list[tuple[sp.Symbol, sp.Expr]] = []
@@ -194,7 +188,7 @@ def jacobian_named(
             for t, pt in parts.items():
                 if t in deriv and deriv[t][j] != 0:
                     acc += pt * deriv[t][j]
-            if acc != 0 and name is not None and not (inline_atoms and acc.is_Atom):
+            if acc != 0 and name is not None:
                 sym = sp.Symbol(f"_d_{name}__{y.name}", real=True)
                 defs.append((sym, acc))
                 acc = sym
@@ -341,9 +335,7 @@ def _blocks(system: FirstOrderSystem, lay: _Layout) -> tuple[_Blocks, list]:
     inter = list(system.intermediates)
     added: list = []
     if inter and system.extra.get("named_jacobian"):
-        # the group systems' output only: SO(3)'s named chains stay as they are
-        added, D = jacobian_named(inter, rhs + omegas, state,
-                                  inline_atoms=system.group != "SO3")
+        added, D = jacobian_named(inter, rhs + omegas, state)
     elif inter:
         D = jacobian_through(inter, rhs + omegas, state)
     else:
